@@ -1,0 +1,312 @@
+"""Robot-definition files (JSON or YAML), format ``cdpr-robot`` version 1.
+
+A definition is plain data with units stated in a ``units`` block (SI only: the loader rejects
+anything else, so a file can never be read in the wrong unit). Group values (material, tension
+limits, drives) are a scalar for all cables or a list of m values; a cable entry may override
+them. Validation raises :class:`DefinitionError` whose ``field`` is the dotted path of the
+offending entry (``cables[3].exit_point``). Shape of a file::
+
+    format: cdpr-robot          format_version: 1
+    name: romp                  version: 1          kind: suspended | fully_constrained
+    dof: 6                      provenance: "..."
+    units: {length: m, force: N, torque: N*m, mass: kg, modulus: Pa, area: m^2, angle: rad}
+    cables:       [{exit_point: [x,y,z], anchor_point: [x,y,z],
+                    pulley: {radius: 0.075, axis: [0,0,1]} | null, dead_length: 0.0}, ...]
+    cable_material: {young_modulus: 1.022e11, cross_section: 7.1675e-6}
+    pretension:   474 | [..m..]                      (optional, default 0)
+    tension_limits: {min: 100, max: 2667}
+    drives: {winch_radius: 0.06, gear_ratio: 40, max_motor_torque: 4.0,
+             coulomb_friction: [...], viscous_friction: [...]}
+    platform: {mass: 366, com: [0,0,0], inertia: [[..],[..],[..]], box: [0.75,0.75,0.5]}
+    reference_poses: {home: [x, y, z, φx, φy, φz]}
+    frame: {min: [x,y,z], max: [x,y,z]}             (optional; default: box of the exit points)
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from models.errors import DefinitionError
+from models.robot import Platform, Robot, _frozen
+
+FORMAT = "cdpr-robot"
+FORMAT_VERSION = 1
+SI_UNITS = {
+    "length": {"m"},
+    "force": {"N"},
+    "torque": {"N*m", "N·m", "Nm", "N m"},
+    "mass": {"kg"},
+    "modulus": {"Pa", "N/m^2"},
+    "area": {"m^2", "m2", "m²"},
+    "angle": {"rad"},
+}
+
+
+def load_definition(path: str | Path) -> Robot:
+    """Read a JSON or YAML robot-definition file and validate it."""
+    path = Path(path)
+    text = path.read_text(encoding="utf-8")
+    return parse_definition(text, fmt="yaml" if path.suffix in {".yaml", ".yml"} else "json")
+
+
+def parse_definition(text: str, fmt: str = "json") -> Robot:
+    """Parse definition text (``fmt`` 'json' or 'yaml') into a validated :class:`Robot`."""
+    try:
+        if fmt == "yaml":
+            import yaml
+
+            data = yaml.safe_load(text)
+        else:
+            data = json.loads(text)
+    except Exception as exc:  # parse errors of either library
+        raise DefinitionError(f"cannot parse {fmt}: {exc}", field="<document>") from exc
+    return robot_from_dict(data)
+
+
+def _require(d: dict[str, Any], key: str, path: str) -> Any:
+    if key not in d:
+        raise DefinitionError("required field is missing", field=f"{path}{key}")
+    return d[key]
+
+
+def _number(value: Any, fld: str, *, positive: bool = False, nonneg: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise DefinitionError(f"expected a number, got {type(value).__name__}", field=fld)
+    x = float(value)
+    if not math.isfinite(x):
+        raise DefinitionError("must be finite", field=fld)
+    if positive and x <= 0:
+        raise DefinitionError(f"must be > 0, got {x}", field=fld)
+    if nonneg and x < 0:
+        raise DefinitionError(f"must be >= 0, got {x}", field=fld)
+    return x
+
+
+def _vector(value: Any, n: int, fld: str) -> np.ndarray:
+    if not isinstance(value, list | tuple) or len(value) != n:
+        raise DefinitionError(f"expected a list of {n} numbers", field=fld)
+    return np.array([_number(v, f"{fld}[{i}]") for i, v in enumerate(value)])
+
+
+def _per_cable(
+    value: Any, m: int, fld: str, *, positive: bool = False, nonneg: bool = False
+) -> np.ndarray:
+    """Scalar broadcast to m cables, or a list of m numbers."""
+    if isinstance(value, list | tuple):
+        if len(value) != m:
+            raise DefinitionError(f"expected {m} values (one per cable), got {len(value)}", fld)
+        return np.array(
+            [_number(v, f"{fld}[{i}]", positive=positive, nonneg=nonneg) for i, v in enumerate(value)]
+        )
+    return np.full(m, _number(value, fld, positive=positive, nonneg=nonneg))
+
+
+def robot_from_dict(data: Any) -> Robot:
+    """Validate a parsed definition (dict) and build the :class:`Robot`."""
+    if not isinstance(data, dict):
+        raise DefinitionError("a robot definition must be a mapping", field="<document>")
+    if data.get("format", FORMAT) != FORMAT:
+        raise DefinitionError(f"expected '{FORMAT}'", field="format")
+    if data.get("format_version", FORMAT_VERSION) != FORMAT_VERSION:
+        raise DefinitionError(f"unsupported format version, expected {FORMAT_VERSION}", "format_version")
+    units = data.get("units", {})
+    if not isinstance(units, dict):
+        raise DefinitionError("expected a mapping of quantity -> unit", field="units")
+    for quantity, unit in units.items():
+        if quantity not in SI_UNITS:
+            raise DefinitionError(f"unknown quantity '{quantity}'", field=f"units.{quantity}")
+        if unit not in SI_UNITS[quantity]:
+            allowed = sorted(SI_UNITS[quantity])
+            raise DefinitionError(f"only SI is accepted: one of {allowed}", f"units.{quantity}")
+
+    name = _require(data, "name", "")
+    if not isinstance(name, str) or not name.strip() or len(name) > 64:
+        raise DefinitionError("expected a non-empty string of at most 64 characters", field="name")
+    version = data.get("version", 1)
+    if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+        raise DefinitionError("expected an integer >= 1", field="version")
+    kind = data.get("kind", "suspended")
+    if kind not in {"suspended", "fully_constrained"}:
+        raise DefinitionError("expected 'suspended' or 'fully_constrained'", field="kind")
+    dof = data.get("dof", 6)
+    if dof not in {3, 6}:
+        raise DefinitionError("expected 6 (rigid platform) or 3 (point mass)", field="dof")
+
+    cables = _require(data, "cables", "")
+    if not isinstance(cables, list):
+        raise DefinitionError("expected a list of cables", field="cables")
+    m = len(cables)
+    if m < dof:
+        raise DefinitionError(f"a {dof}-DoF robot needs at least {dof} cables, got {m}", "cables")
+    if m > 64:
+        raise DefinitionError(f"at most 64 cables are supported, got {m}", field="cables")
+
+    A = np.zeros((m, 3))
+    B = np.zeros((m, 3))
+    r_p = np.zeros(m)
+    axis = np.tile([0.0, 0.0, 1.0], (m, 1))
+    dead = np.zeros(m)
+    for i, c in enumerate(cables):
+        p = f"cables[{i}]."
+        if not isinstance(c, dict):
+            raise DefinitionError("expected a mapping", field=f"cables[{i}]")
+        A[i] = _vector(_require(c, "exit_point", p), 3, p + "exit_point")
+        B[i] = _vector(c.get("anchor_point", [0.0, 0.0, 0.0]), 3, p + "anchor_point")
+        dead[i] = _number(c.get("dead_length", 0.0), p + "dead_length", nonneg=True)
+        pulley = c.get("pulley")
+        if pulley is not None:
+            if not isinstance(pulley, dict):
+                raise DefinitionError("expected a mapping or null", field=p + "pulley")
+            r_p[i] = _number(_require(pulley, "radius", p + "pulley."), p + "pulley.radius", nonneg=True)
+            ax = _vector(pulley.get("axis", [0.0, 0.0, 1.0]), 3, p + "pulley.axis")
+            norm = float(np.linalg.norm(ax))
+            if norm < 1e-9:
+                raise DefinitionError("axis must be a non-zero vector", field=p + "pulley.axis")
+            axis[i] = ax / norm
+    if dof == 3 and np.any(B != 0):
+        raise DefinitionError("a point-mass robot (dof 3) must have zero anchor points", "cables")
+
+    material = _require(data, "cable_material", "")
+    if not isinstance(material, dict):
+        raise DefinitionError("expected a mapping", field="cable_material")
+    E = _per_cable(_require(material, "young_modulus", "cable_material."),
+                   m, "cable_material.young_modulus", positive=True)
+    S = _per_cable(_require(material, "cross_section", "cable_material."),
+                   m, "cable_material.cross_section", positive=True)
+    t0 = _per_cable(data.get("pretension", 0.0), m, "pretension", nonneg=True)
+
+    limits = _require(data, "tension_limits", "")
+    if not isinstance(limits, dict):
+        raise DefinitionError("expected a mapping with 'min' and 'max'", field="tension_limits")
+    t_min = _per_cable(_require(limits, "min", "tension_limits."), m, "tension_limits.min", positive=True)
+    t_max = _per_cable(_require(limits, "max", "tension_limits."), m, "tension_limits.max", positive=True)
+    bad = np.flatnonzero(t_max <= t_min)
+    if bad.size:
+        raise DefinitionError(f"max must exceed min (cable {bad[0] + 1})", field="tension_limits.max")
+
+    drives = _require(data, "drives", "")
+    if not isinstance(drives, dict):
+        raise DefinitionError("expected a mapping", field="drives")
+    r_w = _per_cable(_require(drives, "winch_radius", "drives."), m, "drives.winch_radius", positive=True)
+    gear = _per_cable(_require(drives, "gear_ratio", "drives."), m, "drives.gear_ratio", positive=True)
+    tau_max = _per_cable(drives.get("max_motor_torque", 1e9), m, "drives.max_motor_torque", positive=True)
+    f_c = _per_cable(drives.get("coulomb_friction", 0.0), m, "drives.coulomb_friction", nonneg=True)
+    f_v = _per_cable(drives.get("viscous_friction", 0.0), m, "drives.viscous_friction", nonneg=True)
+
+    plat = _require(data, "platform", "")
+    if not isinstance(plat, dict):
+        raise DefinitionError("expected a mapping", field="platform")
+    mass = _number(_require(plat, "mass", "platform."), "platform.mass", positive=True)
+    com = _vector(plat.get("com", [0.0, 0.0, 0.0]), 3, "platform.com")
+    inertia_raw = plat.get("inertia")
+    box = _vector(plat.get("box", list(np.abs(B).max(axis=0) + 1e-3)), 3, "platform.box")
+    if np.any(box <= 0):
+        raise DefinitionError("half-extents must be > 0", field="platform.box")
+    if inertia_raw is None:  # uniform box of half-extents `box`
+        a, b, c = 2 * box
+        inertia = mass / 12.0 * np.diag([b * b + c * c, a * a + c * c, a * a + b * b])
+    else:
+        if not isinstance(inertia_raw, list) or len(inertia_raw) != 3:
+            raise DefinitionError("expected a 3x3 matrix", field="platform.inertia")
+        inertia = np.array([_vector(row, 3, f"platform.inertia[{k}]") for k, row in enumerate(inertia_raw)])
+        if not np.allclose(inertia, inertia.T, atol=1e-9 * max(1.0, np.abs(inertia).max())):
+            raise DefinitionError("must be symmetric", field="platform.inertia")
+        if dof == 6 and np.linalg.eigvalsh(inertia).min() <= 0:
+            raise DefinitionError("must be positive definite", field="platform.inertia")
+
+    poses: dict[str, np.ndarray] = {}
+    raw_poses = data.get("reference_poses", {})
+    if not isinstance(raw_poses, dict):
+        raise DefinitionError("expected a mapping name -> pose", field="reference_poses")
+    for key, pose in raw_poses.items():
+        poses[str(key)] = _frozen(_vector(pose, 6, f"reference_poses.{key}"))
+
+    frame = data.get("frame")
+    if frame is None:
+        frame_box = np.stack([A.min(axis=0), A.max(axis=0)])
+    else:
+        if not isinstance(frame, dict):
+            raise DefinitionError("expected a mapping with 'min' and 'max'", field="frame")
+        frame_box = np.stack([_vector(_require(frame, "min", "frame."), 3, "frame.min"),
+                              _vector(_require(frame, "max", "frame."), 3, "frame.max")])
+        if np.any(frame_box[1] <= frame_box[0]):
+            raise DefinitionError("max must exceed min on every axis", field="frame.max")
+
+    _check_geometry(A, B, dof)
+    robot = Robot(
+        name=name.strip(), version=version, kind=kind, dof=dof,
+        exit_points=_frozen(A), anchor_points=_frozen(B), pulley_radius=_frozen(r_p),
+        pulley_axis=_frozen(axis), dead_lengths=_frozen(dead), young_modulus=_frozen(E),
+        cross_section=_frozen(S), pretension=_frozen(t0), t_min=_frozen(t_min), t_max=_frozen(t_max),
+        winch_radius=_frozen(r_w), gear_ratio=_frozen(gear), max_motor_torque=_frozen(tau_max),
+        coulomb_friction=_frozen(f_c), viscous_friction=_frozen(f_v),
+        platform=Platform(mass=mass, com=_frozen(com), inertia=_frozen(inertia), box=_frozen(box)),
+        reference_poses=poses, frame_box=_frozen(frame_box),
+        provenance=str(data.get("provenance", "")),
+    )
+    _check_home_rank(robot)
+    return robot
+
+
+def _check_geometry(A: np.ndarray, B: np.ndarray, dof: int) -> None:
+    m = A.shape[0]
+    for i in range(m):
+        for j in range(i + 1, m):
+            if np.linalg.norm(A[i] - A[j]) < 1e-6 and (dof == 3 or np.linalg.norm(B[i] - B[j]) < 1e-6):
+                raise DefinitionError(f"cables {i + 1} and {j + 1} coincide", field=f"cables[{j}].exit_point")
+
+
+def _check_home_rank(robot: Robot) -> None:
+    from models.kinematics import wrench_matrix
+
+    pose = robot.home_pose
+    W = wrench_matrix(robot, pose, model="I")
+    s = np.linalg.svd(W, compute_uv=False)
+    if s[-1] < 1e-9 * max(s[0], 1.0):
+        raise DefinitionError(
+            f"the wrench matrix is rank-deficient at the home pose {list(np.round(pose, 4))} "
+            f"(singular values {np.array2string(s, precision=3)})",
+            field="reference_poses",
+        )
+    lengths = np.linalg.norm(robot.exit_points - (pose[:3] + robot.anchor_points), axis=1)
+    if np.any(lengths < 1e-6):
+        raise DefinitionError("a cable has zero length at the home pose", field="reference_poses")
+
+
+def robot_to_dict(robot: Robot) -> dict[str, Any]:
+    """Serialise a robot back to a definition mapping (round-trips through :func:`robot_from_dict`)."""
+    def lst(a: np.ndarray) -> Any:
+        return np.asarray(a).tolist()
+
+    cables = []
+    for i in range(robot.m):
+        c: dict[str, Any] = {"exit_point": lst(robot.exit_points[i]),
+                             "anchor_point": lst(robot.anchor_points[i]),
+                             "dead_length": float(robot.dead_lengths[i])}
+        c["pulley"] = ({"radius": float(robot.pulley_radius[i]), "axis": lst(robot.pulley_axis[i])}
+                       if robot.pulley_radius[i] > 0 else None)
+        cables.append(c)
+    p = robot.platform
+    return {
+        "format": FORMAT, "format_version": FORMAT_VERSION,
+        "name": robot.name, "version": robot.version, "kind": robot.kind, "dof": robot.dof,
+        "provenance": robot.provenance,
+        "units": {"length": "m", "force": "N", "torque": "N*m", "mass": "kg", "modulus": "Pa",
+                  "area": "m^2", "angle": "rad"},
+        "cables": cables,
+        "cable_material": {"young_modulus": lst(robot.young_modulus), "cross_section": lst(robot.cross_section)},
+        "pretension": lst(robot.pretension),
+        "tension_limits": {"min": lst(robot.t_min), "max": lst(robot.t_max)},
+        "drives": {"winch_radius": lst(robot.winch_radius), "gear_ratio": lst(robot.gear_ratio),
+                   "max_motor_torque": lst(robot.max_motor_torque),
+                   "coulomb_friction": lst(robot.coulomb_friction),
+                   "viscous_friction": lst(robot.viscous_friction)},
+        "platform": {"mass": p.mass, "com": lst(p.com), "inertia": lst(p.inertia), "box": lst(p.box)},
+        "reference_poses": {k: lst(v) for k, v in robot.reference_poses.items()},
+        "frame": {"min": lst(robot.frame_box[0]), "max": lst(robot.frame_box[1])},
+    }

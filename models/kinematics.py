@@ -1,0 +1,139 @@
+"""Inverse geometric and kinematic models (thesis §2.1–2.2, SPEC §3, §5).
+
+Model I: point exit points A_i. Model II: 2-DoF swivel pulleys (§2.1.3): the sheave turns about
+its swivel axis so that its plane contains B_i; the cable arrives along the axis, touches the
+sheave at A_i, wraps it and leaves at the tangent point A'_i towards B_i, so
+l_i = l_c,i + l_p,i (Eq. 2.7) with l_p,i = r_p · wrap angle. W_II uses the unit vector from B_i
+to A'_i (Eq. 2.13–2.15): by the envelope theorem d l_i / dX = −W_iᵀ for both models.
+
+Geometry of model II, in the sheave plane spanned by x_p (horizontal unit vector from the axis
+towards B_i) and w (the axis, the cable's direction of arrival): the sheave centre is
+o = A + r x_p; with d = B − o = (d_u, d_w), D = |d|, the tangent point is at angle
+φ = atan2(d_w, d_u) + arccos(r / D) on the circle and the wrap angle is π − φ (mod 2π).
+r → 0 gives model I exactly.
+
+Every function takes one pose (6,) or a batch (N, 6): pose = [x, y, z, φx, φy, φz] with
+R = Rz·Ry·Rx. Shapes below write (...,) for the optional batch dimension.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from models.errors import InvalidInputError
+from models.robot import Robot
+from models.rotation import euler_xyz_to_matrix
+
+Array = npt.NDArray[np.float64]
+GeometricModel = Literal["I", "II"]
+WrenchMatrix = Array  # (..., 6, m): columns [u_i ; (R b_i) × u_i]
+
+
+@dataclass(frozen=True, eq=False)
+class CableGeometry:
+    """Cable geometry at one pose or a batch of poses.
+
+    lengths (..., m)          l_i = l_c,i + l_p,i, exit point to anchor [m] (no dead length)
+    free_lengths (..., m)     l_c,i, straight part A'_i -> B_i [m]
+    wrap_lengths (..., m)     l_p,i, part wound on the sheave [m] (0 for model I)
+    unit_vectors (..., m, 3)  u_i from B_i towards A'_i in F_b (direction of the cable's pull)
+    exit_points (..., m, 3)   effective exit points A'_i in F_b [m]
+    anchors (..., m, 3)       R b_i in F_b [m] (P -> B_i)
+    rotation (..., 3, 3)      R of the platform
+    """
+
+    lengths: Array
+    free_lengths: Array
+    wrap_lengths: Array
+    unit_vectors: Array
+    exit_points: Array
+    anchors: Array
+    rotation: Array
+
+
+def as_poses(pose: npt.ArrayLike, name: str = "pose") -> Array:
+    """Validate a pose (6,) or batch (N, 6): finite floats."""
+    arr = np.asarray(pose, dtype=float)
+    if arr.shape[-1:] != (6,) or arr.ndim > 2:
+        raise InvalidInputError(f"expected shape (6,) or (N, 6), got {arr.shape}", field=name)
+    if not np.all(np.isfinite(arr)):
+        raise InvalidInputError("must be finite (no NaN or inf)", field=name)
+    return arr
+
+
+def cable_geometry(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I") -> CableGeometry:
+    """IGM I or II at one pose (6,) or a batch (N, 6)."""
+    X = as_poses(pose)
+    R = euler_xyz_to_matrix(X[..., 3:])
+    anchors = np.einsum("...jk,ik->...ij", R, robot.anchor_points)  # (..., m, 3)
+    B = X[..., None, :3] + anchors
+    A = robot.exit_points
+    if model == "I" or not robot.has_pulleys:
+        vec = A - B
+        lengths = np.sqrt(np.einsum("...ij,...ij->...i", vec, vec))
+        u = vec / lengths[..., None]
+        exit_points = np.broadcast_to(A, B.shape)
+        return CableGeometry(lengths, lengths, np.zeros_like(lengths), u, exit_points, anchors, R)
+    if model != "II":
+        raise InvalidInputError(f"unknown geometric model '{model}', expected 'I' or 'II'", "model")
+    return _pulley_geometry(robot, B, anchors, R)
+
+
+def _pulley_geometry(robot: Robot, B: Array, anchors: Array, R: Array) -> CableGeometry:
+    A = robot.exit_points
+    w = robot.pulley_axis  # (m, 3)
+    r = robot.pulley_radius  # (m,)
+    d = B - A
+    d_w = np.einsum("...ij,ij->...i", d, w)
+    d_perp = d - d_w[..., None] * w
+    h = np.sqrt(np.einsum("...ij,...ij->...i", d_perp, d_perp))
+    # Swivel direction x_p; when B lies on the swivel axis pick any perpendicular (a singular pose).
+    fallback = np.cross(w, np.where(np.abs(w[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]]))
+    fallback /= np.linalg.norm(fallback, axis=1, keepdims=True)
+    safe = h > 1e-12
+    x_p = np.where(safe[..., None], d_perp / np.where(safe, h, 1.0)[..., None], fallback)
+    d_u = h - r
+    D = np.sqrt(d_u * d_u + d_w * d_w)
+    phi = np.arctan2(d_w, d_u) + np.arccos(np.clip(r / D, -1.0, 1.0))
+    cos_phi, sin_phi = np.cos(phi), np.sin(phi)
+    centre = A + r[:, None] * x_p
+    tangent = centre + r[:, None] * (cos_phi[..., None] * x_p + sin_phi[..., None] * w)
+    free = np.sqrt(np.maximum(D * D - r * r, 0.0))
+    wrap = r * np.mod(np.pi - phi, 2.0 * np.pi)
+    vec = tangent - B
+    u = vec / free[..., None]
+    return CableGeometry(free + wrap, free, wrap, u, tangent, anchors, R)
+
+
+def wrench_from_geometry(geom: CableGeometry) -> WrenchMatrix:
+    """W (..., 6, m) with columns [u_i ; (R b_i) × u_i] (Eq. 2.5 / 2.13)."""
+    u = geom.unit_vectors
+    moment = np.cross(geom.anchors, u)
+    return np.concatenate([np.swapaxes(u, -1, -2), np.swapaxes(moment, -1, -2)], axis=-2)
+
+
+def wrench_matrix(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I") -> WrenchMatrix:
+    """W at one pose (6, m) or a batch (N, 6, m); 3-DoF robots get the force rows only (3, m)."""
+    W = wrench_from_geometry(cable_geometry(robot, pose, model))
+    return W[..., :3, :] if robot.dof == 3 else W
+
+
+def cable_lengths(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I") -> Array:
+    """Geometric cable lengths l_i (..., m) [m], exit point (incl. pulley wrap) to anchor."""
+    return cable_geometry(robot, pose, model).lengths
+
+
+def jacobian(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I") -> Array:
+    """IKM matrix A = −Wᵀ (..., m, 6): l̇ = A v with v = [ṗ, ω] in F_b (Eq. 2.16–2.17)."""
+    return -np.swapaxes(wrench_matrix(robot, pose, model), -1, -2)
+
+
+def cable_rates(robot: Robot, pose: npt.ArrayLike, twist: npt.ArrayLike,
+                model: GeometricModel = "I") -> Array:
+    """l̇ (..., m) [m/s] for twist v = [ṗ, ω] (..., 6) [m/s, rad/s]."""
+    A = jacobian(robot, pose, model)
+    return np.einsum("...ij,...j->...i", A, np.asarray(twist, dtype=float))
