@@ -1,0 +1,46 @@
+"""Geometry, wrench matrix and cable lengths wire types."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, Field
+
+from api_schemas.common import GeometricModel, Matrix, Pose, WireModel
+
+
+class PoseRequest(WireModel):
+    pose: Pose | None = Field(default=None, description="default: the robot's home pose")
+    model: GeometricModel = Field(default="I", description="IGM I (point exits) or II (pulleys)")
+
+
+class GeometryResponse(BaseModel):
+    """Cable geometry at one pose; per-cable rows in cable order."""
+
+    pose: list[float]
+    model: GeometricModel
+    lengths: list[float] = Field(description="l_i exit point (incl. pulley wrap) to anchor [m]")
+    free_lengths: list[float] = Field(description="straight part A'_i -> B_i [m]")
+    wrap_lengths: list[float] = Field(description="part wound on the sheave [m]")
+    unit_vectors: Matrix = Field(description="(m, 3) u_i from B_i towards A'_i")
+    exit_points: Matrix = Field(description="(m, 3) effective exit points A'_i [m]")
+    anchors: Matrix = Field(description="(m, 3) R b_i in F_b [m]")
+    motor_positions: list[float] = Field(description="q_i = R l_i / r_w [rad]")
+
+
+class WrenchMatrixResponse(BaseModel):
+    pose: list[float]
+    model: GeometricModel
+    matrix: Matrix = Field(description="W (6, m): columns [u_i ; (R b_i) x u_i]")
+    singular_values: list[float]
+    rank: int
+    condition_number: float
+
+
+class CableLengthsRequest(WireModel):
+    poses: list[Pose] = Field(min_length=1, description="batch of poses (N, 6)")
+    model: GeometricModel = "I"
+
+
+class CableLengthsResponse(BaseModel):
+    model: GeometricModel
+    lengths: Matrix = Field(description="(N, m) [m]")
+    motor_positions: Matrix = Field(description="(N, m) [rad]")

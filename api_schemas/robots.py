@@ -1,0 +1,74 @@
+"""Robot registry wire types."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, Field, model_validator
+
+from api_schemas.common import WireModel
+
+RobotId = str
+ROBOT_ID_PATTERN = r"^[a-z0-9][a-z0-9_-]{0,63}$"
+
+
+class RobotDefinitionUpload(WireModel):
+    """A robot-definition file (format ``cdpr-robot`` v1), either parsed (``definition``) or as
+    text (``text`` with ``format`` 'json' or 'yaml'). Exactly one of the two."""
+
+    definition: dict[str, Any] | None = Field(default=None, description="parsed definition mapping")
+    text: str | None = Field(default=None, max_length=1_000_000, description="JSON or YAML text")
+    format: Literal["json", "yaml"] = "json"
+
+    @model_validator(mode="after")
+    def _one_source(self) -> RobotDefinitionUpload:
+        if (self.definition is None) == (self.text is None):
+            raise ValueError("give exactly one of 'definition' or 'text'")
+        return self
+
+
+class RobotCreateRequest(RobotDefinitionUpload):
+    id: str | None = Field(
+        default=None, pattern=ROBOT_ID_PATTERN,
+        description="registry id; default: the definition's name (lower-cased)",
+    )
+
+
+class RobotUpdateRequest(RobotDefinitionUpload):
+    expected_version: int | None = Field(
+        default=None, ge=1,
+        description="the version being replaced (optimistic concurrency; or the If-Match header)",
+    )
+
+
+class RobotSummary(BaseModel):
+    id: str
+    name: str
+    version: int
+    kind: str
+    dof: int
+    cables: int
+    redundancy: int
+    preset: bool = Field(description="built-in, read-only")
+    created_at: str = Field(description="ISO 8601, UTC")
+    provenance: dict[str, Any] = Field(default_factory=dict)
+
+
+class RobotDetail(RobotSummary):
+    definition: dict[str, Any]
+    home_pose: list[float]
+    reference_poses: dict[str, list[float]]
+
+
+class RobotList(BaseModel):
+    robots: list[RobotSummary]
+
+
+class RobotVersions(BaseModel):
+    id: str
+    versions: list[RobotSummary]
+
+
+class Deleted(BaseModel):
+    id: str
+    deleted: Literal[True] = True

@@ -1,0 +1,56 @@
+"""Websocket control-stream messages (``/api/v1/robots/{id}/stream``).
+
+One :class:`StreamMessage` per control cycle, one reply per message carrying the same ``seq``:
+a :class:`StreamReply` or, for a malformed or out-of-range message, a :class:`StreamErrorReply`
+(the stream goes on). Encoding: JSON text frames, or msgpack binary frames (same field names),
+negotiated at connect with the subprotocol ``cdpr.v1.json`` / ``cdpr.v1.msgpack`` or the query
+parameter ``?encoding=json|msgpack``.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, Field
+
+from api_schemas.common import GeometricModel, Pose, Vector6, WireModel, Wrench
+
+SUBPROTOCOL_JSON = "cdpr.v1.json"
+SUBPROTOCOL_MSGPACK = "cdpr.v1.msgpack"
+Encoding = Literal["json", "msgpack"]
+
+
+class StreamMessage(WireModel):
+    """The controller's state for one cycle."""
+
+    seq: int = Field(ge=0, le=2**63 - 1, description="sequence number, echoed in the reply")
+    pose: Pose
+    twist: Vector6 | None = Field(default=None, description="[ṗ m/s, ω rad/s]")
+    acceleration: Vector6 | None = Field(default=None, description="[p̈ m/s², ω̇ rad/s²]")
+    external_wrench: Wrench | None = Field(default=None, description="w_e [N, N·m]")
+    controller_force: Wrench | None = Field(default=None, description="f_c [N, N·m]")
+    method: str | None = Field(default=None, description="distribution method (default: session's)")
+    nu: float | None = Field(default=None, ge=0.0, lt=1.0, description="ν for the IS method")
+    direction: Vector6 | None = Field(default=None, description="SOTDA direction d")
+    model: GeometricModel | None = None
+
+
+class StreamReply(BaseModel):
+    seq: int
+    tensions: list[float] = Field(description="[N]")
+    motor_torques: list[float] = Field(description="[N·m], motor side")
+    status: str
+    feasible: bool
+    action: str = Field(description="'none' or 'emergency_stop'")
+    compute_us: float = Field(description="server compute time for this message [µs]")
+
+
+class StreamError(BaseModel):
+    code: str
+    message: str
+    field: str | None = None
+
+
+class StreamErrorReply(BaseModel):
+    seq: int | None
+    error: StreamError
