@@ -1,0 +1,39 @@
+"""Thin typed client for the CDPR service (sync and async; control-loop stream).
+
+    from cdpr_client import Client
+    with Client("http://127.0.0.1:8000", token="...") as c:
+        d = c.distribute("rowc", pose=[1.5, 0.35, 0.59, 0, 0, 0], method="sotda_corners")
+        with c.stream("rowc", encoding="msgpack") as s:
+            reply = s.step({"pose": [1.5, 0.35, 0.59, 0, 0, 0]})
+"""
+
+from cdpr_client._client import AsyncClient, Client, ProgressCallback
+from cdpr_client._errors import (
+    ApiError,
+    CdprClientError,
+    JobFailed,
+    StreamClosed,
+    StreamError,
+    StreamReplyError,
+    StreamTimeout,
+    TransportError,
+)
+from cdpr_client._stream import InProcessTransport, Stream, StreamTransport, WebsocketsTransport
+
+__all__ = [
+    "ApiError",
+    "AsyncClient",
+    "CdprClientError",
+    "Client",
+    "InProcessTransport",
+    "JobFailed",
+    "ProgressCallback",
+    "Stream",
+    "StreamClosed",
+    "StreamError",
+    "StreamReplyError",
+    "StreamTimeout",
+    "StreamTransport",
+    "TransportError",
+    "WebsocketsTransport",
+]

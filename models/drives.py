@@ -8,9 +8,13 @@ q = R l / r_w [rad] (l = r_w q_winch, Eq. 2.1); tension t ↔ motor torque τ = 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import numpy.typing as npt
 
+from models.dynamics import dynamic_wrench
+from models.kinematics import GeometricModel, wrench_matrix
 from models.robot import Robot
 
 Array = npt.NDArray[np.float64]
@@ -49,3 +53,79 @@ def friction_torque(robot: Robot, motor_velocity: npt.ArrayLike, smoothing: floa
     qd = np.asarray(motor_velocity, dtype=float)
     sign = np.tanh(qd / smoothing) if smoothing > 0 else np.sign(qd)
     return robot.coulomb_friction * sign + robot.viscous_friction * qd
+
+
+# --- Feedforward (thesis §4.2.2, Eq. 4.1–4.3) -------------------------------------------------
+# Torque sign convention: a positive motor torque produces tension (τ = t r_w / R above), while a
+# positive motor speed pays cable out (q = R l / r_w). Friction opposes the motor's motion, so the
+# torque that overcomes it, counted in the tension direction, is −friction_torque(q̇). The thesis
+# (Eq. 4.3, 4.17) counts q̇ in the torque direction and writes +F_c sign(q̇) + F_v q̇; it is the
+# same compensation: hauling cable in (l̇ < 0) needs more torque than the statics alone.
+
+
+@dataclass(frozen=True, eq=False)
+class Feedforward:
+    """Feedforward motor torques (..., m) [N·m], positive = producing tension.
+
+    dynamic: τ_da = r_w W⁺ (𝕀_p v̇ + C v − w_g − w_e) / R (Eq. 4.1);
+    friction: τ_fc, the Model A friction compensation for the desired motor speeds (Eq. 4.3);
+    tensions: W⁺ (…) the least-norm tensions behind τ_da (..., m) [N] (may be negative:
+    Eq. 4.1 does not enforce tension bounds; a tension distribution does).
+    """
+
+    dynamic: Array
+    friction: Array
+    tensions: Array
+
+    @property
+    def total(self) -> Array:
+        """τ_ff = τ_da + τ_fc (..., m) [N·m]."""
+        return self.dynamic + self.friction
+
+
+def friction_compensation(robot: Robot, motor_velocity: npt.ArrayLike,
+                          smoothing: float = 0.0) -> Array:
+    """τ_fc (..., m) [N·m] overcoming Model A friction at motor speeds q̇ (q = R l / r_w) [rad/s].
+
+    Counted in the tension direction (see the note above): τ_fc = −(F_c sign(q̇) + F_v q̇).
+    """
+    return -friction_torque(robot, motor_velocity, smoothing)
+
+
+def feedforward_torque(
+    robot: Robot,
+    pose: npt.ArrayLike,
+    twist: npt.ArrayLike | None = None,
+    accel: npt.ArrayLike | None = None,
+    *,
+    model: GeometricModel = "I",
+    external: npt.ArrayLike | None = None,
+    mass: float | None = None,
+    com: npt.ArrayLike | None = None,
+    coriolis: bool = True,
+    friction: bool = True,
+    smoothing: float = 0.0,
+) -> Feedforward:
+    """Feedforward torques for a desired state (Eq. 4.1 + 4.3), one pose (6,) or a batch (N, 6).
+
+    Args:
+        pose, twist v_d = [ṗ, ω], accel v̇_d (F_b) [m, rad, m/s, rad/s, m/s², rad/s²].
+        model: W_I or W_II; external: w_e (6,) or (N, 6) to anticipate [N, N·m].
+        mass, com: the load the feedforward assumes (PC2: platform only; PC2⁺: total mass).
+        coriolis: include C v (Eq. 4.1 omits it; it is part of Eq. 2.18).
+        friction: add τ_fc for the desired motor speeds q̇_d = R l̇_d / r_w, l̇_d = −Wᵀ v_d.
+        smoothing: ε of the smooth sign in the friction term [rad/s] (0 = exact sign).
+    Sign check: W t = 𝕀_p v̇ + C v − w_g − w_e is Eq. 2.18 solved for the cable wrench, so at rest
+    τ_da = r_w W⁺ (−w_g) / R is the static holding torque (positive on a suspended robot).
+    """
+    W = wrench_matrix(robot, pose, model)
+    w = dynamic_wrench(robot, pose, twist, accel, external, mass=mass, com=com, coriolis=coriolis)
+    t = np.einsum("...ij,...j->...i", np.linalg.pinv(W), w)
+    tau_da = tension_to_torque(robot, t)
+    if friction and twist is not None:
+        v = np.broadcast_to(np.asarray(twist, dtype=float), w.shape)
+        rates = -np.einsum("...ji,...j->...i", W, v)  # l̇ = −Wᵀ v
+        tau_fc = friction_compensation(robot, motor_velocities(robot, rates), smoothing)
+    else:
+        tau_fc = np.zeros_like(tau_da)
+    return Feedforward(dynamic=tau_da, friction=tau_fc, tensions=t)

@@ -1,0 +1,3 @@
+"""CDPR service: FastAPI app, robot registry, persistence, jobs, websocket control stream."""
+
+__version__ = "0.1.0"

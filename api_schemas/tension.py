@@ -1,0 +1,104 @@
+"""Tension distribution, feasible polygon and stiffness wire types (thesis §4.3, §2.6)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, Field
+
+from api_schemas.common import FiniteFloat, GeometricModel, Matrix, Pose, Vector6, WireModel, Wrench
+
+DistributionMethod = Literal[
+    "pseudo_inverse", "closed_form", "closed_form_improved", "barycenter", "sotda_grid",
+    "sotda_corners", "sotda_exact", "intermediate", "qp_min_norm", "qp_reference",
+    "qp_stiffness", "lp_feasibility",
+]
+PerCable = Annotated[list[Annotated[float, Field(gt=0, le=1e7)]], Field(min_length=1, max_length=64)]
+TensionBound = Annotated[float, Field(gt=0, le=1e7)] | PerCable
+
+
+class WrenchInputs(WireModel):
+    """The state that sets the wrench the cables must balance (W t = −w)."""
+
+    pose: Pose | None = Field(default=None, description="default: the robot's home pose")
+    model: GeometricModel = "I"
+    wrench: Wrench | None = Field(
+        default=None, description="total wrench to balance w (overrides gravity and the rest)")
+    external_wrench: Wrench | None = Field(default=None, description="w_e [N, N·m]")
+    twist: Vector6 | None = Field(default=None, description="[ṗ m/s, ω rad/s] (dynamics)")
+    acceleration: Vector6 | None = Field(default=None, description="[p̈ m/s², ω̇ rad/s²]")
+    controller_force: Wrench | None = Field(default=None, description="f_c [N, N·m]")
+    t_min: TensionBound | None = Field(default=None, description="[N], scalar or per cable")
+    t_max: TensionBound | None = Field(default=None, description="[N], scalar or per cable")
+
+
+class DistributionRequest(WrenchInputs):
+    method: DistributionMethod = "barycenter"
+    nu: float = Field(default=0.0, ge=0.0, lt=1.0, description="ν of the intermediate solution")
+    direction: Vector6 = Field(default=[0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
+                               description="SOTDA direction d (twist space)")
+    reference: list[FiniteFloat] | None = Field(
+        default=None, max_length=64, description="t_ref for qp_reference [N]")
+
+
+class DistributionResponse(BaseModel):
+    method: str
+    status: str = Field(description="feasible | degenerate | out_of_bounds | infeasible | ...")
+    feasible: bool
+    action: Literal["none", "emergency_stop"]
+    tensions: list[float] = Field(description="[N]")
+    motor_torques: list[float] = Field(description="[N·m] motor side")
+    residual: float = Field(description="‖W t + w‖∞")
+    scaled_residual: float
+    margin_min: float = Field(description="min_i t_i − t_min,i [N]")
+    margin_max: float = Field(description="min_i t_max,i − t_i [N]")
+    wrench: list[float] = Field(description="w balanced: W t = −w")
+    message: str = ""
+    details: dict[str, Any] = Field(default_factory=dict)
+    compute_us: float
+
+
+class PolygonRequest(WrenchInputs):
+    nu: float = Field(default=0.5, ge=0.0, lt=1.0, description="ν for IS = BM + ν (SO − BM)")
+    direction: Vector6 = Field(default=[0.0, 1.0, 0.0, 0.0, 0.0, 0.0], description="SOTDA d")
+    sotda: Literal["sotda_corners", "sotda_exact", "sotda_grid"] = "sotda_corners"
+
+
+class PointSolution(BaseModel):
+    status: str
+    tensions: list[float]
+    lam: list[float] | None = Field(default=None, description="null-space coordinates λ")
+
+
+class PolygonResponse(BaseModel):
+    kind: Literal["empty", "point", "segment", "polygon"]
+    status: str
+    vertices: Matrix = Field(description="(k, 2) λ at the corners, counter-clockwise")
+    corner_tensions: Matrix = Field(description="(k, m) [N]")
+    active: list[list[str]] = Field(description="active bounds per corner, e.g. ['t3=max','t6=min']")
+    area: float
+    barycenter: PointSolution
+    so: PointSolution | None = Field(default=None, description="stiffness-oriented solution")
+    intermediate: PointSolution | None = Field(default=None, description="IS for ν")
+    nu: float
+    particular: list[float]
+    null_basis: Matrix
+    wrench: list[float]
+
+
+class StiffnessRequest(WrenchInputs):
+    tensions: list[FiniteFloat] | None = Field(
+        default=None, max_length=64, description="[N]; default: distribution by `method`")
+    method: DistributionMethod = "barycenter"
+    wrench_increment: Wrench | None = Field(
+        default=None, description="small δw [N, N·m]: returns δX = K⁻¹ δw")
+
+
+class StiffnessResponse(BaseModel):
+    tensions: list[float]
+    K: Matrix = Field(description="(6, 6) K = K_p + K_a [N/m, N, N·m/rad]")
+    K_p: Matrix
+    K_a: Matrix
+    cable_stiffness: list[float] = Field(description="k_i = E S / l_total [N/m]")
+    eigenvalues: list[float] = Field(description="of the symmetric part of K")
+    displacement: list[float] | None = Field(default=None, description="δX = K⁻¹ δw [m, rad]")

@@ -1,0 +1,77 @@
+"""Wrench-feasible workspace map wire types (thesis §1.1.1, §5.1)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, Field
+
+from api_schemas.common import FiniteFloat, GeometricModel, Vector3, Vector6, WireModel
+
+Count = Annotated[int, Field(ge=1, le=1000)]
+
+
+class Box6(WireModel):
+    min: Vector6
+    max: Vector6
+
+
+class Box3(WireModel):
+    min: Vector3
+    max: Vector3
+
+
+class GridRegion(WireModel):
+    kind: Literal["grid"] = "grid"
+    box: Box3 | None = Field(default=None, description="default: the robot's frame box")
+    shape: Annotated[list[Count], Field(min_length=3, max_length=3)] = [10, 10, 10]
+    margin: FiniteFloat = Field(default=0.0, ge=0.0, description="shrink the box [m]")
+
+
+class SliceRegion(WireModel):
+    kind: Literal["slice"] = "slice"
+    box: Box3 | None = None
+    axis: Literal["x", "y", "z"] = "z"
+    value: FiniteFloat | None = Field(default=None, description="level along axis [m]")
+    shape: Annotated[list[Count], Field(min_length=2, max_length=2)] = [30, 30]
+    margin: FiniteFloat = Field(default=0.0, ge=0.0)
+
+
+class PointsRegion(WireModel):
+    kind: Literal["points"] = "points"
+    points: Annotated[list[Annotated[list[FiniteFloat], Field(min_length=3, max_length=6)]],
+                      Field(min_length=1)] = Field(description="(N, 3) positions or (N, 6) poses")
+
+
+Region = Annotated[GridRegion | SliceRegion | PointsRegion, Field(discriminator="kind")]
+
+
+class WorkspaceRequest(WireModel):
+    region: Region = Field(default_factory=GridRegion)
+    orientations: Annotated[list[Vector3], Field(max_length=64)] | None = Field(
+        default=None, description="(K, 3) XYZ Euler [rad] tried at every point (default: zero)")
+    orientation_mode: Literal["all", "any"] = "all"
+    external_wrench_box: Box6 | None = Field(default=None, description="[N, N·m], vertex check")
+    acceleration_box: Box6 | None = Field(default=None, description="[m/s², rad/s²], zero twist")
+    remove_cable: int | None = Field(default=None, ge=0, le=63,
+                                     description="0-based index of a failed cable")
+    wrench_closure: bool = Field(default=False, description="t_max -> ∞")
+    model: GeometricModel = "I"
+    tolerance: float = Field(default=1e-6, ge=0.0, le=1e3, description="[N]")
+    include_points: bool = Field(default=True, description="return the per-point arrays")
+
+
+class WorkspaceResponse(BaseModel):
+    status: Literal["complete", "cancelled"]
+    kind: str
+    shape: list[int]
+    n_points: int
+    feasible_fraction: float
+    feasible_volume: float | None = Field(description="[m³] (grids)")
+    feasible_area: float | None = Field(description="[m²] (slices)")
+    lp_fallbacks: int
+    elapsed_s: float
+    points: list[list[float]] | None = None
+    feasible: list[bool] | None = None
+    margin: list[float | None] | None = Field(
+        default=None, description="[N] largest uniform slack; null = ±inf (closure / no solution)")

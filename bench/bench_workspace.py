@@ -1,0 +1,108 @@
+"""Benchmark: ROMP wrench-feasible workspace, gravity only, zero orientation, 50 x 50 x 20 grid.
+
+    .venv/bin/python bench/bench_workspace.py [--lp-subset 400] [--repeat 3] [--process]
+
+Prints seconds and poses/s of ``compute_map`` (serial, one core: BLAS threads pinned to 1) for
+models I and II, and the same for a per-pose LP (SciPy HiGHS, W precomputed in one batch so the
+reference is not charged for geometry; and cvxpy + Clarabel with a parametrised problem) on a
+random subset of the same grid, measured in the same run; then the throughput ratio.
+Target: <= 1 s for model I and >= 100x the per-pose LP throughput.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from models.kinematics import wrench_matrix  # noqa: E402
+from models.presets import preset  # noqa: E402
+from models.statics import gravity_wrench  # noqa: E402
+from solvers.workspace import ProcessExecutor, compute_map, grid_points  # noqa: E402
+from solvers.workspace.feasibility import lp_margin  # noqa: E402
+
+
+def _cvxpy_margins(W: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    import cvxpy as cp
+
+    m = W.shape[2]
+    Wp, bp = cp.Parameter((6, m)), cp.Parameter(6)
+    t, s = cp.Variable(m), cp.Variable()
+    prob = cp.Problem(cp.Maximize(s), [Wp @ t == bp, t >= lo + s, t <= hi - s])
+    out = np.empty(len(W))
+    for k in range(len(W)):
+        Wp.value, bp.value = W[k], b[k]
+        prob.solve(solver=cp.CLARABEL)
+        out[k] = s.value if prob.status == "optimal" else np.nan
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--lp-subset", type=int, default=400)
+    ap.add_argument("--cvxpy-subset", type=int, default=100)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--process", action="store_true", help="also time the local process pool")
+    args = ap.parse_args()
+
+    robot = preset("romp")
+    spec = grid_points(robot, (50, 50, 20))
+    n = spec.n
+    print(f"ROMP, gravity only, zero orientation, {spec.shape} grid = {n} poses over the frame")
+    maps = {}
+    best_time = {}
+    for model in ("I", "II"):
+        compute_map(robot, spec, model=model, executor="serial")  # warm-up
+        times = []
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            maps[model] = compute_map(robot, spec, model=model, executor="serial")
+            times.append(time.perf_counter() - t0)
+        best = min(times)
+        best_time[model] = best
+        wm = maps[model]
+        print(f"  vectorised, model {model:2s}: {best:.3f} s  {n / best:10.0f} poses/s  "
+              f"feasible {wm.feasible_fraction:.4f} ({wm.feasible_volume:.2f} m³), "
+              f"LP fallbacks {wm.lp_fallbacks}")
+    if args.process:
+        t0 = time.perf_counter()
+        pm = compute_map(robot, spec, executor=ProcessExecutor())
+        dt = time.perf_counter() - t0
+        same = np.array_equal(pm.margin, maps["I"].margin)
+        print(f"  process pool ({os.cpu_count()} workers), model I: {dt:.3f} s (incl. start-up), "
+              f"identical map: {same}")
+
+    rng = np.random.default_rng(0)
+    idx = rng.choice(n, size=min(args.lp_subset, n), replace=False)
+    poses = np.hstack([spec.points[idx], np.zeros((len(idx), 3))])
+    W = wrench_matrix(robot, poses)
+    b = -gravity_wrench(robot, poses)
+    t0 = time.perf_counter()
+    lp = np.array([lp_margin(W[k], b[k], robot.t_min, robot.t_max) for k in range(len(idx))])
+    lp_time = time.perf_counter() - t0
+    lp_rate = len(idx) / lp_time
+    err = np.max(np.abs(lp - maps["I"].margin[idx]))
+    agree = np.mean((lp >= -1e-6) == maps["I"].feasible[idx])
+    print(f"  per-pose LP (SciPy HiGHS), model I, {len(idx)} poses: {lp_time:.3f} s "
+          f"{lp_rate:10.0f} poses/s; max |margin difference| {err:.2e} N, agreement {agree:.4f}")
+    k = min(args.cvxpy_subset, len(idx))
+    t0 = time.perf_counter()
+    cv = _cvxpy_margins(W[:k], b[:k], robot.t_min, robot.t_max)
+    cv_time = time.perf_counter() - t0
+    cv_rate = k / cv_time
+    cv_err = np.nanmax(np.abs(cv - maps["I"].margin[idx[:k]]))
+    print(f"  per-pose LP (cvxpy + Clarabel), model I, {k} poses: {cv_time:.3f} s "
+          f"{cv_rate:10.0f} poses/s; max |margin difference| {cv_err:.2e} N")
+    best_i = n / best_time["I"]
+    print(f"  throughput ratio vectorised / HiGHS per-pose LP: {best_i / lp_rate:8.1f}x "
+          f"(target >= 100x); vs cvxpy: {best_i / cv_rate:8.1f}x")
+
+
+if __name__ == "__main__":
+    main()

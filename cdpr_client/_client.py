@@ -1,0 +1,490 @@
+"""HTTP clients: :class:`Client` (sync) and :class:`AsyncClient` (async), httpx-based.
+
+Both take ``transport=`` (e.g. ``httpx.ASGITransport(app)`` or ``httpx.MockTransport``), retry
+idempotent calls on connection errors and 502/503/504 with exponential back-off, and return the
+typed models of :mod:`api_schemas`.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Generic, TypeVar
+
+import httpx
+from pydantic import BaseModel
+
+from api_schemas.common import Health
+from api_schemas.jobs import TERMINAL_STATES, JobInfo, JobList, JobResult
+from api_schemas.kinematics import (
+    CableLengthsRequest,
+    CableLengthsResponse,
+    GeometryResponse,
+    PoseRequest,
+    WrenchMatrixResponse,
+)
+from api_schemas.robots import (
+    Deleted,
+    RobotCreateRequest,
+    RobotDetail,
+    RobotList,
+    RobotUpdateRequest,
+    RobotVersions,
+)
+from api_schemas.stream import Encoding
+from api_schemas.tension import (
+    DistributionRequest,
+    DistributionResponse,
+    PolygonRequest,
+    PolygonResponse,
+    StiffnessRequest,
+    StiffnessResponse,
+)
+from api_schemas.workspace import WorkspaceRequest, WorkspaceResponse
+from cdpr_client._errors import ApiError, JobFailed, TransportError
+from cdpr_client._stream import Stream, StreamTransport, WebsocketsTransport
+
+T = TypeVar("T", bound=BaseModel)
+RETRY_STATUS = frozenset({502, 503, 504})
+ProgressCallback = Callable[[JobInfo], None]
+
+
+@dataclass(frozen=True)
+class _Req(Generic[T]):
+    method: str
+    path: str
+    model: type[T] | None
+    body: dict[str, Any] | None = None
+    params: dict[str, Any] | None = None
+    headers: dict[str, str] | None = None
+    idempotent: bool = True
+    raw: bool = False  # return bytes (PNG)
+
+
+def _body(obj: BaseModel | dict[str, Any] | None, **extra: Any) -> dict[str, Any]:
+    data: dict[str, Any] = {}
+    if isinstance(obj, BaseModel):
+        data = obj.model_dump(mode="json", exclude_none=True)
+    elif obj:
+        data = dict(obj)
+    data.update({k: v for k, v in extra.items() if v is not None})
+    return data
+
+
+def _raise_for(response: httpx.Response) -> None:
+    if response.status_code < 400:
+        return
+    code, message, field = "http_error", response.reason_phrase, None
+    try:
+        err = response.json().get("error", {})
+        code, message, field = err.get("code", code), err.get("message", message), err.get("field")
+    except Exception:
+        pass
+    raise ApiError(response.status_code, str(code), str(message), field)
+
+
+class _Api:
+    """Request builders shared by both clients."""
+
+    @staticmethod
+    def robots() -> _Req[RobotList]:
+        return _Req("GET", "/robots", RobotList)
+
+    @staticmethod
+    def robot(robot_id: str, version: int | None) -> _Req[RobotDetail]:
+        return _Req("GET", f"/robots/{robot_id}", RobotDetail,
+                    params={"version": version} if version else None)
+
+    @staticmethod
+    def versions(robot_id: str) -> _Req[RobotVersions]:
+        return _Req("GET", f"/robots/{robot_id}/versions", RobotVersions)
+
+    @staticmethod
+    def create(definition: dict[str, Any] | None, text: str | None, fmt: str,
+               robot_id: str | None) -> _Req[RobotDetail]:
+        body = RobotCreateRequest(definition=definition, text=text, format=fmt,  # type: ignore[arg-type]
+                                  id=robot_id)
+        return _Req("POST", "/robots", RobotDetail, _body(body), idempotent=False)
+
+    @staticmethod
+    def update(robot_id: str, definition: dict[str, Any] | None, text: str | None, fmt: str,
+               expected_version: int | None) -> _Req[RobotDetail]:
+        body = RobotUpdateRequest(definition=definition, text=text, format=fmt,  # type: ignore[arg-type]
+                                  expected_version=expected_version)
+        return _Req("PUT", f"/robots/{robot_id}", RobotDetail, _body(body), idempotent=False)
+
+    @staticmethod
+    def delete(robot_id: str, expected_version: int | None) -> _Req[Deleted]:
+        headers = {"If-Match": f'"{expected_version}"'} if expected_version else None
+        return _Req("DELETE", f"/robots/{robot_id}", Deleted, headers=headers)
+
+    @staticmethod
+    def compute(robot_id: str, path: str, model: type[T], body: BaseModel | dict[str, Any] | None,
+                **extra: Any) -> _Req[T]:
+        return _Req("POST", f"/robots/{robot_id}/{path}", model, _body(body, **extra))
+
+    @staticmethod
+    def typed(robot_id: str, path: str, req_model: type[BaseModel], model: type[T],
+              request: BaseModel | None, fields: dict[str, Any],
+              idempotent: bool = True) -> _Req[T]:
+        """Validate ``request`` or ``fields`` client-side with the wire model, then POST."""
+        body = request if request is not None else req_model.model_validate(fields)
+        return _Req("POST", f"/robots/{robot_id}/{path}", model,
+                    body.model_dump(mode="json", exclude_none=True), idempotent=idempotent)
+
+    @staticmethod
+    def job(job_id: str) -> _Req[JobInfo]:
+        return _Req("GET", f"/jobs/{job_id}", JobInfo)
+
+    @staticmethod
+    def jobs(robot_id: str | None) -> _Req[JobList]:
+        return _Req("GET", "/jobs", JobList, params={"robot_id": robot_id} if robot_id else None)
+
+    @staticmethod
+    def job_result(job_id: str) -> _Req[JobResult]:
+        return _Req("GET", f"/jobs/{job_id}/result", JobResult)
+
+    @staticmethod
+    def cancel(job_id: str) -> _Req[JobInfo]:
+        return _Req("DELETE", f"/jobs/{job_id}", JobInfo)
+
+
+class _Base:
+    def __init__(self, base_url: str, token: str | None, retries: int, backoff: float) -> None:
+        self.base_url = base_url.rstrip("/")
+        self.token = token
+        self.retries = retries
+        self.backoff = backoff
+
+    def _headers(self, extra: dict[str, str] | None) -> dict[str, str]:
+        headers = {"Authorization": f"Bearer {self.token}"} if self.token else {}
+        headers.update(extra or {})
+        return headers
+
+    def _ws_url(self, robot_id: str, query: dict[str, Any]) -> str:
+        from urllib.parse import urlencode
+
+        url = self.base_url.replace("https://", "wss://").replace("http://", "ws://")
+        qs = urlencode({k: v for k, v in query.items() if v is not None})
+        return f"{url}/api/v1/robots/{robot_id}/stream" + (f"?{qs}" if qs else "")
+
+
+class Client(_Base):
+    """Synchronous client. ``Client("http://127.0.0.1:8000", token=...)``.
+
+    Keyword-only options: ``transport`` (httpx transport), ``timeout`` [s], ``retries``
+    (idempotent calls), ``backoff`` [s, doubled per retry]."""
+
+    def __init__(self, base_url: str = "http://127.0.0.1:8000", *, token: str | None = None,
+                 transport: httpx.BaseTransport | None = None, timeout: float = 30.0,
+                 retries: int = 3, backoff: float = 0.05) -> None:
+        super().__init__(base_url, token, retries, backoff)
+        self._http = httpx.Client(base_url=self.base_url + "/api/v1", transport=transport,
+                                  timeout=timeout)
+
+    def __enter__(self) -> Client:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self._http.close()
+
+    def _send(self, req: _Req[T]) -> httpx.Response:
+        attempts = 1 + (self.retries if req.idempotent else 0)
+        delay = self.backoff
+        for attempt in range(attempts):
+            try:
+                response = self._http.request(req.method, req.path, json=req.body,
+                                              params=req.params, headers=self._headers(req.headers))
+            except httpx.TransportError as exc:
+                if attempt + 1 >= attempts:
+                    raise TransportError(str(exc)) from exc
+            else:
+                if response.status_code not in RETRY_STATUS or attempt + 1 >= attempts:
+                    _raise_for(response)
+                    return response
+            time.sleep(delay)
+            delay *= 2
+        raise TransportError("unreachable")  # pragma: no cover
+
+    def _call(self, req: _Req[T]) -> T:
+        response = self._send(req)
+        assert req.model is not None
+        return req.model.model_validate(response.json())
+
+    def get_bytes(self, path: str, params: dict[str, Any] | None = None) -> bytes:
+        """GET a binary resource under /api/v1 (e.g. a PNG)."""
+        return self._send(_Req("GET", path, None, params=params)).content
+
+    def request(self, method: str, path: str, model: type[T], body: dict[str, Any] | None = None,
+                *, idempotent: bool = True) -> T:
+        """Any endpoint under /api/v1, typed by ``model``."""
+        return self._call(_Req(method, path, model, body, idempotent=idempotent))
+
+    # operations
+    def health(self) -> Health:
+        return self._call(_Req("GET", "/health", Health))
+
+    def ready(self) -> Health:
+        return self._call(_Req("GET", "/ready", Health))
+
+    # registry
+    def list_robots(self) -> RobotList:
+        return self._call(_Api.robots())
+
+    def get_robot(self, robot_id: str, *, version: int | None = None) -> RobotDetail:
+        return self._call(_Api.robot(robot_id, version))
+
+    def robot_versions(self, robot_id: str) -> RobotVersions:
+        return self._call(_Api.versions(robot_id))
+
+    def create_robot(self, definition: dict[str, Any] | None = None, *, text: str | None = None,
+                     format: str = "json", robot_id: str | None = None) -> RobotDetail:
+        return self._call(_Api.create(definition, text, format, robot_id))
+
+    def update_robot(self, robot_id: str, definition: dict[str, Any] | None = None, *,
+                     text: str | None = None, format: str = "json",
+                     expected_version: int | None = None) -> RobotDetail:
+        return self._call(_Api.update(robot_id, definition, text, format, expected_version))
+
+    def delete_robot(self, robot_id: str, *, expected_version: int | None = None) -> Deleted:
+        return self._call(_Api.delete(robot_id, expected_version))
+
+    # kinematics
+    def geometry(self, robot_id: str, pose: list[float] | None = None, *,
+                 model: str = "I") -> GeometryResponse:
+        return self._call(_Api.compute(robot_id, "geometry", GeometryResponse,
+                                       PoseRequest(pose=pose, model=model)))  # type: ignore[arg-type]
+
+    def wrench_matrix(self, robot_id: str, pose: list[float] | None = None, *,
+                      model: str = "I") -> WrenchMatrixResponse:
+        return self._call(_Api.compute(robot_id, "wrench-matrix", WrenchMatrixResponse,
+                                       PoseRequest(pose=pose, model=model)))  # type: ignore[arg-type]
+
+    def cable_lengths(self, robot_id: str, poses: list[list[float]], *,
+                      model: str = "I") -> CableLengthsResponse:
+        return self._call(_Api.compute(robot_id, "cable-lengths", CableLengthsResponse,
+                                       CableLengthsRequest(poses=poses, model=model)))  # type: ignore[arg-type]
+
+    # tension
+    def distribute(self, robot_id: str, request: DistributionRequest | None = None,
+                   **fields: Any) -> DistributionResponse:
+        """Tension distribution; ``fields`` are those of :class:`DistributionRequest`."""
+        return self._call(_Api.typed(robot_id, "distribute", DistributionRequest,
+                                     DistributionResponse, request, fields))
+
+    def polygon(self, robot_id: str, request: PolygonRequest | None = None,
+                **fields: Any) -> PolygonResponse:
+        return self._call(_Api.typed(robot_id, "polygon", PolygonRequest, PolygonResponse,
+                                     request, fields))
+
+    def stiffness(self, robot_id: str, request: StiffnessRequest | None = None,
+                  **fields: Any) -> StiffnessResponse:
+        return self._call(_Api.typed(robot_id, "stiffness", StiffnessRequest,
+                                     StiffnessResponse, request, fields))
+
+    # workspace
+    def workspace(self, robot_id: str, request: WorkspaceRequest | None = None,
+                  **fields: Any) -> WorkspaceResponse:
+        """Synchronous (small) workspace map."""
+        return self._call(_Api.typed(robot_id, "workspace", WorkspaceRequest, WorkspaceResponse,
+                                     request, fields))
+
+    def submit_workspace(self, robot_id: str, request: WorkspaceRequest | None = None,
+                         **fields: Any) -> JobInfo:
+        """Workspace map as a job; follow it with :meth:`wait_job`."""
+        return self._call(_Api.typed(robot_id, "workspace/jobs", WorkspaceRequest, JobInfo,
+                                     request, fields, idempotent=False))
+
+    # jobs
+    def job(self, job_id: str) -> JobInfo:
+        return self._call(_Api.job(job_id))
+
+    def jobs(self, robot_id: str | None = None) -> JobList:
+        return self._call(_Api.jobs(robot_id))
+
+    def job_result(self, job_id: str) -> JobResult:
+        return self._call(_Api.job_result(job_id))
+
+    def cancel_job(self, job_id: str) -> JobInfo:
+        return self._call(_Api.cancel(job_id))
+
+    def wait_job(self, job_id: str, callback: ProgressCallback | None = None, *,
+                 poll: float = 0.1, timeout: float | None = None) -> JobResult:
+        """Poll until the job is terminal, calling ``callback(info)`` on each poll; return the
+        result or raise :class:`JobFailed` (failed / cancelled) or TimeoutError."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while True:
+            info = self.job(job_id)
+            if callback is not None:
+                callback(info)
+            if info.state in TERMINAL_STATES:
+                if info.state != "succeeded":
+                    raise JobFailed(job_id, info.state, info.error)
+                return self.job_result(job_id)
+            if deadline is not None and time.monotonic() > deadline:
+                raise TimeoutError(f"job {job_id} still {info.state} after {timeout} s")
+            time.sleep(poll)
+
+    # stream
+    def stream(self, robot_id: str, *, encoding: Encoding = "json", method: str | None = None,
+               nu: float | None = None, model: str | None = None,
+               deadline: float | None = 0.002,
+               transport: StreamTransport | None = None) -> Stream:
+        """Open the control stream (a real websocket unless ``transport`` is given)."""
+        if transport is None:
+            url = self._ws_url(robot_id, {"method": method, "nu": nu, "model": model})
+            transport = WebsocketsTransport(url, encoding=encoding, token=self.token)
+        return Stream(transport, encoding=encoding, deadline=deadline)
+
+
+class AsyncClient(_Base):
+    """Asynchronous twin of :class:`Client` (same methods, awaitable)."""
+
+    def __init__(self, base_url: str = "http://127.0.0.1:8000", *, token: str | None = None,
+                 transport: httpx.AsyncBaseTransport | None = None, timeout: float = 30.0,
+                 retries: int = 3, backoff: float = 0.05) -> None:
+        super().__init__(base_url, token, retries, backoff)
+        self._http = httpx.AsyncClient(base_url=self.base_url + "/api/v1", transport=transport,
+                                       timeout=timeout)
+
+    async def __aenter__(self) -> AsyncClient:
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.aclose()
+
+    async def aclose(self) -> None:
+        await self._http.aclose()
+
+    async def _send(self, req: _Req[T]) -> httpx.Response:
+        attempts = 1 + (self.retries if req.idempotent else 0)
+        delay = self.backoff
+        for attempt in range(attempts):
+            try:
+                response = await self._http.request(
+                    req.method, req.path, json=req.body, params=req.params,
+                    headers=self._headers(req.headers))
+            except httpx.TransportError as exc:
+                if attempt + 1 >= attempts:
+                    raise TransportError(str(exc)) from exc
+            else:
+                if response.status_code not in RETRY_STATUS or attempt + 1 >= attempts:
+                    _raise_for(response)
+                    return response
+            await asyncio.sleep(delay)
+            delay *= 2
+        raise TransportError("unreachable")  # pragma: no cover
+
+    async def _call(self, req: _Req[T]) -> T:
+        response = await self._send(req)
+        assert req.model is not None
+        return req.model.model_validate(response.json())
+
+    async def get_bytes(self, path: str, params: dict[str, Any] | None = None) -> bytes:
+        return (await self._send(_Req("GET", path, None, params=params))).content
+
+    async def request(self, method: str, path: str, model: type[T],
+                      body: dict[str, Any] | None = None, *, idempotent: bool = True) -> T:
+        return await self._call(_Req(method, path, model, body, idempotent=idempotent))
+
+    async def health(self) -> Health:
+        return await self._call(_Req("GET", "/health", Health))
+
+    async def ready(self) -> Health:
+        return await self._call(_Req("GET", "/ready", Health))
+
+    async def list_robots(self) -> RobotList:
+        return await self._call(_Api.robots())
+
+    async def get_robot(self, robot_id: str, *, version: int | None = None) -> RobotDetail:
+        return await self._call(_Api.robot(robot_id, version))
+
+    async def robot_versions(self, robot_id: str) -> RobotVersions:
+        return await self._call(_Api.versions(robot_id))
+
+    async def create_robot(self, definition: dict[str, Any] | None = None, *,
+                           text: str | None = None, format: str = "json",
+                           robot_id: str | None = None) -> RobotDetail:
+        return await self._call(_Api.create(definition, text, format, robot_id))
+
+    async def update_robot(self, robot_id: str, definition: dict[str, Any] | None = None, *,
+                           text: str | None = None, format: str = "json",
+                           expected_version: int | None = None) -> RobotDetail:
+        return await self._call(_Api.update(robot_id, definition, text, format, expected_version))
+
+    async def delete_robot(self, robot_id: str, *,
+                           expected_version: int | None = None) -> Deleted:
+        return await self._call(_Api.delete(robot_id, expected_version))
+
+    async def geometry(self, robot_id: str, pose: list[float] | None = None, *,
+                       model: str = "I") -> GeometryResponse:
+        return await self._call(_Api.compute(robot_id, "geometry", GeometryResponse,
+                                             PoseRequest(pose=pose, model=model)))  # type: ignore[arg-type]
+
+    async def wrench_matrix(self, robot_id: str, pose: list[float] | None = None, *,
+                            model: str = "I") -> WrenchMatrixResponse:
+        return await self._call(_Api.compute(robot_id, "wrench-matrix", WrenchMatrixResponse,
+                                             PoseRequest(pose=pose, model=model)))  # type: ignore[arg-type]
+
+    async def cable_lengths(self, robot_id: str, poses: list[list[float]], *,
+                            model: str = "I") -> CableLengthsResponse:
+        return await self._call(_Api.compute(
+            robot_id, "cable-lengths", CableLengthsResponse,
+            CableLengthsRequest(poses=poses, model=model)))  # type: ignore[arg-type]
+
+    async def distribute(self, robot_id: str, request: DistributionRequest | None = None,
+                         **fields: Any) -> DistributionResponse:
+        return await self._call(_Api.typed(robot_id, "distribute", DistributionRequest,
+                                           DistributionResponse, request, fields))
+
+    async def polygon(self, robot_id: str, request: PolygonRequest | None = None,
+                      **fields: Any) -> PolygonResponse:
+        return await self._call(_Api.typed(robot_id, "polygon", PolygonRequest,
+                                           PolygonResponse, request, fields))
+
+    async def stiffness(self, robot_id: str, request: StiffnessRequest | None = None,
+                        **fields: Any) -> StiffnessResponse:
+        return await self._call(_Api.typed(robot_id, "stiffness", StiffnessRequest,
+                                           StiffnessResponse, request, fields))
+
+    async def workspace(self, robot_id: str, request: WorkspaceRequest | None = None,
+                        **fields: Any) -> WorkspaceResponse:
+        return await self._call(_Api.typed(robot_id, "workspace", WorkspaceRequest,
+                                           WorkspaceResponse, request, fields))
+
+    async def submit_workspace(self, robot_id: str, request: WorkspaceRequest | None = None,
+                               **fields: Any) -> JobInfo:
+        return await self._call(_Api.typed(robot_id, "workspace/jobs", WorkspaceRequest,
+                                           JobInfo, request, fields, idempotent=False))
+
+    async def job(self, job_id: str) -> JobInfo:
+        return await self._call(_Api.job(job_id))
+
+    async def jobs(self, robot_id: str | None = None) -> JobList:
+        return await self._call(_Api.jobs(robot_id))
+
+    async def job_result(self, job_id: str) -> JobResult:
+        return await self._call(_Api.job_result(job_id))
+
+    async def cancel_job(self, job_id: str) -> JobInfo:
+        return await self._call(_Api.cancel(job_id))
+
+    async def wait_job(self, job_id: str, callback: ProgressCallback | None = None, *,
+                       poll: float = 0.1, timeout: float | None = None) -> JobResult:
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while True:
+            info = await self.job(job_id)
+            if callback is not None:
+                callback(info)
+            if info.state in TERMINAL_STATES:
+                if info.state != "succeeded":
+                    raise JobFailed(job_id, info.state, info.error)
+                return await self.job_result(job_id)
+            if deadline is not None and time.monotonic() > deadline:
+                raise TimeoutError(f"job {job_id} still {info.state} after {timeout} s")
+            await asyncio.sleep(poll)

@@ -1,0 +1,62 @@
+"""Client exceptions.
+
+    CdprClientError
+    ├── ApiError              the server answered 4xx/5xx (status, code, field, message)
+    ├── TransportError        the server could not be reached (after retries)
+    ├── JobFailed             a job ended failed or cancelled
+    └── StreamError
+        ├── StreamTimeout     no reply within the step deadline
+        ├── StreamReplyError  the server answered this message with an error reply
+        └── StreamClosed      the connection is gone
+"""
+
+from __future__ import annotations
+
+
+class CdprClientError(Exception):
+    """Base of every client error."""
+
+
+class ApiError(CdprClientError):
+    def __init__(self, status: int, code: str, message: str, field: str | None = None) -> None:
+        super().__init__(f"{status} {code}: {message}" + (f" (field {field})" if field else ""))
+        self.status = status
+        self.code = code
+        self.message = message
+        self.field = field
+
+
+class TransportError(CdprClientError):
+    pass
+
+
+class JobFailed(CdprClientError):
+    def __init__(self, job_id: str, state: str, error: str | None) -> None:
+        super().__init__(f"job {job_id} {state}: {error or ''}".rstrip(": "))
+        self.job_id = job_id
+        self.state = state
+        self.error = error
+
+
+class StreamError(CdprClientError):
+    pass
+
+
+class StreamTimeout(StreamError):
+    def __init__(self, seq: int, deadline: float) -> None:
+        super().__init__(f"no reply to seq {seq} within {deadline * 1e3:.3f} ms")
+        self.seq = seq
+        self.deadline = deadline
+
+
+class StreamReplyError(StreamError):
+    def __init__(self, seq: int | None, code: str, message: str, field: str | None) -> None:
+        super().__init__(f"seq {seq}: {code}: {message}" + (f" (field {field})" if field else ""))
+        self.seq = seq
+        self.code = code
+        self.message = message
+        self.field = field
+
+
+class StreamClosed(StreamError):
+    pass

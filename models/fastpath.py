@@ -1,0 +1,289 @@
+"""Fast evaluation of cable lengths and the wrench matrix (same results as ``models.kinematics``).
+
+``models.kinematics`` is the reference: readable, vectorised over (..., m, 3) arrays. Its cost
+is ~30 numpy calls per evaluation, which dominates for one pose (≈ 50–100 µs) and leaves
+(N, m, 3) temporaries and einsum/cross overheads for batches. This module trades readability
+for speed, built once per robot (:class:`WrenchKernel`) and checked against the reference in
+tests to ~1e-15.
+
+Single pose, model I — one matrix-vector product. With n_i = A_i − p − R b_i:
+
+    W_i = [n_i ; (R b_i) × (A_i − p)] / l_i,
+    l_i² = |A_i|² + |b_i|² − 2 A_i·p + |p|² − 2 A_iᵀ R b_i + 2 pᵀ R b_i,
+
+every numerator and l_i² is linear in z = [vec R (9), p (3), vec(R ⊗ p) (27), |p|², 1] (41), so
+[W numerators (6m); l² (m)] = G z with a constant G (7m × 41) built once. Per call: R and z in
+plain Python floats, one BLAS gemv, one sqrt, one divide.
+
+Single pose, model II — plain Python floats per cable (the pulley geometry is not linear).
+
+Batches (N, 6), both models — structure-of-arrays arithmetic on (m, N) component arrays (long
+inner loops over N) with the angle-sum formulas for the tangent point (one atan2 per cable for
+the wrap angle only). Poses where an anchor lies on a swivel axis (the model II singularity)
+fall back to the reference implementation.
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from models.errors import InvalidInputError
+from models.kinematics import GeometricModel, as_poses, cable_geometry, wrench_from_geometry
+from models.robot import Robot
+
+Array = npt.NDArray[np.float64]
+
+_LEVI_CIVITA = np.zeros((3, 3, 3))
+for _a, _b, _c in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+    _LEVI_CIVITA[_a, _b, _c] = 1.0
+    _LEVI_CIVITA[_a, _c, _b] = -1.0
+
+
+def _linear_map(A: Array, b: Array) -> Array:
+    """G (7m, 41) with [W numerators (6, m) row-major; l² (m)] = G z (module docstring)."""
+    m = A.shape[0]
+    eps = _LEVI_CIVITA
+    G = np.zeros((7, m, 41))
+    iR, ip, iRp, ipp, ione = slice(0, 9), slice(9, 12), slice(12, 39), 39, 40
+    for i in range(m):
+        Ai, bi = A[i], b[i]
+        # n_c = A_c − p_c − Σ_k R_ck b_k
+        for c in range(3):
+            G[c, i, ione] = Ai[c]
+            G[c, i, ip][c] = -1.0
+            G[c, i, iR][3 * c:3 * c + 3] = -bi
+        # ((R b) × A)_c = Σ_jkl ε_cjl R_jk b_k A_l ;  ((R b) × p)_c = Σ_jkl ε_cjl b_k R_jk p_l
+        rbA = np.einsum("cjl,k,l->cjk", eps, bi, Ai).reshape(3, 9)
+        rbp = np.einsum("cjl,k->cjkl", eps, bi).reshape(3, 27)
+        G[3:6, i, iR] = rbA
+        G[3:6, i, iRp] = -rbp
+        # l² terms
+        G[6, i, ione] = Ai @ Ai + bi @ bi
+        G[6, i, ipp] = 1.0
+        G[6, i, ip] = -2.0 * Ai
+        G[6, i, iR] = -2.0 * np.outer(Ai, bi).reshape(9)
+        pRb = np.zeros((3, 3, 3))  # coefficient of R_jk p_l in pᵀ R b = Σ_jk p_j R_jk b_k
+        for j in range(3):
+            pRb[j, :, j] = bi
+        G[6, i, iRp] = 2.0 * pRb.reshape(27)
+    return np.ascontiguousarray(G.reshape(7 * m, 41))
+
+
+def _rotation(ax: float, ay: float, az: float) -> tuple[float, ...]:
+    """R = Rz·Ry·Rx row-major, as 9 floats."""
+    cx, sx, cy, sy = math.cos(ax), math.sin(ax), math.cos(ay), math.sin(ay)
+    cz, sz = math.cos(az), math.sin(az)
+    return (cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx,
+            sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx,
+            -sy, cy * sx, cy * cx)
+
+
+class WrenchKernel:
+    """Cable lengths and W for one robot and geometric model, built once, evaluated per cycle.
+
+    ``single(pose)`` -> (W (6, m), lengths (m,)) for pose (6,) (list or array) [m, rad];
+    ``batch(poses)`` -> (W (N, 6, m), lengths (N, m)) for poses (N, 6).
+    Lengths are exit point → anchor incl. pulley wrap for model II [m]. Inputs are validated
+    only in ``batch``; ``single`` trusts a finite (6,) pose (use the reference for untrusted
+    input).
+    """
+
+    def __init__(self, robot: Robot, model: GeometricModel = "I") -> None:
+        if model not in ("I", "II"):
+            raise InvalidInputError(f"unknown geometric model '{model}', expected 'I' or 'II'",
+                                    "model")
+        if robot.dof != 6:
+            raise InvalidInputError("the fast path serves 6-DoF robots", field="robot")
+        self.robot = robot
+        self.model: GeometricModel = "II" if model == "II" and robot.has_pulleys else "I"
+        self.m = robot.m
+        A = np.asarray(robot.exit_points, dtype=float)
+        b = np.asarray(robot.anchor_points, dtype=float)
+        self._G = _linear_map(A, b)
+        self._cables = [
+            (tuple(map(float, A[i])), tuple(map(float, b[i])),
+             tuple(map(float, robot.pulley_axis[i])), float(robot.pulley_radius[i]))
+            for i in range(self.m)
+        ]
+        # Batch constants, shaped (m, 1) for broadcasting against (1, N).
+        self._A = [A[:, k][:, None] for k in range(3)]
+        self._b = [b[:, k][:, None] for k in range(3)]
+        self._w = [np.asarray(robot.pulley_axis)[:, k][:, None] for k in range(3)]
+        self._r = np.asarray(robot.pulley_radius, dtype=float)[:, None]
+        self._all_pulleys = bool(np.all(robot.pulley_radius > 0))
+
+    # -- one pose ------------------------------------------------------------------------------
+    def single(self, pose: Array | Sequence[float]) -> tuple[Array, Array]:
+        """(W (6, m), lengths (m,)) at one pose (6,)."""
+        values: Sequence[float] = pose.tolist() if isinstance(pose, np.ndarray) else pose
+        x, y, z, ax, ay, az = values
+        if self.model == "II":
+            return self._single_pulleys(x, y, z, _rotation(ax, ay, az))
+        r0, r1, r2, r3, r4, r5, r6, r7, r8 = _rotation(ax, ay, az)
+        zvec = np.array((
+            r0, r1, r2, r3, r4, r5, r6, r7, r8, x, y, z,
+            r0 * x, r0 * y, r0 * z, r1 * x, r1 * y, r1 * z, r2 * x, r2 * y, r2 * z,
+            r3 * x, r3 * y, r3 * z, r4 * x, r4 * y, r4 * z, r5 * x, r5 * y, r5 * z,
+            r6 * x, r6 * y, r6 * z, r7 * x, r7 * y, r7 * z, r8 * x, r8 * y, r8 * z,
+            x * x + y * y + z * z, 1.0,
+        ))
+        out = self._G @ zvec
+        m = self.m
+        lengths = np.sqrt(out[6 * m:])
+        W = out[:6 * m].reshape(6, m)
+        W /= lengths
+        return W, lengths
+
+    def _single_pulleys(self, x: float, y: float, z: float,
+                        R: tuple[float, ...]) -> tuple[Array, Array]:
+        r0, r1, r2, r3, r4, r5, r6, r7, r8 = R
+        m = self.m
+        out = [0.0] * (7 * m)
+        sqrt, atan2, two_pi = math.sqrt, math.atan2, 2.0 * math.pi
+        for i, ((Ax, Ay, Az), (bx, by, bz), (wx, wy, wz), r) in enumerate(self._cables):
+            px = r0 * bx + r1 * by + r2 * bz
+            py = r3 * bx + r4 * by + r5 * bz
+            pz = r6 * bx + r7 * by + r8 * bz
+            dx, dy, dz = x + px - Ax, y + py - Ay, z + pz - Az  # B − A
+            dw = dx * wx + dy * wy + dz * wz
+            qx, qy, qz = dx - dw * wx, dy - dw * wy, dz - dw * wz
+            h = sqrt(qx * qx + qy * qy + qz * qz)
+            if r <= 0.0 or h <= 1e-12:
+                if r > 0.0:  # anchor on the swivel axis: defer to the reference
+                    return self._reference_single(x, y, z, R)
+                length = sqrt(dx * dx + dy * dy + dz * dz)
+                ux, uy, uz = -dx / length, -dy / length, -dz / length
+            else:
+                du = h - r
+                D2 = du * du + dw * dw
+                free = sqrt(max(D2 - r * r, 0.0))
+                cphi = (du * r - dw * free) / D2
+                sphi = (dw * r + du * free) / D2
+                wrap = r * ((math.pi - atan2(sphi, cphi)) % two_pi)
+                c1 = (r * cphi - du) / (h * free)
+                c2 = (r * sphi - dw) / free - c1 * dw
+                ux, uy, uz = c1 * dx + c2 * wx, c1 * dy + c2 * wy, c1 * dz + c2 * wz
+                length = free + wrap
+            out[i] = ux
+            out[m + i] = uy
+            out[2 * m + i] = uz
+            out[3 * m + i] = py * uz - pz * uy
+            out[4 * m + i] = pz * ux - px * uz
+            out[5 * m + i] = px * uy - py * ux
+            out[6 * m + i] = length
+        arr = np.array(out).reshape(7, m)
+        return arr[:6], arr[6]
+
+    def _reference_single(self, x: float, y: float, z: float,
+                          R: tuple[float, ...]) -> tuple[Array, Array]:
+        from models.rotation import matrix_to_euler_xyz
+
+        phi = matrix_to_euler_xyz(np.array(R).reshape(3, 3))
+        geom = cable_geometry(self.robot, np.r_[x, y, z, phi], self.model)
+        return wrench_from_geometry(geom), geom.lengths
+
+    # -- batches -------------------------------------------------------------------------------
+    def batch(self, poses: npt.ArrayLike, chunk: int = 4096) -> tuple[Array, Array]:
+        """(W (N, 6, m), lengths (N, m)) for poses (N, 6) [m, rad].
+
+        Computed in a (component, m, N) layout (long inner loops) and in chunks of ``chunk``
+        poses so the temporaries stay in cache (and below malloc's mmap threshold); the results
+        are transposed views of that storage, so not C-contiguous (``np.ascontiguousarray``).
+        """
+        X = as_poses(poses, "poses")
+        if X.ndim == 1:
+            W1, l1 = self.single(X)
+            return W1.copy(), l1.copy()
+        N, m = X.shape[0], self.m
+        Xt = np.ascontiguousarray(X.T)  # (6, N)
+        out = np.empty((7, m, N))
+        for start in range(0, N, chunk):
+            stop = min(start + chunk, N)
+            if not self._block(Xt[:, start:stop], out[:, :, start:stop]):
+                geom = cable_geometry(self.robot, X, self.model)
+                return wrench_from_geometry(geom), geom.lengths
+        return out[:6].transpose(2, 0, 1), out[6].T
+
+    def _block(self, Xt: Array, out: Array) -> bool:
+        """Fill out (7, m, n) = [W rows; lengths] for poses Xt (6, n); False at a singularity."""
+        c = np.cos(Xt[3:])
+        s = np.sin(Xt[3:])
+        cx, cy, cz = c[0:1], c[1:2], c[2:3]  # (1, N)
+        sx, sy, sz = s[0:1], s[1:2], s[2:3]
+        szcx, szsx, czcx, czsx = sz * cx, sz * sx, cz * cx, cz * sx
+        R = ((cz * cy, czsx * sy - szcx, czcx * sy + szsx),
+             (sz * cy, szsx * sy + czcx, szcx * sy - czsx),
+             (-sy, cy * sx, cy * cx))
+        bx, by, bz = self._b  # (m, 1)
+        rb = [R[k][0] * bx + R[k][1] * by + R[k][2] * bz for k in range(3)]  # R b (m, N)
+        P = [Xt[k:k + 1] for k in range(3)]
+        if self.model == "I":
+            n = [np.subtract(self._A[k] - P[k], rb[k], out=out[k]) for k in range(3)]  # A − B
+            lengths = np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2], out=out[6])
+            inv = 1.0 / lengths
+            u = [np.multiply(n[k], inv, out=out[k]) for k in range(3)]
+        else:
+            d = [P[k] + rb[k] - self._A[k] for k in range(3)]  # B − A
+            wx, wy, wz = self._w
+            r = self._r
+            dw = d[0] * wx + d[1] * wy + d[2] * wz
+            q = [d[0] - dw * wx, d[1] - dw * wy, d[2] - dw * wz]
+            h = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2])
+            if np.any((h <= 1e-12) & (r > 0)):
+                return False
+            du = h - r
+            D2 = du * du + dw * dw
+            free = np.sqrt(np.maximum(D2 - r * r, 0.0))
+            inv_D2 = 1.0 / D2
+            cphi = (du * r - dw * free) * inv_D2
+            sphi = (dw * r + du * free) * inv_D2
+            # atan2 ∈ (−π, π] so π − φ ∈ [0, 2π): the reference's mod 2π is implied (np.mod is
+            # slower than everything else here together).
+            wrap = r * (np.pi - np.arctan2(sphi, cphi))
+            lengths = np.add(free, wrap, out=out[6])
+            inv_free = 1.0 / free
+            if self._all_pulleys:
+                c1 = (r * cphi - du) * inv_free / h
+                c2 = (r * sphi - dw) * inv_free - c1 * dw
+            else:
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    c1 = np.where(r > 0, (r * cphi - du) * inv_free / h, -inv_free)
+                c2 = np.where(r > 0, (r * sphi - dw) * inv_free - c1 * dw, 0.0)
+            u = [np.add(c1 * d[k], c2 * self._w[k], out=out[k]) for k in range(3)]
+        np.subtract(rb[1] * u[2], rb[2] * u[1], out=out[3])
+        np.subtract(rb[2] * u[0], rb[0] * u[2], out=out[4])
+        np.subtract(rb[0] * u[1], rb[1] * u[0], out=out[5])
+        return True
+
+
+_KERNELS: weakref.WeakKeyDictionary[Robot, dict[str, WrenchKernel]] = weakref.WeakKeyDictionary()
+
+
+def kernel(robot: Robot, model: GeometricModel = "I") -> WrenchKernel:
+    """The (memoised, immutable) :class:`WrenchKernel` of a robot and model."""
+    per_robot = _KERNELS.setdefault(robot, {})
+    if model not in per_robot:
+        per_robot[model] = WrenchKernel(robot, model)
+    return per_robot[model]
+
+
+def wrench_and_lengths(robot: Robot, pose: npt.ArrayLike,
+                       model: GeometricModel = "I") -> tuple[Array, Array]:
+    """(W, lengths) for one pose (6,) -> ((6, m), (m,)) or a batch (N, 6) -> ((N, 6, m), (N, m)).
+
+    Validated entry point to the fast path (same values as ``models.kinematics`` to ~1e-15).
+    """
+    X = as_poses(pose)
+    k = kernel(robot, model)
+    if X.ndim == 1:
+        W, lengths = k.single(X)
+        return W, lengths
+    return k.batch(X)
+
+
+__all__ = ["WrenchKernel", "kernel", "wrench_and_lengths"]

@@ -1,0 +1,91 @@
+"""FastAPI application factory: ``create_app(settings=None)``.
+
+All state (database, registry, job runner, metrics registry) is created in the lifespan and
+handed out by typed dependencies (service/deps.py); nothing lives in module globals.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+
+from fastapi import APIRouter, FastAPI
+from fastapi.middleware.cors import CORSMiddleware
+
+import service
+from service.db import Database
+from service.errors import install_error_handlers
+from service.jobs import JobRunner
+from service.logs import configure_logging
+from service.metrics import BodyLimitMiddleware, Metrics, MetricsMiddleware
+from service.registry import Registry
+from service.settings import Settings
+from service.state import AppState
+
+log = logging.getLogger("cdpr.app")
+API_PREFIX = "/api/v1"
+
+
+def _routers() -> list[APIRouter]:
+    """The routers of every endpoint whose domain code is present."""
+    from service.routes import health, jobs, kinematics, robots
+
+    routers = [health.router, robots.router, kinematics.router, jobs.router]
+    from service.routes import optional_routers
+
+    routers.extend(optional_routers())
+    return routers
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    settings = settings or Settings()
+    configure_logging(settings.log_level, settings.log_json)
+    metrics = Metrics.create()
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        token = settings.resolved_token()
+        db = Database(settings.db_path)
+        jobs = JobRunner(db, metrics, settings.job_workers, settings.dask_scheduler)
+        state = AppState(settings=settings, db=db, registry=Registry(db), jobs=jobs,
+                         metrics=metrics, token=token)
+        app.state.cdpr = state
+        jobs.start()
+        state.ready = True
+        log.info("service started", extra={
+            "db": str(settings.db_path), "schema_version": db.schema_version,
+            "auth": "bearer token" if token else "none: loopback only",
+            "jobs": settings.dask_scheduler or f"process pool ({settings.job_workers})"})
+        if token is None:
+            log.warning("no token configured (CDPR_TOKEN / CDPR_TOKEN_FILE): the server serves "
+                        "loopback only and refuses to bind elsewhere")
+        try:
+            yield
+        finally:
+            state.ready = False
+            jobs.shutdown()
+            db.close()
+            log.info("service stopped")
+
+    app = FastAPI(
+        title="CDPR service", version=service.__version__, lifespan=lifespan,
+        docs_url="/docs", openapi_url="/openapi.json", redoc_url=None,
+        description="Tension distribution, workspace, trajectories and estimation for "
+                    "cable-driven parallel robots. REST under /api/v1; websocket control stream "
+                    "at /api/v1/robots/{id}/stream (see docs/service.md).",
+    )
+    api = APIRouter(prefix=API_PREFIX)
+    for router in _routers():
+        api.include_router(router)
+    from service.stream import register_stream
+
+    register_stream(api)
+    app.include_router(api)
+    install_error_handlers(app)
+    app.add_middleware(MetricsMiddleware, metrics=metrics)
+    app.add_middleware(BodyLimitMiddleware, limit=settings.max_request_bytes)
+    if settings.cors_origins:
+        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
+                           allow_methods=["*"], allow_headers=["*"])
+    return app

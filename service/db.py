@@ -1,0 +1,168 @@
+"""SQLite persistence (stdlib ``sqlite3``, WAL mode, explicit transactions).
+
+Tables: robots (versioned definitions with provenance), jobs (state and results), calibrations,
+estimation_sessions; ``schema_version`` records the applied migrations, applied in order at open.
+Every write is one ``BEGIN IMMEDIATE … COMMIT`` transaction with ``synchronous=FULL``: a process
+killed mid-write leaves either the old or the new state, never a torn one.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+MIGRATIONS: tuple[str, ...] = (
+    # 1: robots and jobs
+    """
+    CREATE TABLE robots (
+        id TEXT NOT NULL,
+        version INTEGER NOT NULL,
+        name TEXT NOT NULL,
+        definition TEXT NOT NULL,
+        sha256 TEXT NOT NULL,
+        created_at TEXT NOT NULL,
+        provenance TEXT NOT NULL DEFAULT '{}',
+        PRIMARY KEY (id, version)
+    );
+    CREATE TABLE jobs (
+        id TEXT PRIMARY KEY,
+        kind TEXT NOT NULL,
+        robot_id TEXT,
+        state TEXT NOT NULL,
+        progress REAL NOT NULL DEFAULT 0,
+        submitted_at TEXT NOT NULL,
+        started_at TEXT,
+        finished_at TEXT,
+        request TEXT NOT NULL DEFAULT '{}',
+        result TEXT,
+        error TEXT
+    );
+    """,
+    # 2: calibration results and estimation sessions
+    """
+    CREATE TABLE calibrations (
+        id TEXT PRIMARY KEY,
+        robot_id TEXT NOT NULL,
+        robot_version INTEGER NOT NULL,
+        job_id TEXT,
+        created_at TEXT NOT NULL,
+        result TEXT NOT NULL
+    );
+    CREATE TABLE estimation_sessions (
+        id TEXT PRIMARY KEY,
+        robot_id TEXT NOT NULL,
+        robot_version INTEGER NOT NULL,
+        created_at TEXT NOT NULL,
+        updated_at TEXT NOT NULL,
+        samples INTEGER NOT NULL DEFAULT 0,
+        config TEXT NOT NULL DEFAULT '{}',
+        state TEXT NOT NULL DEFAULT '{}'
+    );
+    CREATE INDEX jobs_by_robot ON jobs (robot_id);
+    CREATE INDEX calibrations_by_robot ON calibrations (robot_id);
+    """,
+)
+
+
+def utcnow() -> str:
+    return datetime.now(UTC).isoformat(timespec="milliseconds").replace("+00:00", "Z")
+
+
+class Database:
+    """One connection shared by the app's threads behind a lock (SQLite serialises writers)."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        if str(path) != ":memory:":
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._conn = sqlite3.connect(
+            str(path), check_same_thread=False, isolation_level=None, timeout=10.0
+        )
+        self._conn.row_factory = sqlite3.Row
+        self._lock = threading.RLock()
+        self._conn.execute("PRAGMA journal_mode=WAL")
+        self._conn.execute("PRAGMA synchronous=FULL")
+        self._conn.execute("PRAGMA foreign_keys=ON")
+        self.migrate()
+
+    # -- schema -------------------------------------------------------------------------
+    @property
+    def schema_version(self) -> int:
+        with self._lock:
+            row = self._conn.execute("SELECT MAX(version) AS v FROM schema_version").fetchone()
+        return int(row["v"] or 0)
+
+    def migrate(self) -> None:
+        """Apply the pending migrations in order, each in its own transaction."""
+        with self._lock:
+            self._conn.execute(
+                "CREATE TABLE IF NOT EXISTS schema_version "
+                "(version INTEGER PRIMARY KEY, applied_at TEXT NOT NULL)"
+            )
+            current = self.schema_version
+            for number, script in enumerate(MIGRATIONS, start=1):
+                if number <= current:
+                    continue
+                with self.transaction() as cur:
+                    for statement in script.split(";"):
+                        if statement.strip():
+                            cur.execute(statement)
+                    cur.execute(
+                        "INSERT INTO schema_version (version, applied_at) VALUES (?, ?)",
+                        (number, utcnow()),
+                    )
+
+    @contextmanager
+    def transaction(self) -> Iterator[sqlite3.Cursor]:
+        """``BEGIN IMMEDIATE`` … ``COMMIT`` (rollback on error)."""
+        with self._lock:
+            cur = self._conn.cursor()
+            cur.execute("BEGIN IMMEDIATE")
+            try:
+                yield cur
+            except BaseException:
+                cur.execute("ROLLBACK")
+                raise
+            else:
+                cur.execute("COMMIT")
+
+    def query(self, sql: str, params: tuple[Any, ...] = ()) -> list[sqlite3.Row]:
+        with self._lock:
+            return list(self._conn.execute(sql, params).fetchall())
+
+    def integrity_check(self) -> str:
+        with self._lock:
+            return str(self._conn.execute("PRAGMA integrity_check").fetchone()[0])
+
+    def close(self) -> None:
+        with self._lock:
+            self._conn.close()
+
+    # -- jobs ---------------------------------------------------------------------------
+    def insert_job(self, job_id: str, kind: str, robot_id: str | None, request: dict[str, Any]) -> str:
+        now = utcnow()
+        with self.transaction() as cur:
+            cur.execute(
+                "INSERT INTO jobs (id, kind, robot_id, state, submitted_at, request) "
+                "VALUES (?, ?, ?, 'queued', ?, ?)",
+                (job_id, kind, robot_id, now, json.dumps(request)),
+            )
+        return now
+
+    def update_job(self, job_id: str, **fields: Any) -> None:
+        if not fields:
+            return
+        cols = ", ".join(f"{k} = ?" for k in fields)
+        values = [json.dumps(v) if k == "result" and v is not None else v for k, v in fields.items()]
+        with self.transaction() as cur:
+            cur.execute(f"UPDATE jobs SET {cols} WHERE id = ?", (*values, job_id))  # noqa: S608
+
+    def get_job(self, job_id: str) -> sqlite3.Row | None:
+        rows = self.query("SELECT * FROM jobs WHERE id = ?", (job_id,))
+        return rows[0] if rows else None

@@ -1,0 +1,77 @@
+"""Job functions (run in pool workers or on Dask): ``fn(payload, reporter) -> dict``.
+
+Module-level so they pickle by reference; each turns a wire request into a solver call and the
+solver result into a JSON-able dict shaped like the matching api_schemas response.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from api_schemas.workspace import WorkspaceRequest, WorkspaceResponse
+from models.robot import Robot
+from service.convert import jsonable
+from service.jobs import JobCancelled, Reporter
+
+
+def workspace_spec(robot: Robot, req: WorkspaceRequest) -> Any:
+    from solvers.workspace import grid_points, point_list, slice_points
+
+    region = req.region
+    if region.kind == "points":
+        return point_list(np.asarray(region.points, dtype=float))
+    box = robot if region.box is None else np.array([region.box.min, region.box.max])
+    if region.kind == "slice":
+        return slice_points(box, region.axis, region.value, tuple(region.shape),  # type: ignore[arg-type]
+                            margin=region.margin)
+    return grid_points(box, tuple(region.shape), margin=region.margin)  # type: ignore[arg-type]
+
+
+def region_size(req: WorkspaceRequest) -> int:
+    region = req.region
+    if region.kind == "points":
+        n = len(region.points)
+    else:
+        n = int(np.prod(region.shape))
+    return n * max(1, len(req.orientations or []))
+
+
+def run_workspace(robot: Robot, req: WorkspaceRequest, progress: Any = None,
+                  cancel: Any = None, executor: Any = "serial") -> WorkspaceResponse:
+    from solvers.workspace import MapStatus, compute_map
+
+    if req.region.kind == "points" and any(len(p) not in (3, 6) for p in req.region.points):
+        from models.errors import InvalidInputError
+
+        raise InvalidInputError("each point needs 3 (position) or 6 (pose) values",
+                                field="region.points")
+    spec = workspace_spec(robot, req)
+    box = (lambda b: None if b is None else (b.min, b.max))
+    wmap = compute_map(
+        robot, spec, orientations=None if req.orientations is None else np.array(req.orientations),
+        orientation_mode=req.orientation_mode, external_wrench_box=box(req.external_wrench_box),
+        acceleration_box=box(req.acceleration_box), remove_cable=req.remove_cable,
+        wrench_closure=req.wrench_closure, model=req.model, tolerance=req.tolerance,
+        executor=executor, progress=progress, cancel=cancel,
+    )
+    if wmap.status is MapStatus.CANCELLED:
+        raise JobCancelled("workspace")
+    fin = (lambda x: float(x) if np.isfinite(x) else None)
+    return WorkspaceResponse(
+        status=wmap.status.value, kind=spec.kind, shape=list(spec.shape), n_points=spec.n,
+        feasible_fraction=float(wmap.feasible_fraction), feasible_volume=fin(wmap.feasible_volume),
+        feasible_area=fin(wmap.feasible_area), lp_fallbacks=int(wmap.lp_fallbacks),
+        elapsed_s=float(wmap.elapsed),
+        points=jsonable(wmap.points) if req.include_points else None,
+        feasible=[bool(x) for x in wmap.feasible] if req.include_points else None,
+        margin=jsonable(wmap.margin) if req.include_points else None,
+    )
+
+
+def workspace_job(payload: dict[str, Any], reporter: Reporter) -> dict[str, Any]:
+    req = WorkspaceRequest.model_validate(payload["request"])
+    resp = run_workspace(payload["robot"], req, progress=reporter.progress, cancel=reporter,
+                         executor=payload.get("executor", "serial"))
+    return resp.model_dump(mode="json")

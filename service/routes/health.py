@@ -1,0 +1,35 @@
+"""Health, readiness and Prometheus metrics."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Response
+from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
+
+import service
+from api_schemas.common import Health
+from service.deps import StateDep
+
+router = APIRouter(tags=["operations"])
+
+
+@router.get("/health", response_model=Health, summary="Liveness (cheap, never blocked by jobs)")
+async def health() -> Health:
+    return Health(status="ok", version=service.__version__)
+
+
+@router.get("/ready", response_model=Health, responses={503: {"model": Health}},
+            summary="Readiness: database reachable and job runner started")
+def ready(state: StateDep, response: Response) -> Health:
+    detail = {"schema_version": str(state.db.schema_version),
+              "auth": "token" if state.token else "none (loopback only)",
+              "jobs": "dask" if state.settings.dask_scheduler else "process-pool"}
+    if not state.ready:
+        response.status_code = 503
+        return Health(status="not_ready", version=service.__version__, detail=detail)
+    return Health(status="ok", version=service.__version__, detail=detail)
+
+
+@router.get("/metrics", summary="Prometheus metrics (text exposition format)",
+            response_class=Response, responses={200: {"content": {CONTENT_TYPE_LATEST: {}}}})
+def metrics(state: StateDep) -> Response:
+    return Response(generate_latest(state.metrics.registry), media_type=CONTENT_TYPE_LATEST)

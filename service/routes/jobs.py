@@ -1,0 +1,52 @@
+"""Job status, result and cancellation (jobs are submitted by the domain routes)."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Query
+
+from api_schemas.jobs import JobInfo, JobList, JobResult
+from service.deps import AuthDep, StateDep
+from service.errors import ServiceError, not_found
+from service.jobs import JobNotFinished, JobNotFound
+
+router = APIRouter(prefix="/jobs", tags=["jobs"])
+
+
+def job_info(state: StateDep, job_id: str) -> JobInfo:
+    try:
+        return state.jobs.info(job_id)
+    except JobNotFound:
+        raise not_found(f"unknown job '{job_id}'", "job_id") from None
+
+
+@router.get("", response_model=JobList, summary="Recent jobs")
+def list_jobs(state: StateDep, robot_id: str | None = None,
+              limit: Annotated[int, Query(ge=1, le=1000)] = 100) -> JobList:
+    return JobList(jobs=state.jobs.list(robot_id, limit))
+
+
+@router.get("/{job_id}", response_model=JobInfo, summary="Job state, progress and ETA")
+def get_job(job_id: str, state: StateDep) -> JobInfo:
+    return job_info(state, job_id)
+
+
+@router.get("/{job_id}/result", response_model=JobResult, summary="Result of a finished job",
+            responses={409: {"description": "job not finished (or failed/cancelled)"}})
+def get_result(job_id: str, state: StateDep) -> JobResult:
+    job_info(state, job_id)
+    try:
+        info, result = state.jobs.result(job_id)
+    except JobNotFinished as exc:
+        raise ServiceError(409, "not_finished", f"job is {exc.args[0]}", "job_id") from None
+    return JobResult(id=info.id, kind=info.kind, state=info.state, result=result)
+
+
+@router.delete("/{job_id}", response_model=JobInfo, dependencies=[AuthDep],
+               summary="Cancel a job")
+def cancel_job(job_id: str, state: StateDep) -> JobInfo:
+    try:
+        return state.jobs.cancel(job_id)
+    except JobNotFound:
+        raise not_found(f"unknown job '{job_id}'", "job_id") from None

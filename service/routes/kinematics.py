@@ -1,0 +1,63 @@
+"""Geometry, wrench matrix and cable lengths."""
+
+from __future__ import annotations
+
+import numpy as np
+from fastapi import APIRouter
+
+from api_schemas.kinematics import (
+    CableLengthsRequest,
+    CableLengthsResponse,
+    GeometryResponse,
+    PoseRequest,
+    WrenchMatrixResponse,
+)
+from models.drives import motor_positions
+from models.kinematics import cable_geometry, cable_lengths, wrench_from_geometry
+from service.deps import RobotDep, StateDep
+from service.errors import limit_exceeded
+
+router = APIRouter(prefix="/robots/{robot_id}", tags=["kinematics"])
+
+
+def pose_or_home(rec_pose: list[float] | None, home: np.ndarray) -> np.ndarray:
+    return np.asarray(home if rec_pose is None else rec_pose, dtype=float)
+
+
+@router.post("/geometry", response_model=GeometryResponse, summary="Cable geometry (IGM I/II)")
+def geometry(body: PoseRequest, rec: RobotDep) -> GeometryResponse:
+    robot = rec.robot
+    pose = pose_or_home(body.pose, robot.home_pose)
+    g = cable_geometry(robot, pose, body.model)
+    return GeometryResponse(
+        pose=pose.tolist(), model=body.model, lengths=g.lengths.tolist(),
+        free_lengths=g.free_lengths.tolist(), wrap_lengths=g.wrap_lengths.tolist(),
+        unit_vectors=g.unit_vectors.tolist(), exit_points=np.asarray(g.exit_points).tolist(),
+        anchors=g.anchors.tolist(), motor_positions=motor_positions(robot, g.lengths).tolist(),
+    )
+
+
+@router.post("/wrench-matrix", response_model=WrenchMatrixResponse, summary="Wrench matrix W")
+def wrench_matrix(body: PoseRequest, rec: RobotDep) -> WrenchMatrixResponse:
+    robot = rec.robot
+    pose = pose_or_home(body.pose, robot.home_pose)
+    W = wrench_from_geometry(cable_geometry(robot, pose, body.model))
+    if robot.dof == 3:
+        W = W[:3]
+    s = np.linalg.svd(W, compute_uv=False)
+    rank = int(np.sum(s > 1e-9 * max(float(s[0]), 1.0)))
+    cond = float(s[0] / s[-1]) if s[-1] > 0 else float("1e300")
+    return WrenchMatrixResponse(pose=pose.tolist(), model=body.model, matrix=W.tolist(),
+                                singular_values=s.tolist(), rank=rank,
+                                condition_number=min(cond, 1e300))
+
+
+@router.post("/cable-lengths", response_model=CableLengthsResponse,
+             summary="Cable lengths and motor angles for a batch of poses")
+def lengths(body: CableLengthsRequest, rec: RobotDep, state: StateDep) -> CableLengthsResponse:
+    if len(body.poses) > state.settings.max_batch_poses:
+        raise limit_exceeded(f"at most {state.settings.max_batch_poses} poses per request", "poses")
+    robot = rec.robot
+    L = cable_lengths(robot, np.asarray(body.poses, dtype=float), body.model)
+    return CableLengthsResponse(model=body.model, lengths=L.tolist(),
+                                motor_positions=motor_positions(robot, L).tolist())

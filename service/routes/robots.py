@@ -1,0 +1,122 @@
+"""Robot registry endpoints."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+import numpy as np
+from fastapi import APIRouter, Header, Query, Request, Response, status
+
+from api_schemas.robots import (
+    Deleted,
+    RobotCreateRequest,
+    RobotDefinitionUpload,
+    RobotDetail,
+    RobotList,
+    RobotSummary,
+    RobotUpdateRequest,
+    RobotVersions,
+)
+from models.errors import DefinitionError
+from service.deps import AuthDep, StateDep
+from service.errors import ServiceError
+from service.registry import RobotRecord
+
+router = APIRouter(prefix="/robots", tags=["robots"])
+
+
+def summary(rec: RobotRecord) -> RobotSummary:
+    r = rec.robot
+    return RobotSummary(id=rec.id, name=r.name, version=rec.version, kind=r.kind, dof=r.dof,
+                        cables=r.m, redundancy=r.redundancy, preset=rec.preset,
+                        created_at=rec.created_at, provenance=rec.provenance)
+
+
+def detail(rec: RobotRecord) -> RobotDetail:
+    r = rec.robot
+    return RobotDetail(**summary(rec).model_dump(), definition=rec.definition,
+                       home_pose=np.asarray(r.home_pose).tolist(),
+                       reference_poses={k: np.asarray(v).tolist()
+                                        for k, v in r.reference_poses.items()})
+
+
+def _definition(body: RobotDefinitionUpload) -> dict[str, Any]:
+    if body.definition is not None:
+        return body.definition
+    assert body.text is not None
+    import json
+
+    import yaml
+
+    try:
+        data = yaml.safe_load(body.text) if body.format == "yaml" else json.loads(body.text)
+    except Exception as exc:
+        raise DefinitionError(f"cannot parse {body.format}: {exc}", field="text") from exc
+    if not isinstance(data, dict):
+        raise DefinitionError("a robot definition must be a mapping", field="text")
+    return data
+
+
+def _provenance(request: Request, source: str) -> dict[str, Any]:
+    client = request.client.host if request.client else None
+    return {"source": source, "client": client,
+            "user_agent": request.headers.get("user-agent", "")[:200]}
+
+
+def _if_match(value: str | None) -> int | None:
+    if value is None:
+        return None
+    raw = value.strip().removeprefix("W/").strip('"')
+    try:
+        return int(raw)
+    except ValueError:
+        raise ServiceError(422, "invalid_input", "If-Match must be a version number ETag",
+                           "If-Match") from None
+
+
+@router.get("", response_model=RobotList, summary="List robots (presets first)")
+def list_robots(state: StateDep) -> RobotList:
+    return RobotList(robots=[summary(r) for r in state.registry.list()])
+
+
+@router.post("", response_model=RobotDetail, status_code=status.HTTP_201_CREATED,
+             dependencies=[AuthDep], summary="Upload a robot definition (JSON or YAML)")
+def create_robot(body: RobotCreateRequest, request: Request, response: Response,
+                 state: StateDep) -> RobotDetail:
+    rec = state.registry.create(_definition(body), body.id, _provenance(request, "upload"))
+    response.headers["ETag"] = f'"{rec.version}"'
+    response.headers["Location"] = f"/api/v1/robots/{rec.id}"
+    return detail(rec)
+
+
+@router.get("/{robot_id}", response_model=RobotDetail, summary="Robot definition and summary")
+def get_robot(robot_id: str, state: StateDep, response: Response,
+              version: Annotated[int | None, Query(ge=1)] = None) -> RobotDetail:
+    rec = state.registry.get(robot_id, version)
+    response.headers["ETag"] = f'"{rec.version}"'
+    return detail(rec)
+
+
+@router.get("/{robot_id}/versions", response_model=RobotVersions, summary="All stored versions")
+def robot_versions(robot_id: str, state: StateDep) -> RobotVersions:
+    return RobotVersions(id=robot_id, versions=[summary(r) for r in state.registry.versions(robot_id)])
+
+
+@router.put("/{robot_id}", response_model=RobotDetail, dependencies=[AuthDep],
+            summary="Store a new version (409 on version conflict; If-Match or expected_version)")
+def update_robot(robot_id: str, body: RobotUpdateRequest, request: Request, response: Response,
+                 state: StateDep,
+                 if_match: Annotated[str | None, Header(alias="If-Match")] = None) -> RobotDetail:
+    expected = body.expected_version if body.expected_version is not None else _if_match(if_match)
+    rec = state.registry.update(robot_id, _definition(body), expected,
+                                _provenance(request, "update"))
+    response.headers["ETag"] = f'"{rec.version}"'
+    return detail(rec)
+
+
+@router.delete("/{robot_id}", response_model=Deleted, dependencies=[AuthDep],
+               summary="Delete a robot and all its versions (presets: 403)")
+def delete_robot(robot_id: str, state: StateDep,
+                 if_match: Annotated[str | None, Header(alias="If-Match")] = None) -> Deleted:
+    state.registry.delete(robot_id, _if_match(if_match))
+    return Deleted(id=robot_id)

@@ -1,0 +1,50 @@
+"""Run the real service with uvicorn (``cdpr serve`` and ``python -m service.server``).
+
+Without a token (CDPR_TOKEN / CDPR_TOKEN_FILE) the server refuses to bind to anything but a
+loopback address and says so at start.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+
+from service.logs import configure_logging
+from service.settings import Settings, is_loopback
+
+log = logging.getLogger("cdpr.server")
+
+
+class BindRefused(RuntimeError):
+    pass
+
+
+def check_bind(settings: Settings) -> None:
+    """Raise :class:`BindRefused` when a non-loopback host is asked for without a token."""
+    if settings.resolved_token() is None and not is_loopback(settings.host):
+        raise BindRefused(
+            f"refusing to bind to {settings.host}: no token configured (set CDPR_TOKEN or "
+            "CDPR_TOKEN_FILE), only loopback addresses are allowed without one")
+
+
+def serve(settings: Settings | None = None) -> int:
+    import uvicorn
+
+    from service.app import create_app
+
+    settings = settings or Settings()
+    configure_logging(settings.log_level, settings.log_json)
+    try:
+        check_bind(settings)
+    except BindRefused as exc:
+        log.error(str(exc))
+        return 2
+    log.info("binding", extra={"host": settings.host, "port": settings.port})
+    uvicorn.run(create_app(settings), host=settings.host, port=settings.port,
+                log_level=settings.log_level, access_log=False, ws="auto",
+                ws_max_size=1 << 20, timeout_graceful_shutdown=5)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(serve())

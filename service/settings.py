@@ -1,0 +1,57 @@
+"""Service configuration: one pydantic-settings ``Settings`` (environment prefix ``CDPR_``).
+
+Examples: ``CDPR_DB_PATH=/var/lib/cdpr/cdpr.sqlite3``, ``CDPR_TOKEN_FILE=/run/secrets/cdpr``,
+``CDPR_HOST=0.0.0.0`` (requires a token), ``CDPR_DASK_SCHEDULER=tcp://10.0.0.5:8786``,
+``CDPR_CORS_ORIGINS='["https://hmi.local"]'``.
+"""
+
+from __future__ import annotations
+
+import ipaddress
+from pathlib import Path
+
+from pydantic import Field, SecretStr
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="CDPR_", env_file=None, extra="ignore")
+
+    db_path: Path = Field(default=Path("./var/cdpr.sqlite3"), description="SQLite database file")
+    token: SecretStr | None = Field(default=None, description="bearer token for mutations/stream")
+    token_file: Path | None = Field(default=None, description="file holding the bearer token")
+    host: str = "127.0.0.1"
+    port: int = Field(default=8000, ge=0, le=65535)
+
+    max_request_bytes: int = Field(default=2_000_000, ge=1024, description="request body limit")
+    max_batch_poses: int = Field(default=10_000, ge=1, description="poses per batch request")
+    max_sync_grid_points: int = Field(default=5_000, ge=1, description="sync workspace limit")
+    max_grid_points: int = Field(default=1_000_000, ge=1, description="workspace job limit")
+    max_trajectory_samples: int = Field(default=200_000, ge=10)
+    stream_deadline_us: float = Field(default=2000.0, gt=0, description="late-reply threshold")
+
+    job_workers: int = Field(default=1, ge=1, le=64, description="process-pool workers")
+    dask_scheduler: str | None = Field(default=None, description="dask scheduler address")
+
+    cors_origins: list[str] = Field(default_factory=list, description="CORS off when empty")
+    log_level: str = "info"
+    log_json: bool = True
+
+    def resolved_token(self) -> str | None:
+        """The configured token (``token`` wins over ``token_file``), or None."""
+        if self.token is not None and self.token.get_secret_value():
+            return self.token.get_secret_value()
+        if self.token_file is not None:
+            value = self.token_file.read_text(encoding="utf-8").strip()
+            return value or None
+        return None
+
+
+def is_loopback(host: str) -> bool:
+    """True for 127.0.0.0/8, ::1 and 'localhost'."""
+    if host in {"localhost", "localhost.localdomain"}:
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False

@@ -1,0 +1,24 @@
+"""Application state, created in the lifespan and handed out by typed dependencies."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+from service.db import Database
+from service.jobs import JobRunner
+from service.metrics import Metrics
+from service.registry import Registry
+from service.settings import Settings
+
+
+@dataclass
+class AppState:
+    settings: Settings
+    db: Database
+    registry: Registry
+    jobs: JobRunner
+    metrics: Metrics
+    token: str | None
+    started: float = field(default_factory=time.time)
+    ready: bool = False

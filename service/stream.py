@@ -1,0 +1,213 @@
+"""Websocket control stream: ``/api/v1/robots/{robot_id}/stream``.
+
+Protocol (see docs/service.md):
+
+* Connect with the bearer token (``Authorization`` header, or ``?token=`` for clients that cannot
+  set headers). Encoding: subprotocol ``cdpr.v1.json`` / ``cdpr.v1.msgpack`` or
+  ``?encoding=json|msgpack`` (default JSON). Session defaults for ``method``, ``nu``, ``model``
+  can be given as query parameters; a message may override them.
+* One message per control cycle (:class:`api_schemas.StreamMessage`), one reply per message with
+  the same ``seq`` (:class:`api_schemas.StreamReply`), or a :class:`api_schemas.StreamErrorReply`
+  for a malformed / out-of-range message; the stream goes on.
+* One reader loop, sequential: each message is decoded, solved inline (tens of µs, never a job)
+  and answered before the next is read, so replies are never reordered. Backpressure is the
+  socket's: a client that sends faster than the server answers queues in the TCP buffers.
+* Per-stream state: a ``DistributionContext`` (warm starts, continuity along the path).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import time
+from typing import Any
+
+import msgpack
+import numpy as np
+from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+from pydantic import ValidationError
+
+from api_schemas.stream import SUBPROTOCOL_JSON, SUBPROTOCOL_MSGPACK, StreamMessage
+from models.errors import CdprError
+from service.deps import check_token
+from service.errors import ServiceError, loc_to_field
+from service.registry import RegistryError
+from service.state import AppState
+from solvers.tension import DistributionContext, Method, distribute
+
+log = logging.getLogger("cdpr.stream")
+
+_METHODS = {m.value: m for m in Method}
+
+
+class _BadMessage(Exception):
+    def __init__(self, code: str, message: str, field: str | None) -> None:
+        super().__init__(message)
+        self.code = code
+        self.message = message
+        self.field = field
+
+
+class StreamSession:
+    """State and per-message computation of one stream (no I/O here; unit-testable)."""
+
+    def __init__(self, state: AppState, robot_id: str, encoding: str, method: str,
+                 nu: float, model: str) -> None:
+        rec = state.registry.get(robot_id)
+        self.robot = rec.robot
+        self.robot_id = robot_id
+        self.encoding = encoding
+        self.method = self._method(method)
+        self.nu = nu
+        self.model = model
+        self.direction = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
+        self.context = DistributionContext(self.robot)
+        self.deadline_s = state.settings.stream_deadline_us * 1e-6
+        m = state.metrics
+        self._cycle = m.stream_cycle.labels(robot_id, encoding)
+        self._count = m.stream_messages.labels(robot_id, encoding)
+        self._misses = m.stream_deadline_misses.labels(robot_id)
+        self._errors = m.stream_errors
+        self.messages = 0
+
+    @staticmethod
+    def _method(name: str) -> Method:
+        try:
+            return _METHODS[name]
+        except KeyError:
+            raise _BadMessage("invalid_input", f"unknown method '{name}' "
+                              f"(one of {sorted(_METHODS)})", "method") from None
+
+    # -- codec ----------------------------------------------------------------------------
+    def decode(self, frame: str | bytes) -> Any:
+        try:
+            if isinstance(frame, bytes):
+                if self.encoding == "msgpack":
+                    return msgpack.unpackb(frame, raw=False)
+                return json.loads(frame)
+            return json.loads(frame)
+        except Exception as exc:
+            raise _BadMessage("malformed", f"cannot decode the message: {exc}", None) from None
+
+    def encode(self, obj: dict[str, Any]) -> str | bytes:
+        if self.encoding == "msgpack":
+            return msgpack.packb(obj, use_bin_type=True)  # type: ignore[no-any-return]
+        return json.dumps(obj, separators=(",", ":"))
+
+    # -- one cycle ------------------------------------------------------------------------
+    def handle(self, frame: str | bytes) -> str | bytes:
+        """Decode, solve and encode the reply for one message (always returns a reply)."""
+        t0 = time.perf_counter()
+        seq: int | None = None
+        try:
+            raw = self.decode(frame)
+            if isinstance(raw, dict):
+                s = raw.get("seq")
+                seq = s if isinstance(s, int) and not isinstance(s, bool) else None
+            reply = self._solve(raw, t0)
+        except _BadMessage as exc:
+            reply = self._error(seq, exc.code, exc.message, exc.field)
+        except CdprError as exc:
+            reply = self._error(seq, "invalid_input", exc.message, exc.field)
+        except Exception:  # never let one message kill the stream
+            log.exception("stream message failed", extra={"robot": self.robot_id, "seq": seq})
+            reply = self._error(seq, "internal_error", "internal error", None)
+        elapsed = time.perf_counter() - t0
+        self._cycle.observe(elapsed)
+        self._count.inc()
+        if elapsed > self.deadline_s:
+            self._misses.inc()
+        self.messages += 1
+        return self.encode(reply)
+
+    def _error(self, seq: int | None, code: str, message: str, field: str | None) -> dict[str, Any]:
+        self._errors.labels(self.robot_id, code).inc()
+        return {"seq": seq, "error": {"code": code, "message": message, "field": field}}
+
+    def _solve(self, raw: Any, t0: float) -> dict[str, Any]:
+        try:
+            msg = StreamMessage.model_validate(raw)
+        except ValidationError as exc:
+            err = exc.errors()[0]
+            raise _BadMessage("invalid_input", str(err.get("msg", "invalid")),
+                              loc_to_field(err.get("loc", ()))) from None
+        method = self._method(msg.method) if msg.method is not None else self.method
+        d = distribute(
+            self.robot, np.asarray(msg.pose, dtype=float),
+            external_wrench=msg.external_wrench, twist=msg.twist,
+            acceleration=msg.acceleration, controller_force=msg.controller_force,
+            method=method, nu=self.nu if msg.nu is None else msg.nu,
+            direction=self.direction if msg.direction is None else msg.direction,
+            model=msg.model or self.model, context=self.context,
+        )
+        tensions = d.tensions.tolist()
+        if not all(math.isfinite(x) for x in tensions):
+            tensions = [0.0] * self.robot.m
+        torques = d.motor_torques.tolist()
+        if not all(math.isfinite(x) for x in torques):
+            torques = [0.0] * self.robot.m
+        return {
+            "seq": msg.seq, "tensions": tensions, "motor_torques": torques,
+            "status": d.status.value, "feasible": d.feasible, "action": d.action,
+            "compute_us": round((time.perf_counter() - t0) * 1e6, 1),
+        }
+
+
+def _negotiate(ws: WebSocket) -> tuple[str, str | None]:
+    """(encoding, subprotocol to accept)."""
+    offered = list(ws.scope.get("subprotocols") or [])
+    if SUBPROTOCOL_MSGPACK in offered:
+        return "msgpack", SUBPROTOCOL_MSGPACK
+    if SUBPROTOCOL_JSON in offered:
+        return "json", SUBPROTOCOL_JSON
+    return ws.query_params.get("encoding", "json"), None
+
+
+def register_stream(router: APIRouter) -> None:
+    @router.websocket("/robots/{robot_id}/stream")
+    async def stream(ws: WebSocket, robot_id: str) -> None:
+        state: AppState = ws.app.state.cdpr
+        try:
+            check_token(ws, state, allow_query=True)
+        except ServiceError:
+            await ws.close(code=1008, reason="unauthorized")
+            return
+        encoding, subprotocol = _negotiate(ws)
+        q = ws.query_params
+        try:
+            if encoding not in ("json", "msgpack"):
+                raise _BadMessage("invalid_input", "encoding must be json or msgpack", "encoding")
+            nu = float(q.get("nu", "0"))
+            if not 0.0 <= nu < 1.0:
+                raise _BadMessage("invalid_input", "nu must be in [0, 1)", "nu")
+            model = q.get("model", "I")
+            if model not in ("I", "II"):
+                raise _BadMessage("invalid_input", "model must be I or II", "model")
+            session = StreamSession(state, robot_id, encoding, q.get("method", "barycenter"),
+                                    nu, model)
+        except (RegistryError, _BadMessage, ValueError) as exc:
+            await ws.close(code=1008 if not isinstance(exc, RegistryError) else 4404,
+                           reason=str(getattr(exc, "message", exc))[:120])
+            return
+        await ws.accept(subprotocol=subprotocol)
+        state.metrics.streams_open.inc()
+        log.info("stream opened", extra={"robot": robot_id, "encoding": encoding})
+        try:
+            while True:
+                message = await ws.receive()
+                if message["type"] == "websocket.disconnect":
+                    break
+                frame = message.get("bytes")
+                if frame is None:
+                    frame = message.get("text", "")
+                reply = session.handle(frame)
+                if isinstance(reply, bytes):
+                    await ws.send_bytes(reply)
+                else:
+                    await ws.send_text(reply)
+        except WebSocketDisconnect:
+            pass
+        finally:
+            state.metrics.streams_open.dec()
+            log.info("stream closed", extra={"robot": robot_id, "messages": session.messages})

@@ -1,0 +1,213 @@
+"""Closed-loop runner: plant + architecture + tension source, one cycle per control period.
+
+:func:`run` steps a :class:`simulation.simulator.Simulator` with an
+:class:`simulation.architectures.Architecture` along a :class:`Reference` and records
+everything the thesis' figures need (:class:`Record`). Timed events (payload pick/drop, stop
+requests, external-wrench changes) are callables run at their instant. When the architecture
+reports ``action == "emergency_stop"`` (infeasible TC2 distribution) the loop engages the brakes
+(immediate stop) and records the time (``Record.stop_time``).
+
+The tension source is pluggable (:class:`simulation.sources.TensionSource`): the in-process
+solver, or :class:`StreamSource` — the same queries over ``cdpr_client``'s websocket Stream to
+the service (in-process ASGI transport or a real socket). ``realtime=True`` paces the loop at the
+control period with a deadline per cycle and counts missed deadlines.
+
+:func:`run_demo` is the ``cdpr demo`` entry point.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from models.robot import Robot
+from models.statics import gravity_wrench
+from simulation.architectures import Architecture, Reference
+from simulation.simulator import Simulator
+from simulation.sources import TensionQuery, TensionReply
+
+Array = npt.NDArray[np.float64]
+Event = tuple[float, Callable[[Simulator], None]]
+
+
+@dataclass(frozen=True, eq=False)
+class Record:
+    """Time series of one closed-loop run (N samples at the control period).
+
+    times (N,); pose / pose_d (N, 6) true and desired; q, q_d, error (N, m) [rad];
+    tensions (N, m) true [N]; measured (N, m) force-sensor tensions; torque, controller,
+    feedforward (N, m) [N·m]; alpha (N, m) (SML, else NaN); mass_estimate (N,) [kg];
+    feasible (N,) bool; compute_time (N,) [s] of the tension source; cycle_time (N,) [s]
+    wall time per cycle; stop_time [s] when the brakes were engaged (NaN: never);
+    missed_deadlines (realtime runs); label, events (descriptions).
+    """
+
+    times: Array
+    pose: Array
+    pose_d: Array
+    q: Array
+    q_d: Array
+    error: Array
+    tensions: Array
+    measured: Array
+    torque: Array
+    controller: Array
+    feedforward: Array
+    alpha: Array
+    mass_estimate: Array
+    feasible: npt.NDArray[np.bool_]
+    compute_time: Array
+    cycle_time: Array
+    stop_time: float
+    missed_deadlines: int
+    label: str
+    sigma_dot: Array | None = None
+    u_dot: Array | None = None
+    distribution: Array | None = None
+    events: list[str] = field(default_factory=list)
+
+    @property
+    def wall_time(self) -> float:
+        return float(self.cycle_time.sum())
+
+
+def run(sim: Simulator, arch: Architecture, reference: Reference, *,
+        events: list[Event] | None = None, stop_on_action: bool = True,
+        realtime: bool = False, record_sml: bool = False) -> Record:
+    """Run the loop over the whole reference (see module docstring)."""
+    arch.prepare(reference)
+    n, m = len(reference), sim.robot.m
+    period = sim.params.control_period
+    buf = {k: np.full((n, m), np.nan) for k in
+           ("q", "q_d", "error", "tensions", "measured", "torque", "controller", "feedforward",
+            "alpha", "sd", "ud", "dist")}
+    pose = np.full((n, 6), np.nan)
+    mass = np.full(n, np.nan)
+    feasible = np.ones(n, dtype=bool)
+    compute = np.zeros(n)
+    cycle = np.zeros(n)
+    pending = sorted(events or [], key=lambda ev: ev[0])
+    stop_time = float("nan")
+    missed = 0
+    meas = sim.measure()
+    t_start = time.perf_counter()
+    deadline = t_start
+    for k in range(n):
+        c0 = time.perf_counter()
+        while pending and pending[0][0] <= sim.time + 1e-9:
+            pending.pop(0)[1](sim)
+        if sim.braked:
+            cmd_torque = np.zeros(m)
+            ok = True
+        else:
+            cmd = arch.command(k, meas)
+            cmd_torque = cmd.torque
+            ok = cmd.feasible
+            buf["q_d"][k], buf["error"][k] = cmd.q_d, cmd.error
+            buf["controller"][k], buf["feedforward"][k] = cmd.controller, cmd.feedforward
+            mass[k], compute[k] = cmd.mass_estimate, cmd.compute_time
+            if cmd.distribution is not None:
+                buf["dist"][k] = cmd.distribution
+            alpha = arch.controller.alpha
+            if alpha is not None:
+                buf["alpha"][k] = alpha
+                if record_sml:
+                    buf["sd"][k] = arch.controller.sigma_dot  # type: ignore[union-attr]
+                    buf["ud"][k] = arch.controller.u_dot  # type: ignore[union-attr]
+            if cmd.action == "emergency_stop" and stop_on_action:
+                sim.brake()
+                stop_time = sim.time
+                cmd_torque = np.zeros(m)
+        feasible[k] = ok
+        buf["q"][k], buf["measured"][k] = meas.q, meas.tensions
+        buf["tensions"][k] = sim.tensions
+        pose[k] = sim.pose
+        buf["torque"][k] = cmd_torque
+        meas = sim.step(cmd_torque)
+        c1 = time.perf_counter()
+        cycle[k] = c1 - c0
+        if realtime:
+            deadline += period
+            if c1 > deadline:
+                missed += 1
+                deadline = c1
+            else:
+                while time.perf_counter() < deadline:
+                    pass
+    return Record(
+        times=reference.times.copy(), pose=pose, pose_d=reference.poses.copy(), q=buf["q"],
+        q_d=buf["q_d"], error=buf["error"], tensions=buf["tensions"], measured=buf["measured"],
+        torque=buf["torque"], controller=buf["controller"], feedforward=buf["feedforward"],
+        alpha=buf["alpha"], mass_estimate=mass, feasible=feasible, compute_time=compute,
+        cycle_time=cycle, stop_time=stop_time, missed_deadlines=missed, label=arch.label,
+        sigma_dot=buf["sd"] if record_sml else None, u_dot=buf["ud"] if record_sml else None,
+        distribution=buf["dist"],
+    )
+
+
+# ---------------------------------------------------------------------- service in the loop
+class StreamSource:
+    """:class:`simulation.sources.TensionSource` over ``cdpr_client``'s Stream.
+
+    ``stream`` is an open stream object with ``step(state) -> reply`` (the client's
+    synchronous Stream). The mass assumed by the feedforward is sent as an extra external wrench
+    w_g(m) − w_g(m_robot) (the wire state has no mass field); the controller force is folded
+    into the external wrench the same way, so the server balances exactly the query's wrench.
+    """
+
+    def __init__(self, stream: Any, robot: Robot, *, close: Callable[[], None] | None = None
+                 ) -> None:
+        self.stream = stream
+        self.robot = robot
+        self._close = close
+        self._seq = 0
+
+    def close(self) -> None:
+        if self._close is not None:
+            self._close()
+            self._close = None
+
+    def request(self, query: TensionQuery) -> TensionReply:
+        pose = np.asarray(query.pose, dtype=float)
+        extra = np.zeros(6)
+        if query.mass is not None and query.mass != self.robot.platform.mass:
+            extra += gravity_wrench(self.robot, pose, mass=query.mass) - gravity_wrench(self.robot, pose)
+        if query.external_wrench is not None:
+            extra += np.asarray(query.external_wrench, dtype=float)
+        if query.controller_force is not None:
+            extra -= np.asarray(query.controller_force, dtype=float)
+        state: dict[str, Any] = {
+            "pose": pose.tolist(),
+            "twist": None if query.twist is None else np.asarray(query.twist).tolist(),
+            "acceleration": None if query.acceleration is None else np.asarray(query.acceleration).tolist(),
+            "external_wrench": extra.tolist(),
+            "method": query.method,
+            "nu": query.nu,
+            "direction": list(query.direction),
+        }
+        reply = self.stream.step(state)
+        get = reply.get if isinstance(reply, dict) else (lambda k, d=None: getattr(reply, k, d))
+        t = np.asarray(get("tensions"), dtype=float)
+        tau = np.asarray(get("motor_torques"), dtype=float)
+        return TensionReply(t, tau, str(get("status", "")), bool(get("feasible", True)),
+                            str(get("action", "none")), float(get("compute_us", 0.0)) * 1e-6)
+
+
+def run_demo(url: str | None = None, token: str | None = None, scenario: str = "rowc_jet",
+             *, duration: float | None = None) -> dict[str, Any]:
+    """``cdpr demo``: run a short closed-loop scenario and return a report dict.
+
+    url None: in-process tension solver; else the service at ``url`` over cdpr_client's Stream
+    (token for authenticated deployments). Scenarios: see :data:`simulation.scenarios.DEMOS`.
+    """
+    from simulation import scenarios
+
+    return scenarios.demo(scenario, url=url, token=token, duration=duration)
+
+
+__all__ = ["Event", "Record", "StreamSource", "run", "run_demo"]

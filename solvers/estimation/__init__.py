@@ -1,0 +1,105 @@
+"""Estimation and calibration with CasADi (thesis §2.5, §2.7, §3.3; SPEC §6.4).
+
+Public API (stable; the service calls these):
+
+Payload (mass and CoM of platform + payload from tensions, Eq. 2.56–2.57)::
+
+    estimate_payload(robot, poses (N, 6) | (6,), tensions (N, m) | (m,), *, model="I",
+                     accelerations=None, bounds=True, tension_std=None, min_mass=1e-3,
+                     prior_com=None) -> PayloadEstimate
+        PayloadEstimate(mass, com (3,), std_mass, std_com (3,), covariance (4, 4),
+                        observable (3,) bool, com_status, status: PayloadStatus, residual,
+                        sigma, samples)
+    estimate_payload_series(robot, poses, tensions, *, window=1, ...) -> PayloadSeries
+    RecursivePayloadEstimator(robot, forgetting=0.99, model="I", *, bounds=True,
+                              tension_std=None).update(pose, tensions, acceleration=None)
+                              -> PayloadEstimate;  .estimate(), .reset()
+    tensions_from_torques(robot, torques, cable_rates=None, *, friction=True) -> (..., m)
+
+Forward kinematics (NLLS on the loop closure, warm-started)::
+
+    ForwardKinematics(robot, model="I", elastic=False).solve(lengths (m,), guess=None,
+                      tensions=None) -> FKResult(pose, status: FKStatus, residual, residuals,
+                      iterations)
+
+Self-calibration (M1 / M2 / M3, Eq. 3.1–3.20)::
+
+    calibrate(robot, data: CalibrationData, model="M1", fixed=DEFAULT_FIXED, multistart=1, *,
+              equilibrium=False, known_orientations=False, seed=0) -> CalibrationResult
+        CalibrationData(delta_lengths (n, m), pose_guesses (n, 6), initial_lengths_guess (m,),
+                        exit_points_guess=None, tensions=None)
+        CalibrationResult(exit_points, initial_lengths, poses, status: CalibrationStatus, cost,
+                          residual_max, residual_rms, iterations, evaluations,
+                          first_order_optimality, identifiability: IdentifiabilityReport, ...)
+    minimum_poses(m, n_fixed=6) -> int            # Eq. 3.14: 13 for m = 8
+    simulate_calibration_experiment(data_model, solve_model, seed=0, *, fixed, multistart,
+                                    encoder_noise, tension_noise, mass, dead_length,
+                                    equilibrium, known_orientations) -> CalibrationReport
+        CalibrationReport(D_A (m, 3), D_l (m,), D_X (n, 6), max_D_A, max_D_l,
+                          max_D_X_position, result, simulation, initial_D_A, initial_D_X)
+
+Symbolic models: :mod:`solvers.estimation.casadi_models` (IGM I/II and W as CasADi
+expressions, equal to :mod:`models.kinematics` to machine precision).
+"""
+
+from solvers.estimation.calibration import (
+    CALIBRATION_MODELS,
+    DEFAULT_FIXED,
+    THESIS_TABLE_FIXED,
+    THESIS_TEXT_FIXED,
+    CalibrationData,
+    CalibrationResult,
+    CalibrationStatus,
+    IdentifiabilityReport,
+    calibrate,
+    identifiability,
+    minimum_poses,
+)
+from solvers.estimation.calibration_sim import (
+    CalibrationReport,
+    SimulatedCalibration,
+    simulate_calibration_data,
+    simulate_calibration_experiment,
+    thesis_robot,
+)
+from solvers.estimation.forward_kinematics import FKResult, FKStatus, ForwardKinematics
+from solvers.estimation.payload import (
+    Observability,
+    PayloadEstimate,
+    PayloadSeries,
+    PayloadStatus,
+    RecursivePayloadEstimator,
+    estimate_payload,
+    estimate_payload_series,
+    tensions_from_torques,
+)
+
+__all__ = [
+    "CALIBRATION_MODELS",
+    "DEFAULT_FIXED",
+    "THESIS_TABLE_FIXED",
+    "THESIS_TEXT_FIXED",
+    "CalibrationData",
+    "CalibrationReport",
+    "CalibrationResult",
+    "CalibrationStatus",
+    "FKResult",
+    "FKStatus",
+    "ForwardKinematics",
+    "IdentifiabilityReport",
+    "Observability",
+    "PayloadEstimate",
+    "PayloadSeries",
+    "PayloadStatus",
+    "RecursivePayloadEstimator",
+    "SimulatedCalibration",
+    "calibrate",
+    "estimate_payload",
+    "estimate_payload_series",
+    "identifiability",
+    "minimum_poses",
+    "simulate_calibration_data",
+    "simulate_calibration_experiment",
+    "tensions_from_torques",
+    "thesis_robot",
+]

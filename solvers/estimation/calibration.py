@@ -1,0 +1,555 @@
+"""Self-calibration of exit points, initial lengths and poses (thesis §3.3, Eq. 3.1–3.20).
+
+Unknowns x = [free exit-point coordinates (3m − k), initial lengths l_0 (m), poses X_j (6n)]
+(k fixed coordinates define the frame; plus θ = [m, m s] (4) with the optional equilibrium
+equations). Data: encoder length differences Δl_ij = l_ij − l_i1 (n, m) and, for M3 or the
+equilibrium equations, tensions t_ij. Residuals f_ij = l*_ij − (l_0,i + Δl_ij) with
+
+    M1  l* = ‖a_i − p_j − R_j b_i‖                                  (Eq. 3.1, the norm: SPEC §8)
+    M2  l* = l_c + r_p (π − α)   (swivel pulleys, IGM II)            (Eq. 3.16–3.17)
+    M3  l* = l_M2 − (l_M2 + L_WA)(t_ij − t_0,i) / (E S)              (Eq. 3.18–3.20)
+
+For M3 the encoders see the *unstretched* length, so the elastic elongation is subtracted from
+the geometric length (cable law of models.stiffness); Eq. 3.18 adds it. For self-generated data
+the two conventions are mirror images and give the same accuracy.
+
+Counting: m n equations for 4m + 6n − k unknowns, so n ≥ (4m − k)/(m − 6) (Eq. 3.12–3.14;
+13 poses for m = 8, k = 6), checked with an InvalidInputError.
+
+Gauge: the fixed coordinates must remove the six rigid motions of the whole set. The §3.3.2
+text lists {A2x, A2y, A2z, A3x, A3z, A4z} (``THESIS_TEXT_FIXED``); for ROMP A2→A3 is along x,
+so fixing A3x leaves the rotation about z free to first order (the Jacobian is rank-deficient
+by one at the solution, see the identifiability report). Tab. 3.5 lists the free coordinates
+and implies {A2x, A2y, A2z, A3y, A3z, A4z} (``THESIS_TABLE_FIXED``, the default), which fixes
+all six. The fixed coordinates keep the values of ``data.exit_points_guess``.
+
+Solver: Levenberg–Marquardt on the CasADi residual and its exact sparse Jacobian (one Function
+built per robot, model, pose count and fixed set); the identifiability report is the SVD of the
+Jacobian at the solution.
+"""
+
+from __future__ import annotations
+
+import enum
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+import numpy.typing as npt
+
+from models.errors import InvalidInputError
+from models.robot import GRAVITY, Robot
+from solvers.estimation.casadi_models import geometry_sym, rotation_xyz
+
+Array = npt.NDArray[np.float64]
+
+CalibrationModel = str  # "M1" | "M2" | "M3"
+CALIBRATION_MODELS = ("M1", "M2", "M3")
+
+THESIS_TEXT_FIXED: tuple[str, ...] = ("A2x", "A2y", "A2z", "A3x", "A3z", "A4z")
+THESIS_TABLE_FIXED: tuple[str, ...] = ("A2x", "A2y", "A2z", "A3y", "A3z", "A4z")
+DEFAULT_FIXED = THESIS_TABLE_FIXED
+
+_AXES = "xyz"
+
+
+class CalibrationStatus(enum.Enum):
+    """Outcome of a self-calibration."""
+
+    CONVERGED = "converged"  # step/gradient tolerance met with a small residual
+    STATIONARY = "stationary"  # converged, but the residual is large (model mismatch or local min)
+    MAX_ITERATIONS = "max_iterations"
+    FAILED = "failed"  # non-finite values
+
+
+@dataclass(frozen=True, eq=False)
+class CalibrationData:
+    """Measurements and initial guesses for a self-calibration over n poses.
+
+    delta_lengths (n, m): encoder length changes Δl_ij = l_ij − l_i1 [m] (pose 1 is the
+        reference; its row is zero).
+    pose_guesses (n, 6): initial pose estimates [m, rad].
+    initial_lengths_guess (m,): l_0 guess [m] (thesis: 4 m).
+    exit_points_guess (m, 3) or None: A guess [m] (default: the robot's); the fixed coordinates
+        keep these values.
+    tensions (n, m) or None: measured tensions [N] (M3, equilibrium equations).
+    """
+
+    delta_lengths: Array
+    pose_guesses: Array
+    initial_lengths_guess: Array
+    exit_points_guess: Array | None = None
+    tensions: Array | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class IdentifiabilityReport:
+    """SVD of the residual Jacobian at the solution.
+
+    singular_values (p,) descending [m / unit]; condition_number; rank (σ > rel_tol σ_max);
+    null_directions (p, k): right singular vectors of the k smallest (below rel_tol);
+    std_per_unit_noise (p,): sqrt(diag((JᵀJ)⁺)) — a parameter's std per 1 m of i.i.d. length
+    noise (multiply by the encoder noise std); poorly_determined: names of the parameters that
+    take part in a near-null direction (|v| > 0.2) or whose std per unit noise exceeds
+    ``std_threshold``; parameter_names (p,).
+    """
+
+    singular_values: Array
+    condition_number: float
+    rank: int
+    null_directions: Array
+    std_per_unit_noise: Array
+    poorly_determined: tuple[str, ...]
+    parameter_names: tuple[str, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class CalibrationResult:
+    """Estimated exit points (m, 3) [m], initial lengths l_0 (m,) [m], poses (n, 6) [m, rad].
+
+    status; cost = ‖F‖² [m²] (lsqnonlin's 'resnorm'); residual_max = ‖F‖_∞ [m];
+    residual_rms [m]; iterations; evaluations; first_order_optimality ‖Jᵀ F‖_∞ [m];
+    identifiability; mass / com when the equilibrium equations were used (else None);
+    model; fixed (coordinate names); solve_time [s]; restarts (costs of every start).
+    """
+
+    exit_points: Array
+    initial_lengths: Array
+    poses: Array
+    status: CalibrationStatus
+    cost: float
+    residual_max: float
+    residual_rms: float
+    iterations: int
+    evaluations: int
+    first_order_optimality: float
+    identifiability: IdentifiabilityReport
+    model: str
+    fixed: tuple[str, ...]
+    solve_time: float
+    restarts: tuple[float, ...] = field(default_factory=tuple)
+    mass: float | None = None
+    com: Array | None = None
+
+
+# ----------------------------------------------------------------------------------------------
+# problem layout
+
+
+def minimum_poses(m: int, n_fixed: int = 6, pose_dofs: int = 6) -> int:
+    """Smallest n with m n ≥ 4m + d n − n_fixed (Eq. 3.12–3.14, d = 6 pose unknowns per pose);
+    13 for m = 8."""
+    if m <= pose_dofs:
+        raise InvalidInputError(f"self-calibration needs m > {pose_dofs} cables, got {m}", "robot")
+    return int(np.ceil((4 * m - n_fixed) / (m - pose_dofs) - 1e-12))
+
+
+def parse_fixed(fixed: Sequence[str], m: int) -> tuple[int, ...]:
+    """Flat indices (3i + axis) of fixed coordinates named like 'A2x' (1-based cable index)."""
+    out = []
+    for name in fixed:
+        if len(name) < 3 or name[0] != "A" or name[-1] not in _AXES or not name[1:-1].isdigit():
+            raise InvalidInputError(f"bad coordinate name '{name}', expected like 'A2x'", "fixed")
+        i = int(name[1:-1]) - 1
+        if not 0 <= i < m:
+            raise InvalidInputError(f"cable index in '{name}' out of range 1..{m}", "fixed")
+        out.append(3 * i + _AXES.index(name[-1]))
+    if len(set(out)) != len(out):
+        raise InvalidInputError("duplicate fixed coordinates", "fixed")
+    return tuple(sorted(out))
+
+
+@dataclass(frozen=True)
+class _Layout:
+    m: int
+    n: int
+    fixed: tuple[int, ...]
+    free: tuple[int, ...]
+    equilibrium: bool
+    known_orientations: bool = False
+
+    @property
+    def n_a(self) -> int:
+        return len(self.free)
+
+    @property
+    def pose_dofs(self) -> int:
+        return 3 if self.known_orientations else 6
+
+    @property
+    def size(self) -> int:
+        return self.n_a + self.m + self.pose_dofs * self.n + (4 if self.equilibrium else 0)
+
+    def names(self) -> tuple[str, ...]:
+        names = [f"A{k // 3 + 1}{_AXES[k % 3]}" for k in self.free]
+        names += [f"l0_{i + 1}" for i in range(self.m)]
+        comp = ("x", "y", "z", "phix", "phiy", "phiz")[: self.pose_dofs]
+        names += [f"X{j + 1}_{c}" for j in range(self.n) for c in comp]
+        if self.equilibrium:
+            names += ["mass", "hx", "hy", "hz"]
+        return tuple(names)
+
+
+@lru_cache(maxsize=32)
+def _residual_function(
+    robot: Robot, model: str, layout: _Layout, equilibrium_scale: float
+) -> ca.Function:
+    """F(x, p) -> (r, J) with p = [fixed coords (k), Δl (n m), t (n m), orientations (3n)]."""
+    m, n = layout.m, layout.n
+    x = ca.SX.sym("x", layout.size)
+    p = ca.SX.sym("p", len(layout.fixed) + 2 * n * m + 3 * n)
+    a_entries: list[ca.SX] = [ca.SX(0)] * (3 * m)
+    for j, k in enumerate(layout.free):
+        a_entries[k] = x[j]
+    for j, k in enumerate(layout.fixed):
+        a_entries[k] = p[j]
+    a = ca.vertcat(*a_entries)
+    l0 = x[layout.n_a : layout.n_a + m]
+    off_p = len(layout.fixed)
+    geo = "I" if model == "M1" else "II"
+    compliance = ca.DM((1.0 / robot.stiffness_coefficients).tolist())
+    dead = ca.DM(robot.dead_lengths.tolist())
+    t0 = ca.DM(robot.pretension.tolist())
+    res = []
+    eq_rows = []
+    for j in range(n):
+        k0 = layout.n_a + m + layout.pose_dofs * j
+        if layout.known_orientations:
+            o0 = off_p + 2 * n * m + 3 * j
+            X = ca.vertcat(x[k0 : k0 + 3], p[o0 : o0 + 3])
+        else:
+            X = x[k0 : k0 + 6]
+        dl = p[off_p + j * m : off_p + (j + 1) * m]
+        t = p[off_p + n * m + j * m : off_p + n * m + (j + 1) * m]
+        lengths, _, W = geometry_sym(robot, X, geo, exit_points=a)
+        if model == "M3":
+            lengths = lengths - (lengths + dead) * (t - t0) * compliance
+        res.append(lengths - (l0 + dl))
+        if layout.equilibrium:
+            theta = x[layout.size - 4 :]
+            R = rotation_xyz(X[3:6])
+            g = ca.DM([0.0, 0.0, -GRAVITY])
+            wg = ca.vertcat(theta[0] * g, ca.cross(R @ theta[1:4], g))
+            eq_rows.append((W @ t + wg) / equilibrium_scale)
+    r = ca.vertcat(*res, *eq_rows)
+    J = ca.jacobian(r, x)
+    return ca.Function(f"calib_{model}", [x, p], [r, J])
+
+
+# ----------------------------------------------------------------------------------------------
+# Levenberg–Marquardt
+
+
+@dataclass
+class _LMOutcome:
+    x: Array
+    r: Array
+    J: Array
+    iterations: int
+    evaluations: int
+    converged: bool
+    failed: bool
+    trace: list[float]
+
+
+@lru_cache(maxsize=32)
+def _lm_functions(fun: ca.Function) -> tuple[ca.Function, ca.Function]:
+    """(step, residual) over the residual Function: the damped normal equations
+    (JᵀJ + μ D) δ = −Jᵀ r are formed and solved sparsely inside CasADi (LDLᵀ), which keeps
+    the LM iteration free of multi-threaded dense BLAS (slow on small shared machines)."""
+    nx = fun.size1_in(0)
+    x = ca.MX.sym("x", nx)
+    p = ca.MX.sym("p", fun.size1_in(1))
+    mu = ca.MX.sym("mu")
+    r, J = fun(x, p)
+    JtJ = ca.mtimes(J.T, J)
+    g = ca.mtimes(J.T, r)
+    d = ca.diag(JtJ)
+    D = ca.fmax(d, 1e-12 * ca.mmax(d))
+    dx = -ca.solve(JtJ + mu * ca.diag(D), g, "ldl")
+    predicted = ca.dot(dx, mu * D * dx - g)
+    step = ca.Function("lm_step", [x, p, mu], [dx, predicted, ca.dot(r, r), ca.norm_inf(g)])
+    res = ca.Function("lm_cost", [x, p], [ca.dot(r, r)])
+    return step, res
+
+
+def _levenberg_marquardt(
+    fun: ca.Function,
+    x0: Array,
+    p: Array,
+    *,
+    max_iterations: int,
+    xtol: float,
+    gtol: float,
+    ftol: float,
+) -> _LMOutcome:
+    step, cost_fun = _lm_functions(fun)
+
+    def finish(x: Array, it: int, evals: int, converged: bool, failed: bool) -> _LMOutcome:
+        r, J = fun(x, p)
+        return _LMOutcome(x, np.asarray(r).ravel(), np.asarray(ca.densify(J)), it, evals,
+                          converged, failed, trace)
+
+    x = x0.copy()
+    trace: list[float] = []
+    mu = -1.0
+    nu = 2.0
+    evaluations = 0
+    it = 0
+    need_step = True
+    dx = np.zeros_like(x)
+    predicted = cost = gnorm = 0.0
+    while it < max_iterations:
+        it += 1
+        if need_step or mu > 0:
+            if mu < 0:  # first iteration: μ from the scale of JᵀJ
+                _, _, cost0, _ = step(x, p, 0.0)
+                mu = 1e-3
+                cost = float(cost0)
+            out = step(x, p, mu)
+            evaluations += 1
+            dx = np.asarray(out[0]).ravel()
+            predicted, cost, gnorm = float(out[1]), float(out[2]), float(out[3])
+        trace.append(cost)
+        if gnorm < gtol or cost < ftol:
+            return finish(x, it, evaluations, True, False)
+        if not np.all(np.isfinite(dx)):
+            mu *= nu
+            nu *= 2.0
+            if mu > 1e30:
+                return finish(x, it, evaluations, False, True)
+            continue
+        x_new = x + dx
+        cost_new = float(cost_fun(x_new, p))
+        evaluations += 1
+        rho = (cost - cost_new) / predicted if predicted > 0 and np.isfinite(cost_new) else -1.0
+        if rho > 0:
+            step_small = float(np.abs(dx).max()) < xtol * (float(np.abs(x).max()) + xtol)
+            x = x_new
+            mu *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
+            mu = max(mu, 1e-20)
+            nu = 2.0
+            if step_small:
+                return finish(x, it, evaluations, True, False)
+        else:
+            mu *= nu
+            nu *= 2.0
+            if mu > 1e30:
+                return finish(x, it, evaluations, True, False)
+    return finish(x, it, evaluations, False, False)
+
+
+# ----------------------------------------------------------------------------------------------
+# public API
+
+
+def _validate_data(robot: Robot, data: CalibrationData, model: str) -> tuple[Array, Array, Array]:
+    m = robot.m
+    dl = np.asarray(data.delta_lengths, dtype=float)
+    if dl.ndim != 2 or dl.shape[1] != m or not np.all(np.isfinite(dl)):
+        raise InvalidInputError(f"expected finite shape (n, {m})", "data.delta_lengths")
+    n = dl.shape[0]
+    X0 = np.asarray(data.pose_guesses, dtype=float)
+    if X0.shape != (n, 6) or not np.all(np.isfinite(X0)):
+        raise InvalidInputError(f"expected finite shape ({n}, 6)", "data.pose_guesses")
+    l0 = np.broadcast_to(np.asarray(data.initial_lengths_guess, dtype=float), (m,)).copy()
+    if not np.all(np.isfinite(l0)):
+        raise InvalidInputError("must be finite", "data.initial_lengths_guess")
+    if model not in CALIBRATION_MODELS:
+        raise InvalidInputError(
+            f"unknown calibration model '{model}', expected one of {CALIBRATION_MODELS}", "model"
+        )
+    return dl, X0, l0
+
+
+def calibrate(
+    robot: Robot,
+    data: CalibrationData,
+    model: str = "M1",
+    fixed: Sequence[str] = DEFAULT_FIXED,
+    multistart: int = 1,
+    *,
+    equilibrium: bool = False,
+    equilibrium_scale: float = 1000.0,
+    known_orientations: bool = False,
+    seed: int = 0,
+    max_iterations: int = 500,
+    xtol: float = 1e-14,
+    gtol: float = 1e-18,
+    ftol: float = 1e-28,
+    residual_tolerance: float = 1e-9,
+    rel_tol: float = 1e-8,
+    std_threshold: float = 100.0,
+) -> CalibrationResult:
+    """Self-calibrate exit points, initial lengths and poses (thesis §3.3).
+
+    Args:
+        robot: anchor points b_i, pulley radii/axes (M2, M3), E S, t_0, dead lengths (M3).
+        data: measurements and guesses (:class:`CalibrationData`).
+        model: "M1" (point exit points), "M2" (swivel pulleys), "M3" (pulleys + elasticity,
+            needs data.tensions).
+        fixed: coordinate names held at their guessed values (default ``THESIS_TABLE_FIXED``).
+        multistart: number of starts (the first from the guess, the others perturbed, seeded).
+        equilibrium: add the static equilibrium W_II(X_j) t_j + w_g(m, s) = 0 (force sensors)
+            with mass and CoM as extra unknowns; rows divided by ``equilibrium_scale`` [N].
+        known_orientations: hold the pose orientations at data.pose_guesses (e.g. a levelled
+            platform, inclinometer) instead of estimating them: removes 3n unknowns and the
+            degeneracy of constant-orientation data sets (see the module docstring).
+        max_iterations, xtol, gtol, ftol: LM stopping rules; residual_tolerance [m]: largest
+            residual for CONVERGED (else STATIONARY).
+        rel_tol: relative singular-value threshold of the identifiability report.
+    Raises:
+        InvalidInputError: bad shapes, unknown model, missing tensions, too few poses.
+    """
+    dl, X0, l0 = _validate_data(robot, data, model)
+    m, n = robot.m, dl.shape[0]
+    fixed_idx = parse_fixed(fixed, m)
+    n_min = minimum_poses(m, len(fixed_idx), 3 if known_orientations else 6)
+    if n < n_min:
+        raise InvalidInputError(
+            f"{n} poses given; self-calibration with m = {m} cables and {len(fixed_idx)} fixed "
+            f"coordinates needs n ≥ (4m − {len(fixed_idx)})/(m − "
+            f"{3 if known_orientations else 6}), i.e. at least {n_min}",
+            "data.delta_lengths",
+        )
+    needs_t = model == "M3" or equilibrium
+    if needs_t:
+        if data.tensions is None:
+            raise InvalidInputError(f"tensions are required for {model}"
+                                    f"{' with equilibrium' if equilibrium else ''}",
+                                    "data.tensions")
+        t = np.asarray(data.tensions, dtype=float)
+        if t.shape != (n, m) or not np.all(np.isfinite(t)):
+            raise InvalidInputError(f"expected finite shape ({n}, {m})", "data.tensions")
+    else:
+        t = np.zeros((n, m)) if data.tensions is None else np.asarray(data.tensions, dtype=float)
+    A0 = np.asarray(robot.exit_points if data.exit_points_guess is None
+                    else data.exit_points_guess, dtype=float)
+    if A0.shape != (m, 3) or not np.all(np.isfinite(A0)):
+        raise InvalidInputError(f"expected finite shape ({m}, 3)", "data.exit_points_guess")
+    free_idx = tuple(k for k in range(3 * m) if k not in fixed_idx)
+    layout = _Layout(m, n, fixed_idx, free_idx, bool(equilibrium), bool(known_orientations))
+    fun = _residual_function(robot, model, layout, float(equilibrium_scale))
+    a_flat = A0.ravel()
+    p = np.concatenate([a_flat[list(fixed_idx)], dl.ravel(), t.ravel(), X0[:, 3:].ravel()])
+    parts = [a_flat[list(free_idx)], l0, (X0[:, :3] if known_orientations else X0).ravel()]
+    if equilibrium:
+        mass0 = robot.platform.mass
+        parts.append(np.r_[mass0, mass0 * np.asarray(robot.platform.com)])
+    x0 = np.concatenate(parts)
+
+    rng = np.random.default_rng(seed)
+    start = time.perf_counter()
+    best: _LMOutcome | None = None
+    costs = []
+    for s in range(max(1, int(multistart))):
+        xs = x0.copy()
+        if s > 0:
+            xs[: layout.n_a] += rng.uniform(-0.1, 0.1, layout.n_a)
+            xs[layout.n_a : layout.n_a + m] += rng.uniform(-0.2, 0.2, m)
+            pd = layout.pose_dofs
+            pos = layout.n_a + m + np.arange(pd * n).reshape(n, pd)[:, :3].ravel()
+            xs[pos] += rng.uniform(-0.1, 0.1, pos.size)
+        out = _levenberg_marquardt(fun, xs, p, max_iterations=max_iterations, xtol=xtol,
+                                   gtol=gtol, ftol=ftol)
+        c = float(out.r @ out.r)
+        costs.append(c)
+        if best is None or c < float(best.r @ best.r) or (best.failed and not out.failed):
+            best = out
+    assert best is not None
+    elapsed = time.perf_counter() - start
+
+    x = best.x
+    a_est = a_flat.copy()
+    a_est[list(free_idx)] = x[: layout.n_a]
+    l0_est = x[layout.n_a : layout.n_a + m]
+    pd = layout.pose_dofs
+    poses = X0.copy()
+    poses[:, :pd] = x[layout.n_a + m : layout.n_a + m + pd * n].reshape(n, pd)
+    r = best.r
+    length_r = r[: n * m]
+    residual_max = float(np.abs(r).max())
+    if best.failed or not np.all(np.isfinite(x)):
+        status = CalibrationStatus.FAILED
+    elif not best.converged:
+        status = CalibrationStatus.MAX_ITERATIONS
+    elif residual_max > residual_tolerance:
+        status = CalibrationStatus.STATIONARY
+    else:
+        status = CalibrationStatus.CONVERGED
+    report = identifiability(best.J, layout.names(), rel_tol=rel_tol, std_threshold=std_threshold)
+    mass = com = None
+    if equilibrium:
+        theta = x[layout.size - 4 :]
+        mass = float(theta[0])
+        com = theta[1:] / theta[0]
+    return CalibrationResult(
+        exit_points=a_est.reshape(m, 3),
+        initial_lengths=l0_est.copy(),
+        poses=poses.copy(),
+        status=status,
+        cost=float(r @ r),
+        residual_max=residual_max,
+        residual_rms=float(np.sqrt(np.mean(length_r**2))),
+        iterations=best.iterations,
+        evaluations=best.evaluations,
+        first_order_optimality=float(np.abs(best.J.T @ r).max()),
+        identifiability=report,
+        model=model,
+        fixed=tuple(fixed),
+        solve_time=elapsed,
+        restarts=tuple(costs),
+        mass=mass,
+        com=com,
+    )
+
+
+def identifiability(
+    J: Array,
+    names: Sequence[str],
+    *,
+    rel_tol: float = 1e-8,
+    std_threshold: float = 100.0,
+    participation: float = 0.2,
+) -> IdentifiabilityReport:
+    """Identifiability of the parameters from the Jacobian J (N, p) at the solution."""
+    _, s, Vt = np.linalg.svd(J, full_matrices=False)
+    smax = float(s[0]) if s.size else 0.0
+    keep = s > rel_tol * smax
+    rank = int(keep.sum())
+    null = Vt[~keep].T
+    inv_s2 = np.where(keep, 1.0 / np.where(keep, s, 1.0) ** 2, 0.0)
+    std = np.sqrt(np.einsum("kp,k->p", Vt**2, inv_s2))
+    std = np.where(np.abs(null).max(axis=1, initial=0.0) > participation, np.inf, std)
+    poor = tuple(
+        nm for nm, sd in zip(names, std, strict=True) if not np.isfinite(sd) or sd > std_threshold
+    )
+    cond = float(smax / s[-1]) if s.size and s[-1] > 0 else float("inf")
+    return IdentifiabilityReport(
+        singular_values=s,
+        condition_number=cond,
+        rank=rank,
+        null_directions=null,
+        std_per_unit_noise=std,
+        poorly_determined=poor,
+        parameter_names=tuple(names),
+    )
+
+
+__all__ = [
+    "CALIBRATION_MODELS",
+    "DEFAULT_FIXED",
+    "THESIS_TABLE_FIXED",
+    "THESIS_TEXT_FIXED",
+    "CalibrationData",
+    "CalibrationResult",
+    "CalibrationStatus",
+    "IdentifiabilityReport",
+    "calibrate",
+    "identifiability",
+    "minimum_poses",
+    "parse_fixed",
+]

@@ -1,0 +1,183 @@
+"""Forward kinematics as a CasADi nonlinear least-squares problem (thesis §2.5, SPEC §5).
+
+Given measured cable lengths l_meas (m,) find the pose X minimising ‖r(X)‖² with
+
+    r(X) = l(X) − Δl_el(X, t) − l_meas,   Δl_el = (l(X) + l_dead)(t − t_0) / (E S),
+
+l(X) the IGM I or II (exit point to anchor, incl. pulley wrap) and the elastic elongation only
+when ``elastic=True`` (then l_meas is the unstretched length seen by the encoders, t the measured
+tensions). The sign follows the cable law of :mod:`models.stiffness` (t = E S Δl / l_total + t_0):
+a stretched cable is longer than what the winch paid out.
+
+Solver: Gauss–Newton with a tiny Levenberg damping. The residual, its exact Jacobian (CasADi AD)
+and ``steps_per_call`` unrolled GN steps are one CasADi Function built once per robot, model and
+elasticity; ``solve`` calls it until the step is below ``tol_step`` — one call (three steps) for a warm start.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+import numpy.typing as npt
+
+from models.errors import InvalidInputError
+from models.robot import Robot
+from solvers.estimation.casadi_models import check_model, geometry_sym
+
+Array = npt.NDArray[np.float64]
+
+
+class FKStatus(enum.Enum):
+    """Outcome of a forward-kinematics solve."""
+
+    CONVERGED = "converged"  # step below tol_step and residual below tol_residual
+    INCONSISTENT = "inconsistent"  # converged (stationary) but the lengths do not close the loop
+    MAX_ITERATIONS = "max_iterations"  # no convergence within max_iterations
+    FAILED = "failed"  # non-finite iterate (singular pose or wild guess)
+
+
+@dataclass(frozen=True, eq=False)
+class FKResult:
+    """pose (6,) [m, rad]; status; residual ‖r‖_∞ [m]; residuals (m,) [m]; iterations (GN steps)."""
+
+    pose: Array
+    status: FKStatus
+    residual: float
+    residuals: Array
+    iterations: int
+
+
+@lru_cache(maxsize=64)
+def _fk_functions(
+    robot: Robot, model: str, elastic: bool, steps: int
+) -> tuple[ca.Function, ca.Function]:
+    """(step function, residual function) for the robot; both map v = [X, l_meas, t]."""
+    m = robot.m
+    X = ca.SX.sym("X", 6)
+    lm = ca.SX.sym("l", m)
+    t = ca.SX.sym("t", m)
+
+    def residual(pose: ca.SX) -> ca.SX:
+        lengths, _, _ = geometry_sym(robot, pose, model)
+        if elastic:
+            compliance = ca.DM((1.0 / robot.stiffness_coefficients).tolist())
+            elong = (lengths + ca.DM(robot.dead_lengths.tolist())) * (
+                t - ca.DM(robot.pretension.tolist())
+            ) * compliance
+            return lengths - elong - lm
+        return lengths - lm
+
+    r = residual(X)
+    J = ca.jacobian(r, X)
+    res_fun = ca.Function("fk_residual", [X, lm, t], [r, J])
+    Xk = X
+    last = ca.SX(0)
+    for _ in range(steps):
+        rk, Jk = res_fun(Xk, lm, t)
+        JtJ = Jk.T @ Jk
+        mu = 1e-12 * ca.trace(JtJ)
+        dX = ca.solve(JtJ + mu * ca.SX.eye(6), Jk.T @ rk)
+        Xk = Xk - dX
+        last = ca.norm_inf(dX)
+    rk, _ = res_fun(Xk, lm, t)
+    # the last unrolled step's size: with quadratic convergence the error left is ~ its square
+    step = ca.Function("fk_step", [X, lm, t], [Xk, rk, last])
+    return step, res_fun
+
+
+class ForwardKinematics:
+    """Warm-started FK solver for the controller loop (build once per robot, call per cycle).
+
+    Args:
+        robot: the robot.
+        model: "I" or "II".
+        elastic: include the elastic elongation (needs tensions at solve time).
+        tol_step: convergence threshold on the GN step ‖ΔX‖_∞ [m, rad].
+        tol_residual: residual ‖r‖_∞ [m] above which a stationary point is INCONSISTENT.
+        max_iterations: maximum GN steps.
+        steps_per_call: GN steps unrolled in one CasADi call.
+    The last solution is kept as the next warm start (``solve(guess=None)``); not thread-safe.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        model: str = "I",
+        elastic: bool = False,
+        *,
+        tol_step: float = 1e-9,
+        tol_residual: float = 1e-6,
+        max_iterations: int = 50,
+        steps_per_call: int = 3,
+    ) -> None:
+        self.robot = robot
+        self.model = check_model(model)
+        self.elastic = bool(elastic)
+        self.tol_step = tol_step
+        self.tol_residual = tol_residual
+        self.max_iterations = max_iterations
+        self.steps_per_call = steps_per_call
+        self._step, self._residual = _fk_functions(robot, self.model, self.elastic, steps_per_call)
+        self._last = np.asarray(robot.home_pose, dtype=float).copy()
+        self._zero_t = np.asarray(robot.pretension, dtype=float).copy()
+
+    @property
+    def last_pose(self) -> Array:
+        """Warm start used when solve() gets no guess (6,)."""
+        return self._last.copy()
+
+    def reset(self, pose: npt.ArrayLike | None = None) -> None:
+        """Set the warm start (default: the robot's home pose)."""
+        self._last = np.asarray(self.robot.home_pose if pose is None else pose, dtype=float).copy()
+
+    def solve(
+        self,
+        lengths: npt.ArrayLike,
+        guess: npt.ArrayLike | None = None,
+        tensions: npt.ArrayLike | None = None,
+    ) -> FKResult:
+        """Pose from measured lengths (m,) [m]; guess (6,) (default: last solution);
+        tensions (m,) [N] required when ``elastic``."""
+        m = self.robot.m
+        lm = np.asarray(lengths, dtype=float)
+        if lm.shape != (m,) or not np.all(np.isfinite(lm)):
+            raise InvalidInputError(f"expected finite shape ({m},)", "lengths")
+        if self.elastic:
+            if tensions is None:
+                raise InvalidInputError("required for elastic forward kinematics", "tensions")
+            t = np.asarray(tensions, dtype=float)
+            if t.shape != (m,) or not np.all(np.isfinite(t)):
+                raise InvalidInputError(f"expected finite shape ({m},)", "tensions")
+        else:
+            t = self._zero_t
+        X = self._last if guess is None else np.asarray(guess, dtype=float)
+        if X.shape != (6,) or not np.all(np.isfinite(X)):
+            raise InvalidInputError("expected finite shape (6,)", "guess")
+        iterations = 0
+        status = FKStatus.MAX_ITERATIONS
+        r = np.full(m, np.nan)
+        while iterations < self.max_iterations:
+            Xn, rn, dx = self._step(X, lm, t)
+            iterations += self.steps_per_call
+            Xn = np.asarray(Xn).ravel()
+            if not np.all(np.isfinite(Xn)):
+                status = FKStatus.FAILED
+                break
+            X, r = Xn, np.asarray(rn).ravel()
+            if float(dx) < self.tol_step:
+                status = FKStatus.CONVERGED
+                break
+        residual = float(np.abs(r).max()) if np.all(np.isfinite(r)) else float("inf")
+        if status is FKStatus.CONVERGED and residual > self.tol_residual:
+            status = FKStatus.INCONSISTENT
+        if status is not FKStatus.FAILED:
+            self._last = X.copy()
+        return FKResult(pose=X, status=status, residual=residual, residuals=r,
+                        iterations=iterations)
+
+
+__all__ = ["FKResult", "FKStatus", "ForwardKinematics"]

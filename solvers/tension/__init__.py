@@ -1,0 +1,26 @@
+"""Tension distribution for CDPRs (thesis §4.3, §4.6–4.7, App. D; SPEC §6.1).
+
+    from solvers.tension import distribute, Method, Status, Distribution
+    d = distribute(robot, pose, external_wrench=[0, 30, 0, 0, 0, 0], method="sotda_corners")
+
+Modules: result (types), polygon (feasible polygon), closed_form (pseudo-inverse, Pott),
+stiffness_affine (K(λ)), sotda (grid / corners / exact), qp (proxsuite), reference
+(cvxpy + clarabel), continuity (context, rate limit), api (distribute, distribute_batch).
+"""
+
+from solvers.tension.api import BatchDistribution, distribute, distribute_batch
+from solvers.tension.continuity import DistributionContext
+from solvers.tension.polygon import feasible_polygon
+from solvers.tension.result import Distribution, Method, Polygon, Status
+
+__all__ = [
+    "BatchDistribution",
+    "Distribution",
+    "DistributionContext",
+    "Method",
+    "Polygon",
+    "Status",
+    "distribute",
+    "distribute_batch",
+    "feasible_polygon",
+]

@@ -1,0 +1,167 @@
+"""Per-robot solver state and continuity along a path (SPEC §6.1: no corner-to-corner jumps).
+
+:class:`DistributionContext` is built once per robot (and per stream or controller): it holds
+the robot's arrays for the fast model-I geometry, the proxsuite QP (built once, warm-started),
+and the previous tensions. It is mutable and not thread-safe: one context per control loop.
+
+Rate-limited selection (polygon methods): the previous tensions t_prev are first projected on
+the new solution set (t_p + N λ_prev with λ_prev the projection onto the new polygon, the
+smallest possible change), then moved towards the criterion's point λ* by at most
+``max_step`` newtons (2-norm of the tension change, per call). ``max_deviation`` bounds how far
+the result may lag behind the criterion: if ‖t − t*‖₂ would exceed it, the step is lengthened
+just enough. The segment between two points of a convex polygon stays in it, so the result is
+feasible whenever the polygon is non-empty.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from models.errors import InvalidInputError
+from models.robot import GRAVITY, Robot
+from solvers.tension.polygon import project_onto_polygon
+from solvers.tension.result import Polygon
+
+Array = npt.NDArray[np.float64]
+
+
+class DistributionContext:
+    """State kept between calls for one robot: previous tensions, QP, fast-geometry arrays.
+
+    Args:
+        robot: the robot this context serves (``distribute`` checks it is the same object).
+        max_step: rate limit [N per call] on ‖Δt‖₂ for polygon methods (None: no limit).
+        max_deviation: bound [N] on ‖t − t*‖₂ from the criterion's choice t* (None: unbounded).
+        so_form: SOTDA form used by the intermediate solution: "corners" | "exact" | "grid".
+        grid_resolution: R for the grid form (thesis: 100).
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        max_step: float | None = None,
+        max_deviation: float | None = None,
+        so_form: str = "corners",
+        grid_resolution: int = 100,
+    ) -> None:
+        if max_step is not None and not max_step > 0:
+            raise InvalidInputError("must be > 0", field="max_step")
+        if max_deviation is not None and not max_deviation >= 0:
+            raise InvalidInputError("must be >= 0", field="max_deviation")
+        if so_form not in ("corners", "exact", "grid"):
+            raise InvalidInputError("expected 'corners', 'exact' or 'grid'", field="so_form")
+        self.robot = robot
+        self.max_step = max_step
+        self.max_deviation = max_deviation
+        self.so_form = so_form
+        self.grid_resolution = int(grid_resolution)
+        self.previous: Array | None = None
+        self._qp: object | None = None
+        # fast model-I geometry arrays
+        self._A = np.array(robot.exit_points, dtype=float)
+        self._Bp = np.array(robot.anchor_points, dtype=float)
+        self._ES = np.array(robot.stiffness_coefficients, dtype=float)
+        self._dead = np.array(robot.dead_lengths, dtype=float)
+        self._mg = robot.platform.mass * GRAVITY
+        self._com = [float(c) for c in robot.platform.com]
+        self._free: tuple[tuple[int, int], npt.NDArray[np.int64]] | None = None
+        self.t_min = np.array(robot.t_min, dtype=float)
+        self.t_max = np.array(robot.t_max, dtype=float)
+
+    def reset(self) -> None:
+        """Forget the previous tensions (e.g. after an emergency stop)."""
+        self.previous = None
+
+    def qp(self, m: int, n: int) -> object:
+        from solvers.tension.qp import TensionQP
+
+        qp = self._qp
+        if not isinstance(qp, TensionQP) or qp.m != m or qp.n != n:
+            qp = TensionQP(m, n)
+            self._qp = qp
+        return qp
+
+    # --- fast model-I geometry (plain math for R; tiny numpy arrays) -----------------------
+    def rotation(self, pose: Array) -> list[list[float]]:
+        cx, cy, cz = math.cos(pose[3]), math.cos(pose[4]), math.cos(pose[5])
+        sx, sy, sz = math.sin(pose[3]), math.sin(pose[4]), math.sin(pose[5])
+        return [
+            [cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx],
+            [sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx],
+            [-sy, cy * sx, cy * cx],
+        ]
+
+    def geometry_point(self, pose: Array) -> tuple[Array, Array, Array, Array]:
+        """Model I: (W (6, m), u (m, 3), b = R b_i (m, 3), l (m,)) at one pose."""
+        R = np.array(self.rotation(pose))
+        b = self._Bp @ R.T
+        vec = self._A - pose[:3] - b
+        l = np.sqrt((vec * vec).sum(axis=1))
+        u = vec / l[:, None]
+        W = np.empty((6, u.shape[0]))
+        W[:3] = u.T
+        bT, uT = b.T, W[:3]
+        W[3] = bT[1] * uT[2] - bT[2] * uT[1]
+        W[4] = bT[2] * uT[0] - bT[0] * uT[2]
+        W[5] = bT[0] * uT[1] - bT[1] * uT[0]
+        return W, u, b, l
+
+    def free_pair(self) -> tuple[tuple[int, int], npt.NDArray[np.int64]] | None:
+        """Cables used as polygon coordinates (chosen once at the home pose; redundancy 2)."""
+        if self._free is None and self.robot.redundancy == 2:
+            from models.kinematics import wrench_matrix
+            from solvers.tension.polygon import choose_free_pair
+
+            self._free = choose_free_pair(wrench_matrix(self.robot, self.robot.home_pose))
+        return self._free
+
+    def gravity(self, pose: Array) -> Array:
+        """w_g (6,) = [0, 0, −m g, (R s_p) × (0, 0, −m g)] (Eq. 2.19–2.20)."""
+        R = self.rotation(pose)
+        s = self._com
+        r0 = R[0][0] * s[0] + R[0][1] * s[1] + R[0][2] * s[2]
+        r1 = R[1][0] * s[0] + R[1][1] * s[1] + R[1][2] * s[2]
+        f = -self._mg
+        return np.array([0.0, 0.0, f, r1 * f, -r0 * f, 0.0])
+
+    def cable_stiffness(self, lengths: Array) -> Array:
+        """k_i = E S / (l_i + dead length) (m,) [N/m]."""
+        return self._ES / (lengths + self._dead)
+
+
+def rate_limited(
+    poly: Polygon,
+    lam_target: Array,
+    previous: Array | None,
+    max_step: float | None,
+    max_deviation: float | None,
+) -> tuple[Array, dict[str, float]]:
+    """λ moved from the projection of ``previous`` towards ``lam_target`` (see module doc)."""
+    if previous is None or (max_step is None and max_deviation is None):
+        return lam_target, {}
+    N = poly.null_basis
+    G = N.T @ N
+    lam_prev = np.linalg.solve(G, N.T @ (previous - poly.particular))
+    lam0 = project_onto_polygon(poly, lam_prev)
+    delta = lam_target - lam0
+    dist = float(np.sqrt(delta @ G @ delta))  # ‖N Δλ‖₂ [N]
+    frac = 1.0
+    if max_step is not None and dist > max_step:
+        frac = max_step / dist
+    if max_deviation is not None and dist * (1.0 - frac) > max_deviation:
+        frac = 1.0 - max_deviation / dist
+    lam = lam0 + frac * delta
+    jump_in = float(np.linalg.norm(poly.particular + N @ lam0 - previous))
+    return lam, {
+        "projection_jump": jump_in,
+        "step": frac * dist,
+        "deviation": (1.0 - frac) * dist,
+        "fraction": frac,
+    }
+
+
+__all__ = ["DistributionContext", "rate_limited"]

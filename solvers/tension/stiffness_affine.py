@@ -1,0 +1,183 @@
+"""Platform stiffness as an affine function of the polygon coordinates λ (thesis §2.6, §4.3.3).
+
+K(t) = K_p + K_a(t): K_p = W K_l Wᵀ does not depend on the tensions (k_i = E S / l_total with the
+dead lengths), K_a(t) = −(dW/dX) t is linear in t. On the feasible polygon t = t_p + N λ, so
+
+    K(λ) = K_0 + λ_1 K_1 + λ_2 K_2,   K_0 = K_p + K_a(t_p),  K_j = K_a(N[:, j]),
+
+and the displacement along the unit direction d under the small wrench δw is
+δp_d(λ) = dᵀ K(λ)⁻¹ δw (Eq. 4.13–4.14). Two builders:
+
+- :func:`affine_stiffness` (any model, via ``models.stiffness.stiffness_matrix``: three calls);
+- :func:`affine_stiffness_point` (model I / point exit points, closed form, one pass; the hot path).
+  It uses the per-cable expression of ``models/stiffness.py`` rewritten with outer products
+  (b = R b_i, m = b × u, B = [b]ₓ, s = t / l):
+  TL = s (I − u uᵀ), TR = −s (B + u mᵀ), BL = s (B − m uᵀ),
+  BR = −t (b uᵀ − (u·b) I) − s (b bᵀ − |b|² I + m mᵀ).
+  Tests check it against ``models.stiffness``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from models.robot import Robot
+
+Array = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class AffineStiffness:
+    """K(λ) = K0 + λ1 K1 + λ2 K2 (each (6, 6)); probe δw (6,); unit direction d (6,)."""
+
+    K0: Array
+    K1: Array
+    K2: Array
+    probe: Array
+    direction: Array
+
+    def matrix(self, lam: npt.ArrayLike) -> Array:
+        """K at λ (..., 2) -> (..., 6, 6)."""
+        lam = np.asarray(lam, dtype=float)
+        return self.K0 + lam[..., 0, None, None] * self.K1 + lam[..., 1, None, None] * self.K2
+
+    def displacement(self, lam: npt.ArrayLike) -> Array:
+        """δp_d(λ) = dᵀ K(λ)⁻¹ δw (...,) [m or rad]."""
+        K = self.matrix(lam)
+        rhs = np.broadcast_to(self.probe, K.shape[:-1])[..., None]
+        x = np.linalg.solve(K, rhs)[..., 0]
+        return x @ self.direction
+
+    def twist(self, lam: npt.ArrayLike) -> Array:
+        """δX(λ) = K(λ)⁻¹ δw (..., 6)."""
+        K = self.matrix(lam)
+        rhs = np.broadcast_to(self.probe, K.shape[:-1])[..., None]
+        return np.linalg.solve(K, rhs)[..., 0]
+
+    def gradient_hessian(self, lam: npt.ArrayLike) -> tuple[float, Array, Array]:
+        """f, ∇f (2,), ∇²f (2, 2) of f(λ) = dᵀ K(λ)⁻¹ δw at one λ."""
+        K = self.matrix(lam)
+        x = np.linalg.solve(K, self.probe)  # K⁻¹ δw
+        y = np.linalg.solve(K.T, self.direction)  # K⁻ᵀ d
+        Ks = (self.K1, self.K2)
+        Kx = [Kj @ x for Kj in Ks]
+        g = np.array([-(y @ v) for v in Kx])
+        KiKx = [np.linalg.solve(K, v) for v in Kx]
+        H = np.empty((2, 2))
+        for j in range(2):
+            for k in range(2):
+                H[j, k] = y @ (Ks[j] @ KiKx[k]) + y @ (Ks[k] @ KiKx[j])
+        return float(y @ self.probe), g, H
+
+
+def unit_direction(direction: npt.ArrayLike) -> tuple[Array, Array]:
+    """(probe δw, unit d) from the user's direction vector (6,): δw = direction as given."""
+    probe = np.asarray(direction, dtype=float).reshape(6)
+    norm = float(np.linalg.norm(probe))
+    if norm == 0.0:
+        from models.errors import InvalidInputError
+
+        raise InvalidInputError("direction must be non-zero", field="direction")
+    return probe, probe / norm
+
+
+def affine_stiffness(
+    robot: Robot,
+    pose: Array,
+    t_p: Array,
+    N: Array,
+    probe: Array,
+    direction: Array,
+    model: str = "I",
+) -> AffineStiffness:
+    """Affine K(λ) from three calls of ``models.stiffness.stiffness_matrix`` (any model)."""
+    from models.stiffness import stiffness_matrix
+
+    S0 = stiffness_matrix(robot, pose, t_p, model)  # type: ignore[arg-type]
+    Ka1 = stiffness_matrix(robot, pose, N[:, 0], model).K_a  # type: ignore[arg-type]
+    Ka2 = stiffness_matrix(robot, pose, N[:, 1], model).K_a  # type: ignore[arg-type]
+    return AffineStiffness(S0.K, Ka1, Ka2, probe, direction)
+
+
+def stiffness_blocks_point(
+    u: Array, b: Array, lengths: Array, k: Array, coeffs: Array
+) -> tuple[Array, Array]:
+    """K_p (6, 6) and K_a(c) (r, 6, 6) for coefficient vectors coeffs (r, m), model I.
+
+    u (m, 3) unit vectors B→A; b (m, 3) = R b_i; lengths (m,) l_i [m]; k (m,) [N/m].
+    """
+    m = u.shape[0]
+    F = np.empty((m, 9))
+    F[:, 0:3] = u
+    F[:, 6:9] = b
+    bT, uT = b.T, u.T
+    F[:, 3] = bT[1] * uT[2] - bT[2] * uT[1]
+    F[:, 4] = bT[2] * uT[0] - bT[0] * uT[2]
+    F[:, 5] = bT[0] * uT[1] - bT[1] * uT[0]
+    s = coeffs / lengths  # (r, m)
+    # weighted outer products: rows 0 = k (K_p), 1..r = s, r+1..2r = c
+    wts = np.concatenate([k[None, :], s, coeffs], axis=0)
+    O = (wts[:, :, None] * F).transpose(0, 2, 1) @ F  # (1 + 2r, 9, 9)
+    r = coeffs.shape[0]
+    Kp = O[0, :6, :6]
+    Os, Oc = O[1 : 1 + r], O[1 + r :]
+    sum_s = s.sum(axis=1)  # (r,)
+    ub = (u * b).sum(axis=1)
+    bb = (b * b).sum(axis=1)
+    c_ub = coeffs @ ub
+    s_bb = s @ bb
+    sb = s @ b  # (r, 3): Σ s b  -> [Σ s b]ₓ
+    Bx = _skew_batch(sb)
+    eye = np.eye(3)
+    out = np.empty((r, 6, 6))
+    uu = Os[:, 0:3, 0:3]
+    um = Os[:, 0:3, 3:6]
+    mm = Os[:, 3:6, 3:6]
+    bbT = Os[:, 6:9, 6:9]
+    buT = Oc[:, 6:9, 0:3]
+    out[:, :3, :3] = sum_s[:, None, None] * eye - uu
+    out[:, :3, 3:] = -(Bx + um)
+    out[:, 3:, :3] = Bx - np.swapaxes(um, 1, 2)
+    out[:, 3:, 3:] = (
+        -(buT - c_ub[:, None, None] * eye) - (bbT - s_bb[:, None, None] * eye + mm)
+    )
+    return Kp, out
+
+
+def _skew_batch(v: Array) -> Array:
+    S = np.zeros(v.shape[:-1] + (3, 3))
+    S[..., 0, 1] = -v[..., 2]
+    S[..., 0, 2] = v[..., 1]
+    S[..., 1, 0] = v[..., 2]
+    S[..., 1, 2] = -v[..., 0]
+    S[..., 2, 0] = -v[..., 1]
+    S[..., 2, 1] = v[..., 0]
+    return S
+
+
+def affine_stiffness_point(
+    u: Array,
+    b: Array,
+    lengths: Array,
+    k: Array,
+    t_p: Array,
+    N: Array,
+    probe: Array,
+    direction: Array,
+) -> AffineStiffness:
+    """Affine K(λ) for point exit points (model I) in one vectorised pass."""
+    coeffs = np.stack([t_p, N[:, 0], N[:, 1]])
+    Kp, Ka = stiffness_blocks_point(u, b, lengths, k, coeffs)
+    return AffineStiffness(Kp + Ka[0], Ka[1], Ka[2], probe, direction)
+
+
+__all__ = [
+    "AffineStiffness",
+    "affine_stiffness",
+    "affine_stiffness_point",
+    "stiffness_blocks_point",
+    "unit_direction",
+]

@@ -1,0 +1,168 @@
+"""Batched tension feasibility along a trajectory, and minimal holding tensions.
+
+``distribute_batch`` solves W t = b (b = the wrench the cables must produce, models.dynamics
+convention) for N samples at once. Parametrise t = t_p + N λ with t_p = W⁺ b and N (m, r) an
+orthonormal null-space basis (one batched complete QR of Wᵀ).
+
+Redundancy r = 2 (both presets): the feasible polygon {λ : t_min ≤ t_p + N λ ≤ t_max} is built
+by intersecting every pair of bound lines of two different cables (4·C(m, 2) candidates, 112
+for m = 8) and keeping the candidates inside all bounds; the selected tensions are at the
+polygon's area centroid (barycenter method, Gouttefarde et al. 2015 — continuous along a path).
+Margin: min_i min(t_i − t_min,i, t_max,i − t_i) of the selected tensions (≥ 0 when feasible);
+when infeasible, the best (largest) such value over all candidate corners (< 0): how many newtons
+the bounds miss by at the least-violating corner.
+
+Other redundancies: per-sample LP (SciPy HiGHS) for the max-uniform-slack point
+max s s.t. W t = b, t_min + s ≤ t ≤ t_max − s; its t is the selection and s the margin.
+"""
+
+from __future__ import annotations
+
+from itertools import combinations
+
+import numpy as np
+import numpy.typing as npt
+from scipy.optimize import linprog
+
+from models.robot import Robot
+from solvers.trajectory.types import Array, HoldTensions, SampleStatus
+
+_CHUNK = 1024
+
+
+def particular_and_null(W: Array, b: Array) -> tuple[Array, Array]:
+    """t_p = W⁺ b (N, m) and an orthonormal null basis (N, m, m − rank) for full-row-rank W."""
+    Wt = np.swapaxes(W, -1, -2)  # (N, m, d)
+    d = W.shape[-2]
+    Q, R = np.linalg.qr(Wt, mode="complete")  # Q (N, m, m), R (N, m, d)
+    Rd = R[:, :d, :]  # (N, d, d) upper triangular
+    y = np.linalg.solve(np.swapaxes(Rd, -1, -2), b[..., None])[..., 0]  # Rᵀ y = b
+    t_p = np.einsum("nij,nj->ni", Q[:, :, :d], y)
+    return t_p, Q[:, :, d:]
+
+
+def least_norm(W: Array, b: Array) -> Array:
+    """t = W⁺ b = Wᵀ (W Wᵀ)⁻¹ b (N, m) for full-row-rank W (N, d, m), b (N, d)."""
+    G = np.einsum("nim,njm->nij", W, W)
+    y = np.linalg.solve(G, b[..., None])[..., 0]
+    return np.einsum("nim,ni->nm", W, y)
+
+
+def _pairs(m: int) -> tuple[Array, Array, Array, Array]:
+    I, K, BI, BK = [], [], [], []
+    for i, k in combinations(range(m), 2):
+        for bi in (0, 1):
+            for bk in (0, 1):
+                I.append(i)
+                K.append(k)
+                BI.append(bi)
+                BK.append(bk)
+    return (np.array(I), np.array(K), np.array(BI), np.array(BK))
+
+
+def _polygon_chunk(t_p: Array, Nb: Array, lo: Array, hi: Array, tol: float
+                   ) -> tuple[Array, Array, Array]:
+    n, m = t_p.shape
+    I, K, BI, BK = _pairs(m)
+    bounds = np.stack([lo, hi])  # (2, m)
+    ni, nk = Nb[:, I, :], Nb[:, K, :]  # (n, P, 2)
+    ri = bounds[BI, I] - t_p[:, I]
+    rk = bounds[BK, K] - t_p[:, K]
+    det = ni[..., 0] * nk[..., 1] - ni[..., 1] * nk[..., 0]
+    ok = np.abs(det) > 1e-12
+    det = np.where(ok, det, 1.0)
+    lam = np.stack([(ri * nk[..., 1] - rk * ni[..., 1]) / det,
+                    (ni[..., 0] * rk - nk[..., 0] * ri) / det], axis=-1)  # (n, P, 2)
+    mid, half = (lo + hi) / 2.0, (hi - lo) / 2.0
+    dev = t_p - mid  # (n, m)
+    t = dev[:, None, :] + lam[..., 0:1] * Nb[:, None, :, 0] + lam[..., 1:2] * Nb[:, None, :, 1]
+    np.abs(t, out=t)
+    t -= half
+    slack = -t.max(axis=-1)  # (n, P): min_i (half_i − |t_i − mid_i|)
+    slack[~ok] = -np.inf
+    valid = slack >= -tol
+    count = valid.sum(axis=1)
+    feasible = count > 0
+    # keep (at most) 2m valid corners per sample, then the area centroid of the polygon
+    keep = min(2 * m, lam.shape[1])
+    sel = np.argsort(~valid, axis=1, kind="stable")[:, :keep]
+    lam = np.take_along_axis(lam, sel[..., None], axis=1)
+    valid = np.take_along_axis(valid, sel, axis=1)
+    count = np.minimum(count, keep)
+    w = valid.astype(float)
+    cnt = np.maximum(count, 1)[:, None]
+    mean = (lam * w[..., None]).sum(axis=1) / cnt
+    ang = np.arctan2(lam[..., 1] - mean[:, 1:2], lam[..., 0] - mean[:, 0:1])
+    ang = np.where(valid, ang, np.inf)
+    order = np.argsort(ang, axis=1)
+    ls = np.take_along_axis(lam, order[..., None], axis=1)
+    vs = np.take_along_axis(valid, order, axis=1)
+    P = lam.shape[1]
+    j = np.arange(P)[None, :]
+    nxt = np.where(j + 1 < count[:, None], j + 1, 0)
+    ln = np.take_along_axis(ls, nxt[..., None], axis=1)
+    x0, y0, x1, y1 = ls[..., 0] - mean[:, :1], ls[..., 1] - mean[:, 1:], \
+        ln[..., 0] - mean[:, :1], ln[..., 1] - mean[:, 1:]
+    cross = np.where(vs, x0 * y1 - x1 * y0, 0.0)
+    area = 0.5 * cross.sum(axis=1)
+    cx = ((x0 + x1) * cross).sum(axis=1)
+    cy = ((y0 + y1) * cross).sum(axis=1)
+    big = np.abs(area) > 1e-9 * np.maximum(1.0, (np.abs(x0) + np.abs(y0)).max(axis=1)) ** 2
+    safe = np.where(big, area, 1.0)
+    centre = mean + np.where(big[:, None], np.stack([cx, cy], axis=1) / (6.0 * safe[:, None]),
+                             0.0)
+    tens = t_p + np.einsum("nmr,nr->nm", Nb, centre)
+    margin = np.where(feasible, np.minimum(tens - lo, hi - tens).min(axis=1), slack.max(axis=1))
+    tens = np.where(feasible[:, None], tens, np.nan)
+    return tens, feasible, margin
+
+
+def _lp_max_margin(W: Array, b: Array, lo: Array, hi: Array) -> tuple[Array, bool, float]:
+    m = W.shape[1]
+    # variables [t (m), s]; maximise s
+    c = np.zeros(m + 1)
+    c[-1] = -1.0
+    A_ub = np.block([[-np.eye(m), np.ones((m, 1))], [np.eye(m), np.ones((m, 1))]])
+    b_ub = np.concatenate([-lo, hi])
+    A_eq = np.hstack([W, np.zeros((W.shape[0], 1))])
+    res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b,
+                  bounds=[(None, None)] * (m + 1), method="highs")
+    if res.status != 0:
+        return np.full(m, np.nan), False, -np.inf
+    s = float(res.x[-1])
+    t = res.x[:m]
+    return (t if s >= -1e-9 else np.full(m, np.nan)), s >= -1e-9, s
+
+
+def distribute_batch(robot: Robot, W: Array, b: Array
+                     ) -> tuple[Array, npt.NDArray[np.int8], Array, str]:
+    """Tensions (N, m) [N] (NaN where infeasible), status (N,) int8 SampleStatus,
+    margins (N,) [N], method name; W (N, d, m), b (N, d) with W t = b."""
+    n, d, m = W.shape
+    lo, hi = robot.t_min, robot.t_max
+    tens = np.empty((n, m))
+    feas = np.empty(n, dtype=bool)
+    marg = np.empty(n)
+    if m - d == 2:
+        tol = 1e-7 * float(np.max(hi))
+        for s in range(0, n, _CHUNK):
+            sl = slice(s, min(n, s + _CHUNK))
+            t_p, Nb = particular_and_null(W[sl], b[sl])
+            tens[sl], feas[sl], marg[sl] = _polygon_chunk(t_p, Nb, lo, hi, tol)
+        method = "barycenter"
+    else:
+        for k in range(n):
+            tens[k], feas[k], marg[k] = _lp_max_margin(W[k], b[k], lo, hi)
+        method = "lp_max_margin"
+    status = np.where(feas, SampleStatus.FEASIBLE, SampleStatus.INFEASIBLE).astype(np.int8)
+    return tens, status, marg, method
+
+
+def hold_tensions(W: Array, b: Array, lo: Array, hi: Array) -> HoldTensions:
+    """Minimal holding tensions: min Σ t s.t. W t = b, lo ≤ t ≤ hi (LP, HiGHS)."""
+    m = W.shape[1]
+    res = linprog(np.ones(m), A_eq=W, b_eq=b, bounds=list(zip(lo, hi)), method="highs")
+    if res.status != 0:
+        return HoldTensions(False, np.full(m, np.nan), float("inf"))
+    t = np.asarray(res.x, dtype=float)
+    return HoldTensions(True, t, float(np.abs(W @ t - b).max()))

@@ -1,0 +1,213 @@
+"""Elasto-dynamic model of a stop: rigid platform on elastic cables (thesis ch. 5, §5.2–5.3).
+
+Model. The platform is a rigid body (mass, CoM, inertia of ``robot.platform`` or an override)
+hanging on m straight, massless, linear-elastic cables. Cable i has stiffness coefficient E S
+and an unstretched length l0_i(t) set by its winch; its total length is
+L_i(X) = l_i(X) + dead_i (IGM model I or II) and its tension is unilateral,
+
+    t_i = max(0, E S (L_i − l0_i) / l0_i + c_i (L̇_i − l̇0_i)),
+
+with a light *stiffness-proportional* structural damping c_i = β E S / l0_i (Rayleigh, β = 2ζ/ω₁
+so the first (lowest) elastic mode of the locked robot has damping ratio ζ, default 3 %, higher
+modes more; the thesis only says the oscillations die out within ≈2 s after a load drop, §2.7:
+ζ = 3 % at ≈9 Hz gives e^(−ζω₁·2 s) ≈ 3 %). Dynamics (Eq. 2.18): 𝕀_p v̇ + C v = W t + w_g + w_e.
+
+At t = 0 the state is (pose X0, twist v0) and the tensions t0 are a distribution of the rigid
+dynamic wrench at the braking instant (so the elastic model starts in equilibrium with the rigid
+one); l0_i(0) = L_i(X0) / (1 + t0_i / (E S)).
+- immediate stop (brakes): l0 is frozen (motors locked at the braking instant, no brake slip);
+- controlled stop: l0_i(t) = l0_i(0) + l_i(X_d(t)) − l_i(X_d(0)) follows the commanded stop
+  trajectory X_d (ideal position-controlled motors).
+Integration: fixed-step classical RK4 (default 0.5 ms; ROMP's highest locked mode is ≈16 Hz)
+on y = [p, φ, ṗ, ω] with φ̇ = E(φ)⁻¹ ω.
+ω₁ from the generalised eigenproblem K x = ω² 𝕀_p x with K = W diag(k) Wᵀ (+ the geometric
+stiffness −(dW/dX) t0 when models.stiffness is available).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from models.dynamics import coriolis_wrench, spatial_inertia
+from models.kinematics import cable_geometry, wrench_from_geometry
+from models.robot import GRAVITY, Robot
+from models.statics import gravity_wrench
+from solvers.trajectory.types import Array, ElasticResponse
+
+LengthCommand = Callable[[float], tuple[Array, Array]]  # t -> (Δl (m,) [m], d/dt Δl [m/s])
+
+
+def _rotation(x: float, y: float, z: float) -> Array:
+    """R = Rz·Ry·Rx (scalar fast path of models.rotation.euler_xyz_to_matrix)."""
+    cx, sx, cy, sy, cz, sz = (math.cos(x), math.sin(x), math.cos(y), math.sin(y), math.cos(z),
+                              math.sin(z))
+    return np.array([[cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx],
+                     [sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx],
+                     [-sy, cy * sx, cy * cx]])
+
+
+def _omega_to_euler_rates(y: float, z: float, w: Array) -> Array:
+    """φ̇ = E(φ)⁻¹ ω for E = [[cz cy, −sz, 0], [sz cy, cz, 0], [−sy, 0, 1]]."""
+    cy, sy, cz, sz = math.cos(y), math.sin(y), math.cos(z), math.sin(z)
+    a = cz * w[0] + sz * w[1]  # = cy φ̇x
+    fx = a / cy
+    fy = -sz * w[0] + cz * w[1]
+    fz = w[2] + sy * fx
+    return np.array([fx, fy, fz])
+
+
+def first_mode(robot: Robot, pose: Array, tensions: Array, model: str, mass: float | None,
+               lengths0: Array) -> float:
+    """ω₁ [rad/s] of the locked robot at ``pose`` with ``tensions``."""
+    geom = cable_geometry(robot, pose, model)  # type: ignore[arg-type]
+    W = wrench_from_geometry(geom)
+    k = robot.stiffness_coefficients / lengths0
+    K = W @ np.diag(k) @ W.T
+    try:
+        from models.stiffness import stiffness_matrix
+
+        K = np.asarray(stiffness_matrix(robot, pose, tensions, model=model).K)  # type: ignore[arg-type]
+    except Exception:  # noqa: BLE001 - fall back to the elastic part only
+        pass
+    M = spatial_inertia(robot, pose, mass)
+    ev = np.linalg.eigvals(np.linalg.solve(M, 0.5 * (K + K.T)))
+    ev = np.real(ev)
+    ev = ev[ev > 0]
+    return float(np.sqrt(ev.min())) if ev.size else float("nan")
+
+
+def simulate(
+    robot: Robot,
+    pose: Array,
+    twist: Array,
+    initial_tensions: Array,
+    *,
+    duration: float = 0.5,
+    step: float = 5e-4,
+    model: str = "I",
+    mass: float | None = None,
+    external: Array | None = None,
+    damping_ratio: float = 0.03,
+    command: LengthCommand | None = None,
+) -> ElasticResponse:
+    """Integrate the platform on elastic cables from (pose, twist) for ``duration`` [s].
+
+    initial_tensions (m,) [N]: the tensions at t = 0 (they fix the unstretched lengths).
+    command: t -> (change of geometric cable length l(X_d(t)) − l(X_d(0)) (m,) [m], its rate
+    [m/s]) the winches impose (None = motors locked: immediate stop). Locking the winches of
+    moving cables makes the damping term jump at t = 0⁺ (elongation rate 0 -> L̇). Returns an ElasticResponse sampled every
+    ``step``.
+    """
+    ES = robot.stiffness_coefficients
+    dead = robot.dead_lengths
+    m_rob = robot.m
+    t0 = np.asarray(initial_tensions, dtype=float)
+    geom0 = cable_geometry(robot, pose, model)  # type: ignore[arg-type]
+    L0 = geom0.lengths + dead
+    l0 = L0 / (1.0 + t0 / ES)
+    w1 = first_mode(robot, pose, t0, model, mass, l0)
+    beta = 2.0 * damping_ratio / w1 if np.isfinite(w1) and w1 > 0 else 0.0
+    mass_value = float(robot.platform.mass if mass is None else mass)
+    w_ext = np.zeros(6) if external is None else np.asarray(external, dtype=float)
+    lean = model == "I" and bool(np.allclose(robot.platform.com, 0.0)) and robot.dof == 6
+    A_pts, b_pts = robot.exit_points, robot.anchor_points
+    I_G = np.asarray(robot.platform.inertia, dtype=float) * (mass_value / robot.platform.mass)
+    gravity_force = np.array([0.0, 0.0, -mass_value * GRAVITY])
+
+    def tensions_at(y: Array, time: float) -> tuple[Array, Array, Array]:
+        X, v = y[:6], y[6:]
+        if lean:
+            R = _rotation(X[3], X[4], X[5])
+            rb = b_pts @ R.T
+            vec = A_pts - X[:3] - rb
+            length = np.sqrt((vec * vec).sum(axis=1))
+            u = vec / length[:, None]
+            W = np.empty((6, m_rob))
+            W[:3] = u.T
+            W[3] = rb[:, 1] * u[:, 2] - rb[:, 2] * u[:, 1]
+            W[4] = rb[:, 2] * u[:, 0] - rb[:, 0] * u[:, 2]
+            W[5] = rb[:, 0] * u[:, 1] - rb[:, 1] * u[:, 0]
+        else:
+            R = _rotation(X[3], X[4], X[5])
+            geom = cable_geometry(robot, X, model)  # type: ignore[arg-type]
+            W = wrench_from_geometry(geom)
+            length = geom.lengths
+        Ldot = -(W.T @ v)
+        if command is None:
+            rest = l0
+        else:
+            delta, rate = command(time)
+            rest = l0 + delta
+            Ldot = Ldot - rate  # damping acts on the elongation rate
+        k = ES / rest
+        t = k * (length + dead - rest) + beta * k * Ldot
+        return np.maximum(t, 0.0), W, R
+
+    def rhs(y: Array, time: float) -> Array:
+        X, v = y[:6], y[6:]
+        t, W, R = tensions_at(y, time)
+        if lean:
+            I_P = R @ I_G @ R.T
+            w = v[3:]
+            force = W[:3] @ t + gravity_force + w_ext[:3]
+            h = I_P @ w
+            gyro = np.array([w[1] * h[2] - w[2] * h[1], w[2] * h[0] - w[0] * h[2],
+                             w[0] * h[1] - w[1] * h[0]])
+            moment = W[3:] @ t + w_ext[3:] - gyro
+            vdot = np.concatenate([force / mass_value, np.linalg.solve(I_P, moment)])
+        else:
+            M = spatial_inertia(robot, X, mass)
+            rhs_w = (W @ t + gravity_wrench(robot, X, mass) + w_ext
+                     - coriolis_wrench(robot, X, v, mass))
+            vdot = np.linalg.solve(M, rhs_w)
+        phid = _omega_to_euler_rates(X[4], X[5], v[3:])
+        return np.concatenate([v[:3], phid, vdot])
+
+    n = int(np.ceil(duration / step))
+    y = np.concatenate([pose, twist]).astype(float)
+    Y = np.empty((n + 1, 12))
+    T = np.empty((n + 1, m_rob))
+    Y[0] = y
+    T[0] = tensions_at(y, 0.0)[0]
+    h = step
+    for k in range(n):
+        tk = k * h
+        k1 = rhs(y, tk)
+        k2 = rhs(y + 0.5 * h * k1, tk + 0.5 * h)
+        k3 = rhs(y + 0.5 * h * k2, tk + 0.5 * h)
+        k4 = rhs(y + h * k3, tk + h)
+        y = y + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+        Y[k + 1] = y
+        T[k + 1] = tensions_at(y, tk + h)[0]
+    time = np.arange(n + 1, dtype=float) * h
+    return _summarise(time, Y, T, t0, twist, damping_ratio, w1)
+
+
+def _summarise(time: Array, Y: Array, T: Array, t0: Array, twist0: Array, zeta: float,
+               w1: float) -> ElasticResponse:
+    v0 = twist0[:3]
+    speed = float(np.linalg.norm(v0))
+    disp = Y[:, :3] - Y[0, :3]
+    if speed > 1e-12:
+        d = v0 / speed
+        along = disp @ d
+        vel_along = Y[:, 6:9] @ d
+        rev = np.nonzero(vel_along <= 0.0)[0]
+        k = int(rev[0]) if rev.size else len(time) - 1
+        stop_time = float(time[k])
+        stop_distance = float(along[: k + 1].max())
+    else:
+        stop_time, stop_distance = 0.0, 0.0
+    peak = T.max(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inc = np.where(t0 > 0, (peak - t0) / t0, np.inf)
+    return ElasticResponse(
+        time=time, pose=Y[:, :6], twist=Y[:, 6:], tensions=T, stop_time=stop_time,
+        stop_distance=stop_distance, max_displacement=float(np.linalg.norm(disp, axis=1).max()),
+        initial_tensions=t0, peak_tensions=peak, peak_increase=float(inc.max()),
+        slack=bool(np.any(T[1:] <= 0.0)), damping_ratio=zeta,
+        first_mode_frequency=float(w1 / (2 * np.pi)),
+    )

@@ -1,0 +1,485 @@
+"""Geometric paths (lines, circular arcs, blends, waypoints, a G-code subset) and their
+jerk-limited time scaling.
+
+A path is a chain of segments parametrised by the arc length s [m] of the platform origin P.
+Each segment maps s to the pose coordinates X(s) = [p(s), φ(s)] with derivatives X', X'', X'''
+(lines may also interpolate the Euler angles linearly in s; arcs keep the orientation).
+
+Time scaling (``plan_path``): the path is cut into smooth chunks at tangent discontinuities
+(corners, where the platform must stop); on each chunk ruckig plans the 1-D path coordinate s
+rest-to-rest from 0 to the chunk length with constant limits (v_s, a_s, j_s). With
+Ẋ = X' ṡ, Ẍ = X'' ṡ² + X' s̈, X⃛ = X''' ṡ³ + 3 X'' ṡ s̈ + X' s⃛, per coordinate i with
+G1 = max|X'_i|, G2 = max|X''_i|, G3 = max|X'''_i| over the chunk, the Cartesian limits hold if
+
+    G1 v_s ≤ V_i,   G1 a_s + G2 v_s² ≤ A_i,   G1 j_s + G3 v_s³ + 3 G2 v_s a_s ≤ J_i.
+
+We take v_s ≤ V/G1 and v_s ≤ √(½ A/G2) (half the acceleration budget for the centripetal
+part), then the largest a_s and j_s left (v_s shrinks until j_s > 0). The platform follows the
+geometric path exactly (s(t) only changes the speed). Where arcs meet lines tangentially the
+curvature jumps: the Cartesian acceleration then jumps by ṡ² Δκ (bounded by the limits) and the
+jerk is unbounded at that instant; pass ``stop_at_curvature_jumps=True`` for C² motion.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+from ruckig import ControlInterface, Synchronization
+
+from models.errors import InvalidInputError, UnsupportedError
+from models.robot import Robot
+from solvers.trajectory import _ruckig
+from solvers.trajectory.point_to_point import as_limits, as_vector, check_in_frame
+from solvers.trajectory.types import Array, Limits, PiecewiseJerk, Trajectory, TrajectoryStatus
+
+_TANGENT_TOL = 1e-6  # [rad] tangent directions closer than this are "smooth"
+_CURV_TOL = 1e-9  # [1/m]
+
+
+@dataclass(frozen=True, eq=False)
+class Line:
+    """Straight segment from pose ``start`` to pose ``end`` (6,); Euler angles linear in s."""
+
+    start: Array
+    end: Array
+    feed: float | None = None  # optional speed cap along the path [m/s]
+
+    def __post_init__(self) -> None:
+        if float(np.linalg.norm(self.end[:3] - self.start[:3])) < 1e-12:
+            raise InvalidInputError("a path line needs a non-zero translation", field="path")
+
+    @property
+    def length(self) -> float:
+        return float(np.linalg.norm(self.end[:3] - self.start[:3]))
+
+    @property
+    def curvature(self) -> float:
+        return 0.0
+
+    def derivative(self) -> Array:
+        return (self.end - self.start) / self.length
+
+    def evaluate(self, u: Array) -> tuple[Array, Array, Array, Array]:
+        d = self.derivative()
+        X = self.start + u[:, None] * d
+        d1 = np.broadcast_to(d, X.shape)
+        z = np.zeros_like(X)
+        return X, d1, z, z
+
+    def tangent(self, at_end: bool) -> Array:
+        d = self.end[:3] - self.start[:3]
+        return d / np.linalg.norm(d)
+
+    def bounds(self) -> tuple[Array, Array, Array]:
+        return np.abs(self.derivative()), np.zeros(6), np.zeros(6)
+
+
+@dataclass(frozen=True, eq=False)
+class Arc:
+    """Circular arc p(θ) = c + r (cos θ e1 + sin θ e2), θ from 0 to ``angle`` (> 0);
+    orientation (3,) constant. Arc length s = r θ."""
+
+    center: Array
+    radius: float
+    e1: Array
+    e2: Array
+    angle: float
+    orientation: Array
+    feed: float | None = None
+
+    @staticmethod
+    def through(start: npt.ArrayLike, via: npt.ArrayLike, end: npt.ArrayLike,
+                orientation: npt.ArrayLike = (0.0, 0.0, 0.0),
+                feed: float | None = None) -> Arc:
+        """The arc from ``start`` through ``via`` to ``end`` (positions (3,) [m])."""
+        a, b, c = (np.asarray(x, dtype=float)[:3] for x in (start, via, end))
+        ab, ac = b - a, c - a
+        axb = np.cross(ab, ac)
+        nn = float(np.dot(axb, axb))
+        if nn < 1e-20:
+            raise InvalidInputError("arc points are collinear", field="path")
+        n = axb / math.sqrt(nn)
+        centre = a + (np.dot(ac, ac) * np.cross(axb, ab) + np.dot(ab, ab) * np.cross(ac, axb)) \
+            / (2.0 * nn)
+        r = float(np.linalg.norm(a - centre))
+        e1 = (a - centre) / r
+        e2 = np.cross(n, e1)
+        ang_end = math.atan2(float(np.dot(c - centre, e2)), float(np.dot(c - centre, e1)))
+        ang_end %= 2 * math.pi
+        return Arc(centre, r, e1, e2, ang_end, np.asarray(orientation, dtype=float), feed)
+
+    @property
+    def length(self) -> float:
+        return self.radius * self.angle
+
+    @property
+    def curvature(self) -> float:
+        return 1.0 / self.radius
+
+    def _frame(self, th: Array) -> tuple[Array, Array]:
+        radial = np.cos(th)[:, None] * self.e1 + np.sin(th)[:, None] * self.e2
+        tang = -np.sin(th)[:, None] * self.e1 + np.cos(th)[:, None] * self.e2
+        return radial, tang
+
+    def evaluate(self, u: Array) -> tuple[Array, Array, Array, Array]:
+        r = self.radius
+        radial, tang = self._frame(u / r)
+        n = u.size
+        X = np.empty((n, 6))
+        X[:, :3] = self.center + r * radial
+        X[:, 3:] = self.orientation
+        d1, d2, d3 = np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, 6))
+        d1[:, :3] = tang
+        d2[:, :3] = -radial / r
+        d3[:, :3] = -tang / r**2
+        return X, d1, d2, d3
+
+    def tangent(self, at_end: bool) -> Array:
+        _, t = self._frame(np.array([self.angle if at_end else 0.0]))
+        return t[0]
+
+    def bounds(self) -> tuple[Array, Array, Array]:
+        u = np.linspace(0.0, self.length, 513)
+        _, d1, d2, d3 = self.evaluate(u)
+        pad = 1.0 + 1e-4  # grid refinement margin
+        return (np.abs(d1).max(0) * pad, np.abs(d2).max(0) * pad, np.abs(d3).max(0) * pad)
+
+
+Segment = Line | Arc
+
+
+@dataclass(frozen=True, eq=False)
+class Path:
+    """A chain of segments; s ∈ [0, length] [m]. ``name`` for reports."""
+
+    segments: tuple[Segment, ...]
+    name: str = ""
+    offsets: Array = field(init=False)
+
+    def __post_init__(self) -> None:
+        if not self.segments:
+            raise InvalidInputError("a path needs at least one segment", field="path")
+        lengths = np.array([s.length for s in self.segments])
+        object.__setattr__(self, "offsets", np.concatenate([[0.0], np.cumsum(lengths)]))
+
+    @property
+    def length(self) -> float:
+        return float(self.offsets[-1])
+
+    @property
+    def start(self) -> Array:
+        return self.evaluate(np.array([0.0]))[0][0]
+
+    @property
+    def end(self) -> Array:
+        return self.evaluate(np.array([self.length]))[0][0]
+
+    def reversed(self) -> Path:
+        """The same geometry travelled backwards."""
+        segs: list[Segment] = []
+        for seg in reversed(self.segments):
+            if isinstance(seg, Line):
+                segs.append(Line(seg.end, seg.start, seg.feed))
+            else:
+                th = seg.angle
+                e1 = math.cos(th) * seg.e1 + math.sin(th) * seg.e2
+                e2 = -(-math.sin(th) * seg.e1 + math.cos(th) * seg.e2)
+                segs.append(Arc(seg.center, seg.radius, e1, e2, th, seg.orientation, seg.feed))
+        return Path(tuple(segs), name=f"{self.name}-reversed" if self.name else "")
+
+    def then(self, other: Path) -> Path:
+        """Concatenation (other must start where self ends)."""
+        if np.linalg.norm(other.start - self.end) > 1e-9:
+            raise InvalidInputError("paths do not connect", field="path")
+        return Path(self.segments + other.segments, name=self.name)
+
+    def evaluate(self, s: npt.ArrayLike) -> tuple[Array, Array, Array, Array]:
+        """X(s), X'(s), X''(s), X'''(s) at path positions s (N,) -> each (N, 6)."""
+        ss = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, self.length)
+        idx = np.clip(np.searchsorted(self.offsets, ss, side="right") - 1, 0,
+                      len(self.segments) - 1)
+        out = [np.empty((ss.size, 6)) for _ in range(4)]
+        for k, seg in enumerate(self.segments):
+            sel = idx == k
+            if not np.any(sel):
+                continue
+            vals = seg.evaluate(ss[sel] - self.offsets[k])
+            for o, v in zip(out, vals):
+                o[sel] = v
+        return out[0], out[1], out[2], out[3]
+
+    def kinematics(self, s: Array, sd: Array, sdd: Array, sddd: Array
+                   ) -> tuple[Array, Array, Array, Array]:
+        """Chain rule: pose coordinates and their time derivatives from s, ṡ, s̈, s⃛ (N,)."""
+        X, d1, d2, d3 = self.evaluate(s)
+        sd_, sdd_, sddd_ = sd[:, None], sdd[:, None], sddd[:, None]
+        Xd = d1 * sd_
+        Xdd = d2 * sd_**2 + d1 * sdd_
+        Xddd = d3 * sd_**3 + 3.0 * d2 * sd_ * sdd_ + d1 * sddd_
+        return X, Xd, Xdd, Xddd
+
+    def chunks(self, stop_at_curvature_jumps: bool = False) -> list[tuple[int, int]]:
+        """Index ranges [i, j) of segments between stops (corners, optionally curvature jumps)."""
+        out, first = [], 0
+        for k in range(1, len(self.segments)):
+            a, b = self.segments[k - 1], self.segments[k]
+            cosang = float(np.clip(np.dot(a.tangent(True), b.tangent(False)), -1.0, 1.0))
+            corner = math.acos(cosang) > _TANGENT_TOL
+            jump = stop_at_curvature_jumps and not _same_circle(a, b)
+            if corner or jump:
+                out.append((first, k))
+                first = k
+        out.append((first, len(self.segments)))
+        return out
+
+
+def _same_circle(a: Segment, b: Segment) -> bool:
+    if isinstance(a, Line) and isinstance(b, Line):
+        return True
+    if isinstance(a, Arc) and isinstance(b, Arc):
+        return (abs(a.radius - b.radius) < 1e-9
+                and float(np.linalg.norm(a.center - b.center)) < 1e-9)
+    return False
+
+
+# --------------------------------------------------------------------------- constructors
+
+def line(start: npt.ArrayLike, end: npt.ArrayLike, feed: float | None = None) -> Line:
+    """A Line between two poses (6,) or positions (3,) (zero orientation)."""
+    return Line(_pose(start, "path.start"), _pose(end, "path.end"), feed)
+
+
+def _pose(x: npt.ArrayLike, name: str) -> Array:
+    arr = np.asarray(x, dtype=float)
+    if arr.shape == (3,):
+        arr = np.concatenate([arr, np.zeros(3)])
+    return as_vector(arr, name)
+
+
+def waypoints(points: npt.ArrayLike, *, blend_radius: float = 0.0,
+              orientation: npt.ArrayLike = (0.0, 0.0, 0.0), name: str = "") -> Path:
+    """Polyline through waypoints (K, 3) with optional circular blends of ``blend_radius`` [m]
+    at the interior corners (the blended path leaves the corner point by
+    r (1/cos(θ/2) − 1) for a turn angle θ; the blend is shrunk to fit half of the shorter
+    adjacent line)."""
+    P = np.asarray(points, dtype=float)
+    if P.ndim != 2 or P.shape[1] != 3 or P.shape[0] < 2:
+        raise InvalidInputError("expected (K, 3) waypoints with K >= 2", field="points")
+    if not np.all(np.isfinite(P)):
+        raise InvalidInputError("must be finite", field="points")
+    if not (np.isfinite(blend_radius) and blend_radius >= 0):
+        raise InvalidInputError("must be finite and >= 0", field="blend_radius")
+    phi = np.asarray(orientation, dtype=float)
+    segs: list[Segment] = []
+    cur = P[0]
+    for k in range(1, P.shape[0]):
+        corner = P[k]
+        if k == P.shape[0] - 1 or blend_radius == 0.0:
+            segs.append(Line(np.r_[cur, phi], np.r_[corner, phi]))
+            cur = corner
+            continue
+        d1 = corner - P[k - 1]
+        d2 = P[k + 1] - corner
+        d1 /= np.linalg.norm(d1)
+        d2 /= np.linalg.norm(d2)
+        theta = math.acos(float(np.clip(np.dot(d1, d2), -1.0, 1.0)))
+        if theta < _TANGENT_TOL or theta > math.pi - 1e-6:
+            segs.append(Line(np.r_[cur, phi], np.r_[corner, phi]))
+            cur = corner
+            continue
+        room = min(float(np.linalg.norm(corner - cur)),
+                   float(np.linalg.norm(P[k + 1] - corner)) / 2.0)
+        d_tan = min(blend_radius * math.tan(theta / 2.0), room)
+        r = d_tan / math.tan(theta / 2.0)
+        a, b = corner - d1 * d_tan, corner + d2 * d_tan
+        bis = (d2 - d1) / np.linalg.norm(d2 - d1)
+        mid = corner + bis * (r / math.cos(theta / 2.0) - r)
+        if np.linalg.norm(a - cur) > 1e-12:
+            segs.append(Line(np.r_[cur, phi], np.r_[a, phi]))
+        segs.append(Arc.through(a, mid, b, phi))
+        cur = b
+    return Path(tuple(segs), name=name)
+
+
+_GCODE_WORD = re.compile(r"([A-Z])\s*([-+]?\d*\.?\d+(?:[eE][-+]?\d+)?)")
+
+
+def parse_gcode(text: str, *, start: npt.ArrayLike | None = None,
+                rapid_feed: float | None = None) -> Path:
+    """Parse a G-code subset into a Path of Lines.
+
+    Supported: G0 (rapid, speed = the limits) and G1 (linear, speed capped by F), words
+    X Y Z F, G20/G21 (inch/mm, default mm), G90/G91 (absolute/relative, default absolute),
+    comments "( ... )" and "; ...", N line numbers. F is in units per minute (G-code
+    convention: F6000 with mm = 0.1 m/s) and is modal. Coordinates are in the robot's base
+    frame. ``start``: the current pose (6,) or position (3,); if None, the first G0/G1 sets the
+    start point (no motion). Anything else raises UnsupportedError(field="gcode").
+    """
+    scale = 1e-3
+    absolute = True
+    feed: float | None = None
+    cur: Array | None = None if start is None else _pose(start, "start")
+    segs: list[Segment] = []
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        code = re.sub(r"\(.*?\)", "", raw).split(";")[0].strip().upper()
+        if not code:
+            continue
+        words = _GCODE_WORD.findall(code)
+        if "".join(f"{a}{b}" for a, b in words).replace(" ", "") != code.replace(" ", ""):
+            raise UnsupportedError(f"line {lineno}: cannot parse '{raw.strip()}'", field="gcode")
+        motion: int | None = None
+        coords: dict[str, float] = {}
+        for letter, value in words:
+            v = float(value)
+            if letter == "N":
+                continue
+            if letter == "G":
+                g = int(v)
+                if g in (0, 1):
+                    motion = g
+                elif g == 20:
+                    scale = 0.0254
+                elif g == 21:
+                    scale = 1e-3
+                elif g == 90:
+                    absolute = True
+                elif g == 91:
+                    absolute = False
+                else:
+                    raise UnsupportedError(f"line {lineno}: G{g} not supported", field="gcode")
+            elif letter in "XYZ":
+                coords[letter] = v
+            elif letter == "F":
+                if v <= 0:
+                    raise InvalidInputError(f"line {lineno}: F must be > 0", field="gcode")
+                feed = v * scale / 60.0
+            else:
+                raise UnsupportedError(f"line {lineno}: word {letter} not supported",
+                                       field="gcode")
+        if not coords:
+            continue
+        if motion is None:
+            raise UnsupportedError(f"line {lineno}: coordinates without G0/G1", field="gcode")
+        base = np.zeros(6) if cur is None else cur.copy()
+        target = base.copy()
+        for axis, letter in enumerate("XYZ"):
+            if letter in coords:
+                val = coords[letter] * scale
+                target[axis] = val if absolute or cur is None else base[axis] + val
+        if cur is None:
+            cur = target
+            continue
+        if np.linalg.norm(target[:3] - cur[:3]) < 1e-12:
+            continue
+        seg_feed = (rapid_feed if motion == 0 else feed)
+        segs.append(Line(cur, target, seg_feed))
+        cur = target
+    if not segs:
+        raise InvalidInputError("the program contains no motion", field="gcode")
+    return Path(tuple(segs), name="gcode")
+
+
+# --------------------------------------------------------------------------- time scaling
+
+def chunk_limits(segments: tuple[Segment, ...], limits: Limits) -> tuple[float, float, float]:
+    """(v_s, a_s, j_s) on the path coordinate for a smooth chunk (see module docstring)."""
+    G1 = np.zeros(6)
+    G2 = np.zeros(6)
+    G3 = np.zeros(6)
+    for seg in segments:
+        b1, b2, b3 = seg.bounds()
+        G1, G2, G3 = np.maximum(G1, b1), np.maximum(G2, b2), np.maximum(G3, b3)
+    V, A, J = limits.max_velocity, limits.max_acceleration, limits.max_jerk
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v = float(np.min(np.where(G1 > 0, V / G1, np.inf)))
+        v = min(v, float(np.min(np.where(G2 > 0, np.sqrt(0.5 * A / G2), np.inf))))
+        feeds = [s.feed for s in segments if s.feed is not None]
+        if feeds:
+            v = min(v, min(feeds))
+        for _ in range(60):
+            a = float(np.min(np.where(G1 > 0, (A - G2 * v * v) / G1, np.inf)))
+            j = float(np.min(np.where(G1 > 0, (J - G3 * v**3 - 3.0 * G2 * v * a) / G1, np.inf)))
+            if a > 0 and j > 0:
+                return v, a, j
+            v *= 0.8
+    raise InvalidInputError("no positive path limits for this curvature", field="limits")
+
+
+def _plan_chunks(lengths: list[float], lim: list[tuple[float, float, float]], vscale: float
+                 ) -> tuple[TrajectoryStatus, list[PiecewiseJerk], list[float]]:
+    profiles, durations = [], []
+    for L, (v, a, j) in zip(lengths, lim):
+        inp = _ruckig.make_input(
+            np.zeros(1), np.zeros(1), np.zeros(1), np.array([v * vscale]), np.array([a]),
+            np.array([j]), target_position=np.array([L]),
+            interface=ControlInterface.Position, synchronization=Synchronization.Time)
+        status, prof, dur = _ruckig.calculate(inp)
+        if prof is None:
+            return status, [], []
+        profiles.append(prof)
+        durations.append(dur)
+    return TrajectoryStatus.OK, profiles, durations
+
+
+def plan_path(
+    robot: Robot,
+    path: Path,
+    limits: Limits | dict[str, npt.ArrayLike],
+    *,
+    duration: float | None = None,
+    stop_at_curvature_jumps: bool = False,
+) -> Trajectory:
+    """Jerk-limited time scaling of ``path`` (ruckig on s, per smooth chunk, rest-to-rest).
+
+    duration [s]: if given, the path speed is scaled down (bisection on the velocity limit,
+    acceleration and jerk kept) so the whole path takes ``duration``; if the path cannot be
+    that fast the time-optimal plan is returned (status OK, ``message`` says so, and
+    ``Trajectory.duration`` is the achieved one).
+    Raises InvalidInputError if the path leaves robot.frame_box or limits are invalid.
+    """
+    lim = as_limits(limits)
+    if not isinstance(path, Path):
+        raise InvalidInputError("expected a Path", field="path")
+    probe = np.linspace(0.0, path.length, 2001)
+    check_in_frame(robot, path.evaluate(probe)[0][:, :3], "path")
+    if duration is not None and not (np.isfinite(duration) and duration > 0):
+        raise InvalidInputError("must be finite and > 0", field="duration")
+    ranges = path.chunks(stop_at_curvature_jumps)
+    lengths = [float(path.offsets[j] - path.offsets[i]) for i, j in ranges]
+    chunk_lim = [chunk_limits(path.segments[i:j], lim) for i, j in ranges]
+    status, profiles, durations = _plan_chunks(lengths, chunk_lim, 1.0)
+    message = ""
+    if status is TrajectoryStatus.OK and duration is not None:
+        total = sum(durations)
+        if total > duration + 1e-9:
+            message = f"requested duration {duration} s is shorter than the fastest {total:.4f} s"
+        else:
+            lo, hi = 1e-6, 1.0
+            for _ in range(80):
+                mid = math.sqrt(lo * hi) if hi / lo > 4 else 0.5 * (lo + hi)
+                st, pr, du = _plan_chunks(lengths, chunk_lim, mid)
+                if st is not TrajectoryStatus.OK:
+                    break
+                if sum(du) > duration:
+                    lo = mid
+                else:
+                    hi = mid
+                    profiles, durations = pr, du
+                if hi - lo < 1e-12 * hi:
+                    break
+            chunk_lim = [(v * hi, a, j) for v, a, j in chunk_lim]
+    if status is not TrajectoryStatus.OK:
+        from solvers.trajectory.point_to_point import failed_trajectory
+        return failed_trajectory(status, "path", path.start, lim)
+    offsets = list(np.concatenate([[0.0], np.cumsum(durations)[:-1]]))
+    # shift each chunk's s to the global path coordinate
+    shifted = []
+    for prof, s0 in zip(profiles, [float(path.offsets[i]) for i, _ in ranges]):
+        shifted.append(PiecewiseJerk(prof.starts, prof.p + s0, prof.v, prof.a, prof.j))
+    profile = _ruckig.concatenate(shifted, offsets)
+    return Trajectory(TrajectoryStatus.OK, "path", float(sum(durations)), profile, lim,
+                      path=path, path_limits=tuple(chunk_lim), message=message)

@@ -1,0 +1,150 @@
+"""Sampling a planned trajectory at the control period, with joint-space outputs, feedforward
+torques and tension feasibility (everything vectorised over the samples).
+
+Per sample k at t_k = k·period (plus the final instant):
+    X, Ẋ, Ẍ, X⃛ in pose coordinates -> twist v = [ṗ, ω], v̇ = [p̈, ω̇], jerk [p⃛, ω̈] (F_b);
+    cable lengths l (IGM model I or II), rates l̇ = −Wᵀ v (IKM, Eq. 2.16);
+    motor positions q = R l / r_w and speeds q̇ = R l̇ / r_w (models.drives);
+    cable wrench b = 𝕀_p v̇ + C v − w_g − w_e (Eq. 2.18, models.dynamics.dynamic_wrench);
+    tensions: W t = b with t_min ≤ t ≤ t_max (barycenter of the feasible polygon for redundancy 2,
+    see ``_physics``), per-sample status and margin; the first infeasible sample is reported;
+    feedforward τ_ff = r_w t / R + τ_fc(q̇) (Eq. 4.1 with the distributed tensions, as the thesis
+    does when the TDA follows the feedforward, Fig. 4.7; Eq. 4.3 Model A friction). Without the
+    feasibility scan (or where infeasible) t is the least-norm W⁺ b of Eq. 4.1.
+Torque sign: positive = producing tension (models.drives).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+from models.drives import (
+    friction_compensation,
+    motor_positions,
+    motor_velocities,
+    tension_to_torque,
+)
+from models.dynamics import dynamic_wrench
+from models.errors import InvalidInputError
+from models.kinematics import cable_geometry, wrench_from_geometry
+from models.robot import Robot
+from solvers.trajectory._euler import euler_to_body_rates
+from solvers.trajectory._physics import distribute_batch, least_norm
+from solvers.trajectory.types import (
+    Array,
+    FeasibilityStatus,
+    SampledTrajectory,
+    SampleStatus,
+    Trajectory,
+)
+
+
+def sample_times(duration: float, period: float) -> Array:
+    """0, period, 2·period, … and the final instant ``duration`` (N,) [s]."""
+    n = int(np.floor(duration / period + 1e-9))
+    t: Array = np.arange(n + 1, dtype=float) * period
+    if duration - t[-1] > 1e-12:
+        t = np.append(t, duration)
+    return t
+
+
+def sample(
+    robot: Robot,
+    trajectory: Trajectory,
+    period: float = 0.002,
+    model: str = "II",
+    feasibility: bool = True,
+    mass: float | None = None,
+    *,
+    com: npt.ArrayLike | None = None,
+    external: npt.ArrayLike | None = None,
+    friction: bool = True,
+    times: npt.ArrayLike | None = None,
+    tension_method: str = "barycenter",
+) -> SampledTrajectory:
+    """Sample ``trajectory`` every ``period`` [s] (default 2 ms, 500 Hz).
+
+    Args:
+        model: "I" or "II" (swivel pulleys) for lengths, W and rates.
+        feasibility: run the tension distribution at every sample.
+        mass, com: the load for the dynamics and feedforward (default the robot's platform).
+        external: constant external wrench w_e (6,) [N, N·m] on the platform.
+        friction: add the Model A friction compensation to the feedforward.
+        times: explicit sample times (N,) instead of the regular grid.
+        tension_method: "barycenter" (built-in, vectorised, redundancy 2; LP max-margin point
+            otherwise) or any other solvers.tension Method name (delegated to
+            solvers.tension.distribute_batch, per-pose selection: slower).
+    """
+    if not (np.isfinite(period) and period > 0):
+        raise InvalidInputError("must be finite and > 0", field="period")
+    if model not in ("I", "II"):
+        raise InvalidInputError(f"unknown geometric model '{model}', expected 'I' or 'II'",
+                                field="model")
+    if mass is not None and not (np.isfinite(mass) and mass > 0):
+        raise InvalidInputError("must be > 0 [kg]", field="mass")
+    t = (sample_times(trajectory.duration, period) if times is None
+         else np.asarray(times, dtype=float))
+    X, Xd, Xdd, Xddd = trajectory.euler_derivatives(t)
+    twist, accel, jerk = euler_to_body_rates(X, Xd, Xdd, Xddd)
+    geom = cable_geometry(robot, X, model)  # type: ignore[arg-type]
+    W = wrench_from_geometry(geom)
+    rates = -np.einsum("nij,ni->nj", W, twist)
+    q = motor_positions(robot, geom.lengths)
+    qd = motor_velocities(robot, rates)
+    b = dynamic_wrench(robot, X, twist, accel, external, mass=mass, com=com)
+    m = robot.m
+    if feasibility:
+        if tension_method == "barycenter":
+            tens, status, margins, method = distribute_batch(robot, W, b)
+        else:
+            tens, status, margins, method = _delegate(robot, X, b, model, tension_method)
+        feasible = status == SampleStatus.FEASIBLE
+        first = int(np.argmax(~feasible)) if not np.all(feasible) else -1
+        feas = FeasibilityStatus.FEASIBLE if first < 0 else FeasibilityStatus.INFEASIBLE
+        min_margin = float(margins.min()) if margins.size else float("nan")
+        if first >= 0:
+            t_ff = np.where(feasible[:, None], tens, least_norm(W, b))
+        else:
+            t_ff = tens
+    else:
+        tens = np.full((t.size, m), np.nan)
+        t_ff = least_norm(W, b)
+        status = np.full(t.size, SampleStatus.NOT_CHECKED, dtype=np.int8)
+        margins = np.full(t.size, np.nan)
+        first, feas, min_margin, method = -1, FeasibilityStatus.NOT_CHECKED, float("nan"), \
+            "pseudo_inverse"
+    tau = tension_to_torque(robot, t_ff)
+    if friction:
+        tau = tau + friction_compensation(robot, qd)
+    if trajectory.path is not None:
+        s, sd, _, _ = trajectory.profile.evaluate(t)
+        s_pos, s_vel = s[:, 0], sd[:, 0]
+    else:
+        s_pos = s_vel = np.zeros(0)
+    return SampledTrajectory(
+        time=t, pose=X, euler_rates=Xd, twist=twist, acceleration=accel, jerk=jerk,
+        path_position=s_pos, path_velocity=s_vel, cable_lengths=geom.lengths,
+        cable_rates=rates, motor_positions=q, motor_velocities=qd, cable_wrench=b,
+        tensions=tens, feedforward_torques=tau, sample_status=status, margins=margins,
+        feasibility=feas, first_infeasible=first, min_margin=min_margin, model=model,
+        mass=float(robot.platform.mass if mass is None else mass), tension_method=method,
+    )
+
+
+def _delegate(robot: Robot, X: Array, b: Array, model: str, method: str
+              ) -> tuple[Array, npt.NDArray[np.int8], Array, str]:
+    """Per-sample selection by solvers.tension (W t = −w with w = −b)."""
+    try:
+        from solvers.tension import distribute_batch as tension_batch
+    except ImportError as exc:  # pragma: no cover - the tension package ships with the service
+        raise InvalidInputError("solvers.tension is not available", field="tension_method") from exc
+    try:
+        res = tension_batch(robot, X, wrenches=-b, method=method, model=model)
+    except ValueError as exc:
+        raise InvalidInputError(str(exc), field="tension_method") from exc
+    ok = np.array([getattr(s, "value", s) in ("feasible", "degenerate") for s in res.status])
+    tens = np.where(ok[:, None], np.asarray(res.tensions, dtype=float), np.nan)
+    status = np.where(ok, SampleStatus.FEASIBLE, SampleStatus.INFEASIBLE).astype(np.int8)
+    return tens, status, np.asarray(res.margin, dtype=float), str(getattr(res.method, "value",
+                                                                          res.method))

@@ -1,0 +1,156 @@
+"""cdpr_client against the real app in-process (sync: app transport; async: ASGITransport)."""
+
+from __future__ import annotations
+
+import asyncio
+from pathlib import Path
+
+import httpx
+import numpy as np
+import pytest
+from pydantic import ValidationError
+from fastapi.testclient import TestClient
+
+import cdpr_client
+from api_schemas.robots import RobotDetail
+from api_schemas.tension import DistributionResponse
+from cdpr_client import ApiError, AsyncClient, Client, InProcessTransport, JobFailed, StreamReplyError
+from service.app import create_app
+from service.settings import Settings
+
+POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
+
+
+def test_public_surface() -> None:
+    assert "Client" in cdpr_client.__all__ and "AsyncClient" in cdpr_client.__all__
+    assert (Path(cdpr_client.__file__).parent / "py.typed").exists()
+
+
+def test_registry_roundtrip(client: Client) -> None:
+    ids = [r.id for r in client.list_robots().robots]
+    assert ids[:2] == ["romp", "rowc"]
+    rowc = client.get_robot("rowc")
+    assert isinstance(rowc, RobotDetail) and rowc.cables == 8
+    d = dict(rowc.definition, name="client-bot")
+    created = client.create_robot(d)
+    assert created.version == 1
+    updated = client.update_robot("client-bot", d, expected_version=1)
+    assert updated.version == 2
+    with pytest.raises(ApiError) as exc:
+        client.update_robot("client-bot", d, expected_version=1)
+    assert exc.value.status == 409 and exc.value.field == "expected_version"
+    assert [v.version for v in client.robot_versions("client-bot").versions] == [1, 2]
+    with pytest.raises(ApiError) as exc:
+        client.delete_robot("romp")
+    assert exc.value.status == 403
+    assert client.delete_robot("client-bot", expected_version=2).deleted
+    with pytest.raises(ApiError) as exc:
+        client.get_robot("client-bot")
+    assert exc.value.status == 404
+
+
+def test_compute_endpoints(client: Client) -> None:
+    g = client.geometry("rowc", POSE)
+    assert len(g.lengths) == 8
+    W = np.array(client.wrench_matrix("rowc", POSE).matrix)
+    assert W.shape == (6, 8)
+    L = client.cable_lengths("rowc", [POSE, POSE]).lengths
+    assert np.allclose(L[0], g.lengths)
+    d = client.distribute("rowc", pose=POSE, method="intermediate", nu=0.5,
+                          external_wrench=[0, 30, 0, 0, 0, 0])
+    assert d.status == "feasible"
+    assert np.abs(W @ np.array(d.tensions) + np.array(d.wrench)).max() < 1e-6
+    p = client.polygon("rowc", pose=POSE)
+    assert p.kind == "polygon" and p.so is not None
+    s = client.stiffness("rowc", pose=POSE, wrench_increment=[0, 1, 0, 0, 0, 0])
+    assert s.displacement is not None
+    with pytest.raises(ValidationError):  # validated client-side with the wire model
+        client.distribute("rowc", pose=[1, 2, 3])
+    with pytest.raises(ApiError) as exc:  # and server-side
+        client.request("POST", "/robots/rowc/distribute", DistributionResponse,
+                       {"pose": [1, 2, 3]})
+    assert exc.value.status == 422 and exc.value.field == "pose"
+
+
+def test_jobs_with_progress(client: Client) -> None:
+    ws = client.workspace("rowc", region={"kind": "slice", "shape": [10, 10]})
+    assert ws.n_points == 100
+    job = client.submit_workspace("rowc", region={"kind": "grid", "shape": [25, 25, 25]},
+                                  include_points=False)
+    seen: list[float] = []
+    result = client.wait_job(job.id, lambda info: seen.append(info.progress), poll=0.05,
+                             timeout=60)
+    assert result.result["n_points"] == 25**3 and seen and seen[-1] == 1.0
+    big = client.submit_workspace("rowc", region={"kind": "grid", "shape": [90, 90, 90]},
+                                  include_points=False)
+    client.cancel_job(big.id)
+    with pytest.raises(JobFailed) as exc:
+        client.wait_job(big.id, poll=0.05, timeout=60)
+    assert exc.value.state == "cancelled"
+
+
+def test_stream_in_process(client: Client, test_client: TestClient) -> None:
+    session = test_client.websocket_connect(
+        "/api/v1/robots/rowc/stream?encoding=msgpack&method=sotda_corners",
+        headers={"Authorization": f"Bearer {client.token}"})
+    with client.stream("rowc", encoding="msgpack", deadline=None,
+                       transport=InProcessTransport(session.__enter__())) as s:
+        for _ in range(20):
+            reply = s.step({"pose": POSE})
+            assert reply.status == "feasible"
+        assert reply.seq == 20
+        with pytest.raises(StreamReplyError) as exc:
+            s.step({"pose": [1.0, 2.0]})
+        assert exc.value.field == "pose" and exc.value.seq == 21
+        assert s.step({"pose": POSE}).seq == 22
+
+
+def test_retries_idempotent_calls_only() -> None:
+    calls = {"n": 0}
+
+    def handler(request: httpx.Request) -> httpx.Response:
+        calls["n"] += 1
+        if calls["n"] < 3:
+            return httpx.Response(503, json={"error": {"code": "busy", "message": "x"}})
+        return httpx.Response(200, json={"status": "ok", "version": "t", "detail": {}})
+
+    with Client("http://x", transport=httpx.MockTransport(handler), backoff=0.001) as c:
+        assert c.health().status == "ok" and calls["n"] == 3
+    calls["n"] = 0
+
+    def always_503(request: httpx.Request) -> httpx.Response:
+        calls["n"] += 1
+        return httpx.Response(503, json={"error": {"code": "busy", "message": "x"}})
+
+    with Client("http://x", transport=httpx.MockTransport(always_503), backoff=0.001) as c:
+        with pytest.raises(ApiError):
+            c.create_robot({"name": "x"})
+        assert calls["n"] == 1  # POST /robots is not retried
+
+
+def test_async_client_over_asgi_transport(tmp_path: Path) -> None:
+    app = create_app(Settings(db_path=tmp_path / "a.sqlite3", token="t", log_json=False,
+                              log_level="warning"))
+
+    async def run() -> None:
+        async with app.router.lifespan_context(app):
+            transport = httpx.ASGITransport(app=app)
+            async with AsyncClient("http://testserver", token="t", transport=transport) as c:
+                assert (await c.health()).status == "ok"
+                robots = await c.list_robots()
+                assert [r.id for r in robots.robots][:2] == ["romp", "rowc"]
+                d = await c.distribute("rowc", pose=POSE, method="barycenter")
+                assert d.feasible
+                p = await c.polygon("romp")
+                assert p.kind == "polygon"
+                rowc = await c.get_robot("rowc")
+                made = await c.create_robot(dict(rowc.definition, name="async-bot"))
+                assert made.version == 1
+                job = await c.submit_workspace("rowc", region={"kind": "grid",
+                                                               "shape": [8, 8, 8]})
+                res = await c.wait_job(job.id, poll=0.05, timeout=60)
+                assert res.result["n_points"] == 512
+                with pytest.raises(ApiError):
+                    await c.get_robot("nope")
+
+    asyncio.run(run())

@@ -1,0 +1,8 @@
+"""models/ tests: make the shared helpers (models_testlib.py) importable under importlib mode."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))

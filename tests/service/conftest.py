@@ -1,0 +1,40 @@
+"""Fixtures: a real app (lifespan runs) on a temporary SQLite file."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from fastapi.testclient import TestClient
+
+from service.app import create_app
+from service.settings import Settings
+
+TOKEN = "test-token-0123456789"
+ROWC_POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
+
+
+def make_settings(tmp: Path, **kw: object) -> Settings:
+    base: dict[str, object] = {"db_path": tmp / "cdpr.sqlite3", "token": TOKEN, "log_json": False,
+                               "log_level": "warning"}
+    base.update(kw)
+    return Settings(**base)  # type: ignore[arg-type]
+
+
+@pytest.fixture(scope="module")
+def client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
+    app = create_app(make_settings(tmp_path_factory.mktemp("svc")))
+    with TestClient(app) as c:
+        yield c
+
+
+@pytest.fixture
+def rowc_definition(client: TestClient) -> dict[str, object]:
+    d: dict[str, object] = client.get("/api/v1/robots/rowc").json()["definition"]
+    return d
+
+
+@pytest.fixture
+def auth() -> dict[str, str]:
+    return {"Authorization": f"Bearer {TOKEN}"}
