@@ -3,8 +3,9 @@
 Run: .venv/bin/python bench/bench_models.py [--quick]
 
 Reference = models.kinematics (cable_geometry + wrench_from_geometry); fast = models.fastpath.
-Figures are the minimum over repeats of wall-clock time (the least-disturbed run) and the CPU
-time of the same loop (less sensitive to other processes on the machine). Targets (issue 2):
+Figures are the minimum over repeats of wall-clock time (the least-disturbed run) and of the
+process CPU time (less sensitive to other processes on the machine; numpy runs single-threaded
+here). Targets (issue 2):
 single-pose ROWC W_I ≤ 10 µs; batch ≥ 1,000,000 poses/s.
 """
 
@@ -27,12 +28,14 @@ from models.stiffness import stiffness_matrix  # noqa: E402
 
 
 def measure(fn: Callable[[], object], number: int, repeat: int) -> tuple[float, float]:
-    """(best wall seconds per call, CPU seconds per call over all repeats)."""
+    """(best wall seconds per call, best CPU seconds per call) over ``repeat`` runs."""
     fn()
-    cpu0 = time.process_time()
-    walls = timeit.repeat(fn, number=number, repeat=repeat)
-    cpu = (time.process_time() - cpu0) / (number * repeat)
-    return min(walls) / number, cpu
+    walls, cpus = [], []
+    for _ in range(repeat):
+        c0 = time.process_time()
+        walls.append(timeit.timeit(fn, number=number))
+        cpus.append(time.process_time() - c0)
+    return min(walls) / number, min(cpus) / number
 
 
 def main() -> None:

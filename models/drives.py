@@ -129,3 +129,33 @@ def feedforward_torque(
     else:
         tau_fc = np.zeros_like(tau_da)
     return Feedforward(dynamic=tau_da, friction=tau_fc, tensions=t)
+
+
+# --- Motor model (Eq. 4.17) --------------------------------------------------------------------
+# With the conventions above (τ > 0 produces tension, q̇ > 0 pays cable out) Eq. 4.17 reads
+#     τ = r_w t / R − friction_torque(q̇) − I_q q̈
+# (the thesis counts q in the torque direction and writes τ = I_q q̈ + F_v q̇ + F_c sign(q̇) + …;
+# its "R / r_w · t" is dimensionally a typo for r_w t / R, the §3.2 check 1 N·m ↔ 666.7 N).
+
+
+def motor_torque(robot: Robot, tensions: npt.ArrayLike, motor_velocity: npt.ArrayLike,
+                 motor_acceleration: npt.ArrayLike | None = None, rotor_inertia: float = 0.0,
+                 smoothing: float = 0.0) -> Array:
+    """Motor torque (..., m) [N·m] that holds tensions t [N] at motor speeds q̇ [rad/s] and
+    accelerations q̈ [rad/s²]; rotor_inertia I_q [kg·m², motor side] (not in the robot file)."""
+    tau = tension_to_torque(robot, tensions) - friction_torque(robot, motor_velocity, smoothing)
+    if motor_acceleration is not None and rotor_inertia:
+        tau = tau - rotor_inertia * np.asarray(motor_acceleration, dtype=float)
+    return tau
+
+
+def tension_from_motor_torque(robot: Robot, torques: npt.ArrayLike,
+                              motor_velocity: npt.ArrayLike,
+                              motor_acceleration: npt.ArrayLike | None = None,
+                              rotor_inertia: float = 0.0, smoothing: float = 0.0) -> Array:
+    """Cable tensions (..., m) [N] from measured motor torques minus friction (and rotor inertia),
+    the inverse of :func:`motor_torque` ('torques minus friction', §2.7.3)."""
+    tau = np.asarray(torques, dtype=float) + friction_torque(robot, motor_velocity, smoothing)
+    if motor_acceleration is not None and rotor_inertia:
+        tau = tau + rotor_inertia * np.asarray(motor_acceleration, dtype=float)
+    return torque_to_tension(robot, tau)

@@ -71,16 +71,18 @@ def _per_cable(robot: Robot, value: npt.ArrayLike, name: str) -> Array:
     return arr
 
 
-def cables_at(robot: Robot, pose: npt.ArrayLike, tensions: npt.ArrayLike,
+def cables_at(robot: Robot, pose: npt.ArrayLike, tensions: npt.ArrayLike | None = None,
               model: GeometricModel = "I") -> ElasticCables:
     """Eq. 2.27 linearised at X₀: k = E S / l_total(X₀), L = l_total(X₀) − t₀ / k.
 
-    tensions t₀ (m,) [N] are the tensions at ``pose`` X₀ (6,); they must be ≥ 0.
+    tensions t₀ (m,) [N] are the tensions at ``pose`` X₀ (6,), ≥ 0; default the robot's
+    pre-tensions (calibration state). If they do not balance the load at X₀ the equilibrium
+    simply lies elsewhere.
     """
     X0 = as_poses(pose)
     if X0.shape != (6,):
         raise InvalidInputError("expected a single pose (6,)", field="pose")
-    t0 = _per_cable(robot, tensions, "tensions")
+    t0 = _per_cable(robot, robot.pretension if tensions is None else tensions, "tensions")
     if np.any(t0 < 0):
         raise InvalidInputError("tensions must be >= 0", field="tensions")
     l_total = cable_geometry(robot, X0, model).lengths + robot.dead_lengths

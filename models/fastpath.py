@@ -116,6 +116,9 @@ class WrenchKernel:
         self._w = [np.asarray(robot.pulley_axis)[:, k][:, None] for k in range(3)]
         self._r = np.asarray(robot.pulley_radius, dtype=float)[:, None]
         self._all_pulleys = bool(np.all(robot.pulley_radius > 0))
+        axes = np.asarray(robot.pulley_axis, dtype=float)
+        vertical = bool(np.all(axes[:, :2] == 0.0) and np.all(np.abs(axes[:, 2]) == 1.0))
+        self._axis_sign = axes[:, 2:3].copy() if vertical else None  # (m, 1) or None
 
     # -- one pose ------------------------------------------------------------------------------
     def single(self, pose: Array | Sequence[float]) -> tuple[Array, Array]:
@@ -231,29 +234,41 @@ class WrenchKernel:
             d = [P[k] + rb[k] - self._A[k] for k in range(3)]  # B − A
             wx, wy, wz = self._w
             r = self._r
-            dw = d[0] * wx + d[1] * wy + d[2] * wz
-            q = [d[0] - dw * wx, d[1] - dw * wy, d[2] - dw * wz]
-            h = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2])
+            # h = distance of B from the swivel axis, from the perpendicular part of d (no
+            # cancellation); vertical axes (the usual case) need only the horizontal part.
+            if self._axis_sign is not None:
+                dw = d[2] * self._axis_sign
+                h2 = d[0] * d[0] + d[1] * d[1]
+                dd = h2 + d[2] * d[2]
+            else:
+                dw = d[0] * wx + d[1] * wy + d[2] * wz
+                q = [d[k] - dw * self._w[k] for k in range(3)]
+                h2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2]
+                dd = h2 + dw * dw
+            h = np.sqrt(h2)
             if np.any((h <= 1e-12) & (r > 0)):
                 return False
             du = h - r
-            D2 = du * du + dw * dw
-            free = np.sqrt(np.maximum(D2 - r * r, 0.0))
-            inv_D2 = 1.0 / D2
-            cphi = (du * r - dw * free) * inv_D2
-            sphi = (dw * r + du * free) * inv_D2
+            free2 = dd - 2.0 * r * h  # D² − r², D the distance of B from the sheave centre
+            free = np.sqrt(np.maximum(free2, 0.0))
+            # Tangent point at angle φ with D² (cos φ, sin φ) = (du r − dw l_c, dw r + du l_c).
+            Cn = du * r - dw * free
+            Sn = dw * r + du * free
             # atan2 ∈ (−π, π] so π − φ ∈ [0, 2π): the reference's mod 2π is implied (np.mod is
             # slower than everything else here together).
-            wrap = r * (np.pi - np.arctan2(sphi, cphi))
+            wrap = np.arctan2(Sn, Cn)
+            np.subtract(np.pi, wrap, out=wrap)
+            wrap *= r
             lengths = np.add(free, wrap, out=out[6])
             inv_free = 1.0 / free
+            rD2 = r / (free2 + r * r)
             if self._all_pulleys:
-                c1 = (r * cphi - du) * inv_free / h
-                c2 = (r * sphi - dw) * inv_free - c1 * dw
+                c1 = (rD2 * Cn - du) * inv_free / h
+                c2 = (rD2 * Sn - dw) * inv_free - c1 * dw
             else:
                 with np.errstate(divide="ignore", invalid="ignore"):
-                    c1 = np.where(r > 0, (r * cphi - du) * inv_free / h, -inv_free)
-                c2 = np.where(r > 0, (r * sphi - dw) * inv_free - c1 * dw, 0.0)
+                    c1 = np.where(r > 0, (rD2 * Cn - du) * inv_free / h, -inv_free)
+                c2 = np.where(r > 0, (rD2 * Sn - dw) * inv_free - c1 * dw, 0.0)
             u = [np.add(c1 * d[k], c2 * self._w[k], out=out[k]) for k in range(3)]
         np.subtract(rb[1] * u[2], rb[2] * u[1], out=out[3])
         np.subtract(rb[2] * u[0], rb[0] * u[2], out=out[4])

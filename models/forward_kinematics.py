@@ -30,7 +30,8 @@ import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
 from models.errors import InvalidInputError
-from models.kinematics import GeometricModel, as_poses, cable_geometry, wrench_from_geometry
+from models.fastpath import kernel
+from models.kinematics import GeometricModel, as_poses
 from models.robot import Robot
 from models.rotation import euler_xyz_to_matrix, perturb_pose
 
@@ -129,10 +130,12 @@ def forward_kinematics(
     size = float(np.max(robot.frame_box[1] - robot.frame_box[0])) or 1.0
     centre = robot.frame_box.mean(axis=0)
 
+    fast = kernel(robot, model)  # same values as models.kinematics, ~10x faster per pose
+
     def evaluate(pose: Array) -> tuple[Array, Array]:
-        geom = cable_geometry(robot, pose, model)
-        r = scale * geom.lengths - offset
-        J = -(scale[:, None] * wrench_from_geometry(geom).T)  # (m, 6)
+        W, lengths = fast.single(pose)
+        r = scale * lengths - offset
+        J = -(scale[:, None] * W.T)  # (m, 6)
         return r, J
 
     r, J = evaluate(X)

@@ -19,8 +19,15 @@ process, vectorised over the whole reference, or per cycle from the service). Fr
 compensation (Eq. 4.3, App. B) in this module's sign convention is τ_fc = −(F_c sign(q̇_d) +
 F_v q̇_d) (paying out, the friction helps to hold the load). In TC2 an infeasible distribution
 returns the prescribed action ``"emergency_stop"`` (§4.3.3, §5.4); the loop then brakes.
-δq_E (PCE) uses the force-sensor tensions and is low-pass filtered (time constant 0.2 s, our
-choice; the thesis neglects its time variation).
+δq_E (PCE) uses the force-sensor tensions and is low-pass filtered (time constant 1 s, our
+choice, well below the servo and platform dynamics; the thesis neglects its time variation; with
+0.2 s the correction loop oscillated and diverged in our simulation). Deviation from Eq. 4.6 (``elasticity_projection``,
+default on): only the range-space part W⁺W (t − t_Cal) of the measured tension change is used.
+The null-space (internal-tension) part closes a loop of gain exactly 1 around the
+internal-tension mode of a redundant robot (shortening a cable raises its tension by k Δl, which
+Eq. 4.6 turns back into the same Δl): neutral in statics, unstable with the servo lag in our
+simulation (internal tensions oscillate and grow within 3 s with PD). The load-carrying part
+is what sags the platform, so the height correction is unchanged.
 """
 
 from __future__ import annotations
@@ -119,7 +126,9 @@ class Architecture:
     direction: tuple[float, ...] = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
     calibration_tensions: Array | None = None
     estimator_forgetting: float = 0.995
-    elasticity_time_constant: float = 0.2
+    elasticity_time_constant: float = 1.0
+    elasticity_projection: bool = True
+    elasticity_gain: float = 1.0
     _plan: _Plan | None = field(default=None, init=False, repr=False)
     _reference: Reference | None = field(default=None, init=False, repr=False)
     _dq_e: Array | None = field(default=None, init=False, repr=False)
@@ -177,10 +186,14 @@ class Architecture:
         ratio = robot.winch_radius / robot.gear_ratio
         if self.name == "PCE":
             t_cal = robot.pretension if self.calibration_tensions is None else self.calibration_tensions
-            dl = (plan.lengths[k] + robot.dead_lengths) * (meas.tensions - t_cal) / robot.stiffness_coefficients
+            dt_e = meas.tensions - t_cal
+            if self.elasticity_projection:
+                W = plan.W[k]
+                dt_e = np.linalg.pinv(W) @ (W @ dt_e)  # range-space (load-carrying) part
+            dl = (plan.lengths[k] + robot.dead_lengths) * dt_e / robot.stiffness_coefficients
             a = dt / (self.elasticity_time_constant + dt)
             assert self._dq_e is not None
-            self._dq_e = self._dq_e + a * (dl / ratio - self._dq_e)
+            self._dq_e = self._dq_e + a * (self.elasticity_gain * dl / ratio - self._dq_e)
             q_d = q_d - self._dq_e
         e = meas.q - q_d
         ed = meas.qd - qd_d

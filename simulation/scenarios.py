@@ -33,7 +33,7 @@ from models.robot import Robot
 from simulation.architectures import Architecture, Reference, make_controller
 from simulation.loop import Event, Record, run
 from simulation.simulator import PlantParameters, SensorNoise, Simulator
-from simulation.sources import TensionSource
+from simulation.sources import InProcessSource, TensionQuery, TensionSource
 
 Array = npt.NDArray[np.float64]
 PERIOD = 2e-3
@@ -42,6 +42,8 @@ ROMP_DEAD_LENGTH = 5.0  # [m] assumption
 ROMP_A = np.array([-0.3, -1.4, 1.0])
 ROWC_REFERENCE = np.array([1.5, 0.35, 0.59])
 JET = np.array([0.0, 30.0, 0.0, 0.0, 0.0, 0.0])  # water jet w_e (§4.6, Tab. 4.6) [N]
+JET_RAMP = 0.2  # [s] the jet builds up over 0.2 s (our choice; a step excites the cables)
+TC2_MAX_STEP = 0.5  # [N per cycle] internal-tension rate limit of the in-process TDA (sources)
 
 
 def romp_robot(dead_length: float = ROMP_DEAD_LENGTH) -> Robot:
@@ -258,11 +260,23 @@ def rowc_jet(method: str = "barycenter", nu: float = 0.0, *, line: bool = True,
     else:
         ref = hold_reference(np.r_[ROWC_REFERENCE, 0, 0, 0], 3.0 if duration is None else duration)
     ctrl = make_controller(controller, "rowc", robot.m)
+    source = source or InProcessSource(robot, model="I", max_step=TC2_MAX_STEP)
     arch = Architecture("TC2", robot, ctrl, source=source, model="I", method=method, nu=nu)
     w = np.asarray(jet, dtype=float)
-    sim = Simulator(robot, pose=ref.poses[0])
-    events: list[Event] = [(jet_start, lambda s: s.set_external_wrench(w))]
-    return run(sim, arch, ref, events=events, realtime=realtime)
+
+    def jet_fn(t: float, pose: Array) -> Array:
+        return w * float(np.clip((t - jet_start) / JET_RAMP, 0.0, 1.0))
+
+    sim = Simulator(robot, pose=ref.poses[0], external_wrench=jet_fn,
+                    tensions=_first_distribution(robot, ref, method, nu))
+    return run(sim, arch, ref, realtime=realtime)
+
+
+def _first_distribution(robot: Robot, ref: Reference, method: str, nu: float) -> Array:
+    """The TDA's tensions at the first reference sample (the robot waits there in TC2)."""
+    src = InProcessSource(robot, model="I")
+    return src.request(TensionQuery(ref.poses[0], ref.twists[0], ref.accelerations[0],
+                                    method=method, nu=nu)).tensions
 
 
 def emergency_stop(strategy: str, *, source: TensionSource | None = None,
@@ -286,14 +300,14 @@ def emergency_stop(strategy: str, *, source: TensionSource | None = None,
     rec = run(sim, arch, ref, events=events)
     k0 = int(round(request / PERIOD))
     y = rec.pose[:, 1]
-    speed = np.abs(np.gradient(y, PERIOD))
-    moving = np.nonzero(speed[k0:] > 1e-3)[0]
-    stop_k = k0 + (int(moving[-1]) if moving.size else 0)
+    vy = np.gradient(y, PERIOD)
+    stopped = np.nonzero(vy[k0:] >= 0.0)[0]  # the platform no longer moves along −y
+    stop_k = k0 + (int(stopped[0]) if stopped.size else len(y) - 1 - k0)
     nominal = np.abs(rec.tensions[k0 - 50:k0]).mean(axis=0)
     peak = np.max(np.abs(rec.tensions[k0:] - nominal) / nominal)
     figures = {
-        "travel": float(abs(y[-1] - y[k0])),
-        "overshoot_travel": float(np.max(np.abs(y[k0:] - y[k0]))),
+        "travel": float(abs(y[stop_k] - y[k0])),
+        "final_offset": float(abs(y[-1] - y[k0])),
         "stop_time": float((stop_k - k0) * PERIOD),
         "peak_tension_increase": float(peak),
         "max_tension": float(np.max(rec.tensions[k0:])),
@@ -306,13 +320,15 @@ def hand_push(*, rate: float = 20.0, start: float = 1.0, duration: float = 12.0,
     """§5.4: TC2-SO(ν) at p = [1.5, 0.35, 1.2] m, push along −y growing at ``rate`` N/s."""
     robot = rowc_robot()
     ref = hold_reference([1.5, 0.35, 1.2, 0, 0, 0], duration)
+    source = source or InProcessSource(robot, model="I", max_step=TC2_MAX_STEP)
     arch = Architecture("TC2", robot, make_controller("PD", "rowc", robot.m), source=source,
                         model="I", method="intermediate", nu=nu)
 
     def push(t: float, pose: Array) -> Array:
         return np.array([0.0, -rate * max(t - start, 0.0), 0, 0, 0, 0])
 
-    sim = Simulator(robot, pose=ref.poses[0], external_wrench=push)
+    sim = Simulator(robot, pose=ref.poses[0], external_wrench=push,
+                    tensions=_first_distribution(robot, ref, "intermediate", nu))
     return run(sim, arch, ref)
 
 

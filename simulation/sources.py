@@ -98,12 +98,22 @@ class InProcessSource:
     """Tension distribution by a direct solver call (no network).
 
     model: geometric model used for W ("II" for ROMP as in the thesis, §4.2.1).
+    max_step: rate limit [N per call] on the null-space (internal-tension) motion of polygon
+        methods (``DistributionContext.max_step``; None: none). The closed loop TC2 through the
+        SO/IS(ν → 1) selection is a high-gain path for the internal tensions; 0.5 N per 2 ms
+        cycle keeps it well damped (the wrench is still balanced exactly every cycle).
     """
 
-    def __init__(self, robot: Robot, *, model: GeometricModel = "I") -> None:
+    def __init__(self, robot: Robot, *, model: GeometricModel = "I",
+                 max_step: float | None = None) -> None:
         self.robot = robot
         self.model: GeometricModel = model
         self._distribute = _dispatcher()
+        self._context: Any = None
+        if self._distribute is not None:
+            from solvers.tension import DistributionContext
+
+            self._context = DistributionContext(robot, max_step=max_step)
 
     def close(self) -> None:
         return None
@@ -113,7 +123,8 @@ class InProcessSource:
         w = wrench_to_balance(self.robot, query)
         if self._distribute is not None:
             d = self._distribute(self.robot, query.pose, wrench=w, method=query.method,
-                                 nu=query.nu, direction=query.direction, model=self.model)
+                                 nu=query.nu, direction=query.direction, model=self.model,
+                                 context=self._context)
             reply = TensionReply(np.asarray(d.tensions, dtype=float),
                                  np.asarray(d.motor_torques, dtype=float),
                                  str(getattr(d.status, "value", d.status)), bool(d.feasible),

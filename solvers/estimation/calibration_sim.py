@@ -14,6 +14,7 @@ Errors (Eq. 3.21): D_A = A − A*, D_l = l_0 − l_0*, D_X = X − X*.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 import numpy.typing as npt
@@ -140,8 +141,10 @@ class CalibrationReport:
     max_D_X_position: float
 
 
+@lru_cache(maxsize=8)
 def thesis_robot(dead_length: float = 0.0) -> Robot:
-    """ROMP with the Tab. 3.4 exit points (equal to the preset's) and the given dead length."""
+    """ROMP with the Tab. 3.4 exit points (equal to the preset's) and the given dead length
+    (cached, so the CasADi functions built for it are reused)."""
     base = preset("romp")
     return replace(
         base,
@@ -190,8 +193,7 @@ def simulate_calibration_data(
     n = P.shape[0]
     X = np.c_[P, np.zeros((n, 3))]
     t = equilibrium_tensions(rob, X, mass)
-    geo = "I" if data_model == "M1" else "II"
-    lengths = cable_lengths(rob, X, geo)
+    lengths = cable_lengths(rob, X, "I" if data_model == "M1" else "II")
     elong = np.zeros_like(lengths)
     if data_model == "M3":
         elong = (lengths + rob.dead_lengths) * (t - rob.pretension) / rob.stiffness_coefficients
@@ -240,8 +242,8 @@ def simulate_calibration_experiment(
     equilibrium: bool = False,
     known_orientations: bool = False,
 ) -> CalibrationReport:
-    """Generate data with ``data_model`` and self-calibrate with ``solve_model``; errors of Eq. 3.21."""
-    rob = thesis_robot(dead_length)
+    """Generate data with ``data_model``, self-calibrate with ``solve_model``: Eq. 3.21 errors."""
+    rob = thesis_robot(float(dead_length))
     sim = simulate_calibration_data(
         data_model, seed=seed, robot=rob, mass=mass, encoder_noise=encoder_noise,
         tension_noise=tension_noise, fixed=fixed,

@@ -11,7 +11,8 @@ a stretched cable is longer than what the winch paid out.
 
 Solver: Gauss–Newton with a tiny Levenberg damping. The residual, its exact Jacobian (CasADi AD)
 and ``steps_per_call`` unrolled GN steps are one CasADi Function built once per robot, model and
-elasticity; ``solve`` calls it until the step is below ``tol_step`` — one call (three steps) for a warm start.
+elasticity; ``solve`` calls it until the step is below ``tol_step`` — one call (three steps)
+for a warm start.
 """
 
 from __future__ import annotations

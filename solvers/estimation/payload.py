@@ -30,6 +30,7 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -40,7 +41,12 @@ from models.errors import InvalidInputError
 from models.kinematics import as_poses, wrench_matrix
 from models.robot import GRAVITY, Robot
 from models.rotation import euler_xyz_to_matrix, skew
-from solvers.estimation.casadi_models import check_model, geometry_sym, rotation_xyz, wrench_function
+from solvers.estimation.casadi_models import (
+    check_model,
+    geometry_sym,
+    rotation_xyz,
+    wrench_function,
+)
 
 Array = npt.NDArray[np.float64]
 
@@ -173,7 +179,7 @@ def _sample_information(
     """Per-sample (G, y, S, H_k, f_k): (N,6,4), (N,6), (N,) yᵀΣ⁻¹y, (N,4,4), (N,4)."""
     if X.shape[0] == 1:
         return _single_information(robot, X[0], t[0], model, sigma_t, acc)
-    W = wrench_matrix(robot, X, model)  # (N, 6, m), numpy batch (same model, tested)
+    W = wrench_matrix(robot, X, "II" if model == "II" else "I")  # (N, 6, m), numpy batch
     R = euler_xyz_to_matrix(X[:, 3:])
     y = -np.einsum("nij,nj->ni", W, t)
     if acc is not None:
@@ -225,7 +231,7 @@ def _bounded_qp() -> ca.Function:
     """Convex QP in θ (4,): min ½θᵀHθ − fᵀθ s.t. lba ≤ A θ (7 rows), built once."""
     H = ca.Sparsity.dense(4, 4)
     A = ca.Sparsity.dense(7, 4)
-    opts = {"printLevel": "none", "error_on_fail": False}
+    opts: dict[str, Any] = {"printLevel": "none", "error_on_fail": False}
     return ca.conic("payload_qp", "qpoases", {"h": H, "a": A}, opts)
 
 
@@ -269,7 +275,8 @@ def _solve_information(
 
 
 def _bound(
-    H: Array, f: Array, theta: Array, cov: Array, V: Array, keep: Array, rank: int,
+    H: Array, f: Array, theta: Array, cov: Array, V: Array, keep: npt.NDArray[np.bool_],
+    rank: int,
     prior: Array, box: Array | None, min_mass: float,
 ) -> _Solved:
     """Observability flags from the null space V[:, ~keep], then the bounded QP if violated."""
@@ -306,8 +313,9 @@ def _single_sample_function(robot: Robot, model: str) -> ca.Function:
     """CasADi fast path for one sample without acceleration, built once per robot and model.
 
     Input v = [X (6), t (m), σ_t² (m), θ_prior (4)]; output [θ (4), cov_θ (16), H (16), f (4),
-    rss, ‖r‖_∞, n (4)]. For one static sample the null space of H is exactly n = [0, Rᵀ z]
-    (the CoM component along the vertical), so the minimum-deviation solution is
+    rss, ‖r‖_∞, n (4), yᵀΣ⁻¹y, y (6), R row 0 (3), R row 1 (3)]. For one static sample the
+    null space of H is exactly n = [0, Rᵀ z] (the CoM component along the vertical), so the
+    minimum-deviation solution is
     θ = θ_p + C (f − H θ_p) with C = (H + c n nᵀ)⁻¹ − n nᵀ / c = H⁺.
     """
     m = robot.m
@@ -333,7 +341,7 @@ def _single_sample_function(robot: Robot, model: str) -> ca.Function:
     theta = prior + C @ (f - H @ prior)
     rss = S - 2 * ca.dot(theta, f) + ca.dot(theta, H @ theta)
     res = ca.mmax(ca.fabs(y - G @ theta))
-    out = ca.vertcat(theta, ca.vec(C), ca.vec(H), f, rss, res, n)
+    out = ca.vertcat(theta, ca.vec(C), ca.vec(H), f, rss, res, n, S, y, R[0, :].T, R[1, :].T)
     return ca.Function(f"payload_sample_{model}", [v], [out])
 
 
@@ -604,8 +612,24 @@ class RecursivePayloadEstimator:
         """Add one sample (pose (6,), tensions (m,), optional acceleration (6,)) and re-estimate."""
         X, t = _validate(self.robot, pose, tensions)
         acc = _accelerations(acceleration, X.shape[0])
-        G, y, Sk, Hk, fk = _sample_information(self.robot, X, t, self.model, self._sigma_t, acc)
         lam = self.forgetting
+        if acc is None and X.shape[0] == 1:  # CasADi fast path: H_k, f_k, S_k in one call
+            out = np.asarray(_single_sample_function(self.robot, self.model)(
+                np.concatenate([X[0], t[0], self._sigma_t**2, self._prior])
+            )).ravel()
+            self._H = lam * self._H + out[20:36].reshape(4, 4)
+            self._f = lam * self._f + out[36:40]
+            self._S = lam * self._S + float(out[46])
+            self._count = lam * self._count + 1.0
+            est = self.estimate()
+            y, R0, R1 = out[47:53], out[53:56], out[56:59]
+            h = est.mass * est.com
+            r = y.copy()
+            r[2] += GRAVITY * est.mass
+            r[3] += GRAVITY * float(R1 @ h)
+            r[4] -= GRAVITY * float(R0 @ h)
+            return _with_residual(est, float(np.abs(r).max()))
+        G, y, Sk, Hk, fk = _sample_information(self.robot, X, t, self.model, self._sigma_t, acc)
         self._H = lam * self._H + Hk.sum(axis=0)
         self._f = lam * self._f + fk.sum(axis=0)
         self._S = lam * self._S + float(Sk.sum())
@@ -615,7 +639,7 @@ class RecursivePayloadEstimator:
         return _with_residual(est, float(np.abs(r).max()))
 
     def estimate(self) -> PayloadEstimate:
-        """Current estimate without adding a sample."""
+        """Current estimate without adding a sample (residual NaN: no sample at hand)."""
         if self._count == 0.0:
             nan3 = np.full(3, np.nan)
             return PayloadEstimate(

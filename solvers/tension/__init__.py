@@ -8,6 +8,7 @@ stiffness_affine (K(λ)), sotda (grid / corners / exact), qp (proxsuite), refere
 (cvxpy + clarabel), continuity (context, rate limit), api (distribute, distribute_batch).
 """
 
+from solvers.tension import sotda
 from solvers.tension.api import BatchDistribution, distribute, distribute_batch
 from solvers.tension.continuity import DistributionContext
 from solvers.tension.polygon import feasible_polygon
@@ -23,4 +24,5 @@ __all__ = [
     "distribute",
     "distribute_batch",
     "feasible_polygon",
+    "sotda",
 ]

@@ -16,6 +16,7 @@ raise models.errors.UnsupportedError.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -33,11 +34,19 @@ from solvers.tension.polygon import (
     polygon_from_parametrisation,
     polygon_from_partition,
 )
-from solvers.tension.result import POLYGON_METHODS, Distribution, Method, Polygon, Status
+from solvers.tension.result import (
+    POLYGON_METHODS,
+    Action,
+    Distribution,
+    Method,
+    Polygon,
+    Status,
+)
 from solvers.tension.stiffness_affine import (
     AffineStiffness,
     affine_stiffness,
     affine_stiffness_point,
+    affine_stiffness_rotated,
     unit_direction,
 )
 
@@ -64,7 +73,8 @@ def _bounds(robot: Robot, t_min: Any, t_max: Any) -> tuple[Array, Array]:
         lo = np.broadcast_to(np.asarray(robot.t_min if t_min is None else t_min, float), (m,))
         hi = np.broadcast_to(np.asarray(robot.t_max if t_max is None else t_max, float), (m,))
     except ValueError:
-        raise InvalidInputError(f"tension bounds must be scalars or ({m},)", field="t_min") from None
+        raise InvalidInputError(f"tension bounds must be scalars or ({m},)",
+                                field="t_min") from None
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
         raise InvalidInputError("tension bounds must be finite", field="t_max")
     if np.any(lo < 0) or np.any(lo > hi):
@@ -74,7 +84,7 @@ def _bounds(robot: Robot, t_min: Any, t_max: Any) -> tuple[Array, Array]:
 
 def _vec(value: Any, n: int, name: str) -> Array:
     arr = np.asarray(value, dtype=float)
-    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+    if arr.shape != (n,) or not math.isfinite(sum(arr.tolist())):
         raise InvalidInputError(f"expected {n} finite values, got shape {arr.shape}", field=name)
     return arr
 
@@ -173,17 +183,17 @@ def distribute(
             "lp_feasibility", field="method")
     point_model = model == "I" or not robot.has_pulleys
     if point_model:
-        W, u, b, l = ctx.geometry_point(X)
+        W, u, b, l, R = ctx.geometry_point(X)
     else:
         from models.kinematics import wrench_matrix
 
         W = wrench_matrix(robot, X, "II")  # type: ignore[arg-type]
-        u = b = l = np.empty(0)
+        u = b = l = R = np.empty(0)
     w = build_wrench(robot, X, ctx, wrench=wrench, external_wrench=external_wrench, twist=twist,
                      acceleration=acceleration, controller_force=controller_force)
     if meth in POLYGON_METHODS:
         return _polygon_method(robot, X, ctx, meth, W, w, lo, hi, nu, direction, model,
-                               point_model, u, b, l)
+                               point_model, u, b, l, R)
     if meth in (Method.PSEUDO_INVERSE, Method.CLOSED_FORM, Method.CLOSED_FORM_IMPROVED):
         return _closed_method(robot, ctx, meth, W, w, lo, hi)
     if meth is Method.LP_FEASIBILITY:
@@ -209,16 +219,20 @@ def finish(
     """Assemble a Distribution; status from the bounds unless given."""
     from models.drives import tension_to_torque
 
-    residual = float(np.abs(W @ t + w).max())
-    scale = 1.0 + float(np.abs(w).max()) + float(np.abs(W).sum(axis=1).max()) * float(
-        np.abs(t).max())
-    mmin = float((t - lo).min())
-    mmax = float((hi - t).min())
-    tol = BOUND_TOL * max(1.0, float(hi.max()))
+    rl = (W @ t + w).tolist()
+    tl, lol, hil = t.tolist(), lo.tolist(), hi.tolist()
+    residual = max(map(abs, rl))
+    scale = 1.0 + max(map(abs, w.tolist())) + float(np.abs(W).sum(axis=1).max()) * max(
+        map(abs, tl))
+    mmin = min([a - c for a, c in zip(tl, lol)])
+    mmax = min([c - a for a, c in zip(tl, hil)])
+    tol = BOUND_TOL * max(1.0, max(hil))
     if status is None:
         ok = mmin >= -tol and mmax >= -tol and residual <= 1e-8 * scale
         status = Status.FEASIBLE if ok else Status.OUT_OF_BOUNDS
-    action = "none" if status in (Status.FEASIBLE, Status.DEGENERATE) else "emergency_stop"
+    action: Action = (
+        "none" if status in (Status.FEASIBLE, Status.DEGENERATE) else "emergency_stop"
+    )
     if ctx is not None and action == "none":
         ctx.previous = t
     return Distribution(
@@ -252,7 +266,7 @@ def fast_polygon(W: Array, w: Array, lo: Array, hi: Array) -> tuple[Polygon | No
 def _polygon_method(
     robot: Robot, X: Array, ctx: DistributionContext, meth: Method, W: Array, w: Array,
     lo: Array, hi: Array, nu: float, direction: Any, model: str, point_model: bool,
-    u: Array, b: Array, l: Array,
+    u: Array, b: Array, l: Array, R: Array,
 ) -> Distribution:
     poly: Polygon | None = None
     fp = ctx.free_pair()
@@ -278,7 +292,8 @@ def _polygon_method(
         probe, d = unit_direction(direction)
         if point_model:
             k = ctx.cable_stiffness(l)
-            stiff = affine_stiffness_point(u, b, l, k, poly.particular, poly.null_basis, probe, d)
+            stiff = affine_stiffness_rotated(ctx.platform_blocks, R, W, u, b, l, k,
+                                             poly.particular, poly.null_basis, probe, d)
         else:
             stiff = affine_stiffness(robot, X, poly.particular, poly.null_basis, probe, d, model)
         if meth is Method.SOTDA_GRID or (meth is Method.INTERMEDIATE and ctx.so_form == "grid"):
@@ -301,9 +316,11 @@ def _polygon_method(
         details["target_lambda"] = lam_target
         details["target_tensions"] = poly.tensions_at(lam_target)
     if stiff is not None:
-        fs = stiff.displacement(np.stack([lam, poly.barycenter]))
-        details["displacement"] = float(fs[0])
-        details["bm_displacement"] = float(fs[1])
+        bm_value = so.info.get("bm_value")
+        details["bm_displacement"] = float(bm_value) if isinstance(bm_value, float) else \
+            stiff.displacement_one(poly.barycenter)
+        details["displacement"] = so.displacement if lam is so.lam else \
+            stiff.displacement_one(lam)
     details["lambda"] = lam
     t = poly.tensions_at(lam)
     status = Status.DEGENERATE if poly.kind != "polygon" else None
@@ -496,7 +513,7 @@ def distribute_batch(
         else:
             tm = 0.5 * (lo + hi)
             T = tm - np.einsum("nij,nj->ni", P, np.einsum("nij,j->ni", Ws, tm) + ws)
-        ok = np.all((T >= lo - 1e-9) & (T <= hi + 1e-9), axis=1)
+        ok = np.all((lo - 1e-9 <= T) & (hi + 1e-9 >= T), axis=1)
         status[:] = [Status.FEASIBLE if o else Status.OUT_OF_BOUNDS for o in ok]
     else:
         U, s, Vt = np.linalg.svd(Ws)

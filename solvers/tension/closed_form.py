@@ -44,8 +44,10 @@ def closed_form(W: Array, wrench: Array, t_min: Array, t_max: Array) -> ClosedFo
     return ClosedFormResult(t, _within(t, t_min, t_max, tol), (), 1)
 
 
-def closed_form_improved(W: Array, wrench: Array, t_min: Array, t_max: Array) -> ClosedFormResult:
-    """Improved closed form: clamp the worst violating cable and re-solve (finite: ≤ m − n passes)."""
+def closed_form_improved(
+    W: Array, wrench: Array, t_min: Array, t_max: Array
+) -> ClosedFormResult:
+    """Improved closed form: clamp the worst violating cable, re-solve (≤ m − n passes)."""
     n, m = W.shape
     free = np.ones(m, dtype=bool)
     t = np.empty(m)

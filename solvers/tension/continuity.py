@@ -68,6 +68,9 @@ class DistributionContext:
         self._dead = np.array(robot.dead_lengths, dtype=float)
         self._mg = robot.platform.mass * GRAVITY
         self._com = [float(c) for c in robot.platform.com]
+        from solvers.tension.stiffness_affine import platform_blocks
+
+        self.platform_blocks = platform_blocks(self._Bp)
         self._free: tuple[tuple[int, int], npt.NDArray[np.int64]] | None = None
         self.t_min = np.array(robot.t_min, dtype=float)
         self.t_max = np.array(robot.t_max, dtype=float)
@@ -95,8 +98,8 @@ class DistributionContext:
             [-sy, cy * sx, cy * cx],
         ]
 
-    def geometry_point(self, pose: Array) -> tuple[Array, Array, Array, Array]:
-        """Model I: (W (6, m), u (m, 3), b = R b_i (m, 3), l (m,)) at one pose."""
+    def geometry_point(self, pose: Array) -> tuple[Array, Array, Array, Array, Array]:
+        """Model I: (W (6, m), u (m, 3), b = R b_i (m, 3), l (m,), R (3, 3)) at one pose."""
         R = np.array(self.rotation(pose))
         b = self._Bp @ R.T
         vec = self._A - pose[:3] - b
@@ -108,7 +111,7 @@ class DistributionContext:
         W[3] = bT[1] * uT[2] - bT[2] * uT[1]
         W[4] = bT[2] * uT[0] - bT[0] * uT[2]
         W[5] = bT[0] * uT[1] - bT[1] * uT[0]
-        return W, u, b, l
+        return W, u, b, l, R
 
     def free_pair(self) -> tuple[tuple[int, int], npt.NDArray[np.int64]] | None:
         """Cables used as polygon coordinates (chosen once at the home pose; redundancy 2)."""
@@ -146,7 +149,7 @@ def rate_limited(
     N = poly.null_basis
     G = N.T @ N
     lam_prev = np.linalg.solve(G, N.T @ (previous - poly.particular))
-    lam0 = project_onto_polygon(poly, lam_prev)
+    lam0 = project_onto_polygon(poly, np.asarray(lam_prev, dtype=np.float64))
     delta = lam_target - lam0
     dist = float(np.sqrt(delta @ G @ delta))  # ‖N Δλ‖₂ [N]
     frac = 1.0

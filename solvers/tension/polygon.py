@@ -21,6 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from models.errors import InvalidInputError
+from solvers.tension.linalg import solve
 from solvers.tension.result import Polygon
 
 Array = npt.NDArray[np.float64]
@@ -91,12 +92,11 @@ def clip_polygon(
                     nl.append(lab)
                 else:
                     nl.append(ls[k])
-            elif sn <= tol:
-                if sn < 0.0:
-                    tau = sc / (sc - sn)
-                    nx.append(xs[k] + tau * (xs[k1] - xs[k]))
-                    ny.append(ys[k] + tau * (ys[k1] - ys[k]))
-                    nl.append(ls[k])
+            elif sn <= tol and sn < 0.0:
+                tau = sc / (sc - sn)
+                nx.append(xs[k] + tau * (xs[k1] - xs[k]))
+                ny.append(ys[k] + tau * (ys[k1] - ys[k]))
+                nl.append(ls[k])
         xs, ys, ls = nx, ny, nl
     return _dedupe(xs, ys, ls, tol)
 
@@ -203,7 +203,7 @@ def polygon_from_partition(
     b: list[float] = []
     labels: list[int] = []
     for i in range(len(lo)):
-        if i == j1 or i == j2:
+        if i in (j1, j2):
             continue
         a1 += [n1[i], -n1[i]]
         a2 += [n2[i], -n2[i]]
@@ -225,7 +225,7 @@ def partition_parametrisation(
     rhs[:, 1] = W[:, free[0]]
     rhs[:, 2] = W[:, free[1]]
     try:
-        sol = np.linalg.solve(WB, rhs)
+        sol = solve(WB, rhs)
     except np.linalg.LinAlgError:
         return None
     if not np.all(np.abs(sol[:, 1:]) < 1e6):

@@ -42,7 +42,8 @@ def lp_margin(W: Array, wrench: Array, t_min: Array, t_max: Array) -> LpResult:
     if prob.status not in ("optimal", "optimal_inaccurate") or t.value is None:
         # s is free: an infeasible LP means W t = −w has no solution at all (rank)
         return LpResult(-float("inf"), np.full(m, np.nan), str(prob.status))
-    return LpResult(float(s.value), np.asarray(t.value, dtype=float), str(prob.status))
+    return LpResult(float(s.value), np.asarray(t.value, dtype=float),  # type: ignore[arg-type]
+                    str(prob.status))
 
 
 def qp_reference(
@@ -52,7 +53,7 @@ def qp_reference(
     import cvxpy as cp
 
     t = cp.Variable(W.shape[1])
-    obj = 0.5 * cp.sum(cp.multiply(h, cp.square(t - r)))
+    obj = 0.5 * cp.sum(cp.multiply(h, cp.square(t - r)))  # type: ignore[attr-defined]
     prob = cp.Problem(cp.Minimize(obj), [W @ t == -wrench, t >= t_min, t <= t_max])
     try:
         prob.solve(solver=cp.CLARABEL)
@@ -81,7 +82,7 @@ class ParametricSelection:
         self.hi = cp.Parameter(m)
         self.t = cp.Variable(m)
         self.prob = cp.Problem(
-            cp.Minimize(cp.sum_squares(self.t - self.target)),
+            cp.Minimize(cp.sum_squares(self.t - self.target)),  # type: ignore[attr-defined]
             [self.W @ self.t == -self.w, self.t >= self.lo, self.t <= self.hi],
         )
 

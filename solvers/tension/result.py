@@ -7,7 +7,7 @@ Every solver returns a frozen result with a :class:`Status`; infeasible physics 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 from typing import Any, Literal
 
 import numpy as np
@@ -17,7 +17,7 @@ Array = npt.NDArray[np.float64]
 Action = Literal["none", "emergency_stop"]
 
 
-class Method(str, Enum):
+class Method(StrEnum):
     """Selection criteria for a tension distribution (values are the wire names)."""
 
     PSEUDO_INVERSE = "pseudo_inverse"  # t = −W⁺ w (Eq. 4.7), bounds ignored
@@ -45,12 +45,12 @@ POLYGON_METHODS = frozenset(
 )
 
 
-class Status(str, Enum):
+class Status(StrEnum):
     """Outcome of a distribution."""
 
     FEASIBLE = "feasible"  # W t = −w and t_min ≤ t ≤ t_max
     DEGENERATE = "degenerate"  # feasible, but the feasible set has no interior (point/segment)
-    OUT_OF_BOUNDS = "out_of_bounds"  # the method's answer violates a bound although a feasible t exists
+    OUT_OF_BOUNDS = "out_of_bounds"  # the answer violates a bound though a feasible t exists
     INFEASIBLE = "infeasible"  # no t satisfies W t = −w within the bounds
     SINGULAR = "singular"  # W is rank deficient at this pose: the wrench may not be balanced
     SOLVER_ERROR = "solver_error"  # a numerical solver did not converge
@@ -106,9 +106,9 @@ class Distribution:
     """A tension distribution at one pose.
 
     tensions (m,)        [N]
-    motor_torques (m,)   motor-side torques for these tensions [N·m] (models.drives.tension_to_torque)
+    motor_torques (m,)   motor-side torques [N·m] (models.drives.tension_to_torque)
     status               :class:`Status`
-    action               "none" | "emergency_stop" (requested whenever the tensions cannot be applied)
+    action               "none" | "emergency_stop" (whenever the tensions cannot be applied)
     residual             ‖W t + w‖∞ [N, N·m]
     scaled_residual      residual / (1 + ‖w‖∞ + ‖W‖∞ ‖t‖∞) [-]
     margin_min           min_i (t_i − t_min,i) [N] (negative: a lower bound is violated)

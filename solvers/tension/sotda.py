@@ -47,12 +47,17 @@ class SotdaResult:
 
 
 def corners(poly: Polygon, stiff: AffineStiffness) -> SotdaResult:
-    """Best polygon corner (ties: first)."""
+    """Best polygon corner (ties: first); info also carries the barycenter's value."""
     V = poly.vertices
-    f = stiff.displacement(V)
+    n = V.shape[0]
+    pts = np.empty((n + 1, 2))
+    pts[:n] = V
+    pts[n] = poly.barycenter
+    fa = stiff.displacement(pts)
+    f = fa[:n]
     k = int(np.argmin(np.abs(f)))
-    return SotdaResult(V[k].copy(), float(f[k]), V.shape[0], "corners", {"corner": k,
-                                                                           "corner_values": f})
+    return SotdaResult(V[k].copy(), float(f[k]), n, "corners",
+                       {"corner": k, "corner_values": f, "bm_value": float(fa[n])})
 
 
 def inside_mask(poly: Polygon, pts: Array, tol: float = 0.0) -> npt.NDArray[np.bool_]:
@@ -158,17 +163,17 @@ def exact(poly: Polygon, stiff: AffineStiffness, grid_resolution: int = 25) -> S
                     break
                 if float(np.linalg.norm(lam - poly.barycenter)) > 10.0 * span:
                     break
-            f, g, _ = stiff.gradient_hessian(lam)
+            f0, g, _ = stiff.gradient_hessian(lam)
             gnorm = float(np.linalg.norm(g)) * span
-            ok = bool(inside_mask(poly, lam[None, :])[0]) and gnorm <= 1e-9 * max(abs(f), 1e-300)
+            ok = bool(inside_mask(poly, lam[None, :])[0]) and gnorm <= 1e-9 * max(abs(f0), 1e-300)
             interior.append({"lam": lam, "inside_stationary": ok})
             if ok:
                 cands.append(lam)
     C = np.array(cands)
-    f = stiff.displacement(C)
-    k = int(np.argmin(np.abs(f)))
-    return SotdaResult(C[k].copy(), float(f[k]), C.shape[0], "exact",
-                       {"candidates": C, "values": f, "interior_search": interior,
+    fc = stiff.displacement(C)
+    k = int(np.argmin(np.abs(fc)))
+    return SotdaResult(C[k].copy(), float(fc[k]), C.shape[0], "exact",
+                       {"candidates": C, "values": fc, "interior_search": interior,
                         "on_boundary": k < n or not any(
                             bool(i["inside_stationary"]) for i in interior)})
 

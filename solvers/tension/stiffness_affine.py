@@ -49,13 +49,20 @@ class AffineStiffness:
         K = self.matrix(lam)
         rhs = np.broadcast_to(self.probe, K.shape[:-1])[..., None]
         x = np.linalg.solve(K, rhs)[..., 0]
-        return x @ self.direction
+        return np.asarray(x @ self.direction, dtype=np.float64)
+
+    def displacement_one(self, lam: Array) -> float:
+        """δp_d at one λ (2,) (single LAPACK solve)."""
+        from solvers.tension.linalg import solve
+
+        K = self.K0 + float(lam[0]) * self.K1 + float(lam[1]) * self.K2
+        return float(solve(K, self.probe) @ self.direction)
 
     def twist(self, lam: npt.ArrayLike) -> Array:
         """δX(λ) = K(λ)⁻¹ δw (..., 6)."""
         K = self.matrix(lam)
         rhs = np.broadcast_to(self.probe, K.shape[:-1])[..., None]
-        return np.linalg.solve(K, rhs)[..., 0]
+        return np.asarray(np.linalg.solve(K, rhs)[..., 0], dtype=np.float64)
 
     def gradient_hessian(self, lam: npt.ArrayLike) -> tuple[float, Array, Array]:
         """f, ∇f (2,), ∇²f (2, 2) of f(λ) = dᵀ K(λ)⁻¹ δw at one λ."""
@@ -158,6 +165,61 @@ def _skew_batch(v: Array) -> Array:
     return S
 
 
+def platform_blocks(anchor_points: Array) -> Array:
+    """Q^p_i = [[I, −[b]ₓ], [[b]ₓ, |b|² I − b bᵀ]] per cable in F_p, flattened (m, 36)."""
+    m = anchor_points.shape[0]
+    Q = np.zeros((m, 6, 6))
+    Bx = _skew_batch(anchor_points)
+    Q[:, :3, :3] = np.eye(3)
+    Q[:, :3, 3:] = -Bx
+    Q[:, 3:, :3] = Bx
+    bb = (anchor_points * anchor_points).sum(axis=1)
+    Q[:, 3:, 3:] = bb[:, None, None] * np.eye(3) - anchor_points[:, :, None] * anchor_points[
+        :, None, :]
+    return Q.reshape(m, 36)
+
+
+_I3 = np.eye(3)
+
+
+def affine_stiffness_rotated(
+    Qp: Array,
+    R: Array,
+    W: Array,
+    u: Array,
+    b: Array,
+    lengths: Array,
+    k: Array,
+    t_p: Array,
+    N: Array,
+    probe: Array,
+    direction: Array,
+) -> AffineStiffness:
+    """Affine K(λ) for point exit points, hot-path form.
+
+    With w_i the wrench column, L_i = [I, −[b_i]ₓ] and Q_i = L_iᵀ L_i = T Q^p_i Tᵀ
+    (T = diag(R, R), Q^p_i from :func:`platform_blocks`), the per-cable active stiffness is
+    K_a,i = t_i [(Q_i − w_i w_iᵀ) / l_i + diag(0, (u_i·b_i) I − b_i u_iᵀ)] and
+    K_p = Σ k_i w_i w_iᵀ (same expression as :func:`stiffness_blocks_point`).
+    """
+    m = W.shape[1]
+    coeffs = np.empty((3, m))
+    coeffs[0] = t_p
+    coeffs[1:] = N.T
+    s = coeffs / lengths
+    Wt = W.T
+    ww = (Wt[:, :, None] * Wt[:, None, :]).reshape(m, 36)
+    T = np.zeros((6, 6))
+    T[:3, :3] = R
+    T[3:, 3:] = R
+    A = T @ (s @ Qp).reshape(3, 6, 6) @ T.T
+    A -= (s @ ww).reshape(3, 6, 6)
+    cub = coeffs @ (u * b).sum(axis=1)
+    A[:, 3:, 3:] += cub[:, None, None] * _I3 - b.T @ (coeffs[:, :, None] * u)
+    Kp = (k @ ww).reshape(6, 6)
+    return AffineStiffness(Kp + A[0], A[1], A[2], probe, direction)
+
+
 def affine_stiffness_point(
     u: Array,
     b: Array,
@@ -178,6 +240,8 @@ __all__ = [
     "AffineStiffness",
     "affine_stiffness",
     "affine_stiffness_point",
+    "affine_stiffness_rotated",
+    "platform_blocks",
     "stiffness_blocks_point",
     "unit_direction",
 ]

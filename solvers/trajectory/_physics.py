@@ -75,10 +75,16 @@ def _polygon_chunk(t_p: Array, Nb: Array, lo: Array, hi: Array, tol: float
                     (ni[..., 0] * rk - nk[..., 0] * ri) / det], axis=-1)  # (n, P, 2)
     mid, half = (lo + hi) / 2.0, (hi - lo) / 2.0
     dev = t_p - mid  # (n, m)
-    t = dev[:, None, :] + lam[..., 0:1] * Nb[:, None, :, 0] + lam[..., 1:2] * Nb[:, None, :, 1]
-    np.abs(t, out=t)
-    t -= half
-    slack = -t.max(axis=-1)  # (n, P): min_i (half_i − |t_i − mid_i|)
+    # slack_c = min_i (half_i − |t_i − mid_i|), accumulated cable by cable on (n, P) arrays
+    l0, l1 = lam[..., 0], lam[..., 1]
+    slack = np.full(l0.shape, np.inf)
+    for i in range(m):
+        ti = l0 * Nb[:, i, 0:1]
+        ti += l1 * Nb[:, i, 1:2]
+        ti += dev[:, i:i + 1]
+        np.abs(ti, out=ti)
+        np.subtract(half[i], ti, out=ti)
+        np.minimum(slack, ti, out=slack)
     slack[~ok] = -np.inf
     valid = slack >= -tol
     count = valid.sum(axis=1)

@@ -17,6 +17,7 @@ from ruckig import (
     InputParameter,
     Result,
     Ruckig,
+    RuckigError,
     Synchronization,
 )
 from ruckig import Trajectory as RuckigTrajectory
@@ -80,7 +81,7 @@ def calculate(inp: InputParameter) -> tuple[TrajectoryStatus, PiecewiseJerk | No
     traj = RuckigTrajectory(d)
     try:
         result = otg.calculate(inp, traj)
-    except RuntimeError:  # ruckig raises on some invalid inputs instead of returning a code
+    except (RuckigError, RuntimeError):  # ruckig raises on invalid input instead of a code
         return TrajectoryStatus.INVALID_INPUT, None, 0.0
     status = map_result(result)
     if status is not TrajectoryStatus.OK:

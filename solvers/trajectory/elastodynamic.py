@@ -98,8 +98,8 @@ def simulate(
     initial_tensions (m,) [N]: the tensions at t = 0 (they fix the unstretched lengths).
     command: t -> (change of geometric cable length l(X_d(t)) − l(X_d(0)) (m,) [m], its rate
     [m/s]) the winches impose (None = motors locked: immediate stop). Locking the winches of
-    moving cables makes the damping term jump at t = 0⁺ (elongation rate 0 -> L̇). Returns an ElasticResponse sampled every
-    ``step``.
+    moving cables makes the damping term jump at t = 0⁺ (elongation rate 0 -> L̇).
+    Returns an ElasticResponse sampled every ``step``.
     """
     ES = robot.stiffness_coefficients
     dead = robot.dead_lengths

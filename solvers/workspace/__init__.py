@@ -5,8 +5,8 @@ Public API (stable; the service calls it)::
     from solvers.workspace import (WorkspaceSpec, WorkspaceMap, MapStatus, compute_map,
                                    grid_points, slice_points, point_list)
 
-    grid_points(box | robot, shape=(nx, ny, nz), *, margin=0.0) -> WorkspaceSpec   # cell-centred
-    slice_points(box | robot, axis="z", value=None, shape=(na, nb), *, margin=0.0) -> WorkspaceSpec
+    grid_points(box | robot, shape=(nx, ny, nz), *, inset=0.0) -> WorkspaceSpec    # cell-centred
+    slice_points(box | robot, axis="z", value=None, shape=(na, nb), *, inset=0.0) -> WorkspaceSpec
     point_list(points (N, 3) | poses (N, 6)) -> WorkspaceSpec
 
     compute_map(robot, points: WorkspaceSpec | (N, 3) | (N, 6), *,
@@ -22,7 +22,7 @@ Public API (stable; the service calls it)::
                                               # | SerialExecutor/ProcessExecutor/DaskExecutor
                 progress=None,                # callable(fraction in [0, 1]) after every chunk
                 cancel=None,                  # threading.Event-like; polled between chunks
-                chunk_size=4096) -> WorkspaceMap
+                chunk_size=1024) -> WorkspaceMap
 
     WorkspaceMap: feasible (N,) bool, margin (N,) [N], points (N, 3), orientations (K, 3) | None,
         per_orientation (K, N) bool | None, per_orientation_margin (K, N) | None,

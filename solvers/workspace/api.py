@@ -28,7 +28,7 @@ BoolArray = npt.NDArray[np.bool_]
 Box = tuple[Array, Array]
 OrientationMode = Literal["all", "any"]
 
-DEFAULT_CHUNK = 4096  # poses per chunk: fits the (chunk, 56, 3) candidate arrays in cache
+DEFAULT_CHUNK = 1024  # poses per chunk: the (56, chunk) candidate rows stay in cache
 
 
 class MapStatus(Enum):
@@ -180,9 +180,9 @@ def compute_map(
         if spec.poses is not None:
             raise InvalidInputError("give orientations or full poses (N, 6), not both",
                                     field="orientations")
-        orient = np.asarray(orientations, dtype=float).reshape(-1, 3) if np.size(
-            orientations) else np.zeros((0, 3))
-        if orient.shape[0] == 0 or not np.all(np.isfinite(orient)):
+        orient = np.atleast_2d(np.asarray(orientations, dtype=float))
+        if orient.ndim != 2 or orient.shape[1] != 3 or orient.shape[0] == 0 or not np.all(
+                np.isfinite(orient)):
             raise InvalidInputError("expected a finite (K, 3) array of XYZ Euler angles, K >= 1",
                                     field="orientations")
         pose_sets = [np.hstack([spec.points, np.broadcast_to(o, (n, 3))]) for o in orient]

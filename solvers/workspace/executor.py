@@ -181,7 +181,7 @@ def resolve_executor(executor: Executor | str | None, work: int) -> Executor:
     return executor
 
 
-AUTO_PROCESS_THRESHOLD = 200_000  # pose evaluations (~2 s on one core): below, a pool costs more
+AUTO_PROCESS_THRESHOLD = 1_000_000  # pose evaluations (~4 s on one core); a pool starts in ~1.5 s
 
 __all__ = [
     "AUTO_PROCESS_THRESHOLD",

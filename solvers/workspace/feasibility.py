@@ -13,30 +13,36 @@ s* ≤ min_i (t_max,i − t_min,i)/2. ``t_max = inf`` (wrench closure) is allowe
 has no solution at all (rank-deficient W with b outside its range; only on the LP path).
 
 Method (exact, vectorised, no iterative solver). Parametrise the solutions of W t = b as
-t = t_p + N λ with t_p = W⁺ b and N (m, r) an orthonormal null-space basis (one batched QR of
-Wᵀ). With n_i ∈ R^r the rows of N, the LP in (λ, s) has the 2m constraints
-s − σ n_i·λ ≤ c_i^σ, c_i^+ = t_p,i − t_min,i, c_i^− = t_max,i − t_p,i. Its dual is
-min Σ μ_k c_k over μ ≥ 0, Σ μ = 1, Σ μ_k d_k = 0 (d_k = ±n_i), whose vertices have supports of
-at most r + 1 constraints. A support of r + 1 distinct cables S carries the (unique, generic)
-linear dependency Σ_{i∈S} α_i n_i = 0 with α_i = (−1)^k det(n_S without row k) (for r = 2 the
-three 2-D cross products); μ ∝ |α| is dual feasible with the signs σ_i = sign α_i or −sign α_i.
-Two antipodal constraints of one cable give the bound (t_max,i − t_min,i)/2. By LP duality
+t = t_p + N λ (N (m, r) a null-space basis, t_p a particular solution: one batched LU with the
+first d cables as basis, a QR of Wᵀ where that basis is poor). With n_i ∈ R^r the rows of N, the
+LP in (λ, s) has the 2m constraints s − σ n_i·λ ≤ c_i^σ, c_i^+ = t_p,i − t_min,i,
+c_i^− = t_max,i − t_p,i. Its dual is min Σ μ_k c_k over μ ≥ 0, Σ μ = 1, Σ μ_k d_k = 0
+(d_k = ±n_i), whose vertices have supports of at most r + 1 constraints. A support of r + 1
+distinct cables S carries the (unique, generic) linear dependency Σ_{i∈S} α_i n_i = 0 with
+α_i = (−1)^k det(n_S without row k) (for r = 2 the three 2-D cross products); μ ∝ |α| is dual
+feasible with the signs σ_i = ±sign α_i. Two antipodal constraints of one cable give the bound
+(t_max,i − t_min,i)/2. By LP duality, with u = t_p − (t_min + t_max)/2 and ρ = t_max − t_min
+(both sign patterns of a support folded into one value)
 
-    s* = min( min_S min_± Σ_i μ_i c_i^{±σ_i},  min_i (t_max,i − t_min,i)/2 ),
+    s* = min( min_S (Σ_S |α_i| ρ_i/2 − |Σ_S α_i u_i|) / Σ_S |α_i|,   min_i ρ_i / 2 ),
 
-C(m, r + 1) subsets × 2 candidates per pose (56 × 2 for m = 8). Every candidate is a dual-feasible
-value, so it bounds s* from above; the minimum equals s* exactly unless the null-space rows are
-degenerate in a way that hides a dual vertex (measure zero; covered by the LP comparison tests).
+C(m, r + 1) supports per pose (56 for m = 8). Every candidate is a dual-feasible value, so it
+bounds s* from above; the minimum equals s* exactly unless the null-space rows are degenerate in a
+way that hides a dual vertex (measure zero; covered by the LP comparison tests). The values are
+invariant to the choice of null-space basis and particular solution (Σ_S α_i t_i is the same for
+every solution t). With t_max = ∞ the one-sided candidates (only σ = + allowed) are used.
 
 Sets of wrenches. For b = b_c + G ξ, ξ ∈ [−1, 1]^g (a box of external wrenches and/or a box of
 accelerations mapped through 𝕀_p: a zonotope), the robust margin min_ξ s*(b) is the minimum of a
 concave function over a zonotope, reached at a vertex; we evaluate it in closed form: each
-candidate is affine in b with gradient ±Σ μ_i σ_i P_i (P = W⁺), so its minimum over the zonotope is
-its value at b_c minus Σ_j |Σ_i μ_i σ_i (P G)_ij| — the 2^g vertex checks without enumerating them.
+candidate is affine in b with gradient ±Σ μ_i σ_i P_i (t_p = P b), so its minimum over the
+zonotope is its value at b_c minus Σ_j |Σ_i μ_i σ_i (P G)_ij| — the 2^g vertex checks without
+enumerating them.
 
 Poses where W is rank-deficient (relative pivot < 1e-10), the redundancy makes the subset count too
 large (> ``MAX_SUBSETS``), or anything is non-finite fall back to a per-pose LP (SciPy HiGHS) over
-the vertices of the wrench set; their count is reported.
+the vertices of the wrench set; their count is reported. Non-finite geometry (a cable of zero
+length) gives −inf.
 """
 
 from __future__ import annotations
@@ -200,10 +206,13 @@ def _solution_space(
 
 def _candidates(null: Array, t_p: Array, lo: Array, hi: Array, PG: Array | None) -> Array:
     """Dispatch: finite t_max -> the symmetric form (r = 2: the (C, N) kernel), else general."""
+    if null.shape[2] == 2:
+        if bool(np.all(np.isfinite(hi))):
+            return _candidates_r2(null, t_p, lo, hi, PG)
+        if bool(np.all(np.isinf(hi))):
+            return _candidates_r2_closure(null, t_p, lo, PG)
     if not bool(np.all(np.isfinite(hi))):
         return _dual_candidates(null, t_p, lo, hi, PG)
-    if null.shape[2] == 2:
-        return _candidates_r2(null, t_p, lo, hi, PG)
     return _symmetric_candidates(null, t_p, lo, hi, PG)
 
 
@@ -263,6 +272,35 @@ def _candidates_r2(null: Array, t_p: Array, lo: Array, hi: Array, PG: Array | No
     valid = np.max(S, axis=0) * 1e-12 < S
     value = np.where(valid, num / np.where(valid, S, 1.0), np.inf)
     return np.minimum(value.min(axis=0), float(np.min(rho)) / 2.0)
+
+
+def _candidates_r2_closure(null: Array, t_p: Array, lo: Array, PG: Array | None) -> Array:
+    """r = 2, t_max = ∞ (wrench closure): only all-lower-bound supports are dual feasible.
+
+    A support counts when its dependency α has one sign (zeros allowed); its value is
+    (ς Σ α_i (t_p,i − t_min,i) − Σ_g |Σ α_i (P G)_ig|) / Σ |α_i| with ς that sign. No support
+    -> +inf (the LP is unbounded).
+    """
+    N, m, _ = null.shape
+    pi, pj, jl, il, ij, I, J, L = _r2_tables(m)
+    n0 = np.ascontiguousarray(null[:, :, 0].T)
+    n1 = np.ascontiguousarray(null[:, :, 1].T)
+    cross = n0[pi] * n1[pj] - n1[pi] * n0[pj]
+    a0, b0, c0 = cross[jl], -cross[il], cross[ij]  # the dependency α of (i, j, l)
+    cp = np.ascontiguousarray((t_p - lo).T)
+    S = np.abs(a0) + np.abs(b0) + np.abs(c0)
+    valid = np.max(S, axis=0) * 1e-12 < S
+    pos = (a0 >= 0) & (b0 >= 0) & (c0 >= 0)
+    neg = (a0 <= 0) & (b0 <= 0) & (c0 <= 0)
+    num = a0 * cp[I] + b0 * cp[J] + c0 * cp[L]
+    num = np.where(neg, -num, num)
+    if PG is not None:
+        for g in range(PG.shape[2]):
+            pg = np.ascontiguousarray(PG[:, :, g].T)
+            num -= np.abs(a0 * pg[I] + b0 * pg[J] + c0 * pg[L])
+    ok = valid & (pos | neg)
+    value = np.where(ok, num / np.where(ok, S, 1.0), np.inf)
+    return value.min(axis=0)
 
 
 def _symmetric_candidates(null: Array, t_p: Array, lo: Array, hi: Array,
@@ -345,6 +383,9 @@ def lp_margin(
     d, m = W.shape
     lo = np.asarray(t_min, dtype=float)
     hi = np.asarray(t_max, dtype=float)
+    if not (np.all(np.isfinite(W)) and np.all(np.isfinite(b))
+            and (generators is None or np.all(np.isfinite(generators)))):
+        return -np.inf  # degenerate geometry (e.g. a zero-length cable): not wrench-feasible
     if generators is None or generators.shape[1] == 0:
         vertices = b[None, :]
     else:

@@ -82,20 +82,20 @@ def _counts(shape: int | tuple[int, ...], size: int, name: str) -> tuple[int, ..
 
 
 def grid_points(box: Robot | npt.ArrayLike, shape: int | tuple[int, int, int] = 20, *,
-                margin: float = 0.0) -> WorkspaceSpec:
+                inset: float = 0.0) -> WorkspaceSpec:
     """A cell-centred 3-D grid over a box (a Robot means its ``frame_box``).
 
     Args:
         box: (2, 3) [[xmin, ymin, zmin], [xmax, ymax, zmax]] [m] or a Robot.
         shape: cells per axis (nx, ny, nz), or one count for all three.
-        margin: shrink the box by this distance on every side [m] (keeps the platform centre
+        inset: shrink the box by this distance on every side [m] (keeps the platform centre
             away from the frame, e.g. the platform half-size).
     Returns: WorkspaceSpec with N = nx·ny·nz points, cell_volume = box volume / N.
     """
     b = _box(box)
-    b = np.array([b[0] + margin, b[1] - margin])
+    b = np.array([b[0] + inset, b[1] - inset])
     if np.any(b[1] < b[0]):
-        raise InvalidInputError("margin larger than half the box", field="margin")
+        raise InvalidInputError("inset larger than half the box", field="inset")
     counts = _counts(shape, 3, "shape")
     axes = tuple(_centres(b[0, k], b[1, k], counts[k]) for k in range(3))
     mesh = np.meshgrid(*axes, indexing="ij")
@@ -106,7 +106,7 @@ def grid_points(box: Robot | npt.ArrayLike, shape: int | tuple[int, int, int] = 
 
 
 def slice_points(box: Robot | npt.ArrayLike, axis: int | str = "z", value: float | None = None,
-                 shape: int | tuple[int, int] = 50, *, margin: float = 0.0) -> WorkspaceSpec:
+                 shape: int | tuple[int, int] = 50, *, inset: float = 0.0) -> WorkspaceSpec:
     """A cell-centred planar slice through a box, normal to ``axis`` at ``value``.
 
     Args:
@@ -115,7 +115,7 @@ def slice_points(box: Robot | npt.ArrayLike, axis: int | str = "z", value: float
         value: level along that axis [m]; default: the box centre (the robot's home pose
             level is a good choice for ROMP: 1.5175 m).
         shape: cells along the two in-plane axes (in increasing axis order), or one count.
-        margin: shrink the in-plane extent by this distance on every side [m].
+        inset: shrink the in-plane extent by this distance on every side [m].
     Returns: WorkspaceSpec with kind "slice", plane_axes, cell_area.
     """
     b = _box(box)
@@ -127,10 +127,10 @@ def slice_points(box: Robot | npt.ArrayLike, axis: int | str = "z", value: float
         raise InvalidInputError("must be finite", field="value")
     plane = tuple(j for j in range(3) if j != k)
     counts = _counts(shape, 2, "shape")
-    lo = b[0, list(plane)] + margin
-    hi = b[1, list(plane)] - margin
+    lo = b[0, list(plane)] + inset
+    hi = b[1, list(plane)] - inset
     if np.any(hi < lo):
-        raise InvalidInputError("margin larger than half the box", field="margin")
+        raise InvalidInputError("inset larger than half the box", field="inset")
     axes = tuple(_centres(lo[j], hi[j], counts[j]) for j in range(2))
     ua, ub = np.meshgrid(*axes, indexing="ij")
     points = np.empty((ua.size, 3))

@@ -101,3 +101,20 @@ def test_feedforward_acceleration_and_batch():
     heavy = feedforward_torque(robot, X[0], mass=615.0)
     light = feedforward_torque(robot, X[0])
     np.testing.assert_allclose(heavy.dynamic, light.dynamic * 615 / 366, rtol=1e-12)
+
+
+def test_motor_model_round_trip_and_sign():
+    """Eq. 4.17: paying out (q̇ > 0) friction helps the tension, hauling in it opposes; the
+    tension estimate from torque minus friction inverts it."""
+    from models.drives import motor_torque, tension_from_motor_torque
+
+    robot = preset("romp")
+    t = np.linspace(500.0, 1500.0, 8)
+    qd = np.array([50.0, -50.0, 10.0, -10.0, 0.0, 100.0, -100.0, 1.0])
+    qdd = np.linspace(-20.0, 20.0, 8)
+    tau = motor_torque(robot, t, qd, qdd, rotor_inertia=1e-3)
+    back = tension_from_motor_torque(robot, tau, qd, qdd, rotor_inertia=1e-3)
+    np.testing.assert_allclose(back, t)
+    static = tension_to_torque(robot, t)
+    assert np.all(tau[qd > 0] < static[qd > 0])
+    assert np.all(tau[qd < 0] > static[qd < 0])

@@ -87,3 +87,44 @@ def test_kernel_is_memoised_and_validates():
     with pytest.raises(InvalidInputError) as err:
         wrench_and_lengths(robot, [0.0, np.nan, 0, 0, 0, 0])
     assert err.value.field == "pose"
+
+
+def _tilted_axes_robot():
+    from dataclasses import replace
+
+    from models.robot import _frozen
+
+    base = preset("romp")
+    axes = np.tile([0.2, -0.1, 1.0], (base.m, 1))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    return replace(base, pulley_axis=_frozen(axes))
+
+
+@pytest.mark.parametrize("robot_factory", [lambda: preset("romp"), _tilted_axes_robot],
+                         ids=["vertical-axes", "tilted-axes"])
+def test_close_to_the_swivel_axis(robot_factory):
+    """Anchor 1e-3 … 1e-7 m from the swivel axis of cable 1: still the reference's values."""
+    robot = robot_factory()
+    w = robot.pulley_axis[0]
+    side = np.cross(w, [1.0, 0.0, 0.0])
+    side /= np.linalg.norm(side)
+    poses = [np.r_[robot.exit_points[0] - robot.anchor_points[0] - 2.0 * w + eps * side, 0, 0, 0]
+             for eps in (1e-3, 1e-5, 1e-7)]
+    X = np.stack(poses)
+    geom = cable_geometry(robot, X, "II")
+    W, lengths = kernel(robot, "II").batch(X)
+    np.testing.assert_allclose(lengths, geom.lengths, atol=1e-12)
+    np.testing.assert_allclose(W, wrench_from_geometry(geom), atol=1e-8)
+    for k in range(3):
+        Ws, ls = kernel(robot, "II").single(X[k])
+        np.testing.assert_allclose(ls, geom.lengths[k], atol=1e-12)
+        np.testing.assert_allclose(Ws, wrench_from_geometry(geom)[k], atol=1e-8)
+
+
+def test_tilted_axes_match_reference():
+    robot = _tilted_axes_robot()
+    X = robot.home_pose + np.random.default_rng(9).uniform(-0.3, 0.3, (200, 6))
+    geom = cable_geometry(robot, X, "II")
+    W, lengths = kernel(robot, "II").batch(X)
+    np.testing.assert_allclose(W, wrench_from_geometry(geom), atol=1e-13)
+    np.testing.assert_allclose(lengths, geom.lengths, atol=1e-13)

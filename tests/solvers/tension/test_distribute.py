@@ -29,7 +29,8 @@ def check_feasible(d: Distribution, robot, W=None, lo=None, hi=None):
     if W is not None:
         scale = 1.0 + np.abs(d.wrench).max() + np.abs(W).sum(axis=1).max() * d.tensions.max()
         assert np.abs(W @ d.tensions + d.wrench).max() <= 1e-9 * scale
-    assert (d.tensions >= lo - 1e-9).all() and (d.tensions <= hi + 1e-9).all()
+    assert (d.tensions >= lo - 1e-9).all()
+    assert (d.tensions <= hi + 1e-9).all()
 
 
 @pytest.mark.parametrize("method", [m for m in ALL if m is not Method.PSEUDO_INVERSE])
@@ -48,7 +49,8 @@ def test_all_methods_romp_model_ii(romp, method):
 def test_pseudo_inverse_out_of_bounds_is_a_status(rowc):
     """Eq. 4.7 ignores the bounds: ROWC's pseudo-inverse goes negative; flagged, not clipped."""
     d = distribute(rowc, rowc.home_pose, external_wrench=WATER, method="pseudo_inverse")
-    assert d.status is Status.OUT_OF_BOUNDS and d.action == "emergency_stop"
+    assert d.status is Status.OUT_OF_BOUNDS
+    assert d.action == "emergency_stop"
     assert d.margin_min < 0
     assert d.scaled_residual <= 1e-12
 
@@ -133,7 +135,8 @@ def _verdict_agrees(robot, X, w, method, lo=None, hi=None):
     elif d.status is Status.INFEASIBLE:
         assert lp.margin <= band, (lp.margin, method)
     else:
-        assert d.status is Status.OUT_OF_BOUNDS and method in (
+        assert d.status is Status.OUT_OF_BOUNDS
+        assert method in (
             Method.PSEUDO_INVERSE, Method.CLOSED_FORM, Method.CLOSED_FORM_IMPROVED)
         assert lp.margin >= -band
 

@@ -80,7 +80,8 @@ def test_empty_point_segment_cases():
     assert P.area == pytest.approx(0.5)
     # t3 ≥ 4 impossible: empty
     P = polygon_from_parametrisation(t_p, N, np.array([1.0, 1.0, 4.5]), np.full(3, 2.0) + [0, 0, 3])
-    assert P.kind == "empty" and np.isnan(P.barycenter).all()
+    assert P.kind == "empty"
+    assert np.isnan(P.barycenter).all()
     # t3 = 4 exactly: the single corner λ = (2, 2)
     P = polygon_from_parametrisation(t_p, N, np.array([1.0, 1.0, 4.0]), np.array([2.0, 2.0, 4.0]))
     assert P.kind == "point"
@@ -114,4 +115,5 @@ def test_polygon_corners_feasible_and_bc_inside(rowc, x, z, wy, phi):
         return
     for t in np.vstack([P.tensions, P.barycenter_tensions]):
         assert np.abs(W @ t + w).max() <= 1e-9 * (1 + np.abs(w).max())
-        assert t.min() >= 10 - 1e-9 and t.max() <= 150 + 1e-9
+        assert t.min() >= 10 - 1e-9
+        assert t.max() <= 150 + 1e-9

@@ -77,7 +77,8 @@ def test_immediate_stop_elastodynamic_vs_thesis() -> None:
     y mode, ≈8 Hz), and larger peaks (the model is stiffer than the real cables + drives)."""
     plan = plan_emergency_stop(ROMP_266, STATE, "immediate")
     e = plan.elastic
-    assert e is not None and plan.trajectory is None
+    assert e is not None
+    assert plan.trajectory is None
     assert e.stop_distance == pytest.approx(0.007, abs=0.002)
     assert 0.01 < e.stop_time < 0.1
     assert e.peak_increase > 0.66  # at least as violent as measured
@@ -98,7 +99,8 @@ def test_elastic_model_starts_in_equilibrium() -> None:
 def test_soft_stop_reduces_tension_peaks() -> None:
     soft = plan_emergency_stop(ROMP_266, STATE, "window", 10.0, 10.0, window=0.5, elastic=True)
     hard = plan_emergency_stop(ROMP_266, STATE, "immediate")
-    assert soft.elastic is not None and hard.elastic is not None
+    assert soft.elastic is not None
+    assert hard.elastic is not None
     assert soft.elastic.peak_increase < 0.5 * hard.elastic.peak_increase
     assert soft.elastic.stop_distance == pytest.approx(0.100, abs=0.005)
 
@@ -120,7 +122,8 @@ def test_fully_constrained_robot_gets_holding_tensions() -> None:
     rowc = preset("rowc")
     st = MotionState(np.array([1.5, 0.35, 0.59, 0, 0, 0]), np.array([0.1, 0, 0, 0, 0, 0]))
     plan = plan_emergency_stop(rowc, st, "time_optimal", 10.0, 10.0, model="I")
-    assert plan.hold is not None and plan.hold.feasible
+    assert plan.hold is not None
+    assert plan.hold.feasible
     assert plan.hold.residual < 1e-9
     assert (plan.hold.tensions >= rowc.t_min - 1e-9).all()
     assert np.isclose(plan.hold.tensions, rowc.t_min).sum() >= 2  # LP optimum at the bounds

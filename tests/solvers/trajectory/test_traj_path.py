@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from models.errors import InvalidInputError, UnsupportedError
 from models.presets import preset
@@ -162,3 +164,28 @@ def test_reversed_path_and_invalid_paths() -> None:
     assert err.value.field == "path"
     with pytest.raises(InvalidInputError):
         reference_path("nope")
+
+
+@settings(max_examples=15, deadline=None)
+@given(
+    pts=st.lists(st.tuples(st.floats(-0.8, 0.8), st.floats(-1.5, 1.5), st.floats(0.8, 1.8)),
+                 min_size=2, max_size=5, unique=True),
+    blend=st.sampled_from([0.0, 0.05, 0.3]),
+)
+def test_property_blended_waypoints_respect_cartesian_limits(pts, blend) -> None:
+    """For any polyline with blends, every 2 ms sample respects the per-axis v/a/j limits,
+    and the motion starts and ends at rest at the first and last waypoint."""
+    P = np.array(pts)
+    if np.min(np.linalg.norm(np.diff(P, axis=0), axis=1)) < 1e-3:
+        return
+    lim = Limits.uniform(0.5, 1.0, 5.0)
+    traj = plan_path(ROMP, waypoints(P, blend_radius=blend), lim)
+    assert traj.ok
+    X, Xd, Xdd, Xddd = traj.euler_derivatives(np.arange(0.0, traj.duration, 0.002))
+    tol = 1e-9
+    assert (np.abs(Xd) <= 0.5 + tol).all()
+    assert (np.abs(Xdd) <= 1.0 + tol).all()
+    assert (np.abs(Xddd) <= 5.0 + tol).all()
+    end = traj.euler_derivatives(np.array([0.0, traj.duration]))
+    np.testing.assert_allclose(end[0][:, :3], P[[0, -1]], atol=1e-9)
+    np.testing.assert_allclose(end[1], 0.0, atol=1e-9)

@@ -148,3 +148,29 @@ def test_limits_uniform_and_of() -> None:
     np.testing.assert_array_equal(lim.max_jerk, [1, 2, 3, 4, 5, 6])
     with pytest.raises(InvalidInputError):
         Limits.of(1.0, 2.0, [1, 2, 3])
+
+
+def test_ruckig_results_map_to_statuses() -> None:
+    from ruckig import Result
+
+    from solvers.trajectory._ruckig import map_result
+
+    assert map_result(Result.Working) is TrajectoryStatus.OK
+    assert map_result(Result.Finished) is TrajectoryStatus.OK
+    assert map_result(Result.ErrorInvalidInput) is TrajectoryStatus.INVALID_INPUT
+    assert map_result(Result.ErrorPositionalLimits) is TrajectoryStatus.POSITION_LIMITS
+    assert map_result(Result.ErrorExecutionTimeCalculation) is TrajectoryStatus.EXECUTION_TIME
+    assert (map_result(Result.ErrorSynchronizationCalculation)
+            is TrajectoryStatus.SYNCHRONIZATION)
+    assert map_result(Result.Error) is TrajectoryStatus.ERROR
+
+
+def test_ruckig_failure_is_a_status_not_an_exception() -> None:
+    """A current velocity ruckig rejects (here: beyond ruckig's numeric range) gives a
+    Trajectory with a non-OK status that holds the current pose."""
+    start = MotionState(np.array([0.0, 0.0, 1.0, 0, 0, 0]), np.array([1e12, 0, 0, 0, 0, 0]))
+    traj = plan_point_to_point(ROMP, start, [0.1, 0, 1, 0, 0, 0], LIM)
+    if traj.ok:  # pragma: no cover - depends on the ruckig build
+        pytest.skip("this ruckig build plans from that state")
+    assert traj.duration == 0.0
+    np.testing.assert_allclose(traj.pose(np.array([0.0, 1.0]))[:, :3], [[0, 0, 1]] * 2)

@@ -86,11 +86,14 @@ def test_barycenter_matches_tension_package() -> None:
     from models.dynamics import dynamic_wrench
     b = dynamic_wrench(ROMP, poses, accel=rng.normal(0, 0.5, (20, 6)) * [1, 1, 1, 0, 0, 0])
     t, status, _, _ = distribute_batch(ROMP, W, b)
+    compared = 0
     for k in range(20):
         d = tension.distribute(ROMP, poses[k], wrench=-b[k], method="barycenter", model="II")
         if d.status.value == "feasible":
             assert status[k] == SampleStatus.FEASIBLE
             np.testing.assert_allclose(t[k], d.tensions, atol=1e-6)
+            compared += 1
+    assert compared >= 15
 
 
 def test_infeasible_samples_are_reported() -> None:
@@ -100,9 +103,11 @@ def test_infeasible_samples_are_reported() -> None:
     s = sample(heavy, traj, period=0.01)
     assert s.feasibility is FeasibilityStatus.INFEASIBLE
     k = s.first_infeasible
-    assert k >= 0 and s.sample_status[k] == SampleStatus.INFEASIBLE
+    assert k >= 0
+    assert s.sample_status[k] == SampleStatus.INFEASIBLE
     assert (s.sample_status[:k] == SampleStatus.FEASIBLE).all()
-    assert s.margins[k] < 0 and np.isnan(s.tensions[k]).all()
+    assert s.margins[k] < 0
+    assert np.isnan(s.tensions[k]).all()
     assert np.isfinite(s.feedforward_torques).all()  # falls back to Eq. 4.1 (W⁺)
 
 
@@ -113,7 +118,8 @@ def test_hold_tensions_lp_is_minimal() -> None:
     from models.dynamics import dynamic_wrench
     b = dynamic_wrench(rowc, pose)
     h = hold_tensions(W, b, rowc.t_min, rowc.t_max)
-    assert h.feasible and h.residual < 1e-9
+    assert h.feasible
+    assert h.residual < 1e-9
     t_bary = distribute_batch(rowc, W[None], b[None])[0][0]
     assert h.tensions.sum() <= t_bary.sum() + 1e-9
     assert (h.tensions >= rowc.t_min - 1e-9).all()

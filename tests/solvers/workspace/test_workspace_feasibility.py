@@ -48,7 +48,7 @@ def test_presets_match_lp(name, model):
 def test_grid_map_matches_lp(name):
     """The boolean map of a random-offset grid equals the per-pose LP check off the boundary."""
     robot = preset(name)
-    spec = grid_points(robot, (5, 4, 4), margin=0.05)
+    spec = grid_points(robot, (5, 4, 4), inset=0.05)
     wmap = compute_map(robot, spec, executor="serial")
     ref = reference_margins(robot, np.hstack([spec.points, np.zeros((spec.n, 3))]))
     far = np.abs(ref) > BAND
@@ -77,6 +77,29 @@ def test_wrench_closure_matches_lp():
     robot = preset("rowc")
     got, _ = _compare(robot, _random_poses(robot, 30, seed=5), wrench_closure=True)
     assert np.isinf(got).any()
+    jet = np.array([0, 30.0, 0, 0, 0, 0])
+    _compare(robot, _random_poses(robot, 20, seed=9), wrench_closure=True,
+             external_wrench_box=(-jet, jet))
+    # r = 1: the general one-sided candidates
+    _compare(preset("romp").without_cable(3), _random_poses(robot, 20, seed=10),
+             wrench_closure=True)
+
+
+def test_point_mass_robot_matches_lp():
+    """A 3-DoF (point-mass) robot: W is 3 x m, gravity and inertia reduce to the force rows."""
+    from dataclasses import replace
+
+    robot = replace(preset("romp"), dof=3, anchor_points=np.zeros((8, 3)))
+    robot = robot.without_cable(7).without_cable(5).without_cable(3).without_cable(1)
+    poses = _random_poses(robot, 40, seed=11, tilt=0.0)
+    abox = (-np.ones(6), np.ones(6))
+    got = pose_margins(robot, poses, acceleration_box=abox)
+    assert not got.lp_mask.any()
+    W = wrench_matrix(robot, poses)
+    b = -gravity_wrench(robot, poses)[:, :3]
+    G = np.broadcast_to(robot.platform.mass * np.eye(3), (40, 3, 3))
+    ref = [lp_margin(W[k], b[k], robot.t_min, robot.t_max, G[k]) for k in range(40)]
+    np.testing.assert_allclose(got.margin, ref, rtol=1e-7, atol=1e-6)
 
 
 @settings(max_examples=6, deadline=None)
@@ -96,6 +119,8 @@ def test_lp_fallback_for_degenerate_pose():
     res = wrench_margins(W, b, np.full(8, 1.0), np.full(8, 100.0))
     assert res.lp_mask.all()
     assert res.margin[0] == -np.inf
+    W[0, 1, 2] = np.nan  # non-finite geometry (zero-length cable): infeasible, no exception
+    assert wrench_margins(W, b, np.full(8, 1.0), np.full(8, 100.0)).margin[0] == -np.inf
 
 
 def test_lp_margin_agrees_with_fast_path():
@@ -130,3 +155,26 @@ def test_chunking_does_not_change_the_map():
     a = compute_map(robot, spec, chunk_size=7)
     b = compute_map(robot, spec, chunk_size=10_000)
     np.testing.assert_array_equal(a.margin, b.margin)
+
+
+@pytest.mark.parametrize("name", ["romp", "rowc"])
+def test_agrees_with_feasible_polygon(name):
+    """Cross-check with the tension solver: margin >= 0 iff the feasible polygon is non-empty.
+
+    Also: the barycenter distribution never keeps more uniform slack than the margin (the margin
+    is the largest uniform slack over the whole polygon).
+    """
+    tension = pytest.importorskip("solvers.tension")
+    robot = preset(name)
+    poses = _random_poses(robot, 80, seed=8)
+    got = pose_margins(robot, poses).margin
+    W = wrench_matrix(robot, poses)
+    w = gravity_wrench(robot, poses)
+    for k in range(len(poses)):
+        poly = tension.feasible_polygon(W[k], w[k], robot.t_min, robot.t_max)
+        if abs(got[k]) > BAND:
+            assert (poly.kind != "empty") == (got[k] >= 0), k
+        if poly.kind != "empty":
+            t = poly.barycenter_tensions
+            slack = np.minimum(t - robot.t_min, robot.t_max - t).min()
+            assert slack <= got[k] + 1e-6

@@ -104,7 +104,7 @@ def test_removing_a_cable_random_robots(seed, k):
     """Property: the inclusion above holds for random 8-cable robots too."""
     robot = random_robot(seed, m=8, suspended=seed % 2 == 0)
     robot = robot.with_platform(robot.platform.with_mass(float(3 + seed % 10)))
-    spec = grid_points(robot, (6, 6, 6), margin=0.2)
+    spec = grid_points(robot, (6, 6, 6), inset=0.2)
     failed = compute_map(robot, spec, remove_cable=k, executor="serial")
     intact = compute_map(_slack_variant(robot, k), spec, executor="serial")
     assert not np.any(failed.feasible & ~intact.feasible)
@@ -212,6 +212,9 @@ def test_bad_inputs_are_named():
     with pytest.raises(InvalidInputError) as e:
         compute_map(robot, np.zeros((3, 3)), model="III")  # type: ignore[arg-type]
     assert e.value.field == "model"
+    with pytest.raises(InvalidInputError) as e:
+        compute_map(robot, np.zeros((3, 3)), orientations=np.zeros((2, 2)))
+    assert e.value.field == "orientations"
 
 
 def test_model_two_is_close_to_model_one(romp_maps):

@@ -1,0 +1,142 @@
+"""Benchmarks of solvers.estimation (payload, forward kinematics, self-calibration).
+
+Run: .venv/bin/python bench/bench_estimation.py
+Prints each figure with its target and a ratio against a reference method measured in the same
+run (numpy lstsq for the payload, scipy least_squares for FK and calibration).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import replace
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from models.kinematics import cable_lengths, wrench_matrix
+from models.presets import preset
+from models.statics import gravity_wrench
+from solvers.estimation import (
+    ForwardKinematics,
+    RecursivePayloadEstimator,
+    calibrate,
+    estimate_payload,
+    estimate_payload_series,
+    simulate_calibration_data,
+)
+from solvers.estimation.calibration import THESIS_TABLE_FIXED, parse_fixed
+
+
+def timeit(fn: Callable[[], object], repeat: int) -> float:
+    """Best-of-3 mean time per call [s]."""
+    fn()
+    best = np.inf
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for _ in range(repeat):
+            fn()
+        best = min(best, (time.perf_counter() - t0) / repeat)
+    return float(best)
+
+
+def payload_data(n: int) -> tuple[np.ndarray, np.ndarray]:
+    robot = preset("romp")
+    rng = np.random.default_rng(0)
+    X = np.c_[rng.uniform(-0.5, 0.5, (n, 2)), rng.uniform(1.0, 2.0, n), np.zeros((n, 3))]
+    W = wrench_matrix(robot, X, "II")
+    w = gravity_wrench(robot, X, 615.0, [0.09, 0.01, 0.0])
+    t_ref = np.full(robot.m, 1000.0)
+    rhs = np.einsum("nij,j->ni", W, t_ref) + w
+    T = t_ref - np.einsum("nij,nj->ni", np.linalg.pinv(W), rhs) + rng.normal(0, 5.0, (n, 8))
+    return X, T
+
+
+def bench_payload() -> None:
+    robot = preset("romp")
+    X, T = payload_data(500)
+
+    def reference() -> object:  # plain least squares on the three informative rows
+        W = wrench_matrix(robot, X[0], "II")
+        y = -(W @ T[0])
+        G = np.zeros((6, 3))
+        G[2, 0], G[3, 2], G[4, 1] = -9.81, -9.81, 9.81
+        return np.linalg.lstsq(G, y, rcond=None)
+
+    single = timeit(lambda: estimate_payload(robot, X[0], T[0], model="II"), 300)
+    ref = timeit(reference, 300)
+    print(f"payload per sample (single call): {single * 1e6:8.1f} µs  (target ≤ 100 µs)   "
+          f"numpy lstsq reference {ref * 1e6:.1f} µs, ratio {single / ref:.2f}")
+    series = timeit(lambda: estimate_payload_series(robot, X, T, model="II"), 3) / len(X)
+    print(f"payload per sample (series of 500): {series * 1e6:6.1f} µs  (target ≤ 100 µs)")
+    window = timeit(lambda: estimate_payload(robot, X, T, model="II"), 10)
+    rec = RecursivePayloadEstimator(robot, forgetting=0.99, model="II")
+    upd = timeit(lambda: rec.update(X[0], T[0]), 300)
+    print(f"payload window of 500 samples: {window * 1e3:8.2f} ms;  recursive update "
+          f"{upd * 1e6:.1f} µs (500 updates = {500 * upd * 1e3:.1f} ms, ratio "
+          f"{window / (500 * upd):.2f})")
+
+
+def bench_fk() -> None:
+    robot = preset("romp")
+    for model in ("I", "II"):
+        fk = ForwardKinematics(robot, model)
+        path = np.c_[np.zeros(400), np.linspace(-0.4, 0.4, 400), np.full(400, 1.5),
+                     np.zeros((400, 3))]
+        L = cable_lengths(robot, path, model)
+        fk.reset(path[0])
+        t0 = time.perf_counter()
+        for lm in L:
+            fk.solve(lm)
+        per = (time.perf_counter() - t0) / len(L)
+
+        def scipy_fk(k: int = 200, model: str = model, L: np.ndarray = L,
+                     path: np.ndarray = path) -> object:
+            return least_squares(lambda x: cable_lengths(robot, x, model) - L[k], path[k - 1],
+                                 method="lm", xtol=1e-12)
+
+        ref = timeit(scipy_fk, 20)
+        print(f"FK model {model} warm-started: {per * 1e6:8.1f} µs / call (target ≤ 500 µs)   "
+              f"scipy least_squares {ref * 1e6:.0f} µs, ratio {per / ref:.3f}")
+
+
+def bench_calibration() -> None:
+    for model in ("M1", "M2", "M3"):
+        sim = simulate_calibration_data(model)
+        calibrate(sim.robot, sim.data, model, max_iterations=1)  # build the CasADi functions
+        t0 = time.perf_counter()
+        res = calibrate(sim.robot, sim.data, model)
+        wall = time.perf_counter() - t0
+        print(f"self-calibration {model}/{model} (thesis case, 30 poses, 206 unknowns): "
+              f"{wall:6.2f} s (target ≤ 5 s), {res.iterations} iterations, cost {res.cost:.1e} m²")
+    # reference: scipy least_squares (finite differences) on the well-posed M2 case
+    sim = simulate_calibration_data("M2")
+    rob, d = sim.robot, sim.data
+    calibrate(rob, d, "M2", known_orientations=True, max_iterations=1)  # build
+    t0 = time.perf_counter()
+    calibrate(rob, d, "M2", known_orientations=True)
+    mine = time.perf_counter() - t0
+    fixed = list(parse_fixed(THESIS_TABLE_FIXED, rob.m))
+    free = [k for k in range(3 * rob.m) if k not in fixed]
+    a0 = np.asarray(d.exit_points_guess).ravel()
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        a = a0.copy()
+        a[free] = x[: len(free)]
+        P = x[len(free) + rob.m :].reshape(-1, 3)
+        r = replace(rob, exit_points=a.reshape(rob.m, 3))
+        lengths = cable_lengths(r, np.c_[P, d.pose_guesses[:, 3:]], "II")
+        return (lengths - (x[len(free) : len(free) + rob.m] + d.delta_lengths)).ravel()
+
+    x0 = np.concatenate([a0[free], d.initial_lengths_guess, d.pose_guesses[:, :3].ravel()])
+    t0 = time.perf_counter()
+    least_squares(residual, x0, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    ref = time.perf_counter() - t0
+    print(f"self-calibration M2, known orientations (116 unknowns): {mine:.3f} s   scipy "
+          f"least_squares {ref:.3f} s, ratio {mine / ref:.3f}")
+
+
+if __name__ == "__main__":
+    bench_payload()
+    bench_fk()
+    bench_calibration()

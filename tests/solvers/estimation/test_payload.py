@@ -1,0 +1,244 @@
+"""Payload mass / CoM estimation (thesis §2.7, Eq. 2.56–2.57; Tab. 2.1; Fig. 2.12–2.18)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from models.drives import friction_torque, motor_velocities, tension_to_torque
+from models.errors import InvalidInputError
+from models.kinematics import wrench_matrix
+from models.presets import preset
+from models.rotation import euler_xyz_to_matrix
+from models.statics import gravity_wrench
+from solvers.estimation import (
+    Observability,
+    PayloadStatus,
+    RecursivePayloadEstimator,
+    estimate_payload,
+    estimate_payload_series,
+    tensions_from_torques,
+)
+
+ROMP = preset("romp")
+MASSES = (366.0, 488.0, 615.0)  # MP, MP+M1, MP+M2 (§2.7.2)
+COM_M2 = np.array([0.09, 0.01, -0.12])  # Fig. 2.12: ~9 cm along x_p, ~1 cm along y_p
+FIG_2_16 = np.radians([[15, 0, 0], [0, 15, 0], [0, 0, 15], [10, 10, 10]])  # Fig. 2.16/2.17
+CENTRE = np.array([0.0, 0.0, 1.5])
+
+
+def balancing_tensions(poses, mass, com, model, wrench=None):
+    """Tensions with W t = −w (w = w_g unless given), closed form about 1000 N (suspended)."""
+    X = np.atleast_2d(poses)
+    W = wrench_matrix(ROMP, X, model)
+    w = gravity_wrench(ROMP, X, mass, com) if wrench is None else np.atleast_2d(wrench)
+    t_ref = np.full(ROMP.m, 1000.0)
+    rhs = np.einsum("nij,j->ni", W, t_ref) + w
+    t = t_ref - np.einsum("nij,nj->ni", np.linalg.pinv(W), rhs)
+    assert np.abs(np.einsum("nij,nj->ni", W, t) + w).max() < 1e-8
+    return t
+
+
+@pytest.mark.parametrize("model", ["I", "II"])
+@pytest.mark.parametrize("mass", MASSES)
+def test_exact_recovery_level_platform(model, mass):
+    """Noise-free, level platform: mass and x_G, y_G exact; z_G UNOBSERVABLE (kept at prior)."""
+    pose = np.array([0.3, -0.4, 1.3, 0.0, 0.0, 0.0])
+    t = balancing_tensions(pose, mass, COM_M2, model)[0]
+    est = estimate_payload(ROMP, pose, t, model=model)
+    assert est.mass == pytest.approx(mass, abs=1e-8)
+    assert np.abs(est.com[:2] - COM_M2[:2]).max() < 1e-10
+    assert est.observable.tolist() == [True, True, False]
+    assert est.com_status[2] is Observability.UNOBSERVABLE
+    assert est.status is PayloadStatus.PARTIALLY_OBSERVABLE
+    assert est.std_com[2] == np.inf
+    assert est.com[2] == pytest.approx(ROMP.platform.com[2])  # the prior
+    assert est.residual < 1e-8
+
+
+@pytest.mark.parametrize("model", ["I", "II"])
+@pytest.mark.parametrize("mass", MASSES)
+def test_exact_recovery_with_orientations(model, mass):
+    """Fig. 2.16 orientations (15° about x, y, z; 10° about all): full CoM incl. z_G exact."""
+    poses = np.c_[np.tile(CENTRE, (4, 1)), FIG_2_16]
+    t = balancing_tensions(poses, mass, COM_M2, model)
+    est = estimate_payload(ROMP, poses, t, model=model)
+    assert est.status is PayloadStatus.OK
+    assert est.observable.all()
+    assert est.mass == pytest.approx(mass, abs=1e-8)
+    assert np.abs(est.com - COM_M2).max() < 1e-10
+    # one tilted sample alone cannot separate the CoM components (null space R^T z)
+    single = estimate_payload(ROMP, poses[1], t[1], model=model)
+    assert single.mass == pytest.approx(mass, abs=1e-8)
+    assert not single.observable[0]
+    assert not single.observable[2]
+
+
+def test_error_inside_reported_std_most_of_the_time():
+    """With tension noise σ_t (known or estimated) the error is within 2 std ~95 % of the time."""
+    rng = np.random.default_rng(3)
+    n = 300
+    poses = np.c_[rng.uniform(-0.6, 0.6, (n, 2)), rng.uniform(1.0, 2.0, n),
+                  rng.uniform(-0.15, 0.15, (n, 3))]
+    t = balancing_tensions(poses, 615.0, COM_M2, "II")
+    noisy = t + rng.normal(0.0, 8.0, t.shape)
+    series = estimate_payload_series(ROMP, poses, noisy, model="II", tension_std=8.0)
+    z = np.abs(series.mass - 615.0) / series.std_mass
+    assert 0.90 <= np.mean(z < 2.0) <= 0.995
+    assert 0.55 <= np.mean(z < 1.0) <= 0.80
+    # σ estimated from the residuals over windows of 20 samples
+    win = estimate_payload_series(ROMP, poses, noisy, model="II", window=20)
+    zw = (np.abs(win.mass - 615.0) / win.std_mass)[20:]
+    assert np.mean(zw < 2.0) >= 0.85
+    zc = (np.abs(win.com - COM_M2) / win.std_com)[20:]
+    assert np.mean(zc < 2.0) >= 0.85
+    batch = estimate_payload(ROMP, poses, noisy, model="II")
+    assert abs(batch.mass - 615.0) < 3 * batch.std_mass
+    assert np.all(np.abs(batch.com - COM_M2) < 3 * batch.std_com)
+
+
+def test_model_one_underestimates_like_the_thesis():
+    """Data from model II (swivel pulleys), estimator with model I: a few % low (thesis: 4.4 %
+    low with model I vs ~1 % with model II, Tab. 2.1); model II on model-II data is exact."""
+    ys = np.linspace(-1.4, 1.4, 120)
+    poses = np.c_[np.zeros(120), ys, 1.2 + 0.3 * np.sin(np.linspace(0, np.pi, 120)),
+                  np.zeros((120, 3))]
+    for mass in MASSES:
+        t = balancing_tensions(poses, mass, COM_M2, "II")
+        err_1 = (estimate_payload_series(ROMP, poses, t, model="I").mass.mean() - mass) / mass
+        err_2 = (estimate_payload_series(ROMP, poses, t, model="II").mass.mean() - mass) / mass
+        assert -0.07 < err_1 < -0.03
+        assert abs(err_2) < 1e-9
+
+
+def test_bounds_keep_mass_positive_and_com_in_box():
+    pose = np.array([0.0, 0.0, 1.5, 0.0, 0.0, 0.0])
+    t = balancing_tensions(pose, 300.0, [1.2, 0.0, 0.0], "I")[0]  # CoM outside the 0.75 m box
+    free = estimate_payload(ROMP, pose, t, bounds=False)
+    assert free.com[0] == pytest.approx(1.2, abs=1e-9)
+    bounded = estimate_payload(ROMP, pose, t)
+    assert bounded.status is PayloadStatus.BOUNDS_ACTIVE
+    assert abs(bounded.com[0]) <= ROMP.platform.box[0] + 1e-6
+    # an upward "gravity": the unconstrained mass is negative, the bounded one sits at min_mass
+    t_up = balancing_tensions(pose, -50.0, [0, 0, 0], "I")[0]
+    neg = estimate_payload(ROMP, pose, t_up, min_mass=1.0)
+    assert neg.status is PayloadStatus.BOUNDS_ACTIVE
+    assert neg.mass == pytest.approx(1.0, abs=1e-6)
+
+
+def test_recursive_estimator_equals_batch_and_tracks_a_drop():
+    """λ = 1 reproduces the batch estimate; λ < 1 follows a payload drop (Fig. 2.18)."""
+    rng = np.random.default_rng(0)
+    n = 60
+    poses = np.c_[rng.uniform(-0.5, 0.5, (n, 2)), rng.uniform(1.0, 2.0, n),
+                  rng.uniform(-0.1, 0.1, (n, 3))]
+    t = balancing_tensions(poses, 615.0, COM_M2, "II") + rng.normal(0, 3.0, (n, ROMP.m))
+    rec = RecursivePayloadEstimator(ROMP, forgetting=1.0, model="II")
+    assert rec.estimate().status is PayloadStatus.NO_DATA
+    for k in range(n):
+        est = rec.update(poses[k], t[k])
+    batch = estimate_payload(ROMP, poses, t, model="II")
+    assert est.mass == pytest.approx(batch.mass, rel=1e-10)
+    assert np.allclose(est.com, batch.com, atol=1e-10)
+    assert est.std_mass == pytest.approx(batch.std_mass, rel=1e-6)
+    # drop of M2: 615 kg -> 366 kg
+    rec = RecursivePayloadEstimator(ROMP, forgetting=0.9, model="II")
+    t_after = balancing_tensions(poses, 366.0, [0, 0, 0], "II")
+    for k in range(n):
+        rec.update(poses[k], balancing_tensions(poses[k], 615.0, COM_M2, "II")[0])
+    for k in range(n):
+        est = rec.update(poses[k], t_after[k])
+    assert est.mass == pytest.approx(366.0, abs=0.5)
+    assert rec.samples == pytest.approx((1 - 0.9 ** (2 * n)) / (1 - 0.9))
+    rec.reset()
+    assert rec.samples == 0.0
+
+
+def test_inertial_compensation_with_desired_acceleration():
+    """Tensions of an accelerating platform: compensated estimate exact, uncompensated biased."""
+    mass, com = 488.0, np.array([0.05, -0.03, -0.1])
+    rng = np.random.default_rng(1)
+    n = 6
+    poses = np.c_[rng.uniform(-0.4, 0.4, (n, 2)), rng.uniform(1.2, 1.8, n),
+                  rng.uniform(-0.2, 0.2, (n, 3))]
+    acc = np.c_[rng.uniform(-0.5, 0.5, (n, 3)), rng.uniform(-0.3, 0.3, (n, 3))]
+    g = np.array([0.0, 0.0, -9.81])
+    wrenches = []
+    for X, a in zip(poses, acc, strict=True):
+        R = euler_xyz_to_matrix(X[3:])
+        sb = R @ com
+        I_p = R @ ROMP.platform.inertia @ R.T
+        # Newton–Euler about P (no velocity): W t + w = 0 with
+        force = mass * (g - a[:3]) - mass * np.cross(a[3:], sb)
+        moment = mass * np.cross(sb, g - a[:3]) - I_p @ a[3:]
+        wrenches.append(np.r_[force, moment])
+    t = np.vstack([balancing_tensions(X, 0, None, "I", wrench=w) for X, w in
+                   zip(poses, wrenches, strict=True)])
+    est = estimate_payload(ROMP, poses, t, accelerations=acc)
+    assert est.mass == pytest.approx(mass, abs=1e-8)
+    assert np.abs(est.com - com).max() < 1e-9
+    biased = estimate_payload(ROMP, poses, t)
+    assert abs(biased.mass - mass) > 1.0
+
+
+def test_tensions_from_torques_round_trip():
+    """t → motor torque (t r_w/R − τ_f(q̇)) → t, with friction Model A (App. B)."""
+    rng = np.random.default_rng(2)
+    t = rng.uniform(200, 2000, (5, ROMP.m))
+    rates = rng.uniform(-0.3, 0.3, (5, ROMP.m))
+    tau = tension_to_torque(ROMP, t) - friction_torque(ROMP, motor_velocities(ROMP, rates))
+    assert np.allclose(tensions_from_torques(ROMP, tau, rates), t)
+    raw = tensions_from_torques(ROMP, tau, friction=False)
+    assert np.abs(raw - t).max() > 1.0
+    with pytest.raises(InvalidInputError):
+        tensions_from_torques(ROMP, tau)
+
+
+def test_series_matches_single_and_batch_windows():
+    rng = np.random.default_rng(5)
+    n = 40
+    poses = np.c_[rng.uniform(-0.5, 0.5, (n, 2)), rng.uniform(1.0, 2.0, n),
+                  rng.uniform(-0.1, 0.1, (n, 3))]
+    t = balancing_tensions(poses, 366.0, COM_M2, "I") + rng.normal(0, 4.0, (n, ROMP.m))
+    per = estimate_payload_series(ROMP, poses, t, window=1)
+    for k in (0, 7, 39):
+        single = estimate_payload(ROMP, poses[k], t[k])
+        assert per.mass[k] == pytest.approx(single.mass, rel=1e-10)
+        assert per.std_mass[k] == pytest.approx(single.std_mass, rel=1e-6)
+    win = estimate_payload_series(ROMP, poses, t, window=10)
+    last = estimate_payload(ROMP, poses[-10:], t[-10:])
+    assert win.mass[-1] == pytest.approx(last.mass, rel=1e-10)
+    assert np.allclose(win.com[-1], last.com, atol=1e-9)
+    assert win.std_mass[-1] == pytest.approx(last.std_mass, rel=1e-6)
+
+
+def test_invalid_inputs_are_field_named():
+    pose = ROMP.home_pose
+    with pytest.raises(InvalidInputError) as err:
+        estimate_payload(ROMP, pose, np.ones(7))
+    assert err.value.field == "tensions"
+    with pytest.raises(InvalidInputError) as err:
+        estimate_payload(ROMP, pose, np.ones(8), model="III")
+    assert err.value.field == "model"
+    with pytest.raises(InvalidInputError) as err:
+        RecursivePayloadEstimator(ROMP, forgetting=1.5)
+    assert err.value.field == "forgetting"
+    with pytest.raises(InvalidInputError) as err:
+        estimate_payload(ROMP, pose, np.full(8, np.nan))
+    assert err.value.field == "tensions"
+
+
+def test_recursive_fast_path_residual_matches_generic_path():
+    """update() reports the sample's equilibrium mismatch under the current estimate, with or
+    without the CasADi fast path (acceleration=None vs zeros)."""
+    rng = np.random.default_rng(9)
+    poses = np.c_[rng.uniform(-0.5, 0.5, (5, 2)), rng.uniform(1.0, 2.0, 5),
+                  rng.uniform(-0.1, 0.1, (5, 3))]
+    t = balancing_tensions(poses, 488.0, COM_M2, "II") + rng.normal(0, 3.0, (5, ROMP.m))
+    fast = RecursivePayloadEstimator(ROMP, forgetting=0.95, model="II")
+    slow = RecursivePayloadEstimator(ROMP, forgetting=0.95, model="II")
+    for k in range(5):
+        a = fast.update(poses[k], t[k])
+        b = slow.update(poses[k], t[k], acceleration=np.zeros(6))
+        assert a.mass == pytest.approx(b.mass, rel=1e-10)
+        assert a.residual == pytest.approx(b.residual, rel=1e-8)
