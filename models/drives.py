@@ -123,7 +123,7 @@ def feedforward_torque(
     t = np.einsum("...ij,...j->...i", np.linalg.pinv(W), w)
     tau_da = tension_to_torque(robot, t)
     if friction and twist is not None:
-        v = np.broadcast_to(np.asarray(twist, dtype=float), w.shape)
+        v = np.broadcast_to(np.asarray(twist, dtype=float)[..., :w.shape[-1]], w.shape)
         rates = -np.einsum("...ji,...j->...i", W, v)  # l̇ = −Wᵀ v
         tau_fc = friction_compensation(robot, motor_velocities(robot, rates), smoothing)
     else:

@@ -144,6 +144,7 @@ def dynamic_wrench(robot: Robot, pose: npt.ArrayLike, twist: npt.ArrayLike | Non
         external: w_e (6,) or (N, 6) [N, N·m] applied to the platform at P (None = 0).
         mass, com: override the platform's (e.g. platform plus payload).
         coriolis: include C v (the thesis' feedforward Eq. 4.1 omits it; it is exact to keep it).
+    Returns (..., 6); (..., 3), the force rows, for a point-mass robot (dof 3), matching W.
     """
     X = as_poses(pose)
     a = _vectors(accel, X.shape, "accel")
@@ -154,7 +155,7 @@ def dynamic_wrench(robot: Robot, pose: npt.ArrayLike, twist: npt.ArrayLike | Non
     out = out - gravity_wrench(robot, X, mass, com)
     if external is not None:
         out = out - _vectors(external, X.shape, "external")
-    return out
+    return out[..., :3] if robot.dof == 3 else out
 
 
 __all__ = [

@@ -31,7 +31,7 @@ from enum import StrEnum
 import numpy as np
 import numpy.typing as npt
 
-from models.errors import InvalidInputError
+from models.errors import InvalidInputError, UnsupportedError
 from models.forward_kinematics import twist_between
 from models.kinematics import GeometricModel, as_poses, cable_geometry, wrench_from_geometry
 from models.robot import Robot
@@ -158,6 +158,8 @@ def equilibrium(
         tolerance: on ‖F‖_∞ [N, N·m].
         fd_step: twist step of the central-difference Newton matrix [m, rad].
     """
+    if robot.dof != 6:
+        raise UnsupportedError("the elasto-static solver needs a rigid platform (dof 6)", "robot")
     w_e = np.zeros(6) if external is None else np.asarray(external, dtype=float)
     if w_e.shape != (6,) or not np.all(np.isfinite(w_e)):
         raise InvalidInputError("expected a finite wrench (6,)", field="external")

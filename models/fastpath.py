@@ -88,6 +88,8 @@ class WrenchKernel:
 
     ``single(pose)`` -> (W (6, m), lengths (m,)) for pose (6,) (list or array) [m, rad];
     ``batch(poses)`` -> (W (N, 6, m), lengths (N, m)) for poses (N, 6).
+    Always 6 rows (a point-mass robot, dof 3, has zero moment rows; :func:`wrench_and_lengths`
+    returns the force rows only, like ``models.kinematics.wrench_matrix``).
     Lengths are exit point → anchor incl. pulley wrap for model II [m]. Inputs are validated
     only in ``batch``; ``single`` trusts a finite (6,) pose (use the reference for untrusted
     input).
@@ -97,8 +99,6 @@ class WrenchKernel:
         if model not in ("I", "II"):
             raise InvalidInputError(f"unknown geometric model '{model}', expected 'I' or 'II'",
                                     "model")
-        if robot.dof != 6:
-            raise InvalidInputError("the fast path serves 6-DoF robots", field="robot")
         self.robot = robot
         self.model: GeometricModel = "II" if model == "II" and robot.has_pulleys else "I"
         self.m = robot.m
@@ -295,10 +295,8 @@ def wrench_and_lengths(robot: Robot, pose: npt.ArrayLike,
     """
     X = as_poses(pose)
     k = kernel(robot, model)
-    if X.ndim == 1:
-        W, lengths = k.single(X)
-        return W, lengths
-    return k.batch(X)
+    W, lengths = k.single(X) if X.ndim == 1 else k.batch(X)
+    return (W[..., :3, :] if robot.dof == 3 else W), lengths
 
 
 __all__ = ["WrenchKernel", "kernel", "wrench_and_lengths"]

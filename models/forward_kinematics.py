@@ -112,8 +112,7 @@ def forward_kinematics(
     X = np.array(as_poses(start, "initial_pose"), dtype=float)
     if X.shape != (6,):
         raise InvalidInputError("expected a single pose (6,)", field="initial_pose")
-    if robot.dof != 6:
-        raise InvalidInputError("forward kinematics needs a 6-DoF robot", field="robot")
+    n = robot.dof  # 3 for a point-mass robot: only the position is solved for
     if tensions is None:
         c = np.zeros(robot.m)
     else:
@@ -135,7 +134,7 @@ def forward_kinematics(
     def evaluate(pose: Array) -> tuple[Array, Array]:
         W, lengths = fast.single(pose)
         r = scale * lengths - offset
-        J = -(scale[:, None] * W.T)  # (m, 6)
+        J = -(scale[:, None] * W[:n].T)  # (m, dof)
         return r, J
 
     r, J = evaluate(X)
@@ -149,9 +148,10 @@ def forward_kinematics(
         g = J.T @ r
         accepted = False
         for _ in range(30):
-            A = JtJ + lam * (np.diag(np.diag(JtJ)) + 1e-12 * np.eye(6))
+            A = JtJ + lam * (np.diag(np.diag(JtJ)) + 1e-12 * np.eye(n))
             try:
-                delta = -np.linalg.solve(A, g)
+                delta = np.zeros(6)
+                delta[:n] = -np.linalg.solve(A, g)
             except np.linalg.LinAlgError:
                 lam *= 10.0
                 continue

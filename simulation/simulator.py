@@ -10,9 +10,10 @@ Physics (thesis §2.3–2.4, Eq. 2.18, 2.27, 4.17; SPEC §5):
   L0_i = dead_i + ρ_i q_i − e_cal,i the unstrained length paid out by winch i. The encoder
   offset e_cal makes q read the geometric length at the calibration pose under the calibration
   tensions (thesis §3.2: t_Cal measured at a known pose; defaults: home pose, robot pretension);
-  c_i = η E S / L0_i is Kelvin–Voigt structural damping (η = 2 ms by default, an assumption: it
-  damps the ≈ 7 Hz platform mode of ROMP in ≈ 2 s, as the payload-drop oscillations of
-  Fig. 2.18); model I or II geometry (model II: swivel pulleys; the tangent points A'_i and wrap
+  c_i = η E S / L0_i is Kelvin–Voigt structural damping (η = 5 ms by default, an assumption
+  chosen so that the oscillations after dropping M2 (615 → 366 kg, ≈ 4 Hz vertical mode of the
+  platform against the gearmotors' reflected inertia) die out in < 2 s as in Fig. 2.18);
+  model I or II geometry (model II: swivel pulleys; the tangent points A'_i and wrap
   lengths are refreshed every control period and held over its sub-steps, which is exact to
   first order because d l_II/dX = −W_IIᵀ: the error is second order in the motion over 2 ms);
 * motors: :mod:`simulation.motors` (J q̈ = ρ t − τ − τ_f(q̇)), torque held constant over the
@@ -60,7 +61,7 @@ class PlantParameters:
     step: float = 5e-4
     control_period: float = 2e-3
     model: GeometricModel | None = None
-    cable_damping: float = 2e-3
+    cable_damping: float = 5e-3
     calibration_pose: Array | None = None
     calibration_tensions: Array | None = None
 

@@ -127,19 +127,22 @@ def test_settle_gives_elastic_sag_growing_with_mass():
 
 
 def test_payload_drop_rings_down_within_two_seconds():
-    """Fig. 2.18: dropping M2 (615 → 366 kg) excites oscillations damped in < 2 s."""
+    """Fig. 2.18: dropping M2 (615 → 366 kg) under PC2-PD excites oscillations damped in < 2 s."""
+    from simulation.architectures import Architecture
+    from simulation.controllers import PD
+    from simulation.loop import run
+    from simulation.scenarios import hold_reference
+
     robot = romp_robot()
     X = np.r_[ROMP_A, 0, 0, 0]
     sim = Simulator(robot, pose=X, mass=615.0, motor_positions=initial_motor_positions(robot, X))
-    sim.brake()
-    sim.set_payload(366.0)
-    t = []
-    for _ in range(1250):
-        sim.step(np.zeros(robot.m))
-        t.append(sim.tensions.sum())
-    t = np.array(t)
-    first, last = np.ptp(t[:100]), np.ptp(t[-100:])
-    assert last < 0.05 * first
+    arch = Architecture("PC2", robot, PD.thesis("romp"), feedforward_mass=366.0)
+    rec = run(sim, arch, hold_reference(X, 2.6), events=[(0.5, lambda s: s.set_payload(366.0))])
+    z = rec.pose[:, 2]
+    first = np.ptp(z[250:350])
+    last = np.ptp(z[-100:])
+    assert first > 0.005  # a real jolt (≈ 2 cm)
+    assert last < 0.1 * first
 
 
 def test_brake_freezes_motors_and_noise_is_seeded():
