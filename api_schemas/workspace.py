@@ -25,7 +25,7 @@ class GridRegion(WireModel):
     kind: Literal["grid"] = "grid"
     box: Box3 | None = Field(default=None, description="default: the robot's frame box")
     shape: Annotated[list[Count], Field(min_length=3, max_length=3)] = [10, 10, 10]
-    margin: FiniteFloat = Field(default=0.0, ge=0.0, description="shrink the box [m]")
+    inset: FiniteFloat = Field(default=0.0, ge=0.0, description="shrink the box on every side [m]")
 
 
 class SliceRegion(WireModel):
@@ -34,7 +34,7 @@ class SliceRegion(WireModel):
     axis: Literal["x", "y", "z"] = "z"
     value: FiniteFloat | None = Field(default=None, description="level along axis [m]")
     shape: Annotated[list[Count], Field(min_length=2, max_length=2)] = [30, 30]
-    margin: FiniteFloat = Field(default=0.0, ge=0.0)
+    inset: FiniteFloat = Field(default=0.0, ge=0.0, description="shrink the in-plane extent [m]")
 
 
 class PointsRegion(WireModel):
@@ -59,6 +59,7 @@ class WorkspaceRequest(WireModel):
     model: GeometricModel = "I"
     tolerance: float = Field(default=1e-6, ge=0.0, le=1e3, description="[N]")
     include_points: bool = Field(default=True, description="return the per-point arrays")
+    plot: bool = Field(default=False, description="render a PNG (jobs: GET /jobs/{id}/plot.png)")
 
 
 class WorkspaceResponse(BaseModel):
@@ -75,3 +76,4 @@ class WorkspaceResponse(BaseModel):
     feasible: list[bool] | None = None
     margin: list[float | None] | None = Field(
         default=None, description="[N] largest uniform slack; null = ±inf (closure / no solution)")
+    plot_png_base64: str | None = Field(default=None, description="PNG when plot=true")

@@ -48,6 +48,14 @@ def line(n: int) -> np.ndarray:
     return X
 
 
+def cpu_per_call(fn, poses) -> float:
+    """CPU time per call [µs] (less sensitive to other processes than wall time)."""
+    c0 = time.process_time()
+    for X in poses:
+        fn(X)
+    return (time.process_time() - c0) / len(poses) * 1e6
+
+
 def stats(name: str, us: np.ndarray) -> float:
     med, p99 = np.median(us), np.percentile(us, 99)
     print(f"{name:<52s} median {med:8.1f} µs   p99 {p99:8.1f} µs   (n={us.size})")
@@ -73,6 +81,7 @@ def main() -> None:
         cycle(X)
     print("ROWC, line x ∈ [0.5, 2.5] m, y = 0.35, z = 0.59, w_e = [0, 30, 0, 0, 0, 0] N")
     med_cycle = stats("cycle: W → polygon → BM + SO corners + IS", timed(cycle, poses))
+    print(f"{'  (CPU time per cycle)':<52s} {cpu_per_call(cycle, poses):8.1f} µs")
     stats("barycenter only", timed(bm, poses))
 
     sel = ParametricSelection(rowc.m, 6)
@@ -114,8 +123,9 @@ def main() -> None:
     t0 = time.perf_counter()
     res = distribute_batch(rowc, bposes, external_wrench=WATER, method="barycenter")
     dt = time.perf_counter() - t0
+    n_ok = sum(1 for s in res.status if s.value == "feasible")
     print(f"{'batch barycenter (distribute_batch)':<52s} {nb / dt:10.0f} distributions/s "
-          f"({int((res.status == res.status[0]).sum())}/{nb} {res.status[0].value})")
+          f"({n_ok}/{nb} feasible)")
     t0 = time.perf_counter()
     distribute_batch(rowc, bposes[:5000], external_wrench=WATER, method="intermediate", nu=0.5)
     dt = time.perf_counter() - t0

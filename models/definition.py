@@ -101,7 +101,10 @@ def _per_cable(
         if len(value) != m:
             raise DefinitionError(f"expected {m} values (one per cable), got {len(value)}", fld)
         return np.array(
-            [_number(v, f"{fld}[{i}]", positive=positive, nonneg=nonneg) for i, v in enumerate(value)]
+            [
+                _number(v, f"{fld}[{i}]", positive=positive, nonneg=nonneg)
+                for i, v in enumerate(value)
+            ]
         )
     return np.full(m, _number(value, fld, positive=positive, nonneg=nonneg))
 
@@ -113,7 +116,9 @@ def robot_from_dict(data: Any) -> Robot:
     if data.get("format", FORMAT) != FORMAT:
         raise DefinitionError(f"expected '{FORMAT}'", field="format")
     if data.get("format_version", FORMAT_VERSION) != FORMAT_VERSION:
-        raise DefinitionError(f"unsupported format version, expected {FORMAT_VERSION}", "format_version")
+        raise DefinitionError(
+            f"unsupported format version, expected {FORMAT_VERSION}", "format_version"
+        )
     units = data.get("units", {})
     if not isinstance(units, dict):
         raise DefinitionError("expected a mapping of quantity -> unit", field="units")
@@ -162,7 +167,9 @@ def robot_from_dict(data: Any) -> Robot:
         if pulley is not None:
             if not isinstance(pulley, dict):
                 raise DefinitionError("expected a mapping or null", field=p + "pulley")
-            r_p[i] = _number(_require(pulley, "radius", p + "pulley."), p + "pulley.radius", nonneg=True)
+            r_p[i] = _number(
+                _require(pulley, "radius", p + "pulley."), p + "pulley.radius", nonneg=True
+            )
             ax = _vector(pulley.get("axis", [0.0, 0.0, 1.0]), 3, p + "pulley.axis")
             norm = float(np.linalg.norm(ax))
             if norm < 1e-9:
@@ -174,27 +181,47 @@ def robot_from_dict(data: Any) -> Robot:
     material = _require(data, "cable_material", "")
     if not isinstance(material, dict):
         raise DefinitionError("expected a mapping", field="cable_material")
-    E = _per_cable(_require(material, "young_modulus", "cable_material."),
-                   m, "cable_material.young_modulus", positive=True)
-    S = _per_cable(_require(material, "cross_section", "cable_material."),
-                   m, "cable_material.cross_section", positive=True)
+    E = _per_cable(
+        _require(material, "young_modulus", "cable_material."),
+        m,
+        "cable_material.young_modulus",
+        positive=True,
+    )
+    S = _per_cable(
+        _require(material, "cross_section", "cable_material."),
+        m,
+        "cable_material.cross_section",
+        positive=True,
+    )
     t0 = _per_cable(data.get("pretension", 0.0), m, "pretension", nonneg=True)
 
     limits = _require(data, "tension_limits", "")
     if not isinstance(limits, dict):
         raise DefinitionError("expected a mapping with 'min' and 'max'", field="tension_limits")
-    t_min = _per_cable(_require(limits, "min", "tension_limits."), m, "tension_limits.min", positive=True)
-    t_max = _per_cable(_require(limits, "max", "tension_limits."), m, "tension_limits.max", positive=True)
+    t_min = _per_cable(
+        _require(limits, "min", "tension_limits."), m, "tension_limits.min", positive=True
+    )
+    t_max = _per_cable(
+        _require(limits, "max", "tension_limits."), m, "tension_limits.max", positive=True
+    )
     bad = np.flatnonzero(t_max <= t_min)
     if bad.size:
-        raise DefinitionError(f"max must exceed min (cable {bad[0] + 1})", field="tension_limits.max")
+        raise DefinitionError(
+            f"max must exceed min (cable {bad[0] + 1})", field="tension_limits.max"
+        )
 
     drives = _require(data, "drives", "")
     if not isinstance(drives, dict):
         raise DefinitionError("expected a mapping", field="drives")
-    r_w = _per_cable(_require(drives, "winch_radius", "drives."), m, "drives.winch_radius", positive=True)
-    gear = _per_cable(_require(drives, "gear_ratio", "drives."), m, "drives.gear_ratio", positive=True)
-    tau_max = _per_cable(drives.get("max_motor_torque", 1e9), m, "drives.max_motor_torque", positive=True)
+    r_w = _per_cable(
+        _require(drives, "winch_radius", "drives."), m, "drives.winch_radius", positive=True
+    )
+    gear = _per_cable(
+        _require(drives, "gear_ratio", "drives."), m, "drives.gear_ratio", positive=True
+    )
+    tau_max = _per_cable(
+        drives.get("max_motor_torque", 1e9), m, "drives.max_motor_torque", positive=True
+    )
     f_c = _per_cable(drives.get("coulomb_friction", 0.0), m, "drives.coulomb_friction", nonneg=True)
     f_v = _per_cable(drives.get("viscous_friction", 0.0), m, "drives.viscous_friction", nonneg=True)
 
@@ -213,7 +240,9 @@ def robot_from_dict(data: Any) -> Robot:
     else:
         if not isinstance(inertia_raw, list) or len(inertia_raw) != 3:
             raise DefinitionError("expected a 3x3 matrix", field="platform.inertia")
-        inertia = np.array([_vector(row, 3, f"platform.inertia[{k}]") for k, row in enumerate(inertia_raw)])
+        inertia = np.array(
+            [_vector(row, 3, f"platform.inertia[{k}]") for k, row in enumerate(inertia_raw)]
+        )
         if not np.allclose(inertia, inertia.T, atol=1e-9 * max(1.0, np.abs(inertia).max())):
             raise DefinitionError("must be symmetric", field="platform.inertia")
         if dof == 6 and np.linalg.eigvalsh(inertia).min() <= 0:
@@ -232,21 +261,39 @@ def robot_from_dict(data: Any) -> Robot:
     else:
         if not isinstance(frame, dict):
             raise DefinitionError("expected a mapping with 'min' and 'max'", field="frame")
-        frame_box = np.stack([_vector(_require(frame, "min", "frame."), 3, "frame.min"),
-                              _vector(_require(frame, "max", "frame."), 3, "frame.max")])
+        frame_box = np.stack(
+            [
+                _vector(_require(frame, "min", "frame."), 3, "frame.min"),
+                _vector(_require(frame, "max", "frame."), 3, "frame.max"),
+            ]
+        )
         if np.any(frame_box[1] <= frame_box[0]):
             raise DefinitionError("max must exceed min on every axis", field="frame.max")
 
     _check_geometry(A, B, dof)
     robot = Robot(
-        name=name.strip(), version=version, kind=kind, dof=dof,
-        exit_points=_frozen(A), anchor_points=_frozen(B), pulley_radius=_frozen(r_p),
-        pulley_axis=_frozen(axis), dead_lengths=_frozen(dead), young_modulus=_frozen(E),
-        cross_section=_frozen(S), pretension=_frozen(t0), t_min=_frozen(t_min), t_max=_frozen(t_max),
-        winch_radius=_frozen(r_w), gear_ratio=_frozen(gear), max_motor_torque=_frozen(tau_max),
-        coulomb_friction=_frozen(f_c), viscous_friction=_frozen(f_v),
+        name=name.strip(),
+        version=version,
+        kind=kind,
+        dof=dof,
+        exit_points=_frozen(A),
+        anchor_points=_frozen(B),
+        pulley_radius=_frozen(r_p),
+        pulley_axis=_frozen(axis),
+        dead_lengths=_frozen(dead),
+        young_modulus=_frozen(E),
+        cross_section=_frozen(S),
+        pretension=_frozen(t0),
+        t_min=_frozen(t_min),
+        t_max=_frozen(t_max),
+        winch_radius=_frozen(r_w),
+        gear_ratio=_frozen(gear),
+        max_motor_torque=_frozen(tau_max),
+        coulomb_friction=_frozen(f_c),
+        viscous_friction=_frozen(f_v),
         platform=Platform(mass=mass, com=_frozen(com), inertia=_frozen(inertia), box=_frozen(box)),
-        reference_poses=poses, frame_box=_frozen(frame_box),
+        reference_poses=poses,
+        frame_box=_frozen(frame_box),
         provenance=str(data.get("provenance", "")),
     )
     _check_home_rank(robot)
@@ -257,15 +304,24 @@ def _check_geometry(A: np.ndarray, B: np.ndarray, dof: int) -> None:
     m = A.shape[0]
     for i in range(m):
         for j in range(i + 1, m):
-            if np.linalg.norm(A[i] - A[j]) < 1e-6 and (dof == 3 or np.linalg.norm(B[i] - B[j]) < 1e-6):
-                raise DefinitionError(f"cables {i + 1} and {j + 1} coincide", field=f"cables[{j}].exit_point")
+            if np.linalg.norm(A[i] - A[j]) < 1e-6 and (
+                dof == 3 or np.linalg.norm(B[i] - B[j]) < 1e-6
+            ):
+                raise DefinitionError(
+                    f"cables {i + 1} and {j + 1} coincide", field=f"cables[{j}].exit_point"
+                )
 
 
 def _check_home_rank(robot: Robot) -> None:
-    from models.kinematics import wrench_matrix
+    from models.kinematics import cable_geometry, wrench_from_geometry
 
     pose = robot.home_pose
-    W = wrench_matrix(robot, pose, model="I")
+    geom = cable_geometry(robot, pose, model="I")
+    if np.any(geom.lengths < 1e-6):
+        raise DefinitionError("a cable has zero length at the home pose", field="reference_poses")
+    W = wrench_from_geometry(geom)[: robot.dof]
+    if not np.all(np.isfinite(W)):
+        raise DefinitionError("the wrench matrix is not finite at the home pose", "reference_poses")
     s = np.linalg.svd(W, compute_uv=False)
     if s[-1] < 1e-9 * max(s[0], 1.0):
         raise DefinitionError(
@@ -273,40 +329,65 @@ def _check_home_rank(robot: Robot) -> None:
             f"(singular values {np.array2string(s, precision=3)})",
             field="reference_poses",
         )
-    lengths = np.linalg.norm(robot.exit_points - (pose[:3] + robot.anchor_points), axis=1)
-    if np.any(lengths < 1e-6):
-        raise DefinitionError("a cable has zero length at the home pose", field="reference_poses")
 
 
 def robot_to_dict(robot: Robot) -> dict[str, Any]:
-    """Serialise a robot back to a definition mapping (round-trips through :func:`robot_from_dict`)."""
+    """Serialise a robot to a definition mapping (round-trips through :func:`robot_from_dict`)."""
+
     def lst(a: np.ndarray) -> Any:
         return np.asarray(a).tolist()
 
     cables = []
     for i in range(robot.m):
-        c: dict[str, Any] = {"exit_point": lst(robot.exit_points[i]),
-                             "anchor_point": lst(robot.anchor_points[i]),
-                             "dead_length": float(robot.dead_lengths[i])}
-        c["pulley"] = ({"radius": float(robot.pulley_radius[i]), "axis": lst(robot.pulley_axis[i])}
-                       if robot.pulley_radius[i] > 0 else None)
+        c: dict[str, Any] = {
+            "exit_point": lst(robot.exit_points[i]),
+            "anchor_point": lst(robot.anchor_points[i]),
+            "dead_length": float(robot.dead_lengths[i]),
+        }
+        c["pulley"] = (
+            {"radius": float(robot.pulley_radius[i]), "axis": lst(robot.pulley_axis[i])}
+            if robot.pulley_radius[i] > 0
+            else None
+        )
         cables.append(c)
     p = robot.platform
     return {
-        "format": FORMAT, "format_version": FORMAT_VERSION,
-        "name": robot.name, "version": robot.version, "kind": robot.kind, "dof": robot.dof,
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "name": robot.name,
+        "version": robot.version,
+        "kind": robot.kind,
+        "dof": robot.dof,
         "provenance": robot.provenance,
-        "units": {"length": "m", "force": "N", "torque": "N*m", "mass": "kg", "modulus": "Pa",
-                  "area": "m^2", "angle": "rad"},
+        "units": {
+            "length": "m",
+            "force": "N",
+            "torque": "N*m",
+            "mass": "kg",
+            "modulus": "Pa",
+            "area": "m^2",
+            "angle": "rad",
+        },
         "cables": cables,
-        "cable_material": {"young_modulus": lst(robot.young_modulus), "cross_section": lst(robot.cross_section)},
+        "cable_material": {
+            "young_modulus": lst(robot.young_modulus),
+            "cross_section": lst(robot.cross_section),
+        },
         "pretension": lst(robot.pretension),
         "tension_limits": {"min": lst(robot.t_min), "max": lst(robot.t_max)},
-        "drives": {"winch_radius": lst(robot.winch_radius), "gear_ratio": lst(robot.gear_ratio),
-                   "max_motor_torque": lst(robot.max_motor_torque),
-                   "coulomb_friction": lst(robot.coulomb_friction),
-                   "viscous_friction": lst(robot.viscous_friction)},
-        "platform": {"mass": p.mass, "com": lst(p.com), "inertia": lst(p.inertia), "box": lst(p.box)},
+        "drives": {
+            "winch_radius": lst(robot.winch_radius),
+            "gear_ratio": lst(robot.gear_ratio),
+            "max_motor_torque": lst(robot.max_motor_torque),
+            "coulomb_friction": lst(robot.coulomb_friction),
+            "viscous_friction": lst(robot.viscous_friction),
+        },
+        "platform": {
+            "mass": p.mass,
+            "com": lst(p.com),
+            "inertia": lst(p.inertia),
+            "box": lst(p.box),
+        },
         "reference_poses": {k: lst(v) for k, v in robot.reference_poses.items()},
         "frame": {"min": lst(robot.frame_box[0]), "max": lst(robot.frame_box[1])},
     }

@@ -2,8 +2,8 @@
 
     CdprError
     ├── DefinitionError        a robot-definition file is malformed or physically degenerate
-    ├── InvalidInputError      a call got an argument of the wrong shape, a NaN, or an out-of-range value
-    └── UnsupportedError       a method does not apply to this robot (e.g. a polygon method at redundancy != 2)
+    ├── InvalidInputError      an argument has the wrong shape, a NaN, or is out of range
+    └── UnsupportedError       a method does not apply to this robot (polygon at redundancy != 2)
 
 Infeasible physics is never an exception: solvers return a result with a status.
 The service maps this tree to HTTP in one place (``service/errors.py``).

@@ -132,8 +132,9 @@ def jacobian(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I") -> 
     return -np.swapaxes(wrench_matrix(robot, pose, model), -1, -2)
 
 
-def cable_rates(robot: Robot, pose: npt.ArrayLike, twist: npt.ArrayLike,
-                model: GeometricModel = "I") -> Array:
+def cable_rates(
+    robot: Robot, pose: npt.ArrayLike, twist: npt.ArrayLike, model: GeometricModel = "I"
+) -> Array:
     """l̇ (..., m) [m/s] for twist v = [ṗ, ω] (..., 6) [m/s, rad/s]."""
     A = jacobian(robot, pose, model)
     return np.einsum("...ij,...j->...i", A, np.asarray(twist, dtype=float))

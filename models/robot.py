@@ -29,7 +29,10 @@ def _frozen(a: npt.ArrayLike) -> Array:
 
 @dataclass(frozen=True, eq=False)
 class Platform:
-    """Rigid platform: mass [kg], CoM s_p in F_p (3,) [m], inertia about the CoM in F_p (3, 3) [kg·m²]."""
+    """Rigid platform: mass [kg], CoM s_p in F_p (3,) [m], inertia about the CoM in F_p (3, 3).
+
+    Inertia in [kg·m²]; ``box`` holds the half-extents of the platform box in F_p [m].
+    """
 
     mass: float
     com: Array
@@ -52,7 +55,7 @@ class Robot:
     """A cable-driven parallel robot with m cables.
 
     Geometry (base frame F_b / platform frame F_p):
-        exit_points (m, 3)   A_i in F_b [m] (for a swivel pulley: on its axis, level with the sheave axis)
+        exit_points (m, 3)   A_i in F_b [m] (swivel pulley: on its axis, level with the sheave axis)
         anchor_points (m, 3) B_i in F_p [m]
         pulley_radius (m,)   sheave radius r_p [m]; 0 = point exit (model II equals model I there)
         pulley_axis (m, 3)   unit vector along the swivel axis, the direction the cable travels when
@@ -61,7 +64,8 @@ class Robot:
     Cables: young_modulus (m,) [Pa], cross_section (m,) [m²], pretension (m,) t_0 [N].
     Tension limits: t_min (m,), t_max (m,) [N], 0 < t_min < t_max.
     Drives: winch_radius (m,) [m], gear_ratio (m,) [-], max_motor_torque (m,) [N·m, motor side],
-        coulomb_friction (m,) [N·m], viscous_friction (m,) [N·m·s/rad] (Model A, App. B, motor side).
+        coulomb_friction (m,) [N·m], viscous_friction (m,) [N·m·s/rad] (Model A, App. B,
+        motor side).
     """
 
     name: str
@@ -109,7 +113,7 @@ class Robot:
 
     @property
     def home_pose(self) -> Array:
-        """The 'home' reference pose if defined, else the first reference pose, else the frame centre."""
+        """The 'home' reference pose, else the first reference pose, else the frame centre."""
         if "home" in self.reference_poses:
             return self.reference_poses["home"]
         if self.reference_poses:

@@ -62,11 +62,7 @@ def rotation_vector_to_matrix(theta: npt.ArrayLike) -> Array:
     K = skew(theta)
     if angle < 1e-12:
         return np.eye(3) + K
-    return (
-        np.eye(3)
-        + np.sin(angle) / angle * K
-        + (1.0 - np.cos(angle)) / angle**2 * (K @ K)
-    )
+    return np.eye(3) + np.sin(angle) / angle * K + (1.0 - np.cos(angle)) / angle**2 * (K @ K)
 
 
 def euler_rates_to_omega_matrix(phi: npt.ArrayLike) -> Array:
@@ -81,7 +77,7 @@ def euler_rates_to_omega_matrix(phi: npt.ArrayLike) -> Array:
 
 
 def perturb_pose(pose: npt.ArrayLike, twist: npt.ArrayLike) -> Array:
-    """Apply a small twist δX = [δp, δθ] (δθ rotation vector in F_b) to pose [p, φ] -> new pose (6,)."""
+    """Apply a twist δX = [δp, δθ] (δθ rotation vector in F_b) to pose [p, φ] -> new pose (6,)."""
     pose = np.asarray(pose, dtype=float)
     twist = np.asarray(twist, dtype=float)
     R = rotation_vector_to_matrix(twist[3:]) @ euler_xyz_to_matrix(pose[3:])

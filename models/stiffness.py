@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from models.errors import InvalidInputError
 from models.kinematics import GeometricModel, as_poses, cable_geometry, wrench_from_geometry
 from models.robot import Robot
 from models.rotation import perturb_pose, skew
@@ -67,8 +68,12 @@ def stiffness_matrix(
     """K = K_p + K_a at one pose (6,) for cable tensions (m,) [N]; returns :class:`Stiffness`."""
     X = as_poses(pose)
     if X.ndim != 1:
-        raise ValueError("stiffness_matrix takes a single pose (6,)")
+        raise InvalidInputError(f"expected a single pose (6,), got {X.shape}", field="pose")
     t = np.asarray(tensions, dtype=float)
+    if t.shape != (robot.m,) or not np.all(np.isfinite(t)):
+        raise InvalidInputError(
+            f"expected {robot.m} finite tensions, got shape {t.shape}", "tensions"
+        )
     geom = cable_geometry(robot, X, model)
     W = wrench_from_geometry(geom)
     k = robot.stiffness_coefficients / total_lengths(robot, geom.lengths)
@@ -93,8 +98,9 @@ def _geometric_stiffness_point(u: Array, b: Array, l: Array, t: Array) -> Array:
     return np.block([[top_left, top_right], [bottom_left, bottom_right]])
 
 
-def _geometric_stiffness_fd(robot: Robot, X: Array, t: Array, model: GeometricModel,
-                            h: float = 1e-6) -> Array:
+def _geometric_stiffness_fd(
+    robot: Robot, X: Array, t: Array, model: GeometricModel, h: float = 1e-6
+) -> Array:
     K_a = np.empty((6, 6))
     for j in range(6):
         e = np.zeros(6)

@@ -25,8 +25,8 @@ def workspace_spec(robot: Robot, req: WorkspaceRequest) -> Any:
     box = robot if region.box is None else np.array([region.box.min, region.box.max])
     if region.kind == "slice":
         return slice_points(box, region.axis, region.value, tuple(region.shape),  # type: ignore[arg-type]
-                            margin=region.margin)
-    return grid_points(box, tuple(region.shape), margin=region.margin)  # type: ignore[arg-type]
+                            inset=region.inset)
+    return grid_points(box, tuple(region.shape), inset=region.inset)  # type: ignore[arg-type]
 
 
 def region_size(req: WorkspaceRequest) -> int:
@@ -38,9 +38,29 @@ def region_size(req: WorkspaceRequest) -> int:
     return n * max(1, len(req.orientations or []))
 
 
-def run_workspace(robot: Robot, req: WorkspaceRequest, progress: Any = None,
-                  cancel: Any = None, executor: Any = "serial") -> WorkspaceResponse:
+def workspace_png(robot: Robot, wmap: Any) -> bytes:
+    """PNG of a map: one slice, a few grid levels, or a 3-D scatter of a point list."""
+    import io
+
+    from solvers.workspace import plots
+
+    kind = wmap.spec.kind
+    if kind == "slice":
+        fig = plots.slice_figure(robot, wmap)
+    elif kind == "grid":
+        fig = plots.grid_slices_figure(robot, wmap)
+    else:
+        fig = plots.view3d_figure(robot, wmap)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    return buf.getvalue()
+
+
+def compute_workspace(robot: Robot, req: WorkspaceRequest, progress: Any = None,
+                      cancel: Any = None, executor: Any = "serial") -> Any:
+    """The solver's WorkspaceMap for a request (raises JobCancelled when cancelled)."""
     from solvers.workspace import MapStatus, compute_map
+
 
     if req.region.kind == "points" and any(len(p) not in (3, 6) for p in req.region.points):
         from models.errors import InvalidInputError
@@ -58,6 +78,14 @@ def run_workspace(robot: Robot, req: WorkspaceRequest, progress: Any = None,
     )
     if wmap.status is MapStatus.CANCELLED:
         raise JobCancelled("workspace")
+    return wmap
+
+
+def workspace_response(wmap: Any, req: WorkspaceRequest,
+                       png: bytes | None = None) -> WorkspaceResponse:
+    import base64
+
+    spec = wmap.spec
     fin = (lambda x: float(x) if np.isfinite(x) else None)
     return WorkspaceResponse(
         status=wmap.status.value, kind=spec.kind, shape=list(spec.shape), n_points=spec.n,
@@ -67,7 +95,15 @@ def run_workspace(robot: Robot, req: WorkspaceRequest, progress: Any = None,
         points=jsonable(wmap.points) if req.include_points else None,
         feasible=[bool(x) for x in wmap.feasible] if req.include_points else None,
         margin=jsonable(wmap.margin) if req.include_points else None,
+        plot_png_base64=None if png is None else base64.b64encode(png).decode(),
     )
+
+
+def run_workspace(robot: Robot, req: WorkspaceRequest, progress: Any = None,
+                  cancel: Any = None, executor: Any = "serial") -> WorkspaceResponse:
+    wmap = compute_workspace(robot, req, progress, cancel, executor)
+    png = workspace_png(robot, wmap) if req.plot else None
+    return workspace_response(wmap, req, png)
 
 
 def workspace_job(payload: dict[str, Any], reporter: Reporter) -> dict[str, Any]:

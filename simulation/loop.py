@@ -26,7 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from models.robot import Robot
-from models.statics import gravity_wrench
+from models.dynamics import dynamic_wrench
 from simulation.architectures import Architecture, Reference
 from simulation.simulator import Simulator
 from simulation.sources import TensionQuery, TensionReply
@@ -155,17 +155,19 @@ class StreamSource:
     """:class:`simulation.sources.TensionSource` over ``cdpr_client``'s Stream.
 
     ``stream`` is an open stream object with ``step(state) -> reply`` (the client's
-    synchronous Stream). The mass assumed by the feedforward is sent as an extra external wrench
-    w_g(m) − w_g(m_robot) (the wire state has no mass field); the controller force is folded
-    into the external wrench the same way, so the server balances exactly the query's wrench.
+    synchronous Stream). The wire state has no mass field: the load assumed by the feedforward
+    is sent as an extra external wrench (𝕀(m_r) v̇ + C v − w_g(m_r)) − (same for m), and the
+    controller force f_c is folded into it too (−f_c), so the server balances exactly the
+    query's wrench (``robot`` must be the server's robot: m_r is its platform mass).
     """
 
-    def __init__(self, stream: Any, robot: Robot, *, close: Callable[[], None] | None = None
-                 ) -> None:
+    def __init__(self, stream: Any, robot: Robot, *, model: str | None = None,
+                 close: Callable[[], None] | None = None) -> None:
         self.stream = stream
         self.robot = robot
+        self.model = model
         self._close = close
-        self._seq = 0
+        self.round_trips: list[float] = []
 
     def close(self) -> None:
         if self._close is not None:
@@ -176,7 +178,10 @@ class StreamSource:
         pose = np.asarray(query.pose, dtype=float)
         extra = np.zeros(6)
         if query.mass is not None and query.mass != self.robot.platform.mass:
-            extra += gravity_wrench(self.robot, pose, mass=query.mass) - gravity_wrench(self.robot, pose)
+            # the server balances 𝕀(m_r) v̇ + C v − w_g(m_r) − w_e: shift w_e by the difference
+            extra += (dynamic_wrench(self.robot, pose, query.twist, query.acceleration)
+                      - dynamic_wrench(self.robot, pose, query.twist, query.acceleration,
+                                       mass=query.mass, com=query.com))
         if query.external_wrench is not None:
             extra += np.asarray(query.external_wrench, dtype=float)
         if query.controller_force is not None:
@@ -189,9 +194,14 @@ class StreamSource:
             "method": query.method,
             "nu": query.nu,
             "direction": list(query.direction),
+            "model": self.model,
         }
+        t0 = time.perf_counter()
         reply = self.stream.step(state)
-        get = reply.get if isinstance(reply, dict) else (lambda k, d=None: getattr(reply, k, d))
+        self.round_trips.append(time.perf_counter() - t0)
+        if not isinstance(reply, dict):
+            reply = reply.model_dump() if hasattr(reply, "model_dump") else vars(reply)
+        get = reply.get
         t = np.asarray(get("tensions"), dtype=float)
         tau = np.asarray(get("motor_torques"), dtype=float)
         return TensionReply(t, tau, str(get("status", "")), bool(get("feasible", True)),

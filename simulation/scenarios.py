@@ -154,6 +154,14 @@ def line_reference(a: npt.ArrayLike, b: npt.ArrayLike, *, speed: float, accel: f
     return _assemble(seg, period)
 
 
+def truncate(ref: Reference, horizon: float | None) -> Reference:
+    """The first ``horizon`` seconds of a reference (all of it for None)."""
+    if horizon is None:
+        return ref
+    n = int(round(horizon / PERIOD)) + 1
+    return Reference(ref.times[:n], ref.poses[:n], ref.twists[:n], ref.accelerations[:n])
+
+
 def hold_reference(pose: npt.ArrayLike, duration: float, period: float = PERIOD) -> Reference:
     """Constant pose for ``duration`` s."""
     n = int(round(duration / period)) + 1
@@ -218,11 +226,12 @@ def romp_pick_and_place(architecture: str, controller: str, load: str = "MP", *,
                         each_way: float = 30.0, back: bool = True,
                         source: TensionSource | None = None,
                         noise: SensorNoise | None = None, params: PlantParameters | None = None,
-                        realtime: bool = False) -> Record:
-    """ROMP along the pick-and-place reference with a load of Tab. 4.3."""
+                        realtime: bool = False, horizon: float | None = None) -> Record:
+    """ROMP along the pick-and-place reference with a load of Tab. 4.3 (``horizon``: stop
+    after that many seconds)."""
     robot = romp_robot()
     total = LOADS[load]
-    ref = romp_reference(each_way, back=back)
+    ref = truncate(romp_reference(each_way, back=back), horizon)
     platform_mass = 266.0 if load == "MPNC" else 366.0
     ff_mass = total if architecture in ("PC2+", "PCE") else platform_mass
     ctrl_robot = robot.with_platform(robot.platform.with_mass(platform_mass))
@@ -253,10 +262,7 @@ def rowc_jet(method: str = "barycenter", nu: float = 0.0, *, line: bool = True,
     if t_max is not None:
         robot = robot.with_tension_limits(robot.t_min, t_max)
     if line:
-        ref = rowc_line_reference()
-        if duration is not None:
-            n = int(round(duration / PERIOD)) + 1
-            ref = Reference(ref.times[:n], ref.poses[:n], ref.twists[:n], ref.accelerations[:n])
+        ref = truncate(rowc_line_reference(), duration)
     else:
         ref = hold_reference(np.r_[ROWC_REFERENCE, 0, 0, 0], 3.0 if duration is None else duration)
     ctrl = make_controller(controller, "rowc", robot.m)
@@ -340,24 +346,24 @@ DEMOS: dict[str, str] = {
 }
 
 
-def _stream_source(url: str, token: str | None, robot_id: str) -> Any:
-    """Open a cdpr_client Stream to ``url`` and wrap it as a TensionSource."""
-    import cdpr_client  # noqa: F401  (imported lazily: the client is optional here)
+def stream_source(url: str, token: str | None, robot_id: str, *, encoding: str = "msgpack",
+                  deadline: float | None = 0.05) -> Any:
+    """Open ``cdpr_client.Client(url).stream(robot_id)`` and wrap it as a TensionSource
+    (:class:`simulation.loop.StreamSource`; model II for ROMP). Close it with ``.close()``."""
+    from cdpr_client import Client
     from simulation.loop import StreamSource
 
-    client_cls = getattr(cdpr_client, "Client", None) or getattr(cdpr_client, "CdprClient")
-    client = client_cls(url, token=token)
-    stream = client.stream(robot_id)
-    ctx = stream.__enter__() if hasattr(stream, "__enter__") else stream
+    client = Client(url, token=token)
+    model = "II" if robot_id == "romp" else "I"
+    stream = client.stream(robot_id, encoding=encoding, deadline=deadline,  # type: ignore[arg-type]
+                           model=model)
 
     def close() -> None:
-        if hasattr(stream, "__exit__"):
-            stream.__exit__(None, None, None)
-        if hasattr(client, "close"):
-            client.close()
+        stream.close()
+        client.close()
 
-    robot = romp_robot() if robot_id == "romp" else rowc_robot()
-    return StreamSource(ctx, robot, close=close)
+    robot = preset(robot_id)
+    return StreamSource(stream, robot, model=model, close=close)
 
 
 def demo(name: str = "rowc_jet", *, url: str | None = None, token: str | None = None,
@@ -377,7 +383,7 @@ def demo(name: str = "rowc_jet", *, url: str | None = None, token: str | None = 
     def source(robot_id: str) -> TensionSource | None:
         if url is None:
             return None
-        s = _stream_source(url, token, robot_id)
+        s = stream_source(url, token, robot_id)
         sources.append(s)
         return s  # type: ignore[no-any-return]
 
@@ -389,8 +395,9 @@ def demo(name: str = "rowc_jet", *, url: str | None = None, token: str | None = 
                 report[label] = statistics.jet_summary(rec)
         elif name == "romp_pc2":
             rec = romp_pick_and_place("PC2+", "PD", "MPM1", each_way=30.0, back=False,
-                                      source=source("romp"))
-            report["PC2+-PD"] = statistics.summary(rec, window=(5.0, duration or 10.0))
+                                      source=source("romp"), horizon=duration or 10.0)
+            report["PC2+-PD"] = statistics.summary(rec, window=(0.5 * rec.times[-1],
+                                                                rec.times[-1]))
         else:
             for strategy in ("immediate", "soft"):
                 _, fig = emergency_stop(strategy, source=source("romp"))

@@ -66,37 +66,35 @@ def clip_polygon(
         xs = [x0, x1, x1, x0]
         ys = [y0, y0, y1, y1]
         ls = list(ls)
-    for j in range(len(b)):
-        n = len(xs)
-        if n == 0:
+    for c1, c2, cb, lab in zip(a1, a2, b, labels):
+        if not xs:
             break
-        c1, c2, cb, lab = a1[j], a2[j], b[j], labels[j]
-        s = [c1 * xs[k] + c2 * ys[k] - cb for k in range(n)]
+        s = [c1 * x + c2 * y - cb for x, y in zip(xs, ys)]
         if max(s) <= tol:
             continue  # the whole polygon satisfies this bound
         nx: list[float] = []
         ny: list[float] = []
         nl: list[int] = []
-        for k in range(n):
-            k1 = k + 1 if k + 1 < n else 0
-            sc, sn = s[k], s[k1]
+        for x, y, lk, sc, xn, yn, sn in zip(
+            xs, ys, ls, s, xs[1:] + xs[:1], ys[1:] + ys[:1], s[1:] + s[:1]
+        ):
             if sc <= tol:
-                nx.append(xs[k])
-                ny.append(ys[k])
+                nx.append(x)
+                ny.append(y)
                 if sn > tol:
                     if sc < 0.0:
                         tau = sc / (sc - sn)
-                        nl.append(ls[k])
-                        nx.append(xs[k] + tau * (xs[k1] - xs[k]))
-                        ny.append(ys[k] + tau * (ys[k1] - ys[k]))
+                        nl.append(lk)
+                        nx.append(x + tau * (xn - x))
+                        ny.append(y + tau * (yn - y))
                     nl.append(lab)
                 else:
-                    nl.append(ls[k])
-            elif sn <= tol and sn < 0.0:
+                    nl.append(lk)
+            elif sn < 0.0:  # entering: sc > tol ≥ 0 > sn
                 tau = sc / (sc - sn)
-                nx.append(xs[k] + tau * (xs[k1] - xs[k]))
-                ny.append(ys[k] + tau * (ys[k1] - ys[k]))
-                nl.append(ls[k])
+                nx.append(x + tau * (xn - x))
+                ny.append(y + tau * (yn - y))
+                nl.append(lk)
         xs, ys, ls = nx, ny, nl
     return _dedupe(xs, ys, ls, tol)
 
@@ -192,24 +190,46 @@ def polygon_from_partition(
     (N[free] = I, t_p[free] = 0): the box of their bounds is the starting polygon, so only
     the other 2(m − 2) bounds are clipped."""
     j1, j2 = free
-    lo = (t_min - t_p).tolist()
-    hi = (t_max - t_p).tolist()
-    n1 = N[:, 0].tolist()
-    n2 = N[:, 1].tolist()
+    lo_a = t_min - t_p
+    hi_a = t_max - t_p
+    lo = lo_a.tolist()
+    hi = hi_a.tolist()
     scale = max(1.0, float(t_max.max()), float(np.abs(t_p).max()))
     tol = rel_tol * scale
+    x0, x1, y0, y1 = lo[j1], hi[j1], lo[j2], hi[j2]
+    # range of N_i λ over the box: a bound the whole box satisfies can never cut the polygon,
+    # so only the others are clipped, deepest cut first
+    n1, n2 = N[:, 0], N[:, 1]
+    vmin = np.minimum(n1 * x0, n1 * x1) + np.minimum(n2 * y0, n2 * y1)
+    vmax = np.maximum(n1 * x0, n1 * x1) + np.maximum(n2 * y0, n2 * y1)
+    cut_hi = (vmax - hi_a).tolist()
+    cut_lo = (lo_a - vmin).tolist()
+    n1l, n2l = n1.tolist(), n2.tolist()
+    cand: list[tuple[float, int, bool]] = []
+    for i in range(len(lo)):
+        if i in (j1, j2):
+            continue
+        if cut_hi[i] > tol:
+            cand.append((cut_hi[i], i, True))
+        if cut_lo[i] > tol:
+            cand.append((cut_lo[i], i, False))
+    cand.sort(reverse=True)
     a1: list[float] = []
     a2: list[float] = []
     b: list[float] = []
     labels: list[int] = []
-    for i in range(len(lo)):
-        if i in (j1, j2):
-            continue
-        a1 += [n1[i], -n1[i]]
-        a2 += [n2[i], -n2[i]]
-        b += [hi[i], -lo[i]]
-        labels += [~i, i]
-    box = (lo[j1], hi[j1], lo[j2], hi[j2], [j2, ~j1, ~j2, j1])
+    for _, i, upper in cand:
+        if upper:
+            a1.append(n1l[i])
+            a2.append(n2l[i])
+            b.append(hi[i])
+            labels.append(~i)
+        else:
+            a1.append(-n1l[i])
+            a2.append(-n2l[i])
+            b.append(-lo[i])
+            labels.append(i)
+    box = (x0, x1, y0, y1, [j2, ~j1, ~j2, j1])
     xs, ys, ls = clip_polygon(a1, a2, b, labels, 0.0, tol, box)
     return _assemble(xs, ys, ls, t_p, N, tol)
 

@@ -90,11 +90,11 @@ def test_jobs_with_progress(client: Client) -> None:
 
 
 def test_stream_in_process(client: Client, test_client: TestClient) -> None:
-    session = test_client.websocket_connect(
+    with test_client.websocket_connect(
         "/api/v1/robots/rowc/stream?encoding=msgpack&method=sotda_corners",
-        headers={"Authorization": f"Bearer {client.token}"})
-    with client.stream("rowc", encoding="msgpack", deadline=None,
-                       transport=InProcessTransport(session.__enter__())) as s:
+        headers={"Authorization": f"Bearer {client.token}"},
+    ) as session, client.stream("rowc", encoding="msgpack", deadline=None,
+                                transport=InProcessTransport(session)) as s:
         for _ in range(20):
             reply = s.step({"pose": POSE})
             assert reply.status == "feasible"

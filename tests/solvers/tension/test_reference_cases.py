@@ -98,3 +98,15 @@ def test_romp_pick_and_place_model_ii(romp, mass):
             assert d.status.value == "feasible", (X, method)
             assert d.scaled_residual <= 1e-9
             assert d.margin > 100.0
+
+
+def test_example_polygon_plot_runs(tmp_path, monkeypatch):
+    """examples/01_rowc_polygon.py runs (smoke) and writes its PNG."""
+    path = Path(__file__).resolve().parents[3] / "examples" / "01_rowc_polygon.py"
+    spec = importlib.util.spec_from_file_location("tension_example_01", path)
+    assert spec and spec.loader
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    monkeypatch.setattr(mod, "OUT", tmp_path)
+    mod.main()
+    assert (tmp_path / "tension_rowc_polygon.png").stat().st_size > 1000

@@ -1,6 +1,4 @@
-"""Defects found in files owned by the lead (reported, not fixed here). Each test states the
-intended behaviour and is marked xfail(strict=True): it turns into an XPASS failure once fixed,
-so the marker must then be removed."""
+"""Input validation of definitions and stiffness: regressions for defects found in review."""
 
 from __future__ import annotations
 
@@ -16,8 +14,6 @@ from models.rotation import euler_xyz_to_matrix
 from models.stiffness import stiffness_matrix
 
 
-@pytest.mark.xfail(strict=True, reason="definition._check_home_rank ignores the home orientation "
-                   "in the zero-length check and NaN singular values pass the rank test")
 def test_zero_length_cable_at_a_rotated_home_pose_is_rejected():
     data = copy.deepcopy(robot_to_dict(preset("rowc")))
     A = np.array(data["cables"][0]["exit_point"])
@@ -29,7 +25,6 @@ def test_zero_length_cable_at_a_rotated_home_pose_is_rejected():
     assert err.value.field == "reference_poses"
 
 
-@pytest.mark.xfail(strict=True, reason="stiffness_matrix raises ValueError, not InvalidInputError")
 def test_stiffness_matrix_batch_pose_is_an_invalid_input():
     robot = preset("rowc")
     with pytest.raises(InvalidInputError) as err:
@@ -37,7 +32,6 @@ def test_stiffness_matrix_batch_pose_is_an_invalid_input():
     assert err.value.field == "pose"
 
 
-@pytest.mark.xfail(strict=True, reason="stiffness_matrix does not validate the tensions' shape")
 def test_stiffness_matrix_wrong_tension_count_is_an_invalid_input():
     robot = preset("rowc")
     with pytest.raises(InvalidInputError) as err:
