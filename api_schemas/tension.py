@@ -13,7 +13,8 @@ DistributionMethod = Literal[
     "sotda_corners", "sotda_exact", "intermediate", "qp_min_norm", "qp_reference",
     "qp_stiffness", "lp_feasibility",
 ]
-PerCable = Annotated[list[Annotated[float, Field(gt=0, le=1e7)]], Field(min_length=1, max_length=64)]
+PerCable = Annotated[list[Annotated[float, Field(gt=0, le=1e7)]],
+                     Field(min_length=1, max_length=64)]
 TensionBound = Annotated[float, Field(gt=0, le=1e7)] | PerCable
 
 
@@ -75,7 +76,8 @@ class PolygonResponse(BaseModel):
     status: str
     vertices: Matrix = Field(description="(k, 2) λ at the corners, counter-clockwise")
     corner_tensions: Matrix = Field(description="(k, m) [N]")
-    active: list[list[str]] = Field(description="active bounds per corner, e.g. ['t3=max','t6=min']")
+    active: list[list[str]] = Field(
+        description="active bounds per corner, e.g. ['t3=max', 't6=min']")
     area: float
     barycenter: PointSolution
     so: PointSolution | None = Field(default=None, description="stiffness-oriented solution")

@@ -5,8 +5,10 @@
 Prints, for ROWC along its test line with the water-jet wrench:
 - per control cycle (pose → W → polygon → BM, SO corners, IS): median and p99 [µs];
 - the barycenter alone;
-- the same selection through cvxpy + clarabel (a parametrised problem built once, target = the
-  IS tensions, W from models.kinematics), measured in the same run, and the speed ratio;
+- the same selection through cvxpy + clarabel, measured in the same run, and the speed ratio:
+  the feasible tensions closest to the IS tensions (one QP; a lower bound on the cost of the
+  selection, which cvxpy cannot express directly), as a parametrised problem built once and
+  as a problem built per call;
 - proxsuite QP per call (warm-started, through distribute and raw);
 - the batch form (distribute_batch) in distributions/s.
 Targets: median ≤ 50 µs, p99 ≤ 150 µs, ≥ 50× faster than cvxpy + clarabel.
@@ -16,6 +18,8 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -23,12 +27,12 @@ from models.kinematics import wrench_matrix
 from models.presets import preset
 from models.statics import gravity_wrench
 from solvers.tension import DistributionContext, distribute, distribute_batch
-from solvers.tension.reference import ParametricSelection
+from solvers.tension.reference import ParametricSelection, qp_reference
 
 WATER = np.array([0.0, 30.0, 0.0, 0.0, 0.0, 0.0])
 
 
-def timed(fn, poses, repeat=1):
+def timed(fn: Callable[[Any], object], poses: Any, repeat: int = 1) -> np.ndarray:
     out = np.empty(len(poses) * repeat)
     k = 0
     for _ in range(repeat):
@@ -48,7 +52,7 @@ def line(n: int) -> np.ndarray:
     return X
 
 
-def cpu_per_call(fn, poses) -> float:
+def cpu_per_call(fn: Callable[[Any], object], poses: Any) -> float:
     """CPU time per call [µs] (less sensitive to other processes than wall time)."""
     c0 = time.process_time()
     for X in poses:
@@ -70,11 +74,11 @@ def main() -> None:
     poses = line(args.n)
     ctx = DistributionContext(rowc)
 
-    def cycle(X):
+    def cycle(X: np.ndarray) -> Any:
         return distribute(rowc, X, external_wrench=WATER, method="intermediate", nu=0.5,
                           context=ctx)
 
-    def bm(X):
+    def bm(X: np.ndarray) -> Any:
         return distribute(rowc, X, external_wrench=WATER, method="barycenter", context=ctx)
 
     for X in poses[:200]:  # warm-up
@@ -87,7 +91,7 @@ def main() -> None:
     sel = ParametricSelection(rowc.m, 6)
     targets = [cycle(X).tensions for X in poses[:300]]
 
-    def cvx(i):
+    def cvx(i: int) -> Any:
         X = poses[i]
         W = wrench_matrix(rowc, X)
         w = gravity_wrench(rowc, X) + WATER
@@ -99,9 +103,18 @@ def main() -> None:
     med_cvx = stats("cvxpy + clarabel, same selection (parametrised)", us_cvx)
     print(f"{'speed ratio cvxpy+clarabel / polygon cycle':<52s} {med_cvx / med_cycle:8.1f} ×")
 
+    def cvx_fresh(i: int) -> Any:
+        X = poses[i]
+        W = wrench_matrix(rowc, X)
+        w = gravity_wrench(rowc, X) + WATER
+        return qp_reference(W, w, rowc.t_min, rowc.t_max, np.ones(rowc.m), targets[i])
+
+    med_fresh = stats("cvxpy + clarabel, problem built per call", timed(cvx_fresh, range(100)))
+    print(f"{'speed ratio (built per call) / polygon cycle':<52s} {med_fresh / med_cycle:8.1f} ×")
+
     ctx_qp = DistributionContext(rowc)
 
-    def qp(X):
+    def qp(X: np.ndarray) -> Any:
         return distribute(rowc, X, external_wrench=WATER, method="qp_reference", context=ctx_qp)
 
     for X in poses[:50]:
@@ -114,7 +127,7 @@ def main() -> None:
     rposes[:, 2] = 1.2
     stats("ROMP proxsuite QP (qp_min_norm, model I)", timed(
         lambda X: distribute(romp, X, method="qp_min_norm", context=ctx_r), rposes))
-    stats("ROMP barycenter (model II: models.kinematics W)", timed(
+    stats("ROMP barycenter (model II, models.fastpath W)", timed(
         lambda X: distribute(romp, X, method="barycenter", model="II", context=ctx_r),
         rposes[:500]))
 

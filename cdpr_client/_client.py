@@ -17,6 +17,17 @@ import httpx
 from pydantic import BaseModel
 
 from api_schemas.common import Health
+from api_schemas.estimation import (
+    CalibrationList,
+    CalibrationRequest,
+    ForwardKinematicsRequest,
+    ForwardKinematicsResponse,
+    PayloadRequest,
+    PayloadResponse,
+    SessionCreateRequest,
+    SessionInfo,
+    SessionUpdateRequest,
+)
 from api_schemas.jobs import TERMINAL_STATES, JobInfo, JobList, JobResult
 from api_schemas.kinematics import (
     CableLengthsRequest,
@@ -41,6 +52,13 @@ from api_schemas.tension import (
     PolygonResponse,
     StiffnessRequest,
     StiffnessResponse,
+)
+from api_schemas.trajectory import (
+    EstopRequest,
+    EstopResponse,
+    PathRequest,
+    PointToPointRequest,
+    TrajectoryResponse,
 )
 from api_schemas.workspace import WorkspaceRequest, WorkspaceResponse
 from cdpr_client._errors import ApiError, JobFailed, TransportError
@@ -300,6 +318,70 @@ class Client(_Base):
         return self._call(_Api.typed(robot_id, "workspace/jobs", WorkspaceRequest, JobInfo,
                                      request, fields, idempotent=False))
 
+    def point_to_point(self, robot_id: str, request: PointToPointRequest | None = None,
+                       **fields: Any) -> TrajectoryResponse:
+        """Jerk-limited point-to-point trajectory, sampled at the control period."""
+        req = _Api.typed(robot_id, "trajectories/point-to-point", PointToPointRequest,
+                         TrajectoryResponse, request, fields, idempotent=True)
+        return self._call(req)
+
+    def path_trajectory(self, robot_id: str, request: PathRequest | None = None,
+                        **fields: Any) -> TrajectoryResponse:
+        """Jerk-limited trajectory along a path, G-code or reference path."""
+        req = _Api.typed(robot_id, "trajectories/path", PathRequest,
+                         TrajectoryResponse, request, fields, idempotent=True)
+        return self._call(req)
+
+    def emergency_stop(self, robot_id: str, request: EstopRequest | None = None,
+                       **fields: Any) -> EstopResponse:
+        """Emergency-stop plan from the current state."""
+        req = _Api.typed(robot_id, "emergency-stop", EstopRequest,
+                         EstopResponse, request, fields, idempotent=True)
+        return self._call(req)
+
+    def estimate_payload(self, robot_id: str, request: PayloadRequest | None = None,
+                         **fields: Any) -> PayloadResponse:
+        """Payload mass and CoM (one shot)."""
+        req = _Api.typed(robot_id, "estimation/payload", PayloadRequest,
+                         PayloadResponse, request, fields, idempotent=True)
+        return self._call(req)
+
+    def forward_kinematics(self, robot_id: str, request: ForwardKinematicsRequest | None = None,
+                           **fields: Any) -> ForwardKinematicsResponse:
+        """Pose from measured cable lengths."""
+        req = _Api.typed(robot_id, "forward-kinematics", ForwardKinematicsRequest,
+                         ForwardKinematicsResponse, request, fields, idempotent=True)
+        return self._call(req)
+
+    def create_session(self, robot_id: str, request: SessionCreateRequest | None = None,
+                       **fields: Any) -> SessionInfo:
+        """Open a streaming payload-estimation session."""
+        req = _Api.typed(robot_id, "estimation/sessions", SessionCreateRequest,
+                         SessionInfo, request, fields, idempotent=False)
+        return self._call(req)
+
+    def submit_calibration(self, robot_id: str, request: CalibrationRequest | None = None,
+                           **fields: Any) -> JobInfo:
+        """Self-calibration job; follow it with wait_job."""
+        req = _Api.typed(robot_id, "calibration/jobs", CalibrationRequest,
+                         JobInfo, request, fields, idempotent=False)
+        return self._call(req)
+
+    def add_samples(self, session_id: str, samples: list[dict[str, Any]]) -> SessionInfo:
+        body = SessionUpdateRequest.model_validate({"samples": samples})
+        return self._call(_Req("POST", f"/estimation/sessions/{session_id}/samples", SessionInfo,
+                               body.model_dump(mode="json", exclude_none=True),
+                               idempotent=False))
+
+    def get_session(self, session_id: str) -> SessionInfo:
+        return self._call(_Req("GET", f"/estimation/sessions/{session_id}", SessionInfo))
+
+    def delete_session(self, session_id: str) -> Deleted:
+        return self._call(_Req("DELETE", f"/estimation/sessions/{session_id}", Deleted))
+
+    def calibrations(self, robot_id: str) -> CalibrationList:
+        return self._call(_Req("GET", f"/robots/{robot_id}/calibrations", CalibrationList))
+
     # jobs
     def job(self, job_id: str) -> JobInfo:
         return self._call(_Api.job(job_id))
@@ -461,6 +543,72 @@ class AsyncClient(_Base):
                                **fields: Any) -> JobInfo:
         return await self._call(_Api.typed(robot_id, "workspace/jobs", WorkspaceRequest,
                                            JobInfo, request, fields, idempotent=False))
+
+    async def point_to_point(self, robot_id: str, request: PointToPointRequest | None = None,
+                             **fields: Any) -> TrajectoryResponse:
+        """Jerk-limited point-to-point trajectory, sampled at the control period."""
+        req = _Api.typed(robot_id, "trajectories/point-to-point", PointToPointRequest,
+                         TrajectoryResponse, request, fields, idempotent=True)
+        return await self._call(req)
+
+    async def path_trajectory(self, robot_id: str, request: PathRequest | None = None,
+                              **fields: Any) -> TrajectoryResponse:
+        """Jerk-limited trajectory along a path, G-code or reference path."""
+        req = _Api.typed(robot_id, "trajectories/path", PathRequest,
+                         TrajectoryResponse, request, fields, idempotent=True)
+        return await self._call(req)
+
+    async def emergency_stop(self, robot_id: str, request: EstopRequest | None = None,
+                             **fields: Any) -> EstopResponse:
+        """Emergency-stop plan from the current state."""
+        req = _Api.typed(robot_id, "emergency-stop", EstopRequest,
+                         EstopResponse, request, fields, idempotent=True)
+        return await self._call(req)
+
+    async def estimate_payload(self, robot_id: str, request: PayloadRequest | None = None,
+                               **fields: Any) -> PayloadResponse:
+        """Payload mass and CoM (one shot)."""
+        req = _Api.typed(robot_id, "estimation/payload", PayloadRequest,
+                         PayloadResponse, request, fields, idempotent=True)
+        return await self._call(req)
+
+    async def forward_kinematics(
+            self, robot_id: str, request: ForwardKinematicsRequest | None = None,
+            **fields: Any) -> ForwardKinematicsResponse:
+        """Pose from measured cable lengths."""
+        req = _Api.typed(robot_id, "forward-kinematics", ForwardKinematicsRequest,
+                         ForwardKinematicsResponse, request, fields, idempotent=True)
+        return await self._call(req)
+
+    async def create_session(self, robot_id: str, request: SessionCreateRequest | None = None,
+                             **fields: Any) -> SessionInfo:
+        """Open a streaming payload-estimation session."""
+        req = _Api.typed(robot_id, "estimation/sessions", SessionCreateRequest,
+                         SessionInfo, request, fields, idempotent=False)
+        return await self._call(req)
+
+    async def submit_calibration(self, robot_id: str, request: CalibrationRequest | None = None,
+                                 **fields: Any) -> JobInfo:
+        """Self-calibration job; follow it with wait_job."""
+        req = _Api.typed(robot_id, "calibration/jobs", CalibrationRequest,
+                         JobInfo, request, fields, idempotent=False)
+        return await self._call(req)
+
+    async def add_samples(self, session_id: str, samples: list[dict[str, Any]]) -> SessionInfo:
+        body = SessionUpdateRequest.model_validate({"samples": samples})
+        return await self._call(_Req("POST", f"/estimation/sessions/{session_id}/samples",
+                                     SessionInfo, body.model_dump(mode="json", exclude_none=True),
+                                     idempotent=False))
+
+    async def get_session(self, session_id: str) -> SessionInfo:
+        return await self._call(_Req("GET", f"/estimation/sessions/{session_id}", SessionInfo))
+
+    async def delete_session(self, session_id: str) -> Deleted:
+        return await self._call(_Req("DELETE", f"/estimation/sessions/{session_id}", Deleted))
+
+    async def calibrations(self, robot_id: str) -> CalibrationList:
+        return await self._call(_Req("GET", f"/robots/{robot_id}/calibrations",
+                                     CalibrationList))
 
     async def job(self, job_id: str) -> JobInfo:
         return await self._call(_Api.job(job_id))

@@ -67,6 +67,15 @@ MIGRATIONS: tuple[str, ...] = (
     CREATE INDEX jobs_by_robot ON jobs (robot_id);
     CREATE INDEX calibrations_by_robot ON calibrations (robot_id);
     """,
+    # 3: the samples of a streaming estimation session (replayed to rebuild its state)
+    """
+    CREATE TABLE estimation_samples (
+        session_id TEXT NOT NULL REFERENCES estimation_sessions (id) ON DELETE CASCADE,
+        seq INTEGER NOT NULL,
+        sample TEXT NOT NULL,
+        PRIMARY KEY (session_id, seq)
+    );
+    """,
 )
 
 
@@ -145,7 +154,8 @@ class Database:
             self._conn.close()
 
     # -- jobs ---------------------------------------------------------------------------
-    def insert_job(self, job_id: str, kind: str, robot_id: str | None, request: dict[str, Any]) -> str:
+    def insert_job(self, job_id: str, kind: str, robot_id: str | None,
+                   request: dict[str, Any]) -> str:
         now = utcnow()
         with self.transaction() as cur:
             cur.execute(
@@ -159,7 +169,8 @@ class Database:
         if not fields:
             return
         cols = ", ".join(f"{k} = ?" for k in fields)
-        values = [json.dumps(v) if k == "result" and v is not None else v for k, v in fields.items()]
+        values = [json.dumps(v) if k == "result" and v is not None else v
+                  for k, v in fields.items()]
         with self.transaction() as cur:
             cur.execute(f"UPDATE jobs SET {cols} WHERE id = ?", (*values, job_id))  # noqa: S608
 

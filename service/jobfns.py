@@ -16,6 +16,14 @@ from service.convert import jsonable
 from service.jobs import JobCancelled, Reporter
 
 
+def _fin(x: float) -> float | None:
+    return float(x) if np.isfinite(x) else None
+
+
+def _box(b: Any) -> tuple[list[float], list[float]] | None:
+    return None if b is None else (b.min, b.max)
+
+
 def workspace_spec(robot: Robot, req: WorkspaceRequest) -> Any:
     from solvers.workspace import grid_points, point_list, slice_points
 
@@ -61,18 +69,16 @@ def compute_workspace(robot: Robot, req: WorkspaceRequest, progress: Any = None,
     """The solver's WorkspaceMap for a request (raises JobCancelled when cancelled)."""
     from solvers.workspace import MapStatus, compute_map
 
-
     if req.region.kind == "points" and any(len(p) not in (3, 6) for p in req.region.points):
         from models.errors import InvalidInputError
 
         raise InvalidInputError("each point needs 3 (position) or 6 (pose) values",
                                 field="region.points")
     spec = workspace_spec(robot, req)
-    box = (lambda b: None if b is None else (b.min, b.max))
     wmap = compute_map(
         robot, spec, orientations=None if req.orientations is None else np.array(req.orientations),
-        orientation_mode=req.orientation_mode, external_wrench_box=box(req.external_wrench_box),
-        acceleration_box=box(req.acceleration_box), remove_cable=req.remove_cable,
+        orientation_mode=req.orientation_mode, external_wrench_box=_box(req.external_wrench_box),
+        acceleration_box=_box(req.acceleration_box), remove_cable=req.remove_cable,
         wrench_closure=req.wrench_closure, model=req.model, tolerance=req.tolerance,
         executor=executor, progress=progress, cancel=cancel,
     )
@@ -86,11 +92,10 @@ def workspace_response(wmap: Any, req: WorkspaceRequest,
     import base64
 
     spec = wmap.spec
-    fin = (lambda x: float(x) if np.isfinite(x) else None)
     return WorkspaceResponse(
         status=wmap.status.value, kind=spec.kind, shape=list(spec.shape), n_points=spec.n,
-        feasible_fraction=float(wmap.feasible_fraction), feasible_volume=fin(wmap.feasible_volume),
-        feasible_area=fin(wmap.feasible_area), lp_fallbacks=int(wmap.lp_fallbacks),
+        feasible_fraction=float(wmap.feasible_fraction), feasible_volume=_fin(wmap.feasible_volume),
+        feasible_area=_fin(wmap.feasible_area), lp_fallbacks=int(wmap.lp_fallbacks),
         elapsed_s=float(wmap.elapsed),
         points=jsonable(wmap.points) if req.include_points else None,
         feasible=[bool(x) for x in wmap.feasible] if req.include_points else None,
@@ -111,3 +116,48 @@ def workspace_job(payload: dict[str, Any], reporter: Reporter) -> dict[str, Any]
     resp = run_workspace(payload["robot"], req, progress=reporter.progress, cancel=reporter,
                          executor=payload.get("executor", "serial"))
     return resp.model_dump(mode="json")
+
+
+def calibration_out(res: Any, errors: dict[str, Any] | None = None) -> dict[str, Any]:
+    from api_schemas.estimation import CalibrationOut
+
+    ident = res.identifiability
+    return CalibrationOut(
+        status=res.status.value, model=res.model, exit_points=jsonable(res.exit_points),
+        initial_lengths=jsonable(res.initial_lengths), poses=jsonable(res.poses),
+        cost=_fin(res.cost), residual_max=_fin(res.residual_max),
+        residual_rms=_fin(res.residual_rms), iterations=int(res.iterations),
+        solve_time=float(res.solve_time), condition_number=_fin(ident.condition_number),
+        poorly_determined=list(ident.poorly_determined), errors=errors,
+    ).model_dump(mode="json")
+
+
+def calibration_job(payload: dict[str, Any], reporter: Reporter) -> dict[str, Any]:
+    """Self-calibration (M1/M2/M3) from measurements, or the thesis' simulated experiment."""
+    from api_schemas.estimation import CalibrationRequest
+    from solvers.estimation import CalibrationData, calibrate, simulate_calibration_experiment
+
+    req = CalibrationRequest.model_validate(payload["request"])
+    reporter.progress(0.05)
+    if req.simulate is not None:
+        sim = req.simulate
+        rep = simulate_calibration_experiment(
+            sim.data_model, req.model, req.seed, multistart=req.multistart,
+            encoder_noise=sim.encoder_noise, tension_noise=sim.tension_noise,
+            equilibrium=req.equilibrium, known_orientations=req.known_orientations)
+        errors = {"max_D_A": float(rep.max_D_A), "max_D_l": float(rep.max_D_l),
+                  "max_D_X_position": float(rep.max_D_X_position)}
+        return calibration_out(rep.result, errors)
+    assert req.data is not None
+    d = req.data
+    data = CalibrationData(
+        delta_lengths=np.asarray(d.delta_lengths, dtype=float),
+        pose_guesses=np.asarray(d.pose_guesses, dtype=float),
+        initial_lengths_guess=np.asarray(d.initial_lengths_guess, dtype=float),
+        exit_points_guess=None if d.exit_points_guess is None else
+        np.asarray(d.exit_points_guess, dtype=float),
+        tensions=None if d.tensions is None else np.asarray(d.tensions, dtype=float))
+    res = calibrate(payload["robot"], data, req.model, multistart=req.multistart,
+                    equilibrium=req.equilibrium, known_orientations=req.known_orientations,
+                    seed=req.seed)
+    return calibration_out(res)

@@ -135,6 +135,7 @@ class _Job:
     error: str | None = None
     progress: float = 0.0
     t_started: float | None = None
+    on_success: Callable[[dict[str, Any]], None] | None = None
     future: Future[dict[str, Any]] | Any | None = None
     lock: threading.Lock = field(default_factory=threading.Lock)
 
@@ -210,10 +211,15 @@ class JobRunner:
 
     # -- API ----------------------------------------------------------------------------
     def submit(self, kind: str, robot_id: str | None, fn: JobFunction, payload: dict[str, Any],
-               request: dict[str, Any]) -> JobInfo:
+               request: dict[str, Any],
+               on_success: Callable[[str, dict[str, Any]], None] | None = None) -> JobInfo:
+        """Queue ``fn(payload, reporter)``; ``on_success(job_id, result)`` runs (in a server
+        thread) before the job is published as succeeded, e.g. to persist a domain record."""
         job_id = uuid.uuid4().hex
         submitted = self.db.insert_job(job_id, kind, robot_id, request)
-        job = _Job(id=job_id, kind=kind, robot_id=robot_id, submitted_at=submitted)
+        job = _Job(id=job_id, kind=kind, robot_id=robot_id, submitted_at=submitted,
+                   on_success=None if on_success is None else
+                   (lambda result: on_success(job_id, result)))
         with self._lock:
             self._jobs[job_id] = job
         self.metrics.jobs_running.inc()
@@ -336,6 +342,13 @@ class JobRunner:
         exc = fut.exception()
         if exc is None:
             result = fut.result()
+            if job.on_success is not None:
+                try:
+                    job.on_success(result)
+                except Exception as hook_exc:
+                    log.exception("job result hook failed", extra={"job_id": job.id})
+                    self._set_terminal(job, "failed", None, f"storing the result: {hook_exc}")
+                    return
             self._set_terminal(job, "succeeded", result, None)
         elif isinstance(exc, JobCancelled) or type(exc).__name__ == "JobCancelled":
             self._set_terminal(job, "cancelled", None, None)

@@ -7,6 +7,7 @@ the caller states the version it replaces). Parsed :class:`Robot` objects are ca
 
 from __future__ import annotations
 
+import builtins
 import hashlib
 import json
 import re
@@ -77,7 +78,8 @@ class Registry:
     # -- reads --------------------------------------------------------------------------
     def list(self) -> list[RobotRecord]:
         rows = self.db.query(
-            "SELECT r.* FROM robots r JOIN (SELECT id, MAX(version) AS v FROM robots GROUP BY id) h "
+            "SELECT r.* FROM robots r "
+            "JOIN (SELECT id, MAX(version) AS v FROM robots GROUP BY id) h "
             "ON r.id = h.id AND r.version = h.v ORDER BY r.id"
         )
         return list(self._presets.values()) + [self._record(row) for row in rows]
@@ -100,7 +102,7 @@ class Registry:
             raise RobotNotFound(f"unknown robot '{robot_id}'", "robot_id")
         return self._record(rows[0])
 
-    def versions(self, robot_id: str) -> list[RobotRecord]:
+    def versions(self, robot_id: str) -> builtins.list[RobotRecord]:
         if robot_id in self._presets:
             return [self._presets[robot_id]]
         rows = self.db.query("SELECT * FROM robots WHERE id = ? ORDER BY version", (robot_id,))
@@ -168,7 +170,8 @@ class Registry:
             prov = dict(provenance, sha256=_sha256(stored), previous_version=current or None)
             now = utcnow()
             cur.execute(
-                "INSERT INTO robots (id, version, name, definition, sha256, created_at, provenance) "
+                "INSERT INTO robots "
+                "(id, version, name, definition, sha256, created_at, provenance) "
                 "VALUES (?, ?, ?, ?, ?, ?, ?)",
                 (rid, version, str(definition.get("name", rid)), json.dumps(stored),
                  prov["sha256"], now, json.dumps(prov)),
@@ -179,7 +182,8 @@ class Registry:
         if robot_id in self._presets:
             raise ReadOnlyRobot(f"'{robot_id}' is a built-in preset and read-only", "robot_id")
         with self.db.transaction() as cur:
-            row = cur.execute("SELECT MAX(version) FROM robots WHERE id = ?", (robot_id,)).fetchone()
+            row = cur.execute("SELECT MAX(version) FROM robots WHERE id = ?",
+                              (robot_id,)).fetchone()
             current = int(row[0] or 0)
             if current == 0:
                 raise RobotNotFound(f"unknown robot '{robot_id}'", "robot_id")

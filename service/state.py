@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 from service.db import Database
 from service.jobs import JobRunner
@@ -22,3 +24,5 @@ class AppState:
     token: str | None
     started: float = field(default_factory=time.time)
     ready: bool = False
+    sessions: dict[str, Any] = field(default_factory=dict)  # live estimators by session id
+    sessions_lock: threading.Lock = field(default_factory=threading.Lock)

@@ -7,6 +7,6 @@ from fastapi import APIRouter
 
 def optional_routers() -> list[APIRouter]:
     """Routers of the solver-backed endpoints."""
-    from service.routes import tension, workspace
+    from service.routes import estimation, tension, trajectory, workspace
 
-    return [tension.router, workspace.router]
+    return [tension.router, workspace.router, trajectory.router, estimation.router]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Query
+from fastapi import APIRouter, Query, Response
 
 from api_schemas.jobs import JobInfo, JobList, JobResult
 from service.deps import AuthDep, StateDep
@@ -41,6 +41,19 @@ def get_result(job_id: str, state: StateDep) -> JobResult:
     except JobNotFinished as exc:
         raise ServiceError(409, "not_finished", f"job is {exc.args[0]}", "job_id") from None
     return JobResult(id=info.id, kind=info.kind, state=info.state, result=result)
+
+
+@router.get("/{job_id}/plot.png", response_class=Response,
+            responses={200: {"content": {"image/png": {}}}, 404: {"description": "no plot"}},
+            summary="PNG of a finished workspace job submitted with plot=true")
+def get_plot(job_id: str, state: StateDep) -> Response:
+    import base64
+
+    res = get_result(job_id, state)
+    png = res.result.get("plot_png_base64")
+    if not png:
+        raise not_found("this job has no plot (submit it with plot=true)", "job_id")
+    return Response(base64.b64decode(png), media_type="image/png")
 
 
 @router.delete("/{job_id}", response_model=JobInfo, dependencies=[AuthDep],

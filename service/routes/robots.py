@@ -99,7 +99,8 @@ def get_robot(robot_id: str, state: StateDep, response: Response,
 
 @router.get("/{robot_id}/versions", response_model=RobotVersions, summary="All stored versions")
 def robot_versions(robot_id: str, state: StateDep) -> RobotVersions:
-    return RobotVersions(id=robot_id, versions=[summary(r) for r in state.registry.versions(robot_id)])
+    records = state.registry.versions(robot_id)
+    return RobotVersions(id=robot_id, versions=[summary(r) for r in records])
 
 
 @router.put("/{robot_id}", response_model=RobotDetail, dependencies=[AuthDep],

@@ -11,9 +11,28 @@ a generalised least-squares problem weighted by the tension-noise covariance
 f = Σ Gᵀ Σ_y⁻¹ y (per sample, over a window, or recursively with a forgetting factor) and solves a
 4×4 system; the covariance of θ is H⁻¹ (known σ_t) or σ̂² H⁻¹ with σ̂² from the residuals.
 
-Optional inertial compensation with the desired acceleration [a_P, α] (N, 6) of P: the force rows
-become m (g − a_P) − α × (R h) and the moment rows (R h) × (g − a_P) − I_P α, with I_P = R I_c Rᵀ
-from the robot's nominal platform inertia (parallel-axis term and velocity terms neglected).
+Single static sample (the per-cycle path, numpy only): only rows 2–4 of G are non-zero and they
+depend on θ through u = [m, (R h)_x, (R h)_y] alone, G θ = E B u with the constant
+B = g [[−1, 0, 0], [0, 0, −1], [0, 1, 0]]. So one sample is a 3×3 GLS in u (needs Σ_y⁻¹ once);
+the CoM component along the vertical, (R h)_z, stays at the prior, and
+θ = J u + n (n·θ_prior) with J = [[1, 0, 0], [0, R₀ᵀ, R₁ᵀ]], n = [0, R₂ᵀ] (R_k row k of R);
+H = J Hᵤ Jᵀ, f = J fᵤ, cov θ = J Hᵤ⁻¹ Jᵀ = H⁺. W comes from :mod:`models.fastpath`.
+
+Inertial compensation (accelerations v̇ = [p̈, ω̇], optionally twists v = [ṗ, ω], all in F_b):
+the cables produce W t = 𝕀_p v̇ + C v − w_g (:func:`models.dynamics.dynamic_wrench`). Every term
+that involves only m and MS = R h is linear in θ and kept exactly:
+
+    force   m (p̈ − g) + (ω̇ × + [ω]ₓ²) R h,        moment   (R h) × (p̈ − g) + I_P ω̇ + ω × I_P ω.
+
+The rotational inertia about P, I_P = R I_G Rᵀ − [R h]ₓ² / m, is *not* linear in θ (it depends on
+the inertia tensor and on h h ᵀ / m). Approximation: I_P is taken as known, that of the robot's
+nominal platform (``robot.platform``: mass, CoM, inertia; the parallel-axis term included), so
+only the payload's contribution to the rotational inertia about P is neglected. The known part is
+evaluated with ``dynamic_wrench`` itself: b = dynamic_wrench(nominal) + G θ_nominal = [0 ;
+I_P ω̇ + ω × I_P ω], and y = −W t + b. ``inertia_passes`` > 0 (batch estimate) re-evaluates b at
+the current estimate (``dynamic_wrench(mass=m̂, com=ŝ)``, i.e. models.dynamics' convention that
+the inertia tensor scales with the mass) and re-solves: a fixed point that removes the
+approximation when the payload follows that convention.
 
 Observability: without roll/pitch, R h × a does not involve the vertical component of R h, so
 z_G (more generally the CoM component along the vertical seen in F_p) is unobservable. The
@@ -21,14 +40,15 @@ estimator detects the null space of H, keeps the unobservable part at the prior 
 nominal CoM) and reports those components as UNOBSERVABLE (std = inf).
 
 Bounds: m ≥ ``min_mass`` and the CoM inside the platform box |s_k| ≤ box_k, i.e. the linear
-constraints −box_k m ≤ h_k ≤ box_k m. When the unconstrained estimate violates them, the
+constraints −box_k m ≤ h_k ≤ box_k m. Only when the unconstrained estimate violates them, the
 bounded convex QP in θ is solved with CasADi (qpOASES), built once and reused.
 """
 
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from typing import Any
 
@@ -37,22 +57,22 @@ import numpy as np
 import numpy.typing as npt
 
 from models.drives import friction_torque, motor_velocities, torque_to_tension
-from models.errors import InvalidInputError
-from models.kinematics import as_poses, wrench_matrix
+from models.dynamics import dynamic_wrench
+from models.errors import InvalidInputError, UnsupportedError
+from models.fastpath import WrenchKernel, kernel
+from models.kinematics import as_poses
 from models.robot import GRAVITY, Robot
 from models.rotation import euler_xyz_to_matrix, skew
-from solvers.estimation.casadi_models import (
-    check_model,
-    geometry_sym,
-    rotation_xyz,
-    wrench_function,
-)
+from solvers.estimation.casadi_models import check_model
 
 Array = npt.NDArray[np.float64]
 
 _GRAVITY_VECTOR = np.array([0.0, 0.0, -GRAVITY])
 _OBS_TOL = 1e-10  # relative eigenvalue threshold of H for the observable subspace
 _COMPONENT_TOL = 1e-6  # a component is unobservable if the null space has more than this on it
+# Rows 2–4 of G for a static sample in the reduced unknowns u = [m, (R h)_x, (R h)_y].
+_B = GRAVITY * np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+_BT = np.ascontiguousarray(_B.T)
 
 
 class PayloadStatus(enum.Enum):
@@ -81,7 +101,8 @@ class PayloadEstimate:
     observable (3,) bool and com_status per CoM component; status; residual = ‖G θ − y‖_∞ over
     the samples [N, N·m] (the equilibrium mismatch left, model errors show up here); sigma the
     tension-noise scale used (given or estimated from the residuals) [N]; samples (effective
-    number for the recursive estimator).
+    number for the recursive estimator); residual_rms = √(mean_k ‖G_k θ − y_k‖₂²) over the
+    samples (forgetting-weighted for the recursive estimator) [N, N·m].
     """
 
     mass: float
@@ -95,6 +116,7 @@ class PayloadEstimate:
     residual: float
     sigma: float
     samples: float
+    residual_rms: float = float("nan")
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,14 +136,19 @@ class PayloadSeries:
     window: int
 
 
+
+
 # ----------------------------------------------------------------------------------------------
 # regression pieces
 
 
-def regressor(rotation: Array, lin_acc: Array | None = None, ang_acc: Array | None = None) -> Array:
-    """G (..., 6, 4) with w_g-like wrench = G θ, θ = [m, h] (h = m s in F_p).
+def regressor(rotation: Array, lin_acc: Array | None = None, ang_acc: Array | None = None,
+              ang_vel: Array | None = None) -> Array:
+    """G (..., 6, 4) with −(the θ-linear part of the cable wrench) = G θ, θ = [m, h] (h = m s).
 
-    rotation (..., 3, 3); lin_acc a_P (..., 3) [m/s²] and ang_acc α (..., 3) [rad/s²] optional.
+    rotation (..., 3, 3); lin_acc p̈ (..., 3) [m/s²], ang_acc ω̇ (..., 3) [rad/s²] and ang_vel ω
+    (..., 3) [rad/s] optional (F_b). Force rows m (g − p̈) − (ω̇ × + [ω]ₓ²) R h, moment rows
+    (R h) × (g − p̈); static: w_g = G θ.
     """
     R = np.asarray(rotation, dtype=float)
     batch = R.shape[:-2]
@@ -131,9 +158,20 @@ def regressor(rotation: Array, lin_acc: Array | None = None, ang_acc: Array | No
     G = np.zeros(batch + (6, 4))
     G[..., :3, 0] = a
     G[..., 3:, 1:] = -skew(a) @ R
-    if ang_acc is not None:
-        G[..., :3, 1:] = -skew(ang_acc) @ R
+    if ang_acc is not None or ang_vel is not None:
+        K = np.zeros(batch + (3, 3))
+        if ang_acc is not None:
+            K = K + skew(ang_acc)
+        if ang_vel is not None:
+            S = skew(ang_vel)
+            K = K + S @ S
+        G[..., :3, 1:] = -K @ R
     return G
+
+
+def _check_robot(robot: Robot) -> None:
+    if robot.dof != 6:
+        raise UnsupportedError("payload CoM estimation needs a rigid platform (dof 6)", "robot")
 
 
 def _validate(robot: Robot, poses: npt.ArrayLike, tensions: npt.ArrayLike) -> tuple[Array, Array]:
@@ -150,6 +188,16 @@ def _validate(robot: Robot, poses: npt.ArrayLike, tensions: npt.ArrayLike) -> tu
     return X2, t2
 
 
+def _single_or_none(robot: Robot, pose: npt.ArrayLike,
+                    tensions: npt.ArrayLike) -> tuple[Array, Array] | None:
+    """(X (6,), t (m,)) when they are one valid sample (cheap checks), else None."""
+    X = np.asarray(pose, dtype=float)
+    t = np.asarray(tensions, dtype=float)
+    if X.shape == (6,) and t.shape == (robot.m,) and math.isfinite(float(X.sum()) + float(t.sum())):
+        return X, t
+    return None
+
+
 def _tension_std(robot: Robot, tension_std: float | npt.ArrayLike | None) -> tuple[Array, bool]:
     if tension_std is None:
         return np.ones(robot.m), False
@@ -159,67 +207,123 @@ def _tension_std(robot: Robot, tension_std: float | npt.ArrayLike | None) -> tup
     return s, True
 
 
-def _accelerations(accelerations: npt.ArrayLike | None, n: int) -> Array | None:
-    if accelerations is None:
+def _motion(value: npt.ArrayLike | None, n: int, field: str) -> Array | None:
+    if value is None:
         return None
-    acc = np.asarray(accelerations, dtype=float).reshape(-1, 6)
-    if acc.shape[0] != n or not np.all(np.isfinite(acc)):
-        raise InvalidInputError(f"expected finite shape ({n}, 6)", "accelerations")
-    return acc
+    arr = np.asarray(value, dtype=float).reshape(-1, 6)
+    if arr.shape[0] != n or not np.all(np.isfinite(arr)):
+        raise InvalidInputError(f"expected finite shape ({n}, 6)", field)
+    return arr
 
 
-def _sample_information(
-    robot: Robot,
-    X: Array,
-    t: Array,
-    model: str,
-    sigma_t: Array,
-    acc: Array | None,
-) -> tuple[Array, Array, Array, Array, Array]:
-    """Per-sample (G, y, S, H_k, f_k): (N,6,4), (N,6), (N,) yᵀΣ⁻¹y, (N,4,4), (N,4)."""
-    if X.shape[0] == 1:
-        return _single_information(robot, X[0], t[0], model, sigma_t, acc)
-    W = wrench_matrix(robot, X, "II" if model == "II" else "I")  # (N, 6, m), numpy batch
+def _rotation9(ax: float, ay: float, az: float) -> tuple[float, ...]:
+    """R = Rz·Ry·Rx row-major (9 floats) from XYZ Euler angles."""
+    cx, sx, cy, sy = math.cos(ax), math.sin(ax), math.cos(ay), math.sin(ay)
+    cz, sz = math.cos(az), math.sin(az)
+    return (cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx,
+            sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx,
+            -sy, cy * sx, cy * cx)
+
+
+@dataclass(frozen=True, eq=False)
+class _Information:
+    """Per-sample pieces: G (N,6,4), y (N,6); weighted H (N,4,4), f (N,4), S = yᵀΣ⁻¹y (N,);
+    unweighted Hu = GᵀG, fu = Gᵀy, Su = yᵀy (for the residual RMS)."""
+
+    G: Array
+    y: Array
+    H: Array
+    f: Array
+    S: Array
+    Hu: Array
+    fu: Array
+    Su: Array
+
+
+def _known_dynamics(robot: Robot, X: Array, G: Array, acc: Array | None, twist: Array | None,
+                    theta_ref: Array | None) -> Array:
+    """b (N, 6) = dynamic_wrench(reference load) + G θ_ref: the part of the cable wrench not
+    linear in θ (rotational inertia about P, module docstring), for the reference load θ_ref
+    (None: the nominal platform). Zero without a known platform (mass ≤ 0)."""
+    if theta_ref is None:
+        if robot.platform.mass <= 0:
+            return np.zeros(X.shape)
+        mass, com = None, None
+        theta_ref = _prior(robot, None)
+    else:
+        mass, com = float(theta_ref[0]), theta_ref[1:] / float(theta_ref[0])
+    D = dynamic_wrench(robot, X, twist, acc, mass=mass, com=com, coriolis=twist is not None)
+    return D + G @ theta_ref
+
+
+def _information(robot: Robot, X: Array, t: Array, model: str, sigma_t: Array,
+                 acc: Array | None, twist: Array | None,
+                 theta_ref: Array | None = None) -> _Information:
+    """Per-sample information of N samples (vectorised; any motion)."""
+    W, _ = kernel(robot, "II" if model == "II" else "I").batch(X)  # (N, 6, m)
     R = euler_xyz_to_matrix(X[:, 3:])
     y = -np.einsum("nij,nj->ni", W, t)
-    if acc is not None:
-        G = regressor(R, acc[:, :3], acc[:, 3:])
-        I_p = R @ robot.platform.inertia @ np.swapaxes(R, -1, -2)
-        y[:, 3:] += np.einsum("nij,nj->ni", I_p, acc[:, 3:])
-    else:
+    if acc is None and twist is None:
         G = regressor(R)
+    else:
+        a = np.zeros_like(X) if acc is None else acc
+        G = regressor(R, a[:, :3], a[:, 3:], None if twist is None else twist[:, 3:])
+        y = y + _known_dynamics(robot, X, G, acc, twist, theta_ref)
     Sigma = (W * sigma_t**2) @ np.swapaxes(W, -1, -2)
     QGy = np.linalg.solve(Sigma, np.concatenate([G, y[..., None]], axis=-1))  # (N, 6, 5)
-    H = np.swapaxes(G, -1, -2) @ QGy[..., :4]
-    f = np.einsum("nji,nj->ni", G, QGy[..., 4])
-    S = np.einsum("nj,nj->n", y, QGy[..., 4])
-    return G, y, S, H, f
+    GT = np.swapaxes(G, -1, -2)
+    return _Information(
+        G=G, y=y,
+        H=GT @ QGy[..., :4],
+        f=np.einsum("nji,nj->ni", G, QGy[..., 4]),
+        S=np.einsum("nj,nj->n", y, QGy[..., 4]),
+        Hu=GT @ G,
+        fu=np.einsum("nji,nj->ni", G, y),
+        Su=np.einsum("nj,nj->n", y, y),
+    )
 
 
-def _single_information(
-    robot: Robot, X: Array, t: Array, model: str, sigma_t: Array, acc: Array | None
-) -> tuple[Array, Array, Array, Array, Array]:
-    """Fast path of :func:`_sample_information` for one sample (2-D numpy ops only)."""
-    W = np.asarray(wrench_function(robot, model)(X))
-    R = euler_xyz_to_matrix(X[3:])
-    y = -(W @ t)
-    G = np.zeros((6, 4))
-    if acc is None:
-        # a = [0, 0, −g]: −[a]× R = g [[−R₁·], [R₀·], [0]]
-        G[2, 0] = -GRAVITY
-        G[3, 1:] = -GRAVITY * R[1]
-        G[4, 1:] = GRAVITY * R[0]
-    else:
-        G = regressor(R, acc[0, :3], acc[0, 3:])
-        y[3:] += R @ robot.platform.inertia @ R.T @ acc[0, 3:]
-    rhs = np.empty((6, 5))
-    rhs[:, :4] = G
-    rhs[:, 4] = y
-    QGy = np.linalg.solve((W * sigma_t**2) @ W.T, rhs)
-    H = G.T @ QGy[:, :4]
-    f = G.T @ QGy[:, 4]
-    S = y @ QGy[:, 4]
-    return G[None], y[None], np.array([S]), H[None], f[None]
+_PERM = np.array([0, 1, 5, 2, 3, 4])  # rows without θ first (o = 0, 1, 5), then rows 2–4
+_BINV = np.linalg.inv(_B)
+
+
+@dataclass(frozen=True, eq=False)
+class _Static:
+    """One static sample. Rows o = (0, 1, 5) of G are zero, rows 2–4 are B u; the GLS estimate of
+    μ = B u is the conditional mean μ̂ = y₃ − Σ₃ₒ Σₒₒ⁻¹ yₒ with covariance C = Σ₃₃ − Σ₃ₒ Σₒₒ⁻¹ Σₒ₃
+    (Schur complement) and weighted residual yₒᵀ Σₒₒ⁻¹ yₒ: one 3×3 solve per sample."""
+
+    R: tuple[float, ...]  # R row-major (9,)
+    y: Array  # (6,) −W t (natural row order)
+    C: Array  # (3, 3)
+    mu: Array  # (3,) μ̂
+    r3: Array  # (3,) y₃ − μ̂ (rows 2–4 of the residual at the GLS optimum)
+    wrss: float  # yₒᵀ Σₒₒ⁻¹ yₒ
+
+
+def _static_sample(kern: WrenchKernel, X: Array, t: Array, s2: Array, neg_inv_s2: Array
+                   ) -> _Static:
+    x = X.tolist()
+    W, _ = kern.single(x)
+    Wp = W[_PERM]
+    M = np.empty((W.shape[1], 7))
+    M[:, :6] = Wp.T
+    M[:, 6] = t * neg_inv_s2
+    Z = (Wp * s2) @ M  # [Σ_y (permuted) | y (permuted)]
+    sol = np.linalg.solve(Z[:3, :3], Z[:3, 3:])  # Σₒₒ⁻¹ [Σₒ₃ | yₒ]
+    D = Z[3:, :3] @ sol
+    r3 = D[:, 3]
+    y = np.empty(6)
+    y[_PERM] = Z[:, 6]
+    return _Static(_rotation9(x[3], x[4], x[5]), y, Z[3:, 3:6] - D[:, :3], Z[3:, 6] - r3, r3,
+                   float(Z[:3, 6] @ sol[:, 3]))
+
+
+def _static_G3(R: tuple[float, ...]) -> Array:
+    """Rows 2–4 of G (3, 4) for a static sample: B Jᵀ."""
+    g = GRAVITY
+    return np.array(((-g, 0.0, 0.0, 0.0), (0.0, -g * R[3], -g * R[4], -g * R[5]),
+                     (0.0, g * R[0], g * R[1], g * R[2])))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -265,8 +369,14 @@ def _solve_information(
     # One scale for all of θ (h = m s per metre of lever is commensurate with m): a near-zero
     # information on h_z stays near zero after scaling (tilt below ~1e-5 rad = unobservable).
     c = float(H[0, 0]) if H[0, 0] > 1e-300 else 1.0
-    lam, V = np.linalg.eigh(H / c)
-    keep = lam > _OBS_TOL * max(float(lam[-1]), 1e-300)
+    lam, V = np.linalg.eigh(H * (1.0 / c))
+    lo, hi = float(lam[0]), float(lam[-1])
+    if lo > _OBS_TOL * hi:  # full rank (the common case once orientations vary)
+        cov_f = (V / (lam * c)) @ V.T
+        theta_f = cov_f @ f
+        if box is None or _inside(theta_f, box, min_mass):
+            return _Solved(theta_f, cov_f, _ALL_OBSERVABLE, PayloadStatus.OK, 4)
+    keep = lam > _OBS_TOL * max(hi, 1e-300)
     Vo = V[:, keep]
     rank = int(keep.sum())
     cov = (Vo / lam[keep]) @ Vo.T / c
@@ -308,61 +418,85 @@ def _bound(
     return _Solved(theta_b, cov, observable, PayloadStatus.BOUNDS_ACTIVE, rank)
 
 
-@lru_cache(maxsize=64)
-def _single_sample_function(robot: Robot, model: str) -> ca.Function:
-    """CasADi fast path for one sample without acceleration, built once per robot and model.
-
-    Input v = [X (6), t (m), σ_t² (m), θ_prior (4)]; output [θ (4), cov_θ (16), H (16), f (4),
-    rss, ‖r‖_∞, n (4), yᵀΣ⁻¹y, y (6), R row 0 (3), R row 1 (3)]. For one static sample the
-    null space of H is exactly n = [0, Rᵀ z] (the CoM component along the vertical), so the
-    minimum-deviation solution is
-    θ = θ_p + C (f − H θ_p) with C = (H + c n nᵀ)⁻¹ − n nᵀ / c = H⁺.
-    """
-    m = robot.m
-    v = ca.SX.sym("v", 6 + 2 * m + 4)
-    X, t, s2, prior = v[:6], v[6 : 6 + m], v[6 + m : 6 + 2 * m], v[6 + 2 * m :]
-    _, _, W = geometry_sym(robot, X, model)
-    R = rotation_xyz(X[3:6])
-    g = GRAVITY
-    zero = ca.SX.zeros(1, 3)
-    G = ca.vertcat(
-        ca.horzcat(0, zero), ca.horzcat(0, zero), ca.horzcat(-g, zero),
-        ca.horzcat(0, -g * R[1, :]), ca.horzcat(0, g * R[0, :]), ca.horzcat(0, zero),
-    )
-    y = -W @ t
-    Sigma = W @ ca.diag(s2) @ W.T
-    QG = ca.solve(Sigma, ca.horzcat(G, y))
-    H = G.T @ QG[:, :4]
-    f = G.T @ QG[:, 4]
-    S = ca.dot(y, QG[:, 4])
-    n = ca.vertcat(0, R[2, 0], R[2, 1], R[2, 2])
-    c = H[0, 0]
-    C = ca.inv(H + c * (n @ n.T)) - (n @ n.T) / c
-    theta = prior + C @ (f - H @ prior)
-    rss = S - 2 * ca.dot(theta, f) + ca.dot(theta, H @ theta)
-    res = ca.mmax(ca.fabs(y - G @ theta))
-    out = ca.vertcat(theta, ca.vec(C), ca.vec(H), f, rss, res, n, S, y, R[0, :].T, R[1, :].T)
-    return ca.Function(f"payload_sample_{model}", [v], [out])
 
 
-def _estimate_single_fast(
+def _estimate_single_static(
     robot: Robot, X: Array, t: Array, model: str, sigma_t: Array, known: bool,
     prior: Array, box: Array | None, min_mass: float,
 ) -> PayloadEstimate:
-    out = np.asarray(_single_sample_function(robot, model)(
-        np.concatenate([X, t, sigma_t**2, prior])
-    )).ravel()
-    theta, C = out[:4], out[4:20].reshape(4, 4)
-    H, f = out[20:36].reshape(4, 4), out[36:40]
-    rss, res, n = max(float(out[40]), 0.0), float(out[41]), out[42:46]
-    keep = np.array([True, True, True, False])
-    V = np.zeros((4, 4))
-    V[:, 3] = n
-    solved = _bound(H, f, theta, C, V, keep, 3, prior, box, min_mass)
-    return _finish(solved, _sigma2(rss, 3.0, known), res, 1.0)
+    """One static sample (numpy): θ = J u + n (n·θ_prior) from μ̂; the bounded QP only when a
+    bound is violated. Same result as the generic path (tested)."""
+    s2 = sigma_t * sigma_t
+    st = _static_sample(kernel(robot, "II" if model == "II" else "I"), X, t, s2, -1.0 / s2)
+    R = st.R
+    mu0, mu1, mu2 = st.mu.tolist()
+    g = GRAVITY
+    m, u1, u2 = -mu0 / g, mu2 / g, -mu1 / g
+    _, hx0, hy0, hz0 = prior.tolist()
+    vz = R[6] * hx0 + R[7] * hy0 + R[8] * hz0  # (R h)_z kept at the prior
+    theta = np.array((m, R[0] * u1 + R[3] * u2 + R[6] * vz, R[1] * u1 + R[4] * u2 + R[7] * vz,
+                      R[2] * u1 + R[5] * u2 + R[8] * vz))
+    obs = np.array((abs(R[6]) < _COMPONENT_TOL, abs(R[7]) < _COMPONENT_TOL,
+                    abs(R[8]) < _COMPONENT_TOL))
+    status = PayloadStatus.OK if obs.all() else PayloadStatus.PARTIALLY_OBSERVABLE
+    wrss, r3 = st.wrss, st.r3
+    if box is not None and not _inside(theta, box, min_mass):
+        J = np.array(((1.0, 0.0, 0.0), (0.0, R[0], R[3]), (0.0, R[1], R[4]), (0.0, R[2], R[5])))
+        JB = J @ _BINV
+        cov_theta = JB @ st.C @ JB.T
+        G3 = _static_G3(R)
+        Ci = np.linalg.inv(st.C)
+        H = G3.T @ Ci @ G3
+        V = np.zeros((4, 4))
+        V[1:, 3] = R[6:9]
+        solved = _bound(H, H @ theta, theta, cov_theta, V, np.array([True, True, True, False]),
+                        3, prior, box, min_mass)
+        r3 = st.y[2:5] - G3 @ solved.theta
+        d = st.mu - st.y[2:5] + r3  # μ̂ − G₃ θ_b
+        wrss = wrss + float(d @ Ci @ d)
+        est = _finish(solved, _sigma2(wrss, 3.0, known), 1.0, 1.0)
+    else:
+        # covariance of [m, s] = σ² (D J B⁻¹) C (D J B⁻¹)ᵀ, D the delta-method Jacobian
+        mi = 1.0 / m if abs(m) > 1e-12 else 1e12
+        sx, sy, sz = theta[1] * mi, theta[2] * mi, theta[3] * mi
+        M = np.array(((1.0, 0.0, 0.0), (-sx * mi, R[0] * mi, R[3] * mi),
+                      (-sy * mi, R[1] * mi, R[4] * mi), (-sz * mi, R[2] * mi, R[5] * mi))) @ _BINV
+        sigma2 = _sigma2(wrss, 3.0, known)
+        cov = (sigma2 * M) @ st.C @ M.T
+        for k in range(3):
+            if not obs[k]:
+                cov[1 + k, :] = 0.0
+                cov[:, 1 + k] = 0.0
+                cov[1 + k, 1 + k] = np.inf
+        std = np.sqrt(np.maximum(cov.diagonal(), 0.0))
+        est = PayloadEstimate(
+            mass=m, com=np.array((sx, sy, sz)), std_mass=float(std[0]), std_com=std[1:],
+            covariance=cov, observable=obs,
+            com_status=tuple(Observability.OBSERVABLE if o else Observability.UNOBSERVABLE
+                             for o in obs.tolist()),  # type: ignore[arg-type]
+            status=status, residual=1.0, sigma=math.sqrt(sigma2), samples=1.0,
+        )
+    y = st.y
+    ro = (float(y[0]), float(y[1]), float(y[5]))
+    r3l = r3.tolist()
+    res = max(abs(v) for v in ro + tuple(r3l))
+    rms = math.sqrt(sum(v * v for v in ro) + sum(v * v for v in r3l))
+    return replace(est, residual=res, residual_rms=rms)
+
+
+def _inside(theta: Array, box: Array, min_mass: float) -> bool:
+    m, hx, hy, hz = theta.tolist()
+    bx, by, bz = box.tolist()
+    tol = 1e-12
+    return (m >= min_mass and abs(hx) <= bx * m + tol and abs(hy) <= by * m + tol
+            and abs(hz) <= bz * m + tol)
+
+
 
 
 _STATUS_ALL = (Observability.OBSERVABLE,) * 3
+_ALL_OBSERVABLE = np.ones(3, dtype=bool)
+_ALL_OBSERVABLE.flags.writeable = False
 
 
 def _finish(
@@ -370,6 +504,7 @@ def _finish(
     sigma2: float,
     residual: float,
     samples: float,
+    residual_rms: float = float("nan"),
 ) -> PayloadEstimate:
     theta, obs = solved.theta, solved.observable
     m = float(theta[0])
@@ -378,8 +513,8 @@ def _finish(
     # delta method: [m, s] = φ(θ), dφ/dθ
     J = np.eye(4) / m_safe
     J[0, 0] = 1.0
-    J[1:, 0] = -com / m_safe
-    cov = sigma2 * (J @ solved.cov_theta @ J.T)
+    J[1:, 0] = com / -m_safe
+    cov = (sigma2 * J) @ solved.cov_theta @ J.T
     if obs.all():
         status_tuple = _STATUS_ALL
     else:
@@ -391,7 +526,7 @@ def _finish(
         status_tuple = tuple(
             Observability.OBSERVABLE if o else Observability.UNOBSERVABLE for o in obs
         )  # type: ignore[assignment]
-    std = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    std = np.sqrt(np.maximum(cov.diagonal(), 0.0))
     return PayloadEstimate(
         mass=m,
         com=com,
@@ -402,8 +537,9 @@ def _finish(
         com_status=status_tuple,
         status=solved.status,
         residual=residual,
-        sigma=float(np.sqrt(sigma2)),
+        sigma=math.sqrt(sigma2),
         samples=samples,
+        residual_rms=residual_rms,
     )
 
 
@@ -426,6 +562,10 @@ def _sigma2(rss: float, dof: float, known: bool) -> float:
 # public API
 
 
+# ----------------------------------------------------------------------------------------------
+# public API
+
+
 def estimate_payload(
     robot: Robot,
     poses: npt.ArrayLike,
@@ -437,43 +577,68 @@ def estimate_payload(
     tension_std: float | npt.ArrayLike | None = None,
     min_mass: float = 1e-3,
     prior_com: npt.ArrayLike | None = None,
+    twists: npt.ArrayLike | None = None,
+    inertia_passes: int = 0,
 ) -> PayloadEstimate:
     """Mass and CoM from N samples (one estimate over all of them; N = 1 is per sample).
 
     Args:
-        robot: the robot (B_i, exit points, pulleys; platform.box for bounds, platform.com prior).
+        robot: the robot (B_i, exit points, pulleys; platform.box for bounds, platform.com prior,
+            platform mass/CoM/inertia as the known rotational inertia of the compensation).
         poses: (6,) or (N, 6) desired or estimated poses [m, rad].
         tensions: (m,) or (N, m) measured tensions [N] (force sensors, or
             :func:`tensions_from_torques`).
         model: geometric model of W, "I" (point exit points) or "II" (swivel pulleys).
-        accelerations: optional (N, 6) desired [a_P (m/s²), α (rad/s²)] for inertial compensation.
+        accelerations: optional (N, 6) [p̈ (m/s²), ω̇ (rad/s²)] (F_b) for inertial compensation.
         bounds: enforce m ≥ min_mass and CoM inside ``robot.platform.box`` (bounded QP if needed).
         tension_std: tension noise std σ_t [N] (scalar or (m,)); None: estimated from residuals.
         min_mass: lower mass bound [kg].
         prior_com: CoM prior (3,) [m] used for unobservable components (default platform.com).
+        twists: optional (N, 6) [ṗ, ω] (F_b) [m/s, rad/s]: adds the centripetal and gyroscopic
+            terms of the compensation (C v of Eq. 2.23).
+        inertia_passes: with a motion given, re-evaluate the rotational inertia at the estimate
+            this many times (module docstring); 0 keeps the nominal platform's.
     Returns:
         PayloadEstimate (status, std, covariance, per-component observability).
     """
     model = check_model(model)
-    X, t = _validate(robot, poses, tensions)
+    _check_robot(robot)
     sigma_t, known = _tension_std(robot, tension_std)
-    acc = _accelerations(accelerations, X.shape[0])
     box = np.asarray(robot.platform.box, dtype=float) if bounds else None
     prior = _prior(robot, prior_com)
-    if X.shape[0] == 1 and acc is None:
-        return _estimate_single_fast(robot, X[0], t[0], model, sigma_t, known, prior, box, min_mass)
-    G, y, Sk, Hk, fk = _sample_information(robot, X, t, model, sigma_t, acc)
-    if X.shape[0] == 1:
-        H, f, S = Hk[0], fk[0], float(Sk[0])
-    else:
-        H, f, S = Hk.sum(axis=0), fk.sum(axis=0), float(Sk.sum())
+    if accelerations is None and twists is None:
+        single = _single_or_none(robot, poses, tensions)
+        if single is not None:
+            return _estimate_single_static(robot, single[0], single[1], model, sigma_t, known,
+                                           prior, box, min_mass)
+    X, t = _validate(robot, poses, tensions)
+    acc = _motion(accelerations, X.shape[0], "accelerations")
+    twist = _motion(twists, X.shape[0], "twists")
+    if inertia_passes < 0:
+        raise InvalidInputError("must be ≥ 0", "inertia_passes")
+    info = _information(robot, X, t, model, sigma_t, acc, twist)
+    est, theta = _estimate_from(info, prior, box, min_mass, known)
+    moving = acc is not None or twist is not None
+    for _ in range(inertia_passes if moving else 0):
+        if not theta[0] > 0:
+            break
+        info = _information(robot, X, t, model, sigma_t, acc, twist, theta_ref=theta)
+        est, theta = _estimate_from(info, prior, box, min_mass, known)
+    return est
+
+
+def _estimate_from(info: _Information, prior: Array, box: Array | None, min_mass: float,
+                   known: bool) -> tuple[PayloadEstimate, Array]:
+    n = info.G.shape[0]
+    H, f, S = info.H.sum(axis=0), info.f.sum(axis=0), float(info.S.sum())
     solved = _solve_information(H, f, prior, box, min_mass)
     th = solved.theta
-    r = y - G @ th
+    r = info.y - info.G @ th
     rss = max(S - 2.0 * float(th @ f) + float(th @ H @ th), 0.0)
-    dof = 6 * X.shape[0] - solved.rank
-    residual = float(np.abs(r).max())
-    return _finish(solved, _sigma2(rss, dof, known), residual, float(X.shape[0]))
+    dof = 6 * n - solved.rank
+    rms = math.sqrt(float(np.sum(r * r)) / n)
+    est = _finish(solved, _sigma2(rss, dof, known), float(np.abs(r).max()), float(n), rms)
+    return est, th
 
 
 def estimate_payload_series(
@@ -488,20 +653,24 @@ def estimate_payload_series(
     tension_std: float | npt.ArrayLike | None = None,
     min_mass: float = 1e-3,
     prior_com: npt.ArrayLike | None = None,
+    twists: npt.ArrayLike | None = None,
 ) -> PayloadSeries:
     """Per-sample (window = 1) or sliding-window estimates along N samples, vectorised.
 
     Sample k's estimate uses samples max(0, k − window + 1) … k (a causal window). Args as in
-    :func:`estimate_payload`. The std uses σ_t when given, else the residual scale of the window.
+    :func:`estimate_payload` (nominal rotational inertia). The std uses σ_t when given, else the
+    residual scale of the window.
     """
     model = check_model(model)
+    _check_robot(robot)
     if window < 1:
         raise InvalidInputError("must be ≥ 1", "window")
     X, t = _validate(robot, poses, tensions)
     n = X.shape[0]
     sigma_t, known = _tension_std(robot, tension_std)
-    acc = _accelerations(accelerations, n)
-    G, y, Sk, Hk, fk = _sample_information(robot, X, t, model, sigma_t, acc)
+    acc = _motion(accelerations, n, "accelerations")
+    twist = _motion(twists, n, "twists")
+    info = _information(robot, X, t, model, sigma_t, acc, twist)
 
     def windowed(a: Array) -> Array:
         c = np.cumsum(a, axis=0)
@@ -509,7 +678,7 @@ def estimate_payload_series(
         out[window:] = c[window:] - c[:-window]
         return out
 
-    H, f, S = windowed(Hk), windowed(fk), windowed(Sk)
+    H, f, S = windowed(info.H), windowed(info.f), windowed(info.S)
     counts = np.minimum(np.arange(1, n + 1), window).astype(float)
     prior = _prior(robot, prior_com)
     box = np.asarray(robot.platform.box, dtype=float) if bounds else None
@@ -566,6 +735,11 @@ class RecursivePayloadEstimator:
     H ← λ H + Gᵀ Σ⁻¹ G, f ← λ f + Gᵀ Σ⁻¹ y per sample; the estimate solves H θ = f (4×4), so
     each update is O(1) and exact for λ = 1 (equal to :func:`estimate_payload` over all samples).
     The effective memory is 1 / (1 − λ) samples. Not thread-safe: one instance per stream.
+
+    Residuals (``update`` and ``estimate`` report the same): ``residual`` = ‖G θ − y‖_∞ of the
+    latest sample under the current estimate; ``residual_rms`` = the forgetting-weighted RMS of
+    the per-sample residual norm ‖G_k θ − y_k‖₂ over the memory, √(Σ λʲ ‖r‖² / Σ λʲ), kept
+    exactly from unweighted accumulators (Σ λʲ GᵀG, Gᵀy, yᵀy).
     """
 
     def __init__(
@@ -581,22 +755,28 @@ class RecursivePayloadEstimator:
     ) -> None:
         if not 0.0 < forgetting <= 1.0:
             raise InvalidInputError("must be in (0, 1]", "forgetting")
+        _check_robot(robot)
         self.robot = robot
         self.model = check_model(model)
         self.forgetting = float(forgetting)
         self.bounds = bounds
         self.min_mass = min_mass
         self._sigma_t, self._known = _tension_std(robot, tension_std)
+        self._s2 = self._sigma_t**2
+        self._nis2 = -1.0 / self._s2
         self._prior = _prior(robot, prior_com)
         self._box = np.asarray(robot.platform.box, dtype=float) if bounds else None
+        self._kernel = kernel(robot, "II" if self.model == "II" else "I")
         self.reset()
 
     def reset(self) -> None:
         """Forget every sample."""
-        self._H = np.zeros((4, 4))
-        self._f = np.zeros(4)
-        self._S = 0.0
+        # Augmented information, weighted (K[0]) and unweighted (K[1]):
+        # K = Σ λʲ [G | y]ᵀ Q [G | y] (5×5, Q = Σ_y⁻¹ resp. I), so H = K[:4, :4], f = K[:4, 4],
+        # yᵀQy = K[4, 4], and the residual quadratic form at θ is θₐᵀ K θₐ with θₐ = [θ, −1].
+        self._K = np.zeros((2, 5, 5))
         self._count = 0.0
+        self._last: tuple[Array, Array, float] | None = None  # latest (G (k,4), y (k,), ‖yₒ‖∞)
 
     @property
     def samples(self) -> float:
@@ -608,58 +788,69 @@ class RecursivePayloadEstimator:
         pose: npt.ArrayLike,
         tensions: npt.ArrayLike,
         acceleration: npt.ArrayLike | None = None,
+        twist: npt.ArrayLike | None = None,
     ) -> PayloadEstimate:
-        """Add one sample (pose (6,), tensions (m,), optional acceleration (6,)) and re-estimate."""
-        X, t = _validate(self.robot, pose, tensions)
-        acc = _accelerations(acceleration, X.shape[0])
+        """Add one sample (pose (6,), tensions (m,), optional acceleration [p̈, ω̇] (6,) and twist
+        [ṗ, ω] (6,), F_b) and re-estimate. Static samples take the numpy fast path."""
         lam = self.forgetting
-        if acc is None and X.shape[0] == 1:  # CasADi fast path: H_k, f_k, S_k in one call
-            out = np.asarray(_single_sample_function(self.robot, self.model)(
-                np.concatenate([X[0], t[0], self._sigma_t**2, self._prior])
-            )).ravel()
-            self._H = lam * self._H + out[20:36].reshape(4, 4)
-            self._f = lam * self._f + out[36:40]
-            self._S = lam * self._S + float(out[46])
-            self._count = lam * self._count + 1.0
-            est = self.estimate()
-            y, R0, R1 = out[47:53], out[53:56], out[56:59]
-            h = est.mass * est.com
-            r = y.copy()
-            r[2] += GRAVITY * est.mass
-            r[3] += GRAVITY * float(R1 @ h)
-            r[4] -= GRAVITY * float(R0 @ h)
-            return _with_residual(est, float(np.abs(r).max()))
-        G, y, Sk, Hk, fk = _sample_information(self.robot, X, t, self.model, self._sigma_t, acc)
-        self._H = lam * self._H + Hk.sum(axis=0)
-        self._f = lam * self._f + fk.sum(axis=0)
-        self._S = lam * self._S + float(Sk.sum())
-        self._count = lam * self._count + X.shape[0]
-        est = self.estimate()
-        r = y - G @ np.r_[est.mass, est.mass * est.com]
-        return _with_residual(est, float(np.abs(r).max()))
+        single = None
+        if acceleration is None and twist is None:
+            single = _single_or_none(self.robot, pose, tensions)
+        new = np.empty((2, 5, 5))
+        if single is not None:
+            st = _static_sample(self._kernel, single[0], single[1], self._s2, self._nis2)
+            y = st.y
+            Ga = np.empty((3, 5))
+            Ga[:, :4] = _static_G3(st.R)
+            Ga[:, 4] = st.mu
+            np.matmul(Ga.T, np.linalg.solve(st.C, Ga), out=new[0])
+            new[0, 4, 4] += st.wrss
+            Ga[:, 4] = y3 = y[2:5]
+            np.matmul(Ga.T, Ga, out=new[1])
+            yo0, yo1, yo5 = float(y[0]), float(y[1]), float(y[5])
+            new[1, 4, 4] += yo0 * yo0 + yo1 * yo1 + yo5 * yo5
+            self._last = (Ga[:, :4], y3, max(abs(yo0), abs(yo1), abs(yo5)))
+            n_new = 1.0
+        else:
+            X, t = _validate(self.robot, pose, tensions)
+            acc = _motion(acceleration, X.shape[0], "acceleration")
+            tw = _motion(twist, X.shape[0], "twist")
+            info = _information(self.robot, X, t, self.model, self._sigma_t, acc, tw)
+            for q, (H, f, S) in enumerate(((info.H, info.f, info.S),
+                                           (info.Hu, info.fu, info.Su))):
+                new[q, :4, :4] = H.sum(axis=0)
+                new[q, :4, 4] = new[q, 4, :4] = f.sum(axis=0)
+                new[q, 4, 4] = S.sum()
+            self._last = (info.G.reshape(-1, 4), info.y.reshape(-1), 0.0)
+            n_new = float(X.shape[0])
+        if lam != 1.0:
+            self._K *= lam
+        self._K += new
+        self._count = lam * self._count + n_new
+        return self.estimate()
 
     def estimate(self) -> PayloadEstimate:
-        """Current estimate without adding a sample (residual NaN: no sample at hand)."""
-        if self._count == 0.0:
+        """Current estimate without adding a sample (residuals as in the class docstring)."""
+        if self._count == 0.0 or self._last is None:
             nan3 = np.full(3, np.nan)
             return PayloadEstimate(
                 mass=float("nan"), com=nan3, std_mass=float("inf"), std_com=np.full(3, np.inf),
                 covariance=np.full((4, 4), np.inf), observable=np.zeros(3, dtype=bool),
                 com_status=(Observability.UNOBSERVABLE,) * 3,  # type: ignore[arg-type]
                 status=PayloadStatus.NO_DATA, residual=float("nan"), sigma=float("nan"),
-                samples=0.0,
+                samples=0.0, residual_rms=float("nan"),
             )
-        solved = _solve_information(self._H, self._f, self._prior, self._box, self.min_mass)
-        th = solved.theta
-        rss = max(float(self._S - 2 * th @ self._f + th @ self._H @ th), 0.0)
+        K = self._K[0]
+        solved = _solve_information(K[:4, :4], K[:4, 4], self._prior, self._box, self.min_mass)
+        th = np.empty(5)
+        th[:4] = solved.theta
+        th[4] = -1.0
+        rss, uss = ((self._K @ th) @ th).tolist()
         dof = 6 * self._count - solved.rank
-        return _finish(solved, _sigma2(rss, dof, self._known), float("nan"), self._count)
-
-
-def _with_residual(est: PayloadEstimate, residual: float) -> PayloadEstimate:
-    from dataclasses import replace
-
-    return replace(est, residual=residual)
+        G, y, yo = self._last
+        res = max(float(np.abs(y - G @ th[:4]).max()), yo)
+        return _finish(solved, _sigma2(max(rss, 0.0), dof, self._known), res, self._count,
+                       math.sqrt(max(uss, 0.0) / self._count))
 
 
 def tensions_from_torques(
@@ -695,3 +886,4 @@ __all__ = [
     "regressor",
     "tensions_from_torques",
 ]
+

@@ -12,6 +12,14 @@ to the feed-forward *and* the controller output, so W t = f_d + f_c).
 Infeasibility is a status with ``action == "emergency_stop"`` (§4.3.3, §5.4), never an
 exception; bad inputs raise models.errors.InvalidInputError, polygon methods at redundancy ≠ 2
 raise models.errors.UnsupportedError.
+
+``Distribution.details`` keys (present when they apply):
+    polygon (Polygon), lambda / bm_lambda / so_lambda (2,), nu, so_form, so_evaluations,
+    so_displacement, displacement and bm_displacement [m] (δp_d at the result and at BM for
+    the probe δw = ``direction``), corner_gap [m] and on_boundary (sotda_exact), continuity
+    {projection_jump, step, deviation, fraction} with target_lambda / target_tensions (rate
+    limit active), clamped / passes (closed forms), qp_status / qp_iterations / polished /
+    reference / fallback (QP), lp_margin / lp_status (LP), rank (singular pose).
 """
 
 from __future__ import annotations
@@ -182,18 +190,12 @@ def distribute(
             f"redundancy {robot.redundancy}: use qp_min_norm, qp_reference, qp_stiffness or "
             "lp_feasibility", field="method")
     point_model = model == "I" or not robot.has_pulleys
-    if point_model:
-        W, u, b, l, R = ctx.geometry_point(X)
-    else:
-        from models.kinematics import wrench_matrix
-
-        W = wrench_matrix(robot, X, "II")  # type: ignore[arg-type]
-        u = b = l = R = np.empty(0)
+    W, l = ctx.wrench_and_lengths(X, "I" if point_model else "II")
     w = build_wrench(robot, X, ctx, wrench=wrench, external_wrench=external_wrench, twist=twist,
                      acceleration=acceleration, controller_force=controller_force)
     if meth in POLYGON_METHODS:
         return _polygon_method(robot, X, ctx, meth, W, w, lo, hi, nu, direction, model,
-                               point_model, u, b, l, R)
+                               point_model, l)
     if meth in (Method.PSEUDO_INVERSE, Method.CLOSED_FORM, Method.CLOSED_FORM_IMPROVED):
         return _closed_method(robot, ctx, meth, W, w, lo, hi)
     if meth is Method.LP_FEASIBILITY:
@@ -266,7 +268,7 @@ def fast_polygon(W: Array, w: Array, lo: Array, hi: Array) -> tuple[Polygon | No
 def _polygon_method(
     robot: Robot, X: Array, ctx: DistributionContext, meth: Method, W: Array, w: Array,
     lo: Array, hi: Array, nu: float, direction: Any, model: str, point_model: bool,
-    u: Array, b: Array, l: Array, R: Array,
+    l: Array,
 ) -> Distribution:
     poly: Polygon | None = None
     fp = ctx.free_pair()
@@ -292,7 +294,8 @@ def _polygon_method(
         probe, d = unit_direction(direction)
         if point_model:
             k = ctx.cable_stiffness(l)
-            stiff = affine_stiffness_rotated(ctx.platform_blocks, R, W, u, b, l, k,
+            R, b = ctx.anchors(X)
+            stiff = affine_stiffness_rotated(ctx.platform_blocks, R, W, W[:3].T, b, l, k,
                                              poly.particular, poly.null_basis, probe, d)
         else:
             stiff = affine_stiffness(robot, X, poly.particular, poly.null_basis, probe, d, model)
@@ -306,6 +309,9 @@ def _polygon_method(
             so = sotda.corners(poly, stiff)
         details.update(so_lambda=so.lam, so_displacement=so.displacement,
                        so_evaluations=so.evaluations, so_form=so.form)
+        if "corner_gap" in so.info:  # exact form: how far the real-time corner answer is
+            details["corner_gap"] = so.info["corner_gap"]
+            details["on_boundary"] = so.info["on_boundary"]
         lam = sotda.intermediate(poly.barycenter, so.lam, nu) if meth is Method.INTERMEDIATE \
             else so.lam
         details["nu"] = nu if meth is Method.INTERMEDIATE else 1.0
@@ -480,21 +486,37 @@ def distribute_batch(
     t_min: npt.ArrayLike | None = None,
     t_max: npt.ArrayLike | None = None,
 ) -> BatchDistribution:
-    """Vectorised W, wrench and SVD over N poses (N, 6), then the per-pose polygon selection.
+    """Distributions at N poses (N, 6); ``wrenches`` (N, 6) or (6,) is the wrench to balance.
 
-    Polygon methods (barycenter, sotda_corners, intermediate) and the closed forms.
+    Vectorised W, wrench and SVD over the poses, then the per-pose polygon selection, for
+    barycenter, pseudo_inverse, closed_form (any model) and sotda_corners / intermediate
+    (model I or robots without pulleys). Every other method / model combination is served by
+    a loop over :func:`distribute` with one :class:`DistributionContext` (same results).
     """
     from models.kinematics import cable_geometry, wrench_from_geometry
     from models.statics import gravity_wrench
 
     meth = _method(method)
-    if meth not in (Method.BARYCENTER, Method.SOTDA_CORNERS, Method.INTERMEDIATE,
-                    Method.PSEUDO_INVERSE, Method.CLOSED_FORM):
-        raise UnsupportedError(f"distribute_batch does not serve '{meth.value}'", field="method")
     if meth in POLYGON_METHODS and robot.redundancy != 2:
         raise UnsupportedError(f"method '{meth.value}' needs redundancy 2", field="method")
     X = np.asarray(poses, dtype=float).reshape(-1, 6)
     lo, hi = _bounds(robot, t_min, t_max)
+    vectorised = meth in (Method.BARYCENTER, Method.PSEUDO_INVERSE, Method.CLOSED_FORM) or (
+        meth in (Method.SOTDA_CORNERS, Method.INTERMEDIATE)
+        and (model == "I" or not robot.has_pulleys))
+    if not vectorised:
+        ctx = DistributionContext(robot)
+        ws_in = None if wrenches is None else np.broadcast_to(
+            np.asarray(wrenches, dtype=float), (X.shape[0], 6))
+        ds = [distribute(robot, X[i], wrench=None if ws_in is None else ws_in[i],
+                         external_wrench=external_wrench, method=meth, nu=nu,
+                         direction=direction, model=model, t_min=lo, t_max=hi, context=ctx)
+              for i in range(X.shape[0])]
+        st = np.empty(len(ds), dtype=object)
+        st[:] = [d.status for d in ds]
+        return BatchDistribution(
+            np.array([d.tensions for d in ds]).reshape(-1, robot.m), st,
+            np.array([d.residual for d in ds]), np.array([d.margin for d in ds]), meth)
     geom = cable_geometry(robot, X, model)  # type: ignore[arg-type]
     Ws = wrench_from_geometry(geom)
     if wrenches is not None:
@@ -535,9 +557,9 @@ def distribute_batch(
             lam = poly.barycenter
             if need_k:
                 k = robot.stiffness_coefficients / (geom.lengths[i] + robot.dead_lengths)
-                st = affine_stiffness_point(geom.unit_vectors[i], geom.anchors[i],
+                stf = affine_stiffness_point(geom.unit_vectors[i], geom.anchors[i],
                                             geom.free_lengths[i], k, TP[i], N, probe, d)
-                so = sotda.corners(poly, st).lam
+                so = sotda.corners(poly, stf).lam
                 lam = so if meth is Method.SOTDA_CORNERS else sotda.intermediate(lam, so, nu)
             T[i] = poly.tensions_at(lam)
             status[i] = Status.FEASIBLE if poly.kind == "polygon" else Status.DEGENERATE

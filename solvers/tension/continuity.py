@@ -88,7 +88,7 @@ class DistributionContext:
             self._qp = qp
         return qp
 
-    # --- fast model-I geometry (plain math for R; tiny numpy arrays) -----------------------
+    # --- per-pose geometry for the hot path ------------------------------------------------
     def rotation(self, pose: Array) -> list[list[float]]:
         cx, cy, cz = math.cos(pose[3]), math.cos(pose[4]), math.cos(pose[5])
         sx, sy, sz = math.sin(pose[3]), math.sin(pose[4]), math.sin(pose[5])
@@ -98,20 +98,16 @@ class DistributionContext:
             [-sy, cy * sx, cy * cx],
         ]
 
-    def geometry_point(self, pose: Array) -> tuple[Array, Array, Array, Array, Array]:
-        """Model I: (W (6, m), u (m, 3), b = R b_i (m, 3), l (m,), R (3, 3)) at one pose."""
+    def wrench_and_lengths(self, pose: Array, model: str) -> tuple[Array, Array]:
+        """(W (6, m), lengths (m,)) via ``models.fastpath`` (built once per robot and model)."""
+        from models.fastpath import kernel
+
+        return kernel(self.robot, "II" if model == "II" else "I").single(pose)
+
+    def anchors(self, pose: Array) -> tuple[Array, Array]:
+        """(R (3, 3), b = R b_i (m, 3)) at one pose."""
         R = np.array(self.rotation(pose))
-        b = self._Bp @ R.T
-        vec = self._A - pose[:3] - b
-        l = np.sqrt((vec * vec).sum(axis=1))
-        u = vec / l[:, None]
-        W = np.empty((6, u.shape[0]))
-        W[:3] = u.T
-        bT, uT = b.T, W[:3]
-        W[3] = bT[1] * uT[2] - bT[2] * uT[1]
-        W[4] = bT[2] * uT[0] - bT[0] * uT[2]
-        W[5] = bT[0] * uT[1] - bT[1] * uT[0]
-        return W, u, b, l, R
+        return R, self._Bp @ R.T
 
     def free_pair(self) -> tuple[tuple[int, int], npt.NDArray[np.int64]] | None:
         """Cables used as polygon coordinates (chosen once at the home pose; redundancy 2)."""

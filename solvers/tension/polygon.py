@@ -248,7 +248,7 @@ def partition_parametrisation(
         sol = solve(WB, rhs)
     except np.linalg.LinAlgError:
         return None
-    if not np.all(np.abs(sol[:, 1:]) < 1e6):
+    if not np.all(np.abs(sol[:, 1:]) < 1e3):  # ill-conditioned: let the SVD path decide
         return None
     t_p = np.zeros(m)
     N = np.zeros((m, 2))

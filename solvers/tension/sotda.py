@@ -172,8 +172,11 @@ def exact(poly: Polygon, stiff: AffineStiffness, grid_resolution: int = 25) -> S
     C = np.array(cands)
     fc = stiff.displacement(C)
     k = int(np.argmin(np.abs(fc)))
+    kc = int(np.argmin(np.abs(fc[:n])))
     return SotdaResult(C[k].copy(), float(fc[k]), C.shape[0], "exact",
-                       {"candidates": C, "values": fc, "interior_search": interior,
+                       {"corner_value": float(fc[kc]),
+                        "corner_gap": float(abs(fc[kc]) - abs(fc[k])),
+                        "candidates": C, "values": fc, "interior_search": interior,
                         "on_boundary": k < n or not any(
                             bool(i["inside_stationary"]) for i in interior)})
 

@@ -6,15 +6,16 @@ dead lengths), K_a(t) = −(dW/dX) t is linear in t. On the feasible polygon t =
     K(λ) = K_0 + λ_1 K_1 + λ_2 K_2,   K_0 = K_p + K_a(t_p),  K_j = K_a(N[:, j]),
 
 and the displacement along the unit direction d under the small wrench δw is
-δp_d(λ) = dᵀ K(λ)⁻¹ δw (Eq. 4.13–4.14). Two builders:
+δp_d(λ) = dᵀ K(λ)⁻¹ δw (Eq. 4.13–4.14). Builders:
 
 - :func:`affine_stiffness` (any model, via ``models.stiffness.stiffness_matrix``: three calls);
-- :func:`affine_stiffness_point` (model I / point exit points, closed form, one pass; the hot path).
-  It uses the per-cable expression of ``models/stiffness.py`` rewritten with outer products
+- :func:`affine_stiffness_point` (model I / point exit points, closed form, one pass) and
+  :func:`affine_stiffness_rotated` (the same in fewer numpy calls: the hot path). They use
+  the per-cable expression of ``models/stiffness.py`` rewritten with outer products
   (b = R b_i, m = b × u, B = [b]ₓ, s = t / l):
   TL = s (I − u uᵀ), TR = −s (B + u mᵀ), BL = s (B − m uᵀ),
   BR = −t (b uᵀ − (u·b) I) − s (b bᵀ − |b|² I + m mᵀ).
-  Tests check it against ``models.stiffness``.
+  Tests check both against ``models.stiffness``.
 """
 
 from __future__ import annotations

@@ -9,7 +9,8 @@ vectorised, and the result is a plain picklable dataclass.
 
 from __future__ import annotations
 
-from itertools import accumulate
+import threading
+from collections.abc import Callable
 
 import numpy as np
 from ruckig import (
@@ -22,7 +23,14 @@ from ruckig import (
 )
 from ruckig import Trajectory as RuckigTrajectory
 
-from solvers.trajectory.types import Array, PiecewiseJerk, TrajectoryStatus
+from solvers.trajectory.types import (
+    Array,
+    CompactPiecewiseJerk,
+    PhaseRow,
+    PiecewiseJerk,
+    TrajectoryStatus,
+    phase_rows_to_arrays,
+)
 
 _STATUS = {
     Result.Working: TrajectoryStatus.OK,
@@ -74,54 +82,75 @@ def make_input(
     return inp
 
 
+class _Engines(threading.local):
+    """Per-thread cache of ruckig objects: Ruckig / Trajectory per dof count, and prepared
+    InputParameters keyed by everything but the current state (limits, interface, ...)."""
+
+    def __init__(self) -> None:
+        self.engines: dict[int, tuple[Ruckig, RuckigTrajectory]] = {}
+        self.inputs: dict[tuple[object, ...], InputParameter] = {}
+
+
+_CACHE = _Engines()
+_MAX_CACHED_INPUTS = 256
+
+
+def engine(d: int) -> tuple[Ruckig, RuckigTrajectory]:
+    """The calling thread's (Ruckig(d), ruckig.Trajectory(d)) pair (created once)."""
+    pair = _CACHE.engines.get(d)
+    if pair is None:
+        pair = _CACHE.engines[d] = (Ruckig(d), RuckigTrajectory(d))
+    return pair
+
+
+def cached_input(key: tuple[object, ...], build: Callable[[], InputParameter]
+                 ) -> InputParameter:
+    """The calling thread's InputParameter for ``key`` (``build()`` on first use).
+
+    The caller overwrites the current state before every calculate; everything else (limits,
+    targets, interface, synchronization, minimum duration) must be encoded in ``key``.
+    """
+    inp = _CACHE.inputs.get(key)
+    if inp is None:
+        if len(_CACHE.inputs) >= _MAX_CACHED_INPUTS:
+            _CACHE.inputs.clear()
+        inp = _CACHE.inputs[key] = build()
+    return inp
+
+
 def calculate(inp: InputParameter) -> tuple[TrajectoryStatus, PiecewiseJerk | None, float]:
-    """Run ruckig offline on ``inp``: (status, profile or None, duration [s])."""
-    d = inp.degrees_of_freedom
-    otg = Ruckig(d)
-    traj = RuckigTrajectory(d)
+    """Run ruckig offline on ``inp``: (status, profile or None, duration [s]).
+
+    The profile is a :class:`CompactPiecewiseJerk` (phase lists; arrays built on first use).
+    """
+    otg, traj = engine(inp.degrees_of_freedom)
     try:
         result = otg.calculate(inp, traj)
     except (RuckigError, RuntimeError):  # ruckig raises on invalid input instead of a code
         return TrajectoryStatus.INVALID_INPUT, None, 0.0
-    status = map_result(result)
+    status = _STATUS.get(result, TrajectoryStatus.ERROR)
     if status is not TrajectoryStatus.OK:
         return status, None, 0.0
-    return status, extract_profile(traj), float(traj.duration)
+    return status, compact_profile(traj), traj.duration
 
 
-def extract_profile(traj: RuckigTrajectory) -> PiecewiseJerk:
-    """Copy ruckig's per-dof profiles (single section, no waypoints) into a PiecewiseJerk.
-
-    Each coordinate gets its brake phases (if any), its seven phases (zero-length ones kept:
-    evaluation picks the last segment starting at or before t) and a final hold segment (final
-    state, jerk 0); rows are padded to a common length with repeats of the hold segment.
-    """
+def compact_profile(traj: RuckigTrajectory) -> CompactPiecewiseJerk:
+    """ruckig's per-dof phases (single section, no waypoints) as a CompactPiecewiseJerk."""
     sections = traj.profiles
     if len(sections) != 1:
         raise NotImplementedError("intermediate waypoints are not used by this package")
-    cols: list[list[list[float]]] = [[], [], [], [], []]
+    rows: list[PhaseRow] = []
     for prof in sections[0]:
-        starts = [0.0, *accumulate(prof.t)]
-        p, v, a = prof.p, prof.v, prof.a
-        j = [*prof.j, 0.0]
         brake = prof.brake
-        if brake.duration > 0.0:
-            bd = brake.duration
-            starts = [0.0, brake.t[0], *(x + bd for x in starts)]
-            p, v, a = [*brake.p, *p], [*brake.v, *v], [*brake.a, *a]
-            j = [*brake.j, *j]
-        for c, row in enumerate((starts, p, v, a, j)):
-            cols[c].append(row)
-    K = max(len(r) for r in cols[0])
-    out = []
-    for col in cols:
-        for row in col:
-            row.extend([row[-1]] * (K - len(row)))
-        arr = np.array(col, dtype=float)
-        arr.setflags(write=False)
-        out.append(arr)
-    return PiecewiseJerk(*out)
+        b = None if brake.duration <= 0.0 else (brake.t, brake.j, brake.p, brake.v, brake.a)
+        rows.append((prof.t, prof.j, prof.p, prof.v, prof.a, b))
+    return CompactPiecewiseJerk(tuple(rows))
 
+
+def extract_profile(traj: RuckigTrajectory) -> PiecewiseJerk:
+    """Copy ruckig's per-dof profiles (single section, no waypoints) into a PiecewiseJerk
+    (eager numpy arrays; see types.phase_rows_to_arrays for the layout)."""
+    return PiecewiseJerk(*phase_rows_to_arrays(compact_profile(traj).phases))
 
 def concatenate(parts: list[PiecewiseJerk], offsets: list[float]) -> PiecewiseJerk:
     """Chain 1-D profiles in time: part i starts at time offsets[i] (its own t = 0) and

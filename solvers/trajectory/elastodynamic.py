@@ -30,12 +30,15 @@ import math
 from collections.abc import Callable
 
 import numpy as np
+import numpy.typing as npt
+from scipy.signal import lfilter
 
 from models.dynamics import coriolis_wrench, spatial_inertia
+from models.errors import InvalidInputError
 from models.kinematics import cable_geometry, wrench_from_geometry
 from models.robot import GRAVITY, Robot
 from models.statics import gravity_wrench
-from solvers.trajectory.types import Array, ElasticResponse
+from solvers.trajectory.types import Array, ElasticResponse, StopModel
 
 LengthCommand = Callable[[float], tuple[Array, Array]]  # t -> (Δl (m,) [m], d/dt Δl [m/s])
 
@@ -60,16 +63,20 @@ def _omega_to_euler_rates(y: float, z: float, w: Array) -> Array:
 
 
 def first_mode(robot: Robot, pose: Array, tensions: Array, model: str, mass: float | None,
-               lengths0: Array) -> float:
-    """ω₁ [rad/s] of the locked robot at ``pose`` with ``tensions``."""
+               lengths0: Array, stiffness: Array | None = None) -> float:
+    """ω₁ [rad/s] of the locked robot at ``pose`` with ``tensions``.
+
+    stiffness (m,) [N/m]: the axial stiffness of each cable line (default E S / lengths0);
+    K = W diag(k) Wᵀ + K_a (geometric stiffness of models.stiffness, when available).
+    """
     geom = cable_geometry(robot, pose, model)  # type: ignore[arg-type]
     W = wrench_from_geometry(geom)
-    k = robot.stiffness_coefficients / lengths0
+    k = robot.stiffness_coefficients / lengths0 if stiffness is None else stiffness
     K = W @ np.diag(k) @ W.T
     try:
         from models.stiffness import stiffness_matrix
 
-        K = np.asarray(stiffness_matrix(robot, pose, tensions, model=model).K)  # type: ignore[arg-type]
+        K = K + np.asarray(stiffness_matrix(robot, pose, tensions, model=model).K_a)  # type: ignore[arg-type]
     except Exception:  # noqa: BLE001 - fall back to the elastic part only
         pass
     M = spatial_inertia(robot, pose, mass)
@@ -77,6 +84,22 @@ def first_mode(robot: Robot, pose: Array, tensions: Array, model: str, mass: flo
     ev = np.real(ev)
     ev = ev[ev > 0]
     return float(np.sqrt(ev.min())) if ev.size else float("nan")
+
+
+def per_cable(value: float | npt.ArrayLike | None, m: int, name: str, default: Array,
+              *, allow_inf: bool = False, positive: bool = False) -> Array:
+    """Scalar or (m,) parameter -> (m,) float array (``default`` when None); validated."""
+    if value is None:
+        return np.asarray(default, dtype=float)
+    try:
+        arr = np.broadcast_to(np.asarray(value, dtype=float), (m,)).astype(float)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"expected a scalar or shape ({m},): {exc}", field=name) from exc
+    if np.any(np.isnan(arr)) or (not allow_inf and not np.all(np.isfinite(arr))):
+        raise InvalidInputError("must be finite" + (" or inf" if allow_inf else ""), field=name)
+    if np.any(arr <= 0) if positive else np.any(arr < 0):
+        raise InvalidInputError("must be > 0" if positive else "must be >= 0", field=name)
+    return arr
 
 
 def simulate(
@@ -92,6 +115,9 @@ def simulate(
     external: Array | None = None,
     damping_ratio: float = 0.03,
     command: LengthCommand | None = None,
+    drive_stiffness: float | npt.ArrayLike | None = None,
+    dead_lengths: float | npt.ArrayLike | None = None,
+    sensor_time_constant: float = 0.0,
 ) -> ElasticResponse:
     """Integrate the platform on elastic cables from (pose, twist) for ``duration`` [s].
 
@@ -99,16 +125,31 @@ def simulate(
     command: t -> (change of geometric cable length l(X_d(t)) − l(X_d(0)) (m,) [m], its rate
     [m/s]) the winches impose (None = motors locked: immediate stop). Locking the winches of
     moving cables makes the damping term jump at t = 0⁺ (elongation rate 0 -> L̇).
+    drive_stiffness: scalar or (m,) [N/m], equivalent linear stiffness k_d at the cable of the
+        drive train behind the cable (winch drum, gearbox and brake torsion, k_θ / r_w² referred
+        to the drum, plus frame/pulley compliance), in series with the cable:
+        1/k_i = l0_i / (E S)_i + 1/k_d,i. None or inf = rigid drive (the default).
+    dead_lengths: scalar or (m,) [m] cable length between the winch and the exit pulley (adds
+        to the elastic length, not to the geometry); None = ``robot.dead_lengths``.
+    sensor_time_constant [s]: first-order low-pass applied to the tensions to give what a
+        force sensor of that bandwidth reports (ElasticResponse.sensor_*; 0 = ideal).
     Returns an ElasticResponse sampled every ``step``.
     """
+    if not (math.isfinite(sensor_time_constant) and sensor_time_constant >= 0):
+        raise InvalidInputError("must be finite and >= 0", field="sensor_time_constant")
     ES = robot.stiffness_coefficients
-    dead = robot.dead_lengths
     m_rob = robot.m
+    dead = per_cable(dead_lengths, m_rob, "dead_lengths", robot.dead_lengths)
+    kd = per_cable(drive_stiffness, m_rob, "drive_stiffness", np.full(m_rob, np.inf),
+                   allow_inf=True, positive=True)
+    cd = 1.0 / kd  # drive compliance [m/N] (0 = rigid)
     t0 = np.asarray(initial_tensions, dtype=float)
     geom0 = cable_geometry(robot, pose, model)  # type: ignore[arg-type]
     L0 = geom0.lengths + dead
-    l0 = L0 / (1.0 + t0 / ES)
-    w1 = first_mode(robot, pose, t0, model, mass, l0)
+    # L0 = l0 (1 + t0 / ES) + t0 / k_d: unstretched cable + cable stretch + drive deflection
+    l0 = (L0 - t0 * cd) / (1.0 + t0 / ES)
+    k_line0 = 1.0 / (l0 / ES + cd)
+    w1 = first_mode(robot, pose, t0, model, mass, l0, k_line0)
     beta = 2.0 * damping_ratio / w1 if np.isfinite(w1) and w1 > 0 else 0.0
     mass_value = float(robot.platform.mass if mass is None else mass)
     w_ext = np.zeros(6) if external is None else np.asarray(external, dtype=float)
@@ -142,7 +183,7 @@ def simulate(
             delta, rate = command(time)
             rest = l0 + delta
             Ldot = Ldot - rate  # damping acts on the elongation rate
-        k = ES / rest
+        k = 1.0 / (rest / ES + cd)  # cable in series with the drive train
         t = k * (length + dead - rest) + beta * k * Ldot
         return np.maximum(t, 0.0), W, R
 
@@ -183,11 +224,11 @@ def simulate(
         Y[k + 1] = y
         T[k + 1] = tensions_at(y, tk + h)[0]
     time = np.arange(n + 1, dtype=float) * h
-    return _summarise(time, Y, T, t0, twist, damping_ratio, w1)
+    return _summarise(time, Y, T, t0, twist, damping_ratio, w1, k_line0, sensor_time_constant)
 
 
 def _summarise(time: Array, Y: Array, T: Array, t0: Array, twist0: Array, zeta: float,
-               w1: float) -> ElasticResponse:
+               w1: float, k_line: Array, tau: float = 0.0) -> ElasticResponse:
     v0 = twist0[:3]
     speed = float(np.linalg.norm(v0))
     disp = Y[:, :3] - Y[0, :3]
@@ -204,10 +245,73 @@ def _summarise(time: Array, Y: Array, T: Array, t0: Array, twist0: Array, zeta: 
     peak = T.max(axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
         inc = np.where(t0 > 0, (peak - t0) / t0, np.inf)
+    if tau > 0 and len(time) > 1:
+        # exact discretisation of τ ẏ + y = t (zero-order hold), starting at rest (y = t0)
+        alpha = 1.0 - math.exp(-(time[1] - time[0]) / tau)
+        S, _ = lfilter([alpha], [1.0, alpha - 1.0], T, axis=0, zi=((1.0 - alpha) * T[:1]))
+    else:
+        S = T
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s_inc = np.where(t0 > 0, (S.max(axis=0) - t0) / t0, np.inf)
     return ElasticResponse(
         time=time, pose=Y[:, :6], twist=Y[:, 6:], tensions=T, stop_time=stop_time,
         stop_distance=stop_distance, max_displacement=float(np.linalg.norm(disp, axis=1).max()),
         initial_tensions=t0, peak_tensions=peak, peak_increase=float(inc.max()),
         slack=bool(np.any(T[1:] <= 0.0)), damping_ratio=zeta,
-        first_mode_frequency=float(w1 / (2 * np.pi)),
+        first_mode_frequency=float(w1 / (2 * np.pi)), line_stiffness=k_line,
+        sensor_tensions=S, sensor_peak_increase=float(s_inc.max()), sensor_time_constant=tau,
     )
+
+
+STOP_MODELS: dict[str, StopModel] = {
+    "neutral": StopModel(
+        description="physically neutral defaults: rigid drives, the robot's dead lengths, "
+                    "brakes locked at the request, 3 % structural damping"),
+}
+
+
+def stop_model(name: str) -> StopModel:
+    """A shipped StopModel parameter set by name ("neutral", "romp_thesis_fit")."""
+    try:
+        return STOP_MODELS[name]
+    except KeyError:
+        raise InvalidInputError(f"unknown stop model '{name}', expected one of "
+                                f"{sorted(STOP_MODELS)}", field="stop_model") from None
+
+
+def resolve_stop_model(
+    base: str | StopModel | None = None,
+    *,
+    damping_ratio: float | None = None,
+    brake_time: float | None = None,
+    brake_profile: str | None = None,
+    drive_stiffness: float | npt.ArrayLike | None = None,
+    dead_lengths: float | npt.ArrayLike | None = None,
+    sensor_time_constant: float | None = None,
+) -> StopModel:
+    """``base`` (name or StopModel; None = "neutral") with the given fields overridden;
+    validated (InvalidInputError with field)."""
+    sm = stop_model(base) if isinstance(base, str) else (base or STOP_MODELS["neutral"])
+    if not isinstance(sm, StopModel):
+        raise InvalidInputError("expected a StopModel or a name", field="stop_model")
+    zeta = sm.damping_ratio if damping_ratio is None else float(damping_ratio)
+    if not (math.isfinite(zeta) and zeta >= 0):
+        raise InvalidInputError("must be finite and >= 0", field="damping_ratio")
+    tb = sm.brake_time if brake_time is None else float(brake_time)
+    if not (math.isfinite(tb) and tb >= 0):
+        raise InvalidInputError("must be finite and >= 0", field="brake_time")
+    prof = sm.brake_profile if brake_profile is None else brake_profile
+    if prof not in ("torque_ramp", "constant"):
+        raise InvalidInputError(f"unknown brake profile '{prof}', expected 'torque_ramp' or "
+                                "'constant'", field="brake_profile")
+    kd: object = sm.drive_stiffness if drive_stiffness is None else drive_stiffness
+    dead: object = sm.dead_lengths if dead_lengths is None else dead_lengths
+    if np.ndim(kd) > 0:
+        kd = tuple(float(x) for x in np.ravel(kd))
+    if np.ndim(dead) > 0:
+        dead = tuple(float(x) for x in np.ravel(dead))  # type: ignore[arg-type]
+    tau = sm.sensor_time_constant if sensor_time_constant is None else float(sensor_time_constant)
+    if not (math.isfinite(tau) and tau >= 0):
+        raise InvalidInputError("must be finite and >= 0", field="sensor_time_constant")
+    return StopModel(sm.name, zeta, kd, dead, tb, prof, tau,  # type: ignore[arg-type]
+                     sm.description)

@@ -22,11 +22,12 @@ tensions keeping the static equilibrium (LP min Σ t s.t. W t = −w_g, t_min �
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
 import numpy.typing as npt
-from ruckig import ControlInterface, Synchronization
+from ruckig import ControlInterface, InputParameter, Synchronization
 
 from models.dynamics import dynamic_wrench
 from models.errors import InvalidInputError
@@ -35,11 +36,12 @@ from models.robot import Robot
 from solvers.trajectory import _ruckig
 from solvers.trajectory._euler import body_to_euler_rates
 from solvers.trajectory._physics import distribute_batch, hold_tensions
-from solvers.trajectory.elastodynamic import simulate
+from solvers.trajectory.elastodynamic import resolve_stop_model, simulate
 from solvers.trajectory.point_to_point import as_state
 from solvers.trajectory.sampling import sample, sample_times
 from solvers.trajectory.types import (
     Array,
+    CompactPiecewiseJerk,
     ElasticResponse,
     FeasibilityStatus,
     HoldTensions,
@@ -47,6 +49,7 @@ from solvers.trajectory.types import (
     SampleStatus,
     StopPlan,
     StopStatus,
+    StopModel,
     StopStrategy,
     Trajectory,
     TrajectoryStatus,
@@ -57,9 +60,23 @@ _BIG_VELOCITY = 1e3  # velocity limits are irrelevant for the velocity interface
 
 def _positive(value: float, name: str) -> float:
     v = float(value)
-    if not np.isfinite(v) or v <= 0:
+    if not math.isfinite(v) or v <= 0:
         raise InvalidInputError("must be finite and > 0", field=name)
     return v
+
+
+def _stop_input(jerk: float, acc: float, ajerk: float, aacc: float,
+                window: float | None) -> InputParameter:
+    """A cached velocity-interface InputParameter (6 dofs) with these limits."""
+
+    def build() -> InputParameter:
+        return _ruckig.make_input(
+            np.zeros(6), np.zeros(6), np.zeros(6), np.full(6, _BIG_VELOCITY),
+            np.array([acc] * 3 + [aacc] * 3), np.array([jerk] * 3 + [ajerk] * 3),
+            interface=ControlInterface.Velocity, synchronization=Synchronization.Phase,
+            minimum_duration=window)
+
+    return _ruckig.cached_input(("stop", jerk, acc, ajerk, aacc, window), build)
 
 
 def plan_controlled_stop(
@@ -71,16 +88,26 @@ def plan_controlled_stop(
     max_angular_jerk: float | None = None,
     max_angular_acceleration: float | None = None,
 ) -> Trajectory:
-    """ruckig velocity-interface stop to v = 0, a = 0 (kind "stop"); no feasibility scan."""
-    Xd, Xdd = body_to_euler_rates(state.pose, state.twist, state.acceleration)
+    """ruckig velocity-interface stop to v = 0, a = 0 (kind "stop"); no feasibility scan.
+
+    Fast path (≈ 10–20 µs): the ruckig objects and the InputParameter for these limits are
+    cached per thread; the returned profile is a CompactPiecewiseJerk (ruckig's phase lists;
+    numpy arrays are built only when the trajectory is sampled). ``state`` is not validated
+    here (plan_emergency_stop does it).
+    """
+    pose, twist, accel = state.pose, state.twist, state.acceleration
+    if twist[3:].any() or accel[3:].any():
+        Xd, Xdd = body_to_euler_rates(pose, twist, accel)
+        vel, acc_now = Xd.tolist(), Xdd.tolist()
+    else:
+        vel, acc_now = twist.tolist(), accel.tolist()
     aj = max_jerk if max_angular_jerk is None else max_angular_jerk
     aa = max_acceleration if max_angular_acceleration is None else max_angular_acceleration
-    jerk = np.array([max_jerk] * 3 + [aj] * 3)
-    acc = np.array([max_acceleration] * 3 + [aa] * 3)
-    inp = _ruckig.make_input(
-        state.pose, Xd, Xdd, np.full(6, _BIG_VELOCITY), acc, jerk,
-        interface=ControlInterface.Velocity, synchronization=Synchronization.Phase,
-        minimum_duration=window)
+    inp = _stop_input(float(max_jerk), float(max_acceleration), float(aj), float(aa),
+                      None if window is None else float(window))
+    inp.current_position = pose.tolist()
+    inp.current_velocity = vel
+    inp.current_acceleration = acc_now
     status, profile, duration = _ruckig.calculate(inp)
     if profile is None:
         from solvers.trajectory.point_to_point import failed_trajectory
@@ -91,15 +118,23 @@ def plan_controlled_stop(
 def _stop_metrics(traj: Trajectory) -> tuple[float, Array, float]:
     """(stop distance ‖p(T) − p(0)‖ [m], stop pose (6,), peak ‖p̈‖ [m/s²])."""
     prof = traj.profile
+    if isinstance(prof, CompactPiecewiseJerk) and prof.common_breakpoints(range(3)):
+        # p̈ is piecewise linear with common breakpoints: the norm peaks at a breakpoint
+        final = prof.final_state()[0]
+        ax, ay, az = (prof.breakpoint_accelerations(k) for k in range(3))
+        peak2 = max(x * x + y * y + z * z for x, y, z in zip(ax, ay, az))
+        p0 = [r[2][0] if r[5] is None else r[5][2][0] for r in prof.phases[:3]]
+        d2 = sum((final[k] - p0[k]) ** 2 for k in range(3))
+        return math.sqrt(d2), np.array(final), math.sqrt(peak2)
     # p̈ is piecewise linear: its norm peaks at a breakpoint of one of the linear axes
     S = prof.starts[:3]
     if S.shape[1] > 0 and np.array_equal(S, np.broadcast_to(S[:1], S.shape)):
         A = prof.a[:3].T  # common breakpoints: accelerations at the segment starts
     else:
         _, _, A, _ = prof.evaluate(S.ravel())
-    final = prof.p[:, -1].copy()  # the hold segment starts at the final state
+    final_arr = prof.p[:, -1].copy()  # the hold segment starts at the final state
     peak = float(np.sqrt((A[:, :3] ** 2).sum(axis=1).max()))
-    return float(np.sqrt(((final[:3] - prof.p[:3, 0]) ** 2).sum())), final, peak
+    return float(np.sqrt(((final_arr[:3] - prof.p[:3, 0]) ** 2).sum())), final_arr, peak
 
 
 def _hold(robot: Robot, pose: Array, model: str, mass: float | None) -> HoldTensions | None:
@@ -122,16 +157,33 @@ def initial_tensions(robot: Robot, state: MotionState, model: str, mass: float |
     return t[0]
 
 
-def _brake_command(robot: Robot, state: MotionState, brake_time: float
-                   ) -> Callable[[float], tuple[Array, Array]] | None:
-    """Winches decelerating uniformly from l̇(0) = −Wᵀ v0 to rest in ``brake_time``."""
+BRAKE_PROFILES = ("torque_ramp", "constant")
+
+
+def _brake_command(robot: Robot, state: MotionState, brake_time: float,
+                   profile: str = "torque_ramp") -> Callable[[float], tuple[Array, Array]] | None:
+    """Winch motion while the brakes engage: from l̇(0) = −Wᵀ v0 to rest at ``brake_time``.
+
+    "torque_ramp": the brake torque, hence the winch deceleration, rises linearly from 0 at the
+    request to its maximum at ``brake_time``, when the winch is at rest:
+    l̇(t) = l̇(0) (1 − (t/t_b)²), winch travel ⅔ l̇(0) t_b.
+    "constant": uniform deceleration, l̇(t) = l̇(0) (1 − t/t_b), winch travel ½ l̇(0) t_b.
+    Kinematic (prescribed winch motion): the cable-tension torque on the drum is not fed back.
+    """
     if brake_time <= 0.0:
         return None
     rate0 = -(wrench_matrix(robot, state.pose, "I").T @ state.twist)
-
-    def command(t: float) -> tuple[Array, Array]:
-        tc = min(t, brake_time)
-        return rate0 * (tc - tc * tc / (2 * brake_time)), rate0 * (1.0 - tc / brake_time)
+    tb = brake_time
+    zero = np.zeros_like(rate0)
+    if profile == "constant":
+        def command(t: float) -> tuple[Array, Array]:
+            tc = min(t, tb)
+            return rate0 * (tc - tc * tc / (2 * tb)), rate0 * (1.0 - tc / tb)
+    else:
+        def command(t: float) -> tuple[Array, Array]:
+            if t >= tb:
+                return rate0 * (2.0 * tb / 3.0), zero
+            return rate0 * (t - t ** 3 / (3 * tb * tb)), rate0 * (1.0 - (t / tb) ** 2)
 
     return command
 
@@ -173,9 +225,14 @@ def plan_emergency_stop(
     elastic: bool = False,
     elastic_duration: float = 0.6,
     elastic_step: float = 5e-4,
-    damping_ratio: float = 0.03,
-    brake_time: float = 0.0,
+    damping_ratio: float | None = None,
+    brake_time: float | None = None,
     min_scale: float = 1e-3,
+    drive_stiffness: float | npt.ArrayLike | None = None,
+    dead_lengths: float | npt.ArrayLike | None = None,
+    brake_profile: str | None = None,
+    stop_model: str | StopModel | None = None,
+    sensor_time_constant: float | None = None,
 ) -> StopPlan:
     """Plan an emergency stop from ``state`` (pose, twist [ṗ, ω], acceleration, F_b).
 
@@ -186,9 +243,19 @@ def plan_emergency_stop(
         window [s]: stop duration for "window" (ruckig minimum_duration).
         feasibility: sample the stop every ``period`` and check tensions (model, mass).
         elastic: also simulate the controlled stop on elastic cables (always for "immediate").
+        stop_model: name ("neutral", "romp_thesis_fit", see ``stop_model``) or StopModel: the
+            elastic-model parameters below (damping, drive compliance, dead lengths, brake
+            engagement); explicitly passed keywords override its fields. Default "neutral"
+            (3 % damping, rigid drives, the robot's dead lengths, brakes locked at once).
         damping_ratio: structural damping of the first elastic mode (elastic model).
-        brake_time [s]: "immediate" only: the winches decelerate uniformly from their current
-            speed to rest in this time (0 = locked at once, the default).
+        brake_time [s]: "immediate" only: brake engagement time; the winches come to rest
+            this long after the request (0 = locked at once).
+        brake_profile: "torque_ramp" (brake torque rising linearly over brake_time) or
+            "constant" (uniform winch deceleration).
+        drive_stiffness [N/m] scalar or (m,): drive train (winch/gearbox/brake torsion + frame)
+            stiffness at the cable, in series with each cable (None/inf = rigid).
+        dead_lengths [m] scalar or (m,): winch-to-exit-pulley cable lengths (elastic only).
+        sensor_time_constant [s]: force-sensor bandwidth for ElasticResponse.sensor_* .
     Returns: StopPlan (status, stop time, distance, pose, peak deceleration, trajectory, ...).
     """
     try:
@@ -212,13 +279,20 @@ def plan_emergency_stop(
     if model not in ("I", "II"):
         raise InvalidInputError(f"unknown geometric model '{model}'", field="model")
 
-    if not (np.isfinite(brake_time) and brake_time >= 0):
-        raise InvalidInputError("must be finite and >= 0", field="brake_time")
+    if strat is StopStrategy.IMMEDIATE or elastic:
+        sm = resolve_stop_model(stop_model, damping_ratio=damping_ratio, brake_time=brake_time,
+                                brake_profile=brake_profile, drive_stiffness=drive_stiffness,
+                                dead_lengths=dead_lengths,
+                                sensor_time_constant=sensor_time_constant)
+        elastic_kw = dict(model="I", mass=mass, damping_ratio=sm.damping_ratio,
+                          sensor_time_constant=sm.sensor_time_constant,
+                          drive_stiffness=sm.drive_stiffness, dead_lengths=sm.dead_lengths,
+                          step=elastic_step)
     if strat is StopStrategy.IMMEDIATE:
         t0 = initial_tensions(robot, st, "I", mass)
         resp = simulate(robot, st.pose, st.twist, t0, duration=elastic_duration,
-                        step=elastic_step, model="I", mass=mass, damping_ratio=damping_ratio,
-                        command=_brake_command(robot, st, brake_time))
+                        command=_brake_command(robot, st, sm.brake_time, sm.brake_profile),
+                        **elastic_kw)  # type: ignore[arg-type]
         stop_pose = st.pose.copy()
         stop_pose[:3] += resp.pose[-1, :3] - st.pose[:3]
         ok = bool(np.all(resp.tensions <= robot.t_max) and np.all(resp.tensions >= robot.t_min))
@@ -230,7 +304,8 @@ def plan_emergency_stop(
             peak_deceleration=float(np.linalg.norm(acc, axis=1).max()),
             max_jerk=float("inf"), max_acceleration=float("inf"), trajectory=None, sampled=None,
             elastic=resp, hold=_hold(robot, resp.pose[-1], model, mass),
-            message="motors locked at t = 0; elasto-dynamic prediction (model I cables)")
+            message=(f"brakes engaged at t = 0 ({sm.brake_profile}, {sm.brake_time} s); "
+                     f"elasto-dynamic prediction (model I cables, stop model '{sm.name}')"))
 
     kw = dict(window=window if strat is StopStrategy.WINDOW else None,
               max_angular_jerk=max_angular_jerk,
@@ -287,9 +362,9 @@ def plan_emergency_stop(
     if elastic:
         t0 = initial_tensions(robot, st, "I", mass)
         soft = simulate(robot, st.pose, st.twist, t0, duration=max(elastic_duration,
-                        traj.duration + 0.1), step=elastic_step, model="I", mass=mass,
-                        damping_ratio=damping_ratio,
-                        command=_length_command(robot, traj, "I", elastic_step))
+                        traj.duration + 0.1),
+                        command=_length_command(robot, traj, "I", elastic_step),
+                        **elastic_kw)  # type: ignore[arg-type]
     return StopPlan(
         strategy=strat, status=status, stop_time=traj.duration, stop_distance=dist,
         stop_pose=stop_pose, peak_deceleration=peak, max_jerk=max_jerk * scale,

@@ -8,6 +8,8 @@ All six coordinates finish together (``Synchronization.Time``).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import numpy.typing as npt
 from ruckig import ControlInterface, Synchronization
@@ -28,6 +30,9 @@ from solvers.trajectory.types import (
 
 def as_vector(value: npt.ArrayLike, name: str, size: int = 6) -> Array:
     """Finite float vector of the given size, else InvalidInputError(field=name)."""
+    if (type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,)
+            and all(map(math.isfinite, value.tolist()))):
+        return value  # fast path (emergency-stop planning): already a valid float vector
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:

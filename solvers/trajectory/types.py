@@ -66,6 +66,30 @@ class StopStatus(enum.Enum):
 
 
 @dataclass(frozen=True)
+class StopModel:
+    """Parameters of the elasto-dynamic stop model (``elastodynamic``), as a named set.
+
+    damping_ratio: structural damping of the first locked mode (Rayleigh, stiffness-prop.);
+    drive_stiffness [N/m]: drive train stiffness referred to the cable, in series with every
+        cable (inf = rigid winches); dead_lengths [m]: scalar or per-cable tuple, None = the
+        robot's; brake_time [s] and brake_profile ("torque_ramp" | "constant"): brake
+        engagement for the immediate stop (0 = locked at once); sensor_time_constant [s]:
+        first-order time constant of the tension measurement (force sensor + acquisition
+        filter) used for ElasticResponse.sensor_* (0 = ideal sensor); description: where the
+        numbers come from. See ``elastodynamic.STOP_MODELS`` for the shipped sets.
+    """
+
+    name: str = "neutral"
+    damping_ratio: float = 0.03
+    drive_stiffness: float | tuple[float, ...] = float("inf")
+    dead_lengths: float | tuple[float, ...] | None = None
+    brake_time: float = 0.0
+    brake_profile: str = "torque_ramp"
+    sensor_time_constant: float = 0.0
+    description: str = ""
+
+
+@dataclass(frozen=True)
 class Limits:
     """Per-coordinate kinematic limits on X = [p, φ] (ruckig vocabulary).
 
@@ -175,6 +199,103 @@ class PiecewiseJerk:
         return pos.T, vel.T, acc.T, j.T.copy()
 
 
+# ruckig phase data of one coordinate, as plain lists: (t (7,), j (7,), p (8,), v (8,), a (8,),
+# brake) with brake None or (t (2,), j (2,), p (2,), v (2,), a (2,)) — see _ruckig.
+BrakeRow = tuple[list[float], list[float], list[float], list[float], list[float]]
+PhaseRow = tuple[list[float], list[float], list[float], list[float], list[float],
+                 BrakeRow | None]
+
+
+def phase_rows_to_arrays(rows: tuple[PhaseRow, ...] | list[PhaseRow]
+                         ) -> tuple[Array, Array, Array, Array, Array]:
+    """ruckig phase rows -> (starts, p, v, a, j) arrays (d, K) of a PiecewiseJerk.
+
+    Each coordinate gets its brake phases (if any), its seven phases (zero-length ones kept:
+    evaluation picks the last segment starting at or before t) and a final hold segment (final
+    state, jerk 0); rows are padded to a common length with repeats of the hold segment.
+    """
+    cols: list[list[list[float]]] = [[], [], [], [], []]
+    for t, jj, p, v, a, brake in rows:
+        starts = [0.0]
+        acc = 0.0
+        for x in t:
+            acc += x
+            starts.append(acc)
+        j = [*jj, 0.0]
+        if brake is not None:
+            bt, bj, bp, bv, ba = brake
+            bd = bt[0] + bt[1]
+            starts = [0.0, bt[0], *(x + bd for x in starts)]
+            p, v, a = [*bp, *p], [*bv, *v], [*ba, *a]
+            j = [*bj, *j]
+        for c, row in enumerate((starts, list(p), list(v), list(a), j)):
+            cols[c].append(row)
+    K = max(len(r) for r in cols[0])
+    out = []
+    for col in cols:
+        for row in col:
+            row.extend([row[-1]] * (K - len(row)))
+        arr = np.array(col, dtype=float)
+        arr.setflags(write=False)
+        out.append(arr)
+    return out[0], out[1], out[2], out[3], out[4]
+
+
+class CompactPiecewiseJerk(PiecewiseJerk):
+    """A :class:`PiecewiseJerk` kept as ruckig's per-coordinate phase lists (``phases``).
+
+    This is what the planners return on their fast path: per coordinate the phase durations
+    t (7,) [s], jerks j (7,), boundary states p, v, a (8,) and an optional two-phase brake
+    pre-profile, as plain Python lists (≈ 40 floats per coordinate). The (d, K) numpy arrays
+    ``starts, p, v, a, j`` are built on first access (then cached), so planning never pays for
+    them and sampling (``evaluate``) works exactly as for an eager PiecewiseJerk.
+    ``final_state()`` and ``breakpoint_accelerations()`` read the lists directly.
+    """
+
+    phases: tuple[PhaseRow, ...]
+
+    def __init__(self, phases: tuple[PhaseRow, ...]) -> None:  # noqa: D107
+        object.__setattr__(self, "phases", phases)
+
+    def __getattr__(self, name: str) -> Array:
+        # only called when normal lookup fails, i.e. before the arrays are materialised
+        if name in ("starts", "p", "v", "a", "j"):
+            phases = self.__dict__.get("phases")
+            if phases is not None:
+                arrays = phase_rows_to_arrays(phases)
+                for key, arr in zip(("starts", "p", "v", "a", "j"), arrays):
+                    object.__setattr__(self, key, arr)
+                return self.__dict__[name]  # type: ignore[no-any-return]
+        raise AttributeError(name)
+
+    @property
+    def dofs(self) -> int:
+        return len(self.__dict__["phases"])
+
+    @property
+    def materialised(self) -> bool:
+        """True once the numpy arrays have been built."""
+        return "starts" in self.__dict__
+
+    def final_state(self) -> tuple[list[float], list[float], list[float]]:
+        """Position, velocity, acceleration at the end of the profile (lists of d floats)."""
+        rows = self.__dict__["phases"]
+        return ([r[2][-1] for r in rows], [r[3][-1] for r in rows], [r[4][-1] for r in rows])
+
+    def common_breakpoints(self, dofs: range | list[int]) -> bool:
+        """True if the given coordinates switch jerk at the same times (same phase durations)."""
+        rows = self.__dict__["phases"]
+        first = rows[dofs[0]]
+        key = (first[0], None if first[5] is None else first[5][0])
+        return all((rows[k][0], None if rows[k][5] is None else rows[k][5][0]) == key
+                   for k in dofs)
+
+    def breakpoint_accelerations(self, k: int) -> list[float]:
+        """Accelerations of coordinate k at its segment starts (brake phases first)."""
+        t, _, _, _, a, brake = self.__dict__["phases"][k]
+        return a if brake is None else [*brake[4], *a]
+
+
 @dataclass(frozen=True, eq=False)
 class Trajectory:
     """A planned jerk-limited motion.
@@ -280,7 +401,11 @@ class ElasticResponse:
     stop_distance: travel along that direction until then [m]; max_displacement: max |Δp| [m];
     initial_tensions (m,) [N]; peak_tensions (m,) [N]; peak_increase: max_i (peak_i − t0_i)/t0_i;
     slack: some cable went slack; damping_ratio: structural damping of the first mode;
-    first_mode_frequency [Hz] (linearised, locked motors).
+    first_mode_frequency [Hz] (linearised, locked motors); line_stiffness (m,) [N/m]: axial
+    stiffness of each cable line at t = 0 (cable in series with the drive train);
+    sensor_tensions (K, m) [N]: the tensions as a force sensor with a first-order bandwidth of
+    time constant sensor_time_constant [s] would report them (= tensions when 0);
+    sensor_peak_increase: peak_increase of sensor_tensions (what a measurement shows).
     """
 
     time: Array
@@ -296,6 +421,10 @@ class ElasticResponse:
     slack: bool
     damping_ratio: float
     first_mode_frequency: float
+    line_stiffness: Array = field(default_factory=lambda: np.zeros(0))
+    sensor_tensions: Array = field(default_factory=lambda: np.zeros((0, 0)))
+    sensor_peak_increase: float = float("nan")
+    sensor_time_constant: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)

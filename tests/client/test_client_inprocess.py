@@ -8,13 +8,20 @@ from pathlib import Path
 import httpx
 import numpy as np
 import pytest
-from pydantic import ValidationError
 from fastapi.testclient import TestClient
+from pydantic import ValidationError
 
 import cdpr_client
 from api_schemas.robots import RobotDetail
 from api_schemas.tension import DistributionResponse
-from cdpr_client import ApiError, AsyncClient, Client, InProcessTransport, JobFailed, StreamReplyError
+from cdpr_client import (
+    ApiError,
+    AsyncClient,
+    Client,
+    InProcessTransport,
+    JobFailed,
+    StreamReplyError,
+)
 from service.app import create_app
 from service.settings import Settings
 
@@ -22,7 +29,8 @@ POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
 
 
 def test_public_surface() -> None:
-    assert "Client" in cdpr_client.__all__ and "AsyncClient" in cdpr_client.__all__
+    assert "Client" in cdpr_client.__all__
+    assert "AsyncClient" in cdpr_client.__all__
     assert (Path(cdpr_client.__file__).parent / "py.typed").exists()
 
 
@@ -30,7 +38,8 @@ def test_registry_roundtrip(client: Client) -> None:
     ids = [r.id for r in client.list_robots().robots]
     assert ids[:2] == ["romp", "rowc"]
     rowc = client.get_robot("rowc")
-    assert isinstance(rowc, RobotDetail) and rowc.cables == 8
+    assert isinstance(rowc, RobotDetail)
+    assert rowc.cables == 8
     d = dict(rowc.definition, name="client-bot")
     created = client.create_robot(d)
     assert created.version == 1
@@ -38,7 +47,8 @@ def test_registry_roundtrip(client: Client) -> None:
     assert updated.version == 2
     with pytest.raises(ApiError) as exc:
         client.update_robot("client-bot", d, expected_version=1)
-    assert exc.value.status == 409 and exc.value.field == "expected_version"
+    assert exc.value.status == 409
+    assert exc.value.field == "expected_version"
     assert [v.version for v in client.robot_versions("client-bot").versions] == [1, 2]
     with pytest.raises(ApiError) as exc:
         client.delete_robot("romp")
@@ -61,7 +71,8 @@ def test_compute_endpoints(client: Client) -> None:
     assert d.status == "feasible"
     assert np.abs(W @ np.array(d.tensions) + np.array(d.wrench)).max() < 1e-6
     p = client.polygon("rowc", pose=POSE)
-    assert p.kind == "polygon" and p.so is not None
+    assert p.kind == "polygon"
+    assert p.so is not None
     s = client.stiffness("rowc", pose=POSE, wrench_increment=[0, 1, 0, 0, 0, 0])
     assert s.displacement is not None
     with pytest.raises(ValidationError):  # validated client-side with the wire model
@@ -69,7 +80,8 @@ def test_compute_endpoints(client: Client) -> None:
     with pytest.raises(ApiError) as exc:  # and server-side
         client.request("POST", "/robots/rowc/distribute", DistributionResponse,
                        {"pose": [1, 2, 3]})
-    assert exc.value.status == 422 and exc.value.field == "pose"
+    assert exc.value.status == 422
+    assert exc.value.field == "pose"
 
 
 def test_jobs_with_progress(client: Client) -> None:
@@ -80,7 +92,9 @@ def test_jobs_with_progress(client: Client) -> None:
     seen: list[float] = []
     result = client.wait_job(job.id, lambda info: seen.append(info.progress), poll=0.05,
                              timeout=60)
-    assert result.result["n_points"] == 25**3 and seen and seen[-1] == 1.0
+    assert result.result["n_points"] == 25**3
+    assert seen
+    assert seen[-1] == 1.0
     big = client.submit_workspace("rowc", region={"kind": "grid", "shape": [90, 90, 90]},
                                   include_points=False)
     client.cancel_job(big.id)
@@ -101,7 +115,8 @@ def test_stream_in_process(client: Client, test_client: TestClient) -> None:
         assert reply.seq == 20
         with pytest.raises(StreamReplyError) as exc:
             s.step({"pose": [1.0, 2.0]})
-        assert exc.value.field == "pose" and exc.value.seq == 21
+        assert exc.value.field == "pose"
+        assert exc.value.seq == 21
         assert s.step({"pose": POSE}).seq == 22
 
 
@@ -115,7 +130,8 @@ def test_retries_idempotent_calls_only() -> None:
         return httpx.Response(200, json={"status": "ok", "version": "t", "detail": {}})
 
     with Client("http://x", transport=httpx.MockTransport(handler), backoff=0.001) as c:
-        assert c.health().status == "ok" and calls["n"] == 3
+        assert c.health().status == "ok"
+        assert calls["n"] == 3
     calls["n"] = 0
 
     def always_503(request: httpx.Request) -> httpx.Response:

@@ -21,7 +21,8 @@ def _W(client: TestClient, robot: str, pose: list[float]) -> np.ndarray:
 
 def test_geometry_and_lengths_agree(client: TestClient) -> None:
     g = client.post("/api/v1/robots/romp/geometry", json={"model": "II"}).json()
-    assert g["model"] == "II" and len(g["lengths"]) == 8
+    assert g["model"] == "II"
+    assert len(g["lengths"]) == 8
     L = np.array(g["lengths"])
     assert np.allclose(L, np.array(g["free_lengths"]) + np.array(g["wrap_lengths"]))
     u = np.array(g["unit_vectors"])
@@ -37,7 +38,8 @@ def test_geometry_and_lengths_agree(client: TestClient) -> None:
 def test_wrench_matrix_rank(client: TestClient) -> None:
     j = client.post("/api/v1/robots/rowc/wrench-matrix", json={"pose": ROWC_POSE}).json()
     W = np.array(j["matrix"])
-    assert W.shape == (6, 8) and j["rank"] == 6
+    assert W.shape == (6, 8)
+    assert j["rank"] == 6
     assert np.allclose(np.linalg.norm(W[:3], axis=0), 1.0)
 
 
@@ -47,13 +49,16 @@ def test_distribute_every_method(client: TestClient, method: str) -> None:
     r = client.post("/api/v1/robots/rowc/distribute", json=body)
     assert r.status_code == 200, r.text
     d = r.json()
-    assert d["method"] == method and d["compute_us"] > 0
+    assert d["method"] == method
+    assert d["compute_us"] > 0
     t = np.array(d["tensions"])
     W = _W(client, "rowc", ROWC_POSE)
     assert np.abs(W @ t + np.array(d["wrench"])).max() <= 1e-6 * (1 + np.abs(t).max())
     if method != "pseudo_inverse":
-        assert d["status"] == "feasible" and d["action"] == "none"
-        assert (t >= 10 - 1e-6).all() and (t <= 150 + 1e-6).all()
+        assert d["status"] == "feasible"
+        assert d["action"] == "none"
+        assert (t >= 10 - 1e-6).all()
+        assert (t <= 150 + 1e-6).all()
     # tensions -> motor torques: τ = t r_w / R, ROWC r_w = 0.04, R = 5
     assert np.allclose(d["motor_torques"], t * 0.04 / 5)
 
@@ -62,7 +67,8 @@ def test_infeasible_is_200_with_emergency_stop(client: TestClient) -> None:
     r = client.post("/api/v1/robots/rowc/distribute",
                     json={"pose": ROWC_POSE, "external_wrench": [0, 5000, 0, 0, 0, 0]})
     assert r.status_code == 200
-    assert r.json()["status"] == "infeasible" and r.json()["action"] == "emergency_stop"
+    assert r.json()["status"] == "infeasible"
+    assert r.json()["action"] == "emergency_stop"
     assert r.json()["feasible"] is False
 
 
@@ -74,10 +80,12 @@ def test_polygon_method_on_wrong_redundancy_is_422(client: TestClient, rowc_defi
     r = client.post("/api/v1/robots", json={"definition": d}, headers=auth)
     assert r.status_code == 201, r.text
     r = client.post("/api/v1/robots/rowc7/distribute", json={"pose": ROWC_POSE})
-    assert r.status_code == 422 and r.json()["error"]["field"] == "method"
+    assert r.status_code == 422
+    assert r.json()["error"]["field"] == "method"
     r = client.post("/api/v1/robots/rowc7/distribute",
                     json={"pose": ROWC_POSE, "method": "qp_min_norm"})
-    assert r.status_code == 200 and len(r.json()["tensions"]) == 7
+    assert r.status_code == 200
+    assert len(r.json()["tensions"]) == 7
 
 
 def test_polygon(client: TestClient) -> None:
@@ -85,9 +93,12 @@ def test_polygon(client: TestClient) -> None:
                     json={"pose": ROWC_POSE, "nu": 0.5, "external_wrench": [0, 30, 0, 0, 0, 0]})
     assert r.status_code == 200, r.text
     p = r.json()
-    assert p["kind"] == "polygon" and p["status"] == "feasible"
+    assert p["kind"] == "polygon"
+    assert p["status"] == "feasible"
     V = np.array(p["vertices"])
-    assert V.shape[1] == 2 and len(V) >= 3 and p["area"] > 0
+    assert V.shape[1] == 2
+    assert len(V) >= 3
+    assert p["area"] > 0
     x, y = V[:, 0], V[:, 1]
     assert 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) > 0  # counter-clockwise
     bm, so, is_ = (np.array(p[k]["tensions"]) for k in ("barycenter", "so", "intermediate"))
@@ -96,7 +107,8 @@ def test_polygon(client: TestClient) -> None:
     # empty polygon: infeasible wrench -> 200, kind 'empty'
     r = client.post("/api/v1/robots/rowc/polygon",
                     json={"pose": ROWC_POSE, "external_wrench": [0, 5000, 0, 0, 0, 0]})
-    assert r.status_code == 200 and r.json()["kind"] == "empty"
+    assert r.status_code == 200
+    assert r.json()["kind"] == "empty"
     assert r.json()["status"] == "infeasible"
 
 
@@ -109,7 +121,8 @@ def test_stiffness_displacement(client: TestClient) -> None:
     assert np.allclose(K, np.array(s["K_p"]) + np.array(s["K_a"]))
     assert np.allclose(K @ np.array(s["displacement"]), [0, 1, 0, 0, 0, 0], atol=1e-8)
     r = client.post("/api/v1/robots/rowc/stiffness", json={"tensions": [50.0] * 3})
-    assert r.status_code == 422 and r.json()["error"]["field"] == "tensions"
+    assert r.status_code == 422
+    assert r.json()["error"]["field"] == "tensions"
 
 
 def test_bad_input_names_the_field(client: TestClient) -> None:

@@ -15,7 +15,8 @@ from service.settings import Settings
 def test_health_ready_metrics(client: TestClient) -> None:
     assert client.get("/api/v1/health").json()["status"] == "ok"
     ready = client.get("/api/v1/ready").json()
-    assert ready["status"] == "ok" and ready["detail"]["schema_version"] == "2"
+    assert ready["status"] == "ok"
+    assert ready["detail"]["schema_version"] == "3"
     client.post("/api/v1/robots/rowc/geometry", json={})
     text = client.get("/api/v1/metrics").text
     assert 'cdpr_http_request_duration_seconds_bucket{le="0.0005",method="POST",' \
@@ -32,7 +33,8 @@ def test_mutations_need_the_token(client: TestClient, rowc_definition: dict, aut
     d = dict(rowc_definition, name="authbot")
     for headers in ({}, {"Authorization": "Bearer nope"}, {"Authorization": "Basic abc"}):
         r = client.post("/api/v1/robots", json={"definition": d}, headers=headers)
-        assert r.status_code == 401 and r.headers["www-authenticate"] == "Bearer"
+        assert r.status_code == 401
+        assert r.headers["www-authenticate"] == "Bearer"
     assert client.post("/api/v1/robots", json={"definition": d}, headers=auth).status_code == 201
     assert client.delete("/api/v1/robots/authbot").status_code == 401
     assert client.delete("/api/v1/jobs/whatever").status_code == 401
@@ -47,7 +49,8 @@ def test_request_size_limit(tmp_path: Path) -> None:
     with TestClient(app) as c:
         r = c.post("/api/v1/robots/rowc/cable-lengths",
                    json={"poses": [[1.5, 0.35, 0.59, 0, 0, 0]] * 200})
-        assert r.status_code == 413 and r.json()["error"]["code"] == "limit_exceeded"
+        assert r.status_code == 413
+        assert r.json()["error"]["code"] == "limit_exceeded"
         # CORS is off by default
         r = c.get("/api/v1/health", headers={"Origin": "https://evil.example"})
         assert "access-control-allow-origin" not in r.headers
@@ -86,7 +89,8 @@ def test_public_server_address_without_token_is_refused(tmp_path: Path) -> None:
     with TestClient(app, base_url="http://10.0.0.7") as c:
         d["name"] = "pub"
         r = c.post("/api/v1/robots", json={"definition": d})
-        assert r.status_code == 403 and r.json()["error"]["code"] == "forbidden"
+        assert r.status_code == 403
+        assert r.json()["error"]["code"] == "forbidden"
 
 
 def test_no_stack_traces(tmp_path: Path) -> None:
@@ -102,4 +106,5 @@ def test_no_stack_traces(tmp_path: Path) -> None:
         assert r.status_code == 500
         assert r.json()["error"] == {"code": "internal_error", "message": "internal error",
                                      "field": None}
-        assert "secret" not in r.text and "Traceback" not in r.text
+        assert "secret" not in r.text
+        assert "Traceback" not in r.text

@@ -92,15 +92,18 @@ def test_sigkill_mid_write_loses_nothing(tmp_path: Path) -> None:
         assert not missing, f"acknowledged robots lost: {missing}"
         for rid in acked[-3:]:
             d = c.get(f"/robots/{rid}").json()
-            assert d["cables"] == 8 and d["definition"]["name"] == rid
+            assert d["cables"] == 8
+            assert d["definition"]["name"] == rid
         series = c.get("/robots/series").json()
         assert series["version"] >= max(updates_acked, 1)
         versions = [v["version"] for v in c.get("/robots/series/versions").json()["versions"]]
         assert versions == list(range(1, len(versions) + 1))
         res = c.get(f"/jobs/{job['id']}/result")
-        assert res.status_code == 200 and res.json()["result"]["n_points"] == 1728
+        assert res.status_code == 200
+        assert res.json()["result"]["n_points"] == 1728
         interrupted = c.get(f"/jobs/{running['id']}").json()
-        assert interrupted["state"] == "failed" and "interrupted" in interrupted["error"]
+        assert interrupted["state"] == "failed"
+        assert "interrupted" in interrupted["error"]
         # the restarted server keeps working
         r = c.post("/robots", json={"definition": dict(json.loads(json.dumps(first)),
                                                        name="after-restart")})

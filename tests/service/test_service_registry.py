@@ -8,12 +8,15 @@ import yaml
 from fastapi.testclient import TestClient
 
 
-
-def test_presets_always_listed_and_read_only(client: TestClient, rowc_definition: dict, auth: dict) -> None:
+def test_presets_always_listed_and_read_only(
+    client: TestClient, rowc_definition: dict, auth: dict
+) -> None:
     ids = [r["id"] for r in client.get("/api/v1/robots").json()["robots"]]
     assert ids[:2] == ["romp", "rowc"]
     romp = client.get("/api/v1/robots/romp").json()
-    assert romp["preset"] is True and romp["cables"] == 8 and romp["redundancy"] == 2
+    assert romp["preset"] is True
+    assert romp["cables"] == 8
+    assert romp["redundancy"] == 2
     for verb, path in (("put", "/api/v1/robots/romp"), ("delete", "/api/v1/robots/rowc")):
         body = {"definition": rowc_definition} if verb == "put" else None
         r = client.request(verb.upper(), path, json=body, headers=auth)
@@ -23,12 +26,15 @@ def test_presets_always_listed_and_read_only(client: TestClient, rowc_definition
     assert r.status_code == 403  # id defaults to the name 'rowc': a preset
 
 
-def test_create_update_conflict_delete(client: TestClient, rowc_definition: dict, auth: dict) -> None:
+def test_create_update_conflict_delete(
+    client: TestClient, rowc_definition: dict, auth: dict
+) -> None:
     d = copy.deepcopy(rowc_definition)
     d["name"] = "Cell-A"
     r = client.post("/api/v1/robots", json={"definition": d}, headers=auth)
     assert r.status_code == 201, r.text
-    assert r.json()["id"] == "cell-a" and r.json()["version"] == 1
+    assert r.json()["id"] == "cell-a"
+    assert r.json()["version"] == 1
     assert r.headers["etag"] == '"1"'
     assert r.json()["provenance"]["source"] == "upload"
     # duplicate id -> 409
@@ -37,12 +43,14 @@ def test_create_update_conflict_delete(client: TestClient, rowc_definition: dict
     d["platform"]["mass"] = 15.0
     r = client.put("/api/v1/robots/cell-a", json={"definition": d},
                    headers={**auth, "If-Match": '"1"'})
-    assert r.status_code == 200 and r.json()["version"] == 2
+    assert r.status_code == 200
+    assert r.json()["version"] == 2
     assert r.json()["definition"]["platform"]["mass"] == 15.0
     # stale expected_version -> 409
     r = client.put("/api/v1/robots/cell-a", json={"definition": d, "expected_version": 1},
                    headers=auth)
-    assert r.status_code == 409 and r.json()["error"]["field"] == "expected_version"
+    assert r.status_code == 409
+    assert r.json()["error"]["field"] == "expected_version"
     # both versions readable
     versions = client.get("/api/v1/robots/cell-a/versions").json()["versions"]
     assert [v["version"] for v in versions] == [1, 2]
@@ -55,7 +63,9 @@ def test_create_update_conflict_delete(client: TestClient, rowc_definition: dict
     assert client.get("/api/v1/robots/cell-a").status_code == 404
 
 
-def test_yaml_upload(client: TestClient, rowc_definition: dict, auth: dict) -> None:
+def test_yaml_upload(
+    client: TestClient, rowc_definition: dict, auth: dict
+) -> None:
     d = copy.deepcopy(rowc_definition)
     d["name"] = "yaml-bot"
     r = client.post("/api/v1/robots", json={"text": yaml.safe_dump(d), "format": "yaml"},
@@ -64,7 +74,9 @@ def test_yaml_upload(client: TestClient, rowc_definition: dict, auth: dict) -> N
     assert r.json()["cables"] == 8
 
 
-def test_bad_definitions_name_the_field(client: TestClient, rowc_definition: dict, auth: dict) -> None:
+def test_bad_definitions_name_the_field(
+    client: TestClient, rowc_definition: dict, auth: dict
+) -> None:
     d = copy.deepcopy(rowc_definition)
     d["name"] = "broken"
     d["cables"][3]["exit_point"] = [1.0, 2.0]
@@ -72,17 +84,20 @@ def test_bad_definitions_name_the_field(client: TestClient, rowc_definition: dic
     assert r.status_code == 422
     assert r.json()["error"]["field"] == "cables[3].exit_point"
     r = client.post("/api/v1/robots", json={"text": "{not json", "format": "json"}, headers=auth)
-    assert r.status_code == 422 and r.json()["error"]["field"] == "text"
+    assert r.status_code == 422
+    assert r.json()["error"]["field"] == "text"
     r = client.post("/api/v1/robots", json={"definition": d, "text": "x"}, headers=auth)
     assert r.status_code == 422
     r = client.post("/api/v1/robots", json={"definition": d, "id": "Bad Id!"}, headers=auth)
-    assert r.status_code == 422 and r.json()["error"]["field"] == "id"
+    assert r.status_code == 422
+    assert r.json()["error"]["field"] == "id"
 
 
 def test_unknown_robot_is_404(client: TestClient, auth: dict) -> None:
     for path in ("/api/v1/robots/nope", "/api/v1/robots/nope/versions"):
         r = client.get(path)
-        assert r.status_code == 404 and r.json()["error"]["code"] == "not_found"
+        assert r.status_code == 404
+        assert r.json()["error"]["code"] == "not_found"
     r = client.post("/api/v1/robots/nope/geometry", json={})
     assert r.status_code == 404
     r = client.put("/api/v1/robots/nope", json={"definition": {"name": "x"}}, headers=auth)

@@ -10,7 +10,6 @@ import pytest
 from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
-
 POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
 URL = "/api/v1/robots/rowc/stream"
 
@@ -24,8 +23,10 @@ def test_json_stream_echoes_seq_and_matches_rest(client: TestClient, auth: dict)
             reply = json.loads(ws.receive_text())
             assert reply["seq"] == seq
         assert np.allclose(reply["tensions"], rest["tensions"], atol=1e-6)
-        assert reply["status"] == "feasible" and reply["action"] == "none"
-        assert reply["compute_us"] > 0 and len(reply["motor_torques"]) == 8
+        assert reply["status"] == "feasible"
+        assert reply["action"] == "none"
+        assert reply["compute_us"] > 0
+        assert len(reply["motor_torques"]) == 8
 
 
 def test_msgpack_subprotocol_and_errors_keep_the_stream(client: TestClient, auth: dict) -> None:
@@ -42,16 +43,19 @@ def test_msgpack_subprotocol_and_errors_keep_the_stream(client: TestClient, auth
         for frame, seq, code in bad:
             ws.send_bytes(frame)
             reply = msgpack.unpackb(ws.receive_bytes())
-            assert reply["seq"] == seq and reply["error"]["code"] == code, reply
+            assert reply["seq"] == seq, reply
+            assert reply["error"]["code"] == code, reply
             ws.send_bytes(msgpack.packb({"seq": 100, "pose": POSE, "method": "intermediate",
                                          "nu": 0.3, "external_wrench": [0, 30, 0, 0, 0, 0]}))
             ok = msgpack.unpackb(ws.receive_bytes())
-            assert ok["seq"] == 100 and ok["feasible"] is True
+            assert ok["seq"] == 100
+            assert ok["feasible"] is True
         # infeasible state: a reply (not an error) asking for an emergency stop
         ws.send_bytes(msgpack.packb({"seq": 7, "pose": POSE,
                                      "external_wrench": [0, 5000, 0, 0, 0, 0]}))
         reply = msgpack.unpackb(ws.receive_bytes())
-        assert reply["status"] == "infeasible" and reply["action"] == "emergency_stop"
+        assert reply["status"] == "infeasible"
+        assert reply["action"] == "emergency_stop"
 
 
 def test_query_encoding_and_dynamics(client: TestClient, auth: dict) -> None:
@@ -60,7 +64,8 @@ def test_query_encoding_and_dynamics(client: TestClient, auth: dict) -> None:
                                      "acceleration": [0.2, 0, 0, 0, 0, 0],
                                      "controller_force": [1, 0, 0, 0, 0, 0]}))
         reply = msgpack.unpackb(ws.receive_bytes())
-        assert reply["seq"] == 1 and "tensions" in reply, reply
+        assert reply["seq"] == 1, reply
+        assert "tensions" in reply, reply
 
 
 def test_stream_auth_and_unknown_robot(client: TestClient, auth: dict) -> None:

@@ -183,3 +183,68 @@ def test_verdict_agrees_with_lp_random_robots(seed, m, f, hi):
         methods += [Method.BARYCENTER, Method.SOTDA_EXACT]
     for method in methods:
         _verdict_agrees(robot, X, w, method, 10.0, hi)
+
+
+def test_improved_closed_form_recovers(rowc):
+    """At w_e,y = −85 N (p = [1.5, 0.35, 1.2]) Pott's closed form leaves the bounds, the
+    improved closed form (clamp and re-solve) does not."""
+    X = [1.5, 0.35, 1.2, 0, 0, 0]
+    a = distribute(rowc, X, external_wrench=[0, -85, 0, 0, 0, 0], method="closed_form")
+    assert a.status is Status.OUT_OF_BOUNDS
+    assert a.action == "emergency_stop"
+    b = distribute(rowc, X, external_wrench=[0, -85, 0, 0, 0, 0], method="closed_form_improved")
+    check_feasible(b, rowc)
+    assert len(b.details["clamped"]) == 2
+
+
+def test_degenerate_polygon_at_the_emptying_wrench(rowc):
+    """Just inside the Fig. 5.8 threshold the polygon is a sliver: still a valid answer."""
+    X = [1.5, 0.35, 1.2, 0, 0, 0]
+    d = distribute(rowc, X, external_wrench=[0, -90.5103, 0, 0, 0, 0], method="intermediate",
+                   nu=0.9)
+    check_feasible(d, rowc)
+    assert d.details["polygon"].area < 1e-2
+    assert d.margin <= 1e-3
+
+
+def test_singular_pose_is_a_status(rowc):
+    """All anchors at P: W has rank 3, polygon methods report SINGULAR with an emergency stop."""
+    from dataclasses import replace
+
+    r = replace(rowc, anchor_points=np.zeros((8, 3)))
+    d = distribute(r, r.home_pose, method="barycenter")
+    assert d.status is Status.SINGULAR
+    assert d.action == "emergency_stop"
+    assert d.details["rank"] == 3
+
+
+@pytest.mark.parametrize("method", ["barycenter", "sotda_corners", "intermediate",
+                                    "closed_form"])
+def test_batch_equals_loop(rowc, method):
+    from solvers.tension import distribute_batch
+
+    X = np.zeros((25, 6))
+    X[:, 0] = np.linspace(0.5, 2.5, 25)
+    X[:, 1] = 0.35
+    X[:, 2] = 0.59
+    X[:, 5] = np.linspace(-0.1, 0.1, 25)
+    b = distribute_batch(rowc, X, external_wrench=WATER, method=method, nu=0.5)
+    for i in range(25):
+        d = distribute(rowc, X[i], external_wrench=WATER, method=method, nu=0.5)
+        assert b.status[i] is d.status
+        np.testing.assert_allclose(b.tensions[i], d.tensions, atol=1e-8)
+    assert b.residual.max() <= 1e-9
+
+
+def test_batch_other_methods_loop(romp):
+    """Methods without a vectorised form (QP, model-II SOTDA) are served by a loop."""
+    from solvers.tension import distribute_batch
+
+    X = np.zeros((4, 6))
+    X[:, 1] = np.linspace(-1.0, 1.0, 4)
+    X[:, 2] = 1.2
+    for method, model in (("qp_min_norm", "I"), ("sotda_corners", "II")):
+        b = distribute_batch(romp, X, method=method, model=model)
+        assert all(s is Status.FEASIBLE for s in b.status)
+        d = distribute(romp, X[2], method=method, model=model)
+        np.testing.assert_allclose(b.tensions[2], d.tensions, atol=1e-6)

@@ -24,7 +24,7 @@ G = np.array([0, 0, -14 * 9.81, 0, 0, 0.0])
 
 
 def _cases():
-    path = Path(__file__).resolve().parents[3] / "examples" / "02_tension_reference_cases.py"
+    path = Path(__file__).resolve().parents[3] / "examples" / "05_tension_reference_cases.py"
     spec = importlib.util.spec_from_file_location("tension_cases", path)
     assert spec
     assert spec.loader
@@ -104,7 +104,8 @@ def test_example_polygon_plot_runs(tmp_path, monkeypatch):
     """examples/01_rowc_polygon.py runs (smoke) and writes its PNG."""
     path = Path(__file__).resolve().parents[3] / "examples" / "01_rowc_polygon.py"
     spec = importlib.util.spec_from_file_location("tension_example_01", path)
-    assert spec and spec.loader
+    assert spec
+    assert spec.loader
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     monkeypatch.setattr(mod, "OUT", tmp_path)

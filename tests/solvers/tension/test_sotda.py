@@ -30,6 +30,26 @@ def test_point_kernel_matches_models_stiffness(rowc):
         np.testing.assert_allclose(Ka[0], S.K_a, atol=1e-9)
 
 
+def test_rotated_kernel_matches_models_stiffness(rowc):
+    """The hot-path form K(λ) = K0 + λ1 K1 + λ2 K2 equals models.stiffness at t_p + N λ."""
+    from solvers.tension.continuity import DistributionContext
+    from solvers.tension.stiffness_affine import affine_stiffness_rotated, unit_direction
+
+    ctx = DistributionContext(rowc)
+    rng = np.random.default_rng(2)
+    probe, d = unit_direction(PROBE)
+    for _ in range(5):
+        X = rowc.home_pose + np.r_[rng.uniform(-0.3, 0.3, 3), rng.uniform(-0.2, 0.2, 3)]
+        W, l = ctx.wrench_and_lengths(X, "I")
+        R, b = ctx.anchors(X)
+        t_p, N = rng.uniform(10, 100, 8), rng.normal(size=(8, 2))
+        A = affine_stiffness_rotated(ctx.platform_blocks, R, W, W[:3].T, b, l,
+                                     ctx.cable_stiffness(l), t_p, N, probe, d)
+        lam = rng.normal(size=2) * 10
+        K = stiffness_matrix(rowc, X, t_p + N @ lam).K
+        np.testing.assert_allclose(A.matrix(lam), K, atol=1e-8 * np.abs(K).max())
+
+
 def _all(robot, X, **kw):
     out = {}
     for m in ("barycenter", "sotda_corners", "sotda_exact", "sotda_grid"):
@@ -129,6 +149,7 @@ def test_exact_form_reports_corner_gap(rowc):
     co = distribute(rowc, X, external_wrench=WATER, method="sotda_corners", direction=PROBE)
     gap = abs(co.details["displacement"]) - abs(ex.details["displacement"])
     assert 0.0 <= gap <= 1e-9  # at the Tab. 4.6 pose the optimum is a corner
+    assert ex.details["corner_gap"] == pytest.approx(gap, abs=1e-15)
 
 
 def test_context_so_form_exact(rowc):
@@ -136,3 +157,16 @@ def test_context_so_form_exact(rowc):
     d = distribute(rowc, rowc.home_pose, external_wrench=WATER, method="intermediate", nu=0.9,
                    context=ctx)
     assert d.details["so_form"] == "exact"
+
+
+@pytest.mark.parametrize("method", ["sotda_corners", "intermediate"])
+def test_displacement_matches_models_elastostatics(rowc, method):
+    """Same check against models.elastostatics (symmetric ±δw equilibria around X0)."""
+    from models.elastostatics import cables_at, displacement
+
+    X = np.array([1.5, 0.35, 0.59, 0, 0, 0])
+    probe = np.array(PROBE) * 1e-2
+    d = distribute(rowc, X, external_wrench=WATER, method=method, nu=0.5, direction=probe)
+    cables = cables_at(rowc, X, d.tensions)
+    dX = displacement(rowc, cables, X, probe, external=WATER)
+    assert dX[1] == pytest.approx(d.details["displacement"], rel=1e-5)

@@ -1,6 +1,6 @@
 """Thesis reference cases for the tension distribution (docs/tension_reference.md). Run:
 
-    .venv/bin/python examples/02_tension_reference_cases.py [--quick]
+    .venv/bin/python examples/05_tension_reference_cases.py [--quick]
 
 Writes out/tension_reference.json and PNGs under out/ and prints the numbers.
 
@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -74,7 +75,7 @@ def static_case(rowc: Robot) -> dict[str, object]:
     return res
 
 
-def line_case(rowc: Robot, n: int) -> dict[str, object]:
+def line_case(rowc: Robot, n: int) -> dict[str, Any]:
     """Fig. 4.38–4.40: BM vs SO displacement along the line, t_max = 150 N and 400 N."""
     xs = np.linspace(0.5, 2.5, n)
     out: dict[str, object] = {"x": xs.tolist()}

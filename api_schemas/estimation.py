@@ -1,0 +1,144 @@
+"""Payload estimation (one-shot and streaming sessions), forward kinematics, self-calibration."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, Field
+
+from api_schemas.common import FiniteFloat, GeometricModel, Matrix, Pose, Vector6, WireModel
+
+PerCableList = Annotated[list[FiniteFloat], Field(min_length=1, max_length=64)]
+
+
+class PayloadRequest(WireModel):
+    """Mass and CoM from N samples: poses (N, 6) with tensions (N, m) [N], or motor torques
+    (N, m) [N·m] (+ cable rates (N, m) [m/s] for the friction correction)."""
+
+    poses: Annotated[list[Pose], Field(min_length=1, max_length=100_000)]
+    tensions: Annotated[list[PerCableList], Field(max_length=100_000)] | None = None
+    torques: Annotated[list[PerCableList], Field(max_length=100_000)] | None = None
+    cable_rates: Annotated[list[PerCableList], Field(max_length=100_000)] | None = None
+    friction: bool = True
+    accelerations: Annotated[list[Vector6], Field(max_length=100_000)] | None = None
+    model: GeometricModel = "I"
+    bounds: bool = Field(default=True, description="m > 0, CoM inside the platform box")
+    tension_std: float | None = Field(default=None, gt=0, le=1e5, description="[N]")
+
+
+class PayloadResponse(BaseModel):
+    mass: float = Field(description="[kg]")
+    com: list[float] = Field(description="s_p in F_p [m]")
+    std_mass: float | None
+    std_com: list[float | None]
+    observable: list[bool]
+    com_status: list[str]
+    status: str = Field(description="ok | partially_observable | bounds_active | no_data | "
+                        "solver_failed")
+    residual: float | None
+    sigma: float | None
+    samples: float
+
+
+class SessionCreateRequest(WireModel):
+    forgetting: float = Field(default=0.99, gt=0.0, le=1.0)
+    model: GeometricModel = "I"
+    bounds: bool = True
+    tension_std: float | None = Field(default=None, gt=0, le=1e5)
+
+
+class SessionSample(WireModel):
+    pose: Pose
+    tensions: PerCableList
+    acceleration: Vector6 | None = None
+
+
+class SessionUpdateRequest(WireModel):
+    samples: Annotated[list[SessionSample], Field(min_length=1, max_length=10_000)]
+
+
+class SessionInfo(BaseModel):
+    id: str
+    robot_id: str
+    robot_version: int
+    created_at: str
+    updated_at: str
+    samples: int
+    config: dict[str, Any]
+    estimate: PayloadResponse | None = None
+
+
+class ForwardKinematicsRequest(WireModel):
+    lengths: PerCableList = Field(description="measured cable lengths (m,) [m]")
+    guess: Pose | None = Field(default=None, description="warm start (default: home pose)")
+    tensions: PerCableList | None = Field(default=None, description="[N], for elastic FK")
+    model: GeometricModel = "I"
+    elastic: bool = False
+
+
+class ForwardKinematicsResponse(BaseModel):
+    pose: list[float]
+    status: str = Field(description="converged | inconsistent | max_iterations | failed")
+    residual: float | None = Field(description="‖loop-closure residual‖∞ [m]")
+    iterations: int
+
+
+class CalibrationDataIn(WireModel):
+    delta_lengths: Annotated[list[PerCableList], Field(min_length=2, max_length=1000)] = Field(
+        description="(n, m) encoder length changes relative to pose 1 [m]")
+    pose_guesses: Annotated[list[Pose], Field(min_length=2, max_length=1000)]
+    initial_lengths_guess: PerCableList = Field(description="l_0 guess (m,) [m]")
+    exit_points_guess: Annotated[list[Annotated[list[FiniteFloat], Field(min_length=3,
+                                                                          max_length=3)]],
+                                 Field(max_length=64)] | None = None
+    tensions: Annotated[list[PerCableList], Field(max_length=1000)] | None = None
+
+
+class CalibrationSimulation(WireModel):
+    """Thesis experiment (§3.4): simulated data on the ROMP geometry, then a solve."""
+
+    data_model: Literal["M1", "M2", "M3"] = "M1"
+    encoder_noise: float = Field(default=0.0, ge=0, le=0.1, description="[m]")
+    tension_noise: float = Field(default=0.0, ge=0, le=1e3, description="[N]")
+
+
+class CalibrationRequest(WireModel):
+    """Exactly one of ``data`` (measurements) or ``simulate`` (thesis experiment)."""
+
+    data: CalibrationDataIn | None = None
+    simulate: CalibrationSimulation | None = None
+    model: Literal["M1", "M2", "M3"] = "M1"
+    multistart: int = Field(default=1, ge=1, le=32)
+    equilibrium: bool = False
+    known_orientations: bool = False
+    seed: int = Field(default=0, ge=0, le=2**31 - 1)
+
+
+class CalibrationOut(BaseModel):
+    status: str = Field(description="converged | stationary | max_iterations | failed")
+    model: str
+    exit_points: Matrix = Field(description="(m, 3) calibrated A_i [m]")
+    initial_lengths: list[float] = Field(description="l_0 (m,) [m]")
+    poses: Matrix
+    cost: float | None
+    residual_max: float | None
+    residual_rms: float | None
+    iterations: int
+    solve_time: float
+    condition_number: float | None
+    poorly_determined: list[str]
+    errors: dict[str, Any] | None = Field(
+        default=None, description="simulated experiments: max |ΔA|, |Δl_0|, |ΔX| [m]")
+
+
+class CalibrationRecord(BaseModel):
+    id: str
+    robot_id: str
+    robot_version: int
+    job_id: str | None
+    created_at: str
+    result: CalibrationOut
+
+
+class CalibrationList(BaseModel):
+    calibrations: list[CalibrationRecord]

@@ -1,0 +1,162 @@
+"""Trajectory (point-to-point, path, sampled joint-space output) and emergency-stop wire types."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, Field
+
+from api_schemas.common import (
+    FiniteFloat,
+    GeometricModel,
+    Matrix,
+    Pose,
+    Vector3,
+    Vector6,
+    WireModel,
+)
+
+Positive = Annotated[float, Field(gt=0, le=1e4, allow_inf_nan=False)]
+PerAxis = Positive | Annotated[list[Positive], Field(min_length=6, max_length=6)]
+
+
+class LimitsIn(WireModel):
+    """Per-coordinate limits on X = [p, φ] (ruckig vocabulary); scalar = all six."""
+
+    max_velocity: PerAxis = Field(description="[m/s, rad/s]")
+    max_acceleration: PerAxis = Field(description="[m/s², rad/s²]")
+    max_jerk: PerAxis = Field(description="[m/s³, rad/s³]")
+
+
+class MotionStateIn(WireModel):
+    pose: Pose
+    twist: Vector6 | None = Field(default=None, description="[ṗ m/s, ω rad/s]")
+    acceleration: Vector6 | None = None
+
+
+class SamplingOptions(WireModel):
+    period: float = Field(default=0.002, ge=1e-4, le=1.0, description="control period [s]")
+    model: GeometricModel = "II"
+    feasibility: bool = Field(default=True, description="tension distribution at every sample")
+    mass: float | None = Field(default=None, gt=0, le=1e5, description="load [kg]")
+    external_wrench: Vector6 | None = None
+    friction: bool = True
+    tension_method: str = "barycenter"
+    decimate: int = Field(default=1, ge=1, le=10_000, description="return every k-th sample")
+    include_samples: bool = True
+
+
+class PointToPointRequest(WireModel):
+    current: MotionStateIn
+    target: Pose
+    limits: LimitsIn
+    minimum_duration: float | None = Field(default=None, gt=0, le=3600)
+    sampling: SamplingOptions = Field(default_factory=SamplingOptions)
+
+
+class LineSegment(WireModel):
+    type: Literal["line"] = "line"
+    start: Annotated[list[FiniteFloat], Field(min_length=3, max_length=6)]
+    end: Annotated[list[FiniteFloat], Field(min_length=3, max_length=6)]
+    feed: float | None = Field(default=None, gt=0, le=100, description="speed cap [m/s]")
+
+
+class ArcSegment(WireModel):
+    type: Literal["arc"] = "arc"
+    start: Vector3
+    via: Vector3
+    end: Vector3
+
+
+Segment = Annotated[LineSegment | ArcSegment, Field(discriminator="type")]
+
+
+class PathRequest(WireModel):
+    """Exactly one of: ``segments``, ``waypoints``, ``gcode``, ``reference``."""
+
+    segments: Annotated[list[Segment], Field(min_length=1, max_length=1000)] | None = None
+    waypoints: Annotated[list[Vector3], Field(min_length=2, max_length=1000)] | None = None
+    blend_radius: float = Field(default=0.0, ge=0, le=10)
+    gcode: str | None = Field(default=None, max_length=200_000)
+    start: Annotated[list[FiniteFloat], Field(min_length=3, max_length=6)] | None = None
+    reference: Literal["romp_pick_and_place", "romp_pick_and_place_one_way", "rowc_line"] | None \
+        = None
+    limits: LimitsIn | None = Field(default=None, description="required unless `reference`")
+    duration: float | None = Field(default=None, gt=0, le=3600)
+    sampling: SamplingOptions = Field(default_factory=SamplingOptions)
+
+
+class Samples(BaseModel):
+    """Sampled trajectory (N samples, m cables), every ``decimate``-th sample."""
+
+    time: list[float]
+    pose: Matrix
+    twist: Matrix
+    acceleration: Matrix
+    cable_lengths: Matrix
+    cable_rates: Matrix
+    motor_positions: Matrix
+    motor_velocities: Matrix
+    feedforward_torques: Matrix
+    tensions: Matrix
+    sample_status: list[int] = Field(description="0 feasible, 1 infeasible, 2 not checked")
+    margins: list[float | None]
+
+
+class TrajectoryResponse(BaseModel):
+    status: str = Field(description="ok | invalid_input | position_limits | ... (ruckig)")
+    kind: str
+    duration: float
+    message: str = ""
+    n_samples: int
+    feasibility: str = Field(description="feasible | infeasible | not_checked")
+    first_infeasible: int
+    min_margin: float | None
+    samples: Samples | None = None
+
+
+class EstopRequest(WireModel):
+    state: MotionStateIn
+    strategy: Literal["time_optimal", "window", "immediate", "shortest_feasible"] = "time_optimal"
+    max_jerk: float = Field(default=10.0, gt=0, le=1e4, description="[m/s³]")
+    max_acceleration: float = Field(default=10.0, gt=0, le=1e4, description="[m/s²]")
+    window: float | None = Field(default=None, gt=0, le=60, description="[s] for 'window'")
+    feasibility: bool = True
+    period: float = Field(default=0.002, ge=1e-4, le=0.1)
+    model: GeometricModel = "II"
+    mass: float | None = Field(default=None, gt=0, le=1e5)
+    elastic: bool = False
+    include_samples: bool = False
+
+
+class HoldOut(BaseModel):
+    feasible: bool
+    tensions: list[float]
+    residual: float
+
+
+class ElasticOut(BaseModel):
+    stop_time: float
+    stop_distance: float
+    max_displacement: float
+    peak_increase: float
+    slack: bool
+
+
+class EstopResponse(BaseModel):
+    strategy: str
+    status: str = Field(description="feasible | infeasible | not_checked | no_feasible_stop | "
+                        "planning_failed")
+    stop_time: float = Field(description="[s]")
+    stop_distance: float = Field(description="[m]")
+    stop_pose: list[float]
+    peak_deceleration: float = Field(description="[m/s²]")
+    max_jerk: float
+    max_acceleration: float
+    scale: float
+    message: str = ""
+    feasibility: str
+    min_margin: float | None
+    hold: HoldOut | None = None
+    elastic: ElasticOut | None = None
+    samples: Samples | None = None
