@@ -36,11 +36,12 @@ Array = npt.NDArray[np.float64]
 
 @dataclass(frozen=True, eq=False)
 class Stiffness:
-    """Platform stiffness at a pose: K = K_p + K_a, each (6, 6) [N/m, N, N·m/rad]."""
+    """Platform stiffness at a pose: K = K_p + K_a + K_g, each (6, 6) [N/m, N, N·m/rad]."""
 
     K: Array
     K_p: Array
     K_a: Array
+    K_g: Array  # gravity stiffness (6, 6), zero when the CoM is at P
     cable_stiffness: Array  # (m,) k_i [N/m]
 
     def displacement(self, wrench: npt.ArrayLike) -> Array:
@@ -64,8 +65,16 @@ def stiffness_matrix(
     pose: npt.ArrayLike,
     tensions: npt.ArrayLike,
     model: GeometricModel = "I",
+    *,
+    gravity: bool = True,
+    mass: float | None = None,
+    com: npt.ArrayLike | None = None,
 ) -> Stiffness:
-    """K = K_p + K_a at one pose (6,) for cable tensions (m,) [N]; returns :class:`Stiffness`."""
+    """K = K_p + K_a (+ K_g) at one pose (6,) for cable tensions (m,) [N].
+
+    gravity: add the gravity stiffness K_g = −d w_g/dX (non-zero only when the CoM is off P;
+    models.dynamics.gravity_stiffness), with the platform's mass/com unless overridden.
+    """
     X = as_poses(pose)
     if X.ndim != 1:
         raise InvalidInputError(f"expected a single pose (6,), got {X.shape}", field="pose")
@@ -82,7 +91,14 @@ def stiffness_matrix(
         K_a = _geometric_stiffness_point(geom.unit_vectors, geom.anchors, geom.free_lengths, t)
     else:
         K_a = _geometric_stiffness_fd(robot, X, t, model)
-    return Stiffness(K=K_p + K_a, K_p=K_p, K_a=K_a, cable_stiffness=k)
+    K = K_p + K_a
+    K_g = np.zeros((6, 6))
+    if gravity and robot.dof == 6:
+        from models.dynamics import gravity_stiffness
+
+        K_g = gravity_stiffness(robot, X, mass, com)
+        K = K + K_g
+    return Stiffness(K=K, K_p=K_p, K_a=K_a, K_g=K_g, cable_stiffness=k)
 
 
 def _geometric_stiffness_point(u: Array, b: Array, l: Array, t: Array) -> Array:

@@ -32,7 +32,9 @@ from ruckig import ControlInterface, Synchronization
 
 from models.errors import InvalidInputError, UnsupportedError
 from models.robot import Robot
+from models.rotation import euler_xyz_to_matrix, matrix_to_euler_xyz
 from solvers.trajectory import _ruckig
+from solvers.trajectory._euler import _E_parts
 from solvers.trajectory.point_to_point import as_limits, as_vector, check_in_frame
 from solvers.trajectory.types import Array, Limits, PiecewiseJerk, Trajectory, TrajectoryStatus
 
@@ -40,21 +42,115 @@ _TANGENT_TOL = 1e-6  # [rad] tangent directions closer than this are "smooth"
 _CURV_TOL = 1e-9  # [1/m]
 
 
+def _rotation_vector(R: Array) -> Array:
+    """Rotation vector θ k (3,) of a rotation matrix (3, 3), θ ∈ [0, π]."""
+    c = float(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))
+    th = math.acos(c)
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    if th < 1e-12:
+        return 0.5 * v
+    if math.pi - th < 1e-6:  # near π: axis from the symmetric part
+        B = (R + np.eye(3)) / 2.0
+        k = B[int(np.argmax(np.diag(B)))]
+        k = k / np.linalg.norm(k)
+        if float(np.dot(k, v)) < 0:
+            k = -k
+        return th * k
+    return th / (2.0 * math.sin(th)) * v
+
+
+def _rodrigues(rv: Array) -> Array:
+    """Batched Rodrigues: rotation vectors (N, 3) -> matrices (N, 3, 3)."""
+    th = np.linalg.norm(rv, axis=1)
+    safe = np.where(th > 1e-12, th, 1.0)
+    k = rv / safe[:, None]
+    K = np.zeros((rv.shape[0], 3, 3))
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
+    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
+    s, c = np.sin(th)[:, None, None], np.cos(th)[:, None, None]
+    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
+
+
+def _wrap(a: Array) -> Array:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@dataclass(frozen=True, eq=False)
+class Slerp:
+    """Orientation slerp from Euler angles ``start`` to ``end`` (3,) over a parameter length
+    ``length`` [m]: R(u) = exp((u/length) [θ k]×) R0 with θ k the rotation vector of R1 R0ᵀ
+    (base frame), so ω = (θ k / length) u̇ keeps a constant direction (SO(3) geodesic).
+    Euler-coordinate derivatives from E(φ) g1 = w = θ k / length (constant), g1 = dφ/du:
+    g2 = −E⁻¹ E' g1, g3 = −E⁻¹ (E'' g1 + 2 E' g2), E' = E_y g1y + E_z g1z (see ``_euler``).
+    """
+
+    start: Array
+    end: Array
+    length: float
+
+    @property
+    def rotvec(self) -> Array:
+        R0, R1 = euler_xyz_to_matrix(self.start), euler_xyz_to_matrix(self.end)
+        return _rotation_vector(R1 @ R0.T)
+
+    @property
+    def angle(self) -> float:
+        return float(np.linalg.norm(self.rotvec))
+
+    def evaluate(self, u: Array) -> tuple[Array, Array, Array, Array]:
+        """φ and its derivatives d/du, d²/du², d³/du³ at u (N,) -> each (N, 3)."""
+        rv = self.rotvec
+        R0 = euler_xyz_to_matrix(self.start)
+        sig = np.clip(u / self.length, 0.0, 1.0)
+        phi = matrix_to_euler_xyz(_rodrigues(sig[:, None] * rv) @ R0)
+        phi = self.start + _wrap(phi - self.start)  # the branch continuous from the start
+        w = rv / self.length
+        E, Ey, Ez, Eyy, Eyz, Ezz = _E_parts(phi)
+        g1 = np.linalg.solve(E, np.broadcast_to(w, phi.shape)[..., None])[..., 0]
+        y1, z1 = g1[:, 1, None, None], g1[:, 2, None, None]
+        Ed = Ey * y1 + Ez * z1
+        g2 = -np.linalg.solve(E, Ed @ g1[..., None])[..., 0]
+        Edd = (Ey * g2[:, 1, None, None] + Ez * g2[:, 2, None, None]
+               + Eyy * y1**2 + 2.0 * Eyz * y1 * z1 + Ezz * z1**2)
+        g3 = -np.linalg.solve(E, Edd @ g1[..., None] + 2.0 * (Ed @ g2[..., None]))[..., 0]
+        return phi, g1, g2, g3
+
+
 @dataclass(frozen=True, eq=False)
 class Line:
-    """Straight segment from pose ``start`` to pose ``end`` (6,); Euler angles linear in s."""
+    """Straight segment from pose ``start`` to pose ``end`` (6,).
+
+    Orientation: Euler angles linear in s (default), or with ``slerp=True`` the geodesic
+    (constant-axis) rotation from the start to the end orientation, uniform in s. With
+    ``slerp=True`` the translation may be zero (a pure rotation): the path coordinate then
+    runs over ``rotation_length`` × rotation angle [m/rad · rad] (default 1 m/rad: s is the
+    angle). For a translating line s is the arc length of P.
+    """
 
     start: Array
     end: Array
     feed: float | None = None  # optional speed cap along the path [m/s]
+    slerp: bool = False
+    rotation_length: float = 1.0  # [m/rad] parameter length per radian of a pure rotation
 
     def __post_init__(self) -> None:
-        if float(np.linalg.norm(self.end[:3] - self.start[:3])) < 1e-12:
-            raise InvalidInputError("a path line needs a non-zero translation", field="path")
+        if not (math.isfinite(self.rotation_length) and self.rotation_length > 0):
+            raise InvalidInputError("must be finite and > 0", field="path.rotation_length")
+        if self.translation < 1e-12 and not (self.slerp and self._rotation_angle() > 1e-12):
+            raise InvalidInputError("a path line needs a non-zero translation (or slerp=True "
+                                    "and a rotation)", field="path")
+
+    def _rotation_angle(self) -> float:
+        return Slerp(self.start[3:], self.end[3:], 1.0).angle
+
+    @property
+    def translation(self) -> float:
+        return float(np.linalg.norm(self.end[:3] - self.start[:3]))
 
     @property
     def length(self) -> float:
-        return float(np.linalg.norm(self.end[:3] - self.start[:3]))
+        L = self.translation
+        return L if L >= 1e-12 else self.rotation_length * self._rotation_angle()
 
     @property
     def curvature(self) -> float:
@@ -66,22 +162,32 @@ class Line:
     def evaluate(self, u: Array) -> tuple[Array, Array, Array, Array]:
         d = self.derivative()
         X = self.start + u[:, None] * d
-        d1 = np.broadcast_to(d, X.shape)
-        z = np.zeros_like(X)
-        return X, d1, z, z
+        d1 = np.array(np.broadcast_to(d, X.shape))
+        d2 = np.zeros_like(X)
+        if not self.slerp:
+            return X, d1, d2, d2
+        d3 = np.zeros_like(X)
+        X[:, 3:], d1[:, 3:], d2[:, 3:], d3[:, 3:] = Slerp(self.start[3:], self.end[3:],
+                                                          self.length).evaluate(u)
+        return X, d1, d2, d3
 
     def tangent(self, at_end: bool) -> Array:
         d = self.end[:3] - self.start[:3]
-        return d / np.linalg.norm(d)
+        n = float(np.linalg.norm(d))
+        return d / n if n >= 1e-12 else np.zeros(3)
 
     def bounds(self) -> tuple[Array, Array, Array]:
-        return np.abs(self.derivative()), np.zeros(6), np.zeros(6)
+        if not self.slerp:
+            return np.abs(self.derivative()), np.zeros(6), np.zeros(6)
+        return _grid_bounds(self)
 
 
 @dataclass(frozen=True, eq=False)
 class Arc:
-    """Circular arc p(θ) = c + r (cos θ e1 + sin θ e2), θ from 0 to ``angle`` (> 0);
-    orientation (3,) constant. Arc length s = r θ."""
+    """Circular arc p(θ) = c + r (cos θ e1 + sin θ e2), θ from 0 to ``angle`` (> 0).
+    Arc length s = r θ. Orientation (3,) constant, or, if ``end_orientation`` is given, the
+    slerp (constant-axis geodesic rotation) from ``orientation`` to ``end_orientation``,
+    uniform in the arc length."""
 
     center: Array
     radius: float
@@ -90,11 +196,13 @@ class Arc:
     angle: float
     orientation: Array
     feed: float | None = None
+    end_orientation: Array | None = None
 
     @staticmethod
     def through(start: npt.ArrayLike, via: npt.ArrayLike, end: npt.ArrayLike,
                 orientation: npt.ArrayLike = (0.0, 0.0, 0.0),
-                feed: float | None = None) -> Arc:
+                feed: float | None = None,
+                end_orientation: npt.ArrayLike | None = None) -> Arc:
         """The arc from ``start`` through ``via`` to ``end`` (positions (3,) [m])."""
         a, b, c = (np.asarray(x, dtype=float)[:3] for x in (start, via, end))
         ab, ac = b - a, c - a
@@ -110,7 +218,10 @@ class Arc:
         e2 = np.cross(n, e1)
         ang_end = math.atan2(float(np.dot(c - centre, e2)), float(np.dot(c - centre, e1)))
         ang_end %= 2 * math.pi
-        return Arc(centre, r, e1, e2, ang_end, np.asarray(orientation, dtype=float), feed)
+        eo = None if end_orientation is None else as_vector(end_orientation,
+                                                             "path.end_orientation", 3)
+        return Arc(centre, r, e1, e2, ang_end, as_vector(orientation, "path.orientation", 3),
+                   feed, eo)
 
     @property
     def length(self) -> float:
@@ -131,11 +242,15 @@ class Arc:
         n = u.size
         X = np.empty((n, 6))
         X[:, :3] = self.center + r * radial
-        X[:, 3:] = self.orientation
         d1, d2, d3 = np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, 6))
         d1[:, :3] = tang
         d2[:, :3] = -radial / r
         d3[:, :3] = -tang / r**2
+        if self.end_orientation is None:
+            X[:, 3:] = self.orientation
+        else:
+            X[:, 3:], d1[:, 3:], d2[:, 3:], d3[:, 3:] = Slerp(
+                self.orientation, self.end_orientation, self.length).evaluate(u)
         return X, d1, d2, d3
 
     def tangent(self, at_end: bool) -> Array:
@@ -143,10 +258,16 @@ class Arc:
         return t[0]
 
     def bounds(self) -> tuple[Array, Array, Array]:
-        u = np.linspace(0.0, self.length, 513)
-        _, d1, d2, d3 = self.evaluate(u)
-        pad = 1.0 + 1e-4  # grid refinement margin
-        return (np.abs(d1).max(0) * pad, np.abs(d2).max(0) * pad, np.abs(d3).max(0) * pad)
+        return _grid_bounds(self)
+
+
+def _grid_bounds(seg: Line | Arc) -> tuple[Array, Array, Array]:
+    """max |X'|, |X''|, |X'''| per coordinate over a fine grid of the segment (+ margin)."""
+    rotating = not (isinstance(seg, Arc) and seg.end_orientation is None)
+    u = np.linspace(0.0, seg.length, 2049 if rotating else 513)
+    _, d1, d2, d3 = seg.evaluate(u)
+    pad = 1.0 + (1e-3 if rotating else 1e-4)  # grid refinement margin
+    return (np.abs(d1).max(0) * pad, np.abs(d2).max(0) * pad, np.abs(d3).max(0) * pad)
 
 
 Segment = Line | Arc
@@ -183,12 +304,17 @@ class Path:
         segs: list[Segment] = []
         for seg in reversed(self.segments):
             if isinstance(seg, Line):
-                segs.append(Line(seg.end, seg.start, seg.feed))
+                segs.append(Line(seg.end, seg.start, seg.feed, seg.slerp, seg.rotation_length))
             else:
                 th = seg.angle
                 e1 = math.cos(th) * seg.e1 + math.sin(th) * seg.e2
                 e2 = -(-math.sin(th) * seg.e1 + math.cos(th) * seg.e2)
-                segs.append(Arc(seg.center, seg.radius, e1, e2, th, seg.orientation, seg.feed))
+                if seg.end_orientation is None:
+                    segs.append(Arc(seg.center, seg.radius, e1, e2, th, seg.orientation,
+                                    seg.feed))
+                else:
+                    segs.append(Arc(seg.center, seg.radius, e1, e2, th, seg.end_orientation,
+                                    seg.feed, seg.orientation))
         return Path(tuple(segs), name=f"{self.name}-reversed" if self.name else "")
 
     def then(self, other: Path) -> Path:
@@ -229,6 +355,10 @@ class Path:
             a, b = self.segments[k - 1], self.segments[k]
             cosang = float(np.clip(np.dot(a.tangent(True), b.tangent(False)), -1.0, 1.0))
             corner = math.acos(cosang) > _TANGENT_TOL
+            if not corner:  # the orientation rates must match too (X' continuous)
+                wa = a.evaluate(np.array([a.length]))[1][0, 3:]
+                wb = b.evaluate(np.array([0.0]))[1][0, 3:]
+                corner = float(np.abs(wa - wb).max()) > _TANGENT_TOL
             jump = stop_at_curvature_jumps and not _same_circle(a, b)
             if corner or jump:
                 out.append((first, k))

@@ -110,7 +110,9 @@ def test_displacement_with_com_offset_needs_gravity_stiffness():
     X0 = robot.home_pose
     t0 = balanced_tensions(robot, X0, "II")
     cables = cables_at(robot, X0, t0, "II")
-    K = stiffness_matrix(robot, X0, t0, "II").K + gravity_stiffness(robot, X0)
+    K = stiffness_matrix(robot, X0, t0, "II").K  # includes K_g by default
+    K_without = stiffness_matrix(robot, X0, t0, "II", gravity=False).K
+    np.testing.assert_allclose(K - K_without, gravity_stiffness(robot, X0), atol=1e-9)
     Kg_fd = -fd_twist(lambda Y: gravity_wrench(robot, Y), X0)
     np.testing.assert_allclose(gravity_stiffness(robot, X0), Kg_fd, atol=1e-6)
     for j in (3, 4):

@@ -1,0 +1,381 @@
+"""``cdpr`` command line: run the service, or talk to one.
+
+    cdpr serve [--host 127.0.0.1] [--port 8000] [--db ./var/cdpr.sqlite3]
+    cdpr robots [list | show ID | create FILE [--id ID] | update ID FILE [--expected-version N]
+                 | delete ID]
+    cdpr polygon ROBOT [--pose x y z φx φy φz] [--wrench ...] [--nu 0.5]
+    cdpr distribute ROBOT [--pose ...] [--method M] [--nu ν] [--wrench ...]
+    cdpr workspace ROBOT [--slice z=1.5] [--grid 20 20 20] [--job] [--plot out.png]
+    cdpr trajectory ROBOT (--to x y z φx φy φz | --reference NAME | --gcode FILE) [--out f.json]
+    cdpr estop ROBOT --pose ... --twist ... [--strategy window --window 0.5]
+    cdpr estimate ROBOT --samples samples.json     ({"poses": [...], "tensions": [...]})
+    cdpr calibrate ROBOT (--simulate M1 | --data data.json) [--model M1]
+    cdpr bench [--seconds 5] [--encoding msgpack]
+
+Every client command talks to a running server (``--url``, ``--token``, env CDPR_URL /
+CDPR_TOKEN) or, with ``--local``, to an in-process app on a local SQLite file.
+Answers are printed as JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import sys
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel
+
+from cdpr_client import ApiError, CdprClientError, Client, JobFailed
+from cdpr_client._errors import TransportError
+
+
+def _print(obj: BaseModel | dict[str, Any] | list[Any]) -> None:
+    if isinstance(obj, BaseModel):
+        print(obj.model_dump_json(indent=2, exclude_none=True))
+    else:
+        print(json.dumps(obj, indent=2))
+
+
+@contextlib.contextmanager
+def _client(args: argparse.Namespace) -> Iterator[Client]:
+    if args.local:
+        import warnings
+
+        warnings.filterwarnings("ignore", category=DeprecationWarning)
+        from fastapi.testclient import TestClient
+
+        from service.app import create_app
+        from service.settings import Settings
+
+        settings = Settings(db_path=Path(args.db), log_level="error")
+        with TestClient(create_app(settings)) as tc, Client(
+                "http://testserver", token=settings.resolved_token(),
+                transport=tc._transport) as c:
+            yield c
+    else:
+        with Client(args.url, token=args.token) as c:
+            yield c
+
+
+def _progress(info: Any) -> None:
+    width = 30
+    done = int(round(info.progress * width))
+    eta = f" ETA {info.eta_s:5.1f} s" if info.eta_s is not None else ""
+    sys.stderr.write(f"\r[{'#' * done}{'.' * (width - done)}] {100 * info.progress:5.1f} % "
+                     f"{info.state:<9}{eta}   ")
+    sys.stderr.flush()
+    if info.state in ("succeeded", "failed", "cancelled"):
+        sys.stderr.write("\n")
+
+
+def _read_definition(path: str) -> tuple[str, str]:
+    text = Path(path).read_text(encoding="utf-8")
+    return text, "yaml" if path.endswith((".yaml", ".yml")) else "json"
+
+
+def _wrench_kw(args: argparse.Namespace) -> dict[str, Any]:
+    kw: dict[str, Any] = {}
+    if args.pose is not None:
+        kw["pose"] = args.pose
+    if args.wrench is not None:
+        kw["external_wrench"] = args.wrench
+    if getattr(args, "model", None):
+        kw["model"] = args.model
+    return kw
+
+
+# -- commands -------------------------------------------------------------------------------
+def cmd_serve(args: argparse.Namespace) -> int:
+    from service.server import serve
+    from service.settings import Settings
+
+    overrides: dict[str, Any] = {}
+    if args.host:
+        overrides["host"] = args.host
+    if args.port:
+        overrides["port"] = args.port
+    if args.db_set:
+        overrides["db_path"] = Path(args.db)
+    return serve(Settings(**overrides))
+
+
+def cmd_robots(args: argparse.Namespace) -> int:
+    with _client(args) as c:
+        action = args.action or "list"
+        if action == "list":
+            _print(c.list_robots())
+        elif action == "show":
+            _print(c.get_robot(args.id))
+        elif action == "create":
+            text, fmt = _read_definition(args.file)
+            _print(c.create_robot(text=text, format=fmt, robot_id=args.id))
+        elif action == "update":
+            text, fmt = _read_definition(args.file)
+            _print(c.update_robot(args.id, text=text, format=fmt,
+                                  expected_version=args.expected_version))
+        elif action == "delete":
+            _print(c.delete_robot(args.id))
+    return 0
+
+
+def cmd_polygon(args: argparse.Namespace) -> int:
+    with _client(args) as c:
+        _print(c.polygon(args.robot, nu=args.nu, **_wrench_kw(args)))
+    return 0
+
+
+def cmd_distribute(args: argparse.Namespace) -> int:
+    with _client(args) as c:
+        _print(c.distribute(args.robot, method=args.method, nu=args.nu, **_wrench_kw(args)))
+    return 0
+
+
+def _region(args: argparse.Namespace) -> dict[str, Any]:
+    if args.slice:
+        axis, _, value = args.slice.partition("=")
+        region: dict[str, Any] = {"kind": "slice", "axis": axis or "z",
+                                  "shape": args.shape or [40, 40]}
+        if value:
+            region["value"] = float(value)
+        return region
+    return {"kind": "grid", "shape": args.grid or [20, 20, 20]}
+
+
+def cmd_workspace(args: argparse.Namespace) -> int:
+    body: dict[str, Any] = {"region": _region(args), "include_points": False,
+                            "plot": bool(args.plot), "model": args.model or "I"}
+    if args.remove_cable is not None:
+        body["remove_cable"] = args.remove_cable
+    with _client(args) as c:
+        if args.job:
+            job = c.submit_workspace(args.robot, **body)
+            res = c.wait_job(job.id, _progress, poll=0.1).result
+        else:
+            res = c.workspace(args.robot, **body).model_dump(mode="json")
+        png = res.pop("plot_png_base64", None)
+        if args.plot and png:
+            import base64
+
+            Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
+            Path(args.plot).write_bytes(base64.b64decode(png))
+            res["plot"] = args.plot
+        _print({k: v for k, v in res.items() if v is not None})
+    return 0
+
+
+def cmd_trajectory(args: argparse.Namespace) -> int:
+    sampling = {"period": args.period, "model": args.model or "II",
+                "include_samples": bool(args.out)}
+    with _client(args) as c:
+        if args.to is not None:
+            home = c.get_robot(args.robot).home_pose
+            limits = {"max_velocity": args.max_velocity, "max_acceleration": args.max_acceleration,
+                      "max_jerk": args.max_jerk}
+            res = c.point_to_point(args.robot, current={"pose": args.pose or home},
+                                   target=args.to, limits=limits, sampling=sampling)
+        else:
+            kw: dict[str, Any] = {"sampling": sampling}
+            if args.reference:
+                kw["reference"] = args.reference
+            elif args.gcode:
+                kw["gcode"] = Path(args.gcode).read_text(encoding="utf-8")
+                kw["limits"] = {"max_velocity": args.max_velocity,
+                                "max_acceleration": args.max_acceleration,
+                                "max_jerk": args.max_jerk}
+            res = c.path_trajectory(args.robot, **kw)
+        if args.out:
+            Path(args.out).write_text(res.model_dump_json(), encoding="utf-8")
+        _print(res.model_copy(update={"samples": None}))
+    return 0
+
+
+def cmd_estop(args: argparse.Namespace) -> int:
+    with _client(args) as c:
+        state = {"pose": args.pose, "twist": args.twist}
+        _print(c.emergency_stop(args.robot, state=state, strategy=args.strategy,
+                                window=args.window, max_jerk=args.max_jerk,
+                                max_acceleration=args.max_acceleration,
+                                model=args.model or "II"))
+    return 0
+
+
+def cmd_estimate(args: argparse.Namespace) -> int:
+    data = json.loads(Path(args.samples).read_text(encoding="utf-8"))
+    with _client(args) as c:
+        _print(c.estimate_payload(args.robot, **data))
+    return 0
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    body: dict[str, Any] = {"model": args.model, "multistart": args.multistart}
+    if args.simulate:
+        body["simulate"] = {"data_model": args.simulate}
+    else:
+        body["data"] = json.loads(Path(args.data).read_text(encoding="utf-8"))
+    with _client(args) as c:
+        job = c.submit_calibration(args.robot, **body)
+        _print(c.wait_job(job.id, _progress, poll=0.2).result)
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from service.benchmark import rest_distribute, stream_round_trips, summarize
+
+    cycles = int(args.seconds * args.rate)
+    if args.local:
+        import tempfile
+
+        from service.testing import LiveServer
+
+        with tempfile.TemporaryDirectory() as tmp, LiveServer(Path(tmp) / "b.sqlite3",
+                                                              token="bench") as srv:
+            return _bench(srv.url, "bench", args, cycles, stream_round_trips, summarize,
+                          rest_distribute)
+    return _bench(args.url, args.token, args, cycles, stream_round_trips, summarize,
+                  rest_distribute)
+
+
+def _bench(url: str, token: str | None, args: argparse.Namespace, cycles: int, *fns: Any) -> int:
+    stream_round_trips, summarize, rest_distribute = fns
+    for enc in args.encoding:
+        rtt, server = stream_round_trips(url, token, robot=args.robot, encoding=enc,
+                                         method=args.method, nu=args.nu, cycles=cycles,
+                                         rate_hz=args.rate)
+        print(summarize(f"stream {enc} {args.method}", rtt, server).line())
+    st = rest_distribute(url, token, clients=8, seconds=min(args.seconds, 5.0), robot=args.robot,
+                         method=args.method)
+    print(st.line().split("  late")[0] + f"  {st.extra['requests_per_s']:.0f} req/s")
+    return 0
+
+
+# -- parser ---------------------------------------------------------------------------------
+def _floats(n: int) -> dict[str, Any]:
+    return {"type": float, "nargs": n, "default": None}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="cdpr", description=__doc__.split("\n\n")[0])
+    p.add_argument("--url", default=os.environ.get("CDPR_URL", "http://127.0.0.1:8000"))
+    p.add_argument("--token", default=os.environ.get("CDPR_TOKEN"))
+    p.add_argument("--local", action="store_true", help="in-process app (no server needed)")
+    p.add_argument("--db", default=os.environ.get("CDPR_DB_PATH", "./var/cdpr.sqlite3"))
+    sub = p.add_subparsers(dest="command", required=True)
+
+    s = sub.add_parser("serve", help="run the service (uvicorn; presets on SQLite)")
+    s.add_argument("--host", default=None, help="default 127.0.0.1 (CDPR_HOST)")
+    s.add_argument("--port", type=int, default=None, help="default 8000 (CDPR_PORT)")
+    s.set_defaults(fn=cmd_serve)
+
+    r = sub.add_parser("robots", help="robot registry")
+    r.add_argument("action", nargs="?", choices=["list", "show", "create", "update", "delete"])
+    r.add_argument("args", nargs="*")
+    r.add_argument("--id", default=None)
+    r.add_argument("--expected-version", type=int, default=None)
+    r.set_defaults(fn=cmd_robots)
+
+    def robot_cmd(name: str, fn: Any, help_: str) -> argparse.ArgumentParser:
+        q = sub.add_parser(name, help=help_)
+        q.add_argument("robot")
+        q.add_argument("--pose", **_floats(6))
+        q.add_argument("--model", choices=["I", "II"], default=None)
+        q.set_defaults(fn=fn)
+        return q
+
+    q = robot_cmd("polygon", cmd_polygon, "feasible polygon, barycenter, SO and IS")
+    q.add_argument("--wrench", **_floats(6), help="external wrench [N, N·m]")
+    q.add_argument("--nu", type=float, default=0.5)
+    q = robot_cmd("distribute", cmd_distribute, "tension distribution")
+    q.add_argument("--wrench", **_floats(6))
+    q.add_argument("--method", default="barycenter")
+    q.add_argument("--nu", type=float, default=0.0)
+    q = robot_cmd("workspace", cmd_workspace, "wrench-feasible workspace map")
+    q.add_argument("--slice", default=None, help="e.g. z=1.5175 (default: a 3-D grid)")
+    q.add_argument("--shape", type=int, nargs=2, default=None)
+    q.add_argument("--grid", type=int, nargs=3, default=None)
+    q.add_argument("--remove-cable", type=int, default=None, help="0-based cable index")
+    q.add_argument("--job", action="store_true", help="run as a job with a progress bar")
+    q.add_argument("--plot", default=None, help="write a PNG")
+    q = robot_cmd("trajectory", cmd_trajectory, "jerk-limited trajectory")
+    q.add_argument("--to", **_floats(6))
+    q.add_argument("--reference", default=None,
+                   choices=["romp_pick_and_place", "romp_pick_and_place_one_way", "rowc_line"])
+    q.add_argument("--gcode", default=None)
+    q.add_argument("--period", type=float, default=0.002)
+    q.add_argument("--max-velocity", type=float, default=0.1)
+    q.add_argument("--max-acceleration", type=float, default=0.2)
+    q.add_argument("--max-jerk", type=float, default=1.0)
+    q.add_argument("--out", default=None, help="write the sampled trajectory (JSON)")
+    q = robot_cmd("estop", cmd_estop, "emergency-stop plan")
+    q.add_argument("--twist", **_floats(6))
+    q.add_argument("--strategy", default="time_optimal",
+                   choices=["time_optimal", "window", "immediate", "shortest_feasible"])
+    q.add_argument("--window", type=float, default=None)
+    q.add_argument("--max-jerk", type=float, default=10.0)
+    q.add_argument("--max-acceleration", type=float, default=10.0)
+    q = robot_cmd("estimate", cmd_estimate, "payload mass and CoM from samples")
+    q.add_argument("--samples", required=True, help='JSON {"poses": [...], "tensions": [...]}')
+    q = robot_cmd("calibrate", cmd_calibrate, "self-calibration job")
+    q.add_argument("--simulate", choices=["M1", "M2", "M3"], default=None)
+    q.add_argument("--data", default=None, help="JSON CalibrationDataIn")
+    q.add_argument("--calibration-model", dest="model_cal", default=None)
+    q.add_argument("--multistart", type=int, default=1)
+
+    b = sub.add_parser("bench", help="stream round trips and REST throughput")
+    b.add_argument("--robot", default="rowc")
+    b.add_argument("--seconds", type=float, default=5.0)
+    b.add_argument("--rate", type=float, default=500.0)
+    b.add_argument("--encoding", nargs="+", default=["msgpack", "json"],
+                   choices=["json", "msgpack"])
+    b.add_argument("--method", default="intermediate")
+    b.add_argument("--nu", type=float, default=0.5)
+    b.set_defaults(fn=cmd_bench)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    raw = list(sys.argv[1:] if argv is None else argv)
+    args = parser.parse_args(raw)
+    args.db_set = "--db" in raw
+    if args.command == "robots":
+        rest = list(args.args)
+        args.file = None
+        if args.action in ("show", "delete", "update") and rest:
+            args.id = rest.pop(0)
+        if args.action in ("create", "update") and rest:
+            args.file = rest.pop(0)
+        if args.action in ("show", "delete", "update") and not args.id:
+            parser.error(f"robots {args.action} needs an id")
+        if args.action in ("create", "update") and not args.file:
+            parser.error(f"robots {args.action} needs a definition file")
+    if args.command == "calibrate":
+        args.model = args.model_cal or "M1"
+        if not (args.simulate or args.data):
+            parser.error("calibrate needs --simulate MODEL or --data FILE")
+    if args.command == "estop" and (args.pose is None or args.twist is None):
+        parser.error("estop needs --pose and --twist")
+    if args.command == "trajectory" and not (args.to or args.reference or args.gcode):
+        parser.error("trajectory needs --to, --reference or --gcode")
+    try:
+        return int(args.fn(args))
+    except ApiError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except JobFailed as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except TransportError as exc:
+        print(f"error: cannot reach {args.url}: {exc}", file=sys.stderr)
+        return 2
+    except CdprClientError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

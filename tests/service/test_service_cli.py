@@ -1,0 +1,65 @@
+"""The ``cdpr`` console script, in-process (--local) and against a real server (--url)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from service.cli import main
+from service.testing import LiveServer
+
+
+def _json(capsys: pytest.CaptureFixture[str]) -> dict:
+    out: dict = json.loads(capsys.readouterr().out)
+    return out
+
+
+def test_local_commands(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    base = ["--local", "--db", str(tmp_path / "cli.sqlite3")]
+    assert main([*base, "robots", "list"]) == 0
+    assert [r["id"] for r in _json(capsys)["robots"]][:2] == ["romp", "rowc"]
+    assert main([*base, "robots", "show", "rowc"]) == 0
+    definition = _json(capsys)["definition"]
+    f = tmp_path / "mine.json"
+    f.write_text(json.dumps(dict(definition, name="mine")))
+    assert main([*base, "robots", "create", str(f)]) == 0
+    assert _json(capsys)["version"] == 1
+    assert main([*base, "robots", "update", "mine", str(f), "--expected-version", "1"]) == 0
+    assert _json(capsys)["version"] == 2
+    assert main([*base, "robots", "update", "mine", str(f), "--expected-version", "1"]) == 1
+    assert "409" in capsys.readouterr().err
+    pose = ["--pose", "1.5", "0.35", "0.59", "0", "0", "0"]
+    assert main([*base, "distribute", "rowc", *pose, "--method", "sotda_corners"]) == 0
+    assert _json(capsys)["status"] == "feasible"
+    assert main([*base, "polygon", "rowc", *pose]) == 0
+    assert _json(capsys)["kind"] == "polygon"
+    png = tmp_path / "ws.png"
+    assert main([*base, "workspace", "romp", "--slice", "z=1.5175", "--shape", "12", "12",
+                 "--job", "--plot", str(png)]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["n_points"] == 144
+    assert "100.0 %" in captured.err  # the progress bar
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    assert main([*base, "trajectory", "rowc", "--reference", "rowc_line", "--model", "I"]) == 0
+    assert _json(capsys)["feasibility"] == "feasible"
+    assert main([*base, "estop", "rowc", *pose, "--twist", "0.1", "0", "0", "0", "0", "0",
+                 "--model", "I"]) == 0
+    assert _json(capsys)["status"] == "feasible"
+    assert main([*base, "calibrate", "romp", "--simulate", "M1"]) == 0
+    assert _json(capsys)["status"] in ("converged", "stationary")
+
+
+def test_remote_commands_and_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    with LiveServer(tmp_path / "srv.sqlite3", token="cli-token") as srv:
+        base = ["--url", srv.url, "--token", "cli-token"]
+        assert main([*base, "robots", "show", "romp"]) == 0
+        assert _json(capsys)["cables"] == 8
+        assert main([*base, "robots", "delete", "romp"]) == 1
+        assert "403" in capsys.readouterr().err
+        assert main(["--url", srv.url, "robots", "delete", "nope"]) == 1
+        assert "401" in capsys.readouterr().err
+        assert main([*base, "bench", "--seconds", "0.2", "--encoding", "msgpack"]) == 0
+        assert "p99" in capsys.readouterr().out
+    assert main(["--url", "http://127.0.0.1:9", "robots", "list"]) == 2
