@@ -14,8 +14,9 @@ from dataclasses import replace
 import numpy as np
 from scipy.optimize import least_squares
 
-from models.kinematics import cable_lengths, wrench_matrix
+from models.kinematics import GeometricModel, cable_lengths, wrench_matrix
 from models.presets import preset
+from models.robot import Robot
 from models.statics import gravity_wrench
 from solvers.estimation import (
     ForwardKinematics,
@@ -52,9 +53,44 @@ def payload_data(n: int) -> tuple[np.ndarray, np.ndarray]:
     return X, T
 
 
+def interleaved(fns: dict[str, Callable[[], object]], number: int, rounds: int = 15
+                ) -> dict[str, float]:
+    """Best per-call time [s] of each function over ``rounds`` interleaved rounds (so a load
+    spike on the shared VM hits every candidate alike)."""
+    best = dict.fromkeys(fns, np.inf)
+    for fn in fns.values():
+        fn()
+    for _ in range(rounds):
+        for name, fn in fns.items():
+            t0 = time.perf_counter()
+            for _ in range(number):
+                fn()
+            best[name] = min(best[name], (time.perf_counter() - t0) / number)
+    return best
+
+
+def _payload_calls(robot: Robot, model: str, X: np.ndarray, T: np.ndarray, tilted: np.ndarray,
+                   rec: RecursivePayloadEstimator, rec_t: RecursivePayloadEstimator
+                   ) -> tuple[Callable[[], object], Callable[[], object], Callable[[], object]]:
+    ks = iter(range(10**9))
+
+    def single() -> object:
+        return estimate_payload(robot, X[0], T[0], model=model)
+
+    def level() -> object:  # same level sample again: H stays rank 3 (z_G unobservable)
+        return rec.update(X[0], T[0])
+
+    def varied() -> object:  # tilted samples: H full rank
+        return rec_t.update(tilted[next(ks) % len(tilted)], T[0])
+
+    return single, level, varied
+
+
 def bench_payload() -> None:
     robot = preset("romp")
     X, T = payload_data(500)
+    tilted = X.copy()
+    tilted[:, 3:] = np.random.default_rng(1).uniform(-0.15, 0.15, (500, 3))
 
     def reference() -> object:  # plain least squares on the three informative rows
         W = wrench_matrix(robot, X[0], "II")
@@ -63,23 +99,41 @@ def bench_payload() -> None:
         G[2, 0], G[3, 2], G[4, 1] = -9.81, -9.81, 9.81
         return np.linalg.lstsq(G, y, rcond=None)
 
-    single = timeit(lambda: estimate_payload(robot, X[0], T[0], model="II"), 300)
-    ref = timeit(reference, 300)
-    print(f"payload per sample (single call): {single * 1e6:8.1f} µs  (target ≤ 100 µs)   "
-          f"numpy lstsq reference {ref * 1e6:.1f} µs, ratio {single / ref:.2f}")
+    fns: dict[str, Callable[[], object]] = {"reference": reference}
+    for model in ("I", "II"):
+        rec = RecursivePayloadEstimator(robot, forgetting=0.99, model=model)
+        rec_t = RecursivePayloadEstimator(robot, forgetting=0.99, model=model)
+        for k in range(20):
+            rec_t.update(tilted[k], T[k])
+        fns[f"single {model}"], fns[f"update {model} level"], fns[f"update {model} tilted"] = (
+            _payload_calls(robot, model, X, T, tilted, rec, rec_t))
+    best = interleaved(fns, 200)
+    ref = best.pop("reference")
+    print(f"payload reference (numpy lstsq, models.kinematics W, model II): {ref * 1e6:.1f} µs")
+    for name, sec in best.items():
+        what = "estimate_payload, one sample" if name.startswith("single") else \
+            "RecursivePayloadEstimator.update"
+        print(f"payload {what:33s} [{name:16s}]: {sec * 1e6:6.1f} µs (target ≤ 100 µs), "
+              f"ratio to reference {sec / ref:.2f}")
     series = timeit(lambda: estimate_payload_series(robot, X, T, model="II"), 3) / len(X)
     print(f"payload per sample (series of 500): {series * 1e6:6.1f} µs  (target ≤ 100 µs)")
     window = timeit(lambda: estimate_payload(robot, X, T, model="II"), 10)
-    rec = RecursivePayloadEstimator(robot, forgetting=0.99, model="II")
-    upd = timeit(lambda: rec.update(X[0], T[0]), 300)
-    print(f"payload window of 500 samples: {window * 1e3:8.2f} ms;  recursive update "
-          f"{upd * 1e6:.1f} µs (500 updates = {500 * upd * 1e3:.1f} ms, ratio "
-          f"{window / (500 * upd):.2f})")
+    upd = best["update II level"]
+    print(f"payload window of 500 samples: {window * 1e3:8.2f} ms;  500 recursive updates "
+          f"{500 * upd * 1e3:.1f} ms (ratio {window / (500 * upd):.2f})")
+    acc = np.c_[np.random.default_rng(2).uniform(-1, 1, (500, 6))]
+    moving = timeit(lambda: estimate_payload(robot, X, T, model="II", accelerations=acc,
+                                             twists=acc), 5)
+    rec_m = RecursivePayloadEstimator(robot, forgetting=0.99, model="II")
+    upd_m = timeit(lambda: rec_m.update(X[0], T[0], acc[0], acc[0]), 100)
+    print(f"payload with inertial compensation: window of 500 {moving * 1e3:.2f} ms; "
+          f"recursive update {upd_m * 1e6:.0f} µs (generic path, models.dynamics)")
 
 
 def bench_fk() -> None:
     robot = preset("romp")
-    for model in ("I", "II"):
+    models: tuple[GeometricModel, ...] = ("I", "II")
+    for model in models:
         fk = ForwardKinematics(robot, model)
         path = np.c_[np.zeros(400), np.linspace(-0.4, 0.4, 400), np.full(400, 1.5),
                      np.zeros((400, 3))]
@@ -90,7 +144,7 @@ def bench_fk() -> None:
             fk.solve(lm)
         per = (time.perf_counter() - t0) / len(L)
 
-        def scipy_fk(k: int = 200, model: str = model, L: np.ndarray = L,
+        def scipy_fk(k: int = 200, model: GeometricModel = model, L: np.ndarray = L,
                      path: np.ndarray = path) -> object:
             return least_squares(lambda x: cable_lengths(robot, x, model) - L[k], path[k - 1],
                                  method="lm", xtol=1e-12)

@@ -10,13 +10,22 @@ Prints, for ROWC along its test line with the water-jet wrench:
   selection, which cvxpy cannot express directly), as a parametrised problem built once and
   as a problem built per call;
 - proxsuite QP per call (warm-started, through distribute and raw);
-- the batch form (distribute_batch) in distributions/s.
+- the batch form (distribute_batch) in distributions/s (kernel serial / parallel);
+- the numba compile time: uncached (fresh NUMBA_CACHE_DIR, in a subprocess), cached (second
+  subprocess on the same cache), and warmup() in this process;
+- the Python reference path (DistributionContext(use_kernel=False)) for comparison, and ROMP
+  model II per cycle (kernel vs reference).
 Targets: median ≤ 50 µs, p99 ≤ 150 µs, ≥ 50× faster than cvxpy + clarabel.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Callable
 from typing import Any
@@ -26,7 +35,7 @@ import numpy as np
 from models.kinematics import wrench_matrix
 from models.presets import preset
 from models.statics import gravity_wrench
-from solvers.tension import DistributionContext, distribute, distribute_batch
+from solvers.tension import DistributionContext, distribute, distribute_batch, warmup
 from solvers.tension.reference import ParametricSelection, qp_reference
 
 WATER = np.array([0.0, 30.0, 0.0, 0.0, 0.0, 0.0])
@@ -66,27 +75,57 @@ def stats(name: str, us: np.ndarray) -> float:
     return float(med)
 
 
+def compile_times() -> None:
+    """warmup() in fresh interpreters: uncached (empty cache dir), then cached."""
+    code = ("import time, json; t0 = time.perf_counter(); from solvers.tension import warmup; "
+            "t1 = time.perf_counter(); w = warmup(); "
+            "print(json.dumps({'import': t1 - t0, 'warmup': time.perf_counter() - t1, **w}))")
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        for label in ("uncached", "cached"):
+            r = subprocess.run([sys.executable, "-c", code], env=env, cwd=root,
+                               capture_output=True, text=True, check=True)
+            res = json.loads(r.stdout.strip().splitlines()[-1])
+            parts = ", ".join(f"{k} {v:.2f} s" for k, v in res.items())
+            print(f"{'compile (' + label + ', fresh process)':<52s} {parts}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=3000)
+    ap.add_argument("--no-compile", action="store_true", help="skip the compile-time runs")
     args = ap.parse_args()
+    if not args.no_compile:
+        compile_times()
+    t0 = time.perf_counter()
+    warmup(parallel=True)
+    print(f"{'warmup() in this process (default cache)':<52s} {time.perf_counter() - t0:8.2f} s")
     rowc = preset("rowc")
     poses = line(args.n)
     ctx = DistributionContext(rowc)
+    ctx_ref = DistributionContext(rowc, use_kernel=False)
 
     def cycle(X: np.ndarray) -> Any:
         return distribute(rowc, X, external_wrench=WATER, method="intermediate", nu=0.5,
                           context=ctx)
+
+    def cycle_ref(X: np.ndarray) -> Any:
+        return distribute(rowc, X, external_wrench=WATER, method="intermediate", nu=0.5,
+                          context=ctx_ref)
 
     def bm(X: np.ndarray) -> Any:
         return distribute(rowc, X, external_wrench=WATER, method="barycenter", context=ctx)
 
     for X in poses[:200]:  # warm-up
         cycle(X)
+        cycle_ref(X)
     print("ROWC, line x ∈ [0.5, 2.5] m, y = 0.35, z = 0.59, w_e = [0, 30, 0, 0, 0, 0] N")
-    med_cycle = stats("cycle: W → polygon → BM + SO corners + IS", timed(cycle, poses))
+    med_cycle = stats("cycle: W → polygon → BM + SO corners + IS", timed(cycle, poses, 3))
     print(f"{'  (CPU time per cycle)':<52s} {cpu_per_call(cycle, poses):8.1f} µs")
-    stats("barycenter only", timed(bm, poses))
+    stats("barycenter only", timed(bm, poses, 3))
+    med_ref = stats("same cycle, Python reference path", timed(cycle_ref, poses))
+    print(f"{'speed ratio reference path / kernel cycle':<52s} {med_ref / med_cycle:8.1f} ×")
 
     sel = ParametricSelection(rowc.m, 6)
     targets = [cycle(X).tensions for X in poses[:300]]
@@ -119,36 +158,56 @@ def main() -> None:
 
     for X in poses[:50]:
         qp(X)
-    stats("proxsuite QP (qp_reference, warm, polished)", timed(qp, poses))
+    med_qp = stats("proxsuite QP (qp_reference, warm, polished)", timed(qp, poses))
+    print(f"{'speed ratio proxsuite QP / polygon cycle':<52s} {med_qp / med_cycle:8.1f} ×")
     romp = preset("romp")
     ctx_r = DistributionContext(romp)
+    ctx_rr = DistributionContext(romp, use_kernel=False)
     rposes = np.zeros((args.n, 6))
     rposes[:, 1] = np.linspace(-1.4, 1.4, args.n)
     rposes[:, 2] = 1.2
     stats("ROMP proxsuite QP (qp_min_norm, model I)", timed(
         lambda X: distribute(romp, X, method="qp_min_norm", context=ctx_r), rposes))
-    stats("ROMP barycenter (model II, models.fastpath W)", timed(
+    stats("ROMP barycenter, model II (kernel)", timed(
         lambda X: distribute(romp, X, method="barycenter", model="II", context=ctx_r),
+        rposes))
+    med_r2 = stats("ROMP intermediate (BM+SO+IS), model II (kernel)", timed(
+        lambda X: distribute(romp, X, method="intermediate", nu=0.5, model="II",
+                             context=ctx_r), rposes))
+    stats("ROMP barycenter, model II (reference path)", timed(
+        lambda X: distribute(romp, X, method="barycenter", model="II", context=ctx_rr),
         rposes[:500]))
+    med_r2ref = stats("ROMP intermediate, model II (reference path)", timed(
+        lambda X: distribute(romp, X, method="intermediate", nu=0.5, model="II",
+                             context=ctx_rr), rposes[:100]))
+    print(f"{'speed ratio model II intermediate ref / kernel':<52s} {med_r2ref / med_r2:8.1f} ×")
 
-    nb = 20_000
+    nb = 100_000
     bposes = line(nb)
+    for meth in ("barycenter", "intermediate"):
+        for par in (False, True):
+            distribute_batch(rowc, bposes[:10], external_wrench=WATER, method=meth, nu=0.5,
+                             parallel=par)
+            t0 = time.perf_counter()
+            res = distribute_batch(rowc, bposes, external_wrench=WATER, method=meth, nu=0.5,
+                                   parallel=par)
+            dt = time.perf_counter() - t0
+            n_ok = sum(1 for s in res.status if s.value == "feasible")
+            label = f"batch {meth} ({'parallel' if par else 'serial'})"
+            print(f"{label:<52s} {nb / dt:10.0f} distributions/s ({n_ok}/{nb} feasible)")
     t0 = time.perf_counter()
-    res = distribute_batch(rowc, bposes, external_wrench=WATER, method="barycenter")
+    distribute_batch(rowc, bposes[:5000], external_wrench=WATER, method="intermediate", nu=0.5,
+                     use_kernel=False)
     dt = time.perf_counter() - t0
-    n_ok = sum(1 for s in res.status if s.value == "feasible")
-    print(f"{'batch barycenter (distribute_batch)':<52s} {nb / dt:10.0f} distributions/s "
-          f"({n_ok}/{nb} feasible)")
-    t0 = time.perf_counter()
-    distribute_batch(rowc, bposes[:5000], external_wrench=WATER, method="intermediate", nu=0.5)
-    dt = time.perf_counter() - t0
-    print(f"{'batch intermediate (BM + SO corners + IS)':<52s} {5000 / dt:10.0f} distributions/s")
+    print(f"{'batch intermediate, reference (use_kernel=False)':<52s} {5000 / dt:10.0f} "
+          "distributions/s")
     t0 = time.perf_counter()
     for X in bposes[:5000]:
         bm(X)
     dt = time.perf_counter() - t0
     print(f"{'loop of distribute(barycenter), for comparison':<52s} {5000 / dt:10.0f} "
           "distributions/s")
+    _ = json
 
 
 if __name__ == "__main__":

@@ -312,6 +312,16 @@ class Client(_Base):
         return self._call(_Api.typed(robot_id, "workspace", WorkspaceRequest, WorkspaceResponse,
                                      request, fields))
 
+    def workspace_plot(self, robot_id: str, request: WorkspaceRequest | None = None,
+                       **fields: Any) -> bytes:
+        """PNG of a synchronous workspace map."""
+        return self._send(_Api.typed(robot_id, "workspace/plot", WorkspaceRequest,
+                                     WorkspaceResponse, request, fields)).content
+
+    def job_plot(self, job_id: str) -> bytes:
+        """PNG of a finished workspace job submitted with ``plot=True``."""
+        return self.get_bytes(f"/jobs/{job_id}/plot.png")
+
     def submit_workspace(self, robot_id: str, request: WorkspaceRequest | None = None,
                          **fields: Any) -> JobInfo:
         """Workspace map as a job; follow it with :meth:`wait_job`."""
@@ -538,6 +548,14 @@ class AsyncClient(_Base):
                         **fields: Any) -> WorkspaceResponse:
         return await self._call(_Api.typed(robot_id, "workspace", WorkspaceRequest,
                                            WorkspaceResponse, request, fields))
+
+    async def workspace_plot(self, robot_id: str, request: WorkspaceRequest | None = None,
+                             **fields: Any) -> bytes:
+        return (await self._send(_Api.typed(robot_id, "workspace/plot", WorkspaceRequest,
+                                            WorkspaceResponse, request, fields))).content
+
+    async def job_plot(self, job_id: str) -> bytes:
+        return await self.get_bytes(f"/jobs/{job_id}/plot.png")
 
     async def submit_workspace(self, robot_id: str, request: WorkspaceRequest | None = None,
                                **fields: Any) -> JobInfo:

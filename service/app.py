@@ -6,6 +6,7 @@ handed out by typed dependencies (service/deps.py); nothing lives in module glob
 
 from __future__ import annotations
 
+import asyncio
 import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -38,6 +39,14 @@ def _routers() -> list[APIRouter]:
     return routers
 
 
+def _warm_up(state: AppState) -> None:
+    """Solve once per preset (first-call set-up of the solvers happens before /ready)."""
+    from service.stream import warm_up
+
+    for rec in state.registry.list()[:2]:
+        warm_up(rec.robot, "intermediate", 0.5)
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     settings = settings or Settings()
     configure_logging(settings.log_level, settings.log_json)
@@ -52,6 +61,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                          metrics=metrics, token=token)
         app.state.cdpr = state
         jobs.start()
+        await asyncio.to_thread(_warm_up, state)
         state.ready = True
         log.info("service started", extra={
             "db": str(settings.db_path), "schema_version": db.schema_version,

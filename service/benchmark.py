@@ -32,9 +32,10 @@ class Stats:
     extra: dict[str, Any] = field(default_factory=dict)
 
     def line(self) -> str:
+        share = 100 * self.late / max(1, self.n)
         return (f"{self.name:<34} n={self.n:>6}  p50={self.p50_us:7.1f} µs  "
                 f"p99={self.p99_us:7.1f} µs  max={self.max_us:8.1f} µs  "
-                f"late(>{self.late_us / 1000:g} ms)={self.late} ({100 * self.late / max(1, self.n):.3f} %)"
+                f"late(>{self.late_us / 1000:g} ms)={self.late} ({share:.3f} %)"
                 f"  server p50={self.server_p50_us:.1f} µs")
 
 
@@ -53,7 +54,7 @@ def stream_round_trips(url: str, token: str | None, *, robot: str = "rowc",
                        cycles: int = 1000, rate_hz: float = 500.0,
                        external_wrench: list[float] | None = None,
                        warmup: int = 200) -> tuple[list[float], list[float]]:
-    """Send ``cycles`` messages paced at ``rate_hz`` (busy-wait to the next tick); return the
+    """Send ``cycles`` messages paced at ``rate_hz`` (sleep, then spin to the tick); return the
     round-trip times [s] and the server compute times [µs]."""
     wrench = external_wrench if external_wrench is not None else [0, 30, 0, 0, 0, 0]
     rtt: list[float] = []
@@ -62,11 +63,14 @@ def stream_round_trips(url: str, token: str | None, *, robot: str = "rowc",
     with Client(url, token=token) as c, c.stream(robot, encoding=encoding,  # type: ignore[arg-type]
                                                  method=method, nu=nu, deadline=1.0) as s:
         for i in range(warmup):
-            s.step({"pose": _pose(i), "external_wrench": wrench})
+            s.step({"pose": _pose(i), "external_wrench": wrench}, deadline=30.0)
         next_t = time.perf_counter()
         for i in range(cycles):
             if period:
                 next_t += period
+                slack = next_t - time.perf_counter()
+                if slack > 4e-4:  # sleep most of the gap: a spinning client steals a core
+                    time.sleep(slack - 3e-4)
                 while time.perf_counter() < next_t:
                     pass
             t0 = time.perf_counter()

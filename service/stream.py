@@ -63,6 +63,7 @@ class StreamSession:
         self.model = model
         self.direction = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
         self.context = DistributionContext(self.robot)
+        warm_up(self.robot, self.method, nu, model)
         self.deadline_s = state.settings.stream_deadline_us * 1e-6
         m = state.metrics
         self._cycle = m.stream_cycle.labels(robot_id, encoding)
@@ -142,16 +143,27 @@ class StreamSession:
             model=msg.model or self.model, context=self.context,
         )
         tensions = d.tensions.tolist()
-        if not all(math.isfinite(x) for x in tensions):
+        if not math.isfinite(sum(tensions)):  # NaN/inf anywhere (never sent on the wire)
             tensions = [0.0] * self.robot.m
         torques = d.motor_torques.tolist()
-        if not all(math.isfinite(x) for x in torques):
+        if not math.isfinite(sum(torques)):
             torques = [0.0] * self.robot.m
         return {
             "seq": msg.seq, "tensions": tensions, "motor_torques": torques,
             "status": d.status.value, "feasible": d.feasible, "action": d.action,
             "compute_us": round((time.perf_counter() - t0) * 1e6, 1),
         }
+
+
+def warm_up(robot: Any, method: Method | str = "barycenter", nu: float = 0.0,
+            model: str = "I") -> None:
+    """One throw-away solve so the first control cycle does not pay for lazy set-up
+    (kernel compilation, caches); done before the stream is accepted."""
+    try:
+        distribute(robot, np.asarray(robot.home_pose, dtype=float), method=method, nu=nu,
+                   model=model, context=DistributionContext(robot))
+    except CdprError:
+        pass
 
 
 def _negotiate(ws: WebSocket) -> tuple[str, str | None]:

@@ -44,6 +44,7 @@ expressions, equal to :mod:`models.kinematics` to machine precision).
 
 from solvers.estimation.calibration import (
     CALIBRATION_MODELS,
+    CALIBRATION_SOLVERS,
     DEFAULT_FIXED,
     THESIS_TABLE_FIXED,
     THESIS_TEXT_FIXED,
@@ -53,6 +54,7 @@ from solvers.estimation.calibration import (
     IdentifiabilityReport,
     calibrate,
     identifiability,
+    ipopt_available,
     minimum_poses,
 )
 from solvers.estimation.calibration_sim import (
@@ -76,6 +78,7 @@ from solvers.estimation.payload import (
 
 __all__ = [
     "CALIBRATION_MODELS",
+    "CALIBRATION_SOLVERS",
     "DEFAULT_FIXED",
     "THESIS_TABLE_FIXED",
     "THESIS_TEXT_FIXED",
@@ -97,6 +100,7 @@ __all__ = [
     "estimate_payload",
     "estimate_payload_series",
     "identifiability",
+    "ipopt_available",
     "minimum_poses",
     "simulate_calibration_data",
     "simulate_calibration_experiment",

@@ -35,12 +35,13 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import Any
 
 import casadi as ca
 import numpy as np
 import numpy.typing as npt
 
-from models.errors import InvalidInputError
+from models.errors import InvalidInputError, UnsupportedError
 from models.robot import GRAVITY, Robot
 from solvers.estimation.casadi_models import geometry_sym, rotation_xyz
 
@@ -343,6 +344,65 @@ def _levenberg_marquardt(
 
 
 # ----------------------------------------------------------------------------------------------
+# IPOPT (bounded alternative)
+
+CALIBRATION_SOLVERS = ("lm", "ipopt")
+
+
+def ipopt_available() -> bool:
+    """Whether this CasADi build has the IPOPT NLP plugin."""
+    try:
+        return bool(ca.has_nlpsol("ipopt"))
+    except Exception:  # noqa: BLE001 - plugin loading errors mean "not available"
+        return False
+
+
+@lru_cache(maxsize=16)
+def _ipopt_solver(fun: ca.Function, max_iterations: int, tol: float) -> ca.Function:
+    """nlpsol('ipopt') for min ½‖r(x; p)‖² (exact Hessian by AD), built once per problem."""
+    x = ca.SX.sym("x", fun.size1_in(0))
+    p = ca.SX.sym("p", fun.size1_in(1))
+    r = fun(x, p)[0]
+    opts: dict[str, Any] = {
+        "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+        "ipopt.max_iter": int(max_iterations), "ipopt.tol": float(tol),
+        "ipopt.acceptable_iter": 0, "error_on_fail": False,
+    }
+    return ca.nlpsol("calib_ipopt", "ipopt", {"x": x, "p": p, "f": 0.5 * ca.dot(r, r)}, opts)
+
+
+def _ipopt(fun: ca.Function, x0: Array, p: Array, lbx: Array, ubx: Array, *,
+           max_iterations: int, tol: float) -> _LMOutcome:
+    solver = _ipopt_solver(fun, max_iterations, tol)
+    x_start = np.clip(x0, lbx, ubx)
+    sol = solver(x0=x_start, p=p, lbx=lbx, ubx=ubx)
+    stats = solver.stats()
+    x = np.asarray(sol["x"]).ravel()
+    r, J = fun(x, p)
+    status = str(stats.get("return_status", ""))
+    converged = bool(stats.get("success", False)) or status in (
+        "Solve_Succeeded", "Solved_To_Acceptable_Level", "Search_Direction_Becomes_Too_Small")
+    failed = not np.all(np.isfinite(x)) or status in ("Invalid_Number_Detected",
+                                                      "Error_In_Step_Computation")
+    iterations = int(stats.get("iter_count", 0))
+    return _LMOutcome(x, np.asarray(r).ravel(), np.asarray(ca.densify(J)), iterations,
+                      iterations + 1, converged and not failed, failed, [])
+
+
+def _bounds(layout: _Layout, x0: Array, exit_point_bound: float) -> tuple[Array, Array]:
+    """lbx, ubx: free exit-point coordinates within ± exit_point_bound of the guess, l_0 > 0,
+    mass ≥ 0 (equilibrium rows), everything else free."""
+    lbx = np.full(x0.size, -np.inf)
+    ubx = np.full(x0.size, np.inf)
+    lbx[: layout.n_a] = x0[: layout.n_a] - exit_point_bound
+    ubx[: layout.n_a] = x0[: layout.n_a] + exit_point_bound
+    lbx[layout.n_a : layout.n_a + layout.m] = 1e-6
+    if layout.equilibrium:
+        lbx[layout.size - 4] = 0.0
+    return lbx, ubx
+
+
+# ----------------------------------------------------------------------------------------------
 # public API
 
 
@@ -383,6 +443,9 @@ def calibrate(
     residual_tolerance: float = 1e-9,
     rel_tol: float = 1e-8,
     std_threshold: float = 100.0,
+    solver: str = "lm",
+    exit_point_bound: float = 0.5,
+    ipopt_tol: float = 1e-12,
 ) -> CalibrationResult:
     """Self-calibrate exit points, initial lengths and poses (thesis §3.3).
 
@@ -401,10 +464,21 @@ def calibrate(
         max_iterations, xtol, gtol, ftol: LM stopping rules; residual_tolerance [m]: largest
             residual for CONVERGED (else STATIONARY).
         rel_tol: relative singular-value threshold of the identifiability report.
+        solver: "lm" (Levenberg–Marquardt, unbounded, the default) or "ipopt" (CasADi nlpsol
+            on ½‖F‖², exact Hessian, bounds: free exit-point coordinates within
+            ± ``exit_point_bound`` [m] of the guess, l_0 > 0, mass ≥ 0; needs the IPOPT plugin,
+            :func:`ipopt_available`). ``ipopt_tol``: IPOPT's (scaled) NLP tolerance.
     Raises:
         InvalidInputError: bad shapes, unknown model, missing tensions, too few poses.
     """
     dl, X0, l0 = _validate_data(robot, data, model)
+    if solver not in CALIBRATION_SOLVERS:
+        raise InvalidInputError(f"unknown solver '{solver}', expected one of "
+                                f"{CALIBRATION_SOLVERS}", "solver")
+    if solver == "ipopt" and not ipopt_available():
+        raise UnsupportedError("this CasADi build has no IPOPT plugin", "solver")
+    if not exit_point_bound > 0:
+        raise InvalidInputError("must be > 0 [m]", "exit_point_bound")
     m, n = robot.m, dl.shape[0]
     fixed_idx = parse_fixed(fixed, m)
     n_min = minimum_poses(m, len(fixed_idx), 3 if known_orientations else 6)
@@ -453,8 +527,12 @@ def calibrate(
             pd = layout.pose_dofs
             pos = layout.n_a + m + np.arange(pd * n).reshape(n, pd)[:, :3].ravel()
             xs[pos] += rng.uniform(-0.1, 0.1, pos.size)
-        out = _levenberg_marquardt(fun, xs, p, max_iterations=max_iterations, xtol=xtol,
-                                   gtol=gtol, ftol=ftol)
+        if solver == "ipopt":
+            lbx, ubx = _bounds(layout, x0, exit_point_bound)
+            out = _ipopt(fun, xs, p, lbx, ubx, max_iterations=max_iterations, tol=ipopt_tol)
+        else:
+            out = _levenberg_marquardt(fun, xs, p, max_iterations=max_iterations, xtol=xtol,
+                                       gtol=gtol, ftol=ftol)
         c = float(out.r @ out.r)
         costs.append(c)
         if best is None or c < float(best.r @ best.r) or (best.failed and not out.failed):
@@ -541,6 +619,7 @@ def identifiability(
 
 __all__ = [
     "CALIBRATION_MODELS",
+    "CALIBRATION_SOLVERS",
     "DEFAULT_FIXED",
     "THESIS_TABLE_FIXED",
     "THESIS_TEXT_FIXED",
@@ -550,6 +629,7 @@ __all__ = [
     "IdentifiabilityReport",
     "calibrate",
     "identifiability",
+    "ipopt_available",
     "minimum_poses",
     "parse_fixed",
 ]

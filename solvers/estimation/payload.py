@@ -48,13 +48,15 @@ from __future__ import annotations
 
 import enum
 import math
+import threading
 from dataclasses import dataclass, replace
 from functools import lru_cache
-from typing import Any
+from typing import Any, NamedTuple
 
 import casadi as ca
 import numpy as np
 import numpy.typing as npt
+from scipy.linalg import lapack
 
 from models.drives import friction_torque, motor_velocities, torque_to_tension
 from models.dynamics import dynamic_wrench
@@ -63,7 +65,7 @@ from models.fastpath import WrenchKernel, kernel
 from models.kinematics import as_poses
 from models.robot import GRAVITY, Robot
 from models.rotation import euler_xyz_to_matrix, skew
-from solvers.estimation.casadi_models import check_model
+from solvers.estimation.casadi_models import check_model, geometry_sym, rotation_xyz
 
 Array = npt.NDArray[np.float64]
 
@@ -216,6 +218,23 @@ def _motion(value: npt.ArrayLike | None, n: int, field: str) -> Array | None:
     return arr
 
 
+def _spd_solve(A: Array, B: Array) -> Array:
+    """A⁻¹ B for a small symmetric positive definite A (LAPACK dposv: ~1 µs, a quarter of
+    numpy.linalg.solve's call overhead); general solve if A is not positive definite."""
+    _, x, info = lapack.dposv(A, B)
+    if info != 0:
+        return np.asarray(np.linalg.solve(A, B), dtype=float)
+    return np.asarray(x, dtype=float)
+
+
+def _eigh(A: Array) -> tuple[Array, Array]:
+    """Eigenvalues (ascending) and eigenvectors of a small symmetric matrix (LAPACK dsyevd)."""
+    w, v, info = lapack.dsyevd(A)
+    if info != 0:
+        w, v = np.linalg.eigh(A)
+    return np.asarray(w, dtype=float), np.asarray(v, dtype=float)
+
+
 def _rotation9(ax: float, ay: float, az: float) -> tuple[float, ...]:
     """R = Rz·Ry·Rx row-major (9 floats) from XYZ Euler angles."""
     cx, sx, cy, sy = math.cos(ax), math.sin(ax), math.cos(ay), math.sin(ay)
@@ -283,6 +302,7 @@ def _information(robot: Robot, X: Array, t: Array, model: str, sigma_t: Array,
     )
 
 
+_MINUS_ONE = np.array([-1.0])
 _PERM = np.array([0, 1, 5, 2, 3, 4])  # rows without θ first (o = 0, 1, 5), then rows 2–4
 _BINV = np.linalg.inv(_B)
 
@@ -310,13 +330,126 @@ def _static_sample(kern: WrenchKernel, X: Array, t: Array, s2: Array, neg_inv_s2
     M[:, :6] = Wp.T
     M[:, 6] = t * neg_inv_s2
     Z = (Wp * s2) @ M  # [Σ_y (permuted) | y (permuted)]
-    sol = np.linalg.solve(Z[:3, :3], Z[:3, 3:])  # Σₒₒ⁻¹ [Σₒ₃ | yₒ]
+    sol = _spd_solve(Z[:3, :3], Z[:3, 3:])  # Σₒₒ⁻¹ [Σₒ₃ | yₒ]
     D = Z[3:, :3] @ sol
     r3 = D[:, 3]
     y = np.empty(6)
     y[_PERM] = Z[:, 6]
     return _Static(_rotation9(x[3], x[4], x[5]), y, Z[3:, 3:6] - D[:, :3], Z[3:, 6] - r3, r3,
                    float(Z[:3, 6] @ sol[:, 3]))
+
+
+# Compiled static sample: one CasADi Function (W from the symbolic IGM, the Schur-complement GLS,
+# the augmented information and the single-sample estimate) evaluated through a FunctionBuffer,
+# whose call costs ~1 µs where an ordinary CasADi call with numpy conversion costs 15–50 µs.
+# Output layout (flat float vector):
+_O_THETA, _O_COVMS, _O_WRSS, _O_RES, _O_RSQ = 0, 4, 20, 21, 22
+_O_K, _O_G3, _O_Y, _O_R, _O_YO, _O_C, _O_MU = 23, 73, 85, 91, 100, 101, 110
+_O_SIZE = 113
+
+
+@lru_cache(maxsize=64)
+def _static_function(robot: Robot, model: str) -> ca.Function:
+    """F(X (6), t (m), σ_t² (m), θ_prior (4)) -> flat (113,) vector (layout above).
+
+    θ, covms: the single-sample estimate and the covariance of [m, s] for σ = 1 (the CoM
+    component along Rᵀz at the prior, its variance still to be set to inf); wrss = yₒᵀΣₒₒ⁻¹yₒ;
+    res = ‖r‖_∞, rsq = ‖r‖²; K = [[G | μ̂]ᵀ C⁻¹ [G | μ̂] + wrss e₅e₅ᵀ, [G | y]ᵀ[G | y]] (2, 5, 5)
+    (augmented information, weighted / unweighted; rows 2–4 of G only); G3 (3, 4); y (6,); R (9,)
+    row-major; max |yₒ|; C (3, 3); μ̂ (3)."""
+    m = robot.m
+    X = ca.SX.sym("X", 6)
+    t = ca.SX.sym("t", m)
+    s2 = ca.SX.sym("s2", m)
+    prior = ca.SX.sym("prior", 4)
+    _, _, W = geometry_sym(robot, X, model)
+    R = rotation_xyz(X[3:6])
+    Wp = ca.vertcat(W[0, :], W[1, :], W[5, :], W[2, :], W[3, :], W[4, :])
+    Sig = (Wp @ ca.diag(s2)) @ Wp.T
+    yp = -(Wp @ t)
+    yo, y3 = yp[:3], yp[3:]
+    sol = ca.solve(Sig[:3, :3], ca.horzcat(Sig[:3, 3:], yo))
+    D = Sig[3:, :3] @ sol
+    C = Sig[3:, 3:] - D[:, :3]
+    C = 0.5 * (C + C.T)
+    r3 = D[:, 3]
+    mu = y3 - r3
+    wrss = ca.dot(yo, sol[:, 3])
+    g = GRAVITY
+    G3 = ca.vertcat(ca.horzcat(-g, 0, 0, 0), ca.horzcat(0, -g * R[1, :]),
+                    ca.horzcat(0, g * R[0, :]))
+    Ga = ca.horzcat(G3, mu)
+    e5 = ca.DM.zeros(5, 5)
+    e5[4, 4] = 1.0
+    Kw = Ga.T @ ca.solve(C, Ga) + wrss * e5
+    Gy = ca.horzcat(G3, y3)
+    Ku = Gy.T @ Gy + ca.dot(yo, yo) * e5
+    Binv = ca.DM(_BINV)
+    u = Binv @ mu
+    vz = ca.dot(R[2, :].T, prior[1:])
+    h = R[0, :].T * u[1] + R[1, :].T * u[2] + R[2, :].T * vz
+    theta = ca.vertcat(u[0], h)
+    J = ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(ca.SX.zeros(3, 1), R[0, :].T, R[1, :].T))
+    JB = J @ Binv
+    cov_theta = JB @ C @ JB.T
+    mass = theta[0]
+    mi = ca.if_else(ca.fabs(mass) > 1e-12, 1.0 / mass, 1e12)
+    com = h * mi
+    Jd = ca.vertcat(ca.horzcat(1, 0, 0, 0), ca.horzcat(-com * mi, mi * ca.SX.eye(3)))
+    covms = Jd @ cov_theta @ Jd.T
+    r = ca.vertcat(yo, r3)
+    y = ca.vertcat(yp[0], yp[1], yp[3:6], yp[2])
+    out = ca.vertcat(
+        theta, ca.vec(covms.T), wrss, ca.mmax(ca.fabs(r)), ca.dot(r, r),
+        ca.vec(Kw.T), ca.vec(Ku.T), ca.vec(G3.T), y, ca.vec(R.T), ca.mmax(ca.fabs(yo)),
+        ca.vec(C.T), mu,
+    )
+    assert out.numel() == _O_SIZE
+    return ca.Function(f"payload_static_{model}", [X, t, s2, prior], [out])
+
+
+class _StaticBuffer:
+    """A FunctionBuffer of :func:`_static_function` with its own input/output arrays (one per
+    thread or per estimator: not thread-safe)."""
+
+    def __init__(self, robot: Robot, model: str) -> None:
+        fun = _static_function(robot, "II" if model == "II" and robot.has_pulleys else "I")
+        self.X = np.zeros(6)
+        self.t = np.zeros(robot.m)
+        self.s2 = np.ones(robot.m)
+        self.prior = np.zeros(4)
+        self.out = np.zeros(_O_SIZE)
+        self._buf, self._eval = fun.buffer()
+        for k, a in enumerate((self.X, self.t, self.s2, self.prior)):
+            # (the casadi stubs declare a size argument the runtime binding does not take)
+            self._buf.set_arg(k, memoryview(a))  # type: ignore[call-arg, arg-type]
+        self._buf.set_res(0, memoryview(self.out))  # type: ignore[call-arg, arg-type]
+
+    def __call__(self, X: Array, t: Array) -> bool:
+        """Evaluate at (X, t) with the stored σ_t² and prior; False if the result is not finite
+        (e.g. an anchor on a swivel axis: the caller falls back to the numpy path)."""
+        self.X[:] = X
+        self.t[:] = t
+        self._eval()
+        return math.isfinite(float(self.out.sum()))
+
+
+_TLS = threading.local()
+
+
+def _thread_buffer(robot: Robot, model: str) -> _StaticBuffer:
+    cache: dict[tuple[int, str], tuple[Robot, _StaticBuffer]] | None = getattr(_TLS, "c", None)
+    if cache is None:
+        cache = _TLS.c = {}
+    key = (id(robot), model)
+    hit = cache.get(key)
+    if hit is not None and hit[0] is robot:
+        return hit[1]
+    if len(cache) > 32:
+        cache.clear()
+    buf = _StaticBuffer(robot, model)
+    cache[key] = (robot, buf)
+    return buf
 
 
 def _static_G3(R: tuple[float, ...]) -> Array:
@@ -349,8 +482,7 @@ def _constraint_matrix(box: Array) -> Array:
     return A
 
 
-@dataclass(frozen=True)
-class _Solved:
+class _Solved(NamedTuple):
     theta: Array
     cov_theta: Array  # (4,4) with inf on unobservable directions' diagonals handled outside
     observable: Array  # (3,) bool
@@ -369,19 +501,22 @@ def _solve_information(
     # One scale for all of θ (h = m s per metre of lever is commensurate with m): a near-zero
     # information on h_z stays near zero after scaling (tilt below ~1e-5 rad = unobservable).
     c = float(H[0, 0]) if H[0, 0] > 1e-300 else 1.0
-    lam, V = np.linalg.eigh(H * (1.0 / c))
+    lam, V = _eigh(H * (1.0 / c))
     lo, hi = float(lam[0]), float(lam[-1])
     if lo > _OBS_TOL * hi:  # full rank (the common case once orientations vary)
         cov_f = (V / (lam * c)) @ V.T
         theta_f = cov_f @ f
         if box is None or _inside(theta_f, box, min_mass):
             return _Solved(theta_f, cov_f, _ALL_OBSERVABLE, PayloadStatus.OK, 4)
-    keep = lam > _OBS_TOL * max(hi, 1e-300)
-    Vo = V[:, keep]
-    rank = int(keep.sum())
-    cov = (Vo / lam[keep]) @ Vo.T / c
-    theta = prior + cov @ (f - H @ prior)
-    return _bound(H, f, theta, cov, V, keep, rank, prior, box, min_mass)
+    thr = _OBS_TOL * max(hi, 1e-300)
+    lam_l = lam.tolist()
+    keep_l = [v > thr for v in lam_l]
+    keep = np.array(keep_l)
+    cov = (V * np.array([1.0 / (v * c) if k else 0.0 for v, k in zip(lam_l, keep_l, strict=True)])
+           ) @ V.T
+    theta = cov @ (f - H @ prior)
+    theta += prior
+    return _bound(H, f, theta, cov, V, keep, sum(keep_l), prior, box, min_mass)
 
 
 def _bound(
@@ -390,14 +525,17 @@ def _bound(
     prior: Array, box: Array | None, min_mass: float,
 ) -> _Solved:
     """Observability flags from the null space V[:, ~keep], then the bounded QP if violated."""
-    if keep.all():
+    null = [j for j, k in enumerate(keep.tolist()) if not k]
+    if not null:
         observable = np.ones(3, dtype=bool)
         status = PayloadStatus.OK
         Vu = V[:, :0]
     else:
-        Vu = V[:, ~keep]
-        observable_theta = np.sqrt(np.sum(Vu**2, axis=1)) < _COMPONENT_TOL
-        observable = observable_theta[1:] & observable_theta[0]
+        Vu = V[:, null]
+        tol2 = _COMPONENT_TOL * _COMPONENT_TOL
+        unobs = [sum(row[j] * row[j] for j in null) for row in V.tolist()]
+        ok_m = unobs[0] < tol2
+        observable = np.array([ok_m and v < tol2 for v in unobs[1:]])
         status = PayloadStatus.PARTIALLY_OBSERVABLE
     if box is None:
         return _Solved(theta, cov, observable, status, rank)
@@ -418,6 +556,47 @@ def _bound(
     return _Solved(theta_b, cov, observable, PayloadStatus.BOUNDS_ACTIVE, rank)
 
 
+
+
+def _estimate_single_compiled(
+    robot: Robot, X: Array, t: Array, model: str, sigma_t: Array, known: bool,
+    prior: Array, box: Array | None, min_mass: float,
+) -> PayloadEstimate | None:
+    """One static sample through the compiled function; None when the numpy path must take over
+    (non-finite geometry, or a bound violated: the bounded QP lives there)."""
+    b = _thread_buffer(robot, model)
+    b.s2[:] = sigma_t * sigma_t
+    b.prior[:] = prior
+    if not b(X, t):
+        return None
+    out = b.out
+    theta = out[:4].copy()
+    if box is not None and not _inside(theta, box, min_mass):
+        return None
+    R6, R7, R8 = out[_O_R + 6 : _O_R + 9].tolist()
+    obs_l = [abs(R6) < _COMPONENT_TOL, abs(R7) < _COMPONENT_TOL, abs(R8) < _COMPONENT_TOL]
+    wrss, res, rsq = out[_O_WRSS : _O_WRSS + 3].tolist()
+    sigma2 = 1.0 if known else max(wrss, 0.0) / 3.0
+    cov = out[_O_COVMS : _O_COVMS + 16].reshape(4, 4) * sigma2
+    if all(obs_l):
+        status, com_status = PayloadStatus.OK, _STATUS_ALL
+    else:
+        for k in range(3):
+            if not obs_l[k]:
+                cov[1 + k, :] = 0.0
+                cov[:, 1 + k] = 0.0
+                cov[1 + k, 1 + k] = np.inf
+        status = PayloadStatus.PARTIALLY_OBSERVABLE
+        com_status = tuple(Observability.OBSERVABLE if o else Observability.UNOBSERVABLE
+                           for o in obs_l)  # type: ignore[assignment]
+    std = np.sqrt(np.maximum(cov.diagonal(), 0.0))
+    m = float(theta[0])
+    mi = 1.0 / m if abs(m) > 1e-12 else 1e12
+    return PayloadEstimate(
+        mass=m, com=theta[1:] * mi, std_mass=float(std[0]), std_com=std[1:], covariance=cov,
+        observable=np.array(obs_l), com_status=com_status, status=status, residual=res,
+        sigma=math.sqrt(sigma2), samples=1.0, residual_rms=math.sqrt(max(rsq, 0.0)),
+    )
 
 
 def _estimate_single_static(
@@ -507,24 +686,25 @@ def _finish(
     residual_rms: float = float("nan"),
 ) -> PayloadEstimate:
     theta, obs = solved.theta, solved.observable
-    m = float(theta[0])
-    m_safe = m if abs(m) > 1e-12 else 1e-12
-    com = theta[1:] / m_safe
+    m, hx, hy, hz = theta.tolist()
+    mi = 1.0 / m if abs(m) > 1e-12 else 1e12
+    sx, sy, sz = hx * mi, hy * mi, hz * mi
+    com = np.array((sx, sy, sz))
     # delta method: [m, s] = φ(θ), dφ/dθ
-    J = np.eye(4) / m_safe
-    J[0, 0] = 1.0
-    J[1:, 0] = com / -m_safe
+    J = np.array(((1.0, 0.0, 0.0, 0.0), (-sx * mi, mi, 0.0, 0.0), (-sy * mi, 0.0, mi, 0.0),
+                  (-sz * mi, 0.0, 0.0, mi)))
     cov = (sigma2 * J) @ solved.cov_theta @ J.T
-    if obs.all():
+    obs_l = obs.tolist()
+    if all(obs_l):
         status_tuple = _STATUS_ALL
     else:
         for k in range(3):
-            if not obs[k]:
+            if not obs_l[k]:
                 cov[1 + k, :] = 0.0
                 cov[:, 1 + k] = 0.0
                 cov[1 + k, 1 + k] = np.inf
         status_tuple = tuple(
-            Observability.OBSERVABLE if o else Observability.UNOBSERVABLE for o in obs
+            Observability.OBSERVABLE if o else Observability.UNOBSERVABLE for o in obs_l
         )  # type: ignore[assignment]
     std = np.sqrt(np.maximum(cov.diagonal(), 0.0))
     return PayloadEstimate(
@@ -541,6 +721,15 @@ def _finish(
         samples=samples,
         residual_rms=residual_rms,
     )
+
+
+@lru_cache(maxsize=64)
+def _defaults(robot: Robot) -> tuple[Array, Array, Array]:
+    """(σ_t = 1 (m,), default prior θ (4,), box (3,)) of a robot, read-only, built once."""
+    out = (np.ones(robot.m), _prior(robot, None), np.array(robot.platform.box, dtype=float))
+    for a in out:
+        a.flags.writeable = False
+    return out
 
 
 def _prior(robot: Robot, prior_com: npt.ArrayLike | None) -> Array:
@@ -603,12 +792,21 @@ def estimate_payload(
     """
     model = check_model(model)
     _check_robot(robot)
-    sigma_t, known = _tension_std(robot, tension_std)
-    box = np.asarray(robot.platform.box, dtype=float) if bounds else None
-    prior = _prior(robot, prior_com)
+    if tension_std is None and prior_com is None:
+        sigma_t, prior, box_d = _defaults(robot)
+        known = False
+    else:
+        sigma_t, known = _tension_std(robot, tension_std)
+        prior = _prior(robot, prior_com)
+        box_d = np.asarray(robot.platform.box, dtype=float)
+    box = box_d if bounds else None
     if accelerations is None and twists is None:
         single = _single_or_none(robot, poses, tensions)
         if single is not None:
+            est = _estimate_single_compiled(robot, single[0], single[1], model, sigma_t, known,
+                                            prior, box, min_mass)
+            if est is not None:
+                return est
             return _estimate_single_static(robot, single[0], single[1], model, sigma_t, known,
                                            prior, box, min_mass)
     X, t = _validate(robot, poses, tensions)
@@ -767,7 +965,21 @@ class RecursivePayloadEstimator:
         self._prior = _prior(robot, prior_com)
         self._box = np.asarray(robot.platform.box, dtype=float) if bounds else None
         self._kernel = kernel(robot, "II" if self.model == "II" else "I")
+        self._buffer = _StaticBuffer(robot, self.model)
+        self._buffer.s2[:] = self._s2
+        self._buffer.prior[:] = self._prior
         self.reset()
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        del state["_buffer"]  # a CasADi FunctionBuffer does not pickle; rebuilt on load
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._buffer = _StaticBuffer(self.robot, self.model)
+        self._buffer.s2[:] = self._s2
+        self._buffer.prior[:] = self._prior
 
     def reset(self) -> None:
         """Forget every sample."""
@@ -791,27 +1003,39 @@ class RecursivePayloadEstimator:
         twist: npt.ArrayLike | None = None,
     ) -> PayloadEstimate:
         """Add one sample (pose (6,), tensions (m,), optional acceleration [p̈, ω̇] (6,) and twist
-        [ṗ, ω] (6,), F_b) and re-estimate. Static samples take the numpy fast path."""
+        [ṗ, ω] (6,), F_b) and re-estimate. A static sample is one compiled CasADi evaluation
+        (FunctionBuffer) plus a 4×4 numpy solve; with a motion, the vectorised numpy path."""
         lam = self.forgetting
         single = None
         if acceleration is None and twist is None:
             single = _single_or_none(self.robot, pose, tensions)
-        new = np.empty((2, 5, 5))
-        if single is not None:
+        if single is not None and self._buffer(single[0], single[1]):
+            out = self._buffer.out
+            new = out[_O_K:_O_G3].reshape(2, 5, 5)
+            self._last = (out[_O_G3:_O_Y].reshape(3, 4).copy(), out[_O_Y + 2 : _O_Y + 5].copy(),
+                          float(out[_O_YO]))
+            n_new = 1.0
+        elif single is not None:  # numpy fallback (singular model-II geometry in the compiled path)
+            new = np.empty((2, 5, 5))
             st = _static_sample(self._kernel, single[0], single[1], self._s2, self._nis2)
             y = st.y
-            Ga = np.empty((3, 5))
-            Ga[:, :4] = _static_G3(st.R)
-            Ga[:, 4] = st.mu
-            np.matmul(Ga.T, np.linalg.solve(st.C, Ga), out=new[0])
+            R = st.R
+            g = GRAVITY
+            mu0, mu1, mu2 = st.mu.tolist()
+            Ga = np.array(((-g, 0.0, 0.0, 0.0, mu0), (0.0, -g * R[3], -g * R[4], -g * R[5], mu1),
+                           (0.0, g * R[0], g * R[1], g * R[2], mu2)))
+            GaT = Ga.T
+            np.matmul(GaT, _spd_solve(st.C, Ga), out=new[0])
             new[0, 4, 4] += st.wrss
-            Ga[:, 4] = y3 = y[2:5]
-            np.matmul(Ga.T, Ga, out=new[1])
+            Gy = Ga.copy()
+            Gy[:, 4] = y3 = y[2:5]
+            np.matmul(Gy.T, Gy, out=new[1])
             yo0, yo1, yo5 = float(y[0]), float(y[1]), float(y[5])
             new[1, 4, 4] += yo0 * yo0 + yo1 * yo1 + yo5 * yo5
-            self._last = (Ga[:, :4], y3, max(abs(yo0), abs(yo1), abs(yo5)))
+            self._last = (Gy[:, :4], y3, max(abs(yo0), abs(yo1), abs(yo5)))
             n_new = 1.0
         else:
+            new = np.empty((2, 5, 5))
             X, t = _validate(self.robot, pose, tensions)
             acc = _motion(acceleration, X.shape[0], "acceleration")
             tw = _motion(twist, X.shape[0], "twist")
@@ -842,13 +1066,11 @@ class RecursivePayloadEstimator:
             )
         K = self._K[0]
         solved = _solve_information(K[:4, :4], K[:4, 4], self._prior, self._box, self.min_mass)
-        th = np.empty(5)
-        th[:4] = solved.theta
-        th[4] = -1.0
+        th = np.concatenate((solved.theta, _MINUS_ONE))
         rss, uss = ((self._K @ th) @ th).tolist()
         dof = 6 * self._count - solved.rank
         G, y, yo = self._last
-        res = max(float(np.abs(y - G @ th[:4]).max()), yo)
+        res = max(max(map(abs, (y - G @ solved.theta).tolist())), yo)
         return _finish(solved, _sigma2(max(rss, 0.0), dof, self._known), res, self._count,
                        math.sqrt(max(uss, 0.0) / self._count))
 

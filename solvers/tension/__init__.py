@@ -5,12 +5,15 @@
 
 Modules: result (types), polygon (feasible polygon), closed_form (pseudo-inverse, Pott),
 stiffness_affine (K(λ)), sotda (grid / corners / exact), qp (proxsuite), reference
-(cvxpy + clarabel), continuity (context, rate limit), api (distribute, distribute_batch).
+(cvxpy + clarabel), continuity (context, rate limit), api (distribute, distribute_batch),
+_kernel / fast (numba hot path for barycenter, sotda_corners, intermediate at redundancy 2;
+call :func:`warmup` at start-up to compile or load the cached kernels).
 """
 
 from solvers.tension import sotda
 from solvers.tension.api import BatchDistribution, distribute, distribute_batch
 from solvers.tension.continuity import DistributionContext
+from solvers.tension.fast import warmup
 from solvers.tension.polygon import feasible_polygon
 from solvers.tension.result import Distribution, Method, Polygon, Status
 
@@ -25,4 +28,5 @@ __all__ = [
     "distribute_batch",
     "feasible_polygon",
     "sotda",
+    "warmup",
 ]

@@ -64,6 +64,8 @@ Array = npt.NDArray[np.float64]
 #: a feasibility verdict may go either way (LP margin |s*| below it).
 BOUND_TOL = 1e-9
 VERDICT_BAND = 1e-6
+#: methods served by the compiled kernel (solvers.tension.fast) when ctx.use_kernel
+FAST_METHODS = frozenset({Method.BARYCENTER, Method.SOTDA_CORNERS, Method.INTERMEDIATE})
 
 
 def _method(method: Method | str) -> Method:
@@ -190,9 +192,15 @@ def distribute(
             f"redundancy {robot.redundancy}: use qp_min_norm, qp_reference, qp_stiffness or "
             "lp_feasibility", field="method")
     point_model = model == "I" or not robot.has_pulleys
-    W, l = ctx.wrench_and_lengths(X, "I" if point_model else "II")
     w = build_wrench(robot, X, ctx, wrench=wrench, external_wrench=external_wrench, twist=twist,
                      acceleration=acceleration, controller_force=controller_force)
+    if meth in FAST_METHODS and ctx.use_kernel:
+        from solvers.tension.fast import polygon_fast
+
+        fast = polygon_fast(robot, X, ctx, meth, w, lo, hi, nu, direction, point_model)
+        if fast is not None:
+            return fast
+    W, l = ctx.wrench_and_lengths(X, "I" if point_model else "II")
     if meth in POLYGON_METHODS:
         return _polygon_method(robot, X, ctx, meth, W, w, lo, hi, nu, direction, model,
                                point_model, l)
@@ -297,6 +305,11 @@ def _polygon_method(
             R, b = ctx.anchors(X)
             stiff = affine_stiffness_rotated(ctx.platform_blocks, R, W, W[:3].T, b, l, k,
                                              poly.particular, poly.null_basis, probe, d)
+            if ctx.com_offset:  # K_g (models.stiffness, gravity=True)
+                from models.dynamics import gravity_stiffness
+
+                stiff = AffineStiffness(stiff.K0 + gravity_stiffness(robot, X), stiff.K1,
+                                        stiff.K2, probe, d)
         else:
             stiff = affine_stiffness(robot, X, poly.particular, poly.null_basis, probe, d, model)
         if meth is Method.SOTDA_GRID or (meth is Method.INTERMEDIATE and ctx.so_form == "grid"):
@@ -485,6 +498,8 @@ def distribute_batch(
     model: str = "I",
     t_min: npt.ArrayLike | None = None,
     t_max: npt.ArrayLike | None = None,
+    parallel: bool = False,
+    use_kernel: bool = True,
 ) -> BatchDistribution:
     """Distributions at N poses (N, 6); ``wrenches`` (N, 6) or (6,) is the wrench to balance.
 
@@ -492,6 +507,12 @@ def distribute_batch(
     barycenter, pseudo_inverse, closed_form (any model) and sotda_corners / intermediate
     (model I or robots without pulleys). Every other method / model combination is served by
     a loop over :func:`distribute` with one :class:`DistributionContext` (same results).
+
+    barycenter, sotda_corners and intermediate with model I (or no pulleys) run in the
+    compiled kernel (``use_kernel``, default) in one call over all poses; ``parallel=True``
+    spreads the poses over threads (numba prange; each pose is independent, so the results
+    are the same). Poses where the kernel's 6×6 partition is ill-conditioned are redone by
+    :func:`distribute` (reference path).
     """
     from models.kinematics import cable_geometry, wrench_from_geometry
     from models.statics import gravity_wrench
@@ -517,14 +538,18 @@ def distribute_batch(
         return BatchDistribution(
             np.array([d.tensions for d in ds]).reshape(-1, robot.m), st,
             np.array([d.residual for d in ds]), np.array([d.margin for d in ds]), meth)
-    geom = cable_geometry(robot, X, model)  # type: ignore[arg-type]
-    Ws = wrench_from_geometry(geom)
     if wrenches is not None:
         ws = np.broadcast_to(np.asarray(wrenches, dtype=float), (X.shape[0], 6))
     else:
         ws = gravity_wrench(robot, X)
         if external_wrench is not None:
             ws = ws + np.asarray(external_wrench, dtype=float)
+    if use_kernel and meth in FAST_METHODS and (model == "I" or not robot.has_pulleys):
+        kb = _kernel_batch(robot, X, ws, meth, lo, hi, nu, direction, parallel)
+        if kb is not None:
+            return kb
+    geom = cable_geometry(robot, X, model)  # type: ignore[arg-type]
+    Ws = wrench_from_geometry(geom)
     n_pose, m = X.shape[0], robot.m
     T = np.full((n_pose, m), np.nan)
     status = np.empty(n_pose, dtype=object)
@@ -559,12 +584,45 @@ def distribute_batch(
                 k = robot.stiffness_coefficients / (geom.lengths[i] + robot.dead_lengths)
                 stf = affine_stiffness_point(geom.unit_vectors[i], geom.anchors[i],
                                             geom.free_lengths[i], k, TP[i], N, probe, d)
+                if np.any(np.asarray(robot.platform.com) != 0.0):
+                    from models.dynamics import gravity_stiffness
+
+                    stf = AffineStiffness(stf.K0 + gravity_stiffness(robot, X[i]), stf.K1,
+                                          stf.K2, probe, d)
                 so = sotda.corners(poly, stf).lam
                 lam = so if meth is Method.SOTDA_CORNERS else sotda.intermediate(lam, so, nu)
             T[i] = poly.tensions_at(lam)
             status[i] = Status.FEASIBLE if poly.kind == "polygon" else Status.DEGENERATE
     res = np.abs(np.einsum("nij,nj->ni", Ws, np.nan_to_num(T)) + ws).max(axis=1)
     margin = np.minimum((T - lo).min(axis=1), (hi - T).min(axis=1))
+    return BatchDistribution(T, status, res, margin, meth)
+
+
+def _kernel_batch(
+    robot: Robot, X: Array, ws: Array, meth: Method, lo: Array, hi: Array, nu: float,
+    direction: Any, parallel: bool,
+) -> BatchDistribution | None:
+    from solvers.tension import _kernel as K
+    from solvers.tension.fast import batch
+
+    out = batch(robot, X, ws, meth, lo, hi, nu, direction, parallel)
+    if out is None:
+        return None
+    T, codes, kinds, res, margin = out
+    status = np.empty(X.shape[0], dtype=object)
+    for i in range(X.shape[0]):
+        c = codes[i]
+        if c == K.OK:
+            status[i] = Status.FEASIBLE if kinds[i] == 3 else Status.DEGENERATE
+        elif c == K.EMPTY:
+            status[i] = Status.INFEASIBLE
+    redo = np.flatnonzero(codes == K.FALLBACK)
+    if redo.size:
+        ctx = DistributionContext(robot, use_kernel=False)
+        for i in redo.tolist():
+            dd = distribute(robot, X[i], wrench=ws[i], method=meth, nu=nu, direction=direction,
+                            t_min=lo, t_max=hi, context=ctx)
+            T[i], status[i], res[i], margin[i] = dd.tensions, dd.status, dd.residual, dd.margin
     return BatchDistribution(T, status, res, margin, meth)
 
 

@@ -37,6 +37,8 @@ class DistributionContext:
         max_deviation: bound [N] on ‖t − t*‖₂ from the criterion's choice t* (None: unbounded).
         so_form: SOTDA form used by the intermediate solution: "corners" | "exact" | "grid".
         grid_resolution: R for the grid form (thesis: 100).
+        use_kernel: compiled kernel for barycenter / sotda_corners / intermediate (corners)
+            at redundancy 2 (default); False selects the Python reference path.
     """
 
     def __init__(
@@ -47,6 +49,7 @@ class DistributionContext:
         max_deviation: float | None = None,
         so_form: str = "corners",
         grid_resolution: int = 100,
+        use_kernel: bool = True,
     ) -> None:
         if max_step is not None and not max_step > 0:
             raise InvalidInputError("must be > 0", field="max_step")
@@ -74,6 +77,10 @@ class DistributionContext:
         self._free: tuple[tuple[int, int], npt.NDArray[np.int64]] | None = None
         self.t_min = np.array(robot.t_min, dtype=float)
         self.t_max = np.array(robot.t_max, dtype=float)
+        #: serve barycenter / sotda_corners / intermediate (corner form) through the compiled
+        #: kernel (solvers.tension.fast); False: the Python reference path
+        self.use_kernel = use_kernel
+        self.com_offset = bool(np.any(np.asarray(robot.platform.com) != 0.0))
 
     def reset(self) -> None:
         """Forget the previous tensions (e.g. after an emergency stop)."""

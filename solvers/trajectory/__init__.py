@@ -23,6 +23,14 @@ Public API (stable; the service calls these):
     parse_gcode(text, *, start=None, rapid_feed=None) -> Path   (G0/G1 X Y Z F, G20/21, G90/91)
     Path building: Line, Arc (Arc.through(start, via, end)), line(...), waypoints(points,
         blend_radius=...), Path(segments), Path.reversed(), Path.then(other).
+        Orientation along a segment: Line(..., slerp=True), Arc(..., end_orientation=φ1) /
+        Arc.through(..., end_orientation=φ1) slerp the orientation uniformly in s;
+        rotation(pose, end_orientation) is a pure rotation segment (s = rotation angle).
+    stop_model(name) -> StopModel: elastic-stop parameter sets "neutral", "romp_thesis_fit"
+        (drive compliance, dead lengths, brake engagement, sensor bandwidth); pass
+        plan_emergency_stop(..., stop_model=...).
+    Controlled-stop plans return a CompactPiecewiseJerk (ruckig phase lists; numpy arrays are
+        built lazily when sampled).
     Types: Limits (Limits.uniform / Limits.of), MotionState, Trajectory, SampledTrajectory,
         StopPlan, ElasticResponse, HoldTensions; enums TrajectoryStatus, FeasibilityStatus,
         SampleStatus, StopStatus, StopStrategy.
@@ -36,13 +44,25 @@ ruckig failures and infeasible tensions are statuses.
 
 from __future__ import annotations
 
+from solvers.trajectory.elastodynamic import STOP_MODELS, stop_model
 from solvers.trajectory.elastodynamic import simulate as simulate_elastic
 from solvers.trajectory.estop import plan_controlled_stop, plan_emergency_stop
-from solvers.trajectory.path import Arc, Line, Path, line, parse_gcode, plan_path, waypoints
+from solvers.trajectory.path import (
+    Arc,
+    Line,
+    Path,
+    Slerp,
+    line,
+    parse_gcode,
+    plan_path,
+    rotation,
+    waypoints,
+)
 from solvers.trajectory.point_to_point import plan_point_to_point
 from solvers.trajectory.references import reference_limits, reference_path, romp_points
 from solvers.trajectory.sampling import sample
 from solvers.trajectory.types import (
+    CompactPiecewiseJerk,
     ElasticResponse,
     FeasibilityStatus,
     HoldTensions,
@@ -51,6 +71,7 @@ from solvers.trajectory.types import (
     PiecewiseJerk,
     SampledTrajectory,
     SampleStatus,
+    StopModel,
     StopPlan,
     StopStatus,
     StopStrategy,
@@ -59,7 +80,9 @@ from solvers.trajectory.types import (
 )
 
 __all__ = [
+    "STOP_MODELS",
     "Arc",
+    "CompactPiecewiseJerk",
     "ElasticResponse",
     "FeasibilityStatus",
     "HoldTensions",
@@ -70,6 +93,8 @@ __all__ = [
     "PiecewiseJerk",
     "SampleStatus",
     "SampledTrajectory",
+    "Slerp",
+    "StopModel",
     "StopPlan",
     "StopStatus",
     "StopStrategy",
@@ -84,7 +109,9 @@ __all__ = [
     "reference_limits",
     "reference_path",
     "romp_points",
+    "rotation",
     "sample",
     "simulate_elastic",
+    "stop_model",
     "waypoints",
 ]

@@ -246,9 +246,9 @@ def _summarise(time: Array, Y: Array, T: Array, t0: Array, twist0: Array, zeta: 
     with np.errstate(divide="ignore", invalid="ignore"):
         inc = np.where(t0 > 0, (peak - t0) / t0, np.inf)
     if tau > 0 and len(time) > 1:
-        # exact discretisation of τ ẏ + y = t (zero-order hold), starting at rest (y = t0)
+        # discretisation of τ ẏ + y = t (ZOH), the sensor reading t0 before the request
         alpha = 1.0 - math.exp(-(time[1] - time[0]) / tau)
-        S, _ = lfilter([alpha], [1.0, alpha - 1.0], T, axis=0, zi=((1.0 - alpha) * T[:1]))
+        S, _ = lfilter([alpha], [1.0, alpha - 1.0], T, axis=0, zi=((1.0 - alpha) * t0[None, :]))
     else:
         S = T
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -266,7 +266,19 @@ def _summarise(time: Array, Y: Array, T: Array, t0: Array, twist0: Array, zeta: 
 STOP_MODELS: dict[str, StopModel] = {
     "neutral": StopModel(
         description="physically neutral defaults: rigid drives, the robot's dead lengths, "
-                    "brakes locked at the request, 3 % structural damping"),
+                    "brakes locked at the request, 3 % structural damping, ideal sensors"),
+    # Fit to the thesis' immediate stop (§5.3.2: ROMP MPNC 266 kg at 0.4 m/s along −y:
+    # ≈ 7 mm of travel, tension peaks up to +66 %). See docs/trajectory.md for the sweep.
+    "romp_thesis_fit": StopModel(
+        name="romp_thesis_fit", damping_ratio=0.03, drive_stiffness=4.0e5, dead_lengths=None,
+        brake_time=0.0, brake_profile="torque_ramp", sensor_time_constant=0.05,
+        description="fitted, not measured: drive train 4e5 N/m at each cable in series with "
+                    "the cable (line ≈ 1.24e5 N/m, first mode 3.4 Hz), brakes locked at "
+                    "once, force-sensor bandwidth τ = 50 ms (≈ 3.2 Hz). Reproduces 8.3 mm "
+                    "of travel and a *measured* (sensor) peak of +67 %; the true cable peak "
+                    "is +133 %: no rigid-platform model stops 0.4 m/s within 10 mm below "
+                    "≈ +98 % (constant 8–11 m/s² deceleration), so the thesis' +66 % is "
+                    "read as a band-limited measurement."),
 }
 
 
@@ -304,14 +316,15 @@ def resolve_stop_model(
     if prof not in ("torque_ramp", "constant"):
         raise InvalidInputError(f"unknown brake profile '{prof}', expected 'torque_ramp' or "
                                 "'constant'", field="brake_profile")
-    kd: object = sm.drive_stiffness if drive_stiffness is None else drive_stiffness
-    dead: object = sm.dead_lengths if dead_lengths is None else dead_lengths
-    if np.ndim(kd) > 0:
-        kd = tuple(float(x) for x in np.ravel(kd))
-    if np.ndim(dead) > 0:
-        dead = tuple(float(x) for x in np.ravel(dead))  # type: ignore[arg-type]
+    kd_arr = np.asarray(sm.drive_stiffness if drive_stiffness is None else drive_stiffness,
+                        dtype=float)
+    kd = float(kd_arr) if kd_arr.ndim == 0 else tuple(float(x) for x in kd_arr.ravel())
+    dead_in = sm.dead_lengths if dead_lengths is None else dead_lengths
+    dead: float | tuple[float, ...] | None = None
+    if dead_in is not None:
+        d_arr = np.asarray(dead_in, dtype=float)
+        dead = float(d_arr) if d_arr.ndim == 0 else tuple(float(x) for x in d_arr.ravel())
     tau = sm.sensor_time_constant if sensor_time_constant is None else float(sensor_time_constant)
     if not (math.isfinite(tau) and tau >= 0):
         raise InvalidInputError("must be finite and >= 0", field="sensor_time_constant")
-    return StopModel(sm.name, zeta, kd, dead, tb, prof, tau,  # type: ignore[arg-type]
-                     sm.description)
+    return StopModel(sm.name, zeta, kd, dead, tb, prof, tau, sm.description)

@@ -47,9 +47,9 @@ from solvers.trajectory.types import (
     HoldTensions,
     MotionState,
     SampleStatus,
+    StopModel,
     StopPlan,
     StopStatus,
-    StopModel,
     StopStrategy,
     Trajectory,
     TrajectoryStatus,
@@ -95,12 +95,14 @@ def plan_controlled_stop(
     numpy arrays are built only when the trajectory is sampled). ``state`` is not validated
     here (plan_emergency_stop does it).
     """
+    if not (type(state.pose) is np.ndarray and type(state.twist) is np.ndarray
+            and type(state.acceleration) is np.ndarray):
+        state = as_state(state, "state")
     pose, twist, accel = state.pose, state.twist, state.acceleration
-    if twist[3:].any() or accel[3:].any():
+    vel, acc_now = twist.tolist(), accel.tolist()
+    if any(vel[3:]) or any(acc_now[3:]):  # angular motion: ω, ω̇ -> Euler rates
         Xd, Xdd = body_to_euler_rates(pose, twist, accel)
         vel, acc_now = Xd.tolist(), Xdd.tolist()
-    else:
-        vel, acc_now = twist.tolist(), accel.tolist()
     aj = max_jerk if max_angular_jerk is None else max_angular_jerk
     aa = max_acceleration if max_angular_acceleration is None else max_angular_acceleration
     inp = _stop_input(float(max_jerk), float(max_acceleration), float(aj), float(aa),
@@ -122,9 +124,14 @@ def _stop_metrics(traj: Trajectory) -> tuple[float, Array, float]:
         # p̈ is piecewise linear with common breakpoints: the norm peaks at a breakpoint
         final = prof.final_state()[0]
         ax, ay, az = (prof.breakpoint_accelerations(k) for k in range(3))
-        peak2 = max(x * x + y * y + z * z for x, y, z in zip(ax, ay, az))
-        p0 = [r[2][0] if r[5] is None else r[5][2][0] for r in prof.phases[:3]]
-        d2 = sum((final[k] - p0[k]) ** 2 for k in range(3))
+        peak2 = 0.0
+        for x, y, z in zip(ax, ay, az):
+            q = x * x + y * y + z * z
+            if q > peak2:
+                peak2 = q
+        d2 = 0.0
+        for k, r in enumerate(prof.phases[:3]):
+            d2 += (final[k] - (r[2][0] if r[5] is None else r[5][2][0])) ** 2
         return math.sqrt(d2), np.array(final), math.sqrt(peak2)
     # p̈ is piecewise linear: its norm peaks at a breakpoint of one of the linear axes
     S = prof.starts[:3]
@@ -279,6 +286,8 @@ def plan_emergency_stop(
     if model not in ("I", "II"):
         raise InvalidInputError(f"unknown geometric model '{model}'", field="model")
 
+    if brake_time is not None and not (math.isfinite(brake_time) and brake_time >= 0):
+        raise InvalidInputError("must be finite and >= 0", field="brake_time")
     if strat is StopStrategy.IMMEDIATE or elastic:
         sm = resolve_stop_model(stop_model, damping_ratio=damping_ratio, brake_time=brake_time,
                                 brake_profile=brake_profile, drive_stiffness=drive_stiffness,

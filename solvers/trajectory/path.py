@@ -3,7 +3,10 @@ jerk-limited time scaling.
 
 A path is a chain of segments parametrised by the arc length s [m] of the platform origin P.
 Each segment maps s to the pose coordinates X(s) = [p(s), φ(s)] with derivatives X', X'', X'''
-(lines may also interpolate the Euler angles linearly in s; arcs keep the orientation).
+(lines interpolate the Euler angles linearly in s, or slerp the orientation with
+``slerp=True``; arcs keep the orientation or slerp it to ``end_orientation``; a pure rotation
+is a slerp Line without translation, s then being rotation_length × the rotation angle).
+Corners (where the platform stops) are tangent discontinuities of p or jumps of φ'.
 
 Time scaling (``plan_path``): the path is cut into smooth chunks at tangent discontinuities
 (corners, where the platform must stop); on each chunk ruckig plans the 1-D path coordinate s
@@ -113,7 +116,7 @@ class Slerp:
         Edd = (Ey * g2[:, 1, None, None] + Ez * g2[:, 2, None, None]
                + Eyy * y1**2 + 2.0 * Eyz * y1 * z1 + Ezz * z1**2)
         g3 = -np.linalg.solve(E, Edd @ g1[..., None] + 2.0 * (Ed @ g2[..., None]))[..., 0]
-        return phi, g1, g2, g3
+        return phi, g1.astype(float), g2.astype(float), g3.astype(float)
 
 
 @dataclass(frozen=True, eq=False)
@@ -381,6 +384,16 @@ def _same_circle(a: Segment, b: Segment) -> bool:
 def line(start: npt.ArrayLike, end: npt.ArrayLike, feed: float | None = None) -> Line:
     """A Line between two poses (6,) or positions (3,) (zero orientation)."""
     return Line(_pose(start, "path.start"), _pose(end, "path.end"), feed)
+
+
+def rotation(pose: npt.ArrayLike, end_orientation: npt.ArrayLike, *,
+             rotation_length: float = 1.0, feed: float | None = None) -> Line:
+    """A pure-rotation segment at the position of ``pose`` (6,): slerp from its orientation to
+    ``end_orientation`` (3,) [rad]; the path coordinate runs over rotation_length × angle."""
+    start = _pose(pose, "path.start")
+    end = start.copy()
+    end[3:] = as_vector(end_orientation, "path.end_orientation", 3)
+    return Line(start, end, feed, slerp=True, rotation_length=rotation_length)
 
 
 def _pose(x: npt.ArrayLike, name: str) -> Array:

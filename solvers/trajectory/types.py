@@ -254,7 +254,19 @@ class CompactPiecewiseJerk(PiecewiseJerk):
 
     phases: tuple[PhaseRow, ...]
 
-    def __init__(self, phases: tuple[PhaseRow, ...]) -> None:  # noqa: D107
+    def __init__(self, phases: tuple[PhaseRow, ...] | None = None, starts: Array | None = None,
+                 p: Array | None = None, v: Array | None = None, a: Array | None = None,
+                 j: Array | None = None) -> None:  # noqa: D107
+        if phases is None:  # eager form (e.g. dataclasses.replace): behaves as PiecewiseJerk
+            if starts is None or p is None or v is None or a is None or j is None:
+                raise TypeError("CompactPiecewiseJerk needs phases or all five arrays")
+            PiecewiseJerk.__init__(self, starts, p, v, a, j)
+            rows = []
+            for k in range(p.shape[0]):
+                dt = np.diff(starts[k]).tolist()
+                rows.append((dt, j[k, :-1].tolist(), p[k].tolist(), v[k].tolist(),
+                             a[k].tolist(), None))
+            phases = tuple(rows)  # type: ignore[assignment]
         object.__setattr__(self, "phases", phases)
 
     def __getattr__(self, name: str) -> Array:

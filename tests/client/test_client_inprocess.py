@@ -9,7 +9,7 @@ import httpx
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
-from pydantic import ValidationError
+from pydantic import SecretStr, ValidationError
 
 import cdpr_client
 from api_schemas.robots import RobotDetail
@@ -87,6 +87,12 @@ def test_compute_endpoints(client: Client) -> None:
 def test_jobs_with_progress(client: Client) -> None:
     ws = client.workspace("rowc", region={"kind": "slice", "shape": [10, 10]})
     assert ws.n_points == 100
+    assert client.workspace_plot("rowc", region={"kind": "slice", "shape": [8, 8]})[:4] == \
+        b"\x89PNG"
+    small = client.submit_workspace("rowc", region={"kind": "grid", "shape": [6, 6, 6]},
+                                    plot=True, include_points=False)
+    client.wait_job(small.id, poll=0.05, timeout=60)
+    assert client.job_plot(small.id)[:4] == b"\x89PNG"
     job = client.submit_workspace("rowc", region={"kind": "grid", "shape": [25, 25, 25]},
                                   include_points=False)
     seen: list[float] = []
@@ -145,7 +151,7 @@ def test_retries_idempotent_calls_only() -> None:
 
 
 def test_async_client_over_asgi_transport(tmp_path: Path) -> None:
-    app = create_app(Settings(db_path=tmp_path / "a.sqlite3", token="t", log_json=False,
+    app = create_app(Settings(db_path=tmp_path / "a.sqlite3", token=SecretStr("t"), log_json=False,
                               log_level="warning"))
 
     async def run() -> None:
@@ -170,3 +176,32 @@ def test_async_client_over_asgi_transport(tmp_path: Path) -> None:
                     await c.get_robot("nope")
 
     asyncio.run(run())
+
+
+def test_motion_and_estimation_methods(client: Client) -> None:
+    lim = {"max_velocity": 0.1, "max_acceleration": 0.2, "max_jerk": 1.0}
+    tr = client.point_to_point("rowc", current={"pose": POSE}, target=[1.6, 0.35, 0.59, 0, 0, 0],
+                               limits=lim, sampling={"model": "I", "decimate": 10})
+    assert tr.status == "ok"
+    assert tr.samples is not None
+    path = client.path_trajectory("rowc", reference="rowc_line",
+                                  sampling={"model": "I", "include_samples": False})
+    assert path.feasibility == "feasible"
+    stop = client.emergency_stop("rowc", state={"pose": POSE, "twist": [0.1, 0, 0, 0, 0, 0]},
+                                 model="I")
+    assert stop.hold is not None
+    d = client.distribute("rowc", pose=POSE)
+    est = client.estimate_payload("rowc", poses=[POSE], tensions=[d.tensions])
+    assert abs(est.mass - 14.0) < 1e-6
+    session = client.create_session("rowc", forgetting=1.0)
+    info = client.add_samples(session.id, [{"pose": POSE, "tensions": d.tensions}] * 2)
+    assert info.samples == 2
+    assert client.get_session(session.id).estimate is not None
+    assert client.delete_session(session.id).deleted
+    L = client.geometry("rowc", [1.52, 0.36, 0.6, 0, 0, 0]).lengths
+    fk = client.forward_kinematics("rowc", lengths=L, guess=POSE)
+    assert fk.status == "converged"
+    job = client.submit_calibration("romp", simulate={"data_model": "M1"})
+    res = client.wait_job(job.id, poll=0.1, timeout=120)
+    assert res.result["status"] in ("converged", "stationary")
+    assert client.calibrations("romp").calibrations

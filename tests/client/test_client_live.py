@@ -5,6 +5,7 @@ answered with an error while the stream continues, reconnect."""
 from __future__ import annotations
 
 import json
+from typing import Literal
 
 import pytest
 
@@ -30,7 +31,7 @@ def test_rest_over_real_socket(live: LiveServer) -> None:
 
 
 @pytest.mark.parametrize("encoding", ["json", "msgpack"])
-def test_stream_10000_cycles(live: LiveServer, encoding: str) -> None:
+def test_stream_10000_cycles(live: LiveServer, encoding: Literal["json", "msgpack"]) -> None:
     with Client(live.url, token=live.token) as c, c.stream(
             "rowc", encoding=encoding, method="intermediate", nu=0.5, deadline=1.0) as s:
         for i in range(1, 10_001):

@@ -13,6 +13,7 @@ import pytest
 import schemathesis
 from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, given, settings
+from pydantic import SecretStr
 from schemathesis.checks import not_a_server_error
 from schemathesis.specs.openapi.checks import response_schema_conformance
 
@@ -22,14 +23,15 @@ from service.settings import Settings
 TOKEN = "fuzz-token"
 SPEC = create_app(Settings(db_path=Path("/nonexistent/never-opened.sqlite3"))).openapi()
 SCHEMA = schemathesis.openapi.from_dict(SPEC)
-OPERATIONS = {r.ok().label: r.ok() for r in SCHEMA.get_all_operations()}
+OPERATIONS = {r.ok().label: r.ok() for r in SCHEMA.get_all_operations()}  # type: ignore[union-attr]
 SKIP = {"GET /api/v1/metrics"}  # text exposition format, no JSON schema
 
 
 @pytest.fixture(scope="module")
 def fuzz_client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
     db: Path = tmp_path_factory.mktemp("fuzz") / "db.sqlite3"
-    app = create_app(Settings(db_path=db, token=TOKEN, log_json=False, log_level="critical",
+    app = create_app(Settings(db_path=db, token=SecretStr(TOKEN), log_json=False,
+                              log_level="critical",
                               max_sync_grid_points=300, max_grid_points=2000,
                               max_batch_poses=200))
     with TestClient(app, raise_server_exceptions=False) as tc:

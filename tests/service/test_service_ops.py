@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
+from pydantic import SecretStr
 
 from service.app import create_app
 from service.server import BindRefused, check_bind, serve
@@ -67,7 +68,7 @@ def test_cors_when_configured(tmp_path: Path) -> None:
 def test_loopback_only_without_token(tmp_path: Path) -> None:
     check_bind(Settings(host="127.0.0.1"))
     check_bind(Settings(host="::1"))
-    check_bind(Settings(host="0.0.0.0", token="x"))  # noqa: S104
+    check_bind(Settings(host="0.0.0.0", token=SecretStr("x")))  # noqa: S104
     with pytest.raises(BindRefused):
         check_bind(Settings(host="0.0.0.0"))  # noqa: S104
     tf = tmp_path / "token"

@@ -16,6 +16,7 @@ from solvers.estimation import (
     CalibrationData,
     CalibrationStatus,
     calibrate,
+    ipopt_available,
     minimum_poses,
     simulate_calibration_data,
     simulate_calibration_experiment,
@@ -186,3 +187,25 @@ def test_multistart_and_input_errors():
     with pytest.raises(InvalidInputError) as err:
         calibrate(thesis_robot(), bad)
     assert err.value.field == "data.delta_lengths"
+
+
+@pytest.mark.skipif(not ipopt_available(), reason="CasADi built without IPOPT")
+def test_ipopt_bounded_calibration():
+    """solver='ipopt': bounded NLP (A within ±0.5 m of the guess, l_0 > 0) reaches the LM
+    solution on the well-posed case; tight bounds are respected (the solution sits on them)."""
+    sim = simulate_calibration_data("M2")
+    res = calibrate(sim.robot, sim.data, "M2", known_orientations=True, solver="ipopt")
+    assert res.status is CalibrationStatus.CONVERGED
+    assert np.abs(res.exit_points - sim.true_exit_points).max() < 1e-7
+    assert np.abs(res.initial_lengths - sim.true_initial_lengths).max() < 1e-7
+    guess = np.asarray(sim.data.exit_points_guess)
+    assert np.abs(res.exit_points - guess).max() <= 0.5 + 1e-9
+    bound = 0.2 * np.abs(sim.true_exit_points - guess).max()
+    tight = calibrate(sim.robot, sim.data, "M2", known_orientations=True, solver="ipopt",
+                      exit_point_bound=bound)
+    assert np.abs(tight.exit_points - guess).max() <= bound + 1e-7
+    assert np.abs(tight.exit_points - guess).max() >= bound - 1e-6  # active
+    assert np.all(tight.initial_lengths > 0)
+    with pytest.raises(InvalidInputError) as err:
+        calibrate(sim.robot, sim.data, "M2", solver="newton")
+    assert err.value.field == "solver"

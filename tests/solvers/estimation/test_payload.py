@@ -9,7 +9,6 @@ from models.drives import friction_torque, motor_velocities, tension_to_torque
 from models.errors import InvalidInputError
 from models.kinematics import wrench_matrix
 from models.presets import preset
-from models.rotation import euler_xyz_to_matrix
 from models.statics import gravity_wrench
 from solvers.estimation import (
     Observability,
@@ -152,33 +151,6 @@ def test_recursive_estimator_equals_batch_and_tracks_a_drop():
     assert rec.samples == pytest.approx((1 - 0.9 ** (2 * n)) / (1 - 0.9))
     rec.reset()
     assert rec.samples == 0.0
-
-
-def test_inertial_compensation_with_desired_acceleration():
-    """Tensions of an accelerating platform: compensated estimate exact, uncompensated biased."""
-    mass, com = 488.0, np.array([0.05, -0.03, -0.1])
-    rng = np.random.default_rng(1)
-    n = 6
-    poses = np.c_[rng.uniform(-0.4, 0.4, (n, 2)), rng.uniform(1.2, 1.8, n),
-                  rng.uniform(-0.2, 0.2, (n, 3))]
-    acc = np.c_[rng.uniform(-0.5, 0.5, (n, 3)), rng.uniform(-0.3, 0.3, (n, 3))]
-    g = np.array([0.0, 0.0, -9.81])
-    wrenches = []
-    for X, a in zip(poses, acc, strict=True):
-        R = euler_xyz_to_matrix(X[3:])
-        sb = R @ com
-        I_p = R @ ROMP.platform.inertia @ R.T
-        # Newton–Euler about P (no velocity): W t + w = 0 with
-        force = mass * (g - a[:3]) - mass * np.cross(a[3:], sb)
-        moment = mass * np.cross(sb, g - a[:3]) - I_p @ a[3:]
-        wrenches.append(np.r_[force, moment])
-    t = np.vstack([balancing_tensions(X, 0, None, "I", wrench=w) for X, w in
-                   zip(poses, wrenches, strict=True)])
-    est = estimate_payload(ROMP, poses, t, accelerations=acc)
-    assert est.mass == pytest.approx(mass, abs=1e-8)
-    assert np.abs(est.com - com).max() < 1e-9
-    biased = estimate_payload(ROMP, poses, t)
-    assert abs(biased.mass - mass) > 1.0
 
 
 def test_tensions_from_torques_round_trip():

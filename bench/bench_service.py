@@ -1,0 +1,126 @@
+"""Service benchmark against a real uvicorn on 127.0.0.1 (started here as a subprocess).
+
+    .venv/bin/python bench/bench_service.py               # 60 s per stream phase (30,000 cycles)
+    .venv/bin/python bench/bench_service.py --seconds 10  # shorter
+
+Phases (ROWC, method ``intermediate`` = SOTDA corners + ν = 0.5, water-jet wrench 30 N along y):
+  1. one stream at 500 Hz, msgpack and JSON: round trip p50 / p99 / max, replies > 2 ms
+     (targets: p50 ≤ 300 µs, p99 ≤ 1 ms, none > 2 ms);
+  2. four simultaneous streams (msgpack, one client process each);
+  3. one stream while a 50,000-pose workspace job runs in the job pool (target ≤ 0.1 % late);
+  4. REST /distribute with 8 concurrent clients: requests/s and p99.
+Reference measured in the same run: the in-process ``solvers.tension.distribute`` time for the
+same states, so ``ratio = round trip / in-process compute`` shows the service overhead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from cdpr_client import Client  # noqa: E402
+from service.benchmark import (  # noqa: E402
+    _pose,
+    rest_distribute,
+    stream_round_trips,
+    summarize,
+)
+from service.testing import LiveServer  # noqa: E402
+
+TOKEN = "bench-token"
+WRENCH = [0.0, 30.0, 0.0, 0.0, 0.0, 0.0]
+
+
+def _one_stream(args: tuple[str, str, int, float]) -> tuple[list[float], list[float]]:
+    url, encoding, cycles, rate = args
+    return stream_round_trips(url, TOKEN, encoding=encoding, cycles=cycles, rate_hz=rate)
+
+
+def in_process_reference(cycles: int) -> list[float]:
+    """solvers.tension.distribute directly, same states, warm context [s per call]."""
+    from models.presets import preset
+    from solvers.tension import DistributionContext, distribute
+
+    robot = preset("rowc")
+    ctx = DistributionContext(robot)
+    out = []
+    for i in range(cycles):
+        t0 = time.perf_counter()
+        distribute(robot, np.array(_pose(i)), external_wrench=WRENCH, method="intermediate",
+                   nu=0.5, context=ctx)
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seconds", type=float, default=60.0, help="per stream phase (default 60)")
+    ap.add_argument("--rate", type=float, default=500.0)
+    ap.add_argument("--workspace-points", type=int, default=50_000)
+    ap.add_argument("--rest-seconds", type=float, default=10.0)
+    args = ap.parse_args()
+    cycles = int(args.seconds * args.rate)
+
+    ref = in_process_reference(min(cycles, 5000))
+    ref_p50 = float(np.percentile(np.asarray(ref) * 1e6, 50))
+    print(f"reference: in-process distribute (intermediate, ν=0.5) p50 = {ref_p50:.1f} µs, "
+          f"p99 = {np.percentile(np.asarray(ref) * 1e6, 99):.1f} µs")
+
+    with tempfile.TemporaryDirectory() as tmp, LiveServer(Path(tmp) / "bench.sqlite3",
+                                                          token=TOKEN) as srv:
+        url = srv.url
+        print(f"server: {url} (uvicorn subprocess, pid {srv.proc.pid if srv.proc else '?'})")
+        print(f"\n[1] one stream, {args.rate:g} Hz, {cycles} cycles")
+        for enc in ("msgpack", "json"):
+            rtt, server = stream_round_trips(url, TOKEN, encoding=enc, cycles=cycles,
+                                             rate_hz=args.rate)
+            st = summarize(f"stream {enc}", rtt, server)
+            verdict = ("OK" if st.p50_us <= 300 and st.p99_us <= 1000 and st.late == 0
+                       else "MISSED")
+            print(st.line(), f" ratio rtt/in-process = {st.p50_us / ref_p50:.2f}", verdict)
+
+        print(f"\n[2] four simultaneous streams (msgpack), {cycles} cycles each")
+        ctx = mp.get_context("spawn")
+        with ctx.Pool(4) as pool:
+            results = pool.map(_one_stream, [(url, "msgpack", cycles, args.rate)] * 4)
+        for k, (rtt, server) in enumerate(results):
+            print(summarize(f"stream {k + 1}/4 msgpack", rtt, server).line())
+        allr = [x for r, _ in results for x in r]
+        print(summarize("all 4 streams", allr, [s for _, ss in results for s in ss]).line())
+
+        print(f"\n[3] one stream while a {args.workspace_points}-pose workspace job runs")
+        with Client(url, token=TOKEN) as c:
+            n = int(round(args.workspace_points ** (1 / 3)))
+            job = c.submit_workspace("rowc", region={"kind": "grid", "shape": [n, n, n]},
+                                     include_points=False)
+            while c.job(job.id).state == "queued":
+                time.sleep(0.01)
+            t0 = time.perf_counter()
+            rtt, server = stream_round_trips(url, TOKEN, encoding="msgpack", cycles=cycles,
+                                             rate_hz=args.rate, warmup=0)
+            info = c.job(job.id)
+            st = summarize("stream msgpack during job", rtt, server)
+            print(st.line(), "OK" if st.late <= 0.001 * st.n else "MISSED")
+            res = c.wait_job(job.id, poll=0.1)
+            print(f"    job: {res.result['n_points']} poses, {res.result['elapsed_s']:.2f} s "
+                  f"in the worker; state at the end of the stream phase: {info.state} "
+                  f"({100 * info.progress:.0f} %), stream phase {time.perf_counter() - t0:.1f} s")
+
+        print("\n[4] REST /distribute, 8 concurrent clients")
+        st = rest_distribute(url, TOKEN, clients=8, seconds=args.rest_seconds)
+        print(f"{st.name}: {st.extra['requests_per_s']:.0f} req/s, p50 = {st.p50_us:.0f} µs, "
+              f"p99 = {st.p99_us:.0f} µs, max = {st.max_us:.0f} µs "
+              f"(ratio p50/in-process = {st.p50_us / ref_p50:.1f})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,777 @@
+"""Compiled (numba) hot path for redundancy-2 polygon methods (barycenter, SOTDA corners, IS).
+
+Same method as the Python reference path (:mod:`solvers.tension.polygon`, ``sotda.corners``,
+``stiffness_affine``), step for step, so results agree to rounding:
+
+1. W (6, m) and lengths from the pose (model I: point exit points), or W given (model II,
+   from ``models.fastpath``);
+2. partition parametrisation t = t_p + N λ with λ = (t_j1, t_j2) of the context's free pair:
+   one 6×6 LU with partial pivoting of W_B (basic cables), three right-hand sides
+   (ill-conditioned → ``FALLBACK``, the caller uses the reference path, which falls back to
+   the SVD);
+3. Sutherland–Hodgman clipping of the box of the free cables' bounds by the other 2(m − 2)
+   half-planes, deepest cut first (same order, tolerance and labels as the reference), then
+   the consecutive-duplicate merge and the shoelace area centroid;
+4. SOTDA corners: K(λ) = K_0 + λ_1 K_1 + λ_2 K_2 with K_0 = K_p + K_g + K_a(t_p),
+   K_j = K_a(N[:, j]) (per-cable closed form for model I; for model II K_a(c) = −Σ_j (∂W/∂X_j) c
+   from a given derivative D), one 6×6 solve per corner and at the barycenter;
+5. λ = BM, SO or BM + ν (SO − BM), t, ‖W t + w‖∞ and the bound margins (``finish`` fields).
+
+The barycenter (area centroid) is affine invariant, so its tensions do not depend on the
+basis; corners are the same set in any basis. Results are packed into one float and one int
+array (layout: :func:`layout`) so the Python side pays for one boxed return.
+
+All functions are ``@njit(cache=True, fastmath=False, nogil=True)``; compiled code is cached in
+``__pycache__`` (see :func:`solvers.tension.warmup`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+import numba
+import numpy as np
+import numpy.typing as npt
+
+Array = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+F = TypeVar("F", bound=Callable[..., Any])
+
+BOX_LABEL = 1 << 30
+#: result codes
+OK, EMPTY, FALLBACK = 0, 1, 2
+#: selection modes
+MODE_BM, MODE_SO, MODE_IS = 0, 1, 2
+#: polygon kinds (index into KINDS)
+KINDS = ("empty", "point", "segment", "polygon")
+
+
+def jit(fn: F) -> F:
+    return numba.njit(cache=True, fastmath=False, nogil=True)(fn)  # type: ignore[return-value]
+
+
+# --- packed output layout -------------------------------------------------------------------
+# floats: 0 area, 1 so_value, 2 bm_value, 3 displacement (at λ), 4 residual, 5 scale,
+#         6 margin_min, 7 margin_max, then arrays (offsets from layout(m))
+# ints:   0 code, 1 n_vertices, 2 kind, 3 corner index, then active (NV, 2)
+N_SCALARS = 8
+N_ISCALARS = 4
+
+
+@jit
+def layout(m: int) -> tuple[int, ...]:
+    """Offsets (oW, ol, otp, oN, oV, oVT, obc, obt, oso, olam, ot, otq, oK, ocv, total)."""
+    nv = 2 * m + 4
+    oW = N_SCALARS
+    ol = oW + 6 * m
+    otp = ol + m
+    oN = otp + m
+    oV = oN + 2 * m
+    oVT = oV + 2 * nv
+    obc = oVT + nv * m
+    obt = obc + 2
+    oso = obt + m
+    olam = oso + 2
+    ot = olam + 2
+    otq = ot + m
+    oK = otq + m
+    ocv = oK + 108
+    total = ocv + nv
+    return oW, ol, otp, oN, oV, oVT, obc, obt, oso, olam, ot, otq, oK, ocv, total
+
+
+# --- geometry -------------------------------------------------------------------------------
+@jit
+def rotation(ax: float, ay: float, az: float) -> Array:
+    """R = Rz·Ry·Rx (3, 3)."""
+    cx, cy, cz = math.cos(ax), math.cos(ay), math.cos(az)
+    sx, sy, sz = math.sin(ax), math.sin(ay), math.sin(az)
+    R = np.empty((3, 3))
+    R[0, 0] = cz * cy
+    R[0, 1] = cz * sy * sx - sz * cx
+    R[0, 2] = cz * sy * cx + sz * sx
+    R[1, 0] = sz * cy
+    R[1, 1] = sz * sy * sx + cz * cx
+    R[1, 2] = sz * sy * cx - cz * sx
+    R[2, 0] = -sy
+    R[2, 1] = cy * sx
+    R[2, 2] = cy * cx
+    return R
+
+
+@jit
+def wrench_point(pose: Array, A: Array, Bp: Array) -> tuple[Array, Array, Array]:
+    """(W (6, m), lengths (m,), b = R b_i (m, 3)) for point exit points (model I)."""
+    m = A.shape[0]
+    R = rotation(pose[3], pose[4], pose[5])
+    W = np.empty((6, m))
+    ln = np.empty(m)
+    b = np.empty((m, 3))
+    for i in range(m):
+        for r in range(3):
+            b[i, r] = R[r, 0] * Bp[i, 0] + R[r, 1] * Bp[i, 1] + R[r, 2] * Bp[i, 2]
+        n0 = A[i, 0] - pose[0] - b[i, 0]
+        n1 = A[i, 1] - pose[1] - b[i, 1]
+        n2 = A[i, 2] - pose[2] - b[i, 2]
+        li = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+        ln[i] = li
+        u0, u1, u2 = n0 / li, n1 / li, n2 / li
+        W[0, i] = u0
+        W[1, i] = u1
+        W[2, i] = u2
+        W[3, i] = b[i, 1] * u2 - b[i, 2] * u1
+        W[4, i] = b[i, 2] * u0 - b[i, 0] * u2
+        W[5, i] = b[i, 0] * u1 - b[i, 1] * u0
+    return W, ln, b
+
+
+@jit
+def lu_solve(A: Array, B: Array) -> bool:
+    """Solve A X = B in place (A (n, n) overwritten by its LU, B (n, k) by X); False if singular.
+
+    Gaussian elimination with partial pivoting (row order as LAPACK dgetrf: first max |a|)."""
+    n = A.shape[0]
+    k = B.shape[1]
+    for c in range(n):
+        p = c
+        big = abs(A[c, c])
+        for r in range(c + 1, n):
+            v = abs(A[r, c])
+            if v > big:
+                big = v
+                p = r
+        if big == 0.0 or not math.isfinite(big):
+            return False
+        if p != c:
+            for j in range(n):
+                tmp = A[c, j]
+                A[c, j] = A[p, j]
+                A[p, j] = tmp
+            for j in range(k):
+                tmp = B[c, j]
+                B[c, j] = B[p, j]
+                B[p, j] = tmp
+        piv = A[c, c]
+        for r in range(c + 1, n):
+            f = A[r, c] / piv
+            if f != 0.0:
+                for j in range(c + 1, n):
+                    A[r, j] -= f * A[c, j]
+                for j in range(k):
+                    B[r, j] -= f * B[c, j]
+    for c in range(n - 1, -1, -1):
+        piv = A[c, c]
+        for j in range(k):
+            s = B[c, j]
+            for q in range(c + 1, n):
+                s -= A[c, q] * B[q, j]
+            B[c, j] = s / piv
+    return True
+
+
+@jit
+def partition(W: Array, w: Array, j1: int, j2: int, basic: IntArray,
+              tp: Array, N: Array) -> bool:
+    """t_p, N (m, 2) with λ = (t_j1, t_j2) (``polygon.partition_parametrisation``)."""
+    nb = basic.shape[0]
+    WB = np.empty((nb, nb))
+    rhs = np.empty((nb, 3))
+    for r in range(nb):
+        for c in range(nb):
+            WB[r, c] = W[r, basic[c]]
+        rhs[r, 0] = w[r]
+        rhs[r, 1] = W[r, j1]
+        rhs[r, 2] = W[r, j2]
+    if not lu_solve(WB, rhs):
+        return False
+    for r in range(nb):
+        if not (abs(rhs[r, 1]) < 1e3 and abs(rhs[r, 2]) < 1e3):
+            return False
+    tp[:] = 0.0
+    N[:, :] = 0.0
+    for r in range(nb):
+        i = basic[r]
+        tp[i] = -rhs[r, 0]
+        N[i, 0] = -rhs[r, 1]
+        N[i, 1] = -rhs[r, 2]
+    N[j1, 0] = 1.0
+    N[j2, 1] = 1.0
+    return True
+
+
+# --- polygon --------------------------------------------------------------------------------
+@jit
+def clip_box(x0: float, x1: float, y0: float, y1: float, box_labels: IntArray,
+             a1: Array, a2: Array, bb: Array, labels: IntArray, nc: int, tol: float,
+             xs: Array, ys: Array, ls: IntArray) -> int:
+    """``polygon.clip_polygon`` with a box start; corners into xs, ys, ls; returns their count."""
+    cap = xs.shape[0]
+    if x0 > x1 + tol or y0 > y1 + tol:
+        return 0
+    cx = np.empty(cap)
+    cy = np.empty(cap)
+    cl = np.empty(cap, dtype=np.int64)
+    nx = np.empty(cap)
+    ny = np.empty(cap)
+    nl = np.empty(cap, dtype=np.int64)
+    s = np.empty(cap)
+    cx[0], cx[1], cx[2], cx[3] = x0, x1, x1, x0
+    cy[0], cy[1], cy[2], cy[3] = y0, y0, y1, y1
+    for q in range(4):
+        cl[q] = box_labels[q]
+    n = 4
+    for h in range(nc):
+        if n == 0:
+            break
+        c1, c2, cb, lab = a1[h], a2[h], bb[h], labels[h]
+        smax = -math.inf
+        for q in range(n):
+            s[q] = c1 * cx[q] + c2 * cy[q] - cb
+            if s[q] > smax:
+                smax = s[q]
+        if smax <= tol:
+            continue
+        k = 0
+        for q in range(n):
+            qn = q + 1 if q + 1 < n else 0
+            x, y, lk, sc = cx[q], cy[q], cl[q], s[q]
+            xn, yn, sn = cx[qn], cy[qn], s[qn]
+            if sc <= tol:
+                nx[k] = x
+                ny[k] = y
+                k += 1
+                if sn > tol:
+                    if sc < 0.0:
+                        tau = sc / (sc - sn)
+                        nl[k - 1] = lk
+                        nx[k] = x + tau * (xn - x)
+                        ny[k] = y + tau * (yn - y)
+                        k += 1
+                    nl[k - 1] = lab
+                else:
+                    nl[k - 1] = lk
+            elif sn < 0.0:
+                tau = sc / (sc - sn)
+                nx[k] = x + tau * (xn - x)
+                ny[k] = y + tau * (yn - y)
+                nl[k] = lk
+                k += 1
+        for q in range(k):
+            cx[q] = nx[q]
+            cy[q] = ny[q]
+            cl[q] = nl[q]
+        n = k
+    # merge consecutive duplicates (``polygon._dedupe``)
+    if n <= 1:
+        for q in range(n):
+            xs[q], ys[q], ls[q] = cx[q], cy[q], cl[q]
+        return n
+    k = 0
+    for q in range(n):
+        if k > 0 and abs(cx[q] - xs[k - 1]) <= tol and abs(cy[q] - ys[k - 1]) <= tol:
+            ls[k - 1] = cl[q]
+            continue
+        xs[k], ys[k], ls[k] = cx[q], cy[q], cl[q]
+        k += 1
+    while k > 1 and abs(xs[0] - xs[k - 1]) <= tol and abs(ys[0] - ys[k - 1]) <= tol:
+        ls[0] = ls[k - 1]
+        k -= 1
+    return k
+
+
+@jit
+def centroid(xs: Array, ys: Array, n: int) -> tuple[float, float, float]:
+    """``polygon.centroid`` for the first n corners."""
+    if n == 0:
+        return 0.0, math.nan, math.nan
+    x0, y0 = xs[0], ys[0]
+    a2 = 0.0
+    cx = 0.0
+    cy = 0.0
+    xmin = xmax = xs[0]
+    ymin = ymax = ys[0]
+    for k in range(n):
+        k1 = k + 1 if k + 1 < n else 0
+        xk, yk = xs[k] - x0, ys[k] - y0
+        xn, yn = xs[k1] - x0, ys[k1] - y0
+        cr = xk * yn - xn * yk
+        a2 += cr
+        cx += (xk + xn) * cr
+        cy += (yk + yn) * cr
+        xmin = min(xmin, xs[k])
+        xmax = max(xmax, xs[k])
+        ymin = min(ymin, ys[k])
+        ymax = max(ymax, ys[k])
+    span = max(xmax - xmin, ymax - ymin)
+    if abs(a2) <= 1e-14 * max(span * span, 1e-300) or n < 3:
+        i = 0
+        best = -1.0
+        for k in range(n):
+            dd = (xs[k] - x0) ** 2 + (ys[k] - y0) ** 2
+            if dd > best:
+                best = dd
+                i = k
+        j = 0
+        best = -1.0
+        for k in range(n):
+            dd = (xs[k] - xs[i]) ** 2 + (ys[k] - ys[i]) ** 2
+            if dd > best:
+                best = dd
+                j = k
+        return 0.0, 0.5 * (xs[i] + xs[j]), 0.5 * (ys[i] + ys[j])
+    return 0.5 * abs(a2), x0 + cx / (3.0 * a2), y0 + cy / (3.0 * a2)
+
+
+@jit
+def polygon_partition(tp: Array, N: Array, lo: Array, hi: Array, j1: int, j2: int,
+                      xs: Array, ys: Array, ls: IntArray) -> int:
+    """``polygon.polygon_from_partition``: corners into xs, ys, ls; returns their count."""
+    m = tp.shape[0]
+    scale = 1.0
+    for i in range(m):
+        scale = max(scale, hi[i], abs(tp[i]))
+    tol = 1e-12 * scale
+    x0, x1 = lo[j1] - tp[j1], hi[j1] - tp[j1]
+    y0, y1 = lo[j2] - tp[j2], hi[j2] - tp[j2]
+    cut = np.empty(2 * m)
+    idx = np.empty(2 * m, dtype=np.int64)
+    up = np.empty(2 * m, dtype=np.int64)
+    nc = 0
+    for i in range(m):
+        if i == j1:
+            continue
+        if i == j2:
+            continue
+        n1, n2 = N[i, 0], N[i, 1]
+        vmin = min(n1 * x0, n1 * x1) + min(n2 * y0, n2 * y1)
+        vmax = max(n1 * x0, n1 * x1) + max(n2 * y0, n2 * y1)
+        ch = vmax - (hi[i] - tp[i])
+        cl = (lo[i] - tp[i]) - vmin
+        if ch > tol:
+            cut[nc], idx[nc], up[nc] = ch, i, 1
+            nc += 1
+        if cl > tol:
+            cut[nc], idx[nc], up[nc] = cl, i, 0
+            nc += 1
+    # sort descending by (cut, index, upper) like sorted(reverse=True) of the tuples
+    for a in range(1, nc):
+        kc, ki, ku = cut[a], idx[a], up[a]
+        b = a - 1
+        while b >= 0 and (cut[b] < kc or (cut[b] == kc and (
+                idx[b] < ki or (idx[b] == ki and up[b] < ku)))):
+            cut[b + 1], idx[b + 1], up[b + 1] = cut[b], idx[b], up[b]
+            b -= 1
+        cut[b + 1], idx[b + 1], up[b + 1] = kc, ki, ku
+    a1 = np.empty(nc)
+    a2 = np.empty(nc)
+    bb = np.empty(nc)
+    labels = np.empty(nc, dtype=np.int64)
+    for q in range(nc):
+        i = idx[q]
+        if up[q] == 1:
+            a1[q], a2[q], bb[q], labels[q] = N[i, 0], N[i, 1], hi[i] - tp[i], -i - 1
+        else:
+            a1[q], a2[q], bb[q], labels[q] = -N[i, 0], -N[i, 1], -(lo[i] - tp[i]), i
+    box = np.empty(4, dtype=np.int64)
+    box[0], box[1], box[2], box[3] = j2, -j1 - 1, -j2 - 1, j1
+    return clip_box(x0, x1, y0, y1, box, a1, a2, bb, labels, nc, tol, xs, ys, ls)
+
+
+# --- stiffness ------------------------------------------------------------------------------
+@jit
+def stiffness_affine(W: Array, ln: Array, b: Array, kc: Array, tp: Array, N: Array,
+                     D: Array, use_d: bool, Kg: Array, K: Array) -> None:
+    """K[0] = K_p + K_g + K_a(t_p), K[1] = K_a(N[:, 0]), K[2] = K_a(N[:, 1]) into K (3, 6, 6).
+
+    use_d False: model I per-cable closed form (``stiffness_affine`` module doc), b = R b_i;
+    use_d True: K_a(c)[:, j] = −Σ_i D[j, :, i] c_i (D[j] = ∂W/∂X_j, any model)."""
+    m = W.shape[1]
+    K[:, :, :] = 0.0
+    for r in range(6):
+        for c in range(6):
+            acc = 0.0
+            for i in range(m):
+                acc += kc[i] * W[r, i] * W[c, i]
+            K[0, r, c] = acc + Kg[r, c]
+    if use_d:
+        for j in range(6):
+            for r in range(6):
+                s0 = 0.0
+                s1 = 0.0
+                s2 = 0.0
+                for i in range(m):
+                    dv = D[j, r, i]
+                    s0 += dv * tp[i]
+                    s1 += dv * N[i, 0]
+                    s2 += dv * N[i, 1]
+                K[0, r, j] -= s0
+                K[1, r, j] -= s1
+                K[2, r, j] -= s2
+        return
+    blk = np.empty((6, 6))
+    for i in range(m):
+        u0, u1, u2 = W[0, i], W[1, i], W[2, i]
+        m0, m1, m2 = W[3, i], W[4, i], W[5, i]
+        b0, b1, b2 = b[i, 0], b[i, 1], b[i, 2]
+        ub = u0 * b0 + u1 * b1 + u2 * b2
+        bbn = b0 * b0 + b1 * b1 + b2 * b2
+        uu = (u0, u1, u2)
+        mm = (m0, m1, m2)
+        bv = (b0, b1, b2)
+        # Bx = [b]x
+        for r in range(3):
+            for c in range(3):
+                eye = 1.0 if r == c else 0.0
+                blk[r, c] = eye - uu[r] * uu[c]
+                blk[r + 3, c + 3] = bbn * eye - bv[r] * bv[c] - mm[r] * mm[c]
+        bx = ((0.0, -b2, b1), (b2, 0.0, -b0), (-b1, b0, 0.0))
+        for r in range(3):
+            for c in range(3):
+                blk[r, c + 3] = -bx[r][c] - uu[r] * mm[c]
+                blk[r + 3, c] = bx[r][c] - mm[r] * uu[c]
+        li = ln[i]
+        cs = (tp[i], N[i, 0], N[i, 1])
+        for q in range(3):
+            cq = cs[q]
+            sq = cq / li
+            if cq == 0.0:
+                continue
+            for r in range(6):
+                for c in range(6):
+                    K[q, r, c] += sq * blk[r, c]
+            for r in range(3):
+                for c in range(3):
+                    eye = 1.0 if r == c else 0.0
+                    K[q, r + 3, c + 3] += cq * (ub * eye - bv[r] * uu[c])
+
+
+@jit
+def displacement(K: Array, l1: float, l2: float, probe: Array, d: Array) -> float:
+    """dᵀ K(λ)⁻¹ δw (NaN if K(λ) is singular)."""
+    A = np.empty((6, 6))
+    x = np.empty((6, 1))
+    for r in range(6):
+        for c in range(6):
+            A[r, c] = K[0, r, c] + l1 * K[1, r, c] + l2 * K[2, r, c]
+        x[r, 0] = probe[r]
+    if not lu_solve(A, x):
+        return math.nan
+    s = 0.0
+    for r in range(6):
+        s += x[r, 0] * d[r]
+    return s
+
+
+# --- one pose -------------------------------------------------------------------------------
+@jit
+def core(W: Array, ln: Array, b: Array, w: Array, lo: Array, hi: Array, j1: int, j2: int,
+         basic: IntArray, mode: int, nu: float, probe: Array, d: Array, kc: Array, D: Array,
+         use_d: bool, Kg: Array, torque: Array, out: Array, iout: IntArray) -> int:
+    """Polygon + selection for a given W; fills out / iout (:func:`layout`); returns the code."""
+    m = W.shape[1]
+    oW, ol, otp, oN, oV, oVT, obc, obt, oso, olam, ot, otq, oK, ocv, _ = layout(m)
+    nvmax = 2 * m + 4
+    for r in range(6):
+        for i in range(m):
+            out[oW + r * m + i] = W[r, i]
+    for i in range(m):
+        out[ol + i] = ln[i]
+    tp = np.empty(m)
+    N = np.empty((m, 2))
+    if not partition(W, w, j1, j2, basic, tp, N):
+        iout[0] = FALLBACK
+        return FALLBACK
+    for i in range(m):
+        out[otp + i] = tp[i]
+        out[oN + 2 * i] = N[i, 0]
+        out[oN + 2 * i + 1] = N[i, 1]
+    xs = np.empty(nvmax)
+    ys = np.empty(nvmax)
+    ls = np.empty(nvmax, dtype=np.int64)
+    nv = polygon_partition(tp, N, lo, hi, j1, j2, xs, ys, ls)
+    iout[1] = nv
+    if nv == 0:
+        iout[0] = EMPTY
+        iout[2] = 0
+        t = tp
+    else:
+        area, bx, by = centroid(xs, ys, nv)
+        iout[2] = 1 if nv == 1 else (2 if area == 0.0 else 3)
+        out[0] = area
+        out[obc] = bx
+        out[obc + 1] = by
+        for k in range(nv):
+            out[oV + 2 * k] = xs[k]
+            out[oV + 2 * k + 1] = ys[k]
+            iout[N_ISCALARS + 2 * k] = ls[k - 1] if k > 0 else ls[nv - 1]
+            iout[N_ISCALARS + 2 * k + 1] = ls[k]
+            for i in range(m):
+                out[oVT + k * m + i] = tp[i] + N[i, 0] * xs[k] + N[i, 1] * ys[k]
+        for i in range(m):
+            out[obt + i] = tp[i] + N[i, 0] * bx + N[i, 1] * by
+        l1, l2 = bx, by
+        if mode != MODE_BM:
+            K = np.empty((3, 6, 6))
+            stiffness_affine(W, ln, b, kc, tp, N, D, use_d, Kg, K)
+            for q in range(3):
+                for r in range(6):
+                    for c in range(6):
+                        out[oK + 36 * q + 6 * r + c] = K[q, r, c]
+            best = math.inf
+            kb = 0
+            for k in range(nv):
+                f = displacement(K, xs[k], ys[k], probe, d)
+                out[ocv + k] = f
+                if abs(f) < best:
+                    best = abs(f)
+                    kb = k
+            iout[3] = kb
+            out[1] = out[ocv + kb]
+            out[2] = displacement(K, bx, by, probe, d)
+            out[oso] = xs[kb]
+            out[oso + 1] = ys[kb]
+            if mode == MODE_SO:
+                l1, l2 = xs[kb], ys[kb]
+                out[3] = out[1]
+            else:
+                l1 = bx + nu * (xs[kb] - bx)
+                l2 = by + nu * (ys[kb] - by)
+                out[3] = displacement(K, l1, l2, probe, d)
+        out[olam] = l1
+        out[olam + 1] = l2
+        t = np.empty(m)
+        for i in range(m):
+            t[i] = tp[i] + N[i, 0] * l1 + N[i, 1] * l2
+        iout[0] = OK
+    # finish(): residual, scale, margins, torques
+    res = 0.0
+    wmax = 0.0
+    tmax = 0.0
+    rowmax = 0.0
+    for r in range(6):
+        acc = w[r]
+        rs = 0.0
+        for i in range(m):
+            acc += W[r, i] * t[i]
+            rs += abs(W[r, i])
+        res = max(res, abs(acc))
+        wmax = max(wmax, abs(w[r]))
+        rowmax = max(rowmax, rs)
+    mmin = math.inf
+    mmax = math.inf
+    for i in range(m):
+        tmax = max(tmax, abs(t[i]))
+        mmin = min(mmin, t[i] - lo[i])
+        mmax = min(mmax, hi[i] - t[i])
+        out[ot + i] = t[i]
+        out[otq + i] = t[i] * torque[i]
+    out[4] = res
+    out[5] = 1.0 + wmax + rowmax * tmax
+    out[6] = mmin
+    out[7] = mmax
+    return int(iout[0])
+
+
+@jit
+def gravity_stiffness(pose: Array, mcom: Array, g: float) -> Array:
+    """K_g (6, 6): lower-right −[g]x [MS]x with MS = R (m s_p), g = (0, 0, −g)."""
+    R = rotation(pose[3], pose[4], pose[5])
+    Kg = np.zeros((6, 6))
+    ms0 = R[0, 0] * mcom[0] + R[0, 1] * mcom[1] + R[0, 2] * mcom[2]
+    ms1 = R[1, 0] * mcom[0] + R[1, 1] * mcom[1] + R[1, 2] * mcom[2]
+    ms2 = R[2, 0] * mcom[0] + R[2, 1] * mcom[1] + R[2, 2] * mcom[2]
+    # [g]x with g = (0, 0, −g): [[0, g, 0], [−g, 0, 0], [0, 0, 0]];  [MS]x
+    sm = ((0.0, -ms2, ms1), (ms2, 0.0, -ms0), (-ms1, ms0, 0.0))
+    sg = ((0.0, g, 0.0), (-g, 0.0, 0.0), (0.0, 0.0, 0.0))
+    for r in range(3):
+        for c in range(3):
+            acc = 0.0
+            for q in range(3):
+                acc += sg[r][q] * sm[q][c]
+            Kg[3 + r, 3 + c] = -acc
+    return Kg
+
+
+@jit
+def cycle_point(pose: Array, w: Array, A: Array, Bp: Array, ES: Array, dead: Array,
+                lo: Array, hi: Array, j1: int, j2: int, basic: IntArray, mode: int, nu: float,
+                probe: Array, d: Array, mcom: Array, g: float, torque: Array, out: Array,
+                iout: IntArray) -> int:
+    """Model I cycle from the pose: W, polygon, BM / SO corners / IS (see :func:`core`)."""
+    W, ln, b = wrench_point(pose, A, Bp)
+    m = A.shape[0]
+    kc = np.empty(m)
+    for i in range(m):
+        kc[i] = ES[i] / (ln[i] + dead[i])
+    Kg = gravity_stiffness(pose, mcom, g) if mode != MODE_BM else np.zeros((6, 6))
+    D = np.zeros((1, 1, 1))
+    return core(W, ln, b, w, lo, hi, j1, j2, basic, mode, nu, probe, d, kc, D, False, Kg,
+                torque, out, iout)
+
+
+@jit
+def cycle_given(W: Array, ln: Array, D: Array, pose: Array, w: Array, ES: Array, dead: Array,
+                lo: Array, hi: Array, j1: int, j2: int, basic: IntArray, mode: int, nu: float,
+                probe: Array, d: Array, mcom: Array, g: float, torque: Array, out: Array,
+                iout: IntArray) -> int:
+    """Cycle for a given W (any model); D (6, 6, m) = ∂W/∂X_j for SO modes (else unused)."""
+    m = W.shape[1]
+    kc = np.empty(m)
+    for i in range(m):
+        kc[i] = ES[i] / (ln[i] + dead[i])
+    Kg = gravity_stiffness(pose, mcom, g) if mode != MODE_BM else np.zeros((6, 6))
+    b = np.zeros((m, 3))
+    return core(W, ln, b, w, lo, hi, j1, j2, basic, mode, nu, probe, d, kc, D, True, Kg,
+                torque, out, iout)
+
+
+# --- model II (swivel pulleys) -------------------------------------------------------------
+@jit
+def wrench_pulleys(x: float, y: float, z: float, R: Array, A: Array, Bp: Array, axis: Array,
+                   radius: Array, W: Array, ln: Array) -> bool:
+    """W (6, m) and lengths (m,) incl. the pulley wrap (model II, ``models.fastpath`` formulas)
+    into W, ln at position (x, y, z) and rotation R; False if an anchor is on a swivel axis."""
+    m = A.shape[0]
+    two_pi = 2.0 * math.pi
+    for i in range(m):
+        bx, by, bz = Bp[i, 0], Bp[i, 1], Bp[i, 2]
+        px = R[0, 0] * bx + R[0, 1] * by + R[0, 2] * bz
+        py = R[1, 0] * bx + R[1, 1] * by + R[1, 2] * bz
+        pz = R[2, 0] * bx + R[2, 1] * by + R[2, 2] * bz
+        dx, dy, dz = x + px - A[i, 0], y + py - A[i, 1], z + pz - A[i, 2]  # B − A
+        wx, wy, wz = axis[i, 0], axis[i, 1], axis[i, 2]
+        r = radius[i]
+        dw = dx * wx + dy * wy + dz * wz
+        qx, qy, qz = dx - dw * wx, dy - dw * wy, dz - dw * wz
+        h = math.sqrt(qx * qx + qy * qy + qz * qz)
+        if r <= 0.0 or h <= 1e-12:
+            if r > 0.0:
+                return False
+            length = math.sqrt(dx * dx + dy * dy + dz * dz)
+            ux, uy, uz = -dx / length, -dy / length, -dz / length
+        else:
+            du = h - r
+            D2 = du * du + dw * dw
+            free = math.sqrt(max(D2 - r * r, 0.0))
+            cphi = (du * r - dw * free) / D2
+            sphi = (dw * r + du * free) / D2
+            wrap = r * ((math.pi - math.atan2(sphi, cphi)) % two_pi)
+            c1 = (r * cphi - du) / (h * free)
+            c2 = (r * sphi - dw) / free - c1 * dw
+            ux, uy, uz = c1 * dx + c2 * wx, c1 * dy + c2 * wy, c1 * dz + c2 * wz
+            length = free + wrap
+        W[0, i] = ux
+        W[1, i] = uy
+        W[2, i] = uz
+        W[3, i] = py * uz - pz * uy
+        W[4, i] = pz * ux - px * uz
+        W[5, i] = px * uy - py * ux
+        ln[i] = length
+    return True
+
+
+@jit
+def cycle_pulleys(pose: Array, w: Array, A: Array, Bp: Array, axis: Array, radius: Array,
+                  Rh: Array, h: float, ES: Array, dead: Array, lo: Array, hi: Array, j1: int,
+                  j2: int, basic: IntArray, mode: int, nu: float, probe: Array, d: Array,
+                  mcom: Array, g: float, torque: Array, out: Array, iout: IntArray) -> int:
+    """Model II cycle from the pose; for SO modes ∂W/∂X_j by central differences (step h:
+    p ± h e_j, R → exp(±h [e_j]x) R with Rh (6, 3, 3) = the +h then −h rotations)."""
+    m = A.shape[0]
+    R = rotation(pose[3], pose[4], pose[5])
+    W = np.empty((6, m))
+    ln = np.empty(m)
+    if not wrench_pulleys(pose[0], pose[1], pose[2], R, A, Bp, axis, radius, W, ln):
+        iout[0] = FALLBACK
+        return FALLBACK
+    D = np.zeros((6, 6, m))
+    if mode != MODE_BM:
+        Wp = np.empty((6, m))
+        Wm = np.empty((6, m))
+        lt = np.empty(m)
+        for j in range(6):
+            if j < 3:
+                ep = np.zeros(3)
+                ep[j] = h
+                okp = wrench_pulleys(pose[0] + ep[0], pose[1] + ep[1], pose[2] + ep[2], R, A,
+                                     Bp, axis, radius, Wp, lt)
+                okm = wrench_pulleys(pose[0] - ep[0], pose[1] - ep[1], pose[2] - ep[2], R, A,
+                                     Bp, axis, radius, Wm, lt)
+            else:
+                okp = wrench_pulleys(pose[0], pose[1], pose[2], Rh[j - 3] @ R, A, Bp, axis,
+                                     radius, Wp, lt)
+                okm = wrench_pulleys(pose[0], pose[1], pose[2], Rh[j] @ R, A, Bp, axis,
+                                     radius, Wm, lt)
+            if not (okp and okm):
+                iout[0] = FALLBACK
+                return FALLBACK
+            for r in range(6):
+                for i in range(m):
+                    D[j, r, i] = (Wp[r, i] - Wm[r, i]) / (2.0 * h)
+    kc = np.empty(m)
+    for i in range(m):
+        kc[i] = ES[i] / (ln[i] + dead[i])
+    Kg = gravity_stiffness(pose, mcom, g) if mode != MODE_BM else np.zeros((6, 6))
+    b = np.zeros((m, 3))
+    return core(W, ln, b, w, lo, hi, j1, j2, basic, mode, nu, probe, d, kc, D, True, Kg,
+                torque, out, iout)
+
+
+# --- batch ----------------------------------------------------------------------------------
+@jit
+def batch_one(p: int, poses: Array, ws: Array, A: Array, Bp: Array, ES: Array, dead: Array,
+              lo: Array, hi: Array, j1: int, j2: int, basic: IntArray, mode: int, nu: float,
+              probe: Array, d: Array, mcom: Array, g: float, torque: Array,
+              T: Array, codes: IntArray, kinds: IntArray, resid: Array, margin: Array) -> None:
+    """Pose p of a batch: tensions T[p], code, polygon kind, residual, margin."""
+    m = A.shape[0]
+    lay = layout(m)
+    out = np.zeros(lay[-1])
+    iout = np.zeros(N_ISCALARS + 2 * (2 * m + 4), dtype=np.int64)
+    code = cycle_point(poses[p], ws[p], A, Bp, ES, dead, lo, hi, j1, j2, basic, mode, nu,
+                       probe, d, mcom, g, torque, out, iout)
+    codes[p] = code
+    kinds[p] = iout[2]
+    if code == FALLBACK:
+        for i in range(m):
+            T[p, i] = math.nan
+        resid[p] = math.nan
+        margin[p] = math.nan
+        return
+    for i in range(m):
+        T[p, i] = out[lay[10] + i]
+    resid[p] = out[4]
+    margin[p] = min(out[6], out[7])
+
+
+@jit
+def batch_serial(poses: Array, ws: Array, A: Array, Bp: Array, ES: Array, dead: Array,
+                 lo: Array, hi: Array, j1: int, j2: int, basic: IntArray, mode: int, nu: float,
+                 probe: Array, d: Array, mcom: Array, g: float, torque: Array,
+                 T: Array, codes: IntArray, kinds: IntArray, resid: Array,
+                 margin: Array) -> None:
+    """All poses in order (deterministic)."""
+    for p in range(poses.shape[0]):
+        batch_one(p, poses, ws, A, Bp, ES, dead, lo, hi, j1, j2, basic, mode, nu, probe, d,
+                  mcom, g, torque, T, codes, kinds, resid, margin)
+
+
+def _batch_parallel(poses: Array, ws: Array, A: Array, Bp: Array, ES: Array, dead: Array,
+                    lo: Array, hi: Array, j1: int, j2: int, basic: IntArray, mode: int,
+                    nu: float, probe: Array, d: Array, mcom: Array, g: float, torque: Array,
+                    T: Array, codes: IntArray, kinds: IntArray, resid: Array,
+                    margin: Array) -> None:
+    for p in numba.prange(poses.shape[0]):
+        batch_one(p, poses, ws, A, Bp, ES, dead, lo, hi, j1, j2, basic, mode, nu, probe, d,
+                  mcom, g, torque, T, codes, kinds, resid, margin)
+
+
+#: prange over poses (each pose independent, so results equal batch_serial's)
+batch_parallel = numba.njit(cache=True, fastmath=False, nogil=True, parallel=True)(
+    _batch_parallel)
+
+__all__ = ["EMPTY", "FALLBACK", "KINDS", "MODE_BM", "MODE_IS", "MODE_SO", "OK", "batch_one",
+           "batch_parallel", "batch_serial", "core", "cycle_given", "cycle_point",
+           "cycle_pulleys", "layout", "wrench_point", "wrench_pulleys"]

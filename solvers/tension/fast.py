@@ -1,0 +1,263 @@
+"""Compiled hot path for the redundancy-2 polygon methods (barycenter, sotda_corners,
+intermediate with the corner form), wrapping :mod:`solvers.tension._kernel`.
+
+:func:`polygon_fast` returns the same :class:`Distribution` as the reference path in
+``api._polygon_method`` (same parametrisation, clipping order, tolerances and details keys;
+tests check agreement to rounding), or None when the reference path must decide (the 6×6
+partition W_B is ill-conditioned at this pose: the reference then uses the SVD).
+
+Model I (or robots without pulleys): W, lengths, K_p, K_a and K_g are all computed in the
+kernel from the pose. Model II: W and lengths by the ``models.fastpath`` model II formulas,
+compiled (:func:`_kernel.wrench_pulleys`), and for SOTDA K_a(c) = −Σ_j (∂W/∂X_j) c with
+∂W/∂X_j by central differences of the same compiled W (12 evaluations, h = 1e-6 as
+``models.stiffness``; the rotation step is exp(±h [e_j]x) R, as ``models.rotation.perturb_pose``).
+Poses with an anchor on a swivel axis go to the reference path.
+
+:func:`warmup` compiles (or loads from the ``__pycache__`` cache) every kernel signature.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from models.robot import GRAVITY, Robot
+from solvers.tension import _kernel as K
+from solvers.tension.continuity import DistributionContext, rate_limited
+from solvers.tension.result import Action, Distribution, Method, Polygon, Status
+from solvers.tension.stiffness_affine import AffineStiffness, unit_direction
+
+Array = npt.NDArray[np.float64]
+
+BOUND_TOL = 1e-9  # = api.BOUND_TOL
+FD_STEP = 1e-6  # [m, rad], as models.stiffness._geometric_stiffness_fd
+
+_MODES = {Method.BARYCENTER: K.MODE_BM, Method.SOTDA_CORNERS: K.MODE_SO,
+          Method.INTERMEDIATE: K.MODE_IS}
+_STATUS_CODES = (Status.FEASIBLE, Status.DEGENERATE, Status.OUT_OF_BOUNDS, Status.INFEASIBLE,
+                 Status.SINGULAR)
+
+
+class KernelData:
+    """Per-robot constant arrays for the kernel (kept on the DistributionContext)."""
+
+    def __init__(self, robot: Robot, free: tuple[tuple[int, int], npt.NDArray[np.int64]]):
+        m = robot.m
+        self.m = m
+        self.A = np.ascontiguousarray(robot.exit_points, dtype=float)
+        self.Bp = np.ascontiguousarray(robot.anchor_points, dtype=float)
+        self.ES = np.ascontiguousarray(robot.stiffness_coefficients, dtype=float)
+        self.dead = np.ascontiguousarray(robot.dead_lengths, dtype=float)
+        self.torque = np.ascontiguousarray(robot.winch_radius / robot.gear_ratio, dtype=float)
+        self.mcom = np.ascontiguousarray(robot.platform.mass * np.asarray(robot.platform.com,
+                                                                          dtype=float))
+        self.j1, self.j2 = int(free[0][0]), int(free[0][1])
+        self.basic = np.ascontiguousarray(free[1], dtype=np.int64)
+        lay = K.layout(m)
+        (self.oW, self.ol, self.otp, self.oN, self.oV, self.oVT, self.obc, self.obt,
+         self.oso, self.olam, self.ot, self.otq, self.oK, self.ocv, self.size) = lay
+        self.isize = K.N_ISCALARS + 2 * (2 * m + 4)
+        self.point = not robot.has_pulleys
+        self._dirs: dict[tuple[float, ...], tuple[Array, Array]] = {}
+        self.axis = np.ascontiguousarray(robot.pulley_axis, dtype=float)
+        self.radius = np.ascontiguousarray(robot.pulley_radius, dtype=float)
+        # rotations exp([±h e_j]x) for the model II finite differences (F_b, left product)
+        from models.rotation import rotation_vector_to_matrix
+
+        self.Rh = np.ascontiguousarray([rotation_vector_to_matrix(s * FD_STEP * np.eye(3)[j])
+                                        for s in (1.0, -1.0) for j in range(3)])
+
+    def direction(self, direction: Any) -> tuple[Array, Array]:
+        key = tuple(direction) if isinstance(direction, tuple | list) else None
+        if key is not None:
+            hit = self._dirs.get(key)  # type: ignore[arg-type]
+            if hit is not None:
+                return hit
+        probe, d = unit_direction(direction)
+        pd = (np.ascontiguousarray(probe), np.ascontiguousarray(d))
+        if key is not None and len(self._dirs) < 64:
+            self._dirs[key] = pd  # type: ignore[index]
+        return pd
+
+
+def kernel_data(ctx: DistributionContext) -> KernelData | None:
+    kd = getattr(ctx, "_kernel_data", None)
+    if kd is None:
+        fp = ctx.free_pair()
+        if fp is None:
+            return None
+        kd = KernelData(ctx.robot, fp)
+        ctx._kernel_data = kd  # type: ignore[attr-defined]
+    assert isinstance(kd, KernelData)
+    return kd
+
+
+def polygon_fast(
+    robot: Robot, X: Array, ctx: DistributionContext, meth: Method, w: Array, lo: Array,
+    hi: Array, nu: float, direction: Any, point_model: bool,
+) -> Distribution | None:
+    """Kernel version of ``api._polygon_method`` (None: use the reference path)."""
+    mode = _MODES.get(meth)
+    if mode is None or (meth is Method.INTERMEDIATE and ctx.so_form != "corners"):
+        return None
+    kd = kernel_data(ctx)
+    if kd is None:
+        return None
+    probe, d = kd.direction(direction)
+    out = np.empty(kd.size)
+    iout = np.empty(kd.isize, dtype=np.int64)
+    if point_model:
+        code = K.cycle_point(X, w, kd.A, kd.Bp, kd.ES, kd.dead, lo, hi, kd.j1, kd.j2, kd.basic,
+                             mode, nu, probe, d, kd.mcom, GRAVITY, kd.torque, out, iout)
+    else:
+        code = K.cycle_pulleys(X, w, kd.A, kd.Bp, kd.axis, kd.radius, kd.Rh, FD_STEP, kd.ES,
+                               kd.dead, lo, hi, kd.j1, kd.j2, kd.basic, mode, nu, probe, d,
+                               kd.mcom, GRAVITY, kd.torque, out, iout)
+    if code == K.FALLBACK:
+        return None
+    m = kd.m
+    tp = out[kd.otp:kd.otp + m]
+    N = out[kd.oN:kd.oN + 2 * m].reshape(m, 2)
+    nv = int(iout[1])
+    if code == K.EMPTY:
+        poly = Polygon(np.zeros((0, 2)), np.zeros((0, m)), np.zeros((0, 2), dtype=np.int64), 0.0,
+                       np.full(2, np.nan), np.full(m, np.nan), tp, N, "empty")
+        return _finish(robot, ctx, kd, meth, out, w, tp, lo, hi, Status.INFEASIBLE,
+                       {"polygon": poly}, "feasible polygon is empty: no tensions balance "
+                       "this wrench")
+    kind = K.KINDS[int(iout[2])]
+    bc = out[kd.obc:kd.obc + 2]
+    poly = Polygon(out[kd.oV:kd.oV + 2 * nv].reshape(nv, 2),
+                   out[kd.oVT:kd.oVT + nv * m].reshape(nv, m),
+                   iout[K.N_ISCALARS:K.N_ISCALARS + 2 * nv].reshape(nv, 2), float(out[0]), bc,
+                   out[kd.obt:kd.obt + m], tp, N, kind)  # type: ignore[arg-type]
+    details: dict[str, Any] = {"polygon": poly, "bm_lambda": bc}
+    lam = out[kd.olam:kd.olam + 2]
+    if mode != K.MODE_BM:
+        so = out[kd.oso:kd.oso + 2]
+        details.update(so_lambda=so, so_displacement=float(out[1]), so_evaluations=nv,
+                       so_form="corners")
+        details["nu"] = nu if mode == K.MODE_IS else 1.0
+        if mode == K.MODE_SO:
+            lam = so
+    t = out[kd.ot:kd.ot + m]
+    status = Status.DEGENERATE if kind != "polygon" else None
+    if ctx.previous is not None and (ctx.max_step is not None or ctx.max_deviation is not None):
+        lam_target = lam
+        lam, cont = rate_limited(poly, lam, ctx.previous, ctx.max_step, ctx.max_deviation)
+        if cont:
+            details["continuity"] = cont
+            details["target_lambda"] = lam_target
+            details["target_tensions"] = poly.tensions_at(lam_target)
+            t = poly.tensions_at(lam)
+            if mode != K.MODE_BM:
+                Ks = out[kd.oK:kd.oK + 108].reshape(3, 6, 6)
+                stiff = AffineStiffness(Ks[0], Ks[1], Ks[2], probe, d)
+                out[3] = stiff.displacement_one(lam)
+            if mode != K.MODE_BM:
+                details["bm_displacement"] = float(out[2])
+                details["displacement"] = float(out[3])
+            details["lambda"] = lam
+            from solvers.tension.api import finish
+
+            W = out[kd.oW:kd.oW + 6 * m].reshape(6, m)
+            return finish(robot, ctx, meth, W, w, t, lo, hi, status=status, details=details)
+    if mode != K.MODE_BM:
+        details["bm_displacement"] = float(out[2])
+        details["displacement"] = float(out[3])
+    details["lambda"] = lam
+    return _finish(robot, ctx, kd, meth, out, w, t, lo, hi, status, details, "")
+
+
+def _finish(
+    robot: Robot, ctx: DistributionContext, kd: KernelData, meth: Method, out: Array, w: Array,
+    t: Array, lo: Array, hi: Array, status: Status | None, details: dict[str, Any],
+    message: str,
+) -> Distribution:
+    """``api.finish`` from the kernel's residual / margins (t is the kernel's t unless empty)."""
+    residual, scale, mmin, mmax = out[4], out[5], out[6], out[7]
+    if status is None:
+        tol = BOUND_TOL * max(1.0, float(hi.max()))
+        ok = mmin >= -tol and mmax >= -tol and residual <= 1e-8 * scale
+        status = Status.FEASIBLE if ok else Status.OUT_OF_BOUNDS
+    action: Action = "none" if status is Status.FEASIBLE or status is Status.DEGENERATE \
+        else "emergency_stop"
+    if action == "none":
+        ctx.previous = t
+    tq = out[kd.otq:kd.otq + kd.m]  # the kernel's torques of its t (= t here)
+    return Distribution(t, tq, status, action, float(residual), float(residual / scale),
+                        float(mmin), float(mmax), w, meth, details, message)
+
+
+def batch(
+    robot: Robot, poses: Array, ws: Array, meth: Method, lo: Array, hi: Array, nu: float,
+    direction: Any, parallel: bool = False,
+) -> tuple[Array, npt.NDArray[np.int64], npt.NDArray[np.int64], Array, Array] | None:
+    """Model I batch: (T (N, m), codes, kinds, residual, margin), or None (not applicable)."""
+    mode = _MODES.get(meth)
+    if mode is None:
+        return None
+    ctx = DistributionContext(robot)
+    kd = kernel_data(ctx)
+    if kd is None:
+        return None
+    probe, d = kd.direction(direction)
+    n, m = poses.shape[0], robot.m
+    T = np.empty((n, m))
+    codes = np.empty(n, dtype=np.int64)
+    kinds = np.empty(n, dtype=np.int64)
+    res = np.empty(n)
+    mar = np.empty(n)
+    fn = K.batch_parallel if parallel else K.batch_serial
+    fn(np.ascontiguousarray(poses, dtype=float), np.ascontiguousarray(ws, dtype=float), kd.A,
+       kd.Bp, kd.ES, kd.dead, np.ascontiguousarray(lo), np.ascontiguousarray(hi), kd.j1, kd.j2,
+       kd.basic, mode, nu, probe, d, kd.mcom, GRAVITY, kd.torque, T, codes, kinds, res, mar)
+    return T, codes, kinds, res, mar
+
+
+_WARM: dict[str, float] = {}
+
+
+def warmup(parallel: bool = False) -> dict[str, float]:
+    """Compile (or load from the on-disk cache) the kernels; returns seconds per step.
+
+    Idempotent and cheap after the first call; the service calls it at start-up so the first
+    control cycle does not pay the compile time (≈ 10–30 s uncached, < 1 s cached)."""
+    if _WARM and (not parallel or "batch_parallel" in _WARM):
+        return dict(_WARM)
+    from models.presets import preset
+
+    robot = preset("rowc")
+    ctx = DistributionContext(robot)
+    X = robot.home_pose.astype(float)
+    w = ctx.gravity(X)
+    t0 = time.perf_counter()
+    for meth in (Method.BARYCENTER, Method.INTERMEDIATE):
+        polygon_fast(robot, X, ctx, meth, w, ctx.t_min, ctx.t_max, 0.5, (0, 1, 0, 0, 0, 0),
+                     True)
+    _WARM["cycle_point"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    romp = preset("romp")
+    rctx = DistributionContext(romp)
+    Xr = romp.home_pose.astype(float)
+    for meth in (Method.BARYCENTER, Method.INTERMEDIATE):
+        polygon_fast(romp, Xr, rctx, meth, rctx.gravity(Xr), rctx.t_min, rctx.t_max, 0.5,
+                     (0, 1, 0, 0, 0, 0), False)
+    _WARM["cycle_pulleys"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    P = np.tile(X, (2, 1))
+    batch(robot, P, np.tile(w, (2, 1)), Method.INTERMEDIATE, ctx.t_min, ctx.t_max, 0.5,
+          (0, 1, 0, 0, 0, 0))
+    _WARM["batch_serial"] = time.perf_counter() - t0
+    if parallel:
+        t0 = time.perf_counter()
+        batch(robot, P, np.tile(w, (2, 1)), Method.INTERMEDIATE, ctx.t_min, ctx.t_max, 0.5,
+              (0, 1, 0, 0, 0, 0), parallel=True)
+        _WARM["batch_parallel"] = time.perf_counter() - t0
+    return dict(_WARM)
+
+
+__all__ = ["KernelData", "batch", "kernel_data", "polygon_fast", "warmup"]
