@@ -24,6 +24,7 @@ from solvers.estimation import (
     calibrate,
     estimate_payload,
     estimate_payload_series,
+    ipopt_available,
     simulate_calibration_data,
 )
 from solvers.estimation.calibration import THESIS_TABLE_FIXED, parse_fixed
@@ -188,6 +189,19 @@ def bench_calibration() -> None:
     ref = time.perf_counter() - t0
     print(f"self-calibration M2, known orientations (116 unknowns): {mine:.3f} s   scipy "
           f"least_squares {ref:.3f} s, ratio {mine / ref:.3f}")
+    if ipopt_available():  # bounded alternative (A within ±0.5 m of the guess, l_0 > 0)
+        for ko in (True, False):
+            calibrate(rob, d, "M2", known_orientations=ko, solver="ipopt")  # build
+            t0 = time.perf_counter()
+            r_ip = calibrate(rob, d, "M2", known_orientations=ko, solver="ipopt")
+            t_ip = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            r_lm = calibrate(rob, d, "M2", known_orientations=ko)
+            t_lm = time.perf_counter() - t0
+            err = np.abs(r_ip.exit_points - sim.true_exit_points).max()
+            print(f"self-calibration M2 ipopt (bounded, known orientations={ko}): {t_ip:.2f} s, "
+                  f"{r_ip.iterations} iterations, {r_ip.status.value}, cost {r_ip.cost:.1e} m², "
+                  f"max|D_A| {err * 1e3:.2g} mm;  LM {t_lm:.2f} s (ratio {t_ip / t_lm:.1f})")
 
 
 if __name__ == "__main__":

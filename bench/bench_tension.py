@@ -207,7 +207,6 @@ def main() -> None:
     dt = time.perf_counter() - t0
     print(f"{'loop of distribute(barycenter), for comparison':<52s} {5000 / dt:10.0f} "
           "distributions/s")
-    _ = json
 
 
 if __name__ == "__main__":

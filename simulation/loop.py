@@ -27,6 +27,7 @@ import numpy.typing as npt
 
 from models.robot import Robot
 from models.dynamics import dynamic_wrench
+from models.statics import gravity_wrench
 from simulation.architectures import Architecture, Reference
 from simulation.simulator import Simulator
 from simulation.sources import TensionQuery, TensionReply
@@ -155,10 +156,11 @@ class StreamSource:
     """:class:`simulation.sources.TensionSource` over ``cdpr_client``'s Stream.
 
     ``stream`` is an open stream object with ``step(state) -> reply`` (the client's
-    synchronous Stream). The wire state has no mass field: the load assumed by the feedforward
-    is sent as an extra external wrench (𝕀(m_r) v̇ + C v − w_g(m_r)) − (same for m), and the
-    controller force f_c is folded into it too (−f_c), so the server balances exactly the
-    query's wrench (``robot`` must be the server's robot: m_r is its platform mass).
+    synchronous Stream). The wire state has no mass field, so the query's whole wrench except
+    gravity at the server's platform mass m_r is sent as the external wrench:
+    w_e,wire = −(𝕀(m) v̇ + C v − w_g(m) − w_e + f_c) − w_g(m_r); the server then balances exactly
+    the query's wrench (``robot`` must be the server's robot). Twist and acceleration are thus
+    not sent (one formula on both sides, and the message stays small).
     """
 
     def __init__(self, stream: Any, robot: Robot, *, model: str | None = None,
@@ -176,20 +178,16 @@ class StreamSource:
 
     def request(self, query: TensionQuery) -> TensionReply:
         pose = np.asarray(query.pose, dtype=float)
-        extra = np.zeros(6)
-        if query.mass is not None and query.mass != self.robot.platform.mass:
-            # the server balances 𝕀(m_r) v̇ + C v − w_g(m_r) − w_e: shift w_e by the difference
-            extra += (dynamic_wrench(self.robot, pose, query.twist, query.acceleration)
-                      - dynamic_wrench(self.robot, pose, query.twist, query.acceleration,
-                                       mass=query.mass, com=query.com))
-        if query.external_wrench is not None:
-            extra += np.asarray(query.external_wrench, dtype=float)
+        # everything but gravity at the server's mass goes into the wire's external wrench:
+        # the server balances −(w_g(m_r) + w_e) = dynamic_wrench(m) + f_c  ⇔
+        # w_e = −(dynamic_wrench(m) + f_c) − w_g(m_r)
+        target = dynamic_wrench(self.robot, pose, query.twist, query.acceleration,
+                                query.external_wrench, mass=query.mass, com=query.com)
         if query.controller_force is not None:
-            extra -= np.asarray(query.controller_force, dtype=float)
+            target = target + np.asarray(query.controller_force, dtype=float)
+        extra = -target - gravity_wrench(self.robot, pose)
         state: dict[str, Any] = {
             "pose": pose.tolist(),
-            "twist": None if query.twist is None else np.asarray(query.twist).tolist(),
-            "acceleration": None if query.acceleration is None else np.asarray(query.acceleration).tolist(),
             "external_wrench": extra.tolist(),
             "method": query.method,
             "nu": query.nu,

@@ -434,6 +434,47 @@ class _StaticBuffer:
         return math.isfinite(float(self.out.sum()))
 
 
+@lru_cache(maxsize=1)
+def _post_function() -> ca.Function:
+    """F(K (2·25), V (16), w (4), θ_prior (4)) -> [θ (4), covms (16), rss, uss] for the
+    recursive estimator: cov_θ = V diag(w) Vᵀ (w = 1/λ on the observable eigen-directions,
+    0 on the null space), θ = θ_p + cov_θ (f − H θ_p), covms = D cov_θ Dᵀ (delta method, σ = 1),
+    rss / uss = θₐᵀ K θₐ (θₐ = [θ, −1], weighted / unweighted). Matrices row-major."""
+    Kin = ca.SX.sym("K", 50)
+    Vin = ca.SX.sym("V", 16)
+    w = ca.SX.sym("w", 4)
+    prior = ca.SX.sym("prior", 4)
+    Kw = ca.reshape(Kin[:25], 5, 5).T
+    Ku = ca.reshape(Kin[25:], 5, 5).T
+    V = ca.reshape(Vin, 4, 4).T
+    H, f = Kw[:4, :4], Kw[:4, 4]
+    cov_theta = (V @ ca.diag(w)) @ V.T
+    theta = prior + cov_theta @ (f - H @ prior)
+    mass = theta[0]
+    mi = ca.if_else(ca.fabs(mass) > 1e-12, 1.0 / mass, 1e12)
+    com = theta[1:] * mi
+    Jd = ca.vertcat(ca.horzcat(1, 0, 0, 0), ca.horzcat(-com * mi, mi * ca.SX.eye(3)))
+    covms = Jd @ cov_theta @ Jd.T
+    ta = ca.vertcat(theta, -1.0)
+    out = ca.vertcat(theta, ca.vec(covms.T), ca.dot(ta, Kw @ ta), ca.dot(ta, Ku @ ta))
+    return ca.Function("payload_post", [Kin, Vin, w, prior], [out])
+
+
+class _PostBuffer:
+    """FunctionBuffer of :func:`_post_function`; ``K`` (2, 5, 5) is the estimator's own state."""
+
+    def __init__(self) -> None:
+        self.K = np.zeros((2, 5, 5))
+        self.V = np.zeros((4, 4))
+        self.w = np.zeros(4)
+        self.prior = np.zeros(4)
+        self.out = np.zeros(22)
+        self._buf, self.eval = _post_function().buffer()
+        for k, a in enumerate((self.K, self.V, self.w, self.prior)):
+            self._buf.set_arg(k, memoryview(a))  # type: ignore[call-arg, arg-type]
+        self._buf.set_res(0, memoryview(self.out))  # type: ignore[call-arg, arg-type]
+
+
 _TLS = threading.local()
 
 
@@ -965,28 +1006,34 @@ class RecursivePayloadEstimator:
         self._prior = _prior(robot, prior_com)
         self._box = np.asarray(robot.platform.box, dtype=float) if bounds else None
         self._kernel = kernel(robot, "II" if self.model == "II" else "I")
-        self._buffer = _StaticBuffer(robot, self.model)
+        self._make_buffers(np.zeros((2, 5, 5)))
+        self.reset()
+
+    def _make_buffers(self, K: Array) -> None:
+        self._buffer = _StaticBuffer(self.robot, self.model)
         self._buffer.s2[:] = self._s2
         self._buffer.prior[:] = self._prior
-        self.reset()
+        self._post = _PostBuffer()
+        self._post.prior[:] = self._prior
+        self._post.K[...] = K
+        self._K = self._post.K  # the accumulated information lives in the buffer's input
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
-        del state["_buffer"]  # a CasADi FunctionBuffer does not pickle; rebuilt on load
+        del state["_buffer"], state["_post"]  # CasADi FunctionBuffers do not pickle
+        state["_K"] = self._K.copy()
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
-        self._buffer = _StaticBuffer(self.robot, self.model)
-        self._buffer.s2[:] = self._s2
-        self._buffer.prior[:] = self._prior
+        self._make_buffers(state["_K"])
 
     def reset(self) -> None:
         """Forget every sample."""
         # Augmented information, weighted (K[0]) and unweighted (K[1]):
         # K = Σ λʲ [G | y]ᵀ Q [G | y] (5×5, Q = Σ_y⁻¹ resp. I), so H = K[:4, :4], f = K[:4, 4],
         # yᵀQy = K[4, 4], and the residual quadratic form at θ is θₐᵀ K θₐ with θₐ = [θ, −1].
-        self._K = np.zeros((2, 5, 5))
+        self._K[...] = 0.0
         self._count = 0.0
         self._last: tuple[Array, Array, float] | None = None  # latest (G (k,4), y (k,), ‖yₒ‖∞)
 
@@ -1064,6 +1111,9 @@ class RecursivePayloadEstimator:
                 status=PayloadStatus.NO_DATA, residual=float("nan"), sigma=float("nan"),
                 samples=0.0, residual_rms=float("nan"),
             )
+        fast = self._estimate_compiled()
+        if fast is not None:
+            return fast
         K = self._K[0]
         solved = _solve_information(K[:4, :4], K[:4, 4], self._prior, self._box, self.min_mass)
         th = np.concatenate((solved.theta, _MINUS_ONE))
@@ -1073,6 +1123,62 @@ class RecursivePayloadEstimator:
         res = max(max(map(abs, (y - G @ solved.theta).tolist())), yo)
         return _finish(solved, _sigma2(max(rss, 0.0), dof, self._known), res, self._count,
                        math.sqrt(max(uss, 0.0) / self._count))
+
+    def _estimate_compiled(self) -> PayloadEstimate | None:
+        """estimate() through LAPACK dsyevd + one compiled evaluation; None when a bound is
+        violated (the generic path has the bounded QP)."""
+        pb = self._post
+        H = self._K[0, :4, :4]
+        c = float(H[0, 0])
+        if not c > 1e-300:
+            c = 1.0
+        lam, V = _eigh(H * (1.0 / c))
+        lam_l = lam.tolist()
+        thr = _OBS_TOL * max(lam_l[3], 1e-300)
+        keep = [v > thr for v in lam_l]
+        pb.V[...] = V
+        pb.w[:] = [1.0 / (v * c) if k else 0.0 for v, k in zip(lam_l, keep, strict=True)]
+        pb.eval()
+        out = pb.out
+        theta = out[:4].copy()
+        if self._box is not None and not _inside(theta, self._box, self.min_mass):
+            return None
+        rank = sum(keep)
+        rss, uss = float(out[20]), float(out[21])
+        dof = 6 * self._count - rank
+        sigma2 = _sigma2(max(rss, 0.0), dof, self._known)
+        cov = out[4:20].reshape(4, 4) * sigma2
+        if rank == 4:
+            obs_l = [True, True, True]
+        else:
+            null = [j for j, k in enumerate(keep) if not k]
+            tol2 = _COMPONENT_TOL * _COMPONENT_TOL
+            unobs = [sum(row[j] * row[j] for j in null) for row in V.tolist()]
+            obs_l = [unobs[0] < tol2 and v < tol2 for v in unobs[1:]]
+        if all(obs_l):
+            status = PayloadStatus.OK if rank == 4 else PayloadStatus.PARTIALLY_OBSERVABLE
+            com_status = _STATUS_ALL
+        else:
+            for k in range(3):
+                if not obs_l[k]:
+                    cov[1 + k, :] = 0.0
+                    cov[:, 1 + k] = 0.0
+                    cov[1 + k, 1 + k] = np.inf
+            status = PayloadStatus.PARTIALLY_OBSERVABLE
+            com_status = tuple(Observability.OBSERVABLE if o else Observability.UNOBSERVABLE
+                               for o in obs_l)  # type: ignore[assignment]
+        std = np.sqrt(np.maximum(cov.diagonal(), 0.0))
+        assert self._last is not None
+        G, y, yo = self._last
+        res = max(max(map(abs, (y - G @ theta).tolist())), yo)
+        m = float(theta[0])
+        mi = 1.0 / m if abs(m) > 1e-12 else 1e12
+        return PayloadEstimate(
+            mass=m, com=theta[1:] * mi, std_mass=float(std[0]), std_com=std[1:],
+            covariance=cov, observable=np.array(obs_l), com_status=com_status, status=status,
+            residual=res, sigma=math.sqrt(sigma2), samples=self._count,
+            residual_rms=math.sqrt(max(uss, 0.0) / self._count),
+        )
 
 
 def tensions_from_torques(

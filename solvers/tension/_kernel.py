@@ -411,40 +411,45 @@ def stiffness_affine(W: Array, ln: Array, b: Array, kc: Array, tp: Array, N: Arr
                 K[2, r, j] -= s2
         return
     blk = np.empty((6, 6))
+    cs = np.empty(3)
     for i in range(m):
-        u0, u1, u2 = W[0, i], W[1, i], W[2, i]
-        m0, m1, m2 = W[3, i], W[4, i], W[5, i]
-        b0, b1, b2 = b[i, 0], b[i, 1], b[i, 2]
-        ub = u0 * b0 + u1 * b1 + u2 * b2
-        bbn = b0 * b0 + b1 * b1 + b2 * b2
-        uu = (u0, u1, u2)
-        mm = (m0, m1, m2)
-        bv = (b0, b1, b2)
-        # Bx = [b]x
+        # blk = [[I − u uᵀ, −[b]x − u mᵀ], [[b]x − m uᵀ, |b|² I − b bᵀ − m mᵀ]]  (m = b × u)
+        bbn = b[i, 0] * b[i, 0] + b[i, 1] * b[i, 1] + b[i, 2] * b[i, 2]
+        ub = W[0, i] * b[i, 0] + W[1, i] * b[i, 1] + W[2, i] * b[i, 2]
         for r in range(3):
             for c in range(3):
                 eye = 1.0 if r == c else 0.0
-                blk[r, c] = eye - uu[r] * uu[c]
-                blk[r + 3, c + 3] = bbn * eye - bv[r] * bv[c] - mm[r] * mm[c]
-        bx = ((0.0, -b2, b1), (b2, 0.0, -b0), (-b1, b0, 0.0))
-        for r in range(3):
-            for c in range(3):
-                blk[r, c + 3] = -bx[r][c] - uu[r] * mm[c]
-                blk[r + 3, c] = bx[r][c] - mm[r] * uu[c]
+                blk[r, c] = eye - W[r, i] * W[c, i]
+                blk[r + 3, c + 3] = bbn * eye - b[i, r] * b[i, c] - W[3 + r, i] * W[3 + c, i]
+                blk[r, c + 3] = -W[r, i] * W[3 + c, i]
+                blk[r + 3, c] = -W[3 + r, i] * W[c, i]
+        # ± [b]x
+        blk[0, 4] += b[i, 2]
+        blk[0, 5] -= b[i, 1]
+        blk[1, 3] -= b[i, 2]
+        blk[1, 5] += b[i, 0]
+        blk[2, 3] += b[i, 1]
+        blk[2, 4] -= b[i, 0]
+        blk[3, 1] -= b[i, 2]
+        blk[3, 2] += b[i, 1]
+        blk[4, 0] += b[i, 2]
+        blk[4, 2] -= b[i, 0]
+        blk[5, 0] -= b[i, 1]
+        blk[5, 1] += b[i, 0]
         li = ln[i]
-        cs = (tp[i], N[i, 0], N[i, 1])
+        cs[0], cs[1], cs[2] = tp[i], N[i, 0], N[i, 1]
         for q in range(3):
             cq = cs[q]
-            sq = cq / li
             if cq == 0.0:
                 continue
+            sq = cq / li
             for r in range(6):
                 for c in range(6):
                     K[q, r, c] += sq * blk[r, c]
             for r in range(3):
                 for c in range(3):
                     eye = 1.0 if r == c else 0.0
-                    K[q, r + 3, c + 3] += cq * (ub * eye - bv[r] * uu[c])
+                    K[q, r + 3, c + 3] += cq * (ub * eye - b[i, r] * W[c, i])
 
 
 @jit
@@ -582,15 +587,11 @@ def gravity_stiffness(pose: Array, mcom: Array, g: float) -> Array:
     ms0 = R[0, 0] * mcom[0] + R[0, 1] * mcom[1] + R[0, 2] * mcom[2]
     ms1 = R[1, 0] * mcom[0] + R[1, 1] * mcom[1] + R[1, 2] * mcom[2]
     ms2 = R[2, 0] * mcom[0] + R[2, 1] * mcom[1] + R[2, 2] * mcom[2]
-    # [g]x with g = (0, 0, −g): [[0, g, 0], [−g, 0, 0], [0, 0, 0]];  [MS]x
-    sm = ((0.0, -ms2, ms1), (ms2, 0.0, -ms0), (-ms1, ms0, 0.0))
-    sg = ((0.0, g, 0.0), (-g, 0.0, 0.0), (0.0, 0.0, 0.0))
-    for r in range(3):
-        for c in range(3):
-            acc = 0.0
-            for q in range(3):
-                acc += sg[r][q] * sm[q][c]
-            Kg[3 + r, 3 + c] = -acc
+    # −[g]x [MS]x with g = (0, 0, −g): [g]x = [[0, g, 0], [−g, 0, 0], [0, 0, 0]]
+    Kg[3, 3] = -g * ms2
+    Kg[3, 5] = g * ms0
+    Kg[4, 4] = -g * ms2
+    Kg[4, 5] = g * ms1
     return Kg
 
 
@@ -673,6 +674,16 @@ def wrench_pulleys(x: float, y: float, z: float, R: Array, A: Array, Bp: Array, 
 
 
 @jit
+def mat3(A: Array, B: Array) -> Array:
+    """A B for 3 × 3 matrices."""
+    C = np.empty((3, 3))
+    for r in range(3):
+        for c in range(3):
+            C[r, c] = A[r, 0] * B[0, c] + A[r, 1] * B[1, c] + A[r, 2] * B[2, c]
+    return C
+
+
+@jit
 def cycle_pulleys(pose: Array, w: Array, A: Array, Bp: Array, axis: Array, radius: Array,
                   Rh: Array, h: float, ES: Array, dead: Array, lo: Array, hi: Array, j1: int,
                   j2: int, basic: IntArray, mode: int, nu: float, probe: Array, d: Array,
@@ -700,9 +711,9 @@ def cycle_pulleys(pose: Array, w: Array, A: Array, Bp: Array, axis: Array, radiu
                 okm = wrench_pulleys(pose[0] - ep[0], pose[1] - ep[1], pose[2] - ep[2], R, A,
                                      Bp, axis, radius, Wm, lt)
             else:
-                okp = wrench_pulleys(pose[0], pose[1], pose[2], Rh[j - 3] @ R, A, Bp, axis,
-                                     radius, Wp, lt)
-                okm = wrench_pulleys(pose[0], pose[1], pose[2], Rh[j] @ R, A, Bp, axis,
+                okp = wrench_pulleys(pose[0], pose[1], pose[2], mat3(Rh[j - 3], R), A, Bp,
+                                     axis, radius, Wp, lt)
+                okm = wrench_pulleys(pose[0], pose[1], pose[2], mat3(Rh[j], R), A, Bp, axis,
                                      radius, Wm, lt)
             if not (okp and okm):
                 iout[0] = FALLBACK

@@ -609,13 +609,12 @@ def _kernel_batch(
     if out is None:
         return None
     T, codes, kinds, res, margin = out
-    status = np.empty(X.shape[0], dtype=object)
-    for i in range(X.shape[0]):
-        c = codes[i]
-        if c == K.OK:
-            status[i] = Status.FEASIBLE if kinds[i] == 3 else Status.DEGENERATE
-        elif c == K.EMPTY:
-            status[i] = Status.INFEASIBLE
+    # 0 feasible (polygon), 1 degenerate (point / segment), 2 infeasible (empty), 3 redo
+    table = np.empty(4, dtype=object)
+    table[:] = [Status.FEASIBLE, Status.DEGENERATE, Status.INFEASIBLE, None]
+    sel = np.where(codes == K.OK, np.where(kinds == 3, 0, 1),
+                   np.where(codes == K.EMPTY, 2, 3))
+    status = table[sel]
     redo = np.flatnonzero(codes == K.FALLBACK)
     if redo.size:
         ctx = DistributionContext(robot, use_kernel=False)

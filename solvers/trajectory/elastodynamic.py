@@ -15,7 +15,15 @@ modes more; the thesis only says the oscillations die out within ≈2 s after a 
 At t = 0 the state is (pose X0, twist v0) and the tensions t0 are a distribution of the rigid
 dynamic wrench at the braking instant (so the elastic model starts in equilibrium with the rigid
 one); l0_i(0) = L_i(X0) / (1 + t0_i / (E S)).
-- immediate stop (brakes): l0 is frozen (motors locked at the braking instant, no brake slip);
+Drive train (optional): each cable is in series with an equivalent linear drive stiffness
+k_d,i [N/m] at the cable (winch/gearbox/brake torsion + frame compliance), so the line
+stiffness is k_i = 1/(l0_i/(E S) + 1/k_d,i) and t_i = max(0, k_i (L_i − l0_i) + β k_i (...));
+dead lengths may be overridden per call; a first-order sensor model (time constant τ) gives
+the tensions a band-limited force sensor would report (``sensor_tensions``). Named parameter
+sets: ``STOP_MODELS`` / ``stop_model(name)`` ("neutral" = rigid drives, robot dead lengths,
+ideal sensor; "romp_thesis_fit" = the documented fit to §5.3.2, see docs/trajectory.md).
+- immediate stop (brakes): l0 is frozen (motors locked at the braking instant, no brake slip),
+  or follows the brake engagement command of ``estop`` (brake_time, torque ramp);
 - controlled stop: l0_i(t) = l0_i(0) + l_i(X_d(t)) − l_i(X_d(0)) follows the commanded stop
   trajectory X_d (ideal position-controlled motors).
 Integration: fixed-step classical RK4 (default 0.5 ms; ROMP's highest locked mode is ≈16 Hz)

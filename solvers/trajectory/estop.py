@@ -10,7 +10,12 @@ Strategies (``plan_emergency_stop``):
   jerk phases of 0.1 s around a 1 m/s² plateau, 100 mm). A window shorter than the time-optimal
   stop gives the time-optimal stop (``message`` says so).
 - "immediate": motors locked (brakes) — no trajectory; the elasto-dynamic model
-  (``elastodynamic``) predicts the travel and the transient tension peak.
+  (``elastodynamic``) predicts the travel and the transient tension peak, optionally with a
+  series drive-train compliance, a brake engagement time (torque ramp: the winch deceleration
+  rises linearly and the winch is at rest at brake_time), dead lengths and a force-sensor
+  bandwidth (``stop_model="romp_thesis_fit"`` bundles the documented fit).
+Controlled stops are fast (≈ 30 µs without the scan): cached per-thread ruckig objects and
+InputParameters, a CompactPiecewiseJerk profile (lazy numpy arrays) and list-based metrics.
 - "shortest_feasible": the fastest controlled stop whose whole profile stays wrench-feasible
   (tension distribution of the rigid dynamic wrench at every sample): bisection on a factor
   λ ∈ (0, 1] scaling both max_jerk and max_acceleration (λ = 1 first). Feasibility is assumed to

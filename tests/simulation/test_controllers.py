@@ -31,24 +31,27 @@ def test_sml_linear_and_twisting_limits():
     assert u[0] == pytest.approx(0.002 * (p.k1 + 0.0))  # σ̇ = 0 on the first call
 
 
-def test_sml_drives_a_loaded_motor_to_zero_error():
-    """A motor J q̈ = d − τ with an unknown constant load d (our sign convention): the SML
-    reaches the sliding phase and e_q → 0 (no static error, unlike PD)."""
+def test_sml_reaches_the_sliding_phase_on_a_loaded_motor():
+    """A motor J q̈ = d − τ with an unknown load d (our sign convention), from u = 0: after the
+    reaching transient the error decays as e^(−λ t) (sliding phase ė = −λ e, §4.4.2; the
+    thesis' λ = 0.15 gives its ≈ 20 s convergence), while PD keeps the static error d / K_p."""
     J, d, dt = 2.5e-3, 2.0, 0.002
-    c, pd = SML(m=1), PD(0.3, 0.03)
-    for ctrl in (c, pd):
+    sml, pd = SML(m=1), PD(0.3, 0.03)
+    hist = {}
+    for name, ctrl in (("sml", sml), ("pd", pd)):
         q, qd = np.zeros(1), np.zeros(1)
+        e = []
         for _ in range(int(40 / dt)):
             tau = ctrl(q, qd, dt)
             for _ in range(4):
                 qd = qd + dt / 4 * (d - tau) / J
                 q = q + dt / 4 * qd
-        if ctrl is c:
-            e_sml = abs(q[0])
-        else:
-            e_pd = abs(q[0])
-    assert e_pd == pytest.approx(d / (0.3 * DEG), rel=0.05)  # static PD error τ/K_p
-    assert e_sml < 0.05 * e_pd
+            e.append(q[0])
+        hist[name] = np.array(e)
+    assert hist["pd"][-1] == pytest.approx(d / (0.3 * DEG), rel=0.02)
+    e20, e38 = hist["sml"][int(20 / dt)], hist["sml"][int(38 / dt)]
+    assert e38 / e20 == pytest.approx(np.exp(-0.15 * 18.0), rel=0.3)
+    assert np.all(np.isfinite(hist["sml"]))
 
 
 def test_twisting_conditions_report():

@@ -23,7 +23,7 @@ class FakeStream:
     def step(self, state: dict[str, Any]) -> dict[str, Any]:
         self.states.append(state)
         d = distribute(self.robot, state["pose"], external_wrench=state["external_wrench"],
-                       twist=state["twist"], acceleration=state["acceleration"],
+                       twist=state.get("twist"), acceleration=state.get("acceleration"),
                        method=state["method"], nu=state["nu"], model=self.model)
         return {"seq": len(self.states), "tensions": d.tensions.tolist(),
                 "motor_torques": d.motor_torques.tolist(), "status": d.status.value,

@@ -251,3 +251,27 @@ def test_invalid_motion_inputs_are_field_named():
     with pytest.raises(InvalidInputError) as err:
         estimate_payload(ROMP, X, t, accelerations=np.zeros(6), inertia_passes=-1)
     assert err.value.field == "inertia_passes"
+
+
+def test_recursive_bounds_and_pickle():
+    """A recursive estimate outside the box takes the bounded QP; the estimator pickles (its
+    compiled buffers are rebuilt) and continues identically."""
+    import pickle
+
+    X = np.array([0.0, 0.0, 1.5, 0.0, 0.0, 0.0])
+    t = tensions_for(X, -gravity_wrench(ROMP, X, 300.0, [1.2, 0.0, 0.0]))[0]
+    rec = RecursivePayloadEstimator(ROMP, forgetting=0.9)
+    est = rec.update(X, t)
+    assert est.status is PayloadStatus.BOUNDS_ACTIVE
+    assert abs(est.com[0]) <= ROMP.platform.box[0] + 1e-6
+    rng = np.random.default_rng(8)
+    Xs = random_poses(rng, 6)
+    ts = tensions_for(Xs, -gravity_wrench(ROMP, Xs, 488.0, COM_M2))
+    a = RecursivePayloadEstimator(ROMP, forgetting=0.95)
+    for k in range(3):
+        a.update(Xs[k], ts[k])
+    b = pickle.loads(pickle.dumps(a))
+    for k in range(3, 6):
+        ea, eb = a.update(Xs[k], ts[k]), b.update(Xs[k], ts[k])
+        assert_same_estimate(ea, eb, rel=1e-12)
+    assert ea.mass == pytest.approx(488.0, abs=1e-6)

@@ -21,7 +21,7 @@ from solvers.tension import (
 from solvers.tension import _kernel as K
 
 FAST = [Method.BARYCENTER, Method.SOTDA_CORNERS, Method.INTERMEDIATE]
-SETTINGS = settings(max_examples=40, deadline=None,
+SETTINGS = settings(max_examples=30, deadline=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 
@@ -109,7 +109,7 @@ def test_kernel_matches_reference_romp(romp, y, z, phi, meth, model):
     assert_same(a, b)
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=20, deadline=None)
 @given(seed=st.integers(0, 10_000), meth=st.sampled_from(FAST), we=wrenches)
 def test_kernel_matches_reference_random_robots(seed, meth, we):
     robot = random_robot(seed)

@@ -156,3 +156,27 @@ def test_invalid_orientation_segments() -> None:
     assert err.value.field == "path.end_orientation"
     with pytest.raises(InvalidInputError):
         Line(p, p.copy())  # a non-slerp line still needs a translation
+
+
+@settings(max_examples=25, deadline=None)
+@given(a=st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3),
+       b=st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3),
+       length=st.floats(0.1, 3.0))
+def test_slerp_derivatives_match_finite_differences(a: list[float], b: list[float],
+                                                    length: float) -> None:
+    from solvers.trajectory import Slerp
+
+    seg = Slerp(np.array(a), np.array(b), length)
+    if seg.angle < 1e-3 or seg.angle > 3.0:
+        return
+    u = np.linspace(0.05, 0.95, 7) * length
+    h = 1e-5 * length
+    vals = seg.evaluate(u)
+    plus, minus = seg.evaluate(u + h), seg.evaluate(u - h)
+    if np.abs(plus[0] - minus[0]).max() > 1.0:  # Euler branch cut between the probes
+        return
+    for k in range(3):
+        fd = (plus[k] - minus[k]) / (2 * h)
+        np.testing.assert_allclose(fd, vals[k + 1], rtol=1e-5, atol=1e-5 * (1 + np.abs(fd).max()))
+    np.testing.assert_allclose(euler_xyz_to_matrix(seg.evaluate(np.array([length]))[0][0]),
+                               euler_xyz_to_matrix(np.array(b)), atol=1e-12)
