@@ -199,9 +199,11 @@ def bench_calibration() -> None:
             r_lm = calibrate(rob, d, "M2", known_orientations=ko)
             t_lm = time.perf_counter() - t0
             err = np.abs(r_ip.exit_points - sim.true_exit_points).max()
+            err_lm = np.abs(r_lm.exit_points - sim.true_exit_points).max()
             print(f"self-calibration M2 ipopt (bounded, known orientations={ko}): {t_ip:.2f} s, "
                   f"{r_ip.iterations} iterations, {r_ip.status.value}, cost {r_ip.cost:.1e} m², "
-                  f"max|D_A| {err * 1e3:.2g} mm;  LM {t_lm:.2f} s (ratio {t_ip / t_lm:.1f})")
+                  f"max|D_A| {err * 1e3:.2g} mm;  LM {t_lm:.2f} s, max|D_A| {err_lm * 1e3:.2g} mm "
+                  f"(ratio {t_ip / t_lm:.1f})")
 
 
 if __name__ == "__main__":

@@ -7,7 +7,8 @@ Phases (ROWC, method ``intermediate`` = SOTDA corners + ν = 0.5, water-jet wren
   1. one stream at 500 Hz, msgpack and JSON: round trip p50 / p99 / max, replies > 2 ms
      (targets: p50 ≤ 300 µs, p99 ≤ 1 ms, none > 2 ms);
   2. four simultaneous streams (msgpack, one client process each);
-  3. one stream while a 50,000-pose workspace job runs in the job pool (target ≤ 0.1 % late);
+  3. one stream while 50,000-pose workspace jobs run back to back in the job pool
+     (target ≤ 0.1 % late);
   4. REST /distribute with 8 concurrent clients: requests/s and p99.
 Reference measured in the same run: the in-process ``solvers.tension.distribute`` time for the
 same states, so ``ratio = round trip / in-process compute`` shows the service overhead.
@@ -19,6 +20,7 @@ import argparse
 import multiprocessing as mp
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -96,23 +98,32 @@ def main() -> int:
         allr = [x for r, _ in results for x in r]
         print(summarize("all 4 streams", allr, [s for _, ss in results for s in ss]).line())
 
-        print(f"\n[3] one stream while a {args.workspace_points}-pose workspace job runs")
-        with Client(url, token=TOKEN) as c:
-            n = int(round(args.workspace_points ** (1 / 3)))
-            job = c.submit_workspace("rowc", region={"kind": "grid", "shape": [n, n, n]},
-                                     include_points=False)
-            while c.job(job.id).state == "queued":
-                time.sleep(0.01)
-            t0 = time.perf_counter()
-            rtt, server = stream_round_trips(url, TOKEN, encoding="msgpack", cycles=cycles,
-                                             rate_hz=args.rate, warmup=0)
-            info = c.job(job.id)
-            st = summarize("stream msgpack during job", rtt, server)
-            print(st.line(), "OK" if st.late <= 0.001 * st.n else "MISSED")
-            res = c.wait_job(job.id, poll=0.1)
-            print(f"    job: {res.result['n_points']} poses, {res.result['elapsed_s']:.2f} s "
-                  f"in the worker; state at the end of the stream phase: {info.state} "
-                  f"({100 * info.progress:.0f} %), stream phase {time.perf_counter() - t0:.1f} s")
+        print(f"\n[3] one stream while {args.workspace_points}-pose workspace jobs run "
+              "back to back in the job pool")
+        n = int(round(args.workspace_points ** (1 / 3)))
+        stop = threading.Event()
+        done: list[float] = []
+
+        def jobs() -> None:
+            with Client(url, token=TOKEN) as c:
+                while not stop.is_set():
+                    job = c.submit_workspace("rowc", region={"kind": "grid", "shape": [n, n, n]},
+                                             include_points=False)
+                    res = c.wait_job(job.id, poll=0.05)
+                    done.append(float(res.result["elapsed_s"]))
+
+        worker = threading.Thread(target=jobs)
+        worker.start()
+        time.sleep(1.0)
+        rtt, server = stream_round_trips(url, TOKEN, encoding="msgpack", cycles=cycles,
+                                         rate_hz=args.rate, warmup=0)
+        stop.set()
+        worker.join()
+        st = summarize("stream msgpack during jobs", rtt, server)
+        print(st.line(), "OK" if st.late <= 0.001 * st.n else "MISSED")
+        busy = sum(done)
+        print(f"    {len(done)} jobs of {n ** 3} poses ran ({busy:.1f} s of worker compute, "
+              f"median {np.median(done) if done else float('nan'):.2f} s per job)")
 
         print("\n[4] REST /distribute, 8 concurrent clients")
         st = rest_distribute(url, TOKEN, clients=8, seconds=args.rest_seconds)

@@ -15,8 +15,15 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
 
-from solvers.estimation import CalibrationReport, simulate_calibration_experiment  # noqa: E402
+from solvers.estimation import (  # noqa: E402
+    CalibrationReport,
+    calibrate,
+    ipopt_available,
+    simulate_calibration_data,
+    simulate_calibration_experiment,
+)
 
 CASES = [  # (data model, solve model, thesis figure, thesis numbers)
     ("M1", "M1", "Fig. 3.4", "|D_A| ≈ 45 mm, |D_l| < 1e-7 mm"),
@@ -28,7 +35,7 @@ CASES = [  # (data model, solve model, thesis figure, thesis numbers)
 ]
 
 
-def bars(ax: plt.Axes, values: np.ndarray, labels: list[str], title: str, unit: str) -> None:
+def bars(ax: Axes, values: np.ndarray, labels: list[str], title: str, unit: str) -> None:
     """Grouped bars, one group per row of ``values`` (k components)."""
     rows, k = values.shape
     width = 0.8 / k
@@ -101,6 +108,18 @@ def main() -> None:
     print(f"M2/M2 with known (level) orientations: max|D_A| {rep.max_D_A * 1e3:.2e} mm, "
           f"rank {rep.result.identifiability.rank}/"
           f"{len(rep.result.identifiability.parameter_names)}")
+    # bounded alternative: IPOPT with A within ±0.5 m of the guess and l_0 > 0
+    if ipopt_available():
+        for data_model, solve_model in (("M2", "M2"), ("M2", "M1"), ("M3", "M2")):
+            sim = simulate_calibration_data(data_model, seed=args.seed)
+            guess = np.asarray(sim.data.exit_points_guess)
+            for solver in ("lm", "ipopt"):
+                r = calibrate(sim.robot, sim.data, solve_model, solver=solver)
+                print(f"{data_model} data / {solve_model} solve, {solver:5s}: {r.status.value:15s}"
+                      f" resnorm {r.cost:.2e} m², max|D_A| "
+                      f"{np.abs(r.exit_points - sim.true_exit_points).max() * 1e3:8.3g} mm, "
+                      f"max|A − guess| {np.abs(r.exit_points - guess).max() * 1e3:6.0f} mm, "
+                      f"{r.iterations} iterations, {r.solve_time:.2f} s")
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+from service.contexts import ContextPool
 from service.db import Database
 from service.jobs import JobRunner
 from service.metrics import Metrics
@@ -24,5 +25,6 @@ class AppState:
     token: str | None
     started: float = field(default_factory=time.time)
     ready: bool = False
+    contexts: ContextPool = field(default_factory=ContextPool)
     sessions: dict[str, Any] = field(default_factory=dict)  # live estimators by session id
     sessions_lock: threading.Lock = field(default_factory=threading.Lock)

@@ -17,6 +17,7 @@ Protocol (see docs/service.md):
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import math
@@ -63,7 +64,7 @@ class StreamSession:
         self.model = model
         self.direction = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
         self.context = DistributionContext(self.robot)
-        warm_up(self.robot, self.method, nu, model)
+        warm_up(self.robot, self.method, nu, model, self.context)
         self.deadline_s = state.settings.stream_deadline_us * 1e-6
         m = state.metrics
         self._cycle = m.stream_cycle.labels(robot_id, encoding)
@@ -156,14 +157,15 @@ class StreamSession:
 
 
 def warm_up(robot: Any, method: Method | str = "barycenter", nu: float = 0.0,
-            model: str = "I") -> None:
-    """One throw-away solve so the first control cycle does not pay for lazy set-up
-    (kernel compilation, caches); done before the stream is accepted."""
-    try:
+            model: str = "I", context: DistributionContext | None = None) -> None:
+    """One throw-away solve at the home pose so the first control cycle does not pay for lazy
+    set-up (kernel compilation, context caches); done before the stream is accepted. The
+    context keeps its caches but forgets the tensions of this solve."""
+    ctx = context if context is not None else DistributionContext(robot)
+    with contextlib.suppress(CdprError):
         distribute(robot, np.asarray(robot.home_pose, dtype=float), method=method, nu=nu,
-                   model=model, context=DistributionContext(robot))
-    except CdprError:
-        pass
+                   model=model, context=ctx)
+    ctx.previous = None
 
 
 def _negotiate(ws: WebSocket) -> tuple[str, str | None]:

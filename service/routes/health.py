@@ -20,10 +20,14 @@ async def health() -> Health:
 @router.get("/ready", response_model=Health, responses={503: {"model": Health}},
             summary="Readiness: database reachable and job runner started")
 def ready(state: StateDep, response: Response) -> Health:
-    detail = {"schema_version": str(state.db.schema_version),
+    try:
+        schema = str(state.db.schema_version)
+    except Exception:  # database unreachable or closed
+        schema = "unavailable"
+    detail = {"schema_version": schema,
               "auth": "token" if state.token else "none (loopback only)",
               "jobs": "dask" if state.settings.dask_scheduler else "process-pool"}
-    if not state.ready:
+    if not state.ready or schema == "unavailable":
         response.status_code = 503
         return Health(status="not_ready", version=service.__version__, detail=detail)
     return Health(status="ok", version=service.__version__, detail=detail)

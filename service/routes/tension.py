@@ -22,8 +22,8 @@ from models.errors import InvalidInputError
 from models.robot import Robot
 from models.stiffness import stiffness_matrix
 from service.convert import finite_or, jsonable
-from service.deps import RobotDep
-from solvers.tension import Distribution, Polygon, distribute
+from service.deps import RobotDep, StateDep
+from solvers.tension import Distribution, DistributionContext, Polygon, distribute
 
 router = APIRouter(prefix="/robots/{robot_id}", tags=["tension"])
 
@@ -34,9 +34,12 @@ def _bound(value: float | list[float] | None, robot: Robot, name: str) -> Any:
     return value
 
 
-def wrench_kwargs(body: WrenchInputs, robot: Robot) -> dict[str, Any]:
-    """Common keyword arguments of ``distribute`` from a request."""
+def wrench_kwargs(body: WrenchInputs, robot: Robot,
+                  context: DistributionContext) -> dict[str, Any]:
+    """Common keyword arguments of ``distribute`` from a request (``context`` from the
+    per-thread pool: warm, with no previous tensions, so REST calls stay stateless)."""
     return {
+        "context": context,
         "wrench": body.wrench, "external_wrench": body.external_wrench, "twist": body.twist,
         "acceleration": body.acceleration, "controller_force": body.controller_force,
         "model": body.model, "t_min": _bound(body.t_min, robot, "t_min"),
@@ -72,12 +75,13 @@ def distribution_response(d: Distribution, compute_us: float) -> DistributionRes
 
 @router.post("/distribute", response_model=DistributionResponse,
              summary="Tension distribution (all methods); infeasible is 200 with a status")
-def distribute_route(body: DistributionRequest, rec: RobotDep) -> DistributionResponse:
+def distribute_route(body: DistributionRequest, rec: RobotDep,
+                     state: StateDep) -> DistributionResponse:
     robot = rec.robot
     t0 = time.perf_counter()
     d = distribute(robot, pose_of(body, robot), method=body.method, nu=body.nu,
                    direction=body.direction, reference=body.reference,
-                   **wrench_kwargs(body, robot))
+                   **wrench_kwargs(body, robot, state.contexts.get(rec)))
     return distribution_response(d, (time.perf_counter() - t0) * 1e6)
 
 
@@ -89,15 +93,18 @@ def _point(d: Distribution, key: str) -> PointSolution:
 
 @router.post("/polygon", response_model=PolygonResponse,
              summary="Feasible polygon (redundancy 2): vertices, barycenter, SO and IS")
-def polygon_route(body: PolygonRequest, rec: RobotDep) -> PolygonResponse:
+def polygon_route(body: PolygonRequest, rec: RobotDep, state: StateDep) -> PolygonResponse:
     robot = rec.robot
     pose = pose_of(body, robot)
-    kw = wrench_kwargs(body, robot)
+    ctx = state.contexts.get(rec)
+    kw = wrench_kwargs(body, robot, ctx)
     bm = distribute(robot, pose, method="barycenter", **kw)
     poly = bm.details.get("polygon")
     so = is_ = None
     if poly is not None and not poly.is_empty:
+        ctx.previous = None
         d_so = distribute(robot, pose, method=body.sotda, direction=body.direction, **kw)
+        ctx.previous = None
         d_is = distribute(robot, pose, method="intermediate", nu=body.nu,
                           direction=body.direction, **kw)
         so, is_ = _point(d_so, "lambda"), _point(d_is, "lambda")
@@ -124,7 +131,8 @@ def polygon_route(body: PolygonRequest, rec: RobotDep) -> PolygonResponse:
 
 @router.post("/stiffness", response_model=StiffnessResponse,
              summary="Stiffness K = K_p + K_a and the displacement δX = K⁻¹ δw")
-def stiffness_route(body: StiffnessRequest, rec: RobotDep) -> StiffnessResponse:
+def stiffness_route(body: StiffnessRequest, rec: RobotDep,
+                    state: StateDep) -> StiffnessResponse:
     robot = rec.robot
     pose = pose_of(body, robot)
     if body.tensions is not None:
@@ -132,7 +140,8 @@ def stiffness_route(body: StiffnessRequest, rec: RobotDep) -> StiffnessResponse:
             raise InvalidInputError(f"expected {robot.m} tensions", field="tensions")
         t = np.asarray(body.tensions, dtype=float)
     else:
-        t = distribute(robot, pose, method=body.method, **wrench_kwargs(body, robot)).tensions
+        kw = wrench_kwargs(body, robot, state.contexts.get(rec))
+        t = distribute(robot, pose, method=body.method, **kw).tensions
     s = stiffness_matrix(robot, pose, t, body.model)
     eig = np.linalg.eigvalsh(0.5 * (s.K + s.K.T))
     disp = None

@@ -6,14 +6,15 @@ Payload (mass and CoM of platform + payload from tensions, Eq. 2.56–2.57)::
 
     estimate_payload(robot, poses (N, 6) | (6,), tensions (N, m) | (m,), *, model="I",
                      accelerations=None, bounds=True, tension_std=None, min_mass=1e-3,
-                     prior_com=None) -> PayloadEstimate
+                     prior_com=None, twists=None, inertia_passes=0) -> PayloadEstimate
         PayloadEstimate(mass, com (3,), std_mass, std_com (3,), covariance (4, 4),
                         observable (3,) bool, com_status, status: PayloadStatus, residual,
-                        sigma, samples)
-    estimate_payload_series(robot, poses, tensions, *, window=1, ...) -> PayloadSeries
+                        sigma, samples, residual_rms)
+    estimate_payload_series(robot, poses, tensions, *, window=1, ..., twists=None)
+                            -> PayloadSeries
     RecursivePayloadEstimator(robot, forgetting=0.99, model="I", *, bounds=True,
-                              tension_std=None).update(pose, tensions, acceleration=None)
-                              -> PayloadEstimate;  .estimate(), .reset()
+                              tension_std=None).update(pose, tensions, acceleration=None,
+                              twist=None) -> PayloadEstimate;  .estimate(), .reset()
     tensions_from_torques(robot, torques, cable_rates=None, *, friction=True) -> (..., m)
 
 Forward kinematics (NLLS on the loop closure, warm-started)::
@@ -25,7 +26,9 @@ Forward kinematics (NLLS on the loop closure, warm-started)::
 Self-calibration (M1 / M2 / M3, Eq. 3.1–3.20)::
 
     calibrate(robot, data: CalibrationData, model="M1", fixed=DEFAULT_FIXED, multistart=1, *,
-              equilibrium=False, known_orientations=False, seed=0) -> CalibrationResult
+              equilibrium=False, known_orientations=False, seed=0, ..., solver="lm",
+              exit_point_bound=0.5, ipopt_tol=1e-12) -> CalibrationResult
+        solver: "lm" | "ipopt" (CALIBRATION_SOLVERS; bounded NLP, ipopt_available())
         CalibrationData(delta_lengths (n, m), pose_guesses (n, 6), initial_lengths_guess (m,),
                         exit_points_guess=None, tensions=None)
         CalibrationResult(exit_points, initial_lengths, poses, status: CalibrationStatus, cost,

@@ -11,12 +11,17 @@ a generalised least-squares problem weighted by the tension-noise covariance
 f = Σ Gᵀ Σ_y⁻¹ y (per sample, over a window, or recursively with a forgetting factor) and solves a
 4×4 system; the covariance of θ is H⁻¹ (known σ_t) or σ̂² H⁻¹ with σ̂² from the residuals.
 
-Single static sample (the per-cycle path, numpy only): only rows 2–4 of G are non-zero and they
-depend on θ through u = [m, (R h)_x, (R h)_y] alone, G θ = E B u with the constant
-B = g [[−1, 0, 0], [0, 0, −1], [0, 1, 0]]. So one sample is a 3×3 GLS in u (needs Σ_y⁻¹ once);
-the CoM component along the vertical, (R h)_z, stays at the prior, and
-θ = J u + n (n·θ_prior) with J = [[1, 0, 0], [0, R₀ᵀ, R₁ᵀ]], n = [0, R₂ᵀ] (R_k row k of R);
-H = J Hᵤ Jᵀ, f = J fᵤ, cov θ = J Hᵤ⁻¹ Jᵀ = H⁺. W comes from :mod:`models.fastpath`.
+Single static sample (the per-cycle path): only rows 2–4 of G are non-zero and they depend on θ
+through u = [m, (R h)_x, (R h)_y] alone, G θ = E B u with the constant
+B = g [[−1, 0, 0], [0, 0, −1], [0, 1, 0]]. The GLS estimate of μ = B u is the conditional mean
+μ̂ = y₃ − Σ₃ₒ Σₒₒ⁻¹ yₒ (o = rows 0, 1, 5) with covariance C = Σ₃₃ − Σ₃ₒ Σₒₒ⁻¹ Σₒ₃: one 3×3 solve.
+The CoM component along the vertical, (R h)_z, stays at the prior:
+θ = J u + n (n·θ_prior) with J = [[1, 0, 0], [0, R₀ᵀ, R₁ᵀ]], n = [0, R₂ᵀ] (R_k row k of R), and
+cov θ = J B⁻¹ C B⁻ᵀ Jᵀ = H⁺. All of it (W from the symbolic IGM included) is one compiled CasADi
+Function evaluated through ``Function.buffer()`` (≈1 µs call overhead); the recursive estimator
+adds LAPACK dsyevd on H and a second compiled Function. The numpy version of the same algebra
+(W from :mod:`models.fastpath`) is the fallback when a bound is violated (bounded QP) or the
+compiled geometry is singular.
 
 Inertial compensation (accelerations v̇ = [p̈, ω̇], optionally twists v = [ṗ, ω], all in F_b):
 the cables produce W t = 𝕀_p v̇ + C v − w_g (:func:`models.dynamics.dynamic_wrench`). Every term

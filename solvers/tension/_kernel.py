@@ -54,9 +54,10 @@ def jit(fn: F) -> F:
 
 # --- packed output layout -------------------------------------------------------------------
 # floats: 0 area, 1 so_value, 2 bm_value, 3 displacement (at λ), 4 residual, 5 scale,
-#         6 margin_min, 7 margin_max, then arrays (offsets from layout(m))
+#         6 margin_min, 7 margin_max, 8–13 the wrench w balanced, then arrays (layout(m))
 # ints:   0 code, 1 n_vertices, 2 kind, 3 corner index, then active (NV, 2)
-N_SCALARS = 8
+N_SCALARS = 14
+OW = 8
 N_ISCALARS = 4
 
 
@@ -479,6 +480,7 @@ def core(W: Array, ln: Array, b: Array, w: Array, lo: Array, hi: Array, j1: int,
     oW, ol, otp, oN, oV, oVT, obc, obt, oso, olam, ot, otq, oK, ocv, _ = layout(m)
     nvmax = 2 * m + 4
     for r in range(6):
+        out[OW + r] = w[r]
         for i in range(m):
             out[oW + r * m + i] = W[r, i]
     for i in range(m):
@@ -596,12 +598,27 @@ def gravity_stiffness(pose: Array, mcom: Array, g: float) -> Array:
 
 
 @jit
-def cycle_point(pose: Array, w: Array, A: Array, Bp: Array, ES: Array, dead: Array,
+def total_wrench(w_in: Array, R: Array, grav: bool, mg: float, mcom: Array, g: float) -> Array:
+    """w = w_in (+ w_g = [0, 0, −m g, (R m s_p) × (0, 0, −g)] if grav) (6,)."""
+    w = w_in.copy()
+    if grav:
+        ms0 = R[0, 0] * mcom[0] + R[0, 1] * mcom[1] + R[0, 2] * mcom[2]
+        ms1 = R[1, 0] * mcom[0] + R[1, 1] * mcom[1] + R[1, 2] * mcom[2]
+        w[2] += -mg
+        w[3] += -g * ms1
+        w[4] += g * ms0
+    return w
+
+
+@jit
+def cycle_point(pose: Array, w_in: Array, grav: bool, mg: float, A: Array, Bp: Array, ES: Array, dead: Array,
                 lo: Array, hi: Array, j1: int, j2: int, basic: IntArray, mode: int, nu: float,
                 probe: Array, d: Array, mcom: Array, g: float, torque: Array, out: Array,
                 iout: IntArray) -> int:
-    """Model I cycle from the pose: W, polygon, BM / SO corners / IS (see :func:`core`)."""
+    """Model I cycle from the pose: W, polygon, BM / SO corners / IS (see :func:`core`);
+    the wrench balanced is w_in plus, if grav, the gravity wrench (mass mg / g, mcom = m s_p)."""
     W, ln, b = wrench_point(pose, A, Bp)
+    w = total_wrench(w_in, rotation(pose[3], pose[4], pose[5]), grav, mg, mcom, g)
     m = A.shape[0]
     kc = np.empty(m)
     for i in range(m):
@@ -684,7 +701,7 @@ def mat3(A: Array, B: Array) -> Array:
 
 
 @jit
-def cycle_pulleys(pose: Array, w: Array, A: Array, Bp: Array, axis: Array, radius: Array,
+def cycle_pulleys(pose: Array, w_in: Array, grav: bool, mg: float, A: Array, Bp: Array, axis: Array, radius: Array,
                   Rh: Array, h: float, ES: Array, dead: Array, lo: Array, hi: Array, j1: int,
                   j2: int, basic: IntArray, mode: int, nu: float, probe: Array, d: Array,
                   mcom: Array, g: float, torque: Array, out: Array, iout: IntArray) -> int:
@@ -692,6 +709,7 @@ def cycle_pulleys(pose: Array, w: Array, A: Array, Bp: Array, axis: Array, radiu
     p ± h e_j, R → exp(±h [e_j]x) R with Rh (6, 3, 3) = the +h then −h rotations)."""
     m = A.shape[0]
     R = rotation(pose[3], pose[4], pose[5])
+    w = total_wrench(w_in, R, grav, mg, mcom, g)
     W = np.empty((6, m))
     ln = np.empty(m)
     if not wrench_pulleys(pose[0], pose[1], pose[2], R, A, Bp, axis, radius, W, ln):
@@ -741,7 +759,7 @@ def batch_one(p: int, poses: Array, ws: Array, A: Array, Bp: Array, ES: Array, d
     lay = layout(m)
     out = np.zeros(lay[-1])
     iout = np.zeros(N_ISCALARS + 2 * (2 * m + 4), dtype=np.int64)
-    code = cycle_point(poses[p], ws[p], A, Bp, ES, dead, lo, hi, j1, j2, basic, mode, nu,
+    code = cycle_point(poses[p], ws[p], False, 0.0, A, Bp, ES, dead, lo, hi, j1, j2, basic, mode, nu,
                        probe, d, mcom, g, torque, out, iout)
     codes[p] = code
     kinds[p] = iout[2]

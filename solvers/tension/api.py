@@ -9,6 +9,12 @@ acceleration is given (models.dynamics.dynamic_wrench, Eq. 2.18) and the control
 which the cables must add to the platform wrench (TC2, Fig. 4.7: the distribution is applied
 to the feed-forward *and* the controller output, so W t = f_d + f_c).
 
+barycenter, sotda_corners and intermediate (corner form) at redundancy 2 run in a compiled
+numba kernel (:mod:`solvers.tension.fast`, same method and results as the Python reference
+path, which stays available with ``DistributionContext(robot, use_kernel=False)`` and is used
+automatically when the kernel's 6×6 partition is ill-conditioned). Call
+:func:`solvers.tension.warmup` at start-up: the first call otherwise compiles (or loads) it.
+
 Infeasibility is a status with ``action == "emergency_stop"`` (§4.3.3, §5.4), never an
 exception; bad inputs raise models.errors.InvalidInputError, polygon methods at redundancy ≠ 2
 raise models.errors.UnsupportedError.
@@ -192,14 +198,25 @@ def distribute(
             f"redundancy {robot.redundancy}: use qp_min_norm, qp_reference, qp_stiffness or "
             "lp_feasibility", field="method")
     point_model = model == "I" or not robot.has_pulleys
-    w = build_wrench(robot, X, ctx, wrench=wrench, external_wrench=external_wrench, twist=twist,
-                     acceleration=acceleration, controller_force=controller_force)
     if meth in FAST_METHODS and ctx.use_kernel:
         from solvers.tension.fast import polygon_fast
 
-        fast = polygon_fast(robot, X, ctx, meth, w, lo, hi, nu, direction, point_model)
+        grav = wrench is None and twist is None and acceleration is None
+        if grav:  # gravity added in the kernel (same expression as ctx.gravity)
+            w_in = np.zeros(6) if external_wrench is None else \
+                _vec(external_wrench, 6, "external_wrench").copy()
+            if controller_force is not None:
+                w_in = w_in - _vec(controller_force, 6, "controller_force")
+        else:
+            w_in = build_wrench(robot, X, ctx, wrench=wrench, twist=twist,
+                                external_wrench=external_wrench, acceleration=acceleration,
+                                controller_force=controller_force)
+        fast = polygon_fast(robot, X, ctx, meth, w_in, lo, hi, nu, direction, point_model,
+                            grav)
         if fast is not None:
             return fast
+    w = build_wrench(robot, X, ctx, wrench=wrench, external_wrench=external_wrench, twist=twist,
+                     acceleration=acceleration, controller_force=controller_force)
     W, l = ctx.wrench_and_lengths(X, "I" if point_model else "II")
     if meth in POLYGON_METHODS:
         return _polygon_method(robot, X, ctx, meth, W, w, lo, hi, nu, direction, model,

@@ -54,6 +54,7 @@ class KernelData:
         self.torque = np.ascontiguousarray(robot.winch_radius / robot.gear_ratio, dtype=float)
         self.mcom = np.ascontiguousarray(robot.platform.mass * np.asarray(robot.platform.com,
                                                                           dtype=float))
+        self.mg = float(robot.platform.mass * GRAVITY)
         self.j1, self.j2 = int(free[0][0]), int(free[0][1])
         self.basic = np.ascontiguousarray(free[1], dtype=np.int64)
         lay = K.layout(m)
@@ -77,7 +78,8 @@ class KernelData:
             if hit is not None:
                 return hit
         probe, d = unit_direction(direction)
-        pd = (np.ascontiguousarray(probe), np.ascontiguousarray(d))
+        pd = (np.ascontiguousarray(probe, dtype=np.float64),
+              np.ascontiguousarray(d, dtype=np.float64))
         if key is not None and len(self._dirs) < 64:
             self._dirs[key] = pd  # type: ignore[index]
         return pd
@@ -97,9 +99,12 @@ def kernel_data(ctx: DistributionContext) -> KernelData | None:
 
 def polygon_fast(
     robot: Robot, X: Array, ctx: DistributionContext, meth: Method, w: Array, lo: Array,
-    hi: Array, nu: float, direction: Any, point_model: bool,
+    hi: Array, nu: float, direction: Any, point_model: bool, gravity: bool = False,
 ) -> Distribution | None:
-    """Kernel version of ``api._polygon_method`` (None: use the reference path)."""
+    """Kernel version of ``api._polygon_method`` (None: use the reference path).
+
+    w: the wrench to balance (6,), plus the gravity wrench (computed in the kernel, same
+    expression as ``DistributionContext.gravity``) if ``gravity``."""
     mode = _MODES.get(meth)
     if mode is None or (meth is Method.INTERMEDIATE and ctx.so_form != "corners"):
         return None
@@ -109,16 +114,23 @@ def polygon_fast(
     probe, d = kd.direction(direction)
     out = np.empty(kd.size)
     iout = np.empty(kd.isize, dtype=np.int64)
+    # exact dtypes / C layout: any other argument type would trigger a new compilation
+    X = np.ascontiguousarray(X, dtype=np.float64)
+    w = np.ascontiguousarray(w, dtype=np.float64)
+    lo = np.ascontiguousarray(lo, dtype=np.float64)
+    hi = np.ascontiguousarray(hi, dtype=np.float64)
+    nu = float(nu)
     if point_model:
-        code = K.cycle_point(X, w, kd.A, kd.Bp, kd.ES, kd.dead, lo, hi, kd.j1, kd.j2, kd.basic,
+        code = K.cycle_point(X, w, gravity, kd.mg, kd.A, kd.Bp, kd.ES, kd.dead, lo, hi, kd.j1, kd.j2, kd.basic,
                              mode, nu, probe, d, kd.mcom, GRAVITY, kd.torque, out, iout)
     else:
-        code = K.cycle_pulleys(X, w, kd.A, kd.Bp, kd.axis, kd.radius, kd.Rh, FD_STEP, kd.ES,
+        code = K.cycle_pulleys(X, w, gravity, kd.mg, kd.A, kd.Bp, kd.axis, kd.radius, kd.Rh, FD_STEP, kd.ES,
                                kd.dead, lo, hi, kd.j1, kd.j2, kd.basic, mode, nu, probe, d,
                                kd.mcom, GRAVITY, kd.torque, out, iout)
     if code == K.FALLBACK:
         return None
     m = kd.m
+    w = out[K.OW:K.OW + 6]
     tp = out[kd.otp:kd.otp + m]
     N = out[kd.oN:kd.oN + 2 * m].reshape(m, 2)
     nv = int(iout[1])
@@ -214,7 +226,8 @@ def batch(
     fn = K.batch_parallel if parallel else K.batch_serial
     fn(np.ascontiguousarray(poses, dtype=float), np.ascontiguousarray(ws, dtype=float), kd.A,
        kd.Bp, kd.ES, kd.dead, np.ascontiguousarray(lo), np.ascontiguousarray(hi), kd.j1, kd.j2,
-       kd.basic, mode, nu, probe, d, kd.mcom, GRAVITY, kd.torque, T, codes, kinds, res, mar)
+       kd.basic, mode, float(nu), probe, d, kd.mcom, GRAVITY, kd.torque, T, codes, kinds, res,
+       mar)
     return T, codes, kinds, res, mar
 
 
@@ -237,15 +250,15 @@ def warmup(parallel: bool = False) -> dict[str, float]:
     t0 = time.perf_counter()
     for meth in (Method.BARYCENTER, Method.INTERMEDIATE):
         polygon_fast(robot, X, ctx, meth, w, ctx.t_min, ctx.t_max, 0.5, (0, 1, 0, 0, 0, 0),
-                     True)
+                     True, True)
     _WARM["cycle_point"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     romp = preset("romp")
     rctx = DistributionContext(romp)
     Xr = romp.home_pose.astype(float)
     for meth in (Method.BARYCENTER, Method.INTERMEDIATE):
-        polygon_fast(romp, Xr, rctx, meth, rctx.gravity(Xr), rctx.t_min, rctx.t_max, 0.5,
-                     (0, 1, 0, 0, 0, 0), False)
+        polygon_fast(romp, Xr, rctx, meth, np.zeros(6), rctx.t_min, rctx.t_max, 0.5,
+                     (0, 1, 0, 0, 0, 0), False, True)
     _WARM["cycle_pulleys"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     P = np.tile(X, (2, 1))

@@ -275,3 +275,21 @@ def test_recursive_bounds_and_pickle():
         ea, eb = a.update(Xs[k], ts[k]), b.update(Xs[k], ts[k])
         assert_same_estimate(ea, eb, rel=1e-12)
     assert ea.mass == pytest.approx(488.0, abs=1e-6)
+
+
+def test_numpy_fallback_equals_compiled_path(monkeypatch):
+    """When the compiled evaluation is not finite (model-II singular geometry) the numpy path
+    (models.fastpath W, same algebra) takes over with the same results."""
+    from solvers.estimation import payload
+
+    rng = np.random.default_rng(21)
+    X = random_poses(rng, 8)
+    t = tensions_for(X, -gravity_wrench(ROMP, X, 488.0, COM_M2), "II") + rng.normal(0, 4, (8, 8))
+    compiled = [estimate_payload(ROMP, X[k], t[k], model="II") for k in range(8)]
+    rec_c = RecursivePayloadEstimator(ROMP, forgetting=0.9, model="II")
+    rec_c_out = [rec_c.update(X[k], t[k]) for k in range(8)]
+    monkeypatch.setattr(payload._StaticBuffer, "__call__", lambda self, X, t: False)
+    rec_n = RecursivePayloadEstimator(ROMP, forgetting=0.9, model="II")
+    for k in range(8):
+        assert_same_estimate(estimate_payload(ROMP, X[k], t[k], model="II"), compiled[k])
+        assert_same_estimate(rec_n.update(X[k], t[k]), rec_c_out[k])
