@@ -46,8 +46,9 @@ def _one_stream(args: tuple[str, str, int, float]) -> tuple[list[float], list[fl
     return stream_round_trips(url, TOKEN, encoding=encoding, cycles=cycles, rate_hz=rate)
 
 
-def in_process_reference(cycles: int) -> list[float]:
-    """solvers.tension.distribute directly, same states, warm context [s per call]."""
+def in_process_reference(cycles: int, rate_hz: float = 0.0) -> list[float]:
+    """solvers.tension.distribute directly, same states, warm context [s per call]; paced at
+    ``rate_hz`` (sleeping between calls like the server does between cycles) or back to back."""
     from models.presets import preset
     from solvers.tension import DistributionContext, distribute
 
@@ -55,6 +56,8 @@ def in_process_reference(cycles: int) -> list[float]:
     ctx = DistributionContext(robot)
     out = []
     for i in range(cycles):
+        if rate_hz > 0:
+            time.sleep(1.0 / rate_hz)
         t0 = time.perf_counter()
         distribute(robot, np.array(_pose(i)), external_wrench=WRENCH, method="intermediate",
                    nu=0.5, context=ctx)
@@ -71,10 +74,13 @@ def main() -> int:
     args = ap.parse_args()
     cycles = int(args.seconds * args.rate)
 
-    ref = in_process_reference(min(cycles, 5000))
-    ref_p50 = float(np.percentile(np.asarray(ref) * 1e6, 50))
-    print(f"reference: in-process distribute (intermediate, ν=0.5) p50 = {ref_p50:.1f} µs, "
-          f"p99 = {np.percentile(np.asarray(ref) * 1e6, 99):.1f} µs")
+    hot = np.asarray(in_process_reference(min(cycles, 5000))) * 1e6
+    ref = np.asarray(in_process_reference(min(cycles, 2500), args.rate)) * 1e6
+    ref_p50 = float(np.percentile(ref, 50))
+    print(f"reference: in-process distribute (intermediate, ν=0.5), back to back: "
+          f"p50 = {np.percentile(hot, 50):.1f} µs, p99 = {np.percentile(hot, 99):.1f} µs; "
+          f"paced at {args.rate:g} Hz (idle gaps as in the stream): p50 = {ref_p50:.1f} µs, "
+          f"p99 = {np.percentile(ref, 99):.1f} µs")
 
     with tempfile.TemporaryDirectory() as tmp, LiveServer(Path(tmp) / "bench.sqlite3",
                                                           token=TOKEN) as srv:

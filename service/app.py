@@ -56,7 +56,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         token = settings.resolved_token()
         db = Database(settings.db_path)
-        jobs = JobRunner(db, metrics, settings.job_workers, settings.dask_scheduler)
+        jobs = JobRunner(db, metrics, settings.job_workers, settings.dask_scheduler,
+                         settings.job_nice)
         state = AppState(settings=settings, db=db, registry=Registry(db), jobs=jobs,
                          metrics=metrics, token=token)
         app.state.cdpr = state

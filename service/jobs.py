@@ -12,6 +12,7 @@ process are marked failed ("interrupted") at start-up.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import multiprocessing as mp
@@ -95,9 +96,15 @@ class Reporter:
 _WORKER: dict[str, Any] = {}
 
 
-def _worker_init(queue: Any, cancels: Any, parent_pid: int) -> None:
+def _worker_init(queue: Any, cancels: Any, parent_pid: int, nice: int = 0) -> None:
+    import os
+
     _WORKER["queue"] = queue
     _WORKER["cancels"] = cancels
+    if nice > 0:
+        # below the server's priority: on a loaded host the control stream wins the CPU
+        with contextlib.suppress(OSError):
+            os.nice(nice)
 
     def watchdog() -> None:  # exit when the server process is gone (e.g. SIGKILL)
         import os
@@ -150,11 +157,12 @@ class JobNotFinished(Exception):
 
 class JobRunner:
     def __init__(self, db: Database, metrics: Metrics, workers: int = 1,
-                 dask_scheduler: str | None = None) -> None:
+                 dask_scheduler: str | None = None, nice: int = 10) -> None:
         self.db = db
         self.metrics = metrics
         self.workers = workers
         self.dask_scheduler = dask_scheduler
+        self.nice = nice
         self._jobs: dict[str, _Job] = {}
         self._lock = threading.Lock()
         self._pool: ProcessPoolExecutor | None = None
@@ -183,7 +191,7 @@ class JobRunner:
         self._cancels = ctx.Array("q", CANCEL_SLOTS, lock=False)
         self._pool = ProcessPoolExecutor(
             max_workers=self.workers, mp_context=ctx, initializer=_worker_init,
-            initargs=(self._queue, self._cancels, os.getpid()))
+            initargs=(self._queue, self._cancels, os.getpid(), self.nice))
         for _ in range(self.workers):
             self._pool.submit(_noop)
         self._reader = threading.Thread(target=self._read_progress, daemon=True,

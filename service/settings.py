@@ -32,6 +32,8 @@ class Settings(BaseSettings):
 
     job_workers: int = Field(default=1, ge=1, le=64, description="process-pool workers")
     dask_scheduler: str | None = Field(default=None, description="dask scheduler address")
+    job_nice: int = Field(default=10, ge=0, le=19,
+                          description="niceness of pool workers (the stream keeps priority)")
 
     cors_origins: list[str] = Field(default_factory=list, description="CORS off when empty")
     log_level: str = "info"

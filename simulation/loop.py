@@ -44,8 +44,11 @@ class Record:
     tensions (N, m) true [N]; measured (N, m) force-sensor tensions; torque, controller,
     feedforward (N, m) [N·m]; alpha (N, m) (SML, else NaN); mass_estimate (N,) [kg];
     feasible (N,) bool; compute_time (N,) [s] of the tension source; cycle_time (N,) [s]
-    wall time per cycle; stop_time [s] when the brakes were engaged (NaN: never);
-    missed_deadlines (realtime runs); label, events (descriptions).
+    wall time per cycle (controller + plant simulation); command_time (N,) [s] controller time
+    per cycle (architecture + tension source, e.g. the service round trip); stop_time [s] when the
+    brakes were engaged (NaN: never); missed_deadlines (realtime runs: cycles whose controller
+    time exceeded the control period); overruns (cycles where controller + plant
+    simulation exceeded the slot; the loop then catches up); label, events.
     """
 
     times: Array
@@ -71,6 +74,8 @@ class Record:
     u_dot: Array | None = None
     distribution: Array | None = None
     events: list[str] = field(default_factory=list)
+    command_time: Array | None = None
+    overruns: int = 0
 
     @property
     def wall_time(self) -> float:
@@ -92,6 +97,8 @@ def run(sim: Simulator, arch: Architecture, reference: Reference, *,
     feasible = np.ones(n, dtype=bool)
     compute = np.zeros(n)
     cycle = np.zeros(n)
+    command_time = np.zeros(n)
+    overruns = 0
     pending = sorted(events or [], key=lambda ev: ev[0])
     stop_time = float("nan")
     missed = 0
@@ -107,6 +114,7 @@ def run(sim: Simulator, arch: Architecture, reference: Reference, *,
             ok = True
         else:
             cmd = arch.command(k, meas)
+            command_time[k] = time.perf_counter() - c0
             cmd_torque = cmd.torque
             ok = cmd.feasible
             buf["q_d"][k], buf["error"][k] = cmd.q_d, cmd.error
@@ -133,9 +141,14 @@ def run(sim: Simulator, arch: Architecture, reference: Reference, *,
         c1 = time.perf_counter()
         cycle[k] = c1 - c0
         if realtime:
+            # the controller (architecture + tension source) must deliver the torque within
+            # its 2 ms cycle (else: a missed deadline); the plant simulation uses the rest of
+            # the slot (a cycle that does not fit is an overrun: the schedule restarts from now)
+            if command_time[k] > period:
+                missed += 1
             deadline += period
             if c1 > deadline:
-                missed += 1
+                overruns += 1
                 deadline = c1
             else:
                 while time.perf_counter() < deadline:
@@ -146,6 +159,7 @@ def run(sim: Simulator, arch: Architecture, reference: Reference, *,
         torque=buf["torque"], controller=buf["controller"], feedforward=buf["feedforward"],
         alpha=buf["alpha"], mass_estimate=mass, feasible=feasible, compute_time=compute,
         cycle_time=cycle, stop_time=stop_time, missed_deadlines=missed, label=arch.label,
+        command_time=command_time, overruns=overruns,
         sigma_dot=buf["sd"] if record_sml else None, u_dot=buf["ud"] if record_sml else None,
         distribution=buf["dist"],
     )

@@ -611,10 +611,10 @@ def total_wrench(w_in: Array, R: Array, grav: bool, mg: float, mcom: Array, g: f
 
 
 @jit
-def cycle_point(pose: Array, w_in: Array, grav: bool, mg: float, A: Array, Bp: Array, ES: Array, dead: Array,
-                lo: Array, hi: Array, j1: int, j2: int, basic: IntArray, mode: int, nu: float,
-                probe: Array, d: Array, mcom: Array, g: float, torque: Array, out: Array,
-                iout: IntArray) -> int:
+def cycle_point(pose: Array, w_in: Array, grav: bool, mg: float, A: Array, Bp: Array,
+                ES: Array, dead: Array, lo: Array, hi: Array, j1: int, j2: int,
+                basic: IntArray, mode: int, nu: float, probe: Array, d: Array, mcom: Array,
+                g: float, torque: Array, out: Array, iout: IntArray) -> int:
     """Model I cycle from the pose: W, polygon, BM / SO corners / IS (see :func:`core`);
     the wrench balanced is w_in plus, if grav, the gravity wrench (mass mg / g, mcom = m s_p)."""
     W, ln, b = wrench_point(pose, A, Bp)
@@ -701,10 +701,11 @@ def mat3(A: Array, B: Array) -> Array:
 
 
 @jit
-def cycle_pulleys(pose: Array, w_in: Array, grav: bool, mg: float, A: Array, Bp: Array, axis: Array, radius: Array,
-                  Rh: Array, h: float, ES: Array, dead: Array, lo: Array, hi: Array, j1: int,
-                  j2: int, basic: IntArray, mode: int, nu: float, probe: Array, d: Array,
-                  mcom: Array, g: float, torque: Array, out: Array, iout: IntArray) -> int:
+def cycle_pulleys(pose: Array, w_in: Array, grav: bool, mg: float, A: Array, Bp: Array,
+                  axis: Array, radius: Array, Rh: Array, h: float, ES: Array, dead: Array,
+                  lo: Array, hi: Array, j1: int, j2: int, basic: IntArray, mode: int,
+                  nu: float, probe: Array, d: Array, mcom: Array, g: float, torque: Array,
+                  out: Array, iout: IntArray) -> int:
     """Model II cycle from the pose; for SO modes ∂W/∂X_j by central differences (step h:
     p ± h e_j, R → exp(±h [e_j]x) R with Rh (6, 3, 3) = the +h then −h rotations)."""
     m = A.shape[0]
@@ -759,8 +760,8 @@ def batch_one(p: int, poses: Array, ws: Array, A: Array, Bp: Array, ES: Array, d
     lay = layout(m)
     out = np.zeros(lay[-1])
     iout = np.zeros(N_ISCALARS + 2 * (2 * m + 4), dtype=np.int64)
-    code = cycle_point(poses[p], ws[p], False, 0.0, A, Bp, ES, dead, lo, hi, j1, j2, basic, mode, nu,
-                       probe, d, mcom, g, torque, out, iout)
+    code = cycle_point(poses[p], ws[p], False, 0.0, A, Bp, ES, dead, lo, hi, j1, j2, basic,
+                       mode, nu, probe, d, mcom, g, torque, out, iout)
     codes[p] = code
     kinds[p] = iout[2]
     if code == FALLBACK:

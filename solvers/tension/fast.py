@@ -121,12 +121,13 @@ def polygon_fast(
     hi = np.ascontiguousarray(hi, dtype=np.float64)
     nu = float(nu)
     if point_model:
-        code = K.cycle_point(X, w, gravity, kd.mg, kd.A, kd.Bp, kd.ES, kd.dead, lo, hi, kd.j1, kd.j2, kd.basic,
-                             mode, nu, probe, d, kd.mcom, GRAVITY, kd.torque, out, iout)
+        code = K.cycle_point(X, w, gravity, kd.mg, kd.A, kd.Bp, kd.ES, kd.dead, lo, hi, kd.j1,
+                             kd.j2, kd.basic, mode, nu, probe, d, kd.mcom, GRAVITY, kd.torque,
+                             out, iout)
     else:
-        code = K.cycle_pulleys(X, w, gravity, kd.mg, kd.A, kd.Bp, kd.axis, kd.radius, kd.Rh, FD_STEP, kd.ES,
-                               kd.dead, lo, hi, kd.j1, kd.j2, kd.basic, mode, nu, probe, d,
-                               kd.mcom, GRAVITY, kd.torque, out, iout)
+        code = K.cycle_pulleys(X, w, gravity, kd.mg, kd.A, kd.Bp, kd.axis, kd.radius, kd.Rh,
+                               FD_STEP, kd.ES, kd.dead, lo, hi, kd.j1, kd.j2, kd.basic, mode,
+                               nu, probe, d, kd.mcom, GRAVITY, kd.torque, out, iout)
     if code == K.FALLBACK:
         return None
     m = kd.m

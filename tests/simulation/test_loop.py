@@ -62,10 +62,10 @@ def test_in_process_service_stream_drives_the_loop(tmp_path):
     robot = preset("rowc")
     with TestClient(app) as tc, Client("http://testserver", token="t0k",
                                         transport=tc._transport) as client:
-        session = tc.websocket_connect("/api/v1/robots/rowc/stream?encoding=msgpack",
-                                       headers={"Authorization": "Bearer t0k"})
-        with client.stream("rowc", encoding="msgpack", deadline=None,
-                           transport=InProcessTransport(session.__enter__())) as s:
+        with tc.websocket_connect("/api/v1/robots/rowc/stream?encoding=msgpack",
+                                  headers={"Authorization": "Bearer t0k"}) as ws:
+            s = client.stream("rowc", encoding="msgpack", deadline=None,
+                              transport=InProcessTransport(ws))
             src = StreamSource(s, robot, model="I")
             remote = rowc_jet("barycenter", line=True, duration=0.3, source=src)
     local = rowc_jet("barycenter", line=True, duration=0.3,

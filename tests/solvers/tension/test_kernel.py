@@ -60,6 +60,8 @@ def assert_same(a, b):
     assert a.action == b.action
     assert set(a.details) == set(b.details)
     scale = 1.0 + float(np.abs(b.tensions).max())
+    wscale = 1.0 + float(np.abs(b.wrench).max())
+    np.testing.assert_allclose(a.wrench, b.wrench, rtol=0, atol=1e-12 * wscale)
     np.testing.assert_allclose(a.tensions, b.tensions, rtol=0, atol=1e-8 * scale)
     np.testing.assert_allclose(a.motor_torques, b.motor_torques, rtol=0, atol=1e-8 * scale)
     assert abs(a.margin_min - b.margin_min) <= 1e-8 * scale
@@ -116,6 +118,22 @@ def test_kernel_matches_reference_random_robots(seed, meth, we):
     X = robot.home_pose + np.random.default_rng(seed).normal(0, 0.05, 6)
     a, b = both(robot, X, external_wrench=np.array(we) * 0.5, method=meth, nu=0.3)
     assert_same(a, b)
+
+
+@pytest.mark.parametrize("meth", FAST)
+def test_wrench_inputs(rowc, meth):
+    """Gravity added in the kernel, controller force, dynamic term and a given wrench."""
+    p = rowc.platform
+    robot = rowc.with_platform(Platform(p.mass, np.array([0.01, 0.02, -0.03]), p.inertia, p.box))
+    X = np.array([1.2, 0.3, 0.7, 0.02, -0.03, 0.05])
+    cases = [dict(external_wrench=[1.0, 20.0, -3.0, 0.1, 0.2, -0.1]),
+             dict(controller_force=[2.0, -1.0, 4.0, 0.05, 0.0, 0.1]),
+             dict(external_wrench=[0, 10.0, 0, 0, 0, 0], twist=[0.1, 0.2, 0, 0, 0, 0.3],
+                  acceleration=[0.5, 0, -0.2, 0, 0.1, 0], controller_force=[1, 1, 1, 0, 0, 0]),
+             dict(wrench=[3.0, -25.0, -120.0, 1.0, -2.0, 0.5])]
+    for kw in cases:
+        a, b = both(robot, X, method=meth, nu=0.5, **kw)
+        assert_same(a, b)
 
 
 @pytest.mark.parametrize("meth", FAST)

@@ -1,0 +1,39 @@
+"""Service in the loop over a real socket: uvicorn on 127.0.0.1 (free port) in a subprocess."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from simulation.scenarios import rowc_jet, stream_source
+
+TOKEN = "sim-loop-token"
+
+
+@pytest.fixture(scope="module")
+def live(tmp_path_factory):
+    from service.testing import LiveServer
+
+    with LiveServer(tmp_path_factory.mktemp("simlive") / "db.sqlite3", token=TOKEN) as srv:
+        yield srv
+
+
+def test_loop_keeps_500_hz_against_a_real_server(live):
+    """ROWC TC2-PD (barycenter) paced at 2 ms for 10 s with the tensions from the service over
+    a websocket (msgpack): no cycle misses its deadline, all distributions are feasible."""
+    src = stream_source(live.url, TOKEN, "rowc")
+    try:
+        for _ in range(50):  # warm the connection and the server's caches
+            src.request(__import__("simulation.sources", fromlist=["TensionQuery"]).TensionQuery(
+                np.r_[1.5, 0.35, 0.59, 0, 0, 0], method="barycenter"))
+        rec = rowc_jet("barycenter", line=True, duration=10.0, source=src, realtime=True)
+    finally:
+        src.close()
+    assert rec.feasible.all()
+    assert len(rec.times) == 5001
+    rtt = np.array(src.round_trips[50:])
+    print(f"cycles {len(rec.times)}, missed {rec.missed_deadlines}, overruns {rec.overruns}, "
+          f"command p99 {np.percentile(rec.command_time, 99) * 1e3:.3f} ms, cycle p99 "
+          f"{np.percentile(rec.cycle_time, 99) * 1e3:.3f} ms, round trip median "
+          f"{np.median(rtt) * 1e3:.3f} ms p99 {np.percentile(rtt, 99) * 1e3:.3f} ms")
+    assert rec.missed_deadlines == 0
