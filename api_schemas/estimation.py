@@ -6,7 +6,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, Field
 
-from api_schemas.common import FiniteFloat, GeometricModel, Matrix, Pose, Vector6, WireModel
+from api_schemas.common import Acceleration, FiniteFloat, GeometricModel, Matrix, Pose, WireModel
 
 PerCableList = Annotated[list[FiniteFloat], Field(min_length=1, max_length=64)]
 
@@ -20,7 +20,7 @@ class PayloadRequest(WireModel):
     torques: Annotated[list[PerCableList], Field(max_length=100_000)] | None = None
     cable_rates: Annotated[list[PerCableList], Field(max_length=100_000)] | None = None
     friction: bool = True
-    accelerations: Annotated[list[Vector6], Field(max_length=100_000)] | None = None
+    accelerations: Annotated[list[Acceleration], Field(max_length=100_000)] | None = None
     model: GeometricModel = "I"
     bounds: bool = Field(default=True, description="m > 0, CoM inside the platform box")
     tension_std: float | None = Field(default=None, gt=0, le=1e5, description="[N]")
@@ -50,7 +50,7 @@ class SessionCreateRequest(WireModel):
 class SessionSample(WireModel):
     pose: Pose
     tensions: PerCableList
-    acceleration: Vector6 | None = None
+    acceleration: Acceleration | None = None
 
 
 class SessionUpdateRequest(WireModel):

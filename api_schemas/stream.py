@@ -13,7 +13,7 @@ from typing import Literal
 
 from pydantic import BaseModel, Field
 
-from api_schemas.common import GeometricModel, Pose, Vector6, WireModel, Wrench
+from api_schemas.common import Acceleration, GeometricModel, Pose, Twist, Vector6, WireModel, Wrench
 
 SUBPROTOCOL_JSON = "cdpr.v1.json"
 SUBPROTOCOL_MSGPACK = "cdpr.v1.msgpack"
@@ -25,8 +25,8 @@ class StreamMessage(WireModel):
 
     seq: int = Field(ge=0, le=2**63 - 1, description="sequence number, echoed in the reply")
     pose: Pose
-    twist: Vector6 | None = Field(default=None, description="[ṗ m/s, ω rad/s]")
-    acceleration: Vector6 | None = Field(default=None, description="[p̈ m/s², ω̇ rad/s²]")
+    twist: Twist | None = Field(default=None, description="[ṗ m/s, ω rad/s]")
+    acceleration: Acceleration | None = Field(default=None, description="[p̈ m/s², ω̇ rad/s²]")
     external_wrench: Wrench | None = Field(default=None, description="w_e [N, N·m]")
     controller_force: Wrench | None = Field(default=None, description="f_c [N, N·m]")
     method: str | None = Field(default=None, description="distribution method (default: session's)")

@@ -6,7 +6,17 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, Field
 
-from api_schemas.common import FiniteFloat, GeometricModel, Matrix, Pose, Vector6, WireModel, Wrench
+from api_schemas.common import (
+    Acceleration,
+    FiniteFloat,
+    GeometricModel,
+    Matrix,
+    Pose,
+    Twist,
+    Vector6,
+    WireModel,
+    Wrench,
+)
 
 DistributionMethod = Literal[
     "pseudo_inverse", "closed_form", "closed_form_improved", "barycenter", "sotda_grid",
@@ -26,8 +36,8 @@ class WrenchInputs(WireModel):
     wrench: Wrench | None = Field(
         default=None, description="total wrench to balance w (overrides gravity and the rest)")
     external_wrench: Wrench | None = Field(default=None, description="w_e [N, N·m]")
-    twist: Vector6 | None = Field(default=None, description="[ṗ m/s, ω rad/s] (dynamics)")
-    acceleration: Vector6 | None = Field(default=None, description="[p̈ m/s², ω̇ rad/s²]")
+    twist: Twist | None = Field(default=None, description="[ṗ m/s, ω rad/s] (dynamics)")
+    acceleration: Acceleration | None = Field(default=None, description="[p̈ m/s², ω̇ rad/s²]")
     controller_force: Wrench | None = Field(default=None, description="f_c [N, N·m]")
     t_min: TensionBound | None = Field(default=None, description="[N], scalar or per cable")
     t_max: TensionBound | None = Field(default=None, description="[N], scalar or per cable")

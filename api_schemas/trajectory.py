@@ -7,16 +7,18 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, Field
 
 from api_schemas.common import (
+    Acceleration,
     FiniteFloat,
     GeometricModel,
     Matrix,
     Pose,
+    Twist,
     Vector3,
     Vector6,
     WireModel,
 )
 
-Positive = Annotated[float, Field(gt=0, le=1e4, allow_inf_nan=False)]
+Positive = Annotated[float, Field(ge=1e-6, le=1e4, allow_inf_nan=False)]
 PerAxis = Positive | Annotated[list[Positive], Field(min_length=6, max_length=6)]
 
 
@@ -30,8 +32,8 @@ class LimitsIn(WireModel):
 
 class MotionStateIn(WireModel):
     pose: Pose
-    twist: Vector6 | None = Field(default=None, description="[ṗ m/s, ω rad/s]")
-    acceleration: Vector6 | None = None
+    twist: Twist | None = Field(default=None, description="[ṗ m/s, ω rad/s]")
+    acceleration: Acceleration | None = None
 
 
 class SamplingOptions(WireModel):
@@ -97,8 +99,9 @@ class Samples(BaseModel):
     cable_rates: Matrix
     motor_positions: Matrix
     motor_velocities: Matrix
-    feedforward_torques: Matrix
-    tensions: Matrix
+    feedforward_torques: list[list[float | None]] = Field(
+        description="[N·m]; null where no tension set exists")
+    tensions: list[list[float | None]] = Field(description="[N]; null where infeasible")
     sample_status: list[int] = Field(description="0 feasible, 1 infeasible, 2 not checked")
     margins: list[float | None]
 
@@ -131,7 +134,7 @@ class EstopRequest(WireModel):
 
 class HoldOut(BaseModel):
     feasible: bool
-    tensions: list[float]
+    tensions: list[float] | None = Field(description="[N]; null when no hold set exists")
     residual: float
 
 

@@ -9,6 +9,9 @@ from pydantic import BaseModel, Field
 from api_schemas.common import FiniteFloat, GeometricModel, Vector3, Vector6, WireModel
 
 Count = Annotated[int, Field(ge=1, le=1000)]
+Coordinate = Annotated[float, Field(allow_inf_nan=False, ge=-1e4, le=1e4)]
+Angle = Annotated[float, Field(allow_inf_nan=False, ge=-6.3, le=6.3)]
+Orientation = Annotated[list[Angle], Field(min_length=3, max_length=3)]
 
 
 class Box6(WireModel):
@@ -39,7 +42,7 @@ class SliceRegion(WireModel):
 
 class PointsRegion(WireModel):
     kind: Literal["points"] = "points"
-    points: Annotated[list[Annotated[list[FiniteFloat], Field(min_length=3, max_length=6)]],
+    points: Annotated[list[Annotated[list[Coordinate], Field(min_length=3, max_length=6)]],
                       Field(min_length=1)] = Field(description="(N, 3) positions or (N, 6) poses")
 
 
@@ -48,7 +51,7 @@ Region = Annotated[GridRegion | SliceRegion | PointsRegion, Field(discriminator=
 
 class WorkspaceRequest(WireModel):
     region: Region = Field(default_factory=GridRegion)
-    orientations: Annotated[list[Vector3], Field(max_length=64)] | None = Field(
+    orientations: Annotated[list[Orientation], Field(max_length=64)] | None = Field(
         default=None, description="(K, 3) XYZ Euler [rad] tried at every point (default: zero)")
     orientation_mode: Literal["all", "any"] = "all"
     external_wrench_box: Box6 | None = Field(default=None, description="[N, N·m], vertex check")

@@ -40,11 +40,14 @@ def _routers() -> list[APIRouter]:
 
 
 def _warm_up(state: AppState) -> None:
-    """Solve once per preset (first-call set-up of the solvers happens before /ready)."""
+    """Compile / load the solver kernels and solve once per preset, before /ready."""
     from service.stream import warm_up
+    from solvers.tension import warmup
 
+    timings = warmup()
     for rec in state.registry.list()[:2]:
         warm_up(rec.robot, "intermediate", 0.5)
+    log.info("solvers warm", extra={"warmup_s": timings})
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:

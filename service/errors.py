@@ -8,6 +8,7 @@
     │   └── ReadOnlyRobot                   403
     ├── ServiceError (here)                 its own status: 401/403 auth, 404 job, 413 limits
     ├── RequestValidationError (FastAPI)    422, field = dotted location of the first error
+    ├── OverflowError, FloatingPointError   422 out_of_range (pathological magnitudes)
     ├── HTTPException (Starlette)           its status
     └── anything else                       500 "internal error" (logged; no stack trace sent)
 
@@ -64,9 +65,21 @@ def error_response(status: int, code: str, message: str, field: str | None = Non
     return JSONResponse(_body(code, message, field, errors), status_code=status, headers=headers)
 
 
+_TYPE_TAGS = frozenset({"float", "int", "str", "bool", "list", "dict", "none"})
+
+
+def _is_field_part(p: Any) -> bool:
+    """Drop pydantic's union-member tags ('constrained-float', 'list[...]', 'function-after')."""
+    if isinstance(p, int):
+        return True
+    s = str(p)
+    return s not in ("body", "query", "path", "header") and s not in _TYPE_TAGS and not any(
+        ch in s for ch in "-[]() ")
+
+
 def loc_to_field(loc: Sequence[Any]) -> str:
     """('body', 'cables', 3, 'exit_point') -> 'cables[3].exit_point'."""
-    parts = [p for p in loc if p not in ("body", "query", "path", "header")]
+    parts = [p for p in loc if _is_field_part(p)]
     out = ""
     for p in parts:
         if isinstance(p, int):
@@ -101,6 +114,8 @@ def map_exception(exc: BaseException) -> tuple[int, str, str, str | None]:
         return 422, "unsupported", exc.message, exc.field
     if isinstance(exc, CdprError):
         return 422, "invalid_input", exc.message, exc.field
+    if isinstance(exc, OverflowError | FloatingPointError):
+        return 422, "out_of_range", "inputs outside the numerically representable range", None
     return 500, "internal_error", "internal error", None
 
 
@@ -127,7 +142,7 @@ def install_error_handlers(app: FastAPI) -> None:
         log.error("unhandled error on %s %s", request.method, request.url.path, exc_info=exc)
         return error_response(500, "internal_error", "internal error", None)
 
-    for cls in (ServiceError, RegistryError, CdprError):
+    for cls in (ServiceError, RegistryError, CdprError, OverflowError, FloatingPointError):
         app.add_exception_handler(cls, on_domain)
     app.add_exception_handler(RequestValidationError, on_validation)
     app.add_exception_handler(StarletteHTTPException, on_http)

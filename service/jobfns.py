@@ -25,10 +25,17 @@ def _box(b: Any) -> tuple[list[float], list[float]] | None:
 
 
 def workspace_spec(robot: Robot, req: WorkspaceRequest) -> Any:
+    from models.errors import InvalidInputError
     from solvers.workspace import grid_points, point_list, slice_points
 
     region = req.region
+    if req.remove_cable is not None and req.remove_cable >= robot.m:
+        raise InvalidInputError(f"cable index must be < {robot.m} (0-based)", field="remove_cable")
     if region.kind == "points":
+        widths = {len(p) for p in region.points}
+        if len(widths) != 1 or widths - {3, 6}:
+            raise InvalidInputError("every point needs 3 (positions) or every point 6 (poses) "
+                                    "values", field="region.points")
         return point_list(np.asarray(region.points, dtype=float))
     box = robot if region.box is None else np.array([region.box.min, region.box.max])
     if region.kind == "slice":
@@ -69,11 +76,6 @@ def compute_workspace(robot: Robot, req: WorkspaceRequest, progress: Any = None,
     """The solver's WorkspaceMap for a request (raises JobCancelled when cancelled)."""
     from solvers.workspace import MapStatus, compute_map
 
-    if req.region.kind == "points" and any(len(p) not in (3, 6) for p in req.region.points):
-        from models.errors import InvalidInputError
-
-        raise InvalidInputError("each point needs 3 (position) or 6 (pose) values",
-                                field="region.points")
     spec = workspace_spec(robot, req)
     wmap = compute_map(
         robot, spec, orientations=None if req.orientations is None else np.array(req.orientations),

@@ -27,6 +27,20 @@ def check_bind(settings: Settings) -> None:
             "CDPR_TOKEN_FILE), only loopback addresses are allowed without one")
 
 
+def uvicorn_log_config(json_logs: bool, level: str) -> dict[str, object] | None:
+    """uvicorn's own loggers through the same JSON formatter (None: uvicorn's default)."""
+    if not json_logs:
+        return None
+    handler = {"class": "logging.StreamHandler", "formatter": "json", "stream": "ext://sys.stderr"}
+    logger = {"handlers": ["default"], "level": level.upper(), "propagate": False}
+    return {
+        "version": 1, "disable_existing_loggers": False,
+        "formatters": {"json": {"()": "service.logs.JsonFormatter"}},
+        "handlers": {"default": handler},
+        "loggers": {"uvicorn": logger, "uvicorn.error": logger, "uvicorn.access": logger},
+    }
+
+
 def serve(settings: Settings | None = None) -> int:
     import uvicorn
 
@@ -42,6 +56,7 @@ def serve(settings: Settings | None = None) -> int:
     log.info("binding", extra={"host": settings.host, "port": settings.port})
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port,
                 log_level=settings.log_level, access_log=False, ws="auto",
+                log_config=uvicorn_log_config(settings.log_json, settings.log_level),
                 ws_max_size=1 << 20, timeout_graceful_shutdown=5)
     return 0
 

@@ -23,7 +23,7 @@ class LiveServer:
     """``with LiveServer(db_path, token=...) as srv: srv.url`` — starts ``service.server``."""
 
     def __init__(self, db_path: str | Path, *, token: str | None = None, port: int | None = None,
-                 env: dict[str, str] | None = None, startup_timeout: float = 30.0) -> None:
+                 env: dict[str, str] | None = None, startup_timeout: float = 180.0) -> None:
         self.db_path = Path(db_path)
         self.token = token
         self.port = port or free_port()

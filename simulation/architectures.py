@@ -21,8 +21,9 @@ F_v q̇_d) (paying out, the friction helps to hold the load). In TC2 an infeasib
 returns the prescribed action ``"emergency_stop"`` (§4.3.3, §5.4); the loop then brakes.
 δq_E (PCE) uses the force-sensor tensions and is low-pass filtered (time constant 1 s, our
 choice, well below the servo and platform dynamics; the thesis neglects its time variation; with
-0.2 s the correction loop oscillated and diverged in our simulation). Deviation from Eq. 4.6 (``elasticity_projection``,
-default on): only the range-space part W⁺W (t − t_Cal) of the measured tension change is used.
+0.2 s the correction loop oscillated and diverged in our simulation). Deviation from Eq. 4.6
+(``elasticity_projection``, default on): only the range-space part W⁺W (t − t_Cal) of the
+measured tension change is used.
 The null-space (internal-tension) part closes a loop of gain exactly 1 around the
 internal-tension mode of a redundant robot (shortening a cable raises its tension by k Δl, which
 Eq. 4.6 turns back into the same Δl): neutral in statics, unstable with the servo lag in our
@@ -161,7 +162,8 @@ class Architecture:
         q_d = motor_positions(robot, geom.lengths)
         qd_d = motor_velocities(robot, rates)
         tau_fc = -friction_torque(robot, qd_d)
-        m_ff = robot.platform.mass if self.feedforward_mass is None else float(self.feedforward_mass)
+        m_ff = (robot.platform.mass if self.feedforward_mass is None
+                else float(self.feedforward_mass))
         ff = None
         batch = getattr(self.source, "feedforward_batch", None)
         if batch is not None and self.name != "PC1":
@@ -185,7 +187,8 @@ class Architecture:
         q_d, qd_d = plan.q_d[k], plan.qd_d[k]
         ratio = robot.winch_radius / robot.gear_ratio
         if self.name == "PCE":
-            t_cal = robot.pretension if self.calibration_tensions is None else self.calibration_tensions
+            t_cal = (robot.pretension if self.calibration_tensions is None
+                     else self.calibration_tensions)
             dt_e = meas.tensions - t_cal
             if self.elasticity_projection:
                 W = plan.W[k]
@@ -217,9 +220,12 @@ class Architecture:
         return Command(tau_c + tau_ff, q_d, qd_d, e, tau_c, tau_ff, mass_estimate=m_ff,
                        compute_time=compute)
 
-    def _tc2(self, k: int, q_d: Array, qd_d: Array, e: Array, tau_c: Array, ratio: Array) -> Command:
+    def _tc2(self, k: int, q_d: Array, qd_d: Array, e: Array, tau_c: Array,
+             ratio: Array) -> Command:
         plan, ref = self._plan, self._reference
-        assert plan is not None and ref is not None and self.source is not None
+        assert plan is not None
+        assert ref is not None
+        assert self.source is not None
         f_c = plan.W[k] @ (tau_c / ratio)
         reply = self.source.request(TensionQuery(
             ref.poses[k], ref.twists[k], ref.accelerations[k], controller_force=f_c,
@@ -231,7 +237,8 @@ class Architecture:
 
     def _estimate_mass(self, k: int, meas: Measurement) -> float:
         ref = self._reference
-        assert ref is not None and self._plan is not None
+        assert ref is not None
+        assert self._plan is not None
         est = self._estimator
         if est is None:  # fallback: vertical force balance, low-pass
             fz = float(self._plan.W[k][2] @ meas.tensions)

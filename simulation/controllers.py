@@ -32,7 +32,7 @@ PD_GAINS = {"romp": (0.3, 0.03), "rowc": (0.008, 0.0012)}
 
 
 class PD:
-    """τ_c = K_p e_q + K_d e_q̇ per motor; gains per ``angle_unit`` (default: the thesis' degrees)."""
+    """τ_c = K_p e_q + K_d e_q̇ per motor; gains per ``angle_unit`` (default: degrees)."""
 
     name = "PD"
 
@@ -106,8 +106,8 @@ class SML:
         sigma = self.scale * (ed + p.lam * e)
         sd = np.zeros_like(sigma) if self.sigma_prev is None else (sigma - self.sigma_prev) / dt
         a_s, a_sd = np.abs(sigma), np.abs(sd)
-        alpha = np.maximum(1.0 - p.beta * (a_s / (a_s + p.eps_sigma) + a_sd / (a_sd + p.eps_sigma_dot)),
-                           0.0)
+        ratio = a_s / (a_s + p.eps_sigma) + a_sd / (a_sd + p.eps_sigma_dot)
+        alpha = np.maximum(1.0 - p.beta * ratio, 0.0)
         expo = alpha / (2.0 - alpha)
         u_dot = p.k1 * a_s**expo * np.sign(sigma) + p.k2 * a_sd**alpha * np.sign(sd)
         self.u = self.u + dt * u_dot
@@ -141,7 +141,8 @@ class TwistingReport:
         return self.gains_ordered and self.reaching and self.twisting and self.energy
 
 
-def twisting_conditions(params: SMLParameters, a_M: float, b_m: float, b_M: float) -> TwistingReport:
+def twisting_conditions(params: SMLParameters, a_M: float, b_m: float,
+                        b_M: float) -> TwistingReport:
     """Evaluate Eq. 4.33 and Eq. 4.36 for given bounds (see :class:`TwistingReport`)."""
     k1, k2 = params.k1, params.k2
     lhs = k1 * params.eps_sigma + k2 * params.eps_sigma_dot

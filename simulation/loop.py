@@ -17,6 +17,7 @@ control period with a deadline per cycle and counts missed deadlines.
 
 from __future__ import annotations
 
+import gc
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -25,8 +26,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from models.robot import Robot
 from models.dynamics import dynamic_wrench
+from models.robot import Robot
 from models.statics import gravity_wrench
 from simulation.architectures import Architecture, Reference
 from simulation.simulator import Simulator
@@ -98,13 +99,40 @@ def run(sim: Simulator, arch: Architecture, reference: Reference, *,
     compute = np.zeros(n)
     cycle = np.zeros(n)
     command_time = np.zeros(n)
-    overruns = 0
     pending = sorted(events or [], key=lambda ev: ev[0])
+    meas = sim.measure()
+    gc_was_enabled = gc.isenabled()
+    if realtime:  # no collector pauses inside the paced loop (collect once before it)
+        gc.collect()
+        gc.disable()
+    try:
+        stop_time, missed, overruns = _cycles(
+            sim, arch, reference, n, m, period, pending, realtime, record_sml, stop_on_action,
+            meas, buf, pose, mass, feasible, compute, cycle, command_time)
+    finally:
+        if realtime and gc_was_enabled:
+            gc.enable()
+    return Record(
+        times=reference.times.copy(), pose=pose, pose_d=reference.poses.copy(), q=buf["q"],
+        q_d=buf["q_d"], error=buf["error"], tensions=buf["tensions"], measured=buf["measured"],
+        torque=buf["torque"], controller=buf["controller"], feedforward=buf["feedforward"],
+        alpha=buf["alpha"], mass_estimate=mass, feasible=feasible, compute_time=compute,
+        cycle_time=cycle, stop_time=stop_time, missed_deadlines=missed, label=arch.label,
+        command_time=command_time, overruns=overruns,
+        sigma_dot=buf["sd"] if record_sml else None, u_dot=buf["ud"] if record_sml else None,
+        distribution=buf["dist"],
+    )
+
+
+def _cycles(sim: Simulator, arch: Architecture, reference: Reference, n: int, m: int,
+            period: float, pending: list[Event], realtime: bool, record_sml: bool,
+            stop_on_action: bool, meas: Any, buf: dict[str, Array], pose: Array, mass: Array,
+            feasible: npt.NDArray[np.bool_], compute: Array, cycle: Array,
+            command_time: Array) -> tuple[float, int, int]:
     stop_time = float("nan")
     missed = 0
-    meas = sim.measure()
-    t_start = time.perf_counter()
-    deadline = t_start
+    overruns = 0
+    deadline = time.perf_counter()
     for k in range(n):
         c0 = time.perf_counter()
         while pending and pending[0][0] <= sim.time + 1e-9:
@@ -150,19 +178,13 @@ def run(sim: Simulator, arch: Architecture, reference: Reference, *,
             if c1 > deadline:
                 overruns += 1
                 deadline = c1
-            else:
+            else:  # sleep (leave the CPU to the server), spin only the last 0.2 ms
+                rest = deadline - time.perf_counter() - 2e-4
+                if rest > 0:
+                    time.sleep(rest)
                 while time.perf_counter() < deadline:
                     pass
-    return Record(
-        times=reference.times.copy(), pose=pose, pose_d=reference.poses.copy(), q=buf["q"],
-        q_d=buf["q_d"], error=buf["error"], tensions=buf["tensions"], measured=buf["measured"],
-        torque=buf["torque"], controller=buf["controller"], feedforward=buf["feedforward"],
-        alpha=buf["alpha"], mass_estimate=mass, feasible=feasible, compute_time=compute,
-        cycle_time=cycle, stop_time=stop_time, missed_deadlines=missed, label=arch.label,
-        command_time=command_time, overruns=overruns,
-        sigma_dot=buf["sd"] if record_sml else None, u_dot=buf["ud"] if record_sml else None,
-        distribution=buf["dist"],
-    )
+    return stop_time, missed, overruns
 
 
 # ---------------------------------------------------------------------- service in the loop
@@ -174,7 +196,9 @@ class StreamSource:
     gravity at the server's platform mass m_r is sent as the external wrench:
     w_e,wire = −(𝕀(m) v̇ + C v − w_g(m) − w_e + f_c) − w_g(m_r); the server then balances exactly
     the query's wrench (``robot`` must be the server's robot). Twist and acceleration are thus
-    not sent (one formula on both sides, and the message stays small).
+    not sent (one formula on both sides, and the message stays small). A reply later than the
+    stream's deadline (``StreamTimeout``) is counted in ``timeouts`` and the previous tensions
+    are held for that cycle (status "late"), as a real-time controller would.
     """
 
     def __init__(self, stream: Any, robot: Robot, *, model: str | None = None,
@@ -184,6 +208,8 @@ class StreamSource:
         self.model = model
         self._close = close
         self.round_trips: list[float] = []
+        self.timeouts = 0
+        self._last: TensionReply | None = None
 
     def close(self) -> None:
         if self._close is not None:
@@ -209,15 +235,26 @@ class StreamSource:
             "model": self.model,
         }
         t0 = time.perf_counter()
-        reply = self.stream.step(state)
+        try:
+            reply = self.stream.step(state)
+        except Exception as exc:  # a late reply (StreamTimeout): hold the last tensions
+            if type(exc).__name__ != "StreamTimeout" or self._last is None:
+                raise
+            self.timeouts += 1
+            self.round_trips.append(time.perf_counter() - t0)
+            last = self._last
+            return TensionReply(last.tensions, last.motor_torques, "late", last.feasible,
+                                last.action, 0.0, {"late": True})
         self.round_trips.append(time.perf_counter() - t0)
         if not isinstance(reply, dict):
             reply = reply.model_dump() if hasattr(reply, "model_dump") else vars(reply)
         get = reply.get
         t = np.asarray(get("tensions"), dtype=float)
         tau = np.asarray(get("motor_torques"), dtype=float)
-        return TensionReply(t, tau, str(get("status", "")), bool(get("feasible", True)),
-                            str(get("action", "none")), float(get("compute_us", 0.0)) * 1e-6)
+        out = TensionReply(t, tau, str(get("status", "")), bool(get("feasible", True)),
+                           str(get("action", "none")), float(get("compute_us", 0.0)) * 1e-6)
+        self._last = out
+        return out
 
 
 def run_demo(url: str | None = None, token: str | None = None, scenario: str = "rowc_jet",

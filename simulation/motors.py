@@ -57,7 +57,8 @@ class Drives:
 
     def friction(self, qd: Array) -> Array:
         """τ_f(q̇) (m,) [N·m]."""
-        return self.coulomb_friction * np.tanh(qd / self.friction_smoothing) + self.viscous_friction * qd
+        smooth = np.tanh(qd / self.friction_smoothing)
+        return self.coulomb_friction * smooth + self.viscous_friction * qd
 
     def friction_slope(self, qd: Array) -> Array:
         """dτ_f/dq̇ (m,) [N·m·s/rad] for the linearly implicit update."""
@@ -80,12 +81,14 @@ def default_drives(robot: Robot, inertia: float | npt.ArrayLike | None = None,
     m = robot.m
     ratio = np.asarray(robot.winch_radius / robot.gear_ratio, dtype=float)
     if inertia is None:
-        inertia = ROMP_MOTOR_INERTIA if float(np.mean(robot.gear_ratio)) >= 20 else ROWC_MOTOR_INERTIA
+        heavy = float(np.mean(robot.gear_ratio)) >= 20
+        inertia = ROMP_MOTOR_INERTIA if heavy else ROWC_MOTOR_INERTIA
     J = np.broadcast_to(np.asarray(inertia, dtype=float), (m,)).copy()
     fc = robot.coulomb_friction.copy() if friction else np.zeros(m)
     fv = robot.viscous_friction.copy() if friction else np.zeros(m)
     lim = robot.max_motor_torque.copy() if torque_limit else None
-    return Drives(ratio=ratio, inertia=J, coulomb_friction=fc, viscous_friction=fv, torque_limit=lim)
+    return Drives(ratio=ratio, inertia=J, coulomb_friction=fc, viscous_friction=fv,
+                  torque_limit=lim)
 
 
 def motor_step(drives: Drives, q: Array, qd: Array, torque: Array, tensions: Array,

@@ -2,9 +2,10 @@
 
 * ROMP pick-and-place (§1.4.1, §4.5): A→B→C→D→E in 30 s and back in 30 s; loads MPNC 266 kg,
   MP 366 kg, MPM1 488 kg, MPM2 615 kg (Tab. 4.3); architectures PC1/PC2/PC2+/PC3/PCE with PD or
-  SML. Path choices follow ``solvers.trajectory.references`` (A = [−0.3, −1.4, 1.0] m, BC+CD one
-  vertical circular arc through C = [0, 0, 1.5] m); each section AB, BD, DE is a rest-to-rest
-  quintic time scaling (4 s, 22 s, 4 s: continuous velocity and acceleration, "s-curves").
+  SML. The reference is ``solvers.trajectory``'s (ruckig, A = [−0.3, −1.4, 1.0] m, BC+CD one
+  vertical circular arc through C = [0, 0, 1.5] m); :func:`romp_reference` is our own sampler
+  of the same path (rest-to-rest quintic sections AB, BD, DE of 4 s, 22 s, 4 s), used for other
+  durations or when the trajectory package is absent.
 * ROWC line (§1.4.2, §4.7.2): x from 1.0 m to 2.0 m and back at 0.1 m/s, 0.2 m/s², through
   p = [1.5, 0.35, 0.59] m, with the 30 N water jet along y; TC2-PD with BM, SO, IS(ν).
 * Emergency stops (§5.3): ROMP MPNC (266 kg) along −y at 0.4 m/s from P_0 = [0, 0.5, 1] m; stop
@@ -108,12 +109,29 @@ def _assemble(parts: list[tuple[Array, Array, Array]], period: float) -> Referen
     twists[:, :3] = vel
     accs = np.zeros((n, 6))
     accs[:, :3] = acc
-    return Reference(np.arange(n) * period, poses, twists, accs)
+    return Reference(np.arange(n, dtype=np.float64) * float(period), poses, twists, accs)
+
+
+def solver_reference(name: str, robot: Robot, period: float = PERIOD) -> Reference | None:
+    """A thesis reference path from ``solvers.trajectory`` (ruckig time scaling of
+    ``reference_path(name)``, sampled at ``period``), or None if that package is unavailable.
+    Names: "romp_pick_and_place", "romp_pick_and_place_one_way", "rowc_line"."""
+    try:
+        from solvers.trajectory import plan_path, reference_limits, reference_path, sample
+    except ImportError:
+        return None
+    limits, duration = reference_limits(name)
+    traj = plan_path(robot, reference_path(name), limits, duration=duration)
+    smp = sample(robot, traj, period, model="II" if robot.has_pulleys else "I",
+                 feasibility=False)
+    return Reference(np.asarray(smp.time, dtype=np.float64), np.asarray(smp.pose),
+                     np.asarray(smp.twist), np.asarray(smp.acceleration))
 
 
 def romp_reference(each_way: float = 30.0, period: float = PERIOD, *, back: bool = True,
                    start: npt.ArrayLike = ROMP_A) -> Reference:
-    """ROMP pick-and-place reference A→E (and back), sampled at ``period``."""
+    """ROMP pick-and-place reference A→E (and back), sampled at ``period``: our own sampler
+    (rest-to-rest quintic sections AB 4 s, BD 22 s, DE 4 s per 30 s), see the module doc."""
     A = np.asarray(start, dtype=float)
     B = A + [0.0, 0.0, 0.2]
     D = A + [0.6, 2.8, 0.2]
@@ -166,7 +184,8 @@ def hold_reference(pose: npt.ArrayLike, duration: float, period: float = PERIOD)
     """Constant pose for ``duration`` s."""
     n = int(round(duration / period)) + 1
     X = np.asarray(pose, dtype=float)
-    return Reference(np.arange(n) * period, np.tile(X, (n, 1)), np.zeros((n, 6)), np.zeros((n, 6)))
+    times = np.arange(n, dtype=np.float64) * float(period)
+    return Reference(times, np.tile(X, (n, 1)), np.zeros((n, 6)), np.zeros((n, 6)))
 
 
 def rowc_line_reference(period: float = PERIOD) -> Reference:
@@ -218,20 +237,27 @@ def estop_reference(strategy: str, *, speed: float = 0.4, request: float = 1.0,
     tw[:, 1] = -v
     acc = np.zeros((t.size, 6))
     acc[:, 1] = -a
-    return Reference(t, poses, tw, acc)
+    return Reference(np.asarray(t, dtype=np.float64), poses, tw, acc)
 
 
 # ------------------------------------------------------------------ scenarios
 def romp_pick_and_place(architecture: str, controller: str, load: str = "MP", *,
-                        each_way: float = 30.0, back: bool = True,
+                        each_way: float = 30.0, back: bool = True, reference: str = "solvers",
                         source: TensionSource | None = None,
                         noise: SensorNoise | None = None, params: PlantParameters | None = None,
                         realtime: bool = False, horizon: float | None = None) -> Record:
     """ROMP along the pick-and-place reference with a load of Tab. 4.3 (``horizon``: stop
-    after that many seconds)."""
+    after that many seconds). ``reference``: "solvers" (``solvers.trajectory``'s ruckig
+    reference, 30 s each way, when available) or "internal" (:func:`romp_reference`)."""
     robot = romp_robot()
     total = LOADS[load]
-    ref = truncate(romp_reference(each_way, back=back), horizon)
+    ref = None
+    if reference == "solvers" and each_way == 30.0:
+        name = "romp_pick_and_place" if back else "romp_pick_and_place_one_way"
+        ref = solver_reference(name, robot)
+    if ref is None:
+        ref = romp_reference(each_way, back=back)
+    ref = truncate(ref, horizon)
     platform_mass = 266.0 if load == "MPNC" else 366.0
     ff_mass = total if architecture in ("PC2+", "PCE") else platform_mass
     ctrl_robot = robot.with_platform(robot.platform.with_mass(platform_mass))
@@ -249,8 +275,7 @@ def initial_motor_positions(robot: Robot, pose: npt.ArrayLike) -> Array:
     from models.drives import motor_positions
     from models.kinematics import cable_lengths
 
-    model = "II" if robot.has_pulleys else "I"
-    return motor_positions(robot, cable_lengths(robot, pose, model))
+    return motor_positions(robot, cable_lengths(robot, pose, "II" if robot.has_pulleys else "I"))
 
 
 def rowc_jet(method: str = "barycenter", nu: float = 0.0, *, line: bool = True,

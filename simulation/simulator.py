@@ -41,7 +41,7 @@ import numpy.typing as npt
 from models.kinematics import GeometricModel, cable_geometry, wrench_from_geometry
 from models.robot import GRAVITY, Robot
 from models.rotation import euler_xyz_to_matrix, matrix_to_euler_xyz
-from simulation.motors import Drives, default_drives, motor_step
+from simulation.motors import Drives, default_drives
 
 Array = npt.NDArray[np.float64]
 WrenchFunction = Callable[[float, Array], Array]  # (time [s], pose (6,)) -> w_e (6,) [N, N·m]
@@ -136,7 +136,8 @@ _MOMENT_INDEX = np.array([5, 6, 1])  # (G − Gᵀ)[1,2], [2,0], [0,1] of G = Σ
 
 
 def _cross(a: Array, b: Array) -> Array:
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
 
 
 class Simulator:
@@ -364,7 +365,7 @@ class Simulator:
         M[:3, 3:] = -S
         M[3:, :3] = S
         M[3:, 3:] = I_P
-        f.Minv = np.linalg.inv(M)
+        f.Minv = np.asarray(np.linalg.inv(M), dtype=np.float64)
         w = self.vw[3:]
         bias = np.empty(6)
         bias[:3] = _cross(w, _cross(w, MS))

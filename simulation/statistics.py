@@ -37,7 +37,8 @@ def joint_statistics(rec: Record, window: tuple[float, float] | None = None) -> 
 
 def platform_error(rec: Record, axis: int = 2, window: tuple[float, float] | None = None
                    ) -> dict[str, float]:
-    """Error of P along a base axis (true − desired) over ``window`` [mm]: mean, rms, std, max_abs."""
+    """Error of P along a base axis (true − desired) over ``window`` [mm]:
+    mean, rms, std, max_abs."""
     mk = _mask(rec, window)
     err = (rec.pose[mk, axis] - rec.pose_d[mk, axis]) * 1e3
     return {"mean": float(err.mean()), "rms": float(np.sqrt(np.mean(err**2))),

@@ -59,6 +59,8 @@ def payload_response(e: Any) -> PayloadResponse:
 def _matrix(rows: list[list[float]] | None, n: int, m: int, name: str) -> np.ndarray | None:
     if rows is None:
         return None
+    if len(rows) != n or any(len(r) != m for r in rows):
+        raise InvalidInputError(f"expected ({n}, {m}) values", field=name)
     arr = np.asarray(rows, dtype=float)
     if arr.shape != (n, m):
         raise InvalidInputError(f"expected ({n}, {m}), got {arr.shape}", field=name)

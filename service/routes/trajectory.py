@@ -139,13 +139,27 @@ def path_route(body: PathRequest, rec: RobotDep, state: StateDep) -> TrajectoryR
 @router.post("/emergency-stop", response_model=EstopResponse,
              summary="Emergency-stop plan from the current state (immediate / controlled)")
 def emergency_stop(body: EstopRequest, rec: RobotDep) -> EstopResponse:
-    plan = tr.plan_emergency_stop(
-        rec.robot, _state(body.state), body.strategy, body.max_jerk, body.max_acceleration,
-        body.window, feasibility=body.feasibility, period=body.period, model=body.model,
-        mass=body.mass, elastic=body.elastic)
+    try:
+        plan = tr.plan_emergency_stop(
+            rec.robot, _state(body.state), body.strategy, body.max_jerk, body.max_acceleration,
+            body.window, feasibility=body.feasibility, period=body.period, model=body.model,
+            mass=body.mass, elastic=body.elastic)
+    except ValueError as exc:
+        # ruckig can return result codes its Python enum does not know (e.g. -101 for extreme
+        # states): that is a planning failure, a status, not a server error
+        if "is not a valid Result" not in str(exc):
+            raise
+        return EstopResponse(
+            strategy=body.strategy, status="planning_failed", stop_time=0.0, stop_distance=0.0,
+            stop_pose=list(body.state.pose), peak_deceleration=0.0, max_jerk=body.max_jerk,
+            max_acceleration=body.max_acceleration, scale=1.0,
+            message=f"ruckig could not plan the stop from this state ({exc})",
+            feasibility="not_checked", min_margin=None)
     s = plan.sampled
     hold = None if plan.hold is None else HoldOut(
-        feasible=bool(plan.hold.feasible), tensions=jsonable(plan.hold.tensions),
+        feasible=bool(plan.hold.feasible),
+        tensions=(jsonable(plan.hold.tensions)
+                  if np.all(np.isfinite(plan.hold.tensions)) else None),
         residual=_fin(plan.hold.residual) or 0.0)
     el = plan.elastic
     elastic = None if el is None else ElasticOut(

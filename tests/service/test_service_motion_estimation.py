@@ -63,10 +63,13 @@ def test_paths(client: TestClient) -> None:
 
 
 def test_sample_limit(client: TestClient) -> None:
-    body = {"current": {"pose": P}, "target": [1.7, 0.35, 0.59, 0, 0, 0], "limits": LIM,
+    """A 200 s motion at 0.1 ms would be 2e6 samples > CDPR_MAX_TRAJECTORY_SAMPLES: 413."""
+    slow = {"max_velocity": 0.001, "max_acceleration": 0.2, "max_jerk": 1.0}
+    body = {"current": {"pose": P}, "target": [1.7, 0.35, 0.59, 0, 0, 0], "limits": slow,
             "sampling": {"model": "I", "period": 0.0001}}
     r = client.post("/api/v1/robots/rowc/trajectories/point-to-point", json=body)
-    assert r.status_code in (200, 413)
+    assert r.status_code == 413
+    assert r.json()["error"]["field"] == "sampling.period"
 
 
 def test_emergency_stops(client: TestClient) -> None:

@@ -43,9 +43,13 @@ def test_no_server_errors(label: str, fuzz_client: TestClient) -> None:
     operation = OPERATIONS[label]
 
     @given(case=operation.as_strategy())
-    @settings(max_examples=6, deadline=None, derandomize=True, database=None,
+    @settings(max_examples=12, deadline=None, derandomize=True, database=None,
               suppress_health_check=list(HealthCheck))
     def run(case: schemathesis.Case) -> None:
+        if case.path_parameters and "robot_id" in case.path_parameters:
+            # a random id is only ever a 404: aim the bodies at the real presets
+            raw = str(case.path_parameters["robot_id"])
+            case.path_parameters["robot_id"] = ("rowc", "romp", raw)[len(raw) % 3]
         kwargs = case.as_transport_kwargs(base_url="http://testserver")
         headers = dict(kwargs.get("headers") or {})
         headers["Authorization"] = f"Bearer {TOKEN}"

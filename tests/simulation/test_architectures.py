@@ -70,7 +70,8 @@ def test_sml_holds_without_feedforward_mass():
     err, _, rec = _hold("PC2+", 366.0, 366.0, 2.0, controller=SML(m=8))
     assert err.max() < 2.0
     assert np.all(np.isfinite(rec.alpha[-1]))
-    assert 0.0 <= np.nanmin(rec.alpha) and np.nanmax(rec.alpha) <= 1.0
+    assert np.nanmin(rec.alpha) >= 0.0
+    assert np.nanmax(rec.alpha) <= 1.0
 
 
 def test_so_beats_bm_under_the_jet_and_improves_with_nu():
@@ -106,9 +107,11 @@ def test_tc2_keeps_tensions_in_bounds_until_polygon_empties():
     assert np.isfinite(rec.stop_time)
     k = int(round(rec.stop_time / 0.002))
     dist = rec.distribution[:k]
-    assert np.all(dist >= robot_lo - 1e-6) and np.all(dist <= robot_hi + 1e-6)
+    assert np.all(dist >= robot_lo - 1e-6)
+    assert np.all(dist <= robot_hi + 1e-6)
     assert not rec.feasible[k]
     true = rec.tensions[100:k]
-    assert true.min() > robot_lo - 5.0 and true.max() < robot_hi + 5.0
+    assert true.min() > robot_lo - 5.0
+    assert true.max() < robot_hi + 5.0
     # after the stop the controller outputs nothing and the motors are locked
     assert np.all(rec.torque[k + 1:] == 0.0)

@@ -58,8 +58,11 @@ def test_twisting_conditions_report():
     """Eq. 4.33 with generous bounds hold; Eq. 4.36 fails with the Tab. 4.2 values
     (K1 ε_σ + K2 ε_σ̇ = 176 > K1 − K2 = 2), which we report rather than hide."""
     rep = twisting_conditions(SMLParameters(), a_M=1.0, b_m=10.0, b_M=11.0)
-    assert rep.gains_ordered and rep.reaching and rep.twisting
-    assert not rep.energy and rep.energy_lhs == pytest.approx(176.0)
+    assert rep.gains_ordered
+    assert rep.reaching
+    assert rep.twisting
+    assert not rep.energy
+    assert rep.energy_lhs == pytest.approx(176.0)
     assert not rep.all_hold
     bad = twisting_conditions(SMLParameters(), a_M=100.0, b_m=10.0, b_M=11.0)
     assert not bad.reaching
@@ -69,5 +72,6 @@ def test_twisting_bounds_from_a_record():
     J = np.full(8, 2.5e-3)
     rho = np.full(8, 0.0015)
     a_M, b_m, b_M = twisting_bounds(J, rho, 366.0, np.zeros((10, 8)), np.zeros((10, 8)))
-    assert a_M == 0.0 and 0 < b_m < b_M
+    assert a_M == 0.0
+    assert 0 < b_m < b_M
     assert b_M == pytest.approx(DEG / 2.5e-3)
