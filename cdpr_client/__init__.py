@@ -18,7 +18,13 @@ from cdpr_client._errors import (
     StreamTimeout,
     TransportError,
 )
-from cdpr_client._stream import InProcessTransport, Stream, StreamTransport, WebsocketsTransport
+from cdpr_client._stream import (
+    InProcessTransport,
+    SansIOTransport,
+    Stream,
+    StreamTransport,
+    WebsocketsTransport,
+)
 
 __all__ = [
     "ApiError",
@@ -28,6 +34,7 @@ __all__ = [
     "InProcessTransport",
     "JobFailed",
     "ProgressCallback",
+    "SansIOTransport",
     "Stream",
     "StreamClosed",
     "StreamError",

@@ -62,7 +62,7 @@ from api_schemas.trajectory import (
 )
 from api_schemas.workspace import WorkspaceRequest, WorkspaceResponse
 from cdpr_client._errors import ApiError, JobFailed, TransportError
-from cdpr_client._stream import Stream, StreamTransport, WebsocketsTransport
+from cdpr_client._stream import SansIOTransport, Stream, StreamTransport, WebsocketsTransport
 
 T = TypeVar("T", bound=BaseModel)
 RETRY_STATUS = frozenset({502, 503, 504})
@@ -430,7 +430,10 @@ class Client(_Base):
         """Open the control stream (a real websocket unless ``transport`` is given)."""
         if transport is None:
             url = self._ws_url(robot_id, {"method": method, "nu": nu, "model": model})
-            transport = WebsocketsTransport(url, encoding=encoding, token=self.token)
+            if url.startswith("wss://"):
+                transport = WebsocketsTransport(url, encoding=encoding, token=self.token)
+            else:
+                transport = SansIOTransport(url, encoding=encoding, token=self.token)
         return Stream(transport, encoding=encoding, deadline=deadline)
 
 

@@ -1,8 +1,10 @@
 """Control-loop stream: one ``step(state) -> reply`` per control cycle.
 
-Transports: :class:`WebsocketsTransport` (real socket, ``websockets`` sync client, TCP_NODELAY)
-and :class:`InProcessTransport` (wraps an in-process websocket session, e.g. Starlette's
-``TestClient.websocket_connect(...)``, for tests; it has no receive timeout).
+Transports: :class:`SansIOTransport` (default for ws://: a plain socket driven by websockets'
+sans-I/O protocol in the caller's thread, TCP_NODELAY), :class:`WebsocketsTransport`
+(``websockets`` sync client; also wss://) and :class:`InProcessTransport` (wraps an
+in-process websocket session, e.g. Starlette's ``TestClient.websocket_connect(...)``, for
+tests; it has no receive timeout).
 """
 
 from __future__ import annotations
@@ -68,6 +70,105 @@ class WebsocketsTransport:
 
     def close(self) -> None:
         self._ws.close()
+
+
+class SansIOTransport:
+    """A websocket on a plain blocking socket driven by ``websockets``' sans-I/O protocol in the
+    caller's thread: no background reader thread, so a reply costs no thread hand-off (the
+    lowest-latency choice for a one-message-per-cycle control loop)."""
+
+    def __init__(self, url: str, *, encoding: Encoding = "json", token: str | None = None,
+                 open_timeout: float = 10.0) -> None:
+        from websockets.client import ClientProtocol
+        from websockets.protocol import State
+        from websockets.uri import parse_uri
+
+        self._State = State
+        parts = urlsplit(url)
+        if parts.scheme == "wss":
+            raise ValueError("SansIOTransport speaks ws:// only; use WebsocketsTransport for wss")
+        host = parts.hostname or "127.0.0.1"
+        port = parts.port or 80
+        self._sock = socket.create_connection((host, port), timeout=open_timeout)
+        self._sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        proto = SUBPROTOCOL_MSGPACK if encoding == "msgpack" else SUBPROTOCOL_JSON
+        self._ws = ClientProtocol(parse_uri(url), subprotocols=[proto],  # type: ignore[list-item]
+                                  max_size=2**22)
+        request = self._ws.connect()
+        if token:
+            request.headers["Authorization"] = f"Bearer {token}"
+        self._ws.send_request(request)
+        self._flush()
+        self._pending: list[Any] = []
+        deadline = time.monotonic() + open_timeout
+        while self._ws.state is not State.OPEN:
+            if self._ws.state is State.CLOSED or time.monotonic() > deadline:
+                raise StreamClosed(f"handshake failed: {self._ws.handshake_exc}")
+            self._read(max(1e-3, deadline - time.monotonic()))
+            if self._ws.handshake_exc is not None:
+                raise StreamClosed(f"handshake refused: {self._ws.handshake_exc}")
+        self.subprotocol = proto
+
+    def _flush(self) -> None:
+        for chunk in self._ws.data_to_send():
+            if chunk:
+                self._sock.sendall(chunk)
+
+    def _read(self, timeout: float | None) -> None:
+        self._sock.settimeout(timeout)
+        try:
+            data = self._sock.recv(1 << 16)
+        except TimeoutError:
+            raise
+        except OSError as exc:
+            raise StreamClosed(str(exc)) from exc
+        if data:
+            self._ws.receive_data(data)
+        else:
+            self._ws.receive_eof()
+        self._flush()  # pongs, close replies
+        for event in self._ws.events_received():
+            self._pending.append(event)
+
+    def send(self, frame: str | bytes) -> None:
+        if self._ws.state is not self._State.OPEN:
+            raise StreamClosed("connection closed")
+        if isinstance(frame, bytes):
+            self._ws.send_binary(frame)
+        else:
+            self._ws.send_text(frame.encode())
+        self._flush()
+
+    def recv(self, timeout: float | None) -> str | bytes:
+        from websockets.frames import Opcode
+
+        deadline = None if timeout is None else time.perf_counter() + timeout
+        while True:
+            while self._pending:
+                event = self._pending.pop(0)
+                opcode = getattr(event, "opcode", None)
+                if opcode is Opcode.TEXT:
+                    return bytes(event.data).decode()
+                if opcode is Opcode.BINARY:
+                    return bytes(event.data)
+                if opcode is Opcode.CLOSE:
+                    raise StreamClosed(f"closed by the server ({self._ws.close_code})")
+            if self._ws.state is self._State.CLOSED:
+                raise StreamClosed("connection closed")
+            remaining = None if deadline is None else deadline - time.perf_counter()
+            if remaining is not None and remaining <= 0:
+                raise TimeoutError
+            self._read(remaining)
+
+    def close(self) -> None:
+        try:
+            if self._ws.state is self._State.OPEN:
+                self._ws.send_close()
+                self._flush()
+        except OSError:
+            pass
+        finally:
+            self._sock.close()
 
 
 class InProcessTransport:

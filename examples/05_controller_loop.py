@@ -5,8 +5,9 @@
     .venv/bin/python examples/05_controller_loop.py --url http://127.0.0.1:8000 --token T
                                                                 # the ROWC part through the service
 
-Writes out/simulation/report.md (RMS/STD/MAX |e_q| per motor over the second half, platform z
-error, PCE vs PC2+, ROWC jet BM/SO/IS(ν), emergency stops, hand push) and PNG figures.
+Writes out/simulation/report.md (out/simulation/quick/ with --quick): RMS/STD/MAX |e_q| per
+motor over the second half, platform z error, PCE vs PC2+, ROWC jet BM/SO/IS(ν), emergency
+stops, hand push; and PNG figures.
 """
 
 from __future__ import annotations
@@ -200,6 +201,9 @@ def main() -> int:
     ap.add_argument("--token", default=None)
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
+    global OUT
+    if args.quick:  # keep the full report apart from the smoke test's
+        OUT = OUT / "quick"
     OUT.mkdir(parents=True, exist_ok=True)
     report = ["# Closed-loop simulation report (simulation/, thesis ch. 4–5)\n"]
     t0 = time.perf_counter()

@@ -40,6 +40,7 @@ import numpy as np
 import numpy.typing as npt
 
 from models.drives import friction_torque, motor_positions, motor_velocities
+from models.dynamics import dynamic_wrench
 from models.kinematics import GeometricModel, cable_geometry, wrench_from_geometry
 from models.robot import GRAVITY, Robot
 from simulation.controllers import PD, SML
@@ -96,6 +97,7 @@ class _Plan:
     ff_tensions: Array | None  # (N, m) for the feedforward mass (fast path)
     ff_mass: float
     lengths: Array  # (N, m) geometric lengths
+    target: Array | None = None  # (N, 6) 𝕀 v̇_d + C v_d − w_g (TC2)
 
 
 @dataclass
@@ -165,10 +167,14 @@ class Architecture:
         m_ff = (robot.platform.mass if self.feedforward_mass is None
                 else float(self.feedforward_mass))
         ff = None
+        target = None
+        if self.name == "TC2":  # the feedforward wrench along the reference, once
+            target = dynamic_wrench(robot, reference.poses, reference.twists,
+                                    reference.accelerations, mass=m_ff)
         batch = getattr(self.source, "feedforward_batch", None)
         if batch is not None and self.name != "PC1":
             ff = batch(reference.poses, reference.twists, reference.accelerations, mass=m_ff)
-        self._plan = _Plan(q_d, qd_d, W, tau_fc, ff, m_ff, np.asarray(geom.lengths))
+        self._plan = _Plan(q_d, qd_d, W, tau_fc, ff, m_ff, np.asarray(geom.lengths), target)
         self._reference = reference
         self._dq_e = np.zeros(robot.m)
         self._mass_hat = m_ff
@@ -227,9 +233,11 @@ class Architecture:
         assert ref is not None
         assert self.source is not None
         f_c = plan.W[k] @ (tau_c / ratio)
+        wrench = None if plan.target is None else -(plan.target[k] + f_c)
         reply = self.source.request(TensionQuery(
             ref.poses[k], ref.twists[k], ref.accelerations[k], controller_force=f_c,
-            mass=plan.ff_mass, method=self.method, nu=self.nu, direction=self.direction))
+            mass=plan.ff_mass, method=self.method, nu=self.nu, direction=self.direction,
+            wrench=wrench))
         tau = ratio * reply.tensions + plan.tau_fc[k]
         return Command(tau, q_d, qd_d, e, tau_c, tau - tau_c, feasible=reply.feasible,
                        action=reply.action, compute_time=reply.compute_time,

@@ -27,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 
 from models.dynamics import dynamic_wrench
-from models.robot import Robot
+from models.robot import GRAVITY, Robot
 from models.statics import gravity_wrench
 from simulation.architectures import Architecture, Reference
 from simulation.simulator import Simulator
@@ -211,6 +211,13 @@ class StreamSource:
         self.timeouts = 0
         self._last: TensionReply | None = None
 
+    def _gravity(self, pose: Array) -> Array:
+        """w_g (6,) of the server's platform at ``pose`` (fast path for a CoM at P)."""
+        plat = self.robot.platform
+        if not np.any(plat.com):
+            return np.array([0.0, 0.0, -plat.mass * GRAVITY, 0.0, 0.0, 0.0])
+        return np.asarray(gravity_wrench(self.robot, pose), dtype=float)
+
     def close(self) -> None:
         if self._close is not None:
             self._close()
@@ -221,11 +228,15 @@ class StreamSource:
         # everything but gravity at the server's mass goes into the wire's external wrench:
         # the server balances −(w_g(m_r) + w_e) = dynamic_wrench(m) + f_c  ⇔
         # w_e = −(dynamic_wrench(m) + f_c) − w_g(m_r)
-        target = dynamic_wrench(self.robot, pose, query.twist, query.acceleration,
-                                query.external_wrench, mass=query.mass, com=query.com)
-        if query.controller_force is not None:
-            target = target + np.asarray(query.controller_force, dtype=float)
-        extra = -target - gravity_wrench(self.robot, pose)
+        if query.wrench is not None:
+            w = np.asarray(query.wrench, dtype=float)
+        else:
+            target = dynamic_wrench(self.robot, pose, query.twist, query.acceleration,
+                                    query.external_wrench, mass=query.mass, com=query.com)
+            if query.controller_force is not None:
+                target = target + np.asarray(query.controller_force, dtype=float)
+            w = -target
+        extra = w - self._gravity(pose)
         state: dict[str, Any] = {
             "pose": pose.tolist(),
             "external_wrench": extra.tolist(),

@@ -335,13 +335,16 @@ def emergency_stop(strategy: str, *, source: TensionSource | None = None,
     stopped = np.nonzero(vy[k0:] >= 0.0)[0]  # the platform no longer moves along −y
     stop_k = k0 + (int(stopped[0]) if stopped.size else len(y) - 1 - k0)
     nominal = np.abs(rec.tensions[k0 - 50:k0]).mean(axis=0)
-    peak = np.max(np.abs(rec.tensions[k0:] - nominal) / nominal)
+    peak = np.max((rec.tensions[k0:] - nominal) / nominal)  # largest increase
+    slack = bool(np.any(rec.tensions[k0:] <= 0.0))
     figures = {
         "travel": float(abs(y[stop_k] - y[k0])),
         "final_offset": float(abs(y[-1] - y[k0])),
         "stop_time": float((stop_k - k0) * PERIOD),
         "peak_tension_increase": float(peak),
         "max_tension": float(np.max(rec.tensions[k0:])),
+        "min_tension": float(np.min(rec.tensions[k0:])),
+        "slack": float(slack),
     }
     return rec, figures
 

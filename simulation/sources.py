@@ -52,6 +52,7 @@ class TensionQuery:
     method: str = "pseudo_inverse"
     nu: float = 0.0
     direction: tuple[float, ...] = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
+    wrench: Array | None = None  # the wrench to balance w (W t = −w), if already known
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,7 +79,10 @@ class TensionSource(Protocol):
 
 
 def wrench_to_balance(robot: Robot, query: TensionQuery) -> Array:
-    """w (6,) with W t = −w: −(𝕀 v̇ + C v − w_g − w_e + f_c) for the query's load."""
+    """w (6,) with W t = −w: −(𝕀 v̇ + C v − w_g − w_e + f_c) for the query's load
+    (``query.wrench`` when given)."""
+    if query.wrench is not None:
+        return np.asarray(query.wrench, dtype=float)
     target = dynamic_wrench(robot, query.pose, query.twist, query.acceleration,
                             query.external_wrench, mass=query.mass, com=query.com)
     if query.controller_force is not None:

@@ -9,7 +9,15 @@ from typing import Literal
 
 import pytest
 
-from cdpr_client import ApiError, Client, StreamReplyError, StreamTimeout
+from cdpr_client import (
+    ApiError,
+    Client,
+    SansIOTransport,
+    Stream,
+    StreamReplyError,
+    StreamTimeout,
+    WebsocketsTransport,
+)
 from service.testing import LiveServer
 
 POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
@@ -68,3 +76,14 @@ def test_stream_rejects_bad_token(live: LiveServer) -> None:
 
     with Client(live.url, token="wrong") as c, pytest.raises((InvalidStatus, Exception)):
         c.stream("rowc")
+
+
+@pytest.mark.parametrize("transport_cls", [SansIOTransport, WebsocketsTransport])
+def test_both_socket_transports(live: LiveServer, transport_cls: type) -> None:
+    url = live.url.replace("http://", "ws://") + "/api/v1/robots/rowc/stream?method=barycenter"
+    with Stream(transport_cls(url, encoding="msgpack", token=live.token), encoding="msgpack",
+                deadline=1.0) as s:
+        for _ in range(200):
+            reply = s.step({"pose": POSE})
+        assert reply.seq == 200
+        assert reply.feasible

@@ -115,3 +115,12 @@ def test_tc2_keeps_tensions_in_bounds_until_polygon_empties():
     assert true.max() < robot_hi + 5.0
     # after the stop the controller outputs nothing and the motors are locked
     assert np.all(rec.torque[k + 1:] == 0.0)
+
+
+def test_pc3_estimates_the_mass_and_removes_the_static_error():
+    """PC3: the real-time estimate (force sensors, W at X_d, model II) finds ≈ 615 kg although
+    the feedforward was configured with 366 kg, and the joint error drops like PC2+ (§4.5.3)."""
+    err_pc2, _, _ = _hold("PC2", 615.0, 366.0)
+    err_pc3, _, rec = _hold("PC3", 615.0, 366.0)
+    assert rec.mass_estimate[-1] == pytest.approx(615.0, rel=0.02)
+    assert err_pc3.mean() < 0.1 * err_pc2.mean()
