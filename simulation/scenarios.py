@@ -420,7 +420,7 @@ def demo(name: str = "rowc_jet", *, url: str | None = None, token: str | None = 
             for label, method, nu in (("BM", "barycenter", 0.0), ("SO-0.9", "intermediate", 0.9)):
                 rec = rowc_jet(method, nu, line=False, duration=duration or 2.0,
                                source=source("rowc"), jet_start=0.5)
-                report[label] = statistics.jet_summary(rec)
+                report[label] = statistics.jet_summary(rec, settle=0.5)
         elif name == "romp_pc2":
             rec = romp_pick_and_place("PC2+", "PD", "MPM1", each_way=30.0, back=False,
                                       source=source("romp"), horizon=duration or 10.0)
