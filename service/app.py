@@ -29,13 +29,13 @@ API_PREFIX = "/api/v1"
 
 
 def _routers() -> list[APIRouter]:
-    """The routers of every endpoint whose domain code is present."""
+    """Every HTTP router of the API (the websocket stream is registered separately)."""
     from service.routes import health, jobs, kinematics, robots
 
     routers = [health.router, robots.router, kinematics.router, jobs.router]
-    from service.routes import optional_routers
+    from service.routes import domain_routers
 
-    routers.extend(optional_routers())
+    routers.extend(domain_routers())
     return routers
 
 

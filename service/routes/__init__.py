@@ -5,8 +5,8 @@ from __future__ import annotations
 from fastapi import APIRouter
 
 
-def optional_routers() -> list[APIRouter]:
-    """Routers of the solver-backed endpoints."""
+def domain_routers() -> list[APIRouter]:
+    """Routers of the solver-backed endpoints (tension, workspace, trajectory, estimation)."""
     from service.routes import estimation, tension, trajectory, workspace
 
     return [tension.router, workspace.router, trajectory.router, estimation.router]

@@ -42,6 +42,9 @@ def test_loop_keeps_500_hz_against_a_real_server(live):
     print(f"server compute median {np.median(ct) * 1e3:.3f} ms "
           f"p99 {np.percentile(ct, 99) * 1e3:.3f} max {ct.max() * 1e3:.3f} ms; "
           f"round trip max {rtt.max() * 1e3:.3f} ms")
+    # Always: a broken loop (blocking server, lost replies) misses most cycles, far above 5 %.
+    assert rec.missed_deadlines <= 0.05 * len(rec.times)
+    # Zero misses is only meaningful on a quiet machine (the strict figure is bench_simulation's).
     if rec.missed_deadlines and os.getloadavg()[0] > 0.5 * (os.cpu_count() or 1):
         pytest.xfail(f"{rec.missed_deadlines} missed deadlines ({src.timeouts} late replies) on "
                      f"a loaded machine (load {os.getloadavg()[0]:.1f}): timing not meaningful")
