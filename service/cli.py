@@ -253,6 +253,18 @@ def _bench(url: str, token: str | None, args: argparse.Namespace, cycles: int, *
     return 0
 
 
+def cmd_demo(args: argparse.Namespace) -> int:
+    """A closed-loop scenario end to end: simulator + controller, tensions from the service."""
+    import json
+
+    from simulation.loop import run_demo
+
+    url = None if args.local else args.url
+    report = run_demo(url=url, token=args.token, scenario=args.scenario, duration=args.duration)
+    print(json.dumps(report, indent=2, default=str))
+    return 0
+
+
 # -- parser ---------------------------------------------------------------------------------
 def _floats(n: int) -> dict[str, Any]:
     return {"type": float, "nargs": n, "default": None}
@@ -324,6 +336,11 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--data", default=None, help="JSON CalibrationDataIn")
     q.add_argument("--calibration-model", dest="model_cal", default=None)
     q.add_argument("--multistart", type=int, default=1)
+
+    d = sub.add_parser("demo", help="closed-loop scenario against the server (or --local)")
+    d.add_argument("--scenario", default="rowc_jet", choices=["rowc_jet", "romp_pc2", "estop"])
+    d.add_argument("--duration", type=float, default=None, help="simulated seconds")
+    d.set_defaults(fn=cmd_demo)
 
     b = sub.add_parser("bench", help="stream round trips and REST throughput")
     b.add_argument("--robot", default="rowc")

@@ -98,10 +98,15 @@ def _bounds(robot: Robot, t_min: Any, t_max: Any) -> tuple[Array, Array]:
     return lo.astype(float), hi.astype(float)
 
 
+MAX_MAGNITUDE = 1e9  # [SI] larger inputs (poses, wrenches, twists) are rejected as unphysical
+
+
 def _vec(value: Any, n: int, name: str) -> Array:
     arr = np.asarray(value, dtype=float)
     if arr.shape != (n,) or not math.isfinite(sum(arr.tolist())):
         raise InvalidInputError(f"expected {n} finite values, got shape {arr.shape}", field=name)
+    if max(map(abs, arr.tolist())) > MAX_MAGNITUDE:
+        raise InvalidInputError(f"values beyond ±{MAX_MAGNITUDE:g} are not physical", field=name)
     return arr
 
 

@@ -128,6 +128,8 @@ def calculate(inp: InputParameter) -> tuple[TrajectoryStatus, PiecewiseJerk | No
         result = otg.calculate(inp, traj)
     except (RuckigError, RuntimeError):  # ruckig raises on invalid input instead of a code
         return TrajectoryStatus.INVALID_INPUT, None, 0.0
+    except ValueError:  # a code the binding's Result enum does not know (e.g. -101 for extremes)
+        return TrajectoryStatus.ERROR, None, 0.0
     status = _STATUS.get(result, TrajectoryStatus.ERROR)
     if status is not TrajectoryStatus.OK:
         return status, None, 0.0
