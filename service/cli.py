@@ -47,6 +47,7 @@ def _client(args: argparse.Namespace) -> Iterator[Client]:
         import warnings
 
         warnings.filterwarnings("ignore", category=DeprecationWarning)
+        warnings.filterwarnings("ignore", message="Using `httpx` with `starlette.testclient`")
         from fastapi.testclient import TestClient
 
         from service.app import create_app

@@ -26,6 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from models.robot import Robot
+from models.rotation import skew
 
 Array = npt.NDArray[np.float64]
 
@@ -138,7 +139,7 @@ def stiffness_blocks_point(
     c_ub = coeffs @ ub
     s_bb = s @ bb
     sb = s @ b  # (r, 3): Σ s b  -> [Σ s b]ₓ
-    Bx = _skew_batch(sb)
+    Bx = skew(sb)
     eye = np.eye(3)
     out = np.empty((r, 6, 6))
     uu = Os[:, 0:3, 0:3]
@@ -155,22 +156,11 @@ def stiffness_blocks_point(
     return Kp, out
 
 
-def _skew_batch(v: Array) -> Array:
-    S = np.zeros(v.shape[:-1] + (3, 3))
-    S[..., 0, 1] = -v[..., 2]
-    S[..., 0, 2] = v[..., 1]
-    S[..., 1, 0] = v[..., 2]
-    S[..., 1, 2] = -v[..., 0]
-    S[..., 2, 0] = -v[..., 1]
-    S[..., 2, 1] = v[..., 0]
-    return S
-
-
 def platform_blocks(anchor_points: Array) -> Array:
     """Q^p_i = [[I, −[b]ₓ], [[b]ₓ, |b|² I − b bᵀ]] per cable in F_p, flattened (m, 36)."""
     m = anchor_points.shape[0]
     Q = np.zeros((m, 6, 6))
-    Bx = _skew_batch(anchor_points)
+    Bx = skew(anchor_points)
     Q[:, :3, :3] = np.eye(3)
     Q[:, :3, 3:] = -Bx
     Q[:, 3:, :3] = Bx
