@@ -55,7 +55,7 @@ def serve(settings: Settings | None = None) -> int:
         return 2
     log.info("binding", extra={"host": settings.host, "port": settings.port})
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port,
-                log_level=settings.log_level, access_log=False, ws="auto",
+                log_level=settings.log_level, access_log=False, ws=settings.ws_impl,
                 log_config=uvicorn_log_config(settings.log_json, settings.log_level),
                 ws_max_size=1 << 20, timeout_graceful_shutdown=5)
     return 0

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ipaddress
 from pathlib import Path
+from typing import Literal
 
 from pydantic import Field, SecretStr
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -29,6 +30,9 @@ class Settings(BaseSettings):
     max_grid_points: int = Field(default=1_000_000, ge=1, description="workspace job limit")
     max_trajectory_samples: int = Field(default=200_000, ge=10)
     stream_deadline_us: float = Field(default=2000.0, gt=0, description="late-reply threshold")
+    ws_impl: Literal["websockets-sansio", "websockets", "auto"] = Field(
+        default="websockets-sansio",
+        description="uvicorn websocket implementation (sans-I/O: lowest stream latency tails)")
 
     job_workers: int = Field(default=1, ge=1, le=64, description="process-pool workers")
     dask_scheduler: str | None = Field(default=None, description="dask scheduler address")

@@ -12,6 +12,7 @@ def test_cdpr_demo_runs_the_rowc_jet_scenario(capsys):
     assert main(["--local", "demo", "--scenario", "rowc_jet", "--duration", "2"]) == 0
     report = json.loads(capsys.readouterr().out)
     assert report["scenario"] == "rowc_jet"
-    assert report["BM"]["all_feasible"] and report["SO-0.9"]["all_feasible"]
+    assert report["BM"]["all_feasible"]
+    assert report["SO-0.9"]["all_feasible"]
     # SO(ν = 0.9) is stiffer along y than the barycenter under the 30 N jet
     assert report["SO-0.9"]["dy_mm"] < report["BM"]["dy_mm"]
