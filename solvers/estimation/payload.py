@@ -624,17 +624,7 @@ def _estimate_single_compiled(
     wrss, res, rsq = out[_O_WRSS : _O_WRSS + 3].tolist()
     sigma2 = 1.0 if known else max(wrss, 0.0) / 3.0
     cov = out[_O_COVMS : _O_COVMS + 16].reshape(4, 4) * sigma2
-    if all(obs_l):
-        status, com_status = PayloadStatus.OK, _STATUS_ALL
-    else:
-        for k in range(3):
-            if not obs_l[k]:
-                cov[1 + k, :] = 0.0
-                cov[:, 1 + k] = 0.0
-                cov[1 + k, 1 + k] = np.inf
-        status = PayloadStatus.PARTIALLY_OBSERVABLE
-        com_status = tuple(Observability.OBSERVABLE if o else Observability.UNOBSERVABLE
-                           for o in obs_l)  # type: ignore[assignment]
+    status, com_status = _mask_unobservable(cov, obs_l, PayloadStatus.OK)
     std = np.sqrt(np.maximum(cov.diagonal(), 0.0))
     m = float(theta[0])
     mi = 1.0 / m if abs(m) > 1e-12 else 1e12
@@ -722,6 +712,27 @@ def _inside(theta: Array, box: Array, min_mass: float) -> bool:
 _STATUS_ALL = (Observability.OBSERVABLE,) * 3
 _ALL_OBSERVABLE = np.ones(3, dtype=bool)
 _ALL_OBSERVABLE.flags.writeable = False
+
+ComStatus = tuple[Observability, Observability, Observability]
+
+
+def _mask_unobservable(cov: np.ndarray, observable: list[bool], status_if_all: PayloadStatus
+                       ) -> tuple[PayloadStatus, ComStatus]:
+    """Give unobservable CoM components infinite variance in ``cov`` (4, 4), in place.
+
+    Returns (status, per-component observability): ``status_if_all`` when every component is
+    observable, else PARTIALLY_OBSERVABLE.
+    """
+    if all(observable):
+        return status_if_all, _STATUS_ALL
+    for k in range(3):
+        if not observable[k]:
+            cov[1 + k, :] = 0.0
+            cov[:, 1 + k] = 0.0
+            cov[1 + k, 1 + k] = np.inf
+    x, y, z = (Observability.OBSERVABLE if o else Observability.UNOBSERVABLE for o in observable)
+    return PayloadStatus.PARTIALLY_OBSERVABLE, (x, y, z)
+
 
 
 def _finish(
@@ -1160,18 +1171,8 @@ class RecursivePayloadEstimator:
             tol2 = _COMPONENT_TOL * _COMPONENT_TOL
             unobs = [sum(row[j] * row[j] for j in null) for row in V.tolist()]
             obs_l = [unobs[0] < tol2 and v < tol2 for v in unobs[1:]]
-        if all(obs_l):
-            status = PayloadStatus.OK if rank == 4 else PayloadStatus.PARTIALLY_OBSERVABLE
-            com_status = _STATUS_ALL
-        else:
-            for k in range(3):
-                if not obs_l[k]:
-                    cov[1 + k, :] = 0.0
-                    cov[:, 1 + k] = 0.0
-                    cov[1 + k, 1 + k] = np.inf
-            status = PayloadStatus.PARTIALLY_OBSERVABLE
-            com_status = tuple(Observability.OBSERVABLE if o else Observability.UNOBSERVABLE
-                               for o in obs_l)  # type: ignore[assignment]
+        status, com_status = _mask_unobservable(
+            cov, obs_l, PayloadStatus.OK if rank == 4 else PayloadStatus.PARTIALLY_OBSERVABLE)
         std = np.sqrt(np.maximum(cov.diagonal(), 0.0))
         assert self._last is not None
         G, y, yo = self._last
