@@ -1,8 +1,8 @@
 """Closed-loop simulation of the thesis' control experiments (ch. 4–5) with tables and PNGs.
 
-    .venv/bin/python examples/05_controller_loop.py            # full: 60 s trajectories (~10 min)
-    .venv/bin/python examples/05_controller_loop.py --quick    # smoke test (~1 min)
-    .venv/bin/python examples/05_controller_loop.py --url http://127.0.0.1:8000 --token T
+    .venv/bin/python examples/06_controller_loop.py            # full: 60 s trajectories (~10 min)
+    .venv/bin/python examples/06_controller_loop.py --quick    # smoke test (~1 min)
+    .venv/bin/python examples/06_controller_loop.py --url http://127.0.0.1:8000 --token T
                                                                 # the ROWC part through the service
 
 Writes out/simulation/report.md (out/simulation/quick/ with --quick): RMS/STD/MAX |e_q| per
