@@ -36,10 +36,53 @@ from service.errors import ServiceError, loc_to_field
 from service.registry import RegistryError
 from service.state import AppState
 from solvers.tension import DistributionContext, Method, distribute
+from solvers.tension.stream_solver import StreamSolver
 
 log = logging.getLogger("cdpr.stream")
 
 _METHODS = {m.value: m for m in Method}
+_FIELDS = frozenset(StreamMessage.model_fields)
+_FAST_KEYS = frozenset({"seq", "pose", "external_wrench", "controller_force"})
+_SEQ_MAX = 2**63 - 1
+_TWO_PI = 2 * math.pi
+_JSON = json.JSONEncoder(separators=(",", ":"))  # = json.dumps(obj, separators=(",", ":"))
+
+
+def _vec6(v: Any, lim: float) -> bool:
+    """A list of 6 plain int/float in [−lim, lim] (so finite): what the schema accepts."""
+    if type(v) is not list or len(v) != 6:
+        return False
+    for x in v:
+        tx = type(x)
+        if (tx is not float and tx is not int) or not -lim <= x <= lim:
+            return False
+    return True
+
+
+def _fast_fields(raw: Any) -> tuple[int, Any, Any, Any] | None:
+    """(seq, pose, external_wrench, controller_force) when ``raw`` is a plain message the
+    schema certainly accepts (seq, pose, optional wrenches, other fields absent or null);
+    None: let :class:`StreamMessage` decide (and produce the precise error)."""
+    if type(raw) is not dict:
+        return None
+    for k, v in raw.items():
+        if k not in _FAST_KEYS and (v is not None or k not in _FIELDS):
+            return None
+    seq = raw.get("seq")
+    if type(seq) is not int or not 0 <= seq <= _SEQ_MAX:
+        return None
+    pose: Any = raw.get("pose")
+    if not _vec6(pose, 1e4):
+        return None
+    if abs(pose[3]) > _TWO_PI or abs(pose[4]) > _TWO_PI or abs(pose[5]) > _TWO_PI:
+        return None
+    we = raw.get("external_wrench")
+    if we is not None and not _vec6(we, 1e7):
+        return None
+    fc = raw.get("controller_force")
+    if fc is not None and not _vec6(fc, 1e7):
+        return None
+    return seq, pose, we, fc
 
 
 class _BadMessage(Exception):
@@ -65,6 +108,8 @@ class StreamSession:
         self.direction = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
         self.context = DistributionContext(self.robot)
         warm_up(self.robot, self.method, nu, model, self.context)
+        self.solver = StreamSolver(self.robot, self.context)
+        self._packer = msgpack.Packer(use_bin_type=True)
         self.deadline_s = state.settings.stream_deadline_us * 1e-6
         m = state.metrics
         self._cycle = m.stream_cycle.labels(robot_id, encoding)
@@ -94,8 +139,8 @@ class StreamSession:
 
     def encode(self, obj: dict[str, Any]) -> str | bytes:
         if self.encoding == "msgpack":
-            return msgpack.packb(obj, use_bin_type=True)  # type: ignore[no-any-return]
-        return json.dumps(obj, separators=(",", ":"))
+            return self._packer.pack(obj)  # type: ignore[no-any-return]
+        return _JSON.encode(obj)
 
     # -- one cycle ------------------------------------------------------------------------
     def handle(self, frame: str | bytes) -> str | bytes:
@@ -128,6 +173,21 @@ class StreamSession:
         return {"seq": seq, "error": {"code": code, "message": message, "field": field}}
 
     def _solve(self, raw: Any, t0: float) -> dict[str, Any]:
+        fast = _fast_fields(raw)
+        if fast is not None:  # plain message: the lean kernel path (None: not applicable)
+            r = self.solver.solve(fast[1], fast[2], fast[3], self.method, self.nu,
+                                  self.direction, self.model)
+            if r is not None:
+                tensions, torques = r[0], r[1]
+                if not math.isfinite(sum(tensions)):
+                    tensions = [0.0] * self.robot.m
+                if not math.isfinite(sum(torques)):
+                    torques = [0.0] * self.robot.m
+                return {
+                    "seq": fast[0], "tensions": tensions, "motor_torques": torques,
+                    "status": r[2], "feasible": r[3], "action": r[4],
+                    "compute_us": round((time.perf_counter() - t0) * 1e6, 1),
+                }
         try:
             msg = StreamMessage.model_validate(raw)
         except ValidationError as exc:

@@ -1,0 +1,67 @@
+"""Lean stream solver (solvers.tension.stream_solver) == distribute, value for value."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from models.presets import preset
+from solvers.tension import DistributionContext, Method, distribute, warmup
+from solvers.tension.stream_solver import StreamSolver
+
+FAST = [Method.BARYCENTER, Method.SOTDA_CORNERS, Method.INTERMEDIATE]
+DIRECTION = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _warm() -> None:
+    warmup()
+
+
+@pytest.mark.parametrize(("name", "model"), [("rowc", "I"), ("romp", "I"), ("romp", "II")])
+@pytest.mark.parametrize("method", FAST)
+def test_lean_path_matches_distribute(name: str, model: str, method: Method) -> None:
+    robot = preset(name)
+    rng = np.random.default_rng(7)
+    ctx_a, ctx_b = DistributionContext(robot), DistributionContext(robot)
+    lean = StreamSolver(robot, ctx_b)
+    home = np.asarray(robot.home_pose, dtype=float)
+    span = 0.05 * (robot.frame_box[1] - robot.frame_box[0])
+    handled = 0
+    for i in range(40):
+        X = home + np.concatenate([rng.uniform(-1, 1, 3) * span, rng.uniform(-0.05, 0.05, 3)])
+        we = rng.normal(0.0, 20.0, 6).tolist() if i % 2 else None
+        fc = rng.normal(0.0, 5.0, 6).tolist() if i % 3 == 0 else None
+        ref = distribute(robot, X, external_wrench=we, controller_force=fc, method=method,
+                         nu=0.5, direction=DIRECTION, model=model, context=ctx_a)
+        r = lean.solve(X.tolist(), we, fc, method, 0.5, DIRECTION, model)
+        if r is None:  # fallback: the caller uses distribute on the same context
+            distribute(robot, X, external_wrench=we, controller_force=fc, method=method,
+                       nu=0.5, direction=DIRECTION, model=model, context=ctx_b)
+            continue
+        handled += 1
+        t, tq, status, feasible, action = r
+        assert np.array_equal(t, ref.tensions)
+        assert np.array_equal(tq, ref.motor_torques)
+        assert status == ref.status.value
+        assert feasible == ref.feasible
+        assert action == ref.action
+        if ctx_a.previous is None:
+            assert ctx_b.previous is None
+        else:
+            assert np.array_equal(ctx_a.previous, ctx_b.previous)
+    assert handled >= 30
+
+
+def test_lean_path_declines_what_it_does_not_cover() -> None:
+    robot = preset("rowc")
+    X = np.asarray(robot.home_pose, dtype=float).tolist()
+    assert StreamSolver(robot, DistributionContext(robot)).solve(
+        X, None, None, Method.QP_MIN_NORM, 0.0, DIRECTION, "I") is None
+    ctx = DistributionContext(robot, max_step=1.0)
+    lean = StreamSolver(robot, ctx)
+    assert lean.solve(X, None, None, Method.BARYCENTER, 0.0, DIRECTION, "I") is not None
+    assert lean.solve(X, None, None, Method.BARYCENTER, 0.0, DIRECTION, "I") is None  # rate limit
+    infeasible = StreamSolver(robot, DistributionContext(robot)).solve(
+        X, [0, 5000, 0, 0, 0, 0], None, Method.BARYCENTER, 0.0, DIRECTION, "I")
+    assert infeasible is None  # empty polygon: distribute builds the reply
