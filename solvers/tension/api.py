@@ -41,7 +41,7 @@ from models.errors import InvalidInputError, UnsupportedError
 from models.robot import Robot
 from solvers.tension import closed_form as cf
 from solvers.tension import sotda
-from solvers.tension.continuity import DistributionContext, rate_limited
+from solvers.tension.continuity import DistributionContext, apply_continuity
 from solvers.tension.polygon import (
     RANK_TOL,
     partition_parametrisation,
@@ -350,12 +350,7 @@ def _polygon_method(
         lam = sotda.intermediate(poly.barycenter, so.lam, nu) if meth is Method.INTERMEDIATE \
             else so.lam
         details["nu"] = nu if meth is Method.INTERMEDIATE else 1.0
-    lam_target = lam
-    lam, cont = rate_limited(poly, lam, ctx.previous, ctx.max_step, ctx.max_deviation)
-    if cont:
-        details["continuity"] = cont
-        details["target_lambda"] = lam_target
-        details["target_tensions"] = poly.tensions_at(lam_target)
+    lam, _ = apply_continuity(poly, lam, ctx, details)
     if stiff is not None:
         bm_value = so.info.get("bm_value")
         details["bm_displacement"] = float(bm_value) if isinstance(bm_value, float) else \

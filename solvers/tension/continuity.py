@@ -16,6 +16,7 @@ feasible whenever the polygon is non-empty.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -170,4 +171,19 @@ def rate_limited(
     }
 
 
-__all__ = ["DistributionContext", "rate_limited"]
+def apply_continuity(poly: Polygon, lam: Array, ctx: DistributionContext,
+                     details: dict[str, Any]) -> tuple[Array, bool]:
+    """Rate-limit λ with the context's bounds; record target and step in ``details``.
+
+    Returns (λ to use, whether the limit changed anything worth reporting).
+    """
+    lam_target = lam
+    lam, cont = rate_limited(poly, lam, ctx.previous, ctx.max_step, ctx.max_deviation)
+    if cont:
+        details["continuity"] = cont
+        details["target_lambda"] = lam_target
+        details["target_tensions"] = poly.tensions_at(lam_target)
+    return lam, bool(cont)
+
+
+__all__ = ["DistributionContext", "apply_continuity", "rate_limited"]

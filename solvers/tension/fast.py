@@ -26,7 +26,7 @@ import numpy.typing as npt
 
 from models.robot import GRAVITY, Robot
 from solvers.tension import _kernel as K
-from solvers.tension.continuity import DistributionContext, rate_limited
+from solvers.tension.continuity import DistributionContext, apply_continuity
 from solvers.tension.result import Action, Distribution, Method, Polygon, Status
 from solvers.tension.stiffness_affine import AffineStiffness, unit_direction
 
@@ -159,12 +159,8 @@ def polygon_fast(
     t = out[kd.ot:kd.ot + m]
     status = Status.DEGENERATE if kind != "polygon" else None
     if ctx.previous is not None and (ctx.max_step is not None or ctx.max_deviation is not None):
-        lam_target = lam
-        lam, cont = rate_limited(poly, lam, ctx.previous, ctx.max_step, ctx.max_deviation)
-        if cont:
-            details["continuity"] = cont
-            details["target_lambda"] = lam_target
-            details["target_tensions"] = poly.tensions_at(lam_target)
+        lam, limited = apply_continuity(poly, lam, ctx, details)
+        if limited:
             t = poly.tensions_at(lam)
             if mode != K.MODE_BM:
                 Ks = out[kd.oK:kd.oK + 108].reshape(3, 6, 6)
