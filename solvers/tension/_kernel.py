@@ -740,13 +740,8 @@ def cycle_pulleys(pose: Array, w_in: Array, grav: bool, mg: float, A: Array, Bp:
             for r in range(6):
                 for i in range(m):
                     D[j, r, i] = (Wp[r, i] - Wm[r, i]) / (2.0 * h)
-    kc = np.empty(m)
-    for i in range(m):
-        kc[i] = ES[i] / (ln[i] + dead[i])
-    Kg = gravity_stiffness(pose, mcom, g) if mode != MODE_BM else np.zeros((6, 6))
-    b = np.zeros((m, 3))
-    return core(W, ln, b, w, lo, hi, j1, j2, basic, mode, nu, probe, d, kc, D, True, Kg,
-                torque, out, iout)
+    return cycle_given(W, ln, D, pose, w, ES, dead, lo, hi, j1, j2, basic, mode, nu, probe, d,
+                       mcom, g, torque, out, iout)
 
 
 # --- batch ----------------------------------------------------------------------------------
