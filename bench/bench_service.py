@@ -12,17 +12,31 @@ Phases (ROWC, method ``intermediate`` = SOTDA corners + ν = 0.5, water-jet wren
   4. REST /distribute with 8 concurrent clients: requests/s and p99.
 Reference measured in the same run: the in-process ``solvers.tension.distribute`` time for the
 same states, so ``ratio = round trip / in-process compute`` shows the service overhead.
+
+Host tuning (``--tuning``, default ``realtime``): the server is started as deploy/cdpr.env's
+real-time profile configures it: ``CDPR_CPU_DMA_LATENCY_US=0`` (no deep CPU idle states while it
+runs), ``CDPR_GIL_SWITCH_INTERVAL_US=250``, ``CDPR_STREAM_RT_PRIORITY=50`` (SCHED_FIFO stream
+loop) and, with ≥ 2 CPUs, the stream plane (``CDPR_STREAM_PORT=0``: a child process serving only
+the stream) on ``CDPR_STREAM_CPUS`` = the first CPU, the HTTP loop and the job workers on the
+others (``CDPR_HTTP_CPUS``, ``CDPR_JOB_CPUS``). The controller client of phases 1 and 3 runs on
+the stream CPU too (it alternates with the server: it waits while the server answers); the four
+clients of phase 2 float. ``cdpr_client`` finds the plane's port through ``/ready``.
+``--tuning none`` starts the server with the defaults (no pinning, no latency request) for
+comparison.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import multiprocessing as mp
+import os
 import sys
 import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -65,44 +79,137 @@ def in_process_reference(cycles: int, rate_hz: float = 0.0) -> list[float]:
     return out
 
 
+def _hiccup_meter(cpu: int, stop: Any, out: Any, period: float = 1e-3) -> None:
+    """cyclictest in miniature: on ``cpu`` at SCHED_FIFO 99 (when permitted), sleep ``period``
+    again and again and record how late each wake-up is. What even the highest-priority task on
+    that CPU suffers (hypervisor preemption, non-preemptible kernel work) bounds from below what
+    the stream can achieve there."""
+    os.sched_setaffinity(0, {cpu})
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(99))
+        rt = True
+    except OSError:
+        rt = False
+    late: list[float] = []
+    while not stop.is_set():
+        t0 = time.perf_counter()
+        time.sleep(period)
+        late.append(time.perf_counter() - t0 - period)
+    a = np.asarray(late) * 1e6
+    out.put((cpu, rt, len(a), float(np.percentile(a, 99.99)), float(a.max()),
+             int(np.sum(a > 1000)), int(np.sum(a > 2000))))
+
+
+class Hiccups:
+    """``with Hiccups() as h: ...; print(h.report)``: one :func:`_hiccup_meter` per CPU."""
+
+    def __enter__(self) -> Hiccups:
+        ctx = mp.get_context("spawn")
+        self._stop = ctx.Event()
+        self._out: Any = ctx.Queue()
+        cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+        self._procs = [ctx.Process(target=_hiccup_meter, args=(c, self._stop, self._out),
+                                   daemon=True) for c in cpus]
+        for p in self._procs:
+            p.start()
+        time.sleep(0.5)
+        self.report = "platform: no hiccup meter"
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        rows = sorted(self._out.get(timeout=30) for _ in self._procs)
+        for p in self._procs:
+            p.join(timeout=10)
+        self.report = "    platform (FIFO-99 sleeper per CPU, 1 ms period): " + "; ".join(
+            f"cpu{c}{'' if rt else ' (not RT)'}: {n} wake-ups, p99.99 {p:.0f} µs, "
+            f"max {mx:.0f} µs, >1 ms {n1}, >2 ms {n2}" for c, rt, n, p, mx, n1, n2 in rows)
+
+
+def tuning_env(kind: str) -> tuple[dict[str, str], frozenset[int] | None]:
+    """(server environment, CPUs of the controller client) for ``--tuning``."""
+    if kind == "none":
+        return {}, None
+    env = {"CDPR_CPU_DMA_LATENCY_US": "0", "CDPR_GIL_SWITCH_INTERVAL_US": "250",
+           "CDPR_STREAM_RT_PRIORITY": "50"}
+    allowed = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    if len(allowed) < 2:
+        return env, None
+    stream = frozenset({allowed[0]})
+    rest = ",".join(str(c) for c in allowed[1:])
+    env.update({"CDPR_STREAM_PORT": "0", "CDPR_STREAM_CPUS": str(allowed[0]),
+                "CDPR_HTTP_CPUS": rest, "CDPR_JOB_CPUS": rest})
+    return env, stream
+
+
+@contextlib.contextmanager
+def pinned(cpus: frozenset[int] | None):  # type: ignore[no-untyped-def]
+    """Run the calling thread on ``cpus`` for the block (no-op for None)."""
+    if cpus is None:
+        yield
+        return
+    before = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, cpus)
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, before)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seconds", type=float, default=60.0, help="per stream phase (default 60)")
     ap.add_argument("--rate", type=float, default=500.0)
     ap.add_argument("--workspace-points", type=int, default=50_000)
     ap.add_argument("--rest-seconds", type=float, default=10.0)
+    ap.add_argument("--tuning", choices=("realtime", "none"), default="realtime",
+                    help="server host tuning (see the module docstring)")
     args = ap.parse_args()
     cycles = int(args.seconds * args.rate)
-
-    hot = np.asarray(in_process_reference(min(cycles, 5000))) * 1e6
-    ref = np.asarray(in_process_reference(min(cycles, 2500), args.rate)) * 1e6
-    ref_p50 = float(np.percentile(ref, 50))
-    print(f"reference: in-process distribute (intermediate, ν=0.5), back to back: "
-          f"p50 = {np.percentile(hot, 50):.1f} µs, p99 = {np.percentile(hot, 99):.1f} µs; "
-          f"paced at {args.rate:g} Hz (idle gaps as in the stream): p50 = {ref_p50:.1f} µs, "
-          f"p99 = {np.percentile(ref, 99):.1f} µs")
+    env, client_cpus = tuning_env(args.tuning)
 
     with tempfile.TemporaryDirectory() as tmp, LiveServer(Path(tmp) / "bench.sqlite3",
-                                                          token=TOKEN) as srv:
+                                                          token=TOKEN, env=env) as srv:
         url = srv.url
-        print(f"server: {url} (uvicorn subprocess, pid {srv.proc.pid if srv.proc else '?'})")
+        print(f"server: {url} (uvicorn subprocess, pid {srv.proc.pid if srv.proc else '?'}), "
+              f"tuning {args.tuning}: "
+              + (", ".join(f"{k}={v}" for k, v in env.items() if v) or "defaults")
+              + (f"; controller client on CPUs {sorted(client_cpus)}" if client_cpus else ""))
+        with Client(url, token=TOKEN) as c:
+            plane = c.stream_port()
+        print("streams: " + (f"dedicated stream plane on port {plane}" if plane is not None
+                             else "served by the HTTP event loop"))
+        # reference under the same host state (the server's latency request is system-wide)
+        with pinned(client_cpus):
+            hot = np.asarray(in_process_reference(min(cycles, 5000))) * 1e6
+            ref = np.asarray(in_process_reference(min(cycles, 2500), args.rate)) * 1e6
+        ref_p50 = float(np.percentile(ref, 50))
+        print(f"reference: in-process distribute (intermediate, ν=0.5), back to back: "
+              f"p50 = {np.percentile(hot, 50):.1f} µs, p99 = {np.percentile(hot, 99):.1f} µs; "
+              f"paced at {args.rate:g} Hz (idle gaps as in the stream): p50 = {ref_p50:.1f} µs, "
+              f"p99 = {np.percentile(ref, 99):.1f} µs")
         print(f"\n[1] one stream, {args.rate:g} Hz, {cycles} cycles")
         for enc in ("msgpack", "json"):
-            rtt, server = stream_round_trips(url, TOKEN, encoding=enc, cycles=cycles,
-                                             rate_hz=args.rate)
+            with Hiccups() as hic, pinned(client_cpus):
+                rtt, server = stream_round_trips(url, TOKEN, encoding=enc, cycles=cycles,
+                                                 rate_hz=args.rate)
             st = summarize(f"stream {enc}", rtt, server)
             verdict = ("OK" if st.p50_us <= 300 and st.p99_us <= 1000 and st.late == 0
                        else "MISSED")
             print(st.line(), f" ratio rtt/in-process = {st.p50_us / ref_p50:.2f}", verdict)
+            print(hic.report)
 
         print(f"\n[2] four simultaneous streams (msgpack), {cycles} cycles each")
         ctx = mp.get_context("spawn")
-        with ctx.Pool(4) as pool:
+        with Hiccups() as hic, ctx.Pool(4) as pool:
             results = pool.map(_one_stream, [(url, "msgpack", cycles, args.rate)] * 4)
         for k, (rtt, server) in enumerate(results):
             print(summarize(f"stream {k + 1}/4 msgpack", rtt, server).line())
         allr = [x for r, _ in results for x in r]
-        print(summarize("all 4 streams", allr, [s for _, ss in results for s in ss]).line())
+        st = summarize("all 4 streams", allr, [s for _, ss in results for s in ss])
+        verdict = "OK" if st.p50_us <= 300 and st.p99_us <= 1000 and st.late == 0 else "MISSED"
+        print(st.line(), verdict)
+        print(hic.report)
 
         print(f"\n[3] one stream while {args.workspace_points}-pose workspace jobs run "
               "back to back in the job pool")
@@ -121,12 +228,14 @@ def main() -> int:
         worker = threading.Thread(target=jobs)
         worker.start()
         time.sleep(1.0)
-        rtt, server = stream_round_trips(url, TOKEN, encoding="msgpack", cycles=cycles,
-                                         rate_hz=args.rate, warmup=0)
+        with Hiccups() as hic, pinned(client_cpus):
+            rtt, server = stream_round_trips(url, TOKEN, encoding="msgpack", cycles=cycles,
+                                             rate_hz=args.rate, warmup=0)
         stop.set()
         worker.join()
         st = summarize("stream msgpack during jobs", rtt, server)
         print(st.line(), "OK" if st.late <= 0.001 * st.n else "MISSED")
+        print(hic.report)
         busy = sum(done)
         print(f"    {len(done)} jobs of {n ** 3} poses ran ({busy:.1f} s of worker compute, "
               f"median {np.median(done) if done else float('nan'):.2f} s per job)")

@@ -181,12 +181,23 @@ class _Base:
         headers.update(extra or {})
         return headers
 
-    def _ws_url(self, robot_id: str, query: dict[str, Any]) -> str:
+    def _ws_url(self, robot_id: str, query: dict[str, Any], base: str | None = None) -> str:
+        """ws(s):// URL of the stream; ``base`` (http(s)://host:port) defaults to the client's."""
         from urllib.parse import urlencode
 
-        url = self.base_url.replace("https://", "wss://").replace("http://", "ws://")
+        url = (base or self.base_url).rstrip("/")
+        url = url.replace("https://", "wss://").replace("http://", "ws://")
         qs = urlencode({k: v for k, v in query.items() if v is not None})
         return f"{url}/api/v1/robots/{robot_id}/stream" + (f"?{qs}" if qs else "")
+
+    def _with_port(self, port: int) -> str:
+        """The client's base URL with another port (the server's advertised stream plane)."""
+        from urllib.parse import urlsplit, urlunsplit
+
+        parts = urlsplit(self.base_url)
+        host = parts.hostname or "127.0.0.1"
+        netloc = f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+        return urlunsplit((parts.scheme, netloc, parts.path, "", ""))
 
 
 class Client(_Base):
@@ -426,15 +437,35 @@ class Client(_Base):
     def stream(self, robot_id: str, *, encoding: Encoding = "json", method: str | None = None,
                nu: float | None = None, model: str | None = None,
                deadline: float | None = 0.002,
-               transport: StreamTransport | None = None) -> Stream:
-        """Open the control stream (a real websocket unless ``transport`` is given)."""
+               transport: StreamTransport | None = None,
+               stream_url: str | None = None, discover: bool = True) -> Stream:
+        """Open the control stream (a real websocket unless ``transport`` is given).
+
+        Where: ``stream_url`` (an http(s):// base, e.g. behind a proxy), else the server's
+        dedicated stream plane when ``/ready`` advertises one (``discover``), else the client's
+        base URL."""
         if transport is None:
-            url = self._ws_url(robot_id, {"method": method, "nu": nu, "model": model})
+            base = stream_url
+            if base is None and discover:
+                port = self.stream_port()
+                base = self._with_port(port) if port is not None else None
+            url = self._ws_url(robot_id, {"method": method, "nu": nu, "model": model}, base)
             if url.startswith("wss://"):
                 transport = WebsocketsTransport(url, encoding=encoding, token=self.token)
             else:
                 transport = SansIOTransport(url, encoding=encoding, token=self.token)
         return Stream(transport, encoding=encoding, deadline=deadline)
+
+
+    def stream_port(self) -> int | None:
+        """The port of the server's dedicated stream plane (``/ready`` → ``detail.stream_port``),
+        or None: streams are served on the HTTP port (or the server could not tell)."""
+        try:
+            r = self._http.get("/ready", headers=self._headers(None))
+            port = r.json().get("detail", {}).get("stream_port")
+            return int(port) if port is not None else None
+        except (httpx.HTTPError, ValueError, AttributeError):
+            return None
 
 
 class AsyncClient(_Base):

@@ -9,13 +9,13 @@ tests; it has no receive timeout).
 
 from __future__ import annotations
 
-import json
 import socket
 import time
 from typing import Any, Protocol
 from urllib.parse import urlsplit
 
 import msgpack
+import orjson
 
 from api_schemas.stream import (
     SUBPROTOCOL_JSON,
@@ -194,6 +194,15 @@ class InProcessTransport:
         self._session.close()
 
 
+def _json_default(x: Any) -> Any:
+    """What orjson does not take by itself: float subclasses (numpy scalars), array-likes."""
+    if isinstance(x, float):
+        return float(x)
+    if hasattr(x, "tolist"):
+        return x.tolist()
+    raise TypeError(f"cannot encode {type(x).__name__} in a stream message")
+
+
 class Stream:
     """Sequential request/reply over a transport; ``seq`` numbers are assigned if absent.
 
@@ -221,13 +230,13 @@ class Stream:
     def _encode(self, obj: dict[str, Any]) -> str | bytes:
         if self.encoding == "msgpack":
             return msgpack.packb(obj, use_bin_type=True)  # type: ignore[no-any-return]
-        return json.dumps(obj, separators=(",", ":"))
+        return orjson.dumps(obj, default=_json_default, option=orjson.OPT_SERIALIZE_NUMPY).decode()
 
     def _decode(self, frame: str | bytes) -> dict[str, Any]:
         if isinstance(frame, bytes) and self.encoding == "msgpack":
             out = msgpack.unpackb(frame, raw=False)
         else:
-            out = json.loads(frame)
+            out = orjson.loads(frame)
         if not isinstance(out, dict):
             raise StreamClosed("unexpected reply")
         return out

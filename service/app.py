@@ -20,9 +20,17 @@ from service.errors import install_error_handlers
 from service.jobs import JobRunner
 from service.logs import configure_logging
 from service.metrics import BodyLimitMiddleware, Metrics, MetricsMiddleware
+from service.realtime import (
+    apply_host_tuning,
+    freeze_gc,
+    parse_cpus,
+    pin_current_thread,
+    tune_stream_thread,
+)
 from service.registry import Registry
 from service.settings import Settings
 from service.state import AppState
+from service.stream_plane import StreamPlane
 
 log = logging.getLogger("cdpr.app")
 API_PREFIX = "/api/v1"
@@ -58,14 +66,31 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         token = settings.resolved_token()
+        job_cpus = settings.resolved_job_cpus()  # before pinning: "the other CPUs"
+        tuning = apply_host_tuning(settings.cpu_dma_latency_us, settings.gil_switch_interval_us)
+        tuning.job_cpus = sorted(job_cpus) if job_cpus else None
+        if settings.stream_port is None:  # this loop answers the streams
+            tune_stream_thread(tuning, settings.stream_cpus, settings.stream_rt_priority)
+        elif settings.http_cpus:  # the stream plane (a child process) takes the stream CPUs
+            http_cpus = parse_cpus(settings.http_cpus)
+            if pin_current_thread(http_cpus, "http"):
+                tuning.http_cpus = sorted(http_cpus)
         db = Database(settings.db_path)
         jobs = JobRunner(db, metrics, settings.job_workers, settings.dask_scheduler,
-                         settings.job_nice)
+                         settings.job_nice, job_cpus)
         state = AppState(settings=settings, db=db, registry=Registry(db), jobs=jobs,
-                         metrics=metrics, token=token)
+                         metrics=metrics, token=token, tuning=tuning)
         app.state.cdpr = state
         jobs.start()
         await asyncio.to_thread(_warm_up, state)
+        plane: StreamPlane | None = None
+        if settings.stream_port is not None:
+            plane = StreamPlane(settings)
+            tuning.stream_port = await asyncio.to_thread(plane.start)
+            state.stream_plane = plane
+        if settings.gc_freeze:
+            tuning.gc_frozen = freeze_gc()
+        log.info("host tuning", extra=tuning.as_dict())
         state.ready = True
         log.info("service started", extra={
             "db": str(settings.db_path), "schema_version": db.schema_version,
@@ -78,8 +103,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             yield
         finally:
             state.ready = False
+            if plane is not None:
+                await asyncio.to_thread(plane.stop)
             jobs.shutdown()
             db.close()
+            tuning.release()
             log.info("service stopped")
 
     app = FastAPI(

@@ -53,13 +53,15 @@ def stream_round_trips(url: str, token: str | None, *, robot: str = "rowc",
                        encoding: str = "msgpack", method: str = "intermediate", nu: float = 0.5,
                        cycles: int = 1000, rate_hz: float = 500.0,
                        external_wrench: list[float] | None = None,
-                       warmup: int = 200) -> tuple[list[float], list[float]]:
-    """Send ``cycles`` messages paced at ``rate_hz`` (sleep, then spin to the tick); return the
-    round-trip times [s] and the server compute times [µs]."""
+                       warmup: int = 200, spin_us: float = 150.0,
+                       ) -> tuple[list[float], list[float]]:
+    """Send ``cycles`` messages paced at ``rate_hz`` (sleep, then spin the last ``spin_us`` to
+    the tick); return the round-trip times [s] and the server compute times [µs]."""
     wrench = external_wrench if external_wrench is not None else [0, 30, 0, 0, 0, 0]
     rtt: list[float] = []
     server: list[float] = []
     period = 1.0 / rate_hz if rate_hz > 0 else 0.0
+    spin = spin_us * 1e-6
     with Client(url, token=token) as c, c.stream(robot, encoding=encoding,  # type: ignore[arg-type]
                                                  method=method, nu=nu, deadline=1.0) as s:
         for i in range(warmup):
@@ -69,8 +71,8 @@ def stream_round_trips(url: str, token: str | None, *, robot: str = "rowc",
             if period:
                 next_t += period
                 slack = next_t - time.perf_counter()
-                if slack > 4e-4:  # sleep most of the gap: a spinning client steals a core
-                    time.sleep(slack - 3e-4)
+                if slack > spin:  # sleep most of the gap: a spinning client steals a core
+                    time.sleep(slack - spin)
                 while time.perf_counter() < next_t:
                     pass
             t0 = time.perf_counter()

@@ -96,11 +96,16 @@ class Reporter:
 _WORKER: dict[str, Any] = {}
 
 
-def _worker_init(queue: Any, cancels: Any, parent_pid: int, nice: int = 0) -> None:
+def _worker_init(queue: Any, cancels: Any, parent_pid: int, nice: int = 0,
+                 cpus: frozenset[int] | None = None) -> None:
     import os
 
     _WORKER["queue"] = queue
     _WORKER["cancels"] = cancels
+    if cpus:  # off the stream's cores (CDPR_JOB_CPUS)
+        from service.realtime import pin_current_thread
+
+        pin_current_thread(cpus, "job worker")
     if nice > 0:
         # below the server's priority: on a loaded host the control stream wins the CPU
         with contextlib.suppress(OSError):
@@ -157,8 +162,10 @@ class JobNotFinished(Exception):
 
 class JobRunner:
     def __init__(self, db: Database, metrics: Metrics, workers: int = 1,
-                 dask_scheduler: str | None = None, nice: int = 10) -> None:
+                 dask_scheduler: str | None = None, nice: int = 10,
+                 cpus: frozenset[int] | None = None) -> None:
         self.db = db
+        self.cpus = cpus
         self.metrics = metrics
         self.workers = workers
         self.dask_scheduler = dask_scheduler
@@ -191,7 +198,7 @@ class JobRunner:
         self._cancels = ctx.Array("q", CANCEL_SLOTS, lock=False)
         self._pool = ProcessPoolExecutor(
             max_workers=self.workers, mp_context=ctx, initializer=_worker_init,
-            initargs=(self._queue, self._cancels, os.getpid(), self.nice))
+            initargs=(self._queue, self._cancels, os.getpid(), self.nice, self.cpus))
         for _ in range(self.workers):
             self._pool.submit(_noop)
         self._reader = threading.Thread(target=self._read_progress, daemon=True,

@@ -41,3 +41,17 @@ def configure_logging(level: str = "info", json_logs: bool = True) -> None:
     handler._cdpr = True  # type: ignore[attr-defined]
     logger.addHandler(handler)
     logger.propagate = False
+
+
+def uvicorn_log_config(json_logs: bool, level: str) -> dict[str, object] | None:
+    """uvicorn's own loggers through the same JSON formatter (None: uvicorn's default)."""
+    if not json_logs:
+        return None
+    handler = {"class": "logging.StreamHandler", "formatter": "json", "stream": "ext://sys.stderr"}
+    logger = {"handlers": ["default"], "level": level.upper(), "propagate": False}
+    return {
+        "version": 1, "disable_existing_loggers": False,
+        "formatters": {"json": {"()": "service.logs.JsonFormatter"}},
+        "handlers": {"default": handler},
+        "loggers": {"uvicorn": logger, "uvicorn.error": logger, "uvicorn.access": logger},
+    }

@@ -9,7 +9,7 @@ from __future__ import annotations
 import logging
 import sys
 
-from service.logs import configure_logging
+from service.logs import configure_logging, uvicorn_log_config
 from service.settings import Settings, is_loopback
 
 log = logging.getLogger("cdpr.server")
@@ -25,20 +25,6 @@ def check_bind(settings: Settings) -> None:
         raise BindRefused(
             f"refusing to bind to {settings.host}: no token configured (set CDPR_TOKEN or "
             "CDPR_TOKEN_FILE), only loopback addresses are allowed without one")
-
-
-def uvicorn_log_config(json_logs: bool, level: str) -> dict[str, object] | None:
-    """uvicorn's own loggers through the same JSON formatter (None: uvicorn's default)."""
-    if not json_logs:
-        return None
-    handler = {"class": "logging.StreamHandler", "formatter": "json", "stream": "ext://sys.stderr"}
-    logger = {"handlers": ["default"], "level": level.upper(), "propagate": False}
-    return {
-        "version": 1, "disable_existing_loggers": False,
-        "formatters": {"json": {"()": "service.logs.JsonFormatter"}},
-        "handlers": {"default": handler},
-        "loggers": {"uvicorn": logger, "uvicorn.error": logger, "uvicorn.access": logger},
-    }
 
 
 def serve(settings: Settings | None = None) -> int:

@@ -8,10 +8,11 @@ Examples: ``CDPR_DB_PATH=/var/lib/cdpr/cdpr.sqlite3``, ``CDPR_TOKEN_FILE=/run/se
 from __future__ import annotations
 
 import ipaddress
+import os
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, SecretStr
+from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 
@@ -39,9 +40,55 @@ class Settings(BaseSettings):
     job_nice: int = Field(default=10, ge=0, le=19,
                           description="niceness of pool workers (the stream keeps priority)")
 
+    stream_port: int | None = Field(
+        default=None, ge=0, le=65535,
+        description="serve the control stream also on this port, from a dedicated event loop "
+                    "thread (the stream plane; 0: any free port)")
+    stream_cpus: str | None = Field(
+        default=None, description="CPU list for the event loop that answers streams, e.g. '0'")
+    http_cpus: str | None = Field(
+        default=None, description="CPU list for the HTTP event loop when the stream plane is on")
+    job_cpus: str | None = Field(
+        default=None, description="CPU list for job workers (default: the others, when "
+                                  "stream_cpus is set)")
+    cpu_dma_latency_us: int | None = Field(
+        default=None, ge=0, le=100_000,
+        description="hold /dev/cpu_dma_latency at this value [µs] (0: CPUs never sleep deeply)")
+    gil_switch_interval_us: float | None = Field(
+        default=None, gt=0, le=100_000,
+        description="sys.setswitchinterval for the server [µs] (Python's default: 5000); a "
+                    "shorter one bounds how long a busy server thread delays the stream")
+    stream_rt_priority: int | None = Field(
+        default=None, ge=1, le=99,
+        description="SCHED_FIFO priority of the event-loop thread (needs CAP_SYS_NICE; threads "
+                    "and job workers it starts stay ordinary)")
+    gc_freeze: bool = Field(default=True, description="freeze start-up objects out of the GC")
+
     cors_origins: list[str] = Field(default_factory=list, description="CORS off when empty")
     log_level: str = "info"
     log_json: bool = True
+
+    @field_validator("stream_cpus", "http_cpus", "job_cpus")
+    @classmethod
+    def _cpu_list(cls, v: str | None) -> str | None:
+        if v is not None and v.strip():
+            from service.realtime import parse_cpus
+
+            parse_cpus(v)  # ValueError → a validation error naming the field
+            return v.strip()
+        return None
+
+    def resolved_job_cpus(self) -> frozenset[int] | None:
+        """``job_cpus``, or when only ``stream_cpus`` is set, the other CPUs this process may
+        use (None when that leaves none, or nothing is configured)."""
+        from service.realtime import parse_cpus
+
+        if self.job_cpus:
+            return parse_cpus(self.job_cpus)
+        if not self.stream_cpus or not hasattr(os, "sched_getaffinity"):
+            return None
+        rest = frozenset(os.sched_getaffinity(0)) - parse_cpus(self.stream_cpus)
+        return rest or None
 
     def resolved_token(self) -> str | None:
         """The configured token (``token`` wins over ``token_file``), or None."""

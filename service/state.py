@@ -11,6 +11,7 @@ from service.contexts import ContextPool
 from service.db import Database
 from service.jobs import JobRunner
 from service.metrics import Metrics
+from service.realtime import HostTuning
 from service.registry import Registry
 from service.settings import Settings
 
@@ -23,8 +24,10 @@ class AppState:
     jobs: JobRunner
     metrics: Metrics
     token: str | None
+    tuning: HostTuning = field(default_factory=HostTuning)
     started: float = field(default_factory=time.time)
     ready: bool = False
     contexts: ContextPool = field(default_factory=ContextPool)
     sessions: dict[str, Any] = field(default_factory=dict)  # live estimators by session id
+    stream_plane: Any = None  # service.stream_plane.StreamPlane when CDPR_STREAM_PORT is set
     sessions_lock: threading.Lock = field(default_factory=threading.Lock)

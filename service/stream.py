@@ -17,6 +17,7 @@ Protocol (see docs/service.md):
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import json
 import logging
@@ -26,6 +27,7 @@ from typing import Any
 
 import msgpack
 import numpy as np
+import orjson
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from pydantic import ValidationError
 
@@ -45,7 +47,19 @@ _FIELDS = frozenset(StreamMessage.model_fields)
 _FAST_KEYS = frozenset({"seq", "pose", "external_wrench", "controller_force"})
 _SEQ_MAX = 2**63 - 1
 _TWO_PI = 2 * math.pi
-_JSON = json.JSONEncoder(separators=(",", ":"))  # = json.dumps(obj, separators=(",", ":"))
+
+
+def _json_loads(frame: str | bytes) -> Any:
+    """orjson (≈ 5× faster) with the standard library's semantics where they differ: orjson
+    turns integers beyond 64 bits into floats and rejects NaN/Infinity literals, so those
+    frames are decoded again by :func:`json.loads` (and then refused by the schema)."""
+    try:
+        raw = orjson.loads(frame)
+    except orjson.JSONDecodeError:
+        return json.loads(frame)
+    if type(raw) is dict and type(raw.get("seq")) is float:
+        return json.loads(frame)
+    return raw
 
 
 def _vec6(v: Any, lim: float) -> bool:
@@ -129,18 +143,19 @@ class StreamSession:
     # -- codec ----------------------------------------------------------------------------
     def decode(self, frame: str | bytes) -> Any:
         try:
-            if isinstance(frame, bytes):
-                if self.encoding == "msgpack":
-                    return msgpack.unpackb(frame, raw=False)
-                return json.loads(frame)
-            return json.loads(frame)
+            if isinstance(frame, bytes) and self.encoding == "msgpack":
+                return msgpack.unpackb(frame, raw=False)
+            return _json_loads(frame)
         except Exception as exc:
             raise _BadMessage("malformed", f"cannot decode the message: {exc}", None) from None
 
     def encode(self, obj: dict[str, Any]) -> str | bytes:
         if self.encoding == "msgpack":
             return self._packer.pack(obj)  # type: ignore[no-any-return]
-        return _JSON.encode(obj)
+        try:
+            return orjson.dumps(obj).decode()  # the replies hold finite floats only
+        except TypeError:  # an echoed seq beyond 64 bits (error replies): the slow encoder
+            return json.dumps(obj, separators=(",", ":"))
 
     # -- one cycle ------------------------------------------------------------------------
     def handle(self, frame: str | bytes) -> str | bytes:
@@ -238,50 +253,60 @@ def _negotiate(ws: WebSocket) -> tuple[str, str | None]:
     return ws.query_params.get("encoding", "json"), None
 
 
+async def serve_stream(ws: WebSocket, robot_id: str) -> None:
+    """The websocket endpoint (HTTP app and the dedicated stream plane, service/stream_plane.py):
+    authenticate, negotiate, set the session up off the loop, then answer message by message."""
+    state: AppState = ws.app.state.cdpr
+    try:
+        check_token(ws, state, allow_query=True)
+    except ServiceError:
+        await ws.close(code=1008, reason="unauthorized")
+        return
+    encoding, subprotocol = _negotiate(ws)
+    q = ws.query_params
+    try:
+        if encoding not in ("json", "msgpack"):
+            raise _BadMessage("invalid_input", "encoding must be json or msgpack", "encoding")
+        nu = float(q.get("nu", "0"))
+        if not 0.0 <= nu < 1.0:
+            raise _BadMessage("invalid_input", "nu must be in [0, 1)", "nu")
+        model = q.get("model", "I")
+        if model not in ("I", "II"):
+            raise _BadMessage("invalid_input", "model must be I or II", "model")
+        # set-up (context, free-pair choice, a warm-up solve: ~1-2 ms) off the event loop,
+        # so that opening a stream never delays the replies of the running ones
+        session = await asyncio.to_thread(StreamSession, state, robot_id, encoding,
+                                          q.get("method", "barycenter"), nu, model)
+    except (RegistryError, _BadMessage, ValueError) as exc:
+        await ws.close(code=1008 if not isinstance(exc, RegistryError) else 4404,
+                       reason=str(getattr(exc, "message", exc))[:120])
+        return
+    await ws.accept(subprotocol=subprotocol)
+    state.metrics.streams_open.inc()
+    log.info("stream opened", extra={"robot": robot_id, "encoding": encoding})
+    try:
+        while True:
+            message = await ws.receive()
+            if message["type"] == "websocket.disconnect":
+                break
+            frame = message.get("bytes")
+            if frame is None:
+                frame = message.get("text", "")
+            reply = session.handle(frame)
+            if isinstance(reply, bytes):
+                await ws.send_bytes(reply)
+            else:
+                await ws.send_text(reply)
+    except WebSocketDisconnect:
+        pass
+    finally:
+        state.metrics.streams_open.dec()
+        log.info("stream closed", extra={"robot": robot_id, "messages": session.messages})
+
+
+STREAM_PATH = "/robots/{robot_id}/stream"
+
+
 def register_stream(router: APIRouter) -> None:
-    @router.websocket("/robots/{robot_id}/stream")
-    async def stream(ws: WebSocket, robot_id: str) -> None:
-        state: AppState = ws.app.state.cdpr
-        try:
-            check_token(ws, state, allow_query=True)
-        except ServiceError:
-            await ws.close(code=1008, reason="unauthorized")
-            return
-        encoding, subprotocol = _negotiate(ws)
-        q = ws.query_params
-        try:
-            if encoding not in ("json", "msgpack"):
-                raise _BadMessage("invalid_input", "encoding must be json or msgpack", "encoding")
-            nu = float(q.get("nu", "0"))
-            if not 0.0 <= nu < 1.0:
-                raise _BadMessage("invalid_input", "nu must be in [0, 1)", "nu")
-            model = q.get("model", "I")
-            if model not in ("I", "II"):
-                raise _BadMessage("invalid_input", "model must be I or II", "model")
-            session = StreamSession(state, robot_id, encoding, q.get("method", "barycenter"),
-                                    nu, model)
-        except (RegistryError, _BadMessage, ValueError) as exc:
-            await ws.close(code=1008 if not isinstance(exc, RegistryError) else 4404,
-                           reason=str(getattr(exc, "message", exc))[:120])
-            return
-        await ws.accept(subprotocol=subprotocol)
-        state.metrics.streams_open.inc()
-        log.info("stream opened", extra={"robot": robot_id, "encoding": encoding})
-        try:
-            while True:
-                message = await ws.receive()
-                if message["type"] == "websocket.disconnect":
-                    break
-                frame = message.get("bytes")
-                if frame is None:
-                    frame = message.get("text", "")
-                reply = session.handle(frame)
-                if isinstance(reply, bytes):
-                    await ws.send_bytes(reply)
-                else:
-                    await ws.send_text(reply)
-        except WebSocketDisconnect:
-            pass
-        finally:
-            state.metrics.streams_open.dec()
-            log.info("stream closed", extra={"robot": robot_id, "messages": session.messages})
+    """Add the stream endpoint to ``router`` (mounted under /api/v1)."""
+    router.add_api_websocket_route(STREAM_PATH, serve_stream)

@@ -39,7 +39,8 @@ class LiveServer:
     def start(self) -> LiveServer:
         env = dict(os.environ)
         env.update({"CDPR_DB_PATH": str(self.db_path), "CDPR_HOST": "127.0.0.1",
-                    "CDPR_PORT": str(self.port), "CDPR_LOG_LEVEL": "warning"})
+                    "CDPR_PORT": str(self.port), "CDPR_LOG_LEVEL": "warning",
+                    "CDPR_GC_FREEZE": "true"})
         env.pop("CDPR_TOKEN", None)
         env.pop("CDPR_TOKEN_FILE", None)
         if self.token:

@@ -8,6 +8,8 @@ import matplotlib
 from hypothesis import HealthCheck, settings
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+# in-process apps are created by the dozen here: do not freeze each one's objects out of the GC
+os.environ.setdefault("CDPR_GC_FREEZE", "false")
 matplotlib.use("Agg")
 
 settings.register_profile(

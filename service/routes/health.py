@@ -27,7 +27,15 @@ def ready(state: StateDep, response: Response) -> Health:
     detail = {"schema_version": schema,
               "auth": "token" if state.token else "none (loopback only)",
               "jobs": "dask" if state.settings.dask_scheduler else "process-pool"}
-    if not state.ready or schema == "unavailable":
+    plane_down = False
+    if state.tuning.stream_port is not None:  # the dedicated stream plane (service/stream_plane)
+        detail["stream_port"] = str(state.tuning.stream_port)
+        plane_down = state.stream_plane is not None and not state.stream_plane.alive()
+        detail["stream_plane"] = "down" if plane_down else "up"
+        if state.stream_plane is not None:
+            detail["stream_plane_pid"] = str(state.stream_plane.pid)
+            detail["stream_plane_restarts"] = str(state.stream_plane.restarts)
+    if not state.ready or schema == "unavailable" or plane_down:
         response.status_code = 503
         return Health(status="not_ready", version=service.__version__, detail=detail)
     return Health(status="ok", version=service.__version__, detail=detail)

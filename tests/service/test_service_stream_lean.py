@@ -34,3 +34,45 @@ def test_lean_and_full_paths_give_the_same_reply(client: TestClient, auth: dict)
             assert "error" in err, (frame, err)
             assert err["error"]["code"] == "invalid_input", err
             assert (err["error"]["field"] or "").startswith(field), err
+
+
+def test_json_frames_decode_as_the_standard_library_does() -> None:
+    """orjson on the hot path, json.loads where their semantics differ (big ints, NaN)."""
+    import json
+
+    from hypothesis import given
+    from hypothesis import strategies as st
+
+    from service.stream import _json_loads
+
+    for text in ('{"seq": 99999999999999999999, "pose": [0,0,0,0,0,0]}',
+                 '{"seq": 1, "pose": [NaN, 0, 0, 0, 0, 0]}', '{"seq": 1e3}', "[1, 2]"):
+        got, want = _json_loads(text), json.loads(text)
+        assert repr(got) == repr(want), text  # same types (int vs float), NaN where json has it
+
+    values = st.recursive(st.none() | st.booleans() | st.integers(-2**63, 2**63 - 1)
+                          | st.floats(allow_nan=False, allow_infinity=False) | st.text(),
+                          lambda kids: st.lists(kids) | st.dictionaries(st.text(), kids),
+                          max_leaves=20)
+
+    @given(values)
+    def same(v: object) -> None:
+        text = json.dumps(v)
+        assert _json_loads(text) == json.loads(text)
+        assert _json_loads(text.encode()) == json.loads(text)
+
+    same()
+
+
+def test_json_stream_errors_name_the_field_for_big_seq_and_nan(client: TestClient,
+                                                                auth: dict) -> None:
+    with client.websocket_connect(URL, headers=auth) as ws:
+        ws.send_text('{"seq": 99999999999999999999, "pose": [1.5, 0.35, 0.59, 0, 0, 0]}')
+        err = ws.receive_json()
+        assert err["error"]["field"] == "seq", err
+        ws.send_text('{"seq": 5, "pose": [NaN, 0.35, 0.59, 0, 0, 0]}')
+        err = ws.receive_json()
+        assert err["seq"] == 5, err
+        assert err["error"]["field"].startswith("pose"), err
+        ws.send_text('{"seq": 6, "pose": [1.5, 0.35, 0.59, 0, 0, 0]}')
+        assert ws.receive_json()["seq"] == 6  # the stream goes on

@@ -1,0 +1,173 @@
+"""Host tuning for the control stream: CPU pinning, a CPU wake-up latency request, GC freeze.
+
+All optional and off by default (the service runs anywhere); deploy/cdpr.env shows a real-time
+configuration. Linux-only calls degrade to a logged warning elsewhere or without permission.
+
+* ``CDPR_STREAM_CPUS`` pins the server's event-loop thread (where every stream message is
+  decoded, solved and answered) and the threads it starts later; ``CDPR_JOB_CPUS`` pins the job
+  pool workers. On a small host, giving jobs their own cores keeps a 50,000-pose workspace map
+  from delaying a control reply.
+* ``CDPR_CPU_DMA_LATENCY_US`` holds ``/dev/cpu_dma_latency`` open with that value (the Linux PM
+  QoS request cyclictest makes): idle CPUs stay out of deep idle states, so a message arriving
+  after the 2 ms idle gap of a control cycle meets a CPU that wakes at once with warm caches
+  (measured here: the paced kernel solve drops from ≈ 50 µs to ≈ 20 µs, see docs/service.md).
+  It costs power, not CPU time available to other processes.
+* :func:`freeze_gc` moves everything allocated at start-up (solvers, kernels, presets) out of the
+  collector's generations, so the rare full collections no longer walk it.
+"""
+
+from __future__ import annotations
+
+import gc
+import logging
+import os
+import struct
+import sys
+from dataclasses import dataclass, field
+from typing import IO
+
+log = logging.getLogger("cdpr.realtime")
+
+DMA_LATENCY_DEVICE = "/dev/cpu_dma_latency"
+
+
+def parse_cpus(text: str) -> frozenset[int]:
+    """CPU list in the kernel's notation (``"0"``, ``"0-3"``, ``"0,2-3"``) → set of CPU ids.
+
+    Raises:
+        ValueError: malformed list, negative id, or a reversed range.
+    """
+    cpus: set[int] = set()
+    for part in text.split(","):
+        part = part.strip()
+        if not part:
+            raise ValueError(f"empty entry in CPU list {text!r}")
+        lo_s, sep, hi_s = part.partition("-")
+        try:
+            lo = int(lo_s)
+            hi = int(hi_s) if sep else lo
+        except ValueError:
+            raise ValueError(f"not a CPU list: {text!r} (e.g. '0', '0-3', '0,2-3')") from None
+        if lo < 0 or hi < lo:
+            raise ValueError(f"bad CPU range {part!r} in {text!r}")
+        cpus.update(range(lo, hi + 1))
+    return frozenset(cpus)
+
+
+def pin_current_thread(cpus: frozenset[int], what: str) -> bool:
+    """Restrict the calling thread (and the threads/processes it creates afterwards) to
+    ``cpus``; False (logged) where unsupported or refused."""
+    setaffinity = getattr(os, "sched_setaffinity", None)
+    if setaffinity is None:
+        log.warning("CPU pinning unsupported on this platform", extra={"what": what})
+        return False
+    try:
+        setaffinity(0, cpus)
+    except OSError as exc:
+        log.warning("CPU pinning refused", extra={"what": what, "cpus": sorted(cpus),
+                                                   "error": str(exc)})
+        return False
+    return True
+
+
+def hold_dma_latency(latency_us: int, device: str = DMA_LATENCY_DEVICE) -> IO[bytes] | None:
+    """Open the PM QoS device and write ``latency_us`` (int32); the request holds while the
+    returned file stays open. None (logged) where unavailable or not permitted."""
+    try:
+        f = open(device, "wb", buffering=0)  # noqa: SIM115 (held open on purpose)
+    except OSError as exc:
+        log.warning("cannot request a CPU wake-up latency", extra={"device": device,
+                                                                    "error": str(exc)})
+        return None
+    try:
+        f.write(struct.pack("i", latency_us))
+    except OSError as exc:
+        f.close()
+        log.warning("CPU wake-up latency request refused", extra={"error": str(exc)})
+        return None
+    return f
+
+
+def set_realtime_priority(priority: int) -> bool:
+    """SCHED_FIFO at ``priority`` (1–99) for the calling thread, with SCHED_RESET_ON_FORK so
+    threads and processes it starts later (thread pools, job workers) are ordinary again;
+    False (logged) where unsupported or not permitted (needs CAP_SYS_NICE)."""
+    setscheduler = getattr(os, "sched_setscheduler", None)
+    if setscheduler is None or not hasattr(os, "SCHED_FIFO"):
+        log.warning("real-time scheduling unsupported on this platform")
+        return False
+    policy = os.SCHED_FIFO | getattr(os, "SCHED_RESET_ON_FORK", 0)
+    try:
+        setscheduler(0, policy, os.sched_param(priority))
+    except OSError as exc:
+        log.warning("real-time priority refused", extra={"priority": priority,
+                                                         "error": str(exc)})
+        return False
+    return True
+
+
+def freeze_gc() -> int:
+    """Collect once, then move every surviving object to the permanent generation; returns the
+    number of frozen objects."""
+    gc.collect()
+    gc.freeze()
+    return gc.get_freeze_count()
+
+
+@dataclass
+class HostTuning:
+    """What was applied at start-up (reported by ``/health`` and the start-up log)."""
+
+    stream_cpus: list[int] | None = None
+    http_cpus: list[int] | None = None
+    job_cpus: list[int] | None = None
+    stream_port: int | None = None
+    dma_latency_us: int | None = None
+    switch_interval_us: float | None = None
+    rt_priority: int | None = None
+    gc_frozen: int = 0
+    _dma: IO[bytes] | None = field(default=None, repr=False)
+
+    def as_dict(self) -> dict[str, object]:
+        return {"stream_cpus": self.stream_cpus, "http_cpus": self.http_cpus,
+                "job_cpus": self.job_cpus, "stream_port": self.stream_port,
+                "cpu_dma_latency_us": self.dma_latency_us,
+                "gil_switch_interval_us": self.switch_interval_us,
+                "stream_rt_priority": self.rt_priority,
+                "gc_frozen_objects": self.gc_frozen}
+
+    def release(self) -> None:
+        """Drop the wake-up latency request (closing the device restores the default)."""
+        if self._dma is not None:
+            self._dma.close()
+            self._dma = None
+            self.dma_latency_us = None
+
+
+def apply_host_tuning(dma_latency_us: int | None,
+                      switch_interval_us: float | None = None) -> HostTuning:
+    """Process-wide settings: hold the wake-up latency request, set the GIL switch interval."""
+    tuning = HostTuning()
+    if switch_interval_us is not None:
+        sys.setswitchinterval(switch_interval_us * 1e-6)
+        tuning.switch_interval_us = switch_interval_us
+    if dma_latency_us is not None:
+        tuning._dma = hold_dma_latency(dma_latency_us)
+        if tuning._dma is not None:
+            tuning.dma_latency_us = dma_latency_us
+    return tuning
+
+
+def tune_stream_thread(tuning: HostTuning, cpus: str | None, rt_priority: int | None) -> None:
+    """Pin the calling thread (the one whose event loop answers streams) and give it its
+    real-time priority, as configured; recorded in ``tuning``."""
+    if cpus:
+        cpu_set = parse_cpus(cpus)
+        if pin_current_thread(cpu_set, "stream"):
+            tuning.stream_cpus = sorted(cpu_set)
+    if rt_priority is not None and set_realtime_priority(rt_priority):
+        tuning.rt_priority = rt_priority
+
+
+__all__ = ["HostTuning", "apply_host_tuning", "freeze_gc", "hold_dma_latency", "parse_cpus",
+           "pin_current_thread", "set_realtime_priority", "tune_stream_thread"]

@@ -1,0 +1,175 @@
+"""Host tuning (service/realtime.py): CPU lists, pinning, the wake-up latency request, GC freeze,
+and their wiring into the settings, the job pool and the lifespan."""
+
+from __future__ import annotations
+
+import gc
+import multiprocessing as mp
+import os
+import struct
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import pytest
+from fastapi.testclient import TestClient
+from pydantic import ValidationError
+
+from service.app import create_app
+from service.jobs import _worker_init
+from service.realtime import (
+    apply_host_tuning,
+    freeze_gc,
+    hold_dma_latency,
+    parse_cpus,
+    pin_current_thread,
+    set_realtime_priority,
+    tune_stream_thread,
+)
+from service.settings import Settings
+
+linux_only = pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="Linux affinity")
+
+
+@pytest.mark.parametrize(("text", "cpus"), [
+    ("0", {0}), ("0-3", {0, 1, 2, 3}), ("0,2-3", {0, 2, 3}), (" 1 , 5 ", {1, 5}), ("2-2", {2}),
+])
+def test_parse_cpus(text: str, cpus: set[int]) -> None:
+    assert parse_cpus(text) == cpus
+
+
+@pytest.mark.parametrize("text", ["", "a", "3-1", "-1", "0,,1", "1-x"])
+def test_parse_cpus_rejects(text: str) -> None:
+    with pytest.raises(ValueError, match="CPU"):
+        parse_cpus(text)
+
+
+def test_settings_name_the_bad_cpu_field() -> None:
+    with pytest.raises(ValidationError) as info:
+        Settings(stream_cpus="0-x")
+    assert info.value.errors()[0]["loc"] == ("stream_cpus",)
+    with pytest.raises(ValidationError) as info:
+        Settings(cpu_dma_latency_us=-1)
+    assert info.value.errors()[0]["loc"] == ("cpu_dma_latency_us",)
+
+
+@linux_only
+def test_job_cpus_default_to_the_cpus_the_stream_does_not_use() -> None:
+    allowed = frozenset(os.sched_getaffinity(0))
+    first = min(allowed)
+    rest = allowed - {first}
+    assert Settings(stream_cpus=str(first)).resolved_job_cpus() == (rest or None)
+    assert Settings(stream_cpus=str(first), job_cpus=str(first)).resolved_job_cpus() == {first}
+    assert Settings().resolved_job_cpus() is None
+
+
+def test_hold_dma_latency_writes_an_int32_and_holds_until_released(tmp_path: Path) -> None:
+    dev = tmp_path / "cpu_dma_latency"
+    dev.touch()
+    f = hold_dma_latency(7, device=str(dev))
+    assert f is not None
+    assert not f.closed
+    assert struct.unpack("i", dev.read_bytes()) == (7,)
+    f.close()
+    assert hold_dma_latency(0, device=str(tmp_path / "missing" / "dev")) is None
+
+
+@linux_only
+def test_pinning_a_thread_restricts_it_and_its_children() -> None:
+    import threading
+
+    allowed = frozenset(os.sched_getaffinity(0))
+    one = frozenset({min(allowed)})
+    seen: dict[str, object] = {}
+
+    def body() -> None:
+        seen["ok"] = pin_current_thread(one, "test")
+        inner = threading.Thread(target=lambda: seen.setdefault("child", os.sched_getaffinity(0)))
+        inner.start()
+        inner.join()
+        seen["self"] = os.sched_getaffinity(0)
+
+    t = threading.Thread(target=body)
+    t.start()
+    t.join()
+    assert seen == {"ok": True, "self": one, "child": one}
+    assert frozenset(os.sched_getaffinity(0)) == allowed  # the calling thread is untouched
+    assert pin_current_thread(frozenset({10_000}), "test") is False  # refused → False, logged
+
+
+@linux_only
+def test_job_workers_pin_themselves_to_the_job_cpus() -> None:
+    one = frozenset({max(os.sched_getaffinity(0))})
+    ctx = mp.get_context("spawn")
+    with ProcessPoolExecutor(1, mp_context=ctx, initializer=_worker_init,
+                             initargs=(None, None, os.getpid(), 0, one)) as pool:
+        assert pool.submit(os.sched_getaffinity, 0).result(timeout=60) == one
+
+
+def test_freeze_gc_moves_objects_to_the_permanent_generation() -> None:
+    try:
+        assert freeze_gc() > 0
+        assert gc.get_freeze_count() > 0
+    finally:
+        gc.unfreeze()
+
+
+def test_apply_host_tuning_without_configuration_changes_nothing() -> None:
+    before = sys.getswitchinterval()
+    tuning = apply_host_tuning(None, None)
+    tune_stream_thread(tuning, None, None)
+    assert tuning.as_dict() == {
+        "stream_cpus": None, "http_cpus": None, "job_cpus": None, "stream_port": None,
+        "cpu_dma_latency_us": None, "gil_switch_interval_us": None, "stream_rt_priority": None,
+        "gc_frozen_objects": 0}
+    assert sys.getswitchinterval() == before
+    tuning.release()
+
+
+def test_switch_interval_is_set_and_recorded() -> None:
+    before = sys.getswitchinterval()
+    try:
+        tuning = apply_host_tuning(None, 250.0)
+        assert sys.getswitchinterval() == pytest.approx(250e-6)
+        assert tuning.switch_interval_us == 250.0
+    finally:
+        sys.setswitchinterval(before)
+
+
+@linux_only
+def test_realtime_priority_resets_for_new_threads() -> None:
+    """SCHED_FIFO on the stream thread only; threads it starts are SCHED_OTHER again."""
+    import threading
+
+    seen: dict[str, object] = {}
+
+    def body() -> None:
+        seen["ok"] = set_realtime_priority(10)
+        seen["self"] = os.sched_getscheduler(0)
+        inner = threading.Thread(target=lambda: seen.setdefault("child",
+                                                                os.sched_getscheduler(0)))
+        inner.start()
+        inner.join()
+
+    t = threading.Thread(target=body)
+    t.start()
+    t.join()
+    if not seen["ok"]:
+        pytest.skip("no CAP_SYS_NICE here")
+    assert seen["self"] == os.SCHED_FIFO | os.SCHED_RESET_ON_FORK
+    assert seen["child"] == os.SCHED_OTHER
+
+
+@linux_only
+def test_lifespan_applies_and_releases_the_tuning(tmp_path: Path) -> None:
+    cpus = ",".join(str(c) for c in sorted(os.sched_getaffinity(0)))
+    app = create_app(Settings(db_path=tmp_path / "db.sqlite3", stream_cpus=cpus,
+                              cpu_dma_latency_us=0, gc_freeze=False))
+    with TestClient(app) as client:
+        assert client.get("/api/v1/ready").status_code == 200
+        tuning = app.state.cdpr.tuning
+        assert tuning.stream_cpus == sorted(os.sched_getaffinity(0))
+        # the latency request needs write access to /dev/cpu_dma_latency (root); else None
+        can_write = os.access("/dev/cpu_dma_latency", os.W_OK)
+        assert (tuning.dma_latency_us == 0) is can_write
+    assert tuning.dma_latency_us is None  # released at shutdown
