@@ -6,9 +6,9 @@
 Phases (ROWC, method ``intermediate`` = SOTDA corners + ν = 0.5, water-jet wrench 30 N along y):
   1. one stream at 500 Hz, msgpack and JSON: round trip p50 / p99 / max, replies > 2 ms
      (targets: p50 ≤ 300 µs, p99 ≤ 1 ms, none > 2 ms);
-  2. four simultaneous streams (msgpack, one client process each);
+  2. four simultaneous streams (one client process each), msgpack and JSON;
   3. one stream while 50,000-pose workspace jobs run back to back in the job pool
-     (target ≤ 0.1 % late);
+     (target ≤ 0.1 % late), msgpack and JSON;
   4. REST /distribute with 8 concurrent clients: requests/s and p99.
 Reference measured in the same run: the in-process ``solvers.tension.distribute`` time for the
 same states, so ``ratio = round trip / in-process compute`` shows the service overhead.
@@ -55,9 +55,24 @@ TOKEN = "bench-token"
 WRENCH = [0.0, 30.0, 0.0, 0.0, 0.0, 0.0]
 
 
-def _one_stream(args: tuple[str, str, int, float]) -> tuple[list[float], list[float]]:
+def _one_stream(args: tuple[str, str, int, float]) -> tuple[list[float], list[float],
+                                                             list[float]]:
     url, encoding, cycles, rate = args
-    return stream_round_trips(url, TOKEN, encoding=encoding, cycles=cycles, rate_hz=rate)
+    starts: list[float] = []
+    rtt, server = stream_round_trips(url, TOKEN, encoding=encoding, cycles=cycles, rate_hz=rate,
+                                     starts=starts)
+    return rtt, server, starts
+
+
+def shared_late(results: list[tuple[list[float], list[float], list[float]]],
+                late_s: float = 2e-3, window_s: float = 3e-3) -> tuple[int, int]:
+    """(late replies that start within ``window_s`` of a late reply on another stream, all
+    late replies): one stall seen by several streams (server or platform) vs. one stream's."""
+    events = [(t, k) for k, (rtt, _, st) in enumerate(results)
+              for r, t in zip(rtt, st, strict=True) if r > late_s]
+    shared = sum(1 for t, k in events
+                 if any(k2 != k and abs(t - t2) < window_s for t2, k2 in events))
+    return shared, len(events)
 
 
 def in_process_reference(cycles: int, rate_hz: float = 0.0) -> list[float]:
@@ -164,8 +179,11 @@ def main() -> int:
     ap.add_argument("--rest-seconds", type=float, default=10.0)
     ap.add_argument("--tuning", choices=("realtime", "none"), default="realtime",
                     help="server host tuning (see the module docstring)")
+    ap.add_argument("--encodings", default="msgpack,json",
+                    help="comma-separated, for every stream phase (default msgpack,json)")
     args = ap.parse_args()
     cycles = int(args.seconds * args.rate)
+    encodings = [e.strip() for e in args.encodings.split(",") if e.strip()]
     env, client_cpus = tuning_env(args.tuning)
 
     with tempfile.TemporaryDirectory() as tmp, LiveServer(Path(tmp) / "bench.sqlite3",
@@ -189,7 +207,7 @@ def main() -> int:
               f"paced at {args.rate:g} Hz (idle gaps as in the stream): p50 = {ref_p50:.1f} µs, "
               f"p99 = {np.percentile(ref, 99):.1f} µs")
         print(f"\n[1] one stream, {args.rate:g} Hz, {cycles} cycles")
-        for enc in ("msgpack", "json"):
+        for enc in encodings:
             with Hiccups() as hic, pinned(client_cpus):
                 rtt, server = stream_round_trips(url, TOKEN, encoding=enc, cycles=cycles,
                                                  rate_hz=args.rate)
@@ -199,46 +217,53 @@ def main() -> int:
             print(st.line(), f" ratio rtt/in-process = {st.p50_us / ref_p50:.2f}", verdict)
             print(hic.report)
 
-        print(f"\n[2] four simultaneous streams (msgpack), {cycles} cycles each")
         ctx = mp.get_context("spawn")
-        with Hiccups() as hic, ctx.Pool(4) as pool:
-            results = pool.map(_one_stream, [(url, "msgpack", cycles, args.rate)] * 4)
-        for k, (rtt, server) in enumerate(results):
-            print(summarize(f"stream {k + 1}/4 msgpack", rtt, server).line())
-        allr = [x for r, _ in results for x in r]
-        st = summarize("all 4 streams", allr, [s for _, ss in results for s in ss])
-        verdict = "OK" if st.p50_us <= 300 and st.p99_us <= 1000 and st.late == 0 else "MISSED"
-        print(st.line(), verdict)
-        print(hic.report)
+        for enc in encodings:
+            print(f"\n[2] four simultaneous streams ({enc}), {cycles} cycles each")
+            with Hiccups() as hic, ctx.Pool(4) as pool:
+                results = pool.map(_one_stream, [(url, enc, cycles, args.rate)] * 4)
+            for k, (rtt, server, _) in enumerate(results):
+                print(summarize(f"stream {k + 1}/4 {enc}", rtt, server).line())
+            allr = [x for r, _, _ in results for x in r]
+            st = summarize(f"all 4 streams {enc}", allr,
+                           [s for _, ss, _ in results for s in ss])
+            verdict = ("OK" if st.p50_us <= 300 and st.p99_us <= 1000 and st.late == 0
+                       else "MISSED")
+            print(st.line(), verdict)
+            shared, n_late = shared_late(results)
+            print(f"    {shared} of {n_late} late replies start within 3 ms of a late reply on "
+                  "another stream (one stall, several streams)")
+            print(hic.report)
 
-        print(f"\n[3] one stream while {args.workspace_points}-pose workspace jobs run "
-              "back to back in the job pool")
         n = int(round(args.workspace_points ** (1 / 3)))
-        stop = threading.Event()
-        done: list[float] = []
+        for enc in encodings:
+            print(f"\n[3] one stream ({enc}) while {n ** 3}-pose workspace jobs run back to "
+                  "back in the job pool (the submitting client polls progress every 50 ms)")
+            stop = threading.Event()
+            done: list[float] = []
 
-        def jobs() -> None:
-            with Client(url, token=TOKEN) as c:
-                while not stop.is_set():
-                    job = c.submit_workspace("rowc", region={"kind": "grid", "shape": [n, n, n]},
-                                             include_points=False)
-                    res = c.wait_job(job.id, poll=0.05)
-                    done.append(float(res.result["elapsed_s"]))
+            def jobs(stop: threading.Event = stop, done: list[float] = done) -> None:
+                with Client(url, token=TOKEN) as c:
+                    while not stop.is_set():
+                        job = c.submit_workspace("rowc", include_points=False,
+                                                 region={"kind": "grid", "shape": [n, n, n]})
+                        res = c.wait_job(job.id, poll=0.05)
+                        done.append(float(res.result["elapsed_s"]))
 
-        worker = threading.Thread(target=jobs)
-        worker.start()
-        time.sleep(1.0)
-        with Hiccups() as hic, pinned(client_cpus):
-            rtt, server = stream_round_trips(url, TOKEN, encoding="msgpack", cycles=cycles,
-                                             rate_hz=args.rate, warmup=0)
-        stop.set()
-        worker.join()
-        st = summarize("stream msgpack during jobs", rtt, server)
-        print(st.line(), "OK" if st.late <= 0.001 * st.n else "MISSED")
-        print(hic.report)
-        busy = sum(done)
-        print(f"    {len(done)} jobs of {n ** 3} poses ran ({busy:.1f} s of worker compute, "
-              f"median {np.median(done) if done else float('nan'):.2f} s per job)")
+            worker = threading.Thread(target=jobs)
+            worker.start()
+            time.sleep(1.0)
+            with Hiccups() as hic, pinned(client_cpus):
+                rtt, server = stream_round_trips(url, TOKEN, encoding=enc, cycles=cycles,
+                                                 rate_hz=args.rate, warmup=0)
+            stop.set()
+            worker.join()
+            st = summarize(f"stream {enc} during jobs", rtt, server)
+            print(st.line(), "OK" if st.late <= 0.001 * st.n else "MISSED")
+            print(hic.report)
+            busy = sum(done)
+            print(f"    {len(done)} jobs of {n ** 3} poses ran ({busy:.1f} s of worker compute, "
+                  f"median {np.median(done) if done else float('nan'):.2f} s per job)")
 
         print("\n[4] REST /distribute, 8 concurrent clients")
         st = rest_distribute(url, TOKEN, clients=8, seconds=args.rest_seconds)

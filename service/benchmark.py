@@ -54,9 +54,12 @@ def stream_round_trips(url: str, token: str | None, *, robot: str = "rowc",
                        cycles: int = 1000, rate_hz: float = 500.0,
                        external_wrench: list[float] | None = None,
                        warmup: int = 200, spin_us: float = 150.0,
+                       starts: list[float] | None = None,
                        ) -> tuple[list[float], list[float]]:
     """Send ``cycles`` messages paced at ``rate_hz`` (sleep, then spin the last ``spin_us`` to
-    the tick); return the round-trip times [s] and the server compute times [µs]."""
+    the tick); return the round-trip times [s] and the server compute times [µs]. ``starts``
+    (if given) receives each send time (``time.perf_counter``: CLOCK_MONOTONIC, comparable
+    across processes on Linux)."""
     wrench = external_wrench if external_wrench is not None else [0, 30, 0, 0, 0, 0]
     rtt: list[float] = []
     server: list[float] = []
@@ -79,6 +82,8 @@ def stream_round_trips(url: str, token: str | None, *, robot: str = "rowc",
             reply = s.step({"pose": _pose(i), "external_wrench": wrench})
             rtt.append(time.perf_counter() - t0)
             server.append(reply.compute_us)
+            if starts is not None:
+                starts.append(t0)
     return rtt, server
 
 
