@@ -1,6 +1,7 @@
 """``cdpr`` command line: run the service, or talk to one.
 
-    cdpr serve [--host 127.0.0.1] [--port 8000] [--db ./var/cdpr.sqlite3]
+    cdpr serve [--host 127.0.0.1] [--port 8000] [--db ./var/cdpr.sqlite3] [--stream-port P]
+               [--realtime]
     cdpr robots [list | show ID | create FILE [--id ID] | update ID FILE [--expected-version N]
                  | delete ID]
     cdpr polygon ROBOT [--pose x y z φx φy φz] [--wrench ...] [--nu 0.5]
@@ -102,6 +103,15 @@ def cmd_serve(args: argparse.Namespace) -> int:
         overrides["port"] = args.port
     if args.db_set:
         overrides["db_path"] = Path(args.db)
+    if args.stream_port is not None:
+        overrides["stream_port"] = args.stream_port
+    if args.realtime:  # the profile fills what neither a flag nor a CDPR_* variable set
+        from service.realtime import realtime_profile
+
+        port = overrides.get("port") or Settings().port
+        for key, value in realtime_profile(int(port)).items():
+            if key not in overrides and f"CDPR_{key.upper()}" not in os.environ:
+                overrides[key] = value
     return serve(Settings(**overrides))
 
 
@@ -282,6 +292,11 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("serve", help="run the service (uvicorn; presets on SQLite)")
     s.add_argument("--host", default=None, help="default 127.0.0.1 (CDPR_HOST)")
     s.add_argument("--port", type=int, default=None, help="default 8000 (CDPR_PORT)")
+    s.add_argument("--stream-port", type=int, default=None,
+                   help="also serve the stream from a dedicated process here (CDPR_STREAM_PORT)")
+    s.add_argument("--realtime", action="store_true",
+                   help="real-time profile for a 500 Hz loop: stream plane on port+1 and its "
+                        "own CPU, SCHED_FIFO, no deep CPU idle (docs/service.md, Host tuning)")
     s.set_defaults(fn=cmd_serve)
 
     r = sub.add_parser("robots", help="robot registry")

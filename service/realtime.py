@@ -169,5 +169,18 @@ def tune_stream_thread(tuning: HostTuning, cpus: str | None, rt_priority: int | 
         tuning.rt_priority = rt_priority
 
 
+def realtime_profile(http_port: int) -> dict[str, object]:
+    """Settings of the real-time profile (``cdpr serve --realtime``): the stream plane on
+    ``http_port + 1``, on the first CPU this process may use, at SCHED_FIFO 50, with HTTP and
+    jobs on the other CPUs, no deep CPU idle states and a 250 µs GIL switch interval."""
+    profile: dict[str, object] = {"stream_port": http_port + 1, "stream_rt_priority": 50,
+                                  "cpu_dma_latency_us": 0, "gil_switch_interval_us": 250.0}
+    allowed = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    if len(allowed) >= 2:
+        rest = ",".join(str(c) for c in allowed[1:])
+        profile.update(stream_cpus=str(allowed[0]), http_cpus=rest, job_cpus=rest)
+    return profile
+
+
 __all__ = ["HostTuning", "apply_host_tuning", "freeze_gc", "hold_dma_latency", "parse_cpus",
-           "pin_current_thread", "set_realtime_priority", "tune_stream_thread"]
+           "pin_current_thread", "realtime_profile", "set_realtime_priority", "tune_stream_thread"]

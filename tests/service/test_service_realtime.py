@@ -173,3 +173,35 @@ def test_lifespan_applies_and_releases_the_tuning(tmp_path: Path) -> None:
         can_write = os.access("/dev/cpu_dma_latency", os.W_OK)
         assert (tuning.dma_latency_us == 0) is can_write
     assert tuning.dma_latency_us is None  # released at shutdown
+
+
+def test_realtime_profile_puts_the_stream_on_its_own_cpu() -> None:
+    from service.realtime import realtime_profile
+
+    p = realtime_profile(8000)
+    assert p["stream_port"] == 8001
+    assert p["stream_rt_priority"] == 50
+    assert p["cpu_dma_latency_us"] == 0
+    allowed = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    if len(allowed) >= 2:
+        assert p["stream_cpus"] == str(allowed[0])
+        assert parse_cpus(str(p["http_cpus"])) == set(allowed[1:])
+        assert p["job_cpus"] == p["http_cpus"]
+    Settings(**p)  # type: ignore[arg-type]  (a valid configuration)
+
+
+def test_cdpr_serve_realtime_fills_only_what_is_not_set(monkeypatch: pytest.MonkeyPatch) -> None:
+    import service.server
+    from service.cli import main
+
+    seen: list[Settings] = []
+    monkeypatch.setattr(service.server, "serve", lambda s: seen.append(s) or 0)
+    monkeypatch.setenv("CDPR_STREAM_RT_PRIORITY", "20")  # the environment wins over the profile
+    assert main(["serve", "--port", "9000", "--realtime"]) == 0
+    s = seen[-1]
+    assert (s.port, s.stream_port, s.stream_rt_priority, s.cpu_dma_latency_us) == (9000, 9001,
+                                                                                 20, 0)
+    assert main(["serve", "--stream-port", "7001", "--realtime"]) == 0
+    assert seen[-1].stream_port == 7001  # an explicit flag wins too
+    assert main(["serve"]) == 0
+    assert seen[-1].stream_port is None  # nothing of the profile without --realtime
