@@ -106,13 +106,17 @@ def _hiccup_meter(cpu: int, stop: Any, out: Any, period: float = 1e-3) -> None:
     except OSError:
         rt = False
     late: list[float] = []
+    stalls: list[tuple[float, float]] = []  # (due, woke) of wake-ups more than 1 ms late
     while not stop.is_set():
         t0 = time.perf_counter()
         time.sleep(period)
-        late.append(time.perf_counter() - t0 - period)
+        t1 = time.perf_counter()
+        late.append(t1 - t0 - period)
+        if late[-1] > 1e-3:
+            stalls.append((t0 + period, t1))
     a = np.asarray(late) * 1e6
     out.put((cpu, rt, len(a), float(np.percentile(a, 99.99)), float(a.max()),
-             int(np.sum(a > 1000)), int(np.sum(a > 2000))))
+             int(np.sum(a > 1000)), int(np.sum(a > 2000)), stalls))
 
 
 class Hiccups:
@@ -129,16 +133,25 @@ class Hiccups:
             p.start()
         time.sleep(0.5)
         self.report = "platform: no hiccup meter"
+        self.stalls: list[tuple[float, float]] = []
         return self
 
     def __exit__(self, *exc: object) -> None:
         self._stop.set()
-        rows = sorted(self._out.get(timeout=30) for _ in self._procs)
+        rows = sorted((self._out.get(timeout=30) for _ in self._procs), key=lambda r: r[0])
         for p in self._procs:
             p.join(timeout=10)
+        self.stalls = [(a, b) for row in rows for a, b in row[7]]
         self.report = "    platform (FIFO-99 sleeper per CPU, 1 ms period): " + "; ".join(
             f"cpu{c}{'' if rt else ' (not RT)'}: {n} wake-ups, p99.99 {p:.0f} µs, "
-            f"max {mx:.0f} µs, >1 ms {n1}, >2 ms {n2}" for c, rt, n, p, mx, n1, n2 in rows)
+            f"max {mx:.0f} µs, >1 ms {n1}, >2 ms {n2}" for c, rt, n, p, mx, n1, n2, _ in rows)
+
+    def attribute(self, rtt: list[float], starts: list[float], late_s: float = 2e-3) -> str:
+        """How many late replies were in flight while a FIFO-99 sleeper was stalled > 1 ms."""
+        late = [(t, t + r) for r, t in zip(rtt, starts, strict=True) if r > late_s]
+        hit = sum(1 for a, b in late if any(s < b and e > a for s, e in self.stalls))
+        return (f"    {hit} of {len(late)} late replies were in flight during a > 1 ms stall "
+                "of the FIFO-99 sleeper (on either CPU)")
 
 
 def tuning_env(kind: str) -> tuple[dict[str, str], frozenset[int] | None]:
@@ -208,14 +221,16 @@ def main() -> int:
               f"p99 = {np.percentile(ref, 99):.1f} µs")
         print(f"\n[1] one stream, {args.rate:g} Hz, {cycles} cycles")
         for enc in encodings:
+            starts: list[float] = []
             with Hiccups() as hic, pinned(client_cpus):
                 rtt, server = stream_round_trips(url, TOKEN, encoding=enc, cycles=cycles,
-                                                 rate_hz=args.rate)
+                                                 rate_hz=args.rate, starts=starts)
             st = summarize(f"stream {enc}", rtt, server)
             verdict = ("OK" if st.p50_us <= 300 and st.p99_us <= 1000 and st.late == 0
                        else "MISSED")
             print(st.line(), f" ratio rtt/in-process = {st.p50_us / ref_p50:.2f}", verdict)
             print(hic.report)
+            print(hic.attribute(rtt, starts))
 
         ctx = mp.get_context("spawn")
         for enc in encodings:
@@ -234,6 +249,8 @@ def main() -> int:
             print(f"    {shared} of {n_late} late replies start within 3 ms of a late reply on "
                   "another stream (one stall, several streams)")
             print(hic.report)
+            print(hic.attribute([x for r, _, _ in results for x in r],
+                                [t for _, _, ts in results for t in ts]))
 
         n = int(round(args.workspace_points ** (1 / 3)))
         for enc in encodings:
@@ -253,14 +270,16 @@ def main() -> int:
             worker = threading.Thread(target=jobs)
             worker.start()
             time.sleep(1.0)
+            starts3: list[float] = []
             with Hiccups() as hic, pinned(client_cpus):
                 rtt, server = stream_round_trips(url, TOKEN, encoding=enc, cycles=cycles,
-                                                 rate_hz=args.rate, warmup=0)
+                                                 rate_hz=args.rate, warmup=0, starts=starts3)
             stop.set()
             worker.join()
             st = summarize(f"stream {enc} during jobs", rtt, server)
             print(st.line(), "OK" if st.late <= 0.001 * st.n else "MISSED")
             print(hic.report)
+            print(hic.attribute(rtt, starts3))
             busy = sum(done)
             print(f"    {len(done)} jobs of {n ** 3} poses ran ({busy:.1f} s of worker compute, "
                   f"median {np.median(done) if done else float('nan'):.2f} s per job)")
