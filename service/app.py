@@ -47,7 +47,7 @@ def _routers() -> list[APIRouter]:
     return routers
 
 
-def _warm_up(state: AppState) -> None:
+def warm_up_solvers(state: AppState) -> None:
     """Compile / load the solver kernels and solve once per preset, before /ready."""
     from service.stream import warm_up
     from solvers.tension import warmup
@@ -82,7 +82,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                          metrics=metrics, token=token, tuning=tuning)
         app.state.cdpr = state
         jobs.start()
-        await asyncio.to_thread(_warm_up, state)
+        await asyncio.to_thread(warm_up_solvers, state)
         plane: StreamPlane | None = None
         if settings.stream_port is not None:
             plane = StreamPlane(settings)

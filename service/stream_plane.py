@@ -37,7 +37,7 @@ def stream_app(settings: Any) -> Any:
 
     from fastapi import APIRouter, FastAPI
 
-    from service.app import API_PREFIX, _warm_up
+    from service.app import API_PREFIX, warm_up_solvers
     from service.db import Database
     from service.jobs import JobRunner
     from service.metrics import Metrics
@@ -59,7 +59,7 @@ def stream_app(settings: Any) -> Any:
         state = AppState(settings=settings, db=db, registry=Registry(db), jobs=jobs,
                          metrics=metrics, token=settings.resolved_token(), tuning=tuning)
         app.state.cdpr = state
-        await asyncio.to_thread(_warm_up, state)
+        await asyncio.to_thread(warm_up_solvers, state)
         if settings.gc_freeze:
             tuning.gc_frozen = freeze_gc()
         log.info("stream plane tuning", extra=tuning.as_dict())
@@ -147,18 +147,23 @@ class StreamPlane:
         self._supervisor.start()
         return port
 
-    def _supervise(self, period: float = 0.5) -> None:
-        while not self._stopping.wait(period):
-            if self._proc is not None and not self._proc.is_alive():
-                code = self._proc.exitcode
-                log.error("stream plane died; restarting", extra={"exitcode": code,
-                                                                  "port": self.port})
-                self._up = False
-                self.restarts += 1
-                try:
-                    self._spawn(self.port or 0, 180.0)
-                except (OSError, RuntimeError) as exc:
-                    log.error("stream plane restart failed", extra={"error": str(exc)})
+    def _supervise(self, period: float = 0.5, backoff_max: float = 30.0) -> None:
+        backoff = period
+        while not self._stopping.wait(backoff):
+            if self._proc is not None and self._proc.is_alive():
+                backoff = period
+                continue
+            code = None if self._proc is None else self._proc.exitcode
+            log.error("stream plane down; restarting", extra={"exitcode": code,
+                                                              "port": self.port})
+            self._up = False
+            self.restarts += 1
+            try:
+                self._spawn(self.port or 0, 180.0)
+                backoff = period
+            except (OSError, RuntimeError) as exc:  # port taken, child crashed at start, ...
+                log.error("stream plane restart failed", extra={"error": str(exc)})
+                backoff = min(backoff_max, 2 * backoff)
 
     def _spawn(self, port: int, timeout: float) -> int:
         import socket
