@@ -1,12 +1,17 @@
-"""Host tuning for the control stream: CPU pinning, a CPU wake-up latency request, GC freeze.
+"""Host tuning for the control stream: CPU pinning, real-time priority, a CPU wake-up latency
+request, the GIL switch interval, GC freeze.
 
 All optional and off by default (the service runs anywhere); deploy/cdpr.env shows a real-time
 configuration. Linux-only calls degrade to a logged warning elsewhere or without permission.
 
-* ``CDPR_STREAM_CPUS`` pins the server's event-loop thread (where every stream message is
-  decoded, solved and answered) and the threads it starts later; ``CDPR_JOB_CPUS`` pins the job
-  pool workers. On a small host, giving jobs their own cores keeps a 50,000-pose workspace map
-  from delaying a control reply.
+* ``CDPR_STREAM_CPUS`` pins the event-loop thread that answers streams (the HTTP loop, or the
+  stream plane's when ``CDPR_STREAM_PORT`` is set) and the threads it starts later;
+  ``CDPR_HTTP_CPUS`` pins the HTTP loop when the plane is on; ``CDPR_JOB_CPUS`` pins the job pool
+  workers. On a small host, giving jobs their own cores keeps a 50,000-pose workspace map from
+  delaying a control reply.
+* ``CDPR_STREAM_RT_PRIORITY`` gives that thread SCHED_FIFO (threads and processes it starts are
+  reset to ordinary scheduling); ``CDPR_GIL_SWITCH_INTERVAL_US`` bounds how long it waits for
+  the GIL behind a busy thread of the same process.
 * ``CDPR_CPU_DMA_LATENCY_US`` holds ``/dev/cpu_dma_latency`` open with that value (the Linux PM
   QoS request cyclictest makes): idle CPUs stay out of deep idle states, so a message arriving
   after the 2 ms idle gap of a control cycle meets a CPU that wakes at once with warm caches
