@@ -49,6 +49,7 @@ from service.benchmark import (  # noqa: E402
     stream_round_trips,
     summarize,
 )
+from service.realtime import parse_cpus, realtime_profile  # noqa: E402
 from service.testing import LiveServer  # noqa: E402
 
 TOKEN = "bench-token"
@@ -155,19 +156,16 @@ class Hiccups:
 
 
 def tuning_env(kind: str) -> tuple[dict[str, str], frozenset[int] | None]:
-    """(server environment, CPUs of the controller client) for ``--tuning``."""
+    """(server environment, CPUs of the controller client) for ``--tuning``: ``realtime`` is
+    exactly ``cdpr serve --realtime`` (:func:`service.realtime.realtime_profile`), with the
+    stream plane on any free port."""
     if kind == "none":
         return {}, None
-    env = {"CDPR_CPU_DMA_LATENCY_US": "0", "CDPR_GIL_SWITCH_INTERVAL_US": "250",
-           "CDPR_STREAM_RT_PRIORITY": "50"}
-    allowed = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
-    if len(allowed) < 2:
-        return env, None
-    stream = frozenset({allowed[0]})
-    rest = ",".join(str(c) for c in allowed[1:])
-    env.update({"CDPR_STREAM_PORT": "0", "CDPR_STREAM_CPUS": str(allowed[0]),
-                "CDPR_HTTP_CPUS": rest, "CDPR_JOB_CPUS": rest})
-    return env, stream
+    profile = realtime_profile(0)
+    profile["stream_port"] = 0
+    env = {f"CDPR_{key.upper()}": str(value) for key, value in profile.items()}
+    cpus = profile.get("stream_cpus")
+    return env, (parse_cpus(str(cpus)) if cpus else None)
 
 
 @contextlib.contextmanager

@@ -23,8 +23,7 @@ from service.metrics import BodyLimitMiddleware, Metrics, MetricsMiddleware
 from service.realtime import (
     apply_host_tuning,
     freeze_gc,
-    parse_cpus,
-    pin_current_thread,
+    pin_configured,
     tune_stream_thread,
 )
 from service.registry import Registry
@@ -71,10 +70,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         tuning.job_cpus = sorted(job_cpus) if job_cpus else None
         if settings.stream_port is None:  # this loop answers the streams
             tune_stream_thread(tuning, settings.stream_cpus, settings.stream_rt_priority)
-        elif settings.http_cpus:  # the stream plane (a child process) takes the stream CPUs
-            http_cpus = parse_cpus(settings.http_cpus)
-            if pin_current_thread(http_cpus, "http"):
-                tuning.http_cpus = sorted(http_cpus)
+        else:  # the stream plane (a child process) takes the stream CPUs
+            tuning.http_cpus = pin_configured(settings.http_cpus, "http")
         db = Database(settings.db_path)
         jobs = JobRunner(db, metrics, settings.job_workers, settings.dask_scheduler,
                          settings.job_nice, job_cpus)

@@ -111,15 +111,21 @@ def _worker_init(queue: Any, cancels: Any, parent_pid: int, nice: int = 0,
         with contextlib.suppress(OSError):
             os.nice(nice)
 
-    def watchdog() -> None:  # exit when the server process is gone (e.g. SIGKILL)
-        import os
+    start_parent_watchdog(parent_pid)
 
+
+def start_parent_watchdog(parent_pid: int, period: float = 0.5) -> None:
+    """In a child process: exit as soon as the server process ``parent_pid`` is gone (also
+    after a SIGKILL, which runs no clean-up), checked every ``period`` seconds."""
+    import os
+
+    def watch() -> None:
         while True:
-            time.sleep(0.5)
+            time.sleep(period)
             if os.getppid() != parent_pid:
                 os._exit(0)
 
-    threading.Thread(target=watchdog, daemon=True, name="parent-watchdog").start()
+    threading.Thread(target=watch, daemon=True, name="parent-watchdog").start()
 
 
 def _run_in_worker(fn: JobFunction, payload: dict[str, Any], job_id: str) -> dict[str, Any]:

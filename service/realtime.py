@@ -163,13 +163,19 @@ def apply_host_tuning(dma_latency_us: int | None,
     return tuning
 
 
+def pin_configured(cpus: str | None, what: str) -> list[int] | None:
+    """Pin the calling thread to the CPU list ``cpus`` (None/empty: leave it); the CPUs it now
+    runs on, or None where nothing was configured or pinning was refused."""
+    if not cpus:
+        return None
+    cpu_set = parse_cpus(cpus)
+    return sorted(cpu_set) if pin_current_thread(cpu_set, what) else None
+
+
 def tune_stream_thread(tuning: HostTuning, cpus: str | None, rt_priority: int | None) -> None:
     """Pin the calling thread (the one whose event loop answers streams) and give it its
     real-time priority, as configured; recorded in ``tuning``."""
-    if cpus:
-        cpu_set = parse_cpus(cpus)
-        if pin_current_thread(cpu_set, "stream"):
-            tuning.stream_cpus = sorted(cpu_set)
+    tuning.stream_cpus = pin_configured(cpus, "stream")
     if rt_priority is not None and set_realtime_priority(rt_priority):
         tuning.rt_priority = rt_priority
 
@@ -188,4 +194,5 @@ def realtime_profile(http_port: int) -> dict[str, object]:
 
 
 __all__ = ["HostTuning", "apply_host_tuning", "freeze_gc", "hold_dma_latency", "parse_cpus",
-           "pin_current_thread", "realtime_profile", "set_realtime_priority", "tune_stream_thread"]
+           "pin_configured", "pin_current_thread", "realtime_profile", "set_realtime_priority",
+           "tune_stream_thread"]

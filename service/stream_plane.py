@@ -80,24 +80,17 @@ def stream_app(settings: Any) -> Any:
     return app
 
 
-def _watch_parent(parent_pid: int) -> None:
-    while True:
-        time.sleep(0.5)
-        if os.getppid() != parent_pid:
-            os._exit(0)
-
-
 def _plane_main(settings_data: dict[str, Any], sock: Any, parent_pid: int) -> None:
     """Child process entry: serve the plane's app on the socket the parent bound."""
     import uvicorn
 
+    from service.jobs import start_parent_watchdog
     from service.logs import configure_logging, uvicorn_log_config
     from service.settings import Settings
 
     settings = Settings.model_validate(settings_data)
     configure_logging(settings.log_level, settings.log_json)
-    threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True,
-                     name="parent-watchdog").start()
+    start_parent_watchdog(parent_pid)
     config = uvicorn.Config(stream_app(settings), ws=settings.ws_impl, access_log=False,
                             log_level=settings.log_level, ws_max_size=1 << 20,
                             log_config=uvicorn_log_config(settings.log_json, settings.log_level),

@@ -105,8 +105,14 @@ def test_a_killed_plane_is_reported_and_restarted(plane_server: LiveServer) -> N
     assert status == 200
     pid, port = int(detail["stream_plane_pid"]), int(detail["stream_port"])
     os.kill(pid, signal.SIGKILL)
-    time.sleep(0.05)
-    status, detail = _ready_status(plane_server)  # a restart takes seconds (imports, warm-up)
+    # the kernel may take a moment to tear the child down; a restart takes seconds (imports,
+    # warm-up), so the down state is observable well before the plane is back
+    deadline = time.monotonic() + 10
+    status, detail = _ready_status(plane_server)
+    while status == 200 and detail["stream_plane_pid"] == str(pid) \
+            and time.monotonic() < deadline:
+        time.sleep(0.02)
+        status, detail = _ready_status(plane_server)
     assert status == 503, detail
     assert detail["stream_plane"] == "down", detail
     deadline = time.monotonic() + 120
