@@ -41,7 +41,13 @@ class Stats:
 
 def summarize(name: str, rtt: list[float], server: list[float], late_us: float = 2000.0,
               **extra: Any) -> Stats:
-    a = np.asarray(rtt) * 1e6
+    """Statistics of ``rtt`` [s]; an empty sample (a run too short to finish one request)
+    gives n = 0 and NaN figures instead of an error."""
+    a = np.asarray(rtt, dtype=float) * 1e6
+    if a.size == 0:
+        nan = float("nan")
+        return Stats(name=name, n=0, p50_us=nan, p99_us=nan, max_us=nan, mean_us=nan, late=0,
+                     late_us=late_us, server_p50_us=nan, extra=extra)
     return Stats(name=name, n=len(a), p50_us=float(np.percentile(a, 50)),
                  p99_us=float(np.percentile(a, 99)), max_us=float(a.max()),
                  mean_us=float(a.mean()), late=int(np.sum(a > late_us)), late_us=late_us,
@@ -118,7 +124,7 @@ def rest_distribute(url: str, token: str | None, *, clients: int = 8, seconds: f
     def run(k: int) -> None:
         with Client(url, token=token) as c:
             i = 0
-            while time.perf_counter() < stop:
+            while i == 0 or time.perf_counter() < stop:  # at least one request per client
                 t0 = time.perf_counter()
                 c.distribute(robot, pose=_pose(i), method=method, nu=0.5,
                              external_wrench=[0, 30, 0, 0, 0, 0])

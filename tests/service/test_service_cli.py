@@ -63,3 +63,12 @@ def test_remote_commands_and_errors(tmp_path: Path, capsys: pytest.CaptureFixtur
         assert main([*base, "bench", "--seconds", "0.2", "--encoding", "msgpack"]) == 0
         assert "p99" in capsys.readouterr().out
     assert main(["--url", "http://127.0.0.1:9", "robots", "list"]) == 2
+
+
+def test_bench_summary_of_an_empty_sample() -> None:
+    """A run too short to finish one request prints what it has (n = 0) instead of crashing."""
+    from service.benchmark import summarize
+
+    st = summarize("tiny", [], [])
+    assert st.n == 0
+    assert "n=     0" in st.line()
