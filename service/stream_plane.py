@@ -19,34 +19,39 @@ reconnects). The endpoint stays on the HTTP port as well.
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import multiprocessing as mp
 import os
+import socket
 import threading
 import time
+import urllib.request
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from typing import Any
 
+import uvicorn
+from fastapi import APIRouter, FastAPI
+
+from api_schemas.paths import API_PREFIX
+from service.db import Database
+from service.jobs import JobRunner, start_parent_watchdog
+from service.logs import configure_logging, uvicorn_log_config
+from service.metrics import Metrics
+from service.realtime import apply_host_tuning, freeze_gc, tune_stream_thread
+from service.registry import Registry
+from service.routes import health
+from service.settings import Settings
+from service.state import AppState
+from service.stream import register_stream
+from service.warmup import warm_up_solvers
+
 log = logging.getLogger("cdpr.stream_plane")
 
 
-def stream_app(settings: Any) -> Any:
+def stream_app(settings: Settings) -> FastAPI:
     """FastAPI app of the plane: the stream endpoint, /ready and /metrics on its own state."""
-    import asyncio
-
-    from fastapi import APIRouter, FastAPI
-
-    from service.app import API_PREFIX, warm_up_solvers
-    from service.db import Database
-    from service.jobs import JobRunner
-    from service.metrics import Metrics
-    from service.realtime import apply_host_tuning, freeze_gc, tune_stream_thread
-    from service.registry import Registry
-    from service.routes import health
-    from service.state import AppState
-    from service.stream import register_stream
-
     metrics = Metrics.create()
 
     @asynccontextmanager
@@ -80,14 +85,8 @@ def stream_app(settings: Any) -> Any:
     return app
 
 
-def _plane_main(settings_data: dict[str, Any], sock: Any, parent_pid: int) -> None:
+def _plane_main(settings_data: dict[str, Any], sock: socket.socket, parent_pid: int) -> None:
     """Child process entry: serve the plane's app on the socket the parent bound."""
-    import uvicorn
-
-    from service.jobs import start_parent_watchdog
-    from service.logs import configure_logging, uvicorn_log_config
-    from service.settings import Settings
-
     settings = Settings.model_validate(settings_data)
     configure_logging(settings.log_level, settings.log_json)
     start_parent_watchdog(parent_pid)
@@ -114,18 +113,18 @@ class StreamPlane:
     at once) and hands it to the spawned child.
     """
 
-    def __init__(self, settings: Any) -> None:
+    def __init__(self, settings: Settings) -> None:
         self.settings = settings
         self.port: int | None = None
         self.restarts = 0  # restart attempts after the child died
         self._up = False  # spawned and answering /ready
-        self._proc: Any = None
+        self._proc: mp.process.BaseProcess | None = None
         self._stopping = threading.Event()
         self._supervisor: threading.Thread | None = None
 
     @property
     def pid(self) -> int | None:
-        return None if self._proc is None else int(self._proc.pid)
+        return None if self._proc is None else self._proc.pid
 
     def start(self, timeout: float = 180.0) -> int:
         """Bind, spawn the child and wait until it answers ``/ready``; returns the port. A
@@ -134,7 +133,7 @@ class StreamPlane:
         Raises:
             RuntimeError: the child exited or did not become ready within ``timeout`` [s].
         """
-        port = self._spawn(self.settings.stream_port, timeout)
+        port = self._spawn(self.settings.stream_port or 0, timeout)  # 0: any free port
         self._supervisor = threading.Thread(target=self._supervise, daemon=True,
                                             name="stream-plane-supervisor")
         self._supervisor.start()
@@ -159,9 +158,6 @@ class StreamPlane:
                 backoff = min(backoff_max, 2 * backoff)
 
     def _spawn(self, port: int, timeout: float) -> int:
-        import socket
-        import urllib.request
-
         family = socket.AF_INET6 if ":" in self.settings.host else socket.AF_INET
         sock = socket.socket(family, socket.SOCK_STREAM)
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)

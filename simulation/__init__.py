@@ -10,7 +10,7 @@ Building blocks: :class:`simulation.simulator.Simulator` (the plant),
 :mod:`simulation.controllers` (PD, SML), :class:`simulation.architectures.Architecture`
 (PC1/PC2/PC2+/PC3/PCE/TC2), :mod:`simulation.sources` (TensionSource: in-process solver) and
 :class:`simulation.loop.StreamSource` (the service's websocket stream through cdpr_client),
-:func:`simulation.loop.run` (the loop) and :func:`simulation.loop.run_demo` (``cdpr demo``).
+:func:`simulation.loop.run` (the loop) and :func:`simulation.scenarios.demo` (``cdpr demo``).
 See docs/simulation.md for the model, the assumptions and the deviations from the thesis.
 This package sits beside the service: it imports models, solvers and (for the stream only)
 cdpr_client; nothing below it imports it.

@@ -12,7 +12,6 @@ solver, or :class:`StreamSource` — the same queries over ``cdpr_client``'s web
 the service (in-process ASGI transport or a real socket). ``realtime=True`` paces the loop at the
 control period with a deadline per cycle and counts missed deadlines.
 
-:func:`run_demo` is the ``cdpr demo`` entry point.
 """
 
 from __future__ import annotations
@@ -268,16 +267,4 @@ class StreamSource:
         return out
 
 
-def run_demo(url: str | None = None, token: str | None = None, scenario: str = "rowc_jet",
-             *, duration: float | None = None) -> dict[str, Any]:
-    """``cdpr demo``: run a short closed-loop scenario and return a report dict.
-
-    url None: in-process tension solver; else the service at ``url`` over cdpr_client's Stream
-    (token for authenticated deployments). Scenarios: see :data:`simulation.scenarios.DEMOS`.
-    """
-    from simulation import scenarios
-
-    return scenarios.demo(scenario, url=url, token=token, duration=duration)
-
-
-__all__ = ["Event", "Record", "StreamSource", "run", "run_demo"]
+__all__ = ["Event", "Record", "StreamSource", "run"]

@@ -29,10 +29,12 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from models.errors import UnsupportedError
 from models.presets import preset
 from models.robot import Robot
+from simulation import statistics
 from simulation.architectures import Architecture, Reference, make_controller
-from simulation.loop import Event, Record, run
+from simulation.loop import Event, Record, StreamSource, run
 from simulation.simulator import PlantParameters, SensorNoise, Simulator
 from simulation.sources import InProcessSource, TensionQuery, TensionSource
 
@@ -225,8 +227,6 @@ def estop_reference(strategy: str, *, speed: float = 0.4, request: float = 1.0,
     elif strategy == "immediate":
         v = np.where(t >= request, speed, v)
     else:
-        from models.errors import UnsupportedError
-
         raise UnsupportedError(f"unknown stop strategy '{strategy}'", field="strategy")
     y = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * period)])
     P0 = np.asarray(start, dtype=float)
@@ -378,8 +378,7 @@ def stream_source(url: str, token: str | None, robot_id: str, *, encoding: str =
                   deadline: float | None = 0.05) -> Any:
     """Open ``cdpr_client.Client(url).stream(robot_id)`` and wrap it as a TensionSource
     (:class:`simulation.loop.StreamSource`; model II for ROMP). Close it with ``.close()``."""
-    from cdpr_client import Client
-    from simulation.loop import StreamSource
+    from cdpr_client import Client  # only stream users pay for the client's import
 
     client = Client(url, token=token)
     model = "II" if robot_id == "romp" else "I"
@@ -396,12 +395,11 @@ def stream_source(url: str, token: str | None, robot_id: str, *, encoding: str =
 
 def demo(name: str = "rowc_jet", *, url: str | None = None, token: str | None = None,
          duration: float | None = None) -> dict[str, Any]:
-    """Run a demo scenario (see :data:`DEMOS`); url: service base URL or None (in process)."""
-    from simulation import statistics
+    """``cdpr demo``: run a demo scenario (see :data:`DEMOS`) and return a report dict.
 
+    url: the service base URL (tensions over cdpr_client's websocket Stream; ``token`` for
+    authenticated deployments) or None (in-process tension solver)."""
     if name not in DEMOS:
-        from models.errors import UnsupportedError
-
         raise UnsupportedError(f"unknown demo '{name}', expected one of {sorted(DEMOS)}",
                                field="scenario")
     report: dict[str, Any] = {"scenario": name, "description": DEMOS[name],

@@ -98,9 +98,9 @@ def test_late_reply_holds_previous_tensions():
     assert src.timeouts == 1
 
 
-def test_run_demo_in_process():
-    from simulation.loop import run_demo
+def test_demo_in_process():
+    from simulation.scenarios import demo
 
-    report = run_demo(None, None, "rowc_jet", duration=1.0)
+    report = demo("rowc_jet", duration=1.0)
     assert report["source"] == "in-process"
     assert report["BM"]["dy_mm"] > report["SO-0.9"]["dy_mm"] > 0

@@ -1,0 +1,148 @@
+"""The import graph of the packages: no cycles, and the layers point one way (SPEC §2).
+
+Every ``import`` / ``from … import`` counts, also those inside functions (an in-function import
+hides a cycle, it does not remove it); only imports under ``if TYPE_CHECKING:`` are left out
+(they never run). Edges are between modules (``a.b.c``); ``from pkg import name`` counts as an
+import of ``pkg.name`` when that is a module, else of ``pkg``.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+PACKAGES = ("models", "solvers", "api_schemas", "service", "cdpr_client", "simulation")
+#: layer -> the project packages it may import (SPEC §2: service -> solvers -> models, …)
+ALLOWED = {
+    "models": {"models"},
+    "solvers": {"solvers", "models"},
+    "api_schemas": {"api_schemas"},
+    "cdpr_client": {"cdpr_client", "api_schemas"},
+    "simulation": {"simulation", "solvers", "models", "cdpr_client", "api_schemas"},
+    "service": {"service", "solvers", "models", "api_schemas", "cdpr_client", "simulation"},
+}
+
+
+def _modules() -> dict[str, Path]:
+    mods: dict[str, Path] = {}
+    for pkg in PACKAGES:
+        for path in (ROOT / pkg).rglob("*.py"):
+            parts = list(path.relative_to(ROOT).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            mods[".".join(parts)] = path
+    return mods
+
+
+def _is_type_checking(node: ast.If) -> bool:
+    t = node.test
+    return (isinstance(t, ast.Name) and t.id == "TYPE_CHECKING") or (
+        isinstance(t, ast.Attribute) and t.attr == "TYPE_CHECKING")
+
+
+def _imports(module: str, path: Path, known: set[str]) -> set[str]:
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    is_pkg = path.name == "__init__.py"
+    out: set[str] = set()
+
+    def resolve(name: str) -> str | None:
+        while name and name not in known:
+            name = name.rpartition(".")[0]
+        return name or None
+
+    def visit(node: ast.AST) -> None:
+        if isinstance(node, ast.If) and _is_type_checking(node):
+            for child in node.orelse:
+                visit(child)
+            return
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                if (target := resolve(alias.name)) is not None:
+                    out.add(target)
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = module.split(".")
+                anchor = anchor if is_pkg else anchor[:-1]
+                anchor = anchor[: len(anchor) - (node.level - 1)]
+                base = ".".join([*anchor, base] if base else anchor)
+            for alias in node.names:
+                target = resolve(f"{base}.{alias.name}") or resolve(base)
+                if target is not None:
+                    out.add(target)
+        for child in ast.iter_child_nodes(node):
+            visit(child)
+
+    visit(tree)
+    out.discard(module)
+    return out
+
+
+def _graph() -> dict[str, set[str]]:
+    mods = _modules()
+    known = set(mods)
+    return {name: _imports(name, path, known) for name, path in mods.items()}
+
+
+def _strongly_connected(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Tarjan's algorithm; the components with more than one module are the cycles."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    comps: list[list[str]] = []
+    counter = 0
+
+    def strong(v: str) -> None:
+        nonlocal counter
+        index[v] = low[v] = counter
+        counter += 1
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in index:
+                strong(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            comps.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            strong(v)
+    return [c for c in comps if len(c) > 1]
+
+
+def _package_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Cycles that a package's ``__init__`` re-exporting its own submodules cannot explain:
+    an edge from a package to its own submodule is the normal re-export, so it is dropped."""
+    pruned = {a: {b for b in bs if not b.startswith(a + ".")} for a, bs in graph.items()}
+    return _strongly_connected(pruned)
+
+
+def test_the_walker_finds_a_cycle() -> None:
+    """The checker itself: a hand-made cycle is found, a chain is not."""
+    assert _strongly_connected({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == [["a", "b", "c"]]
+    assert _strongly_connected({"a": {"b"}, "b": {"c"}, "c": set()}) == []
+
+
+def test_no_import_cycles() -> None:
+    cycles = _package_cycles(_graph())
+    assert cycles == [], "import cycles (in-function imports included): " + "; ".join(
+        " <-> ".join(c) for c in cycles)
+
+
+def test_layers_point_one_way() -> None:
+    bad = sorted(
+        f"{a} -> {b}" for a, bs in _graph().items() for b in bs
+        if b.split(".")[0] not in ALLOWED[a.split(".")[0]])
+    assert bad == []
