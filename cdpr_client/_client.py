@@ -36,6 +36,7 @@ from api_schemas.kinematics import (
     PoseRequest,
     WrenchMatrixResponse,
 )
+from api_schemas.paths import API_PREFIX
 from api_schemas.robots import (
     Deleted,
     RobotCreateRequest,
@@ -188,7 +189,7 @@ class _Base:
         url = (base or self.base_url).rstrip("/")
         url = url.replace("https://", "wss://").replace("http://", "ws://")
         qs = urlencode({k: v for k, v in query.items() if v is not None})
-        return f"{url}/api/v1/robots/{robot_id}/stream" + (f"?{qs}" if qs else "")
+        return f"{url}{API_PREFIX}/robots/{robot_id}/stream" + (f"?{qs}" if qs else "")
 
     def _with_port(self, port: int) -> str:
         """The client's base URL with another port (the server's advertised stream plane)."""
@@ -210,7 +211,7 @@ class Client(_Base):
                  transport: httpx.BaseTransport | None = None, timeout: float = 30.0,
                  retries: int = 3, backoff: float = 0.05) -> None:
         super().__init__(base_url, token, retries, backoff)
-        self._http = httpx.Client(base_url=self.base_url + "/api/v1", transport=transport,
+        self._http = httpx.Client(base_url=self.base_url + API_PREFIX, transport=transport,
                                   timeout=timeout)
 
     def __enter__(self) -> Client:
@@ -475,7 +476,7 @@ class AsyncClient(_Base):
                  transport: httpx.AsyncBaseTransport | None = None, timeout: float = 30.0,
                  retries: int = 3, backoff: float = 0.05) -> None:
         super().__init__(base_url, token, retries, backoff)
-        self._http = httpx.AsyncClient(base_url=self.base_url + "/api/v1", transport=transport,
+        self._http = httpx.AsyncClient(base_url=self.base_url + API_PREFIX, transport=transport,
                                        timeout=timeout)
 
     async def __aenter__(self) -> AsyncClient:
