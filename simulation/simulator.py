@@ -42,6 +42,7 @@ from models.kinematics import GeometricModel, cable_geometry, wrench_from_geomet
 from models.robot import GRAVITY, Robot
 from models.rotation import euler_xyz_to_matrix, matrix_to_euler_xyz
 from simulation.motors import Drives, default_drives
+from simulation.sources import static_tensions
 
 Array = npt.NDArray[np.float64]
 WrenchFunction = Callable[[float, Array], Array]  # (time [s], pose (6,)) -> w_e (6,) [N, N·m]
@@ -461,8 +462,6 @@ class Simulator:
     def _initial_tensions(self, pose: Array, tensions: npt.ArrayLike | None) -> Array:
         if tensions is not None:
             return np.asarray(tensions, dtype=float).copy()
-        from simulation.sources import static_tensions
-
         g = np.array([0.0, 0.0, -GRAVITY])
         MS = self._payload.mass * (self.R @ self._payload.com)
         w = np.concatenate([self._payload.mass * g, np.cross(MS, g)])

@@ -4,9 +4,7 @@ A :class:`TensionSource` answers one :class:`TensionQuery` per control cycle wit
 :class:`TensionReply` (tensions, motor torques, feasibility, the action the thesis prescribes
 when infeasible: an emergency stop, §4.3.3 / §5.4). Two interchangeable implementations:
 
-* :class:`InProcessSource` calls ``solvers.tension.distribute`` directly (falling back to the
-  feasible polygon of ``solvers.tension.polygon`` and an internal SOTDA-corner selection when
-  the dispatcher is not available);
+* :class:`InProcessSource` calls ``solvers.tension.distribute`` directly;
 * :class:`simulation.loop.StreamSource` sends the same query over ``cdpr_client``'s Stream
   (websocket, in-process transport or a real socket).
 
@@ -24,10 +22,10 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 import numpy.typing as npt
 
-from models.drives import tension_to_torque
 from models.dynamics import dynamic_wrench
 from models.kinematics import GeometricModel, wrench_matrix
 from models.robot import Robot
+from solvers.tension import DistributionContext, distribute
 
 Array = npt.NDArray[np.float64]
 
@@ -90,14 +88,6 @@ def wrench_to_balance(robot: Robot, query: TensionQuery) -> Array:
     return -np.asarray(target, dtype=float)
 
 
-def _dispatcher() -> Any:
-    try:
-        from solvers.tension import distribute  # type: ignore[attr-defined]
-    except ImportError:  # the solver helper has not landed yet
-        return None
-    return distribute
-
-
 class InProcessSource:
     """Tension distribution by a direct solver call (no network).
 
@@ -112,12 +102,7 @@ class InProcessSource:
                  max_step: float | None = None) -> None:
         self.robot = robot
         self.model: GeometricModel = model
-        self._distribute = _dispatcher()
-        self._context: Any = None
-        if self._distribute is not None:
-            from solvers.tension import DistributionContext
-
-            self._context = DistributionContext(robot, max_step=max_step)
+        self._context = DistributionContext(robot, max_step=max_step)
 
     def close(self) -> None:
         return None
@@ -125,20 +110,11 @@ class InProcessSource:
     def request(self, query: TensionQuery) -> TensionReply:
         start = time.perf_counter()
         w = wrench_to_balance(self.robot, query)
-        if self._distribute is not None:
-            d = self._distribute(self.robot, query.pose, wrench=w, method=query.method,
-                                 nu=query.nu, direction=query.direction, model=self.model,
-                                 context=self._context)
-            reply = TensionReply(np.asarray(d.tensions, dtype=float),
-                                 np.asarray(d.motor_torques, dtype=float),
-                                 str(getattr(d.status, "value", d.status)), bool(d.feasible),
-                                 str(d.action), time.perf_counter() - start)
-            return reply
-        t, status, feasible = fallback_distribution(self.robot, query.pose, w, query.method,
-                                                    query.nu, query.direction, self.model)
-        return TensionReply(t, tension_to_torque(self.robot, t), status, feasible,
-                            "none" if feasible else "emergency_stop",
-                            time.perf_counter() - start)
+        d = distribute(self.robot, query.pose, wrench=w, method=query.method, nu=query.nu,
+                       direction=query.direction, model=self.model, context=self._context)
+        return TensionReply(np.asarray(d.tensions, dtype=float),
+                            np.asarray(d.motor_torques, dtype=float), d.status.value,
+                            d.feasible, d.action, time.perf_counter() - start)
 
     def feedforward_batch(self, poses: Array, twists: Array | None, accels: Array | None,
                           mass: float | None = None, com: Array | None = None) -> Array:
@@ -149,63 +125,17 @@ class InProcessSource:
         return np.einsum("nij,nj->ni", np.linalg.pinv(W), target)
 
 
-# ------------------------------------------------------------------ fallback distribution
-def fallback_distribution(robot: Robot, pose: npt.ArrayLike, wrench: Array, method: str,
-                          nu: float = 0.0, direction: tuple[float, ...] = (0, 1, 0, 0, 0, 0),
-                          model: GeometricModel = "I") -> tuple[Array, str, bool]:
-    """Minimal distribution used until ``solvers.tension.distribute`` exists.
-
-    pseudo_inverse: −W⁺ w; barycenter: area centroid of the feasible polygon; sotda_corners:
-    best polygon corner for |dᵀ K⁻¹ δw| (δw = direction); intermediate: BM + ν (SO − BM).
-    Returns (tensions, status, feasible).
-    """
-    W = wrench_matrix(robot, pose, model)
-    if method == "pseudo_inverse":
-        t = -np.linalg.pinv(W) @ wrench
-        ok = bool(np.all(t >= robot.t_min - 1e-9) and np.all(t <= robot.t_max + 1e-9))
-        return t, "feasible" if ok else "out_of_bounds", ok
-    from solvers.tension.polygon import feasible_polygon
-
-    poly = feasible_polygon(W, wrench, robot.t_min, robot.t_max)
-    if poly.is_empty:
-        return -np.linalg.pinv(W) @ wrench, "infeasible", False
-    bm = np.asarray(poly.barycenter_tensions, dtype=float)
-    if method == "barycenter":
-        return bm, "feasible", True
-    so = _best_corner(robot, pose, poly.tensions, np.asarray(direction, float), model)
-    if method == "sotda_corners":
-        return so, "feasible", True
-    if method == "intermediate":
-        return bm + nu * (so - bm), "feasible", True
-    raise ValueError(f"fallback distribution does not know method '{method}'")
-
-
-def _best_corner(robot: Robot, pose: npt.ArrayLike, corners: Array, probe: Array,
-                 model: GeometricModel) -> Array:
-    from models.stiffness import stiffness_matrix
-
-    d = probe / np.linalg.norm(probe)
-    best, best_val = corners[0], np.inf
-    for t in corners:
-        K = stiffness_matrix(robot, pose, t, model).K
-        val = abs(float(d @ np.linalg.solve(K, probe)))
-        if val < best_val:
-            best, best_val = t, val
-    return np.asarray(best, dtype=float)
-
-
 def static_tensions(robot: Robot, pose: npt.ArrayLike, wrench: Array,
                     model: GeometricModel = "I") -> Array:
-    """Tensions (m,) holding ``wrench`` (W t = −w) at rest: barycenter for redundancy 2, else
-    a median-style closed form (Eq. 4.10) — used to start the simulator at equilibrium."""
-    w = np.asarray(wrench, dtype=float)
+    """Tensions (m,) holding ``wrench`` (W t = −w) at rest: the barycenter for redundancy 2
+    (when feasible), else the median closed form (Eq. 4.10), both by
+    ``solvers.tension.distribute`` — used to start the simulator at equilibrium."""
     if robot.redundancy == 2:
-        t, _, ok = fallback_distribution(robot, pose, w, "barycenter", model=model)
-        if ok:
-            return t
-    W = wrench_matrix(robot, pose, model)
-    tm = 0.5 * (robot.t_min + robot.t_max)
-    return tm - np.linalg.pinv(W) @ (w + W @ tm)
+        d = distribute(robot, pose, wrench=wrench, method="barycenter", model=model)
+        if d.feasible:
+            return np.asarray(d.tensions, dtype=float)
+    d = distribute(robot, pose, wrench=wrench, method="closed_form", model=model)
+    return np.asarray(d.tensions, dtype=float)
 
 
 __all__ = [
@@ -213,7 +143,6 @@ __all__ = [
     "TensionQuery",
     "TensionReply",
     "TensionSource",
-    "fallback_distribution",
     "static_tensions",
     "wrench_to_balance",
 ]
