@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import socket
 import time
+from contextlib import ExitStack
 from typing import Any, Protocol
 from urllib.parse import urlsplit
 
@@ -47,9 +48,13 @@ class WebsocketsTransport:
         sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         headers = {"Authorization": f"Bearer {token}"} if token else None
         proto = SUBPROTOCOL_MSGPACK if encoding == "msgpack" else SUBPROTOCOL_JSON
-        self._ws = connect(url, sock=sock, subprotocols=[proto],  # type: ignore[list-item]
-                           additional_headers=headers, open_timeout=open_timeout,
-                           compression=None, max_size=2**22)
+        # entered as a context manager (websockets ≥ 17.1 deprecates bare connect()); the
+        # ExitStack keeps the connection open for the object's life and closes it in close()
+        self._exit = ExitStack()
+        self._ws = self._exit.enter_context(connect(
+            url, sock=sock, subprotocols=[proto],  # type: ignore[list-item]
+            additional_headers=headers, open_timeout=open_timeout, compression=None,
+            max_size=2**22))
         self.subprotocol = self._ws.subprotocol
 
     def send(self, frame: str | bytes) -> None:
@@ -69,7 +74,7 @@ class WebsocketsTransport:
             raise StreamClosed(str(exc)) from exc
 
     def close(self) -> None:
-        self._ws.close()
+        self._exit.close()
 
 
 class SansIOTransport:
