@@ -42,10 +42,18 @@ def particular_and_null(W: Array, b: Array) -> tuple[Array, Array]:
 
 
 def least_norm(W: Array, b: Array) -> Array:
-    """t = W⁺ b = Wᵀ (W Wᵀ)⁻¹ b (N, m) for full-row-rank W (N, d, m), b (N, d)."""
+    """t = W⁺ b = Wᵀ (W Wᵀ)⁻¹ b (N, m) for full-row-rank W (N, d, m), b (N, d); rank-deficient
+    samples get the SVD pseudo-inverse, non-finite ones NaN."""
     G = np.einsum("nim,njm->nij", W, W)
-    y = np.linalg.solve(G, b[..., None])[..., 0]
-    return np.einsum("nim,ni->nm", W, y)
+    try:
+        y = np.linalg.solve(G, b[..., None])[..., 0]
+        return np.einsum("nim,ni->nm", W, y)
+    except np.linalg.LinAlgError:
+        out = np.full((W.shape[0], W.shape[2]), np.nan)
+        for k in range(W.shape[0]):
+            if np.isfinite(W[k]).all() and np.isfinite(b[k]).all():
+                out[k] = np.linalg.pinv(W[k]) @ b[k]
+        return out
 
 
 def _pairs(m: int) -> tuple[Array, Array, Array, Array]:
@@ -61,7 +69,7 @@ def _pairs(m: int) -> tuple[Array, Array, Array, Array]:
 
 
 def _polygon_chunk(t_p: Array, Nb: Array, lo: Array, hi: Array, tol: float
-                   ) -> tuple[Array, Array, Array]:
+                   ) -> tuple[Array, Array, Array, Array]:
     n, m = t_p.shape
     I, K, BI, BK = _pairs(m)
     bounds = np.stack([lo, hi])  # (2, m)
@@ -78,12 +86,14 @@ def _polygon_chunk(t_p: Array, Nb: Array, lo: Array, hi: Array, tol: float
     # slack_c = min_i (half_i − |t_i − mid_i|), accumulated cable by cable on (n, P) arrays
     l0, l1 = lam[..., 0], lam[..., 1]
     slack = np.full(l0.shape, np.inf)
+    which = np.zeros(l0.shape, dtype=np.intp)  # the cable limiting each candidate corner
     for i in range(m):
         ti = l0 * Nb[:, i, 0:1]
         ti += l1 * Nb[:, i, 1:2]
         ti += dev[:, i:i + 1]
         np.abs(ti, out=ti)
         np.subtract(half[i], ti, out=ti)
+        which[ti < slack] = i
         np.minimum(slack, ti, out=slack)
     slack[~ok] = -np.inf
     valid = slack >= -tol
@@ -118,12 +128,17 @@ def _polygon_chunk(t_p: Array, Nb: Array, lo: Array, hi: Array, tol: float
     centre = mean + np.where(big[:, None], np.stack([cx, cy], axis=1) / (6.0 * safe[:, None]),
                              0.0)
     tens = t_p + np.einsum("nmr,nr->nm", Nb, centre)
-    margin = np.where(feasible, np.minimum(tens - lo, hi - tens).min(axis=1), slack.max(axis=1))
+    slacks = np.minimum(tens - lo, hi - tens)
+    best = np.argmax(slack, axis=1)
+    margin = np.where(feasible, slacks.min(axis=1), slack.max(axis=1))
+    cable = np.where(feasible, np.argmin(slacks, axis=1),
+                     np.take_along_axis(which, best[:, None], axis=1)[:, 0])
     tens = np.where(feasible[:, None], tens, np.nan)
-    return tens, feasible, margin
+    return tens, feasible, margin, cable
 
 
-def _lp_max_margin(W: Array, b: Array, lo: Array, hi: Array) -> tuple[Array, bool, float]:
+def _lp_max_margin(W: Array, b: Array, lo: Array, hi: Array
+                   ) -> tuple[Array, bool, float, int]:
     m = W.shape[1]
     # variables [t (m), s]; maximise s
     c = np.zeros(m + 1)
@@ -134,34 +149,58 @@ def _lp_max_margin(W: Array, b: Array, lo: Array, hi: Array) -> tuple[Array, boo
     res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b,
                   bounds=[(None, None)] * (m + 1), method="highs")
     if res.status != 0:
-        return np.full(m, np.nan), False, -np.inf
+        return np.full(m, np.nan), False, -np.inf, -1
     s = float(res.x[-1])
     t = res.x[:m]
-    return (t if s >= -1e-9 else np.full(m, np.nan)), s >= -1e-9, s
+    cable = int(np.argmin(np.minimum(t - lo, hi - t)))
+    return (t if s >= -1e-9 else np.full(m, np.nan)), s >= -1e-9, s, cable
 
 
 def distribute_batch(robot: Robot, W: Array, b: Array
                      ) -> tuple[Array, npt.NDArray[np.int8], Array, str]:
     """Tensions (N, m) [N] (NaN where infeasible), status (N,) int8 SampleStatus,
-    margins (N,) [N], method name; W (N, d, m), b (N, d) with W t = b."""
+    margins (N,) [N], method name; W (N, d, m), b (N, d) with W t = b (d = robot.dof)."""
+    tens, status, marg, method, _ = distribute_batch_detailed(robot, W, b)
+    return tens, status, marg, method
+
+
+def distribute_batch_detailed(robot: Robot, W: Array, b: Array
+                              ) -> tuple[Array, npt.NDArray[np.int8], Array, str,
+                                         npt.NDArray[np.intp]]:
+    """``distribute_batch`` plus the limiting cable (N,) of each sample: the cable with the
+    smallest slack at the selection (feasible) or at the least-violating corner / LP point
+    (infeasible); −1 when unknown. Non-finite W or b give infeasible samples (margin −inf)."""
     n, d, m = W.shape
     lo, hi = robot.t_min, robot.t_max
-    tens = np.empty((n, m))
-    feas = np.empty(n, dtype=bool)
-    marg = np.empty(n)
+    tens = np.full((n, m), np.nan)
+    feas = np.zeros(n, dtype=bool)
+    marg = np.full(n, -np.inf)
+    cable = np.full(n, -1, dtype=np.intp)
+    finite = np.isfinite(W).all(axis=(1, 2)) & np.isfinite(b).all(axis=1)
+    idx = np.flatnonzero(finite)
     if m - d == 2:
         tol = 1e-7 * float(np.max(hi))
-        for s in range(0, n, _CHUNK):
-            sl = slice(s, min(n, s + _CHUNK))
-            t_p, Nb = particular_and_null(W[sl], b[sl])
-            tens[sl], feas[sl], marg[sl] = _polygon_chunk(t_p, Nb, lo, hi, tol)
+        for s in range(0, idx.size, _CHUNK):
+            chunk = idx[s:s + _CHUNK]
+            try:
+                parts = [(chunk, particular_and_null(W[chunk], b[chunk]))]
+            except np.linalg.LinAlgError:  # a singular pose in the chunk: one by one
+                parts = []
+                for k in chunk:
+                    try:
+                        parts.append((np.array([k]), particular_and_null(W[k:k + 1],
+                                                                         b[k:k + 1])))
+                    except np.linalg.LinAlgError:
+                        continue  # rank-deficient W: stays infeasible
+            for sl, (t_p, Nb) in parts:
+                tens[sl], feas[sl], marg[sl], cable[sl] = _polygon_chunk(t_p, Nb, lo, hi, tol)
         method = "barycenter"
     else:
-        for k in range(n):
-            tens[k], feas[k], marg[k] = _lp_max_margin(W[k], b[k], lo, hi)
+        for k in idx:
+            tens[k], feas[k], marg[k], cable[k] = _lp_max_margin(W[k], b[k], lo, hi)
         method = "lp_max_margin"
     status = np.where(feas, SampleStatus.FEASIBLE, SampleStatus.INFEASIBLE).astype(np.int8)
-    return tens, status, marg, method
+    return tens, status, marg, method, cable
 
 
 def hold_tensions(W: Array, b: Array, lo: Array, hi: Array) -> HoldTensions:

@@ -94,6 +94,43 @@ def first_mode(robot: Robot, pose: Array, tensions: Array, model: str, mass: flo
     return float(np.sqrt(ev.min())) if ev.size else float("nan")
 
 
+_RK4_LIMIT = 2.5  # ω_max · step below RK4's stability bound (≈ 2.78 on the imaginary axis)
+
+
+def check_resolvable(robot: Robot, pose: Array, model: str, mass: float | None,
+                     stiffness: Array, step: float) -> None:
+    """Raise InvalidInputError unless the elastic model can be integrated with ``step`` [s]:
+    the spatial inertia must be positive definite (a rigid body with mass and inertia) and the
+    fastest locked mode ω_max of K x = ω² 𝕀_p x (K = W diag(k) Wᵀ) must satisfy
+    ω_max · step ≤ 2.5 (explicit RK4). A subnormal or tiny mass fails here with the reason,
+    instead of a singular solve or a diverging integration."""
+    if robot.dof != 6:
+        from models.errors import UnsupportedError
+
+        raise UnsupportedError("the elasto-dynamic stop model needs a rigid 6-DoF platform "
+                               f"(this robot has dof {robot.dof})", field="robot")
+    M = np.asarray(spatial_inertia(robot, pose, mass), dtype=float)
+    mass_value = float(robot.platform.mass if mass is None else mass)
+    try:
+        if not np.all(np.isfinite(M)):
+            raise np.linalg.LinAlgError("non-finite inertia")
+        C = np.linalg.cholesky(0.5 * (M + M.T))
+        W = wrench_from_geometry(cable_geometry(robot, pose, model))  # type: ignore[arg-type]
+        K = W @ np.diag(stiffness) @ W.T
+        Ci = np.linalg.inv(C)
+        ev = np.linalg.eigvalsh(Ci @ (0.5 * (K + K.T)) @ Ci.T)
+    except np.linalg.LinAlgError:
+        raise InvalidInputError(f"mass {mass_value:g} kg: the platform's spatial inertia is "
+                                "singular, the elastic model cannot be integrated",
+                                field="mass") from None
+    w_max = math.sqrt(max(float(ev.max()), 0.0)) if np.all(np.isfinite(ev)) else math.inf
+    if not w_max * step <= _RK4_LIMIT:
+        raise InvalidInputError(
+            f"mass {mass_value:g} kg: the fastest elastic mode ({w_max / (2 * math.pi):.3g} Hz) "
+            f"is too fast for the elastic model's {step * 1e3:g} ms step (a platform this "
+            "light cannot be predicted by it)", field="mass")
+
+
 def per_cable(value: float | npt.ArrayLike | None, m: int, name: str, default: Array,
               *, allow_inf: bool = False, positive: bool = False) -> Array:
     """Scalar or (m,) parameter -> (m,) float array (``default`` when None); validated."""
@@ -157,6 +194,7 @@ def simulate(
     # L0 = l0 (1 + t0 / ES) + t0 / k_d: unstretched cable + cable stretch + drive deflection
     l0 = (L0 - t0 * cd) / (1.0 + t0 / ES)
     k_line0 = 1.0 / (l0 / ES + cd)
+    check_resolvable(robot, pose, model, mass, k_line0, step)
     w1 = first_mode(robot, pose, t0, model, mass, l0, k_line0)
     beta = 2.0 * damping_ratio / w1 if np.isfinite(w1) and w1 > 0 else 0.0
     mass_value = float(robot.platform.mass if mass is None else mass)

@@ -16,11 +16,14 @@ Strategies (``plan_emergency_stop``):
   bandwidth (``stop_model="romp_thesis_fit"`` bundles the documented fit).
 Controlled stops are fast (≈ 30 µs without the scan): cached per-thread ruckig objects and
 InputParameters, a CompactPiecewiseJerk profile (lazy numpy arrays) and list-based metrics.
-- "shortest_feasible": the fastest controlled stop whose whole profile stays wrench-feasible
-  (tension distribution of the rigid dynamic wrench at every sample): bisection on a factor
-  λ ∈ (0, 1] scaling both max_jerk and max_acceleration (λ = 1 first). Feasibility is assumed to
-  improve as the stop gets softer (true while the stop stays in the workspace); if even λ = λ_min
-  is infeasible the status is NO_FEASIBLE_STOP.
+- "shortest_feasible": the fastest controlled stop of the family λ ↦ stop(λ·max_jerk,
+  λ·max_acceleration), λ ∈ [min_scale, 1], that stays in the frame box (exact position extrema)
+  and wrench-feasible (tension distribution of the rigid dynamic wrench at the control samples,
+  every phase boundary and a ≤ 0.5 ms grid near zero margin, see ``checks``). Feasibility is not
+  monotone in λ (near the workspace border soft stops run out of the feasible set, hard ones
+  exceed the bounds): λ is scanned log-spaced from 1 down, and the transition above the first
+  feasible λ is bisected toward shorter stops. None feasible: NO_FEASIBLE_STOP with the
+  least-infeasible plan inside the frame box and its ``violations``.
 For fully constrained robots a holding tension set is computed at the stop pose: the minimal
 tensions keeping the static equilibrium (LP min Σ t s.t. W t = −w_g, t_min ≤ t ≤ t_max).
 """
@@ -29,18 +32,20 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 from ruckig import ControlInterface, InputParameter, Synchronization
 
 from models.dynamics import dynamic_wrench
-from models.errors import InvalidInputError
+from models.errors import InvalidInputError, UnsupportedError
 from models.kinematics import cable_geometry, wrench_from_geometry, wrench_matrix
 from models.robot import Robot
 from solvers.trajectory import _ruckig
 from solvers.trajectory._euler import body_to_euler_rates
-from solvers.trajectory._physics import distribute_batch, hold_tensions
+from solvers.trajectory._physics import distribute_batch, hold_tensions, least_norm
+from solvers.trajectory.checks import profile_extrema
 from solvers.trajectory.elastodynamic import resolve_stop_model, simulate
 from solvers.trajectory.point_to_point import as_state
 from solvers.trajectory.sampling import sample, sample_times
@@ -51,6 +56,7 @@ from solvers.trajectory.types import (
     FeasibilityStatus,
     HoldTensions,
     MotionState,
+    SampledTrajectory,
     SampleStatus,
     StopModel,
     StopPlan,
@@ -160,12 +166,11 @@ def _hold(robot: Robot, pose: Array, model: str, mass: float | None) -> HoldTens
 def initial_tensions(robot: Robot, state: MotionState, model: str, mass: float | None) -> Array:
     """Tension distribution of the rigid dynamic wrench at the state (m,) [N] (NaN if none)."""
     geom = cable_geometry(robot, state.pose, model)  # type: ignore[arg-type]
-    W = wrench_from_geometry(geom)[None]
+    W = wrench_from_geometry(geom)[None, :robot.dof]
     b = dynamic_wrench(robot, state.pose, state.twist, state.acceleration, mass=mass)[None]
     t, status, _, _ = distribute_batch(robot, W, b)
     if status[0] != SampleStatus.FEASIBLE:
-        from solvers.trajectory._physics import particular_and_null
-        return particular_and_null(W, b)[0][0]
+        return least_norm(W, b)[0]
     return t[0]
 
 
@@ -240,6 +245,7 @@ def plan_emergency_stop(
     damping_ratio: float | None = None,
     brake_time: float | None = None,
     min_scale: float = 1e-3,
+    scan_points: int = 13,
     drive_stiffness: float | npt.ArrayLike | None = None,
     dead_lengths: float | npt.ArrayLike | None = None,
     brake_profile: str | None = None,
@@ -293,6 +299,18 @@ def plan_emergency_stop(
 
     if brake_time is not None and not (math.isfinite(brake_time) and brake_time >= 0):
         raise InvalidInputError("must be finite and >= 0", field="brake_time")
+    if mass is not None:
+        mass = _positive(mass, "mass")
+    if strat is StopStrategy.SHORTEST_FEASIBLE:
+        if not (math.isfinite(min_scale) and 0.0 < min_scale <= 1.0):
+            raise InvalidInputError("must be in (0, 1]", field="min_scale")
+        if not 2 <= int(scan_points) <= 200:
+            raise InvalidInputError("must be in [2, 200]", field="scan_points")
+    if (strat is StopStrategy.IMMEDIATE or elastic) and robot.dof != 6:
+        raise UnsupportedError(
+            "the elasto-dynamic stop model (strategy 'immediate', elastic=true) needs a rigid "
+            f"6-DoF platform; this robot is a {robot.dof}-DoF point mass", field="elastic"
+            if strat is not StopStrategy.IMMEDIATE else "strategy")
     if strat is StopStrategy.IMMEDIATE or elastic:
         sm = resolve_stop_model(stop_model, damping_ratio=damping_ratio, brake_time=brake_time,
                                 brake_profile=brake_profile, drive_stiffness=drive_stiffness,
@@ -324,38 +342,22 @@ def plan_emergency_stop(
     kw = dict(window=window if strat is StopStrategy.WINDOW else None,
               max_angular_jerk=max_angular_jerk,
               max_angular_acceleration=max_angular_acceleration)
+    search = strat is StopStrategy.SHORTEST_FEASIBLE
 
-    def attempt(scale: float) -> tuple[Trajectory, object]:
+    def attempt(scale: float) -> _Attempt:
         traj = plan_controlled_stop(st, max_jerk * scale, max_acceleration * scale, **kw)  # type: ignore[arg-type]
-        if not traj.ok or not (feasibility or strat is StopStrategy.SHORTEST_FEASIBLE):
-            return traj, None
-        return traj, sample(robot, traj, period=period, model=model, feasibility=True,
-                            mass=mass)
+        return _evaluate(robot, traj, scale, check=feasibility or search, period=period,
+                         model=model, mass=mass, skip_outside=search)
 
-    scale = 1.0
-    traj, sampled = attempt(1.0)
     message = ""
-    if strat is StopStrategy.SHORTEST_FEASIBLE and traj.ok:
-        assert sampled is not None
-        if sampled.feasibility is not FeasibilityStatus.FEASIBLE:  # type: ignore[attr-defined]
-            lo_t, lo_s = attempt(min_scale)
-            if lo_s.feasibility is not FeasibilityStatus.FEASIBLE:  # type: ignore[attr-defined]
-                traj, sampled, scale = lo_t, lo_s, min_scale
-                message = f"even the softest stop (scale {min_scale}) is infeasible"
-            else:
-                lo, hi = min_scale, 1.0  # lo feasible, hi infeasible
-                best = (lo_t, lo_s)
-                for _ in range(14):
-                    mid = np.sqrt(lo * hi)
-                    tr, sp = attempt(mid)
-                    if tr.ok and sp.feasibility is FeasibilityStatus.FEASIBLE:  # type: ignore[attr-defined]
-                        lo, best = mid, (tr, sp)
-                    else:
-                        hi = mid
-                    if hi / lo < 1.01:
-                        break
-                traj, sampled = best
-                scale = lo
+    if search:
+        best, n_tried = _shortest_feasible(attempt, min_scale, scan_points)
+        if not best.feasible and best.traj.ok:
+            message = (f"no feasible stop among {n_tried} scales in [{min_scale:g}, 1]: the "
+                       "least-infeasible one is returned")
+    else:
+        best = attempt(1.0)
+    traj, sampled, scale = best.traj, best.sampled, best.scale
     if not traj.ok:
         return StopPlan(strat, StopStatus.PLANNING_FAILED, 0.0, 0.0, st.pose.copy(), 0.0,
                         max_jerk, max_acceleration, traj, None, None, None,
@@ -364,14 +366,12 @@ def plan_emergency_stop(
         message = (f"window {window} s shorter than the time-optimal stop "
                    f"{traj.duration:.4f} s: time-optimal stop returned")
     dist, stop_pose, peak = _stop_metrics(traj)
-    if sampled is None:
-        status = StopStatus.NOT_CHECKED
-    elif sampled.feasibility is FeasibilityStatus.FEASIBLE:  # type: ignore[attr-defined]
-        status = StopStatus.FEASIBLE
-    elif message.startswith("even"):
+    if search and not best.feasible:
         status = StopStatus.NO_FEASIBLE_STOP
+    elif not (feasibility or search):
+        status = StopStatus.NOT_CHECKED
     else:
-        status = StopStatus.INFEASIBLE
+        status = StopStatus.FEASIBLE if best.feasible else StopStatus.INFEASIBLE
     soft: ElasticResponse | None = None
     if elastic:
         t0 = initial_tensions(robot, st, "I", mass)
@@ -383,8 +383,99 @@ def plan_emergency_stop(
         strategy=strat, status=status, stop_time=traj.duration, stop_distance=dist,
         stop_pose=stop_pose, peak_deceleration=peak, max_jerk=max_jerk * scale,
         max_acceleration=max_acceleration * scale, trajectory=traj,
-        sampled=sampled,  # type: ignore[arg-type]
-        elastic=soft, hold=_hold(robot, stop_pose, model, mass), scale=scale, message=message)
+        sampled=sampled, elastic=soft, hold=_hold(robot, stop_pose, model, mass), scale=scale,
+        message=message, violations=best.violations)
+
+
+@dataclass(frozen=True, eq=False)
+class _Attempt:
+    """One controlled stop of the family: scale, plan, sampled check, verdict, violations;
+    excursion [m] outside the frame box (0 inside); score = worst tension margin [N]."""
+
+    scale: float
+    traj: Trajectory
+    sampled: SampledTrajectory | None
+    feasible: bool
+    violations: tuple[str, ...]
+    excursion: float
+    score: float
+
+
+def frame_excursion(robot: Robot, traj: Trajectory) -> float:
+    """How far [m] the platform origin leaves ``robot.frame_box`` along a stop profile (exact:
+    the analytic position extrema of the piecewise-cubic profile; 0 inside or no box)."""
+    box = robot.frame_box
+    if not np.all(box[1] > box[0]):
+        return 0.0
+    ext = profile_extrema(traj.profile, traj.duration)
+    low = box[0] - ext.position_min[:3]
+    high = ext.position_max[:3] - box[1]
+    return float(max(0.0, low.max(), high.max()))
+
+
+def _evaluate(robot: Robot, traj: Trajectory, scale: float, *, check: bool, period: float,
+              model: str, mass: float | None, skip_outside: bool) -> _Attempt:
+    """Plan verdict: ruckig status, frame box (exact), tensions (dense check of ``sample``)."""
+    if not traj.ok:
+        return _Attempt(scale, traj, None, False, (f"ruckig: {traj.status.value}",), math.inf,
+                        -math.inf)
+    violations: list[str] = []
+    out = frame_excursion(robot, traj) if check else 0.0
+    if out > 1e-9:
+        violations.append(f"leaves the frame box by {out:.4g} m")
+        if skip_outside:  # a stop into the frame is never a candidate: no tension check
+            return _Attempt(scale, traj, None, False, tuple(violations), out, -math.inf)
+    if not check:
+        return _Attempt(scale, traj, None, True, (), 0.0, math.nan)
+    sp = sample(robot, traj, period=period, model=model, feasibility=True, mass=mass)
+    ok = sp.feasibility is FeasibilityStatus.FEASIBLE
+    if not ok:
+        cable = "" if sp.worst_cable < 0 else f" (cable {sp.worst_cable + 1})"
+        violations.append(f"tension margin {sp.min_margin:.4g} N at t = {sp.worst_time:.4g} s"
+                          f"{cable}")
+    return _Attempt(scale, traj, sp, ok and out <= 1e-9, tuple(violations), out,
+                    float(sp.min_margin))
+
+
+def _shortest_feasible(attempt: Callable[[float], _Attempt], min_scale: float,
+                       scan_points: int) -> tuple[_Attempt, int]:
+    """Shortest feasible stop of the family λ ↦ stop(λ·max_jerk, λ·max_acceleration).
+
+    The stop time decreases with λ, feasibility is not monotone in λ (soft stops may leave the
+    workspace or the wrench-feasible set, hard ones exceed the tension bounds). Scan λ from 1
+    down to ``min_scale`` on ``scan_points`` log-spaced values; at the first (largest) feasible
+    λ_f, bisect (geometrically) the transition to the infeasible neighbour above it toward
+    shorter stops (to a ratio of 1.005). None feasible: the least-infeasible plan inside the
+    frame box (largest worst margin), else the one leaving it least. Returns (attempt, tries).
+    """
+    scales = np.geomspace(1.0, min_scale, max(2, scan_points)) if min_scale < 1.0 \
+        else np.array([1.0])
+    tried: list[_Attempt] = []
+    above: _Attempt | None = None
+    for lam in scales:
+        a = attempt(float(lam))
+        tried.append(a)
+        if a.feasible:
+            if above is None:
+                return a, len(tried)
+            lo, hi, best = a.scale, above.scale, a
+            while hi / lo > 1.005:
+                mid = math.sqrt(lo * hi)
+                b = attempt(mid)
+                tried.append(b)
+                if b.feasible:
+                    lo, best = mid, b
+                else:
+                    hi = mid
+            return best, len(tried)
+        above = a
+    inside = [a for a in tried if a.traj.ok and a.excursion <= 1e-9]
+    if inside:
+        return max(inside, key=lambda a: a.score), len(tried)
+    planned = [a for a in tried if a.traj.ok]
+    if planned:
+        return min(planned, key=lambda a: a.excursion), len(tried)
+    return tried[0], len(tried)
 
 
 __all__ = ["initial_tensions", "plan_controlled_stop", "plan_emergency_stop"]

@@ -11,6 +11,10 @@ Per sample k at t_k = k·period (plus the final instant):
     feedforward τ_ff = r_w t / R + τ_fc(q̇) (Eq. 4.1 with the distributed tensions, as the thesis
     does when the TDA follows the feedforward, Fig. 4.7; Eq. 4.3 Model A friction). Without the
     feasibility scan (or where infeasible) t is the least-norm W⁺ b of Eq. 4.1.
+The feasibility verdict is not limited to the control samples: every phase boundary of the
+profile and a ≤ 0.5 ms grid wherever the margin may cross zero between two samples are checked
+too (``checks.refine_margins``); ``min_margin``, ``worst_time`` and ``worst_cable`` describe the
+worst instant checked. Point-mass robots (dof 3) use the force rows of W.
 Torque sign: positive = producing tension (models.drives).
 """
 
@@ -30,7 +34,8 @@ from models.errors import InvalidInputError
 from models.kinematics import cable_geometry, wrench_from_geometry
 from models.robot import Robot
 from solvers.trajectory._euler import euler_to_body_rates
-from solvers.trajectory._physics import distribute_batch, least_norm
+from solvers.trajectory._physics import distribute_batch_detailed, least_norm
+from solvers.trajectory.checks import MAX_CHECK_STEP, refine_margins
 from solvers.trajectory.types import (
     Array,
     FeasibilityStatus,
@@ -62,6 +67,7 @@ def sample(
     friction: bool = True,
     times: npt.ArrayLike | None = None,
     tension_method: str = "barycenter",
+    check_step: float | None = MAX_CHECK_STEP,
 ) -> SampledTrajectory:
     """Sample ``trajectory`` every ``period`` [s] (default 2 ms, 500 Hz).
 
@@ -75,6 +81,9 @@ def sample(
         tension_method: "barycenter" (built-in, vectorised, redundancy 2; LP max-margin point
             otherwise) or any other solvers.tension Method name (delegated to
             solvers.tension.distribute_batch, per-pose selection: slower).
+        check_step [s]: densest grid of the extra feasibility check between samples (phase
+            boundaries + ≤ check_step where the margin may cross zero; barycenter only);
+            None = the samples only.
     """
     if not (np.isfinite(period) and period > 0):
         raise InvalidInputError("must be finite and > 0", field="period")
@@ -88,21 +97,39 @@ def sample(
     X, Xd, Xdd, Xddd = trajectory.euler_derivatives(t)
     twist, accel, jerk = euler_to_body_rates(X, Xd, Xdd, Xddd)
     geom = cable_geometry(robot, X, model)  # type: ignore[arg-type]
-    W = wrench_from_geometry(geom)
-    rates = -np.einsum("nij,ni->nj", W, twist)
+    W6 = wrench_from_geometry(geom)
+    rates = -np.einsum("nij,ni->nj", W6, twist)
+    W = W6[:, :robot.dof]  # force rows only for a point mass (dof 3)
     q = motor_positions(robot, geom.lengths)
     qd = motor_velocities(robot, rates)
     b = dynamic_wrench(robot, X, twist, accel, external, mass=mass, com=com)
     m = robot.m
+    worst_time, worst_cable, n_checked = float("nan"), -1, 0
     if feasibility:
         if tension_method == "barycenter":
-            tens, status, margins, method = distribute_batch(robot, W, b)
+            tens, status, margins, method, cables = distribute_batch_detailed(robot, W, b)
         else:
             tens, status, margins, method = _delegate(robot, X, b, model, tension_method)
+            cables = None
         feasible = status == SampleStatus.FEASIBLE
         first = int(np.argmax(~feasible)) if not np.all(feasible) else -1
-        feas = FeasibilityStatus.FEASIBLE if first < 0 else FeasibilityStatus.INFEASIBLE
         min_margin = float(margins.min()) if margins.size else float("nan")
+        n_checked = int(t.size)
+        if margins.size:
+            k = int(np.argmin(np.where(np.isnan(margins), -np.inf, margins)))
+            worst_time = float(t[k])
+            worst_cable = -1 if cables is None else int(cables[k])
+        if check_step is not None and tension_method == "barycenter" and t.size:
+            chk = refine_margins(robot, trajectory, t, margins, cables, model=model,
+                                 mass=mass, com=com, external=external,
+                                 max_step=float(check_step))
+            n_checked = chk.n_checked
+            if chk.worst_margin < min_margin or not np.isfinite(min_margin):
+                min_margin, worst_time, worst_cable = (chk.worst_margin, chk.worst_time,
+                                                       chk.worst_cable)
+            if not chk.feasible and first < 0:  # infeasible between two samples
+                first = max(0, int(np.searchsorted(t, chk.first_infeasible_time)) - 1)
+        feas = FeasibilityStatus.FEASIBLE if first < 0 else FeasibilityStatus.INFEASIBLE
         if first >= 0:
             t_ff = np.where(feasible[:, None], tens, least_norm(W, b))
         else:
@@ -129,6 +156,7 @@ def sample(
         tensions=tens, feedforward_torques=tau, sample_status=status, margins=margins,
         feasibility=feas, first_infeasible=first, min_margin=min_margin, model=model,
         mass=float(robot.platform.mass if mass is None else mass), tension_method=method,
+        worst_time=worst_time, worst_cable=worst_cable, n_checked=n_checked,
     )
 
 

@@ -359,7 +359,11 @@ class SampledTrajectory:
     feedforward_torques (N, m) [N·m] = r_w/R t + friction (Eq. 4.1 + 4.3);
     sample_status (N,) int8 SampleStatus; margins (N,) [N] min slack of the selected tensions
     to [t_min, t_max] (negative = infeasible); feasibility (FeasibilityStatus);
-    first_infeasible: index of the first infeasible sample or −1; min_margin [N].
+    first_infeasible: index of the first infeasible sample or −1 (for a violation found between
+    two samples by the dense check, the sample just before it); min_margin [N]: worst margin
+    over the samples and the dense check (phase boundaries + ≤ 0.5 ms grid near zero margin);
+    worst_time [s] and worst_cable (0-based, −1 unknown) of that instant; n_checked: instants
+    checked.
     """
 
     time: Array
@@ -385,6 +389,9 @@ class SampledTrajectory:
     model: str
     mass: float
     tension_method: str
+    worst_time: float = float("nan")
+    worst_cable: int = -1
+    n_checked: int = 0
 
     @property
     def n(self) -> int:
@@ -450,7 +457,9 @@ class StopPlan:
     elastic: the elasto-dynamic prediction (locked motors for "immediate"; motors following the
         controlled stop otherwise, when ``elastic=True`` was asked) or None;
     hold: minimal holding tensions at the stop pose (fully constrained robots, else None);
-    scale: for "shortest_feasible", the factor applied to (max_jerk, max_acceleration).
+    scale: for "shortest_feasible", the factor applied to (max_jerk, max_acceleration);
+    violations: why the returned plan is not feasible (worst tension sample: margin, time,
+        cable; frame-box excursion), empty when feasible or not checked.
     """
 
     strategy: StopStrategy
@@ -467,3 +476,4 @@ class StopPlan:
     hold: HoldTensions | None
     scale: float = 1.0
     message: str = ""
+    violations: tuple[str, ...] = ()
