@@ -54,18 +54,90 @@ def load_definition(path: str | Path) -> Robot:
     return parse_definition(text, fmt="yaml" if path.suffix in {".yaml", ".yml"} else "json")
 
 
-def parse_definition(text: str, fmt: str = "json") -> Robot:
-    """Parse definition text (``fmt`` 'json' or 'yaml') into a validated :class:`Robot`."""
+# Bounds on a definition document (every count is bounded: cables by MAX_CABLES below, the
+# rest here): a definition is a few KB of plain data, these leave ample room.
+MAX_CABLES = 64
+MAX_DOCUMENT_NODES = 20_000  # scalars + containers, after expansion
+MAX_DOCUMENT_DEPTH = 16
+MAX_REFERENCE_POSES = 64
+MAX_STRING_CHARS = 10_000
+
+
+def _strict_yaml_loader() -> Any:
+    """A ``yaml.SafeLoader`` that refuses aliases and anchors (an alias bomb expands a 3 KB file
+    into ~50 MB) and reads timestamps as plain strings (JSON has no dates)."""
+    import yaml
+
+    class StrictLoader(yaml.SafeLoader):
+        def compose_node(self, parent: Any, index: Any) -> Any:
+            event = self.peek_event()
+            if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None):
+                mark = event.start_mark
+                raise DefinitionError(
+                    f"YAML anchors and aliases are not accepted (line {mark.line + 1})",
+                    field="<document>")
+            return super().compose_node(parent, index)
+
+    StrictLoader.yaml_implicit_resolvers = {
+        first: [(tag, rx) for tag, rx in resolvers if tag != "tag:yaml.org,2002:timestamp"]
+        for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+    }
+    return StrictLoader
+
+
+def check_document(data: Any) -> None:
+    """Refuse a parsed document that is not plain JSON data (str keys; str, int, float, bool,
+    null, lists, mappings) or exceeds the node, depth or string bounds; the field is named."""
+    nodes = 0
+    stack: list[tuple[Any, str, int]] = [(data, "", 0)]
+    while stack:
+        value, path, depth = stack.pop()
+        nodes += 1
+        if nodes > MAX_DOCUMENT_NODES:
+            raise DefinitionError(f"the document has more than {MAX_DOCUMENT_NODES} values",
+                                  field="<document>")
+        if depth > MAX_DOCUMENT_DEPTH:
+            raise DefinitionError(f"nested deeper than {MAX_DOCUMENT_DEPTH} levels",
+                                  field=path or "<document>")
+        if isinstance(value, dict):
+            for k, v in value.items():
+                if not isinstance(k, str):
+                    raise DefinitionError(f"keys must be strings, got {type(k).__name__}",
+                                          field=path or "<document>")
+                stack.append((v, f"{path}.{k}" if path else k, depth + 1))
+        elif isinstance(value, list):
+            stack.extend((v, f"{path}[{i}]", depth + 1) for i, v in enumerate(value))
+        elif isinstance(value, str):
+            if len(value) > MAX_STRING_CHARS:
+                raise DefinitionError(f"strings are limited to {MAX_STRING_CHARS} characters",
+                                      field=path or "<document>")
+        elif value is not None and not isinstance(value, bool | int | float):
+            raise DefinitionError(
+                f"not a JSON value ({type(value).__name__}): quote it to make it a string",
+                field=path or "<document>")
+
+
+def load_document(text: str, fmt: str = "json") -> Any:
+    """Parse definition text (``fmt`` 'json' or 'yaml') into plain JSON data, bounded (no YAML
+    aliases, dates as strings, :func:`check_document`)."""
     try:
         if fmt == "yaml":
             import yaml
 
-            data = yaml.safe_load(text)
+            data = yaml.load(text, Loader=_strict_yaml_loader())  # noqa: S506 (a SafeLoader)
         else:
             data = json.loads(text)
+    except DefinitionError:
+        raise
     except Exception as exc:  # parse errors of either library
         raise DefinitionError(f"cannot parse {fmt}: {exc}", field="<document>") from exc
-    return robot_from_dict(data)
+    check_document(data)
+    return data
+
+
+def parse_definition(text: str, fmt: str = "json") -> Robot:
+    """Parse definition text (``fmt`` 'json' or 'yaml') into a validated :class:`Robot`."""
+    return robot_from_dict(load_document(text, fmt))
 
 
 def _require(d: dict[str, Any], key: str, path: str) -> Any:
@@ -113,6 +185,7 @@ def robot_from_dict(data: Any) -> Robot:
     """Validate a parsed definition (dict) and build the :class:`Robot`."""
     if not isinstance(data, dict):
         raise DefinitionError("a robot definition must be a mapping", field="<document>")
+    check_document(data)
     if data.get("format", FORMAT) != FORMAT:
         raise DefinitionError(f"expected '{FORMAT}'", field="format")
     if data.get("format_version", FORMAT_VERSION) != FORMAT_VERSION:
@@ -148,8 +221,9 @@ def robot_from_dict(data: Any) -> Robot:
     m = len(cables)
     if m < dof:
         raise DefinitionError(f"a {dof}-DoF robot needs at least {dof} cables, got {m}", "cables")
-    if m > 64:
-        raise DefinitionError(f"at most 64 cables are supported, got {m}", field="cables")
+    if m > MAX_CABLES:
+        raise DefinitionError(f"at most {MAX_CABLES} cables are supported, got {m}",
+                              field="cables")
 
     A = np.zeros((m, 3))
     B = np.zeros((m, 3))
@@ -252,6 +326,9 @@ def robot_from_dict(data: Any) -> Robot:
     raw_poses = data.get("reference_poses", {})
     if not isinstance(raw_poses, dict):
         raise DefinitionError("expected a mapping name -> pose", field="reference_poses")
+    if len(raw_poses) > MAX_REFERENCE_POSES:
+        raise DefinitionError(f"at most {MAX_REFERENCE_POSES} reference poses, got "
+                              f"{len(raw_poses)}", field="reference_poses")
     for key, pose in raw_poses.items():
         poses[str(key)] = _frozen(_vector(pose, 6, f"reference_poses.{key}"))
 

@@ -1,18 +1,25 @@
 """SQLite persistence (stdlib ``sqlite3``, WAL mode, explicit transactions).
 
-Tables: robots (versioned definitions with provenance), jobs (state and results), calibrations,
+Tables: robots (versioned definitions with provenance), robot_ids (the last version ever
+issued per id: versions, hence ETags, never repeat for an id, also after a DELETE), jobs (state,
+cost, caller), job_results (compressed result blobs, service/job_store.py), calibrations,
 estimation_sessions; ``schema_version`` records the applied migrations, applied in order at open.
 Every write is one ``BEGIN IMMEDIATE … COMMIT`` transaction with ``synchronous=FULL``: a process
 killed mid-write leaves either the old or the new state, never a torn one.
+
+Disk is given back: the file uses ``auto_vacuum=INCREMENTAL`` (set, with one ``VACUUM``, on a file
+created without it) and :meth:`Database.reclaim` returns the free pages and truncates the WAL after
+deletes.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import sqlite3
 import threading
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -76,6 +83,25 @@ MIGRATIONS: tuple[str, ...] = (
         PRIMARY KEY (session_id, seq)
     );
     """,
+    # 4: bounded resources: compressed job results apart from the job rows (listing jobs never
+    # reads a blob), job cost and caller, and the last version per robot id (no version reuse)
+    """
+    CREATE TABLE job_results (
+        job_id TEXT PRIMARY KEY REFERENCES jobs (id) ON DELETE CASCADE,
+        encoding TEXT NOT NULL,
+        data BLOB NOT NULL
+    );
+    ALTER TABLE jobs ADD COLUMN result_bytes INTEGER NOT NULL DEFAULT 0;
+    ALTER TABLE jobs ADD COLUMN cost TEXT;
+    ALTER TABLE jobs ADD COLUMN caller TEXT;
+    UPDATE jobs SET result_bytes = COALESCE(LENGTH(result), 0);
+    CREATE INDEX jobs_by_state_finished ON jobs (state, finished_at);
+    CREATE TABLE robot_ids (
+        id TEXT PRIMARY KEY,
+        last_version INTEGER NOT NULL
+    );
+    INSERT INTO robot_ids (id, last_version) SELECT id, MAX(version) FROM robots GROUP BY id;
+    """,
 )
 
 
@@ -95,7 +121,12 @@ class Database:
         )
         self._conn.row_factory = sqlite3.Row
         self._lock = threading.RLock()
+        if int(self._conn.execute("PRAGMA auto_vacuum").fetchone()[0]) != 2:
+            # INCREMENTAL; takes effect on an existing file only after a VACUUM (once)
+            self._conn.execute("PRAGMA auto_vacuum=INCREMENTAL")
+            self._conn.execute("VACUUM")
         self._conn.execute("PRAGMA journal_mode=WAL")
+        self._conn.execute("PRAGMA journal_size_limit=16777216")
         self._conn.execute("PRAGMA synchronous=FULL")
         self._conn.execute("PRAGMA foreign_keys=ON")
         self.migrate()
@@ -149,19 +180,36 @@ class Database:
         with self._lock:
             return str(self._conn.execute("PRAGMA integrity_check").fetchone()[0])
 
+    def reclaim(self) -> None:
+        """Give freed pages back to the file system (incremental vacuum) and truncate the WAL."""
+        with self._lock:
+            self._conn.execute("PRAGMA incremental_vacuum").fetchall()
+            self._conn.execute("PRAGMA wal_checkpoint(TRUNCATE)").fetchall()
+
+    def size_bytes(self) -> int:
+        """Bytes on disk: the database file plus its WAL (0 for ``:memory:``)."""
+        if str(self.path) == ":memory:":
+            return 0
+        total = 0
+        for suffix in ("", "-wal"):
+            with suppress(OSError):
+                total += os.path.getsize(f"{self.path}{suffix}")
+        return total
+
     def close(self) -> None:
         with self._lock:
             self._conn.close()
 
     # -- jobs ---------------------------------------------------------------------------
     def insert_job(self, job_id: str, kind: str, robot_id: str | None,
-                   request: dict[str, Any]) -> str:
-        now = utcnow()
+                   request: dict[str, Any], *, submitted_at: str | None = None,
+                   caller: str | None = None, cost: str | None = None) -> str:
+        now = submitted_at or utcnow()
         with self.transaction() as cur:
             cur.execute(
-                "INSERT INTO jobs (id, kind, robot_id, state, submitted_at, request) "
-                "VALUES (?, ?, ?, 'queued', ?, ?)",
-                (job_id, kind, robot_id, now, json.dumps(request)),
+                "INSERT INTO jobs (id, kind, robot_id, state, submitted_at, request, caller, cost) "
+                "VALUES (?, ?, ?, 'queued', ?, ?, ?, ?)",
+                (job_id, kind, robot_id, now, json.dumps(request), caller, cost),
             )
         return now
 
@@ -177,3 +225,36 @@ class Database:
     def get_job(self, job_id: str) -> sqlite3.Row | None:
         rows = self.query("SELECT * FROM jobs WHERE id = ?", (job_id,))
         return rows[0] if rows else None
+
+    def finish_job(self, job_id: str, encoding: str | None, data: bytes | None,
+                   **fields: Any) -> None:
+        """Store a terminal state and (for a success) the encoded result in one transaction."""
+        cols = ", ".join(f"{k} = ?" for k in fields)
+        with self.transaction() as cur:
+            if data is not None:
+                cur.execute("INSERT OR REPLACE INTO job_results (job_id, encoding, data) "
+                            "VALUES (?, ?, ?)", (job_id, encoding, data))
+            if fields:
+                cur.execute(f"UPDATE jobs SET {cols} WHERE id = ?",  # noqa: S608
+                            (*fields.values(), job_id))
+
+    def job_result(self, job_id: str) -> tuple[str, bytes] | None:
+        """(encoding, data) of a stored result, or ('json', text) of a pre-4 row, or None."""
+        rows = self.query("SELECT encoding, data FROM job_results WHERE job_id = ?", (job_id,))
+        if rows:
+            return str(rows[0]["encoding"]), bytes(rows[0]["data"])
+        legacy = self.query("SELECT result FROM jobs WHERE id = ? AND result IS NOT NULL",
+                            (job_id,))
+        if legacy:
+            return "json", str(legacy[0]["result"]).encode()
+        return None
+
+    def delete_jobs(self, job_ids: list[str]) -> int:
+        """Delete jobs and their results (one transaction); the number deleted."""
+        if not job_ids:
+            return 0
+        with self.transaction() as cur:
+            n = 0
+            for job_id in job_ids:
+                n += cur.execute("DELETE FROM jobs WHERE id = ?", (job_id,)).rowcount
+        return n

@@ -8,25 +8,46 @@ shared-memory table; pool workers exit by themselves when the server process die
 progress is 0 until the result arrives and cancellation cancels the future.
 Every state change is persisted (``jobs`` table); jobs left queued or running by a previous
 process are marked failed ("interrupted") at start-up.
+
+Bounded resources (issue 13):
+
+- memory: the runner holds only queued and running jobs; the worker encodes its result
+  (service/job_store.py, compressed arrays) and the server stores the blob and forgets the job;
+  ``GET …/result`` streams the JSON back from the blob;
+- disk: finished jobs are deleted by the retention policy (service/retention.py: count, age,
+  bytes; oldest finished first), checked after every job and every ``retention_sweep_s``;
+  ``delete(job_id)`` of a finished job deletes it at once; freed pages go back to the file;
+- queue: at most ``max_active`` queued + running jobs, ``max_active_per_caller`` per caller
+  (service/callers.py); past either, :class:`QueueFull` (429 with ``Retry-After``);
+- cost: every submission gets an estimate (poses, seconds; service/job_cost.py);
+- a pool worker that dies (SIGKILL, OOM) fails its job ("job worker died") and the pool is rebuilt;
+- shutdown: active jobs are cancelled, given ``shutdown_grace_s``, then marked cancelled
+  ("interrupted by a server shutdown") and their workers terminated.
 """
 
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
+import math
 import multiprocessing as mp
 import threading
 import time
 import uuid
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
+from datetime import UTC, datetime
 from typing import Any
 
-from api_schemas.jobs import TERMINAL_STATES, JobInfo
+from api_schemas.jobs import TERMINAL_STATES, JobCost, JobInfo
 from service.db import Database, utcnow
+from service.errors import ServiceError
+from service.job_cost import CostModel
+from service.job_store import ENCODING, decode_result, encode_result, iter_result_json
 from service.metrics import Metrics
+from service.retention import FinishedJob, RetentionPolicy, expired
 
 log = logging.getLogger("cdpr.jobs")
 
@@ -128,11 +149,13 @@ def start_parent_watchdog(parent_pid: int, period: float = 0.5) -> None:
     threading.Thread(target=watch, daemon=True, name="parent-watchdog").start()
 
 
-def _run_in_worker(fn: JobFunction, payload: dict[str, Any], job_id: str) -> dict[str, Any]:
+def _run_in_worker(fn: JobFunction, payload: dict[str, Any], job_id: str) -> bytes:
+    """Run a job function and return its result encoded (service/job_store.py): only the
+    compressed blob crosses back to the server."""
     reporter = Reporter(job_id, _WORKER.get("queue"), _WORKER.get("cancels"))
     reporter.started()
     reporter.check()
-    return fn(payload, reporter)
+    return encode_result(fn(payload, reporter))
 
 
 def _noop() -> int:
@@ -147,6 +170,8 @@ class _Job:
     kind: str
     robot_id: str | None
     submitted_at: str
+    caller: str = "-"
+    cost: JobCost | None = None
     state: str = "queued"
     started_at: str | None = None
     finished_at: str | None = None
@@ -154,7 +179,7 @@ class _Job:
     progress: float = 0.0
     t_started: float | None = None
     on_success: Callable[[dict[str, Any]], None] | None = None
-    future: Future[dict[str, Any]] | Any | None = None
+    future: Future[bytes] | Any | None = None
     lock: threading.Lock = field(default_factory=threading.Lock)
 
 
@@ -166,24 +191,76 @@ class JobNotFinished(Exception):
     pass
 
 
+class QueueFull(ServiceError):
+    """429: too many queued or running jobs (in total or for this caller)."""
+
+    def __init__(self, message: str, retry_after_s: int) -> None:
+        super().__init__(429, "queue_full", message, "job",
+                         headers={"Retry-After": str(retry_after_s)})
+        self.retry_after_s = retry_after_s
+
+
+@dataclass(frozen=True)
+class JobLimits:
+    max_active: int = 16  # queued + running jobs
+    max_active_per_caller: int = 4
+    shutdown_grace_s: float = 3.0  # [s] for cancelled jobs to stop at shutdown
+    retention_sweep_s: float = 60.0  # [s] between retention checks (also after every job)
+
+
+DEFAULT_POLICY = RetentionPolicy(max_count=200, max_age_s=7 * 86400.0, max_bytes=512 << 20)
+
+
 class JobRunner:
     def __init__(self, db: Database, metrics: Metrics, workers: int = 1,
                  dask_scheduler: str | None = None, nice: int = 10,
-                 cpus: frozenset[int] | None = None) -> None:
+                 cpus: frozenset[int] | None = None, *,
+                 limits: JobLimits | None = None,
+                 retention: RetentionPolicy | None = None) -> None:
         self.db = db
         self.cpus = cpus
         self.metrics = metrics
         self.workers = workers
         self.dask_scheduler = dask_scheduler
         self.nice = nice
-        self._jobs: dict[str, _Job] = {}
+        self.limits = limits or JobLimits()
+        self.retention = retention or DEFAULT_POLICY
+        self.costs = CostModel()
+        self._jobs: dict[str, _Job] = {}  # queued and running only
         self._lock = threading.Lock()
+        self._pool_lock = threading.Lock()
         self._pool: ProcessPoolExecutor | None = None
         self._queue: Any = None
         self._cancels: Any = None
         self._cancel_slot = 0
         self._reader: threading.Thread | None = None
+        self._sweeper: threading.Thread | None = None
+        self._stop = threading.Event()
         self._dask: Any = None
+        self._retention_lock = threading.Lock()
+        metrics.jobs_queued.set_function(lambda: self._count("queued"))
+        metrics.jobs_running.set_function(lambda: self._count("running"))
+        metrics.db_bytes.set_function(lambda: float(self.db.size_bytes()))
+
+    @classmethod
+    def from_settings(cls, db: Database, metrics: Metrics, settings: Any,
+                      cpus: frozenset[int] | None = None) -> JobRunner:
+        """A runner configured by :class:`service.settings.Settings` (workers, limits,
+        retention)."""
+        return cls(db, metrics, settings.job_workers, settings.dask_scheduler, settings.job_nice,
+                   cpus, limits=JobLimits(
+                       max_active=settings.max_active_jobs,
+                       max_active_per_caller=settings.max_active_jobs_per_caller,
+                       shutdown_grace_s=settings.job_shutdown_grace_s,
+                       retention_sweep_s=settings.job_retention_sweep_s),
+                   retention=RetentionPolicy(
+                       max_count=settings.job_retention_max_count,
+                       max_age_s=settings.job_retention_max_age_s,
+                       max_bytes=settings.job_retention_max_bytes))
+
+    def _count(self, state: str) -> float:
+        with self._lock:
+            return float(sum(1 for j in self._jobs.values() if j.state == state))
 
     # -- lifecycle ----------------------------------------------------------------------
     def start(self) -> None:
@@ -191,35 +268,69 @@ class JobRunner:
         for row in rows:
             self.db.update_job(row["id"], state="failed", error="interrupted by a restart",
                                finished_at=utcnow())
+        self.enforce_retention()
+        self._sweeper = threading.Thread(target=self._sweep, daemon=True, name="job-retention")
+        self._sweeper.start()
         if self.dask_scheduler:
             from distributed import Client
 
             self._dask = Client(self.dask_scheduler, timeout=10)
             log.info("jobs on dask", extra={"scheduler": self.dask_scheduler})
             return
-        import os
-
         ctx = mp.get_context("spawn")
         self._queue = ctx.Queue()
         self._cancels = ctx.Array("q", CANCEL_SLOTS, lock=False)
+        self._new_pool()
+        self._reader = threading.Thread(target=self._read_progress, daemon=True,
+                                        name="job-progress")
+        self._reader.start()
+
+    def _new_pool(self) -> None:
+        import os
+
+        ctx = mp.get_context("spawn")
         self._pool = ProcessPoolExecutor(
             max_workers=self.workers, mp_context=ctx, initializer=_worker_init,
             initargs=(self._queue, self._cancels, os.getpid(), self.nice, self.cpus))
         for _ in range(self.workers):
             self._pool.submit(_noop)
-        self._reader = threading.Thread(target=self._read_progress, daemon=True,
-                                        name="job-progress")
-        self._reader.start()
+
+    def _replace_broken_pool(self, broken: ProcessPoolExecutor | None) -> None:
+        """Rebuild the pool after a worker died (a broken pool refuses every submission)."""
+        with self._pool_lock:
+            if self._pool is not broken or self._stop.is_set():
+                return
+            log.warning("a job worker died: rebuilding the process pool")
+            if broken is not None:
+                broken.shutdown(wait=False, cancel_futures=True)
+            self._new_pool()
 
     def shutdown(self) -> None:
+        """Cancel every active job, give them ``shutdown_grace_s``, mark what is left cancelled
+        ("interrupted by a server shutdown") and stop the workers."""
+        self._stop.set()
         with self._lock:
             jobs = list(self._jobs.values())
         for job in jobs:
-            if job.state not in TERMINAL_STATES:
-                self.cancel(job.id)
+            self.cancel(job.id)
+        deadline = time.monotonic() + self.limits.shutdown_grace_s
+        while time.monotonic() < deadline:
+            with self._lock:
+                if not self._jobs:
+                    break
+            time.sleep(0.02)
+        with self._lock:
+            left = list(self._jobs.values())
+        for job in left:
+            self._set_terminal(job, "cancelled", None, "interrupted by a server shutdown")
         if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
+            pool, self._pool = self._pool, None
+            if left:  # a job that ignores its cancel flag must not hold the shutdown
+                for proc in list(getattr(pool, "_processes", {}).values()):
+                    with contextlib.suppress(Exception):
+                        proc.terminate()
+            with contextlib.suppress(Exception):
+                pool.shutdown(wait=not left, cancel_futures=True)
         if self._queue is not None:
             self._queue.put(None)
             if self._reader is not None:
@@ -233,28 +344,81 @@ class JobRunner:
     # -- API ----------------------------------------------------------------------------
     def submit(self, kind: str, robot_id: str | None, fn: JobFunction, payload: dict[str, Any],
                request: dict[str, Any],
-               on_success: Callable[[str, dict[str, Any]], None] | None = None) -> JobInfo:
+               on_success: Callable[[str, dict[str, Any]], None] | None = None, *,
+               caller: str = "-", poses: int | None = None) -> JobInfo:
         """Queue ``fn(payload, reporter)``; ``on_success(job_id, result)`` runs (in a server
-        thread) before the job is published as succeeded, e.g. to persist a domain record."""
+        thread) before the job is published as succeeded, e.g. to persist a domain record.
+
+        ``caller`` (service/callers.py) is who the per-caller queue limit counts; ``poses``
+        sizes the cost estimate. Raises :class:`QueueFull` (429) past the queue limits."""
         job_id = uuid.uuid4().hex
-        submitted = self.db.insert_job(job_id, kind, robot_id, request)
-        job = _Job(id=job_id, kind=kind, robot_id=robot_id, submitted_at=submitted,
-                   on_success=None if on_success is None else
-                   (lambda result: on_success(job_id, result)))
         with self._lock:
-            self._jobs[job_id] = job
-        self.metrics.jobs_running.inc()
+            active = list(self._jobs.values())
+            mine = sum(1 for j in active if j.caller == caller)
+            if len(active) >= self.limits.max_active:
+                raise QueueFull(f"the job queue is full ({len(active)} queued or running jobs, "
+                                f"limit {self.limits.max_active}): retry later",
+                                self._retry_after(active))
+            if mine >= self.limits.max_active_per_caller:
+                raise QueueFull(f"this caller has {mine} queued or running jobs (limit "
+                                f"{self.limits.max_active_per_caller}): retry later",
+                                self._retry_after([j for j in active if j.caller == caller]))
+            cost = self._estimate(kind, poses, active)
+            job = _Job(id=job_id, kind=kind, robot_id=robot_id, submitted_at=utcnow(),
+                       caller=caller, cost=cost,
+                       on_success=None if on_success is None else
+                       (lambda result: on_success(job_id, result)))
+            self._jobs[job_id] = job  # reserved under the lock: the limits are exact
+        try:
+            self.db.insert_job(job_id, kind, robot_id, request, submitted_at=job.submitted_at,
+                               caller=caller, cost=cost.model_dump_json())
+            self._dispatch(job, fn, payload)
+        except BaseException:
+            with self._lock:
+                self._jobs.pop(job_id, None)
+            raise
+        return self.info(job_id)
+
+    def _dispatch(self, job: _Job, fn: JobFunction, payload: dict[str, Any]) -> None:
         if self._dask is not None:
-            fut = self._dask.submit(_run_in_worker, fn, payload, job_id, pure=False)
+            fut = self._dask.submit(_run_in_worker, fn, payload, job.id, pure=False)
             job.future = fut
             fut.add_done_callback(lambda f: self._finish(job, f))
             self._mark_running(job)
-        else:
-            assert self._pool is not None, "job runner not started"
-            fut2 = self._pool.submit(_run_in_worker, fn, payload, job_id)
+            return
+        for attempt in (0, 1):
+            pool = self._pool
+            assert pool is not None, "job runner not started"
+            try:
+                fut2 = pool.submit(_run_in_worker, fn, payload, job.id)
+            except BrokenProcessPool:
+                if attempt:
+                    raise
+                self._replace_broken_pool(pool)
+                continue
             job.future = fut2
             fut2.add_done_callback(lambda f: self._finish(job, f))
-        return self.info(job_id)
+            return
+
+    def _estimate(self, kind: str, poses: int | None, active: list[_Job]) -> JobCost:
+        seconds = self.costs.estimate(kind, poses)
+        ahead = sum(self._remaining_s(j) for j in active) / max(1, self.workers)
+        return JobCost(poses=poses, estimated_s=seconds, queued_ahead=len(active),
+                       estimated_start_s=ahead)
+
+    def _remaining_s(self, job: _Job) -> float:
+        est = job.cost.estimated_s if job.cost is not None else 1.0
+        if job.state == "running" and job.t_started is not None:
+            elapsed = time.time() - job.t_started
+            if job.progress > 0:
+                return elapsed * (1.0 - job.progress) / job.progress
+            return max(0.0, est - elapsed)
+        return est
+
+    def _retry_after(self, jobs: list[_Job]) -> int:
+        """Seconds until the first of ``jobs`` should be done (at least 1, at most 600)."""
+        soonest = min((self._remaining_s(j) for j in jobs), default=1.0)
+        return int(max(1, min(600, math.ceil(soonest))))
 
     def info(self, job_id: str) -> JobInfo:
         with self._lock:
@@ -269,7 +433,7 @@ class JobRunner:
             id=job.id, kind=job.kind, robot_id=job.robot_id, state=job.state,  # type: ignore[arg-type]
             progress=1.0 if job.state == "succeeded" else job.progress, eta_s=eta,
             submitted_at=job.submitted_at, started_at=job.started_at,
-            finished_at=job.finished_at, error=job.error,
+            finished_at=job.finished_at, error=job.error, cost=job.cost,
             result_url=f"/api/v1/jobs/{job.id}/result" if job.state == "succeeded" else None,
         )
 
@@ -279,15 +443,38 @@ class JobRunner:
         else:
             rows = self.db.query("SELECT id FROM jobs WHERE robot_id = ? "
                                  "ORDER BY submitted_at DESC LIMIT ?", (robot_id, limit))
-        return [self.info(r["id"]) for r in rows]
+        out: list[JobInfo] = []
+        for r in rows:
+            with contextlib.suppress(JobNotFound):  # deleted meanwhile
+                out.append(self.info(r["id"]))
+        return out
 
-    def result(self, job_id: str) -> tuple[JobInfo, dict[str, Any]]:
+    def _stored(self, job_id: str) -> tuple[JobInfo, tuple[str, bytes]]:
         info = self.info(job_id)
         if info.state != "succeeded":
             raise JobNotFinished(info.state)
-        row = self.db.get_job(job_id)
-        assert row is not None
-        return info, json.loads(row["result"])
+        stored = self.db.job_result(job_id)
+        if stored is None:
+            raise JobNotFound(job_id)
+        return info, stored
+
+    def result(self, job_id: str) -> tuple[JobInfo, dict[str, Any]]:
+        """The whole result dict (small results; the REST route streams instead)."""
+        info, (encoding, data) = self._stored(job_id)
+        return info, decode_result(encoding, data)
+
+    def result_stream(self, job_id: str) -> tuple[JobInfo, Iterator[bytes]]:
+        """``JobResult`` JSON (id, kind, state, result) in pieces, from the compressed blob."""
+        info, (encoding, data) = self._stored(job_id)
+        envelope = {"id": info.id, "kind": info.kind, "state": info.state}
+        return info, iter_result_json(encoding, data, envelope)
+
+    def result_field(self, job_id: str, key: str) -> Any:
+        """One top-level value of a finished job's result (e.g. its plot)."""
+        from service.job_store import result_field
+
+        _info, (encoding, data) = self._stored(job_id)
+        return result_field(encoding, data, key)
 
     def cancel(self, job_id: str) -> JobInfo:
         with self._lock:
@@ -304,6 +491,42 @@ class JobRunner:
             self._set_terminal(job, "cancelled", None, None)
         return self.info(job_id)
 
+    def delete(self, job_id: str) -> JobInfo:
+        """A queued or running job is cancelled (its record stays, state ``cancelled``); a
+        finished one is deleted with its result, memory and disk given back."""
+        with self._lock:
+            active = job_id in self._jobs
+        if active:
+            return self.cancel(job_id)
+        info = self._info_from_db(job_id)
+        if self.db.delete_jobs([job_id]):
+            self.db.reclaim()
+        return info.model_copy(update={"deleted": True})
+
+    def enforce_retention(self) -> int:
+        """Delete the finished jobs the retention policy drops; the number deleted."""
+        with self._retention_lock:
+            rows = self.db.query(
+                "SELECT id, finished_at, result_bytes FROM jobs "
+                "WHERE state IN ('succeeded', 'failed', 'cancelled')")
+            finished = [FinishedJob(r["id"], r["finished_at"] or "", int(r["result_bytes"] or 0))
+                        for r in rows]
+            with self._lock:
+                active = set(self._jobs)
+            drop = [i for i in expired(finished, self.retention, datetime.now(UTC))
+                    if i not in active]
+            n = self.db.delete_jobs(drop)
+            if n:
+                self.db.reclaim()
+                log.info("job retention", extra={"deleted": n})
+            return n
+
+    def stored_summary(self) -> tuple[int, int]:
+        """(finished jobs stored, bytes of their results)."""
+        row = self.db.query("SELECT COUNT(*) AS n, COALESCE(SUM(result_bytes), 0) AS b "
+                            "FROM jobs WHERE state IN ('succeeded', 'failed', 'cancelled')")[0]
+        return int(row["n"]), int(row["b"])
+
     def wait(self, job_id: str, timeout: float | None = None) -> JobInfo:
         """Block until the job is terminal (tests and the in-process CLI)."""
         deadline = None if timeout is None else time.monotonic() + timeout
@@ -316,16 +539,25 @@ class JobRunner:
             time.sleep(0.02)
 
     # -- internals ----------------------------------------------------------------------
+    def _sweep(self) -> None:
+        while not self._stop.wait(self.limits.retention_sweep_s):
+            try:
+                self.enforce_retention()
+            except Exception:  # a locked/closed database at shutdown: try again later
+                log.exception("job retention sweep failed")
+
     def _info_from_db(self, job_id: str) -> JobInfo:
         row = self.db.get_job(job_id)
         if row is None:
             raise JobNotFound(job_id)
         state = row["state"]
+        cost = JobCost.model_validate_json(row["cost"]) if row["cost"] else None
         return JobInfo(
             id=row["id"], kind=row["kind"], robot_id=row["robot_id"], state=state,
             progress=1.0 if state == "succeeded" else float(row["progress"]), eta_s=None,
             submitted_at=row["submitted_at"], started_at=row["started_at"],
-            finished_at=row["finished_at"], error=row["error"],
+            finished_at=row["finished_at"], error=row["error"], cost=cost,
+            result_bytes=int(row["result_bytes"] or 0) if state == "succeeded" else None,
             result_url=f"/api/v1/jobs/{row['id']}/result" if state == "succeeded" else None,
         )
 
@@ -357,22 +589,37 @@ class JobRunner:
         self.db.update_job(job.id, state="running", started_at=job.started_at)
 
     def _finish(self, job: _Job, fut: Any) -> None:
+        try:
+            self._finish_inner(job, fut)
+        except Exception as exc:  # never leave a job active because a callback failed
+            log.exception("finishing a job failed", extra={"job_id": job.id})
+            with contextlib.suppress(Exception):
+                self._set_terminal(job, "failed", None, f"storing the result: {exc}")
+        finally:
+            job.future = None  # the result blob is stored: drop every reference to it
+
+    def _finish_inner(self, job: _Job, fut: Any) -> None:
         if fut.cancelled():
             self._set_terminal(job, "cancelled", None, None)
             return
         exc = fut.exception()
         if exc is None:
-            result = fut.result()
+            data: bytes = fut.result()
             if job.on_success is not None:
                 try:
-                    job.on_success(result)
+                    job.on_success(decode_result(ENCODING, data))
                 except Exception as hook_exc:
                     log.exception("job result hook failed", extra={"job_id": job.id})
                     self._set_terminal(job, "failed", None, f"storing the result: {hook_exc}")
                     return
-            self._set_terminal(job, "succeeded", result, None)
+            self._set_terminal(job, "succeeded", data, None)
         elif isinstance(exc, JobCancelled) or type(exc).__name__ == "JobCancelled":
             self._set_terminal(job, "cancelled", None, None)
+        elif isinstance(exc, BrokenProcessPool):
+            self._set_terminal(job, "failed", None, "the job worker died (killed or out of "
+                               "memory); resubmit the job")
+            self._replace_broken_pool(self._pool if self._pool is not None and
+                                      getattr(self._pool, "_broken", False) else None)
         else:
             from service.errors import map_exception
 
@@ -383,7 +630,7 @@ class JobRunner:
             log.warning("job failed", extra={"job_id": job.id, "kind": job.kind, "error": text})
             self._set_terminal(job, "failed", None, text)
 
-    def _set_terminal(self, job: _Job, state: str, result: dict[str, Any] | None,
+    def _set_terminal(self, job: _Job, state: str, data: bytes | None,
                       error: str | None) -> None:
         with job.lock:
             if job.state in TERMINAL_STATES:
@@ -395,9 +642,23 @@ class JobRunner:
             if state == "succeeded":
                 job.progress = 1.0
             # persist first, then publish the terminal state
-            self.db.update_job(job.id, state=state, result=result, error=error,
-                               finished_at=job.finished_at, started_at=job.started_at,
-                               progress=job.progress)
+            self.db.finish_job(job.id, ENCODING if data is not None else None, data,
+                               state=state, error=error, finished_at=job.finished_at,
+                               started_at=job.started_at, progress=job.progress,
+                               result_bytes=0 if data is None else len(data))
             job.state = state
+        with self._lock:
+            self._jobs.pop(job.id, None)
+        elapsed = None if job.t_started is None else max(0.0, time.time() - job.t_started)
         self.metrics.jobs.labels(job.kind, state).inc()
-        self.metrics.jobs_running.dec()
+        if elapsed is not None:
+            self.metrics.job_duration.labels(job.kind, state).observe(elapsed)
+        if data is not None:
+            self.metrics.job_result_bytes.labels(job.kind).observe(len(data))
+        if state == "succeeded" and elapsed is not None and job.cost is not None:
+            self.costs.observe(job.kind, job.cost.poses, elapsed)
+        if not self._stop.is_set():
+            try:
+                self.enforce_retention()
+            except Exception:
+                log.exception("job retention failed")

@@ -1,15 +1,22 @@
-"""Prometheus metrics on a per-app ``CollectorRegistry`` (no global registry)."""
+"""Prometheus metrics on a per-app ``CollectorRegistry`` (no global registry).
+
+Besides request latency and the stream: the process (``process_*``: resident memory, CPU
+seconds, open fds; prometheus_client's process collector), queued and running jobs, job
+durations and stored result sizes, and the database size on disk (file + WAL).
+"""
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
 
-from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram
+from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram, ProcessCollector
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 LATENCY_BUCKETS = (0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10)
 CYCLE_BUCKETS = (2e-5, 5e-5, 1e-4, 2e-4, 3e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2)
+JOB_BUCKETS = (0.1, 0.5, 1, 2.5, 5, 10, 30, 60, 120, 300, 600, 1800, 3600)
+BYTES_BUCKETS = (1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9)
 
 
 @dataclass
@@ -22,11 +29,16 @@ class Metrics:
     stream_deadline_misses: Counter
     streams_open: Gauge
     jobs: Counter
+    jobs_queued: Gauge
     jobs_running: Gauge
+    job_duration: Histogram
+    job_result_bytes: Histogram
+    db_bytes: Gauge
 
     @classmethod
     def create(cls) -> Metrics:
         reg = CollectorRegistry(auto_describe=True)
+        ProcessCollector(registry=reg)  # process_resident_memory_bytes, _cpu_seconds, _open_fds
         return cls(
             registry=reg,
             http_latency=Histogram(
@@ -48,7 +60,16 @@ class Metrics:
             streams_open=Gauge("cdpr_streams_open", "open websocket streams", registry=reg),
             jobs=Counter("cdpr_jobs", "jobs by kind and final state", ["kind", "state"],
                          registry=reg),
-            jobs_running=Gauge("cdpr_jobs_running", "jobs queued or running", registry=reg),
+            jobs_queued=Gauge("cdpr_jobs_queued", "jobs waiting for a worker", registry=reg),
+            jobs_running=Gauge("cdpr_jobs_running", "jobs running on a worker", registry=reg),
+            job_duration=Histogram(
+                "cdpr_job_duration_seconds", "run time of finished jobs (from start)",
+                ["kind", "state"], registry=reg, buckets=JOB_BUCKETS),
+            job_result_bytes=Histogram(
+                "cdpr_job_result_bytes", "stored (compressed) size of job results",
+                ["kind"], registry=reg, buckets=BYTES_BUCKETS),
+            db_bytes=Gauge("cdpr_db_bytes", "database size on disk (file + WAL)",
+                           registry=reg),
         )
 
 
@@ -85,7 +106,11 @@ class MetricsMiddleware:
 
 
 class BodyLimitMiddleware:
-    """Reject request bodies above ``limit`` bytes with 413 (Content-Length or streamed)."""
+    """Reject request bodies above ``limit`` bytes with 413 (Content-Length or streamed).
+
+    A chunked body is counted as it arrives: past the limit the 413 is sent at once, the app
+    then sees a disconnect and whatever it answers is dropped (raising instead would surface as
+    FastAPI's 400 "error parsing the body")."""
 
     def __init__(self, app: ASGIApp, limit: int) -> None:
         self.app = app
@@ -105,24 +130,36 @@ class BodyLimitMiddleware:
                     await _reject(send, self.limit)
                     return
         seen = 0
+        rejected = False
+        started = False
 
         async def limited_receive() -> Message:
-            nonlocal seen
+            nonlocal seen, rejected
+            if rejected:
+                return {"type": "http.disconnect"}
             message = await receive()
             if message["type"] == "http.request":
                 seen += len(message.get("body", b""))
                 if seen > self.limit:
-                    raise _BodyTooLarge
+                    rejected = True
+                    if not started:
+                        await _reject(send, self.limit)
+                    return {"type": "http.disconnect"}
             return message
 
+        async def guarded_send(message: Message) -> None:
+            nonlocal started
+            if rejected:
+                return
+            if message["type"] == "http.response.start":
+                started = True
+            await send(message)
+
         try:
-            await self.app(scope, limited_receive, send)
-        except _BodyTooLarge:
-            await _reject(send, self.limit)
-
-
-class _BodyTooLarge(Exception):
-    pass
+            await self.app(scope, limited_receive, guarded_send)
+        except Exception:
+            if not rejected:  # the app's reaction to the cut-off body is not an error
+                raise
 
 
 async def _reject(send: Send, limit: int) -> None:

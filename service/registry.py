@@ -1,8 +1,12 @@
 """Robot registry: the built-in presets (read-only) plus versioned user robots in SQLite.
 
 A robot id names a series of versions; an update stores version n+1 (optimistic concurrency:
-the caller states the version it replaces). Parsed :class:`Robot` objects are cached per
-(id, version): parsing happens once, every request afterwards reuses the frozen object.
+the caller states the version it replaces). Versions never repeat for an id: the last version
+ever issued is kept (``robot_ids``) across a DELETE, so a robot created again under the same id
+continues at n+1 and a stale ``If-Match``/``expected_version`` of the deleted robot can never
+match it (the ETag is the version), nor can a calibration or job record name the wrong robot.
+Parsed :class:`Robot` objects are cached per (id, version): parsing happens once, every request
+afterwards reuses the frozen object.
 """
 
 from __future__ import annotations
@@ -154,6 +158,9 @@ class Registry:
         with self.db.transaction() as cur:
             row = cur.execute("SELECT MAX(version) FROM robots WHERE id = ?", (rid,)).fetchone()
             current = int(row[0] or 0)
+            issued = cur.execute("SELECT last_version FROM robot_ids WHERE id = ?",
+                                 (rid,)).fetchone()
+            last = max(current, int(issued[0]) if issued else 0)
             if expected_version == 0 and current:
                 raise VersionConflict(f"robot '{rid}' already exists (version {current})", "id")
             if expected_version is None and current == 0 or (
@@ -165,7 +172,7 @@ class Registry:
                     f"version conflict: expected {expected_version}, current is {current}",
                     "expected_version",
                 )
-            version = current + 1
+            version = last + 1
             stored = dict(definition, version=version)
             prov = dict(provenance, sha256=_sha256(stored), previous_version=current or None)
             now = utcnow()
@@ -176,6 +183,9 @@ class Registry:
                 (rid, version, str(definition.get("name", rid)), json.dumps(stored),
                  prov["sha256"], now, json.dumps(prov)),
             )
+            cur.execute("INSERT INTO robot_ids (id, last_version) VALUES (?, ?) "
+                        "ON CONFLICT (id) DO UPDATE SET last_version = excluded.last_version",
+                        (rid, version))
         return self.get(rid, version)
 
     def delete(self, robot_id: str, expected_version: int | None = None) -> None:

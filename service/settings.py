@@ -15,6 +15,14 @@ from typing import Literal
 from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+# Tension methods a control stream may use: each has a bounded per-message cost well inside the
+# 2 ms cycle. The others (``sotda_exact``: a vertex enumeration, 57 ms measured inline; the
+# QP/LP methods: an iterative solver with no per-message bound) belong to REST or batch calls.
+STREAM_METHODS: frozenset[str] = frozenset({
+    "pseudo_inverse", "closed_form", "closed_form_improved", "barycenter", "sotda_grid",
+    "sotda_corners", "intermediate",
+})
+
 
 class Settings(BaseSettings):
     model_config = SettingsConfigDict(env_prefix="CDPR_", env_file=None, extra="ignore")
@@ -34,6 +42,23 @@ class Settings(BaseSettings):
     ws_impl: Literal["websockets-sansio", "websockets", "auto"] = Field(
         default="websockets-sansio",
         description="uvicorn websocket implementation (sans-I/O: lowest stream latency tails)")
+
+    sync_budget_s: float = Field(
+        default=10.0, gt=0, le=3600,
+        description="server-side time budget of one synchronous workspace/trajectory request "
+                    "[s]: past it the work is cancelled and the answer is 503 (submit a job)")
+    max_active_jobs: int = Field(default=16, ge=1, description="queued + running jobs (429 past)")
+    max_active_jobs_per_caller: int = Field(
+        default=4, ge=1, description="queued + running jobs per caller (token) (429 past)")
+    job_retention_max_count: int = Field(default=200, ge=0, description="finished jobs kept")
+    job_retention_max_age_s: float = Field(default=7 * 86400.0, ge=0,
+                                           description="finished jobs older than this go [s]")
+    job_retention_max_bytes: int = Field(default=512 << 20, ge=0,
+                                         description="stored job results kept at most [B]")
+    job_retention_sweep_s: float = Field(default=60.0, gt=0,
+                                         description="period of the retention check [s]")
+    job_shutdown_grace_s: float = Field(
+        default=3.0, ge=0, description="at shutdown, time for cancelled jobs to stop [s]")
 
     job_workers: int = Field(default=1, ge=1, le=64, description="process-pool workers")
     dask_scheduler: str | None = Field(default=None, description="dask scheduler address")
@@ -64,7 +89,25 @@ class Settings(BaseSettings):
                     "and job workers it starts stay ordinary)")
     gc_freeze: bool = Field(default=True, description="freeze start-up objects out of the GC")
 
+    anonymous: Literal["compute", "read", "none"] = Field(
+        default="compute",
+        description="what callers without a token may do once a token exists (service/scopes.py):"
+                    " 'compute' reads and stateless computations, 'read' reads only, 'none' "
+                    "nothing but /health and /ready")
+    stream_ticket_ttl_s: float = Field(default=10.0, gt=0, le=300,
+                                       description="lifetime of a single-use stream ticket [s]")
+    token_rate_per_s: float = Field(default=20.0, gt=0, description="expensive routes: "
+                                    "requests per second per caller and route (429 past)")
+    token_burst: int = Field(default=40, ge=1, description="expensive routes: burst per caller "
+                                                           "and route")
+    token_concurrency: int = Field(default=4, ge=1, description="expensive requests in flight "
+                                                                "per caller (429 past)")
+    audit_max_rows: int = Field(default=100_000, ge=100, description="audit entries kept")
     cors_origins: list[str] = Field(default_factory=list, description="CORS off when empty")
+    stream_origins: list[str] = Field(
+        default_factory=list,
+        description="without a token: browser pages (Origin header) allowed to open the stream; "
+                    "empty: only clients that send no Origin (plus cors_origins)")
     log_level: str = "info"
     log_json: bool = True
 

@@ -1,10 +1,16 @@
-"""Job status, result and cancellation (jobs are submitted by the domain routes)."""
+"""Job status, result, cancellation and deletion (jobs are submitted by the domain routes).
+
+``GET /jobs/{id}/result`` streams the JSON from the stored compressed result (a 10⁶-pose map is
+never one string in the server). ``DELETE /jobs/{id}`` cancels a queued or running job (its record
+stays, ``cancelled``) and deletes a finished one with its result (``deleted: true``).
+"""
 
 from __future__ import annotations
 
 from typing import Annotated
 
 from fastapi import APIRouter, Query, Response
+from fastapi.responses import StreamingResponse
 
 from api_schemas.jobs import JobInfo, JobList, JobResult
 from service.deps import AuthDep, StateDep
@@ -32,15 +38,19 @@ def get_job(job_id: str, state: StateDep) -> JobInfo:
     return job_info(state, job_id)
 
 
-@router.get("/{job_id}/result", response_model=JobResult, summary="Result of a finished job",
-            responses={409: {"description": "job not finished (or failed/cancelled)"}})
-def get_result(job_id: str, state: StateDep) -> JobResult:
+@router.get("/{job_id}/result", response_class=StreamingResponse,
+            summary="Result of a finished job (streamed JSON)",
+            responses={200: {"model": JobResult, "content": {"application/json": {}}},
+                       409: {"description": "job not finished (or failed/cancelled)"}})
+def get_result(job_id: str, state: StateDep) -> StreamingResponse:
     job_info(state, job_id)
     try:
-        info, result = state.jobs.result(job_id)
+        _info, body = state.jobs.result_stream(job_id)
     except JobNotFinished as exc:
         raise ServiceError(409, "not_finished", f"job is {exc.args[0]}", "job_id") from None
-    return JobResult(id=info.id, kind=info.kind, state=info.state, result=result)
+    except JobNotFound:
+        raise not_found(f"unknown job '{job_id}'", "job_id") from None
+    return StreamingResponse(body, media_type="application/json")
 
 
 @router.get("/{job_id}/plot.png", response_class=Response,
@@ -49,17 +59,22 @@ def get_result(job_id: str, state: StateDep) -> JobResult:
 def get_plot(job_id: str, state: StateDep) -> Response:
     import base64
 
-    res = get_result(job_id, state)
-    png = res.result.get("plot_png_base64")
+    job_info(state, job_id)
+    try:
+        png = state.jobs.result_field(job_id, "plot_png_base64")
+    except JobNotFinished as exc:
+        raise ServiceError(409, "not_finished", f"job is {exc.args[0]}", "job_id") from None
+    except JobNotFound:
+        raise not_found(f"unknown job '{job_id}'", "job_id") from None
     if not png:
         raise not_found("this job has no plot (submit it with plot=true)", "job_id")
     return Response(base64.b64decode(png), media_type="image/png")
 
 
 @router.delete("/{job_id}", response_model=JobInfo, dependencies=[AuthDep],
-               summary="Cancel a job")
+               summary="Cancel a queued/running job; delete a finished one and its result")
 def cancel_job(job_id: str, state: StateDep) -> JobInfo:
     try:
-        return state.jobs.cancel(job_id)
+        return state.jobs.delete(job_id)
     except JobNotFound:
         raise not_found(f"unknown job '{job_id}'", "job_id") from None

@@ -17,6 +17,7 @@ from api_schemas.robots import (
     RobotUpdateRequest,
     RobotVersions,
 )
+from models.definition import check_document, load_document
 from models.errors import DefinitionError
 from service.deps import AuthDep, StateDep
 from service.errors import ServiceError
@@ -41,17 +42,18 @@ def detail(rec: RobotRecord) -> RobotDetail:
 
 
 def _definition(body: RobotDefinitionUpload) -> dict[str, Any]:
+    """The uploaded mapping: plain, bounded JSON data (YAML without aliases, dates as strings;
+    models.definition.load_document), so it stores as JSON and never expands in memory."""
     if body.definition is not None:
+        check_document(body.definition)
         return body.definition
     assert body.text is not None
-    import json
-
-    import yaml
-
     try:
-        data = yaml.safe_load(body.text) if body.format == "yaml" else json.loads(body.text)
-    except Exception as exc:
-        raise DefinitionError(f"cannot parse {body.format}: {exc}", field="text") from exc
+        data = load_document(body.text, body.format)
+    except DefinitionError as exc:
+        if exc.field == "<document>":
+            raise DefinitionError(exc.message, field="text") from exc
+        raise
     if not isinstance(data, dict):
         raise DefinitionError("a robot definition must be a mapping", field="text")
     return data

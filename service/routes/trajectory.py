@@ -1,139 +1,123 @@
-"""Trajectories (point-to-point, path, G-code, reference paths) and emergency-stop plans."""
+"""Trajectories (point-to-point, path, G-code, reference paths) and emergency-stop plans.
+
+Synchronous trajectories are bounded by ``CDPR_MAX_TRAJECTORY_SAMPLES`` (413, naming the limit
+and the job route) and, by their estimated sampling time, by ``CDPR_SYNC_BUDGET_S`` (503 before
+the work starts); ``…/jobs`` runs the same request as a background job (``JOB_SAMPLES_FACTOR``
+times more samples, queue limits, cost estimate). See service/trajectory_work.py.
+"""
 
 from __future__ import annotations
 
-import math
-from typing import Any
+import time
 
 import numpy as np
-from fastapi import APIRouter
+from fastapi import APIRouter, Request, status
 
+from api_schemas.jobs import JobInfo
 from api_schemas.trajectory import (
     ElasticOut,
     EstopRequest,
     EstopResponse,
     HoldOut,
-    LimitsIn,
-    MotionStateIn,
     PathRequest,
     PointToPointRequest,
-    Samples,
-    SamplingOptions,
     TrajectoryResponse,
 )
-from models.errors import InvalidInputError
 from models.robot import Robot
+from service.callers import caller_id
 from service.convert import jsonable
-from service.deps import RobotDep, StateDep
+from service.deps import AuthDep, RobotDep, StateDep
 from service.errors import limit_exceeded
+from service.registry import RobotRecord
+from service.state import AppState
+from service.sync_budget import budget_exceeded
+from service.trajectory_work import (
+    JOB_SAMPLES_FACTOR,
+    SAMPLE_COST_KIND,
+    sample_count,
+    sampled_response,
+    samples_out,
+    state_of,
+    trajectory_job,
+    unsampled,
+)
+from service.trajectory_work import fin as _fin
+from service.trajectory_work import plan as plan_trajectory
 from solvers import trajectory as tr
 
 router = APIRouter(prefix="/robots/{robot_id}", tags=["trajectory"])
+_JOB_ROUTE = {"point_to_point": "trajectories/point-to-point/jobs",
+              "path": "trajectories/path/jobs"}
 
 
-def _limits(lim: LimitsIn) -> tr.Limits:
-    return tr.Limits.of(lim.max_velocity, lim.max_acceleration, lim.max_jerk)
-
-
-def _state(s: MotionStateIn) -> tr.MotionState:
-    z = np.zeros(6)
-    return tr.MotionState(pose=np.asarray(s.pose, dtype=float),
-                          twist=z if s.twist is None else np.asarray(s.twist, dtype=float),
-                          acceleration=z if s.acceleration is None else
-                          np.asarray(s.acceleration, dtype=float))
-
-
-def _fin(x: float) -> float | None:
-    return float(x) if math.isfinite(x) else None
-
-
-def samples_out(s: Any, k: int) -> Samples:
-    sl = slice(None, None, k)
-
-    def mat(a: Any) -> Any:
-        return jsonable(np.asarray(a)[sl])
-
-    return Samples(time=mat(s.time), pose=mat(s.pose), twist=mat(s.twist),
-                   acceleration=mat(s.acceleration), cable_lengths=mat(s.cable_lengths),
-                   cable_rates=mat(s.cable_rates), motor_positions=mat(s.motor_positions),
-                   motor_velocities=mat(s.motor_velocities),
-                   feedforward_torques=mat(s.feedforward_torques), tensions=mat(s.tensions),
-                   sample_status=[int(v) for v in np.asarray(s.sample_status)[sl]],
-                   margins=mat(s.margins))
-
-
-def _check_samples(duration: float, period: float, limit: int) -> None:
-    n = duration / period
+def _sync(robot: Robot, kind: str, body: PointToPointRequest | PathRequest,
+          state: AppState) -> TrajectoryResponse:
+    """Plan, size, budget and sample one synchronous trajectory request."""
+    traj = plan_trajectory(robot, kind, body)
+    n = sample_count(traj, body.sampling)
+    if n == 0:
+        return unsampled(traj)
+    limit = state.settings.max_trajectory_samples
+    job_route = f"POST /api/v1/robots/{{id}}/{_JOB_ROUTE[kind]}"
     if n > limit:
-        raise limit_exceeded(f"{int(n)} samples > CDPR_MAX_TRAJECTORY_SAMPLES = {limit}: "
-                             "raise the period", "sampling.period")
+        raise limit_exceeded(f"{n} samples > CDPR_MAX_TRAJECTORY_SAMPLES = {limit} for a "
+                             f"synchronous request: raise sampling.period or submit a job "
+                             f"({job_route})", "sampling.period")
+    costs = state.jobs.costs
+    budget = state.settings.sync_budget_s
+    scale = robot.m / 8.0 if body.sampling.feasibility else 0.2
+    if costs.estimate(SAMPLE_COST_KIND, n) * scale > budget:
+        raise budget_exceeded(budget, f"about {n} samples would take longer; submit a job "
+                                      f"({job_route})")
+    t0 = time.perf_counter()
+    out = sampled_response(robot, traj, body.sampling)
+    costs.observe(SAMPLE_COST_KIND, max(1, round(n * scale)), time.perf_counter() - t0)
+    return out
 
 
-def trajectory_response(robot: Robot, traj: Any, opt: SamplingOptions,
-                        limit: int) -> TrajectoryResponse:
-    if not traj.ok or not math.isfinite(traj.duration):
-        return TrajectoryResponse(status=traj.status.value, kind=traj.kind,
-                                  duration=_fin(traj.duration) or 0.0, message=traj.message,
-                                  n_samples=0, feasibility="not_checked", first_infeasible=-1,
-                                  min_margin=None)
-    _check_samples(traj.duration, opt.period, limit)
-    s = tr.sample(robot, traj, opt.period, opt.model, opt.feasibility, opt.mass,
-                  external=opt.external_wrench, friction=opt.friction,
-                  tension_method=opt.tension_method)
-    return TrajectoryResponse(
-        status=traj.status.value, kind=traj.kind, duration=float(traj.duration),
-        message=traj.message, n_samples=int(s.n), feasibility=s.feasibility.value,
-        first_infeasible=int(s.first_infeasible), min_margin=_fin(s.min_margin),
-        samples=samples_out(s, opt.decimate) if opt.include_samples else None,
-    )
+def _submit(kind: str, body: PointToPointRequest | PathRequest, rec: RobotRecord,
+            state: AppState, request: Request) -> JobInfo:
+    payload = body.model_dump(mode="json")
+    max_samples = state.settings.max_trajectory_samples * JOB_SAMPLES_FACTOR
+    return state.jobs.submit("trajectory", rec.id, trajectory_job,
+                             {"robot": rec.robot, "kind": kind, "request": payload,
+                              "max_samples": max_samples},
+                             {"robot_version": rec.version, "trajectory": kind, **payload},
+                             caller=caller_id(request))
 
 
 @router.post("/trajectories/point-to-point", response_model=TrajectoryResponse,
-             summary="Jerk-limited point-to-point motion, sampled at the control period")
+             summary="Jerk-limited point-to-point motion, sampled at the control period",
+             responses={413: {"description": "too many samples: submit a job"},
+                        503: {"description": "over CDPR_SYNC_BUDGET_S: submit a job"}})
 def point_to_point(body: PointToPointRequest, rec: RobotDep,
                    state: StateDep) -> TrajectoryResponse:
-    traj = tr.plan_point_to_point(rec.robot, _state(body.current), np.asarray(body.target),
-                                  _limits(body.limits), minimum_duration=body.minimum_duration)
-    return trajectory_response(rec.robot, traj, body.sampling,
-                               state.settings.max_trajectory_samples)
+    return _sync(rec.robot, "point_to_point", body, state)
 
 
-def build_path(body: PathRequest) -> tuple[Any, tr.Limits | None, float | None]:
-    given = [x is not None for x in (body.segments, body.waypoints, body.gcode, body.reference)]
-    if sum(given) != 1:
-        raise InvalidInputError("give exactly one of segments, waypoints, gcode, reference",
-                                field="segments")
-    limits = None if body.limits is None else _limits(body.limits)
-    duration = body.duration
-    if body.reference is not None:
-        ref_limits, ref_duration = tr.reference_limits(body.reference)
-        return (tr.reference_path(body.reference), limits or ref_limits,
-                duration if duration is not None else ref_duration)
-    if body.gcode is not None:
-        path = tr.parse_gcode(body.gcode, start=body.start)
-    elif body.waypoints is not None:
-        path = tr.waypoints(np.asarray(body.waypoints), blend_radius=body.blend_radius)
-    else:
-        assert body.segments is not None
-        segs: list[Any] = []
-        for seg in body.segments:
-            if seg.type == "line":
-                segs.append(tr.line(seg.start, seg.end, seg.feed))
-            else:
-                segs.append(tr.Arc.through(seg.start, seg.via, seg.end))
-        path = tr.Path(tuple(segs))
-    return path, limits, duration
+@router.post("/trajectories/point-to-point/jobs", response_model=JobInfo,
+             status_code=status.HTTP_202_ACCEPTED, dependencies=[AuthDep],
+             summary="Point-to-point motion as a background job",
+             responses={429: {"description": "job queue full (Retry-After)"}})
+def point_to_point_job(body: PointToPointRequest, rec: RobotDep, state: StateDep,
+                       request: Request) -> JobInfo:
+    return _submit("point_to_point", body, rec, state, request)
 
 
 @router.post("/trajectories/path", response_model=TrajectoryResponse,
-             summary="Jerk-limited time scaling along a path (lines, arcs, G-code, references)")
+             summary="Jerk-limited time scaling along a path (lines, arcs, G-code, references)",
+             responses={413: {"description": "too many samples: submit a job"},
+                        503: {"description": "over CDPR_SYNC_BUDGET_S: submit a job"}})
 def path_route(body: PathRequest, rec: RobotDep, state: StateDep) -> TrajectoryResponse:
-    path, limits, duration = build_path(body)
-    if limits is None:
-        raise InvalidInputError("required for a path that is not a reference", field="limits")
-    traj = tr.plan_path(rec.robot, path, limits, duration=duration)
-    return trajectory_response(rec.robot, traj, body.sampling,
-                               state.settings.max_trajectory_samples)
+    return _sync(rec.robot, "path", body, state)
+
+
+@router.post("/trajectories/path/jobs", response_model=JobInfo,
+             status_code=status.HTTP_202_ACCEPTED, dependencies=[AuthDep],
+             summary="Path trajectory as a background job",
+             responses={429: {"description": "job queue full (Retry-After)"}})
+def path_job(body: PathRequest, rec: RobotDep, state: StateDep, request: Request) -> JobInfo:
+    return _submit("path", body, rec, state, request)
 
 
 @router.post("/emergency-stop", response_model=EstopResponse,
@@ -141,7 +125,7 @@ def path_route(body: PathRequest, rec: RobotDep, state: StateDep) -> TrajectoryR
 def emergency_stop(body: EstopRequest, rec: RobotDep) -> EstopResponse:
     try:
         plan = tr.plan_emergency_stop(
-            rec.robot, _state(body.state), body.strategy, body.max_jerk, body.max_acceleration,
+            rec.robot, state_of(body.state), body.strategy, body.max_jerk, body.max_acceleration,
             body.window, feasibility=body.feasibility, period=body.period, model=body.model,
             mass=body.mass, elastic=body.elastic)
     except ValueError as exc:

@@ -1,50 +1,81 @@
-"""Wrench-feasible workspace maps: synchronous for small maps, a job for large ones."""
+"""Wrench-feasible workspace maps: synchronous for small maps, a job for large ones.
+
+A synchronous map is bounded twice: at most ``CDPR_MAX_SYNC_GRID_POINTS`` poses (413 naming the
+limit and the job route) and ``CDPR_SYNC_BUDGET_S`` of server time (then cancelled: 503). A job is
+bounded by ``CDPR_MAX_GRID_POINTS`` and the queue limits (429 with ``Retry-After``), and its
+answer carries a cost estimate.
+"""
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Response, status
+from typing import Any
+
+from fastapi import APIRouter, Request, Response, status
 
 from api_schemas.jobs import JobInfo
 from api_schemas.workspace import WorkspaceRequest, WorkspaceResponse
+from models.robot import Robot
+from service.callers import caller_id
 from service.deps import AuthDep, RobotDep, StateDep
 from service.errors import limit_exceeded
 from service.jobfns import (
     compute_workspace,
     region_size,
-    run_workspace,
     workspace_job,
     workspace_png,
+    workspace_response,
 )
+from service.jobs import JobCancelled
+from service.state import AppState
+from service.sync_budget import Deadline, budget_exceeded
 
 router = APIRouter(prefix="/robots/{robot_id}", tags=["workspace"])
+JOB_ROUTE = "POST /api/v1/robots/{id}/workspace/jobs"
 
 
-@router.post("/workspace", response_model=WorkspaceResponse,
-             summary="Workspace map, synchronous (at most CDPR_MAX_SYNC_GRID_POINTS poses)")
-def workspace_sync(body: WorkspaceRequest, rec: RobotDep, state: StateDep) -> WorkspaceResponse:
+def _check_sync_size(body: WorkspaceRequest, state: AppState, hint: str) -> None:
     n = region_size(body)
     limit = state.settings.max_sync_grid_points
     if n > limit:
-        raise limit_exceeded(f"{n} poses > {limit} for a synchronous map: submit a job "
-                             "(POST .../workspace/jobs)", "region")
-    return run_workspace(rec.robot, body)
+        raise limit_exceeded(f"{n} poses > CDPR_MAX_SYNC_GRID_POINTS = {limit} for a "
+                             f"synchronous map: submit a job ({hint})", "region")
+
+
+def _within_budget(robot: Robot, body: WorkspaceRequest, state: AppState) -> Any:
+    seconds = state.settings.sync_budget_s
+    try:
+        return compute_workspace(robot, body, cancel=Deadline(seconds))
+    except JobCancelled:
+        raise budget_exceeded(seconds, f"submit a job ({JOB_ROUTE})") from None
+
+
+@router.post("/workspace", response_model=WorkspaceResponse,
+             summary="Workspace map, synchronous (at most CDPR_MAX_SYNC_GRID_POINTS poses)",
+             responses={413: {"description": "too many poses: submit a job"},
+                        503: {"description": "past CDPR_SYNC_BUDGET_S: cancelled"}})
+def workspace_sync(body: WorkspaceRequest, rec: RobotDep, state: StateDep) -> WorkspaceResponse:
+    _check_sync_size(body, state, JOB_ROUTE)
+    wmap = _within_budget(rec.robot, body, state)
+    png = workspace_png(rec.robot, wmap) if body.plot else None
+    return workspace_response(wmap, body, png)
 
 
 @router.post("/workspace/plot", response_class=Response,
-             responses={200: {"content": {"image/png": {}}, "description": "PNG map"}},
+             responses={200: {"content": {"image/png": {}}, "description": "PNG map"},
+                        413: {"description": "too many poses: submit a job"},
+                        503: {"description": "past CDPR_SYNC_BUDGET_S: cancelled"}},
              summary="Workspace map as a PNG (synchronous size limit)")
 def workspace_plot(body: WorkspaceRequest, rec: RobotDep, state: StateDep) -> Response:
-    n = region_size(body)
-    if n > state.settings.max_sync_grid_points:
-        raise limit_exceeded(f"{n} poses > {state.settings.max_sync_grid_points}: submit a job "
-                             "with plot=true and GET /jobs/{id}/plot.png", "region")
-    png = workspace_png(rec.robot, compute_workspace(rec.robot, body))
+    _check_sync_size(body, state, f"{JOB_ROUTE} with plot=true, then GET /jobs/{{id}}/plot.png")
+    png = workspace_png(rec.robot, _within_budget(rec.robot, body, state))
     return Response(png, media_type="image/png")
 
 
 @router.post("/workspace/jobs", response_model=JobInfo, status_code=status.HTTP_202_ACCEPTED,
-             dependencies=[AuthDep], summary="Workspace map as a background job (progress, ETA)")
-def workspace_job_route(body: WorkspaceRequest, rec: RobotDep, state: StateDep) -> JobInfo:
+             dependencies=[AuthDep], summary="Workspace map as a background job (progress, ETA)",
+             responses={429: {"description": "job queue full (Retry-After)"}})
+def workspace_job_route(body: WorkspaceRequest, rec: RobotDep, state: StateDep,
+                        request: Request) -> JobInfo:
     n = region_size(body)
     if n > state.settings.max_grid_points:
         raise limit_exceeded(f"{n} poses > CDPR_MAX_GRID_POINTS = "
@@ -53,7 +84,8 @@ def workspace_job_route(body: WorkspaceRequest, rec: RobotDep, state: StateDep) 
     from service.jobfns import workspace_spec
 
     workspace_spec(rec.robot, body)
-    request = body.model_dump(mode="json")
+    payload = body.model_dump(mode="json")
     return state.jobs.submit("workspace", rec.id, workspace_job,
-                             {"robot": rec.robot, "request": request},
-                             {"robot_version": rec.version, **request})
+                             {"robot": rec.robot, "request": payload},
+                             {"robot_version": rec.version, **payload},
+                             caller=caller_id(request), poses=n)

@@ -9,6 +9,7 @@ from fastapi.testclient import TestClient
 from pydantic import SecretStr
 
 from service.app import create_app
+from service.db import MIGRATIONS
 from service.server import BindRefused, check_bind, serve
 from service.settings import Settings
 
@@ -17,7 +18,7 @@ def test_health_ready_metrics(client: TestClient) -> None:
     assert client.get("/api/v1/health").json()["status"] == "ok"
     ready = client.get("/api/v1/ready").json()
     assert ready["status"] == "ok"
-    assert ready["detail"]["schema_version"] == "3"
+    assert ready["detail"]["schema_version"] == str(len(MIGRATIONS))
     client.post("/api/v1/robots/rowc/geometry", json={})
     text = client.get("/api/v1/metrics").text
     assert 'cdpr_http_request_duration_seconds_bucket{le="0.0005",method="POST",' \
