@@ -1,17 +1,20 @@
-"""Typed FastAPI dependencies: state, settings, robot record, authentication."""
+"""Typed FastAPI dependencies: state, settings, robot record, the caller's identity.
+
+Authentication and scopes are enforced for every route by service/auth.py's middleware (the
+scope of each route: service/scopes.py). :data:`AuthDep` stays on the mutating routes as a
+second line: it re-checks when the middleware did not run (an app built without it).
+"""
 
 from __future__ import annotations
 
-import hmac
-import ipaddress
 from typing import Annotated
 
 from fastapi import Depends, Path, Request
 from starlette.requests import HTTPConnection
 
-from service.errors import ServiceError
 from service.registry import RobotRecord
 from service.state import AppState
+from service.tokens import ANONYMOUS, Identity
 
 
 def get_state(conn: HTTPConnection) -> AppState:
@@ -29,36 +32,20 @@ def get_record(state: StateDep, robot_id: Annotated[str, Path(max_length=64)]) -
 RobotDep = Annotated[RobotRecord, Depends(get_record)]
 
 
-def _server_is_public(conn: HTTPConnection) -> bool:
-    server = conn.scope.get("server")
-    if not server:
-        return False
-    try:
-        return not ipaddress.ip_address(str(server[0])).is_loopback
-    except ValueError:
-        return False  # in-process transports ('testserver')
+def check_token(conn: HTTPConnection, state: AppState, allow_query: bool = False) -> Identity:
+    """The caller's identity for this route, or raise 401/403 (service/auth.py decides).
 
-
-def check_token(conn: HTTPConnection, state: AppState, allow_query: bool = False) -> None:
-    """Raise 401 unless the bearer token matches (constant-time compare).
-
-    Without a configured token the server only serves loopback: a request that arrived on a
+    Without any token configured the server only serves loopback: a mutation that arrived on a
     non-loopback address is refused (403)."""
-    expected = state.token
-    if expected is None:
-        if _server_is_public(conn):
-            raise ServiceError(403, "forbidden",
-                               "no token configured: mutations are refused off loopback")
-        return
-    supplied = ""
-    header = conn.headers.get("authorization", "")
-    if header[:7].lower() == "bearer ":
-        supplied = header[7:].strip()
-    elif allow_query:
-        supplied = conn.query_params.get("token", "")
-    if not supplied or not hmac.compare_digest(supplied.encode(), expected.encode()):
-        raise ServiceError(401, "unauthorized", "a valid bearer token is required",
-                           headers={"WWW-Authenticate": "Bearer"})
+    from service.auth import authorize_sync, caller_of
+    from service.scopes import route_rule
+
+    known = caller_of(conn)
+    if known is not None:
+        return known
+    method = "WEBSOCKET" if conn.scope["type"] == "websocket" else conn.scope["method"]
+    path = conn.url.path.removeprefix("/api/v1")
+    return authorize_sync(conn, state, route_rule(method, path), allow_query)
 
 
 def require_token(request: Request, state: StateDep) -> None:
@@ -66,3 +53,13 @@ def require_token(request: Request, state: StateDep) -> None:
 
 
 AuthDep = Depends(require_token)
+
+
+def get_caller(conn: HTTPConnection) -> Identity:
+    """Who is calling (:data:`service.tokens.ANONYMOUS` without credentials)."""
+    from service.auth import caller_of
+
+    return caller_of(conn) or ANONYMOUS
+
+
+CallerDep = Annotated[Identity, Depends(get_caller)]

@@ -1,4 +1,10 @@
-"""Structured JSON logs (one object per line on stderr)."""
+"""Structured JSON logs (one object per line on stderr), with every secret masked.
+
+Every handler configured here carries :class:`service.redact.RedactFilter`: the app's ``cdpr``
+logger, uvicorn's ``uvicorn`` / ``uvicorn.error`` / ``uvicorn.access`` loggers (which record the
+websocket path with its query string), and for the real server the root logger, through which
+libraries and job workers log.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +13,8 @@ import logging
 import sys
 from datetime import UTC, datetime
 from typing import Any
+
+from service.redact import RedactFilter, install_on
 
 _RESERVED = set(vars(logging.makeLogRecord({}))) | {"message", "asctime", "color_message"}
 
@@ -24,12 +32,15 @@ class JsonFormatter(logging.Formatter):
                 out[key] = value
         if record.exc_info and record.exc_info[0] is not None:
             out["exc_type"] = record.exc_info[0].__name__
-            out["exc"] = self.formatException(record.exc_info)
+            out["exc"] = record.exc_text or self.formatException(record.exc_info)
         return json.dumps(out, default=str)
 
 
 def configure_logging(level: str = "info", json_logs: bool = True) -> None:
-    """Install a single stderr handler on the 'cdpr' logger (idempotent)."""
+    """Install a single stderr handler on the 'cdpr' logger (idempotent), secrets masked.
+
+    The redaction filter is also added to the handlers already on the root and uvicorn
+    loggers (whoever installed them)."""
     logger = logging.getLogger("cdpr")
     logger.setLevel(level.upper())
     for h in list(logger.handlers):
@@ -39,19 +50,28 @@ def configure_logging(level: str = "info", json_logs: bool = True) -> None:
     handler.setFormatter(JsonFormatter() if json_logs else logging.Formatter(
         "%(asctime)s %(levelname)s %(name)s %(message)s"))
     handler._cdpr = True  # type: ignore[attr-defined]
+    handler.addFilter(RedactFilter())
     logger.addHandler(handler)
     logger.propagate = False
+    for name in ("", "uvicorn", "uvicorn.error", "uvicorn.access"):
+        install_on(logging.getLogger(name))
 
 
-def uvicorn_log_config(json_logs: bool, level: str) -> dict[str, object] | None:
-    """uvicorn's own loggers through the same JSON formatter (None: uvicorn's default)."""
-    if not json_logs:
-        return None
-    handler = {"class": "logging.StreamHandler", "formatter": "json", "stream": "ext://sys.stderr"}
+def uvicorn_log_config(json_logs: bool, level: str) -> dict[str, object]:
+    """uvicorn's own loggers, and the root logger, through the redaction filter (JSON lines, or
+    uvicorn's plain format when ``json_logs`` is false)."""
+    if json_logs:
+        formatters: dict[str, object] = {"default": {"()": "service.logs.JsonFormatter"}}
+    else:
+        formatters = {"default": {"format": "%(asctime)s %(levelname)s %(name)s %(message)s"}}
+    handler = {"class": "logging.StreamHandler", "formatter": "default",
+               "stream": "ext://sys.stderr", "filters": ["redact"]}
     logger = {"handlers": ["default"], "level": level.upper(), "propagate": False}
     return {
         "version": 1, "disable_existing_loggers": False,
-        "formatters": {"json": {"()": "service.logs.JsonFormatter"}},
+        "filters": {"redact": {"()": "service.redact.RedactFilter"}},
+        "formatters": formatters,
         "handlers": {"default": handler},
         "loggers": {"uvicorn": logger, "uvicorn.error": logger, "uvicorn.access": logger},
+        "root": {"handlers": ["default"], "level": "WARNING"},
     }

@@ -1,0 +1,406 @@
+"""Authentication, authorisation, audit and per-caller limits for every HTTP route and stream.
+
+One ASGI middleware (:class:`AuthMiddleware`, installed by :func:`install_security`) does, for
+each request under ``/api/v1``: look up the route's rule (service/scopes.py), identify the
+caller from the ``Authorization: Bearer`` header (service/tokens.py), refuse with 401 (no or bad
+credentials) or 403 (``insufficient_scope``) before any work, apply the per-caller limits of
+expensive routes (429 + ``Retry-After``, service/limits.py), record audited routes with the
+caller's name and the answer's status (service/audit.py), and leave the identity in the request
+state (``request.state.cdpr_identity``, :func:`caller_of`) for the routes (job ownership, the
+per-caller job queue).
+
+The control stream authenticates in :func:`authorize_stream` (header, single-use ``?ticket=``,
+or the ``?token=`` fallback) and gets a :class:`StreamAccess`, whose :meth:`StreamAccess.revoked`
+costs one integer comparison per message until the token table changes.
+
+:func:`install_security` also marks each OpenAPI operation with its scope (``x-scope``, a
+``security`` requirement and a line in the description) and declares the bearer scheme, so
+``/docs`` has an *Authorize* button.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import ipaddress
+import logging
+import re
+import threading
+from dataclasses import dataclass
+from typing import Any
+
+from fastapi import FastAPI
+from starlette.requests import HTTPConnection
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+from api_schemas.paths import API_PREFIX
+from service.audit import AuditLog
+from service.errors import ServiceError, error_response
+from service.limits import CallerLimits
+from service.scopes import Rule, anonymous_allows, grants, route_rule
+from service.state import AppState
+from service.stream_tickets import TicketBook, TicketError
+from service.tokens import ANONYMOUS, LOCAL, Identity, TokenStore
+
+log = logging.getLogger("cdpr.auth")
+
+IDENTITY_KEY = "cdpr_identity"
+_ROBOT_RE = re.compile(r"/robots/([^/]+)")
+_create_lock = threading.Lock()
+
+
+@dataclass
+class Security:
+    """The authentication state of one app (or stream plane): created on first use."""
+
+    tokens: TokenStore
+    tickets: TicketBook
+    audit: AuditLog
+    limits: CallerLimits
+    anonymous: str
+
+
+def security_of(state: AppState) -> Security:
+    """The app's :class:`Security`, created (tables included) the first time it is needed."""
+    sec: Security | None = state.security
+    if sec is not None:
+        return sec
+    with _create_lock:
+        if state.security is None:
+            s = state.settings
+            state.security = Security(
+                tokens=TokenStore(state.db, state.token),
+                tickets=TicketBook(state.db, s.stream_ticket_ttl_s),
+                audit=AuditLog(state.db, s.audit_max_rows),
+                limits=CallerLimits(s.token_rate_per_s, s.token_burst, s.token_concurrency),
+                anonymous=s.anonymous)
+        result: Security = state.security
+    return result
+
+
+def _server_is_public(conn: HTTPConnection) -> bool:
+    server = conn.scope.get("server")
+    if not server:
+        return False
+    try:
+        return not ipaddress.ip_address(str(server[0])).is_loopback
+    except ValueError:
+        return False  # in-process transports ('testserver')
+
+
+def _unauthorized(message: str = "a valid bearer token is required") -> ServiceError:
+    return ServiceError(401, "unauthorized", message, headers={"WWW-Authenticate": "Bearer"})
+
+
+def supplied_token(conn: HTTPConnection, allow_query: bool = False) -> str | None:
+    """The credential the caller presented: ``Authorization: Bearer …`` (or ``?token=`` when
+    allowed); '' for a malformed header; None when nothing was presented."""
+    header = conn.headers.get("authorization")
+    if header is not None:
+        if header[:7].lower() == "bearer ":
+            return header[7:].strip()
+        return ""
+    if allow_query and "token" in conn.query_params:
+        return conn.query_params.get("token", "")
+    return None
+
+
+def _known(token: str | None, sec: Security) -> Identity | None | bool:
+    if token is None:
+        return ANONYMOUS
+    return sec.tokens.lookup(token) if token else False
+
+
+async def identify(conn: HTTPConnection, sec: Security, allow_query: bool = False) -> Identity:
+    """The caller's identity (:data:`ANONYMOUS` when no credential was presented).
+
+    Raises:
+        ServiceError: 401 for a credential that is malformed, unknown, rotated or revoked.
+    """
+    token = supplied_token(conn, allow_query)
+    known = _known(token, sec)
+    if known is None and token:  # a named token seen for the first time: one scrypt, off loop
+        known = await asyncio.to_thread(sec.tokens.verify, token) or False
+    if not isinstance(known, Identity):
+        raise _unauthorized()
+    return known
+
+
+def identify_sync(conn: HTTPConnection, sec: Security, allow_query: bool = False) -> Identity:
+    """:func:`identify` for synchronous callers (hashes in the calling thread)."""
+    token = supplied_token(conn, allow_query)
+    known = _known(token, sec)
+    if known is None and token:
+        known = sec.tokens.verify(token) or False
+    if not isinstance(known, Identity):
+        raise _unauthorized()
+    return known
+
+
+def _without_tokens(conn: HTTPConnection, rule: Rule) -> Identity:
+    """No token exists: the loopback operator does everything; off loopback, anonymous."""
+    if not _server_is_public(conn):
+        return LOCAL
+    if anonymous_allows("compute", rule):
+        return ANONYMOUS
+    raise ServiceError(403, "forbidden", "no token configured: mutations are refused off loopback")
+
+
+def _decide(sec: Security, rule: Rule, identity: Identity) -> Identity:
+    assert rule.scope is not None
+    if identity.kind == "anonymous":
+        if anonymous_allows(sec.anonymous, rule):
+            return identity
+        raise _unauthorized()
+    if grants(identity.scopes, rule.scope) or anonymous_allows(sec.anonymous, rule):
+        return identity
+    raise ServiceError(
+        403, "insufficient_scope",
+        f"this route needs the '{rule.scope.value}' scope; token '{identity.name}' has "
+        f"{identity.scope_names}",
+        headers={"WWW-Authenticate": f'Bearer error="insufficient_scope", '
+                                     f'scope="{rule.scope.value}"'})
+
+
+async def authorize(conn: HTTPConnection, state: AppState, rule: Rule,
+                    allow_query: bool = False) -> Identity:
+    """The identity allowed to use a route with ``rule``.
+
+    Raises:
+        ServiceError: 401 (credentials missing or invalid), 403 (``insufficient_scope``, or
+            ``forbidden``: a public address without any token configured).
+    """
+    if rule.scope is None:
+        return ANONYMOUS
+    sec = security_of(state)
+    if not sec.tokens.configured:
+        return _without_tokens(conn, rule)
+    return _decide(sec, rule, await identify(conn, sec, allow_query))
+
+
+def authorize_sync(conn: HTTPConnection, state: AppState, rule: Rule,
+                   allow_query: bool = False) -> Identity:
+    """:func:`authorize` for synchronous callers."""
+    if rule.scope is None:
+        return ANONYMOUS
+    sec = security_of(state)
+    if not sec.tokens.configured:
+        return _without_tokens(conn, rule)
+    return _decide(sec, rule, identify_sync(conn, sec, allow_query))
+
+
+def caller_of(conn: HTTPConnection) -> Identity | None:
+    """The identity the middleware (or the stream) established for this connection."""
+    state = conn.scope.get("state")
+    if isinstance(state, dict):
+        ident = state.get(IDENTITY_KEY)
+        if isinstance(ident, Identity):
+            return ident
+    return None
+
+
+def _robot_of(path: str) -> str | None:
+    m = _ROBOT_RE.match(path)
+    return m.group(1) if m else None
+
+
+class AuthMiddleware:
+    """Pure ASGI middleware: authorise, limit and audit every ``/api/v1`` HTTP request."""
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        path: str = scope.get("path", "")
+        state = getattr(getattr(scope.get("app"), "state", None), "cdpr", None)
+        if scope["type"] != "http" or state is None or not path.startswith(API_PREFIX + "/"):
+            await self.app(scope, receive, send)
+            return
+        method: str = scope["method"]
+        sub = path[len(API_PREFIX):]
+        rule = route_rule(method, sub)
+        if rule.scope is None:
+            await self.app(scope, receive, send)
+            return
+        conn = HTTPConnection(scope)
+        sec = security_of(state)
+        action = f"{method} {sub}"
+        try:
+            identity = await authorize(conn, state, rule)
+        except ServiceError as exc:
+            if rule.audited:
+                sec.audit.record(ANONYMOUS if exc.status == 401 else _presented(conn, sec),
+                                 action, robot_id=_robot_of(sub), status=exc.status,
+                                 refused=exc.code)
+            await error_response(exc.status, exc.code, exc.message, exc.field,
+                                 headers=exc.headers)(scope, receive, send)
+            return
+        scope.setdefault("state", {})[IDENTITY_KEY] = identity
+        caller = identity.name if identity.kind != "anonymous" else f"anonymous@{_host(conn)}"
+        if rule.expensive:
+            retry = sec.limits.acquire(caller, f"{method} {sub}")
+            if retry is not None:
+                await error_response(
+                    429, "rate_limited", f"too many expensive requests for '{caller}' "
+                    f"(limits: {sec.limits.rate_per_s:g}/s per route, "
+                    f"{sec.limits.concurrency} at a time); retry in {retry:g} s",
+                    headers={"Retry-After": str(int(retry))})(scope, receive, send)
+                return
+        status: list[int] = [500]
+
+        async def send_status(message: Message) -> None:
+            if message["type"] == "http.response.start":
+                status[0] = int(message["status"])
+            await send(message)
+
+        try:
+            await self.app(scope, receive, send_status)
+        finally:
+            if rule.expensive:
+                sec.limits.release(caller)
+            if rule.audited:
+                sec.audit.record(identity, action, robot_id=_robot_of(sub), status=status[0])
+
+
+def _host(conn: HTTPConnection) -> str:
+    return conn.client.host if conn.client else "-"
+
+
+def _presented(conn: HTTPConnection, sec: Security) -> Identity:
+    """For the audit line of a 403: the identity behind the (valid) presented token."""
+    known = _known(supplied_token(conn), sec)
+    return known if isinstance(known, Identity) else ANONYMOUS
+
+
+# -- the control stream -------------------------------------------------------------------------
+class StreamAccess:
+    """The authenticated identity of one stream; :meth:`revoked` is checked every message."""
+
+    def __init__(self, identity: Identity, sec: Security | None, robot_id: str) -> None:
+        self.identity = identity
+        self.robot_id = robot_id
+        self._sec = sec
+        self._generation = sec.tokens.generation if sec is not None else 0
+        self._revoked = False
+
+    def revoked(self) -> bool:
+        """True once the token behind this stream was revoked or rotated (one int compare per
+        call until the token table changes)."""
+        sec = self._sec
+        if sec is None or self._revoked:
+            return self._revoked
+        generation = sec.tokens.generation
+        if generation != self._generation:
+            self._generation = generation
+            self._revoked = not sec.tokens.still_valid(self.identity)
+        return self._revoked
+
+    def opened(self, **detail: Any) -> None:
+        """Audit: the stream was accepted."""
+        if self._sec is not None:
+            self._sec.audit.record(self.identity, "stream.open", robot_id=self.robot_id,
+                                   status=101, **detail)
+
+    def closed(self, messages: int, code: int = 1000, reason: str = "") -> None:
+        """Audit: the stream ended (``code``: the close code, 4401 on revocation)."""
+        if self._sec is not None:
+            if not reason and code == REVOKED_CLOSE_CODE:
+                reason = REVOKED_REASON
+            self._sec.audit.record(self.identity, "stream.close", robot_id=self.robot_id,
+                                   status=code, messages=messages, reason=reason)
+
+
+REVOKED_CLOSE_CODE = 4401
+REVOKED_REASON = "token revoked"
+
+
+async def authorize_stream(ws: HTTPConnection, state: AppState, robot_id: str) -> StreamAccess:
+    """Authenticate a stream open: ``?ticket=`` (single use, this robot), else the
+    ``Authorization`` header, else the ``?token=`` fallback. Needs the ``operate`` scope.
+
+    Raises:
+        ServiceError: 401 (no, bad, used or expired credentials), 403 (insufficient scope).
+    """
+    sec = security_of(state)
+    try:
+        return await _authorize_stream(ws, state, sec, robot_id)
+    except ServiceError as exc:
+        sec.audit.record(ANONYMOUS, "stream.refused", robot_id=robot_id, status=exc.status,
+                         refused=exc.code)
+        raise
+
+
+async def _authorize_stream(ws: HTTPConnection, state: AppState, sec: Security,
+                            robot_id: str) -> StreamAccess:
+    rule = route_rule("WEBSOCKET", f"/robots/{robot_id}/stream")
+    ticket = ws.query_params.get("ticket")
+    if ticket is not None:
+        try:
+            identity = await asyncio.to_thread(sec.tickets.redeem, ticket, robot_id)
+        except TicketError as exc:
+            raise _unauthorized(exc.message) from None
+        if not sec.tokens.still_valid(identity):
+            raise _unauthorized("the token behind this ticket was revoked")
+    else:
+        identity = await authorize(ws, state, rule, allow_query=True)
+    if rule.scope is not None and identity.kind not in ("local",) and \
+            not grants(identity.scopes, rule.scope):
+        raise _unauthorized() if identity.kind == "anonymous" else ServiceError(
+            403, "insufficient_scope", f"streams need the 'operate' scope; '{identity.name}' "
+                                       f"has {identity.scope_names}")
+    ws.scope.setdefault("state", {})[IDENTITY_KEY] = identity
+    return StreamAccess(identity, sec, robot_id)
+
+
+# -- OpenAPI --------------------------------------------------------------------------------------
+SCHEME = "bearer"
+
+
+def _mark_openapi(schema: dict[str, Any], anonymous: str) -> dict[str, Any]:
+    components = schema.setdefault("components", {})
+    components.setdefault("securitySchemes", {})[SCHEME] = {
+        "type": "http", "scheme": "bearer",
+        "description": "A named token (`cdprtk_<id>.<secret>`, scopes read / operate / "
+                       "configure / admin) or the configured CDPR_TOKEN (admin). "
+                       "See docs/service.md, Authentication."}
+    for path, item in schema.get("paths", {}).items():
+        sub = path[len(API_PREFIX):] if path.startswith(API_PREFIX) else path
+        for method, op in item.items():
+            if not isinstance(op, dict) or method.startswith("x-") or method == "parameters":
+                continue
+            rule = route_rule(method, sub)
+            scope = rule.scope.value if rule.scope is not None else None
+            op["x-scope"] = scope
+            if scope is None:
+                op["security"] = []
+                note = "Public: no token needed."
+            else:
+                open_ = anonymous_allows(anonymous, rule)
+                op["security"] = [{SCHEME: []}, {}] if open_ else [{SCHEME: []}]
+                note = f"Scope: `{scope}`" + (
+                    " (also open to callers without a token under "
+                    f"CDPR_ANONYMOUS={anonymous})." if open_ else ".")
+                if rule.expensive:
+                    note += " Per-token rate and concurrency limits apply (429 + Retry-After)."
+                op.setdefault("responses", {}).setdefault(
+                    "401", {"description": "missing or invalid token"})
+                op["responses"].setdefault("403", {"description": "token lacks the scope"})
+            op["description"] = (op.get("description", "") + "\n\n" + note).strip()
+    return schema
+
+
+def install_security(app: FastAPI, anonymous: str = "compute") -> None:
+    """Add :class:`AuthMiddleware` to ``app`` and mark its OpenAPI with each route's scope."""
+    app.add_middleware(AuthMiddleware)
+    original = app.openapi
+
+    def openapi() -> dict[str, Any]:
+        if app.openapi_schema is None:
+            app.openapi_schema = _mark_openapi(original(), anonymous)
+        return app.openapi_schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
+
+
+__all__ = ["IDENTITY_KEY", "REVOKED_CLOSE_CODE", "REVOKED_REASON", "Security", "StreamAccess",
+           "authorize", "authorize_stream", "authorize_sync", "caller_of", "identify",
+           "identify_sync", "install_security", "security_of"]
