@@ -2,42 +2,83 @@
 
 Units are SI (m, rad, N, N·m, kg, s). A pose on the wire is ``[x, y, z, φx, φy, φz]`` with
 XYZ Euler angles, R = Rz·Ry·Rx. A wrench is ``[fx, fy, fz, mx, my, mz]`` in the base frame.
+Every bound on a physical magnitude comes from :mod:`api_schemas.limits`.
+
+Numbers in answers are always finite: a value the service cannot compute is either typed
+``float | None`` (null = undefined, documented on the field) or turns the whole answer into a
+status (distributions: ``action: "emergency_stop"``); NaN is never sent as null where the schema
+says number.
 """
 
 from __future__ import annotations
 
-import math
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+
+from api_schemas.limits import (
+    MAX_ACCELERATION,
+    MAX_ANGLE,
+    MAX_CABLE_RATE,
+    MAX_CABLES,
+    MAX_POSITION,
+    MAX_TENSION,
+    MAX_TORQUE,
+    MAX_TWIST,
+    MAX_WRENCH,
+)
+
+
+def bounded(limit: float) -> Any:
+    """A finite float in [−limit, limit] (pydantic field constraint)."""
+    return Field(allow_inf_nan=False, ge=-limit, le=limit)
+
 
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 Vector3 = Annotated[list[FiniteFloat], Field(min_length=3, max_length=3)]
 Vector6 = Annotated[list[FiniteFloat], Field(min_length=6, max_length=6)]
+Coordinate = Annotated[float, bounded(MAX_POSITION)]  # [m]
+Tension = Annotated[float, bounded(MAX_TENSION)]  # [N]
+Torque = Annotated[float, bounded(MAX_TORQUE)]  # [N·m]
+CableRate = Annotated[float, bounded(MAX_CABLE_RATE)]  # [m/s]
+Point3 = Annotated[list[Coordinate], Field(min_length=3, max_length=3)]  # [m]
+
+
 def _angles_in_range(pose: list[float]) -> list[float]:
-    if any(abs(a) > 2 * math.pi for a in pose[3:]):
+    if any(abs(a) > MAX_ANGLE for a in pose[3:]):
         raise ValueError("orientation angles must lie in [-2π, 2π] rad")
     return pose
 
 
 Pose = Annotated[
-    list[Annotated[float, Field(allow_inf_nan=False, ge=-1e4, le=1e4)]],
+    list[Annotated[float, bounded(MAX_POSITION)]],
     Field(min_length=6, max_length=6,
-          description="[x, y, z] m (|.| ≤ 1e4), [φx, φy, φz] rad (|.| ≤ 2π), R = Rz·Ry·Rx"),
+          description=f"[x, y, z] m (|.| ≤ {MAX_POSITION:g}), [φx, φy, φz] rad (|.| ≤ 2π), "
+                      "R = Rz·Ry·Rx"),
     AfterValidator(_angles_in_range),
 ]
 Wrench = Annotated[
-    list[Annotated[float, Field(allow_inf_nan=False, ge=-1e7, le=1e7)]],
-    Field(min_length=6, max_length=6, description="[fx, fy, fz] N, [mx, my, mz] N·m, base frame"),
+    list[Annotated[float, bounded(MAX_WRENCH)]],
+    Field(min_length=6, max_length=6,
+          description=f"[fx, fy, fz] N, [mx, my, mz] N·m, base frame, |.| ≤ {MAX_WRENCH:g}"),
 ]
 Twist = Annotated[
-    list[Annotated[float, Field(allow_inf_nan=False, ge=-1e3, le=1e3)]],
-    Field(min_length=6, max_length=6, description="[ṗ m/s, ω rad/s], |.| ≤ 1e3"),
+    list[Annotated[float, bounded(MAX_TWIST)]],
+    Field(min_length=6, max_length=6, description=f"[ṗ m/s, ω rad/s], |.| ≤ {MAX_TWIST:g}"),
 ]
 Acceleration = Annotated[
-    list[Annotated[float, Field(allow_inf_nan=False, ge=-1e5, le=1e5)]],
-    Field(min_length=6, max_length=6, description="[p̈ m/s², ω̇ rad/s²], |.| ≤ 1e5"),
+    list[Annotated[float, bounded(MAX_ACCELERATION)]],
+    Field(min_length=6, max_length=6,
+          description=f"[p̈ m/s², ω̇ rad/s²], |.| ≤ {MAX_ACCELERATION:g}"),
 ]
+Tensions = Annotated[list[Tension], Field(min_length=1, max_length=MAX_CABLES,
+                                          description=f"(m,) [N], |.| ≤ {MAX_TENSION:g}")]
+Torques = Annotated[list[Torque], Field(min_length=1, max_length=MAX_CABLES,
+                                        description=f"(m,) [N·m], |.| ≤ {MAX_TORQUE:g}")]
+CableRates = Annotated[list[CableRate], Field(min_length=1, max_length=MAX_CABLES,
+                                              description=f"(m,) [m/s], |.| ≤ {MAX_CABLE_RATE:g}")]
+Lengths = Annotated[list[Coordinate], Field(min_length=1, max_length=MAX_CABLES,
+                                            description=f"(m,) [m], |.| ≤ {MAX_POSITION:g}")]
 Matrix = list[list[float]]
 GeometricModel = Literal["I", "II"]
 
@@ -59,6 +100,9 @@ class ErrorResponse(BaseModel):
 
     error: ErrorDetail
     errors: list[ErrorDetail] = Field(default_factory=list, description="all validation errors")
+    request_id: str | None = Field(
+        default=None, description="500 answers: the id under which the error was logged (also "
+                                  "the X-Request-ID header)")
 
 
 class Health(BaseModel):

@@ -6,9 +6,19 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, Field
 
-from api_schemas.common import Acceleration, FiniteFloat, GeometricModel, Matrix, Pose, WireModel
-
-PerCableList = Annotated[list[FiniteFloat], Field(min_length=1, max_length=64)]
+from api_schemas.common import (
+    Acceleration,
+    CableRates,
+    GeometricModel,
+    Lengths,
+    Matrix,
+    Point3,
+    Pose,
+    Tensions,
+    Torques,
+    WireModel,
+)
+from api_schemas.limits import MAX_CABLES, MAX_TENSION
 
 
 class PayloadRequest(WireModel):
@@ -16,14 +26,14 @@ class PayloadRequest(WireModel):
     (N, m) [N·m] (+ cable rates (N, m) [m/s] for the friction correction)."""
 
     poses: Annotated[list[Pose], Field(min_length=1, max_length=100_000)]
-    tensions: Annotated[list[PerCableList], Field(max_length=100_000)] | None = None
-    torques: Annotated[list[PerCableList], Field(max_length=100_000)] | None = None
-    cable_rates: Annotated[list[PerCableList], Field(max_length=100_000)] | None = None
+    tensions: Annotated[list[Tensions], Field(max_length=100_000)] | None = None
+    torques: Annotated[list[Torques], Field(max_length=100_000)] | None = None
+    cable_rates: Annotated[list[CableRates], Field(max_length=100_000)] | None = None
     friction: bool = True
     accelerations: Annotated[list[Acceleration], Field(max_length=100_000)] | None = None
     model: GeometricModel = "I"
     bounds: bool = Field(default=True, description="m > 0, CoM inside the platform box")
-    tension_std: float | None = Field(default=None, gt=0, le=1e5, description="[N]")
+    tension_std: float | None = Field(default=None, gt=0, le=MAX_TENSION, description="[N]")
 
 
 class PayloadResponse(BaseModel):
@@ -44,12 +54,15 @@ class SessionCreateRequest(WireModel):
     forgetting: float = Field(default=0.99, gt=0.0, le=1.0)
     model: GeometricModel = "I"
     bounds: bool = True
-    tension_std: float | None = Field(default=None, gt=0, le=1e5)
+    tension_std: float | None = Field(default=None, gt=0, le=MAX_TENSION, description="[N]")
 
 
 class SessionSample(WireModel):
+    """One measurement: the pose and the measured tensions (m,) [N], |t| ≤ MAX_TENSION (a
+    sample outside the physical range is refused with 422, never stored)."""
+
     pose: Pose
-    tensions: PerCableList
+    tensions: Tensions
     acceleration: Acceleration | None = None
 
 
@@ -69,9 +82,9 @@ class SessionInfo(BaseModel):
 
 
 class ForwardKinematicsRequest(WireModel):
-    lengths: PerCableList = Field(description="measured cable lengths (m,) [m]")
+    lengths: Lengths = Field(description="measured cable lengths (m,) [m]")
     guess: Pose | None = Field(default=None, description="warm start (default: home pose)")
-    tensions: PerCableList | None = Field(default=None, description="[N], for elastic FK")
+    tensions: Tensions | None = Field(default=None, description="[N], for elastic FK")
     model: GeometricModel = "I"
     elastic: bool = False
 
@@ -84,14 +97,12 @@ class ForwardKinematicsResponse(BaseModel):
 
 
 class CalibrationDataIn(WireModel):
-    delta_lengths: Annotated[list[PerCableList], Field(min_length=2, max_length=1000)] = Field(
+    delta_lengths: Annotated[list[Lengths], Field(min_length=2, max_length=1000)] = Field(
         description="(n, m) encoder length changes relative to pose 1 [m]")
     pose_guesses: Annotated[list[Pose], Field(min_length=2, max_length=1000)]
-    initial_lengths_guess: PerCableList = Field(description="l_0 guess (m,) [m]")
-    exit_points_guess: Annotated[list[Annotated[list[FiniteFloat], Field(min_length=3,
-                                                                          max_length=3)]],
-                                 Field(max_length=64)] | None = None
-    tensions: Annotated[list[PerCableList], Field(max_length=1000)] | None = None
+    initial_lengths_guess: Lengths = Field(description="l_0 guess (m,) [m]")
+    exit_points_guess: Annotated[list[Point3], Field(max_length=MAX_CABLES)] | None = None
+    tensions: Annotated[list[Tensions], Field(max_length=1000)] | None = None
 
 
 class CalibrationSimulation(WireModel):

@@ -15,6 +15,10 @@ from pydantic import BaseModel, Field
 
 from api_schemas.common import Acceleration, GeometricModel, Pose, Twist, Vector6, WireModel, Wrench
 
+#: close codes of a refused stream (accepted, then closed at once with a reason)
+CLOSE_POLICY = 1008  # bad or missing token, cross-origin page, invalid session parameter
+CLOSE_UNKNOWN_ROBOT = 4404  # no robot with that id
+CLOSE_INTERNAL_ERROR = 1011  # the server failed while opening the stream (logged)
 SUBPROTOCOL_JSON = "cdpr.v1.json"
 SUBPROTOCOL_MSGPACK = "cdpr.v1.msgpack"
 Encoding = Literal["json", "msgpack"]
@@ -36,6 +40,10 @@ class StreamMessage(WireModel):
 
 
 class StreamReply(BaseModel):
+    """Tensions for one cycle. ``action`` is ``emergency_stop`` whenever they cannot be applied
+    (infeasible, singular, solver_error, …); non-finite results are sent as zeros with
+    ``status: "solver_error"``, never as null."""
+
     seq: int
     tensions: list[float] = Field(description="[N]")
     motor_torques: list[float] = Field(description="[N·m], motor side")
@@ -43,6 +51,7 @@ class StreamReply(BaseModel):
     feasible: bool
     action: str = Field(description="'none' or 'emergency_stop'")
     compute_us: float = Field(description="server compute time for this message [µs]")
+    message: str | None = Field(default=None, description="why, for a solver_error")
 
 
 class StreamError(BaseModel):
@@ -52,5 +61,11 @@ class StreamError(BaseModel):
 
 
 class StreamErrorReply(BaseModel):
+    """A message that could not be answered with tensions (malformed, invalid, internal error):
+    ``status`` is the error code and ``action`` always ``emergency_stop``."""
+
     seq: int | None
+    status: str = Field(description="= error.code: malformed | invalid_input | internal_error")
+    feasible: bool = False
+    action: Literal["emergency_stop"] = "emergency_stop"
     error: StreamError

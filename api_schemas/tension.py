@@ -8,24 +8,25 @@ from pydantic import BaseModel, Field
 
 from api_schemas.common import (
     Acceleration,
-    FiniteFloat,
     GeometricModel,
     Matrix,
     Pose,
+    Tensions,
     Twist,
     Vector6,
     WireModel,
     Wrench,
 )
+from api_schemas.limits import MAX_CABLES, MAX_TENSION
 
 DistributionMethod = Literal[
     "pseudo_inverse", "closed_form", "closed_form_improved", "barycenter", "sotda_grid",
     "sotda_corners", "sotda_exact", "intermediate", "qp_min_norm", "qp_reference",
     "qp_stiffness", "lp_feasibility",
 ]
-PerCable = Annotated[list[Annotated[float, Field(gt=0, le=1e7)]],
-                     Field(min_length=1, max_length=64)]
-TensionBound = Annotated[float, Field(gt=0, le=1e7)] | PerCable
+PositiveTension = Annotated[float, Field(gt=0, le=MAX_TENSION)]  # [N]
+PerCable = Annotated[list[PositiveTension], Field(min_length=1, max_length=MAX_CABLES)]
+TensionBound = PositiveTension | PerCable
 
 
 class WrenchInputs(WireModel):
@@ -48,8 +49,7 @@ class DistributionRequest(WrenchInputs):
     nu: float = Field(default=0.0, ge=0.0, lt=1.0, description="ν of the intermediate solution")
     direction: Vector6 = Field(default=[0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
                                description="SOTDA direction d (twist space)")
-    reference: list[FiniteFloat] | None = Field(
-        default=None, max_length=64, description="t_ref for qp_reference [N]")
+    reference: Tensions | None = Field(default=None, description="t_ref for qp_reference [N]")
 
 
 class DistributionResponse(BaseModel):
@@ -99,18 +99,33 @@ class PolygonResponse(BaseModel):
 
 
 class StiffnessRequest(WrenchInputs):
-    tensions: list[FiniteFloat] | None = Field(
-        default=None, max_length=64, description="[N]; default: distribution by `method`")
+    tensions: Tensions | None = Field(
+        default=None, description="[N]; default: distribution by `method`")
     method: DistributionMethod = "barycenter"
     wrench_increment: Wrench | None = Field(
         default=None, description="small δw [N, N·m]: returns δX = K⁻¹ δw")
 
 
 class StiffnessResponse(BaseModel):
-    tensions: list[float]
-    K: Matrix = Field(description="(6, 6) K = K_p + K_a [N/m, N, N·m/rad]")
-    K_p: Matrix
-    K_a: Matrix
-    cable_stiffness: list[float] = Field(description="k_i = E S / l_total [N/m]")
-    eigenvalues: list[float] = Field(description="of the symmetric part of K")
-    displacement: list[float] | None = Field(default=None, description="δX = K⁻¹ δw [m, rad]")
+    """K at a pose for given (or distributed) tensions. ``status``: ``ok``; ``singular`` (K is
+    not finite at this pose, e.g. a cable of zero length); ``solver_error`` (the distribution
+    behind the tensions failed). When the status is not ``ok`` the matrices are null and
+    ``action`` is ``emergency_stop``."""
+
+    status: Literal["ok", "singular", "solver_error"] = "ok"
+    action: Literal["none", "emergency_stop"] = "none"
+    message: str = ""
+    tensions: list[float] = Field(description="[N] (zeros when the distribution failed)")
+    K: Matrix | None = Field(default=None,
+                             description="(6, 6) K = K_p + K_a [N/m, N, N·m/rad]; null unless ok")
+    K_p: Matrix | None = None
+    K_a: Matrix | None = None
+    cable_stiffness: list[float] | None = Field(
+        default=None, description="k_i = E S / l_total [N/m]")
+    eigenvalues: list[float] | None = Field(default=None,
+                                            description="of the symmetric part of K, ascending")
+    stable: bool | None = Field(
+        default=None, description="smallest eigenvalue of the symmetric part of K > 0 (elastic "
+                                  "stability without gravity's own stiffness)")
+    displacement: list[float] | None = Field(
+        default=None, description="δX = K⁻¹ δw [m, rad]; null when K is singular")

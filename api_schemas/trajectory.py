@@ -8,14 +8,14 @@ from pydantic import BaseModel, Field
 
 from api_schemas.common import (
     Acceleration,
-    FiniteFloat,
+    Coordinate,
     GeometricModel,
     Matrix,
+    Point3,
     Pose,
     Twist,
-    Vector3,
-    Vector6,
     WireModel,
+    Wrench,
 )
 
 Positive = Annotated[float, Field(ge=1e-6, le=1e4, allow_inf_nan=False)]
@@ -41,7 +41,7 @@ class SamplingOptions(WireModel):
     model: GeometricModel = "II"
     feasibility: bool = Field(default=True, description="tension distribution at every sample")
     mass: float | None = Field(default=None, gt=0, le=1e5, description="load [kg]")
-    external_wrench: Vector6 | None = None
+    external_wrench: Wrench | None = None
     friction: bool = True
     tension_method: str = "barycenter"
     decimate: int = Field(default=1, ge=1, le=10_000, description="return every k-th sample")
@@ -58,16 +58,16 @@ class PointToPointRequest(WireModel):
 
 class LineSegment(WireModel):
     type: Literal["line"] = "line"
-    start: Annotated[list[FiniteFloat], Field(min_length=3, max_length=6)]
-    end: Annotated[list[FiniteFloat], Field(min_length=3, max_length=6)]
+    start: Annotated[list[Coordinate], Field(min_length=3, max_length=6)]
+    end: Annotated[list[Coordinate], Field(min_length=3, max_length=6)]
     feed: float | None = Field(default=None, gt=0, le=100, description="speed cap [m/s]")
 
 
 class ArcSegment(WireModel):
     type: Literal["arc"] = "arc"
-    start: Vector3
-    via: Vector3
-    end: Vector3
+    start: Point3
+    via: Point3
+    end: Point3
 
 
 Segment = Annotated[LineSegment | ArcSegment, Field(discriminator="type")]
@@ -77,10 +77,10 @@ class PathRequest(WireModel):
     """Exactly one of: ``segments``, ``waypoints``, ``gcode``, ``reference``."""
 
     segments: Annotated[list[Segment], Field(min_length=1, max_length=1000)] | None = None
-    waypoints: Annotated[list[Vector3], Field(min_length=2, max_length=1000)] | None = None
+    waypoints: Annotated[list[Point3], Field(min_length=2, max_length=1000)] | None = None
     blend_radius: float = Field(default=0.0, ge=0, le=10)
     gcode: str | None = Field(default=None, max_length=200_000)
-    start: Annotated[list[FiniteFloat], Field(min_length=3, max_length=6)] | None = None
+    start: Annotated[list[Coordinate], Field(min_length=3, max_length=6)] | None = None
     reference: Literal["romp_pick_and_place", "romp_pick_and_place_one_way", "rowc_line"] | None \
         = None
     limits: LimitsIn | None = Field(default=None, description="required unless `reference`")

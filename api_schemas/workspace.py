@@ -6,38 +6,42 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, Field
 
-from api_schemas.common import FiniteFloat, GeometricModel, Vector3, Vector6, WireModel
+from api_schemas.common import Coordinate, GeometricModel, Point3, WireModel, bounded
+from api_schemas.limits import MAX_WRENCH
 
 Count = Annotated[int, Field(ge=1, le=1000)]
-Coordinate = Annotated[float, Field(allow_inf_nan=False, ge=-1e4, le=1e4)]
+BoxVector6 = Annotated[list[Annotated[float, bounded(MAX_WRENCH)]],
+                      Field(min_length=6, max_length=6)]
 Angle = Annotated[float, Field(allow_inf_nan=False, ge=-6.3, le=6.3)]
 Orientation = Annotated[list[Angle], Field(min_length=3, max_length=3)]
 
 
 class Box6(WireModel):
-    min: Vector6
-    max: Vector6
+    """A box of 6-vectors (wrenches [N, N·m] or accelerations [m/s², rad/s²])."""
+
+    min: BoxVector6
+    max: BoxVector6
 
 
 class Box3(WireModel):
-    min: Vector3
-    max: Vector3
+    min: Point3
+    max: Point3
 
 
 class GridRegion(WireModel):
     kind: Literal["grid"] = "grid"
     box: Box3 | None = Field(default=None, description="default: the robot's frame box")
     shape: Annotated[list[Count], Field(min_length=3, max_length=3)] = [10, 10, 10]
-    inset: FiniteFloat = Field(default=0.0, ge=0.0, description="shrink the box on every side [m]")
+    inset: Coordinate = Field(default=0.0, ge=0.0, description="shrink the box on every side [m]")
 
 
 class SliceRegion(WireModel):
     kind: Literal["slice"] = "slice"
     box: Box3 | None = None
     axis: Literal["x", "y", "z"] = "z"
-    value: FiniteFloat | None = Field(default=None, description="level along axis [m]")
+    value: Coordinate | None = Field(default=None, description="level along axis [m]")
     shape: Annotated[list[Count], Field(min_length=2, max_length=2)] = [30, 30]
-    inset: FiniteFloat = Field(default=0.0, ge=0.0, description="shrink the in-plane extent [m]")
+    inset: Coordinate = Field(default=0.0, ge=0.0, description="shrink the in-plane extent [m]")
 
 
 class PointsRegion(WireModel):

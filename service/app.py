@@ -16,7 +16,7 @@ from fastapi.middleware.cors import CORSMiddleware
 
 import service
 from service.db import Database
-from service.errors import install_error_handlers
+from service.errors import UnexpectedErrorMiddleware, install_error_handlers
 from service.jobs import JobRunner
 from service.logs import configure_logging
 from service.metrics import BodyLimitMiddleware, Metrics, MetricsMiddleware
@@ -124,6 +124,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     install_error_handlers(app)
     app.add_middleware(MetricsMiddleware, metrics=metrics)
     app.add_middleware(BodyLimitMiddleware, limit=settings.max_request_bytes)
+    # outside the metrics and body-limit layers (they see the exception and record a 500),
+    # inside CORS (the 500 carries the CORS headers): see service/errors.py
+    app.add_middleware(UnexpectedErrorMiddleware)
     if settings.cors_origins:
         app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
                            allow_methods=["*"], allow_headers=["*"])

@@ -1,4 +1,16 @@
-"""Domain results -> JSON-able values (numpy arrays, enums, dataclasses, non-finite floats)."""
+"""Domain results -> JSON-able values (numpy arrays, enums, dataclasses, non-finite floats).
+
+The rule for non-finite numbers (NaN, ±inf), which JSON cannot carry:
+
+* :func:`jsonable` (free-form ``details`` dicts and fields typed ``float | None``): NaN/inf ->
+  null; such fields say so in their schema.
+* :func:`numbers` (fields whose schema requires numbers): never null; a non-finite value raises
+  :class:`NonFinite`, which the route turns into a status (distributions: ``solver_error`` with
+  ``action: "emergency_stop"``) or a 422 ``undefined_result`` naming the input
+  (service/errors.py ``UndefinedResult``).
+* :func:`safe_tensions` (tension vectors of a distribution, REST and stream): a non-finite vector
+  is sent as zeros, and the caller marks the answer not applicable (``emergency_stop``).
+"""
 
 from __future__ import annotations
 
@@ -38,10 +50,29 @@ def jsonable(value: Any, depth: int = 0) -> Any:
     return str(value)[:200]
 
 
-def finite_list(arr: Any) -> list[float]:
-    """(n,) array -> list of floats, non-finite -> 0.0 is NOT done: raises on NaN instead."""
-    out = [float(x) for x in np.asarray(arr, dtype=float).ravel()]
-    return out
+class NonFinite(ValueError):
+    """A value bound for a numbers-only wire field is NaN or infinite."""
+
+    def __init__(self, what: str) -> None:
+        super().__init__(f"{what} is not finite")
+        self.what = what
+
+
+def numbers(arr: Any, what: str = "value") -> Any:
+    """Array (any shape) -> nested lists of finite floats; :class:`NonFinite` on NaN/inf."""
+    a = np.asarray(arr, dtype=float)
+    if not np.isfinite(a).all():
+        raise NonFinite(what)
+    return a.tolist()
+
+
+def safe_tensions(values: list[float], m: int) -> tuple[list[float], bool]:
+    """(values, True) when every entry is finite, else (m zeros, False): the placeholder sent
+    with ``action: "emergency_stop"`` (never NaN on the wire)."""
+    # sum() first: one C loop on the stream's hot path; a finite sum proves every entry finite
+    if len(values) == m and (math.isfinite(sum(values)) or all(map(math.isfinite, values))):
+        return values, True
+    return [0.0] * m, False
 
 
 def finite_or(value: float, default: float = 0.0) -> float:

@@ -108,6 +108,10 @@ class Settings(BaseSettings):
         default_factory=list,
         description="without a token: browser pages (Origin header) allowed to open the stream; "
                     "empty: only clients that send no Origin (plus cors_origins)")
+    stream_origins: list[str] = Field(
+        default_factory=list,
+        description="without a token: browser pages (Origin header) allowed to open the stream; "
+                    "empty: only clients that send no Origin (plus cors_origins)")
     log_level: str = "info"
     log_json: bool = True
 

@@ -1,0 +1,37 @@
+"""Schema limits: THE one place for the physical magnitudes the wire types accept.
+
+Every bound a request schema puts on a physical quantity is a constant here, in SI units; the
+schemas (``api_schemas/*``) and the stream's fast path (``service/stream.py``), which checks a
+plain message without pydantic, import them instead of repeating literals. A value outside these
+bounds is refused with 422 naming the field before any solver sees it (a 1e308 tension would
+otherwise overflow inside the linear algebra).
+
+The bounds are generous (orders of magnitude beyond any cable robot) and finite: they exist to
+keep products and squares of inputs far from float overflow (1e7² · 64 cables ≪ 1e308).
+"""
+
+from __future__ import annotations
+
+import math
+
+MAX_POSITION = 1e4  # |x|, |y|, |z| of a pose, cable lengths, coordinates [m]
+MAX_ANGLE = 2 * math.pi  # |φx|, |φy|, |φz| of a pose (XYZ Euler) [rad]
+MAX_WRENCH = 1e7  # |f| [N], |m| [N·m] of a wrench or controller force
+MAX_TWIST = 1e3  # |ṗ| [m/s], |ω| [rad/s]
+MAX_ACCELERATION = 1e5  # |p̈| [m/s²], |ω̇| [rad/s²]
+MAX_TENSION = 1e7  # |t| of a cable tension, also a tension bound [N]
+MAX_TORQUE = 1e6  # |τ| of a motor torque [N·m]
+MAX_CABLE_RATE = 1e3  # |l̇| of a cable rate [m/s]
+MAX_CABLES = 64  # cables per robot (per-cable lists)
+
+__all__ = [
+    "MAX_ACCELERATION",
+    "MAX_ANGLE",
+    "MAX_CABLES",
+    "MAX_CABLE_RATE",
+    "MAX_POSITION",
+    "MAX_TENSION",
+    "MAX_TORQUE",
+    "MAX_TWIST",
+    "MAX_WRENCH",
+]
