@@ -8,7 +8,14 @@ Protocol (see docs/service.md):
   can be given as query parameters; a message may override them.
 * One message per control cycle (:class:`api_schemas.StreamMessage`), one reply per message with
   the same ``seq`` (:class:`api_schemas.StreamReply`), or a :class:`api_schemas.StreamErrorReply`
-  for a malformed / out-of-range message; the stream goes on.
+  for a malformed / out-of-range message or an unexpected failure; the stream goes on. Every
+  reply that does not carry applicable tensions says ``action: "emergency_stop"`` with a
+  ``status``: error replies (status = the error code), solver failures (``solver_error``, zeros)
+  and singular / infeasible physics (the solver's status).
+* Refusals (bad token, cross-origin page, unknown robot, bad ``nu`` / ``method`` / ``model`` /
+  ``encoding``) accept the websocket and close it at once with the documented code and a reason
+  (1008 policy / invalid parameter, 4404 unknown robot), so a client sees the code, not a bare
+  HTTP 403.
 * One reader loop, sequential: each message is decoded, solved inline (tens of µs, never a job)
   and answered before the next is read, so replies are never reordered. Backpressure is the
   socket's: a client that sends faster than the server answers queues in the TCP buffers.
@@ -21,7 +28,6 @@ import asyncio
 import contextlib
 import json
 import logging
-import math
 import time
 from typing import Any
 
@@ -31,11 +37,20 @@ import orjson
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from pydantic import ValidationError
 
-from api_schemas.stream import SUBPROTOCOL_JSON, SUBPROTOCOL_MSGPACK, StreamMessage
+from api_schemas.limits import MAX_ANGLE, MAX_POSITION, MAX_WRENCH
+from api_schemas.stream import (
+    CLOSE_INTERNAL_ERROR,
+    CLOSE_POLICY,
+    CLOSE_UNKNOWN_ROBOT,
+    SUBPROTOCOL_JSON,
+    SUBPROTOCOL_MSGPACK,
+    StreamMessage,
+)
 from models.errors import CdprError
-from service.deps import check_token
-from service.errors import ServiceError, loc_to_field
-from service.registry import RegistryError
+from service.auth import REVOKED_CLOSE_CODE, REVOKED_REASON, StreamAccess, authorize_stream
+from service.convert import safe_tensions
+from service.errors import ServiceError, is_solver_failure, loc_to_field
+from service.registry import RegistryError, RobotNotFound
 from service.state import AppState
 from solvers.tension import DistributionContext, Method, distribute
 from solvers.tension.stream_solver import StreamSolver
@@ -46,7 +61,6 @@ _METHODS = {m.value: m for m in Method}
 _FIELDS = frozenset(StreamMessage.model_fields)
 _FAST_KEYS = frozenset({"seq", "pose", "external_wrench", "controller_force"})
 _SEQ_MAX = 2**63 - 1
-_TWO_PI = 2 * math.pi
 
 
 def _json_loads(frame: str | bytes) -> Any:
@@ -86,15 +100,15 @@ def _fast_fields(raw: Any) -> tuple[int, Any, Any, Any] | None:
     if type(seq) is not int or not 0 <= seq <= _SEQ_MAX:
         return None
     pose: Any = raw.get("pose")
-    if not _vec6(pose, 1e4):
+    if not _vec6(pose, MAX_POSITION):
         return None
-    if abs(pose[3]) > _TWO_PI or abs(pose[4]) > _TWO_PI or abs(pose[5]) > _TWO_PI:
+    if abs(pose[3]) > MAX_ANGLE or abs(pose[4]) > MAX_ANGLE or abs(pose[5]) > MAX_ANGLE:
         return None
     we = raw.get("external_wrench")
-    if we is not None and not _vec6(we, 1e7):
+    if we is not None and not _vec6(we, MAX_WRENCH):
         return None
     fc = raw.get("controller_force")
-    if fc is not None and not _vec6(fc, 1e7):
+    if fc is not None and not _vec6(fc, MAX_WRENCH):
         return None
     return seq, pose, we, fc
 
@@ -172,9 +186,12 @@ class StreamSession:
             reply = self._error(seq, exc.code, exc.message, exc.field)
         except CdprError as exc:
             reply = self._error(seq, "invalid_input", exc.message, exc.field)
-        except Exception:  # never let one message kill the stream
+        except Exception as exc:  # never let one message kill the stream
             log.exception("stream message failed", extra={"robot": self.robot_id, "seq": seq})
-            reply = self._error(seq, "internal_error", "internal error", None)
+            if is_solver_failure(exc) and seq is not None:
+                reply = self._solver_failure(seq, exc, t0)
+            else:
+                reply = self._error(seq, "internal_error", "internal error", None)
         elapsed = time.perf_counter() - t0
         self._cycle.observe(elapsed)
         self._count.inc()
@@ -184,8 +201,33 @@ class StreamSession:
         return self.encode(reply)
 
     def _error(self, seq: int | None, code: str, message: str, field: str | None) -> dict[str, Any]:
+        """An error reply: no tensions to apply, so ``action: "emergency_stop"``."""
         self._errors.labels(self.robot_id, code).inc()
-        return {"seq": seq, "error": {"code": code, "message": message, "field": field}}
+        return {"seq": seq, "status": code, "feasible": False, "action": "emergency_stop",
+                "error": {"code": code, "message": message, "field": field}}
+
+    def _solver_failure(self, seq: int, exc: BaseException, t0: float) -> dict[str, Any]:
+        """A numerical library failed inside the solver: the REST answer's shape and rule
+        (zeros, ``solver_error``, ``emergency_stop``; service/routes/tension.py)."""
+        self._errors.labels(self.robot_id, "solver_error").inc()
+        zeros = [0.0] * self.robot.m
+        return {"seq": seq, "tensions": zeros, "motor_torques": zeros, "status": "solver_error",
+                "feasible": False, "action": "emergency_stop",
+                "compute_us": round((time.perf_counter() - t0) * 1e6, 1),
+                "message": f"solver failed ({type(exc).__name__})"}
+
+    def _reply(self, seq: int, tensions: list[float], torques: list[float], status: str,
+               feasible: bool, action: str, t0: float) -> dict[str, Any]:
+        """One distribution reply; non-finite tensions or torques are sent as zeros with
+        ``solver_error`` + ``emergency_stop`` (service/convert.py ``safe_tensions``)."""
+        m = self.robot.m
+        tensions, ok_t = safe_tensions(tensions, m)
+        torques, ok_q = safe_tensions(torques, m)
+        if not (ok_t and ok_q):
+            status, feasible, action = "solver_error", False, "emergency_stop"
+        return {"seq": seq, "tensions": tensions, "motor_torques": torques, "status": status,
+                "feasible": feasible, "action": action,
+                "compute_us": round((time.perf_counter() - t0) * 1e6, 1)}
 
     def _solve(self, raw: Any, t0: float) -> dict[str, Any]:
         fast = _fast_fields(raw)
@@ -193,16 +235,7 @@ class StreamSession:
             r = self.solver.solve(fast[1], fast[2], fast[3], self.method, self.nu,
                                   self.direction, self.model)
             if r is not None:
-                tensions, torques = r[0], r[1]
-                if not math.isfinite(sum(tensions)):
-                    tensions = [0.0] * self.robot.m
-                if not math.isfinite(sum(torques)):
-                    torques = [0.0] * self.robot.m
-                return {
-                    "seq": fast[0], "tensions": tensions, "motor_torques": torques,
-                    "status": r[2], "feasible": r[3], "action": r[4],
-                    "compute_us": round((time.perf_counter() - t0) * 1e6, 1),
-                }
+                return self._reply(fast[0], r[0], r[1], r[2], r[3], r[4], t0)
         try:
             msg = StreamMessage.model_validate(raw)
         except ValidationError as exc:
@@ -218,17 +251,8 @@ class StreamSession:
             direction=self.direction if msg.direction is None else msg.direction,
             model=msg.model or self.model, context=self.context,
         )
-        tensions = d.tensions.tolist()
-        if not math.isfinite(sum(tensions)):  # NaN/inf anywhere (never sent on the wire)
-            tensions = [0.0] * self.robot.m
-        torques = d.motor_torques.tolist()
-        if not math.isfinite(sum(torques)):
-            torques = [0.0] * self.robot.m
-        return {
-            "seq": msg.seq, "tensions": tensions, "motor_torques": torques,
-            "status": d.status.value, "feasible": d.feasible, "action": d.action,
-            "compute_us": round((time.perf_counter() - t0) * 1e6, 1),
-        }
+        return self._reply(msg.seq, d.tensions.tolist(), d.motor_torques.tolist(),
+                           d.status.value, d.feasible, d.action, t0)
 
 
 def warm_up(robot: Any, method: Method | str = "barycenter", nu: float = 0.0,
@@ -253,41 +277,108 @@ def _negotiate(ws: WebSocket) -> tuple[str, str | None]:
     return ws.query_params.get("encoding", "json"), None
 
 
+class _Refused(Exception):
+    """The stream is refused: accept, then close with ``code`` and ``reason``."""
+
+    def __init__(self, code: int, reason: str) -> None:
+        super().__init__(reason)
+        self.code = code
+        self.reason = reason
+
+
+async def _authorize(ws: WebSocket, state: AppState, robot_id: str) -> StreamAccess:
+    """Who may open this stream (credentials: service/auth.py): :class:`_Refused` (1008) for a
+    bad or missing token or scope, or a cross-origin page (:func:`_check_origin`)."""
+    try:
+        access = await authorize_stream(ws, state, robot_id)
+    except ServiceError as exc:
+        raise _Refused(CLOSE_POLICY, exc.message) from None
+    _check_origin(ws, state)
+    return access
+
+
+def _check_origin(ws: WebSocket, state: AppState) -> None:
+    """Without a configured token, a browser page (it sends ``Origin``) may open the stream only
+    from an origin in ``stream_origins`` / ``cors_origins``: else any site open in a browser on
+    the host could drive the robot through the loopback server. Clients that send no
+    ``Origin`` (controllers, the Python client) are not browsers and pass."""
+    if state.token is not None:
+        return
+    origin = ws.headers.get("origin")
+    allowed = {*state.settings.stream_origins, *state.settings.cors_origins}
+    if origin is not None and origin not in allowed and "*" not in allowed:
+        raise _Refused(CLOSE_POLICY, f"origin {origin[:60]} not allowed (no token configured; "
+                                     "allow it with CDPR_STREAM_ORIGINS)")
+
+
+def _session_parameters(ws: WebSocket, encoding: str) -> tuple[float, str]:
+    """(nu, model) from the query; :class:`_Refused` (1008) naming the bad parameter."""
+    q = ws.query_params
+    if encoding not in ("json", "msgpack"):
+        raise _Refused(CLOSE_POLICY, "invalid encoding: must be json or msgpack")
+    try:
+        nu = float(q.get("nu", "0"))
+    except ValueError:
+        raise _Refused(CLOSE_POLICY, "invalid nu: not a number") from None
+    if not 0.0 <= nu < 1.0:
+        raise _Refused(CLOSE_POLICY, "invalid nu: must be in [0, 1)")
+    model = q.get("model", "I")
+    if model not in ("I", "II"):
+        raise _Refused(CLOSE_POLICY, "invalid model: must be I or II")
+    return nu, model
+
+
+async def _refuse(ws: WebSocket, subprotocol: str | None, refusal: _Refused) -> None:
+    """Accept and close at once: the client sees the close code and reason (closing before
+    the accept would be a bare HTTP 403 on uvicorn)."""
+    log.info("stream refused", extra={"code": refusal.code, "reason": refusal.reason})
+    await ws.accept(subprotocol=subprotocol)
+    # a close reason is at most 123 bytes (RFC 6455 §5.5)
+    reason = refusal.reason.encode()[:120].decode(errors="ignore")
+    await ws.close(code=refusal.code, reason=reason)
+
+
 async def serve_stream(ws: WebSocket, robot_id: str) -> None:
     """The websocket endpoint (HTTP app and the dedicated stream plane, service/stream_plane.py):
     authenticate, negotiate, set the session up off the loop, then answer message by message."""
     state: AppState = ws.app.state.cdpr
-    try:
-        check_token(ws, state, allow_query=True)
-    except ServiceError:
-        await ws.close(code=1008, reason="unauthorized")
-        return
     encoding, subprotocol = _negotiate(ws)
-    q = ws.query_params
     try:
-        if encoding not in ("json", "msgpack"):
-            raise _BadMessage("invalid_input", "encoding must be json or msgpack", "encoding")
-        nu = float(q.get("nu", "0"))
-        if not 0.0 <= nu < 1.0:
-            raise _BadMessage("invalid_input", "nu must be in [0, 1)", "nu")
-        model = q.get("model", "I")
-        if model not in ("I", "II"):
-            raise _BadMessage("invalid_input", "model must be I or II", "model")
+        access = await _authorize(ws, state, robot_id)
+        nu, model = _session_parameters(ws, encoding)
         # set-up (context, free-pair choice, a warm-up solve: ~1-2 ms) off the event loop,
         # so that opening a stream never delays the replies of the running ones
         session = await asyncio.to_thread(StreamSession, state, robot_id, encoding,
-                                          q.get("method", "barycenter"), nu, model)
-    except (RegistryError, _BadMessage, ValueError) as exc:
-        await ws.close(code=1008 if not isinstance(exc, RegistryError) else 4404,
-                       reason=str(getattr(exc, "message", exc))[:120])
+                                          ws.query_params.get("method", "barycenter"), nu, model)
+    except _Refused as exc:
+        await _refuse(ws, subprotocol, exc)
+        return
+    except RegistryError as exc:
+        code = CLOSE_UNKNOWN_ROBOT if isinstance(exc, RobotNotFound) else CLOSE_POLICY
+        await _refuse(ws, subprotocol, _Refused(code, exc.message))
+        return
+    except (_BadMessage, CdprError) as exc:
+        field = getattr(exc, "field", None)
+        await _refuse(ws, subprotocol, _Refused(
+            CLOSE_POLICY, f"invalid {field}: {exc.message}" if field else exc.message))
+        return
+    except Exception:  # a bug while opening: logged once, the client sees 1011
+        log.exception("stream open failed", extra={"robot": robot_id})
+        await _refuse(ws, subprotocol, _Refused(CLOSE_INTERNAL_ERROR, "internal error"))
         return
     await ws.accept(subprotocol=subprotocol)
     state.metrics.streams_open.inc()
     log.info("stream opened", extra={"robot": robot_id, "encoding": encoding})
+    access.opened(encoding=encoding)
+    close_code = 1000
     try:
         while True:
             message = await ws.receive()
             if message["type"] == "websocket.disconnect":
+                break
+            if access.revoked():  # one int compare until the token table changes
+                close_code = REVOKED_CLOSE_CODE
+                await ws.close(code=REVOKED_CLOSE_CODE, reason=REVOKED_REASON)
                 break
             frame = message.get("bytes")
             if frame is None:
@@ -302,6 +393,7 @@ async def serve_stream(ws: WebSocket, robot_id: str) -> None:
     finally:
         state.metrics.streams_open.dec()
         log.info("stream closed", extra={"robot": robot_id, "messages": session.messages})
+        access.closed(session.messages, close_code)
 
 
 STREAM_PATH = "/robots/{robot_id}/stream"

@@ -68,18 +68,21 @@ def test_query_encoding_and_dynamics(client: TestClient, auth: dict) -> None:
         assert "tensions" in reply, reply
 
 
+def _refusal(client: TestClient, url: str, **kw: object) -> WebSocketDisconnect:
+    """A refused stream is accepted and closed at once: the close code and reason."""
+    with client.websocket_connect(url, **kw) as ws, pytest.raises(WebSocketDisconnect) as exc:
+        ws.receive_text()
+    return exc.value
+
+
 def test_stream_auth_and_unknown_robot(client: TestClient, auth: dict) -> None:
-    with pytest.raises(WebSocketDisconnect) as exc, client.websocket_connect(URL):
-        pass
-    assert exc.value.code == 1008
-    with pytest.raises(WebSocketDisconnect), client.websocket_connect(
-            URL, headers={"Authorization": "Bearer wrong"}):
-        pass
+    assert _refusal(client, URL).code == 1008
+    assert _refusal(client, URL, headers={"Authorization": "Bearer wrong"}).code == 1008
     token = auth["Authorization"].split()[1]
     with client.websocket_connect(URL + f"?token={token}") as ws:
         ws.send_text(json.dumps({"seq": 1, "pose": POSE}))
         assert json.loads(ws.receive_text())["seq"] == 1
-    with pytest.raises(WebSocketDisconnect) as exc, client.websocket_connect(
-            "/api/v1/robots/nope/stream", headers=auth):
-        pass
-    assert exc.value.code == 4404
+    gone = _refusal(client, "/api/v1/robots/nope/stream", headers=auth)
+    assert gone.code == 4404 and "nope" in gone.reason
+    bad_nu = _refusal(client, URL + "?nu=1.5", headers=auth)
+    assert bad_nu.code == 1008 and "nu" in bad_nu.reason

@@ -1,0 +1,226 @@
+"""The service's side of the safety contract (issue 12, SPEC §9): one exception mapping, no 500
+for physics, no NaN sent as null, bounded inputs, robust estimation sessions, stream error
+replies with an action, the CLI's one-line errors and the websocket refusals (issue 13.7).
+
+Every test checks function (status codes, bodies, what a client sees), never a duration."""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import httpx
+import numpy as np
+import pytest
+import uvicorn
+from fastapi import FastAPI
+from fastapi.testclient import TestClient
+
+from service.app import create_app
+from service.testing import free_port
+from tests.service.conftest import ROWC_POSE, TOKEN, make_settings
+
+API = "/api/v1"
+
+
+class _Records(logging.Handler):
+    def __init__(self) -> None:
+        super().__init__(logging.DEBUG)
+        self.records: list[logging.LogRecord] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.records.append(record)
+
+
+class ThreadServer:
+    """The app under a real uvicorn on 127.0.0.1, in a thread of this process (so a test can
+    monkeypatch the domain it serves)."""
+
+    def __init__(self, app: FastAPI) -> None:
+        self.port = free_port()
+        self.server = uvicorn.Server(uvicorn.Config(
+            app, host="127.0.0.1", port=self.port, log_config=None, log_level="warning",
+            access_log=False, ws="websockets-sansio", lifespan="on"))
+        self.thread = threading.Thread(target=self.server.run, daemon=True)
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.port}"
+
+    def __enter__(self) -> ThreadServer:
+        self.thread.start()
+        deadline = time.monotonic() + 180
+        while not self.server.started:
+            if not self.thread.is_alive() or time.monotonic() > deadline:
+                raise RuntimeError("uvicorn did not start")
+            time.sleep(0.05)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.server.should_exit = True
+        self.thread.join(timeout=30)
+
+
+@pytest.fixture(scope="module")
+def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[ThreadServer]:
+    app = create_app(make_settings(tmp_path_factory.mktemp("live")))
+    with ThreadServer(app) as srv:
+        yield srv
+
+
+def _client_port(response: httpx.Response) -> int:
+    """The local port of the TCP connection that carried ``response``."""
+    stream = response.extensions["network_stream"]
+    return int(stream.get_extra_info("client_addr")[1])
+
+
+# -- 12.10: an unexpected error is a JSON 500 with a request id, logged once, keep-alive kept --
+def test_unexpected_error_is_json_500_logged_once_and_keeps_the_connection(
+        live: ThreadServer, monkeypatch: pytest.MonkeyPatch) -> None:
+    import service.routes.kinematics as kin
+
+    def boom(*a: Any, **k: Any) -> Any:
+        raise KeyError("injected bug")
+
+    records = _Records()
+    watched = [logging.getLogger(n) for n in ("cdpr", "uvicorn.error", "uvicorn")]
+    for lg in watched:
+        lg.addHandler(records)
+    monkeypatch.setattr(kin, "cable_geometry", boom)
+    try:
+        with httpx.Client(base_url=live.url) as c:
+            first = c.get(f"{API}/health")
+            ports = [_client_port(first)]
+            r = c.post(f"{API}/robots/rowc/geometry", json={"pose": ROWC_POSE},
+                       headers={"X-Request-ID": "probe-42"})
+            after = c.get(f"{API}/robots")
+            ports.append(_client_port(after))
+    finally:
+        for lg in watched:
+            lg.removeHandler(records)
+    assert r.status_code == 500
+    body = r.json()
+    assert body["error"]["code"] == "internal_error"
+    assert body["errors"][0]["code"] == "internal_error"
+    assert body["request_id"] == "probe-42" == r.headers["x-request-id"]
+    assert "KeyError" not in r.text  # no stack trace on the wire
+    assert after.status_code == 200
+    # one connection for all three requests: the server did not close it after the 500
+    assert ports[0] == ports[1]
+    errors = [x for x in records.records if x.levelno >= logging.ERROR]
+    assert len(errors) == 1, [x.getMessage() for x in errors]
+    assert getattr(errors[0], "request_id", None) == "probe-42"
+
+
+def test_a_fresh_request_id_when_the_client_sends_none_or_a_bad_one(
+        live: ThreadServer, monkeypatch: pytest.MonkeyPatch) -> None:
+    import service.routes.kinematics as kin
+
+    monkeypatch.setattr(kin, "cable_geometry", lambda *a, **k: {}["x"])
+    with httpx.Client(base_url=live.url) as c:
+        a = c.post(f"{API}/robots/rowc/geometry", json={})
+        b = c.post(f"{API}/robots/rowc/geometry", json={},
+                   headers={"X-Request-ID": "a b" + "x" * 80})
+    ids = {a.json()["request_id"], b.json()["request_id"]}
+    assert len(ids) == 2 and all(len(i) == 32 for i in ids)
+
+
+# -- 12.2 / 12.8: a numerical library failing inside a solver is a status, not a 500 ----------
+@pytest.fixture(scope="module")
+def tc(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
+    app = create_app(make_settings(tmp_path_factory.mktemp("contract")))
+    with TestClient(app, raise_server_exceptions=False) as c:
+        yield c
+
+
+def _raise(exc: BaseException) -> Any:
+    def f(*a: Any, **k: Any) -> Any:
+        raise exc
+    return f
+
+
+@pytest.mark.parametrize("exc", [np.linalg.LinAlgError("SVD did not converge"),
+                                 FloatingPointError("overflow"), ValueError("cvxpy: inf data"),
+                                 RuntimeError("proxsuite: workspace")])
+def test_solver_failure_is_solver_error_with_emergency_stop(
+        tc: TestClient, monkeypatch: pytest.MonkeyPatch, exc: BaseException) -> None:
+    import service.routes.tension as routes
+
+    monkeypatch.setattr(routes, "distribute", _raise(exc))
+    for path in ("distribute", "polygon", "stiffness"):
+        r = tc.post(f"{API}/robots/rowc/{path}", json={"pose": ROWC_POSE})
+        assert r.status_code == 200, (path, r.text)
+        body = r.json()
+        assert body["status"] == "solver_error"
+        if path != "polygon":
+            assert body["action"] == "emergency_stop"
+        if path == "distribute":
+            assert body["tensions"] == [0.0] * 8 and body["feasible"] is False
+            assert "request id" in body["message"]
+
+
+def test_a_bug_in_the_tension_route_is_still_a_500(
+        tc: TestClient, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Only numerical-library failures become statuses: a programming error stays visible."""
+    import service.routes.tension as routes
+
+    monkeypatch.setattr(routes, "distribute", _raise(KeyError("bug")))
+    r = tc.post(f"{API}/robots/rowc/distribute", json={"pose": ROWC_POSE})
+    assert r.status_code == 500 and r.json()["request_id"]
+
+
+def test_nan_from_a_solver_is_never_null_on_the_wire(
+        tc: TestClient, monkeypatch: pytest.MonkeyPatch) -> None:
+    """NaN in a numbers-only field → zeros + solver_error + emergency_stop (schema holds)."""
+    import service.routes.tension as routes
+
+    real = routes.distribute
+
+    def nan_tensions(*a: Any, **k: Any) -> Any:
+        d = real(*a, **k)
+        return type(d)(**{**d.__dict__, "tensions": np.full_like(d.tensions, np.nan)})
+
+    monkeypatch.setattr(routes, "distribute", nan_tensions)
+    r = tc.post(f"{API}/robots/rowc/distribute", json={"pose": ROWC_POSE})
+    assert r.status_code == 200
+    body = r.json()
+    assert None not in body["tensions"] and body["tensions"] == [0.0] * 8
+    assert body["status"] == "solver_error" and body["action"] == "emergency_stop"
+    r = tc.post(f"{API}/robots/rowc/stiffness", json={"pose": ROWC_POSE})
+    assert r.status_code == 200 and r.json()["status"] == "solver_error"
+
+
+# -- 12.8: physical magnitudes are bounded by the schemas (api_schemas/limits.py) -------------
+@pytest.mark.parametrize(("path", "body", "field"), [
+    ("robots/rowc/stiffness", {"tensions": [1e308] * 8}, "tensions[0]"),
+    ("robots/rowc/stiffness", {"tensions": [50.0] * 8, "wrench_increment": [1e300] + [0] * 5},
+     "wrench_increment[0]"),
+    ("robots/rowc/distribute", {"reference": [1e308] * 8, "method": "qp_reference"},
+     "reference[0]"),
+    ("robots/rowc/forward-kinematics", {"lengths": [1e308] * 8}, "lengths[0]"),
+    ("robots/rowc/estimation/payload",
+     {"poses": [ROWC_POSE], "tensions": [[1.7e308] * 8]}, "tensions[0][0]"),
+])
+def test_unphysical_magnitudes_are_422_naming_the_field(
+        tc: TestClient, path: str, body: dict[str, Any], field: str) -> None:
+    r = tc.post(f"{API}/{path}", json=body)
+    assert r.status_code == 422, r.text
+    assert r.json()["error"]["field"] == field
+
+
+def test_stream_fast_path_uses_the_schema_limits() -> None:
+    """service/stream.py checks plain messages against the same constants as the schemas."""
+    import inspect
+
+    import service.stream as stream
+    from api_schemas import limits
+
+    src = inspect.getsource(stream._fast_fields)
+    assert "1e4" not in src and "1e7" not in src
+    assert stream._fast_fields({"seq": 1, "pose": [limits.MAX_POSITION, 0, 0, 0, 0, 0]})
+    assert stream._fast_fields({"seq": 1, "pose": [limits.MAX_POSITION * 1.01, 0, 0, 0, 0, 0]}) \
+        is None
