@@ -8,12 +8,13 @@ tests to ~1e-15.
 
 Single pose, model I — one matrix-vector product. With n_i = A_i − p − R b_i:
 
-    W_i = [n_i ; (R b_i) × (A_i − p)] / l_i,
-    l_i² = |A_i|² + |b_i|² − 2 A_i·p + |p|² − 2 A_iᵀ R b_i + 2 pᵀ R b_i,
+    W_i = [n_i ; (R b_i) × (A_i − p)] / l_i,   l_i = |n_i|,
 
-every numerator and l_i² is linear in z = [vec R (9), p (3), vec(R ⊗ p) (27), |p|², 1] (41), so
-[W numerators (6m); l² (m)] = G z with a constant G (7m × 41) built once. Per call: R and z in
-plain Python floats, one BLAS gemv, one sqrt, one divide.
+every numerator is linear in z = [vec R (9), p (3), vec(R ⊗ p) (27), |p|², 1] (41), so the
+W numerators (6m) = G z with a constant G (6m × 41) built once; l_i is the norm of the
+difference n_i it computed (never the expanded |A|² + |p|² − 2 A·p …, which loses every digit
+far from the origin and returns l = 0 near an exit point). Per call: R and z in plain Python
+floats, one BLAS gemv, one sum of squares, one sqrt, one divide.
 
 Single pose, model II — plain Python floats per cable (the pulley geometry is not linear).
 
@@ -35,6 +36,7 @@ import numpy.typing as npt
 from models.errors import InvalidInputError
 from models.kinematics import GeometricModel, as_poses, cable_geometry, wrench_from_geometry
 from models.robot import Robot
+from models.rotation import matrix_to_euler_xyz, rotation_tuple
 
 Array = npt.NDArray[np.float64]
 
@@ -45,11 +47,11 @@ for _a, _b, _c in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
 
 
 def _linear_map(A: Array, b: Array) -> Array:
-    """G (7m, 41) with [W numerators (6, m) row-major; l² (m)] = G z (module docstring)."""
+    """G (6m, 41) with W numerators (6, m) row-major = G z (module docstring)."""
     m = A.shape[0]
     eps = _LEVI_CIVITA
-    G = np.zeros((7, m, 41))
-    iR, ip, iRp, ipp, ione = slice(0, 9), slice(9, 12), slice(12, 39), 39, 40
+    G = np.zeros((6, m, 41))
+    iR, ip, iRp, ione = slice(0, 9), slice(9, 12), slice(12, 39), 40  # 39: |p|², unused
     for i in range(m):
         Ai, bi = A[i], b[i]
         # n_c = A_c − p_c − Σ_k R_ck b_k
@@ -62,25 +64,7 @@ def _linear_map(A: Array, b: Array) -> Array:
         rbp = np.einsum("cjl,k->cjkl", eps, bi).reshape(3, 27)
         G[3:6, i, iR] = rbA
         G[3:6, i, iRp] = -rbp
-        # l² terms
-        G[6, i, ione] = Ai @ Ai + bi @ bi
-        G[6, i, ipp] = 1.0
-        G[6, i, ip] = -2.0 * Ai
-        G[6, i, iR] = -2.0 * np.outer(Ai, bi).reshape(9)
-        pRb = np.zeros((3, 3, 3))  # coefficient of R_jk p_l in pᵀ R b = Σ_jk p_j R_jk b_k
-        for j in range(3):
-            pRb[j, :, j] = bi
-        G[6, i, iRp] = 2.0 * pRb.reshape(27)
-    return np.ascontiguousarray(G.reshape(7 * m, 41))
-
-
-def _rotation(ax: float, ay: float, az: float) -> tuple[float, ...]:
-    """R = Rz·Ry·Rx row-major, as 9 floats."""
-    cx, sx, cy, sy = math.cos(ax), math.sin(ax), math.cos(ay), math.sin(ay)
-    cz, sz = math.cos(az), math.sin(az)
-    return (cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx,
-            sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx,
-            -sy, cy * sx, cy * cx)
+    return np.ascontiguousarray(G.reshape(6 * m, 41))
 
 
 class WrenchKernel:
@@ -126,8 +110,8 @@ class WrenchKernel:
         values: Sequence[float] = pose.tolist() if isinstance(pose, np.ndarray) else pose
         x, y, z, ax, ay, az = values
         if self.model == "II":
-            return self._single_pulleys(x, y, z, _rotation(ax, ay, az))
-        r0, r1, r2, r3, r4, r5, r6, r7, r8 = _rotation(ax, ay, az)
+            return self._single_pulleys(x, y, z, rotation_tuple(ax, ay, az))
+        r0, r1, r2, r3, r4, r5, r6, r7, r8 = rotation_tuple(ax, ay, az)
         zvec = np.array((
             r0, r1, r2, r3, r4, r5, r6, r7, r8, x, y, z,
             r0 * x, r0 * y, r0 * z, r1 * x, r1 * y, r1 * z, r2 * x, r2 * y, r2 * z,
@@ -135,11 +119,14 @@ class WrenchKernel:
             r6 * x, r6 * y, r6 * z, r7 * x, r7 * y, r7 * z, r8 * x, r8 * y, r8 * z,
             x * x + y * y + z * z, 1.0,
         ))
-        out = self._G @ zvec
-        m = self.m
-        lengths = np.sqrt(out[6 * m:])
-        W = out[:6 * m].reshape(6, m)
-        W /= lengths
+        W = (self._G @ zvec).reshape(6, self.m)
+        n = W[:3]
+        lengths = np.sqrt((n * n).sum(axis=0))
+        if lengths.min() > 0.0:
+            W /= lengths
+        else:  # a cable of zero length: its column is undefined (inf / NaN), no warning
+            with np.errstate(divide="ignore", invalid="ignore"):
+                W /= lengths
         return W, lengths
 
     def _single_pulleys(self, x: float, y: float, z: float,
@@ -160,11 +147,19 @@ class WrenchKernel:
                 if r > 0.0:  # anchor on the swivel axis: defer to the reference
                     return self._reference_single(x, y, z, R)
                 length = sqrt(dx * dx + dy * dy + dz * dz)
-                ux, uy, uz = -dx / length, -dy / length, -dz / length
+                if length > 0.0:
+                    ux, uy, uz = -dx / length, -dy / length, -dz / length
+                else:  # zero length: the column is undefined
+                    ux = uy = uz = math.nan
             else:
                 du = h - r
                 D2 = du * du + dw * dw
                 free = sqrt(max(D2 - r * r, 0.0))
+                if free <= 0.0:  # anchor on the sheave: the column is undefined
+                    out[i] = out[m + i] = out[2 * m + i] = math.nan
+                    out[3 * m + i] = out[4 * m + i] = out[5 * m + i] = math.nan
+                    out[6 * m + i] = r * math.pi
+                    continue
                 cphi = (du * r - dw * free) / D2
                 sphi = (dw * r + du * free) / D2
                 wrap = r * ((math.pi - atan2(sphi, cphi)) % two_pi)
@@ -184,8 +179,6 @@ class WrenchKernel:
 
     def _reference_single(self, x: float, y: float, z: float,
                           R: tuple[float, ...]) -> tuple[Array, Array]:
-        from models.rotation import matrix_to_euler_xyz
-
         phi = matrix_to_euler_xyz(np.array(R).reshape(3, 3))
         geom = cable_geometry(self.robot, np.r_[x, y, z, phi], self.model)
         return wrench_from_geometry(geom), geom.lengths
@@ -205,11 +198,12 @@ class WrenchKernel:
         N, m = X.shape[0], self.m
         Xt = np.ascontiguousarray(X.T)  # (6, N)
         out = np.empty((7, m, N))
-        for start in range(0, N, chunk):
-            stop = min(start + chunk, N)
-            if not self._block(Xt[:, start:stop], out[:, :, start:stop]):
-                geom = cable_geometry(self.robot, X, self.model)
-                return wrench_from_geometry(geom), geom.lengths
+        with np.errstate(divide="ignore", invalid="ignore"):  # zero length: undefined column
+            for start in range(0, N, chunk):
+                stop = min(start + chunk, N)
+                if not self._block(Xt[:, start:stop], out[:, :, start:stop]):
+                    geom = cable_geometry(self.robot, X, self.model)
+                    return wrench_from_geometry(geom), geom.lengths
         return out[:6].transpose(2, 0, 1), out[6].T
 
     def _block(self, Xt: Array, out: Array) -> bool:

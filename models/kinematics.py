@@ -14,6 +14,11 @@ r → 0 gives model I exactly.
 
 Every function takes one pose (6,) or a batch (N, 6): pose = [x, y, z, φx, φy, φz] with
 R = Rz·Ry·Rx. Shapes below write (...,) for the optional batch dimension.
+
+Geometry is computed from differences, l_i = A_i − p − R b_i, never from expanded squares
+(|A|² + |p|² − 2 A·p … loses every digit far from the origin and near zero length). A cable
+shorter than :func:`short_cable_tolerance` has no direction: its column of W is undefined
+(non-finite here, no warning); solvers treat such a pose as singular (:func:`short_cables`).
 """
 
 from __future__ import annotations
@@ -31,6 +36,28 @@ from models.rotation import euler_xyz_to_matrix
 Array = npt.NDArray[np.float64]
 GeometricModel = Literal["I", "II"]
 WrenchMatrix = Array  # (..., 6, m): columns [u_i ; (R b_i) × u_i]
+
+#: a cable shorter than this [m] (plus LENGTH_REL_TOL × the coordinate magnitude) has no
+#: usable direction: its W column is undefined or dominated by rounding
+MIN_CABLE_LENGTH = 1e-6
+#: relative part [-]: coordinates of size c carry a rounding error of ~1e-16 c in A − p − R b
+LENGTH_REL_TOL = 1e-9
+
+
+def short_cable_tolerance(exit_extent: float, position_extent: float) -> float:
+    """Length [m] below which a cable counts as zero: MIN_CABLE_LENGTH + LENGTH_REL_TOL ·
+    max(exit_extent, position_extent), the extents being max |coordinate| of the exit points
+    and of the platform position [m]. Plain floats (the compiled kernel compiles it)."""
+    return MIN_CABLE_LENGTH + LENGTH_REL_TOL * max(exit_extent, position_extent)
+
+
+def short_cables(robot: Robot, pose: npt.ArrayLike, lengths: npt.ArrayLike) -> bool:
+    """True if any length (m,) at pose (6,) is below the tolerance or not finite."""
+    X = np.asarray(pose, dtype=float)
+    ln = np.asarray(lengths, dtype=float)
+    tol = short_cable_tolerance(float(np.max(np.abs(robot.exit_points))),
+                                float(np.max(np.abs(X[:3]))))
+    return not bool(np.all(ln > tol))  # False for NaN too
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,14 +100,16 @@ def cable_geometry(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I
     B = X[..., None, :3] + anchors
     A = robot.exit_points
     if model == "I" or not robot.has_pulleys:
-        vec = A - B
+        vec = A - X[..., None, :3] - anchors  # differences, never expanded squares
         lengths = np.sqrt(np.einsum("...ij,...ij->...i", vec, vec))
-        u = vec / lengths[..., None]
+        with np.errstate(divide="ignore", invalid="ignore"):  # zero length: undefined column
+            u = vec / lengths[..., None]
         exit_points = np.broadcast_to(A, B.shape)
         return CableGeometry(lengths, lengths, np.zeros_like(lengths), u, exit_points, anchors, R)
     if model != "II":
         raise InvalidInputError(f"unknown geometric model '{model}', expected 'I' or 'II'", "model")
-    return _pulley_geometry(robot, B, anchors, R)
+    with np.errstate(divide="ignore", invalid="ignore"):  # B at a sheave: undefined column
+        return _pulley_geometry(robot, B, anchors, R)
 
 
 def _pulley_geometry(robot: Robot, B: Array, anchors: Array, R: Array) -> CableGeometry:

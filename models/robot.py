@@ -12,6 +12,7 @@ described by the same data: ``kind`` only informs defaults and reports.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import numpy.typing as npt
@@ -101,6 +102,11 @@ class Robot:
     def redundancy(self) -> int:
         """Degree of redundancy r = m − dof."""
         return self.m - self.dof
+
+    @cached_property
+    def exit_extent(self) -> float:
+        """max |coordinate| of the exit points [m] (sets the rounding scale of the geometry)."""
+        return float(np.max(np.abs(self.exit_points))) if self.exit_points.size else 0.0
 
     @property
     def has_pulleys(self) -> bool:

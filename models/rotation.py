@@ -8,6 +8,8 @@ All functions accept a single item or a leading batch dimension.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import numpy.typing as npt
 
@@ -30,6 +32,19 @@ def euler_xyz_to_matrix(phi: npt.ArrayLike) -> Array:
     R[..., 2, 1] = cy * sx
     R[..., 2, 2] = cy * cx
     return R
+
+
+def rotation_tuple(ax: float, ay: float, az: float) -> tuple[float, ...]:
+    """R = Rz(az)·Ry(ay)·Rx(ax) row-major as 9 plain floats [rad] -> (r00, r01, …, r22).
+
+    The scalar form of :func:`euler_xyz_to_matrix` for per-cycle code (no numpy call); the
+    compiled copy in ``solvers.tension._kernel`` is tested against it.
+    """
+    cx, sx, cy, sy = math.cos(ax), math.sin(ax), math.cos(ay), math.sin(ay)
+    cz, sz = math.cos(az), math.sin(az)
+    return (cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx,
+            sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx,
+            -sy, cy * sx, cy * cx)
 
 
 def matrix_to_euler_xyz(R: npt.ArrayLike) -> Array:

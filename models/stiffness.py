@@ -49,6 +49,18 @@ class Stiffness:
         return np.linalg.solve(self.K, np.asarray(wrench, dtype=float))
 
 
+def stability_eigenvalue(K: npt.ArrayLike, dof: int = 6) -> float:
+    """Smallest eigenvalue of the symmetric part (K + Kᵀ)/2 of K[:dof, :dof] [N/m, N·m/rad].
+
+    The platform is elastically stable when it is > 0 (every small twist meets a restoring
+    wrench); a point-mass robot (dof 3) uses the translational block. NaN for non-finite K.
+    """
+    Kd = np.asarray(K, dtype=float)[..., :dof, :dof]
+    if not np.all(np.isfinite(Kd)):
+        return float("nan")
+    return float(np.linalg.eigvalsh(0.5 * (Kd + np.swapaxes(Kd, -1, -2)))[..., 0].min())
+
+
 def total_lengths(robot: Robot, lengths: npt.ArrayLike) -> Array:
     """Total elastic cable lengths l_total = l + dead length (..., m) [m]."""
     return np.asarray(lengths, dtype=float) + robot.dead_lengths

@@ -35,13 +35,19 @@ import numba
 import numpy as np
 import numpy.typing as npt
 
+from models.kinematics import short_cable_tolerance as _short_cable_tolerance
+from models.rotation import rotation_tuple as _rotation_tuple
+from solvers.tension.verdict import verdict_code as _verdict_code
+
 Array = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 F = TypeVar("F", bound=Callable[..., Any])
 
 BOX_LABEL = 1 << 30
-#: result codes
-OK, EMPTY, FALLBACK = 0, 1, 2
+#: result codes: OK; EMPTY polygon; FALLBACK (ill-conditioned, the reference path decides);
+#: SINGULAR (a cable of ~zero length: W undefined); UNSTABLE (SO modes: no elastically
+#: stable corner, or the selected point is not stable)
+OK, EMPTY, FALLBACK, SINGULAR, UNSTABLE = 0, 1, 2, 3, 4
 #: selection modes
 MODE_BM, MODE_SO, MODE_IS = 0, 1, 2
 #: polygon kinds (index into KINDS)
@@ -54,11 +60,19 @@ def jit(fn: F) -> F:
 
 # --- packed output layout -------------------------------------------------------------------
 # floats: 0 area, 1 so_value, 2 bm_value, 3 displacement (at λ), 4 residual, 5 scale,
-#         6 margin_min, 7 margin_max, 8–13 the wrench w balanced, then arrays (layout(m))
-# ints:   0 code, 1 n_vertices, 2 kind, 3 corner index, then active (NV, 2)
-N_SCALARS = 14
+#         6 margin_min, 7 margin_max, 8–13 the wrench w balanced, 14 stability eigenvalue at λ
+#         (SO modes), then arrays (layout(m))
+# ints:   0 code, 1 n_vertices, 2 kind, 3 corner index, 4 stable (SO modes: 1 if the chosen
+#         corner is stable), then active (NV, 2)
+N_SCALARS = 15
 OW = 8
-N_ISCALARS = 4
+O_STABILITY = 14
+N_ISCALARS = 5
+I_STABLE = 4
+
+#: compiled copies of the one rule / formula (tests check them against the reference)
+short_cable_tolerance = numba.njit(cache=True)(_short_cable_tolerance)
+verdict_code = numba.njit(cache=True)(_verdict_code)
 
 
 @jit
@@ -84,32 +98,42 @@ def layout(m: int) -> tuple[int, ...]:
 
 
 # --- geometry -------------------------------------------------------------------------------
+_rotation9 = numba.njit(cache=True)(_rotation_tuple)
+
+
 @jit
 def rotation(ax: float, ay: float, az: float) -> Array:
-    """R = Rz·Ry·Rx (3, 3)."""
-    cx, cy, cz = math.cos(ax), math.cos(ay), math.cos(az)
-    sx, sy, sz = math.sin(ax), math.sin(ay), math.sin(az)
+    """R = Rz·Ry·Rx (3, 3) (compiled ``models.rotation.rotation_tuple``)."""
+    r = _rotation9(ax, ay, az)
     R = np.empty((3, 3))
-    R[0, 0] = cz * cy
-    R[0, 1] = cz * sy * sx - sz * cx
-    R[0, 2] = cz * sy * cx + sz * sx
-    R[1, 0] = sz * cy
-    R[1, 1] = sz * sy * sx + cz * cx
-    R[1, 2] = sz * sy * cx - cz * sx
-    R[2, 0] = -sy
-    R[2, 1] = cy * sx
-    R[2, 2] = cy * cx
+    R[0, 0], R[0, 1], R[0, 2] = r[0], r[1], r[2]
+    R[1, 0], R[1, 1], R[1, 2] = r[3], r[4], r[5]
+    R[2, 0], R[2, 1], R[2, 2] = r[6], r[7], r[8]
     return R
 
 
 @jit
-def wrench_point(pose: Array, A: Array, Bp: Array) -> tuple[Array, Array, Array]:
-    """(W (6, m), lengths (m,), b = R b_i (m, 3)) for point exit points (model I)."""
+def length_tolerance(pose: Array, A: Array) -> float:
+    """``models.kinematics.short_cable_tolerance`` for exit points A (m, 3) at pose (6,)."""
+    ext = 0.0
+    for i in range(A.shape[0]):
+        for c in range(3):
+            ext = max(ext, abs(A[i, c]))
+    return short_cable_tolerance(ext, max(abs(pose[0]), abs(pose[1]), abs(pose[2])))
+
+
+@jit
+def wrench_point(pose: Array, A: Array, Bp: Array) -> tuple[Array, Array, Array, bool]:
+    """(W (6, m), lengths (m,), b = R b_i (m, 3), ok) for point exit points (model I), from
+    the differences A_i − p − R b_i; ok False (W undefined, left 0) if a cable is shorter
+    than :func:`length_tolerance`."""
     m = A.shape[0]
     R = rotation(pose[3], pose[4], pose[5])
-    W = np.empty((6, m))
+    W = np.zeros((6, m))
     ln = np.empty(m)
     b = np.empty((m, 3))
+    tol = length_tolerance(pose, A)
+    ok = True
     for i in range(m):
         for r in range(3):
             b[i, r] = R[r, 0] * Bp[i, 0] + R[r, 1] * Bp[i, 1] + R[r, 2] * Bp[i, 2]
@@ -118,6 +142,9 @@ def wrench_point(pose: Array, A: Array, Bp: Array) -> tuple[Array, Array, Array]
         n2 = A[i, 2] - pose[2] - b[i, 2]
         li = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
         ln[i] = li
+        if not li > tol:
+            ok = False
+            continue
         u0, u1, u2 = n0 / li, n1 / li, n2 / li
         W[0, i] = u0
         W[1, i] = u1
@@ -125,7 +152,7 @@ def wrench_point(pose: Array, A: Array, Bp: Array) -> tuple[Array, Array, Array]
         W[3, i] = b[i, 1] * u2 - b[i, 2] * u1
         W[4, i] = b[i, 2] * u0 - b[i, 0] * u2
         W[5, i] = b[i, 0] * u1 - b[i, 1] * u0
-    return W, ln, b
+    return W, ln, b, ok
 
 
 @jit
@@ -470,6 +497,48 @@ def displacement(K: Array, l1: float, l2: float, probe: Array, d: Array) -> floa
     return s
 
 
+@jit
+def stiffness_at(K: Array, l1: float, l2: float) -> Array:
+    """The symmetric part of K(λ) = K[0] + λ1 K[1] + λ2 K[2] (6, 6)."""
+    S = np.empty((6, 6))
+    for r in range(6):
+        for c in range(6):
+            S[r, c] = 0.5 * (K[0, r, c] + l1 * K[1, r, c] + l2 * K[2, r, c]
+                             + K[0, c, r] + l1 * K[1, c, r] + l2 * K[2, c, r])
+    return S
+
+
+@jit
+def is_stable(K: Array, l1: float, l2: float) -> bool:
+    """sym K(λ) positive definite (Cholesky succeeds): elastically stable at λ."""
+    S = stiffness_at(K, l1, l2)
+    for j in range(6):
+        acc = S[j, j]
+        for q in range(j):
+            acc -= S[j, q] * S[j, q]
+        if not acc > 0.0:
+            return False
+        dj = math.sqrt(acc)
+        S[j, j] = dj
+        for r in range(j + 1, 6):
+            v = S[r, j]
+            for q in range(j):
+                v -= S[r, q] * S[j, q]
+            S[r, j] = v / dj
+    return True
+
+
+@jit
+def stability_eigenvalue(K: Array, l1: float, l2: float) -> float:
+    """Smallest eigenvalue of sym K(λ) (``models.stiffness.stability_eigenvalue``)."""
+    S = stiffness_at(K, l1, l2)
+    for r in range(6):
+        for c in range(6):
+            if not math.isfinite(S[r, c]):
+                return math.nan
+    return float(np.linalg.eigvalsh(S)[0])
+
+
 # --- one pose -------------------------------------------------------------------------------
 @jit
 def core(W: Array, ln: Array, b: Array, w: Array, lo: Array, hi: Array, j1: int, j2: int,
@@ -504,6 +573,7 @@ def core(W: Array, ln: Array, b: Array, w: Array, lo: Array, hi: Array, j1: int,
         iout[2] = 0
         t = tp
     else:
+        iout[0] = OK
         area, bx, by = centroid(xs, ys, nv)
         iout[2] = 1 if nv == 1 else (2 if area == 0.0 else 3)
         out[0] = area
@@ -526,14 +596,23 @@ def core(W: Array, ln: Array, b: Array, w: Array, lo: Array, hi: Array, j1: int,
                 for r in range(6):
                     for c in range(6):
                         out[oK + 36 * q + 6 * r + c] = K[q, r, c]
+            # best stable corner (``sotda.best_stable``); none stable: best of all, UNSTABLE
             best = math.inf
-            kb = 0
+            best_any = math.inf
+            kb = -1
+            ka = 0
             for k in range(nv):
                 f = displacement(K, xs[k], ys[k], probe, d)
                 out[ocv + k] = f
-                if abs(f) < best:
+                if abs(f) < best_any:
+                    best_any = abs(f)
+                    ka = k
+                if abs(f) < best and is_stable(K, xs[k], ys[k]):
                     best = abs(f)
                     kb = k
+            iout[I_STABLE] = 1 if kb >= 0 else 0
+            if kb < 0:
+                kb = ka
             iout[3] = kb
             out[1] = out[ocv + kb]
             out[2] = displacement(K, bx, by, probe, d)
@@ -546,12 +625,15 @@ def core(W: Array, ln: Array, b: Array, w: Array, lo: Array, hi: Array, j1: int,
                 l1 = bx + nu * (xs[kb] - bx)
                 l2 = by + nu * (ys[kb] - by)
                 out[3] = displacement(K, l1, l2, probe, d)
+            eig = stability_eigenvalue(K, l1, l2)
+            out[O_STABILITY] = eig
+            if iout[I_STABLE] == 0 or not eig > 0.0:
+                iout[0] = UNSTABLE
         out[olam] = l1
         out[olam + 1] = l2
         t = np.empty(m)
         for i in range(m):
             t[i] = tp[i] + N[i, 0] * l1 + N[i, 1] * l2
-        iout[0] = OK
     # finish(): residual, scale, margins, torques
     res = 0.0
     wmax = 0.0
@@ -579,6 +661,23 @@ def core(W: Array, ln: Array, b: Array, w: Array, lo: Array, hi: Array, j1: int,
     out[6] = mmin
     out[7] = mmax
     return int(iout[0])
+
+
+@jit
+def singular(W: Array, ln: Array, w: Array, out: Array, iout: IntArray) -> int:
+    """Report SINGULAR (a cable of ~zero length): W (short columns 0), lengths and w only."""
+    m = W.shape[1]
+    oW, ol = N_SCALARS, N_SCALARS + 6 * m
+    for r in range(6):
+        out[OW + r] = w[r]
+        for i in range(m):
+            out[oW + r * m + i] = W[r, i]
+    for i in range(m):
+        out[ol + i] = ln[i]
+    iout[0] = SINGULAR
+    iout[1] = 0
+    iout[2] = 0
+    return SINGULAR
 
 
 @jit
@@ -617,9 +716,11 @@ def cycle_point(pose: Array, w_in: Array, grav: bool, mg: float, A: Array, Bp: A
                 g: float, torque: Array, out: Array, iout: IntArray) -> int:
     """Model I cycle from the pose: W, polygon, BM / SO corners / IS (see :func:`core`);
     the wrench balanced is w_in plus, if grav, the gravity wrench (mass mg / g, mcom = m s_p)."""
-    W, ln, b = wrench_point(pose, A, Bp)
+    W, ln, b, ok = wrench_point(pose, A, Bp)
     w = total_wrench(w_in, rotation(pose[3], pose[4], pose[5]), grav, mg, mcom, g)
     m = A.shape[0]
+    if not ok:
+        return singular(W, ln, w, out, iout)
     kc = np.empty(m)
     for i in range(m):
         kc[i] = ES[i] / (ln[i] + dead[i])
@@ -650,9 +751,15 @@ def cycle_given(W: Array, ln: Array, D: Array, pose: Array, w: Array, ES: Array,
 def wrench_pulleys(x: float, y: float, z: float, R: Array, A: Array, Bp: Array, axis: Array,
                    radius: Array, W: Array, ln: Array) -> bool:
     """W (6, m) and lengths (m,) incl. the pulley wrap (model II, ``models.fastpath`` formulas)
-    into W, ln at position (x, y, z) and rotation R; False if an anchor is on a swivel axis."""
+    into W, ln at position (x, y, z) and rotation R; False if an anchor is on a swivel axis or
+    a straight cable part is shorter than the length tolerance (``models.kinematics``)."""
     m = A.shape[0]
     two_pi = 2.0 * math.pi
+    ext = 0.0
+    for i in range(m):
+        for c in range(3):
+            ext = max(ext, abs(A[i, c]))
+    tol = short_cable_tolerance(ext, max(abs(x), abs(y), abs(z)))
     for i in range(m):
         bx, by, bz = Bp[i, 0], Bp[i, 1], Bp[i, 2]
         px = R[0, 0] * bx + R[0, 1] * by + R[0, 2] * bz
@@ -668,11 +775,15 @@ def wrench_pulleys(x: float, y: float, z: float, R: Array, A: Array, Bp: Array, 
             if r > 0.0:
                 return False
             length = math.sqrt(dx * dx + dy * dy + dz * dz)
+            if not length > tol:  # a cable of ~zero length: the reference path decides
+                return False
             ux, uy, uz = -dx / length, -dy / length, -dz / length
         else:
             du = h - r
             D2 = du * du + dw * dw
             free = math.sqrt(max(D2 - r * r, 0.0))
+            if not free > tol:  # the anchor at the sheave: the reference path decides
+                return False
             cphi = (du * r - dw * free) / D2
             sphi = (dw * r + du * free) / D2
             wrap = r * ((math.pi - math.atan2(sphi, cphi)) % two_pi)
@@ -747,10 +858,12 @@ def cycle_pulleys(pose: Array, w_in: Array, grav: bool, mg: float, A: Array, Bp:
 # --- batch ----------------------------------------------------------------------------------
 @jit
 def batch_one(p: int, poses: Array, ws: Array, A: Array, Bp: Array, ES: Array, dead: Array,
-              lo: Array, hi: Array, j1: int, j2: int, basic: IntArray, mode: int, nu: float,
-              probe: Array, d: Array, mcom: Array, g: float, torque: Array,
-              T: Array, codes: IntArray, kinds: IntArray, resid: Array, margin: Array) -> None:
-    """Pose p of a batch: tensions T[p], code, polygon kind, residual, margin."""
+              lo: Array, hi: Array, fixed: bool, j1: int, j2: int, basic: IntArray, mode: int,
+              nu: float, probe: Array, d: Array, mcom: Array, g: float, torque: Array,
+              T: Array, codes: IntArray, kinds: IntArray, resid: Array, margin: Array,
+              verdicts: IntArray) -> None:
+    """Pose p of a batch: tensions T[p], kernel code, polygon kind, residual, margin and, for
+    code OK, the verdict (:func:`verdict_code`, ``fixed``: a cable with t_min = t_max)."""
     m = A.shape[0]
     lay = layout(m)
     out = np.zeros(lay[-1])
@@ -759,9 +872,10 @@ def batch_one(p: int, poses: Array, ws: Array, A: Array, Bp: Array, ES: Array, d
                        mode, nu, probe, d, mcom, g, torque, out, iout)
     codes[p] = code
     kinds[p] = iout[2]
-    if code == FALLBACK:
+    verdicts[p] = -1
+    if code in (FALLBACK, SINGULAR):
         for i in range(m):
-            T[p, i] = math.nan
+            T[p, i] = lo[i] if code == SINGULAR else math.nan
         resid[p] = math.nan
         margin[p] = math.nan
         return
@@ -769,34 +883,42 @@ def batch_one(p: int, poses: Array, ws: Array, A: Array, Bp: Array, ES: Array, d
         T[p, i] = out[lay[10] + i]
     resid[p] = out[4]
     margin[p] = min(out[6], out[7])
+    if code == OK:
+        hmax = 0.0
+        for i in range(m):
+            hmax = max(hmax, hi[i])
+        verdicts[p] = verdict_code(out[4], out[5], out[6], out[7], hmax,
+                                   fixed or iout[2] != 3, math.nan)
 
 
 @jit
 def batch_serial(poses: Array, ws: Array, A: Array, Bp: Array, ES: Array, dead: Array,
-                 lo: Array, hi: Array, j1: int, j2: int, basic: IntArray, mode: int, nu: float,
-                 probe: Array, d: Array, mcom: Array, g: float, torque: Array,
-                 T: Array, codes: IntArray, kinds: IntArray, resid: Array,
-                 margin: Array) -> None:
+                 lo: Array, hi: Array, fixed: bool, j1: int, j2: int, basic: IntArray,
+                 mode: int, nu: float, probe: Array, d: Array, mcom: Array, g: float,
+                 torque: Array, T: Array, codes: IntArray, kinds: IntArray, resid: Array,
+                 margin: Array, verdicts: IntArray) -> None:
     """All poses in order (deterministic)."""
     for p in range(poses.shape[0]):
-        batch_one(p, poses, ws, A, Bp, ES, dead, lo, hi, j1, j2, basic, mode, nu, probe, d,
-                  mcom, g, torque, T, codes, kinds, resid, margin)
+        batch_one(p, poses, ws, A, Bp, ES, dead, lo, hi, fixed, j1, j2, basic, mode, nu,
+                  probe, d, mcom, g, torque, T, codes, kinds, resid, margin, verdicts)
 
 
 def _batch_parallel(poses: Array, ws: Array, A: Array, Bp: Array, ES: Array, dead: Array,
-                    lo: Array, hi: Array, j1: int, j2: int, basic: IntArray, mode: int,
-                    nu: float, probe: Array, d: Array, mcom: Array, g: float, torque: Array,
-                    T: Array, codes: IntArray, kinds: IntArray, resid: Array,
-                    margin: Array) -> None:
+                    lo: Array, hi: Array, fixed: bool, j1: int, j2: int, basic: IntArray,
+                    mode: int, nu: float, probe: Array, d: Array, mcom: Array, g: float,
+                    torque: Array, T: Array, codes: IntArray, kinds: IntArray, resid: Array,
+                    margin: Array, verdicts: IntArray) -> None:
     for p in numba.prange(poses.shape[0]):
-        batch_one(p, poses, ws, A, Bp, ES, dead, lo, hi, j1, j2, basic, mode, nu, probe, d,
-                  mcom, g, torque, T, codes, kinds, resid, margin)
+        batch_one(p, poses, ws, A, Bp, ES, dead, lo, hi, fixed, j1, j2, basic, mode, nu,
+                  probe, d, mcom, g, torque, T, codes, kinds, resid, margin, verdicts)
 
 
 #: prange over poses (each pose independent, so results equal batch_serial's)
 batch_parallel = numba.njit(cache=True, fastmath=False, nogil=True, parallel=True)(
     _batch_parallel)
 
-__all__ = ["EMPTY", "FALLBACK", "KINDS", "MODE_BM", "MODE_IS", "MODE_SO", "OK", "batch_one",
+__all__ = ["EMPTY", "FALLBACK", "KINDS", "MODE_BM", "MODE_IS", "MODE_SO", "OK", "SINGULAR",
+           "UNSTABLE", "batch_one", "is_stable", "length_tolerance", "rotation",
+           "short_cable_tolerance", "stability_eigenvalue", "verdict_code",
            "batch_parallel", "batch_serial", "core", "cycle_given", "cycle_point",
            "cycle_pulleys", "layout", "wrench_point", "wrench_pulleys"]

@@ -15,9 +15,19 @@ path, which stays available with ``DistributionContext(robot, use_kernel=False)`
 automatically when the kernel's 6×6 partition is ill-conditioned). Call
 :func:`solvers.tension.warmup` at start-up: the first call otherwise compiles (or loads) it.
 
-Infeasibility is a status with ``action == "emergency_stop"`` (§4.3.3, §5.4), never an
-exception; bad inputs raise models.errors.InvalidInputError, polygon methods at redundancy ≠ 2
-raise models.errors.UnsupportedError.
+The safety contract (SPEC §9): every answer is tensions within bounds with an honest residual
+or a status with ``action == "emergency_stop"`` — infeasible (§4.3.3, §5.4), singular (W rank
+deficient, or a cable of ~zero length so W is undefined: checked before any linear algebra),
+out_of_bounds, unstable (stiffness methods, sym(K) not positive definite), solver_error —
+never an exception for physics. The status comes from the one rule in
+:mod:`solvers.tension.verdict`; every linear-algebra call goes through
+:mod:`solvers.tension.linalg` (finite input only). Bad inputs raise
+models.errors.InvalidInputError; a method that does not apply (polygon methods at redundancy ≠ 2,
+SOTDA on a point-mass robot) raises models.errors.UnsupportedError naming the reason.
+
+Point-mass robots (dof 3) are served with the 3-row W (force balance): closed forms, QPs, LP,
+and the polygon methods barycenter at redundancy 2 (e.g. 5 cables); wrenches are given as (6,)
+with a zero moment part (or (3,) for ``wrench``).
 
 ``Distribution.details`` keys (present when they apply):
     polygon (Polygon), lambda / bm_lambda / so_lambda (2,), nu, so_form, so_evaluations,
@@ -25,7 +35,9 @@ raise models.errors.UnsupportedError.
     the probe δw = ``direction``), corner_gap [m] and on_boundary (sotda_exact), continuity
     {projection_jump, step, deviation, fraction} with target_lambda / target_tensions (rate
     limit active), clamped / passes (closed forms), qp_status / qp_iterations / polished /
-    reference / fallback (QP), lp_margin / lp_status (LP), rank (singular pose).
+    reference / fallback (QP), lp_margin / lp_status (LP), rank (singular pose),
+    stable / stability_eigenvalue / so_stable (stiffness methods: smallest eigenvalue of the
+    symmetric part of K at the result [N/m, N·m/rad], stable when > 0).
 """
 
 from __future__ import annotations
@@ -38,10 +50,15 @@ import numpy as np
 import numpy.typing as npt
 
 from models.errors import InvalidInputError, UnsupportedError
+from models.kinematics import short_cable_tolerance
 from models.robot import Robot
+from models.stiffness import stability_eigenvalue
 from solvers.tension import closed_form as cf
 from solvers.tension import sotda
 from solvers.tension.continuity import DistributionContext, apply_continuity
+from solvers.tension.fast import polygon_fast
+from solvers.tension.finish import finish
+from solvers.tension.linalg import NonFiniteError, is_finite, pinv, svd
 from solvers.tension.polygon import (
     RANK_TOL,
     partition_parametrisation,
@@ -50,28 +67,28 @@ from solvers.tension.polygon import (
 )
 from solvers.tension.result import (
     POLYGON_METHODS,
-    Action,
     Distribution,
     Method,
     Polygon,
     Status,
 )
 from solvers.tension.stiffness_affine import (
+    DEFAULT_DIRECTION,
     AffineStiffness,
     affine_stiffness,
     affine_stiffness_point,
     affine_stiffness_rotated,
     unit_direction,
 )
+from solvers.tension.verdict import VERDICTS, has_fixed_cable, verdict_band, verdict_codes
 
 Array = npt.NDArray[np.float64]
 
-#: relative tolerance for "within bounds" [-] (times max(1, max t_max)) and the band where
-#: a feasibility verdict may go either way (LP margin |s*| below it).
-BOUND_TOL = 1e-9
-VERDICT_BAND = 1e-6
 #: methods served by the compiled kernel (solvers.tension.fast) when ctx.use_kernel
 FAST_METHODS = frozenset({Method.BARYCENTER, Method.SOTDA_CORNERS, Method.INTERMEDIATE})
+#: methods that select by the platform stiffness along a probe direction (need dof 6)
+SO_METHODS = frozenset({Method.SOTDA_GRID, Method.SOTDA_CORNERS, Method.SOTDA_EXACT,
+                        Method.INTERMEDIATE})
 
 
 def _method(method: Method | str) -> Method:
@@ -88,13 +105,16 @@ def _bounds(robot: Robot, t_min: Any, t_max: Any) -> tuple[Array, Array]:
     try:
         lo = np.broadcast_to(np.asarray(robot.t_min if t_min is None else t_min, float), (m,))
         hi = np.broadcast_to(np.asarray(robot.t_max if t_max is None else t_max, float), (m,))
-    except ValueError:
+    except (TypeError, ValueError):
         raise InvalidInputError(f"tension bounds must be scalars or ({m},)",
                                 field="t_min") from None
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
         raise InvalidInputError("tension bounds must be finite", field="t_max")
     if np.any(lo < 0) or np.any(lo > hi):
         raise InvalidInputError("need 0 ≤ t_min ≤ t_max", field="t_min")
+    if np.any(hi > MAX_MAGNITUDE):
+        raise InvalidInputError(f"bounds beyond {MAX_MAGNITUDE:g} N are not physical",
+                                field="t_max")
     return lo.astype(float), hi.astype(float)
 
 
@@ -102,12 +122,26 @@ MAX_MAGNITUDE = 1e9  # [SI] larger inputs (poses, wrenches, twists) are rejected
 
 
 def _vec(value: Any, n: int, name: str) -> Array:
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"expected {n} numbers", field=name) from None
     if arr.shape != (n,) or not math.isfinite(sum(arr.tolist())):
         raise InvalidInputError(f"expected {n} finite values, got shape {arr.shape}", field=name)
     if max(map(abs, arr.tolist())) > MAX_MAGNITUDE:
         raise InvalidInputError(f"values beyond ±{MAX_MAGNITUDE:g} are not physical", field=name)
     return arr
+
+
+def _rows(robot: Robot, w: Array, name: str) -> Array:
+    """The wrench in W's rows: (6,) for a rigid platform, the force (3,) for a point mass
+    (whose wrench must have no moment part)."""
+    if robot.dof == 6 or w.shape == (3,):
+        return w
+    if any(v != 0.0 for v in w[3:].tolist()):
+        raise InvalidInputError("a point-mass robot (dof 3) cannot balance a moment: the "
+                                "moment part must be zero", field=name)
+    return w[:3].copy()
 
 
 def build_wrench(
@@ -121,23 +155,27 @@ def build_wrench(
     acceleration: Any = None,
     controller_force: Any = None,
 ) -> Array:
-    """The wrench w to balance (6,) [N, N·m] (see module doc)."""
+    """The wrench w to balance (6,) [N, N·m], or (3,) [N] for a point mass (module doc)."""
     if wrench is not None:
-        w = _vec(wrench, 6, "wrench")
+        n = 3 if robot.dof == 3 and np.shape(wrench) == (3,) else 6
+        w = _vec(wrench, n, "wrench")
     elif twist is not None or acceleration is not None:
-        from models.dynamics import dynamic_wrench
+        from models.dynamics import dynamic_wrench  # start-up: dynamics only when asked
 
         ext = None if external_wrench is None else _vec(external_wrench, 6, "external_wrench")
         tw = None if twist is None else _vec(twist, 6, "twist")
         ac = None if acceleration is None else _vec(acceleration, 6, "acceleration")
+        if robot.dof == 3 and ext is not None:
+            _rows(robot, ext, "external_wrench")
         w = -np.asarray(dynamic_wrench(robot, pose, tw, ac, ext), dtype=float)
     else:
         w = ctx.gravity(pose)
         if external_wrench is not None:
             w = w + _vec(external_wrench, 6, "external_wrench")
     if controller_force is not None:
-        w = w - _vec(controller_force, 6, "controller_force")
-    return w
+        f = _rows(robot, _vec(controller_force, 6, "controller_force"), "controller_force")
+        w = w - (f if w.shape == f.shape else np.concatenate([f, np.zeros(3)])[:w.shape[0]])
+    return _rows(robot, w, "external_wrench")
 
 
 def distribute(
@@ -151,7 +189,7 @@ def distribute(
     controller_force: npt.ArrayLike | None = None,
     method: Method | str = "barycenter",
     nu: float = 0.0,
-    direction: npt.ArrayLike = (0, 1, 0, 0, 0, 0),
+    direction: npt.ArrayLike = DEFAULT_DIRECTION,
     model: str = "I",
     t_min: npt.ArrayLike | None = None,
     t_max: npt.ArrayLike | None = None,
@@ -161,21 +199,26 @@ def distribute(
     """Cable tensions t (m,) [N] with W t = −w and t_min ≤ t ≤ t_max at one pose (6,).
 
     Args:
-        robot, pose: the robot and its pose [x, y, z, φx, φy, φz] [m, rad].
-        wrench: the total wrench to balance (6,) [N, N·m]; else built from gravity,
-            ``external_wrench``, the dynamic term (``twist``, ``acceleration``) and
-            ``controller_force`` (module doc).
+        robot, pose: the robot and its pose [x, y, z, φx, φy, φz] [m, rad] (a point-mass
+            robot, dof 3, ignores the angles).
+        wrench: the total wrench to balance (6,) [N, N·m] ((3,) allowed for a point mass);
+            else built from gravity, ``external_wrench``, the dynamic term (``twist``,
+            ``acceleration``) and ``controller_force`` (module doc).
         method: a :class:`Method` or its name.
         nu: ν ∈ [0, 1) for ``intermediate``.
-        direction: δw_e (6,) for SOTDA [N, N·m]; the displacement is measured along its unit
-            vector d (default: 1 N along y_b, the ROWC water jet).
+        direction: δw_e (6,) for SOTDA [N, N·m], finite and non-zero; the displacement is
+            measured along its unit vector d (default: 1 N along y_b, the ROWC water jet).
         model: geometric model "I" (point exit points) or "II" (swivel pulleys).
         t_min, t_max: override the robot's bounds (scalars or (m,)) [N].
         reference: t_ref (m,) for ``qp_reference`` (default: previous tensions, else median).
         context: a :class:`DistributionContext` for this robot (QP warm start, previous
             tensions, rate limit); a fresh one is made if None.
     Returns:
-        :class:`Distribution`.
+        :class:`Distribution`; every physical or numerical failure is a status with
+        ``action == "emergency_stop"`` (module doc).
+    Raises:
+        InvalidInputError: a malformed input (shape, NaN, range, direction).
+        UnsupportedError: a method that does not apply to this robot (named reason).
     """
     meth = _method(method)
     if model not in ("I", "II"):
@@ -188,9 +231,6 @@ def distribute(
             raise InvalidInputError("context was built for another robot", field="context")
         ctx = context
     X = _vec(pose, 6, "pose")
-    if robot.dof != 6:
-        raise UnsupportedError("tension distribution is implemented for 6-DoF platforms",
-                               field="robot.dof")
     if t_min is None and t_max is None:
         lo, hi = ctx.t_min, ctx.t_max
     else:
@@ -202,10 +242,13 @@ def distribute(
             f"method '{meth.value}' needs a feasible polygon (redundancy 2); this robot has "
             f"redundancy {robot.redundancy}: use qp_min_norm, qp_reference, qp_stiffness or "
             "lp_feasibility", field="method")
+    if meth in SO_METHODS and robot.dof != 6:
+        raise UnsupportedError(
+            f"method '{meth.value}' selects by the platform's displacement under a probe "
+            "wrench (6,), which needs a rigid platform (dof 6); for a point-mass robot use "
+            "barycenter, a closed form, a QP or lp_feasibility", field="method")
     point_model = model == "I" or not robot.has_pulleys
-    if meth in FAST_METHODS and ctx.use_kernel:
-        from solvers.tension.fast import polygon_fast
-
+    if meth in FAST_METHODS and ctx.use_kernel and robot.dof == 6:
         grav = wrench is None and twist is None and acceleration is None
         if grav:  # gravity added in the kernel (same expression as ctx.gravity)
             w_in = np.zeros(6) if external_wrench is None else \
@@ -222,72 +265,67 @@ def distribute(
             return fast
     w = build_wrench(robot, X, ctx, wrench=wrench, external_wrench=external_wrench, twist=twist,
                      acceleration=acceleration, controller_force=controller_force)
+    if meth in SO_METHODS:
+        unit_direction(direction)  # validate before any work
     W, l = ctx.wrench_and_lengths(X, "I" if point_model else "II")
-    if meth in POLYGON_METHODS:
-        return _polygon_method(robot, X, ctx, meth, W, w, lo, hi, nu, direction, model,
-                               point_model, l)
-    if meth in (Method.PSEUDO_INVERSE, Method.CLOSED_FORM, Method.CLOSED_FORM_IMPROVED):
-        return _closed_method(robot, ctx, meth, W, w, lo, hi)
-    if meth is Method.LP_FEASIBILITY:
-        return _lp_method(robot, ctx, W, w, lo, hi)
-    return _qp_method(robot, ctx, meth, W, w, lo, hi, reference, point_model, l, X, model)
+    W = W[:robot.dof]
+    problem = geometry_problem(robot, X, W, l)
+    if problem:
+        return finish(robot, ctx, meth, W, w, lo.copy(), lo, hi, status=Status.SINGULAR,
+                      details={"rank": None}, message=problem)
+    try:
+        if meth in POLYGON_METHODS:
+            return _polygon_method(robot, X, ctx, meth, W, w, lo, hi, nu, direction, model,
+                                   point_model, l)
+        rank = _rank(W)
+        if rank < W.shape[0]:
+            return _singular(robot, ctx, meth, W, w, lo, hi, rank)
+        if meth in (Method.PSEUDO_INVERSE, Method.CLOSED_FORM, Method.CLOSED_FORM_IMPROVED):
+            return _closed_method(robot, ctx, meth, W, w, lo, hi)
+        if meth is Method.LP_FEASIBILITY:
+            return _lp_method(robot, ctx, W, w, lo, hi)
+        return _qp_method(robot, ctx, meth, W, w, lo, hi, reference, point_model, l, X, model)
+    except NonFiniteError as err:  # a guard fired: the pose is numerically singular
+        return finish(robot, ctx, meth, W, w, lo.copy(), lo, hi, status=Status.SINGULAR,
+                      message=f"singular pose: {err}")
+    except np.linalg.LinAlgError as err:
+        return finish(robot, ctx, meth, W, w, lo.copy(), lo, hi, status=Status.SOLVER_ERROR,
+                      message=f"linear algebra failed: {err}")
+
+
+def geometry_problem(robot: Robot, X: Array, W: Array, lengths: Array) -> str:
+    """Why W is unusable at pose X (a cable of ~zero length, non-finite W), or ""."""
+    tol = short_cable_tolerance(robot.exit_extent, max(abs(X[0]), abs(X[1]), abs(X[2])))
+    short = [i + 1 for i, v in enumerate(lengths.tolist()) if not v > tol]
+    if short:
+        return (f"singular pose: cable(s) {short} shorter than {tol:.3g} m (an anchor on its "
+                "exit point): their direction is undefined")
+    if not is_finite(W):
+        return "singular pose: the wrench matrix is not finite (an anchor on a pulley)"
+    return ""
+
+
+def _rank(W: Array) -> int:
+    """Numerical rank of W (n, m) (relative singular-value threshold RANK_TOL)."""
+    s = svd(W, full_matrices=False)[1]
+    return int(np.sum(s > RANK_TOL * s[0])) if s.size and s[0] > 0 else 0
+
+
+def _singular(robot: Robot, ctx: DistributionContext, meth: Method, W: Array, w: Array,
+              lo: Array, hi: Array, rank: int) -> Distribution:
+    """SINGULAR: W has rank < n at this pose (the least-squares tensions for reference)."""
+    t = cf.pseudo_inverse(W, w)
+    return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.SINGULAR,
+                  details={"rank": rank},
+                  message=f"wrench matrix rank {rank} < {W.shape[0]}: singular pose")
 
 
 # --------------------------------------------------------------------------------------------
-def finish(
-    robot: Robot,
-    ctx: DistributionContext | None,
-    meth: Method,
-    W: Array,
-    w: Array,
-    t: Array,
-    lo: Array,
-    hi: Array,
-    *,
-    status: Status | None = None,
-    details: dict[str, Any] | None = None,
-    message: str = "",
-) -> Distribution:
-    """Assemble a Distribution; status from the bounds unless given."""
-    from models.drives import tension_to_torque
-
-    rl = (W @ t + w).tolist()
-    tl, lol, hil = t.tolist(), lo.tolist(), hi.tolist()
-    residual = max(map(abs, rl))
-    scale = 1.0 + max(map(abs, w.tolist())) + float(np.abs(W).sum(axis=1).max()) * max(
-        map(abs, tl))
-    mmin = min([a - c for a, c in zip(tl, lol)])
-    mmax = min([c - a for a, c in zip(tl, hil)])
-    tol = BOUND_TOL * max(1.0, max(hil))
-    if status is None:
-        ok = mmin >= -tol and mmax >= -tol and residual <= 1e-8 * scale
-        status = Status.FEASIBLE if ok else Status.OUT_OF_BOUNDS
-    action: Action = (
-        "none" if status in (Status.FEASIBLE, Status.DEGENERATE) else "emergency_stop"
-    )
-    if ctx is not None and action == "none":
-        ctx.previous = t
-    return Distribution(
-        tensions=t,
-        motor_torques=np.asarray(tension_to_torque(robot, t), dtype=float),
-        status=status,
-        action=action,
-        residual=residual,
-        scaled_residual=residual / scale,
-        margin_min=mmin,
-        margin_max=mmax,
-        wrench=w,
-        method=meth,
-        details=details or {},
-        message=message,
-    )
-
-
 def fast_polygon(W: Array, w: Array, lo: Array, hi: Array) -> tuple[Polygon | None, int]:
     """Polygon from an SVD parametrisation; (None, rank) if rank(W) < m − 2."""
-    U, s, Vt = np.linalg.svd(W)
+    U, s, Vt = svd(W)
     m = W.shape[1]
-    rank = int(np.sum(s > RANK_TOL * s[0]))
+    rank = int(np.sum(s > RANK_TOL * s[0])) if s[0] > 0 else 0
     if rank != m - 2:
         return None, rank
     t_p = -(Vt[:rank].T @ ((U[:, :rank].T @ w) / s[:rank]))
@@ -309,10 +347,7 @@ def _polygon_method(
     if poly is None:
         poly, rank = fast_polygon(W, w, lo, hi)
     if poly is None:
-        t = cf.pseudo_inverse(W, w)
-        return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.SINGULAR,
-                      details={"rank": rank},
-                      message=f"wrench matrix rank {rank} < {W.shape[0]}: singular pose")
+        return _singular(robot, ctx, meth, W, w, lo, hi, rank)
     if poly.is_empty:
         return finish(robot, ctx, meth, W, w, poly.particular, lo, hi, status=Status.INFEASIBLE,
                       details={"polygon": poly},
@@ -320,6 +355,7 @@ def _polygon_method(
     details: dict[str, Any] = {"polygon": poly, "bm_lambda": poly.barycenter}
     lam = poly.barycenter
     stiff: AffineStiffness | None = None
+    so_stable = True
     if meth is not Method.BARYCENTER:
         probe, d = unit_direction(direction)
         if point_model:
@@ -328,7 +364,7 @@ def _polygon_method(
             stiff = affine_stiffness_rotated(ctx.platform_blocks, R, W, W[:3].T, b, l, k,
                                              poly.particular, poly.null_basis, probe, d)
             if ctx.com_offset:  # K_g (models.stiffness, gravity=True)
-                from models.dynamics import gravity_stiffness
+                from models.dynamics import gravity_stiffness  # start-up: only when needed
 
                 stiff = AffineStiffness(stiff.K0 + gravity_stiffness(robot, X), stiff.K1,
                                         stiff.K2, probe, d)
@@ -342,8 +378,9 @@ def _polygon_method(
             so = sotda.exact(poly, stiff)
         else:
             so = sotda.corners(poly, stiff)
+        so_stable = so.stable
         details.update(so_lambda=so.lam, so_displacement=so.displacement,
-                       so_evaluations=so.evaluations, so_form=so.form)
+                       so_evaluations=so.evaluations, so_form=so.form, so_stable=so.stable)
         if "corner_gap" in so.info:  # exact form: how far the real-time corner answer is
             details["corner_gap"] = so.info["corner_gap"]
             details["on_boundary"] = so.info["on_boundary"]
@@ -351,29 +388,44 @@ def _polygon_method(
             else so.lam
         details["nu"] = nu if meth is Method.INTERMEDIATE else 1.0
     lam, _ = apply_continuity(poly, lam, ctx, details)
+    status: Status | None = None
+    message = ""
     if stiff is not None:
         bm_value = so.info.get("bm_value")
         details["bm_displacement"] = float(bm_value) if isinstance(bm_value, float) else \
             stiff.displacement_one(poly.barycenter)
         details["displacement"] = so.displacement if lam is so.lam else \
             stiff.displacement_one(lam)
+        eig = so.stability if lam is so.lam else float(stiff.stability(lam))
+        details["stable"] = bool(eig > 0.0) and so_stable
+        details["stability_eigenvalue"] = eig
+        if not details["stable"]:
+            status = Status.UNSTABLE
+            message = ("no elastically stable choice: the symmetric part of K is not positive "
+                       "definite at the selected tensions (long dead lengths?)" if so_stable
+                       else "no elastically stable candidate on the feasible polygon: the "
+                       "symmetric part of K is not positive definite at any of them")
     details["lambda"] = lam
     t = poly.tensions_at(lam)
-    status = Status.DEGENERATE if poly.kind != "polygon" else None
-    return finish(robot, ctx, meth, W, w, t, lo, hi, status=status, details=details)
+    return finish(robot, ctx, meth, W, w, t, lo, hi, status=status, details=details,
+                  message=message, degenerate=poly.kind != "polygon")
 
 
-def _verdict(W: Array, w: Array, lo: Array, hi: Array) -> tuple[bool, float | None]:
-    """Is the feasible set non-empty? Polygon at redundancy 2, LP (clarabel) otherwise."""
-    m = W.shape[1]
-    if m - W.shape[0] == 2:
+def _margin_or_none(margin: float) -> float | None:
+    return margin if math.isfinite(margin) else None
+
+
+def feasible_set_margin(W: Array, w: Array, lo: Array, hi: Array) -> float:
+    """How feasible {t | W t = −w, lo ≤ t ≤ hi} is, in the LP-margin sense of the verdict:
+    −inf (empty), the LP margin s* [N] (clarabel), NaN (non-empty, margin not computed: a
+    non-empty polygon at redundancy 2)."""
+    if W.shape[1] - W.shape[0] == 2:
         poly, _ = fast_polygon(W, w, lo, hi)
         if poly is not None:
-            return not poly.is_empty, None
-    from solvers.tension.reference import lp_margin
+            return -math.inf if poly.is_empty else math.nan
+    from solvers.tension.reference import lp_margin  # start-up: cvxpy only when needed
 
-    res = lp_margin(W, w, lo, hi)
-    return bool(res.margin >= 0.0), res.margin
+    return lp_margin(W, w, lo, hi).margin
 
 
 def _closed_method(
@@ -390,38 +442,34 @@ def _closed_method(
         details = {"clamped": res.clamped, "passes": res.passes}
     d = finish(robot, ctx, meth, W, w, t, lo, hi, details=details)
     if d.status is Status.OUT_OF_BOUNDS:
-        feasible, margin = _verdict(W, w, lo, hi)
-        details["lp_margin"] = margin
-        if not feasible:
-            return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.INFEASIBLE,
-                          details=details, message="no tensions within the bounds balance "
-                          "this wrench")
-        return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.OUT_OF_BOUNDS,
-                      details=details, message=f"{meth.value} leaves the bounds although a "
-                      "feasible distribution exists: use a polygon or QP method")
+        margin = feasible_set_margin(W, w, lo, hi)
+        details["lp_margin"] = _margin_or_none(margin)
+        d = finish(robot, ctx, meth, W, w, t, lo, hi, details=details, lp_margin=margin)
+        msg = "no tensions within the bounds balance this wrench" \
+            if d.status is Status.INFEASIBLE else f"{meth.value} leaves the bounds although " \
+            "a feasible distribution exists: use a polygon or QP method"
+        return finish(robot, ctx, meth, W, w, t, lo, hi, status=d.status, details=details,
+                      message=msg)
     return d
 
 
 def _lp_method(
     robot: Robot, ctx: DistributionContext, W: Array, w: Array, lo: Array, hi: Array
 ) -> Distribution:
-    from solvers.tension.reference import lp_margin
+    from solvers.tension.reference import lp_margin  # start-up: cvxpy only when needed
 
     res = lp_margin(W, w, lo, hi)
-    details = {"lp_margin": res.margin, "lp_status": res.status}
+    details: dict[str, Any] = {"lp_margin": _margin_or_none(res.margin),
+                               "lp_status": res.status}
     meth = Method.LP_FEASIBILITY
-    if not np.isfinite(res.margin) and np.isnan(res.margin):
+    if math.isnan(res.margin):
         return finish(robot, ctx, meth, W, w, cf.pseudo_inverse(W, w), lo, hi,
                       status=Status.SOLVER_ERROR, details=details, message="LP solver failed")
-    if res.margin < 0.0 or not np.all(np.isfinite(res.tensions)):
-        t = res.tensions if np.all(np.isfinite(res.tensions)) else cf.pseudo_inverse(W, w)
-        return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.INFEASIBLE,
-                      details=details, message="LP: no tensions within the bounds")
-    band = VERDICT_BAND * max(1.0, float(np.max(hi)))
-    d = finish(robot, ctx, meth, W, w, res.tensions, lo, hi, details=details)
-    if d.status is Status.FEASIBLE and res.margin <= band:
-        return finish(robot, ctx, meth, W, w, res.tensions, lo, hi, status=Status.DEGENERATE,
-                      details=details)
+    t = res.tensions if is_finite(res.tensions) else cf.pseudo_inverse(W, w)
+    d = finish(robot, ctx, meth, W, w, t, lo, hi, details=details, lp_margin=res.margin)
+    if d.status is Status.INFEASIBLE:
+        return finish(robot, ctx, meth, W, w, t, lo, hi, status=d.status, details=details,
+                      message="LP: no tensions within the bounds")
     return d
 
 
@@ -435,6 +483,7 @@ def _qp_method(
     h = np.ones(m)
     r = np.zeros(m)
     details: dict[str, Any] = {}
+    k: Array | None = None
     if meth is Method.QP_REFERENCE:
         if reference is not None:
             r = _vec(reference, m, "reference")
@@ -453,41 +502,65 @@ def _qp_method(
 
             k = np.asarray(cable_stiffness(robot, X, model), dtype=float)  # type: ignore[arg-type]
         h = float(np.mean(k)) / k  # elastic energy Σ t²/(2k), normalised
+    band = verdict_band(float(np.max(hi)))
+    if float(np.max(hi - lo)) <= band:  # every cable fixed: the only candidate is t = t_min
+        t = lo.copy()
+        d = finish(robot, ctx, meth, W, w, t, lo, hi, details=details, degenerate=True)
+        if d.status is Status.OUT_OF_BOUNDS:
+            return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.INFEASIBLE,
+                          details=details, message="every cable is fixed (t_min = t_max) and "
+                          "those tensions do not balance this wrench")
+        return _with_stability(robot, ctx, meth, d, X, model)
     qp = ctx.qp(m, W.shape[0])
     assert isinstance(qp, TensionQP)
     res = qp.solve(W, w, lo, hi, h, r)
     details.update(qp_status=res.status, qp_iterations=res.iterations, polished=res.polished)
     if res.solved and res.polished:
         d = finish(robot, ctx, meth, W, w, res.tensions, lo, hi, details=details)
-        if d.status is Status.FEASIBLE:
-            return d
-    feasible, margin = _verdict(W, w, lo, hi)
-    details["lp_margin"] = margin
-    t = res.tensions if np.all(np.isfinite(res.tensions)) else cf.pseudo_inverse(W, w)
-    if not feasible:
+        if d.feasible:
+            return _with_stability(robot, ctx, meth, d, X, model)
+    margin = feasible_set_margin(W, w, lo, hi)
+    details["lp_margin"] = _margin_or_none(margin)
+    t = res.tensions if is_finite(res.tensions) else cf.pseudo_inverse(W, w)
+    if margin < -band:
         return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.INFEASIBLE,
                       details=details, message="no tensions within the bounds balance this "
                       "wrench")
     # feasible but the QP did not deliver: fall back to the reference solver
+    from solvers.tension.qp import polish
     from solvers.tension.reference import qp_reference
 
     t2, st = qp_reference(W, w, lo, hi, h, r)
     details["fallback"] = f"clarabel: {st}"
     if t2 is not None:
-        from solvers.tension.qp import polish
-
         tp = polish(W, w, lo, hi, h, r, t2)
-        d = finish(robot, ctx, meth, W, w, tp if tp is not None else t2, lo, hi, details=details)
-        if d.status is Status.FEASIBLE:
-            return d
-    band = VERDICT_BAND * max(1.0, float(np.max(hi)))
-    if margin is not None and margin <= band:
-        return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.DEGENERATE
-                      if np.all(t >= lo - band) and np.all(t <= hi + band) else
-                      Status.SOLVER_ERROR, details=details,
-                      message="feasible set is (nearly) a single point")
+        d = finish(robot, ctx, meth, W, w, tp if tp is not None else t2, lo, hi,
+                   details=details, lp_margin=margin)
+        if d.feasible:
+            return _with_stability(robot, ctx, meth, d, X, model)
     return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.SOLVER_ERROR,
                   details=details, message="QP did not converge on a feasible problem")
+
+
+def _with_stability(robot: Robot, ctx: DistributionContext, meth: Method, d: Distribution,
+                    X: Array, model: str) -> Distribution:
+    """qp_stiffness: report the elastic stability at the result (UNSTABLE if not stable)."""
+    if meth is not Method.QP_STIFFNESS:
+        return d
+    from models.stiffness import stiffness_matrix
+
+    S = stiffness_matrix(robot, X, d.tensions, model)  # type: ignore[arg-type]
+    eig = stability_eigenvalue(S.K, robot.dof)
+    d.details["stable"] = bool(eig > 0.0)
+    d.details["stability_eigenvalue"] = eig
+    if eig > 0.0:
+        return d
+    if ctx.previous is d.tensions:  # finish kept it: an unstable choice is not a reference
+        ctx.previous = None
+    return Distribution(d.tensions, d.motor_torques, Status.UNSTABLE, "emergency_stop",
+                        d.residual, d.scaled_residual, d.margin_min, d.margin_max, d.wrench,
+                        d.method, d.details, "the minimum-energy tensions leave the platform "
+                        "elastically unstable (symmetric part of K not positive definite)")
 
 
 # --------------------------------------------------------------------------------------------
@@ -511,7 +584,7 @@ def distribute_batch(
     external_wrench: npt.ArrayLike | None = None,
     method: Method | str = "barycenter",
     nu: float = 0.0,
-    direction: npt.ArrayLike = (0, 1, 0, 0, 0, 0),
+    direction: npt.ArrayLike = DEFAULT_DIRECTION,
     model: str = "I",
     t_min: npt.ArrayLike | None = None,
     t_max: npt.ArrayLike | None = None,
@@ -522,8 +595,12 @@ def distribute_batch(
 
     Vectorised W, wrench and SVD over the poses, then the per-pose polygon selection, for
     barycenter, pseudo_inverse, closed_form (any model) and sotda_corners / intermediate
-    (model I or robots without pulleys). Every other method / model combination is served by
-    a loop over :func:`distribute` with one :class:`DistributionContext` (same results).
+    (model I or robots without pulleys). Every other method / model combination (and every
+    point-mass robot) is served by a loop over :func:`distribute` with one
+    :class:`DistributionContext` (same results). Statuses follow the same verdict rule
+    (:mod:`solvers.tension.verdict`); poses with a cable of ~zero length or a rank-deficient
+    W are SINGULAR (never an SVD of a non-finite W); vectorised closed-form answers out of
+    bounds are redone by :func:`distribute` (which asks the LP whether any t is feasible).
 
     barycenter, sotda_corners and intermediate with model I (or no pulleys) run in the
     compiled kernel (``use_kernel``, default) in one call over all poses; ``parallel=True``
@@ -531,69 +608,97 @@ def distribute_batch(
     are the same). Poses where the kernel's 6×6 partition is ill-conditioned are redone by
     :func:`distribute` (reference path).
     """
-    from models.kinematics import cable_geometry, wrench_from_geometry
+    from models.kinematics import as_poses, cable_geometry, wrench_from_geometry
     from models.statics import gravity_wrench
 
     meth = _method(method)
+    if model not in ("I", "II"):
+        raise InvalidInputError(f"unknown geometric model '{model}', expected 'I' or 'II'",
+                                field="model")
     if meth in POLYGON_METHODS and robot.redundancy != 2:
         raise UnsupportedError(f"method '{meth.value}' needs redundancy 2", field="method")
-    X = np.asarray(poses, dtype=float).reshape(-1, 6)
+    if meth in SO_METHODS and robot.dof != 6:
+        raise UnsupportedError(f"method '{meth.value}' needs a rigid platform (dof 6)",
+                               field="method")
+    if meth is Method.INTERMEDIATE and not 0.0 <= nu < 1.0:
+        raise InvalidInputError("ν must be in [0, 1)", field="nu")
+    if meth in SO_METHODS:
+        unit_direction(direction)
+    X = as_poses(np.asarray(poses, dtype=float).reshape(-1, 6), "poses")
+    if X.size and float(np.abs(X).max()) > MAX_MAGNITUDE:
+        raise InvalidInputError(f"values beyond ±{MAX_MAGNITUDE:g} are not physical",
+                                field="poses")
     lo, hi = _bounds(robot, t_min, t_max)
-    vectorised = meth in (Method.BARYCENTER, Method.PSEUDO_INVERSE, Method.CLOSED_FORM) or (
-        meth in (Method.SOTDA_CORNERS, Method.INTERMEDIATE)
-        and (model == "I" or not robot.has_pulleys))
+    n_pose, m = X.shape[0], robot.m
+    ws_in: Array | None = None
+    if wrenches is not None:
+        try:
+            ws_in = np.broadcast_to(np.asarray(wrenches, dtype=float), (n_pose, 6))
+        except (TypeError, ValueError):
+            raise InvalidInputError("expected (6,) or (N, 6)", field="wrenches") from None
+        if not is_finite(ws_in) or (ws_in.size and np.abs(ws_in).max() > MAX_MAGNITUDE):
+            raise InvalidInputError("must be finite and physical", field="wrenches")
+    ext = None if external_wrench is None else _vec(external_wrench, 6, "external_wrench")
+    vectorised = robot.dof == 6 and (
+        meth in (Method.BARYCENTER, Method.PSEUDO_INVERSE, Method.CLOSED_FORM) or (
+            meth in (Method.SOTDA_CORNERS, Method.INTERMEDIATE)
+            and (model == "I" or not robot.has_pulleys)))
     if not vectorised:
         ctx = DistributionContext(robot)
-        ws_in = None if wrenches is None else np.broadcast_to(
-            np.asarray(wrenches, dtype=float), (X.shape[0], 6))
         ds = [distribute(robot, X[i], wrench=None if ws_in is None else ws_in[i],
-                         external_wrench=external_wrench, method=meth, nu=nu,
-                         direction=direction, model=model, t_min=lo, t_max=hi, context=ctx)
-              for i in range(X.shape[0])]
+                         external_wrench=ext, method=meth, nu=nu, direction=direction,
+                         model=model, t_min=lo, t_max=hi, context=ctx)
+              for i in range(n_pose)]
         st = np.empty(len(ds), dtype=object)
         st[:] = [d.status for d in ds]
         return BatchDistribution(
-            np.array([d.tensions for d in ds]).reshape(-1, robot.m), st,
+            np.array([d.tensions for d in ds]).reshape(-1, m), st,
             np.array([d.residual for d in ds]), np.array([d.margin for d in ds]), meth)
-    if wrenches is not None:
-        ws = np.broadcast_to(np.asarray(wrenches, dtype=float), (X.shape[0], 6))
+    if ws_in is not None:
+        ws = ws_in
     else:
         ws = gravity_wrench(robot, X)
-        if external_wrench is not None:
-            ws = ws + np.asarray(external_wrench, dtype=float)
+        if ext is not None:
+            ws = ws + ext
     if use_kernel and meth in FAST_METHODS and (model == "I" or not robot.has_pulleys):
         kb = _kernel_batch(robot, X, ws, meth, lo, hi, nu, direction, parallel)
         if kb is not None:
             return kb
     geom = cable_geometry(robot, X, model)  # type: ignore[arg-type]
     Ws = wrench_from_geometry(geom)
-    n_pose, m = X.shape[0], robot.m
+    tol = np.array([short_cable_tolerance(robot.exit_extent, float(v))
+                    for v in np.abs(X[:, :3]).max(axis=1).tolist()])
+    bad = ~np.all(geom.lengths > tol[:, None], axis=1) | ~np.all(np.isfinite(Ws), axis=(1, 2))
+    Ws = np.where(bad[:, None, None], 0.0, Ws)  # never an SVD of a non-finite W
     T = np.full((n_pose, m), np.nan)
     status = np.empty(n_pose, dtype=object)
+    s_all = svd(Ws)[1]
+    rank = np.sum(s_all > RANK_TOL * np.maximum(s_all[:, :1], 1e-300), axis=1)
+    rank[bad] = 0
+    degenerate = np.zeros(n_pose, dtype=bool)
+    known = np.zeros(n_pose, dtype=bool)  # status already decided (polygon empty, unstable)
     if meth in (Method.PSEUDO_INVERSE, Method.CLOSED_FORM):
-        P = np.linalg.pinv(Ws)
+        P = pinv(Ws)
         if meth is Method.PSEUDO_INVERSE:
             T = -np.einsum("nij,nj->ni", P, ws)
         else:
             tm = 0.5 * (lo + hi)
             T = tm - np.einsum("nij,nj->ni", P, np.einsum("nij,j->ni", Ws, tm) + ws)
-        ok = np.all((lo - 1e-9 <= T) & (hi + 1e-9 >= T), axis=1)
-        status[:] = [Status.FEASIBLE if o else Status.OUT_OF_BOUNDS for o in ok]
     else:
-        U, s, Vt = np.linalg.svd(Ws)
-        rank = np.sum(s > RANK_TOL * s[:, :1], axis=1)
-        coef = np.einsum("nji,nj->ni", U[:, :, :6], ws) / s[:, :6]
+        U, s, Vt = svd(Ws)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            coef = np.einsum("nji,nj->ni", U[:, :, :6], ws) / s[:, :6]
         TP = -np.einsum("nji,nj->ni", Vt[:, :6, :], coef)
-        probe, d = unit_direction(direction)
+        probe, d = unit_direction(direction if meth in SO_METHODS else DEFAULT_DIRECTION)
         need_k = meth is not Method.BARYCENTER
         for i in range(n_pose):
             if rank[i] != m - 2:
-                status[i] = Status.SINGULAR
                 continue
             N = Vt[i, 6:].T
             poly = polygon_from_parametrisation(TP[i], N, lo, hi)
             if poly.is_empty:
                 status[i] = Status.INFEASIBLE
+                known[i] = True
                 T[i] = TP[i]
                 continue
             lam = poly.barycenter
@@ -602,16 +707,42 @@ def distribute_batch(
                 stf = affine_stiffness_point(geom.unit_vectors[i], geom.anchors[i],
                                             geom.free_lengths[i], k, TP[i], N, probe, d)
                 if np.any(np.asarray(robot.platform.com) != 0.0):
-                    from models.dynamics import gravity_stiffness
+                    from models.dynamics import gravity_stiffness  # start-up: when needed
 
                     stf = AffineStiffness(stf.K0 + gravity_stiffness(robot, X[i]), stf.K1,
                                           stf.K2, probe, d)
-                so = sotda.corners(poly, stf).lam
-                lam = so if meth is Method.SOTDA_CORNERS else sotda.intermediate(lam, so, nu)
+                so = sotda.corners(poly, stf)
+                lam = so.lam if meth is Method.SOTDA_CORNERS else \
+                    sotda.intermediate(lam, so.lam, nu)
+                eig = so.stability if meth is Method.SOTDA_CORNERS else \
+                    float(stf.stability(lam))
+                if not (so.stable and eig > 0.0):
+                    status[i] = Status.UNSTABLE
+                    known[i] = True
             T[i] = poly.tensions_at(lam)
-            status[i] = Status.FEASIBLE if poly.kind == "polygon" else Status.DEGENERATE
-    res = np.abs(np.einsum("nij,nj->ni", Ws, np.nan_to_num(T)) + ws).max(axis=1)
-    margin = np.minimum((T - lo).min(axis=1), (hi - T).min(axis=1))
+            degenerate[i] = poly.kind != "polygon"
+    T = np.where(np.isfinite(T), T, lo)  # singular poses: t_min (never applied)
+    res = np.abs(np.einsum("nij,nj->ni", Ws, T) + ws).max(axis=1)
+    scale = 1.0 + np.abs(ws).max(axis=1) + np.abs(Ws).sum(axis=2).max(axis=1) * \
+        np.abs(T).max(axis=1)
+    mmin, mmax = (T - lo).min(axis=1), (hi - T).min(axis=1)
+    codes = verdict_codes(res, scale, mmin, mmax, float(np.max(hi)),
+                          degenerate | has_fixed_cable(lo, hi))
+    verdicts = np.empty(len(VERDICTS), dtype=object)
+    verdicts[:] = list(VERDICTS)
+    status = np.where(known, status, verdicts[codes])
+    status[rank < robot.dof] = Status.SINGULAR
+    status[(rank >= robot.dof) & (rank != m - 2) & (meth not in (
+        Method.PSEUDO_INVERSE, Method.CLOSED_FORM))] = Status.SINGULAR
+    redo = np.flatnonzero(status == Status.OUT_OF_BOUNDS) if meth is Method.CLOSED_FORM \
+        else np.zeros(0, dtype=np.int64)
+    margin = np.minimum(mmin, mmax)
+    if redo.size:  # the LP decides infeasible vs out of bounds, as in distribute
+        ctx = DistributionContext(robot)
+        for i in redo.tolist():
+            dd = distribute(robot, X[i], wrench=ws[i], method=meth, t_min=lo, t_max=hi,
+                            model=model, context=ctx)
+            T[i], status[i], res[i], margin[i] = dd.tensions, dd.status, dd.residual, dd.margin
     return BatchDistribution(T, status, res, margin, meth)
 
 
@@ -622,16 +753,22 @@ def _kernel_batch(
     from solvers.tension import _kernel as K
     from solvers.tension.fast import batch
 
-    out = batch(robot, X, ws, meth, lo, hi, nu, direction, parallel)
+    out = batch(robot, X, ws, meth, lo, hi, nu,
+                direction if meth in SO_METHODS else DEFAULT_DIRECTION, parallel)
     if out is None:
         return None
-    T, codes, kinds, res, margin = out
-    # 0 feasible (polygon), 1 degenerate (point / segment), 2 infeasible (empty), 3 redo
-    table = np.empty(4, dtype=object)
-    table[:] = [Status.FEASIBLE, Status.DEGENERATE, Status.INFEASIBLE, None]
-    sel = np.where(codes == K.OK, np.where(kinds == 3, 0, 1),
-                   np.where(codes == K.EMPTY, 2, 3))
+    T, codes, kinds, res, margin, verdicts = out
+    # kernel codes -> statuses; OK poses carry the verdict code (verdict.VERDICTS)
+    table = np.empty(len(VERDICTS) + 4, dtype=object)
+    table[:] = [*VERDICTS, Status.INFEASIBLE, None, Status.SINGULAR, Status.UNSTABLE]
+    n_v = len(VERDICTS)
+    sel = np.where(codes == K.OK, verdicts, n_v + np.where(
+        codes == K.EMPTY, 0, np.where(codes == K.FALLBACK, 1, np.where(
+            codes == K.SINGULAR, 2, 3))))
     status = table[sel]
+    res = np.where(codes == K.SINGULAR, np.abs(ws).max(axis=1), res)
+    margin = np.where(codes == K.SINGULAR, np.minimum((T - lo).min(axis=1),
+                                                      (hi - T).min(axis=1)), margin)
     redo = np.flatnonzero(codes == K.FALLBACK)
     if redo.size:
         ctx = DistributionContext(robot, use_kernel=False)
@@ -642,4 +779,5 @@ def _kernel_batch(
     return BatchDistribution(T, status, res, margin, meth)
 
 
-__all__ = ["BatchDistribution", "build_wrench", "distribute", "distribute_batch", "finish"]
+__all__ = ["FAST_METHODS", "SO_METHODS", "BatchDistribution", "build_wrench", "distribute",
+           "distribute_batch", "feasible_set_margin", "finish", "geometry_problem"]

@@ -16,6 +16,9 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from solvers.tension.linalg import pinv
+from solvers.tension.verdict import bound_tolerance
+
 Array = npt.NDArray[np.float64]
 
 
@@ -29,7 +32,7 @@ class ClosedFormResult:
 
 def pseudo_inverse(W: Array, wrench: Array) -> Array:
     """t = −W⁺ w (m,) [N]."""
-    return -(np.linalg.pinv(W) @ wrench)
+    return -(pinv(W) @ wrench)
 
 
 def _within(t: Array, t_min: Array, t_max: Array, tol: float) -> bool:
@@ -39,8 +42,8 @@ def _within(t: Array, t_min: Array, t_max: Array, tol: float) -> bool:
 def closed_form(W: Array, wrench: Array, t_min: Array, t_max: Array) -> ClosedFormResult:
     """Pott's closed form around the median t_m (Eq. 4.10)."""
     t_m = 0.5 * (t_min + t_max)
-    t = t_m - np.linalg.pinv(W) @ (W @ t_m + wrench)
-    tol = 1e-9 * max(1.0, float(np.max(t_max)))
+    t = t_m - pinv(W) @ (W @ t_m + wrench)
+    tol = bound_tolerance(float(np.max(t_max)))
     return ClosedFormResult(t, _within(t, t_min, t_max, tol), (), 1)
 
 
@@ -53,14 +56,14 @@ def closed_form_improved(
     t = np.empty(m)
     fixed_val = np.zeros(m)
     clamped: list[int] = []
-    tol = 1e-9 * max(1.0, float(np.max(t_max)))
+    tol = bound_tolerance(float(np.max(t_max)))
     passes = 0
     while True:
         passes += 1
         Wf = W[:, free]
         rhs = wrench + W[:, ~free] @ fixed_val[~free]
         t_m = 0.5 * (t_min[free] + t_max[free])
-        tf = t_m - np.linalg.pinv(Wf) @ (Wf @ t_m + rhs)
+        tf = t_m - pinv(Wf) @ (Wf @ t_m + rhs)
         t[free] = tf
         t[~free] = fixed_val[~free]
         half = 0.5 * (t_max - t_min)

@@ -15,7 +15,6 @@ feasible whenever the polygon is non-empty.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -23,6 +22,8 @@ import numpy.typing as npt
 
 from models.errors import InvalidInputError
 from models.robot import GRAVITY, Robot
+from models.rotation import rotation_tuple
+from solvers.tension.linalg import solve
 from solvers.tension.polygon import project_onto_polygon
 from solvers.tension.result import Polygon
 
@@ -78,10 +79,23 @@ class DistributionContext:
         self._free: tuple[tuple[int, int], npt.NDArray[np.int64]] | None = None
         self.t_min = np.array(robot.t_min, dtype=float)
         self.t_max = np.array(robot.t_max, dtype=float)
+        self._bounds_cache: tuple[Array, Array, float, bool] | None = None
         #: serve barycenter / sotda_corners / intermediate (corner form) through the compiled
         #: kernel (solvers.tension.fast); False: the Python reference path
         self.use_kernel = use_kernel
         self.com_offset = bool(np.any(np.asarray(robot.platform.com) != 0.0))
+
+    def bounds_summary(self) -> tuple[float, bool]:
+        """(max t_max [N], some cable has t_max − t_min within the verdict band) of the
+        context's bounds, computed once per (t_min, t_max) pair of arrays."""
+        key = (self.t_min, self.t_max)
+        cached = self._bounds_cache
+        if cached is None or cached[0] is not key[0] or cached[1] is not key[1]:
+            from solvers.tension.verdict import has_fixed_cable
+
+            cached = (key[0], key[1], float(np.max(key[1])), has_fixed_cable(*key))
+            self._bounds_cache = cached
+        return cached[2], cached[3]
 
     def reset(self) -> None:
         """Forget the previous tensions (e.g. after an emergency stop)."""
@@ -98,13 +112,9 @@ class DistributionContext:
 
     # --- per-pose geometry for the hot path ------------------------------------------------
     def rotation(self, pose: Array) -> list[list[float]]:
-        cx, cy, cz = math.cos(pose[3]), math.cos(pose[4]), math.cos(pose[5])
-        sx, sy, sz = math.sin(pose[3]), math.sin(pose[4]), math.sin(pose[5])
-        return [
-            [cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx],
-            [sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx],
-            [-sy, cy * sx, cy * cx],
-        ]
+        """R (3 rows of 3 floats) at pose (6,) (``models.rotation.rotation_tuple``)."""
+        r = rotation_tuple(float(pose[3]), float(pose[4]), float(pose[5]))
+        return [list(r[0:3]), list(r[3:6]), list(r[6:9])]
 
     def wrench_and_lengths(self, pose: Array, model: str) -> tuple[Array, Array]:
         """(W (6, m), lengths (m,)) via ``models.fastpath`` (built once per robot and model)."""
@@ -152,7 +162,7 @@ def rate_limited(
         return lam_target, {}
     N = poly.null_basis
     G = N.T @ N
-    lam_prev = np.linalg.solve(G, N.T @ (previous - poly.particular))
+    lam_prev = solve(G, N.T @ (previous - poly.particular))
     lam0 = project_onto_polygon(poly, np.asarray(lam_prev, dtype=np.float64))
     delta = lam_target - lam0
     dist = float(np.sqrt(delta @ G @ delta))  # ‖N Δλ‖₂ [N]

@@ -25,20 +25,25 @@ import numpy as np
 import numpy.typing as npt
 
 from models.robot import GRAVITY, Robot
+from models.rotation import rotation_vector_to_matrix
 from solvers.tension import _kernel as K
 from solvers.tension.continuity import DistributionContext, apply_continuity
-from solvers.tension.result import Action, Distribution, Method, Polygon, Status
-from solvers.tension.stiffness_affine import AffineStiffness, unit_direction
+from solvers.tension.finish import bounds_summary, finish
+from solvers.tension.result import Distribution, Method, Polygon, Status
+from solvers.tension.stiffness_affine import DEFAULT_DIRECTION, AffineStiffness, unit_direction
+from solvers.tension.verdict import action_for, has_fixed_cable, verdict
 
 Array = npt.NDArray[np.float64]
 
-BOUND_TOL = 1e-9  # = api.BOUND_TOL
 FD_STEP = 1e-6  # [m, rad], as models.stiffness._geometric_stiffness_fd
 
-_MODES = {Method.BARYCENTER: K.MODE_BM, Method.SOTDA_CORNERS: K.MODE_SO,
-          Method.INTERMEDIATE: K.MODE_IS}
-_STATUS_CODES = (Status.FEASIBLE, Status.DEGENERATE, Status.OUT_OF_BOUNDS, Status.INFEASIBLE,
-                 Status.SINGULAR)
+#: kernel selection mode of each kernel method (the one table; stream_solver imports it)
+MODES = {Method.BARYCENTER: K.MODE_BM, Method.SOTDA_CORNERS: K.MODE_SO,
+         Method.INTERMEDIATE: K.MODE_IS}
+_UNSTABLE_MESSAGE = ("no elastically stable choice: the symmetric part of K is not positive "
+                     "definite at any polygon corner or at the selected tensions")
+_SINGULAR_MESSAGE = ("singular pose: a cable is shorter than the length tolerance (an anchor "
+                     "on its exit point): its direction is undefined")
 
 
 class KernelData:
@@ -66,8 +71,6 @@ class KernelData:
         self.axis = np.ascontiguousarray(robot.pulley_axis, dtype=float)
         self.radius = np.ascontiguousarray(robot.pulley_radius, dtype=float)
         # rotations exp([±h e_j]x) for the model II finite differences (F_b, left product)
-        from models.rotation import rotation_vector_to_matrix
-
         self.Rh = np.ascontiguousarray([rotation_vector_to_matrix(s * FD_STEP * np.eye(3)[j])
                                         for s in (1.0, -1.0) for j in range(3)])
 
@@ -105,13 +108,13 @@ def polygon_fast(
 
     w: the wrench to balance (6,), plus the gravity wrench (computed in the kernel, same
     expression as ``DistributionContext.gravity``) if ``gravity``."""
-    mode = _MODES.get(meth)
+    mode = MODES.get(meth)
     if mode is None or (meth is Method.INTERMEDIATE and ctx.so_form != "corners"):
         return None
     kd = kernel_data(ctx)
     if kd is None:
         return None
-    probe, d = kd.direction(direction)
+    probe, d = kd.direction(DEFAULT_DIRECTION if mode == K.MODE_BM else direction)
     out = np.empty(kd.size)
     iout = np.empty(kd.isize, dtype=np.int64)
     # exact dtypes / C layout: any other argument type would trigger a new compilation
@@ -132,6 +135,10 @@ def polygon_fast(
         return None
     m = kd.m
     w = out[K.OW:K.OW + 6]
+    if code == K.SINGULAR:
+        W = out[kd.oW:kd.oW + 6 * m].reshape(6, m)
+        return finish(robot, ctx, meth, W, w, lo.copy(), lo, hi, status=Status.SINGULAR,
+                      details={"rank": None}, message=_SINGULAR_MESSAGE)
     tp = out[kd.otp:kd.otp + m]
     N = out[kd.oN:kd.oN + 2 * m].reshape(m, 2)
     nv = int(iout[1])
@@ -140,7 +147,7 @@ def polygon_fast(
                        np.full(2, np.nan), np.full(m, np.nan), tp, N, "empty")
         return _finish(robot, ctx, kd, meth, out, w, tp, lo, hi, Status.INFEASIBLE,
                        {"polygon": poly}, "feasible polygon is empty: no tensions balance "
-                       "this wrench")
+                       "this wrench", False)
     kind = K.KINDS[int(iout[2])]
     bc = out[kd.obc:kd.obc + 2]
     poly = Polygon(out[kd.oV:kd.oV + 2 * nv].reshape(nv, 2),
@@ -149,15 +156,23 @@ def polygon_fast(
                    out[kd.obt:kd.obt + m], tp, N, kind)  # type: ignore[arg-type]
     details: dict[str, Any] = {"polygon": poly, "bm_lambda": bc}
     lam = out[kd.olam:kd.olam + 2]
+    status: Status | None = None
+    message = ""
     if mode != K.MODE_BM:
         so = out[kd.oso:kd.oso + 2]
+        so_stable = bool(iout[K.I_STABLE])
         details.update(so_lambda=so, so_displacement=float(out[1]), so_evaluations=nv,
-                       so_form="corners")
+                       so_form="corners", so_stable=so_stable)
         details["nu"] = nu if mode == K.MODE_IS else 1.0
         if mode == K.MODE_SO:
             lam = so
+        eig = float(out[K.O_STABILITY])
+        details["stable"] = so_stable and eig > 0.0
+        details["stability_eigenvalue"] = eig
+        if code == K.UNSTABLE:
+            status, message = Status.UNSTABLE, _UNSTABLE_MESSAGE
     t = out[kd.ot:kd.ot + m]
-    status = Status.DEGENERATE if kind != "polygon" else None
+    degenerate = kind != "polygon"
     if ctx.previous is not None and (ctx.max_step is not None or ctx.max_deviation is not None):
         lam, limited = apply_continuity(poly, lam, ctx, details)
         if limited:
@@ -166,47 +181,52 @@ def polygon_fast(
                 Ks = out[kd.oK:kd.oK + 108].reshape(3, 6, 6)
                 stiff = AffineStiffness(Ks[0], Ks[1], Ks[2], probe, d)
                 out[3] = stiff.displacement_one(lam)
-            if mode != K.MODE_BM:
                 details["bm_displacement"] = float(out[2])
                 details["displacement"] = float(out[3])
+                eig = float(stiff.stability(lam))
+                details["stable"] = bool(details["so_stable"]) and eig > 0.0
+                details["stability_eigenvalue"] = eig
+                if not details["stable"]:
+                    status, message = Status.UNSTABLE, _UNSTABLE_MESSAGE
             details["lambda"] = lam
-            from solvers.tension.api import finish
-
             W = out[kd.oW:kd.oW + 6 * m].reshape(6, m)
-            return finish(robot, ctx, meth, W, w, t, lo, hi, status=status, details=details)
+            return finish(robot, ctx, meth, W, w, t, lo, hi, status=status, details=details,
+                          message=message, degenerate=degenerate)
     if mode != K.MODE_BM:
         details["bm_displacement"] = float(out[2])
         details["displacement"] = float(out[3])
     details["lambda"] = lam
-    return _finish(robot, ctx, kd, meth, out, w, t, lo, hi, status, details, "")
+    return _finish(robot, ctx, kd, meth, out, w, t, lo, hi, status, details, message,
+                   degenerate)
 
 
 def _finish(
     robot: Robot, ctx: DistributionContext, kd: KernelData, meth: Method, out: Array, w: Array,
     t: Array, lo: Array, hi: Array, status: Status | None, details: dict[str, Any],
-    message: str,
+    message: str, degenerate: bool,
 ) -> Distribution:
-    """``api.finish`` from the kernel's residual / margins (t is the kernel's t unless empty)."""
-    residual, scale, mmin, mmax = out[4], out[5], out[6], out[7]
+    """``finish.finish`` from the kernel's residual / margins (t is the kernel's t unless
+    empty): the same verdict rule on the same numbers."""
+    residual, scale, mmin, mmax = float(out[4]), float(out[5]), float(out[6]), float(out[7])
     if status is None:
-        tol = BOUND_TOL * max(1.0, float(hi.max()))
-        ok = mmin >= -tol and mmax >= -tol and residual <= 1e-8 * scale
-        status = Status.FEASIBLE if ok else Status.OUT_OF_BOUNDS
-    action: Action = "none" if status is Status.FEASIBLE or status is Status.DEGENERATE \
-        else "emergency_stop"
+        hi_max, fixed = bounds_summary(ctx, lo, hi)
+        status = verdict(residual, scale, mmin, mmax, hi_max, degenerate=degenerate or fixed)
+    action = action_for(status)
     if action == "none":
         ctx.previous = t
     tq = out[kd.otq:kd.otq + kd.m]  # the kernel's torques of its t (= t here)
-    return Distribution(t, tq, status, action, float(residual), float(residual / scale),
-                        float(mmin), float(mmax), w, meth, details, message)
+    return Distribution(t, tq, status, action, residual, residual / scale, mmin, mmax, w, meth,
+                        details, message)
 
 
 def batch(
     robot: Robot, poses: Array, ws: Array, meth: Method, lo: Array, hi: Array, nu: float,
     direction: Any, parallel: bool = False,
-) -> tuple[Array, npt.NDArray[np.int64], npt.NDArray[np.int64], Array, Array] | None:
-    """Model I batch: (T (N, m), codes, kinds, residual, margin), or None (not applicable)."""
-    mode = _MODES.get(meth)
+) -> tuple[Array, npt.NDArray[np.int64], npt.NDArray[np.int64], Array, Array,
+           npt.NDArray[np.int64]] | None:
+    """Model I batch: (T (N, m), kernel codes, kinds, residual, margin, verdict codes (-1
+    unless the kernel code is OK)), or None (not applicable)."""
+    mode = MODES.get(meth)
     if mode is None:
         return None
     ctx = DistributionContext(robot)
@@ -220,12 +240,14 @@ def batch(
     kinds = np.empty(n, dtype=np.int64)
     res = np.empty(n)
     mar = np.empty(n)
+    verdicts = np.empty(n, dtype=np.int64)
+    lo = np.ascontiguousarray(lo, dtype=np.float64)
+    hi = np.ascontiguousarray(hi, dtype=np.float64)
     fn = K.batch_parallel if parallel else K.batch_serial
     fn(np.ascontiguousarray(poses, dtype=float), np.ascontiguousarray(ws, dtype=float), kd.A,
-       kd.Bp, kd.ES, kd.dead, np.ascontiguousarray(lo), np.ascontiguousarray(hi), kd.j1, kd.j2,
-       kd.basic, mode, float(nu), probe, d, kd.mcom, GRAVITY, kd.torque, T, codes, kinds, res,
-       mar)
-    return T, codes, kinds, res, mar
+       kd.Bp, kd.ES, kd.dead, lo, hi, has_fixed_cable(lo, hi), kd.j1, kd.j2, kd.basic, mode,
+       float(nu), probe, d, kd.mcom, GRAVITY, kd.torque, T, codes, kinds, res, mar, verdicts)
+    return T, codes, kinds, res, mar, verdicts
 
 
 _WARM: dict[str, float] = {}
@@ -246,7 +268,7 @@ def warmup(parallel: bool = False) -> dict[str, float]:
     w = ctx.gravity(X)
     t0 = time.perf_counter()
     for meth in (Method.BARYCENTER, Method.INTERMEDIATE):
-        polygon_fast(robot, X, ctx, meth, w, ctx.t_min, ctx.t_max, 0.5, (0, 1, 0, 0, 0, 0),
+        polygon_fast(robot, X, ctx, meth, w, ctx.t_min, ctx.t_max, 0.5, DEFAULT_DIRECTION,
                      True, True)
     _WARM["cycle_point"] = time.perf_counter() - t0
     t0 = time.perf_counter()
@@ -255,17 +277,17 @@ def warmup(parallel: bool = False) -> dict[str, float]:
     Xr = romp.home_pose.astype(float)
     for meth in (Method.BARYCENTER, Method.INTERMEDIATE):
         polygon_fast(romp, Xr, rctx, meth, np.zeros(6), rctx.t_min, rctx.t_max, 0.5,
-                     (0, 1, 0, 0, 0, 0), False, True)
+                     DEFAULT_DIRECTION, False, True)
     _WARM["cycle_pulleys"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     P = np.tile(X, (2, 1))
     batch(robot, P, np.tile(w, (2, 1)), Method.INTERMEDIATE, ctx.t_min, ctx.t_max, 0.5,
-          (0, 1, 0, 0, 0, 0))
+          DEFAULT_DIRECTION)
     _WARM["batch_serial"] = time.perf_counter() - t0
     if parallel:
         t0 = time.perf_counter()
         batch(robot, P, np.tile(w, (2, 1)), Method.INTERMEDIATE, ctx.t_min, ctx.t_max, 0.5,
-              (0, 1, 0, 0, 0, 0), parallel=True)
+              DEFAULT_DIRECTION, parallel=True)
         _WARM["batch_parallel"] = time.perf_counter() - t0
     return dict(_WARM)
 

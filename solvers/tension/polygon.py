@@ -21,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from models.errors import InvalidInputError
-from solvers.tension.linalg import solve
+from solvers.tension.linalg import cond, solve, svd
 from solvers.tension.result import Polygon
 
 Array = npt.NDArray[np.float64]
@@ -32,7 +32,7 @@ RANK_TOL = 1e-10  # relative singular-value threshold for rank(W)
 
 def null_space(W: Array) -> tuple[Array, Array, Array, int]:
     """SVD of W (6, m): returns (U, s, Vt, rank)."""
-    U, s, Vt = np.linalg.svd(W)
+    U, s, Vt = svd(W)
     rank = int(np.sum(s > RANK_TOL * s[0])) if s.size and s[0] > 0 else 0
     return U, s, Vt, rank
 
@@ -266,7 +266,7 @@ def choose_free_pair(W: Array) -> tuple[tuple[int, int], npt.NDArray[np.int64]]:
     for i in range(m):
         for j in range(i + 1, m):
             keep = [k for k in range(m) if k != i and k != j]
-            c = float(np.linalg.cond(W[:, keep]))
+            c = cond(W[:, keep])
             if c < best[0]:
                 best = (c, i, j)
     _, i, j = best

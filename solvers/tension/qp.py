@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from solvers.tension.linalg import lstsq, require_finite
+
 Array = npt.NDArray[np.float64]
 
 
@@ -51,6 +53,7 @@ class TensionQP:
         self, W: Array, wrench: Array, t_min: Array, t_max: Array, h: Array, r: Array
     ) -> QpResult:
         px = self._px
+        require_finite(W, wrench, t_min, t_max, h, r, what="QP data")
         H = np.ascontiguousarray(np.diag(h))
         g = np.ascontiguousarray(-h * r)
         b = np.ascontiguousarray(-wrench)
@@ -102,7 +105,7 @@ def polish(
         hinv = 1.0 / h[free]
         rhs = Wf @ r[free] + wrench + W[:, fixed] @ tf[fixed]
         M = (Wf * hinv) @ Wf.T
-        mu, *_ = np.linalg.lstsq(M, rhs, rcond=None)
+        mu = lstsq(M, rhs)
         out = tf.copy()
         out[free] = r[free] - hinv * (Wf.T @ mu)
         if np.abs(W @ out + wrench).max() > 1e-8 * max(1.0, float(np.abs(wrench).max())):

@@ -52,8 +52,9 @@ class Status(StrEnum):
     DEGENERATE = "degenerate"  # feasible, but the feasible set has no interior (point/segment)
     OUT_OF_BOUNDS = "out_of_bounds"  # the answer violates a bound though a feasible t exists
     INFEASIBLE = "infeasible"  # no t satisfies W t = −w within the bounds
-    SINGULAR = "singular"  # W is rank deficient at this pose: the wrench may not be balanced
+    SINGULAR = "singular"  # W rank deficient or undefined (a cable of ~zero length) at this pose
     SOLVER_ERROR = "solver_error"  # a numerical solver did not converge
+    UNSTABLE = "unstable"  # no elastically stable choice: sym(K) not positive definite (§2.6)
 
 
 @dataclass(frozen=True, eq=False)

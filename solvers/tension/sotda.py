@@ -17,6 +17,11 @@ Minimise |δp_d(λ)| = |dᵀ K(λ)⁻¹ δw| over the feasible polygon, K affine
   f(λ) = δwᵀ K(λ)⁻¹ δw / |δw| is convex for symmetric K (matrix-fractional function), the
   stationary point, if any, is unique and Newton finds it.
 
+Elastic stability (§2.6): with long dead lengths K_a can outweigh K_p and K(λ) loses definiteness;
+such a point is no "stiffest" choice (its displacement may even be negative). Every form
+minimises |δp_d| over the stable candidates only (smallest eigenvalue of (K + Kᵀ)/2 > 0); the
+stable set is convex (that eigenvalue is concave in λ). No stable candidate: ``stable`` False.
+
 The intermediate solution IS = BM + ν (SO − BM) is on the segment between two points of a
 convex polygon, hence feasible for ν ∈ [0, 1].
 """
@@ -29,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from solvers.tension.linalg import eig, solve, solve_many
 from solvers.tension.result import Polygon
 from solvers.tension.stiffness_affine import AffineStiffness
 
@@ -37,27 +43,45 @@ Array = npt.NDArray[np.float64]
 
 @dataclass(frozen=True, eq=False)
 class SotdaResult:
-    """Selected λ (2,), its displacement δp_d [m] and the number of evaluated candidates."""
+    """Selected λ (2,), its displacement δp_d [m] and the number of evaluated candidates.
+
+    Only elastically stable candidates (smallest eigenvalue of sym K(λ) > 0) are eligible;
+    ``stable`` is False when none is (λ is then the smallest |δp_d| of all, for reporting),
+    ``stability`` the smallest eigenvalue at λ [N/m, N·m/rad].
+    """
 
     lam: Array
     displacement: float
     evaluations: int
     form: str
     info: dict[str, object]
+    stable: bool = True
+    stability: float = math.nan
+
+
+def best_stable(values: Array, eigenvalues: Array) -> tuple[int, bool]:
+    """Index of the smallest |value| among stable candidates (eigenvalue > 0; ties: first),
+    and whether one was stable (else the smallest |value| of all)."""
+    ok = eigenvalues > 0.0
+    if bool(ok.any()):
+        return int(np.argmin(np.where(ok, np.abs(values), np.inf))), True
+    return int(np.argmin(np.abs(values))), False
 
 
 def corners(poly: Polygon, stiff: AffineStiffness) -> SotdaResult:
-    """Best polygon corner (ties: first); info also carries the barycenter's value."""
+    """Best stable polygon corner (ties: first); info also carries the barycenter's value."""
     V = poly.vertices
     n = V.shape[0]
     pts = np.empty((n + 1, 2))
     pts[:n] = V
     pts[n] = poly.barycenter
     fa = stiff.displacement(pts)
+    ev = stiff.stability(V)
     f = fa[:n]
-    k = int(np.argmin(np.abs(f)))
+    k, stable = best_stable(f, ev)
     return SotdaResult(V[k].copy(), float(f[k]), n, "corners",
-                       {"corner": k, "corner_values": f, "bm_value": float(fa[n])})
+                       {"corner": k, "corner_values": f, "bm_value": float(fa[n]),
+                        "corner_stability": ev}, stable, float(ev[k]))
 
 
 def inside_mask(poly: Polygon, pts: Array, tol: float = 0.0) -> npt.NDArray[np.bool_]:
@@ -87,9 +111,10 @@ def grid(poly: Polygon, stiff: AffineStiffness, resolution: int = 100) -> SotdaR
     if pts.shape[0] == 0:
         pts = V
     f = stiff.displacement(pts)
-    k = int(np.argmin(np.abs(f)))
+    ev = stiff.stability(pts)
+    k, stable = best_stable(f, ev)
     return SotdaResult(pts[k].copy(), float(f[k]), pts.shape[0], "grid",
-                       {"points": pts, "values": f})
+                       {"points": pts, "values": f}, stable, float(ev[k]))
 
 
 def _edge_candidates(stiff: AffineStiffness, a: Array, b: Array) -> list[float]:
@@ -97,10 +122,10 @@ def _edge_candidates(stiff: AffineStiffness, a: Array, b: Array) -> list[float]:
     Ka = stiff.matrix(a)
     d = b - a
     Kd = d[0] * stiff.K1 + d[1] * stiff.K2
-    M = np.linalg.solve(Ka, Kd)
-    mu, V = np.linalg.eig(M)
-    x = np.linalg.solve(Ka, stiff.probe)  # f(s) = dᵀ (I + s M)⁻¹ x
-    coef = (stiff.direction @ V) * np.linalg.solve(V, x)  # c_j
+    M = solve(Ka, Kd)
+    mu, V = eig(M)
+    x = solve(Ka, stiff.probe)  # f(s) = dᵀ (I + s M)⁻¹ x
+    coef = (stiff.direction @ V) * solve_many(V, x.astype(complex))  # c_j
     # f(s) = Σ c_j / (1 + s μ_j); numerator of f and of f' as polynomials in s
     one = np.array([1.0 + 0j])
     lin = [np.array([m, 1.0 + 0j]) for m in mu]  # 1 + μ s (highest power first)
@@ -155,7 +180,7 @@ def exact(poly: Polygon, stiff: AffineStiffness, grid_resolution: int = 25) -> S
             for _ in range(30):
                 f, g, H = stiff.gradient_hessian(lam)
                 try:
-                    step = np.linalg.solve(H, g)
+                    step = solve(H, g)
                 except np.linalg.LinAlgError:
                     break
                 lam = lam - step
@@ -171,14 +196,16 @@ def exact(poly: Polygon, stiff: AffineStiffness, grid_resolution: int = 25) -> S
                 cands.append(lam)
     C = np.array(cands)
     fc = stiff.displacement(C)
-    k = int(np.argmin(np.abs(fc)))
-    kc = int(np.argmin(np.abs(fc[:n])))
+    ev = stiff.stability(C)
+    k, stable = best_stable(fc, ev)
+    kc, _ = best_stable(fc[:n], ev[:n])
     return SotdaResult(C[k].copy(), float(fc[k]), C.shape[0], "exact",
                        {"corner_value": float(fc[kc]),
                         "corner_gap": float(abs(fc[kc]) - abs(fc[k])),
                         "candidates": C, "values": fc, "interior_search": interior,
                         "on_boundary": k < n or not any(
-                            bool(i["inside_stationary"]) for i in interior)})
+                            bool(i["inside_stationary"]) for i in interior)},
+                       stable, float(ev[k]))
 
 
 def intermediate(bm: Array, so: Array, nu: float) -> Array:
@@ -186,4 +213,4 @@ def intermediate(bm: Array, so: Array, nu: float) -> Array:
     return bm + nu * (so - bm)
 
 
-__all__ = ["SotdaResult", "corners", "exact", "grid", "inside_mask", "intermediate"]
+__all__ = ["SotdaResult", "best_stable", "corners", "exact", "grid", "inside_mask", "intermediate"]

@@ -25,10 +25,15 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from models.errors import InvalidInputError
 from models.robot import Robot
 from models.rotation import skew
+from solvers.tension.linalg import eigvalsh, solve, solve_many
 
 Array = npt.NDArray[np.float64]
+
+#: default SOTDA probe δw_e (6,) [N, N·m]: 1 N along y_b (the ROWC water jet, §4.6)
+DEFAULT_DIRECTION: tuple[float, ...] = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -50,13 +55,16 @@ class AffineStiffness:
         """δp_d(λ) = dᵀ K(λ)⁻¹ δw (...,) [m or rad]."""
         K = self.matrix(lam)
         rhs = np.broadcast_to(self.probe, K.shape[:-1])[..., None]
-        x = np.linalg.solve(K, rhs)[..., 0]
+        x = solve_many(K, rhs)[..., 0]
         return np.asarray(x @ self.direction, dtype=np.float64)
+
+    def stability(self, lam: npt.ArrayLike) -> Array:
+        """Smallest eigenvalue of the symmetric part of K(λ) (...,): stable where > 0."""
+        K = self.matrix(lam)
+        return eigvalsh(0.5 * (K + np.swapaxes(K, -1, -2)))[..., 0]
 
     def displacement_one(self, lam: Array) -> float:
         """δp_d at one λ (2,) (single LAPACK solve)."""
-        from solvers.tension.linalg import solve
-
         K = self.K0 + float(lam[0]) * self.K1 + float(lam[1]) * self.K2
         return float(solve(K, self.probe) @ self.direction)
 
@@ -64,17 +72,17 @@ class AffineStiffness:
         """δX(λ) = K(λ)⁻¹ δw (..., 6)."""
         K = self.matrix(lam)
         rhs = np.broadcast_to(self.probe, K.shape[:-1])[..., None]
-        return np.asarray(np.linalg.solve(K, rhs)[..., 0], dtype=np.float64)
+        return solve_many(K, rhs)[..., 0]
 
     def gradient_hessian(self, lam: npt.ArrayLike) -> tuple[float, Array, Array]:
         """f, ∇f (2,), ∇²f (2, 2) of f(λ) = dᵀ K(λ)⁻¹ δw at one λ."""
         K = self.matrix(lam)
-        x = np.linalg.solve(K, self.probe)  # K⁻¹ δw
-        y = np.linalg.solve(K.T, self.direction)  # K⁻ᵀ d
+        x = solve(K, self.probe)  # K⁻¹ δw
+        y = solve(np.ascontiguousarray(K.T), self.direction)  # K⁻ᵀ d
         Ks = (self.K1, self.K2)
         Kx = [Kj @ x for Kj in Ks]
         g = np.array([-(y @ v) for v in Kx])
-        KiKx = [np.linalg.solve(K, v) for v in Kx]
+        KiKx = [solve(K, v) for v in Kx]
         H = np.empty((2, 2))
         for j in range(2):
             for k in range(2):
@@ -83,13 +91,19 @@ class AffineStiffness:
 
 
 def unit_direction(direction: npt.ArrayLike) -> tuple[Array, Array]:
-    """(probe δw, unit d) from the user's direction vector (6,): δw = direction as given."""
-    probe = np.asarray(direction, dtype=float).reshape(6)
-    norm = float(np.linalg.norm(probe))
-    if norm == 0.0:
-        from models.errors import InvalidInputError
+    """(probe δw, unit d) from the user's direction vector (6,): δw = direction as given.
 
-        raise InvalidInputError("direction must be non-zero", field="direction")
+    Raises InvalidInputError (field "direction") unless it is 6 finite values, not all zero.
+    """
+    try:
+        probe = np.array(direction, dtype=float).reshape(6)
+    except (TypeError, ValueError):
+        raise InvalidInputError("expected 6 numbers", field="direction") from None
+    if not np.all(np.isfinite(probe)):
+        raise InvalidInputError("must be finite (no NaN or inf)", field="direction")
+    norm = float(np.linalg.norm(probe))
+    if not norm > 0.0 or not np.isfinite(norm):
+        raise InvalidInputError("must be non-zero and of finite norm", field="direction")
     return probe, probe / norm
 
 
@@ -228,6 +242,7 @@ def affine_stiffness_point(
 
 
 __all__ = [
+    "DEFAULT_DIRECTION",
     "AffineStiffness",
     "affine_stiffness",
     "affine_stiffness_point",

@@ -11,11 +11,14 @@ the :class:`Distribution`, :class:`Polygon` and details objects.
 Every other case returns None and the caller uses :func:`solvers.tension.distribute`: another
 method, a robot without redundancy 2, twist / acceleration given, rate limiting on the context
 (``max_step`` / ``max_deviation``), the kernel's fallback (ill-conditioned partition) or an
-empty polygon.
+empty polygon. A cable of ~zero length (the kernel's SINGULAR) and an elastically unstable
+choice (UNSTABLE) are answered here, with ``emergency_stop``: the status comes from
+:func:`solvers.tension.verdict.verdict` on the kernel's numbers, as in ``fast.polygon_fast``.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -24,13 +27,13 @@ import numpy.typing as npt
 from models.robot import GRAVITY, Robot
 from solvers.tension import _kernel as K
 from solvers.tension.continuity import DistributionContext
-from solvers.tension.fast import BOUND_TOL, FD_STEP, KernelData, kernel_data
+from solvers.tension.fast import FD_STEP, MODES, KernelData, kernel_data
 from solvers.tension.result import Method, Status
+from solvers.tension.stiffness_affine import DEFAULT_DIRECTION
+from solvers.tension.verdict import VERDICTS, has_fixed_cable, verdict_code
 
 Array = npt.NDArray[np.float64]
 
-_MODES = {Method.BARYCENTER: K.MODE_BM, Method.SOTDA_CORNERS: K.MODE_SO,
-          Method.INTERMEDIATE: K.MODE_IS}
 _POLYGON_KIND = K.KINDS.index("polygon")
 
 # (tensions (m,) [N], motor torques (m,) [N·m], status, feasible, action)
@@ -63,7 +66,8 @@ class StreamSolver:
         self.w = np.empty(6)
         self.lo = np.ascontiguousarray(context.t_min, dtype=np.float64)
         self.hi = np.ascontiguousarray(context.t_max, dtype=np.float64)
-        self.tol = BOUND_TOL * max(1.0, float(self.hi.max()))
+        self.hi_max = float(self.hi.max())
+        self.fixed = has_fixed_cable(self.lo, self.hi)
 
     def solve(
         self, pose: Any, external_wrench: Any, controller_force: Any, method: Method,
@@ -73,7 +77,7 @@ class StreamSolver:
         finite and in range. None: not handled here, use :func:`distribute`."""
         kd = self.kd
         ctx = self.context
-        mode = _MODES.get(method)
+        mode = MODES.get(method)
         if kd is None or mode is None or ctx.robot is not self.robot:
             return None
         if mode == K.MODE_IS and ctx.so_form != "corners":
@@ -92,7 +96,7 @@ class StreamSolver:
             w[:] = external_wrench
         if controller_force is not None:
             w -= np.asarray(controller_force, dtype=np.float64)
-        probe, d = kd.direction(direction)
+        probe, d = kd.direction(DEFAULT_DIRECTION if mode == K.MODE_BM else direction)
         out, iout, lo, hi = self.out, self.iout, self.lo, self.hi
         if model == "I" or self.point_robot:
             code = K.cycle_point(X, w, True, kd.mg, kd.A, kd.Bp, kd.ES, kd.dead, lo, hi, kd.j1,
@@ -102,17 +106,19 @@ class StreamSolver:
             code = K.cycle_pulleys(X, w, True, kd.mg, kd.A, kd.Bp, kd.axis, kd.radius, kd.Rh,
                                    FD_STEP, kd.ES, kd.dead, lo, hi, kd.j1, kd.j2, kd.basic, mode,
                                    float(nu), probe, d, kd.mcom, GRAVITY, kd.torque, out, iout)
-        if code != K.OK:  # FALLBACK (ill-conditioned) or EMPTY: the full path decides
-            return None
         m = self.m
+        if code == K.SINGULAR:  # a cable of ~zero length: stop (t_min as the tensions)
+            return (self.lo.tolist(), (self.lo * kd.torque).tolist(), Status.SINGULAR.value,
+                    False, "emergency_stop")
+        if code != K.OK and code != K.UNSTABLE:  # FALLBACK or EMPTY: the full path decides
+            return None
         t = out[self.ot:self.ot + m]
-        if int(iout[2]) != _POLYGON_KIND:
-            status = Status.DEGENERATE
+        if code == K.UNSTABLE:
+            status = Status.UNSTABLE
         else:
-            tol = self.tol
-            residual, scale, mmin, mmax = out[4], out[5], out[6], out[7]
-            ok = mmin >= -tol and mmax >= -tol and residual <= 1e-8 * scale
-            status = Status.FEASIBLE if ok else Status.OUT_OF_BOUNDS
+            status = VERDICTS[verdict_code(
+                float(out[4]), float(out[5]), float(out[6]), float(out[7]), self.hi_max,
+                self.fixed or int(iout[2]) != _POLYGON_KIND, math.nan)]
         feasible = status is Status.FEASIBLE or status is Status.DEGENERATE
         if feasible:
             ctx.previous = t.copy()

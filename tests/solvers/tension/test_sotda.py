@@ -148,7 +148,7 @@ def test_exact_form_reports_corner_gap(rowc):
     ex = distribute(rowc, X, external_wrench=WATER, method="sotda_exact", direction=PROBE)
     co = distribute(rowc, X, external_wrench=WATER, method="sotda_corners", direction=PROBE)
     gap = abs(co.details["displacement"]) - abs(ex.details["displacement"])
-    assert 0.0 <= gap <= 1e-9  # at the Tab. 4.6 pose the optimum is a corner
+    assert -1e-15 <= gap <= 1e-9  # at the Tab. 4.6 pose the optimum is a corner (to rounding)
     assert ex.details["corner_gap"] == pytest.approx(gap, abs=1e-15)
 
 

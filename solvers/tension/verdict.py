@@ -1,0 +1,120 @@
+"""The one verdict rule of every tension answer (SPEC §9, the safety contract).
+
+Every path — :func:`solvers.tension.distribute` (reference and compiled kernel),
+:func:`solvers.tension.distribute_batch`, :class:`solvers.tension.stream_solver.StreamSolver` —
+decides the status of a candidate t (m,) [N] here, from the numbers it already has:
+
+    residual   ‖W t + w‖∞ [N, N·m]
+    scale      1 + ‖w‖∞ + ‖W‖∞ ‖t‖∞ (the size of the terms in W t + w) [N]
+    margin_min min_i (t_i − t_min,i), margin_max min_i (t_max,i − t_i) [N]
+    hi_max     max_i t_max,i [N] (sets the absolute tolerances)
+    degenerate the feasible set is known to have no interior (polygon point / segment, or a
+               cable with t_min = t_max within the band)
+    lp_margin  s* of the max-margin LP when it was solved (NaN: not known) [N]
+
+The rule, with tol = BOUND_TOL · max(1, hi_max) and band = VERDICT_BAND · max(1, hi_max):
+
+    non-finite residual or margins          -> SOLVER_ERROR
+    lp_margin < −band                       -> INFEASIBLE   (no t within the bounds)
+    residual > RESIDUAL_TOL · scale, or a
+    margin < −tol                           -> OUT_OF_BOUNDS (this t cannot be applied)
+    degenerate or lp_margin ≤ band          -> DEGENERATE   (feasible, no interior)
+    otherwise                               -> FEASIBLE
+
+and the action is "none" for FEASIBLE / DEGENERATE, "emergency_stop" for every other status.
+A feasible set that is a single point (every cable fixed, or an LP margin of −2e-12 from
+rounding) is therefore DEGENERATE for every method, never INFEASIBLE or SOLVER_ERROR.
+
+:func:`verdict_code` is plain float arithmetic so the compiled kernel compiles this very
+function (``solvers.tension._kernel``); :func:`verdict_codes` is its vectorised form for
+batches (tests check the three agree).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from solvers.tension.result import Action, Status
+
+Array = npt.NDArray[np.float64]
+
+#: relative tolerance for "within bounds" [-] (times max(1, max t_max))
+BOUND_TOL = 1e-9
+#: relative band [-] (times max(1, max t_max)) in which the feasible set counts as having no
+#: interior (LP margin |s*| or a bound range t_max − t_min below it)
+VERDICT_BAND = 1e-6
+#: relative tolerance [-] on ‖W t + w‖∞ (times the scale of the terms)
+RESIDUAL_TOL = 1e-8
+
+#: verdict codes (index into VERDICTS); the kernel reports them as integers
+FEASIBLE, DEGENERATE, OUT_OF_BOUNDS, INFEASIBLE, SOLVER_ERROR = 0, 1, 2, 3, 4
+VERDICTS = (Status.FEASIBLE, Status.DEGENERATE, Status.OUT_OF_BOUNDS, Status.INFEASIBLE,
+            Status.SOLVER_ERROR)
+
+
+def bound_tolerance(hi_max: float) -> float:
+    """tol [N]: a tension within tol of its bound counts as within it."""
+    return BOUND_TOL * max(1.0, hi_max)
+
+
+def verdict_band(hi_max: float) -> float:
+    """band [N]: a feasible set thinner than this has no interior."""
+    return VERDICT_BAND * max(1.0, hi_max)
+
+
+def verdict_code(residual: float, scale: float, margin_min: float, margin_max: float,
+                 hi_max: float, degenerate: bool, lp_margin: float) -> int:
+    """The verdict (module doc) as a code into :data:`VERDICTS`; lp_margin NaN = unknown."""
+    if not (math.isfinite(residual) and math.isfinite(margin_min)
+            and math.isfinite(margin_max)):
+        return SOLVER_ERROR
+    s = max(1.0, hi_max)
+    if lp_margin < -VERDICT_BAND * s:  # False for NaN
+        return INFEASIBLE
+    tol = BOUND_TOL * s
+    if residual > RESIDUAL_TOL * scale or margin_min < -tol or margin_max < -tol:
+        return OUT_OF_BOUNDS
+    if degenerate or lp_margin <= VERDICT_BAND * s:
+        return DEGENERATE
+    return FEASIBLE
+
+
+def verdict(residual: float, scale: float, margin_min: float, margin_max: float,
+            hi_max: float, *, degenerate: bool = False,
+            lp_margin: float | None = None) -> Status:
+    """:func:`verdict_code` as a :class:`Status`."""
+    return VERDICTS[verdict_code(residual, scale, margin_min, margin_max, hi_max, degenerate,
+                                 math.nan if lp_margin is None else lp_margin)]
+
+
+def verdict_codes(residual: Array, scale: Array, margin_min: Array, margin_max: Array,
+                  hi_max: float, degenerate: npt.ArrayLike) -> npt.NDArray[np.int64]:
+    """:func:`verdict_code` over N candidates (N,) each (no LP margin) -> codes (N,)."""
+    s = max(1.0, hi_max)
+    tol = BOUND_TOL * s
+    with np.errstate(invalid="ignore"):
+        finite = np.isfinite(residual) & np.isfinite(margin_min) & np.isfinite(margin_max)
+        bad = (residual > RESIDUAL_TOL * scale) | (margin_min < -tol) | (margin_max < -tol)
+    codes = np.where(np.asarray(degenerate, dtype=bool), DEGENERATE, FEASIBLE)
+    codes = np.where(bad, OUT_OF_BOUNDS, codes)
+    return np.where(finite, codes, SOLVER_ERROR).astype(np.int64)
+
+
+def has_fixed_cable(lo: Array, hi: Array) -> bool:
+    """A cable whose bound range t_max − t_min is below the band (the set has no interior)."""
+    return bool(np.min(hi - lo) <= verdict_band(float(np.max(hi)))) if lo.size else False
+
+
+def action_for(status: Status) -> Action:
+    """"none" when the tensions may be applied, else "emergency_stop" (§4.3.3, §5.4)."""
+    return "none" if status is Status.FEASIBLE or status is Status.DEGENERATE \
+        else "emergency_stop"
+
+
+__all__ = ["BOUND_TOL", "DEGENERATE", "FEASIBLE", "INFEASIBLE", "OUT_OF_BOUNDS",
+           "RESIDUAL_TOL", "SOLVER_ERROR", "VERDICTS", "VERDICT_BAND", "action_for",
+           "bound_tolerance", "has_fixed_cable", "verdict", "verdict_band", "verdict_code",
+           "verdict_codes"]
