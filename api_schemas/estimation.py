@@ -38,7 +38,7 @@ class PayloadRequest(WireModel):
 
 class PayloadResponse(BaseModel):
     mass: float = Field(description="[kg]")
-    com: list[float] = Field(description="s_p in F_p [m]")
+    com: list[float | None] = Field(description="s_p in F_p [m]; null where undefined")
     std_mass: float | None
     std_com: list[float | None]
     observable: list[bool]
@@ -79,6 +79,10 @@ class SessionInfo(BaseModel):
     samples: int
     config: dict[str, Any]
     estimate: PayloadResponse | None = None
+    skipped_samples: list[int] = Field(
+        default_factory=list,
+        description="seq of stored samples the replay after a restart could not absorb (invalid "
+                    "under today's limits or refused by the estimator): skipped, not fatal")
 
 
 class ForwardKinematicsRequest(WireModel):

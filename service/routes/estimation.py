@@ -4,8 +4,10 @@ self-calibration (job; results persisted)."""
 from __future__ import annotations
 
 import json
+import logging
 import math
-import uuid
+from collections.abc import Iterator
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -22,15 +24,16 @@ from api_schemas.estimation import (
     PayloadResponse,
     SessionCreateRequest,
     SessionInfo,
+    SessionSample,
     SessionUpdateRequest,
 )
 from api_schemas.jobs import JobInfo
 from api_schemas.robots import Deleted
-from models.errors import InvalidInputError
+from models.errors import CdprError, InvalidInputError
 from service.convert import jsonable
-from service.db import utcnow
 from service.deps import AuthDep, RobotDep, StateDep
 from service.errors import not_found
+from service.estimation_store import CalibrationStore, EstimationStore, SessionRow
 from service.jobfns import calibration_job
 from service.state import AppState
 from solvers.estimation import (
@@ -41,6 +44,7 @@ from solvers.estimation import (
 )
 
 router = APIRouter(tags=["estimation"])
+log = logging.getLogger("cdpr.estimation")
 
 
 def _fin(x: float) -> float | None:
@@ -88,33 +92,78 @@ def payload(body: PayloadRequest, rec: RobotDep) -> PayloadResponse:
 
 
 # -- streaming sessions --------------------------------------------------------------------
-def _estimator(state: AppState, session_id: str) -> tuple[Any, Any]:
-    """(row, estimator): the live estimator, rebuilt from the stored samples after a restart."""
-    rows = state.db.query("SELECT * FROM estimation_sessions WHERE id = ?", (session_id,))
-    if not rows:
+@dataclass
+class LiveSession:
+    """A session's estimator in memory, and the stored samples its replay had to skip."""
+
+    estimator: RecursivePayloadEstimator
+    skipped: list[int] = field(default_factory=list)  # seq of stored samples not absorbed
+
+
+def _absorb(est: RecursivePayloadEstimator, sample: SessionSample) -> Any | None:
+    """The estimate after ``sample``, or None when the estimator cannot absorb it (a solver
+    failure or an input error inside it, or a non-finite estimate afterwards)."""
+    try:
+        e = est.update(sample.pose, sample.tensions, sample.acceleration)
+    except (CdprError, ValueError, ArithmeticError, np.linalg.LinAlgError, RuntimeError):
+        return None
+    if e.samples and not math.isfinite(e.mass) and e.status.value != "no_data":
+        return None
+    return e
+
+
+def _replay(robot: Any, row: SessionRow, stored: Iterator[tuple[int, str]]) -> LiveSession:
+    """Rebuild a session's estimator from its stored samples. A sample that is invalid today
+    (schema limits) or that the estimator cannot absorb is skipped and reported, never fatal:
+    the estimator is then rebuilt from the samples absorbed so far (its state may be spoiled)."""
+    def fresh() -> RecursivePayloadEstimator:
+        return RecursivePayloadEstimator(robot, **row.config)
+
+    live = LiveSession(fresh())
+    absorbed: list[SessionSample] = []
+    for seq, text in stored:
+        try:
+            sample = SessionSample.model_validate(json.loads(text))
+        except (ValueError, TypeError):
+            live.skipped.append(seq)
+            continue
+        if len(sample.tensions) != robot.m or _absorb(live.estimator, sample) is None:
+            live.skipped.append(seq)
+            live.estimator = fresh()
+            for s in absorbed:
+                live.estimator.update(s.pose, s.tensions, s.acceleration)
+            continue
+        absorbed.append(sample)
+    if live.skipped:
+        log.warning("estimation session replay skipped stored samples",
+                    extra={"session_id": row.id, "skipped": live.skipped[:20]})
+    return live
+
+
+def _live(state: AppState, session_id: str) -> tuple[SessionRow, LiveSession]:
+    """(row, live session): the one in memory, rebuilt from the stored samples after a
+    restart."""
+    store = EstimationStore(state.db)
+    row = store.get(session_id)
+    if row is None:
         raise not_found(f"unknown estimation session '{session_id}'", "session_id")
-    row = rows[0]
     with state.sessions_lock:
-        est = state.sessions.get(session_id)
-    if est is None:
-        robot = state.registry.get(row["robot_id"], int(row["robot_version"])).robot
-        est = RecursivePayloadEstimator(robot, **json.loads(row["config"]))
-        for s in state.db.query("SELECT sample FROM estimation_samples WHERE session_id = ? "
-                                "ORDER BY seq", (session_id,)):
-            d = json.loads(s["sample"])
-            est.update(d["pose"], d["tensions"], d.get("acceleration"))
+        live = state.sessions.get(session_id)
+    if live is None:
+        robot = state.registry.get(row.robot_id, row.robot_version).robot
+        live = _replay(robot, row, store.samples(session_id))
         with state.sessions_lock:
-            state.sessions[session_id] = est
-    return row, est
+            live = state.sessions.setdefault(session_id, live)
+    return row, live
 
 
-def _session_info(row: Any, estimate: PayloadResponse | None, samples: int | None = None,
-                  updated: str | None = None) -> SessionInfo:
-    return SessionInfo(id=row["id"], robot_id=row["robot_id"],
-                       robot_version=int(row["robot_version"]), created_at=row["created_at"],
-                       updated_at=updated or row["updated_at"],
-                       samples=int(row["samples"] if samples is None else samples),
-                       config=json.loads(row["config"]), estimate=estimate)
+def _session_info(row: SessionRow, live: LiveSession | None, estimate: PayloadResponse | None,
+                  samples: int | None = None, updated: str | None = None) -> SessionInfo:
+    return SessionInfo(id=row.id, robot_id=row.robot_id, robot_version=row.robot_version,
+                       created_at=row.created_at, updated_at=updated or row.updated_at,
+                       samples=row.samples if samples is None else samples,
+                       config=row.config, estimate=estimate,
+                       skipped_samples=list(live.skipped) if live is not None else [])
 
 
 @router.post("/robots/{robot_id}/estimation/sessions", response_model=SessionInfo,
@@ -123,59 +172,51 @@ def _session_info(row: Any, estimate: PayloadResponse | None, samples: int | Non
 def create_session(body: SessionCreateRequest, rec: RobotDep, state: StateDep) -> SessionInfo:
     config = body.model_dump()
     est = RecursivePayloadEstimator(rec.robot, **config)  # validates the options
-    sid = uuid.uuid4().hex
-    now = utcnow()
-    with state.db.transaction() as cur:
-        cur.execute("INSERT INTO estimation_sessions (id, robot_id, robot_version, created_at, "
-                    "updated_at, config) VALUES (?, ?, ?, ?, ?, ?)",
-                    (sid, rec.id, rec.version, now, now, json.dumps(config)))
+    row = EstimationStore(state.db).create(rec.id, rec.version, config)
+    live = LiveSession(est)
     with state.sessions_lock:
-        state.sessions[sid] = est
-    row = state.db.query("SELECT * FROM estimation_sessions WHERE id = ?", (sid,))[0]
-    return _session_info(row, None)
+        state.sessions[row.id] = live
+    return _session_info(row, live, None)
 
 
 @router.post("/estimation/sessions/{session_id}/samples", response_model=SessionInfo,
              dependencies=[AuthDep], summary="Add samples to a session; returns the estimate")
 def add_samples(session_id: str, body: SessionUpdateRequest, state: StateDep) -> SessionInfo:
-    row, est = _estimator(state, session_id)
-    m = est.robot.m
+    """Samples are validated (schema limits, m tensions) before any is absorbed or stored; a
+    sample the estimator cannot absorb is refused with 422 naming it, and the batch is not
+    stored (the session keeps its state)."""
+    row, live = _live(state, session_id)
+    m = live.estimator.robot.m
     for k, s in enumerate(body.samples):
         if len(s.tensions) != m:
             raise InvalidInputError(f"expected {m} tensions", field=f"samples[{k}].tensions")
     estimate = None
     with state.sessions_lock:  # one writer per session at a time
-        for s in body.samples:
-            estimate = est.update(s.pose, s.tensions, s.acceleration)
-        now = utcnow()
-        with state.db.transaction() as cur:
-            start = int(cur.execute("SELECT samples FROM estimation_sessions WHERE id = ?",
-                                    (session_id,)).fetchone()[0])
-            cur.executemany(
-                "INSERT INTO estimation_samples (session_id, seq, sample) VALUES (?, ?, ?)",
-                [(session_id, start + k, json.dumps(s.model_dump(exclude_none=True)))
-                 for k, s in enumerate(body.samples)])
-            total = start + len(body.samples)
-            cur.execute("UPDATE estimation_sessions SET samples = ?, updated_at = ? WHERE id = ?",
-                        (total, now, session_id))
+        for k, s in enumerate(body.samples):
+            estimate = _absorb(live.estimator, s)
+            if estimate is None:  # forget the spoiled state: the next access replays the DB
+                state.sessions.pop(session_id, None)
+                raise InvalidInputError("the estimator cannot absorb this sample",
+                                        field=f"samples[{k}]")
+        total, now = EstimationStore(state.db).append(
+            session_id, [s.model_dump(exclude_none=True) for s in body.samples])
     assert estimate is not None
-    return _session_info(row, payload_response(estimate), total, now)
+    return _session_info(row, live, payload_response(estimate), total, now)
 
 
 @router.get("/estimation/sessions/{session_id}", response_model=SessionInfo,
-            summary="Session state and current estimate")
+            summary="Session state and current estimate (skipped_samples: stored samples the "
+                    "replay could not absorb)")
 def get_session(session_id: str, state: StateDep) -> SessionInfo:
-    row, est = _estimator(state, session_id)
-    estimate = payload_response(est.estimate()) if int(row["samples"]) else None
-    return _session_info(row, estimate)
+    row, live = _live(state, session_id)
+    estimate = payload_response(live.estimator.estimate()) if row.samples else None
+    return _session_info(row, live, estimate)
 
 
 @router.delete("/estimation/sessions/{session_id}", response_model=Deleted,
                dependencies=[AuthDep], summary="Close and delete a session")
 def delete_session(session_id: str, state: StateDep) -> Deleted:
-    with state.db.transaction() as cur:
-        n = cur.execute("DELETE FROM estimation_sessions WHERE id = ?", (session_id,)).rowcount
-    if not n:
+    if not EstimationStore(state.db).delete(session_id):
         raise not_found(f"unknown estimation session '{session_id}'", "session_id")
     with state.sessions_lock:
         state.sessions.pop(session_id, None)
@@ -216,11 +257,7 @@ def calibration(body: CalibrationRequest, rec: RobotDep, state: StateDep) -> Job
     request = body.model_dump(mode="json")
 
     def store(job_id: str, result: dict[str, Any]) -> None:
-        with state.db.transaction() as cur:
-            cur.execute("INSERT INTO calibrations (id, robot_id, robot_version, job_id, "
-                        "created_at, result) VALUES (?, ?, ?, ?, ?, ?)",
-                        (uuid.uuid4().hex, rec.id, rec.version, job_id, utcnow(),
-                         json.dumps(result)))
+        CalibrationStore(state.db).add(rec.id, rec.version, job_id, result)
 
     return state.jobs.submit("calibration", rec.id, calibration_job,
                              {"robot": rec.robot, "request": request},
@@ -230,10 +267,8 @@ def calibration(body: CalibrationRequest, rec: RobotDep, state: StateDep) -> Job
 @router.get("/robots/{robot_id}/calibrations", response_model=CalibrationList,
             summary="Stored calibration results of a robot")
 def calibrations(rec: RobotDep, state: StateDep) -> CalibrationList:
-    rows = state.db.query("SELECT * FROM calibrations WHERE robot_id = ? ORDER BY created_at",
-                          (rec.id,))
     return CalibrationList(calibrations=[
-        CalibrationRecord(id=r["id"], robot_id=r["robot_id"], robot_version=r["robot_version"],
-                          job_id=r["job_id"], created_at=r["created_at"],
-                          result=CalibrationOut.model_validate(json.loads(r["result"])))
-        for r in rows])
+        CalibrationRecord(id=r.id, robot_id=r.robot_id, robot_version=r.robot_version,
+                          job_id=r.job_id, created_at=r.created_at,
+                          result=CalibrationOut.model_validate(r.result))
+        for r in CalibrationStore(state.db).of_robot(rec.id)])

@@ -224,3 +224,49 @@ def test_stream_fast_path_uses_the_schema_limits() -> None:
     assert stream._fast_fields({"seq": 1, "pose": [limits.MAX_POSITION, 0, 0, 0, 0, 0]})
     assert stream._fast_fields({"seq": 1, "pose": [limits.MAX_POSITION * 1.01, 0, 0, 0, 0, 0]}) \
         is None
+
+
+# -- 12.9: one extreme sample cannot poison an estimation session -----------------------------
+def _rowc_sample(tc: TestClient) -> dict[str, Any]:
+    d = tc.post(f"{API}/robots/rowc/distribute", json={"pose": ROWC_POSE}).json()
+    return {"pose": ROWC_POSE, "tensions": d["tensions"]}
+
+
+def test_estimation_session_refuses_and_survives_extreme_samples(tmp_path: Path) -> None:
+    """Input: 1.7e308 tensions are 422 naming the field and never stored. Replay: a stored
+    sample that cannot be absorbed (written by an older version) is skipped and reported in
+    ``skipped_samples`` after a restart (a new app on the same SQLite file), never fatal."""
+    import json
+    import sqlite3
+
+    auth = {"Authorization": f"Bearer {TOKEN}"}
+    settings = make_settings(tmp_path)
+    with TestClient(create_app(settings), raise_server_exceptions=False) as c:
+        sid = c.post(f"{API}/robots/rowc/estimation/sessions", json={}, headers=auth).json()["id"]
+        good = _rowc_sample(c)
+        r = c.post(f"{API}/estimation/sessions/{sid}/samples", json={"samples": [good]},
+                   headers=auth)
+        assert r.status_code == 200, r.text
+        bad = {"pose": ROWC_POSE, "tensions": [1.7e308] * 8}
+        r = c.post(f"{API}/estimation/sessions/{sid}/samples", json={"samples": [good, bad]},
+                   headers=auth)
+        assert r.status_code == 422
+        assert r.json()["error"]["field"] == "samples[1].tensions[0]"
+        ok = c.get(f"{API}/estimation/sessions/{sid}").json()
+        assert ok["samples"] == 1 and ok["skipped_samples"] == []
+    # what an older version let in: poisoned rows in the database
+    with sqlite3.connect(settings.db_path) as db:
+        db.executemany("INSERT INTO estimation_samples (session_id, seq, sample) VALUES (?, ?, ?)",
+                       [(sid, 1, json.dumps(bad)), (sid, 2, "{not json"),
+                        (sid, 3, json.dumps(good))])
+        db.execute("UPDATE estimation_sessions SET samples = 4 WHERE id = ?", (sid,))
+    with TestClient(create_app(settings), raise_server_exceptions=False) as c:  # a restart
+        r = c.get(f"{API}/estimation/sessions/{sid}")
+        assert r.status_code == 200, r.text
+        assert r.json()["skipped_samples"] == [1, 2]
+        assert r.json()["estimate"]["status"] != "no_data"
+        r = c.post(f"{API}/estimation/sessions/{sid}/samples", json={"samples": [good]},
+                   headers=auth)
+        assert r.status_code == 200, r.text
+        assert r.json()["samples"] == 5 and r.json()["skipped_samples"] == [1, 2]
+        assert c.delete(f"{API}/estimation/sessions/{sid}", headers=auth).status_code == 200
