@@ -5,9 +5,9 @@ Public API (stable; the service calls these):
     plan_point_to_point(robot, current, target, limits, *, minimum_duration=None) -> Trajectory
         Synchronised 6-DoF jerk-limited motion (ruckig position interface) from any state
         (MotionState(pose, twist, acceleration) or a pose at rest) to rest at ``target``.
-    plan_path(robot, path, limits, *, duration=None, stop_at_curvature_jumps=False) -> Trajectory
+    plan_path(robot, path, limits, *, duration=None, stop_at_curvature_jumps=True) -> Trajectory
         Jerk-limited time scaling of a geometric Path (ruckig on the arc length s); the
-        platform follows the path exactly; it stops at corners.
+        platform follows the path exactly; it stops at corners and curvature jumps.
     sample(robot, trajectory, period=0.002, model="II", feasibility=True, mass=None, *,
            com=None, external=None, friction=True, times=None) -> SampledTrajectory
         Pose, twist, acceleration, jerk, cable lengths/rates, motor positions/velocities,
@@ -22,7 +22,8 @@ Public API (stable; the service calls these):
                                        | "rowc_line";  reference_limits(name) -> (Limits, T)
     parse_gcode(text, *, start=None, rapid_feed=None) -> Path   (G0/G1 X Y Z F, G20/21, G90/91)
     Path building: Line, Arc (Arc.through(start, via, end)), line(...), waypoints(points,
-        blend_radius=...), Path(segments), Path.reversed(), Path.then(other).
+        blend_radius=..., blend="clothoid" | "arc"), ClothoidBlend, Path(segments),
+        Path.reversed(), Path.then(other).
         Orientation along a segment: Line(..., slerp=True), Arc(..., end_orientation=φ1) /
         Arc.through(..., end_orientation=φ1) slerp the orientation uniformly in s;
         rotation(pose, end_orientation) is a pure rotation segment (s = rotation angle).
@@ -49,6 +50,7 @@ from solvers.trajectory.elastodynamic import simulate as simulate_elastic
 from solvers.trajectory.estop import plan_controlled_stop, plan_emergency_stop
 from solvers.trajectory.path import (
     Arc,
+    ClothoidBlend,
     Line,
     Path,
     Slerp,
@@ -82,6 +84,7 @@ from solvers.trajectory.types import (
 __all__ = [
     "STOP_MODELS",
     "Arc",
+    "ClothoidBlend",
     "CompactPiecewiseJerk",
     "ElasticResponse",
     "FeasibilityStatus",

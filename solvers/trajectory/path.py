@@ -9,7 +9,8 @@ is a slerp Line without translation, s then being rotation_length × the rotatio
 Corners (where the platform stops) are tangent discontinuities of p or jumps of φ'.
 
 Time scaling (``plan_path``): the path is cut into smooth chunks at tangent discontinuities
-(corners, where the platform must stop); on each chunk ruckig plans the 1-D path coordinate s
+(corners, where the platform must stop) and, by default, at jumps of X'' (curvature jumps);
+on each chunk ruckig plans the 1-D path coordinate s
 rest-to-rest from 0 to the chunk length with constant limits (v_s, a_s, j_s). With
 Ẋ = X' ṡ, Ẍ = X'' ṡ² + X' s̈, X⃛ = X''' ṡ³ + 3 X'' ṡ s̈ + X' s⃛, per coordinate i with
 G1 = max|X'_i|, G2 = max|X''_i|, G3 = max|X'''_i| over the chunk, the Cartesian limits hold if
@@ -18,9 +19,12 @@ G1 = max|X'_i|, G2 = max|X''_i|, G3 = max|X'''_i| over the chunk, the Cartesian 
 
 We take v_s ≤ V/G1 and v_s ≤ √(½ A/G2) (half the acceleration budget for the centripetal
 part), then the largest a_s and j_s left (v_s shrinks until j_s > 0). The platform follows the
-geometric path exactly (s(t) only changes the speed). Where arcs meet lines tangentially the
-curvature jumps: the Cartesian acceleration then jumps by ṡ² Δκ (bounded by the limits) and the
-jerk is unbounded at that instant; pass ``stop_at_curvature_jumps=True`` for C² motion.
+geometric path exactly (s(t) only changes the speed). Where a circular arc meets a line
+tangentially the curvature jumps: passing it at speed ṡ makes the Cartesian acceleration jump
+by ṡ² Δκ, an unbounded jerk, so by default (``stop_at_curvature_jumps=True``) the platform
+stops there. Blended waypoints use curvature-continuous clothoid blends (``ClothoidBlend``)
+so they need no stop: every path type respects the v, a, j limits (tested by finite
+differences at 1 kHz).
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 from ruckig import ControlInterface, Synchronization
+from scipy.special import fresnel
 
 from models.errors import InvalidInputError, UnsupportedError
 from models.robot import Robot
@@ -264,7 +269,113 @@ class Arc:
         return _grid_bounds(self)
 
 
-def _grid_bounds(seg: Line | Arc) -> tuple[Array, Array, Array]:
+@dataclass(frozen=True, eq=False)
+class ClothoidBlend:
+    """Curvature-continuous corner blend: a symmetric pair of clothoids (Euler spirals).
+
+    Replaces the corner ``corner`` (3,) between the incoming direction ``d_in`` and the
+    outgoing ``d_out`` (unit (3,), turn angle θ) from the point at ``tangent_length`` before the
+    corner to the point at ``tangent_length`` after it. Each half has length L; the curvature
+    rises linearly from 0 to κ_max = θ / L at the middle and back to 0, so position, tangent
+    and curvature are continuous with the adjacent lines (C²): the path jerk stays bounded
+    (a circular blend makes the acceleration jump by ṡ² / r at both ends). Tangent angle on the
+    first half ψ(u) = θ u² / (2 L²); position by Fresnel integrals. Constant ``orientation``.
+    s is the arc length (the segment length is 2 L).
+    """
+
+    corner: Array
+    d_in: Array
+    d_out: Array
+    tangent_length: float
+    orientation: Array
+    feed: float | None = None
+
+    @property
+    def theta(self) -> float:
+        return math.acos(float(np.clip(np.dot(self.d_in, self.d_out), -1.0, 1.0)))
+
+    @property
+    def half_length(self) -> float:
+        """L [m] such that the pair starts ``tangent_length`` before the corner."""
+        return self.tangent_length / _clothoid_tangent_factor(self.theta)
+
+    @property
+    def length(self) -> float:
+        return 2.0 * self.half_length
+
+    @property
+    def curvature(self) -> float:
+        """Largest curvature κ_max = θ / L [1/m] (at the middle)."""
+        return self.theta / self.half_length
+
+    def _half(self, w: Array) -> tuple[Array, Array, Array, Array]:
+        """Local (tangential, normal) coordinates of a clothoid half from its straight end,
+        and their first three derivatives in w: each (N, 2)."""
+        th, L = self.theta, self.half_length
+        a = th / (2.0 * L * L)  # ψ = a w²
+        scale = math.sqrt(math.pi / (2.0 * a))
+        fs, fc = fresnel(w / scale)
+        psi = a * w * w
+        kap = 2.0 * a * w
+        c, s_ = np.cos(psi), np.sin(psi)
+        p = np.stack([scale * fc, scale * fs], axis=1)
+        d1 = np.stack([c, s_], axis=1)
+        d2 = kap[:, None] * np.stack([-s_, c], axis=1)
+        d3 = 2.0 * a * np.stack([-s_, c], axis=1) - (kap * kap)[:, None] * d1
+        return p, d1, d2, d3
+
+    def _frames(self) -> tuple[Array, Array, Array, Array, Array, Array]:
+        n_in = self.d_out - np.dot(self.d_out, self.d_in) * self.d_in
+        n_in /= np.linalg.norm(n_in)
+        n_out = -self.d_in + np.dot(self.d_in, self.d_out) * self.d_out
+        n_out /= np.linalg.norm(n_out)
+        start = self.corner - self.tangent_length * self.d_in
+        end = self.corner + self.tangent_length * self.d_out
+        return start, self.d_in, n_in, end, -self.d_out, n_out
+
+    def evaluate(self, u: Array) -> tuple[Array, Array, Array, Array]:
+        L = self.half_length
+        uu = np.clip(np.asarray(u, dtype=float), 0.0, 2.0 * L)
+        first = uu <= L
+        w = np.where(first, uu, 2.0 * L - uu)
+        p, d1, d2, d3 = self._half(w)
+        S, t_in, n_in, E, t_out, n_out = self._frames()
+        sign = np.where(first, 1.0, -1.0)[:, None]
+        base = np.where(first[:, None], S, E)
+        et = np.where(first[:, None], t_in, t_out)
+        en = np.where(first[:, None], n_in, n_out)
+        n = uu.size
+        X = np.empty((n, 6))
+        X[:, :3] = base + p[:, :1] * et + p[:, 1:] * en
+        X[:, 3:] = self.orientation
+        out = []
+        for k, d in enumerate((d1, d2, d3), start=1):
+            D = np.zeros((n, 6))
+            D[:, :3] = sign ** k * (d[:, :1] * et + d[:, 1:] * en)
+            out.append(D)
+        return X, out[0], out[1], out[2]
+
+    def tangent(self, at_end: bool) -> Array:
+        return self.d_out.copy() if at_end else self.d_in.copy()
+
+    def bounds(self) -> tuple[Array, Array, Array]:
+        return _grid_bounds(self)
+
+    def reversed(self) -> ClothoidBlend:
+        return ClothoidBlend(self.corner, -self.d_out, -self.d_in, self.tangent_length,
+                             self.orientation, self.feed)
+
+
+def _clothoid_tangent_factor(theta: float) -> float:
+    """Distance from the corner to the start of a symmetric clothoid pair of unit half length
+    and total turn θ: x_M + y_M tan(θ/2), (x_M, y_M) the end of the first half."""
+    a = theta / 2.0
+    scale = math.sqrt(math.pi / (2.0 * a))
+    fs, fc = fresnel(1.0 / scale)
+    return float(scale * fc + scale * fs * math.tan(theta / 2.0))
+
+
+def _grid_bounds(seg: Line | Arc | ClothoidBlend) -> tuple[Array, Array, Array]:
     """max |X'|, |X''|, |X'''| per coordinate over a fine grid of the segment (+ margin)."""
     rotating = not (isinstance(seg, Arc) and seg.end_orientation is None)
     u = np.linspace(0.0, seg.length, 2049 if rotating else 513)
@@ -273,7 +384,7 @@ def _grid_bounds(seg: Line | Arc) -> tuple[Array, Array, Array]:
     return (np.abs(d1).max(0) * pad, np.abs(d2).max(0) * pad, np.abs(d3).max(0) * pad)
 
 
-Segment = Line | Arc
+Segment = Line | Arc | ClothoidBlend
 
 
 @dataclass(frozen=True, eq=False)
@@ -306,7 +417,9 @@ class Path:
         """The same geometry travelled backwards."""
         segs: list[Segment] = []
         for seg in reversed(self.segments):
-            if isinstance(seg, Line):
+            if isinstance(seg, ClothoidBlend):
+                segs.append(seg.reversed())
+            elif isinstance(seg, Line):
                 segs.append(Line(seg.end, seg.start, seg.feed, seg.slerp, seg.rotation_length))
             else:
                 th = seg.angle
@@ -351,32 +464,40 @@ class Path:
         Xddd = d3 * sd_**3 + 3.0 * d2 * sd_ * sdd_ + d1 * sddd_
         return X, Xd, Xdd, Xddd
 
-    def chunks(self, stop_at_curvature_jumps: bool = False) -> list[tuple[int, int]]:
-        """Index ranges [i, j) of segments between stops (corners, optionally curvature jumps)."""
+    def chunks(self, stop_at_curvature_jumps: bool = True) -> list[tuple[int, int]]:
+        """Index ranges [i, j) of segments between stops: corners (tangent or φ' jumps) and,
+        with ``stop_at_curvature_jumps``, jumps of X'' (curvature, e.g. line → circular arc)."""
         out, first = [], 0
         for k in range(1, len(self.segments)):
             a, b = self.segments[k - 1], self.segments[k]
             cosang = float(np.clip(np.dot(a.tangent(True), b.tangent(False)), -1.0, 1.0))
             corner = math.acos(cosang) > _TANGENT_TOL
+            ea = a.evaluate(np.array([a.length]))
+            eb = b.evaluate(np.array([0.0]))
             if not corner:  # the orientation rates must match too (X' continuous)
-                wa = a.evaluate(np.array([a.length]))[1][0, 3:]
-                wb = b.evaluate(np.array([0.0]))[1][0, 3:]
-                corner = float(np.abs(wa - wb).max()) > _TANGENT_TOL
-            jump = stop_at_curvature_jumps and not _same_circle(a, b)
+                corner = float(np.abs(ea[1][0, 3:] - eb[1][0, 3:]).max()) > _TANGENT_TOL
+            jump = stop_at_curvature_jumps and curvature_jump(ea[2][0], eb[2][0])
             if corner or jump:
                 out.append((first, k))
                 first = k
         out.append((first, len(self.segments)))
         return out
 
+    def curvature_jumps(self) -> list[int]:
+        """Indices k of junctions (segment k − 1 → k) where X'' jumps."""
+        out = []
+        for k in range(1, len(self.segments)):
+            a, b = self.segments[k - 1], self.segments[k]
+            if curvature_jump(a.evaluate(np.array([a.length]))[2][0],
+                              b.evaluate(np.array([0.0]))[2][0]):
+                out.append(k)
+        return out
 
-def _same_circle(a: Segment, b: Segment) -> bool:
-    if isinstance(a, Line) and isinstance(b, Line):
-        return True
-    if isinstance(a, Arc) and isinstance(b, Arc):
-        return (abs(a.radius - b.radius) < 1e-9
-                and float(np.linalg.norm(a.center - b.center)) < 1e-9)
-    return False
+
+def curvature_jump(d2_end: Array, d2_start: Array) -> bool:
+    """True if X'' (6,) differs across a junction by more than _CURV_TOL (relative to 1/m)."""
+    scale = max(1.0, float(np.abs(d2_end).max()), float(np.abs(d2_start).max()))
+    return float(np.abs(d2_end - d2_start).max()) > _CURV_TOL * scale
 
 
 # --------------------------------------------------------------------------- constructors
@@ -404,11 +525,19 @@ def _pose(x: npt.ArrayLike, name: str) -> Array:
 
 
 def waypoints(points: npt.ArrayLike, *, blend_radius: float = 0.0,
-              orientation: npt.ArrayLike = (0.0, 0.0, 0.0), name: str = "") -> Path:
-    """Polyline through waypoints (K, 3) with optional circular blends of ``blend_radius`` [m]
-    at the interior corners (the blended path leaves the corner point by
-    r (1/cos(θ/2) − 1) for a turn angle θ; the blend is shrunk to fit half of the shorter
-    adjacent line)."""
+              orientation: npt.ArrayLike = (0.0, 0.0, 0.0), name: str = "",
+              blend: str = "clothoid") -> Path:
+    """Polyline through waypoints (K, 3) with optional blends at the interior corners.
+
+    The blend of a corner with turn angle θ spans the same tangent points as a circular arc of
+    radius ``blend_radius`` [m] (r tan(θ/2) from the corner; shrunk to fit the whole incoming
+    and half the outgoing line). ``blend``: "clothoid" (default: a symmetric clothoid pair,
+    curvature continuous, so the path jerk stays within the limits without stopping) or "arc"
+    (the circular arc: the path leaves the corner by r (1/cos(θ/2) − 1), but the curvature
+    jumps at both ends, where ``plan_path`` then stops by default)."""
+    if blend not in ("clothoid", "arc"):
+        raise InvalidInputError(f"unknown blend '{blend}', expected 'clothoid' or 'arc'",
+                                field="blend")
     P = np.asarray(points, dtype=float)
     if P.ndim != 2 or P.shape[1] != 3 or P.shape[0] < 2:
         raise InvalidInputError("expected (K, 3) waypoints with K >= 2", field="points")
@@ -439,11 +568,14 @@ def waypoints(points: npt.ArrayLike, *, blend_radius: float = 0.0,
         d_tan = min(blend_radius * math.tan(theta / 2.0), room)
         r = d_tan / math.tan(theta / 2.0)
         a, b = corner - d1 * d_tan, corner + d2 * d_tan
-        bis = (d2 - d1) / np.linalg.norm(d2 - d1)
-        mid = corner + bis * (r / math.cos(theta / 2.0) - r)
         if np.linalg.norm(a - cur) > 1e-12:
             segs.append(Line(np.r_[cur, phi], np.r_[a, phi]))
-        segs.append(Arc.through(a, mid, b, phi))
+        if blend == "clothoid":
+            segs.append(ClothoidBlend(corner.copy(), d1.copy(), d2.copy(), d_tan, phi.copy()))
+        else:
+            bis = (d2 - d1) / np.linalg.norm(d2 - d1)
+            mid = corner + bis * (r / math.cos(theta / 2.0) - r)
+            segs.append(Arc.through(a, mid, b, phi))
         cur = b
     return Path(tuple(segs), name=name)
 
@@ -574,7 +706,7 @@ def plan_path(
     limits: Limits | dict[str, npt.ArrayLike],
     *,
     duration: float | None = None,
-    stop_at_curvature_jumps: bool = False,
+    stop_at_curvature_jumps: bool = True,
 ) -> Trajectory:
     """Jerk-limited time scaling of ``path`` (ruckig on s, per smooth chunk, rest-to-rest).
 
@@ -582,6 +714,10 @@ def plan_path(
     acceleration and jerk kept) so the whole path takes ``duration``; if the path cannot be
     that fast the time-optimal plan is returned (status OK, ``message`` says so, and
     ``Trajectory.duration`` is the achieved one).
+    stop_at_curvature_jumps: stop where X'' jumps (a circular arc meeting a line, ...). At such
+    a junction the acceleration jumps by ṡ² Δκ, so the jerk limit cannot hold at any non-zero
+    speed: True (default) keeps every limit; False passes through (the jerk limit is then
+    violated there; ``message`` says how many such junctions there are).
     Raises InvalidInputError if the path leaves robot.frame_box or limits are invalid.
     """
     lim = as_limits(limits)
@@ -596,10 +732,16 @@ def plan_path(
     chunk_lim = [chunk_limits(path.segments[i:j], lim) for i, j in ranges]
     status, profiles, durations = _plan_chunks(lengths, chunk_lim, 1.0)
     message = ""
+    if not stop_at_curvature_jumps:
+        jumps = len(path.curvature_jumps())
+        if jumps:
+            message = (f"{jumps} curvature jump(s) passed at speed: the jerk limit is exceeded "
+                       "there (stop_at_curvature_jumps=False)")
     if status is TrajectoryStatus.OK and duration is not None:
         total = sum(durations)
         if total > duration + 1e-9:
-            message = f"requested duration {duration} s is shorter than the fastest {total:.4f} s"
+            message = (message + "; " if message else "") + (
+                f"requested duration {duration} s is shorter than the fastest {total:.4f} s")
         else:
             lo, hi = 1e-6, 1.0
             for _ in range(80):

@@ -140,15 +140,26 @@ def test_arc_through_three_points_and_blends() -> None:
     assert arc.angle == pytest.approx(np.pi)
     X = arc.evaluate(np.array([arc.length]))[0][0]
     np.testing.assert_allclose(X[:3], [2, 0, 1], atol=1e-12)
-    # blended corner: tangent continuous, path within the corner's neighbourhood
-    path = waypoints([[0, 0, 1], [1, 0, 1], [1, 1, 1]], blend_radius=0.2)
-    assert len(path.chunks()) == 1  # no stop needed
+    # circular blend: tangent continuous, the path passes the corner at r (1/cos(θ/2) − 1);
+    # the curvature jumps at both ends of the arc, where the platform stops by default
+    pts = [[0, 0, 1], [1, 0, 1], [1, 1, 1]]
+    path = waypoints(pts, blend_radius=0.2, blend="arc")
+    assert len(path.chunks()) == 3
+    assert len(path.chunks(stop_at_curvature_jumps=False)) == 1
     traj = plan_path(ROMP, path, Limits.uniform(0.5, 1.0, 10.0))
     t = np.arange(0, traj.duration, 0.002)
     X, Xd, Xdd, _ = traj.euler_derivatives(t)
     assert np.abs(Xdd[:, :3]).max() <= 1.0 + 1e-9
     corner_gap = np.linalg.norm(X[:, :3] - [1, 0, 1], axis=1).min()
     assert corner_gap == pytest.approx(0.2 * (np.sqrt(2) - 1), rel=1e-3)
+    # clothoid blend (default): same tangent points, curvature continuous, no stop needed,
+    # closer to the corner than the arc
+    path = waypoints(pts, blend_radius=0.2)
+    assert len(path.chunks()) == 1
+    traj = plan_path(ROMP, path, Limits.uniform(0.5, 1.0, 10.0))
+    X = traj.pose(np.linspace(0, traj.duration, 20001))
+    gap = np.linalg.norm(X[:, :3] - [1, 0, 1], axis=1).min()
+    assert 0.0 < gap < corner_gap
 
 
 def test_reversed_path_and_invalid_paths() -> None:
