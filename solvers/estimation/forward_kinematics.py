@@ -13,6 +13,12 @@ Solver: Gauss–Newton with a tiny Levenberg damping. The residual, its exact Ja
 and ``steps_per_call`` unrolled GN steps are one CasADi Function built once per robot, model and
 elasticity; ``solve`` calls it until the step is below ``tol_step`` — one call (three steps)
 for a warm start.
+
+Warm start and recovery: only a CONVERGED pose becomes the next warm start. When a solve from
+the warm start (or the given guess) does not converge, it is restarted from robust guesses (the
+robot's home pose, then the frame centre at zero orientation) and the best result is returned;
+after a failed solve the warm start is the home pose, so one bad set of lengths never poisons
+the following cycles. Euler angles of the result are wrapped to (−π, π].
 """
 
 from __future__ import annotations
@@ -158,6 +164,37 @@ class ForwardKinematics:
         X = self._last if guess is None else np.asarray(guess, dtype=float)
         if X.shape != (6,) or not np.all(np.isfinite(X)):
             raise InvalidInputError("expected finite shape (6,)", "guess")
+        best = self._run(X, lm, t)
+        iterations = best.iterations
+        if best.status is not FKStatus.CONVERGED:
+            for seed in self._robust_guesses():
+                if np.array_equal(seed, X):
+                    continue
+                res = self._run(seed, lm, t)
+                iterations += res.iterations
+                if res.status is FKStatus.CONVERGED or res.residual < best.residual:
+                    best = res
+                if best.status is FKStatus.CONVERGED:
+                    break
+        if best.status is FKStatus.CONVERGED:
+            self._last = best.pose.copy()
+        else:  # never warm-start from a failed solve: restart from the home pose next time
+            self._last = np.asarray(self.robot.home_pose, dtype=float).copy()
+        return FKResult(pose=best.pose, status=best.status, residual=best.residual,
+                        residuals=best.residuals, iterations=iterations)
+
+    def _robust_guesses(self) -> list[Array]:
+        """Restart points after a failed solve: home pose, frame centre (zero orientation)."""
+        home = np.asarray(self.robot.home_pose, dtype=float)
+        box = np.asarray(self.robot.frame_box, dtype=float)
+        centre = np.r_[box.mean(axis=0), 0.0, 0.0, 0.0]
+        return [home.copy(), centre] if np.all(box[1] > box[0]) else [home.copy()]
+
+    def _run(self, X: Array, lm: Array, t: Array) -> FKResult:
+        """Gauss–Newton from X until the step is below tol_step (status, wrapped angles)."""
+        m = self.robot.m
+        X = np.asarray(X, dtype=float).copy()
+        X[3:] = _wrap(X[3:])
         iterations = 0
         status = FKStatus.MAX_ITERATIONS
         r = np.full(m, np.nan)
@@ -175,10 +212,15 @@ class ForwardKinematics:
         residual = float(np.abs(r).max()) if np.all(np.isfinite(r)) else float("inf")
         if status is FKStatus.CONVERGED and residual > self.tol_residual:
             status = FKStatus.INCONSISTENT
-        if status is not FKStatus.FAILED:
-            self._last = X.copy()
+        X = X.copy()
+        X[3:] = _wrap(X[3:])
         return FKResult(pose=X, status=status, residual=residual, residuals=r,
                         iterations=iterations)
+
+
+def _wrap(angles: Array) -> Array:
+    """Angles [rad] wrapped to (−π, π]."""
+    return np.asarray(-((-angles + np.pi) % (2.0 * np.pi) - np.pi), dtype=float)
 
 
 __all__ = ["FKResult", "FKStatus", "ForwardKinematics"]

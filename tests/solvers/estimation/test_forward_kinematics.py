@@ -71,3 +71,28 @@ def test_inconsistent_lengths_are_a_status_not_an_exception():
     with pytest.raises(InvalidInputError) as err:
         ForwardKinematics(ROMP).solve(np.ones(3))
     assert err.value.field == "lengths"
+
+
+@pytest.mark.parametrize("scale", [0.1, 3.0])
+def test_a_bad_solve_does_not_poison_the_next_ones(scale):
+    """Regression (14.4): an inconsistent / non-converged result used to become the next warm
+    start, and later solves with good lengths stayed inconsistent (0.18 m, 40 rad off)."""
+    fk = ForwardKinematics(ROMP, "I")
+    good = cable_lengths(ROMP, ROMP.home_pose, "I")
+    bad = fk.solve(good * scale)
+    assert bad.status is not FKStatus.CONVERGED
+    assert np.allclose(fk.last_pose, ROMP.home_pose)  # restart point after a failure
+    for pose in (ROMP.home_pose, ROMP.home_pose + np.array([0.3, -0.2, 0.1, 0.05, 0, 0.1])):
+        res = fk.solve(cable_lengths(ROMP, pose, "I"))
+        assert res.status is FKStatus.CONVERGED
+        assert np.abs(res.pose - pose).max() < 1e-9
+
+
+def test_a_wild_guess_is_recovered_from_robust_restarts():
+    """A guess far from the pose (angles of tens of rad) restarts from the home pose; the
+    result's Euler angles are wrapped to (−π, π]."""
+    pose = np.array([0.2, 0.3, 1.2, 0.02, -0.01, 0.05])
+    res = ForwardKinematics(ROMP, "I").solve(cable_lengths(ROMP, pose, "I"),
+                                             guess=[0.7, 0.0, 10.0, 40.0, 8.8, -44.6])
+    assert res.status is FKStatus.CONVERGED
+    assert np.abs(res.pose - pose).max() < 1e-9
