@@ -199,13 +199,14 @@ class ForwardKinematics:
         status = FKStatus.MAX_ITERATIONS
         r = np.full(m, np.nan)
         while iterations < self.max_iterations:
-            Xn, rn, dx = self._step(X, lm, t)
+            out = self._step(X, lm, t)
             iterations += self.steps_per_call
-            Xn = np.asarray(Xn).ravel()
+            Xn: Array = np.asarray(out[0], dtype=float).ravel()
+            dx = out[2]
             if not np.all(np.isfinite(Xn)):
                 status = FKStatus.FAILED
                 break
-            X, r = Xn, np.asarray(rn).ravel()
+            X, r = Xn, np.asarray(out[1], dtype=float).ravel()
             if float(dx) < self.tol_step:
                 status = FKStatus.CONVERGED
                 break
