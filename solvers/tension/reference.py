@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from solvers.tension.linalg import is_finite
+
 Array = npt.NDArray[np.float64]
 
 
@@ -30,6 +32,8 @@ def lp_margin(W: Array, wrench: Array, t_min: Array, t_max: Array) -> LpResult:
     import cvxpy as cp
 
     m = W.shape[1]
+    if not is_finite(W, wrench, t_min, t_max):  # cvxpy raises ValueError on inf / NaN data
+        return LpResult(float("nan"), np.full(m, np.nan), "non_finite_input")
     t = cp.Variable(m)
     s = cp.Variable()
     cap = 0.5 * float(np.min(t_max - t_min))
@@ -37,7 +41,7 @@ def lp_margin(W: Array, wrench: Array, t_min: Array, t_max: Array) -> LpResult:
     prob = cp.Problem(cp.Maximize(s), cons)
     try:
         prob.solve(solver=cp.CLARABEL)
-    except cp.SolverError:
+    except (cp.SolverError, ValueError, ArithmeticError):
         return LpResult(float("nan"), np.full(m, np.nan), "solver_error")
     if prob.status not in ("optimal", "optimal_inaccurate") or t.value is None:
         # s is free: an infeasible LP means W t = −w has no solution at all (rank)
@@ -52,12 +56,14 @@ def qp_reference(
     """min ½ Σ h_i (t_i − r_i)² s.t. W t = −w, bounds (clarabel); (t or None, status)."""
     import cvxpy as cp
 
+    if not is_finite(W, wrench, t_min, t_max, h, r):  # cvxpy raises ValueError on inf / NaN
+        return None, "non_finite_input"
     t = cp.Variable(W.shape[1])
     obj = 0.5 * cp.sum(cp.multiply(h, cp.square(t - r)))  # type: ignore[attr-defined]
     prob = cp.Problem(cp.Minimize(obj), [W @ t == -wrench, t >= t_min, t <= t_max])
     try:
         prob.solve(solver=cp.CLARABEL)
-    except cp.SolverError:
+    except (cp.SolverError, ValueError, ArithmeticError):
         return None, "solver_error"
     if t.value is None:
         return None, str(prob.status)
@@ -87,6 +93,8 @@ class ParametricSelection:
         )
 
     def solve(self, W: Array, w: Array, target: Array, lo: Array, hi: Array) -> Array | None:
+        if not is_finite(W, w, target, lo, hi):
+            return None
         self.W.value, self.w.value, self.target.value = W, w, target
         self.lo.value, self.hi.value = lo, hi
         self.prob.solve(solver=self._cp.CLARABEL)

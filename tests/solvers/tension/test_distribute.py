@@ -11,8 +11,8 @@ from tension_helpers import random_robot
 from models.errors import InvalidInputError, UnsupportedError
 from models.kinematics import wrench_matrix
 from solvers.tension import Distribution, DistributionContext, Method, Status, distribute
-from solvers.tension.verdict import VERDICT_BAND
 from solvers.tension.reference import lp_margin, qp_reference
+from solvers.tension.verdict import VERDICT_BAND
 
 WATER = [0.0, 30.0, 0.0, 0.0, 0.0, 0.0]
 ALL = list(Method)
