@@ -25,12 +25,13 @@ from __future__ import annotations
 import logging
 import re
 import threading
+from collections.abc import Callable
 from typing import Any
 
 MASK = "***"
 _MIN_SECRET = 4  # shorter literals would mask ordinary words
 
-_PATTERNS: tuple[tuple[re.Pattern[str], str], ...] = (
+_PATTERNS: tuple[tuple[re.Pattern[str], str | Callable[[re.Match[str]], str]], ...] = (
     # named tokens: keep the public id, mask the secret
     (re.compile(r"(cdprtk_[A-Za-z0-9]{1,32})\.[A-Za-z0-9_\-]+"), r"\1." + MASK),
     # stream tickets
@@ -39,9 +40,10 @@ _PATTERNS: tuple[tuple[re.Pattern[str], str], ...] = (
     (re.compile(r"(?i)((?:^|[?&;\s\"'])(?:token|ticket|access_token|api_key)(?:=|%3D))"
                 r"[^&\s\"'#;,]+"), r"\1" + MASK),
     # header dumps: 'authorization: Bearer x', ('authorization', 'Bearer x'), "Authorization": x
-    (re.compile(r"(?i)(authorization['\"]?\s*[:=,]\s*b?['\"]?)(?:(bearer|basic)\s+)?"
-                r"[^\s'\"\],}]+"), r"\1\2 " + MASK),
-    (re.compile(r"(?i)\b(bearer|basic)\s+[A-Za-z0-9_\-.~+/=%]{4,}"), r"\1 " + MASK),
+    (re.compile(r"(?i)(authorization['\"]?\s*[:=,]\s*(?:b?['\"])?)(?:(bearer|basic)\s+)?"
+                r"[^\s'\"\],}]+"), lambda m: m.group(1) + (m.group(2) or "").strip()
+     + (" " if m.group(2) else "") + MASK),
+    (re.compile(r"(?i)\b(bearer|basic)\s+[A-Za-z0-9_\-.~+/=%]{8,}"), r"\1 " + MASK),
 )
 
 _secrets: set[str] = set()
@@ -54,10 +56,12 @@ def add_secret(secret: str | None) -> None:
     global _compiled
     if not secret or len(secret) < _MIN_SECRET:
         return
+    from urllib.parse import quote, quote_plus
+
     with _lock:
         if secret in _secrets:
             return
-        _secrets.add(secret)
+        _secrets.update({secret, quote(secret, safe=""), quote_plus(secret)})  # as in URLs
         alternatives = sorted(_secrets, key=len, reverse=True)
         _compiled = re.compile("|".join(re.escape(s) for s in alternatives))
 
@@ -69,7 +73,7 @@ def redact(text: str) -> str:
         text = compiled.sub(MASK, text)
     for pattern, replacement in _PATTERNS:
         text = pattern.sub(replacement, text)
-    return text.replace(" " + MASK + " " + MASK, " " + MASK)
+    return text
 
 
 def _redact_value(value: Any) -> Any:

@@ -1,0 +1,252 @@
+"""Named tokens: stored hashed, created / rotated / revoked without a restart (admin route and
+CLI), open streams closed on revocation; stream tickets work once and expire; the audit trail
+names who acted; per-token limits answer 429 with Retry-After."""
+
+from __future__ import annotations
+
+import sqlite3
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import pytest
+from fastapi.testclient import TestClient
+from pydantic import SecretStr
+from starlette.websockets import WebSocketDisconnect
+
+from service.app import create_app
+from service.cli import main as cli_main
+from service.settings import Settings
+from service.tokens import TokenStore, hash_secret
+
+ADMIN = "tokens-admin-secret-42"
+POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
+STREAM = "/api/v1/robots/rowc/stream"
+
+
+def bearer(token: str) -> dict[str, str]:
+    return {"Authorization": f"Bearer {token}"}
+
+
+def wait_for(predicate: Callable[[], bool], timeout: float = 15.0) -> bool:
+    """Poll ``predicate`` (changes made by another process arrive within a poll period)."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(0.05)
+    return predicate()
+
+
+def make_app(db: Path, **kw: object) -> TestClient:
+    base: dict[str, object] = {"db_path": db, "token": SecretStr(ADMIN), "log_json": False,
+                               "log_level": "warning"}
+    base.update(kw)
+    return TestClient(create_app(Settings(**base)))  # type: ignore[arg-type]
+
+
+@pytest.fixture(scope="module")
+def tc(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
+    with make_app(tmp_path_factory.mktemp("tokens") / "db.sqlite3",
+                  stream_ticket_ttl_s=0.3) as c:
+        yield c
+
+
+def create(tc: TestClient, name: str, *scopes: str) -> str:
+    r = tc.post("/api/v1/tokens", json={"name": name, "scopes": list(scopes)},
+                headers=bearer(ADMIN))
+    assert r.status_code == 201, r.text
+    token: str = r.json()["token"]
+    return token
+
+
+def test_tokens_are_stored_hashed_never_plain(tmp_path: Path) -> None:
+    from service.db import Database
+
+    db = Database(tmp_path / "h.sqlite3")
+    store = TokenStore(db, None, poll_s=None)
+    info, token = store.create("hmi", ["read"])
+    assert token.startswith(f"cdprtk_{info.id}.")
+    secret = token.split(".", 1)[1]
+    db.close()
+    conn = sqlite3.connect(tmp_path / "h.sqlite3")
+    raw = conn.execute("SELECT salt, hash FROM api_tokens").fetchone()
+    dump = "\n".join(conn.iterdump())
+    conn.close()
+    assert secret not in dump and token not in dump
+    for f in tmp_path.glob("h.sqlite3*"):
+        assert secret.encode() not in f.read_bytes()
+    assert raw[1] == hash_secret(secret, raw[0])  # scrypt(secret, salt)
+    assert len(raw[0]) == 16
+
+
+def test_configured_token_is_admin_and_listing_hides_secrets(tc: TestClient) -> None:
+    token = create(tc, "lister", "read")
+    listed = tc.get("/api/v1/tokens", headers=bearer(ADMIN)).json()["tokens"]
+    assert {"lister"} <= {t["name"] for t in listed}
+    assert all("token" not in t for t in listed)
+    assert token.split(".", 1)[1] not in str(listed)
+    # a read token cannot manage tokens
+    r = tc.get("/api/v1/tokens", headers=bearer(token))
+    assert r.status_code == 403
+    assert r.json()["error"]["code"] == "insufficient_scope"
+    # duplicate names conflict; bad names and scopes are 422
+    assert tc.post("/api/v1/tokens", json={"name": "lister", "scopes": ["read"]},
+                   headers=bearer(ADMIN)).status_code == 409
+    assert tc.post("/api/v1/tokens", json={"name": "Bad Name", "scopes": ["read"]},
+                   headers=bearer(ADMIN)).status_code == 422
+    assert tc.post("/api/v1/tokens", json={"name": "x", "scopes": ["root"]},
+                   headers=bearer(ADMIN)).status_code == 422
+
+
+def test_rotation_and_revocation_without_restart(tc: TestClient) -> None:
+    old = create(tc, "rot", "configure")
+    d = tc.get("/api/v1/robots/rowc").json()["definition"]
+    d["name"] = "rotbot"
+    assert tc.post("/api/v1/robots", json={"definition": d},
+                   headers=bearer(old)).status_code == 201
+    r = tc.post("/api/v1/tokens/rot/rotate", headers=bearer(ADMIN))
+    assert r.status_code == 200
+    new = r.json()["token"]
+    assert new != old and new.split(".")[0] == old.split(".")[0]  # same id, new secret
+    assert tc.delete("/api/v1/robots/rotbot", headers=bearer(old)).status_code == 401
+    assert tc.delete("/api/v1/robots/rotbot", headers=bearer(new)).status_code == 200
+    r = tc.delete("/api/v1/tokens/rot", headers=bearer(ADMIN))
+    assert r.status_code == 200 and r.json()["active"] is False
+    r = tc.post("/api/v1/robots", json={"definition": d}, headers=bearer(new))
+    assert r.status_code == 401
+    assert r.headers["www-authenticate"] == "Bearer"
+    assert tc.delete("/api/v1/tokens/nobody", headers=bearer(ADMIN)).status_code == 404
+
+
+def _closed_code(ws: object) -> int:
+    with pytest.raises(WebSocketDisconnect) as info:
+        for seq in range(100, 110):
+            ws.send_json({"seq": seq, "pose": POSE})  # type: ignore[attr-defined]
+            ws.receive_json()  # type: ignore[attr-defined]
+    return int(info.value.code)
+
+
+@pytest.mark.parametrize("change", ["revoke", "rotate"])
+def test_open_stream_is_closed_when_its_token_is_revoked(tc: TestClient, change: str) -> None:
+    token = create(tc, f"streamer-{change}", "operate")
+    other = create(tc, f"bystander-{change}", "operate")
+    with tc.websocket_connect(STREAM, headers=bearer(token)) as ws, \
+            tc.websocket_connect(STREAM, headers=bearer(other)) as ws2:
+        ws.send_json({"seq": 1, "pose": POSE})
+        assert ws.receive_json()["seq"] == 1
+        if change == "revoke":
+            assert tc.delete(f"/api/v1/tokens/streamer-{change}",
+                             headers=bearer(ADMIN)).status_code == 200
+        else:
+            assert tc.post(f"/api/v1/tokens/streamer-{change}/rotate",
+                           headers=bearer(ADMIN)).status_code == 200
+        assert _closed_code(ws) == 4401
+        ws2.send_json({"seq": 2, "pose": POSE})  # another token's stream goes on
+        assert ws2.receive_json()["seq"] == 2
+    entries = tc.get("/api/v1/audit", params={"actor": f"streamer-{change}"},
+                     headers=bearer(ADMIN)).json()["entries"]
+    close = [e for e in entries if e["action"] == "stream.close"]
+    assert close and close[0]["status"] == 4401 and close[0]["detail"]["reason"] == \
+        "token revoked"
+
+
+def test_cli_changes_reach_the_running_server(tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    db = tmp_path / "cli.sqlite3"
+    with make_app(db) as c:
+        assert cli_main(["--db", str(db), "tokens", "create", "ops", "--scope", "operate"]) == 0
+        import json
+
+        token = json.loads(capsys.readouterr().out)["token"]
+        assert wait_for(lambda: c.post("/api/v1/stream-tickets", json={"robot_id": "rowc"},
+                                       headers=bearer(token)).status_code == 201)
+        with c.websocket_connect(STREAM, headers=bearer(token)) as ws:
+            ws.send_json({"seq": 1, "pose": POSE})
+            assert ws.receive_json()["seq"] == 1
+            assert cli_main(["--db", str(db), "tokens", "revoke", "ops"]) == 0
+            assert wait_for(lambda: c.get("/api/v1/robots/rowc/versions",
+                                          headers=bearer(token)).status_code == 401)
+            assert _closed_code(ws) == 4401
+        assert cli_main(["--db", str(db), "tokens", "list"]) == 0
+        assert token.split(".", 1)[1] not in capsys.readouterr().out
+        assert cli_main(["--db", str(db), "tokens", "rotate", "ops"]) == 1  # revoked
+
+
+def test_ticket_works_once_for_one_robot_and_expires(tc: TestClient) -> None:
+    token = create(tc, "browser", "operate")
+
+    def ticket(robot: str = "rowc") -> str:
+        r = tc.post("/api/v1/stream-tickets", json={"robot_id": robot}, headers=bearer(token))
+        assert r.status_code == 201, r.text
+        assert 0 < r.json()["expires_in_s"] <= 0.3
+        value: str = r.json()["ticket"]
+        return value
+
+    t = ticket()
+    with tc.websocket_connect(f"{STREAM}?ticket={t}") as ws:
+        ws.send_json({"seq": 7, "pose": POSE})
+        assert ws.receive_json()["seq"] == 7
+    for url in (f"{STREAM}?ticket={t}",  # used
+                f"/api/v1/robots/romp/stream?ticket={ticket()}",  # for rowc, not romp
+                f"{STREAM}?ticket=cdprst_forged"):
+        with pytest.raises(WebSocketDisconnect), tc.websocket_connect(url) as ws:
+            ws.send_json({"seq": 1, "pose": POSE})
+            ws.receive_json()
+    late = ticket()
+    time.sleep(0.6)  # past the 0.3 s lifetime configured for this app
+    with pytest.raises(WebSocketDisconnect), tc.websocket_connect(f"{STREAM}?ticket={late}") \
+            as ws:
+        ws.send_json({"seq": 1, "pose": POSE})
+        ws.receive_json()
+    # tickets need the operate scope, and a known robot
+    reader = create(tc, "ticket-reader", "read")
+    assert tc.post("/api/v1/stream-tickets", json={"robot_id": "rowc"},
+                   headers=bearer(reader)).status_code == 403
+    assert tc.post("/api/v1/stream-tickets", json={"robot_id": "nope"},
+                   headers=bearer(token)).status_code == 404
+    refused = tc.get("/api/v1/audit", params={"action": "stream.refused"},
+                     headers=bearer(ADMIN)).json()["entries"]
+    assert len(refused) >= 4
+
+
+def test_audit_names_who_acted(tc: TestClient) -> None:
+    cfg = create(tc, "engineer", "configure")
+    d = tc.get("/api/v1/robots/rowc").json()["definition"]
+    d["name"] = "auditbot"
+    assert tc.post("/api/v1/robots", json={"definition": d}, headers=bearer(cfg)).status_code \
+        == 201
+    assert tc.delete("/api/v1/robots/auditbot", headers=bearer(cfg)).status_code == 200
+    with tc.websocket_connect(STREAM, headers=bearer(ADMIN)) as ws:
+        ws.send_json({"seq": 1, "pose": POSE})
+        ws.receive_json()
+    mine = tc.get("/api/v1/audit", params={"actor": "engineer"},
+                  headers=bearer(ADMIN)).json()["entries"]
+    assert [(e["action"], e["status"], e["robot_id"]) for e in mine] == [
+        ("DELETE /robots/auditbot", 200, "auditbot"), ("POST /robots", 201, None)]
+    streams = tc.get("/api/v1/audit", params={"actor": "cdpr-token", "action": "stream."},
+                     headers=bearer(ADMIN)).json()["entries"]
+    assert [e["action"] for e in streams[:2]] == ["stream.close", "stream.open"]
+    assert streams[0]["detail"]["messages"] == 1
+    # stateless computations are not audited; the audit is admin-only
+    tc.post("/api/v1/robots/rowc/distribute", json={"pose": POSE}, headers=bearer(cfg))
+    assert not [e for e in tc.get("/api/v1/audit", headers=bearer(ADMIN)).json()["entries"]
+                if "distribute" in e["action"]]
+    assert tc.get("/api/v1/audit", headers=bearer(cfg)).status_code == 403
+
+
+def test_per_token_limits_answer_429_with_retry_after(tmp_path: Path) -> None:
+    with make_app(tmp_path / "lim.sqlite3", token_burst=2, token_rate_per_s=0.01) as c:
+        a = create(c, "alice", "operate")
+        b = create(c, "bob", "operate")
+        body = {"tolerance": -1.0}  # refused by validation: the limit applies before
+        url = "/api/v1/robots/rowc/workspace"
+        codes = [c.post(url, json=body, headers=bearer(a)).status_code for _ in range(3)]
+        assert codes[:2] != [429, 429] and codes[2] == 429
+        r = c.post(url, json=body, headers=bearer(a))
+        assert r.status_code == 429 and int(r.headers["retry-after"]) >= 1
+        assert r.json()["error"]["code"] == "rate_limited"
+        assert c.post(url, json=body, headers=bearer(b)).status_code != 429  # per token
+        # cheap routes are not limited
+        assert all(c.post("/api/v1/robots/rowc/distribute", json={"pose": POSE},
+                          headers=bearer(a)).status_code == 200 for _ in range(5))
