@@ -62,6 +62,7 @@ from api_schemas.trajectory import (
     TrajectoryResponse,
 )
 from api_schemas.workspace import WorkspaceRequest, WorkspaceResponse
+from cdpr_client._async_stream import AsyncStream
 from cdpr_client._errors import ApiError, JobFailed, TransportError
 from cdpr_client._stream import SansIOTransport, Stream, StreamTransport, WebsocketsTransport
 
@@ -97,8 +98,11 @@ def _raise_for(response: httpx.Response) -> None:
         return
     code, message, field = "http_error", response.reason_phrase, None
     try:
-        err = response.json().get("error", {})
+        body = response.json()
+        err = body.get("error", {})
         code, message, field = err.get("code", code), err.get("message", message), err.get("field")
+        if body.get("request_id"):  # a 500: the id the server logged it under
+            message = f"{message} (request id {body['request_id']})"
     except Exception:
         pass
     raise ApiError(response.status_code, str(code), str(message), field)
@@ -170,6 +174,15 @@ class _Api:
         return _Req("DELETE", f"/jobs/{job_id}", JobInfo)
 
 
+def _advertised_port(ready: httpx.Response) -> int | None:
+    """``detail.stream_port`` of a ``/ready`` answer, or None (no plane, or not readable)."""
+    try:
+        port = ready.json().get("detail", {}).get("stream_port")
+        return int(port) if port is not None else None
+    except (ValueError, AttributeError, TypeError):
+        return None
+
+
 class _Base:
     def __init__(self, base_url: str, token: str | None, retries: int, backoff: float) -> None:
         self.base_url = base_url.rstrip("/")
@@ -190,6 +203,15 @@ class _Base:
         url = url.replace("https://", "wss://").replace("http://", "ws://")
         qs = urlencode({k: v for k, v in query.items() if v is not None})
         return f"{url}{API_PREFIX}/robots/{robot_id}/stream" + (f"?{qs}" if qs else "")
+
+    def _stream_url(self, robot_id: str, query: dict[str, Any], stream_url: str | None,
+                    port: int | None) -> str:
+        """Where a stream connects: ``stream_url`` (an http(s):// base, e.g. behind a proxy),
+        else the advertised stream-plane ``port`` on the client's host, else the base URL."""
+        base = stream_url
+        if base is None and port is not None:
+            base = self._with_port(port)
+        return self._ws_url(robot_id, query, base)
 
     def _with_port(self, port: int) -> str:
         """The client's base URL with another port (the server's advertised stream plane)."""
@@ -446,11 +468,9 @@ class Client(_Base):
         dedicated stream plane when ``/ready`` advertises one (``discover``), else the client's
         base URL."""
         if transport is None:
-            base = stream_url
-            if base is None and discover:
-                port = self.stream_port()
-                base = self._with_port(port) if port is not None else None
-            url = self._ws_url(robot_id, {"method": method, "nu": nu, "model": model}, base)
+            port = self.stream_port() if stream_url is None and discover else None
+            url = self._stream_url(robot_id, {"method": method, "nu": nu, "model": model},
+                                   stream_url, port)
             if url.startswith("wss://"):
                 transport = WebsocketsTransport(url, encoding=encoding, token=self.token)
             else:
@@ -462,10 +482,8 @@ class Client(_Base):
         """The port of the server's dedicated stream plane (``/ready`` → ``detail.stream_port``),
         or None: streams are served on the HTTP port (or the server could not tell)."""
         try:
-            r = self._http.get("/ready", headers=self._headers(None))
-            port = r.json().get("detail", {}).get("stream_port")
-            return int(port) if port is not None else None
-        except (httpx.HTTPError, ValueError, AttributeError):
+            return _advertised_port(self._http.get("/ready", headers=self._headers(None)))
+        except httpx.HTTPError:
             return None
 
 
@@ -689,3 +707,42 @@ class AsyncClient(_Base):
             if deadline is not None and time.monotonic() > deadline:
                 raise TimeoutError(f"job {job_id} still {info.state} after {timeout} s")
             await asyncio.sleep(poll)
+
+    def stream(self, robot_id: str, *, encoding: Encoding = "json", method: str | None = None,
+               nu: float | None = None, model: str | None = None,
+               deadline: float | None = 0.002, stream_url: str | None = None,
+               discover: bool = True) -> _AsyncStreamOpener:
+        """The control stream, opened with ``async with client.stream(...) as s`` (then
+        ``await s.step(state)``); where it connects: as :meth:`Client.stream`."""
+        return _AsyncStreamOpener(self, robot_id, {"method": method, "nu": nu, "model": model},
+                                  encoding, deadline, stream_url, discover)
+
+    async def stream_port(self) -> int | None:
+        """The port of the server's dedicated stream plane, or None (see Client.stream_port)."""
+        try:
+            return _advertised_port(await self._http.get("/ready", headers=self._headers(None)))
+        except httpx.HTTPError:
+            return None
+
+
+class _AsyncStreamOpener:
+    """``async with`` target of :meth:`AsyncClient.stream`: discovers the stream plane (an
+    awaited ``/ready``), then opens an :class:`AsyncStream`."""
+
+    def __init__(self, client: AsyncClient, robot_id: str, query: dict[str, Any],
+                 encoding: Encoding, deadline: float | None, stream_url: str | None,
+                 discover: bool) -> None:
+        self._args = (client, robot_id, query, encoding, deadline, stream_url, discover)
+        self._stream: AsyncStream | None = None
+
+    async def __aenter__(self) -> AsyncStream:
+        client, robot_id, query, encoding, deadline, stream_url, discover = self._args
+        port = await client.stream_port() if stream_url is None and discover else None
+        url = client._stream_url(robot_id, query, stream_url, port)
+        self._stream = AsyncStream(url, encoding=encoding, token=client.token, deadline=deadline)
+        await self._stream.open()
+        return self._stream
+
+    async def __aexit__(self, *exc: object) -> None:
+        if self._stream is not None:
+            await self._stream.close()

@@ -10,12 +10,16 @@
     cdpr trajectory ROBOT (--to x y z φx φy φz | --reference NAME | --gcode FILE) [--out f.json]
     cdpr estop ROBOT --pose ... --twist ... [--strategy window --window 0.5]
     cdpr estimate ROBOT --samples samples.json     ({"poses": [...], "tensions": [...]})
-    cdpr calibrate ROBOT (--simulate M1 | --data data.json) [--model M1]
+    cdpr calibrate ROBOT (--simulate M1 | --data data.json) [--calibration-model M1]
     cdpr bench [--seconds 5] [--encoding msgpack]
+    cdpr tokens (create NAME --scope S ... | list | rotate NAME | revoke NAME)   [--db PATH]
 
 Every client command talks to a running server (``--url``, ``--token``, env CDPR_URL /
 CDPR_TOKEN) or, with ``--local``, to an in-process app on a local SQLite file.
-Answers are printed as JSON.
+Answers are printed as JSON. Errors are one line on stderr (never a traceback), with the exit
+code: 1 the server refused (not found, conflict, auth, a failed job); 2 invalid input (checked
+locally or 422), a server error (5xx, with its request id), an unreachable server, or any other
+failure.
 """
 
 from __future__ import annotations
@@ -54,8 +58,11 @@ def _client(args: argparse.Namespace) -> Iterator[Client]:
         from service.app import create_app
         from service.settings import Settings
 
-        settings = Settings(db_path=Path(args.db), log_level="error")
-        with TestClient(create_app(settings)) as tc, Client(
+        # the in-process server stays quiet (errors reach the user as one line with their
+        # request id); CDPR_LOG_LEVEL=error shows its log, traces included, on stderr
+        settings = Settings(db_path=Path(args.db),
+                            log_level=os.environ.get("CDPR_LOG_LEVEL", "critical"))
+        with TestClient(create_app(settings), raise_server_exceptions=False) as tc, Client(
                 "http://testserver", token=settings.resolved_token(),
                 transport=tc._transport) as c:
             yield c
@@ -268,10 +275,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
     """A closed-loop scenario end to end: simulator + controller, tensions from the service."""
     import json
 
-    from simulation.loop import run_demo
+    from simulation.scenarios import demo
 
     url = None if args.local else args.url
-    report = run_demo(url=url, token=args.token, scenario=args.scenario, duration=args.duration)
+    report = demo(args.scenario, url=url, token=args.token, duration=args.duration)
     print(json.dumps(report, indent=2, default=str))
     return 0
 
@@ -367,6 +374,10 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--method", default="intermediate")
     b.add_argument("--nu", type=float, default=0.5)
     b.set_defaults(fn=cmd_bench)
+
+    from service.cli_tokens import add_parser as add_tokens_parser
+
+    add_tokens_parser(sub)  # cdpr tokens create|list|rotate|revoke (service/cli_tokens.py)
     return p
 
 
@@ -396,18 +407,32 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("trajectory needs --to, --reference or --gcode")
     try:
         return int(args.fn(args))
-    except ApiError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
-    except JobFailed as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
-    except TransportError as exc:
-        print(f"error: cannot reach {args.url}: {exc}", file=sys.stderr)
-        return 2
-    except CdprClientError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
+    except Exception as exc:  # one line on stderr, never a traceback
+        message, code = error_line(exc, args.url)
+        print(f"error: {message}", file=sys.stderr)
+        return code
+
+
+def error_line(exc: BaseException, url: str) -> tuple[str, int]:
+    """(one-line message, exit code) for an error of a command (see the module docstring)."""
+    from pydantic import ValidationError
+
+    if isinstance(exc, ValidationError):
+        err = exc.errors()[0]
+        where = ".".join(str(p) for p in err.get("loc", ())) or "input"
+        return f"invalid input: {where}: {err.get('msg', 'invalid')}", 2
+    if isinstance(exc, ApiError):
+        return str(exc), 2 if exc.status == 422 or exc.status >= 500 else 1
+    if isinstance(exc, JobFailed):
+        return str(exc), 1
+    if isinstance(exc, TransportError):
+        return f"cannot reach {url}: {exc}", 2
+    if isinstance(exc, CdprClientError):
+        return str(exc), 1
+    if isinstance(exc, OSError):
+        return f"{exc.strerror or exc}: {exc.filename or ''}".rstrip(": "), 2
+    first = str(exc).splitlines()[0][:200] if str(exc) else ""
+    return f"{type(exc).__name__}: {first}".rstrip(": "), 2
 
 
 if __name__ == "__main__":

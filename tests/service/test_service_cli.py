@@ -72,3 +72,34 @@ def test_bench_summary_of_an_empty_sample() -> None:
     st = summarize("tiny", [], [])
     assert st.n == 0
     assert "n=     0" in st.line()
+
+
+def test_local_errors_are_one_line_with_exit_code_2(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """12.11: a NaN in --pose, an unknown method and an unexpected server error print one
+    line on stderr (no traceback) and exit with 2."""
+    base = ["--local", "--db", str(tmp_path / "cli.sqlite3")]
+    assert main([*base, "distribute", "rowc", "--pose", "nan", "0.35", "0.59", "0", "0",
+                 "0"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: invalid input: pose")
+    assert err.count("\n") == 1
+    assert "Traceback" not in err
+    assert main([*base, "distribute", "rowc", "--method", "nope"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: invalid input: method")
+    assert err.count("\n") == 1
+    import service.routes.tension as routes
+
+    def bug(*a: object, **k: object) -> object:
+        raise KeyError("injected")
+
+    monkeypatch.setattr(routes, "distribute", bug)
+    assert main([*base, "distribute", "rowc"]) == 2
+    err = capsys.readouterr().err
+    assert "500 internal_error" in err
+    assert "request id" in err
+    assert err.count("\n") == 1
+    assert main([*base, "estimate", "rowc", "--samples", str(tmp_path / "missing.json")]) == 2
+    assert capsys.readouterr().err.count("\n") == 1

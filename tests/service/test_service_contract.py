@@ -126,7 +126,8 @@ def test_a_fresh_request_id_when_the_client_sends_none_or_a_bad_one(
         b = c.post(f"{API}/robots/rowc/geometry", json={},
                    headers={"X-Request-ID": "a b" + "x" * 80})
     ids = {a.json()["request_id"], b.json()["request_id"]}
-    assert len(ids) == 2 and all(len(i) == 32 for i in ids)
+    assert len(ids) == 2
+    assert all(len(i) == 32 for i in ids)
 
 
 # -- 12.2 / 12.8: a numerical library failing inside a solver is a status, not a 500 ----------
@@ -159,7 +160,8 @@ def test_solver_failure_is_solver_error_with_emergency_stop(
         if path != "polygon":
             assert body["action"] == "emergency_stop"
         if path == "distribute":
-            assert body["tensions"] == [0.0] * 8 and body["feasible"] is False
+            assert body["tensions"] == [0.0] * 8
+            assert body["feasible"] is False
             assert "request id" in body["message"]
 
 
@@ -170,7 +172,8 @@ def test_a_bug_in_the_tension_route_is_still_a_500(
 
     monkeypatch.setattr(routes, "distribute", _raise(KeyError("bug")))
     r = tc.post(f"{API}/robots/rowc/distribute", json={"pose": ROWC_POSE})
-    assert r.status_code == 500 and r.json()["request_id"]
+    assert r.status_code == 500
+    assert r.json()["request_id"]
 
 
 def test_nan_from_a_solver_is_never_null_on_the_wire(
@@ -188,10 +191,13 @@ def test_nan_from_a_solver_is_never_null_on_the_wire(
     r = tc.post(f"{API}/robots/rowc/distribute", json={"pose": ROWC_POSE})
     assert r.status_code == 200
     body = r.json()
-    assert None not in body["tensions"] and body["tensions"] == [0.0] * 8
-    assert body["status"] == "solver_error" and body["action"] == "emergency_stop"
+    assert None not in body["tensions"]
+    assert body["tensions"] == [0.0] * 8
+    assert body["status"] == "solver_error"
+    assert body["action"] == "emergency_stop"
     r = tc.post(f"{API}/robots/rowc/stiffness", json={"pose": ROWC_POSE})
-    assert r.status_code == 200 and r.json()["status"] == "solver_error"
+    assert r.status_code == 200
+    assert r.json()["status"] == "solver_error"
 
 
 # -- 12.8: physical magnitudes are bounded by the schemas (api_schemas/limits.py) -------------
@@ -220,7 +226,8 @@ def test_stream_fast_path_uses_the_schema_limits() -> None:
     from api_schemas import limits
 
     src = inspect.getsource(stream._fast_fields)
-    assert "1e4" not in src and "1e7" not in src
+    assert "1e4" not in src
+    assert "1e7" not in src
     assert stream._fast_fields({"seq": 1, "pose": [limits.MAX_POSITION, 0, 0, 0, 0, 0]})
     assert stream._fast_fields({"seq": 1, "pose": [limits.MAX_POSITION * 1.01, 0, 0, 0, 0, 0]}) \
         is None
@@ -253,7 +260,8 @@ def test_estimation_session_refuses_and_survives_extreme_samples(tmp_path: Path)
         assert r.status_code == 422
         assert r.json()["error"]["field"] == "samples[1].tensions[0]"
         ok = c.get(f"{API}/estimation/sessions/{sid}").json()
-        assert ok["samples"] == 1 and ok["skipped_samples"] == []
+        assert ok["samples"] == 1
+        assert ok["skipped_samples"] == []
     # what an older version let in: poisoned rows in the database
     with sqlite3.connect(settings.db_path) as db:
         db.executemany("INSERT INTO estimation_samples (session_id, seq, sample) VALUES (?, ?, ?)",
@@ -268,5 +276,6 @@ def test_estimation_session_refuses_and_survives_extreme_samples(tmp_path: Path)
         r = c.post(f"{API}/estimation/sessions/{sid}/samples", json={"samples": [good]},
                    headers=auth)
         assert r.status_code == 200, r.text
-        assert r.json()["samples"] == 5 and r.json()["skipped_samples"] == [1, 2]
+        assert r.json()["samples"] == 5
+        assert r.json()["skipped_samples"] == [1, 2]
         assert c.delete(f"{API}/estimation/sessions/{sid}", headers=auth).status_code == 200

@@ -83,6 +83,8 @@ def test_stream_auth_and_unknown_robot(client: TestClient, auth: dict) -> None:
         ws.send_text(json.dumps({"seq": 1, "pose": POSE}))
         assert json.loads(ws.receive_text())["seq"] == 1
     gone = _refusal(client, "/api/v1/robots/nope/stream", headers=auth)
-    assert gone.code == 4404 and "nope" in gone.reason
+    assert gone.code == 4404
+    assert "nope" in gone.reason
     bad_nu = _refusal(client, URL + "?nu=1.5", headers=auth)
-    assert bad_nu.code == 1008 and "nu" in bad_nu.reason
+    assert bad_nu.code == 1008
+    assert "nu" in bad_nu.reason
