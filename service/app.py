@@ -15,6 +15,7 @@ from fastapi import APIRouter, FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 
 import service
+from service.auth import install_security
 from service.db import Database
 from service.errors import UnexpectedErrorMiddleware, install_error_handlers
 from service.jobs import JobRunner
@@ -37,9 +38,9 @@ API_PREFIX = "/api/v1"
 
 def _routers() -> list[APIRouter]:
     """Every HTTP router of the API (the websocket stream is registered separately)."""
-    from service.routes import health, jobs, kinematics, robots
+    from service.routes import admin, health, jobs, kinematics, robots
 
-    routers = [health.router, robots.router, kinematics.router, jobs.router]
+    routers = [health.router, robots.router, kinematics.router, jobs.router, admin.router]
     from service.routes import domain_routers
 
     routers.extend(domain_routers())
@@ -122,6 +123,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     register_stream(api)
     app.include_router(api)
     install_error_handlers(app)
+    # innermost: scopes, per-token limits and the audit trail (metrics count its 401/403/429)
+    install_security(app, settings.anonymous)
     app.add_middleware(MetricsMiddleware, metrics=metrics)
     app.add_middleware(BodyLimitMiddleware, limit=settings.max_request_bytes)
     # outside the metrics and body-limit layers (they see the exception and record a 500),

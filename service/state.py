@@ -31,3 +31,4 @@ class AppState:
     sessions: dict[str, Any] = field(default_factory=dict)  # live estimators by session id
     stream_plane: Any = None  # service.stream_plane.StreamPlane when CDPR_STREAM_PORT is set
     sessions_lock: threading.Lock = field(default_factory=threading.Lock)
+    security: Any = None  # service.auth.Security (tokens, tickets, audit, limits), on first use
