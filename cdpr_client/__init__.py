@@ -7,6 +7,7 @@
             reply = s.step({"pose": [1.5, 0.35, 0.59, 0, 0, 0]})
 """
 
+from cdpr_client._async_stream import AsyncStream
 from cdpr_client._client import AsyncClient, Client, ProgressCallback
 from cdpr_client._errors import (
     ApiError,
@@ -29,6 +30,7 @@ from cdpr_client._stream import (
 __all__ = [
     "ApiError",
     "AsyncClient",
+    "AsyncStream",
     "CdprClientError",
     "Client",
     "InProcessTransport",

@@ -208,29 +208,15 @@ def _json_default(x: Any) -> Any:
     raise TypeError(f"cannot encode {type(x).__name__} in a stream message")
 
 
-class Stream:
-    """Sequential request/reply over a transport; ``seq`` numbers are assigned if absent.
+class StreamCodec:
+    """What the sync :class:`Stream` and the async ``AsyncStream`` share: the encoding, ``seq``
+    numbering and the reading of a reply (stale replies skipped, error replies raised)."""
 
-    ``step`` raises :class:`StreamTimeout` when no reply arrives within ``deadline`` seconds
-    (a late reply is discarded by the next step), :class:`StreamReplyError` for an error reply.
-    """
-
-    def __init__(self, transport: StreamTransport, *, encoding: Encoding = "json",
-                 deadline: float | None = 0.002) -> None:
-        self.transport = transport
+    def __init__(self, *, encoding: Encoding = "json", deadline: float | None = 0.002) -> None:
         self.encoding = encoding
         self.deadline = deadline
         self._seq = 0
         self.last_round_trip: float = 0.0
-
-    def __enter__(self) -> Stream:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-    def close(self) -> None:
-        self.transport.close()
 
     def _encode(self, obj: dict[str, Any]) -> str | bytes:
         if self.encoding == "msgpack":
@@ -246,6 +232,52 @@ class Stream:
             raise StreamClosed("unexpected reply")
         return out
 
+    def _prepare(self, state: StreamMessage | dict[str, Any]) -> tuple[str | bytes, int]:
+        """The encoded frame of one cycle's state and its ``seq`` (assigned if absent)."""
+        payload = (state.model_dump(exclude_none=True) if isinstance(state, StreamMessage)
+                   else {k: v for k, v in state.items() if v is not None})
+        if "seq" not in payload:
+            self._seq += 1
+            payload["seq"] = self._seq
+        else:
+            self._seq = int(payload["seq"])
+        return self._encode(payload), int(payload["seq"])
+
+    def _accept(self, frame: str | bytes, seq: int, t0: float) -> StreamReply | None:
+        """The reply in ``frame`` for ``seq``; None for a late reply to an earlier step."""
+        reply = self._decode(frame)
+        rseq = reply.get("seq")
+        if isinstance(rseq, int) and rseq < seq:
+            return None  # a late reply to an earlier, timed-out step
+        self.last_round_trip = time.perf_counter() - t0
+        if "error" in reply:
+            err = reply["error"] or {}
+            raise StreamReplyError(rseq, str(err.get("code")), str(err.get("message")),
+                                   err.get("field"))
+        return StreamReply.model_validate(reply)
+
+
+class Stream(StreamCodec):
+    """Sequential request/reply over a transport; ``seq`` numbers are assigned if absent.
+
+    ``step`` raises :class:`StreamTimeout` when no reply arrives within ``deadline`` seconds
+    (a late reply is discarded by the next step), :class:`StreamReplyError` for an error reply.
+    """
+
+    def __init__(self, transport: StreamTransport, *, encoding: Encoding = "json",
+                 deadline: float | None = 0.002) -> None:
+        super().__init__(encoding=encoding, deadline=deadline)
+        self.transport = transport
+
+    def __enter__(self) -> Stream:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self.transport.close()
+
     def send_raw(self, frame: str | bytes) -> None:
         """Send an already encoded frame (tests: malformed messages)."""
         self.transport.send(frame)
@@ -256,32 +288,18 @@ class Stream:
     def step(self, state: StreamMessage | dict[str, Any], *,
              deadline: float | None = None) -> StreamReply:
         """Send one cycle's state and return the server's reply for it."""
-        payload = (state.model_dump(exclude_none=True) if isinstance(state, StreamMessage)
-                   else {k: v for k, v in state.items() if v is not None})
-        if "seq" not in payload:
-            self._seq += 1
-            payload["seq"] = self._seq
-        else:
-            self._seq = int(payload["seq"])
-        seq = int(payload["seq"])
+        frame, seq = self._prepare(state)
         limit = self.deadline if deadline is None else deadline
         t0 = time.perf_counter()
-        self.transport.send(self._encode(payload))
+        self.transport.send(frame)
         while True:
             remaining = None if limit is None else limit - (time.perf_counter() - t0)
             if remaining is not None and remaining <= 0:
                 raise StreamTimeout(seq, limit or 0.0)
             try:
-                frame = self.transport.recv(remaining)
+                got = self.transport.recv(remaining)
             except TimeoutError:
                 raise StreamTimeout(seq, limit or 0.0) from None
-            reply = self._decode(frame)
-            rseq = reply.get("seq")
-            if isinstance(rseq, int) and rseq < seq:
-                continue  # a late reply to an earlier, timed-out step
-            self.last_round_trip = time.perf_counter() - t0
-            if "error" in reply:
-                err = reply["error"] or {}
-                raise StreamReplyError(rseq, str(err.get("code")), str(err.get("message")),
-                                       err.get("field"))
-            return StreamReply.model_validate(reply)
+            reply = self._accept(got, seq, t0)
+            if reply is not None:
+                return reply
