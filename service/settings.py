@@ -15,12 +15,14 @@ from typing import Literal
 from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-# Tension methods a control stream may use: each has a bounded per-message cost well inside the
-# 2 ms cycle. The others (``sotda_exact``: a vertex enumeration, 57 ms measured inline; the
-# QP/LP methods: an iterative solver with no per-message bound) belong to REST or batch calls.
+# Tension methods a control stream may use (issue 13.4): closed forms and the compiled polygon
+# kernels, each a bounded per-message cost well inside the 2 ms cycle. Refused at stream open
+# (REST and batch calls only): ``sotda_exact`` (vertex enumeration: 57 ms measured inline; 88 ms
+# p50 on ROWC on a loaded 2-core box), ``sotda_grid`` (138 ms p50), ``lp_feasibility`` (19 ms)
+# and the QP methods (iterative, 0.5-1.5 ms p50 and up to 13 ms on the same box: no bound).
 STREAM_METHODS: frozenset[str] = frozenset({
-    "pseudo_inverse", "closed_form", "closed_form_improved", "barycenter", "sotda_grid",
-    "sotda_corners", "intermediate",
+    "pseudo_inverse", "closed_form", "closed_form_improved", "barycenter", "sotda_corners",
+    "intermediate",
 })
 
 
@@ -67,8 +69,8 @@ class Settings(BaseSettings):
 
     stream_port: int | None = Field(
         default=None, ge=0, le=65535,
-        description="serve the control stream also on this port, from a dedicated event loop "
-                    "thread (the stream plane; 0: any free port)")
+        description="serve the control stream also on this port, from a dedicated child "
+                    "process (the stream plane; 0: any free port)")
     stream_cpus: str | None = Field(
         default=None, description="CPU list for the event loop that answers streams, e.g. '0'")
     http_cpus: str | None = Field(
@@ -104,10 +106,6 @@ class Settings(BaseSettings):
                                                                 "per caller (429 past)")
     audit_max_rows: int = Field(default=100_000, ge=100, description="audit entries kept")
     cors_origins: list[str] = Field(default_factory=list, description="CORS off when empty")
-    stream_origins: list[str] = Field(
-        default_factory=list,
-        description="without a token: browser pages (Origin header) allowed to open the stream; "
-                    "empty: only clients that send no Origin (plus cors_origins)")
     stream_origins: list[str] = Field(
         default_factory=list,
         description="without a token: browser pages (Origin header) allowed to open the stream; "

@@ -189,12 +189,14 @@ def test_sync_size_limits_name_the_limit_and_the_job_route(limited: TestClient) 
                      json={"region": {"kind": "grid", "shape": [100, 100, 100]}})
     assert r.status_code == 413
     msg = r.json()["error"]["message"]
-    assert "CDPR_MAX_SYNC_GRID_POINTS" in msg and "workspace/jobs" in msg
+    assert "CDPR_MAX_SYNC_GRID_POINTS" in msg
+    assert "workspace/jobs" in msg
     r = limited.post("/api/v1/robots/rowc/trajectories/point-to-point",
                      json={**SLOW_P2P, "sampling": {"period": 0.0001, "include_samples": False}})
     assert r.status_code == 413, r.text
     msg = r.json()["error"]["message"]
-    assert "CDPR_MAX_TRAJECTORY_SAMPLES" in msg and "point-to-point/jobs" in msg
+    assert "CDPR_MAX_TRAJECTORY_SAMPLES" in msg
+    assert "point-to-point/jobs" in msg
     assert r.json()["error"]["field"] == "sampling.period"
 
 
@@ -300,3 +302,21 @@ def test_chunked_body_over_limit_and_sigterm_marks_running_job(tmp_path: Path) -
                                (job["id"],)).fetchone()
     con.close()
     assert state == "cancelled", (state, error)
+
+
+def test_a_killed_job_worker_fails_its_job_and_the_pool_recovers(tmp_path: Path) -> None:
+    import os
+
+    app = create_app(make_settings(tmp_path))
+    with TestClient(app) as c:
+        runner = c.app.state.cdpr.jobs  # type: ignore[attr-defined]
+        job = c.post("/api/v1/robots/rowc/workspace/jobs", json=BIG, headers=AUTH).json()
+        _wait_running(c, job["id"])
+        for proc in list(runner._pool._processes.values()):
+            os.kill(proc.pid, signal.SIGKILL)
+        info = _wait(c, job["id"])
+        assert info["state"] == "failed"
+        assert "worker died" in info["error"]
+        again = c.post("/api/v1/robots/rowc/workspace/jobs", json=SMALL, headers=AUTH)
+        assert again.status_code == 202, again.text
+        assert _wait(c, again.json()["id"])["state"] == "succeeded"
