@@ -12,7 +12,13 @@ from starlette.requests import HTTPConnection
 
 
 def caller_id(conn: HTTPConnection) -> str:
-    """``tok:<12 hex>`` (sha256 of the bearer token) or ``anon:<host>``; never the token."""
+    """The token's name once service/auth.py identified the caller (issue 21), else
+    ``tok:<12 hex>`` (sha256 of the bearer token) or ``anon:<host>``; never the token."""
+    from service.auth import caller_of
+
+    identity = caller_of(conn)
+    if identity is not None and identity.kind in ("token", "configured", "ticket"):
+        return identity.name
     header = conn.headers.get("authorization", "")
     if header[:7].lower() == "bearer " and header[7:].strip():
         digest = hashlib.sha256(header[7:].strip().encode()).hexdigest()[:12]

@@ -63,3 +63,24 @@ def get_caller(conn: HTTPConnection) -> Identity:
 
 
 CallerDep = Annotated[Identity, Depends(get_caller)]
+
+
+def check_job_owner(state: AppState, job_id: str, caller: Identity) -> None:
+    """403 unless ``caller`` submitted job ``job_id`` or holds the ``admin`` scope.
+
+    A job's owner is the name service/callers.py recorded at submission; jobs of unnamed
+    callers (loopback without tokens, or recorded before named tokens) stay open to any caller
+    allowed on the route. Unknown jobs pass (the route answers 404)."""
+    from service.errors import ServiceError
+    from service.scopes import Scope
+
+    if caller.kind == "local" or Scope.ADMIN in caller.scopes:
+        return
+    row = state.db.get_job(job_id)
+    owner = None if row is None else row["caller"]
+    if owner is None or owner == "-" or owner.startswith(("anon:", "tok:")):
+        return
+    if owner != caller.name:
+        raise ServiceError(403, "insufficient_scope",
+                           f"job '{job_id}' belongs to '{owner}': other callers' jobs need the "
+                           "'admin' scope", "job_id")

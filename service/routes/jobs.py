@@ -13,7 +13,7 @@ from fastapi import APIRouter, Query, Response
 from fastapi.responses import StreamingResponse
 
 from api_schemas.jobs import JobInfo, JobList, JobResult
-from service.deps import AuthDep, StateDep
+from service.deps import AuthDep, CallerDep, StateDep, check_job_owner
 from service.errors import ServiceError, not_found
 from service.jobs import JobNotFinished, JobNotFound
 
@@ -73,7 +73,8 @@ def get_plot(job_id: str, state: StateDep) -> Response:
 
 @router.delete("/{job_id}", response_model=JobInfo, dependencies=[AuthDep],
                summary="Cancel a queued/running job; delete a finished one and its result")
-def cancel_job(job_id: str, state: StateDep) -> JobInfo:
+def cancel_job(job_id: str, state: StateDep, caller: CallerDep) -> JobInfo:
+    check_job_owner(state, job_id, caller)  # other callers' jobs: admin scope (issue 21)
     try:
         return state.jobs.delete(job_id)
     except JobNotFound:

@@ -250,3 +250,18 @@ def test_per_token_limits_answer_429_with_retry_after(tmp_path: Path) -> None:
         # cheap routes are not limited
         assert all(c.post("/api/v1/robots/rowc/distribute", json={"pose": POSE},
                           headers=bearer(a)).status_code == 200 for _ in range(5))
+
+
+def test_other_callers_jobs_need_admin(tc: TestClient) -> None:
+    alice = create(tc, "job-alice", "operate")
+    bob = create(tc, "job-bob", "operate")
+    body = {"region": {"kind": "grid", "shape": [4, 4, 4]}, "include_points": False}
+    jobs = []
+    for _ in range(2):
+        r = tc.post("/api/v1/robots/rowc/workspace/jobs", json=body, headers=bearer(alice))
+        assert r.status_code == 202, r.text
+        jobs.append(r.json()["id"])
+    r = tc.delete(f"/api/v1/jobs/{jobs[0]}", headers=bearer(bob))
+    assert r.status_code == 403 and "admin" in r.json()["error"]["message"]
+    assert tc.delete(f"/api/v1/jobs/{jobs[0]}", headers=bearer(alice)).status_code == 200
+    assert tc.delete(f"/api/v1/jobs/{jobs[1]}", headers=bearer(ADMIN)).status_code == 200
