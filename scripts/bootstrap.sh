@@ -18,3 +18,12 @@ if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
     fi
     touch "$stamp"
 fi
+# dev: the console's browser tests drive the system Chromium (Playwright's own browser download
+# is not used); installed once from the system packages when missing and we may
+if [ "${1:-}" = "dev" ] && ! command -v chromium >/dev/null 2>&1 && command -v apt-get >/dev/null 2>&1 \
+        && [ "$(id -u)" = "0" ]; then
+    echo "installing chromium from the system packages (console browser tests)" >&2
+    { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium; } \
+        >/dev/null 2>&1 || echo "chromium could not be installed: the console's browser tests" \
+        "will be skipped (and say so)" >&2
+fi
