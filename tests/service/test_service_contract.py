@@ -279,3 +279,89 @@ def test_estimation_session_refuses_and_survives_extreme_samples(tmp_path: Path)
         assert r.json()["samples"] == 5
         assert r.json()["skipped_samples"] == [1, 2]
         assert c.delete(f"{API}/estimation/sessions/{sid}", headers=auth).status_code == 200
+
+
+# -- 13.7: websocket refusals as documented, seen by a real client on a real server -----------
+def _close_of(url: str, **kw: Any) -> tuple[int | None, str]:
+    """Open a stream with the websockets client; (close code, reason) of the refusal."""
+    from websockets.exceptions import ConnectionClosed
+    from websockets.sync.client import connect
+
+    # the handshake succeeds (101, not a bare 403); the close frame says why
+    with connect(url, open_timeout=30, **kw) as ws, pytest.raises(ConnectionClosed) as exc:
+        ws.recv(timeout=30)
+    rcvd = exc.value.rcvd
+    return (rcvd.code, rcvd.reason) if rcvd is not None else (None, "")
+
+
+def test_websocket_refusals_close_with_the_documented_codes(live: ThreadServer) -> None:
+    base = f"ws://127.0.0.1:{live.port}{API}/robots"
+    auth = {"Authorization": f"Bearer {TOKEN}"}
+    code, reason = _close_of(f"{base}/rowc/stream")
+    assert code == 1008
+    assert reason
+    code, _ = _close_of(f"{base}/rowc/stream", additional_headers={"Authorization": "Bearer x"})
+    assert code == 1008
+    code, reason = _close_of(f"{base}/nope/stream", additional_headers=auth)
+    assert code == 4404
+    assert "nope" in reason
+    code, reason = _close_of(f"{base}/rowc/stream?nu=2", additional_headers=auth)
+    assert code == 1008
+    assert "nu" in reason
+    code, reason = _close_of(f"{base}/rowc/stream?nu=abc", additional_headers=auth)
+    assert code == 1008
+    assert "nu" in reason
+    code, reason = _close_of(f"{base}/rowc/stream?method=nope", additional_headers=auth)
+    assert code == 1008
+    assert "method" in reason
+
+
+def test_stream_origin_checked_without_a_token(tmp_path: Path) -> None:
+    """Without a token a browser page from another origin cannot open the stream; an allowed
+    origin (CDPR_STREAM_ORIGINS) and clients without Origin can."""
+    from websockets.sync.client import connect
+
+    app = create_app(make_settings(tmp_path, token=None,
+                                   stream_origins=["http://hmi.local"]))
+    with ThreadServer(app) as srv:
+        url = f"ws://127.0.0.1:{srv.port}{API}/robots/rowc/stream"
+        code, reason = _close_of(url, origin="http://evil.example")  # type: ignore[arg-type]
+        assert code == 1008
+        assert "origin" in reason
+        for kw in ({}, {"origin": "http://hmi.local"}):
+            with connect(url, open_timeout=30, **kw) as ws:  # type: ignore[arg-type]
+                ws.send('{"seq": 1, "pose": [1.5, 0.35, 0.59, 0, 0, 0]}')
+                assert '"seq":1' in str(ws.recv(timeout=30))
+
+
+def test_stream_error_replies_carry_an_action(tc: TestClient,
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    """12 (stream): every reply that carries no applicable tensions says emergency_stop with
+    a status; a solver failure is a solver_error reply with zeros; the stream goes on."""
+    import json
+
+    import service.stream as stream
+
+    auth = {"Authorization": f"Bearer {TOKEN}"}
+    with tc.websocket_connect(f"{API}/robots/rowc/stream", headers=auth) as ws:
+        for frame in ("{bad json", json.dumps({"seq": 2, "pose": [1, 2]}),
+                      json.dumps({"seq": 3, "pose": [float("nan")] * 6}).replace("NaN", "1e999")):
+            ws.send_text(frame)
+            reply = json.loads(ws.receive_text())
+            assert reply["action"] == "emergency_stop", reply
+            assert reply["status"] == reply["error"]["code"]
+        monkeypatch.setattr(stream, "distribute", _raise(np.linalg.LinAlgError("svd")))
+        ws.send_text(json.dumps({"seq": 4, "pose": ROWC_POSE, "method": "qp_min_norm"}))
+        reply = json.loads(ws.receive_text())
+        assert reply["seq"] == 4
+        assert reply["status"] == "solver_error"
+        assert reply["action"] == "emergency_stop"
+        assert reply["tensions"] == [0.0] * 8
+        monkeypatch.setattr(stream, "distribute", _raise(KeyError("bug")))
+        ws.send_text(json.dumps({"seq": 5, "pose": ROWC_POSE, "method": "qp_min_norm"}))
+        reply = json.loads(ws.receive_text())
+        assert reply["error"]["code"] == "internal_error"
+        assert reply["action"] == "emergency_stop"
+        monkeypatch.undo()
+        ws.send_text(json.dumps({"seq": 6, "pose": ROWC_POSE}))
+        assert json.loads(ws.receive_text())["status"] == "feasible"
