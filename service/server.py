@@ -1,7 +1,8 @@
 """Run the real service with uvicorn (``cdpr serve`` and ``python -m service.server``).
 
-Without a token (CDPR_TOKEN / CDPR_TOKEN_FILE) the server refuses to bind to anything but a
-loopback address and says so at start.
+Without a token (CDPR_TOKEN / CDPR_TOKEN_FILE, or a named token in the database) the server
+refuses to bind to anything but a loopback address and says so at start. Every log handler masks
+secrets (service/logs.py, service/redact.py).
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ import logging
 import sys
 
 from service.logs import configure_logging, uvicorn_log_config
+from service.redact import add_secret
 from service.settings import Settings, is_loopback
 
 log = logging.getLogger("cdpr.server")
@@ -20,11 +22,16 @@ class BindRefused(RuntimeError):
 
 
 def check_bind(settings: Settings) -> None:
-    """Raise :class:`BindRefused` when a non-loopback host is asked for without a token."""
-    if settings.resolved_token() is None and not is_loopback(settings.host):
+    """Raise :class:`BindRefused` when a non-loopback host is asked for without a token (the
+    configured one, or an active named token in the database: service/tokens.py)."""
+    from service.tokens import has_active_tokens
+
+    if settings.resolved_token() is None and not is_loopback(settings.host) and \
+            not has_active_tokens(str(settings.db_path)):
         raise BindRefused(
             f"refusing to bind to {settings.host}: no token configured (set CDPR_TOKEN or "
-            "CDPR_TOKEN_FILE), only loopback addresses are allowed without one")
+            "CDPR_TOKEN_FILE, or create one: cdpr tokens create NAME --scope admin), only "
+            "loopback addresses are allowed without one")
 
 
 def serve(settings: Settings | None = None) -> int:
@@ -34,6 +41,7 @@ def serve(settings: Settings | None = None) -> int:
 
     settings = settings or Settings()
     configure_logging(settings.log_level, settings.log_json)
+    add_secret(settings.resolved_token())  # masked in every log line from the first one
     try:
         check_bind(settings)
     except BindRefused as exc:

@@ -265,3 +265,20 @@ def test_other_callers_jobs_need_admin(tc: TestClient) -> None:
     assert r.status_code == 403 and "admin" in r.json()["error"]["message"]
     assert tc.delete(f"/api/v1/jobs/{jobs[0]}", headers=bearer(alice)).status_code == 200
     assert tc.delete(f"/api/v1/jobs/{jobs[1]}", headers=bearer(ADMIN)).status_code == 200
+
+
+def test_a_named_token_allows_a_public_bind(tmp_path: Path) -> None:
+    from service.db import Database
+    from service.server import BindRefused, check_bind
+
+    s = Settings(host="10.1.2.3", db_path=tmp_path / "bind.sqlite3")
+    with pytest.raises(BindRefused):
+        check_bind(s)
+    db = Database(s.db_path)
+    store = TokenStore(db, None, poll_s=None)
+    store.create("ops", ["admin"])
+    check_bind(s)
+    store.revoke("ops")
+    db.close()
+    with pytest.raises(BindRefused):
+        check_bind(s)
