@@ -123,6 +123,9 @@ def _worker_init(queue: Any, cancels: Any, parent_pid: int, nice: int = 0,
 
     _WORKER["queue"] = queue
     _WORKER["cancels"] = cancels
+    from service.logs import configure_worker_logging
+
+    configure_worker_logging()  # job logs are masked like the server's (issue 21)
     if cpus:  # off the stream's cores (CDPR_JOB_CPUS)
         from service.realtime import pin_current_thread
 

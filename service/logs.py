@@ -75,3 +75,19 @@ def uvicorn_log_config(json_logs: bool, level: str) -> dict[str, object]:
         "loggers": {"uvicorn": logger, "uvicorn.error": logger, "uvicorn.access": logger},
         "root": {"handlers": ["default"], "level": "WARNING"},
     }
+
+
+def configure_worker_logging(level: str = "warning") -> None:
+    """Job worker processes: the root logger to stderr as JSON lines, secrets masked (a worker
+    otherwise logs through :data:`logging.lastResort`, which no filter guards)."""
+    root = logging.getLogger()
+    for h in list(root.handlers):
+        if getattr(h, "_cdpr", False):
+            root.removeHandler(h)
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(JsonFormatter())
+    handler.addFilter(RedactFilter())
+    handler._cdpr = True  # type: ignore[attr-defined]
+    root.addHandler(handler)
+    root.setLevel(level.upper())
+    logging.lastResort = handler

@@ -151,3 +151,21 @@ def test_filter_masks_message_args_extras_and_tracebacks() -> None:
     assert "literal-configured-secret" not in out
     assert out.count(MASK) >= 3
     assert json.loads(out.splitlines()[0])["n"] == 3
+
+
+def test_job_worker_logs_are_masked(capsys: pytest.CaptureFixture[str]) -> None:
+    from service.logs import configure_worker_logging
+
+    root, last = logging.getLogger(), logging.lastResort
+    before = list(root.handlers), root.level
+    try:
+        configure_worker_logging()
+        logging.getLogger("cdpr.jobfns").warning("calling with Authorization: Bearer w0rk3r-s3cret")
+    finally:
+        for h in list(root.handlers):
+            if h not in before[0]:
+                root.removeHandler(h)
+        root.setLevel(before[1])
+        logging.lastResort = last
+    err = capsys.readouterr().err
+    assert "w0rk3r-s3cret" not in err and MASK in err
