@@ -404,3 +404,12 @@ def install_security(app: FastAPI, anonymous: str = "compute") -> None:
 __all__ = ["IDENTITY_KEY", "REVOKED_CLOSE_CODE", "REVOKED_REASON", "Security", "StreamAccess",
            "authorize", "authorize_stream", "authorize_sync", "caller_of", "identify",
            "identify_sync", "install_security", "security_of"]
+
+
+def auth_mode(state: AppState) -> str:
+    """What ``/ready`` says about authentication: 'token' (any token exists; callers without
+    one get ``CDPR_ANONYMOUS``) or 'none (loopback only)'."""
+    sec = security_of(state)
+    if not sec.tokens.configured:
+        return "none (loopback only)"
+    return f"token (anonymous: {sec.anonymous})"

@@ -47,7 +47,13 @@ from api_schemas.stream import (
     StreamMessage,
 )
 from models.errors import CdprError
-from service.auth import REVOKED_CLOSE_CODE, REVOKED_REASON, StreamAccess, authorize_stream
+from service.auth import (
+    REVOKED_CLOSE_CODE,
+    REVOKED_REASON,
+    StreamAccess,
+    authorize_stream,
+    security_of,
+)
 from service.convert import safe_tensions
 from service.errors import ServiceError, is_solver_failure, loc_to_field
 from service.registry import RegistryError, RobotNotFound
@@ -302,7 +308,7 @@ def _check_origin(ws: WebSocket, state: AppState) -> None:
     from an origin in ``stream_origins`` / ``cors_origins``: else any site open in a browser on
     the host could drive the robot through the loopback server. Clients that send no
     ``Origin`` (controllers, the Python client) are not browsers and pass."""
-    if state.token is not None:
+    if state.token is not None or security_of(state).tokens.configured:  # named tokens too
         return
     origin = ws.headers.get("origin")
     allowed = {*state.settings.stream_origins, *state.settings.cors_origins}

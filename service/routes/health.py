@@ -7,6 +7,7 @@ from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 
 import service
 from api_schemas.common import Health
+from service.auth import auth_mode
 from service.deps import StateDep
 
 router = APIRouter(tags=["operations"])
@@ -25,7 +26,7 @@ def ready(state: StateDep, response: Response) -> Health:
     except Exception:  # database unreachable or closed
         schema = "unavailable"
     detail = {"schema_version": schema,
-              "auth": "token" if state.token else "none (loopback only)",
+              "auth": auth_mode(state),  # the configured or a named token (service/auth.py)
               "jobs": "dask" if state.settings.dask_scheduler else "process-pool"}
     plane_down = False
     if state.tuning.stream_port is not None:  # the dedicated stream plane (service/stream_plane)
