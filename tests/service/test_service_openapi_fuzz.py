@@ -1,18 +1,28 @@
-"""Schemathesis against the app's own OpenAPI spec: no 5xx on generated inputs, and answers
-conform to the declared response schemas. Bounded: a few examples per operation.
+"""Schemathesis over the whole OpenAPI spec of the app: every operation, with the token, on the
+presets and on user robots registered first (a 3-DoF point mass and a 12-cable robot): no 5xx,
+and every answer conforms to its declared response schema (issue 12, "must show").
 
-(The schemathesis pytest plugin does not load under pytest 9 here, so each operation's
-hypothesis strategy is driven directly.)"""
+Bounded in CI: ``CDPR_FUZZ_EXAMPLES`` examples per operation (default 6; the whole module runs
+in about a minute on a loaded 2-core machine). The long run is one command away::
+
+    CDPR_FUZZ_EXAMPLES=2000 .venv/bin/python -m pytest tests/service/test_service_openapi_fuzz.py -q
+
+(``CDPR_FUZZ_SEED`` changes the derandomised example sequence.) The schemathesis pytest plugin
+does not load under pytest 9 here, so each operation's hypothesis strategy is driven directly.
+Stateful links: the spec declares none, so ids (sessions, jobs) come from the fixtures' own
+calls and from the generated values (mostly 404s)."""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 import schemathesis
 from fastapi.testclient import TestClient
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, given, seed, settings
 from pydantic import SecretStr
 from schemathesis.checks import not_a_server_error
 from schemathesis.specs.openapi.checks import response_schema_conformance
@@ -20,11 +30,39 @@ from schemathesis.specs.openapi.checks import response_schema_conformance
 from service.app import create_app
 from service.settings import Settings
 
-TOKEN = "fuzz-token"
+TOKEN = "fuzz-token-0123456789abcdef"
+EXAMPLES = int(os.environ.get("CDPR_FUZZ_EXAMPLES", "6"))
+SEED = int(os.environ.get("CDPR_FUZZ_SEED", "0"))
 SPEC = create_app(Settings(db_path=Path("/nonexistent/never-opened.sqlite3"))).openapi()
 SCHEMA = schemathesis.openapi.from_dict(SPEC)
 OPERATIONS = {r.ok().label: r.ok() for r in SCHEMA.get_all_operations()}  # type: ignore[union-attr]
 SKIP = {"GET /api/v1/metrics"}  # text exposition format, no JSON schema
+PRESETS = ("rowc", "romp")
+USER_ROBOTS = ("pm3", "c12")  # registered by the fixture
+
+
+def point_mass_definition() -> dict[str, Any]:
+    """A Skycam-like 3-DoF point mass with 5 cables (redundancy 2)."""
+    corners = [[0, 0, 3], [4, 0, 3], [4, 3, 3], [0, 3, 3], [2, -0.5, 3.2]]
+    return {
+        "name": "pm3", "dof": 3, "kind": "suspended",
+        "cables": [{"exit_point": c} for c in corners],
+        "cable_material": {"young_modulus": 1e11, "cross_section": 1e-6},
+        "tension_limits": {"min": 1.0, "max": 500.0},
+        "drives": {"winch_radius": 0.05, "gear_ratio": 10},
+        "platform": {"mass": 5.0, "box": [0.1, 0.1, 0.1]},
+        "reference_poses": {"home": [2.0, 1.5, 1.0, 0, 0, 0]},
+    }
+
+
+def twelve_cables(rowc: dict[str, Any]) -> dict[str, Any]:
+    """ROWC with 4 more cables (exit points moved 5 cm, anchors mirrored): m = 12."""
+    extra = []
+    for c in rowc["cables"][:4]:
+        a = [x + 0.05 for x in c["exit_point"]]
+        b = [-c["anchor_point"][0], c["anchor_point"][1], c["anchor_point"][2]]
+        extra.append({**c, "exit_point": a, "anchor_point": b})
+    return {**rowc, "name": "c12", "cables": [*rowc["cables"], *extra]}
 
 
 @pytest.fixture(scope="module")
@@ -33,23 +71,39 @@ def fuzz_client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient
     app = create_app(Settings(db_path=db, token=SecretStr(TOKEN), log_json=False,
                               log_level="critical",
                               max_sync_grid_points=300, max_grid_points=2000,
-                              max_batch_poses=200))
+                              max_batch_poses=200, max_trajectory_samples=5000,
+                              sync_budget_s=300.0))
+    auth = {"Authorization": f"Bearer {TOKEN}"}
     with TestClient(app, raise_server_exceptions=False) as tc:
+        rowc = tc.get("/api/v1/robots/rowc").json()["definition"]
+        for definition in (point_mass_definition(), twelve_cables(rowc)):
+            r = tc.post("/api/v1/robots", json={"definition": definition}, headers=auth)
+            assert r.status_code == 201, r.text
         yield tc
+
+
+def _robot_for(raw: str, label: str) -> str:
+    """Aim a generated robot id at a real robot (a random id is only ever a 404); the user
+    robots are kept out of DELETE so that the later operations still find them."""
+    if label.startswith("DELETE"):
+        choices: tuple[str, ...] = (*PRESETS, raw)
+    else:
+        choices = (*PRESETS, *USER_ROBOTS, raw)
+    return choices[sum(map(ord, raw)) % len(choices)]
 
 
 @pytest.mark.parametrize("label", sorted(set(OPERATIONS) - SKIP))
 def test_no_server_errors(label: str, fuzz_client: TestClient) -> None:
     operation = OPERATIONS[label]
 
+    @seed(SEED)
     @given(case=operation.as_strategy())
-    @settings(max_examples=12, deadline=None, derandomize=True, database=None,
+    @settings(max_examples=EXAMPLES, deadline=None, derandomize=SEED == 0, database=None,
               suppress_health_check=list(HealthCheck))
     def run(case: schemathesis.Case) -> None:
         if case.path_parameters and "robot_id" in case.path_parameters:
-            # a random id is only ever a 404: aim the bodies at the real presets
-            raw = str(case.path_parameters["robot_id"])
-            case.path_parameters["robot_id"] = ("rowc", "romp", raw)[len(raw) % 3]
+            case.path_parameters["robot_id"] = _robot_for(str(case.path_parameters["robot_id"]),
+                                                          label)
         kwargs = case.as_transport_kwargs(base_url="http://testserver")
         headers = dict(kwargs.get("headers") or {})
         headers["Authorization"] = f"Bearer {TOKEN}"
@@ -60,3 +114,11 @@ def test_no_server_errors(label: str, fuzz_client: TestClient) -> None:
                                checks=[not_a_server_error, response_schema_conformance])
 
     run()
+
+
+def test_user_robots_are_served(fuzz_client: TestClient) -> None:
+    """The fuzzed user robots answer a plain distribution (the fuzz above is not vacuous)."""
+    for rid, m in (("pm3", 5), ("c12", 12)):
+        r = fuzz_client.post(f"/api/v1/robots/{rid}/distribute", json={"method": "qp_min_norm"})
+        assert r.status_code == 200, r.text
+        assert len(r.json()["tensions"]) == m
