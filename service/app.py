@@ -15,12 +15,14 @@ from fastapi import APIRouter, FastAPI
 from fastapi.middleware.cors import CORSMiddleware
 
 import service
+from api_schemas.paths import API_PREFIX
 from service.auth import install_security
 from service.db import Database
 from service.errors import UnexpectedErrorMiddleware, install_error_handlers
 from service.jobs import JobRunner
 from service.logs import configure_logging
 from service.metrics import BodyLimitMiddleware, Metrics, MetricsMiddleware
+from service.openapi_errors import document_errors
 from service.realtime import (
     apply_host_tuning,
     freeze_gc,
@@ -31,31 +33,21 @@ from service.registry import Registry
 from service.settings import Settings
 from service.state import AppState
 from service.stream_plane import StreamPlane
+from service.warmup import warm_up_solvers
 
 log = logging.getLogger("cdpr.app")
-API_PREFIX = "/api/v1"
 
 
 def _routers() -> list[APIRouter]:
     """Every HTTP router of the API (the websocket stream is registered separately)."""
-    from service.routes import admin, health, jobs, kinematics, robots
+    from service.routes import admin, docs, health, jobs, kinematics, robots
 
-    routers = [health.router, robots.router, kinematics.router, jobs.router, admin.router]
+    routers = [health.router, robots.router, kinematics.router, jobs.router, admin.router,
+               docs.router]
     from service.routes import domain_routers
 
     routers.extend(domain_routers())
     return routers
-
-
-def warm_up_solvers(state: AppState) -> None:
-    """Compile / load the solver kernels and solve once per preset, before /ready."""
-    from service.stream import warm_up
-    from solvers.tension import warmup
-
-    timings = warmup()
-    for rec in state.registry.list()[:2]:
-        warm_up(rec.robot, "intermediate", 0.5)
-    log.info("solvers warm", extra={"warmup_s": timings})
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -74,8 +66,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         else:  # the stream plane (a child process) takes the stream CPUs
             tuning.http_cpus = pin_configured(settings.http_cpus, "http")
         db = Database(settings.db_path)
-        jobs = JobRunner(db, metrics, settings.job_workers, settings.dask_scheduler,
-                         settings.job_nice, job_cpus)
+        jobs = JobRunner.from_settings(db, metrics, settings, job_cpus)
         state = AppState(settings=settings, db=db, registry=Registry(db), jobs=jobs,
                          metrics=metrics, token=token, tuning=tuning)
         app.state.cdpr = state
@@ -122,9 +113,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     register_stream(api)
     app.include_router(api)
+    from service.routes.console import router as console_router  # /ui, outside /api/v1
+
+    app.include_router(console_router)
     install_error_handlers(app)
     # innermost: scopes, per-token limits and the audit trail (metrics count its 401/403/429)
     install_security(app, settings.anonymous)
+    document_errors(app)  # after the security marks: their 401/403 get the error body too
     app.add_middleware(MetricsMiddleware, metrics=metrics)
     app.add_middleware(BodyLimitMiddleware, limit=settings.max_request_bytes)
     # outside the metrics and body-limit layers (they see the exception and record a 500),

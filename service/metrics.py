@@ -13,6 +13,8 @@ from dataclasses import dataclass
 from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram, ProcessCollector
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from api_schemas.common import ErrorDetail, ErrorResponse
+
 LATENCY_BUCKETS = (0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10)
 CYCLE_BUCKETS = (2e-5, 5e-5, 1e-4, 2e-4, 3e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2)
 JOB_BUCKETS = (0.1, 0.5, 1, 2.5, 5, 10, 30, 60, 120, 300, 600, 1800, 3600)
@@ -163,11 +165,10 @@ class BodyLimitMiddleware:
 
 
 async def _reject(send: Send, limit: int) -> None:
-    import json
-
-    body = json.dumps({"error": {"code": "limit_exceeded", "field": "<body>",
-                                 "message": f"request body exceeds {limit} bytes"},
-                       "errors": []}).encode()
+    detail = ErrorDetail(code="limit_exceeded", field="<body>",
+                         message=f"request body exceeds {limit} bytes")
+    body = ErrorResponse(error=detail, errors=[detail]).model_dump_json(
+        exclude_none=True).encode()
     await send({"type": "http.response.start", "status": 413,
                 "headers": [(b"content-type", b"application/json"),
                             (b"content-length", str(len(body)).encode())]})
