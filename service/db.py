@@ -183,7 +183,8 @@ class Database:
     def reclaim(self) -> None:
         """Give freed pages back to the file system (incremental vacuum) and truncate the WAL."""
         with self._lock:
-            self._conn.execute("PRAGMA incremental_vacuum").fetchall()
+            # executescript steps the pragma to completion (execute frees one page per step)
+            self._conn.executescript("PRAGMA incremental_vacuum;")
             self._conn.execute("PRAGMA wal_checkpoint(TRUNCATE)").fetchall()
 
     def size_bytes(self) -> int:

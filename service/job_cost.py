@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import threading
 
-# s/pose of a wrench-feasibility map on one worker (8 cables, measured on a 2-core box), and
-# seconds for an unsized job (a calibration)
-DEFAULT_RATE_S = {"workspace": 2e-4}
+# s/pose of a wrench-feasibility map on one worker and s/sample of a sampled trajectory with its
+# tension scan (8 cables, measured on a 2-core box: ~70 µs), and seconds for an unsized job
+# (a calibration)
+DEFAULT_RATE_S = {"workspace": 2e-4, "trajectory": 1e-4}
 DEFAULT_UNSIZED_S = 30.0
 SMOOTHING = 0.3  # weight of the newest job
 

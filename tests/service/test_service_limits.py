@@ -90,6 +90,24 @@ def test_retention_drops_oldest_finished_first() -> None:
     assert expired(jobs, RetentionPolicy(100, 1e9, 10**9), now) == []
 
 
+def test_deleted_results_give_the_disk_back(tmp_path: Path) -> None:
+    import os
+
+    from service.db import Database
+
+    db = Database(tmp_path / "d.sqlite3")
+    db.insert_job("j1", "workspace", None, {})
+    db.finish_job("j1", "npz-v1", os.urandom(3_000_000), state="succeeded",
+                  result_bytes=3_000_000)
+    db.reclaim()
+    assert db.size_bytes() > 3_000_000
+    assert db.delete_jobs(["j1"]) == 1
+    db.reclaim()
+    assert db.query("PRAGMA freelist_count")[0][0] == 0
+    assert db.size_bytes() < 500_000
+    db.close()
+
+
 # -- jobs: memory and disk given back, back-pressure --------------------------------------------
 
 @pytest.fixture
