@@ -1,6 +1,13 @@
-"""Geometry, wrench matrix and cable lengths."""
+"""Geometry, wrench matrix and cable lengths.
+
+A pose where an answer is not finite (a cable of zero length has no direction) is a 422
+``undefined_result`` naming ``pose`` / ``poses`` (service/errors.py), never NaN or null where
+the schema says number."""
 
 from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import numpy as np
 from fastapi import APIRouter
@@ -14,10 +21,21 @@ from api_schemas.kinematics import (
 )
 from models.drives import motor_positions
 from models.kinematics import cable_geometry, cable_lengths, wrench_from_geometry
+from service.convert import NonFinite, numbers
 from service.deps import RobotDep, StateDep
-from service.errors import limit_exceeded
+from service.errors import UndefinedResult, limit_exceeded
 
 router = APIRouter(prefix="/robots/{robot_id}", tags=["kinematics"])
+
+
+@contextmanager
+def _defined(field: str) -> Iterator[None]:
+    """:class:`NonFinite` inside -> 422 ``undefined_result`` naming ``field``."""
+    try:
+        yield
+    except NonFinite as exc:
+        raise UndefinedResult(f"{exc.what} is not defined at this pose (a cable of zero "
+                              "length?)", field) from None
 
 
 def pose_or_home(rec_pose: list[float] | None, home: np.ndarray) -> np.ndarray:
@@ -29,12 +47,14 @@ def geometry(body: PoseRequest, rec: RobotDep) -> GeometryResponse:
     robot = rec.robot
     pose = pose_or_home(body.pose, robot.home_pose)
     g = cable_geometry(robot, pose, body.model)
-    return GeometryResponse(
-        pose=pose.tolist(), model=body.model, lengths=g.lengths.tolist(),
-        free_lengths=g.free_lengths.tolist(), wrap_lengths=g.wrap_lengths.tolist(),
-        unit_vectors=g.unit_vectors.tolist(), exit_points=np.asarray(g.exit_points).tolist(),
-        anchors=g.anchors.tolist(), motor_positions=motor_positions(robot, g.lengths).tolist(),
-    )
+    with _defined("pose"):
+        return GeometryResponse(
+            pose=pose.tolist(), model=body.model, lengths=numbers(g.lengths),
+            free_lengths=numbers(g.free_lengths), wrap_lengths=numbers(g.wrap_lengths),
+            unit_vectors=numbers(g.unit_vectors, "the cable direction"),
+            exit_points=numbers(g.exit_points), anchors=numbers(g.anchors),
+            motor_positions=numbers(motor_positions(robot, g.lengths)),
+        )
 
 
 @router.post("/wrench-matrix", response_model=WrenchMatrixResponse, summary="Wrench matrix W")
@@ -44,10 +64,12 @@ def wrench_matrix(body: PoseRequest, rec: RobotDep) -> WrenchMatrixResponse:
     W = wrench_from_geometry(cable_geometry(robot, pose, body.model))
     if robot.dof == 3:
         W = W[:3]
+    with _defined("pose"):
+        matrix = numbers(W, "W")
     s = np.linalg.svd(W, compute_uv=False)
     rank = int(np.sum(s > 1e-9 * max(float(s[0]), 1.0)))
     cond = float(s[0] / s[-1]) if s[-1] > 0 else float("1e300")
-    return WrenchMatrixResponse(pose=pose.tolist(), model=body.model, matrix=W.tolist(),
+    return WrenchMatrixResponse(pose=pose.tolist(), model=body.model, matrix=matrix,
                                 singular_values=s.tolist(), rank=rank,
                                 condition_number=min(cond, 1e300))
 
@@ -59,5 +81,6 @@ def lengths(body: CableLengthsRequest, rec: RobotDep, state: StateDep) -> CableL
         raise limit_exceeded(f"at most {state.settings.max_batch_poses} poses per request", "poses")
     robot = rec.robot
     L = cable_lengths(robot, np.asarray(body.poses, dtype=float), body.model)
-    return CableLengthsResponse(model=body.model, lengths=L.tolist(),
-                                motor_positions=motor_positions(robot, L).tolist())
+    with _defined("poses"):
+        return CableLengthsResponse(model=body.model, lengths=numbers(L),
+                                    motor_positions=numbers(motor_positions(robot, L)))

@@ -365,3 +365,25 @@ def test_stream_error_replies_carry_an_action(tc: TestClient,
         monkeypatch.undo()
         ws.send_text(json.dumps({"seq": 6, "pose": ROWC_POSE}))
         assert json.loads(ws.receive_text())["status"] == "feasible"
+
+
+def test_undefined_geometry_is_422_naming_the_pose(
+        tc: TestClient, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A NaN in a numbers-only geometry answer (a cable of zero length has no direction) is a
+    422 ``undefined_result`` naming ``pose``, never null in a number field and never a 500."""
+    import dataclasses
+
+    import service.routes.kinematics as kin
+
+    real = kin.cable_geometry
+
+    def nan_directions(*a: Any, **k: Any) -> Any:
+        g = real(*a, **k)
+        return dataclasses.replace(g, unit_vectors=np.full_like(g.unit_vectors, np.nan))
+
+    monkeypatch.setattr(kin, "cable_geometry", nan_directions)
+    for path in ("geometry", "wrench-matrix"):
+        r = tc.post(f"{API}/robots/rowc/{path}", json={"pose": ROWC_POSE})
+        assert r.status_code == 422, r.text
+        assert r.json()["error"]["code"] == "undefined_result"
+        assert r.json()["error"]["field"] == "pose"
