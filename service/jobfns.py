@@ -72,17 +72,21 @@ def workspace_png(robot: Robot, wmap: Any) -> bytes:
 
 
 def compute_workspace(robot: Robot, req: WorkspaceRequest, progress: Any = None,
-                      cancel: Any = None, executor: Any = "serial") -> Any:
-    """The solver's WorkspaceMap for a request (raises JobCancelled when cancelled)."""
+                      cancel: Any = None, executor: Any = "serial",
+                      chunk_size: int | None = None) -> Any:
+    """The solver's WorkspaceMap for a request (raises JobCancelled when cancelled).
+
+    ``chunk_size``: poses between two cancellation checks (default: the solver's)."""
     from solvers.workspace import MapStatus, compute_map
 
     spec = workspace_spec(robot, req)
+    extra = {} if chunk_size is None else {"chunk_size": chunk_size}
     wmap = compute_map(
         robot, spec, orientations=None if req.orientations is None else np.array(req.orientations),
         orientation_mode=req.orientation_mode, external_wrench_box=_box(req.external_wrench_box),
         acceleration_box=_box(req.acceleration_box), remove_cable=req.remove_cable,
         wrench_closure=req.wrench_closure, model=req.model, tolerance=req.tolerance,
-        executor=executor, progress=progress, cancel=cancel,
+        executor=executor, progress=progress, cancel=cancel, **extra,
     )
     if wmap.status is MapStatus.CANCELLED:
         raise JobCancelled("workspace")

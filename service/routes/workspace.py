@@ -31,6 +31,7 @@ from service.sync_budget import Deadline, budget_exceeded
 
 router = APIRouter(prefix="/robots/{robot_id}", tags=["workspace"])
 JOB_ROUTE = "POST /api/v1/robots/{id}/workspace/jobs"
+SYNC_CHUNK = 128  # poses between two budget checks (a 12-cable robot: ~0.5 s at worst)
 
 
 def _check_sync_size(body: WorkspaceRequest, state: AppState, hint: str) -> None:
@@ -44,7 +45,7 @@ def _check_sync_size(body: WorkspaceRequest, state: AppState, hint: str) -> None
 def _within_budget(robot: Robot, body: WorkspaceRequest, state: AppState) -> Any:
     seconds = state.settings.sync_budget_s
     try:
-        return compute_workspace(robot, body, cancel=Deadline(seconds))
+        return compute_workspace(robot, body, cancel=Deadline(seconds), chunk_size=SYNC_CHUNK)
     except JobCancelled:
         raise budget_exceeded(seconds, f"submit a job ({JOB_ROUTE})") from None
 
