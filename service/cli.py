@@ -4,8 +4,9 @@
                [--realtime]
     cdpr robots [list | show ID | create FILE [--id ID] | update ID FILE [--expected-version N]
                  | delete ID]
-    cdpr polygon ROBOT [--pose x y z φx φy φz] [--wrench ...] [--nu 0.5]
-    cdpr distribute ROBOT [--pose ...] [--method M] [--nu ν] [--wrench ...]
+    cdpr polygon ROBOT [--pose x y z φx φy φz] [--wrench ...] [--nu 0.5] [--t-min N..] [--t-max N..]
+    cdpr distribute ROBOT [--pose ...] [--method M] [--nu ν] [--wrench ...] [--t-min N..]
+                    [--t-max N..]   (bounds: one value, or one per cable [N])
     cdpr workspace ROBOT [--slice z=1.5] [--grid 20 20 20] [--job] [--plot out.png]
     cdpr trajectory ROBOT (--to x y z φx φy φz | --reference NAME | --gcode FILE) [--out f.json]
     cdpr estop ROBOT --pose ... --twist ... [--strategy window --window 0.5]
@@ -95,6 +96,10 @@ def _wrench_kw(args: argparse.Namespace) -> dict[str, Any]:
         kw["external_wrench"] = args.wrench
     if getattr(args, "model", None):
         kw["model"] = args.model
+    for bound in ("t_min", "t_max"):  # one value for every cable, or one per cable [N]
+        value = getattr(args, bound, None)
+        if value is not None:
+            kw[bound] = value[0] if len(value) == 1 else value
     return kw
 
 
@@ -321,11 +326,19 @@ def build_parser() -> argparse.ArgumentParser:
         q.set_defaults(fn=fn)
         return q
 
+    def tension_bounds(q: argparse.ArgumentParser) -> None:
+        for flag in ("--t-min", "--t-max"):
+            q.add_argument(flag, type=float, nargs="+", default=None, metavar="N",
+                           help="tension bound for this call [N]: one value, or one per cable "
+                                "(default: the robot's)")
+
     q = robot_cmd("polygon", cmd_polygon, "feasible polygon, barycenter, SO and IS")
     q.add_argument("--wrench", **_floats(6), help="external wrench [N, N·m]")
     q.add_argument("--nu", type=float, default=0.5)
+    tension_bounds(q)
     q = robot_cmd("distribute", cmd_distribute, "tension distribution")
     q.add_argument("--wrench", **_floats(6))
+    tension_bounds(q)
     q.add_argument("--method", default="barycenter")
     q.add_argument("--nu", type=float, default=0.0)
     q = robot_cmd("workspace", cmd_workspace, "wrench-feasible workspace map")

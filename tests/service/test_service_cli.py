@@ -103,3 +103,24 @@ def test_local_errors_are_one_line_with_exit_code_2(
     assert err.count("\n") == 1
     assert main([*base, "estimate", "rowc", "--samples", str(tmp_path / "missing.json")]) == 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_tension_bounds_per_call(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """--t-min/--t-max reach the solver: a scalar for every cable, or one value per cable."""
+    base = ["--local", "--db", str(tmp_path / "b.sqlite3")]
+    pose = ["--pose", "1.5", "0.35", "0.59", "0", "0", "0"]
+    assert main([*base, "distribute", "rowc", *pose, "--t-min", "20", "--t-max", "100"]) == 0
+    t = _json(capsys)["tensions"]
+    assert min(t) >= 20 - 1e-6
+    assert max(t) <= 100 + 1e-6
+    per_cable = [str(v) for v in (30, 10, 10, 10, 10, 10, 10, 10)]
+    assert main([*base, "distribute", "rowc", *pose, "--t-min", *per_cable]) == 0
+    assert _json(capsys)["tensions"][0] >= 30 - 1e-6
+    assert main([*base, "polygon", "rowc", *pose, "--t-max", "60"]) == 0
+    corners = _json(capsys)["corner_tensions"]
+    assert corners
+    assert max(max(c) for c in corners) <= 60 + 1e-6  # every corner has some t_i = 60
+    assert any(abs(max(c) - 60) < 1e-6 for c in corners)
+    # a bound below t_min is refused with a clear message and exit code 2
+    assert main([*base, "distribute", "rowc", *pose, "--t-min", "-5"]) == 2
+    assert "t_min" in capsys.readouterr().err
