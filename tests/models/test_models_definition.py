@@ -158,3 +158,44 @@ def test_unparsable_text():
     assert err.value.field == "<document>"
     with pytest.raises(DefinitionError):
         parse_definition("- a\n- b\n", "yaml")
+
+
+def test_yaml_aliases_are_refused_before_they_expand():
+    """A billion-laughs document (3 KB, ~10⁷ values once expanded) is refused at its first
+    anchor; nothing is expanded."""
+    from models.definition import load_document
+
+    bomb = "\n".join(["a0: &a0 [x, x, x, x, x, x, x, x, x, x]"] +
+                     [f"a{k}: &a{k} [" + ", ".join([f"*a{k - 1}"] * 10) + "]"
+                      for k in range(1, 8)])
+    with pytest.raises(DefinitionError, match="aliases") as exc:
+        load_document(bomb, "yaml")
+    assert exc.value.field == "<document>"
+    with pytest.raises(DefinitionError, match="aliases"):
+        parse_definition("base: &b {x: 1}\nother: *b\n", "yaml")
+
+
+def test_yaml_values_stay_json(tmp_path):
+    """Dates in unknown keys are kept as strings; binary, sets and non-string keys are refused
+    with a field; documents beyond the node bound are refused."""
+    from models.definition import MAX_DOCUMENT_NODES, check_document, load_document
+
+    data = robot_to_dict(preset("rowc"))
+    text = yaml.safe_dump(dict(data, commissioned="X")).replace("commissioned: X",
+                                                                "commissioned: 2024-05-01")
+    doc = load_document(text, "yaml")
+    assert doc["commissioned"] == "2024-05-01"
+    json.dumps(doc)  # storable
+    robot_from_dict(doc)
+    for bad, field in (("x: !!binary aGVsbG8=", "x"), ("x: !!set {a: null}", "x"),
+                       ("1: 2", "<document>")):
+        with pytest.raises(DefinitionError) as exc:
+            load_document(bad, "yaml")
+        assert exc.value.field == field
+    with pytest.raises(DefinitionError, match="values"):
+        check_document({"junk": [0] * (MAX_DOCUMENT_NODES + 1)})
+    big = dict(data, reference_poses={f"p{k}": data["reference_poses"]["home"]
+                                      for k in range(100)})
+    with pytest.raises(DefinitionError) as exc:
+        robot_from_dict(big)
+    assert exc.value.field == "reference_poses"
