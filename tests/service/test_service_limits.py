@@ -338,3 +338,32 @@ def test_a_killed_job_worker_fails_its_job_and_the_pool_recovers(tmp_path: Path)
         again = c.post("/api/v1/robots/rowc/workspace/jobs", json=SMALL, headers=AUTH)
         assert again.status_code == 202, again.text
         assert _wait(c, again.json()["id"])["state"] == "succeeded"
+
+
+def test_a_version_3_database_migrates_with_its_jobs_and_robots(tmp_path: Path) -> None:
+    """Rows written before migration 4 stay readable: a JSON job result, the robot series (its
+    last version is recorded, so a re-created robot continues after it)."""
+    from service.db import MIGRATIONS, Database
+    from service.jobs import JobRunner
+    from service.metrics import Metrics
+
+    path = tmp_path / "v3.sqlite3"
+    con = sqlite3.connect(path)
+    con.execute("CREATE TABLE schema_version (version INTEGER PRIMARY KEY, applied_at TEXT)")
+    for number, script in enumerate(MIGRATIONS[:3], start=1):
+        con.executescript(script)
+        con.execute("INSERT INTO schema_version VALUES (?, 'then')", (number,))
+    con.execute("INSERT INTO jobs (id, kind, state, submitted_at, finished_at, result) VALUES "
+                "('old', 'workspace', 'succeeded', '2026-01-01T00:00:00.000Z', "
+                "'2026-01-01T00:00:01.000Z', ?)", (json.dumps({"n_points": 3}),))
+    con.execute("INSERT INTO robots VALUES ('bot', 2, 'bot', '{}', 'x', 'then', '{}')")
+    con.commit()
+    con.close()
+    db = Database(path)
+    assert db.schema_version == len(MIGRATIONS)
+    assert db.query("SELECT last_version FROM robot_ids WHERE id = 'bot'")[0][0] == 2
+    runner = JobRunner(db, Metrics.create())
+    info, result = runner.result("old")
+    assert result == {"n_points": 3}
+    assert info.state == "succeeded"
+    db.close()
