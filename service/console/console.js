@@ -1,0 +1,375 @@
+// CDPR operator console: page shell, robot and definition view, pose/wrench controls and the
+// tension view. Workspace jobs, the stop planner and the live view are in their own modules.
+
+import { ApiError, api, coalesce, getToken, setToken } from "./api.js";
+import { EstopView } from "./estop.js";
+import { FrameView } from "./frame3d.js";
+import { LiveView } from "./live.js";
+import {
+  POSE_LABELS, S, WRENCH_LABELS, anchorPoints, emit, exitPoints, frameBox, onError, subscribe,
+  tensionBounds,
+} from "./state.js";
+import { fmt, kvTable } from "./svg.js";
+import { drawBars, drawPolygon } from "./tension.js";
+import { WorkspaceView } from "./workspace.js";
+
+const $ = (id) => document.getElementById(id);
+const TABS = ["robot", "tension", "workspace", "estop", "live"];
+
+// -- messages ------------------------------------------------------------------------------------
+const banners = new Map();  // source -> text
+
+/** Red banner for a status that asks for an emergency stop (null clears that source). */
+export function setBanner(source, text) {
+  if (text) banners.set(source, text); else banners.delete(source);
+  const b = $("banner");
+  b.textContent = [...banners.values()].join("  ·  ");
+  b.hidden = banners.size === 0;
+}
+
+let noticeTimer = null;
+export function notice(text) {
+  const n = $("notice");
+  n.textContent = text;
+  n.hidden = !text;
+  if (noticeTimer) clearTimeout(noticeTimer);
+  if (text) noticeTimer = setTimeout(() => { n.hidden = true; }, 8000);
+}
+
+function describe(err) {
+  if (err instanceof ApiError) return `${err.status} ${err.code}: ${err.message}`;
+  return String(err && err.message ? err.message : err);
+}
+
+onError((err) => notice(describe(err)));
+
+// -- token ---------------------------------------------------------------------------------------
+function showToken() {
+  $("token-state").textContent = getToken() ? "token set (this tab only)" : "no token";
+}
+
+function initToken() {
+  const input = $("token-input");
+  const use = () => {
+    setToken(input.value.trim());
+    input.value = "";
+    showToken();
+    notice(getToken() ? "token kept for this tab (sessionStorage), sent as a bearer header" : "");
+  };
+  $("token-use").addEventListener("click", use);
+  input.addEventListener("keydown", (e) => { if (e.key === "Enter") { e.preventDefault(); use(); } });
+  $("token-forget").addEventListener("click", () => { setToken(null); showToken(); });
+  showToken();
+}
+
+// -- tabs ----------------------------------------------------------------------------------------
+let currentTab = "robot";
+const tabListeners = [];
+
+function showTab(name) {
+  if (!TABS.includes(name)) name = "robot";
+  currentTab = name;
+  for (const t of TABS) {
+    $("view-" + t).hidden = t !== name;
+    $("tab-" + t).setAttribute("aria-selected", String(t === name));
+  }
+  if (window.location.hash !== "#" + name) window.history.replaceState(null, "", "#" + name);
+  for (const fn of tabListeners) fn(name);
+}
+
+export function onTab(fn) { tabListeners.push(fn); }
+export function activeTab() { return currentTab; }
+
+function initTabs() {
+  for (const t of TABS) $("tab-" + t).addEventListener("click", () => showTab(t));
+  window.addEventListener("hashchange", () => showTab(window.location.hash.slice(1)));
+}
+
+// -- pose, wrench and options --------------------------------------------------------------------
+const poseInputs = [];   // [range, number] per coordinate
+
+function numberInput(value, step, onInput) {
+  const n = document.createElement("input");
+  n.type = "number";
+  n.step = String(step);
+  n.value = String(value);
+  n.addEventListener("input", () => { const v = Number(n.value); if (Number.isFinite(v)) onInput(v); });
+  return n;
+}
+
+function buildPoseControls(robot) {
+  const box = frameBox(robot);
+  const holder = $("pose-controls");
+  holder.replaceChildren();
+  poseInputs.length = 0;
+  POSE_LABELS.forEach((label, k) => {
+    const angle = k >= 3;
+    const lo = angle ? -0.6 : (box ? box.min[k] : -2);
+    const hi = angle ? 0.6 : (box ? box.max[k] : 2);
+    const step = angle ? 0.005 : 0.005;
+    const row = document.createElement("div");
+    row.className = "slider";
+    const lab = document.createElement("label");
+    lab.textContent = label;
+    const range = document.createElement("input");
+    range.type = "range";
+    range.min = String(lo);
+    range.max = String(hi);
+    range.step = String(step);
+    range.id = "pose-" + k;
+    range.setAttribute("aria-label", `${label} [${angle ? "rad" : "m"}]`);
+    const num = numberInput(S.pose[k], step, (v) => setPoseCoord(k, v, "number"));
+    num.id = "pose-num-" + k;
+    num.title = angle ? "rad" : "m";
+    range.addEventListener("input", () => setPoseCoord(k, Number(range.value), "range"));
+    lab.htmlFor = range.id;
+    row.append(lab, range, num);
+    holder.appendChild(row);
+    poseInputs.push([range, num]);
+  });
+  showPose();
+}
+
+function showPose(except = null) {
+  poseInputs.forEach(([range, num], k) => {
+    if (except !== "range") range.value = String(S.pose[k]);
+    if (except !== "number") num.value = S.pose[k].toFixed(4).replace(/\.?0+$/, "") || "0";
+  });
+}
+
+function setPoseCoord(k, v, source) {
+  S.pose = S.pose.slice();
+  S.pose[k] = v;
+  showPose(source);
+  emit("pose");
+}
+
+export function setPose(pose) {
+  S.pose = pose.slice();
+  showPose();
+  emit("pose");
+}
+
+function buildWrenchControls() {
+  const holder = $("wrench-controls");
+  holder.replaceChildren();
+  WRENCH_LABELS.forEach((label, k) => {
+    const lab = document.createElement("label");
+    lab.textContent = label;
+    const n = numberInput(S.wrench[k], k < 3 ? 10 : 1, (v) => {
+      S.wrench = S.wrench.slice();
+      S.wrench[k] = v;
+      emit("wrench");
+    });
+    n.id = "wrench-" + k;
+    n.title = k < 3 ? "N" : "N·m";
+    lab.htmlFor = n.id;
+    holder.append(lab, n);
+  });
+}
+
+function initOptions() {
+  $("method-select").addEventListener("change", (e) => { S.method = e.target.value; emit("options"); });
+  $("model-select").addEventListener("change", (e) => { S.model = e.target.value; emit("options"); });
+  $("nu-input").addEventListener("input", (e) => {
+    S.nu = Number(e.target.value);
+    $("nu-out").textContent = S.nu.toFixed(2);
+    emit("options");
+  });
+  $("pose-home").addEventListener("click", () => { if (S.robot) setPose(S.robot.home_pose); });
+}
+
+// -- robots --------------------------------------------------------------------------------------
+async function loadRobots() {
+  const list = await api("/robots");
+  const sel = $("robot-select");
+  sel.replaceChildren();
+  for (const r of list.robots) {
+    const o = document.createElement("option");
+    o.value = r.id;
+    o.textContent = `${r.id} (v${r.version})`;
+    sel.appendChild(o);
+  }
+  sel.addEventListener("change", () => selectRobot(sel.value).catch((e) => notice(describe(e))));
+  if (list.robots.length) await selectRobot(list.robots[0].id);
+  else notice("no robots in the registry");
+}
+
+async function selectRobot(id) {
+  const robot = await api(`/robots/${encodeURIComponent(id)}`);
+  S.robot = robot;
+  [S.tMin, S.tMax] = tensionBounds(robot);
+  S.pose = robot.home_pose.slice();
+  S.tensions = null;
+  $("robot-summary").textContent =
+    `${robot.kind}, ${robot.cables} cables, ${robot.dof} DoF, redundancy ${robot.redundancy}`;
+  buildPoseControls(robot);
+  showDefinition(robot);
+  emit("robot");
+}
+
+function showDefinition(robot) {
+  const def = robot.definition || {};
+  const box = frameBox(robot);
+  const platform = def.platform || {};
+  const drives = def.drives || {};
+  kvTable($("robot-table"), [
+    ["id / version", `${robot.id} / v${robot.version}${robot.preset ? " (preset)" : ""}`],
+    ["kind", `${robot.kind}, ${robot.dof} DoF`],
+    ["cables m", `${robot.cables} (redundancy ${robot.redundancy})`],
+    ["frame box [m]", box ? `[${box.min.map((v) => fmt(v)).join(", ")}] – [${box.max.map((v) => fmt(v)).join(", ")}]` : "–"],
+    ["tension bounds [N]", `${fmt(Math.min(...S.tMin))} … ${fmt(Math.max(...S.tMax))}`],
+    ["platform mass [kg]", fmt(platform.mass)],
+    ["winch radius [m] / gear", `${fmt(drives.winch_radius)} / ${fmt(drives.gear_ratio)}`],
+    ["pulleys", (def.cables || []).some((c) => c.pulley) ? "swivel pulleys (model II)" : "none"],
+    ["home pose", robot.home_pose.map((v) => fmt(v)).join(", ")],
+  ]);
+}
+
+// -- geometry and tensions at the pose -----------------------------------------------------------
+let frameView = null;
+let lastGeometry = null;
+let lastPolygonD = null;
+
+function poseBody() {
+  return { pose: S.pose, model: S.model };
+}
+
+async function updateGeometry() {
+  if (!S.robot) return;
+  const id = encodeURIComponent(S.robot.id);
+  lastGeometry = await api(`/robots/${id}/geometry`, { method: "POST", body: poseBody() });
+  drawFrame();
+  const t = S.tensions;
+  const rows = lastGeometry.lengths.map((l, i) => [i + 1, l, lastGeometry.motor_positions[i],
+    t ? t[i] : null]);
+  const table = $("cable-table");
+  table.replaceChildren();
+  const head = document.createElement("tr");
+  for (const h of ["cable", "length [m]", "motor [rad]", "tension [N]"]) {
+    const th = document.createElement("th"); th.textContent = h; head.appendChild(th);
+  }
+  table.appendChild(head);
+  for (const r of rows) {
+    const tr = document.createElement("tr");
+    r.forEach((v, k) => {
+      const td = document.createElement("td");
+      td.textContent = k === 0 ? String(v) : fmt(v, k === 3 ? 1 : 4);
+      tr.appendChild(td);
+    });
+    table.appendChild(tr);
+  }
+}
+
+function drawFrame() {
+  if (!S.robot || !frameView) return;
+  frameView.set({
+    exits: exitPoints(S.robot), box: frameBox(S.robot), pose: S.pose, geometry: lastGeometry,
+    platformAnchors: platformAnchorsOf(S.robot), tensions: S.tensions, tMin: S.tMin, tMax: S.tMax,
+  });
+}
+
+const anchorCache = new WeakMap();
+function platformAnchorsOf(robot) {
+  if (!anchorCache.has(robot)) anchorCache.set(robot, anchorPoints(robot));
+  return anchorCache.get(robot);
+}
+
+function wrenchBody() {
+  const body = { pose: S.pose, model: S.model, nu: S.nu };
+  if (S.wrench.some((v) => v !== 0)) body.external_wrench = S.wrench;
+  return body;
+}
+
+async function updateTension() {
+  if (!S.robot) return;
+  const id = encodeURIComponent(S.robot.id);
+  const twoRedundant = S.robot.redundancy === 2;
+  const [poly, dist] = await Promise.all([
+    twoRedundant
+      ? api(`/robots/${id}/polygon`, { method: "POST", body: { ...wrenchBody(), sotda: "sotda_corners" } })
+      : Promise.resolve(null),
+    api(`/robots/${id}/distribute`, {
+      method: "POST",
+      body: { ...wrenchBody(), method: twoRedundant ? S.method : "qp_min_norm" },
+    }),
+  ]);
+  S.tensions = dist.feasible ? dist.tensions : null;
+  const svg = $("polygon-svg");
+  if (poly) {
+    lastPolygonD = drawPolygon(svg, poly);
+    svg.dataset.revision = String(Number(svg.dataset.revision || 0) + 1);
+    kvTable($("polygon-table"), [
+      ["kind / status", `${poly.kind} / ${poly.status}`, poly.kind === "empty" ? "bad" : ""],
+      ["corners", String(poly.vertices.length)],
+      ["area [N²]", fmt(poly.area, 1)],
+      ["barycenter λ", poly.barycenter.lam ? poly.barycenter.lam.map((v) => fmt(v, 1)).join(", ") : "–"],
+      ["SOTDA λ", poly.so && poly.so.lam ? poly.so.lam.map((v) => fmt(v, 1)).join(", ") : "–"],
+      ["ν-intermediate λ", poly.intermediate && poly.intermediate.lam ?
+        poly.intermediate.lam.map((v) => fmt(v, 1)).join(", ") : "–"],
+    ]);
+  } else {
+    svg.replaceChildren();
+    kvTable($("polygon-table"), [["polygon", `needs redundancy 2 (this robot: ${S.robot.redundancy}); `
+      + "tensions by qp_min_norm"]]);
+  }
+  const markers = poly ? {
+    bm: poly.barycenter.lam ? poly.barycenter.tensions : null,
+    so: poly.so ? poly.so.tensions : null,
+    is: poly.intermediate ? poly.intermediate.tensions : null,
+  } : {};
+  drawBars($("bars-svg"), dist.tensions, S.tMin, S.tMax, markers);
+  $("tension-method").textContent = `(${dist.method})`;
+  const bad = dist.action === "emergency_stop";
+  kvTable($("distribution-table"), [
+    ["status", dist.status, bad ? "bad" : "good"],
+    ["action", dist.action, bad ? "bad" : ""],
+    ["residual ‖W t + w‖∞ [N]", fmt(dist.residual)],
+    ["margin to t_min / t_max [N]", `${fmt(dist.margin_min, 1)} / ${fmt(dist.margin_max, 1)}`],
+    ["wrench balanced [N, N·m]", dist.wrench.map((v) => fmt(v, 1)).join(", ")],
+    ["server compute [µs]", fmt(dist.compute_us, 0)],
+    ["message", dist.message || "–"],
+  ]);
+  setBanner("tension", bad
+    ? `${dist.status.toUpperCase()} at this pose and wrench (${dist.method}) — action: emergency_stop`
+      + (dist.message ? ` — ${dist.message}` : "")
+    : null);
+  drawFrame();
+}
+
+const refresh = coalesce(async () => {
+  try {
+    await Promise.all([updateTension(), updateGeometry()]);
+  } catch (err) {
+    notice(describe(err));
+  }
+}, 30);
+
+subscribe((kind) => {
+  if (kind === "robot" || kind === "pose" || kind === "wrench" || kind === "options") refresh();
+});
+
+/** The `d` of the last polygon drawn (tests read it through the DOM as well). */
+export function polygonPath() { return lastPolygonD; }
+
+// -- start ---------------------------------------------------------------------------------------
+async function main() {
+  initToken();
+  initTabs();
+  initOptions();
+  buildWrenchControls();
+  frameView = new FrameView($("frame-svg"));
+  const ctx = { notice, setBanner, describe, onTab, activeTab };
+  new WorkspaceView(ctx);
+  new EstopView(ctx);
+  new LiveView(ctx);
+  showTab(window.location.hash.slice(1) || "robot");
+  try {
+    await loadRobots();
+    document.body.dataset.ready = "true";
+  } catch (err) {
+    notice("cannot load the robots: " + describe(err));
+  }
+}
+
+main();

@@ -1,0 +1,65 @@
+// The console's shared state: the selected robot, the pose and wrench the operator sets, the
+// distribution options; views subscribe to changes.
+
+export const POSE_LABELS = ["x", "y", "z", "φx", "φy", "φz"];
+export const WRENCH_LABELS = ["fx", "fy", "fz", "mx", "my", "mz"];
+
+export const S = {
+  robot: null,        // RobotDetail (GET /robots/{id})
+  pose: [0, 0, 0, 0, 0, 0],
+  wrench: [0, 0, 0, 0, 0, 0],  // external wrench w_e [N, N·m]
+  method: "barycenter",
+  nu: 0.5,
+  model: "I",
+  tMin: [],
+  tMax: [],
+  tensions: null,     // the applied distribution's tensions at the pose (for the frame colours)
+};
+
+const listeners = [];
+
+/** fn(kind): kind is 'robot', 'pose', 'wrench', 'options' or 'tensions'. */
+export function subscribe(fn) { listeners.push(fn); }
+
+export function emit(kind) {
+  for (const fn of listeners) {
+    try { fn(kind); } catch (err) { reportError(err); }
+  }
+}
+
+let errorSink = null;
+export function onError(fn) { errorSink = fn; }
+export function reportError(err) { if (errorSink) errorSink(err); }
+
+function perCable(value, m, fallback) {
+  if (Array.isArray(value)) return value.map(Number);
+  const v = value === undefined || value === null ? fallback : Number(value);
+  return Array(m).fill(v);
+}
+
+/** Per-cable tension bounds [N] from the definition's tension_limits (scalar or per cable). */
+export function tensionBounds(robot) {
+  const def = robot.definition || {};
+  const lim = def.tension_limits || {};
+  const m = robot.cables;
+  return [perCable(lim.min, m, 0), perCable(lim.max, m, 1)];
+}
+
+/** The definition's frame box {min, max} [m], else the exit points' bounding box. */
+export function frameBox(robot) {
+  const def = robot.definition || {};
+  if (def.frame && def.frame.min && def.frame.max) return { min: def.frame.min, max: def.frame.max };
+  const pts = (def.cables || []).map((c) => c.exit_point);
+  if (!pts.length) return null;
+  const min = [0, 1, 2].map((k) => Math.min(...pts.map((p) => p[k])));
+  const max = [0, 1, 2].map((k) => Math.max(...pts.map((p) => p[k])));
+  return { min, max };
+}
+
+export function exitPoints(robot) {
+  return ((robot.definition || {}).cables || []).map((c) => c.exit_point);
+}
+
+export function anchorPoints(robot) {
+  return ((robot.definition || {}).cables || []).map((c) => c.anchor_point);
+}

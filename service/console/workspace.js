@@ -1,0 +1,206 @@
+// Workspace maps from background jobs: submit a slice (POST /robots/{id}/workspace/jobs), show
+// the progress while it runs (GET /jobs/{id}), cancel it (DELETE /jobs/{id}), draw the result
+// (GET /jobs/{id}/result) and the server's PNG (GET /jobs/{id}/plot.png, fetched with the token).
+
+import { api, apiRaw } from "./api.js";
+import { S, subscribe } from "./state.js";
+import { axes, clear, el, extent, fmt, kvTable } from "./svg.js";
+
+const $ = (id) => document.getElementById(id);
+const PLANE = { x: [1, 2], y: [0, 2], z: [0, 1] };
+const NAMES = ["x", "y", "z"];
+const POLL_MS = 400;
+
+export class WorkspaceView {
+  constructor(ctx) {
+    this.ctx = ctx;
+    this.job = null;
+    this.timer = null;
+    this.result = null;
+    this.imgUrl = null;
+    $("ws-submit").addEventListener("click", () => this.submit());
+    $("ws-cancel").addEventListener("click", () => this.cancel());
+    $("ws-axis").addEventListener("change", () => this.defaultLevel());
+    subscribe((kind) => {
+      if (kind === "robot") this.robotChanged();
+      if (kind === "pose" && this.result) this.draw();
+    });
+  }
+
+  robotChanged() {
+    const sel = $("ws-remove");
+    sel.replaceChildren();
+    const none = document.createElement("option");
+    none.value = ""; none.textContent = "none";
+    sel.appendChild(none);
+    for (let i = 0; i < S.robot.cables; i++) {
+      const o = document.createElement("option");
+      o.value = String(i); o.textContent = `cable ${i + 1}`;
+      sel.appendChild(o);
+    }
+    this.defaultLevel();
+    this.result = null;
+    clear($("ws-svg"));
+  }
+
+  defaultLevel() {
+    const k = NAMES.indexOf($("ws-axis").value);
+    if (S.robot) $("ws-value").value = String(Number(S.pose[k].toFixed(4)));
+  }
+
+  request() {
+    const n = Math.max(2, Math.min(200, Math.round(Number($("ws-n").value) || 24)));
+    const body = {
+      region: { kind: "slice", axis: $("ws-axis").value, value: Number($("ws-value").value),
+        shape: [n, n] },
+      orientations: [S.pose.slice(3)], model: S.model, plot: true, include_points: true,
+      wrench_closure: $("ws-closure").checked,
+    };
+    const rc = $("ws-remove").value;
+    if (rc !== "") body.remove_cable = Number(rc);
+    if (S.wrench.some((v) => v !== 0)) body.external_wrench_box = { min: S.wrench, max: S.wrench };
+    return body;
+  }
+
+  async submit() {
+    if (!S.robot) return;
+    this.stopPolling();
+    try {
+      const body = this.request();
+      this.request_ = body;
+      const job = await api(`/robots/${encodeURIComponent(S.robot.id)}/workspace/jobs`,
+        { method: "POST", body });
+      this.job = job;
+      this.robotId = S.robot.id;
+      $("ws-cancel").disabled = false;
+      this.show(job);
+      this.timer = setInterval(() => this.poll(), POLL_MS);
+    } catch (err) {
+      this.ctx.notice("workspace job: " + this.ctx.describe(err));
+    }
+  }
+
+  stopPolling() {
+    if (this.timer !== null) clearInterval(this.timer);
+    this.timer = null;
+  }
+
+  async poll() {
+    if (!this.job || this.polling) return;
+    this.polling = true;
+    try {
+      const job = await api(`/jobs/${encodeURIComponent(this.job.id)}`);
+      this.job = job;
+      this.show(job);
+      if (["succeeded", "failed", "cancelled"].includes(job.state)) {
+        this.stopPolling();
+        $("ws-cancel").disabled = true;
+        if (job.state === "succeeded") await this.fetchResult(job);
+      }
+    } catch (err) {
+      this.stopPolling();
+      $("ws-cancel").disabled = true;
+      this.ctx.notice("job: " + this.ctx.describe(err));
+    } finally {
+      this.polling = false;
+    }
+  }
+
+  show(job) {
+    const bar = $("ws-progress");
+    bar.value = job.state === "succeeded" ? 1 : job.progress;
+    const pct = Math.round((job.state === "succeeded" ? 1 : job.progress) * 100);
+    let text = `job ${job.id.slice(0, 8)}: ${job.state} ${pct} %`;
+    if (job.state === "running" && job.eta_s !== null && job.eta_s !== undefined) {
+      text += `, ETA ${fmt(job.eta_s, 1)} s`;
+    }
+    if (job.state === "queued" && job.cost) {
+      text += ` (${job.cost.queued_ahead} ahead, ≈ ${fmt(job.cost.estimated_s, 1)} s of work)`;
+    }
+    if (job.error) text += ` — ${job.error}`;
+    $("ws-state").textContent = text;
+    $("ws-state").dataset.state = job.state;
+  }
+
+  async cancel() {
+    if (!this.job) return;
+    try {
+      const job = await api(`/jobs/${encodeURIComponent(this.job.id)}`, { method: "DELETE" });
+      this.job = job;
+      this.show(job);
+      if (job.state !== "queued" && job.state !== "running") {
+        this.stopPolling();
+        $("ws-cancel").disabled = true;
+      }
+    } catch (err) {
+      this.ctx.notice("cancel: " + this.ctx.describe(err));
+    }
+  }
+
+  async fetchResult(job) {
+    const res = await api(`/jobs/${encodeURIComponent(job.id)}/result`);
+    this.result = res.result;
+    this.draw();
+    const r = this.result;
+    kvTable($("ws-table"), [
+      ["job", `${job.id} (${job.state})`],
+      ["slice", `${this.request_.region.axis} = ${fmt(this.request_.region.value)} m, `
+        + `${r.shape.join(" × ")} points`],
+      ["feasible fraction", `${fmt(100 * r.feasible_fraction, 1)} %`],
+      ["feasible area [m²]", fmt(r.feasible_area)],
+      ["LP fallbacks", String(r.lp_fallbacks)],
+      ["server time [s]", fmt(r.elapsed_s, 2)],
+    ]);
+    try {
+      const blob = await apiRaw(`/jobs/${encodeURIComponent(job.id)}/plot.png`, "blob");
+      if (this.imgUrl) URL.revokeObjectURL(this.imgUrl);
+      this.imgUrl = URL.createObjectURL(blob);
+      const img = $("ws-img");
+      img.src = this.imgUrl;
+      img.hidden = false;
+    } catch (err) {
+      this.ctx.notice("plot: " + this.ctx.describe(err));
+    }
+  }
+
+  draw() {
+    const svg = $("ws-svg");
+    clear(svg);
+    const r = this.result;
+    if (!r || !r.points) return;
+    const axis = this.request_.region.axis;
+    const [a, b] = PLANE[axis];
+    const us = r.points.map((p) => p[a]);
+    const vs = r.points.map((p) => p[b]);
+    const uniq = (xs) => [...new Set(xs.map((x) => x.toFixed(9)))].map(Number).sort((p, q) => p - q);
+    const ua = uniq(us);
+    const ub = uniq(vs);
+    const da = ua.length > 1 ? ua[1] - ua[0] : 0.1;
+    const db = ub.length > 1 ? ub[1] - ub[0] : 0.1;
+    const [u0, u1] = extent(us);
+    const [v0, v1] = extent(vs);
+    const box = { x: 56, y: 12, w: 450, h: 380 };
+    const { X, Y } = axes(svg, box, [u0 - da / 2, u1 + da / 2], [v0 - db / 2, v1 + db / 2],
+      { xlabel: `${NAMES[a]} [m]`, ylabel: `${NAMES[b]} [m]`, equal: true });
+    const margins = (r.margin || []).filter((m) => m !== null && m > 0);
+    const mmax = margins.length ? Math.max(...margins) : 1;
+    const cw = Math.abs(X(da) - X(0)) + 0.5;
+    const ch = Math.abs(Y(0) - Y(db)) + 0.5;
+    r.points.forEach((p, i) => {
+      const x = X(p[a]) - cw / 2;
+      const y = Y(p[b]) - ch / 2;
+      if (r.feasible[i]) {
+        const m = r.margin ? r.margin[i] : null;
+        const f = m === null ? 1 : Math.max(0.15, Math.min(1, m / mmax));
+        const g = [Math.round(200 - 154 * f), Math.round(230 - 105 * f), Math.round(201 - 151 * f)];
+        el("rect", { x, y, width: cw, height: ch, fill: `rgb(${g.join(",")})`, class: "cell-on" }, svg);
+      } else {
+        el("rect", { x, y, width: cw, height: ch, class: "cell-off" }, svg);
+      }
+    });
+    el("circle", { cx: X(S.pose[a]), cy: Y(S.pose[b]), r: 6, class: "here" }, svg);
+    $("ws-caption").textContent = `(${axis} = ${fmt(this.request_.region.value)} m, `
+      + `${fmt(100 * r.feasible_fraction, 1)} % feasible)`;
+    svg.dataset.cells = String(r.points.length);
+  }
+}
