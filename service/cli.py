@@ -391,6 +391,9 @@ def build_parser() -> argparse.ArgumentParser:
     from service.cli_tokens import add_parser as add_tokens_parser
 
     add_tokens_parser(sub)  # cdpr tokens create|list|rotate|revoke (service/cli_tokens.py)
+    from service.cli_design import add_parser as add_design_parser
+
+    add_design_parser(sub)  # cdpr design (calibration experiment design, service/cli_design.py)
     return p
 
 

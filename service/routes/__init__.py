@@ -7,6 +7,14 @@ from fastapi import APIRouter
 
 def domain_routers() -> list[APIRouter]:
     """Routers of the solver-backed endpoints (tension, workspace, trajectory, estimation)."""
-    from service.routes import estimation, tension, trajectory, workspace
+    from service.routes import (
+        estimation,
+        experiment_design,
+        model,
+        tension,
+        trajectory,
+        workspace,
+    )
 
-    return [tension.router, workspace.router, trajectory.router, estimation.router]
+    return [tension.router, workspace.router, trajectory.router, estimation.router,
+            experiment_design.router, model.router]

@@ -41,6 +41,16 @@ Self-calibration (M1 / M2 / M3, Eq. 3.1–3.20)::
         CalibrationReport(D_A (m, 3), D_l (m,), D_X (n, 6), max_D_A, max_D_l,
                           max_D_X_position, result, simulation, initial_D_A, initial_D_X)
 
+Calibration experiment design (before the experiment, :mod:`experiment_design`)::
+
+    expected_accuracy(robot, poses (n, 6), encoder_noise=1e-4, *, model="M1", fixed,
+                      known_orientations=False, mass=None) -> ExpectedAccuracy
+        std per parameter from the identification Jacobian (sandwich covariance; inf where a
+        pose set cannot identify a parameter), max exit-point std, rank, D/E criteria.
+    design_poses(robot, n_poses=None, *, encoder_noise, target_std=None, max_poses=60,
+                 criterion="D" | "E", candidates=None, grid=5, tilt=0.5, ...) -> PoseDesign
+        greedy D-/E-optimal poses inside the wrench-feasible workspace; design_png(robot, d).
+
 Symbolic models: :mod:`solvers.estimation.casadi_models` (IGM I/II and W as CasADi
 expressions, equal to :mod:`models.kinematics` to machine precision).
 """
@@ -67,6 +77,13 @@ from solvers.estimation.calibration_sim import (
     simulate_calibration_experiment,
     thesis_robot,
 )
+from solvers.estimation.experiment_design import (
+    ExpectedAccuracy,
+    PoseDesign,
+    design_png,
+    design_poses,
+    expected_accuracy,
+)
 from solvers.estimation.forward_kinematics import FKResult, FKStatus, ForwardKinematics
 from solvers.estimation.payload import (
     Observability,
@@ -89,6 +106,7 @@ __all__ = [
     "CalibrationReport",
     "CalibrationResult",
     "CalibrationStatus",
+    "ExpectedAccuracy",
     "FKResult",
     "FKStatus",
     "ForwardKinematics",
@@ -97,11 +115,15 @@ __all__ = [
     "PayloadEstimate",
     "PayloadSeries",
     "PayloadStatus",
+    "PoseDesign",
     "RecursivePayloadEstimator",
     "SimulatedCalibration",
     "calibrate",
+    "design_png",
+    "design_poses",
     "estimate_payload",
     "estimate_payload_series",
+    "expected_accuracy",
     "identifiability",
     "ipopt_available",
     "minimum_poses",

@@ -1,0 +1,83 @@
+"""``cdpr design``: calibration experiment design before the experiment.
+
+    cdpr design ROBOT --poses 25 [--noise 1e-4] [--criterion D|E] [--tilt 0.5] [--grid 5]
+                      [--model M1] [--known-orientations] [--mass KG] [--plot design.png]
+    cdpr design ROBOT --target-std 0.002 [--max-poses 60] ...
+    cdpr design ROBOT --accuracy-of poses.json [--noise 1e-4] ...   (expected accuracy only)
+
+Prints the JSON answer of ``/robots/{id}/calibration/design`` (designed poses, expected std of
+every parameter) or ``/calibration/expected-accuracy`` (``poses.json``: a list of (n, 6) poses
+or {"poses": [...]}); ``--plot`` writes the PNG of ``/calibration/design/plot``. Works against
+a server or ``--local`` like every other command (service/cli.py).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+
+def add_parser(sub: Any) -> argparse.ArgumentParser:
+    """Register ``design`` on the ``cdpr`` sub-command parser."""
+    d = sub.add_parser("design", help="calibration experiment design (expected accuracy, "
+                                      "pose-set designer)")
+    d.add_argument("robot")
+    d.add_argument("--poses", type=int, default=None, dest="n_poses",
+                   help="number of poses to design")
+    d.add_argument("--target-std", type=float, default=None,
+                   help="target largest exit-point std [m]")
+    d.add_argument("--max-poses", type=int, default=60)
+    d.add_argument("--noise", type=float, default=1e-4, help="encoder noise std [m]")
+    d.add_argument("--criterion", choices=["D", "E"], default="D")
+    d.add_argument("--model", dest="cal_model", choices=["M1", "M2", "M3"], default="M1")
+    d.add_argument("--known-orientations", action="store_true")
+    d.add_argument("--mass", type=float, default=None, help="platform + load [kg]")
+    d.add_argument("--tilt", type=float, default=0.5, help="candidate tilt [rad]")
+    d.add_argument("--grid", type=int, default=5, help="candidate positions per axis")
+    d.add_argument("--accuracy-of", default=None,
+                   help="JSON file with poses: print their expected accuracy instead")
+    d.add_argument("--plot", default=None, help="write the design as a PNG")
+    d.set_defaults(fn=cmd_design)
+    return d
+
+
+def _common(args: argparse.Namespace) -> dict[str, Any]:
+    body: dict[str, Any] = {"encoder_noise": args.noise, "model": args.cal_model,
+                            "known_orientations": bool(args.known_orientations)}
+    if args.mass is not None:
+        body["mass"] = args.mass
+    return body
+
+
+def cmd_design(args: argparse.Namespace) -> int:
+    from api_schemas.experiment_design import DesignResponse, ExpectedAccuracyOut
+    from cdpr_client._client import _Req
+    from service.cli import _client, _print
+
+    base = f"/robots/{args.robot}/calibration"
+    if args.accuracy_of is not None:
+        raw = json.loads(Path(args.accuracy_of).read_text(encoding="utf-8"))
+        poses = raw["poses"] if isinstance(raw, dict) else raw
+        with _client(args) as c:
+            _print(c.request("POST", f"{base}/expected-accuracy", ExpectedAccuracyOut,
+                             {**_common(args), "poses": poses}))
+        return 0
+    if args.n_poses is None and args.target_std is None:
+        raise ValueError("design needs --poses N, --target-std M or --accuracy-of FILE")
+    body = {**_common(args), "criterion": args.criterion, "max_poses": args.max_poses,
+            "grid": args.grid, "tilt": args.tilt}
+    if args.n_poses is not None:
+        body["n_poses"] = args.n_poses
+    if args.target_std is not None:
+        body["target_std"] = args.target_std
+    with _client(args) as c:
+        out = c.request("POST", f"{base}/design", DesignResponse, body, idempotent=True)
+        if args.plot:
+            png = c._send(_Req("POST", f"{base}/design/plot", None, body, raw=True)).content
+            path = Path(args.plot)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(png)
+        _print(out)
+    return 0

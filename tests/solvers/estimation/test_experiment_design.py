@@ -1,0 +1,116 @@
+"""Calibration experiment design (issue 14.6): expected accuracy from the identification
+Jacobian, checked against a Monte Carlo of the self-calibration; greedy pose designer."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from models.errors import InvalidInputError
+from models.kinematics import cable_lengths
+from solvers.estimation import CalibrationData, calibrate
+from solvers.estimation.calibration import DEFAULT_FIXED, parse_fixed
+from solvers.estimation.calibration_sim import THESIS_POSITIONS, thesis_robot
+from solvers.estimation.experiment_design import (
+    design_png,
+    design_poses,
+    expected_accuracy,
+    pose_blocks,
+    reduced_information,
+)
+
+ROBOT = thesis_robot()
+
+
+@pytest.fixture(scope="module")
+def design():
+    return design_poses(ROBOT, 20, encoder_noise=1e-4, grid=4)
+
+
+def test_level_thesis_poses_are_not_identifiable_without_orientations():
+    """Tab. 3.6 poses all level, orientations unknown: the rotation / exit-point trade is a
+    null space (docs/estimation.md finding 1) — reported before the experiment."""
+    acc = expected_accuracy(ROBOT, THESIS_POSITIONS, 1e-4)
+    assert acc.rank == acc.n_parameters - 4
+    assert acc.max_exit_point_std == np.inf
+    known = expected_accuracy(ROBOT, THESIS_POSITIONS, 1e-4, known_orientations=True)
+    assert known.rank == known.n_parameters
+    assert 1e-4 < known.max_exit_point_std < 1e-2
+
+
+def test_designed_poses_are_feasible_and_better_than_random_tilts(design):
+    assert design.poses.shape == (20, 6)
+    assert design.feasible_candidates <= design.candidates
+    assert np.all(np.isfinite(design.accuracy.std))
+    rng = np.random.default_rng(0)
+    tilted = np.c_[THESIS_POSITIONS[:20], rng.uniform(-0.15, 0.15, (20, 3))]
+    base = expected_accuracy(ROBOT, tilted, 1e-4)
+    assert design.accuracy.max_exit_point_std < 0.5 * base.max_exit_point_std
+    # the greedy criterion grows with every pose once finite
+    h = design.history[np.isfinite(design.history)]
+    assert np.all(np.diff(h) > 0)
+    # noise scales the std linearly
+    acc2 = expected_accuracy(ROBOT, design.poses, 2e-4)
+    np.testing.assert_allclose(acc2.std, 2 * design.accuracy.std, rtol=1e-9)
+
+
+def test_expected_accuracy_matches_a_monte_carlo_of_the_calibration(design):
+    """30 seeded calibrations with 0.1 mm encoder noise: the spread of every free exit-point
+    coordinate matches the expected std (median ratio within 15 %; per coordinate the
+    30-run spread itself scatters by ≈ 13 %)."""
+    X = design.poses
+
+    L = cable_lengths(ROBOT, X, "I")
+    idx = list(parse_fixed(DEFAULT_FIXED, ROBOT.m))
+    truth = np.asarray(ROBOT.exit_points)
+    rng = np.random.default_rng(0)
+    est = []
+    for _ in range(30):
+        dl = L - L[0] + rng.normal(0.0, 1e-4, L.shape)
+        dl[0] = 0.0
+        A0 = truth + rng.normal(0.0, 0.01, truth.shape)
+        A0.ravel()[idx] = truth.ravel()[idx]
+        data = CalibrationData(delta_lengths=dl, pose_guesses=X + rng.normal(0, 0.01, X.shape),
+                               initial_lengths_guess=L[0] + rng.normal(0, 0.01, ROBOT.m),
+                               exit_points_guess=A0)
+        est.append(calibrate(ROBOT, data, "M1").exit_points)
+    spread = np.std(est, axis=0, ddof=1)
+    free = design.accuracy.exit_point_std > 0
+    ratio = spread[free] / design.accuracy.exit_point_std[free]
+    assert np.median(ratio) == pytest.approx(1.0, abs=0.15)
+    assert ratio.min() > 0.6
+    assert ratio.max() < 1.5
+
+
+def test_target_accuracy_with_known_orientations():
+    d = design_poses(ROBOT, target_std=2e-3, encoder_noise=1e-4, known_orientations=True,
+                     grid=4)
+    assert d.target_reached
+    assert d.accuracy.max_exit_point_std <= 2e-3
+    assert d.accuracy.n_poses >= 6  # counting rule with 3 unknowns per pose
+
+
+def test_reduced_information_equals_the_full_jacobian_schur_complement():
+    X = np.c_[THESIS_POSITIONS[:3], [[0.1, 0, 0], [0, 0.2, 0], [0, 0, 0.3]]]
+    Jt, Jx, _ = pose_blocks(ROBOT, X)
+    info = reduced_information(Jt, Jx)
+    for j in range(3):
+        J = np.c_[Jt[j], Jx[j]]
+        F = J.T @ J
+        p = Jt.shape[2]
+        schur = F[:p, :p] - F[:p, p:] @ np.linalg.pinv(F[p:, p:]) @ F[p:, :p]
+        np.testing.assert_allclose(info[j], schur, atol=1e-8 * np.abs(schur).max())
+
+
+def test_plot_and_invalid_inputs(design):
+    png = design_png(ROBOT, design)
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(InvalidInputError) as err:
+        design_poses(ROBOT, 5)  # fewer than the 13 poses of the counting rule
+    assert err.value.field == "n_poses"
+    with pytest.raises(InvalidInputError) as err:
+        expected_accuracy(ROBOT, THESIS_POSITIONS, 0.0)
+    assert err.value.field == "encoder_noise"
+    with pytest.raises(InvalidInputError) as err:
+        design_poses(ROBOT, 20, criterion="A")
+    assert err.value.field == "criterion"
