@@ -56,6 +56,23 @@ class WebsocketsTransport:
             additional_headers=headers, open_timeout=open_timeout, compression=None,
             max_size=2**22))
         self.subprotocol = self._ws.subprotocol
+        self._check_accepted(open_timeout)
+
+    def _check_accepted(self, timeout: float) -> None:
+        """A refused stream is accepted and closed at once (1008 bad token, 4404 unknown robot,
+        …): one ping round trip at open turns that close into :class:`StreamClosed` here,
+        with the server's code and reason, instead of at the first step."""
+        from websockets.exceptions import ConnectionClosed
+
+        try:
+            pong = self._ws.ping()
+            if pong.wait(timeout):
+                return
+        except ConnectionClosed:
+            pass
+        code, reason = self._ws.close_code, self._ws.close_reason
+        self.close()
+        raise StreamClosed(f"stream refused by the server ({code}: {reason})")
 
     def send(self, frame: str | bytes) -> None:
         from websockets.exceptions import ConnectionClosed
@@ -113,6 +130,28 @@ class SansIOTransport:
             if self._ws.handshake_exc is not None:
                 raise StreamClosed(f"handshake refused: {self._ws.handshake_exc}")
         self.subprotocol = proto
+        self._check_accepted(deadline)
+
+    def _check_accepted(self, deadline: float) -> None:
+        """One ping round trip at open: a refused stream (accepted, then closed at once with
+        1008 / 4404 …) raises :class:`StreamClosed` here with the server's code and reason."""
+        from websockets.frames import Opcode
+
+        self._ws.send_ping(b"open")
+        self._flush()
+        while True:
+            for k, event in enumerate(self._pending):
+                opcode = getattr(event, "opcode", None)
+                if opcode is Opcode.PONG:
+                    del self._pending[k]
+                    return
+                if opcode is Opcode.CLOSE:
+                    code, reason = self._ws.close_code, self._ws.close_reason
+                    self.close()
+                    raise StreamClosed(f"stream refused by the server ({code}: {reason})")
+            if self._ws.state is self._State.CLOSED or time.monotonic() > deadline:
+                raise StreamClosed(f"stream refused by the server ({self._ws.close_code})")
+            self._read(max(1e-3, deadline - time.monotonic()))
 
     def _flush(self) -> None:
         for chunk in self._ws.data_to_send():
