@@ -52,6 +52,12 @@ class StreamReply(BaseModel):
     action: str = Field(description="'none' or 'emergency_stop'")
     compute_us: float = Field(description="server compute time for this message [µs]")
     message: str | None = Field(default=None, description="why, for a solver_error")
+    model: str | None = Field(
+        default=None, description="the model that computed it: '<robot id>@<robot version>"
+                                  "+p<payload version>' (p0: no payload)")
+    model_changed: bool = Field(
+        default=False, description="true on the first reply computed with a new model "
+                                   "(payload set, calibration applied, rollback)")
 
 
 class StreamError(BaseModel):

@@ -7,9 +7,10 @@ second line: it re-checks when the middleware did not run (an app built without 
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Annotated
 
-from fastapi import Depends, Path, Request
+from fastapi import Depends, Path, Request, Response
 from starlette.requests import HTTPConnection
 
 from service.registry import RobotRecord
@@ -25,8 +26,19 @@ def get_state(conn: HTTPConnection) -> AppState:
 StateDep = Annotated[AppState, Depends(get_state)]
 
 
-def get_record(state: StateDep, robot_id: Annotated[str, Path(max_length=64)]) -> RobotRecord:
-    return state.registry.get(robot_id)
+#: response header naming the model that computed an answer (service/model_state.py)
+MODEL_HEADER = "X-CDPR-Model"
+
+
+def get_record(state: StateDep, robot_id: Annotated[str, Path(max_length=64)],
+               response: Response) -> RobotRecord:
+    """The robot's active model: its newest version with the current payload folded into the
+    platform; the answer names it in the ``X-CDPR-Model`` header (``rowc@3+p2``)."""
+    active = state.models.active(robot_id)
+    response.headers[MODEL_HEADER] = active.tag
+    if active.payload is None:
+        return active.record
+    return replace(active.record, robot=active.robot)
 
 
 RobotDep = Annotated[RobotRecord, Depends(get_record)]

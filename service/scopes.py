@@ -76,6 +76,7 @@ _TABLE: tuple[tuple[str, str, Rule], ...] = (
                                                        expensive=True)),
     ("MUT", r"/robots/[^/]+/(calibrations?|payloads?)(/.*)?", Rule(Scope.CONFIGURE,
                                                                   audited=True)),
+    ("MUT", r"/robots/[^/]+/rollback", Rule(Scope.CONFIGURE, audited=True)),
     ("MUT", r"/robots(/[^/]+)?", Rule(Scope.CONFIGURE, audited=True)),
     ("POST", r"/estimation/sessions/[^/]+/samples", Rule(Scope.OPERATE)),  # per-cycle data
     ("MUT", r"/estimation/sessions(/.*)?", Rule(Scope.OPERATE, audited=True)),

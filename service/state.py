@@ -5,15 +5,19 @@ from __future__ import annotations
 import threading
 import time
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from service.contexts import ContextPool
 from service.db import Database
 from service.jobs import JobRunner
 from service.metrics import Metrics
+from service.model_state import ModelState
 from service.realtime import HostTuning
 from service.registry import Registry
 from service.settings import Settings
+
+if TYPE_CHECKING:  # type only: the plane module imports this one
+    from service.stream_plane import StreamPlane
 
 
 @dataclass
@@ -29,6 +33,11 @@ class AppState:
     ready: bool = False
     contexts: ContextPool = field(default_factory=ContextPool)
     sessions: dict[str, Any] = field(default_factory=dict)  # live estimators by session id
-    stream_plane: Any = None  # service.stream_plane.StreamPlane when CDPR_STREAM_PORT is set
+    stream_plane: StreamPlane | None = None  # the child serving CDPR_STREAM_PORT, if set
     sessions_lock: threading.Lock = field(default_factory=threading.Lock)
     security: Any = None  # service.auth.Security (tokens, tickets, audit, limits), on first use
+    #: payload versions and the active model of every robot (service/model_state.py)
+    models: ModelState = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.models = ModelState(self.db, self.registry)

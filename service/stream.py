@@ -131,9 +131,14 @@ class StreamSession:
     """State and per-message computation of one stream (no I/O here; unit-testable)."""
 
     def __init__(self, state: AppState, robot_id: str, encoding: str, method: str,
-                 nu: float, model: str) -> None:
-        rec = state.registry.get(robot_id)
-        self.robot = rec.robot
+                 nu: float, model: str, pin: tuple[int | None, int | None] = (None, None)
+                 ) -> None:
+        # the active model (newest robot version + current payload), or the pinned versions
+        # (RobotNotFound when one is gone: the stream is refused with 4404)
+        self.models = state.models
+        self.pinned = pin != (None, None)
+        self.active = state.models.pinned(robot_id, *pin)
+        self.robot = self.active.robot
         self.robot_id = robot_id
         self.encoding = encoding
         self.method = self._method(method)
@@ -159,6 +164,27 @@ class StreamSession:
         except KeyError:
             raise _BadMessage("invalid_input", f"unknown method '{name}' "
                               f"(one of {sorted(_METHODS)})", "method") from None
+
+    def _follow_model(self) -> bool:
+        """At a message boundary: switch to a new active model (payload set, calibration
+        applied, rollback) unless pinned; True when this message is the first one computed
+        with it (its reply announces ``model_changed``)."""
+        if self.pinned:
+            return False
+        try:
+            active = self.models.active(self.robot_id)
+        except RegistryError:  # the robot was deleted under a running stream: keep its model
+            return False
+        if active.tag == self.active.tag:
+            return False
+        self.active = active
+        self.robot = active.robot
+        self.context = DistributionContext(self.robot)
+        warm_up(self.robot, self.method, self.nu, self.model, self.context)
+        self.solver = StreamSolver(self.robot, self.context)
+        log.info("stream follows a new model", extra={"robot": self.robot_id,
+                                                      "model": active.tag})
+        return True
 
     # -- codec ----------------------------------------------------------------------------
     def decode(self, frame: str | bytes) -> Any:
@@ -187,7 +213,10 @@ class StreamSession:
             if isinstance(raw, dict):
                 s = raw.get("seq")
                 seq = s if isinstance(s, int) and not isinstance(s, bool) else None
+            changed = self._follow_model()
             reply = self._solve(raw, t0)
+            if changed:
+                reply["model_changed"] = True
         except _BadMessage as exc:
             reply = self._error(seq, exc.code, exc.message, exc.field)
         except CdprError as exc:
@@ -220,7 +249,7 @@ class StreamSession:
         return {"seq": seq, "tensions": zeros, "motor_torques": zeros, "status": "solver_error",
                 "feasible": False, "action": "emergency_stop",
                 "compute_us": round((time.perf_counter() - t0) * 1e6, 1),
-                "message": f"solver failed ({type(exc).__name__})"}
+                "message": f"solver failed ({type(exc).__name__})", "model": self.active.tag}
 
     def _reply(self, seq: int, tensions: list[float], torques: list[float], status: str,
                feasible: bool, action: str, t0: float) -> dict[str, Any]:
@@ -233,7 +262,8 @@ class StreamSession:
             status, feasible, action = "solver_error", False, "emergency_stop"
         return {"seq": seq, "tensions": tensions, "motor_torques": torques, "status": status,
                 "feasible": feasible, "action": action,
-                "compute_us": round((time.perf_counter() - t0) * 1e6, 1)}
+                "compute_us": round((time.perf_counter() - t0) * 1e6, 1),
+                "model": self.active.tag}
 
     def _solve(self, raw: Any, t0: float) -> dict[str, Any]:
         fast = _fast_fields(raw)
@@ -334,6 +364,21 @@ def _session_parameters(ws: WebSocket, encoding: str) -> tuple[float, str]:
     return nu, model
 
 
+def _pinned_versions(ws: WebSocket) -> tuple[int | None, int | None]:
+    """``?robot_version=N&payload_version=M``: compute with these versions for the whole
+    stream (``payload_version=0``: no payload) instead of following the active model."""
+    out: list[int | None] = []
+    for name in ("robot_version", "payload_version"):
+        raw = ws.query_params.get(name)
+        if raw is None:
+            out.append(None)
+            continue
+        if not raw.isdigit() or len(raw) > 9 or (name == "robot_version" and int(raw) < 1):
+            raise _Refused(CLOSE_POLICY, f"invalid {name}: a version number")
+        out.append(int(raw))
+    return out[0], out[1]
+
+
 async def _refuse(ws: WebSocket, subprotocol: str | None, refusal: _Refused) -> None:
     """Accept and close at once: the client sees the close code and reason (closing before
     the accept would be a bare HTTP 403 on uvicorn)."""
@@ -354,8 +399,10 @@ async def serve_stream(ws: WebSocket, robot_id: str) -> None:
         nu, model = _session_parameters(ws, encoding)
         # set-up (context, free-pair choice, a warm-up solve: ~1-2 ms) off the event loop,
         # so that opening a stream never delays the replies of the running ones
+        pin = _pinned_versions(ws)
         session = await asyncio.to_thread(StreamSession, state, robot_id, encoding,
-                                          ws.query_params.get("method", "barycenter"), nu, model)
+                                          ws.query_params.get("method", "barycenter"), nu, model,
+                                          pin)
     except _Refused as exc:
         await _refuse(ws, subprotocol, exc)
         return

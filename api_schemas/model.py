@@ -1,0 +1,105 @@
+"""Wire types of the model lifecycle: payload versions, applied calibrations, rollbacks,
+version diffs and the active model (``/robots/{id}/payload``, ``…/calibrations/{cid}/apply``,
+``…/rollback``, ``…/versions/{a}/diff/{b}``, ``…/model``)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import BaseModel, Field, model_validator
+
+from api_schemas.common import WireModel
+from api_schemas.robots import RobotDetail
+
+Vector3 = list[float]
+
+
+class PayloadEstimate(WireModel):
+    """An estimator's output: the total moving mass and its CoM (POST …/estimation/payload)."""
+
+    mass: float = Field(gt=0, le=1e6, description="total mass the cables carry [kg]")
+    com: Vector3 = Field(min_length=3, max_length=3, description="total CoM in F_p [m]")
+
+
+class PayloadSetRequest(WireModel):
+    """Set the current payload: by hand (``mass``, ``com``, ``inertia``: what the platform
+    carries, added to the nominal platform) or from an ``estimate`` of the total."""
+
+    mass: float | None = Field(default=None, ge=0, le=1e6, description="payload mass [kg]")
+    com: Vector3 | None = Field(default=None, min_length=3, max_length=3,
+                                description="payload CoM in F_p [m] (default: origin)")
+    inertia: list[Vector3] | None = Field(
+        default=None, min_length=3, max_length=3,
+        description="payload inertia about its CoM in F_p (3×3) [kg·m²] (default: point mass)")
+    estimate: PayloadEstimate | None = None
+    reason: str = Field(default="", max_length=500, description="why (kept in the history)")
+    expected_version: int | None = Field(
+        default=None, ge=0, description="the current payload version you saw (409 if moved)")
+
+    @model_validator(mode="after")
+    def _one_source(self) -> PayloadSetRequest:
+        if (self.mass is None) == (self.estimate is None):
+            raise ValueError("give exactly one of mass or estimate")
+        return self
+
+
+class PayloadOut(BaseModel):
+    robot_id: str
+    version: int = Field(description="payload version (1, 2, …)")
+    mass: float = Field(description="[kg]")
+    com: Vector3 = Field(description="[m] in F_p")
+    inertia: list[Vector3] = Field(description="[kg·m²] about its CoM in F_p")
+    created_at: str
+    provenance: dict[str, Any]
+
+
+class PayloadVersions(BaseModel):
+    versions: list[PayloadOut]
+
+
+class ActiveModelOut(BaseModel):
+    """What computes this robot's answers now."""
+
+    tag: str = Field(description="'<id>@<robot version>+p<payload version>' (p0: none)")
+    robot_version: int
+    payload_version: int
+    payload: PayloadOut | None
+    total_mass: float = Field(description="platform + payload [kg]")
+    total_com: Vector3 = Field(description="[m] in F_p")
+
+
+class ApplyCalibrationRequest(WireModel):
+    force: bool = Field(default=False, description="apply even if the checks refuse")
+    reason: str = Field(default="", max_length=500)
+
+
+class VersionChange(BaseModel):
+    field: str = Field(description="dotted path in the definition, e.g. cables[2].exit_point[0]")
+    from_: Any = Field(alias="from")
+    to: Any
+    delta: float | None = None
+    delta_mm: float | None = Field(default=None, description="lengths: the change in mm")
+
+    model_config = {"populate_by_name": True}
+
+
+class VersionDiff(BaseModel):
+    robot_id: str
+    from_version: int
+    to_version: int
+    changes: list[VersionChange]
+
+
+class ApplyCalibrationResponse(BaseModel):
+    robot: RobotDetail
+    changes: list[VersionChange]
+
+
+class RollbackRequest(WireModel):
+    to_version: int = Field(ge=1)
+    reason: str = Field(default="", max_length=500)
+
+
+__all__ = ["ActiveModelOut", "ApplyCalibrationRequest", "ApplyCalibrationResponse",
+           "PayloadEstimate", "PayloadOut", "PayloadSetRequest", "PayloadVersions",
+           "RollbackRequest", "VersionChange", "VersionDiff"]

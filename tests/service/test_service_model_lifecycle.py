@@ -1,0 +1,213 @@
+"""The model follows the robot (issue 19): a calibration applied becomes the next robot version,
+a payload estimate becomes the current payload, a running stream switches at a message boundary,
+and every answer names the model that computed it.
+
+End to end on ROMP: the calibration experiment is simulated on a *perturbed* ROMP (exit points
+moved by up to 10 mm, the six frame-defining coordinates kept), calibrated through the service,
+applied; the new version's cable lengths must match the perturbed robot's. Then a 488 kg platform
+(ROMP with plates) is estimated from simulated tensions, set as the payload, and an open stream
+must switch to the 488 kg distribution with no reply lost or reordered."""
+
+from __future__ import annotations
+
+import copy
+import time
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from models.kinematics import cable_lengths
+from models.payload import payload, with_payload
+from models.presets import preset
+from solvers.estimation.calibration import DEFAULT_FIXED, parse_fixed
+from solvers.estimation.calibration_sim import simulate_calibration_data
+from solvers.tension import distribute
+
+from .conftest import TOKEN
+
+AUTH = {"Authorization": f"Bearer {TOKEN}"}
+ROBOT = "romp-cell"
+HOME = [0.0, -0.12, 1.5175, 0.0, 0.0, 0.0]
+
+
+def _wait(client: TestClient, job_id: str) -> dict[str, Any]:
+    deadline = time.monotonic() + 300  # a hang detector, not a timing check
+    while time.monotonic() < deadline:
+        info: dict[str, Any] = client.get(f"/api/v1/jobs/{job_id}").json()
+        if info["state"] in ("succeeded", "failed", "cancelled"):
+            return info
+        time.sleep(0.1)
+    raise AssertionError(f"job {job_id} did not finish")
+
+
+def _calibrate(client: TestClient, data: Any, known_orientations: bool) -> dict[str, Any]:
+    body = {"data": {"delta_lengths": data.delta_lengths.tolist(),
+                     "pose_guesses": data.pose_guesses.tolist(),
+                     "initial_lengths_guess": data.initial_lengths_guess.tolist(),
+                     "exit_points_guess": data.exit_points_guess.tolist()},
+            "model": "M1", "known_orientations": known_orientations}
+    r = client.post(f"/api/v1/robots/{ROBOT}/calibration/jobs", json=body, headers=AUTH)
+    assert r.status_code == 202, r.text
+    info = _wait(client, r.json()["id"])
+    assert info["state"] == "succeeded", info
+    cals = client.get(f"/api/v1/robots/{ROBOT}/calibrations").json()["calibrations"]
+    return [c for c in cals if c["job_id"] == r.json()["id"]][0]  # type: ignore[no-any-return]
+
+
+@pytest.fixture(scope="module")
+def perturbed() -> Any:
+    base = preset("romp")
+    A = np.array(base.exit_points, dtype=float)
+    delta = np.random.default_rng(1).uniform(-0.01, 0.01, A.shape)
+    delta.ravel()[list(parse_fixed(DEFAULT_FIXED, base.m))] = 0.0  # they define the frame
+    return replace(base, exit_points=A + delta), delta
+
+
+def test_calibration_applied_becomes_the_next_version(client: TestClient, perturbed: Any) -> None:
+    true_robot, delta = perturbed
+    definition = copy.deepcopy(client.get("/api/v1/robots/romp").json()["definition"])
+    definition["name"] = ROBOT
+    assert client.post("/api/v1/robots", json={"definition": definition},
+                       headers=AUTH).status_code == 201
+    sim = simulate_calibration_data("M1", robot=true_robot, seed=3)
+    good = _calibrate(client, sim.data, known_orientations=True)
+    assert good["result"]["status"] == "converged"
+    url = f"/api/v1/robots/{ROBOT}/calibrations/{good['id']}/apply"
+    r = client.post(url, json={"reason": "commissioning 2026-12"}, headers=AUTH)
+    assert r.status_code == 200, r.text
+    new = r.json()["robot"]
+    assert new["version"] == 2
+    assert new["provenance"]["source"] == "calibration"
+    assert new["provenance"]["calibration_id"] == good["id"]
+    assert new["provenance"]["identifiability"] == "ok"
+    assert new["provenance"]["reason"] == "commissioning 2026-12"
+    # the diff names every moved exit-point coordinate, in mm
+    changes = {c["field"]: c for c in r.json()["changes"]}
+    for i, j in zip(*np.nonzero(np.abs(delta) > 1e-9)):
+        c = changes[f"cables[{i}].exit_point[{j}]"]
+        assert c["delta_mm"] == pytest.approx(1e3 * delta[i, j], abs=1e-6)
+    diff = client.get(f"/api/v1/robots/{ROBOT}/versions/1/diff/2").json()
+    assert {c["field"] for c in diff["changes"]} == set(changes)
+    # the new version computes the perturbed robot's cable lengths (to calibration accuracy)
+    test_poses = [[0.3, -0.5, 1.2, 0.05, -0.03, 0.1], [-0.6, 1.1, 1.8, 0.0, 0.08, -0.05], HOME]
+    r = client.post(f"/api/v1/robots/{ROBOT}/cable-lengths", json={"poses": test_poses})
+    assert r.status_code == 200
+    assert r.headers["X-CDPR-Model"] == f"{ROBOT}@2+p0"
+    lengths = np.array(r.json()["lengths"])
+    assert np.abs(lengths - cable_lengths(true_robot, np.array(test_poses), "I")).max() < 1e-9
+    # refused: the same calibration again (it ran on version 1, the robot is at 2) ...
+    r = client.post(url, json={}, headers=AUTH)
+    assert r.status_code == 409
+    assert "force" in r.json()["error"]["message"]
+    # ... and a calibration whose exit points are poorly determined (orientations unknown)
+    poor = _calibrate(client, sim.data, known_orientations=False)
+    assert any(p.startswith("A") for p in poor["result"]["poorly_determined"])
+    url = f"/api/v1/robots/{ROBOT}/calibrations/{poor['id']}/apply"
+    r = client.post(url, json={}, headers=AUTH)
+    assert r.status_code == 422
+    assert r.json()["error"]["field"] == "force"
+    assert "poorly determined" in r.json()["error"]["message"]
+    r = client.post(url, json={"force": True, "reason": "test"}, headers=AUTH)
+    assert r.status_code == 200
+    assert r.json()["robot"]["version"] == 3
+    assert r.json()["robot"]["provenance"]["forced"] is True
+    # rollback to the good calibration: a new version equal to version 2
+    r = client.post(f"/api/v1/robots/{ROBOT}/rollback", json={"to_version": 2, "reason": "x"},
+                    headers=AUTH)
+    assert r.status_code == 200
+    assert r.json()["version"] == 4
+    assert r.json()["provenance"]["rollback_to"] == 2
+    assert client.get(f"/api/v1/robots/{ROBOT}/versions/2/diff/4").json()["changes"] == []
+    versions = client.get(f"/api/v1/robots/{ROBOT}/versions").json()["versions"]
+    assert [v["version"] for v in versions] == [1, 2, 3, 4]  # immutable history
+    # scopes: applying needs a token
+    assert client.post(f"/api/v1/robots/{ROBOT}/rollback", json={"to_version": 1}).status_code \
+        in (401, 403)
+
+
+def _simulated_tensions(robot: Any, poses: list[list[float]]) -> list[list[float]]:
+    return [distribute(robot, p, method="barycenter").tensions.tolist() for p in poses]
+
+
+def test_payload_estimate_switches_a_running_stream(client: TestClient) -> None:
+    if client.get(f"/api/v1/robots/{ROBOT}").status_code == 404:  # run alone
+        definition = copy.deepcopy(client.get("/api/v1/robots/romp").json()["definition"])
+        definition["name"] = ROBOT
+        client.post("/api/v1/robots", json={"definition": definition}, headers=AUTH)
+    nominal = client.get(f"/api/v1/robots/{ROBOT}/model").json()
+    assert nominal["payload"] is None
+    assert nominal["total_mass"] == pytest.approx(366.0)
+    rv = nominal["robot_version"]
+    # the plates: a 488 kg platform, measured at tilted poses (the CoM is observable)
+    base = client.get(f"/api/v1/robots/{ROBOT}").json()
+    from models.definition import robot_from_dict
+
+    robot = robot_from_dict(base["definition"])
+    heavy = with_payload(robot, payload(122.0))
+    poses = [[0.2 * k - 0.4, 0.1 * k - 0.5, 1.4, 0.08 * (-1) ** k, 0.06, 0.0] for k in range(6)]
+    est = client.post(f"/api/v1/robots/{ROBOT}/estimation/payload",
+                      json={"poses": poses, "tensions": _simulated_tensions(heavy, poses)})
+    assert est.status_code == 200, est.text
+    m_hat = est.json()["mass"]
+    assert m_hat == pytest.approx(488.0, rel=1e-9)
+    com_hat = [c if c is not None else 0.0 for c in est.json()["com"]]
+    pose = [0.1, -0.2, 1.5, 0.0, 0.0, 0.0]
+    with client.websocket_connect(f"/api/v1/robots/{ROBOT}/stream", headers=AUTH) as ws:
+        replies = []
+        for seq in range(1, 6):
+            ws.send_json({"seq": seq, "pose": pose})
+            replies.append(ws.receive_json())
+        r = client.put(f"/api/v1/robots/{ROBOT}/payload", headers=AUTH,
+                       json={"estimate": {"mass": m_hat, "com": com_hat},
+                             "reason": "plates mounted"})
+        assert r.status_code == 200, r.text
+        assert r.json()["version"] == 1
+        assert r.json()["mass"] == pytest.approx(122.0, abs=1e-6)
+        assert r.json()["provenance"]["source"] == "estimate"
+        for seq in range(6, 11):
+            ws.send_json({"seq": seq, "pose": pose})
+            replies.append(ws.receive_json())
+    assert [r["seq"] for r in replies] == list(range(1, 11))  # none lost, none reordered
+    tags = [r["model"] for r in replies]
+    assert tags == [f"{ROBOT}@{rv}+p0"] * 5 + [f"{ROBOT}@{rv}+p1"] * 5
+    assert [r.get("model_changed", False) for r in replies] == [False] * 5 + [True] + [False] * 4
+    light = distribute(robot, pose, method="barycenter").tensions
+    loaded = distribute(heavy, pose, method="barycenter").tensions
+    for r in replies[:5]:
+        assert np.allclose(r["tensions"], light, atol=1e-6)
+    for r in replies[5:]:
+        assert np.allclose(r["tensions"], loaded, atol=1e-3)
+    # REST computes with it too, and says so
+    d = client.post(f"/api/v1/robots/{ROBOT}/distribute", json={"pose": pose})
+    assert d.headers["X-CDPR-Model"] == f"{ROBOT}@{rv}+p1"
+    assert np.allclose(d.json()["tensions"], loaded, atol=1e-3)
+    # a stream pinned to the old model keeps it; a pin to a version that does not exist is refused
+    url = f"/api/v1/robots/{ROBOT}/stream?robot_version={rv}&payload_version=0"
+    with client.websocket_connect(url, headers=AUTH) as ws:
+        ws.send_json({"seq": 1, "pose": pose})
+        pinned = ws.receive_json()
+    assert pinned["model"] == f"{ROBOT}@{rv}+p0"
+    assert np.allclose(pinned["tensions"], light, atol=1e-6)
+    from starlette.websockets import WebSocketDisconnect
+
+    with pytest.raises(WebSocketDisconnect) as gone, client.websocket_connect(
+            f"/api/v1/robots/{ROBOT}/stream?payload_version=99", headers=AUTH) as ws:
+        ws.receive_json()
+    assert gone.value.code == 4404
+    # a payload the robot cannot hold anywhere is refused with the reason
+    r = client.put(f"/api/v1/robots/{ROBOT}/payload", headers=AUTH,
+                   json={"mass": 5e5, "reason": "typo"})
+    assert r.status_code == 422
+    assert "cannot hold" in r.json()["error"]["message"]
+    # rollback and history
+    r = client.post(f"/api/v1/robots/{ROBOT}/payload/rollback", headers=AUTH,
+                    json={"to_version": 1, "reason": "again"})
+    assert r.status_code == 200
+    assert r.json()["version"] == 2
+    hist = client.get(f"/api/v1/robots/{ROBOT}/payload/versions").json()["versions"]
+    assert [h["version"] for h in hist] == [1, 2]
+    assert hist[0]["provenance"]["reason"] == "plates mounted"
+    assert hist[0]["provenance"]["actor"]
