@@ -240,25 +240,27 @@ async function updateGeometry() {
   const id = encodeURIComponent(S.robot.id);
   lastGeometry = await api(`/robots/${id}/geometry`, { method: "POST", body: poseBody() });
   drawFrame();
+  cableTable();
+}
+
+/** Lengths, motor angles and the applied tensions per cable at the pose. */
+function cableTable() {
+  const g = lastGeometry;
+  if (!g) return;
   const t = S.tensions;
-  const rows = lastGeometry.lengths.map((l, i) => [i + 1, l, lastGeometry.motor_positions[i],
-    t ? t[i] : null]);
   const table = $("cable-table");
   table.replaceChildren();
   const head = document.createElement("tr");
-  for (const h of ["cable", "length [m]", "motor [rad]", "tension [N]"]) {
+  for (const h of ["cable", "length [m]", "motor [rad]", `tension [N] (${S.method})`]) {
     const th = document.createElement("th"); th.textContent = h; head.appendChild(th);
   }
   table.appendChild(head);
-  for (const r of rows) {
+  g.lengths.forEach((l, i) => {
     const tr = document.createElement("tr");
-    r.forEach((v, k) => {
-      const td = document.createElement("td");
-      td.textContent = k === 0 ? String(v) : fmt(v, k === 3 ? 1 : 4);
-      tr.appendChild(td);
-    });
+    [String(i + 1), fmt(l, 4), fmt(g.motor_positions[i], 4), t ? fmt(t[i], 1) : "–"]
+      .forEach((v) => { const td = document.createElement("td"); td.textContent = v; tr.appendChild(td); });
     table.appendChild(tr);
-  }
+  });
 }
 
 function drawFrame() {
@@ -330,6 +332,7 @@ async function updateTension() {
     ["server compute [µs]", fmt(dist.compute_us, 0)],
     ["message", dist.message || "–"],
   ]);
+  cableTable();
   setBanner("tension", bad
     ? `${dist.status.toUpperCase()} at this pose and wrench (${dist.method}) — action: emergency_stop`
       + (dist.message ? ` — ${dist.message}` : "")

@@ -43,8 +43,8 @@ export function tensionColour(t, lo, hi) {
 export class FrameView {
   constructor(svg) {
     this.svg = svg;
-    this.yaw = -0.6;
-    this.pitch = 0.45;
+    this.yaw = -0.75;
+    this.pitch = 0.32;
     this.zoom = 1;
     this.scene = null;
     let drag = null;

@@ -3,7 +3,7 @@
 // (GET /jobs/{id}/result) and the server's PNG (GET /jobs/{id}/plot.png, fetched with the token).
 
 import { api, apiRaw } from "./api.js";
-import { S, subscribe } from "./state.js";
+import { S, exitPoints, subscribe } from "./state.js";
 import { axes, clear, el, extent, fmt, kvTable } from "./svg.js";
 
 const $ = (id) => document.getElementById(id);
@@ -49,7 +49,7 @@ export class WorkspaceView {
   }
 
   request() {
-    const n = Math.max(2, Math.min(200, Math.round(Number($("ws-n").value) || 24)));
+    const n = Math.max(2, Math.min(1000, Math.round(Number($("ws-n").value) || 24)));
     const body = {
       region: { kind: "slice", axis: $("ws-axis").value, value: Number($("ws-value").value),
         shape: [n, n] },
@@ -177,8 +177,9 @@ export class WorkspaceView {
     const ub = uniq(vs);
     const da = ua.length > 1 ? ua[1] - ua[0] : 0.1;
     const db = ub.length > 1 ? ub[1] - ub[0] : 0.1;
-    const [u0, u1] = extent(us);
-    const [v0, v1] = extent(vs);
+    const exits = exitPoints(S.robot);
+    const [u0, u1] = extent(us.concat(exits.map((p) => p[a])));
+    const [v0, v1] = extent(vs.concat(exits.map((p) => p[b])));
     const box = { x: 56, y: 12, w: 450, h: 380 };
     const { X, Y } = axes(svg, box, [u0 - da / 2, u1 + da / 2], [v0 - db / 2, v1 + db / 2],
       { xlabel: `${NAMES[a]} [m]`, ylabel: `${NAMES[b]} [m]`, equal: true });
@@ -197,6 +198,10 @@ export class WorkspaceView {
       } else {
         el("rect", { x, y, width: cw, height: ch, class: "cell-off" }, svg);
       }
+    });
+    exitPoints(S.robot).forEach((p, i) => {
+      el("circle", { cx: X(p[a]), cy: Y(p[b]), r: 4, class: "exit-pt" }, svg);
+      el("text", { x: X(p[a]) + 6, y: Y(p[b]) - 5, class: "tick" }, svg, `A${i + 1}`);
     });
     el("circle", { cx: X(S.pose[a]), cy: Y(S.pose[b]), r: 6, class: "here" }, svg);
     $("ws-caption").textContent = `(${axis} = ${fmt(this.request_.region.value)} m, `

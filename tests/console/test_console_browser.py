@@ -11,8 +11,10 @@ error behind. Waits are hang detectors (generous), never durations under test.
 
 from __future__ import annotations
 
+import fnmatch
 import os
 import shutil
+import tomllib
 import urllib.error
 import urllib.request
 from collections.abc import Iterator
@@ -137,6 +139,18 @@ def test_console_is_served_with_a_strict_policy(server: LiveServer) -> None:
         assert _get(f"{server.url}/ui/{bad}")[0] == 404, bad
 
 
+def test_console_files_ship_as_package_data() -> None:
+    """Every file of service/console/ is matched by the package-data of ``service`` (an
+    installed server has its console)."""
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
+    patterns = config["tool"]["setuptools"]["package-data"]["service"]
+    files = sorted(p.relative_to(ROOT / "service").as_posix()
+                   for p in (ROOT / "service" / "console").iterdir())
+    assert "console/index.html" in files
+    for f in files:
+        assert any(fnmatch.fnmatch(f, pat) for pat in patterns), f
+
+
 def test_robot_view_draws_the_frame_from_the_model(console: Page) -> None:
     console.open("robot")
     page = console.page
@@ -232,10 +246,12 @@ def test_workspace_job_shows_progress_and_the_map(console: Page) -> None:
     page.wait_for_selector("#ws-img:not([hidden])", timeout=WAIT_MS)
     _wait(page, "() => document.querySelector('#ws-img').naturalWidth > 0")
     console.shot("workspace")
-    # a large job, cancelled from the page
-    page.fill("#ws-n", "200")
+    # a large job (400 × 400 poses): its progress while it runs, then cancelled from the page
+    page.fill("#ws-n", "400")
     page.click("#ws-submit")
-    page.wait_for_selector("#ws-cancel:not([disabled])", timeout=WAIT_MS)
+    page.wait_for_selector("#ws-state[data-state=running]", timeout=JOB_WAIT_MS)
+    assert "running" in page.locator("#ws-state").inner_text()
+    console.shot("workspace_running")
     page.click("#ws-cancel")
     page.wait_for_selector("#ws-state[data-state=cancelled]", timeout=JOB_WAIT_MS)
     console.assert_clean()
