@@ -5,8 +5,9 @@ the caller states the version it replaces). Versions never repeat for an id: the
 ever issued is kept (``robot_ids``) across a DELETE, so a robot created again under the same id
 continues at n+1 and a stale ``If-Match``/``expected_version`` of the deleted robot can never
 match it (the ETag is the version), nor can a calibration or job record name the wrong robot.
-Parsed :class:`Robot` objects are cached per (id, version): parsing happens once, every request
-afterwards reuses the frozen object.
+Parsed :class:`Robot` objects are cached per (id, version), least recently used first out past
+``CACHE_SIZE`` entries (a robot rewritten for months must not grow the server): parsing happens
+once per version in use, every request afterwards reuses the frozen object.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import hashlib
 import json
 import re
 import threading
+from collections import OrderedDict
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -25,6 +27,7 @@ from models.robot import Robot
 from service.db import Database, utcnow
 
 ID_RE = re.compile(r"^[a-z0-9][a-z0-9_-]{0,63}$")
+CACHE_SIZE = 256  # parsed (id, version) records kept
 
 
 class RegistryError(Exception):
@@ -67,7 +70,7 @@ class Registry:
     def __init__(self, db: Database) -> None:
         self.db = db
         self._lock = threading.Lock()
-        self._cache: dict[tuple[str, int], RobotRecord] = {}
+        self._cache: OrderedDict[tuple[str, int], RobotRecord] = OrderedDict()
         self._presets: dict[str, RobotRecord] = {}
         for name in PRESET_NAMES:
             robot = preset(name)
@@ -118,6 +121,8 @@ class Registry:
         key = (str(row["id"]), int(row["version"]))
         with self._lock:
             cached = self._cache.get(key)
+            if cached is not None:
+                self._cache.move_to_end(key)
         if cached is not None:
             return cached
         definition = json.loads(row["definition"])
@@ -128,6 +133,8 @@ class Registry:
         )
         with self._lock:
             self._cache[key] = rec
+            while len(self._cache) > CACHE_SIZE:
+                self._cache.popitem(last=False)
         return rec
 
     # -- writes -------------------------------------------------------------------------

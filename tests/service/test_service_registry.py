@@ -102,3 +102,19 @@ def test_unknown_robot_is_404(client: TestClient, auth: dict) -> None:
     assert r.status_code == 404
     r = client.put("/api/v1/robots/nope", json={"definition": {"name": "x"}}, headers=auth)
     assert r.status_code in (404, 422)
+
+
+def test_parsed_robot_cache_is_bounded(tmp_path) -> None:
+    """Rewriting a robot many times keeps at most CACHE_SIZE parsed versions in memory."""
+    from service import registry as reg
+    from service.db import Database
+
+    db = Database(tmp_path / "r.sqlite3")
+    r = reg.Registry(db)
+    d = dict(r.get("rowc").definition, name="churn")
+    r.create(d, "churn", {})
+    for _ in range(reg.CACHE_SIZE + 20):
+        r.update("churn", d, None, {})
+    assert len(r._cache) <= reg.CACHE_SIZE
+    assert r.get("churn", 1).version == 1  # evicted versions parse again on demand
+    db.close()
