@@ -299,7 +299,7 @@ async function updateTension() {
   S.tensions = dist.feasible ? dist.tensions : null;
   const svg = $("polygon-svg");
   if (poly) {
-    lastPolygonD = drawPolygon(svg, poly);
+    lastPolygonD = drawPolygon(svg, poly, dist.details ? dist.details.lambda : null);
     svg.dataset.revision = String(Number(svg.dataset.revision || 0) + 1);
     kvTable($("polygon-table"), [
       ["kind / status", `${poly.kind} / ${poly.status}`, poly.kind === "empty" ? "bad" : ""],

@@ -6,8 +6,12 @@ import { axes, clear, el, extent, fmt } from "./svg.js";
 
 const POLY_BOX = { x: 60, y: 16, w: 440, h: 370 };
 
-/** Draw a PolygonResponse; returns the polygon path's `d` ('' when empty). */
-export function drawPolygon(svg, poly) {
+/**
+ * Draw a PolygonResponse and, when given, a ring at `applied` (the λ of the distribution the
+ * console applies, from POST /distribute `details.lambda`); returns the path's `d` ('' when
+ * empty).
+ */
+export function drawPolygon(svg, poly, applied = null) {
   clear(svg);
   const pts = poly.vertices || [];
   const marks = [["bm", poly.barycenter], ["so", poly.so], ["is", poly.intermediate]]
@@ -43,6 +47,11 @@ export function drawPolygon(svg, poly) {
       el("circle", { cx, cy, r: r[k], class: `pt-${k}`, id: `pt-${k}` }, svg);
     }
     el("title", {}, svg.lastChild, `${names[k]}: λ = (${fmt(s.lam[0])}, ${fmt(s.lam[1])})`);
+  }
+  if (applied && applied.length === 2 && applied.every(Number.isFinite)) {
+    el("circle", { cx: X(applied[0]), cy: Y(applied[1]), r: 11, class: "applied", id: "pt-applied" },
+      svg);
+    el("title", {}, svg.lastChild, `applied: λ = (${fmt(applied[0])}, ${fmt(applied[1])})`);
   }
   return d;
 }

@@ -211,12 +211,19 @@ def test_tension_view_redraws_the_polygon_for_a_new_pose(console: Page) -> None:
     _wait(page, "(d) => document.querySelector('#polygon-path').getAttribute('d') !== d", first)
     moved = float(page.input_value("#pose-num-0"))
     assert moved > 0.1  # 30 steps of 5 mm from x = 0
-    console.shot("tension")
     # ν moves the intermediate point
     cx = page.locator("#pt-is").get_attribute("cx")
     page.locator("#nu-input").fill("0.9")
     _wait(page, "(cx) => document.querySelector('#pt-is') && "
                 "document.querySelector('#pt-is').getAttribute('cx') !== cx", cx)
+    # the applied distribution (ring) is the one chosen in the side panel
+    page.select_option("#method-select", "intermediate")
+    _wait(page, "() => { const a = document.querySelector('#pt-applied'); "
+                "const i = document.querySelector('#pt-is'); return a && i && "
+                "Math.abs(a.getAttribute('cx') - i.getAttribute('cx')) < 0.5 && "
+                "Math.abs(a.getAttribute('cy') - i.getAttribute('cy')) < 0.5; }")
+    assert "(intermediate)" in page.locator("#tension-method").inner_text()
+    console.shot("tension")
     # a wrench no cable set can balance: empty polygon, red banner asking for an emergency stop
     page.fill("#wrench-2", "-200000")
     page.wait_for_selector("#banner:has-text('emergency_stop')", timeout=WAIT_MS)
