@@ -15,6 +15,7 @@ from __future__ import annotations
 import builtins
 import hashlib
 import json
+import logging
 import re
 import threading
 from collections import OrderedDict
@@ -22,10 +23,12 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from models.definition import robot_from_dict, robot_to_dict
+from models.errors import DefinitionError
 from models.presets import PRESET_NAMES, preset, preset_path
 from models.robot import Robot
 from service.db import Database, utcnow
 
+log = logging.getLogger("cdpr.registry")
 ID_RE = re.compile(r"^[a-z0-9][a-z0-9_-]{0,63}$")
 CACHE_SIZE = 256  # parsed (id, version) records kept
 
@@ -89,7 +92,14 @@ class Registry:
             "JOIN (SELECT id, MAX(version) AS v FROM robots GROUP BY id) h "
             "ON r.id = h.id AND r.version = h.v ORDER BY r.id"
         )
-        return list(self._presets.values()) + [self._record(row) for row in rows]
+        out = list(self._presets.values())
+        for row in rows:
+            try:
+                out.append(self._record(row))
+            except DefinitionError as exc:  # stored before a bound was added: skip, say so
+                log.warning("stored robot no longer valid", extra={
+                    "robot_id": row["id"], "version": row["version"], "error": exc.message})
+        return out
 
     def get(self, robot_id: str, version: int | None = None) -> RobotRecord:
         if robot_id in self._presets:
