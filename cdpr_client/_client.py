@@ -36,6 +36,16 @@ from api_schemas.kinematics import (
     PoseRequest,
     WrenchMatrixResponse,
 )
+from api_schemas.model import (
+    ActiveModelOut,
+    ApplyCalibrationRequest,
+    ApplyCalibrationResponse,
+    PayloadOut,
+    PayloadSetRequest,
+    PayloadVersions,
+    RollbackRequest,
+    VersionDiff,
+)
 from api_schemas.paths import API_PREFIX
 from api_schemas.robots import (
     Deleted,
@@ -156,6 +166,44 @@ class _Api:
         body = request if request is not None else req_model.model_validate(fields)
         return _Req("POST", f"/robots/{robot_id}/{path}", model,
                     body.model_dump(mode="json", exclude_none=True), idempotent=idempotent)
+
+    # -- the model lifecycle (payloads, calibrations applied, rollbacks, diffs)
+    @staticmethod
+    def active_model(robot_id: str) -> _Req[ActiveModelOut]:
+        return _Req("GET", f"/robots/{robot_id}/model", ActiveModelOut)
+
+    @staticmethod
+    def set_payload(robot_id: str, fields: dict[str, Any]) -> _Req[PayloadOut]:
+        body = PayloadSetRequest.model_validate(fields)
+        return _Req("PUT", f"/robots/{robot_id}/payload", PayloadOut,
+                    body.model_dump(mode="json", exclude_none=True), idempotent=False)
+
+    @staticmethod
+    def payload_versions(robot_id: str) -> _Req[PayloadVersions]:
+        return _Req("GET", f"/robots/{robot_id}/payload/versions", PayloadVersions)
+
+    @staticmethod
+    def rollback_payload(robot_id: str, to_version: int, reason: str) -> _Req[PayloadOut]:
+        body = RollbackRequest(to_version=to_version, reason=reason)
+        return _Req("POST", f"/robots/{robot_id}/payload/rollback", PayloadOut,
+                    body.model_dump(mode="json"), idempotent=False)
+
+    @staticmethod
+    def apply_calibration(robot_id: str, calibration_id: str, force: bool,
+                          reason: str) -> _Req[ApplyCalibrationResponse]:
+        body = ApplyCalibrationRequest(force=force, reason=reason)
+        return _Req("POST", f"/robots/{robot_id}/calibrations/{calibration_id}/apply",
+                    ApplyCalibrationResponse, body.model_dump(mode="json"), idempotent=False)
+
+    @staticmethod
+    def rollback(robot_id: str, to_version: int, reason: str) -> _Req[RobotDetail]:
+        body = RollbackRequest(to_version=to_version, reason=reason)
+        return _Req("POST", f"/robots/{robot_id}/rollback", RobotDetail,
+                    body.model_dump(mode="json"), idempotent=False)
+
+    @staticmethod
+    def version_diff(robot_id: str, a: int, b: int) -> _Req[VersionDiff]:
+        return _Req("GET", f"/robots/{robot_id}/versions/{a}/diff/{b}", VersionDiff)
 
     @staticmethod
     def job(job_id: str) -> _Req[JobInfo]:
@@ -426,6 +474,33 @@ class Client(_Base):
     def calibrations(self, robot_id: str) -> CalibrationList:
         return self._call(_Req("GET", f"/robots/{robot_id}/calibrations", CalibrationList))
 
+    # the model lifecycle
+    def model(self, robot_id: str) -> ActiveModelOut:
+        """The active model (robot version + payload version) that computes answers."""
+        return self._call(_Api.active_model(robot_id))
+
+    def set_payload(self, robot_id: str, **fields: Any) -> PayloadOut:
+        """The next payload version: ``mass``/``com``/``inertia`` by hand, or ``estimate``
+        {mass, com} of the total; ``reason``, ``expected_version``."""
+        return self._call(_Api.set_payload(robot_id, fields))
+
+    def payload_versions(self, robot_id: str) -> PayloadVersions:
+        return self._call(_Api.payload_versions(robot_id))
+
+    def rollback_payload(self, robot_id: str, to_version: int, reason: str = "") -> PayloadOut:
+        return self._call(_Api.rollback_payload(robot_id, to_version, reason))
+
+    def apply_calibration(self, robot_id: str, calibration_id: str, *, force: bool = False,
+                          reason: str = "") -> ApplyCalibrationResponse:
+        """The next robot version with a stored calibration's exit points (and the diff)."""
+        return self._call(_Api.apply_calibration(robot_id, calibration_id, force, reason))
+
+    def rollback(self, robot_id: str, to_version: int, reason: str = "") -> RobotDetail:
+        return self._call(_Api.rollback(robot_id, to_version, reason))
+
+    def version_diff(self, robot_id: str, a: int, b: int) -> VersionDiff:
+        return self._call(_Api.version_diff(robot_id, a, b))
+
     # jobs
     def job(self, job_id: str) -> JobInfo:
         return self._call(_Api.job(job_id))
@@ -680,6 +755,29 @@ class AsyncClient(_Base):
     async def calibrations(self, robot_id: str) -> CalibrationList:
         return await self._call(_Req("GET", f"/robots/{robot_id}/calibrations",
                                      CalibrationList))
+
+    async def model(self, robot_id: str) -> ActiveModelOut:
+        return await self._call(_Api.active_model(robot_id))
+
+    async def set_payload(self, robot_id: str, **fields: Any) -> PayloadOut:
+        return await self._call(_Api.set_payload(robot_id, fields))
+
+    async def payload_versions(self, robot_id: str) -> PayloadVersions:
+        return await self._call(_Api.payload_versions(robot_id))
+
+    async def rollback_payload(self, robot_id: str, to_version: int,
+                               reason: str = "") -> PayloadOut:
+        return await self._call(_Api.rollback_payload(robot_id, to_version, reason))
+
+    async def apply_calibration(self, robot_id: str, calibration_id: str, *,
+                                force: bool = False, reason: str = "") -> ApplyCalibrationResponse:
+        return await self._call(_Api.apply_calibration(robot_id, calibration_id, force, reason))
+
+    async def rollback(self, robot_id: str, to_version: int, reason: str = "") -> RobotDetail:
+        return await self._call(_Api.rollback(robot_id, to_version, reason))
+
+    async def version_diff(self, robot_id: str, a: int, b: int) -> VersionDiff:
+        return await self._call(_Api.version_diff(robot_id, a, b))
 
     async def job(self, job_id: str) -> JobInfo:
         return await self._call(_Api.job(job_id))

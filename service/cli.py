@@ -38,6 +38,8 @@ from pydantic import BaseModel
 
 from cdpr_client import ApiError, CdprClientError, Client, JobFailed
 from cdpr_client._errors import TransportError
+from service.cli_model import add_parsers as add_model_parsers
+from service.cli_model import apply_after_calibration
 
 
 def _print(obj: BaseModel | dict[str, Any] | list[Any]) -> None:
@@ -243,6 +245,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     with _client(args) as c:
         job = c.submit_calibration(args.robot, **body)
         _print(c.wait_job(job.id, _progress, poll=0.2).result)
+        if args.apply:
+            apply_after_calibration(c, args.robot, job.id, args.force, _print)
     return 0
 
 
@@ -372,6 +376,9 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--data", default=None, help="JSON CalibrationDataIn")
     q.add_argument("--calibration-model", dest="model_cal", default=None)
     q.add_argument("--multistart", type=int, default=1)
+    q.add_argument("--apply", action="store_true",
+                   help="apply the result as the next robot version (service/cli_model.py)")
+    q.add_argument("--force", action="store_true", help="--apply even if the checks refuse")
 
     d = sub.add_parser("demo", help="closed-loop scenario against the server (or --local)")
     d.add_argument("--scenario", default="rowc_jet", choices=["rowc_jet", "romp_pc2", "estop"])
@@ -394,6 +401,7 @@ def build_parser() -> argparse.ArgumentParser:
     from service.cli_design import add_parser as add_design_parser
 
     add_design_parser(sub)  # cdpr design (calibration experiment design, service/cli_design.py)
+    add_model_parsers(sub, _client, _print)  # cdpr model / payload (service/cli_model.py)
     return p
 
 

@@ -11,6 +11,7 @@ must switch to the 488 kg distribution with no reply lost or reordered."""
 from __future__ import annotations
 
 import copy
+import json
 import time
 from dataclasses import replace
 from typing import Any
@@ -211,3 +212,32 @@ def test_payload_estimate_switches_a_running_stream(client: TestClient) -> None:
     assert [h["version"] for h in hist] == [1, 2]
     assert hist[0]["provenance"]["reason"] == "plates mounted"
     assert hist[0]["provenance"]["actor"]
+
+
+def test_cli_payload_and_model(tmp_path: Any, capsys: pytest.CaptureFixture[str]) -> None:
+    """``cdpr payload set/show/versions/rollback`` and ``cdpr model`` against a real server."""
+    from service.cli import main
+    from service.testing import LiveServer
+
+    def run(*argv: str) -> Any:
+        assert main([*base, *argv]) == 0
+        return json.loads(capsys.readouterr().out)
+
+    with LiveServer(tmp_path / "cli.sqlite3", token="cli-model-token") as srv:
+        base = ["--url", srv.url, "--token", "cli-model-token"]
+        shown = run("model", "rowc")
+        assert shown["payload_version"] == 0
+        assert shown["total_mass"] == pytest.approx(14.0)
+        assert run("payload", "rowc", "set", "--mass", "2.5", "--com", "0", "0", "0.01",
+                   "--reason", "tool")["version"] == 1
+        assert run("payload", "rowc", "set", "--estimate-mass", "15", "--estimate-com", "0",
+                   "0", "0")["mass"] == pytest.approx(1.0)
+        assert run("payload", "rowc", "rollback", "1")["version"] == 3
+        shown = run("model", "rowc")
+        assert shown["payload_version"] == 3
+        assert shown["total_mass"] == pytest.approx(16.5)
+        assert shown["tag"].endswith("+p3")
+        assert [v["version"] for v in run("payload", "rowc", "versions")["versions"]] == [1, 2, 3]
+        # a payload the robot cannot hold: one clear line on stderr, a non-zero exit code
+        assert main([*base, "payload", "rowc", "set", "--mass", "900000"]) != 0
+        assert "cannot hold" in capsys.readouterr().err
