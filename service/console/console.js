@@ -55,6 +55,7 @@ function initToken() {
     input.value = "";
     showToken();
     notice(getToken() ? "token kept for this tab (sessionStorage), sent as a bearer header" : "");
+    ensureRobots();
   };
   $("token-use").addEventListener("click", use);
   input.addEventListener("keydown", (e) => { if (e.key === "Enter") { e.preventDefault(); use(); } });
@@ -180,6 +181,8 @@ function initOptions() {
 }
 
 // -- robots --------------------------------------------------------------------------------------
+let robotsLoaded = false;
+
 async function loadRobots() {
   const list = await api("/robots");
   const sel = $("robot-select");
@@ -190,9 +193,20 @@ async function loadRobots() {
     o.textContent = `${r.id} (v${r.version})`;
     sel.appendChild(o);
   }
-  sel.addEventListener("change", () => selectRobot(sel.value).catch((e) => notice(describe(e))));
   if (list.robots.length) await selectRobot(list.robots[0].id);
   else notice("no robots in the registry");
+  robotsLoaded = true;
+  document.body.dataset.ready = "true";
+}
+
+/** Load the robot list (again after a token was entered, when the first try was refused). */
+async function ensureRobots() {
+  if (robotsLoaded) return;
+  try {
+    await loadRobots();
+  } catch (err) {
+    notice("cannot load the robots: " + describe(err));
+  }
 }
 
 async function selectRobot(id) {
@@ -366,13 +380,10 @@ async function main() {
   new WorkspaceView(ctx);
   new EstopView(ctx);
   new LiveView(ctx);
+  const sel = $("robot-select");
+  sel.addEventListener("change", () => selectRobot(sel.value).catch((e) => notice(describe(e))));
   showTab(window.location.hash.slice(1) || "robot");
-  try {
-    await loadRobots();
-    document.body.dataset.ready = "true";
-  } catch (err) {
-    notice("cannot load the robots: " + describe(err));
-  }
+  await ensureRobots();
 }
 
 main();
