@@ -132,6 +132,7 @@ export class LiveView {
       this.ctx.notice("stream ticket: " + this.ctx.describe(err));
       return;
     }
+    this.session = { method: S.method, nu: S.nu, model: S.model };  // the stream's defaults
     const ws = new WebSocket(url, "cdpr.v1.json");
     this.ws = ws;
     ws.addEventListener("open", () => {
@@ -168,6 +169,10 @@ export class LiveView {
     const seq = this.seq++;
     const msg = { seq, pose: S.pose };
     if (S.wrench.some((v) => v !== 0)) msg.external_wrench = S.wrench;
+    // options changed in the side panel since the open: per-message overrides
+    if (S.method !== this.session.method) msg.method = S.method;
+    if (S.nu !== this.session.nu) msg.nu = S.nu;
+    if (S.model !== this.session.model) msg.model = S.model;
     this.sent.set(seq, now);
     ws.send(JSON.stringify(msg));
   }
