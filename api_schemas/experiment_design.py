@@ -44,9 +44,11 @@ class DesignRequest(DesignOptions):
     max_poses: int = Field(60, ge=2, le=200)
     criterion: Literal["D", "E"] = Field("D", description="D: max log det of the information; "
                                          "E: max its smallest eigenvalue")
-    grid: int = Field(5, ge=2, le=8, description="candidate positions per axis")
-    tilt: float = Field(0.5, ge=0.0, le=1.0, allow_inf_nan=False,
-                        description="candidate tilt about x, y, z [rad] (0: level only)")
+    grid: int = Field(6, ge=2, le=8, description="candidate positions per axis")
+    tilt: Annotated[list[Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]],
+                    Field(min_length=1, max_length=5)] = Field(
+        default_factory=lambda: [0.15, 0.3, 0.5],
+        description="candidate tilt magnitudes about x, y, z [rad] (0: level only)")
     candidates: Annotated[list[Pose], Field(min_length=2, max_length=5000)] | None = Field(
         None, description="your own candidate poses instead of the grid")
 

@@ -1,6 +1,6 @@
 """``cdpr design``: calibration experiment design before the experiment.
 
-    cdpr design ROBOT --poses 25 [--noise 1e-4] [--criterion D|E] [--tilt 0.5] [--grid 5]
+    cdpr design ROBOT --poses 25 [--noise 1e-4] [--criterion D|E] [--tilt 0.15 0.3 0.5] [--grid 6]
                       [--model M1] [--known-orientations] [--mass KG] [--plot design.png]
     cdpr design ROBOT --target-std 0.002 [--max-poses 60] ...
     cdpr design ROBOT --accuracy-of poses.json [--noise 1e-4] ...   (expected accuracy only)
@@ -34,8 +34,9 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     d.add_argument("--model", dest="cal_model", choices=["M1", "M2", "M3"], default="M1")
     d.add_argument("--known-orientations", action="store_true")
     d.add_argument("--mass", type=float, default=None, help="platform + load [kg]")
-    d.add_argument("--tilt", type=float, default=0.5, help="candidate tilt [rad]")
-    d.add_argument("--grid", type=int, default=5, help="candidate positions per axis")
+    d.add_argument("--tilt", type=float, nargs="+", default=[0.15, 0.3, 0.5],
+                   help="candidate tilt magnitudes [rad]")
+    d.add_argument("--grid", type=int, default=6, help="candidate positions per axis")
     d.add_argument("--accuracy-of", default=None,
                    help="JSON file with poses: print their expected accuracy instead")
     d.add_argument("--plot", default=None, help="write the design as a PNG")

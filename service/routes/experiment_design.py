@@ -44,7 +44,7 @@ def _design(body: DesignRequest, rec: Any) -> Any:
         max_poses=body.max_poses, criterion=body.criterion,
         candidates=None if body.candidates is None else np.asarray(body.candidates),
         model=body.model, fixed=tuple(body.fixed), known_orientations=body.known_orientations,
-        mass=body.mass, grid=body.grid, tilt=body.tilt)
+        mass=body.mass, grid=body.grid, tilt=tuple(body.tilt))
 
 
 @router.post("/expected-accuracy", response_model=ExpectedAccuracyOut,

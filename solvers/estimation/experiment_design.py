@@ -248,15 +248,16 @@ def expected_accuracy(
         fixed=tuple(fixed))
 
 
-def candidate_poses(robot: Robot, *, grid: int = 5, tilt: float = 0.5,
-                    margin: float = 0.15, mass: float | None = None,
-                    model: str = "M1") -> tuple[Array, int]:
+def candidate_poses(robot: Robot, *, grid: int = 6,
+                    tilt: float | Sequence[float] = (0.15, 0.3, 0.5), margin: float = 0.15,
+                    mass: float | None = None, model: str = "M1") -> tuple[Array, int]:
     """Candidate poses inside the wrench-feasible workspace, and how many were generated.
 
     Positions on a grid³ over the frame box shrunk by ``margin`` [m] on every side (the lower
     z bound at 10 % of the height), orientations {0, ±tilt about x, ±tilt about y, ±tilt about
-    z} [rad]; kept if the static gravity wrench of ``mass`` (default the platform's) has a
-    tension distribution within [t_min, t_max] (barycenter / LP max-margin, as along paths).
+    z} [rad] for every tilt magnitude given; kept if the static gravity wrench of ``mass``
+    (default the platform's) has a tension distribution within [t_min, t_max] (barycenter /
+    LP max-margin, as along paths).
     """
     from solvers.trajectory._physics import distribute_batch_detailed
 
@@ -269,11 +270,15 @@ def candidate_poses(robot: Robot, *, grid: int = 5, tilt: float = 0.5,
     axes = [np.linspace(lo[k], hi[k], grid) for k in range(3)]
     P = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     orient = [np.zeros(3)]
-    if tilt > 0:
+    for mag in np.atleast_1d(np.asarray(tilt, dtype=float)).tolist():
+        if not (math.isfinite(mag) and 0.0 <= mag <= math.pi / 2):
+            raise InvalidInputError("tilts must lie in [0, π/2] rad", "tilt")
+        if mag == 0.0:
+            continue
         for k in range(3):
             for sgn in (1.0, -1.0):
                 o = np.zeros(3)
-                o[k] = sgn * tilt
+                o[k] = sgn * mag
                 orient.append(o)
     X = np.concatenate([np.c_[P, np.tile(o, (P.shape[0], 1))] for o in orient])
     geo = "I" if model == "M1" else "II"
@@ -297,8 +302,8 @@ def design_poses(
     fixed: Sequence[str] = DEFAULT_FIXED,
     known_orientations: bool = False,
     mass: float | None = None,
-    grid: int = 5,
-    tilt: float = 0.5,
+    grid: int = 6,
+    tilt: float | Sequence[float] = (0.15, 0.3, 0.5),
 ) -> PoseDesign:
     """Greedy D- (or E-) optimal pose set inside the wrench-feasible workspace.
 
@@ -381,6 +386,38 @@ def design_poses(
                       target_std=target_std, target_reached=reached)
 
 
+def monte_carlo_accuracy(robot: Robot, poses: npt.ArrayLike, encoder_noise: float = 1e-4, *,
+                         runs: int = 200, seed: int = 0, guess_error: float = 0.01,
+                         fixed: Sequence[str] = DEFAULT_FIXED,
+                         known_orientations: bool = False) -> Array:
+    """Spread (std over ``runs`` seeded M1 self-calibrations) of every exit-point coordinate
+    (m, 3) [m] for ``poses`` and i.i.d. encoder noise on Δl (reference pose exact, as in
+    ``simulate_calibration_data``); guesses: truth + N(0, guess_error) on the free exit-point
+    coordinates, l_0 and the poses. The check of :func:`expected_accuracy`."""
+    from solvers.estimation.calibration import CalibrationData, calibrate
+
+    X = _poses(poses)
+    L = cable_lengths(robot, X, "I")
+    idx = list(parse_fixed(tuple(fixed), robot.m))
+    truth = np.asarray(robot.exit_points, dtype=float)
+    rng = np.random.default_rng(seed)
+    est = []
+    for _ in range(int(runs)):
+        dl = L - L[0] + rng.normal(0.0, encoder_noise, L.shape)
+        dl[0] = 0.0
+        A0 = truth + rng.normal(0.0, guess_error, truth.shape)
+        A0.ravel()[idx] = truth.ravel()[idx]
+        Xg = X + rng.normal(0.0, guess_error, X.shape)
+        if known_orientations:
+            Xg[:, 3:] = X[:, 3:]
+        data = CalibrationData(delta_lengths=dl, pose_guesses=Xg,
+                               initial_lengths_guess=L[0] + rng.normal(0, guess_error, robot.m),
+                               exit_points_guess=A0)
+        est.append(calibrate(robot, data, "M1", fixed=tuple(fixed),
+                             known_orientations=known_orientations).exit_points)
+    return np.asarray(np.std(np.asarray(est), axis=0, ddof=1), dtype=float)
+
+
 def _filter_feasible(robot: Robot, X: Array, mass: float | None, model: str) -> Array:
     from solvers.trajectory._physics import distribute_batch_detailed
 
@@ -441,5 +478,5 @@ def design_png(robot: Robot, design: PoseDesign) -> bytes:
 
 
 __all__ = ["CRITERIA", "ExpectedAccuracy", "PoseDesign", "candidate_poses", "design_figure",
-           "design_png", "design_poses", "expected_accuracy", "pose_blocks",
-           "reduced_information"]
+           "design_png", "design_poses", "expected_accuracy", "monte_carlo_accuracy",
+           "pose_blocks", "reduced_information"]

@@ -12,7 +12,7 @@ from service.cli import main
 from solvers.estimation.calibration_sim import THESIS_POSITIONS
 
 BASE = "/api/v1/robots/romp/calibration"
-BODY = {"n_poses": 14, "grid": 4, "tilt": 0.5, "encoder_noise": 1e-4}
+BODY = {"n_poses": 14, "grid": 4, "tilt": [0.5], "encoder_noise": 1e-4}
 
 
 def test_design_and_expected_accuracy(client: TestClient, auth: dict[str, str]) -> None:
@@ -46,7 +46,8 @@ def test_design_plot_and_errors(client: TestClient, auth: dict[str, str]) -> Non
     assert r.json()["error"]["field"] == "n_poses"
     r = client.post(f"{BASE}/design", json={"grid": 3}, headers=auth)
     assert r.status_code == 422
-    r = client.post(f"{BASE}/design", json={"n_poses": 20, "grid": 3}, headers=auth)
+    r = client.post(f"{BASE}/design", json={"n_poses": 20, "grid": 3, "tilt": [0.5]},
+                    headers=auth)
     assert r.status_code == 422  # 14 wrench-feasible candidates only
     assert r.json()["error"]["field"] == "n_poses"
     r = client.post(f"{BASE}/expected-accuracy", json={"poses": level_poses(3)}, headers=auth)
@@ -60,7 +61,7 @@ def level_poses(n: int) -> list[list[float]]:
 def test_cli_design_local(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     png = tmp_path / "design.png"
     code = main(["--local", "--db", str(tmp_path / "c.sqlite3"), "design", "romp", "--poses",
-                 "14", "--grid", "4", "--plot", str(png)])
+                 "14", "--grid", "4", "--tilt", "0.5", "--plot", str(png)])
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert len(out["poses"]) == 14

@@ -7,14 +7,12 @@ import numpy as np
 import pytest
 
 from models.errors import InvalidInputError
-from models.kinematics import cable_lengths
-from solvers.estimation import CalibrationData, calibrate
-from solvers.estimation.calibration import DEFAULT_FIXED, parse_fixed
 from solvers.estimation.calibration_sim import THESIS_POSITIONS, thesis_robot
 from solvers.estimation.experiment_design import (
     design_png,
     design_poses,
     expected_accuracy,
+    monte_carlo_accuracy,
     pose_blocks,
     reduced_information,
 )
@@ -24,7 +22,7 @@ ROBOT = thesis_robot()
 
 @pytest.fixture(scope="module")
 def design():
-    return design_poses(ROBOT, 20, encoder_noise=1e-4, grid=4)
+    return design_poses(ROBOT, 20, encoder_noise=1e-4, grid=4, tilt=0.5)
 
 
 def test_level_thesis_poses_are_not_identifiable_without_orientations():
@@ -58,23 +56,7 @@ def test_expected_accuracy_matches_a_monte_carlo_of_the_calibration(design):
     """30 seeded calibrations with 0.1 mm encoder noise: the spread of every free exit-point
     coordinate matches the expected std (median ratio within 15 %; per coordinate the
     30-run spread itself scatters by ≈ 13 %)."""
-    X = design.poses
-
-    L = cable_lengths(ROBOT, X, "I")
-    idx = list(parse_fixed(DEFAULT_FIXED, ROBOT.m))
-    truth = np.asarray(ROBOT.exit_points)
-    rng = np.random.default_rng(0)
-    est = []
-    for _ in range(30):
-        dl = L - L[0] + rng.normal(0.0, 1e-4, L.shape)
-        dl[0] = 0.0
-        A0 = truth + rng.normal(0.0, 0.01, truth.shape)
-        A0.ravel()[idx] = truth.ravel()[idx]
-        data = CalibrationData(delta_lengths=dl, pose_guesses=X + rng.normal(0, 0.01, X.shape),
-                               initial_lengths_guess=L[0] + rng.normal(0, 0.01, ROBOT.m),
-                               exit_points_guess=A0)
-        est.append(calibrate(ROBOT, data, "M1").exit_points)
-    spread = np.std(est, axis=0, ddof=1)
+    spread = monte_carlo_accuracy(ROBOT, design.poses, 1e-4, runs=30, seed=0)
     free = design.accuracy.exit_point_std > 0
     ratio = spread[free] / design.accuracy.exit_point_std[free]
     assert np.median(ratio) == pytest.approx(1.0, abs=0.15)
@@ -84,7 +66,7 @@ def test_expected_accuracy_matches_a_monte_carlo_of_the_calibration(design):
 
 def test_target_accuracy_with_known_orientations():
     d = design_poses(ROBOT, target_std=2e-3, encoder_noise=1e-4, known_orientations=True,
-                     grid=4)
+                     grid=4, tilt=0.5)
     assert d.target_reached
     assert d.accuracy.max_exit_point_std <= 2e-3
     assert d.accuracy.n_poses >= 6  # counting rule with 3 unknowns per pose
