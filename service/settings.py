@@ -39,7 +39,11 @@ class Settings(BaseSettings):
     max_batch_poses: int = Field(default=10_000, ge=1, description="poses per batch request")
     max_sync_grid_points: int = Field(default=5_000, ge=1, description="sync workspace limit")
     max_grid_points: int = Field(default=1_000_000, ge=1, description="workspace job limit")
-    max_trajectory_samples: int = Field(default=200_000, ge=10)
+    max_trajectory_samples: int = Field(default=200_000, ge=10,
+                                        description="samples of a synchronous trajectory")
+    max_sync_path_segments: int = Field(
+        default=1000, ge=1, description="segments of a synchronous path (G-code lines): "
+                                        "planning costs ~1-7 ms each")
     stream_deadline_us: float = Field(default=2000.0, gt=0, description="late-reply threshold")
     ws_impl: Literal["websockets-sansio", "websockets", "auto"] = Field(
         default="websockets-sansio",

@@ -2,9 +2,11 @@
 planned trajectory -> sampled answer, with the sample-count limit and a cost estimate.
 
 Sampling dominates (≈ 70 µs per sample with the tension scan, 8 cables): a synchronous request
-is sized before it runs (``samples(...)`` against ``CDPR_MAX_TRAJECTORY_SAMPLES``, 413) and its
-estimated time against ``CDPR_SYNC_BUDGET_S`` (503 before any work; the rate is learnt from the
-requests served, service/job_cost.py). Jobs allow ``JOB_SAMPLES_FACTOR`` times more samples.
+is sized before it runs: its path segments against ``CDPR_MAX_SYNC_PATH_SEGMENTS`` (413, before
+planning: an 8,000-line G-code took 53 s to plan with a target duration), its samples against
+``CDPR_MAX_TRAJECTORY_SAMPLES`` (413) and its estimated sampling time against
+``CDPR_SYNC_BUDGET_S`` (503 before any sampling; the rate is learnt from the requests served,
+service/job_cost.py). Jobs allow ``JOB_SAMPLES_FACTOR`` times more samples and any path.
 """
 
 from __future__ import annotations
@@ -120,8 +122,12 @@ def build_path(body: PathRequest) -> tuple[Any, tr.Limits | None, float | None]:
     return path, limits, duration
 
 
-def plan(robot: Robot, kind: str, body: PointToPointRequest | PathRequest) -> Any:
-    """The planned trajectory of a point-to-point (``kind`` 'point_to_point') or path request."""
+def plan(robot: Robot, kind: str, body: PointToPointRequest | PathRequest,
+         max_segments: int | None = None, job_route: str = "") -> Any:
+    """The planned trajectory of a point-to-point (``kind`` 'point_to_point') or path request.
+
+    ``max_segments``: refuse (413) a path of more segments before planning it (planning costs
+    ~1 ms per segment, ~7 ms with a target ``duration``)."""
     if kind == "point_to_point":
         assert isinstance(body, PointToPointRequest)
         return tr.plan_point_to_point(robot, state_of(body.current), np.asarray(body.target),
@@ -129,6 +135,13 @@ def plan(robot: Robot, kind: str, body: PointToPointRequest | PathRequest) -> An
                                       minimum_duration=body.minimum_duration)
     assert isinstance(body, PathRequest)
     path, limits, duration = build_path(body)
+    if max_segments is not None and len(path.segments) > max_segments:
+        from service.errors import limit_exceeded
+
+        fld = "gcode" if body.gcode is not None else "segments"
+        raise limit_exceeded(f"{len(path.segments)} path segments > CDPR_MAX_SYNC_PATH_SEGMENTS "
+                             f"= {max_segments} for a synchronous request: submit a job "
+                             f"({job_route})", fld)
     if limits is None:
         raise InvalidInputError("required for a path that is not a reference", field="limits")
     return tr.plan_path(robot, path, limits, duration=duration)

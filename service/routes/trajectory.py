@@ -53,12 +53,12 @@ _JOB_ROUTE = {"point_to_point": "trajectories/point-to-point/jobs",
 def _sync(robot: Robot, kind: str, body: PointToPointRequest | PathRequest,
           state: AppState) -> TrajectoryResponse:
     """Plan, size, budget and sample one synchronous trajectory request."""
-    traj = plan_trajectory(robot, kind, body)
+    job_route = f"POST /api/v1/robots/{{id}}/{_JOB_ROUTE[kind]}"
+    traj = plan_trajectory(robot, kind, body, state.settings.max_sync_path_segments, job_route)
     n = sample_count(traj, body.sampling)
     if n == 0:
         return unsampled(traj)
     limit = state.settings.max_trajectory_samples
-    job_route = f"POST /api/v1/robots/{{id}}/{_JOB_ROUTE[kind]}"
     if n > limit:
         raise limit_exceeded(f"{n} samples > CDPR_MAX_TRAJECTORY_SAMPLES = {limit} for a "
                              f"synchronous request: raise sampling.period or submit a job "

@@ -112,7 +112,7 @@ def test_deleted_results_give_the_disk_back(tmp_path: Path) -> None:
 
 @pytest.fixture
 def limited(tmp_path: Path) -> Iterator[TestClient]:
-    app = create_app(make_settings(tmp_path, job_retention_max_count=3,
+    app = create_app(make_settings(tmp_path, job_retention_max_count=3, max_sync_path_segments=5,
                                    max_active_jobs=3, max_active_jobs_per_caller=1))
     with TestClient(app) as c:
         yield c
@@ -216,6 +216,19 @@ def test_sync_size_limits_name_the_limit_and_the_job_route(limited: TestClient) 
     assert "CDPR_MAX_TRAJECTORY_SAMPLES" in msg
     assert "point-to-point/jobs" in msg
     assert r.json()["error"]["field"] == "sampling.period"
+    gcode = "G90\n" + "\n".join(f"G1 X{1.4 + 0.01 * k:.3f} Y0.35 Z0.59 F60" for k in range(10))
+    body = {"gcode": gcode, "start": [1.5, 0.35, 0.59],
+            "limits": {"max_velocity": 0.5, "max_acceleration": 2.0, "max_jerk": 20.0},
+            "sampling": {"include_samples": False}}
+    r = limited.post("/api/v1/robots/rowc/trajectories/path", json=body)
+    assert r.status_code == 413, r.text
+    assert "CDPR_MAX_SYNC_PATH_SEGMENTS" in r.json()["error"]["message"]
+    assert "path/jobs" in r.json()["error"]["message"]
+    assert r.json()["error"]["field"] == "gcode"
+    short = dict(body, gcode="G90\nG1 X1.45 Y0.35 Z0.59 F6000\nG1 X1.5 Y0.4 Z0.6 F6000")
+    r = limited.post("/api/v1/robots/rowc/trajectories/path", json=short)
+    assert r.status_code == 200, r.text
+    assert r.json()["n_samples"] > 0
 
 
 def test_sync_time_budget_cancels_and_answers_503(tmp_path: Path) -> None:
