@@ -296,6 +296,12 @@ class ModelState:
                                self.registry.get(robot_id, b).definition)
 
     # -- the active model ----------------------------------------------------------------------
+    def forget(self, robot_id: str) -> None:
+        """Delete the payload history of a deleted robot."""
+        with self.db.transaction() as cur:
+            cur.execute("DELETE FROM payloads WHERE robot_id = ?", (robot_id,))
+        self.invalidate(robot_id)
+
     def invalidate(self, robot_id: str) -> None:
         with self._lock:
             self._active.pop(robot_id, None)
@@ -308,17 +314,26 @@ class ModelState:
             hit = self._active.get(robot_id)
         if hit is not None and now - hit[0] < self.poll_s:
             return hit[1]
-        rec = self.registry.get(robot_id)
-        load = self.current_payload(robot_id)
-        if hit is not None and hit[1].record.version == rec.version and \
-                hit[1].payload_version == (0 if load is None else load.version):
-            model = hit[1]
+        if hit is not None and self._versions(robot_id, hit[1].record.preset) == (
+                hit[1].record.version, hit[1].payload_version):
+            model = hit[1]  # one small indexed query: nothing moved
         else:
+            rec = self.registry.get(robot_id)
+            load = self.current_payload(robot_id)
             robot = rec.robot if load is None else with_payload(rec.robot, load.payload)
             model = ActiveModel(rec, load, robot)
         with self._lock:
             self._active[robot_id] = (now, model)
         return model
+
+    def _versions(self, robot_id: str, preset: bool) -> tuple[int | None, int]:
+        """(newest robot version, newest payload version) in the database (robot version of a
+        preset: its built-in one; None: the robot is gone)."""
+        row = self.db.query(
+            "SELECT (SELECT MAX(version) FROM robots WHERE id = ?), "
+            "(SELECT MAX(version) FROM payloads WHERE robot_id = ?)", (robot_id, robot_id))[0]
+        robot_version = self.registry.get(robot_id).version if preset else row[0]
+        return (None if robot_version is None else int(robot_version)), int(row[1] or 0)
 
     def pinned(self, robot_id: str, robot_version: int | None,
                payload_version: int | None) -> ActiveModel:

@@ -122,4 +122,5 @@ def update_robot(robot_id: str, body: RobotUpdateRequest, request: Request, resp
 def delete_robot(robot_id: str, state: StateDep,
                  if_match: Annotated[str | None, Header(alias="If-Match")] = None) -> Deleted:
     state.registry.delete(robot_id, _if_match(if_match))
+    state.models.forget(robot_id)  # its payloads go with it (a new robot of that id starts bare)
     return Deleted(id=robot_id)

@@ -241,3 +241,18 @@ def test_cli_payload_and_model(tmp_path: Any, capsys: pytest.CaptureFixture[str]
         # a payload the robot cannot hold: one clear line on stderr, a non-zero exit code
         assert main([*base, "payload", "rowc", "set", "--mass", "900000"]) != 0
         assert "cannot hold" in capsys.readouterr().err
+
+
+def test_a_deleted_robot_takes_its_payloads_along(client: TestClient,
+                                                  rowc_definition: dict[str, Any]) -> None:
+    d = copy.deepcopy(rowc_definition)
+    d["name"] = "payload-gone"
+    assert client.post("/api/v1/robots", json={"definition": d}, headers=AUTH).status_code == 201
+    r = client.put("/api/v1/robots/payload-gone/payload", json={"mass": 1.0}, headers=AUTH)
+    assert r.status_code == 200
+    assert client.delete("/api/v1/robots/payload-gone", headers=AUTH).status_code == 200
+    assert client.post("/api/v1/robots", json={"definition": d}, headers=AUTH).status_code == 201
+    model = client.get("/api/v1/robots/payload-gone/model").json()
+    assert model["payload"] is None
+    assert model["total_mass"] == pytest.approx(14.0)
+
