@@ -334,11 +334,15 @@ async def _authorize_stream(ws: HTTPConnection, state: AppState, sec: Security,
     rule = route_rule("WEBSOCKET", f"/robots/{robot_id}/stream")
     ticket = ws.query_params.get("ticket")
     if ticket is not None:
+        def redeem() -> tuple[Identity, bool]:
+            identity = sec.tickets.redeem(ticket, robot_id)
+            return identity, sec.tokens.confirm_valid(identity)
+
         try:
-            identity = await asyncio.to_thread(sec.tickets.redeem, ticket, robot_id)
+            identity, valid = await asyncio.to_thread(redeem)
         except TicketError as exc:
             raise _unauthorized(exc.message) from None
-        if not sec.tokens.still_valid(identity):
+        if not valid:
             raise _unauthorized("the token behind this ticket was revoked")
     else:
         identity = await authorize(ws, state, rule, allow_query=True)

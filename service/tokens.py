@@ -22,12 +22,12 @@ migrations): ``api_tokens``, ``auth_generation``.
 
 from __future__ import annotations
 
+import builtins
 import hashlib
 import hmac
 import logging
 import re
 import secrets
-import builtins
 import sqlite3
 import threading
 from dataclasses import dataclass
@@ -206,8 +206,7 @@ class TokenStore:
             known = self._verified.get(key)
             if known is not None:
                 return known
-            m = _TOKEN_RE.fullmatch(token)
-            if m is None or m.group(1) not in self._active:
+            if _TOKEN_RE.fullmatch(token) is None:
                 return False
         return None
 
@@ -219,6 +218,8 @@ class TokenStore:
             return known or None
         m = _TOKEN_RE.fullmatch(token)
         assert m is not None
+        if m.group(1) not in self._active:
+            self.reload()  # created by another process since the last poll?
         with self._lock:
             row = self._active.get(m.group(1))
             generation = self.generation
@@ -237,12 +238,21 @@ class TokenStore:
         return identity
 
     def still_valid(self, identity: Identity) -> bool:
-        """False once the named token behind ``identity`` was revoked or rotated."""
+        """False once the named token behind ``identity`` was revoked or rotated (memory only:
+        what the last reload saw)."""
         if identity.token_id is None:
             return True
         with self._lock:
             row = self._active.get(identity.token_id)
         return row is not None and row.info.secret_version == identity.secret_version
+
+    def confirm_valid(self, identity: Identity) -> bool:
+        """:meth:`still_valid`, re-reading the table first when the answer is no (the token may
+        be newer than this process's last poll). Reads the database: off the event loop."""
+        if self.still_valid(identity):
+            return True
+        self.reload()
+        return self.still_valid(identity)
 
     # -- management ---------------------------------------------------------------------------
     def list(self, include_revoked: bool = True) -> builtins.list[TokenInfo]:

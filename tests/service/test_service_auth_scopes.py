@@ -62,6 +62,17 @@ def world(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[TestClient
         yield tc, tokens
 
 
+def refused(tc: TestClient, url: str, headers: dict[str, str] | None = None) -> bool:
+    """True when the server closes the stream instead of answering a message."""
+    try:
+        with tc.websocket_connect(url, headers=headers or {}) as ws:
+            ws.send_json({"seq": 1, "pose": POSE})
+            ws.receive_json()
+    except WebSocketDisconnect:
+        return True
+    return False
+
+
 def _call(tc: TestClient, method: str, path: str, token: str | None) -> tuple[int, str]:
     url = re.sub(r"\{[^}]+\}", "zz-none", path)  # unknown ids: allowed callers get 404/422
     headers = {"Authorization": f"Bearer {token}"} if token else {}
@@ -103,7 +114,8 @@ def test_route_against_every_scope(world: tuple[TestClient, dict], method: str,
     for scope in SCOPES:
         status, code = _call(tc, method, path, tokens[scope])
         if grants(frozenset({Scope(scope)}), Scope(needed) if needed else None):
-            assert status != 401 and code != "insufficient_scope", (scope, status, code)
+            assert status != 401, (scope, status, code)
+            assert code != "insufficient_scope", (scope, status, code)
         else:
             assert (status, code) == (403, "insufficient_scope"), scope
 
@@ -114,14 +126,11 @@ def test_stream_needs_operate(world: tuple[TestClient, dict], scope: str) -> Non
     url = "/api/v1/robots/rowc/stream"
     headers = {"Authorization": f"Bearer {tokens[scope]}"}
     if scope in ("operate", "admin"):
-        with tc.websocket_connect(url, headers=headers) as ws:
+        with tc.websocket_connect(url, headers=headers or {}) as ws:
             ws.send_json({"seq": 1, "pose": POSE})
             assert ws.receive_json()["seq"] == 1
     else:
-        with pytest.raises(WebSocketDisconnect), tc.websocket_connect(url, headers=headers) \
-                as ws:
-            ws.send_json({"seq": 1, "pose": POSE})
-            ws.receive_json()
+        assert refused(tc, url, headers)
 
 
 def test_default_policy_keeps_reads_and_stateless_computations_open(tmp_path: Path) -> None:
@@ -137,10 +146,7 @@ def test_default_policy_keeps_reads_and_stateless_computations_open(tmp_path: Pa
         # a wrong token is an error even where no token is needed
         assert tc.get("/api/v1/robots", headers={"Authorization": "Bearer nope"}).status_code \
             == 401
-        with pytest.raises(WebSocketDisconnect), \
-                tc.websocket_connect("/api/v1/robots/rowc/stream") as ws:
-            ws.send_json({"seq": 1, "pose": POSE})
-            ws.receive_json()
+        assert refused(tc, "/api/v1/robots/rowc/stream")
 
 
 def test_read_policy_closes_computations(tmp_path: Path) -> None:

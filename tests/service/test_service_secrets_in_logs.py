@@ -10,8 +10,6 @@ import json
 import logging
 import urllib.error
 import urllib.request
-from collections.abc import Iterator
-from pathlib import Path
 from typing import Any
 
 import pytest
@@ -54,8 +52,8 @@ def _stream(srv: LiveServer, query: str = "", token: str | None = None) -> int |
 
 
 @pytest.fixture(scope="module")
-def captured(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, list[str]]]:
-    """Run the representative session and yield (captured log text, secrets used)."""
+def captured(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, list[str]]:
+    """Run the representative session; (captured log text, secrets used)."""
     from urllib.parse import quote
 
     db = tmp_path_factory.mktemp("secrets") / "db.sqlite3"
@@ -89,13 +87,14 @@ def captured(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, li
         assert _http(srv, "DELETE", "/api/v1/tokens/hmi", CONFIGURED)[0] == 200
         assert _stream(srv, token=rot["token"]) is not None
     text = srv.log_path.read_text(errors="replace")
-    yield text, secrets
+    return text, secrets
 
 
 def test_no_secret_in_the_captured_server_log(captured: tuple[str, list[str]]) -> None:
     text, secrets = captured
     assert '"WebSocket /api/v1/robots/rowc/stream?' in text  # uvicorn did log the URLs
-    assert "token=" + MASK in text and "ticket=" + MASK in text
+    assert "token=" + MASK in text
+    assert "ticket=" + MASK in text
     leaks = [s for s in secrets if s in text]
     assert not leaks, f"{len(leaks)} secret(s) in the server log"
 
@@ -119,7 +118,8 @@ def test_every_log_line_is_json(captured: tuple[str, list[str]]) -> None:
 ])
 def test_redact_masks_every_shape(raw: str, secret: str) -> None:
     out = redact(raw)
-    assert secret not in out and MASK in out
+    assert secret not in out
+    assert MASK in out
 
 
 def test_redact_keeps_the_public_token_id() -> None:
@@ -138,6 +138,7 @@ def test_filter_masks_message_args_extras_and_tracebacks() -> None:
     logger = logging.getLogger("cdpr.test.redact")
     logger.addHandler(handler)
     logger.propagate = False
+    logger.setLevel(logging.INFO)  # 'cdpr' may have been set to critical by an earlier app
     try:
         logger.warning("token %s used", "literal-configured-secret",
                        extra={"url": "/s?token=literal-configured-secret", "n": 3})
@@ -160,7 +161,7 @@ def test_job_worker_logs_are_masked(capsys: pytest.CaptureFixture[str]) -> None:
     before = list(root.handlers), root.level
     try:
         configure_worker_logging()
-        logging.getLogger("cdpr.jobfns").warning("calling with Authorization: Bearer w0rk3r-s3cret")
+        logging.getLogger("worker.job").warning("calling with Authorization: Bearer w0rk3r-s3cret")
     finally:
         for h in list(root.handlers):
             if h not in before[0]:
@@ -168,4 +169,5 @@ def test_job_worker_logs_are_masked(capsys: pytest.CaptureFixture[str]) -> None:
         root.setLevel(before[1])
         logging.lastResort = last
     err = capsys.readouterr().err
-    assert "w0rk3r-s3cret" not in err and MASK in err
+    assert "w0rk3r-s3cret" not in err
+    assert MASK in err

@@ -73,7 +73,8 @@ def test_tokens_are_stored_hashed_never_plain(tmp_path: Path) -> None:
     raw = conn.execute("SELECT salt, hash FROM api_tokens").fetchone()
     dump = "\n".join(conn.iterdump())
     conn.close()
-    assert secret not in dump and token not in dump
+    assert secret not in dump
+    assert token not in dump
     for f in tmp_path.glob("h.sqlite3*"):
         assert secret.encode() not in f.read_bytes()
     assert raw[1] == hash_secret(secret, raw[0])  # scrypt(secret, salt)
@@ -108,11 +109,13 @@ def test_rotation_and_revocation_without_restart(tc: TestClient) -> None:
     r = tc.post("/api/v1/tokens/rot/rotate", headers=bearer(ADMIN))
     assert r.status_code == 200
     new = r.json()["token"]
-    assert new != old and new.split(".")[0] == old.split(".")[0]  # same id, new secret
+    assert new != old
+    assert new.split(".")[0] == old.split(".")[0]
     assert tc.delete("/api/v1/robots/rotbot", headers=bearer(old)).status_code == 401
     assert tc.delete("/api/v1/robots/rotbot", headers=bearer(new)).status_code == 200
     r = tc.delete("/api/v1/tokens/rot", headers=bearer(ADMIN))
-    assert r.status_code == 200 and r.json()["active"] is False
+    assert r.status_code == 200
+    assert r.json()["active"] is False
     r = tc.post("/api/v1/robots", json={"definition": d}, headers=bearer(new))
     assert r.status_code == 401
     assert r.headers["www-authenticate"] == "Bearer"
@@ -120,11 +123,25 @@ def test_rotation_and_revocation_without_restart(tc: TestClient) -> None:
 
 
 def _closed_code(ws: object) -> int:
-    with pytest.raises(WebSocketDisconnect) as info:
+    """Send until the server closes the stream; its close code (0: it never closed)."""
+    try:
         for seq in range(100, 110):
             ws.send_json({"seq": seq, "pose": POSE})  # type: ignore[attr-defined]
             ws.receive_json()  # type: ignore[attr-defined]
-    return int(info.value.code)
+    except WebSocketDisconnect as exc:
+        return int(exc.code)
+    return 0
+
+
+def refused(tc: TestClient, url: str, headers: dict[str, str] | None = None) -> bool:
+    """True when the server closes the stream instead of answering a message."""
+    try:
+        with tc.websocket_connect(url, headers=headers or {}) as ws:
+            ws.send_json({"seq": 1, "pose": POSE})
+            ws.receive_json()
+    except WebSocketDisconnect:
+        return True
+    return False
 
 
 @pytest.mark.parametrize("change", ["revoke", "rotate"])
@@ -147,7 +164,9 @@ def test_open_stream_is_closed_when_its_token_is_revoked(tc: TestClient, change:
     entries = tc.get("/api/v1/audit", params={"actor": f"streamer-{change}"},
                      headers=bearer(ADMIN)).json()["entries"]
     close = [e for e in entries if e["action"] == "stream.close"]
-    assert close and close[0]["status"] == 4401 and close[0]["detail"]["reason"] == \
+    assert close
+    assert close[0]["status"] == 4401
+    assert close[0]["detail"]["reason"] == \
         "token revoked"
 
 
@@ -190,24 +209,19 @@ def test_ticket_works_once_for_one_robot_and_expires(tc: TestClient) -> None:
     for url in (f"{STREAM}?ticket={t}",  # used
                 f"/api/v1/robots/romp/stream?ticket={ticket()}",  # for rowc, not romp
                 f"{STREAM}?ticket=cdprst_forged"):
-        with pytest.raises(WebSocketDisconnect), tc.websocket_connect(url) as ws:
-            ws.send_json({"seq": 1, "pose": POSE})
-            ws.receive_json()
+        assert refused(tc, url), url
     late = ticket()
     time.sleep(0.6)  # past the 0.3 s lifetime configured for this app
-    with pytest.raises(WebSocketDisconnect), tc.websocket_connect(f"{STREAM}?ticket={late}") \
-            as ws:
-        ws.send_json({"seq": 1, "pose": POSE})
-        ws.receive_json()
+    assert refused(tc, f"{STREAM}?ticket={late}")
     # tickets need the operate scope, and a known robot
     reader = create(tc, "ticket-reader", "read")
     assert tc.post("/api/v1/stream-tickets", json={"robot_id": "rowc"},
                    headers=bearer(reader)).status_code == 403
     assert tc.post("/api/v1/stream-tickets", json={"robot_id": "nope"},
                    headers=bearer(token)).status_code == 404
-    refused = tc.get("/api/v1/audit", params={"action": "stream.refused"},
+    refusals = tc.get("/api/v1/audit", params={"action": "stream.refused"},
                      headers=bearer(ADMIN)).json()["entries"]
-    assert len(refused) >= 4
+    assert len(refusals) >= 4
 
 
 def test_audit_names_who_acted(tc: TestClient) -> None:
@@ -242,9 +256,11 @@ def test_per_token_limits_answer_429_with_retry_after(tmp_path: Path) -> None:
         body = {"tolerance": -1.0}  # refused by validation: the limit applies before
         url = "/api/v1/robots/rowc/workspace"
         codes = [c.post(url, json=body, headers=bearer(a)).status_code for _ in range(3)]
-        assert codes[:2] != [429, 429] and codes[2] == 429
+        assert codes[:2] != [429, 429]
+        assert codes[2] == 429
         r = c.post(url, json=body, headers=bearer(a))
-        assert r.status_code == 429 and int(r.headers["retry-after"]) >= 1
+        assert r.status_code == 429
+        assert int(r.headers["retry-after"]) >= 1
         assert r.json()["error"]["code"] == "rate_limited"
         assert c.post(url, json=body, headers=bearer(b)).status_code != 429  # per token
         # cheap routes are not limited
@@ -262,7 +278,8 @@ def test_other_callers_jobs_need_admin(tc: TestClient) -> None:
         assert r.status_code == 202, r.text
         jobs.append(r.json()["id"])
     r = tc.delete(f"/api/v1/jobs/{jobs[0]}", headers=bearer(bob))
-    assert r.status_code == 403 and "admin" in r.json()["error"]["message"]
+    assert r.status_code == 403
+    assert "admin" in r.json()["error"]["message"]
     assert tc.delete(f"/api/v1/jobs/{jobs[0]}", headers=bearer(alice)).status_code == 200
     assert tc.delete(f"/api/v1/jobs/{jobs[1]}", headers=bearer(ADMIN)).status_code == 200
 
@@ -282,3 +299,50 @@ def test_a_named_token_allows_a_public_bind(tmp_path: Path) -> None:
     db.close()
     with pytest.raises(BindRefused):
         check_bind(s)
+
+
+def test_stream_plane_process_honours_tickets_and_revocation(tmp_path: Path) -> None:
+    """The plane is another process on the same database: a ticket issued by the HTTP app is
+    redeemed there, and a revocation made through the HTTP app closes the plane's stream."""
+    import json
+    import urllib.request
+
+    from websockets.sync.client import connect
+
+    from service.testing import LiveServer
+
+    def http(srv: LiveServer, method: str, path: str, token: str, body: object) -> object:
+        req = urllib.request.Request(srv.url + path, method=method,
+                                     data=json.dumps(body).encode() if body else None,
+                                     headers={"Authorization": f"Bearer {token}",
+                                              "Content-Type": "application/json"})
+        with urllib.request.urlopen(req, timeout=30) as r:
+            return json.loads(r.read())
+
+    with LiveServer(tmp_path / "plane.sqlite3", token=ADMIN,
+                    env={"CDPR_STREAM_PORT": "0"}) as srv:
+        with urllib.request.urlopen(srv.url + "/api/v1/ready", timeout=30) as r:
+            port = int(json.loads(r.read())["detail"]["stream_port"])
+        made: dict = http(srv, "POST", "/api/v1/tokens", ADMIN,  # type: ignore[assignment]
+                          {"name": "plane-op", "scopes": ["operate"]})
+        ticket: dict = http(srv, "POST", "/api/v1/stream-tickets", made["token"],  # type: ignore[assignment]
+                            {"robot_id": "rowc"})
+        url = f"ws://127.0.0.1:{port}/api/v1/robots/rowc/stream"
+        with connect(f"{url}?ticket={ticket['ticket']}", open_timeout=30) as ws:
+            ws.send(json.dumps({"seq": 1, "pose": POSE}))
+            assert json.loads(ws.recv(timeout=30))["seq"] == 1
+        with connect(url, additional_headers={"Authorization": f"Bearer {made['token']}"},
+                     open_timeout=30) as ws:
+            ws.send(json.dumps({"seq": 1, "pose": POSE}))
+            assert json.loads(ws.recv(timeout=30))["seq"] == 1
+            http(srv, "DELETE", "/api/v1/tokens/plane-op", ADMIN, None)
+            code = None
+            for seq in range(2, 2000):  # the plane sees the change within its poll period
+                try:
+                    ws.send(json.dumps({"seq": seq, "pose": POSE}))
+                    ws.recv(timeout=30)
+                except Exception:
+                    code = ws.close_code
+                    break
+                time.sleep(0.01)
+            assert code == 4401
