@@ -125,6 +125,10 @@ class SansIOTransport:
         deadline = time.monotonic() + open_timeout
         while self._ws.state is not State.OPEN:
             if self._ws.state is State.CLOSED or time.monotonic() > deadline:
+                if self._ws.handshake_exc is None and self._ws.close_code is not None:
+                    # accepted and closed at once (the 101 and the close in one read)
+                    raise StreamClosed(f"stream refused by the server ({self._ws.close_code}: "
+                                       f"{self._ws.close_reason})")
                 raise StreamClosed(f"handshake failed: {self._ws.handshake_exc}")
             self._read(max(1e-3, deadline - time.monotonic()))
             if self._ws.handshake_exc is not None:

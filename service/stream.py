@@ -260,6 +260,8 @@ class StreamSession:
         torques, ok_q = safe_tensions(torques, m)
         if not (ok_t and ok_q):
             status, feasible, action = "solver_error", False, "emergency_stop"
+        elif not feasible:  # tensions that cannot be applied always ask for a stop
+            action = "emergency_stop"
         return {"seq": seq, "tensions": tensions, "motor_torques": torques, "status": status,
                 "feasible": feasible, "action": action,
                 "compute_us": round((time.perf_counter() - t0) * 1e6, 1),

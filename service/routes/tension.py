@@ -120,6 +120,8 @@ def distribution_response(d: Distribution | SolverFailure, compute_us: float,
     if not (ok_t and ok_q and ok_w):
         status, action, feasible = SOLVER_ERROR, "emergency_stop", False
         message = (message + "; " if message else "") + "non-finite result (sent as zeros)"
+    if not feasible:  # the contract: tensions that cannot be applied always ask for a stop
+        action = "emergency_stop"
     return DistributionResponse(
         method=d.method.value, status=status, feasible=feasible, action=action,
         tensions=tensions, motor_torques=torques,

@@ -387,3 +387,77 @@ def test_undefined_geometry_is_422_naming_the_pose(
         assert r.status_code == 422, r.text
         assert r.json()["error"]["code"] == "undefined_result"
         assert r.json()["error"]["field"] == "pose"
+
+
+# -- 12.1 / 12.2 (service side): degenerate poses through REST and the stream ----------------
+METHODS = ["pseudo_inverse", "closed_form", "closed_form_improved", "barycenter", "sotda_grid",
+           "sotda_corners", "sotda_exact", "intermediate", "qp_min_norm", "qp_reference",
+           "qp_stiffness", "lp_feasibility"]
+
+
+def _edge_poses(tc: TestClient) -> list[list[float]]:
+    """ROWC: platform anchor 1 on exit point 1 (zero length) and 1e-9 m from it; a pose far
+    outside the frame."""
+    d = tc.get(f"{API}/robots/rowc").json()["definition"]
+    a, b = d["cables"][0]["exit_point"], d["cables"][0]["anchor_point"]
+    on = [a[i] - b[i] for i in range(3)]
+    return [[*on, 0, 0, 0], [on[0] + 1e-9, on[1], on[2], 0, 0, 0], [500.0, 0, 0, 0, 0, 0]]
+
+
+def _holds_the_contract(reply: dict[str, Any]) -> None:
+    assert None not in reply["tensions"]
+    if reply["action"] != "emergency_stop":
+        assert reply["feasible"] is True, reply
+        assert reply["status"] in ("feasible", "degenerate"), reply
+    else:
+        assert reply["status"] not in ("feasible",), reply
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_degenerate_poses_keep_the_contract_on_rest_and_stream(tc: TestClient,
+                                                               method: str) -> None:
+    """Every method at a zero-length cable, 1e-9 m from it and far outside the frame: 200 with
+    applicable tensions or a status with emergency_stop, on REST and on the stream alike."""
+    import json
+
+    poses = _edge_poses(tc)
+    auth = {"Authorization": f"Bearer {TOKEN}"}
+    for pose in poses:
+        r = tc.post(f"{API}/robots/rowc/distribute", json={"pose": pose, "method": method})
+        assert r.status_code == 200, r.text
+        _holds_the_contract(r.json())
+    from starlette.websockets import WebSocketDisconnect
+
+    refused = None
+    with tc.websocket_connect(f"{API}/robots/rowc/stream?method={method}", headers=auth) as ws:
+        for seq, pose in enumerate(poses):
+            if seq == 0:
+                try:
+                    ws.send_text(json.dumps({"seq": -1, "pose": poses[2]}))
+                    ws.receive_text()
+                except WebSocketDisconnect as exc:  # a method refused for streams (13.4)
+                    refused = exc.code
+                    break
+            ws.send_text(json.dumps({"seq": seq, "pose": pose}))
+            reply = json.loads(ws.receive_text())
+            assert reply["seq"] == seq
+            if "error" in reply:
+                assert reply["action"] == "emergency_stop"
+            else:
+                _holds_the_contract(reply)
+    assert refused in (None, 1008)
+
+
+def test_the_python_client_sees_the_refusal_at_open(live: ThreadServer) -> None:
+    """cdpr_client raises StreamClosed when opening a refused stream, naming code and reason."""
+    from cdpr_client import Client
+    from cdpr_client._errors import StreamClosed
+
+    with Client(live.url, token="wrong") as c, pytest.raises(StreamClosed) as exc:
+        c.stream("rowc")
+    assert "1008" in str(exc.value)
+    with Client(live.url, token=TOKEN) as c, pytest.raises(StreamClosed) as exc:
+        c.stream("nope")
+    assert "4404" in str(exc.value)
+    with Client(live.url, token=TOKEN) as c, c.stream("rowc", deadline=30.0) as s:
+        assert s.step({"pose": ROWC_POSE}).feasible
