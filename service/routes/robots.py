@@ -60,8 +60,10 @@ def _definition(body: RobotDefinitionUpload) -> dict[str, Any]:
 
 
 def _provenance(request: Request, source: str) -> dict[str, Any]:
+    from service.deps import get_caller
+
     client = request.client.host if request.client else None
-    return {"source": source, "client": client,
+    return {"source": source, "actor": get_caller(request).name, "client": client,  # issue 21
             "user_agent": request.headers.get("user-agent", "")[:200]}
 
 

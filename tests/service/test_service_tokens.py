@@ -346,3 +346,13 @@ def test_stream_plane_process_honours_tickets_and_revocation(tmp_path: Path) -> 
                     break
                 time.sleep(0.01)
             assert code == 4401
+
+
+def test_robot_versions_name_who_made_them(tc: TestClient) -> None:
+    token = create(tc, "versioner", "configure")
+    d = tc.get("/api/v1/robots/rowc").json()["definition"]
+    d["name"] = "versionbot"
+    r = tc.post("/api/v1/robots", json={"definition": d}, headers=bearer(token))
+    assert r.status_code == 201
+    assert r.json()["provenance"]["actor"] == "versioner"
+    tc.delete("/api/v1/robots/versionbot", headers=bearer(token))
