@@ -95,7 +95,7 @@ export class FrameView {
     const x1 = cy * x - sy * y;
     const y1 = sy * x + cy * y;
     const up = y1 * sp + z * cp;
-    const s = (0.46 * Math.min(W, H) / this.radius) * this.zoom;
+    const s = (0.55 * Math.min(W, H) / this.radius) * this.zoom;
     return [W / 2 + s * x1, H / 2 - s * up];
   }
 

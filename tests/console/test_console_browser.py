@@ -115,6 +115,12 @@ def _get(url: str) -> tuple[int, dict[str, str], bytes]:
         return e.code, dict(e.headers), e.read()
 
 
+def _wait(page: Any, predicate: str, arg: Any = None) -> None:
+    """Wait until the JavaScript function ``predicate(arg)`` is truthy. A function, not an
+    expression: the page's CSP forbids eval, which Playwright uses to poll expressions."""
+    page.wait_for_function(predicate, arg=arg, timeout=WAIT_MS)
+
+
 def test_console_is_served_with_a_strict_policy(server: LiveServer) -> None:
     """/ui serves the page and its modules from the package, same-origin only (CSP), no token
     needed for the files themselves; unknown or path-like names are 404."""
@@ -161,6 +167,11 @@ def test_robot_view_draws_the_frame_from_the_model(console: Page) -> None:
     assert page.locator("#frame-svg line.cable-line").count() == m
     assert page.locator("#frame-svg line.platform-edge").count() >= 4
     assert page.locator("#cable-table tr").count() == m + 1
+    # cables are coloured by their tension once the distribution arrived
+    _wait(page, "() => document.querySelector('#frame-svg line.cable-line')"
+                ".getAttribute('stroke') !== '#90a4ae'")
+    console.shot("robot")
+    # drag to rotate
     before = page.locator("#frame-svg circle.exit-pt").first.get_attribute("cx")
     box = page.locator("#frame-svg").bounding_box()
     assert box is not None
@@ -169,22 +180,12 @@ def test_robot_view_draws_the_frame_from_the_model(console: Page) -> None:
     page.mouse.move(box["x"] + 380, box["y"] + 230, steps=4)
     page.mouse.up()
     assert page.locator("#frame-svg circle.exit-pt").first.get_attribute("cx") != before
-    # cables are coloured by their tension once the distribution arrived
-    _wait(page, "() => document.querySelector('#frame-svg line.cable-line')"
-                ".getAttribute('stroke') !== '#90a4ae'")
-    console.shot("robot")
     # the other preset
     page.select_option("#robot-select", "rowc")
     page.wait_for_selector("#robot-summary:has-text('fully_constrained')", timeout=WAIT_MS)
     _wait(page, "() => document.querySelectorAll('#frame-svg line.cable-line').length === 8")
     console.shot("robot_rowc")
     console.assert_clean()
-
-
-def _wait(page: Any, predicate: str, arg: Any = None) -> None:
-    """Wait until the JavaScript function ``predicate(arg)`` is truthy. A function, not an
-    expression: the page's CSP forbids eval, which Playwright uses to poll expressions."""
-    page.wait_for_function(predicate, arg=arg, timeout=WAIT_MS)
 
 
 def _polygon_d(page: Any) -> str:
