@@ -78,11 +78,14 @@ class Page:
         page.on("pageerror", lambda e: self.errors.append(f"pageerror: {e}"))
         page.on("websocket", lambda ws: self.sockets.append(ws.url))
 
-    def open(self, tab: str) -> None:
+    def open(self, tab: str, enter: bool = False) -> None:
         self.page.goto(f"{self.base}/ui/#{tab}")
         self.page.wait_for_selector("body[data-ready=true]", timeout=WAIT_MS)
         self.page.fill("#token-input", TOKEN)
-        self.page.click("#token-use")
+        if enter:
+            self.page.press("#token-input", "Enter")
+        else:
+            self.page.click("#token-use")
         self.page.wait_for_selector("#token-state:has-text('token set')", timeout=WAIT_MS)
 
     def shot(self, name: str) -> Path:
@@ -266,8 +269,13 @@ def test_workspace_job_shows_progress_and_the_map(console: Page) -> None:
 
 
 def test_stop_planner_shows_distance_time_and_profiles(console: Page) -> None:
-    console.open("estop")
+    console.open("estop", enter=True)  # Enter in the token field submits nothing anywhere
     page = console.page
+    assert page.url == f"{console.base}/ui/#estop"
+    assert page.locator("#token-input").input_value() == ""
+    page.reload()  # the token stays for this tab (sessionStorage), not in the URL
+    page.wait_for_selector("#token-state:has-text('token set')", timeout=WAIT_MS)
+    page.wait_for_selector("body[data-ready=true]", timeout=WAIT_MS)
     page.click("#es-plan")
     page.wait_for_selector("#es-table[data-distance]", timeout=WAIT_MS)
     distance = float(page.locator("#es-table").get_attribute("data-distance") or "nan")
@@ -278,6 +286,9 @@ def test_stop_planner_shows_distance_time_and_profiles(console: Page) -> None:
     page.select_option("#es-strategy", "window")
     page.click("#es-plan")
     page.wait_for_selector("#es-table:has-text('window')", timeout=WAIT_MS)
+    page.click("#token-forget")
+    assert page.evaluate("() => window.sessionStorage.length") == 0
+    assert page.locator("#token-state").inner_text() == "no token"
     console.assert_clean()
 
 
