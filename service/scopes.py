@@ -22,6 +22,7 @@ Without any token (loopback only) everyone is the local operator with every scop
 
 from __future__ import annotations
 
+import functools
 import re
 from dataclasses import dataclass
 from enum import StrEnum
@@ -89,6 +90,7 @@ _COMPILED = tuple((m, re.compile(p + r"/?"), r) for m, p, r in _TABLE)
 _SAFE = ("GET", "HEAD", "OPTIONS")
 
 
+@functools.lru_cache(maxsize=4096)  # bounded: paths carry ids
 def route_rule(method: str, path: str) -> Rule:
     """The rule of ``method`` on ``path`` (below the ``/api/v1`` prefix, template or concrete).
 
