@@ -11,6 +11,19 @@ const PLANE = { x: [1, 2], y: [0, 2], z: [0, 1] };
 const NAMES = ["x", "y", "z"];
 const POLL_MS = 400;
 
+/** {axis, value} of a slice result: the coordinate that is the same at every point. */
+function sliceOf(result) {
+  const pts = result.points || [];
+  let best = 2;
+  let spread = Infinity;
+  for (let k = 0; k < 3; k++) {
+    const vs = pts.map((p) => p[k]);
+    const d = vs.length ? Math.max(...vs) - Math.min(...vs) : 0;
+    if (d < spread) { spread = d; best = k; }
+  }
+  return { axis: NAMES[best], value: pts.length ? pts[0][best] : 0 };
+}
+
 export class WorkspaceView {
   constructor(ctx) {
     this.ctx = ctx;
@@ -21,6 +34,8 @@ export class WorkspaceView {
     $("ws-submit").addEventListener("click", () => this.submit());
     $("ws-cancel").addEventListener("click", () => this.cancel());
     $("ws-axis").addEventListener("change", () => this.defaultLevel());
+    $("ws-jobs-refresh").addEventListener("click", () => this.listJobs());
+    ctx.onTab((name) => { if (name === "workspace") this.listJobs(); });
     subscribe((kind) => {
       if (kind === "robot") this.robotChanged();
       if (kind === "pose" && this.result) this.draw();
@@ -41,6 +56,76 @@ export class WorkspaceView {
     this.defaultLevel();
     this.result = null;
     clear($("ws-svg"));
+    if (this.ctx.activeTab() === "workspace") this.listJobs();
+  }
+
+  /** The robot's recent workspace jobs (GET /jobs?robot_id=): state, progress, show / cancel. */
+  async listJobs() {
+    if (!S.robot) return;
+    let jobs;
+    try {
+      jobs = (await api(`/jobs?robot_id=${encodeURIComponent(S.robot.id)}&limit=20`)).jobs
+        .filter((j) => j.kind === "workspace").slice(0, 8);
+    } catch (err) {
+      this.ctx.notice("jobs: " + this.ctx.describe(err));
+      return;
+    }
+    const table = $("ws-jobs");
+    table.replaceChildren();
+    const head = document.createElement("tr");
+    for (const h of ["job", "state", "progress", "submitted (UTC)", ""]) {
+      const th = document.createElement("th"); th.textContent = h; head.appendChild(th);
+    }
+    table.appendChild(head);
+    for (const j of jobs) {
+      const tr = document.createElement("tr");
+      tr.dataset.job = j.id;
+      const pct = j.state === "succeeded" ? 100 : Math.round(100 * j.progress);
+      for (const v of [j.id.slice(0, 8), j.state, `${pct} %`,
+        (j.submitted_at || "").replace("T", " ").slice(0, 19)]) {
+        const td = document.createElement("td"); td.textContent = v; tr.appendChild(td);
+      }
+      const td = document.createElement("td");
+      if (j.state === "succeeded") {
+        td.appendChild(this.button("show", () => this.showJob(j)));
+      } else if (j.state === "queued" || j.state === "running") {
+        td.appendChild(this.button("follow", () => this.follow(j)));
+      }
+      tr.appendChild(td);
+      table.appendChild(tr);
+    }
+  }
+
+  button(label, onClick) {
+    const b = document.createElement("button");
+    b.type = "button"; b.className = "small"; b.textContent = label;
+    b.addEventListener("click", onClick);
+    return b;
+  }
+
+  /** Show a finished job's map (its slice axis is read off the points). */
+  async showJob(job) {
+    this.stopPolling();
+    this.job = job;
+    this.request_ = null;
+    delete $("ws-svg").dataset.cells;
+    this.show(job);
+    $("ws-cancel").disabled = true;
+    try {
+      await this.fetchResult(job);
+    } catch (err) {
+      this.ctx.notice("job result: " + this.ctx.describe(err));
+    }
+  }
+
+  /** Poll a queued or running job listed in the table (progress, cancel). */
+  follow(job) {
+    this.stopPolling();
+    this.job = job;
+    this.request_ = null;
+    this.show(job);
+    $("ws-cancel").disabled = false;
+    this.timer = setInterval(() => this.poll(), POLL_MS);
   }
 
   defaultLevel() {
@@ -96,6 +181,7 @@ export class WorkspaceView {
         this.stopPolling();
         $("ws-cancel").disabled = true;
         if (job.state === "succeeded") await this.fetchResult(job);
+        this.listJobs();
       }
     } catch (err) {
       this.stopPolling();
@@ -140,6 +226,7 @@ export class WorkspaceView {
   async fetchResult(job) {
     const res = await api(`/jobs/${encodeURIComponent(job.id)}/result`);
     this.result = res.result;
+    if (!this.request_) this.request_ = { region: sliceOf(this.result) };
     this.draw();
     const r = this.result;
     kvTable($("ws-table"), [
@@ -168,6 +255,11 @@ export class WorkspaceView {
     clear(svg);
     const r = this.result;
     if (!r || !r.points) return;
+    if (r.kind !== "slice") {
+      el("text", { x: 260, y: 220, "text-anchor": "middle", class: "label" }, svg,
+        `${r.kind} map of ${r.n_points} poses: see the server plot`);
+      return;
+    }
     const axis = this.request_.region.axis;
     const [a, b] = PLANE[axis];
     const us = r.points.map((p) => p[a]);

@@ -256,7 +256,6 @@ def test_workspace_job_shows_progress_and_the_map(console: Page) -> None:
     assert page.eval_on_selector("#ws-progress", "p => p.value") == 1
     page.wait_for_selector("#ws-img:not([hidden])", timeout=WAIT_MS)
     _wait(page, "() => document.querySelector('#ws-img').naturalWidth > 0")
-    console.shot("workspace")
     # a large job (400 × 400 poses): its progress while it runs, then cancelled from the page
     page.fill("#ws-n", "400")
     page.click("#ws-submit")
@@ -265,6 +264,13 @@ def test_workspace_job_shows_progress_and_the_map(console: Page) -> None:
     console.shot("workspace_running")
     page.click("#ws-cancel")
     page.wait_for_selector("#ws-state[data-state=cancelled]", timeout=JOB_WAIT_MS)
+    # the robot's recent jobs: the cancelled one and the finished one, whose map can be shown
+    page.click("#ws-jobs-refresh")
+    page.wait_for_selector("#ws-jobs tr[data-job] >> text=cancelled", timeout=WAIT_MS)
+    page.locator("#ws-jobs tr[data-job]:has-text('succeeded') button").first.click()
+    page.wait_for_selector("#ws-svg[data-cells='256']", timeout=WAIT_MS)
+    assert "z = 0.59 m" in page.locator("#ws-caption").inner_text()
+    console.shot("workspace")
     console.assert_clean()
 
 
