@@ -107,7 +107,7 @@ function buildPoseControls(robot) {
     const angle = k >= 3;
     const lo = angle ? -0.6 : (box ? box.min[k] : -2);
     const hi = angle ? 0.6 : (box ? box.max[k] : 2);
-    const step = angle ? 0.005 : 0.005;
+    const step = 0.005;  // m or rad
     const row = document.createElement("div");
     row.className = "slider";
     const lab = document.createElement("label");
