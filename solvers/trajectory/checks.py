@@ -130,6 +130,22 @@ def profile_extrema(profile: PiecewiseJerk, duration: float) -> KinematicExtrema
         time_max_velocity=ftv[rows, iv], time_max_acceleration=fta[rows, ia])
 
 
+def kinematic_violations(traj: Trajectory, *, rtol: float = 1e-9) -> tuple[str, ...]:
+    """Exact check of a point-to-point / stop profile against ``traj.limits`` (per coordinate
+    max |v|, |a|, |j| from :func:`profile_extrema`); empty when within the limits (relative
+    tolerance ``rtol``) or when the trajectory has no limits / is a path (s-profile)."""
+    if traj.limits is None or traj.path is not None or not traj.ok:
+        return ()
+    ext = profile_extrema(traj.profile, traj.duration)
+    out: list[str] = []
+    for name, peak, lim in (("velocity", ext.max_velocity, traj.limits.max_velocity),
+                            ("acceleration", ext.max_acceleration, traj.limits.max_acceleration),
+                            ("jerk", ext.max_jerk, traj.limits.max_jerk)):
+        bad = np.flatnonzero(peak > lim * (1.0 + rtol))
+        out.extend(f"{name} of coordinate {k}: {peak[k]:.6g} > {lim[k]:.6g}" for k in bad)
+    return tuple(out)
+
+
 def phase_boundaries(traj: Trajectory) -> Array:
     """Sorted distinct times [s] in [0, duration] where some coordinate's jerk switches."""
     starts = np.asarray(traj.profile.starts, dtype=float).ravel()
@@ -215,4 +231,5 @@ def check_tensions(robot: Robot, traj: Trajectory, *, period: float = 0.002,
 
 
 __all__ = ["MAX_CHECK_STEP", "KinematicExtrema", "TensionCheck", "check_tensions",
-           "margins_at", "phase_boundaries", "profile_extrema", "refine_margins"]
+           "kinematic_violations", "margins_at", "phase_boundaries", "profile_extrema",
+           "refine_margins"]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -15,7 +17,12 @@ from solvers.trajectory import (
     plan_point_to_point,
     sample,
 )
-from solvers.trajectory.checks import check_tensions, phase_boundaries, profile_extrema
+from solvers.trajectory.checks import (
+    check_tensions,
+    kinematic_violations,
+    phase_boundaries,
+    profile_extrema,
+)
 
 ROMP = preset("romp")
 ROMP_266 = ROMP.with_platform(ROMP.platform.with_mass(266.0))
@@ -44,6 +51,10 @@ def test_profile_extrema_match_a_fine_sampling() -> None:
         assert np.all(ext.max_velocity <= lim.max_velocity + 1e-9)
         assert np.all(ext.max_acceleration <= lim.max_acceleration + 1e-9)
         assert np.all(ext.max_jerk <= lim.max_jerk + 1e-9)
+        assert kinematic_violations(traj) == ()
+    # the same profile judged against tighter limits: the exact peaks are named
+    tight = dataclasses.replace(traj, limits=Limits.uniform(0.1, 0.2, 1.0))
+    assert any(v.startswith("velocity") for v in kinematic_violations(tight))
 
 
 def test_deceleration_peak_between_samples_is_caught() -> None:
