@@ -487,8 +487,10 @@ class JobRunner:
         if job.state in TERMINAL_STATES:
             return self.info(job_id)
         if self._cancels is not None:
-            self._cancels[self._cancel_slot % CANCEL_SLOTS] = job_key(job_id)
-            self._cancel_slot += 1
+            with self._lock:  # one slot per cancel, also under concurrent DELETEs
+                slot = self._cancel_slot % CANCEL_SLOTS
+                self._cancel_slot += 1
+            self._cancels[slot] = job_key(job_id)
         fut = job.future
         if fut is not None and fut.cancel():
             self._set_terminal(job, "cancelled", None, None)
