@@ -15,8 +15,9 @@ samples the caller already has (the control period), every phase boundary and a 
 ``max_step`` (0.5 ms) on each control interval whose margin is within reach of zero: an interval
 [t_k, t_k+1] of length h is refined when min(margin_k, margin_k+1) < 3 · L_k · h, L_k the steepest
 margin slope observed on it and its two neighbours (a local Lipschitz estimate with a safety
-factor of 3), or when a margin is not finite. The worst sample (margin, time, cable) over all
-checked instants is reported.
+factor of 3), or when a margin is not finite — except where both ends are already infeasible
+(the verdict is known there). The worst sample (margin, time, cable) over all checked instants
+is reported.
 """
 
 from __future__ import annotations
@@ -182,7 +183,9 @@ def _refine_times(t: Array, margins: Array, max_step: float) -> Array:
     local[1:] = np.maximum(local[1:], slope[:-1])
     local[:-1] = np.maximum(local[:-1], slope[1:])
     low = np.minimum(margins[:-1], margins[1:])
-    bad = ~np.isfinite(low) | (low < 3.0 * local * h)
+    high = np.maximum(margins[:-1], margins[1:])
+    # both ends already infeasible: the verdict is known, no refinement needed there
+    bad = (~np.isfinite(low) | (low < 3.0 * local * h)) & ~(high < 0.0)
     extra: list[Array] = []
     for k in np.flatnonzero(bad & (h > max_step)):
         n = int(math.ceil(h[k] / max_step))
