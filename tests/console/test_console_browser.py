@@ -33,8 +33,12 @@ JOB_WAIT_MS = 180_000  # a job waits for the (loaded) worker pool: a hang detect
 
 
 def _chromium() -> str | None:
-    for candidate in (os.environ.get("CDPR_CHROMIUM"), "/usr/bin/chromium",
-                      shutil.which("chromium"), shutil.which("chromium-browser")):
+    """The system Chromium: ``CDPR_CHROMIUM`` when set (only that), else the usual paths."""
+    configured = os.environ.get("CDPR_CHROMIUM")
+    if configured is not None:
+        return configured if Path(configured).is_file() else None
+    for candidate in ("/usr/bin/chromium", shutil.which("chromium"),
+                      shutil.which("chromium-browser")):
         if candidate and Path(candidate).is_file():
             return candidate
     return None
