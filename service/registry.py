@@ -5,9 +5,11 @@ the caller states the version it replaces). Versions never repeat for an id: the
 ever issued is kept (``robot_ids``) across a DELETE, so a robot created again under the same id
 continues at n+1 and a stale ``If-Match``/``expected_version`` of the deleted robot can never
 match it (the ETag is the version), nor can a calibration or job record name the wrong robot.
-Parsed :class:`Robot` objects are cached per (id, version), least recently used first out past
-``CACHE_SIZE`` entries (a robot rewritten for months must not grow the server): parsing happens
-once per version in use, every request afterwards reuses the frozen object.
+At most ``MAX_VERSIONS`` versions are stored per id (older ones are deleted unless a calibration
+or an estimation session names them). Parsed :class:`Robot` objects are cached per (id,
+version), least recently used first out past ``CACHE_SIZE`` entries (a robot rewritten for
+months must not grow the server): parsing happens once per version in use, every request
+afterwards reuses the frozen object.
 """
 
 from __future__ import annotations
@@ -31,6 +33,8 @@ from service.db import Database, utcnow
 log = logging.getLogger("cdpr.registry")
 ID_RE = re.compile(r"^[a-z0-9][a-z0-9_-]{0,63}$")
 CACHE_SIZE = 256  # parsed (id, version) records kept
+MAX_VERSIONS = 1000  # stored versions per id; older ones go unless a calibration or session
+# names them (disk stays bounded under months of rewrites)
 
 
 class RegistryError(Exception):
@@ -70,8 +74,9 @@ def _sha256(definition: dict[str, Any]) -> str:
 
 
 class Registry:
-    def __init__(self, db: Database) -> None:
+    def __init__(self, db: Database, max_versions: int = MAX_VERSIONS) -> None:
         self.db = db
+        self.max_versions = max_versions
         self._lock = threading.Lock()
         self._cache: OrderedDict[tuple[str, int], RobotRecord] = OrderedDict()
         self._presets: dict[str, RobotRecord] = {}
@@ -203,6 +208,17 @@ class Registry:
             cur.execute("INSERT INTO robot_ids (id, last_version) VALUES (?, ?) "
                         "ON CONFLICT (id) DO UPDATE SET last_version = excluded.last_version",
                         (rid, version))
+            pruned = cur.execute(
+                "DELETE FROM robots WHERE id = ? AND version <= ? "
+                "AND version NOT IN (SELECT robot_version FROM calibrations WHERE robot_id = ?) "
+                "AND version NOT IN (SELECT robot_version FROM estimation_sessions "
+                "WHERE robot_id = ?)",
+                (rid, version - self.max_versions, rid, rid)).rowcount
+        if pruned:
+            with self._lock:
+                for key in [k for k in self._cache
+                            if k[0] == rid and k[1] <= version - self.max_versions]:
+                    del self._cache[key]
         return self.get(rid, version)
 
     def delete(self, robot_id: str, expected_version: int | None = None) -> None:

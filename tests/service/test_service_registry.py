@@ -118,3 +118,22 @@ def test_parsed_robot_cache_is_bounded(tmp_path) -> None:
     assert len(r._cache) <= reg.CACHE_SIZE
     assert r.get("churn", 1).version == 1  # evicted versions parse again on demand
     db.close()
+
+
+def test_stored_versions_per_robot_are_bounded(tmp_path) -> None:
+    """Past max_versions the oldest versions go, except one a calibration names."""
+    from service import registry as reg
+    from service.db import Database
+
+    db = Database(tmp_path / "v.sqlite3")
+    r = reg.Registry(db, max_versions=5)
+    d = dict(r.get("rowc").definition, name="kept")
+    r.create(d, "kept", {})
+    r.update("kept", d, None, {})
+    with db.transaction() as cur:
+        cur.execute("INSERT INTO calibrations VALUES ('c1', 'kept', 2, NULL, 'now', '{}')")
+    for _ in range(10):
+        r.update("kept", d, None, {})
+    assert [v.version for v in r.versions("kept")] == [2, 8, 9, 10, 11, 12]
+    assert r.get("kept").version == 12
+    db.close()
