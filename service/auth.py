@@ -46,6 +46,7 @@ log = logging.getLogger("cdpr.auth")
 IDENTITY_KEY = "cdpr_identity"
 _ROBOT_RE = re.compile(r"/robots/([^/]+)")
 _create_lock = threading.Lock()
+_warned_query: set[str] = set()  # identities already warned about ?token= (once per process)
 
 
 @dataclass
@@ -275,9 +276,11 @@ def _presented(conn: HTTPConnection, sec: Security) -> Identity:
 class StreamAccess:
     """The authenticated identity of one stream; :meth:`revoked` is checked every message."""
 
-    def __init__(self, identity: Identity, sec: Security | None, robot_id: str) -> None:
+    def __init__(self, identity: Identity, sec: Security | None, robot_id: str,
+                 via: str = "header") -> None:
         self.identity = identity
         self.robot_id = robot_id
+        self.via = via  # how the stream authenticated: header, ticket, query, none
         self._sec = sec
         self._generation = sec.tokens.generation if sec is not None else 0
         self._revoked = False
@@ -298,7 +301,7 @@ class StreamAccess:
         """Audit: the stream was accepted."""
         if self._sec is not None:
             self._sec.audit.record(self.identity, "stream.open", robot_id=self.robot_id,
-                                   status=101, **detail)
+                                   status=101, auth=self.via, **detail)
 
     def closed(self, messages: int, code: int = 1000, reason: str = "") -> None:
         """Audit: the stream ended (``code``: the close code, 4401 on revocation)."""
@@ -344,15 +347,23 @@ async def _authorize_stream(ws: HTTPConnection, state: AppState, sec: Security,
             raise _unauthorized(exc.message) from None
         if not valid:
             raise _unauthorized("the token behind this ticket was revoked")
+        via = "ticket"
     else:
         identity = await authorize(ws, state, rule, allow_query=True)
+        via = "header" if "authorization" in ws.headers else (
+            "query" if "token" in ws.query_params else "none")
+        if via == "query" and identity.name not in _warned_query:
+            _warned_query.add(identity.name)
+            log.warning("a stream was opened with ?token= (the token travels in the URL): "
+                        "prefer the Authorization header or a stream ticket",
+                        extra={"actor": identity.name, "robot": robot_id})
     if rule.scope is not None and identity.kind not in ("local",) and \
             not grants(identity.scopes, rule.scope):
         raise _unauthorized() if identity.kind == "anonymous" else ServiceError(
             403, "insufficient_scope", f"streams need the 'operate' scope; '{identity.name}' "
                                        f"has {identity.scope_names}")
     ws.scope.setdefault("state", {})[IDENTITY_KEY] = identity
-    return StreamAccess(identity, sec, robot_id)
+    return StreamAccess(identity, sec, robot_id, via)
 
 
 # -- OpenAPI --------------------------------------------------------------------------------------

@@ -51,6 +51,11 @@ class TicketError(Exception):
         self.message = message
 
 
+def _now() -> float:
+    """Wall-clock time [s] (shared by processes; one place for tests to move)."""
+    return time.time()
+
+
 def _digest(ticket: str) -> str:
     return hashlib.sha256(ticket.encode()).hexdigest()
 
@@ -68,7 +73,7 @@ class TicketBook:
     def issue(self, identity: Identity, robot_id: str) -> tuple[str, float]:
         """(ticket, expires_in_s) for one stream on ``robot_id`` as ``identity``."""
         ticket = PREFIX + secrets.token_urlsafe(32)
-        now = time.time()
+        now = _now()
         with self.db.transaction() as cur:
             cur.execute("DELETE FROM stream_tickets WHERE expires_at < ?", (now - 60.0,))
             (outstanding,) = cur.execute("SELECT COUNT(*) FROM stream_tickets WHERE "
@@ -90,7 +95,7 @@ class TicketBook:
             TicketError('invalid'): unknown, already used, expired, or for another robot
                 (one message for all four: a prober learns nothing).
         """
-        now = time.time()
+        now = _now()
         with self.db.transaction() as cur:
             row = cur.execute("SELECT * FROM stream_tickets WHERE hash = ?",
                               (_digest(ticket),)).fetchone()

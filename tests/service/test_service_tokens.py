@@ -48,7 +48,7 @@ def make_app(db: Path, **kw: object) -> TestClient:
 @pytest.fixture(scope="module")
 def tc(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
     with make_app(tmp_path_factory.mktemp("tokens") / "db.sqlite3",
-                  stream_ticket_ttl_s=0.3) as c:
+                  stream_ticket_ttl_s=5.0) as c:
         yield c
 
 
@@ -192,13 +192,14 @@ def test_cli_changes_reach_the_running_server(tmp_path: Path,
         assert cli_main(["--db", str(db), "tokens", "rotate", "ops"]) == 1  # revoked
 
 
-def test_ticket_works_once_for_one_robot_and_expires(tc: TestClient) -> None:
+def test_ticket_works_once_for_one_robot_and_expires(tc: TestClient,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
     token = create(tc, "browser", "operate")
 
     def ticket(robot: str = "rowc") -> str:
         r = tc.post("/api/v1/stream-tickets", json={"robot_id": robot}, headers=bearer(token))
         assert r.status_code == 201, r.text
-        assert 0 < r.json()["expires_in_s"] <= 0.3
+        assert r.json()["expires_in_s"] == 5.0
         value: str = r.json()["ticket"]
         return value
 
@@ -206,13 +207,19 @@ def test_ticket_works_once_for_one_robot_and_expires(tc: TestClient) -> None:
     with tc.websocket_connect(f"{STREAM}?ticket={t}") as ws:
         ws.send_json({"seq": 7, "pose": POSE})
         assert ws.receive_json()["seq"] == 7
+    opened = tc.get("/api/v1/audit", params={"actor": "browser", "action": "stream.open"},
+                    headers=bearer(ADMIN)).json()["entries"]
+    assert opened[0]["detail"]["auth"] == "ticket"
     for url in (f"{STREAM}?ticket={t}",  # used
                 f"/api/v1/robots/romp/stream?ticket={ticket()}",  # for rowc, not romp
                 f"{STREAM}?ticket=cdprst_forged"):
         assert refused(tc, url), url
     late = ticket()
-    time.sleep(0.6)  # past the 0.3 s lifetime configured for this app
+    import service.stream_tickets
+
+    monkeypatch.setattr(service.stream_tickets, "_now", lambda: time.time() + 6.0)  # > TTL
     assert refused(tc, f"{STREAM}?ticket={late}")
+    monkeypatch.undo()
     # tickets need the operate scope, and a known robot
     reader = create(tc, "ticket-reader", "read")
     assert tc.post("/api/v1/stream-tickets", json={"robot_id": "rowc"},
@@ -242,6 +249,7 @@ def test_audit_names_who_acted(tc: TestClient) -> None:
                      headers=bearer(ADMIN)).json()["entries"]
     assert [e["action"] for e in streams[:2]] == ["stream.close", "stream.open"]
     assert streams[0]["detail"]["messages"] == 1
+    assert streams[1]["detail"]["auth"] == "header"
     # stateless computations are not audited; the audit is admin-only
     tc.post("/api/v1/robots/rowc/distribute", json={"pose": POSE}, headers=bearer(cfg))
     assert not [e for e in tc.get("/api/v1/audit", headers=bearer(ADMIN)).json()["entries"]
