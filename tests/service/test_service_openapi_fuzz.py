@@ -2,8 +2,9 @@
 presets and on user robots registered first (a 3-DoF point mass and a 12-cable robot): no 5xx,
 and every answer conforms to its declared response schema (issue 12, "must show").
 
-Bounded in CI: ``CDPR_FUZZ_EXAMPLES`` examples per operation (default 6; the whole module runs
-in about a minute on a loaded 2-core machine). The long run is one command away::
+Bounded in CI: ``CDPR_FUZZ_EXAMPLES`` examples per operation (default 6, a quarter of that for
+the operations that solve an optimisation per example; the whole module runs in about a minute
+on a loaded 2-core machine). The long run is one command away::
 
     CDPR_FUZZ_EXAMPLES=2000 .venv/bin/python -m pytest tests/service/test_service_openapi_fuzz.py -q
 
@@ -37,8 +38,11 @@ SPEC = create_app(Settings(db_path=Path("/nonexistent/never-opened.sqlite3"))).o
 SCHEMA = schemathesis.openapi.from_dict(SPEC)
 OPERATIONS = {r.ok().label: r.ok() for r in SCHEMA.get_all_operations()}  # type: ignore[union-attr]
 SKIP = {"GET /api/v1/metrics"}  # text exposition format, no JSON schema
+# operations that solve an optimisation per example (seconds each on a loaded machine): fewer
+HEAVY = ("/calibration/design", "/plot")
 PRESETS = ("rowc", "romp")
 USER_ROBOTS = ("pm3", "c12")  # registered by the fixture
+IDS: dict[str, list[str]] = {"session_id": [], "job_id": []}  # created by the fixture
 
 
 def point_mass_definition() -> dict[str, Any]:
@@ -79,6 +83,15 @@ def fuzz_client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient
         for definition in (point_mass_definition(), twelve_cables(rowc)):
             r = tc.post("/api/v1/robots", json={"definition": definition}, headers=auth)
             assert r.status_code == 201, r.text
+        for rid in ("rowc", "c12"):  # real ids for the session and job operations (no CoM
+            # estimation for a point mass: its session is a 422)
+            r = tc.post(f"/api/v1/robots/{rid}/estimation/sessions", json={}, headers=auth)
+            assert r.status_code == 201, r.text
+            IDS["session_id"].append(r.json()["id"])
+        r = tc.post("/api/v1/robots/rowc/workspace/jobs", headers=auth,
+                    json={"region": {"kind": "slice", "axis": "z", "shape": [4, 4]}})
+        assert r.status_code == 202, r.text
+        IDS["job_id"].append(r.json()["id"])
         yield tc
 
 
@@ -96,14 +109,21 @@ def _robot_for(raw: str, label: str) -> str:
 def test_no_server_errors(label: str, fuzz_client: TestClient) -> None:
     operation = OPERATIONS[label]
 
+    examples = max(1, EXAMPLES // 4) if any(h in label for h in HEAVY) else EXAMPLES
+
     @seed(SEED)
     @given(case=operation.as_strategy())
-    @settings(max_examples=EXAMPLES, deadline=None, derandomize=SEED == 0, database=None,
+    @settings(max_examples=examples, deadline=None, derandomize=SEED == 0, database=None,
               suppress_health_check=list(HealthCheck))
     def run(case: schemathesis.Case) -> None:
         if case.path_parameters and "robot_id" in case.path_parameters:
             case.path_parameters["robot_id"] = _robot_for(str(case.path_parameters["robot_id"]),
                                                           label)
+        for name, real in IDS.items():  # half the generated ids aim at real objects
+            if case.path_parameters and name in case.path_parameters and real:
+                raw = str(case.path_parameters[name])
+                choices = [*real, raw] if len(raw) % 2 else [raw]
+                case.path_parameters[name] = choices[len(raw) % len(choices)]
         kwargs = case.as_transport_kwargs(base_url="http://testserver")
         headers = dict(kwargs.get("headers") or {})
         headers["Authorization"] = f"Bearer {TOKEN}"
