@@ -67,6 +67,7 @@ from solvers.trajectory.types import (
 )
 
 _BIG_VELOCITY = 1e3  # velocity limits are irrelevant for the velocity interface
+MAX_MASS = 1e9  # [kg] larger loads overflow the dynamics (no cable robot comes near)
 
 
 def _positive(value: float, name: str) -> float:
@@ -301,6 +302,8 @@ def plan_emergency_stop(
         raise InvalidInputError("must be finite and >= 0", field="brake_time")
     if mass is not None:
         mass = _positive(mass, "mass")
+        if mass > MAX_MASS:
+            raise InvalidInputError(f"must be ≤ {MAX_MASS:g} kg", field="mass")
     if strat is StopStrategy.SHORTEST_FEASIBLE:
         if not (math.isfinite(min_scale) and 0.0 < min_scale <= 1.0):
             raise InvalidInputError("must be in (0, 1]", field="min_scale")

@@ -90,8 +90,8 @@ def sample(
     if model not in ("I", "II"):
         raise InvalidInputError(f"unknown geometric model '{model}', expected 'I' or 'II'",
                                 field="model")
-    if mass is not None and not (np.isfinite(mass) and mass > 0):
-        raise InvalidInputError("must be > 0 [kg]", field="mass")
+    if mass is not None and not (np.isfinite(mass) and 0 < mass <= 1e9):
+        raise InvalidInputError("must be > 0 and ≤ 1e9 [kg]", field="mass")
     t = (sample_times(trajectory.duration, period) if times is None
          else np.asarray(times, dtype=float))
     X, Xd, Xdd, Xddd = trajectory.euler_derivatives(t)

@@ -81,7 +81,7 @@ def test_subnormal_or_tiny_mass_elastic_stop_is_an_input_error(strategy, mass) -
     assert plan.status in (StopStatus.FEASIBLE, StopStatus.INFEASIBLE)
 
 
-@pytest.mark.parametrize("mass", [0.0, -1.0, float("nan"), float("inf")])
+@pytest.mark.parametrize("mass", [0.0, -1.0, float("nan"), float("inf"), 1e300])
 def test_invalid_stop_mass(mass) -> None:
     st = MotionState(np.array([0.0, 0, 1.0, 0, 0, 0]), np.array([0.0, -0.4, 0, 0, 0, 0]))
     with pytest.raises(InvalidInputError) as err:
