@@ -38,3 +38,25 @@ def rowc_definition(client: TestClient) -> dict[str, object]:
 @pytest.fixture
 def auth() -> dict[str, str]:
     return {"Authorization": f"Bearer {TOKEN}"}
+
+
+@pytest.fixture(scope="session", autouse=True)
+def no_token_in_server_logs() -> Iterator[None]:
+    """After the whole service run: no real server's captured log (service/testing.py
+    LiveServer: stdout + stderr) holds the token it was started with (issue 21)."""
+    from service.testing import LiveServer
+
+    started: list[tuple[Path, str]] = []
+    original = LiveServer.start
+
+    def start(self: LiveServer) -> LiveServer:
+        if self.token:
+            started.append((self.log_path, self.token))
+        return original(self)
+
+    LiveServer.start = start  # type: ignore[method-assign]
+    yield
+    LiveServer.start = original  # type: ignore[method-assign]
+    leaks = [str(path) for path, token in started
+             if path.exists() and token in path.read_text(errors="replace")]
+    assert not leaks, f"a configured token is in these server logs: {leaks}"
