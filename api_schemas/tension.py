@@ -57,12 +57,14 @@ class DistributionResponse(BaseModel):
     status: str = Field(description="feasible | degenerate | out_of_bounds | infeasible | ...")
     feasible: bool
     action: Literal["none", "emergency_stop"]
-    tensions: list[float] = Field(description="[N]")
+    tensions: list[float] = Field(description="[N]; zeros when not finite (then status "
+                                              "solver_error, action emergency_stop)")
     motor_torques: list[float] = Field(description="[N·m] motor side")
-    residual: float = Field(description="‖W t + w‖∞")
-    scaled_residual: float
-    margin_min: float = Field(description="min_i t_i − t_min,i [N]")
-    margin_max: float = Field(description="min_i t_max,i − t_i [N]")
+    residual: float = Field(description="‖W t + w‖∞ (1e300 when not finite)")
+    scaled_residual: float = Field(description="residual / (1 + ‖w‖∞ + ‖W‖∞ ‖t‖∞) (1e300 "
+                                               "when not finite)")
+    margin_min: float = Field(description="min_i t_i − t_min,i [N] (−1e300 when not finite)")
+    margin_max: float = Field(description="min_i t_max,i − t_i [N] (−1e300 when not finite)")
     wrench: list[float] = Field(description="w balanced: W t = −w")
     message: str = ""
     details: dict[str, Any] = Field(default_factory=dict)

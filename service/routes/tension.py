@@ -201,7 +201,7 @@ def _polygon_answer(body: PolygonRequest, robot: Robot, pose: np.ndarray,
     return PolygonResponse(
         kind=poly.kind, status=bm.status.value, vertices=numbers(poly.vertices, "vertices"),
         corner_tensions=numbers(poly.tensions, "corner_tensions"),
-        active=[list(p) for p in poly.active_labels()], area=finite_or(poly.area),
+        active=[list(p) for p in poly.active_labels()], area=numbers(poly.area, "area"),
         barycenter=(PointSolution(status=bm.status.value,
                                   tensions=numbers(bm.tensions, "tensions"))
                     if poly.is_empty else
