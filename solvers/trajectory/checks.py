@@ -170,8 +170,9 @@ def margins_at(robot: Robot, traj: Trajectory, times: Array, *, model: str = "II
     return marg, cable
 
 
-def _refine_times(t: Array, margins: Array, max_step: float) -> Array:
-    """Extra instants inside the control intervals whose margin may cross zero (module doc)."""
+def _refine_times(t: Array, margins: Array, max_step: float, full: bool = False) -> Array:
+    """Extra instants inside the control intervals whose margin may cross zero (module doc);
+    ``full``: inside every interval."""
     if t.size < 2:
         return np.zeros(0)
     h = np.diff(t)
@@ -185,7 +186,7 @@ def _refine_times(t: Array, margins: Array, max_step: float) -> Array:
     low = np.minimum(margins[:-1], margins[1:])
     high = np.maximum(margins[:-1], margins[1:])
     # both ends already infeasible: the verdict is known, no refinement needed there
-    bad = (~np.isfinite(low) | (low < 3.0 * local * h)) & ~(high < 0.0)
+    bad = (~np.isfinite(low) | (low < 3.0 * local * h) | full) & ~(high < 0.0)
     extra: list[Array] = []
     for k in np.flatnonzero(bad & (h > max_step)):
         n = int(math.ceil(h[k] / max_step))
@@ -197,10 +198,12 @@ def refine_margins(robot: Robot, traj: Trajectory, times: Array, margins: Array,
                    cables: npt.NDArray[np.intp] | None = None, *, model: str = "II",
                    mass: float | None = None, com: npt.ArrayLike | None = None,
                    external: npt.ArrayLike | None = None,
-                   max_step: float = MAX_CHECK_STEP) -> TensionCheck:
+                   max_step: float = MAX_CHECK_STEP, full: bool = False) -> TensionCheck:
     """Worst tension sample over ``times`` (N,) with known ``margins`` (N,), every phase
-    boundary, and a ≤ ``max_step`` grid where the margin may cross zero (module docstring)."""
-    extra = np.concatenate([phase_boundaries(traj), _refine_times(times, margins, max_step)])
+    boundary, and a ≤ ``max_step`` grid where the margin may cross zero (module docstring;
+    ``full``: everywhere, except between two already-infeasible samples)."""
+    extra = np.concatenate([phase_boundaries(traj),
+                            _refine_times(times, margins, max_step, full)])
     extra = np.setdiff1d(np.unique(extra), times)
     m2, c2 = margins_at(robot, traj, extra, model=model, mass=mass, com=com, external=external)
     c1 = np.full(times.size, -1, dtype=np.intp) if cables is None else cables

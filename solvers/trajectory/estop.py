@@ -19,7 +19,8 @@ InputParameters, a CompactPiecewiseJerk profile (lazy numpy arrays) and list-bas
 - "shortest_feasible": the fastest controlled stop of the family λ ↦ stop(λ·max_jerk,
   λ·max_acceleration), λ ∈ [min_scale, 1], that stays in the frame box (exact position extrema)
   and wrench-feasible (tension distribution of the rigid dynamic wrench at the control samples,
-  every phase boundary and a ≤ 0.5 ms grid near zero margin, see ``checks``). Feasibility is not
+  every phase boundary and a ≤ 0.5 ms grid — everywhere for stops up to 10 s, near zero margin
+  beyond — see ``checks``). Feasibility is not
   monotone in λ (near the workspace border soft stops run out of the feasible set, hard ones
   exceed the bounds): λ is scanned log-spaced from 1 down, and the transition above the first
   feasible λ is bisected toward shorter stops. None feasible: NO_FEASIBLE_STOP with the
@@ -68,6 +69,7 @@ from solvers.trajectory.types import (
 
 _BIG_VELOCITY = 1e3  # velocity limits are irrelevant for the velocity interface
 MAX_MASS = 1e9  # [kg] larger loads overflow the dynamics (no cable robot comes near)
+_FULL_CHECK_DURATION = 10.0  # [s] stops up to this long get the 0.5 ms grid everywhere
 
 
 def _positive(value: float, name: str) -> float:
@@ -430,7 +432,8 @@ def _evaluate(robot: Robot, traj: Trajectory, scale: float, *, check: bool, peri
             return _Attempt(scale, traj, None, False, tuple(violations), out, -math.inf)
     if not check:
         return _Attempt(scale, traj, None, True, (), 0.0, math.nan)
-    sp = sample(robot, traj, period=period, model=model, feasibility=True, mass=mass)
+    sp = sample(robot, traj, period=period, model=model, feasibility=True, mass=mass,
+                check_everywhere=traj.duration <= _FULL_CHECK_DURATION)
     ok = sp.feasibility is FeasibilityStatus.FEASIBLE
     if not ok:
         cable = "" if sp.worst_cable < 0 else f" (cable {sp.worst_cable + 1})"

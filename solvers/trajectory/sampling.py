@@ -68,6 +68,7 @@ def sample(
     times: npt.ArrayLike | None = None,
     tension_method: str = "barycenter",
     check_step: float | None = MAX_CHECK_STEP,
+    check_everywhere: bool = False,
 ) -> SampledTrajectory:
     """Sample ``trajectory`` every ``period`` [s] (default 2 ms, 500 Hz).
 
@@ -83,7 +84,8 @@ def sample(
             solvers.tension.distribute_batch, per-pose selection: slower).
         check_step [s]: densest grid of the extra feasibility check between samples (phase
             boundaries + ≤ check_step where the margin may cross zero; barycenter only);
-            None = the samples only.
+            None = the samples only. check_everywhere: the ≤ check_step grid on every
+            control interval, not only where the margin may cross zero (stops use it).
     """
     if not (np.isfinite(period) and period > 0):
         raise InvalidInputError("must be finite and > 0", field="period")
@@ -122,7 +124,7 @@ def sample(
         if check_step is not None and tension_method == "barycenter" and t.size:
             chk = refine_margins(robot, trajectory, t, margins, cables, model=model,
                                  mass=mass, com=com, external=external,
-                                 max_step=float(check_step))
+                                 max_step=float(check_step), full=check_everywhere)
             n_checked = chk.n_checked
             if chk.worst_margin < min_margin or not np.isfinite(min_margin):
                 min_margin, worst_time, worst_cable = (chk.worst_margin, chk.worst_time,
