@@ -46,30 +46,42 @@ _SINGULAR_MESSAGE = ("singular pose: a cable is shorter than the length toleranc
                      "on its exit point): its direction is undefined")
 
 
+def kernel_array(a: Any) -> Array:
+    """a as a writable, C-contiguous float64 array (a itself when it already is one).
+
+    numba compiles one specialisation per argument type, and a read-only array (every array
+    of a frozen Robot, e.g. ``robot.home_pose``) is another type than a writable one: passing
+    one would compile the kernel again (tens of seconds) in the middle of a control loop."""
+    if (isinstance(a, np.ndarray) and a.dtype == np.float64 and a.flags.c_contiguous
+            and a.flags.writeable):
+        return a
+    return np.array(a, dtype=np.float64)
+
+
 class KernelData:
     """Per-robot constant arrays for the kernel (kept on the DistributionContext)."""
 
     def __init__(self, robot: Robot, free: tuple[tuple[int, int], npt.NDArray[np.int64]]):
         m = robot.m
         self.m = m
-        self.A = np.ascontiguousarray(robot.exit_points, dtype=float)
-        self.Bp = np.ascontiguousarray(robot.anchor_points, dtype=float)
-        self.ES = np.ascontiguousarray(robot.stiffness_coefficients, dtype=float)
-        self.dead = np.ascontiguousarray(robot.dead_lengths, dtype=float)
-        self.torque = np.ascontiguousarray(robot.winch_radius / robot.gear_ratio, dtype=float)
-        self.mcom = np.ascontiguousarray(robot.platform.mass * np.asarray(robot.platform.com,
+        self.A = np.array(robot.exit_points, dtype=float)
+        self.Bp = np.array(robot.anchor_points, dtype=float)
+        self.ES = np.array(robot.stiffness_coefficients, dtype=float)
+        self.dead = np.array(robot.dead_lengths, dtype=float)
+        self.torque = np.array(robot.winch_radius / robot.gear_ratio, dtype=float)
+        self.mcom = np.array(robot.platform.mass * np.asarray(robot.platform.com,
                                                                           dtype=float))
         self.mg = float(robot.platform.mass * GRAVITY)
         self.j1, self.j2 = int(free[0][0]), int(free[0][1])
-        self.basic = np.ascontiguousarray(free[1], dtype=np.int64)
+        self.basic = np.array(free[1], dtype=np.int64)
         lay = K.layout(m)
         (self.oW, self.ol, self.otp, self.oN, self.oV, self.oVT, self.obc, self.obt,
          self.oso, self.olam, self.ot, self.otq, self.oK, self.ocv, self.size) = lay
         self.isize = K.N_ISCALARS + 2 * (2 * m + 4)
         self.point = not robot.has_pulleys
         self._dirs: dict[tuple[float, ...], tuple[Array, Array]] = {}
-        self.axis = np.ascontiguousarray(robot.pulley_axis, dtype=float)
-        self.radius = np.ascontiguousarray(robot.pulley_radius, dtype=float)
+        self.axis = np.array(robot.pulley_axis, dtype=float)
+        self.radius = np.array(robot.pulley_radius, dtype=float)
         # rotations exp([±h e_j]x) for the model II finite differences (F_b, left product)
         self.Rh = np.ascontiguousarray([rotation_vector_to_matrix(s * FD_STEP * np.eye(3)[j])
                                         for s in (1.0, -1.0) for j in range(3)])
@@ -81,8 +93,7 @@ class KernelData:
             if hit is not None:
                 return hit
         probe, d = unit_direction(direction)
-        pd = (np.ascontiguousarray(probe, dtype=np.float64),
-              np.ascontiguousarray(d, dtype=np.float64))
+        pd = (kernel_array(probe), kernel_array(d))
         if key is not None and len(self._dirs) < 64:
             self._dirs[key] = pd  # type: ignore[index]
         return pd
@@ -118,10 +129,7 @@ def polygon_fast(
     out = np.empty(kd.size)
     iout = np.empty(kd.isize, dtype=np.int64)
     # exact dtypes / C layout: any other argument type would trigger a new compilation
-    X = np.ascontiguousarray(X, dtype=np.float64)
-    w = np.ascontiguousarray(w, dtype=np.float64)
-    lo = np.ascontiguousarray(lo, dtype=np.float64)
-    hi = np.ascontiguousarray(hi, dtype=np.float64)
+    X, w, lo, hi = kernel_array(X), kernel_array(w), kernel_array(lo), kernel_array(hi)
     nu = float(nu)
     if point_model:
         code = K.cycle_point(X, w, gravity, kd.mg, kd.A, kd.Bp, kd.ES, kd.dead, lo, hi, kd.j1,
@@ -241,10 +249,9 @@ def batch(
     res = np.empty(n)
     mar = np.empty(n)
     verdicts = np.empty(n, dtype=np.int64)
-    lo = np.ascontiguousarray(lo, dtype=np.float64)
-    hi = np.ascontiguousarray(hi, dtype=np.float64)
+    lo, hi = kernel_array(lo), kernel_array(hi)
     fn = K.batch_parallel if parallel else K.batch_serial
-    fn(np.ascontiguousarray(poses, dtype=float), np.ascontiguousarray(ws, dtype=float), kd.A,
+    fn(kernel_array(poses), kernel_array(ws), kd.A,
        kd.Bp, kd.ES, kd.dead, lo, hi, has_fixed_cable(lo, hi), kd.j1, kd.j2, kd.basic, mode,
        float(nu), probe, d, kd.mcom, GRAVITY, kd.torque, T, codes, kinds, res, mar, verdicts)
     return T, codes, kinds, res, mar, verdicts
@@ -257,7 +264,7 @@ def warmup(parallel: bool = False) -> dict[str, float]:
     """Compile (or load from the on-disk cache) the kernels; returns seconds per step.
 
     Idempotent and cheap after the first call; the service calls it at start-up so the first
-    control cycle does not pay the compile time (≈ 10–30 s uncached, < 1 s cached)."""
+    control cycle does not pay the compile time (≈ 10–40 s uncached by machine, < 1 s cached)."""
     if _WARM and (not parallel or "batch_parallel" in _WARM):
         return dict(_WARM)
     from models.presets import preset
@@ -292,4 +299,5 @@ def warmup(parallel: bool = False) -> dict[str, float]:
     return dict(_WARM)
 
 
-__all__ = ["KernelData", "batch", "kernel_data", "polygon_fast", "warmup"]
+__all__ = ["MODES", "KernelData", "batch", "kernel_array", "kernel_data", "polygon_fast",
+           "warmup"]

@@ -36,7 +36,8 @@ class QpResult:
 class TensionQP:
     """A proxsuite dense QP with box constraints for m tensions and n equality rows."""
 
-    def __init__(self, m: int, n: int, *, eps_abs: float = 1e-9, max_iter: int = 1000) -> None:
+    def __init__(self, m: int, n: int, *, eps_abs: float = 1e-9, max_iter: int = 100,
+                 max_iter_in: int = 300) -> None:
         import proxsuite
 
         self.m, self.n = m, n
@@ -46,6 +47,10 @@ class TensionQP:
         s.eps_abs = eps_abs
         s.eps_rel = 0.0
         s.max_iter = max_iter
+        # bounded work per call (the defaults allow ~10⁶ inner iterations, seconds, on an
+        # infeasible pose); a feasible pose converges in a few, an unconverged answer goes to
+        # the verdict (LP) and the reference solver
+        s.max_iter_in = max_iter_in
         s.verbose = False
         self._initialised = False
 

@@ -27,7 +27,7 @@ import numpy.typing as npt
 from models.robot import GRAVITY, Robot
 from solvers.tension import _kernel as K
 from solvers.tension.continuity import DistributionContext
-from solvers.tension.fast import FD_STEP, MODES, KernelData, kernel_data
+from solvers.tension.fast import FD_STEP, MODES, KernelData, kernel_array, kernel_data
 from solvers.tension.result import Method, Status
 from solvers.tension.stiffness_affine import DEFAULT_DIRECTION
 from solvers.tension.verdict import VERDICTS, has_fixed_cable, verdict_code
@@ -64,8 +64,8 @@ class StreamSolver:
             self.ot, self.otq = kd.ot, kd.otq
         self.X = np.empty(6)
         self.w = np.empty(6)
-        self.lo = np.ascontiguousarray(context.t_min, dtype=np.float64)
-        self.hi = np.ascontiguousarray(context.t_max, dtype=np.float64)
+        self.lo = kernel_array(context.t_min)
+        self.hi = kernel_array(context.t_max)
         self.hi_max = float(self.hi.max())
         self.fixed = has_fixed_cable(self.lo, self.hi)
 
