@@ -74,7 +74,7 @@ from models.errors import InvalidInputError, UnsupportedError
 from models.fastpath import WrenchKernel, kernel
 from models.kinematics import as_poses
 from models.robot import GRAVITY, Robot
-from models.rotation import euler_xyz_to_matrix, skew
+from models.rotation import euler_xyz_to_matrix, rotation_tuple, skew
 from solvers.estimation.casadi_models import check_model, geometry_sym, rotation_xyz
 
 Array = npt.NDArray[np.float64]
@@ -266,15 +266,6 @@ def _eigh(A: Array) -> tuple[Array, Array]:
     return np.asarray(w, dtype=float), np.asarray(v, dtype=float)
 
 
-def _rotation9(ax: float, ay: float, az: float) -> tuple[float, ...]:
-    """R = Rz·Ry·Rx row-major (9 floats) from XYZ Euler angles."""
-    cx, sx, cy, sy = math.cos(ax), math.sin(ax), math.cos(ay), math.sin(ay)
-    cz, sz = math.cos(az), math.sin(az)
-    return (cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx,
-            sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx,
-            -sy, cy * sx, cy * cx)
-
-
 @dataclass(frozen=True, eq=False)
 class _Information:
     """Per-sample pieces: G (N,6,4), y (N,6); weighted H (N,4,4), f (N,4), S = yᵀΣ⁻¹y (N,);
@@ -367,7 +358,7 @@ def _static_sample(kern: WrenchKernel, X: Array, t: Array, s2: Array, neg_inv_s2
     r3 = D[:, 3]
     y = np.empty(6)
     y[_PERM] = Z[:, 6]
-    return _Static(_rotation9(x[3], x[4], x[5]), y, Z[3:, 3:6] - D[:, :3], Z[3:, 6] - r3, r3,
+    return _Static(rotation_tuple(x[3], x[4], x[5]), y, Z[3:, 3:6] - D[:, :3], Z[3:, 6] - r3, r3,
                    float(Z[:3, 6] @ sol[:, 3]))
 
 
