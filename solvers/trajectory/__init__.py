@@ -30,6 +30,11 @@ Public API (stable; the service calls these):
     stop_model(name) -> StopModel: elastic-stop parameter sets "neutral", "romp_thesis_fit"
         (drive compliance, dead lengths, brake engagement, sensor bandwidth); pass
         plan_emergency_stop(..., stop_model=...).
+    Exact checks (``solvers.trajectory.checks``): profile_extrema(profile, duration) ->
+        KinematicExtrema (analytic position range, max |v|, |a|, |j|), kinematic_violations(traj),
+        check_tensions(robot, traj, ...) -> TensionCheck (worst margin, time, cable over the
+        samples, phase boundaries and a ≤ 0.5 ms grid). sample() and plan_emergency_stop() use
+        them: SampledTrajectory.worst_time / worst_cable, StopPlan.violations.
     Controlled-stop plans return a CompactPiecewiseJerk (ruckig phase lists; numpy arrays are
         built lazily when sampled).
     Types: Limits (Limits.uniform / Limits.of), MotionState, Trajectory, SampledTrajectory,
