@@ -53,6 +53,13 @@ Array = npt.NDArray[np.float64]
 CRITERIA = ("D", "E")
 _PARTICIPATION = 0.2
 _REL_TOL = 1e-8
+MAX_DESIGN_WORK = 400_000  # feasible candidates × poses to pick (≈ 1–2 s of greedy steps)
+
+
+def _check_point_mass(robot: Robot, known_orientations: bool) -> None:
+    if robot.dof == 3 and not known_orientations:
+        raise InvalidInputError("a point-mass robot (dof 3) has no orientation to estimate: "
+                                "use known_orientations=true", "known_orientations")
 
 
 @dataclass(frozen=True, eq=False)
@@ -207,6 +214,7 @@ def expected_accuracy(
     """
     if not (math.isfinite(encoder_noise) and encoder_noise > 0):
         raise InvalidInputError("must be finite and > 0 [m]", "encoder_noise")
+    _check_point_mass(robot, known_orientations)
     X = _poses(poses)
     m = robot.m
     d = 3 if known_orientations else 6
@@ -322,6 +330,9 @@ def design_poses(
         raise InvalidInputError("must be finite and > 0 [m]", "target_std")
     if not (math.isfinite(encoder_noise) and encoder_noise > 0):
         raise InvalidInputError("must be finite and > 0 [m]", "encoder_noise")
+    _check_point_mass(robot, known_orientations)
+    if robot.dof == 3:
+        tilt = 0.0  # orientations do not matter for a point mass
     d = 3 if known_orientations else 6
     need = minimum_poses(robot.m, len(tuple(fixed)), d)
     if n_poses is not None and not need <= int(n_poses) <= 500:
@@ -341,6 +352,10 @@ def design_poses(
         raise InvalidInputError(f"only {cand.shape[0]} wrench-feasible candidates for "
                                 f"{n_poses} poses: refine the grid or lower the tilt",
                                 "n_poses")
+    work = cand.shape[0] * (max(max_poses, need) if target_std is not None else int(n_poses or 0))
+    if work > MAX_DESIGN_WORK:
+        raise InvalidInputError(f"{cand.shape[0]} candidates × {work // cand.shape[0]} poses "
+                                f"exceeds {MAX_DESIGN_WORK}: reduce grid, tilts or poses", "grid")
     Jt, Jx, _ = pose_blocks(robot, cand, model=model, fixed=fixed,
                             known_orientations=known_orientations, mass=mass)
     info = reduced_information(Jt, Jx)

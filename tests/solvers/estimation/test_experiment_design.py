@@ -96,3 +96,27 @@ def test_plot_and_invalid_inputs(design):
     with pytest.raises(InvalidInputError) as err:
         design_poses(ROBOT, 20, criterion="A")
     assert err.value.field == "criterion"
+
+
+def test_design_size_and_point_mass_guards():
+    from models.definition import robot_from_dict
+
+    with pytest.raises(InvalidInputError) as err:
+        design_poses(ROBOT, 200, grid=8, tilt=(0.1, 0.2, 0.3, 0.4, 0.5))
+    assert err.value.field in ("grid", "n_poses")
+    corners = [[0, 0, 3], [4, 0, 3], [4, 3, 3], [0, 3, 3], [2, 0, 3.5], [2, 3, 3.5], [0, 1.5, 2.5],
+               [4, 1.5, 2.5]]
+    pm = robot_from_dict({
+        "name": "pm", "dof": 3, "kind": "suspended",
+        "cables": [{"exit_point": c} for c in corners],
+        "cable_material": {"young_modulus": 1e11, "cross_section": 1e-6},
+        "tension_limits": {"min": 1.0, "max": 500.0},
+        "drives": {"winch_radius": 0.05, "gear_ratio": 10},
+        "platform": {"mass": 5.0, "box": [0.1, 0.1, 0.1]},
+        "reference_poses": {"home": [2.0, 1.5, 1.0, 0, 0, 0]}})
+    with pytest.raises(InvalidInputError) as err:
+        expected_accuracy(pm, THESIS_POSITIONS[:10] * 0.3 + [2, 1.5, 1.2], 1e-4)
+    assert err.value.field == "known_orientations"
+    d = design_poses(pm, 10, known_orientations=True, grid=4)
+    assert d.poses.shape == (10, 6)
+    assert np.all(d.poses[:, 3:] == 0.0)
