@@ -225,6 +225,11 @@ def expected_accuracy(
     Jt, Jx, names_rob = pose_blocks(robot, X, model=model, fixed=fixed,
                                     known_orientations=known_orientations, mass=mass)
     J = _full_jacobian(Jt, Jx)
+    if not np.all(np.isfinite(J)):
+        bad = int(np.flatnonzero(~np.isfinite(Jt).all(axis=(1, 2))
+                                 | ~np.isfinite(Jx).all(axis=(1, 2)))[0])
+        raise InvalidInputError(f"pose {bad + 1}: the identification Jacobian is not finite "
+                                "(a cable of zero length?)", "poses")
     comp = ("x", "y", "z", "phix", "phiy", "phiz")[:d]
     names = names_rob + tuple(f"X{j + 1}_{c}" for j in range(X.shape[0]) for c in comp)
     U, s, Vt = np.linalg.svd(J, full_matrices=False)

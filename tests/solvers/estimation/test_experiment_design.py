@@ -120,3 +120,13 @@ def test_design_size_and_point_mass_guards():
     d = design_poses(pm, 10, known_orientations=True, grid=4)
     assert d.poses.shape == (10, 6)
     assert np.all(d.poses[:, 3:] == 0.0)
+
+
+def test_a_pose_on_an_exit_point_is_an_input_error():
+    """A platform anchor on an exit point (zero-length cable) makes J non-finite: a field-named
+    input error, never a hanging SVD (issue 12.1's class of inputs)."""
+    P = np.c_[THESIS_POSITIONS, np.zeros((30, 3))]
+    P[3, :3] = np.asarray(ROBOT.exit_points[0]) - np.asarray(ROBOT.anchor_points[0])
+    with pytest.raises(InvalidInputError) as err:
+        expected_accuracy(ROBOT, P, 1e-4)
+    assert err.value.field == "poses"
