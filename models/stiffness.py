@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from models.dynamics import gravity_stiffness
 from models.errors import InvalidInputError
 from models.kinematics import GeometricModel, as_poses, cable_geometry, wrench_from_geometry
 from models.robot import Robot
@@ -106,8 +107,6 @@ def stiffness_matrix(
     K = K_p + K_a
     K_g = np.zeros((6, 6))
     if gravity and robot.dof == 6:
-        from models.dynamics import gravity_stiffness
-
         K_g = gravity_stiffness(robot, X, mass, com)
         K = K + K_g
     return Stiffness(K=K, K_p=K_p, K_a=K_a, K_g=K_g, cable_stiffness=k)

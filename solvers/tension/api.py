@@ -49,14 +49,17 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from models.dynamics import dynamic_wrench, gravity_stiffness
 from models.errors import InvalidInputError, UnsupportedError
-from models.kinematics import short_cable_tolerance
+from models.kinematics import as_poses, cable_geometry, short_cable_tolerance, wrench_from_geometry
 from models.robot import Robot
-from models.stiffness import stability_eigenvalue
+from models.statics import gravity_wrench
+from models.stiffness import cable_stiffness, stability_eigenvalue, stiffness_matrix
+from solvers.tension import _kernel as K
 from solvers.tension import closed_form as cf
 from solvers.tension import sotda
 from solvers.tension.continuity import DistributionContext, apply_continuity
-from solvers.tension.fast import polygon_fast
+from solvers.tension.fast import batch, polygon_fast
 from solvers.tension.finish import finish
 from solvers.tension.linalg import NonFiniteError, is_finite, pinv, svd
 from solvers.tension.polygon import (
@@ -65,6 +68,8 @@ from solvers.tension.polygon import (
     polygon_from_parametrisation,
     polygon_from_partition,
 )
+from solvers.tension.qp import TensionQP, polish
+from solvers.tension.reference import lp_margin, qp_reference
 from solvers.tension.result import (
     POLYGON_METHODS,
     Distribution,
@@ -160,8 +165,6 @@ def build_wrench(
         n = 3 if robot.dof == 3 and np.shape(wrench) == (3,) else 6
         w = _vec(wrench, n, "wrench")
     elif twist is not None or acceleration is not None:
-        from models.dynamics import dynamic_wrench  # start-up: dynamics only when asked
-
         ext = None if external_wrench is None else _vec(external_wrench, 6, "external_wrench")
         tw = None if twist is None else _vec(twist, 6, "twist")
         ac = None if acceleration is None else _vec(acceleration, 6, "acceleration")
@@ -364,8 +367,6 @@ def _polygon_method(
             stiff = affine_stiffness_rotated(ctx.platform_blocks, R, W, W[:3].T, b, l, k,
                                              poly.particular, poly.null_basis, probe, d)
             if ctx.com_offset:  # K_g (models.stiffness, gravity=True)
-                from models.dynamics import gravity_stiffness  # start-up: only when needed
-
                 stiff = AffineStiffness(stiff.K0 + gravity_stiffness(robot, X), stiff.K1,
                                         stiff.K2, probe, d)
         else:
@@ -423,8 +424,6 @@ def feasible_set_margin(W: Array, w: Array, lo: Array, hi: Array) -> float:
         poly, _ = fast_polygon(W, w, lo, hi)
         if poly is not None:
             return -math.inf if poly.is_empty else math.nan
-    from solvers.tension.reference import lp_margin  # start-up: cvxpy only when needed
-
     return lp_margin(W, w, lo, hi).margin
 
 
@@ -456,8 +455,6 @@ def _closed_method(
 def _lp_method(
     robot: Robot, ctx: DistributionContext, W: Array, w: Array, lo: Array, hi: Array
 ) -> Distribution:
-    from solvers.tension.reference import lp_margin  # start-up: cvxpy only when needed
-
     res = lp_margin(W, w, lo, hi)
     details: dict[str, Any] = {"lp_margin": _margin_or_none(res.margin),
                                "lp_status": res.status}
@@ -477,8 +474,6 @@ def _qp_method(
     robot: Robot, ctx: DistributionContext, meth: Method, W: Array, w: Array, lo: Array,
     hi: Array, reference: Any, point_model: bool, l: Array, X: Array, model: str,
 ) -> Distribution:
-    from solvers.tension.qp import TensionQP
-
     m = W.shape[1]
     h = np.ones(m)
     r = np.zeros(m)
@@ -498,8 +493,6 @@ def _qp_method(
         if point_model:
             k = ctx.cable_stiffness(l)
         else:
-            from models.stiffness import cable_stiffness
-
             k = np.asarray(cable_stiffness(robot, X, model), dtype=float)  # type: ignore[arg-type]
         h = float(np.mean(k)) / k  # elastic energy Σ t²/(2k), normalised
     band = verdict_band(float(np.max(hi)))
@@ -527,9 +520,6 @@ def _qp_method(
                       details=details, message="no tensions within the bounds balance this "
                       "wrench")
     # feasible but the QP did not deliver: fall back to the reference solver
-    from solvers.tension.qp import polish
-    from solvers.tension.reference import qp_reference
-
     t2, st = qp_reference(W, w, lo, hi, h, r)
     details["fallback"] = f"clarabel: {st}"
     if t2 is not None:
@@ -547,8 +537,6 @@ def _with_stability(robot: Robot, ctx: DistributionContext, meth: Method, d: Dis
     """qp_stiffness: report the elastic stability at the result (UNSTABLE if not stable)."""
     if meth is not Method.QP_STIFFNESS:
         return d
-    from models.stiffness import stiffness_matrix
-
     S = stiffness_matrix(robot, X, d.tensions, model)  # type: ignore[arg-type]
     eig = stability_eigenvalue(S.K, robot.dof)
     d.details["stable"] = bool(eig > 0.0)
@@ -608,9 +596,6 @@ def distribute_batch(
     are the same). Poses where the kernel's 6×6 partition is ill-conditioned are redone by
     :func:`distribute` (reference path).
     """
-    from models.kinematics import as_poses, cable_geometry, wrench_from_geometry
-    from models.statics import gravity_wrench
-
     meth = _method(method)
     if model not in ("I", "II"):
         raise InvalidInputError(f"unknown geometric model '{model}', expected 'I' or 'II'",
@@ -707,8 +692,6 @@ def distribute_batch(
                 stf = affine_stiffness_point(geom.unit_vectors[i], geom.anchors[i],
                                             geom.free_lengths[i], k, TP[i], N, probe, d)
                 if np.any(np.asarray(robot.platform.com) != 0.0):
-                    from models.dynamics import gravity_stiffness  # start-up: when needed
-
                     stf = AffineStiffness(stf.K0 + gravity_stiffness(robot, X[i]), stf.K1,
                                           stf.K2, probe, d)
                 so = sotda.corners(poly, stf)
@@ -750,9 +733,6 @@ def _kernel_batch(
     robot: Robot, X: Array, ws: Array, meth: Method, lo: Array, hi: Array, nu: float,
     direction: Any, parallel: bool,
 ) -> BatchDistribution | None:
-    from solvers.tension import _kernel as K
-    from solvers.tension.fast import batch
-
     out = batch(robot, X, ws, meth, lo, hi, nu,
                 direction if meth in SO_METHODS else DEFAULT_DIRECTION, parallel)
     if out is None:

@@ -21,11 +21,16 @@ import numpy as np
 import numpy.typing as npt
 
 from models.errors import InvalidInputError
+from models.fastpath import kernel
+from models.kinematics import wrench_matrix
 from models.robot import GRAVITY, Robot
 from models.rotation import rotation_tuple
 from solvers.tension.linalg import solve
-from solvers.tension.polygon import project_onto_polygon
+from solvers.tension.polygon import choose_free_pair, project_onto_polygon
+from solvers.tension.qp import TensionQP
 from solvers.tension.result import Polygon
+from solvers.tension.stiffness_affine import platform_blocks
+from solvers.tension.verdict import has_fixed_cable
 
 Array = npt.NDArray[np.float64]
 
@@ -73,8 +78,6 @@ class DistributionContext:
         self._dead = np.array(robot.dead_lengths, dtype=float)
         self._mg = robot.platform.mass * GRAVITY
         self._com = [float(c) for c in robot.platform.com]
-        from solvers.tension.stiffness_affine import platform_blocks
-
         self.platform_blocks = platform_blocks(self._Bp)
         self._free: tuple[tuple[int, int], npt.NDArray[np.int64]] | None = None
         self.t_min = np.array(robot.t_min, dtype=float)
@@ -91,8 +94,6 @@ class DistributionContext:
         key = (self.t_min, self.t_max)
         cached = self._bounds_cache
         if cached is None or cached[0] is not key[0] or cached[1] is not key[1]:
-            from solvers.tension.verdict import has_fixed_cable
-
             cached = (key[0], key[1], float(np.max(key[1])), has_fixed_cable(*key))
             self._bounds_cache = cached
         return cached[2], cached[3]
@@ -102,8 +103,6 @@ class DistributionContext:
         self.previous = None
 
     def qp(self, m: int, n: int) -> object:
-        from solvers.tension.qp import TensionQP
-
         qp = self._qp
         if not isinstance(qp, TensionQP) or qp.m != m or qp.n != n:
             qp = TensionQP(m, n)
@@ -118,8 +117,6 @@ class DistributionContext:
 
     def wrench_and_lengths(self, pose: Array, model: str) -> tuple[Array, Array]:
         """(W (6, m), lengths (m,)) via ``models.fastpath`` (built once per robot and model)."""
-        from models.fastpath import kernel
-
         return kernel(self.robot, "II" if model == "II" else "I").single(pose)
 
     def anchors(self, pose: Array) -> tuple[Array, Array]:
@@ -130,9 +127,6 @@ class DistributionContext:
     def free_pair(self) -> tuple[tuple[int, int], npt.NDArray[np.int64]] | None:
         """Cables used as polygon coordinates (chosen once at the home pose; redundancy 2)."""
         if self._free is None and self.robot.redundancy == 2:
-            from models.kinematics import wrench_matrix
-            from solvers.tension.polygon import choose_free_pair
-
             self._free = choose_free_pair(wrench_matrix(self.robot, self.robot.home_pose))
         return self._free
 

@@ -267,7 +267,7 @@ def warmup(parallel: bool = False) -> dict[str, float]:
     control cycle does not pay the compile time (≈ 10–40 s uncached by machine, < 1 s cached)."""
     if _WARM and (not parallel or "batch_parallel" in _WARM):
         return dict(_WARM)
-    from models.presets import preset
+    from models.presets import preset  # start-up: preset files only when warming up
 
     robot = preset("rowc")
     ctx = DistributionContext(robot)

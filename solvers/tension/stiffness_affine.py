@@ -28,6 +28,7 @@ import numpy.typing as npt
 from models.errors import InvalidInputError
 from models.robot import Robot
 from models.rotation import skew
+from models.stiffness import stiffness_matrix
 from solvers.tension.linalg import eigvalsh, solve, solve_many
 
 Array = npt.NDArray[np.float64]
@@ -117,8 +118,6 @@ def affine_stiffness(
     model: str = "I",
 ) -> AffineStiffness:
     """Affine K(λ) from three calls of ``models.stiffness.stiffness_matrix`` (any model)."""
-    from models.stiffness import stiffness_matrix
-
     S0 = stiffness_matrix(robot, pose, t_p, model)  # type: ignore[arg-type]
     Ka1 = stiffness_matrix(robot, pose, N[:, 0], model).K_a  # type: ignore[arg-type]
     Ka2 = stiffness_matrix(robot, pose, N[:, 1], model).K_a  # type: ignore[arg-type]
