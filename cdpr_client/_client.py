@@ -16,6 +16,15 @@ from typing import Any, Generic, TypeVar
 import httpx
 from pydantic import BaseModel
 
+from api_schemas.auth import (
+    AuditList,
+    StreamTicket,
+    StreamTicketRequest,
+    TokenCreate,
+    TokenList,
+    TokenOut,
+    TokenSecret,
+)
 from api_schemas.common import Health
 from api_schemas.estimation import (
     CalibrationList,
@@ -220,6 +229,36 @@ class _Api:
     @staticmethod
     def cancel(job_id: str) -> _Req[JobInfo]:
         return _Req("DELETE", f"/jobs/{job_id}", JobInfo)
+
+    # -- authentication (docs/service.md, Authentication) ----------------------------------
+    @staticmethod
+    def stream_ticket(robot_id: str) -> _Req[StreamTicket]:
+        return _Req("POST", "/stream-tickets", StreamTicket,
+                    _body(StreamTicketRequest(robot_id=robot_id)), idempotent=False)
+
+    @staticmethod
+    def tokens() -> _Req[TokenList]:
+        return _Req("GET", "/tokens", TokenList)
+
+    @staticmethod
+    def create_token(name: str, scopes: list[str]) -> _Req[TokenSecret]:
+        body = TokenCreate(name=name, scopes=scopes)  # type: ignore[arg-type]
+        return _Req("POST", "/tokens", TokenSecret, _body(body), idempotent=False)
+
+    @staticmethod
+    def rotate_token(name: str) -> _Req[TokenSecret]:
+        return _Req("POST", f"/tokens/{name}/rotate", TokenSecret, idempotent=False)
+
+    @staticmethod
+    def revoke_token(name: str) -> _Req[TokenOut]:
+        return _Req("DELETE", f"/tokens/{name}", TokenOut)
+
+    @staticmethod
+    def audit(actor: str | None, robot_id: str | None, action: str | None,
+              limit: int) -> _Req[AuditList]:
+        params = {k: v for k, v in (("actor", actor), ("robot_id", robot_id),
+                                    ("action", action), ("limit", limit)) if v is not None}
+        return _Req("GET", "/audit", AuditList, params=params)
 
 
 def _advertised_port(ready: httpx.Response) -> int | None:
@@ -514,6 +553,30 @@ class Client(_Base):
     def cancel_job(self, job_id: str) -> JobInfo:
         return self._call(_Api.cancel(job_id))
 
+    def stream_ticket(self, robot_id: str) -> StreamTicket:
+        """A single-use ticket to open ``robot_id``'s stream as ``?ticket=`` within seconds
+        (for a browser or a process that must not hold the token); needs ``operate``."""
+        return self._call(_Api.stream_ticket(robot_id))
+
+    def tokens(self) -> TokenList:
+        """Named tokens (admin), never their secrets."""
+        return self._call(_Api.tokens())
+
+    def create_token(self, name: str, scopes: list[str]) -> TokenSecret:
+        """A new named token (admin); ``.token`` is shown this once."""
+        return self._call(_Api.create_token(name, scopes))
+
+    def rotate_token(self, name: str) -> TokenSecret:
+        return self._call(_Api.rotate_token(name))
+
+    def revoke_token(self, name: str) -> TokenOut:
+        return self._call(_Api.revoke_token(name))
+
+    def audit(self, *, actor: str | None = None, robot_id: str | None = None,
+              action: str | None = None, limit: int = 100) -> AuditList:
+        """Who acted, newest first (admin)."""
+        return self._call(_Api.audit(actor, robot_id, action, limit))
+
     def wait_job(self, job_id: str, callback: ProgressCallback | None = None, *,
                  poll: float = 0.1, timeout: float | None = None) -> JobResult:
         """Poll until the job is terminal, calling ``callback(info)`` on each poll; return the
@@ -790,6 +853,26 @@ class AsyncClient(_Base):
 
     async def cancel_job(self, job_id: str) -> JobInfo:
         return await self._call(_Api.cancel(job_id))
+
+    async def stream_ticket(self, robot_id: str) -> StreamTicket:
+        """See :meth:`Client.stream_ticket`."""
+        return await self._call(_Api.stream_ticket(robot_id))
+
+    async def tokens(self) -> TokenList:
+        return await self._call(_Api.tokens())
+
+    async def create_token(self, name: str, scopes: list[str]) -> TokenSecret:
+        return await self._call(_Api.create_token(name, scopes))
+
+    async def rotate_token(self, name: str) -> TokenSecret:
+        return await self._call(_Api.rotate_token(name))
+
+    async def revoke_token(self, name: str) -> TokenOut:
+        return await self._call(_Api.revoke_token(name))
+
+    async def audit(self, *, actor: str | None = None, robot_id: str | None = None,
+                    action: str | None = None, limit: int = 100) -> AuditList:
+        return await self._call(_Api.audit(actor, robot_id, action, limit))
 
     async def wait_job(self, job_id: str, callback: ProgressCallback | None = None, *,
                        poll: float = 0.1, timeout: float | None = None) -> JobResult:

@@ -364,3 +364,23 @@ def test_robot_versions_name_who_made_them(tc: TestClient) -> None:
     assert r.status_code == 201
     assert r.json()["provenance"]["actor"] == "versioner"
     tc.delete("/api/v1/robots/versionbot", headers=bearer(token))
+
+
+def test_python_client_manages_tokens_and_tickets(tc: TestClient) -> None:
+    from cdpr_client import ApiError, Client
+
+    with Client("http://testserver", token=ADMIN, transport=tc._transport) as admin:
+        made = admin.create_token("client-made", ["operate"])
+        assert made.token.startswith("cdprtk_")
+        assert "client-made" in {t.name for t in admin.tokens().tokens}
+        with Client("http://testserver", token=made.token, transport=tc._transport) as op:
+            ticket = op.stream_ticket("rowc")
+            assert ticket.ticket.startswith("cdprst_")
+            with pytest.raises(ApiError) as denied:
+                op.tokens()
+            assert denied.value.status == 403
+        rotated = admin.rotate_token("client-made")
+        assert rotated.token != made.token
+        assert admin.revoke_token("client-made").active is False
+        actions = [e.action for e in admin.audit(actor="cdpr-token", limit=5).entries]
+        assert actions[0] == "DELETE /tokens/client-made"
