@@ -10,8 +10,9 @@ on a loaded 2-core machine). The long run is one command away::
 
 (``CDPR_FUZZ_SEED`` changes the derandomised example sequence.) The schemathesis pytest plugin
 does not load under pytest 9 here, so each operation's hypothesis strategy is driven directly.
-Stateful links: the spec declares none, so ids (sessions, jobs) come from the fixtures' own
-calls and from the generated values (mostly 404s)."""
+Ids (sessions, jobs) come from the fixture's own calls half of the time; the stateful test
+chains calls along the links schemathesis infers for the resources that live across calls
+(sessions, jobs, robots)."""
 
 from __future__ import annotations
 
@@ -40,6 +41,7 @@ OPERATIONS = {r.ok().label: r.ok() for r in SCHEMA.get_all_operations()}  # type
 SKIP = {"GET /api/v1/metrics"}  # text exposition format, no JSON schema
 # operations that solve an optimisation per example (seconds each on a loaded machine): fewer
 HEAVY = ("/calibration/design", "/plot")
+STATEFUL_PATHS = r"/estimation/sessions|/api/v1/jobs|/api/v1/robots(/\{robot_id\}(/versions)?)?$"
 PRESETS = ("rowc", "romp")
 USER_ROBOTS = ("pm3", "c12")  # registered by the fixture
 IDS: dict[str, list[str]] = {"session_id": [], "job_id": []}  # created by the fixture
@@ -142,3 +144,41 @@ def test_user_robots_are_served(fuzz_client: TestClient) -> None:
         r = fuzz_client.post(f"/api/v1/robots/{rid}/distribute", json={"method": "qp_min_norm"})
         assert r.status_code == 200, r.text
         assert len(r.json()["tensions"]) == m
+
+
+def test_stateful_workflows_have_no_server_errors(fuzz_client: TestClient) -> None:
+    """Schemathesis' stateful phase: sequences of calls chained by the links it infers from the
+    spec (a created session → its samples, GET, DELETE; a job → its result; a robot → its
+    versions …), with the token; no 5xx and conforming answers at every step."""
+    from hypothesis import settings as hsettings
+    from schemathesis.core.transport import Response
+
+    # the resources that live across calls (the link graph of the whole spec makes every step
+    # draw among hundreds of rules: slow, and the stateless test above covers the rest)
+    base = SCHEMA.include(path_regex=STATEFUL_PATHS).as_state_machine()
+    calls: list[str] = []
+
+    class Workflow(base):  # type: ignore[misc, valid-type]
+        def call(self, case: schemathesis.Case, **kwargs: Any) -> Response:
+            label = f"{case.method.upper()} {case.path}"
+            calls.append(label)
+            if case.path_parameters and "robot_id" in case.path_parameters:
+                case.path_parameters["robot_id"] = _robot_for(
+                    str(case.path_parameters["robot_id"]), label)
+            kw = case.as_transport_kwargs(base_url="http://testserver")
+            headers = dict(kw.get("headers") or {})
+            headers["Authorization"] = f"Bearer {TOKEN}"
+            allowed = ("method", "url", "params", "json", "content", "data")
+            r = fuzz_client.request(headers=headers,
+                                    **{k: v for k, v in kw.items() if k in allowed})
+            return Response.from_httpx(r, verify=False)
+
+        def validate_response(self, response: Response, case: schemathesis.Case,
+                              additional_checks: Any = None, **kwargs: Any) -> None:
+            case.validate_response(response,
+                                   checks=[not_a_server_error, response_schema_conformance])
+
+    Workflow.run(settings=hsettings(max_examples=max(2, EXAMPLES), stateful_step_count=5,
+                                    deadline=None, derandomize=SEED == 0, database=None,
+                                    suppress_health_check=list(HealthCheck)))
+    assert len(set(calls)) > 1, calls  # chains of different operations ran
