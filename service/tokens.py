@@ -30,6 +30,7 @@ import re
 import secrets
 import sqlite3
 import threading
+import time
 from dataclasses import dataclass
 from typing import Literal
 
@@ -46,6 +47,8 @@ NAME_RE = re.compile(r"[a-z0-9][a-z0-9._-]{0,63}")
 _TOKEN_RE = re.compile(r"cdprtk_([0-9a-f]{12})\.([A-Za-z0-9_\-]{20,128})")
 _SCRYPT = {"n": 2**14, "r": 8, "p": 1, "dklen": 32}
 _CACHE_MAX = 4096
+_FAIL_MAX = 5  # wrong secrets per token id ...
+_FAIL_WINDOW_S = 10.0  # ... within this window [s]; then refused without hashing
 
 SCHEMA = (
     """CREATE TABLE IF NOT EXISTS api_tokens (
@@ -152,6 +155,7 @@ class TokenStore:
         self._lock = threading.RLock()
         self._active: dict[str, _Row] = {}
         self._verified: dict[str, Identity] = {}
+        self._failures: dict[str, list[float]] = {}  # token id -> monotonic times of misses
         self._db_generation = -1
         self.generation = 0
         ensure_schema(db)
@@ -223,9 +227,10 @@ class TokenStore:
         with self._lock:
             row = self._active.get(m.group(1))
             generation = self.generation
-        if row is None:
+        if row is None or self._throttled(row.info.id):
             return None
         if not hmac.compare_digest(hash_secret(m.group(2), row.salt), row.hash):
+            self._failed(row.info.id)
             return None
         identity = Identity(row.info.name, frozenset(Scope(s) for s in row.info.scopes),
                             kind="token", token_id=row.info.id,
@@ -236,6 +241,22 @@ class TokenStore:
                     self._verified.clear()
                 self._verified[hashlib.sha256(token.encode()).hexdigest()] = identity
         return identity
+
+    def _throttled(self, token_id: str) -> bool:
+        """Too many wrong secrets for this id lately: refuse without hashing (a guesser who
+        knows a public id cannot make the server spend one scrypt per guess)."""
+        now = time.monotonic()
+        with self._lock:
+            recent = [t for t in self._failures.get(token_id, ()) if now - t < _FAIL_WINDOW_S]
+            self._failures[token_id] = recent
+            return len(recent) >= _FAIL_MAX
+
+    def _failed(self, token_id: str) -> None:
+        with self._lock:
+            if len(self._failures) >= _CACHE_MAX:
+                self._failures.clear()
+            self._failures.setdefault(token_id, []).append(time.monotonic())
+        log.warning("wrong secret for a named token", extra={"token_id": token_id})
 
     def still_valid(self, identity: Identity) -> bool:
         """False once the named token behind ``identity`` was revoked or rotated (memory only:

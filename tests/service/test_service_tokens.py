@@ -384,3 +384,16 @@ def test_python_client_manages_tokens_and_tickets(tc: TestClient) -> None:
         assert admin.revoke_token("client-made").active is False
         actions = [e.action for e in admin.audit(actor="cdpr-token", limit=5).entries]
         assert actions[0] == "DELETE /tokens/client-made"
+
+
+def test_guessing_a_secret_is_throttled_per_token_id(tmp_path: Path) -> None:
+    from service.db import Database
+
+    db = Database(tmp_path / "g.sqlite3")
+    store = TokenStore(db, None, poll_s=None)
+    info, token = store.create("target", ["admin"])
+    for i in range(5):
+        assert store.verify(f"cdprtk_{info.id}.wrong-guess-number-{i:04d}") is None
+    assert store._throttled(info.id)  # the next guesses cost no scrypt
+    assert store.verify(f"cdprtk_{info.id}.another-wrong-guess-xx") is None
+    db.close()
