@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from models.presets import preset
 from solvers.trajectory import (
@@ -93,3 +95,20 @@ def test_old_circular_blend_without_stops_breaks_the_jerk_limit() -> None:
     _, _, j = _fd_peaks(traj)
     assert j.max() > 50.0
     assert "curvature jump" in traj.message
+
+
+@settings(max_examples=10, deadline=None)
+@given(pts=st.lists(st.tuples(st.floats(-0.8, 0.8), st.floats(-1.5, 1.5), st.floats(0.8, 1.8)),
+                    min_size=3, max_size=5, unique=True),
+       blend=st.sampled_from([0.05, 0.3]))
+def test_property_random_blended_polylines_keep_the_limits(pts, blend) -> None:
+    """Any polyline with (default, clothoid) blends keeps v, a, j by 1 kHz finite differences."""
+    P = np.array(pts)
+    if np.min(np.linalg.norm(np.diff(P, axis=0), axis=1)) < 0.05:
+        return
+    traj = plan_path(ROMP, waypoints(P, blend_radius=blend), LIM)
+    assert traj.ok
+    v, a, j = _fd_peaks(traj)
+    assert np.all(v <= LIM.max_velocity * (1 + 1e-6) + 1e-6)
+    assert np.all(a <= LIM.max_acceleration * (1 + 1e-6) + 1e-4)
+    assert np.all(j <= LIM.max_jerk * (1 + 1e-6) + 1e-3)
