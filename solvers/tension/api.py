@@ -61,7 +61,7 @@ from solvers.tension import sotda
 from solvers.tension.continuity import DistributionContext, apply_continuity
 from solvers.tension.fast import batch, polygon_fast
 from solvers.tension.finish import finish
-from solvers.tension.linalg import NonFiniteError, is_finite, pinv, svd
+from solvers.tension.linalg import NonFiniteError, is_finite, pinv, singular_values, svd
 from solvers.tension.polygon import (
     RANK_TOL,
     partition_parametrisation,
@@ -299,8 +299,8 @@ def distribute(
 def geometry_problem(robot: Robot, X: Array, W: Array, lengths: Array) -> str:
     """Why W is unusable at pose X (a cable of ~zero length, non-finite W), or ""."""
     tol = short_cable_tolerance(robot.exit_extent, max(abs(X[0]), abs(X[1]), abs(X[2])))
-    short = [i + 1 for i, v in enumerate(lengths.tolist()) if not v > tol]
-    if short:
+    if not lengths.min() > tol:  # also for NaN
+        short = [i + 1 for i, v in enumerate(lengths.tolist()) if not v > tol]
         return (f"singular pose: cable(s) {short} shorter than {tol:.3g} m (an anchor on its "
                 "exit point): their direction is undefined")
     if not is_finite(W):
@@ -310,7 +310,7 @@ def geometry_problem(robot: Robot, X: Array, W: Array, lengths: Array) -> str:
 
 def _rank(W: Array) -> int:
     """Numerical rank of W (n, m) (relative singular-value threshold RANK_TOL)."""
-    s = svd(W, full_matrices=False)[1]
+    s = singular_values(W)
     return int(np.sum(s > RANK_TOL * s[0])) if s.size and s[0] > 0 else 0
 
 
@@ -657,12 +657,16 @@ def distribute_batch(
     Ws = np.where(bad[:, None, None], 0.0, Ws)  # never an SVD of a non-finite W
     T = np.full((n_pose, m), np.nan)
     status = np.empty(n_pose, dtype=object)
-    s_all = svd(Ws)[1]
+    closed = meth in (Method.PSEUDO_INVERSE, Method.CLOSED_FORM)
+    if closed:
+        s_all = singular_values(Ws)
+    else:
+        U, s_all, Vt = svd(Ws)
     rank = np.sum(s_all > RANK_TOL * np.maximum(s_all[:, :1], 1e-300), axis=1)
     rank[bad] = 0
     degenerate = np.zeros(n_pose, dtype=bool)
     known = np.zeros(n_pose, dtype=bool)  # status already decided (polygon empty, unstable)
-    if meth in (Method.PSEUDO_INVERSE, Method.CLOSED_FORM):
+    if closed:
         P = pinv(Ws)
         if meth is Method.PSEUDO_INVERSE:
             T = -np.einsum("nij,nj->ni", P, ws)
@@ -670,9 +674,8 @@ def distribute_batch(
             tm = 0.5 * (lo + hi)
             T = tm - np.einsum("nij,nj->ni", P, np.einsum("nij,j->ni", Ws, tm) + ws)
     else:
-        U, s, Vt = svd(Ws)
         with np.errstate(divide="ignore", invalid="ignore"):
-            coef = np.einsum("nji,nj->ni", U[:, :, :6], ws) / s[:, :6]
+            coef = np.einsum("nji,nj->ni", U[:, :, :6], ws) / s_all[:, :6]
         TP = -np.einsum("nji,nj->ni", Vt[:, :6, :], coef)
         probe, d = unit_direction(direction if meth in SO_METHODS else DEFAULT_DIRECTION)
         need_k = meth is not Method.BARYCENTER

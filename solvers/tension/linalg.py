@@ -30,7 +30,16 @@ class NonFiniteError(np.linalg.LinAlgError):
 
 def is_finite(*arrays: npt.ArrayLike) -> bool:
     """All entries of all arrays finite (one C loop per array)."""
-    return all(bool(np.isfinite(a).all()) for a in arrays)
+    for a in arrays:
+        arr = a if isinstance(a, np.ndarray) else np.asarray(a)
+        if arr.dtype.kind == "c":
+            if not bool(np.isfinite(arr).all()):
+                return False
+        # a finite sum means every entry is finite (inf / NaN propagate); a non-finite sum may
+        # be an overflow of finite entries, so confirm elementwise before refusing
+        elif not math.isfinite(arr.sum()) and not bool(np.isfinite(arr).all()):
+            return False
+    return True
 
 
 def require_finite(*arrays: npt.ArrayLike, what: str = "linear-algebra input") -> None:
@@ -59,6 +68,12 @@ def svd(A: Array, full_matrices: bool = True) -> tuple[Array, Array, Array]:
     require_finite(A)
     U, s, Vt = np.linalg.svd(A, full_matrices=full_matrices)
     return U, s, Vt
+
+
+def singular_values(A: Array) -> Array:
+    """Singular values (descending) of A (n, m) (or a stack) after the finiteness check."""
+    require_finite(A)
+    return np.asarray(np.linalg.svd(A, compute_uv=False), dtype=np.float64)
 
 
 def pinv(A: Array) -> Array:
@@ -95,4 +110,4 @@ def cond(A: Array) -> float:
 
 
 __all__ = ["NonFiniteError", "cond", "eig", "eigvalsh", "is_finite", "lstsq", "pinv",
-           "require_finite", "solve", "solve_many", "svd"]
+           "require_finite", "singular_values", "solve", "solve_many", "svd"]

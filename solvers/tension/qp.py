@@ -58,7 +58,9 @@ class TensionQP:
         self, W: Array, wrench: Array, t_min: Array, t_max: Array, h: Array, r: Array
     ) -> QpResult:
         px = self._px
-        require_finite(W, wrench, t_min, t_max, h, r, what="QP data")
+        # bounds, weights and reference come validated from distribute(); W and w are the
+        # per-pose data
+        require_finite(W, wrench, what="QP data")
         H = np.ascontiguousarray(np.diag(h))
         g = np.ascontiguousarray(-h * r)
         b = np.ascontiguousarray(-wrench)
