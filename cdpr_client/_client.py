@@ -359,6 +359,10 @@ class Client(_Base):
         """GET a binary resource under /api/v1 (e.g. a PNG)."""
         return self._send(_Req("GET", path, None, params=params)).content
 
+    def post_bytes(self, path: str, body: dict[str, Any] | None = None) -> bytes:
+        """POST to a route under /api/v1 that answers a binary body (e.g. a PNG plot)."""
+        return self._send(_Req("POST", path, None, body, raw=True)).content
+
     def request(self, method: str, path: str, model: type[T], body: dict[str, Any] | None = None,
                 *, idempotent: bool = True) -> T:
         """Any endpoint under /api/v1, typed by ``model``."""

@@ -400,7 +400,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_tokens_parser(sub)  # cdpr tokens create|list|rotate|revoke (service/cli_tokens.py)
     from service.cli_design import add_parser as add_design_parser
 
-    add_design_parser(sub)  # cdpr design (calibration experiment design, service/cli_design.py)
+    add_design_parser(sub, _client, _print)  # cdpr design (service/cli_design.py)
     add_model_parsers(sub, _client, _print)  # cdpr model / payload (service/cli_model.py)
     return p
 

@@ -18,9 +18,13 @@ import json
 from pathlib import Path
 from typing import Any
 
+from api_schemas.experiment_design import DesignResponse, ExpectedAccuracyOut
+from service.cli_model import ClientFactory, Printer
 
-def add_parser(sub: Any) -> argparse.ArgumentParser:
-    """Register ``design`` on the ``cdpr`` sub-command parser."""
+
+def add_parser(sub: Any, client: ClientFactory, show: Printer) -> argparse.ArgumentParser:
+    """Register ``design`` on the ``cdpr`` sub-command parser (``client``/``show``: the CLI's
+    client factory and printer, handed in so this module does not import the CLI back)."""
     d = sub.add_parser("design", help="calibration experiment design (expected accuracy, "
                                       "pose-set designer)")
     d.add_argument("robot")
@@ -40,7 +44,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
     d.add_argument("--accuracy-of", default=None,
                    help="JSON file with poses: print their expected accuracy instead")
     d.add_argument("--plot", default=None, help="write the design as a PNG")
-    d.set_defaults(fn=cmd_design)
+    d.set_defaults(fn=lambda args: cmd_design(args, client, show))
     return d
 
 
@@ -52,11 +56,7 @@ def _common(args: argparse.Namespace) -> dict[str, Any]:
     return body
 
 
-def cmd_design(args: argparse.Namespace) -> int:
-    from api_schemas.experiment_design import DesignResponse, ExpectedAccuracyOut
-    from cdpr_client._client import _Req
-    from service.cli import _client, _print
-
+def cmd_design(args: argparse.Namespace, _client: ClientFactory, _print: Printer) -> int:
     base = f"/robots/{args.robot}/calibration"
     if args.accuracy_of is not None:
         raw = json.loads(Path(args.accuracy_of).read_text(encoding="utf-8"))
@@ -76,7 +76,7 @@ def cmd_design(args: argparse.Namespace) -> int:
     with _client(args) as c:
         out = c.request("POST", f"{base}/design", DesignResponse, body, idempotent=True)
         if args.plot:
-            png = c._send(_Req("POST", f"{base}/design/plot", None, body, raw=True)).content
+            png = c.post_bytes(f"{base}/design/plot", body)
             path = Path(args.plot)
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_bytes(png)

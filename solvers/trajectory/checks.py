@@ -222,14 +222,21 @@ def refine_margins(robot: Robot, traj: Trajectory, times: Array, margins: Array,
                         first, int(allt.size))
 
 
+def sample_times(duration: float, period: float) -> Array:
+    """0, period, 2·period, … and the final instant ``duration`` (N,) [s]."""
+    n = int(np.floor(duration / period + 1e-9))
+    t: Array = np.arange(n + 1, dtype=float) * period
+    if duration - t[-1] > 1e-12:
+        t = np.append(t, duration)
+    return t
+
+
 def check_tensions(robot: Robot, traj: Trajectory, *, period: float = 0.002,
                    model: str = "II", mass: float | None = None,
                    com: npt.ArrayLike | None = None, external: npt.ArrayLike | None = None,
                    max_step: float = MAX_CHECK_STEP) -> TensionCheck:
     """Dense tension check of ``traj``: control grid of ``period`` refined as in the module
     docstring (phase boundaries + ≤ ``max_step`` grid near zero margin)."""
-    from solvers.trajectory.sampling import sample_times
-
     t = sample_times(traj.duration, period)
     m, c = margins_at(robot, traj, t, model=model, mass=mass, com=com, external=external)
     return refine_margins(robot, traj, t, m, c, model=model, mass=mass, com=com,
@@ -238,4 +245,4 @@ def check_tensions(robot: Robot, traj: Trajectory, *, period: float = 0.002,
 
 __all__ = ["MAX_CHECK_STEP", "KinematicExtrema", "TensionCheck", "check_tensions",
            "kinematic_violations", "margins_at", "phase_boundaries", "profile_extrema",
-           "refine_margins"]
+           "refine_margins", "sample_times"]

@@ -46,10 +46,10 @@ from models.robot import Robot
 from solvers.trajectory import _ruckig
 from solvers.trajectory._euler import body_to_euler_rates
 from solvers.trajectory._physics import distribute_batch, hold_tensions, least_norm
-from solvers.trajectory.checks import profile_extrema
+from solvers.trajectory.checks import profile_extrema, sample_times
 from solvers.trajectory.elastodynamic import resolve_stop_model, simulate
 from solvers.trajectory.point_to_point import as_state
-from solvers.trajectory.sampling import sample, sample_times
+from solvers.trajectory.sampling import sample
 from solvers.trajectory.types import (
     Array,
     CompactPiecewiseJerk,

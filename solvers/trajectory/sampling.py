@@ -35,7 +35,7 @@ from models.kinematics import cable_geometry, wrench_from_geometry
 from models.robot import Robot
 from solvers.trajectory._euler import euler_to_body_rates
 from solvers.trajectory._physics import distribute_batch_detailed, least_norm
-from solvers.trajectory.checks import MAX_CHECK_STEP, refine_margins
+from solvers.trajectory.checks import MAX_CHECK_STEP, refine_margins, sample_times
 from solvers.trajectory.types import (
     Array,
     FeasibilityStatus,
@@ -43,15 +43,6 @@ from solvers.trajectory.types import (
     SampleStatus,
     Trajectory,
 )
-
-
-def sample_times(duration: float, period: float) -> Array:
-    """0, period, 2·period, … and the final instant ``duration`` (N,) [s]."""
-    n = int(np.floor(duration / period + 1e-9))
-    t: Array = np.arange(n + 1, dtype=float) * period
-    if duration - t[-1] > 1e-12:
-        t = np.append(t, duration)
-    return t
 
 
 def sample(
