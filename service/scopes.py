@@ -3,10 +3,12 @@
 Scopes (a token holds one or more):
 
 ====================  ======================================================================
-``read``              GET routes and plots (robots, versions, jobs, calibrations, metrics)
+``read``              GET routes and plots (robots, versions, jobs, calibrations, metrics,
+                      workspace and experiment-design plots)
 ``operate``           computations and motion: distribute, polygons, stiffness, geometry,
                       trajectories, emergency stops, workspace maps and jobs, estimation,
-                      the control stream and its tickets, cancelling one's own jobs
+                      calibration experiment design, the control stream and its tickets,
+                      cancelling one's own jobs
 ``configure``         robots (create, update, delete), payloads, calibrations and their
                       application
 ``admin``             tokens, the audit trail, other callers' jobs
@@ -64,6 +66,11 @@ _TABLE: tuple[tuple[str, str, Rule], ...] = (
     ("*", r"/(tokens|audit)(/.*)?", Rule(Scope.ADMIN, audited=True)),
     ("POST", r"/stream-tickets", Rule(Scope.OPERATE, audited=True)),
     ("WEBSOCKET", r"/robots/[^/]+/stream", Rule(Scope.OPERATE, audited=True)),
+    # experiment design: computations that plan a calibration (nothing is stored)
+    ("POST", r"/robots/[^/]+/calibration/design/plot", Rule(Scope.READ, stateless=True,
+                                                            expensive=True)),
+    ("POST", r"/robots/[^/]+/calibration/(expected-accuracy|design)",
+     Rule(Scope.OPERATE, stateless=True, expensive=True)),
     ("POST", r"/robots/[^/]+/calibration.*", Rule(Scope.CONFIGURE, audited=True,
                                                   expensive=True)),
     ("POST", r"/robots/[^/]+/.*/jobs", Rule(Scope.OPERATE, audited=True, expensive=True)),
