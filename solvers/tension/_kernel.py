@@ -50,7 +50,7 @@ BOX_LABEL = 1 << 30
 OK, EMPTY, FALLBACK, SINGULAR, UNSTABLE = 0, 1, 2, 3, 4
 #: selection modes
 MODE_BM, MODE_SO, MODE_IS = 0, 1, 2
-#: polygon kinds (index into KINDS)
+#: polygon kinds, indexed by the KIND_* codes
 KINDS = ("empty", "point", "segment", "polygon")
 
 
@@ -58,17 +58,22 @@ def jit(fn: F) -> F:
     return numba.njit(cache=True, fastmath=False, nogil=True)(fn)  # type: ignore[return-value]
 
 
-# --- packed output layout -------------------------------------------------------------------
+# --- packed output layout (read and write them by the O_* / I_* names below) ----------------
 # floats: 0 area, 1 so_value, 2 bm_value, 3 displacement (at λ), 4 residual, 5 scale,
 #         6 margin_min, 7 margin_max, 8–13 the wrench w balanced, 14 stability eigenvalue at λ
 #         (SO modes), then arrays (layout(m))
 # ints:   0 code, 1 n_vertices, 2 kind, 3 corner index, 4 stable (SO modes: 1 if the chosen
 #         corner is stable), then active (NV, 2)
 N_SCALARS = 15
+(O_AREA, O_SO_VALUE, O_BM_VALUE, O_DISPLACEMENT, O_RESIDUAL, O_SCALE, O_MARGIN_MIN,
+ O_MARGIN_MAX) = range(8)
 OW = 8
 O_STABILITY = 14
 N_ISCALARS = 5
+I_CODE, I_NV, I_KIND, I_CORNER = range(4)
 I_STABLE = 4
+#: polygon kinds (index into KINDS) as the kernel reports them
+KIND_EMPTY, KIND_POINT, KIND_SEGMENT, KIND_POLYGON = range(4)
 
 #: compiled copies of the one rule / formula (tests check them against the reference)
 short_cable_tolerance = numba.njit(cache=True)(_short_cable_tolerance)
@@ -557,7 +562,7 @@ def core(W: Array, ln: Array, b: Array, w: Array, lo: Array, hi: Array, j1: int,
     tp = np.empty(m)
     N = np.empty((m, 2))
     if not partition(W, w, j1, j2, basic, tp, N):
-        iout[0] = FALLBACK
+        iout[I_CODE] = FALLBACK
         return FALLBACK
     for i in range(m):
         out[otp + i] = tp[i]
@@ -567,16 +572,17 @@ def core(W: Array, ln: Array, b: Array, w: Array, lo: Array, hi: Array, j1: int,
     ys = np.empty(nvmax)
     ls = np.empty(nvmax, dtype=np.int64)
     nv = polygon_partition(tp, N, lo, hi, j1, j2, xs, ys, ls)
-    iout[1] = nv
+    iout[I_NV] = nv
     if nv == 0:
-        iout[0] = EMPTY
-        iout[2] = 0
+        iout[I_CODE] = EMPTY
+        iout[I_KIND] = KIND_EMPTY
         t = tp
     else:
-        iout[0] = OK
+        iout[I_CODE] = OK
         area, bx, by = centroid(xs, ys, nv)
-        iout[2] = 1 if nv == 1 else (2 if area == 0.0 else 3)
-        out[0] = area
+        iout[I_KIND] = KIND_POINT if nv == 1 else (
+            KIND_SEGMENT if area == 0.0 else KIND_POLYGON)
+        out[O_AREA] = area
         out[obc] = bx
         out[obc + 1] = by
         for k in range(nv):
@@ -613,22 +619,22 @@ def core(W: Array, ln: Array, b: Array, w: Array, lo: Array, hi: Array, j1: int,
             iout[I_STABLE] = 1 if kb >= 0 else 0
             if kb < 0:
                 kb = ka
-            iout[3] = kb
-            out[1] = out[ocv + kb]
-            out[2] = displacement(K, bx, by, probe, d)
+            iout[I_CORNER] = kb
+            out[O_SO_VALUE] = out[ocv + kb]
+            out[O_BM_VALUE] = displacement(K, bx, by, probe, d)
             out[oso] = xs[kb]
             out[oso + 1] = ys[kb]
             if mode == MODE_SO:
                 l1, l2 = xs[kb], ys[kb]
-                out[3] = out[1]
+                out[O_DISPLACEMENT] = out[O_SO_VALUE]
             else:
                 l1 = bx + nu * (xs[kb] - bx)
                 l2 = by + nu * (ys[kb] - by)
-                out[3] = displacement(K, l1, l2, probe, d)
+                out[O_DISPLACEMENT] = displacement(K, l1, l2, probe, d)
             eig = stability_eigenvalue(K, l1, l2)
             out[O_STABILITY] = eig
             if iout[I_STABLE] == 0 or not eig > 0.0:
-                iout[0] = UNSTABLE
+                iout[I_CODE] = UNSTABLE
         out[olam] = l1
         out[olam + 1] = l2
         t = np.empty(m)
@@ -656,11 +662,11 @@ def core(W: Array, ln: Array, b: Array, w: Array, lo: Array, hi: Array, j1: int,
         mmax = min(mmax, hi[i] - t[i])
         out[ot + i] = t[i]
         out[otq + i] = t[i] * torque[i]
-    out[4] = res
-    out[5] = 1.0 + wmax + rowmax * tmax
-    out[6] = mmin
-    out[7] = mmax
-    return int(iout[0])
+    out[O_RESIDUAL] = res
+    out[O_SCALE] = 1.0 + wmax + rowmax * tmax
+    out[O_MARGIN_MIN] = mmin
+    out[O_MARGIN_MAX] = mmax
+    return int(iout[I_CODE])
 
 
 @jit
@@ -674,9 +680,9 @@ def singular(W: Array, ln: Array, w: Array, out: Array, iout: IntArray) -> int:
             out[oW + r * m + i] = W[r, i]
     for i in range(m):
         out[ol + i] = ln[i]
-    iout[0] = SINGULAR
-    iout[1] = 0
-    iout[2] = 0
+    iout[I_CODE] = SINGULAR
+    iout[I_NV] = 0
+    iout[I_KIND] = KIND_EMPTY
     return SINGULAR
 
 
@@ -825,7 +831,7 @@ def cycle_pulleys(pose: Array, w_in: Array, grav: bool, mg: float, A: Array, Bp:
     W = np.empty((6, m))
     ln = np.empty(m)
     if not wrench_pulleys(pose[0], pose[1], pose[2], R, A, Bp, axis, radius, W, ln):
-        iout[0] = FALLBACK
+        iout[I_CODE] = FALLBACK
         return FALLBACK
     D = np.zeros((6, 6, m))
     if mode != MODE_BM:
@@ -846,7 +852,7 @@ def cycle_pulleys(pose: Array, w_in: Array, grav: bool, mg: float, A: Array, Bp:
                 okm = wrench_pulleys(pose[0], pose[1], pose[2], mat3(Rh[j], R), A, Bp, axis,
                                      radius, Wm, lt)
             if not (okp and okm):
-                iout[0] = FALLBACK
+                iout[I_CODE] = FALLBACK
                 return FALLBACK
             for r in range(6):
                 for i in range(m):
@@ -866,12 +872,13 @@ def batch_one(p: int, poses: Array, ws: Array, A: Array, Bp: Array, ES: Array, d
     code OK, the verdict (:func:`verdict_code`, ``fixed``: a cable with t_min = t_max)."""
     m = A.shape[0]
     lay = layout(m)
-    out = np.zeros(lay[-1])
+    ot, total = lay[10], lay[-1]  # offsets of t and the total size
+    out = np.zeros(total)
     iout = np.zeros(N_ISCALARS + 2 * (2 * m + 4), dtype=np.int64)
     code = cycle_point(poses[p], ws[p], False, 0.0, A, Bp, ES, dead, lo, hi, j1, j2, basic,
                        mode, nu, probe, d, mcom, g, torque, out, iout)
     codes[p] = code
-    kinds[p] = iout[2]
+    kinds[p] = iout[I_KIND]
     verdicts[p] = -1
     if code in (FALLBACK, SINGULAR):
         for i in range(m):
@@ -880,15 +887,16 @@ def batch_one(p: int, poses: Array, ws: Array, A: Array, Bp: Array, ES: Array, d
         margin[p] = math.nan
         return
     for i in range(m):
-        T[p, i] = out[lay[10] + i]
-    resid[p] = out[4]
-    margin[p] = min(out[6], out[7])
+        T[p, i] = out[ot + i]
+    resid[p] = out[O_RESIDUAL]
+    margin[p] = min(out[O_MARGIN_MIN], out[O_MARGIN_MAX])
     if code == OK:
         hmax = 0.0
         for i in range(m):
             hmax = max(hmax, hi[i])
-        verdicts[p] = verdict_code(out[4], out[5], out[6], out[7], hmax,
-                                   fixed or iout[2] != 3, math.nan)
+        verdicts[p] = verdict_code(out[O_RESIDUAL], out[O_SCALE], out[O_MARGIN_MIN],
+                                   out[O_MARGIN_MAX], hmax,
+                                   fixed or iout[I_KIND] != KIND_POLYGON, math.nan)
 
 
 @jit

@@ -149,18 +149,19 @@ def polygon_fast(
                       details={"rank": None}, message=_SINGULAR_MESSAGE)
     tp = out[kd.otp:kd.otp + m]
     N = out[kd.oN:kd.oN + 2 * m].reshape(m, 2)
-    nv = int(iout[1])
+    nv = int(iout[K.I_NV])
     if code == K.EMPTY:
         poly = Polygon(np.zeros((0, 2)), np.zeros((0, m)), np.zeros((0, 2), dtype=np.int64), 0.0,
                        np.full(2, np.nan), np.full(m, np.nan), tp, N, "empty")
         return _finish(robot, ctx, kd, meth, out, w, tp, lo, hi, Status.INFEASIBLE,
                        {"polygon": poly}, "feasible polygon is empty: no tensions balance "
                        "this wrench", False)
-    kind = K.KINDS[int(iout[2])]
+    kind = K.KINDS[int(iout[K.I_KIND])]
     bc = out[kd.obc:kd.obc + 2]
     poly = Polygon(out[kd.oV:kd.oV + 2 * nv].reshape(nv, 2),
                    out[kd.oVT:kd.oVT + nv * m].reshape(nv, m),
-                   iout[K.N_ISCALARS:K.N_ISCALARS + 2 * nv].reshape(nv, 2), float(out[0]), bc,
+                   iout[K.N_ISCALARS:K.N_ISCALARS + 2 * nv].reshape(nv, 2),
+                   float(out[K.O_AREA]), bc,
                    out[kd.obt:kd.obt + m], tp, N, kind)  # type: ignore[arg-type]
     details: dict[str, Any] = {"polygon": poly, "bm_lambda": bc}
     lam = out[kd.olam:kd.olam + 2]
@@ -169,7 +170,7 @@ def polygon_fast(
     if mode != K.MODE_BM:
         so = out[kd.oso:kd.oso + 2]
         so_stable = bool(iout[K.I_STABLE])
-        details.update(so_lambda=so, so_displacement=float(out[1]), so_evaluations=nv,
+        details.update(so_lambda=so, so_displacement=float(out[K.O_SO_VALUE]), so_evaluations=nv,
                        so_form="corners", so_stable=so_stable)
         details["nu"] = nu if mode == K.MODE_IS else 1.0
         if mode == K.MODE_SO:
@@ -188,9 +189,9 @@ def polygon_fast(
             if mode != K.MODE_BM:
                 Ks = out[kd.oK:kd.oK + 108].reshape(3, 6, 6)
                 stiff = AffineStiffness(Ks[0], Ks[1], Ks[2], probe, d)
-                out[3] = stiff.displacement_one(lam)
-                details["bm_displacement"] = float(out[2])
-                details["displacement"] = float(out[3])
+                out[K.O_DISPLACEMENT] = stiff.displacement_one(lam)
+                details["bm_displacement"] = float(out[K.O_BM_VALUE])
+                details["displacement"] = float(out[K.O_DISPLACEMENT])
                 eig = float(stiff.stability(lam))
                 details["stable"] = bool(details["so_stable"]) and eig > 0.0
                 details["stability_eigenvalue"] = eig
@@ -201,8 +202,8 @@ def polygon_fast(
             return finish(robot, ctx, meth, W, w, t, lo, hi, status=status, details=details,
                           message=message, degenerate=degenerate)
     if mode != K.MODE_BM:
-        details["bm_displacement"] = float(out[2])
-        details["displacement"] = float(out[3])
+        details["bm_displacement"] = float(out[K.O_BM_VALUE])
+        details["displacement"] = float(out[K.O_DISPLACEMENT])
     details["lambda"] = lam
     return _finish(robot, ctx, kd, meth, out, w, t, lo, hi, status, details, message,
                    degenerate)
@@ -215,7 +216,8 @@ def _finish(
 ) -> Distribution:
     """``finish.finish`` from the kernel's residual / margins (t is the kernel's t unless
     empty): the same verdict rule on the same numbers."""
-    residual, scale, mmin, mmax = float(out[4]), float(out[5]), float(out[6]), float(out[7])
+    residual, scale = float(out[K.O_RESIDUAL]), float(out[K.O_SCALE])
+    mmin, mmax = float(out[K.O_MARGIN_MIN]), float(out[K.O_MARGIN_MAX])
     if status is None:
         hi_max, fixed = bounds_summary(ctx, lo, hi)
         status = verdict(residual, scale, mmin, mmax, hi_max, degenerate=degenerate or fixed)

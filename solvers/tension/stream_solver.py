@@ -34,7 +34,6 @@ from solvers.tension.verdict import VERDICTS, has_fixed_cable, verdict_code
 
 Array = npt.NDArray[np.float64]
 
-_POLYGON_KIND = K.KINDS.index("polygon")
 
 # (tensions (m,) [N], motor torques (m,) [N·m], status, feasible, action)
 StreamResult = tuple[list[float], list[float], str, bool, str]
@@ -117,8 +116,9 @@ class StreamSolver:
             status = Status.UNSTABLE
         else:
             status = VERDICTS[verdict_code(
-                float(out[4]), float(out[5]), float(out[6]), float(out[7]), self.hi_max,
-                self.fixed or int(iout[2]) != _POLYGON_KIND, math.nan)]
+                float(out[K.O_RESIDUAL]), float(out[K.O_SCALE]), float(out[K.O_MARGIN_MIN]),
+                float(out[K.O_MARGIN_MAX]), self.hi_max,
+                self.fixed or int(iout[K.I_KIND]) != K.KIND_POLYGON, math.nan)]
         feasible = status is Status.FEASIBLE or status is Status.DEGENERATE
         if feasible:
             ctx.previous = t.copy()
