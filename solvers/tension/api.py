@@ -268,8 +268,7 @@ def distribute(
             return fast
     w = build_wrench(robot, X, ctx, wrench=wrench, external_wrench=external_wrench, twist=twist,
                      acceleration=acceleration, controller_force=controller_force)
-    if meth in SO_METHODS:
-        unit_direction(direction)  # validate before any work
+    probe_d = unit_direction(direction) if meth in SO_METHODS else None  # validate first
     W, l = ctx.wrench_and_lengths(X, "I" if point_model else "II")
     W = W[:robot.dof]
     problem = geometry_problem(robot, X, W, l)
@@ -278,7 +277,7 @@ def distribute(
                       details={"rank": None}, message=problem)
     try:
         if meth in POLYGON_METHODS:
-            return _polygon_method(robot, X, ctx, meth, W, w, lo, hi, nu, direction, model,
+            return _polygon_method(robot, X, ctx, meth, W, w, lo, hi, nu, probe_d, model,
                                    point_model, l)
         rank = _rank(W)
         if rank < W.shape[0]:
@@ -338,9 +337,10 @@ def fast_polygon(W: Array, w: Array, lo: Array, hi: Array) -> tuple[Polygon | No
 
 def _polygon_method(
     robot: Robot, X: Array, ctx: DistributionContext, meth: Method, W: Array, w: Array,
-    lo: Array, hi: Array, nu: float, direction: Any, model: str, point_model: bool,
-    l: Array,
+    lo: Array, hi: Array, nu: float, probe_d: tuple[Array, Array] | None, model: str,
+    point_model: bool, l: Array,
 ) -> Distribution:
+    """Polygon methods on the reference path; probe_d = (δw, d) for the SOTDA methods."""
     poly: Polygon | None = None
     fp = ctx.free_pair()
     if fp is not None:
@@ -360,7 +360,7 @@ def _polygon_method(
     stiff: AffineStiffness | None = None
     so_stable = True
     if meth is not Method.BARYCENTER:
-        probe, d = unit_direction(direction)
+        probe, d = probe_d if probe_d is not None else unit_direction(DEFAULT_DIRECTION)
         if point_model:
             k = ctx.cable_stiffness(l)
             R, b = ctx.anchors(X)
