@@ -3,7 +3,9 @@
     from solvers.tension import distribute, Method, Status, Distribution
     d = distribute(robot, pose, external_wrench=[0, 30, 0, 0, 0, 0], method="sotda_corners")
 
-Modules: result (types), polygon (feasible polygon), closed_form (pseudo-inverse, Pott),
+Modules: result (types), verdict (the one status / action rule and its tolerances), finish
+(Distribution assembly), linalg (linear algebra guarded against non-finite input),
+polygon (feasible polygon), closed_form (pseudo-inverse, Pott),
 stiffness_affine (K(λ)), sotda (grid / corners / exact), qp (proxsuite), reference
 (cvxpy + clarabel), continuity (context, rate limit), api (distribute, distribute_batch),
 _kernel / fast (numba hot path for barycenter, sotda_corners, intermediate at redundancy 2;

@@ -3,8 +3,9 @@
 Same method as the Python reference path (:mod:`solvers.tension.polygon`, ``sotda.corners``,
 ``stiffness_affine``), step for step, so results agree to rounding:
 
-1. W (6, m) and lengths from the pose (model I: point exit points), or W given (model II,
-   from ``models.fastpath``);
+1. W (6, m) and lengths from the pose (model I: point exit points, from the differences
+   A − p − R b; a cable shorter than the length tolerance gives ``SINGULAR`` before any
+   division), or W given (model II, from ``models.fastpath``);
 2. partition parametrisation t = t_p + N λ with λ = (t_j1, t_j2) of the context's free pair:
    one 6×6 LU with partial pivoting of W_B (basic cables), three right-hand sides
    (ill-conditioned → ``FALLBACK``, the caller uses the reference path, which falls back to
@@ -14,7 +15,9 @@ Same method as the Python reference path (:mod:`solvers.tension.polygon`, ``sotd
    the consecutive-duplicate merge and the shoelace area centroid;
 4. SOTDA corners: K(λ) = K_0 + λ_1 K_1 + λ_2 K_2 with K_0 = K_p + K_g + K_a(t_p),
    K_j = K_a(N[:, j]) (per-cable closed form for model I; for model II K_a(c) = −Σ_j (∂W/∂X_j) c
-   from a given derivative D), one 6×6 solve per corner and at the barycenter;
+   from a given derivative D), one 6×6 solve per corner and at the barycenter; only corners
+   where sym K(λ) is positive definite (Cholesky) are eligible, and the smallest eigenvalue
+   of sym K at the result is reported (``UNSTABLE`` when no stable choice exists);
 5. λ = BM, SO or BM + ν (SO − BM), t, ‖W t + w‖∞ and the bound margins (``finish`` fields).
 
 The barycenter (area centroid) is affine invariant, so its tensions do not depend on the

@@ -13,6 +13,13 @@ compiled (:func:`_kernel.wrench_pulleys`), and for SOTDA K_a(c) = −Σ_j (∂W/
 ``models.stiffness``; the rotation step is exp(±h [e_j]x) R, as ``models.rotation.perturb_pose``).
 Poses with an anchor on a swivel axis go to the reference path.
 
+The kernel checks every cable length it computes against the length tolerance of
+``models.kinematics`` (SINGULAR: an anchor on its exit point, answered with t_min and
+``emergency_stop``, no linear algebra on an undefined W), picks the SOTDA corner among the
+elastically stable ones (Cholesky of sym K) and reports the smallest eigenvalue of sym K at
+the result (UNSTABLE when no stable choice exists); statuses come from
+``solvers.tension.verdict``, the same rule as the reference path.
+
 :func:`warmup` compiles (or loads from the ``__pycache__`` cache) every kernel signature.
 """
 

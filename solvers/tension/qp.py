@@ -19,6 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from solvers.tension.linalg import lstsq, require_finite
+from solvers.tension.verdict import RESIDUAL_TOL
 
 Array = npt.NDArray[np.float64]
 
@@ -115,7 +116,7 @@ def polish(
         mu = lstsq(M, rhs)
         out = tf.copy()
         out[free] = r[free] - hinv * (Wf.T @ mu)
-        if np.abs(W @ out + wrench).max() > 1e-8 * max(1.0, float(np.abs(wrench).max())):
+        if np.abs(W @ out + wrench).max() > RESIDUAL_TOL * max(1.0, float(np.abs(wrench).max())):
             return None
         lo_v = out < t_min - 1e-12 * span
         hi_v = out > t_max + 1e-12 * span
