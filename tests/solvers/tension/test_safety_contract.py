@@ -22,7 +22,14 @@ from models.kinematics import cable_geometry, wrench_matrix
 from models.presets import preset
 from models.robot import Robot
 from models.stiffness import stability_eigenvalue, stiffness_matrix
-from solvers.tension import DistributionContext, Method, Status, distribute, distribute_batch
+from solvers.tension import (
+    DistributionContext,
+    Method,
+    Status,
+    distribute,
+    distribute_batch,
+    warmup,
+)
 from solvers.tension.stream_solver import StreamSolver
 from solvers.tension.verdict import (
     VERDICTS,
@@ -64,6 +71,13 @@ def assert_stop(d: Any) -> None:
 @pytest.fixture(scope="module")
 def rowc() -> Robot:
     return preset("rowc")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _loaded(rowc: Robot) -> None:
+    """Load the compiled kernels and cvxpy before any watchdog starts counting."""
+    warmup()
+    distribute(rowc, rowc.home_pose, method="lp_feasibility")
 
 
 # --- 12.1 zero / near-zero cable length -------------------------------------------------------
