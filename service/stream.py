@@ -57,13 +57,16 @@ from service.auth import (
 from service.convert import safe_tensions
 from service.errors import ServiceError, is_solver_failure, loc_to_field
 from service.registry import RegistryError, RobotNotFound
+from service.settings import STREAM_METHODS
 from service.state import AppState
 from solvers.tension import DistributionContext, Method, distribute
 from solvers.tension.stream_solver import StreamSolver
 
 log = logging.getLogger("cdpr.stream")
 
-_METHODS = {m.value: m for m in Method}
+#: the methods a stream serves: those with a bounded per-message cost (service/settings.py);
+#: the iterative and dense ones (QP, LP, sotda_exact, sotda_grid) are REST-only
+_METHODS = {m.value: m for m in Method if m.value in STREAM_METHODS}
 _FIELDS = frozenset(StreamMessage.model_fields)
 _FAST_KEYS = frozenset({"seq", "pose", "external_wrench", "controller_force"})
 _SEQ_MAX = 2**63 - 1
@@ -162,8 +165,11 @@ class StreamSession:
         try:
             return _METHODS[name]
         except KeyError:
-            raise _BadMessage("invalid_input", f"unknown method '{name}' "
-                              f"(one of {sorted(_METHODS)})", "method") from None
+            known = name in {m.value for m in Method}
+            why = (f"method '{name}' has no bounded per-message cost and is not served on "
+                   "the stream (use POST …/distribute)" if known else f"unknown method '{name}'")
+            raise _BadMessage("invalid_input", f"{why}; stream methods: {sorted(_METHODS)}",
+                              "method") from None
 
     def _follow_model(self) -> bool:
         """At a message boundary: switch to a new active model (payload set, calibration

@@ -461,3 +461,28 @@ def test_the_python_client_sees_the_refusal_at_open(live: ThreadServer) -> None:
     assert "4404" in str(exc.value)
     with Client(live.url, token=TOKEN) as c, c.stream("rowc", deadline=30.0) as s:
         assert s.step({"pose": ROWC_POSE}).feasible
+
+
+@pytest.mark.parametrize("method", ["sotda_exact", "sotda_grid", "lp_feasibility",
+                                    "qp_min_norm", "qp_reference", "qp_stiffness"])
+def test_stream_refuses_methods_without_a_bounded_cost(tc: TestClient, method: str) -> None:
+    """Issue 13.4: a method whose per-message cost has no bound is refused at stream open
+    (1008 with the reason) and, asked for in a message, answered with an error reply that
+    says emergency_stop; the stream goes on."""
+    from starlette.websockets import WebSocketDisconnect
+
+    auth = {"Authorization": f"Bearer {TOKEN}"}
+    with pytest.raises(WebSocketDisconnect) as refused, tc.websocket_connect(
+            f"{API}/robots/rowc/stream?method={method}", headers=auth) as ws:
+        ws.receive_json()
+    assert refused.value.code == 1008
+    assert "bounded" in (refused.value.reason or "")
+    with tc.websocket_connect(f"{API}/robots/rowc/stream", headers=auth) as ws:
+        ws.send_json({"seq": 1, "pose": ROWC_POSE, "method": method})
+        bad = ws.receive_json()
+        ws.send_json({"seq": 2, "pose": ROWC_POSE})
+        good = ws.receive_json()
+    assert bad["seq"] == 1
+    assert bad["action"] == "emergency_stop"
+    assert bad["error"]["field"] == "method"
+    assert good["status"] == "feasible"

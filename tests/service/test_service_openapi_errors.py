@@ -88,7 +88,8 @@ def test_real_error_answers_match_the_schema(client: TestClient, schema: dict[st
         op = _operation(schema, method, url)
         assert str(r.status_code) in op["responses"], (method, url, r.status_code)
         body = ErrorResponse.model_validate(r.json())
-        assert body.error.code and body.error.message
+        assert body.error.code
+        assert body.error.message
         assert body.errors, "errors lists at least the first error"
     assert client.delete(f"/api/v1/robots/{rid}", headers=AUTH).status_code == 200
 

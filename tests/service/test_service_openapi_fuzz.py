@@ -26,6 +26,7 @@ import schemathesis
 from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, given, seed, settings
 from pydantic import SecretStr
+from robots_testlib import point_mass_definition as skycam_definition
 from schemathesis.checks import not_a_server_error
 from schemathesis.specs.openapi.checks import response_schema_conformance
 
@@ -50,15 +51,7 @@ IDS: dict[str, list[str]] = {"session_id": [], "job_id": []}  # created by the f
 def point_mass_definition() -> dict[str, Any]:
     """A Skycam-like 3-DoF point mass with 5 cables (redundancy 2)."""
     corners = [[0, 0, 3], [4, 0, 3], [4, 3, 3], [0, 3, 3], [2, -0.5, 3.2]]
-    return {
-        "name": "pm3", "dof": 3, "kind": "suspended",
-        "cables": [{"exit_point": c} for c in corners],
-        "cable_material": {"young_modulus": 1e11, "cross_section": 1e-6},
-        "tension_limits": {"min": 1.0, "max": 500.0},
-        "drives": {"winch_radius": 0.05, "gear_ratio": 10},
-        "platform": {"mass": 5.0, "box": [0.1, 0.1, 0.1]},
-        "reference_poses": {"home": [2.0, 1.5, 1.0, 0, 0, 0]},
-    }
+    return skycam_definition(corners, "pm3")
 
 
 def twelve_cables(rowc: dict[str, Any]) -> dict[str, Any]:

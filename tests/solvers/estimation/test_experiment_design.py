@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from robots_testlib import point_mass_definition
 
 from models.errors import InvalidInputError
 from solvers.estimation.calibration_sim import THESIS_POSITIONS, thesis_robot
@@ -106,14 +107,7 @@ def test_design_size_and_point_mass_guards():
     assert err.value.field in ("grid", "n_poses")
     corners = [[0, 0, 3], [4, 0, 3], [4, 3, 3], [0, 3, 3], [2, 0, 3.5], [2, 3, 3.5], [0, 1.5, 2.5],
                [4, 1.5, 2.5]]
-    pm = robot_from_dict({
-        "name": "pm", "dof": 3, "kind": "suspended",
-        "cables": [{"exit_point": c} for c in corners],
-        "cable_material": {"young_modulus": 1e11, "cross_section": 1e-6},
-        "tension_limits": {"min": 1.0, "max": 500.0},
-        "drives": {"winch_radius": 0.05, "gear_ratio": 10},
-        "platform": {"mass": 5.0, "box": [0.1, 0.1, 0.1]},
-        "reference_poses": {"home": [2.0, 1.5, 1.0, 0, 0, 0]}})
+    pm = robot_from_dict(point_mass_definition(corners, "pm"))
     with pytest.raises(InvalidInputError) as err:
         expected_accuracy(pm, THESIS_POSITIONS[:10] * 0.3 + [2, 1.5, 1.2], 1e-4)
     assert err.value.field == "known_orientations"

@@ -14,6 +14,7 @@ from typing import Any
 import cvxpy as cp
 import numpy as np
 import pytest
+from robots_testlib import point_mass_definition
 
 from models.definition import robot_from_dict
 from models.errors import InvalidInputError, UnsupportedError
@@ -237,15 +238,7 @@ def test_far_from_origin_no_drift_and_honest_residual(rowc: Robot, offset: float
 @pytest.fixture(scope="module")
 def skycam5() -> Robot:
     corners = [[0, 0, 3], [4, 0, 3], [4, 3, 3], [0, 3, 3], [2, 1.5, 3.5]]
-    return robot_from_dict({
-        "name": "skycam5", "dof": 3, "kind": "suspended",
-        "cables": [{"exit_point": c} for c in corners],
-        "cable_material": {"young_modulus": 1e11, "cross_section": 1e-6},
-        "tension_limits": {"min": 1.0, "max": 500.0},
-        "drives": {"winch_radius": 0.05, "gear_ratio": 10},
-        "platform": {"mass": 5.0, "box": [0.1, 0.1, 0.1]},
-        "reference_poses": {"home": [2.0, 1.5, 1.0, 0, 0, 0]},
-    })
+    return robot_from_dict(point_mass_definition(corners, "skycam5"))
 
 
 def _cvx_min_norm(W: np.ndarray, w: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:

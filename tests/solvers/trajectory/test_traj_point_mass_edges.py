@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from robots_testlib import point_mass_definition
 
 from models.definition import robot_from_dict
 from models.errors import InvalidInputError, UnsupportedError
@@ -26,15 +27,7 @@ from solvers.trajectory import (
 @pytest.fixture(scope="module", params=[4, 5], ids=["4-cables", "5-cables"])
 def point_mass(request):
     corners = [[0, 0, 3], [4, 0, 3], [4, 3, 3], [0, 3, 3], [2, 0, 3]][: request.param]
-    return robot_from_dict({
-        "name": "skycam", "dof": 3, "kind": "suspended",
-        "cables": [{"exit_point": c} for c in corners],
-        "cable_material": {"young_modulus": 1e11, "cross_section": 1e-6},
-        "tension_limits": {"min": 1.0, "max": 500.0},
-        "drives": {"winch_radius": 0.05, "gear_ratio": 10},
-        "platform": {"mass": 5.0, "box": [0.1, 0.1, 0.1]},
-        "reference_poses": {"home": [2.0, 1.5, 1.0, 0, 0, 0]},
-    })
+    return robot_from_dict(point_mass_definition(corners, "skycam"))
 
 
 def test_point_to_point_and_path_are_sampled_with_tensions(point_mass) -> None:
