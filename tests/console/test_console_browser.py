@@ -260,8 +260,9 @@ def test_workspace_job_shows_progress_and_the_map(console: Page) -> None:
     assert page.eval_on_selector("#ws-progress", "p => p.value") == 1
     page.wait_for_selector("#ws-img:not([hidden])", timeout=WAIT_MS)
     _wait(page, "() => document.querySelector('#ws-img').naturalWidth > 0")
-    # a large job (400 × 400 poses): its progress while it runs, then cancelled from the page
-    page.fill("#ws-n", "400")
+    # a large job (1000 × 1000 poses, seconds even on a fast host, so it is still running when
+    # the page cancels it): its progress while it runs, then cancelled from the page
+    page.fill("#ws-n", "1000")
     page.click("#ws-submit")
     page.wait_for_selector("#ws-state[data-state=running]", timeout=JOB_WAIT_MS)
     assert "running" in page.locator("#ws-state").inner_text()
