@@ -66,7 +66,7 @@ log = logging.getLogger("cdpr.stream")
 
 #: the methods a stream serves: those with a bounded per-message cost (service/settings.py);
 #: the iterative and dense ones (QP, LP, sotda_exact, sotda_grid) are REST-only
-_METHODS = {m.value: m for m in Method if m.value in STREAM_METHODS}
+_METHODS: dict[str, Method] = {m.value: m for m in Method if m.value in STREAM_METHODS}
 _FIELDS = frozenset(StreamMessage.model_fields)
 _FAST_KEYS = frozenset({"seq", "pose", "external_wrench", "controller_force"})
 _SEQ_MAX = 2**63 - 1
