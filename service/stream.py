@@ -59,7 +59,7 @@ from service.errors import ServiceError, is_solver_failure, loc_to_field
 from service.registry import RegistryError, RobotNotFound
 from service.settings import STREAM_METHODS
 from service.state import AppState
-from solvers.tension import DistributionContext, Method, distribute
+from solvers.tension import DEFAULT_DIRECTION, DistributionContext, Method, distribute
 from solvers.tension.stream_solver import StreamSolver
 
 log = logging.getLogger("cdpr.stream")
@@ -147,7 +147,7 @@ class StreamSession:
         self.method = self._method(method)
         self.nu = nu
         self.model = model
-        self.direction = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
+        self.direction = DEFAULT_DIRECTION
         self.context = DistributionContext(self.robot)
         warm_up(self.robot, self.method, nu, model, self.context)
         self.solver = StreamSolver(self.robot, self.context)

@@ -46,6 +46,7 @@ from models.robot import GRAVITY, Robot
 from simulation.controllers import PD, SML
 from simulation.simulator import Measurement
 from simulation.sources import InProcessSource, TensionQuery, TensionSource
+from solvers.tension import DEFAULT_DIRECTION
 
 Array = npt.NDArray[np.float64]
 ArchitectureName = Literal["PC1", "PC2", "PC2+", "PC3", "PCE", "TC2"]
@@ -126,7 +127,7 @@ class Architecture:
     feedforward_mass: float | None = None
     method: str = "barycenter"
     nu: float = 0.0
-    direction: tuple[float, ...] = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
+    direction: tuple[float, ...] = DEFAULT_DIRECTION
     calibration_tensions: Array | None = None
     estimator_forgetting: float = 0.995
     elasticity_time_constant: float = 1.0

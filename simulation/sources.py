@@ -25,7 +25,7 @@ import numpy.typing as npt
 from models.dynamics import dynamic_wrench
 from models.kinematics import GeometricModel, wrench_matrix
 from models.robot import Robot
-from solvers.tension import DistributionContext, distribute
+from solvers.tension import DEFAULT_DIRECTION, DistributionContext, distribute
 
 Array = npt.NDArray[np.float64]
 
@@ -49,7 +49,7 @@ class TensionQuery:
     com: Array | None = None
     method: str = "pseudo_inverse"
     nu: float = 0.0
-    direction: tuple[float, ...] = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
+    direction: tuple[float, ...] = DEFAULT_DIRECTION
     wrench: Array | None = None  # the wrench to balance w (W t = −w), if already known
 
 

@@ -18,8 +18,10 @@ from solvers.tension.continuity import DistributionContext
 from solvers.tension.fast import warmup
 from solvers.tension.polygon import feasible_polygon
 from solvers.tension.result import Distribution, Method, Polygon, Status
+from solvers.tension.stiffness_affine import DEFAULT_DIRECTION
 
 __all__ = [
+    "DEFAULT_DIRECTION",
     "BatchDistribution",
     "Distribution",
     "DistributionContext",

@@ -146,3 +146,13 @@ def test_layers_point_one_way() -> None:
         f"{a} -> {b}" for a, bs in _graph().items() for b in bs
         if b.split(".")[0] not in ALLOWED[a.split(".")[0]])
     assert bad == []
+
+
+def test_wire_defaults_match_the_solver() -> None:
+    """api_schemas may not import solvers (one-way layers), so the wire's default SOTDA
+    direction is a copy of solvers.tension.DEFAULT_DIRECTION: this test keeps them equal."""
+    from api_schemas.tension import DistributionRequest, PolygonRequest
+    from solvers.tension import DEFAULT_DIRECTION
+
+    for model in (DistributionRequest, PolygonRequest):
+        assert tuple(model.model_fields["direction"].default) == DEFAULT_DIRECTION
