@@ -351,14 +351,14 @@ def test_stream_error_replies_carry_an_action(tc: TestClient,
             assert reply["action"] == "emergency_stop", reply
             assert reply["status"] == reply["error"]["code"]
         monkeypatch.setattr(stream, "distribute", _raise(np.linalg.LinAlgError("svd")))
-        ws.send_text(json.dumps({"seq": 4, "pose": ROWC_POSE, "method": "qp_min_norm"}))
+        ws.send_text(json.dumps({"seq": 4, "pose": ROWC_POSE, "method": "pseudo_inverse"}))
         reply = json.loads(ws.receive_text())
         assert reply["seq"] == 4
         assert reply["status"] == "solver_error"
         assert reply["action"] == "emergency_stop"
         assert reply["tensions"] == [0.0] * 8
         monkeypatch.setattr(stream, "distribute", _raise(KeyError("bug")))
-        ws.send_text(json.dumps({"seq": 5, "pose": ROWC_POSE, "method": "qp_min_norm"}))
+        ws.send_text(json.dumps({"seq": 5, "pose": ROWC_POSE, "method": "pseudo_inverse"}))
         reply = json.loads(ws.receive_text())
         assert reply["error"]["code"] == "internal_error"
         assert reply["action"] == "emergency_stop"
