@@ -29,7 +29,7 @@ import numpy as np
 import numpy.typing as npt
 
 from models.dynamics import dynamic_wrench
-from models.kinematics import cable_geometry, wrench_from_geometry
+from models.kinematics import GeometricModel, cable_geometry, wrench_from_geometry
 from models.robot import Robot
 from solvers.trajectory._euler import euler_to_body_rates
 from solvers.trajectory._physics import distribute_batch_detailed
@@ -154,7 +154,7 @@ def phase_boundaries(traj: Trajectory) -> Array:
     return np.unique(np.concatenate([t, [0.0, traj.duration]]))
 
 
-def margins_at(robot: Robot, traj: Trajectory, times: Array, *, model: str = "II",
+def margins_at(robot: Robot, traj: Trajectory, times: Array, *, model: GeometricModel = "II",
                mass: float | None = None, com: npt.ArrayLike | None = None,
                external: npt.ArrayLike | None = None
                ) -> tuple[Array, npt.NDArray[np.intp]]:
@@ -164,7 +164,7 @@ def margins_at(robot: Robot, traj: Trajectory, times: Array, *, model: str = "II
         return np.zeros(0), np.zeros(0, dtype=np.intp)
     X, Xd, Xdd, Xddd = traj.euler_derivatives(times)
     twist, accel, _ = euler_to_body_rates(X, Xd, Xdd, Xddd)
-    W = wrench_from_geometry(cable_geometry(robot, X, model))[:, :robot.dof]  # type: ignore[arg-type]
+    W = wrench_from_geometry(cable_geometry(robot, X, model))[:, :robot.dof]
     b = dynamic_wrench(robot, X, twist, accel, external, mass=mass, com=com)
     _, _, marg, _, cable = distribute_batch_detailed(robot, W, b)
     return marg, cable
@@ -195,7 +195,7 @@ def _refine_times(t: Array, margins: Array, max_step: float, full: bool = False)
 
 
 def refine_margins(robot: Robot, traj: Trajectory, times: Array, margins: Array,
-                   cables: npt.NDArray[np.intp] | None = None, *, model: str = "II",
+                   cables: npt.NDArray[np.intp] | None = None, *, model: GeometricModel = "II",
                    mass: float | None = None, com: npt.ArrayLike | None = None,
                    external: npt.ArrayLike | None = None,
                    max_step: float = MAX_CHECK_STEP, full: bool = False) -> TensionCheck:
@@ -232,7 +232,7 @@ def sample_times(duration: float, period: float) -> Array:
 
 
 def check_tensions(robot: Robot, traj: Trajectory, *, period: float = 0.002,
-                   model: str = "II", mass: float | None = None,
+                   model: GeometricModel = "II", mass: float | None = None,
                    com: npt.ArrayLike | None = None, external: npt.ArrayLike | None = None,
                    max_step: float = MAX_CHECK_STEP) -> TensionCheck:
     """Dense tension check of ``traj``: control grid of ``period`` refined as in the module

@@ -43,7 +43,7 @@ from scipy.signal import lfilter
 
 from models.dynamics import coriolis_wrench, spatial_inertia
 from models.errors import InvalidInputError
-from models.kinematics import cable_geometry, wrench_from_geometry
+from models.kinematics import GeometricModel, cable_geometry, wrench_from_geometry
 from models.robot import GRAVITY, Robot
 from models.statics import gravity_wrench
 from solvers.trajectory.types import Array, ElasticResponse, StopModel
@@ -70,21 +70,21 @@ def _omega_to_euler_rates(y: float, z: float, w: Array) -> Array:
     return np.array([fx, fy, fz])
 
 
-def first_mode(robot: Robot, pose: Array, tensions: Array, model: str, mass: float | None,
-               lengths0: Array, stiffness: Array | None = None) -> float:
+def first_mode(robot: Robot, pose: Array, tensions: Array, model: GeometricModel,
+               mass: float | None, lengths0: Array, stiffness: Array | None = None) -> float:
     """ω₁ [rad/s] of the locked robot at ``pose`` with ``tensions``.
 
     stiffness (m,) [N/m]: the axial stiffness of each cable line (default E S / lengths0);
     K = W diag(k) Wᵀ + K_a (geometric stiffness of models.stiffness, when available).
     """
-    geom = cable_geometry(robot, pose, model)  # type: ignore[arg-type]
+    geom = cable_geometry(robot, pose, model)
     W = wrench_from_geometry(geom)
     k = robot.stiffness_coefficients / lengths0 if stiffness is None else stiffness
     K = W @ np.diag(k) @ W.T
     try:
         from models.stiffness import stiffness_matrix
 
-        K = K + np.asarray(stiffness_matrix(robot, pose, tensions, model=model).K_a)  # type: ignore[arg-type]
+        K = K + np.asarray(stiffness_matrix(robot, pose, tensions, model=model).K_a)
     except Exception:  # noqa: BLE001 - fall back to the elastic part only
         pass
     M = spatial_inertia(robot, pose, mass)
@@ -97,7 +97,7 @@ def first_mode(robot: Robot, pose: Array, tensions: Array, model: str, mass: flo
 _RK4_LIMIT = 2.5  # ω_max · step below RK4's stability bound (≈ 2.78 on the imaginary axis)
 
 
-def check_resolvable(robot: Robot, pose: Array, model: str, mass: float | None,
+def check_resolvable(robot: Robot, pose: Array, model: GeometricModel, mass: float | None,
                      stiffness: Array, step: float) -> None:
     """Raise InvalidInputError unless the elastic model can be integrated with ``step`` [s]:
     the spatial inertia must be positive definite (a rigid body with mass and inertia) and the
@@ -115,7 +115,7 @@ def check_resolvable(robot: Robot, pose: Array, model: str, mass: float | None,
         if not np.all(np.isfinite(M)):
             raise np.linalg.LinAlgError("non-finite inertia")
         C = np.linalg.cholesky(0.5 * (M + M.T))
-        W = wrench_from_geometry(cable_geometry(robot, pose, model))  # type: ignore[arg-type]
+        W = wrench_from_geometry(cable_geometry(robot, pose, model))
         K = W @ np.diag(stiffness) @ W.T
         Ci = np.linalg.inv(C)
         ev = np.linalg.eigvalsh(Ci @ (0.5 * (K + K.T)) @ Ci.T)
@@ -155,7 +155,7 @@ def simulate(
     *,
     duration: float = 0.5,
     step: float = 5e-4,
-    model: str = "I",
+    model: GeometricModel = "I",
     mass: float | None = None,
     external: Array | None = None,
     damping_ratio: float = 0.03,
@@ -189,7 +189,7 @@ def simulate(
                    allow_inf=True, positive=True)
     cd = 1.0 / kd  # drive compliance [m/N] (0 = rigid)
     t0 = np.asarray(initial_tensions, dtype=float)
-    geom0 = cable_geometry(robot, pose, model)  # type: ignore[arg-type]
+    geom0 = cable_geometry(robot, pose, model)
     L0 = geom0.lengths + dead
     # L0 = l0 (1 + t0 / ES) + t0 / k_d: unstretched cable + cable stretch + drive deflection
     l0 = (L0 - t0 * cd) / (1.0 + t0 / ES)
@@ -219,7 +219,7 @@ def simulate(
             W[5] = rb[:, 0] * u[:, 1] - rb[:, 1] * u[:, 0]
         else:
             R = _rotation(X[3], X[4], X[5])
-            geom = cable_geometry(robot, X, model)  # type: ignore[arg-type]
+            geom = cable_geometry(robot, X, model)
             W = wrench_from_geometry(geom)
             length = geom.lengths
         Ldot = -(W.T @ v)

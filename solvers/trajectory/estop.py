@@ -41,7 +41,7 @@ from ruckig import ControlInterface, InputParameter, Synchronization
 
 from models.dynamics import dynamic_wrench
 from models.errors import InvalidInputError, UnsupportedError
-from models.kinematics import cable_geometry, wrench_from_geometry, wrench_matrix
+from models.kinematics import GeometricModel, cable_geometry, wrench_from_geometry, wrench_matrix
 from models.robot import Robot
 from solvers.trajectory import _ruckig
 from solvers.trajectory._euler import body_to_euler_rates
@@ -158,17 +158,19 @@ def _stop_metrics(traj: Trajectory) -> tuple[float, Array, float]:
     return float(np.sqrt(((final_arr[:3] - prof.p[:3, 0]) ** 2).sum())), final_arr, peak
 
 
-def _hold(robot: Robot, pose: Array, model: str, mass: float | None) -> HoldTensions | None:
+def _hold(robot: Robot, pose: Array, model: GeometricModel,
+          mass: float | None) -> HoldTensions | None:
     if robot.kind != "fully_constrained":
         return None
-    W = wrench_matrix(robot, pose, model)  # type: ignore[arg-type]
+    W = wrench_matrix(robot, pose, model)
     b = dynamic_wrench(robot, pose, mass=mass)
     return hold_tensions(W, b, robot.t_min, robot.t_max)
 
 
-def initial_tensions(robot: Robot, state: MotionState, model: str, mass: float | None) -> Array:
+def initial_tensions(robot: Robot, state: MotionState, model: GeometricModel,
+                     mass: float | None) -> Array:
     """Tension distribution of the rigid dynamic wrench at the state (m,) [N] (NaN if none)."""
-    geom = cable_geometry(robot, state.pose, model)  # type: ignore[arg-type]
+    geom = cable_geometry(robot, state.pose, model)
     W = wrench_from_geometry(geom)[None, :robot.dof]
     b = dynamic_wrench(robot, state.pose, state.twist, state.acceleration, mass=mass)[None]
     t, status, _, _ = distribute_batch(robot, W, b)
@@ -208,12 +210,12 @@ def _brake_command(robot: Robot, state: MotionState, brake_time: float,
     return command
 
 
-def _length_command(robot: Robot, traj: Trajectory, model: str, step: float
+def _length_command(robot: Robot, traj: Trajectory, model: GeometricModel, step: float
                     ) -> Callable[[float], tuple[Array, Array]]:
     """Winch command for the elastic model: (l(X_d(t)) − l(X_d(0)), l̇(X_d(t))), interpolated."""
     h = step / 2.0
     times = sample_times(traj.duration, h)
-    L = cable_geometry(robot, traj.pose(times), model).lengths  # type: ignore[arg-type]
+    L = cable_geometry(robot, traj.pose(times), model).lengths
     L = L - L[0]
     zero = np.zeros(L.shape[1])
 
@@ -240,7 +242,7 @@ def plan_emergency_stop(
     max_angular_acceleration: float | None = None,
     feasibility: bool = True,
     period: float = 0.002,
-    model: str = "II",
+    model: GeometricModel = "II",
     mass: float | None = None,
     elastic: bool = False,
     elastic_duration: float = 0.6,
@@ -419,7 +421,7 @@ def frame_excursion(robot: Robot, traj: Trajectory) -> float:
 
 
 def _evaluate(robot: Robot, traj: Trajectory, scale: float, *, check: bool, period: float,
-              model: str, mass: float | None, skip_outside: bool) -> _Attempt:
+              model: GeometricModel, mass: float | None, skip_outside: bool) -> _Attempt:
     """Plan verdict: ruckig status, frame box (exact), tensions (dense check of ``sample``)."""
     if not traj.ok:
         return _Attempt(scale, traj, None, False, (f"ruckig: {traj.status.value}",), math.inf,

@@ -31,7 +31,7 @@ from models.drives import (
 )
 from models.dynamics import dynamic_wrench
 from models.errors import InvalidInputError
-from models.kinematics import cable_geometry, wrench_from_geometry
+from models.kinematics import GeometricModel, cable_geometry, wrench_from_geometry
 from models.robot import Robot
 from solvers.trajectory._euler import euler_to_body_rates
 from solvers.trajectory._physics import distribute_batch_detailed, least_norm
@@ -49,7 +49,7 @@ def sample(
     robot: Robot,
     trajectory: Trajectory,
     period: float = 0.002,
-    model: str = "II",
+    model: GeometricModel = "II",
     feasibility: bool = True,
     mass: float | None = None,
     *,
@@ -89,7 +89,7 @@ def sample(
          else np.asarray(times, dtype=float))
     X, Xd, Xdd, Xddd = trajectory.euler_derivatives(t)
     twist, accel, jerk = euler_to_body_rates(X, Xd, Xdd, Xddd)
-    geom = cable_geometry(robot, X, model)  # type: ignore[arg-type]
+    geom = cable_geometry(robot, X, model)
     W6 = wrench_from_geometry(geom)
     rates = -np.einsum("nij,ni->nj", W6, twist)
     W = W6[:, :robot.dof]  # force rows only for a point mass (dof 3)
@@ -153,7 +153,7 @@ def sample(
     )
 
 
-def _delegate(robot: Robot, X: Array, b: Array, model: str, method: str
+def _delegate(robot: Robot, X: Array, b: Array, model: GeometricModel, method: str
               ) -> tuple[Array, npt.NDArray[np.int8], Array, str]:
     """Per-sample selection by solvers.tension (W t = −w with w = −b)."""
     try:

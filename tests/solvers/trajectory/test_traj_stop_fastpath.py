@@ -6,9 +6,9 @@ import pickle
 import threading
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from ruckig import ControlInterface, Ruckig, Synchronization
+from ruckig import ControlInterface, Ruckig, RuckigError, Synchronization
 from ruckig import Trajectory as RuckigTrajectory
 
 from models.presets import preset
@@ -72,8 +72,11 @@ def test_compact_equals_eager_and_metrics_agree(v, a, jerk, acc, window) -> None
     pose = np.array([0.1, -0.2, 1.1, 0.05, -0.03, 0.1])
     state = MotionState(pose, 0.5 * np.array(v), 2.0 * acc * np.array(a))  # |a| up to 2x limit
     traj = plan_controlled_stop(state, jerk, acc, window=window)
-    ref, dur = _eager(state, jerk, acc, window)
     assert traj.ok
+    try:  # the bare phase-synchronised reference has no fallback; the planner has one
+        ref, dur = _eager(state, jerk, acc, window)
+    except RuckigError:
+        assume(False)
     assert traj.duration == dur
     t = np.linspace(0.0, dur * 1.1, 57)
     for got, exp in zip(traj.profile.evaluate(t), ref.evaluate(t)):
