@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from fastapi.testclient import TestClient
 from pydantic import SecretStr
-from starlette.websockets import WebSocketDisconnect
+from testlib import stream_refused
 
 from service.app import create_app
 from service.scopes import Scope, grants, route_rule
@@ -64,13 +64,7 @@ def world(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[TestClient
 
 def refused(tc: TestClient, url: str, headers: dict[str, str] | None = None) -> bool:
     """True when the server closes the stream instead of answering a message."""
-    try:
-        with tc.websocket_connect(url, headers=headers or {}) as ws:
-            ws.send_json({"seq": 1, "pose": POSE})
-            ws.receive_json()
-    except WebSocketDisconnect:
-        return True
-    return False
+    return stream_refused(tc, url, POSE, headers)
 
 
 def _call(tc: TestClient, method: str, path: str, token: str | None) -> tuple[int, str]:

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
 from pydantic import SecretStr
+from testlib import wait_until
 
 from service.app import create_app
 from service.settings import Settings
@@ -27,11 +27,8 @@ def test_workspace_job_on_dask(tmp_path: Path) -> None:
             job = c.post("/api/v1/robots/rowc/workspace/jobs", headers=auth,
                          json={"region": {"kind": "grid", "shape": [10, 10, 10]},
                                "include_points": False}).json()
-            deadline = time.monotonic() + 60
-            while (info := c.get(f"/api/v1/jobs/{job['id']}").json())["state"] not in (
-                    "succeeded", "failed", "cancelled"):
-                assert time.monotonic() < deadline
-                time.sleep(0.05)
+            info = wait_until(lambda: (i := c.get(f"/api/v1/jobs/{job['id']}").json())["state"]
+                              in ("succeeded", "failed", "cancelled") and i, "the job finished")
             assert info["state"] == "succeeded", info
             result = c.get(f"/api/v1/jobs/{job['id']}/result").json()["result"]
             assert result["n_points"] == 1000

@@ -5,6 +5,7 @@ from __future__ import annotations
 import time
 
 from fastapi.testclient import TestClient
+from testlib import wait_until
 
 
 def _wait(client: TestClient, job_id: str, timeout: float = 60.0) -> dict:
@@ -71,10 +72,8 @@ def test_workspace_job_progress_result_and_cancel(client: TestClient, auth: dict
     # a big job, cancelled while it runs
     big = {"region": {"kind": "grid", "shape": [80, 80, 80]}, "include_points": False}
     job2 = client.post("/api/v1/robots/rowc/workspace/jobs", json=big, headers=auth).json()
-    deadline = time.monotonic() + 30
-    while client.get(f"/api/v1/jobs/{job2['id']}").json()["progress"] <= 0.0:
-        assert time.monotonic() < deadline
-        time.sleep(0.05)
+    wait_until(lambda: client.get(f"/api/v1/jobs/{job2['id']}").json()["progress"] > 0.0,
+               "the big job made progress")
     running = client.get(f"/api/v1/jobs/{job2['id']}").json()
     assert running["state"] == "running"
     assert running["eta_s"] is not None

@@ -19,6 +19,7 @@ import httpx
 import pytest
 import yaml
 from fastapi.testclient import TestClient
+from testlib import wait_until
 
 from service.app import create_app
 from service.job_store import decode_result, encode_result, iter_result_json, result_field
@@ -43,10 +44,8 @@ def _wait(c: TestClient | httpx.Client, job_id: str, timeout: float = 120.0) -> 
 
 
 def _wait_running(c: TestClient | httpx.Client, job_id: str, timeout: float = 120.0) -> None:
-    deadline = time.monotonic() + timeout
-    while c.get(f"/api/v1/jobs/{job_id}").json()["state"] != "running":
-        assert time.monotonic() < deadline, "the job never started"
-        time.sleep(0.05)
+    wait_until(lambda: c.get(f"/api/v1/jobs/{job_id}").json()["state"] == "running",
+               "the job never started", timeout=timeout)
 
 
 # -- the job store and the retention policy (pure) ----------------------------------------------
@@ -157,10 +156,8 @@ def test_jobs_expire_by_age(tmp_path: Path) -> None:
     app = create_app(make_settings(tmp_path, job_retention_max_age_s=0.0))
     with TestClient(app) as c:
         job = c.post("/api/v1/robots/rowc/workspace/jobs", json=SMALL, headers=AUTH).json()
-        deadline = time.monotonic() + 120
-        while c.get(f"/api/v1/jobs/{job['id']}").status_code != 404:  # finished, then expired
-            assert time.monotonic() < deadline
-            time.sleep(0.05)
+        wait_until(lambda: c.get(f"/api/v1/jobs/{job['id']}").status_code == 404,
+                   "the finished job expired")
         assert _rows(c, "SELECT COUNT(*) FROM job_results") == 0
 
 

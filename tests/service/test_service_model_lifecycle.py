@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import copy
 import json
-import time
 from dataclasses import replace
 from typing import Any
 
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
+from testlib import wait_until
 
 from models.kinematics import cable_lengths
 from models.payload import payload, with_payload
@@ -35,13 +35,9 @@ HOME = [0.0, -0.12, 1.5175, 0.0, 0.0, 0.0]
 
 
 def _wait(client: TestClient, job_id: str) -> dict[str, Any]:
-    deadline = time.monotonic() + 300  # a hang detector, not a timing check
-    while time.monotonic() < deadline:
-        info: dict[str, Any] = client.get(f"/api/v1/jobs/{job_id}").json()
-        if info["state"] in ("succeeded", "failed", "cancelled"):
-            return info
-        time.sleep(0.1)
-    raise AssertionError(f"job {job_id} did not finish")
+    return wait_until(lambda: (i := client.get(f"/api/v1/jobs/{job_id}").json())["state"]
+                      in ("succeeded", "failed", "cancelled") and i, f"job {job_id} finished",
+                      poll=0.1)
 
 
 def _calibrate(client: TestClient, data: Any, known_orientations: bool) -> dict[str, Any]:

@@ -3,10 +3,9 @@ and self-calibration through the real app; physics checked on the answers."""
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 from fastapi.testclient import TestClient
+from testlib import wait_until
 
 P = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
 LIM = {"max_velocity": 0.1, "max_acceleration": 0.2, "max_jerk": 1.0}
@@ -157,11 +156,9 @@ def test_calibration_job_is_stored(client: TestClient, auth: dict) -> None:
                     json={"simulate": {"data_model": "M1"}, "model": "M1"})
     assert r.status_code == 202, r.text
     jid = r.json()["id"]
-    deadline = time.monotonic() + 120
-    while (info := client.get(f"/api/v1/jobs/{jid}").json())["state"] not in (
-            "succeeded", "failed", "cancelled"):
-        assert time.monotonic() < deadline
-        time.sleep(0.1)
+    info = wait_until(lambda: (i := client.get(f"/api/v1/jobs/{jid}").json())["state"]
+                      in ("succeeded", "failed", "cancelled") and i, "the job finished",
+                      poll=0.1)
     assert info["state"] == "succeeded", info
     res = client.get(f"/api/v1/jobs/{jid}/result").json()["result"]
     assert res["status"] in ("converged", "stationary")

@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import httpx
+from testlib import wait_until
 
 from service.db import MIGRATIONS, Database
 from service.testing import LiveServer
@@ -44,10 +45,8 @@ def test_sigkill_mid_write_loses_nothing(tmp_path: Path) -> None:
         job = c.post("/robots/rowc/workspace/jobs",
                      json={"region": {"kind": "grid", "shape": [12, 12, 12]},
                            "include_points": False}).json()
-        deadline = time.monotonic() + 60
-        while c.get(f"/jobs/{job['id']}").json()["state"] != "succeeded":
-            assert time.monotonic() < deadline
-            time.sleep(0.1)
+        wait_until(lambda: c.get(f"/jobs/{job['id']}").json()["state"] == "succeeded",
+                   "the job succeeded", poll=0.1)
 
         def writer() -> None:
             nonlocal updates_acked

@@ -13,6 +13,7 @@ import pytest
 from fastapi.testclient import TestClient
 from pydantic import SecretStr
 from starlette.websockets import WebSocketDisconnect
+from testlib import stream_refused
 
 from service.app import create_app
 from service.cli import main as cli_main
@@ -135,13 +136,7 @@ def _closed_code(ws: object) -> int:
 
 def refused(tc: TestClient, url: str, headers: dict[str, str] | None = None) -> bool:
     """True when the server closes the stream instead of answering a message."""
-    try:
-        with tc.websocket_connect(url, headers=headers or {}) as ws:
-            ws.send_json({"seq": 1, "pose": POSE})
-            ws.receive_json()
-    except WebSocketDisconnect:
-        return True
-    return False
+    return stream_refused(tc, url, POSE, headers)
 
 
 @pytest.mark.parametrize("change", ["revoke", "rotate"])

@@ -17,7 +17,6 @@ valid wrenches, every method of ``distribute``, ``distribute_batch`` and ``Strea
 from __future__ import annotations
 
 import functools
-import threading
 from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
@@ -26,6 +25,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from testlib import call_with_watchdog
 
 from models.definition import robot_from_dict
 from models.errors import InvalidInputError, UnsupportedError
@@ -150,21 +150,7 @@ def check_answer(robot: Robot, X: np.ndarray, model: str, tensions: np.ndarray, 
 
 def watchdog(fn: Callable[[], Any]) -> Any:
     """fn() in a thread; the test fails if it does not return within HANG_LIMIT."""
-    box: dict[str, Any] = {}
-
-    def run() -> None:
-        try:
-            box["value"] = fn()
-        except BaseException as err:  # noqa: BLE001 - re-raised in the test thread
-            box["error"] = err
-
-    th = threading.Thread(target=run, daemon=True)
-    th.start()
-    th.join(HANG_LIMIT)
-    assert not th.is_alive(), f"no answer within {HANG_LIMIT} s: hang"
-    if "error" in box:
-        raise box["error"]
-    return box["value"]
+    return call_with_watchdog(fn, HANG_LIMIT)
 
 
 def documented(fn: Callable[[], Any]) -> Any:

@@ -6,7 +6,6 @@ Each test uses the exact example of the issue where it gives one. A watchdog (ge
 
 from __future__ import annotations
 
-import threading
 from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
@@ -15,6 +14,7 @@ import cvxpy as cp
 import numpy as np
 import pytest
 from robots_testlib import point_mass_definition
+from testlib import call_with_watchdog
 
 from models.definition import robot_from_dict
 from models.errors import InvalidInputError, UnsupportedError
@@ -46,21 +46,7 @@ HANG_LIMIT = 10.0  # [s] hang detector under load, not a timing requirement
 
 def within_watchdog(fn: Callable[[], Any]) -> Any:
     """Run fn in a thread; fail if it does not return within HANG_LIMIT."""
-    box: dict[str, Any] = {}
-
-    def run() -> None:
-        try:
-            box["value"] = fn()
-        except BaseException as err:  # noqa: BLE001 - re-raised in the test thread
-            box["error"] = err
-
-    th = threading.Thread(target=run, daemon=True)
-    th.start()
-    th.join(HANG_LIMIT)
-    assert not th.is_alive(), f"call did not return within {HANG_LIMIT} s (hang)"
-    if "error" in box:
-        raise box["error"]
-    return box["value"]
+    return call_with_watchdog(fn, HANG_LIMIT)
 
 
 def assert_stop(d: Any) -> None:
