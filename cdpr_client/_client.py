@@ -193,22 +193,20 @@ class _Api:
 
     @staticmethod
     def rollback_payload(robot_id: str, to_version: int, reason: str) -> _Req[PayloadOut]:
-        body = RollbackRequest(to_version=to_version, reason=reason)
-        return _Req("POST", f"/robots/{robot_id}/payload/rollback", PayloadOut,
-                    body.model_dump(mode="json"), idempotent=False)
+        return _Api.typed(robot_id, "payload/rollback", RollbackRequest, PayloadOut, None,
+                          {"to_version": to_version, "reason": reason}, idempotent=False)
 
     @staticmethod
     def apply_calibration(robot_id: str, calibration_id: str, force: bool,
                           reason: str) -> _Req[ApplyCalibrationResponse]:
-        body = ApplyCalibrationRequest(force=force, reason=reason)
-        return _Req("POST", f"/robots/{robot_id}/calibrations/{calibration_id}/apply",
-                    ApplyCalibrationResponse, body.model_dump(mode="json"), idempotent=False)
+        return _Api.typed(robot_id, f"calibrations/{calibration_id}/apply",
+                          ApplyCalibrationRequest, ApplyCalibrationResponse, None,
+                          {"force": force, "reason": reason}, idempotent=False)
 
     @staticmethod
     def rollback(robot_id: str, to_version: int, reason: str) -> _Req[RobotDetail]:
-        body = RollbackRequest(to_version=to_version, reason=reason)
-        return _Req("POST", f"/robots/{robot_id}/rollback", RobotDetail,
-                    body.model_dump(mode="json"), idempotent=False)
+        return _Api.typed(robot_id, "rollback", RollbackRequest, RobotDetail, None,
+                          {"to_version": to_version, "reason": reason}, idempotent=False)
 
     @staticmethod
     def version_diff(robot_id: str, a: int, b: int) -> _Req[VersionDiff]:

@@ -26,6 +26,7 @@ Table (created here, ``CREATE TABLE IF NOT EXISTS``): ``payloads``.
 
 from __future__ import annotations
 
+import copy
 import json
 import threading
 import time
@@ -267,7 +268,7 @@ class ModelState:
         if exits.shape != (current.robot.m, 3) or not np.all(np.isfinite(exits)):
             raise CalibrationRefused(f"the calibration's exit points are not ({current.robot.m}, "
                                      "3) finite values", "calibration_id")
-        definition = json.loads(json.dumps(current.definition))
+        definition = copy.deepcopy(current.definition)
         for cable, point in zip(definition["cables"], exits.tolist()):
             cable["exit_point"] = [float(v) for v in point]
         prov = dict(provenance, source="calibration", calibration_id=calibration_id,
