@@ -2,20 +2,28 @@
 
 Public API (stable; the service calls these):
 
-Payload (mass and CoM of platform + payload from tensions, Eq. 2.56–2.57)::
+Payload (mass and CoM of platform + payload from tensions, Eq. 2.56–2.57; package
+:mod:`solvers.estimation.payload`)::
 
     estimate_payload(robot, poses (N, 6) | (6,), tensions (N, m) | (m,), *, model="I",
                      accelerations=None, bounds=True, tension_std=None, min_mass=1e-3,
-                     prior_com=None, twists=None, inertia_passes=0) -> PayloadEstimate
+                     prior_com=None, twists=None, inertia_passes=0,
+                     tension_noise="absolute" | "relative") -> PayloadEstimate
         PayloadEstimate(mass, com (3,), std_mass, std_com (3,), covariance (4, 4),
                         observable (3,) bool, com_status, status: PayloadStatus, residual,
                         sigma, samples, residual_rms)
-    estimate_payload_series(robot, poses, tensions, *, window=1, ..., twists=None)
+    estimate_payload_series(robot, poses, tensions, *, window=1, model="I",
+                            accelerations=None, bounds=True, tension_std=None, min_mass=1e-3,
+                            prior_com=None, twists=None, tension_noise="absolute")
                             -> PayloadSeries
     RecursivePayloadEstimator(robot, forgetting=0.99, model="I", *, bounds=True,
-                              tension_std=None).update(pose, tensions, acceleration=None,
-                              twist=None) -> PayloadEstimate;  .estimate(), .reset()
+                              tension_std=None, min_mass=1e-3, prior_com=None)
+        .update(pose, tensions, acceleration=None, twist=None) -> PayloadEstimate;
+        .estimate(), .reset()
     tensions_from_torques(robot, torques, cable_rates=None, *, friction=True) -> (..., m)
+
+    min_mass: lower mass bound [kg] (with bounds); prior_com (3,) [m]: the CoM prior that the
+    unobservable components keep (default the robot's platform.com).
 
 Forward kinematics (NLLS on the loop closure, warm-started)::
 

@@ -23,19 +23,22 @@ import numpy as np
 import numpy.typing as npt
 
 from models.errors import InvalidInputError
+from models.kinematics import GeometricModel
 from models.robot import Robot
 
 Array = npt.NDArray[np.float64]
 Sym = Any  # casadi SX / MX expression
 
-MODELS = ("I", "II")
+MODELS: tuple[GeometricModel, ...] = ("I", "II")
 
 
-def check_model(model: str) -> str:
-    """Validate a geometric model name ('I' or 'II')."""
-    if model not in MODELS:
-        raise InvalidInputError(f"unknown geometric model '{model}', expected 'I' or 'II'", "model")
-    return model
+def check_model(model: str) -> GeometricModel:
+    """Validate a geometric model name ('I' or 'II'), narrowed to :data:`GeometricModel`."""
+    if model == "I":
+        return "I"
+    if model == "II":
+        return "II"
+    raise InvalidInputError(f"unknown geometric model '{model}', expected 'I' or 'II'", "model")
 
 
 def rotation_xyz(phi: Sym) -> Sym:

@@ -246,3 +246,34 @@ def test_relative_noise_std_matches_a_monte_carlo_spread():
     with pytest.raises(InvalidInputError) as err:
         estimate_payload(ROMP, poses, t, tension_noise="proportional")
     assert err.value.field == "tension_noise"
+
+
+@pytest.mark.parametrize("noise", ["absolute", "relative"])
+def test_negative_inertia_passes_are_refused_on_every_path(noise):
+    """inertia_passes < 0 is bad input whichever path the sample takes (single static sample,
+    batch, either noise model), not only on the generic path."""
+    pose = ROMP.home_pose
+    t = balancing_tensions(pose, 488.0, COM_M2, "I")[0]
+    for poses, tensions in ((pose, t), (np.stack([pose, pose]), np.stack([t, t]))):
+        with pytest.raises(InvalidInputError) as err:
+            estimate_payload(ROMP, poses, tensions, inertia_passes=-1, tension_noise=noise)
+        assert err.value.field == "inertia_passes"
+
+
+def test_relative_noise_inertia_passes_remove_the_inertia_approximation():
+    """With the relative noise model and a motion, inertia_passes re-evaluates the rotational
+    inertia at the estimate like the absolute model does: noise-free tensions of a payload that
+    follows models.dynamics' convention give its mass back exactly."""
+    from models.dynamics import dynamic_wrench
+
+    rng = np.random.default_rng(3)
+    X = np.c_[rng.uniform(-0.3, 0.3, (6, 2)), rng.uniform(1.2, 1.8, 6),
+              rng.uniform(-0.2, 0.2, (6, 3))]
+    acc = rng.uniform(-1.0, 1.0, (6, 6))
+    wrench = -dynamic_wrench(ROMP, X, None, acc, mass=488.0, com=COM_M2, coriolis=False)
+    t = balancing_tensions(X, 488.0, COM_M2, "I", wrench=wrench)
+    kwargs = {"accelerations": acc, "tension_noise": "relative", "bounds": False}
+    nominal = estimate_payload(ROMP, X, t, **kwargs)
+    passes = estimate_payload(ROMP, X, t, inertia_passes=5, **kwargs)
+    assert abs(passes.mass - 488.0) < abs(nominal.mass - 488.0)
+    assert passes.mass == pytest.approx(488.0, rel=1e-6)

@@ -280,7 +280,7 @@ def test_recursive_bounds_and_pickle():
 def test_numpy_fallback_equals_compiled_path(monkeypatch):
     """When the compiled evaluation is not finite (model-II singular geometry) the numpy path
     (models.fastpath W, same algebra) takes over with the same results."""
-    from solvers.estimation import payload
+    from solvers.estimation.payload import compiled as compiled_path
 
     rng = np.random.default_rng(21)
     X = random_poses(rng, 8)
@@ -288,7 +288,7 @@ def test_numpy_fallback_equals_compiled_path(monkeypatch):
     compiled = [estimate_payload(ROMP, X[k], t[k], model="II") for k in range(8)]
     rec_c = RecursivePayloadEstimator(ROMP, forgetting=0.9, model="II")
     rec_c_out = [rec_c.update(X[k], t[k]) for k in range(8)]
-    monkeypatch.setattr(payload._StaticBuffer, "__call__", lambda self, X, t: False)
+    monkeypatch.setattr(compiled_path.StaticBuffer, "__call__", lambda self, X, t: False)
     rec_n = RecursivePayloadEstimator(ROMP, forgetting=0.9, model="II")
     for k in range(8):
         assert_same_estimate(estimate_payload(ROMP, X[k], t[k], model="II"), compiled[k])
