@@ -70,7 +70,7 @@ def main() -> int:
     if args.no_service:
         return 0
     try:
-        from service.testing import LiveServer
+        from cdpr_devtools import LiveServer
     except ImportError:
         print("service not available: skipped")
         return 0

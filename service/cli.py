@@ -38,6 +38,7 @@ from pydantic import BaseModel
 
 from cdpr_client import ApiError, CdprClientError, Client, JobFailed
 from cdpr_client._errors import TransportError
+from cdpr_client.benchmark import rest_distribute, stream_round_trips, summarize
 from service.cli_model import add_parsers as add_model_parsers
 from service.cli_model import apply_after_calibration
 
@@ -251,24 +252,19 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from service.benchmark import rest_distribute, stream_round_trips, summarize
-
     cycles = int(args.seconds * args.rate)
     if args.local:
         import tempfile
 
-        from service.testing import LiveServer
+        from cdpr_devtools import LiveServer
 
         with tempfile.TemporaryDirectory() as tmp, LiveServer(Path(tmp) / "b.sqlite3",
                                                               token="bench") as srv:
-            return _bench(srv.url, "bench", args, cycles, stream_round_trips, summarize,
-                          rest_distribute)
-    return _bench(args.url, args.token, args, cycles, stream_round_trips, summarize,
-                  rest_distribute)
+            return _bench(srv.url, "bench", args, cycles)
+    return _bench(args.url, args.token, args, cycles)
 
 
-def _bench(url: str, token: str | None, args: argparse.Namespace, cycles: int, *fns: Any) -> int:
-    stream_round_trips, summarize, rest_distribute = fns
+def _bench(url: str, token: str | None, args: argparse.Namespace, cycles: int) -> int:
     for enc in args.encoding:
         rtt, server = stream_round_trips(url, token, robot=args.robot, encoding=enc,
                                          method=args.method, nu=args.nu, cycles=cycles,

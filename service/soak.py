@@ -1,7 +1,7 @@
 """Soak run against a real server (bench/bench_soak.py and tests/service/test_service_soak.py).
 
-Client side only, like service/benchmark.py: :func:`run_soak` starts ``service.server`` in a
-subprocess (service/testing.py) with the stream plane on (``CDPR_STREAM_PORT=0``) and, for
+Client side only, like cdpr_client/benchmark.py: :func:`run_soak` starts ``service.server`` in a
+subprocess (cdpr_devtools.LiveServer) with the stream plane on (``CDPR_STREAM_PORT=0``) and, for
 ``seconds``, drives it with
 
 - ``rest_clients`` REST threads: reads, /distribute, small synchronous workspace slices, robot
@@ -380,7 +380,7 @@ def run_soak(seconds: float = 600.0, *, rest_clients: int = 8, streams: int = 4,
              seed: int = 0, workdir: str | Path | None = None,
              env: dict[str, str] | None = None, progress: bool = False) -> SoakReport:
     """Start a server, soak it for ``seconds`` and return what was measured."""
-    from service.testing import LiveServer
+    from cdpr_devtools import LiveServer
 
     tmp = tempfile.TemporaryDirectory(prefix="cdpr-soak-") if workdir is None else None
     root = Path(workdir or (tmp.name if tmp else "."))

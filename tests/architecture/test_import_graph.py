@@ -12,7 +12,8 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-PACKAGES = ("models", "solvers", "api_schemas", "service", "cdpr_client", "simulation")
+PACKAGES = ("models", "solvers", "api_schemas", "service", "cdpr_client", "simulation",
+            "cdpr_devtools")
 #: layer -> the project packages it may import (SPEC §2: service -> solvers -> models, …)
 ALLOWED = {
     "models": {"models"},
@@ -20,7 +21,11 @@ ALLOWED = {
     "api_schemas": {"api_schemas"},
     "cdpr_client": {"cdpr_client", "api_schemas"},
     "simulation": {"simulation", "solvers", "models", "cdpr_client", "api_schemas"},
-    "service": {"service", "solvers", "models", "api_schemas", "cdpr_client", "simulation"},
+    "service": {"service", "solvers", "models", "api_schemas", "cdpr_client", "simulation",
+                "cdpr_devtools"},
+    # a leaf: starts the server as a subprocess, imports nothing of the project (so the CLI's
+    # ``bench --local`` / ``soak`` and the tests can use it without a cycle)
+    "cdpr_devtools": {"cdpr_devtools"},
 }
 
 

@@ -10,9 +10,9 @@ from fastapi.testclient import TestClient
 from pydantic import SecretStr
 
 from cdpr_client import Client
+from cdpr_devtools import LiveServer
 from service.app import create_app
 from service.settings import Settings
-from service.testing import LiveServer
 
 TOKEN = "client-token-42"
 

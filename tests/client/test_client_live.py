@@ -18,7 +18,7 @@ from cdpr_client import (
     StreamTimeout,
     WebsocketsTransport,
 )
-from service.testing import LiveServer
+from cdpr_devtools import LiveServer
 
 POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
 

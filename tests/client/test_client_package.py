@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from cdpr_client import AsyncClient, AsyncStream, StreamReplyError
-from service.testing import LiveServer
+from cdpr_devtools import LiveServer
 
 from .conftest import TOKEN
 
@@ -28,6 +28,8 @@ with Client(url, token=token) as c:
     d = c.distribute("rowc", pose=[1.5, 0.35, 0.59, 0, 0, 0], method="barycenter")
     with c.stream("rowc", encoding="msgpack", deadline=30.0) as s:
         r = s.step({"pose": [1.5, 0.35, 0.59, 0, 0, 0]})
+from cdpr_client.benchmark import summarize  # the round-trip benchmark ships with the client
+assert summarize("rtt", [1e-4, 2e-4], []).n == 2
 try:
     import numpy  # noqa: F401
     has_numpy = True

@@ -23,7 +23,7 @@ from typing import Any
 
 import pytest
 
-from service.testing import LiveServer
+from cdpr_devtools import LiveServer
 
 TOKEN = "console-test-token"
 ROOT = Path(__file__).resolve().parents[2]

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from cdpr_devtools import LiveServer
 from service.cli import main
-from service.testing import LiveServer
 
 
 def _json(capsys: pytest.CaptureFixture[str]) -> dict:
@@ -67,7 +67,7 @@ def test_remote_commands_and_errors(tmp_path: Path, capsys: pytest.CaptureFixtur
 
 def test_bench_summary_of_an_empty_sample() -> None:
     """A run too short to finish one request prints what it has (n = 0) instead of crashing."""
-    from service.benchmark import summarize
+    from cdpr_client.benchmark import summarize
 
     st = summarize("tiny", [], [])
     assert st.n == 0

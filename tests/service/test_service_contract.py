@@ -20,8 +20,8 @@ import uvicorn
 from fastapi import FastAPI
 from fastapi.testclient import TestClient
 
+from cdpr_devtools import free_port
 from service.app import create_app
-from service.testing import free_port
 from tests.service.conftest import ROWC_POSE, TOKEN, make_settings
 
 API = "/api/v1"

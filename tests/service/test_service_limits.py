@@ -21,10 +21,10 @@ import yaml
 from fastapi.testclient import TestClient
 from testlib import wait_until
 
+from cdpr_devtools import LiveServer
 from service.app import create_app
 from service.job_store import decode_result, encode_result, iter_result_json, result_field
 from service.retention import FinishedJob, RetentionPolicy, expired
-from service.testing import LiveServer
 from tests.service.conftest import TOKEN, make_settings
 
 AUTH = {"Authorization": f"Bearer {TOKEN}"}

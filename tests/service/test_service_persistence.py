@@ -14,8 +14,8 @@ from pathlib import Path
 import httpx
 from testlib import wait_until
 
+from cdpr_devtools import LiveServer
 from service.db import MIGRATIONS, Database
-from service.testing import LiveServer
 
 TOKEN = "persist-token"
 H = {"Authorization": f"Bearer {TOKEN}"}

@@ -15,8 +15,8 @@ from typing import Any
 import pytest
 from websockets.sync.client import connect
 
+from cdpr_devtools import LiveServer
 from service.redact import MASK, RedactFilter, add_secret, redact
-from service.testing import LiveServer
 
 CONFIGURED = "live-configured-Secret+/=token-0042"  # characters that URL-encoding changes
 WRONG = "wrong-guessed-secret-value-9913"

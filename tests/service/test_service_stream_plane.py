@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from cdpr_client import Client, StreamClosed
-from service.testing import LiveServer
+from cdpr_devtools import LiveServer
 
 POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
 WE = [0.0, 30.0, 0.0, 0.0, 0.0, 0.0]

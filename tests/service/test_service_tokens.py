@@ -312,7 +312,7 @@ def test_stream_plane_process_honours_tickets_and_revocation(tmp_path: Path) -> 
 
     from websockets.sync.client import connect
 
-    from service.testing import LiveServer
+    from cdpr_devtools import LiveServer
 
     def http(srv: LiveServer, method: str, path: str, token: str, body: object) -> object:
         req = urllib.request.Request(srv.url + path, method=method,

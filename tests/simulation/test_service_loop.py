@@ -13,7 +13,7 @@ TOKEN = "sim-loop-token"
 
 @pytest.fixture(scope="module")
 def live(tmp_path_factory):
-    from service.testing import LiveServer
+    from cdpr_devtools import LiveServer
 
     with LiveServer(tmp_path_factory.mktemp("simlive") / "db.sqlite3", token=TOKEN) as srv:
         yield srv
