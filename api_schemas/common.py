@@ -81,6 +81,9 @@ Lengths = Annotated[list[Coordinate], Field(min_length=1, max_length=MAX_CABLES,
                                             description=f"(m,) [m], |.| ≤ {MAX_POSITION:g}")]
 Matrix = list[list[float]]
 GeometricModel = Literal["I", "II"]
+#: self-calibration models (solvers.estimation.calibration.CalibrationModel: M1 point exits,
+#: M2 swivel pulleys, M3 pulleys + cable elasticity)
+CalibrationModelName = Literal["M1", "M2", "M3"]
 
 
 class WireModel(BaseModel):

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 from pydantic import BaseModel, Field
 
 from api_schemas.common import (
     Acceleration,
     CableRates,
+    CalibrationModelName,
     GeometricModel,
     Lengths,
     Matrix,
@@ -112,7 +113,7 @@ class CalibrationDataIn(WireModel):
 class CalibrationSimulation(WireModel):
     """Thesis experiment (§3.4): simulated data on the ROMP geometry, then a solve."""
 
-    data_model: Literal["M1", "M2", "M3"] = "M1"
+    data_model: CalibrationModelName = "M1"
     encoder_noise: float = Field(default=0.0, ge=0, le=0.1, description="[m]")
     tension_noise: float = Field(default=0.0, ge=0, le=1e3, description="[N]")
 
@@ -122,7 +123,7 @@ class CalibrationRequest(WireModel):
 
     data: CalibrationDataIn | None = None
     simulate: CalibrationSimulation | None = None
-    model: Literal["M1", "M2", "M3"] = "M1"
+    model: CalibrationModelName = "M1"
     multistart: int = Field(default=1, ge=1, le=32)
     equilibrium: bool = False
     known_orientations: bool = False
@@ -131,7 +132,7 @@ class CalibrationRequest(WireModel):
 
 class CalibrationOut(BaseModel):
     status: str = Field(description="converged | stationary | max_iterations | failed")
-    model: str
+    model: CalibrationModelName
     exit_points: Matrix = Field(description="(m, 3) calibrated A_i [m]")
     initial_lengths: list[float] = Field(description="l_0 (m,) [m]")
     poses: Matrix

@@ -6,9 +6,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, Field
 
-from api_schemas.common import Pose, WireModel
+from api_schemas.common import CalibrationModelName, Pose, WireModel
 
-CalibrationModelName = Literal["M1", "M2", "M3"]
 FixedCoordinate = Annotated[str, Field(pattern=r"^A[1-9][0-9]?[xyz]$", max_length=4)]
 
 
@@ -68,7 +67,7 @@ class ExpectedAccuracyOut(BaseModel):
     poorly_determined: list[str]
     encoder_noise: float
     n_poses: int
-    model: str
+    model: CalibrationModelName
 
 
 class DesignResponse(BaseModel):

@@ -9,6 +9,7 @@ from pydantic import BaseModel, Field, model_validator
 from api_schemas.common import WireModel
 
 RobotId = str
+RobotFileFormat = Literal["json", "yaml"]
 ROBOT_ID_PATTERN = r"^[a-z0-9][a-z0-9_-]{0,63}$"
 
 
@@ -18,7 +19,7 @@ class RobotDefinitionUpload(WireModel):
 
     definition: dict[str, Any] | None = Field(default=None, description="parsed definition mapping")
     text: str | None = Field(default=None, max_length=1_000_000, description="JSON or YAML text")
-    format: Literal["json", "yaml"] = "json"
+    format: RobotFileFormat = "json"
 
     @model_validator(mode="after")
     def _one_source(self) -> RobotDefinitionUpload:

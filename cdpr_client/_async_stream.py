@@ -20,14 +20,12 @@ import time
 from typing import Any
 
 from api_schemas.stream import (
-    SUBPROTOCOL_JSON,
-    SUBPROTOCOL_MSGPACK,
     Encoding,
     StreamMessage,
     StreamReply,
 )
 from cdpr_client._errors import StreamClosed, StreamTimeout
-from cdpr_client._stream import StreamCodec
+from cdpr_client._stream import StreamCodec, subprotocol
 
 
 class AsyncStream(StreamCodec):
@@ -60,10 +58,10 @@ class AsyncStream(StreamCodec):
         from websockets.exceptions import InvalidHandshake, InvalidStatus
 
         headers = {"Authorization": f"Bearer {self._token}"} if self._token else None
-        proto = SUBPROTOCOL_MSGPACK if self.encoding == "msgpack" else SUBPROTOCOL_JSON
+        proto = subprotocol(self.encoding)
         try:
             self._ws = await connect(
-                self.url, subprotocols=[proto],  # type: ignore[list-item]
+                self.url, subprotocols=[proto],
                 additional_headers=headers, open_timeout=self._open_timeout,
                 compression=None, max_size=2**22)
         except (InvalidStatus, InvalidHandshake, OSError, TimeoutError) as exc:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import socket
 import time
 from contextlib import ExitStack
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 from urllib.parse import urlsplit
 
 import msgpack
@@ -26,6 +26,16 @@ from api_schemas.stream import (
     StreamReply,
 )
 from cdpr_client._errors import StreamClosed, StreamReplyError, StreamTimeout
+
+if TYPE_CHECKING:
+    from websockets.typing import Subprotocol
+
+
+def subprotocol(encoding: Encoding) -> Subprotocol:
+    """The websocket subprotocol that negotiates ``encoding`` (``api_schemas.stream`` names)."""
+    from websockets.typing import Subprotocol
+
+    return Subprotocol(SUBPROTOCOL_MSGPACK if encoding == "msgpack" else SUBPROTOCOL_JSON)
 
 
 class StreamTransport(Protocol):
@@ -47,12 +57,12 @@ class WebsocketsTransport:
         sock = socket.create_connection((host, port), timeout=open_timeout)
         sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         headers = {"Authorization": f"Bearer {token}"} if token else None
-        proto = SUBPROTOCOL_MSGPACK if encoding == "msgpack" else SUBPROTOCOL_JSON
+        proto = subprotocol(encoding)
         # entered as a context manager (websockets ≥ 17.1 deprecates bare connect()); the
         # ExitStack keeps the connection open for the object's life and closes it in close()
         self._exit = ExitStack()
         self._ws = self._exit.enter_context(connect(
-            url, sock=sock, subprotocols=[proto],  # type: ignore[list-item]
+            url, sock=sock, subprotocols=[proto],
             additional_headers=headers, open_timeout=open_timeout, compression=None,
             max_size=2**22))
         self.subprotocol = self._ws.subprotocol
@@ -113,9 +123,8 @@ class SansIOTransport:
         port = parts.port or 80
         self._sock = socket.create_connection((host, port), timeout=open_timeout)
         self._sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        proto = SUBPROTOCOL_MSGPACK if encoding == "msgpack" else SUBPROTOCOL_JSON
-        self._ws = ClientProtocol(parse_uri(url), subprotocols=[proto],  # type: ignore[list-item]
-                                  max_size=2**22)
+        proto = subprotocol(encoding)
+        self._ws = ClientProtocol(parse_uri(url), subprotocols=[proto], max_size=2**22)
         request = self._ws.connect()
         if token:
             request.headers["Authorization"] = f"Bearer {token}"

@@ -36,6 +36,7 @@ from typing import Any
 
 from pydantic import BaseModel
 
+from api_schemas.robots import RobotFileFormat
 from cdpr_client import ApiError, CdprClientError, Client, JobFailed
 from cdpr_client._errors import TransportError
 from cdpr_client.benchmark import rest_distribute, stream_round_trips, summarize
@@ -86,7 +87,7 @@ def _progress(info: Any) -> None:
         sys.stderr.write("\n")
 
 
-def _read_definition(path: str) -> tuple[str, str]:
+def _read_definition(path: str) -> tuple[str, RobotFileFormat]:
     text = Path(path).read_text(encoding="utf-8")
     return text, "yaml" if path.endswith((".yaml", ".yml")) else "json"
 

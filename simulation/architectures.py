@@ -34,7 +34,7 @@ is what sags the platform, so the height correction is unchanged.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -47,6 +47,9 @@ from simulation.controllers import PD, SML
 from simulation.simulator import Measurement
 from simulation.sources import InProcessSource, TensionQuery, TensionSource
 from solvers.tension import DEFAULT_DIRECTION
+
+if TYPE_CHECKING:
+    from solvers.estimation.payload import RecursivePayloadEstimator
 
 Array = npt.NDArray[np.float64]
 ArchitectureName = Literal["PC1", "PC2", "PC2+", "PC3", "PCE", "TC2"]
@@ -136,7 +139,7 @@ class Architecture:
     _plan: _Plan | None = field(default=None, init=False, repr=False)
     _reference: Reference | None = field(default=None, init=False, repr=False)
     _dq_e: Array | None = field(default=None, init=False, repr=False)
-    _estimator: Any = field(default=None, init=False, repr=False)
+    _estimator: RecursivePayloadEstimator | None = field(default=None, init=False, repr=False)
     _mass_hat: float = field(default=float("nan"), init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -261,7 +264,10 @@ class Architecture:
         return self._mass_hat
 
 
-def _make_estimator(robot: Robot, model: str, forgetting: float) -> Any:
+def _make_estimator(robot: Robot, model: GeometricModel,
+                    forgetting: float) -> RecursivePayloadEstimator | None:
+    """PC3's streaming mass estimator, or None (the vertical force balance takes over) when the
+    estimator is unavailable or refuses the robot."""
     try:
         from solvers.estimation.payload import RecursivePayloadEstimator
     except ImportError:

@@ -26,9 +26,11 @@ import numpy as np
 import numpy.typing as npt
 
 from models.dynamics import dynamic_wrench
+from models.kinematics import GeometricModel
 from models.robot import GRAVITY, Robot
 from models.statics import gravity_wrench
 from simulation.architectures import Architecture, Reference
+from simulation.controllers import SML
 from simulation.simulator import Simulator
 from simulation.sources import TensionQuery, TensionReply
 
@@ -149,12 +151,13 @@ def _cycles(sim: Simulator, arch: Architecture, reference: Reference, n: int, m:
             mass[k], compute[k] = cmd.mass_estimate, cmd.compute_time
             if cmd.distribution is not None:
                 buf["dist"][k] = cmd.distribution
-            alpha = arch.controller.alpha
+            ctrl = arch.controller
+            alpha = ctrl.alpha
             if alpha is not None:
                 buf["alpha"][k] = alpha
-                if record_sml:
-                    buf["sd"][k] = arch.controller.sigma_dot  # type: ignore[union-attr]
-                    buf["ud"][k] = arch.controller.u_dot  # type: ignore[union-attr]
+                if record_sml and isinstance(ctrl, SML):  # only SML has an alpha
+                    buf["sd"][k] = ctrl.sigma_dot
+                    buf["ud"][k] = ctrl.u_dot
             if cmd.action == "emergency_stop" and stop_on_action:
                 sim.brake()
                 stop_time = sim.time
@@ -200,7 +203,7 @@ class StreamSource:
     are held for that cycle (status "late"), as a real-time controller would.
     """
 
-    def __init__(self, stream: Any, robot: Robot, *, model: str | None = None,
+    def __init__(self, stream: Any, robot: Robot, *, model: GeometricModel | None = None,
                  close: Callable[[], None] | None = None) -> None:
         self.stream = stream
         self.robot = robot

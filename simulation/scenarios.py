@@ -29,7 +29,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from api_schemas.stream import Encoding
 from models.errors import UnsupportedError
+from models.kinematics import GeometricModel
 from models.presets import preset
 from models.robot import Robot
 from simulation import statistics
@@ -374,16 +376,15 @@ DEMOS: dict[str, str] = {
 }
 
 
-def stream_source(url: str, token: str | None, robot_id: str, *, encoding: str = "msgpack",
-                  deadline: float | None = 0.05) -> Any:
+def stream_source(url: str, token: str | None, robot_id: str, *,
+                  encoding: Encoding = "msgpack", deadline: float | None = 0.05) -> StreamSource:
     """Open ``cdpr_client.Client(url).stream(robot_id)`` and wrap it as a TensionSource
     (:class:`simulation.loop.StreamSource`; model II for ROMP). Close it with ``.close()``."""
     from cdpr_client import Client  # only stream users pay for the client's import
 
     client = Client(url, token=token)
-    model = "II" if robot_id == "romp" else "I"
-    stream = client.stream(robot_id, encoding=encoding, deadline=deadline,  # type: ignore[arg-type]
-                           model=model)
+    model: GeometricModel = "II" if robot_id == "romp" else "I"
+    stream = client.stream(robot_id, encoding=encoding, deadline=deadline, model=model)
 
     def close() -> None:
         stream.close()
@@ -411,7 +412,7 @@ def demo(name: str = "rowc_jet", *, url: str | None = None, token: str | None = 
             return None
         s = stream_source(url, token, robot_id)
         sources.append(s)
-        return s  # type: ignore[no-any-return]
+        return s
 
     try:
         if name == "rowc_jet":

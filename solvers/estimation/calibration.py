@@ -35,20 +35,36 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import Any
+from typing import Any, Literal
 
 import casadi as ca
 import numpy as np
 import numpy.typing as npt
 
 from models.errors import InvalidInputError, UnsupportedError
+from models.kinematics import GeometricModel
 from models.robot import GRAVITY, Robot
 from solvers.estimation.casadi_models import geometry_sym, rotation_xyz
 
 Array = npt.NDArray[np.float64]
 
-CalibrationModel = str  # "M1" | "M2" | "M3"
-CALIBRATION_MODELS = ("M1", "M2", "M3")
+#: M1: point exit points (IGM I); M2: swivel pulleys (IGM II); M3: pulleys + cable elasticity.
+CalibrationModel = Literal["M1", "M2", "M3"]
+CALIBRATION_MODELS: tuple[CalibrationModel, ...] = ("M1", "M2", "M3")
+
+
+def check_calibration_model(model: str, field: str = "model") -> CalibrationModel:
+    """Validate a calibration model name, narrowed to :data:`CalibrationModel`."""
+    for known in CALIBRATION_MODELS:
+        if model == known:
+            return known
+    raise InvalidInputError(
+        f"unknown calibration model '{model}', expected one of {CALIBRATION_MODELS}", field)
+
+
+def geometric_model(model: CalibrationModel) -> GeometricModel:
+    """The IGM a calibration model uses: I for M1, II (pulleys) for M2 and M3."""
+    return "I" if model == "M1" else "II"
 
 THESIS_TEXT_FIXED: tuple[str, ...] = ("A2x", "A2y", "A2z", "A3x", "A3z", "A4z")
 THESIS_TABLE_FIXED: tuple[str, ...] = ("A2x", "A2y", "A2z", "A3y", "A3z", "A4z")
@@ -128,7 +144,7 @@ class CalibrationResult:
     evaluations: int
     first_order_optimality: float
     identifiability: IdentifiabilityReport
-    model: str
+    model: CalibrationModel
     fixed: tuple[str, ...]
     solve_time: float
     restarts: tuple[float, ...] = field(default_factory=tuple)
@@ -196,7 +212,7 @@ class _Layout:
 
 @lru_cache(maxsize=32)
 def _residual_function(
-    robot: Robot, model: str, layout: _Layout, equilibrium_scale: float
+    robot: Robot, model: CalibrationModel, layout: _Layout, equilibrium_scale: float
 ) -> ca.Function:
     """F(x, p) -> (r, J) with p = [fixed coords (k), Δl (n m), t (n m), orientations (3n)]."""
     m, n = layout.m, layout.n
@@ -210,7 +226,7 @@ def _residual_function(
     a = ca.vertcat(*a_entries)
     l0 = x[layout.n_a : layout.n_a + m]
     off_p = len(layout.fixed)
-    geo = "I" if model == "M1" else "II"
+    geo = geometric_model(model)
     compliance = ca.DM((1.0 / robot.stiffness_coefficients).tolist())
     dead = ca.DM(robot.dead_lengths.tolist())
     t0 = ca.DM(robot.pretension.tolist())
@@ -418,17 +434,14 @@ def _validate_data(robot: Robot, data: CalibrationData, model: str) -> tuple[Arr
     l0 = np.broadcast_to(np.asarray(data.initial_lengths_guess, dtype=float), (m,)).copy()
     if not np.all(np.isfinite(l0)):
         raise InvalidInputError("must be finite", "data.initial_lengths_guess")
-    if model not in CALIBRATION_MODELS:
-        raise InvalidInputError(
-            f"unknown calibration model '{model}', expected one of {CALIBRATION_MODELS}", "model"
-        )
+    check_calibration_model(model)
     return dl, X0, l0
 
 
 def calibrate(
     robot: Robot,
     data: CalibrationData,
-    model: str = "M1",
+    model: CalibrationModel = "M1",
     fixed: Sequence[str] = DEFAULT_FIXED,
     multistart: int = 1,
     *,
@@ -624,10 +637,13 @@ __all__ = [
     "THESIS_TABLE_FIXED",
     "THESIS_TEXT_FIXED",
     "CalibrationData",
+    "CalibrationModel",
     "CalibrationResult",
     "CalibrationStatus",
     "IdentifiabilityReport",
     "calibrate",
+    "check_calibration_model",
+    "geometric_model",
     "identifiability",
     "ipopt_available",
     "minimum_poses",

@@ -19,17 +19,18 @@ from functools import lru_cache
 import numpy as np
 import numpy.typing as npt
 
-from models.errors import InvalidInputError
 from models.kinematics import cable_lengths, wrench_matrix
 from models.presets import preset
 from models.robot import Robot
 from models.statics import gravity_wrench
 from solvers.estimation.calibration import (
-    CALIBRATION_MODELS,
     DEFAULT_FIXED,
     CalibrationData,
+    CalibrationModel,
     CalibrationResult,
     calibrate,
+    check_calibration_model,
+    geometric_model,
     parse_fixed,
 )
 
@@ -109,7 +110,7 @@ class SimulatedCalibration:
     """Generated experiment: the true robot, true values and the solver's data."""
 
     robot: Robot
-    data_model: str
+    data_model: CalibrationModel
     true_exit_points: Array  # (m, 3)
     true_initial_lengths: Array  # (m,) l_i1 of the data model [m]
     true_poses: Array  # (n, 6)
@@ -127,8 +128,8 @@ class CalibrationReport:
     initial_D_A, initial_D_X (the errors of the guesses, Fig. 3.2).
     """
 
-    data_model: str
-    solve_model: str
+    data_model: CalibrationModel
+    solve_model: CalibrationModel
     result: CalibrationResult
     simulation: SimulatedCalibration
     D_A: Array
@@ -170,7 +171,7 @@ def equilibrium_tensions(robot: Robot, poses: Array, mass: float) -> Array:
 
 
 def simulate_calibration_data(
-    data_model: str = "M1",
+    data_model: CalibrationModel = "M1",
     *,
     seed: int = 0,
     robot: Robot | None = None,
@@ -185,15 +186,14 @@ def simulate_calibration_data(
 
     encoder_noise [m] and tension_noise [N]: i.i.d. Gaussian std added to Δl and t (seeded).
     """
-    if data_model not in CALIBRATION_MODELS:
-        raise InvalidInputError(f"expected one of {CALIBRATION_MODELS}", "data_model")
+    data_model = check_calibration_model(data_model, "data_model")
     rob = thesis_robot() if robot is None else robot
     rng = np.random.default_rng(seed)
     P = THESIS_POSITIONS if positions is None else np.asarray(positions, dtype=float)
     n = P.shape[0]
     X = np.c_[P, np.zeros((n, 3))]
     t = equilibrium_tensions(rob, X, mass)
-    lengths = cable_lengths(rob, X, "I" if data_model == "M1" else "II")
+    lengths = cable_lengths(rob, X, geometric_model(data_model))
     elong = np.zeros_like(lengths)
     if data_model == "M3":
         elong = (lengths + rob.dead_lengths) * (t - rob.pretension) / rob.stiffness_coefficients
@@ -229,8 +229,8 @@ def simulate_calibration_data(
 
 
 def simulate_calibration_experiment(
-    data_model: str = "M1",
-    solve_model: str = "M1",
+    data_model: CalibrationModel = "M1",
+    solve_model: CalibrationModel = "M1",
     seed: int = 0,
     *,
     fixed: tuple[str, ...] = DEFAULT_FIXED,

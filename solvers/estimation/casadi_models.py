@@ -64,7 +64,7 @@ def cable_terms(
     platform_point: Sym,
     radius: float,
     axis: Array,
-    model: str,
+    model: GeometricModel,
 ) -> tuple[Sym, Sym, Sym]:
     """One cable: (length l_i, free length l_c,i, unit vector u_i (3,)) — symbolic.
 
@@ -96,7 +96,7 @@ def cable_terms(
 
 
 def geometry_sym(
-    robot: Robot, pose: Sym, model: str, exit_points: Sym | None = None
+    robot: Robot, pose: Sym, model: GeometricModel, exit_points: Sym | None = None
 ) -> tuple[Sym, Sym, Sym]:
     """IGM at a symbolic pose: (lengths (m,), free lengths (m,), W (6, m)).
 
@@ -119,7 +119,7 @@ def geometry_sym(
 
 
 @lru_cache(maxsize=64)
-def igm_function(robot: Robot, model: str = "I") -> ca.Function:
+def igm_function(robot: Robot, model: GeometricModel = "I") -> ca.Function:
     """CasADi Function ``igm(pose (6,)) -> (lengths (m,), W (6, m))`` for the robot's geometry."""
     X = ca.SX.sym("X", 6)
     lengths, _, W = geometry_sym(robot, X, model)
@@ -127,7 +127,7 @@ def igm_function(robot: Robot, model: str = "I") -> ca.Function:
 
 
 @lru_cache(maxsize=64)
-def wrench_function(robot: Robot, model: str = "I") -> ca.Function:
+def wrench_function(robot: Robot, model: GeometricModel = "I") -> ca.Function:
     """CasADi Function ``W(pose (6,)) -> (6, m)``."""
     X = ca.SX.sym("X", 6)
     _, _, W = geometry_sym(robot, X, model)
@@ -135,7 +135,7 @@ def wrench_function(robot: Robot, model: str = "I") -> ca.Function:
 
 
 @lru_cache(maxsize=64)
-def lengths_function(robot: Robot, model: str = "I") -> ca.Function:
+def lengths_function(robot: Robot, model: GeometricModel = "I") -> ca.Function:
     """CasADi Function ``lengths(pose (6,), exit_points (3m,)) -> (m,)`` (exit points symbolic)."""
     X = ca.SX.sym("X", 6)
     a = ca.SX.sym("a", 3 * robot.m)
@@ -145,7 +145,8 @@ def lengths_function(robot: Robot, model: str = "I") -> ca.Function:
     )
 
 
-def evaluate_igm(robot: Robot, pose: npt.ArrayLike, model: str = "I") -> tuple[Array, Array]:
+def evaluate_igm(robot: Robot, pose: npt.ArrayLike,
+                 model: GeometricModel = "I") -> tuple[Array, Array]:
     """Numeric IGM via CasADi: (lengths (m,), W (6, m)) at one pose (6,)."""
     out = igm_function(robot, check_model(model))(np.asarray(pose, dtype=float))
     return np.asarray(out[0]).ravel(), np.asarray(out[1])

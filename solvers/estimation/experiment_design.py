@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
@@ -40,13 +41,18 @@ from models.errors import InvalidInputError
 from models.kinematics import cable_lengths, wrench_matrix
 from models.robot import Robot
 from solvers.estimation.calibration import (
-    CALIBRATION_MODELS,
     DEFAULT_FIXED,
+    CalibrationModel,
     _Layout,
     _residual_function,
+    check_calibration_model,
+    geometric_model,
     minimum_poses,
     parse_fixed,
 )
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 Array = npt.NDArray[np.float64]
 
@@ -88,7 +94,7 @@ class ExpectedAccuracy:
     poorly_determined: tuple[str, ...]
     encoder_noise: float
     n_poses: int
-    model: str
+    model: CalibrationModel
     fixed: tuple[str, ...]
 
 
@@ -107,12 +113,6 @@ class PoseDesign:
     feasible_candidates: int
     target_std: float | None
     target_reached: bool
-
-
-def _check_model(model: str) -> str:
-    if model not in CALIBRATION_MODELS:
-        raise InvalidInputError(f"expected one of {CALIBRATION_MODELS}", "model")
-    return model
 
 
 def _poses(poses: npt.ArrayLike) -> Array:
@@ -135,7 +135,7 @@ def _tensions(robot: Robot, X: Array, mass: float | None) -> Array:
     return t_c + np.einsum("nij,nj->ni", np.linalg.pinv(W), rhs)
 
 
-def pose_blocks(robot: Robot, poses: npt.ArrayLike, *, model: str = "M1",
+def pose_blocks(robot: Robot, poses: npt.ArrayLike, *, model: CalibrationModel = "M1",
                 fixed: Sequence[str] = DEFAULT_FIXED, known_orientations: bool = False,
                 mass: float | None = None) -> tuple[Array, Array, tuple[str, ...]]:
     """Per-pose Jacobian blocks at the robot's nominal parameters.
@@ -143,7 +143,7 @@ def pose_blocks(robot: Robot, poses: npt.ArrayLike, *, model: str = "M1",
     Returns (J_θ (n, m, p) w.r.t. θ = [A_free, l_0], J_X (n, m, d) w.r.t. the pose's own d
     coordinates (6, or 3 with known orientations), names of θ (p,)).
     """
-    model = _check_model(model)
+    model = check_calibration_model(model)
     X = _poses(poses)
     m = robot.m
     fixed_idx = parse_fixed(tuple(fixed), m)
@@ -151,8 +151,7 @@ def pose_blocks(robot: Robot, poses: npt.ArrayLike, *, model: str = "M1",
     layout = _Layout(m, 1, fixed_idx, free, False, bool(known_orientations))
     fun = _residual_function(robot, model, layout, 1000.0)
     A = np.asarray(robot.exit_points, dtype=float).ravel()
-    geo = "I" if model == "M1" else "II"
-    lengths = cable_lengths(robot, X, geo)  # type: ignore[arg-type]
+    lengths = cable_lengths(robot, X, geometric_model(model))
     tens = _tensions(robot, X, mass) if model == "M3" else np.zeros_like(lengths)
     p_rob = len(free) + m
     d = layout.pose_dofs
@@ -200,7 +199,7 @@ def expected_accuracy(
     poses: npt.ArrayLike,
     encoder_noise: float = 1e-4,
     *,
-    model: str = "M1",
+    model: CalibrationModel = "M1",
     fixed: Sequence[str] = DEFAULT_FIXED,
     known_orientations: bool = False,
     mass: float | None = None,
@@ -263,7 +262,7 @@ def expected_accuracy(
 
 def candidate_poses(robot: Robot, *, grid: int = 6,
                     tilt: float | Sequence[float] = (0.15, 0.3, 0.5), margin: float = 0.15,
-                    mass: float | None = None, model: str = "M1") -> tuple[Array, int]:
+                    mass: float | None = None, model: CalibrationModel = "M1") -> tuple[Array, int]:
     """Candidate poses inside the wrench-feasible workspace, and how many were generated.
 
     Positions on a grid³ over the frame box shrunk by ``margin`` [m] on every side (the lower
@@ -294,8 +293,7 @@ def candidate_poses(robot: Robot, *, grid: int = 6,
                 o[k] = sgn * mag
                 orient.append(o)
     X = np.concatenate([np.c_[P, np.tile(o, (P.shape[0], 1))] for o in orient])
-    geo = "I" if model == "M1" else "II"
-    W = wrench_matrix(robot, X, geo)  # type: ignore[arg-type]
+    W = wrench_matrix(robot, X, geometric_model(model))
     b = dynamic_wrench(robot, X, mass=mass)
     _, status, margin_t, _, _ = distribute_batch_detailed(robot, W, b)
     ok = (status == 0) & np.isfinite(margin_t)
@@ -311,7 +309,7 @@ def design_poses(
     max_poses: int = 60,
     criterion: str = "D",
     candidates: npt.ArrayLike | None = None,
-    model: str = "M1",
+    model: CalibrationModel = "M1",
     fixed: Sequence[str] = DEFAULT_FIXED,
     known_orientations: bool = False,
     mass: float | None = None,
@@ -326,7 +324,7 @@ def design_poses(
     candidate closest to the workspace centre. ``candidates`` (k, 6): your own candidate poses
     instead of :func:`candidate_poses` (grid, tilt); they are filtered the same way.
     """
-    model = _check_model(model)
+    model = check_calibration_model(model)
     if criterion not in CRITERIA:
         raise InvalidInputError(f"expected one of {CRITERIA}", "criterion")
     if n_poses is None and target_std is None:
@@ -438,17 +436,17 @@ def monte_carlo_accuracy(robot: Robot, poses: npt.ArrayLike, encoder_noise: floa
     return np.asarray(np.std(np.asarray(est), axis=0, ddof=1), dtype=float)
 
 
-def _filter_feasible(robot: Robot, X: Array, mass: float | None, model: str) -> Array:
+def _filter_feasible(robot: Robot, X: Array, mass: float | None,
+                     model: CalibrationModel) -> Array:
     from solvers.trajectory._physics import distribute_batch_detailed
 
-    geo = "I" if model == "M1" else "II"
-    W = wrench_matrix(robot, X, geo)  # type: ignore[arg-type]
+    W = wrench_matrix(robot, X, geometric_model(model))
     b = dynamic_wrench(robot, X, mass=mass)
     _, status, _, _, _ = distribute_batch_detailed(robot, W, b)
     return X[status == 0]
 
 
-def design_figure(robot: Robot, design: PoseDesign) -> object:
+def design_figure(robot: Robot, design: PoseDesign) -> Figure:
     """matplotlib Figure (Agg, no pyplot): the designed poses in the frame (top and side views,
     tilted poses marked) and the expected std of every exit-point coordinate [mm]."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -493,7 +491,7 @@ def design_png(robot: Robot, design: PoseDesign) -> bytes:
 
     fig = design_figure(robot, design)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)  # type: ignore[attr-defined]
+    fig.savefig(buf, format="png", dpi=110)
     return buf.getvalue()
 
 

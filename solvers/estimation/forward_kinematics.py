@@ -32,6 +32,7 @@ import numpy as np
 import numpy.typing as npt
 
 from models.errors import InvalidInputError
+from models.kinematics import GeometricModel
 from models.robot import Robot
 from solvers.estimation.casadi_models import check_model, geometry_sym
 
@@ -60,7 +61,7 @@ class FKResult:
 
 @lru_cache(maxsize=64)
 def _fk_functions(
-    robot: Robot, model: str, elastic: bool, steps: int
+    robot: Robot, model: GeometricModel, elastic: bool, steps: int
 ) -> tuple[ca.Function, ca.Function]:
     """(step function, residual function) for the robot; both map v = [X, l_meas, t]."""
     m = robot.m
@@ -113,7 +114,7 @@ class ForwardKinematics:
     def __init__(
         self,
         robot: Robot,
-        model: str = "I",
+        model: GeometricModel = "I",
         elastic: bool = False,
         *,
         tol_step: float = 1e-9,

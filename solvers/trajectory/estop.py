@@ -47,7 +47,7 @@ from solvers.trajectory import _ruckig
 from solvers.trajectory._euler import body_to_euler_rates
 from solvers.trajectory._physics import distribute_batch, hold_tensions, least_norm
 from solvers.trajectory.checks import profile_extrema, sample_times
-from solvers.trajectory.elastodynamic import resolve_stop_model, simulate
+from solvers.trajectory.elastodynamic import LengthCommand, resolve_stop_model, simulate
 from solvers.trajectory.point_to_point import as_state
 from solvers.trajectory.sampling import sample
 from solvers.trajectory.types import (
@@ -183,7 +183,7 @@ BRAKE_PROFILES = ("torque_ramp", "constant")
 
 
 def _brake_command(robot: Robot, state: MotionState, brake_time: float,
-                   profile: str = "torque_ramp") -> Callable[[float], tuple[Array, Array]] | None:
+                   profile: str = "torque_ramp") -> LengthCommand | None:
     """Winch motion while the brakes engage: from l̇(0) = −Wᵀ v0 to rest at ``brake_time``.
 
     "torque_ramp": the brake torque, hence the winch deceleration, rises linearly from 0 at the
@@ -211,7 +211,7 @@ def _brake_command(robot: Robot, state: MotionState, brake_time: float,
 
 
 def _length_command(robot: Robot, traj: Trajectory, model: GeometricModel, step: float
-                    ) -> Callable[[float], tuple[Array, Array]]:
+                    ) -> LengthCommand:
     """Winch command for the elastic model: (l(X_d(t)) − l(X_d(0)), l̇(X_d(t))), interpolated."""
     h = step / 2.0
     times = sample_times(traj.duration, h)
@@ -228,6 +228,20 @@ def _length_command(robot: Robot, traj: Trajectory, model: GeometricModel, step:
         return L[i] * (1 - f) + L[i + 1] * f, (L[i + 1] - L[i]) / (times[i + 1] - times[i])
 
     return command
+
+
+def _simulate_stop(robot: Robot, state: MotionState, mass: float | None, stop_model: StopModel,
+                   step: float, duration: float, command: LengthCommand | None
+                   ) -> ElasticResponse:
+    """The elasto-dynamic prediction of a stop (model I cables): from ``state`` with the tensions
+    that hold it, for ``duration`` [s] at ``step`` [s], under the winch ``command`` (None: locked
+    at once), with ``stop_model``'s damping, drive stiffness, dead lengths and sensor filter."""
+    return simulate(robot, state.pose, state.twist, initial_tensions(robot, state, "I", mass),
+                    duration=duration, step=step, model="I", mass=mass, command=command,
+                    damping_ratio=stop_model.damping_ratio,
+                    sensor_time_constant=stop_model.sensor_time_constant,
+                    drive_stiffness=stop_model.drive_stiffness,
+                    dead_lengths=stop_model.dead_lengths)
 
 
 def plan_emergency_stop(
@@ -323,15 +337,9 @@ def plan_emergency_stop(
                                 brake_profile=brake_profile, drive_stiffness=drive_stiffness,
                                 dead_lengths=dead_lengths,
                                 sensor_time_constant=sensor_time_constant)
-        elastic_kw = dict(model="I", mass=mass, damping_ratio=sm.damping_ratio,
-                          sensor_time_constant=sm.sensor_time_constant,
-                          drive_stiffness=sm.drive_stiffness, dead_lengths=sm.dead_lengths,
-                          step=elastic_step)
     if strat is StopStrategy.IMMEDIATE:
-        t0 = initial_tensions(robot, st, "I", mass)
-        resp = simulate(robot, st.pose, st.twist, t0, duration=elastic_duration,
-                        command=_brake_command(robot, st, sm.brake_time, sm.brake_profile),
-                        **elastic_kw)  # type: ignore[arg-type]
+        resp = _simulate_stop(robot, st, mass, sm, elastic_step, elastic_duration,
+                              _brake_command(robot, st, sm.brake_time, sm.brake_profile))
         stop_pose = st.pose.copy()
         stop_pose[:3] += resp.pose[-1, :3] - st.pose[:3]
         ok = bool(np.all(resp.tensions <= robot.t_max) and np.all(resp.tensions >= robot.t_min))
@@ -346,13 +354,13 @@ def plan_emergency_stop(
             message=(f"brakes engaged at t = 0 ({sm.brake_profile}, {sm.brake_time} s); "
                      f"elasto-dynamic prediction (model I cables, stop model '{sm.name}')"))
 
-    kw = dict(window=window if strat is StopStrategy.WINDOW else None,
-              max_angular_jerk=max_angular_jerk,
-              max_angular_acceleration=max_angular_acceleration)
+    stop_window = window if strat is StopStrategy.WINDOW else None
     search = strat is StopStrategy.SHORTEST_FEASIBLE
 
     def attempt(scale: float) -> _Attempt:
-        traj = plan_controlled_stop(st, max_jerk * scale, max_acceleration * scale, **kw)  # type: ignore[arg-type]
+        traj = plan_controlled_stop(st, max_jerk * scale, max_acceleration * scale,
+                                    window=stop_window, max_angular_jerk=max_angular_jerk,
+                                    max_angular_acceleration=max_angular_acceleration)
         return _evaluate(robot, traj, scale, check=feasibility or search, period=period,
                          model=model, mass=mass, skip_outside=search)
 
@@ -381,11 +389,9 @@ def plan_emergency_stop(
         status = StopStatus.FEASIBLE if best.feasible else StopStatus.INFEASIBLE
     soft: ElasticResponse | None = None
     if elastic:
-        t0 = initial_tensions(robot, st, "I", mass)
-        soft = simulate(robot, st.pose, st.twist, t0, duration=max(elastic_duration,
-                        traj.duration + 0.1),
-                        command=_length_command(robot, traj, "I", elastic_step),
-                        **elastic_kw)  # type: ignore[arg-type]
+        soft = _simulate_stop(robot, st, mass, sm, elastic_step,
+                              max(elastic_duration, traj.duration + 0.1),
+                              _length_command(robot, traj, "I", elastic_step))
     return StopPlan(
         strategy=strat, status=status, stop_time=traj.duration, stop_distance=dist,
         stop_pose=stop_pose, peak_deceleration=peak, max_jerk=max_jerk * scale,

@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from models.errors import InvalidInputError
+from models.kinematics import GeometricModel
 
 if TYPE_CHECKING:
     from solvers.trajectory.path import Path
@@ -386,7 +387,7 @@ class SampledTrajectory:
     feasibility: FeasibilityStatus
     first_infeasible: int
     min_margin: float
-    model: str
+    model: GeometricModel
     mass: float
     tension_method: str
     worst_time: float = float("nan")

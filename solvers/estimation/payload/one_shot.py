@@ -56,7 +56,7 @@ def estimate_payload(
     poses: npt.ArrayLike,
     tensions: npt.ArrayLike,
     *,
-    model: str = "I",
+    model: GeometricModel = "I",
     accelerations: npt.ArrayLike | None = None,
     bounds: bool = True,
     tension_std: float | npt.ArrayLike | None = None,
@@ -92,7 +92,7 @@ def estimate_payload(
     Returns:
         PayloadEstimate (status, std, covariance, per-component observability).
     """
-    geometry = check_model(model)
+    model = check_model(model)  # at run time a caller may pass any string
     check_robot(robot)
     if inertia_passes < 0:
         raise InvalidInputError("must be ≥ 0", "inertia_passes")
@@ -102,26 +102,26 @@ def estimate_payload(
         single = single_or_none(robot, poses, tensions) if static else None
         if single is not None:
             X1, t1 = single
-            est = _single_compiled(robot, X1, t1, geometry, sigma_t, known, prior, box, min_mass)
+            est = _single_compiled(robot, X1, t1, model, sigma_t, known, prior, box, min_mass)
             if est is not None:
                 return est
-            return _single_static(robot, X1, t1, geometry, sigma_t, known, prior, box, min_mass)
+            return _single_static(robot, X1, t1, model, sigma_t, known, prior, box, min_mass)
         X, t = validate(robot, poses, tensions)
     else:
         X, t = validate(robot, poses, tensions)
         sigma_t, known = noise_std(robot, tension_std, tension_noise, t)
         prior, box = nominal_theta(robot, prior_com), platform_box(robot, bounds)
         if static and X.shape[0] == 1:
-            return _single_static(robot, X[0], t[0], geometry, sigma_t[0], known, prior, box,
+            return _single_static(robot, X[0], t[0], model, sigma_t[0], known, prior, box,
                                   min_mass)
     acc = motion(accelerations, X.shape[0], "accelerations")
     twist = motion(twists, X.shape[0], "twists")
-    info = information(robot, X, t, geometry, sigma_t, acc, twist)
+    info = information(robot, X, t, model, sigma_t, acc, twist)
     est, theta = _estimate_from(info, prior, box, min_mass, known)
     for _ in range(0 if static else inertia_passes):
         if not theta[0] > 0:
             break
-        info = information(robot, X, t, geometry, sigma_t, acc, twist, theta_ref=theta)
+        info = information(robot, X, t, model, sigma_t, acc, twist, theta_ref=theta)
         est, theta = _estimate_from(info, prior, box, min_mass, known)
     return est
 

@@ -10,6 +10,7 @@ import numpy.typing as npt
 
 from models.errors import InvalidInputError
 from models.fastpath import kernel
+from models.kinematics import GeometricModel
 from models.robot import Robot
 from solvers.estimation.casadi_models import check_model
 from solvers.estimation.payload.compiled import POST, STATIC, PostBuffer, StaticBuffer, scalar
@@ -63,7 +64,7 @@ class RecursivePayloadEstimator:
         self,
         robot: Robot,
         forgetting: float = 0.99,
-        model: str = "I",
+        model: GeometricModel = "I",
         *,
         bounds: bool = True,
         tension_std: float | npt.ArrayLike | None = None,

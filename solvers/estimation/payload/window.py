@@ -6,6 +6,7 @@ import numpy as np
 import numpy.typing as npt
 
 from models.errors import InvalidInputError
+from models.kinematics import GeometricModel
 from models.robot import Robot
 from solvers.estimation.casadi_models import check_model
 from solvers.estimation.payload.inputs import (
@@ -33,7 +34,7 @@ def estimate_payload_series(
     tensions: npt.ArrayLike,
     *,
     window: int = 1,
-    model: str = "I",
+    model: GeometricModel = "I",
     accelerations: npt.ArrayLike | None = None,
     bounds: bool = True,
     tension_std: float | npt.ArrayLike | None = None,
@@ -48,7 +49,7 @@ def estimate_payload_series(
     :func:`~solvers.estimation.payload.one_shot.estimate_payload` (nominal rotational inertia).
     The std uses σ_t when given, else the residual scale of the window.
     """
-    geometry = check_model(model)
+    model = check_model(model)  # at run time a caller may pass any string
     check_robot(robot)
     if window < 1:
         raise InvalidInputError("must be ≥ 1", "window")
@@ -57,7 +58,7 @@ def estimate_payload_series(
     sigma_t, known = noise_std(robot, tension_std, tension_noise, t)
     acc = motion(accelerations, n, "accelerations")
     twist = motion(twists, n, "twists")
-    info = information(robot, X, t, geometry, sigma_t, acc, twist)
+    info = information(robot, X, t, model, sigma_t, acc, twist)
 
     def windowed(a: Array) -> Array:
         c = np.cumsum(a, axis=0)
