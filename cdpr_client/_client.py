@@ -18,6 +18,7 @@ from pydantic import BaseModel
 
 from api_schemas.auth import (
     AuditList,
+    ScopeName,
     StreamTicket,
     StreamTicketRequest,
     TokenCreate,
@@ -25,7 +26,7 @@ from api_schemas.auth import (
     TokenOut,
     TokenSecret,
 )
-from api_schemas.common import Health
+from api_schemas.common import GeometricModel, Health
 from api_schemas.estimation import (
     CalibrationList,
     CalibrationRequest,
@@ -60,6 +61,7 @@ from api_schemas.robots import (
     Deleted,
     RobotCreateRequest,
     RobotDetail,
+    RobotFileFormat,
     RobotList,
     RobotUpdateRequest,
     RobotVersions,
@@ -144,16 +146,16 @@ class _Api:
         return _Req("GET", f"/robots/{robot_id}/versions", RobotVersions)
 
     @staticmethod
-    def create(definition: dict[str, Any] | None, text: str | None, fmt: str,
+    def create(definition: dict[str, Any] | None, text: str | None, fmt: RobotFileFormat,
                robot_id: str | None) -> _Req[RobotDetail]:
-        body = RobotCreateRequest(definition=definition, text=text, format=fmt,  # type: ignore[arg-type]
+        body = RobotCreateRequest(definition=definition, text=text, format=fmt,
                                   id=robot_id)
         return _Req("POST", "/robots", RobotDetail, _body(body), idempotent=False)
 
     @staticmethod
-    def update(robot_id: str, definition: dict[str, Any] | None, text: str | None, fmt: str,
-               expected_version: int | None) -> _Req[RobotDetail]:
-        body = RobotUpdateRequest(definition=definition, text=text, format=fmt,  # type: ignore[arg-type]
+    def update(robot_id: str, definition: dict[str, Any] | None, text: str | None,
+               fmt: RobotFileFormat, expected_version: int | None) -> _Req[RobotDetail]:
+        body = RobotUpdateRequest(definition=definition, text=text, format=fmt,
                                   expected_version=expected_version)
         return _Req("PUT", f"/robots/{robot_id}", RobotDetail, _body(body), idempotent=False)
 
@@ -239,8 +241,8 @@ class _Api:
         return _Req("GET", "/tokens", TokenList)
 
     @staticmethod
-    def create_token(name: str, scopes: list[str]) -> _Req[TokenSecret]:
-        body = TokenCreate(name=name, scopes=scopes)  # type: ignore[arg-type]
+    def create_token(name: str, scopes: list[ScopeName]) -> _Req[TokenSecret]:
+        body = TokenCreate(name=name, scopes=scopes)
         return _Req("POST", "/tokens", TokenSecret, _body(body), idempotent=False)
 
     @staticmethod
@@ -306,6 +308,43 @@ class _Base:
         host = parts.hostname or "127.0.0.1"
         netloc = f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
         return urlunsplit((parts.scheme, netloc, parts.path, "", ""))
+
+
+@dataclass(frozen=True)
+class _Post(Generic[T]):
+    """A typed POST under ``/robots/{id}/``: the path, the wire request model (the body is
+    validated client-side), the response model and whether a retry is safe."""
+
+    path: str
+    request_model: type[BaseModel]
+    response_model: type[T]
+    idempotent: bool = True
+
+    def __call__(self, robot_id: str, request: BaseModel | None,
+                 fields: dict[str, Any]) -> _Req[T]:
+        return _Api.typed(robot_id, self.path, self.request_model, self.response_model,
+                          request, fields, self.idempotent)
+
+
+class _Posts:
+    """The typed POSTs of both clients, each defined once."""
+
+    distribute = _Post("distribute", DistributionRequest, DistributionResponse)
+    polygon = _Post("polygon", PolygonRequest, PolygonResponse)
+    stiffness = _Post("stiffness", StiffnessRequest, StiffnessResponse)
+    workspace = _Post("workspace", WorkspaceRequest, WorkspaceResponse)
+    workspace_plot = _Post("workspace/plot", WorkspaceRequest, WorkspaceResponse)
+    workspace_jobs = _Post("workspace/jobs", WorkspaceRequest, JobInfo, idempotent=False)
+    trajectories_point_to_point = _Post("trajectories/point-to-point", PointToPointRequest,
+                                        TrajectoryResponse)
+    trajectories_path = _Post("trajectories/path", PathRequest, TrajectoryResponse)
+    emergency_stop = _Post("emergency-stop", EstopRequest, EstopResponse)
+    estimation_payload = _Post("estimation/payload", PayloadRequest, PayloadResponse)
+    forward_kinematics = _Post("forward-kinematics", ForwardKinematicsRequest,
+                               ForwardKinematicsResponse)
+    estimation_sessions = _Post("estimation/sessions", SessionCreateRequest, SessionInfo,
+                                idempotent=False)
+    calibration_jobs = _Post("calibration/jobs", CalibrationRequest, JobInfo, idempotent=False)
 
 
 class Client(_Base):
@@ -384,11 +423,11 @@ class Client(_Base):
         return self._call(_Api.versions(robot_id))
 
     def create_robot(self, definition: dict[str, Any] | None = None, *, text: str | None = None,
-                     format: str = "json", robot_id: str | None = None) -> RobotDetail:
+                     format: RobotFileFormat = "json", robot_id: str | None = None) -> RobotDetail:
         return self._call(_Api.create(definition, text, format, robot_id))
 
     def update_robot(self, robot_id: str, definition: dict[str, Any] | None = None, *,
-                     text: str | None = None, format: str = "json",
+                     text: str | None = None, format: RobotFileFormat = "json",
                      expected_version: int | None = None) -> RobotDetail:
         return self._call(_Api.update(robot_id, definition, text, format, expected_version))
 
@@ -397,49 +436,44 @@ class Client(_Base):
 
     # kinematics
     def geometry(self, robot_id: str, pose: list[float] | None = None, *,
-                 model: str = "I") -> GeometryResponse:
+                 model: GeometricModel = "I") -> GeometryResponse:
         return self._call(_Api.compute(robot_id, "geometry", GeometryResponse,
-                                       PoseRequest(pose=pose, model=model)))  # type: ignore[arg-type]
+                                       PoseRequest(pose=pose, model=model)))
 
     def wrench_matrix(self, robot_id: str, pose: list[float] | None = None, *,
-                      model: str = "I") -> WrenchMatrixResponse:
+                      model: GeometricModel = "I") -> WrenchMatrixResponse:
         return self._call(_Api.compute(robot_id, "wrench-matrix", WrenchMatrixResponse,
-                                       PoseRequest(pose=pose, model=model)))  # type: ignore[arg-type]
+                                       PoseRequest(pose=pose, model=model)))
 
     def cable_lengths(self, robot_id: str, poses: list[list[float]], *,
-                      model: str = "I") -> CableLengthsResponse:
+                      model: GeometricModel = "I") -> CableLengthsResponse:
         return self._call(_Api.compute(robot_id, "cable-lengths", CableLengthsResponse,
-                                       CableLengthsRequest(poses=poses, model=model)))  # type: ignore[arg-type]
+                                       CableLengthsRequest(poses=poses, model=model)))
 
     # tension
     def distribute(self, robot_id: str, request: DistributionRequest | None = None,
                    **fields: Any) -> DistributionResponse:
         """Tension distribution; ``fields`` are those of :class:`DistributionRequest`."""
-        return self._call(_Api.typed(robot_id, "distribute", DistributionRequest,
-                                     DistributionResponse, request, fields))
+        return self._call(_Posts.distribute(robot_id, request, fields))
 
     def polygon(self, robot_id: str, request: PolygonRequest | None = None,
                 **fields: Any) -> PolygonResponse:
-        return self._call(_Api.typed(robot_id, "polygon", PolygonRequest, PolygonResponse,
-                                     request, fields))
+        return self._call(_Posts.polygon(robot_id, request, fields))
 
     def stiffness(self, robot_id: str, request: StiffnessRequest | None = None,
                   **fields: Any) -> StiffnessResponse:
-        return self._call(_Api.typed(robot_id, "stiffness", StiffnessRequest,
-                                     StiffnessResponse, request, fields))
+        return self._call(_Posts.stiffness(robot_id, request, fields))
 
     # workspace
     def workspace(self, robot_id: str, request: WorkspaceRequest | None = None,
                   **fields: Any) -> WorkspaceResponse:
         """Synchronous (small) workspace map."""
-        return self._call(_Api.typed(robot_id, "workspace", WorkspaceRequest, WorkspaceResponse,
-                                     request, fields))
+        return self._call(_Posts.workspace(robot_id, request, fields))
 
     def workspace_plot(self, robot_id: str, request: WorkspaceRequest | None = None,
                        **fields: Any) -> bytes:
         """PNG of a synchronous workspace map."""
-        return self._send(_Api.typed(robot_id, "workspace/plot", WorkspaceRequest,
-                                     WorkspaceResponse, request, fields)).content
+        return self._send(_Posts.workspace_plot(robot_id, request, fields)).content
 
     def job_plot(self, job_id: str) -> bytes:
         """PNG of a finished workspace job submitted with ``plot=True``."""
@@ -448,57 +482,42 @@ class Client(_Base):
     def submit_workspace(self, robot_id: str, request: WorkspaceRequest | None = None,
                          **fields: Any) -> JobInfo:
         """Workspace map as a job; follow it with :meth:`wait_job`."""
-        return self._call(_Api.typed(robot_id, "workspace/jobs", WorkspaceRequest, JobInfo,
-                                     request, fields, idempotent=False))
+        return self._call(_Posts.workspace_jobs(robot_id, request, fields))
 
     def point_to_point(self, robot_id: str, request: PointToPointRequest | None = None,
                        **fields: Any) -> TrajectoryResponse:
         """Jerk-limited point-to-point trajectory, sampled at the control period."""
-        req = _Api.typed(robot_id, "trajectories/point-to-point", PointToPointRequest,
-                         TrajectoryResponse, request, fields, idempotent=True)
-        return self._call(req)
+        return self._call(_Posts.trajectories_point_to_point(robot_id, request, fields))
 
     def path_trajectory(self, robot_id: str, request: PathRequest | None = None,
                         **fields: Any) -> TrajectoryResponse:
         """Jerk-limited trajectory along a path, G-code or reference path."""
-        req = _Api.typed(robot_id, "trajectories/path", PathRequest,
-                         TrajectoryResponse, request, fields, idempotent=True)
-        return self._call(req)
+        return self._call(_Posts.trajectories_path(robot_id, request, fields))
 
     def emergency_stop(self, robot_id: str, request: EstopRequest | None = None,
                        **fields: Any) -> EstopResponse:
         """Emergency-stop plan from the current state."""
-        req = _Api.typed(robot_id, "emergency-stop", EstopRequest,
-                         EstopResponse, request, fields, idempotent=True)
-        return self._call(req)
+        return self._call(_Posts.emergency_stop(robot_id, request, fields))
 
     def estimate_payload(self, robot_id: str, request: PayloadRequest | None = None,
                          **fields: Any) -> PayloadResponse:
         """Payload mass and CoM (one shot)."""
-        req = _Api.typed(robot_id, "estimation/payload", PayloadRequest,
-                         PayloadResponse, request, fields, idempotent=True)
-        return self._call(req)
+        return self._call(_Posts.estimation_payload(robot_id, request, fields))
 
     def forward_kinematics(self, robot_id: str, request: ForwardKinematicsRequest | None = None,
                            **fields: Any) -> ForwardKinematicsResponse:
         """Pose from measured cable lengths."""
-        req = _Api.typed(robot_id, "forward-kinematics", ForwardKinematicsRequest,
-                         ForwardKinematicsResponse, request, fields, idempotent=True)
-        return self._call(req)
+        return self._call(_Posts.forward_kinematics(robot_id, request, fields))
 
     def create_session(self, robot_id: str, request: SessionCreateRequest | None = None,
                        **fields: Any) -> SessionInfo:
         """Open a streaming payload-estimation session."""
-        req = _Api.typed(robot_id, "estimation/sessions", SessionCreateRequest,
-                         SessionInfo, request, fields, idempotent=False)
-        return self._call(req)
+        return self._call(_Posts.estimation_sessions(robot_id, request, fields))
 
     def submit_calibration(self, robot_id: str, request: CalibrationRequest | None = None,
                            **fields: Any) -> JobInfo:
         """Self-calibration job; follow it with wait_job."""
-        req = _Api.typed(robot_id, "calibration/jobs", CalibrationRequest,
-                         JobInfo, request, fields, idempotent=False)
-        return self._call(req)
+        return self._call(_Posts.calibration_jobs(robot_id, request, fields))
 
     def add_samples(self, session_id: str, samples: list[dict[str, Any]]) -> SessionInfo:
         body = SessionUpdateRequest.model_validate({"samples": samples})
@@ -564,7 +583,7 @@ class Client(_Base):
         """Named tokens (admin), never their secrets."""
         return self._call(_Api.tokens())
 
-    def create_token(self, name: str, scopes: list[str]) -> TokenSecret:
+    def create_token(self, name: str, scopes: list[ScopeName]) -> TokenSecret:
         """A new named token (admin); ``.token`` is shown this once."""
         return self._call(_Api.create_token(name, scopes))
 
@@ -598,7 +617,7 @@ class Client(_Base):
 
     # stream
     def stream(self, robot_id: str, *, encoding: Encoding = "json", method: str | None = None,
-               nu: float | None = None, model: str | None = None,
+               nu: float | None = None, model: GeometricModel | None = None,
                deadline: float | None = 0.002,
                transport: StreamTransport | None = None,
                stream_url: str | None = None, discover: bool = True) -> Stream:
@@ -693,12 +712,12 @@ class AsyncClient(_Base):
         return await self._call(_Api.versions(robot_id))
 
     async def create_robot(self, definition: dict[str, Any] | None = None, *,
-                           text: str | None = None, format: str = "json",
+                           text: str | None = None, format: RobotFileFormat = "json",
                            robot_id: str | None = None) -> RobotDetail:
         return await self._call(_Api.create(definition, text, format, robot_id))
 
     async def update_robot(self, robot_id: str, definition: dict[str, Any] | None = None, *,
-                           text: str | None = None, format: str = "json",
+                           text: str | None = None, format: RobotFileFormat = "json",
                            expected_version: int | None = None) -> RobotDetail:
         return await self._call(_Api.update(robot_id, definition, text, format, expected_version))
 
@@ -707,103 +726,83 @@ class AsyncClient(_Base):
         return await self._call(_Api.delete(robot_id, expected_version))
 
     async def geometry(self, robot_id: str, pose: list[float] | None = None, *,
-                       model: str = "I") -> GeometryResponse:
+                       model: GeometricModel = "I") -> GeometryResponse:
         return await self._call(_Api.compute(robot_id, "geometry", GeometryResponse,
-                                             PoseRequest(pose=pose, model=model)))  # type: ignore[arg-type]
+                                             PoseRequest(pose=pose, model=model)))
 
     async def wrench_matrix(self, robot_id: str, pose: list[float] | None = None, *,
-                            model: str = "I") -> WrenchMatrixResponse:
+                            model: GeometricModel = "I") -> WrenchMatrixResponse:
         return await self._call(_Api.compute(robot_id, "wrench-matrix", WrenchMatrixResponse,
-                                             PoseRequest(pose=pose, model=model)))  # type: ignore[arg-type]
+                                             PoseRequest(pose=pose, model=model)))
 
     async def cable_lengths(self, robot_id: str, poses: list[list[float]], *,
-                            model: str = "I") -> CableLengthsResponse:
+                            model: GeometricModel = "I") -> CableLengthsResponse:
         return await self._call(_Api.compute(
             robot_id, "cable-lengths", CableLengthsResponse,
-            CableLengthsRequest(poses=poses, model=model)))  # type: ignore[arg-type]
+            CableLengthsRequest(poses=poses, model=model)))
 
     async def distribute(self, robot_id: str, request: DistributionRequest | None = None,
                          **fields: Any) -> DistributionResponse:
-        return await self._call(_Api.typed(robot_id, "distribute", DistributionRequest,
-                                           DistributionResponse, request, fields))
+        return await self._call(_Posts.distribute(robot_id, request, fields))
 
     async def polygon(self, robot_id: str, request: PolygonRequest | None = None,
                       **fields: Any) -> PolygonResponse:
-        return await self._call(_Api.typed(robot_id, "polygon", PolygonRequest,
-                                           PolygonResponse, request, fields))
+        return await self._call(_Posts.polygon(robot_id, request, fields))
 
     async def stiffness(self, robot_id: str, request: StiffnessRequest | None = None,
                         **fields: Any) -> StiffnessResponse:
-        return await self._call(_Api.typed(robot_id, "stiffness", StiffnessRequest,
-                                           StiffnessResponse, request, fields))
+        return await self._call(_Posts.stiffness(robot_id, request, fields))
 
     async def workspace(self, robot_id: str, request: WorkspaceRequest | None = None,
                         **fields: Any) -> WorkspaceResponse:
-        return await self._call(_Api.typed(robot_id, "workspace", WorkspaceRequest,
-                                           WorkspaceResponse, request, fields))
+        return await self._call(_Posts.workspace(robot_id, request, fields))
 
     async def workspace_plot(self, robot_id: str, request: WorkspaceRequest | None = None,
                              **fields: Any) -> bytes:
-        return (await self._send(_Api.typed(robot_id, "workspace/plot", WorkspaceRequest,
-                                            WorkspaceResponse, request, fields))).content
+        return (await self._send(_Posts.workspace_plot(robot_id, request, fields))).content
 
     async def job_plot(self, job_id: str) -> bytes:
         return await self.get_bytes(f"/jobs/{job_id}/plot.png")
 
     async def submit_workspace(self, robot_id: str, request: WorkspaceRequest | None = None,
                                **fields: Any) -> JobInfo:
-        return await self._call(_Api.typed(robot_id, "workspace/jobs", WorkspaceRequest,
-                                           JobInfo, request, fields, idempotent=False))
+        return await self._call(_Posts.workspace_jobs(robot_id, request, fields))
 
     async def point_to_point(self, robot_id: str, request: PointToPointRequest | None = None,
                              **fields: Any) -> TrajectoryResponse:
         """Jerk-limited point-to-point trajectory, sampled at the control period."""
-        req = _Api.typed(robot_id, "trajectories/point-to-point", PointToPointRequest,
-                         TrajectoryResponse, request, fields, idempotent=True)
-        return await self._call(req)
+        return await self._call(_Posts.trajectories_point_to_point(robot_id, request, fields))
 
     async def path_trajectory(self, robot_id: str, request: PathRequest | None = None,
                               **fields: Any) -> TrajectoryResponse:
         """Jerk-limited trajectory along a path, G-code or reference path."""
-        req = _Api.typed(robot_id, "trajectories/path", PathRequest,
-                         TrajectoryResponse, request, fields, idempotent=True)
-        return await self._call(req)
+        return await self._call(_Posts.trajectories_path(robot_id, request, fields))
 
     async def emergency_stop(self, robot_id: str, request: EstopRequest | None = None,
                              **fields: Any) -> EstopResponse:
         """Emergency-stop plan from the current state."""
-        req = _Api.typed(robot_id, "emergency-stop", EstopRequest,
-                         EstopResponse, request, fields, idempotent=True)
-        return await self._call(req)
+        return await self._call(_Posts.emergency_stop(robot_id, request, fields))
 
     async def estimate_payload(self, robot_id: str, request: PayloadRequest | None = None,
                                **fields: Any) -> PayloadResponse:
         """Payload mass and CoM (one shot)."""
-        req = _Api.typed(robot_id, "estimation/payload", PayloadRequest,
-                         PayloadResponse, request, fields, idempotent=True)
-        return await self._call(req)
+        return await self._call(_Posts.estimation_payload(robot_id, request, fields))
 
     async def forward_kinematics(
             self, robot_id: str, request: ForwardKinematicsRequest | None = None,
             **fields: Any) -> ForwardKinematicsResponse:
         """Pose from measured cable lengths."""
-        req = _Api.typed(robot_id, "forward-kinematics", ForwardKinematicsRequest,
-                         ForwardKinematicsResponse, request, fields, idempotent=True)
-        return await self._call(req)
+        return await self._call(_Posts.forward_kinematics(robot_id, request, fields))
 
     async def create_session(self, robot_id: str, request: SessionCreateRequest | None = None,
                              **fields: Any) -> SessionInfo:
         """Open a streaming payload-estimation session."""
-        req = _Api.typed(robot_id, "estimation/sessions", SessionCreateRequest,
-                         SessionInfo, request, fields, idempotent=False)
-        return await self._call(req)
+        return await self._call(_Posts.estimation_sessions(robot_id, request, fields))
 
     async def submit_calibration(self, robot_id: str, request: CalibrationRequest | None = None,
                                  **fields: Any) -> JobInfo:
         """Self-calibration job; follow it with wait_job."""
-        req = _Api.typed(robot_id, "calibration/jobs", CalibrationRequest,
-                         JobInfo, request, fields, idempotent=False)
-        return await self._call(req)
+        return await self._call(_Posts.calibration_jobs(robot_id, request, fields))
 
     async def add_samples(self, session_id: str, samples: list[dict[str, Any]]) -> SessionInfo:
         body = SessionUpdateRequest.model_validate({"samples": samples})
@@ -863,7 +862,7 @@ class AsyncClient(_Base):
     async def tokens(self) -> TokenList:
         return await self._call(_Api.tokens())
 
-    async def create_token(self, name: str, scopes: list[str]) -> TokenSecret:
+    async def create_token(self, name: str, scopes: list[ScopeName]) -> TokenSecret:
         return await self._call(_Api.create_token(name, scopes))
 
     async def rotate_token(self, name: str) -> TokenSecret:
@@ -892,7 +891,7 @@ class AsyncClient(_Base):
             await asyncio.sleep(poll)
 
     def stream(self, robot_id: str, *, encoding: Encoding = "json", method: str | None = None,
-               nu: float | None = None, model: str | None = None,
+               nu: float | None = None, model: GeometricModel | None = None,
                deadline: float | None = 0.002, stream_url: str | None = None,
                discover: bool = True) -> _AsyncStreamOpener:
         """The control stream, opened with ``async with client.stream(...) as s`` (then

@@ -50,6 +50,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from api_schemas.common import ErrorDetail, ErrorResponse
 from models.errors import CdprError, UnsupportedError
 from service.registry import ReadOnlyRobot, RegistryError, RobotNotFound, VersionConflict
+from service.tokens import TokenError
 
 log = logging.getLogger("cdpr.errors")
 
@@ -169,22 +170,30 @@ def validation_details(errors: Sequence[Any]) -> list[ErrorDetail]:
     return details
 
 
+#: domain exception -> (HTTP status, error code), most specific class first; the message and the
+#: field are the exception's own
+_STATUS_OF: tuple[tuple[type[CdprError | RegistryError], int, str], ...] = (
+    (RobotNotFound, 404, "not_found"),
+    (VersionConflict, 409, "version_conflict"),
+    (ReadOnlyRobot, 403, "read_only"),
+    (RegistryError, 422, "invalid_input"),
+    (UnsupportedError, 422, "unsupported"),
+    (CdprError, 422, "invalid_input"),
+)
+#: TokenError.code -> (HTTP status, error code); any other code is an invalid input
+_TOKEN_STATUS = {"not_found": (404, "not_found"), "conflict": (409, "conflict")}
+
+
 def map_exception(exc: BaseException) -> tuple[int, str, str, str | None]:
     """(status, code, message, field) for a domain or service exception."""
     if isinstance(exc, ServiceError):
         return exc.status, exc.code, exc.message, exc.field
-    if isinstance(exc, RobotNotFound):
-        return 404, "not_found", exc.message, exc.field
-    if isinstance(exc, VersionConflict):
-        return 409, "version_conflict", exc.message, exc.field
-    if isinstance(exc, ReadOnlyRobot):
-        return 403, "read_only", exc.message, exc.field
-    if isinstance(exc, RegistryError):
-        return 422, "invalid_input", exc.message, exc.field
-    if isinstance(exc, UnsupportedError):
-        return 422, "unsupported", exc.message, exc.field
-    if isinstance(exc, CdprError):
-        return 422, "invalid_input", exc.message, exc.field
+    if isinstance(exc, TokenError):  # a token operation: the field is always the token's name
+        status, code = _TOKEN_STATUS.get(exc.code, (422, "invalid_input"))
+        return status, code, exc.message, "name"
+    for cls, status, code in _STATUS_OF:
+        if isinstance(exc, cls):
+            return status, code, exc.message, exc.field
     if isinstance(exc, OverflowError | FloatingPointError):
         return 422, "out_of_range", "inputs outside the numerically representable range", None
     return 500, "internal_error", "internal error", None
@@ -248,7 +257,8 @@ def install_error_handlers(app: FastAPI) -> None:
         return error_response(exc.status_code, code, str(exc.detail), None,
                               headers=getattr(exc, "headers", None))
 
-    for cls in (ServiceError, RegistryError, CdprError, OverflowError, FloatingPointError):
+    for cls in (ServiceError, RegistryError, CdprError, TokenError, OverflowError,
+                FloatingPointError):
         app.add_exception_handler(cls, on_domain)
     app.add_exception_handler(RequestValidationError, on_validation)
     app.add_exception_handler(StarletteHTTPException, on_http)

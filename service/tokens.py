@@ -131,6 +131,13 @@ def hash_secret(secret: str, salt: bytes) -> bytes:
     return hashlib.scrypt(secret.encode(), salt=salt, maxmem=64 * 1024 * 1024, **_SCRYPT)
 
 
+def new_secret() -> tuple[str, bytes, bytes]:
+    """(secret, salt, digest): a fresh token secret with its salt and stored hash."""
+    secret = secrets.token_urlsafe(32)
+    salt = secrets.token_bytes(16)
+    return secret, salt, hash_secret(secret, salt)
+
+
 def ensure_schema(db: Database) -> None:
     with db.transaction() as cur:
         for statement in SCHEMA:
@@ -298,9 +305,7 @@ class TokenStore:
         except ValueError as exc:
             raise TokenError("invalid", str(exc)) from None
         token_id = secrets.token_hex(6)
-        secret = secrets.token_urlsafe(32)
-        salt = secrets.token_bytes(16)
-        digest = hash_secret(secret, salt)
+        secret, salt, digest = new_secret()
         with self.db.transaction() as cur:
             old = cur.execute("SELECT revoked_at FROM api_tokens WHERE name = ?",
                               (name,)).fetchone()
@@ -318,9 +323,7 @@ class TokenStore:
     def rotate(self, name: str) -> tuple[TokenInfo, str]:
         """A new secret for ``name`` (same id, name and scopes); the old one stops working
         at once, and streams opened with it are closed."""
-        secret = secrets.token_urlsafe(32)
-        salt = secrets.token_bytes(16)
-        digest = hash_secret(secret, salt)
+        secret, salt, digest = new_secret()
         with self.db.transaction() as cur:
             row = cur.execute("SELECT id FROM api_tokens WHERE name = ? AND revoked_at IS NULL",
                               (name,)).fetchone()

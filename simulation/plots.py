@@ -25,7 +25,19 @@ def _plt() -> Any:
     return plt
 
 
+def _save_time_plot(fig: Any, ax: Any, path: str | Path, ylabel: str, title: str,
+                    **legend: Any) -> Path:
+    """Label a plot over time t [s] (grid, legend with ``legend`` options) and save it."""
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(**legend)
+    return _save(fig, path)
+
+
 def _save(fig: Any, path: str | Path) -> Path:
+    """Save ``fig`` to ``path`` (directories created) and close it."""
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
@@ -41,12 +53,8 @@ def joint_error(records: dict[str, Record], path: str | Path, motor: int = 3,
     fig, ax = plt.subplots(figsize=(8, 4))
     for label, rec in records.items():
         ax.plot(rec.times, rec.error[:, motor] * DEG, lw=0.8, label=label)
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel(f"e_q motor {motor + 1} [deg]")
-    ax.set_title(title or f"Motor {motor + 1} position error")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    return _save(fig, path)
+    return _save_time_plot(fig, ax, path, f"e_q motor {motor + 1} [deg]",
+                           title or f"Motor {motor + 1} position error", fontsize=8)
 
 
 def all_joint_errors(rec: Record, path: str | Path, title: str | None = None) -> Path:
@@ -55,12 +63,7 @@ def all_joint_errors(rec: Record, path: str | Path, title: str | None = None) ->
     fig, ax = plt.subplots(figsize=(8, 4))
     for i in range(rec.error.shape[1]):
         ax.plot(rec.times, rec.error[:, i] * DEG, lw=0.7, label=f"motor {i + 1}")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("e_q [deg]")
-    ax.set_title(title or rec.label)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncol=4)
-    return _save(fig, path)
+    return _save_time_plot(fig, ax, path, "e_q [deg]", title or rec.label, fontsize=7, ncol=4)
 
 
 def joint_statistics_bars(stats: dict[str, dict[str, np.ndarray]], path: str | Path,
@@ -90,12 +93,8 @@ def platform_axis_error(records: dict[str, Record], path: str | Path, axis: int 
     name = "xyz"[axis]
     for label, rec in records.items():
         ax.plot(rec.times, (rec.pose[:, axis] - rec.pose_d[:, axis]) * 1e3, lw=0.9, label=label)
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel(f"e_{name} of P [mm]")
-    ax.set_title(title or f"Platform error along {name}_b")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    return _save(fig, path)
+    return _save_time_plot(fig, ax, path, f"e_{name} of P [mm]",
+                           title or f"Platform error along {name}_b", fontsize=8)
 
 
 def tensions(rec: Record, path: str | Path, bounds: tuple[float, float] | None = None,
@@ -112,12 +111,8 @@ def tensions(rec: Record, path: str | Path, bounds: tuple[float, float] | None =
             ax.axhline(b, color="k", ls=":", lw=0.8)
     if np.isfinite(rec.stop_time):
         ax.axvline(rec.stop_time, color="r", lw=0.8, label="emergency stop")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("t [N]")
-    ax.set_title(title or f"Cable tensions, {rec.label}")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncol=5)
-    return _save(fig, path)
+    return _save_time_plot(fig, ax, path, "t [N]", title or f"Cable tensions, {rec.label}",
+                           fontsize=7, ncol=5)
 
 
 def controller_output(records: dict[str, Record], path: str | Path, motor: int = 3,
@@ -129,12 +124,8 @@ def controller_output(records: dict[str, Record], path: str | Path, motor: int =
         ax.plot(rec.times, rec.torque[:, motor], lw=0.8, label=f"{label} τ_m")
         if np.any(rec.feedforward[:, motor] != 0):
             ax.plot(rec.times, rec.feedforward[:, motor], lw=0.8, ls="--", label=f"{label} τ_ff")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel(f"torque motor {motor + 1} [N·m]")
-    ax.set_title(title or "Control input")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
-    return _save(fig, path)
+    return _save_time_plot(fig, ax, path, f"torque motor {motor + 1} [N·m]",
+                           title or "Control input", fontsize=7)
 
 
 def stop_comparison(records: dict[str, Record], path: str | Path, request: float = 1.0) -> Path:

@@ -23,9 +23,9 @@ from api_schemas.auth import (
 )
 from service.auth import security_of
 from service.deps import CallerDep, StateDep
-from service.errors import ServiceError, not_found
+from service.errors import ServiceError
 from service.stream_tickets import TicketError
-from service.tokens import TokenError, TokenInfo
+from service.tokens import TokenInfo
 
 router = APIRouter(tags=["security"])
 
@@ -40,14 +40,6 @@ def _secret(info: TokenInfo, token: str) -> TokenSecret:
     return TokenSecret(**_out(info).model_dump(), token=token)
 
 
-def _token_error(exc: TokenError) -> ServiceError:
-    if exc.code == "not_found":
-        return not_found(exc.message, "name")
-    if exc.code == "conflict":
-        return ServiceError(409, "conflict", exc.message, "name")
-    return ServiceError(422, "invalid_input", exc.message, "name")
-
-
 @router.get("/tokens", response_model=TokenList, summary="Named tokens (never their secrets)")
 def list_tokens(state: StateDep) -> TokenList:
     return TokenList(tokens=[_out(t) for t in security_of(state).tokens.list()])
@@ -56,31 +48,22 @@ def list_tokens(state: StateDep) -> TokenList:
 @router.post("/tokens", response_model=TokenSecret, status_code=status.HTTP_201_CREATED,
              summary="Create a named token; its secret is in this answer only")
 def create_token(body: TokenCreate, state: StateDep, caller: CallerDep) -> TokenSecret:
-    try:
-        info, token = security_of(state).tokens.create(body.name, list(body.scopes),
-                                                       created_by=caller.name)
-    except TokenError as exc:
-        raise _token_error(exc) from None
+    info, token = security_of(state).tokens.create(body.name, list(body.scopes),
+                                                   created_by=caller.name)
     return _secret(info, token)
 
 
 @router.post("/tokens/{name}/rotate", response_model=TokenSecret,
              summary="New secret for a token (the old one stops working, its streams close)")
 def rotate_token(name: str, state: StateDep) -> TokenSecret:
-    try:
-        info, token = security_of(state).tokens.rotate(name)
-    except TokenError as exc:
-        raise _token_error(exc) from None
+    info, token = security_of(state).tokens.rotate(name)
     return _secret(info, token)
 
 
 @router.delete("/tokens/{name}", response_model=TokenOut,
                summary="Revoke a token now (its open streams are closed with code 4401)")
 def revoke_token(name: str, state: StateDep) -> TokenOut:
-    try:
-        return _out(security_of(state).tokens.revoke(name))
-    except TokenError as exc:
-        raise _token_error(exc) from None
+    return _out(security_of(state).tokens.revoke(name))
 
 
 @router.get("/audit", response_model=AuditList,
