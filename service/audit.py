@@ -135,7 +135,10 @@ class AuditLog:
             batch: list[tuple[Any, ...]] = []
             events: list[threading.Event] = []
             while True:
-                (events if isinstance(item, threading.Event) else batch).append(item)  # type: ignore[arg-type]
+                if isinstance(item, threading.Event):
+                    events.append(item)
+                else:
+                    batch.append(item)
                 try:
                     item = self._queue.get_nowait()
                 except queue.Empty:

@@ -19,6 +19,10 @@ from service.redact import RedactFilter, install_on
 _RESERVED = set(vars(logging.makeLogRecord({}))) | {"message", "asctime", "color_message"}
 
 
+class _OwnHandler(logging.StreamHandler):
+    """The stderr handler this module installs (so a reconfiguration replaces only its own)."""
+
+
 class JsonFormatter(logging.Formatter):
     def format(self, record: logging.LogRecord) -> str:
         out: dict[str, Any] = {
@@ -44,12 +48,11 @@ def configure_logging(level: str = "info", json_logs: bool = True) -> None:
     logger = logging.getLogger("cdpr")
     logger.setLevel(level.upper())
     for h in list(logger.handlers):
-        if getattr(h, "_cdpr", False):
+        if isinstance(h, _OwnHandler):
             logger.removeHandler(h)
-    handler = logging.StreamHandler(sys.stderr)
+    handler = _OwnHandler(sys.stderr)
     handler.setFormatter(JsonFormatter() if json_logs else logging.Formatter(
         "%(asctime)s %(levelname)s %(name)s %(message)s"))
-    handler._cdpr = True  # type: ignore[attr-defined]
     handler.addFilter(RedactFilter())
     logger.addHandler(handler)
     logger.propagate = False
@@ -82,12 +85,11 @@ def configure_worker_logging(level: str = "warning") -> None:
     otherwise logs through :data:`logging.lastResort`, which no filter guards)."""
     root = logging.getLogger()
     for h in list(root.handlers):
-        if getattr(h, "_cdpr", False):
+        if isinstance(h, _OwnHandler):
             root.removeHandler(h)
-    handler = logging.StreamHandler(sys.stderr)
+    handler = _OwnHandler(sys.stderr)
     handler.setFormatter(JsonFormatter())
     handler.addFilter(RedactFilter())
-    handler._cdpr = True  # type: ignore[attr-defined]
     root.addHandler(handler)
     root.setLevel(level.upper())
     logging.lastResort = handler

@@ -32,7 +32,7 @@ import threading
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeGuard
 
 import numpy as np
 
@@ -58,6 +58,11 @@ SCHEMA = (
 _EXIT_POINT_PARAMETER = "A"
 #: length-like definition fields reported in millimetres by :func:`definition_diff`
 _LENGTH_KEYS = ("exit_point", "anchor_point", "dead_length", "radius", "box", "com")
+
+
+def _is_number(value: object) -> TypeGuard[int | float]:
+    """An int or float field value (a bool is not a number here)."""
+    return isinstance(value, int | float) and not isinstance(value, bool)
 
 
 class CalibrationRefused(RegistryError):
@@ -137,9 +142,8 @@ def definition_diff(a: dict[str, Any], b: dict[str, Any]) -> list[dict[str, Any]
         if va == vb:
             continue
         entry: dict[str, Any] = {"field": key, "from": va, "to": vb}
-        numeric = all(isinstance(v, int | float) and not isinstance(v, bool) for v in (va, vb))
-        if numeric:
-            entry["delta"] = float(vb) - float(va)  # type: ignore[arg-type]
+        if _is_number(va) and _is_number(vb):
+            entry["delta"] = float(vb) - float(va)
             if any(part in key for part in _LENGTH_KEYS):
                 entry["delta_mm"] = 1e3 * entry["delta"]
         out.append(entry)

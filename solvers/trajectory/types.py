@@ -262,12 +262,12 @@ class CompactPiecewiseJerk(PiecewiseJerk):
             if starts is None or p is None or v is None or a is None or j is None:
                 raise TypeError("CompactPiecewiseJerk needs phases or all five arrays")
             PiecewiseJerk.__init__(self, starts, p, v, a, j)
-            rows = []
+            rows: list[PhaseRow] = []
             for k in range(p.shape[0]):
                 dt = np.diff(starts[k]).tolist()
                 rows.append((dt, j[k, :-1].tolist(), p[k].tolist(), v[k].tolist(),
                              a[k].tolist(), None))
-            phases = tuple(rows)  # type: ignore[assignment]
+            phases = tuple(rows)
         object.__setattr__(self, "phases", phases)
 
     def __getattr__(self, name: str) -> Array:
@@ -275,10 +275,10 @@ class CompactPiecewiseJerk(PiecewiseJerk):
         if name in ("starts", "p", "v", "a", "j"):
             phases = self.__dict__.get("phases")
             if phases is not None:
-                arrays = phase_rows_to_arrays(phases)
-                for key, arr in zip(("starts", "p", "v", "a", "j"), arrays):
+                named = dict(zip(("starts", "p", "v", "a", "j"), phase_rows_to_arrays(phases)))
+                for key, arr in named.items():
                     object.__setattr__(self, key, arr)
-                return self.__dict__[name]  # type: ignore[no-any-return]
+                return named[name]
         raise AttributeError(name)
 
     @property
