@@ -32,14 +32,15 @@ from solvers.estimation.payload.model import (
 )
 from solvers.estimation.payload.solve import inside, solve_information
 from solvers.estimation.payload.uncertainty import (
-    OBS_TOL,
     estimate_from_covariance,
     finish,
+    information_scale,
     inverse_mass,
     no_data_estimate,
     noise_variance,
     observability_status,
     observable_components,
+    observable_directions,
 )
 
 Array = npt.NDArray[np.float64]
@@ -204,13 +205,10 @@ class RecursivePayloadEstimator:
         violated (the generic path has the bounded QP)."""
         pb = self._post
         H = self._K[0, :4, :4]
-        c = float(H[0, 0])
-        if not c > 1e-300:
-            c = 1.0
+        c = information_scale(float(H[0, 0]))
         lam, V = eigh(H * (1.0 / c))
         lam_l = lam.tolist()
-        thr = OBS_TOL * max(lam_l[3], 1e-300)
-        keep = [v > thr for v in lam_l]
+        keep = observable_directions(lam_l)
         pb.V[...] = V
         pb.w[:] = [1.0 / (v * c) if k else 0.0 for v, k in zip(lam_l, keep, strict=True)]
         pb.eval()

@@ -20,8 +20,10 @@ from solvers.estimation.payload.uncertainty import (
     ALL_OBSERVABLE,
     OBS_TOL,
     Solved,
+    information_scale,
     observability_status,
     observable_components,
+    observable_directions,
 )
 
 Array = npt.NDArray[np.float64]
@@ -70,7 +72,7 @@ def solve_information(H: Array, f: Array, prior: Array, box: Array | None,
     plus the bounds (box (3,) [m] or None, min_mass [kg])."""
     # One scale for all of θ (h = m s per metre of lever is commensurate with m): a near-zero
     # information on h_z stays near zero after scaling (tilt below ~1e-5 rad = unobservable).
-    c = float(H[0, 0]) if H[0, 0] > 1e-300 else 1.0
+    c = information_scale(float(H[0, 0]))
     lam, V = eigh(H * (1.0 / c))
     lo, hi = float(lam[0]), float(lam[-1])
     if lo > OBS_TOL * hi:  # full rank (the common case once orientations vary)
@@ -78,9 +80,8 @@ def solve_information(H: Array, f: Array, prior: Array, box: Array | None,
         theta_f = cov_f @ f
         if box is None or inside(theta_f, box, min_mass):
             return Solved(theta_f, cov_f, ALL_OBSERVABLE, PayloadStatus.OK, 4)
-    thr = OBS_TOL * max(hi, 1e-300)
     lam_l = lam.tolist()
-    keep_l = [v > thr for v in lam_l]
+    keep_l = observable_directions(lam_l)
     cov = (V * np.array([1.0 / (v * c) if k else 0.0 for v, k in zip(lam_l, keep_l, strict=True)])
            ) @ V.T
     theta = cov @ (f - H @ prior)

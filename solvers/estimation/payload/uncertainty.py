@@ -25,6 +25,8 @@ from solvers.estimation.payload.model import (
 Array = npt.NDArray[np.float64]
 
 OBS_TOL = 1e-10  # relative eigenvalue threshold of H for the observable subspace
+#: an information scale or largest eigenvalue below this counts as none (no division by ~0)
+INFORMATION_FLOOR = 1e-300
 COMPONENT_TOL = 1e-6  # a component is unobservable if the null space has more than this on it
 #: |m| below this [kg] is taken as this in 1 / m (so s = h / m stays finite).
 MASS_GUARD = 1e-12
@@ -50,6 +52,18 @@ def guarded_mass(mass: float | Array) -> float | Array:
 def inverse_mass(mass: float) -> float:
     """1 / m [1/kg] with the mass guarded (:func:`guarded_mass`)."""
     return 1.0 / guarded_mass(mass)
+
+
+def information_scale(h00: float) -> float:
+    """The scale c = H[0, 0] that makes H / c commensurate with 1 (1 without information)."""
+    return h00 if h00 > INFORMATION_FLOOR else 1.0
+
+
+def observable_directions(eigenvalues: list[float]) -> list[bool]:
+    """Which eigen-directions of H / c (eigenvalues ascending) carry information: those above
+    OBS_TOL times the largest."""
+    threshold = OBS_TOL * max(eigenvalues[-1], INFORMATION_FLOOR)
+    return [v > threshold for v in eigenvalues]
 
 
 def observable_components(V: Array, keep: Sequence[bool]) -> list[bool]:

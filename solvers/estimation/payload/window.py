@@ -20,6 +20,7 @@ from solvers.estimation.payload.model import PayloadSeries, information, nominal
 from solvers.estimation.payload.solve import bound, outside
 from solvers.estimation.payload.uncertainty import (
     COMPONENT_TOL,
+    INFORMATION_FLOOR,
     OBS_TOL,
     guarded_mass,
     observability_status,
@@ -79,9 +80,9 @@ def _solve_series(
     """Batched :func:`~.solve.solve_information` + delta method over N information sets
     (H (N, 4, 4), f (N, 4), S (N,), counts (N,) samples in each)."""
     n = H.shape[0]
-    c = np.where(H[:, 0, 0] > 1e-300, H[:, 0, 0], 1.0)
+    c = np.where(H[:, 0, 0] > INFORMATION_FLOOR, H[:, 0, 0], 1.0)  # information_scale, batched
     lam, V = np.linalg.eigh(H / c[:, None, None])
-    keep = lam > OBS_TOL * np.maximum(lam[:, -1:], 1e-300)
+    keep = lam > OBS_TOL * np.maximum(lam[:, -1:], INFORMATION_FLOOR)  # observable_directions
     inv_l = np.where(keep, 1.0 / np.where(keep, lam, 1.0), 0.0)
     cov = (V * inv_l[:, None, :]) @ np.swapaxes(V, -1, -2) / c[:, None, None]
     theta = prior + np.einsum("nij,nj->ni", cov, f - H @ prior)
