@@ -39,9 +39,7 @@ class StaticSlots(NamedTuple):
 
     theta: slice  # (4,) single-sample θ = [m, h] ((R h)_z at the prior)
     covms: slice  # (4, 4) covariance of [m, s] for σ = 1 (unobservable parts not yet masked)
-    wrss: slice  # (1,) yₒᵀ Σₒₒ⁻¹ yₒ
-    res: slice  # (1,) ‖r‖_∞ at θ
-    rsq: slice  # (1,) ‖r‖² at θ
+    fit: slice  # (3,) [wrss = yₒᵀ Σₒₒ⁻¹ yₒ, ‖r‖_∞ at θ, ‖r‖² at θ]
     K: slice  # (2, 5, 5) augmented information, weighted / unweighted
     G3: slice  # (3, 4) rows 2–4 of G
     y: slice  # (6,) −W t
@@ -54,12 +52,11 @@ class PostSlots(NamedTuple):
 
     theta: slice  # (4,) θ
     covms: slice  # (4, 4) covariance of [m, s] for σ = 1
-    rss: slice  # (1,) weighted residual quadratic form θₐᵀ K[0] θₐ
-    uss: slice  # (1,) unweighted θₐᵀ K[1] θₐ
+    fit: slice  # (2,) residual quadratic forms θₐᵀ K θₐ [weighted K[0], unweighted K[1]]
 
 
-STATIC = StaticSlots(*_consecutive(4, 16, 1, 1, 1, 50, 12, 6, 9, 1))
-POST = PostSlots(*_consecutive(4, 16, 1, 1))
+STATIC = StaticSlots(*_consecutive(4, 16, 3, 50, 12, 6, 9, 1))
+POST = PostSlots(*_consecutive(4, 16, 2))
 
 
 def scalar(out: Array, slot: slice) -> float:
@@ -132,8 +129,8 @@ def _static_function(robot: Robot, model: GeometricModel) -> ca.Function:
     covms = _delta_covariance(theta, JB @ C @ JB.T)
     r = ca.vertcat(yo, r3)
     out = _pack(
-        STATIC, theta=theta, covms=covms.T, wrss=wrss, res=ca.mmax(ca.fabs(r)),
-        rsq=ca.dot(r, r), K=ca.vertcat(ca.vec(Kw.T), ca.vec(Ku.T)), G3=G3.T,
+        STATIC, theta=theta, covms=covms.T, fit=ca.vertcat(wrss, ca.mmax(ca.fabs(r)), ca.dot(r, r)),
+        K=ca.vertcat(ca.vec(Kw.T), ca.vec(Ku.T)), G3=G3.T,
         y=ca.vertcat(yp[0], yp[1], yp[3:6], yp[2]), R=R.T, yo_max=ca.mmax(ca.fabs(yo)),
     )
     return ca.Function(f"payload_static_{model}", [X, t, s2, prior], [out])
@@ -196,7 +193,7 @@ def _post_function() -> ca.Function:
     theta = prior + cov_theta @ (f - H @ prior)
     ta = ca.vertcat(theta, -1.0)
     out = _pack(POST, theta=theta, covms=_delta_covariance(theta, cov_theta).T,
-                rss=ca.dot(ta, Kw @ ta), uss=ca.dot(ta, Ku @ ta))
+                fit=ca.vertcat(ca.dot(ta, Kw @ ta), ca.dot(ta, Ku @ ta)))
     return ca.Function("payload_post", [Kin, Vin, w, prior], [out])
 
 

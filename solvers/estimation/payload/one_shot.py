@@ -19,7 +19,7 @@ from models.fastpath import kernel
 from models.kinematics import GeometricModel
 from models.robot import GRAVITY, Robot
 from solvers.estimation.casadi_models import check_model
-from solvers.estimation.payload.compiled import STATIC, scalar, thread_buffer
+from solvers.estimation.payload.compiled import STATIC, thread_buffer
 from solvers.estimation.payload.inputs import (
     absolute_noise_setup,
     check_robot,
@@ -157,13 +157,13 @@ def _single_compiled(
     if box is not None and not inside(theta, box, min_mass):
         return None
     obs_l = [abs(v) < COMPONENT_TOL for v in out[STATIC.R][6:9].tolist()]
-    sigma2 = 1.0 if known else max(scalar(out, STATIC.wrss), 0.0) / 3.0
+    wrss, res, rsq = out[STATIC.fit].tolist()
+    sigma2 = 1.0 if known else max(wrss, 0.0) / 3.0
     cov = out[STATIC.covms].reshape(4, 4) * sigma2
     m = float(theta[0])
     return estimate_from_covariance(
         m, theta[1:] * inverse_mass(m), cov, np.array(obs_l), observability_status(all(obs_l)),
-        residual=scalar(out, STATIC.res), sigma2=sigma2, samples=1.0,
-        residual_rms=math.sqrt(max(scalar(out, STATIC.rsq), 0.0)))
+        residual=res, sigma2=sigma2, samples=1.0, residual_rms=math.sqrt(max(rsq, 0.0)))
 
 
 def _single_static(

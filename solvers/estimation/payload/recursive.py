@@ -218,11 +218,12 @@ class RecursivePayloadEstimator:
             return None
         rank = sum(keep)
         dof = 6 * self._count - rank
-        sigma2 = noise_variance(max(scalar(out, POST.rss), 0.0), dof, self._known)
+        rss, uss = out[POST.fit].tolist()
+        sigma2 = noise_variance(max(rss, 0.0), dof, self._known)
         cov = out[POST.covms].reshape(4, 4) * sigma2
         m = float(theta[0])
         return estimate_from_covariance(
             m, theta[1:] * inverse_mass(m), cov, np.array(observable_components(V, keep)),
             observability_status(rank == 4), residual=self._latest_residual(theta),
             sigma2=sigma2, samples=self._count,
-            residual_rms=math.sqrt(max(scalar(out, POST.uss), 0.0) / self._count))
+            residual_rms=math.sqrt(max(uss, 0.0) / self._count))
