@@ -5,24 +5,34 @@ Same method as the Python reference path (:mod:`solvers.tension.polygon`, ``sotd
 
 1. W (6, m) and lengths from the pose (model I: point exit points, from the differences
    A − p − R b; a cable shorter than the length tolerance gives ``SINGULAR`` before any
-   division), or W given (model II, from ``models.fastpath``);
+   division; model II: swivel pulleys, ``models.fastpath`` formulas);
 2. partition parametrisation t = t_p + N λ with λ = (t_j1, t_j2) of the context's free pair:
    one 6×6 LU with partial pivoting of W_B (basic cables), three right-hand sides
    (ill-conditioned → ``FALLBACK``, the caller uses the reference path, which falls back to
    the SVD);
 3. Sutherland–Hodgman clipping of the box of the free cables' bounds by the other 2(m − 2)
    half-planes, deepest cut first (same order, tolerance and labels as the reference), then
-   the consecutive-duplicate merge and the shoelace area centroid;
+   the consecutive-duplicate merge and the shoelace area centroid (``polygon.centroid``,
+   compiled);
 4. SOTDA corners: K(λ) = K_0 + λ_1 K_1 + λ_2 K_2 with K_0 = K_p + K_g + K_a(t_p),
    K_j = K_a(N[:, j]) (per-cable closed form for model I; for model II K_a(c) = −Σ_j (∂W/∂X_j) c
-   from a given derivative D), one 6×6 solve per corner and at the barycenter; only corners
+   from central differences of W), one 6×6 solve per corner and at the barycenter; only corners
    where sym K(λ) is positive definite (Cholesky) are eligible, and the smallest eigenvalue
    of sym K at the result is reported (``UNSTABLE`` when no stable choice exists);
-5. λ = BM, SO or BM + ν (SO − BM), t, ‖W t + w‖∞ and the bound margins (``finish`` fields).
+5. λ = BM, SO or BM + ν (SO − BM), t, ‖W t + w‖∞, the bound margins and the verdict
+   (``solvers.tension.verdict``, compiled) — the ``finish`` fields.
 
 The barycenter (area centroid) is affine invariant, so its tensions do not depend on the
-basis; corners are the same set in any basis. Results are packed into one float and one int
-array (layout: :func:`layout`) so the Python side pays for one boxed return.
+basis; corners are the same set in any basis.
+
+Calling convention (:mod:`solvers.tension.kernel_records`): the two entries
+:func:`cycle_point` (model I) and :func:`cycle_pulleys` (model II) take
+
+    (robot record, request, bounds (2, m), probe_d (2, 6), mode, nu, gravity, fixed, out)
+
+— the per-robot constants in one record, the per-call inputs in one request (pose | wrench |
+controller force), scalars mode / ν / gravity (1: add the gravity wrench) / fixed (1: a cable
+with t_min = t_max) — and fill one output record, read by its named slots, returning the code.
 
 All functions are ``@njit(cache=True, fastmath=False, nogil=True)``; compiled code is cached in
 ``__pycache__`` (see :func:`solvers.tension.warmup`).
@@ -32,7 +42,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 import numba
 import numpy as np
@@ -40,6 +50,39 @@ import numpy.typing as npt
 
 from models.kinematics import short_cable_tolerance as _short_cable_tolerance
 from models.rotation import rotation_tuple as _rotation_tuple
+from solvers.tension import kernel_records as records
+from solvers.tension.kernel_records import (
+    IN_CONTROLLER,
+    IN_POSE,
+    IN_WRENCH,
+    MAX_MAGNITUDE,
+    N_HEADER,
+    O_AREA,
+    O_BM_VALUE,
+    O_CODE,
+    O_CORNER,
+    O_DISPLACEMENT,
+    O_KIND,
+    O_MARGIN_MAX,
+    O_MARGIN_MIN,
+    O_NV,
+    O_RESIDUAL,
+    O_SCALE,
+    O_SO_VALUE,
+    O_STABILITY,
+    O_STABLE,
+    O_VERDICT,
+    R_BASIC,
+    R_FD_STEP,
+    R_GRAVITY,
+    R_J1,
+    R_J2,
+    R_M,
+    R_WEIGHT,
+    OutputLayout,
+    RobotLayout,
+)
+from solvers.tension.polygon import centroid as _centroid
 from solvers.tension.verdict import verdict_code as _verdict_code
 
 Array = npt.NDArray[np.float64]
@@ -49,60 +92,51 @@ F = TypeVar("F", bound=Callable[..., Any])
 BOX_LABEL = 1 << 30
 #: result codes: OK; EMPTY polygon; FALLBACK (ill-conditioned, the reference path decides);
 #: SINGULAR (a cable of ~zero length: W undefined); UNSTABLE (SO modes: no elastically
-#: stable corner, or the selected point is not stable)
-OK, EMPTY, FALLBACK, SINGULAR, UNSTABLE = 0, 1, 2, 3, 4
+#: stable corner, or the selected point is not stable); INVALID (a request entry is not
+#: finite or beyond MAX_MAGNITUDE: the caller's input validation decides)
+OK, EMPTY, FALLBACK, SINGULAR, UNSTABLE, INVALID = 0, 1, 2, 3, 4, 5
 #: selection modes
 MODE_BM, MODE_SO, MODE_IS = 0, 1, 2
 #: polygon kinds, indexed by the KIND_* codes
 KINDS = ("empty", "point", "segment", "polygon")
+#: polygon kinds (index into KINDS) as the kernel reports them
+KIND_EMPTY, KIND_POINT, KIND_SEGMENT, KIND_POLYGON = range(4)
 
 
 def jit(fn: F) -> F:
     return numba.njit(cache=True, fastmath=False, nogil=True)(fn)  # type: ignore[return-value]
 
 
-# --- packed output layout (read and write them by the O_* / I_* names below) ----------------
-# floats: 0 area, 1 so_value, 2 bm_value, 3 displacement (at λ), 4 residual, 5 scale,
-#         6 margin_min, 7 margin_max, 8–13 the wrench w balanced, 14 stability eigenvalue at λ
-#         (SO modes), then arrays (layout(m))
-# ints:   0 code, 1 n_vertices, 2 kind, 3 corner index, 4 stable (SO modes: 1 if the chosen
-#         corner is stable), then active (NV, 2)
-N_SCALARS = 15
-(O_AREA, O_SO_VALUE, O_BM_VALUE, O_DISPLACEMENT, O_RESIDUAL, O_SCALE, O_MARGIN_MIN,
- O_MARGIN_MAX) = range(8)
-OW = 8
-O_STABILITY = 14
-N_ISCALARS = 5
-I_CODE, I_NV, I_KIND, I_CORNER = range(4)
-I_STABLE = 4
-#: polygon kinds (index into KINDS) as the kernel reports them
-KIND_EMPTY, KIND_POINT, KIND_SEGMENT, KIND_POLYGON = range(4)
-
-#: compiled copies of the one rule / formula (tests check them against the reference)
+#: compiled copies of the one rule / formula / layout (tests check them against the reference)
 short_cable_tolerance = numba.njit(cache=True)(_short_cable_tolerance)
 verdict_code = numba.njit(cache=True)(_verdict_code)
+centroid = cast(Callable[[Array, Array], tuple[float, float, float]],
+                numba.njit(cache=True)(_centroid))  # the reference's lists, compiled for arrays
+robot_layout = numba.njit(cache=True)(records.robot_layout)
+output_layout = numba.njit(cache=True)(records.output_layout)
 
 
 @jit
-def layout(m: int) -> tuple[int, ...]:
-    """Offsets (oW, ol, otp, oN, oV, oVT, obc, obt, oso, olam, ot, otq, oK, ocv, total)."""
-    nv = 2 * m + 4
-    oW = N_SCALARS
-    ol = oW + 6 * m
-    otp = ol + m
-    oN = otp + m
-    oV = oN + 2 * m
-    oVT = oV + 2 * nv
-    obc = oVT + nv * m
-    obt = obc + 2
-    oso = obt + m
-    olam = oso + 2
-    ot = olam + 2
-    otq = ot + m
-    oK = otq + m
-    ocv = oK + 108
-    total = ocv + nv
-    return oW, ol, otp, oN, oV, oVT, obc, obt, oso, olam, ot, otq, oK, ocv, total
+def robot_arrays(robot: Array) -> tuple[RobotLayout, Array, Array, Array, Array, Array]:
+    """(layout, exit points A (m, 3), anchors b_i (m, 3), E S (m,), dead lengths (m,),
+    m s_p (3,)) as views of the robot record."""
+    m = int(robot[R_M])
+    rl = robot_layout(m)
+    A = robot[rl.exit_points:rl.exit_points + 3 * m].reshape((m, 3))
+    Bp = robot[rl.anchors:rl.anchors + 3 * m].reshape((m, 3))
+    ES = robot[rl.stiffness:rl.stiffness + m]
+    dead = robot[rl.dead_lengths:rl.dead_lengths + m]
+    mcom = robot[rl.mass_com:rl.mass_com + 3]
+    return rl, A, Bp, ES, dead, mcom
+
+
+@jit
+def request_ok(request: Array) -> bool:
+    """Every request entry finite and within ±MAX_MAGNITUDE."""
+    for i in range(request.shape[0]):  # noqa: SIM110 (numba: a loop, not all(generator))
+        if not abs(request[i]) <= MAX_MAGNITUDE:  # also False for NaN
+            return False
+    return True
 
 
 # --- geometry -------------------------------------------------------------------------------
@@ -318,49 +352,6 @@ def clip_box(x0: float, x1: float, y0: float, y1: float, box_labels: IntArray,
 
 
 @jit
-def centroid(xs: Array, ys: Array, n: int) -> tuple[float, float, float]:
-    """``polygon.centroid`` for the first n corners."""
-    if n == 0:
-        return 0.0, math.nan, math.nan
-    x0, y0 = xs[0], ys[0]
-    a2 = 0.0
-    cx = 0.0
-    cy = 0.0
-    xmin = xmax = xs[0]
-    ymin = ymax = ys[0]
-    for k in range(n):
-        k1 = k + 1 if k + 1 < n else 0
-        xk, yk = xs[k] - x0, ys[k] - y0
-        xn, yn = xs[k1] - x0, ys[k1] - y0
-        cr = xk * yn - xn * yk
-        a2 += cr
-        cx += (xk + xn) * cr
-        cy += (yk + yn) * cr
-        xmin = min(xmin, xs[k])
-        xmax = max(xmax, xs[k])
-        ymin = min(ymin, ys[k])
-        ymax = max(ymax, ys[k])
-    span = max(xmax - xmin, ymax - ymin)
-    if abs(a2) <= 1e-14 * max(span * span, 1e-300) or n < 3:
-        i = 0
-        best = -1.0
-        for k in range(n):
-            dd = (xs[k] - x0) ** 2 + (ys[k] - y0) ** 2
-            if dd > best:
-                best = dd
-                i = k
-        j = 0
-        best = -1.0
-        for k in range(n):
-            dd = (xs[k] - xs[i]) ** 2 + (ys[k] - ys[i]) ** 2
-            if dd > best:
-                best = dd
-                j = k
-        return 0.0, 0.5 * (xs[i] + xs[j]), 0.5 * (ys[i] + ys[j])
-    return 0.5 * abs(a2), x0 + cx / (3.0 * a2), y0 + cy / (3.0 * a2)
-
-
-@jit
 def polygon_partition(tp: Array, N: Array, lo: Array, hi: Array, j1: int, j2: int,
                       xs: Array, ys: Array, ls: IntArray) -> int:
     """``polygon.polygon_from_partition``: corners into xs, ys, ls; returns their count."""
@@ -549,54 +540,73 @@ def stability_eigenvalue(K: Array, l1: float, l2: float) -> float:
 
 # --- one pose -------------------------------------------------------------------------------
 @jit
-def core(W: Array, ln: Array, b: Array, w: Array, lo: Array, hi: Array, j1: int, j2: int,
-         basic: IntArray, mode: int, nu: float, probe: Array, d: Array, kc: Array, D: Array,
-         use_d: bool, Kg: Array, torque: Array, out: Array, iout: IntArray) -> int:
-    """Polygon + selection for a given W; fills out / iout (:func:`layout`); returns the code."""
+def write_geometry(W: Array, ln: Array, w: Array, out: Array) -> OutputLayout:
+    """The wrench w (6,), W (6, m) and the lengths (m,) into the output record (every code
+    reports them); returns the record's layout."""
     m = W.shape[1]
-    oW, ol, otp, oN, oV, oVT, obc, obt, oso, olam, ot, otq, oK, ocv, _ = layout(m)
-    nvmax = 2 * m + 4
+    lay = output_layout(m)
     for r in range(6):
-        out[OW + r] = w[r]
+        out[lay.wrench + r] = w[r]
         for i in range(m):
-            out[oW + r * m + i] = W[r, i]
+            out[lay.W + r * m + i] = W[r, i]
     for i in range(m):
-        out[ol + i] = ln[i]
+        out[lay.lengths + i] = ln[i]
+    return lay
+
+
+@jit
+def core(W: Array, ln: Array, b: Array, w: Array, kc: Array, D: Array, use_d: bool,
+         Kg: Array, robot: Array, bounds: Array, probe_d: Array, mode: int, nu: float,
+         fixed: int, out: Array) -> int:
+    """Polygon + selection for a given W (6, m), lengths, b = R b_i (m, 3), w (6,), cable
+    stiffness kc (m,), ∂W/∂X D (6, 6, m) if use_d, K_g (6, 6); fills the output record and
+    returns the code."""
+    m = W.shape[1]
+    lay = write_geometry(W, ln, w, out)
+    lo, hi = bounds[0], bounds[1]
+    probe, d = probe_d[0], probe_d[1]
+    j1, j2 = int(robot[R_J1]), int(robot[R_J2])
+    basic = np.empty(6, dtype=np.int64)
+    for r in range(6):
+        basic[r] = int(robot[R_BASIC + r])
+    rl = robot_layout(m)
+    torque = robot[rl.torque:rl.torque + m]
+    nvmax = 2 * m + 4
+    out[O_VERDICT] = -1.0
     tp = np.empty(m)
     N = np.empty((m, 2))
     if not partition(W, w, j1, j2, basic, tp, N):
-        iout[I_CODE] = FALLBACK
+        out[O_CODE] = FALLBACK
         return FALLBACK
     for i in range(m):
-        out[otp + i] = tp[i]
-        out[oN + 2 * i] = N[i, 0]
-        out[oN + 2 * i + 1] = N[i, 1]
+        out[lay.particular + i] = tp[i]
+        out[lay.null_basis + 2 * i] = N[i, 0]
+        out[lay.null_basis + 2 * i + 1] = N[i, 1]
     xs = np.empty(nvmax)
     ys = np.empty(nvmax)
     ls = np.empty(nvmax, dtype=np.int64)
     nv = polygon_partition(tp, N, lo, hi, j1, j2, xs, ys, ls)
-    iout[I_NV] = nv
+    out[O_NV] = nv
+    kind = KIND_EMPTY
     if nv == 0:
-        iout[I_CODE] = EMPTY
-        iout[I_KIND] = KIND_EMPTY
+        code = EMPTY
         t = tp
     else:
-        iout[I_CODE] = OK
-        area, bx, by = centroid(xs, ys, nv)
-        iout[I_KIND] = KIND_POINT if nv == 1 else (
-            KIND_SEGMENT if area == 0.0 else KIND_POLYGON)
+        code = OK
+        area, bx, by = centroid(xs[:nv], ys[:nv])
+        kind = KIND_POINT if nv == 1 else (KIND_SEGMENT if area == 0.0 else KIND_POLYGON)
         out[O_AREA] = area
-        out[obc] = bx
-        out[obc + 1] = by
+        out[lay.barycenter] = bx
+        out[lay.barycenter + 1] = by
         for k in range(nv):
-            out[oV + 2 * k] = xs[k]
-            out[oV + 2 * k + 1] = ys[k]
-            iout[N_ISCALARS + 2 * k] = ls[k - 1] if k > 0 else ls[nv - 1]
-            iout[N_ISCALARS + 2 * k + 1] = ls[k]
+            out[lay.vertices + 2 * k] = xs[k]
+            out[lay.vertices + 2 * k + 1] = ys[k]
+            out[lay.active + 2 * k] = ls[k - 1] if k > 0 else ls[nv - 1]
+            out[lay.active + 2 * k + 1] = ls[k]
             for i in range(m):
-                out[oVT + k * m + i] = tp[i] + N[i, 0] * xs[k] + N[i, 1] * ys[k]
+                out[lay.vertex_tensions + k * m + i] = tp[i] + N[i, 0] * xs[k] + N[i, 1] * ys[k]
         for i in range(m):
-            out[obt + i] = tp[i] + N[i, 0] * bx + N[i, 1] * by
+            out[lay.barycenter_tensions + i] = tp[i] + N[i, 0] * bx + N[i, 1] * by
         l1, l2 = bx, by
         if mode != MODE_BM:
             K = np.empty((3, 6, 6))
@@ -604,7 +614,7 @@ def core(W: Array, ln: Array, b: Array, w: Array, lo: Array, hi: Array, j1: int,
             for q in range(3):
                 for r in range(6):
                     for c in range(6):
-                        out[oK + 36 * q + 6 * r + c] = K[q, r, c]
+                        out[lay.stiffness + 36 * q + 6 * r + c] = K[q, r, c]
             # best stable corner (``sotda.best_stable``); none stable: best of all, UNSTABLE
             best = math.inf
             best_any = math.inf
@@ -612,21 +622,22 @@ def core(W: Array, ln: Array, b: Array, w: Array, lo: Array, hi: Array, j1: int,
             ka = 0
             for k in range(nv):
                 f = displacement(K, xs[k], ys[k], probe, d)
-                out[ocv + k] = f
+                out[lay.corner_values + k] = f
                 if abs(f) < best_any:
                     best_any = abs(f)
                     ka = k
                 if abs(f) < best and is_stable(K, xs[k], ys[k]):
                     best = abs(f)
                     kb = k
-            iout[I_STABLE] = 1 if kb >= 0 else 0
+            stable = kb >= 0
+            out[O_STABLE] = 1.0 if stable else 0.0
             if kb < 0:
                 kb = ka
-            iout[I_CORNER] = kb
-            out[O_SO_VALUE] = out[ocv + kb]
+            out[O_CORNER] = kb
+            out[O_SO_VALUE] = out[lay.corner_values + kb]
             out[O_BM_VALUE] = displacement(K, bx, by, probe, d)
-            out[oso] = xs[kb]
-            out[oso + 1] = ys[kb]
+            out[lay.so_lambda] = xs[kb]
+            out[lay.so_lambda + 1] = ys[kb]
             if mode == MODE_SO:
                 l1, l2 = xs[kb], ys[kb]
                 out[O_DISPLACEMENT] = out[O_SO_VALUE]
@@ -636,14 +647,16 @@ def core(W: Array, ln: Array, b: Array, w: Array, lo: Array, hi: Array, j1: int,
                 out[O_DISPLACEMENT] = displacement(K, l1, l2, probe, d)
             eig = stability_eigenvalue(K, l1, l2)
             out[O_STABILITY] = eig
-            if iout[I_STABLE] == 0 or not eig > 0.0:
-                iout[I_CODE] = UNSTABLE
-        out[olam] = l1
-        out[olam + 1] = l2
+            if not stable or not eig > 0.0:
+                code = UNSTABLE
+        out[lay.lam] = l1
+        out[lay.lam + 1] = l2
         t = np.empty(m)
         for i in range(m):
             t[i] = tp[i] + N[i, 0] * l1 + N[i, 1] * l2
-    # finish(): residual, scale, margins, torques
+    out[O_CODE] = code
+    out[O_KIND] = kind
+    # finish(): residual, scale, margins, torques, verdict
     res = 0.0
     wmax = 0.0
     tmax = 0.0
@@ -659,33 +672,33 @@ def core(W: Array, ln: Array, b: Array, w: Array, lo: Array, hi: Array, j1: int,
         rowmax = max(rowmax, rs)
     mmin = math.inf
     mmax = math.inf
+    hmax = 0.0
     for i in range(m):
         tmax = max(tmax, abs(t[i]))
         mmin = min(mmin, t[i] - lo[i])
         mmax = min(mmax, hi[i] - t[i])
-        out[ot + i] = t[i]
-        out[otq + i] = t[i] * torque[i]
+        hmax = max(hmax, hi[i])
+        out[lay.tensions + i] = t[i]
+        out[lay.torques + i] = t[i] * torque[i]
+    scale = 1.0 + wmax + rowmax * tmax
     out[O_RESIDUAL] = res
-    out[O_SCALE] = 1.0 + wmax + rowmax * tmax
+    out[O_SCALE] = scale
     out[O_MARGIN_MIN] = mmin
     out[O_MARGIN_MAX] = mmax
-    return int(iout[I_CODE])
+    if code == OK:
+        out[O_VERDICT] = verdict_code(res, scale, mmin, mmax, hmax,
+                                      fixed != 0 or kind != KIND_POLYGON, math.nan)
+    return code
 
 
 @jit
-def singular(W: Array, ln: Array, w: Array, out: Array, iout: IntArray) -> int:
+def singular(W: Array, ln: Array, w: Array, out: Array) -> int:
     """Report SINGULAR (a cable of ~zero length): W (short columns 0), lengths and w only."""
-    m = W.shape[1]
-    oW, ol = N_SCALARS, N_SCALARS + 6 * m
-    for r in range(6):
-        out[OW + r] = w[r]
-        for i in range(m):
-            out[oW + r * m + i] = W[r, i]
-    for i in range(m):
-        out[ol + i] = ln[i]
-    iout[I_CODE] = SINGULAR
-    iout[I_NV] = 0
-    iout[I_KIND] = KIND_EMPTY
+    write_geometry(W, ln, w, out)
+    out[O_CODE] = SINGULAR
+    out[O_VERDICT] = -1.0
+    out[O_NV] = 0
+    out[O_KIND] = KIND_EMPTY
     return SINGULAR
 
 
@@ -706,53 +719,62 @@ def gravity_stiffness(pose: Array, mcom: Array, g: float) -> Array:
 
 
 @jit
-def total_wrench(w_in: Array, R: Array, grav: bool, mg: float, mcom: Array, g: float) -> Array:
-    """w = w_in (+ w_g = [0, 0, −m g, (R m s_p) × (0, 0, −g)] if grav) (6,)."""
-    w = w_in.copy()
-    if grav:
+def total_wrench(request: Array, R: Array, gravity: int, robot: Array, mcom: Array) -> Array:
+    """w = wrench − controller force (the request's parts, 0 when absent), plus the gravity
+    wrench w_g = [0, 0, −m g, (R m s_p) × (0, 0, −g)] if gravity (6,)."""
+    n = request.shape[0]
+    w = np.zeros(6)
+    for r in range(6):
+        if n > IN_WRENCH:
+            w[r] = request[IN_WRENCH + r]
+        if n > IN_CONTROLLER:
+            w[r] = w[r] - request[IN_CONTROLLER + r]
+    if gravity != 0:
+        g = robot[R_GRAVITY]
         ms0 = R[0, 0] * mcom[0] + R[0, 1] * mcom[1] + R[0, 2] * mcom[2]
         ms1 = R[1, 0] * mcom[0] + R[1, 1] * mcom[1] + R[1, 2] * mcom[2]
-        w[2] += -mg
+        w[2] += -robot[R_WEIGHT]
         w[3] += -g * ms1
         w[4] += g * ms0
     return w
 
 
 @jit
-def cycle_point(pose: Array, w_in: Array, grav: bool, mg: float, A: Array, Bp: Array,
-                ES: Array, dead: Array, lo: Array, hi: Array, j1: int, j2: int,
-                basic: IntArray, mode: int, nu: float, probe: Array, d: Array, mcom: Array,
-                g: float, torque: Array, out: Array, iout: IntArray) -> int:
-    """Model I cycle from the pose: W, polygon, BM / SO corners / IS (see :func:`core`);
-    the wrench balanced is w_in plus, if grav, the gravity wrench (mass mg / g, mcom = m s_p)."""
-    W, ln, b, ok = wrench_point(pose, A, Bp)
-    w = total_wrench(w_in, rotation(pose[3], pose[4], pose[5]), grav, mg, mcom, g)
-    m = A.shape[0]
-    if not ok:
-        return singular(W, ln, w, out, iout)
+def cycle_stiffness(ln: Array, ES: Array, dead: Array, pose: Array, mcom: Array, g: float,
+                    mode: int) -> tuple[Array, Array]:
+    """(k_i = E S / (l_i + dead length) (m,), K_g (6, 6), zero for BM)."""
+    m = ln.shape[0]
     kc = np.empty(m)
     for i in range(m):
         kc[i] = ES[i] / (ln[i] + dead[i])
     Kg = gravity_stiffness(pose, mcom, g) if mode != MODE_BM else np.zeros((6, 6))
-    D = np.zeros((1, 1, 1))
-    return core(W, ln, b, w, lo, hi, j1, j2, basic, mode, nu, probe, d, kc, D, False, Kg,
-                torque, out, iout)
+    return kc, Kg
 
 
 @jit
-def cycle_given(W: Array, ln: Array, D: Array, pose: Array, w: Array, ES: Array, dead: Array,
-                lo: Array, hi: Array, j1: int, j2: int, basic: IntArray, mode: int, nu: float,
-                probe: Array, d: Array, mcom: Array, g: float, torque: Array, out: Array,
-                iout: IntArray) -> int:
-    """Cycle for a given W (any model); D (6, 6, m) = ∂W/∂X_j for SO modes (else unused)."""
-    m = W.shape[1]
-    kc = np.empty(m)
-    for i in range(m):
-        kc[i] = ES[i] / (ln[i] + dead[i])
-    Kg = gravity_stiffness(pose, mcom, g) if mode != MODE_BM else np.zeros((6, 6))
-    b = np.zeros((m, 3))
-    return core(W, ln, b, w, lo, hi, j1, j2, basic, mode, nu, probe, d, kc, D, True, Kg,
-                torque, out, iout)
+def point_cycle(robot: Array, request: Array, bounds: Array, probe_d: Array, mode: int,
+                nu: float, gravity: int, fixed: int, out: Array) -> int:
+    """Model I cycle from the pose (request unchecked): W, polygon, BM / SO corners / IS."""
+    pose = request[IN_POSE:IN_POSE + 6]
+    _, A, Bp, ES, dead, mcom = robot_arrays(robot)
+    W, ln, b, ok = wrench_point(pose, A, Bp)
+    w = total_wrench(request, rotation(pose[3], pose[4], pose[5]), gravity, robot, mcom)
+    if not ok:
+        return singular(W, ln, w, out)
+    kc, Kg = cycle_stiffness(ln, ES, dead, pose, mcom, robot[R_GRAVITY], mode)
+    return core(W, ln, b, w, kc, np.zeros((1, 1, 1)), False, Kg, robot, bounds, probe_d, mode,
+                nu, fixed, out)
+
+
+@jit
+def cycle_point(robot: Array, request: Array, bounds: Array, probe_d: Array, mode: int,
+                nu: float, gravity: int, fixed: int, out: Array) -> int:
+    """Model I (point exit points) cycle: the kernel entry (module doc); INVALID if a request
+    entry is not finite or beyond MAX_MAGNITUDE."""
+    if not request_ok(request):
+        out[O_CODE] = INVALID
+        return INVALID
+    return point_cycle(robot, request, bounds, probe_d, mode, nu, gravity, fixed, out)
 
 
 # --- model II (swivel pulleys) -------------------------------------------------------------
@@ -820,21 +842,29 @@ def mat3(A: Array, B: Array) -> Array:
     return C
 
 
+
 @jit
-def cycle_pulleys(pose: Array, w_in: Array, grav: bool, mg: float, A: Array, Bp: Array,
-                  axis: Array, radius: Array, Rh: Array, h: float, ES: Array, dead: Array,
-                  lo: Array, hi: Array, j1: int, j2: int, basic: IntArray, mode: int,
-                  nu: float, probe: Array, d: Array, mcom: Array, g: float, torque: Array,
-                  out: Array, iout: IntArray) -> int:
-    """Model II cycle from the pose; for SO modes ∂W/∂X_j by central differences (step h:
-    p ± h e_j, R → exp(±h [e_j]x) R with Rh (6, 3, 3) = the +h then −h rotations)."""
+def cycle_pulleys(robot: Array, request: Array, bounds: Array, probe_d: Array, mode: int,
+                  nu: float, gravity: int, fixed: int, out: Array) -> int:
+    """Model II (swivel pulleys) cycle: the kernel entry (module doc). For SO modes ∂W/∂X_j by
+    central differences (step h: p ± h e_j, R → exp(±h [e_j]x) R, the record's rotations);
+    FALLBACK (the reference path decides) if an anchor is on a swivel axis or at its sheave."""
+    if not request_ok(request):
+        out[O_CODE] = INVALID
+        return INVALID
+    rl, A, Bp, ES, dead, mcom = robot_arrays(robot)
     m = A.shape[0]
+    axis = robot[rl.pulley_axis:rl.pulley_axis + 3 * m].reshape((m, 3))
+    radius = robot[rl.pulley_radius:rl.pulley_radius + m]
+    Rh = robot[rl.fd_rotations:rl.fd_rotations + 54].reshape((6, 3, 3))
+    h = robot[R_FD_STEP]
+    pose = request[IN_POSE:IN_POSE + 6]
     R = rotation(pose[3], pose[4], pose[5])
-    w = total_wrench(w_in, R, grav, mg, mcom, g)
+    w = total_wrench(request, R, gravity, robot, mcom)
     W = np.empty((6, m))
     ln = np.empty(m)
     if not wrench_pulleys(pose[0], pose[1], pose[2], R, A, Bp, axis, radius, W, ln):
-        iout[I_CODE] = FALLBACK
+        out[O_CODE] = FALLBACK
         return FALLBACK
     D = np.zeros((6, 6, m))
     if mode != MODE_BM:
@@ -855,81 +885,63 @@ def cycle_pulleys(pose: Array, w_in: Array, grav: bool, mg: float, A: Array, Bp:
                 okm = wrench_pulleys(pose[0], pose[1], pose[2], mat3(Rh[j], R), A, Bp, axis,
                                      radius, Wm, lt)
             if not (okp and okm):
-                iout[I_CODE] = FALLBACK
+                out[O_CODE] = FALLBACK
                 return FALLBACK
             for r in range(6):
                 for i in range(m):
                     D[j, r, i] = (Wp[r, i] - Wm[r, i]) / (2.0 * h)
-    return cycle_given(W, ln, D, pose, w, ES, dead, lo, hi, j1, j2, basic, mode, nu, probe, d,
-                       mcom, g, torque, out, iout)
+    kc, Kg = cycle_stiffness(ln, ES, dead, pose, mcom, robot[R_GRAVITY], mode)
+    return core(W, ln, np.zeros((m, 3)), w, kc, D, True, Kg, robot, bounds, probe_d, mode, nu,
+                fixed, out)
 
 
 # --- batch ----------------------------------------------------------------------------------
 @jit
-def batch_one(p: int, poses: Array, ws: Array, A: Array, Bp: Array, ES: Array, dead: Array,
-              lo: Array, hi: Array, fixed: bool, j1: int, j2: int, basic: IntArray, mode: int,
-              nu: float, probe: Array, d: Array, mcom: Array, g: float, torque: Array,
-              T: Array, codes: IntArray, kinds: IntArray, resid: Array, margin: Array,
-              verdicts: IntArray) -> None:
-    """Pose p of a batch: tensions T[p], kernel code, polygon kind, residual, margin and, for
-    code OK, the verdict (:func:`verdict_code`, ``fixed``: a cable with t_min = t_max)."""
-    m = A.shape[0]
-    lay = layout(m)
-    ot, total = lay[10], lay[-1]  # offsets of t and the total size
-    out = np.zeros(total)
-    iout = np.zeros(N_ISCALARS + 2 * (2 * m + 4), dtype=np.int64)
-    code = cycle_point(poses[p], ws[p], False, 0.0, A, Bp, ES, dead, lo, hi, j1, j2, basic,
-                       mode, nu, probe, d, mcom, g, torque, out, iout)
-    codes[p] = code
-    kinds[p] = iout[I_KIND]
-    verdicts[p] = -1
-    if code in (FALLBACK, SINGULAR):
-        for i in range(m):
-            T[p, i] = lo[i] if code == SINGULAR else math.nan
-        resid[p] = math.nan
-        margin[p] = math.nan
-        return
+def batch_one(p: int, poses: Array, ws: Array, robot: Array, bounds: Array, probe_d: Array,
+              mode: int, nu: float, fixed: int, T: Array, headers: Array) -> None:
+    """Pose p (6,) of a batch balancing ws[p] (6,) (model I): tensions T[p] (m,) and the
+    output record's header headers[p] (N_HEADER,); for FALLBACK / SINGULAR T[p] is NaN /
+    t_min and the residual and margins are NaN."""
+    m = int(robot[R_M])
+    lay = output_layout(m)
+    out = np.zeros(lay.size)
+    request = np.empty(12)
+    for r in range(6):
+        request[IN_POSE + r] = poses[p, r]
+        request[IN_WRENCH + r] = ws[p, r]
+    code = point_cycle(robot, request, bounds, probe_d, mode, nu, 0, fixed, out)
+    failed = code in (FALLBACK, SINGULAR)
     for i in range(m):
-        T[p, i] = out[ot + i]
-    resid[p] = out[O_RESIDUAL]
-    margin[p] = min(out[O_MARGIN_MIN], out[O_MARGIN_MAX])
-    if code == OK:
-        hmax = 0.0
-        for i in range(m):
-            hmax = max(hmax, hi[i])
-        verdicts[p] = verdict_code(out[O_RESIDUAL], out[O_SCALE], out[O_MARGIN_MIN],
-                                   out[O_MARGIN_MAX], hmax,
-                                   fixed or iout[I_KIND] != KIND_POLYGON, math.nan)
+        T[p, i] = (bounds[0, i] if code == SINGULAR else math.nan) if failed else \
+            out[lay.tensions + i]
+    if failed:
+        out[O_RESIDUAL] = math.nan
+        out[O_MARGIN_MIN] = math.nan
+        out[O_MARGIN_MAX] = math.nan
+    for k in range(N_HEADER):
+        headers[p, k] = out[k]
 
 
 @jit
-def batch_serial(poses: Array, ws: Array, A: Array, Bp: Array, ES: Array, dead: Array,
-                 lo: Array, hi: Array, fixed: bool, j1: int, j2: int, basic: IntArray,
-                 mode: int, nu: float, probe: Array, d: Array, mcom: Array, g: float,
-                 torque: Array, T: Array, codes: IntArray, kinds: IntArray, resid: Array,
-                 margin: Array, verdicts: IntArray) -> None:
-    """All poses in order (deterministic)."""
+def batch_serial(poses: Array, ws: Array, robot: Array, bounds: Array, probe_d: Array,
+                 mode: int, nu: float, fixed: int, T: Array, headers: Array) -> None:
+    """All poses in order (deterministic); arguments as :func:`batch_one`."""
     for p in range(poses.shape[0]):
-        batch_one(p, poses, ws, A, Bp, ES, dead, lo, hi, fixed, j1, j2, basic, mode, nu,
-                  probe, d, mcom, g, torque, T, codes, kinds, resid, margin, verdicts)
+        batch_one(p, poses, ws, robot, bounds, probe_d, mode, nu, fixed, T, headers)
 
 
-def _batch_parallel(poses: Array, ws: Array, A: Array, Bp: Array, ES: Array, dead: Array,
-                    lo: Array, hi: Array, fixed: bool, j1: int, j2: int, basic: IntArray,
-                    mode: int, nu: float, probe: Array, d: Array, mcom: Array, g: float,
-                    torque: Array, T: Array, codes: IntArray, kinds: IntArray, resid: Array,
-                    margin: Array, verdicts: IntArray) -> None:
+def _batch_parallel(poses: Array, ws: Array, robot: Array, bounds: Array, probe_d: Array,
+                    mode: int, nu: float, fixed: int, T: Array, headers: Array) -> None:
     for p in numba.prange(poses.shape[0]):
-        batch_one(p, poses, ws, A, Bp, ES, dead, lo, hi, fixed, j1, j2, basic, mode, nu,
-                  probe, d, mcom, g, torque, T, codes, kinds, resid, margin, verdicts)
+        batch_one(p, poses, ws, robot, bounds, probe_d, mode, nu, fixed, T, headers)
 
 
 #: prange over poses (each pose independent, so results equal batch_serial's)
 batch_parallel = numba.njit(cache=True, fastmath=False, nogil=True, parallel=True)(
     _batch_parallel)
 
-__all__ = ["EMPTY", "FALLBACK", "KINDS", "MODE_BM", "MODE_IS", "MODE_SO", "OK", "SINGULAR",
-           "UNSTABLE", "batch_one", "is_stable", "length_tolerance", "rotation",
-           "short_cable_tolerance", "stability_eigenvalue", "verdict_code",
-           "batch_parallel", "batch_serial", "core", "cycle_given", "cycle_point",
-           "cycle_pulleys", "layout", "wrench_point", "wrench_pulleys"]
+__all__ = ["EMPTY", "FALLBACK", "INVALID", "KINDS", "MODE_BM", "MODE_IS", "MODE_SO", "OK",
+           "SINGULAR", "UNSTABLE", "batch_one", "batch_parallel", "batch_serial", "centroid",
+           "core", "cycle_point", "cycle_pulleys", "is_stable", "length_tolerance",
+           "output_layout", "robot_layout", "rotation", "short_cable_tolerance",
+           "stability_eigenvalue", "verdict_code", "wrench_point", "wrench_pulleys"]

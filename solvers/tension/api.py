@@ -57,10 +57,12 @@ from models.statics import gravity_wrench
 from models.stiffness import cable_stiffness, stability_eigenvalue, stiffness_matrix
 from solvers.tension import _kernel as K
 from solvers.tension import closed_form as cf
+from solvers.tension import kernel_records as R
 from solvers.tension import sotda
 from solvers.tension.continuity import DistributionContext, apply_continuity
-from solvers.tension.fast import batch, polygon_fast
+from solvers.tension.fast import batch, kernel_request, polygon_fast
 from solvers.tension.finish import finish
+from solvers.tension.hot_path import distribute_lean
 from solvers.tension.linalg import NonFiniteError, is_finite, pinv, singular_values, svd
 from solvers.tension.polygon import (
     RANK_TOL,
@@ -123,7 +125,7 @@ def _bounds(robot: Robot, t_min: Any, t_max: Any) -> tuple[Array, Array]:
     return lo.astype(float), hi.astype(float)
 
 
-MAX_MAGNITUDE = 1e9  # [SI] larger inputs (poses, wrenches, twists) are rejected as unphysical
+MAX_MAGNITUDE = R.MAX_MAGNITUDE  # [SI] larger inputs (poses, wrenches, twists): unphysical
 
 
 def _vec(value: Any, n: int, name: str) -> Array:
@@ -223,6 +225,12 @@ def distribute(
         InvalidInputError: a malformed input (shape, NaN, range, direction).
         UnsupportedError: a method that does not apply to this robot (named reason).
     """
+    if context is not None and twist is None and acceleration is None and t_min is None \
+            and t_max is None:  # the control cycle: one kernel call (solvers.tension.hot_path)
+        lean = distribute_lean(robot, pose, wrench, external_wrench, controller_force, method,
+                               nu, direction, model, context)
+        if lean is not None:
+            return lean
     meth = _method(method)
     if model not in ("I", "II"):
         raise InvalidInputError(f"unknown geometric model '{model}', expected 'I' or 'II'",
@@ -253,16 +261,17 @@ def distribute(
     point_model = model == "I" or not robot.has_pulleys
     if meth in FAST_METHODS and ctx.use_kernel and robot.dof == 6:
         grav = wrench is None and twist is None and acceleration is None
-        if grav:  # gravity added in the kernel (same expression as ctx.gravity)
-            w_in = np.zeros(6) if external_wrench is None else \
-                _vec(external_wrench, 6, "external_wrench").copy()
-            if controller_force is not None:
-                w_in = w_in - _vec(controller_force, 6, "controller_force")
+        if grav:  # w = external − controller + gravity, in the kernel (as ctx.gravity)
+            request = kernel_request(
+                X, None if external_wrench is None else _vec(external_wrench, 6,
+                                                             "external_wrench"),
+                None if controller_force is None else _vec(controller_force, 6,
+                                                           "controller_force"))
         else:
-            w_in = build_wrench(robot, X, ctx, wrench=wrench, twist=twist,
-                                external_wrench=external_wrench, acceleration=acceleration,
-                                controller_force=controller_force)
-        fast = polygon_fast(robot, X, ctx, meth, w_in, lo, hi, nu, direction, point_model,
+            request = kernel_request(X, build_wrench(
+                robot, X, ctx, wrench=wrench, twist=twist, external_wrench=external_wrench,
+                acceleration=acceleration, controller_force=controller_force))
+        fast = polygon_fast(robot, ctx, meth, request, lo, hi, nu, direction, point_model,
                             grav)
         if fast is not None:
             return fast
@@ -740,7 +749,11 @@ def _kernel_batch(
                 direction if meth in SO_METHODS else DEFAULT_DIRECTION, parallel)
     if out is None:
         return None
-    T, codes, kinds, res, margin, verdicts = out
+    T, headers = out  # per pose: the output record's header (kernel_records.O_* slots)
+    codes = headers[:, R.O_CODE].astype(np.int64)
+    verdicts = headers[:, R.O_VERDICT].astype(np.int64)
+    res = headers[:, R.O_RESIDUAL]
+    margin = np.minimum(headers[:, R.O_MARGIN_MIN], headers[:, R.O_MARGIN_MAX])
     # kernel codes -> statuses; OK poses carry the verdict code (verdict.VERDICTS)
     table = np.empty(len(VERDICTS) + 4, dtype=object)
     table[:] = [*VERDICTS, Status.INFEASIBLE, None, Status.SINGULAR, Status.UNSTABLE]

@@ -4,7 +4,8 @@ intermediate with the corner form), wrapping :mod:`solvers.tension._kernel`.
 :func:`polygon_fast` returns the same :class:`Distribution` as the reference path in
 ``api._polygon_method`` (same parametrisation, clipping order, tolerances and details keys;
 tests check agreement to rounding), or None when the reference path must decide (the 6×6
-partition W_B is ill-conditioned at this pose: the reference then uses the SVD).
+partition W_B is ill-conditioned at this pose: the reference then uses the SVD; or a wrench
+beyond ±MAX_MAGNITUDE, only possible for a dynamic or combined wrench).
 
 Model I (or robots without pulleys): W, lengths, K_p, K_a and K_g are all computed in the
 kernel from the pose. Model II: W and lengths by the ``models.fastpath`` model II formulas,
@@ -18,7 +19,11 @@ The kernel checks every cable length it computes against the length tolerance of
 ``emergency_stop``, no linear algebra on an undefined W), picks the SOTDA corner among the
 elastically stable ones (Cholesky of sym K) and reports the smallest eigenvalue of sym K at
 the result (UNSTABLE when no stable choice exists); statuses come from
-``solvers.tension.verdict``, the same rule as the reference path.
+``solvers.tension.verdict``, the same rule as the reference path (compiled in the kernel).
+
+The kernel's inputs and outputs are the records of :mod:`solvers.tension.kernel_records`:
+:class:`KernelData` holds the robot record (built once per context) and the bounds / probe
+arrays; :func:`kernel_polygon` and :func:`kernel_details` read the output record.
 
 :func:`warmup` compiles (or loads from the ``__pycache__`` cache) every kernel signature.
 """
@@ -34,11 +39,12 @@ import numpy.typing as npt
 from models.robot import GRAVITY, Robot
 from models.rotation import rotation_vector_to_matrix
 from solvers.tension import _kernel as K
+from solvers.tension import kernel_records as R
 from solvers.tension.continuity import DistributionContext, apply_continuity
-from solvers.tension.finish import bounds_summary, finish
+from solvers.tension.finish import finish
 from solvers.tension.result import Distribution, Method, Polygon, Status
 from solvers.tension.stiffness_affine import DEFAULT_DIRECTION, AffineStiffness, unit_direction
-from solvers.tension.verdict import action_for, has_fixed_cable, verdict
+from solvers.tension.verdict import VERDICTS, action_for, has_fixed_cable
 
 Array = npt.NDArray[np.float64]
 
@@ -47,8 +53,8 @@ FD_STEP = 1e-6  # [m, rad], as models.stiffness._geometric_stiffness_fd
 #: kernel selection mode of each kernel method (the one table; stream_solver imports it)
 MODES = {Method.BARYCENTER: K.MODE_BM, Method.SOTDA_CORNERS: K.MODE_SO,
          Method.INTERMEDIATE: K.MODE_IS}
-_UNSTABLE_MESSAGE = ("no elastically stable choice: the symmetric part of K is not positive "
-                     "definite at any polygon corner or at the selected tensions")
+UNSTABLE_MESSAGE = ("no elastically stable choice: the symmetric part of K is not positive "
+                    "definite at any polygon corner or at the selected tensions")
 _SINGULAR_MESSAGE = ("singular pose: a cable is shorter than the length tolerance (an anchor "
                      "on its exit point): its direction is undefined")
 
@@ -66,50 +72,64 @@ def kernel_array(a: Any) -> Array:
 
 
 class KernelData:
-    """Per-robot constant arrays for the kernel (kept on the DistributionContext)."""
+    """Per-robot kernel inputs kept on the DistributionContext: the robot record
+    (``kernel_records.pack_robot``), the output layout, and cached bounds / probe arrays."""
 
     def __init__(self, robot: Robot, free: tuple[tuple[int, int], npt.NDArray[np.int64]]):
         m = robot.m
         self.m = m
-        self.A = np.array(robot.exit_points, dtype=float)
-        self.Bp = np.array(robot.anchor_points, dtype=float)
-        self.ES = np.array(robot.stiffness_coefficients, dtype=float)
-        self.dead = np.array(robot.dead_lengths, dtype=float)
         self.torque = np.array(robot.winch_radius / robot.gear_ratio, dtype=float)
-        self.mcom = np.array(robot.platform.mass * np.asarray(robot.platform.com,
-                                                                          dtype=float))
-        self.mg = float(robot.platform.mass * GRAVITY)
-        self.j1, self.j2 = int(free[0][0]), int(free[0][1])
-        self.basic = np.array(free[1], dtype=np.int64)
-        lay = K.layout(m)
-        (self.oW, self.ol, self.otp, self.oN, self.oV, self.oVT, self.obc, self.obt,
-         self.oso, self.olam, self.ot, self.otq, self.oK, self.ocv, self.size) = lay
-        self.isize = K.N_ISCALARS + 2 * (2 * m + 4)
-        self.point = not robot.has_pulleys
-        self._dirs: dict[tuple[float, ...], tuple[Array, Array]] = {}
-        self.axis = np.array(robot.pulley_axis, dtype=float)
-        self.radius = np.array(robot.pulley_radius, dtype=float)
         # rotations exp([±h e_j]x) for the model II finite differences (F_b, left product)
-        self.Rh = np.ascontiguousarray([rotation_vector_to_matrix(s * FD_STEP * np.eye(3)[j])
-                                        for s in (1.0, -1.0) for j in range(3)])
+        fd_rotations = np.array([rotation_vector_to_matrix(s * FD_STEP * np.eye(3)[j])
+                                 for s in (1.0, -1.0) for j in range(3)])
+        self.robot = R.pack_robot(
+            robot.exit_points, robot.anchor_points, robot.stiffness_coefficients,
+            robot.dead_lengths, self.torque,
+            robot.platform.mass * np.asarray(robot.platform.com, dtype=float),
+            robot.pulley_axis, robot.pulley_radius, fd_rotations,
+            float(robot.platform.mass * GRAVITY), GRAVITY, FD_STEP,
+            (int(free[0][0]), int(free[0][1])), free[1])
+        self.layout = R.output_layout(m)
+        self.point = not robot.has_pulleys
+        self._dirs: dict[tuple[float, ...], Array] = {}
+        self._bounds: tuple[Array, Array, Array, int] | None = None
+        self.default_probe = self.probe(DEFAULT_DIRECTION)
 
-    def direction(self, direction: Any) -> tuple[Array, Array]:
+    def probe(self, direction: Any) -> Array:
+        """probe_d (2, 6): the probe wrench δw and its unit vector d (``unit_direction``),
+        cached for tuple / list directions (raises InvalidInputError for a bad direction)."""
         key = tuple(direction) if isinstance(direction, tuple | list) else None
         if key is not None:
             hit = self._dirs.get(key)  # type: ignore[arg-type]
             if hit is not None:
                 return hit
-        probe, d = unit_direction(direction)
-        pd = (kernel_array(probe), kernel_array(d))
+        probe_d = np.array(unit_direction(direction), dtype=np.float64)
         if key is not None and len(self._dirs) < 64:
-            self._dirs[key] = pd  # type: ignore[index]
-        return pd
+            self._dirs[key] = probe_d  # type: ignore[index]
+        return probe_d
+
+    def bounds(self, lo: Array, hi: Array) -> tuple[Array, int]:
+        """(bounds (2, m) = [t_min, t_max], fixed: 1 if a cable has t_min = t_max within the
+        verdict band), kept for the last (lo, hi) pair of arrays (the context's own)."""
+        cached = self._bounds
+        if cached is None or cached[0] is not lo or cached[1] is not hi:
+            cached = (lo, hi, np.array([lo, hi], dtype=np.float64), int(has_fixed_cable(lo, hi)))
+            self._bounds = cached
+        return cached[2], cached[3]
+
+    def call(self, point_model: bool, request: Array, bounds: Array, probe_d: Array,
+             mode: int, nu: float, gravity: int, fixed: int) -> tuple[Array, int]:
+        """One kernel cycle into a fresh output record: (out, code)."""
+        out = np.empty(self.layout.size)
+        entry = K.cycle_point if point_model or self.point else K.cycle_pulleys
+        return out, entry(self.robot, request, bounds, probe_d, mode, nu, gravity, fixed, out)
 
 
 def kernel_data(ctx: DistributionContext) -> KernelData | None:
+    """The context's KernelData (built on first use), None unless dof 6 and redundancy 2."""
     kd = getattr(ctx, "_kernel_data", None)
     if kd is None:
-        fp = ctx.free_pair()
+        fp = ctx.free_pair() if ctx.robot.dof == 6 else None
         if fp is None:
             return None
         kd = KernelData(ctx.robot, fp)
@@ -118,13 +138,108 @@ def kernel_data(ctx: DistributionContext) -> KernelData | None:
     return kd
 
 
+def kernel_polygon(out: Array, lay: R.OutputLayout, m: int) -> Polygon:
+    """The feasible polygon from a kernel output record with code OK or UNSTABLE."""
+    nv = int(out[R.O_NV])
+    return Polygon(out[lay.vertices:lay.vertices + 2 * nv].reshape(nv, 2),
+                   out[lay.vertex_tensions:lay.vertex_tensions + nv * m].reshape(nv, m),
+                   out[lay.active:lay.active + 2 * nv].reshape(nv, 2).astype(np.int64),
+                   float(out[R.O_AREA]), out[lay.barycenter:lay.barycenter + 2],
+                   out[lay.barycenter_tensions:lay.barycenter_tensions + m],
+                   out[lay.particular:lay.particular + m],
+                   out[lay.null_basis:lay.null_basis + 2 * m].reshape(m, 2),
+                   K.KINDS[int(out[R.O_KIND])])  # type: ignore[arg-type]
+
+
+def kernel_details(out: Array, lay: R.OutputLayout, m: int, mode: int,
+                   nu: float) -> dict[str, Any]:
+    """``Distribution.details`` of a kernel result with code OK or UNSTABLE, without rate
+    limiting (keys and order as ``api._polygon_method``; "lambda" last)."""
+    poly = kernel_polygon(out, lay, m)
+    details: dict[str, Any] = {"polygon": poly, "bm_lambda": poly.barycenter}
+    lam = out[lay.lam:lay.lam + 2]
+    if mode != K.MODE_BM:
+        so = out[lay.so_lambda:lay.so_lambda + 2]
+        so_stable = bool(out[R.O_STABLE] != 0.0)
+        eig = float(out[R.O_STABILITY])
+        details.update(so_lambda=so, so_displacement=float(out[R.O_SO_VALUE]),
+                       so_evaluations=int(out[R.O_NV]), so_form="corners", so_stable=so_stable,
+                       nu=nu if mode == K.MODE_IS else 1.0, stable=so_stable and eig > 0.0,
+                       stability_eigenvalue=eig, bm_displacement=float(out[R.O_BM_VALUE]),
+                       displacement=float(out[R.O_DISPLACEMENT]))
+        if mode == K.MODE_SO:
+            lam = so
+    details["lambda"] = lam
+    return details
+
+
+def kernel_status(out: Array) -> Status:
+    """The status of a kernel result with code OK (its verdict) or UNSTABLE."""
+    if int(out[R.O_CODE]) == K.UNSTABLE:
+        return Status.UNSTABLE
+    return VERDICTS[int(out[R.O_VERDICT])]
+
+
+class KernelDistribution(Distribution):
+    """A :class:`Distribution` from the kernel whose ``details`` are built from its output
+    record on first access (the polygon, λ, the SOTDA values): a control loop that reads the
+    tensions, status and residual does not pay for them. Same fields and values as any
+    Distribution (made by :func:`kernel_distribution`)."""
+
+    def __getattr__(self, name: str) -> Any:
+        state = self.__dict__
+        if name != "details" or "_out" not in state:
+            raise AttributeError(name)
+        lay, m, mode, nu = state["_lazy"]
+        details = kernel_details(state["_out"], lay, m, mode, nu)
+        state["details"] = details
+        return details
+
+
+def kernel_distribution(ctx: DistributionContext, kd: KernelData, meth: Method, out: Array,
+                        status: Status, message: str, details: dict[str, Any] | None,
+                        mode: int, nu: float) -> Distribution:
+    """``finish.finish`` from the kernel's output record (its t, residual, margins, torques:
+    the same verdict rule on the same numbers); ``details`` None: built on first access."""
+    lay, m = kd.layout, kd.m
+    head = out[:R.N_HEADER].tolist()
+    residual = head[R.O_RESIDUAL]
+    t = out[lay.tensions:lay.tensions + m]
+    action = action_for(status)
+    if action == "none":
+        ctx.previous = t
+    d = object.__new__(KernelDistribution)  # the fields, without the frozen __init__'s cost
+    d.__dict__.update(
+        tensions=t, motor_torques=out[lay.torques:lay.torques + m], status=status,
+        action=action, residual=residual, scaled_residual=residual / head[R.O_SCALE],
+        margin_min=head[R.O_MARGIN_MIN], margin_max=head[R.O_MARGIN_MAX],
+        wrench=out[lay.wrench:lay.wrench + 6], method=meth, message=message, _out=out,
+        _lazy=(lay, m, mode, nu))
+    if details is not None:
+        d.__dict__["details"] = details
+    return d
+
+
+def kernel_request(pose: Array, wrench: Array | None = None,
+                   controller_force: Array | None = None) -> Array:
+    """The request record (``kernel_records``): pose (6,), wrench (6,) and controller force
+    (6,) [m, rad, N, N·m], absent parts zero (or left off at the end)."""
+    parts = [pose]
+    if wrench is not None or controller_force is not None:
+        parts.append(np.zeros(6) if wrench is None else wrench)
+    if controller_force is not None:
+        parts.append(controller_force)
+    return np.concatenate(parts).astype(np.float64, copy=False)
+
+
 def polygon_fast(
-    robot: Robot, X: Array, ctx: DistributionContext, meth: Method, w: Array, lo: Array,
+    robot: Robot, ctx: DistributionContext, meth: Method, request: Array, lo: Array,
     hi: Array, nu: float, direction: Any, point_model: bool, gravity: bool = False,
 ) -> Distribution | None:
     """Kernel version of ``api._polygon_method`` (None: use the reference path).
 
-    w: the wrench to balance (6,), plus the gravity wrench (computed in the kernel, same
+    request: pose | wrench | controller force (:func:`kernel_request`); the wrench balanced is
+    wrench − controller force, plus the gravity wrench (computed in the kernel, same
     expression as ``DistributionContext.gravity``) if ``gravity``."""
     mode = MODES.get(meth)
     if mode is None or (meth is Method.INTERMEDIATE and ctx.so_form != "corners"):
@@ -132,138 +247,89 @@ def polygon_fast(
     kd = kernel_data(ctx)
     if kd is None:
         return None
-    probe, d = kd.direction(DEFAULT_DIRECTION if mode == K.MODE_BM else direction)
-    out = np.empty(kd.size)
-    iout = np.empty(kd.isize, dtype=np.int64)
-    # exact dtypes / C layout: any other argument type would trigger a new compilation
-    X, w, lo, hi = kernel_array(X), kernel_array(w), kernel_array(lo), kernel_array(hi)
+    probe_d = kd.default_probe if mode == K.MODE_BM else kd.probe(direction)
+    lo, hi = kernel_array(lo), kernel_array(hi)
+    bounds, fixed = kd.bounds(lo, hi)
     nu = float(nu)
-    if point_model:
-        code = K.cycle_point(X, w, gravity, kd.mg, kd.A, kd.Bp, kd.ES, kd.dead, lo, hi, kd.j1,
-                             kd.j2, kd.basic, mode, nu, probe, d, kd.mcom, GRAVITY, kd.torque,
-                             out, iout)
-    else:
-        code = K.cycle_pulleys(X, w, gravity, kd.mg, kd.A, kd.Bp, kd.axis, kd.radius, kd.Rh,
-                               FD_STEP, kd.ES, kd.dead, lo, hi, kd.j1, kd.j2, kd.basic, mode,
-                               nu, probe, d, kd.mcom, GRAVITY, kd.torque, out, iout)
-    if code == K.FALLBACK:
+    out, code = kd.call(point_model, kernel_array(request), bounds, probe_d, mode, nu,
+                        int(gravity), fixed)
+    if code == K.FALLBACK or code == K.INVALID:
         return None
-    m = kd.m
-    w = out[K.OW:K.OW + 6]
+    m, lay = kd.m, kd.layout
     if code == K.SINGULAR:
-        W = out[kd.oW:kd.oW + 6 * m].reshape(6, m)
-        return finish(robot, ctx, meth, W, w, lo.copy(), lo, hi, status=Status.SINGULAR,
-                      details={"rank": None}, message=_SINGULAR_MESSAGE)
-    tp = out[kd.otp:kd.otp + m]
-    N = out[kd.oN:kd.oN + 2 * m].reshape(m, 2)
-    nv = int(iout[K.I_NV])
+        W = out[lay.W:lay.W + 6 * m].reshape(6, m)
+        return finish(robot, ctx, meth, W, out[lay.wrench:lay.wrench + 6], lo.copy(), lo, hi,
+                      status=Status.SINGULAR, details={"rank": None}, message=_SINGULAR_MESSAGE)
     if code == K.EMPTY:
+        tp = out[lay.particular:lay.particular + m]
         poly = Polygon(np.zeros((0, 2)), np.zeros((0, m)), np.zeros((0, 2), dtype=np.int64), 0.0,
-                       np.full(2, np.nan), np.full(m, np.nan), tp, N, "empty")
-        return _finish(robot, ctx, kd, meth, out, w, tp, lo, hi, Status.INFEASIBLE,
-                       {"polygon": poly}, "feasible polygon is empty: no tensions balance "
-                       "this wrench", False)
-    kind = K.KINDS[int(iout[K.I_KIND])]
-    bc = out[kd.obc:kd.obc + 2]
-    poly = Polygon(out[kd.oV:kd.oV + 2 * nv].reshape(nv, 2),
-                   out[kd.oVT:kd.oVT + nv * m].reshape(nv, m),
-                   iout[K.N_ISCALARS:K.N_ISCALARS + 2 * nv].reshape(nv, 2),
-                   float(out[K.O_AREA]), bc,
-                   out[kd.obt:kd.obt + m], tp, N, kind)  # type: ignore[arg-type]
-    details: dict[str, Any] = {"polygon": poly, "bm_lambda": bc}
-    lam = out[kd.olam:kd.olam + 2]
-    status: Status | None = None
-    message = ""
-    if mode != K.MODE_BM:
-        so = out[kd.oso:kd.oso + 2]
-        so_stable = bool(iout[K.I_STABLE])
-        details.update(so_lambda=so, so_displacement=float(out[K.O_SO_VALUE]), so_evaluations=nv,
-                       so_form="corners", so_stable=so_stable)
-        details["nu"] = nu if mode == K.MODE_IS else 1.0
-        if mode == K.MODE_SO:
-            lam = so
-        eig = float(out[K.O_STABILITY])
-        details["stable"] = so_stable and eig > 0.0
-        details["stability_eigenvalue"] = eig
-        if code == K.UNSTABLE:
-            status, message = Status.UNSTABLE, _UNSTABLE_MESSAGE
-    t = out[kd.ot:kd.ot + m]
-    degenerate = kind != "polygon"
+                       np.full(2, np.nan), np.full(m, np.nan), tp,
+                       out[lay.null_basis:lay.null_basis + 2 * m].reshape(m, 2), "empty")
+        return kernel_distribution(ctx, kd, meth, out, Status.INFEASIBLE, "feasible polygon is "
+                                   "empty: no tensions balance this wrench", {"polygon": poly},
+                                   mode, nu)
     if ctx.previous is not None and (ctx.max_step is not None or ctx.max_deviation is not None):
-        lam, limited = apply_continuity(poly, lam, ctx, details)
-        if limited:
-            t = poly.tensions_at(lam)
-            if mode != K.MODE_BM:
-                Ks = out[kd.oK:kd.oK + 108].reshape(3, 6, 6)
-                stiff = AffineStiffness(Ks[0], Ks[1], Ks[2], probe, d)
-                out[K.O_DISPLACEMENT] = stiff.displacement_one(lam)
-                details["bm_displacement"] = float(out[K.O_BM_VALUE])
-                details["displacement"] = float(out[K.O_DISPLACEMENT])
-                eig = float(stiff.stability(lam))
-                details["stable"] = bool(details["so_stable"]) and eig > 0.0
-                details["stability_eigenvalue"] = eig
-                if not details["stable"]:
-                    status, message = Status.UNSTABLE, _UNSTABLE_MESSAGE
-            details["lambda"] = lam
-            W = out[kd.oW:kd.oW + 6 * m].reshape(6, m)
-            return finish(robot, ctx, meth, W, w, t, lo, hi, status=status, details=details,
-                          message=message, degenerate=degenerate)
-    if mode != K.MODE_BM:
-        details["bm_displacement"] = float(out[K.O_BM_VALUE])
-        details["displacement"] = float(out[K.O_DISPLACEMENT])
-    details["lambda"] = lam
-    return _finish(robot, ctx, kd, meth, out, w, t, lo, hi, status, details, message,
-                   degenerate)
+        return _rate_limited(robot, ctx, kd, meth, out, lo, hi, mode, nu, probe_d)
+    status = kernel_status(out)
+    return kernel_distribution(ctx, kd, meth, out, status,
+                               UNSTABLE_MESSAGE if status is Status.UNSTABLE else "", None,
+                               mode, nu)
 
 
-def _finish(
-    robot: Robot, ctx: DistributionContext, kd: KernelData, meth: Method, out: Array, w: Array,
-    t: Array, lo: Array, hi: Array, status: Status | None, details: dict[str, Any],
-    message: str, degenerate: bool,
+def _rate_limited(
+    robot: Robot, ctx: DistributionContext, kd: KernelData, meth: Method, out: Array,
+    lo: Array, hi: Array, mode: int, nu: float, probe_d: Array,
 ) -> Distribution:
-    """``finish.finish`` from the kernel's residual / margins (t is the kernel's t unless
-    empty): the same verdict rule on the same numbers."""
-    residual, scale = float(out[K.O_RESIDUAL]), float(out[K.O_SCALE])
-    mmin, mmax = float(out[K.O_MARGIN_MIN]), float(out[K.O_MARGIN_MAX])
-    if status is None:
-        hi_max, fixed = bounds_summary(ctx, lo, hi)
-        status = verdict(residual, scale, mmin, mmax, hi_max, degenerate=degenerate or fixed)
-    action = action_for(status)
-    if action == "none":
-        ctx.previous = t
-    tq = out[kd.otq:kd.otq + kd.m]  # the kernel's torques of its t (= t here)
-    return Distribution(t, tq, status, action, residual, residual / scale, mmin, mmax, w, meth,
-                        details, message)
+    """The kernel's polygon and stiffness, λ moved by the context's rate limit
+    (``continuity.apply_continuity``), the displacement and stability redone at that λ."""
+    m, lay = kd.m, kd.layout
+    details = kernel_details(out, lay, m, mode, nu)
+    lam = details.pop("lambda")  # re-added last, after the continuity keys
+    details.pop("bm_displacement", None)
+    details.pop("displacement", None)
+    poly = details["polygon"]
+    status = kernel_status(out) if int(out[R.O_CODE]) == K.UNSTABLE else None
+    message = UNSTABLE_MESSAGE if status is Status.UNSTABLE else ""
+    lam, _ = apply_continuity(poly, lam, ctx, details)
+    t = poly.tensions_at(lam)
+    if mode != K.MODE_BM:
+        Ks = out[lay.stiffness:lay.stiffness + 108].reshape(3, 6, 6)
+        stiff = AffineStiffness(Ks[0], Ks[1], Ks[2], probe_d[0], probe_d[1])
+        details["bm_displacement"] = float(out[R.O_BM_VALUE])
+        details["displacement"] = float(stiff.displacement_one(lam))
+        eig = float(stiff.stability(lam))
+        details["stable"] = bool(details["so_stable"]) and eig > 0.0
+        details["stability_eigenvalue"] = eig
+        if not details["stable"]:
+            status, message = Status.UNSTABLE, UNSTABLE_MESSAGE
+    details["lambda"] = lam
+    W = out[lay.W:lay.W + 6 * m].reshape(6, m)
+    return finish(robot, ctx, meth, W, out[lay.wrench:lay.wrench + 6], t, lo, hi,
+                  status=status, details=details, message=message,
+                  degenerate=poly.kind != "polygon")
 
 
 def batch(
     robot: Robot, poses: Array, ws: Array, meth: Method, lo: Array, hi: Array, nu: float,
     direction: Any, parallel: bool = False,
-) -> tuple[Array, npt.NDArray[np.int64], npt.NDArray[np.int64], Array, Array,
-           npt.NDArray[np.int64]] | None:
-    """Model I batch: (T (N, m), kernel codes, kinds, residual, margin, verdict codes (-1
-    unless the kernel code is OK)), or None (not applicable)."""
+) -> tuple[Array, Array] | None:
+    """Model I batch: (T (N, m), headers (N, N_HEADER): each pose's output-record header,
+    ``kernel_records.O_*`` slots), or None (not applicable)."""
     mode = MODES.get(meth)
     if mode is None:
         return None
-    ctx = DistributionContext(robot)
-    kd = kernel_data(ctx)
+    kd = kernel_data(DistributionContext(robot))
     if kd is None:
         return None
-    probe, d = kd.direction(direction)
-    n, m = poses.shape[0], robot.m
-    T = np.empty((n, m))
-    codes = np.empty(n, dtype=np.int64)
-    kinds = np.empty(n, dtype=np.int64)
-    res = np.empty(n)
-    mar = np.empty(n)
-    verdicts = np.empty(n, dtype=np.int64)
+    n = poses.shape[0]
+    T = np.empty((n, kd.m))
+    headers = np.empty((n, R.N_HEADER))
     lo, hi = kernel_array(lo), kernel_array(hi)
+    bounds, fixed = kd.bounds(lo, hi)
     fn = K.batch_parallel if parallel else K.batch_serial
-    fn(kernel_array(poses), kernel_array(ws), kd.A,
-       kd.Bp, kd.ES, kd.dead, lo, hi, has_fixed_cable(lo, hi), kd.j1, kd.j2, kd.basic, mode,
-       float(nu), probe, d, kd.mcom, GRAVITY, kd.torque, T, codes, kinds, res, mar, verdicts)
-    return T, codes, kinds, res, mar, verdicts
+    fn(kernel_array(poses), kernel_array(ws), kd.robot, bounds, kd.probe(direction), mode,
+       float(nu), fixed, T, headers)
+    return T, headers
 
 
 _WARM: dict[str, float] = {}
@@ -281,32 +347,32 @@ def warmup(parallel: bool = False) -> dict[str, float]:
     robot = preset("rowc")
     ctx = DistributionContext(robot)
     X = robot.home_pose.astype(float)
-    w = ctx.gravity(X)
     t0 = time.perf_counter()
     for meth in (Method.BARYCENTER, Method.INTERMEDIATE):
-        polygon_fast(robot, X, ctx, meth, w, ctx.t_min, ctx.t_max, 0.5, DEFAULT_DIRECTION,
-                     True, True)
+        polygon_fast(robot, ctx, meth, X, ctx.t_min, ctx.t_max, 0.5, DEFAULT_DIRECTION, True,
+                     True)
     _WARM["cycle_point"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     romp = preset("romp")
     rctx = DistributionContext(romp)
     Xr = romp.home_pose.astype(float)
     for meth in (Method.BARYCENTER, Method.INTERMEDIATE):
-        polygon_fast(romp, Xr, rctx, meth, np.zeros(6), rctx.t_min, rctx.t_max, 0.5,
-                     DEFAULT_DIRECTION, False, True)
+        polygon_fast(romp, rctx, meth, Xr, rctx.t_min, rctx.t_max, 0.5, DEFAULT_DIRECTION,
+                     False, True)
     _WARM["cycle_pulleys"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     P = np.tile(X, (2, 1))
-    batch(robot, P, np.tile(w, (2, 1)), Method.INTERMEDIATE, ctx.t_min, ctx.t_max, 0.5,
-          DEFAULT_DIRECTION)
+    w = np.tile(ctx.gravity(X), (2, 1))
+    batch(robot, P, w, Method.INTERMEDIATE, ctx.t_min, ctx.t_max, 0.5, DEFAULT_DIRECTION)
     _WARM["batch_serial"] = time.perf_counter() - t0
     if parallel:
         t0 = time.perf_counter()
-        batch(robot, P, np.tile(w, (2, 1)), Method.INTERMEDIATE, ctx.t_min, ctx.t_max, 0.5,
-              DEFAULT_DIRECTION, parallel=True)
+        batch(robot, P, w, Method.INTERMEDIATE, ctx.t_min, ctx.t_max, 0.5, DEFAULT_DIRECTION,
+              parallel=True)
         _WARM["batch_parallel"] = time.perf_counter() - t0
     return dict(_WARM)
 
 
-__all__ = ["MODES", "KernelData", "batch", "kernel_array", "kernel_data", "polygon_fast",
-           "warmup"]
+__all__ = ["MODES", "UNSTABLE_MESSAGE", "KernelData", "KernelDistribution", "batch",
+           "kernel_array", "kernel_data", "kernel_details", "kernel_distribution",
+           "kernel_polygon", "kernel_request", "kernel_status", "polygon_fast", "warmup"]

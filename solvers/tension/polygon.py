@@ -124,12 +124,15 @@ def _dedupe(
 
 
 def centroid(xs: list[float], ys: list[float]) -> tuple[float, float, float]:
-    """Area and area centroid (shoelace) of a simple polygon; for area 0, the segment midpoint."""
+    """Area and area centroid (shoelace) of a simple polygon; for area 0, the midpoint of the
+    two extreme corners. Plain loops over indices: the kernel compiles this very function."""
     n = len(xs)
     if n == 0:
         return 0.0, math.nan, math.nan
     x0, y0 = xs[0], ys[0]  # shift for accuracy
     a2 = cx = cy = 0.0
+    xmin = xmax = x0
+    ymin = ymax = y0
     for k in range(n):
         k1 = k + 1 if k + 1 < n else 0
         xk, yk = xs[k] - x0, ys[k] - y0
@@ -138,11 +141,24 @@ def centroid(xs: list[float], ys: list[float]) -> tuple[float, float, float]:
         a2 += cr
         cx += (xk + xn) * cr
         cy += (yk + yn) * cr
-    span = max(max(xs) - min(xs), max(ys) - min(ys))
+        xmin, xmax = min(xmin, xs[k]), max(xmax, xs[k])
+        ymin, ymax = min(ymin, ys[k]), max(ymax, ys[k])
+    span = max(xmax - xmin, ymax - ymin)
     if abs(a2) <= 1e-14 * max(span * span, 1e-300) or n < 3:
-        # point or segment: midpoint of the extreme corners
-        i = max(range(n), key=lambda k: (xs[k] - x0) ** 2 + (ys[k] - y0) ** 2)
-        j = max(range(n), key=lambda k: (xs[k] - xs[i]) ** 2 + (ys[k] - ys[i]) ** 2)
+        # point or segment: midpoint of the extreme corners (the first farthest corner from
+        # corner 0, then the first farthest from that one)
+        i = 0
+        best = -1.0
+        for k in range(n):
+            dd = (xs[k] - x0) ** 2 + (ys[k] - y0) ** 2
+            if dd > best:
+                best, i = dd, k
+        j = 0
+        best = -1.0
+        for k in range(n):
+            dd = (xs[k] - xs[i]) ** 2 + (ys[k] - ys[i]) ** 2
+            if dd > best:
+                best, j = dd, k
         return 0.0, 0.5 * (xs[i] + xs[j]), 0.5 * (ys[i] + ys[j])
     return 0.5 * abs(a2), x0 + cx / (3.0 * a2), y0 + cy / (3.0 * a2)
 

@@ -19,6 +19,15 @@ from solvers.tension import (
     warmup,
 )
 from solvers.tension import _kernel as K
+from solvers.tension.kernel_records import (
+    O_CODE,
+    R_BASIC,
+    R_J1,
+    R_J2,
+    R_M,
+    output_layout,
+    robot_layout,
+)
 
 FAST = [Method.BARYCENTER, Method.SOTDA_CORNERS, Method.INTERMEDIATE]
 SETTINGS = settings(max_examples=30, deadline=None,
@@ -179,14 +188,14 @@ def test_fallback_on_singular_partition():
     rng = np.random.default_rng(0)
     W = rng.normal(size=(6, m))
     W[:, 3] = W[:, 2]
-    basic = np.array([2, 3, 4, 5, 6, 7], dtype=np.int64)
-    lay = K.layout(m)
-    out = np.empty(lay[-1])
-    iout = np.empty(K.N_ISCALARS + 2 * (2 * m + 4), dtype=np.int64)
-    code = K.core(W, np.ones(m), np.zeros((m, 3)), np.zeros(6), np.zeros(m), np.ones(m), 0, 1,
-                  basic, K.MODE_BM, 0.0, np.ones(6), np.ones(6), np.ones(m),
-                  np.zeros((1, 1, 1)), False, np.zeros((6, 6)), np.ones(m), out, iout)
-    assert code == K.FALLBACK
+    robot = np.zeros(robot_layout(m).size)
+    robot[R_M], robot[R_J1], robot[R_J2] = m, 0, 1
+    robot[R_BASIC:R_BASIC + 6] = [2, 3, 4, 5, 6, 7]
+    out = np.empty(output_layout(m).size)
+    code = K.core(W, np.ones(m), np.zeros((m, 3)), np.zeros(6), np.ones(m), np.zeros((1, 1, 1)),
+                  False, np.zeros((6, 6)), robot, np.array([np.zeros(m), np.ones(m)]),
+                  np.ones((2, 6)), K.MODE_BM, 0.0, 0, out)
+    assert code == K.FALLBACK == out[O_CODE]
 
 
 @pytest.mark.parametrize("model", ["I", "II"])
