@@ -14,8 +14,13 @@ Prints, for ROWC along its test line with the water-jet wrench:
 - the numba compile time: uncached (fresh NUMBA_CACHE_DIR, in a subprocess), cached (second
   subprocess on the same cache), and warmup() in this process;
 - the Python reference path (DistributionContext(use_kernel=False)) for comparison, and ROMP
-  model II per cycle (kernel vs reference).
-Targets: median ≤ 50 µs, p99 ≤ 150 µs, ≥ 50× faster than cvxpy + clarabel.
+  model II per cycle (kernel vs reference);
+- the Python around the kernel (issue 18.1): one ``distribute()`` call and one
+  ``StreamSolver.solve`` (the stream's solver step, lists in and out) per kernel method, each
+  as a ratio to the kernel's own per-distribution cost in a serial batch (ROWC model I, ROMP
+  model II), all measured in this run.
+Targets: median ≤ 50 µs, p99 ≤ 150 µs, ≥ 50× faster than cvxpy + clarabel; distribute() ≤ 2 ×
+and StreamSolver.solve ≤ 1.5 × the kernel's per-distribution cost.
 """
 
 from __future__ import annotations
@@ -37,6 +42,8 @@ from models.presets import preset
 from models.statics import gravity_wrench
 from solvers.tension import DistributionContext, distribute, distribute_batch, warmup
 from solvers.tension.reference import ParametricSelection, qp_reference
+from solvers.tension.result import Method
+from solvers.tension.stream_solver import StreamSolver
 
 WATER = np.array([0.0, 30.0, 0.0, 0.0, 0.0, 0.0])
 
@@ -91,10 +98,86 @@ def compile_times() -> None:
             print(f"{'compile (' + label + ', fresh process)':<52s} {parts}")
 
 
+def kernel_cost(robot: Any, poses: np.ndarray, ws: np.ndarray, method: str,
+                model: str) -> float | None:
+    """The kernel's per-distribution cost in a serial batch (``fast.batch``: one compiled loop
+    over the poses) [µs]: the median over batches of 20 poses less the cost of an empty call
+    (robust to other processes),
+    or best of 3 whole batches on a revision without ``fast.batch(context=...)``; None if the
+    revision has no kernel batch for the model."""
+    from solvers.tension import fast
+
+    params = fast.batch.__code__.co_varnames
+    if model == "II" and "point_model" not in params:
+        return None
+    lo, hi = np.asarray(robot.t_min, float), np.asarray(robot.t_max, float)
+    meth, probe = Method(method), (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
+    if "context" not in params:
+        best = np.inf
+        for _ in range(3):
+            t0 = time.perf_counter()
+            fast.batch(robot, poses, ws, meth, lo, hi, 0.5, probe)
+            best = min(best, (time.perf_counter() - t0) / len(poses) * 1e6)
+        return float(best)
+    ctx = DistributionContext(robot)
+    kw = {"point_model": model == "I", "context": ctx}
+    empty = []  # the Python cost of one fast.batch call, subtracted from every chunk
+    for _ in range(200):
+        t0 = time.perf_counter()
+        fast.batch(robot, poses[:0], ws[:0], meth, lo, hi, 0.5, probe, **kw)
+        empty.append(time.perf_counter() - t0)
+    call = float(np.median(empty))
+    chunk = 20  # short batches: a scheduler preemption spoils few of them
+    per: list[float] = []
+    for _ in range(3):
+        for k in range(0, len(poses) - chunk + 1, chunk):
+            P, w = poses[k:k + chunk], ws[k:k + chunk]
+            t0 = time.perf_counter()
+            fast.batch(robot, P, w, meth, lo, hi, 0.5, probe, **kw)
+            per.append((time.perf_counter() - t0 - call) / chunk * 1e6)
+    return float(np.median(per))
+
+
+def python_overhead(robot: Any, poses: np.ndarray, wrench: np.ndarray, model: str) -> None:
+    """distribute() and StreamSolver.solve medians per kernel method, and their ratio to the
+    kernel's per-distribution batch cost (same poses, same wrench)."""
+    ws = np.asarray(gravity_wrench(robot, poses)) + wrench
+    ctx = DistributionContext(robot)
+    lean = StreamSolver(robot, ctx)
+    pose_lists = [X.tolist() for X in poses]
+    ext = wrench.tolist()
+    for method in ("barycenter", "sotda_corners", "intermediate"):
+        meth = Method(method)
+
+        def one(X: np.ndarray, method: str = method) -> Any:
+            return distribute(robot, X, external_wrench=wrench, method=method, nu=0.5,
+                              model=model, context=ctx)
+
+        def stream(X: list[float], meth: Method = meth) -> Any:
+            return lean.solve(X, ext, None, meth, 0.5, (0.0, 1.0, 0, 0, 0, 0), model)
+
+        for X, L in zip(poses[:100], pose_lists[:100]):  # warm-up
+            one(X)
+            stream(L)
+        kernel = kernel_cost(robot, poses, ws, method, model)
+        d_us = float(np.median(timed(one, poses, 3)))
+        s_us = float(np.median(timed(stream, pose_lists, 3)))
+        label = f"{robot.name.upper()} model {model} {method}"
+        if kernel is None:
+            print(f"{label:<40s} distribute {d_us:6.1f} µs, stream {s_us:6.1f} µs "
+                  "(no model II kernel batch in this revision)")
+            continue
+        print(f"{label:<40s} kernel {kernel:6.1f} µs | distribute {d_us:6.1f} µs "
+              f"= {d_us / kernel:4.2f} × | StreamSolver.solve {s_us:6.1f} µs "
+              f"= {s_us / kernel:4.2f} ×")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=3000)
     ap.add_argument("--no-compile", action="store_true", help="skip the compile-time runs")
+    ap.add_argument("--overhead-only", action="store_true",
+                    help="only the distribute() / StreamSolver.solve vs kernel ratios")
     args = ap.parse_args()
     if not args.no_compile:
         compile_times()
@@ -103,6 +186,15 @@ def main() -> None:
     print(f"{'warmup() in this process (default cache)':<52s} {time.perf_counter() - t0:8.2f} s")
     rowc = preset("rowc")
     poses = line(args.n)
+    romp = preset("romp")
+    rposes = np.zeros((args.n, 6))
+    rposes[:, 1] = np.linspace(-1.4, 1.4, args.n)
+    rposes[:, 2] = 1.2
+    print("Python around the kernel: median per call and ratio to the kernel's batch cost")
+    python_overhead(rowc, poses, WATER, "I")
+    python_overhead(romp, rposes, np.zeros(6), "II")
+    if args.overhead_only:
+        return
     ctx = DistributionContext(rowc)
     ctx_ref = DistributionContext(rowc, use_kernel=False)
 
@@ -160,12 +252,8 @@ def main() -> None:
         qp(X)
     med_qp = stats("proxsuite QP (qp_reference, warm, polished)", timed(qp, poses))
     print(f"{'speed ratio proxsuite QP / polygon cycle':<52s} {med_qp / med_cycle:8.1f} ×")
-    romp = preset("romp")
     ctx_r = DistributionContext(romp)
     ctx_rr = DistributionContext(romp, use_kernel=False)
-    rposes = np.zeros((args.n, 6))
-    rposes[:, 1] = np.linspace(-1.4, 1.4, args.n)
-    rposes[:, 2] = 1.2
     stats("ROMP proxsuite QP (qp_min_norm, model I)", timed(
         lambda X: distribute(romp, X, method="qp_min_norm", context=ctx_r), rposes))
     stats("ROMP barycenter, model II (kernel)", timed(

@@ -844,14 +844,11 @@ def mat3(A: Array, B: Array) -> Array:
 
 
 @jit
-def cycle_pulleys(robot: Array, request: Array, bounds: Array, probe_d: Array, mode: int,
-                  nu: float, gravity: int, fixed: int, out: Array) -> int:
-    """Model II (swivel pulleys) cycle: the kernel entry (module doc). For SO modes ∂W/∂X_j by
-    central differences (step h: p ± h e_j, R → exp(±h [e_j]x) R, the record's rotations);
-    FALLBACK (the reference path decides) if an anchor is on a swivel axis or at its sheave."""
-    if not request_ok(request):
-        out[O_CODE] = INVALID
-        return INVALID
+def pulley_cycle(robot: Array, request: Array, bounds: Array, probe_d: Array, mode: int,
+                 nu: float, gravity: int, fixed: int, out: Array) -> int:
+    """Model II cycle from the pose (request unchecked). For SO modes ∂W/∂X_j by central
+    differences (step h: p ± h e_j, R → exp(±h [e_j]x) R, the record's rotations); FALLBACK
+    (the reference path decides) if an anchor is on a swivel axis or at its sheave."""
     rl, A, Bp, ES, dead, mcom = robot_arrays(robot)
     m = A.shape[0]
     axis = robot[rl.pulley_axis:rl.pulley_axis + 3 * m].reshape((m, 3))
@@ -895,13 +892,24 @@ def cycle_pulleys(robot: Array, request: Array, bounds: Array, probe_d: Array, m
                 fixed, out)
 
 
+@jit
+def cycle_pulleys(robot: Array, request: Array, bounds: Array, probe_d: Array, mode: int,
+                  nu: float, gravity: int, fixed: int, out: Array) -> int:
+    """Model II (swivel pulleys) cycle: the kernel entry (module doc); INVALID as
+    :func:`cycle_point`."""
+    if not request_ok(request):
+        out[O_CODE] = INVALID
+        return INVALID
+    return pulley_cycle(robot, request, bounds, probe_d, mode, nu, gravity, fixed, out)
+
+
 # --- batch ----------------------------------------------------------------------------------
 @jit
 def batch_one(p: int, poses: Array, ws: Array, robot: Array, bounds: Array, probe_d: Array,
-              mode: int, nu: float, fixed: int, T: Array, headers: Array) -> None:
-    """Pose p (6,) of a batch balancing ws[p] (6,) (model I): tensions T[p] (m,) and the
-    output record's header headers[p] (N_HEADER,); for FALLBACK / SINGULAR T[p] is NaN /
-    t_min and the residual and margins are NaN."""
+              mode: int, nu: float, fixed: int, pulleys: int, T: Array, headers: Array) -> None:
+    """Pose p (6,) of a batch balancing ws[p] (6,) (model I, or model II if pulleys):
+    tensions T[p] (m,) and the output record's header headers[p] (N_HEADER,); for FALLBACK /
+    SINGULAR T[p] is NaN / t_min and the residual and margins are NaN."""
     m = int(robot[R_M])
     lay = output_layout(m)
     out = np.zeros(lay.size)
@@ -909,7 +917,10 @@ def batch_one(p: int, poses: Array, ws: Array, robot: Array, bounds: Array, prob
     for r in range(6):
         request[IN_POSE + r] = poses[p, r]
         request[IN_WRENCH + r] = ws[p, r]
-    code = point_cycle(robot, request, bounds, probe_d, mode, nu, 0, fixed, out)
+    if pulleys != 0:
+        code = pulley_cycle(robot, request, bounds, probe_d, mode, nu, 0, fixed, out)
+    else:
+        code = point_cycle(robot, request, bounds, probe_d, mode, nu, 0, fixed, out)
     failed = code in (FALLBACK, SINGULAR)
     for i in range(m):
         T[p, i] = (bounds[0, i] if code == SINGULAR else math.nan) if failed else \
@@ -924,16 +935,18 @@ def batch_one(p: int, poses: Array, ws: Array, robot: Array, bounds: Array, prob
 
 @jit
 def batch_serial(poses: Array, ws: Array, robot: Array, bounds: Array, probe_d: Array,
-                 mode: int, nu: float, fixed: int, T: Array, headers: Array) -> None:
+                 mode: int, nu: float, fixed: int, pulleys: int, T: Array,
+                 headers: Array) -> None:
     """All poses in order (deterministic); arguments as :func:`batch_one`."""
     for p in range(poses.shape[0]):
-        batch_one(p, poses, ws, robot, bounds, probe_d, mode, nu, fixed, T, headers)
+        batch_one(p, poses, ws, robot, bounds, probe_d, mode, nu, fixed, pulleys, T, headers)
 
 
 def _batch_parallel(poses: Array, ws: Array, robot: Array, bounds: Array, probe_d: Array,
-                    mode: int, nu: float, fixed: int, T: Array, headers: Array) -> None:
+                    mode: int, nu: float, fixed: int, pulleys: int, T: Array,
+                    headers: Array) -> None:
     for p in numba.prange(poses.shape[0]):
-        batch_one(p, poses, ws, robot, bounds, probe_d, mode, nu, fixed, T, headers)
+        batch_one(p, poses, ws, robot, bounds, probe_d, mode, nu, fixed, pulleys, T, headers)
 
 
 #: prange over poses (each pose independent, so results equal batch_serial's)

@@ -44,7 +44,7 @@ from solvers.tension.continuity import DistributionContext, apply_continuity
 from solvers.tension.finish import finish
 from solvers.tension.result import Distribution, Method, Polygon, Status
 from solvers.tension.stiffness_affine import DEFAULT_DIRECTION, AffineStiffness, unit_direction
-from solvers.tension.verdict import VERDICTS, action_for, has_fixed_cable
+from solvers.tension.verdict import VERDICT_ACTIONS, VERDICTS, has_fixed_cable
 
 Array = npt.NDArray[np.float64]
 
@@ -55,6 +55,7 @@ MODES = {Method.BARYCENTER: K.MODE_BM, Method.SOTDA_CORNERS: K.MODE_SO,
          Method.INTERMEDIATE: K.MODE_IS}
 UNSTABLE_MESSAGE = ("no elastically stable choice: the symmetric part of K is not positive "
                     "definite at any polygon corner or at the selected tensions")
+_EMPTY_MESSAGE = "feasible polygon is empty: no tensions balance this wrench"
 _SINGULAR_MESSAGE = ("singular pose: a cable is shorter than the length tolerance (an anchor "
                      "on its exit point): its direction is undefined")
 
@@ -94,6 +95,38 @@ class KernelData:
         self._dirs: dict[tuple[float, ...], Array] = {}
         self._bounds: tuple[Array, Array, Array, int] | None = None
         self.default_probe = self.probe(DEFAULT_DIRECTION)
+        self._entries = (K.cycle_pulleys, K.cycle_point)  # by point model
+        self._request = np.zeros(R.REQUEST_SIZE)  # reused by every call (one control loop)
+        self._request6, self._request12 = self._request[:6], self._request[:12]
+
+    def fill_request(self, pose: Any, wrench: Any, controller_force: Any) -> Array | None:
+        """The request record pose | wrench | controller force (``kernel_records``; absent
+        trailing parts left off) in this context's buffer, reused by the next call; None when
+        a part is not 6 numbers (the caller's full validation decides)."""
+        buf = self._request
+        try:
+            if len(pose) != 6:
+                return None
+            buf[0:6] = pose
+            if controller_force is None:
+                if wrench is None:
+                    return self._request6
+                if len(wrench) != 6:
+                    return None
+                buf[6:12] = wrench
+                return self._request12
+            if wrench is None:
+                buf[6:12] = 0.0
+            elif len(wrench) == 6:
+                buf[6:12] = wrench
+            else:
+                return None
+            if len(controller_force) != 6:
+                return None
+            buf[12:18] = controller_force
+        except (TypeError, ValueError):
+            return None
+        return buf
 
     def probe(self, direction: Any) -> Array:
         """probe_d (2, 6): the probe wrench δw and its unit vector d (``unit_direction``),
@@ -121,7 +154,7 @@ class KernelData:
              mode: int, nu: float, gravity: int, fixed: int) -> tuple[Array, int]:
         """One kernel cycle into a fresh output record: (out, code)."""
         out = np.empty(self.layout.size)
-        entry = K.cycle_point if point_model or self.point else K.cycle_pulleys
+        entry = self._entries[point_model or self.point]
         return out, entry(self.robot, request, bounds, probe_d, mode, nu, gravity, fixed, out)
 
 
@@ -173,13 +206,6 @@ def kernel_details(out: Array, lay: R.OutputLayout, m: int, mode: int,
     return details
 
 
-def kernel_status(out: Array) -> Status:
-    """The status of a kernel result with code OK (its verdict) or UNSTABLE."""
-    if int(out[R.O_CODE]) == K.UNSTABLE:
-        return Status.UNSTABLE
-    return VERDICTS[int(out[R.O_VERDICT])]
-
-
 class KernelDistribution(Distribution):
     """A :class:`Distribution` from the kernel whose ``details`` are built from its output
     record on first access (the polygon, λ, the SOTDA values): a control loop that reads the
@@ -197,24 +223,31 @@ class KernelDistribution(Distribution):
 
 
 def kernel_distribution(ctx: DistributionContext, kd: KernelData, meth: Method, out: Array,
-                        status: Status, message: str, details: dict[str, Any] | None,
-                        mode: int, nu: float) -> Distribution:
-    """``finish.finish`` from the kernel's output record (its t, residual, margins, torques:
-    the same verdict rule on the same numbers); ``details`` None: built on first access."""
+                        code: int, details: dict[str, Any] | None, mode: int,
+                        nu: float) -> Distribution:
+    """``finish.finish`` from a kernel output record with code OK, UNSTABLE or EMPTY (its t,
+    residual, margins, torques and verdict: the same rule on the same numbers); ``details``
+    None: built on first access."""
     lay, m = kd.layout, kd.m
     head = out[:R.N_HEADER].tolist()
+    if code == K.OK:
+        verdict = int(head[R.O_VERDICT])
+        status, action, message = VERDICTS[verdict], VERDICT_ACTIONS[verdict], ""
+    elif code == K.UNSTABLE:
+        status, action, message = Status.UNSTABLE, "emergency_stop", UNSTABLE_MESSAGE
+    else:
+        status, action, message = Status.INFEASIBLE, "emergency_stop", _EMPTY_MESSAGE
     residual = head[R.O_RESIDUAL]
     t = out[lay.tensions:lay.tensions + m]
-    action = action_for(status)
     if action == "none":
         ctx.previous = t
     d = object.__new__(KernelDistribution)  # the fields, without the frozen __init__'s cost
-    d.__dict__.update(
-        tensions=t, motor_torques=out[lay.torques:lay.torques + m], status=status,
-        action=action, residual=residual, scaled_residual=residual / head[R.O_SCALE],
-        margin_min=head[R.O_MARGIN_MIN], margin_max=head[R.O_MARGIN_MAX],
-        wrench=out[lay.wrench:lay.wrench + 6], method=meth, message=message, _out=out,
-        _lazy=(lay, m, mode, nu))
+    d.__dict__.update({
+        "tensions": t, "motor_torques": out[lay.torques:lay.torques + m], "status": status,
+        "action": action, "residual": residual, "scaled_residual": residual / head[R.O_SCALE],
+        "margin_min": head[R.O_MARGIN_MIN], "margin_max": head[R.O_MARGIN_MAX],
+        "wrench": out[lay.wrench:lay.wrench + 6], "method": meth, "message": message,
+        "_out": out, "_lazy": (lay, m, mode, nu)})
     if details is not None:
         d.__dict__["details"] = details
     return d
@@ -265,15 +298,10 @@ def polygon_fast(
         poly = Polygon(np.zeros((0, 2)), np.zeros((0, m)), np.zeros((0, 2), dtype=np.int64), 0.0,
                        np.full(2, np.nan), np.full(m, np.nan), tp,
                        out[lay.null_basis:lay.null_basis + 2 * m].reshape(m, 2), "empty")
-        return kernel_distribution(ctx, kd, meth, out, Status.INFEASIBLE, "feasible polygon is "
-                                   "empty: no tensions balance this wrench", {"polygon": poly},
-                                   mode, nu)
+        return kernel_distribution(ctx, kd, meth, out, code, {"polygon": poly}, mode, nu)
     if ctx.previous is not None and (ctx.max_step is not None or ctx.max_deviation is not None):
         return _rate_limited(robot, ctx, kd, meth, out, lo, hi, mode, nu, probe_d)
-    status = kernel_status(out)
-    return kernel_distribution(ctx, kd, meth, out, status,
-                               UNSTABLE_MESSAGE if status is Status.UNSTABLE else "", None,
-                               mode, nu)
+    return kernel_distribution(ctx, kd, meth, out, code, None, mode, nu)
 
 
 def _rate_limited(
@@ -288,7 +316,7 @@ def _rate_limited(
     details.pop("bm_displacement", None)
     details.pop("displacement", None)
     poly = details["polygon"]
-    status = kernel_status(out) if int(out[R.O_CODE]) == K.UNSTABLE else None
+    status = Status.UNSTABLE if int(out[R.O_CODE]) == K.UNSTABLE else None
     message = UNSTABLE_MESSAGE if status is Status.UNSTABLE else ""
     lam, _ = apply_continuity(poly, lam, ctx, details)
     t = poly.tensions_at(lam)
@@ -311,14 +339,17 @@ def _rate_limited(
 
 def batch(
     robot: Robot, poses: Array, ws: Array, meth: Method, lo: Array, hi: Array, nu: float,
-    direction: Any, parallel: bool = False,
+    direction: Any, parallel: bool = False, point_model: bool = True,
+    context: DistributionContext | None = None,
 ) -> tuple[Array, Array] | None:
-    """Model I batch: (T (N, m), headers (N, N_HEADER): each pose's output-record header,
-    ``kernel_records.O_*`` slots), or None (not applicable)."""
+    """Kernel batch (model I, or model II for a robot with pulleys unless ``point_model``):
+    (T (N, m), headers (N, N_HEADER): each pose's output-record header, ``kernel_records.O_*``
+    slots), or None (not applicable). ``distribute_batch`` uses model I only; ``context``
+    (for ``robot``) saves building one."""
     mode = MODES.get(meth)
     if mode is None:
         return None
-    kd = kernel_data(DistributionContext(robot))
+    kd = kernel_data(context if context is not None else DistributionContext(robot))
     if kd is None:
         return None
     n = poses.shape[0]
@@ -328,7 +359,7 @@ def batch(
     bounds, fixed = kd.bounds(lo, hi)
     fn = K.batch_parallel if parallel else K.batch_serial
     fn(kernel_array(poses), kernel_array(ws), kd.robot, bounds, kd.probe(direction), mode,
-       float(nu), fixed, T, headers)
+       float(nu), fixed, int(not (point_model or kd.point)), T, headers)
     return T, headers
 
 
@@ -375,4 +406,4 @@ def warmup(parallel: bool = False) -> dict[str, float]:
 
 __all__ = ["MODES", "UNSTABLE_MESSAGE", "KernelData", "KernelDistribution", "batch",
            "kernel_array", "kernel_data", "kernel_details", "kernel_distribution",
-           "kernel_polygon", "kernel_request", "kernel_status", "polygon_fast", "warmup"]
+           "kernel_polygon", "kernel_request", "polygon_fast", "warmup"]

@@ -5,8 +5,9 @@ A control cycle is one kernel call; what the Python around it used to cost (argu
 validation in numpy, the wrench built in Python, the 22 positional kernel arguments, the
 Polygon and details built eagerly, a frozen dataclass's __init__) is replaced by:
 
-- the inputs joined into one request record (pose | wrench | controller force,
-  :mod:`solvers.tension.kernel_records`) whose finiteness and range the kernel checks;
+- the inputs copied into one request record (pose | wrench | controller force,
+  :mod:`solvers.tension.kernel_records`; the context's buffer) whose finiteness and range the
+  kernel checks;
 - the robot constants, bounds and probe taken from the context's :class:`KernelData`;
 - a :class:`KernelDistribution` whose details are built on first access.
 
@@ -29,14 +30,8 @@ from models.errors import InvalidInputError
 from models.robot import Robot
 from solvers.tension import _kernel as K
 from solvers.tension.continuity import DistributionContext
-from solvers.tension.fast import (
-    UNSTABLE_MESSAGE,
-    KernelData,
-    kernel_data,
-    kernel_distribution,
-    kernel_status,
-)
-from solvers.tension.result import Distribution, Method, Status
+from solvers.tension.fast import KernelData, kernel_data, kernel_distribution
+from solvers.tension.result import Distribution, Method
 
 Array = npt.NDArray[np.float64]
 
@@ -48,7 +43,6 @@ LEAN_METHODS: dict[str, tuple[Method, int]] = {
 }
 _F8 = np.dtype(np.float64)
 _SIX = (6,)
-_ZERO6 = np.zeros(6)
 
 
 def plain_vector(a: Any) -> bool:
@@ -58,34 +52,13 @@ def plain_vector(a: Any) -> bool:
             and a.flags.c_contiguous and a.flags.writeable)
 
 
-def request_record(pose: Any, wrench: Any, controller_force: Any) -> Array | None:
-    """The kernel request pose | wrench | controller force (absent trailing parts left off),
-    or None when a part is not a sequence of 6 numbers (the full validation decides)."""
-    if wrench is None and controller_force is None:
-        if plain_vector(pose):
-            return pose  # type: ignore[no-any-return]
-        parts: tuple[Any, ...] = (pose,)
-    elif controller_force is None:
-        parts = (pose, wrench)
-    else:
-        parts = (pose, _ZERO6 if wrench is None else wrench, controller_force)
-    try:
-        for p in parts:
-            if len(p) != 6:
-                return None
-        request = np.concatenate(parts, dtype=np.float64)
-    except (TypeError, ValueError):
-        return None
-    return request if request.shape == (6 * len(parts),) else None
-
-
-def lean_kernel(ctx: DistributionContext, robot: Robot, method: Any) -> KernelData | None:
-    """The context's kernel data if ``method`` is a kernel method this context serves."""
-    if ctx.robot is not robot or not ctx.use_kernel:
-        return None
-    if ctx.previous is not None and (ctx.max_step is not None or ctx.max_deviation is not None):
-        return None  # rate limited: fast.polygon_fast (continuity) decides
-    return kernel_data(ctx)
+def lean_request(kd: KernelData, pose: Any, wrench: Any, controller_force: Any) -> Any:
+    """The request record for the kernel: the pose itself when it is the whole request and a
+    plain vector, else the context's buffer filled (``KernelData.fill_request``; None: a part
+    is not 6 numbers)."""
+    if wrench is None and controller_force is None and plain_vector(pose):
+        return pose
+    return kd.fill_request(pose, wrench, controller_force)
 
 
 def distribute_lean(
@@ -109,11 +82,15 @@ def distribute_lean(
         point_model = False
     else:
         return None
-    kd = lean_kernel(ctx, robot, meth)
+    if ctx.robot is not robot or not ctx.use_kernel:
+        return None
+    if ctx.previous is not None and (ctx.max_step is not None or ctx.max_deviation is not None):
+        return None  # rate limited: fast.polygon_fast (continuity) decides
+    kd = kernel_data(ctx)
     if kd is None:
         return None
     gravity = 1 if wrench is None else 0
-    request = request_record(pose, external_wrench if gravity else wrench, controller_force)
+    request = lean_request(kd, pose, external_wrench if gravity else wrench, controller_force)
     if request is None:
         return None
     if mode == K.MODE_BM:
@@ -127,11 +104,7 @@ def distribute_lean(
     out, code = kd.call(point_model, request, bounds, probe_d, mode, nu, gravity, fixed)
     if code != K.OK and code != K.UNSTABLE:
         return None
-    status = kernel_status(out)
-    return kernel_distribution(ctx, kd, meth, out, status,
-                               UNSTABLE_MESSAGE if status is Status.UNSTABLE else "", None,
-                               mode, nu)
+    return kernel_distribution(ctx, kd, meth, out, code, None, mode, nu)
 
 
-__all__ = ["LEAN_METHODS", "distribute_lean", "lean_kernel", "plain_vector",
-           "request_record"]
+__all__ = ["LEAN_METHODS", "distribute_lean", "lean_request", "plain_vector"]

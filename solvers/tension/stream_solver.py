@@ -24,7 +24,7 @@ from solvers.tension import _kernel as K
 from solvers.tension import kernel_records as R
 from solvers.tension.continuity import DistributionContext
 from solvers.tension.fast import kernel_data
-from solvers.tension.hot_path import LEAN_METHODS, request_record
+from solvers.tension.hot_path import LEAN_METHODS, lean_request
 from solvers.tension.result import Status
 from solvers.tension.verdict import VERDICTS
 
@@ -74,7 +74,7 @@ class StreamSolver:
         if ctx.previous is not None and (ctx.max_step is not None
                                          or ctx.max_deviation is not None):
             return None
-        request = request_record(pose, external_wrench, controller_force)
+        request = lean_request(kd, pose, external_wrench, controller_force)
         if request is None:
             return None
         probe_d = kd.default_probe if mode == K.MODE_BM else kd.probe(direction)

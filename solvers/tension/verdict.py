@@ -108,13 +108,19 @@ def has_fixed_cable(lo: Array, hi: Array) -> bool:
     return bool(np.min(hi - lo) <= verdict_band(float(np.max(hi)))) if lo.size else False
 
 
+_FEASIBLE, _DEGENERATE = Status.FEASIBLE, Status.DEGENERATE
+
+
 def action_for(status: Status) -> Action:
     """"none" when the tensions may be applied, else "emergency_stop" (§4.3.3, §5.4)."""
-    return "none" if status is Status.FEASIBLE or status is Status.DEGENERATE \
-        else "emergency_stop"
+    return "none" if status is _FEASIBLE or status is _DEGENERATE else "emergency_stop"
+
+
+#: the action of each verdict code (index into VERDICTS), for callers holding the code
+VERDICT_ACTIONS: tuple[Action, ...] = tuple(action_for(s) for s in VERDICTS)
 
 
 __all__ = ["BOUND_TOL", "DEGENERATE", "FEASIBLE", "INFEASIBLE", "OUT_OF_BOUNDS",
-           "RESIDUAL_TOL", "SOLVER_ERROR", "VERDICTS", "VERDICT_BAND", "action_for",
-           "bound_tolerance", "has_fixed_cable", "verdict", "verdict_band", "verdict_code",
-           "verdict_codes"]
+           "RESIDUAL_TOL", "SOLVER_ERROR", "VERDICTS", "VERDICT_ACTIONS", "VERDICT_BAND",
+           "action_for", "bound_tolerance", "has_fixed_cable", "verdict", "verdict_band",
+           "verdict_code", "verdict_codes"]

@@ -14,6 +14,7 @@ Floats are stored with ``repr`` (exact round trip); NaN as JSON NaN.
 from __future__ import annotations
 
 import json
+import math
 import sys
 from collections.abc import Iterator
 from typing import Any
@@ -55,6 +56,17 @@ def snapshot(d: Distribution) -> dict[str, Any]:
         "margin_max": d.margin_max, "wrench": plain(d.wrench), "method": str(d.method),
         "message": d.message, "details_keys": list(d.details), "details": plain(d.details),
     }
+
+
+def exact(a: Any) -> Any:
+    """a with every float as its hex form (so -0.0 ≠ 0.0 and NaN == NaN), for comparisons."""
+    if isinstance(a, float):
+        return "nan" if math.isnan(a) else a.hex()
+    if isinstance(a, list | tuple):
+        return [exact(v) for v in a]
+    if isinstance(a, dict):
+        return {k: exact(v) for k, v in a.items()}
+    return a
 
 
 def _poses(robot_name: str, n: int, seed: int) -> np.ndarray:

@@ -4,12 +4,10 @@ distribute with every input form, distribute_batch, StreamSolver), details inclu
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
-from typing import Any
 
 import pytest
-from kernel_golden import batch_cases, distribute_cases, snapshot, stream_cases
+from kernel_golden import batch_cases, distribute_cases, exact, snapshot, stream_cases
 
 from solvers.tension import warmup
 
@@ -19,17 +17,6 @@ GOLDEN = json.loads((Path(__file__).parent / "data" / "kernel_golden.json").read
 @pytest.fixture(scope="module", autouse=True)
 def _warm() -> None:
     warmup()
-
-
-def exact(a: Any) -> Any:
-    """a with every float as its hex form (so -0.0 ≠ 0.0 and NaN == NaN)."""
-    if isinstance(a, float):
-        return "nan" if math.isnan(a) else a.hex()
-    if isinstance(a, list | tuple):
-        return [exact(v) for v in a]
-    if isinstance(a, dict):
-        return {k: exact(v) for k, v in a.items()}
-    return a
 
 
 def test_distribute_is_bit_identical_to_the_recorded_results() -> None:
