@@ -321,7 +321,7 @@ def _rate_limited(
     lam, _ = apply_continuity(poly, lam, ctx, details)
     t = poly.tensions_at(lam)
     if mode != K.MODE_BM:
-        Ks = out[lay.stiffness:lay.stiffness + 108].reshape(3, 6, 6)
+        Ks = out[lay.stiffness:lay.corner_values].reshape(3, 6, 6)
         stiff = AffineStiffness(Ks[0], Ks[1], Ks[2], probe_d[0], probe_d[1])
         details["bm_displacement"] = float(out[R.O_BM_VALUE])
         details["displacement"] = float(stiff.displacement_one(lam))
