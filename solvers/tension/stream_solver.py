@@ -54,8 +54,9 @@ class StreamSolver:
         self.kd = kernel_data(context) if context.use_kernel else None
         if self.kd is not None:
             lay, m = self.kd.layout, self.kd.m
-            self.tensions_at = slice(lay.tensions, lay.tensions + m)
-            self.torques_at = slice(lay.torques, lay.torques + m)
+            assert lay.torques == lay.tensions + m  # adjacent: one tolist for both
+            self.reply_at = slice(lay.tensions, lay.tensions + 2 * m)
+            self.m = m
 
     def solve(
         self, pose: Any, external_wrench: Any, controller_force: Any, method: Any,
@@ -86,11 +87,12 @@ class StreamSolver:
         if code != K.OK and code != K.UNSTABLE:  # the full path decides
             return None
         status = Status.UNSTABLE if code == K.UNSTABLE else VERDICTS[int(out[R.O_VERDICT])]
-        t = out[self.tensions_at]
+        reply = out[self.reply_at]  # tensions (m,) then motor torques (m,)
         feasible = status is Status.FEASIBLE or status is Status.DEGENERATE
         if feasible:
-            ctx.previous = t
-        return StreamResult(t.tolist(), out[self.torques_at].tolist(), status.value, feasible,
+            ctx.previous = reply[:self.m]
+        both, m = reply.tolist(), self.m
+        return StreamResult(both[:m], both[m:], status.value, feasible,
                             "none" if feasible else "emergency_stop")
 
 
