@@ -210,15 +210,18 @@ class KernelDistribution(Distribution):
     """A :class:`Distribution` from the kernel whose ``details`` are built from its output
     record on first access (the polygon, λ, the SOTDA values): a control loop that reads the
     tensions, status and residual does not pay for them. Same fields and values as any
-    Distribution (made by :func:`kernel_distribution`)."""
+    Distribution (made by :func:`kernel_distribution`); its ``__dict__`` holds exactly the
+    dataclass fields (the output record is kept in a slot), so copies through the fields
+    work as for any Distribution (``dataclasses.replace`` builds the details first)."""
+
+    __slots__ = ("_record",)  # (output record, its layout, m, mode, ν) until details exist
 
     def __getattr__(self, name: str) -> Any:
-        state = self.__dict__
-        if name != "details" or "_out" not in state:
+        if name != "details":
             raise AttributeError(name)
-        lay, m, mode, nu = state["_lazy"]
-        details = kernel_details(state["_out"], lay, m, mode, nu)
-        state["details"] = details
+        out, lay, m, mode, nu = self._record
+        details = kernel_details(out, lay, m, mode, nu)
+        self.__dict__["details"] = details
         return details
 
 
@@ -246,11 +249,15 @@ def kernel_distribution(ctx: DistributionContext, kd: KernelData, meth: Method, 
         "tensions": t, "motor_torques": out[lay.torques:lay.torques + m], "status": status,
         "action": action, "residual": residual, "scaled_residual": residual / head[R.O_SCALE],
         "margin_min": head[R.O_MARGIN_MIN], "margin_max": head[R.O_MARGIN_MAX],
-        "wrench": out[lay.wrench:lay.wrench + 6], "method": meth, "message": message,
-        "_out": out, "_lazy": (lay, m, mode, nu)})
+        "wrench": out[lay.wrench:lay.wrench + 6], "method": meth, "message": message})
     if details is not None:
         d.__dict__["details"] = details
+    else:
+        _RECORD_SLOT.__set__(d, (out, lay, m, mode, nu))
     return d
+
+
+_RECORD_SLOT = KernelDistribution._record  # type: ignore[attr-defined]  # the slot descriptor
 
 
 def kernel_request(pose: Array, wrench: Array | None = None,
