@@ -1,0 +1,110 @@
+"""The lean entry of :func:`solvers.tension.distribute` for the kernel methods (barycenter,
+sotda_corners, intermediate with the corner form) at redundancy 2 (issue 18.1).
+
+A control cycle is one kernel call; what the Python around it used to cost (argument
+validation in numpy, the wrench built in Python, the 22 positional kernel arguments, the
+Polygon and details built eagerly, a frozen dataclass's __init__) is replaced by:
+
+- the inputs copied into one request record (pose | wrench | controller force,
+  :mod:`solvers.tension.kernel_records`; the context's buffer) whose finiteness and range the
+  kernel checks;
+- the robot constants, bounds and probe taken from the context's :class:`KernelData`;
+- a :class:`KernelDistribution` whose details are built on first access.
+
+:func:`distribute_lean` answers only what it can answer exactly as the full path does (same
+kernel, same numbers, same status rule; tests/solvers/tension/test_kernel_golden.py checks it
+bit for bit); for everything else — an argument that is not a plain 6-vector or fails the
+kernel's range check, bounds or twist / acceleration given, a rate limit, an empty polygon,
+a singular pose, the kernel's fallback — it returns None and ``distribute`` takes its full
+path, which validates and raises as before.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from models.errors import InvalidInputError
+from models.robot import Robot
+from solvers.tension import _kernel as K
+from solvers.tension.continuity import DistributionContext
+from solvers.tension.fast import KernelData, kernel_data, kernel_distribution
+from solvers.tension.result import Distribution, Method
+
+Array = npt.NDArray[np.float64]
+
+#: method (a Method or its name: a StrEnum member hashes as its value) -> (Method, mode)
+LEAN_METHODS: dict[str, tuple[Method, int]] = {
+    Method.BARYCENTER: (Method.BARYCENTER, K.MODE_BM),
+    Method.SOTDA_CORNERS: (Method.SOTDA_CORNERS, K.MODE_SO),
+    Method.INTERMEDIATE: (Method.INTERMEDIATE, K.MODE_IS),
+}
+_F8 = np.dtype(np.float64)
+_SIX = (6,)
+
+
+def plain_vector(a: Any) -> bool:
+    """a is a (6,) writable C-contiguous float64 array: the kernel takes it as it is (any
+    other array type would compile a new specialisation)."""
+    return (type(a) is np.ndarray and a.shape == _SIX and a.dtype is _F8
+            and a.flags.c_contiguous and a.flags.writeable)
+
+
+def lean_request(kd: KernelData, pose: Any, wrench: Any, controller_force: Any) -> Any:
+    """The request record for the kernel: the pose itself when it is the whole request and a
+    plain vector, else the context's buffer filled (``KernelData.fill_request``; None: a part
+    is not 6 numbers)."""
+    if wrench is None and controller_force is None and plain_vector(pose):
+        return pose
+    return kd.fill_request(pose, wrench, controller_force)
+
+
+def distribute_lean(
+    robot: Robot, pose: Any, wrench: Any, external_wrench: Any, controller_force: Any,
+    method: Any, nu: Any, direction: Any, model: Any, ctx: DistributionContext,
+) -> Distribution | None:
+    """``distribute(robot, pose, ...)`` without twist / acceleration / bounds / reference
+    (module doc); None: not answered here."""
+    lean = LEAN_METHODS.get(method) if isinstance(method, str) else None
+    if lean is None:
+        return None
+    meth, mode = lean
+    if type(nu) is not float and type(nu) is not int:
+        return None
+    nu = float(nu)
+    if mode == K.MODE_IS and not (ctx.so_form == "corners" and 0.0 <= nu < 1.0):
+        return None
+    if model == "I":
+        point_model = True
+    elif model == "II":
+        point_model = False
+    else:
+        return None
+    if ctx.robot is not robot or not ctx.use_kernel:
+        return None
+    if ctx.previous is not None and (ctx.max_step is not None or ctx.max_deviation is not None):
+        return None  # rate limited: fast.polygon_fast (continuity) decides
+    kd = kernel_data(ctx)
+    if kd is None:
+        return None
+    gravity = 1 if wrench is None else 0
+    request = lean_request(kd, pose, external_wrench if gravity else wrench, controller_force)
+    if request is None:
+        return None
+    if mode == K.MODE_BM:
+        probe_d = kd.default_probe
+    else:
+        try:
+            probe_d = kd.probe(direction)
+        except InvalidInputError:  # the full path reports it, after the other inputs
+            return None
+    bounds, fixed = kd.bounds(ctx.t_min, ctx.t_max)
+    out, code = kd.call(point_model, request, bounds, probe_d, mode, nu, gravity, fixed)
+    if code != K.OK and code != K.UNSTABLE:
+        return None
+    return kernel_distribution(ctx, kd, meth, out, code, None, mode, nu)
+
+
+__all__ = ["LEAN_METHODS", "distribute_lean", "lean_request", "plain_vector"]
