@@ -64,10 +64,13 @@ from solvers.tension.finish import finish
 from solvers.tension.linalg import NonFiniteError, is_finite, pinv, singular_values, svd
 from solvers.tension.polygon import (
     RANK_TOL,
+    particular_and_basis,
     partition_parametrisation,
     polygon_from_parametrisation,
     polygon_from_partition,
 )
+from solvers.tension.polytope import check_redundancy
+from solvers.tension.polytope_method import robot_polytope_method
 from solvers.tension.qp import TensionQP, polish
 from solvers.tension.reference import lp_margin, qp_reference
 from solvers.tension.result import (
@@ -77,13 +80,17 @@ from solvers.tension.result import (
     Polygon,
     Status,
 )
+from solvers.tension.selection import select, so_form, stiffness_outcome
 from solvers.tension.stiffness_affine import (
     DEFAULT_DIRECTION,
     AffineStiffness,
     affine_stiffness,
+    affine_stiffness_general,
     affine_stiffness_point,
     affine_stiffness_rotated,
+    probe_in_rows,
     unit_direction,
+    wrench_rows,
 )
 from solvers.tension.verdict import VERDICTS, has_fixed_cable, verdict_band, verdict_codes
 
@@ -240,16 +247,8 @@ def distribute(
         lo, hi = _bounds(robot, t_min, t_max)
     if meth is Method.INTERMEDIATE and not 0.0 <= nu < 1.0:
         raise InvalidInputError("ν must be in [0, 1)", field="nu")
-    if meth in POLYGON_METHODS and robot.redundancy != 2:
-        raise UnsupportedError(
-            f"method '{meth.value}' needs a feasible polygon (redundancy 2); this robot has "
-            f"redundancy {robot.redundancy}: use qp_min_norm, qp_reference, qp_stiffness or "
-            "lp_feasibility", field="method")
-    if meth in SO_METHODS and robot.dof != 6:
-        raise UnsupportedError(
-            f"method '{meth.value}' selects by the platform's displacement under a probe "
-            "wrench (6,), which needs a rigid platform (dof 6); for a point-mass robot use "
-            "barycenter, a closed form, a QP or lp_feasibility", field="method")
+    if meth in POLYGON_METHODS and robot.redundancy != 2:  # polytope methods (r = 1, 3, 4)
+        check_redundancy(robot.redundancy, meth.value)
     point_model = model == "I" or not robot.has_pulleys
     if meth in FAST_METHODS and ctx.use_kernel and robot.dof == 6:
         grav = wrench is None and twist is None and acceleration is None
@@ -268,7 +267,7 @@ def distribute(
             return fast
     w = build_wrench(robot, X, ctx, wrench=wrench, external_wrench=external_wrench, twist=twist,
                      acceleration=acceleration, controller_force=controller_force)
-    probe_d = unit_direction(direction) if meth in SO_METHODS else None  # validate first
+    probe_d = probe_in_rows(direction, wrench_rows(robot)) if meth in SO_METHODS else None
     W, l = ctx.wrench_and_lengths(X, "I" if point_model else "II")
     W = W[:robot.dof]
     problem = geometry_problem(robot, X, W, l)
@@ -340,7 +339,14 @@ def _polygon_method(
     lo: Array, hi: Array, nu: float, probe_d: tuple[Array, Array] | None, model: str,
     point_model: bool, l: Array,
 ) -> Distribution:
-    """Polygon methods on the reference path; probe_d = (δw, d) for the SOTDA methods."""
+    """Polygon methods on the reference path; probe_d = (δw, d) for the SOTDA methods.
+    Redundancy ≠ 2: the feasible polytope (:mod:`solvers.tension.polytope_method`)."""
+    if robot.redundancy != 2:
+        t_p, N, rank = particular_and_basis(W, w)
+        if rank < W.shape[0]:
+            return _singular(robot, ctx, meth, W, w, lo, hi, rank)
+        return robot_polytope_method(robot, X, ctx, meth, W, w, lo, hi, nu, probe_d, model,
+                                     t_p, N)
     poly: Polygon | None = None
     fp = ctx.free_pair()
     if fp is not None:
@@ -355,13 +361,15 @@ def _polygon_method(
         return finish(robot, ctx, meth, W, w, poly.particular, lo, hi, status=Status.INFEASIBLE,
                       details={"polygon": poly},
                       message="feasible polygon is empty: no tensions balance this wrench")
-    details: dict[str, Any] = {"polygon": poly, "bm_lambda": poly.barycenter}
-    lam = poly.barycenter
+    details: dict[str, Any] = {"polygon": poly}
     stiff: AffineStiffness | None = None
-    so_stable = True
     if meth is not Method.BARYCENTER:
         probe, d = probe_d if probe_d is not None else unit_direction(DEFAULT_DIRECTION)
-        if point_model:
+        if robot.dof != 6:  # point mass: the 3 × 3 translational block (stiffness_affine)
+            gen = affine_stiffness_general(robot, X, poly.particular, poly.null_basis, probe, d,
+                                           model)
+            stiff = AffineStiffness(gen.K0, gen.Ks[0], gen.Ks[1], probe, d)
+        elif point_model:
             k = ctx.cable_stiffness(l)
             R, b = ctx.anchors(X)
             stiff = affine_stiffness_rotated(ctx.platform_blocks, R, W, W[:3].T, b, l, k,
@@ -371,41 +379,13 @@ def _polygon_method(
                                         stiff.K2, probe, d)
         else:
             stiff = affine_stiffness(robot, X, poly.particular, poly.null_basis, probe, d, model)
-        if meth is Method.SOTDA_GRID or (meth is Method.INTERMEDIATE and ctx.so_form == "grid"):
-            so = sotda.grid(poly, stiff, ctx.grid_resolution)
-        elif meth is Method.SOTDA_EXACT or (
-            meth is Method.INTERMEDIATE and ctx.so_form == "exact"
-        ):
-            so = sotda.exact(poly, stiff)
-        else:
-            so = sotda.corners(poly, stiff)
-        so_stable = so.stable
-        details.update(so_lambda=so.lam, so_displacement=so.displacement,
-                       so_evaluations=so.evaluations, so_form=so.form, so_stable=so.stable)
-        if "corner_gap" in so.info:  # exact form: how far the real-time corner answer is
-            details["corner_gap"] = so.info["corner_gap"]
-            details["on_boundary"] = so.info["on_boundary"]
-        lam = sotda.intermediate(poly.barycenter, so.lam, nu) if meth is Method.INTERMEDIATE \
-            else so.lam
-        details["nu"] = nu if meth is Method.INTERMEDIATE else 1.0
+    lam, so = select(poly, stiff, meth, nu, so_form(meth, ctx.so_form), ctx.grid_resolution,
+                     details)
     lam, _ = apply_continuity(poly, lam, ctx, details)
     status: Status | None = None
     message = ""
-    if stiff is not None:
-        bm_value = so.info.get("bm_value")
-        details["bm_displacement"] = float(bm_value) if isinstance(bm_value, float) else \
-            stiff.displacement_one(poly.barycenter)
-        details["displacement"] = so.displacement if lam is so.lam else \
-            stiff.displacement_one(lam)
-        eig = so.stability if lam is so.lam else float(stiff.stability(lam))
-        details["stable"] = bool(eig > 0.0) and so_stable
-        details["stability_eigenvalue"] = eig
-        if not details["stable"]:
-            status = Status.UNSTABLE
-            message = ("no elastically stable choice: the symmetric part of K is not positive "
-                       "definite at the selected tensions (long dead lengths?)" if so_stable
-                       else "no elastically stable candidate on the feasible polygon: the "
-                       "symmetric part of K is not positive definite at any of them")
+    if stiff is not None and so is not None:
+        status, message = stiffness_outcome(poly, stiff, so, lam, details)
     details["lambda"] = lam
     t = poly.tensions_at(lam)
     return finish(robot, ctx, meth, W, w, t, lo, hi, status=status, details=details,
@@ -600,15 +580,13 @@ def distribute_batch(
     if model not in ("I", "II"):
         raise InvalidInputError(f"unknown geometric model '{model}', expected 'I' or 'II'",
                                 field="model")
-    if meth in POLYGON_METHODS and robot.redundancy != 2:
-        raise UnsupportedError(f"method '{meth.value}' needs redundancy 2", field="method")
-    if meth in SO_METHODS and robot.dof != 6:
-        raise UnsupportedError(f"method '{meth.value}' needs a rigid platform (dof 6)",
-                               field="method")
+    per_pose = meth in POLYGON_METHODS and robot.redundancy != 2  # polytope: distribute
+    if per_pose:
+        check_redundancy(robot.redundancy, meth.value)
     if meth is Method.INTERMEDIATE and not 0.0 <= nu < 1.0:
         raise InvalidInputError("ν must be in [0, 1)", field="nu")
     if meth in SO_METHODS:
-        unit_direction(direction)
+        probe_in_rows(direction, wrench_rows(robot))
     X = as_poses(np.asarray(poses, dtype=float).reshape(-1, 6), "poses")
     if X.size and float(np.abs(X).max()) > MAX_MAGNITUDE:
         raise InvalidInputError(f"values beyond ±{MAX_MAGNITUDE:g} are not physical",
@@ -624,7 +602,7 @@ def distribute_batch(
         if not is_finite(ws_in) or (ws_in.size and np.abs(ws_in).max() > MAX_MAGNITUDE):
             raise InvalidInputError("must be finite and physical", field="wrenches")
     ext = None if external_wrench is None else _vec(external_wrench, 6, "external_wrench")
-    vectorised = robot.dof == 6 and (
+    vectorised = robot.dof == 6 and not per_pose and (
         meth in (Method.BARYCENTER, Method.PSEUDO_INVERSE, Method.CLOSED_FORM) or (
             meth in (Method.SOTDA_CORNERS, Method.INTERMEDIATE)
             and (model == "I" or not robot.has_pulleys)))

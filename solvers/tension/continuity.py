@@ -11,6 +11,7 @@ smallest possible change), then moved towards the criterion's point λ* by at mo
 the result may lag behind the criterion: if ‖t − t*‖₂ would exceed it, the step is lengthened
 just enough. The segment between two points of a convex polygon stays in it, so the result is
 feasible whenever the polygon is non-empty.
+At redundancy ≠ 2 the projection is onto the polytope (:meth:`Polytope.project`).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from models.robot import GRAVITY, Robot
 from models.rotation import rotation_tuple
 from solvers.tension.linalg import solve
 from solvers.tension.polygon import choose_free_pair, project_onto_polygon
+from solvers.tension.polytope import Polytope
 from solvers.tension.qp import TensionQP
 from solvers.tension.result import Polygon
 from solvers.tension.stiffness_affine import platform_blocks
@@ -145,7 +147,7 @@ class DistributionContext:
 
 
 def rate_limited(
-    poly: Polygon,
+    poly: Polygon | Polytope,
     lam_target: Array,
     previous: Array | None,
     max_step: float | None,
@@ -157,7 +159,9 @@ def rate_limited(
     N = poly.null_basis
     G = N.T @ N
     lam_prev = solve(G, N.T @ (previous - poly.particular))
-    lam0 = project_onto_polygon(poly, np.asarray(lam_prev, dtype=np.float64))
+    lam_prev = np.asarray(lam_prev, dtype=np.float64)
+    lam0 = poly.project(lam_prev) if isinstance(poly, Polytope) else \
+        project_onto_polygon(poly, lam_prev)
     delta = lam_target - lam0
     dist = float(np.sqrt(delta @ G @ delta))  # ‖N Δλ‖₂ [N]
     frac = 1.0
@@ -175,7 +179,7 @@ def rate_limited(
     }
 
 
-def apply_continuity(poly: Polygon, lam: Array, ctx: DistributionContext,
+def apply_continuity(poly: Polygon | Polytope, lam: Array, ctx: DistributionContext,
                      details: dict[str, Any]) -> tuple[Array, bool]:
     """Rate-limit λ with the context's bounds; record target and step in ``details``.
 

@@ -25,7 +25,7 @@ Array = npt.NDArray[np.float64]
 
 
 def finish(
-    robot: Robot,
+    robot: Robot | None,
     ctx: DistributionContext | None,
     meth: Method,
     W: Array,
@@ -46,6 +46,7 @@ def finish(
     have no interior; a cable with t_min = t_max counts as such). Non-finite W columns (a
     cable of zero length) count as zero in the residual; non-finite t is replaced by t_min
     and reported as SOLVER_ERROR unless a status is given, so every number is finite.
+    ``robot`` None (a raw problem, no drive data): the motor torques are empty (0,).
     """
     if not is_finite(W):
         W = np.nan_to_num(W, nan=0.0, posinf=0.0, neginf=0.0)
@@ -70,7 +71,8 @@ def finish(
         ctx.previous = t
     return Distribution(
         tensions=t,
-        motor_torques=np.asarray(tension_to_torque(robot, t), dtype=float),
+        motor_torques=np.zeros(0) if robot is None else np.asarray(tension_to_torque(robot, t),
+                                                                     dtype=float),
         status=status,
         action=action,
         residual=residual,

@@ -119,13 +119,18 @@ def grid(poly: Polygon, stiff: AffineStiffness, resolution: int = 100) -> SotdaR
 
 def _edge_candidates(stiff: AffineStiffness, a: Array, b: Array) -> list[float]:
     """Parameters s ∈ (0, 1) where f'(s) = 0 or f(s) = 0 along a → b (exact, partial fractions)."""
-    Ka = stiff.matrix(a)
     d = b - a
-    Kd = d[0] * stiff.K1 + d[1] * stiff.K2
+    return segment_candidates(stiff.matrix(a), d[0] * stiff.K1 + d[1] * stiff.K2, stiff.probe,
+                              stiff.direction)
+
+
+def segment_candidates(Ka: Array, Kd: Array, probe: Array, direction: Array) -> list[float]:
+    """Parameters s ∈ (0, 1) where f'(s) = 0 or f(s) = 0 for f(s) = dᵀ (K_a + s K_d)⁻¹ δw
+    (any size d × d; exact, partial fractions, module doc)."""
     M = solve(Ka, Kd)
     mu, V = eig(M)
-    x = solve(Ka, stiff.probe)  # f(s) = dᵀ (I + s M)⁻¹ x
-    coef = (stiff.direction @ V) * solve_many(V, x.astype(complex))  # c_j
+    x = solve(Ka, probe)  # f(s) = dᵀ (I + s M)⁻¹ x
+    coef = (direction @ V) * solve_many(V, x.astype(complex))  # c_j
     # f(s) = Σ c_j / (1 + s μ_j); numerator of f and of f' as polynomials in s
     one = np.array([1.0 + 0j])
     lin = [np.array([m, 1.0 + 0j]) for m in mu]  # 1 + μ s (highest power first)
@@ -213,4 +218,5 @@ def intermediate(bm: Array, so: Array, nu: float) -> Array:
     return bm + nu * (so - bm)
 
 
-__all__ = ["SotdaResult", "best_stable", "corners", "exact", "grid", "inside_mask", "intermediate"]
+__all__ = ["SotdaResult", "best_stable", "corners", "exact", "grid", "inside_mask", "intermediate",
+           "segment_candidates"]

@@ -25,7 +25,9 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from models.dynamics import gravity_stiffness
 from models.errors import InvalidInputError
+from models.kinematics import cable_geometry
 from models.robot import Robot
 from models.rotation import skew
 from models.stiffness import stiffness_matrix
@@ -89,6 +91,57 @@ class AffineStiffness:
             for k in range(2):
                 H[j, k] = y @ (Ks[j] @ KiKx[k]) + y @ (Ks[k] @ KiKx[j])
         return float(y @ self.probe), g, H
+
+
+@dataclass(frozen=True, eq=False)
+class AffineStiffnessR:
+    """K(λ) = K0 + Σ_j λ_j Ks[j] at any redundancy r: K0 (d, d), Ks (r, d, d); probe δw (d,);
+    unit direction d (d,). d = the rows of W (6 rigid platform, 3 point mass)."""
+
+    K0: Array
+    Ks: Array
+    probe: Array
+    direction: Array
+
+    @classmethod
+    def from_pair(cls, stiff: AffineStiffness) -> AffineStiffnessR:
+        """The r = 2 form as an r-coordinate one (same matrices)."""
+        return cls(stiff.K0, np.stack([stiff.K1, stiff.K2]), stiff.probe, stiff.direction)
+
+    def matrix(self, lam: npt.ArrayLike) -> Array:
+        """K at λ (..., r) -> (..., d, d)."""
+        lam = np.asarray(lam, dtype=float)
+        return self.K0 + np.tensordot(lam, self.Ks, axes=(-1, 0))
+
+    def displacement(self, lam: npt.ArrayLike) -> Array:
+        """δp_d(λ) = dᵀ K(λ)⁻¹ δw (...,) [m or rad]."""
+        K = self.matrix(lam)
+        rhs = np.broadcast_to(self.probe, K.shape[:-1])[..., None]
+        return np.asarray(solve_many(K, rhs)[..., 0] @ self.direction, dtype=np.float64)
+
+    def stability(self, lam: npt.ArrayLike) -> Array:
+        """Smallest eigenvalue of the symmetric part of K(λ) (...,): stable where > 0."""
+        K = self.matrix(lam)
+        return eigvalsh(0.5 * (K + np.swapaxes(K, -1, -2)))[..., 0]
+
+    def displacement_one(self, lam: Array) -> float:
+        """δp_d at one λ (r,) (single LAPACK solve)."""
+        return float(solve(self.matrix(lam), self.probe) @ self.direction)
+
+    def gradient_hessian(self, lam: npt.ArrayLike) -> tuple[float, Array, Array]:
+        """f, ∇f (r,), ∇²f (r, r) of f(λ) = dᵀ K(λ)⁻¹ δw at one λ (r,).
+
+        With x = K⁻¹ δw and y = K⁻ᵀ d: ∂f/∂λ_j = −yᵀ K_j x and
+        ∂²f/∂λ_j∂λ_k = yᵀ K_j K⁻¹ K_k x + yᵀ K_k K⁻¹ K_j x.
+        """
+        K = self.matrix(lam)
+        x = solve(K, self.probe)
+        y = solve(np.ascontiguousarray(K.T), self.direction)
+        Kx = self.Ks @ x  # (r, d): K_j x
+        yK = y @ self.Ks  # (r, d): yᵀ K_j
+        KiKx = solve(K, np.ascontiguousarray(Kx.T))  # (d, r): K⁻¹ K_k x
+        C = yK @ KiKx  # C_jk = yᵀ K_j K⁻¹ K_k x
+        return float(y @ self.probe), -(yK @ x), C + C.T
 
 
 def unit_direction(direction: npt.ArrayLike) -> tuple[Array, Array]:
@@ -240,9 +293,78 @@ def affine_stiffness_point(
     return AffineStiffness(Kp + Ka[0], Ka[1], Ka[2], probe, direction)
 
 
+def wrench_rows(robot: Robot) -> tuple[int, ...]:
+    """Rows of the (6,) wrench / twist that W keeps for this robot: all six for a rigid
+    platform, the force rows (0, 1, 2) for a point mass (dof 3) unless the robot names its own
+    selection (attribute ``wrench_rows``, e.g. (0, 1, 5) for a planar robot)."""
+    own = getattr(robot, "wrench_rows", None)
+    if own is not None:
+        return tuple(int(i) for i in own)
+    return tuple(range(robot.dof))
+
+
+def probe_in_rows(direction: npt.ArrayLike, rows: tuple[int, ...]) -> tuple[Array, Array]:
+    """(probe δw (d,), unit d (d,)) for the robot's rows from the user's direction (6,).
+
+    Raises InvalidInputError (field "direction") as :func:`unit_direction`, and when the
+    direction has a component the robot cannot take (e.g. a moment on a point mass).
+    """
+    probe, unit = unit_direction(direction)
+    if len(rows) == 6:
+        return probe, unit
+    outside = np.delete(probe, list(rows))
+    if np.any(outside != 0.0):
+        raise InvalidInputError(
+            f"this robot's wrench has the rows {list(rows)} only: the probe's other "
+            "components must be zero", field="direction")
+    sub = probe[list(rows)]
+    return sub, sub / float(np.linalg.norm(sub))
+
+
+def affine_stiffness_general(
+    robot: Robot,
+    pose: Array,
+    t_p: Array,
+    N: Array,
+    probe: Array,
+    direction: Array,
+    model: str = "I",
+) -> AffineStiffnessR:
+    """K(λ) = K0 + Σ_j λ_j K_j (d × d, the robot's rows) for t = t_p + N λ, N (m, r), any r.
+
+    Model I (or no pulleys): :func:`stiffness_blocks_point` in one pass over the r + 1
+    coefficient vectors, plus K_g (CoM off P); model II: r + 1 calls of
+    ``models.stiffness.stiffness_matrix``. probe, direction (d,) from :func:`probe_in_rows`.
+    A point mass has no rotational stiffness: its block is the translational 3 × 3 one
+    (K_p = Σ k_i u_i u_iᵀ, K_a = Σ t_i (I − u_i u_iᵀ) / l_i, symmetric).
+    """
+    rows = list(wrench_rows(robot))
+    if model == "I" or not robot.has_pulleys:
+        geom = cable_geometry(robot, pose, "I")
+        k = robot.stiffness_coefficients / (geom.lengths + robot.dead_lengths)
+        coeffs = np.vstack([t_p[None, :], N.T])
+        Kp, Ka = stiffness_blocks_point(geom.unit_vectors, geom.anchors, geom.free_lengths, k,
+                                        coeffs)
+        K0 = Kp + Ka[0]
+        if robot.dof == 6:
+            K0 = K0 + gravity_stiffness(robot, pose)
+        Ks = Ka[1:]
+    else:
+        K0 = stiffness_matrix(robot, pose, t_p, model).K  # type: ignore[arg-type]
+        Ks = np.stack([stiffness_matrix(robot, pose, N[:, j], model).K_a  # type: ignore[arg-type]
+                       for j in range(N.shape[1])])
+    ix = np.ix_(rows, rows)
+    return AffineStiffnessR(np.ascontiguousarray(K0[ix]),
+                            np.ascontiguousarray(Ks[:, rows][:, :, rows]), probe, direction)
+
+
 __all__ = [
     "DEFAULT_DIRECTION",
     "AffineStiffness",
+    "AffineStiffnessR",
+    "affine_stiffness_general",
+    "probe_in_rows",
+    "wrench_rows",
     "affine_stiffness",
     "affine_stiffness_point",
     "affine_stiffness_rotated",
