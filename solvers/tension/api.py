@@ -408,8 +408,8 @@ def feasible_set_margin(W: Array, w: Array, lo: Array, hi: Array) -> float:
 
 
 def _closed_method(
-    robot: Robot, ctx: DistributionContext, meth: Method, W: Array, w: Array, lo: Array,
-    hi: Array,
+    robot: Robot | None, ctx: DistributionContext | None, meth: Method, W: Array, w: Array,
+    lo: Array, hi: Array,
 ) -> Distribution:
     details: dict[str, Any] = {}
     if meth is Method.PSEUDO_INVERSE:
@@ -433,7 +433,7 @@ def _closed_method(
 
 
 def _lp_method(
-    robot: Robot, ctx: DistributionContext, W: Array, w: Array, lo: Array, hi: Array
+    robot: Robot | None, ctx: DistributionContext | None, W: Array, w: Array, lo: Array, hi: Array
 ) -> Distribution:
     res = lp_margin(W, w, lo, hi)
     details: dict[str, Any] = {"lp_margin": _margin_or_none(res.margin),
@@ -475,6 +475,19 @@ def _qp_method(
         else:
             k = np.asarray(cable_stiffness(robot, X, model), dtype=float)  # type: ignore[arg-type]
         h = float(np.mean(k)) / k  # elastic energy Σ t²/(2k), normalised
+    qp = ctx.qp(m, W.shape[0])
+    assert isinstance(qp, TensionQP)
+    d = qp_distribution(robot, ctx, meth, W, w, lo, hi, h, r, qp, details)
+    return _with_stability(robot, ctx, meth, d, X, model) if d.feasible else d
+
+
+def qp_distribution(
+    robot: Robot | None, ctx: DistributionContext | None, meth: Method, W: Array, w: Array,
+    lo: Array, hi: Array, h: Array, r: Array, qp: TensionQP, details: dict[str, Any],
+) -> Distribution:
+    """min ½ Σ h_i (t_i − r_i)² on W t = −w within the bounds: proxsuite (``qp``), the LP
+    verdict when it does not deliver, then the clarabel reference; every cable fixed: t_min.
+    ``robot`` / ``ctx`` None for a raw problem (:mod:`solvers.tension.problem`)."""
     band = verdict_band(float(np.max(hi)))
     if float(np.max(hi - lo)) <= band:  # every cable fixed: the only candidate is t = t_min
         t = lo.copy()
@@ -483,15 +496,13 @@ def _qp_method(
             return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.INFEASIBLE,
                           details=details, message="every cable is fixed (t_min = t_max) and "
                           "those tensions do not balance this wrench")
-        return _with_stability(robot, ctx, meth, d, X, model)
-    qp = ctx.qp(m, W.shape[0])
-    assert isinstance(qp, TensionQP)
+        return d
     res = qp.solve(W, w, lo, hi, h, r)
     details.update(qp_status=res.status, qp_iterations=res.iterations, polished=res.polished)
     if res.solved and res.polished:
         d = finish(robot, ctx, meth, W, w, res.tensions, lo, hi, details=details)
         if d.feasible:
-            return _with_stability(robot, ctx, meth, d, X, model)
+            return d
     margin = feasible_set_margin(W, w, lo, hi)
     details["lp_margin"] = _margin_or_none(margin)
     t = res.tensions if is_finite(res.tensions) else cf.pseudo_inverse(W, w)
@@ -507,7 +518,7 @@ def _qp_method(
         d = finish(robot, ctx, meth, W, w, tp if tp is not None else t2, lo, hi,
                    details=details, lp_margin=margin)
         if d.feasible:
-            return _with_stability(robot, ctx, meth, d, X, model)
+            return d
     return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.SOLVER_ERROR,
                   details=details, message="QP did not converge on a feasible problem")
 

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
 from models.presets import preset
-from models.robot import Robot
+from models.robot import PER_CABLE_FIELDS, Robot
 
 
 def random_robot(seed: int, m: int = 8) -> Robot:
@@ -20,3 +21,15 @@ def random_robot(seed: int, m: int = 8) -> Robot:
     while r.m > m:
         r = r.without_cable(r.m - 1)
     return r
+
+
+def extended_robot(base: Robot, m: int, seed: int, name: str) -> Robot:
+    """A user robot with m cables: the base's cables plus perturbed copies (exit points
+    ±0.2 m, anchors ±0.03 m, normal)."""
+    rng = np.random.default_rng(seed)
+    idx = [i % base.m for i in range(m)]
+    changes: dict[str, Any] = {f: np.asarray(getattr(base, f))[idx].copy()
+                               for f in PER_CABLE_FIELDS}
+    changes["exit_points"] = changes["exit_points"] + rng.normal(0.0, 0.2, (m, 3))
+    changes["anchor_points"] = changes["anchor_points"] + rng.normal(0.0, 0.03, (m, 3))
+    return replace(base, name=name, **changes)

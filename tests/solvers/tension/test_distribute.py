@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tension_helpers import random_robot
+from tension_helpers import extended_robot, random_robot
 
 from models.errors import InvalidInputError, UnsupportedError
 from models.kinematics import wrench_matrix
@@ -63,12 +63,22 @@ def test_infeasible_is_status_not_exception(rowc):
         assert d.action == "emergency_stop"
 
 
-def test_polygon_methods_need_redundancy_two(rowc):
+def test_polygon_methods_outside_redundancy_one_to_four_are_refused(rowc):
+    """Redundancy 1 is served (a segment; ROWC without a cable cannot hold the platform at
+    home: infeasible + stop); redundancy 0 and > 4 name the reason and the QP methods."""
     r7 = rowc.without_cable(7)
     for method in (Method.BARYCENTER, Method.SOTDA_CORNERS, Method.INTERMEDIATE):
-        with pytest.raises(UnsupportedError, match="redundancy 1") as e:
-            distribute(r7, r7.home_pose, method=method)
-        assert e.value.field == "method"
+        d = distribute(r7, r7.home_pose, method=method)
+        assert d.status is Status.INFEASIBLE
+        assert d.action == "emergency_stop"
+    r6 = r7.without_cable(6)
+    with pytest.raises(UnsupportedError, match="redundancy is 0") as e:
+        distribute(r6, r6.home_pose, method="barycenter")
+    assert e.value.field == "method"
+    r11 = extended_robot(rowc, 11, 3, "user11")
+    with pytest.raises(UnsupportedError, match="redundancy 5.*qp_min_norm") as e:
+        distribute(r11, r11.home_pose, method="sotda_corners")
+    assert e.value.field == "method"
     d = distribute(r7, r7.home_pose, method="qp_min_norm")
     assert d.status in (Status.FEASIBLE, Status.INFEASIBLE)
 

@@ -1,7 +1,8 @@
 """Edge atlas (issue 12): the safety contract of SPEC §9 at every edge, as a property.
 
-Property: for ROMP (models I and II), ROWC and user robots (12 cables; 7 cables; a 3-DoF point
-mass with 5 cables; one with every anchor at one point, singular everywhere), at poses on and
+Property: for ROMP (models I and II), ROWC and user robots (12 cables; 7, 9 and 10 cables —
+redundancy 1, 3, 4, served by the polytope methods; 3-DoF point masses with 4, 5, 6 cables;
+one with every anchor at one point, singular everywhere), at poses on and
 within 1e-12…1e-6 m of every exit point, at singular poses, outside the frame and with the
 whole frame shifted by 1e3…1e6 m, with random cables fixed (t_min = t_max) and extreme but
 valid wrenches, every method of ``distribute``, ``distribute_batch`` and ``StreamSolver``
@@ -25,13 +26,15 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from robots_testlib import FRAME_CORNERS, point_mass_definition
+from tension_helpers import extended_robot
 from testlib import call_with_watchdog
 
 from models.definition import robot_from_dict
 from models.errors import InvalidInputError, UnsupportedError
 from models.kinematics import cable_geometry, wrench_from_geometry
 from models.presets import preset
-from models.robot import PER_CABLE_FIELDS, Robot
+from models.robot import Robot
 from models.rotation import euler_xyz_to_matrix
 from solvers.tension import (
     DistributionContext,
@@ -64,17 +67,6 @@ def _loaded() -> None:
 
 
 # --- robots ---------------------------------------------------------------------------------
-def _extend(base: Robot, m: int, seed: int, name: str) -> Robot:
-    """A user robot with m cables: the base's cables plus perturbed copies."""
-    rng = np.random.default_rng(seed)
-    idx = [i % base.m for i in range(m)]
-    changes: dict[str, Any] = {f: np.asarray(getattr(base, f))[idx].copy()
-                               for f in PER_CABLE_FIELDS}
-    changes["exit_points"] = changes["exit_points"] + rng.normal(0.0, 0.2, (m, 3))
-    changes["anchor_points"] = changes["anchor_points"] + rng.normal(0.0, 0.03, (m, 3))
-    return replace(base, name=name, **changes)
-
-
 @functools.cache
 def robots() -> dict[str, tuple[Robot, str]]:
     """name -> (robot, geometric model)."""
@@ -93,8 +85,14 @@ def robots() -> dict[str, tuple[Robot, str]]:
         "rowc": (rowc, "I"),
         "romp-I": (romp, "I"),
         "romp-II": (romp, "II"),
-        "user12": (_extend(rowc, 12, 5, "user12"), "I"),
+        "user12": (extended_robot(rowc, 12, 5, "user12"), "I"),
         "rowc7": (rowc.without_cable(6), "I"),
+        # issue 17: the polytope methods at redundancy 1, 3, 4 (rigid) and 1, 3 (point mass)
+        "user9": (extended_robot(rowc, 9, 6, "user9"), "I"),
+        "romp10-II": (extended_robot(romp, 10, 7, "romp10"), "II"),
+        "skycam4": (skycam.without_cable(4), "I"),
+        "skycam6": (robot_from_dict(point_mass_definition(
+            [*FRAME_CORNERS, [2, 1.5, 3.5], [2, 0, 3.2]], name="skycam6")), "I"),
         "skycam5": (skycam, "I"),
         "one-point": (replace(rowc, anchor_points=np.zeros((8, 3)), name="one-point"), "I"),
     }

@@ -259,17 +259,27 @@ def test_point_mass_distribution(skycam5: Robot, method: Method) -> None:
     np.testing.assert_allclose(b.tensions[0], d.tensions, atol=1e-9)
 
 
-def test_point_mass_refusals_name_the_reason(skycam5: Robot) -> None:
+def test_point_mass_stiffness_methods_and_refusals(skycam5: Robot) -> None:
+    """A point mass has a translational stiffness (3 × 3 block): the SOTDA methods apply
+    (issue 17) and report a stable choice; a moment (in the wrench or in the probe direction)
+    is an input error naming the field; redundancy 1 (4 cables) is a segment."""
     X = skycam5.home_pose
     for method in (Method.SOTDA_CORNERS, Method.INTERMEDIATE, Method.SOTDA_GRID):
-        with pytest.raises(UnsupportedError, match="rigid platform"):
-            distribute(skycam5, X, method=method)
+        d = distribute(skycam5, X, method=method, nu=0.5)
+        assert d.feasible, (method, d.message)
+        assert d.details["stable"]
+        assert d.details["displacement"] > 0.0
     with pytest.raises(InvalidInputError, match="moment"):
         distribute(skycam5, X, method="qp_min_norm", external_wrench=[0, 0, 0, 1.0, 0, 0])
-    four = skycam5.without_cable(4)  # redundancy 1: polygon methods refused
-    with pytest.raises(UnsupportedError, match="redundancy"):
-        distribute(four, X, method="barycenter")
-    assert distribute(four, X, method="qp_min_norm").feasible
+    with pytest.raises(InvalidInputError) as err:
+        distribute(skycam5, X, method="sotda_corners", direction=[0, 1, 0, 0.5, 0, 0])
+    assert err.value.field == "direction"
+    four = skycam5.without_cable(4)  # redundancy 1: the feasible set is a segment
+    d = distribute(four, X, method="barycenter")
+    assert d.feasible
+    assert d.details["polytope"].dimension == 1
+    with pytest.raises(UnsupportedError, match="redundancy is 0"):
+        distribute(four.without_cable(3), X, method="barycenter")
 
 
 # --- 12.7 elastic instability -----------------------------------------------------------------
