@@ -33,3 +33,22 @@ def extended_robot(base: Robot, m: int, seed: int, name: str) -> Robot:
     changes["exit_points"] = changes["exit_points"] + rng.normal(0.0, 0.2, (m, 3))
     changes["anchor_points"] = changes["anchor_points"] + rng.normal(0.0, 0.03, (m, 3))
     return replace(base, name=name, **changes)
+
+
+def redundancy_robots() -> dict[str, Robot]:
+    """User robots for the polytope methods (issue 17), each feasible at its home pose:
+    rigid platforms with 7, 9, 10 cables (redundancy 1, 3, 4; ROWC-based) and 3-DoF point
+    masses with 4 and 6 cables (redundancy 1, 3)."""
+    from robots_testlib import FRAME_CORNERS, point_mass_definition
+
+    from models.definition import robot_from_dict
+
+    rowc = preset("rowc")
+    return {
+        "rigid7": extended_robot(rowc, 7, 1, "rigid7"),
+        "rigid9": extended_robot(rowc, 9, 0, "rigid9"),
+        "rigid10": extended_robot(rowc, 10, 0, "rigid10"),
+        "mass4": robot_from_dict(point_mass_definition(FRAME_CORNERS, name="mass4")),
+        "mass6": robot_from_dict(point_mass_definition(
+            [*FRAME_CORNERS, [2, 1.5, 3.5], [2, 0, 3.2]], name="mass6")),
+    }
