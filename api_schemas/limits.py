@@ -23,13 +23,17 @@ MAX_TENSION = 1e7  # |t| of a cable tension, also a tension bound [N]
 MAX_TORQUE = 1e6  # |τ| of a motor torque [N·m]
 MAX_CABLE_RATE = 1e3  # |l̇| of a cable rate [m/s]
 MAX_CABLES = 64  # cables per robot (per-cable lists)
+MAX_STIFFNESS = 1e12  # |K_ij| of a stiffness matrix, k_i of a cable [N/m, N, N·m/rad]
+MAX_MATRIX_ROWS = 6  # rows of a raw wrench matrix W (d ≤ 6)
 
 __all__ = [
     "MAX_ACCELERATION",
     "MAX_ANGLE",
     "MAX_CABLES",
     "MAX_CABLE_RATE",
+    "MAX_MATRIX_ROWS",
     "MAX_POSITION",
+    "MAX_STIFFNESS",
     "MAX_TENSION",
     "MAX_TORQUE",
     "MAX_TWIST",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, model_validator
 
 from api_schemas.common import (
     Acceleration,
@@ -17,7 +17,14 @@ from api_schemas.common import (
     WireModel,
     Wrench,
 )
-from api_schemas.limits import MAX_CABLES, MAX_TENSION
+from api_schemas.limits import (
+    MAX_CABLES,
+    MAX_MATRIX_ROWS,
+    MAX_POSITION,
+    MAX_STIFFNESS,
+    MAX_TENSION,
+    MAX_WRENCH,
+)
 
 DistributionMethod = Literal[
     "pseudo_inverse", "closed_form", "closed_form_improved", "barycenter", "sotda_grid",
@@ -131,3 +138,92 @@ class StiffnessResponse(BaseModel):
                                   "stability without gravity's own stiffness)")
     displacement: list[float] | None = Field(
         default=None, description="δX = K⁻¹ δw [m, rad]; null when K is singular")
+
+
+# --- raw problems: POST /tension/solve (issue 17) ------------------------------------------
+MatrixEntry = Annotated[float, Field(allow_inf_nan=False, ge=-MAX_POSITION, le=MAX_POSITION)]
+StiffnessEntry = Annotated[float, Field(allow_inf_nan=False, ge=-MAX_STIFFNESS,
+                                        le=MAX_STIFFNESS)]
+WrenchEntry = Annotated[float, Field(allow_inf_nan=False, ge=-MAX_WRENCH, le=MAX_WRENCH)]
+Row = Annotated[list[MatrixEntry], Field(min_length=1, max_length=MAX_CABLES)]
+StiffnessRow = Annotated[list[StiffnessEntry], Field(min_length=1, max_length=MAX_MATRIX_ROWS)]
+StiffnessMatrix = Annotated[list[StiffnessRow], Field(min_length=1, max_length=MAX_MATRIX_ROWS)]
+
+
+class StiffnessModelSpec(WireModel):
+    """K(t) = constant + W diag(cable_stiffness) Wᵀ + Σ_i t_i per_tension[i] (d × d), affine
+    in the tensions (the structure of K_p + K_a); the displacement d·K⁻¹δw is measured along
+    the probe δw."""
+
+    probe: Annotated[list[WrenchEntry], Field(min_length=1, max_length=MAX_MATRIX_ROWS,
+                                              description="δw (d,) [N, N·m], non-zero")]
+    constant: StiffnessMatrix | None = Field(default=None, description="K_c (d, d)")
+    cable_stiffness: Annotated[list[Annotated[float, Field(gt=0, le=MAX_STIFFNESS)]],
+                               Field(min_length=1, max_length=MAX_CABLES)] | None = Field(
+        default=None, description="k_i (m,) [N/m]; needed by qp_stiffness")
+    per_tension: Annotated[list[StiffnessMatrix], Field(max_length=MAX_CABLES)] | None = Field(
+        default=None, description="G_i (m, d, d): ∂K/∂t_i")
+
+
+class SolveRequest(WireModel):
+    """A tension distribution for a user's own W t = −w, without a robot definition."""
+
+    W: Annotated[list[Row], Field(min_length=1, max_length=MAX_MATRIX_ROWS,
+                                  description="(d, m) wrench matrix, d ≤ 6 rows")]
+    wrench: Annotated[list[WrenchEntry], Field(min_length=1, max_length=MAX_MATRIX_ROWS,
+                                               description="w (d,): W t = −w [N, N·m]")]
+    t_min: TensionBound = Field(description="[N], scalar or per cable")
+    t_max: TensionBound = Field(description="[N], scalar or per cable")
+    method: DistributionMethod = "barycenter"
+    nu: float = Field(default=0.0, ge=0.0, lt=1.0, description="ν of the intermediate solution")
+    stiffness: StiffnessModelSpec | None = Field(
+        default=None, description="needed by the SOTDA methods, intermediate and qp_stiffness")
+    reference: Tensions | None = Field(default=None, description="t_ref for qp_reference [N]")
+    sotda_form: Literal["corners", "exact", "grid"] = Field(
+        default="corners", description="SOTDA form behind intermediate")
+    grid_resolution: int = Field(default=100, ge=2, le=200)
+
+    @model_validator(mode="after")
+    def _shapes(self) -> SolveRequest:
+        d, m = len(self.W), len(self.W[0])
+        if any(len(row) != m for row in self.W):
+            raise ValueError("W: every row needs the same number of columns (m)")
+        if len(self.wrench) != d:
+            raise ValueError(f"wrench: expected {d} values (one per row of W)")
+        for name, value in (("t_min", self.t_min), ("t_max", self.t_max),
+                            ("reference", self.reference)):
+            if isinstance(value, list) and len(value) != m:
+                raise ValueError(f"{name}: expected a scalar or {m} values")
+        k = self.stiffness
+        if k is not None:
+            if len(k.probe) != d:
+                raise ValueError(f"stiffness.probe: expected {d} values")
+            if k.constant is not None and (len(k.constant) != d or any(
+                    len(row) != d for row in k.constant)):
+                raise ValueError(f"stiffness.constant: expected ({d}, {d})")
+            if k.cable_stiffness is not None and len(k.cable_stiffness) != m:
+                raise ValueError(f"stiffness.cable_stiffness: expected {m} values")
+            if k.per_tension is not None and (len(k.per_tension) != m or any(
+                    len(G) != d or any(len(row) != d for row in G) for G in k.per_tension)):
+                raise ValueError(f"stiffness.per_tension: expected ({m}, {d}, {d})")
+        return self
+
+
+class SolveResponse(BaseModel):
+    """The answer to a raw problem: the statuses and actions of /robots/{id}/distribute (no
+    motor torques: there are no drives)."""
+
+    method: str
+    status: str = Field(description="feasible | degenerate | out_of_bounds | infeasible | ...")
+    feasible: bool
+    action: Literal["none", "emergency_stop"]
+    tensions: list[float] = Field(description="[N]; zeros when not finite (then status "
+                                              "solver_error, action emergency_stop)")
+    residual: float = Field(description="‖W t + w‖∞ (1e300 when not finite)")
+    scaled_residual: float = Field(description="residual / (1 + ‖w‖∞ + ‖W‖∞ ‖t‖∞)")
+    margin_min: float = Field(description="min_i t_i − t_min,i [N]")
+    margin_max: float = Field(description="min_i t_max,i − t_i [N]")
+    redundancy: int = Field(description="m − rank(W)")
+    message: str = ""
+    details: dict[str, Any] = Field(default_factory=dict)
+    compute_us: float

@@ -70,6 +70,8 @@ from api_schemas.tension import (
     DistributionResponse,
     PolygonRequest,
     PolygonResponse,
+    SolveRequest,
+    SolveResponse,
     StiffnessRequest,
     StiffnessResponse,
 )
@@ -175,6 +177,13 @@ class _Api:
         body = request if request is not None else req_model.model_validate(fields)
         return _Req("POST", f"/robots/{robot_id}/{path}", model,
                     body.model_dump(mode="json", exclude_none=True), idempotent=idempotent)
+
+    @staticmethod
+    def solve(request: SolveRequest | None, fields: dict[str, Any]) -> _Req[SolveResponse]:
+        """POST /tension/solve: a raw problem (no robot), validated client-side."""
+        body = request if request is not None else SolveRequest.model_validate(fields)
+        return _Req("POST", "/tension/solve", SolveResponse,
+                    body.model_dump(mode="json", exclude_none=True))
 
     # -- the model lifecycle (payloads, calibrations applied, rollbacks, diffs)
     @staticmethod
@@ -417,6 +426,11 @@ class Client(_Base):
         """Tension distribution; ``fields`` are those of :class:`DistributionRequest`."""
         return self._call(_Api.typed(robot_id, "distribute", DistributionRequest,
                                      DistributionResponse, request, fields))
+
+    def solve(self, request: SolveRequest | None = None, **fields: Any) -> SolveResponse:
+        """Tension distribution of a raw problem (own W, wrench, bounds, stiffness model);
+        ``fields`` are those of :class:`SolveRequest`."""
+        return self._call(_Api.solve(request, fields))
 
     def polygon(self, robot_id: str, request: PolygonRequest | None = None,
                 **fields: Any) -> PolygonResponse:
@@ -726,6 +740,10 @@ class AsyncClient(_Base):
                          **fields: Any) -> DistributionResponse:
         return await self._call(_Api.typed(robot_id, "distribute", DistributionRequest,
                                            DistributionResponse, request, fields))
+
+    async def solve(self, request: SolveRequest | None = None, **fields: Any) -> SolveResponse:
+        """Tension distribution of a raw problem (see :meth:`Client.solve`)."""
+        return await self._call(_Api.solve(request, fields))
 
     async def polygon(self, robot_id: str, request: PolygonRequest | None = None,
                       **fields: Any) -> PolygonResponse:

@@ -13,6 +13,7 @@
     cdpr estimate ROBOT --samples samples.json     ({"poses": [...], "tensions": [...]})
     cdpr calibrate ROBOT (--simulate M1 | --data data.json) [--calibration-model M1]
     cdpr bench [--seconds 5] [--encoding msgpack]
+    cdpr solve problem.json [--method M] [--nu ν]   (raw W, wrench, bounds: service/cli_solve.py)
     cdpr tokens (create NAME --scope S ... | list | rotate NAME | revoke NAME)   [--db PATH]
 
 Every client command talks to a running server (``--url``, ``--token``, env CDPR_URL /
@@ -402,6 +403,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_design_parser(sub, _client, _print)  # cdpr design (service/cli_design.py)
     add_model_parsers(sub, _client, _print)  # cdpr model / payload (service/cli_model.py)
+    from service.cli_solve import add_parser as add_solve_parser
+
+    add_solve_parser(sub, _client, _print)  # cdpr solve (service/cli_solve.py)
     return p
 
 

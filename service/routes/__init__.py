@@ -12,9 +12,10 @@ def domain_routers() -> list[APIRouter]:
         experiment_design,
         model,
         tension,
+        tension_solve,
         trajectory,
         workspace,
     )
 
     return [tension.router, workspace.router, trajectory.router, estimation.router,
-            experiment_design.router, model.router]
+            experiment_design.router, model.router, tension_solve.router]

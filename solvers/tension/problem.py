@@ -179,17 +179,19 @@ def solve_problem(
         check_redundancy(m - rank, meth.value)
     if rank < d:
         return finish(None, None, meth, Wa, w, lo.copy(), lo, hi, status=Status.SINGULAR,
-                      details={"rank": rank},
+                      details={"rank": rank, "redundancy": m - rank},
                       message=f"W has rank {rank} < {d} rows: not every wrench can be balanced")
     try:
-        return _dispatch(meth, Wa, w, lo, hi, nu, model, reference, sotda_form,
-                         grid_resolution)
+        out = _dispatch(meth, Wa, w, lo, hi, nu, model, reference, sotda_form,
+                        grid_resolution)
     except NonFiniteError as err:
-        return finish(None, None, meth, Wa, w, lo.copy(), lo, hi, status=Status.SINGULAR,
-                      message=f"singular problem: {err}")
+        out = finish(None, None, meth, Wa, w, lo.copy(), lo, hi, status=Status.SINGULAR,
+                     message=f"singular problem: {err}")
     except np.linalg.LinAlgError as err:
-        return finish(None, None, meth, Wa, w, lo.copy(), lo, hi, status=Status.SOLVER_ERROR,
-                      message=f"linear algebra failed: {err}")
+        out = finish(None, None, meth, Wa, w, lo.copy(), lo, hi, status=Status.SOLVER_ERROR,
+                     message=f"linear algebra failed: {err}")
+    out.details["redundancy"] = m - rank
+    return out
 
 
 def _dispatch(meth: Method, W: Array, w: Array, lo: Array, hi: Array, nu: float,
