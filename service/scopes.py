@@ -5,8 +5,8 @@ Scopes (a token holds one or more):
 ====================  ======================================================================
 ``read``              GET routes and plots (robots, versions, jobs, calibrations, metrics,
                       workspace and experiment-design plots)
-``operate``           computations and motion: distribute, polygons, stiffness, geometry,
-                      trajectories, emergency stops, workspace maps and jobs, estimation,
+``operate``           computations and motion: distribute, /tension/solve, polygons, stiffness,
+                      geometry, trajectories, emergency stops, workspace maps and jobs, estimation,
                       calibration experiment design, the control stream and its tickets,
                       cancelling one's own jobs
 ``configure``         robots (create, update, delete), payloads, calibrations and their
@@ -92,6 +92,7 @@ _TABLE: tuple[tuple[str, str, Rule], ...] = (
     ("DELETE", r"/jobs/[^/]+", Rule(Scope.OPERATE, audited=True)),
     ("POST", r"/robots/[^/]+/(distribute|polygon|stiffness|geometry|wrench-matrix|"
              r"cable-lengths|forward-kinematics)", Rule(Scope.OPERATE, stateless=True)),
+    ("POST", r"/tension/solve", Rule(Scope.OPERATE, stateless=True)),  # raw problems
 )
 _COMPILED = tuple((m, re.compile(p + r"/?"), r) for m, p, r in _TABLE)
 _SAFE = ("GET", "HEAD", "OPTIONS")
