@@ -13,7 +13,7 @@ independent route at r = 2 that the tests compare with the polygon.
 Vertices by enumeration. A vertex of P has r linearly independent active bounds, one per
 cable of some r-subset S (both bounds of one cable are parallel). For each of the C(m, r)
 subsets the r × r system N_S λ = c is solved for all 2ʳ choices of lower / upper bounds at once
-(one batched LAPACK solve: the matrix is the same, only the right-hand side changes); the
+(one batched inverse per subset: the matrix is the same, only the right-hand side changes); the
 solutions inside all bounds (within the bound tolerance) are the vertices, deduplicated. The
 cost is fixed and finite — C(m, r)·2ʳ candidates, 672 at r = 3 (9 cables), 3360 at r = 4
 (10 cables) — with no LP and no iteration; it grows combinatorially above r = 4 (C(11, 5)·2⁵ =
@@ -178,24 +178,24 @@ def enumerate_vertices(t_p: Array, N: Array, lo: Array, hi: Array) -> Array:
     bounds = np.stack([lo - t_p, hi - t_p])  # (2, m): c = bound − t_p per cable
     S = subsets[regular]
     rhs = bounds[patterns.T[None, :, :], S[:, :, None]]  # (C', r, 2ʳ)
-    lam = np.linalg.solve(M[regular], rhs).transpose(0, 2, 1).reshape(-1, r)
-    T = t_p + lam @ N.T
-    tol = bound_tolerance(float(np.max(np.abs(hi))))
-    inside = np.all((lo - tol <= T) & (hi + tol >= T), axis=1)
-    return _dedupe(lam[inside], N, tol)
+    lam = np.linalg.inv(M[regular]) @ rhs  # (C', r, 2ʳ): one inverse per subset
+    T = t_p[None, :, None] + N @ lam  # (C', m, 2ʳ)
+    hi_max = float(np.max(np.abs(hi)))
+    tol = bound_tolerance(hi_max)
+    inside = np.all((lo[None, :, None] - tol <= T) & (hi[None, :, None] + tol >= T), axis=1)
+    lam = lam.transpose(0, 2, 1)[inside]  # (k, r)
+    return _dedupe(lam, N, 0.1 * verdict_band(hi_max))
 
 
-def _dedupe(lam: Array, N: Array, tol: float) -> Array:
-    """Drop vertices whose tensions are within tol of an earlier one (degenerate vertices are
-    found once per active subset)."""
+def _dedupe(lam: Array, N: Array, quantum: float) -> Array:
+    """Drop vertices whose tensions coincide on a grid of ``quantum`` [N] (a degenerate vertex
+    is found once per active subset); O(k log k). Two copies that straddle a grid line may
+    both survive: harmless, the hull and the centroid ignore a repeated point."""
     if lam.shape[0] <= 1:
         return lam
-    T = lam @ N.T
-    keep: list[int] = []
-    for i in range(lam.shape[0]):
-        if not keep or float(np.abs(T[keep] - T[i]).max(axis=1).min()) > tol:
-            keep.append(i)
-    return lam[keep]
+    keys = np.round((lam @ N.T) / quantum)
+    _, first = np.unique(keys, axis=0, return_index=True)
+    return lam[np.sort(first)]
 
 
 def volume_centroid(V: Array, N: Array, band: float) -> tuple[int, float, Array]:

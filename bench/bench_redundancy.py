@@ -1,0 +1,101 @@
+"""Cost of the polygon-family methods per redundancy (issue 17). Run:
+
+    PYTHONPATH=. .venv/bin/python bench/bench_redundancy.py [--n 40] [--repeat 3]
+
+For user robots with redundancy r = 1 … 4 (rigid platforms built from ROWC with 7, 8 (ROWC
+itself), 9, 10 cables; point masses with 4 and 6 cables) at n poses around their home pose
+(water jet 5 N along y), the median and p99 cost [µs] of one ``distribute`` call for
+barycenter, sotda_corners, intermediate (ν = 0.5, corner form) and sotda_exact; r = 2 is
+shown on both its compiled kernel and its Python reference path. References measured in the
+same run: the r = 2 kernel barycenter (ratio column) and one cvxpy + clarabel LP
+(lp_feasibility) at the same poses. Redundancy 5 is refused (the message is printed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "solvers" / "tension"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+from tension_helpers import extended_robot, redundancy_robots  # noqa: E402
+
+from models.errors import UnsupportedError  # noqa: E402
+from models.presets import preset  # noqa: E402
+from models.robot import Robot  # noqa: E402
+from solvers.tension import DistributionContext, distribute, warmup  # noqa: E402
+
+METHODS = ("barycenter", "sotda_corners", "intermediate", "sotda_exact")
+WATER = [0.0, 5.0, 0.0, 0.0, 0.0, 0.0]
+
+
+def poses(robot: Robot, n: int) -> np.ndarray:
+    """n poses on a 4 cm circle around home (horizontal), orientation of home."""
+    X = np.tile(robot.home_pose, (n, 1))
+    a = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+    X[:, 0] += 0.04 * np.cos(a)
+    X[:, 1] += 0.04 * np.sin(a)
+    return X
+
+
+def cost(robot: Robot, method: str, X: np.ndarray, repeat: int,
+         use_kernel: bool = True) -> tuple[float, float, str]:
+    """(median, p99) [µs] of distribute over the poses, and the statuses seen."""
+    ctx = DistributionContext(robot, use_kernel=use_kernel)
+    distribute(robot, X[0], external_wrench=WATER, method=method, nu=0.5, context=ctx)
+    times = []
+    seen: set[str] = set()
+    for _ in range(repeat):
+        for x in X:
+            t0 = time.perf_counter_ns()
+            d = distribute(robot, x, external_wrench=WATER, method=method, nu=0.5, context=ctx)
+            times.append((time.perf_counter_ns() - t0) * 1e-3)
+            seen.add(d.status.value)
+    t = np.array(times)
+    return float(np.median(t)), float(np.percentile(t, 99)), ",".join(sorted(seen))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--n", type=int, default=40)
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    warmup()
+    users = redundancy_robots()
+    rowc = preset("rowc")
+    rows: list[tuple[str, Robot, bool]] = [
+        ("rigid7", users["rigid7"], True), ("rowc (kernel)", rowc, True),
+        ("rowc (reference)", rowc, False), ("rigid9", users["rigid9"], True),
+        ("rigid10", users["rigid10"], True), ("mass4", users["mass4"], True),
+        ("mass6", users["mass6"], True)]
+    X_ref = poses(rowc, args.n)
+    ref_bm, _, _ = cost(rowc, "barycenter", X_ref, args.repeat)
+    lp, lp99, _ = cost(rowc, "lp_feasibility", X_ref, 1)
+    print(f"reference, same run: r = 2 kernel barycenter {ref_bm:.1f} µs; cvxpy + clarabel "
+          f"LP (lp_feasibility) median {lp:.0f} µs, p99 {lp99:.0f} µs\n")
+    print(f"{'robot':<18}{'r':>2} {'dof':>3} {'vertices':>8}  {'method':<14}"
+          f"{'median µs':>10}{'p99 µs':>9}{'× r2 BM':>8}{'× LP':>7}  status")
+    for label, robot, kernel in rows:
+        X = poses(robot, args.n)
+        d = distribute(robot, X[0], external_wrench=WATER)
+        feas = d.details.get("polytope", d.details.get("polygon"))
+        nv = 0 if feas is None else feas.vertices.shape[0]
+        for method in METHODS:
+            med, p99, seen = cost(robot, method, X, args.repeat if method != "sotda_exact"
+                                  else 1, kernel)
+            print(f"{label:<18}{robot.redundancy:>2} {robot.dof:>3} {nv:>8}  {method:<14}"
+                  f"{med:>10.1f}{p99:>9.1f}{med / ref_bm:>8.1f}{med / lp:>7.2f}  {seen}")
+    r11 = extended_robot(rowc, 11, 3, "user11")
+    try:
+        distribute(r11, r11.home_pose, method="barycenter")
+    except UnsupportedError as err:
+        print(f"\nredundancy 5 (11 cables): refused: {err.message}")
+
+
+if __name__ == "__main__":
+    main()
