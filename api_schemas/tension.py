@@ -209,21 +209,8 @@ class SolveRequest(WireModel):
         return self
 
 
-class SolveResponse(BaseModel):
-    """The answer to a raw problem: the statuses and actions of /robots/{id}/distribute (no
-    motor torques: there are no drives)."""
+class SolveResponse(DistributionResponse):
+    """The answer to a raw problem: the statuses and actions of /robots/{id}/distribute;
+    ``motor_torques`` is empty (a raw problem has no drives), ``wrench`` the w (d,) balanced."""
 
-    method: str
-    status: str = Field(description="feasible | degenerate | out_of_bounds | infeasible | ...")
-    feasible: bool
-    action: Literal["none", "emergency_stop"]
-    tensions: list[float] = Field(description="[N]; zeros when not finite (then status "
-                                              "solver_error, action emergency_stop)")
-    residual: float = Field(description="‖W t + w‖∞ (1e300 when not finite)")
-    scaled_residual: float = Field(description="residual / (1 + ‖w‖∞ + ‖W‖∞ ‖t‖∞)")
-    margin_min: float = Field(description="min_i t_i − t_min,i [N]")
-    margin_max: float = Field(description="min_i t_max,i − t_i [N]")
     redundancy: int = Field(description="m − rank(W)")
-    message: str = ""
-    details: dict[str, Any] = Field(default_factory=dict)
-    compute_us: float

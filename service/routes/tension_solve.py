@@ -18,10 +18,10 @@ from fastapi import APIRouter
 from api_schemas.tension import SolveRequest, SolveResponse
 from service.convert import finite_or, jsonable, safe_tensions
 from service.routes.tension import SOLVER_ERROR, SolverFailure, guarded
+from service.routes.tension import _details as details_wire
 from solvers.tension import Distribution
 from solvers.tension.polytope import Polytope
 from solvers.tension.problem import StiffnessModel, solve_problem
-from solvers.tension.result import Polygon
 
 router = APIRouter(prefix="/tension", tags=["tension"])
 
@@ -38,38 +38,36 @@ def _stiffness(body: SolveRequest) -> StiffnessModel | None:
 
 
 def _details(details: dict[str, Any]) -> dict[str, Any]:
-    """Wire form of the details: a feasible set as its kind, size and vertices."""
-    out: dict[str, Any] = {}
-    for key, value in details.items():
-        if isinstance(value, Polytope):
-            out[key] = {"kind": value.kind, "dimension": value.dimension,
-                        "volume": finite_or(value.volume), "vertices": jsonable(value.vertices)}
-        elif isinstance(value, Polygon):
-            out[key] = {"kind": value.kind, "area": finite_or(value.area),
-                        "vertices": jsonable(value.vertices)}
-        else:
-            out[key] = jsonable(value)
+    """Wire form of the details: a polytope as its kind, size and vertices (the rest as the
+    robot route shapes it)."""
+    polytopes = {k: v for k, v in details.items() if isinstance(v, Polytope)}
+    out = details_wire({k: v for k, v in details.items() if k not in polytopes})
+    for key, p in polytopes.items():
+        out[key] = {"kind": p.kind, "dimension": p.dimension, "volume": finite_or(p.volume),
+                    "vertices": jsonable(p.vertices)}
     return out
 
 
 def solve_response(d: Distribution | SolverFailure, m: int, compute_us: float) -> SolveResponse:
-    """The wire answer; non-finite tensions turn it into solver_error + emergency_stop."""
+    """The wire answer; non-finite tensions or wrench turn it into solver_error + stop."""
     if isinstance(d, SolverFailure):
         return SolveResponse(method=d.method, status=SOLVER_ERROR, feasible=False,
-                             action="emergency_stop", tensions=[0.0] * m, residual=1e300,
-                             scaled_residual=1e300, margin_min=-1e300, margin_max=-1e300,
-                             redundancy=0, message=d.message, compute_us=compute_us)
-    tensions, ok = safe_tensions(d.tensions.tolist(), m)
-    status, feasible, message = d.status.value, d.feasible and ok, d.message
-    if not ok:
+                             action="emergency_stop", tensions=[0.0] * m, motor_torques=[],
+                             residual=1e300, scaled_residual=1e300, margin_min=-1e300,
+                             margin_max=-1e300, wrench=[], redundancy=0, message=d.message,
+                             compute_us=compute_us)
+    tensions, ok_t = safe_tensions(d.tensions.tolist(), m)
+    wrench, ok_w = safe_tensions(d.wrench.tolist(), d.wrench.shape[0])
+    status, feasible, message = d.status.value, d.feasible and ok_t and ok_w, d.message
+    if not (ok_t and ok_w):
         status, message = SOLVER_ERROR, (message + "; " if message else "") + \
             "non-finite result (sent as zeros)"
     return SolveResponse(
         method=d.method.value, status=status, feasible=feasible,
-        action="none" if feasible else "emergency_stop", tensions=tensions,
+        action="none" if feasible else "emergency_stop", tensions=tensions, motor_torques=[],
         residual=finite_or(d.residual, 1e300), scaled_residual=finite_or(d.scaled_residual, 1e300),
         margin_min=finite_or(d.margin_min, -1e300), margin_max=finite_or(d.margin_max, -1e300),
-        redundancy=int(d.details.get("redundancy", 0)), message=message,
+        wrench=wrench, redundancy=int(d.details.get("redundancy", 0)), message=message,
         details=_details(d.details), compute_us=compute_us)
 
 

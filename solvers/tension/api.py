@@ -58,7 +58,7 @@ from models.stiffness import cable_stiffness, stability_eigenvalue, stiffness_ma
 from solvers.tension import _kernel as K
 from solvers.tension import closed_form as cf
 from solvers.tension import sotda
-from solvers.tension.continuity import DistributionContext, apply_continuity
+from solvers.tension.continuity import DistributionContext
 from solvers.tension.fast import batch, polygon_fast
 from solvers.tension.finish import finish
 from solvers.tension.linalg import NonFiniteError, is_finite, pinv, singular_values, svd
@@ -70,7 +70,7 @@ from solvers.tension.polygon import (
     polygon_from_partition,
 )
 from solvers.tension.polytope import check_redundancy
-from solvers.tension.polytope_method import robot_polytope_method
+from solvers.tension.polytope_method import on_feasible_set, robot_polytope_method
 from solvers.tension.qp import TensionQP, polish
 from solvers.tension.reference import lp_margin, qp_reference
 from solvers.tension.result import (
@@ -80,7 +80,7 @@ from solvers.tension.result import (
     Polygon,
     Status,
 )
-from solvers.tension.selection import select, so_form, stiffness_outcome
+from solvers.tension.selection import so_form
 from solvers.tension.stiffness_affine import (
     DEFAULT_DIRECTION,
     AffineStiffness,
@@ -113,10 +113,16 @@ def _method(method: Method | str) -> Method:
 
 
 def _bounds(robot: Robot, t_min: Any, t_max: Any) -> tuple[Array, Array]:
-    m = robot.m
+    return tension_bounds(robot.t_min if t_min is None else t_min,
+                          robot.t_max if t_max is None else t_max, robot.m)
+
+
+def tension_bounds(t_min: Any, t_max: Any, m: int) -> tuple[Array, Array]:
+    """(t_min, t_max) as (m,) arrays [N] from scalars or (m,); InvalidInputError unless finite,
+    0 ≤ t_min ≤ t_max ≤ MAX_MAGNITUDE (fields t_min / t_max)."""
     try:
-        lo = np.broadcast_to(np.asarray(robot.t_min if t_min is None else t_min, float), (m,))
-        hi = np.broadcast_to(np.asarray(robot.t_max if t_max is None else t_max, float), (m,))
+        lo = np.broadcast_to(np.asarray(t_min, float), (m,))
+        hi = np.broadcast_to(np.asarray(t_max, float), (m,))
     except (TypeError, ValueError):
         raise InvalidInputError(f"tension bounds must be scalars or ({m},)",
                                 field="t_min") from None
@@ -357,13 +363,8 @@ def _polygon_method(
         poly, rank = fast_polygon(W, w, lo, hi)
     if poly is None:
         return _singular(robot, ctx, meth, W, w, lo, hi, rank)
-    if poly.is_empty:
-        return finish(robot, ctx, meth, W, w, poly.particular, lo, hi, status=Status.INFEASIBLE,
-                      details={"polygon": poly},
-                      message="feasible polygon is empty: no tensions balance this wrench")
-    details: dict[str, Any] = {"polygon": poly}
     stiff: AffineStiffness | None = None
-    if meth is not Method.BARYCENTER:
+    if meth is not Method.BARYCENTER and not poly.is_empty:
         probe, d = probe_d if probe_d is not None else unit_direction(DEFAULT_DIRECTION)
         if robot.dof != 6:  # point mass: the 3 × 3 translational block (stiffness_affine)
             gen = affine_stiffness_general(robot, X, poly.particular, poly.null_basis, probe, d,
@@ -379,17 +380,8 @@ def _polygon_method(
                                         stiff.K2, probe, d)
         else:
             stiff = affine_stiffness(robot, X, poly.particular, poly.null_basis, probe, d, model)
-    lam, so = select(poly, stiff, meth, nu, so_form(meth, ctx.so_form), ctx.grid_resolution,
-                     details)
-    lam, _ = apply_continuity(poly, lam, ctx, details)
-    status: Status | None = None
-    message = ""
-    if stiff is not None and so is not None:
-        status, message = stiffness_outcome(poly, stiff, so, lam, details)
-    details["lambda"] = lam
-    t = poly.tensions_at(lam)
-    return finish(robot, ctx, meth, W, w, t, lo, hi, status=status, details=details,
-                  message=message, degenerate=poly.kind != "polygon")
+    return on_feasible_set(robot, ctx, meth, W, w, lo, hi, nu, poly, stiff,
+                           so_form(meth, ctx.so_form), ctx.grid_resolution)
 
 
 def _margin_or_none(margin: float) -> float | None:

@@ -73,23 +73,6 @@ def _matrix(value: Any, shape: tuple[int, ...], name: str) -> Array:
     return arr
 
 
-def _bounds(t_min: Any, t_max: Any, m: int) -> tuple[Array, Array]:
-    try:
-        lo = np.broadcast_to(np.asarray(t_min, dtype=float), (m,)).astype(float)
-        hi = np.broadcast_to(np.asarray(t_max, dtype=float), (m,)).astype(float)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"tension bounds must be scalars or ({m},)",
-                                field="t_min") from None
-    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
-        raise InvalidInputError("tension bounds must be finite", field="t_max")
-    if np.any(lo < 0) or np.any(lo > hi):
-        raise InvalidInputError("need 0 ≤ t_min ≤ t_max", field="t_min")
-    if np.any(hi > api.MAX_MAGNITUDE):
-        raise InvalidInputError(f"bounds beyond {api.MAX_MAGNITUDE:g} N are not physical",
-                                field="t_max")
-    return lo, hi
-
-
 def validate_stiffness(model: StiffnessModel, W: Array) -> StiffnessModel:
     """The model with every array checked against W (d, m); InvalidInputError naming the
     field (stiffness.constant, stiffness.cable_stiffness, stiffness.per_tension,
@@ -162,7 +145,7 @@ def solve_problem(
     d, m = Wa.shape
     Wa = _matrix(Wa, (d, m), "W")
     w = _matrix(wrench, (d,), "wrench")
-    lo, hi = _bounds(t_min, t_max, m)
+    lo, hi = api.tension_bounds(t_min, t_max, m)
     if meth is Method.INTERMEDIATE and not 0.0 <= nu < 1.0:
         raise InvalidInputError("ν must be in [0, 1)", field="nu")
     if sotda_form not in ("corners", "exact", "grid"):

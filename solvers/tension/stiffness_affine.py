@@ -321,15 +321,8 @@ def probe_in_rows(direction: npt.ArrayLike, rows: tuple[int, ...]) -> tuple[Arra
     return sub, sub / float(np.linalg.norm(sub))
 
 
-def affine_stiffness_general(
-    robot: Robot,
-    pose: Array,
-    t_p: Array,
-    N: Array,
-    probe: Array,
-    direction: Array,
-    model: str = "I",
-) -> AffineStiffnessR:
+def affine_stiffness_general(robot: Robot, pose: Array, t_p: Array, N: Array, probe: Array,
+                             direction: Array, model: str = "I") -> AffineStiffnessR:
     """K(λ) = K0 + Σ_j λ_j K_j (d × d, the robot's rows) for t = t_p + N λ, N (m, r), any r.
 
     Model I (or no pulleys): :func:`stiffness_blocks_point` in one pass over the r + 1
