@@ -278,3 +278,30 @@ def test_intermediate_and_batch_and_continuity(name: str) -> None:
             step = dk.details["continuity"]["step"]
             assert step <= 2.0 + 1e-9
         prev = dk.tensions
+
+
+@pytest.mark.parametrize("name", ["rigid7", "rigid9", "rigid10"])
+def test_projection_is_the_closest_point_in_tension_space(name: str) -> None:
+    """Polytope.project (proxsuite, then pulled inside) = the clarabel projection
+    min ‖N (x − λ)‖₂ over A x ≤ b, and inside P; a point inside is returned unchanged."""
+    import cvxpy as cp
+
+    poly: Polytope = problem(ROBOTS[name])["poly"]
+    A, b = poly.halfspaces()
+    span = float(np.ptp(poly.vertices, axis=0).max())
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        u = rng.normal(size=poly.redundancy)
+        lam = poly.barycenter + 3.0 * span * u / np.linalg.norm(u)  # outside P
+        got = poly.project(lam)
+        assert not bool(poly.contains(lam)[0])
+        assert bool(poly.contains(got)[0])
+        x = cp.Variable(lam.shape[0])
+        cp.Problem(cp.Minimize(cp.sum_squares(poly.null_basis @ (x - lam))),
+                   [A @ x <= b]).solve(solver=cp.CLARABEL)
+        ref = np.asarray(x.value)
+        dist = float(np.linalg.norm(poly.null_basis @ (got - lam)))
+        assert dist == pytest.approx(float(np.linalg.norm(poly.null_basis @ (ref - lam))),
+                                     rel=1e-6)
+    inside = poly.barycenter.copy()
+    assert poly.project(inside) is inside
