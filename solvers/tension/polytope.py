@@ -194,8 +194,11 @@ def _dedupe(lam: Array, N: Array, quantum: float) -> Array:
     if lam.shape[0] <= 1:
         return lam
     keys = np.round((lam @ N.T) / quantum)
-    _, first = np.unique(keys, axis=0, return_index=True)
-    return lam[np.sort(first)]
+    order = np.lexsort(keys.T)  # equal keys become neighbours
+    ranked = keys[order]
+    first = np.ones(order.shape[0], dtype=bool)
+    first[1:] = np.any(ranked[1:] != ranked[:-1], axis=1)
+    return lam[np.sort(order[first])]
 
 
 def volume_centroid(V: Array, N: Array, band: float) -> tuple[int, float, Array]:
