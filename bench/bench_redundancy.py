@@ -6,9 +6,10 @@ For user robots with redundancy r = 1 … 4 (rigid platforms built from ROWC wit
 itself), 9, 10 cables; point masses with 4 and 6 cables) at n poses around their home pose
 (water jet 5 N along y), the median and p99 CPU cost and the median wall time [µs] of one
 ``distribute`` call for barycenter, sotda_corners, intermediate (ν = 0.5, corner form) and
-sotda_exact; r = 2 is shown on both its compiled kernel and its Python reference path. References measured in the
-same run: the r = 2 kernel barycenter (ratio column) and one cvxpy + clarabel LP
-(lp_feasibility) at the same poses. Redundancy 5 is refused (the message is printed).
+sotda_exact; r = 2 is shown on both its compiled kernel and its Python reference path.
+References measured in the same run: the r = 2 kernel barycenter (ratio column) and one
+cvxpy + clarabel LP (lp_feasibility) at the same poses. Redundancy 5 is refused (the message
+is printed).
 """
 
 from __future__ import annotations

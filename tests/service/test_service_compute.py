@@ -72,14 +72,21 @@ def test_infeasible_is_200_with_emergency_stop(client: TestClient) -> None:
     assert r.json()["feasible"] is False
 
 
-def test_polygon_method_on_wrong_redundancy_is_422(client: TestClient, rowc_definition: dict,
-                                                   auth: dict) -> None:
-    d = dict(rowc_definition)
-    d["name"] = "rowc7"
-    d["cables"] = rowc_definition["cables"][:7]  # type: ignore[index]
-    r = client.post("/api/v1/robots", json={"definition": d}, headers=auth)
-    assert r.status_code == 201, r.text
+def test_polygon_methods_by_redundancy(client: TestClient, rowc_definition: dict,
+                                       auth: dict) -> None:
+    """Redundancy 1 (7 cables) is served by the polytope methods (issue 17): 200 with a
+    status; redundancy 0 (6 cables) is 422 naming the field."""
+    for m in (7, 6):
+        d = dict(rowc_definition)
+        d["name"] = f"rowc{m}"
+        d["cables"] = rowc_definition["cables"][:m]  # type: ignore[index]
+        r = client.post("/api/v1/robots", json={"definition": d}, headers=auth)
+        assert r.status_code == 201, r.text
     r = client.post("/api/v1/robots/rowc7/distribute", json={"pose": ROWC_POSE})
+    assert r.status_code == 200
+    body = r.json()
+    assert body["action"] == ("none" if body["feasible"] else "emergency_stop")
+    r = client.post("/api/v1/robots/rowc6/distribute", json={"pose": ROWC_POSE})
     assert r.status_code == 422
     assert r.json()["error"]["field"] == "method"
     r = client.post("/api/v1/robots/rowc7/distribute",
