@@ -223,8 +223,14 @@ def volume_centroid(V: Array, N: Array, band: float) -> tuple[int, float, Array]
         return 1, float(np.linalg.norm(V[j] - V[i])), 0.5 * (V[i] + V[j])
     try:
         hull = ConvexHull(Y)
-    except QhullError as err:
-        raise np.linalg.LinAlgError(f"qhull failed on the feasible polytope: {err}") from None
+    except QhullError:
+        # a sliver qhull's precision checks refuse: joggled hull ("QJ") for the weights only,
+        # the points combined stay the exact vertices (so the answer stays inside P)
+        try:
+            hull = ConvexHull(Y, qhull_options="QJ")
+        except QhullError as err:
+            raise np.linalg.LinAlgError(f"qhull failed on the feasible polytope: {err}") \
+                from None
     simp = hull.simplices  # (n_s, dim) triangulated boundary facets
     # cone from the vertex mean (Y = 0) to each facet simplex: |det| / dim!
     vols = np.abs(np.linalg.det(Y[simp])) / math.factorial(dim)

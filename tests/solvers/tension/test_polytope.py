@@ -252,10 +252,11 @@ def test_point_mass_sotda_exact_against_an_sdp(name: str) -> None:
     assert ex.details["displacement"] == pytest.approx(sdp, rel=1e-6)
 
 
-@pytest.mark.parametrize("name", ["rigid9", "mass6"])
+@pytest.mark.parametrize("name", ["rigid7", "rigid9", "rigid10", "mass4", "mass6"])
 def test_intermediate_and_batch_and_continuity(name: str) -> None:
-    """IS = BM + ν (SO − BM) lies in P; distribute_batch = distribute; along a path with a
-    rate limit the tension change per call stays ≤ max_step (no vertex-to-vertex jump)."""
+    """IS = BM + ν (SO − BM) lies in P; distribute_batch = distribute; switching from the
+    barycenter to the SO corner along a path with a rate limit moves the tensions by at most
+    max_step per call (no vertex-to-vertex jump)."""
     robot = ROBOTS[name]
     X0 = robot.home_pose
     d = distribute(robot, X0, method="intermediate", nu=0.3, direction=DIRECTION)
@@ -269,15 +270,17 @@ def test_intermediate_and_batch_and_continuity(name: str) -> None:
             dk = distribute(robot, poses[k], method=method, direction=DIRECTION)
             np.testing.assert_allclose(b.tensions[k], dk.tensions, atol=1e-9)
             assert b.status[k] is dk.status
-    ctx = DistributionContext(robot, max_step=2.0)
-    prev = None
+    ctx = DistributionContext(robot, max_step=0.5)
+    distribute(robot, X0, method="barycenter", context=ctx)  # then switch BM -> SO corner
+    limited = 0
     for X in poses:
         dk = distribute(robot, X, method="sotda_corners", direction=DIRECTION, context=ctx)
         assert dk.feasible
-        if prev is not None and "continuity" in dk.details:
-            step = dk.details["continuity"]["step"]
-            assert step <= 2.0 + 1e-9
-        prev = dk.tensions
+        if "continuity" in dk.details:
+            cont = dk.details["continuity"]
+            assert cont["step"] <= 0.5 + 1e-9
+            limited += cont["fraction"] < 1.0
+    assert limited >= 1  # the rate limit was active along the path
 
 
 @pytest.mark.parametrize("name", ["rigid7", "rigid9", "rigid10"])

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from tension_helpers import redundancy_robots
 
 from models.errors import InvalidInputError, UnsupportedError
@@ -19,6 +21,8 @@ from models.robot import Robot
 from models.stiffness import stiffness_matrix
 from solvers.tension import Method, Status, distribute
 from solvers.tension.problem import StiffnessModel, solve_problem
+from solvers.tension.reference import lp_margin
+from solvers.tension.verdict import VERDICT_BAND
 
 WATER = [0.0, 30.0, 0.0, 0.0, 0.0, 0.0]
 PROBE = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0])
@@ -100,3 +104,36 @@ def test_raw_statuses_and_refusals(rowc: Robot) -> None:
     ref = solve_problem(W, w, 10.0, 150.0, method="qp_reference", reference=np.full(8, 80.0))
     assert ref.feasible
     assert ref.details["reference"] == "given"
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(d=st.sampled_from([3, 6]), r=st.integers(1, 4), seed=st.integers(0, 10_000),
+       load=st.floats(0.0, 3.0), fixed=st.booleans())
+def test_random_raw_problems_agree_with_the_lp(d: int, r: int, seed: int, load: float,
+                                               fixed: bool) -> None:
+    """Property: for a random W (d × (d + r)), wrench and bounds (optionally one cable with
+    t_min = t_max), barycenter / sotda_corners either answer tensions within the bounds with
+    a small residual, or INFEASIBLE + stop exactly when the clarabel LP finds no feasible t
+    (margin < −band; a margin within the band may go either way)."""
+    rng = np.random.default_rng(seed)
+    m = d + r
+    W = rng.normal(size=(d, m))
+    lo, hi = np.full(m, 10.0), np.full(m, 150.0)
+    if fixed:
+        lo[0] = hi[0] = 60.0
+    w = -W @ rng.uniform(10.0, 150.0, m) * load
+    K = StiffnessModel(np.eye(d)[1], constant=np.eye(d) * 1e4,
+                       per_tension=rng.normal(0.0, 1.0, (m, d, d)))
+    margin = lp_margin(W, w, lo, hi).margin
+    band = VERDICT_BAND * 150.0
+    for method in ("barycenter", "sotda_corners"):
+        out = solve_problem(W, w, lo, hi, method=method, stiffness=K)
+        if out.action == "none":
+            assert margin >= -band
+            assert np.all(out.tensions >= lo - 1e-9 * 150)
+            assert np.all(out.tensions <= hi + 1e-9 * 150)
+            assert out.scaled_residual <= 1e-9
+        elif margin > band:
+            assert out.status is Status.UNSTABLE, out.message  # feasible, K(λ) unstable
+        else:
+            assert out.status is Status.INFEASIBLE, out.message
