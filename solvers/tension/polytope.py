@@ -179,10 +179,11 @@ def enumerate_vertices(t_p: Array, N: Array, lo: Array, hi: Array) -> Array:
     S = subsets[regular]
     rhs = bounds[patterns.T[None, :, :], S[:, :, None]]  # (C', r, 2ʳ)
     lam = np.linalg.inv(M[regular]) @ rhs  # (C', r, 2ʳ): one inverse per subset
-    T = t_p[None, :, None] + N @ lam  # (C', m, 2ʳ)
     hi_max = float(np.max(np.abs(hi)))
     tol = bound_tolerance(hi_max)
-    inside = np.all((lo[None, :, None] - tol <= T) & (hi[None, :, None] + tol >= T), axis=1)
+    # |t − mid| ≤ half range + tol, with t − mid = (t_p − mid) + N λ: (C', m, 2ʳ)
+    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo) + tol
+    inside = np.all(np.abs((t_p - mid)[None, :, None] + N @ lam) <= half[None, :, None], axis=1)
     lam = lam.transpose(0, 2, 1)[inside]  # (k, r)
     return _dedupe(lam, N, 0.1 * verdict_band(hi_max))
 
