@@ -22,12 +22,14 @@ out_of_bounds, unstable (stiffness methods, sym(K) not positive definite), solve
 never an exception for physics. The status comes from the one rule in
 :mod:`solvers.tension.verdict`; every linear-algebra call goes through
 :mod:`solvers.tension.linalg` (finite input only). Bad inputs raise
-models.errors.InvalidInputError; a method that does not apply (polygon methods at redundancy ≠ 2,
-SOTDA on a point-mass robot) raises models.errors.UnsupportedError naming the reason.
+models.errors.InvalidInputError; a method that does not apply (polygon methods at redundancy 0
+or above :data:`solvers.tension.polytope.MAX_REDUNDANCY`) raises models.errors.UnsupportedError
+naming the reason. Redundancy 2 uses the feasible polygon (and the kernel); redundancy 1, 3, 4
+the feasible polytope (:mod:`solvers.tension.polytope_method`, details key "polytope").
 
-Point-mass robots (dof 3) are served with the 3-row W (force balance): closed forms, QPs, LP,
-and the polygon methods barycenter at redundancy 2 (e.g. 5 cables); wrenches are given as (6,)
-with a zero moment part (or (3,) for ``wrench``).
+Point-mass robots (dof 3) are served with the 3-row W (force balance): closed forms, QPs, LP
+and every polygon method, SOTDA on the 3 × 3 translational stiffness block; wrenches (and the
+SOTDA direction) are given as (6,) with a zero moment part (or (3,) for ``wrench``).
 
 ``Distribution.details`` keys (present when they apply):
     polygon (Polygon), lambda / bm_lambda / so_lambda (2,), nu, so_form, so_evaluations,
@@ -98,7 +100,7 @@ Array = npt.NDArray[np.float64]
 
 #: methods served by the compiled kernel (solvers.tension.fast) when ctx.use_kernel
 FAST_METHODS = frozenset({Method.BARYCENTER, Method.SOTDA_CORNERS, Method.INTERMEDIATE})
-#: methods that select by the platform stiffness along a probe direction (need dof 6)
+#: methods that select by the platform stiffness along a probe direction
 SO_METHODS = frozenset({Method.SOTDA_GRID, Method.SOTDA_CORNERS, Method.SOTDA_EXACT,
                         Method.INTERMEDIATE})
 
