@@ -22,12 +22,14 @@ out_of_bounds, unstable (stiffness methods, sym(K) not positive definite), solve
 never an exception for physics. The status comes from the one rule in
 :mod:`solvers.tension.verdict`; every linear-algebra call goes through
 :mod:`solvers.tension.linalg` (finite input only). Bad inputs raise
-models.errors.InvalidInputError; a method that does not apply (polygon methods at redundancy ≠ 2,
-SOTDA on a point-mass robot) raises models.errors.UnsupportedError naming the reason.
+models.errors.InvalidInputError; a method that does not apply (polygon methods at redundancy 0
+or above :data:`solvers.tension.polytope.MAX_REDUNDANCY`) raises models.errors.UnsupportedError
+naming the reason. Redundancy 2 uses the feasible polygon (and the kernel); redundancy 1, 3, 4
+the feasible polytope (:mod:`solvers.tension.polytope_method`, details key "polytope").
 
-Point-mass robots (dof 3) are served with the 3-row W (force balance): closed forms, QPs, LP,
-and the polygon methods barycenter at redundancy 2 (e.g. 5 cables); wrenches are given as (6,)
-with a zero moment part (or (3,) for ``wrench``).
+Point-mass robots (dof 3) are served with the 3-row W (force balance): closed forms, QPs, LP
+and every polygon method, SOTDA on the 3 × 3 translational stiffness block; wrenches (and the
+SOTDA direction) are given as (6,) with a zero moment part (or (3,) for ``wrench``).
 
 ``Distribution.details`` keys (present when they apply):
     polygon (Polygon), lambda / bm_lambda / so_lambda (2,), nu, so_form, so_evaluations,
@@ -59,17 +61,20 @@ from solvers.tension import _kernel as K
 from solvers.tension import closed_form as cf
 from solvers.tension import kernel_records as R
 from solvers.tension import sotda
-from solvers.tension.continuity import DistributionContext, apply_continuity
+from solvers.tension.continuity import DistributionContext
 from solvers.tension.fast import batch, kernel_request, polygon_fast
 from solvers.tension.finish import finish
 from solvers.tension.hot_path import distribute_lean
 from solvers.tension.linalg import NonFiniteError, is_finite, pinv, singular_values, svd
 from solvers.tension.polygon import (
     RANK_TOL,
+    particular_and_basis,
     partition_parametrisation,
     polygon_from_parametrisation,
     polygon_from_partition,
 )
+from solvers.tension.polytope import check_redundancy
+from solvers.tension.polytope_method import on_feasible_set, robot_polytope_method
 from solvers.tension.qp import TensionQP, polish
 from solvers.tension.reference import lp_margin, qp_reference
 from solvers.tension.result import (
@@ -79,13 +84,17 @@ from solvers.tension.result import (
     Polygon,
     Status,
 )
+from solvers.tension.selection import so_form
 from solvers.tension.stiffness_affine import (
     DEFAULT_DIRECTION,
     AffineStiffness,
     affine_stiffness,
+    affine_stiffness_general,
     affine_stiffness_point,
     affine_stiffness_rotated,
+    probe_in_rows,
     unit_direction,
+    wrench_rows,
 )
 from solvers.tension.verdict import VERDICTS, has_fixed_cable, verdict_band, verdict_codes
 
@@ -93,7 +102,7 @@ Array = npt.NDArray[np.float64]
 
 #: methods served by the compiled kernel (solvers.tension.fast) when ctx.use_kernel
 FAST_METHODS = frozenset({Method.BARYCENTER, Method.SOTDA_CORNERS, Method.INTERMEDIATE})
-#: methods that select by the platform stiffness along a probe direction (need dof 6)
+#: methods that select by the platform stiffness along a probe direction
 SO_METHODS = frozenset({Method.SOTDA_GRID, Method.SOTDA_CORNERS, Method.SOTDA_EXACT,
                         Method.INTERMEDIATE})
 
@@ -108,10 +117,16 @@ def _method(method: Method | str) -> Method:
 
 
 def _bounds(robot: Robot, t_min: Any, t_max: Any) -> tuple[Array, Array]:
-    m = robot.m
+    return tension_bounds(robot.t_min if t_min is None else t_min,
+                          robot.t_max if t_max is None else t_max, robot.m)
+
+
+def tension_bounds(t_min: Any, t_max: Any, m: int) -> tuple[Array, Array]:
+    """(t_min, t_max) as (m,) arrays [N] from scalars or (m,); InvalidInputError unless finite,
+    0 ≤ t_min ≤ t_max ≤ MAX_MAGNITUDE (fields t_min / t_max)."""
     try:
-        lo = np.broadcast_to(np.asarray(robot.t_min if t_min is None else t_min, float), (m,))
-        hi = np.broadcast_to(np.asarray(robot.t_max if t_max is None else t_max, float), (m,))
+        lo = np.broadcast_to(np.asarray(t_min, float), (m,))
+        hi = np.broadcast_to(np.asarray(t_max, float), (m,))
     except (TypeError, ValueError):
         raise InvalidInputError(f"tension bounds must be scalars or ({m},)",
                                 field="t_min") from None
@@ -248,16 +263,8 @@ def distribute(
         lo, hi = _bounds(robot, t_min, t_max)
     if meth is Method.INTERMEDIATE and not 0.0 <= nu < 1.0:
         raise InvalidInputError("ν must be in [0, 1)", field="nu")
-    if meth in POLYGON_METHODS and robot.redundancy != 2:
-        raise UnsupportedError(
-            f"method '{meth.value}' needs a feasible polygon (redundancy 2); this robot has "
-            f"redundancy {robot.redundancy}: use qp_min_norm, qp_reference, qp_stiffness or "
-            "lp_feasibility", field="method")
-    if meth in SO_METHODS and robot.dof != 6:
-        raise UnsupportedError(
-            f"method '{meth.value}' selects by the platform's displacement under a probe "
-            "wrench (6,), which needs a rigid platform (dof 6); for a point-mass robot use "
-            "barycenter, a closed form, a QP or lp_feasibility", field="method")
+    if meth in POLYGON_METHODS and robot.redundancy != 2:  # polytope methods (r = 1, 3, 4)
+        check_redundancy(robot.redundancy, meth.value)
     point_model = model == "I" or not robot.has_pulleys
     if meth in FAST_METHODS and ctx.use_kernel and robot.dof == 6:
         grav = wrench is None and twist is None and acceleration is None
@@ -277,7 +284,7 @@ def distribute(
             return fast
     w = build_wrench(robot, X, ctx, wrench=wrench, external_wrench=external_wrench, twist=twist,
                      acceleration=acceleration, controller_force=controller_force)
-    probe_d = unit_direction(direction) if meth in SO_METHODS else None  # validate first
+    probe_d = probe_in_rows(direction, wrench_rows(robot)) if meth in SO_METHODS else None
     W, l = ctx.wrench_and_lengths(X, "I" if point_model else "II")
     W = W[:robot.dof]
     problem = geometry_problem(robot, X, W, l)
@@ -349,7 +356,14 @@ def _polygon_method(
     lo: Array, hi: Array, nu: float, probe_d: tuple[Array, Array] | None, model: str,
     point_model: bool, l: Array,
 ) -> Distribution:
-    """Polygon methods on the reference path; probe_d = (δw, d) for the SOTDA methods."""
+    """Polygon methods on the reference path; probe_d = (δw, d) for the SOTDA methods.
+    Redundancy ≠ 2: the feasible polytope (:mod:`solvers.tension.polytope_method`)."""
+    if robot.redundancy != 2:
+        t_p, N, rank = particular_and_basis(W, w)
+        if rank < W.shape[0]:
+            return _singular(robot, ctx, meth, W, w, lo, hi, rank)
+        return robot_polytope_method(robot, X, ctx, meth, W, w, lo, hi, nu, probe_d, model,
+                                     t_p, N)
     poly: Polygon | None = None
     fp = ctx.free_pair()
     if fp is not None:
@@ -360,17 +374,14 @@ def _polygon_method(
         poly, rank = fast_polygon(W, w, lo, hi)
     if poly is None:
         return _singular(robot, ctx, meth, W, w, lo, hi, rank)
-    if poly.is_empty:
-        return finish(robot, ctx, meth, W, w, poly.particular, lo, hi, status=Status.INFEASIBLE,
-                      details={"polygon": poly},
-                      message="feasible polygon is empty: no tensions balance this wrench")
-    details: dict[str, Any] = {"polygon": poly, "bm_lambda": poly.barycenter}
-    lam = poly.barycenter
     stiff: AffineStiffness | None = None
-    so_stable = True
-    if meth is not Method.BARYCENTER:
+    if meth is not Method.BARYCENTER and not poly.is_empty:
         probe, d = probe_d if probe_d is not None else unit_direction(DEFAULT_DIRECTION)
-        if point_model:
+        if robot.dof != 6:  # point mass: the 3 × 3 translational block (stiffness_affine)
+            gen = affine_stiffness_general(robot, X, poly.particular, poly.null_basis, probe, d,
+                                           model)
+            stiff = AffineStiffness(gen.K0, gen.Ks[0], gen.Ks[1], probe, d)
+        elif point_model:
             k = ctx.cable_stiffness(l)
             R, b = ctx.anchors(X)
             stiff = affine_stiffness_rotated(ctx.platform_blocks, R, W, W[:3].T, b, l, k,
@@ -380,45 +391,8 @@ def _polygon_method(
                                         stiff.K2, probe, d)
         else:
             stiff = affine_stiffness(robot, X, poly.particular, poly.null_basis, probe, d, model)
-        if meth is Method.SOTDA_GRID or (meth is Method.INTERMEDIATE and ctx.so_form == "grid"):
-            so = sotda.grid(poly, stiff, ctx.grid_resolution)
-        elif meth is Method.SOTDA_EXACT or (
-            meth is Method.INTERMEDIATE and ctx.so_form == "exact"
-        ):
-            so = sotda.exact(poly, stiff)
-        else:
-            so = sotda.corners(poly, stiff)
-        so_stable = so.stable
-        details.update(so_lambda=so.lam, so_displacement=so.displacement,
-                       so_evaluations=so.evaluations, so_form=so.form, so_stable=so.stable)
-        if "corner_gap" in so.info:  # exact form: how far the real-time corner answer is
-            details["corner_gap"] = so.info["corner_gap"]
-            details["on_boundary"] = so.info["on_boundary"]
-        lam = sotda.intermediate(poly.barycenter, so.lam, nu) if meth is Method.INTERMEDIATE \
-            else so.lam
-        details["nu"] = nu if meth is Method.INTERMEDIATE else 1.0
-    lam, _ = apply_continuity(poly, lam, ctx, details)
-    status: Status | None = None
-    message = ""
-    if stiff is not None:
-        bm_value = so.info.get("bm_value")
-        details["bm_displacement"] = float(bm_value) if isinstance(bm_value, float) else \
-            stiff.displacement_one(poly.barycenter)
-        details["displacement"] = so.displacement if lam is so.lam else \
-            stiff.displacement_one(lam)
-        eig = so.stability if lam is so.lam else float(stiff.stability(lam))
-        details["stable"] = bool(eig > 0.0) and so_stable
-        details["stability_eigenvalue"] = eig
-        if not details["stable"]:
-            status = Status.UNSTABLE
-            message = ("no elastically stable choice: the symmetric part of K is not positive "
-                       "definite at the selected tensions (long dead lengths?)" if so_stable
-                       else "no elastically stable candidate on the feasible polygon: the "
-                       "symmetric part of K is not positive definite at any of them")
-    details["lambda"] = lam
-    t = poly.tensions_at(lam)
-    return finish(robot, ctx, meth, W, w, t, lo, hi, status=status, details=details,
-                  message=message, degenerate=poly.kind != "polygon")
+    return on_feasible_set(robot, ctx, meth, W, w, lo, hi, nu, poly, stiff,
+                           so_form(meth, ctx.so_form), ctx.grid_resolution)
 
 
 def _margin_or_none(margin: float) -> float | None:
@@ -437,8 +411,8 @@ def feasible_set_margin(W: Array, w: Array, lo: Array, hi: Array) -> float:
 
 
 def _closed_method(
-    robot: Robot, ctx: DistributionContext, meth: Method, W: Array, w: Array, lo: Array,
-    hi: Array,
+    robot: Robot | None, ctx: DistributionContext | None, meth: Method, W: Array, w: Array,
+    lo: Array, hi: Array,
 ) -> Distribution:
     details: dict[str, Any] = {}
     if meth is Method.PSEUDO_INVERSE:
@@ -462,7 +436,7 @@ def _closed_method(
 
 
 def _lp_method(
-    robot: Robot, ctx: DistributionContext, W: Array, w: Array, lo: Array, hi: Array
+    robot: Robot | None, ctx: DistributionContext | None, W: Array, w: Array, lo: Array, hi: Array
 ) -> Distribution:
     res = lp_margin(W, w, lo, hi)
     details: dict[str, Any] = {"lp_margin": _margin_or_none(res.margin),
@@ -504,6 +478,19 @@ def _qp_method(
         else:
             k = np.asarray(cable_stiffness(robot, X, model), dtype=float)  # type: ignore[arg-type]
         h = float(np.mean(k)) / k  # elastic energy Σ t²/(2k), normalised
+    qp = ctx.qp(m, W.shape[0])
+    assert isinstance(qp, TensionQP)
+    d = qp_distribution(robot, ctx, meth, W, w, lo, hi, h, r, qp, details)
+    return _with_stability(robot, ctx, meth, d, X, model) if d.feasible else d
+
+
+def qp_distribution(
+    robot: Robot | None, ctx: DistributionContext | None, meth: Method, W: Array, w: Array,
+    lo: Array, hi: Array, h: Array, r: Array, qp: TensionQP, details: dict[str, Any],
+) -> Distribution:
+    """min ½ Σ h_i (t_i − r_i)² on W t = −w within the bounds: proxsuite (``qp``), the LP
+    verdict when it does not deliver, then the clarabel reference; every cable fixed: t_min.
+    ``robot`` / ``ctx`` None for a raw problem (:mod:`solvers.tension.problem`)."""
     band = verdict_band(float(np.max(hi)))
     if float(np.max(hi - lo)) <= band:  # every cable fixed: the only candidate is t = t_min
         t = lo.copy()
@@ -512,15 +499,13 @@ def _qp_method(
             return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.INFEASIBLE,
                           details=details, message="every cable is fixed (t_min = t_max) and "
                           "those tensions do not balance this wrench")
-        return _with_stability(robot, ctx, meth, d, X, model)
-    qp = ctx.qp(m, W.shape[0])
-    assert isinstance(qp, TensionQP)
+        return d
     res = qp.solve(W, w, lo, hi, h, r)
     details.update(qp_status=res.status, qp_iterations=res.iterations, polished=res.polished)
     if res.solved and res.polished:
         d = finish(robot, ctx, meth, W, w, res.tensions, lo, hi, details=details)
         if d.feasible:
-            return _with_stability(robot, ctx, meth, d, X, model)
+            return d
     margin = feasible_set_margin(W, w, lo, hi)
     details["lp_margin"] = _margin_or_none(margin)
     t = res.tensions if is_finite(res.tensions) else cf.pseudo_inverse(W, w)
@@ -536,7 +521,7 @@ def _qp_method(
         d = finish(robot, ctx, meth, W, w, tp if tp is not None else t2, lo, hi,
                    details=details, lp_margin=margin)
         if d.feasible:
-            return _with_stability(robot, ctx, meth, d, X, model)
+            return d
     return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.SOLVER_ERROR,
                   details=details, message="QP did not converge on a feasible problem")
 
@@ -609,15 +594,13 @@ def distribute_batch(
     if model not in ("I", "II"):
         raise InvalidInputError(f"unknown geometric model '{model}', expected 'I' or 'II'",
                                 field="model")
-    if meth in POLYGON_METHODS and robot.redundancy != 2:
-        raise UnsupportedError(f"method '{meth.value}' needs redundancy 2", field="method")
-    if meth in SO_METHODS and robot.dof != 6:
-        raise UnsupportedError(f"method '{meth.value}' needs a rigid platform (dof 6)",
-                               field="method")
+    per_pose = meth in POLYGON_METHODS and robot.redundancy != 2  # polytope: distribute
+    if per_pose:
+        check_redundancy(robot.redundancy, meth.value)
     if meth is Method.INTERMEDIATE and not 0.0 <= nu < 1.0:
         raise InvalidInputError("ν must be in [0, 1)", field="nu")
     if meth in SO_METHODS:
-        unit_direction(direction)
+        probe_in_rows(direction, wrench_rows(robot))
     X = as_poses(np.asarray(poses, dtype=float).reshape(-1, 6), "poses")
     if X.size and float(np.abs(X).max()) > MAX_MAGNITUDE:
         raise InvalidInputError(f"values beyond ±{MAX_MAGNITUDE:g} are not physical",
@@ -633,7 +616,7 @@ def distribute_batch(
         if not is_finite(ws_in) or (ws_in.size and np.abs(ws_in).max() > MAX_MAGNITUDE):
             raise InvalidInputError("must be finite and physical", field="wrenches")
     ext = None if external_wrench is None else _vec(external_wrench, 6, "external_wrench")
-    vectorised = robot.dof == 6 and (
+    vectorised = robot.dof == 6 and not per_pose and (
         meth in (Method.BARYCENTER, Method.PSEUDO_INVERSE, Method.CLOSED_FORM) or (
             meth in (Method.SOTDA_CORNERS, Method.INTERMEDIATE)
             and (model == "I" or not robot.has_pulleys)))
