@@ -107,6 +107,17 @@ SO_METHODS = frozenset({Method.SOTDA_GRID, Method.SOTDA_CORNERS, Method.SOTDA_EX
                         Method.INTERMEDIATE})
 
 
+def check_nu(meth: Method, nu: Any) -> float:
+    """ν as a float; for the intermediate method a real number in [0, 1) (else
+    InvalidInputError on field "nu"): the one ν rule of every entry point."""
+    if isinstance(nu, bool) or not isinstance(nu, (int, float, np.integer, np.floating)):
+        raise InvalidInputError(f"ν must be a number, got {type(nu).__name__}", field="nu")
+    value = float(nu)
+    if meth is Method.INTERMEDIATE and not 0.0 <= value < 1.0:
+        raise InvalidInputError("ν must be in [0, 1)", field="nu")
+    return value
+
+
 def _method(method: Method | str) -> Method:
     try:
         return Method(method)
@@ -261,8 +272,7 @@ def distribute(
         lo, hi = ctx.t_min, ctx.t_max
     else:
         lo, hi = _bounds(robot, t_min, t_max)
-    if meth is Method.INTERMEDIATE and not 0.0 <= nu < 1.0:
-        raise InvalidInputError("ν must be in [0, 1)", field="nu")
+    nu = check_nu(meth, nu)
     if meth in POLYGON_METHODS and robot.redundancy != 2:  # polytope methods (r = 1, 3, 4)
         check_redundancy(robot.redundancy, meth.value)
     point_model = model == "I" or not robot.has_pulleys
@@ -597,8 +607,7 @@ def distribute_batch(
     per_pose = meth in POLYGON_METHODS and robot.redundancy != 2  # polytope: distribute
     if per_pose:
         check_redundancy(robot.redundancy, meth.value)
-    if meth is Method.INTERMEDIATE and not 0.0 <= nu < 1.0:
-        raise InvalidInputError("ν must be in [0, 1)", field="nu")
+    nu = check_nu(meth, nu)
     if meth in SO_METHODS:
         probe_in_rows(direction, wrench_rows(robot))
     X = as_poses(np.asarray(poses, dtype=float).reshape(-1, 6), "poses")

@@ -146,8 +146,7 @@ def solve_problem(
     Wa = _matrix(Wa, (d, m), "W")
     w = _matrix(wrench, (d,), "wrench")
     lo, hi = api.tension_bounds(t_min, t_max, m)
-    if meth is Method.INTERMEDIATE and not 0.0 <= nu < 1.0:
-        raise InvalidInputError("ν must be in [0, 1)", field="nu")
+    nu = api.check_nu(meth, nu)
     if sotda_form not in ("corners", "exact", "grid"):
         raise InvalidInputError("expected 'corners', 'exact' or 'grid'", field="sotda_form")
     model = None if stiffness is None else validate_stiffness(stiffness, Wa)

@@ -191,6 +191,20 @@ def test_bad_direction_is_an_input_error(rowc: Robot, method: Method,
         distribute_batch(rowc, np.array([rowc.home_pose]), method=method, direction=direction)
 
 
+@pytest.mark.parametrize("nu", ["x", None, [0.5], True, np.nan, 1.0, -0.1])
+def test_bad_nu_is_an_input_error(rowc: Robot, nu: Any) -> None:
+    """ν that is not a number in [0, 1) is an input error naming "nu" on every entry point
+    (a string or list used to escape as a TypeError)."""
+    for use_kernel in (True, False):
+        ctx = DistributionContext(rowc, use_kernel=use_kernel)
+        with pytest.raises(InvalidInputError) as err:
+            distribute(rowc, rowc.home_pose, method="intermediate", nu=nu, context=ctx)
+        assert err.value.field == "nu"
+    with pytest.raises(InvalidInputError) as err:
+        distribute_batch(rowc, np.array([rowc.home_pose]), method="intermediate", nu=nu)
+    assert err.value.field == "nu"
+
+
 # --- 12.5 far from the origin -----------------------------------------------------------------
 @pytest.mark.parametrize("offset", [1e3, 1e5, 1e6])
 @pytest.mark.parametrize("method", [Method.BARYCENTER, Method.CLOSED_FORM, Method.QP_MIN_NORM,
