@@ -4,14 +4,23 @@ A definition is plain data with units stated in a ``units`` block (SI only: the 
 anything else, so a file can never be read in the wrong unit). Group values (material, tension
 limits, drives) are a scalar for all cables or a list of m values; a cable entry may override
 them. Validation raises :class:`DefinitionError` whose ``field`` is the dotted path of the
-offending entry (``cables[3].exit_point``). Shape of a file::
+offending entry (``cables[3].exit_point``). What the loader accepts but finds suspicious at the
+home pose (two cables crossing — a wrong pairing of exit and platform points —, a nearly
+singular W, a home pose no tensions within the bounds can hold) is returned in
+``Robot.warnings`` (:mod:`models.definition_checks`). Shape of a file::
 
     format: cdpr-robot          format_version: 1
     name: romp                  version: 1          kind: suspended | fully_constrained
-    dof: 6                      provenance: "..."
+    motion: spatial | point_mass | planar           (optional; dof 6 / 3 / 3, see models.robot)
+    dof: 6                      provenance: "..."   (optional; alone, dof 3 means point_mass)
     units: {length: m, force: N, torque: N*m, mass: kg, modulus: Pa, area: m^2, angle: rad}
     cables:       [{exit_point: [x,y,z], anchor_point: [x,y,z],
                     pulley: {radius: 0.075, axis: [0,0,1]} | null, dead_length: 0.0}, ...]
+    platform_points: [[x,y,z], ...]   (optional, m points in F_p, instead of anchor_point; cable
+                    i takes point cables[i].platform_point_index (0-based, a permutation) or,
+                    without indices, point i)
+    gravity:      [gx, gy, gz]  (planar robots only; default [0, 0, -9.81] m/s^2)
+    crossing_cables: [[i, j], ...]  (optional: cable index pairs crossed by design, not warned)
     cable_material: {young_modulus: 1.022e11, cross_section: 7.1675e-6}
     pretension:   474 | [..m..]                      (optional, default 0)
     tension_limits: {min: 100, max: 2667}
@@ -26,13 +35,20 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from models.definition_checks import (
+    check_planar_geometry,
+    check_planar_pose,
+    home_pose_warnings,
+    parse_crossings,
+)
 from models.errors import DefinitionError
-from models.robot import Platform, Robot, _frozen
+from models.robot import GRAVITY, MOTION_ROWS, Platform, Robot, _frozen
 
 FORMAT = "cdpr-robot"
 FORMAT_VERSION = 1
@@ -211,9 +227,7 @@ def robot_from_dict(data: Any) -> Robot:
     kind = data.get("kind", "suspended")
     if kind not in {"suspended", "fully_constrained"}:
         raise DefinitionError("expected 'suspended' or 'fully_constrained'", field="kind")
-    dof = data.get("dof", 6)
-    if dof not in {3, 6}:
-        raise DefinitionError("expected 6 (rigid platform) or 3 (point mass)", field="dof")
+    motion, dof = _motion(data)
 
     cables = _require(data, "cables", "")
     if not isinstance(cables, list):
@@ -226,7 +240,7 @@ def robot_from_dict(data: Any) -> Robot:
                               field="cables")
 
     A = np.zeros((m, 3))
-    B = np.zeros((m, 3))
+    B = _platform_points(data, cables)
     r_p = np.zeros(m)
     axis = np.tile([0.0, 0.0, 1.0], (m, 1))
     dead = np.zeros(m)
@@ -235,7 +249,6 @@ def robot_from_dict(data: Any) -> Robot:
         if not isinstance(c, dict):
             raise DefinitionError("expected a mapping", field=f"cables[{i}]")
         A[i] = _vector(_require(c, "exit_point", p), 3, p + "exit_point")
-        B[i] = _vector(c.get("anchor_point", [0.0, 0.0, 0.0]), 3, p + "anchor_point")
         dead[i] = _number(c.get("dead_length", 0.0), p + "dead_length", nonneg=True)
         pulley = c.get("pulley")
         if pulley is not None:
@@ -249,8 +262,11 @@ def robot_from_dict(data: Any) -> Robot:
             if norm < 1e-9:
                 raise DefinitionError("axis must be a non-zero vector", field=p + "pulley.axis")
             axis[i] = ax / norm
-    if dof == 3 and np.any(B != 0):
+    if motion == "point_mass" and np.any(B != 0):
         raise DefinitionError("a point-mass robot (dof 3) must have zero anchor points", "cables")
+    if motion == "planar":
+        check_planar_geometry(A, B, r_p, axis, "platform_points" in data)
+    gravity = _gravity(data, motion)
 
     material = _require(data, "cable_material", "")
     if not isinstance(material, dict):
@@ -331,6 +347,8 @@ def robot_from_dict(data: Any) -> Robot:
                               f"{len(raw_poses)}", field="reference_poses")
     for key, pose in raw_poses.items():
         poses[str(key)] = _frozen(_vector(pose, 6, f"reference_poses.{key}"))
+        if motion == "planar":
+            check_planar_pose(poses[str(key)], float(A[0, 2]), f"reference_poses.{key}")
 
     frame = data.get("frame")
     if frame is None:
@@ -344,10 +362,12 @@ def robot_from_dict(data: Any) -> Robot:
                 _vector(_require(frame, "max", "frame."), 3, "frame.max"),
             ]
         )
-        if np.any(frame_box[1] <= frame_box[0]):
-            raise DefinitionError("max must exceed min on every axis", field="frame.max")
+        flat_ok = np.array([False, False, motion != "spatial"])  # a 3-DoF robot's frame may
+        if np.any((frame_box[1] < frame_box[0]) | ((frame_box[1] == frame_box[0]) & ~flat_ok)):
+            raise DefinitionError("max must exceed min on every axis (a point-mass or planar "
+                                  "robot's may be flat in z)", field="frame.max")
 
-    _check_geometry(A, B, dof)
+    _check_geometry(A, B, motion)
     robot = Robot(
         name=name.strip(),
         version=version,
@@ -372,17 +392,94 @@ def robot_from_dict(data: Any) -> Robot:
         reference_poses=poses,
         frame_box=_frozen(frame_box),
         provenance=str(data.get("provenance", "")),
+        motion=motion,
+        gravity=_frozen(gravity),
+        crossing_cables=parse_crossings(data.get("crossing_cables", []), m),
     )
     _check_home_rank(robot)
-    return robot
+    return replace(robot, warnings=home_pose_warnings(robot))
 
 
-def _check_geometry(A: np.ndarray, B: np.ndarray, dof: int) -> None:
+def _motion(data: dict[str, Any]) -> tuple[str, int]:
+    """(motion, dof) from the optional ``motion`` and ``dof`` fields (dof 3 alone: point mass,
+    as before ``motion`` existed; both given must agree)."""
+    dof = data.get("dof")
+    if dof is not None and (isinstance(dof, bool) or dof not in {3, 6}):
+        raise DefinitionError("expected 6 (spatial rigid platform) or 3 (point mass, planar)",
+                              field="dof")
+    motion = data.get("motion")
+    if motion is None:
+        motion = "point_mass" if dof == 3 else "spatial"
+    elif motion not in MOTION_ROWS:
+        raise DefinitionError(f"expected one of {sorted(MOTION_ROWS)}", field="motion")
+    n = len(MOTION_ROWS[motion])
+    if dof is not None and dof != n:
+        raise DefinitionError(f"a '{motion}' robot has dof {n}, got {dof}", field="dof")
+    return motion, n
+
+
+def _gravity(data: dict[str, Any], motion: str) -> np.ndarray:
+    """The gravity vector (3,) [m/s²]: a planar robot may set it (default along −z: no in-plane
+    load); every other robot has g = 9.81 m/s² along −z_b (SPEC §3)."""
+    if "gravity" not in data:
+        return np.array([0.0, 0.0, -GRAVITY])
+    if motion != "planar":
+        raise DefinitionError("only a planar robot sets gravity (the others have 9.81 m/s² "
+                              "along -z of the base frame)", field="gravity")
+    g = _vector(data["gravity"], 3, "gravity")
+    if float(np.linalg.norm(g)) > 100.0:
+        raise DefinitionError("expected an acceleration of at most 100 m/s^2", field="gravity")
+    return g
+
+
+def _platform_points(data: dict[str, Any], cables: list[Any]) -> np.ndarray:
+    """Anchor points B (m, 3) in F_p: per cable (``anchor_point``), or from the top-level
+    ``platform_points`` list paired by ``cables[i].platform_point_index`` (a permutation of
+    0..m−1; without indices cable i takes point i)."""
+    m = len(cables)
+    listed = data.get("platform_points")
+    for i, c in enumerate(cables):
+        if not isinstance(c, dict):
+            raise DefinitionError("expected a mapping", field=f"cables[{i}]")
+        if listed is not None and "anchor_point" in c:
+            raise DefinitionError("give either the top-level platform_points (paired by "
+                                  "platform_point_index) or a per-cable anchor_point, not both",
+                                  field=f"cables[{i}].anchor_point")
+        if listed is None and "platform_point_index" in c:
+            raise DefinitionError("names a point of the top-level platform_points list, "
+                                  "which is missing", field=f"cables[{i}].platform_point_index")
+    if listed is None:
+        return np.array([_vector(c.get("anchor_point", [0.0, 0.0, 0.0]), 3,
+                                 f"cables[{i}].anchor_point") for i, c in enumerate(cables)])
+    if not isinstance(listed, list) or len(listed) != m:
+        raise DefinitionError(f"expected a list of {m} points (one per cable)",
+                              field="platform_points")
+    points = np.array([_vector(v, 3, f"platform_points[{k}]") for k, v in enumerate(listed)])
+    indexed = ["platform_point_index" in c for c in cables]
+    if not any(indexed):
+        return points
+    owner: dict[int, int] = {}
+    for i, c in enumerate(cables):
+        fld = f"cables[{i}].platform_point_index"
+        if not indexed[i]:
+            raise DefinitionError("required once any cable names its platform point", field=fld)
+        k = c["platform_point_index"]
+        if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k < m:
+            raise DefinitionError(f"expected an index 0..{m - 1} into platform_points",
+                                  field=fld)
+        if k in owner:
+            raise DefinitionError(f"platform point {k} is already used by cable {owner[k] + 1} "
+                                  "(the pairing must be a permutation)", field=fld)
+        owner[k] = i
+    return points[[c["platform_point_index"] for c in cables]]
+
+
+def _check_geometry(A: np.ndarray, B: np.ndarray, motion: str) -> None:
     m = A.shape[0]
     for i in range(m):
         for j in range(i + 1, m):
             if np.linalg.norm(A[i] - A[j]) < 1e-6 and (
-                dof == 3 or np.linalg.norm(B[i] - B[j]) < 1e-6
+                motion == "point_mass" or np.linalg.norm(B[i] - B[j]) < 1e-6
             ):
                 raise DefinitionError(
                     f"cables {i + 1} and {j + 1} coincide", field=f"cables[{j}].exit_point"
@@ -396,7 +493,7 @@ def _check_home_rank(robot: Robot) -> None:
     geom = cable_geometry(robot, pose, model="I")
     if np.any(geom.lengths < 1e-6):
         raise DefinitionError("a cable has zero length at the home pose", field="reference_poses")
-    W = wrench_from_geometry(geom)[: robot.dof]
+    W = wrench_from_geometry(geom)[robot.wrench_rows]
     if not np.all(np.isfinite(W)):
         raise DefinitionError("the wrench matrix is not finite at the home pose", "reference_poses")
     s = np.linalg.svd(W, compute_uv=False)
@@ -434,6 +531,7 @@ def robot_to_dict(robot: Robot) -> dict[str, Any]:
         "name": robot.name,
         "version": robot.version,
         "kind": robot.kind,
+        "motion": robot.motion,
         "dof": robot.dof,
         "provenance": robot.provenance,
         "units": {
@@ -467,4 +565,7 @@ def robot_to_dict(robot: Robot) -> dict[str, Any]:
         },
         "reference_poses": {k: lst(v) for k, v in robot.reference_poses.items()},
         "frame": {"min": lst(robot.frame_box[0]), "max": lst(robot.frame_box[1])},
+        **({"gravity": lst(robot.gravity)} if robot.planar else {}),
+        **({"crossing_cables": [list(p) for p in robot.crossing_cables]}
+           if robot.crossing_cables else {}),
     }

@@ -26,8 +26,8 @@ import numpy as np
 import numpy.typing as npt
 
 from models.errors import InvalidInputError
-from models.kinematics import as_poses
-from models.robot import GRAVITY, Robot
+from models.kinematics import as_poses, check_planar_rates
+from models.robot import Robot
 from models.rotation import euler_xyz_to_matrix, skew
 from models.statics import gravity_wrench
 
@@ -117,16 +117,18 @@ def coriolis_wrench(robot: Robot, pose: npt.ArrayLike, twist: npt.ArrayLike,
 
 
 def gravity_stiffness(robot: Robot, pose: npt.ArrayLike, mass: float | None = None,
-                      com: npt.ArrayLike | None = None, gravity: float = GRAVITY) -> Array:
+                      com: npt.ArrayLike | None = None, gravity: float | None = None) -> Array:
     """K_g = −d w_g / dX (..., 6, 6) [N/m, N, N·m/rad] for the twist δX = [δp, δθ] (δθ in F_b).
 
     The gravity moment MS_p × g turns with the platform: d(MS × g) = (δθ × MS) × g
     = [g]x [MS]x δθ, so only the lower-right block is non-zero: K_g[3:, 3:] = −[g]x [MS]x.
     Zero when the CoM is at P. Add it to K when the gravity wrench is part of
-    the load (δw_ext = (K + K_g) δX).
+    the load (δw_ext = (K + K_g) δX). g is ``robot.gravity``; ``gravity`` [m/s²] overrides
+    its magnitude along −z_b.
     """
     MS = first_moment(robot, pose, mass, com)
-    g = np.array([0.0, 0.0, -gravity])
+    g = np.asarray(robot.gravity, dtype=float) if gravity is None else \
+        np.array([0.0, 0.0, -gravity])
     out = np.zeros(MS.shape[:-1] + (6, 6))
     out[..., 3:, 3:] = -skew(g) @ skew(MS)
     return out
@@ -144,10 +146,14 @@ def dynamic_wrench(robot: Robot, pose: npt.ArrayLike, twist: npt.ArrayLike | Non
         external: w_e (6,) or (N, 6) [N, N·m] applied to the platform at P (None = 0).
         mass, com: override the platform's (e.g. platform plus payload).
         coriolis: include C v (the thesis' feedforward Eq. 4.1 omits it; it is exact to keep it).
-    Returns (..., 6); (..., 3), the force rows, for a point-mass robot (dof 3), matching W.
+    Returns (..., dof): the rows ``robot.wrench_rows`` (all six; the force for a point mass;
+    fx, fy, mz for a planar robot, whose twist and accel must stay in its plane), matching W.
     """
     X = as_poses(pose)
     a = _vectors(accel, X.shape, "accel")
+    check_planar_rates(robot, a, "accel")
+    if twist is not None:
+        check_planar_rates(robot, _vectors(twist, X.shape, "twist"), "twist")
     I = spatial_inertia(robot, X, mass, com)
     out = np.einsum("...ij,...j->...i", I, np.broadcast_to(a, X.shape))
     if coriolis and twist is not None:
@@ -155,7 +161,7 @@ def dynamic_wrench(robot: Robot, pose: npt.ArrayLike, twist: npt.ArrayLike | Non
     out = out - gravity_wrench(robot, X, mass, com)
     if external is not None:
         out = out - _vectors(external, X.shape, "external")
-    return out[..., :3] if robot.dof == 3 else out
+    return out if robot.dof == 6 else out[..., robot.wrench_rows]
 
 
 __all__ = [

@@ -34,7 +34,13 @@ import numpy as np
 import numpy.typing as npt
 
 from models.errors import InvalidInputError
-from models.kinematics import GeometricModel, as_poses, cable_geometry, wrench_from_geometry
+from models.kinematics import (
+    GeometricModel,
+    as_poses,
+    as_robot_poses,
+    cable_geometry,
+    wrench_from_geometry,
+)
 from models.robot import Robot
 from models.rotation import matrix_to_euler_xyz, rotation_tuple
 
@@ -72,8 +78,8 @@ class WrenchKernel:
 
     ``single(pose)`` -> (W (6, m), lengths (m,)) for pose (6,) (list or array) [m, rad];
     ``batch(poses)`` -> (W (N, 6, m), lengths (N, m)) for poses (N, 6).
-    Always 6 rows (a point-mass robot, dof 3, has zero moment rows; :func:`wrench_and_lengths`
-    returns the force rows only, like ``models.kinematics.wrench_matrix``).
+    Always 6 rows (:func:`wrench_and_lengths` returns the rows ``robot.wrench_rows``, like
+    ``models.kinematics.wrench_matrix``).
     Lengths are exit point → anchor incl. pulley wrap for model II [m]. Inputs are validated
     only in ``batch``; ``single`` trusts a finite (6,) pose (use the reference for untrusted
     input).
@@ -287,10 +293,10 @@ def wrench_and_lengths(robot: Robot, pose: npt.ArrayLike,
 
     Validated entry point to the fast path (same values as ``models.kinematics`` to ~1e-15).
     """
-    X = as_poses(pose)
+    X = as_robot_poses(robot, pose)
     k = kernel(robot, model)
     W, lengths = k.single(X) if X.ndim == 1 else k.batch(X)
-    return (W[..., :3, :] if robot.dof == 3 else W), lengths
+    return (W if robot.dof == 6 else W[..., robot.wrench_rows, :]), lengths
 
 
 __all__ = ["WrenchKernel", "kernel", "wrench_and_lengths"]

@@ -31,7 +31,7 @@ from scipy.spatial.transform import Rotation
 
 from models.errors import InvalidInputError
 from models.fastpath import kernel
-from models.kinematics import GeometricModel, as_poses
+from models.kinematics import GeometricModel, as_poses, as_robot_poses
 from models.robot import Robot
 from models.rotation import euler_xyz_to_matrix, perturb_pose
 
@@ -109,10 +109,11 @@ def forward_kinematics(
     """
     l_meas = _check_lengths(robot, lengths, "lengths")
     start = robot.home_pose if initial_pose is None else initial_pose
-    X = np.array(as_poses(start, "initial_pose"), dtype=float)
+    X = np.array(as_robot_poses(robot, start, "initial_pose"), dtype=float)
     if X.shape != (6,):
         raise InvalidInputError("expected a single pose (6,)", field="initial_pose")
-    n = robot.dof  # 3 for a point-mass robot: only the position is solved for
+    rows = robot.wrench_rows  # the coordinates solved for: x, y, z (point mass); x, y, θ (planar)
+    n = rows.size
     if tensions is None:
         c = np.zeros(robot.m)
     else:
@@ -134,7 +135,7 @@ def forward_kinematics(
     def evaluate(pose: Array) -> tuple[Array, Array]:
         W, lengths = fast.single(pose)
         r = scale * lengths - offset
-        J = -(scale[:, None] * W[:n].T)  # (m, dof)
+        J = -(scale[:, None] * W[rows].T)  # (m, dof)
         return r, J
 
     r, J = evaluate(X)
@@ -151,7 +152,7 @@ def forward_kinematics(
             A = JtJ + lam * (np.diag(np.diag(JtJ)) + 1e-12 * np.eye(n))
             try:
                 delta = np.zeros(6)
-                delta[:n] = -np.linalg.solve(A, g)
+                delta[rows] = -np.linalg.solve(A, g)
             except np.linalg.LinAlgError:
                 lam *= 10.0
                 continue

@@ -92,9 +92,47 @@ def as_poses(pose: npt.ArrayLike, name: str = "pose") -> Array:
     return arr
 
 
+#: a planar robot's poses and rates may leave its plane by this much (absolute, SI units, times
+#: max(1, |z0|) for z) — rounding of the callers' arithmetic, nothing physical
+PLANE_TOL = 1e-9
+
+
+def _planar_offenders(robot: Robot, values: Array, reference: Array) -> Array:
+    """Per entry (...,): True where the out-of-plane components (z, φx, φy — rows 2, 3, 4)
+    differ from ``reference`` (3,) by more than PLANE_TOL."""
+    tol = PLANE_TOL * np.array([max(1.0, abs(float(reference[0]))), 1.0, 1.0])
+    return np.any(np.abs(values[..., 2:5] - reference) > tol, axis=-1)
+
+
+def as_robot_poses(robot: Robot, pose: npt.ArrayLike, name: str = "pose") -> Array:
+    """:func:`as_poses`, and for a planar robot the poses must lie on its plane: z = z0 and
+    φx = φy = 0 (within PLANE_TOL), else InvalidInputError(field=name). Other robots take any
+    pose. Returns the validated (6,) or (N, 6) array."""
+    X = as_poses(pose, name)
+    if robot.motion == "planar":
+        bad = _planar_offenders(robot, X, np.array([robot.plane_height, 0.0, 0.0]))
+        if np.any(bad):
+            k = int(np.argmax(np.atleast_1d(bad)))
+            raise InvalidInputError(
+                f"{np.atleast_2d(X)[k].tolist()} is off the plane of this planar robot: it "
+                f"moves in x, y, θ only, so a pose must have z = {robot.plane_height:g} m and "
+                "φx = φy = 0", field=name)
+    return X
+
+
+def check_planar_rates(robot: Robot, rates: npt.ArrayLike, name: str) -> None:
+    """A planar robot's twists / accelerations (..., 6) must have zero vz, ωx, ωy (within
+    PLANE_TOL), else InvalidInputError(field=name): it cannot move out of its plane."""
+    if robot.motion != "planar":
+        return
+    if np.any(_planar_offenders(robot, np.asarray(rates, dtype=float), np.zeros(3))):
+        raise InvalidInputError("a planar robot moves in x, y, θ only: the z, ωx and ωy "
+                                "components must be zero", field=name)
+
+
 def cable_geometry(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I") -> CableGeometry:
-    """IGM I or II at one pose (6,) or a batch (N, 6)."""
-    X = as_poses(pose)
+    """IGM I or II at one pose (6,) or a batch (N, 6) (a planar robot's on its plane)."""
+    X = as_robot_poses(robot, pose)
     R = euler_xyz_to_matrix(X[..., 3:])
     anchors = np.einsum("...jk,ik->...ij", R, robot.anchor_points)  # (..., m, 3)
     B = X[..., None, :3] + anchors
@@ -146,9 +184,10 @@ def wrench_from_geometry(geom: CableGeometry) -> WrenchMatrix:
 
 
 def wrench_matrix(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I") -> WrenchMatrix:
-    """W at one pose (6, m) or a batch (N, 6, m); 3-DoF robots get the force rows only (3, m)."""
+    """W at one pose (dof, m) or a batch (N, dof, m): the rows ``robot.wrench_rows`` of the
+    6-row matrix (all six; fx fy fz for a point mass; fx fy mz for a planar robot)."""
     W = wrench_from_geometry(cable_geometry(robot, pose, model))
-    return W[..., :3, :] if robot.dof == 3 else W
+    return W if robot.dof == 6 else W[..., robot.wrench_rows, :]
 
 
 def cable_lengths(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I") -> Array:
@@ -157,13 +196,17 @@ def cable_lengths(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I"
 
 
 def jacobian(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I") -> Array:
-    """IKM matrix A = −Wᵀ (..., m, 6): l̇ = A v with v = [ṗ, ω] in F_b (Eq. 2.16–2.17)."""
+    """IKM matrix A = −Wᵀ (..., m, dof): l̇ = A v with v = [ṗ, ω] in F_b (Eq. 2.16–2.17),
+    v restricted to ``robot.wrench_rows`` (v = [ẋ, ẏ, θ̇] for a planar robot)."""
     return -np.swapaxes(wrench_matrix(robot, pose, model), -1, -2)
 
 
 def cable_rates(
     robot: Robot, pose: npt.ArrayLike, twist: npt.ArrayLike, model: GeometricModel = "I"
 ) -> Array:
-    """l̇ (..., m) [m/s] for twist v = [ṗ, ω] (..., 6) [m/s, rad/s]."""
+    """l̇ (..., m) [m/s] for twist v = [ṗ, ω] (..., 6) [m/s, rad/s] (a planar robot's must be
+    in its plane)."""
+    v = np.asarray(twist, dtype=float)
+    check_planar_rates(robot, v, "twist")
     A = jacobian(robot, pose, model)
-    return np.einsum("...ij,...j->...i", A, np.asarray(twist, dtype=float))
+    return np.einsum("...ij,...j->...i", A, v[..., robot.wrench_rows])

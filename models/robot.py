@@ -3,10 +3,23 @@
 All per-cable quantities are arrays over the m cables so the models stay vectorised.
 Units: SI throughout (m, N, N·m, kg, kg·m², Pa, m²).
 
-A robot with ``dof == 6`` has a rigid platform (W is 6×m); ``dof == 3`` is a point-mass
-robot (Skycam-like; anchor points must be zero, W is 3×m). Suspended robots (all exit points
-above the platform, gravity as the extra "cable") and fully constrained robots are both
-described by the same data: ``kind`` only informs defaults and reports.
+``motion`` says which of the platform's six twist components the cables control, and so which
+rows of the 6-row wrench matrix [u_i ; (R b_i) × u_i] a robot uses (:attr:`Robot.wrench_rows`,
+the one place this rule lives; W, wrenches, twists, stiffness blocks are all selected by it):
+
+    motion        dof  rows of W (= twist/pose coordinates)   platform
+    "spatial"      6   0..5  fx fy fz mx my mz                 rigid body in space
+    "point_mass"   3   0 1 2 fx fy fz                          a point (anchor points zero)
+    "planar"       3   0 1 5 fx fy mz                          rigid body in the plane z = z0
+
+A planar robot moves in the horizontal plane z = z0 of its exit points (:attr:`plane_height`)
+with φx = φy = 0: its poses are the 6-vectors [x, y, z0, 0, 0, θ], its anchor points lie in
+the platform's plane (b_z = 0), and the out-of-plane wrench (fz, mx, my) is carried by the
+plane's support, not by the cables. Its ``gravity`` vector is configurable (default along −z:
+no in-plane load; a vertical planar robot drawn in x–y sets e.g. [0, −9.81, 0]); every other
+robot has gravity along −z_b (SPEC §3). Suspended robots (all exit points above the platform,
+gravity as the extra "cable") and fully constrained robots are both described by the same
+data: ``kind`` only informs defaults and reports.
 """
 
 from __future__ import annotations
@@ -20,6 +33,19 @@ import numpy.typing as npt
 Array = npt.NDArray[np.float64]
 
 GRAVITY = 9.81  # [m/s²], along −z_b
+
+#: motion -> rows of the 6-row wrench matrix (and twist / pose coordinates) the cables control
+MOTION_ROWS: dict[str, tuple[int, ...]] = {
+    "spatial": (0, 1, 2, 3, 4, 5),
+    "point_mass": (0, 1, 2),
+    "planar": (0, 1, 5),
+}
+#: motion -> readable names of those coordinates (messages, docs)
+MOTION_AXES: dict[str, tuple[str, ...]] = {
+    "spatial": ("x", "y", "z", "φx", "φy", "φz"),
+    "point_mass": ("x", "y", "z"),
+    "planar": ("x", "y", "θ (φz)"),
+}
 
 
 def _frozen(a: npt.ArrayLike) -> Array:
@@ -72,7 +98,7 @@ class Robot:
     name: str
     version: int
     kind: str  # "suspended" | "fully_constrained"
-    dof: int  # 6 (rigid platform) or 3 (point mass)
+    dof: int  # 6 (spatial rigid platform) or 3 (point mass, planar); = len(wrench_rows)
     exit_points: Array
     anchor_points: Array
     pulley_radius: Array
@@ -92,6 +118,39 @@ class Robot:
     reference_poses: dict[str, Array] = field(default_factory=dict)
     frame_box: Array = field(default_factory=lambda: _frozen(np.zeros((2, 3))))  # [[min],[max]] [m]
     provenance: str = ""
+    motion: str = "spatial"  # "spatial" | "point_mass" | "planar" (module doc)
+    gravity: Array = field(default_factory=lambda: _frozen([0.0, 0.0, -GRAVITY]))  # (3,) [m/s²]
+    #: cable index pairs (i < j, 0-based) the definition declares crossed by design
+    crossing_cables: tuple[tuple[int, int], ...] = ()
+    #: what the definition loader noticed but accepted (crossing cables at home, ...)
+    warnings: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        rows = MOTION_ROWS.get(self.motion)
+        if rows is None:
+            raise ValueError(f"unknown motion '{self.motion}', expected one of "
+                             f"{sorted(MOTION_ROWS)}")
+        if self.dof != len(rows):
+            raise ValueError(f"a '{self.motion}' robot has dof {len(rows)}, got {self.dof}")
+
+    @cached_property
+    def wrench_rows(self) -> npt.NDArray[np.intp]:
+        """Rows of the 6-row W (and components of wrenches, twists, poses) the cables control,
+        (dof,) read-only index array: ``W6[robot.wrench_rows]`` is this robot's W (module doc)."""
+        rows = np.array(MOTION_ROWS[self.motion], dtype=np.intp)
+        rows.setflags(write=False)
+        return rows
+
+    @property
+    def planar(self) -> bool:
+        """True for a planar robot (x, y, θ in the plane z = :attr:`plane_height`)."""
+        return self.motion == "planar"
+
+    @property
+    def plane_height(self) -> float:
+        """z0 [m] of a planar robot's motion plane (its exit points' common height); the
+        mean exit-point height for other robots."""
+        return float(np.mean(self.exit_points[:, 2])) if self.exit_points.size else 0.0
 
     @property
     def m(self) -> int:
@@ -119,12 +178,15 @@ class Robot:
 
     @property
     def home_pose(self) -> Array:
-        """The 'home' reference pose, else the first reference pose, else the frame centre."""
+        """The 'home' reference pose, else the first reference pose, else the frame centre
+        (for a planar robot: on its plane)."""
         if "home" in self.reference_poses:
             return self.reference_poses["home"]
         if self.reference_poses:
             return next(iter(self.reference_poses.values()))
         centre = self.frame_box.mean(axis=0)
+        if self.motion == "planar":
+            centre[2] = self.plane_height
         return _frozen(np.concatenate([centre, np.zeros(3)]))
 
     def with_platform(self, platform: Platform) -> Robot:
@@ -139,6 +201,8 @@ class Robot:
         changes: dict[str, object] = {}
         for name in PER_CABLE_FIELDS:
             changes[name] = _frozen(getattr(self, name)[keep])
+        changes["crossing_cables"] = tuple((i - (i > k), j - (j > k))
+                                           for i, j in self.crossing_cables if k not in (i, j))
         return _replace(self, name=f"{self.name}-without-{k + 1}", **changes)
 
     def with_tension_limits(self, t_min: npt.ArrayLike, t_max: npt.ArrayLike) -> Robot:
@@ -175,4 +239,4 @@ def _replace(robot: Robot, **changes: object) -> Robot:
     return replace(robot, **changes)  # type: ignore[arg-type]
 
 
-__all__ = ["GRAVITY", "PER_CABLE_FIELDS", "Platform", "Robot"]
+__all__ = ["GRAVITY", "MOTION_AXES", "MOTION_ROWS", "PER_CABLE_FIELDS", "Platform", "Robot"]

@@ -21,14 +21,19 @@ For model II (swivel pulleys) dW/dX is taken by central differences of W (6 twis
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 
 from models.dynamics import gravity_stiffness
 from models.errors import InvalidInputError
-from models.kinematics import GeometricModel, as_poses, cable_geometry, wrench_from_geometry
+from models.kinematics import (
+    GeometricModel,
+    as_robot_poses,
+    cable_geometry,
+    wrench_from_geometry,
+)
 from models.robot import Robot
 from models.rotation import perturb_pose, skew
 
@@ -44,19 +49,35 @@ class Stiffness:
     K_a: Array
     K_g: Array  # gravity stiffness (6, 6), zero when the CoM is at P
     cable_stiffness: Array  # (m,) k_i [N/m]
+    #: the twist components the cables hold (``robot.wrench_rows``): K's block on them is the
+    #: stiffness of a point mass (translations) or a planar robot (x, y, θ)
+    rows: npt.NDArray[np.intp] = field(default_factory=lambda: np.arange(6))
+
+    @property
+    def block(self) -> Array:
+        """K restricted to ``rows`` (dof, dof): the whole K for a spatial robot, the
+        translational 3×3 block for a point mass, rows/columns (x, y, θz) for a planar one."""
+        return self.K[np.ix_(self.rows, self.rows)]
 
     def displacement(self, wrench: npt.ArrayLike) -> Array:
-        """δX = K⁻¹ δw (6,) for a small external wrench increment δw (6,) [N, N·m]."""
-        return np.linalg.solve(self.K, np.asarray(wrench, dtype=float))
+        """δX (6,) = K⁻¹ δw on ``rows`` (zero elsewhere: the structure holds those) for a
+        small external wrench increment δw (6,) [N, N·m]."""
+        w = np.asarray(wrench, dtype=float)
+        out = np.zeros(6)
+        out[self.rows] = np.linalg.solve(self.block, w[self.rows])
+        return out
 
 
-def stability_eigenvalue(K: npt.ArrayLike, dof: int = 6) -> float:
-    """Smallest eigenvalue of the symmetric part (K + Kᵀ)/2 of K[:dof, :dof] [N/m, N·m/rad].
+def stability_eigenvalue(K: npt.ArrayLike, dof: int | npt.ArrayLike = 6) -> float:
+    """Smallest eigenvalue of the symmetric part (K + Kᵀ)/2 of K's block [N/m, N·m/rad].
 
-    The platform is elastically stable when it is > 0 (every small twist meets a restoring
-    wrench); a point-mass robot (dof 3) uses the translational block. NaN for non-finite K.
+    ``dof``: an int n takes the block K[:n, :n] (6: all; 3: translations, a point mass), an
+    index array the rows/columns it names (``robot.wrench_rows``, e.g. (0, 1, 5) for a planar
+    robot). The platform is elastically stable when it is > 0 (every small twist meets a
+    restoring wrench). NaN for non-finite K.
     """
-    Kd = np.asarray(K, dtype=float)[..., :dof, :dof]
+    rows = np.arange(dof) if isinstance(dof, int) else np.asarray(dof, dtype=np.intp)
+    Kd = np.asarray(K, dtype=float)[..., rows[:, None], rows]
     if not np.all(np.isfinite(Kd)):
         return float("nan")
     return float(np.linalg.eigvalsh(0.5 * (Kd + np.swapaxes(Kd, -1, -2)))[..., 0].min())
@@ -83,12 +104,13 @@ def stiffness_matrix(
     mass: float | None = None,
     com: npt.ArrayLike | None = None,
 ) -> Stiffness:
-    """K = K_p + K_a (+ K_g) at one pose (6,) for cable tensions (m,) [N].
+    """K = K_p + K_a (+ K_g) (6, 6) at one pose (6,) for cable tensions (m,) [N]; a point
+    mass or planar robot uses the block ``Stiffness.block`` on its ``wrench_rows``.
 
     gravity: add the gravity stiffness K_g = −d w_g/dX (non-zero only when the CoM is off P;
     models.dynamics.gravity_stiffness), with the platform's mass/com unless overridden.
     """
-    X = as_poses(pose)
+    X = as_robot_poses(robot, pose)
     if X.ndim != 1:
         raise InvalidInputError(f"expected a single pose (6,), got {X.shape}", field="pose")
     t = np.asarray(tensions, dtype=float)
@@ -106,10 +128,11 @@ def stiffness_matrix(
         K_a = _geometric_stiffness_fd(robot, X, t, model)
     K = K_p + K_a
     K_g = np.zeros((6, 6))
-    if gravity and robot.dof == 6:
+    if gravity and robot.motion != "point_mass":
         K_g = gravity_stiffness(robot, X, mass, com)
         K = K + K_g
-    return Stiffness(K=K, K_p=K_p, K_a=K_a, K_g=K_g, cable_stiffness=k)
+    return Stiffness(K=K, K_p=K_p, K_a=K_a, K_g=K_g, cable_stiffness=k,
+                     rows=np.array(robot.wrench_rows))
 
 
 def _geometric_stiffness_point(u: Array, b: Array, l: Array, t: Array) -> Array:
