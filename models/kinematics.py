@@ -104,20 +104,26 @@ def _planar_offenders(robot: Robot, values: Array, reference: Array) -> Array:
     return np.any(np.abs(values[..., 2:5] - reference) > tol, axis=-1)
 
 
-def as_robot_poses(robot: Robot, pose: npt.ArrayLike, name: str = "pose") -> Array:
-    """:func:`as_poses`, and for a planar robot the poses must lie on its plane: z = z0 and
-    φx = φy = 0 (within PLANE_TOL), else InvalidInputError(field=name). Other robots take any
-    pose. Returns the validated (6,) or (N, 6) array."""
-    X = as_poses(pose, name)
-    if robot.motion == "planar":
-        bad = _planar_offenders(robot, X, np.array([robot.plane_height, 0.0, 0.0]))
-        if np.any(bad):
-            k = int(np.argmax(np.atleast_1d(bad)))
-            raise InvalidInputError(
-                f"{np.atleast_2d(X)[k].tolist()} is off the plane of this planar robot: it "
-                f"moves in x, y, θ only, so a pose must have z = {robot.plane_height:g} m and "
-                "φx = φy = 0", field=name)
+def on_plane(robot: Robot, X: Array, name: str = "pose") -> Array:
+    """X (6,) or (N, 6), validated poses, unchanged; for a planar robot they must lie on its
+    plane: z = z0 and φx = φy = 0 (within PLANE_TOL), else InvalidInputError(field=name).
+    Other robots take any pose (and return at once: cheap on the hot path)."""
+    if robot.motion != "planar":
+        return X
+    bad = _planar_offenders(robot, X, np.array([robot.plane_height, 0.0, 0.0]))
+    if np.any(bad):
+        k = int(np.argmax(np.atleast_1d(bad)))
+        raise InvalidInputError(
+            f"{np.atleast_2d(X)[k].tolist()} is off the plane of this planar robot: it moves "
+            f"in x, y, θ only, so a pose must have z = {robot.plane_height:g} m and "
+            "φx = φy = 0", field=name)
     return X
+
+
+def as_robot_poses(robot: Robot, pose: npt.ArrayLike, name: str = "pose") -> Array:
+    """:func:`as_poses` then :func:`on_plane`: validated poses (6,) or (N, 6) this robot can
+    take."""
+    return on_plane(robot, as_poses(pose, name), name)
 
 
 def check_planar_rates(robot: Robot, rates: npt.ArrayLike, name: str) -> None:

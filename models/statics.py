@@ -62,6 +62,13 @@ def controlled_wrench(robot: Robot, wrench: npt.ArrayLike, name: str = "wrench")
     return np.array(w[..., robot.wrench_rows])
 
 
+def wrench_width(robot: Robot, wrenches: npt.ArrayLike) -> int:
+    """The last-axis size of a batch of wrenches for this robot: dof when a 3-DoF robot's
+    wrenches are given in its controlled rows ((..., 3)), else 6."""
+    shape = np.shape(wrenches)
+    return robot.dof if robot.dof < 6 and shape[-1:] == (robot.dof,) else 6
+
+
 def wrench_to_balance(
     robot: Robot,
     pose: npt.ArrayLike,

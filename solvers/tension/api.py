@@ -25,9 +25,11 @@ never an exception for physics. The status comes from the one rule in
 models.errors.InvalidInputError; a method that does not apply (polygon methods at redundancy ≠ 2,
 SOTDA on a point-mass robot) raises models.errors.UnsupportedError naming the reason.
 
-Point-mass robots (dof 3) are served with the 3-row W (force balance): closed forms, QPs, LP,
-and the polygon methods barycenter at redundancy 2 (e.g. 5 cables); wrenches are given as (6,)
-with a zero moment part (or (3,) for ``wrench``).
+Point-mass and planar robots (dof 3) are served with their 3-row W (rows ``robot.wrench_rows``:
+fx fy fz, resp. fx fy mz): closed forms, QPs, LP, and the polygon method barycenter at
+redundancy 2 (e.g. 5 cables); wrenches are given as (6,) (a point mass: zero moment part; a
+planar robot: fz, mx, my are carried by its plane's support and dropped) or (3,) in those rows
+for ``wrench``. A planar robot's poses must lie on its plane (models.kinematics.on_plane).
 
 ``Distribution.details`` keys (present when they apply):
     polygon (Polygon), lambda / bm_lambda / so_lambda (2,), nu, so_form, so_evaluations,
@@ -51,9 +53,15 @@ import numpy.typing as npt
 
 from models.dynamics import dynamic_wrench, gravity_stiffness
 from models.errors import InvalidInputError, UnsupportedError
-from models.kinematics import as_poses, cable_geometry, short_cable_tolerance, wrench_from_geometry
+from models.kinematics import (
+    as_poses,
+    cable_geometry,
+    on_plane,
+    short_cable_tolerance,
+    wrench_from_geometry,
+)
 from models.robot import Robot
-from models.statics import gravity_wrench
+from models.statics import controlled_wrench, gravity_wrench, wrench_width
 from models.stiffness import cable_stiffness, stability_eigenvalue, stiffness_matrix
 from solvers.tension import _kernel as K
 from solvers.tension import closed_form as cf
@@ -139,14 +147,8 @@ def _vec(value: Any, n: int, name: str) -> Array:
 
 
 def _rows(robot: Robot, w: Array, name: str) -> Array:
-    """The wrench in W's rows: (6,) for a rigid platform, the force (3,) for a point mass
-    (whose wrench must have no moment part)."""
-    if robot.dof == 6 or w.shape == (3,):
-        return w
-    if any(v != 0.0 for v in w[3:].tolist()):
-        raise InvalidInputError("a point-mass robot (dof 3) cannot balance a moment: the "
-                                "moment part must be zero", field=name)
-    return w[:3].copy()
+    """The wrench in W's rows (``robot.wrench_rows``; models.statics.controlled_wrench)."""
+    return controlled_wrench(robot, w, name)
 
 
 def build_wrench(
@@ -172,12 +174,12 @@ def build_wrench(
             _rows(robot, ext, "external_wrench")
         w = -np.asarray(dynamic_wrench(robot, pose, tw, ac, ext), dtype=float)
     else:
-        w = ctx.gravity(pose)
+        w = ctx.gravity(pose) if robot.dof == 6 else gravity_wrench(robot, pose)
         if external_wrench is not None:
             w = w + _vec(external_wrench, 6, "external_wrench")
     if controller_force is not None:
         f = _rows(robot, _vec(controller_force, 6, "controller_force"), "controller_force")
-        w = w - (f if w.shape == f.shape else np.concatenate([f, np.zeros(3)])[:w.shape[0]])
+        w = _rows(robot, w, "external_wrench") - f
     return _rows(robot, w, "external_wrench")
 
 
@@ -233,7 +235,7 @@ def distribute(
         if context.robot is not robot:
             raise InvalidInputError("context was built for another robot", field="context")
         ctx = context
-    X = _vec(pose, 6, "pose")
+    X = on_plane(robot, _vec(pose, 6, "pose"))
     if t_min is None and t_max is None:
         lo, hi = ctx.t_min, ctx.t_max
     else:
@@ -248,7 +250,7 @@ def distribute(
     if meth in SO_METHODS and robot.dof != 6:
         raise UnsupportedError(
             f"method '{meth.value}' selects by the platform's displacement under a probe "
-            "wrench (6,), which needs a rigid platform (dof 6); for a point-mass robot use "
+            "wrench (6,), which needs a spatial platform (dof 6); for a 3-DoF robot use "
             "barycenter, a closed form, a QP or lp_feasibility", field="method")
     point_model = model == "I" or not robot.has_pulleys
     if meth in FAST_METHODS and ctx.use_kernel and robot.dof == 6:
@@ -270,7 +272,7 @@ def distribute(
                      acceleration=acceleration, controller_force=controller_force)
     probe_d = unit_direction(direction) if meth in SO_METHODS else None  # validate first
     W, l = ctx.wrench_and_lengths(X, "I" if point_model else "II")
-    W = W[:robot.dof]
+    W = W if robot.dof == 6 else W[robot.wrench_rows]
     problem = geometry_problem(robot, X, W, l)
     if problem:
         return finish(robot, ctx, meth, W, w, lo.copy(), lo, hi, status=Status.SINGULAR,
@@ -538,7 +540,7 @@ def _with_stability(robot: Robot, ctx: DistributionContext, meth: Method, d: Dis
     if meth is not Method.QP_STIFFNESS:
         return d
     S = stiffness_matrix(robot, X, d.tensions, model)  # type: ignore[arg-type]
-    eig = stability_eigenvalue(S.K, robot.dof)
+    eig = stability_eigenvalue(S.K, robot.wrench_rows)
     d.details["stable"] = bool(eig > 0.0)
     d.details["stability_eigenvalue"] = eig
     if eig > 0.0:
@@ -609,7 +611,8 @@ def distribute_batch(
         raise InvalidInputError("ν must be in [0, 1)", field="nu")
     if meth in SO_METHODS:
         unit_direction(direction)
-    X = as_poses(np.asarray(poses, dtype=float).reshape(-1, 6), "poses")
+    X = on_plane(robot, as_poses(np.asarray(poses, dtype=float).reshape(-1, 6), "poses"),
+                 "poses")
     if X.size and float(np.abs(X).max()) > MAX_MAGNITUDE:
         raise InvalidInputError(f"values beyond ±{MAX_MAGNITUDE:g} are not physical",
                                 field="poses")
@@ -618,7 +621,8 @@ def distribute_batch(
     ws_in: Array | None = None
     if wrenches is not None:
         try:
-            ws_in = np.broadcast_to(np.asarray(wrenches, dtype=float), (n_pose, 6))
+            ws_in = np.broadcast_to(np.asarray(wrenches, dtype=float),
+                                    (n_pose, wrench_width(robot, wrenches)))
         except (TypeError, ValueError):
             raise InvalidInputError("expected (6,) or (N, 6)", field="wrenches") from None
         if not is_finite(ws_in) or (ws_in.size and np.abs(ws_in).max() > MAX_MAGNITUDE):

@@ -171,7 +171,7 @@ def initial_tensions(robot: Robot, state: MotionState, model: GeometricModel,
                      mass: float | None) -> Array:
     """Tension distribution of the rigid dynamic wrench at the state (m,) [N] (NaN if none)."""
     geom = cable_geometry(robot, state.pose, model)
-    W = wrench_from_geometry(geom)[None, :robot.dof]
+    W = wrench_from_geometry(geom)[None, robot.wrench_rows]
     b = dynamic_wrench(robot, state.pose, state.twist, state.acceleration, mass=mass)[None]
     t, status, _, _ = distribute_batch(robot, W, b)
     if status[0] != SampleStatus.FEASIBLE:
@@ -316,7 +316,7 @@ def plan_emergency_stop(
     if (strat is StopStrategy.IMMEDIATE or elastic) and robot.dof != 6:
         raise UnsupportedError(
             "the elasto-dynamic stop model (strategy 'immediate', elastic=true) needs a rigid "
-            f"6-DoF platform; this robot is a {robot.dof}-DoF point mass", field="elastic"
+            f"6-DoF platform; this robot is a {robot.dof}-DoF {robot.motion}", field="elastic"
             if strat is not StopStrategy.IMMEDIATE else "strategy")
     if strat is StopStrategy.IMMEDIATE or elastic:
         sm = resolve_stop_model(stop_model, damping_ratio=damping_ratio, brake_time=brake_time,

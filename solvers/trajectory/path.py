@@ -39,6 +39,7 @@ from ruckig import ControlInterface, Synchronization
 from scipy.special import fresnel
 
 from models.errors import InvalidInputError, UnsupportedError
+from models.kinematics import on_plane
 from models.robot import Robot
 from models.rotation import euler_xyz_to_matrix, matrix_to_euler_xyz
 from solvers.trajectory import _ruckig
@@ -724,7 +725,9 @@ def plan_path(
     if not isinstance(path, Path):
         raise InvalidInputError("expected a Path", field="path")
     probe = np.linspace(0.0, path.length, 2001)
-    check_in_frame(robot, path.evaluate(probe)[0][:, :3], "path")
+    probe_poses = path.evaluate(probe)[0]
+    check_in_frame(robot, probe_poses[:, :3], "path")
+    on_plane(robot, probe_poses, "path")  # a planar robot's path stays in its plane
     if duration is not None and not (np.isfinite(duration) and duration > 0):
         raise InvalidInputError("must be finite and > 0", field="duration")
     ranges = path.chunks(stop_at_curvature_jumps)

@@ -15,6 +15,7 @@ import numpy.typing as npt
 from ruckig import ControlInterface, Synchronization
 
 from models.errors import InvalidInputError
+from models.kinematics import check_planar_rates, on_plane
 from models.robot import Robot
 from solvers.trajectory import _ruckig
 from solvers.trajectory._euler import body_to_euler_rates
@@ -56,17 +57,26 @@ def as_state(state: MotionState | npt.ArrayLike, name: str = "current") -> Motio
 
 
 def check_in_frame(robot: Robot, position: Array, name: str, tol: float = 1e-9) -> None:
-    """Positions (3,) or (N, 3) must lie inside robot.frame_box (when the box is non-degenerate)."""
+    """Positions (3,) or (N, 3) must lie inside robot.frame_box on every axis where the box has
+    an extent (a point-mass or planar robot's box may be flat in z: not checked there)."""
     box = robot.frame_box
-    if not np.all(box[1] > box[0]):
-        return
+    axes = box[1] > box[0]
     pts = np.atleast_2d(position)
-    bad = np.any((pts < box[0] - tol) | (pts > box[1] + tol), axis=1)
+    bad = np.any(((pts < box[0] - tol) | (pts > box[1] + tol))[:, axes], axis=1)
     if np.any(bad):
         k = int(np.argmax(bad))
         raise InvalidInputError(
             f"position {pts[k].tolist()} is outside the robot frame box "
             f"[{box[0].tolist()}, {box[1].tolist()}]", field=name)
+
+
+def check_planar_state(robot: Robot, state: MotionState, name: str = "current") -> None:
+    """A planar robot's state must lie on its plane (pose z = z0, φx = φy = 0; no vz, ωx, ωy
+    in the twist and the acceleration): it cannot move along z, φx, φy. InvalidInputError
+    naming the field otherwise; nothing to check for other robots."""
+    on_plane(robot, state.pose, f"{name}.pose")
+    check_planar_rates(robot, state.twist, f"{name}.twist")
+    check_planar_rates(robot, state.acceleration, f"{name}.acceleration")
 
 
 def as_limits(limits: Limits | dict[str, npt.ArrayLike]) -> Limits:
@@ -105,6 +115,8 @@ def plan_point_to_point(
     goal = as_vector(target, "target")
     lim = as_limits(limits)
     check_in_frame(robot, goal[:3], "target")
+    check_planar_state(robot, state)
+    on_plane(robot, goal, "target")  # a planar robot moves in x, y, θ only
     if minimum_duration is not None and not (np.isfinite(minimum_duration)
                                              and minimum_duration >= 0):
         raise InvalidInputError("must be finite and >= 0", field="minimum_duration")

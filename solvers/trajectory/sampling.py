@@ -92,7 +92,7 @@ def sample(
     geom = cable_geometry(robot, X, model)
     W6 = wrench_from_geometry(geom)
     rates = -np.einsum("nij,ni->nj", W6, twist)
-    W = W6[:, :robot.dof]  # force rows only for a point mass (dof 3)
+    W = W6[:, robot.wrench_rows]  # a 3-DoF robot: its rows (models.robot.MOTION_ROWS)
     q = motor_positions(robot, geom.lengths)
     qd = motor_velocities(robot, rates)
     b = dynamic_wrench(robot, X, twist, accel, external, mass=mass, com=com)

@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from models.errors import InvalidInputError, UnsupportedError
-from models.kinematics import GeometricModel
+from models.kinematics import GeometricModel, on_plane
 from models.robot import Robot
 from solvers.workspace.executor import CancelToken, Executor, resolve_executor
 from solvers.workspace.feasibility import pose_margins
@@ -188,6 +188,7 @@ def compute_map(
         pose_sets = [np.hstack([spec.points, np.broadcast_to(o, (n, 3))]) for o in orient]
     K = len(pose_sets)
     all_poses = np.concatenate(pose_sets, axis=0) if K > 1 else pose_sets[0]
+    on_plane(eff, all_poses, "points")  # a planar robot's map lies in its plane (x, y, θ)
     total = all_poses.shape[0]
     bounds = [(s, min(s + chunk_size, total)) for s in range(0, total, chunk_size)]
     tasks = [_Chunk(eff, np.ascontiguousarray(all_poses[a:b]), model, ebox, abox, wrench_closure)

@@ -428,15 +428,15 @@ def wrench_set(
     in the acceleration box; both boxes are (lo (6,), hi (6,)). Zero-width box axes give no
     generator; G is None when both boxes are absent or degenerate.
     """
-    d = robot.dof
-    b = -gravity_wrench(robot, poses)[:, :d]
+    d = robot.wrench_rows  # the rows the cables balance (models.robot.MOTION_ROWS)
+    b = -gravity_wrench(robot, poses)[:, d]
     gens: list[Array] = []
     if external_wrench_box is not None:
         lo, hi = external_wrench_box
-        b = b - 0.5 * (lo + hi)[:d]
-        half = 0.5 * (hi - lo)[:d]
+        b = b - 0.5 * (lo + hi)[d]
+        half = 0.5 * (hi - lo)[d]
         for j in np.flatnonzero(half > 0):
-            g = np.zeros((poses.shape[0], d))
+            g = np.zeros((poses.shape[0], d.size))
             g[:, j] = half[j]
             gens.append(g)
     if acceleration_box is not None:
@@ -444,9 +444,9 @@ def wrench_set(
         half = 0.5 * (hi - lo)
         centre = 0.5 * (lo + hi)
         if np.any(centre != 0.0) or np.any(half > 0):
-            M = spatial_inertia(robot, poses)[:, :d, :d]
-            b = b + np.einsum("nij,j->ni", M, centre[:d])
-            for j in np.flatnonzero(half[:d] > 0):
+            M = spatial_inertia(robot, poses)[:, d[:, None], d]
+            b = b + np.einsum("nij,j->ni", M, centre[d])
+            for j in np.flatnonzero(half[d] > 0):
                 gens.append(M[:, :, j] * half[j])
     G = np.stack(gens, axis=-1) if gens else None
     return b, G
