@@ -3,8 +3,12 @@ puts this folder on sys.path)."""
 
 from __future__ import annotations
 
+import copy
+import json
 from collections.abc import Sequence
 from typing import Any
+
+from models.presets import preset_path
 
 
 def point_mass_definition(corners: Sequence[Sequence[float]], name: str = "skycam",
@@ -25,3 +29,22 @@ def point_mass_definition(corners: Sequence[Sequence[float]], name: str = "skyca
 
 #: the four top corners of a 4 m × 3 m × 3 m frame
 FRAME_CORNERS = [[0, 0, 3], [4, 0, 3], [4, 3, 3], [0, 3, 3]]
+
+
+def planar_definition(**changes: Any) -> dict[str, Any]:
+    """The ``planar4`` preset's definition (a fresh copy; exit and platform points listed
+    separately, paired by platform_point_index) with top-level ``changes``."""
+    d = json.loads(preset_path("planar4").read_text(encoding="utf-8"))
+    d.update(copy.deepcopy(changes))
+    return d
+
+
+def planar5_definition() -> dict[str, Any]:
+    """A planar 5-cable robot (redundancy 2): planar4 with per-cable anchor points plus a
+    cable from the middle of the frame's top edge to the middle of the platform's top edge."""
+    d = planar_definition(name="planar5")
+    points = d.pop("platform_points")
+    for c in d["cables"]:
+        c["anchor_point"] = points[c.pop("platform_point_index")]
+    d["cables"].append({"exit_point": [0.0, 0.75, 0.0], "anchor_point": [0.0, 0.05, 0.0]})
+    return d

@@ -250,7 +250,7 @@ def distribute(
     if meth in SO_METHODS and robot.dof != 6:
         raise UnsupportedError(
             f"method '{meth.value}' selects by the platform's displacement under a probe "
-            "wrench (6,), which needs a spatial platform (dof 6); for a 3-DoF robot use "
+            "wrench (6,), which needs a rigid platform in space (dof 6); for a 3-DoF robot use "
             "barycenter, a closed form, a QP or lp_feasibility", field="method")
     point_model = model == "I" or not robot.has_pulleys
     if meth in FAST_METHODS and ctx.use_kernel and robot.dof == 6:
