@@ -47,11 +47,18 @@ class RobotSummary(BaseModel):
     version: int
     kind: str
     dof: int
+    motion: str = Field(default="spatial",
+                        description="spatial (6 DoF) | point_mass (x, y, z) | planar (x, y, θ)")
     cables: int
     redundancy: int
     preset: bool = Field(description="built-in, read-only")
     created_at: str = Field(description="ISO 8601, UTC")
     provenance: dict[str, Any] = Field(default_factory=dict)
+    warnings: list[str] = Field(
+        default_factory=list,
+        description="what the definition check accepted but found suspicious at the home pose "
+                    "(crossing cables: a wrong pairing of exit and platform points?, a nearly "
+                    "singular W, a home pose no tensions within the limits can hold)")
 
 
 class RobotDetail(RobotSummary):

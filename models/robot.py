@@ -118,7 +118,8 @@ class Robot:
     reference_poses: dict[str, Array] = field(default_factory=dict)
     frame_box: Array = field(default_factory=lambda: _frozen(np.zeros((2, 3))))  # [[min],[max]] [m]
     provenance: str = ""
-    motion: str = "spatial"  # "spatial" | "point_mass" | "planar" (module doc)
+    motion: str = "spatial"  # "spatial" | "point_mass" | "planar" (module doc); with dof 3
+    # the default means "point_mass" (as before this field existed)
     gravity: Array = field(default_factory=lambda: _frozen([0.0, 0.0, -GRAVITY]))  # (3,) [m/s²]
     #: cable index pairs (i < j, 0-based) the definition declares crossed by design
     crossing_cables: tuple[tuple[int, int], ...] = ()
@@ -126,6 +127,8 @@ class Robot:
     warnings: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        if self.motion == "spatial" and self.dof == 3:  # dof 3 alone meant a point mass
+            object.__setattr__(self, "motion", "point_mass")
         rows = MOTION_ROWS.get(self.motion)
         if rows is None:
             raise ValueError(f"unknown motion '{self.motion}', expected one of "

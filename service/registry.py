@@ -73,6 +73,13 @@ def _sha256(definition: dict[str, Any]) -> str:
     return hashlib.sha256(json.dumps(definition, sort_keys=True).encode()).hexdigest()
 
 
+def _log_warnings(rec: RobotRecord) -> None:
+    """Log what the definition check found suspicious (also returned in the response)."""
+    if rec.robot.warnings:
+        log.warning("robot definition warnings", extra={
+            "robot_id": rec.id, "version": rec.version, "warnings": list(rec.robot.warnings)})
+
+
 class Registry:
     def __init__(self, db: Database, max_versions: int = MAX_VERSIONS) -> None:
         self.db = db
@@ -162,7 +169,9 @@ class Registry:
             raise RegistryError(f"invalid robot id '{rid}' (expected {ID_RE.pattern})", "id")
         if rid in self._presets:
             raise ReadOnlyRobot(f"'{rid}' is a built-in preset", "id")
-        return self._store(rid, definition, provenance, expected_version=0)
+        rec = self._store(rid, definition, provenance, expected_version=0)
+        _log_warnings(rec)
+        return rec
 
     def update(
         self, robot_id: str, definition: dict[str, Any], expected_version: int | None,
@@ -171,7 +180,9 @@ class Registry:
         if robot_id in self._presets:
             raise ReadOnlyRobot(f"'{robot_id}' is a built-in preset and read-only", "robot_id")
         robot_from_dict(definition)
-        return self._store(robot_id, definition, provenance, expected_version=expected_version)
+        rec = self._store(robot_id, definition, provenance, expected_version=expected_version)
+        _log_warnings(rec)
+        return rec
 
     def _store(
         self, rid: str, definition: dict[str, Any], provenance: dict[str, Any],
