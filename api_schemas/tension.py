@@ -65,7 +65,8 @@ class DistributionResponse(BaseModel):
                                                "when not finite)")
     margin_min: float = Field(description="min_i t_i − t_min,i [N] (−1e300 when not finite)")
     margin_max: float = Field(description="min_i t_max,i − t_i [N] (−1e300 when not finite)")
-    wrench: list[float] = Field(description="w balanced: W t = −w")
+    wrench: list[float] = Field(description="w balanced: W t = −w, in W's rows (6; 3 for a "
+                                "point-mass or planar robot: fx fy fz, resp. fx fy mz)")
     message: str = ""
     details: dict[str, Any] = Field(default_factory=dict)
     compute_us: float

@@ -57,7 +57,8 @@ SCHEMA = (
 #: exit-point coordinates named like the calibration's identifiability report (A1x, A3z, …)
 _EXIT_POINT_PARAMETER = "A"
 #: length-like definition fields reported in millimetres by :func:`definition_diff`
-_LENGTH_KEYS = ("exit_point", "anchor_point", "dead_length", "radius", "box", "com")
+_LENGTH_KEYS = ("exit_point", "anchor_point", "platform_points", "dead_length", "radius", "box",
+                "com")
 
 
 class CalibrationRefused(RegistryError):

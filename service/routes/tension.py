@@ -115,7 +115,7 @@ def distribution_response(d: Distribution | SolverFailure, compute_us: float,
         return failure_response(d, m, compute_us)
     tensions, ok_t = safe_tensions(d.tensions.tolist(), m)
     torques, ok_q = safe_tensions(d.motor_torques.tolist(), m)
-    wrench, ok_w = safe_tensions(d.wrench.tolist(), 6)
+    wrench, ok_w = safe_tensions(d.wrench.tolist(), d.wrench.size)  # 6, or a 3-DoF robot's 3
     status, action, message, feasible = d.status.value, d.action, d.message, d.feasible
     if not (ok_t and ok_q and ok_w):
         status, action, feasible = SOLVER_ERROR, "emergency_stop", False

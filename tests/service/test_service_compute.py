@@ -77,6 +77,7 @@ def test_polygon_method_on_wrong_redundancy_is_422(client: TestClient, rowc_defi
     d = dict(rowc_definition)
     d["name"] = "rowc7"
     d["cables"] = rowc_definition["cables"][:7]  # type: ignore[index]
+    d["crossing_cables"] = [p for p in d["crossing_cables"] if max(p) < 7]  # type: ignore
     r = client.post("/api/v1/robots", json={"definition": d}, headers=auth)
     assert r.status_code == 201, r.text
     r = client.post("/api/v1/robots/rowc7/distribute", json={"pose": ROWC_POSE})
