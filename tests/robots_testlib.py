@@ -8,6 +8,8 @@ import json
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
+
 from models.presets import preset_path
 
 
@@ -48,3 +50,14 @@ def planar5_definition() -> dict[str, Any]:
         c["anchor_point"] = points[c.pop("platform_point_index")]
     d["cables"].append({"exit_point": [0.0, 0.75, 0.0], "anchor_point": [0.0, 0.05, 0.0]})
     return d
+
+
+def planar_wrench_matrix(robot: Any, q: Sequence[float]) -> np.ndarray:
+    """W (3, m) of a planar robot at q = (x, y, θ) from first principles, independent of
+    models/: u_i = (a_i − p − R(θ) b_i)/l_i; rows u_x, u_y and the z-moment (R b_i × u_i)_z."""
+    c, s = np.cos(q[2]), np.sin(q[2])
+    B = np.asarray(robot.anchor_points)[:, :2]
+    rb = np.stack([c * B[:, 0] - s * B[:, 1], s * B[:, 0] + c * B[:, 1]], axis=1)
+    vec = np.asarray(robot.exit_points)[:, :2] - np.asarray(q[:2]) - rb
+    u = vec / np.linalg.norm(vec, axis=1, keepdims=True)
+    return np.vstack([u.T, rb[:, 0] * u[:, 1] - rb[:, 1] * u[:, 0]])

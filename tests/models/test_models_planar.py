@@ -9,7 +9,7 @@ import json
 
 import numpy as np
 import pytest
-from robots_testlib import planar5_definition, planar_definition
+from robots_testlib import planar5_definition, planar_definition, planar_wrench_matrix
 
 from models.definition import robot_from_dict, robot_to_dict
 from models.dynamics import dynamic_wrench
@@ -38,16 +38,6 @@ def planar_pose(x: float, y: float, theta: float, z0: float = 0.0) -> np.ndarray
     return np.array([x, y, z0, 0.0, 0.0, theta])
 
 
-def independent_planar_w(A: np.ndarray, B: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """W (3, m) of a planar robot from first principles: u_i = (a_i − p − R(θ) b_i)/l_i,
-    rows u_x, u_y and the z-moment (R b_i) × u_i about P."""
-    c, s = np.cos(q[2]), np.sin(q[2])
-    rb = B[:, :2] @ np.array([[c, s], [-s, c]])  # rows: R(θ) b_i
-    vec = A[:, :2] - q[:2] - rb
-    u = vec / np.linalg.norm(vec, axis=1, keepdims=True)
-    return np.vstack([u[:, 0], u[:, 1], rb[:, 0] * u[:, 1] - rb[:, 1] * u[:, 0]])
-
-
 POSES = [(0.0, 0.0, 0.0), (0.3, -0.2, 0.1), (-0.5, 0.4, -0.25), (0.7, 0.5, 0.3)]
 
 
@@ -67,8 +57,7 @@ def test_w_is_minus_the_length_jacobian_transpose(q, name, planar4, planar5) -> 
         e[coord] = h
         J[:, k] = (cable_lengths(robot, X + e) - cable_lengths(robot, X - e)) / (2 * h)
     np.testing.assert_allclose(W, -J.T, atol=1e-8)
-    np.testing.assert_allclose(W, independent_planar_w(robot.exit_points, robot.anchor_points,
-                                                       np.array(q)), atol=1e-12)
+    np.testing.assert_allclose(W, planar_wrench_matrix(robot, q), atol=1e-12)
     np.testing.assert_allclose(jacobian(robot, X), -W.T, atol=0)
     Wf, lengths = wrench_and_lengths(robot, X)
     np.testing.assert_allclose(Wf, W, atol=1e-12)

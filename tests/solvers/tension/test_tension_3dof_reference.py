@@ -11,7 +11,7 @@ import itertools
 import cvxpy as cp
 import numpy as np
 import pytest
-from robots_testlib import planar5_definition, planar_definition
+from robots_testlib import planar5_definition, planar_definition, planar_wrench_matrix
 
 from models.definition import robot_from_dict
 from models.errors import InvalidInputError, UnsupportedError
@@ -19,16 +19,6 @@ from models.presets import preset
 from solvers.tension import DistributionContext, distribute, distribute_batch
 
 ATOL = 1e-6  # [N] against the reference solvers
-
-
-def planar_w(robot, q: np.ndarray) -> np.ndarray:
-    """W (3, m): rows u_x, u_y, (R(θ) b × u)_z of a planar robot at q = (x, y, θ)."""
-    c, s = np.cos(q[2]), np.sin(q[2])
-    B = np.asarray(robot.anchor_points)[:, :2]
-    rb = np.stack([c * B[:, 0] - s * B[:, 1], s * B[:, 0] + c * B[:, 1]], axis=1)
-    vec = np.asarray(robot.exit_points)[:, :2] - q[:2] - rb
-    u = vec / np.linalg.norm(vec, axis=1, keepdims=True)
-    return np.vstack([u.T, rb[:, 0] * u[:, 1] - rb[:, 1] * u[:, 0]])
 
 
 def point_w(robot, p: np.ndarray) -> np.ndarray:
@@ -140,7 +130,7 @@ def test_planar4_against_cvxpy(q, wrench) -> None:
     part of the 6-vector (fz, mx, my) is the table's and changes nothing."""
     robot = preset("planar4")
     X = np.array([q[0], q[1], 0.0, 0.0, 0.0, q[2]])
-    W = planar_w(robot, np.array(q))
+    W = planar_wrench_matrix(robot, np.array(q))
     w = np.array(wrench)
     lo, hi = np.asarray(robot.t_min), np.asarray(robot.t_max)
     ext = [wrench[0], wrench[1], -40.0, 0.7, -0.3, wrench[2]]
@@ -169,7 +159,7 @@ def test_planar5_barycenter_against_a_brute_force_polygon(planar5, q, wrench) ->
     no feasible tensions (the second case: margin ≈ −3.7 N) the polygon is empty: infeasible
     and an emergency stop."""
     X = np.array([q[0], q[1], 0.0, 0.0, 0.0, q[2]])
-    W = planar_w(planar5, np.array(q))
+    W = planar_wrench_matrix(planar5, np.array(q))
     w = np.array(wrench)
     lo, hi = np.asarray(planar5.t_min), np.asarray(planar5.t_max)
     feasible = lp_margin(W, w, lo, hi) > 0
@@ -199,7 +189,7 @@ def test_vertical_planar_robot_holds_its_weight_in_the_plane() -> None:
     w = np.array([0.0, -2.0 * 9.81, r[0] * (-2.0 * 9.81)])
     res = distribute(robot, X, method="qp_min_norm")
     assert res.status.value == "feasible"
-    np.testing.assert_allclose(res.tensions, qp_reference(planar_w(robot, q), w,
+    np.testing.assert_allclose(res.tensions, qp_reference(planar_wrench_matrix(robot, q), w,
                                                           robot.t_min, robot.t_max), atol=ATOL)
 
 

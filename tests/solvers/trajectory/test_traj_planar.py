@@ -7,21 +7,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import solvers.trajectory as tr
 from models.errors import InvalidInputError
 from models.kinematics import cable_lengths, wrench_matrix
 from models.presets import preset
-from solvers.trajectory import (
-    FeasibilityStatus,
-    Limits,
-    MotionState,
-    Path,
-    StopStatus,
-    line,
-    plan_emergency_stop,
-    plan_path,
-    plan_point_to_point,
-    sample,
-)
+from solvers.trajectory import FeasibilityStatus, Limits, MotionState, Path, StopStatus, line
 
 LIMITS = Limits.uniform(0.5, 1.0, 10.0)
 
@@ -34,8 +24,8 @@ def planar4():
 def test_point_to_point_in_x_y_theta(planar4) -> None:
     X0 = planar4.home_pose
     target = X0 + [0.3, 0.2, 0, 0, 0, 0.05]
-    traj = plan_point_to_point(planar4, X0, target, LIMITS)
-    s = sample(planar4, traj)
+    traj = tr.plan_point_to_point(planar4, X0, target, LIMITS)
+    s = tr.sample(planar4, traj)
     assert s.feasibility is FeasibilityStatus.FEASIBLE
     np.testing.assert_array_equal(s.pose[:, 2:5], 0.0)  # never leaves the plane
     np.testing.assert_allclose(s.pose[-1], target, atol=1e-12)
@@ -51,7 +41,7 @@ def test_point_to_point_in_x_y_theta(planar4) -> None:
     assert np.all(s.tensions >= planar4.t_min - 1e-6)
     assert np.all(s.tensions <= planar4.t_max + 1e-6)
     for method in ("qp_min_norm", "closed_form_improved"):
-        assert sample(planar4, traj, tension_method=method).feasibility is \
+        assert tr.sample(planar4, traj, tension_method=method).feasibility is \
             FeasibilityStatus.FEASIBLE
 
 
@@ -60,7 +50,7 @@ def test_moves_out_of_the_plane_are_refused(planar4, coord, field) -> None:
     target = planar4.home_pose.copy()
     target[coord] = 0.05
     with pytest.raises(InvalidInputError, match="off the plane") as err:
-        plan_point_to_point(planar4, planar4.home_pose, target, LIMITS)
+        tr.plan_point_to_point(planar4, planar4.home_pose, target, LIMITS)
     assert err.value.field == field
 
 
@@ -72,30 +62,30 @@ def test_states_out_of_the_plane_are_refused(planar4, kind, field) -> None:
     parts[kind][3] = 0.02
     state = MotionState(parts["pose"], parts["twist"], parts["acceleration"])
     with pytest.raises(InvalidInputError) as err:
-        plan_point_to_point(planar4, state, planar4.home_pose, LIMITS)
+        tr.plan_point_to_point(planar4, state, planar4.home_pose, LIMITS)
     assert err.value.field == field
 
 
 def test_paths_stay_in_the_plane(planar4) -> None:
     X0 = planar4.home_pose
-    traj = plan_path(planar4, Path((line(X0, X0 + [0.3, 0, 0, 0, 0, 0.05]),
+    traj = tr.plan_path(planar4, Path((line(X0, X0 + [0.3, 0, 0, 0, 0, 0.05]),
                                     line(X0 + [0.3, 0, 0, 0, 0, 0.05],
                                          X0 + [0.3, 0.25, 0, 0, 0, 0.0]))), LIMITS)
-    s = sample(planar4, traj)
+    s = tr.sample(planar4, traj)
     assert s.feasibility is FeasibilityStatus.FEASIBLE
     np.testing.assert_array_equal(s.pose[:, 2:5], 0.0)
     with pytest.raises(InvalidInputError) as err:
-        plan_path(planar4, Path((line(X0, X0 + [0.3, 0, 0.1, 0, 0, 0]),)), LIMITS)
+        tr.plan_path(planar4, Path((line(X0, X0 + [0.3, 0, 0.1, 0, 0, 0]),)), LIMITS)
     assert err.value.field == "path"
 
 
 def test_controlled_stop_in_the_plane(planar4) -> None:
     st = MotionState(planar4.home_pose, np.array([0.3, 0.0, 0.0, 0.0, 0.0, 0.1]))
-    plan = plan_emergency_stop(planar4, st, "time_optimal", 10.0, 10.0)
+    plan = tr.plan_emergency_stop(planar4, st, "time_optimal", 10.0, 10.0)
     assert plan.status is StopStatus.FEASIBLE
     assert plan.stop_time == pytest.approx(2 * np.sqrt(0.3 / 10.0), abs=1e-9)
     with pytest.raises(InvalidInputError) as err:
-        plan_emergency_stop(planar4, MotionState(planar4.home_pose,
+        tr.plan_emergency_stop(planar4, MotionState(planar4.home_pose,
                                                  np.array([0.3, 0, 0.1, 0, 0, 0])),
                             "time_optimal", 10.0, 10.0)
     assert err.value.field == "state.twist"

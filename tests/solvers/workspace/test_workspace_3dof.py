@@ -7,20 +7,11 @@ from __future__ import annotations
 import cvxpy as cp
 import numpy as np
 import pytest
+from robots_testlib import planar_wrench_matrix
 
 from models.errors import InvalidInputError
 from models.presets import preset
 from solvers.workspace import compute_map, grid_points, slice_points
-
-
-def planar_w(robot, q: np.ndarray) -> np.ndarray:
-    """W (3, m) of a planar robot at q = (x, y, θ): rows u_x, u_y, (R b × u)_z."""
-    c, s = np.cos(q[2]), np.sin(q[2])
-    B = np.asarray(robot.anchor_points)[:, :2]
-    rb = np.stack([c * B[:, 0] - s * B[:, 1], s * B[:, 0] + c * B[:, 1]], axis=1)
-    vec = np.asarray(robot.exit_points)[:, :2] - q[:2] - rb
-    u = vec / np.linalg.norm(vec, axis=1, keepdims=True)
-    return np.vstack([u.T, rb[:, 0] * u[:, 1] - rb[:, 1] * u[:, 0]])
 
 
 def lp_margin(W: np.ndarray, bs: list[np.ndarray], lo, hi) -> float:
@@ -53,7 +44,7 @@ def test_planar_slice_matches_lp(planar4) -> None:
     for k, theta in enumerate((0.0, 0.05)):
         for i in range(0, spec.n, 5):
             q = np.array([*spec.points[i, :2], theta])
-            ref = lp_margin(planar_w(planar4, q), [-v for v in verts], lo, hi)
+            ref = lp_margin(planar_wrench_matrix(planar4, q), [-v for v in verts], lo, hi)
             got = wmap.per_orientation_margin[k, i]
             if np.isfinite(ref):
                 assert got == pytest.approx(ref, abs=1e-5)
