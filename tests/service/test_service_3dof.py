@@ -75,3 +75,27 @@ def test_planar_trajectory_workspace_and_stop(client: TestClient) -> None:
     r = client.post("/api/v1/robots/planar4/stiffness", json={
         "pose": PLANAR_POSE, "tensions": [40, 50, 60, 45]})
     assert r.status_code == 200, r.text
+
+
+def test_planar_stream(client: TestClient, auth: dict) -> None:
+    """planar4 over the control stream: feasible tensions that match REST; an off-plane pose
+    is an error reply naming the field, and the stream goes on."""
+    import json
+
+    url = "/api/v1/robots/planar4/stream?method=closed_form_improved"
+    rest = client.post("/api/v1/robots/planar4/distribute",
+                       json={"pose": PLANAR_POSE, "method": "closed_form_improved"}).json()
+    with client.websocket_connect(url, headers=auth) as ws:
+        ws.send_text(json.dumps({"seq": 1, "pose": PLANAR_POSE}))
+        reply = json.loads(ws.receive_text())
+        assert reply["seq"] == 1
+        assert reply["status"] == "feasible"
+        np.testing.assert_allclose(reply["tensions"], rest["tensions"], atol=1e-6)
+        ws.send_text(json.dumps({"seq": 2, "pose": [0.2, -0.1, 0.3, 0, 0, 0]}))
+        bad = json.loads(ws.receive_text())
+        assert bad["seq"] == 2
+        assert bad["error"]["field"] == "pose"
+        assert "off the plane" in bad["error"]["message"]
+        assert bad["action"] == "emergency_stop"
+        ws.send_text(json.dumps({"seq": 3, "pose": PLANAR_POSE}))
+        assert json.loads(ws.receive_text())["status"] == "feasible"
