@@ -132,7 +132,7 @@ def home_pose_warnings(robot: Robot) -> tuple[str, ...]:
     for i, j, dist in crossing_cables(robot.exit_points, pose[:3] + geom.anchors, size):
         if (i, j) not in robot.crossing_cables:
             out.append(f"cables[{i}] and cables[{j}] cross at the home pose (closest approach "
-                       f"{dist * 1e3:.3g} mm): check the pairing of exit points and platform "
+                       f"{dist * 1e3:.2f} mm): check the pairing of exit points and platform "
                        "points (platform_point_index), or declare the pair in crossing_cables "
                        "if it crosses by design")
     W = wrench_from_geometry(geom)[robot.wrench_rows]
