@@ -337,6 +337,9 @@ def robot_from_dict(data: Any) -> Robot:
             raise DefinitionError("must be symmetric", field="platform.inertia")
         if dof == 6 and np.linalg.eigvalsh(inertia).min() <= 0:
             raise DefinitionError("must be positive definite", field="platform.inertia")
+        if motion == "planar" and inertia[2, 2] <= 0:
+            raise DefinitionError("a planar platform turns about z: I_zz must be > 0",
+                                  field="platform.inertia")
 
     poses: dict[str, np.ndarray] = {}
     raw_poses = data.get("reference_poses", {})

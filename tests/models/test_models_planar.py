@@ -187,6 +187,8 @@ def test_a_raised_plane_is_the_exit_points_height() -> None:
 
 @pytest.mark.parametrize(("change", "field"), [
     ({"motion": "planar", "dof": 6}, "dof"),
+    ({"platform": {"mass": 2.0, "inertia": [[1, 0, 0], [0, 1, 0], [0, 0, 0]]}},
+     "platform.inertia"),
     ({"motion": "flying"}, "motion"),
     ({"dof": True}, "dof"),
 ])
