@@ -257,6 +257,7 @@ def test_in_plane_pulleys_are_accepted_and_keep_w_planar() -> None:
         fd = (cable_lengths(robot, X + e, "II") - cable_lengths(robot, X - e, "II")) / (2 * h)
         np.testing.assert_allclose(W[k], -fd, atol=1e-7)
     assert not np.allclose(W, wrench_matrix(robot, X, "I"))
+    np.testing.assert_allclose(wrench_and_lengths(robot, X, "II")[0], W, atol=1e-12)
 
 
 def test_point_mass_w_is_the_length_gradient() -> None:
