@@ -9,6 +9,8 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from robots_testlib import planar5_definition, planar_definition, planar_wrench_matrix
 
 from models.definition import robot_from_dict, robot_to_dict
@@ -62,6 +64,41 @@ def test_w_is_minus_the_length_jacobian_transpose(q, name, planar4, planar5) -> 
     Wf, lengths = wrench_and_lengths(robot, X)
     np.testing.assert_allclose(Wf, W, atol=1e-12)
     np.testing.assert_allclose(lengths, cable_lengths(robot, X), atol=1e-12)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_random_planar_robots_w_is_the_length_gradient(seed: int) -> None:
+    """Property: for any planar robot (exit points on the edges of a 2 m × 1.5 m frame,
+    platform points within 0.15 m, 4–7 cables, plane at a random height) and any in-plane pose
+    near the centre, W = −(∂l/∂(x, y, θ))ᵀ and equals the first-principles planar W."""
+    rng = np.random.default_rng(seed)
+    m = int(rng.integers(4, 8))
+    z0 = float(rng.uniform(-2.0, 2.0))
+    d = planar5_definition()
+    corners = np.array([[-1.0, -0.75], [1.0, -0.75], [1.0, 0.75], [-1.0, 0.75]])
+    side = rng.integers(0, 4, m)  # exit points on the frame's edges, platform points inside
+    along = rng.uniform(0, 1, (m, 1))
+    exits = corners[side] + along * (corners[(side + 1) % 4] - corners[side])
+    d["cables"] = [{"exit_point": [*map(float, a), z0],
+                    "anchor_point": [*map(float, rng.uniform(-0.15, 0.15, 2)), 0.0]}
+                   for a in exits]
+    d["reference_poses"] = {}
+    try:
+        robot = robot_from_dict(d)
+    except DefinitionError:  # a random layout can be singular at the centre: not the property
+        return
+    q = np.array([*rng.uniform(-0.3, 0.3, 2), rng.uniform(-0.5, 0.5)])
+    X = planar_pose(*q, z0=z0)
+    h = 1e-6
+    J = np.empty((m, 3))
+    for k, coord in enumerate((0, 1, 5)):
+        e = np.zeros(6)
+        e[coord] = h
+        J[:, k] = (cable_lengths(robot, X + e) - cable_lengths(robot, X - e)) / (2 * h)
+    W = wrench_matrix(robot, X)
+    np.testing.assert_allclose(W, -J.T, atol=1e-6)
+    np.testing.assert_allclose(W, planar_wrench_matrix(robot, q), atol=1e-10)
 
 
 def test_cable_rates_follow_the_planar_twist(planar4) -> None:
