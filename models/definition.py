@@ -46,6 +46,7 @@ from models.definition_checks import (
     check_planar_pose,
     home_pose_warnings,
     parse_crossings,
+    weak_direction,
 )
 from models.errors import DefinitionError
 from models.robot import GRAVITY, MOTION_ROWS, Platform, Robot, _frozen
@@ -499,11 +500,13 @@ def _check_home_rank(robot: Robot) -> None:
     W = wrench_from_geometry(geom)[robot.wrench_rows]
     if not np.all(np.isfinite(W)):
         raise DefinitionError("the wrench matrix is not finite at the home pose", "reference_poses")
-    s = np.linalg.svd(W, compute_uv=False)
+    U, s, _ = np.linalg.svd(W)
     if s[-1] < 1e-9 * max(s[0], 1.0):
         raise DefinitionError(
             f"the wrench matrix is rank-deficient at the home pose {list(np.round(pose, 4))} "
-            f"(singular values {np.array2string(s, precision=3)})",
+            f"(singular values {np.array2string(s, precision=3)}; no cable produces the wrench "
+            f"{weak_direction(U[:, -1], robot.wrench_rows)}: a wrong pairing of exit and "
+            "platform points?)",
             field="reference_poses",
         )
 

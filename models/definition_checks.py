@@ -136,16 +136,33 @@ def home_pose_warnings(robot: Robot) -> tuple[str, ...]:
                        "points (platform_point_index), or declare the pair in crossing_cables "
                        "if it crosses by design")
     W = wrench_from_geometry(geom)[robot.wrench_rows]
-    sv = np.linalg.svd(W, compute_uv=False)
+    U, sv, _ = np.linalg.svd(W)
     if sv[-1] < CONDITION_TOL * sv[0]:
         out.append(f"the wrench matrix is nearly singular at the home pose (singular values "
-                   f"{np.array2string(sv, precision=3)}): check the cable pairing")
+                   f"{np.array2string(sv, precision=3)}; the cables hardly produce the wrench "
+                   f"{weak_direction(U[:, -1], robot.wrench_rows)}): check the cable pairing")
     w = controlled_wrench(robot, gravity_wrench(robot, pose))
     if not _holds(W, w, robot.t_min, robot.t_max):
         out.append("no tensions within tension_limits hold the platform at the home pose "
                    f"{np.round(pose, 4).tolist()}: check the cable pairing, the limits and the "
                    "mass")
     return tuple(out)
+
+
+WRENCH_NAMES = ("fx", "fy", "fz", "mx", "my", "mz")
+
+
+def weak_direction(v: Array, rows: npt.ArrayLike) -> str:
+    """A unit wrench direction v (dof,) in the rows ``rows`` of [fx fy fz mx my mz], written
+    out (e.g. "0.707 fx - 0.707 mz"); components below 0.01 omitted."""
+    v = v if v[np.argmax(np.abs(v))] > 0 else -v
+    text = ""
+    for c, r in zip(v.tolist(), np.asarray(rows).tolist(), strict=True):
+        if abs(c) < 0.01:
+            continue
+        sign = ("-" if c < 0 else "") if not text else (" - " if c < 0 else " + ")
+        text += f"{sign}{abs(c):.3g} {WRENCH_NAMES[r]}"
+    return text
 
 
 def _holds(W: Array, w: Array, t_min: Array, t_max: Array) -> bool:
@@ -158,4 +175,4 @@ def _holds(W: Array, w: Array, t_min: Array, t_max: Array) -> bool:
 
 
 __all__ = ["check_planar_geometry", "check_planar_pose", "crossing_cables",
-           "home_pose_warnings", "parse_crossings", "segment_distance"]
+           "home_pose_warnings", "parse_crossings", "segment_distance", "weak_direction"]

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from models.definition import robot_from_dict, robot_to_dict
-from models.definition_checks import crossing_cables, segment_distance
+from models.definition_checks import crossing_cables, segment_distance, weak_direction
 from models.errors import DefinitionError
 from models.presets import preset, preset_path
 
@@ -135,7 +135,13 @@ def test_a_nearly_singular_home_pose_is_reported() -> None:
         p[0] *= 1e-5
         p[1] *= 1e-5
     warnings = robot_from_dict(d).warnings
-    assert any("nearly singular" in w for w in warnings)
+    assert any("nearly singular" in w and "hardly produce the wrench 1 mz" in w
+               for w in warnings)
+
+
+def test_weak_direction_is_written_out() -> None:
+    assert weak_direction(np.array([-0.6, 0.0, 0.8]), [0, 1, 5]) == "-0.6 fx + 0.8 mz"
+    assert weak_direction(np.array([0.0, -0.8, 0.6]), [0, 1, 2]) == "0.8 fy - 0.6 fz"
 
 
 def test_segment_distance_against_dense_sampling() -> None:
@@ -163,3 +169,13 @@ def test_cables_meeting_at_their_ends_do_not_cross() -> None:
     Y = np.array([[2, 0, 0.0], [0, 2, 0]])
     assert [(i, j) for i, j, _ in crossing_cables(np.stack([X[0], Y[0]]),
                                                    np.stack([X[1], Y[1]]), 2.0)] == [(0, 1)]
+
+
+def test_a_rank_deficient_home_pose_says_which_wrench_is_missing() -> None:
+    """planar4 with every cable on the platform centre cannot produce a moment: an error that
+    names mz."""
+    d = definition("planar4")
+    d["platform_points"] = [[0.0, 0.0, 0.0]] * 4
+    with pytest.raises(DefinitionError, match="no cable produces the wrench 1 mz") as err:
+        robot_from_dict(d)
+    assert err.value.field == "reference_poses"
