@@ -136,6 +136,17 @@ def check_planar_rates(robot: Robot, rates: npt.ArrayLike, name: str) -> None:
                                 "components must be zero", field=name)
 
 
+def check_planar_state(robot: Robot, pose: Array, twist: Array, acceleration: Array,
+                       name: str) -> None:
+    """A planar robot's motion state — pose (6,), twist (6,), acceleration (6,) — must lie on
+    its plane (pose z = z0, φx = φy = 0; no vz, ωx, ωy): InvalidInputError naming
+    ``{name}.pose`` / ``{name}.twist`` / ``{name}.acceleration`` otherwise. Nothing to check
+    for other robots."""
+    on_plane(robot, pose, f"{name}.pose")
+    check_planar_rates(robot, twist, f"{name}.twist")
+    check_planar_rates(robot, acceleration, f"{name}.acceleration")
+
+
 def cable_geometry(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I") -> CableGeometry:
     """IGM I or II at one pose (6,) or a batch (N, 6) (a planar robot's on its plane)."""
     X = as_robot_poses(robot, pose)

@@ -41,14 +41,20 @@ from ruckig import ControlInterface, InputParameter, Synchronization
 
 from models.dynamics import dynamic_wrench
 from models.errors import InvalidInputError, UnsupportedError
-from models.kinematics import GeometricModel, cable_geometry, wrench_from_geometry, wrench_matrix
+from models.kinematics import (
+    GeometricModel,
+    cable_geometry,
+    check_planar_state,
+    wrench_from_geometry,
+    wrench_matrix,
+)
 from models.robot import Robot
 from solvers.trajectory import _ruckig
 from solvers.trajectory._euler import body_to_euler_rates
 from solvers.trajectory._physics import distribute_batch, hold_tensions, least_norm
 from solvers.trajectory.checks import profile_extrema, sample_times
 from solvers.trajectory.elastodynamic import resolve_stop_model, simulate
-from solvers.trajectory.point_to_point import as_state, check_planar_state
+from solvers.trajectory.point_to_point import as_state
 from solvers.trajectory.sampling import sample
 from solvers.trajectory.types import (
     Array,
@@ -287,7 +293,7 @@ def plan_emergency_stop(
         raise InvalidInputError(f"unknown strategy '{strategy}', expected one of "
                                 f"{[s.value for s in StopStrategy]}", field="strategy") from exc
     st = as_state(state, "state")
-    check_planar_state(robot, st, "state")  # a planar robot stops in its plane
+    check_planar_state(robot, st.pose, st.twist, st.acceleration, "state")  # in its plane
     max_jerk = _positive(max_jerk, "max_jerk")
     max_acceleration = _positive(max_acceleration, "max_acceleration")
     if max_angular_jerk is not None:

@@ -15,7 +15,7 @@ import numpy.typing as npt
 from ruckig import ControlInterface, Synchronization
 
 from models.errors import InvalidInputError
-from models.kinematics import check_planar_rates, on_plane
+from models.kinematics import check_planar_state, on_plane
 from models.robot import Robot
 from solvers.trajectory import _ruckig
 from solvers.trajectory._euler import body_to_euler_rates
@@ -70,15 +70,6 @@ def check_in_frame(robot: Robot, position: Array, name: str, tol: float = 1e-9) 
             f"[{box[0].tolist()}, {box[1].tolist()}]", field=name)
 
 
-def check_planar_state(robot: Robot, state: MotionState, name: str = "current") -> None:
-    """A planar robot's state must lie on its plane (pose z = z0, φx = φy = 0; no vz, ωx, ωy
-    in the twist and the acceleration): it cannot move along z, φx, φy. InvalidInputError
-    naming the field otherwise; nothing to check for other robots."""
-    on_plane(robot, state.pose, f"{name}.pose")
-    check_planar_rates(robot, state.twist, f"{name}.twist")
-    check_planar_rates(robot, state.acceleration, f"{name}.acceleration")
-
-
 def as_limits(limits: Limits | dict[str, npt.ArrayLike]) -> Limits:
     if isinstance(limits, Limits):
         return Limits.of(limits.max_velocity, limits.max_acceleration, limits.max_jerk)
@@ -115,7 +106,7 @@ def plan_point_to_point(
     goal = as_vector(target, "target")
     lim = as_limits(limits)
     check_in_frame(robot, goal[:3], "target")
-    check_planar_state(robot, state)
+    check_planar_state(robot, state.pose, state.twist, state.acceleration, "current")
     on_plane(robot, goal, "target")  # a planar robot moves in x, y, θ only
     if minimum_duration is not None and not (np.isfinite(minimum_duration)
                                              and minimum_duration >= 0):
