@@ -3,8 +3,14 @@ puts this folder on sys.path)."""
 
 from __future__ import annotations
 
+import copy
+import json
 from collections.abc import Sequence
 from typing import Any
+
+import numpy as np
+
+from models.presets import preset_path
 
 
 def point_mass_definition(corners: Sequence[Sequence[float]], name: str = "skycam",
@@ -25,3 +31,33 @@ def point_mass_definition(corners: Sequence[Sequence[float]], name: str = "skyca
 
 #: the four top corners of a 4 m × 3 m × 3 m frame
 FRAME_CORNERS = [[0, 0, 3], [4, 0, 3], [4, 3, 3], [0, 3, 3]]
+
+
+def planar_definition(**changes: Any) -> dict[str, Any]:
+    """The ``planar4`` preset's definition (a fresh copy; exit and platform points listed
+    separately, paired by platform_point_index) with top-level ``changes``."""
+    d = json.loads(preset_path("planar4").read_text(encoding="utf-8"))
+    d.update(copy.deepcopy(changes))
+    return d
+
+
+def planar5_definition() -> dict[str, Any]:
+    """A planar 5-cable robot (redundancy 2): planar4 with per-cable anchor points plus a
+    cable from the middle of the frame's top edge to the middle of the platform's top edge."""
+    d = planar_definition(name="planar5")
+    points = d.pop("platform_points")
+    for c in d["cables"]:
+        c["anchor_point"] = points[c.pop("platform_point_index")]
+    d["cables"].append({"exit_point": [0.0, 0.75, 0.0], "anchor_point": [0.0, 0.05, 0.0]})
+    return d
+
+
+def planar_wrench_matrix(robot: Any, q: Sequence[float]) -> np.ndarray:
+    """W (3, m) of a planar robot at q = (x, y, θ) from first principles, independent of
+    models/: u_i = (a_i − p − R(θ) b_i)/l_i; rows u_x, u_y and the z-moment (R b_i × u_i)_z."""
+    c, s = np.cos(q[2]), np.sin(q[2])
+    B = np.asarray(robot.anchor_points)[:, :2]
+    rb = np.stack([c * B[:, 0] - s * B[:, 1], s * B[:, 0] + c * B[:, 1]], axis=1)
+    vec = np.asarray(robot.exit_points)[:, :2] - np.asarray(q[:2]) - rb
+    u = vec / np.linalg.norm(vec, axis=1, keepdims=True)
+    return np.vstack([u.T, rb[:, 0] * u[:, 1] - rb[:, 1] * u[:, 0]])

@@ -294,13 +294,9 @@ def affine_stiffness_point(
 
 
 def wrench_rows(robot: Robot) -> tuple[int, ...]:
-    """Rows of the (6,) wrench / twist that W keeps for this robot: all six for a rigid
-    platform, the force rows (0, 1, 2) for a point mass (dof 3) unless the robot names its own
-    selection (attribute ``wrench_rows``, e.g. (0, 1, 5) for a planar robot)."""
-    own = getattr(robot, "wrench_rows", None)
-    if own is not None:
-        return tuple(int(i) for i in own)
-    return tuple(range(robot.dof))
+    """:attr:`models.robot.Robot.wrench_rows` (the one rule: all six rows for a rigid platform,
+    fx fy fz for a point mass, fx fy mz for a planar robot) as a tuple of ints."""
+    return tuple(int(i) for i in robot.wrench_rows)
 
 
 def probe_in_rows(direction: npt.ArrayLike, rows: tuple[int, ...]) -> tuple[Array, Array]:

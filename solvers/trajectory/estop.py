@@ -41,7 +41,13 @@ from ruckig import ControlInterface, InputParameter, Synchronization
 
 from models.dynamics import dynamic_wrench
 from models.errors import InvalidInputError, UnsupportedError
-from models.kinematics import GeometricModel, cable_geometry, wrench_from_geometry, wrench_matrix
+from models.kinematics import (
+    GeometricModel,
+    cable_geometry,
+    check_planar_state,
+    wrench_from_geometry,
+    wrench_matrix,
+)
 from models.robot import Robot
 from solvers.trajectory import _ruckig
 from solvers.trajectory._euler import body_to_euler_rates
@@ -171,7 +177,7 @@ def initial_tensions(robot: Robot, state: MotionState, model: GeometricModel,
                      mass: float | None) -> Array:
     """Tension distribution of the rigid dynamic wrench at the state (m,) [N] (NaN if none)."""
     geom = cable_geometry(robot, state.pose, model)
-    W = wrench_from_geometry(geom)[None, :robot.dof]
+    W = wrench_from_geometry(geom)[None, robot.wrench_rows]
     b = dynamic_wrench(robot, state.pose, state.twist, state.acceleration, mass=mass)[None]
     t, status, _, _ = distribute_batch(robot, W, b)
     if status[0] != SampleStatus.FEASIBLE:
@@ -301,6 +307,7 @@ def plan_emergency_stop(
         raise InvalidInputError(f"unknown strategy '{strategy}', expected one of "
                                 f"{[s.value for s in StopStrategy]}", field="strategy") from exc
     st = as_state(state, "state")
+    check_planar_state(robot, st.pose, st.twist, st.acceleration, "state")  # in its plane
     max_jerk = _positive(max_jerk, "max_jerk")
     max_acceleration = _positive(max_acceleration, "max_acceleration")
     if max_angular_jerk is not None:
@@ -330,7 +337,7 @@ def plan_emergency_stop(
     if (strat is StopStrategy.IMMEDIATE or elastic) and robot.dof != 6:
         raise UnsupportedError(
             "the elasto-dynamic stop model (strategy 'immediate', elastic=true) needs a rigid "
-            f"6-DoF platform; this robot is a {robot.dof}-DoF point mass", field="elastic"
+            f"6-DoF platform; this robot is a {robot.dof}-DoF {robot.motion}", field="elastic"
             if strat is not StopStrategy.IMMEDIATE else "strategy")
     if strat is StopStrategy.IMMEDIATE or elastic:
         sm = resolve_stop_model(stop_model, damping_ratio=damping_ratio, brake_time=brake_time,

@@ -80,6 +80,7 @@ def test_polygon_methods_by_redundancy(client: TestClient, rowc_definition: dict
         d = dict(rowc_definition)
         d["name"] = f"rowc{m}"
         d["cables"] = rowc_definition["cables"][:m]  # type: ignore[index]
+        d["crossing_cables"] = [p for p in d["crossing_cables"] if max(p) < m]  # type: ignore
         r = client.post("/api/v1/robots", json={"definition": d}, headers=auth)
         assert r.status_code == 201, r.text
     r = client.post("/api/v1/robots/rowc7/distribute", json={"pose": ROWC_POSE})
