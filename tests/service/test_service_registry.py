@@ -137,3 +137,37 @@ def test_stored_versions_per_robot_are_bounded(tmp_path) -> None:
     assert [v.version for v in r.versions("kept")] == [2, 8, 9, 10, 11, 12]
     assert r.get("kept").version == 12
     db.close()
+
+
+def test_3dof_presets_and_pairing_warnings(
+    client: TestClient, auth: dict, caplog
+) -> None:
+    """camera4 and planar4 are built in; a planar file whose separately listed platform points
+    are read in the wrong order registers, with warnings naming the crossing cables (also
+    logged); the planar wrench matrix has the rows fx, fy, mz."""
+    robots = {r["id"]: r for r in client.get("/api/v1/robots").json()["robots"]}
+    assert robots["camera4"]["motion"] == "point_mass"
+    assert robots["planar4"]["motion"] == "planar"
+    assert robots["planar4"]["dof"] == 3
+    assert robots["planar4"]["warnings"] == []
+    d = copy.deepcopy(client.get("/api/v1/robots/planar4").json()["definition"])
+    d["name"] = "planar-unpaired"
+    for c in d["cables"]:
+        del c["platform_point_index"]
+    with caplog.at_level("WARNING", logger="cdpr.registry"):
+        r = client.post("/api/v1/robots", json={"definition": d}, headers=auth)
+    assert r.status_code == 201, r.text
+    warnings = r.json()["warnings"]
+    assert any("cables[0] and cables[3] cross" in w for w in warnings)
+    assert any(getattr(rec, "warnings", None) == warnings for rec in caplog.records)
+    r = client.post("/api/v1/robots/planar4/wrench-matrix", json={"pose": [0.1, 0, 0, 0, 0, 0]})
+    assert r.status_code == 200, r.text
+    assert len(r.json()["matrix"]) == 3
+    r = client.post("/api/v1/robots/planar4/wrench-matrix", json={"pose": [0.1, 0, 0.2, 0, 0, 0]})
+    assert r.status_code == 422
+    assert r.json()["error"]["field"] == "pose"
+    d["cables"][1]["platform_point_index"] = 0
+    r = client.post("/api/v1/robots", json={"definition": {**d, "name": "bad-index"}},
+                    headers=auth)
+    assert r.status_code == 422
+    assert r.json()["error"]["field"] == "cables[0].platform_point_index"

@@ -14,8 +14,9 @@ import pytest
 from robots_testlib import planar5_definition, planar_definition, planar_wrench_matrix
 
 from models.definition import robot_from_dict
-from models.errors import InvalidInputError, UnsupportedError
+from models.errors import InvalidInputError
 from models.presets import preset
+from models.stiffness import stiffness_matrix
 from solvers.tension import DistributionContext, distribute, distribute_batch
 
 ATOL = 1e-6  # [N] against the reference solvers
@@ -207,10 +208,6 @@ def test_infeasible_is_an_emergency_stop_and_rates_stay_in_the_plane(planar5) ->
     with pytest.raises(InvalidInputError) as err:
         distribute(robot, X, twist=[0, 0, 0, 0.1, 0, 0], method="qp_min_norm")
     assert err.value.field == "twist"
-    for meth in ("sotda_exact", "sotda_corners", "intermediate"):  # stiffness along a 6-D probe
-        with pytest.raises(UnsupportedError, match="3-DoF") as err:
-            distribute(planar5, X, method=meth)
-        assert err.value.field == "method"
 
 
 def test_batches_of_3_row_wrenches_match_single_calls(planar5) -> None:
@@ -229,3 +226,31 @@ def test_batches_of_3_row_wrenches_match_single_calls(planar5) -> None:
     with pytest.raises(InvalidInputError) as err:
         distribute_batch(planar5, poses + [0, 0, 0, 0.1, 0, 0], method="qp_min_norm")
     assert err.value.field == "poses"
+
+
+def test_planar_sotda_on_the_planar_stiffness_block(planar5) -> None:
+    """SOTDA on a planar robot selects on the (x, y, θ) block of K (out-of-plane motion is held
+    by the plane's support): the reported displacement is dᵀ K_b⁻¹ δw with K_b computed here
+    from models.stiffness at the chosen tensions; the exact minimum is no worse than the
+    corners and the barycenter; a probe with an out-of-plane component is an input error."""
+    X = preset("planar4").home_pose
+    direction = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0])
+    found = {}
+    for meth in ("barycenter", "sotda_corners", "sotda_exact", "intermediate"):
+        d = distribute(planar5, X, method=meth, direction=direction)
+        assert d.status.value == "feasible", (meth, d.status)
+        assert np.all(d.tensions >= planar5.t_min - 1e-9)
+        assert np.all(d.tensions <= planar5.t_max + 1e-9)
+        assert d.residual < 1e-6
+        if meth != "barycenter":
+            K = stiffness_matrix(planar5, X, d.tensions).K
+            rows = list(planar5.wrench_rows)
+            Kb = K[np.ix_(rows, rows)]
+            probe = direction[rows]
+            expected = abs(probe @ np.linalg.solve(Kb, probe))
+            assert d.details["displacement"] == pytest.approx(expected, rel=1e-6)
+            found[meth] = d.details["displacement"]
+    assert found["sotda_exact"] <= found["sotda_corners"] + 1e-12
+    with pytest.raises(InvalidInputError) as err:
+        distribute(planar5, X, method="sotda_corners", direction=[0, 1.0, 1.0, 0, 0, 0])
+    assert err.value.field == "direction"
