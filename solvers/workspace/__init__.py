@@ -22,13 +22,26 @@ Public API (stable; the service calls it)::
                                               # | SerialExecutor/ProcessExecutor/DaskExecutor
                 progress=None,                # callable(fraction in [0, 1]) after every chunk
                 cancel=None,                  # threading.Event-like; polled between chunks
-                chunk_size=1024) -> WorkspaceMap
+                chunk_size=1024,              # poses per vectorised evaluation
+                task_size=None,               # poses per executor task (default: the
+                                              # executor's task_poses, else chunk_size)
+                orientation_levels=None,      # (K,) int level (tilt ring) of each orientation
+                keep_per_orientation=True) -> WorkspaceMap   # False: fold K in the workers
 
     WorkspaceMap: feasible (N,) bool, margin (N,) [N], points (N, 3), orientations (K, 3) | None,
         per_orientation (K, N) bool | None, per_orientation_margin (K, N) | None,
         evaluated (N,), feasible_fraction, feasible_volume [m³] (grids: cell volume × count),
         feasible_area [m²] (slices), tolerance, status: MapStatus (COMPLETE | CANCELLED),
-        model, spec, robot_name, removed_cable, wrench_closure, lp_fallbacks, elapsed [s]
+        model, spec, robot_name, removed_cable, wrench_closure, lp_fallbacks, elapsed [s],
+        orientation_levels (K,) | None, max_level (N,) int | None (deepest level whose
+        orientations are all feasible; −1 none)
+
+    Orientation workspaces (``orientation.py``): constant-orientation, total-orientation over a
+    cone of tilts × yaws, and the maximum tilt at every position::
+
+        orientation_map(robot, spec, cone_set(half_angle, rings, azimuths, yaws), "max_tilt",
+                        executor=DaskExecutor("tcp://scheduler:8786", task_poses=32768))
+            -> OrientationMap(kind, wmap, tilts, max_tilt (N,) [rad])
 
 Meaning of the margin [N]: at a pose, with b the wrench the cables must produce (W t = b,
 b = 𝕀_p a − w_g − w_e), margin = max { s : W t = b, t_min + s ≤ t ≤ t_max − s }, the largest
@@ -54,17 +67,29 @@ from solvers.workspace.api import DEFAULT_CHUNK, MapStatus, WorkspaceMap, comput
 from solvers.workspace.executor import DaskExecutor, ProcessExecutor, SerialExecutor
 from solvers.workspace.feasibility import pose_margins, wrench_margins
 from solvers.workspace.grid import WorkspaceSpec, grid_points, point_list, slice_points
+from solvers.workspace.orientation import (
+    OrientationMap,
+    TiltSet,
+    cone_set,
+    constant_set,
+    orientation_map,
+)
 
 __all__ = [
     "DEFAULT_CHUNK",
     "DaskExecutor",
     "MapStatus",
+    "OrientationMap",
     "ProcessExecutor",
     "SerialExecutor",
+    "TiltSet",
     "WorkspaceMap",
     "WorkspaceSpec",
     "compute_map",
+    "cone_set",
+    "constant_set",
     "grid_points",
+    "orientation_map",
     "point_list",
     "pose_margins",
     "slice_points",

@@ -8,10 +8,10 @@ executor with progress and cancellation, and assembles a :class:`WorkspaceMap`.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
 from enum import Enum
-from typing import Literal
+from typing import Literal, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -25,6 +25,7 @@ from solvers.workspace.grid import WorkspaceSpec, point_list
 
 Array = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
+IntArray = npt.NDArray[np.int64]
 Box = tuple[Array, Array]
 OrientationMode = Literal["all", "any"]
 
@@ -50,7 +51,11 @@ class WorkspaceMap:
     points (N, 3) [m]           positions of P
     orientations (K, 3) | None  XYZ Euler angles [rad] tried at every point (None: the spec's
                                 own poses or zero orientation)
-    per_orientation (K, N) bool | None, per_orientation_margin (K, N) [N] | None
+    per_orientation (K, N) bool | None, per_orientation_margin (K, N) [N] | None (None when
+                                the orientations were folded in the workers)
+    orientation_levels (K,) int | None   level of every orientation (e.g. its tilt ring)
+    max_level (N,) int | None   deepest level ℓ with every orientation of level ≤ ℓ feasible
+                                (−1: not even level 0, or not evaluated)
     evaluated (N,) bool         all K orientations computed at that point
     feasible_fraction           feasible points / evaluated points
     feasible_volume [m³]        cell_volume × feasible count for a 3-D grid, else NaN
@@ -80,6 +85,8 @@ class WorkspaceMap:
     orientation_mode: OrientationMode
     lp_fallbacks: int
     elapsed: float
+    orientation_levels: IntArray | None = None
+    max_level: IntArray | None = None
 
     @property
     def n(self) -> int:
@@ -87,22 +94,116 @@ class WorkspaceMap:
 
 
 @dataclass(frozen=True, eq=False)
-class _Chunk:
+class _Reduction:
+    """How a block folds its (K, n) margins into per-position values (in the worker)."""
+
+    tolerance: float
+    orientation_mode: OrientationMode
+    levels: IntArray | None  # (K,) level of every orientation (tilt rings), or None
+
+
+@dataclass(frozen=True, eq=False)
+class _Block:
+    """One task: positions ``points`` (n, 3) × all K ``orientations`` (or the spec's own poses
+    (n, 6)), evaluated orientation-major in batches of ``chunk_size`` poses. With ``reduction``
+    the worker returns per-position values only (the server never holds K × N margins)."""
+
     robot: Robot
-    poses: Array
+    points: Array
+    orientations: Array | None
+    poses: Array | None
     model: GeometricModel
     external_wrench_box: Box | None
     acceleration_box: Box | None
     wrench_closure: bool
+    chunk_size: int
+    reduction: _Reduction | None
 
 
-def _run_chunk(chunk: _Chunk) -> tuple[Array, BoolArray]:
-    """Module-level (picklable) chunk worker: margins (n,) and the LP-fallback mask (n,)."""
-    res = pose_margins(chunk.robot, chunk.poses, model=chunk.model,
-                       external_wrench_box=chunk.external_wrench_box,
-                       acceleration_box=chunk.acceleration_box,
-                       wrench_closure=chunk.wrench_closure)
-    return res.margin, res.lp_mask
+@dataclass(frozen=True, eq=False)
+class _BlockResult:
+    """margins (K, n) [N] (no reduction) or margin (n,), feasible (n,), max_level (n,) | None."""
+
+    margins: Array | None
+    margin: Array | None
+    feasible: BoolArray | None
+    max_level: IntArray | None
+    lp_fallbacks: int
+
+
+def _block_poses(block: _Block) -> Array:
+    if block.poses is not None:
+        return block.poses
+    n = block.points.shape[0]
+    if block.orientations is None:
+        return np.hstack([block.points, np.zeros((n, 3))])
+    return np.concatenate([np.hstack([block.points, np.broadcast_to(o, (n, 3))])
+                           for o in block.orientations], axis=0)
+
+
+def _run_block(block: _Block) -> _BlockResult:
+    """Module-level (picklable) task worker: every pose of the block, then the reduction."""
+    poses = _block_poses(block)
+    margin = np.empty(poses.shape[0])
+    lp = 0
+    for a in range(0, poses.shape[0], block.chunk_size):
+        res = pose_margins(block.robot, np.ascontiguousarray(poses[a:a + block.chunk_size]),
+                           model=block.model, external_wrench_box=block.external_wrench_box,
+                           acceleration_box=block.acceleration_box,
+                           wrench_closure=block.wrench_closure)
+        margin[a:a + block.chunk_size] = res.margin
+        lp += int(np.count_nonzero(res.lp_mask))
+    margins = margin.reshape(-1, block.points.shape[0])
+    if block.reduction is None:
+        return _BlockResult(margins, None, None, None, lp)
+    folded, feasible, level = reduce_orientations(margins, block.reduction)
+    return _BlockResult(None, folded, feasible, level, lp)
+
+
+def reduce_orientations(margins: Array, how: _Reduction) -> tuple[Array, BoolArray,
+                                                                    IntArray | None]:
+    """Per-position margin (n,), feasibility (n,) and deepest feasible level (n,) | None of
+    margins (K, n) [N]: the level is the largest ℓ such that every orientation of level ≤ ℓ is
+    feasible (−1: one of level 0 is not)."""
+    with np.errstate(invalid="ignore"):
+        ok = margins >= -how.tolerance
+    feasible: BoolArray
+    if how.orientation_mode == "all":
+        feasible, margin = np.asarray(ok.all(axis=0)), margins.min(axis=0)
+    else:
+        feasible, margin = np.asarray(ok.any(axis=0)), margins.max(axis=0)
+    if how.levels is None:
+        return margin, feasible, None
+    n_levels = int(how.levels.max()) + 1
+    level_ok = np.stack([ok[how.levels == g].all(axis=0) for g in range(n_levels)])
+    depth: IntArray = np.cumprod(level_ok, axis=0).sum(axis=0).astype(np.int64) - 1
+    return margin, feasible, depth
+
+
+class _Blocks(Sequence[_Block]):
+    """The tasks of a map, built on demand (a 10⁷-pose map never exists as one pose array)."""
+
+    def __init__(self, template: _Block, spec: WorkspaceSpec, per_task: int) -> None:
+        self.template = template
+        self.spec = spec
+        self.bounds = [(a, min(a + per_task, spec.n)) for a in range(0, spec.n, per_task)]
+
+    def __len__(self) -> int:
+        return len(self.bounds)
+
+    @overload
+    def __getitem__(self, i: int) -> _Block: ...
+
+    @overload
+    def __getitem__(self, i: slice) -> list[_Block]: ...
+
+    def __getitem__(self, i: int | slice) -> _Block | list[_Block]:
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self)))]
+        a, b = self.bounds[i]
+        poses = None if self.spec.poses is None else np.ascontiguousarray(self.spec.poses[a:b])
+        return replace(self.template, points=np.ascontiguousarray(self.spec.points[a:b]),
+                       poses=poses)
 
 
 def _box_arg(box: tuple[npt.ArrayLike, npt.ArrayLike] | None, name: str) -> Box | None:
@@ -121,6 +222,30 @@ def _box_arg(box: tuple[npt.ArrayLike, npt.ArrayLike] | None, name: str) -> Box 
     if np.any(hi_a < lo_a):
         raise InvalidInputError("hi must be >= lo on every axis", field=name)
     return lo_a, hi_a
+
+
+def _orientations_arg(orientations: npt.ArrayLike | None, spec: WorkspaceSpec) -> Array | None:
+    if orientations is None:
+        return None
+    if spec.poses is not None:
+        raise InvalidInputError("give orientations or full poses (N, 6), not both",
+                                field="orientations")
+    orient = np.atleast_2d(np.asarray(orientations, dtype=float))
+    if orient.ndim != 2 or orient.shape[1] != 3 or orient.shape[0] == 0 or not np.all(
+            np.isfinite(orient)):
+        raise InvalidInputError("expected a finite (K, 3) array of XYZ Euler angles, K >= 1",
+                                field="orientations")
+    return orient
+
+
+def _levels_arg(levels: npt.ArrayLike | None, k: int) -> IntArray | None:
+    if levels is None:
+        return None
+    arr = np.asarray(levels)
+    if arr.shape != (k,) or arr.dtype.kind not in "iu" or arr.min() < 0:
+        raise InvalidInputError(f"expected {k} non-negative integer levels (one per orientation)",
+                                field="orientation_levels")
+    return arr.astype(np.int64)
 
 
 def _spec_arg(points: WorkspaceSpec | npt.ArrayLike) -> WorkspaceSpec:
@@ -145,8 +270,18 @@ def compute_map(
     progress: Callable[[float], None] | None = None,
     cancel: CancelToken | None = None,
     chunk_size: int = DEFAULT_CHUNK,
+    task_size: int | None = None,
+    orientation_levels: npt.ArrayLike | None = None,
+    keep_per_orientation: bool = True,
 ) -> WorkspaceMap:
-    """Wrench-feasible (static or dynamic) workspace map; see ``solvers.workspace`` docstring."""
+    """Wrench-feasible (static or dynamic) workspace map; see ``solvers.workspace`` docstring.
+
+    A task (one executor call) is a block of positions with all K orientations, about
+    ``task_size`` poses (default: the executor's ``task_poses``, else ``chunk_size``); inside it
+    poses are evaluated ``chunk_size`` at a time. The margin of a pose does not depend on the
+    batch it is computed in, so maps are bit-identical for every executor and task size.
+    ``keep_per_orientation=False`` folds the K orientations in the worker (the caller then holds
+    O(N), not O(K N); ``per_orientation_margin`` is None)."""
     t0 = time.perf_counter()
     spec = _spec_arg(points)
     if model not in ("I", "II"):
@@ -171,62 +306,57 @@ def compute_map(
                                field="remove_cable")
 
     n = spec.n
-    if orientations is None:
-        orient = None
-        base = spec.poses if spec.poses is not None else np.hstack([spec.points,
-                                                                    np.zeros((n, 3))])
-        pose_sets = [base]
-    else:
-        if spec.poses is not None:
-            raise InvalidInputError("give orientations or full poses (N, 6), not both",
-                                    field="orientations")
-        orient = np.atleast_2d(np.asarray(orientations, dtype=float))
-        if orient.ndim != 2 or orient.shape[1] != 3 or orient.shape[0] == 0 or not np.all(
-                np.isfinite(orient)):
-            raise InvalidInputError("expected a finite (K, 3) array of XYZ Euler angles, K >= 1",
-                                    field="orientations")
-        pose_sets = [np.hstack([spec.points, np.broadcast_to(o, (n, 3))]) for o in orient]
-    K = len(pose_sets)
-    all_poses = np.concatenate(pose_sets, axis=0) if K > 1 else pose_sets[0]
-    total = all_poses.shape[0]
-    bounds = [(s, min(s + chunk_size, total)) for s in range(0, total, chunk_size)]
-    tasks = [_Chunk(eff, np.ascontiguousarray(all_poses[a:b]), model, ebox, abox, wrench_closure)
-             for a, b in bounds]
+    orient = _orientations_arg(orientations, spec)
+    K = 1 if orient is None else orient.shape[0]
+    levels = _levels_arg(orientation_levels, K)
+    if task_size is not None and task_size < 1:
+        raise InvalidInputError("must be >= 1", field="task_size")
+    runner = resolve_executor(executor, n * K)
+    per_task = task_size or getattr(runner, "task_poses", None) or chunk_size
+    reduction = None if keep_per_orientation else _Reduction(tolerance, orientation_mode, levels)
+    tasks = _Blocks(_Block(eff, spec.points[:0], orient, None, model, ebox, abox, wrench_closure,
+                           chunk_size, reduction), spec, max(1, per_task // K))
 
-    flat_margin = np.full(total, np.nan)
-    flat_done = np.zeros(total, dtype=bool)
+    per_margin = np.full((K, n) if reduction is None else (0, n), np.nan)
+    margin = np.full(n, np.nan)
+    feasible = np.zeros(n, dtype=bool)
+    evaluated = np.zeros(n, dtype=bool)
+    max_level = None if levels is None else np.full(n, -1, dtype=np.int64)
     lp_count = 0
     done_count = 0
 
-    def on_result(i: int, result: tuple[Array, BoolArray]) -> None:
+    def on_result(i: int, result: _BlockResult) -> None:
         nonlocal lp_count, done_count
-        a, b = bounds[i]
-        flat_margin[a:b] = result[0]
-        flat_done[a:b] = True
-        lp_count += int(np.count_nonzero(result[1]))
+        a, b = tasks.bounds[i]
+        if result.margins is not None:
+            per_margin[:, a:b] = result.margins
+        else:
+            margin[a:b], feasible[a:b] = result.margin, result.feasible
+            if max_level is not None and result.max_level is not None:
+                max_level[a:b] = result.max_level
+        evaluated[a:b] = True
+        lp_count += result.lp_fallbacks
         done_count += b - a
         if progress is not None:
-            progress(done_count / total if total else 1.0)
+            progress(done_count / n if n else 1.0)
 
-    runner = resolve_executor(executor, total)
-    completed = runner.run(_run_chunk, tasks, on_result, cancel) if tasks else True
-    completed = completed and bool(flat_done.all())
-    if completed and progress is not None and total == 0:
+    completed = runner.run(_run_block, tasks, on_result, cancel) if len(tasks) else True
+    completed = completed and bool(evaluated.all())
+    if completed and progress is not None and n == 0:
         progress(1.0)
 
-    per_margin = flat_margin.reshape(K, n)
-    per_done = flat_done.reshape(K, n)
-    with np.errstate(invalid="ignore"):
-        per_feasible = per_done & (per_margin >= -tolerance)
-    evaluated: BoolArray = np.asarray(per_done.all(axis=0))
-    feasible: BoolArray
-    if orientation_mode == "all":
-        feasible = per_feasible.all(axis=0) & evaluated
-        margin = per_margin.min(axis=0)
-    else:
-        feasible = per_feasible.any(axis=0) & evaluated
-        margin = per_margin.max(axis=0)
+    per_feasible = None
+    if reduction is None:
+        how = _Reduction(tolerance, orientation_mode, levels)
+        margin, feasible, level = reduce_orientations(per_margin, how)
+        if max_level is not None and level is not None:
+            max_level = level
+        with np.errstate(invalid="ignore"):
+            per_feasible = evaluated & (per_margin >= -tolerance)
+    feasible = feasible & evaluated
     margin = np.where(evaluated, margin, np.nan)
+    if max_level is not None:
+        max_level = np.where(evaluated, max_level, -1)
     count = int(np.count_nonzero(feasible))
     n_eval = int(np.count_nonzero(evaluated))
     fraction = count / n_eval if n_eval else float("nan")
@@ -238,7 +368,9 @@ def compute_map(
         points=spec.points,
         orientations=orient,
         per_orientation=per_feasible if orient is not None else None,
-        per_orientation_margin=per_margin if orient is not None else None,
+        per_orientation_margin=per_margin if orient is not None and reduction is None else None,
+        orientation_levels=levels,
+        max_level=max_level,
         evaluated=evaluated,
         feasible_fraction=float(fraction),
         feasible_volume=float(volume),

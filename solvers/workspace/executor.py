@@ -110,16 +110,25 @@ def _run_futures(pool: cf.Executor, fn: Callable[[Any], Any], tasks: Sequence[An
 class DaskExecutor:
     """dask.distributed: give a scheduler ``address`` (a client is opened and closed per run) or
     an existing ``client`` (left open). ``window`` bounds the chunks in flight (default 4 per
-    worker thread).
+    worker thread), so a map of any size keeps a bounded number of task results in memory.
+
+    ``retries``: times a task is resubmitted after it raised (a worker that dies is handled by
+    the scheduler itself: its tasks are rescheduled on the other workers, up to
+    ``distributed.scheduler.allowed-failures``). ``task_poses``: the preferred poses per task
+    (``compute_map`` groups positions to about that many; None = its ``chunk_size``): larger
+    tasks amortise the per-task overhead of the scheduler (~1 ms).
     """
 
     def __init__(self, address: str | None = None, *, client: Any = None,
-                 window: int | None = None) -> None:
+                 window: int | None = None, retries: int = 0,
+                 task_poses: int | None = None) -> None:
         if (address is None) == (client is None):
             raise ValueError("give exactly one of address or client")
         self.address = address
         self.client = client
         self.window = window
+        self.retries = retries
+        self.task_poses = task_poses
 
     def run(self, fn: Callable[[Any], Any], tasks: Sequence[Any],
             on_result: Callable[[int, Any], None], cancel: CancelToken | None = None) -> bool:
@@ -144,7 +153,7 @@ class DaskExecutor:
 
         def submit() -> Any:
             nonlocal next_task
-            fut = client.submit(fn, tasks[next_task], pure=False)
+            fut = client.submit(fn, tasks[next_task], pure=False, retries=self.retries)
             index[fut.key] = next_task
             next_task += 1
             futures.append(fut)

@@ -5,6 +5,10 @@
                                                  points A_i (a removed cable in red), feasible
                                                  cells coloured by margin [N], infeasible grey
     grid_slices_figure(robot, wmap, axis="z")    several levels of a 3-D grid map side by side
+    tilt_figure(robot, wmap, max_tilt, max_angle)  largest feasible tilt [deg] at every
+                                                 position (orientation.py), a slice or layers
+    map_figure(robot, wmap)                      slice, grid layers or 3-D scatter, by spec kind
+    orientation_figure(robot, omap)              an orientation workspace (orientation.py)
     view3d_figure(robot, wmap)                   3-D scatter of the feasible points by margin,
                                                  frame edges, exit points
     save_png(fig, path, dpi=120)                 write a figure (creates the parent folder)
@@ -28,9 +32,11 @@ from models.errors import InvalidInputError
 from models.robot import Robot
 from solvers.workspace.api import WorkspaceMap
 from solvers.workspace.grid import AXIS_NAMES
+from solvers.workspace.orientation import OrientationMap
 
 Array = npt.NDArray[np.float64]
 CMAP = "viridis"
+TILT_CMAP = "plasma"
 
 
 def _norm(robot: Robot, wmap: WorkspaceMap) -> Normalize:
@@ -74,12 +80,12 @@ def _exit_points(ax: Any, robot: Robot, removed: int | None, plane: tuple[int, i
 
 def _slice_axes(fig: Figure, ax: Any, robot: Robot, wmap: WorkspaceMap, values: Array,
                 feasible: npt.NDArray[np.bool_], plane: tuple[int, int], axes: tuple[Array, ...],
-                norm: Normalize, title: str) -> Any:
+                norm: Normalize, title: str, cmap: str = CMAP) -> Any:
     na, nb = len(axes[0]), len(axes[1])
     grid = np.where(feasible, values, np.nan).reshape(na, nb)
     base = np.where(feasible, np.nan, 1.0).reshape(na, nb)  # infeasible: light grey
     ax.pcolormesh(axes[0], axes[1], base.T, cmap="Greys", vmin=0.0, vmax=6.0, shading="nearest")
-    mesh = ax.pcolormesh(axes[0], axes[1], grid.T, cmap=CMAP, norm=norm, shading="nearest")
+    mesh = ax.pcolormesh(axes[0], axes[1], grid.T, cmap=cmap, norm=norm, shading="nearest")
     box = np.asarray(robot.frame_box, dtype=float)
     _frame_outline(ax, box, plane)
     _exit_points(ax, robot, wmap.removed_cable, plane)
@@ -120,36 +126,89 @@ def slice_figure(robot: Robot, wmap: WorkspaceMap, *, title: str | None = None) 
     return fig
 
 
-def grid_slices_figure(robot: Robot, wmap: WorkspaceMap, *, axis: int | str = "z",
-                       levels: int = 4, title: str | None = None) -> Figure:
-    """``levels`` evenly spaced layers of a 3-D grid map, normal to ``axis``."""
+def _layer_panels(fig: Figure, robot: Robot, wmap: WorkspaceMap, values: Array,
+                  feasible: npt.NDArray[np.bool_], norm: Normalize, cmap: str,
+                  axis: int | str, levels: int) -> Any:
+    """``levels`` evenly spaced layers of grid values (N,) side by side; the last mesh."""
     spec = wmap.spec
-    if spec.kind != "grid":
-        raise InvalidInputError("expected a map over grid_points(...)", field="wmap")
     k = AXIS_NAMES.index(axis) if isinstance(axis, str) else int(axis)
     plane = (0, 1) if k == 2 else ((0, 2) if k == 1 else (1, 2))
     shape = spec.shape
     picks = np.unique(np.linspace(0, shape[k] - 1, levels + 2).round().astype(int)[1:-1])
-    fig = Figure(figsize=(3.6 * len(picks) + 1.2, 4.6))
-    FigureCanvasAgg(fig)
-    norm = _norm(robot, wmap)
-    margin = wmap.margin.reshape(shape)
-    feas = wmap.feasible.reshape(shape)
+    grid_values = values.reshape(shape)
+    feas = feasible.reshape(shape)
     mesh = None
     for n_ax, level in enumerate(picks):
         ax = fig.add_subplot(1, len(picks), n_ax + 1)
         sl = [slice(None)] * 3
         sl[k] = slice(int(level), int(level) + 1)
-        m2 = np.moveaxis(margin[tuple(sl)], k, -1)[..., 0]
+        m2 = np.moveaxis(grid_values[tuple(sl)], k, -1)[..., 0]
         f2 = np.moveaxis(feas[tuple(sl)], k, -1)[..., 0]
         frac = float(f2.mean())
         mesh = _slice_axes(fig, ax, robot, wmap, m2.ravel(), f2.ravel(), plane,
                            (spec.axes[plane[0]], spec.axes[plane[1]]), norm,
-                           f"{AXIS_NAMES[k]} = {spec.axes[k][level]:.2f} m ({100 * frac:.0f} %)")
+                           f"{AXIS_NAMES[k]} = {spec.axes[k][level]:.2f} m ({100 * frac:.0f} %)",
+                           cmap)
+    fig.subplots_adjust(top=0.8)  # room for a two-line title
+    return mesh
+
+
+def _layers_size(wmap: WorkspaceMap, axis: int | str, levels: int) -> tuple[float, float]:
+    k = AXIS_NAMES.index(axis) if isinstance(axis, str) else int(axis)
+    n = len(np.unique(np.linspace(0, wmap.spec.shape[k] - 1, levels + 2).round()[1:-1]))
+    return 3.6 * n + 1.2, 4.6
+
+
+def grid_slices_figure(robot: Robot, wmap: WorkspaceMap, *, axis: int | str = "z",
+                       levels: int = 4, title: str | None = None) -> Figure:
+    """``levels`` evenly spaced layers of a 3-D grid map, normal to ``axis``."""
+    if wmap.spec.kind != "grid":
+        raise InvalidInputError("expected a map over grid_points(...)", field="wmap")
+    fig = Figure(figsize=_layers_size(wmap, axis, levels))
+    FigureCanvasAgg(fig)
+    mesh = _layer_panels(fig, robot, wmap, wmap.margin, wmap.feasible, _norm(robot, wmap), CMAP,
+                         axis, levels)
     fig.suptitle(title or f"{_describe(robot, wmap)}: feasible {100 * wmap.feasible_fraction:.1f}"
                  f" % of the grid, {wmap.feasible_volume:.1f} m³", fontsize=10)
     if mesh is not None:
         fig.colorbar(mesh, ax=fig.axes, label="margin [N]", shrink=0.8)
+    return fig
+
+
+def tilt_figure(robot: Robot, wmap: WorkspaceMap, max_tilt: Array, max_angle: float, *,
+                axis: int | str = "z", levels: int = 4, title: str | None = None) -> Figure:
+    """The largest reachable tilt at every position [deg] as a colour map (grey: not even the
+    upright platform is feasible): one slice, or ``levels`` layers of a grid.
+
+    Args: max_tilt (N,) [rad] with NaN where unreachable; max_angle [rad] top of the colour scale.
+    """
+    spec = wmap.spec
+    if spec.kind not in ("slice", "grid"):
+        raise InvalidInputError("expected a map over slice_points(...) or grid_points(...)",
+                                field="wmap")
+    degrees = np.degrees(max_tilt)
+    reached = np.isfinite(max_tilt)
+    norm = Normalize(vmin=0.0, vmax=max(float(np.degrees(max_angle)), 1e-9))
+    full = 100.0 * float(np.mean(max_tilt >= max_angle - 1e-12)) if max_tilt.size else 0.0
+    head = title or (f"{_describe(robot, wmap)}\nmax tilt (cone up to "
+                     f"{np.degrees(max_angle):.0f}°: {full:.1f} % of the points)")
+    if spec.kind == "slice" and spec.slice_axis is not None:
+        fig = Figure(figsize=(6.0, 5.4))
+        FigureCanvasAgg(fig)
+        ax = fig.add_subplot(1, 1, 1)
+        plane = (spec.plane_axes[0], spec.plane_axes[1])
+        mesh = _slice_axes(fig, ax, robot, wmap, degrees, reached, plane, spec.axes, norm,
+                           f"{head}\n{AXIS_NAMES[spec.slice_axis]} = {spec.slice_value:.3f} m",
+                           TILT_CMAP)
+        fig.colorbar(mesh, ax=ax, label="largest feasible tilt [deg]")
+        fig.tight_layout()
+        return fig
+    fig = Figure(figsize=_layers_size(wmap, axis, levels))
+    FigureCanvasAgg(fig)
+    mesh = _layer_panels(fig, robot, wmap, degrees, reached, norm, TILT_CMAP, axis, levels)
+    fig.suptitle(head, fontsize=10)
+    if mesh is not None:
+        fig.colorbar(mesh, ax=fig.axes, label="largest feasible tilt [deg]", shrink=0.8)
     return fig
 
 
@@ -185,6 +244,30 @@ def view3d_figure(robot: Robot, wmap: WorkspaceMap, *, max_points: int = 6000,
     return fig
 
 
+def map_figure(robot: Robot, wmap: WorkspaceMap, *, title: str | None = None) -> Figure:
+    """The natural picture of a map: its slice, a few grid layers, or a 3-D scatter of points."""
+    if wmap.spec.kind == "slice":
+        return slice_figure(robot, wmap, title=title)
+    if wmap.spec.kind == "grid":
+        return grid_slices_figure(robot, wmap, title=title)
+    return view3d_figure(robot, wmap, title=title)
+
+
+def orientation_figure(robot: Robot, omap: OrientationMap) -> Figure:
+    """An orientation workspace: the max-tilt colour map (kind "max_tilt" over a slice or a
+    grid), else the map of the set (feasible for every orientation) titled with the set."""
+    angles = omap.tilts.angles
+    if omap.kind == "max_tilt" and omap.wmap.spec.kind in ("slice", "grid"):
+        return tilt_figure(robot, omap.wmap, omap.max_tilt, float(angles[-1]))
+    if omap.kind == "constant":
+        o = np.degrees(omap.tilts.orientations[0])
+        what = f"constant orientation ({o[0]:.0f}°, {o[1]:.0f}°, {o[2]:.0f}°)"
+    else:
+        what = (f"total orientation: {omap.tilts.size} orientations, tilt ≤ "
+                f"{np.degrees(angles[-1]):.0f}°")
+    return map_figure(robot, omap.wmap, title=f"{_describe(robot, omap.wmap)}\n{what}")
+
+
 def save_png(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
     """Write ``fig`` as PNG to ``path`` (parents created); returns the path."""
     out = Path(path)
@@ -193,4 +276,5 @@ def save_png(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
     return out
 
 
-__all__ = ["grid_slices_figure", "save_png", "slice_figure", "view3d_figure"]
+__all__ = ["grid_slices_figure", "map_figure", "orientation_figure", "save_png",
+           "slice_figure", "tilt_figure", "view3d_figure"]
