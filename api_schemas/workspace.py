@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, Field, ValidationInfo, field_validator
 
 from api_schemas.common import Coordinate, GeometricModel, Point3, WireModel, bounded
 from api_schemas.limits import MAX_WRENCH
@@ -53,11 +53,10 @@ class PointsRegion(WireModel):
 Region = Annotated[GridRegion | SliceRegion | PointsRegion, Field(discriminator="kind")]
 
 
-class WorkspaceRequest(WireModel):
+class MapOptions(WireModel):
+    """What every workspace map request sets: where, which wrenches, which robot variant."""
+
     region: Region = Field(default_factory=GridRegion)
-    orientations: Annotated[list[Orientation], Field(max_length=64)] | None = Field(
-        default=None, description="(K, 3) XYZ Euler [rad] tried at every point (default: zero)")
-    orientation_mode: Literal["all", "any"] = "all"
     external_wrench_box: Box6 | None = Field(default=None, description="[N, N·m], vertex check")
     acceleration_box: Box6 | None = Field(default=None, description="[m/s², rad/s²], zero twist")
     remove_cable: int | None = Field(default=None, ge=0, le=63,
@@ -67,6 +66,49 @@ class WorkspaceRequest(WireModel):
     tolerance: float = Field(default=1e-6, ge=0.0, le=1e3, description="[N]")
     include_points: bool = Field(default=True, description="return the per-point arrays")
     plot: bool = Field(default=False, description="render a PNG (jobs: GET /jobs/{id}/plot.png)")
+
+
+class WorkspaceRequest(MapOptions):
+    orientations: Annotated[list[Orientation], Field(max_length=64)] | None = Field(
+        default=None, description="(K, 3) XYZ Euler [rad] tried at every point (default: zero)")
+    orientation_mode: Literal["all", "any"] = "all"
+
+
+MAX_ORIENTATIONS = 10_000  # orientations of one orientation-workspace request
+
+
+class OrientationWorkspaceRequest(MapOptions):
+    """Constant-orientation, total-orientation or maximum-tilt map (solvers/workspace/orientation).
+
+    The set of orientations is a cone of platform tilts: rings at tilt 0, θ/rings, …, θ
+    (θ = ``half_angle``), ``azimuths`` tilt directions per ring, each with every yaw of ``yaws``:
+    K = len(yaws) · (1 + rings · azimuths) orientations at every position."""
+
+    kind: Literal["constant", "total", "max_tilt"] = Field(
+        default="max_tilt", description="constant: ``orientation`` only; total: feasible for "
+        "the whole cone; max_tilt: the largest feasible ring tilt at every position")
+    orientation: Orientation = Field(default=[0.0, 0.0, 0.0],
+                                     description="XYZ Euler [rad] (kind constant)")
+    half_angle: float = Field(default=0.3, ge=0.0, le=1.4, allow_inf_nan=False,
+                              description="largest tilt of the cone [rad]")
+    yaws: Annotated[list[Angle], Field(min_length=1, max_length=36)] = Field(
+        default=[0.0], description="yaw angles about the tilted platform axis [rad]")
+    rings: int = Field(default=3, ge=1, le=90, description="tilt levels above 0")
+    azimuths: int = Field(default=8, ge=1, le=360, description="tilt directions per ring")
+
+    @property
+    def n_orientations(self) -> int:
+        return 1 if self.kind == "constant" else len(self.yaws) * (1 + self.rings * self.azimuths)
+
+    @field_validator("azimuths")
+    @classmethod
+    def _bounded_set(cls, azimuths: int, info: ValidationInfo) -> int:
+        yaws, rings = info.data.get("yaws") or [0.0], info.data.get("rings") or 1
+        k = len(yaws) * (1 + rings * azimuths)
+        if info.data.get("kind") != "constant" and k > MAX_ORIENTATIONS:
+            raise ValueError(f"len(yaws) · (1 + rings · azimuths) = {k} orientations > "
+                             f"{MAX_ORIENTATIONS}")
+        return azimuths
 
 
 class WorkspaceResponse(BaseModel):
@@ -84,3 +126,17 @@ class WorkspaceResponse(BaseModel):
     margin: list[float | None] | None = Field(
         default=None, description="[N] largest uniform slack; null = ±inf (closure / no solution)")
     plot_png_base64: str | None = Field(default=None, description="PNG when plot=true")
+
+
+class OrientationWorkspaceResponse(WorkspaceResponse):
+    """A WorkspaceResponse (feasible = for every orientation of the set; margin = the worst over
+    it) plus the set and the largest feasible tilt at every point."""
+
+    orientation_kind: Literal["constant", "total", "max_tilt"]
+    n_orientations: int
+    n_poses: int = Field(description="points × orientations evaluated")
+    tilt_angles: list[float] = Field(description="[rad] tilt of each ring (0 first)")
+    tilt_reached_fraction: list[float] = Field(
+        description="per ring: fraction of the points whose cone up to that tilt is feasible")
+    max_tilt: list[float | None] | None = Field(
+        default=None, description="[rad] per point; null = not even the upright platform")

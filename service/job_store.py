@@ -74,7 +74,35 @@ def _as_array(value: list[Any]) -> tuple[np.ndarray, bool] | None:
     return arr.reshape(shape), False
 
 
+def _ndarray(value: np.ndarray) -> tuple[np.ndarray, bool] | Any:
+    """(array, has_nulls) of a numpy value (non-finite floats -> NaN -> null), or as a list when
+    it is short or of another dtype (what a JSON list of it would have become)."""
+    kind = value.dtype.kind
+    if value.ndim not in (1, 2) or len(value) < MIN_ARRAY or kind not in "fbiu" or (
+            value.ndim == 2 and value.shape[1] == 0):
+        return _list_of(value)
+    if kind == "f":
+        finite = np.isfinite(value)
+        nulls = not bool(finite.all())
+        return np.where(finite, value, np.nan).astype(np.float64), nulls
+    return value.astype(bool if kind == "b" else np.int64), False
+
+
+def _list_of(value: np.ndarray) -> Any:
+    if value.dtype.kind == "f":
+        return [None if not math.isfinite(x) else x for x in value.tolist()] if value.ndim == 1 \
+            else [_list_of(row) for row in value]
+    return value.tolist()
+
+
 def _pack(value: Any, arrays: dict[str, np.ndarray]) -> Any:
+    if isinstance(value, np.ndarray):
+        packed = _ndarray(value)
+        if not isinstance(packed, tuple):
+            return _pack(packed, arrays)
+        name = f"a{len(arrays)}"
+        arrays[name] = packed[0]
+        return {_KEY: name, "null": packed[1]}
     if isinstance(value, dict):
         return {str(k): _pack(v, arrays) for k, v in value.items()}
     if isinstance(value, list):
@@ -88,7 +116,9 @@ def _pack(value: Any, arrays: dict[str, np.ndarray]) -> Any:
 
 
 def encode_result(result: dict[str, Any]) -> bytes:
-    """The ``npz-v1`` blob of a JSON-able result dict."""
+    """The ``npz-v1`` blob of a JSON-able result dict; numpy arrays (1-D, 2-D; float, bool, int)
+    may stand for lists and are stored without a detour through Python lists (NaN/±inf -> null),
+    so a 10⁷-point map is encoded from its arrays."""
     arrays: dict[str, np.ndarray] = {}
     meta = json.dumps(_pack(result, arrays), separators=(",", ":")).encode()
     buf = io.BytesIO()

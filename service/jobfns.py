@@ -9,8 +9,15 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from pydantic import BaseModel
 
-from api_schemas.workspace import WorkspaceRequest, WorkspaceResponse
+from api_schemas.workspace import (
+    MapOptions,
+    OrientationWorkspaceRequest,
+    OrientationWorkspaceResponse,
+    WorkspaceRequest,
+    WorkspaceResponse,
+)
 from models.robot import Robot
 from service.convert import jsonable
 from service.jobs import JobCancelled, Reporter
@@ -24,7 +31,7 @@ def _box(b: Any) -> tuple[list[float], list[float]] | None:
     return None if b is None else (b.min, b.max)
 
 
-def workspace_spec(robot: Robot, req: WorkspaceRequest) -> Any:
+def workspace_spec(robot: Robot, req: MapOptions) -> Any:
     from models.errors import InvalidInputError
     from solvers.workspace import grid_points, point_list, slice_points
 
@@ -44,31 +51,30 @@ def workspace_spec(robot: Robot, req: WorkspaceRequest) -> Any:
     return grid_points(box, tuple(region.shape), inset=region.inset)  # type: ignore[arg-type]
 
 
-def region_size(req: WorkspaceRequest) -> int:
+def region_points(req: MapOptions) -> int:
+    """Positions (or poses) of the request's region."""
     region = req.region
-    if region.kind == "points":
-        n = len(region.points)
-    else:
-        n = int(np.prod(region.shape))
-    return n * max(1, len(req.orientations or []))
+    return len(region.points) if region.kind == "points" else int(np.prod(region.shape))
+
+
+def region_size(req: WorkspaceRequest) -> int:
+    """Poses of a workspace request: points × orientations."""
+    return region_points(req) * max(1, len(req.orientations or []))
+
+
+def _png(fig: Any) -> bytes:
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    return buf.getvalue()
 
 
 def workspace_png(robot: Robot, wmap: Any) -> bytes:
     """PNG of a map: one slice, a few grid levels, or a 3-D scatter of a point list."""
-    import io
-
     from solvers.workspace import plots
 
-    kind = wmap.spec.kind
-    if kind == "slice":
-        fig = plots.slice_figure(robot, wmap)
-    elif kind == "grid":
-        fig = plots.grid_slices_figure(robot, wmap)
-    else:
-        fig = plots.view3d_figure(robot, wmap)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    return buf.getvalue()
+    return _png(plots.map_figure(robot, wmap))
 
 
 def compute_workspace(robot: Robot, req: WorkspaceRequest, progress: Any = None,
@@ -77,51 +83,126 @@ def compute_workspace(robot: Robot, req: WorkspaceRequest, progress: Any = None,
     """The solver's WorkspaceMap for a request (raises JobCancelled when cancelled).
 
     ``chunk_size``: poses between two cancellation checks (default: the solver's)."""
-    from solvers.workspace import MapStatus, compute_map
+    from solvers.workspace import DEFAULT_CHUNK, MapStatus, compute_map
 
     spec = workspace_spec(robot, req)
-    extra = {} if chunk_size is None else {"chunk_size": chunk_size}
     wmap = compute_map(
         robot, spec, orientations=None if req.orientations is None else np.array(req.orientations),
         orientation_mode=req.orientation_mode, external_wrench_box=_box(req.external_wrench_box),
         acceleration_box=_box(req.acceleration_box), remove_cable=req.remove_cable,
         wrench_closure=req.wrench_closure, model=req.model, tolerance=req.tolerance,
-        executor=executor, progress=progress, cancel=cancel, **extra,
+        executor=executor, progress=progress, cancel=cancel,
+        chunk_size=chunk_size or DEFAULT_CHUNK, keep_per_orientation=False,
     )
     if wmap.status is MapStatus.CANCELLED:
         raise JobCancelled("workspace")
     return wmap
 
 
-def workspace_response(wmap: Any, req: WorkspaceRequest,
-                       png: bytes | None = None) -> WorkspaceResponse:
+def _summary(wmap: Any, png: bytes | None) -> dict[str, Any]:
+    """The fields of a WorkspaceResponse but the per-point arrays."""
     import base64
 
     spec = wmap.spec
-    return WorkspaceResponse(
+    return dict(
         status=wmap.status.value, kind=spec.kind, shape=list(spec.shape), n_points=spec.n,
         feasible_fraction=float(wmap.feasible_fraction), feasible_volume=_fin(wmap.feasible_volume),
         feasible_area=_fin(wmap.feasible_area), lp_fallbacks=int(wmap.lp_fallbacks),
         elapsed_s=float(wmap.elapsed),
+        plot_png_base64=None if png is None else base64.b64encode(png).decode())
+
+
+def workspace_response(wmap: Any, req: MapOptions,
+                       png: bytes | None = None) -> WorkspaceResponse:
+    """The synchronous answer (small maps: the arrays as JSON lists)."""
+    return WorkspaceResponse(
+        **_summary(wmap, png),
         points=jsonable(wmap.points) if req.include_points else None,
         feasible=[bool(x) for x in wmap.feasible] if req.include_points else None,
-        margin=jsonable(wmap.margin) if req.include_points else None,
-        plot_png_base64=None if png is None else base64.b64encode(png).decode(),
-    )
+        margin=jsonable(wmap.margin) if req.include_points else None)
 
 
-def run_workspace(robot: Robot, req: WorkspaceRequest, progress: Any = None,
-                  cancel: Any = None, executor: Any = "serial") -> WorkspaceResponse:
-    wmap = compute_workspace(robot, req, progress, cancel, executor)
-    png = workspace_png(robot, wmap) if req.plot else None
-    return workspace_response(wmap, req, png)
+def _with_arrays(summary: BaseModel, include: bool, **arrays: Any) -> dict[str, Any]:
+    """A job result: ``summary`` as JSON with numpy ``arrays`` in place of the null lists (the
+    job store encodes them as arrays: a 10⁷-point map never becomes Python lists)."""
+    out = summary.model_dump(mode="json")
+    if include:
+        out.update(arrays)
+    return out
+
+
+def workspace_result(wmap: Any, req: MapOptions, png: bytes | None = None) -> dict[str, Any]:
+    """A workspace job's result: WorkspaceResponse as a dict, per-point arrays as numpy."""
+    return _with_arrays(WorkspaceResponse(**_summary(wmap, png)), req.include_points,
+                        points=wmap.points, feasible=wmap.feasible, margin=wmap.margin)
 
 
 def workspace_job(payload: dict[str, Any], reporter: Reporter) -> dict[str, Any]:
+    """A workspace map; ``payload["executor"]``: where its chunks run (a DaskExecutor when the
+    runner fans the job out)."""
     req = WorkspaceRequest.model_validate(payload["request"])
-    resp = run_workspace(payload["robot"], req, progress=reporter.progress, cancel=reporter,
-                         executor=payload.get("executor", "serial"))
-    return resp.model_dump(mode="json")
+    robot = payload["robot"]
+    wmap = compute_workspace(robot, req, reporter.progress, reporter,
+                             payload.get("executor", "serial"))
+    return workspace_result(wmap, req, workspace_png(robot, wmap) if req.plot else None)
+
+
+def orientation_spec(robot: Robot, req: OrientationWorkspaceRequest) -> tuple[Any, Any]:
+    """(WorkspaceSpec of positions, TiltSet) of an orientation-workspace request."""
+    from models.errors import InvalidInputError
+    from solvers.workspace import cone_set, constant_set
+
+    spec = workspace_spec(robot, req)
+    if spec.poses is not None:
+        raise InvalidInputError("an orientation map takes positions (N, 3)",
+                                field="region.points")
+    if req.kind == "constant":
+        return spec, constant_set(req.orientation)
+    return spec, cone_set(req.half_angle, req.rings, req.azimuths, req.yaws)
+
+
+def compute_orientation_workspace(robot: Robot, req: OrientationWorkspaceRequest,
+                                  progress: Any = None, cancel: Any = None,
+                                  executor: Any = "serial") -> Any:
+    """The solver's OrientationMap of a request (raises JobCancelled when cancelled)."""
+    from solvers.workspace import MapStatus, orientation_map
+
+    spec, tilts = orientation_spec(robot, req)
+    omap = orientation_map(
+        robot, spec, tilts, req.kind, external_wrench_box=_box(req.external_wrench_box),
+        acceleration_box=_box(req.acceleration_box), remove_cable=req.remove_cable,
+        wrench_closure=req.wrench_closure, model=req.model, tolerance=req.tolerance,
+        executor=executor, progress=progress, cancel=cancel)
+    if omap.wmap.status is MapStatus.CANCELLED:
+        raise JobCancelled("orientation workspace")
+    return omap
+
+
+def orientation_result(omap: Any, req: OrientationWorkspaceRequest,
+                       png: bytes | None = None) -> dict[str, Any]:
+    """An orientation job's result: OrientationWorkspaceResponse, per-point arrays as numpy."""
+    wmap, tilts = omap.wmap, omap.tilts
+    depth = wmap.max_level
+    reached = [float(np.mean(depth >= j)) if depth.size else 0.0
+               for j in range(len(tilts.angles))]
+    summary = OrientationWorkspaceResponse(
+        **_summary(wmap, png), orientation_kind=omap.kind, n_orientations=tilts.size,
+        n_poses=omap.n_poses, tilt_angles=[float(a) for a in tilts.angles],
+        tilt_reached_fraction=reached)
+    return _with_arrays(summary, req.include_points, points=wmap.points, feasible=wmap.feasible,
+                        margin=wmap.margin, max_tilt=omap.max_tilt)
+
+
+def orientation_workspace_job(payload: dict[str, Any], reporter: Reporter) -> dict[str, Any]:
+    """Constant-/total-orientation or max-tilt map (``payload["executor"]`` as for workspace)."""
+    from solvers.workspace import plots
+
+    req = OrientationWorkspaceRequest.model_validate(payload["request"])
+    robot = payload["robot"]
+    omap = compute_orientation_workspace(robot, req, reporter.progress, reporter,
+                                         payload.get("executor", "serial"))
+    png = _png(plots.orientation_figure(robot, omap)) if req.plot else None
+    return orientation_result(omap, req, png)
 
 
 def calibration_out(res: Any, errors: dict[str, Any] | None = None) -> dict[str, Any]:

@@ -4,8 +4,12 @@ Jobs run off the event loop in a process pool (``spawn`` context; default) or on
 when ``CDPR_DASK_SCHEDULER`` is set, so no job can stall a stream or ``/health``. A job function
 is a module-level callable ``fn(payload, reporter) -> dict`` (JSON-able result). In the pool, the
 reporter sends progress over a queue (read by a server thread) and reads cancellation from a
-shared-memory table; pool workers exit by themselves when the server process dies. On Dask,
-progress is 0 until the result arrives and cancellation cancels the future.
+shared-memory table; pool workers exit by themselves when the server process dies. On Dask, a job
+submitted with ``fanout=True`` (workspace maps) is driven from a server thread and its chunks run
+as separate Dask tasks (service/job_fanout.py: progress from completed chunks, cancel drops the
+pending ones, retries); any other job is one Dask task (progress 0 until it ends; cancel cancels
+the future). Before a job goes to Dask, the workers' package version and source fingerprint
+must equal the server's (service/cluster.py), else the job fails with a message saying so.
 Every state change is persisted (``jobs`` table); jobs left queued or running by a previous
 process are marked failed ("interrupted") at start-up.
 
@@ -113,6 +117,23 @@ class Reporter:
             raise JobCancelled(self.job_id)
 
 
+class ThreadReporter(Reporter):
+    """A Reporter for a job driven in a server thread (service/job_fanout.py): progress straight
+    into the job record, cancellation from an Event."""
+
+    def __init__(self, job_id: str, on_progress: Callable[[float], None],
+                 cancel: threading.Event) -> None:
+        super().__init__(job_id)
+        self._on_progress = on_progress
+        self._event = cancel
+
+    def _put(self, fraction: float) -> None:
+        self._on_progress(fraction)
+
+    def cancelled(self) -> bool:
+        return self._event.is_set()
+
+
 # Worker-process side (set by the pool initializer, one value per worker process).
 _WORKER: dict[str, Any] = {}
 
@@ -183,6 +204,7 @@ class _Job:
     t_started: float | None = None
     on_success: Callable[[dict[str, Any]], None] | None = None
     future: Future[bytes] | Any | None = None
+    cancel_event: threading.Event | None = None  # set for jobs driven in a server thread
     lock: threading.Lock = field(default_factory=threading.Lock)
 
 
@@ -219,7 +241,8 @@ class JobRunner:
                  dask_scheduler: str | None = None, nice: int = 10,
                  cpus: frozenset[int] | None = None, *,
                  limits: JobLimits | None = None,
-                 retention: RetentionPolicy | None = None) -> None:
+                 retention: RetentionPolicy | None = None,
+                 dask_task_poses: int = 32_768, dask_retries: int = 2) -> None:
         self.db = db
         self.cpus = cpus
         self.metrics = metrics
@@ -240,6 +263,8 @@ class JobRunner:
         self._sweeper: threading.Thread | None = None
         self._stop = threading.Event()
         self._dask: Any = None
+        self.dask_task_poses = dask_task_poses
+        self.dask_retries = dask_retries
         self._retention_lock = threading.Lock()
         metrics.jobs_queued.set_function(lambda: self._count("queued"))
         metrics.jobs_running.set_function(lambda: self._count("running"))
@@ -259,7 +284,8 @@ class JobRunner:
                    retention=RetentionPolicy(
                        max_count=settings.job_retention_max_count,
                        max_age_s=settings.job_retention_max_age_s,
-                       max_bytes=settings.job_retention_max_bytes))
+                       max_bytes=settings.job_retention_max_bytes),
+                   dask_task_poses=settings.dask_task_poses, dask_retries=settings.dask_retries)
 
     def _count(self, state: str) -> float:
         with self._lock:
@@ -277,8 +303,12 @@ class JobRunner:
         if self.dask_scheduler:
             from distributed import Client
 
-            self._dask = Client(self.dask_scheduler, timeout=10)
-            log.info("jobs on dask", extra={"scheduler": self.dask_scheduler})
+            self._dask = Client(self.dask_scheduler, timeout=10, set_as_default=False)
+            problem = self.cluster_problem()
+            log.info("jobs on dask", extra={"scheduler": self.dask_scheduler,
+                                            "cluster": problem or "ok"})
+            if problem:
+                log.error(problem)
             return
         ctx = mp.get_context("spawn")
         self._queue = ctx.Queue()
@@ -344,16 +374,35 @@ class JobRunner:
             self._dask.close()
             self._dask = None
 
+    def cluster_problem(self) -> str | None:
+        """Why the Dask cluster cannot take jobs (workers of another version), or None (also
+        None without Dask)."""
+        if self._dask is None:
+            return None
+        from service.cluster import cluster_problem
+
+        return cluster_problem(self._dask)
+
+    def cluster_workers(self) -> int | None:
+        """Workers of the Dask cluster (None without Dask)."""
+        if self._dask is None:
+            return None
+        from service.cluster import worker_count
+
+        return worker_count(self._dask)
+
     # -- API ----------------------------------------------------------------------------
     def submit(self, kind: str, robot_id: str | None, fn: JobFunction, payload: dict[str, Any],
                request: dict[str, Any],
                on_success: Callable[[str, dict[str, Any]], None] | None = None, *,
-               caller: str = "-", poses: int | None = None) -> JobInfo:
+               caller: str = "-", poses: int | None = None, fanout: bool = False) -> JobInfo:
         """Queue ``fn(payload, reporter)``; ``on_success(job_id, result)`` runs (in a server
         thread) before the job is published as succeeded, e.g. to persist a domain record.
 
         ``caller`` (service/callers.py) is who the per-caller queue limit counts; ``poses``
-        sizes the cost estimate. Raises :class:`QueueFull` (429) past the queue limits."""
+        sizes the cost estimate. ``fanout``: on Dask, ``fn`` runs in a server thread with
+        ``payload["executor"]`` a DaskExecutor, so its chunks fan out over the cluster
+        (service/job_fanout.py). Raises :class:`QueueFull` (429) past the queue limits."""
         job_id = uuid.uuid4().hex
         with self._lock:
             active = list(self._jobs.values())
@@ -375,15 +424,23 @@ class JobRunner:
         try:
             self.db.insert_job(job_id, kind, robot_id, request, submitted_at=job.submitted_at,
                                caller=caller, cost=cost.model_dump_json())
-            self._dispatch(job, fn, payload)
+            self._dispatch(job, fn, payload, fanout)
         except BaseException:
             with self._lock:
                 self._jobs.pop(job_id, None)
             raise
         return self.info(job_id)
 
-    def _dispatch(self, job: _Job, fn: JobFunction, payload: dict[str, Any]) -> None:
+    def _dispatch(self, job: _Job, fn: JobFunction, payload: dict[str, Any],
+                  fanout: bool = False) -> None:
         if self._dask is not None:
+            problem = self.cluster_problem()
+            if problem:
+                self._set_terminal(job, "failed", None, problem)
+                return
+            if fanout:
+                self._drive(job, fn, payload)
+                return
             fut = self._dask.submit(_run_in_worker, fn, payload, job.id, pure=False)
             job.future = fut
             fut.add_done_callback(lambda f: self._finish(job, f))
@@ -402,6 +459,27 @@ class JobRunner:
             job.future = fut2
             fut2.add_done_callback(lambda f: self._finish(job, f))
             return
+
+    def _drive(self, job: _Job, fn: JobFunction, payload: dict[str, Any]) -> None:
+        """A fanned-out job: ``fn`` in a server thread, its chunks on the cluster."""
+        from service.job_fanout import start_driven_job
+        from solvers.workspace import DaskExecutor
+
+        def on_start(t: float) -> None:
+            job.t_started = t
+            self._mark_running(job)
+
+        def on_progress(fraction: float) -> None:
+            if job.state == "running":
+                job.progress = fraction
+
+        job.cancel_event = threading.Event()
+        executor = DaskExecutor(client=self._dask, retries=self.dask_retries,
+                                task_poses=self.dask_task_poses)
+        reporter = ThreadReporter(job.id, on_progress, job.cancel_event)
+        fut = start_driven_job(job.id, fn, payload, executor, reporter, on_start)
+        job.future = fut
+        fut.add_done_callback(lambda f: self._finish(job, f))
 
     def _estimate(self, kind: str, poses: int | None, active: list[_Job]) -> JobCost:
         seconds = self.costs.estimate(kind, poses)
@@ -491,6 +569,8 @@ class JobRunner:
                 slot = self._cancel_slot % CANCEL_SLOTS
                 self._cancel_slot += 1
             self._cancels[slot] = job_key(job_id)
+        if job.cancel_event is not None:
+            job.cancel_event.set()
         fut = job.future
         if fut is not None and fut.cancel():
             self._set_terminal(job, "cancelled", None, None)

@@ -28,6 +28,10 @@ def ready(state: StateDep, response: Response) -> Health:
     detail = {"schema_version": schema,
               "auth": auth_mode(state),  # the configured or a named token (service/auth.py)
               "jobs": "dask" if state.settings.dask_scheduler else "process-pool"}
+    cluster = state.jobs.cluster_problem()  # workers of another version (service/cluster.py)
+    if state.settings.dask_scheduler:
+        detail["dask_workers"] = str(state.jobs.cluster_workers())
+        detail["cluster"] = cluster or "ok"
     plane_down = False
     if state.tuning.stream_port is not None:  # the dedicated stream plane (service/stream_plane)
         detail["stream_port"] = str(state.tuning.stream_port)
@@ -36,7 +40,7 @@ def ready(state: StateDep, response: Response) -> Health:
         if state.stream_plane is not None:
             detail["stream_plane_pid"] = str(state.stream_plane.pid)
             detail["stream_plane_restarts"] = str(state.stream_plane.restarts)
-    if not state.ready or schema == "unavailable" or plane_down:
+    if not state.ready or schema == "unavailable" or plane_down or cluster:
         response.status_code = 503
         return Health(status="not_ready", version=service.__version__, detail=detail)
     return Health(status="ok", version=service.__version__, detail=detail)

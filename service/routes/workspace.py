@@ -13,13 +13,21 @@ from typing import Any
 from fastapi import APIRouter, Request, Response, status
 
 from api_schemas.jobs import JobInfo
-from api_schemas.workspace import WorkspaceRequest, WorkspaceResponse
+from api_schemas.workspace import (
+    OrientationWorkspaceRequest,
+    OrientationWorkspaceResponse,
+    WorkspaceRequest,
+    WorkspaceResponse,
+)
 from models.robot import Robot
 from service.callers import caller_id
 from service.deps import AuthDep, RobotDep, StateDep
 from service.errors import limit_exceeded
 from service.jobfns import (
     compute_workspace,
+    orientation_spec,
+    orientation_workspace_job,
+    region_points,
     region_size,
     workspace_job,
     workspace_png,
@@ -89,4 +97,31 @@ def workspace_job_route(body: WorkspaceRequest, rec: RobotDep, state: StateDep,
     return state.jobs.submit("workspace", rec.id, workspace_job,
                              {"robot": rec.robot, "request": payload},
                              {"robot_version": rec.version, **payload},
-                             caller=caller_id(request), poses=n)
+                             caller=caller_id(request), poses=n, fanout=True)
+
+
+@router.post("/workspace/orientation/jobs", response_model=JobInfo,
+             status_code=status.HTTP_202_ACCEPTED, dependencies=[AuthDep],
+             summary="Constant-, total-orientation or maximum-tilt map as a job (fans out on "
+                     "Dask); result: OrientationWorkspaceResponse",
+             responses={429: {"description": "job queue full (Retry-After)"},
+                        413: {"description": "too many points or poses"},
+                        200: {"model": OrientationWorkspaceResponse,
+                              "description": "(the job result, GET /jobs/{id}/result)"}})
+def orientation_job_route(body: OrientationWorkspaceRequest, rec: RobotDep, state: StateDep,
+                          request: Request) -> JobInfo:
+    points = region_points(body)
+    poses = points * body.n_orientations
+    limits = state.settings
+    if points > limits.max_grid_points:
+        raise limit_exceeded(f"{points} points > CDPR_MAX_GRID_POINTS = "
+                             f"{limits.max_grid_points}", "region")
+    if poses > limits.max_job_poses:
+        raise limit_exceeded(f"{points} points × {body.n_orientations} orientations = {poses} "
+                             f"poses > CDPR_MAX_JOB_POSES = {limits.max_job_poses}", "region")
+    orientation_spec(rec.robot, body)  # a bad region fails here with 422, not in the job
+    payload = body.model_dump(mode="json")
+    return state.jobs.submit("orientation_workspace", rec.id, orientation_workspace_job,
+                             {"robot": rec.robot, "request": payload},
+                             {"robot_version": rec.version, **payload},
+                             caller=caller_id(request), poses=poses, fanout=True)

@@ -161,7 +161,7 @@ class DaskExecutor:
 
         while next_task < len(tasks) and next_task < window:
             submit()
-        queue = as_completed(list(futures))
+        queue = as_completed(list(futures), loop=client.loop)
         try:
             for fut in queue:
                 if _cancelled(cancel):

@@ -29,6 +29,6 @@ def test_workspace_job_on_dask(tmp_path: Path) -> None:
                                "include_points": False}).json()
             info = wait_until(lambda: (i := c.get(f"/api/v1/jobs/{job['id']}").json())["state"]
                               in ("succeeded", "failed", "cancelled") and i, "the job finished")
-            assert info["state"] == "succeeded", info
+            assert info["state"] == "succeeded", info["error"]
             result = c.get(f"/api/v1/jobs/{job['id']}/result").json()["result"]
             assert result["n_points"] == 1000
