@@ -80,7 +80,11 @@ from api_schemas.trajectory import (
     PointToPointRequest,
     TrajectoryResponse,
 )
-from api_schemas.workspace import WorkspaceRequest, WorkspaceResponse
+from api_schemas.workspace import (
+    OrientationWorkspaceRequest,
+    WorkspaceRequest,
+    WorkspaceResponse,
+)
 from cdpr_client._async_stream import AsyncStream
 from cdpr_client._errors import ApiError, JobFailed, TransportError
 from cdpr_client._stream import SansIOTransport, Stream, StreamTransport, WebsocketsTransport
@@ -451,6 +455,15 @@ class Client(_Base):
         return self._call(_Api.typed(robot_id, "workspace/jobs", WorkspaceRequest, JobInfo,
                                      request, fields, idempotent=False))
 
+    def submit_orientation_workspace(self, robot_id: str,
+                                     request: OrientationWorkspaceRequest | None = None,
+                                     **fields: Any) -> JobInfo:
+        """Constant-/total-orientation or max-tilt map as a job (``kind``, ``half_angle``,
+        ``rings``, ``azimuths``, ``yaws``); its result is an OrientationWorkspaceResponse."""
+        return self._call(_Api.typed(robot_id, "workspace/orientation/jobs",
+                                     OrientationWorkspaceRequest, JobInfo, request, fields,
+                                     idempotent=False))
+
     def point_to_point(self, robot_id: str, request: PointToPointRequest | None = None,
                        **fields: Any) -> TrajectoryResponse:
         """Jerk-limited point-to-point trajectory, sampled at the control period."""
@@ -754,6 +767,13 @@ class AsyncClient(_Base):
                                **fields: Any) -> JobInfo:
         return await self._call(_Api.typed(robot_id, "workspace/jobs", WorkspaceRequest,
                                            JobInfo, request, fields, idempotent=False))
+
+    async def submit_orientation_workspace(
+            self, robot_id: str, request: OrientationWorkspaceRequest | None = None,
+            **fields: Any) -> JobInfo:
+        return await self._call(_Api.typed(robot_id, "workspace/orientation/jobs",
+                                           OrientationWorkspaceRequest, JobInfo, request,
+                                           fields, idempotent=False))
 
     async def point_to_point(self, robot_id: str, request: PointToPointRequest | None = None,
                              **fields: Any) -> TrajectoryResponse:

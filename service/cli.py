@@ -8,6 +8,8 @@
     cdpr distribute ROBOT [--pose ...] [--method M] [--nu ν] [--wrench ...] [--t-min N..]
                     [--t-max N..]   (bounds: one value, or one per cable [N])
     cdpr workspace ROBOT [--slice z=1.5] [--grid 20 20 20] [--job] [--plot out.png]
+                   [--orientation constant|total|max_tilt [--half-angle 0.3] [--rings 3]
+                    [--azimuths 8] [--yaws 0 ..] [--euler φx φy φz]]   (orientation: a job)
     cdpr trajectory ROBOT (--to x y z φx φy φz | --reference NAME | --gcode FILE) [--out f.json]
     cdpr estop ROBOT --pose ... --twist ... [--strategy window --window 0.5]
     cdpr estimate ROBOT --samples samples.json     ({"poses": [...], "tensions": [...]})
@@ -177,7 +179,14 @@ def cmd_workspace(args: argparse.Namespace) -> int:
     if args.remove_cable is not None:
         body["remove_cable"] = args.remove_cable
     with _client(args) as c:
-        if args.job:
+        if args.orientation:
+            body |= {"kind": args.orientation, "half_angle": args.half_angle,
+                     "rings": args.rings, "azimuths": args.azimuths, "yaws": args.yaws}
+            if args.euler is not None:
+                body["orientation"] = args.euler
+            job = c.submit_orientation_workspace(args.robot, **body)
+            res = c.wait_job(job.id, _progress, poll=0.1).result
+        elif args.job:
             job = c.submit_workspace(args.robot, **body)
             res = c.wait_job(job.id, _progress, poll=0.1).result
         else:
@@ -352,6 +361,14 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--remove-cable", type=int, default=None, help="0-based cable index")
     q.add_argument("--job", action="store_true", help="run as a job with a progress bar")
     q.add_argument("--plot", default=None, help="write a PNG")
+    q.add_argument("--orientation", default=None, choices=["constant", "total", "max_tilt"],
+                   help="orientation workspace (a job): constant (--euler), total or max_tilt "
+                        "over a cone of tilts")
+    q.add_argument("--half-angle", type=float, default=0.3, help="cone half-angle [rad]")
+    q.add_argument("--rings", type=int, default=3, help="tilt levels above 0")
+    q.add_argument("--azimuths", type=int, default=8, help="tilt directions per ring")
+    q.add_argument("--yaws", type=float, nargs="+", default=[0.0], help="yaw angles [rad]")
+    q.add_argument("--euler", **_floats(3), help="the orientation of --orientation constant [rad]")
     q = robot_cmd("trajectory", cmd_trajectory, "jerk-limited trajectory")
     q.add_argument("--to", **_floats(6))
     q.add_argument("--reference", default=None,

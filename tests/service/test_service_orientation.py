@@ -80,3 +80,20 @@ def test_arrays_encode_like_their_json_lists() -> None:
     lists = {k: [bool(x) for x in v] if v.dtype == bool else jsonable(v)
              for k, v in arrays.items()}
     assert decode_result(ENCODING, encode_result(arrays)) == lists
+
+
+def test_cli_max_tilt_map_with_plot(tmp_path, capsys) -> None:
+    """``cdpr workspace ROBOT --orientation max_tilt`` runs the job and writes the PNG."""
+    import json
+
+    from service.cli import main
+
+    png = tmp_path / "tilt.png"
+    assert main(["--local", "--db", str(tmp_path / "cli.sqlite3"), "workspace", "romp",
+                 "--slice", "z=1.5175", "--shape", "10", "8", "--orientation", "max_tilt",
+                 "--half-angle", "0.2", "--rings", "2", "--azimuths", "4",
+                 "--plot", str(png)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["orientation_kind"] == "max_tilt"
+    assert out["n_orientations"] == 9
+    assert png.read_bytes()[:4] == b"\x89PNG"
