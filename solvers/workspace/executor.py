@@ -147,33 +147,31 @@ class DaskExecutor:
         if window is None:
             threads = sum(client.nthreads().values()) or 1
             window = 4 * threads
-        futures: list[Any] = []
-        index: dict[str, int] = {}
+        pending: dict[str, tuple[int, Any]] = {}  # key -> (task index, future) in flight
         next_task = 0
 
         def submit() -> Any:
             nonlocal next_task
             fut = client.submit(fn, tasks[next_task], pure=False, retries=self.retries)
-            index[fut.key] = next_task
+            pending[fut.key] = (next_task, fut)
             next_task += 1
-            futures.append(fut)
             return fut
 
-        while next_task < len(tasks) and next_task < window:
-            submit()
-        queue = as_completed(list(futures), loop=client.loop)
+        first = [submit() for _ in range(min(window, len(tasks)))]
+        queue = as_completed(first, loop=client.loop)
+        del first
         try:
             for fut in queue:
                 if _cancelled(cancel):
                     return False
-                on_result(index.pop(fut.key), fut.result())
+                i, _ = pending.pop(fut.key)  # dropped: the worker may release the result
+                on_result(i, fut.result())
                 if next_task < len(tasks):
                     queue.add(submit())
             return not _cancelled(cancel)
         finally:
-            remaining = [f for f in futures if not f.done()]
-            if remaining:
-                client.cancel(remaining)
+            if pending:
+                client.cancel([f for _, f in pending.values()])
 
 
 def resolve_executor(executor: Executor | str | None, work: int) -> Executor:
