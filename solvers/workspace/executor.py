@@ -21,6 +21,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing
 import os
+import queue
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol, TypeVar
@@ -141,33 +142,38 @@ class DaskExecutor:
 
     def _run(self, client: Any, fn: Callable[[Any], Any], tasks: Sequence[Any],
              on_result: Callable[[int, Any], None], cancel: CancelToken | None) -> bool:
-        from distributed import as_completed
-
+        """Submit a window of tasks, hand each result over as it lands, refill the window;
+        cancellation is polled every 0.1 s also while no task finishes (a stalled cluster)."""
         window = self.window
         if window is None:
             threads = sum(client.nthreads().values()) or 1
             window = 4 * threads
         pending: dict[str, tuple[int, Any]] = {}  # key -> (task index, future) in flight
+        finished: queue.Queue[Any] = queue.Queue()  # filled by the futures' done callbacks
         next_task = 0
 
-        def submit() -> Any:
+        def submit() -> None:
             nonlocal next_task
             fut = client.submit(fn, tasks[next_task], pure=False, retries=self.retries)
             pending[fut.key] = (next_task, fut)
             next_task += 1
-            return fut
+            fut.add_done_callback(finished.put)
 
-        first = [submit() for _ in range(min(window, len(tasks)))]
-        queue = as_completed(first, loop=client.loop)
-        del first
         try:
-            for fut in queue:
+            while next_task < len(tasks) and len(pending) < window:
+                submit()
+            while pending:
                 if _cancelled(cancel):
                     return False
-                i, _ = pending.pop(fut.key)  # dropped: the worker may release the result
+                try:
+                    fut = finished.get(timeout=0.1)
+                except queue.Empty:
+                    continue
+                i, _ = pending.pop(fut.key)  # dropped: the cluster may release the result
                 on_result(i, fut.result())
+                del fut
                 if next_task < len(tasks):
-                    queue.add(submit())
+                    submit()
             return not _cancelled(cancel)
         finally:
             if pending:
