@@ -17,6 +17,8 @@ CASES = [
     ("04_calibration.py", ["--out", "{tmp}"], "{tmp}", "calibration_M1_data_M1_solve.png"),
     ("05_tension_reference_cases.py", ["--quick"], "out", "tension_rowc_overwhelming.png"),
     ("06_controller_loop.py", ["--quick"], "out/simulation/quick", "report.md"),
+    ("07_orientation_workspace.py", ["--quick", "--out", "{tmp}"], "{tmp}",
+     "orientation_romp_max_tilt_slice.png"),
 ]
 
 

@@ -104,16 +104,22 @@ def _describe(robot: Robot, wmap: WorkspaceMap) -> str:
     return f"{what}, model {wmap.model}, t ∈ [{float(np.min(robot.t_min)):.0f}, {tmax}] N"
 
 
+def _slice_canvas(robot: Robot, plane: tuple[int, int]) -> Figure:
+    """A figure sized to the frame's extent in ``plane`` (one slice and its colour bar)."""
+    span = np.ptp(np.asarray(robot.frame_box, dtype=float)[:, list(plane)], axis=0)
+    aspect = float(np.clip(span[1] / max(span[0], 1e-9), 0.4, 2.5))
+    fig = Figure(figsize=(4.2 / np.sqrt(aspect) + 1.6, 4.2 * np.sqrt(aspect) + 0.9))
+    FigureCanvasAgg(fig)
+    return fig
+
+
 def slice_figure(robot: Robot, wmap: WorkspaceMap, *, title: str | None = None) -> Figure:
     """A slice map (spec kind "slice"): feasible cells coloured by margin [N]."""
     spec = wmap.spec
     if spec.kind != "slice" or spec.slice_axis is None:
         raise InvalidInputError("expected a map over slice_points(...)", field="wmap")
     plane = (spec.plane_axes[0], spec.plane_axes[1])
-    span = np.ptp(np.asarray(robot.frame_box, dtype=float)[:, list(plane)], axis=0)
-    aspect = float(np.clip(span[1] / max(span[0], 1e-9), 0.4, 2.5))
-    fig = Figure(figsize=(4.2 / np.sqrt(aspect) + 1.6, 4.2 * np.sqrt(aspect) + 0.9))
-    FigureCanvasAgg(fig)
+    fig = _slice_canvas(robot, plane)
     ax = fig.add_subplot(1, 1, 1)
     norm = _norm(robot, wmap)
     head = title or _describe(robot, wmap)
@@ -193,10 +199,9 @@ def tilt_figure(robot: Robot, wmap: WorkspaceMap, max_tilt: Array, max_angle: fl
     head = title or (f"{_describe(robot, wmap)}\nmax tilt (cone up to "
                      f"{np.degrees(max_angle):.0f}°: {full:.1f} % of the points)")
     if spec.kind == "slice" and spec.slice_axis is not None:
-        fig = Figure(figsize=(6.0, 5.4))
-        FigureCanvasAgg(fig)
-        ax = fig.add_subplot(1, 1, 1)
         plane = (spec.plane_axes[0], spec.plane_axes[1])
+        fig = _slice_canvas(robot, plane)
+        ax = fig.add_subplot(1, 1, 1)
         mesh = _slice_axes(fig, ax, robot, wmap, degrees, reached, plane, spec.axes, norm,
                            f"{head}\n{AXIS_NAMES[spec.slice_axis]} = {spec.slice_value:.3f} m",
                            TILT_CMAP)
