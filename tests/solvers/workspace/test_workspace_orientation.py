@@ -80,3 +80,22 @@ def test_orientation_figures_write_png(tmp_path):
         omap = orientation_map(robot, spec, tilts, kind)  # type: ignore[arg-type]
         path = save_png(orientation_figure(robot, omap), tmp_path / f"{kind}{spec.kind}.png", 60)
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_orientation_map_on_dask_equals_serial():
+    """The same call with executor=DaskExecutor(address) (blocks of positions as tasks) gives
+    the serial map bit for bit."""
+    from distributed import LocalCluster
+
+    from solvers.workspace import DaskExecutor
+
+    robot = preset("rowc")
+    spec = grid_points(robot, (8, 6, 5))
+    tilts = cone_set(0.2, rings=2, azimuths=4, yaws=(0.0, 0.3))
+    ref = orientation_map(robot, spec, tilts, "max_tilt")
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                      dashboard_address=None) as cluster:
+        got = orientation_map(robot, spec, tilts, "max_tilt", executor=DaskExecutor(
+            cluster.scheduler_address, task_poses=300, retries=1))
+    np.testing.assert_array_equal(got.wmap.margin, ref.wmap.margin)
+    np.testing.assert_array_equal(got.max_tilt, ref.max_tilt)
