@@ -134,9 +134,11 @@ def check_identical(address: str, poses: float, rings: int) -> None:
 
 
 def serial_rate(poses: float, rings: int) -> float:
-    """Poses/s of one process (this one) on the first ~100k poses of the map."""
+    """Poses/s of one process (this one) on ~100k poses spread over the whole map (every k-th
+    point), the per-core reference measured next to each cluster run (the host is shared)."""
     robot, spec, tilts = the_map(poses, rings)
-    part = spec.points[: max(1, 100_000 // tilts.size)]
+    stride = max(1, spec.n * tilts.size // 100_000)
+    part = spec.points[::stride]
     t0 = time.perf_counter()
     orientation_map(robot, part, tilts, "max_tilt", executor="serial")
     return len(part) * tilts.size / (time.perf_counter() - t0)
@@ -147,24 +149,27 @@ def scaling(address: str, poses: float, rings: int) -> Any:
     n = spec.n * tilts.size
     print(f"[scaling] ROMP grid {spec.shape} = {spec.n} points × {tilts.size} orientations "
           f"(tilt ≤ 0.45 rad) = {n:.3g} poses, {TASK_POSES} poses per task")
-    rate = {}
+    rate, ref = {}, {}
     result = None
     for k in (1, 2):
+        ref[k] = serial_rate(poses, rings)
         with workers(address, k) as client:
+            load0 = os.getloadavg()[0]
             t0 = time.perf_counter()
             result = orientation_map(robot, spec, tilts, "max_tilt",
                                      executor=DaskExecutor(client=client, task_poses=TASK_POSES))
             dt = time.perf_counter() - t0
         rate[k] = n / dt
-        print(f"  {k} worker{'s' if k > 1 else ' '}: {dt:8.1f} s  {rate[k]:10.4g} poses/s  "
-              f"{rate[k] / k:10.4g} poses/s per worker")
-    ref = serial_rate(poses, rings)
-    print(f"  serial reference (one process, same run): {ref:.4g} poses/s")
+        print(f"  {k} worker{'s' if k > 1 else ' '}: {dt:7.1f} s  {rate[k]:9.4g} poses/s  "
+              f"{rate[k] / k:9.4g} poses/s per worker  (serial next to it {ref[k]:.4g} "
+              f"poses/s; load average {load0:.1f} -> {os.getloadavg()[0]:.1f})")
     print(f"  scaling 2 / 1 workers: {rate[2] / rate[1]:.2f} × (ideal 2 × on this 2-core host); "
-          f"1 worker = {rate[1] / ref:.2f} × serial")
+          f"against the serial rate measured next to each run: 1 worker "
+          f"{rate[1] / ref[1]:.2f} ×, 2 workers {rate[2] / ref[2]:.2f} × one process")
     assert result is not None
     print(f"  max tilt reached at {np.isfinite(result.max_tilt).mean():.1%} of the points, "
-          f"the whole cone at {result.wmap.feasible_fraction:.1%}")
+          f"the whole cone at {result.wmap.feasible_fraction:.1%}; "
+          f"{result.wmap.lp_fallbacks} LP fallbacks")
     return result
 
 
