@@ -156,12 +156,12 @@ def _run_block(block: _Block) -> _BlockResult:
     margins = margin.reshape(-1, block.points.shape[0])
     if block.reduction is None:
         return _BlockResult(margins, None, None, None, lp)
-    folded, feasible, level = reduce_orientations(margins, block.reduction)
+    folded, feasible, level = _fold_orientations(margins, block.reduction)
     return _BlockResult(None, folded, feasible, level, lp)
 
 
-def reduce_orientations(margins: Array, how: _Reduction) -> tuple[Array, BoolArray,
-                                                                    IntArray | None]:
+def _fold_orientations(margins: Array,
+                       how: _Reduction) -> tuple[Array, BoolArray, IntArray | None]:
     """Per-position margin (n,), feasibility (n,) and deepest feasible level (n,) | None of
     margins (K, n) [N]: the level is the largest ℓ such that every orientation of level ≤ ℓ is
     feasible (−1: one of level 0 is not)."""
@@ -348,7 +348,7 @@ def compute_map(
     per_feasible = None
     if reduction is None:
         how = _Reduction(tolerance, orientation_mode, levels)
-        margin, feasible, level = reduce_orientations(per_margin, how)
+        margin, feasible, level = _fold_orientations(per_margin, how)
         if max_level is not None and level is not None:
             max_level = level
         with np.errstate(invalid="ignore"):
