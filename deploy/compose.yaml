@@ -36,6 +36,8 @@ services:
     depends_on:
       scheduler:
         condition: service_healthy
+    healthcheck:
+      disable: true                     # the image's check probes the service port
     deploy:
       replicas: 2                       # N workers (or --scale worker=N)
     restart: unless-stopped             # a killed worker comes back; its tasks are rescheduled
