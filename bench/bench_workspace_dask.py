@@ -133,15 +133,22 @@ def check_identical(address: str, poses: float, rings: int) -> None:
           f"2 Dask workers bit for bit: {_same(serial, dask)}")
 
 
-def serial_rate(poses: float, rings: int) -> float:
-    """Poses/s of one process (this one) on ~100k poses spread over the whole map (every k-th
-    point), the per-core reference measured next to each cluster run (the host is shared)."""
+def serial_rate(poses: float, rings: int) -> tuple[float, float]:
+    """(poses per wall second, poses per CPU second) of one process (this one) on ~100k poses
+    spread over the whole map (every k-th point): the per-core reference, measured next to each
+    cluster run (the host is shared)."""
     robot, spec, tilts = the_map(poses, rings)
     stride = max(1, spec.n * tilts.size // 100_000)
     part = spec.points[::stride]
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     orientation_map(robot, part, tilts, "max_tilt", executor="serial")
-    return len(part) * tilts.size / (time.perf_counter() - t0)
+    n = len(part) * tilts.size
+    return n / (time.perf_counter() - t0), n / (time.process_time() - c0)
+
+
+def _worker_cpu(client: Any) -> float:
+    """CPU seconds used so far by all worker processes."""
+    return float(sum(client.run(time.process_time).values()))
 
 
 def scaling(address: str, poses: float, rings: int) -> Any:
@@ -149,23 +156,27 @@ def scaling(address: str, poses: float, rings: int) -> Any:
     n = spec.n * tilts.size
     print(f"[scaling] ROMP grid {spec.shape} = {spec.n} points × {tilts.size} orientations "
           f"(tilt ≤ 0.45 rad) = {n:.3g} poses, {TASK_POSES} poses per task")
-    rate, ref = {}, {}
+    rate, ref, per_cpu, cores = {}, {}, {}, {}
     result = None
     for k in (1, 2):
         ref[k] = serial_rate(poses, rings)
         with workers(address, k) as client:
-            load0 = os.getloadavg()[0]
+            load0, cpu0 = os.getloadavg()[0], _worker_cpu(client)
             t0 = time.perf_counter()
             result = orientation_map(robot, spec, tilts, "max_tilt",
                                      executor=DaskExecutor(client=client, task_poses=TASK_POSES))
             dt = time.perf_counter() - t0
-        rate[k] = n / dt
+            cpu = _worker_cpu(client) - cpu0
+        rate[k], per_cpu[k], cores[k] = n / dt, n / cpu, cpu / dt
         print(f"  {k} worker{'s' if k > 1 else ' '}: {dt:7.1f} s  {rate[k]:9.4g} poses/s  "
-              f"{rate[k] / k:9.4g} poses/s per worker  (serial next to it {ref[k]:.4g} "
-              f"poses/s; load average {load0:.1f} -> {os.getloadavg()[0]:.1f})")
-    print(f"  scaling 2 / 1 workers: {rate[2] / rate[1]:.2f} × (ideal 2 × on this 2-core host); "
-          f"against the serial rate measured next to each run: 1 worker "
-          f"{rate[1] / ref[1]:.2f} ×, 2 workers {rate[2] / ref[2]:.2f} × one process")
+              f"{rate[k] / k:9.4g} poses/s per worker; the workers got {cores[k]:.2f} cores "
+              f"({per_cpu[k]:.4g} poses per CPU-s); serial next to it {ref[k][0]:.4g} poses/s, "
+              f"{ref[k][1]:.4g} per CPU-s; load average {load0:.1f} -> {os.getloadavg()[0]:.1f}")
+    print(f"  scaling 2 / 1 workers: {rate[2] / rate[1]:.2f} × wall-clock throughput (ideal 2 × "
+          f"on this 2-core host; bounded by the cores the workers got: {cores[1]:.2f} -> "
+          f"{cores[2]:.2f}, ratio {cores[2] / cores[1]:.2f}); per CPU-second a worker does "
+          f"{per_cpu[1] / ref[1][1]:.2f} × (1 worker) and {per_cpu[2] / ref[2][1]:.2f} × "
+          f"(2 workers) the serial work")
     assert result is not None
     print(f"  max tilt reached at {np.isfinite(result.max_tilt).mean():.1%} of the points, "
           f"the whole cone at {result.wmap.feasible_fraction:.1%}; "
