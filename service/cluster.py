@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import hashlib
 import platform
+import threading
+from collections.abc import Callable
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -42,14 +44,36 @@ def _describe(who: dict[str, str]) -> str:
     return f"cdpr-service {who.get('version')} (source {who.get('source')})"
 
 
-def cluster_problem(client: Any) -> str | None:
+CHECK_TIMEOUT_S = 10.0  # [s] for every worker to answer (a lost scheduler must not hang)
+
+
+def _bounded(call: Callable[[], Any], timeout: float) -> tuple[bool, Any]:
+    """(True, call()) or (False, why not): in a daemon thread, so an unreachable scheduler
+    costs ``timeout`` [s], not a hang."""
+    box: dict[str, Any] = {}
+
+    def run() -> None:
+        try:
+            box["value"] = call()
+        except Exception as exc:  # scheduler gone: say why
+            box["error"] = f"{type(exc).__name__}: {exc}"
+
+    thread = threading.Thread(target=run, daemon=True, name="cluster-check")
+    thread.start()
+    thread.join(timeout)
+    if "value" in box:
+        return True, box["value"]
+    return False, box.get("error", f"no answer in {timeout:g} s")
+
+
+def cluster_problem(client: Any, timeout: float = CHECK_TIMEOUT_S) -> str | None:
     """None when every worker of ``client``'s cluster runs this project's version and source;
-    else a message naming the workers that differ (or cannot import the project)."""
+    else a message naming the workers that differ (or cannot import the project), or saying
+    that the cluster does not answer within ``timeout`` [s]."""
     mine = identity()
-    try:
-        theirs: dict[str, Any] = client.run(identity, on_error="return")
-    except Exception as exc:  # scheduler gone: the job would fail anyway, say why
-        return f"the Dask cluster is unreachable: {type(exc).__name__}: {exc}"
+    answered, theirs = _bounded(lambda: client.run(identity, on_error="return"), timeout)
+    if not answered:
+        return f"the Dask cluster is unreachable: {theirs}"
     wrong: list[str] = []
     for worker, who in sorted(theirs.items()):
         if isinstance(who, BaseException):
@@ -62,11 +86,10 @@ def cluster_problem(client: Any) -> str | None:
             f"{'; '.join(wrong)}. Install the same package on every worker (docs/cluster.md)")
 
 
-def worker_count(client: Any) -> int:
-    try:
-        return len(client.scheduler_info(n_workers=-1).get("workers", {}))
-    except Exception:
-        return 0
+def worker_count(client: Any, timeout: float = CHECK_TIMEOUT_S) -> int:
+    """Workers known to the scheduler (0 when it does not answer within ``timeout`` [s])."""
+    answered, info = _bounded(lambda: client.scheduler_info(n_workers=-1), timeout)
+    return len(info.get("workers", {})) if answered else 0
 
 
 __all__ = ["cluster_problem", "identity", "source_fingerprint", "worker_count"]

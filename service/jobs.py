@@ -374,22 +374,22 @@ class JobRunner:
             self._dask.close()
             self._dask = None
 
-    def cluster_problem(self) -> str | None:
-        """Why the Dask cluster cannot take jobs (workers of another version), or None (also
-        None without Dask)."""
+    def cluster_problem(self, timeout: float = 10.0) -> str | None:
+        """Why the Dask cluster cannot take jobs (workers of another version, no answer within
+        ``timeout`` [s]), or None (also None without Dask)."""
         if self._dask is None:
             return None
         from service.cluster import cluster_problem
 
-        return cluster_problem(self._dask)
+        return cluster_problem(self._dask, timeout)
 
-    def cluster_workers(self) -> int | None:
-        """Workers of the Dask cluster (None without Dask)."""
+    def cluster_workers(self, timeout: float = 10.0) -> int | None:
+        """Workers of the Dask cluster (None without Dask; 0 without an answer in time)."""
         if self._dask is None:
             return None
         from service.cluster import worker_count
 
-        return worker_count(self._dask)
+        return worker_count(self._dask, timeout)
 
     # -- API ----------------------------------------------------------------------------
     def submit(self, kind: str, robot_id: str | None, fn: JobFunction, payload: dict[str, Any],

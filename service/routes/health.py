@@ -11,6 +11,7 @@ from service.auth import auth_mode
 from service.deps import StateDep
 
 router = APIRouter(tags=["operations"])
+READY_CLUSTER_TIMEOUT_S = 1.5  # [s] per Dask question: /ready answers within ~3 s regardless
 
 
 @router.get("/health", response_model=Health, summary="Liveness (cheap, never blocked by jobs)")
@@ -28,9 +29,10 @@ def ready(state: StateDep, response: Response) -> Health:
     detail = {"schema_version": schema,
               "auth": auth_mode(state),  # the configured or a named token (service/auth.py)
               "jobs": "dask" if state.settings.dask_scheduler else "process-pool"}
-    cluster = state.jobs.cluster_problem()  # workers of another version (service/cluster.py)
+    # workers of another version, or a scheduler that does not answer (service/cluster.py)
+    cluster = state.jobs.cluster_problem(timeout=READY_CLUSTER_TIMEOUT_S)
     if state.settings.dask_scheduler:
-        detail["dask_workers"] = str(state.jobs.cluster_workers())
+        detail["dask_workers"] = str(state.jobs.cluster_workers(READY_CLUSTER_TIMEOUT_S))
         detail["cluster"] = cluster or "ok"
     plane_down = False
     if state.tuning.stream_port is not None:  # the dedicated stream plane (service/stream_plane)

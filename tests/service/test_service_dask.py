@@ -171,3 +171,21 @@ def test_a_worker_killed_mid_job_does_not_fail_the_job(client: TestClient, clust
     got = client.get(f"/api/v1/jobs/{job['id']}/result").json()["result"]
     _same_map(got, _serial("orientation", body))
     assert np.mean(got["feasible"]) == got["feasible_fraction"]
+
+
+def test_a_lost_scheduler_is_reported_not_waited_for(tmp_path: Path) -> None:
+    """The scheduler goes away: /ready answers 503 saying so (bounded, no hang) and a new job
+    fails with the same message instead of waiting for ever."""
+    cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                       dashboard_address=None)
+    with TestClient(create_app(_settings(tmp_path, cluster.scheduler_address))) as c:
+        assert c.get("/api/v1/ready").status_code == 200
+        cluster.close()
+        r = c.get("/api/v1/ready")
+        assert r.status_code == 503
+        assert "unreachable" in r.json()["detail"]["cluster"]
+        job = c.post("/api/v1/robots/rowc/workspace/jobs", headers=AUTH,
+                     json={"region": {"kind": "grid", "shape": [4, 4, 4]}}).json()
+        info = _finished(c, job["id"])
+        assert info["state"] == "failed"
+        assert "unreachable" in info["error"]
