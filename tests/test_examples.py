@@ -18,6 +18,8 @@ CASES = [
     ("05_tension_reference_cases.py", ["--quick"], "out", "tension_rowc_overwhelming.png"),
     ("06_controller_loop.py", ["--quick"], "out/simulation/quick", "report.md"),
     ("07_3dof_robots.py", ["--quick", "--out", "{tmp}"], "{tmp}/3dof", "planar4_theta_set.png"),
+    ("08_orientation_workspace.py", ["--quick", "--out", "{tmp}"], "{tmp}",
+     "orientation_romp_max_tilt_slice.png"),
 ]
 
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing
 import os
+import queue
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol, TypeVar
@@ -110,16 +111,25 @@ def _run_futures(pool: cf.Executor, fn: Callable[[Any], Any], tasks: Sequence[An
 class DaskExecutor:
     """dask.distributed: give a scheduler ``address`` (a client is opened and closed per run) or
     an existing ``client`` (left open). ``window`` bounds the chunks in flight (default 4 per
-    worker thread).
+    worker thread), so a map of any size keeps a bounded number of task results in memory.
+
+    ``retries``: times a task is resubmitted after it raised (a worker that dies is handled by
+    the scheduler itself: its tasks are rescheduled on the other workers, up to
+    ``distributed.scheduler.allowed-failures``). ``task_poses``: the preferred poses per task
+    (``compute_map`` groups positions to about that many; None = its ``chunk_size``): larger
+    tasks amortise the per-task overhead of the scheduler (~1 ms).
     """
 
     def __init__(self, address: str | None = None, *, client: Any = None,
-                 window: int | None = None) -> None:
+                 window: int | None = None, retries: int = 0,
+                 task_poses: int | None = None) -> None:
         if (address is None) == (client is None):
             raise ValueError("give exactly one of address or client")
         self.address = address
         self.client = client
         self.window = window
+        self.retries = retries
+        self.task_poses = task_poses
 
     def run(self, fn: Callable[[Any], Any], tasks: Sequence[Any],
             on_result: Callable[[int, Any], None], cancel: CancelToken | None = None) -> bool:
@@ -132,39 +142,42 @@ class DaskExecutor:
 
     def _run(self, client: Any, fn: Callable[[Any], Any], tasks: Sequence[Any],
              on_result: Callable[[int, Any], None], cancel: CancelToken | None) -> bool:
-        from distributed import as_completed
-
+        """Submit a window of tasks, hand each result over as it lands, refill the window;
+        cancellation is polled every 0.1 s also while no task finishes (a stalled cluster)."""
         window = self.window
         if window is None:
             threads = sum(client.nthreads().values()) or 1
             window = 4 * threads
-        futures: list[Any] = []
-        index: dict[str, int] = {}
+        pending: dict[str, tuple[int, Any]] = {}  # key -> (task index, future) in flight
+        finished: queue.Queue[Any] = queue.Queue()  # filled by the futures' done callbacks
         next_task = 0
 
-        def submit() -> Any:
+        def submit() -> None:
             nonlocal next_task
-            fut = client.submit(fn, tasks[next_task], pure=False)
-            index[fut.key] = next_task
+            fut = client.submit(fn, tasks[next_task], pure=False, retries=self.retries)
+            pending[fut.key] = (next_task, fut)
             next_task += 1
-            futures.append(fut)
-            return fut
+            fut.add_done_callback(finished.put)
 
-        while next_task < len(tasks) and next_task < window:
-            submit()
-        queue = as_completed(list(futures))
         try:
-            for fut in queue:
+            while next_task < len(tasks) and len(pending) < window:
+                submit()
+            while pending:
                 if _cancelled(cancel):
                     return False
-                on_result(index.pop(fut.key), fut.result())
+                try:
+                    fut = finished.get(timeout=0.1)
+                except queue.Empty:
+                    continue
+                i, _ = pending.pop(fut.key)  # dropped: the cluster may release the result
+                on_result(i, fut.result())
+                del fut
                 if next_task < len(tasks):
-                    queue.add(submit())
+                    submit()
             return not _cancelled(cancel)
         finally:
-            remaining = [f for f in futures if not f.done()]
-            if remaining:
-                client.cancel(remaining)
+            if pending:
+                client.cancel([f for _, f in pending.values()])
 
 
 def resolve_executor(executor: Executor | str | None, work: int) -> Executor:
