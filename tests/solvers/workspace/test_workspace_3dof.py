@@ -66,7 +66,7 @@ def test_planar_maps_refuse_off_plane_orientations(planar4, orientation) -> None
     spec = slice_points(planar4, "z", None, (3, 3))
     with pytest.raises(InvalidInputError, match="off the plane") as err:
         compute_map(planar4, spec, orientations=[orientation], executor="serial")
-    assert err.value.field == "points"
+    assert err.value.field == "orientations"
     with pytest.raises(InvalidInputError) as err:
         compute_map(planar4, np.array([[0.0, 0.0, 0.3]]), executor="serial")
     assert err.value.field == "points"
