@@ -57,6 +57,7 @@ import numpy.typing as npt
 from models.dynamics import dynamic_wrench, gravity_stiffness
 from models.errors import InvalidInputError, UnsupportedError
 from models.kinematics import (
+    GeometricModel,
     as_poses,
     cable_geometry,
     on_plane,
@@ -224,7 +225,7 @@ def distribute(
     method: Method | str = "barycenter",
     nu: float = 0.0,
     direction: npt.ArrayLike = DEFAULT_DIRECTION,
-    model: str = "I",
+    model: GeometricModel = "I",
     t_min: npt.ArrayLike | None = None,
     t_max: npt.ArrayLike | None = None,
     reference: npt.ArrayLike | None = None,
@@ -366,7 +367,7 @@ def fast_polygon(W: Array, w: Array, lo: Array, hi: Array) -> tuple[Polygon | No
 
 def _polygon_method(
     robot: Robot, X: Array, ctx: DistributionContext, meth: Method, W: Array, w: Array,
-    lo: Array, hi: Array, nu: float, probe_d: tuple[Array, Array] | None, model: str,
+    lo: Array, hi: Array, nu: float, probe_d: tuple[Array, Array] | None, model: GeometricModel,
     point_model: bool, l: Array,
 ) -> Distribution:
     """Polygon methods on the reference path; probe_d = (δw, d) for the SOTDA methods.
@@ -468,7 +469,7 @@ def _lp_method(
 
 def _qp_method(
     robot: Robot, ctx: DistributionContext, meth: Method, W: Array, w: Array, lo: Array,
-    hi: Array, reference: Any, point_model: bool, l: Array, X: Array, model: str,
+    hi: Array, reference: Any, point_model: bool, l: Array, X: Array, model: GeometricModel,
 ) -> Distribution:
     m = W.shape[1]
     h = np.ones(m)
@@ -489,7 +490,7 @@ def _qp_method(
         if point_model:
             k = ctx.cable_stiffness(l)
         else:
-            k = np.asarray(cable_stiffness(robot, X, model), dtype=float)  # type: ignore[arg-type]
+            k = np.asarray(cable_stiffness(robot, X, model), dtype=float)
         h = float(np.mean(k)) / k  # elastic energy Σ t²/(2k), normalised
     qp = ctx.qp(m, W.shape[0])
     assert isinstance(qp, TensionQP)
@@ -540,11 +541,11 @@ def qp_distribution(
 
 
 def _with_stability(robot: Robot, ctx: DistributionContext, meth: Method, d: Distribution,
-                    X: Array, model: str) -> Distribution:
+                    X: Array, model: GeometricModel) -> Distribution:
     """qp_stiffness: report the elastic stability at the result (UNSTABLE if not stable)."""
     if meth is not Method.QP_STIFFNESS:
         return d
-    S = stiffness_matrix(robot, X, d.tensions, model)  # type: ignore[arg-type]
+    S = stiffness_matrix(robot, X, d.tensions, model)
     eig = stability_eigenvalue(S.K, robot.wrench_rows)
     d.details["stable"] = bool(eig > 0.0)
     d.details["stability_eigenvalue"] = eig
@@ -580,7 +581,7 @@ def distribute_batch(
     method: Method | str = "barycenter",
     nu: float = 0.0,
     direction: npt.ArrayLike = DEFAULT_DIRECTION,
-    model: str = "I",
+    model: GeometricModel = "I",
     t_min: npt.ArrayLike | None = None,
     t_max: npt.ArrayLike | None = None,
     parallel: bool = False,
@@ -655,7 +656,7 @@ def distribute_batch(
         kb = _kernel_batch(robot, X, ws, meth, lo, hi, nu, direction, parallel)
         if kb is not None:
             return kb
-    geom = cable_geometry(robot, X, model)  # type: ignore[arg-type]
+    geom = cable_geometry(robot, X, model)
     Ws = wrench_from_geometry(geom)
     tol = np.array([short_cable_tolerance(robot.exit_extent, float(v))
                     for v in np.abs(X[:, :3]).max(axis=1).tolist()])

@@ -23,7 +23,7 @@ import numpy.typing as npt
 
 from models.errors import InvalidInputError
 from models.fastpath import kernel
-from models.kinematics import wrench_matrix
+from models.kinematics import GeometricModel, wrench_matrix
 from models.robot import GRAVITY, Robot
 from models.rotation import rotation_tuple
 from solvers.tension.linalg import solve
@@ -117,7 +117,7 @@ class DistributionContext:
         r = rotation_tuple(float(pose[3]), float(pose[4]), float(pose[5]))
         return [list(r[0:3]), list(r[3:6]), list(r[6:9])]
 
-    def wrench_and_lengths(self, pose: Array, model: str) -> tuple[Array, Array]:
+    def wrench_and_lengths(self, pose: Array, model: GeometricModel) -> tuple[Array, Array]:
         """(W (6, m), lengths (m,)) via ``models.fastpath`` (built once per robot and model)."""
         return kernel(self.robot, "II" if model == "II" else "I").single(pose)
 

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from models.kinematics import GeometricModel
 from models.robot import Robot
 from solvers.tension.continuity import DistributionContext, apply_continuity
 from solvers.tension.finish import finish
@@ -54,7 +55,7 @@ def on_feasible_set(
 
 def robot_polytope_method(
     robot: Robot, X: Array, ctx: DistributionContext, meth: Method, W: Array, w: Array,
-    lo: Array, hi: Array, nu: float, probe_d: tuple[Array, Array] | None, model: str,
+    lo: Array, hi: Array, nu: float, probe_d: tuple[Array, Array] | None, model: GeometricModel,
     t_p: Array, N: Array,
 ) -> Distribution:
     """A polygon-family method for a robot at redundancy r = N.shape[1] ≠ 2.

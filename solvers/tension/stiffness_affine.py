@@ -27,7 +27,7 @@ import numpy.typing as npt
 
 from models.dynamics import gravity_stiffness
 from models.errors import InvalidInputError
-from models.kinematics import cable_geometry
+from models.kinematics import GeometricModel, cable_geometry
 from models.robot import Robot
 from models.rotation import skew
 from models.stiffness import stiffness_matrix
@@ -168,12 +168,12 @@ def affine_stiffness(
     N: Array,
     probe: Array,
     direction: Array,
-    model: str = "I",
+    model: GeometricModel = "I",
 ) -> AffineStiffness:
     """Affine K(λ) from three calls of ``models.stiffness.stiffness_matrix`` (any model)."""
-    S0 = stiffness_matrix(robot, pose, t_p, model)  # type: ignore[arg-type]
-    Ka1 = stiffness_matrix(robot, pose, N[:, 0], model).K_a  # type: ignore[arg-type]
-    Ka2 = stiffness_matrix(robot, pose, N[:, 1], model).K_a  # type: ignore[arg-type]
+    S0 = stiffness_matrix(robot, pose, t_p, model)
+    Ka1 = stiffness_matrix(robot, pose, N[:, 0], model).K_a
+    Ka2 = stiffness_matrix(robot, pose, N[:, 1], model).K_a
     return AffineStiffness(S0.K, Ka1, Ka2, probe, direction)
 
 
@@ -318,7 +318,7 @@ def probe_in_rows(direction: npt.ArrayLike, rows: tuple[int, ...]) -> tuple[Arra
 
 
 def affine_stiffness_general(robot: Robot, pose: Array, t_p: Array, N: Array, probe: Array,
-                             direction: Array, model: str = "I") -> AffineStiffnessR:
+                             direction: Array, model: GeometricModel = "I") -> AffineStiffnessR:
     """K(λ) = K0 + Σ_j λ_j K_j (d × d, the robot's rows) for t = t_p + N λ, N (m, r), any r.
 
     Model I (or no pulleys): :func:`stiffness_blocks_point` in one pass over the r + 1
@@ -339,8 +339,8 @@ def affine_stiffness_general(robot: Robot, pose: Array, t_p: Array, N: Array, pr
             K0 = K0 + gravity_stiffness(robot, pose)
         Ks = Ka[1:]
     else:
-        K0 = stiffness_matrix(robot, pose, t_p, model).K  # type: ignore[arg-type]
-        Ks = np.stack([stiffness_matrix(robot, pose, N[:, j], model).K_a  # type: ignore[arg-type]
+        K0 = stiffness_matrix(robot, pose, t_p, model).K
+        Ks = np.stack([stiffness_matrix(robot, pose, N[:, j], model).K_a
                        for j in range(N.shape[1])])
     ix = np.ix_(rows, rows)
     return AffineStiffnessR(np.ascontiguousarray(K0[ix]),

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from typing import Any, NamedTuple
 
+from models.kinematics import GeometricModel
 from models.robot import Robot
 from solvers.tension import _kernel as K
 from solvers.tension import kernel_records as R
@@ -60,7 +61,7 @@ class StreamSolver:
 
     def solve(
         self, pose: Any, external_wrench: Any, controller_force: Any, method: Any,
-        nu: float, direction: Any, model: str,
+        nu: float, direction: Any, model: GeometricModel,
     ) -> StreamResult | None:
         """One cycle; pose (6,) [m, rad], wrenches (6,) [N, N·m] or None (lists or arrays).
         None: not handled here, use :func:`distribute`."""
