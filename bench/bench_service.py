@@ -9,9 +9,16 @@ Phases (ROWC, method ``intermediate`` = SOTDA corners + ν = 0.5, water-jet wren
   2. four simultaneous streams (one client process each), msgpack and JSON;
   3. one stream while 50,000-pose workspace jobs run back to back in the job pool
      (target ≤ 0.1 % late), msgpack and JSON;
-  4. REST /distribute with 8 concurrent clients: requests/s and p99.
+  4. REST /distribute with 8 concurrent clients: requests/s, p50 and p99, next to the same load
+     on ``GET /health`` (targets: /distribute ≥ 50 % of /health's requests/s, p99 ≤ 3 × p50).
 Reference measured in the same run: the in-process ``solvers.tension.distribute`` time for the
-same states, so ``ratio = round trip / in-process compute`` shows the service overhead.
+same states, so ``ratio = round trip / in-process compute`` shows the service overhead, and
+  0. the server compute per message in-process (``StreamSession.handle``: decode, solve, encode),
+     back to back, against the compiled kernel's cost per distribution in batch
+     (``solvers.tension.distribute_batch`` on the same states; target ≤ 2.5 ×);
+  1. a bare websocket echo (``CDPR_STREAM_ECHO=true``: the stream's open checks and reader loop on
+     the same port, answering each frame with itself), timed with the same client transport and
+     frames as the stream (target: stream round trip p50 ≤ 1.5 × the echo's).
 
 Host tuning (``--tuning``, default ``realtime``): the server is started as deploy/cdpr.env's
 real-time profile configures it: ``CDPR_CPU_DMA_LATENCY_US=0`` (no deep CPU idle states while it
@@ -42,10 +49,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from cdpr_client import Client  # noqa: E402
+from cdpr_client import Client, SansIOTransport  # noqa: E402
 from service.benchmark import (  # noqa: E402
     _pose,
+    frame_round_trips,
     rest_distribute,
+    rest_health,
     stream_round_trips,
     summarize,
 )
@@ -93,6 +102,83 @@ def in_process_reference(cycles: int, rate_hz: float = 0.0) -> list[float]:
                    nu=0.5, context=ctx)
         out.append(time.perf_counter() - t0)
     return out
+
+
+def encoded_frames(encoding: str, cycles: int) -> list[str | bytes]:
+    """The stream messages of the benchmark (seq, pose along :func:`_pose`, the water-jet
+    wrench), encoded as the client encodes them."""
+    import msgpack
+    import orjson
+
+    msgs = [{"seq": i + 1, "pose": _pose(i), "external_wrench": WRENCH} for i in range(cycles)]
+    if encoding == "msgpack":
+        return [msgpack.packb(m, use_bin_type=True) for m in msgs]
+    return [orjson.dumps(m).decode() for m in msgs]
+
+
+def in_process_compute(encoding: str, cycles: int, method: str = "intermediate",
+                       nu: float = 0.5) -> tuple[float, float]:
+    """(p50 [µs] of ``StreamSession.handle`` on encoded frames, back to back: decode → solve →
+    encode; the kernel's cost per distribution [µs]: ``distribute_batch`` on the same poses,
+    best of three)."""
+    from models.presets import preset
+    from service.db import Database
+    from service.jobs import JobRunner
+    from service.metrics import Metrics
+    from service.registry import Registry
+    from service.settings import Settings
+    from service.state import AppState
+    from service.stream import StreamSession
+    from solvers.tension import distribute_batch
+
+    with tempfile.TemporaryDirectory() as tmp:
+        settings = Settings(db_path=Path(tmp) / "in-process.sqlite3")
+        db = Database(settings.db_path)
+        metrics = Metrics.create()
+        state = AppState(settings=settings, db=db, registry=Registry(db), metrics=metrics,
+                         jobs=JobRunner(db, metrics, 1, None, settings.job_nice), token=None)
+        session = StreamSession(state, "rowc", encoding, method, nu, "I")
+        frames = encoded_frames(encoding, cycles)
+        for frame in frames[:500]:
+            session.handle(frame)
+        times = []
+        for frame in frames:
+            t0 = time.perf_counter()
+            session.handle(frame)
+            times.append(time.perf_counter() - t0)
+        db.close()
+    poses = np.array([_pose(i) for i in range(cycles)])
+    robot = preset("rowc")
+    distribute_batch(robot, poses[:100], external_wrench=WRENCH, method=method, nu=nu)
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        distribute_batch(robot, poses, external_wrench=WRENCH, method=method, nu=nu)
+        best = min(best, time.perf_counter() - t0)
+    return float(np.percentile(times, 50)) * 1e6, best / cycles * 1e6
+
+
+def echo_reference(base: str, plane: int | None, encoding: str, cycles: int,
+                   rate: float) -> tuple[float, float]:
+    """(stream p50, echo p50) [µs]: the same frames on the stream and on the bare echo, the
+    same transport (cdpr_client's SansIOTransport), the same port (the plane's, if any)."""
+    host = base.replace("http://", "ws://")
+    if plane is not None:
+        host = host.rsplit(":", 1)[0] + f":{plane}"
+    frames = encoded_frames(encoding, cycles)
+    p50 = {}
+    for name, path in (("echo", "stream-echo"),
+                       ("stream", "stream?method=intermediate&nu=0.5")):
+        transport = SansIOTransport(f"{host}/api/v1/robots/rowc/{path}", encoding=encoding,
+                                    token=TOKEN)  # type: ignore[arg-type]
+        try:
+            rtt, answers = frame_round_trips(transport, frames, rate_hz=rate)
+        finally:
+            transport.close()
+        if name == "echo":
+            assert answers == frames, "the echo changed a frame"
+        p50[name] = float(np.percentile(rtt, 50)) * 1e6
+    return p50["stream"], p50["echo"]
 
 
 def _hiccup_meter(cpu: int, stop: Any, out: Any, period: float = 1e-3) -> None:
@@ -192,10 +278,14 @@ def main() -> int:
                     help="server host tuning (see the module docstring)")
     ap.add_argument("--encodings", default="msgpack,json",
                     help="comma-separated, for every stream phase (default msgpack,json)")
+    ap.add_argument("--phases", default="0,1,2,3,4",
+                    help="comma-separated phases to run (default all: 0,1,2,3,4)")
     args = ap.parse_args()
     cycles = int(args.seconds * args.rate)
     encodings = [e.strip() for e in args.encodings.split(",") if e.strip()]
+    phases = {int(p) for p in args.phases.split(",") if p.strip()}
     env, client_cpus = tuning_env(args.tuning)
+    env["CDPR_STREAM_ECHO"] = "true"  # the reference of phase 1 (off in production)
 
     with tempfile.TemporaryDirectory() as tmp, LiveServer(Path(tmp) / "bench.sqlite3",
                                                           token=TOKEN, env=env) as srv:
@@ -217,8 +307,24 @@ def main() -> int:
               f"p50 = {np.percentile(hot, 50):.1f} µs, p99 = {np.percentile(hot, 99):.1f} µs; "
               f"paced at {args.rate:g} Hz (idle gaps as in the stream): p50 = {ref_p50:.1f} µs, "
               f"p99 = {np.percentile(ref, 99):.1f} µs")
+        if 0 in phases:
+            print("\n[0] server compute per message in-process (StreamSession.handle: decode, "
+                  "solve, encode; back to back) vs the kernel per distribution in batch")
+            for enc in encodings:
+                with pinned(client_cpus):
+                    handle_us, kernel_us = in_process_compute(enc, min(cycles, 10_000))
+                ratio = handle_us / kernel_us
+                print(f"stream {enc:<8} handle p50 = {handle_us:.1f} µs, kernel (distribute_batch"
+                      f", intermediate) = {kernel_us:.2f} µs/distribution, ratio = {ratio:.2f} "
+                      f"(target ≤ 2.5) {'OK' if ratio <= 2.5 else 'MISSED'}")
         print(f"\n[1] one stream, {args.rate:g} Hz, {cycles} cycles")
-        for enc in encodings:
+        for enc in encodings if 1 in phases else []:
+            with pinned(client_cpus):
+                stream_p50, echo_p50 = echo_reference(url, plane, enc, cycles, args.rate)
+            ratio = stream_p50 / echo_p50
+            print(f"stream {enc} vs bare echo (same transport, port and frames): round trip p50 "
+                  f"{stream_p50:.1f} µs vs {echo_p50:.1f} µs, ratio = {ratio:.2f} (target ≤ 1.5) "
+                  f"{'OK' if ratio <= 1.5 else 'MISSED'}")
             starts: list[float] = []
             with Hiccups() as hic, pinned(client_cpus):
                 rtt, server = stream_round_trips(url, TOKEN, encoding=enc, cycles=cycles,
@@ -231,7 +337,7 @@ def main() -> int:
             print(hic.attribute(rtt, starts))
 
         ctx = mp.get_context("spawn")
-        for enc in encodings:
+        for enc in encodings if 2 in phases else []:
             print(f"\n[2] four simultaneous streams ({enc}), {cycles} cycles each")
             with Hiccups() as hic, ctx.Pool(4) as pool:
                 results = pool.map(_one_stream, [(url, enc, cycles, args.rate)] * 4)
@@ -251,7 +357,7 @@ def main() -> int:
                                 [t for _, _, ts in results for t in ts]))
 
         n = int(round(args.workspace_points ** (1 / 3)))
-        for enc in encodings:
+        for enc in encodings if 3 in phases else []:
             print(f"\n[3] one stream ({enc}) while {n ** 3}-pose workspace jobs run back to "
                   "back in the job pool (the submitting client polls progress every 50 ms)")
             stop = threading.Event()
@@ -282,11 +388,20 @@ def main() -> int:
             print(f"    {len(done)} jobs of {n ** 3} poses ran ({busy:.1f} s of worker compute, "
                   f"median {np.median(done) if done else float('nan'):.2f} s per job)")
 
-        print("\n[4] REST /distribute, 8 concurrent clients")
-        st = rest_distribute(url, TOKEN, clients=8, seconds=args.rest_seconds)
-        print(f"{st.name}: {st.extra['requests_per_s']:.0f} req/s, p50 = {st.p50_us:.0f} µs, "
-              f"p99 = {st.p99_us:.0f} µs, max = {st.max_us:.0f} µs "
-              f"(ratio p50/in-process = {st.p50_us / ref_p50:.1f})")
+        if 4 in phases:
+            print("\n[4] REST /distribute and /health, 8 concurrent clients each")
+            health = rest_health(url, TOKEN, clients=8, seconds=args.rest_seconds)
+            st = rest_distribute(url, TOKEN, clients=8, seconds=args.rest_seconds)
+            for r in (health, st):
+                print(f"{r.name}: {r.extra['requests_per_s']:.0f} req/s, p50 = {r.p50_us:.0f} µs, "
+                      f"p99 = {r.p99_us:.0f} µs (p99/p50 = {r.p99_us / r.p50_us:.2f}), "
+                      f"max = {r.max_us:.0f} µs")
+            share = st.extra["requests_per_s"] / health.extra["requests_per_s"]
+            tail = st.p99_us / st.p50_us
+            print(f"    /distribute throughput = {100 * share:.0f} % of /health's (target ≥ 50 %), "
+                  f"p99/p50 = {tail:.2f} (target ≤ 3), ratio p50/in-process = "
+                  f"{st.p50_us / ref_p50:.1f} "
+                  f"{'OK' if share >= 0.5 and tail <= 3 else 'MISSED'}")
     return 0
 
 

@@ -111,7 +111,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         api.include_router(router)
     from service.stream import register_stream
 
-    register_stream(api)
+    register_stream(api, echo=settings.stream_echo)
     app.include_router(api)
     from service.routes.console import router as console_router  # /ui, outside /api/v1
 

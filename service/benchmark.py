@@ -6,12 +6,13 @@ from __future__ import annotations
 import statistics
 import threading
 import time
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from cdpr_client import Client
+from cdpr_client import Client, StreamTransport
 
 ROWC_POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
 
@@ -55,6 +56,24 @@ def summarize(name: str, rtt: list[float], server: list[float], late_us: float =
                  extra=extra)
 
 
+def paced(cycles: int, rate_hz: float, spin_us: float = 150.0) -> Iterator[int]:
+    """0 … cycles-1, each yielded at its tick of ``rate_hz`` (sleep most of the gap, then spin
+    the last ``spin_us`` to the tick: a spinning client would steal a core); no pacing for
+    ``rate_hz`` = 0."""
+    period = 1.0 / rate_hz if rate_hz > 0 else 0.0
+    spin = spin_us * 1e-6
+    next_t = time.perf_counter()
+    for i in range(cycles):
+        if period:
+            next_t += period
+            slack = next_t - time.perf_counter()
+            if slack > spin:
+                time.sleep(slack - spin)
+            while time.perf_counter() < next_t:
+                pass
+        yield i
+
+
 def stream_round_trips(url: str, token: str | None, *, robot: str = "rowc",
                        encoding: str = "msgpack", method: str = "intermediate", nu: float = 0.5,
                        cycles: int = 1000, rate_hz: float = 500.0,
@@ -62,28 +81,17 @@ def stream_round_trips(url: str, token: str | None, *, robot: str = "rowc",
                        warmup: int = 200, spin_us: float = 150.0,
                        starts: list[float] | None = None,
                        ) -> tuple[list[float], list[float]]:
-    """Send ``cycles`` messages paced at ``rate_hz`` (sleep, then spin the last ``spin_us`` to
-    the tick); return the round-trip times [s] and the server compute times [µs]. ``starts``
-    (if given) receives each send time (``time.perf_counter``: CLOCK_MONOTONIC, comparable
-    across processes on Linux)."""
+    """Send ``cycles`` messages paced at ``rate_hz`` (:func:`paced`); return the round-trip
+    times [s] and the server compute times [µs]. ``starts`` (if given) receives each send time
+    (``time.perf_counter``: CLOCK_MONOTONIC, comparable across processes on Linux)."""
     wrench = external_wrench if external_wrench is not None else [0, 30, 0, 0, 0, 0]
     rtt: list[float] = []
     server: list[float] = []
-    period = 1.0 / rate_hz if rate_hz > 0 else 0.0
-    spin = spin_us * 1e-6
     with Client(url, token=token) as c, c.stream(robot, encoding=encoding,  # type: ignore[arg-type]
                                                  method=method, nu=nu, deadline=1.0) as s:
         for i in range(warmup):
             s.step({"pose": _pose(i), "external_wrench": wrench}, deadline=30.0)
-        next_t = time.perf_counter()
-        for i in range(cycles):
-            if period:
-                next_t += period
-                slack = next_t - time.perf_counter()
-                if slack > spin:  # sleep most of the gap: a spinning client steals a core
-                    time.sleep(slack - spin)
-                while time.perf_counter() < next_t:
-                    pass
+        for i in paced(cycles, rate_hz, spin_us):
             t0 = time.perf_counter()
             reply = s.step({"pose": _pose(i), "external_wrench": wrench})
             rtt.append(time.perf_counter() - t0)
@@ -91,6 +99,25 @@ def stream_round_trips(url: str, token: str | None, *, robot: str = "rowc",
             if starts is not None:
                 starts.append(t0)
     return rtt, server
+
+
+def frame_round_trips(transport: StreamTransport, frames: list[str | bytes], *,
+                      rate_hz: float = 500.0, warmup: int = 200
+                      ) -> tuple[list[float], list[str | bytes]]:
+    """Send each of ``frames`` (already encoded) on ``transport`` paced at ``rate_hz`` and wait
+    for its answer: (round trips [s], answers). Nothing but the transport is timed, so the same
+    call measures the control stream and a bare echo alike (bench/bench_service.py)."""
+    for frame in frames[:warmup]:
+        transport.send(frame)
+        transport.recv(30.0)
+    rtt: list[float] = []
+    answers: list[str | bytes] = []
+    for i in paced(len(frames), rate_hz):
+        t0 = time.perf_counter()
+        transport.send(frames[i])
+        answers.append(transport.recv(1.0))
+        rtt.append(time.perf_counter() - t0)
+    return rtt, answers
 
 
 def _pose(i: int) -> list[float]:
@@ -115,19 +142,19 @@ def parallel_streams(url: str, token: str | None, n_streams: int, **kw: Any) -> 
     return [r for r in results if r is not None]
 
 
-def rest_distribute(url: str, token: str | None, *, clients: int = 8, seconds: float = 5.0,
-                    robot: str = "rowc", method: str = "intermediate") -> Stats:
-    """``clients`` threads posting /distribute for ``seconds``; requests/s and latency."""
+def rest_load(url: str, token: str | None, request: Callable[[Client, int], object], *,
+              name: str, clients: int = 8, seconds: float = 5.0) -> Stats:
+    """``clients`` threads calling ``request(client, i)`` back to back for ``seconds`` (each
+    at least once); requests/s in ``extra['requests_per_s']`` and the latency statistics."""
     lat: list[list[float]] = [[] for _ in range(clients)]
     stop = time.perf_counter() + seconds
 
     def run(k: int) -> None:
         with Client(url, token=token) as c:
             i = 0
-            while i == 0 or time.perf_counter() < stop:  # at least one request per client
+            while i == 0 or time.perf_counter() < stop:
                 t0 = time.perf_counter()
-                c.distribute(robot, pose=_pose(i), method=method, nu=0.5,
-                             external_wrench=[0, 30, 0, 0, 0, 0])
+                request(c, i)
                 lat[k].append(time.perf_counter() - t0)
                 i += 1
 
@@ -139,5 +166,20 @@ def rest_distribute(url: str, token: str | None, *, clients: int = 8, seconds: f
         t.join()
     elapsed = time.perf_counter() - t_start
     flat = [x for xs in lat for x in xs]
-    return summarize(f"REST distribute x{clients} clients", flat, [], late_us=1e9,
+    return summarize(f"{name} x{clients} clients", flat, [], late_us=1e9,
                      requests_per_s=len(flat) / elapsed)
+
+
+def rest_distribute(url: str, token: str | None, *, clients: int = 8, seconds: float = 5.0,
+                    robot: str = "rowc", method: str = "intermediate") -> Stats:
+    """``clients`` threads posting /distribute for ``seconds``; requests/s and latency."""
+    return rest_load(url, token, lambda c, i: c.distribute(
+        robot, pose=_pose(i), method=method, nu=0.5, external_wrench=[0, 30, 0, 0, 0, 0]),
+        name="REST distribute", clients=clients, seconds=seconds)
+
+
+def rest_health(url: str, token: str | None, *, clients: int = 8,
+                seconds: float = 5.0) -> Stats:
+    """The same load on ``GET /health``: the server stack's own cost per request (reference)."""
+    return rest_load(url, token, lambda c, i: c.health(), name="REST health", clients=clients,
+                     seconds=seconds)

@@ -19,7 +19,10 @@ The robot definition (service/registry.py) is versioned and immutable; this modu
 
 Other processes sharing the database (the stream plane) see changes within ``poll_s``: the
 active model of a robot is re-read when the newest robot or payload version in the database
-moved (one indexed query per robot every ``poll_s`` at most).
+moved (one indexed query per robot every ``poll_s`` at most). For robots with open streams a
+background thread (:class:`service.model_watch.ModelWatch`) does that query, and
+:attr:`ModelState.generation` tells a stream at the cost of one integer comparison per message
+that it should look again.
 
 Table (created here, ``CREATE TABLE IF NOT EXISTS``): ``payloads``.
 """
@@ -39,6 +42,7 @@ import numpy as np
 from models.payload import Payload, payload, with_payload
 from models.robot import Robot
 from service.db import Database, utcnow
+from service.model_watch import ModelWatch
 from service.registry import Registry, RegistryError, RobotNotFound, RobotRecord, VersionConflict
 from solvers.tension import distribute_batch
 
@@ -178,6 +182,11 @@ class ModelState:
         self.poll_s = poll_s
         self._lock = threading.Lock()
         self._active: dict[str, tuple[float, ActiveModel]] = {}
+        #: bumped whenever an active model may have changed (invalidated here, or found moved
+        #: in the database): a stream compares one integer per message (service/stream.py)
+        self.generation = 0
+        #: re-reads the active models of robots with open streams (service/model_watch.py)
+        self.watch = ModelWatch(self.active, poll_s)
         with db.transaction() as cur:
             for stmt in SCHEMA:
                 cur.execute(stmt)
@@ -306,6 +315,15 @@ class ModelState:
     def invalidate(self, robot_id: str) -> None:
         with self._lock:
             self._active.pop(robot_id, None)
+            self.generation += 1
+
+    def cached(self, robot_id: str) -> ActiveModel | None:
+        """The active model of ``robot_id`` when it was read less than ``poll_s`` ago (no
+        database access: safe on an event loop); None when :meth:`active` must re-read."""
+        hit = self._active.get(robot_id)
+        if hit is not None and time.monotonic() - hit[0] < self.poll_s:
+            return hit[1]
+        return None
 
     def active(self, robot_id: str) -> ActiveModel:
         """The active model of ``robot_id`` (newest definition + current payload), re-read at
@@ -325,6 +343,8 @@ class ModelState:
             model = ActiveModel(rec, load, robot)
         with self._lock:
             self._active[robot_id] = (now, model)
+            if hit is not None and model is not hit[1]:  # moved in the database
+                self.generation += 1
         return model
 
     def _versions(self, robot_id: str, preset: bool) -> tuple[int | None, int]:

@@ -94,6 +94,10 @@ class Settings(BaseSettings):
         description="SCHED_FIFO priority of the event-loop thread (needs CAP_SYS_NICE; threads "
                     "and job workers it starts stay ordinary)")
     gc_freeze: bool = Field(default=True, description="freeze start-up objects out of the GC")
+    stream_echo: bool = Field(
+        default=False, description="benchmarks only: also serve a bare websocket echo at "
+                                   "/api/v1/robots/{id}/stream-echo (same open checks and reader "
+                                   "loop as the stream; bench/bench_service.py's reference)")
 
     anonymous: Literal["compute", "read", "none"] = Field(
         default="compute",

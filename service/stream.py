@@ -29,6 +29,7 @@ import contextlib
 import json
 import logging
 import time
+from collections.abc import Callable
 from typing import Any
 
 import msgpack
@@ -102,9 +103,10 @@ def _fast_fields(raw: Any) -> tuple[int, Any, Any, Any] | None:
     None: let :class:`StreamMessage` decide (and produce the precise error)."""
     if type(raw) is not dict:
         return None
-    for k, v in raw.items():
-        if k not in _FAST_KEYS and (v is not None or k not in _FIELDS):
-            return None
+    if not raw.keys() <= _FAST_KEYS:  # one C-level check for the usual message
+        for k, v in raw.items():
+            if k not in _FAST_KEYS and (v is not None or k not in _FIELDS):
+                return None
     seq = raw.get("seq")
     if type(seq) is not int or not 0 <= seq <= _SEQ_MAX:
         return None
@@ -140,7 +142,9 @@ class StreamSession:
         # (RobotNotFound when one is gone: the stream is refused with 4404)
         self.models = state.models
         self.pinned = pin != (None, None)
+        self._generation = state.models.generation  # read before the model: no change missed
         self.active = state.models.pinned(robot_id, *pin)
+        self.tag = self.active.tag
         self.robot = self.active.robot
         self.robot_id = robot_id
         self.encoding = encoding
@@ -172,18 +176,21 @@ class StreamSession:
                               "method") from None
 
     def _follow_model(self) -> bool:
-        """At a message boundary: switch to a new active model (payload set, calibration
-        applied, rollback) unless pinned; True when this message is the first one computed
-        with it (its reply announces ``model_changed``)."""
+        """At a message boundary, once :attr:`ModelState.generation` moved (a model was set
+        here, or service/model_watch.py found one moved in the database): switch to a new active
+        model (payload set, calibration applied, rollback) unless pinned; True when this message
+        is the first one computed with it (its reply announces ``model_changed``)."""
+        self._generation = self.models.generation  # before the read: a later change is seen
         if self.pinned:
             return False
         try:
             active = self.models.active(self.robot_id)
         except RegistryError:  # the robot was deleted under a running stream: keep its model
             return False
-        if active.tag == self.active.tag:
+        if active.tag == self.tag:
             return False
         self.active = active
+        self.tag = active.tag
         self.robot = active.robot
         self.context = DistributionContext(self.robot)
         warm_up(self.robot, self.method, self.nu, self.model, self.context)
@@ -216,10 +223,10 @@ class StreamSession:
         seq: int | None = None
         try:
             raw = self.decode(frame)
-            if isinstance(raw, dict):
+            if type(raw) is dict:
                 s = raw.get("seq")
-                seq = s if isinstance(s, int) and not isinstance(s, bool) else None
-            changed = self._follow_model()
+                seq = s if type(s) is int else None  # not bool (an int subclass)
+            changed = self.models.generation != self._generation and self._follow_model()
             reply = self._solve(raw, t0)
             if changed:
                 reply["model_changed"] = True
@@ -255,7 +262,7 @@ class StreamSession:
         return {"seq": seq, "tensions": zeros, "motor_torques": zeros, "status": "solver_error",
                 "feasible": False, "action": "emergency_stop",
                 "compute_us": round((time.perf_counter() - t0) * 1e6, 1),
-                "message": f"solver failed ({type(exc).__name__})", "model": self.active.tag}
+                "message": f"solver failed ({type(exc).__name__})", "model": self.tag}
 
     def _reply(self, seq: int, tensions: list[float], torques: list[float], status: str,
                feasible: bool, action: str, t0: float) -> dict[str, Any]:
@@ -271,7 +278,7 @@ class StreamSession:
         return {"seq": seq, "tensions": tensions, "motor_torques": torques, "status": status,
                 "feasible": feasible, "action": action,
                 "compute_us": round((time.perf_counter() - t0) * 1e6, 1),
-                "model": self.active.tag}
+                "model": self.tag}
 
     def _solve(self, raw: Any, t0: float) -> dict[str, Any]:
         fast = _fast_fields(raw)
@@ -432,23 +439,10 @@ async def serve_stream(ws: WebSocket, robot_id: str) -> None:
     log.info("stream opened", extra={"robot": robot_id, "encoding": encoding})
     access.opened(encoding=encoding)
     close_code = 1000
+    watch = contextlib.nullcontext() if session.pinned else state.models.watch.watching(robot_id)
     try:
-        while True:
-            message = await ws.receive()
-            if message["type"] == "websocket.disconnect":
-                break
-            if access.revoked():  # one int compare until the token table changes
-                close_code = REVOKED_CLOSE_CODE
-                await ws.close(code=REVOKED_CLOSE_CODE, reason=REVOKED_REASON)
-                break
-            frame = message.get("bytes")
-            if frame is None:
-                frame = message.get("text", "")
-            reply = session.handle(frame)
-            if isinstance(reply, bytes):
-                await ws.send_bytes(reply)
-            else:
-                await ws.send_text(reply)
+        with watch:
+            close_code = await _pump(ws, access, session.handle)
     except WebSocketDisconnect:
         pass
     finally:
@@ -457,9 +451,56 @@ async def serve_stream(ws: WebSocket, robot_id: str) -> None:
         access.closed(session.messages, close_code)
 
 
+async def _pump(ws: WebSocket, access: StreamAccess,
+                answer: Callable[[str | bytes], str | bytes]) -> int:
+    """The reader loop of an accepted stream: each frame is answered by ``answer`` before the
+    next is read; returns the close code (1000: the client left; 4401: token revoked)."""
+    while True:
+        message = await ws.receive()
+        if message["type"] == "websocket.disconnect":
+            return 1000
+        if access.revoked():  # one int compare until the token table changes
+            await ws.close(code=REVOKED_CLOSE_CODE, reason=REVOKED_REASON)
+            return REVOKED_CLOSE_CODE
+        frame = message.get("bytes")
+        if frame is None:
+            frame = message.get("text", "")
+        reply = answer(frame)
+        if isinstance(reply, bytes):
+            await ws.send_bytes(reply)
+        else:
+            await ws.send_text(reply)
+
+
+def _same(frame: str | bytes) -> str | bytes:
+    return frame
+
+
+async def serve_echo(ws: WebSocket, robot_id: str) -> None:
+    """Benchmark reference (registered only with ``CDPR_STREAM_ECHO=true``; bench/
+    bench_service.py): the stream's open checks and reader loop, answering every frame with
+    itself. Its round trip is what the server stack and the client cost without a session."""
+    state: AppState = ws.app.state.cdpr
+    _, subprotocol = _negotiate(ws)
+    try:
+        access = await _authorize(ws, state, robot_id)
+    except _Refused as exc:
+        await _refuse(ws, subprotocol, exc)
+        return
+    await ws.accept(subprotocol=subprotocol)
+    with contextlib.suppress(WebSocketDisconnect):
+        await _pump(ws, access, _same)
+
+
 STREAM_PATH = "/robots/{robot_id}/stream"
 
 
-def register_stream(router: APIRouter) -> None:
-    """Add the stream endpoint to ``router`` (mounted under /api/v1)."""
+ECHO_PATH = "/robots/{robot_id}/stream-echo"
+
+
+def register_stream(router: APIRouter, echo: bool = False) -> None:
+    """Add the stream endpoint to ``router`` (mounted under /api/v1); with ``echo`` (the
+    ``stream_echo`` setting, for benchmarks) also :func:`serve_echo` at :data:`ECHO_PATH`."""
     router.add_api_websocket_route(STREAM_PATH, serve_stream)
+    if echo:
+        router.add_api_websocket_route(ECHO_PATH, serve_echo)

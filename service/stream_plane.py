@@ -78,7 +78,7 @@ def stream_app(settings: Settings) -> FastAPI:
 
     app = FastAPI(openapi_url=None, docs_url=None, redoc_url=None, lifespan=lifespan)
     router = APIRouter(prefix=API_PREFIX)
-    register_stream(router)
+    register_stream(router, echo=settings.stream_echo)
     router.include_router(health.router)
     app.include_router(router)
     app.add_api_route("/metrics", health.metrics, include_in_schema=False)
