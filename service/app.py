@@ -40,13 +40,15 @@ log = logging.getLogger("cdpr.app")
 
 def _routers() -> list[APIRouter]:
     """Every HTTP router of the API (the websocket stream is registered separately)."""
-    from service.routes import admin, docs, health, jobs, kinematics, robots
+    from service.routes import admin, docs, health, jobs, kinematics, robots, tension
 
-    routers = [health.router, robots.router, kinematics.router, jobs.router, admin.router,
-               docs.router]
+    # FastAPI tries the routes in order (a regex each, ~24 before /distribute otherwise): the
+    # busiest ones first (health probes, then the tension routes)
+    routers = [health.router, tension.router, robots.router, kinematics.router, jobs.router,
+               admin.router, docs.router]
     from service.routes import domain_routers
 
-    routers.extend(domain_routers())
+    routers.extend(r for r in domain_routers() if r is not tension.router)
     return routers
 
 

@@ -35,6 +35,10 @@ def jsonable(value: Any, depth: int = 0) -> Any:
     if isinstance(value, np.generic):
         return jsonable(value.item(), depth + 1)
     if isinstance(value, np.ndarray):
+        if value.dtype.kind == "f":  # the usual case: plain lists when every entry is finite
+            out = value.tolist()
+            if _finite_lists(out, value.ndim) or np.isfinite(value).all():
+                return out
         if value.dtype.kind in "fc":
             arr = np.where(np.isfinite(value), value, np.nan).astype(float)
             return [jsonable(v, depth + 1) for v in arr] if arr.ndim > 1 else [
@@ -48,6 +52,17 @@ def jsonable(value: Any, depth: int = 0) -> Any:
         return {f.name: jsonable(getattr(value, f.name), depth + 1)
                 for f in dataclasses.fields(value)}
     return str(value)[:200]
+
+
+def _finite_lists(values: Any, ndim: int) -> bool:
+    """True when ``ndarray.tolist()`` output of ``ndim`` ≤ 2 holds only finite floats: a
+    finite sum proves it (cheaper than numpy calls on the small arrays of an answer); False
+    may also mean the sum overflowed or ``ndim`` > 2, so the caller checks each entry."""
+    if ndim == 0:
+        return math.isfinite(values)
+    if ndim == 1:
+        return math.isfinite(sum(values))
+    return ndim == 2 and math.isfinite(sum(map(sum, values)))
 
 
 class NonFinite(ValueError):

@@ -11,6 +11,7 @@ from dataclasses import replace
 from typing import Annotated
 
 from fastapi import Depends, Path, Request, Response
+from starlette.concurrency import run_in_threadpool
 from starlette.requests import HTTPConnection
 
 from service.registry import RobotRecord
@@ -18,7 +19,8 @@ from service.state import AppState
 from service.tokens import ANONYMOUS, Identity
 
 
-def get_state(conn: HTTPConnection) -> AppState:
+async def get_state(conn: HTTPConnection) -> AppState:
+    """The app's state (``async``: an attribute read costs no thread-pool hop)."""
     state: AppState = conn.app.state.cdpr
     return state
 
@@ -30,11 +32,21 @@ StateDep = Annotated[AppState, Depends(get_state)]
 MODEL_HEADER = "X-CDPR-Model"
 
 
-def get_record(state: StateDep, robot_id: Annotated[str, Path(max_length=64)],
-               response: Response) -> RobotRecord:
+RobotIdPath = Annotated[str, Path(max_length=64)]
+
+
+async def get_record(state: StateDep, robot_id: RobotIdPath, response: Response) -> RobotRecord:
+    """The robot's active model (:func:`active_record`), as a dependency."""
+    return await active_record(state, robot_id, response)
+
+
+async def active_record(state: AppState, robot_id: str, response: Response) -> RobotRecord:
     """The robot's active model: its newest version with the current payload folded into the
-    platform; the answer names it in the ``X-CDPR-Model`` header (``rowc@3+p2``)."""
-    active = state.models.active(robot_id)
+    platform; the answer names it in the ``X-CDPR-Model`` header (``rowc@3+p2``). Read from
+    memory when fresh; the database is asked (in the thread pool) at most every ``poll_s``."""
+    active = state.models.cached(robot_id)
+    if active is None:
+        active = await run_in_threadpool(state.models.active, robot_id)
     response.headers[MODEL_HEADER] = active.tag
     if active.payload is None:
         return active.record

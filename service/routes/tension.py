@@ -15,7 +15,8 @@ from dataclasses import dataclass
 from typing import Any, Literal, TypeVar
 
 import numpy as np
-from fastapi import APIRouter
+from fastapi import APIRouter, Request, Response
+from starlette.concurrency import run_in_threadpool
 
 from api_schemas.tension import (
     DistributionRequest,
@@ -31,8 +32,11 @@ from models.errors import InvalidInputError
 from models.robot import Robot
 from models.stiffness import stiffness_matrix
 from service.convert import NonFinite, finite_or, jsonable, numbers, safe_tensions
-from service.deps import RobotDep, StateDep
+from service.deps import RobotDep, RobotIdPath, StateDep, active_record
 from service.errors import current_request_id, is_solver_failure
+from service.registry import RobotRecord
+from service.settings import STREAM_METHODS
+from service.state import AppState
 from solvers.tension import Distribution, DistributionContext, Polygon, distribute
 
 router = APIRouter(prefix="/robots/{robot_id}", tags=["tension"])
@@ -134,8 +138,26 @@ def distribution_response(d: Distribution | SolverFailure, compute_us: float,
 
 @router.post("/distribute", response_model=DistributionResponse,
              summary="Tension distribution (all methods); infeasible is 200 with a status")
-def distribute_route(body: DistributionRequest, rec: RobotDep,
-                     state: StateDep) -> DistributionResponse:
+async def distribute_route(body: DistributionRequest, robot_id: RobotIdPath, request: Request,
+                           response: Response) -> Response:
+    """The busiest route, kept lean (profile: docs/service.md): no sub-dependencies (FastAPI's
+    resolution of each costs about what the solve does; :func:`active_record` is what
+    ``RobotDep`` does). The methods with a bounded per-call cost (those the stream serves, tens
+    of µs) are solved on the event loop: a thread-pool hop (and FastAPI's second one, to
+    validate a sync route's answer) would cost more than the solve; the others go to the thread
+    pool. The validated answer is sent as its JSON bytes (FastAPI would validate it again)."""
+    state: AppState = request.app.state.cdpr
+    rec = await active_record(state, robot_id, response)
+    if body.method in STREAM_METHODS:
+        answer = _distribute(body, rec, state)
+    else:
+        answer = await run_in_threadpool(_distribute, body, rec, state)
+    return Response(answer.__pydantic_serializer__.to_json(answer), headers=response.headers,
+                    media_type="application/json")
+
+
+def _distribute(body: DistributionRequest, rec: RobotRecord,
+                state: AppState) -> DistributionResponse:
     robot = rec.robot
     t0 = time.perf_counter()
     kw = wrench_kwargs(body, robot, state.contexts.get(rec))
