@@ -14,6 +14,7 @@ from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram, Proc
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from api_schemas.common import ErrorDetail, ErrorResponse
+from service.stream_metrics import StreamCycleCollector
 
 LATENCY_BUCKETS = (0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10)
 CYCLE_BUCKETS = (2e-5, 5e-5, 1e-4, 2e-4, 3e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2)
@@ -25,10 +26,9 @@ BYTES_BUCKETS = (1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9)
 class Metrics:
     registry: CollectorRegistry
     http_latency: Histogram
-    stream_cycle: Histogram
-    stream_messages: Counter
+    #: cdpr_stream_cycle_seconds, _messages, _deadline_misses (service/stream_metrics.py)
+    stream_cycles: StreamCycleCollector
     stream_errors: Counter
-    stream_deadline_misses: Counter
     streams_open: Gauge
     jobs: Counter
     jobs_queued: Gauge
@@ -46,18 +46,9 @@ class Metrics:
             http_latency=Histogram(
                 "cdpr_http_request_duration_seconds", "HTTP request latency per endpoint",
                 ["method", "route", "status"], registry=reg, buckets=LATENCY_BUCKETS),
-            stream_cycle=Histogram(
-                "cdpr_stream_cycle_seconds", "server compute time per stream message",
-                ["robot", "encoding"], registry=reg, buckets=CYCLE_BUCKETS),
-            stream_messages=Counter(
-                "cdpr_stream_messages", "stream messages answered", ["robot", "encoding"],
-                registry=reg),
+            stream_cycles=_registered(reg, StreamCycleCollector(CYCLE_BUCKETS)),
             stream_errors=Counter(
                 "cdpr_stream_errors", "stream messages answered with an error", ["robot", "code"],
-                registry=reg),
-            stream_deadline_misses=Counter(
-                "cdpr_stream_deadline_misses",
-                "stream messages whose server time exceeded the deadline (2 ms)", ["robot"],
                 registry=reg),
             streams_open=Gauge("cdpr_streams_open", "open websocket streams", registry=reg),
             jobs=Counter("cdpr_jobs", "jobs by kind and final state", ["kind", "state"],
@@ -73,6 +64,12 @@ class Metrics:
             db_bytes=Gauge("cdpr_db_bytes", "database size on disk (file + WAL)",
                            registry=reg),
         )
+
+
+def _registered(registry: CollectorRegistry,
+                collector: StreamCycleCollector) -> StreamCycleCollector:
+    registry.register(collector)
+    return collector
 
 
 class MetricsMiddleware:

@@ -157,11 +157,9 @@ class StreamSession:
         self.solver = StreamSolver(self.robot, self.context)
         self._packer = msgpack.Packer(use_bin_type=True)
         self.deadline_s = state.settings.stream_deadline_us * 1e-6
-        m = state.metrics
-        self._cycle = m.stream_cycle.labels(robot_id, encoding)
-        self._count = m.stream_messages.labels(robot_id, encoding)
-        self._misses = m.stream_deadline_misses.labels(robot_id)
-        self._errors = m.stream_errors
+        # lock-free per-message figures (service/stream_metrics.py)
+        self._cycles = state.metrics.stream_cycles.series(robot_id, encoding, self.deadline_s)
+        self._errors = state.metrics.stream_errors
         self.messages = 0
 
     @staticmethod
@@ -240,11 +238,7 @@ class StreamSession:
                 reply = self._solver_failure(seq, exc, t0)
             else:
                 reply = self._error(seq, "internal_error", "internal error", None)
-        elapsed = time.perf_counter() - t0
-        self._cycle.observe(elapsed)
-        self._count.inc()
-        if elapsed > self.deadline_s:
-            self._misses.inc()
+        self._cycles.record(time.perf_counter() - t0)
         self.messages += 1
         return self.encode(reply)
 
