@@ -18,7 +18,8 @@ same states, so ``ratio = round trip / in-process compute`` shows the service ov
      (``solvers.tension.distribute_batch`` on the same states; target ≤ 2.5 ×);
   1. a bare websocket echo (``CDPR_STREAM_ECHO=true``: the stream's open checks and reader loop on
      the same port, answering each frame with itself), timed with the same client transport and
-     frames as the stream (target: stream round trip p50 ≤ 1.5 × the echo's).
+     frames as the stream, the two alternating in ten blocks (target: stream round trip
+     p50 ≤ 1.5 × the echo's).
 
 Host tuning (``--tuning``, default ``realtime``): the server is started as deploy/cdpr.env's
 real-time profile configures it: ``CDPR_CPU_DMA_LATENCY_US=0`` (no deep CPU idle states while it
@@ -120,7 +121,7 @@ def in_process_compute(encoding: str, cycles: int, method: str = "intermediate",
                        nu: float = 0.5) -> tuple[float, float]:
     """(p50 [µs] of ``StreamSession.handle`` on encoded frames, back to back: decode → solve →
     encode; the kernel's cost per distribution [µs]: ``distribute_batch`` on the same poses,
-    best of three)."""
+    the median of 200-pose batches)."""
     from models.presets import preset
     from service.db import Database
     from service.jobs import JobRunner
@@ -149,36 +150,46 @@ def in_process_compute(encoding: str, cycles: int, method: str = "intermediate",
         db.close()
     poses = np.array([_pose(i) for i in range(cycles)])
     robot = preset("rowc")
-    distribute_batch(robot, poses[:100], external_wrench=WRENCH, method=method, nu=nu)
-    best = float("inf")
-    for _ in range(3):
+    chunk = 200  # the median over chunks, like the p50 above: robust to preemption
+    distribute_batch(robot, poses[:chunk], external_wrench=WRENCH, method=method, nu=nu)
+    per_chunk = []
+    for k in range(0, cycles - chunk + 1, chunk):
         t0 = time.perf_counter()
-        distribute_batch(robot, poses, external_wrench=WRENCH, method=method, nu=nu)
-        best = min(best, time.perf_counter() - t0)
-    return float(np.percentile(times, 50)) * 1e6, best / cycles * 1e6
+        distribute_batch(robot, poses[k:k + chunk], external_wrench=WRENCH, method=method,
+                         nu=nu)
+        per_chunk.append(time.perf_counter() - t0)
+    return float(np.percentile(times, 50)) * 1e6, float(np.median(per_chunk)) / chunk * 1e6
 
 
 def echo_reference(base: str, plane: int | None, encoding: str, cycles: int,
-                   rate: float) -> tuple[float, float]:
+                   rate: float, blocks: int = 10) -> tuple[float, float]:
     """(stream p50, echo p50) [µs]: the same frames on the stream and on the bare echo, the
-    same transport (cdpr_client's SansIOTransport), the same port (the plane's, if any)."""
+    same transport (cdpr_client's SansIOTransport), the same port (the plane's, if any); the
+    two alternate in ``blocks`` blocks so that both see the same host load."""
     host = base.replace("http://", "ws://")
     if plane is not None:
         host = host.rsplit(":", 1)[0] + f":{plane}"
     frames = encoded_frames(encoding, cycles)
-    p50 = {}
-    for name, path in (("echo", "stream-echo"),
-                       ("stream", "stream?method=intermediate&nu=0.5")):
-        transport = SansIOTransport(f"{host}/api/v1/robots/rowc/{path}", encoding=encoding,
-                                    token=TOKEN)  # type: ignore[arg-type]
-        try:
-            rtt, answers = frame_round_trips(transport, frames, rate_hz=rate)
-        finally:
-            transport.close()
-        if name == "echo":
-            assert answers == frames, "the echo changed a frame"
-        p50[name] = float(np.percentile(rtt, 50)) * 1e6
-    return p50["stream"], p50["echo"]
+    rtt: dict[str, list[float]] = {"stream": [], "echo": []}
+    with contextlib.ExitStack() as stack:
+        transports = {}
+        for name, path in (("echo", "stream-echo"),
+                           ("stream", "stream?method=intermediate&nu=0.5")):
+            t = SansIOTransport(f"{host}/api/v1/robots/rowc/{path}", encoding=encoding,
+                                token=TOKEN)  # type: ignore[arg-type]
+            stack.callback(t.close)
+            frame_round_trips(t, frames[:200], rate_hz=rate, warmup=200)
+            transports[name] = t
+        size = max(1, cycles // blocks)
+        for k in range(0, cycles, size):
+            for name, t in transports.items():
+                times, answers = frame_round_trips(t, frames[k:k + size], rate_hz=rate,
+                                                   warmup=0)
+                if name == "echo":
+                    assert answers == frames[k:k + size], "the echo changed a frame"
+                rtt[name] += times
+    return (float(np.percentile(rtt["stream"], 50)) * 1e6,
+            float(np.percentile(rtt["echo"], 50)) * 1e6)
 
 
 def _hiccup_meter(cpu: int, stop: Any, out: Any, period: float = 1e-3) -> None:
@@ -390,8 +401,12 @@ def main() -> int:
 
         if 4 in phases:
             print("\n[4] REST /distribute and /health, 8 concurrent clients each")
-            health = rest_health(url, TOKEN, clients=8, seconds=args.rest_seconds)
-            st = rest_distribute(url, TOKEN, clients=8, seconds=args.rest_seconds)
+            # one process per client: eight threads of one client process would queue for its
+            # GIL (5 ms switch interval) and make the latency tail the client's
+            health = rest_health(url, TOKEN, clients=8, seconds=args.rest_seconds,
+                                 processes=True)
+            st = rest_distribute(url, TOKEN, clients=8, seconds=args.rest_seconds,
+                                 processes=True)
             for r in (health, st):
                 print(f"{r.name}: {r.extra['requests_per_s']:.0f} req/s, p50 = {r.p50_us:.0f} µs, "
                       f"p99 = {r.p99_us:.0f} µs (p99/p50 = {r.p99_us / r.p50_us:.2f}), "

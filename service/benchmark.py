@@ -6,9 +6,9 @@ from __future__ import annotations
 import statistics
 import threading
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -142,44 +142,70 @@ def parallel_streams(url: str, token: str | None, n_streams: int, **kw: Any) -> 
     return [r for r in results if r is not None]
 
 
-def rest_load(url: str, token: str | None, request: Callable[[Client, int], object], *,
-              name: str, clients: int = 8, seconds: float = 5.0) -> Stats:
-    """``clients`` threads calling ``request(client, i)`` back to back for ``seconds`` (each
-    at least once); requests/s in ``extra['requests_per_s']`` and the latency statistics."""
-    lat: list[list[float]] = [[] for _ in range(clients)]
-    stop = time.perf_counter() + seconds
+def _rest_client(args: tuple[str, str | None, str, float, str, str]) -> list[float]:
+    """One REST client: ``kind`` requests back to back until ``stop`` (``time.perf_counter``,
+    CLOCK_MONOTONIC: comparable across processes on Linux), at least one; latencies [s]."""
+    url, token, kind, stop, robot, method = args
+    lat: list[float] = []
+    with Client(url, token=token) as c:
+        i = 0
+        while i == 0 or time.perf_counter() < stop:
+            t0 = time.perf_counter()
+            if kind == "health":
+                c.health()
+            else:
+                c.distribute(robot, pose=_pose(i), method=method, nu=0.5,
+                             external_wrench=[0, 30, 0, 0, 0, 0])
+            lat.append(time.perf_counter() - t0)
+            i += 1
+    return lat
 
-    def run(k: int) -> None:
-        with Client(url, token=token) as c:
-            i = 0
-            while i == 0 or time.perf_counter() < stop:
-                t0 = time.perf_counter()
-                request(c, i)
-                lat[k].append(time.perf_counter() - t0)
-                i += 1
 
-    threads = [threading.Thread(target=run, args=(k,)) for k in range(clients)]
+def rest_load(url: str, token: str | None, kind: Literal["health", "distribute"], *,
+              clients: int = 8, seconds: float = 5.0, processes: bool = False,
+              robot: str = "rowc", method: str = "intermediate") -> Stats:
+    """``clients`` clients calling ``GET /health`` or ``POST …/distribute`` back to back for
+    ``seconds``: threads of this process, or (``processes``) one process each, so that the
+    clients do not queue for one GIL and the latency tail is the server's. Requests/s in
+    ``extra['requests_per_s']``."""
     t_start = time.perf_counter()
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
+    jobs = [(url, token, kind, t_start + seconds, robot, method)] * clients
+    if processes:
+        import multiprocessing as mp
+
+        with mp.get_context("spawn").Pool(clients) as pool:  # start-up is not timed below
+            pool.map(_rest_client, [(url, token, "health", 0.0, robot, method)] * clients)
+            t_start = time.perf_counter()
+            jobs = [(url, token, kind, t_start + seconds, robot, method)] * clients
+            lat = pool.map(_rest_client, jobs)
+    else:
+        lat = [[] for _ in range(clients)]
+
+        def run(k: int) -> None:
+            lat[k] = _rest_client(jobs[k])
+
+        threads = [threading.Thread(target=run, args=(k,)) for k in range(clients)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
     elapsed = time.perf_counter() - t_start
     flat = [x for xs in lat for x in xs]
-    return summarize(f"{name} x{clients} clients", flat, [], late_us=1e9,
-                     requests_per_s=len(flat) / elapsed)
+    name = "REST health" if kind == "health" else "REST distribute"
+    return summarize(f"{name} x{clients} {'processes' if processes else 'clients'}", flat, [],
+                     late_us=1e9, requests_per_s=len(flat) / elapsed)
 
 
 def rest_distribute(url: str, token: str | None, *, clients: int = 8, seconds: float = 5.0,
-                    robot: str = "rowc", method: str = "intermediate") -> Stats:
-    """``clients`` threads posting /distribute for ``seconds``; requests/s and latency."""
-    return rest_load(url, token, lambda c, i: c.distribute(
-        robot, pose=_pose(i), method=method, nu=0.5, external_wrench=[0, 30, 0, 0, 0, 0]),
-        name="REST distribute", clients=clients, seconds=seconds)
+                    robot: str = "rowc", method: str = "intermediate",
+                    processes: bool = False) -> Stats:
+    """``clients`` clients posting /distribute for ``seconds``; requests/s and latency."""
+    return rest_load(url, token, "distribute", clients=clients, seconds=seconds,
+                     processes=processes, robot=robot, method=method)
 
 
-def rest_health(url: str, token: str | None, *, clients: int = 8,
-                seconds: float = 5.0) -> Stats:
+def rest_health(url: str, token: str | None, *, clients: int = 8, seconds: float = 5.0,
+                processes: bool = False) -> Stats:
     """The same load on ``GET /health``: the server stack's own cost per request (reference)."""
-    return rest_load(url, token, lambda c, i: c.health(), name="REST health", clients=clients,
-                     seconds=seconds)
+    return rest_load(url, token, "health", clients=clients, seconds=seconds,
+                     processes=processes)
