@@ -212,7 +212,7 @@ def _hiccup_meter(cpu: int, stop: Any, out: Any, period: float = 1e-3) -> None:
         late.append(t1 - t0 - period)
         if late[-1] > 1e-3:
             stalls.append((t0 + period, t1))
-    a = np.asarray(late) * 1e6
+    a = np.asarray(late or [0.0]) * 1e6  # an overloaded host may leave it no wake-up
     out.put((cpu, rt, len(a), float(np.percentile(a, 99.99)), float(a.max()),
              int(np.sum(a > 1000)), int(np.sum(a > 2000)), stalls))
 
