@@ -28,6 +28,7 @@ import asyncio
 import contextlib
 import json
 import logging
+import math
 import time
 from collections.abc import Callable
 from typing import Any
@@ -263,11 +264,14 @@ class StreamSession:
         """One distribution reply; non-finite tensions or torques are sent as zeros with
         ``solver_error`` + ``emergency_stop`` (service/convert.py ``safe_tensions``)."""
         m = self.robot.m
-        tensions, ok_t = safe_tensions(tensions, m)
-        torques, ok_q = safe_tensions(torques, m)
-        if not (ok_t and ok_q):
-            status, feasible, action = "solver_error", False, "emergency_stop"
-        elif not feasible:  # tensions that cannot be applied always ask for a stop
+        # a finite total proves both vectors finite (one check, usually); else the rule's own
+        if not (len(tensions) == m == len(torques)
+                and math.isfinite(sum(tensions) + sum(torques))):
+            tensions, ok_t = safe_tensions(tensions, m)
+            torques, ok_q = safe_tensions(torques, m)
+            if not (ok_t and ok_q):
+                status, feasible = "solver_error", False
+        if not feasible:  # tensions that cannot be applied always ask for a stop
             action = "emergency_stop"
         return {"seq": seq, "tensions": tensions, "motor_torques": torques, "status": status,
                 "feasible": feasible, "action": action,

@@ -123,3 +123,31 @@ def test_jsonable_float_arrays(arr: np.ndarray) -> None:
         return None if x != x else x  # NaN -> None
 
     assert jsonable(arr) == nulls(want)
+
+
+@pytest.mark.parametrize(("tensions", "torques"), [
+    ([50.0] * 8, [0.4] * 8),
+    ([np.nan] + [50.0] * 7, [0.4] * 8),
+    ([50.0] * 8, [np.inf] + [0.4] * 7),
+    ([np.inf] + [50.0] * 7, [-np.inf] + [0.4] * 7),  # totals that cancel into NaN
+    ([1e308] * 8, [1e308] * 8),  # finite, but the total overflows
+    ([50.0] * 7, [0.4] * 8),  # a vector of the wrong length
+])
+def test_stream_reply_never_carries_non_finite_tensions(client: TestClient, tensions: list,
+                                                        torques: list) -> None:
+    """The reply rule (service/convert.py ``safe_tensions``) behind the one-check fast path:
+    a finite vector of length m passes unchanged, any other is sent as zeros and makes the
+    answer ``solver_error`` + ``emergency_stop``."""
+    from service.stream import StreamSession
+
+    session = StreamSession(client.app.state.cdpr, "rowc", "json", "barycenter", 0.0, "I")
+    reply = session._reply(1, list(tensions), list(torques), "feasible", True, "none", 0.0)
+
+    def sent(v: list) -> list:
+        return v if len(v) == 8 and np.isfinite(v).all() else [0.0] * 8
+
+    assert reply["tensions"] == sent(tensions)
+    assert reply["motor_torques"] == sent(torques)
+    ok = sent(tensions) is tensions and sent(torques) is torques
+    want = ("feasible", True, "none") if ok else ("solver_error", False, "emergency_stop")
+    assert (reply["status"], reply["feasible"], reply["action"]) == want
