@@ -402,12 +402,11 @@ def main() -> int:
         if 4 in phases:
             print("\n[4] REST /distribute and /health, 8 concurrent clients each")
             # one process per client: eight threads of one client process would queue for its
-            # GIL (5 ms switch interval) and make the latency tail the client's; on the stream
-            # CPU (idle in this phase), off the HTTP loop's
+            # GIL (5 ms switch interval) and make the latency tail the client's
             health = rest_health(url, TOKEN, clients=8, seconds=args.rest_seconds,
-                                 processes=True, cpus=client_cpus)
+                                 processes=True)
             st = rest_distribute(url, TOKEN, clients=8, seconds=args.rest_seconds,
-                                 processes=True, cpus=client_cpus)
+                                 processes=True)
             for r in (health, st):
                 print(f"{r.name}: {r.extra['requests_per_s']:.0f} req/s, p50 = {r.p50_us:.0f} µs, "
                       f"p99 = {r.p99_us:.0f} µs (p99/p50 = {r.p99_us / r.p50_us:.2f}), "

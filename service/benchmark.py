@@ -3,7 +3,6 @@ bench/bench_service.py). Client side only: talks to a running server through cdp
 
 from __future__ import annotations
 
-import os
 import statistics
 import threading
 import time
@@ -162,25 +161,19 @@ def _rest_client(args: tuple[str, str | None, str, float, str, str]) -> list[flo
     return lat
 
 
-def _pin(cpus: frozenset[int] | None) -> None:
-    if cpus:
-        os.sched_setaffinity(0, cpus)
-
-
 def rest_load(url: str, token: str | None, kind: Literal["health", "distribute"], *,
               clients: int = 8, seconds: float = 5.0, processes: bool = False,
-              cpus: frozenset[int] | None = None, robot: str = "rowc",
-              method: str = "intermediate") -> Stats:
+              robot: str = "rowc", method: str = "intermediate") -> Stats:
     """``clients`` clients calling ``GET /health`` or ``POST …/distribute`` back to back for
-    ``seconds``: threads of this process, or (``processes``) one process each, on ``cpus`` if
-    given, so that the clients neither queue for one GIL nor take the server's CPU and the
-    latency tail is the server's. Requests/s in ``extra['requests_per_s']``."""
+    ``seconds``: threads of this process, or (``processes``) one process each, so that the
+    clients do not queue for one GIL and the latency tail is the server's. Requests/s in
+    ``extra['requests_per_s']``."""
     t_start = time.perf_counter()
     jobs = [(url, token, kind, t_start + seconds, robot, method)] * clients
     if processes:
         import multiprocessing as mp
 
-        with mp.get_context("spawn").Pool(clients, _pin, (cpus,)) as pool:  # start-up: untimed
+        with mp.get_context("spawn").Pool(clients) as pool:  # start-up is not timed below
             pool.map(_rest_client, [(url, token, "health", 0.0, robot, method)] * clients)
             t_start = time.perf_counter()
             jobs = [(url, token, kind, t_start + seconds, robot, method)] * clients
@@ -204,15 +197,15 @@ def rest_load(url: str, token: str | None, kind: Literal["health", "distribute"]
 
 
 def rest_distribute(url: str, token: str | None, *, clients: int = 8, seconds: float = 5.0,
-                    robot: str = "rowc", method: str = "intermediate", processes: bool = False,
-                    cpus: frozenset[int] | None = None) -> Stats:
+                    robot: str = "rowc", method: str = "intermediate",
+                    processes: bool = False) -> Stats:
     """``clients`` clients posting /distribute for ``seconds``; requests/s and latency."""
     return rest_load(url, token, "distribute", clients=clients, seconds=seconds,
-                     processes=processes, cpus=cpus, robot=robot, method=method)
+                     processes=processes, robot=robot, method=method)
 
 
 def rest_health(url: str, token: str | None, *, clients: int = 8, seconds: float = 5.0,
-                processes: bool = False, cpus: frozenset[int] | None = None) -> Stats:
+                processes: bool = False) -> Stats:
     """The same load on ``GET /health``: the server stack's own cost per request (reference)."""
     return rest_load(url, token, "health", clients=clients, seconds=seconds,
-                     processes=processes, cpus=cpus)
+                     processes=processes)
