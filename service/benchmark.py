@@ -115,7 +115,7 @@ def frame_round_trips(transport: StreamTransport, frames: list[str | bytes], *,
     for i in paced(len(frames), rate_hz):
         t0 = time.perf_counter()
         transport.send(frames[i])
-        answers.append(transport.recv(1.0))
+        answers.append(transport.recv(30.0))  # an overloaded host can stall for a second
         rtt.append(time.perf_counter() - t0)
     return rtt, answers
 
