@@ -51,14 +51,14 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from cdpr_client import Client, SansIOTransport  # noqa: E402
-from service.benchmark import (  # noqa: E402
-    _pose,
+from cdpr_client.benchmark import (  # noqa: E402
     frame_round_trips,
     rest_distribute,
     rest_health,
     stream_round_trips,
     summarize,
 )
+from cdpr_client.benchmark import sweep_pose as _pose  # noqa: E402
 from service.realtime import parse_cpus, realtime_profile  # noqa: E402
 from service.testing import LiveServer  # noqa: E402
 
