@@ -40,13 +40,15 @@ log = logging.getLogger("cdpr.app")
 
 def _routers() -> list[APIRouter]:
     """Every HTTP router of the API (the websocket stream is registered separately)."""
-    from service.routes import admin, docs, health, jobs, kinematics, robots
+    from service.routes import admin, docs, health, jobs, kinematics, robots, tension
 
-    routers = [health.router, robots.router, kinematics.router, jobs.router, admin.router,
-               docs.router]
+    # FastAPI tries the routes in order (a regex each, ~24 before /distribute otherwise): the
+    # busiest ones first (health probes, then the tension routes)
+    routers = [health.router, tension.router, robots.router, kinematics.router, jobs.router,
+               admin.router, docs.router]
     from service.routes import domain_routers
 
-    routers.extend(domain_routers())
+    routers.extend(r for r in domain_routers() if r is not tension.router)
     return routers
 
 
@@ -111,7 +113,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         api.include_router(router)
     from service.stream import register_stream
 
-    register_stream(api)
+    register_stream(api, echo=settings.stream_echo)
     app.include_router(api)
     from service.routes.console import router as console_router  # /ui, outside /api/v1
 
