@@ -59,8 +59,8 @@ from cdpr_client.benchmark import (  # noqa: E402
     summarize,
 )
 from cdpr_client.benchmark import sweep_pose as _pose  # noqa: E402
-from service.realtime import parse_cpus, realtime_profile  # noqa: E402
 from cdpr_devtools import LiveServer  # noqa: E402
+from service.realtime import parse_cpus, realtime_profile  # noqa: E402
 
 TOKEN = "bench-token"
 WRENCH = [0.0, 30.0, 0.0, 0.0, 0.0, 0.0]
