@@ -72,6 +72,20 @@ def first_moment(robot: Robot, pose: npt.ArrayLike, mass: float | None = None,
     return m * np.einsum("...ij,j->...i", R, s)
 
 
+def _mass_moments(robot: Robot, X: Array, mass: float | None,
+                  com: npt.ArrayLike | None) -> tuple[float, Array, Array, Array]:
+    """(m [kg], MS_p (..., 3) [kg·m], [MS_p]ₓ (..., 3, 3), I_P (..., 3, 3) [kg·m²]) at the
+    validated poses X (..., 6): the first moment and the inertia tensor about P in F_b,
+    I_P = R I_G Rᵀ − [MS]ₓ[MS]ₓ / m (parallel-axis theorem, Eq. 2.21–2.22)."""
+    m, s = _mass_com(robot, mass, com)
+    R = euler_xyz_to_matrix(X[..., 3:])
+    MS = m * np.einsum("...ij,j->...i", R, s)
+    S = skew(MS)
+    I_G = _inertia_about_com(robot, m)
+    I_P = np.einsum("...ij,jk,...lk->...il", R, I_G, R) - S @ S / m
+    return m, MS, S, I_P
+
+
 def spatial_inertia(robot: Robot, pose: npt.ArrayLike, mass: float | None = None,
                     com: npt.ArrayLike | None = None) -> SpatialInertia:
     """𝕀_p (..., 6, 6) about P in F_b (Eq. 2.21–2.22).
@@ -81,12 +95,7 @@ def spatial_inertia(robot: Robot, pose: npt.ArrayLike, mass: float | None = None
     Returns: [[m I₃, −[MS]x], [[MS]x, R I_G Rᵀ − [MS]x[MS]x/m]].
     """
     X = as_poses(pose)
-    m, s = _mass_com(robot, mass, com)
-    R = euler_xyz_to_matrix(X[..., 3:])
-    MS = m * np.einsum("...ij,j->...i", R, s)
-    S = skew(MS)
-    I_G = _inertia_about_com(robot, m)
-    I_P = np.einsum("...ij,jk,...lk->...il", R, I_G, R) - S @ S / m
+    m, MS, S, I_P = _mass_moments(robot, X, mass, com)
     out = np.zeros(X.shape[:-1] + (6, 6))
     out[..., :3, :3] = m * np.eye(3)
     out[..., :3, 3:] = -S
@@ -104,12 +113,7 @@ def coriolis_wrench(robot: Robot, pose: npt.ArrayLike, twist: npt.ArrayLike,
     """
     X = as_poses(pose)
     v = _vectors(twist, X.shape, "twist")
-    m, s = _mass_com(robot, mass, com)
-    R = euler_xyz_to_matrix(X[..., 3:])
-    MS = m * np.einsum("...ij,j->...i", R, s)
-    S = skew(MS)
-    I_G = _inertia_about_com(robot, m)
-    I_P = np.einsum("...ij,jk,...lk->...il", R, I_G, R) - S @ S / m
+    m, MS, S, I_P = _mass_moments(robot, X, mass, com)
     omega = np.broadcast_to(v[..., 3:], MS.shape)
     force = np.cross(omega, np.cross(omega, MS))
     moment = np.cross(omega, np.einsum("...ij,...j->...i", I_P, omega))
