@@ -165,7 +165,7 @@ def dynamic_wrench(robot: Robot, pose: npt.ArrayLike, twist: npt.ArrayLike | Non
     out = out - gravity_wrench(robot, X, mass, com)
     if external is not None:
         out = out - _vectors(external, X.shape, "external")
-    return out if robot.dof == 6 else out[..., robot.wrench_rows]
+    return robot.rows_of(out)
 
 
 __all__ = [

@@ -296,7 +296,7 @@ def wrench_and_lengths(robot: Robot, pose: npt.ArrayLike,
     X = as_robot_poses(robot, pose)
     k = kernel(robot, model)
     W, lengths = k.single(X) if X.ndim == 1 else k.batch(X)
-    return (W if robot.dof == 6 else W[..., robot.wrench_rows, :]), lengths
+    return robot.rows_of(W, axis=-2), lengths
 
 
 __all__ = ["WrenchKernel", "kernel", "wrench_and_lengths"]

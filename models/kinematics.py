@@ -204,7 +204,7 @@ def wrench_matrix(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I"
     """W at one pose (dof, m) or a batch (N, dof, m): the rows ``robot.wrench_rows`` of the
     6-row matrix (all six; fx fy fz for a point mass; fx fy mz for a planar robot)."""
     W = wrench_from_geometry(cable_geometry(robot, pose, model))
-    return W if robot.dof == 6 else W[..., robot.wrench_rows, :]
+    return robot.rows_of(W, axis=-2)
 
 
 def cable_lengths(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I") -> Array:

@@ -144,6 +144,16 @@ class Robot:
         rows.setflags(write=False)
         return rows
 
+    def rows_of(self, a: npt.ArrayLike, axis: int = -1) -> Array:
+        """``a`` restricted to :attr:`wrench_rows` along ``axis`` (e.g. a wrench (..., 6) with
+        axis −1, a batch of W (N, 6, m) with axis −2), as a C-contiguous float array; ``a``
+        itself for a spatial robot, which keeps all six. (Indexing ``a[:, rows]`` would give a
+        Fortran-ordered copy that makes the batched linear algebra after it ~30 % slower.)"""
+        arr = np.asarray(a, dtype=float)
+        if self.dof == 6:
+            return arr
+        return np.take(arr, self.wrench_rows, axis=axis)
+
     @property
     def planar(self) -> bool:
         """True for a planar robot (x, y, θ in the plane z = :attr:`plane_height`)."""

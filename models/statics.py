@@ -59,7 +59,7 @@ def controlled_wrench(robot: Robot, wrench: npt.ArrayLike, name: str = "wrench")
     if robot.motion == "point_mass" and np.any(w[..., 3:] != 0.0):
         raise InvalidInputError("a point-mass robot (dof 3) cannot balance a moment: the "
                                 "moment part must be zero", field=name)
-    return np.array(w[..., robot.wrench_rows])
+    return robot.rows_of(w)
 
 
 def wrench_width(robot: Robot, wrenches: npt.ArrayLike) -> int:

@@ -164,7 +164,7 @@ def margins_at(robot: Robot, traj: Trajectory, times: Array, *, model: Geometric
         return np.zeros(0), np.zeros(0, dtype=np.intp)
     X, Xd, Xdd, Xddd = traj.euler_derivatives(times)
     twist, accel, _ = euler_to_body_rates(X, Xd, Xdd, Xddd)
-    W = wrench_from_geometry(cable_geometry(robot, X, model))[:, robot.wrench_rows]
+    W = robot.rows_of(wrench_from_geometry(cable_geometry(robot, X, model)), axis=-2)
     b = dynamic_wrench(robot, X, twist, accel, external, mass=mass, com=com)
     _, _, marg, _, cable = distribute_batch_detailed(robot, W, b)
     return marg, cable

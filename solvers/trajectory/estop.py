@@ -177,7 +177,7 @@ def initial_tensions(robot: Robot, state: MotionState, model: GeometricModel,
                      mass: float | None) -> Array:
     """Tension distribution of the rigid dynamic wrench at the state (m,) [N] (NaN if none)."""
     geom = cable_geometry(robot, state.pose, model)
-    W = wrench_from_geometry(geom)[None, robot.wrench_rows]
+    W = robot.rows_of(wrench_from_geometry(geom), axis=-2)[None]
     b = dynamic_wrench(robot, state.pose, state.twist, state.acceleration, mass=mass)[None]
     t, status, _, _ = distribute_batch(robot, W, b)
     if status[0] != SampleStatus.FEASIBLE:

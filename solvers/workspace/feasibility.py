@@ -429,7 +429,7 @@ def wrench_set(
     generator; G is None when both boxes are absent or degenerate.
     """
     d = robot.wrench_rows  # the rows the cables balance (models.robot.MOTION_ROWS)
-    b = -gravity_wrench(robot, poses)[:, d]
+    b = -robot.rows_of(gravity_wrench(robot, poses))
     gens: list[Array] = []
     if external_wrench_box is not None:
         lo, hi = external_wrench_box
@@ -444,7 +444,7 @@ def wrench_set(
         half = 0.5 * (hi - lo)
         centre = 0.5 * (lo + hi)
         if np.any(centre != 0.0) or np.any(half > 0):
-            M = spatial_inertia(robot, poses)[:, d[:, None], d]
+            M = robot.rows_of(robot.rows_of(spatial_inertia(robot, poses), -1), -2)
             b = b + np.einsum("nij,j->ni", M, centre[d])
             for j in np.flatnonzero(half[d] > 0):
                 gens.append(M[:, :, j] * half[j])
