@@ -31,8 +31,9 @@ arrays; :func:`kernel_polygon` and :func:`kernel_details` read the output record
 from __future__ import annotations
 
 import time
-from typing import Any
+from typing import Any, cast
 
+import numba
 import numpy as np
 import numpy.typing as npt
 
@@ -98,35 +99,44 @@ class KernelData:
         self._entries = (K.cycle_pulleys, K.cycle_point)  # by point model
         self._request = np.zeros(R.REQUEST_SIZE)  # reused by every call (one control loop)
         self._request6, self._request12 = self._request[:6], self._request[:12]
+        # the request's parts as views (``view[...] = x`` is the cheapest copy numpy has)
+        self._parts = (self._request[0:6], self._request[6:12], self._request[12:18])
+        lay = self.layout
+        self.size = lay.size
+        #: the result's arrays in the output record: tensions, motor torques, wrench
+        self.fields = (slice(lay.tensions, lay.tensions + m),
+                       slice(lay.torques, lay.torques + m), slice(lay.wrench, lay.wrench + 6))
+        #: the compiled entry points call_own takes, by point model (None until its first call)
+        self.direct: list[Any] = [None, None]
 
     def fill_request(self, pose: Any, wrench: Any, controller_force: Any) -> Array | None:
         """The request record pose | wrench | controller force (``kernel_records``; absent
         trailing parts left off) in this context's buffer, reused by the next call; None when
         a part is not 6 numbers (the caller's full validation decides)."""
-        buf = self._request
+        pose_part, wrench_part, force_part = self._parts
         try:
             if len(pose) != 6:
                 return None
-            buf[0:6] = pose
+            pose_part[...] = pose
             if controller_force is None:
                 if wrench is None:
                     return self._request6
                 if len(wrench) != 6:
                     return None
-                buf[6:12] = wrench
+                wrench_part[...] = wrench
                 return self._request12
             if wrench is None:
-                buf[6:12] = 0.0
+                wrench_part[...] = 0.0
             elif len(wrench) == 6:
-                buf[6:12] = wrench
+                wrench_part[...] = wrench
             else:
                 return None
             if len(controller_force) != 6:
                 return None
-            buf[12:18] = controller_force
+            force_part[...] = controller_force
         except (TypeError, ValueError):
             return None
-        return buf
+        return self._request
 
     def probe(self, direction: Any) -> Array:
         """probe_d (2, 6): the probe wrench δw and its unit vector d (``unit_direction``),
@@ -153,9 +163,30 @@ class KernelData:
     def call(self, point_model: bool, request: Array, bounds: Array, probe_d: Array,
              mode: int, nu: float, gravity: int, fixed: int) -> tuple[Array, int]:
         """One kernel cycle into a fresh output record: (out, code)."""
-        out = np.empty(self.layout.size)
+        out = np.empty(self.size)
         entry = self._entries[point_model or self.point]
         return out, entry(self.robot, request, bounds, probe_d, mode, nu, gravity, fixed, out)
+
+    def call_own(self, point_model: bool, request: Array, bounds: Array, probe_d: Array,
+                 mode: int, nu: float, gravity: int, fixed: int) -> tuple[Array, int]:
+        """:meth:`call` for arguments of fixed types only: request this context's buffer
+        (``fill_request``), bounds and probe_d from :meth:`bounds` / :meth:`probe`, mode,
+        gravity and fixed ints, nu a float. The compiled entry point of that signature is
+        called directly (numba's dispatcher would find the same one from the argument types
+        on every call); the dispatcher makes the first call (compiling or loading it)."""
+        out = np.empty(self.size)
+        point = point_model or self.point
+        direct = self.direct[point]
+        if direct is not None:
+            return out, direct(self.robot, request, bounds, probe_d, mode, nu, gravity, fixed,
+                               out)
+        entry = self._entries[point]
+        args = (self.robot, request, bounds, probe_d, mode, nu, gravity, fixed, out)
+        code = entry(*args)
+        compiled = cast(Any, entry).overloads.get(tuple(numba.typeof(a) for a in args))
+        if compiled is not None:
+            self.direct[point] = compiled.entry_point
+        return out, code
 
 
 def kernel_data(ctx: DistributionContext) -> KernelData | None:
@@ -231,33 +262,44 @@ def kernel_distribution(ctx: DistributionContext, kd: KernelData, meth: Method, 
     """``finish.finish`` from a kernel output record with code OK, UNSTABLE or EMPTY (its t,
     residual, margins, torques and verdict: the same rule on the same numbers); ``details``
     None: built on first access."""
-    lay, m = kd.layout, kd.m
-    head = out[:R.N_HEADER].tolist()
-    if code == K.OK:
-        verdict = int(head[R.O_VERDICT])
+    head = out[:_N_HEADER].tolist()
+    if code == _OK:
+        verdict = int(head[_O_VERDICT])
         status, action, message = VERDICTS[verdict], VERDICT_ACTIONS[verdict], ""
-    elif code == K.UNSTABLE:
+    elif code == _UNSTABLE:
         status, action, message = Status.UNSTABLE, "emergency_stop", UNSTABLE_MESSAGE
     else:
         status, action, message = Status.INFEASIBLE, "emergency_stop", _EMPTY_MESSAGE
-    residual = head[R.O_RESIDUAL]
-    t = out[lay.tensions:lay.tensions + m]
+    residual = head[_O_RESIDUAL]
+    tensions, torques, wrench = kd.fields
+    t = out[tensions]
     if action == "none":
         ctx.previous = t
-    d = object.__new__(KernelDistribution)  # the fields, without the frozen __init__'s cost
-    d.__dict__.update({
-        "tensions": t, "motor_torques": out[lay.torques:lay.torques + m], "status": status,
-        "action": action, "residual": residual, "scaled_residual": residual / head[R.O_SCALE],
-        "margin_min": head[R.O_MARGIN_MIN], "margin_max": head[R.O_MARGIN_MAX],
-        "wrench": out[lay.wrench:lay.wrench + 6], "method": meth, "message": message})
+    d = _new(KernelDistribution)  # the fields, without the frozen __init__'s cost
+    fields = d.__dict__
+    fields["tensions"] = t
+    fields["motor_torques"] = out[torques]
+    fields["status"] = status
+    fields["action"] = action
+    fields["residual"] = residual
+    fields["scaled_residual"] = residual / head[_O_SCALE]
+    fields["margin_min"] = head[_O_MARGIN_MIN]
+    fields["margin_max"] = head[_O_MARGIN_MAX]
+    fields["wrench"] = out[wrench]
+    fields["method"] = meth
+    fields["message"] = message
     if details is not None:
-        d.__dict__["details"] = details
+        fields["details"] = details
     else:
-        _RECORD_SLOT.__set__(d, (out, lay, m, mode, nu))
+        _set_record(d, (out, kd.layout, kd.m, mode, nu))
     return d
 
 
+_new = object.__new__
+_N_HEADER, _O_VERDICT, _O_RESIDUAL, _O_SCALE = R.N_HEADER, R.O_VERDICT, R.O_RESIDUAL, R.O_SCALE
+_O_MARGIN_MIN, _O_MARGIN_MAX, _OK, _UNSTABLE = R.O_MARGIN_MIN, R.O_MARGIN_MAX, K.OK, K.UNSTABLE
 _RECORD_SLOT = KernelDistribution._record  # type: ignore[attr-defined]  # the slot descriptor
+_set_record = _RECORD_SLOT.__set__
 
 
 def kernel_request(pose: Array, wrench: Array | None = None,

@@ -42,6 +42,7 @@ LEAN_METHODS: dict[str, tuple[Method, int]] = {
     Method.INTERMEDIATE: (Method.INTERMEDIATE, K.MODE_IS),
 }
 _F8 = np.dtype(np.float64)
+_empty, _OK, _UNSTABLE, _BM, _IS = np.empty, K.OK, K.UNSTABLE, K.MODE_BM, K.MODE_IS
 _SIX = (6,)
 
 
@@ -74,7 +75,7 @@ def distribute_lean(
     if type(nu) is not float and type(nu) is not int:
         return None
     nu = float(nu)
-    if mode == K.MODE_IS and not (ctx.so_form == "corners" and 0.0 <= nu < 1.0):
+    if mode == _IS and not (ctx.so_form == "corners" and 0.0 <= nu < 1.0):
         return None
     if model == "I":
         point_model = True
@@ -86,25 +87,46 @@ def distribute_lean(
         return None
     if ctx.previous is not None and (ctx.max_step is not None or ctx.max_deviation is not None):
         return None  # rate limited: fast.polygon_fast (continuity) decides
-    kd = kernel_data(ctx)
+    kd = getattr(ctx, "_kernel_data", None)
     if kd is None:
-        return None
+        kd = kernel_data(ctx)
+        if kd is None:
+            return None
     gravity = 1 if wrench is None else 0
-    request = lean_request(kd, pose, external_wrench if gravity else wrench, controller_force)
-    if request is None:
-        return None
-    if mode == K.MODE_BM:
+    part = external_wrench if gravity else wrench
+    if part is None and controller_force is None and plain_vector(pose):
+        request = pose
+        own = False
+    else:
+        request = kd.fill_request(pose, part, controller_force)
+        if request is None:
+            return None
+        own = True
+    if mode == _BM:
         probe_d = kd.default_probe
     else:
         try:
             probe_d = kd.probe(direction)
         except InvalidInputError:  # the full path reports it, after the other inputs
             return None
-    bounds, fixed = kd.bounds(ctx.t_min, ctx.t_max)
-    out, code = kd.call(point_model, request, bounds, probe_d, mode, nu, gravity, fixed)
-    if code != K.OK and code != K.UNSTABLE:
+    lo, hi = ctx.t_min, ctx.t_max
+    cached = kd._bounds  # KernelData.bounds, its cache checked here
+    if cached is not None and cached[0] is lo and cached[1] is hi:
+        bounds, fixed = cached[2], cached[3]
+    else:
+        bounds, fixed = kd.bounds(lo, hi)
+    if own:  # every argument of the types KernelData.call_own takes
+        direct = kd.direct[point_model or kd.point]
+        if direct is not None:  # call_own, inline
+            out = _empty(kd.size)
+            code = direct(kd.robot, request, bounds, probe_d, mode, nu, gravity, fixed, out)
+        else:
+            out, code = kd.call_own(point_model, request, bounds, probe_d, mode, nu, gravity,
+                                    fixed)
+    else:
+        out, code = kd.call(point_model, request, bounds, probe_d, mode, nu, gravity, fixed)
+    if code != _OK and code != _UNSTABLE:
         return None
     return kernel_distribution(ctx, kd, meth, out, code, None, mode, nu)
-
 
 __all__ = ["LEAN_METHODS", "distribute_lean", "lean_request", "plain_vector"]

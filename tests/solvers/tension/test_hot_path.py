@@ -109,3 +109,27 @@ def test_stream_result_has_named_fields() -> None:
     assert isinstance(r, StreamResult)
     assert (r.tensions, r.motor_torques, r.status, r.feasible, r.action) == tuple(r)
     assert (r.status, r.action, len(r.tensions)) == ("feasible", "none", robot.m)
+
+
+@pytest.mark.parametrize(("name", "model"), [("rowc", "I"), ("romp", "II")])
+def test_a_control_loop_keeps_every_result(name: str, model: str) -> None:
+    """Many calls on one context (from the second on, the compiled entry point is called
+    directly): each result equals the full path's, and stays so after the later calls, its
+    details built then or at once (no buffer of the context is shared with a result)."""
+    robot = preset(name)
+    ctx, ref = DistributionContext(robot), DistributionContext(robot)
+    home = np.asarray(robot.home_pose, dtype=float)
+    rng = np.random.default_rng(7)
+    kept = []
+    for i in range(12):
+        X = home + np.concatenate([rng.uniform(-0.1, 0.1, 3), rng.uniform(-0.04, 0.04, 3)])
+        w = np.array([0.0, 5.0 * i, 0.0, 0.0, 0.0, 0.0])
+        kw: dict[str, Any] = {"external_wrench": w, "method": "barycenter", "model": model}
+        d = distribute(robot, X, context=ctx, **kw)
+        expected = exact(snapshot(full_path(robot, X, ref, **kw)))
+        if i % 2:  # the others' details are built at the end, from their own records
+            assert exact(snapshot(d)) == expected
+        kept.append((d, expected))
+    assert any(e is not None for e in ctx._kernel_data.direct)  # type: ignore[attr-defined]
+    for d, snap in kept:
+        assert exact(snapshot(d)) == snap
