@@ -98,9 +98,9 @@ class KernelData:
         self.default_probe = self.probe(DEFAULT_DIRECTION)
         self._entries = (K.cycle_pulleys, K.cycle_point)  # by point model
         self._request = np.zeros(R.REQUEST_SIZE)  # reused by every call (one control loop)
-        self._request6, self._request12 = self._request[:6], self._request[:12]
+        self._request6, self.request12 = self._request[:6], self._request[:12]
         # the request's parts as views (``view[...] = x`` is the cheapest copy numpy has)
-        self._parts = (self._request[0:6], self._request[6:12], self._request[12:18])
+        self.parts = (self._request[0:6], self._request[6:12], self._request[12:18])
         lay = self.layout
         self.size = lay.size
         #: the result's arrays in the output record: tensions, motor torques, wrench
@@ -113,7 +113,7 @@ class KernelData:
         """The request record pose | wrench | controller force (``kernel_records``; absent
         trailing parts left off) in this context's buffer, reused by the next call; None when
         a part is not 6 numbers (the caller's full validation decides)."""
-        pose_part, wrench_part, force_part = self._parts
+        pose_part, wrench_part, force_part = self.parts
         try:
             if len(pose) != 6:
                 return None
@@ -124,7 +124,7 @@ class KernelData:
                 if len(wrench) != 6:
                     return None
                 wrench_part[...] = wrench
-                return self._request12
+                return self.request12
             if wrench is None:
                 wrench_part[...] = 0.0
             elif len(wrench) == 6:

@@ -44,6 +44,7 @@ LEAN_METHODS: dict[str, tuple[Method, int]] = {
 _F8 = np.dtype(np.float64)
 _empty, _OK, _UNSTABLE, _BM, _IS = np.empty, K.OK, K.UNSTABLE, K.MODE_BM, K.MODE_IS
 _SIX = (6,)
+_NDARRAY = np.ndarray
 
 
 def plain_vector(a: Any) -> bool:
@@ -94,7 +95,17 @@ def distribute_lean(
             return None
     gravity = 1 if wrench is None else 0
     part = external_wrench if gravity else wrench
-    if part is None and controller_force is None and plain_vector(pose):
+    if controller_force is None and type(pose) is _NDARRAY and type(part) is _NDARRAY \
+            and pose.shape == _SIX and part.shape == _SIX:  # fill_request, inline
+        pose_part, wrench_part, _ = kd.parts
+        try:
+            pose_part[...] = pose
+            wrench_part[...] = part
+        except (TypeError, ValueError):  # as fill_request: the full path reports it
+            return None
+        request = kd.request12
+        own = True
+    elif part is None and controller_force is None and plain_vector(pose):
         request = pose
         own = False
     else:
