@@ -140,4 +140,5 @@ def distribute_lean(
         return None
     return kernel_distribution(ctx, kd, meth, out, code, None, mode, nu)
 
+
 __all__ = ["LEAN_METHODS", "distribute_lean", "lean_request", "plain_vector"]
