@@ -104,7 +104,6 @@ from solvers.tension.stiffness_affine import (
     affine_stiffness_rotated,
     probe_in_rows,
     unit_direction,
-    wrench_rows,
 )
 from solvers.tension.verdict import VERDICTS, has_fixed_cable, verdict_band, verdict_codes
 
@@ -298,7 +297,7 @@ def distribute(
             return fast
     w = build_wrench(robot, X, ctx, wrench=wrench, external_wrench=external_wrench, twist=twist,
                      acceleration=acceleration, controller_force=controller_force)
-    probe_d = probe_in_rows(direction, wrench_rows(robot)) if meth in SO_METHODS else None
+    probe_d = probe_in_rows(direction, robot.wrench_rows) if meth in SO_METHODS else None
     W, l = ctx.wrench_and_lengths(X, "I" if point_model else "II")
     W = W if robot.dof == 6 else W[robot.wrench_rows]
     problem = geometry_problem(robot, X, W, l)
@@ -613,7 +612,7 @@ def distribute_batch(
         check_redundancy(robot.redundancy, meth.value)
     nu = check_nu(meth, nu)
     if meth in SO_METHODS:
-        probe_in_rows(direction, wrench_rows(robot))
+        probe_in_rows(direction, robot.wrench_rows)
     X = on_plane(robot, as_poses(np.asarray(poses, dtype=float).reshape(-1, 6), "poses"),
                  "poses")
     if X.size and float(np.abs(X).max()) > MAX_MAGNITUDE:

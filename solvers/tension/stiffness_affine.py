@@ -293,14 +293,10 @@ def affine_stiffness_point(
     return AffineStiffness(Kp + Ka[0], Ka[1], Ka[2], probe, direction)
 
 
-def wrench_rows(robot: Robot) -> tuple[int, ...]:
-    """:attr:`models.robot.Robot.wrench_rows` (the one rule: all six rows for a rigid platform,
-    fx fy fz for a point mass, fx fy mz for a planar robot) as a tuple of ints."""
-    return tuple(int(i) for i in robot.wrench_rows)
-
-
-def probe_in_rows(direction: npt.ArrayLike, rows: tuple[int, ...]) -> tuple[Array, Array]:
-    """(probe δw (d,), unit d (d,)) for the robot's rows from the user's direction (6,).
+def probe_in_rows(direction: npt.ArrayLike,
+                  rows: npt.NDArray[np.intp]) -> tuple[Array, Array]:
+    """(probe δw (d,), unit d (d,)) for the robot's rows (``Robot.wrench_rows``) from the
+    user's direction (6,).
 
     Raises InvalidInputError (field "direction") as :func:`unit_direction`, and when the
     direction has a component the robot cannot take (e.g. a moment on a point mass).
@@ -308,12 +304,12 @@ def probe_in_rows(direction: npt.ArrayLike, rows: tuple[int, ...]) -> tuple[Arra
     probe, unit = unit_direction(direction)
     if len(rows) == 6:
         return probe, unit
-    outside = np.delete(probe, list(rows))
+    outside = np.delete(probe, rows)
     if np.any(outside != 0.0):
         raise InvalidInputError(
-            f"this robot's wrench has the rows {list(rows)} only: the probe's other "
+            f"this robot's wrench has the rows {rows.tolist()} only: the probe's other "
             "components must be zero", field="direction")
-    sub = probe[list(rows)]
+    sub = probe[rows]
     return sub, sub / float(np.linalg.norm(sub))
 
 
@@ -327,7 +323,7 @@ def affine_stiffness_general(robot: Robot, pose: Array, t_p: Array, N: Array, pr
     A point mass has no rotational stiffness: its block is the translational 3 × 3 one
     (K_p = Σ k_i u_i u_iᵀ, K_a = Σ t_i (I − u_i u_iᵀ) / l_i, symmetric).
     """
-    rows = list(wrench_rows(robot))
+    rows = robot.wrench_rows
     if model == "I" or not robot.has_pulleys:
         geom = cable_geometry(robot, pose, "I")
         k = robot.stiffness_coefficients / (geom.lengths + robot.dead_lengths)
@@ -353,7 +349,6 @@ __all__ = [
     "AffineStiffnessR",
     "affine_stiffness_general",
     "probe_in_rows",
-    "wrench_rows",
     "affine_stiffness",
     "affine_stiffness_point",
     "affine_stiffness_rotated",

@@ -24,7 +24,7 @@ from models.stiffness import stiffness_matrix
 from solvers.tension import DistributionContext, Method, Status, distribute, distribute_batch
 from solvers.tension.polygon import particular_and_basis, polygon_from_parametrisation
 from solvers.tension.polytope import Polytope, polytope_from_parametrisation
-from solvers.tension.stiffness_affine import affine_stiffness_general, probe_in_rows, wrench_rows
+from solvers.tension.stiffness_affine import affine_stiffness_general, probe_in_rows
 
 ROBOTS = redundancy_robots()
 DIRECTION = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
@@ -154,7 +154,7 @@ def test_fixed_cable_flat_and_empty_sets_follow_the_verdict() -> None:
 
 # --- stiffness ---------------------------------------------------------------------------------
 def stiffness_of(robot: Robot, pb: dict):
-    probe, d = probe_in_rows(DIRECTION, wrench_rows(robot))
+    probe, d = probe_in_rows(DIRECTION, robot.wrench_rows)
     return affine_stiffness_general(robot, pb["X"], pb["t_p"], pb["N"], probe, d)
 
 
@@ -165,7 +165,7 @@ def test_affine_stiffness_matches_the_model_at_the_vertices(name: str) -> None:
     robot = ROBOTS[name]
     pb = problem(robot)
     stiff = stiffness_of(robot, pb)
-    rows = list(wrench_rows(robot))
+    rows = list(robot.wrench_rows)
     poly: Polytope = pb["poly"]
     for v, t in zip(poly.vertices, poly.tensions):
         K = stiffness_matrix(robot, pb["X"], t).K[np.ix_(rows, rows)]
@@ -217,8 +217,8 @@ def test_sotda_exact_is_the_minimum_of_a_dense_sampling(name: str) -> None:
     assert ex.details["corner_gap"] >= -1e-15
     assert abs(co.details["displacement"]) >= best * (1.0 - 1e-12)
     # the corner form, from the model's own K at each vertex
-    rows = list(wrench_rows(robot))
-    probe, d = probe_in_rows(DIRECTION, wrench_rows(robot))
+    rows = list(robot.wrench_rows)
+    probe, d = probe_in_rows(DIRECTION, robot.wrench_rows)
     vals = [d @ np.linalg.solve(stiffness_matrix(robot, pb["X"], t).K[np.ix_(rows, rows)], probe)
             for t in pb["poly"].tensions]
     assert abs(co.details["displacement"]) == pytest.approx(min(map(abs, vals)), rel=1e-9)
