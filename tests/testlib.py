@@ -19,9 +19,12 @@ def wait_until(probe: Callable[[], T], what: str, *, timeout: float = HANG_LIMIT
                poll: float = 0.05) -> T:
     """Call ``probe`` every ``poll`` [s] until it returns something truthy; return that. Fails
     the test (AssertionError naming ``what``) after ``timeout`` [s]."""
-    deadline = time.monotonic() + timeout
+    # a hang detector, not a speed check: the limit is generous and only ends a wait that
+    # would otherwise never end; how fast the condition comes true is measured in bench/
+    give_up = time.monotonic() + timeout
     while not (value := probe()):
-        assert time.monotonic() < deadline, f"{what}: not within {timeout:g} s (hang)"
+        if time.monotonic() > give_up:
+            raise AssertionError(f"{what}: not within {timeout:g} s (hang)")
         time.sleep(poll)
     return value
 
