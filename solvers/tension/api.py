@@ -279,6 +279,7 @@ def distribute(
     if meth in POLYGON_METHODS and robot.redundancy != 2:  # polytope methods (r = 1, 3, 4)
         check_redundancy(robot.redundancy, meth.value)
     point_model = model == "I" or not robot.has_pulleys
+    w: Array | None = None  # built once: for the kernel request, reused if the kernel declines
     if meth in FAST_METHODS and ctx.use_kernel and robot.dof == 6:
         grav = wrench is None and twist is None and acceleration is None
         if grav:  # w = external − controller + gravity, in the kernel (as ctx.gravity)
@@ -288,15 +289,18 @@ def distribute(
                 None if controller_force is None else _vec(controller_force, 6,
                                                            "controller_force"))
         else:
-            request = kernel_request(X, build_wrench(
-                robot, X, ctx, wrench=wrench, twist=twist, external_wrench=external_wrench,
-                acceleration=acceleration, controller_force=controller_force))
+            w = build_wrench(robot, X, ctx, wrench=wrench, twist=twist,
+                             external_wrench=external_wrench, acceleration=acceleration,
+                             controller_force=controller_force)
+            request = kernel_request(X, w)
         fast = polygon_fast(robot, ctx, meth, request, lo, hi, nu, direction, point_model,
                             grav)
         if fast is not None:
             return fast
-    w = build_wrench(robot, X, ctx, wrench=wrench, external_wrench=external_wrench, twist=twist,
-                     acceleration=acceleration, controller_force=controller_force)
+    if w is None:
+        w = build_wrench(robot, X, ctx, wrench=wrench, external_wrench=external_wrench,
+                         twist=twist, acceleration=acceleration,
+                         controller_force=controller_force)
     probe_d = probe_in_rows(direction, robot.wrench_rows) if meth in SO_METHODS else None
     W, l = ctx.wrench_and_lengths(X, "I" if point_model else "II")
     W = W if robot.dof == 6 else W[robot.wrench_rows]
