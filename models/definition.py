@@ -497,7 +497,7 @@ def _check_home_rank(robot: Robot) -> None:
     geom = cable_geometry(robot, pose, model="I")
     if np.any(geom.lengths < 1e-6):
         raise DefinitionError("a cable has zero length at the home pose", field="reference_poses")
-    W = wrench_from_geometry(geom)[robot.wrench_rows]
+    W = robot.rows_of(wrench_from_geometry(geom), axis=-2)
     if not np.all(np.isfinite(W)):
         raise DefinitionError("the wrench matrix is not finite at the home pose", "reference_poses")
     U, s, _ = np.linalg.svd(W)

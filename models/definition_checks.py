@@ -135,7 +135,7 @@ def home_pose_warnings(robot: Robot) -> tuple[str, ...]:
                        f"{dist * 1e3:.2f} mm): check the pairing of exit points and platform "
                        "points (platform_point_index), or declare the pair in crossing_cables "
                        "if it crosses by design")
-    W = wrench_from_geometry(geom)[robot.wrench_rows]
+    W = robot.rows_of(wrench_from_geometry(geom), axis=-2)
     U, sv, _ = np.linalg.svd(W)
     if sv[-1] < CONDITION_TOL * sv[0]:
         out.append(f"the wrench matrix is nearly singular at the home pose (singular values "

@@ -62,7 +62,7 @@ def wrench_matrix(body: PoseRequest, rec: RobotDep) -> WrenchMatrixResponse:
     robot = rec.robot
     pose = pose_or_home(body.pose, robot.home_pose)
     W = wrench_from_geometry(cable_geometry(robot, pose, body.model))
-    W = W[robot.wrench_rows]
+    W = robot.rows_of(W, axis=-2)
     with _defined("pose"):
         matrix = numbers(W, "W")
     s = np.linalg.svd(W, compute_uv=False)

@@ -303,7 +303,7 @@ def distribute(
                          controller_force=controller_force)
     probe_d = probe_in_rows(direction, robot.wrench_rows) if meth in SO_METHODS else None
     W, l = ctx.wrench_and_lengths(X, "I" if point_model else "II")
-    W = W if robot.dof == 6 else W[robot.wrench_rows]
+    W = robot.rows_of(W, axis=-2)
     problem = geometry_problem(robot, X, W, l)
     if problem:
         return finish(robot, ctx, meth, W, w, lo.copy(), lo, hi, status=Status.SINGULAR,
