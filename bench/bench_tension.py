@@ -138,14 +138,24 @@ def kernel_cost(robot: Any, poses: np.ndarray, ws: np.ndarray, method: str,
     return float(np.median(per))
 
 
+def _nothing(X: Any) -> None:
+    return None
+
+
 def python_overhead(robot: Any, poses: np.ndarray, wrench: np.ndarray, model: str) -> None:
     """distribute() and StreamSolver.solve medians per kernel method, and their ratio to the
-    kernel's per-distribution batch cost (same poses, same wrench)."""
+    kernel's per-distribution batch cost (same poses, same wrench); also distribute() with
+    every field but ``details`` read after it (a KernelDistribution reads the fields other
+    than tensions, status and action from its output record on first access)."""
     ws = np.asarray(gravity_wrench(robot, poses)) + wrench
     ctx = DistributionContext(robot)
     lean = StreamSolver(robot, ctx)
     pose_lists = [X.tolist() for X in poses]
     ext = wrench.tolist()
+    # what timed() itself costs per call (two clock reads, the loop, an empty function call):
+    # subtracted from both medians, as kernel_cost subtracts an empty batch call
+    clock = float(np.median(timed(_nothing, poses, 3)))
+    print(f"{'  (timer cost per call, subtracted)':<40s} {clock:6.2f} µs")
     for method in ("barycenter", "sotda_corners", "intermediate"):
         meth = Method(method)
 
@@ -156,12 +166,19 @@ def python_overhead(robot: Any, poses: np.ndarray, wrench: np.ndarray, model: st
         def stream(X: list[float], meth: Method = meth) -> Any:
             return lean.solve(X, ext, None, meth, 0.5, (0.0, 1.0, 0, 0, 0, 0), model)
 
+        def every_field(X: np.ndarray) -> Any:  # the call, then every field but details read
+            d = one(X)
+            return (d.tensions, d.motor_torques, d.status, d.action, d.residual,
+                    d.scaled_residual, d.margin_min, d.margin_max, d.wrench, d.method, d.message)
+
         for X, L in zip(poses[:100], pose_lists[:100]):  # warm-up
             one(X)
             stream(L)
+            every_field(X)
         kernel = kernel_cost(robot, poses, ws, method, model)
-        d_us = float(np.median(timed(one, poses, 3)))
-        s_us = float(np.median(timed(stream, pose_lists, 3)))
+        d_us = float(np.median(timed(one, poses, 3))) - clock
+        s_us = float(np.median(timed(stream, pose_lists, 3))) - clock
+        f_us = float(np.median(timed(every_field, poses, 3))) - clock
         label = f"{robot.name.upper()} model {model} {method}"
         if kernel is None:
             print(f"{label:<40s} distribute {d_us:6.1f} µs, stream {s_us:6.1f} µs "
@@ -169,7 +186,8 @@ def python_overhead(robot: Any, poses: np.ndarray, wrench: np.ndarray, model: st
             continue
         print(f"{label:<40s} kernel {kernel:6.1f} µs | distribute {d_us:6.1f} µs "
               f"= {d_us / kernel:4.2f} × | StreamSolver.solve {s_us:6.1f} µs "
-              f"= {s_us / kernel:4.2f} ×")
+              f"= {s_us / kernel:4.2f} × | distribute + every field read {f_us:6.1f} µs "
+              f"= {f_us / kernel:4.2f} ×")
 
 
 def main() -> None:

@@ -85,6 +85,9 @@ class DistributionContext:
         self.t_min = np.array(robot.t_min, dtype=float)
         self.t_max = np.array(robot.t_max, dtype=float)
         self._bounds_cache: tuple[Array, Array, float, bool] | None = None
+        #: the compiled kernel's per-robot data (solvers.tension.fast.KernelData; built on first
+        #: use by fast.kernel_data)
+        self._kernel_data: Any = None
         #: serve barycenter / sotda_corners / intermediate (corner form) through the compiled
         #: kernel (solvers.tension.fast); False: the Python reference path
         self.use_kernel = use_kernel

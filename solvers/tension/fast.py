@@ -30,6 +30,7 @@ arrays; :func:`kernel_polygon` and :func:`kernel_details` read the output record
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from typing import Any, cast
 
@@ -73,6 +74,9 @@ def kernel_array(a: Any) -> Array:
     return np.array(a, dtype=np.float64)
 
 
+_NO_DIRECTION = object()  # KernelData._last_dir before any tuple direction
+
+
 class KernelData:
     """Per-robot kernel inputs kept on the DistributionContext: the robot record
     (``kernel_records.pack_robot``), the output layout, and cached bounds / probe arrays."""
@@ -94,6 +98,8 @@ class KernelData:
         self.layout = R.output_layout(m)
         self.point = not robot.has_pulleys
         self._dirs: dict[tuple[float, ...], Array] = {}
+        self._last_dir: object = _NO_DIRECTION  # the last tuple direction and its probe
+        self._last_probe: Array | None = None
         self._bounds: tuple[Array, Array, Array, int] | None = None
         self.default_probe = self.probe(DEFAULT_DIRECTION)
         self._entries = (K.cycle_pulleys, K.cycle_point)  # by point model
@@ -108,6 +114,9 @@ class KernelData:
                        slice(lay.torques, lay.torques + m), slice(lay.wrench, lay.wrench + 6))
         #: the compiled entry points call_own takes, by point model (None until its first call)
         self.direct: list[Any] = [None, None]
+        #: (method, model) -> (Method, kernel mode, kernel point model) or None
+        #: (``hot_path.lean_plan``)
+        self.plans: dict[tuple[Any, Any], tuple[Method, int, bool] | None] = {}
 
     def fill_request(self, pose: Any, wrench: Any, controller_force: Any) -> Array | None:
         """The request record pose | wrench | controller force (``kernel_records``; absent
@@ -141,15 +150,22 @@ class KernelData:
     def probe(self, direction: Any) -> Array:
         """probe_d (2, 6): the probe wrench δw and its unit vector d (``unit_direction``),
         cached for tuple / list directions (raises InvalidInputError for a bad direction)."""
+        if direction is self._last_dir:  # a tuple cannot change: its identity is its value
+            return self._last_probe  # type: ignore[return-value]
         key = tuple(direction) if isinstance(direction, tuple | list) else None
         if key is not None:
-            hit = self._dirs.get(key)  # type: ignore[arg-type]
-            if hit is not None:
-                return hit
-        probe_d = np.array(unit_direction(direction), dtype=np.float64)
-        if key is not None and len(self._dirs) < 64:
-            self._dirs[key] = probe_d  # type: ignore[index]
-        return probe_d
+            try:
+                hit = self._dirs.get(key)  # type: ignore[arg-type]
+            except TypeError:  # an unhashable entry: unit_direction names it
+                return np.array(unit_direction(direction), dtype=np.float64)
+            if hit is None:
+                hit = np.array(unit_direction(direction), dtype=np.float64)
+                if len(self._dirs) < 64:
+                    self._dirs[key] = hit  # type: ignore[index]
+            if type(direction) is tuple:
+                self._last_dir, self._last_probe = direction, hit
+            return hit
+        return np.array(unit_direction(direction), dtype=np.float64)
 
     def bounds(self, lo: Array, hi: Array) -> tuple[Array, int]:
         """(bounds (2, m) = [t_min, t_max], fixed: 1 if a cable has t_min = t_max within the
@@ -191,13 +207,13 @@ class KernelData:
 
 def kernel_data(ctx: DistributionContext) -> KernelData | None:
     """The context's KernelData (built on first use), None unless dof 6 and redundancy 2."""
-    kd = getattr(ctx, "_kernel_data", None)
+    kd = ctx._kernel_data
     if kd is None:
         fp = ctx.free_pair() if ctx.robot.dof == 6 else None
         if fp is None:
             return None
         kd = KernelData(ctx.robot, fp)
-        ctx._kernel_data = kd  # type: ignore[attr-defined]
+        ctx._kernel_data = kd
     assert isinstance(kd, KernelData)
     return kd
 
@@ -238,66 +254,81 @@ def kernel_details(out: Array, lay: R.OutputLayout, m: int, mode: int,
 
 
 class KernelDistribution(Distribution):
-    """A :class:`Distribution` from the kernel whose ``details`` are built from its output
-    record on first access (the polygon, λ, the SOTDA values): a control loop that reads the
-    tensions, status and residual does not pay for them. Same fields and values as any
-    Distribution (made by :func:`kernel_distribution`); its ``__dict__`` holds exactly the
-    dataclass fields (the output record is kept in a slot), so copies through the fields
-    work as for any Distribution (``dataclasses.replace`` builds the details first)."""
+    """A :class:`Distribution` over the kernel's output record: a control loop reads the
+    tensions, status and action, set when the call returns; the other fields (motor torques,
+    residuals, margins, wrench) are read from the record on first access of any of them, and
+    ``details`` (the polygon, λ, the SOTDA values) on its first access. Same fields and
+    values as any Distribution (made by :func:`kernel_distribution`; the golden tests compare
+    them bit for bit). Copy it with ``dataclasses.replace``, which reads every field: its
+    ``__dict__`` holds only the fields read so far (the record is kept in a slot)."""
 
-    __slots__ = ("_record",)  # (output record, its layout, m, mode, ν) until details exist
+    __slots__ = ("_record",)  # (output record, KernelData, mode, ν)
 
-    def __getattr__(self, name: str) -> Any:
-        if name != "details":
+    def __getattr__(self, name: str) -> Any:  # only called for a field not read yet
+        if name != "details" and name not in _RECORD_FIELDS:
             raise AttributeError(name)
-        out, lay, m, mode, nu = self._record
-        details = kernel_details(out, lay, m, mode, nu)
-        self.__dict__["details"] = details
-        return details
+        out, kd, mode, nu = self._record
+        fields = self.__dict__
+        if name == "details":
+            fields["details"] = kernel_details(out, kd.layout, kd.m, mode, nu)
+        else:
+            _, torques, wrench = kd.fields
+            head = out[:_N_HEADER].tolist()
+            residual = head[_O_RESIDUAL]
+            fields["motor_torques"] = out[torques]
+            fields["residual"] = residual
+            fields["scaled_residual"] = residual / head[_O_SCALE]
+            fields["margin_min"] = head[_O_MARGIN_MIN]
+            fields["margin_max"] = head[_O_MARGIN_MAX]
+            fields["wrench"] = out[wrench]
+        return fields[name]
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        """Pickled and copied as the plain Distribution of its field values (the record's
+        KernelData holds compiled entry points)."""
+        return Distribution, tuple(getattr(self, name) for name in _FIELD_NAMES)
+
+
+_FIELD_NAMES = tuple(f.name for f in dataclasses.fields(Distribution))
+#: the fields KernelDistribution reads from its record on first access
+_RECORD_FIELDS = frozenset(("motor_torques", "residual", "scaled_residual", "margin_min",
+                            "margin_max", "wrench"))
 
 
 def kernel_distribution(ctx: DistributionContext, kd: KernelData, meth: Method, out: Array,
                         code: int, details: dict[str, Any] | None, mode: int,
-                        nu: float) -> Distribution:
+                        nu: float) -> KernelDistribution:
     """``finish.finish`` from a kernel output record with code OK, UNSTABLE or EMPTY (its t,
     residual, margins, torques and verdict: the same rule on the same numbers); ``details``
     None: built on first access."""
-    head = out[:_N_HEADER].tolist()
     if code == _OK:
-        verdict = int(head[_O_VERDICT])
-        status, action, message = VERDICTS[verdict], VERDICT_ACTIONS[verdict], ""
+        status, action = _BY_VERDICT[int(out.item(_O_VERDICT))]
+        message = ""
     elif code == _UNSTABLE:
         status, action, message = Status.UNSTABLE, "emergency_stop", UNSTABLE_MESSAGE
     else:
         status, action, message = Status.INFEASIBLE, "emergency_stop", _EMPTY_MESSAGE
-    residual = head[_O_RESIDUAL]
-    tensions, torques, wrench = kd.fields
-    t = out[tensions]
+    t = out[kd.fields[0]]
     if action == "none":
         ctx.previous = t
     d = _new(KernelDistribution)  # the fields, without the frozen __init__'s cost
     fields = d.__dict__
     fields["tensions"] = t
-    fields["motor_torques"] = out[torques]
     fields["status"] = status
     fields["action"] = action
-    fields["residual"] = residual
-    fields["scaled_residual"] = residual / head[_O_SCALE]
-    fields["margin_min"] = head[_O_MARGIN_MIN]
-    fields["margin_max"] = head[_O_MARGIN_MAX]
-    fields["wrench"] = out[wrench]
     fields["method"] = meth
-    fields["message"] = message
+    if message:  # else the class default ""
+        fields["message"] = message
     if details is not None:
         fields["details"] = details
-    else:
-        _set_record(d, (out, kd.layout, kd.m, mode, nu))
+    _set_record(d, (out, kd, mode, nu))
     return d
 
 
 _new = object.__new__
 _N_HEADER, _O_VERDICT, _O_RESIDUAL, _O_SCALE = R.N_HEADER, R.O_VERDICT, R.O_RESIDUAL, R.O_SCALE
 _O_MARGIN_MIN, _O_MARGIN_MAX, _OK, _UNSTABLE = R.O_MARGIN_MIN, R.O_MARGIN_MAX, K.OK, K.UNSTABLE
+_BY_VERDICT = tuple(zip(VERDICTS, VERDICT_ACTIONS, strict=True))  # verdict code -> both
 _RECORD_SLOT = KernelDistribution._record  # type: ignore[attr-defined]  # the slot descriptor
 _set_record = _RECORD_SLOT.__set__
 
@@ -312,6 +343,16 @@ def kernel_request(pose: Array, wrench: Array | None = None,
     if controller_force is not None:
         parts.append(controller_force)
     return np.concatenate(parts).astype(np.float64, copy=False)
+
+
+def singular_distribution(robot: Robot, ctx: DistributionContext, kd: KernelData, meth: Method,
+                          out: Array, lo: Array, hi: Array) -> Distribution:
+    """The answer to a kernel output record with code SINGULAR (a cable of ~zero length: its
+    direction is undefined): t_min as the tensions, status SINGULAR, ``emergency_stop``."""
+    m, lay = kd.m, kd.layout
+    W = out[lay.W:lay.W + 6 * m].reshape(6, m)
+    return finish(robot, ctx, meth, W, out[lay.wrench:lay.wrench + 6], lo.copy(), lo, hi,
+                  status=Status.SINGULAR, details={"rank": None}, message=_SINGULAR_MESSAGE)
 
 
 def polygon_fast(
@@ -339,9 +380,7 @@ def polygon_fast(
         return None
     m, lay = kd.m, kd.layout
     if code == K.SINGULAR:
-        W = out[lay.W:lay.W + 6 * m].reshape(6, m)
-        return finish(robot, ctx, meth, W, out[lay.wrench:lay.wrench + 6], lo.copy(), lo, hi,
-                      status=Status.SINGULAR, details={"rank": None}, message=_SINGULAR_MESSAGE)
+        return singular_distribution(robot, ctx, kd, meth, out, lo, hi)
     if code == K.EMPTY:
         tp = out[lay.particular:lay.particular + m]
         poly = Polygon(np.zeros((0, 2)), np.zeros((0, m)), np.zeros((0, 2), dtype=np.int64), 0.0,
@@ -455,4 +494,5 @@ def warmup(parallel: bool = False) -> dict[str, float]:
 
 __all__ = ["MODES", "UNSTABLE_MESSAGE", "KernelData", "KernelDistribution", "batch",
            "kernel_array", "kernel_data", "kernel_details", "kernel_distribution",
+           "singular_distribution",
            "kernel_polygon", "kernel_request", "polygon_fast", "warmup"]

@@ -9,14 +9,18 @@ Polygon and details built eagerly, a frozen dataclass's __init__) is replaced by
   :mod:`solvers.tension.kernel_records`; the context's buffer) whose finiteness and range the
   kernel checks;
 - the robot constants, bounds and probe taken from the context's :class:`KernelData`;
-- a :class:`KernelDistribution` whose details are built on first access.
+- the (method, model) pair looked up once per context (``KernelData.plans``) and the
+  compiled entry point called directly (``KernelData.call_own``);
+- a :class:`KernelDistribution` over the output record: tensions, status and action set at
+  once, the other fields on first access.
 
 :func:`distribute_lean` answers only what it can answer exactly as the full path does (same
 kernel, same numbers, same status rule; tests/solvers/tension/test_kernel_golden.py checks it
 bit for bit); for everything else — an argument that is not a plain 6-vector or fails the
 kernel's range check, bounds or twist / acceleration given, a rate limit, an empty polygon,
-a singular pose, the kernel's fallback — it returns None and ``distribute`` takes its full
-path, which validates and raises as before.
+the kernel's fallback — it returns None and ``distribute`` takes its full
+path, which validates and raises as before. A singular pose (a cable of ~zero length) is
+answered here by ``fast.singular_distribution``, the full path's own answer.
 """
 
 from __future__ import annotations
@@ -30,7 +34,12 @@ from models.errors import InvalidInputError
 from models.robot import Robot
 from solvers.tension import _kernel as K
 from solvers.tension.continuity import DistributionContext
-from solvers.tension.fast import KernelData, kernel_data, kernel_distribution
+from solvers.tension.fast import (
+    KernelData,
+    kernel_data,
+    kernel_distribution,
+    singular_distribution,
+)
 from solvers.tension.result import Distribution, Method
 
 Array = npt.NDArray[np.float64]
@@ -42,7 +51,8 @@ LEAN_METHODS: dict[str, tuple[Method, int]] = {
     Method.INTERMEDIATE: (Method.INTERMEDIATE, K.MODE_IS),
 }
 _F8 = np.dtype(np.float64)
-_empty, _OK, _UNSTABLE, _BM, _IS = np.empty, K.OK, K.UNSTABLE, K.MODE_BM, K.MODE_IS
+_empty, _OK, _UNSTABLE, _SINGULAR = np.empty, K.OK, K.UNSTABLE, K.SINGULAR
+_BM, _IS = K.MODE_BM, K.MODE_IS
 _SIX = (6,)
 _NDARRAY = np.ndarray
 
@@ -63,35 +73,64 @@ def lean_request(kd: KernelData, pose: Any, wrench: Any, controller_force: Any) 
     return kd.fill_request(pose, wrench, controller_force)
 
 
+def lean_plan(kd: KernelData, method: Any, model: Any) -> tuple[Method, int, bool] | None:
+    """(Method, kernel mode, kernel point model) for a kernel method and geometric model, kept
+    in ``kd.plans`` (None: not a lean pair; kept as such)."""
+    try:
+        key = (method, model)
+        plan = kd.plans.get(key, _NO_PLAN)
+    except TypeError:  # an unhashable argument: the full path names it
+        return None
+    if plan is _NO_PLAN:
+        lean = LEAN_METHODS.get(method) if isinstance(method, str) else None
+        plan = None
+        if lean is not None and (model == "I" or model == "II") and type(model) is str:
+            plan = (lean[0], lean[1], model == "I" or kd.point)
+        if len(kd.plans) < 64:
+            kd.plans[key] = plan
+    return plan  # type: ignore[return-value]
+
+
+_NO_PLAN = object()
+
+
 def distribute_lean(
     robot: Robot, pose: Any, wrench: Any, external_wrench: Any, controller_force: Any,
     method: Any, nu: Any, direction: Any, model: Any, ctx: DistributionContext,
 ) -> Distribution | None:
     """``distribute(robot, pose, ...)`` without twist / acceleration / bounds / reference
-    (module doc); None: not answered here."""
-    lean = LEAN_METHODS.get(method) if isinstance(method, str) else None
-    if lean is None:
-        return None
-    meth, mode = lean
-    if type(nu) is not float and type(nu) is not int:
-        return None
-    nu = float(nu)
-    if mode == _IS and not (ctx.so_form == "corners" and 0.0 <= nu < 1.0):
-        return None
-    if model == "I":
-        point_model = True
-    elif model == "II":
-        point_model = False
-    else:
-        return None
+    (module doc); None: not answered here. The stream's solver calls it too
+    (``stream_solver.StreamSolver``), with lists for the pose and the wrenches."""
     if ctx.robot is not robot or not ctx.use_kernel:
         return None
-    if ctx.previous is not None and (ctx.max_step is not None or ctx.max_deviation is not None):
-        return None  # rate limited: fast.polygon_fast (continuity) decides
-    kd = getattr(ctx, "_kernel_data", None)
+    kd = ctx._kernel_data
     if kd is None:
         kd = kernel_data(ctx)
         if kd is None:
+            return None
+    try:
+        plan = kd.plans[method, model]
+    except (KeyError, TypeError):  # a first call, or an unhashable argument
+        plan = lean_plan(kd, method, model)
+    if plan is None:
+        return None
+    meth, mode, point = plan
+    if type(nu) is not float:
+        if type(nu) is not int:
+            return None
+        nu = float(nu)
+    if mode == _IS and not (ctx.so_form == "corners" and 0.0 <= nu < 1.0):
+        return None
+    if ctx.previous is not None and (ctx.max_step is not None or ctx.max_deviation is not None):
+        return None  # rate limited: fast.polygon_fast (continuity) decides
+    if mode == _BM:
+        probe_d = kd.default_probe
+    elif direction is kd._last_dir:  # KernelData.probe, its identity cache checked here
+        probe_d = kd._last_probe
+    else:
+        try:
+            probe_d = kd.probe(direction)
+        except InvalidInputError:  # the full path reports it, after the other inputs
             return None
     gravity = 1 if wrench is None else 0
     part = external_wrench if gravity else wrench
@@ -113,32 +152,25 @@ def distribute_lean(
         if request is None:
             return None
         own = True
-    if mode == _BM:
-        probe_d = kd.default_probe
-    else:
-        try:
-            probe_d = kd.probe(direction)
-        except InvalidInputError:  # the full path reports it, after the other inputs
-            return None
     lo, hi = ctx.t_min, ctx.t_max
     cached = kd._bounds  # KernelData.bounds, its cache checked here
     if cached is not None and cached[0] is lo and cached[1] is hi:
         bounds, fixed = cached[2], cached[3]
     else:
         bounds, fixed = kd.bounds(lo, hi)
-    if own:  # every argument of the types KernelData.call_own takes
-        direct = kd.direct[point_model or kd.point]
-        if direct is not None:  # call_own, inline
-            out = _empty(kd.size)
-            code = direct(kd.robot, request, bounds, probe_d, mode, nu, gravity, fixed, out)
-        else:
-            out, code = kd.call_own(point_model, request, bounds, probe_d, mode, nu, gravity,
-                                    fixed)
+    direct = kd.direct[point] if own else None
+    if direct is not None:  # KernelData.call_own, inline
+        out = _empty(kd.size)
+        code = direct(kd.robot, request, bounds, probe_d, mode, nu, gravity, fixed, out)
+    elif own:  # every argument of the types KernelData.call_own takes
+        out, code = kd.call_own(point, request, bounds, probe_d, mode, nu, gravity, fixed)
     else:
-        out, code = kd.call(point_model, request, bounds, probe_d, mode, nu, gravity, fixed)
+        out, code = kd.call(point, request, bounds, probe_d, mode, nu, gravity, fixed)
     if code != _OK and code != _UNSTABLE:
+        if code == _SINGULAR:
+            return singular_distribution(robot, ctx, kd, meth, out, lo, hi)
         return None
     return kernel_distribution(ctx, kd, meth, out, code, None, mode, nu)
 
 
-__all__ = ["LEAN_METHODS", "distribute_lean", "lean_request", "plain_vector"]
+__all__ = ["LEAN_METHODS", "distribute_lean", "lean_plan", "lean_request", "plain_vector"]

@@ -1,12 +1,13 @@
 """Lean per-stream solver for the control stream's hot path.
 
 :class:`StreamSolver` answers one control cycle with only what a stream reply needs
-(:class:`StreamResult`: tensions, motor torques, status, feasible, action), with one kernel
-call (:mod:`solvers.tension._kernel` through the context's :class:`KernelData`) for the
-redundancy-2 polygon methods (barycenter, sotda_corners, intermediate with the corner form)
-when the wrench is gravity + external wrench − controller force. Same request record, kernel,
-arguments and status rule as :func:`solvers.tension.distribute` (so the same numbers); it
-builds no :class:`Distribution`.
+(:class:`StreamResult`: tensions, motor torques, status, feasible, action) through
+:func:`solvers.tension.hot_path.distribute_lean`, the same lean entry as
+:func:`solvers.tension.distribute` (one kernel call, the same request record, arguments and
+status rule, so the same numbers), for the redundancy-2 polygon methods (barycenter,
+sotda_corners, intermediate with the corner form) when the wrench is gravity + external
+wrench − controller force; the reply's two lists come from the output record in one
+``tolist``.
 
 Every other case returns None and the caller uses :func:`solvers.tension.distribute`: another
 method, a robot without redundancy 2, rate limiting on the context (``max_step`` /
@@ -21,13 +22,10 @@ from typing import Any, NamedTuple
 
 from models.kinematics import GeometricModel
 from models.robot import Robot
-from solvers.tension import _kernel as K
-from solvers.tension import kernel_records as R
 from solvers.tension.continuity import DistributionContext
-from solvers.tension.fast import kernel_data
-from solvers.tension.hot_path import LEAN_METHODS, lean_request
+from solvers.tension.fast import KernelDistribution, kernel_data
+from solvers.tension.hot_path import distribute_lean
 from solvers.tension.result import Status
-from solvers.tension.verdict import VERDICTS
 
 
 class StreamResult(NamedTuple):
@@ -52,9 +50,10 @@ class StreamSolver:
     def __init__(self, robot: Robot, context: DistributionContext) -> None:
         self.robot = robot
         self.context = context
-        self.kd = kernel_data(context) if context.use_kernel else None
-        if self.kd is not None:
-            lay, m = self.kd.layout, self.kd.m
+        kd = kernel_data(context) if context.use_kernel else None
+        self.kd = kd
+        if kd is not None:
+            lay, m = kd.layout, kd.m
             assert lay.torques == lay.tensions + m  # adjacent: one tolist for both
             self.reply_at = slice(lay.tensions, lay.tensions + 2 * m)
             self.m = m
@@ -65,36 +64,21 @@ class StreamSolver:
     ) -> StreamResult | None:
         """One cycle; pose (6,) [m, rad], wrenches (6,) [N, N·m] or None (lists or arrays).
         None: not handled here, use :func:`distribute`."""
-        kd = self.kd
-        ctx = self.context
-        lean = LEAN_METHODS.get(method) if isinstance(method, str) else None
-        if kd is None or lean is None or ctx.robot is not self.robot:
+        if self.kd is None:
             return None
-        mode = lean[1]
-        if mode == K.MODE_IS and not (ctx.so_form == "corners" and 0.0 <= nu < 1.0):
+        d = distribute_lean(self.robot, pose, None, external_wrench, controller_force, method,
+                            nu, direction, model, self.context)
+        if d is None:
             return None
-        if ctx.previous is not None and (ctx.max_step is not None
-                                         or ctx.max_deviation is not None):
-            return None
-        request = lean_request(kd, pose, external_wrench, controller_force)
-        if request is None:
-            return None
-        probe_d = kd.default_probe if mode == K.MODE_BM else kd.probe(direction)
-        bounds, fixed = kd.bounds(ctx.t_min, ctx.t_max)
-        out, code = kd.call(model == "I", request, bounds, probe_d, mode, float(nu), 1, fixed)
-        if code == K.SINGULAR:  # a cable of ~zero length: stop (t_min as the tensions)
-            return StreamResult(bounds[0].tolist(), (bounds[0] * kd.torque).tolist(),
-                                Status.SINGULAR.value, False, "emergency_stop")
-        if code != K.OK and code != K.UNSTABLE:  # the full path decides
-            return None
-        status = Status.UNSTABLE if code == K.UNSTABLE else VERDICTS[int(out[R.O_VERDICT])]
-        reply = out[self.reply_at]  # tensions (m,) then motor torques (m,)
-        feasible = status is Status.FEASIBLE or status is Status.DEGENERATE
-        if feasible:
-            ctx.previous = reply[:self.m]
-        both, m = reply.tolist(), self.m
-        return StreamResult(both[:m], both[m:], status.value, feasible,
-                            "none" if feasible else "emergency_stop")
+        status = d.status
+        feasible = status is _FEASIBLE or status is _DEGENERATE
+        if type(d) is not KernelDistribution:  # a singular pose: t_min, emergency_stop
+            return StreamResult(d.tensions.tolist(), d.motor_torques.tolist(), status.value,
+                                feasible, d.action)
+        both, m = d._record[0][self.reply_at].tolist(), self.m  # tensions then motor torques
+        return StreamResult(both[:m], both[m:], status.value, feasible, d.action)
 
+
+_FEASIBLE, _DEGENERATE = Status.FEASIBLE, Status.DEGENERATE
 
 __all__ = ["StreamResult", "StreamSolver"]

@@ -6,6 +6,7 @@ Every test checks function (status codes, bodies, what a client sees), never a d
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import threading
 import time
@@ -185,7 +186,7 @@ def test_nan_from_a_solver_is_never_null_on_the_wire(
 
     def nan_tensions(*a: Any, **k: Any) -> Any:
         d = real(*a, **k)
-        return type(d)(**{**d.__dict__, "tensions": np.full_like(d.tensions, np.nan)})
+        return dataclasses.replace(d, tensions=np.full_like(d.tensions, np.nan))
 
     monkeypatch.setattr(routes, "distribute", nan_tensions)
     r = tc.post(f"{API}/robots/rowc/distribute", json={"pose": ROWC_POSE})
@@ -371,7 +372,6 @@ def test_undefined_geometry_is_422_naming_the_pose(
         tc: TestClient, monkeypatch: pytest.MonkeyPatch) -> None:
     """A NaN in a numbers-only geometry answer (a cable of zero length has no direction) is a
     422 ``undefined_result`` naming ``pose``, never null in a number field and never a 500."""
-    import dataclasses
 
     import service.routes.kinematics as kin
 

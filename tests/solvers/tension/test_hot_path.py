@@ -136,3 +136,36 @@ def test_a_control_loop_keeps_every_result(name: str, model: str) -> None:
     assert any(e is not None for e in ctx._kernel_data.direct)  # type: ignore[attr-defined]
     for d, snap in kept:
         assert exact(snapshot(d)) == snap
+
+
+def test_a_kernel_result_behaves_as_any_distribution() -> None:
+    """The fields read from the output record on first access are there for every way of
+    reading a dataclass: attributes, dataclasses.replace / asdict, repr, pickle, copy."""
+    import copy
+    import dataclasses
+    import pickle
+
+    from solvers.tension.fast import KernelDistribution
+    from solvers.tension.result import Distribution
+
+    robot = preset("rowc")
+    kw: dict[str, Any] = {"external_wrench": [0, 30, 0, 0, 0, 0], "method": "intermediate",
+                          "nu": 0.5}
+    X = [1.2, 0.35, 0.59, 0.0, 0.0, 0.0]
+    d = distribute(robot, X, context=DistributionContext(robot), **kw)
+    assert type(d) is KernelDistribution
+    assert "motor_torques" not in d.__dict__  # not read yet
+    assert "details" not in d.__dict__
+    expected = exact(snapshot(full_path(robot, X, DistributionContext(robot), **kw)))
+    for other in (pickle.loads(pickle.dumps(d)), copy.copy(d), copy.deepcopy(d),
+                  dataclasses.replace(d), d):
+        assert exact(snapshot(other)) == expected
+    plain = dataclasses.replace(d, message="x")
+    assert isinstance(plain, Distribution)
+    assert plain.message == "x"
+    assert np.array_equal(plain.motor_torques, d.motor_torques)
+    assert set(dataclasses.asdict(d)) == {f.name for f in dataclasses.fields(Distribution)}
+    assert "residual=" in repr(d)
+    assert not hasattr(d, "no_such_field")
+    with pytest.raises(AttributeError):
+        d.no_such_field  # noqa: B018
