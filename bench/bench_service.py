@@ -291,11 +291,16 @@ def main() -> int:
                     help="comma-separated, for every stream phase (default msgpack,json)")
     ap.add_argument("--phases", default="0,1,2,3,4",
                     help="comma-separated phases to run (default all: 0,1,2,3,4)")
+    ap.add_argument("--client-cpus", default=None,
+                    help="CPUs of the controller client of phases 1 and 3, e.g. 1 or 0-1 "
+                         "(default: the stream CPUs under --tuning realtime, else any)")
     args = ap.parse_args()
     cycles = int(args.seconds * args.rate)
     encodings = [e.strip() for e in args.encodings.split(",") if e.strip()]
     phases = {int(p) for p in args.phases.split(",") if p.strip()}
     env, client_cpus = tuning_env(args.tuning)
+    if args.client_cpus is not None:
+        client_cpus = parse_cpus(args.client_cpus)
     env["CDPR_STREAM_ECHO"] = "true"  # the reference of phase 1 (off in production)
 
     with tempfile.TemporaryDirectory() as tmp, LiveServer(Path(tmp) / "bench.sqlite3",

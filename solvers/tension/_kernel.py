@@ -69,8 +69,8 @@ from solvers.tension.kernel_records import (
     O_RESIDUAL,
     O_SCALE,
     O_SO_VALUE,
-    O_STABILITY,
     O_STABLE,
+    O_STABLE_AT,
     O_VERDICT,
     R_BASIC,
     R_FD_STEP,
@@ -480,10 +480,9 @@ def stiffness_affine(W: Array, ln: Array, b: Array, kc: Array, tp: Array, N: Arr
 
 
 @jit
-def displacement(K: Array, l1: float, l2: float, probe: Array, d: Array) -> float:
-    """dᵀ K(λ)⁻¹ δw (NaN if K(λ) is singular)."""
-    A = np.empty((6, 6))
-    x = np.empty((6, 1))
+def displacement(K: Array, l1: float, l2: float, probe: Array, d: Array, A: Array,
+                 x: Array) -> float:
+    """dᵀ K(λ)⁻¹ δw (NaN if K(λ) is singular); A (6, 6) and x (6, 1) are scratch."""
     for r in range(6):
         for c in range(6):
             A[r, c] = K[0, r, c] + l1 * K[1, r, c] + l2 * K[2, r, c]
@@ -497,20 +496,13 @@ def displacement(K: Array, l1: float, l2: float, probe: Array, d: Array) -> floa
 
 
 @jit
-def stiffness_at(K: Array, l1: float, l2: float) -> Array:
-    """The symmetric part of K(λ) = K[0] + λ1 K[1] + λ2 K[2] (6, 6)."""
-    S = np.empty((6, 6))
+def is_stable(K: Array, l1: float, l2: float, S: Array) -> bool:
+    """sym K(λ) positive definite (Cholesky succeeds): elastically stable at λ; S (6, 6) is
+    scratch (it is left holding the factor)."""
     for r in range(6):
         for c in range(6):
             S[r, c] = 0.5 * (K[0, r, c] + l1 * K[1, r, c] + l2 * K[2, r, c]
                              + K[0, c, r] + l1 * K[1, c, r] + l2 * K[2, c, r])
-    return S
-
-
-@jit
-def is_stable(K: Array, l1: float, l2: float) -> bool:
-    """sym K(λ) positive definite (Cholesky succeeds): elastically stable at λ."""
-    S = stiffness_at(K, l1, l2)
     for j in range(6):
         acc = S[j, j]
         for q in range(j):
@@ -525,17 +517,6 @@ def is_stable(K: Array, l1: float, l2: float) -> bool:
                 v -= S[r, q] * S[j, q]
             S[r, j] = v / dj
     return True
-
-
-@jit
-def stability_eigenvalue(K: Array, l1: float, l2: float) -> float:
-    """Smallest eigenvalue of sym K(λ) (``models.stiffness.stability_eigenvalue``)."""
-    S = stiffness_at(K, l1, l2)
-    for r in range(6):
-        for c in range(6):
-            if not math.isfinite(S[r, c]):
-                return math.nan
-    return float(np.linalg.eigvalsh(S)[0])
 
 
 # --- one pose -------------------------------------------------------------------------------
@@ -610,6 +591,8 @@ def core(W: Array, ln: Array, b: Array, w: Array, kc: Array, D: Array, use_d: bo
         l1, l2 = bx, by
         if mode != MODE_BM:
             K = np.empty((3, 6, 6))
+            A = np.empty((6, 6))  # scratch of every displacement / stability test below
+            x = np.empty((6, 1))
             stiffness_affine(W, ln, b, kc, tp, N, D, use_d, Kg, K)
             for q in range(3):
                 for r in range(6):
@@ -621,12 +604,12 @@ def core(W: Array, ln: Array, b: Array, w: Array, kc: Array, D: Array, use_d: bo
             kb = -1
             ka = 0
             for k in range(nv):
-                f = displacement(K, xs[k], ys[k], probe, d)
+                f = displacement(K, xs[k], ys[k], probe, d, A, x)
                 out[lay.corner_values + k] = f
                 if abs(f) < best_any:
                     best_any = abs(f)
                     ka = k
-                if abs(f) < best and is_stable(K, xs[k], ys[k]):
+                if abs(f) < best and is_stable(K, xs[k], ys[k], A):
                     best = abs(f)
                     kb = k
             stable = kb >= 0
@@ -635,7 +618,7 @@ def core(W: Array, ln: Array, b: Array, w: Array, kc: Array, D: Array, use_d: bo
                 kb = ka
             out[O_CORNER] = kb
             out[O_SO_VALUE] = out[lay.corner_values + kb]
-            out[O_BM_VALUE] = displacement(K, bx, by, probe, d)
+            out[O_BM_VALUE] = displacement(K, bx, by, probe, d, A, x)
             out[lay.so_lambda] = xs[kb]
             out[lay.so_lambda + 1] = ys[kb]
             if mode == MODE_SO:
@@ -644,10 +627,12 @@ def core(W: Array, ln: Array, b: Array, w: Array, kc: Array, D: Array, use_d: bo
             else:
                 l1 = bx + nu * (xs[kb] - bx)
                 l2 = by + nu * (ys[kb] - by)
-                out[O_DISPLACEMENT] = displacement(K, l1, l2, probe, d)
-            eig = stability_eigenvalue(K, l1, l2)
-            out[O_STABILITY] = eig
-            if not stable or not eig > 0.0:
+                out[O_DISPLACEMENT] = displacement(K, l1, l2, probe, d, A, x)
+            # elastic stability at λ: sym K(λ) positive definite (Cholesky, the corners' test);
+            # its smallest eigenvalue (a LAPACK call) is left to the record's reader
+            stable_at = is_stable(K, l1, l2, A)
+            out[O_STABLE_AT] = 1.0 if stable_at else 0.0
+            if not stable or not stable_at:
                 code = UNSTABLE
         out[lay.lam] = l1
         out[lay.lam + 1] = l2
@@ -957,4 +942,4 @@ __all__ = ["EMPTY", "FALLBACK", "INVALID", "KINDS", "MODE_BM", "MODE_IS", "MODE_
            "SINGULAR", "UNSTABLE", "batch_one", "batch_parallel", "batch_serial", "centroid",
            "core", "cycle_point", "cycle_pulleys", "is_stable", "length_tolerance",
            "output_layout", "robot_layout", "rotation", "short_cable_tolerance",
-           "stability_eigenvalue", "verdict_code", "wrench_point", "wrench_pulleys"]
+           "verdict_code", "wrench_point", "wrench_pulleys"]

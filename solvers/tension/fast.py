@@ -231,6 +231,18 @@ def kernel_polygon(out: Array, lay: R.OutputLayout, m: int) -> Polygon:
                    K.KINDS[int(out[R.O_KIND])])  # type: ignore[arg-type]
 
 
+def record_stability(out: Array, lay: R.OutputLayout, l1: float, l2: float) -> float:
+    """Smallest eigenvalue of sym K(λ) [N/m, N·m/rad] from the record's K(λ) = K[0] + λ1 K[1]
+    + λ2 K[2] (the sum in the kernel's ``stiffness_at`` order; NaN if not finite). The kernel
+    decides stability by Cholesky (``O_STABLE_AT``); this value is the diagnostic."""
+    Ks = out[lay.stiffness:lay.corner_values].reshape(3, 6, 6)
+    K0, K1, K2 = Ks[0], Ks[1], Ks[2]
+    S = 0.5 * (K0 + l1 * K1 + l2 * K2 + K0.T + l1 * K1.T + l2 * K2.T)
+    if not np.all(np.isfinite(S)):
+        return float("nan")
+    return float(np.linalg.eigvalsh(S)[0])
+
+
 def kernel_details(out: Array, lay: R.OutputLayout, m: int, mode: int,
                    nu: float) -> dict[str, Any]:
     """``Distribution.details`` of a kernel result with code OK or UNSTABLE, without rate
@@ -241,11 +253,13 @@ def kernel_details(out: Array, lay: R.OutputLayout, m: int, mode: int,
     if mode != K.MODE_BM:
         so = out[lay.so_lambda:lay.so_lambda + 2]
         so_stable = bool(out[R.O_STABLE] != 0.0)
-        eig = float(out[R.O_STABILITY])
         details.update(so_lambda=so, so_displacement=float(out[R.O_SO_VALUE]),
                        so_evaluations=int(out[R.O_NV]), so_form="corners", so_stable=so_stable,
-                       nu=nu if mode == K.MODE_IS else 1.0, stable=so_stable and eig > 0.0,
-                       stability_eigenvalue=eig, bm_displacement=float(out[R.O_BM_VALUE]),
+                       nu=nu if mode == K.MODE_IS else 1.0,
+                       stable=so_stable and bool(out[R.O_STABLE_AT] != 0.0),
+                       stability_eigenvalue=record_stability(out, lay, float(lam[0]),
+                                                             float(lam[1])),
+                       bm_displacement=float(out[R.O_BM_VALUE]),
                        displacement=float(out[R.O_DISPLACEMENT]))
         if mode == K.MODE_SO:
             lam = so
@@ -494,5 +508,5 @@ def warmup(parallel: bool = False) -> dict[str, float]:
 
 __all__ = ["MODES", "UNSTABLE_MESSAGE", "KernelData", "KernelDistribution", "batch",
            "kernel_array", "kernel_data", "kernel_details", "kernel_distribution",
-           "singular_distribution",
+           "record_stability", "singular_distribution",
            "kernel_polygon", "kernel_request", "polygon_fast", "warmup"]

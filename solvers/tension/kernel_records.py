@@ -97,9 +97,11 @@ def pack_robot(exit_points: Array, anchors: Array, stiffness: Array, dead_length
 #: header: kernel code (OK, EMPTY, ...), verdict code (solvers.tension.verdict, OK only, else
 #: −1), polygon kind (KIND_*), corner count, SOTDA corner index, 1 if that corner is stable,
 #: polygon area, |displacement| at the SO corner and at BM, displacement at λ, ‖W t + w‖∞,
-#: its scale, margins to t_min / t_max, smallest eigenvalue of sym K(λ) (SO modes)
+#: its scale, margins to t_min / t_max, 1 if sym K(λ) at the selection is positive definite
+#: (SO modes; its smallest eigenvalue is computed from the record's K by its reader,
+#: ``fast.kernel_details``)
 (O_CODE, O_VERDICT, O_KIND, O_NV, O_CORNER, O_STABLE, O_AREA, O_SO_VALUE, O_BM_VALUE,
- O_DISPLACEMENT, O_RESIDUAL, O_SCALE, O_MARGIN_MIN, O_MARGIN_MAX, O_STABILITY) = range(15)
+ O_DISPLACEMENT, O_RESIDUAL, O_SCALE, O_MARGIN_MIN, O_MARGIN_MAX, O_STABLE_AT) = range(15)
 N_HEADER = 15
 
 
@@ -150,7 +152,7 @@ def output_layout(m: int) -> OutputLayout:
 
 __all__ = ["IN_CONTROLLER", "IN_POSE", "IN_WRENCH", "MAX_MAGNITUDE", "N_HEADER", "O_AREA",
            "O_BM_VALUE", "O_CODE", "O_CORNER", "O_DISPLACEMENT", "O_KIND", "O_MARGIN_MAX",
-           "O_MARGIN_MIN", "O_NV", "O_RESIDUAL", "O_SCALE", "O_SO_VALUE", "O_STABILITY",
+           "O_MARGIN_MIN", "O_NV", "O_RESIDUAL", "O_SCALE", "O_SO_VALUE", "O_STABLE_AT",
            "O_STABLE", "O_VERDICT", "REQUEST_SIZE", "ROBOT_HEADER", "R_BASIC", "R_FD_STEP",
            "R_GRAVITY", "R_J1", "R_J2", "R_M", "R_WEIGHT", "OutputLayout", "RobotLayout",
            "output_layout", "pack_robot", "robot_layout"]
