@@ -94,6 +94,16 @@ def lean_plan(kd: KernelData, method: Any, model: Any) -> tuple[Method, int, boo
 _NO_PLAN = object()
 
 
+def declines(ctx: DistributionContext, mode: int, nu: float) -> bool:
+    """The lean path leaves this cycle to the full path: intermediate with ν outside [0, 1)
+    or another SOTDA form than the corners, or a rate-limited context with previous tensions
+    (``fast.polygon_fast`` applies the continuity rule)."""
+    if mode == _IS and not (ctx.so_form == "corners" and 0.0 <= nu < 1.0):
+        return True
+    return ctx.previous is not None and (ctx.max_step is not None
+                                         or ctx.max_deviation is not None)
+
+
 def distribute_lean(
     robot: Robot, pose: Any, wrench: Any, external_wrench: Any, controller_force: Any,
     method: Any, nu: Any, direction: Any, model: Any, ctx: DistributionContext,
@@ -119,10 +129,8 @@ def distribute_lean(
         if type(nu) is not int:
             return None
         nu = float(nu)
-    if mode == _IS and not (ctx.so_form == "corners" and 0.0 <= nu < 1.0):
+    if declines(ctx, mode, nu):
         return None
-    if ctx.previous is not None and (ctx.max_step is not None or ctx.max_deviation is not None):
-        return None  # rate limited: fast.polygon_fast (continuity) decides
     if mode == _BM:
         probe_d = kd.default_probe
     elif direction is kd._last_dir:  # KernelData.probe, its identity cache checked here
@@ -173,4 +181,5 @@ def distribute_lean(
     return kernel_distribution(ctx, kd, meth, out, code, None, mode, nu)
 
 
-__all__ = ["LEAN_METHODS", "distribute_lean", "lean_plan", "lean_request", "plain_vector"]
+__all__ = ["LEAN_METHODS", "declines", "distribute_lean", "lean_plan", "lean_request",
+           "plain_vector"]

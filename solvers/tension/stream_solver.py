@@ -1,13 +1,17 @@
 """Lean per-stream solver for the control stream's hot path.
 
 :class:`StreamSolver` answers one control cycle with only what a stream reply needs
-(:class:`StreamResult`: tensions, motor torques, status, feasible, action) through
-:func:`solvers.tension.hot_path.distribute_lean`, the same lean entry as
-:func:`solvers.tension.distribute` (one kernel call, the same request record, arguments and
-status rule, so the same numbers), for the redundancy-2 polygon methods (barycenter,
-sotda_corners, intermediate with the corner form) when the wrench is gravity + external
-wrench − controller force; the reply's two lists come from the output record in one
-``tolist``.
+(:class:`StreamResult`: tensions, motor torques, status, feasible, action), with one kernel
+call (:mod:`solvers.tension._kernel` through the context's :class:`KernelData`) for the
+redundancy-2 polygon methods (barycenter, sotda_corners, intermediate with the corner form)
+when the wrench is gravity + external wrench − controller force. A stream's method, ν,
+direction and model are fixed when it opens, so what they decide (the plan, the probe) is
+prepared once (:meth:`StreamSolver.solve` checks that it is handed the same objects); per
+message it copies the request, calls the kernel's compiled entry point and reads the reply
+from the output record, building no :class:`Distribution`. Same request record, kernel,
+arguments and rules as :func:`solvers.tension.hot_path.distribute_lean` (``lean_plan``,
+``declines``, the verdict table), so the same numbers (tests/solvers/tension/
+test_kernel_golden.py, test_hot_path.py).
 
 Every other case returns None and the caller uses :func:`solvers.tension.distribute`: another
 method, a robot without redundancy 2, rate limiting on the context (``max_step`` /
@@ -20,12 +24,18 @@ from __future__ import annotations
 
 from typing import Any, NamedTuple
 
+import numpy as np
+
+from models.errors import InvalidInputError
 from models.kinematics import GeometricModel
 from models.robot import Robot
+from solvers.tension import _kernel as K
+from solvers.tension import kernel_records as R
 from solvers.tension.continuity import DistributionContext
-from solvers.tension.fast import KernelDistribution, kernel_data
-from solvers.tension.hot_path import distribute_lean
+from solvers.tension.fast import kernel_data
+from solvers.tension.hot_path import declines, lean_plan
 from solvers.tension.result import Status
+from solvers.tension.verdict import VERDICT_ACTIONS, VERDICTS
 
 
 class StreamResult(NamedTuple):
@@ -36,6 +46,15 @@ class StreamResult(NamedTuple):
     status: str  # a Status value
     feasible: bool  # the tensions may be applied (feasible / degenerate)
     action: str  # "none" | "emergency_stop"
+
+
+#: per verdict code (verdict.VERDICTS): (status value, feasible, action)
+_REPLY_BY_VERDICT = tuple((s.value, a == "none", a) for s, a in zip(VERDICTS, VERDICT_ACTIONS,
+                                                                    strict=True))
+_UNSTABLE = (Status.UNSTABLE.value, False, "emergency_stop")
+_OK, _CODE_UNSTABLE, _SINGULAR = K.OK, K.UNSTABLE, K.SINGULAR
+_O_VERDICT = R.O_VERDICT
+_empty = np.empty
 
 
 class StreamSolver:
@@ -52,11 +71,31 @@ class StreamSolver:
         self.context = context
         kd = kernel_data(context) if context.use_kernel else None
         self.kd = kd
+        #: (method, nu, direction, model) as handed in, then (mode, point model, probe, ν)
+        self._prepared: tuple[Any, ...] | None = None
         if kd is not None:
             lay, m = kd.layout, kd.m
             assert lay.torques == lay.tensions + m  # adjacent: one tolist for both
             self.reply_at = slice(lay.tensions, lay.tensions + 2 * m)
+            self.tensions_at = slice(lay.tensions, lay.tensions + m)
             self.m = m
+
+    def _prepare(self, method: Any, nu: Any, direction: Any,
+                 model: Any) -> tuple[Any, ...] | None:
+        """What a (method, ν, direction, model) decides, kept for the next calls (None: not
+        a lean stream; the full path answers, and names a bad argument)."""
+        assert self.kd is not None
+        plan = lean_plan(self.kd, method, model)
+        if plan is None or type(nu) not in (float, int):
+            return None
+        mode, point = plan[1], plan[2]
+        try:
+            probe_d = self.kd.default_probe if mode == K.MODE_BM else self.kd.probe(direction)
+        except (InvalidInputError, TypeError, ValueError):  # the full path reports it
+            return None
+        prepared = (method, nu, direction, model, mode, point, probe_d, float(nu))
+        self._prepared = prepared
+        return prepared
 
     def solve(
         self, pose: Any, external_wrench: Any, controller_force: Any, method: Any,
@@ -64,21 +103,42 @@ class StreamSolver:
     ) -> StreamResult | None:
         """One cycle; pose (6,) [m, rad], wrenches (6,) [N, N·m] or None (lists or arrays).
         None: not handled here, use :func:`distribute`."""
-        if self.kd is None:
+        kd = self.kd
+        if kd is None:
             return None
-        d = distribute_lean(self.robot, pose, None, external_wrench, controller_force, method,
-                            nu, direction, model, self.context)
-        if d is None:
+        ctx = self.context
+        p = self._prepared
+        if p is None or p[0] is not method or p[1] is not nu or p[2] is not direction \
+                or p[3] is not model:
+            p = self._prepare(method, nu, direction, model)
+            if p is None:
+                return None
+        mode, point, probe_d, nu_f = p[4], p[5], p[6], p[7]
+        if ctx.robot is not self.robot or not ctx.use_kernel or declines(ctx, mode, nu_f):
             return None
-        status = d.status
-        feasible = status is _FEASIBLE or status is _DEGENERATE
-        if type(d) is not KernelDistribution:  # a singular pose: t_min, emergency_stop
-            return StreamResult(d.tensions.tolist(), d.motor_torques.tolist(), status.value,
-                                feasible, d.action)
-        both, m = d._record[0][self.reply_at].tolist(), self.m  # tensions then motor torques
-        return StreamResult(both[:m], both[m:], status.value, feasible, d.action)
+        request = kd.fill_request(pose, external_wrench, controller_force)
+        if request is None:
+            return None
+        bounds, fixed = kd.bounds(ctx.t_min, ctx.t_max)
+        direct = kd.direct[point]
+        if direct is None:  # the first call: KernelData.call_own finds the entry point
+            out, code = kd.call_own(point, request, bounds, probe_d, mode, nu_f, 1, fixed)
+        else:
+            out = _empty(kd.size)
+            code = direct(kd.robot, request, bounds, probe_d, mode, nu_f, 1, fixed, out)
+        if code == _OK:
+            status, feasible, action = _REPLY_BY_VERDICT[int(out.item(_O_VERDICT))]
+        elif code == _CODE_UNSTABLE:
+            status, feasible, action = _UNSTABLE
+        elif code == _SINGULAR:  # a cable of ~zero length: stop (t_min as the tensions)
+            return StreamResult(bounds[0].tolist(), (bounds[0] * kd.torque).tolist(),
+                                Status.SINGULAR.value, False, "emergency_stop")
+        else:  # the full path decides
+            return None
+        if feasible:
+            ctx.previous = out[self.tensions_at]
+        both, m = out[self.reply_at].tolist(), self.m  # tensions (m,) then motor torques (m,)
+        return StreamResult(both[:m], both[m:], status, feasible, action)
 
-
-_FEASIBLE, _DEGENERATE = Status.FEASIBLE, Status.DEGENERATE
 
 __all__ = ["StreamResult", "StreamSolver"]
