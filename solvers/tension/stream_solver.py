@@ -49,9 +49,9 @@ class StreamResult(NamedTuple):
 
 
 #: per verdict code (verdict.VERDICTS): (status value, feasible, action)
-_REPLY_BY_VERDICT = tuple((s.value, a == "none", a) for s, a in zip(VERDICTS, VERDICT_ACTIONS,
-                                                                    strict=True))
-_UNSTABLE = (Status.UNSTABLE.value, False, "emergency_stop")
+_REPLY_BY_VERDICT: tuple[tuple[str, bool, str], ...] = tuple(
+    (s.value, a == "none", str(a)) for s, a in zip(VERDICTS, VERDICT_ACTIONS, strict=True))
+_UNSTABLE: tuple[str, bool, str] = (Status.UNSTABLE.value, False, "emergency_stop")
 _OK, _CODE_UNSTABLE, _SINGULAR = K.OK, K.UNSTABLE, K.SINGULAR
 _O_VERDICT = R.O_VERDICT
 _empty = np.empty
