@@ -17,8 +17,9 @@ Same method as the Python reference path (:mod:`solvers.tension.polygon`, ``sotd
 4. SOTDA corners: K(λ) = K_0 + λ_1 K_1 + λ_2 K_2 with K_0 = K_p + K_g + K_a(t_p),
    K_j = K_a(N[:, j]) (per-cable closed form for model I; for model II K_a(c) = −Σ_j (∂W/∂X_j) c
    from central differences of W), one 6×6 solve per corner and at the barycenter; only corners
-   where sym K(λ) is positive definite (Cholesky) are eligible, and the smallest eigenvalue
-   of sym K at the result is reported (``UNSTABLE`` when no stable choice exists);
+   where sym K(λ) is positive definite (Cholesky) are eligible, and the result is tested the
+   same way (``UNSTABLE`` when no stable choice exists; its smallest eigenvalue, a LAPACK
+   call, is computed from the record's K by the reader: ``fast.record_stability``);
 5. λ = BM, SO or BM + ν (SO − BM), t, ‖W t + w‖∞, the bound margins and the verdict
    (``solvers.tension.verdict``, compiled) — the ``finish`` fields.
 

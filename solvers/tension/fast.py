@@ -17,8 +17,10 @@ Poses with an anchor on a swivel axis go to the reference path.
 The kernel checks every cable length it computes against the length tolerance of
 ``models.kinematics`` (SINGULAR: an anchor on its exit point, answered with t_min and
 ``emergency_stop``, no linear algebra on an undefined W), picks the SOTDA corner among the
-elastically stable ones (Cholesky of sym K) and reports the smallest eigenvalue of sym K at
-the result (UNSTABLE when no stable choice exists); statuses come from
+elastically stable ones (Cholesky of sym K) and tests the result the same way (UNSTABLE
+when no stable choice exists; the smallest eigenvalue of sym K at the result, a diagnostic in
+``details``, is computed from the record's K when the details are read,
+:func:`record_stability`); statuses come from
 ``solvers.tension.verdict``, the same rule as the reference path (compiled in the kernel).
 
 The kernel's inputs and outputs are the records of :mod:`solvers.tension.kernel_records`:
