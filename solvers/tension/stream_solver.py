@@ -94,7 +94,9 @@ class StreamSolver:
         except (InvalidInputError, TypeError, ValueError):  # the full path reports it
             return None
         prepared = (method, nu, direction, model, mode, point, probe_d, float(nu))
-        self._prepared = prepared
+        # kept for the next calls when its arguments are immutable (their identity is their
+        # value: a list direction could be changed in place)
+        self._prepared = prepared if type(direction) is tuple else None
         return prepared
 
     def solve(

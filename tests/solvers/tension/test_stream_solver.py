@@ -65,3 +65,43 @@ def test_lean_path_declines_what_it_does_not_cover() -> None:
     infeasible = StreamSolver(robot, DistributionContext(robot)).solve(
         X, [0, 5000, 0, 0, 0, 0], None, Method.BARYCENTER, 0.0, DIRECTION, "I")
     assert infeasible is None  # empty polygon: distribute builds the reply
+
+
+def test_prepared_session_follows_its_arguments_and_the_context() -> None:
+    """What a stream prepares once (plan, probe) follows the arguments it is handed: other
+    method / ν / direction / model objects give distribute's answer for those; a context
+    switched to another SOTDA form or to rate limiting after the first call is declined."""
+    robot = preset("romp")
+    X = np.asarray(robot.home_pose, dtype=float).tolist()
+    ctx_a, ctx_b = DistributionContext(robot), DistributionContext(robot)
+    lean = StreamSolver(robot, ctx_b)
+    calls = [(Method.INTERMEDIATE, 0.5, DIRECTION, "I"),
+             (Method.INTERMEDIATE, 0.25, DIRECTION, "I"),
+             (Method.SOTDA_CORNERS, 0.25, (1.0, 0.0, 0.0, 0.0, 0.0, 0.0), "I"),
+             ("barycenter", 0, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0], "II"),
+             (Method.INTERMEDIATE, 0.5, DIRECTION, "II")]
+    for method, nu, direction, model in calls * 2:
+        ref = distribute(robot, X, method=method, nu=nu, direction=direction, model=model,
+                         context=ctx_a)
+        r = lean.solve(X, None, None, method, nu, direction, model)
+        assert r is not None
+        assert np.array_equal(r.tensions, ref.tensions)
+        assert (r.status, r.action) == (ref.status.value, ref.action)
+    moved = [0.0, 1.0, 0.0, 0.0, 0.0, 0.0]  # a list changed in place between two calls
+    seen = []
+    for axis in (1, 0, 2):
+        moved[:3] = [0.0, 0.0, 0.0]
+        moved[axis] = 1.0
+        ref = distribute(robot, X, method="sotda_corners", direction=moved, context=ctx_a)
+        r = lean.solve(X, None, None, "sotda_corners", 0.0, moved, "I")
+        assert r is not None
+        assert np.array_equal(r.tensions, ref.tensions)
+        seen.append(tuple(r.tensions))
+    assert len(set(seen)) > 1  # the directions choose different corners here
+    assert lean.solve(X, None, None, Method.SOTDA_CORNERS, 0.5, (0.0,) * 6, "I") is None
+    assert lean.solve(X, None, None, Method.INTERMEDIATE, 1.5, DIRECTION, "I") is None
+    ctx_b.so_form = "exact"
+    assert lean.solve(X, None, None, Method.INTERMEDIATE, 0.5, DIRECTION, "I") is None
+    assert lean.solve(X, None, None, Method.BARYCENTER, 0.5, DIRECTION, "I") is not None
+    ctx_b.max_step = 1.0  # rate limited from now on (previous tensions exist)
+    assert lean.solve(X, None, None, Method.BARYCENTER, 0.5, DIRECTION, "I") is None
