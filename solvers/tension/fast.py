@@ -235,7 +235,7 @@ def kernel_polygon(out: Array, lay: R.OutputLayout, m: int) -> Polygon:
 
 def record_stability(out: Array, lay: R.OutputLayout, l1: float, l2: float) -> float:
     """Smallest eigenvalue of sym K(λ) [N/m, N·m/rad] from the record's K(λ) = K[0] + λ1 K[1]
-    + λ2 K[2] (the sum in the kernel's ``stiffness_at`` order; NaN if not finite). The kernel
+    + λ2 K[2] (summed in the order of the kernel's ``is_stable``; NaN if not finite). The kernel
     decides stability by Cholesky (``O_STABLE_AT``); this value is the diagnostic."""
     Ks = out[lay.stiffness:lay.corner_values].reshape(3, 6, 6)
     K0, K1, K2 = Ks[0], Ks[1], Ks[2]

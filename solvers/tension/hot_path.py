@@ -64,34 +64,19 @@ def plain_vector(a: Any) -> bool:
             and a.flags.c_contiguous and a.flags.writeable)
 
 
-def lean_request(kd: KernelData, pose: Any, wrench: Any, controller_force: Any) -> Any:
-    """The request record for the kernel: the pose itself when it is the whole request and a
-    plain vector, else the context's buffer filled (``KernelData.fill_request``; None: a part
-    is not 6 numbers)."""
-    if wrench is None and controller_force is None and plain_vector(pose):
-        return pose
-    return kd.fill_request(pose, wrench, controller_force)
-
-
 def lean_plan(kd: KernelData, method: Any, model: Any) -> tuple[Method, int, bool] | None:
-    """(Method, kernel mode, kernel point model) for a kernel method and geometric model, kept
-    in ``kd.plans`` (None: not a lean pair; kept as such)."""
+    """(Method, kernel mode, kernel point model) for a kernel method and geometric model,
+    stored in ``kd.plans`` for the next calls (None: not a lean pair; stored as such)."""
+    lean = LEAN_METHODS.get(method) if isinstance(method, str) else None
+    plan = None
+    if lean is not None and type(model) is str and (model == "I" or model == "II"):
+        plan = (lean[0], lean[1], model == "I" or kd.point)
     try:
-        key = (method, model)
-        plan = kd.plans.get(key, _NO_PLAN)
-    except TypeError:  # an unhashable argument: the full path names it
-        return None
-    if plan is _NO_PLAN:
-        lean = LEAN_METHODS.get(method) if isinstance(method, str) else None
-        plan = None
-        if lean is not None and (model == "I" or model == "II") and type(model) is str:
-            plan = (lean[0], lean[1], model == "I" or kd.point)
         if len(kd.plans) < 64:
-            kd.plans[key] = plan
-    return plan  # type: ignore[return-value]
-
-
-_NO_PLAN = object()
+            kd.plans[method, model] = plan
+    except TypeError:  # an unhashable argument: the full path names it
+        pass
+    return plan
 
 
 def declines(ctx: DistributionContext, mode: int, nu: float) -> bool:
@@ -181,5 +166,4 @@ def distribute_lean(
     return kernel_distribution(ctx, kd, meth, out, code, None, mode, nu)
 
 
-__all__ = ["LEAN_METHODS", "declines", "distribute_lean", "lean_plan", "lean_request",
-           "plain_vector"]
+__all__ = ["LEAN_METHODS", "declines", "distribute_lean", "lean_plan", "plain_vector"]

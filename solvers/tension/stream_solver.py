@@ -24,8 +24,6 @@ from __future__ import annotations
 
 from typing import Any, NamedTuple
 
-import numpy as np
-
 from models.errors import InvalidInputError
 from models.kinematics import GeometricModel
 from models.robot import Robot
@@ -54,7 +52,6 @@ _REPLY_BY_VERDICT: tuple[tuple[str, bool, str], ...] = tuple(
 _UNSTABLE: tuple[str, bool, str] = (Status.UNSTABLE.value, False, "emergency_stop")
 _OK, _CODE_UNSTABLE, _SINGULAR = K.OK, K.UNSTABLE, K.SINGULAR
 _O_VERDICT = R.O_VERDICT
-_empty = np.empty
 
 
 class StreamSolver:
@@ -77,7 +74,6 @@ class StreamSolver:
             lay, m = kd.layout, kd.m
             assert lay.torques == lay.tensions + m  # adjacent: one tolist for both
             self.reply_at = slice(lay.tensions, lay.tensions + 2 * m)
-            self.tensions_at = slice(lay.tensions, lay.tensions + m)
             self.m = m
 
     def _prepare(self, method: Any, nu: Any, direction: Any,
@@ -122,12 +118,7 @@ class StreamSolver:
         if request is None:
             return None
         bounds, fixed = kd.bounds(ctx.t_min, ctx.t_max)
-        direct = kd.direct[point]
-        if direct is None:  # the first call: KernelData.call_own finds the entry point
-            out, code = kd.call_own(point, request, bounds, probe_d, mode, nu_f, 1, fixed)
-        else:
-            out = _empty(kd.size)
-            code = direct(kd.robot, request, bounds, probe_d, mode, nu_f, 1, fixed, out)
+        out, code = kd.call_own(point, request, bounds, probe_d, mode, nu_f, 1, fixed)
         if code == _OK:
             status, feasible, action = _REPLY_BY_VERDICT[int(out.item(_O_VERDICT))]
         elif code == _CODE_UNSTABLE:
@@ -138,7 +129,7 @@ class StreamSolver:
         else:  # the full path decides
             return None
         if feasible:
-            ctx.previous = out[self.tensions_at]
+            ctx.previous = out[kd.fields[0]]
         both, m = out[self.reply_at].tolist(), self.m  # tensions (m,) then motor torques (m,)
         return StreamResult(both[:m], both[m:], status, feasible, action)
 
