@@ -62,6 +62,12 @@ Wrench = Annotated[
     Field(min_length=6, max_length=6,
           description=f"[fx, fy, fz] N, [mx, my, mz] N·m, base frame, |.| ≤ {MAX_WRENCH:g}"),
 ]
+Direction = Annotated[
+    list[Annotated[float, bounded(MAX_WRENCH)]],
+    Field(min_length=6, max_length=6,
+          description="SOTDA probe direction δw = [fx, fy, fz] N, [mx, my, mz] N·m (twist space "
+                      f"for the objective), |.| ≤ {MAX_WRENCH:g}, not all zero"),
+]
 Twist = Annotated[
     list[Annotated[float, bounded(MAX_TWIST)]],
     Field(min_length=6, max_length=6, description=f"[ṗ m/s, ω rad/s], |.| ≤ {MAX_TWIST:g}"),

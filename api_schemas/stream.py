@@ -13,7 +13,15 @@ from typing import Literal
 
 from pydantic import BaseModel, Field
 
-from api_schemas.common import Acceleration, GeometricModel, Pose, Twist, Vector6, WireModel, Wrench
+from api_schemas.common import (
+    Acceleration,
+    Direction,
+    GeometricModel,
+    Pose,
+    Twist,
+    WireModel,
+    Wrench,
+)
 
 #: close codes of a refused stream (accepted, then closed at once with a reason)
 CLOSE_POLICY = 1008  # bad or missing token, cross-origin page, invalid session parameter
@@ -35,7 +43,7 @@ class StreamMessage(WireModel):
     controller_force: Wrench | None = Field(default=None, description="f_c [N, N·m]")
     method: str | None = Field(default=None, description="distribution method (default: session's)")
     nu: float | None = Field(default=None, ge=0.0, lt=1.0, description="ν for the IS method")
-    direction: Vector6 | None = Field(default=None, description="SOTDA direction d")
+    direction: Direction | None = Field(default=None, description="SOTDA direction d")
     model: GeometricModel | None = None
 
 

@@ -8,12 +8,12 @@ from pydantic import BaseModel, Field, model_validator
 
 from api_schemas.common import (
     Acceleration,
+    Direction,
     GeometricModel,
     Matrix,
     Pose,
     Tensions,
     Twist,
-    Vector6,
     WireModel,
     Wrench,
 )
@@ -54,7 +54,7 @@ class WrenchInputs(WireModel):
 class DistributionRequest(WrenchInputs):
     method: DistributionMethod = "barycenter"
     nu: float = Field(default=0.0, ge=0.0, lt=1.0, description="ν of the intermediate solution")
-    direction: Vector6 = Field(default=[0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
+    direction: Direction = Field(default=[0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
                                description="SOTDA direction d (twist space)")
     reference: Tensions | None = Field(default=None, description="t_ref for qp_reference [N]")
 
@@ -81,7 +81,7 @@ class DistributionResponse(BaseModel):
 
 class PolygonRequest(WrenchInputs):
     nu: float = Field(default=0.5, ge=0.0, lt=1.0, description="ν for IS = BM + ν (SO − BM)")
-    direction: Vector6 = Field(default=[0.0, 1.0, 0.0, 0.0, 0.0, 0.0], description="SOTDA d")
+    direction: Direction = Field(default=[0.0, 1.0, 0.0, 0.0, 0.0, 0.0], description="SOTDA d")
     sotda: Literal["sotda_corners", "sotda_exact", "sotda_grid"] = "sotda_corners"
 
 

@@ -22,6 +22,10 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
+class _PortTaken(RuntimeError):
+    """The server could not bind its port (another process had it)."""
+
+
 class LiveServer:
     """``with LiveServer(db_path, token=...) as srv: srv.url`` — starts ``service.server``."""
 
@@ -29,6 +33,7 @@ class LiveServer:
                  env: dict[str, str] | None = None, startup_timeout: float = 180.0) -> None:
         self.db_path = Path(db_path)
         self.token = token
+        self._own_port = port is None  # a port we chose may be retaken: retried (start)
         self.port = port or free_port()
         self.extra_env = env or {}
         self.startup_timeout = startup_timeout
@@ -40,6 +45,18 @@ class LiveServer:
         return f"http://127.0.0.1:{self.port}"
 
     def start(self) -> LiveServer:
+        """Start the server and wait until /ready answers 200. A port chosen here that another
+        process binds first (parallel test workers) is replaced by a new one, up to 3 times."""
+        for attempt in range(3):
+            try:
+                return self._start_once()
+            except _PortTaken:
+                if not self._own_port or attempt == 2:
+                    raise
+                self.port = free_port()
+        raise AssertionError("unreachable")
+
+    def _start_once(self) -> LiveServer:
         env = dict(os.environ)
         env.update({"CDPR_DB_PATH": str(self.db_path), "CDPR_HOST": "127.0.0.1",
                     "CDPR_PORT": str(self.port), "CDPR_LOG_LEVEL": "warning",
@@ -52,13 +69,18 @@ class LiveServer:
         root = Path(__file__).resolve().parent.parent
         env["PYTHONPATH"] = str(root) + os.pathsep + env.get("PYTHONPATH", "")
         self._log = open(self.log_path, "ab")  # noqa: SIM115
+        offset = self._log.tell()  # this start's lines only
         self.proc = subprocess.Popen([sys.executable, "-m", "service.server"], env=env,
                                      stdout=self._log, stderr=subprocess.STDOUT, cwd=root)
         deadline = time.monotonic() + self.startup_timeout
         while time.monotonic() < deadline:
             if self.proc.poll() is not None:
-                raise RuntimeError(f"server exited with {self.proc.returncode}: "
-                                   f"{self.log_path.read_text(errors='replace')[-2000:]}")
+                self._log.close()
+                with open(self.log_path, "rb") as f:
+                    f.seek(offset)
+                    tail = f.read().decode(errors="replace")[-2000:]
+                error = _PortTaken if "address already in use" in tail.lower() else RuntimeError
+                raise error(f"server exited with {self.proc.returncode}: {tail}")
             try:
                 with urllib.request.urlopen(self.url + "/api/v1/ready", timeout=1) as r:
                     if r.status == 200:

@@ -35,7 +35,7 @@ def executor(args: argparse.Namespace) -> Iterator[Any]:
         from distributed import Client, LocalCluster
 
         with LocalCluster(n_workers=args.local, threads_per_worker=1, processes=True,
-                          dashboard_address=None) as cluster, Client(cluster) as client:
+                          dashboard_address=":0") as cluster, Client(cluster) as client:
             yield DaskExecutor(client=client, task_poses=32_768, retries=2)
     else:
         yield "serial"

@@ -157,8 +157,7 @@ def cable_geometry(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I
     if model == "I" or not robot.has_pulleys:
         vec = A - X[..., None, :3] - anchors  # differences, never expanded squares
         lengths = np.sqrt(np.einsum("...ij,...ij->...i", vec, vec))
-        with np.errstate(divide="ignore", invalid="ignore"):  # zero length: undefined column
-            u = vec / lengths[..., None]
+        u = _unit(vec, lengths)
         exit_points = np.broadcast_to(A, B.shape)
         return CableGeometry(lengths, lengths, np.zeros_like(lengths), u, exit_points, anchors, R)
     if model != "II":
@@ -189,8 +188,16 @@ def _pulley_geometry(robot: Robot, B: Array, anchors: Array, R: Array) -> CableG
     free = np.sqrt(np.maximum(D * D - r * r, 0.0))
     wrap = r * np.mod(np.pi - phi, 2.0 * np.pi)
     vec = tangent - B
-    u = vec / free[..., None]
+    u = _unit(vec, free)
     return CableGeometry(free + wrap, free, wrap, u, tangent, anchors, R)
+
+
+def _unit(vec: Array, length: Array) -> Array:
+    """vec / length (..., m, 3); NaN where the length is 0 (an anchor on its exit point or, in
+    model II, on its sheave: the column is undefined), never ±inf, so what is computed from
+    it (W's moments) stays NaN without an invalid operation on infinities."""
+    ok = length > 0.0
+    return np.where(ok[..., None], vec / np.where(ok, length, 1.0)[..., None], np.nan)
 
 
 def wrench_from_geometry(geom: CableGeometry) -> WrenchMatrix:

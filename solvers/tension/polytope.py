@@ -126,12 +126,18 @@ class Polytope:
         require_finite(lam, what="projection target")
         H = np.ascontiguousarray(N.T @ N)
         qp = proxsuite.proxqp.dense.QP(r, 0, N.shape[0], False)
-        qp.settings.eps_abs = 1e-10
-        qp.settings.verbose = False
-        qp.init(H, np.ascontiguousarray(-(H @ lam)), None, None, np.ascontiguousarray(N),
-                np.ascontiguousarray(self.lower - t_p), np.ascontiguousarray(self.upper - t_p))
-        qp.solve()
-        x = np.array(qp.results.x, dtype=float)
+        try:
+            qp.settings.eps_abs = 1e-10
+            qp.settings.verbose = False
+            qp.init(H, np.ascontiguousarray(-(H @ lam)), None, None, np.ascontiguousarray(N),
+                    np.ascontiguousarray(self.lower - t_p),
+                    np.ascontiguousarray(self.upper - t_p))
+            qp.solve()
+            x = np.array(qp.results.x, dtype=float)
+        finally:
+            # not left to a traceback's frame: a proxsuite object alive at interpreter exit
+            # is reported by nanobind as a leak
+            del qp
         if x.shape != lam.shape or not np.all(np.isfinite(x)):
             return self.barycenter.copy()
         return _pull_inside(*self.halfspaces(), x, self.barycenter)

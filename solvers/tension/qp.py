@@ -13,7 +13,10 @@ active set is corrected (a few finite passes) and, failing that, the raw answer 
 
 from __future__ import annotations
 
+import atexit
+import weakref
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -34,6 +37,18 @@ class QpResult:
     polished: bool
 
 
+# Every live TensionQP, so its proxsuite object can be released before the interpreter
+# finalises: one still alive then (held by a context in a thread-local or a module cache) is
+# reported by nanobind as a leak at exit.
+_LIVE: weakref.WeakSet[TensionQP] = weakref.WeakSet()
+
+
+@atexit.register
+def _release_all() -> None:
+    for q in list(_LIVE):
+        q.release()
+
+
 class TensionQP:
     """A proxsuite dense QP with box constraints for m tensions and n equality rows."""
 
@@ -43,7 +58,14 @@ class TensionQP:
 
         self.m, self.n = m, n
         self._px = proxsuite
-        self._qp = proxsuite.proxqp.dense.QP(m, n, 0, True)
+        self._settings = (eps_abs, max_iter, max_iter_in)
+        self._qp: Any = None
+        self._build()
+        _LIVE.add(self)
+
+    def _build(self) -> None:
+        eps_abs, max_iter, max_iter_in = self._settings
+        self._qp = self._px.proxqp.dense.QP(self.m, self.n, 0, True)
         s = self._qp.settings
         s.eps_abs = eps_abs
         s.eps_rel = 0.0
@@ -53,6 +75,11 @@ class TensionQP:
         # the verdict (LP) and the reference solver
         s.max_iter_in = max_iter_in
         s.verbose = False
+        self._initialised = False
+
+    def release(self) -> None:
+        """Free the proxsuite object now; a later solve builds a new one."""
+        self._qp = None
         self._initialised = False
 
     def solve(
@@ -68,6 +95,8 @@ class TensionQP:
         W = np.ascontiguousarray(W)
         t_min = np.ascontiguousarray(t_min)
         t_max = np.ascontiguousarray(t_max)
+        if self._qp is None:
+            self._build()
         if not self._initialised:
             self._qp.settings.initial_guess = px.proxqp.InitialGuess.NO_INITIAL_GUESS
             self._qp.init(H, g, W, b, None, None, None, t_min, t_max)

@@ -144,10 +144,16 @@ class AffineStiffnessR:
         return float(y @ self.probe), -(yK @ x), C + C.T
 
 
+#: |δw_i| bound of a SOTDA probe direction [N, N·m]; equal to the wire's MAX_WRENCH (a test
+#: keeps them equal: api_schemas may not import solvers)
+MAX_PROBE = 1e7
+
+
 def unit_direction(direction: npt.ArrayLike) -> tuple[Array, Array]:
     """(probe δw, unit d) from the user's direction vector (6,): δw = direction as given.
 
-    Raises InvalidInputError (field "direction") unless it is 6 finite values, not all zero.
+    Raises InvalidInputError (field "direction") unless it is 6 finite values within
+    ±MAX_PROBE, not all zero.
     """
     try:
         probe = np.array(direction, dtype=float).reshape(6)
@@ -155,10 +161,15 @@ def unit_direction(direction: npt.ArrayLike) -> tuple[Array, Array]:
         raise InvalidInputError("expected 6 numbers", field="direction") from None
     if not np.all(np.isfinite(probe)):
         raise InvalidInputError("must be finite (no NaN or inf)", field="direction")
-    norm = float(np.linalg.norm(probe))
-    if not norm > 0.0 or not np.isfinite(norm):
-        raise InvalidInputError("must be non-zero and of finite norm", field="direction")
-    return probe, probe / norm
+    scale = float(np.abs(probe).max())
+    if not scale > 0.0:
+        raise InvalidInputError("must be non-zero", field="direction")
+    if scale > MAX_PROBE:
+        # the probe is a wrench: K⁻¹ δw and its squares must stay far from overflow
+        raise InvalidInputError(f"entries must be within ±{MAX_PROBE:g} (N, N·m)",
+                                field="direction")
+    unit = probe / scale  # scaled first: the norm of a tiny vector would underflow
+    return probe, unit / float(np.linalg.norm(unit))
 
 
 def affine_stiffness(

@@ -161,3 +161,11 @@ def test_wire_defaults_match_the_solver() -> None:
 
     for model in (DistributionRequest, PolygonRequest):
         assert tuple(model.model_fields["direction"].default) == DEFAULT_DIRECTION
+
+
+def test_wire_bounds_match_the_solver() -> None:
+    """The SOTDA probe direction is bounded alike on the wire and in the solver."""
+    from api_schemas.limits import MAX_WRENCH
+    from solvers.tension.stiffness_affine import MAX_PROBE
+
+    assert MAX_PROBE == MAX_WRENCH

@@ -16,6 +16,7 @@ def _json(capsys: pytest.CaptureFixture[str]) -> dict:
     return out
 
 
+@pytest.mark.slow  # long tier (scripts/test.sh)
 def test_local_commands(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     base = ["--local", "--db", str(tmp_path / "cli.sqlite3")]
     assert main([*base, "robots", "list"]) == 0

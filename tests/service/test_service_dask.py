@@ -55,7 +55,7 @@ def cluster() -> Iterator[Any]:
     """Two worker processes (nannies restart a killed one), one thread each."""
     os.environ.setdefault("PYTHONPATH", str(Path(__file__).resolve().parents[2]))
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as c:
+                                  dashboard_address=":0") as c:
         yield c
 
 
@@ -177,7 +177,7 @@ def test_a_lost_scheduler_is_reported_not_waited_for(tmp_path: Path) -> None:
     """The scheduler goes away: /ready answers 503 saying so (bounded, no hang) and a new job
     fails with the same message instead of waiting for ever."""
     cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
-                                       dashboard_address=None)
+                                       dashboard_address=":0")
     with TestClient(create_app(_settings(tmp_path, cluster.scheduler_address))) as c:
         assert c.get("/api/v1/ready").status_code == 200
         cluster.close()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 
+import pytest
 from fastapi.testclient import TestClient
 from testlib import wait_until
 
@@ -91,6 +92,7 @@ def test_workspace_job_progress_result_and_cancel(client: TestClient, auth: dict
     _wait(client, job3["id"])
 
 
+@pytest.mark.slow  # long tier (scripts/test.sh)
 def test_png_plots(client: TestClient, auth: dict) -> None:
     r = client.post("/api/v1/robots/romp/workspace/plot",
                     json={"region": {"kind": "slice", "value": 1.5175, "shape": [10, 10]}})

@@ -5,6 +5,7 @@ arrays equal those encoded from JSON lists."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from fastapi.testclient import TestClient
 from testlib import wait_until
 
@@ -82,6 +83,7 @@ def test_arrays_encode_like_their_json_lists() -> None:
     assert decode_result(ENCODING, encode_result(arrays)) == lists
 
 
+@pytest.mark.slow  # long tier (scripts/test.sh)
 def test_cli_max_tilt_map_with_plot(tmp_path, capsys) -> None:
     """``cdpr workspace ROBOT --orientation max_tilt`` runs the job and writes the PNG."""
     import json

@@ -7,9 +7,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
+
 from service.soak import run_soak
 
 
+@pytest.mark.slow  # long tier (scripts/test.sh)
 def test_short_soak_has_no_5xx_and_loses_no_write(tmp_path: Path) -> None:
     report = run_soak(25.0, rest_clients=3, streams=1, rate_hz=200.0, workdir=tmp_path)
     text = "\n".join(report.lines())

@@ -19,6 +19,7 @@ def live(tmp_path_factory):
         yield srv
 
 
+@pytest.mark.slow  # long tier (scripts/test.sh)
 def test_loop_runs_every_cycle_against_a_real_server(live):
     """ROWC TC2-PD (barycenter) paced at 2 ms for 10 s with the tensions from the service over
     a websocket (msgpack): every cycle runs, every cycle gets its own reply from the server and

@@ -63,14 +63,19 @@ def motion(value: npt.ArrayLike | None, n: int, field: str) -> Array | None:
     return arr
 
 
+STD_RANGE = (1e-100, 1e100)  # admissible tension std [N] (absolute) or fraction (relative)
+
+
 def absolute_noise_std(robot: Robot, std: float | npt.ArrayLike | None) -> tuple[Array, bool]:
     """σ_t (m,) [N] from a scalar or (m,) std, and whether its scale is known (None: ones,
     the scale to be estimated from the residuals)."""
     if std is None:
         return np.ones(robot.m), False
     s = np.broadcast_to(np.asarray(std, dtype=float), (robot.m,)).copy()
-    if not np.all(s > 0) or not np.all(np.isfinite(s)):
-        raise InvalidInputError("must be positive and finite", "tension_std")
+    # the estimators weigh by 1/σ²: σ must keep σ² and 1/σ² finite and non-zero
+    if not np.all((s >= STD_RANGE[0]) & (s <= STD_RANGE[1])):
+        raise InvalidInputError(f"must be in [{STD_RANGE[0]:g}, {STD_RANGE[1]:g}]",
+                                "tension_std")
     return s, True
 
 

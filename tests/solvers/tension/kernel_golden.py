@@ -1,20 +1,24 @@
 """Recorded outputs of the kernel methods (barycenter, sotda_corners, intermediate) through
 ``distribute``, ``distribute_batch`` and ``StreamSolver`` — the golden values of
-test_kernel_golden.py, recorded from the code before the hot-path rework (issue 18.1) so that
-rework is checked bit for bit.
+test_kernel_golden.py, recorded from the code before the hot path was reworked so that any
+later change of it is checked against them.
 
 Only the public API is used, so the same module records any revision:
 
     PYTHONPATH=<checkout> python tests/solvers/tension/kernel_golden.py > \
         tests/solvers/tension/data/kernel_golden.json
 
-Floats are stored with ``repr`` (exact round trip); NaN as JSON NaN.
+Floats are stored with ``repr`` (exact round trip); NaN as JSON NaN. The file also records the
+platform it was made on (``platform``: CPU, BLAS/LAPACK build, numpy, numba target), because
+the last bits of a float depend on it (see ``compare``).
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
+import platform
 import sys
 from collections.abc import Iterator
 from typing import Any
@@ -67,6 +71,78 @@ def exact(a: Any) -> Any:
     if isinstance(a, dict):
         return {k: exact(v) for k, v in a.items()}
     return a
+
+
+# Tolerance of a recorded float, relative to the largest magnitude in its case (see ``compare``).
+RTOL = 1e-12
+
+
+def platform_facts() -> dict[str, str]:
+    """What the last bits of a recorded float depend on: CPU, BLAS/LAPACK build, numpy, numba's
+    compile target. Stored in the golden file; the exact mode compares it."""
+    import numba
+
+    blas = np.show_config(mode="dicts").get("Build Dependencies", {}).get("blas", {})
+    return {
+        "machine": platform.machine(),
+        "cpu": numba.config.CPU_NAME or _host_cpu(),
+        "blas": f"{blas.get('name', '?')} {blas.get('version', '?')}",
+        "openblas_coretype": os.environ.get("OPENBLAS_CORETYPE", ""),
+        "numpy": np.__version__,
+        "numba": numba.__version__,
+    }
+
+
+def _host_cpu() -> str:
+    from llvmlite import binding as llvm
+
+    return str(llvm.get_host_cpu_name())
+
+
+def _finite_magnitudes(a: Any) -> Iterator[float]:
+    if isinstance(a, float) and math.isfinite(a):
+        yield abs(a)
+    elif isinstance(a, list | tuple):
+        for v in a:
+            yield from _finite_magnitudes(v)
+    elif isinstance(a, dict):
+        for v in a.values():
+            yield from _finite_magnitudes(v)
+
+
+def compare(got: Any, want: Any, path: str = "", scale: float | None = None) -> list[str]:
+    """Differences between a result and its recording (empty when they agree).
+
+    Everything but floats must be equal: structure, keys and their order, lengths, strings
+    (status, action, method, messages), ints and None. A float must be within
+    ``RTOL · scale`` of its recording, ``scale`` being the largest finite magnitude in the
+    case (at least 1): every float here comes through numba-compiled code for the host CPU
+    (which may contract a·b + c into one FMA instruction), LAPACK (the stability eigenvalue) or
+    numpy's SIMD loops, whose rounding differs between CPUs and BLAS builds by a few ulps of
+    the case's largest quantities — a residual of 1e-14 N next to tensions of 100 N is noise
+    of that size, not a value. NaN matches NaN only; -0.0 matches 0.0.
+    """
+    if scale is None:
+        scale = max(1.0, max(_finite_magnitudes(want), default=1.0))
+    if isinstance(want, float) and isinstance(got, float | int) and not isinstance(got, bool):
+        g = float(got)
+        if math.isnan(want) or math.isnan(g):
+            return [] if math.isnan(want) and math.isnan(g) else [f"{path}: {g!r} != {want!r}"]
+        if g == want or abs(g - want) <= RTOL * scale:
+            return []
+        return [f"{path}: {g!r} != {want!r} (|diff| {abs(g - want):.3g} > {RTOL * scale:.3g})"]
+    if isinstance(want, list | tuple) and isinstance(got, list | tuple):
+        if len(got) != len(want):
+            return [f"{path}: length {len(got)} != {len(want)}"]
+        return [e for i, (g, w) in enumerate(zip(got, want))
+                for e in compare(g, w, f"{path}[{i}]", scale)]
+    if isinstance(want, dict) and isinstance(got, dict):
+        if list(got) != list(want):
+            return [f"{path}: keys {list(got)} != {list(want)}"]
+        return [e for k in want for e in compare(got[k], want[k], f"{path}.{k}", scale)]
+    if type(got) is not type(want) or got != want:
+        return [f"{path}: {got!r} != {want!r}"]
+    return []
 
 
 def _poses(robot_name: str, n: int, seed: int) -> np.ndarray:
@@ -146,7 +222,8 @@ def stream_cases() -> Iterator[tuple[str, list[Any]]]:
 
 def record() -> dict[str, Any]:
     warmup()
-    return {"distribute": {k: snapshot(d) for k, d in distribute_cases()},
+    return {"platform": platform_facts(),
+            "distribute": {k: snapshot(d) for k, d in distribute_cases()},
             "batch": dict(batch_cases()), "stream": dict(stream_cases())}
 
 

@@ -224,6 +224,7 @@ def _wrench_for(robot: Robot, w: np.ndarray | None) -> np.ndarray | None:
     return out
 
 
+@pytest.mark.slow  # long tier (scripts/test.sh)
 @SETTINGS
 @given(name=NAMES, cable=st.integers(0, 11), gap=GAPS, direction=UNIT, angles=ANGLES,
        offset=OFFSETS, wrench=WRENCHES, data=st.data())

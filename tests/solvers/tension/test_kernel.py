@@ -29,6 +29,9 @@ from solvers.tension.kernel_records import (
     robot_layout,
 )
 
+# rerun under a generic compile target by the test command (scripts/test.sh)
+pytestmark = pytest.mark.portable
+
 FAST = [Method.BARYCENTER, Method.SOTDA_CORNERS, Method.INTERMEDIATE]
 SETTINGS = settings(max_examples=30, deadline=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture])

@@ -18,6 +18,9 @@ import pytest
 from models.kinematics import wrench_matrix
 from solvers.tension import DistributionContext, distribute, feasible_polygon
 
+# rerun under a generic compile target by the test command (scripts/test.sh)
+pytestmark = pytest.mark.portable
+
 WATER = [0.0, 30.0, 0.0, 0.0, 0.0, 0.0]
 P0 = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
 G = np.array([0, 0, -14 * 9.81, 0, 0, 0.0])

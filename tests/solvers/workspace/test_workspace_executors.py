@@ -47,7 +47,7 @@ def test_process_pool_equals_serial(case):
 def test_dask_threads_equals_local(case):
     robot, spec, kw, ref = case
     with LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
-                      dashboard_address=None) as cluster, Client(cluster) as client:
+                      dashboard_address=":0") as cluster, Client(cluster) as client:
         _same(compute_map(robot, spec, executor=DaskExecutor(client=client), **kw), ref)
         # a scheduler address string selects Dask too
         _same(compute_map(robot, spec, executor=cluster.scheduler_address, **kw), ref)
@@ -56,7 +56,7 @@ def test_dask_threads_equals_local(case):
 def test_dask_processes_equals_local_and_cancels(case):
     robot, spec, kw, ref = case
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster, Client(cluster) as client:
+                      dashboard_address=":0") as cluster, Client(cluster) as client:
         _same(compute_map(robot, spec, executor=DaskExecutor(client=client), **kw), ref)
         cancel = threading.Event()
 

@@ -94,7 +94,7 @@ def test_orientation_map_on_dask_equals_serial():
     tilts = cone_set(0.2, rings=2, azimuths=4, yaws=(0.0, 0.3))
     ref = orientation_map(robot, spec, tilts, "max_tilt")
     with LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
-                      dashboard_address=None) as cluster:
+                      dashboard_address=":0") as cluster:
         got = orientation_map(robot, spec, tilts, "max_tilt", executor=DaskExecutor(
             cluster.scheduler_address, task_poses=300, retries=1))
     np.testing.assert_array_equal(got.wmap.margin, ref.wmap.margin)
