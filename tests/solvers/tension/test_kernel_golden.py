@@ -39,8 +39,11 @@ EXACT = os.environ.get("CDPR_GOLDEN_EXACT", "") not in ("", "0")
 def _warm() -> None:
     warmup()
     if EXACT:
+        recorded = GOLDEN.get("platform")
+        if not recorded:
+            pytest.skip("exact mode needs the recording's platform; the file names none")
         here = platform_facts()
-        other = {k: (here.get(k), v) for k, v in GOLDEN["platform"].items() if here.get(k) != v}
+        other = {k: (here.get(k), v) for k, v in recorded.items() if here.get(k) != v}
         if other:
             pytest.skip(f"exact mode needs the recording's platform; differs in {other}")
 
