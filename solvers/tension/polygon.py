@@ -276,17 +276,25 @@ def partition_parametrisation(
 
 
 def choose_free_pair(W: Array) -> tuple[tuple[int, int], npt.NDArray[np.int64]]:
-    """The two cables whose removal leaves the best-conditioned square W_B (at a typical pose)."""
+    """The two cables whose removal leaves the best-conditioned square W_B (at a typical pose).
+
+    A symmetric robot has pairs of equal condition number, which rounding (the BLAS build, the
+    CPU) would rank either way; the first pair (in index order) within ``PAIR_TIE`` of the
+    best is taken, so every machine chooses the same coordinates λ = (t_j1, t_j2).
+    """
     m = W.shape[1]
-    best: tuple[float, int, int] = (math.inf, 0, 1)
+    conds: list[tuple[float, int, int]] = []
     for i in range(m):
         for j in range(i + 1, m):
             keep = [k for k in range(m) if k != i and k != j]
-            c = cond(W[:, keep])
-            if c < best[0]:
-                best = (c, i, j)
-    _, i, j = best
+            conds.append((cond(W[:, keep]), i, j))
+    best = min(c for c, _, _ in conds)
+    _, i, j = next(t for t in conds if t[0] <= best * (1.0 + PAIR_TIE))
     return (i, j), np.array([k for k in range(m) if k != i and k != j], dtype=np.int64)
+
+
+#: relative condition-number difference below which two free pairs are a tie
+PAIR_TIE = 1e-9
 
 
 def _assemble(

@@ -33,7 +33,9 @@ def test_rotation_copies_agree() -> None:
     rng = np.random.default_rng(0)
     for phi in rng.uniform(-np.pi, np.pi, (50, 3)):
         R = euler_xyz_to_matrix(phi)
-        np.testing.assert_array_equal(np.array(rotation_tuple(*phi)).reshape(3, 3), R)
+        # math.cos (libm) and np.cos (numpy's SIMD loops) may differ by an ulp on some CPUs
+        np.testing.assert_allclose(np.array(rotation_tuple(*phi)).reshape(3, 3), R, rtol=0,
+                                   atol=1e-15)
         np.testing.assert_allclose(K.rotation(*phi), R, atol=1e-15)
 
 
