@@ -91,20 +91,52 @@ class PointSolution(BaseModel):
     lam: list[float] | None = Field(default=None, description="null-space coordinates λ")
 
 
+class PolygonFacet(BaseModel):
+    """A face of the feasible set made by one tension bound: ``normal · λ ≤ offset`` holds on
+    the whole set, with equality on the face."""
+
+    bound: str = Field(description="the bound, e.g. 't3=max' (1-based cable number)")
+    normal: list[float] = Field(description="(r,) n in null-space coordinates")
+    offset: float = Field(description="[N]")
+    vertices: list[int] = Field(description="indices into `vertices` of the face's corners")
+
+
+PolygonKind = Literal["empty", "point", "segment", "polygon", "polytope"]
+
+
 class PolygonResponse(BaseModel):
-    kind: Literal["empty", "point", "segment", "polygon"]
+    """The feasible set {λ | t_min ≤ t_p + N λ ≤ t_max} of the distribution at a pose, at any
+    served redundancy r = m − rank(W) (1 to 4), in null-space coordinates λ (r,).
+
+    ``kind`` names the set by its dimension: ``empty`` (no feasible tensions, or the set could
+    not be computed), ``point``, ``segment``, ``polygon``, ``polytope`` (3 or 4 dimensions).
+    ``status`` is the barycenter distribution's status at the same request: ``feasible`` when
+    the set has an interior (dimension r), ``degenerate`` when it is a point or flat,
+    ``infeasible`` when it is empty, ``solver_error`` when it could not be computed (then also
+    ``empty``)."""
+
+    kind: PolygonKind
     status: str
-    vertices: Matrix = Field(description="(k, 2) λ at the corners, counter-clockwise")
+    redundancy: int = Field(description="r = m − rank(W): the number of λ coordinates")
+    dimension: int = Field(description="affine dimension of the set (−1 empty, 0 point … r)")
+    vertices: Matrix = Field(description="(k, r) λ at the corners: counter-clockwise at r = 2, "
+                                         "ascending at r = 1, unordered at r = 3, 4")
     corner_tensions: Matrix = Field(description="(k, m) [N]")
     active: list[list[str]] = Field(
         description="active bounds per corner, e.g. ['t3=max', 't6=min']")
-    area: float
+    facets: list[PolygonFacet] = Field(
+        default_factory=list, description="faces of dimension − 1 with the bound that makes "
+                                          "each (end points, edges, faces)")
+    area: float = Field(description="area of the polygon in λ [N²] (redundancy 2; 0 otherwise)")
+    volume: float | None = Field(
+        default=None, description="size of the set in λ in its own dimension (length, area, "
+                                  "volume [N^dimension]); null for a flat set at r ≥ 3")
     barycenter: PointSolution
     so: PointSolution | None = Field(default=None, description="stiffness-oriented solution")
     intermediate: PointSolution | None = Field(default=None, description="IS for ν")
     nu: float
     particular: list[float]
-    null_basis: Matrix
+    null_basis: Matrix = Field(description="(m, r) N")
     wrench: list[float]
 
 

@@ -9,6 +9,7 @@ once with the request id), never as a 500 and never with NaN sent as null.
 from __future__ import annotations
 
 import logging
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -22,6 +23,8 @@ from api_schemas.tension import (
     DistributionRequest,
     DistributionResponse,
     PointSolution,
+    PolygonFacet,
+    PolygonKind,
     PolygonRequest,
     PolygonResponse,
     StiffnessRequest,
@@ -38,6 +41,7 @@ from service.registry import RobotRecord
 from service.settings import STREAM_METHODS
 from service.state import AppState
 from solvers.tension import Distribution, DistributionContext, Polygon, distribute
+from solvers.tension.polytope import Polytope, active_bounds, bound_label, facets
 
 router = APIRouter(prefix="/robots/{robot_id}", tags=["tension"])
 log = logging.getLogger("cdpr.tension")
@@ -175,24 +179,32 @@ def _point(d: Distribution | SolverFailure, key: str, m: int) -> PointSolution:
                          lam=None if lam is None else numbers(lam, "lambda"))
 
 
-def _empty_polygon(status: str, body: PolygonRequest, m: int,
+def _empty_polygon(status: str, body: PolygonRequest, m: int, r: int,
                    barycenter: PointSolution, particular: list[float],
                    wrench: list[float]) -> PolygonResponse:
-    return PolygonResponse(kind="empty", status=status, vertices=[], corner_tensions=[],
-                           active=[], area=0.0, barycenter=barycenter, so=None,
-                           intermediate=None, nu=body.nu, particular=particular,
-                           null_basis=[[0.0, 0.0]] * m, wrench=wrench)
+    return PolygonResponse(kind="empty", status=status, redundancy=r, dimension=-1, vertices=[],
+                           corner_tensions=[], active=[], facets=[], area=0.0, volume=0.0,
+                           barycenter=barycenter, so=None, intermediate=None, nu=body.nu,
+                           particular=particular, null_basis=[[0.0] * r] * m, wrench=wrench)
 
 
 @router.post("/polygon", response_model=PolygonResponse,
-             summary="Feasible polygon (redundancy 2): vertices, barycenter, SO and IS")
+             summary="Feasible set of the distribution (segment, polygon or polytope): "
+                     "vertices, facets, barycenter, SO and IS")
 def polygon_route(body: PolygonRequest, rec: RobotDep, state: StateDep) -> PolygonResponse:
+    """The set of all feasible tensions at the pose, in the null-space coordinates λ of
+    t = t_p + N λ, at redundancy 1 to 4: a segment at r = 1, the polygon at r = 2 (corners
+    counter-clockwise), a polytope's vertices and facets at r = 3 and 4. The barycenter, the
+    stiffness-oriented solution (``sotda``) and the ν-intermediate point are the ones
+    ``/distribute`` answers for the same inputs; ``status`` is the barycenter's. A robot whose
+    redundancy is 0 or above 4 is refused (422)."""
     robot, m = rec.robot, rec.robot.m
     pose = pose_of(body, robot)
     ctx = state.contexts.get(rec)
     kw = wrench_kwargs(body, robot, ctx)
     bm = guarded("barycenter", lambda: distribute(robot, pose, method="barycenter", **kw))
-    failed = _empty_polygon(SOLVER_ERROR, body, m,
+    r = max(robot.redundancy, 0)
+    failed = _empty_polygon(SOLVER_ERROR, body, m, r,
                             PointSolution(status=SOLVER_ERROR, tensions=[0.0] * m),
                             [0.0] * m, [0.0] * 6)
     if isinstance(bm, SolverFailure):
@@ -203,27 +215,42 @@ def polygon_route(body: PolygonRequest, rec: RobotDep, state: StateDep) -> Polyg
         return failed
 
 
+def _selections(body: PolygonRequest, robot: Robot, pose: np.ndarray, ctx: DistributionContext,
+                kw: dict[str, Any]) -> tuple[PointSolution, PointSolution]:
+    """The SO point and the ν-intermediate point, each solved without a previous answer."""
+    m = robot.m
+    ctx.previous = None
+    d_so = guarded(body.sotda, lambda: distribute(robot, pose, method=body.sotda,
+                                                  direction=body.direction, **kw))
+    ctx.previous = None
+    d_is = guarded("intermediate", lambda: distribute(
+        robot, pose, method="intermediate", nu=body.nu, direction=body.direction, **kw))
+    return _point(d_so, "lambda", m), _point(d_is, "lambda", m)
+
+
 def _polygon_answer(body: PolygonRequest, robot: Robot, pose: np.ndarray,
                     ctx: DistributionContext, kw: dict[str, Any],
                     bm: Distribution) -> PolygonResponse:
     m = robot.m
     poly = bm.details.get("polygon")
-    so = is_ = None
-    if poly is not None and not poly.is_empty:
-        ctx.previous = None
-        d_so = guarded(body.sotda, lambda: distribute(robot, pose, method=body.sotda,
-                                                      direction=body.direction, **kw))
-        ctx.previous = None
-        d_is = guarded("intermediate", lambda: distribute(
-            robot, pose, method="intermediate", nu=body.nu, direction=body.direction, **kw))
-        so, is_ = _point(d_so, "lambda", m), _point(d_is, "lambda", m)
     if poly is None:
-        return _empty_polygon(bm.status.value, body, m, _point(bm, "lambda", m),
-                              numbers(bm.tensions, "tensions"), numbers(bm.wrench, "wrench"))
+        polytope = bm.details.get("polytope")
+        if isinstance(polytope, Polytope):
+            return _polytope_answer(body, robot, pose, ctx, kw, bm, polytope)
+        return _empty_polygon(bm.status.value, body, m, max(robot.redundancy, 0),
+                              _point(bm, "lambda", m), numbers(bm.tensions, "tensions"),
+                              numbers(bm.wrench, "wrench"))
+    so = is_ = None
+    if not poly.is_empty:
+        so, is_ = _selections(body, robot, pose, ctx, kw)
+    dimension = {"empty": -1, "point": 0, "segment": 1, "polygon": 2}[poly.kind]
     return PolygonResponse(
-        kind=poly.kind, status=bm.status.value, vertices=numbers(poly.vertices, "vertices"),
+        kind=poly.kind, status=bm.status.value, redundancy=2, dimension=dimension,
+        vertices=numbers(poly.vertices, "vertices"),
         corner_tensions=numbers(poly.tensions, "corner_tensions"),
-        active=[list(p) for p in poly.active_labels()], area=numbers(poly.area, "area"),
+        active=[list(p) for p in poly.active_labels()], facets=_polygon_edges(poly),
+        area=numbers(poly.area, "area"), volume=numbers(poly.area, "area") if dimension == 2
+        else 0.0 if dimension < 1 else _segment_length(poly.vertices),
         barycenter=(PointSolution(status=bm.status.value,
                                   tensions=numbers(bm.tensions, "tensions"))
                     if poly.is_empty else
@@ -233,6 +260,71 @@ def _polygon_answer(body: PolygonRequest, robot: Robot, pose: np.ndarray,
         so=so, intermediate=is_, nu=body.nu, particular=numbers(poly.particular, "particular"),
         null_basis=numbers(poly.null_basis, "null_basis"), wrench=numbers(bm.wrench, "wrench"),
     )
+
+
+def _segment_length(V: np.ndarray) -> float:
+    """Length of a segment given by its corners (k, r) in λ."""
+    return numbers(float(np.max(np.linalg.norm(V - V[0], axis=1))), "volume")
+
+
+def _polygon_edges(poly: Polygon) -> list[PolygonFacet]:
+    """The edges of a polygon (corner k → k+1, made by the bound active at both), or the end
+    points of a segment (each made by a bound active there and not at the other end)."""
+    codes = [{int(a) for a in pair} for pair in poly.active]
+    k = len(codes)
+    pairs: list[tuple[set[int], tuple[int, ...]]] = []
+    if poly.kind == "polygon":
+        pairs = [(codes[i] & codes[(i + 1) % k], (i, (i + 1) % k)) for i in range(k)]
+    elif poly.kind == "segment" and k == 2:
+        pairs = [(codes[0] - codes[1], (0,)), (codes[1] - codes[0], (1,))]
+    return [_facet_wire(min(shared), poly.null_basis, poly.particular, poly.tensions,
+                        tuple(sorted(idx)))
+            for shared, idx in pairs if shared]
+
+
+def _facet_wire(code: int, N: np.ndarray, t_p: np.ndarray, corner_t: np.ndarray,
+                idx: tuple[int, ...]) -> PolygonFacet:
+    """One bound as a facet: n·λ ≤ offset with n = ±N_i, offset = ±(bound − t_p,i)."""
+    i = code if code >= 0 else ~code
+    sign = 1.0 if code < 0 else -1.0
+    bound = float(corner_t[idx[0], i])
+    return PolygonFacet(bound=bound_label(code), normal=numbers(sign * N[i], "normal"),
+                        offset=numbers(sign * (bound - t_p[i]), "offset"), vertices=list(idx))
+
+
+def _polytope_answer(body: PolygonRequest, robot: Robot, pose: np.ndarray,
+                     ctx: DistributionContext, kw: dict[str, Any], bm: Distribution,
+                     p: Polytope) -> PolygonResponse:
+    """The answer at redundancy 1, 3 or 4 from the distribution's own feasible polytope."""
+    m, r = robot.m, p.redundancy
+    status = bm.status.value
+    if p.is_empty:
+        return _empty_polygon(status, body, m, r, PointSolution(
+            status=status, tensions=numbers(bm.tensions, "tensions")),
+            numbers(p.particular, "particular"), numbers(bm.wrench, "wrench"))
+    order = np.argsort(p.vertices[:, 0], kind="stable") if r == 1 else \
+        np.arange(p.vertices.shape[0])
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    V, T = p.vertices[order], p.tensions[order]
+    active = active_bounds(p)
+    kind: PolygonKind = ("point", "segment", "polygon", "polytope", "polytope")[p.dimension]
+    so, is_ = _selections(body, robot, pose, ctx, kw)
+    return PolygonResponse(
+        kind=kind, status=status, redundancy=r, dimension=p.dimension,
+        vertices=numbers(V, "vertices"), corner_tensions=numbers(T, "corner_tensions"),
+        active=[[bound_label(c) for c in active[int(i)]] for i in order],
+        facets=[PolygonFacet(bound=bound_label(f.bound), normal=numbers(f.normal, "normal"),
+                             offset=numbers(f.offset, "offset"),
+                             vertices=sorted(int(rank[v]) for v in f.vertices))
+                for f in facets(p)],
+        area=0.0, volume=(p.volume if math.isfinite(p.volume) else None) if p.dimension > 0
+        else 0.0,
+        barycenter=PointSolution(status=status,
+                                 tensions=numbers(p.barycenter_tensions, "tensions"),
+                                 lam=numbers(p.barycenter, "lambda")),
+        so=so, intermediate=is_, nu=body.nu, particular=numbers(p.particular, "particular"),
+        null_basis=numbers(p.null_basis, "null_basis"), wrench=numbers(bm.wrench, "wrench"))
 
 
 def _stiffness_failure(status: Literal["singular", "solver_error"], message: str,

@@ -34,6 +34,12 @@ with a random invertible change of basis).
 
 Kinds: "empty" (no vertex), "point" (k = 0), "flat" (0 < k < r: e.g. a cable with
 t_min = t_max, or a wrench on the workspace boundary; answered as DEGENERATE), "full" (k = r).
+
+Faces for display and for clients that draw the set (:func:`facets`, :func:`active_bounds`):
+a bound is active at a vertex when the vertex's tension lies within the bound tolerance of
+it; a bound is a facet when the vertices where it is active span a face of dimension
+k − 1 (an end point of a segment, an edge of a polygon, a polygon face of a 3-D polytope).
+No hull is needed: the labels come from the bounds themselves.
 """
 
 from __future__ import annotations
@@ -261,6 +267,78 @@ def polytope_from_parametrisation(t_p: Array, N: Array, lo: Array, hi: Array) ->
     return Polytope(V, t_p + V @ N.T, dim, volume, bc, t_p + N @ bc, t_p, N, lo, hi, kind)
 
 
+@dataclass(frozen=True)
+class Facet:
+    """A face of dimension k − 1 of a k-dimensional feasible set, made by one tension bound.
+
+    bound        the bound's code: cable index i (0-based) for its lower bound, ~i (= −i − 1)
+                 for its upper bound (the convention of :class:`solvers.tension.result.Polygon`)
+    normal (r,)  n with n·λ ≤ offset on the set (N_i for an upper bound, −N_i for a lower one)
+    offset       the right-hand side [N]
+    vertices     indices of the set's vertices on the face, ascending
+    """
+
+    bound: int
+    normal: Array
+    offset: float
+    vertices: tuple[int, ...]
+
+
+def bound_label(code: int) -> str:
+    """'t3=min' for code 2, 't3=max' for code ~2 (1-based cable numbers)."""
+    return f"t{code + 1}=min" if code >= 0 else f"t{-code}=max"
+
+
+def _active_matrix(poly: Polytope) -> npt.NDArray[np.bool_]:
+    """(k, 2m) which bounds hold with equality at each vertex: upper bounds, then lower."""
+    tol = bound_tolerance(float(np.max(np.abs(poly.upper))))
+    T = poly.tensions
+    return np.hstack([np.abs(T - poly.upper) <= tol, np.abs(T - poly.lower) <= tol])
+
+
+def _code(j: int, m: int) -> int:
+    """Column j of :func:`_active_matrix` as a bound code (upper bounds first)."""
+    return ~j if j < m else j - m
+
+
+def active_bounds(poly: Polytope) -> list[list[int]]:
+    """The bound codes active at each vertex (see :class:`Facet`), in cable order."""
+    m = poly.particular.shape[0]
+    act = _active_matrix(poly)
+    out = []
+    for row in act:
+        cols = [int(j) for j in np.flatnonzero(row)]
+        out.append(sorted((_code(j, m) for j in cols), key=lambda c: (c if c >= 0 else ~c, c < 0)))
+    return out
+
+
+def facets(poly: Polytope) -> list[Facet]:
+    """The facets of the set (module doc), one per distinct vertex set; [] when the set is
+    empty or a point. A bound whose active vertices span less than a (k − 1)-face (it only
+    touches the set at an edge or a vertex) is not a facet."""
+    k = poly.dimension
+    if poly.is_empty or k < 1:
+        return []
+    m = poly.particular.shape[0]
+    A, b = poly.halfspaces()
+    act = _active_matrix(poly)
+    band = verdict_band(float(np.max(np.abs(poly.upper))))
+    seen: set[tuple[int, ...]] = set()
+    out: list[Facet] = []
+    for j in range(2 * m):
+        idx = tuple(int(i) for i in np.flatnonzero(act[:, j]))
+        if len(idx) < k or idx in seen:
+            continue
+        T = poly.tensions[list(idx)]
+        spread = svd(T - T.mean(axis=0), full_matrices=False)[1] if len(idx) > 1 else \
+            np.zeros(0)
+        if int(np.sum(spread > band)) != k - 1:
+            continue
+        seen.add(idx)
+        out.append(Facet(_code(j, m), A[j].copy(), float(b[j]), idx))
+    return out
+
+
 def _pull_inside(A: Array, b: Array, lam: Array, centre: Array) -> Array:
     """The point of the segment centre → λ closest to λ inside {A x ≤ b} (centre inside)."""
     d = lam - centre
@@ -274,9 +352,13 @@ def _pull_inside(A: Array, b: Array, lam: Array, centre: Array) -> Array:
 
 __all__ = [
     "MAX_REDUNDANCY",
+    "Facet",
     "Polytope",
+    "active_bounds",
+    "bound_label",
     "check_redundancy",
     "enumerate_vertices",
+    "facets",
     "polytope_from_parametrisation",
     "volume_centroid",
 ]
