@@ -83,13 +83,21 @@ class CableGeometry:
 
 
 def as_poses(pose: npt.ArrayLike, name: str = "pose") -> Array:
-    """Validate a pose (6,) or batch (N, 6): finite floats."""
+    """Validate a pose (6,) or batch (N, 6): finite floats. A non-finite entry k of a batch is
+    reported on ``name[k]``."""
     arr = np.asarray(pose, dtype=float)
     if arr.shape[-1:] != (6,) or arr.ndim > 2:
         raise InvalidInputError(f"expected shape (6,) or (N, 6), got {arr.shape}", field=name)
-    if not np.all(np.isfinite(arr)):
-        raise InvalidInputError("must be finite (no NaN or inf)", field=name)
+    finite = np.all(np.isfinite(arr), axis=-1)
+    if not np.all(finite):
+        raise InvalidInputError("must be finite (no NaN or inf)",
+                                field=_entry(name, arr, np.logical_not(finite)))
     return arr
+
+
+def _entry(name: str, X: Array, bad: npt.NDArray[np.bool_]) -> str:
+    """``name`` for one pose (6,), ``name[k]`` for the first offending entry k of a batch."""
+    return f"{name}[{int(np.argmax(bad))}]" if X.ndim == 2 else name
 
 
 #: a planar robot's poses and rates may leave its plane by this much (absolute, SI units, times
@@ -104,10 +112,11 @@ def _planar_offenders(robot: Robot, values: Array, reference: Array) -> Array:
     return np.any(np.abs(values[..., 2:5] - reference) > tol, axis=-1)
 
 
-def on_plane(robot: Robot, X: Array, name: str = "pose") -> Array:
+def on_plane(robot: Robot, X: Array, name: str = "pose", *, per_entry: bool = False) -> Array:
     """X (6,) or (N, 6), validated poses, unchanged; for a planar robot they must lie on its
-    plane: z = z0 and φx = φy = 0 (within PLANE_TOL), else InvalidInputError(field=name).
-    Other robots take any pose (and return at once: cheap on the hot path)."""
+    plane: z = z0 and φx = φy = 0 (within PLANE_TOL), else InvalidInputError(field=name), or
+    ``name[k]`` for entry k of a batch the caller sent as such (``per_entry``). Other robots
+    take any pose (and return at once: cheap on the hot path)."""
     if robot.motion != "planar":
         return X
     bad = _planar_offenders(robot, X, np.array([robot.plane_height, 0.0, 0.0]))
@@ -116,14 +125,14 @@ def on_plane(robot: Robot, X: Array, name: str = "pose") -> Array:
         raise InvalidInputError(
             f"{np.atleast_2d(X)[k].tolist()} is off the plane of this planar robot: it moves "
             f"in x, y, θ only, so a pose must have z = {robot.plane_height:g} m and "
-            "φx = φy = 0", field=name)
+            "φx = φy = 0", field=_entry(name, X, np.atleast_1d(bad)) if per_entry else name)
     return X
 
 
 def as_robot_poses(robot: Robot, pose: npt.ArrayLike, name: str = "pose") -> Array:
     """:func:`as_poses` then :func:`on_plane`: validated poses (6,) or (N, 6) this robot can
     take."""
-    return on_plane(robot, as_poses(pose, name), name)
+    return on_plane(robot, as_poses(pose, name), name, per_entry=True)
 
 
 def check_planar_rates(robot: Robot, rates: npt.ArrayLike, name: str) -> None:
@@ -147,9 +156,11 @@ def check_planar_state(robot: Robot, pose: Array, twist: Array, acceleration: Ar
     check_planar_rates(robot, acceleration, f"{name}.acceleration")
 
 
-def cable_geometry(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I") -> CableGeometry:
-    """IGM I or II at one pose (6,) or a batch (N, 6) (a planar robot's on its plane)."""
-    X = as_robot_poses(robot, pose)
+def cable_geometry(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I", *,
+                   name: str = "pose") -> CableGeometry:
+    """IGM I or II at one pose (6,) or a batch (N, 6) (a planar robot's on its plane); an
+    invalid pose is reported on ``name`` (``name[k]`` for entry k of a batch)."""
+    X = as_robot_poses(robot, pose, name)
     R = euler_xyz_to_matrix(X[..., 3:])
     anchors = np.einsum("...jk,ik->...ij", R, robot.anchor_points)  # (..., m, 3)
     B = X[..., None, :3] + anchors
@@ -207,9 +218,11 @@ def wrench_matrix(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I"
     return robot.rows_of(W, axis=-2)
 
 
-def cable_lengths(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I") -> Array:
-    """Geometric cable lengths l_i (..., m) [m], exit point (incl. pulley wrap) to anchor."""
-    return cable_geometry(robot, pose, model).lengths
+def cable_lengths(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I", *,
+                  name: str = "pose") -> Array:
+    """Geometric cable lengths l_i (..., m) [m], exit point (incl. pulley wrap) to anchor; an
+    invalid pose is reported on ``name`` (``name[k]`` for entry k of a batch)."""
+    return cable_geometry(robot, pose, model, name=name).lengths
 
 
 def jacobian(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I") -> Array:

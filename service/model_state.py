@@ -208,12 +208,15 @@ class ModelState:
                              "ORDER BY version DESC LIMIT 1", (robot_id,))
         return _payload_row(rows[0]) if rows else None
 
-    def get_payload(self, robot_id: str, version: int) -> PayloadRecord:
+    def get_payload(self, robot_id: str, version: int, *,
+                    version_field: str = "payload_version") -> PayloadRecord:
+        """Payload ``version`` of the robot; RobotNotFound naming ``version_field`` (the
+        caller's name for it) when there is none."""
         rows = self.db.query("SELECT * FROM payloads WHERE robot_id = ? AND version = ?",
                              (robot_id, version))
         if not rows:
             raise RobotNotFound(f"robot '{robot_id}' has no payload version {version}",
-                                "payload_version")
+                                version_field)
         return _payload_row(rows[0])
 
     def set_payload(self, robot_id: str, load: Payload, provenance: dict[str, Any],
@@ -247,7 +250,7 @@ class ModelState:
 
     def rollback_payload(self, robot_id: str, to_version: int,
                          provenance: dict[str, Any]) -> PayloadRecord:
-        old = self.get_payload(robot_id, to_version)
+        old = self.get_payload(robot_id, to_version, version_field="to_version")
         return self.set_payload(robot_id, old.payload,
                                 dict(provenance, source="rollback", rollback_to=to_version))
 
@@ -300,15 +303,15 @@ class ModelState:
     def rollback_robot(self, robot_id: str, to_version: int,
                        provenance: dict[str, Any]) -> RobotRecord:
         current = self.registry.get(robot_id)
-        old = self.registry.get(robot_id, to_version)
+        old = self.registry.get(robot_id, to_version, version_field="to_version")
         prov = dict(provenance, source="rollback", rollback_to=to_version)
         new = self.registry.update(robot_id, dict(old.definition), current.version, prov)
         self.invalidate(robot_id)
         return new
 
     def diff(self, robot_id: str, a: int, b: int) -> list[dict[str, Any]]:
-        return definition_diff(self.registry.get(robot_id, a).definition,
-                               self.registry.get(robot_id, b).definition)
+        return definition_diff(self.registry.get(robot_id, a, version_field="a").definition,
+                               self.registry.get(robot_id, b, version_field="b").definition)
 
     # -- the active model ----------------------------------------------------------------------
     def forget(self, robot_id: str) -> None:

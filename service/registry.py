@@ -113,11 +113,16 @@ class Registry:
                     "robot_id": row["id"], "version": row["version"], "error": exc.message})
         return out
 
-    def get(self, robot_id: str, version: int | None = None) -> RobotRecord:
+    def get(self, robot_id: str, version: int | None = None, *,
+            version_field: str = "version") -> RobotRecord:
+        """The robot's newest version, or ``version``; RobotNotFound naming ``robot_id`` for an
+        unknown robot, ``version_field`` (the caller's name for the version) for a version
+        the robot does not have."""
         if robot_id in self._presets:
             rec = self._presets[robot_id]
             if version is not None and version != rec.version:
-                raise RobotNotFound(f"robot '{robot_id}' has no version {version}", "version")
+                raise RobotNotFound(f"robot '{robot_id}' has no version {version}",
+                                    version_field)
             return rec
         if version is None:
             rows = self.db.query(
@@ -128,6 +133,10 @@ class Registry:
                 "SELECT * FROM robots WHERE id = ? AND version = ?", (robot_id, version)
             )
         if not rows:
+            if version is not None and self.db.query(
+                    "SELECT 1 FROM robots WHERE id = ? LIMIT 1", (robot_id,)):
+                raise RobotNotFound(f"robot '{robot_id}' has no version {version}",
+                                    version_field)
             raise RobotNotFound(f"unknown robot '{robot_id}'", "robot_id")
         return self._record(rows[0])
 

@@ -79,7 +79,7 @@ def lengths(body: CableLengthsRequest, rec: RobotDep, state: StateDep) -> CableL
     if len(body.poses) > state.settings.max_batch_poses:
         raise limit_exceeded(f"at most {state.settings.max_batch_poses} poses per request", "poses")
     robot = rec.robot
-    L = cable_lengths(robot, np.asarray(body.poses, dtype=float), body.model)
+    L = cable_lengths(robot, np.asarray(body.poses, dtype=float), body.model, name="poses")
     with _defined("poses"):
         return CableLengthsResponse(model=body.model, lengths=numbers(L),
                                     motor_positions=numbers(motor_positions(robot, L)))

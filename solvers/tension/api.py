@@ -142,22 +142,43 @@ def _bounds(robot: Robot, t_min: Any, t_max: Any) -> tuple[Array, Array]:
 
 
 def tension_bounds(t_min: Any, t_max: Any, m: int) -> tuple[Array, Array]:
-    """(t_min, t_max) as (m,) arrays [N] from scalars or (m,); InvalidInputError unless finite,
-    0 ≤ t_min ≤ t_max ≤ MAX_MAGNITUDE (fields t_min / t_max)."""
+    """(t_min, t_max) as (m,) arrays [N] from scalars or (m,).
+
+    InvalidInputError unless every bound is finite and 0 < t_min ≤ t_max ≤ MAX_MAGNITUDE: a
+    cable's lower bound must be positive to keep it taut (SPEC §3, the bounds of the robot
+    definition and of the wire). The error's field names the bound that breaks the rule,
+    ``t_min`` / ``t_max`` for a scalar and ``t_min[i]`` for entry i of a per-cable bound.
+    """
+    lo = _bound_array(t_min, m, "t_min")
+    hi = _bound_array(t_max, m, "t_max")
+    for arr, raw, name in ((lo, t_min, "t_min"), (hi, t_max, "t_max")):
+        bad = np.flatnonzero(~np.isfinite(arr))
+        if bad.size:
+            raise InvalidInputError("tension bounds must be finite",
+                                    field=_bound_field(name, raw, int(bad[0])))
+    for bad, name, raw, message in (
+            (np.flatnonzero(lo <= 0.0), "t_min", t_min,
+             "t_min must be > 0 (a cable's lower bound keeps it taut)"),
+            (np.flatnonzero(lo > hi), "t_min", t_min, "need t_min ≤ t_max"),
+            (np.flatnonzero(hi > MAX_MAGNITUDE), "t_max", t_max,
+             f"bounds beyond {MAX_MAGNITUDE:g} N are not physical")):
+        if bad.size:
+            raise InvalidInputError(message, field=_bound_field(name, raw, int(bad[0])))
+    return lo.astype(float), hi.astype(float)
+
+
+def _bound_array(value: Any, m: int, name: str) -> Array:
+    """A bound (scalar or (m,)) broadcast to (m,), or InvalidInputError on ``name``."""
     try:
-        lo = np.broadcast_to(np.asarray(t_min, float), (m,))
-        hi = np.broadcast_to(np.asarray(t_max, float), (m,))
+        return np.broadcast_to(np.asarray(value, float), (m,))
     except (TypeError, ValueError):
         raise InvalidInputError(f"tension bounds must be scalars or ({m},)",
-                                field="t_min") from None
-    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
-        raise InvalidInputError("tension bounds must be finite", field="t_max")
-    if np.any(lo < 0) or np.any(lo > hi):
-        raise InvalidInputError("need 0 ≤ t_min ≤ t_max", field="t_min")
-    if np.any(hi > MAX_MAGNITUDE):
-        raise InvalidInputError(f"bounds beyond {MAX_MAGNITUDE:g} N are not physical",
-                                field="t_max")
-    return lo.astype(float), hi.astype(float)
+                                field=name) from None
+
+
+def _bound_field(name: str, raw: Any, index: int) -> str:
+    """``name`` for a scalar bound, ``name[index]`` for an entry of a per-cable one."""
+    return name if np.ndim(raw) == 0 else f"{name}[{index}]"
 
 
 MAX_MAGNITUDE = R.MAX_MAGNITUDE  # [SI] larger inputs (poses, wrenches, twists): unphysical
@@ -618,7 +639,7 @@ def distribute_batch(
     if meth in SO_METHODS:
         probe_in_rows(direction, robot.wrench_rows)
     X = on_plane(robot, as_poses(np.asarray(poses, dtype=float).reshape(-1, 6), "poses"),
-                 "poses")
+                 "poses", per_entry=True)
     if X.size and float(np.abs(X).max()) > MAX_MAGNITUDE:
         raise InvalidInputError(f"values beyond ±{MAX_MAGNITUDE:g} are not physical",
                                 field="poses")

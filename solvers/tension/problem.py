@@ -125,7 +125,7 @@ def solve_problem(
 
     Args:
         W: (d, m) matrix (d ≤ 6 rows, m ≤ 64 columns) [-, m]; wrench: (d,) w [N, N·m].
-        t_min, t_max: scalars or (m,) [N], 0 ≤ t_min ≤ t_max.
+        t_min, t_max: scalars or (m,) [N], 0 < t_min ≤ t_max.
         method: a :class:`Method` name, as :func:`distribute`.
         nu: ν ∈ [0, 1) for ``intermediate``; sotda_form: SOTDA form behind ``intermediate``
             ("corners" | "exact" | "grid").

@@ -85,8 +85,8 @@ def test_polygon_is_the_feasible_set(client: TestClient, robots: dict[str, int],
     assert len(V) >= p["redundancy"] + 1  # a full-dimensional set has at least r + 1 corners
     assert np.allclose(t_p + V @ N.T, T, atol=1e-6)
     lo, hi = _bounds(client, rid, m)
-    assert (T >= lo - 1e-6).all()
-    assert (T <= hi + 1e-6).all()
+    assert (lo - 1e-6 <= T).all()
+    assert (hi + 1e-6 >= T).all()
     assert len(p["active"]) == len(V)
     assert all(len(a) >= p["redundancy"] for a in p["active"])  # a vertex: r active bounds
     assert len(p["facets"]) >= p["redundancy"] + 1
@@ -125,8 +125,10 @@ def test_an_infeasible_wrench_is_empty_and_infeasible(client: TestClient,
     d = client.post(f"/api/v1/robots/{rid}/distribute", json=body).json()
     assert d["status"] == "infeasible"
     assert (p["kind"], p["status"], p["dimension"]) == ("empty", "infeasible", -1)
-    assert p["vertices"] == [] and p["facets"] == []
-    assert p["so"] is None and p["intermediate"] is None
+    assert p["vertices"] == []
+    assert p["facets"] == []
+    assert p["so"] is None
+    assert p["intermediate"] is None
     assert p["redundancy"] == robots[rid]
 
 
@@ -143,4 +145,5 @@ def test_rowc_polygon_is_unchanged_in_shape(client: TestClient) -> None:
     assert len(p["facets"]) == len(V)
     for f in p["facets"]:
         i, j = f["vertices"]
-        assert f["bound"] in p["active"][i] and f["bound"] in p["active"][j]
+        assert f["bound"] in p["active"][i]
+        assert f["bound"] in p["active"][j]
