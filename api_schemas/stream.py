@@ -19,9 +19,21 @@ from api_schemas.common import Acceleration, GeometricModel, Pose, Twist, Vector
 CLOSE_POLICY = 1008  # bad or missing token, cross-origin page, invalid session parameter
 CLOSE_UNKNOWN_ROBOT = 4404  # no robot with that id
 CLOSE_INTERNAL_ERROR = 1011  # the server failed while opening the stream (logged)
+#: close codes of an open stream
+CLOSE_NORMAL = 1000  # the client closed the stream
+CLOSE_REVOKED = 4401  # the stream's token was revoked or rotated: closed before the next reply
 SUBPROTOCOL_JSON = "cdpr.v1.json"
 SUBPROTOCOL_MSGPACK = "cdpr.v1.msgpack"
 Encoding = Literal["json", "msgpack"]
+
+#: the closed sets of the stream's fields (the AsyncAPI document's enums; the tests hold the
+#: solver's statuses, the server's error codes and its stream methods to them)
+REPLY_STATUSES = ("feasible", "degenerate", "out_of_bounds", "infeasible", "singular",
+                  "unstable", "solver_error")
+ERROR_STATUSES = ("malformed", "invalid_input", "internal_error")
+ACTIONS = ("none", "emergency_stop")
+STREAM_METHODS = ("pseudo_inverse", "closed_form", "closed_form_improved", "barycenter",
+                  "sotda_corners", "intermediate")
 
 
 class StreamMessage(WireModel):

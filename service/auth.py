@@ -33,6 +33,7 @@ from starlette.requests import HTTPConnection
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from api_schemas.paths import API_PREFIX
+from api_schemas.stream import CLOSE_REVOKED
 from service.audit import AuditLog
 from service.errors import ServiceError, error_response
 from service.limits import CallerLimits
@@ -312,7 +313,7 @@ class StreamAccess:
                                    status=code, messages=messages, reason=reason)
 
 
-REVOKED_CLOSE_CODE = 4401
+REVOKED_CLOSE_CODE = CLOSE_REVOKED
 REVOKED_REASON = "token revoked"
 
 

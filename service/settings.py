@@ -15,15 +15,15 @@ from typing import Literal
 from pydantic import Field, SecretStr, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from api_schemas.stream import STREAM_METHODS as STREAM_METHOD_NAMES
+
 # Tension methods a control stream may use (issue 13.4): closed forms and the compiled polygon
 # kernels, each a bounded per-message cost well inside the 2 ms cycle. Refused at stream open
 # (REST and batch calls only): ``sotda_exact`` (vertex enumeration: 57 ms measured inline; 88 ms
 # p50 on ROWC on a loaded 2-core box), ``sotda_grid`` (138 ms p50), ``lp_feasibility`` (19 ms)
 # and the QP methods (iterative, 0.5-1.5 ms p50 and up to 13 ms on the same box: no bound).
-STREAM_METHODS: frozenset[str] = frozenset({
-    "pseudo_inverse", "closed_form", "closed_form_improved", "barycenter", "sotda_corners",
-    "intermediate",
-})
+# The list itself is a wire fact (api_schemas/stream.py: the AsyncAPI document's enum).
+STREAM_METHODS: frozenset[str] = frozenset(STREAM_METHOD_NAMES)
 
 
 class Settings(BaseSettings):

@@ -104,9 +104,9 @@ def test_asyncapi_document_of_the_stream(client: TestClient) -> None:
     schemas = doc["components"]["schemas"]
     assert {"StreamMessage", "StreamReply", "StreamErrorReply"} <= set(schemas)
     assert set(schemas["StreamMessage"]["required"]) >= {"seq", "pose"}
-    desc = doc["info"]["description"]
-    assert f"{CLOSE_POLICY}:" in desc
-    assert f"{CLOSE_UNKNOWN_ROBOT}:" in desc
+    close = doc["components"]["schemas"]["CloseCode"]
+    assert {CLOSE_POLICY, CLOSE_UNKNOWN_ROBOT} <= set(close["enum"])
+    assert f"{CLOSE_POLICY}:" in close["description"]
     # a real reply has exactly the documented fields
     with client.websocket_connect("/api/v1/robots/rowc/stream", headers=AUTH) as ws:
         ws.send_json({"seq": 1, "pose": ROWC_POSE})
