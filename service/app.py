@@ -121,7 +121,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     install_error_handlers(app)
     # innermost: scopes, per-token limits and the audit trail (metrics count its 401/403/429)
     install_security(app, settings.anonymous)
-    document_errors(app)  # after the security marks: their 401/403 get the error body too
+    document_errors(app, settings.anonymous)  # after the security marks (401/403 bodies)
     app.add_middleware(MetricsMiddleware, metrics=metrics)
     app.add_middleware(BodyLimitMiddleware, limit=settings.max_request_bytes)
     # outside the metrics and body-limit layers (they see the exception and record a 500),

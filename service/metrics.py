@@ -104,19 +104,25 @@ class MetricsMiddleware:
                 time.perf_counter() - start)
 
 
+#: the methods whose request body the service reads (and limits)
+BODY_METHODS = frozenset({"POST", "PUT", "PATCH"})
+
+
 class BodyLimitMiddleware:
     """Reject request bodies above ``limit`` bytes with 413 (Content-Length or streamed).
 
     A chunked body is counted as it arrives: past the limit the 413 is sent at once, the app
     then sees a disconnect and whatever it answers is dropped (raising instead would surface as
-    FastAPI's 400 "error parsing the body")."""
+    FastAPI's 400 "error parsing the body"). Only methods that carry a body (POST, PUT, PATCH)
+    are checked: no GET or DELETE route reads one, so theirs is never buffered and never
+    refused (the OpenAPI documents 413 on exactly the methods checked here)."""
 
     def __init__(self, app: ASGIApp, limit: int) -> None:
         self.app = app
         self.limit = limit
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http":
+        if scope["type"] != "http" or scope["method"] not in BODY_METHODS:
             await self.app(scope, receive, send)
             return
         for name, value in scope.get("headers", []):

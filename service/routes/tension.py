@@ -140,8 +140,19 @@ def distribution_response(d: Distribution | SolverFailure, compute_us: float,
     )
 
 
+DISTRIBUTE_DESCRIPTION = (
+    "The cable tensions that balance the wrench at the pose (gravity, external wrench, "
+    "dynamics and controller force unless `wrench` gives the total), by `method`: "
+    "pseudo-inverse, closed forms, barycenter of the feasible set, SOTDA, ν-intermediate, QP "
+    "or LP. Physics is never an error: an infeasible, singular or unstable state is a 200 "
+    "with its `status` and `action: \"emergency_stop\"`; `action: \"none\"` only with "
+    "tensions inside [t_min, t_max]. The answer names the model that computed it in the "
+    "`X-CDPR-Model` header.")
+
+
 @router.post("/distribute", response_model=DistributionResponse,
-             summary="Tension distribution (all methods); infeasible is 200 with a status")
+             summary="Tension distribution (all methods); infeasible is 200 with a status",
+             description=DISTRIBUTE_DESCRIPTION)
 async def distribute_route(body: DistributionRequest, robot_id: RobotIdPath, request: Request,
                            response: Response) -> Response:
     """The busiest route, kept lean (profile: docs/service.md): no sub-dependencies (FastAPI's
@@ -149,7 +160,8 @@ async def distribute_route(body: DistributionRequest, robot_id: RobotIdPath, req
     ``RobotDep`` does). The methods with a bounded per-call cost (those the stream serves, tens
     of µs) are solved on the event loop: a thread-pool hop (and FastAPI's second one, to
     validate a sync route's answer) would cost more than the solve; the others go to the thread
-    pool. The validated answer is sent as its JSON bytes (FastAPI would validate it again)."""
+    pool. The validated answer is sent as its JSON bytes (FastAPI would validate it again).
+    Its OpenAPI description is :data:`DISTRIBUTE_DESCRIPTION` (for users, not this note)."""
     state: AppState = request.app.state.cdpr
     rec = await active_record(state, robot_id, response)
     if body.method in STREAM_METHODS:

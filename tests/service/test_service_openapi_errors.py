@@ -37,13 +37,14 @@ def _operation(schema: dict[str, Any], method: str, url: str) -> dict[str, Any]:
 
 
 def test_every_documented_error_is_an_error_response(schema: dict[str, Any]) -> None:
+    """Every 4xx/5xx body is an ErrorResponse (but /ready's 503: its Health body)."""
     assert "ErrorResponse" in schema["components"]["schemas"]
     assert "HTTPValidationError" not in schema["components"]["schemas"]
     checked = 0
     for path, item in schema["paths"].items():
         for method, op in item.items():
             for status, resp in op.get("responses", {}).items():
-                if status[0] in "45":
+                if status[0] in "45" and (path, status) != ("/api/v1/ready", "503"):
                     ref = resp["content"]["application/json"]["schema"]["$ref"]
                     assert ref == ERROR_REF, (method, path, status)
                     checked += 1
