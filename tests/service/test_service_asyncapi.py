@@ -277,7 +277,7 @@ def injected(monkeypatch: pytest.MonkeyPatch) -> dict[str, Any]:
     """Make the stream's distribution answer ``outcome['status']`` or raise
     ``outcome['raise']`` (messages with a ``nu`` take that path)."""
     outcome: dict[str, Any] = {}
-    real = stream_module.distribute
+    real = distribute  # the function service.stream calls (imported from solvers.tension)
 
     def fake(*args: Any, **kwargs: Any) -> Any:
         if "raise" in outcome:
