@@ -301,8 +301,10 @@ async function updateTension() {
   if (!S.robot) return;
   const id = encodeURIComponent(S.robot.id);
   const twoRedundant = S.robot.redundancy === 2;
+  // the feasible set is served at redundancy 1 to 4; the λ-plane drawing needs two coordinates
+  const served = S.robot.redundancy >= 1 && S.robot.redundancy <= 4;
   const [poly, dist] = await Promise.all([
-    twoRedundant
+    served
       ? api(`/robots/${id}/polygon`, { method: "POST", body: { ...wrenchBody(), sotda: "sotda_corners" } })
       : Promise.resolve(null),
     api(`/robots/${id}/distribute`, {
@@ -312,7 +314,20 @@ async function updateTension() {
   ]);
   S.tensions = dist.feasible ? dist.tensions : null;
   const svg = $("polygon-svg");
-  if (poly) {
+  if (poly && !twoRedundant) {
+    svg.replaceChildren();
+    const lam = (p) => (p && p.lam ? p.lam.map((v) => fmt(v, 1)).join(", ") : "–");
+    kvTable($("polygon-table"), [
+      ["kind / status", `${poly.kind} / ${poly.status}`, poly.kind === "empty" ? "bad" : ""],
+      ["redundancy / dimension", `${poly.redundancy} / ${poly.dimension}`],
+      ["corners / facets", `${poly.vertices.length} / ${poly.facets.length}`],
+      ["size in λ", poly.volume === null ? "–" : fmt(poly.volume, 1)],
+      ["barycenter λ", lam(poly.barycenter)],
+      ["SOTDA λ", lam(poly.so)],
+      ["drawing", `the λ-plane needs redundancy 2 (this robot: ${S.robot.redundancy}); `
+        + "tensions by qp_min_norm"],
+    ]);
+  } else if (poly) {
     lastPolygonD = drawPolygon(svg, poly, dist.details ? dist.details.lambda : null);
     svg.dataset.revision = String(Number(svg.dataset.revision || 0) + 1);
     kvTable($("polygon-table"), [
@@ -326,10 +341,10 @@ async function updateTension() {
     ]);
   } else {
     svg.replaceChildren();
-    kvTable($("polygon-table"), [["polygon", `needs redundancy 2 (this robot: ${S.robot.redundancy}); `
-      + "tensions by qp_min_norm"]]);
+    kvTable($("polygon-table"), [["feasible set", `served at redundancy 1 to 4 (this robot: `
+      + `${S.robot.redundancy}); tensions by qp_min_norm`]]);
   }
-  const markers = poly ? {
+  const markers = poly && twoRedundant ? {
     bm: poly.barycenter.lam ? poly.barycenter.tensions : null,
     so: poly.so ? poly.so.tensions : null,
     is: poly.intermediate ? poly.intermediate.tensions : null,

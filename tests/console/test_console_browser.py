@@ -244,6 +244,18 @@ def test_tension_view_redraws_the_polygon_for_a_new_pose(console: Page) -> None:
     console.assert_clean()
 
 
+def test_tension_view_lists_the_feasible_set_at_redundancy_one(console: Page) -> None:
+    """camera4 (4 cables, 3 DoF): the feasible set is a segment, listed in the table (the
+    λ-plane drawing needs redundancy 2)."""
+    console.open("tension")
+    page = console.page
+    page.select_option("#robot-select", "camera4")
+    page.wait_for_selector("#polygon-table:has-text('segment / feasible')", timeout=WAIT_MS)
+    assert "1 / 1" in page.locator("#polygon-table").inner_text()  # redundancy / dimension
+    assert page.locator("#polygon-path").count() == 0
+    console.assert_clean()
+
+
 def test_workspace_job_shows_progress_and_the_map(console: Page) -> None:
     console.open("workspace")
     page = console.page
