@@ -308,3 +308,39 @@ def test_projection_is_the_closest_point_in_tension_space(name: str) -> None:
                                      rel=1e-6)
     inside = poly.barycenter.copy()
     assert poly.project(inside) is inside
+
+
+@pytest.mark.parametrize("name", list(ROBOTS))
+def test_facets_are_the_hull_faces(name: str) -> None:
+    """Property: the facets named by their bounds are the faces of the vertices' convex hull
+    (scipy ConvexHull, coplanar triangles merged): same count, same vertex sets; n·λ ≤ offset
+    holds at every vertex with equality on the facet's own; each bound is active at each of
+    its vertices. At r = 1 the facets are the two end points."""
+    from scipy.spatial import ConvexHull
+
+    from solvers.tension.polytope import active_bounds, facets
+
+    p = problem(ROBOTS[name])["poly"]
+    assert p.kind == "full"
+    V, r = p.vertices, p.redundancy
+    found = facets(p)
+    active = active_bounds(p)
+    scale = float(np.abs(V).max())
+    for f in found:
+        slack = f.offset - V @ f.normal
+        assert (slack >= -1e-7 * scale).all()
+        assert np.allclose(slack[list(f.vertices)], 0.0, atol=1e-7 * scale)
+        assert all(f.bound in active[i] for i in f.vertices)
+    if r == 1:
+        assert sorted(len(f.vertices) for f in found) == [1, 1]
+        return
+    hull = ConvexHull(V)
+    planes: dict[tuple[float, ...], set[int]] = {}
+    for eq, simplex in zip(hull.equations, hull.simplices, strict=True):
+        key = tuple(np.round(eq / np.abs(eq[:-1]).max(), 6))
+        planes.setdefault(key, set()).update(int(i) for i in simplex)
+    hull_faces = sorted(sorted(s) for s in planes.values())
+    ours = sorted(sorted(f.vertices) for f in found)
+    assert len(ours) == len(hull_faces)
+    for face in ours:  # our face holds every hull vertex of its plane (a superset is fine)
+        assert any(set(h) <= set(face) for h in hull_faces)
