@@ -31,7 +31,7 @@ from api_schemas.tension import (
     StiffnessResponse,
     WrenchInputs,
 )
-from models.errors import InvalidInputError
+from models.errors import InvalidInputError, UnsupportedError
 from models.robot import Robot
 from models.stiffness import stiffness_matrix
 from service.convert import NonFinite, finite_or, jsonable, numbers, safe_tensions
@@ -41,7 +41,13 @@ from service.registry import RobotRecord
 from service.settings import STREAM_METHODS
 from service.state import AppState
 from solvers.tension import Distribution, DistributionContext, Polygon, distribute
-from solvers.tension.polytope import Polytope, active_bounds, bound_label, facets
+from solvers.tension.polytope import (
+    MAX_REDUNDANCY,
+    Polytope,
+    active_bounds,
+    bound_label,
+    facets,
+)
 
 router = APIRouter(prefix="/robots/{robot_id}", tags=["tension"])
 log = logging.getLogger("cdpr.tension")
@@ -209,13 +215,18 @@ def polygon_route(body: PolygonRequest, rec: RobotDep, state: StateDep) -> Polyg
     counter-clockwise), a polytope's vertices and facets at r = 3 and 4. The barycenter, the
     stiffness-oriented solution (``sotda``) and the ν-intermediate point are the ones
     ``/distribute`` answers for the same inputs; ``status`` is the barycenter's. A robot whose
-    redundancy is 0 or above 4 is refused (422)."""
+    redundancy is 0 or above 4 is refused (422 on ``robot_id``)."""
     robot, m = rec.robot, rec.robot.m
+    r = robot.redundancy
+    if not 1 <= r <= MAX_REDUNDANCY:
+        raise UnsupportedError(
+            f"the feasible set is served at redundancy 1 to {MAX_REDUNDANCY}; this robot's is "
+            f"{r} (use /distribute with qp_min_norm, qp_reference or lp_feasibility)",
+            field="robot_id")
     pose = pose_of(body, robot)
     ctx = state.contexts.get(rec)
     kw = wrench_kwargs(body, robot, ctx)
     bm = guarded("barycenter", lambda: distribute(robot, pose, method="barycenter", **kw))
-    r = max(robot.redundancy, 0)
     failed = _empty_polygon(SOLVER_ERROR, body, m, r,
                             PointSolution(status=SOLVER_ERROR, tensions=[0.0] * m),
                             [0.0] * m, [0.0] * 6)

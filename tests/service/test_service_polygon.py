@@ -147,3 +147,17 @@ def test_rowc_polygon_is_unchanged_in_shape(client: TestClient) -> None:
         i, j = f["vertices"]
         assert f["bound"] in p["active"][i]
         assert f["bound"] in p["active"][j]
+
+
+def test_a_robot_without_a_served_feasible_set_is_refused(client: TestClient) -> None:
+    """Redundancy 0 (6 cables): no set to show, 422 naming the robot (not a `method` the
+    polygon route does not have)."""
+    base = client.get("/api/v1/robots/rowc").json()["definition"]
+    d = _extended(base, 6, 0, "poly6")
+    d["cables"] = base["cables"][:6]
+    r = client.post("/api/v1/robots", json={"definition": d}, headers=AUTH)
+    assert r.status_code == 201, r.text
+    r = client.post("/api/v1/robots/poly6/polygon", json={})
+    assert r.status_code == 422, r.text
+    assert r.json()["error"]["field"] == "robot_id"
+    assert "redundancy 1 to 4" in r.json()["error"]["message"]
