@@ -81,7 +81,7 @@ class Env:
     tokens: dict[str, dict[str, str]]  # scope -> headers of a token with only that scope
     robot: str  # a user robot (mutations)
     definition: dict[str, Any]
-    big_job: str  # a job that has not finished
+    big_job: str  # a cancelled job
     other_job: str  # a job of another caller
     calibration_rowc: str
     calibration_old: str  # ran on an older version of `robot`
@@ -95,7 +95,7 @@ def _token(client: TestClient, name: str, scopes: list[str]) -> dict[str, str]:
 
 
 @pytest.fixture(scope="module")
-def env(client: TestClient) -> Iterator[Env]:
+def env(client: TestClient) -> Env:
     tokens = {s: _token(client, f"statuses-{s}", [s]) for s in ("read", "operate", "configure")}
     other = _token(client, "statuses-other", ["operate"])
     d = copy.deepcopy(client.get(f"{PREFIX}/robots/rowc").json()["definition"])
@@ -117,15 +117,16 @@ def env(client: TestClient) -> Iterator[Env]:
     assert job.status_code == 202, job.text
     big = client.post(f"{PREFIX}/robots/rowc/workspace/jobs", headers=ADMIN, json={
         "region": {"kind": "grid", "shape": [80, 80, 80]}, "include_points": False})
+    # cancelled at once (a map of 512,000 poses): its result stays unavailable (409)
+    assert client.delete(f"{PREFIX}/jobs/{big.json()['id']}", headers=ADMIN).status_code == 200
     mine = client.post(f"{PREFIX}/robots/rowc/workspace/jobs", json=SMALL_MAP,
                        headers=other)
     session = client.post(f"{PREFIX}/robots/rowc/estimation/sessions", json={}, headers=ADMIN)
     assert session.status_code == 201, session.text
     values = {"robot_id": "rowc", "job_id": job.json()["id"], "session_id": session.json()["id"],
               "name": "statuses-read", "calibration_id": calibration_rowc, "a": "1", "b": "1"}
-    yield Env(values, tokens, robot, d, big.json()["id"], mine.json()["id"], calibration_rowc,
-              calibration_old)
-    client.delete(f"{PREFIX}/jobs/{big.json()['id']}", headers=ADMIN)
+    return Env(values, tokens, robot, d, big.json()["id"], mine.json()["id"], calibration_rowc,
+               calibration_old)
 
 
 @dataclass
