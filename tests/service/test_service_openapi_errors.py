@@ -37,13 +37,14 @@ def _operation(schema: dict[str, Any], method: str, url: str) -> dict[str, Any]:
 
 
 def test_every_documented_error_is_an_error_response(schema: dict[str, Any]) -> None:
+    """Every 4xx/5xx body is an ErrorResponse (but /ready's 503: its Health body)."""
     assert "ErrorResponse" in schema["components"]["schemas"]
     assert "HTTPValidationError" not in schema["components"]["schemas"]
     checked = 0
     for path, item in schema["paths"].items():
         for method, op in item.items():
             for status, resp in op.get("responses", {}).items():
-                if status[0] in "45":
+                if status[0] in "45" and (path, status) != ("/api/v1/ready", "503"):
                     ref = resp["content"]["application/json"]["schema"]["$ref"]
                     assert ref == ERROR_REF, (method, path, status)
                     checked += 1
@@ -104,9 +105,9 @@ def test_asyncapi_document_of_the_stream(client: TestClient) -> None:
     schemas = doc["components"]["schemas"]
     assert {"StreamMessage", "StreamReply", "StreamErrorReply"} <= set(schemas)
     assert set(schemas["StreamMessage"]["required"]) >= {"seq", "pose"}
-    desc = doc["info"]["description"]
-    assert f"{CLOSE_POLICY}:" in desc
-    assert f"{CLOSE_UNKNOWN_ROBOT}:" in desc
+    close = doc["components"]["schemas"]["CloseCode"]
+    assert {CLOSE_POLICY, CLOSE_UNKNOWN_ROBOT} <= set(close["enum"])
+    assert f"{CLOSE_POLICY}:" in close["description"]
     # a real reply has exactly the documented fields
     with client.websocket_connect("/api/v1/robots/rowc/stream", headers=AUTH) as ws:
         ws.send_json({"seq": 1, "pose": ROWC_POSE})
