@@ -25,10 +25,12 @@ import pytest
 import schemathesis
 from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, given, seed, settings
+from hypothesis.errors import FlakyStrategyDefinition
 from pydantic import SecretStr
 from robots_testlib import point_mass_definition as skycam_definition
 from schemathesis.checks import not_a_server_error
 from schemathesis.specs.openapi.checks import response_schema_conformance
+from testlib import wait_until
 
 from service.app import create_app
 from service.settings import Settings
@@ -71,7 +73,12 @@ def fuzz_client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient
                               log_level="critical",
                               max_sync_grid_points=300, max_grid_points=2000,
                               max_batch_poses=200, max_trajectory_samples=5000,
-                              sync_budget_s=300.0))
+                              sync_budget_s=300.0,
+                              # no 429 from the per-caller bucket: its refill depends on the
+                              # time, which would make the stateful phase's links (drawn from
+                              # the answers) differ between hypothesis' runs of one case
+                              token_rate_per_s=1e6, token_burst=1_000_000,
+                              token_concurrency=1000))
     auth = {"Authorization": f"Bearer {TOKEN}"}
     with TestClient(app, raise_server_exceptions=False) as tc:
         rowc = tc.get("/api/v1/robots/rowc").json()["definition"]
@@ -87,6 +94,10 @@ def fuzz_client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient
                     json={"region": {"kind": "slice", "axis": "z", "shape": [4, 4]}})
         assert r.status_code == 202, r.text
         IDS["job_id"].append(r.json()["id"])
+        # a settled job (its state no longer changes with the time the fuzz takes)
+        wait_until(lambda: tc.get(f"/api/v1/jobs/{IDS['job_id'][0]}",
+                                  headers=auth).json()["state"] in ("done", "failed"),
+                   "the fixture's workspace job to finish")
         yield tc
 
 
@@ -171,7 +182,16 @@ def test_stateful_workflows_have_no_server_errors(fuzz_client: TestClient) -> No
             case.validate_response(response,
                                    checks=[not_a_server_error, response_schema_conformance])
 
-    Workflow.run(settings=hsettings(max_examples=max(2, EXAMPLES), stateful_step_count=5,
-                                    deadline=None, derandomize=SEED == 0, database=None,
-                                    suppress_health_check=list(HealthCheck)))
+    for attempt in range(3):
+        try:
+            Workflow.run(settings=hsettings(max_examples=max(2, EXAMPLES), stateful_step_count=5,
+                                            deadline=None, derandomize=SEED == 0, database=None,
+                                            suppress_health_check=list(HealthCheck)))
+            break
+        except FlakyStrategyDefinition:
+            # the links are drawn from the answers, and a job the machine started may finish
+            # between two runs of one case: hypothesis then sees a different draw and gives up
+            # on the run (no server error was found); a new run decides
+            if attempt == 2:
+                raise
     assert len(set(calls)) > 1, calls  # chains of different operations ran
