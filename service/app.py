@@ -103,7 +103,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     app = FastAPI(
         title="CDPR service", version=service.__version__, lifespan=lifespan,
-        docs_url="/docs", openapi_url="/openapi.json", redoc_url=None,
+        docs_url=None, openapi_url="/openapi.json", redoc_url=None,  # service/routes/doc_pages
         description="Tension distribution, workspace, trajectories and estimation for "
                     "cable-driven parallel robots. REST under /api/v1; websocket control stream "
                     "at /api/v1/robots/{id}/stream (see docs/service.md).",
@@ -116,8 +116,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     register_stream(api, echo=settings.stream_echo)
     app.include_router(api)
     from service.routes.console import router as console_router  # /ui, outside /api/v1
+    from service.routes.doc_pages import router as doc_pages_router  # /docs, /redoc, /
+    from service.routes.health import root_router as root_metrics_router  # /metrics
 
     app.include_router(console_router)
+    app.include_router(doc_pages_router)
+    app.include_router(root_metrics_router)
     install_error_handlers(app)
     # innermost: scopes, per-token limits and the audit trail (metrics count its 401/403/429)
     install_security(app, settings.anonymous)

@@ -45,6 +45,8 @@ log = logging.getLogger("cdpr.auth")
 
 IDENTITY_KEY = "cdpr_identity"
 _ROBOT_RE = re.compile(r"/robots/([^/]+)")
+#: routes served at the root as well as under /api/v1, authorised by the /api/v1 rule
+ROOT_ALIASES: frozenset[str] = frozenset({"/metrics"})
 _create_lock = threading.Lock()
 _warned_query: set[str] = set()  # identities already warned about ?token= (once per process)
 
@@ -213,11 +215,17 @@ class AuthMiddleware:
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         path: str = scope.get("path", "")
         state = getattr(getattr(scope.get("app"), "state", None), "cdpr", None)
-        if scope["type"] != "http" or state is None or not path.startswith(API_PREFIX + "/"):
+        if scope["type"] != "http" or state is None:
+            await self.app(scope, receive, send)
+            return
+        if path.startswith(API_PREFIX + "/"):
+            sub = path[len(API_PREFIX):]
+        elif path in ROOT_ALIASES:  # served at the root too, under the same rule
+            sub = path
+        else:
             await self.app(scope, receive, send)
             return
         method: str = scope["method"]
-        sub = path[len(API_PREFIX):]
         rule = route_rule(method, sub)
         if rule.scope is None:
             await self.app(scope, receive, send)

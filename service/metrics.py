@@ -2,7 +2,8 @@
 
 Besides request latency and the stream: the process (``process_*``: resident memory, CPU
 seconds, open fds; prometheus_client's process collector), queued and running jobs, job
-durations and stored result sizes, and the database size on disk (file + WAL).
+durations and stored result sizes, the database size on disk (file + WAL), and
+``cdpr_build_info{version, git_sha} 1`` (service/build.py).
 """
 
 from __future__ import annotations
@@ -10,7 +11,14 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram, ProcessCollector
+from prometheus_client import (
+    CollectorRegistry,
+    Counter,
+    Gauge,
+    Histogram,
+    Info,
+    ProcessCollector,
+)
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from api_schemas.common import ErrorDetail, ErrorResponse
@@ -39,8 +47,12 @@ class Metrics:
 
     @classmethod
     def create(cls) -> Metrics:
+        from service.build import git_sha, version
+
         reg = CollectorRegistry(auto_describe=True)
         ProcessCollector(registry=reg)  # process_resident_memory_bytes, _cpu_seconds, _open_fds
+        Info("cdpr_build", "the server's version and source commit",
+             registry=reg).info({"version": version(), "git_sha": git_sha()})
         return cls(
             registry=reg,
             http_latency=Histogram(

@@ -48,7 +48,13 @@ def ready(state: StateDep, response: Response) -> Health:
     return Health(status="ok", version=service.__version__, detail=detail)
 
 
+#: ``/metrics`` at the root (the path Prometheus scrapes by default): same answer and scope
+root_router = APIRouter(include_in_schema=False)
+
+
 @router.get("/metrics", summary="Prometheus metrics (text exposition format)",
             response_class=Response, responses={200: {"content": {CONTENT_TYPE_LATEST: {}}}})
+@root_router.get("/metrics")
 def metrics(state: StateDep) -> Response:
+    """The app's registry: requests, stream cycles, jobs, database, process, build info."""
     return Response(generate_latest(state.metrics.registry), media_type=CONTENT_TYPE_LATEST)
