@@ -30,7 +30,7 @@ from service.realtime import (
     tune_stream_thread,
 )
 from service.registry import Registry
-from service.settings import Settings
+from service.settings import Settings, load_settings
 from service.state import AppState
 from service.stream_plane import StreamPlane
 from service.warmup import warm_up_solvers
@@ -53,7 +53,7 @@ def _routers() -> list[APIRouter]:
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
-    settings = settings or Settings()
+    settings = settings or load_settings()
     configure_logging(settings.log_level, settings.log_json)
     metrics = Metrics.create()
 

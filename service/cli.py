@@ -64,12 +64,12 @@ def _client(args: argparse.Namespace) -> Iterator[Client]:
         from fastapi.testclient import TestClient
 
         from service.app import create_app
-        from service.settings import Settings
+        from service.settings import load_settings
 
         # the in-process server stays quiet (errors reach the user as one line with their
         # request id); CDPR_LOG_LEVEL=error shows its log, traces included, on stderr
-        settings = Settings(db_path=Path(args.db),
-                            log_level=os.environ.get("CDPR_LOG_LEVEL", "critical"))
+        settings = load_settings(db_path=Path(args.db),
+                                 log_level=os.environ.get("CDPR_LOG_LEVEL", "critical"))
         with TestClient(create_app(settings), raise_server_exceptions=False) as tc, Client(
                 "http://testserver", token=settings.resolved_token(),
                 transport=tc._transport) as c:
@@ -459,6 +459,10 @@ def error_line(exc: BaseException, url: str) -> tuple[str, int]:
     """(one-line message, exit code) for an error of a command (see the module docstring)."""
     from pydantic import ValidationError
 
+    from service.settings import SettingsInvalid
+
+    if isinstance(exc, SettingsInvalid):
+        return str(exc), 2
     if isinstance(exc, ValidationError):
         err = exc.errors()[0]
         where = ".".join(str(p) for p in err.get("loc", ())) or "input"

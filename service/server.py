@@ -12,7 +12,7 @@ import sys
 
 from service.logs import configure_logging, uvicorn_log_config
 from service.redact import add_secret
-from service.settings import Settings, is_loopback
+from service.settings import Settings, is_loopback, load_settings
 
 log = logging.getLogger("cdpr.server")
 
@@ -39,7 +39,7 @@ def serve(settings: Settings | None = None) -> int:
 
     from service.app import create_app
 
-    settings = settings or Settings()
+    settings = settings or load_settings()
     configure_logging(settings.log_level, settings.log_json)
     add_secret(settings.resolved_token())  # masked in every log line from the first one
     try:

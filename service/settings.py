@@ -2,18 +2,37 @@
 
 Examples: ``CDPR_DB_PATH=/var/lib/cdpr/cdpr.sqlite3``, ``CDPR_TOKEN_FILE=/run/secrets/cdpr``,
 ``CDPR_HOST=0.0.0.0`` (requires a token), ``CDPR_DASK_SCHEDULER=tcp://10.0.0.5:8786``,
-``CDPR_CORS_ORIGINS='["https://hmi.local"]'``.
+``CDPR_CORS_ORIGINS=https://hmi.local,https://hmi2.local`` (or a JSON list).
+
+Every field has a description; :func:`settings_table` renders them (with the format each
+variable expects) as the table in docs/service.md, and a test keeps the two equal
+(``python -m service.settings --write docs/service.md`` regenerates it). :func:`load_settings`
+is how the service reads its environment: a bad value raises :class:`SettingsInvalid` naming
+the variable, the value and the expected format.
 """
 
 from __future__ import annotations
 
 import ipaddress
+import json
 import os
+import re
+import sys
+import types
+import typing
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Any, Literal
+from urllib.parse import urlsplit
 
-from pydantic import Field, SecretStr, field_validator
-from pydantic_settings import BaseSettings, SettingsConfigDict
+import annotated_types
+from pydantic import Field, SecretStr, ValidationError, field_validator
+from pydantic.fields import FieldInfo
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+from pydantic_settings.exceptions import SettingsError
+
+ENV_PREFIX = "CDPR_"
+#: a list setting: comma-separated text (``a,b``) or a JSON list (``["a", "b"]``)
+TextList = Annotated[list[str], NoDecode]
 
 # Tension methods a control stream may use (issue 13.4): closed forms and the compiled polygon
 # kernels, each a bounded per-message cost well inside the 2 ms cycle. Refused at stream open
@@ -27,13 +46,16 @@ STREAM_METHODS: frozenset[str] = frozenset({
 
 
 class Settings(BaseSettings):
-    model_config = SettingsConfigDict(env_prefix="CDPR_", env_file=None, extra="ignore")
+    """The service's configuration; each field is the environment variable ``CDPR_<NAME>``."""
+
+    model_config = SettingsConfigDict(env_prefix=ENV_PREFIX, env_file=None, extra="ignore")
 
     db_path: Path = Field(default=Path("./var/cdpr.sqlite3"), description="SQLite database file")
     token: SecretStr | None = Field(default=None, description="bearer token for mutations/stream")
     token_file: Path | None = Field(default=None, description="file holding the bearer token")
-    host: str = "127.0.0.1"
-    port: int = Field(default=8000, ge=0, le=65535)
+    host: str = Field(default="127.0.0.1", description="address to bind (anything but "
+                                                       "loopback needs a token)")
+    port: int = Field(default=8000, ge=0, le=65535, description="HTTP port")
 
     max_request_bytes: int = Field(default=2_000_000, ge=1024, description="request body limit")
     max_batch_poses: int = Field(default=10_000, ge=1, description="poses per batch request")
@@ -120,13 +142,27 @@ class Settings(BaseSettings):
     token_concurrency: int = Field(default=4, ge=1, description="expensive requests in flight "
                                                                 "per caller (429 past)")
     audit_max_rows: int = Field(default=100_000, ge=100, description="audit entries kept")
-    cors_origins: list[str] = Field(default_factory=list, description="CORS off when empty")
-    stream_origins: list[str] = Field(
+    cors_origins: TextList = Field(default_factory=list,
+                                   description="browser origins allowed by CORS (off when empty)")
+    stream_origins: TextList = Field(
         default_factory=list,
-        description="without a token: browser pages (Origin header) allowed to open the stream; "
-                    "empty: only clients that send no Origin (plus cors_origins)")
-    log_level: str = "info"
-    log_json: bool = True
+        description="without a token: browser pages (Origin header) allowed to open the stream, "
+                    "besides the server's own loopback origin (the console on "
+                    "http://127.0.0.1:<port> or http://localhost:<port>) and cors_origins; "
+                    "clients that send no Origin are not checked")
+    log_level: Literal["critical", "error", "warning", "info", "debug", "trace"] = Field(
+        default="info", description="log level of the service and uvicorn")
+    log_json: bool = Field(default=True, description="log lines as JSON (else plain text)")
+
+    @field_validator("cors_origins", "stream_origins", mode="before")
+    @classmethod
+    def _origin_list(cls, v: Any) -> Any:
+        return [_origin(o) for o in text_list(v)]
+
+    @field_validator("log_level", mode="before")
+    @classmethod
+    def _lower(cls, v: Any) -> Any:
+        return v.strip().lower() if isinstance(v, str) else v
 
     @field_validator("stream_cpus", "http_cpus", "job_cpus")
     @classmethod
@@ -160,6 +196,174 @@ class Settings(BaseSettings):
         return None
 
 
+def text_list(value: Any) -> list[str]:
+    """A list setting from the environment or from Python: a list as it is, a JSON list
+    (``["a", "b"]``), or comma-separated text (``a, b``); empty text is the empty list.
+
+    Raises:
+        ValueError: JSON that is not a list of strings (the message shows both accepted forms).
+    """
+    if isinstance(value, list | tuple):
+        return [str(x).strip() for x in value if str(x).strip()]
+    if not isinstance(value, str):
+        raise ValueError(f"expected {LIST_FORMAT}")
+    text = value.strip()
+    if text.startswith("["):
+        try:
+            items = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"invalid JSON list ({exc.msg}); expected {LIST_FORMAT}") from None
+        if not isinstance(items, list) or not all(isinstance(x, str) for x in items):
+            raise ValueError(f"expected {LIST_FORMAT}")
+        return [x.strip() for x in items if x.strip()]
+    return [x.strip() for x in text.split(",") if x.strip()]
+
+
+LIST_FORMAT = "comma-separated text (a,b) or a JSON list ([\"a\", \"b\"])"
+ORIGIN_FORMAT = "scheme://host[:port] with no path, e.g. http://127.0.0.1:8000, or *"
+
+
+def _origin(value: str) -> str:
+    """A browser origin as the ``Origin`` header spells it (trailing slash dropped)."""
+    if value == "*":
+        return value
+    parts = urlsplit(value.rstrip("/"))
+    if parts.scheme not in ("http", "https") or not parts.hostname or parts.path or \
+            parts.query or parts.fragment:
+        raise ValueError(f"'{value[:80]}' is not an origin: expected {ORIGIN_FORMAT}")
+    return value.rstrip("/")
+
+
+class SettingsInvalid(ValueError):
+    """A configuration value the service cannot use: the message names each bad variable
+    (``CDPR_<NAME>``), the value given and the format expected."""
+
+
+#: format hints for fields whose type alone does not say it
+_HINTS: dict[str, str] = {
+    "stream_cpus": "a CPU list: 0, 2-3 or 0,2-3",
+    "http_cpus": "a CPU list: 0, 2-3 or 0,2-3",
+    "job_cpus": "a CPU list: 0, 2-3 or 0,2-3",
+    "cors_origins": f"origins, {LIST_FORMAT}; each {ORIGIN_FORMAT}",
+    "stream_origins": f"origins, {LIST_FORMAT}; each {ORIGIN_FORMAT}",
+    "dask_scheduler": "a scheduler address, e.g. tcp://10.0.0.5:8786",
+    "token": "text (a secret: masked in every log)",
+}
+
+
+def _bounds(info: FieldInfo) -> str:
+    words = []
+    for m in info.metadata:
+        for cls, attr, sign in ((annotated_types.Ge, "ge", "≥"), (annotated_types.Gt, "gt", ">"),
+                                (annotated_types.Le, "le", "≤"), (annotated_types.Lt, "lt", "<")):
+            if isinstance(m, cls):
+                words.append(f"{sign} {getattr(m, attr)}")
+    return f" ({', '.join(words)})" if words else ""
+
+
+def expected_format(name: str) -> str:
+    """What ``CDPR_<NAME>`` must hold, in words (used by errors and the docs table)."""
+    info = Settings.model_fields[name]
+    if name in _HINTS:
+        return _HINTS[name]
+    ann: Any = info.annotation
+    optional = False
+    if typing.get_origin(ann) in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(ann) if a is not type(None)]
+        optional = len(args) < len(typing.get_args(ann))
+        ann = args[0]
+    if typing.get_origin(ann) is Literal:
+        text = "one of " + ", ".join(str(a) for a in typing.get_args(ann))
+    elif ann is bool:
+        text = "true or false (also 1/0, yes/no, on/off)"
+    elif ann is int:
+        text = "an integer" + _bounds(info)
+    elif ann is float:
+        text = "a number" + _bounds(info)
+    elif ann is Path:
+        text = "a file path"
+    else:
+        text = "text"
+    return text + ("; unset: off" if optional else "")
+
+
+def _default_text(name: str) -> str:
+    info = Settings.model_fields[name]
+    value = info.get_default(call_default_factory=True)
+    if value is None:
+        return "unset"
+    if isinstance(value, list):
+        return "empty" if not value else ",".join(value)
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, Path):
+        return value.as_posix() if value.is_absolute() else f"./{value.as_posix()}"
+    if isinstance(value, float) and value.is_integer():
+        return f"{value:g}"
+    return str(value)
+
+
+TABLE_START = "<!-- settings table: generated by `python -m service.settings --write "
+TABLE_END = "<!-- end of the settings table -->"
+
+
+def settings_table() -> str:
+    """The Markdown table of every setting: variable, default, expected format, meaning."""
+    rows = ["| variable | default | format | meaning |", "|---|---|---|---|"]
+    for name, info in Settings.model_fields.items():
+        meaning = (info.description or "").replace("|", "\\|")
+        fmt = expected_format(name).replace("|", "\\|")
+        rows.append(f"| `{ENV_PREFIX}{name.upper()}` | `{_default_text(name)}` | {fmt} | "
+                    f"{meaning} |")
+    return "\n".join(rows)
+
+
+def _bad_value(name: str, overrides: dict[str, Any]) -> str:
+    if name in overrides:
+        return repr(overrides[name])[:80]
+    raw = os.environ.get(f"{ENV_PREFIX}{name.upper()}")
+    return repr(raw[:80]) if raw is not None else "(unset)"
+
+
+def load_settings(**overrides: Any) -> Settings:
+    """``Settings(**overrides)`` over the environment, with readable errors.
+
+    Raises:
+        SettingsInvalid: one line per bad variable: ``CDPR_PORT='abc': Input should be a valid
+            integer (expected: an integer (≥ 0, ≤ 65535))``.
+    """
+    try:
+        return Settings(**overrides)
+    except ValidationError as exc:
+        lines = []
+        for err in exc.errors():
+            name = str(err["loc"][0]) if err.get("loc") else "?"
+            msg = str(err.get("msg", "invalid")).removeprefix("Value error, ")
+            fmt = expected_format(name) if name in Settings.model_fields else "?"
+            lines.append(f"{ENV_PREFIX}{name.upper()}={_bad_value(name, overrides)}: {msg} "
+                         f"(expected: {fmt})")
+        raise SettingsInvalid("invalid configuration: " + "; ".join(lines)) from None
+    except SettingsError as exc:  # a source could not decode a value at all
+        match = re.search(r'field "(\w+)"', str(exc))
+        name = match.group(1) if match else "?"
+        fmt = expected_format(name) if name in Settings.model_fields else "?"
+        raise SettingsInvalid(f"invalid configuration: {ENV_PREFIX}{name.upper()}="
+                              f"{_bad_value(name, overrides)}: cannot be read "
+                              f"(expected: {fmt})") from None
+
+
+def write_table(path: Path) -> bool:
+    """Replace the generated table in ``path`` (between its markers); True when it changed."""
+    text = path.read_text(encoding="utf-8")
+    start = text.index(TABLE_START)
+    body_start = text.index("\n", start) + 1
+    end = text.index(TABLE_END)
+    new = text[:body_start] + settings_table() + "\n" + text[end:]
+    if new != text:
+        path.write_text(new, encoding="utf-8")
+    return new != text
+
+
 def is_loopback(host: str) -> bool:
     """True for 127.0.0.0/8, ::1 and 'localhost'."""
     if host in {"localhost", "localhost.localdomain"}:
@@ -168,3 +372,10 @@ def is_loopback(host: str) -> bool:
         return ipaddress.ip_address(host.strip("[]")).is_loopback
     except ValueError:
         return False
+
+
+if __name__ == "__main__":  # python -m service.settings [--write docs/service.md]
+    if len(sys.argv) == 3 and sys.argv[1] == "--write":
+        print("updated" if write_table(Path(sys.argv[2])) else "up to date")
+    else:
+        print(settings_table())

@@ -60,7 +60,7 @@ from service.auth import (
 from service.convert import safe_tensions
 from service.errors import ServiceError, is_solver_failure, loc_to_field
 from service.registry import RegistryError, RobotNotFound
-from service.settings import STREAM_METHODS
+from service.settings import STREAM_METHODS, is_loopback
 from service.state import AppState
 from solvers.tension import DEFAULT_DIRECTION, DistributionContext, Method, distribute
 from solvers.tension.stream_solver import StreamSolver
@@ -349,16 +349,34 @@ async def _authorize(ws: WebSocket, state: AppState, robot_id: str) -> StreamAcc
 
 def _check_origin(ws: WebSocket, state: AppState) -> None:
     """Without a configured token, a browser page (it sends ``Origin``) may open the stream only
-    from an origin in ``stream_origins`` / ``cors_origins``: else any site open in a browser on
-    the host could drive the robot through the loopback server. Clients that send no
-    ``Origin`` (controllers, the Python client) are not browsers and pass."""
+    from the server's own loopback origin (:func:`own_loopback_origins`: the console served by
+    this very server) or an origin in ``stream_origins`` / ``cors_origins``: else any site open
+    in a browser on the host could drive the robot through the loopback server. Clients that
+    send no ``Origin`` (controllers, the Python client) are not browsers and pass."""
     if state.token is not None or security_of(state).tokens.configured:  # named tokens too
         return
     origin = ws.headers.get("origin")
+    if origin is None or origin in own_loopback_origins(ws.scope.get("server")):
+        return
     allowed = {*state.settings.stream_origins, *state.settings.cors_origins}
-    if origin is not None and origin not in allowed and "*" not in allowed:
+    if origin not in allowed and "*" not in allowed:
         raise _Refused(CLOSE_POLICY, f"origin {origin[:60]} not allowed (no token configured; "
                                      "allow it with CDPR_STREAM_ORIGINS)")
+
+
+def own_loopback_origins(server: tuple[str, int | None] | list[Any] | None) -> frozenset[str]:
+    """The origins of pages this server itself serves on a loopback socket: for a server
+    listening on 127.0.0.1:P (or ::1), ``http://127.0.0.1:P``, ``http://localhost:P`` and
+    ``http://[::1]:P``. Empty for a socket that is not loopback, or no socket at all (in-process
+    tests): a page of another host, or of another port on this one, is never among them (a
+    DNS-rebound name carries its own host name in ``Origin``, not one of these)."""
+    if not server or len(server) < 2 or server[1] is None:
+        return frozenset()
+    host, port = str(server[0]), int(server[1])
+    if not is_loopback(host):
+        return frozenset()
+    return frozenset({f"http://127.0.0.1:{port}", f"http://localhost:{port}",
+                      f"http://[::1]:{port}"})
 
 
 #: the ``?model=`` values a stream accepts

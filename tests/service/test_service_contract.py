@@ -335,6 +335,27 @@ def test_stream_origin_checked_without_a_token(tmp_path: Path) -> None:
                 assert '"seq":1' in str(ws.recv(timeout=30))
 
 
+def test_stream_accepts_the_servers_own_loopback_origin(tmp_path: Path) -> None:
+    """The console served by this loopback server (Origin http://127.0.0.1:<port> or
+    http://localhost:<port>) opens the stream with nothing configured; the same host on
+    another port, another scheme, or another name resolving here (DNS rebinding) does not."""
+    from websockets.sync.client import connect
+
+    app = create_app(make_settings(tmp_path, token=None))
+    with ThreadServer(app) as srv:
+        url = f"ws://127.0.0.1:{srv.port}{API}/robots/rowc/stream"
+        for origin in (f"http://127.0.0.1:{srv.port}", f"http://localhost:{srv.port}"):
+            with connect(url, open_timeout=30, origin=origin) as ws:  # type: ignore[arg-type]
+                ws.send('{"seq": 1, "pose": [1.5, 0.35, 0.59, 0, 0, 0]}')
+                assert '"seq":1' in str(ws.recv(timeout=30))
+        for origin in (f"http://127.0.0.1:{srv.port + 1}", f"https://127.0.0.1:{srv.port}",
+                       f"http://rebound.example:{srv.port}", "http://127.0.0.1",
+                       "null"):
+            code, reason = _close_of(url, origin=origin)  # type: ignore[arg-type]
+            assert code == 1008, origin
+            assert "not allowed" in reason
+
+
 def test_stream_error_replies_carry_an_action(tc: TestClient,
                                               monkeypatch: pytest.MonkeyPatch) -> None:
     """12 (stream): every reply that carries no applicable tensions says emergency_stop with
