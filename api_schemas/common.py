@@ -81,6 +81,9 @@ Lengths = Annotated[list[Coordinate], Field(min_length=1, max_length=MAX_CABLES,
                                             description=f"(m,) [m], |.| ≤ {MAX_POSITION:g}")]
 Matrix = list[list[float]]
 GeometricModel = Literal["I", "II"]
+#: the description of every request's ``model`` field (None: the robot's own)
+OWN_MODEL = ("geometric model: I (point exits) or II (swivel pulleys); default: the robot's own "
+             "(II when its definition has pulleys, else I), named in the answer")
 #: self-calibration models (solvers.estimation.calibration.CalibrationModel: M1 point exits,
 #: M2 swivel pulleys, M3 pulleys + cable elasticity)
 CalibrationModelName = Literal["M1", "M2", "M3"]

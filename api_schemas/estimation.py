@@ -7,6 +7,7 @@ from typing import Annotated, Any
 from pydantic import BaseModel, Field
 
 from api_schemas.common import (
+    OWN_MODEL,
     Acceleration,
     CableRates,
     CalibrationModelName,
@@ -32,7 +33,7 @@ class PayloadRequest(WireModel):
     cable_rates: Annotated[list[CableRates], Field(max_length=100_000)] | None = None
     friction: bool = True
     accelerations: Annotated[list[Acceleration], Field(max_length=100_000)] | None = None
-    model: GeometricModel = "I"
+    model: GeometricModel | None = Field(default=None, description=OWN_MODEL)
     bounds: bool = Field(default=True, description="m > 0, CoM inside the platform box")
     tension_std: float | None = Field(default=None, gt=0, le=MAX_TENSION, description="[N]")
 
@@ -53,7 +54,7 @@ class PayloadResponse(BaseModel):
 
 class SessionCreateRequest(WireModel):
     forgetting: float = Field(default=0.99, gt=0.0, le=1.0)
-    model: GeometricModel = "I"
+    model: GeometricModel | None = Field(default=None, description=OWN_MODEL)
     bounds: bool = True
     tension_std: float | None = Field(default=None, gt=0, le=MAX_TENSION, description="[N]")
 
@@ -90,7 +91,7 @@ class ForwardKinematicsRequest(WireModel):
     lengths: Lengths = Field(description="measured cable lengths (m,) [m]")
     guess: Pose | None = Field(default=None, description="warm start (default: home pose)")
     tensions: Tensions | None = Field(default=None, description="[N], for elastic FK")
-    model: GeometricModel = "I"
+    model: GeometricModel | None = Field(default=None, description=OWN_MODEL)
     elastic: bool = False
 
 

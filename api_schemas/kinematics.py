@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from pydantic import BaseModel, Field
 
-from api_schemas.common import GeometricModel, Matrix, Pose, WireModel
+from api_schemas.common import OWN_MODEL, GeometricModel, Matrix, Pose, WireModel
 
 
 class PoseRequest(WireModel):
     pose: Pose | None = Field(default=None, description="default: the robot's home pose")
-    model: GeometricModel = Field(default="I", description="IGM I (point exits) or II (pulleys)")
+    model: GeometricModel | None = Field(default=None, description=OWN_MODEL)
 
 
 class GeometryResponse(BaseModel):
@@ -37,7 +37,7 @@ class WrenchMatrixResponse(BaseModel):
 
 class CableLengthsRequest(WireModel):
     poses: list[Pose] = Field(min_length=1, description="batch of poses (N, 6)")
-    model: GeometricModel = "I"
+    model: GeometricModel | None = Field(default=None, description=OWN_MODEL)
 
 
 class CableLengthsResponse(BaseModel):

@@ -8,7 +8,7 @@ from typing import Any
 
 from pydantic import BaseModel, Field, model_validator
 
-from api_schemas.common import WireModel
+from api_schemas.common import GeometricModel, WireModel
 from api_schemas.robots import RobotDetail
 
 Vector3 = list[float]
@@ -66,6 +66,9 @@ class ActiveModelOut(BaseModel):
     payload: PayloadOut | None
     total_mass: float = Field(description="platform + payload [kg]")
     total_com: Vector3 = Field(description="[m] in F_p")
+    geometric_model: GeometricModel = Field(
+        description="the robot's own geometric model, the default of every answer: II when "
+                    "its definition has swivel pulleys, else I")
 
 
 class ApplyCalibrationRequest(WireModel):

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, ConfigDict, Field
 
 from api_schemas.common import Acceleration, GeometricModel, Pose, Twist, Vector6, WireModel, Wrench
 
@@ -44,6 +44,9 @@ class StreamReply(BaseModel):
     (infeasible, singular, solver_error, …); non-finite results are sent as zeros with
     ``status: "solver_error"``, never as null."""
 
+    # ``model_changed`` is a wire name; pydantic < 2.10 reserves the ``model_`` prefix
+    model_config = ConfigDict(protected_namespaces=())
+
     seq: int
     tensions: list[float] = Field(description="[N]")
     motor_torques: list[float] = Field(description="[N·m], motor side")
@@ -58,6 +61,10 @@ class StreamReply(BaseModel):
     model_changed: bool = Field(
         default=False, description="true on the first reply computed with a new model "
                                    "(payload set, calibration applied, rollback)")
+    geometric_model: GeometricModel | None = Field(
+        default=None, description="on the first reply and on each model_changed one: the "
+                                  "geometric model of the session (the robot's own unless the "
+                                  "stream was opened with ?model=)")
 
 
 class StreamError(BaseModel):

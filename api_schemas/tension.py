@@ -7,6 +7,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, Field, model_validator
 
 from api_schemas.common import (
+    OWN_MODEL,
     Acceleration,
     GeometricModel,
     Matrix,
@@ -40,7 +41,7 @@ class WrenchInputs(WireModel):
     """The state that sets the wrench the cables must balance (W t = −w)."""
 
     pose: Pose | None = Field(default=None, description="default: the robot's home pose")
-    model: GeometricModel = "I"
+    model: GeometricModel | None = Field(default=None, description=OWN_MODEL)
     wrench: Wrench | None = Field(
         default=None, description="total wrench to balance w (overrides gravity and the rest)")
     external_wrench: Wrench | None = Field(default=None, description="w_e [N, N·m]")
@@ -77,6 +78,8 @@ class DistributionResponse(BaseModel):
     message: str = ""
     details: dict[str, Any] = Field(default_factory=dict)
     compute_us: float
+    geometric_model: GeometricModel | None = Field(
+        default=None, description="the geometric model that computed W (I or II)")
 
 
 class PolygonRequest(WrenchInputs):
@@ -106,6 +109,8 @@ class PolygonResponse(BaseModel):
     particular: list[float]
     null_basis: Matrix
     wrench: list[float]
+    geometric_model: GeometricModel | None = Field(
+        default=None, description="the geometric model that computed W (I or II)")
 
 
 class StiffnessRequest(WrenchInputs):
@@ -139,6 +144,8 @@ class StiffnessResponse(BaseModel):
                                   "stability without gravity's own stiffness)")
     displacement: list[float] | None = Field(
         default=None, description="δX = K⁻¹ δw [m, rad]; null when K is singular")
+    geometric_model: GeometricModel | None = Field(
+        default=None, description="the geometric model that computed W and K (I or II)")
 
 
 # --- raw problems: POST /tension/solve (issue 17) ------------------------------------------

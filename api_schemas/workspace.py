@@ -6,7 +6,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, Field, ValidationInfo, field_validator
 
-from api_schemas.common import Coordinate, GeometricModel, Point3, WireModel, bounded
+from api_schemas.common import OWN_MODEL, Coordinate, GeometricModel, Point3, WireModel, bounded
 from api_schemas.limits import MAX_WRENCH
 
 Count = Annotated[int, Field(ge=1, le=1000)]
@@ -62,7 +62,7 @@ class MapOptions(WireModel):
     remove_cable: int | None = Field(default=None, ge=0, le=63,
                                      description="0-based index of a failed cable")
     wrench_closure: bool = Field(default=False, description="t_max -> ∞")
-    model: GeometricModel = "I"
+    model: GeometricModel | None = Field(default=None, description=OWN_MODEL)
     tolerance: float = Field(default=1e-6, ge=0.0, le=1e3, description="[N]")
     include_points: bool = Field(default=True, description="return the per-point arrays")
     plot: bool = Field(default=False, description="render a PNG (jobs: GET /jobs/{id}/plot.png)")

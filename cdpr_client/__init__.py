@@ -5,6 +5,8 @@
         d = c.distribute("rowc", pose=[1.5, 0.35, 0.59, 0, 0, 0], method="sotda_corners")
         with c.stream("rowc", encoding="msgpack") as s:
             reply = s.step({"pose": [1.5, 0.35, 0.59, 0, 0, 0]})
+
+Every error it raises is a :class:`CdprClientError` (the tree in cdpr_client/_errors.py).
 """
 
 from cdpr_client._async_stream import AsyncStream
@@ -13,6 +15,9 @@ from cdpr_client._errors import (
     ApiError,
     CdprClientError,
     JobFailed,
+    JobTimeout,
+    RequestInvalid,
+    ResponseInvalid,
     StreamClosed,
     StreamError,
     StreamReplyError,
@@ -26,8 +31,10 @@ from cdpr_client._stream import (
     StreamTransport,
     WebsocketsTransport,
 )
+from cdpr_client._version import USER_AGENT, __version__
 
 __all__ = [
+    "USER_AGENT",
     "ApiError",
     "AsyncClient",
     "AsyncStream",
@@ -35,7 +42,10 @@ __all__ = [
     "Client",
     "InProcessTransport",
     "JobFailed",
+    "JobTimeout",
     "ProgressCallback",
+    "RequestInvalid",
+    "ResponseInvalid",
     "SansIOTransport",
     "Stream",
     "StreamClosed",
@@ -45,4 +55,5 @@ __all__ = [
     "StreamTransport",
     "TransportError",
     "WebsocketsTransport",
+    "__version__",
 ]

@@ -26,6 +26,7 @@ from api_schemas.stream import (
 )
 from cdpr_client._errors import StreamClosed, StreamTimeout
 from cdpr_client._stream import StreamCodec, subprotocol
+from cdpr_client._version import USER_AGENT
 
 
 class AsyncStream(StreamCodec):
@@ -63,7 +64,7 @@ class AsyncStream(StreamCodec):
             self._ws = await connect(
                 self.url, subprotocols=[proto],
                 additional_headers=headers, open_timeout=self._open_timeout,
-                compression=None, max_size=2**22)
+                compression=None, max_size=2**22, user_agent_header=USER_AGENT)
         except (InvalidStatus, InvalidHandshake, OSError, TimeoutError) as exc:
             raise StreamClosed(f"handshake failed: {exc}") from exc
         sock = self._ws.transport.get_extra_info("socket")

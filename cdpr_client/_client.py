@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import asyncio
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Generic, TypeVar
+from typing import Any, Generic, Literal, TypeVar
 
 import httpx
 from pydantic import BaseModel
@@ -68,32 +68,51 @@ from api_schemas.robots import (
 )
 from api_schemas.stream import Encoding
 from api_schemas.tension import (
+    DistributionMethod,
     DistributionRequest,
     DistributionResponse,
     PolygonRequest,
     PolygonResponse,
     SolveRequest,
     SolveResponse,
+    StiffnessModelSpec,
     StiffnessRequest,
     StiffnessResponse,
 )
 from api_schemas.trajectory import (
     EstopRequest,
     EstopResponse,
+    MotionStateIn,
     PathRequest,
     PointToPointRequest,
     TrajectoryResponse,
 )
 from api_schemas.workspace import (
+    GridRegion,
     OrientationWorkspaceRequest,
+    PointsRegion,
+    SliceRegion,
     WorkspaceRequest,
     WorkspaceResponse,
 )
 from cdpr_client._async_stream import AsyncStream
-from cdpr_client._errors import ApiError, JobFailed, TransportError
+from cdpr_client._errors import (
+    ApiError,
+    JobFailed,
+    JobTimeout,
+    ResponseInvalid,
+    TransportError,
+)
 from cdpr_client._stream import SansIOTransport, Stream, StreamTransport, WebsocketsTransport
+from cdpr_client._version import USER_AGENT
+from cdpr_client._wrap import contained
 
 T = TypeVar("T", bound=BaseModel)
+PolygonSotda = Literal["sotda_corners", "sotda_exact", "sotda_grid"]
+EstopStrategy = Literal["time_optimal", "window", "immediate", "shortest_feasible"]
+SotdaForm = Literal["corners", "exact", "grid"]
+#: a workspace region: the wire model or its dict ({"kind": "grid" | "slice" | "points", …})
+RegionArg = GridRegion | SliceRegion | PointsRegion | dict[str, Any]
 RETRY_STATUS = frozenset({502, 503, 504})
 ProgressCallback = Callable[[JobInfo], None]
 
@@ -108,6 +127,19 @@ class _Req(Generic[T]):
     headers: dict[str, str] | None = None
     idempotent: bool = True
     raw: bool = False  # return bytes (PNG)
+
+
+def _given(**fields: Any) -> dict[str, Any]:
+    """The keyword arguments a caller gave (None: left to the wire model's default)."""
+    return {k: v for k, v in fields.items() if v is not None}
+
+
+def _state(state: MotionStateIn | dict[str, Any] | None, pose: Sequence[float] | None,
+           twist: Sequence[float] | None) -> MotionStateIn | dict[str, Any] | None:
+    """An emergency stop's motion state: ``state``, or one made of ``pose`` and ``twist``."""
+    if state is not None or pose is None:
+        return state
+    return {"pose": pose, "twist": twist} if twist is not None else {"pose": pose}
 
 
 def _body(obj: BaseModel | dict[str, Any] | None, **extra: Any) -> dict[str, Any]:
@@ -133,6 +165,17 @@ def _raise_for(response: httpx.Response) -> None:
     except Exception:
         pass
     raise ApiError(response.status_code, str(code), str(message), field)
+
+
+def _parse(model: type[T], response: httpx.Response) -> T:
+    """The typed answer, or :class:`ResponseInvalid` (not JSON, or not the documented shape)."""
+    from pydantic import ValidationError
+
+    try:
+        return model.model_validate(response.json())
+    except (ValueError, ValidationError) as exc:  # JSONDecodeError is a ValueError
+        raise ResponseInvalid(f"{response.request.method} {response.request.url.path}: the "
+                              f"answer is not a {model.__name__} ({str(exc)[:200]})") from exc
 
 
 class _Api:
@@ -360,6 +403,7 @@ class _Posts:
     calibration_jobs = _Post("calibration/jobs", CalibrationRequest, JobInfo, idempotent=False)
 
 
+@contained
 class Client(_Base):
     """Synchronous client. ``Client("http://127.0.0.1:8000", token=...)``.
 
@@ -371,7 +415,7 @@ class Client(_Base):
                  retries: int = 3, backoff: float = 0.05) -> None:
         super().__init__(base_url, token, retries, backoff)
         self._http = httpx.Client(base_url=self.base_url + API_PREFIX, transport=transport,
-                                  timeout=timeout)
+                                  timeout=timeout, headers={"User-Agent": USER_AGENT})
 
     def __enter__(self) -> Client:
         return self
@@ -403,7 +447,7 @@ class Client(_Base):
     def _call(self, req: _Req[T]) -> T:
         response = self._send(req)
         assert req.model is not None
-        return req.model.model_validate(response.json())
+        return _parse(req.model, response)
 
     def get_bytes(self, path: str, params: dict[str, Any] | None = None) -> bytes:
         """GET a binary resource under /api/v1 (e.g. a PNG)."""
@@ -464,19 +508,102 @@ class Client(_Base):
                                        CableLengthsRequest(poses=poses, model=model)))
 
     # tension
-    def distribute(self, robot_id: str, request: DistributionRequest | None = None,
-                   **fields: Any) -> DistributionResponse:
-        """Tension distribution; ``fields`` are those of :class:`DistributionRequest`."""
-        return self._call(_Posts.distribute(robot_id, request, fields))
+    def distribute(self, robot_id: str, request: DistributionRequest | None = None, *,
+                   method: DistributionMethod | None = None, nu: float | None = None,
+                   pose: Sequence[float] | None = None, model: GeometricModel | None = None,
+                   external_wrench: Sequence[float] | None = None,
+                   wrench: Sequence[float] | None = None, twist: Sequence[float] | None = None,
+                   acceleration: Sequence[float] | None = None,
+                   controller_force: Sequence[float] | None = None,
+                   t_min: float | Sequence[float] | None = None,
+                   t_max: float | Sequence[float] | None = None,
+                   direction: Sequence[float] | None = None,
+                   reference: Sequence[float] | None = None) -> DistributionResponse:
+        """Tension distribution at a pose (every method; infeasible is a status, not an error).
 
-    def solve(self, request: SolveRequest | None = None, **fields: Any) -> SolveResponse:
-        """Tension distribution of a raw problem (own W, wrench, bounds, stiffness model);
-        ``fields`` are those of :class:`SolveRequest`."""
-        return self._call(_Api.solve(request, fields))
+        Args:
+            robot_id: the robot.
+            request: a whole :class:`DistributionRequest` instead of the keywords.
+            method: the distribution method (default ``barycenter``).
+            nu: ν of the intermediate solution, in [0, 1).
+            pose: [x, y, z, φx, φy, φz] [m, rad] (default: the robot's home pose).
+            model: geometric model "I" or "II" (default: the robot's own, named in the answer).
+            external_wrench: w_e [N, N·m] (6 values; 3 for a 3-DoF robot's rows).
+            wrench: the total wrench to balance (replaces gravity and the rest) [N, N·m].
+            twist, acceleration: the platform's motion [m/s, rad/s], [m/s², rad/s²] (dynamics).
+            controller_force: f_c [N, N·m].
+            t_min, t_max: tension bounds for this call [N], one value or one per cable.
+            direction: SOTDA direction d (twist space, 6 values).
+            reference: t_ref for ``qp_reference`` [N].
 
-    def polygon(self, robot_id: str, request: PolygonRequest | None = None,
-                **fields: Any) -> PolygonResponse:
-        return self._call(_Posts.polygon(robot_id, request, fields))
+        Raises:
+            RequestInvalid: an argument the wire model refuses (nothing sent).
+            ApiError: the server refused (unknown robot, 422, …)."""
+        return self._call(_Posts.distribute(robot_id, request, _given(
+            method=method, nu=nu, pose=pose, model=model, external_wrench=external_wrench,
+            wrench=wrench, twist=twist, acceleration=acceleration,
+            controller_force=controller_force, t_min=t_min, t_max=t_max, direction=direction,
+            reference=reference,
+        )))
+
+    def solve(self, request: SolveRequest | None = None, *,
+            W: Sequence[Sequence[float]] | None = None, wrench: Sequence[float] | None = None,
+            t_min: float | Sequence[float] | None = None,
+            t_max: float | Sequence[float] | None = None,
+            method: DistributionMethod | None = None, nu: float | None = None,
+            stiffness: StiffnessModelSpec | dict[str, Any] | None = None,
+            reference: Sequence[float] | None = None,
+            sotda_form: SotdaForm | None = None,
+            grid_resolution: int | None = None) -> SolveResponse:
+        """Tension distribution of a raw problem W t = −w (no robot definition).
+
+        Args:
+            request: a whole :class:`SolveRequest` instead of the keywords.
+            W: the (d, m) wrench matrix, d ≤ 6 rows.
+            wrench: w (d,) [N, N·m].
+            t_min, t_max: tension bounds [N], one value or one per cable (both required).
+            method: the distribution method (default ``barycenter``).
+            nu: ν of the intermediate solution.
+            stiffness: the affine stiffness model (SOTDA methods, intermediate, qp_stiffness).
+            reference: t_ref for ``qp_reference`` [N].
+            sotda_form: the SOTDA form behind ``intermediate``.
+            grid_resolution: points per axis of ``sotda_grid``."""
+        return self._call(_Api.solve(request, _given(
+            W=W, wrench=wrench, t_min=t_min, t_max=t_max, method=method, nu=nu,
+            stiffness=stiffness, reference=reference, sotda_form=sotda_form,
+            grid_resolution=grid_resolution,
+        )))
+
+    def polygon(self, robot_id: str, request: PolygonRequest | None = None, *,
+                nu: float | None = None, pose: Sequence[float] | None = None,
+                model: GeometricModel | None = None, external_wrench: Sequence[float] | None = None,
+                wrench: Sequence[float] | None = None, twist: Sequence[float] | None = None,
+                acceleration: Sequence[float] | None = None,
+                controller_force: Sequence[float] | None = None,
+                t_min: float | Sequence[float] | None = None,
+                t_max: float | Sequence[float] | None = None,
+                direction: Sequence[float] | None = None,
+                sotda: PolygonSotda | None = None) -> PolygonResponse:
+        """Feasible polygon (redundancy 2) with barycenter, SO and IS.
+
+        Args:
+            robot_id: the robot.
+            request: a whole :class:`PolygonRequest` instead of the keywords.
+            nu: ν of IS = BM + ν (SO − BM), in [0, 1) (default 0.5).
+            pose: [x, y, z, φx, φy, φz] [m, rad] (default: the robot's home pose).
+            model: geometric model "I" or "II" (default: the robot's own, named in the answer).
+            external_wrench: w_e [N, N·m] (6 values; 3 for a 3-DoF robot's rows).
+            wrench: the total wrench to balance (replaces gravity and the rest) [N, N·m].
+            twist, acceleration: the platform's motion [m/s, rad/s], [m/s², rad/s²] (dynamics).
+            controller_force: f_c [N, N·m].
+            t_min, t_max: tension bounds for this call [N], one value or one per cable.
+            direction: SOTDA direction d (6 values).
+            sotda: the SOTDA form behind SO (default ``sotda_corners``)."""
+        return self._call(_Posts.polygon(robot_id, request, _given(
+            nu=nu, pose=pose, model=model, external_wrench=external_wrench, wrench=wrench,
+            twist=twist, acceleration=acceleration, controller_force=controller_force, t_min=t_min,
+            t_max=t_max, direction=direction, sotda=sotda,
+        )))
 
     def stiffness(self, robot_id: str, request: StiffnessRequest | None = None,
                   **fields: Any) -> StiffnessResponse:
@@ -497,10 +624,38 @@ class Client(_Base):
         """PNG of a finished workspace job submitted with ``plot=True``."""
         return self.get_bytes(f"/jobs/{job_id}/plot.png")
 
-    def submit_workspace(self, robot_id: str, request: WorkspaceRequest | None = None,
-                         **fields: Any) -> JobInfo:
-        """Workspace map as a job; follow it with :meth:`wait_job`."""
-        return self._call(_Posts.workspace_jobs(robot_id, request, fields))
+    def submit_workspace(self, robot_id: str, request: WorkspaceRequest | None = None, *,
+                         region: RegionArg | None = None,
+                         external_wrench_box: Sequence[Sequence[float]] | None = None,
+                         acceleration_box: Sequence[Sequence[float]] | None = None,
+                         remove_cable: int | None = None, wrench_closure: bool | None = None,
+                         model: GeometricModel | None = None, tolerance: float | None = None,
+                         include_points: bool | None = None, plot: bool | None = None,
+                         orientations: Sequence[Sequence[float]] | None = None,
+                         orientation_mode: Literal["all", "any"] | None = None) -> JobInfo:
+        """Workspace map as a job; follow it with :meth:`wait_job`.
+
+        Args:
+            robot_id: the robot.
+            request: a whole :class:`WorkspaceRequest` instead of the keywords.
+            region: ``{"kind": "grid", "shape": [nx, ny, nz]}``, a slice
+                ``{"kind": "slice", "axis": "z", "value": 1.5}`` or ``{"kind": "points", …}``
+                (default: a 10³ grid over the frame).
+            external_wrench_box, acceleration_box: (2, 6) lower/upper corners checked at
+                their vertices [N, N·m], [m/s², rad/s²].
+            remove_cable: 0-based index of a failed cable.
+            wrench_closure: t_max → ∞.
+            model: geometric model (default: the robot's own).
+            tolerance: [N]; include_points: return the per-point arrays; plot: render a PNG.
+            orientations: (K, 3) XYZ Euler [rad] tried at every point;
+            orientation_mode: ``all`` (default) or ``any`` of them."""
+        return self._call(_Posts.workspace_jobs(robot_id, request, _given(
+            region=region, external_wrench_box=external_wrench_box,
+            acceleration_box=acceleration_box, remove_cable=remove_cable,
+            wrench_closure=wrench_closure, model=model, tolerance=tolerance,
+            include_points=include_points, plot=plot, orientations=orientations,
+            orientation_mode=orientation_mode,
+        )))
 
     def submit_orientation_workspace(self, robot_id: str,
                                      request: OrientationWorkspaceRequest | None = None,
@@ -521,10 +676,37 @@ class Client(_Base):
         """Jerk-limited trajectory along a path, G-code or reference path."""
         return self._call(_Posts.trajectories_path(robot_id, request, fields))
 
-    def emergency_stop(self, robot_id: str, request: EstopRequest | None = None,
-                       **fields: Any) -> EstopResponse:
-        """Emergency-stop plan from the current state."""
-        return self._call(_Posts.emergency_stop(robot_id, request, fields))
+    def emergency_stop(self, robot_id: str, request: EstopRequest | None = None, *,
+                       state: MotionStateIn | dict[str, Any] | None = None,
+                       pose: Sequence[float] | None = None, twist: Sequence[float] | None = None,
+                       strategy: EstopStrategy | None = None,
+                       max_jerk: float | None = None, max_acceleration: float | None = None,
+                       window: float | None = None, feasibility: bool | None = None,
+                       period: float | None = None, model: GeometricModel | None = None,
+                       mass: float | None = None, elastic: bool | None = None,
+                       include_samples: bool | None = None) -> EstopResponse:
+        """Emergency-stop plan from the current state.
+
+        Args:
+            robot_id: the robot.
+            request: a whole :class:`EstopRequest` instead of the keywords.
+            state: the current motion state ({pose, twist, acceleration}); or give
+                ``pose`` [m, rad] and ``twist`` [m/s, rad/s] apart.
+            strategy: ``time_optimal`` (default), ``window``, ``immediate`` or
+                ``shortest_feasible``.
+            max_jerk, max_acceleration: limits of the deceleration [m/s³], [m/s²].
+            window: the stop duration of ``window`` [s].
+            feasibility: check the tensions along the stop (default true).
+            period: sampling period [s]; model: geometric model; mass: load [kg];
+            elastic: elastic cables; include_samples: return the sampled profiles."""
+        return self._call(_Posts.emergency_stop(robot_id, request, _given(
+            state=_state(state, pose, twist), strategy=strategy, max_jerk=max_jerk,
+            max_acceleration=max_acceleration, window=window, feasibility=feasibility,
+            period=period, model=model, mass=mass, elastic=elastic,
+            include_samples=include_samples,
+        )))
+
+    estop = emergency_stop  # the CLI's name for it
 
     def estimate_payload(self, robot_id: str, request: PayloadRequest | None = None,
                          **fields: Any) -> PayloadResponse:
@@ -639,11 +821,12 @@ class Client(_Base):
                     raise JobFailed(job_id, info.state, info.error)
                 return self.job_result(job_id)
             if deadline is not None and time.monotonic() > deadline:
-                raise TimeoutError(f"job {job_id} still {info.state} after {timeout} s")
+                raise JobTimeout(job_id, info.state, timeout)
             time.sleep(poll)
 
     # stream
-    def stream(self, robot_id: str, *, encoding: Encoding = "json", method: str | None = None,
+    def stream(self, robot_id: str, *, encoding: Encoding = "json",
+               method: DistributionMethod | None = None,
                nu: float | None = None, model: GeometricModel | None = None,
                deadline: float | None = 0.002,
                transport: StreamTransport | None = None,
@@ -652,7 +835,20 @@ class Client(_Base):
 
         Where: ``stream_url`` (an http(s):// base, e.g. behind a proxy), else the server's
         dedicated stream plane when ``/ready`` advertises one (``discover``), else the client's
-        base URL."""
+        base URL.
+
+        Args:
+            robot_id: the robot.
+            encoding: ``json`` (text frames) or ``msgpack`` (binary frames).
+            method: the session's distribution method (a stream method: pseudo_inverse,
+                closed_form, closed_form_improved, barycenter, sotda_corners, intermediate).
+            nu: ν of the intermediate solution, in [0, 1).
+            model: geometric model "I" or "II" (default: the robot's own; the first reply
+                names it in ``geometric_model``).
+            deadline: seconds a step waits for its reply (StreamTimeout past it; None: no
+                limit).
+            transport: a StreamTransport to use instead of a websocket (tests).
+            stream_url, discover: where to connect (above)."""
         if transport is None:
             port = self.stream_port() if stream_url is None and discover else None
             url = self._stream_url(robot_id, {"method": method, "nu": nu, "model": model},
@@ -673,6 +869,7 @@ class Client(_Base):
             return None
 
 
+@contained
 class AsyncClient(_Base):
     """Asynchronous twin of :class:`Client` (same methods, awaitable)."""
 
@@ -681,7 +878,7 @@ class AsyncClient(_Base):
                  retries: int = 3, backoff: float = 0.05) -> None:
         super().__init__(base_url, token, retries, backoff)
         self._http = httpx.AsyncClient(base_url=self.base_url + API_PREFIX, transport=transport,
-                                       timeout=timeout)
+                                       timeout=timeout, headers={"User-Agent": USER_AGENT})
 
     async def __aenter__(self) -> AsyncClient:
         return self
@@ -714,7 +911,7 @@ class AsyncClient(_Base):
     async def _call(self, req: _Req[T]) -> T:
         response = await self._send(req)
         assert req.model is not None
-        return req.model.model_validate(response.json())
+        return _parse(req.model, response)
 
     async def get_bytes(self, path: str, params: dict[str, Any] | None = None) -> bytes:
         return (await self._send(_Req("GET", path, None, params=params))).content
@@ -768,17 +965,105 @@ class AsyncClient(_Base):
             robot_id, "cable-lengths", CableLengthsResponse,
             CableLengthsRequest(poses=poses, model=model)))
 
-    async def distribute(self, robot_id: str, request: DistributionRequest | None = None,
-                         **fields: Any) -> DistributionResponse:
-        return await self._call(_Posts.distribute(robot_id, request, fields))
+    async def distribute(self, robot_id: str, request: DistributionRequest | None = None, *,
+                         method: DistributionMethod | None = None, nu: float | None = None,
+                         pose: Sequence[float] | None = None, model: GeometricModel | None = None,
+                         external_wrench: Sequence[float] | None = None,
+                         wrench: Sequence[float] | None = None,
+                         twist: Sequence[float] | None = None,
+                         acceleration: Sequence[float] | None = None,
+                         controller_force: Sequence[float] | None = None,
+                         t_min: float | Sequence[float] | None = None,
+                         t_max: float | Sequence[float] | None = None,
+                         direction: Sequence[float] | None = None,
+                         reference: Sequence[float] | None = None) -> DistributionResponse:
+        """Tension distribution at a pose (every method; infeasible is a status, not an error).
 
-    async def solve(self, request: SolveRequest | None = None, **fields: Any) -> SolveResponse:
-        """Tension distribution of a raw problem (see :meth:`Client.solve`)."""
-        return await self._call(_Api.solve(request, fields))
+        Args:
+            robot_id: the robot.
+            request: a whole :class:`DistributionRequest` instead of the keywords.
+            method: the distribution method (default ``barycenter``).
+            nu: ν of the intermediate solution, in [0, 1).
+            pose: [x, y, z, φx, φy, φz] [m, rad] (default: the robot's home pose).
+            model: geometric model "I" or "II" (default: the robot's own, named in the answer).
+            external_wrench: w_e [N, N·m] (6 values; 3 for a 3-DoF robot's rows).
+            wrench: the total wrench to balance (replaces gravity and the rest) [N, N·m].
+            twist, acceleration: the platform's motion [m/s, rad/s], [m/s², rad/s²] (dynamics).
+            controller_force: f_c [N, N·m].
+            t_min, t_max: tension bounds for this call [N], one value or one per cable.
+            direction: SOTDA direction d (twist space, 6 values).
+            reference: t_ref for ``qp_reference`` [N].
 
-    async def polygon(self, robot_id: str, request: PolygonRequest | None = None,
-                      **fields: Any) -> PolygonResponse:
-        return await self._call(_Posts.polygon(robot_id, request, fields))
+        Raises:
+            RequestInvalid: an argument the wire model refuses (nothing sent).
+            ApiError: the server refused (unknown robot, 422, …)."""
+        return await self._call(_Posts.distribute(robot_id, request, _given(
+            method=method, nu=nu, pose=pose, model=model, external_wrench=external_wrench,
+            wrench=wrench, twist=twist, acceleration=acceleration,
+            controller_force=controller_force, t_min=t_min, t_max=t_max, direction=direction,
+            reference=reference,
+        )))
+
+    async def solve(self, request: SolveRequest | None = None, *,
+                    W: Sequence[Sequence[float]] | None = None,
+                    wrench: Sequence[float] | None = None,
+                    t_min: float | Sequence[float] | None = None,
+                    t_max: float | Sequence[float] | None = None,
+                    method: DistributionMethod | None = None, nu: float | None = None,
+                    stiffness: StiffnessModelSpec | dict[str, Any] | None = None,
+                    reference: Sequence[float] | None = None,
+                    sotda_form: SotdaForm | None = None,
+                    grid_resolution: int | None = None) -> SolveResponse:
+        """Tension distribution of a raw problem W t = −w (no robot definition).
+
+        Args:
+            request: a whole :class:`SolveRequest` instead of the keywords.
+            W: the (d, m) wrench matrix, d ≤ 6 rows.
+            wrench: w (d,) [N, N·m].
+            t_min, t_max: tension bounds [N], one value or one per cable (both required).
+            method: the distribution method (default ``barycenter``).
+            nu: ν of the intermediate solution.
+            stiffness: the affine stiffness model (SOTDA methods, intermediate, qp_stiffness).
+            reference: t_ref for ``qp_reference`` [N].
+            sotda_form: the SOTDA form behind ``intermediate``.
+            grid_resolution: points per axis of ``sotda_grid``."""
+        return await self._call(_Api.solve(request, _given(
+            W=W, wrench=wrench, t_min=t_min, t_max=t_max, method=method, nu=nu,
+            stiffness=stiffness, reference=reference, sotda_form=sotda_form,
+            grid_resolution=grid_resolution,
+        )))
+
+    async def polygon(self, robot_id: str, request: PolygonRequest | None = None, *,
+                      nu: float | None = None, pose: Sequence[float] | None = None,
+                      model: GeometricModel | None = None,
+                      external_wrench: Sequence[float] | None = None,
+                      wrench: Sequence[float] | None = None, twist: Sequence[float] | None = None,
+                      acceleration: Sequence[float] | None = None,
+                      controller_force: Sequence[float] | None = None,
+                      t_min: float | Sequence[float] | None = None,
+                      t_max: float | Sequence[float] | None = None,
+                      direction: Sequence[float] | None = None,
+                      sotda: PolygonSotda | None = None) -> PolygonResponse:
+        """Feasible polygon (redundancy 2) with barycenter, SO and IS.
+
+        Args:
+            robot_id: the robot.
+            request: a whole :class:`PolygonRequest` instead of the keywords.
+            nu: ν of IS = BM + ν (SO − BM), in [0, 1) (default 0.5).
+            pose: [x, y, z, φx, φy, φz] [m, rad] (default: the robot's home pose).
+            model: geometric model "I" or "II" (default: the robot's own, named in the answer).
+            external_wrench: w_e [N, N·m] (6 values; 3 for a 3-DoF robot's rows).
+            wrench: the total wrench to balance (replaces gravity and the rest) [N, N·m].
+            twist, acceleration: the platform's motion [m/s, rad/s], [m/s², rad/s²] (dynamics).
+            controller_force: f_c [N, N·m].
+            t_min, t_max: tension bounds for this call [N], one value or one per cable.
+            direction: SOTDA direction d (6 values).
+            sotda: the SOTDA form behind SO (default ``sotda_corners``)."""
+        return await self._call(_Posts.polygon(robot_id, request, _given(
+            nu=nu, pose=pose, model=model, external_wrench=external_wrench, wrench=wrench,
+            twist=twist, acceleration=acceleration, controller_force=controller_force, t_min=t_min,
+            t_max=t_max, direction=direction, sotda=sotda,
+        )))
 
     async def stiffness(self, robot_id: str, request: StiffnessRequest | None = None,
                         **fields: Any) -> StiffnessResponse:
@@ -795,9 +1080,38 @@ class AsyncClient(_Base):
     async def job_plot(self, job_id: str) -> bytes:
         return await self.get_bytes(f"/jobs/{job_id}/plot.png")
 
-    async def submit_workspace(self, robot_id: str, request: WorkspaceRequest | None = None,
-                               **fields: Any) -> JobInfo:
-        return await self._call(_Posts.workspace_jobs(robot_id, request, fields))
+    async def submit_workspace(self, robot_id: str, request: WorkspaceRequest | None = None, *,
+                               region: RegionArg | None = None,
+                               external_wrench_box: Sequence[Sequence[float]] | None = None,
+                               acceleration_box: Sequence[Sequence[float]] | None = None,
+                               remove_cable: int | None = None, wrench_closure: bool | None = None,
+                               model: GeometricModel | None = None, tolerance: float | None = None,
+                               include_points: bool | None = None, plot: bool | None = None,
+                               orientations: Sequence[Sequence[float]] | None = None,
+                               orientation_mode: Literal["all", "any"] | None = None) -> JobInfo:
+        """Workspace map as a job; follow it with :meth:`wait_job`.
+
+        Args:
+            robot_id: the robot.
+            request: a whole :class:`WorkspaceRequest` instead of the keywords.
+            region: ``{"kind": "grid", "shape": [nx, ny, nz]}``, a slice
+                ``{"kind": "slice", "axis": "z", "value": 1.5}`` or ``{"kind": "points", …}``
+                (default: a 10³ grid over the frame).
+            external_wrench_box, acceleration_box: (2, 6) lower/upper corners checked at
+                their vertices [N, N·m], [m/s², rad/s²].
+            remove_cable: 0-based index of a failed cable.
+            wrench_closure: t_max → ∞.
+            model: geometric model (default: the robot's own).
+            tolerance: [N]; include_points: return the per-point arrays; plot: render a PNG.
+            orientations: (K, 3) XYZ Euler [rad] tried at every point;
+            orientation_mode: ``all`` (default) or ``any`` of them."""
+        return await self._call(_Posts.workspace_jobs(robot_id, request, _given(
+            region=region, external_wrench_box=external_wrench_box,
+            acceleration_box=acceleration_box, remove_cable=remove_cable,
+            wrench_closure=wrench_closure, model=model, tolerance=tolerance,
+            include_points=include_points, plot=plot, orientations=orientations,
+            orientation_mode=orientation_mode,
+        )))
 
     async def submit_orientation_workspace(
             self, robot_id: str, request: OrientationWorkspaceRequest | None = None,
@@ -816,10 +1130,38 @@ class AsyncClient(_Base):
         """Jerk-limited trajectory along a path, G-code or reference path."""
         return await self._call(_Posts.trajectories_path(robot_id, request, fields))
 
-    async def emergency_stop(self, robot_id: str, request: EstopRequest | None = None,
-                             **fields: Any) -> EstopResponse:
-        """Emergency-stop plan from the current state."""
-        return await self._call(_Posts.emergency_stop(robot_id, request, fields))
+    async def emergency_stop(self, robot_id: str, request: EstopRequest | None = None, *,
+                             state: MotionStateIn | dict[str, Any] | None = None,
+                             pose: Sequence[float] | None = None,
+                             twist: Sequence[float] | None = None,
+                             strategy: EstopStrategy | None = None,
+                             max_jerk: float | None = None, max_acceleration: float | None = None,
+                             window: float | None = None, feasibility: bool | None = None,
+                             period: float | None = None, model: GeometricModel | None = None,
+                             mass: float | None = None, elastic: bool | None = None,
+                             include_samples: bool | None = None) -> EstopResponse:
+        """Emergency-stop plan from the current state.
+
+        Args:
+            robot_id: the robot.
+            request: a whole :class:`EstopRequest` instead of the keywords.
+            state: the current motion state ({pose, twist, acceleration}); or give
+                ``pose`` [m, rad] and ``twist`` [m/s, rad/s] apart.
+            strategy: ``time_optimal`` (default), ``window``, ``immediate`` or
+                ``shortest_feasible``.
+            max_jerk, max_acceleration: limits of the deceleration [m/s³], [m/s²].
+            window: the stop duration of ``window`` [s].
+            feasibility: check the tensions along the stop (default true).
+            period: sampling period [s]; model: geometric model; mass: load [kg];
+            elastic: elastic cables; include_samples: return the sampled profiles."""
+        return await self._call(_Posts.emergency_stop(robot_id, request, _given(
+            state=_state(state, pose, twist), strategy=strategy, max_jerk=max_jerk,
+            max_acceleration=max_acceleration, window=window, feasibility=feasibility,
+            period=period, model=model, mass=mass, elastic=elastic,
+            include_samples=include_samples,
+        )))
+
+    estop = emergency_stop  # the CLI's name for it
 
     async def estimate_payload(self, robot_id: str, request: PayloadRequest | None = None,
                                **fields: Any) -> PayloadResponse:
@@ -925,15 +1267,28 @@ class AsyncClient(_Base):
                     raise JobFailed(job_id, info.state, info.error)
                 return await self.job_result(job_id)
             if deadline is not None and time.monotonic() > deadline:
-                raise TimeoutError(f"job {job_id} still {info.state} after {timeout} s")
+                raise JobTimeout(job_id, info.state, timeout)
             await asyncio.sleep(poll)
 
-    def stream(self, robot_id: str, *, encoding: Encoding = "json", method: str | None = None,
+    def stream(self, robot_id: str, *, encoding: Encoding = "json",
+               method: DistributionMethod | None = None,
                nu: float | None = None, model: GeometricModel | None = None,
                deadline: float | None = 0.002, stream_url: str | None = None,
                discover: bool = True) -> _AsyncStreamOpener:
         """The control stream, opened with ``async with client.stream(...) as s`` (then
-        ``await s.step(state)``); where it connects: as :meth:`Client.stream`."""
+        ``await s.step(state)``); where it connects: as :meth:`Client.stream`.
+
+        Args:
+            robot_id: the robot.
+            encoding: ``json`` (text frames) or ``msgpack`` (binary frames).
+            method: the session's distribution method (a stream method: pseudo_inverse,
+                closed_form, closed_form_improved, barycenter, sotda_corners, intermediate).
+            nu: ν of the intermediate solution, in [0, 1).
+            model: geometric model "I" or "II" (default: the robot's own; the first reply
+                names it in ``geometric_model``).
+            deadline: seconds a step waits for its reply (StreamTimeout past it; None: no
+                limit).
+            stream_url, discover: where to connect (as :meth:`Client.stream`)."""
         return _AsyncStreamOpener(self, robot_id, {"method": method, "nu": nu, "model": model},
                                   encoding, deadline, stream_url, discover)
 
@@ -945,6 +1300,7 @@ class AsyncClient(_Base):
             return None
 
 
+@contained
 class _AsyncStreamOpener:
     """``async with`` target of :meth:`AsyncClient.stream`: discovers the stream plane (an
     awaited ``/ready``), then opens an :class:`AsyncStream`."""

@@ -1,9 +1,13 @@
 """Client exceptions.
 
     CdprClientError
+    ├── RequestInvalid        the arguments fail the wire model (checked before sending; also
+    │                         a ValueError): ``field``, ``errors``
+    ├── ResponseInvalid       the server's answer is not what the API promises
     ├── ApiError              the server answered 4xx/5xx (status, code, field, message)
     ├── TransportError        the server could not be reached (after retries)
     ├── JobFailed             a job ended failed or cancelled
+    ├── JobTimeout            ``wait_job(timeout=)`` ran out (also a TimeoutError)
     └── StreamError
         ├── StreamTimeout     no reply within the step deadline
         ├── StreamReplyError  the server answered this message with an error reply
@@ -12,9 +16,29 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 
 class CdprClientError(Exception):
     """Base of every client error."""
+
+
+class RequestInvalid(CdprClientError, ValueError):
+    """Arguments the wire model refuses; nothing was sent. ``field`` is the dotted path of the
+    first bad value (``pose.0``), ``errors`` pydantic's list of every error."""
+
+    def __init__(self, message: str, field: str | None = None,
+                 errors: list[dict[str, Any]] | None = None) -> None:
+        super().__init__(f"invalid input: {field}: {message}" if field else
+                         f"invalid input: {message}")
+        self.message = message
+        self.field = field
+        self.errors = errors or []
+
+
+class ResponseInvalid(CdprClientError):
+    """An answer that does not parse as the documented response (a proxy's error page, a
+    server of another version)."""
 
 
 class ApiError(CdprClientError):
@@ -36,6 +60,14 @@ class JobFailed(CdprClientError):
         self.job_id = job_id
         self.state = state
         self.error = error
+
+
+class JobTimeout(CdprClientError, TimeoutError):
+    def __init__(self, job_id: str, state: str, timeout: float | None) -> None:
+        super().__init__(f"job {job_id} still {state} after {timeout} s")
+        self.job_id = job_id
+        self.state = state
+        self.timeout = timeout
 
 
 class StreamError(CdprClientError):

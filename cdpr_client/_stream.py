@@ -26,6 +26,7 @@ from api_schemas.stream import (
     StreamReply,
 )
 from cdpr_client._errors import StreamClosed, StreamReplyError, StreamTimeout
+from cdpr_client._version import USER_AGENT
 
 if TYPE_CHECKING:
     from websockets.typing import Subprotocol
@@ -64,7 +65,7 @@ class WebsocketsTransport:
         self._ws = self._exit.enter_context(connect(
             url, sock=sock, subprotocols=[proto],
             additional_headers=headers, open_timeout=open_timeout, compression=None,
-            max_size=2**22))
+            max_size=2**22, user_agent_header=USER_AGENT))
         self.subprotocol = self._ws.subprotocol
         self._check_accepted(open_timeout)
 
@@ -126,6 +127,9 @@ class SansIOTransport:
         proto = subprotocol(encoding)
         self._ws = ClientProtocol(parse_uri(url), subprotocols=[proto], max_size=2**22)
         request = self._ws.connect()
+        if "User-Agent" in request.headers:  # websockets ≥ 14 adds its own
+            del request.headers["User-Agent"]
+        request.headers["User-Agent"] = USER_AGENT
         if token:
             request.headers["Authorization"] = f"Bearer {token}"
         self._ws.send_request(request)

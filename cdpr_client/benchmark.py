@@ -10,9 +10,10 @@ import threading
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 from api_schemas.stream import Encoding
+from api_schemas.tension import DistributionMethod
 from cdpr_client import Client, StreamTransport
 
 
@@ -96,8 +97,9 @@ def stream_round_trips(url: str, token: str | None, *, robot: str = "rowc",
     wrench = external_wrench if external_wrench is not None else [0, 30, 0, 0, 0, 0]
     rtt: list[float] = []
     server: list[float] = []
-    with Client(url, token=token) as c, c.stream(robot, encoding=encoding, method=method, nu=nu,
-                                                 deadline=1.0) as s:
+    stream_method = cast(DistributionMethod, method)
+    with Client(url, token=token) as c, c.stream(robot, encoding=encoding, method=stream_method,
+                                                 nu=nu, deadline=1.0) as s:
         for i in range(warmup):
             s.step({"pose": sweep_pose(i), "external_wrench": wrench}, deadline=30.0)
         for i in paced(cycles, rate_hz, spin_us):
@@ -165,7 +167,8 @@ def _rest_client(args: tuple[str, str | None, str, float, str, str]) -> list[flo
             if kind == "health":
                 c.health()
             else:
-                c.distribute(robot, pose=sweep_pose(i), method=method, nu=0.5,
+                c.distribute(robot, pose=sweep_pose(i), nu=0.5,
+                             method=cast(DistributionMethod, method),
                              external_wrench=[0, 30, 0, 0, 0, 0])
             lat.append(time.perf_counter() - t0)
             i += 1

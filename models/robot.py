@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -183,6 +184,12 @@ class Robot:
     @property
     def has_pulleys(self) -> bool:
         return bool(np.any(self.pulley_radius > 0))
+
+    @property
+    def own_model(self) -> Literal["I", "II"]:
+        """The geometric model this robot's definition calls for: II (swivel pulleys) when a
+        cable has a sheave radius, else I (point exits). Every surface uses it by default."""
+        return "II" if self.has_pulleys else "I"
 
     @property
     def stiffness_coefficients(self) -> Array:

@@ -40,7 +40,7 @@ from typing import Any
 from pydantic import BaseModel
 
 from api_schemas.robots import RobotFileFormat
-from cdpr_client import ApiError, CdprClientError, Client, JobFailed
+from cdpr_client import ApiError, CdprClientError, Client, JobFailed, RequestInvalid
 from cdpr_client._errors import TransportError
 from cdpr_client.benchmark import rest_distribute, stream_round_trips, summarize
 from service.cli_model import add_parsers as add_model_parsers
@@ -462,6 +462,8 @@ def error_line(exc: BaseException, url: str) -> tuple[str, int]:
     from service.settings import SettingsInvalid
 
     if isinstance(exc, SettingsInvalid):
+        return str(exc), 2
+    if isinstance(exc, RequestInvalid):  # the client's wire-model check
         return str(exc), 2
     if isinstance(exc, ValidationError):
         err = exc.errors()[0]

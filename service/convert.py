@@ -16,10 +16,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import typing
 from enum import Enum
 from typing import Any
 
 import numpy as np
+
+if typing.TYPE_CHECKING:
+    import pydantic
 
 
 def jsonable(value: Any, depth: int = 0) -> Any:
@@ -92,3 +96,15 @@ def safe_tensions(values: list[float], m: int) -> tuple[list[float], bool]:
 
 def finite_or(value: float, default: float = 0.0) -> float:
     return value if math.isfinite(value) else default
+
+
+M = typing.TypeVar("M", bound="pydantic.BaseModel")
+
+
+def with_own_model(body: M, robot: Any) -> M:
+    """``body`` with its ``model`` (geometric model) filled with the robot's own when the
+    caller left it out (``Robot.own_model``: II when the definition has pulleys), so that what
+    runs and what is stored say the model that computed the answer."""
+    if getattr(body, "model", None) is not None:
+        return body
+    return body.model_copy(update={"model": robot.own_model})

@@ -90,7 +90,8 @@ def compute_workspace(robot: Robot, req: WorkspaceRequest, progress: Any = None,
         robot, spec, orientations=None if req.orientations is None else np.array(req.orientations),
         orientation_mode=req.orientation_mode, external_wrench_box=_box(req.external_wrench_box),
         acceleration_box=_box(req.acceleration_box), remove_cable=req.remove_cable,
-        wrench_closure=req.wrench_closure, model=req.model, tolerance=req.tolerance,
+        wrench_closure=req.wrench_closure, model=req.model or robot.own_model,
+        tolerance=req.tolerance,
         executor=executor, progress=progress, cancel=cancel,
         chunk_size=chunk_size or DEFAULT_CHUNK, keep_per_orientation=False,
     )
@@ -171,7 +172,8 @@ def compute_orientation_workspace(robot: Robot, req: OrientationWorkspaceRequest
     omap = orientation_map(
         robot, spec, tilts, req.kind, external_wrench_box=_box(req.external_wrench_box),
         acceleration_box=_box(req.acceleration_box), remove_cable=req.remove_cable,
-        wrench_closure=req.wrench_closure, model=req.model, tolerance=req.tolerance,
+        wrench_closure=req.wrench_closure, model=req.model or robot.own_model,
+        tolerance=req.tolerance,
         executor=executor, progress=progress, cancel=cancel)
     if omap.wmap.status is MapStatus.CANCELLED:
         raise JobCancelled("orientation workspace")

@@ -138,8 +138,8 @@ class StreamSession:
     """State and per-message computation of one stream (no I/O here; unit-testable)."""
 
     def __init__(self, state: AppState, robot_id: str, encoding: str, method: str,
-                 nu: float, model: GeometricModel, pin: tuple[int | None, int | None] = (None, None)
-                 ) -> None:
+                 nu: float, model: GeometricModel | None,
+                 pin: tuple[int | None, int | None] = (None, None)) -> None:
         # the active model (newest robot version + current payload), or the pinned versions
         # (RobotNotFound when one is gone: the stream is refused with 4404)
         self.models = state.models
@@ -152,10 +152,13 @@ class StreamSession:
         self.encoding = encoding
         self.method = self._method(method)
         self.nu = nu
-        self.model = model
+        # None: the robot's own geometric model (II with pulleys), followed across versions
+        self.requested_model = model
+        self.model: GeometricModel = model or self.robot.own_model
+        self._announce = True  # the first reply names the geometric model
         self.direction = DEFAULT_DIRECTION
         self.context = DistributionContext(self.robot)
-        warm_up(self.robot, self.method, nu, model, self.context)
+        warm_up(self.robot, self.method, nu, self.model, self.context)
         self.solver = StreamSolver(self.robot, self.context)
         self._packer = msgpack.Packer(use_bin_type=True)
         self.deadline_s = state.settings.stream_deadline_us * 1e-6
@@ -192,6 +195,7 @@ class StreamSession:
         self.active = active
         self.tag = active.tag
         self.robot = active.robot
+        self.model = self.requested_model or self.robot.own_model
         self.context = DistributionContext(self.robot)
         warm_up(self.robot, self.method, self.nu, self.model, self.context)
         self.solver = StreamSolver(self.robot, self.context)
@@ -230,6 +234,9 @@ class StreamSession:
             reply = self._solve(raw, t0)
             if changed:
                 reply["model_changed"] = True
+            if changed or self._announce:  # once, not per cycle
+                reply["geometric_model"] = self.model
+                self._announce = False
         except _BadMessage as exc:
             reply = self._error(seq, exc.code, exc.message, exc.field)
         except CdprError as exc:
@@ -383,8 +390,9 @@ def own_loopback_origins(server: tuple[str, int | None] | list[Any] | None) -> f
 _GEOMETRIC_MODELS: dict[str, GeometricModel] = {"I": "I", "II": "II"}
 
 
-def _session_parameters(ws: WebSocket, encoding: str) -> tuple[float, GeometricModel]:
-    """(nu, model) from the query; :class:`_Refused` (1008) naming the bad parameter."""
+def _session_parameters(ws: WebSocket, encoding: str) -> tuple[float, GeometricModel | None]:
+    """(nu, model) from the query (model None: the robot's own); :class:`_Refused` (1008)
+    naming the bad parameter."""
     q = ws.query_params
     if encoding not in ("json", "msgpack"):
         raise _Refused(CLOSE_POLICY, "invalid encoding: must be json or msgpack")
@@ -394,7 +402,10 @@ def _session_parameters(ws: WebSocket, encoding: str) -> tuple[float, GeometricM
         raise _Refused(CLOSE_POLICY, "invalid nu: not a number") from None
     if not 0.0 <= nu < 1.0:
         raise _Refused(CLOSE_POLICY, "invalid nu: must be in [0, 1)")
-    model = _GEOMETRIC_MODELS.get(q.get("model", "I"))
+    raw = q.get("model")
+    if raw is None:
+        return nu, None
+    model = _GEOMETRIC_MODELS.get(raw)
     if model is None:
         raise _Refused(CLOSE_POLICY, "invalid model: must be I or II")
     return nu, model

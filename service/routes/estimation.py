@@ -30,7 +30,7 @@ from api_schemas.estimation import (
 from api_schemas.jobs import JobInfo
 from api_schemas.robots import Deleted
 from models.errors import CdprError, InvalidInputError
-from service.convert import jsonable
+from service.convert import jsonable, with_own_model
 from service.deps import AuthDep, RobotDep, StateDep
 from service.errors import not_found
 from service.estimation_store import CalibrationStore, EstimationStore, SessionRow
@@ -86,7 +86,8 @@ def payload(body: PayloadRequest, rec: RobotDep) -> PayloadResponse:
         t = tensions_from_torques(robot, tau, rates, friction=body.friction)
     acc = None if body.accelerations is None else _matrix(body.accelerations, n, 6,
                                                           "accelerations")
-    e = estimate_payload(robot, np.asarray(body.poses, dtype=float), t, model=body.model,
+    e = estimate_payload(robot, np.asarray(body.poses, dtype=float), t,
+                         model=body.model or robot.own_model,
                          accelerations=acc, bounds=body.bounds, tension_std=body.tension_std)
     return payload_response(e)
 
@@ -170,7 +171,7 @@ def _session_info(row: SessionRow, live: LiveSession | None, estimate: PayloadRe
              status_code=status.HTTP_201_CREATED, dependencies=[AuthDep],
              summary="Open a streaming payload-estimation session (recursive, with forgetting)")
 def create_session(body: SessionCreateRequest, rec: RobotDep, state: StateDep) -> SessionInfo:
-    config = body.model_dump()
+    config = with_own_model(body, rec.robot).model_dump()
     est = RecursivePayloadEstimator(rec.robot, **config)  # validates the options
     row = EstimationStore(state.db).create(rec.id, rec.version, config)
     live = LiveSession(est)
@@ -230,7 +231,7 @@ def forward_kinematics(body: ForwardKinematicsRequest, rec: RobotDep) -> Forward
     robot = rec.robot
     if len(body.lengths) != robot.m:
         raise InvalidInputError(f"expected {robot.m} lengths", field="lengths")
-    fk = ForwardKinematics(robot, body.model, body.elastic)
+    fk = ForwardKinematics(robot, body.model or robot.own_model, body.elastic)
     r = fk.solve(body.lengths, body.guess, body.tensions)
     pose = jsonable(r.pose)
     if any(p is None for p in pose):

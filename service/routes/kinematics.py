@@ -21,7 +21,7 @@ from api_schemas.kinematics import (
 )
 from models.drives import motor_positions
 from models.kinematics import cable_geometry, cable_lengths, wrench_from_geometry
-from service.convert import NonFinite, numbers
+from service.convert import NonFinite, numbers, with_own_model
 from service.deps import RobotDep, StateDep
 from service.errors import UndefinedResult, limit_exceeded
 
@@ -45,6 +45,8 @@ def pose_or_home(rec_pose: list[float] | None, home: np.ndarray) -> np.ndarray:
 @router.post("/geometry", response_model=GeometryResponse, summary="Cable geometry (IGM I/II)")
 def geometry(body: PoseRequest, rec: RobotDep) -> GeometryResponse:
     robot = rec.robot
+    body = with_own_model(body, robot)
+    assert body.model is not None
     pose = pose_or_home(body.pose, robot.home_pose)
     g = cable_geometry(robot, pose, body.model)
     with _defined("pose"):
@@ -60,6 +62,8 @@ def geometry(body: PoseRequest, rec: RobotDep) -> GeometryResponse:
 @router.post("/wrench-matrix", response_model=WrenchMatrixResponse, summary="Wrench matrix W")
 def wrench_matrix(body: PoseRequest, rec: RobotDep) -> WrenchMatrixResponse:
     robot = rec.robot
+    body = with_own_model(body, robot)
+    assert body.model is not None
     pose = pose_or_home(body.pose, robot.home_pose)
     W = wrench_from_geometry(cable_geometry(robot, pose, body.model))
     W = robot.rows_of(W, axis=-2)
@@ -79,6 +83,8 @@ def lengths(body: CableLengthsRequest, rec: RobotDep, state: StateDep) -> CableL
     if len(body.poses) > state.settings.max_batch_poses:
         raise limit_exceeded(f"at most {state.settings.max_batch_poses} poses per request", "poses")
     robot = rec.robot
+    body = with_own_model(body, robot)
+    assert body.model is not None
     L = cable_lengths(robot, np.asarray(body.poses, dtype=float), body.model)
     with _defined("poses"):
         return CableLengthsResponse(model=body.model, lengths=numbers(L),

@@ -40,7 +40,8 @@ def active_out(model: ActiveModel) -> ActiveModelOut:
     return ActiveModelOut(
         tag=model.tag, robot_version=model.robot_version, payload_version=model.payload_version,
         payload=None if model.payload is None else payload_out(model.payload),
-        total_mass=float(platform.mass), total_com=np.asarray(platform.com).tolist())
+        total_mass=float(platform.mass), total_com=np.asarray(platform.com).tolist(),
+        geometric_model=model.robot.own_model)
 
 
 def _who(caller: CallerDep, reason: str) -> dict[str, Any]:

@@ -31,7 +31,14 @@ from api_schemas.tension import (
 from models.errors import InvalidInputError
 from models.robot import Robot
 from models.stiffness import stiffness_matrix
-from service.convert import NonFinite, finite_or, jsonable, numbers, safe_tensions
+from service.convert import (
+    NonFinite,
+    finite_or,
+    jsonable,
+    numbers,
+    safe_tensions,
+    with_own_model,
+)
 from service.deps import RobotDep, RobotIdPath, StateDep, active_record
 from service.errors import current_request_id, is_solver_failure
 from service.registry import RobotRecord
@@ -82,7 +89,7 @@ def wrench_kwargs(body: WrenchInputs, robot: Robot,
         "context": context,
         "wrench": body.wrench, "external_wrench": body.external_wrench, "twist": body.twist,
         "acceleration": body.acceleration, "controller_force": body.controller_force,
-        "model": body.model, "t_min": _bound(body.t_min, robot, "t_min"),
+        "model": body.model or robot.own_model, "t_min": _bound(body.t_min, robot, "t_min"),
         "t_max": _bound(body.t_max, robot, "t_max"),
     }
 
@@ -164,7 +171,9 @@ def _distribute(body: DistributionRequest, rec: RobotRecord,
     d = guarded(body.method, lambda: distribute(
         robot, pose_of(body, robot), method=body.method, nu=body.nu, direction=body.direction,
         reference=body.reference, **kw))
-    return distribution_response(d, (time.perf_counter() - t0) * 1e6, robot.m)
+    answer = distribution_response(d, (time.perf_counter() - t0) * 1e6, robot.m)
+    answer.geometric_model = kw["model"]
+    return answer
 
 
 def _point(d: Distribution | SolverFailure, key: str, m: int) -> PointSolution:
@@ -195,12 +204,15 @@ def polygon_route(body: PolygonRequest, rec: RobotDep, state: StateDep) -> Polyg
     failed = _empty_polygon(SOLVER_ERROR, body, m,
                             PointSolution(status=SOLVER_ERROR, tensions=[0.0] * m),
                             [0.0] * m, [0.0] * 6)
+    failed.geometric_model = kw["model"]
     if isinstance(bm, SolverFailure):
         return failed
     try:
-        return _polygon_answer(body, robot, pose, ctx, kw, bm)
+        answer = _polygon_answer(body, robot, pose, ctx, kw, bm)
     except NonFinite:  # a degenerate pose: no finite polygon to show
         return failed
+    answer.geometric_model = kw["model"]
+    return answer
 
 
 def _polygon_answer(body: PolygonRequest, robot: Robot, pose: np.ndarray,
@@ -247,6 +259,14 @@ def _stiffness_failure(status: Literal["singular", "solver_error"], message: str
 def stiffness_route(body: StiffnessRequest, rec: RobotDep,
                     state: StateDep) -> StiffnessResponse:
     robot = rec.robot
+    body = with_own_model(body, robot)
+    answer = _stiffness(body, rec, state)
+    answer.geometric_model = body.model
+    return answer
+
+
+def _stiffness(body: StiffnessRequest, rec: RobotDep, state: StateDep) -> StiffnessResponse:
+    robot = rec.robot
     pose = pose_of(body, robot)
     if body.tensions is not None:
         if len(body.tensions) != robot.m:
@@ -261,7 +281,8 @@ def stiffness_route(body: StiffnessRequest, rec: RobotDep,
             return _stiffness_failure(SOLVER_ERROR, "the distribution is not finite", None,
                                       robot.m)
         t = d.tensions
-    s = guarded("stiffness", lambda: stiffness_matrix(robot, pose, t, body.model))
+    model = body.model or robot.own_model
+    s = guarded("stiffness", lambda: stiffness_matrix(robot, pose, t, model))
     tl = t.tolist()
     if isinstance(s, SolverFailure):
         return _stiffness_failure(SOLVER_ERROR, s.message, tl, robot.m)

@@ -21,6 +21,7 @@ from api_schemas.workspace import (
 )
 from models.robot import Robot
 from service.callers import caller_id
+from service.convert import with_own_model
 from service.deps import AuthDep, RobotDep, StateDep
 from service.errors import limit_exceeded
 from service.jobfns import (
@@ -93,6 +94,7 @@ def workspace_job_route(body: WorkspaceRequest, rec: RobotDep, state: StateDep,
     from service.jobfns import workspace_spec
 
     workspace_spec(rec.robot, body)
+    body = with_own_model(body, rec.robot)  # the stored parameters name the model
     payload = body.model_dump(mode="json")
     return state.jobs.submit("workspace", rec.id, workspace_job,
                              {"robot": rec.robot, "request": payload},
@@ -120,6 +122,7 @@ def orientation_job_route(body: OrientationWorkspaceRequest, rec: RobotDep, stat
         raise limit_exceeded(f"{points} points × {body.n_orientations} orientations = {poses} "
                              f"poses > CDPR_MAX_JOB_POSES = {limits.max_job_poses}", "region")
     orientation_spec(rec.robot, body)  # a bad region fails here with 422, not in the job
+    body = with_own_model(body, rec.robot)  # the stored parameters name the model
     payload = body.model_dump(mode="json")
     return state.jobs.submit("orientation_workspace", rec.id, orientation_workspace_job,
                              {"robot": rec.robot, "request": payload},

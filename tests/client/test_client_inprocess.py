@@ -9,7 +9,7 @@ import httpx
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
-from pydantic import SecretStr, ValidationError
+from pydantic import SecretStr
 
 import cdpr_client
 from api_schemas.robots import RobotDetail
@@ -20,6 +20,7 @@ from cdpr_client import (
     Client,
     InProcessTransport,
     JobFailed,
+    RequestInvalid,
     StreamReplyError,
 )
 from service.app import create_app
@@ -75,7 +76,7 @@ def test_compute_endpoints(client: Client) -> None:
     assert p.so is not None
     s = client.stiffness("rowc", pose=POSE, wrench_increment=[0, 1, 0, 0, 0, 0])
     assert s.displacement is not None
-    with pytest.raises(ValidationError):  # validated client-side with the wire model
+    with pytest.raises(RequestInvalid):  # validated client-side with the wire model
         client.distribute("rowc", pose=[1, 2, 3])
     with pytest.raises(ApiError) as exc:  # and server-side
         client.request("POST", "/robots/rowc/distribute", DistributionResponse,

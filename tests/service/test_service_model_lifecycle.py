@@ -90,7 +90,8 @@ def test_calibration_applied_becomes_the_next_version(client: TestClient, pertur
     assert {c["field"] for c in diff["changes"]} == set(changes)
     # the new version computes the perturbed robot's cable lengths (to calibration accuracy)
     test_poses = [[0.3, -0.5, 1.2, 0.05, -0.03, 0.1], [-0.6, 1.1, 1.8, 0.0, 0.08, -0.05], HOME]
-    r = client.post(f"/api/v1/robots/{ROBOT}/cable-lengths", json={"poses": test_poses})
+    r = client.post(f"/api/v1/robots/{ROBOT}/cable-lengths",
+                    json={"poses": test_poses, "model": "I"})
     assert r.status_code == 200
     assert r.headers["X-CDPR-Model"] == f"{ROBOT}@2+p0"
     lengths = np.array(r.json()["lengths"])
@@ -126,7 +127,9 @@ def test_calibration_applied_becomes_the_next_version(client: TestClient, pertur
 
 
 def _simulated_tensions(robot: Any, poses: list[list[float]]) -> list[list[float]]:
-    return [distribute(robot, p, method="barycenter").tensions.tolist() for p in poses]
+    """Barycenter tensions with the robot's own geometric model (the service's default)."""
+    return [distribute(robot, p, method="barycenter", model=robot.own_model).tensions.tolist()
+            for p in poses]
 
 
 def test_payload_estimate_switches_a_running_stream(client: TestClient) -> None:
@@ -171,8 +174,8 @@ def test_payload_estimate_switches_a_running_stream(client: TestClient) -> None:
     tags = [r["model"] for r in replies]
     assert tags == [f"{ROBOT}@{rv}+p0"] * 5 + [f"{ROBOT}@{rv}+p1"] * 5
     assert [r.get("model_changed", False) for r in replies] == [False] * 5 + [True] + [False] * 4
-    light = distribute(robot, pose, method="barycenter").tensions
-    loaded = distribute(heavy, pose, method="barycenter").tensions
+    light = distribute(robot, pose, method="barycenter", model=robot.own_model).tensions
+    loaded = distribute(heavy, pose, method="barycenter", model=heavy.own_model).tensions
     for r in replies[:5]:
         assert np.allclose(r["tensions"], light, atol=1e-6)
     for r in replies[5:]:
