@@ -33,6 +33,7 @@ import contextlib
 import json
 import os
 import sys
+import typing
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -40,6 +41,7 @@ from typing import Any
 from pydantic import BaseModel
 
 from api_schemas.robots import RobotFileFormat
+from api_schemas.tension import DistributionMethod
 from cdpr_client import ApiError, CdprClientError, Client, JobFailed, RequestInvalid
 from cdpr_client._errors import TransportError
 from cdpr_client.benchmark import rest_distribute, stream_round_trips, summarize
@@ -79,15 +81,35 @@ def _client(args: argparse.Namespace) -> Iterator[Client]:
             yield c
 
 
-def _progress(info: Any) -> None:
-    width = 30
-    done = int(round(info.progress * width))
-    eta = f" ETA {info.eta_s:5.1f} s" if info.eta_s is not None else ""
-    sys.stderr.write(f"\r[{'#' * done}{'.' * (width - done)}] {100 * info.progress:5.1f} % "
-                     f"{info.state:<9}{eta}   ")
-    sys.stderr.flush()
-    if info.state in ("succeeded", "failed", "cancelled"):
-        sys.stderr.write("\n")
+class Progress:
+    """A job's progress on stderr: a bar redrawn in place (``\\r``) on a terminal; otherwise
+    (a file, a pipe, CI) one plain line each time another 10 % is done, and one at the end."""
+
+    WIDTH = 30
+    TERMINAL = ("succeeded", "failed", "cancelled")
+
+    def __init__(self, stream: Any = None) -> None:
+        self.stream = stream if stream is not None else sys.stderr
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self._decile = -1
+        self._ended = False
+
+    def __call__(self, info: Any) -> None:
+        eta = f" ETA {info.eta_s:5.1f} s" if info.eta_s is not None else ""
+        pct = 100 * float(info.progress)
+        end = info.state in self.TERMINAL
+        if self.tty:
+            done = int(round(info.progress * self.WIDTH))
+            self.stream.write(f"\r[{'#' * done}{'.' * (self.WIDTH - done)}] {pct:5.1f} % "
+                              f"{info.state:<9}{eta}   " + ("\n" if end else ""))
+        else:
+            decile = min(10, int(pct // 10))
+            if (decile > self._decile or end) and not self._ended:
+                self._decile = decile
+                self.stream.write(f"{info.state} {pct:.0f} %{eta}\n")
+        self._ended = self._ended or end
+        self.stream.flush()
+
 
 
 def _read_definition(path: str) -> tuple[str, RobotFileFormat]:
@@ -178,7 +200,7 @@ def _region(args: argparse.Namespace) -> dict[str, Any]:
 
 def cmd_workspace(args: argparse.Namespace) -> int:
     body: dict[str, Any] = {"region": _region(args), "include_points": False,
-                            "plot": bool(args.plot), "model": args.model or "I"}
+                            "plot": bool(args.plot), "model": args.model}
     if args.remove_cable is not None:
         body["remove_cable"] = args.remove_cable
     with _client(args) as c:
@@ -188,10 +210,10 @@ def cmd_workspace(args: argparse.Namespace) -> int:
             if args.euler is not None:
                 body["orientation"] = args.euler
             job = c.submit_orientation_workspace(args.robot, **body)
-            res = c.wait_job(job.id, _progress, poll=0.1).result
+            res = c.wait_job(job.id, Progress(), poll=0.1).result
         elif args.job:
             job = c.submit_workspace(args.robot, **body)
-            res = c.wait_job(job.id, _progress, poll=0.1).result
+            res = c.wait_job(job.id, Progress(), poll=0.1).result
         else:
             res = c.workspace(args.robot, **body).model_dump(mode="json")
         png = res.pop("plot_png_base64", None)
@@ -256,7 +278,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         body["data"] = json.loads(Path(args.data).read_text(encoding="utf-8"))
     with _client(args) as c:
         job = c.submit_calibration(args.robot, **body)
-        _print(c.wait_job(job.id, _progress, poll=0.2).result)
+        _print(c.wait_job(job.id, Progress(), poll=0.2).result)
         if args.apply:
             apply_after_calibration(c, args.robot, job.id, args.force, _print)
     return 0
@@ -304,13 +326,30 @@ def _floats(n: int) -> dict[str, Any]:
     return {"type": float, "nargs": n, "default": None}
 
 
+#: the values of the enum options (the wire types' own closed sets)
+METHODS: tuple[str, ...] = typing.get_args(DistributionMethod)
+STREAM_METHOD_CHOICES = ("pseudo_inverse", "closed_form", "closed_form_improved", "barycenter",
+                         "sotda_corners", "intermediate")
+DEFAULT_URL = "http://127.0.0.1:8000"
+DEFAULT_DB = "./var/cdpr.sqlite3"
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="cdpr", description=__doc__.split("\n\n")[0])
-    p.add_argument("--url", default=os.environ.get("CDPR_URL", "http://127.0.0.1:8000"))
-    p.add_argument("--token", default=os.environ.get("CDPR_TOKEN"))
-    p.add_argument("--local", action="store_true", help="in-process app (no server needed)")
-    p.add_argument("--db", default=os.environ.get("CDPR_DB_PATH", "./var/cdpr.sqlite3"))
-    sub = p.add_subparsers(dest="command", required=True)
+    p = argparse.ArgumentParser(
+        prog="cdpr", description=__doc__.split("\n\n")[0],
+        epilog="Environment: CDPR_URL (the server, default http://127.0.0.1:8000), CDPR_TOKEN "
+               "(bearer token), CDPR_DB_PATH (--local, serve, tokens); the server's settings "
+               "are listed in docs/service.md (Configuration).")
+    p.add_argument("--url", default=os.environ.get("CDPR_URL", DEFAULT_URL),
+                   help="the server to talk to (default: CDPR_URL, else %(default)s)")
+    p.add_argument("--token", default=os.environ.get("CDPR_TOKEN"),
+                   help="bearer token sent to the server (default: CDPR_TOKEN)")
+    p.add_argument("--local", action="store_true",
+                   help="run the command on an in-process app over the --db file (no server)")
+    p.add_argument("--db", default=None, metavar="PATH",
+                   help="SQLite file of --local, serve and tokens (default: CDPR_DB_PATH, else "
+                        f"{DEFAULT_DB}); --db PATH and --db=PATH alike")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     s = sub.add_parser("serve", help="run the service (uvicorn; presets on SQLite)")
     s.add_argument("--host", default=None, help="default 127.0.0.1 (CDPR_HOST)")
@@ -323,17 +362,22 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(fn=cmd_serve)
 
     r = sub.add_parser("robots", help="robot registry")
-    r.add_argument("action", nargs="?", choices=["list", "show", "create", "update", "delete"])
-    r.add_argument("args", nargs="*")
-    r.add_argument("--id", default=None)
-    r.add_argument("--expected-version", type=int, default=None)
+    r.add_argument("action", nargs="?", choices=["list", "show", "create", "update", "delete"],
+                   help="what to do (default: list)")
+    r.add_argument("args", nargs="*", metavar="ID|FILE",
+                   help="show/delete ID; create FILE (JSON or YAML definition); update ID FILE")
+    r.add_argument("--id", default=None, help="create: the new robot's id (default: its name)")
+    r.add_argument("--expected-version", type=int, default=None,
+                   help="update: the version you saw (409 if the robot moved on)")
     r.set_defaults(fn=cmd_robots)
 
     def robot_cmd(name: str, fn: Any, help_: str) -> argparse.ArgumentParser:
         q = sub.add_parser(name, help=help_)
-        q.add_argument("robot")
-        q.add_argument("--pose", **_floats(6))
-        q.add_argument("--model", choices=["I", "II"], default=None)
+        q.add_argument("robot", help="robot id (cdpr robots list)")
+        q.add_argument("--pose", **_floats(6), metavar=("X", "Y", "Z", "RX", "RY", "RZ"),
+                       help="platform pose [m, rad] (default: the robot's home pose)")
+        q.add_argument("--model", choices=["I", "II"], default=None,
+                       help="geometric model (default: the robot's own: II with pulleys)")
         q.set_defaults(fn=fn)
         return q
 
@@ -344,18 +388,23 @@ def build_parser() -> argparse.ArgumentParser:
                                 "(default: the robot's)")
 
     q = robot_cmd("polygon", cmd_polygon, "feasible polygon, barycenter, SO and IS")
-    q.add_argument("--wrench", **_floats(6), help="external wrench [N, N·m]")
-    q.add_argument("--nu", type=float, default=0.5)
+    q.add_argument("--wrench", **_floats(6), metavar=("FX", "FY", "FZ", "MX", "MY", "MZ"),
+                   help="external wrench [N, N·m]")
+    q.add_argument("--nu", type=float, default=0.5, help="ν of IS = BM + ν (SO − BM), [0, 1)")
     tension_bounds(q)
     q = robot_cmd("distribute", cmd_distribute, "tension distribution")
-    q.add_argument("--wrench", **_floats(6))
+    q.add_argument("--wrench", **_floats(6), metavar=("FX", "FY", "FZ", "MX", "MY", "MZ"),
+                   help="external wrench [N, N·m]")
     tension_bounds(q)
-    q.add_argument("--method", default="barycenter")
-    q.add_argument("--nu", type=float, default=0.0)
+    q.add_argument("--method", default="barycenter", choices=METHODS, metavar="METHOD",
+                   help="one of: " + ", ".join(METHODS) + " (default: %(default)s)")
+    q.add_argument("--nu", type=float, default=0.0, help="ν of the intermediate method, [0, 1)")
     q = robot_cmd("workspace", cmd_workspace, "wrench-feasible workspace map")
     q.add_argument("--slice", default=None, help="e.g. z=1.5175 (default: a 3-D grid)")
-    q.add_argument("--shape", type=int, nargs=2, default=None)
-    q.add_argument("--grid", type=int, nargs=3, default=None)
+    q.add_argument("--shape", type=int, nargs=2, default=None, metavar=("N1", "N2"),
+                   help="points of a --slice along its two axes (default 40 40)")
+    q.add_argument("--grid", type=int, nargs=3, default=None, metavar=("NX", "NY", "NZ"),
+                   help="points of the 3-D grid (default 20 20 20)")
     q.add_argument("--remove-cable", type=int, default=None, help="0-based cable index")
     q.add_argument("--job", action="store_true", help="run as a job with a progress bar")
     q.add_argument("--plot", default=None, help="write a PNG")
@@ -368,46 +417,63 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--yaws", type=float, nargs="+", default=[0.0], help="yaw angles [rad]")
     q.add_argument("--euler", **_floats(3), help="the orientation of --orientation constant [rad]")
     q = robot_cmd("trajectory", cmd_trajectory, "jerk-limited trajectory")
-    q.add_argument("--to", **_floats(6))
+    q.add_argument("--to", **_floats(6), metavar=("X", "Y", "Z", "RX", "RY", "RZ"),
+                   help="point-to-point target pose [m, rad]")
     q.add_argument("--reference", default=None,
-                   choices=["romp_pick_and_place", "romp_pick_and_place_one_way", "rowc_line"])
-    q.add_argument("--gcode", default=None)
-    q.add_argument("--period", type=float, default=0.002)
-    q.add_argument("--max-velocity", type=float, default=0.1)
-    q.add_argument("--max-acceleration", type=float, default=0.2)
-    q.add_argument("--max-jerk", type=float, default=1.0)
+                   choices=["romp_pick_and_place", "romp_pick_and_place_one_way", "rowc_line"],
+                   help="a reference path of the thesis")
+    q.add_argument("--gcode", default=None, metavar="FILE", help="a G-code path (G0/G1/G2/G3)")
+    q.add_argument("--period", type=float, default=0.002, help="sampling period [s]")
+    q.add_argument("--max-velocity", type=float, default=0.1, help="[m/s] (default %(default)s)")
+    q.add_argument("--max-acceleration", type=float, default=0.2,
+                   help="[m/s²] (default %(default)s)")
+    q.add_argument("--max-jerk", type=float, default=1.0, help="[m/s³] (default %(default)s)")
     q.add_argument("--out", default=None, help="write the sampled trajectory (JSON)")
     q = robot_cmd("estop", cmd_estop, "emergency-stop plan")
-    q.add_argument("--twist", **_floats(6))
+    q.add_argument("--twist", **_floats(6), metavar=("VX", "VY", "VZ", "WX", "WY", "WZ"),
+                   help="current twist [m/s, rad/s] (required, with --pose)")
     q.add_argument("--strategy", default="time_optimal",
-                   choices=["time_optimal", "window", "immediate", "shortest_feasible"])
-    q.add_argument("--window", type=float, default=None)
-    q.add_argument("--max-jerk", type=float, default=10.0)
-    q.add_argument("--max-acceleration", type=float, default=10.0)
+                   choices=["time_optimal", "window", "immediate", "shortest_feasible"],
+                   help="how to stop (default: %(default)s)")
+    q.add_argument("--window", type=float, default=None, help="stop duration of --strategy "
+                                                              "window [s]")
+    q.add_argument("--max-jerk", type=float, default=10.0, help="[m/s³] (default %(default)s)")
+    q.add_argument("--max-acceleration", type=float, default=10.0,
+                   help="[m/s²] (default %(default)s)")
     q = robot_cmd("estimate", cmd_estimate, "payload mass and CoM from samples")
     q.add_argument("--samples", required=True, help='JSON {"poses": [...], "tensions": [...]}')
     q = robot_cmd("calibrate", cmd_calibrate, "self-calibration job")
-    q.add_argument("--simulate", choices=["M1", "M2", "M3"], default=None)
-    q.add_argument("--data", default=None, help="JSON CalibrationDataIn")
-    q.add_argument("--calibration-model", dest="model_cal", default=None)
-    q.add_argument("--multistart", type=int, default=1)
+    q.add_argument("--simulate", choices=["M1", "M2", "M3"], default=None,
+                   help="calibrate on the thesis experiment simulated with this data model")
+    q.add_argument("--data", default=None, metavar="FILE",
+                   help="measurements, a JSON object: delta_lengths (n × m encoder length "
+                        "changes from pose 1 [m]), pose_guesses (n × 6), initial_lengths_guess "
+                        "(m) [m], optional exit_points_guess (m × 3) [m] and tensions (n × m) "
+                        "[N] (M3); example: examples/data/calibration.json")
+    q.add_argument("--calibration-model", dest="model_cal", default=None,
+                   choices=["M1", "M2", "M3"],
+                   help="M1 point exits, M2 swivel pulleys, M3 pulleys + elasticity "
+                        "(default M1)")
+    q.add_argument("--multistart", type=int, default=1, help="solver starts (default 1)")
     q.add_argument("--apply", action="store_true",
                    help="apply the result as the next robot version (service/cli_model.py)")
     q.add_argument("--force", action="store_true", help="--apply even if the checks refuse")
 
     d = sub.add_parser("demo", help="closed-loop scenario against the server (or --local)")
-    d.add_argument("--scenario", default="rowc_jet", choices=["rowc_jet", "romp_pc2", "estop"])
+    d.add_argument("--scenario", default="rowc_jet", choices=["rowc_jet", "romp_pc2", "estop"],
+                   help="closed-loop scenario (default: %(default)s)")
     d.add_argument("--duration", type=float, default=None, help="simulated seconds")
     d.set_defaults(fn=cmd_demo)
 
     b = sub.add_parser("bench", help="stream round trips and REST throughput")
-    b.add_argument("--robot", default="rowc")
-    b.add_argument("--seconds", type=float, default=5.0)
-    b.add_argument("--rate", type=float, default=500.0)
+    b.add_argument("--robot", default="rowc", help="robot id (default %(default)s)")
+    b.add_argument("--seconds", type=float, default=5.0, help="per encoding [s]")
+    b.add_argument("--rate", type=float, default=500.0, help="stream rate [Hz]")
     b.add_argument("--encoding", nargs="+", default=["msgpack", "json"],
-                   choices=["json", "msgpack"])
-    b.add_argument("--method", default="intermediate")
-    b.add_argument("--nu", type=float, default=0.5)
+                   choices=["json", "msgpack"], help="stream encodings to measure")
+    b.add_argument("--method", default="intermediate", choices=STREAM_METHOD_CHOICES,
+                   help="stream method (default %(default)s)")
+    b.add_argument("--nu", type=float, default=0.5, help="ν of the intermediate method")
     b.set_defaults(fn=cmd_bench)
 
     from service.cli_tokens import add_parser as add_tokens_parser
@@ -427,7 +493,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     raw = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(raw)
-    args.db_set = "--db" in raw
+    args.db_set = args.db is not None  # given as --db PATH or --db=PATH
+    if args.db is None:
+        args.db = os.environ.get("CDPR_DB_PATH", DEFAULT_DB)
     if args.command == "robots":
         rest = list(args.args)
         args.file = None

@@ -27,16 +27,20 @@ def add_parser(sub: Any, client: ClientFactory, show: Printer) -> argparse.Argum
     client factory and printer, handed in so this module does not import the CLI back)."""
     d = sub.add_parser("design", help="calibration experiment design (expected accuracy, "
                                       "pose-set designer)")
-    d.add_argument("robot")
+    d.add_argument("robot", help="robot id")
     d.add_argument("--poses", type=int, default=None, dest="n_poses",
                    help="number of poses to design")
     d.add_argument("--target-std", type=float, default=None,
                    help="target largest exit-point std [m]")
-    d.add_argument("--max-poses", type=int, default=60)
+    d.add_argument("--max-poses", type=int, default=60,
+                   help="largest design tried for --target-std (default %(default)s)")
     d.add_argument("--noise", type=float, default=1e-4, help="encoder noise std [m]")
-    d.add_argument("--criterion", choices=["D", "E"], default="D")
-    d.add_argument("--model", dest="cal_model", choices=["M1", "M2", "M3"], default="M1")
-    d.add_argument("--known-orientations", action="store_true")
+    d.add_argument("--criterion", choices=["D", "E"], default="D",
+                   help="optimality criterion: D (determinant) or E (smallest eigenvalue)")
+    d.add_argument("--model", dest="cal_model", choices=["M1", "M2", "M3"], default="M1",
+                   help="calibration model (default %(default)s)")
+    d.add_argument("--known-orientations", action="store_true",
+                   help="the pose orientations are measured (levelled platform, inclinometer)")
     d.add_argument("--mass", type=float, default=None, help="platform + load [kg]")
     d.add_argument("--tilt", type=float, nargs="+", default=[0.15, 0.3, 0.5],
                    help="candidate tilt magnitudes [rad]")

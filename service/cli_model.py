@@ -29,14 +29,16 @@ Printer = Callable[[Any], None]
 def add_parsers(sub: Any, client: ClientFactory, show: Printer) -> None:
     """Register ``model`` and ``payload`` on the ``cdpr`` sub-command parser."""
     m = sub.add_parser("model", help="the active model, version diffs, rollbacks")
-    m.add_argument("robot")
-    m.add_argument("action", nargs="?", default="show", choices=["show", "diff", "rollback"])
+    m.add_argument("robot", help="robot id")
+    m.add_argument("action", nargs="?", default="show", choices=["show", "diff", "rollback"],
+                   help="show the active model (default), diff two versions, roll back")
     m.add_argument("versions", nargs="*", type=int, help="diff: A B; rollback: N")
-    m.add_argument("--reason", default="")
+    m.add_argument("--reason", default="", help="why (kept in the history)")
     m.set_defaults(fn=lambda args: cmd_model(args, client, show))
     p = sub.add_parser("payload", help="the payload the platform carries (versioned)")
-    p.add_argument("robot")
-    p.add_argument("action", choices=["show", "versions", "set", "rollback"])
+    p.add_argument("robot", help="robot id")
+    p.add_argument("action", choices=["show", "versions", "set", "rollback"],
+                   help="show the current payload, list versions, set the next, roll back")
     p.add_argument("to_version", nargs="?", type=int, default=None, help="rollback: N")
     p.add_argument("--mass", type=float, default=None, help="payload mass [kg]")
     p.add_argument("--com", type=float, nargs=3, default=None, help="payload CoM in F_p [m]")
@@ -44,7 +46,7 @@ def add_parsers(sub: Any, client: ClientFactory, show: Printer) -> None:
                    help="estimated total mass [kg] (platform + payload)")
     p.add_argument("--estimate-com", type=float, nargs=3, default=None,
                    help="estimated total CoM in F_p [m]")
-    p.add_argument("--reason", default="")
+    p.add_argument("--reason", default="", help="why (kept in the history)")
     p.set_defaults(fn=lambda args: cmd_payload(args, client, show))
 
 

@@ -13,9 +13,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import typing
 from pathlib import Path
 from typing import Any
 
+from api_schemas.tension import DistributionMethod
 from service.cli_model import ClientFactory, Printer
 
 
@@ -38,10 +40,12 @@ def add_parser(sub: Any, client: ClientFactory, show: Printer) -> argparse.Argum
     client factory and printer, handed in so this module does not import the CLI back)."""
     q = sub.add_parser("solve", help="tension distribution of a raw problem (own W, w, bounds)")
     q.add_argument("problem", help="JSON or YAML file with a /tension/solve body")
-    q.add_argument("--method", default=None, help="overrides the file's method")
-    q.add_argument("--nu", type=float, default=None)
+    methods = typing.get_args(DistributionMethod)
+    q.add_argument("--method", default=None, choices=methods, metavar="METHOD",
+                   help="overrides the file's method; one of: " + ", ".join(methods))
+    q.add_argument("--nu", type=float, default=None, help="ν of the intermediate method")
     q.add_argument("--sotda-form", dest="sotda_form", default=None,
-                   choices=["corners", "exact", "grid"])
+                   choices=["corners", "exact", "grid"], help="SOTDA form behind intermediate")
     q.set_defaults(fn=lambda args: cmd_solve(args, client, show))
     return q
 

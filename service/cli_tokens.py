@@ -24,8 +24,10 @@ from typing import Any
 def add_parser(sub: Any) -> argparse.ArgumentParser:
     """Register ``tokens`` on the ``cdpr`` sub-command parser."""
     t = sub.add_parser("tokens", help="named, scoped API tokens (on the server's database)")
-    t.add_argument("action", choices=["create", "list", "rotate", "revoke"])
-    t.add_argument("name", nargs="?", default=None)
+    t.add_argument("action", choices=["create", "list", "rotate", "revoke"],
+                   help="what to do with named tokens")
+    t.add_argument("name", nargs="?", default=None, help="the token's name (create, rotate, "
+                                                         "revoke)")
     t.add_argument("--scope", action="append", dest="scopes", default=None,
                    choices=["read", "operate", "configure", "admin"],
                    help="repeat for several scopes (create)")

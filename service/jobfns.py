@@ -227,13 +227,18 @@ def calibration_job(payload: dict[str, Any], reporter: Reporter) -> dict[str, An
     from solvers.estimation import CalibrationData, calibrate, simulate_calibration_experiment
 
     req = CalibrationRequest.model_validate(payload["request"])
-    reporter.progress(0.05)
+    reporter.progress(0.02)
+
+    def progress(fraction: float) -> None:  # per solver iteration (solvers/estimation)
+        reporter.progress(0.02 + 0.96 * fraction)
+
     if req.simulate is not None:
         sim = req.simulate
         rep = simulate_calibration_experiment(
             sim.data_model, req.model, req.seed, multistart=req.multistart,
             encoder_noise=sim.encoder_noise, tension_noise=sim.tension_noise,
-            equilibrium=req.equilibrium, known_orientations=req.known_orientations)
+            equilibrium=req.equilibrium, known_orientations=req.known_orientations,
+            progress=progress)
         errors = {"max_D_A": float(rep.max_D_A), "max_D_l": float(rep.max_D_l),
                   "max_D_X_position": float(rep.max_D_X_position)}
         return calibration_out(rep.result, errors)
@@ -248,5 +253,5 @@ def calibration_job(payload: dict[str, Any], reporter: Reporter) -> dict[str, An
         tensions=None if d.tensions is None else np.asarray(d.tensions, dtype=float))
     res = calibrate(payload["robot"], data, req.model, multistart=req.multistart,
                     equilibrium=req.equilibrium, known_orientations=req.known_orientations,
-                    seed=req.seed)
+                    seed=req.seed, progress=progress)
     return calibration_out(res)

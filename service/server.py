@@ -21,6 +21,26 @@ class BindRefused(RuntimeError):
     pass
 
 
+def check_port_free(host: str, port: int) -> None:
+    """Raise :class:`BindRefused` when ``host:port`` cannot be bound now (in use, or not an
+    address of this host): checked before the warm-up, so a busy port fails in a second, not
+    after the kernels compiled. Binds as uvicorn does (``SO_REUSEADDR``) and lets go at once."""
+    import errno
+    import socket
+
+    if port == 0:
+        return
+    family = socket.AF_INET6 if ":" in host.strip("[]") else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as sock:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            sock.bind((host.strip("[]"), port))
+        except OSError as exc:
+            why = ("is in use (another server? pick another with --port or CDPR_PORT)"
+                   if exc.errno == errno.EADDRINUSE else f"cannot be bound ({exc.strerror})")
+            raise BindRefused(f"{host}:{port} {why}") from None
+
+
 def check_bind(settings: Settings) -> None:
     """Raise :class:`BindRefused` when a non-loopback host is asked for without a token (the
     configured one, or an active named token in the database: service/tokens.py)."""
@@ -44,8 +64,10 @@ def serve(settings: Settings | None = None) -> int:
     add_secret(settings.resolved_token())  # masked in every log line from the first one
     try:
         check_bind(settings)
+        check_port_free(settings.host, settings.port)
     except BindRefused as exc:
         log.error(str(exc))
+        print(f"error: {exc}", file=sys.stderr)
         return 2
     log.info("binding", extra={"host": settings.host, "port": settings.port})
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port,

@@ -31,8 +31,9 @@ Jacobian at the solution.
 from __future__ import annotations
 
 import enum
+import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any, Literal
@@ -302,7 +303,10 @@ def _levenberg_marquardt(
     xtol: float,
     gtol: float,
     ftol: float,
+    progress: Callable[[float], None] | None = None,
 ) -> _LMOutcome:
+    """Levenberg–Marquardt on ½‖r(x; p)‖²; ``progress(fraction)`` after every iteration
+    (:func:`iteration_progress`)."""
     step, cost_fun = _lm_functions(fun)
 
     def finish(x: Array, it: int, evals: int, converged: bool, failed: bool) -> _LMOutcome:
@@ -331,6 +335,8 @@ def _levenberg_marquardt(
             dx = np.asarray(out[0]).ravel()
             predicted, cost, gnorm = float(out[1]), float(out[2]), float(out[3])
         trace.append(cost)
+        if progress is not None:
+            progress(iteration_progress(it, max_iterations, trace[0], cost, ftol))
         if gnorm < gtol or cost < ftol:
             return finish(x, it, evaluations, True, False)
         if not np.all(np.isfinite(dx)):
@@ -357,6 +363,18 @@ def _levenberg_marquardt(
             if mu > 1e30:
                 return finish(x, it, evaluations, True, False)
     return finish(x, it, evaluations, False, False)
+
+
+def iteration_progress(it: int, max_iterations: int, cost0: float, cost: float,
+                       ftol: float) -> float:
+    """How far one solve has come, in [0, 1): the larger of the iterations used
+    (it / max_iterations) and the decades of cost reduction achieved towards ``ftol``
+    (log(cost0 / cost) / log(cost0 / ftol)); never 1 (the caller reports the end)."""
+    by_count = it / max(1, max_iterations)
+    by_cost = 0.0
+    if cost0 > ftol > 0 and cost > 0 and np.isfinite(cost) and np.isfinite(cost0):
+        by_cost = math.log(max(cost0 / cost, 1.0)) / math.log(cost0 / ftol)
+    return min(0.99, max(by_count, by_cost))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -459,6 +477,7 @@ def calibrate(
     solver: str = "lm",
     exit_point_bound: float = 0.5,
     ipopt_tol: float = 1e-12,
+    progress: Callable[[float], None] | None = None,
 ) -> CalibrationResult:
     """Self-calibrate exit points, initial lengths and poses (thesis §3.3).
 
@@ -481,6 +500,8 @@ def calibrate(
             on ½‖F‖², exact Hessian, bounds: free exit-point coordinates within
             ± ``exit_point_bound`` [m] of the guess, l_0 > 0, mass ≥ 0; needs the IPOPT plugin,
             :func:`ipopt_available`). ``ipopt_tol``: IPOPT's (scaled) NLP tolerance.
+        progress: called with the fraction done (0..1) after every LM iteration (and after
+            each start): the starts share [0, 1] equally (:func:`iteration_progress`).
     Raises:
         InvalidInputError: bad shapes, unknown model, missing tensions, too few poses.
     """
@@ -532,7 +553,12 @@ def calibrate(
     start = time.perf_counter()
     best: _LMOutcome | None = None
     costs = []
-    for s in range(max(1, int(multistart))):
+    starts = max(1, int(multistart))
+    for s in range(starts):
+        def start_progress(fraction: float, s: int = s) -> None:
+            if progress is not None:
+                progress((s + fraction) / starts)
+
         xs = x0.copy()
         if s > 0:
             xs[: layout.n_a] += rng.uniform(-0.1, 0.1, layout.n_a)
@@ -545,7 +571,8 @@ def calibrate(
             out = _ipopt(fun, xs, p, lbx, ubx, max_iterations=max_iterations, tol=ipopt_tol)
         else:
             out = _levenberg_marquardt(fun, xs, p, max_iterations=max_iterations, xtol=xtol,
-                                       gtol=gtol, ftol=ftol)
+                                       gtol=gtol, ftol=ftol, progress=start_progress)
+        start_progress(1.0)
         c = float(out.r @ out.r)
         costs.append(c)
         if best is None or c < float(best.r @ best.r) or (best.failed and not out.failed):

@@ -13,6 +13,7 @@ Errors (Eq. 3.21): D_A = A − A*, D_l = l_0 − l_0*, D_X = X − X*.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from functools import lru_cache
 
@@ -241,15 +242,18 @@ def simulate_calibration_experiment(
     dead_length: float = 0.0,
     equilibrium: bool = False,
     known_orientations: bool = False,
+    progress: Callable[[float], None] | None = None,
 ) -> CalibrationReport:
-    """Generate data with ``data_model``, self-calibrate with ``solve_model``: Eq. 3.21 errors."""
+    """Generate data with ``data_model``, self-calibrate with ``solve_model``: Eq. 3.21 errors
+    (``progress``: as :func:`calibrate`'s)."""
     rob = thesis_robot(float(dead_length))
     sim = simulate_calibration_data(
         data_model, seed=seed, robot=rob, mass=mass, encoder_noise=encoder_noise,
         tension_noise=tension_noise, fixed=fixed,
     )
     res = calibrate(rob, sim.data, solve_model, fixed=fixed, multistart=multistart,
-                    equilibrium=equilibrium, known_orientations=known_orientations, seed=seed)
+                    equilibrium=equilibrium, known_orientations=known_orientations, seed=seed,
+                    progress=progress)
     D_A = sim.true_exit_points - res.exit_points
     D_l = sim.true_initial_lengths - res.initial_lengths
     D_X = sim.true_poses - res.poses
