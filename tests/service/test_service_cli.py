@@ -40,7 +40,8 @@ def test_local_commands(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
                  "--job", "--plot", str(png)]) == 0
     captured = capsys.readouterr()
     assert json.loads(captured.out)["n_points"] == 144
-    assert "100.0 %" in captured.err  # the progress bar
+    assert "succeeded 100 %" in captured.err  # progress: plain lines (stderr is no terminal)
+    assert "\r" not in captured.err
     assert png.read_bytes()[:4] == b"\x89PNG"
     assert main([*base, "trajectory", "rowc", "--reference", "rowc_line", "--model", "I"]) == 0
     assert _json(capsys)["feasibility"] == "feasible"
@@ -77,8 +78,8 @@ def test_bench_summary_of_an_empty_sample() -> None:
 def test_local_errors_are_one_line_with_exit_code_2(
         tmp_path: Path, capsys: pytest.CaptureFixture[str],
         monkeypatch: pytest.MonkeyPatch) -> None:
-    """12.11: a NaN in --pose, an unknown method and an unexpected server error print one
-    line on stderr (no traceback) and exit with 2."""
+    """12.11: a NaN in --pose and an unexpected server error print one line on stderr (no
+    traceback) and exit with 2; an unknown method is refused by the parser (exit 2)."""
     base = ["--local", "--db", str(tmp_path / "cli.sqlite3")]
     assert main([*base, "distribute", "rowc", "--pose", "nan", "0.35", "0.59", "0", "0",
                  "0"]) == 2
@@ -86,10 +87,12 @@ def test_local_errors_are_one_line_with_exit_code_2(
     assert err.startswith("error: invalid input: pose")
     assert err.count("\n") == 1
     assert "Traceback" not in err
-    assert main([*base, "distribute", "rowc", "--method", "nope"]) == 2
+    with pytest.raises(SystemExit) as exit_:  # argparse knows the methods: usage + reason
+        main([*base, "distribute", "rowc", "--method", "nope"])
+    assert exit_.value.code == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: invalid input: method")
-    assert err.count("\n") == 1
+    assert "argument --method: invalid choice: 'nope'" in err
+    assert "Traceback" not in err
     import service.routes.tension as routes
 
     def bug(*a: object, **k: object) -> object:
