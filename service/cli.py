@@ -14,8 +14,10 @@
     cdpr estop ROBOT --pose ... --twist ... [--strategy window --window 0.5]
     cdpr estimate ROBOT --samples samples.json     ({"poses": [...], "tensions": [...]})
     cdpr calibrate ROBOT (--simulate M1 | --data data.json) [--calibration-model M1]
+                   [--known-orientations] [--apply]
     cdpr bench [--seconds 5] [--encoding msgpack]
-    cdpr solve problem.json [--method M] [--nu ν]   (raw W, wrench, bounds: service/cli_solve.py)
+    cdpr solve problem.yaml [--method M] [--nu ν]   (raw W, wrench, bounds: service/cli_solve.py;
+                                                     example: examples/data/problem.yaml)
     cdpr tokens (create NAME --scope S ... | list | rotate NAME | revoke NAME)   [--db PATH]
 
 Every client command talks to a running server (``--url``, ``--token``, env CDPR_URL /
@@ -271,7 +273,8 @@ def cmd_estimate(args: argparse.Namespace) -> int:
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
-    body: dict[str, Any] = {"model": args.model, "multistart": args.multistart}
+    body: dict[str, Any] = {"model": args.model, "multistart": args.multistart,
+                            "known_orientations": args.known_orientations}
     if args.simulate:
         body["simulate"] = {"data_model": args.simulate}
     else:
@@ -455,6 +458,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="M1 point exits, M2 swivel pulleys, M3 pulleys + elasticity "
                         "(default M1)")
     q.add_argument("--multistart", type=int, default=1, help="solver starts (default 1)")
+    q.add_argument("--known-orientations", action="store_true",
+                   help="the pose orientations of --data are measured (levelled platform, "
+                        "inclinometer): hold them, estimate positions only")
     q.add_argument("--apply", action="store_true",
                    help="apply the result as the next robot version (service/cli_model.py)")
     q.add_argument("--force", action="store_true", help="--apply even if the checks refuse")
