@@ -49,6 +49,10 @@ async function failure(resp) {
   return new ApiError(resp.status, code, message, field);
 }
 
+let modelSink = null;
+/** fn(tag): called with the X-CDPR-Model header of every answer that carries one. */
+export function onModelTag(fn) { modelSink = fn; }
+
 /** JSON request to the API; throws ApiError with the service's error message. */
 export async function api(path, { method = "GET", body = undefined, signal = undefined } = {}) {
   const resp = await fetch(API + path, {
@@ -56,6 +60,8 @@ export async function api(path, { method = "GET", body = undefined, signal = und
     body: body === undefined ? undefined : JSON.stringify(body),
   });
   if (!resp.ok) throw await failure(resp);
+  const tag = resp.headers.get("X-CDPR-Model");
+  if (tag && modelSink) modelSink(tag);
   return resp.json();
 }
 

@@ -1,7 +1,7 @@
 // CDPR operator console: page shell, robot and definition view, pose/wrench controls and the
 // tension view. Workspace jobs, the stop planner and the live view are in their own modules.
 
-import { ApiError, api, coalesce, getToken, setToken } from "./api.js";
+import { ApiError, api, coalesce, getToken, onModelTag, setToken } from "./api.js";
 import { EstopView } from "./estop.js";
 import { FrameView } from "./frame3d.js";
 import { LiveView } from "./live.js";
@@ -210,8 +210,12 @@ async function ensureRobots() {
 }
 
 async function selectRobot(id) {
-  const robot = await api(`/robots/${encodeURIComponent(id)}`);
+  const path = `/robots/${encodeURIComponent(id)}`;
+  const [robot, active] = await Promise.all([api(path), api(`${path}/model`)]);
   S.robot = robot;
+  S.active = active;
+  S.model = active.geometric_model;  // the robot's own (II with swivel pulleys)
+  $("model-select").value = S.model;
   [S.tMin, S.tMax] = tensionBounds(robot);
   S.pose = robot.home_pose.slice();
   S.tensions = null;
@@ -219,7 +223,57 @@ async function selectRobot(id) {
     `${robot.kind}, ${robot.cables} cables, ${robot.dof} DoF, redundancy ${robot.redundancy}`;
   buildPoseControls(robot);
   showDefinition(robot);
+  showActiveModel(false);
   emit("robot");
+}
+
+const MODEL_NAMES = { I: "I (point exits)", II: "II (swivel pulleys)" };
+
+/** The active model in the header and the side panel; `changed`: it just moved. */
+function showActiveModel(changed) {
+  const a = S.active;
+  if (!a) return;
+  const tag = $("active-model");
+  const payload = a.payload ? `payload v${a.payload_version}` : "no payload";
+  tag.textContent = `${S.robot.id} v${a.robot_version} · ${payload} · ${fmt(a.total_mass)} kg `
+    + `· model ${a.geometric_model}`;
+  tag.dataset.tag = a.tag;
+  tag.classList.toggle("changed", changed);
+  if (changed) tag.title = `the model changed to ${a.tag}: every answer now comes from it`;
+  $("model-own").textContent = `robot's own: ${a.geometric_model}`;
+}
+
+/** The model that computes the answers moved (a payload set, a calibration applied, a
+ * rollback — here or by another client): re-read it, show it, recompute the views. */
+const followModel = coalesce(async () => {
+  if (!S.robot) return;
+  const path = `/robots/${encodeURIComponent(S.robot.id)}`;
+  let robot, active;
+  try {
+    [robot, active] = await Promise.all([api(path), api(`${path}/model`)]);
+  } catch (err) {
+    notice(describe(err));
+    return;
+  }
+  if (!S.robot || robot.id !== S.robot.id) return;
+  const ownBefore = S.active ? S.active.geometric_model : null;
+  S.robot = robot;
+  S.active = active;
+  if (S.model === ownBefore) {  // following the robot's own: keep following it
+    S.model = active.geometric_model;
+    $("model-select").value = S.model;
+  }
+  [S.tMin, S.tMax] = tensionBounds(robot);
+  showDefinition(robot);
+  showActiveModel(true);
+  emit("model");
+}, 50);
+
+/** A model tag seen in an answer (X-CDPR-Model) or a stream reply (`model`). */
+export function seenModel(tag) {
+  if (!S.robot || !S.active || !tag || tag === S.active.tag) return;
+  if (!tag.startsWith(S.robot.id + "@")) return;
+  followModel();
 }
 
 function showDefinition(robot) {
@@ -227,15 +281,23 @@ function showDefinition(robot) {
   const box = frameBox(robot);
   const platform = def.platform || {};
   const drives = def.drives || {};
+  const a = S.active;
+  const own = a ? a.geometric_model : null;
+  const payload = a && a.payload
+    ? `v${a.payload_version}: ${fmt(a.payload.mass)} kg at [${a.payload.com.map((v) => fmt(v)).join(", ")}] m`
+    : "none";
   kvTable($("robot-table"), [
-    ["id / version", `${robot.id} / v${robot.version}${robot.preset ? " (preset)" : ""}`],
+    ["id / version", `${robot.id} / v${a ? a.robot_version : robot.version}`
+      + `${robot.preset ? " (preset)" : ""}`],
+    ["active model", a ? a.tag : "–"],
+    ["payload", payload],
+    ["total mass [kg]", a ? `${fmt(a.total_mass)} (platform ${fmt(platform.mass)})` : fmt(platform.mass)],
     ["kind", `${robot.kind}, ${robot.dof} DoF`],
     ["cables m", `${robot.cables} (redundancy ${robot.redundancy})`],
     ["frame box [m]", box ? `[${box.min.map((v) => fmt(v)).join(", ")}] – [${box.max.map((v) => fmt(v)).join(", ")}]` : "–"],
     ["tension bounds [N]", `${fmt(Math.min(...S.tMin))} … ${fmt(Math.max(...S.tMax))}`],
-    ["platform mass [kg]", fmt(platform.mass)],
     ["winch radius [m] / gear", `${fmt(drives.winch_radius)} / ${fmt(drives.gear_ratio)}`],
-    ["pulleys", (def.cables || []).some((c) => c.pulley) ? "swivel pulleys (model II)" : "none"],
+    ["geometric model", own ? `${MODEL_NAMES[own]}: the robot's own` : "–"],
     ["home pose", robot.home_pose.map((v) => fmt(v)).join(", ")],
   ]);
 }
@@ -334,7 +396,8 @@ async function updateTension() {
     so: poly.so ? poly.so.tensions : null,
     is: poly.intermediate ? poly.intermediate.tensions : null,
   } : {};
-  drawBars($("bars-svg"), dist.tensions, S.tMin, S.tMax, markers);
+  const barState = dist.action === "emergency_stop" ? "bad" : (dist.feasible ? "ok" : "warn");
+  drawBars($("bars-svg"), dist.tensions, S.tMin, S.tMax, markers, barState);
   $("tension-method").textContent = `(${dist.method})`;
   const bad = dist.action === "emergency_stop";
   kvTable($("distribution-table"), [
@@ -363,7 +426,8 @@ const refresh = coalesce(async () => {
 }, 30);
 
 subscribe((kind) => {
-  if (kind === "robot" || kind === "pose" || kind === "wrench" || kind === "options") refresh();
+  if (kind === "robot" || kind === "model" || kind === "pose" || kind === "wrench"
+      || kind === "options") refresh();
 });
 
 /** The `d` of the last polygon drawn (tests read it through the DOM as well). */
@@ -376,7 +440,8 @@ async function main() {
   initOptions();
   buildWrenchControls();
   frameView = new FrameView($("frame-svg"));
-  const ctx = { notice, setBanner, describe, onTab, activeTab };
+  onModelTag(seenModel);
+  const ctx = { notice, setBanner, describe, onTab, activeTab, seenModel };
   new WorkspaceView(ctx);
   new EstopView(ctx);
   new LiveView(ctx);
@@ -384,6 +449,16 @@ async function main() {
   sel.addEventListener("change", () => selectRobot(sel.value).catch((e) => notice(describe(e))));
   showTab(window.location.hash.slice(1) || "robot");
   await ensureRobots();
+  // a change made elsewhere shows within seconds even when this page sends nothing; every
+  // answer's X-CDPR-Model header and the stream's replies say it sooner
+  setInterval(() => {
+    if (S.robot && document.visibilityState === "visible") {
+      api(`/robots/${encodeURIComponent(S.robot.id)}/model`)
+        .then((active) => seenModel(active.tag)).catch(() => {});
+    }
+  }, MODEL_POLL_MS);
 }
+
+const MODEL_POLL_MS = 5000;
 
 main();

@@ -188,6 +188,7 @@ export class LiveView {
       if (this.rtts.length > WINDOW) this.rtts.shift();
     }
     this.replies++;
+    if (r.model) this.ctx.seenModel(r.model);  // model_changed: the console follows it
     if (r.error) this.errors++;
     if (r.action === "emergency_stop") this.emergency++;
     this.last = r;

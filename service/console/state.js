@@ -6,11 +6,12 @@ export const WRENCH_LABELS = ["fx", "fy", "fz", "mx", "my", "mz"];
 
 export const S = {
   robot: null,        // RobotDetail (GET /robots/{id})
+  active: null,       // ActiveModelOut (GET /robots/{id}/model): what computes the answers
   pose: [0, 0, 0, 0, 0, 0],
   wrench: [0, 0, 0, 0, 0, 0],  // external wrench w_e [N, N·m]
   method: "barycenter",
   nu: 0.5,
-  model: "I",
+  model: "I",         // the geometric model sent; set to the robot's own on selection
   tMin: [],
   tMax: [],
   tensions: null,     // the applied distribution's tensions at the pose (for the frame colours)
@@ -18,7 +19,7 @@ export const S = {
 
 const listeners = [];
 
-/** fn(kind): kind is 'robot', 'pose', 'wrench', 'options' or 'tensions'. */
+/** fn(kind): kind is 'robot', 'model', 'pose', 'wrench', 'options' or 'tensions'. */
 export function subscribe(fn) { listeners.push(fn); }
 
 export function emit(kind) {

@@ -58,19 +58,28 @@ export function drawPolygon(svg, poly, applied = null) {
 
 /**
  * Bars of `tensions` against [tMin_i, tMax_i]; `markers`: {bm, so, is} tension vectors shown as
- * ticks next to the bars.
+ * ticks next to the bars. The axis spans [min(0, t_min), 1.25 t_max]: a value outside it (a
+ * negative or an over-limit tension of a non-feasible state) is drawn to the edge, dashed, with
+ * a triangle at the edge pointing out and its value; bars outside their band are red. `state`
+ * colours every bar: "ok" (blue), "warn" (amber: not feasible, no stop asked) or "bad" (red:
+ * emergency stop). `tensions` null or missing values: no bar, "—" (nothing applicable).
  */
-export function drawBars(svg, tensions, tMin, tMax, markers = {}) {
+export function drawBars(svg, tensions, tMin, tMax, markers = {}, state = "ok") {
   clear(svg);
-  const m = tensions.length;
+  const m = tMax.length;
+  const values = Array.from({ length: m }, (_, i) =>
+    (tensions && Number.isFinite(tensions[i])) ? tensions[i] : null);
   const box = { x: 56, y: 12, w: 450, h: 260 };
-  const hi = Math.max(...tMax, ...tensions.filter(Number.isFinite)) * 1.08;
-  const lo = Math.min(0, ...tensions.filter(Number.isFinite));
+  const hi = Math.max(...tMax) * 1.25;
+  const lo = Math.min(0, ...tMin);
   const { Y } = axes(svg, box, [0, 1], [lo, hi], { ylabel: "tension [N]" });
   // hide the x ticks of the unit axis: cables are labelled below
   for (const t of svg.querySelectorAll("text.tick")) {
     if (Number(t.getAttribute("y")) > box.y + box.h) t.remove();
   }
+  svg.classList.remove("bars-warn", "bars-bad");
+  if (state !== "ok") svg.classList.add(`bars-${state}`);
+  svg.dataset.state = state;
   const slot = box.w / m;
   const bw = Math.min(34, slot * 0.5);
   for (let i = 0; i < m; i++) {
@@ -81,23 +90,46 @@ export function drawBars(svg, tensions, tMin, tMax, markers = {}) {
       class: "bound" }, svg);
     el("line", { x1: cx - slot * 0.42, x2: cx + slot * 0.42, y1: Y(tMax[i]), y2: Y(tMax[i]),
       class: "bound" }, svg);
-    const t = tensions[i];
+    const t = values[i];
+    el("text", { x: cx, y: box.y + box.h + 14, "text-anchor": "middle", class: "tick" }, svg,
+      String(i + 1));
+    if (t === null) {
+      el("text", { x: cx, y: Y(0) - 4, "text-anchor": "middle", class: "tick" }, svg, "—");
+      continue;
+    }
     const out = !(t >= tMin[i] - 1e-6 && t <= tMax[i] + 1e-6);
-    const top = Y(Math.max(t, 0));
-    el("rect", { x: cx - bw / 2, y: top, width: bw, height: Math.max(0, Y(0) - top),
-      class: out ? "bar out" : "bar", "data-cable": i + 1 }, svg);
+    const shown = Math.min(hi, Math.max(lo, t));
+    const clipped = shown !== t;
+    const [y0, y1] = [Y(0), Y(shown)];
+    el("rect", { x: cx - bw / 2, y: Math.min(y0, y1), width: bw, height: Math.abs(y0 - y1),
+      class: "bar" + (out ? " out" : "") + (clipped ? " clipped" : ""), "data-cable": i + 1,
+      "data-tension": String(t) }, svg);
     el("title", {}, svg.lastChild,
-      `cable ${i + 1}: ${fmt(t, 1)} N in [${fmt(tMin[i], 1)}, ${fmt(tMax[i], 1)}] N`);
+      `cable ${i + 1}: ${fmt(t, 1)} N in [${fmt(tMin[i], 1)}, ${fmt(tMax[i], 1)}] N`
+      + (clipped ? " (outside the axis: drawn to its edge)" : ""));
+    if (clipped) {
+      const up = t > hi;
+      const yE = up ? box.y : box.y + box.h;
+      const d = up ? `M${cx - 7},${yE + 8} L${cx + 7},${yE + 8} L${cx},${yE} Z`
+        : `M${cx - 7},${yE - 8} L${cx + 7},${yE - 8} L${cx},${yE} Z`;
+      el("path", { d, class: "clip-marker", "data-cable": i + 1 }, svg);
+      el("title", {}, svg.lastChild, `cable ${i + 1}: ${fmt(t, 1)} N, off the chart`);
+    }
     for (const k of ["bm", "so", "is"]) {
       const v = markers[k];
       if (!v || !Number.isFinite(v[i])) continue;
       el("line", { x1: cx + bw / 2 + 2, x2: cx + bw / 2 + 10, y1: Y(v[i]), y2: Y(v[i]),
         class: `marker-${k}` }, svg);
     }
-    el("text", { x: cx, y: box.y + box.h + 14, "text-anchor": "middle", class: "tick" }, svg,
-      String(i + 1));
-    el("text", { x: cx, y: Math.max(box.y + 10, top - 4), "text-anchor": "middle",
+    const labelY = t >= 0 ? Math.max(box.y + 10, Y(shown) - 4) : Math.min(box.y + box.h - 2,
+      Y(shown) + 12);
+    el("text", { x: cx, y: clipped && t > hi ? box.y + 20 : labelY, "text-anchor": "middle",
       class: "tick" }, svg, fmt(t, 0));
+  }
+  if (state !== "ok") {
+    el("text", { x: box.x + box.w, y: box.y - 2, "text-anchor": "end",
+      class: `bars-state ${state}`, id: "bars-state" }, svg,
+      state === "bad" ? "not applicable: emergency stop" : "not feasible");
   }
   el("text", { x: box.x + box.w / 2, y: box.y + box.h + 32, "text-anchor": "middle",
     class: "label" }, svg, "cable  (band: [t_min, t_max]; ticks: barycenter / SOTDA / IS)");
