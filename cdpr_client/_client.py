@@ -493,17 +493,17 @@ class Client(_Base):
 
     # kinematics
     def geometry(self, robot_id: str, pose: list[float] | None = None, *,
-                 model: GeometricModel = "I") -> GeometryResponse:
+                 model: GeometricModel | None = None) -> GeometryResponse:
         return self._call(_Api.compute(robot_id, "geometry", GeometryResponse,
                                        PoseRequest(pose=pose, model=model)))
 
     def wrench_matrix(self, robot_id: str, pose: list[float] | None = None, *,
-                      model: GeometricModel = "I") -> WrenchMatrixResponse:
+                      model: GeometricModel | None = None) -> WrenchMatrixResponse:
         return self._call(_Api.compute(robot_id, "wrench-matrix", WrenchMatrixResponse,
                                        PoseRequest(pose=pose, model=model)))
 
     def cable_lengths(self, robot_id: str, poses: list[list[float]], *,
-                      model: GeometricModel = "I") -> CableLengthsResponse:
+                      model: GeometricModel | None = None) -> CableLengthsResponse:
         return self._call(_Api.compute(robot_id, "cable-lengths", CableLengthsResponse,
                                        CableLengthsRequest(poses=poses, model=model)))
 
@@ -950,17 +950,17 @@ class AsyncClient(_Base):
         return await self._call(_Api.delete(robot_id, expected_version))
 
     async def geometry(self, robot_id: str, pose: list[float] | None = None, *,
-                       model: GeometricModel = "I") -> GeometryResponse:
+                       model: GeometricModel | None = None) -> GeometryResponse:
         return await self._call(_Api.compute(robot_id, "geometry", GeometryResponse,
                                              PoseRequest(pose=pose, model=model)))
 
     async def wrench_matrix(self, robot_id: str, pose: list[float] | None = None, *,
-                            model: GeometricModel = "I") -> WrenchMatrixResponse:
+                            model: GeometricModel | None = None) -> WrenchMatrixResponse:
         return await self._call(_Api.compute(robot_id, "wrench-matrix", WrenchMatrixResponse,
                                              PoseRequest(pose=pose, model=model)))
 
     async def cable_lengths(self, robot_id: str, poses: list[list[float]], *,
-                            model: GeometricModel = "I") -> CableLengthsResponse:
+                            model: GeometricModel | None = None) -> CableLengthsResponse:
         return await self._call(_Api.compute(
             robot_id, "cable-lengths", CableLengthsResponse,
             CableLengthsRequest(poses=poses, model=model)))

@@ -11,7 +11,8 @@ WE = [0, 30, 0, 0, 0, 0]
 
 
 def _strip(r: dict) -> dict:
-    return {k: v for k, v in r.items() if k != "compute_us"}
+    """A reply without its timing and the once-per-stream ``geometric_model`` announcement."""
+    return {k: v for k, v in r.items() if k not in ("compute_us", "geometric_model")}
 
 
 def test_lean_and_full_paths_give_the_same_reply(client: TestClient, auth: dict) -> None:
@@ -76,3 +77,30 @@ def test_json_stream_errors_name_the_field_for_big_seq_and_nan(client: TestClien
         assert err["error"]["field"].startswith("pose"), err
         ws.send_text('{"seq": 6, "pose": [1.5, 0.35, 0.59, 0, 0, 0]}')
         assert ws.receive_json()["seq"] == 6  # the stream goes on
+
+
+def test_the_first_reply_names_the_robots_own_geometric_model(client: TestClient,
+                                                               auth: dict) -> None:
+    """Opened without ?model=, a stream computes with the robot's own model (ROMP: II, its
+    definition has swivel pulleys; ROWC: I) and says so once, on its first reply; the tensions
+    are those of a REST call that names that model."""
+    import numpy as np
+
+    for robot, own in (("romp", "II"), ("rowc", "I")):
+        url = f"/api/v1/robots/{robot}/stream"
+        pose = client.get(f"/api/v1/robots/{robot}").json()["home_pose"]
+        with client.websocket_connect(url, subprotocols=["cdpr.v1.msgpack"],
+                                      headers=auth) as ws:
+            replies = []
+            for seq in (1, 2):
+                ws.send_bytes(msgpack.packb({"seq": seq, "pose": pose}))
+                replies.append(msgpack.unpackb(ws.receive_bytes()))
+        assert replies[0]["geometric_model"] == own
+        assert "geometric_model" not in replies[1]
+        rest = client.post(f"/api/v1/robots/{robot}/distribute",
+                           json={"pose": pose, "model": own}).json()
+        other = client.post(f"/api/v1/robots/{robot}/distribute",
+                            json={"pose": pose}).json()
+        assert other["geometric_model"] == own
+        assert np.allclose(replies[1]["tensions"], rest["tensions"], atol=1e-6)
+        assert np.allclose(other["tensions"], rest["tensions"], atol=1e-9)
