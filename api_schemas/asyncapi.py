@@ -51,7 +51,8 @@ QUERY: dict[str, tuple[dict[str, Any], str]] = {
                "the session's distribution method (a message may override it)"),
     "nu": ({"type": "number", "minimum": 0, "exclusiveMaximum": 1},
            "the session's ν for the intermediate method"),
-    "model": ({"type": "string", "enum": ["I", "II"]}, "geometric model"),
+    "model": ({"type": "string", "enum": ["I", "II"]},
+              "geometric model (default: the robot's own, II with swivel pulleys)"),
     "robot_version": ({"type": "string", "pattern": "^[0-9]{1,9}$"},
                       "compute with this robot version for the whole stream (default: follow "
                       "the active model)"),

@@ -60,7 +60,7 @@ from service.auth import (
 from service.convert import safe_tensions
 from service.errors import ServiceError, is_solver_failure, loc_to_field
 from service.registry import RegistryError, RobotNotFound
-from service.settings import STREAM_METHODS
+from service.settings import STREAM_METHODS, is_loopback
 from service.state import AppState
 from solvers.tension import DEFAULT_DIRECTION, DistributionContext, Method, distribute
 from solvers.tension.stream_solver import StreamSolver
@@ -138,8 +138,8 @@ class StreamSession:
     """State and per-message computation of one stream (no I/O here; unit-testable)."""
 
     def __init__(self, state: AppState, robot_id: str, encoding: str, method: str,
-                 nu: float, model: GeometricModel, pin: tuple[int | None, int | None] = (None, None)
-                 ) -> None:
+                 nu: float, model: GeometricModel | None,
+                 pin: tuple[int | None, int | None] = (None, None)) -> None:
         # the active model (newest robot version + current payload), or the pinned versions
         # (RobotNotFound when one is gone: the stream is refused with 4404)
         self.models = state.models
@@ -152,10 +152,13 @@ class StreamSession:
         self.encoding = encoding
         self.method = self._method(method)
         self.nu = nu
-        self.model = model
+        # None: the robot's own geometric model (II with pulleys), followed across versions
+        self.requested_model = model
+        self.model: GeometricModel = model or self.robot.own_model
+        self._announce = True  # the first reply names the geometric model
         self.direction = DEFAULT_DIRECTION
         self.context = DistributionContext(self.robot)
-        warm_up(self.robot, self.method, nu, model, self.context)
+        warm_up(self.robot, self.method, nu, self.model, self.context)
         self.solver = StreamSolver(self.robot, self.context)
         self._packer = msgpack.Packer(use_bin_type=True)
         self.deadline_s = state.settings.stream_deadline_us * 1e-6
@@ -192,6 +195,7 @@ class StreamSession:
         self.active = active
         self.tag = active.tag
         self.robot = active.robot
+        self.model = self.requested_model or self.robot.own_model
         self.context = DistributionContext(self.robot)
         warm_up(self.robot, self.method, self.nu, self.model, self.context)
         self.solver = StreamSolver(self.robot, self.context)
@@ -230,6 +234,9 @@ class StreamSession:
             reply = self._solve(raw, t0)
             if changed:
                 reply["model_changed"] = True
+            if changed or self._announce:  # once, not per cycle
+                reply["geometric_model"] = self.model
+                self._announce = False
         except _BadMessage as exc:
             reply = self._error(seq, exc.code, exc.message, exc.field)
         except CdprError as exc:
@@ -349,24 +356,43 @@ async def _authorize(ws: WebSocket, state: AppState, robot_id: str) -> StreamAcc
 
 def _check_origin(ws: WebSocket, state: AppState) -> None:
     """Without a configured token, a browser page (it sends ``Origin``) may open the stream only
-    from an origin in ``stream_origins`` / ``cors_origins``: else any site open in a browser on
-    the host could drive the robot through the loopback server. Clients that send no
-    ``Origin`` (controllers, the Python client) are not browsers and pass."""
+    from the server's own loopback origin (:func:`own_loopback_origins`: the console served by
+    this very server) or an origin in ``stream_origins`` / ``cors_origins``: else any site open
+    in a browser on the host could drive the robot through the loopback server. Clients that
+    send no ``Origin`` (controllers, the Python client) are not browsers and pass."""
     if state.token is not None or security_of(state).tokens.configured:  # named tokens too
         return
     origin = ws.headers.get("origin")
+    if origin is None or origin in own_loopback_origins(ws.scope.get("server")):
+        return
     allowed = {*state.settings.stream_origins, *state.settings.cors_origins}
-    if origin is not None and origin not in allowed and "*" not in allowed:
+    if origin not in allowed and "*" not in allowed:
         raise _Refused(CLOSE_POLICY, f"origin {origin[:60]} not allowed (no token configured; "
                                      "allow it with CDPR_STREAM_ORIGINS)")
+
+
+def own_loopback_origins(server: tuple[str, int | None] | list[Any] | None) -> frozenset[str]:
+    """The origins of pages this server itself serves on a loopback socket: for a server
+    listening on 127.0.0.1:P (or ::1), ``http://127.0.0.1:P``, ``http://localhost:P`` and
+    ``http://[::1]:P``. Empty for a socket that is not loopback, or no socket at all (in-process
+    tests): a page of another host, or of another port on this one, is never among them (a
+    DNS-rebound name carries its own host name in ``Origin``, not one of these)."""
+    if not server or len(server) < 2 or server[1] is None:
+        return frozenset()
+    host, port = str(server[0]), int(server[1])
+    if not is_loopback(host):
+        return frozenset()
+    return frozenset({f"http://127.0.0.1:{port}", f"http://localhost:{port}",
+                      f"http://[::1]:{port}"})
 
 
 #: the ``?model=`` values a stream accepts
 _GEOMETRIC_MODELS: dict[str, GeometricModel] = {"I": "I", "II": "II"}
 
 
-def _session_parameters(ws: WebSocket, encoding: str) -> tuple[float, GeometricModel]:
-    """(nu, model) from the query; :class:`_Refused` (1008) naming the bad parameter."""
+def _session_parameters(ws: WebSocket, encoding: str) -> tuple[float, GeometricModel | None]:
+    """(nu, model) from the query (model None: the robot's own); :class:`_Refused` (1008)
+    naming the bad parameter."""
     q = ws.query_params
     if encoding not in ("json", "msgpack"):
         raise _Refused(CLOSE_POLICY, "invalid encoding: must be json or msgpack")
@@ -376,7 +402,10 @@ def _session_parameters(ws: WebSocket, encoding: str) -> tuple[float, GeometricM
         raise _Refused(CLOSE_POLICY, "invalid nu: not a number") from None
     if not 0.0 <= nu < 1.0:
         raise _Refused(CLOSE_POLICY, "invalid nu: must be in [0, 1)")
-    model = _GEOMETRIC_MODELS.get(q.get("model", "I"))
+    raw = q.get("model")
+    if raw is None:
+        return nu, None
+    model = _GEOMETRIC_MODELS.get(raw)
     if model is None:
         raise _Refused(CLOSE_POLICY, "invalid model: must be I or II")
     return nu, model
