@@ -84,6 +84,8 @@ from solvers.tension.kernel_records import (
     RobotLayout,
 )
 from solvers.tension.polygon import centroid as _centroid
+from solvers.tension.verdict import DEGENERATE as V_DEGENERATE
+from solvers.tension.verdict import FEASIBLE as V_FEASIBLE
 from solvers.tension.verdict import verdict_code as _verdict_code
 
 Array = npt.NDArray[np.float64]
@@ -642,7 +644,34 @@ def core(W: Array, ln: Array, b: Array, w: Array, kc: Array, D: Array, use_d: bo
             t[i] = tp[i] + N[i, 0] * l1 + N[i, 1] * l2
     out[O_CODE] = code
     out[O_KIND] = kind
-    # finish(): residual, scale, margins, torques, verdict
+    # finish(): residual, scale, margins, torques, verdict; an applicable answer (feasible /
+    # degenerate) is then clamped into [t_min, t_max] (``verdict.clamp_applicable``) and its
+    # residual and margins are those of the clamped tensions
+    hmax = 0.0
+    for i in range(m):
+        hmax = max(hmax, hi[i])
+    finish_fields(W, w, t, lo, hi, torque, m, lay, out)
+    if code == OK:
+        v = verdict_code(out[O_RESIDUAL], out[O_SCALE], out[O_MARGIN_MIN], out[O_MARGIN_MAX],
+                         hmax, fixed != 0 or kind != KIND_POLYGON, math.nan)
+        out[O_VERDICT] = v
+        if v == V_FEASIBLE or v == V_DEGENERATE:  # noqa: SIM109 (two int compares, compiled)
+            moved = False
+            for i in range(m):
+                c = min(max(t[i], lo[i]), hi[i])
+                if c != t[i]:
+                    t[i] = c
+                    moved = True
+            if moved:
+                finish_fields(W, w, t, lo, hi, torque, m, lay, out)
+    return code
+
+
+@jit
+def finish_fields(W: Array, w: Array, t: Array, lo: Array, hi: Array, torque: Array, m: int,
+                  lay: OutputLayout, out: Array) -> None:
+    """``finish.finish``'s numbers for t (m,): tensions, torques, ‖W t + w‖∞, the scale
+    1 + ‖w‖∞ + ‖W‖∞ ‖t‖∞ and the bound margins, written into the output record."""
     res = 0.0
     wmax = 0.0
     tmax = 0.0
@@ -658,23 +687,16 @@ def core(W: Array, ln: Array, b: Array, w: Array, kc: Array, D: Array, use_d: bo
         rowmax = max(rowmax, rs)
     mmin = math.inf
     mmax = math.inf
-    hmax = 0.0
     for i in range(m):
         tmax = max(tmax, abs(t[i]))
         mmin = min(mmin, t[i] - lo[i])
         mmax = min(mmax, hi[i] - t[i])
-        hmax = max(hmax, hi[i])
         out[lay.tensions + i] = t[i]
         out[lay.torques + i] = t[i] * torque[i]
-    scale = 1.0 + wmax + rowmax * tmax
     out[O_RESIDUAL] = res
-    out[O_SCALE] = scale
+    out[O_SCALE] = 1.0 + wmax + rowmax * tmax
     out[O_MARGIN_MIN] = mmin
     out[O_MARGIN_MAX] = mmax
-    if code == OK:
-        out[O_VERDICT] = verdict_code(res, scale, mmin, mmax, hmax,
-                                      fixed != 0 or kind != KIND_POLYGON, math.nan)
-    return code
 
 
 @jit
@@ -943,4 +965,4 @@ __all__ = ["EMPTY", "FALLBACK", "INVALID", "KINDS", "MODE_BM", "MODE_IS", "MODE_
            "SINGULAR", "UNSTABLE", "batch_one", "batch_parallel", "batch_serial", "centroid",
            "core", "cycle_point", "cycle_pulleys", "is_stable", "length_tolerance",
            "output_layout", "robot_layout", "rotation", "short_cable_tolerance",
-           "verdict_code", "wrench_point", "wrench_pulleys"]
+           "finish_fields", "verdict_code", "wrench_point", "wrench_pulleys"]

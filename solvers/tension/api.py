@@ -105,7 +105,13 @@ from solvers.tension.stiffness_affine import (
     probe_in_rows,
     unit_direction,
 )
-from solvers.tension.verdict import VERDICTS, has_fixed_cable, verdict_band, verdict_codes
+from solvers.tension.verdict import (
+    VERDICTS,
+    clamp_applicable,
+    has_fixed_cable,
+    verdict_band,
+    verdict_codes,
+)
 
 Array = npt.NDArray[np.float64]
 
@@ -245,7 +251,7 @@ def distribute(
         model: geometric model "I" (point exit points) or "II" (swivel pulleys).
         t_min, t_max: override the robot's bounds (scalars or (m,)) [N].
         reference: t_ref (m,) for ``qp_reference`` (default: previous tensions, else median).
-        context: a :class:`DistributionContext` for this robot (QP warm start, previous
+        context: a :class:`DistributionContext` for this robot (QP set-up, previous
             tensions, rate limit); a fresh one is made if None.
     Returns:
         :class:`Distribution`; every physical or numerical failure is a status with
@@ -525,7 +531,10 @@ def qp_distribution(
             return d
     margin = feasible_set_margin(W, w, lo, hi)
     details["lp_margin"] = _margin_or_none(margin)
-    t = res.tensions if is_finite(res.tensions) else cf.pseudo_inverse(W, w)
+    # not applicable from here on: the diagnostic is the minimum-norm balance W⁺ w (bounds
+    # ignored), a pure function of the request — proxsuite's last iterate on an infeasible
+    # problem is not (it can differ between processes in the last digits)
+    t = cf.pseudo_inverse(W, w)
     if margin < -band:
         return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.INFEASIBLE,
                       details=details, message="no tensions within the bounds balance this "
@@ -566,13 +575,28 @@ def _with_stability(robot: Robot, ctx: DistributionContext, meth: Method, d: Dis
 @dataclass(frozen=True, eq=False)
 class BatchDistribution:
     """Distributions at N poses: tensions (N, m) [N], status (N,) of Status values,
-    residual (N,) ‖W t + w‖∞, margin (N,) min distance to a bound [N]."""
+    residual (N,) ‖W t + w‖∞, margin (N,) min distance to a bound [N].
+
+    The reply rule of :class:`Distribution` per row: a row is applicable (within its bounds
+    exactly) only when its status is feasible or degenerate; :attr:`command_tensions` is
+    ``tensions`` with every other row NaN (what a caller may send to drives)."""
 
     tensions: Array
     status: npt.NDArray[np.object_]
     residual: Array
     margin: Array
     method: Method
+
+    @property
+    def applicable(self) -> npt.NDArray[np.bool_]:
+        """(N,) True where the row's action is "none" (feasible / degenerate)."""
+        return np.array([s in (Status.FEASIBLE, Status.DEGENERATE) for s in self.status],
+                        dtype=bool)
+
+    @property
+    def command_tensions(self) -> Array:
+        """(N, m) [N]: the applicable rows' tensions, NaN in every other row."""
+        return np.where(self.applicable[:, None], self.tensions, np.nan)
 
 
 def distribute_batch(
@@ -730,6 +754,12 @@ def distribute_batch(
     status[rank < robot.dof] = Status.SINGULAR
     status[(rank >= robot.dof) & (rank != m - 2) & (meth not in (
         Method.PSEUDO_INVERSE, Method.CLOSED_FORM))] = Status.SINGULAR
+    applicable = np.array([s is Status.FEASIBLE or s is Status.DEGENERATE for s in status],
+                          dtype=bool)
+    if applicable.any():  # within tol of the bounds: clamped, as finish does (verdict doc)
+        T = np.where(applicable[:, None], clamp_applicable(T, lo, hi), T)
+        res = np.abs(np.einsum("nij,nj->ni", Ws, T) + ws).max(axis=1)
+        mmin, mmax = (T - lo).min(axis=1), (hi - T).min(axis=1)
     redo = np.flatnonzero(status == Status.OUT_OF_BOUNDS) if meth is Method.CLOSED_FORM \
         else np.zeros(0, dtype=np.int64)
     margin = np.minimum(mmin, mmax)

@@ -1,8 +1,9 @@
 """Per-robot solver state and continuity along a path (SPEC §6.1: no corner-to-corner jumps).
 
 :class:`DistributionContext` is built once per robot (and per stream or controller): it holds
-the robot's arrays for the fast model-I geometry, the proxsuite QP (built once, warm-started),
-and the previous tensions. It is mutable and not thread-safe: one context per control loop.
+the robot's arrays for the fast model-I geometry, the QP's sizes and settings (solved afresh
+per call: an answer never depends on earlier calls) and the previous tensions. It is mutable
+and not thread-safe: one context per control loop.
 
 Rate-limited selection (polygon methods): the previous tensions t_prev are first projected on
 the new solution set (t_p + N λ_prev with λ_prev the projection onto the new polygon, the

@@ -19,7 +19,7 @@ from models.robot import Robot
 from solvers.tension.continuity import DistributionContext
 from solvers.tension.linalg import is_finite
 from solvers.tension.result import Distribution, Method, Status
-from solvers.tension.verdict import action_for, has_fixed_cable, verdict
+from solvers.tension.verdict import action_for, clamp_applicable, has_fixed_cable, verdict
 
 Array = npt.NDArray[np.float64]
 
@@ -47,6 +47,8 @@ def finish(
     cable of zero length) count as zero in the residual; non-finite t is replaced by t_min
     and reported as SOLVER_ERROR unless a status is given, so every number is finite.
     ``robot`` None (a raw problem, no drive data): the motor torques are empty (0,).
+    An applicable answer (action "none") is clamped into [lo, hi] after the verdict
+    (``verdict.clamp_applicable``); its residual and margins are the clamped t's.
     """
     if not is_finite(W):
         W = np.nan_to_num(W, nan=0.0, posinf=0.0, neginf=0.0)
@@ -55,18 +57,15 @@ def finish(
         if status is None:
             status = Status.SOLVER_ERROR
             message = message or "the solver returned non-finite tensions"
-    rl = (W @ t + w).tolist()
-    tl, lol, hil = t.tolist(), lo.tolist(), hi.tolist()
-    residual = max(map(abs, rl))
-    scale = 1.0 + max(map(abs, w.tolist())) + float(np.abs(W).sum(axis=1).max()) * max(
-        map(abs, tl))
-    mmin = min([a - c for a, c in zip(tl, lol)])
-    mmax = min([c - a for a, c in zip(tl, hil)])
+    residual, scale, mmin, mmax = _numbers(W, w, t, lo, hi)
     if status is None:
         hi_max, fixed = bounds_summary(ctx, lo, hi)
         status = verdict(residual, scale, mmin, mmax, hi_max, degenerate=degenerate or fixed,
                          lp_margin=lp_margin)
     action = action_for(status)
+    if action == "none" and (mmin < 0.0 or mmax < 0.0):  # within tol: clamp (verdict doc)
+        t = clamp_applicable(t, lo, hi)
+        residual, scale, mmin, mmax = _numbers(W, w, t, lo, hi)
     if ctx is not None and action == "none":
         ctx.previous = t
     return Distribution(
@@ -84,6 +83,19 @@ def finish(
         details=details or {},
         message=message,
     )
+
+
+def _numbers(W: Array, w: Array, t: Array, lo: Array,
+             hi: Array) -> tuple[float, float, float, float]:
+    """(‖W t + w‖∞, 1 + ‖w‖∞ + ‖W‖∞ ‖t‖∞, min(t − lo), min(hi − t)) for t (m,) [N]."""
+    rl = (W @ t + w).tolist()
+    tl, lol, hil = t.tolist(), lo.tolist(), hi.tolist()
+    residual = max(map(abs, rl))
+    scale = 1.0 + max(map(abs, w.tolist())) + float(np.abs(W).sum(axis=1).max()) * max(
+        map(abs, tl))
+    mmin = min([a - c for a, c in zip(tl, lol)])
+    mmax = min([c - a for a, c in zip(tl, hil)])
+    return residual, scale, mmin, mmax
 
 
 def bounds_summary(ctx: DistributionContext | None, lo: Array, hi: Array) -> tuple[float, bool]:

@@ -1,19 +1,27 @@
-"""Tension distribution as a QP for any redundancy (proxsuite, built once, warm-started).
+"""Tension distribution as a QP for any redundancy (proxsuite).
 
     min ½ Σ h_i (t_i − r_i)²   s.t.  W t = −w,  t_min ≤ t ≤ t_max
 
 covers min-norm (h = 1, r = 0), closest-to-reference (h = 1, r = t_ref) and the stiffness
-weighted form (h_i = 1 / k_i, r = 0: the elastic energy Σ t_i² / 2 k_i). The QP object is
-created once per (m, n) in :class:`TensionQP` and each call updates the data and starts from
-the previous result. proxsuite's answer is then *polished*: with the bounds it found active
-held fixed, the equality-constrained problem is solved exactly (one KKT solve), which brings
-‖W t + w‖ to rounding level; the polished point is kept if it respects the bounds, else the
-active set is corrected (a few finite passes) and, failing that, the raw answer is reported.
+weighted form (h_i = 1 / k_i, r = 0: the elastic energy Σ t_i² / 2 k_i).
+
+:class:`TensionQP` holds the sizes and settings per (m, n); each call solves on a fresh
+proxsuite object, started from the request's own equality-constrained minimiser (proxsuite's
+EQUALITY_CONSTRAINED_INITIAL_GUESS), never from an earlier request's result: the answer and its
+iteration count are a pure function of the request, the same bit for bit whatever was solved
+before (tests/service/test_service_reply_rule.py replays requests in shuffled orders). A
+warm start carried between requests would save a few iterations and change the last digits.
+
+proxsuite's answer is then *polished*: with the bounds it found active held fixed, the
+equality-constrained problem is solved exactly (one KKT solve), which brings ‖W t + w‖ to
+rounding level; the polished point is kept if it respects the bounds, else the active set is
+corrected (a few finite passes) and, failing that, the raw answer is reported.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -43,8 +51,15 @@ class TensionQP:
 
         self.m, self.n = m, n
         self._px = proxsuite
-        self._qp = proxsuite.proxqp.dense.QP(m, n, 0, True)
-        s = self._qp.settings
+        self._settings = (eps_abs, max_iter, max_iter_in)
+
+    def _fresh(self) -> object:
+        """A new proxsuite QP with this object's settings: proxsuite keeps internal state
+        (proximal parameters) across ``init`` calls on one object, so the same data solved on
+        a used object can differ in the last digits; a fresh one per solve cannot."""
+        eps_abs, max_iter, max_iter_in = self._settings
+        qp = self._px.proxqp.dense.QP(self.m, self.n, 0, True)
+        s = qp.settings
         s.eps_abs = eps_abs
         s.eps_rel = 0.0
         s.max_iter = max_iter
@@ -53,7 +68,8 @@ class TensionQP:
         # the verdict (LP) and the reference solver
         s.max_iter_in = max_iter_in
         s.verbose = False
-        self._initialised = False
+        s.initial_guess = self._px.proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
+        return qp
 
     def solve(
         self, W: Array, wrench: Array, t_min: Array, t_max: Array, h: Array, r: Array
@@ -68,19 +84,13 @@ class TensionQP:
         W = np.ascontiguousarray(W)
         t_min = np.ascontiguousarray(t_min)
         t_max = np.ascontiguousarray(t_max)
-        if not self._initialised:
-            self._qp.settings.initial_guess = px.proxqp.InitialGuess.NO_INITIAL_GUESS
-            self._qp.init(H, g, W, b, None, None, None, t_min, t_max)
-            self._qp.solve()
-            # warm start from the previous result only once a result exists
-            self._qp.settings.initial_guess = (
-                px.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-            )
-            self._initialised = True
-        else:
-            self._qp.update(H, g, W, b, None, None, None, t_min, t_max)
-            self._qp.solve()
-        res = self._qp.results
+        # every solve starts from the same point for the same data (the equality-constrained
+        # minimiser of this request), on a fresh proxsuite object: a guess or proximal state
+        # carried over from an earlier request made the answer depend on what came before
+        qp: Any = self._fresh()
+        qp.init(H, g, W, b, None, None, None, t_min, t_max)
+        qp.solve()
+        res = qp.results
         st = res.info.status
         S = px.proxqp.QPSolverOutput
         solved = st in (S.PROXQP_SOLVED, S.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE)

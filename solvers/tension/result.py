@@ -102,11 +102,27 @@ class Polygon:
         return [(lab(int(a)), lab(int(b))) for a, b in self.active]
 
 
+#: statuses whose tensions are an informative (never applicable) solution: the closest
+#: candidate of an infeasible wrench, a candidate beyond the bounds, an unstable selection;
+#: a singular pose (t_min placeholders) and a solver error have none
+DIAGNOSTIC_STATUSES = frozenset({Status.INFEASIBLE, Status.OUT_OF_BOUNDS, Status.UNSTABLE})
+
+
 @dataclass(frozen=True, eq=False)
 class Distribution:
     """A tension distribution at one pose.
 
-    tensions (m,)        [N]
+    The reply rule (SPEC §9; the wire's form in docs/service.md "What a gateway may apply"):
+    only an answer with ``action == "none"`` (status FEASIBLE or DEGENERATE) holds tensions
+    that may be sent to the drives, and those lie inside [t_min, t_max] exactly (clamped after
+    the verdict, ``verdict.clamp_applicable``). In-process ``tensions`` is always an (m,)
+    array — for any other action it is the solver's candidate, kept for diagnosis — so a
+    caller that drives hardware reads :attr:`command_tensions` / :attr:`command_motor_torques`
+    (None unless applicable); :attr:`diagnostic_tensions` is what the wire sends as
+    ``diagnostic_tensions``. The wire never carries numbers in ``tensions`` /
+    ``motor_torques`` when ``action`` is not "none" (service/convert.py ``reply_tensions``).
+
+    tensions (m,)        [N] (the command when action is "none", else a diagnostic)
     motor_torques (m,)   motor-side torques [N·m] (models.drives.tension_to_torque)
     status               :class:`Status`
     action               "none" | "emergency_stop" (whenever the tensions cannot be applied)
@@ -142,5 +158,25 @@ class Distribution:
         """Smallest distance to any bound [N]."""
         return min(self.margin_min, self.margin_max)
 
+    @property
+    def command_tensions(self) -> Array | None:
+        """The tensions to apply (m,) [N], within [t_min, t_max]; None unless action "none"."""
+        return self.tensions if self.action == "none" else None
 
-__all__ = ["POLYGON_METHODS", "Action", "Distribution", "Method", "Polygon", "Status"]
+    @property
+    def command_motor_torques(self) -> Array | None:
+        """The motor torques to apply (m,) [N·m]; None unless action "none"."""
+        return self.motor_torques if self.action == "none" else None
+
+    @property
+    def diagnostic_tensions(self) -> Array | None:
+        """The informative, not applicable, solution (m,) [N] of an answer that asks for a
+        stop (:data:`DIAGNOSTIC_STATUSES`); None for an applicable answer, a singular pose or
+        a solver error."""
+        if self.action == "none" or self.status not in DIAGNOSTIC_STATUSES:
+            return None
+        return self.tensions
+
+
+__all__ = ["DIAGNOSTIC_STATUSES", "POLYGON_METHODS", "Action", "Distribution", "Method",
+           "Polygon", "Status"]

@@ -1,7 +1,8 @@
 """Lean per-stream solver for the control stream's hot path.
 
 :class:`StreamSolver` answers one control cycle with only what a stream reply needs
-(:class:`StreamResult`: tensions, motor torques, status, feasible, action), with one kernel
+(:class:`StreamResult`: tensions, motor torques, status, feasible, action, diagnostic
+tensions; the reply rule: no command numbers unless the action is "none"), with one kernel
 call (:mod:`solvers.tension._kernel` through the context's :class:`KernelData`) for the
 redundancy-2 polygon methods (barycenter, sotda_corners, intermediate with the corner form)
 when the wrench is gravity + external wrench − controller force. A stream's method, ν,
@@ -32,18 +33,22 @@ from solvers.tension import kernel_records as R
 from solvers.tension.continuity import DistributionContext
 from solvers.tension.fast import kernel_data
 from solvers.tension.hot_path import declines, lean_plan
-from solvers.tension.result import Status
+from solvers.tension.result import DIAGNOSTIC_STATUSES, Status
 from solvers.tension.verdict import VERDICT_ACTIONS, VERDICTS
 
 
 class StreamResult(NamedTuple):
-    """One stream reply's solver fields (a tuple: ``r[0]`` … ``r[4]`` work as well)."""
+    """One stream reply's solver fields (a tuple: ``r[0]`` … ``r[5]`` work as well), under
+    the reply rule of :class:`solvers.tension.Distribution`: ``tensions`` and
+    ``motor_torques`` are None unless the action is "none" (then inside [t_min, t_max]
+    exactly); ``diagnostic_tensions`` is ``Distribution.diagnostic_tensions``."""
 
-    tensions: list[float]  # (m,) [N]
-    motor_torques: list[float]  # (m,) [N·m]
+    tensions: list[float] | None  # (m,) [N], the command
+    motor_torques: list[float] | None  # (m,) [N·m], the command
     status: str  # a Status value
     feasible: bool  # the tensions may be applied (feasible / degenerate)
     action: str  # "none" | "emergency_stop"
+    diagnostic_tensions: list[float] | None = None  # (m,) [N], never a command
 
 
 #: per verdict code (verdict.VERDICTS): (status value, feasible, action)
@@ -51,6 +56,8 @@ _REPLY_BY_VERDICT: tuple[tuple[str, bool, str], ...] = tuple(
     (s.value, a == "none", str(a)) for s, a in zip(VERDICTS, VERDICT_ACTIONS, strict=True))
 _UNSTABLE: tuple[str, bool, str] = (Status.UNSTABLE.value, False, "emergency_stop")
 _OK, _CODE_UNSTABLE, _SINGULAR = K.OK, K.UNSTABLE, K.SINGULAR
+_DIAGNOSTIC = frozenset(s.value for s in DIAGNOSTIC_STATUSES)
+_SINGULAR_RESULT = StreamResult(None, None, Status.SINGULAR.value, False, "emergency_stop")
 _O_VERDICT = R.O_VERDICT
 
 
@@ -123,15 +130,17 @@ class StreamSolver:
             status, feasible, action = _REPLY_BY_VERDICT[int(out.item(_O_VERDICT))]
         elif code == _CODE_UNSTABLE:
             status, feasible, action = _UNSTABLE
-        elif code == _SINGULAR:  # a cable of ~zero length: stop (t_min as the tensions)
-            return StreamResult(bounds[0].tolist(), (bounds[0] * kd.torque).tolist(),
-                                Status.SINGULAR.value, False, "emergency_stop")
+        elif code == _SINGULAR:  # a cable of ~zero length: stop, no tensions at all
+            return _SINGULAR_RESULT
         else:  # the full path decides
             return None
         if feasible:
             ctx.previous = out[kd.fields[0]]
-        both, m = out[self.reply_at].tolist(), self.m  # tensions (m,) then motor torques (m,)
-        return StreamResult(both[:m], both[m:], status, feasible, action)
+            both, m = out[self.reply_at].tolist(), self.m  # tensions (m,), torques (m,)
+            return StreamResult(both[:m], both[m:], status, feasible, action)
+        # infeasible / out_of_bounds / unstable (the kernel's clamp is for applicable answers)
+        diagnostic = out[kd.fields[0]].tolist() if status in _DIAGNOSTIC else None
+        return StreamResult(None, None, status, False, action, diagnostic)
 
 
 __all__ = ["StreamResult", "StreamSolver"]

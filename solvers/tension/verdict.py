@@ -22,6 +22,12 @@ The rule, with tol = BOUND_TOL · max(1, hi_max) and band = VERDICT_BAND · max(
     otherwise                               -> FEASIBLE
 
 and the action is "none" for FEASIBLE / DEGENERATE, "emergency_stop" for every other status.
+An applicable answer (FEASIBLE / DEGENERATE) is then clamped into [t_min, t_max] exactly
+(:func:`clamp_applicable`): the verdict accepted t within tol of its bounds, so the clamp moves
+no tension by more than tol, and the answer's residual and margins are those of the clamped t
+(a gateway may check t_min ≤ t ≤ t_max strictly). Answers with another action are never
+clamped: their tensions are diagnostics, not commands (``Distribution.command_tensions``).
+
 A feasible set that is a single point (every cable fixed, or an LP margin of −2e-12 from
 rounding) is therefore DEGENERATE for every method, never INFEASIBLE or SOLVER_ERROR.
 
@@ -108,6 +114,13 @@ def has_fixed_cable(lo: Array, hi: Array) -> bool:
     return bool(np.min(hi - lo) <= verdict_band(float(np.max(hi)))) if lo.size else False
 
 
+def clamp_applicable(t: Array, lo: Array, hi: Array) -> Array:
+    """t (m,) clamped into [lo, hi] (m,) [N] — for an answer the verdict found applicable,
+    so every entry moves by at most :func:`bound_tolerance` (the kernel's loop is the same
+    min(max(t, lo), hi) per cable)."""
+    return np.minimum(np.maximum(t, lo), hi)
+
+
 _FEASIBLE, _DEGENERATE = Status.FEASIBLE, Status.DEGENERATE
 
 
@@ -122,5 +135,5 @@ VERDICT_ACTIONS: tuple[Action, ...] = tuple(action_for(s) for s in VERDICTS)
 
 __all__ = ["BOUND_TOL", "DEGENERATE", "FEASIBLE", "INFEASIBLE", "OUT_OF_BOUNDS",
            "RESIDUAL_TOL", "SOLVER_ERROR", "VERDICTS", "VERDICT_ACTIONS", "VERDICT_BAND",
-           "action_for", "bound_tolerance", "has_fixed_cable", "verdict", "verdict_band",
-           "verdict_code", "verdict_codes"]
+           "action_for", "bound_tolerance", "clamp_applicable", "has_fixed_cable", "verdict",
+           "verdict_band", "verdict_code", "verdict_codes"]

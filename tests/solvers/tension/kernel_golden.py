@@ -1,7 +1,13 @@
 """Recorded outputs of the kernel methods (barycenter, sotda_corners, intermediate) through
 ``distribute``, ``distribute_batch`` and ``StreamSolver`` — the golden values of
-test_kernel_golden.py, recorded from the code before the hot-path rework (issue 18.1) so that
-rework is checked bit for bit.
+test_kernel_golden.py, first recorded from the code before the hot-path rework so
+that rework is checked bit for bit. Re-recorded once for the reply rule
+(``solvers.tension.result.Distribution``): applicable answers clamped into [t_min, t_max]
+(tensions moved by ≤ 2.3e-13 N, with their torques, residuals and margins, and the
+rate-limited cases whose previous tensions they are), the stream's non-applicable results
+without command tensions (their candidate as ``diagnostic_tensions``), and the diagnostic
+``stability_eigenvalue`` (LAPACK ``eigvalsh``: its last digits depend on the machine's
+LAPACK build).
 
 Only the public API is used, so the same module records any revision:
 
@@ -141,7 +147,7 @@ def stream_cases() -> Iterator[tuple[str, list[Any]]]:
                 fc = [1.0, 0.0, -2.0, 0.0, 0.0, 0.0] if i % 3 == 0 else None
                 r = lean.solve(x.tolist(), ext, fc, Method(meth), 0.4, DIRECTION, model)
                 yield f"stream/{name}/{model}/{meth}/{i}", (
-                    None if r is None else [r[0], r[1], r[2], r[3], r[4]])
+                    None if r is None else [r[0], r[1], r[2], r[3], r[4], r[5]])
 
 
 def record() -> dict[str, Any]:

@@ -110,7 +110,9 @@ def test_stream_result_has_named_fields() -> None:
     r = StreamSolver(robot, DistributionContext(robot)).solve(
         [1.0, 0.35, 0.59, 0, 0, 0], None, None, Method.BARYCENTER, 0.0, DIRECTION, "I")
     assert isinstance(r, StreamResult)
-    assert (r.tensions, r.motor_torques, r.status, r.feasible, r.action) == tuple(r)
+    assert (r.tensions, r.motor_torques, r.status, r.feasible, r.action,
+            r.diagnostic_tensions) == tuple(r)
+    assert r.tensions is not None
     assert (r.status, r.action, len(r.tensions)) == ("feasible", "none", robot.m)
 
 

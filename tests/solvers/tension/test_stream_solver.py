@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -16,6 +18,13 @@ DIRECTION = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
 @pytest.fixture(scope="module", autouse=True)
 def _warm() -> None:
     warmup()
+
+
+def same(a: Any, b: Any) -> bool:
+    """Both None, or equal arrays."""
+    if a is None or b is None:
+        return a is None and b is None
+    return bool(np.array_equal(a, b))
 
 
 @pytest.mark.parametrize(("name", "model"), [("rowc", "I"), ("romp", "I"), ("romp", "II")])
@@ -40,9 +49,10 @@ def test_lean_path_matches_distribute(name: str, model: str, method: Method) -> 
                        nu=0.5, direction=DIRECTION, model=model, context=ctx_b)
             continue
         handled += 1
-        t, tq, status, feasible, action = r
-        assert np.array_equal(t, ref.tensions)
-        assert np.array_equal(tq, ref.motor_torques)
+        t, tq, status, feasible, action, diagnostic = r
+        assert same(t, ref.command_tensions)  # the reply rule: None unless applicable
+        assert same(tq, ref.command_motor_torques)
+        assert same(diagnostic, ref.diagnostic_tensions)
         assert status == ref.status.value
         assert feasible == ref.feasible
         assert action == ref.action
@@ -85,7 +95,7 @@ def test_prepared_session_follows_its_arguments_and_the_context() -> None:
                          context=ctx_a)
         r = lean.solve(X, None, None, method, nu, direction, model)
         assert r is not None
-        assert np.array_equal(r.tensions, ref.tensions)
+        assert same(r.tensions, ref.command_tensions)
         assert (r.status, r.action) == (ref.status.value, ref.action)
     moved = [0.0, 1.0, 0.0, 0.0, 0.0, 0.0]  # a list changed in place between two calls
     seen = []
@@ -95,6 +105,7 @@ def test_prepared_session_follows_its_arguments_and_the_context() -> None:
         ref = distribute(robot, X, method="sotda_corners", direction=moved, context=ctx_a)
         r = lean.solve(X, None, None, "sotda_corners", 0.0, moved, "I")
         assert r is not None
+        assert r.tensions is not None
         assert np.array_equal(r.tensions, ref.tensions)
         seen.append(tuple(r.tensions))
     assert len(set(seen)) > 1  # the directions choose different corners here
