@@ -8,7 +8,8 @@ Strategies (``plan_emergency_stop``):
   reached): 0.4 s and 80 mm.
 - "window": the same with ruckig ``minimum_duration = window`` (the thesis' 500 ms soft stop:
   jerk phases of 0.1 s around a 1 m/s² plateau, 100 mm). A window shorter than the time-optimal
-  stop gives the time-optimal stop (``message`` says so).
+  stop gives the time-optimal stop with status WINDOW_NOT_MET (INFEASIBLE if its tensions
+  also fail), ``window_met`` False and a violation naming it — never plain FEASIBLE.
 - "immediate": motors locked (brakes) — no trajectory; the elasto-dynamic model
   (``elastodynamic``) predicts the travel and the transient tension peak, optionally with a
   series drive-train compliance, a brake engagement time (torque ramp: the winch deceleration
@@ -384,9 +385,15 @@ def plan_emergency_stop(
         return StopPlan(strat, StopStatus.PLANNING_FAILED, 0.0, 0.0, st.pose.copy(), 0.0,
                         max_jerk, max_acceleration, traj, None, None, None,
                         message=f"ruckig: {traj.status.value}")
-    if strat is StopStrategy.WINDOW and window is not None and traj.duration > window + 1e-9:
-        message = (f"window {window} s shorter than the time-optimal stop "
-                   f"{traj.duration:.4f} s: time-optimal stop returned")
+    window_met: bool | None = None
+    violations = best.violations
+    if strat is StopStrategy.WINDOW and window is not None:
+        window_met = traj.duration <= window + 1e-9
+        if not window_met:
+            message = (f"window {window} s shorter than the time-optimal stop "
+                       f"{traj.duration:.4f} s: time-optimal stop returned")
+            violations = (*violations, f"window {window:g} s not met: the stop takes "
+                                       f"{traj.duration:.4g} s")
     dist, stop_pose, peak = _stop_metrics(traj)
     if search and not best.feasible:
         status = StopStatus.NO_FEASIBLE_STOP
@@ -394,6 +401,8 @@ def plan_emergency_stop(
         status = StopStatus.NOT_CHECKED
     else:
         status = StopStatus.FEASIBLE if best.feasible else StopStatus.INFEASIBLE
+    if window_met is False and status in (StopStatus.FEASIBLE, StopStatus.NOT_CHECKED):
+        status = StopStatus.WINDOW_NOT_MET  # never plain feasible: the request was not met
     soft: ElasticResponse | None = None
     if elastic:
         soft = _simulate_stop(robot, st, mass, sm, elastic_step,
@@ -404,7 +413,7 @@ def plan_emergency_stop(
         stop_pose=stop_pose, peak_deceleration=peak, max_jerk=max_jerk * scale,
         max_acceleration=max_acceleration * scale, trajectory=traj,
         sampled=sampled, elastic=soft, hold=_hold(robot, stop_pose, model, mass), scale=scale,
-        message=message, violations=best.violations)
+        message=message, violations=violations, window_met=window_met)
 
 
 @dataclass(frozen=True, eq=False)

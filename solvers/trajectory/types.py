@@ -59,9 +59,13 @@ class StopStrategy(enum.Enum):
 
 
 class StopStatus(enum.Enum):
-    FEASIBLE = "feasible"  # the stop keeps all tensions in [t_min, t_max] (or was not checked)
+    FEASIBLE = "feasible"  # the stop keeps all tensions in [t_min, t_max] (and meets its window)
     INFEASIBLE = "infeasible"  # some tension leaves [t_min, t_max] along the stop
     NOT_CHECKED = "not_checked"
+    #: strategy "window": the window is shorter than the time-optimal stop, which is returned
+    #: instead (tensions feasible or not checked; an infeasible one stays INFEASIBLE, and
+    #: ``StopPlan.window_met`` is False either way)
+    WINDOW_NOT_MET = "window_not_met"
     NO_FEASIBLE_STOP = "no_feasible_stop"  # shortest_feasible: even the softest stop is infeasible
     PLANNING_FAILED = "planning_failed"  # ruckig did not return a trajectory
 
@@ -460,7 +464,10 @@ class StopPlan:
     hold: minimal holding tensions at the stop pose (fully constrained robots, else None);
     scale: for "shortest_feasible", the factor applied to (max_jerk, max_acceleration);
     violations: why the returned plan is not feasible (worst tension sample: margin, time,
-        cable; frame-box excursion), empty when feasible or not checked.
+        cable; frame-box excursion; a window not met), empty when feasible or not checked;
+    window_met: strategy "window": whether the stop ends within the window (None otherwise).
+    The worst tension sample itself (time, cable, margin) is ``sampled.worst_time`` /
+    ``worst_cable`` / ``min_margin``.
     """
 
     strategy: StopStrategy
@@ -478,3 +485,4 @@ class StopPlan:
     scale: float = 1.0
     message: str = ""
     violations: tuple[str, ...] = ()
+    window_met: bool | None = None

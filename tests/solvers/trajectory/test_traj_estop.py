@@ -55,7 +55,23 @@ def test_window_shorter_than_optimal_returns_optimal() -> None:
                                feasibility=False)
     assert plan.stop_time == pytest.approx(0.4)
     assert "time-optimal" in plan.message
-    assert plan.status is StopStatus.NOT_CHECKED
+    assert plan.status is StopStatus.WINDOW_NOT_MET  # never plain feasible / not_checked
+    assert plan.window_met is False
+    assert any("window" in v for v in plan.violations)
+
+
+def test_window_not_met_is_its_own_status_when_the_tensions_hold() -> None:
+    """A 0.01 s window from 0.4 m/s cannot be met: the time-optimal stop (0.4 s) is returned
+    with status window_not_met (not feasible) when its tensions stay in bounds; a window that
+    is met is feasible with window_met True."""
+    short = plan_emergency_stop(ROMP_266, STATE, "window", 10.0, 10.0, window=0.01)
+    assert short.status in (StopStatus.WINDOW_NOT_MET, StopStatus.INFEASIBLE)
+    assert short.status is not StopStatus.FEASIBLE
+    assert short.window_met is False
+    met = plan_emergency_stop(ROMP_266, STATE, "window", 10.0, 10.0, window=0.5)
+    assert met.window_met is True
+    assert not any("window" in v for v in met.violations)
+    assert plan_emergency_stop(ROMP_266, STATE, "time_optimal").window_met is None
 
 
 def test_stop_from_accelerating_diagonal_state() -> None:
