@@ -40,13 +40,21 @@ class StreamMessage(WireModel):
 
 
 class StreamReply(BaseModel):
-    """Tensions for one cycle. ``action`` is ``emergency_stop`` whenever they cannot be applied
-    (infeasible, singular, solver_error, …); non-finite results are sent as zeros with
-    ``status: "solver_error"``, never as null."""
+    """Tensions for one cycle, under the reply rule of every tension answer: only a reply with
+    ``action: "none"`` (status feasible or degenerate) carries ``tensions`` and
+    ``motor_torques``, inside [t_min, t_max] exactly; any other reply (infeasible, singular,
+    unstable, solver_error — a non-finite result is a solver_error) has them null (msgpack:
+    nil) and ``action: "emergency_stop"``, with the informative solution, if any, in
+    ``diagnostic_tensions``."""
 
     seq: int
-    tensions: list[float] = Field(description="[N]")
-    motor_torques: list[float] = Field(description="[N·m], motor side")
+    tensions: list[float] | None = Field(
+        description="[N] the command; null unless action is 'none'")
+    motor_torques: list[float] | None = Field(
+        description="[N·m] motor side, the command; null unless action is 'none'")
+    diagnostic_tensions: list[float] | None = Field(
+        default=None, description="[N] not a command: the informative solution of an "
+                                  "infeasible, out_of_bounds or unstable reply; else null")
     status: str
     feasible: bool
     action: str = Field(description="'none' or 'emergency_stop'")

@@ -59,14 +59,36 @@ class DistributionRequest(WrenchInputs):
     reference: Tensions | None = Field(default=None, description="t_ref for qp_reference [N]")
 
 
+#: the reply rule, as every tension answer's schema states it (docs/service.md "What a
+#: gateway may apply")
+REPLY_RULE = (
+    "Only an answer with action 'none' (status feasible or degenerate) carries tensions and "
+    "motor torques, and they lie inside [t_min, t_max] exactly; for any other action they are "
+    "null, and the informative solution (if any) is in diagnostic_tensions, never a command.")
+DIAGNOSTIC_DESCRIPTION = (
+    "[N] not a command: null when action is 'none'; for infeasible the solver's closest "
+    "candidate (polygon methods: the particular solution; QP / LP: the minimum-norm balance "
+    "W⁺w, bounds ignored), for out_of_bounds the candidate that breaks a bound, for unstable "
+    "the elastically unstable selection; null for singular, solver_error and errors")
+
+
 class DistributionResponse(BaseModel):
+    """A tension distribution. Only an answer with action 'none' (status feasible or
+    degenerate) carries tensions and motor torques, and they lie inside [t_min, t_max]
+    exactly; for any other action they are null, and the informative solution (if any) is in
+    ``diagnostic_tensions``, never a command (:data:`REPLY_RULE`)."""
+
     method: str
-    status: str = Field(description="feasible | degenerate | out_of_bounds | infeasible | ...")
+    status: str = Field(description="feasible | degenerate | out_of_bounds | infeasible | "
+                                    "singular | unstable | solver_error")
     feasible: bool
     action: Literal["none", "emergency_stop"]
-    tensions: list[float] = Field(description="[N]; zeros when not finite (then status "
-                                              "solver_error, action emergency_stop)")
-    motor_torques: list[float] = Field(description="[N·m] motor side")
+    tensions: list[float] | None = Field(
+        description="[N] the command, within [t_min, t_max]; null unless action is 'none'")
+    motor_torques: list[float] | None = Field(
+        description="[N·m] motor side, the command; null unless action is 'none'")
+    diagnostic_tensions: list[float] | None = Field(default=None,
+                                                    description=DIAGNOSTIC_DESCRIPTION)
     residual: float = Field(description="‖W t + w‖∞ (1e300 when not finite)")
     scaled_residual: float = Field(description="residual / (1 + ‖w‖∞ + ‖W‖∞ ‖t‖∞) (1e300 "
                                                "when not finite)")
@@ -125,7 +147,8 @@ class StiffnessResponse(BaseModel):
     status: Literal["ok", "singular", "solver_error"] = "ok"
     action: Literal["none", "emergency_stop"] = "none"
     message: str = ""
-    tensions: list[float] = Field(description="[N] (zeros when the distribution failed)")
+    tensions: list[float] | None = Field(
+        description="[N] the tensions K was computed for; null unless status is ok")
     K: Matrix | None = Field(default=None,
                              description="(6, 6) K = K_p + K_a [N/m, N, N·m/rad]; null unless ok")
     K_p: Matrix | None = None
@@ -211,7 +234,8 @@ class SolveRequest(WireModel):
 
 
 class SolveResponse(DistributionResponse):
-    """The answer to a raw problem: the statuses and actions of /robots/{id}/distribute;
-    ``motor_torques`` is empty (a raw problem has no drives), ``wrench`` the w (d,) balanced."""
+    """The answer to a raw problem: the statuses, actions and reply rule of
+    /robots/{id}/distribute; ``motor_torques`` is empty when applicable (a raw problem has no
+    drives) and null otherwise, ``wrench`` the w (d,) balanced."""
 
     redundancy: int = Field(description="m − rank(W)")

@@ -134,7 +134,8 @@ class EstopRequest(WireModel):
 
 class HoldOut(BaseModel):
     feasible: bool
-    tensions: list[float] | None = Field(description="[N]; null when no hold set exists")
+    tensions: list[float] | None = Field(
+        description="[N] the hold set; null unless feasible (the reply rule)")
     residual: float
 
 
@@ -147,9 +148,14 @@ class ElasticOut(BaseModel):
 
 
 class EstopResponse(BaseModel):
+    """An emergency-stop plan. ``status`` says what it achieved: ``feasible`` only when the
+    tensions stay in bounds along the stop and (strategy window) the window is met; a window
+    shorter than the time-optimal stop is ``window_not_met`` (``infeasible`` if the tensions
+    fail too), with ``window_met: false`` either way."""
+
     strategy: str
-    status: str = Field(description="feasible | infeasible | not_checked | no_feasible_stop | "
-                        "planning_failed")
+    status: str = Field(description="feasible | infeasible | not_checked | window_not_met | "
+                        "no_feasible_stop | planning_failed")
     stop_time: float = Field(description="[s]")
     stop_distance: float = Field(description="[m]")
     stop_pose: list[float]
@@ -160,6 +166,16 @@ class EstopResponse(BaseModel):
     message: str = ""
     feasibility: str
     min_margin: float | None
+    window_met: bool | None = Field(
+        default=None, description="strategy window: the stop ends within the window; else null")
+    violations: list[str] = Field(
+        default_factory=list, description="why the plan is not feasible (worst tension "
+                                          "sample, frame-box excursion, window not met)")
+    worst_time: float | None = Field(
+        default=None, description="[s] time of the worst tension sample (null: not checked)")
+    worst_cable: int | None = Field(
+        default=None, description="cable (1-based) at the worst tension sample (null: not "
+                                  "checked or unknown)")
     hold: HoldOut | None = None
     elastic: ElasticOut | None = None
     samples: Samples | None = None

@@ -8,8 +8,15 @@ The rule for non-finite numbers (NaN, ±inf), which JSON cannot carry:
   :class:`NonFinite`, which the route turns into a status (distributions: ``solver_error`` with
   ``action: "emergency_stop"``) or a 422 ``undefined_result`` naming the input
   (service/errors.py ``UndefinedResult``).
-* :func:`safe_tensions` (tension vectors of a distribution, REST and stream): a non-finite vector
-  is sent as zeros, and the caller marks the answer not applicable (``emergency_stop``).
+* :func:`safe_tensions` (tension vectors of a distribution, REST and stream): False for a
+  non-finite vector, and the caller marks the answer not applicable (``solver_error``,
+  ``emergency_stop``), so :func:`reply_tensions` sends no numbers for it.
+
+The reply rule (SPEC §9; docs/service.md "What a gateway may apply") is applied to every
+tension answer on the wire — REST distribute, raw problems, the stream (JSON and msgpack, the
+lean path included) — by :func:`reply_tensions` alone: when ``action`` is not "none",
+``tensions`` and ``motor_torques`` are null and the informative solution of an infeasible,
+out_of_bounds or unstable answer goes to ``diagnostic_tensions``.
 """
 
 from __future__ import annotations
@@ -20,6 +27,11 @@ from enum import Enum
 from typing import Any
 
 import numpy as np
+
+from solvers.tension.result import DIAGNOSTIC_STATUSES
+
+#: status values (wire) whose candidate tensions are sent as ``diagnostic_tensions``
+_DIAGNOSTIC = frozenset(s.value for s in DIAGNOSTIC_STATUSES)
 
 
 def jsonable(value: Any, depth: int = 0) -> Any:
@@ -81,9 +93,20 @@ def numbers(arr: Any, what: str = "value") -> Any:
     return a.tolist()
 
 
+def reply_tensions(status: str, action: str, tensions: list[float] | None,
+                   torques: list[float] | None
+                   ) -> tuple[list[float] | None, list[float] | None, list[float] | None]:
+    """(tensions, motor_torques, diagnostic_tensions) for the wire: the one reply rule
+    (module doc). ``tensions`` / ``torques`` must be finite (:func:`safe_tensions` decided)."""
+    if action == "none":
+        return tensions, torques, None
+    return None, None, tensions if status in _DIAGNOSTIC else None
+
+
 def safe_tensions(values: list[float], m: int) -> tuple[list[float], bool]:
-    """(values, True) when every entry is finite, else (m zeros, False): the placeholder sent
-    with ``action: "emergency_stop"`` (never NaN on the wire)."""
+    """(values, True) when every entry is finite, else (m zeros, False): an answer with a
+    non-finite vector is a ``solver_error`` (never NaN on the wire; the zeros are never sent,
+    :func:`reply_tensions`)."""
     # sum() first: one C loop on the stream's hot path; a finite sum proves every entry finite
     if len(values) == m and (math.isfinite(sum(values)) or all(map(math.isfinite, values))):
         return values, True

@@ -10,12 +10,15 @@ Protocol (see docs/service.md):
   the same ``seq`` (:class:`api_schemas.StreamReply`), or a :class:`api_schemas.StreamErrorReply`
   for a malformed / out-of-range message or an unexpected failure; the stream goes on. Every
   reply that does not carry applicable tensions says ``action: "emergency_stop"`` with a
-  ``status``: error replies (status = the error code), solver failures (``solver_error``, zeros)
-  and singular / infeasible physics (the solver's status).
+  ``status`` and null ``tensions`` / ``motor_torques`` (the reply rule, service/convert.py
+  ``reply_tensions``): error replies (status = the error code), solver failures
+  (``solver_error``) and singular / infeasible / unstable physics (the solver's status, the
+  informative solution in ``diagnostic_tensions``).
 * Refusals (bad token, cross-origin page, unknown robot, bad ``nu`` / ``method`` / ``model`` /
-  ``encoding``) accept the websocket and close it at once with the documented code and a reason
-  (1008 policy / invalid parameter, 4404 unknown robot), so a client sees the code, not a bare
-  HTTP 403.
+  ``encoding``, a method that cannot serve this robot, e.g. a polygon method on a robot of
+  redundancy above 4) accept the websocket and close it at once with the documented code and
+  a reason (1008 policy / invalid parameter, 4404 unknown robot), so a client sees the code,
+  not a bare HTTP 403.
 * One reader loop, sequential: each message is decoded, solved inline (tens of µs, never a job)
   and answered before the next is read, so replies are never reordered. Backpressure is the
   socket's: a client that sends faster than the server answers queues in the TCP buffers.
@@ -48,7 +51,7 @@ from api_schemas.stream import (
     SUBPROTOCOL_MSGPACK,
     StreamMessage,
 )
-from models.errors import CdprError
+from models.errors import CdprError, InvalidInputError
 from models.kinematics import GeometricModel
 from service.auth import (
     REVOKED_CLOSE_CODE,
@@ -57,7 +60,7 @@ from service.auth import (
     authorize_stream,
     security_of,
 )
-from service.convert import safe_tensions
+from service.convert import reply_tensions, safe_tensions
 from service.errors import ServiceError, is_solver_failure, loc_to_field
 from service.registry import RegistryError, RobotNotFound
 from service.settings import STREAM_METHODS
@@ -252,30 +255,40 @@ class StreamSession:
 
     def _solver_failure(self, seq: int, exc: BaseException, t0: float) -> dict[str, Any]:
         """A numerical library failed inside the solver: the REST answer's shape and rule
-        (zeros, ``solver_error``, ``emergency_stop``; service/routes/tension.py)."""
+        (no tensions, ``solver_error``, ``emergency_stop``; service/routes/tension.py)."""
         self._errors.labels(self.robot_id, "solver_error").inc()
-        zeros = [0.0] * self.robot.m
-        return {"seq": seq, "tensions": zeros, "motor_torques": zeros, "status": "solver_error",
+        return {"seq": seq, "tensions": None, "motor_torques": None,
+                "diagnostic_tensions": None, "status": "solver_error",
                 "feasible": False, "action": "emergency_stop",
                 "compute_us": round((time.perf_counter() - t0) * 1e6, 1),
                 "message": f"solver failed ({type(exc).__name__})", "model": self.tag}
 
-    def _reply(self, seq: int, tensions: list[float], torques: list[float], status: str,
-               feasible: bool, action: str, t0: float) -> dict[str, Any]:
-        """One distribution reply; non-finite tensions or torques are sent as zeros with
-        ``solver_error`` + ``emergency_stop`` (service/convert.py ``safe_tensions``)."""
-        m = self.robot.m
-        # a finite total proves both vectors finite (one check, usually); else the rule's own
-        if not (len(tensions) == m == len(torques)
-                and math.isfinite(sum(tensions) + sum(torques))):
-            tensions, ok_t = safe_tensions(tensions, m)
-            torques, ok_q = safe_tensions(torques, m)
-            if not (ok_t and ok_q):
-                status, feasible = "solver_error", False
-        if not feasible:  # tensions that cannot be applied always ask for a stop
-            action = "emergency_stop"
-        return {"seq": seq, "tensions": tensions, "motor_torques": torques, "status": status,
-                "feasible": feasible, "action": action,
+    def _reply(self, seq: int, tensions: list[float] | None, torques: list[float] | None,
+               status: str, feasible: bool, action: str, t0: float,
+               diagnostic: list[float] | None = None) -> dict[str, Any]:
+        """One distribution reply under the reply rule (service/convert.py
+        ``reply_tensions``): numbers in ``tensions`` / ``motor_torques`` only when applicable;
+        non-finite tensions or torques make it ``solver_error`` + ``emergency_stop``."""
+        if feasible and action == "none" and tensions is not None and torques is not None:
+            # a finite total proves both vectors finite (one check, usually)
+            m = self.robot.m
+            if len(tensions) == m == len(torques) and (
+                    math.isfinite(sum(tensions) + sum(torques))
+                    or (safe_tensions(tensions, m)[1] and safe_tensions(torques, m)[1])):
+                return {"seq": seq, "tensions": tensions, "motor_torques": torques,
+                        "diagnostic_tensions": None, "status": status, "feasible": True,
+                        "action": "none",
+                        "compute_us": round((time.perf_counter() - t0) * 1e6, 1),
+                        "model": self.tag}
+            status, diagnostic = "solver_error", None
+        if diagnostic is not None and not (len(diagnostic) == self.robot.m and safe_tensions(
+                diagnostic, self.robot.m)[1]):
+            diagnostic = None
+        # tensions that cannot be applied always ask for a stop, and are never sent as such
+        _, _, diagnostic = reply_tensions(status, "emergency_stop", diagnostic, None)
+        return {"seq": seq, "tensions": None, "motor_torques": None,
+                "diagnostic_tensions": diagnostic, "status": status, "feasible": False,
+                "action": "emergency_stop",
                 "compute_us": round((time.perf_counter() - t0) * 1e6, 1),
                 "model": self.tag}
 
@@ -285,7 +298,7 @@ class StreamSession:
             r = self.solver.solve(fast[1], fast[2], fast[3], self.method, self.nu,
                                   self.direction, self.model)
             if r is not None:
-                return self._reply(fast[0], r[0], r[1], r[2], r[3], r[4], t0)
+                return self._reply(fast[0], r[0], r[1], r[2], r[3], r[4], t0, r[5])
         try:
             msg = StreamMessage.model_validate(raw)
         except ValidationError as exc:
@@ -301,17 +314,26 @@ class StreamSession:
             direction=self.direction if msg.direction is None else msg.direction,
             model=msg.model or self.model, context=self.context,
         )
-        return self._reply(msg.seq, d.tensions.tolist(), d.motor_torques.tolist(),
-                           d.status.value, d.feasible, d.action, t0)
+        if d.action == "none":
+            return self._reply(msg.seq, d.tensions.tolist(), d.motor_torques.tolist(),
+                               d.status.value, d.feasible, d.action, t0)
+        diagnostic = d.diagnostic_tensions
+        return self._reply(msg.seq, None, None, d.status.value, False, d.action, t0,
+                           None if diagnostic is None else diagnostic.tolist())
 
 
 def warm_up(robot: Any, method: Method | str = "barycenter", nu: float = 0.0,
             model: GeometricModel = "I", context: DistributionContext | None = None) -> None:
     """One throw-away solve at the home pose so the first control cycle does not pay for lazy
     set-up (kernel compilation, context caches); done before the stream is accepted. The
-    context keeps its caches but forgets the tensions of this solve."""
+    context keeps its caches but forgets the tensions of this solve.
+
+    Raises:
+        UnsupportedError: the method cannot serve this robot at any pose (a polygon method
+            above the largest redundancy, …): the stream is refused at open (1008, the
+            reason), not answered with an error per message."""
     ctx = context if context is not None else DistributionContext(robot)
-    with contextlib.suppress(CdprError):
+    with contextlib.suppress(InvalidInputError):
         distribute(robot, np.asarray(robot.home_pose, dtype=float), method=method, nu=nu,
                    model=model, context=ctx)
     ctx.previous = None

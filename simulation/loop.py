@@ -262,8 +262,16 @@ class StreamSource:
         if not isinstance(reply, dict):
             reply = reply.model_dump() if hasattr(reply, "model_dump") else vars(reply)
         get = reply.get
-        t = np.asarray(get("tensions"), dtype=float)
-        tau = np.asarray(get("motor_torques"), dtype=float)
+        raw_t, raw_tau = get("tensions"), get("motor_torques")
+        if raw_t is None or raw_tau is None:  # a stop (the reply rule): nothing to apply;
+            # the record keeps the diagnostic tensions (NaN when the reply has none), as the
+            # in-process source keeps Distribution.tensions
+            diag = get("diagnostic_tensions")
+            t = np.full(self.robot.m, np.nan) if diag is None else np.asarray(diag, dtype=float)
+            tau = t * (self.robot.winch_radius / self.robot.gear_ratio)
+        else:
+            t = np.asarray(raw_t, dtype=float)
+            tau = np.asarray(raw_tau, dtype=float)
         out = TensionReply(t, tau, str(get("status", "")), bool(get("feasible", True)),
                            str(get("action", "none")), float(get("compute_us", 0.0)) * 1e-6)
         self._last = out

@@ -334,12 +334,17 @@ async function updateTension() {
     so: poly.so ? poly.so.tensions : null,
     is: poly.intermediate ? poly.intermediate.tensions : null,
   } : {};
-  drawBars($("bars-svg"), dist.tensions, S.tMin, S.tMax, markers);
+  // the reply rule: only an applicable answer carries tensions; a stop shows its diagnostic
+  // solution (never the command) or, for a singular pose, empty bars
+  const shown = dist.tensions || dist.diagnostic_tensions || S.tMin.map(() => NaN);
+  drawBars($("bars-svg"), shown, S.tMin, S.tMax, markers);
   $("tension-method").textContent = `(${dist.method})`;
   const bad = dist.action === "emergency_stop";
   kvTable($("distribution-table"), [
     ["status", dist.status, bad ? "bad" : "good"],
     ["action", dist.action, bad ? "bad" : ""],
+    ["bars show", dist.tensions ? "the command" : (dist.diagnostic_tensions
+      ? "diagnostic tensions (not a command)" : "no tensions"), bad ? "bad" : ""],
     ["residual ‖W t + w‖∞ [N]", fmt(dist.residual)],
     ["margin to t_min / t_max [N]", `${fmt(dist.margin_min, 1)} / ${fmt(dist.margin_max, 1)}`],
     ["wrench balanced [N, N·m]", dist.wrench.map((v) => fmt(v, 1)).join(", ")],

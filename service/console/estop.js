@@ -56,6 +56,14 @@ export class EstopView {
       ["min. tension margin [N]", fmt(res.min_margin, 1)],
       ["stop pose", res.stop_pose.map((v) => fmt(v)).join(", ")],
     ];
+    if (res.window_met !== null && res.window_met !== undefined) {
+      rows.push(["window met", res.window_met ? "yes" : "no", res.window_met ? "good" : "bad"]);
+    }
+    if (res.worst_time !== null && res.worst_time !== undefined) {
+      rows.push(["worst tension sample", `t = ${fmt(res.worst_time * 1000, 0)} ms`
+        + (res.worst_cable ? `, cable ${res.worst_cable}` : "")]);
+    }
+    for (const v of res.violations || []) rows.push(["violation", v, "bad"]);
     if (res.hold) rows.push(["hold tensions", res.hold.feasible ? "feasible" : "none"]);
     if (res.message) rows.push(["message", res.message]);
     kvTable($("es-table"), rows);

@@ -210,7 +210,9 @@ export class LiveView {
       ["round trip last / mean [ms]", sorted.length ? `${fmt(this.rtts[this.rtts.length - 1], 2)} / ${fmt(mean, 2)}` : "–"],
       ["round trip p95 / max [ms]", sorted.length ? `${fmt(q(0.95), 2)} / ${fmt(sorted[sorted.length - 1], 2)}` : "–"],
       ["server compute [µs]", r && r.compute_us !== undefined ? fmt(r.compute_us, 0) : "–"],
-      ["tensions [N]", r && r.tensions ? r.tensions.map((v) => fmt(v, 0)).join(", ") : "–"],
+      ["tensions [N]", r && r.tensions ? r.tensions.map((v) => fmt(v, 0)).join(", ")
+        : (r && r.diagnostic_tensions ? "none (diagnostic: "
+          + r.diagnostic_tensions.map((v) => fmt(v, 0)).join(", ") + ")" : "–")],
       ["error replies / emergency stops", `${this.errors} / ${this.emergency}`],
     ]);
     $("live-table").dataset.replies = String(this.replies);

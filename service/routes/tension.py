@@ -31,7 +31,14 @@ from api_schemas.tension import (
 from models.errors import InvalidInputError
 from models.robot import Robot
 from models.stiffness import stiffness_matrix
-from service.convert import NonFinite, finite_or, jsonable, numbers, safe_tensions
+from service.convert import (
+    NonFinite,
+    finite_or,
+    jsonable,
+    numbers,
+    reply_tensions,
+    safe_tensions,
+)
 from service.deps import RobotDep, RobotIdPath, StateDep, active_record
 from service.errors import current_request_id, is_solver_failure
 from service.registry import RobotRecord
@@ -103,18 +110,19 @@ def _details(details: dict[str, Any]) -> dict[str, Any]:
 
 
 def failure_response(f: SolverFailure, m: int, compute_us: float) -> DistributionResponse:
-    """The answer of a distribution that could not be computed: zeros, not applicable."""
+    """The answer of a distribution that could not be computed: no tensions, a stop."""
     return DistributionResponse(
         method=f.method, status=SOLVER_ERROR, feasible=False, action="emergency_stop",
-        tensions=[0.0] * m, motor_torques=[0.0] * m, residual=1e300, scaled_residual=1e300,
+        tensions=None, motor_torques=None, residual=1e300, scaled_residual=1e300,
         margin_min=-1e300, margin_max=-1e300, wrench=[0.0] * 6, message=f.message,
         details={}, compute_us=compute_us)
 
 
 def distribution_response(d: Distribution | SolverFailure, compute_us: float,
                           m: int) -> DistributionResponse:
-    """The wire answer of a distribution; non-finite tensions, torques or wrench turn it into
-    ``solver_error`` + ``emergency_stop`` (zeros on the wire, never null)."""
+    """The wire answer of a distribution under the reply rule (service/convert.py
+    ``reply_tensions``); non-finite tensions, torques or wrench turn it into ``solver_error``
+    + ``emergency_stop``."""
     if isinstance(d, SolverFailure):
         return failure_response(d, m, compute_us)
     tensions, ok_t = safe_tensions(d.tensions.tolist(), m)
@@ -123,12 +131,13 @@ def distribution_response(d: Distribution | SolverFailure, compute_us: float,
     status, action, message, feasible = d.status.value, d.action, d.message, d.feasible
     if not (ok_t and ok_q and ok_w):
         status, action, feasible = SOLVER_ERROR, "emergency_stop", False
-        message = (message + "; " if message else "") + "non-finite result (sent as zeros)"
+        message = (message + "; " if message else "") + "non-finite result"
     if not feasible:  # the contract: tensions that cannot be applied always ask for a stop
         action = "emergency_stop"
+    command, command_torques, diagnostic = reply_tensions(status, action, tensions, torques)
     return DistributionResponse(
         method=d.method.value, status=status, feasible=feasible, action=action,
-        tensions=tensions, motor_torques=torques,
+        tensions=command, motor_torques=command_torques, diagnostic_tensions=diagnostic,
         residual=finite_or(d.residual, 1e300), scaled_residual=finite_or(d.scaled_residual, 1e300),
         margin_min=finite_or(d.margin_min, -1e300), margin_max=finite_or(d.margin_max, -1e300),
         wrench=wrench, message=message, details=_details(d.details),
@@ -238,8 +247,9 @@ def _polygon_answer(body: PolygonRequest, robot: Robot, pose: np.ndarray,
 def _stiffness_failure(status: Literal["singular", "solver_error"], message: str,
                        t: list[float] | None,
                        m: int) -> StiffnessResponse:
+    """A stiffness answer that asks for a stop: no tensions (the reply rule)."""
     return StiffnessResponse(status=status, action="emergency_stop", message=message,
-                             tensions=t if t is not None else [0.0] * m, stable=None)
+                             tensions=None, stable=None)
 
 
 @router.post("/stiffness", response_model=StiffnessResponse,

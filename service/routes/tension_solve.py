@@ -10,13 +10,13 @@ input and methods that do not apply are 422 naming the field (service/errors.py)
 from __future__ import annotations
 
 import time
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from fastapi import APIRouter
 
 from api_schemas.tension import SolveRequest, SolveResponse
-from service.convert import finite_or, jsonable, safe_tensions
+from service.convert import finite_or, jsonable, reply_tensions, safe_tensions
 from service.routes.tension import SOLVER_ERROR, SolverFailure, guarded
 from service.routes.tension import _details as details_wire
 from solvers.tension import Distribution
@@ -49,10 +49,11 @@ def _details(details: dict[str, Any]) -> dict[str, Any]:
 
 
 def solve_response(d: Distribution | SolverFailure, m: int, compute_us: float) -> SolveResponse:
-    """The wire answer; non-finite tensions or wrench turn it into solver_error + stop."""
+    """The wire answer under the reply rule (service/convert.py ``reply_tensions``);
+    non-finite tensions or wrench turn it into solver_error + stop."""
     if isinstance(d, SolverFailure):
         return SolveResponse(method=d.method, status=SOLVER_ERROR, feasible=False,
-                             action="emergency_stop", tensions=[0.0] * m, motor_torques=[],
+                             action="emergency_stop", tensions=None, motor_torques=None,
                              residual=1e300, scaled_residual=1e300, margin_min=-1e300,
                              margin_max=-1e300, wrench=[], redundancy=0, message=d.message,
                              compute_us=compute_us)
@@ -61,10 +62,12 @@ def solve_response(d: Distribution | SolverFailure, m: int, compute_us: float) -
     status, feasible, message = d.status.value, d.feasible and ok_t and ok_w, d.message
     if not (ok_t and ok_w):
         status, message = SOLVER_ERROR, (message + "; " if message else "") + \
-            "non-finite result (sent as zeros)"
+            "non-finite result"
+    action: Literal["none", "emergency_stop"] = "none" if feasible else "emergency_stop"
+    command, torques, diagnostic = reply_tensions(status, action, tensions, [])
     return SolveResponse(
-        method=d.method.value, status=status, feasible=feasible,
-        action="none" if feasible else "emergency_stop", tensions=tensions, motor_torques=[],
+        method=d.method.value, status=status, feasible=feasible, action=action,
+        tensions=command, motor_torques=torques, diagnostic_tensions=diagnostic,
         residual=finite_or(d.residual, 1e300), scaled_residual=finite_or(d.scaled_residual, 1e300),
         margin_min=finite_or(d.margin_min, -1e300), margin_max=finite_or(d.margin_max, -1e300),
         wrench=wrench, redundancy=int(d.details.get("redundancy", 0)), message=message,

@@ -142,8 +142,8 @@ def emergency_stop(body: EstopRequest, rec: RobotDep) -> EstopResponse:
     s = plan.sampled
     hold = None if plan.hold is None else HoldOut(
         feasible=bool(plan.hold.feasible),
-        tensions=(jsonable(plan.hold.tensions)
-                  if np.all(np.isfinite(plan.hold.tensions)) else None),
+        tensions=(jsonable(plan.hold.tensions)  # the reply rule: no numbers unless feasible
+                  if plan.hold.feasible and np.all(np.isfinite(plan.hold.tensions)) else None),
         residual=_fin(plan.hold.residual) or 0.0)
     el = plan.elastic
     elastic = None if el is None else ElasticOut(
@@ -157,6 +157,10 @@ def emergency_stop(body: EstopRequest, rec: RobotDep) -> EstopResponse:
         max_jerk=float(plan.max_jerk), max_acceleration=float(plan.max_acceleration),
         scale=float(plan.scale), message=plan.message,
         feasibility="not_checked" if s is None else s.feasibility.value,
-        min_margin=None if s is None else _fin(s.min_margin), hold=hold, elastic=elastic,
+        min_margin=None if s is None else _fin(s.min_margin), window_met=plan.window_met,
+        violations=list(plan.violations),
+        worst_time=None if s is None else _fin(s.worst_time),
+        worst_cable=None if s is None or s.worst_cable < 0 else s.worst_cable + 1,
+        hold=hold, elastic=elastic,
         samples=samples_out(s, 1) if (s is not None and body.include_samples) else None,
     )

@@ -51,16 +51,22 @@ def test_distribute_every_method(client: TestClient, method: str) -> None:
     d = r.json()
     assert d["method"] == method
     assert d["compute_us"] > 0
-    t = np.array(d["tensions"])
+    # the reply rule: a stop (pseudo_inverse, bounds ignored) sends its candidate as a
+    # diagnostic, never as tensions
+    applicable = d["action"] == "none"
+    assert (d["tensions"] is None) is not applicable
+    t = np.array(d["tensions"] if applicable else d["diagnostic_tensions"])
     W = _W(client, "rowc", ROWC_POSE)
     assert np.abs(W @ t + np.array(d["wrench"])).max() <= 1e-6 * (1 + np.abs(t).max())
     if method != "pseudo_inverse":
         assert d["status"] == "feasible"
         assert d["action"] == "none"
-        assert (t >= 10 - 1e-6).all()
-        assert (t <= 150 + 1e-6).all()
-    # tensions -> motor torques: τ = t r_w / R, ROWC r_w = 0.04, R = 5
-    assert np.allclose(d["motor_torques"], t * 0.04 / 5)
+        assert (t >= 10).all()  # exactly: applicable answers are clamped into the bounds
+        assert (t <= 150).all()
+        # tensions -> motor torques: τ = t r_w / R, ROWC r_w = 0.04, R = 5
+        assert np.allclose(d["motor_torques"], t * 0.04 / 5)
+    else:
+        assert d["motor_torques"] is None
 
 
 def test_infeasible_is_200_with_emergency_stop(client: TestClient) -> None:
@@ -93,7 +99,8 @@ def test_polygon_methods_by_redundancy(client: TestClient, rowc_definition: dict
     r = client.post("/api/v1/robots/rowc7/distribute",
                     json={"pose": ROWC_POSE, "method": "qp_min_norm"})
     assert r.status_code == 200
-    assert len(r.json()["tensions"]) == 7
+    body = r.json()
+    assert len(body["tensions"] if body["action"] == "none" else body["diagnostic_tensions"]) == 7
 
 
 def test_polygon(client: TestClient) -> None:

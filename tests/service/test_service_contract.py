@@ -161,7 +161,9 @@ def test_solver_failure_is_solver_error_with_emergency_stop(
         if path != "polygon":
             assert body["action"] == "emergency_stop"
         if path == "distribute":
-            assert body["tensions"] == [0.0] * 8
+            assert body["tensions"] is None  # the reply rule: nothing to apply
+            assert body["motor_torques"] is None
+            assert body["diagnostic_tensions"] is None
             assert body["feasible"] is False
             assert "request id" in body["message"]
 
@@ -179,7 +181,8 @@ def test_a_bug_in_the_tension_route_is_still_a_500(
 
 def test_nan_from_a_solver_is_never_null_on_the_wire(
         tc: TestClient, monkeypatch: pytest.MonkeyPatch) -> None:
-    """NaN in a numbers-only field → zeros + solver_error + emergency_stop (schema holds)."""
+    """NaN from a solver → solver_error + emergency_stop with no tensions at all (never NaN,
+    never zeros that look like a command)."""
     import service.routes.tension as routes
 
     real = routes.distribute
@@ -192,8 +195,9 @@ def test_nan_from_a_solver_is_never_null_on_the_wire(
     r = tc.post(f"{API}/robots/rowc/distribute", json={"pose": ROWC_POSE})
     assert r.status_code == 200
     body = r.json()
-    assert None not in body["tensions"]
-    assert body["tensions"] == [0.0] * 8
+    assert body["tensions"] is None
+    assert body["motor_torques"] is None
+    assert body["diagnostic_tensions"] is None
     assert body["status"] == "solver_error"
     assert body["action"] == "emergency_stop"
     r = tc.post(f"{API}/robots/rowc/stiffness", json={"pose": ROWC_POSE})
@@ -338,7 +342,7 @@ def test_stream_origin_checked_without_a_token(tmp_path: Path) -> None:
 def test_stream_error_replies_carry_an_action(tc: TestClient,
                                               monkeypatch: pytest.MonkeyPatch) -> None:
     """12 (stream): every reply that carries no applicable tensions says emergency_stop with
-    a status; a solver failure is a solver_error reply with zeros; the stream goes on."""
+    a status; a solver failure is a solver_error reply without tensions; the stream goes on."""
     import json
 
     import service.stream as stream
@@ -357,7 +361,8 @@ def test_stream_error_replies_carry_an_action(tc: TestClient,
         assert reply["seq"] == 4
         assert reply["status"] == "solver_error"
         assert reply["action"] == "emergency_stop"
-        assert reply["tensions"] == [0.0] * 8
+        assert reply["tensions"] is None
+        assert reply["motor_torques"] is None
         monkeypatch.setattr(stream, "distribute", _raise(KeyError("bug")))
         ws.send_text(json.dumps({"seq": 5, "pose": ROWC_POSE, "method": "pseudo_inverse"}))
         reply = json.loads(ws.receive_text())
@@ -405,12 +410,14 @@ def _edge_poses(tc: TestClient) -> list[list[float]]:
 
 
 def _holds_the_contract(reply: dict[str, Any]) -> None:
-    assert None not in reply["tensions"]
     if reply["action"] != "emergency_stop":
         assert reply["feasible"] is True, reply
         assert reply["status"] in ("feasible", "degenerate"), reply
+        assert None not in reply["tensions"]
     else:
         assert reply["status"] not in ("feasible",), reply
+        assert reply["tensions"] is None, reply  # the reply rule
+        assert reply["motor_torques"] is None, reply
 
 
 @pytest.mark.parametrize("method", METHODS)

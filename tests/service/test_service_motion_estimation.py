@@ -80,6 +80,14 @@ def test_emergency_stops(client: TestClient) -> None:
     j = r.json()
     assert abs(j["stop_time"] - 0.5) < 1e-6
     assert abs(j["stop_distance"] - 0.1) < 5e-3  # thesis: ≈100 mm in 500 ms from 0.4 m/s
+    assert j["window_met"] is True
+    r = client.post("/api/v1/robots/romp/emergency-stop",
+                    json={"state": state, "strategy": "window", "window": 0.01})
+    short = r.json()
+    assert short["status"] in ("window_not_met", "infeasible"), short  # never plain feasible
+    assert short["window_met"] is False
+    assert any("window" in v for v in short["violations"])
+    assert short["worst_time"] is not None  # the tension check ran: its worst sample
     r = client.post("/api/v1/robots/romp/emergency-stop",
                     json={"state": state, "strategy": "time_optimal", "include_samples": True})
     j2 = r.json()

@@ -135,19 +135,20 @@ def test_jsonable_float_arrays(arr: np.ndarray) -> None:
 ])
 def test_stream_reply_never_carries_non_finite_tensions(client: TestClient, tensions: list,
                                                         torques: list) -> None:
-    """The reply rule (service/convert.py ``safe_tensions``) behind the one-check fast path:
-    a finite vector of length m passes unchanged, any other is sent as zeros and makes the
-    answer ``solver_error`` + ``emergency_stop``."""
+    """The reply rule (service/convert.py ``safe_tensions``, ``reply_tensions``) behind the
+    one-check fast path: a finite vector of length m passes unchanged, any other makes the
+    answer ``solver_error`` + ``emergency_stop`` with no tensions at all (null)."""
     from service.stream import StreamSession
 
     session = StreamSession(client.app.state.cdpr, "rowc", "json", "barycenter", 0.0, "I")
     reply = session._reply(1, list(tensions), list(torques), "feasible", True, "none", 0.0)
 
-    def sent(v: list) -> list:
-        return v if len(v) == 8 and np.isfinite(v).all() else [0.0] * 8
+    def finite(v: list) -> bool:
+        return len(v) == 8 and bool(np.isfinite(v).all())
 
-    assert reply["tensions"] == sent(tensions)
-    assert reply["motor_torques"] == sent(torques)
-    ok = sent(tensions) is tensions and sent(torques) is torques
+    ok = finite(tensions) and finite(torques)
+    assert reply["tensions"] == (tensions if ok else None)
+    assert reply["motor_torques"] == (torques if ok else None)
+    assert reply["diagnostic_tensions"] is None
     want = ("feasible", True, "none") if ok else ("solver_error", False, "emergency_stop")
     assert (reply["status"], reply["feasible"], reply["action"]) == want
