@@ -25,6 +25,7 @@ import numpy.typing as npt
 from scipy.optimize import linprog
 
 from models.robot import Robot
+from solvers.tension.verdict import clamp_applicable
 from solvers.trajectory.types import Array, HoldTensions, SampleStatus
 
 _CHUNK = 1024
@@ -199,6 +200,11 @@ def distribute_batch_detailed(robot: Robot, W: Array, b: Array
         for k in idx:
             tens[k], feas[k], marg[k], cable[k] = _lp_max_margin(W[k], b[k], lo, hi)
         method = "lp_max_margin"
+    # the reply rule: a feasible sample's tensions lie inside [t_min, t_max] exactly (within
+    # the check's tolerance before: clamped), an infeasible one's are NaN (null on the wire)
+    tens[feas] = clamp_applicable(tens[feas], lo, hi)
+    tens[~feas] = np.nan
+    marg[feas] = np.maximum(marg[feas], 0.0)
     status = np.where(feas, SampleStatus.FEASIBLE, SampleStatus.INFEASIBLE).astype(np.int8)
     return tens, status, marg, method, cable
 
@@ -209,5 +215,5 @@ def hold_tensions(W: Array, b: Array, lo: Array, hi: Array) -> HoldTensions:
     res = linprog(np.ones(m), A_eq=W, b_eq=b, bounds=list(zip(lo, hi)), method="highs")
     if res.status != 0:
         return HoldTensions(False, np.full(m, np.nan), float("inf"))
-    t = np.asarray(res.x, dtype=float)
+    t = clamp_applicable(np.asarray(res.x, dtype=float), lo, hi)  # HiGHS' tolerance: exact
     return HoldTensions(True, t, float(np.abs(W @ t - b).max()))

@@ -36,7 +36,6 @@ from models.robot import Robot
 from service.app import create_app
 from service.settings import STREAM_METHODS
 from solvers.tension import DistributionContext, distribute, distribute_batch
-
 from tests.service.conftest import TOKEN, make_settings
 
 API = "/api/v1"
@@ -141,7 +140,8 @@ def check_python(d: Any, lo: np.ndarray, hi: np.ndarray) -> None:
         t = d.command_tensions
         assert t is not None
         assert d.command_motor_torques is not None
-        assert bool(np.all(t >= lo)) and bool(np.all(t <= hi)), (t, lo, hi)
+        assert bool(np.all(t >= lo)), (t, lo)
+        assert bool(np.all(t <= hi)), (t, hi)
         assert d.diagnostic_tensions is None
         assert min(d.margin_min, d.margin_max) >= 0.0
     else:
@@ -198,7 +198,8 @@ def test_rest_python_batch_and_raw_problems_keep_the_reply_rule(tc: TestClient,
             b = distribute_batch(robot, [case["pose"]] * 2, method=method, nu=0.5, **kw)
             for row, status in zip(b.command_tensions, b.status, strict=True):
                 if status.value in APPLICABLE:
-                    assert bool(np.all(row >= lo)) and bool(np.all(row <= hi))
+                    assert bool(np.all(row >= lo))
+                    assert bool(np.all(row <= hi))
                 else:
                     assert bool(np.all(np.isnan(row)))
             # the raw problem of this pose: the robot's W and the wrench it balanced
@@ -241,12 +242,15 @@ def _exchange(ws: Any, encoding: str, msg: dict[str, Any]) -> dict[str, Any]:
 def _assert_refused(tc: TestClient, url: str, encoding: str) -> None:
     """The stream is closed at open with 1008 naming the method. One message is sent first:
     an accepted stream answers it (an error reply), and the test fails instead of waiting."""
-    with tc.websocket_connect(url, headers=AUTH) as ws, \
-            pytest.raises(WebSocketDisconnect) as exc:
-        reply = _exchange(ws, encoding, {"seq": 1, "pose": [0.0] * 6})
-        pytest.fail(f"accepted a stream it cannot serve: {reply}")
-    assert exc.value.code == 1008
-    assert "method" in exc.value.reason
+    closed: WebSocketDisconnect | None = None
+    with tc.websocket_connect(url, headers=AUTH) as ws:
+        try:
+            reply: Any = _exchange(ws, encoding, {"seq": 1, "pose": [0.0] * 6})
+        except WebSocketDisconnect as exc:
+            closed, reply = exc, None
+    assert closed is not None, f"accepted a stream it cannot serve: {reply}"
+    assert closed.code == 1008
+    assert "method" in closed.reason
 
 
 @pytest.mark.parametrize("encoding", ["json", "msgpack"])
@@ -364,3 +368,40 @@ def _rest_ok(tc: TestClient, rid: str, body: dict[str, Any]) -> dict[str, Any]:
     out = _rest(tc, rid, body)
     assert out is not None
     return out
+
+
+def test_the_client_typed_results_follow_the_wire_rule(tc: TestClient) -> None:
+    """cdpr_client over the app: a stop's DistributionResponse / SolveResponse / StreamReply
+    (JSON and msgpack) hold None tensions and the diagnostic; a stop plan whose window cannot
+    be met is not feasible and names why."""
+    from cdpr_client import Client, InProcessTransport
+
+    pose = [100.0, 0.35, 0.59, 0.0, 0.0, 0.0]
+    with Client("http://testserver", token=TOKEN, transport=tc._transport) as client:
+        d = client.distribute("rowc", pose=pose, method="barycenter")
+        assert (d.status, d.action, d.tensions, d.motor_torques) == (
+            "infeasible", "emergency_stop", None, None)
+        assert d.diagnostic_tensions is not None
+        ok = client.distribute("rowc", method="sotda_corners")
+        assert ok.tensions is not None
+        assert min(ok.tensions) >= 10.0
+        for encoding in ("json", "msgpack"):
+            with tc.websocket_connect(f"{API}/robots/rowc/stream?encoding={encoding}",
+                                      headers=AUTH) as session, \
+                    client.stream("rowc", encoding=encoding,  # type: ignore[arg-type]
+                                  deadline=None,
+                                  transport=InProcessTransport(session)) as s:
+                reply = s.step({"pose": pose})
+                assert (reply.action, reply.tensions, reply.motor_torques) == (
+                    "emergency_stop", None, None)
+                assert s.step({"pose": ROWC_HOME}).tensions is not None
+        romp = client.get_robot("romp")
+        plan = client.emergency_stop("romp", state={"pose": romp.home_pose,
+                                                    "twist": [0.4, 0, 0, 0, 0, 0]},
+                                     strategy="window", window=0.01)
+        assert plan.status in ("window_not_met", "infeasible")
+        assert plan.window_met is False
+        assert any("window" in v for v in plan.violations)
+
+
+ROWC_HOME = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
