@@ -141,10 +141,13 @@ class StiffnessRequest(WrenchInputs):
 class StiffnessResponse(BaseModel):
     """K at a pose for given (or distributed) tensions. ``status``: ``ok``; ``singular`` (K is
     not finite at this pose, e.g. a cable of zero length); ``solver_error`` (the distribution
-    behind the tensions failed). When the status is not ``ok`` the matrices are null and
-    ``action`` is ``emergency_stop``."""
+    behind the tensions failed); the distribution's own status (``infeasible``,
+    ``out_of_bounds``, ``unstable``, ``singular``) when the distributed tensions cannot be
+    applied. When the status is not ``ok`` the matrices and the tensions are null and
+    ``action`` is ``emergency_stop`` (the reply rule)."""
 
-    status: Literal["ok", "singular", "solver_error"] = "ok"
+    status: Literal["ok", "singular", "solver_error", "infeasible", "out_of_bounds",
+                    "unstable"] = "ok"
     action: Literal["none", "emergency_stop"] = "none"
     message: str = ""
     tensions: list[float] | None = Field(

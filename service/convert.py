@@ -105,8 +105,8 @@ def reply_tensions(status: str, action: str, tensions: list[float] | None,
 
 def safe_tensions(values: list[float], m: int) -> tuple[list[float], bool]:
     """(values, True) when every entry is finite, else (m zeros, False): an answer with a
-    non-finite vector is a ``solver_error`` (never NaN on the wire; the zeros are never sent,
-    :func:`reply_tensions`)."""
+    non-finite vector is a ``solver_error`` (never NaN on the wire; the zeros never reach
+    ``tensions`` or ``motor_torques``, :func:`reply_tensions`)."""
     # sum() first: one C loop on the stream's hot path; a finite sum proves every entry finite
     if len(values) == m and (math.isfinite(sum(values)) or all(map(math.isfinite, values))):
         return values, True

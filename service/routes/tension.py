@@ -244,7 +244,10 @@ def _polygon_answer(body: PolygonRequest, robot: Robot, pose: np.ndarray,
     )
 
 
-def _stiffness_failure(status: Literal["singular", "solver_error"], message: str,
+StiffnessStop = Literal["singular", "solver_error", "infeasible", "out_of_bounds", "unstable"]
+
+
+def _stiffness_failure(status: StiffnessStop, message: str,
                        t: list[float] | None,
                        m: int) -> StiffnessResponse:
     """A stiffness answer that asks for a stop: no tensions (the reply rule)."""
@@ -269,6 +272,10 @@ def stiffness_route(body: StiffnessRequest, rec: RobotDep,
             return _stiffness_failure(SOLVER_ERROR, d.message, None, robot.m)
         if not np.isfinite(d.tensions).all():
             return _stiffness_failure(SOLVER_ERROR, "the distribution is not finite", None,
+                                      robot.m)
+        if d.action != "none":  # the reply rule: no K (nor tensions) for a stop's candidate
+            stop: StiffnessStop = d.status.value  # type: ignore[assignment]
+            return _stiffness_failure(stop, d.message or f"the distribution is {stop}", None,
                                       robot.m)
         t = d.tensions
     s = guarded("stiffness", lambda: stiffness_matrix(robot, pose, t, body.model))

@@ -405,3 +405,24 @@ def test_the_client_typed_results_follow_the_wire_rule(tc: TestClient) -> None:
 
 
 ROWC_HOME = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
+
+
+@pytest.mark.parametrize("rid", ["rowc", "romp", "soft"])
+def test_stiffness_of_a_stop_carries_no_tensions(tc: TestClient, rid: str) -> None:
+    """/stiffness on distributed tensions: K and the tensions only when the distribution is
+    applicable; a stop's candidate is the distribution's status, null tensions, a stop."""
+    robot = _robot(tc, rid)
+    for name, case in _cases(robot).items():
+        method = "sotda_corners" if rid == "soft" else "barycenter"
+        r = tc.post(f"{API}/robots/{rid}/stiffness", json={**case, "method": method})
+        assert r.status_code == 200, r.text
+        body = r.json()
+        d = _rest_ok(tc, rid, {**case, "method": method})
+        if d["action"] == "none":
+            assert (body["status"], body["action"]) == ("ok", "none"), (name, body)
+            assert body["tensions"] == d["tensions"]
+        else:
+            assert body["action"] == "emergency_stop", (name, body)
+            assert body["tensions"] is None
+            assert body["K"] is None
+            assert body["status"] in (d["status"], "solver_error"), (name, body)
