@@ -129,9 +129,8 @@ def check_answer(robot: Robot, X: np.ndarray, model: str, tensions: np.ndarray, 
         assert status in STOP_STATUSES
         return
     assert status in (Status.FEASIBLE, Status.DEGENERATE)
-    tol = 1e-9 * max(1.0, float(hi.max()))
-    assert np.all(tensions >= lo - tol)
-    assert np.all(tensions <= hi + tol)
+    assert np.all(tensions >= lo)  # exactly: applicable answers are clamped into the bounds
+    assert np.all(tensions <= hi)
     if wrench is None:
         return
     W = independent_wrench_matrix(robot, X, model)
@@ -174,14 +173,17 @@ def run_everything(robot: Robot, model: str, X: np.ndarray, wrench: np.ndarray |
             if d is not None:
                 check_answer(robot, X, model, d.tensions, d.wrench, d.status, d.action, lo, hi,
                              offset)
+                assert (d.command_tensions is None) is (d.action != "none")  # the reply rule
         b = documented(lambda mt=method: distribute_batch(
             robot, np.array([X, X]), external_wrench=ext, method=mt, nu=0.5,
             direction=DIRECTION, model=model, t_min=lo, t_max=hi))
         if b is not None:
+            command = b.command_tensions
             for k in range(2):
                 stop = b.status[k] not in (Status.FEASIBLE, Status.DEGENERATE)
                 check_answer(robot, X, model, b.tensions[k], None, b.status[k],
                              "emergency_stop" if stop else "none", lo, hi, offset)
+                assert bool(np.all(np.isnan(command[k]))) is stop
     if robot.dof == 6 and robot.redundancy == 2:
         ctx = DistributionContext(robot)
         ctx.t_min, ctx.t_max = lo, hi
@@ -190,10 +192,13 @@ def run_everything(robot: Robot, model: str, X: np.ndarray, wrench: np.ndarray |
             r = watchdog(lambda mt=method: lean.solve(X.tolist(), ext, None, mt, 0.5,
                                                       DIRECTION, model))
             if r is not None:
-                t, _, status, feasible, action = r
+                t, tq, status, feasible, action, diagnostic = r
                 assert action == ("none" if feasible else "emergency_stop")
-                check_answer(robot, X, model, np.array(t), None, Status(status), action, lo,
-                             hi, offset)
+                assert (t is None) is (tq is None) is (not feasible)  # the reply rule
+                shown = t if t is not None else diagnostic
+                if shown is not None:
+                    check_answer(robot, X, model, np.array(shown), None, Status(status),
+                                 action, lo, hi, offset)
 
 
 NAMES = st.sampled_from(list(robots()))

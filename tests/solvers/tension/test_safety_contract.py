@@ -96,6 +96,8 @@ def test_zero_length_cable_in_batch_and_stream(rowc: Robot, method: Method) -> N
         assert r is not None
         assert r[2] == "singular"
         assert r[4] == "emergency_stop"
+        assert (r.tensions, r.motor_torques, r.diagnostic_tensions) == (None, None, None)
+    assert bool(np.all(np.isnan(b.command_tensions[0])))  # the reply rule: nothing to apply
 
 
 def test_fast_geometry_uses_differences_near_an_exit_point(rowc: Robot) -> None:
