@@ -194,9 +194,12 @@ def _pulley_geometry(robot: Robot, B: Array, anchors: Array, R: Array) -> CableG
 
 
 def wrench_from_geometry(geom: CableGeometry) -> WrenchMatrix:
-    """W (..., 6, m) with columns [u_i ; (R b_i) × u_i] (Eq. 2.5 / 2.13)."""
+    """W (..., 6, m) with columns [u_i ; (R b_i) × u_i] (Eq. 2.5 / 2.13). A cable of ~zero
+    length has no direction: its column is non-finite (no RuntimeWarning), which the callers
+    report as a singular pose."""
     u = geom.unit_vectors
-    moment = np.cross(geom.anchors, u)
+    with np.errstate(invalid="ignore", over="ignore"):
+        moment = np.cross(geom.anchors, u)
     return np.concatenate([np.swapaxes(u, -1, -2), np.swapaxes(moment, -1, -2)], axis=-2)
 
 

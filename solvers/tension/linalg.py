@@ -32,12 +32,9 @@ def is_finite(*arrays: npt.ArrayLike) -> bool:
     """All entries of all arrays finite (one C loop per array)."""
     for a in arrays:
         arr = a if isinstance(a, np.ndarray) else np.asarray(a)
-        if arr.dtype.kind == "c":
-            if not bool(np.isfinite(arr).all()):
-                return False
-        # a finite sum means every entry is finite (inf / NaN propagate); a non-finite sum may
-        # be an overflow of finite entries, so confirm elementwise before refusing
-        elif not math.isfinite(arr.sum()) and not bool(np.isfinite(arr).all()):
+        # elementwise: a sum would be one loop cheaper, but inf − inf in it raises numpy's
+        # "invalid value" RuntimeWarning (an anchor on its exit point gives ±inf in W)
+        if not bool(np.isfinite(arr).all()):
             return False
     return True
 
