@@ -411,13 +411,18 @@ async function updateTension() {
     so: poly.so ? poly.so.tensions : null,
     is: poly.intermediate ? poly.intermediate.tensions : null,
   } : {};
+  // the reply rule: only an applicable answer carries tensions; a stop shows its diagnostic
+  // solution (never the command), drawn red, or, for a singular pose, empty bars
   const barState = dist.action === "emergency_stop" ? "bad" : (dist.feasible ? "ok" : "warn");
-  drawBars($("bars-svg"), dist.tensions, S.tMin, S.tMax, markers, barState);
+  const shown = dist.tensions || dist.diagnostic_tensions || null;
+  drawBars($("bars-svg"), shown, S.tMin, S.tMax, markers, barState);
   $("tension-method").textContent = `(${dist.method})`;
   const bad = dist.action === "emergency_stop";
   kvTable($("distribution-table"), [
     ["status", dist.status, bad ? "bad" : "good"],
     ["action", dist.action, bad ? "bad" : ""],
+    ["bars show", dist.tensions ? "the command" : (dist.diagnostic_tensions
+      ? "diagnostic tensions (not a command)" : "no tensions"), bad ? "bad" : ""],
     ["residual ‖W t + w‖∞ [N]", fmt(dist.residual)],
     ["margin to t_min / t_max [N]", `${fmt(dist.margin_min, 1)} / ${fmt(dist.margin_max, 1)}`],
     ["wrench balanced [N, N·m]", dist.wrench.map((v) => fmt(v, 1)).join(", ")],

@@ -39,6 +39,7 @@ from service.convert import (
     finite_or,
     jsonable,
     numbers,
+    reply_tensions,
     safe_tensions,
     with_own_model,
 )
@@ -120,18 +121,19 @@ def _details(details: dict[str, Any]) -> dict[str, Any]:
 
 
 def failure_response(f: SolverFailure, m: int, compute_us: float) -> DistributionResponse:
-    """The answer of a distribution that could not be computed: zeros, not applicable."""
+    """The answer of a distribution that could not be computed: no tensions, a stop."""
     return DistributionResponse(
         method=f.method, status=SOLVER_ERROR, feasible=False, action="emergency_stop",
-        tensions=[0.0] * m, motor_torques=[0.0] * m, residual=1e300, scaled_residual=1e300,
+        tensions=None, motor_torques=None, residual=1e300, scaled_residual=1e300,
         margin_min=-1e300, margin_max=-1e300, wrench=[0.0] * 6, message=f.message,
         details={}, compute_us=compute_us)
 
 
 def distribution_response(d: Distribution | SolverFailure, compute_us: float,
                           m: int) -> DistributionResponse:
-    """The wire answer of a distribution; non-finite tensions, torques or wrench turn it into
-    ``solver_error`` + ``emergency_stop`` (zeros on the wire, never null)."""
+    """The wire answer of a distribution under the reply rule (service/convert.py
+    ``reply_tensions``); non-finite tensions, torques or wrench turn it into ``solver_error``
+    + ``emergency_stop``."""
     if isinstance(d, SolverFailure):
         return failure_response(d, m, compute_us)
     tensions, ok_t = safe_tensions(d.tensions.tolist(), m)
@@ -140,12 +142,13 @@ def distribution_response(d: Distribution | SolverFailure, compute_us: float,
     status, action, message, feasible = d.status.value, d.action, d.message, d.feasible
     if not (ok_t and ok_q and ok_w):
         status, action, feasible = SOLVER_ERROR, "emergency_stop", False
-        message = (message + "; " if message else "") + "non-finite result (sent as zeros)"
+        message = (message + "; " if message else "") + "non-finite result"
     if not feasible:  # the contract: tensions that cannot be applied always ask for a stop
         action = "emergency_stop"
+    command, command_torques, diagnostic = reply_tensions(status, action, tensions, torques)
     return DistributionResponse(
         method=d.method.value, status=status, feasible=feasible, action=action,
-        tensions=tensions, motor_torques=torques,
+        tensions=command, motor_torques=command_torques, diagnostic_tensions=diagnostic,
         residual=finite_or(d.residual, 1e300), scaled_residual=finite_or(d.scaled_residual, 1e300),
         margin_min=finite_or(d.margin_min, -1e300), margin_max=finite_or(d.margin_max, -1e300),
         wrench=wrench, message=message, details=_details(d.details),
@@ -362,11 +365,15 @@ def _polytope_answer(body: PolygonRequest, robot: Robot, pose: np.ndarray,
         null_basis=numbers(p.null_basis, "null_basis"), wrench=numbers(bm.wrench, "wrench"))
 
 
-def _stiffness_failure(status: Literal["singular", "solver_error"], message: str,
+StiffnessStop = Literal["singular", "solver_error", "infeasible", "out_of_bounds", "unstable"]
+
+
+def _stiffness_failure(status: StiffnessStop, message: str,
                        t: list[float] | None,
                        m: int) -> StiffnessResponse:
+    """A stiffness answer that asks for a stop: no tensions (the reply rule)."""
     return StiffnessResponse(status=status, action="emergency_stop", message=message,
-                             tensions=t if t is not None else [0.0] * m, stable=None)
+                             tensions=None, stable=None)
 
 
 @router.post("/stiffness", response_model=StiffnessResponse,
@@ -394,6 +401,10 @@ def _stiffness(body: StiffnessRequest, rec: RobotDep, state: StateDep) -> Stiffn
             return _stiffness_failure(SOLVER_ERROR, d.message, None, robot.m)
         if not np.isfinite(d.tensions).all():
             return _stiffness_failure(SOLVER_ERROR, "the distribution is not finite", None,
+                                      robot.m)
+        if d.action != "none":  # the reply rule: no K (nor tensions) for a stop's candidate
+            stop: StiffnessStop = d.status.value  # type: ignore[assignment]
+            return _stiffness_failure(stop, d.message or f"the distribution is {stop}", None,
                                       robot.m)
         t = d.tensions
     model = body.model or robot.own_model
