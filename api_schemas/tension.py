@@ -111,8 +111,15 @@ class PolygonRequest(WrenchInputs):
 
 
 class PointSolution(BaseModel):
+    """One selection (barycenter, SO, IS) of the feasible set, under the reply rule: its
+    ``tensions`` are a command only when ``action`` is ``none``; otherwise they are null and a
+    candidate, where one exists, is ``diagnostic_tensions``."""
+
     status: str
-    tensions: list[float]
+    action: Literal["none", "emergency_stop"] = "none"
+    tensions: list[float] | None
+    diagnostic_tensions: list[float] | None = Field(
+        default=None, description="the candidate of a stop answer (never a command)")
     lam: list[float] | None = Field(default=None, description="null-space coordinates λ")
 
 

@@ -201,12 +201,21 @@ def _distribute(body: DistributionRequest, rec: RobotRecord,
     return answer
 
 
+def point_solution(status: str, action: str, tensions: Any = None,
+                   lam: Any = None) -> PointSolution:
+    """A selection on the wire under the reply rule (``convert.reply_tensions``): tensions
+    only when ``action`` is ``none``, the candidate of a stop as ``diagnostic_tensions``."""
+    t = None if tensions is None else numbers(tensions, "tensions")
+    command, _, diagnostic = reply_tensions(status, action, t, None)
+    return PointSolution(status=status, action="none" if action == "none" else "emergency_stop",
+                         tensions=command, diagnostic_tensions=diagnostic,
+                         lam=None if lam is None else numbers(lam, "lambda"))
+
+
 def _point(d: Distribution | SolverFailure, key: str, m: int) -> PointSolution:
     if isinstance(d, SolverFailure):
-        return PointSolution(status=SOLVER_ERROR, tensions=[0.0] * m)
-    lam = d.details.get(key)
-    return PointSolution(status=d.status.value, tensions=numbers(d.tensions, "tensions"),
-                         lam=None if lam is None else numbers(lam, "lambda"))
+        return point_solution(SOLVER_ERROR, "emergency_stop")
+    return point_solution(d.status.value, d.action, d.tensions, d.details.get(key))
 
 
 def _empty_polygon(status: str, body: PolygonRequest, m: int, r: int,
@@ -240,7 +249,7 @@ def polygon_route(body: PolygonRequest, rec: RobotDep, state: StateDep) -> Polyg
     kw = wrench_kwargs(body, robot, ctx)
     bm = guarded("barycenter", lambda: distribute(robot, pose, method="barycenter", **kw))
     failed = _empty_polygon(SOLVER_ERROR, body, m, r,
-                            PointSolution(status=SOLVER_ERROR, tensions=[0.0] * m),
+                            point_solution(SOLVER_ERROR, "emergency_stop"),
                             [0.0] * m, [0.0] * 6)
     failed.geometric_model = kw["model"]
     if isinstance(bm, SolverFailure):
@@ -289,12 +298,10 @@ def _polygon_answer(body: PolygonRequest, robot: Robot, pose: np.ndarray,
         active=[list(p) for p in poly.active_labels()], facets=_polygon_edges(poly),
         area=numbers(poly.area, "area"), volume=numbers(poly.area, "area") if dimension == 2
         else 0.0 if dimension < 1 else _segment_length(poly.vertices),
-        barycenter=(PointSolution(status=bm.status.value,
-                                  tensions=numbers(bm.tensions, "tensions"))
+        barycenter=(point_solution(bm.status.value, bm.action, bm.tensions)
                     if poly.is_empty else
-                    PointSolution(status=bm.status.value,
-                                  tensions=numbers(poly.barycenter_tensions, "tensions"),
-                                  lam=numbers(poly.barycenter, "lambda"))),
+                    point_solution(bm.status.value, bm.action, poly.barycenter_tensions,
+                                   poly.barycenter)),
         so=so, intermediate=is_, nu=body.nu, particular=numbers(poly.particular, "particular"),
         null_basis=numbers(poly.null_basis, "null_basis"), wrench=numbers(bm.wrench, "wrench"),
     )
@@ -337,8 +344,8 @@ def _polytope_answer(body: PolygonRequest, robot: Robot, pose: np.ndarray,
     m, r = robot.m, p.redundancy
     status = bm.status.value
     if p.is_empty:
-        return _empty_polygon(status, body, m, r, PointSolution(
-            status=status, tensions=numbers(bm.tensions, "tensions")),
+        return _empty_polygon(status, body, m, r,
+                              point_solution(status, bm.action, bm.tensions),
             numbers(p.particular, "particular"), numbers(bm.wrench, "wrench"))
     order = np.argsort(p.vertices[:, 0], kind="stable") if r == 1 else \
         np.arange(p.vertices.shape[0])
@@ -358,9 +365,7 @@ def _polytope_answer(body: PolygonRequest, robot: Robot, pose: np.ndarray,
                 for f in facets(p)],
         area=0.0, volume=(p.volume if math.isfinite(p.volume) else None) if p.dimension > 0
         else 0.0,
-        barycenter=PointSolution(status=status,
-                                 tensions=numbers(p.barycenter_tensions, "tensions"),
-                                 lam=numbers(p.barycenter, "lambda")),
+        barycenter=point_solution(status, bm.action, p.barycenter_tensions, p.barycenter),
         so=so, intermediate=is_, nu=body.nu, particular=numbers(p.particular, "particular"),
         null_basis=numbers(p.null_basis, "null_basis"), wrench=numbers(bm.wrench, "wrench"))
 
