@@ -25,13 +25,21 @@ MAX_CABLE_RATE = 1e3  # |l̇| of a cable rate [m/s]
 MAX_CABLES = 64  # cables per robot (per-cable lists)
 MAX_STIFFNESS = 1e12  # |K_ij| of a stiffness matrix, k_i of a cable [N/m, N, N·m/rad]
 MAX_MATRIX_ROWS = 6  # rows of a raw wrench matrix W (d ≤ 6)
+MAX_MASS = 1e6  # a payload or platform mass [kg]
+MAX_INERTIA = 1e9  # |J_ij| of an inertia matrix [kg·m²]
+#: any other number a robot definition stores (moduli, stiffnesses, friction, …): finite and
+#: below this, so a stored definition never holds a magnitude near float overflow
+MAX_NUMBER = 1e15
 
 __all__ = [
     "MAX_ACCELERATION",
     "MAX_ANGLE",
     "MAX_CABLES",
     "MAX_CABLE_RATE",
+    "MAX_INERTIA",
+    "MAX_MASS",
     "MAX_MATRIX_ROWS",
+    "MAX_NUMBER",
     "MAX_POSITION",
     "MAX_STIFFNESS",
     "MAX_TENSION",

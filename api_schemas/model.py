@@ -4,31 +4,34 @@ version diffs and the active model (``/robots/{id}/payload``, ``…/calibrations
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
 from pydantic import BaseModel, Field, model_validator
 
-from api_schemas.common import WireModel
+from api_schemas.common import Point3, WireModel, bounded
+from api_schemas.limits import MAX_INERTIA, MAX_MASS
 from api_schemas.robots import RobotDetail
 
 Vector3 = list[float]
+#: one row of an inertia matrix, 3 finite values in [−MAX_INERTIA, MAX_INERTIA] [kg·m²]
+InertiaRow = Annotated[list[Annotated[float, bounded(MAX_INERTIA)]],
+                       Field(min_length=3, max_length=3)]
 
 
 class PayloadEstimate(WireModel):
     """An estimator's output: the total moving mass and its CoM (POST …/estimation/payload)."""
 
-    mass: float = Field(gt=0, le=1e6, description="total mass the cables carry [kg]")
-    com: Vector3 = Field(min_length=3, max_length=3, description="total CoM in F_p [m]")
+    mass: float = Field(gt=0, le=MAX_MASS, description="total mass the cables carry [kg]")
+    com: Point3 = Field(description="total CoM in F_p [m]")
 
 
 class PayloadSetRequest(WireModel):
     """Set the current payload: by hand (``mass``, ``com``, ``inertia``: what the platform
     carries, added to the nominal platform) or from an ``estimate`` of the total."""
 
-    mass: float | None = Field(default=None, ge=0, le=1e6, description="payload mass [kg]")
-    com: Vector3 | None = Field(default=None, min_length=3, max_length=3,
-                                description="payload CoM in F_p [m] (default: origin)")
-    inertia: list[Vector3] | None = Field(
+    mass: float | None = Field(default=None, ge=0, le=MAX_MASS, description="payload mass [kg]")
+    com: Point3 | None = Field(default=None, description="payload CoM in F_p [m] (default: origin)")
+    inertia: list[InertiaRow] | None = Field(
         default=None, min_length=3, max_length=3,
         description="payload inertia about its CoM in F_p (3×3) [kg·m²] (default: point mass)")
     estimate: PayloadEstimate | None = None

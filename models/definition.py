@@ -78,6 +78,13 @@ MAX_DOCUMENT_NODES = 20_000  # scalars + containers, after expansion
 MAX_DOCUMENT_DEPTH = 16
 MAX_REFERENCE_POSES = 64
 MAX_STRING_CHARS = 10_000
+# Bounds on the magnitudes a definition stores (the wire's api_schemas/limits.py values, which
+# this layer cannot import; tests pin them equal): coordinates (points, CoM, box, frame, pose
+# positions) [m], masses [kg], inertia entries [kg·m²], and every other number.
+MAX_COORDINATE = 1e4
+MAX_MASS = 1e6
+MAX_INERTIA = 1e9
+MAX_NUMBER = 1e15
 
 
 def _strict_yaml_loader() -> Any:
@@ -163,12 +170,19 @@ def _require(d: dict[str, Any], key: str, path: str) -> Any:
     return d[key]
 
 
-def _number(value: Any, fld: str, *, positive: bool = False, nonneg: bool = False) -> float:
+def _number(value: Any, fld: str, *, positive: bool = False, nonneg: bool = False,
+            bound: float = MAX_NUMBER) -> float:
+    """A finite number with |x| ≤ ``bound`` (DefinitionError naming ``fld`` otherwise)."""
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise DefinitionError(f"expected a number, got {type(value).__name__}", field=fld)
-    x = float(value)
+    try:
+        x = float(value)
+    except OverflowError:  # an integer beyond the float range
+        raise DefinitionError(f"must be within ±{bound:g}", field=fld) from None
     if not math.isfinite(x):
         raise DefinitionError("must be finite", field=fld)
+    if abs(x) > bound:
+        raise DefinitionError(f"must be within ±{bound:g}, got {x:g}", field=fld)
     if positive and x <= 0:
         raise DefinitionError(f"must be > 0, got {x}", field=fld)
     if nonneg and x < 0:
@@ -176,10 +190,11 @@ def _number(value: Any, fld: str, *, positive: bool = False, nonneg: bool = Fals
     return x
 
 
-def _vector(value: Any, n: int, fld: str) -> np.ndarray:
+def _vector(value: Any, n: int, fld: str, bound: float = MAX_COORDINATE) -> np.ndarray:
+    """n numbers, each within ±``bound`` (default: a coordinate [m])."""
     if not isinstance(value, list | tuple) or len(value) != n:
         raise DefinitionError(f"expected a list of {n} numbers", field=fld)
-    return np.array([_number(v, f"{fld}[{i}]") for i, v in enumerate(value)])
+    return np.array([_number(v, f"{fld}[{i}]", bound=bound) for i, v in enumerate(value)])
 
 
 def _per_cable(
@@ -319,7 +334,8 @@ def robot_from_dict(data: Any) -> Robot:
     plat = _require(data, "platform", "")
     if not isinstance(plat, dict):
         raise DefinitionError("expected a mapping", field="platform")
-    mass = _number(_require(plat, "mass", "platform."), "platform.mass", positive=True)
+    mass = _number(_require(plat, "mass", "platform."), "platform.mass", positive=True,
+                   bound=MAX_MASS)
     com = _vector(plat.get("com", [0.0, 0.0, 0.0]), 3, "platform.com")
     inertia_raw = plat.get("inertia")
     box = _vector(plat.get("box", list(np.abs(B).max(axis=0) + 1e-3)), 3, "platform.box")
@@ -332,7 +348,8 @@ def robot_from_dict(data: Any) -> Robot:
         if not isinstance(inertia_raw, list) or len(inertia_raw) != 3:
             raise DefinitionError("expected a 3x3 matrix", field="platform.inertia")
         inertia = np.array(
-            [_vector(row, 3, f"platform.inertia[{k}]") for k, row in enumerate(inertia_raw)]
+            [_vector(row, 3, f"platform.inertia[{k}]", MAX_INERTIA)
+             for k, row in enumerate(inertia_raw)]
         )
         if not np.allclose(inertia, inertia.T, atol=1e-9 * max(1.0, np.abs(inertia).max())):
             raise DefinitionError("must be symmetric", field="platform.inertia")

@@ -25,6 +25,8 @@ from models.robot import Platform, Robot
 Array = npt.NDArray[np.float64]
 #: [kg] payloads beyond this are not physical for a cable robot (also the schema's bound)
 MAX_PAYLOAD_MASS = 1e6
+#: [kg·m²] bound on every inertia entry of a payload (the schema's ``MAX_INERTIA``)
+MAX_PAYLOAD_INERTIA = 1e9
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,9 +47,15 @@ def payload(mass: float, com: npt.ArrayLike = (0.0, 0.0, 0.0),
     c = np.asarray(com, dtype=float)
     if c.shape != (3,) or not np.all(np.isfinite(c)) or np.max(np.abs(c)) > 1e3:
         raise InvalidInputError("com must be 3 finite values within ±1000 m", field="com")
-    J = np.zeros((3, 3)) if inertia is None else np.asarray(inertia, dtype=float)
-    if J.shape != (3, 3) or not np.all(np.isfinite(J)):
-        raise InvalidInputError("inertia must be a finite 3×3 matrix", field="inertia")
+    try:
+        J = np.zeros((3, 3)) if inertia is None else np.asarray(inertia, dtype=float)
+    except (TypeError, ValueError):  # ragged rows, non-numbers
+        raise InvalidInputError("inertia must be a 3×3 matrix of numbers",
+                                field="inertia") from None
+    if J.shape != (3, 3) or not np.all(np.isfinite(J)) or \
+            float(np.abs(J).max()) > MAX_PAYLOAD_INERTIA:
+        raise InvalidInputError(f"inertia must be a finite 3×3 matrix, |J_ij| ≤ "
+                                f"{MAX_PAYLOAD_INERTIA:g} kg·m²", field="inertia")
     if not np.allclose(J, J.T, atol=1e-9 * max(1.0, float(np.abs(J).max()))) or \
             np.linalg.eigvalsh(0.5 * (J + J.T)).min() < -1e-9 * max(1.0, float(np.abs(J).max())):
         raise InvalidInputError("inertia must be symmetric positive semi-definite",
