@@ -6,10 +6,22 @@ action (``POST /robots``, ``stream.open``, ``stream.close``, …), the robot, th
 (or the websocket close code) and a small ``detail`` object. It is listed by the admin route
 ``GET /api/v1/audit`` and is the "who" of the model-version trail.
 
-Writes go through a bounded queue to one writer thread, so neither a request nor the stream
-ever waits on SQLite for its audit line; :meth:`AuditLog.entries` flushes the queue first, so
-a listing sees every action recorded before it. The table keeps the newest ``max_rows`` entries
-(bounded resources); a full queue drops the entry and counts it in :attr:`AuditLog.dropped`.
+Two ways in, by what is at stake:
+
+* :meth:`AuditLog.commit` — an acknowledged change (every audited HTTP route that answered):
+  written and committed (``synchronous=FULL``) *before* the answer leaves the server
+  (service/auth.py holds the response until it returns). A process killed at any point has
+  therefore recorded every change a client saw acknowledged; when the write fails the client
+  gets a 500 instead of the acknowledgement. Blocking: call it off the event loop.
+* :meth:`AuditLog.record` — events that acknowledge no change (refused requests, stream opens,
+  closes and refusals): a bounded queue to one writer thread, so the stream never waits on
+  SQLite; a full queue drops the entry and counts it in :attr:`AuditLog.dropped`.
+
+:meth:`AuditLog.entries` flushes the queue first, so a listing sees every action recorded before
+it. Every text field (the action with its path, the robot id, the detail) is masked with
+service/redact.py before it is stored, plus any literal credential the caller presented
+(``mask=``), so a token that appears in a path (``DELETE /tokens/<a token>``) is never stored.
+The table keeps the newest ``max_rows`` entries (bounded resources).
 """
 
 from __future__ import annotations
@@ -23,6 +35,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from service.db import Database, utcnow
+from service.redact import MASK, redact
 from service.tokens import Identity
 
 log = logging.getLogger("cdpr.audit")
@@ -72,18 +85,41 @@ class AuditLog:
             for statement in SCHEMA:
                 cur.execute(statement)
 
+    @staticmethod
+    def _row(identity: Identity, action: str, robot_id: str | None, status: int | None,
+             detail: dict[str, Any], mask: tuple[str, ...]) -> tuple[Any, ...]:
+        """The stored row, every text field masked (the module docstring)."""
+        def clean(text: str) -> str:
+            for secret in mask:
+                if len(secret) >= 4:
+                    text = text.replace(secret, MASK)
+            return redact(text)
+
+        return (utcnow(), identity.name, identity.token_id, clean(action),
+                None if robot_id is None else clean(robot_id), status,
+                clean(json.dumps(detail, default=str)))
+
     def record(self, identity: Identity, action: str, *, robot_id: str | None = None,
-               status: int | None = None, **detail: Any) -> None:
-        """Queue one entry (never blocks, never raises)."""
+               status: int | None = None, mask: tuple[str, ...] = (), **detail: Any) -> None:
+        """Queue one entry that acknowledges no change (never blocks, never raises)."""
         self._ensure_writer()
-        row = (utcnow(), identity.name, identity.token_id, action, robot_id, status,
-               json.dumps(detail, default=str))
+        row = self._row(identity, action, robot_id, status, detail, mask)
         try:
             self._queue.put_nowait(row)
         except queue.Full:
             self.dropped += 1
             log.warning("audit queue full: entry dropped", extra={"action": action,
                                                                    "actor": identity.name})
+
+    def commit(self, identity: Identity, action: str, *, robot_id: str | None = None,
+               status: int | None = None, mask: tuple[str, ...] = (), **detail: Any) -> None:
+        """Write one entry of an acknowledged change now, in its own committed transaction
+        (blocking: a few ms with the fsync; call it off the event loop).
+
+        Raises:
+            sqlite3.Error: the entry is not stored (the caller must not acknowledge).
+        """
+        self._insert([self._row(identity, action, robot_id, status, detail, mask)])
 
     def flush(self, timeout: float = 10.0) -> None:
         """Wait until every entry queued so far is in the table."""
@@ -160,9 +196,12 @@ class AuditLog:
         with self.db.transaction() as cur:
             cur.executemany("INSERT INTO audit_log (ts, actor, token_id, action, robot_id, "
                             "status, detail) VALUES (?, ?, ?, ?, ?, ?, ?)", batch)
-            self._written += len(batch)
-            if self._written >= _PRUNE_EVERY:
-                self._written = 0
+            with self._start_lock:  # the writer thread and committing requests
+                self._written += len(batch)
+                prune = self._written >= _PRUNE_EVERY
+                if prune:
+                    self._written = 0
+            if prune:
                 cur.execute("DELETE FROM audit_log WHERE id <= (SELECT MAX(id) FROM audit_log)"
                             " - ?", (self.max_rows,))
 

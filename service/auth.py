@@ -120,7 +120,7 @@ async def identify(conn: HTTPConnection, sec: Security, allow_query: bool = Fals
     token = supplied_token(conn, allow_query)
     known = _known(token, sec)
     if known is None and token:  # a named token seen for the first time: one scrypt, off loop
-        known = await asyncio.to_thread(sec.tokens.verify, token) or False
+        known = await asyncio.to_thread(sec.tokens.verify, token, _host(conn)) or False
     if not isinstance(known, Identity):
         raise _unauthorized()
     return known
@@ -131,7 +131,7 @@ def identify_sync(conn: HTTPConnection, sec: Security, allow_query: bool = False
     token = supplied_token(conn, allow_query)
     known = _known(token, sec)
     if known is None and token:
-        known = sec.tokens.verify(token) or False
+        known = sec.tokens.verify(token, _host(conn)) or False
     if not isinstance(known, Identity):
         raise _unauthorized()
     return known
@@ -231,7 +231,7 @@ class AuthMiddleware:
             if rule.audited:
                 sec.audit.record(ANONYMOUS if exc.status == 401 else _presented(conn, sec),
                                  action, robot_id=_robot_of(sub), status=exc.status,
-                                 refused=exc.code)
+                                 refused=exc.code, mask=_credentials(conn))
             await error_response(exc.status, exc.code, exc.message, exc.field,
                                  headers=exc.headers)(scope, receive, send)
             return
@@ -246,20 +246,70 @@ class AuthMiddleware:
                     f"{sec.limits.concurrency} at a time); retry in {retry:g} s",
                     headers={"Retry-After": str(int(retry))})(scope, receive, send)
                 return
-        status: list[int] = [500]
-
-        async def send_status(message: Message) -> None:
-            if message["type"] == "http.response.start":
-                status[0] = int(message["status"])
-            await send(message)
-
+        if not rule.audited:
+            try:
+                await self.app(scope, receive, send)
+            finally:
+                if rule.expensive:
+                    sec.limits.release(caller)
+            return
+        audited = _AuditedSend(send, sec, identity, action, _robot_of(sub), _credentials(conn))
         try:
-            await self.app(scope, receive, send_status)
+            await self.app(scope, receive, audited)
+        except BaseException:
+            if not audited.started:  # the outer error handler answers 500: on the record too
+                sec.audit.record(identity, action, robot_id=_robot_of(sub), status=500,
+                                 mask=_credentials(conn))
+            raise
         finally:
             if rule.expensive:
                 sec.limits.release(caller)
-            if rule.audited:
-                sec.audit.record(identity, action, robot_id=_robot_of(sub), status=status[0])
+
+
+class _AuditedSend:
+    """The ``send`` of an audited request: the answer's ``http.response.start`` is held until
+    its audit entry is committed (service/audit.py ``commit``, in a worker thread), so no
+    client ever sees a change acknowledged that the audit trail lacks. If the entry cannot be
+    written, the client gets a 500 instead and the app's own answer is dropped."""
+
+    def __init__(self, send: Send, sec: Security, identity: Identity, action: str,
+                 robot_id: str | None, mask: tuple[str, ...]) -> None:
+        self._send = send
+        self._sec = sec
+        self._identity = identity
+        self._action = action
+        self._robot_id = robot_id
+        self._mask = mask
+        self._failed = False
+        self.started = False  # the answer's start went through this send
+
+    async def __call__(self, message: Message) -> None:
+        if self._failed:
+            return
+        if message["type"] == "http.response.start":
+            self.started = True
+            try:
+                await asyncio.to_thread(self._sec.audit.commit, self._identity, self._action,
+                                        robot_id=self._robot_id,
+                                        status=int(message["status"]), mask=self._mask)
+            except Exception:
+                log.exception("audit write failed: the change is not acknowledged",
+                              extra={"action": self._action})
+                self._failed = True
+                await self._send({"type": "http.response.start", "status": 500,
+                                  "headers": [(b"content-type", b"application/json")]})
+                await self._send({"type": "http.response.body", "body": (
+                    b'{"error":{"code":"internal_error","message":"the audit entry of this '
+                    b'change could not be written","field":null},"errors":[]}')})
+                return
+        await self._send(message)
+
+
+def _credentials(conn: HTTPConnection) -> tuple[str, ...]:
+    """Literal credentials the caller presented (masked in its audit entry wherever they
+    appear, also when they have no token's shape)."""
+    token = supplied_token(conn, allow_query=True)
+    return (token,) if token else ()
 
 
 def _host(conn: HTTPConnection) -> str:

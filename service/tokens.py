@@ -23,6 +23,7 @@ migrations): ``api_tokens``, ``auth_generation``.
 from __future__ import annotations
 
 import builtins
+import collections
 import hashlib
 import hmac
 import logging
@@ -47,8 +48,13 @@ NAME_RE = re.compile(r"[a-z0-9][a-z0-9._-]{0,63}")
 _TOKEN_RE = re.compile(r"cdprtk_([0-9a-f]{12})\.([A-Za-z0-9_\-]{20,128})")
 _SCRYPT = {"n": 2**14, "r": 8, "p": 1, "dklen": 32}
 _CACHE_MAX = 4096
-_FAIL_MAX = 5  # wrong secrets per token id ...
-_FAIL_WINDOW_S = 10.0  # ... within this window [s]; then refused without hashing
+#: the authentication throttle (docs/service.md, Authentication): wrong or unknown named tokens
+#: per client address within the window refuse that address, without hashing, until the oldest
+#: failure leaves the window; wrong secrets per token id are a softer signal (see
+#: :meth:`TokenStore.verify`)
+ADDRESS_FAIL_MAX = 10
+TOKEN_ID_FAIL_MAX = 5
+FAIL_WINDOW_S = 60.0  # [s]
 
 SCHEMA = (
     """CREATE TABLE IF NOT EXISTS api_tokens (
@@ -162,7 +168,10 @@ class TokenStore:
         self._lock = threading.RLock()
         self._active: dict[str, _Row] = {}
         self._verified: dict[str, Identity] = {}
-        self._failures: dict[str, list[float]] = {}  # token id -> monotonic times of misses
+        # monotonic times [s] of recent failures, by client address and by token id
+        self._address_failures: collections.OrderedDict[str, list[float]] = \
+            collections.OrderedDict()
+        self._id_failures: collections.OrderedDict[str, list[float]] = collections.OrderedDict()
         self._db_generation = -1
         self.generation = 0
         ensure_schema(db)
@@ -221,23 +230,35 @@ class TokenStore:
                 return False
         return None
 
-    def verify(self, token: str) -> Identity | None:
-        """The identity ``token`` stands for, or None (unknown, revoked, rotated, malformed).
-        Costs one scrypt the first time a token is seen (call it off the event loop)."""
+    def verify(self, token: str, client: str = "-") -> Identity | None:
+        """The identity ``token`` stands for, or None (unknown, revoked, rotated, malformed,
+        or ``client`` throttled). Costs one scrypt the first time a token is seen (call it off
+        the event loop).
+
+        The throttle (module constants): a named token that fails (unknown id or wrong secret)
+        counts against the client *address*; an address with :data:`ADDRESS_FAIL_MAX` failures
+        within :data:`FAIL_WINDOW_S` is refused without hashing until they age out, so guessing
+        costs the server no scrypt and the holder, calling from elsewhere, is never locked
+        out. Past :data:`TOKEN_ID_FAIL_MAX` wrong secrets for one token id, every further
+        wrong secret for it counts twice against its address (and is logged), but the right
+        secret is always hashed and accepted: knowing a public id gives no lock-out."""
         known = self.lookup(token)
         if known is not None:
             return known or None
         m = _TOKEN_RE.fullmatch(token)
         assert m is not None
+        if self.throttled(client):
+            return None
         if m.group(1) not in self._active:
             self.reload()  # created by another process since the last poll?
         with self._lock:
             row = self._active.get(m.group(1))
             generation = self.generation
-        if row is None or self._throttled(row.info.id):
+        if row is None:
+            self._failed(client, None)
             return None
         if not hmac.compare_digest(hash_secret(m.group(2), row.salt), row.hash):
-            self._failed(row.info.id)
+            self._failed(client, row.info.id)
             return None
         identity = Identity(row.info.name, frozenset(Scope(s) for s in row.info.scopes),
                             kind="token", token_id=row.info.id,
@@ -249,21 +270,45 @@ class TokenStore:
                 self._verified[hashlib.sha256(token.encode()).hexdigest()] = identity
         return identity
 
-    def _throttled(self, token_id: str) -> bool:
-        """Too many wrong secrets for this id lately: refuse without hashing (a guesser who
-        knows a public id cannot make the server spend one scrypt per guess)."""
+    @staticmethod
+    def _recent(table: collections.OrderedDict[str, list[float]], key: str,
+                now: float) -> list[float]:
+        """The failures of ``key`` still inside the window (the table's lock is held)."""
+        recent = [t for t in table.get(key, ()) if now - t < FAIL_WINDOW_S]
+        if recent:
+            table[key] = recent
+        else:
+            table.pop(key, None)
+        return recent
+
+    def throttled(self, client: str) -> bool:
+        """True while ``client`` (an address) has too many recent failures: its named tokens
+        are refused without hashing (a token it verified before still works: cached)."""
         now = time.monotonic()
         with self._lock:
-            recent = [t for t in self._failures.get(token_id, ()) if now - t < _FAIL_WINDOW_S]
-            self._failures[token_id] = recent
-            return len(recent) >= _FAIL_MAX
+            return len(self._recent(self._address_failures, client, now)) >= ADDRESS_FAIL_MAX
 
-    def _failed(self, token_id: str) -> None:
+    def _failed(self, client: str, token_id: str | None) -> None:
+        now = time.monotonic()
+        weight = 1
         with self._lock:
-            if len(self._failures) >= _CACHE_MAX:
-                self._failures.clear()
-            self._failures.setdefault(token_id, []).append(time.monotonic())
-        log.warning("wrong secret for a named token", extra={"token_id": token_id})
+            if token_id is not None:
+                hits = self._recent(self._id_failures, token_id, now)
+                hits.append(now)
+                self._id_failures[token_id] = hits
+                self._id_failures.move_to_end(token_id)
+                if len(hits) > TOKEN_ID_FAIL_MAX:
+                    weight = 2
+                while len(self._id_failures) > _CACHE_MAX:
+                    self._id_failures.popitem(last=False)
+            times = self._recent(self._address_failures, client, now)
+            times.extend([now] * weight)
+            self._address_failures[client] = times
+            self._address_failures.move_to_end(client)
+            while len(self._address_failures) > _CACHE_MAX:
+                self._address_failures.popitem(last=False)
+        log.warning("a named token failed to verify",
+                    extra={"token_id": token_id, "client": client, "weight": weight})
 
     def still_valid(self, identity: Identity) -> bool:
         """False once the named token behind ``identity`` was revoked or rotated (memory only:

@@ -381,14 +381,23 @@ def test_python_client_manages_tokens_and_tickets(tc: TestClient) -> None:
         assert actions[0] == "DELETE /tokens/client-made"
 
 
-def test_guessing_a_secret_is_throttled_per_token_id(tmp_path: Path) -> None:
+def test_guessing_is_throttled_per_address_and_never_locks_the_holder_out(
+        tmp_path: Path) -> None:
+    """Wrong secrets for a known public id refuse the guessing address (without hashing), and
+    the right secret from another address is accepted throughout, uncached each time."""
     from service.db import Database
+    from service.tokens import ADDRESS_FAIL_MAX
 
     db = Database(tmp_path / "g.sqlite3")
     store = TokenStore(db, None, poll_s=None)
     info, token = store.create("target", ["admin"])
-    for i in range(5):
-        assert store.verify(f"cdprtk_{info.id}.wrong-guess-number-{i:04d}") is None
-    assert store._throttled(info.id)  # the next guesses cost no scrypt
-    assert store.verify(f"cdprtk_{info.id}.another-wrong-guess-xx") is None
+    for i in range(ADDRESS_FAIL_MAX):
+        assert store.verify(f"cdprtk_{info.id}.wrong-guess-number-{i:04d}", "10.0.0.66") is None
+    assert store.throttled("10.0.0.66")  # the next guesses cost no scrypt
+    assert not store.throttled("10.0.0.7")
+    for _ in range(2):
+        store._verified.clear()  # as after a token-table change: the holder hashes again
+        assert store.verify(token, "10.0.0.7") is not None
+    store._verified.clear()
+    assert store.verify(token, "10.0.0.66") is None  # the guessing address is refused
     db.close()
