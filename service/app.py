@@ -30,6 +30,7 @@ from service.realtime import (
     tune_stream_thread,
 )
 from service.registry import Registry
+from service.routes.estimation import expire_sessions
 from service.settings import Settings
 from service.state import AppState
 from service.stream_plane import StreamPlane
@@ -72,7 +73,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         state = AppState(settings=settings, db=db, registry=Registry(db), jobs=jobs,
                          metrics=metrics, token=token, tuning=tuning)
         app.state.cdpr = state
+        jobs.sweepers.append(lambda: expire_sessions(state))
         jobs.start()
+        expire_sessions(state)
         await asyncio.to_thread(warm_up_solvers, state)
         plane: StreamPlane | None = None
         if settings.stream_port is not None:

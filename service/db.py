@@ -3,7 +3,8 @@
 Tables: robots (versioned definitions with provenance), robot_ids (the last version ever
 issued per id: versions, hence ETags, never repeat for an id, also after a DELETE), jobs (state,
 cost, caller), job_results (compressed result blobs, service/job_store.py), calibrations,
-estimation_sessions; ``schema_version`` records the applied migrations, applied in order at open.
+estimation_sessions (with their owner); ``schema_version`` records the applied migrations,
+applied in order at open.
 Every write is one ``BEGIN IMMEDIATE … COMMIT`` transaction with ``synchronous=FULL``: a process
 killed mid-write leaves either the old or the new state, never a torn one.
 
@@ -101,6 +102,12 @@ MIGRATIONS: tuple[str, ...] = (
         last_version INTEGER NOT NULL
     );
     INSERT INTO robot_ids (id, last_version) SELECT id, MAX(version) FROM robots GROUP BY id;
+    """,
+    # 5: estimation sessions belong to a caller (an owner key, service/callers.py: NULL for the
+    # sessions created before, admin's only) and are deleted by age and count (retention)
+    """
+    ALTER TABLE estimation_sessions ADD COLUMN owner TEXT;
+    CREATE INDEX sessions_by_updated ON estimation_sessions (updated_at);
     """,
 )
 

@@ -89,22 +89,34 @@ def get_caller(conn: HTTPConnection) -> Identity:
 CallerDep = Annotated[Identity, Depends(get_caller)]
 
 
-def check_job_owner(state: AppState, job_id: str, caller: Identity) -> None:
-    """403 unless ``caller`` submitted job ``job_id`` or holds the ``admin`` scope.
+def check_job_owner(state: AppState, job_id: str, caller: Identity, *,
+                    read: bool = False) -> None:
+    """Refuse ``caller`` another caller's job (service/callers.py ``may_access``).
 
-    A job's owner is the name service/callers.py recorded at submission; jobs of unnamed
-    callers (loopback without tokens, or recorded before named tokens) stay open to any caller
-    allowed on the route. Unknown jobs pass (the route answers 404)."""
+    A job submitted with a named token belongs to that token's id: another caller gets 404 for
+    a read (``read=True``: status, result, plot) and 403 for a change, unless it holds
+    ``admin``. Jobs of unnamed callers stay open; jobs recorded under a bare name before owners
+    were keyed by id are readable by all and changeable by ``admin``. Unknown jobs pass (the
+    route answers 404)."""
+    from service.callers import may_access
     from service.errors import ServiceError
-    from service.scopes import Scope
 
-    if caller.kind == "local" or Scope.ADMIN in caller.scopes:
-        return
     row = state.db.get_job(job_id)
-    owner = None if row is None else row["caller"]
-    if owner is None or owner == "-" or owner.startswith(("anon:", "tok:")):
+    if row is None:
         return
-    if owner != caller.name:
-        raise ServiceError(403, "insufficient_scope",
-                           f"job '{job_id}' belongs to '{owner}': other callers' jobs need the "
-                           "'admin' scope", "job_id")
+    owner = row["caller"]
+    if read and not (owner or "").startswith("id:"):
+        return
+    if may_access(owner, caller, shared_unnamed=True):
+        return
+    if read:
+        raise not_found_job(job_id)
+    raise ServiceError(403, "insufficient_scope",
+                       f"job '{job_id}' belongs to another caller: other callers' jobs need "
+                       "the 'admin' scope", "job_id")
+
+
+def not_found_job(job_id: str) -> Exception:
+    from service.errors import not_found
+
+    return not_found(f"unknown job '{job_id}'", "job_id")

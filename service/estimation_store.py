@@ -1,10 +1,14 @@
 """Persistence of estimation sessions, their samples and calibration results (SQLite, beside
 service/db.py): the only module that spells the SQL of these tables.
 
-Tables (service/db.py migrations 2 and 3): ``estimation_sessions`` (one row per session: robot
-id and version, JSON config, sample count), ``estimation_samples`` (one JSON sample per row,
-``seq`` 0.. in arrival order, replayed to rebuild a session after a restart) and
+Tables (service/db.py migrations 2, 3 and 5): ``estimation_sessions`` (one row per session:
+robot id and version, JSON config, sample count, owner key), ``estimation_samples`` (one JSON
+sample per row, ``seq`` 0.. in arrival order, replayed to rebuild a session after a restart) and
 ``calibrations`` (one JSON result per finished calibration job).
+
+Retention (:meth:`EstimationStore.expired`): a session not updated for ``max_age_s`` is deleted
+with its samples, and past ``max_count`` sessions the least recently updated go first (the
+policy type of service/retention.py, without a byte limit).
 """
 
 from __future__ import annotations
@@ -14,9 +18,18 @@ import sqlite3
 import uuid
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from datetime import UTC, datetime, timedelta
 from typing import Any
 
 from service.db import Database, utcnow
+
+
+@dataclass(frozen=True)
+class SessionRetention:
+    """Which sessions are kept: at most ``max_count``, none idle longer than ``max_age_s``."""
+
+    max_count: int
+    max_age_s: float  # [s] since the last update
 
 
 @dataclass(frozen=True)
@@ -30,13 +43,14 @@ class SessionRow:
     updated_at: str
     samples: int
     config: dict[str, Any]
+    owner: str | None = None  # owner key (service/callers.py); None: created before owners
 
     @classmethod
     def from_row(cls, row: sqlite3.Row) -> SessionRow:
         return cls(id=row["id"], robot_id=row["robot_id"],
                    robot_version=int(row["robot_version"]), created_at=row["created_at"],
                    updated_at=row["updated_at"], samples=int(row["samples"]),
-                   config=json.loads(row["config"]))
+                   config=json.loads(row["config"]), owner=row["owner"])
 
 
 class EstimationStore:
@@ -45,14 +59,15 @@ class EstimationStore:
     def __init__(self, db: Database) -> None:
         self.db = db
 
-    def create(self, robot_id: str, robot_version: int, config: dict[str, Any]) -> SessionRow:
+    def create(self, robot_id: str, robot_version: int, config: dict[str, Any],
+               owner: str | None = None) -> SessionRow:
         sid = uuid.uuid4().hex
         now = utcnow()
         with self.db.transaction() as cur:
             cur.execute("INSERT INTO estimation_sessions (id, robot_id, robot_version, "
-                        "created_at, updated_at, config) VALUES (?, ?, ?, ?, ?, ?)",
-                        (sid, robot_id, robot_version, now, now, json.dumps(config)))
-        return SessionRow(sid, robot_id, robot_version, now, now, 0, config)
+                        "created_at, updated_at, config, owner) VALUES (?, ?, ?, ?, ?, ?, ?)",
+                        (sid, robot_id, robot_version, now, now, json.dumps(config), owner))
+        return SessionRow(sid, robot_id, robot_version, now, now, 0, config, owner)
 
     def get(self, session_id: str) -> SessionRow | None:
         rows = self.db.query("SELECT * FROM estimation_sessions WHERE id = ?", (session_id,))
@@ -84,6 +99,21 @@ class EstimationStore:
             n = cur.execute("DELETE FROM estimation_sessions WHERE id = ?",
                             (session_id,)).rowcount
         return bool(n)
+
+    def expired(self, policy: SessionRetention, now: datetime | None = None) -> list[str]:
+        """Delete the sessions ``policy`` drops (idle too long, or beyond the count, least
+        recently updated first); their ids."""
+        now = now or datetime.now(UTC)
+        cutoff = (now - timedelta(seconds=policy.max_age_s)).isoformat(
+            timespec="milliseconds").replace("+00:00", "Z")
+        with self.db.transaction() as cur:
+            rows = cur.execute("SELECT id FROM estimation_sessions WHERE updated_at < ? "
+                               "UNION SELECT id FROM (SELECT id FROM estimation_sessions "
+                               "ORDER BY updated_at DESC LIMIT -1 OFFSET ?)",
+                               (cutoff, policy.max_count)).fetchall()
+            ids = [str(r["id"]) for r in rows]
+            cur.executemany("DELETE FROM estimation_sessions WHERE id = ?", [(i,) for i in ids])
+        return ids
 
 
 @dataclass(frozen=True)

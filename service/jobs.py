@@ -266,6 +266,8 @@ class JobRunner:
         self.dask_task_poses = dask_task_poses
         self.dask_retries = dask_retries
         self._retention_lock = threading.Lock()
+        #: more retention checks run by the same sweeper thread (estimation sessions)
+        self.sweepers: list[Callable[[], object]] = []
         metrics.jobs_queued.set_function(lambda: self._count("queued"))
         metrics.jobs_running.set_function(lambda: self._count("running"))
         metrics.db_bytes.set_function(lambda: float(self.db.size_bytes()))
@@ -518,12 +520,20 @@ class JobRunner:
             result_url=f"/api/v1/jobs/{job.id}/result" if job.state == "succeeded" else None,
         )
 
-    def list(self, robot_id: str | None = None, limit: int = 100) -> list[JobInfo]:
-        if robot_id is None:
-            rows = self.db.query("SELECT id FROM jobs ORDER BY submitted_at DESC LIMIT ?", (limit,))
-        else:
-            rows = self.db.query("SELECT id FROM jobs WHERE robot_id = ? "
-                                 "ORDER BY submitted_at DESC LIMIT ?", (robot_id, limit))
+    def list(self, robot_id: str | None = None, limit: int = 100,
+             viewer: str | None = None) -> list[JobInfo]:
+        """The newest jobs (of ``robot_id``); with ``viewer`` (an owner key,
+        service/callers.py) without the jobs of other named tokens."""
+        where: list[str] = []
+        params: list[Any] = []
+        if robot_id is not None:
+            where.append("robot_id = ?")
+            params.append(robot_id)
+        if viewer is not None:
+            where.append("(caller IS NULL OR substr(caller, 1, 3) != 'id:' OR caller = ?)")
+            params.append(viewer)
+        sql = "SELECT id FROM jobs" + (" WHERE " + " AND ".join(where) if where else "")
+        rows = self.db.query(sql + " ORDER BY submitted_at DESC LIMIT ?", (*params, limit))
         out: list[JobInfo] = []
         for r in rows:
             with contextlib.suppress(JobNotFound):  # deleted meanwhile
@@ -626,10 +636,11 @@ class JobRunner:
     # -- internals ----------------------------------------------------------------------
     def _sweep(self) -> None:
         while not self._stop.wait(self.limits.retention_sweep_s):
-            try:
-                self.enforce_retention()
-            except Exception:  # a locked/closed database at shutdown: try again later
-                log.exception("job retention sweep failed")
+            for sweep in (self.enforce_retention, *self.sweepers):
+                try:
+                    sweep()
+                except Exception:  # a locked/closed database at shutdown: try again later
+                    log.exception("retention sweep failed")
 
     def _info_from_db(self, job_id: str) -> JobInfo:
         row = self.db.get_job(job_id)

@@ -86,6 +86,7 @@ _TABLE: tuple[tuple[str, str, Rule], ...] = (
                                                                   audited=True)),
     ("MUT", r"/robots/[^/]+/rollback", Rule(Scope.CONFIGURE, audited=True)),
     ("MUT", r"/robots(/[^/]+)?", Rule(Scope.CONFIGURE, audited=True)),
+    ("GET", r"/estimation/sessions/[^/]+", Rule(Scope.OPERATE)),  # the owner's (or admin)
     ("POST", r"/estimation/sessions/[^/]+/samples", Rule(Scope.OPERATE)),  # per-cycle data
     ("MUT", r"/estimation/sessions(/.*)?", Rule(Scope.OPERATE, audited=True)),
     ("POST", r"/robots/[^/]+/estimation/sessions", Rule(Scope.OPERATE, audited=True)),

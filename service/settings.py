@@ -63,6 +63,10 @@ class Settings(BaseSettings):
                                          description="stored job results kept at most [B]")
     job_retention_sweep_s: float = Field(default=60.0, gt=0,
                                          description="period of the retention check [s]")
+    session_retention_max_count: int = Field(
+        default=200, ge=0, description="estimation sessions kept (least recently updated go)")
+    session_retention_max_age_s: float = Field(
+        default=7 * 86400.0, ge=0, description="estimation sessions idle longer are deleted [s]")
     job_shutdown_grace_s: float = Field(
         default=3.0, ge=0, description="at shutdown, time for cancelled jobs to stop [s]")
 

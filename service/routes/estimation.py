@@ -1,5 +1,11 @@
 """Payload estimation (one-shot; streaming sessions persisted in SQLite), forward kinematics,
-self-calibration (job; results persisted)."""
+self-calibration (job; results persisted).
+
+A streaming session belongs to the caller that opened it (its owner key, service/callers.py: a
+named token's id): only the owner and ``admin`` see it, add samples to it or delete it; anyone
+else is answered 404, as for a session that does not exist. Sessions are kept by age and count
+(``CDPR_SESSION_RETENTION_MAX_AGE_S`` since the last update, ``…_MAX_COUNT``; checked at every
+session opened and by the retention sweeper)."""
 
 from __future__ import annotations
 
@@ -11,7 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from fastapi import APIRouter, status
+from fastapi import APIRouter, Request, status
 
 from api_schemas.estimation import (
     CalibrationList,
@@ -30,12 +36,19 @@ from api_schemas.estimation import (
 from api_schemas.jobs import JobInfo
 from api_schemas.robots import Deleted
 from models.errors import CdprError, InvalidInputError
+from service.callers import caller_id, may_access, owner_key
 from service.convert import jsonable
-from service.deps import AuthDep, RobotDep, StateDep
+from service.deps import AuthDep, CallerDep, RobotDep, StateDep
 from service.errors import not_found
-from service.estimation_store import CalibrationStore, EstimationStore, SessionRow
+from service.estimation_store import (
+    CalibrationStore,
+    EstimationStore,
+    SessionRetention,
+    SessionRow,
+)
 from service.jobfns import calibration_job
 from service.state import AppState
+from service.tokens import Identity
 from solvers.estimation import (
     ForwardKinematics,
     RecursivePayloadEstimator,
@@ -140,13 +153,33 @@ def _replay(robot: Any, row: SessionRow, stored: Iterator[tuple[int, str]]) -> L
     return live
 
 
-def _live(state: AppState, session_id: str) -> tuple[SessionRow, LiveSession]:
-    """(row, live session): the one in memory, rebuilt from the stored samples after a
-    restart."""
-    store = EstimationStore(state.db)
-    row = store.get(session_id)
-    if row is None:
+def expire_sessions(state: AppState) -> int:
+    """Delete the sessions the retention settings drop (stored and in memory); how many."""
+    s = state.settings
+    ids = EstimationStore(state.db).expired(SessionRetention(s.session_retention_max_count,
+                                                             s.session_retention_max_age_s))
+    with state.sessions_lock:
+        for sid in ids:
+            state.sessions.pop(sid, None)
+    if ids:
+        log.info("estimation session retention", extra={"deleted": len(ids)})
+    return len(ids)
+
+
+def _owned(state: AppState, session_id: str, caller: Identity) -> SessionRow:
+    """The session's row; 404 when there is none or ``caller`` may not see it."""
+    row = EstimationStore(state.db).get(session_id)
+    if row is None or not may_access(row.owner, caller):
         raise not_found(f"unknown estimation session '{session_id}'", "session_id")
+    return row
+
+
+def _live(state: AppState, session_id: str,
+          caller: Identity) -> tuple[SessionRow, LiveSession]:
+    """(row, live session) of a session ``caller`` may use: the one in memory, rebuilt from
+    the stored samples after a restart."""
+    store = EstimationStore(state.db)
+    row = _owned(state, session_id, caller)
     with state.sessions_lock:
         live = state.sessions.get(session_id)
     if live is None:
@@ -169,10 +202,14 @@ def _session_info(row: SessionRow, live: LiveSession | None, estimate: PayloadRe
 @router.post("/robots/{robot_id}/estimation/sessions", response_model=SessionInfo,
              status_code=status.HTTP_201_CREATED, dependencies=[AuthDep],
              summary="Open a streaming payload-estimation session (recursive, with forgetting)")
-def create_session(body: SessionCreateRequest, rec: RobotDep, state: StateDep) -> SessionInfo:
+def create_session(body: SessionCreateRequest, rec: RobotDep, state: StateDep,
+                   caller: CallerDep, request: Request) -> SessionInfo:
     config = body.model_dump()
     est = RecursivePayloadEstimator(rec.robot, **config)  # validates the options
-    row = EstimationStore(state.db).create(rec.id, rec.version, config)
+    host = request.client.host if request.client else "-"
+    row = EstimationStore(state.db).create(rec.id, rec.version, config,
+                                           owner_key(caller, host))
+    expire_sessions(state)
     live = LiveSession(est)
     with state.sessions_lock:
         state.sessions[row.id] = live
@@ -181,11 +218,12 @@ def create_session(body: SessionCreateRequest, rec: RobotDep, state: StateDep) -
 
 @router.post("/estimation/sessions/{session_id}/samples", response_model=SessionInfo,
              dependencies=[AuthDep], summary="Add samples to a session; returns the estimate")
-def add_samples(session_id: str, body: SessionUpdateRequest, state: StateDep) -> SessionInfo:
+def add_samples(session_id: str, body: SessionUpdateRequest, state: StateDep,
+                caller: CallerDep) -> SessionInfo:
     """Samples are validated (schema limits, m tensions) before any is absorbed or stored; a
     sample the estimator cannot absorb is refused with 422 naming it, and the batch is not
     stored (the session keeps its state)."""
-    row, live = _live(state, session_id)
+    row, live = _live(state, session_id, caller)
     m = live.estimator.robot.m
     for k, s in enumerate(body.samples):
         if len(s.tensions) != m:
@@ -205,17 +243,19 @@ def add_samples(session_id: str, body: SessionUpdateRequest, state: StateDep) ->
 
 
 @router.get("/estimation/sessions/{session_id}", response_model=SessionInfo,
+            dependencies=[AuthDep],
             summary="Session state and current estimate (skipped_samples: stored samples the "
                     "replay could not absorb)")
-def get_session(session_id: str, state: StateDep) -> SessionInfo:
-    row, live = _live(state, session_id)
+def get_session(session_id: str, state: StateDep, caller: CallerDep) -> SessionInfo:
+    row, live = _live(state, session_id, caller)
     estimate = payload_response(live.estimator.estimate()) if row.samples else None
     return _session_info(row, live, estimate)
 
 
 @router.delete("/estimation/sessions/{session_id}", response_model=Deleted,
                dependencies=[AuthDep], summary="Close and delete a session")
-def delete_session(session_id: str, state: StateDep) -> Deleted:
+def delete_session(session_id: str, state: StateDep, caller: CallerDep) -> Deleted:
+    _owned(state, session_id, caller)
     if not EstimationStore(state.db).delete(session_id):
         raise not_found(f"unknown estimation session '{session_id}'", "session_id")
     with state.sessions_lock:
@@ -243,7 +283,8 @@ def forward_kinematics(body: ForwardKinematicsRequest, rec: RobotDep) -> Forward
 @router.post("/robots/{robot_id}/calibration/jobs", response_model=JobInfo,
              status_code=status.HTTP_202_ACCEPTED, dependencies=[AuthDep],
              summary="Self-calibration (M1/M2/M3) as a job; the result is stored")
-def calibration(body: CalibrationRequest, rec: RobotDep, state: StateDep) -> JobInfo:
+def calibration(body: CalibrationRequest, rec: RobotDep, state: StateDep,
+                http: Request) -> JobInfo:
     if (body.data is None) == (body.simulate is None):
         raise InvalidInputError("give exactly one of data or simulate", field="data")
     if body.data is not None:
@@ -261,7 +302,8 @@ def calibration(body: CalibrationRequest, rec: RobotDep, state: StateDep) -> Job
 
     return state.jobs.submit("calibration", rec.id, calibration_job,
                              {"robot": rec.robot, "request": request},
-                             {"robot_version": rec.version, **request}, on_success=store)
+                             {"robot_version": rec.version, **request}, on_success=store,
+                             caller=caller_id(http))
 
 
 @router.get("/robots/{robot_id}/calibrations", response_model=CalibrationList,

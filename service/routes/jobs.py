@@ -3,6 +3,9 @@
 ``GET /jobs/{id}/result`` streams the JSON from the stored compressed result (a 10⁶-pose map is
 never one string in the server). ``DELETE /jobs/{id}`` cancels a queued or running job (its record
 stays, ``cancelled``) and deletes a finished one with its result (``deleted: true``).
+
+A job submitted with a named token is its token's (by id, service/callers.py): other callers
+neither list nor read it (404) nor change it (403), unless they hold ``admin``.
 """
 
 from __future__ import annotations
@@ -13,14 +16,19 @@ from fastapi import APIRouter, Query, Response
 from fastapi.responses import StreamingResponse
 
 from api_schemas.jobs import JobInfo, JobList, JobResult
+from service.callers import is_admin, owner_key
 from service.deps import AuthDep, CallerDep, StateDep, check_job_owner
 from service.errors import ServiceError, not_found
 from service.jobs import JobNotFinished, JobNotFound
+from service.tokens import Identity
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 
 
-def job_info(state: StateDep, job_id: str) -> JobInfo:
+def job_info(state: StateDep, job_id: str, caller: Identity | None = None) -> JobInfo:
+    """The job's info; 404 also when ``caller`` may not see it (another token's job)."""
+    if caller is not None:
+        check_job_owner(state, job_id, caller, read=True)
     try:
         return state.jobs.info(job_id)
     except JobNotFound:
@@ -28,22 +36,23 @@ def job_info(state: StateDep, job_id: str) -> JobInfo:
 
 
 @router.get("", response_model=JobList, summary="Recent jobs")
-def list_jobs(state: StateDep, robot_id: str | None = None,
+def list_jobs(state: StateDep, caller: CallerDep, robot_id: str | None = None,
               limit: Annotated[int, Query(ge=1, le=1000)] = 100) -> JobList:
-    return JobList(jobs=state.jobs.list(robot_id, limit))
+    viewer = None if is_admin(caller) else owner_key(caller)
+    return JobList(jobs=state.jobs.list(robot_id, limit, viewer=viewer))
 
 
 @router.get("/{job_id}", response_model=JobInfo, summary="Job state, progress and ETA")
-def get_job(job_id: str, state: StateDep) -> JobInfo:
-    return job_info(state, job_id)
+def get_job(job_id: str, state: StateDep, caller: CallerDep) -> JobInfo:
+    return job_info(state, job_id, caller)
 
 
 @router.get("/{job_id}/result", response_class=StreamingResponse,
             summary="Result of a finished job (streamed JSON)",
             responses={200: {"model": JobResult, "content": {"application/json": {}}},
                        409: {"description": "job not finished (or failed/cancelled)"}})
-def get_result(job_id: str, state: StateDep) -> StreamingResponse:
-    job_info(state, job_id)
+def get_result(job_id: str, state: StateDep, caller: CallerDep) -> StreamingResponse:
+    job_info(state, job_id, caller)
     try:
         _info, body = state.jobs.result_stream(job_id)
     except JobNotFinished as exc:
@@ -56,10 +65,10 @@ def get_result(job_id: str, state: StateDep) -> StreamingResponse:
 @router.get("/{job_id}/plot.png", response_class=Response,
             responses={200: {"content": {"image/png": {}}}, 404: {"description": "no plot"}},
             summary="PNG of a finished workspace job submitted with plot=true")
-def get_plot(job_id: str, state: StateDep) -> Response:
+def get_plot(job_id: str, state: StateDep, caller: CallerDep) -> Response:
     import base64
 
-    job_info(state, job_id)
+    job_info(state, job_id, caller)
     try:
         png = state.jobs.result_field(job_id, "plot_png_base64")
     except JobNotFinished as exc:
@@ -74,7 +83,7 @@ def get_plot(job_id: str, state: StateDep) -> Response:
 @router.delete("/{job_id}", response_model=JobInfo, dependencies=[AuthDep],
                summary="Cancel a queued/running job; delete a finished one and its result")
 def cancel_job(job_id: str, state: StateDep, caller: CallerDep) -> JobInfo:
-    check_job_owner(state, job_id, caller)  # other callers' jobs: admin scope (issue 21)
+    check_job_owner(state, job_id, caller)  # other callers' jobs: admin scope
     try:
         return state.jobs.delete(job_id)
     except JobNotFound:

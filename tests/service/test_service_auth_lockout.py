@@ -71,7 +71,8 @@ def test_a_flood_of_wrong_secrets_never_locks_the_holder_out(tmp_path: Path) -> 
             refused += 1
             if i % 3 == 0:
                 code, reply = _stream(srv.url, ATTACKER_ADDRESS, guess)
-                assert reply is None and code == 1008
+                assert reply is None
+                assert code == 1008
             # the holder, right after each wrong guess, with its token uncached
             admin.post("/tokens", json={"name": f"churn-{i}", "scopes": ["read"]})
             mine = _client(srv.url, HOLDER_ADDRESS, holder_token)
@@ -79,7 +80,9 @@ def test_a_flood_of_wrong_secrets_never_locks_the_holder_out(tmp_path: Path) -> 
             mine.close()
             if i % 5 == 0:
                 code, reply = _stream(srv.url, HOLDER_ADDRESS, holder_token)
-                assert code is None and reply is not None and reply["seq"] == 1
+                assert code is None
+                assert reply is not None
+                assert reply["seq"] == 1
         assert refused == 3 * ADDRESS_FAIL_MAX
         # past the limit the attacker's address is refused without hashing, whatever it sends
         assert flood.get("/robots/rowc", headers={

@@ -129,7 +129,8 @@ def test_estimation_session_persists(client: TestClient, auth: dict) -> None:
     # a restarted server rebuilds the estimator from the stored samples
     state = client.app.state.cdpr  # type: ignore[attr-defined]
     state.sessions.clear()
-    r = client.get(f"/api/v1/estimation/sessions/{sid}")
+    assert client.get(f"/api/v1/estimation/sessions/{sid}").status_code == 401  # protected
+    r = client.get(f"/api/v1/estimation/sessions/{sid}", headers=auth)
     assert r.json()["samples"] == 4
     assert abs(r.json()["estimate"]["mass"] - 14.0) < 1e-6
     r = client.post(f"/api/v1/estimation/sessions/{sid}/samples", headers=auth,
@@ -137,7 +138,7 @@ def test_estimation_session_persists(client: TestClient, auth: dict) -> None:
     assert r.status_code == 422
     assert r.json()["error"]["field"] == "samples[0].tensions"
     assert client.delete(f"/api/v1/estimation/sessions/{sid}", headers=auth).status_code == 200
-    assert client.get(f"/api/v1/estimation/sessions/{sid}").status_code == 404
+    assert client.get(f"/api/v1/estimation/sessions/{sid}", headers=auth).status_code == 404
 
 
 def test_forward_kinematics_inverts_the_igm(client: TestClient) -> None:
