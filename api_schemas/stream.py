@@ -19,6 +19,9 @@ from api_schemas.common import Acceleration, GeometricModel, Pose, Twist, Vector
 CLOSE_POLICY = 1008  # bad or missing token, cross-origin page, invalid session parameter
 CLOSE_UNKNOWN_ROBOT = 4404  # no robot with that id
 CLOSE_INTERNAL_ERROR = 1011  # the server failed while opening the stream (logged)
+#: close code of a running stream whose client left its replies unread: it held the
+#: per-connection in-flight limit of unread replies for the slow-reader timeout
+CLOSE_SLOW_READER = 4408
 SUBPROTOCOL_JSON = "cdpr.v1.json"
 SUBPROTOCOL_MSGPACK = "cdpr.v1.msgpack"
 Encoding = Literal["json", "msgpack"]

@@ -334,6 +334,8 @@ class StreamAccess:
         self._sec = sec
         self._generation = sec.tokens.generation if sec is not None else 0
         self._revoked = False
+        #: the most replies the connection held unread at once (service/stream_flow.py)
+        self.held_peak = 0
 
     def revoked(self) -> bool:
         """True once the token behind this stream was revoked or rotated (one int compare per
@@ -358,12 +360,16 @@ class StreamAccess:
         if self._sec is not None:
             if not reason and code == REVOKED_CLOSE_CODE:
                 reason = REVOKED_REASON
+            elif not reason and code == SLOW_READER_CLOSE_CODE:
+                reason = "slow reader"
             self._sec.audit.record(self.identity, "stream.close", robot_id=self.robot_id,
-                                   status=code, messages=messages, reason=reason)
+                                   status=code, messages=messages, reason=reason,
+                                   held_peak=self.held_peak)
 
 
 REVOKED_CLOSE_CODE = 4401
 REVOKED_REASON = "token revoked"
+SLOW_READER_CLOSE_CODE = 4408  # api_schemas.stream.CLOSE_SLOW_READER
 
 
 async def authorize_stream(ws: HTTPConnection, state: AppState, robot_id: str) -> StreamAccess:

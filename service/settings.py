@@ -45,6 +45,14 @@ class Settings(BaseSettings):
         default=1000, ge=1, description="segments of a synchronous path (G-code lines): "
                                         "planning costs ~1-7 ms each")
     stream_deadline_us: float = Field(default=2000.0, gt=0, description="late-reply threshold")
+    stream_max_in_flight: int = Field(
+        default=64, ge=1, le=4096,
+        description="per stream connection: replies the server holds unread by the client "
+                    "before it stops reading that connection (back-pressure to that client only)")
+    stream_slow_reader_timeout_s: float = Field(
+        default=10.0, gt=0, le=3600,
+        description="a stream held at its in-flight limit this long without the client "
+                    "reading is closed with code 4408 [s]")
     ws_impl: Literal["websockets-sansio", "websockets", "auto"] = Field(
         default="websockets-sansio",
         description="uvicorn websocket implementation (sans-I/O: lowest stream latency tails)")

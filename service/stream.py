@@ -17,8 +17,10 @@ Protocol (see docs/service.md):
   (1008 policy / invalid parameter, 4404 unknown robot), so a client sees the code, not a bare
   HTTP 403.
 * One reader loop, sequential: each message is decoded, solved inline (tens of µs, never a job)
-  and answered before the next is read, so replies are never reordered. Backpressure is the
-  socket's: a client that sends faster than the server answers queues in the TCP buffers.
+  and answered before the next is read, so replies are never reordered. Each connection has a
+  bounded share (service/stream_flow.py): at most ``stream_max_in_flight`` replies held unread
+  before its socket is no longer read, a close with 4408 for a client that stops reading, and
+  a yield to the event loop between the frames of a backlog.
 * Per-stream state: a ``DistributionContext`` (warm starts, continuity along the path).
 """
 
@@ -43,6 +45,7 @@ from api_schemas.limits import MAX_ANGLE, MAX_POSITION, MAX_WRENCH
 from api_schemas.stream import (
     CLOSE_INTERNAL_ERROR,
     CLOSE_POLICY,
+    CLOSE_SLOW_READER,
     CLOSE_UNKNOWN_ROBOT,
     SUBPROTOCOL_JSON,
     SUBPROTOCOL_MSGPACK,
@@ -62,6 +65,7 @@ from service.errors import ServiceError, is_solver_failure, loc_to_field
 from service.registry import RegistryError, RobotNotFound
 from service.settings import STREAM_METHODS
 from service.state import AppState
+from service.stream_flow import FlowLimits, Outbox, Share, backlog, bound_buffers, protocol_of
 from solvers.tension import DEFAULT_DIRECTION, DistributionContext, Method, distribute
 from solvers.tension.stream_solver import StreamSolver
 
@@ -73,6 +77,7 @@ _METHODS: dict[str, Method] = {m.value: m for m in Method if m.value in STREAM_M
 _FIELDS = frozenset(StreamMessage.model_fields)
 _FAST_KEYS = frozenset({"seq", "pose", "external_wrench", "controller_force"})
 _SEQ_MAX = 2**63 - 1
+_DEFAULT_FLOW = FlowLimits()
 
 
 def _json_loads(frame: str | bytes) -> Any:
@@ -445,7 +450,7 @@ async def serve_stream(ws: WebSocket, robot_id: str) -> None:
     watch = contextlib.nullcontext() if session.pinned else state.models.watch.watching(robot_id)
     try:
         with watch:
-            close_code = await _pump(ws, access, session.handle)
+            close_code = await _pump(ws, access, session.handle, flow_limits(state))
     except WebSocketDisconnect:
         pass
     finally:
@@ -455,24 +460,81 @@ async def serve_stream(ws: WebSocket, robot_id: str) -> None:
 
 
 async def _pump(ws: WebSocket, access: StreamAccess,
-                answer: Callable[[str | bytes], str | bytes]) -> int:
+                answer: Callable[[str | bytes], str | bytes],
+                limits: FlowLimits = _DEFAULT_FLOW) -> int:
     """The reader loop of an accepted stream: each frame is answered by ``answer`` before the
-    next is read; returns the close code (1000: the client left; 4401: token revoked)."""
-    while True:
-        message = await ws.receive()
-        if message["type"] == "websocket.disconnect":
-            return 1000
-        if access.revoked():  # one int compare until the token table changes
-            await ws.close(code=REVOKED_CLOSE_CODE, reason=REVOKED_REASON)
-            return REVOKED_CLOSE_CODE
-        frame = message.get("bytes")
-        if frame is None:
-            frame = message.get("text", "")
-        reply = answer(frame)
-        if isinstance(reply, bytes):
-            await ws.send_bytes(reply)
-        else:
-            await ws.send_text(reply)
+    next is read, in arrival order, within the connection's bounded share of the loop
+    (service/stream_flow.py: the in-flight limit, the slow-reader close, a yield between frames
+    of a backlog). Returns the close code (1000: the client left; 4401: token revoked; 4408: a
+    slow reader)."""
+    proto = protocol_of(ws._receive)
+    outbox = Outbox(None if proto is None else proto.transport)
+    bound_buffers(outbox.transport, limits)
+    share = Share(limits.backlog_share)
+    try:
+        while True:
+            message = await ws.receive()
+            if message["type"] == "websocket.disconnect":
+                return 1000
+            if access.revoked():  # one int compare until the token table changes
+                await ws.close(code=REVOKED_CLOSE_CODE, reason=REVOKED_REASON)
+                return REVOKED_CLOSE_CODE
+            frame = message.get("bytes")
+            if frame is None:
+                frame = message.get("text", "")
+            t0 = time.perf_counter()
+            reply = answer(frame)
+            before = outbox.buffered()
+            if before and outbox.held:  # a backlog: the send may wait for the client
+                if not await _send_within(ws, reply, limits.slow_reader_timeout_s):
+                    return await _close_slow_reader(ws, outbox)
+            elif isinstance(reply, bytes):
+                await ws.send_bytes(reply)
+            else:
+                await ws.send_text(reply)
+            if outbox.wrote(before) >= limits.max_in_flight and not \
+                    await outbox.drained_below(limits.max_in_flight,
+                                               limits.slow_reader_timeout_s):
+                return await _close_slow_reader(ws, outbox)
+            # frames wait: let every other connection have its turn (and keep to the share)
+            await share.turn(time.perf_counter() - t0, backlog(proto))
+    finally:
+        if outbox.peak:
+            access.held_peak = max(access.held_peak, outbox.peak)
+
+
+async def _send_within(ws: WebSocket, reply: str | bytes, timeout_s: float) -> bool:
+    """Send ``reply``; False when the transport stayed paused for ``timeout_s`` [s]."""
+    try:
+        async with asyncio.timeout(timeout_s):
+            if isinstance(reply, bytes):
+                await ws.send_bytes(reply)
+            else:
+                await ws.send_text(reply)
+    except TimeoutError:
+        return False
+    return True
+
+
+async def _close_slow_reader(ws: WebSocket, outbox: Outbox) -> int:
+    """Close a connection whose client stopped reading (4408 ``slow reader``) and abort its
+    transport: the close frame cannot get through a full buffer, and what the connection holds
+    is given back at once."""
+    log.warning("stream closed: the client does not read its replies",
+                extra={"held": outbox.held, "buffered": outbox.buffered()})
+    with contextlib.suppress(Exception):
+        async with asyncio.timeout(0.5):
+            await ws.close(code=CLOSE_SLOW_READER, reason="slow reader")
+    if outbox.transport is not None:
+        outbox.transport.abort()
+    return CLOSE_SLOW_READER
+
+
+def flow_limits(state: AppState) -> FlowLimits:
+    """The per-connection limits of the settings (``stream_max_in_flight``,
+    ``stream_slow_reader_timeout_s``)."""
+    s = state.settings
+    return FlowLimits(s.stream_max_in_flight, s.stream_slow_reader_timeout_s)
 
 
 def _same(frame: str | bytes) -> str | bytes:
@@ -492,7 +554,7 @@ async def serve_echo(ws: WebSocket, robot_id: str) -> None:
         return
     await ws.accept(subprotocol=subprotocol)
     with contextlib.suppress(WebSocketDisconnect):
-        await _pump(ws, access, _same)
+        await _pump(ws, access, _same, flow_limits(state))
 
 
 STREAM_PATH = "/robots/{robot_id}/stream"

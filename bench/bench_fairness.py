@@ -1,0 +1,205 @@
+"""Fairness between clients: does one client's flood slow another's stream or REST calls?
+
+    .venv/bin/python bench/bench_fairness.py               # 10 s per phase, ~1 minute
+    .venv/bin/python bench/bench_fairness.py --seconds 5
+
+A real uvicorn on 127.0.0.1 (started here, with the stream plane ``CDPR_STREAM_PORT=0``), and
+for each stream endpoint — the main process (HTTP port) and the stream plane — two phases of
+``--seconds`` each, in the same run:
+
+* **quiet**: a controller stream at 500 Hz (JSON, one frame per cycle, reads each reply) and a
+  REST client (``POST /distribute`` at 50 Hz, on the HTTP port);
+* **flood**: the same two clients while, on the same endpoint, one client pipelines 10,000
+  frames at a time as fast as it can (and reads the replies), over and over, and another sends
+  frames and never reads a reply (the slow reader, closed by the server with 4408; the
+  server's slow-reader timeout is set to a quarter of a phase here).
+
+Every client runs in its own process (no shared GIL with the measurement). Printed: the
+controller's round-trip p50 / p99 and the REST latency p50 / p99 of each phase, and the ratios
+flood / quiet (target: p99 ≤ 1.5 ×), with the flood's frames answered per second and the slow
+reader's close code.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from cdpr_devtools import LiveServer  # noqa: E402
+
+POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
+ROBOT = "rowc"
+PIPELINE = 10_000
+
+
+def _frame(seq: int) -> str:
+    return json.dumps({"seq": seq, "pose": POSE})
+
+
+def controller(ws_url: str, seconds: float, out: Any, rate_hz: float = 500.0) -> None:
+    """One frame per cycle, read its reply: round trips [s] (and order checked)."""
+    from websockets.sync.client import connect
+
+    rtts: list[float] = []
+    with connect(ws_url, max_size=None, compression=None) as ws:
+        period = 1.0 / rate_hz
+        t_next = time.perf_counter()
+        end = t_next + seconds
+        seq = 0
+        while time.perf_counter() < end:
+            t0 = time.perf_counter()
+            ws.send(_frame(seq))
+            reply = json.loads(ws.recv(timeout=30))
+            rtts.append(time.perf_counter() - t0)
+            if reply["seq"] != seq:
+                raise RuntimeError(f"reply {reply['seq']} for frame {seq}")
+            seq += 1
+            t_next += period
+            delay = t_next - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+            else:
+                t_next = time.perf_counter()
+    out.put(("controller", rtts))
+
+
+def rest(http_url: str, seconds: float, out: Any, rate_hz: float = 50.0) -> None:
+    """``POST /distribute`` at ``rate_hz``: latencies [s]."""
+    import httpx
+
+    lat: list[float] = []
+    with httpx.Client(base_url=http_url, timeout=30) as c:
+        end = time.perf_counter() + seconds
+        while time.perf_counter() < end:
+            t0 = time.perf_counter()
+            r = c.post(f"/api/v1/robots/{ROBOT}/distribute", json={"pose": POSE})
+            lat.append(time.perf_counter() - t0)
+            r.raise_for_status()
+            time.sleep(max(0.0, 1.0 / rate_hz - (time.perf_counter() - t0)))
+    out.put(("rest", lat))
+
+
+def flooder(ws_url: str, stop: Any, out: Any) -> None:
+    """Pipeline 10,000 frames at a time (a reader thread takes the replies), over and over."""
+    from websockets.sync.client import connect
+
+    frames = [_frame(i) for i in range(PIPELINE)]
+    answered = 0
+    t0 = time.perf_counter()
+    while not stop.is_set():
+        with connect(ws_url, max_size=None, compression=None) as ws:
+            def read() -> None:
+                nonlocal answered
+                for _ in range(PIPELINE):
+                    ws.recv(timeout=60)
+                    answered += 1
+
+            reader = threading.Thread(target=read)
+            reader.start()
+            for f in frames:
+                ws.send(f)
+            reader.join()
+    out.put(("flood", answered / (time.perf_counter() - t0)))
+
+
+def silent(ws_url: str, stop: Any, out: Any) -> None:
+    """Send frames and never read a reply; the close code the server gave (or None)."""
+    from websockets.exceptions import ConnectionClosed
+    from websockets.sync.client import connect
+
+    code = None
+    with connect(ws_url, max_size=None, compression=None) as ws:
+        ws.socket.settimeout(0.2)  # sends block once the server stops reading
+        seq = 0
+        while not stop.is_set():
+            try:
+                ws.send(_frame(seq))
+                seq += 1
+            except (TimeoutError, OSError):
+                time.sleep(0.05)
+            except ConnectionClosed as exc:
+                code = exc.rcvd.code if exc.rcvd else None
+                break
+            if ws.protocol.close_rcvd is not None:
+                code = ws.protocol.close_rcvd.code
+                break
+    out.put(("silent", code))
+
+
+def pct(xs: list[float], q: float) -> float:
+    return float(np.percentile(np.asarray(xs), q)) if xs else float("nan")
+
+
+def phase(http_url: str, ws_url: str, seconds: float, flood: bool) -> dict[str, Any]:
+    ctx = mp.get_context("spawn")
+    out: Any = ctx.Queue()
+    stop = ctx.Event()
+    procs = [ctx.Process(target=controller, args=(ws_url, seconds, out)),
+             ctx.Process(target=rest, args=(http_url, seconds, out))]
+    noise = [ctx.Process(target=flooder, args=(ws_url, stop, out)),
+             ctx.Process(target=silent, args=(ws_url, stop, out))] if flood else []
+    for p in noise:
+        p.start()
+    if flood:
+        time.sleep(1.0)  # the flood is running before the measurement starts
+    for p in procs:
+        p.start()
+    got: dict[str, Any] = {}
+    for _ in procs:
+        name, value = out.get(timeout=seconds + 120)
+        got[name] = value
+    stop.set()
+    for _ in noise:
+        name, value = out.get(timeout=120)
+        got[name] = value
+    for p in procs + noise:
+        p.join(timeout=60)
+    return got
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seconds", type=float, default=10.0, help="per phase [s]")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp, LiveServer(
+            Path(tmp) / "bench.sqlite3", env={
+                "CDPR_STREAM_PORT": "0", "CDPR_LOG_LEVEL": "error",
+                # the silent client is closed within a phase
+                "CDPR_STREAM_SLOW_READER_TIMEOUT_S": str(max(1.0, args.seconds / 4))}) as srv:
+        import httpx
+
+        ready = httpx.get(srv.url + "/api/v1/ready", timeout=30).json()
+        plane = int(ready["detail"]["stream_port"])
+        host = srv.url.split("//", 1)[1].rsplit(":", 1)[0]
+        targets = {"main process": f"ws://{host}:{srv.port}/api/v1/robots/{ROBOT}/stream",
+                   "stream plane": f"ws://{host}:{plane}/api/v1/robots/{ROBOT}/stream"}
+        print(f"fairness: {args.seconds:g} s per phase; controller 500 Hz JSON, REST 50 Hz; "
+              f"flood = {PIPELINE} pipelined frames, repeated, + one client that never reads")
+        for name, ws_url in targets.items():
+            quiet = phase(srv.url, ws_url, args.seconds, flood=False)
+            loud = phase(srv.url, ws_url, args.seconds, flood=True)
+            for who in ("controller", "rest"):
+                q, f = quiet[who], loud[who]
+                q50, q99, f50, f99 = (pct(q, 50) * 1e6, pct(q, 99) * 1e6,
+                                      pct(f, 50) * 1e6, pct(f, 99) * 1e6)
+                print(f"{name:13s} {who:10s} quiet p50 {q50:8.0f} µs p99 {q99:8.0f} µs | "
+                      f"flood p50 {f50:8.0f} µs p99 {f99:8.0f} µs max {max(f) * 1e6:8.0f} µs | "
+                      f"ratio p50 {f50 / q50:5.2f}× p99 {f99 / q99:5.2f}×  (n={len(f)})")
+            print(f"{name:13s} flood answered {loud['flood']:8.0f} frames/s; the silent client "
+                  f"was closed with {loud['silent']}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
