@@ -1,23 +1,26 @@
 """Fairness between clients: does one client's flood slow another's stream or REST calls?
 
-    .venv/bin/python bench/bench_fairness.py               # 10 s per phase, ~1 minute
+    .venv/bin/python bench/bench_fairness.py               # 8 s per phase, ~1.5 minutes
     .venv/bin/python bench/bench_fairness.py --seconds 5
 
 A real uvicorn on 127.0.0.1 (started here, with the stream plane ``CDPR_STREAM_PORT=0``), and
-for each stream endpoint — the main process (HTTP port) and the stream plane — two phases of
+for each stream endpoint — the main process (HTTP port) and the stream plane — three phases of
 ``--seconds`` each, in the same run:
 
 * **quiet**: a controller stream at 500 Hz (JSON, one frame per cycle, reads each reply) and a
   REST client (``POST /distribute`` at 50 Hz, on the HTTP port);
-* **flood**: the same two clients while, on the same endpoint, one client pipelines 10,000
+* **flood elsewhere**: the same two clients while the flood (below) runs against a second
+  server on the same host: what the flood's CPU costs the host alone (the reference that
+  separates the server's isolation from the host's contention on a small or shared machine);
+* **flood here**: the same two clients while, on the same endpoint, one client pipelines 10,000
   frames at a time as fast as it can (and reads the replies), over and over, and another sends
   frames and never reads a reply (the slow reader, closed by the server with 4408; the
   server's slow-reader timeout is set to a quarter of a phase here).
 
 Every client runs in its own process (no shared GIL with the measurement). Printed: the
 controller's round-trip p50 / p99 and the REST latency p50 / p99 of each phase, and the ratios
-flood / quiet (target: p99 ≤ 1.5 ×), with the flood's frames answered per second and the slow
-reader's close code.
+of "flood here" to "quiet" and to "flood elsewhere" (target: p99 ≤ 1.5 ×), with the flood's
+frames answered per second, and the slow reader's fate from the server's audit trail.
 """
 
 from __future__ import annotations
@@ -114,11 +117,12 @@ def flooder(ws_url: str, stop: Any, out: Any) -> None:
 
 
 def silent(ws_url: str, stop: Any, out: Any) -> None:
-    """Send frames and never read a reply; the close code the server gave (or None)."""
-    from websockets.exceptions import ConnectionClosed
+    """Send frames and never read a reply; the frames sent before the server dropped the
+    connection (None: still open at the end). It cannot see the close code (that frame waits
+    behind the unread replies): the server's audit trail has it."""
     from websockets.sync.client import connect
 
-    code = None
+    dropped = None
     with connect(ws_url, max_size=None, compression=None) as ws:
         ws.socket.settimeout(0.2)  # sends block once the server stops reading
         seq = 0
@@ -126,32 +130,31 @@ def silent(ws_url: str, stop: Any, out: Any) -> None:
             try:
                 ws.send(_frame(seq))
                 seq += 1
-            except (TimeoutError, OSError):
+            except TimeoutError:
                 time.sleep(0.05)
-            except ConnectionClosed as exc:
-                code = exc.rcvd.code if exc.rcvd else None
+            except Exception:  # reset: the server closed and aborted the connection
+                dropped = seq
                 break
-            if ws.protocol.close_rcvd is not None:
-                code = ws.protocol.close_rcvd.code
-                break
-    out.put(("silent", code))
+    out.put(("silent", dropped))
 
 
 def pct(xs: list[float], q: float) -> float:
     return float(np.percentile(np.asarray(xs), q)) if xs else float("nan")
 
 
-def phase(http_url: str, ws_url: str, seconds: float, flood: bool) -> dict[str, Any]:
+def phase(http_url: str, ws_url: str, seconds: float, flood_url: str | None) -> dict[str, Any]:
+    """Controller on ``ws_url`` and REST on ``http_url`` for ``seconds``; with ``flood_url``,
+    the flooding and the silent client run against that endpoint meanwhile."""
     ctx = mp.get_context("spawn")
     out: Any = ctx.Queue()
     stop = ctx.Event()
     procs = [ctx.Process(target=controller, args=(ws_url, seconds, out)),
              ctx.Process(target=rest, args=(http_url, seconds, out))]
-    noise = [ctx.Process(target=flooder, args=(ws_url, stop, out)),
-             ctx.Process(target=silent, args=(ws_url, stop, out))] if flood else []
+    noise = [ctx.Process(target=flooder, args=(flood_url, stop, out)),
+             ctx.Process(target=silent, args=(flood_url, stop, out))] if flood_url else []
     for p in noise:
         p.start()
-    if flood:
+    if flood_url:
         time.sleep(1.0)  # the flood is running before the measurement starts
     for p in procs:
         p.start()
@@ -170,14 +173,17 @@ def phase(http_url: str, ws_url: str, seconds: float, flood: bool) -> dict[str, 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--seconds", type=float, default=10.0, help="per phase [s]")
+    ap.add_argument("--seconds", type=float, default=8.0, help="per phase [s]")
     args = ap.parse_args()
-    with tempfile.TemporaryDirectory() as tmp, LiveServer(
-            Path(tmp) / "bench.sqlite3", env={
-                "CDPR_STREAM_PORT": "0", "CDPR_LOG_LEVEL": "error",
-                # the silent client is closed within a phase
-                "CDPR_STREAM_SLOW_READER_TIMEOUT_S": str(max(1.0, args.seconds / 4))}) as srv:
+    env = {"CDPR_STREAM_PORT": "0", "CDPR_LOG_LEVEL": "error",
+           # the silent client is closed within a phase
+           "CDPR_STREAM_SLOW_READER_TIMEOUT_S": str(max(1.0, args.seconds / 4))}
+    with tempfile.TemporaryDirectory() as tmp, \
+            LiveServer(Path(tmp) / "bench.sqlite3", env=env) as srv, \
+            LiveServer(Path(tmp) / "elsewhere.sqlite3", env={"CDPR_LOG_LEVEL": "error"}) as other:
         import httpx
+
+        elsewhere = f"ws://127.0.0.1:{other.port}/api/v1/robots/{ROBOT}/stream"
 
         ready = httpx.get(srv.url + "/api/v1/ready", timeout=30).json()
         plane = int(ready["detail"]["stream_port"])
@@ -187,17 +193,25 @@ def main() -> int:
         print(f"fairness: {args.seconds:g} s per phase; controller 500 Hz JSON, REST 50 Hz; "
               f"flood = {PIPELINE} pipelined frames, repeated, + one client that never reads")
         for name, ws_url in targets.items():
-            quiet = phase(srv.url, ws_url, args.seconds, flood=False)
-            loud = phase(srv.url, ws_url, args.seconds, flood=True)
+            quiet = phase(srv.url, ws_url, args.seconds, None)
+            host = phase(srv.url, ws_url, args.seconds, elsewhere)
+            loud = phase(srv.url, ws_url, args.seconds, ws_url)
             for who in ("controller", "rest"):
-                q, f = quiet[who], loud[who]
-                q50, q99, f50, f99 = (pct(q, 50) * 1e6, pct(q, 99) * 1e6,
-                                      pct(f, 50) * 1e6, pct(f, 99) * 1e6)
-                print(f"{name:13s} {who:10s} quiet p50 {q50:8.0f} µs p99 {q99:8.0f} µs | "
-                      f"flood p50 {f50:8.0f} µs p99 {f99:8.0f} µs max {max(f) * 1e6:8.0f} µs | "
-                      f"ratio p50 {f50 / q50:5.2f}× p99 {f99 / q99:5.2f}×  (n={len(f)})")
+                q, h, f = quiet[who], host[who], loud[who]
+                q50, q99, h50, h99, f50, f99 = (pct(x, k) * 1e6 for x in (q, h, f)
+                                                for k in (50, 99))
+                print(f"{name:13s} {who:10s} quiet p50 {q50:7.0f} p99 {q99:7.0f} | flood "
+                      f"elsewhere p50 {h50:7.0f} p99 {h99:7.0f} | flood here p50 {f50:7.0f} "
+                      f"p99 {f99:7.0f} max {max(f) * 1e6:7.0f} µs | ratio to quiet p50 "
+                      f"{f50 / q50:4.2f}× p99 {f99 / q99:4.2f}×, to elsewhere p50 "
+                      f"{f50 / h50:4.2f}× p99 {f99 / h99:4.2f}× (n={len(f)})")
+            closes = httpx.get(srv.url + "/api/v1/audit", timeout=30, params={
+                "action": "stream.close", "limit": 1000}).json()["entries"]
+            slow = [e for e in closes if e["status"] == 4408]
+            held = max((e["detail"]["held_peak"] for e in slow), default=0)
             print(f"{name:13s} flood answered {loud['flood']:8.0f} frames/s; the silent client "
-                  f"was closed with {loud['silent']}")
+                  f"was dropped after {loud['silent']} frames; closes with 4408 so far: "
+                  f"{len(slow)} (held at most {held} unread replies)")
     return 0
 
 

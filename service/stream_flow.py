@@ -19,7 +19,7 @@ Every connection gets a bounded share of its event loop (the HTTP app's or the s
   client) gives the event loop back after every reply (``asyncio.sleep(0)``), so a backlog of
   thousands of frames is served one frame per loop turn, interleaved with every other
   connection and with the HTTP requests on the same loop, never run to its end first; and its
-  backlog takes at most half of the loop's time (:class:`Share`), so a flood leaves CPU to the
+  backlog takes at most a quarter of the loop's time (:class:`Share`), so a flood leaves CPU to the
   rest of the process (the HTTP thread pool needs the GIL) and of the host. The kernel buffers
   of a stream connection are small (:func:`bound_buffers`), so the frame parser never works
   through thousands of frames of one socket read at once. A client that sends one frame per
@@ -55,9 +55,11 @@ class FlowLimits:
 
     max_in_flight: int = 64
     slow_reader_timeout_s: float = 10.0
-    receive_buffer_bytes: int = 16384  # [B] the connection's kernel receive buffer (SO_RCVBUF)
+    #: [B] the connection's kernel receive buffer (SO_RCVBUF); much smaller ones make Linux
+    #: drop the segments of a pipelining client (its throughput then collapses)
+    receive_buffer_bytes: int = 65536
     send_buffer_bytes: int = 65536  # [B] the connection's kernel send buffer (SO_SNDBUF)
-    backlog_share: float = 0.5  # of its loop's time a connection's backlog may take
+    backlog_share: float = 0.25  # of its loop's time a connection's backlog may take
 
 
 class Outbox:
@@ -133,9 +135,10 @@ class Outbox:
 
 def bound_buffers(transport: Any | None, limits: FlowLimits) -> None:
     """Shrink the connection's kernel socket buffers. Receive: one socket read then carries at
-    most about ``receive_buffer_bytes`` [B] of frames (≈ 200 plain messages), so the server's
-    frame parser, which runs over a whole read without yielding, never works through a large
-    backlog in one go (a 256 KiB read of pipelined frames is thousands of them). Send: the
+    most about ``receive_buffer_bytes`` [B] of frames (a few hundred plain messages: the kernel
+    charges every small segment its own buffer), so the server's frame parser, which runs over
+    a whole read without yielding, never works through a large backlog in one go (a 256 KiB
+    read of pipelined frames is thousands of them). Send: the
     replies a client leaves unread fill ``send_buffer_bytes`` [B] of kernel memory (≈ 200
     replies) before the in-flight count sees them, instead of megabytes."""
     if transport is None:

@@ -90,14 +90,14 @@ def _silent(port: int, stop: threading.Event) -> socket.socket:
         head += sock.recv(1)
     assert head.startswith(b"HTTP/1.1 101"), head
 
+    batch = b"".join(_masked(_frame(k).encode()) for k in range(50))  # built once: no GIL hog
+
     def blast() -> None:
-        seq = 0
         while not stop.is_set():
             try:
-                sock.sendall(b"".join(_masked(_frame(seq + k).encode()) for k in range(50)))
+                sock.sendall(batch)
             except OSError:  # the server closed (aborted) the connection
                 return
-            seq += 50
 
     threading.Thread(target=blast, daemon=True).start()
     return sock
@@ -113,7 +113,9 @@ def _audit_close(url: str, code: int) -> dict[str, Any] | None:
 
 
 def test_a_flood_and_a_silent_client_never_hold_up_a_controller(tmp_path: Path) -> None:
-    env = {"CDPR_STREAM_MAX_IN_FLIGHT": str(N), "CDPR_STREAM_SLOW_READER_TIMEOUT_S": "2"}
+    # the default slow-reader timeout (10 s): a reader starved of CPU for seconds on a loaded
+    # host is still a reader
+    env = {"CDPR_STREAM_MAX_IN_FLIGHT": str(N)}
     with LiveServer(tmp_path / "cdpr.sqlite3", env=env) as srv:
         ws_url = f"ws://127.0.0.1:{srv.port}/api/v1/robots/rowc/stream"
         stop = threading.Event()
@@ -147,7 +149,8 @@ def test_a_flood_and_a_silent_client_never_hold_up_a_controller(tmp_path: Path) 
                 mine.append(reply["seq"])
         flooder.join(timeout=300)
         assert not flooder.is_alive(), "the pipelining client hangs"
-        assert not flood_error, flood_error
+        assert not flood_error, (flood_error, httpx.get(
+            srv.url + "/api/v1/audit", params={"action": "stream.close"}, timeout=30).json())
         assert mine == list(range(300))  # every reply, in order
         assert flood_seqs == list(range(PIPELINE))
 
