@@ -15,6 +15,7 @@ from api_schemas.paths import API_PREFIX, API_VERSION
 from api_schemas.stream import (
     CLOSE_INTERNAL_ERROR,
     CLOSE_POLICY,
+    CLOSE_SLOW_READER,
     CLOSE_UNKNOWN_ROBOT,
     SUBPROTOCOL_JSON,
     SUBPROTOCOL_MSGPACK,
@@ -45,6 +46,13 @@ CLOSE_CODES = {
     CLOSE_UNKNOWN_ROBOT: "refused: no robot with that id",
     CLOSE_INTERNAL_ERROR: "the server failed while opening the stream (logged)",
 }
+#: close codes of a running stream
+RUNNING_CLOSE_CODES = {
+    4401: "the token was revoked or rotated",
+    CLOSE_SLOW_READER: "slow reader: the client left the in-flight limit of replies "
+                       "(CDPR_STREAM_MAX_IN_FLIGHT, 64) unread for CDPR_STREAM_SLOW_READER_"
+                       "TIMEOUT_S (10 s)",
+}
 
 
 def _schemas(*models: type[BaseModel]) -> dict[str, Any]:
@@ -63,6 +71,7 @@ def stream_asyncapi(version: str = "0") -> dict[str, Any]:
     query = {"type": "object", "properties": {
         name: {**schema, "description": text} for name, (schema, text) in QUERY.items()}}
     close = "; ".join(f"{code}: {text}" for code, text in CLOSE_CODES.items())
+    running = "; ".join(f"{code}: {text}" for code, text in RUNNING_CLOSE_CODES.items())
     return {
         "asyncapi": "3.0.0",
         "info": {
@@ -74,6 +83,9 @@ def stream_asyncapi(version: str = "0") -> dict[str, Any]:
                 "with a `status` (error replies: the error code; solver failures and singular "
                 "or infeasible physics: the solver's status); a bad message never ends the "
                 f"stream. Refusals accept the websocket, then close it with a code: {close}. "
+                "Each connection may leave at most the in-flight limit of replies unread; then "
+                "the server stops reading it until the client reads (back-pressure to that "
+                f"client only). A running stream is closed with: {running}. "
                 f"Subprotocols: `{SUBPROTOCOL_JSON}` (JSON text frames), `{SUBPROTOCOL_MSGPACK}` "
                 "(msgpack binary frames, same field names). Authentication: the "
                 "`Authorization: Bearer` header, a `?ticket=`, or `?token=` as a fallback."),
@@ -116,4 +128,4 @@ def stream_asyncapi(version: str = "0") -> dict[str, Any]:
     }
 
 
-__all__ = ["CLOSE_CODES", "QUERY", "stream_asyncapi"]
+__all__ = ["CLOSE_CODES", "QUERY", "RUNNING_CLOSE_CODES", "stream_asyncapi"]

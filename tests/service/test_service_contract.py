@@ -260,7 +260,7 @@ def test_estimation_session_refuses_and_survives_extreme_samples(tmp_path: Path)
                    headers=auth)
         assert r.status_code == 422
         assert r.json()["error"]["field"] == "samples[1].tensions[0]"
-        ok = c.get(f"{API}/estimation/sessions/{sid}").json()
+        ok = c.get(f"{API}/estimation/sessions/{sid}", headers=auth).json()
         assert ok["samples"] == 1
         assert ok["skipped_samples"] == []
     # what an older version let in: poisoned rows in the database
@@ -270,7 +270,7 @@ def test_estimation_session_refuses_and_survives_extreme_samples(tmp_path: Path)
                         (sid, 3, json.dumps(good))])
         db.execute("UPDATE estimation_sessions SET samples = 4 WHERE id = ?", (sid,))
     with TestClient(create_app(settings), raise_server_exceptions=False) as c:  # a restart
-        r = c.get(f"{API}/estimation/sessions/{sid}")
+        r = c.get(f"{API}/estimation/sessions/{sid}", headers=auth)
         assert r.status_code == 200, r.text
         assert r.json()["skipped_samples"] == [1, 2]
         assert r.json()["estimate"]["status"] != "no_data"
