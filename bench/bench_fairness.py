@@ -15,7 +15,7 @@ for each stream endpoint â€” the main process (HTTP port) and the stream plane â
 * **flood here**: the same two clients while, on the same endpoint, one client pipelines 10,000
   frames at a time as fast as it can (and reads the replies), over and over, and another sends
   frames and never reads a reply (the slow reader, closed by the server with 4408; the
-  server's slow-reader timeout is set to a quarter of a phase here).
+  server's slow-reader timeout is set to half a phase here).
 
 Every client runs in its own process (no shared GIL with the measurement). Printed: the
 controller's round-trip p50 / p99 and the REST latency p50 / p99 of each phase, and the ratios
@@ -93,26 +93,34 @@ def rest(http_url: str, seconds: float, out: Any, rate_hz: float = 50.0) -> None
     out.put(("rest", lat))
 
 
-def flooder(ws_url: str, stop: Any, out: Any) -> None:
-    """Pipeline 10,000 frames at a time (a reader thread takes the replies), over and over."""
-    from websockets.sync.client import connect
+def _endpoint(ws_url: str) -> tuple[str, int, str]:
+    hostport, path = ws_url.removeprefix("ws://").split("/", 1)
+    host, port = hostport.rsplit(":", 1)
+    return host, int(port), "/" + path
 
-    frames = [_frame(i) for i in range(PIPELINE)]
+
+def flooder(ws_url: str, stop: Any, out: Any) -> None:
+    """Pipeline 10,000 frames at a time from one thread while another reads the replies (a
+    plain socket: the two directions share no lock), over and over."""
+    from cdpr_devtools import RawStream
+
+    frames = [_frame(i).encode() for i in range(PIPELINE)]
     answered = 0
     t0 = time.perf_counter()
     while not stop.is_set():
-        with connect(ws_url, max_size=None, compression=None) as ws:
-            def read() -> None:
-                nonlocal answered
-                for _ in range(PIPELINE):
-                    ws.recv(timeout=60)
-                    answered += 1
+        raw = RawStream(*_endpoint(ws_url), timeout=120)
 
-            reader = threading.Thread(target=read)
-            reader.start()
-            for f in frames:
-                ws.send(f)
-            reader.join()
+        def send_all(s: RawStream = raw) -> None:
+            for k in range(0, PIPELINE, 100):
+                s.send(frames[k:k + 100])
+
+        sender = threading.Thread(target=send_all)
+        sender.start()
+        for _ in range(PIPELINE):
+            raw.recv()
+            answered += 1
+        sender.join()
+        raw.close()
     out.put(("flood", answered / (time.perf_counter() - t0)))
 
 
@@ -120,22 +128,28 @@ def silent(ws_url: str, stop: Any, out: Any) -> None:
     """Send frames and never read a reply; the frames sent before the server dropped the
     connection (None: still open at the end). It cannot see the close code (that frame waits
     behind the unread replies): the server's audit trail has it."""
-    from websockets.sync.client import connect
+    from cdpr_devtools import RawStream
 
-    dropped = None
-    with connect(ws_url, max_size=None, compression=None) as ws:
-        ws.socket.settimeout(0.2)  # sends block once the server stops reading
-        seq = 0
-        while not stop.is_set():
+    raw = RawStream(*_endpoint(ws_url), receive_buffer=4096)
+    raw.sock.settimeout(None)  # sends block once the server stops reading (whole frames only)
+    batch = [_frame(k).encode() for k in range(50)]
+    sent = [0]
+    dropped: list[int] = []
+
+    def blast() -> None:
+        while True:
             try:
-                ws.send(_frame(seq))
-                seq += 1
-            except TimeoutError:
-                time.sleep(0.05)
-            except Exception:  # reset: the server closed and aborted the connection
-                dropped = seq
-                break
-    out.put(("silent", dropped))
+                raw.send(batch)
+            except OSError:  # reset: the server closed and aborted the connection
+                dropped.append(sent[0])
+                return
+            sent[0] += len(batch)
+
+    threading.Thread(target=blast, daemon=True).start()
+    while not stop.is_set() and not dropped:
+        time.sleep(0.05)
+    raw.sock.close()
+    out.put(("silent", dropped[0] if dropped else None))
 
 
 def pct(xs: list[float], q: float) -> float:
@@ -177,7 +191,7 @@ def main() -> int:
     args = ap.parse_args()
     env = {"CDPR_STREAM_PORT": "0", "CDPR_LOG_LEVEL": "error",
            # the silent client is closed within a phase
-           "CDPR_STREAM_SLOW_READER_TIMEOUT_S": str(max(1.0, args.seconds / 4))}
+           "CDPR_STREAM_SLOW_READER_TIMEOUT_S": str(max(1.0, args.seconds / 2))}
     with tempfile.TemporaryDirectory() as tmp, \
             LiveServer(Path(tmp) / "bench.sqlite3", env=env) as srv, \
             LiveServer(Path(tmp) / "elsewhere.sqlite3", env={"CDPR_LOG_LEVEL": "error"}) as other:

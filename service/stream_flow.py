@@ -26,8 +26,8 @@ Every connection gets a bounded share of its event loop (the HTTP app's or the s
   cycle and reads its reply never has a backlog and pays nothing for this.
 
 The transport is reached through the uvicorn protocol behind the ASGI ``receive`` callable
-(:func:`protocol_of`); under another server (the in-process test client) there is no transport:
-the reader then yields after every frame and the limit is the server's own back-pressure.
+(:func:`protocol_of`); under another server (the in-process test client) there is no transport
+to measure: the reader then leaves flow control to that server.
 """
 
 from __future__ import annotations
@@ -186,10 +186,10 @@ def protocol_of(receive: Any) -> Any | None:
 
 
 def backlog(proto: Any | None) -> bool:
-    """True when frames of this connection already wait to be answered (or, without a
-    protocol, always: yield to be safe)."""
+    """True when frames of this connection already wait to be answered (False without a
+    protocol: nothing to measure)."""
     if proto is None:
-        return True
+        return False
     queue = proto.queue
     return bool(queue.qsize()) if isinstance(queue, asyncio.Queue) else True
 

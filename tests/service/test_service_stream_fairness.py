@@ -9,10 +9,7 @@ accounting of the replies a transport holds. Tests check function; timeouts are 
 
 from __future__ import annotations
 
-import base64
 import json
-import os
-import socket
 import threading
 import time
 from pathlib import Path
@@ -22,7 +19,7 @@ import httpx
 from websockets.sync.client import connect
 
 from api_schemas.stream import CLOSE_SLOW_READER
-from cdpr_devtools import LiveServer
+from cdpr_devtools import LiveServer, RawStream
 from service.stream_flow import Outbox
 from tests.service.conftest import ROWC_POSE
 
@@ -69,38 +66,23 @@ def _frame(seq: int) -> str:
     return json.dumps({"seq": seq, "pose": ROWC_POSE})
 
 
-def _masked(payload: bytes) -> bytes:
-    """One masked client text frame (RFC 6455 §5.2), payload < 64 KiB."""
-    mask = os.urandom(4)
-    n = len(payload)
-    head = bytes([0x81, 0x80 | n]) if n < 126 else bytes([0x81, 0xFE, n >> 8, n & 0xFF])
-    return head + mask + bytes(b ^ mask[i % 4] for i, b in enumerate(payload))
+PATH = "/api/v1/robots/rowc/stream"
 
 
-def _silent(port: int, stop: threading.Event) -> socket.socket:
-    """A stream client that sends frames and never reads: a raw socket, handshake by hand."""
-    sock = socket.create_connection(("127.0.0.1", port), timeout=30)
-    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)  # fills fast: it never reads
-    key = base64.b64encode(os.urandom(16)).decode()
-    sock.sendall((f"GET /api/v1/robots/rowc/stream HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n"
-                  "Upgrade: websocket\r\nConnection: Upgrade\r\n"
-                  f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n").encode())
-    head = b""
-    while b"\r\n\r\n" not in head:
-        head += sock.recv(1)
-    assert head.startswith(b"HTTP/1.1 101"), head
-
-    batch = b"".join(_masked(_frame(k).encode()) for k in range(50))  # built once: no GIL hog
+def _silent(port: int, stop: threading.Event) -> RawStream:
+    """A stream client that sends frames and never reads."""
+    raw = RawStream("127.0.0.1", port, PATH, receive_buffer=4096)  # fills fast: never read
+    batch = [_frame(k).encode() for k in range(50)]
 
     def blast() -> None:
         while not stop.is_set():
             try:
-                sock.sendall(batch)
+                raw.send(batch)
             except OSError:  # the server closed (aborted) the connection
                 return
 
     threading.Thread(target=blast, daemon=True).start()
-    return sock
+    return raw
 
 
 def _audit_close(url: str, code: int) -> dict[str, Any] | None:
@@ -124,17 +106,22 @@ def test_a_flood_and_a_silent_client_never_hold_up_a_controller(tmp_path: Path) 
         flood_error: list[BaseException] = []
 
         def flood() -> None:
+            """Pipeline 10,000 frames from one thread, read the replies in this one (a plain
+            socket: the two directions share no lock)."""
             try:
-                with connect(ws_url, max_size=None, compression=None) as ws:
-                    def send_all() -> None:
-                        for i in range(PIPELINE):
-                            ws.send(_frame(i))
+                raw = RawStream("127.0.0.1", srv.port, PATH, timeout=120)
+                frames = [_frame(i).encode() for i in range(PIPELINE)]
 
-                    sender = threading.Thread(target=send_all)
-                    sender.start()
-                    for _ in range(PIPELINE):
-                        flood_seqs.append(json.loads(ws.recv(timeout=120))["seq"])
-                    sender.join()
+                def send_all() -> None:
+                    for k in range(0, PIPELINE, 100):
+                        raw.send(frames[k:k + 100])
+
+                sender = threading.Thread(target=send_all)
+                sender.start()
+                for _ in range(PIPELINE):
+                    flood_seqs.append(json.loads(raw.recv())["seq"])
+                sender.join()
+                raw.close()
             except BaseException as exc:  # reported by the main thread
                 flood_error.append(exc)
 
@@ -160,7 +147,7 @@ def test_a_flood_and_a_silent_client_never_hold_up_a_controller(tmp_path: Path) 
             time.sleep(0.2)
             closed = _audit_close(srv.url, CLOSE_SLOW_READER)
         stop.set()
-        silent.close()
+        silent.sock.close()
         assert closed is not None, "the client that never reads was not closed"
         assert closed["detail"]["reason"] == "slow reader"
         assert closed["detail"]["held_peak"] == N  # never more unread replies than the limit
