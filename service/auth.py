@@ -5,7 +5,8 @@ each request under ``/api/v1``: look up the route's rule (service/scopes.py), id
 caller from the ``Authorization: Bearer`` header (service/tokens.py), refuse with 401 (no or bad
 credentials) or 403 (``insufficient_scope``) before any work, apply the per-caller limits of
 expensive routes (429 + ``Retry-After``, service/limits.py), record audited routes with the
-caller's name and the answer's status (service/audit.py), and leave the identity in the request
+caller's name and the answer's status (service/audit.py: committed before the answer's first
+byte is sent, so no change is acknowledged off the record), and leave the identity in the request
 state (``request.state.cdpr_identity``, :func:`caller_of`) for the routes (job ownership, the
 per-caller job queue).
 

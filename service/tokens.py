@@ -7,6 +7,11 @@ Verifying a token costs one scrypt (~20-50 ms); a verified token is remembered i
 SHA-256 of the full token) until the token table changes, so requests after the first pay a
 dict lookup.
 
+Guessing is throttled per client *address* (:meth:`TokenStore.verify`): an address with too
+many failures is refused without hashing for a while; failures per token id only weigh more
+against the guessing address and never refuse the right secret, so knowing a token's public id
+cannot lock its holder out.
+
 The configured ``CDPR_TOKEN`` keeps working: it is the ``admin`` identity named
 ``cdpr-token`` (compared in constant time, never stored).
 

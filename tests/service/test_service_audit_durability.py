@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import httpx
+import pytest
 from fastapi.testclient import TestClient
 
 from cdpr_devtools import LiveServer
@@ -108,3 +109,20 @@ def test_secrets_are_masked_in_every_audited_field(client: TestClient,
     assert "DELETE /tokens/***" in text  # the entries are there, masked
     for leaked in (secret, TOKEN, odd):
         assert leaked not in text
+
+
+def test_a_change_whose_audit_entry_cannot_be_written_is_not_acknowledged(
+        client: TestClient, auth: dict[str, str], monkeypatch: pytest.MonkeyPatch) -> None:
+    from service.auth import security_of
+
+    audit = security_of(client.app.state.cdpr).audit  # type: ignore[attr-defined]
+
+    def broken(*args: object, **kwargs: object) -> None:
+        raise sqlite3.OperationalError("disk I/O error")
+
+    monkeypatch.setattr(audit, "commit", broken)
+    r = client.post("/api/v1/tokens", json={"name": "never-acked", "scopes": ["read"]},
+                    headers=auth)
+    assert r.status_code == 500
+    assert r.json()["error"]["code"] == "internal_error"
+    assert "token" not in r.json()  # the secret of the unacknowledged change is not shown
