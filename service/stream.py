@@ -496,8 +496,10 @@ async def _pump(ws: WebSocket, access: StreamAccess,
                     await outbox.drained_below(limits.max_in_flight,
                                                limits.slow_reader_timeout_s):
                 return await _close_slow_reader(ws, outbox)
-            # frames wait: let every other connection have its turn (and keep to the share)
-            await share.turn(time.perf_counter() - t0, backlog(proto))
+            if backlog(proto):  # frames wait: every other connection first, and the share
+                await share.turn(time.perf_counter() - t0, True)
+            else:
+                share.idle()
     finally:
         if outbox.peak:
             access.held_peak = max(access.held_peak, outbox.peak)

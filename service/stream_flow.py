@@ -163,6 +163,10 @@ class Share:
         self._factor = (1.0 - share) / share
         self._debt = 0.0
 
+    def idle(self) -> None:
+        """No frame waits: the backlog is over, its debt forgiven."""
+        self._debt = 0.0
+
     async def turn(self, cost_s: float, more: bool) -> None:
         """After a frame that took ``cost_s`` [s]; ``more``: frames wait."""
         if not more:
