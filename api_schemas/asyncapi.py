@@ -28,6 +28,7 @@ from api_schemas.stream import (
     CLOSE_NORMAL,
     CLOSE_POLICY,
     CLOSE_REVOKED,
+    CLOSE_SLOW_READER,
     CLOSE_UNKNOWN_ROBOT,
     ERROR_STATUSES,
     REPLY_STATUSES,
@@ -73,6 +74,9 @@ CLOSE_CODES = {
     CLOSE_INTERNAL_ERROR: "the server failed while opening the stream (logged)",
     CLOSE_REVOKED: "the stream's token was revoked or rotated (closed before the next reply)",
     CLOSE_UNKNOWN_ROBOT: "refused at open: no robot with that id (or no such pinned version)",
+    CLOSE_SLOW_READER: "slow reader: the client left the in-flight limit of replies "
+                       "(CDPR_STREAM_MAX_IN_FLIGHT, 64) unread for "
+                       "CDPR_STREAM_SLOW_READER_TIMEOUT_S (10 s)",
 }
 #: payload field -> its closed set, per message schema
 ENUMS: dict[str, dict[str, tuple[str, ...]]] = {
@@ -174,7 +178,9 @@ def stream_asyncapi(version: str = "0") -> dict[str, Any]:
                 "`status`: the solver's status for physics (infeasible, singular, …) and "
                 "solver failures (`solver_error`), the error code for an error reply; a bad "
                 "message never ends the stream. Refusals accept the websocket, then close it "
-                "with a code (schema `CloseCode`). Encodings: subprotocol "
+                "with a code (schema `CloseCode`). Each connection may leave at most the "
+                "in-flight limit of replies unread; then the server stops reading it until the "
+                "client reads (back-pressure to that client only). Encodings: subprotocol "
                 f"`{SUBPROTOCOL_JSON}` (JSON text frames, `application/json`) or "
                 f"`{SUBPROTOCOL_MSGPACK}` (msgpack binary frames, `application/msgpack`), "
                 "same field names; without a subprotocol, `?encoding=`. Authentication: the "

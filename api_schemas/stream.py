@@ -30,6 +30,9 @@ CLOSE_INTERNAL_ERROR = 1011  # the server failed while opening the stream (logge
 #: close codes of an open stream
 CLOSE_NORMAL = 1000  # the client closed the stream
 CLOSE_REVOKED = 4401  # the stream's token was revoked or rotated: closed before the next reply
+#: close code of a running stream whose client left its replies unread: it held the
+#: per-connection in-flight limit of unread replies for the slow-reader timeout
+CLOSE_SLOW_READER = 4408
 SUBPROTOCOL_JSON = "cdpr.v1.json"
 SUBPROTOCOL_MSGPACK = "cdpr.v1.msgpack"
 Encoding = Literal["json", "msgpack"]
