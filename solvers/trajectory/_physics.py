@@ -99,15 +99,15 @@ def _polygon_chunk(t_p: Array, Nb: Array, lo: Array, hi: Array, tol: float
     valid = slack >= -tol
     count = valid.sum(axis=1)
     feasible = count > 0
-    # keep (at most) 2m valid corners per sample, then the area centroid of the polygon
-    keep = min(2 * m, lam.shape[1])
+    # the valid corners first (every one of them: a vertex where several bound lines meet is
+    # found once per pair, so the count can exceed the 2m edges), then the area centroid
+    keep = max(1, int(count.max())) if count.size else 1
     sel = np.argsort(~valid, axis=1, kind="stable")[:, :keep]
     lam = np.take_along_axis(lam, sel[..., None], axis=1)
     valid = np.take_along_axis(valid, sel, axis=1)
-    count = np.minimum(count, keep)
     w = valid.astype(float)
     cnt = np.maximum(count, 1)[:, None]
-    mean = (lam * w[..., None]).sum(axis=1) / cnt
+    mean = (lam * w[..., None]).sum(axis=1) / cnt  # inside the (convex) polygon
     ang = np.arctan2(lam[..., 1] - mean[:, 1:2], lam[..., 0] - mean[:, 0:1])
     ang = np.where(valid, ang, np.inf)
     order = np.argsort(ang, axis=1)
@@ -117,13 +117,18 @@ def _polygon_chunk(t_p: Array, Nb: Array, lo: Array, hi: Array, tol: float
     j = np.arange(P)[None, :]
     nxt = np.where(j + 1 < count[:, None], j + 1, 0)
     ln = np.take_along_axis(ls, nxt[..., None], axis=1)
-    x0, y0, x1, y1 = ls[..., 0] - mean[:, :1], ls[..., 1] - mean[:, 1:], \
-        ln[..., 0] - mean[:, :1], ln[..., 1] - mean[:, 1:]
-    cross = np.where(vs, x0 * y1 - x1 * y0, 0.0)
+    x0 = np.where(vs, ls[..., 0] - mean[:, :1], 0.0)
+    y0 = np.where(vs, ls[..., 1] - mean[:, 1:], 0.0)
+    x1 = np.where(vs, ln[..., 0] - mean[:, :1], 0.0)
+    y1 = np.where(vs, ln[..., 1] - mean[:, 1:], 0.0)
+    cross = x0 * y1 - x1 * y0
     area = 0.5 * cross.sum(axis=1)
     cx = ((x0 + x1) * cross).sum(axis=1)
     cy = ((y0 + y1) * cross).sum(axis=1)
-    big = np.abs(area) > 1e-9 * np.maximum(1.0, (np.abs(x0) + np.abs(y0)).max(axis=1)) ** 2
+    # a polygon of (numerically) zero area is a segment or a point: the mean of its corners;
+    # the size is taken over the valid corners only (invalid ones may lie arbitrarily far)
+    size = (np.abs(x0) + np.abs(y0)).max(axis=1)
+    big = np.abs(area) > 1e-9 * np.maximum(1.0, size) ** 2
     safe = np.where(big, area, 1.0)
     centre = mean + np.where(big[:, None], np.stack([cx, cy], axis=1) / (6.0 * safe[:, None]),
                              0.0)
