@@ -108,6 +108,10 @@ class CalibrationDataIn(WireModel):
     initial_lengths_guess: Lengths = Field(description="l_0 guess (m,) [m]")
     exit_points_guess: Annotated[list[Point3], Field(max_length=MAX_CABLES)] | None = None
     tensions: Annotated[list[Tensions], Field(max_length=1000)] | None = None
+    encoder_noise: float = Field(
+        default=0.0, ge=0, le=0.1, description="std of the i.i.d. encoder noise on "
+        "delta_lengths [m]; the stopping rules and the converged verdict scale with it "
+        "(0: exact data, residual floor 1e-9 m)")
 
 
 class CalibrationSimulation(WireModel):
@@ -143,6 +147,11 @@ class CalibrationOut(BaseModel):
     solve_time: float
     condition_number: float | None
     poorly_determined: list[str]
+    encoder_noise: float = Field(default=0.0, description="the stated encoder noise std [m]")
+    residual_std: float | None = Field(
+        default=None, description="noise std the length residuals imply, sqrt(Σr²/ν) [m]")
+    noise_limit: float | None = Field(
+        default=None, description="largest residual_std for 'converged' [m]")
     errors: dict[str, Any] | None = Field(
         default=None, description="simulated experiments: max |ΔA|, |Δl_0|, |ΔX| [m]")
 

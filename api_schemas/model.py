@@ -69,7 +69,17 @@ class ActiveModelOut(BaseModel):
 
 
 class ApplyCalibrationRequest(WireModel):
-    force: bool = Field(default=False, description="apply even if the checks refuse")
+    """Each override names the one check it lifts; no override lifts a non-finite result."""
+
+    allow_not_converged: bool = Field(
+        default=False, description="apply a calibration whose status is 'stationary' (residual "
+        "above what its encoder noise explains) or 'max_iterations'")
+    allow_poorly_determined: bool = Field(
+        default=False, description="apply although some exit-point coordinates are poorly "
+        "determined (identifiability report)")
+    allow_version_change: bool = Field(
+        default=False, description="apply although the robot has a newer version than the one "
+        "calibrated")
     reason: str = Field(default="", max_length=500)
 
 

@@ -212,11 +212,15 @@ class _Api:
                           {"to_version": to_version, "reason": reason}, idempotent=False)
 
     @staticmethod
-    def apply_calibration(robot_id: str, calibration_id: str, force: bool,
+    def apply_calibration(robot_id: str, calibration_id: str, allow_not_converged: bool,
+                          allow_poorly_determined: bool, allow_version_change: bool,
                           reason: str) -> _Req[ApplyCalibrationResponse]:
         return _Api.typed(robot_id, f"calibrations/{calibration_id}/apply",
                           ApplyCalibrationRequest, ApplyCalibrationResponse, None,
-                          {"force": force, "reason": reason}, idempotent=False)
+                          {"allow_not_converged": allow_not_converged,
+                           "allow_poorly_determined": allow_poorly_determined,
+                           "allow_version_change": allow_version_change, "reason": reason},
+                          idempotent=False)
 
     @staticmethod
     def rollback(robot_id: str, to_version: int, reason: str) -> _Req[RobotDetail]:
@@ -577,10 +581,18 @@ class Client(_Base):
     def rollback_payload(self, robot_id: str, to_version: int, reason: str = "") -> PayloadOut:
         return self._call(_Api.rollback_payload(robot_id, to_version, reason))
 
-    def apply_calibration(self, robot_id: str, calibration_id: str, *, force: bool = False,
+    def apply_calibration(self, robot_id: str, calibration_id: str, *,
+                          allow_not_converged: bool = False,
+                          allow_poorly_determined: bool = False,
+                          allow_version_change: bool = False,
                           reason: str = "") -> ApplyCalibrationResponse:
-        """The next robot version with a stored calibration's exit points (and the diff)."""
-        return self._call(_Api.apply_calibration(robot_id, calibration_id, force, reason))
+        """The next robot version with a stored calibration's exit points (and the diff).
+
+        Each ``allow_*`` lifts one named check (status not converged, exit-point coordinates
+        poorly determined, robot changed since the calibration); none lifts a failed one."""
+        return self._call(_Api.apply_calibration(robot_id, calibration_id, allow_not_converged,
+                                                 allow_poorly_determined, allow_version_change,
+                                                 reason))
 
     def rollback(self, robot_id: str, to_version: int, reason: str = "") -> RobotDetail:
         return self._call(_Api.rollback(robot_id, to_version, reason))
@@ -872,8 +884,14 @@ class AsyncClient(_Base):
         return await self._call(_Api.rollback_payload(robot_id, to_version, reason))
 
     async def apply_calibration(self, robot_id: str, calibration_id: str, *,
-                                force: bool = False, reason: str = "") -> ApplyCalibrationResponse:
-        return await self._call(_Api.apply_calibration(robot_id, calibration_id, force, reason))
+                                allow_not_converged: bool = False,
+                                allow_poorly_determined: bool = False,
+                                allow_version_change: bool = False,
+                                reason: str = "") -> ApplyCalibrationResponse:
+        """As :meth:`Client.apply_calibration`."""
+        return await self._call(_Api.apply_calibration(
+            robot_id, calibration_id, allow_not_converged, allow_poorly_determined,
+            allow_version_change, reason))
 
     async def rollback(self, robot_id: str, to_version: int, reason: str = "") -> RobotDetail:
         return await self._call(_Api.rollback(robot_id, to_version, reason))

@@ -14,6 +14,8 @@
     cdpr estop ROBOT --pose ... --twist ... [--strategy window --window 0.5]
     cdpr estimate ROBOT --samples samples.json     ({"poses": [...], "tensions": [...]})
     cdpr calibrate ROBOT (--simulate M1 | --data data.json) [--calibration-model M1]
+                   [--encoder-noise σ] [--apply [--allow-not-converged]
+                   [--allow-poorly-determined] [--allow-version-change]]
     cdpr bench [--seconds 5] [--encoding msgpack]
     cdpr solve problem.json [--method M] [--nu ν]   (raw W, wrench, bounds: service/cli_solve.py)
     cdpr tokens (create NAME --scope S ... | list | rotate NAME | revoke NAME)   [--db PATH]
@@ -252,13 +254,20 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     body: dict[str, Any] = {"model": args.model, "multistart": args.multistart}
     if args.simulate:
         body["simulate"] = {"data_model": args.simulate}
+        if args.encoder_noise is not None:
+            body["simulate"]["encoder_noise"] = args.encoder_noise
     else:
         body["data"] = json.loads(Path(args.data).read_text(encoding="utf-8"))
+        if args.encoder_noise is not None:
+            body["data"]["encoder_noise"] = args.encoder_noise
     with _client(args) as c:
         job = c.submit_calibration(args.robot, **body)
         _print(c.wait_job(job.id, _progress, poll=0.2).result)
         if args.apply:
-            apply_after_calibration(c, args.robot, job.id, args.force, _print)
+            apply_after_calibration(c, args.robot, job.id, _print,
+                                    allow_not_converged=args.allow_not_converged,
+                                    allow_poorly_determined=args.allow_poorly_determined,
+                                    allow_version_change=args.allow_version_change)
     return 0
 
 
@@ -393,7 +402,14 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--multistart", type=int, default=1)
     q.add_argument("--apply", action="store_true",
                    help="apply the result as the next robot version (service/cli_model.py)")
-    q.add_argument("--force", action="store_true", help="--apply even if the checks refuse")
+    q.add_argument("--encoder-noise", dest="encoder_noise", type=float, default=None,
+                   help="std of the encoder noise on the data's Δl [m] (the verdict uses it)")
+    q.add_argument("--allow-not-converged", action="store_true",
+                   help="--apply a stationary / max_iterations result")
+    q.add_argument("--allow-poorly-determined", action="store_true",
+                   help="--apply although exit-point coordinates are poorly determined")
+    q.add_argument("--allow-version-change", action="store_true",
+                   help="--apply although the robot changed since the calibration")
 
     d = sub.add_parser("demo", help="closed-loop scenario against the server (or --local)")
     d.add_argument("--scenario", default="rowc_jet", choices=["rowc_jet", "romp_pc2", "estop"])

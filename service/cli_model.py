@@ -7,7 +7,8 @@
     cdpr payload ROBOT set --mass M [--com x y z] [--reason R]
     cdpr payload ROBOT set --estimate-mass M --estimate-com x y z [--reason R]
     cdpr payload ROBOT rollback N [--reason R]
-    cdpr calibrate ROBOT … --apply [--force]          (service/cli.py) apply the result
+    cdpr calibrate ROBOT … --apply [--allow-not-converged] [--allow-poorly-determined]
+        [--allow-version-change]                      (service/cli.py) apply the result
 
 The commands use the ``cdpr`` client of service/cli.py (``--url``/``--token`` or ``--local``),
 handed in by :func:`add_parsers` so this module does not import the CLI module back.
@@ -83,12 +84,17 @@ def cmd_payload(args: argparse.Namespace, client: ClientFactory, show: Printer) 
     return 0
 
 
-def apply_after_calibration(c: Client, robot_id: str, job_id: str, force: bool,
-                            show: Printer) -> None:
-    """``cdpr calibrate … --apply``: apply the calibration the job stored."""
+def apply_after_calibration(c: Client, robot_id: str, job_id: str, show: Printer, *,
+                            allow_not_converged: bool = False,
+                            allow_poorly_determined: bool = False,
+                            allow_version_change: bool = False) -> None:
+    """``cdpr calibrate … --apply``: apply the calibration the job stored (each ``allow_*``
+    lifts one named check of the service)."""
     for cal in c.calibrations(robot_id).calibrations:
         if cal.job_id == job_id:
-            show(c.apply_calibration(robot_id, cal.id, force=force,
+            show(c.apply_calibration(robot_id, cal.id, allow_not_converged=allow_not_converged,
+                                     allow_poorly_determined=allow_poorly_determined,
+                                     allow_version_change=allow_version_change,
                                      reason=f"cdpr calibrate --apply (job {job_id})"))
             return
     raise ValueError(f"the calibration of job {job_id} was not stored")

@@ -216,6 +216,8 @@ def calibration_out(res: Any, errors: dict[str, Any] | None = None) -> dict[str,
         residual_rms=_fin(res.residual_rms), iterations=int(res.iterations),
         solve_time=float(res.solve_time), condition_number=_fin(ident.condition_number),
         poorly_determined=list(ident.poorly_determined), errors=errors,
+        encoder_noise=float(res.encoder_noise), residual_std=_fin(res.residual_std),
+        noise_limit=_fin(res.noise_limit),
     ).model_dump(mode="json")
 
 
@@ -246,5 +248,5 @@ def calibration_job(payload: dict[str, Any], reporter: Reporter) -> dict[str, An
         tensions=None if d.tensions is None else np.asarray(d.tensions, dtype=float))
     res = calibrate(payload["robot"], data, req.model, multistart=req.multistart,
                     equilibrium=req.equilibrium, known_orientations=req.known_orientations,
-                    seed=req.seed)
+                    seed=req.seed, encoder_noise=d.encoder_noise)
     return calibration_out(res)

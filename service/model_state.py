@@ -71,7 +71,8 @@ def _is_number(value: object) -> TypeGuard[int | float]:
 
 
 class CalibrationRefused(RegistryError):
-    """The calibration cannot be applied as it is (422; ``force`` overrides)."""
+    """The calibration cannot be applied as it is (422; ``field`` names the override that
+    lifts the check, if any)."""
 
 
 class PayloadRefused(RegistryError):
@@ -253,35 +254,53 @@ class ModelState:
 
     # -- robot versions ----------------------------------------------------------------------
     def apply_calibration(self, robot_id: str, calibration: dict[str, Any],
-                          calibration_id: str, calibrated_version: int, *, force: bool,
+                          calibration_id: str, calibrated_version: int, *,
+                          allow_not_converged: bool = False,
+                          allow_poorly_determined: bool = False,
+                          allow_version_change: bool = False,
                           provenance: dict[str, Any]) -> tuple[RobotRecord, list[dict[str, Any]]]:
         """The next robot version with the calibration's exit points; returns it and the diff.
 
-        Refused (CalibrationRefused, 422) unless ``force`` when the calibration did not
-        converge or identified exit-point coordinates poorly, and (VersionConflict, 409) when
-        the robot has a newer version than the one calibrated."""
+        Each check has its own override, named in the refusal (``field``):
+        status 'stationary' / 'max_iterations' -> CalibrationRefused (422) unless
+        ``allow_not_converged``; poorly determined exit-point coordinates -> 422 unless
+        ``allow_poorly_determined``; the robot has a newer version than the one calibrated ->
+        VersionConflict (409) unless ``allow_version_change``. A failed calibration or
+        non-finite exit points are refused whatever is allowed. The provenance lists the
+        overrides that lifted a refusal (``overrides``)."""
         current = self.registry.get(robot_id)
-        reasons: list[str] = []
-        if calibration.get("status") != "converged":
-            reasons.append(f"the calibration did not converge (status "
-                           f"'{calibration.get('status')}')")
+        status = calibration.get("status")
+        exits = np.asarray(calibration["exit_points"], dtype=float)
+        if status == "failed" or exits.shape != (current.robot.m, 3) \
+                or not np.all(np.isfinite(exits)):
+            raise CalibrationRefused(f"the calibration failed or its exit points are not "
+                                     f"({current.robot.m}, 3) finite values", "calibration_id")
+        used: list[str] = []
+        if status != "converged":
+            if not allow_not_converged:
+                raise CalibrationRefused(
+                    f"the calibration did not converge (status '{status}'; residual std "
+                    f"{calibration.get('residual_std')} m for a stated encoder noise of "
+                    f"{calibration.get('encoder_noise')} m); allow_not_converged=true applies "
+                    "it anyway", "allow_not_converged")
+            used.append("allow_not_converged")
         poor = [p for p in calibration.get("poorly_determined", [])
                 if str(p).startswith(_EXIT_POINT_PARAMETER)]
         if poor:
-            reasons.append(f"exit-point coordinates poorly determined: {', '.join(poor[:12])}"
-                           + (" …" if len(poor) > 12 else ""))
-        if reasons and not force:
-            raise CalibrationRefused("; ".join(reasons) + " (give force=true to apply anyway)",
-                                     "force")
-        if current.version != calibrated_version and not force:
-            raise VersionConflict(
-                f"the calibration ran on version {calibrated_version}; robot '{robot_id}' is "
-                f"at version {current.version} (give force=true to apply anyway)",
-                "calibration_id")
-        exits = np.asarray(calibration["exit_points"], dtype=float)
-        if exits.shape != (current.robot.m, 3) or not np.all(np.isfinite(exits)):
-            raise CalibrationRefused(f"the calibration's exit points are not ({current.robot.m}, "
-                                     "3) finite values", "calibration_id")
+            if not allow_poorly_determined:
+                raise CalibrationRefused(
+                    f"exit-point coordinates poorly determined: {', '.join(poor[:12])}"
+                    + (" …" if len(poor) > 12 else "")
+                    + "; allow_poorly_determined=true applies it anyway",
+                    "allow_poorly_determined")
+            used.append("allow_poorly_determined")
+        if current.version != calibrated_version:
+            if not allow_version_change:
+                raise VersionConflict(
+                    f"the calibration ran on version {calibrated_version}; robot '{robot_id}' "
+                    f"is at version {current.version} (allow_version_change=true applies it "
+                    "anyway)", "allow_version_change")
+            used.append("allow_version_change")
         definition = copy.deepcopy(current.definition)
         for cable, point in zip(definition["cables"], exits.tolist()):
             cable["exit_point"] = [float(v) for v in point]
@@ -290,9 +309,10 @@ class ModelState:
                     residual_rms=calibration.get("residual_rms"),
                     residual_max=calibration.get("residual_max"),
                     condition_number=calibration.get("condition_number"),
+                    encoder_noise=calibration.get("encoder_noise"),
+                    residual_std=calibration.get("residual_std"),
                     identifiability="ok" if not poor else "poorly determined: " + ", ".join(poor),
-                    forced=bool(force and (reasons or current.version != calibrated_version)),
-                    refusal_overridden="; ".join(reasons) or None)
+                    overrides=used)
         new = self.registry.update(robot_id, definition, current.version, prov)
         self.invalidate(robot_id)
         return new, definition_diff(current.definition, new.definition)

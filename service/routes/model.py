@@ -106,8 +106,10 @@ def apply_calibration(robot_id: RobotId, calibration_id: Annotated[str, Path(max
                         "calibration_id")
     row = rows[0]
     new, changes = state.models.apply_calibration(
-        robot_id, row.result, row.id, row.robot_version, force=body.force,
-        provenance=_who(caller, body.reason))
+        robot_id, row.result, row.id, row.robot_version,
+        allow_not_converged=body.allow_not_converged,
+        allow_poorly_determined=body.allow_poorly_determined,
+        allow_version_change=body.allow_version_change, provenance=_who(caller, body.reason))
     return ApplyCalibrationResponse(robot=detail(new),
                                     changes=[VersionChange.model_validate(c) for c in changes])
 

@@ -26,6 +26,22 @@ all six. The fixed coordinates keep the values of ``data.exit_points_guess``.
 Solver: Levenberg–Marquardt on the CasADi residual and its exact sparse Jacobian (one Function
 built per robot, model, pose count and fixed set); the identifiability report is the SVD of the
 Jacobian at the solution.
+
+Noise (the stopping rules and the verdict know it). ``encoder_noise`` σ [m] is the std of the
+i.i.d. encoder noise on Δl (pose 1 is the reference, Δl_i1 = 0 exactly). At the least-squares
+optimum the length residuals then carry Σ r² ≈ σ² ν with ν = N − rank(J) degrees of freedom
+(N = n m length rows; the m rows of pose 1 are fitted exactly by l_0, the (n − 1) m noisy rows by
+the rank(J) − m remaining directions), Σ r²/σ² ~ χ²(ν). Hence:
+
+- LM stops (converged) when an iteration can no longer lower the cost by more than
+  ``noise_ftol`` · σ² ν (default 1e-9): the rest is far below what the noise can resolve; the
+  absolute rules (xtol, gtol, ftol) still stop noise-free problems.
+- ``residual_std`` = sqrt(Σ r²/ν) is the noise std the residual implies, and the verdict is
+  CONVERGED when the solver stopped and residual_std ≤ ``noise_limit`` = κ sqrt(σ² + τ²) with
+  κ = sqrt(1 + 4 sqrt(2/ν)) (the χ² mean plus four of its standard deviations) and
+  τ = ``residual_tolerance`` (1e-9 m, the floor of exact data); STATIONARY otherwise: the
+  residual is larger than the stated noise explains (model mismatch, a local minimum, or a
+  noise stated too low). Equilibrium rows (force sensors) do not enter this test.
 """
 
 from __future__ import annotations
@@ -76,8 +92,8 @@ _AXES = "xyz"
 class CalibrationStatus(enum.Enum):
     """Outcome of a self-calibration."""
 
-    CONVERGED = "converged"  # step/gradient tolerance met with a small residual
-    STATIONARY = "stationary"  # converged, but the residual is large (model mismatch or local min)
+    CONVERGED = "converged"  # stopped with the residual at the noise floor (module doc)
+    STATIONARY = "stationary"  # stopped, but the residual exceeds what the noise explains
     MAX_ITERATIONS = "max_iterations"
     FAILED = "failed"  # non-finite values
 
@@ -130,7 +146,10 @@ class CalibrationResult:
     status; cost = ‖F‖² [m²] (lsqnonlin's 'resnorm'); residual_max = ‖F‖_∞ [m];
     residual_rms [m]; iterations; evaluations; first_order_optimality ‖Jᵀ F‖_∞ [m];
     identifiability; mass / com when the equilibrium equations were used (else None);
-    model; fixed (coordinate names); solve_time [s]; restarts (costs of every start).
+    model; fixed (coordinate names); solve_time [s]; restarts (costs of every start);
+    encoder_noise σ [m] (as given); degrees_of_freedom ν = n m − rank(J); residual_std
+    sqrt(Σ r²/ν) over the length rows [m]; noise_limit: the largest residual_std for
+    CONVERGED [m] (module doc).
     """
 
     exit_points: Array
@@ -150,6 +169,10 @@ class CalibrationResult:
     restarts: tuple[float, ...] = field(default_factory=tuple)
     mass: float | None = None
     com: Array | None = None
+    encoder_noise: float = 0.0
+    degrees_of_freedom: int = 0
+    residual_std: float = 0.0
+    noise_limit: float = 0.0
 
 
 # ----------------------------------------------------------------------------------------------
@@ -302,7 +325,10 @@ def _levenberg_marquardt(
     xtol: float,
     gtol: float,
     ftol: float,
+    noise_cost: float = 0.0,
 ) -> _LMOutcome:
+    """LM from x0; stops on the absolute rules (xtol, gtol, ftol) or when the predicted or the
+    achieved cost decrease falls below ``noise_cost`` [m²] (the noise-scaled rule)."""
     step, cost_fun = _lm_functions(fun)
 
     def finish(x: Array, it: int, evals: int, converged: bool, failed: bool) -> _LMOutcome:
@@ -331,7 +357,7 @@ def _levenberg_marquardt(
             dx = np.asarray(out[0]).ravel()
             predicted, cost, gnorm = float(out[1]), float(out[2]), float(out[3])
         trace.append(cost)
-        if gnorm < gtol or cost < ftol:
+        if gnorm < gtol or cost < ftol or 0.0 <= predicted < noise_cost:
             return finish(x, it, evaluations, True, False)
         if not np.all(np.isfinite(dx)):
             mu *= nu
@@ -344,7 +370,8 @@ def _levenberg_marquardt(
         evaluations += 1
         rho = (cost - cost_new) / predicted if predicted > 0 and np.isfinite(cost_new) else -1.0
         if rho > 0:
-            step_small = float(np.abs(dx).max()) < xtol * (float(np.abs(x).max()) + xtol)
+            step_small = float(np.abs(dx).max()) < xtol * (float(np.abs(x).max()) + xtol) \
+                or cost - cost_new < noise_cost
             x = x_new
             mu *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
             mu = max(mu, 1e-20)
@@ -454,6 +481,8 @@ def calibrate(
     gtol: float = 1e-18,
     ftol: float = 1e-28,
     residual_tolerance: float = 1e-9,
+    encoder_noise: float = 0.0,
+    noise_ftol: float = 1e-9,
     rel_tol: float = 1e-8,
     std_threshold: float = 100.0,
     solver: str = "lm",
@@ -474,8 +503,10 @@ def calibrate(
         known_orientations: hold the pose orientations at data.pose_guesses (e.g. a levelled
             platform, inclinometer) instead of estimating them: removes 3n unknowns and the
             degeneracy of constant-orientation data sets (see the module docstring).
-        max_iterations, xtol, gtol, ftol: LM stopping rules; residual_tolerance [m]: largest
-            residual for CONVERGED (else STATIONARY).
+        max_iterations, xtol, gtol, ftol: LM's absolute stopping rules (noise-free data).
+        encoder_noise σ [m]: std of the i.i.d. noise on Δl; the verdict and the noise-scaled
+            stopping rule (``noise_ftol``) use it (module doc "Noise").
+        residual_tolerance τ [m]: the noise floor of exact data in the verdict.
         rel_tol: relative singular-value threshold of the identifiability report.
         solver: "lm" (Levenberg–Marquardt, unbounded, the default) or "ipopt" (CasADi nlpsol
             on ½‖F‖², exact Hessian, bounds: free exit-point coordinates within
@@ -492,6 +523,9 @@ def calibrate(
         raise UnsupportedError("this CasADi build has no IPOPT plugin", "solver")
     if not exit_point_bound > 0:
         raise InvalidInputError("must be > 0 [m]", "exit_point_bound")
+    sigma = float(encoder_noise)
+    if not (np.isfinite(sigma) and 0.0 <= sigma <= 1.0):
+        raise InvalidInputError("must be finite and in [0, 1] [m]", "encoder_noise")
     m, n = robot.m, dl.shape[0]
     fixed_idx = parse_fixed(fixed, m)
     n_min = minimum_poses(m, len(fixed_idx), 3 if known_orientations else 6)
@@ -528,6 +562,7 @@ def calibrate(
         parts.append(np.r_[mass0, mass0 * np.asarray(robot.platform.com)])
     x0 = np.concatenate(parts)
 
+    noise_cost = noise_ftol * sigma**2 * max(1, n * m - layout.size)
     rng = np.random.default_rng(seed)
     start = time.perf_counter()
     best: _LMOutcome | None = None
@@ -545,7 +580,7 @@ def calibrate(
             out = _ipopt(fun, xs, p, lbx, ubx, max_iterations=max_iterations, tol=ipopt_tol)
         else:
             out = _levenberg_marquardt(fun, xs, p, max_iterations=max_iterations, xtol=xtol,
-                                       gtol=gtol, ftol=ftol)
+                                       gtol=gtol, ftol=ftol, noise_cost=noise_cost)
         c = float(out.r @ out.r)
         costs.append(c)
         if best is None or c < float(best.r @ best.r) or (best.failed and not out.failed):
@@ -563,15 +598,16 @@ def calibrate(
     r = best.r
     length_r = r[: n * m]
     residual_max = float(np.abs(r).max())
+    report = identifiability(best.J, layout.names(), rel_tol=rel_tol, std_threshold=std_threshold)
+    dof, std, limit = noise_test(length_r, report.rank, sigma, residual_tolerance)
     if best.failed or not np.all(np.isfinite(x)):
         status = CalibrationStatus.FAILED
     elif not best.converged:
         status = CalibrationStatus.MAX_ITERATIONS
-    elif residual_max > residual_tolerance:
+    elif not std <= limit:
         status = CalibrationStatus.STATIONARY
     else:
         status = CalibrationStatus.CONVERGED
-    report = identifiability(best.J, layout.names(), rel_tol=rel_tol, std_threshold=std_threshold)
     mass = com = None
     if equilibrium:
         theta = x[layout.size - 4 :]
@@ -595,7 +631,21 @@ def calibrate(
         restarts=tuple(costs),
         mass=mass,
         com=com,
+        encoder_noise=sigma,
+        degrees_of_freedom=dof,
+        residual_std=std,
+        noise_limit=limit,
     )
+
+
+def noise_test(length_residuals: Array, rank: int, encoder_noise: float,
+               residual_tolerance: float) -> tuple[int, float, float]:
+    """(ν, residual_std [m], noise_limit [m]) of the verdict (module doc "Noise") for the
+    length residuals (N,) [m] at a solution whose Jacobian has ``rank``."""
+    dof = max(1, int(length_residuals.size) - int(rank))
+    std = float(np.sqrt(float(length_residuals @ length_residuals) / dof))
+    kappa = float(np.sqrt(1.0 + 4.0 * np.sqrt(2.0 / dof)))
+    return dof, std, kappa * float(np.hypot(encoder_noise, residual_tolerance))
 
 
 def identifiability(
@@ -647,5 +697,6 @@ __all__ = [
     "identifiability",
     "ipopt_available",
     "minimum_poses",
+    "noise_test",
     "parse_fixed",
 ]

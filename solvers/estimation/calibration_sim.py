@@ -242,14 +242,16 @@ def simulate_calibration_experiment(
     equilibrium: bool = False,
     known_orientations: bool = False,
 ) -> CalibrationReport:
-    """Generate data with ``data_model``, self-calibrate with ``solve_model``: Eq. 3.21 errors."""
+    """Generate data with ``data_model``, self-calibrate with ``solve_model`` (told the
+    simulated ``encoder_noise``): Eq. 3.21 errors."""
     rob = thesis_robot(float(dead_length))
     sim = simulate_calibration_data(
         data_model, seed=seed, robot=rob, mass=mass, encoder_noise=encoder_noise,
         tension_noise=tension_noise, fixed=fixed,
     )
     res = calibrate(rob, sim.data, solve_model, fixed=fixed, multistart=multistart,
-                    equilibrium=equilibrium, known_orientations=known_orientations, seed=seed)
+                    equilibrium=equilibrium, known_orientations=known_orientations, seed=seed,
+                    encoder_noise=encoder_noise)
     D_A = sim.true_exit_points - res.exit_points
     D_l = sim.true_initial_lengths - res.initial_lengths
     D_X = sim.true_poses - res.poses

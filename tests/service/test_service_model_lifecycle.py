@@ -40,17 +40,20 @@ def _wait(client: TestClient, job_id: str) -> dict[str, Any]:
                       poll=0.1)
 
 
-def _calibrate(client: TestClient, data: Any, known_orientations: bool) -> dict[str, Any]:
-    body = {"data": {"delta_lengths": data.delta_lengths.tolist(),
-                     "pose_guesses": data.pose_guesses.tolist(),
-                     "initial_lengths_guess": data.initial_lengths_guess.tolist(),
-                     "exit_points_guess": data.exit_points_guess.tolist()},
-            "model": "M1", "known_orientations": known_orientations}
-    r = client.post(f"/api/v1/robots/{ROBOT}/calibration/jobs", json=body, headers=AUTH)
+def _calibrate(client: TestClient, data: Any, known_orientations: bool,
+               encoder_noise: float | None = None, robot: str = ROBOT) -> dict[str, Any]:
+    body: dict[str, Any] = {"data": {"delta_lengths": data.delta_lengths.tolist(),
+                                     "pose_guesses": data.pose_guesses.tolist(),
+                                     "initial_lengths_guess": data.initial_lengths_guess.tolist(),
+                                     "exit_points_guess": data.exit_points_guess.tolist()},
+                            "model": "M1", "known_orientations": known_orientations}
+    if encoder_noise is not None:
+        body["data"]["encoder_noise"] = encoder_noise
+    r = client.post(f"/api/v1/robots/{robot}/calibration/jobs", json=body, headers=AUTH)
     assert r.status_code == 202, r.text
     info = _wait(client, r.json()["id"])
     assert info["state"] == "succeeded", info
-    cals = client.get(f"/api/v1/robots/{ROBOT}/calibrations").json()["calibrations"]
+    cals = client.get(f"/api/v1/robots/{robot}/calibrations").json()["calibrations"]
     return [c for c in cals if c["job_id"] == r.json()["id"]][0]  # type: ignore[no-any-return]
 
 
@@ -98,19 +101,28 @@ def test_calibration_applied_becomes_the_next_version(client: TestClient, pertur
     # refused: the same calibration again (it ran on version 1, the robot is at 2) ...
     r = client.post(url, json={}, headers=AUTH)
     assert r.status_code == 409
-    assert "force" in r.json()["error"]["message"]
+    assert r.json()["error"]["field"] == "allow_version_change"
+    # no single flag skips every check: the old one is an unknown field
+    assert client.post(url, json={"force": True}, headers=AUTH).status_code == 422
+    # lifting another check does not lift this one
+    r = client.post(url, json={"allow_poorly_determined": True, "allow_not_converged": True},
+                    headers=AUTH)
+    assert r.status_code == 409
     # ... and a calibration whose exit points are poorly determined (orientations unknown)
     poor = _calibrate(client, sim.data, known_orientations=False)
     assert any(p.startswith("A") for p in poor["result"]["poorly_determined"])
     url = f"/api/v1/robots/{ROBOT}/calibrations/{poor['id']}/apply"
     r = client.post(url, json={}, headers=AUTH)
     assert r.status_code == 422
-    assert r.json()["error"]["field"] == "force"
+    assert r.json()["error"]["field"] == "allow_poorly_determined"
     assert "poorly determined" in r.json()["error"]["message"]
-    r = client.post(url, json={"force": True, "reason": "test"}, headers=AUTH)
+    r = client.post(url, json={"allow_version_change": True}, headers=AUTH)
+    assert r.status_code == 422
+    assert r.json()["error"]["field"] == "allow_poorly_determined"
+    r = client.post(url, json={"allow_poorly_determined": True, "reason": "test"}, headers=AUTH)
     assert r.status_code == 200
     assert r.json()["robot"]["version"] == 3
-    assert r.json()["robot"]["provenance"]["forced"] is True
+    assert r.json()["robot"]["provenance"]["overrides"] == ["allow_poorly_determined"]
     # rollback to the good calibration: a new version equal to version 2
     r = client.post(f"/api/v1/robots/{ROBOT}/rollback", json={"to_version": 2, "reason": "x"},
                     headers=AUTH)
@@ -123,6 +135,39 @@ def test_calibration_applied_becomes_the_next_version(client: TestClient, pertur
     # scopes: applying needs a token
     assert client.post(f"/api/v1/robots/{ROBOT}/rollback", json={"to_version": 1}).status_code \
         in (401, 403)
+
+
+@pytest.mark.parametrize("noise", [1e-6, 1e-5, 2.5e-4])
+def test_noisy_calibration_applies_without_override(client: TestClient, perturbed: Any,
+                                                    noise: float) -> None:
+    """Encoder noise of 1 µm, 10 µm and 0.25 mm, stated in the request: the calibration
+    converges at its noise floor and applies with no override; the new version's lengths are
+    as accurate as the noise allows. Stating a tenth of the noise makes it 'stationary', which
+    only allow_not_converged lifts."""
+    true_robot, _ = perturbed
+    name = f"romp-noise-{round(noise * 1e7)}"
+    definition = copy.deepcopy(client.get("/api/v1/robots/romp").json()["definition"])
+    definition["name"] = name
+    assert client.post("/api/v1/robots", json={"definition": definition},
+                       headers=AUTH).status_code == 201
+    sim = simulate_calibration_data("M1", robot=true_robot, seed=3, encoder_noise=noise)
+    cal = _calibrate(client, sim.data, True, encoder_noise=noise, robot=name)
+    res = cal["result"]
+    assert res["status"] == "converged"
+    assert res["encoder_noise"] == noise
+    assert res["residual_std"] <= res["noise_limit"] < 1.3 * noise
+    r = client.post(f"/api/v1/robots/{name}/calibrations/{cal['id']}/apply", json={},
+                    headers=AUTH)
+    assert r.status_code == 200, r.text
+    assert r.json()["robot"]["provenance"]["overrides"] == []
+    A = np.array([c["exit_point"] for c in r.json()["robot"]["definition"]["cables"]])
+    assert np.abs(A - true_robot.exit_points).max() < 60 * noise
+    under = _calibrate(client, sim.data, True, encoder_noise=noise / 10, robot=name)
+    assert under["result"]["status"] == "stationary"
+    url = f"/api/v1/robots/{name}/calibrations/{under['id']}/apply"
+    r = client.post(url, json={"allow_version_change": True}, headers=AUTH)
+    assert r.status_code == 422
+    assert r.json()["error"]["field"] == "allow_not_converged"
 
 
 def _simulated_tensions(robot: Any, poses: list[list[float]]) -> list[list[float]]:

@@ -145,7 +145,7 @@ def test_encoder_noise_and_reported_uncertainty():
     rep = simulate_calibration_experiment("M2", "M2", seed=4, encoder_noise=noise,
                                           known_orientations=True)
     res = rep.result
-    assert res.status is CalibrationStatus.STATIONARY  # residual at the noise level
+    assert res.status is CalibrationStatus.CONVERGED  # residual at the noise floor
     assert res.residual_rms < 3 * noise
     std = res.identifiability.std_per_unit_noise * noise
     names = res.identifiability.parameter_names
@@ -209,3 +209,38 @@ def test_ipopt_bounded_calibration():
     with pytest.raises(InvalidInputError) as err:
         calibrate(sim.robot, sim.data, "M2", solver="newton")
     assert err.value.field == "solver"
+
+
+@pytest.mark.parametrize("noise", [1e-6, 1e-5, 2.5e-4])
+def test_noise_floor_verdict(noise):
+    """A calibration told its encoder noise converges at the noise floor (the residual std it
+    implies matches the noise), and the errors are of the size the noise explains; told a noise
+    ten times too low, the same data end 'stationary' (the residual is not explained)."""
+    rep = simulate_calibration_experiment("M1", "M1", seed=3, encoder_noise=noise,
+                                          known_orientations=True)
+    res = rep.result
+    assert res.status is CalibrationStatus.CONVERGED
+    assert res.encoder_noise == noise
+    assert res.degrees_of_freedom == 30 * 8 - res.identifiability.rank
+    assert 0.7 * noise < res.residual_std <= res.noise_limit
+    assert res.noise_limit < 1.3 * noise
+    std = res.identifiability.std_per_unit_noise * noise
+    assert rep.max_D_A < 6 * float(std[: res.identifiability.rank].max())
+    low = calibrate(rep.simulation.robot, rep.simulation.data, "M1", known_orientations=True,
+                    encoder_noise=noise / 10)
+    assert low.status is CalibrationStatus.STATIONARY
+    assert low.residual_std > low.noise_limit
+
+
+def test_noise_scaled_stopping_rule_and_input():
+    """The noise-scaled rule stops LM once the cost cannot drop by 1e-9 σ² ν any more: fewer
+    iterations than the absolute rules alone, the same solution to far below the noise."""
+    sim = simulate_calibration_data("M1", seed=3, encoder_noise=1e-5)
+    told = calibrate(sim.robot, sim.data, "M1", known_orientations=True, encoder_noise=1e-5)
+    blind = calibrate(sim.robot, sim.data, "M1", known_orientations=True, encoder_noise=1e-5,
+                      noise_ftol=0.0)
+    assert told.iterations < blind.iterations
+    assert np.abs(told.exit_points - blind.exit_points).max() < 1e-3 * 1e-5
+    with pytest.raises(InvalidInputError) as err:
+        calibrate(sim.robot, sim.data, "M1", encoder_noise=-1.0)
+    assert err.value.field == "encoder_noise"
