@@ -15,6 +15,9 @@ every sample) or "relative" (σ_t,k,i = ρ |t_k,i|, ρ = tension_std, e.g. 0.01:
 whose noise scales with the load). When the noise is proportional to the tension, the absolute
 model weights the cables wrongly and its std is optimistic (≈ 8–10 % at 1 % noise, 5 poses,
 measured against Monte Carlo); the relative model's std matches the spread (≈ 1 %, 10 000 runs).
+The relative model's weights use the tensions the estimate predicts
+(:func:`~.model.fitted_tensions`, iterated): weights from the measured tensions correlate with
+their noise and bias the mass low (−2 kg at 5 %); the predicted ones leave no measurable bias.
 
 Single static sample (the per-cycle path): only rows 2–4 of G are non-zero and they depend on θ
 through u = [m, (R h)_x, (R h)_y] alone, G θ = E B u with the constant

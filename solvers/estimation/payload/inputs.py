@@ -79,8 +79,10 @@ def noise_std(robot: Robot, std: float | npt.ArrayLike | None, noise: str,
     """σ_t per cable (m,) or per sample and cable (N, m) [N], and whether its scale is known.
 
     noise "absolute": σ_t = std [N] (scalar or (m,)); "relative": σ_t,k,i = std × |t_k,i| (std a
-    fraction, e.g. 0.01 for 1 %), i.e. a noise proportional to the measured tension; with std
-    None the shape (1 or |t|) is used and the scale is estimated from the residuals."""
+    fraction, e.g. 0.01 for 1 %), i.e. a noise proportional to the tension ``t`` (the estimators
+    pass the measured tensions first, then the ones the estimate predicts:
+    :func:`~solvers.estimation.payload.model.fitted_tensions`); with std None the shape
+    (1 or |t|) is used and the scale is estimated from the residuals."""
     if noise not in NOISE_MODELS:
         raise InvalidInputError(f"unknown tension noise model '{noise}', expected one of "
                                 f"{list(NOISE_MODELS)}", "tension_noise")

@@ -213,6 +213,27 @@ def information(robot: Robot, X: Array, t: Array, model: GeometricModel, sigma_t
     )
 
 
+def fitted_tensions(robot: Robot, X: Array, t: Array, model: GeometricModel, sigma_t: Array,
+                    info: Information, theta: Array) -> Array:
+    """The tensions the estimate θ (4,) or per sample (N, 4) predicts (N, m) [N]: the
+    maximum-likelihood correction
+    of the measured t (N, m) onto the equilibrium of θ,
+    t̂ = t + Σ_t Wᵀ (W Σ_t Wᵀ)⁻¹ (y − G θ), so that −W t̂ (+ the known dynamics) = G θ.
+
+    Under Gaussian noise the part of the noise t̂ keeps (Σ_t-orthogonal to the rows of W) is
+    independent of the part that enters y: weights built from t̂ do not correlate with the
+    errors of y, which the weights from the measured t do (the relative-noise bias)."""
+    W, _ = kernel(robot, model).batch(X)  # (N, 6, m)
+    s2 = sigma_t**2 if sigma_t.ndim == 1 else (sigma_t**2)[:, None, :]
+    WS = W * s2  # W Σ_t (N, 6, m)
+    Sigma = WS @ np.swapaxes(W, -1, -2)
+    th = np.broadcast_to(theta, (info.G.shape[0], 4))
+    r = info.y - np.einsum("nij,nj->ni", info.G, th)
+    z = np.linalg.solve(Sigma, r[..., None])[..., 0]
+    out: Array = t + np.einsum("nim,ni->nm", WS, z)
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class StaticSample:
     """One static sample. Rows o = (0, 1, 5) of G are zero, rows 2–4 are B u; the GLS estimate of

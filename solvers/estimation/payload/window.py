@@ -16,7 +16,12 @@ from solvers.estimation.payload.inputs import (
     platform_box,
     validate,
 )
-from solvers.estimation.payload.model import PayloadSeries, information, nominal_theta
+from solvers.estimation.payload.model import (
+    PayloadSeries,
+    fitted_tensions,
+    information,
+    nominal_theta,
+)
 from solvers.estimation.payload.solve import bound, outside
 from solvers.estimation.payload.uncertainty import (
     COMPONENT_TOL,
@@ -27,6 +32,8 @@ from solvers.estimation.payload.uncertainty import (
 )
 
 Array = npt.NDArray[np.float64]
+
+RELATIVE_SERIES_PASSES = 4  # re-weightings with the predicted tensions (relative noise)
 
 
 def estimate_payload_series(
@@ -48,7 +55,12 @@ def estimate_payload_series(
 
     Sample k's estimate uses samples max(0, k − window + 1) … k (a causal window). Args as in
     :func:`~solvers.estimation.payload.one_shot.estimate_payload` (nominal rotational inertia).
-    The std uses σ_t when given, else the residual scale of the window.
+    The std uses σ_t when given, else the residual scale of the window. Relative noise: the
+    weights are re-built from predicted tensions, as in ``estimate_payload`` (a fixed number of
+    passes, ``RELATIVE_SERIES_PASSES``); sample j's come from the last window that contains it
+    (ending at min(j + window − 1, N − 1)), the one with the most information about it, so a
+    weight may use up to window − 1 later samples (this is a batch over stored samples; the
+    on-line estimator is :class:`~.recursive.RecursivePayloadEstimator`).
     """
     model = check_model(model)  # at run time a caller may pass any string
     check_robot(robot)
@@ -67,10 +79,19 @@ def estimate_payload_series(
         out[window:] = c[window:] - c[:-window]
         return out
 
-    H, f, S = windowed(info.H), windowed(info.f), windowed(info.S)
     counts = np.minimum(np.arange(1, n + 1), window).astype(float)
-    return _solve_series(H, f, S, counts, nominal_theta(robot, prior_com),
-                         platform_box(robot, bounds), min_mass, known, window)
+    prior, box = nominal_theta(robot, prior_com), platform_box(robot, bounds)
+    series = _solve_series(windowed(info.H), windowed(info.f), windowed(info.S), counts, prior,
+                           box, min_mass, known, window)
+    for _ in range(RELATIVE_SERIES_PASSES if tension_noise == "relative" else 0):
+        last = np.minimum(np.arange(n) + window - 1, n - 1)
+        theta = np.c_[series.mass, series.mass[:, None] * series.com][last]
+        t_hat = fitted_tensions(robot, X, t, model, sigma_t, info, theta)
+        sigma_t, _ = noise_std(robot, tension_std, tension_noise, t_hat)
+        info = information(robot, X, t, model, sigma_t, acc, twist)
+        series = _solve_series(windowed(info.H), windowed(info.f), windowed(info.S), counts,
+                               prior, box, min_mass, known, window)
+    return series
 
 
 def _solve_series(

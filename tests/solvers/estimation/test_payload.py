@@ -277,3 +277,59 @@ def test_relative_noise_inertia_passes_remove_the_inertia_approximation():
     passes = estimate_payload(ROMP, X, t, inertia_passes=5, **kwargs)
     assert abs(passes.mass - 488.0) < abs(nominal.mass - 488.0)
     assert passes.mass == pytest.approx(488.0, rel=1e-6)
+
+
+def _antithetic_bias(poses, t, rho, pairs, rng, **kw):
+    """(bias [kg], its std error, the std error of a plain mean of 2·pairs runs) of the mass
+    under relative noise ρ: antithetic pairs (e, −e) cancel every term linear in the noise, so
+    the pair means measure the bias far more precisely than a plain Monte Carlo mean."""
+    m = np.empty((pairs, 2))
+    for k in range(pairs):
+        e = rng.normal(0.0, 1.0, t.shape) * rho * t
+        m[k] = [estimate_payload(ROMP, poses, t + s * e, model="II", bounds=False, **kw).mass
+                for s in (1.0, -1.0)]
+    pair = m.mean(axis=1)
+    return (float(pair.mean() - 615.0), float(pair.std(ddof=1) / np.sqrt(pairs)),
+            float(m.std(ddof=1) / np.sqrt(m.size)))
+
+
+@pytest.mark.parametrize("rho", [0.01, 0.05])
+def test_relative_noise_estimate_is_unbiased(rho):
+    """The relative-noise estimator weights with the tensions its estimate predicts (iterated):
+    on the reference case (615 kg, 5 poses, model II) its mass bias is below half a Monte Carlo
+    standard error, scale known or estimated. Weighting with the measured tensions was biased
+    low by −0.08 kg at 1 % (−1.2 standard errors of 120 runs) and −2.0 kg at 5 % (−6)."""
+    rng = np.random.default_rng(5)
+    n = 5
+    poses = np.c_[rng.uniform(-0.5, 0.5, (n, 2)), rng.uniform(1.0, 2.0, n),
+                  rng.uniform(-0.15, 0.15, (n, 3))]
+    t = balancing_tensions(poses, 615.0, COM_M2, "II")
+    table = {}
+    for key, kw in (("known", {"tension_std": rho}), ("resid", {})):
+        bias, se_bias, se = _antithetic_bias(poses, t, rho, 60, np.random.default_rng(11),
+                                             tension_noise="relative", **kw)
+        table[key] = (bias, se_bias, se)
+        assert abs(bias) <= 0.5 * se
+        assert se_bias < 0.1 * se  # the bias is resolved, not lost in the spread
+    print(f"relative noise {rho:.0%}: " + ", ".join(
+        f"{k} bias {b:+.4f} ± {sb:.4f} kg ({b / s:+.2f} SE)" for k, (b, sb, s) in table.items()))
+
+
+def test_relative_noise_series_is_unbiased():
+    """The windowed series re-weights the same way: over a 5-sample window of the reference
+    case, the mass of the last window is unbiased at 5 % noise (antithetic pairs)."""
+    rng = np.random.default_rng(5)
+    poses = np.c_[rng.uniform(-0.5, 0.5, (5, 2)), rng.uniform(1.0, 2.0, 5),
+                  rng.uniform(-0.15, 0.15, (5, 3))]
+    t = balancing_tensions(poses, 615.0, COM_M2, "II")
+    r2 = np.random.default_rng(12)
+    m = np.empty((40, 2))
+    for k in range(40):
+        e = r2.normal(0.0, 1.0, t.shape) * 0.05 * t
+        for j, s in enumerate((1.0, -1.0)):
+            series = estimate_payload_series(ROMP, poses, t + s * e, window=5, model="II",
+                                             bounds=False, tension_std=0.05,
+                                             tension_noise="relative")
+            m[k, j] = series.mass[-1]
+    bias = float(m.mean(axis=1).mean() - 615.0)
+    assert abs(bias) <= 0.5 * float(m.std(ddof=1) / np.sqrt(m.size))
