@@ -95,7 +95,8 @@ class ForwardKinematicsRequest(WireModel):
 
 
 class ForwardKinematicsResponse(BaseModel):
-    pose: list[float]
+    pose: list[float] | None = Field(description="[m, rad]; null when the solve failed "
+                                     "(diverged): a failed solve has no pose")
     status: str = Field(description="converged | inconsistent | max_iterations | failed")
     residual: float | None = Field(description="‖loop-closure residual‖∞ [m]")
     iterations: int

@@ -232,9 +232,9 @@ def forward_kinematics(body: ForwardKinematicsRequest, rec: RobotDep) -> Forward
         raise InvalidInputError(f"expected {robot.m} lengths", field="lengths")
     fk = ForwardKinematics(robot, body.model, body.elastic)
     r = fk.solve(body.lengths, body.guess, body.tensions)
-    pose = jsonable(r.pose)
-    if any(p is None for p in pose):
-        pose = [0.0] * 6
+    pose = None if r.pose is None else jsonable(r.pose)
+    if pose is not None and any(p is None for p in pose):
+        pose = None
     return ForwardKinematicsResponse(pose=pose, status=r.status.value, residual=_fin(r.residual),
                                      iterations=int(r.iterations))
 

@@ -19,6 +19,11 @@ the warm start (or the given guess) does not converge, it is restarted from robu
 robot's home pose, then the frame centre at zero orientation) and the best result is returned;
 after a failed solve the warm start is the home pose, so one bad set of lengths never poisons
 the following cycles. Euler angles of the result are wrapped to (−π, π].
+
+Divergence: an iterate that is not finite, or whose position is farther than
+``DIVERGED_FACTOR`` × the exit-point extent from the base origin, ends the solve as FAILED, and
+a FAILED result carries no pose (``pose is None``; ``null`` on the wire): a diverged iterate
+(≈ 1e150 m) is not an answer.
 """
 
 from __future__ import annotations
@@ -38,6 +43,8 @@ from solvers.estimation.casadi_models import check_model, geometry_sym
 
 Array = npt.NDArray[np.float64]
 
+DIVERGED_FACTOR = 100.0  # × robot.exit_extent: an iterate this far away has diverged
+
 
 class FKStatus(enum.Enum):
     """Outcome of a forward-kinematics solve."""
@@ -45,14 +52,15 @@ class FKStatus(enum.Enum):
     CONVERGED = "converged"  # step below tol_step and residual below tol_residual
     INCONSISTENT = "inconsistent"  # converged (stationary) but the lengths do not close the loop
     MAX_ITERATIONS = "max_iterations"  # no convergence within max_iterations
-    FAILED = "failed"  # non-finite iterate (singular pose or wild guess)
+    FAILED = "failed"  # diverged (non-finite or far outside the robot) iterate: no pose
 
 
 @dataclass(frozen=True, eq=False)
 class FKResult:
-    """pose (6,) [m, rad]; status; residual ‖r‖_∞ [m]; residuals (m,) [m]; iterations (GN steps)."""
+    """pose (6,) [m, rad], None when FAILED; status; residual ‖r‖_∞ [m] (inf when FAILED);
+    residuals (m,) [m]; iterations (GN steps)."""
 
-    pose: Array
+    pose: Array | None
     status: FKStatus
     residual: float
     residuals: Array
@@ -173,15 +181,17 @@ class ForwardKinematics:
                     continue
                 res = self._run(seed, lm, t)
                 iterations += res.iterations
-                if res.status is FKStatus.CONVERGED or res.residual < best.residual:
+                if res.status is FKStatus.CONVERGED or res.residual < best.residual or (
+                        best.status is FKStatus.FAILED and res.status is not FKStatus.FAILED):
                     best = res
                 if best.status is FKStatus.CONVERGED:
                     break
-        if best.status is FKStatus.CONVERGED:
+        if best.status is FKStatus.CONVERGED and best.pose is not None:
             self._last = best.pose.copy()
         else:  # never warm-start from a failed solve: restart from the home pose next time
             self._last = np.asarray(self.robot.home_pose, dtype=float).copy()
-        return FKResult(pose=best.pose, status=best.status, residual=best.residual,
+        return FKResult(pose=None if best.status is FKStatus.FAILED else best.pose,
+                        status=best.status, residual=best.residual,
                         residuals=best.residuals, iterations=iterations)
 
     def _robust_guesses(self) -> list[Array]:
@@ -199,12 +209,13 @@ class ForwardKinematics:
         iterations = 0
         status = FKStatus.MAX_ITERATIONS
         r = np.full(m, np.nan)
+        far = DIVERGED_FACTOR * max(1.0, float(self.robot.exit_extent))
         while iterations < self.max_iterations:
             out = self._step(X, lm, t)
             iterations += self.steps_per_call
             Xn: Array = np.asarray(out[0], dtype=float).ravel()
             dx = out[2]
-            if not np.all(np.isfinite(Xn)):
+            if not np.all(np.isfinite(Xn)) or float(np.abs(Xn[:3]).max()) > far:
                 status = FKStatus.FAILED
                 break
             X, r = Xn, np.asarray(out[1], dtype=float).ravel()
@@ -212,6 +223,8 @@ class ForwardKinematics:
                 status = FKStatus.CONVERGED
                 break
         residual = float(np.abs(r).max()) if np.all(np.isfinite(r)) else float("inf")
+        if status is FKStatus.FAILED:
+            residual = float("inf")
         if status is FKStatus.CONVERGED and residual > self.tol_residual:
             status = FKStatus.INCONSISTENT
         X = X.copy()

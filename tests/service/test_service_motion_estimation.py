@@ -149,6 +149,12 @@ def test_forward_kinematics_inverts_the_igm(client: TestClient) -> None:
     assert np.allclose(r.json()["pose"], X, atol=1e-8)
     r = client.post("/api/v1/robots/rowc/forward-kinematics", json={"lengths": L[:3]})
     assert r.status_code == 422
+    # a diverged solve: status failed and no pose (null), never the diverged iterate
+    r = client.post("/api/v1/robots/rowc/forward-kinematics",
+                    json={"lengths": [100.0 * v + k for k, v in enumerate(L)]})
+    assert r.status_code == 200
+    assert r.json()["status"] == "failed"
+    assert r.json()["pose"] is None
 
 
 def test_calibration_job_is_stored(client: TestClient, auth: dict) -> None:

@@ -96,3 +96,14 @@ def test_a_wild_guess_is_recovered_from_robust_restarts():
                                              guess=[0.7, 0.0, 10.0, 40.0, 8.8, -44.6])
     assert res.status is FKStatus.CONVERGED
     assert np.abs(res.pose - pose).max() < 1e-9
+
+
+@pytest.mark.parametrize(("scale", "offset"), [(100.0, 0.0), (100.0, 1.0), (10.0, 1.0)])
+def test_a_diverged_solve_is_failed_and_has_no_pose(scale, offset):
+    """Lengths no pose comes near send Gauss–Newton off to ≈ 1e80–1e150 m: that is FAILED with
+    no pose (the diverged iterate used to be returned beside the status), not MAX_ITERATIONS."""
+    good = cable_lengths(ROMP, ROMP.home_pose, "I")
+    res = ForwardKinematics(ROMP, "I").solve(good * scale + offset * np.arange(ROMP.m))
+    assert res.status is FKStatus.FAILED
+    assert res.pose is None
+    assert res.residual == np.inf
