@@ -156,7 +156,9 @@ class EstopResponse(BaseModel):
     peak_deceleration: float = Field(description="[m/s²]")
     max_jerk: float
     max_acceleration: float
-    scale: float
+    scale: float = Field(description="shortest_feasible: factor applied to max_jerk")
+    acceleration_scale: float = Field(
+        default=1.0, description="shortest_feasible: factor applied to max_acceleration")
     message: str = ""
     feasibility: str
     min_margin: float | None

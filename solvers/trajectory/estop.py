@@ -16,15 +16,19 @@ Strategies (``plan_emergency_stop``):
   bandwidth (``stop_model="romp_thesis_fit"`` bundles the documented fit).
 Controlled stops are fast (≈ 30 µs without the scan): cached per-thread ruckig objects and
 InputParameters, a CompactPiecewiseJerk profile (lazy numpy arrays) and list-based metrics.
-- "shortest_feasible": the fastest controlled stop of the family λ ↦ stop(λ·max_jerk,
-  λ·max_acceleration), λ ∈ [min_scale, 1], that stays in the frame box (exact position extrema)
-  and wrench-feasible (tension distribution of the rigid dynamic wrench at the control samples,
-  every phase boundary and a ≤ 0.5 ms grid — everywhere for stops up to 10 s, near zero margin
-  beyond — see ``checks``). Feasibility is not
-  monotone in λ (near the workspace border soft stops run out of the feasible set, hard ones
-  exceed the bounds): λ is scanned log-spaced from 1 down, and the transition above the first
-  feasible λ is bisected toward shorter stops. None feasible: NO_FEASIBLE_STOP with the
-  least-infeasible plan inside the frame box and its ``violations``.
+- "shortest_feasible": the fastest controlled stop of the two-parameter family
+  (λ_j, λ_a) ↦ stop(λ_j·max_jerk, λ_a·max_acceleration), λ_j, λ_a ∈ [min_scale, 1] (jerk and
+  acceleration limits chosen independently), that stays in the frame box (exact position
+  extrema) and wrench-feasible (tension distribution of the rigid dynamic wrench at the control
+  samples, every phase boundary and a ≤ 0.5 ms grid — everywhere for stops up to 10 s, near
+  zero margin beyond — see ``checks``). Feasibility is not monotone in either scale (near the
+  workspace border soft stops run out of the feasible set, hard ones exceed the bounds): the
+  scan_points × scan_points log-spaced grid is planned (ruckig only, microseconds each), sorted
+  by stop time and checked in that order until the first feasible stop; the transitions to its
+  shorter infeasible grid neighbours are then bisected along each axis. None feasible:
+  NO_FEASIBLE_STOP with the least-infeasible plan inside the frame box and its ``violations``.
+  (Scaling both limits together, the earlier family, missed stops with full jerk and a lower
+  acceleration: 82.5 ms instead of ≤ 52 ms mid-workspace.)
 For fully constrained robots a holding tension set is computed at the stop pose: the minimal
 tensions keeping the static equilibrium (LP min Σ t s.t. W t = −w_g, t_min ≤ t ≤ t_max).
 """
@@ -364,21 +368,26 @@ def plan_emergency_stop(
     stop_window = window if strat is StopStrategy.WINDOW else None
     search = strat is StopStrategy.SHORTEST_FEASIBLE
 
-    def attempt(scale: float) -> _Attempt:
-        traj = plan_controlled_stop(st, max_jerk * scale, max_acceleration * scale,
-                                    window=stop_window, max_angular_jerk=max_angular_jerk,
-                                    max_angular_acceleration=max_angular_acceleration)
-        return _evaluate(robot, traj, scale, check=feasibility or search, period=period,
-                         model=model, mass=mass, skip_outside=search)
+    def plan(sj: float, sa: float) -> Trajectory:
+        aj = None if max_angular_jerk is None else max_angular_jerk * sj
+        aa = None if max_angular_acceleration is None else max_angular_acceleration * sa
+        return plan_controlled_stop(st, max_jerk * sj, max_acceleration * sa,
+                                    window=stop_window, max_angular_jerk=aj,
+                                    max_angular_acceleration=aa)
+
+    def attempt(sj: float, sa: float, traj: Trajectory | None = None) -> _Attempt:
+        return _evaluate(robot, plan(sj, sa) if traj is None else traj, sj,
+                         check=feasibility or search, period=period, model=model, mass=mass,
+                         skip_outside=search, acceleration_scale=sa)
 
     message = ""
     if search:
-        best, n_tried = _shortest_feasible(attempt, min_scale, scan_points)
+        best, n_tried = shortest_feasible_search(plan, attempt, min_scale, scan_points)
         if not best.feasible and best.traj.ok:
-            message = (f"no feasible stop among {n_tried} scales in [{min_scale:g}, 1]: the "
-                       "least-infeasible one is returned")
+            message = (f"no feasible stop among {n_tried} (jerk, acceleration) scales in "
+                       f"[{min_scale:g}, 1]²: the least-infeasible one is returned")
     else:
-        best = attempt(1.0)
+        best = attempt(1.0, 1.0)
     traj, sampled, scale = best.traj, best.sampled, best.scale
     if not traj.ok:
         return StopPlan(strat, StopStatus.PLANNING_FAILED, 0.0, 0.0, st.pose.copy(), 0.0,
@@ -402,15 +411,17 @@ def plan_emergency_stop(
     return StopPlan(
         strategy=strat, status=status, stop_time=traj.duration, stop_distance=dist,
         stop_pose=stop_pose, peak_deceleration=peak, max_jerk=max_jerk * scale,
-        max_acceleration=max_acceleration * scale, trajectory=traj,
+        max_acceleration=max_acceleration * best.acceleration_scale, trajectory=traj,
         sampled=sampled, elastic=soft, hold=_hold(robot, stop_pose, model, mass), scale=scale,
-        message=message, violations=best.violations)
+        message=message, violations=best.violations,
+        acceleration_scale=best.acceleration_scale)
 
 
 @dataclass(frozen=True, eq=False)
 class _Attempt:
-    """One controlled stop of the family: scale, plan, sampled check, verdict, violations;
-    excursion [m] outside the frame box (0 inside); score = worst tension margin [N]."""
+    """One controlled stop of the family: jerk scale, plan, sampled check, verdict, violations;
+    excursion [m] outside the frame box (0 inside); score = worst tension margin [N];
+    acceleration_scale."""
 
     scale: float
     traj: Trajectory
@@ -419,6 +430,7 @@ class _Attempt:
     violations: tuple[str, ...]
     excursion: float
     score: float
+    acceleration_scale: float = 1.0
 
 
 def frame_excursion(robot: Robot, traj: Trajectory) -> float:
@@ -434,19 +446,21 @@ def frame_excursion(robot: Robot, traj: Trajectory) -> float:
 
 
 def _evaluate(robot: Robot, traj: Trajectory, scale: float, *, check: bool, period: float,
-              model: GeometricModel, mass: float | None, skip_outside: bool) -> _Attempt:
+              model: GeometricModel, mass: float | None, skip_outside: bool,
+              acceleration_scale: float = 1.0) -> _Attempt:
     """Plan verdict: ruckig status, frame box (exact), tensions (dense check of ``sample``)."""
+    sa = acceleration_scale
     if not traj.ok:
         return _Attempt(scale, traj, None, False, (f"ruckig: {traj.status.value}",), math.inf,
-                        -math.inf)
+                        -math.inf, sa)
     violations: list[str] = []
     out = frame_excursion(robot, traj) if check else 0.0
     if out > 1e-9:
         violations.append(f"leaves the frame box by {out:.4g} m")
         if skip_outside:  # a stop into the frame is never a candidate: no tension check
-            return _Attempt(scale, traj, None, False, tuple(violations), out, -math.inf)
+            return _Attempt(scale, traj, None, False, tuple(violations), out, -math.inf, sa)
     if not check:
-        return _Attempt(scale, traj, None, True, (), 0.0, math.nan)
+        return _Attempt(scale, traj, None, True, (), 0.0, math.nan, sa)
     sp = sample(robot, traj, period=period, model=model, feasibility=True, mass=mass,
                 check_everywhere=traj.duration <= _FULL_CHECK_DURATION)
     ok = sp.feasibility is FeasibilityStatus.FEASIBLE
@@ -455,48 +469,68 @@ def _evaluate(robot: Robot, traj: Trajectory, scale: float, *, check: bool, peri
         violations.append(f"tension margin {sp.min_margin:.4g} N at t = {sp.worst_time:.4g} s"
                           f"{cable}")
     return _Attempt(scale, traj, sp, ok and out <= 1e-9, tuple(violations), out,
-                    float(sp.min_margin))
+                    float(sp.min_margin), sa)
 
 
-def _shortest_feasible(attempt: Callable[[float], _Attempt], min_scale: float,
-                       scan_points: int) -> tuple[_Attempt, int]:
-    """Shortest feasible stop of the family λ ↦ stop(λ·max_jerk, λ·max_acceleration).
+def shortest_feasible_search(plan: Callable[[float, float], Trajectory],
+                             attempt: Callable[..., _Attempt], min_scale: float,
+                             scan_points: int) -> tuple[_Attempt, int]:
+    """Shortest feasible stop of the family (λ_j, λ_a) ↦ stop(λ_j·max_jerk, λ_a·max_acc).
 
-    The stop time decreases with λ, feasibility is not monotone in λ (soft stops may leave the
-    workspace or the wrench-feasible set, hard ones exceed the tension bounds). Scan λ from 1
-    down to ``min_scale`` on ``scan_points`` log-spaced values; at the first (largest) feasible
-    λ_f, bisect (geometrically) the transition to the infeasible neighbour above it toward
-    shorter stops (to a ratio of 1.005). None feasible: the least-infeasible plan inside the
-    frame box (largest worst margin), else the one leaving it least. Returns (attempt, tries).
+    ``plan(λ_j, λ_a)`` is the ruckig stop (no check), ``attempt(λ_j, λ_a, traj)`` its verdict.
+    The scan_points² log-spaced grid over [min_scale, 1]² is planned, plans with the same
+    motion (the acceleration limit not reached) are checked once, and the rest are checked in
+    order of stop time, shortest first; the first feasible one is the shortest of the grid.
+    Between it and each shorter (infeasible) grid neighbour along λ_j and along λ_a, the
+    transition is bisected geometrically (to a ratio of 1.005) toward shorter stops, twice.
+    None feasible: the least-infeasible plan inside the frame box (largest worst margin), else
+    the one leaving it least. Returns (attempt, number of stops checked).
     """
     scales = np.geomspace(1.0, min_scale, max(2, scan_points)) if min_scale < 1.0 \
         else np.array([1.0])
+    grid: list[tuple[float, float, float, Trajectory]] = []
+    seen: set[tuple[float, float]] = set()
+    for sj in scales.tolist():
+        for sa in scales.tolist():
+            traj = plan(sj, sa)
+            dur = traj.duration if traj.ok else math.inf
+            key = (round(dur, 12), round(_stop_metrics(traj)[2], 9) if traj.ok else 0.0)
+            if key in seen:  # the same motion (acceleration limit not reached)
+                continue
+            seen.add(key)
+            grid.append((dur, sj, sa, traj))
+    grid.sort(key=lambda g: (g[0], -g[1], -g[2]))
     tried: list[_Attempt] = []
-    above: _Attempt | None = None
-    for lam in scales:
-        a = attempt(float(lam))
+    best: _Attempt | None = None
+    for _, sj, sa, traj in grid:
+        a = attempt(sj, sa, traj)
         tried.append(a)
         if a.feasible:
-            if above is None:
-                return a, len(tried)
-            lo, hi, best = a.scale, above.scale, a
+            best = a
+            break
+    if best is None:
+        inside = [a for a in tried if a.traj.ok and a.excursion <= 1e-9]
+        if inside:
+            return max(inside, key=lambda a: a.score), len(tried)
+        planned = [a for a in tried if a.traj.ok]
+        if planned:
+            return min(planned, key=lambda a: a.excursion), len(tried)
+        return tried[0], len(tried)
+    step = float(scales[0] / scales[1]) if scales.size > 1 else 1.0
+    for _ in range(2):
+        for axis in (0, 1):
+            lo = best.scale if axis == 0 else best.acceleration_scale
+            hi = min(1.0, lo * step)
             while hi / lo > 1.005:
                 mid = math.sqrt(lo * hi)
-                b = attempt(mid)
+                b = attempt(mid, best.acceleration_scale) if axis == 0 \
+                    else attempt(best.scale, mid)
                 tried.append(b)
-                if b.feasible:
+                if b.feasible and b.traj.duration <= best.traj.duration:
                     lo, best = mid, b
                 else:
                     hi = mid
-            return best, len(tried)
-        above = a
-    inside = [a for a in tried if a.traj.ok and a.excursion <= 1e-9]
-    if inside:
-        return max(inside, key=lambda a: a.score), len(tried)
-    planned = [a for a in tried if a.traj.ok]
-    if planned:
-        return min(planned, key=lambda a: a.excursion), len(tried)
-    return tried[0], len(tried)
+    return best, len(tried)
 
 
 __all__ = ["initial_tensions", "plan_controlled_stop", "plan_emergency_stop"]

@@ -458,7 +458,8 @@ class StopPlan:
     elastic: the elasto-dynamic prediction (locked motors for "immediate"; motors following the
         controlled stop otherwise, when ``elastic=True`` was asked) or None;
     hold: minimal holding tensions at the stop pose (fully constrained robots, else None);
-    scale: for "shortest_feasible", the factor applied to (max_jerk, max_acceleration);
+    scale: for "shortest_feasible", the factor applied to max_jerk (λ_j);
+    acceleration_scale: the factor applied to max_acceleration (λ_a);
     violations: why the returned plan is not feasible (worst tension sample: margin, time,
         cable; frame-box excursion), empty when feasible or not checked.
     """
@@ -478,3 +479,4 @@ class StopPlan:
     scale: float = 1.0
     message: str = ""
     violations: tuple[str, ...] = ()
+    acceleration_scale: float = 1.0

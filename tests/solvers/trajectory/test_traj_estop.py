@@ -111,7 +111,7 @@ def test_shortest_feasible_stop_scales_limits_down() -> None:
     assert fast.status is StopStatus.INFEASIBLE
     plan = plan_emergency_stop(ROMP_266, STATE, "shortest_feasible", 1000.0, 1000.0)
     assert plan.status is StopStatus.FEASIBLE
-    assert plan.scale < 1.0
+    assert min(plan.scale, plan.acceleration_scale) < 1.0
     assert plan.stop_time < 0.4  # still faster than the 10 m/s³ stop
     slightly_faster = plan_emergency_stop(ROMP_266, STATE, "time_optimal",
                                           plan.max_jerk * 1.05, plan.max_acceleration * 1.05)

@@ -47,16 +47,34 @@ def test_border_stop_is_found() -> None:
     assert harder.status is StopStatus.INFEASIBLE
 
 
+MID = MotionState(np.array([0.0, 0, 1.0, 0, 0, 0]), np.array([0.0, -0.4, 0, 0, 0, 0]))
+
+
 def test_mid_workspace_shortest_stop() -> None:
-    """docs/trajectory.md example: 1000 / 1000 from 0.4 m/s mid-workspace (λ ≈ 0.235)."""
-    plan = plan_emergency_stop(ROMP_266, MotionState(np.array([0.0, 0, 1.0, 0, 0, 0]),
-                                                     np.array([0.0, -0.4, 0, 0, 0, 0])),
-                               "shortest_feasible", 1000.0, 1000.0)
+    """docs/trajectory.md example: 1000 / 1000 from 0.4 m/s mid-workspace. Jerk and
+    acceleration are scaled independently: full jerk, ≈ 9.65 m/s² (51.1 ms, 10.2 mm); scaling
+    them together (λ = 0.235) gave 82.5 ms and 16.5 mm."""
+    plan = plan_emergency_stop(ROMP_266, MID, "shortest_feasible", 1000.0, 1000.0)
     assert plan.status is StopStatus.FEASIBLE
-    assert plan.scale == pytest.approx(0.235, abs=0.003)
-    assert plan.stop_time == pytest.approx(0.0825, abs=0.0005)
-    assert plan.stop_distance == pytest.approx(0.0165, abs=0.0002)
+    assert plan.scale == 1.0
+    assert plan.max_acceleration == pytest.approx(9.65, abs=0.1)
+    assert plan.stop_time == pytest.approx(0.0511, abs=0.0005)
+    assert plan.stop_distance == pytest.approx(0.0102, abs=0.0002)
+    assert plan.stop_time < 0.0522  # the time_optimal stop of the finding (same jerk, lower a)
     assert _brute_feasible(plan)
+
+
+def test_shortest_feasible_beats_the_acceleration_line() -> None:
+    """No feasible stop with the full jerk and any lower acceleration limit (40 values) is
+    shorter than the search's answer (to its 0.5 % bisection resolution)."""
+    plan = plan_emergency_stop(ROMP_266, MID, "shortest_feasible", 1000.0, 1000.0)
+    shortest = np.inf
+    for acc in np.geomspace(1000.0, 1.0, 40):
+        p = plan_emergency_stop(ROMP_266, MID, "time_optimal", 1000.0, float(acc))
+        if p.status is StopStatus.FEASIBLE:
+            shortest = min(shortest, p.stop_time)
+    assert np.isfinite(shortest)
+    assert plan.stop_time <= shortest * 1.005
 
 
 def test_no_feasible_stop_reports_violations_and_stays_in_frame() -> None:
