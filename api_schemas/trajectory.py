@@ -120,9 +120,19 @@ class TrajectoryResponse(BaseModel):
 
 class EstopRequest(WireModel):
     state: MotionStateIn
-    strategy: Literal["time_optimal", "window", "immediate", "shortest_feasible"] = "time_optimal"
+    strategy: Literal["time_optimal", "window", "immediate", "shortest_feasible",
+                      "optimal"] = "time_optimal"
     max_jerk: float = Field(default=10.0, gt=0, le=1e4, description="[m/s³]")
     max_acceleration: float = Field(default=10.0, gt=0, le=1e4, description="[m/s²]")
+    max_velocity: float | None = Field(
+        default=None, gt=0, le=100, description="'optimal': per-axis speed limit [m/s]")
+    stop_objective: Literal["distance", "time", "weighted"] = Field(
+        default="distance", description="'optimal': what the optimal-control stop minimises")
+    time_weight: float = Field(
+        default=0.5, ge=0, le=1, description="'optimal', 'weighted': w in (1 − w) d/d_ref + "
+        "w T/T_ref")
+    intervals: int = Field(default=40, ge=8, le=200,
+                           description="'optimal': jerk intervals of the optimal-control stop")
     window: float | None = Field(default=None, gt=0, le=60, description="[s] for 'window'")
     feasibility: bool = True
     period: float = Field(default=0.002, ge=1e-4, le=0.1)
@@ -146,6 +156,24 @@ class ElasticOut(BaseModel):
     slack: bool
 
 
+class OptimalStopOut(BaseModel):
+    """The optimal-control stop's report (strategy 'optimal')."""
+
+    solver_status: str = Field(description="IPOPT's return status")
+    solve_time: float = Field(description="IPOPT wall time [s]")
+    iterations: int
+    intervals: int
+    verified: bool = Field(description="the OCP stop passed the dense check")
+    used: bool = Field(description="the returned stop is the OCP's (else the best verified "
+                       "ruckig stop)")
+    ruckig_time: float = Field(description="best ruckig stop [s]")
+    ruckig_distance: float = Field(description="best ruckig stop [m]")
+    ocp_time: float | None = Field(description="[s]; null without a solution")
+    ocp_distance: float | None = Field(description="[m]; null without a solution")
+    gap_time: float | None = Field(description="(ruckig − ocp) / ruckig, time")
+    gap_distance: float | None = Field(description="(ruckig − ocp) / ruckig, distance")
+
+
 class EstopResponse(BaseModel):
     strategy: str
     status: str = Field(description="feasible | infeasible | not_checked | no_feasible_stop | "
@@ -164,4 +192,5 @@ class EstopResponse(BaseModel):
     min_margin: float | None
     hold: HoldOut | None = None
     elastic: ElasticOut | None = None
+    optimal: OptimalStopOut | None = None
     samples: Samples | None = None

@@ -12,6 +12,7 @@
                     [--azimuths 8] [--yaws 0 ..] [--euler φx φy φz]]   (orientation: a job)
     cdpr trajectory ROBOT (--to x y z φx φy φz | --reference NAME | --gcode FILE) [--out f.json]
     cdpr estop ROBOT --pose ... --twist ... [--strategy window --window 0.5]
+                   [--strategy optimal [--objective distance|time|weighted --time-weight w]]
     cdpr estimate ROBOT --samples samples.json     ({"poses": [...], "tensions": [...]})
     cdpr calibrate ROBOT (--simulate M1 | --data data.json) [--calibration-model M1]
                    [--encoder-noise σ] [--apply [--allow-not-converged]
@@ -239,7 +240,8 @@ def cmd_estop(args: argparse.Namespace) -> int:
         _print(c.emergency_stop(args.robot, state=state, strategy=args.strategy,
                                 window=args.window, max_jerk=args.max_jerk,
                                 max_acceleration=args.max_acceleration,
-                                model=args.model or "II"))
+                                model=args.model or "II", stop_objective=args.objective,
+                                time_weight=args.time_weight))
     return 0
 
 
@@ -389,7 +391,12 @@ def build_parser() -> argparse.ArgumentParser:
     q = robot_cmd("estop", cmd_estop, "emergency-stop plan")
     q.add_argument("--twist", **_floats(6))
     q.add_argument("--strategy", default="time_optimal",
-                   choices=["time_optimal", "window", "immediate", "shortest_feasible"])
+                   choices=["time_optimal", "window", "immediate", "shortest_feasible",
+                            "optimal"])
+    q.add_argument("--objective", default="distance", choices=["distance", "time", "weighted"],
+                   help="--strategy optimal: what the optimal-control stop minimises")
+    q.add_argument("--time-weight", dest="time_weight", type=float, default=0.5,
+                   help="--objective weighted: w in (1 − w) d/d_ref + w T/T_ref")
     q.add_argument("--window", type=float, default=None)
     q.add_argument("--max-jerk", type=float, default=10.0)
     q.add_argument("--max-acceleration", type=float, default=10.0)

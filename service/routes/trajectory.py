@@ -19,6 +19,7 @@ from api_schemas.trajectory import (
     EstopRequest,
     EstopResponse,
     HoldOut,
+    OptimalStopOut,
     PathRequest,
     PointToPointRequest,
     TrajectoryResponse,
@@ -127,7 +128,9 @@ def emergency_stop(body: EstopRequest, rec: RobotDep) -> EstopResponse:
         plan = tr.plan_emergency_stop(
             rec.robot, state_of(body.state), body.strategy, body.max_jerk, body.max_acceleration,
             body.window, feasibility=body.feasibility, period=body.period, model=body.model,
-            mass=body.mass, elastic=body.elastic)
+            mass=body.mass, elastic=body.elastic, max_velocity=body.max_velocity,
+            stop_objective=body.stop_objective, time_weight=body.time_weight,
+            intervals=body.intervals)
     except ValueError as exc:
         # ruckig can return result codes its Python enum does not know (e.g. -101 for extreme
         # states): that is a planning failure, a status, not a server error
@@ -150,6 +153,14 @@ def emergency_stop(body: EstopRequest, rec: RobotDep) -> EstopResponse:
         stop_time=_fin(el.stop_time) or 0.0, stop_distance=_fin(el.stop_distance) or 0.0,
         max_displacement=_fin(el.max_displacement) or 0.0,
         peak_increase=_fin(el.peak_increase) or 0.0, slack=bool(el.slack))
+    rep = plan.optimal
+    optimal = None if rep is None else OptimalStopOut(
+        solver_status=rep.solver_status, solve_time=float(rep.solve_time),
+        iterations=int(rep.iterations), intervals=int(rep.intervals), verified=rep.verified,
+        used=rep.used, ruckig_time=float(rep.ruckig_time),
+        ruckig_distance=float(rep.ruckig_distance), ocp_time=_fin(rep.ocp_time),
+        ocp_distance=_fin(rep.ocp_distance), gap_time=_fin(rep.gap_time),
+        gap_distance=_fin(rep.gap_distance))
     return EstopResponse(
         strategy=plan.strategy.value, status=plan.status.value,
         stop_time=_fin(plan.stop_time) or 0.0, stop_distance=_fin(plan.stop_distance) or 0.0,
@@ -159,5 +170,6 @@ def emergency_stop(body: EstopRequest, rec: RobotDep) -> EstopResponse:
         message=plan.message,
         feasibility="not_checked" if s is None else s.feasibility.value,
         min_margin=None if s is None else _fin(s.min_margin), hold=hold, elastic=elastic,
+        optimal=optimal,
         samples=samples_out(s, 1) if (s is not None and body.include_samples) else None,
     )

@@ -29,6 +29,12 @@ InputParameters, a CompactPiecewiseJerk profile (lazy numpy arrays) and list-bas
   NO_FEASIBLE_STOP with the least-infeasible plan inside the frame box and its ``violations``.
   (Scaling both limits together, the earlier family, missed stops with full jerk and a lower
   acceleration: 82.5 ms instead of ≤ 52 ms mid-workspace.)
+- "optimal": the stop as an optimal control problem (:mod:`solvers.trajectory.optimal_stop`:
+  CasADi/IPOPT, piecewise-constant jerk, the caller's limits, the frame box and tension
+  feasibility as constraints with tensions as decision variables), warm-started from the
+  "shortest_feasible" stop, verified by the same dense check, and returned only when verified
+  and better than that stop (else the best verified stop, ``message`` says why); objective
+  ``stop_objective`` "distance" (default), "time" or "weighted" (``time_weight``).
 For fully constrained robots a holding tension set is computed at the stop pose: the minimal
 tensions keeping the static equilibrium (LP min Σ t s.t. W t = −w_g, t_min ≤ t ≤ t_max).
 """
@@ -58,6 +64,12 @@ from solvers.trajectory._euler import body_to_euler_rates
 from solvers.trajectory._physics import distribute_batch, hold_tensions, least_norm
 from solvers.trajectory.checks import profile_extrema, sample_times
 from solvers.trajectory.elastodynamic import LengthCommand, resolve_stop_model, simulate
+from solvers.trajectory.optimal_stop import (
+    TIME_EPSILON,
+    OptimalStopReport,
+    kinematic_ok,
+    solve_stop_ocp,
+)
 from solvers.trajectory.point_to_point import as_state
 from solvers.trajectory.sampling import sample
 from solvers.trajectory.types import (
@@ -280,11 +292,15 @@ def plan_emergency_stop(
     brake_profile: str | None = None,
     stop_model: str | StopModel | None = None,
     sensor_time_constant: float | None = None,
+    max_velocity: float | None = None,
+    stop_objective: str = "distance",
+    time_weight: float = 0.5,
+    intervals: int = 40,
 ) -> StopPlan:
     """Plan an emergency stop from ``state`` (pose, twist [ṗ, ω], acceleration, F_b).
 
     Args:
-        strategy: "time_optimal" | "window" | "immediate" | "shortest_feasible".
+        strategy: "time_optimal" | "window" | "immediate" | "shortest_feasible" | "optimal".
         max_jerk [m/s³], max_acceleration [m/s²]: per linear axis (the angular axes use
             max_angular_* [rad/s³, rad/s²], default the same numbers).
         window [s]: stop duration for "window" (ruckig minimum_duration).
@@ -303,6 +319,11 @@ def plan_emergency_stop(
             stiffness at the cable, in series with each cable (None/inf = rigid).
         dead_lengths [m] scalar or (m,): winch-to-exit-pulley cable lengths (elastic only).
         sensor_time_constant [s]: force-sensor bandwidth for ElasticResponse.sensor_* .
+        max_velocity [m/s]: "optimal" only: per-axis speed limit along the stop (None: none).
+        stop_objective: "optimal" only: "distance" (‖p(T) − p(0)‖, squared, plus 0.02 T/T_ref),
+            "time" (T) or "weighted" ((1 − w) d/d_ref + w T/T_ref, w = ``time_weight`` ∈ [0, 1],
+            references from the ruckig warm start).
+        intervals: "optimal" only: N, equal jerk intervals of the OCP (8 … 200).
     Returns: StopPlan (status, stop time, distance, pose, peak deceleration, trajectory, ...).
     """
     try:
@@ -333,7 +354,14 @@ def plan_emergency_stop(
         mass = _positive(mass, "mass")
         if mass > MAX_MASS:
             raise InvalidInputError(f"must be ≤ {MAX_MASS:g} kg", field="mass")
-    if strat is StopStrategy.SHORTEST_FEASIBLE:
+    weights = (1.0, 0.0)
+    if strat is StopStrategy.OPTIMAL:
+        weights = _ocp_weights(stop_objective, time_weight)
+        if not 8 <= int(intervals) <= 200:
+            raise InvalidInputError("must be in [8, 200]", field="intervals")
+        if max_velocity is not None:
+            max_velocity = _positive(max_velocity, "max_velocity")
+    if strat in (StopStrategy.SHORTEST_FEASIBLE, StopStrategy.OPTIMAL):
         if not (math.isfinite(min_scale) and 0.0 < min_scale <= 1.0):
             raise InvalidInputError("must be in (0, 1]", field="min_scale")
         if not 2 <= int(scan_points) <= 200:
@@ -366,7 +394,7 @@ def plan_emergency_stop(
                      f"elasto-dynamic prediction (model I cables, stop model '{sm.name}')"))
 
     stop_window = window if strat is StopStrategy.WINDOW else None
-    search = strat is StopStrategy.SHORTEST_FEASIBLE
+    search = strat in (StopStrategy.SHORTEST_FEASIBLE, StopStrategy.OPTIMAL)
 
     def plan(sj: float, sa: float) -> Trajectory:
         aj = None if max_angular_jerk is None else max_angular_jerk * sj
@@ -388,6 +416,12 @@ def plan_emergency_stop(
                        f"[{min_scale:g}, 1]²: the least-infeasible one is returned")
     else:
         best = attempt(1.0, 1.0)
+    report = None
+    if strat is StopStrategy.OPTIMAL and best.traj.ok:
+        best, report, message = _optimal(
+            robot, st, best, max_jerk=max_jerk, max_acceleration=max_acceleration,
+            max_velocity=max_velocity, model=model, mass=mass, period=period,
+            weights=weights, intervals=int(intervals), search_message=message)
     traj, sampled, scale = best.traj, best.sampled, best.scale
     if not traj.ok:
         return StopPlan(strat, StopStatus.PLANNING_FAILED, 0.0, 0.0, st.pose.copy(), 0.0,
@@ -414,7 +448,102 @@ def plan_emergency_stop(
         max_acceleration=max_acceleration * best.acceleration_scale, trajectory=traj,
         sampled=sampled, elastic=soft, hold=_hold(robot, stop_pose, model, mass), scale=scale,
         message=message, violations=best.violations,
-        acceleration_scale=best.acceleration_scale)
+        acceleration_scale=best.acceleration_scale, optimal=report)
+
+
+STOP_OBJECTIVES = ("distance", "time", "weighted")
+
+
+def _ocp_weights(objective: str, time_weight: float) -> tuple[float, float]:
+    """(distance weight, time weight) of the normalised OCP objective (module doc)."""
+    if objective == "distance":
+        return 1.0, TIME_EPSILON
+    if objective == "time":
+        return 0.0, 1.0
+    if objective == "weighted":
+        w = float(time_weight)
+        if not (math.isfinite(w) and 0.0 <= w <= 1.0):
+            raise InvalidInputError("must be in [0, 1]", field="time_weight")
+        return 1.0 - w, w
+    raise InvalidInputError(f"unknown objective '{objective}', expected one of "
+                            f"{list(STOP_OBJECTIVES)}", field="stop_objective")
+
+
+def _optimal(robot: Robot, st: MotionState, best: _Attempt, *, max_jerk: float,
+             max_acceleration: float, max_velocity: float | None, model: GeometricModel,
+             mass: float | None, period: float, weights: tuple[float, float], intervals: int,
+             search_message: str) -> tuple[_Attempt, OptimalStopReport, str]:
+    """The OCP stop warm-started from the best ruckig stop ``best``, verified (module doc of
+    ``optimal_stop``); returns (the attempt to report, the report, the message)."""
+    r_time, r_dist = best.traj.duration, _stop_metrics(best.traj)[0]
+    nan = math.nan
+
+    def report(status: str, info: dict[str, float], backoff: float, verified: bool,
+               used: bool, o_time: float, o_dist: float) -> OptimalStopReport:
+        return OptimalStopReport(
+            status, info.get("solve_time", 0.0), info.get("build_time", 0.0),
+            int(info.get("iterations", 0)), intervals, backoff, verified, used, r_time, r_dist,
+            o_time, o_dist, (r_time - o_time) / r_time if r_time > 0 else nan,
+            (r_dist - o_dist) / r_dist if r_dist > 0 else nan, info.get("objective", nan))
+
+    if any(st.twist[3:]) or any(st.acceleration[3:]):
+        rep = report("not_solved", {}, 0.0, False, False, nan, nan)
+        return best, rep, ("optimal: the optimal-control stop holds the orientation; this state "
+                           "rotates, so the best ruckig stop is returned")
+    wd, wt = weights
+
+    def cost(d: float, T: float) -> float:
+        return wd * (d / max(r_dist, 1e-6)) ** 2 + wt * T / max(r_time, 1e-9)
+
+    solve_time = build_time = 0.0
+    iterations = 0
+    backoff = 0.0
+    cand: _Attempt | None = None
+    status = ""
+    last: dict[str, float] = {}
+    for attempt_no in range(2):
+        traj, info = solve_stop_ocp(robot, st, best.traj, max_jerk=max_jerk,
+                                    max_acceleration=max_acceleration,
+                                    max_velocity=max_velocity, model=model, mass=mass,
+                                    weights=weights, intervals=intervals, backoff=backoff)
+        solve_time += float(info["solve_time"])
+        build_time += float(info["build_time"])
+        iterations += int(info["iterations"])
+        status = str(info["status"])
+        last = info
+        if traj is None:
+            break
+        a = _evaluate(robot, traj, 1.0, check=True, period=period, model=model, mass=mass,
+                      skip_outside=True)
+        kin = kinematic_ok(traj)
+        if a.feasible and not kin:
+            cand = a
+            break
+        cand = _Attempt(a.scale, a.traj, a.sampled, False, a.violations + kin, a.excursion,
+                        a.score)
+        if attempt_no == 0:
+            miss = max(0.0, -a.score) if math.isfinite(a.score) else 0.0
+            backoff = miss + 0.01 * float(np.min(robot.t_max - robot.t_min))
+    info_all = dict(last, solve_time=solve_time, build_time=build_time, iterations=iterations)
+    if cand is None:
+        rep = report(status, info_all, backoff, False, False, nan, nan)
+        return best, rep, (f"optimal: IPOPT did not solve the stop ({status}); the best ruckig "
+                           f"stop is returned. {search_message}").strip()
+    o_dist = _stop_metrics(cand.traj)[0]
+    o_time = cand.traj.duration
+    if not cand.feasible:
+        rep = report(status, info_all, backoff, False, False, o_time, o_dist)
+        return best, rep, ("optimal: the optimal-control stop failed the dense check ("
+                           + "; ".join(cand.violations) + "); the best verified ruckig stop is "
+                           "returned")
+    better = not best.feasible or cost(o_dist, o_time) < cost(r_dist, r_time) * (1 - 1e-9)
+    rep = report(status, info_all, backoff, True, better, o_time, o_dist)
+    if not better:
+        return best, rep, ("optimal: the verified optimal-control stop is not better than the "
+                           "best ruckig stop, which is returned")
+    return cand, rep, (f"optimal-control stop (N = {intervals}, IPOPT {status}), verified; "
+                       f"gap to the best ruckig stop: {100 * rep.gap_time:.1f} % in time, "
+                       f"{100 * rep.gap_distance:.1f} % in distance")
 
 
 @dataclass(frozen=True, eq=False)

@@ -19,6 +19,7 @@ from models.errors import InvalidInputError
 from models.kinematics import GeometricModel
 
 if TYPE_CHECKING:
+    from solvers.trajectory.optimal_stop import OptimalStopReport
     from solvers.trajectory.path import Path
 
 Array = npt.NDArray[np.float64]
@@ -56,6 +57,7 @@ class StopStrategy(enum.Enum):
     WINDOW = "window"
     IMMEDIATE = "immediate"
     SHORTEST_FEASIBLE = "shortest_feasible"
+    OPTIMAL = "optimal"  # optimal-control stop (CasADi), checked by dense sampling
 
 
 class StopStatus(enum.Enum):
@@ -460,6 +462,8 @@ class StopPlan:
     hold: minimal holding tensions at the stop pose (fully constrained robots, else None);
     scale: for "shortest_feasible", the factor applied to max_jerk (λ_j);
     acceleration_scale: the factor applied to max_acceleration (λ_a);
+    optimal: for "optimal", the optimal-control report (solver_status, gap against the ruckig
+        family, solve time; :class:`solvers.trajectory.optimal_stop.OptimalStopReport`);
     violations: why the returned plan is not feasible (worst tension sample: margin, time,
         cable; frame-box excursion), empty when feasible or not checked.
     """
@@ -480,3 +484,4 @@ class StopPlan:
     message: str = ""
     violations: tuple[str, ...] = ()
     acceleration_scale: float = 1.0
+    optimal: OptimalStopReport | None = None

@@ -190,6 +190,13 @@ def test_motion_and_estimation_methods(client: Client) -> None:
     stop = client.emergency_stop("rowc", state={"pose": POSE, "twist": [0.1, 0, 0, 0, 0, 0]},
                                  model="I")
     assert stop.hold is not None
+    opt = client.emergency_stop("rowc", state={"pose": POSE, "twist": [0.2, 0, 0, 0, 0, 0]},
+                                model="I", strategy="optimal", max_jerk=100.0,
+                                max_acceleration=100.0, stop_objective="time")
+    assert opt.strategy == "optimal"
+    assert opt.status == "feasible"
+    assert opt.optimal is not None
+    assert opt.optimal.solver_status
     d = client.distribute("rowc", pose=POSE)
     est = client.estimate_payload("rowc", poses=[POSE], tensions=[d.tensions])
     assert abs(est.mass - 14.0) < 1e-6

@@ -96,6 +96,26 @@ def test_emergency_stops(client: TestClient) -> None:
     assert hold["residual"] < 1e-6
 
 
+def test_optimal_stop_route(client: TestClient) -> None:
+    """strategy 'optimal' on the route: feasible, no longer than the best ruckig stop, with the
+    optimal-control report; its options are validated on the wire."""
+    body = {"state": {"pose": P, "twist": [0.2, 0, 0, 0, 0, 0]}, "model": "I",
+            "strategy": "optimal", "max_jerk": 100.0, "max_acceleration": 100.0,
+            "stop_objective": "time"}
+    r = client.post("/api/v1/robots/rowc/emergency-stop", json=body)
+    assert r.status_code == 200, r.text
+    j = r.json()
+    assert j["strategy"] == "optimal"
+    assert j["status"] == "feasible"
+    opt = j["optimal"]
+    assert opt["solver_status"]
+    assert j["stop_time"] <= opt["ruckig_time"] + 1e-12
+    assert opt["used"] is (j["stop_time"] < opt["ruckig_time"])
+    bad = client.post("/api/v1/robots/rowc/emergency-stop",
+                      json=dict(body, stop_objective="energy"))
+    assert bad.status_code == 422
+
+
 def test_payload_one_shot_and_torques(client: TestClient) -> None:
     poses = [P, [1.4, 0.35, 0.7, 0, 0, 0], [1.6, 0.3, 0.5, 0, 0, 0]]
     tensions = [client.post("/api/v1/robots/rowc/distribute", json={"pose": p}).json()["tensions"]
