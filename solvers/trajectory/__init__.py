@@ -15,7 +15,9 @@ Public API (stable; the service calls these):
     plan_emergency_stop(robot, state, strategy="time_optimal", max_jerk=10.0,
                         max_acceleration=10.0, window=None, *, feasibility=True,
                         period=0.002, model="II", mass=None, elastic=False, ...) -> StopPlan
-        strategy: "time_optimal" | "window" | "immediate" | "shortest_feasible".
+        strategy: "time_optimal" | "window" | "immediate" | "shortest_feasible" | "optimal"
+        ("optimal": the stop as an optimal control problem, ``optimal_stop``; options
+        stop_objective, time_weight, max_velocity, intervals; StopPlan.optimal reports it).
     simulate_elastic(robot, pose, twist, initial_tensions, *, command=None, ...) -> ElasticResponse
         Rigid platform on elastic cables (immediate stop with locked motors, or commanded).
     reference_path(name) -> Path       "romp_pick_and_place" | "romp_pick_and_place_one_way"
