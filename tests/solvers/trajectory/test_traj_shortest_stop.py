@@ -60,7 +60,7 @@ def test_mid_workspace_shortest_stop() -> None:
     assert plan.max_acceleration == pytest.approx(9.65, abs=0.1)
     assert plan.stop_time == pytest.approx(0.0511, abs=0.0005)
     assert plan.stop_distance == pytest.approx(0.0102, abs=0.0002)
-    assert plan.stop_time < 0.0522  # the time_optimal stop of the finding (same jerk, lower a)
+    assert plan.stop_time < 0.0522  # a time_optimal stop with the same jerk and a lower a
     assert _brute_feasible(plan)
 
 
