@@ -5,9 +5,11 @@ Public API (stable; the service calls these):
     plan_point_to_point(robot, current, target, limits, *, minimum_duration=None) -> Trajectory
         Synchronised 6-DoF jerk-limited motion (ruckig position interface) from any state
         (MotionState(pose, twist, acceleration) or a pose at rest) to rest at ``target``.
-    plan_path(robot, path, limits, *, duration=None, stop_at_curvature_jumps=True) -> Trajectory
+    plan_path(robot, path, limits, *, duration=None, stop_at_curvature_jumps=True,
+              timing="ruckig", model="II", mass=None) -> Trajectory
         Jerk-limited time scaling of a geometric Path (ruckig on the arc length s); the
         platform follows the path exactly; it stops at corners and curvature jumps.
+        timing="time_optimal": the fastest tension-feasible traversal (``optimal_path``).
     sample(robot, trajectory, period=0.002, model="II", feasibility=True, mass=None, *,
            com=None, external=None, friction=True, times=None) -> SampledTrajectory
         Pose, twist, acceleration, jerk, cable lengths/rates, motor positions/velocities,

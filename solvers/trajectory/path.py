@@ -39,7 +39,7 @@ from ruckig import ControlInterface, Synchronization
 from scipy.special import fresnel
 
 from models.errors import InvalidInputError, UnsupportedError
-from models.kinematics import on_plane
+from models.kinematics import GeometricModel, on_plane
 from models.robot import Robot
 from models.rotation import euler_xyz_to_matrix, matrix_to_euler_xyz
 from solvers.trajectory import _ruckig
@@ -708,8 +708,16 @@ def plan_path(
     *,
     duration: float | None = None,
     stop_at_curvature_jumps: bool = True,
+    timing: str = "ruckig",
+    model: GeometricModel = "II",
+    mass: float | None = None,
 ) -> Trajectory:
     """Jerk-limited time scaling of ``path`` (ruckig on s, per smooth chunk, rest-to-rest).
+
+    timing: "ruckig" (this jerk-limited scaling) or "time_optimal": the fastest traversal with
+    the tensions feasible at every node (``optimal_path.plan_path_time_optimal``, CasADi;
+    acceleration level, velocity and acceleration limits of ``limits``, no jerk limit; model
+    and mass for its wrench; ``duration`` and ``stop_at_curvature_jumps`` do not apply).
 
     duration [s]: if given, the path speed is scaled down (bisection on the velocity limit,
     acceleration and jerk kept) so the whole path takes ``duration``; if the path cannot be
@@ -724,12 +732,18 @@ def plan_path(
     lim = as_limits(limits)
     if not isinstance(path, Path):
         raise InvalidInputError("expected a Path", field="path")
+    if timing not in ("ruckig", "time_optimal"):
+        raise InvalidInputError(f"unknown timing '{timing}', expected 'ruckig' or "
+                                "'time_optimal'", field="timing")
     probe = np.linspace(0.0, path.length, 2001)
     probe_poses = path.evaluate(probe)[0]
     check_in_frame(robot, probe_poses[:, :3], "path")
     on_plane(robot, probe_poses, "path")  # a planar robot's path stays in its plane
     if duration is not None and not (np.isfinite(duration) and duration > 0):
         raise InvalidInputError("must be finite and > 0", field="duration")
+    if timing == "time_optimal":
+        from solvers.trajectory.optimal_path import plan_path_time_optimal
+        return plan_path_time_optimal(robot, path, lim, model=model, mass=mass)[0]
     ranges = path.chunks(stop_at_curvature_jumps)
     lengths = [float(path.offsets[j] - path.offsets[i]) for i, j in ranges]
     chunk_lim = [chunk_limits(path.segments[i:j], lim) for i, j in ranges]
