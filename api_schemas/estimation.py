@@ -96,7 +96,8 @@ class ForwardKinematicsRequest(WireModel):
 
 
 class ForwardKinematicsResponse(BaseModel):
-    pose: list[float]
+    pose: list[float] | None = Field(description="[m, rad]; null when the solve failed "
+                                     "(diverged): a failed solve has no pose")
     status: str = Field(description="converged | inconsistent | max_iterations | failed")
     residual: float | None = Field(description="‖loop-closure residual‖∞ [m]")
     iterations: int
@@ -109,6 +110,10 @@ class CalibrationDataIn(WireModel):
     initial_lengths_guess: Lengths = Field(description="l_0 guess (m,) [m]")
     exit_points_guess: Annotated[list[Point3], Field(max_length=MAX_CABLES)] | None = None
     tensions: Annotated[list[Tensions], Field(max_length=1000)] | None = None
+    encoder_noise: float = Field(
+        default=0.0, ge=0, le=0.1, description="std of the i.i.d. encoder noise on "
+        "delta_lengths [m]; the stopping rules and the converged verdict scale with it "
+        "(0: exact data, residual floor 1e-9 m)")
 
 
 class CalibrationSimulation(WireModel):
@@ -144,6 +149,11 @@ class CalibrationOut(BaseModel):
     solve_time: float
     condition_number: float | None
     poorly_determined: list[str]
+    encoder_noise: float = Field(default=0.0, description="the stated encoder noise std [m]")
+    residual_std: float | None = Field(
+        default=None, description="noise std the length residuals imply, sqrt(Σr²/ν) [m]")
+    noise_limit: float | None = Field(
+        default=None, description="largest residual_std for 'converged' [m]")
     errors: dict[str, Any] | None = Field(
         default=None, description="simulated experiments: max |ΔA|, |Δl_0|, |ΔX| [m]")
 

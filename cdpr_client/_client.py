@@ -109,7 +109,8 @@ from cdpr_client._wrap import contained
 
 T = TypeVar("T", bound=BaseModel)
 PolygonSotda = Literal["sotda_corners", "sotda_exact", "sotda_grid"]
-EstopStrategy = Literal["time_optimal", "window", "immediate", "shortest_feasible"]
+EstopStrategy = Literal["time_optimal", "window", "immediate", "shortest_feasible", "optimal"]
+StopObjective = Literal["distance", "time", "weighted"]
 SotdaForm = Literal["corners", "exact", "grid"]
 #: a workspace region: the wire model or its dict ({"kind": "grid" | "slice" | "points", …})
 RegionArg = GridRegion | SliceRegion | PointsRegion | dict[str, Any]
@@ -255,11 +256,15 @@ class _Api:
                           {"to_version": to_version, "reason": reason}, idempotent=False)
 
     @staticmethod
-    def apply_calibration(robot_id: str, calibration_id: str, force: bool,
+    def apply_calibration(robot_id: str, calibration_id: str, allow_not_converged: bool,
+                          allow_poorly_determined: bool, allow_version_change: bool,
                           reason: str) -> _Req[ApplyCalibrationResponse]:
         return _Api.typed(robot_id, f"calibrations/{calibration_id}/apply",
                           ApplyCalibrationRequest, ApplyCalibrationResponse, None,
-                          {"force": force, "reason": reason}, idempotent=False)
+                          {"allow_not_converged": allow_not_converged,
+                           "allow_poorly_determined": allow_poorly_determined,
+                           "allow_version_change": allow_version_change, "reason": reason},
+                          idempotent=False)
 
     @staticmethod
     def rollback(robot_id: str, to_version: int, reason: str) -> _Req[RobotDetail]:
@@ -684,7 +689,11 @@ class Client(_Base):
                        window: float | None = None, feasibility: bool | None = None,
                        period: float | None = None, model: GeometricModel | None = None,
                        mass: float | None = None, elastic: bool | None = None,
-                       include_samples: bool | None = None) -> EstopResponse:
+                       include_samples: bool | None = None,
+                       max_velocity: float | None = None,
+                       stop_objective: StopObjective | None = None,
+                       time_weight: float | None = None,
+                       intervals: int | None = None) -> EstopResponse:
         """Emergency-stop plan from the current state.
 
         Args:
@@ -692,18 +701,22 @@ class Client(_Base):
             request: a whole :class:`EstopRequest` instead of the keywords.
             state: the current motion state ({pose, twist, acceleration}); or give
                 ``pose`` [m, rad] and ``twist`` [m/s, rad/s] apart.
-            strategy: ``time_optimal`` (default), ``window``, ``immediate`` or
-                ``shortest_feasible``.
+            strategy: ``time_optimal`` (default), ``window``, ``immediate``,
+                ``shortest_feasible`` or ``optimal`` (the optimal-control stop).
             max_jerk, max_acceleration: limits of the deceleration [m/s³], [m/s²].
             window: the stop duration of ``window`` [s].
             feasibility: check the tensions along the stop (default true).
             period: sampling period [s]; model: geometric model; mass: load [kg];
-            elastic: elastic cables; include_samples: return the sampled profiles."""
+            elastic: elastic cables; include_samples: return the sampled profiles.
+            max_velocity, stop_objective, time_weight, intervals: ``optimal`` only: the
+                per-axis speed limit [m/s], what it minimises (``distance``, ``time`` or
+                ``weighted``), the time weight w of ``weighted``, the jerk intervals."""
         return self._call(_Posts.emergency_stop(robot_id, request, _given(
             state=_state(state, pose, twist), strategy=strategy, max_jerk=max_jerk,
             max_acceleration=max_acceleration, window=window, feasibility=feasibility,
             period=period, model=model, mass=mass, elastic=elastic,
-            include_samples=include_samples,
+            include_samples=include_samples, max_velocity=max_velocity,
+            stop_objective=stop_objective, time_weight=time_weight, intervals=intervals,
         )))
 
     estop = emergency_stop  # the CLI's name for it
@@ -759,10 +772,18 @@ class Client(_Base):
     def rollback_payload(self, robot_id: str, to_version: int, reason: str = "") -> PayloadOut:
         return self._call(_Api.rollback_payload(robot_id, to_version, reason))
 
-    def apply_calibration(self, robot_id: str, calibration_id: str, *, force: bool = False,
+    def apply_calibration(self, robot_id: str, calibration_id: str, *,
+                          allow_not_converged: bool = False,
+                          allow_poorly_determined: bool = False,
+                          allow_version_change: bool = False,
                           reason: str = "") -> ApplyCalibrationResponse:
-        """The next robot version with a stored calibration's exit points (and the diff)."""
-        return self._call(_Api.apply_calibration(robot_id, calibration_id, force, reason))
+        """The next robot version with a stored calibration's exit points (and the diff).
+
+        Each ``allow_*`` lifts one named check (status not converged, exit-point coordinates
+        poorly determined, robot changed since the calibration); none lifts a failed one."""
+        return self._call(_Api.apply_calibration(robot_id, calibration_id, allow_not_converged,
+                                                 allow_poorly_determined, allow_version_change,
+                                                 reason))
 
     def rollback(self, robot_id: str, to_version: int, reason: str = "") -> RobotDetail:
         return self._call(_Api.rollback(robot_id, to_version, reason))
@@ -1139,7 +1160,11 @@ class AsyncClient(_Base):
                              window: float | None = None, feasibility: bool | None = None,
                              period: float | None = None, model: GeometricModel | None = None,
                              mass: float | None = None, elastic: bool | None = None,
-                             include_samples: bool | None = None) -> EstopResponse:
+                             include_samples: bool | None = None,
+                             max_velocity: float | None = None,
+                             stop_objective: StopObjective | None = None,
+                             time_weight: float | None = None,
+                             intervals: int | None = None) -> EstopResponse:
         """Emergency-stop plan from the current state.
 
         Args:
@@ -1147,18 +1172,22 @@ class AsyncClient(_Base):
             request: a whole :class:`EstopRequest` instead of the keywords.
             state: the current motion state ({pose, twist, acceleration}); or give
                 ``pose`` [m, rad] and ``twist`` [m/s, rad/s] apart.
-            strategy: ``time_optimal`` (default), ``window``, ``immediate`` or
-                ``shortest_feasible``.
+            strategy: ``time_optimal`` (default), ``window``, ``immediate``,
+                ``shortest_feasible`` or ``optimal`` (the optimal-control stop).
             max_jerk, max_acceleration: limits of the deceleration [m/s³], [m/s²].
             window: the stop duration of ``window`` [s].
             feasibility: check the tensions along the stop (default true).
             period: sampling period [s]; model: geometric model; mass: load [kg];
-            elastic: elastic cables; include_samples: return the sampled profiles."""
+            elastic: elastic cables; include_samples: return the sampled profiles.
+            max_velocity, stop_objective, time_weight, intervals: ``optimal`` only: the
+                per-axis speed limit [m/s], what it minimises (``distance``, ``time`` or
+                ``weighted``), the time weight w of ``weighted``, the jerk intervals."""
         return await self._call(_Posts.emergency_stop(robot_id, request, _given(
             state=_state(state, pose, twist), strategy=strategy, max_jerk=max_jerk,
             max_acceleration=max_acceleration, window=window, feasibility=feasibility,
             period=period, model=model, mass=mass, elastic=elastic,
-            include_samples=include_samples,
+            include_samples=include_samples, max_velocity=max_velocity,
+            stop_objective=stop_objective, time_weight=time_weight, intervals=intervals,
         )))
 
     estop = emergency_stop  # the CLI's name for it
@@ -1214,8 +1243,14 @@ class AsyncClient(_Base):
         return await self._call(_Api.rollback_payload(robot_id, to_version, reason))
 
     async def apply_calibration(self, robot_id: str, calibration_id: str, *,
-                                force: bool = False, reason: str = "") -> ApplyCalibrationResponse:
-        return await self._call(_Api.apply_calibration(robot_id, calibration_id, force, reason))
+                                allow_not_converged: bool = False,
+                                allow_poorly_determined: bool = False,
+                                allow_version_change: bool = False,
+                                reason: str = "") -> ApplyCalibrationResponse:
+        """As :meth:`Client.apply_calibration`."""
+        return await self._call(_Api.apply_calibration(
+            robot_id, calibration_id, allow_not_converged, allow_poorly_determined,
+            allow_version_change, reason))
 
     async def rollback(self, robot_id: str, to_version: int, reason: str = "") -> RobotDetail:
         return await self._call(_Api.rollback(robot_id, to_version, reason))

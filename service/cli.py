@@ -12,9 +12,11 @@
                     [--azimuths 8] [--yaws 0 ..] [--euler φx φy φz]]   (orientation: a job)
     cdpr trajectory ROBOT (--to x y z φx φy φz | --reference NAME | --gcode FILE) [--out f.json]
     cdpr estop ROBOT --pose ... --twist ... [--strategy window --window 0.5]
+                   [--strategy optimal [--objective distance|time|weighted --time-weight w]]
     cdpr estimate ROBOT --samples samples.json     ({"poses": [...], "tensions": [...]})
     cdpr calibrate ROBOT (--simulate M1 | --data data.json) [--calibration-model M1]
-                   [--known-orientations] [--apply]
+                   [--known-orientations] [--encoder-noise σ] [--apply [--allow-not-converged]
+                   [--allow-poorly-determined] [--allow-version-change]]
     cdpr bench [--seconds 5] [--encoding msgpack]
     cdpr solve problem.yaml [--method M] [--nu ν]   (raw W, wrench, bounds: service/cli_solve.py;
                                                      example: examples/data/problem.yaml)
@@ -261,7 +263,8 @@ def cmd_estop(args: argparse.Namespace) -> int:
         _print(c.emergency_stop(args.robot, state=state, strategy=args.strategy,
                                 window=args.window, max_jerk=args.max_jerk,
                                 max_acceleration=args.max_acceleration,
-                                model=args.model or "II"))
+                                model=args.model or "II", stop_objective=args.objective,
+                                time_weight=args.time_weight))
     return 0
 
 
@@ -277,13 +280,20 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
                             "known_orientations": args.known_orientations}
     if args.simulate:
         body["simulate"] = {"data_model": args.simulate}
+        if args.encoder_noise is not None:
+            body["simulate"]["encoder_noise"] = args.encoder_noise
     else:
         body["data"] = json.loads(Path(args.data).read_text(encoding="utf-8"))
+        if args.encoder_noise is not None:
+            body["data"]["encoder_noise"] = args.encoder_noise
     with _client(args) as c:
         job = c.submit_calibration(args.robot, **body)
         _print(c.wait_job(job.id, Progress(), poll=0.2).result)
         if args.apply:
-            apply_after_calibration(c, args.robot, job.id, args.force, _print)
+            apply_after_calibration(c, args.robot, job.id, _print,
+                                    allow_not_converged=args.allow_not_converged,
+                                    allow_poorly_determined=args.allow_poorly_determined,
+                                    allow_version_change=args.allow_version_change)
     return 0
 
 
@@ -436,8 +446,13 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--twist", **_floats(6), metavar=("VX", "VY", "VZ", "WX", "WY", "WZ"),
                    help="current twist [m/s, rad/s] (required, with --pose)")
     q.add_argument("--strategy", default="time_optimal",
-                   choices=["time_optimal", "window", "immediate", "shortest_feasible"],
+                   choices=["time_optimal", "window", "immediate", "shortest_feasible",
+                            "optimal"],
                    help="how to stop (default: %(default)s)")
+    q.add_argument("--objective", default="distance", choices=["distance", "time", "weighted"],
+                   help="--strategy optimal: what the optimal-control stop minimises")
+    q.add_argument("--time-weight", dest="time_weight", type=float, default=0.5,
+                   help="--objective weighted: w in (1 − w) d/d_ref + w T/T_ref")
     q.add_argument("--window", type=float, default=None, help="stop duration of --strategy "
                                                               "window [s]")
     q.add_argument("--max-jerk", type=float, default=10.0, help="[m/s³] (default %(default)s)")
@@ -463,7 +478,14 @@ def build_parser() -> argparse.ArgumentParser:
                         "inclinometer): hold them, estimate positions only")
     q.add_argument("--apply", action="store_true",
                    help="apply the result as the next robot version (service/cli_model.py)")
-    q.add_argument("--force", action="store_true", help="--apply even if the checks refuse")
+    q.add_argument("--encoder-noise", dest="encoder_noise", type=float, default=None,
+                   help="std of the encoder noise on the data's Δl [m] (the verdict uses it)")
+    q.add_argument("--allow-not-converged", action="store_true",
+                   help="--apply a stationary / max_iterations result")
+    q.add_argument("--allow-poorly-determined", action="store_true",
+                   help="--apply although exit-point coordinates are poorly determined")
+    q.add_argument("--allow-version-change", action="store_true",
+                   help="--apply although the robot changed since the calibration")
 
     d = sub.add_parser("demo", help="closed-loop scenario against the server (or --local)")
     d.add_argument("--scenario", default="rowc_jet", choices=["rowc_jet", "romp_pc2", "estop"],

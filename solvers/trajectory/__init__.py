@@ -5,9 +5,11 @@ Public API (stable; the service calls these):
     plan_point_to_point(robot, current, target, limits, *, minimum_duration=None) -> Trajectory
         Synchronised 6-DoF jerk-limited motion (ruckig position interface) from any state
         (MotionState(pose, twist, acceleration) or a pose at rest) to rest at ``target``.
-    plan_path(robot, path, limits, *, duration=None, stop_at_curvature_jumps=True) -> Trajectory
+    plan_path(robot, path, limits, *, duration=None, stop_at_curvature_jumps=True,
+              timing="ruckig", model="II", mass=None) -> Trajectory
         Jerk-limited time scaling of a geometric Path (ruckig on the arc length s); the
         platform follows the path exactly; it stops at corners and curvature jumps.
+        timing="time_optimal": the fastest tension-feasible traversal (``optimal_path``).
     sample(robot, trajectory, period=0.002, model="II", feasibility=True, mass=None, *,
            com=None, external=None, friction=True, times=None) -> SampledTrajectory
         Pose, twist, acceleration, jerk, cable lengths/rates, motor positions/velocities,
@@ -15,7 +17,9 @@ Public API (stable; the service calls these):
     plan_emergency_stop(robot, state, strategy="time_optimal", max_jerk=10.0,
                         max_acceleration=10.0, window=None, *, feasibility=True,
                         period=0.002, model="II", mass=None, elastic=False, ...) -> StopPlan
-        strategy: "time_optimal" | "window" | "immediate" | "shortest_feasible".
+        strategy: "time_optimal" | "window" | "immediate" | "shortest_feasible" | "optimal"
+        ("optimal": the stop as an optimal control problem, ``optimal_stop``; options
+        stop_objective, time_weight, max_velocity, intervals; StopPlan.optimal reports it).
     simulate_elastic(robot, pose, twist, initial_tensions, *, command=None, ...) -> ElasticResponse
         Rigid platform on elastic cables (immediate stop with locked motors, or commanded).
     reference_path(name) -> Path       "romp_pick_and_place" | "romp_pick_and_place_one_way"

@@ -17,15 +17,25 @@ Strategies (``plan_emergency_stop``):
   bandwidth (``stop_model="romp_thesis_fit"`` bundles the documented fit).
 Controlled stops are fast (≈ 30 µs without the scan): cached per-thread ruckig objects and
 InputParameters, a CompactPiecewiseJerk profile (lazy numpy arrays) and list-based metrics.
-- "shortest_feasible": the fastest controlled stop of the family λ ↦ stop(λ·max_jerk,
-  λ·max_acceleration), λ ∈ [min_scale, 1], that stays in the frame box (exact position extrema)
-  and wrench-feasible (tension distribution of the rigid dynamic wrench at the control samples,
-  every phase boundary and a ≤ 0.5 ms grid — everywhere for stops up to 10 s, near zero margin
-  beyond — see ``checks``). Feasibility is not
-  monotone in λ (near the workspace border soft stops run out of the feasible set, hard ones
-  exceed the bounds): λ is scanned log-spaced from 1 down, and the transition above the first
-  feasible λ is bisected toward shorter stops. None feasible: NO_FEASIBLE_STOP with the
-  least-infeasible plan inside the frame box and its ``violations``.
+- "shortest_feasible": the fastest controlled stop of the two-parameter family
+  (λ_j, λ_a) ↦ stop(λ_j·max_jerk, λ_a·max_acceleration), λ_j, λ_a ∈ [min_scale, 1] (jerk and
+  acceleration limits chosen independently), that stays in the frame box (exact position
+  extrema) and wrench-feasible (tension distribution of the rigid dynamic wrench at the control
+  samples, every phase boundary and a ≤ 0.5 ms grid — everywhere for stops up to 10 s, near
+  zero margin beyond — see ``checks``). Feasibility is not monotone in either scale (near the
+  workspace border soft stops run out of the feasible set, hard ones exceed the bounds): the
+  scan_points × scan_points log-spaced grid is planned (ruckig only, microseconds each), sorted
+  by stop time and checked in that order until the first feasible stop; the transitions to its
+  shorter infeasible grid neighbours are then bisected along each axis. None feasible:
+  NO_FEASIBLE_STOP with the least-infeasible plan inside the frame box and its ``violations``.
+  (Scaling both limits together, the earlier family, missed stops with full jerk and a lower
+  acceleration: 82.5 ms instead of ≤ 52 ms mid-workspace.)
+- "optimal": the stop as an optimal control problem (:mod:`solvers.trajectory.optimal_stop`:
+  CasADi/IPOPT, piecewise-constant jerk, the caller's limits, the frame box and tension
+  feasibility as constraints with tensions as decision variables), warm-started from the
+  "shortest_feasible" stop, verified by the same dense check, and returned only when verified
+  and better than that stop (else the best verified stop, ``message`` says why); objective
+  ``stop_objective`` "distance" (default), "time" or "weighted" (``time_weight``).
 For fully constrained robots a holding tension set is computed at the stop pose: the minimal
 tensions keeping the static equilibrium (LP min Σ t s.t. W t = −w_g, t_min ≤ t ≤ t_max).
 """
@@ -55,6 +65,12 @@ from solvers.trajectory._euler import body_to_euler_rates
 from solvers.trajectory._physics import distribute_batch, hold_tensions, least_norm
 from solvers.trajectory.checks import profile_extrema, sample_times
 from solvers.trajectory.elastodynamic import LengthCommand, resolve_stop_model, simulate
+from solvers.trajectory.optimal_stop import (
+    TIME_EPSILON,
+    OptimalStopReport,
+    kinematic_ok,
+    solve_stop_ocp,
+)
 from solvers.trajectory.point_to_point import as_state
 from solvers.trajectory.sampling import sample
 from solvers.trajectory.types import (
@@ -277,11 +293,15 @@ def plan_emergency_stop(
     brake_profile: str | None = None,
     stop_model: str | StopModel | None = None,
     sensor_time_constant: float | None = None,
+    max_velocity: float | None = None,
+    stop_objective: str = "distance",
+    time_weight: float = 0.5,
+    intervals: int = 40,
 ) -> StopPlan:
     """Plan an emergency stop from ``state`` (pose, twist [ṗ, ω], acceleration, F_b).
 
     Args:
-        strategy: "time_optimal" | "window" | "immediate" | "shortest_feasible".
+        strategy: "time_optimal" | "window" | "immediate" | "shortest_feasible" | "optimal".
         max_jerk [m/s³], max_acceleration [m/s²]: per linear axis (the angular axes use
             max_angular_* [rad/s³, rad/s²], default the same numbers).
         window [s]: stop duration for "window" (ruckig minimum_duration).
@@ -300,6 +320,11 @@ def plan_emergency_stop(
             stiffness at the cable, in series with each cable (None/inf = rigid).
         dead_lengths [m] scalar or (m,): winch-to-exit-pulley cable lengths (elastic only).
         sensor_time_constant [s]: force-sensor bandwidth for ElasticResponse.sensor_* .
+        max_velocity [m/s]: "optimal" only: per-axis speed limit along the stop (None: none).
+        stop_objective: "optimal" only: "distance" (‖p(T) − p(0)‖, squared, plus 0.02 T/T_ref),
+            "time" (T) or "weighted" ((1 − w) d/d_ref + w T/T_ref, w = ``time_weight`` ∈ [0, 1],
+            references from the ruckig warm start).
+        intervals: "optimal" only: N, equal jerk intervals of the OCP (8 … 200).
     Returns: StopPlan (status, stop time, distance, pose, peak deceleration, trajectory, ...).
     """
     try:
@@ -330,7 +355,14 @@ def plan_emergency_stop(
         mass = _positive(mass, "mass")
         if mass > MAX_MASS:
             raise InvalidInputError(f"must be ≤ {MAX_MASS:g} kg", field="mass")
-    if strat is StopStrategy.SHORTEST_FEASIBLE:
+    weights = (1.0, 0.0)
+    if strat is StopStrategy.OPTIMAL:
+        weights = _ocp_weights(stop_objective, time_weight)
+        if not 8 <= int(intervals) <= 200:
+            raise InvalidInputError("must be in [8, 200]", field="intervals")
+        if max_velocity is not None:
+            max_velocity = _positive(max_velocity, "max_velocity")
+    if strat in (StopStrategy.SHORTEST_FEASIBLE, StopStrategy.OPTIMAL):
         if not (math.isfinite(min_scale) and 0.0 < min_scale <= 1.0):
             raise InvalidInputError("must be in (0, 1]", field="min_scale")
         if not 2 <= int(scan_points) <= 200:
@@ -363,23 +395,34 @@ def plan_emergency_stop(
                      f"elasto-dynamic prediction (model I cables, stop model '{sm.name}')"))
 
     stop_window = window if strat is StopStrategy.WINDOW else None
-    search = strat is StopStrategy.SHORTEST_FEASIBLE
+    search = strat in (StopStrategy.SHORTEST_FEASIBLE, StopStrategy.OPTIMAL)
 
-    def attempt(scale: float) -> _Attempt:
-        traj = plan_controlled_stop(st, max_jerk * scale, max_acceleration * scale,
-                                    window=stop_window, max_angular_jerk=max_angular_jerk,
-                                    max_angular_acceleration=max_angular_acceleration)
-        return _evaluate(robot, traj, scale, check=feasibility or search, period=period,
-                         model=model, mass=mass, skip_outside=search)
+    def plan(sj: float, sa: float) -> Trajectory:
+        aj = None if max_angular_jerk is None else max_angular_jerk * sj
+        aa = None if max_angular_acceleration is None else max_angular_acceleration * sa
+        return plan_controlled_stop(st, max_jerk * sj, max_acceleration * sa,
+                                    window=stop_window, max_angular_jerk=aj,
+                                    max_angular_acceleration=aa)
+
+    def attempt(sj: float, sa: float, traj: Trajectory | None = None) -> _Attempt:
+        return _evaluate(robot, plan(sj, sa) if traj is None else traj, sj,
+                         check=feasibility or search, period=period, model=model, mass=mass,
+                         skip_outside=search, acceleration_scale=sa)
 
     message = ""
     if search:
-        best, n_tried = _shortest_feasible(attempt, min_scale, scan_points)
+        best, n_tried = shortest_feasible_search(plan, attempt, min_scale, scan_points)
         if not best.feasible and best.traj.ok:
-            message = (f"no feasible stop among {n_tried} scales in [{min_scale:g}, 1]: the "
-                       "least-infeasible one is returned")
+            message = (f"no feasible stop among {n_tried} (jerk, acceleration) scales in "
+                       f"[{min_scale:g}, 1]²: the least-infeasible one is returned")
     else:
-        best = attempt(1.0)
+        best = attempt(1.0, 1.0)
+    report = None
+    if strat is StopStrategy.OPTIMAL and best.traj.ok:
+        best, report, message = _optimal(
+            robot, st, best, max_jerk=max_jerk, max_acceleration=max_acceleration,
+            max_velocity=max_velocity, model=model, mass=mass, period=period,
+            weights=weights, intervals=int(intervals), search_message=message)
     traj, sampled, scale = best.traj, best.sampled, best.scale
     if not traj.ok:
         return StopPlan(strat, StopStatus.PLANNING_FAILED, 0.0, 0.0, st.pose.copy(), 0.0,
@@ -411,15 +454,112 @@ def plan_emergency_stop(
     return StopPlan(
         strategy=strat, status=status, stop_time=traj.duration, stop_distance=dist,
         stop_pose=stop_pose, peak_deceleration=peak, max_jerk=max_jerk * scale,
-        max_acceleration=max_acceleration * scale, trajectory=traj,
+        max_acceleration=max_acceleration * best.acceleration_scale, trajectory=traj,
         sampled=sampled, elastic=soft, hold=_hold(robot, stop_pose, model, mass), scale=scale,
-        message=message, violations=violations, window_met=window_met)
+        message=message, violations=violations, window_met=window_met,
+        acceleration_scale=best.acceleration_scale, optimal=report)
+
+
+STOP_OBJECTIVES = ("distance", "time", "weighted")
+
+
+def _ocp_weights(objective: str, time_weight: float) -> tuple[float, float]:
+    """(distance weight, time weight) of the normalised OCP objective (module doc)."""
+    if objective == "distance":
+        return 1.0, TIME_EPSILON
+    if objective == "time":
+        return 0.0, 1.0
+    if objective == "weighted":
+        w = float(time_weight)
+        if not (math.isfinite(w) and 0.0 <= w <= 1.0):
+            raise InvalidInputError("must be in [0, 1]", field="time_weight")
+        return 1.0 - w, w
+    raise InvalidInputError(f"unknown objective '{objective}', expected one of "
+                            f"{list(STOP_OBJECTIVES)}", field="stop_objective")
+
+
+def _optimal(robot: Robot, st: MotionState, best: _Attempt, *, max_jerk: float,
+             max_acceleration: float, max_velocity: float | None, model: GeometricModel,
+             mass: float | None, period: float, weights: tuple[float, float], intervals: int,
+             search_message: str) -> tuple[_Attempt, OptimalStopReport, str]:
+    """The OCP stop warm-started from the best ruckig stop ``best``, verified (module doc of
+    ``optimal_stop``); returns (the attempt to report, the report, the message)."""
+    r_time, r_dist = best.traj.duration, _stop_metrics(best.traj)[0]
+    nan = math.nan
+
+    def report(status: str, info: dict[str, float], backoff: float, verified: bool,
+               used: bool, o_time: float, o_dist: float) -> OptimalStopReport:
+        return OptimalStopReport(
+            status, info.get("solve_time", 0.0), info.get("build_time", 0.0),
+            int(info.get("iterations", 0)), intervals, backoff, verified, used, r_time, r_dist,
+            o_time, o_dist, (r_time - o_time) / r_time if r_time > 0 else nan,
+            (r_dist - o_dist) / r_dist if r_dist > 0 else nan, info.get("objective", nan))
+
+    if any(st.twist[3:]) or any(st.acceleration[3:]):
+        rep = report("not_solved", {}, 0.0, False, False, nan, nan)
+        return best, rep, ("optimal: the optimal-control stop holds the orientation; this state "
+                           "rotates, so the best ruckig stop is returned")
+    wd, wt = weights
+
+    def cost(d: float, T: float) -> float:
+        return wd * (d / max(r_dist, 1e-6)) ** 2 + wt * T / max(r_time, 1e-9)
+
+    solve_time = build_time = 0.0
+    iterations = 0
+    backoff = 0.0
+    cand: _Attempt | None = None
+    status = ""
+    last: dict[str, float] = {}
+    for attempt_no in range(2):
+        traj, info = solve_stop_ocp(robot, st, best.traj, max_jerk=max_jerk,
+                                    max_acceleration=max_acceleration,
+                                    max_velocity=max_velocity, model=model, mass=mass,
+                                    weights=weights, intervals=intervals, backoff=backoff)
+        solve_time += float(info["solve_time"])
+        build_time += float(info["build_time"])
+        iterations += int(info["iterations"])
+        status = str(info["status"])
+        last = info
+        if traj is None:
+            break
+        a = _evaluate(robot, traj, 1.0, check=True, period=period, model=model, mass=mass,
+                      skip_outside=True)
+        kin = kinematic_ok(traj)
+        if a.feasible and not kin:
+            cand = a
+            break
+        cand = _Attempt(a.scale, a.traj, a.sampled, False, a.violations + kin, a.excursion,
+                        a.score)
+        if attempt_no == 0:
+            miss = max(0.0, -a.score) if math.isfinite(a.score) else 0.0
+            backoff = miss + 0.01 * float(np.min(robot.t_max - robot.t_min))
+    info_all = dict(last, solve_time=solve_time, build_time=build_time, iterations=iterations)
+    if cand is None:
+        rep = report(status, info_all, backoff, False, False, nan, nan)
+        return best, rep, (f"optimal: IPOPT did not solve the stop ({status}); the best ruckig "
+                           f"stop is returned. {search_message}").strip()
+    o_dist = _stop_metrics(cand.traj)[0]
+    o_time = cand.traj.duration
+    if not cand.feasible:
+        rep = report(status, info_all, backoff, False, False, o_time, o_dist)
+        return best, rep, ("optimal: the optimal-control stop failed the dense check ("
+                           + "; ".join(cand.violations) + "); the best verified ruckig stop is "
+                           "returned")
+    better = not best.feasible or cost(o_dist, o_time) < cost(r_dist, r_time) * (1 - 1e-9)
+    rep = report(status, info_all, backoff, True, better, o_time, o_dist)
+    if not better:
+        return best, rep, ("optimal: the verified optimal-control stop is not better than the "
+                           "best ruckig stop, which is returned")
+    return cand, rep, (f"optimal-control stop (N = {intervals}, IPOPT {status}), verified; "
+                       f"gap to the best ruckig stop: {100 * rep.gap_time:.1f} % in time, "
+                       f"{100 * rep.gap_distance:.1f} % in distance")
 
 
 @dataclass(frozen=True, eq=False)
 class _Attempt:
-    """One controlled stop of the family: scale, plan, sampled check, verdict, violations;
-    excursion [m] outside the frame box (0 inside); score = worst tension margin [N]."""
+    """One controlled stop of the family: jerk scale, plan, sampled check, verdict, violations;
+    excursion [m] outside the frame box (0 inside); score = worst tension margin [N];
+    acceleration_scale."""
 
     scale: float
     traj: Trajectory
@@ -428,6 +568,7 @@ class _Attempt:
     violations: tuple[str, ...]
     excursion: float
     score: float
+    acceleration_scale: float = 1.0
 
 
 def frame_excursion(robot: Robot, traj: Trajectory) -> float:
@@ -443,19 +584,21 @@ def frame_excursion(robot: Robot, traj: Trajectory) -> float:
 
 
 def _evaluate(robot: Robot, traj: Trajectory, scale: float, *, check: bool, period: float,
-              model: GeometricModel, mass: float | None, skip_outside: bool) -> _Attempt:
+              model: GeometricModel, mass: float | None, skip_outside: bool,
+              acceleration_scale: float = 1.0) -> _Attempt:
     """Plan verdict: ruckig status, frame box (exact), tensions (dense check of ``sample``)."""
+    sa = acceleration_scale
     if not traj.ok:
         return _Attempt(scale, traj, None, False, (f"ruckig: {traj.status.value}",), math.inf,
-                        -math.inf)
+                        -math.inf, sa)
     violations: list[str] = []
     out = frame_excursion(robot, traj) if check else 0.0
     if out > 1e-9:
         violations.append(f"leaves the frame box by {out:.4g} m")
         if skip_outside:  # a stop into the frame is never a candidate: no tension check
-            return _Attempt(scale, traj, None, False, tuple(violations), out, -math.inf)
+            return _Attempt(scale, traj, None, False, tuple(violations), out, -math.inf, sa)
     if not check:
-        return _Attempt(scale, traj, None, True, (), 0.0, math.nan)
+        return _Attempt(scale, traj, None, True, (), 0.0, math.nan, sa)
     sp = sample(robot, traj, period=period, model=model, feasibility=True, mass=mass,
                 check_everywhere=traj.duration <= _FULL_CHECK_DURATION)
     ok = sp.feasibility is FeasibilityStatus.FEASIBLE
@@ -464,48 +607,68 @@ def _evaluate(robot: Robot, traj: Trajectory, scale: float, *, check: bool, peri
         violations.append(f"tension margin {sp.min_margin:.4g} N at t = {sp.worst_time:.4g} s"
                           f"{cable}")
     return _Attempt(scale, traj, sp, ok and out <= 1e-9, tuple(violations), out,
-                    float(sp.min_margin))
+                    float(sp.min_margin), sa)
 
 
-def _shortest_feasible(attempt: Callable[[float], _Attempt], min_scale: float,
-                       scan_points: int) -> tuple[_Attempt, int]:
-    """Shortest feasible stop of the family λ ↦ stop(λ·max_jerk, λ·max_acceleration).
+def shortest_feasible_search(plan: Callable[[float, float], Trajectory],
+                             attempt: Callable[..., _Attempt], min_scale: float,
+                             scan_points: int) -> tuple[_Attempt, int]:
+    """Shortest feasible stop of the family (λ_j, λ_a) ↦ stop(λ_j·max_jerk, λ_a·max_acc).
 
-    The stop time decreases with λ, feasibility is not monotone in λ (soft stops may leave the
-    workspace or the wrench-feasible set, hard ones exceed the tension bounds). Scan λ from 1
-    down to ``min_scale`` on ``scan_points`` log-spaced values; at the first (largest) feasible
-    λ_f, bisect (geometrically) the transition to the infeasible neighbour above it toward
-    shorter stops (to a ratio of 1.005). None feasible: the least-infeasible plan inside the
-    frame box (largest worst margin), else the one leaving it least. Returns (attempt, tries).
+    ``plan(λ_j, λ_a)`` is the ruckig stop (no check), ``attempt(λ_j, λ_a, traj)`` its verdict.
+    The scan_points² log-spaced grid over [min_scale, 1]² is planned, plans with the same
+    motion (the acceleration limit not reached) are checked once, and the rest are checked in
+    order of stop time, shortest first; the first feasible one is the shortest of the grid.
+    Between it and each shorter (infeasible) grid neighbour along λ_j and along λ_a, the
+    transition is bisected geometrically (to a ratio of 1.005) toward shorter stops, twice.
+    None feasible: the least-infeasible plan inside the frame box (largest worst margin), else
+    the one leaving it least. Returns (attempt, number of stops checked).
     """
     scales = np.geomspace(1.0, min_scale, max(2, scan_points)) if min_scale < 1.0 \
         else np.array([1.0])
+    grid: list[tuple[float, float, float, Trajectory]] = []
+    seen: set[tuple[float, float]] = set()
+    for sj in scales.tolist():
+        for sa in scales.tolist():
+            traj = plan(sj, sa)
+            dur = traj.duration if traj.ok else math.inf
+            key = (round(dur, 12), round(_stop_metrics(traj)[2], 9) if traj.ok else 0.0)
+            if key in seen:  # the same motion (acceleration limit not reached)
+                continue
+            seen.add(key)
+            grid.append((dur, sj, sa, traj))
+    grid.sort(key=lambda g: (g[0], -g[1], -g[2]))
     tried: list[_Attempt] = []
-    above: _Attempt | None = None
-    for lam in scales:
-        a = attempt(float(lam))
+    best: _Attempt | None = None
+    for _, sj, sa, traj in grid:
+        a = attempt(sj, sa, traj)
         tried.append(a)
         if a.feasible:
-            if above is None:
-                return a, len(tried)
-            lo, hi, best = a.scale, above.scale, a
+            best = a
+            break
+    if best is None:
+        inside = [a for a in tried if a.traj.ok and a.excursion <= 1e-9]
+        if inside:
+            return max(inside, key=lambda a: a.score), len(tried)
+        planned = [a for a in tried if a.traj.ok]
+        if planned:
+            return min(planned, key=lambda a: a.excursion), len(tried)
+        return tried[0], len(tried)
+    step = float(scales[0] / scales[1]) if scales.size > 1 else 1.0
+    for _ in range(2):
+        for axis in (0, 1):
+            lo = best.scale if axis == 0 else best.acceleration_scale
+            hi = min(1.0, lo * step)
             while hi / lo > 1.005:
                 mid = math.sqrt(lo * hi)
-                b = attempt(mid)
+                b = attempt(mid, best.acceleration_scale) if axis == 0 \
+                    else attempt(best.scale, mid)
                 tried.append(b)
-                if b.feasible:
+                if b.feasible and b.traj.duration <= best.traj.duration:
                     lo, best = mid, b
                 else:
                     hi = mid
-            return best, len(tried)
-        above = a
-    inside = [a for a in tried if a.traj.ok and a.excursion <= 1e-9]
-    if inside:
-        return max(inside, key=lambda a: a.score), len(tried)
-    planned = [a for a in tried if a.traj.ok]
-    if planned:
-        return min(planned, key=lambda a: a.excursion), len(tried)
-    return tried[0], len(tried)
+    return best, len(tried)
 
 
 __all__ = ["initial_tensions", "plan_controlled_stop", "plan_emergency_stop"]
