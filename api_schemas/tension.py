@@ -213,7 +213,7 @@ class StiffnessResponse(BaseModel):
         default=None, description="the geometric model that computed W and K (I or II)")
 
 
-# --- raw problems: POST /tension/solve (issue 17) ------------------------------------------
+# --- raw problems: POST /tension/solve ------------------------------------------
 MatrixEntry = Annotated[float, Field(allow_inf_nan=False, ge=-MAX_POSITION, le=MAX_POSITION)]
 StiffnessEntry = Annotated[float, Field(allow_inf_nan=False, ge=-MAX_STIFFNESS,
                                         le=MAX_STIFFNESS)]

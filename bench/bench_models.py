@@ -5,7 +5,7 @@ Run: .venv/bin/python bench/bench_models.py [--quick]
 Reference = models.kinematics (cable_geometry + wrench_from_geometry); fast = models.fastpath.
 Figures are the minimum over repeats of wall-clock time (the least-disturbed run) and of the
 process CPU time (less sensitive to other processes on the machine; numpy runs single-threaded
-here). Targets (issue 2):
+here). Targets:
 single-pose ROWC W_I ≤ 10 µs; batch ≥ 1,000,000 poses/s.
 """
 

@@ -1,4 +1,4 @@
-"""Cost of the polygon-family methods per redundancy (issue 17). Run:
+"""Cost of the polygon-family methods per redundancy. Run:
 
     PYTHONPATH=. .venv/bin/python bench/bench_redundancy.py [--n 40] [--repeat 3]
 

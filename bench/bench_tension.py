@@ -15,7 +15,7 @@ Prints, for ROWC along its test line with the water-jet wrench:
   subprocess on the same cache), and warmup() in this process;
 - the Python reference path (DistributionContext(use_kernel=False)) for comparison, and ROMP
   model II per cycle (kernel vs reference);
-- the Python around the kernel (issue 18.1): one ``distribute()`` call and one
+- the Python around the kernel: one ``distribute()`` call and one
   ``StreamSolver.solve`` (the stream's solver step, lists in and out) per kernel method, each
   as a ratio to the kernel's own per-distribution cost in a serial batch (ROWC model I, ROMP
   model II), all measured in this run.

@@ -1,4 +1,4 @@
-"""Where one ``distribute()`` call of a kernel method spends its time (issue 18.1). Run:
+"""Where one ``distribute()`` call of a kernel method spends its time. Run:
 
     .venv/bin/python bench/profile_distribute.py [--method barycenter] [--n 5000]
 

@@ -13,7 +13,7 @@ must equal the server's (service/cluster.py), else the job fails with a message 
 Every state change is persisted (``jobs`` table); jobs left queued or running by a previous
 process are marked failed ("interrupted") at start-up.
 
-Bounded resources (issue 13):
+Bounded resources:
 
 - memory: the runner holds only queued and running jobs; the worker encodes its result
   (service/job_store.py, compressed arrays) and the server stores the blob and forgets the job;
@@ -146,7 +146,7 @@ def _worker_init(queue: Any, cancels: Any, parent_pid: int, nice: int = 0,
     _WORKER["cancels"] = cancels
     from service.logs import configure_worker_logging
 
-    configure_worker_logging()  # job logs are masked like the server's (issue 21)
+    configure_worker_logging()  # job logs are masked like the server's
     if cpus:  # off the stream's cores (CDPR_JOB_CPUS)
         from service.realtime import pin_current_thread
 

@@ -36,7 +36,7 @@ ENV_PREFIX = "CDPR_"
 #: a list setting: comma-separated text (``a,b``) or a JSON list (``["a", "b"]``)
 TextList = Annotated[list[str], NoDecode]
 
-# Tension methods a control stream may use (issue 13.4): closed forms and the compiled polygon
+# Tension methods a control stream may use: closed forms and the compiled polygon
 # kernels, each a bounded per-message cost well inside the 2 ms cycle. Refused at stream open
 # (REST and batch calls only): ``sotda_exact`` (vertex enumeration: 57 ms measured inline; 88 ms
 # p50 on ROWC on a loaded 2-core box), ``sotda_grid`` (138 ms p50), ``lp_feasibility`` (19 ms)

@@ -64,7 +64,7 @@ def _provenance(request: Request, source: str) -> dict[str, Any]:
     from service.deps import get_caller
 
     client = request.client.host if request.client else None
-    return {"source": source, "actor": get_caller(request).name, "client": client,  # issue 21
+    return {"source": source, "actor": get_caller(request).name, "client": client,
             "user_agent": request.headers.get("user-agent", "")[:200]}
 
 

@@ -1,5 +1,5 @@
 """The lean entry of :func:`solvers.tension.distribute` for the kernel methods (barycenter,
-sotda_corners, intermediate with the corner form) at redundancy 2 (issue 18.1).
+sotda_corners, intermediate with the corner form) at redundancy 2.
 
 A control cycle is one kernel call; what the Python around it used to cost (argument
 validation in numpy, the wrench built in Python, the 22 positional kernel arguments, the

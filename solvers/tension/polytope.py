@@ -1,4 +1,4 @@
-"""Feasible set of a tension distribution at any redundancy r = m − d (issue 17).
+"""Feasible set of a tension distribution at any redundancy r = m − d.
 
 All solutions of W t = −w (W (d, m) of rank d) are t(λ) = t_p + N λ with N (m, r) a basis of
 null(W); the bounds make the feasible set

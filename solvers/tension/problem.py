@@ -1,4 +1,4 @@
-"""Raw tension-distribution problems: a user's own W, w, bounds and stiffness model (issue 17).
+"""Raw tension-distribution problems: a user's own W, w, bounds and stiffness model.
 
 For users who model their robot elsewhere: no robot definition, no pose. The problem is
 

@@ -1,4 +1,4 @@
-"""SOTDA over a feasible polytope at redundancy r ≠ 2 (issue 17; the r = 2 forms: sotda.py).
+"""SOTDA over a feasible polytope at redundancy r ≠ 2.
 
 f(λ) = dᵀ K(λ)⁻¹ δw with K affine in λ (:class:`AffineStiffnessR`); minimise |f| over the
 polytope P among the elastically stable points (smallest eigenvalue of sym K > 0). Forms:

@@ -35,7 +35,7 @@ from solvers.trajectory._euler import euler_to_body_rates
 from solvers.trajectory._physics import distribute_batch_detailed
 from solvers.trajectory.types import Array, PiecewiseJerk, Trajectory
 
-MAX_CHECK_STEP = 5e-4  # [s] densest tension-check grid (≤ 0.5 ms, issue 14.2)
+MAX_CHECK_STEP = 5e-4  # [s] densest tension-check grid (≤ 0.5 ms)
 
 
 @dataclass(frozen=True, eq=False)

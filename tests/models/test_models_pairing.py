@@ -1,4 +1,4 @@
-"""Robot files listing exit points and platform points separately (issue 17.5): the explicit
+"""Robot files listing exit points and platform points separately: the explicit
 pairing ``cables[i].platform_point_index``, its validation, and the home-pose warnings that
 catch a wrong pairing (crossing cables, a home pose nothing can hold)."""
 

@@ -43,7 +43,7 @@ def auth() -> dict[str, str]:
 @pytest.fixture(scope="session", autouse=True)
 def no_token_in_server_logs() -> Iterator[None]:
     """After the whole service run: no real server's captured log (cdpr_devtools/live_server.py
-    LiveServer: stdout + stderr) holds the token it was started with (issue 21)."""
+    LiveServer: stdout + stderr) holds the token it was started with."""
     from cdpr_devtools import LiveServer
 
     started: list[tuple[Path, str]] = []

@@ -1,4 +1,4 @@
-"""3-DoF presets through the real app (issue 17.3): distribution, stiffness, workspace,
+"""3-DoF presets through the real app: distribution, stiffness, workspace,
 trajectories and stops for planar4 and camera4; physics checked on the answers (W t = −w in the
 robot's rows, bounds), planar inputs off the plane answered 422 naming the field."""
 

@@ -80,7 +80,7 @@ def test_infeasible_is_200_with_emergency_stop(client: TestClient) -> None:
 
 def test_polygon_methods_by_redundancy(client: TestClient, rowc_definition: dict,
                                        auth: dict) -> None:
-    """Redundancy 1 (7 cables) is served by the polytope methods (issue 17): 200 with a
+    """Redundancy 1 (7 cables) is served by the polytope methods: 200 with a
     status; redundancy 0 (6 cables) is 422 naming the field."""
     for m in (7, 6):
         d = dict(rowc_definition)

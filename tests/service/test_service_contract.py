@@ -1,6 +1,6 @@
-"""The service's side of the safety contract (issue 12, SPEC §9): one exception mapping, no 500
+"""The service's side of the safety contract: one exception mapping, no 500
 for physics, no NaN sent as null, bounded inputs, robust estimation sessions, stream error
-replies with an action, the CLI's one-line errors and the websocket refusals (issue 13.7).
+replies with an action, the CLI's one-line errors and the websocket refusals.
 
 Every test checks function (status codes, bodies, what a client sees), never a duration."""
 
@@ -494,7 +494,7 @@ def test_the_python_client_sees_the_refusal_at_open(live: ThreadServer) -> None:
 @pytest.mark.parametrize("method", ["sotda_exact", "sotda_grid", "lp_feasibility",
                                     "qp_min_norm", "qp_reference", "qp_stiffness"])
 def test_stream_refuses_methods_without_a_bounded_cost(tc: TestClient, method: str) -> None:
-    """Issue 13.4: a method whose per-message cost has no bound is refused at stream open
+    """A method whose per-message cost has no bound is refused at stream open
     (1008 with the reason) and, asked for in a message, answered with an error reply that
     says emergency_stop; the stream goes on."""
     from starlette.websockets import WebSocketDisconnect

@@ -1,4 +1,4 @@
-"""Calibration experiment design over REST and the CLI (issue 14.6)."""
+"""Calibration experiment design over REST and the CLI."""
 
 from __future__ import annotations
 

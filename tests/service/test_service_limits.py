@@ -1,4 +1,4 @@
-"""Bounded resources (issue 13): compact job results, retention and DELETE giving memory and
+"""Bounded resources: compact job results, retention and DELETE giving memory and
 disk back, the job queue's 429, synchronous size and time budgets, YAML alias bombs, no ETag
 reuse after DELETE, a chunked body over the limit, graceful shutdown, resource metrics.
 

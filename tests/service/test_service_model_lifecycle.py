@@ -1,4 +1,4 @@
-"""The model follows the robot (issue 19): a calibration applied becomes the next robot version,
+"""The model follows the robot: a calibration applied becomes the next robot version,
 a payload estimate becomes the current payload, a running stream switches at a message boundary,
 and every answer names the model that computed it.
 

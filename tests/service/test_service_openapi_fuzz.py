@@ -1,6 +1,6 @@
 """Schemathesis over the whole OpenAPI spec of the app: every operation, with the token, on the
 presets and on user robots registered first (a 3-DoF point mass and a 12-cable robot): no 5xx,
-and every answer conforms to its declared response schema (issue 12, "must show").
+and every answer conforms to its declared response schema.
 
 Bounded in CI: ``CDPR_FUZZ_EXAMPLES`` examples per operation (default 6, a quarter of that for
 the operations that solve an optimisation per example; the whole module runs in about a minute

@@ -1,4 +1,4 @@
-"""Property test of the control stream's contract (issue 12, SPEC §9), in-process.
+"""Property test of the control stream's contract, in-process.
 
 Property: for any frame a controller may send (valid, out of range, degenerate poses, every
 method, wrong types, garbage), the stream answers exactly one reply carrying the message's

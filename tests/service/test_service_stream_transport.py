@@ -1,4 +1,4 @@
-"""The stream's transport side (issue 18): the benchmark echo, the active model followed
+"""The stream's transport side: the benchmark echo, the active model followed
 without a query per message, the lock-free cycle metrics, and the REST answer helpers."""
 
 from __future__ import annotations

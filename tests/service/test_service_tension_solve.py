@@ -1,4 +1,4 @@
-"""POST /api/v1/tension/solve (raw problems, issue 17): REST, the Python client and the CLI.
+"""POST /api/v1/tension/solve (raw problems): REST, the Python client and the CLI.
 
 The same statuses and actions as /robots/{id}/distribute; shape errors are 422 naming the
 field; a method that lacks its data (a stiffness model) is 422 with the reason.

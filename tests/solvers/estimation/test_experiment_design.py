@@ -1,4 +1,4 @@
-"""Calibration experiment design (issue 14.6): expected accuracy from the identification
+"""Calibration experiment design: expected accuracy from the identification
 Jacobian, checked against a Monte Carlo of the self-calibration; greedy pose designer."""
 
 from __future__ import annotations
@@ -118,7 +118,7 @@ def test_design_size_and_point_mass_guards():
 
 def test_a_pose_on_an_exit_point_is_an_input_error():
     """A platform anchor on an exit point (zero-length cable) makes J non-finite: a field-named
-    input error, never a hanging SVD (issue 12.1's class of inputs)."""
+    input error, never a hanging SVD."""
     P = np.c_[THESIS_POSITIONS, np.zeros((30, 3))]
     P[3, :3] = np.asarray(ROBOT.exit_points[0]) - np.asarray(ROBOT.anchor_points[0])
     with pytest.raises(InvalidInputError) as err:

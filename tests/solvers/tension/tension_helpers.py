@@ -36,7 +36,7 @@ def extended_robot(base: Robot, m: int, seed: int, name: str) -> Robot:
 
 
 def redundancy_robots() -> dict[str, Robot]:
-    """User robots for the polytope methods (issue 17), each feasible at its home pose:
+    """User robots for the polytope methods, each feasible at its home pose:
     rigid platforms with 7, 9, 10 cables (redundancy 1, 3, 4; ROWC-based) and 3-DoF point
     masses with 4 and 6 cables (redundancy 1, 3)."""
     from robots_testlib import FRAME_CORNERS, point_mass_definition

@@ -1,4 +1,4 @@
-"""Edge atlas (issue 12): the safety contract of SPEC §9 at every edge, as a property.
+"""Edge atlas: the safety contract of SPEC §9 at every edge, as a property.
 
 Property: for ROMP (models I and II), ROWC and user robots (12 cables; 7, 9 and 10 cables —
 redundancy 1, 3, 4, served by the polytope methods; 3-DoF point masses with 4, 5, 6 cables;
@@ -87,7 +87,7 @@ def robots() -> dict[str, tuple[Robot, str]]:
         "romp-II": (romp, "II"),
         "user12": (extended_robot(rowc, 12, 5, "user12"), "I"),
         "rowc7": (rowc.without_cable(6), "I"),
-        # issue 17: the polytope methods at redundancy 1, 3, 4 (rigid) and 1, 3 (point mass)
+        # the polytope methods at redundancy 1, 3, 4 (rigid) and 1, 3 (point mass)
         "user9": (extended_robot(rowc, 9, 6, "user9"), "I"),
         "romp10-II": (extended_robot(romp, 10, 7, "romp10"), "II"),
         "skycam4": (skycam.without_cable(4), "I"),

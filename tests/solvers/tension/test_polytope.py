@@ -1,4 +1,4 @@
-"""Feasible polytope at redundancy 1, 3, 4 (issue 17): vertices, volume centroid, SOTDA.
+"""Feasible polytope at redundancy 1, 3, 4: vertices, volume centroid, SOTDA.
 
 Every check is against an independent computation: the vertex set against LP support values
 (scipy linprog / HiGHS in random directions), the barycenter against a Delaunay

@@ -1,4 +1,4 @@
-"""Raw problems (issue 17): solve_problem on a user's own W, w, bounds and stiffness model.
+"""Raw problems: solve_problem on a user's own W, w, bounds and stiffness model.
 
 Property: for a robot's W, w and the affine stiffness built from ``models.stiffness`` (K_p
 constant, G_i = K_a of a unit tension on cable i), every method answers as ``distribute``

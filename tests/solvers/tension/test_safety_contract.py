@@ -1,4 +1,4 @@
-"""Regression tests for issue 12, items 1–7 (the safety contract at the edges, SPEC §9).
+"""Regression tests of the safety contract at the edges.
 
 Each test uses the exact example of the issue where it gives one. A watchdog (generous,
 10 s, a hang detector, not a timing test) guards the calls that used to hang in numpy's SVD.
@@ -277,7 +277,7 @@ def test_point_mass_distribution(skycam5: Robot, method: Method) -> None:
 
 def test_point_mass_stiffness_methods_and_refusals(skycam5: Robot) -> None:
     """A point mass has a translational stiffness (3 × 3 block): the SOTDA methods apply
-    (issue 17) and report a stable choice; a moment (in the wrench or in the probe direction)
+    and report a stable choice; a moment (in the wrench or in the probe direction)
     is an input error naming the field; redundancy 1 (4 cables) is a segment."""
     X = skycam5.home_pose
     for method in (Method.SOTDA_CORNERS, Method.INTERMEDIATE, Method.SOTDA_GRID):

@@ -1,4 +1,4 @@
-"""Reference cases for 3-DoF robots (issue 17.3): the camera4 point mass and the planar4 / a
+"""Reference cases for 3-DoF robots: the camera4 point mass and the planar4 / a
 planar 5-cable robot. W is built in the test from first principles (not models/), the
 reference tensions come from cvxpy + clarabel (QP: min ‖t‖², LP: max uniform slack), the closed
 form from its formula (Pott 2014), the barycenter from an independent vertex enumeration of

@@ -1,4 +1,4 @@
-"""Exact kinematic extrema of ruckig profiles and the dense tension check (issue 14.2)."""
+"""Exact kinematic extrema of ruckig profiles and the dense tension check."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Every path type respects the v, a, j limits with default settings (issue 14.3).
+"""Every path type respects the v, a, j limits with default settings.
 
 Property: sampled at 1 kHz, the finite differences of the pose coordinates X(t) (first, second
 and third differences over h = 1 ms) stay within the per-coordinate limits. A k-th difference

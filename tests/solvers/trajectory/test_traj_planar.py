@@ -1,4 +1,4 @@
-"""Trajectories of a planar robot (issue 17.3): point-to-point moves and paths in x, y, θ stay in
+"""Trajectories of a planar robot: point-to-point moves and paths in x, y, θ stay in
 the plane, are sampled with tensions that balance the planar dynamics (W t = b, 3 rows), and
 moves along z, φx, φy are refused naming the field."""
 

@@ -1,5 +1,5 @@
-"""Trajectories and stops for 3-DoF point-mass robots (issue 12.6) and degenerate stop inputs
-(issue 12.8): a result or a documented input error, never an internal exception."""
+"""Trajectories and stops for 3-DoF point-mass robots and degenerate stop inputs
+: a result or a documented input error, never an internal exception."""
 
 from __future__ import annotations
 

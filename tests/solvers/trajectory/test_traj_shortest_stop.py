@@ -1,4 +1,4 @@
-"""Shortest feasible emergency stop (issue 14.1): a scan + bisection over the stop family."""
+"""Shortest feasible emergency stop: a scan + bisection over the stop family."""
 
 from __future__ import annotations
 

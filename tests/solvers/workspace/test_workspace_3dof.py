@@ -1,4 +1,4 @@
-"""Workspace maps of 3-DoF robots (issue 17.3): planar4 over its x–y plane (and a set of
+"""Workspace maps of 3-DoF robots: planar4 over its x–y plane (and a set of
 platform angles θ), camera4 over its 3-D frame. Margins are checked against clarabel's LP on
 a W built in the test; poses off a planar robot's plane are refused."""
 
