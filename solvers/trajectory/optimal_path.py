@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
@@ -40,7 +40,6 @@ from models.errors import InvalidInputError
 from models.kinematics import GeometricModel, cable_geometry, wrench_from_geometry
 from models.robot import Robot
 from solvers.trajectory._euler import euler_to_body_rates
-from solvers.trajectory.path import Path
 from solvers.trajectory.sampling import sample
 from solvers.trajectory.types import (
     Array,
@@ -50,6 +49,9 @@ from solvers.trajectory.types import (
     Trajectory,
     TrajectoryStatus,
 )
+
+if TYPE_CHECKING:  # path.py dispatches here: a runtime import would be a cycle
+    from solvers.trajectory.path import Path
 
 
 @dataclass(frozen=True, eq=False)
@@ -110,7 +112,8 @@ def plan_path_time_optimal(
     """Time-optimal, tension-feasible traversal of ``path`` (module doc): the trajectory
     (kind "path") and its report. ``limits``: per-coordinate max_velocity and
     max_acceleration (max_jerk is not used: acceleration level)."""
-    if not isinstance(path, Path):
+    if not all(hasattr(path, a) for a in ("chunks", "offsets", "evaluate", "kinematics",
+                                           "length", "start")):
         raise InvalidInputError("expected a Path", field="path")
     if not (math.isfinite(nodes_per_metre) and 1.0 <= nodes_per_metre <= 1000.0):
         raise InvalidInputError("must be in [1, 1000]", field="nodes_per_metre")

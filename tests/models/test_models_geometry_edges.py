@@ -1,7 +1,8 @@
 """One geometry, one rotation: the fast and compiled copies against the reference, at the edges.
 
-Geometry from differences (A − p − R b), never from expanded squares: near an exit point and far from the origin the fast single-pose path, the batch
-path and the compiled kernel agree with ``models.kinematics`` and with exact arithmetic.
+Geometry from differences (A − p − R b), never from expanded squares: near an exit point and
+far from the origin the fast single-pose path, the batch path and the compiled kernel agree
+with ``models.kinematics`` and with exact arithmetic.
 """
 
 from __future__ import annotations

@@ -95,8 +95,9 @@ def fuzz_client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient
         assert r.status_code == 202, r.text
         IDS["job_id"].append(r.json()["id"])
         # a settled job (its state no longer changes with the time the fuzz takes)
+        settled = ("succeeded", "failed", "cancelled")
         wait_until(lambda: tc.get(f"/api/v1/jobs/{IDS['job_id'][0]}",
-                                  headers=auth).json()["state"] in ("done", "failed"),
+                                  headers=auth).json()["state"] in settled,
                    "the fixture's workspace job to finish")
         yield tc
 

@@ -178,7 +178,8 @@ def test_rest_python_batch_and_raw_problems_keep_the_reply_rule(tc: TestClient,
     for name, case in cases.items():
         lo, hi = _bounds(robot, case)
         for method in METHODS:
-            body = {**case, "method": method, "nu": 0.5}
+            # model I as in the Python call (REST's default is the robot's own model)
+            body = {**case, "method": method, "nu": 0.5, "model": "I"}
             rest = _rest(tc, rid, body)
             if rest is None:
                 continue

@@ -225,7 +225,7 @@ def test_batches_of_3_row_wrenches_match_single_calls(planar5) -> None:
                 np.testing.assert_allclose(b.tensions[i], d.tensions, atol=1e-9)
     with pytest.raises(InvalidInputError) as err:
         distribute_batch(planar5, poses + [0, 0, 0, 0.1, 0, 0], method="qp_min_norm")
-    assert err.value.field == "poses"
+    assert err.value.field == "poses[0]"  # the first off-plane entry
 
 
 def test_planar_sotda_on_the_planar_stiffness_block(planar5) -> None:
