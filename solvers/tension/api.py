@@ -41,6 +41,9 @@ dropped) or (3,) in those rows for ``wrench``. A planar robot's poses must lie o
     {projection_jump, step, deviation, fraction} with target_lambda / target_tensions (rate
     limit active), clamped / passes (closed forms), qp_status / qp_iterations / polished /
     reference / fallback (QP), lp_margin / lp_status (LP), rank (singular pose),
+    start / kind / iterations / converged / newton_decrement / fixed_cables (analytic centre,
+    smooth slack), penalty / wrench_error / wrench_error_2 / wrench_error_bound /
+    wrench_error_threshold (smooth slack; :mod:`solvers.tension.literature`),
     stable / stability_eigenvalue / so_stable (stiffness methods: smallest eigenvalue of the
     symmetric part of K at the result [N/m, N·m/rad], stable when > 0).
 """
@@ -75,6 +78,11 @@ from solvers.tension.continuity import DistributionContext
 from solvers.tension.fast import batch, kernel_request, polygon_fast
 from solvers.tension.finish import finish
 from solvers.tension.hot_path import distribute_lean
+from solvers.tension.literature import (
+    DEFAULT_PENALTY,
+    LITERATURE_METHODS,
+    distribute_literature,
+)
 from solvers.tension.linalg import NonFiniteError, is_finite, pinv, singular_values, svd
 from solvers.tension.polygon import (
     RANK_TOL,
@@ -229,6 +237,10 @@ def distribute(
     t_max: npt.ArrayLike | None = None,
     reference: npt.ArrayLike | None = None,
     context: DistributionContext | None = None,
+    barrier_weights: npt.ArrayLike | None = None,
+    stiffness_gain: float = 0.0,
+    penalty: float = DEFAULT_PENALTY,
+    wrench_error_threshold: float = 0.0,
 ) -> Distribution:
     """Cable tensions t (m,) [N] with W t = −w and t_min ≤ t ≤ t_max at one pose (6,).
 
@@ -247,6 +259,13 @@ def distribute(
         reference: t_ref (m,) for ``qp_reference`` (default: previous tensions, else median).
         context: a :class:`DistributionContext` for this robot (QP warm start, previous
             tensions, rate limit); a fresh one is made if None.
+        barrier_weights: ``analytic_centre_weighted`` / ``smooth_slack``: per-cable barrier
+            weights (m,) (both barriers) or (2, m) (lower, upper) [-], in (0, 1e6].
+        stiffness_gain: γ ≥ 0: lower-barrier weights × (1 + γ k_i / mean k), k_i = E S / l
+            the cable stiffness (:mod:`solvers.tension.literature`).
+        penalty: ρ (0, 1e14] of ``smooth_slack`` (dimensionless: ρ ‖W t + w‖² / f²).
+        wrench_error_threshold: ``smooth_slack``: ‖W t + w‖∞ [N, N·m] up to which a
+            ``wrench_error`` answer continues (action "none"); above it "emergency_stop".
     Returns:
         :class:`Distribution`; every physical or numerical failure is a status with
         ``action == "emergency_stop"`` (module doc).
@@ -319,6 +338,15 @@ def distribute(
             return _closed_method(robot, ctx, meth, W, w, lo, hi)
         if meth is Method.LP_FEASIBILITY:
             return _lp_method(robot, ctx, W, w, lo, hi)
+        if meth in LITERATURE_METHODS:
+            k = None
+            if stiffness_gain:
+                k = ctx.cable_stiffness(l) if point_model else np.asarray(
+                    cable_stiffness(robot, X, model), dtype=float)
+            return distribute_literature(
+                robot, ctx, meth, W, w, lo, hi, weights=barrier_weights,
+                stiffness_gain=stiffness_gain, cable_stiffness=k, penalty=penalty,
+                wrench_error_threshold=wrench_error_threshold)
         return _qp_method(robot, ctx, meth, W, w, lo, hi, reference, point_model, l, X, model)
     except NonFiniteError as err:  # a guard fired: the pose is numerically singular
         return finish(robot, ctx, meth, W, w, lo.copy(), lo, hi, status=Status.SINGULAR,

@@ -32,6 +32,9 @@ class Method(StrEnum):
     QP_REFERENCE = "qp_reference"  # min ½‖t − t_ref‖², t_ref = reference | previous | median
     QP_STIFFNESS = "qp_stiffness"  # min Σ t_i² / (2 k_i): elastic energy, k_i = E S / l_total
     LP_FEASIBILITY = "lp_feasibility"  # max-margin feasible point (LP, clarabel)
+    ANALYTIC_CENTRE = "analytic_centre"  # max Σ log(t − t_min) + log(t_max − t) (Newton)
+    ANALYTIC_CENTRE_WEIGHTED = "analytic_centre_weighted"  # per-cable / stiffness weights
+    SMOOTH_SLACK = "smooth_slack"  # barrier + ρ‖W t + w‖² (Newton), bounded wrench error
 
 
 POLYGON_METHODS = frozenset(
@@ -55,6 +58,7 @@ class Status(StrEnum):
     SINGULAR = "singular"  # W rank deficient or undefined (a cable of ~zero length) at this pose
     SOLVER_ERROR = "solver_error"  # a numerical solver did not converge
     UNSTABLE = "unstable"  # no elastically stable choice: sym(K) not positive definite (§2.6)
+    WRENCH_ERROR = "wrench_error"  # within bounds, W t + w ≠ 0 by a reported error (smooth_slack)
 
 
 @dataclass(frozen=True, eq=False)

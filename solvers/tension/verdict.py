@@ -116,6 +116,14 @@ def action_for(status: Status) -> Action:
     return "none" if status is _FEASIBLE or status is _DEGENERATE else "emergency_stop"
 
 
+def wrench_error_action(error: float, threshold: float) -> Action:
+    """The action of a ``wrench_error`` answer (smooth_slack: tensions within their bounds
+    that balance the wrench up to ``error`` = ‖W t + w‖∞ [N, N·m]): the caller's rule,
+    "none" (continue, the error is known) when error ≤ threshold, else "emergency_stop";
+    a non-finite error always stops."""
+    return "none" if math.isfinite(error) and error <= threshold else "emergency_stop"
+
+
 #: the action of each verdict code (index into VERDICTS), for callers holding the code
 VERDICT_ACTIONS: tuple[Action, ...] = tuple(action_for(s) for s in VERDICTS)
 
@@ -123,4 +131,4 @@ VERDICT_ACTIONS: tuple[Action, ...] = tuple(action_for(s) for s in VERDICTS)
 __all__ = ["BOUND_TOL", "DEGENERATE", "FEASIBLE", "INFEASIBLE", "OUT_OF_BOUNDS",
            "RESIDUAL_TOL", "SOLVER_ERROR", "VERDICTS", "VERDICT_ACTIONS", "VERDICT_BAND",
            "action_for", "bound_tolerance", "has_fixed_cable", "verdict", "verdict_band",
-           "verdict_code", "verdict_codes"]
+           "verdict_code", "verdict_codes", "wrench_error_action"]
