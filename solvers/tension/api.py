@@ -78,12 +78,12 @@ from solvers.tension.continuity import DistributionContext
 from solvers.tension.fast import batch, kernel_request, polygon_fast
 from solvers.tension.finish import finish
 from solvers.tension.hot_path import distribute_lean
+from solvers.tension.linalg import NonFiniteError, is_finite, pinv, singular_values, svd
 from solvers.tension.literature import (
     DEFAULT_PENALTY,
     LITERATURE_METHODS,
     distribute_literature,
 )
-from solvers.tension.linalg import NonFiniteError, is_finite, pinv, singular_values, svd
 from solvers.tension.polygon import (
     RANK_TOL,
     particular_and_basis,

@@ -73,7 +73,7 @@ NEWTON_TOL = 1e-20
 NEWTON_FLOOR = 1e-13
 #: fraction of the step to the nearest bound a Newton step may take
 STEP_FRACTION = 0.99
-#: default penalty ρ [-] of smooth_slack: the wrench error is ~ f² |∇B| / (2ρ σ) inside the workspace
+#: default penalty ρ [-] of smooth_slack (wrench error ~ f² ‖∇B‖ / (2ρ σ) inside)
 DEFAULT_PENALTY = 1e12
 #: bounds accepted for the parameters (the wire limits use the same numbers)
 MAX_WEIGHT = 1e6
@@ -241,7 +241,8 @@ def slack_newton(W: Array, w: Array, lo: Array, hi: Array, a: Array, b: Array, c
     return NewtonResult(t, MAX_NEWTON, False, dec2)
 
 
-def _split(W: Array, w: Array, lo: Array, hi: Array) -> tuple[Array, Array, Array]:
+def _split(W: Array, w: Array, lo: Array,
+           hi: Array) -> tuple[npt.NDArray[np.bool_], Array, Array]:
     """(free mask (m,), W of the free cables, w with the fixed cables' t_min moved in)."""
     band = verdict_band(float(np.max(hi)))
     free = (hi - lo) > band
@@ -365,7 +366,8 @@ def distribute_literature(
 
 
 def _slack(robot: Robot | None, ctx: DistributionContext | None, W: Array, w: Array,
-           lo: Array, hi: Array, a: Array, b: Array, free: Array, Wf: Array, wf: Array,
+           lo: Array, hi: Array, a: Array, b: Array, free: npt.NDArray[np.bool_], Wf: Array,
+           wf: Array,
            prev_f: Array | None, rho: float, threshold: float,
            details: dict[str, Any]) -> Distribution:
     meth = Method.SMOOTH_SLACK

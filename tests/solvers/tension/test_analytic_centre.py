@@ -66,7 +66,8 @@ def test_analytic_centre_matches_kkt_newton(m: int, seeds: tuple[int, ...]) -> N
     for seed in seeds:
         robot = _robot(m, seed)
         d = distribute(robot, rowc.home_pose, method="analytic_centre")
-        assert d.status is Status.FEASIBLE and d.details["converged"]
+        assert d.status is Status.FEASIBLE
+        assert d.details["converged"]
         assert 0 < d.details["iterations"] <= MAX_NEWTON
         W = np.asarray(wrench_matrix(robot, rowc.home_pose))
         ref = kkt_centre(W, d.wrench, robot.t_min, robot.t_max)
@@ -87,7 +88,8 @@ def test_analytic_centre_matches_cvxpy_exponential_cone(m: int, seeds: tuple[int
         W = np.asarray(wrench_matrix(robot, rowc.home_pose))
         lo, hi = robot.t_min, robot.t_max
         t = cp.Variable(robot.m)
-        prob = cp.Problem(cp.Maximize(cp.sum(cp.log(t - lo) + cp.log(hi - t))),
+        logs = cp.log(t - lo) + cp.log(hi - t)  # type: ignore[attr-defined]
+        prob = cp.Problem(cp.Maximize(cp.sum(logs)),  # type: ignore[attr-defined]
                           [W @ t == -d.wrench])
         prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-12, tol_gap_rel=1e-12,
                    tol_feas=1e-12)
@@ -138,9 +140,12 @@ def test_stiffness_weighting_raises_the_geometric_stiffness(rowc: Robot) -> None
         kz.append(1.0 / C[2, 2])
         mean_t.append(float(d.tensions.mean()))
     assert mean_t[0] < mean_t[1] < mean_t[2]
-    assert ka[0] < ka[1] < ka[2] and ka[1] > 1.2 * ka[0]  # measured 659 -> 848 -> 994 N/m
-    assert kx[0] < kx[1] < kx[2] and kz[0] < kz[1] < kz[2]
-    assert ky[2] < ky[0] and stability_eigenvalue(
+    assert ka[0] < ka[1] < ka[2]
+    assert ka[1] > 1.2 * ka[0]
+    assert kx[0] < kx[1] < kx[2]
+    assert kz[0] < kz[1] < kz[2]
+    assert ky[2] < ky[0]
+    assert stability_eigenvalue(
         stiffness_matrix(rowc, pose, d.tensions).K) > 0.0
 
 
@@ -149,23 +154,28 @@ def test_fixed_cable_and_degenerate_sets(rowc: Robot) -> None:
     lo, hi = rowc.t_min.copy(), rowc.t_max.copy()
     lo[2] = hi[2] = base.tensions[2]  # fix cable 3 at its centre tension
     d = distribute(rowc, rowc.home_pose, method="analytic_centre", t_min=lo, t_max=hi)
-    assert d.status is Status.DEGENERATE and d.action == "none"
+    assert d.status is Status.DEGENERATE
+    assert d.action == "none"
     assert d.details["fixed_cables"] == [2]
-    assert d.tensions[2] == lo[2] and d.residual < 1e-6
+    assert d.tensions[2] == lo[2]
+    assert d.residual < 1e-6
     hi2 = rowc.t_max.copy()
     hi2[:] = lo  # every cable fixed at t_min: infeasible for gravity
     d2 = distribute(rowc, rowc.home_pose, method="analytic_centre", t_min=lo, t_max=lo)
-    assert d2.status is Status.INFEASIBLE and d2.action == "emergency_stop"
+    assert d2.status is Status.INFEASIBLE
+    assert d2.action == "emergency_stop"
 
 
 def test_empty_interior_is_an_emergency_stop(rowc: Robot) -> None:
     huge = np.array([0.0, 0.0, -1e5, 0.0, 0.0, 0.0])
     for meth in ("analytic_centre", "analytic_centre_weighted"):
         d = distribute(rowc, rowc.home_pose, method=meth, wrench=huge)
-        assert d.status is Status.INFEASIBLE and d.action == "emergency_stop"
+        assert d.status is Status.INFEASIBLE
+        assert d.action == "emergency_stop"
     r7 = _robot(7, 0)  # redundancy 1: the LP phase I decides
     d = distribute(r7, rowc.home_pose, method="analytic_centre", wrench=huge)
-    assert d.status is Status.INFEASIBLE and d.details["start"] == "lp_centre"
+    assert d.status is Status.INFEASIBLE
+    assert d.details["start"] == "lp_centre"
 
 
 def test_phase_one_start_when_the_median_is_outside(rowc: Robot) -> None:
@@ -204,7 +214,8 @@ def test_previous_tensions_warm_start(rowc: Robot) -> None:
     pose = rowc.home_pose + np.array([0.01, 0.0, 0.0, 0.0, 0.0, 0.0])
     second = distribute(rowc, pose, method="analytic_centre", context=ctx)
     cold = distribute(rowc, pose, method="analytic_centre")
-    assert first.feasible and second.details["start"] == "previous"
+    assert first.feasible
+    assert second.details["start"] == "previous"
     np.testing.assert_allclose(second.tensions, cold.tensions, rtol=1e-10)
 
 
@@ -212,7 +223,8 @@ def test_raw_problem_and_bad_weights(rowc: Robot) -> None:
     W = np.asarray(wrench_matrix(rowc, rowc.home_pose))
     w = distribute(rowc, rowc.home_pose).wrench
     d = distribute_literature(None, None, Method.ANALYTIC_CENTRE, W, w, rowc.t_min, rowc.t_max)
-    assert d.status is Status.FEASIBLE and d.motor_torques.size == 0
+    assert d.status is Status.FEASIBLE
+    assert d.motor_torques.size == 0
     with pytest.raises(InvalidInputError) as err:
         distribute(rowc, rowc.home_pose, method="analytic_centre_weighted",
                    barrier_weights=[1.0, -1.0] * 4)
