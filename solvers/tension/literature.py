@@ -71,6 +71,14 @@ MAX_NEWTON = 80
 NEWTON_TOL = 1e-20
 #: a squared decrement below this that stops decreasing is the rounding floor: converged
 NEWTON_FLOOR = 1e-13
+#: smooth_slack: iterations of the direct attempt at the caller's ρ before the continuation
+MAX_DIRECT = 30
+EPS = float(np.finfo(float).eps)
+#: smooth_slack: a squared decrement below this that stops decreasing is converged [-]
+SLACK_FLOOR = 1e-9
+#: smooth_slack continuation: at most this many stages, ρ × SLACK_STEP per stage
+MAX_SLACK_STAGES = 10
+SLACK_STEP = 100.0
 #: fraction of the step to the nearest bound a Newton step may take
 STEP_FRACTION = 0.99
 #: default penalty ρ [-] of smooth_slack (wrench error ~ f² ‖∇B‖ / (2ρ σ) inside)
@@ -205,40 +213,58 @@ def centre_newton(t_p: Array, N: Array, lo: Array, hi: Array, a: Array, b: Array
     return NewtonResult(lam, MAX_NEWTON, False, dec2)
 
 
+def _barrier_change(t: Array, dt: Array, alpha: float, lo: Array, hi: Array, a: Array,
+                    b: Array) -> float:
+    """B(t + α dt) − B(t), from the ratios of the slacks (no cancellation of large B);
+    inf when the step leaves the open box."""
+    rl = 1.0 + alpha * dt / (t - lo)
+    rh = 1.0 - alpha * dt / (hi - t)
+    if not (float(rl.min()) > 0.0 and float(rh.min()) > 0.0):
+        return math.inf
+    return -float(a @ np.log(rl) + b @ np.log(rh))
+
+
 def slack_newton(W: Array, w: Array, lo: Array, hi: Array, a: Array, b: Array, c: float,
-                 t0: Array) -> NewtonResult:
+                 t0: Array, max_iter: int = MAX_NEWTON) -> NewtonResult:
     """Damped Newton for min φ(t) = B(t) + c ‖W t + w‖² over the open box from t0 (m,).
 
-    W (n, m), w (n,), c = ρ / f² [1/N²]. The Newton system (D + 2c WᵀW) Δ = −∇φ is solved
-    by the Woodbury identity through an n × n system (well conditioned for large c)."""
+    W (n, m), w (n,), c = ρ / f² [1/N²]; at most ``max_iter`` iterations. The Newton system
+    (D + 2c WᵀW) Δ = −∇φ is solved by the Woodbury identity through an n × n system (well
+    conditioned for large c); the Armijo test uses φ(t + αΔ) − φ(t) computed from slack
+    ratios and e_new − e, so it stays exact when φ itself is large."""
     t = t0.copy()
     e = W @ t + w
-    f = _barrier(t, lo, hi, a, b) + c * float(e @ e)
     prev, dec2 = math.inf, math.inf
-    for it in range(MAX_NEWTON):
+    for it in range(max_iter):
         sl, sh = t - lo, hi - t
-        g = b / sh - a / sl + 2.0 * c * (W.T @ e)
+        g_b = b / sh - a / sl
+        g = g_b + 2.0 * c * (W.T @ e)
         Dinv = 1.0 / (a / (sl * sl) + b / (sh * sh))
         WD = W * Dinv  # W D⁻¹ (n, m)
         S = np.eye(W.shape[0]) / (2.0 * c) + WD @ W.T
         dt = -(Dinv * g - WD.T @ solve(S, WD @ g))
         dec2 = float(-(g @ dt))
-        if dec2 <= NEWTON_TOL or (dec2 <= NEWTON_FLOOR and dec2 >= prev):
+        # past the border the slacks reach ~1e-10 N and rounding sets the decrement's floor:
+        # a decrement below SLACK_FLOOR that stops decreasing, or a step below the float
+        # resolution of t (no representable progress), is converged
+        floor = SLACK_FLOOR if dec2 >= prev else NEWTON_FLOOR
+        tiny = float(np.abs(dt).max()) <= 4.0 * EPS * float(np.abs(t).max())
+        if dec2 <= NEWTON_TOL or dec2 <= floor or tiny:
             return NewtonResult(t, it, True, max(dec2, 0.0))
         prev = dec2
         alpha = min(1.0, _max_step(t, dt, lo, hi))
-        f_new = math.inf
+        de = W @ dt
         for _ in range(60):
-            t_new = t + alpha * dt
-            e_new = W @ t_new + w
-            f_new = _barrier(t_new, lo, hi, a, b) + c * float(e_new @ e_new)
-            if f_new <= f - 0.25 * alpha * dec2 or dec2 <= NEWTON_FLOOR:
+            change = _barrier_change(t, dt, alpha, lo, hi, a, b) + \
+                c * float((alpha * de) @ (2.0 * e + alpha * de))
+            if change <= -0.25 * alpha * dec2 or dec2 <= floor:
                 break
             alpha *= 0.5
-        if not math.isfinite(f_new):
+        if not math.isfinite(change):
             return NewtonResult(t, it + 1, False, dec2)
-        t, e, f = t_new, e_new, f_new
-    return NewtonResult(t, MAX_NEWTON, False, dec2)
+        t = t + alpha * dt
+        e = W @ t + w
+    return NewtonResult(t, max_iter, False, dec2)
 
 
 def _split(W: Array, w: Array, lo: Array,
@@ -379,7 +405,18 @@ def _slack(robot: Robot | None, ctx: DistributionContext | None, W: Array, w: Ar
         start = "previous" if prev_f is not None and _strict(prev_f, lf, hf) else "median"
         t0 = prev_f if start == "previous" and prev_f is not None else 0.5 * (lf + hf)
         c = rho / (fscale * fscale)
-        res = slack_newton(Wf, wf, lf, hf, af, bf, c, t0)
+        res = slack_newton(Wf, wf, lf, hf, af, bf, c, t0, MAX_DIRECT)
+        iterations, stages = res.iterations, 1
+        if not res.converged:  # continuation in ρ from 1, ×SLACK_STEP per stage, warm
+            rho_k = 1.0
+            res = NewtonResult(t0, 0, True, 0.0)
+            while res.converged and stages <= MAX_SLACK_STAGES:
+                rho_k = min(rho, rho_k * SLACK_STEP)
+                res = slack_newton(Wf, wf, lf, hf, af, bf, rho_k / (fscale * fscale),
+                                   res.x)
+                iterations, stages = iterations + res.iterations, stages + 1
+                if rho_k >= rho:
+                    break
         t[free] = res.x
         sl, sh = res.x - lf, hf - res.x
         g_b = bf / sh - af / sl
@@ -389,15 +426,16 @@ def _slack(robot: Robot | None, ctx: DistributionContext | None, W: Array, w: Ar
         s_min = float(s[-1]) if s.size == Wf.shape[0] else 0.0
         bound = fscale * fscale * (float(np.linalg.norm(g_b)) + float(np.linalg.norm(grad))) \
             / (2.0 * rho * s_min) if s_min > 0.0 else None
-        details.update(start=start, iterations=res.iterations, converged=res.converged,
+        details.update(start=start, iterations=iterations, stages=stages,
+                       converged=res.converged,
                        newton_decrement=res.decrement, wrench_error_bound=bound)
         if not res.converged:
             e = W @ t + w
             details.update(wrench_error=float(np.max(np.abs(e))),
                            wrench_error_2=float(np.linalg.norm(e)))
             return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.SOLVER_ERROR,
-                          details=details, message=f"Newton did not converge in {MAX_NEWTON} "
-                          "iterations")
+                          details=details, message=f"Newton did not converge ({iterations} "
+                          f"iterations, {stages} stages)")
     e = W @ t + w
     err = float(np.max(np.abs(e)))
     details.update(wrench_error=err, wrench_error_2=float(np.linalg.norm(e)))
