@@ -25,15 +25,21 @@ MAX_CABLE_RATE = 1e3  # |l̇| of a cable rate [m/s]
 MAX_CABLES = 64  # cables per robot (per-cable lists)
 MAX_STIFFNESS = 1e12  # |K_ij| of a stiffness matrix, k_i of a cable [N/m, N, N·m/rad]
 MAX_MATRIX_ROWS = 6  # rows of a raw wrench matrix W (d ≤ 6)
+MAX_BARRIER_WEIGHT = 1e6  # barrier weight of a cable (analytic centre, smooth slack) [-]
+MAX_STIFFNESS_GAIN = 1e3  # γ of the stiffness-weighted analytic centre [-]
+MAX_PENALTY = 1e14  # ρ of smooth_slack (dimensionless: ρ ‖W t + w‖² / max(1, t_max)²) [-]
 
 __all__ = [
     "MAX_ACCELERATION",
     "MAX_ANGLE",
+    "MAX_BARRIER_WEIGHT",
     "MAX_CABLES",
     "MAX_CABLE_RATE",
     "MAX_MATRIX_ROWS",
+    "MAX_PENALTY",
     "MAX_POSITION",
     "MAX_STIFFNESS",
+    "MAX_STIFFNESS_GAIN",
     "MAX_TENSION",
     "MAX_TORQUE",
     "MAX_TWIST",

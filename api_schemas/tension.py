@@ -18,10 +18,13 @@ from api_schemas.common import (
     Wrench,
 )
 from api_schemas.limits import (
+    MAX_BARRIER_WEIGHT,
     MAX_CABLES,
     MAX_MATRIX_ROWS,
+    MAX_PENALTY,
     MAX_POSITION,
     MAX_STIFFNESS,
+    MAX_STIFFNESS_GAIN,
     MAX_TENSION,
     MAX_WRENCH,
 )
@@ -29,11 +32,34 @@ from api_schemas.limits import (
 DistributionMethod = Literal[
     "pseudo_inverse", "closed_form", "closed_form_improved", "barycenter", "sotda_grid",
     "sotda_corners", "sotda_exact", "intermediate", "qp_min_norm", "qp_reference",
-    "qp_stiffness", "lp_feasibility",
+    "qp_stiffness", "lp_feasibility", "analytic_centre", "analytic_centre_weighted",
+    "smooth_slack",
 ]
 PositiveTension = Annotated[float, Field(gt=0, le=MAX_TENSION)]  # [N]
 PerCable = Annotated[list[PositiveTension], Field(min_length=1, max_length=MAX_CABLES)]
 TensionBound = PositiveTension | PerCable
+BarrierWeight = Annotated[float, Field(gt=0, le=MAX_BARRIER_WEIGHT)]  # [-]
+CableWeights = Annotated[list[BarrierWeight], Field(min_length=1, max_length=MAX_CABLES)]
+BarrierWeights = CableWeights | Annotated[list[CableWeights], Field(min_length=2,
+                                                                    max_length=2)]
+
+
+class LiteratureParameters(WireModel):
+    """Parameters of the analytic centre and smooth slack methods (ignored by the others)."""
+
+    barrier_weights: BarrierWeights | None = Field(
+        default=None, description="analytic_centre_weighted / smooth_slack: per-cable barrier "
+        "weights (m,) for both barriers, or [[lower (m,)], [upper (m,)]] [-]; default ones")
+    stiffness_gain: float = Field(
+        default=0.0, ge=0.0, le=MAX_STIFFNESS_GAIN, description="γ: lower-barrier weights × "
+        "(1 + γ k_i / mean k), k_i = E S / l the cable stiffness (more pretension on the "
+        "stiff cables) [-]")
+    penalty: float = Field(
+        default=1e12, gt=0.0, le=MAX_PENALTY, description="ρ of smooth_slack: barrier + "
+        "ρ ‖W t + w‖² / max(1, t_max)² [-]")
+    wrench_error_threshold: float = Field(
+        default=0.0, ge=0.0, le=MAX_WRENCH, description="smooth_slack: a wrench_error answer "
+        "with ‖W t + w‖∞ up to this continues (action none), above it stops [N, N·m]")
 
 
 class WrenchInputs(WireModel):
@@ -51,7 +77,7 @@ class WrenchInputs(WireModel):
     t_max: TensionBound | None = Field(default=None, description="[N], scalar or per cable")
 
 
-class DistributionRequest(WrenchInputs):
+class DistributionRequest(WrenchInputs, LiteratureParameters):
     method: DistributionMethod = "barycenter"
     nu: float = Field(default=0.0, ge=0.0, lt=1.0, description="ν of the intermediate solution")
     direction: Direction = Field(default=[0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
@@ -61,7 +87,8 @@ class DistributionRequest(WrenchInputs):
 
 class DistributionResponse(BaseModel):
     method: str
-    status: str = Field(description="feasible | degenerate | out_of_bounds | infeasible | ...")
+    status: str = Field(description="feasible | degenerate | out_of_bounds | infeasible | "
+                        "wrench_error (smooth_slack: within bounds, wrench error in details) | ...")
     feasible: bool
     action: Literal["none", "emergency_stop"]
     tensions: list[float] = Field(description="[N]; zeros when not finite (then status "

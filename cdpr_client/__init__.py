@@ -3,10 +3,14 @@
     from cdpr_client import Client
     with Client("http://127.0.0.1:8000", token="...") as c:
         d = c.distribute("rowc", pose=[1.5, 0.35, 0.59, 0, 0, 0], method="sotda_corners")
+        d = c.distribute("rowc", method="smooth_slack", wrench_error_threshold=5.0)
         with c.stream("rowc", encoding="msgpack") as s:
             reply = s.step({"pose": [1.5, 0.35, 0.59, 0, 0, 0]})
 """
 
+from typing import get_args
+
+from api_schemas.tension import DistributionMethod
 from cdpr_client._async_stream import AsyncStream
 from cdpr_client._client import AsyncClient, Client, ProgressCallback
 from cdpr_client._errors import (
@@ -27,7 +31,11 @@ from cdpr_client._stream import (
     WebsocketsTransport,
 )
 
+#: the method names /robots/{id}/distribute accepts (``method=``), e.g. for a CLI's choices
+DISTRIBUTION_METHODS: tuple[str, ...] = get_args(DistributionMethod)
+
 __all__ = [
+    "DISTRIBUTION_METHODS",
     "ApiError",
     "AsyncClient",
     "AsyncStream",

@@ -466,7 +466,10 @@ class Client(_Base):
     # tension
     def distribute(self, robot_id: str, request: DistributionRequest | None = None,
                    **fields: Any) -> DistributionResponse:
-        """Tension distribution; ``fields`` are those of :class:`DistributionRequest`."""
+        """Tension distribution; ``fields`` are those of :class:`DistributionRequest`
+        (``method`` one of :data:`cdpr_client.DISTRIBUTION_METHODS`; analytic_centre_weighted
+        and smooth_slack take ``barrier_weights``, ``stiffness_gain``, ``penalty``,
+        ``wrench_error_threshold``)."""
         return self._call(_Posts.distribute(robot_id, request, fields))
 
     def solve(self, request: SolveRequest | None = None, **fields: Any) -> SolveResponse:

@@ -7,6 +7,8 @@
     cdpr polygon ROBOT [--pose x y z φx φy φz] [--wrench ...] [--nu 0.5] [--t-min N..] [--t-max N..]
     cdpr distribute ROBOT [--pose ...] [--method M] [--nu ν] [--wrench ...] [--t-min N..]
                     [--t-max N..]   (bounds: one value, or one per cable [N])
+                    [--barrier-weights W..] [--stiffness-gain γ] [--penalty ρ]
+                    [--wrench-error-threshold E]   (analytic centre, smooth slack)
     cdpr workspace ROBOT [--slice z=1.5] [--grid 20 20 20] [--job] [--plot out.png]
                    [--orientation constant|total|max_tilt [--half-angle 0.3] [--rings 3]
                     [--azimuths 8] [--yaws 0 ..] [--euler φx φy φz]]   (orientation: a job)
@@ -40,7 +42,7 @@ from typing import Any
 from pydantic import BaseModel
 
 from api_schemas.robots import RobotFileFormat
-from cdpr_client import ApiError, CdprClientError, Client, JobFailed
+from cdpr_client import DISTRIBUTION_METHODS, ApiError, CdprClientError, Client, JobFailed
 from cdpr_client._errors import TransportError
 from cdpr_client.benchmark import rest_distribute, stream_round_trips, summarize
 from service.cli_model import add_parsers as add_model_parsers
@@ -161,8 +163,16 @@ def cmd_polygon(args: argparse.Namespace) -> int:
 
 def cmd_distribute(args: argparse.Namespace) -> int:
     with _client(args) as c:
-        _print(c.distribute(args.robot, method=args.method, nu=args.nu, **_wrench_kw(args)))
+        _print(c.distribute(args.robot, method=args.method, nu=args.nu, **_literature_kw(args),
+                            **_wrench_kw(args)))
     return 0
+
+
+def _literature_kw(args: argparse.Namespace) -> dict[str, Any]:
+    """analytic_centre_weighted / smooth_slack parameters given on the command line."""
+    kw = {"barrier_weights": args.barrier_weights, "stiffness_gain": args.stiffness_gain,
+          "penalty": args.penalty, "wrench_error_threshold": args.wrench_error_threshold}
+    return {k: v for k, v in kw.items() if v is not None}
 
 
 def _region(args: argparse.Namespace) -> dict[str, Any]:
@@ -350,8 +360,17 @@ def build_parser() -> argparse.ArgumentParser:
     q = robot_cmd("distribute", cmd_distribute, "tension distribution")
     q.add_argument("--wrench", **_floats(6))
     tension_bounds(q)
-    q.add_argument("--method", default="barycenter")
+    q.add_argument("--method", default="barycenter", metavar="M",
+                   help=f"one of: {', '.join(DISTRIBUTION_METHODS)} (the server checks it)")
     q.add_argument("--nu", type=float, default=0.0)
+    q.add_argument("--barrier-weights", type=float, nargs="+", default=None, metavar="W",
+                   help="analytic_centre_weighted / smooth_slack: one barrier weight per cable")
+    q.add_argument("--stiffness-gain", type=float, default=None, metavar="γ",
+                   help="analytic_centre_weighted: more pretension on the stiff cables")
+    q.add_argument("--penalty", type=float, default=None, metavar="ρ",
+                   help="smooth_slack: penalty on the wrench error (default 1e12)")
+    q.add_argument("--wrench-error-threshold", type=float, default=None, metavar="E",
+                   help="smooth_slack: continue up to this wrench error [N, N·m], else stop")
     q = robot_cmd("workspace", cmd_workspace, "wrench-feasible workspace map")
     q.add_argument("--slice", default=None, help="e.g. z=1.5175 (default: a 3-D grid)")
     q.add_argument("--shape", type=int, nargs=2, default=None)

@@ -21,6 +21,7 @@ from starlette.concurrency import run_in_threadpool
 from api_schemas.tension import (
     DistributionRequest,
     DistributionResponse,
+    LiteratureParameters,
     PointSolution,
     PolygonRequest,
     PolygonResponse,
@@ -38,11 +39,13 @@ from service.registry import RobotRecord
 from service.settings import STREAM_METHODS
 from service.state import AppState
 from solvers.tension import Distribution, DistributionContext, Polygon, distribute
+from solvers.tension.result import Status
 
 router = APIRouter(prefix="/robots/{robot_id}", tags=["tension"])
 log = logging.getLogger("cdpr.tension")
 T = TypeVar("T")
 SOLVER_ERROR: Literal["solver_error"] = "solver_error"
+WRENCH_ERROR = Status.WRENCH_ERROR.value
 
 
 @dataclass(frozen=True)
@@ -87,6 +90,12 @@ def wrench_kwargs(body: WrenchInputs, robot: Robot,
     }
 
 
+def literature_kwargs(body: LiteratureParameters) -> dict[str, Any]:
+    """The analytic-centre / smooth-slack parameters of ``distribute`` from a request."""
+    return {"barrier_weights": body.barrier_weights, "stiffness_gain": body.stiffness_gain,
+            "penalty": body.penalty, "wrench_error_threshold": body.wrench_error_threshold}
+
+
 def pose_of(body: WrenchInputs, robot: Robot) -> np.ndarray:
     return np.asarray(robot.home_pose if body.pose is None else body.pose, dtype=float)
 
@@ -124,8 +133,8 @@ def distribution_response(d: Distribution | SolverFailure, compute_us: float,
     if not (ok_t and ok_q and ok_w):
         status, action, feasible = SOLVER_ERROR, "emergency_stop", False
         message = (message + "; " if message else "") + "non-finite result (sent as zeros)"
-    if not feasible:  # the contract: tensions that cannot be applied always ask for a stop
-        action = "emergency_stop"
+    if not feasible and status != WRENCH_ERROR:  # the contract: tensions that cannot be
+        action = "emergency_stop"  # applied ask for a stop (wrench_error: the caller's rule)
     return DistributionResponse(
         method=d.method.value, status=status, feasible=feasible, action=action,
         tensions=tensions, motor_torques=torques,
@@ -163,7 +172,7 @@ def _distribute(body: DistributionRequest, rec: RobotRecord,
     kw = wrench_kwargs(body, robot, state.contexts.get(rec))
     d = guarded(body.method, lambda: distribute(
         robot, pose_of(body, robot), method=body.method, nu=body.nu, direction=body.direction,
-        reference=body.reference, **kw))
+        reference=body.reference, **literature_kwargs(body), **kw))
     return distribution_response(d, (time.perf_counter() - t0) * 1e6, robot.m)
 
 

@@ -33,6 +33,7 @@ from models.errors import InvalidInputError, UnsupportedError
 from solvers.tension import api
 from solvers.tension.finish import finish
 from solvers.tension.linalg import NonFiniteError, eigvalsh
+from solvers.tension.literature import LITERATURE_METHODS, distribute_literature
 from solvers.tension.polygon import particular_and_basis, polygon_from_parametrisation
 from solvers.tension.polytope import check_redundancy, polytope_from_parametrisation
 from solvers.tension.polytope_method import on_feasible_set
@@ -185,6 +186,8 @@ def _dispatch(meth: Method, W: Array, w: Array, lo: Array, hi: Array, nu: float,
         return api._lp_method(None, None, W, w, lo, hi)
     if meth in POLYGON_METHODS:
         return _polygon_family(meth, W, w, lo, hi, nu, model, form, grid_resolution)
+    if meth in LITERATURE_METHODS:  # default parameters (the plain barriers, ρ, stop on error)
+        return distribute_literature(None, None, meth, W, w, lo, hi)
     return _qp(meth, W, w, lo, hi, model, reference)
 
 
