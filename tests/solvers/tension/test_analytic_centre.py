@@ -78,7 +78,7 @@ def test_analytic_centre_matches_kkt_newton(m: int, seeds: tuple[int, ...]) -> N
 @pytest.mark.parametrize(("m", "seeds"), [(7, (2,)), (8, (0,)), (9, (0,)), (10, (0,))])
 def test_analytic_centre_matches_cvxpy_exponential_cone(m: int, seeds: tuple[int, ...]) -> None:
     """cvxpy's log objective (clarabel, exponential cone): agreement to the cone solver's
-    accuracy (measured ~1e-9 relative)."""
+    accuracy (measured ≤ 5e-10 relative on these cases)."""
     import cvxpy as cp
 
     rowc = preset("rowc")
@@ -93,9 +93,10 @@ def test_analytic_centre_matches_cvxpy_exponential_cone(m: int, seeds: tuple[int
                           [W @ t == -d.wrench])
         prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-12, tol_gap_rel=1e-12,
                    tol_feas=1e-12)
+        assert prob.status == "optimal"
         ref = np.asarray(t.value, dtype=float)
         rel = np.abs(d.tensions - ref).max() / np.abs(ref).max()
-        assert rel < 1e-7, (m, seed, rel)
+        assert rel < 1e-8, (m, seed, rel)
 
 
 def test_weighted_matches_kkt_newton_and_moves() -> None:
