@@ -27,7 +27,7 @@ MAX_STIFFNESS = 1e12  # |K_ij| of a stiffness matrix, k_i of a cable [N/m, N, N�
 MAX_MATRIX_ROWS = 6  # rows of a raw wrench matrix W (d ≤ 6)
 MAX_BARRIER_WEIGHT = 1e6  # barrier weight of a cable (analytic centre, smooth slack) [-]
 MAX_STIFFNESS_GAIN = 1e3  # γ of the stiffness-weighted analytic centre [-]
-MAX_PENALTY = 1e14  # ρ of smooth_slack (dimensionless: ρ ‖W t + w‖² / max(1, t_max)²) [-]
+MAX_PENALTY = 1e16  # ρ of smooth_slack (dimensionless: ρ ‖W t + w‖² / max(1, t_max)²) [-]
 
 __all__ = [
     "MAX_ACCELERATION",

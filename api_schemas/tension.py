@@ -55,7 +55,7 @@ class LiteratureParameters(WireModel):
         "(1 + γ k_i / mean k), k_i = E S / l the cable stiffness (more pretension on the "
         "stiff cables) [-]")
     penalty: float = Field(
-        default=1e12, gt=0.0, le=MAX_PENALTY, description="ρ of smooth_slack: barrier + "
+        default=1e14, gt=0.0, le=MAX_PENALTY, description="ρ of smooth_slack: barrier + "
         "ρ ‖W t + w‖² / max(1, t_max)² [-]")
     wrench_error_threshold: float = Field(
         default=0.0, ge=0.0, le=MAX_WRENCH, description="smooth_slack: a wrench_error answer "

@@ -368,7 +368,7 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--stiffness-gain", type=float, default=None, metavar="γ",
                    help="analytic_centre_weighted: more pretension on the stiff cables")
     q.add_argument("--penalty", type=float, default=None, metavar="ρ",
-                   help="smooth_slack: penalty on the wrench error (default 1e12)")
+                   help="smooth_slack: penalty on the wrench error (default 1e14)")
     q.add_argument("--wrench-error-threshold", type=float, default=None, metavar="E",
                    help="smooth_slack: continue up to this wrench error [N, N·m], else stop")
     q = robot_cmd("workspace", cmd_workspace, "wrench-feasible workspace map")

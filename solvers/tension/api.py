@@ -263,7 +263,7 @@ def distribute(
             weights (m,) (both barriers) or (2, m) (lower, upper) [-], in (0, 1e6].
         stiffness_gain: γ ≥ 0: lower-barrier weights × (1 + γ k_i / mean k), k_i = E S / l
             the cable stiffness (:mod:`solvers.tension.literature`).
-        penalty: ρ (0, 1e14] of ``smooth_slack`` (dimensionless: ρ ‖W t + w‖² / f²).
+        penalty: ρ (0, 1e16] of ``smooth_slack`` (dimensionless: ρ ‖W t + w‖² / f²).
         wrench_error_threshold: ``smooth_slack``: ‖W t + w‖∞ [N, N·m] up to which a
             ``wrench_error`` answer continues (action "none"); above it "emergency_stop".
     Returns:

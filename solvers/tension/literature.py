@@ -82,10 +82,10 @@ SLACK_STEP = 100.0
 #: fraction of the step to the nearest bound a Newton step may take
 STEP_FRACTION = 0.99
 #: default penalty ρ [-] of smooth_slack (wrench error ~ f² ‖∇B‖ / (2ρ σ) inside)
-DEFAULT_PENALTY = 1e12
+DEFAULT_PENALTY = 1e14
 #: bounds accepted for the parameters (the wire limits use the same numbers)
 MAX_WEIGHT = 1e6
-MAX_PENALTY = 1e14
+MAX_PENALTY = 1e16
 MAX_STIFFNESS_GAIN = 1e3
 
 

@@ -58,7 +58,7 @@ def test_wrench_error_status_and_threshold(client: TestClient) -> None:
 
 
 @pytest.mark.parametrize(("field", "value"), [
-    ("penalty", 0.0), ("penalty", 1e15), ("stiffness_gain", -1.0),
+    ("penalty", 0.0), ("penalty", 1e17), ("stiffness_gain", -1.0),
     ("wrench_error_threshold", -0.5), ("barrier_weights", [1.0, 0.0]),
     ("barrier_weights", [1.0, 2.0, 3.0]),  # not one per cable: the solver names it
 ])

@@ -59,7 +59,9 @@ def test_infeasible_is_status_not_exception(rowc):
     for method in ALL:
         d = distribute(rowc, rowc.home_pose, external_wrench=[0, 400, 0, 0, 0, 0],
                        method=method)
-        assert d.status is Status.INFEASIBLE, method
+        # smooth_slack answers within the bounds with its wrench error (threshold 0: stop)
+        expected = Status.WRENCH_ERROR if method is Method.SMOOTH_SLACK else Status.INFEASIBLE
+        assert d.status is expected, method
         assert d.action == "emergency_stop"
 
 

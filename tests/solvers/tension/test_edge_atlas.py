@@ -50,7 +50,8 @@ HANG_LIMIT = 10.0  # [s] per call; generous: a hang detector on a loaded machine
 KERNEL = (Method.BARYCENTER, Method.SOTDA_CORNERS, Method.INTERMEDIATE)
 EXPENSIVE = (Method.SOTDA_GRID, Method.SOTDA_EXACT)  # study forms: one context only
 STOP_STATUSES = {Status.INFEASIBLE, Status.SINGULAR, Status.OUT_OF_BOUNDS, Status.UNSTABLE,
-                 Status.SOLVER_ERROR}
+                 Status.SOLVER_ERROR,
+                 Status.WRENCH_ERROR}  # smooth_slack past the border, default threshold 0
 DIRECTION = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
 SETTINGS = settings(max_examples=20, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow])
