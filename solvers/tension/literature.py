@@ -248,21 +248,26 @@ def slack_newton(W: Array, w: Array, lo: Array, hi: Array, a: Array, b: Array, c
         # a decrement below SLACK_FLOOR that stops decreasing, or a step below the float
         # resolution of t (no representable progress), is converged
         floor = SLACK_FLOOR if dec2 >= prev else NEWTON_FLOOR
-        tiny = float(np.abs(dt).max()) <= 4.0 * EPS * float(np.abs(t).max())
+        alpha = min(1.0, _max_step(t, dt, lo, hi))
+        # the feasible step (cut at the bounds) below the float resolution of t
+        tiny = alpha * float(np.abs(dt).max()) <= 4.0 * EPS * float(np.abs(t).max())
         if dec2 <= NEWTON_TOL or dec2 <= floor or tiny:
             return NewtonResult(t, it, True, max(dec2, 0.0))
         prev = dec2
-        alpha = min(1.0, _max_step(t, dt, lo, hi))
         de = W @ dt
+        change = math.inf
         for _ in range(60):
-            change = _barrier_change(t, dt, alpha, lo, hi, a, b) + \
-                c * float((alpha * de) @ (2.0 * e + alpha * de))
-            if change <= -0.25 * alpha * dec2 or dec2 <= floor:
-                break
+            t_new = t + alpha * dt
+            if bool(np.all(t_new > lo)) and bool(np.all(t_new < hi)):  # strictly, in floats
+                change = _barrier_change(t, dt, alpha, lo, hi, a, b) + \
+                    c * float((alpha * de) @ (2.0 * e + alpha * de))
+                if change <= -0.25 * alpha * dec2 or dec2 <= floor:
+                    break
+            change = math.inf
             alpha *= 0.5
-        if not math.isfinite(change):
-            return NewtonResult(t, it + 1, False, dec2)
-        t = t + alpha * dt
+        if not math.isfinite(change):  # no representable step left: converged if tiny
+            return NewtonResult(t, it + 1, tiny or dec2 <= SLACK_FLOOR, dec2)
+        t = t_new
         e = W @ t + w
     return NewtonResult(t, max_iter, False, dec2)
 
