@@ -25,7 +25,9 @@ MAX_CABLE_RATE = 1e3  # |l̇| of a cable rate [m/s]
 MAX_CABLES = 64  # cables per robot (per-cable lists)
 MAX_STIFFNESS = 1e12  # |K_ij| of a stiffness matrix, k_i of a cable [N/m, N, N·m/rad]
 MAX_MATRIX_ROWS = 6  # rows of a raw wrench matrix W (d ≤ 6)
-MAX_BARRIER_WEIGHT = 1e6  # barrier weight of a cable (analytic centre, smooth slack) [-]
+MAX_BARRIER_WEIGHT = 1e3  # barrier weight of a cable (analytic centre, smooth slack) [-]
+MIN_BARRIER_WEIGHT = 1e-3  # (a weight ratio within 1e6 keeps the centre ≥ 1e-6 of a range
+                           # from its bounds, far above the float resolution)
 MAX_STIFFNESS_GAIN = 1e3  # γ of the stiffness-weighted analytic centre [-]
 MAX_PENALTY = 1e16  # ρ of smooth_slack (dimensionless: ρ ‖W t + w‖² / max(1, t_max)²) [-]
 
@@ -44,4 +46,5 @@ __all__ = [
     "MAX_TORQUE",
     "MAX_TWIST",
     "MAX_WRENCH",
+    "MIN_BARRIER_WEIGHT",
 ]

@@ -27,6 +27,7 @@ from api_schemas.limits import (
     MAX_STIFFNESS_GAIN,
     MAX_TENSION,
     MAX_WRENCH,
+    MIN_BARRIER_WEIGHT,
 )
 
 DistributionMethod = Literal[
@@ -38,7 +39,7 @@ DistributionMethod = Literal[
 PositiveTension = Annotated[float, Field(gt=0, le=MAX_TENSION)]  # [N]
 PerCable = Annotated[list[PositiveTension], Field(min_length=1, max_length=MAX_CABLES)]
 TensionBound = PositiveTension | PerCable
-BarrierWeight = Annotated[float, Field(gt=0, le=MAX_BARRIER_WEIGHT)]  # [-]
+BarrierWeight = Annotated[float, Field(ge=MIN_BARRIER_WEIGHT, le=MAX_BARRIER_WEIGHT)]  # [-]
 CableWeights = Annotated[list[BarrierWeight], Field(min_length=1, max_length=MAX_CABLES)]
 BarrierWeights = CableWeights | Annotated[list[CableWeights], Field(min_length=2,
                                                                     max_length=2)]
@@ -49,7 +50,8 @@ class LiteratureParameters(WireModel):
 
     barrier_weights: BarrierWeights | None = Field(
         default=None, description="analytic_centre_weighted / smooth_slack: per-cable barrier "
-        "weights (m,) for both barriers, or [[lower (m,)], [upper (m,)]] [-]; default ones")
+        "weights (m,) for both barriers, or [[lower (m,)], [upper (m,)]], each in [1e-3, 1e3] [-]; "
+        "default ones")
     stiffness_gain: float = Field(
         default=0.0, ge=0.0, le=MAX_STIFFNESS_GAIN, description="γ: lower-barrier weights × "
         "(1 + γ k_i / mean k), k_i = E S / l the cable stiffness (more pretension on the "

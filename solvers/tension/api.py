@@ -260,7 +260,7 @@ def distribute(
         context: a :class:`DistributionContext` for this robot (QP warm start, previous
             tensions, rate limit); a fresh one is made if None.
         barrier_weights: ``analytic_centre_weighted`` / ``smooth_slack``: per-cable barrier
-            weights (m,) (both barriers) or (2, m) (lower, upper) [-], in (0, 1e6].
+            weights (m,) (both barriers) or (2, m) (lower, upper) [-], in [1e-3, 1e3].
         stiffness_gain: γ ≥ 0: lower-barrier weights × (1 + γ k_i / mean k), k_i = E S / l
             the cable stiffness (:mod:`solvers.tension.literature`).
         penalty: ρ (0, 1e16] of ``smooth_slack`` (dimensionless: ρ ‖W t + w‖² / f²).

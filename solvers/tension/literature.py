@@ -195,11 +195,13 @@ def centre_newton(t_p: Array, N: Array, lo: Array, hi: Array, a: Array, b: Array
         H = (N.T * h_t) @ N
         dl = -solve(H, g)
         dec2 = float(-(g @ dl))
-        if dec2 <= NEWTON_TOL or (dec2 <= NEWTON_FLOOR and dec2 >= prev):
-            return NewtonResult(lam, it, True, max(dec2, 0.0))
-        prev = dec2
         dt = N @ dl
         alpha = min(1.0, _max_step(t, dt, lo, hi))
+        # a feasible step below the float resolution of t: no representable progress left
+        tiny = alpha * float(np.abs(dt).max()) <= 4.0 * EPS * float(np.abs(t).max())
+        if dec2 <= NEWTON_TOL or (dec2 <= NEWTON_FLOOR and dec2 >= prev) or tiny:
+            return NewtonResult(lam, it, True, max(dec2, 0.0))
+        prev = dec2
         for _ in range(60):  # Armijo backtracking (bounded)
             t_new = t + alpha * dt
             f_new = _barrier(t_new, lo, hi, a, b)
@@ -243,7 +245,7 @@ def slack_newton(W: Array, w: Array, lo: Array, hi: Array, a: Array, b: Array, c
         WD = W * Dinv  # W D⁻¹ (n, m)
         S = np.eye(W.shape[0]) / (2.0 * c) + WD @ W.T
         dt = -(Dinv * g - WD.T @ solve(S, WD @ g))
-        dec2 = float(-(g @ dt))
+        dec2 = float(-(g @ dt))  # ≤ 0 only by rounding: then the first test below stops
         # past the border the slacks reach ~1e-10 N and rounding sets the decrement's floor:
         # a decrement below SLACK_FLOOR that stops decreasing, or a step below the float
         # resolution of t (no representable progress), is converged
