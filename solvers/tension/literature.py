@@ -25,19 +25,22 @@ Smooth slack (``smooth_slack``)::
 
 over the open box (f = max(1, max hi) [N] makes ρ dimensionless), by damped Newton from the
 previous tensions or the median (the box interior is always a strictly feasible start: no
-phase I, and an answer past the workspace border too). The wrench error e = W t + w is not
-zero; at the stationary point 2ρ/f² Wᵀ e = −∇B − (residual gradient), so with σ_min of W
+phase I, and an answer past the workspace border too); when the direct solve at the caller's
+ρ does not converge in MAX_DIRECT iterations (past the border), by a continuation in ρ from 1
+(× SLACK_STEP per stage, warm started, at most MAX_SLACK_STAGES stages). The wrench error
+e = W t + w is not zero; at the stationary point 2ρ/f² Wᵀ e = ∇φ − ∇B, so with σ_min of W
 
     ‖e‖₂ ≤ f² (‖∇B(t)‖₂ + ‖∇φ(t)‖₂) / (2 ρ σ_min(W))        (a posteriori, always)
     ‖e‖₂ ≤ f √((B(t_ac) − B_min) / ρ)                       (a priori, feasible interior)
 
-with B the barrier, t_ac the analytic centre and B_min = −Σ (a_i + b_i) log(...) its value at
-each cable's own barrier minimum (the a priori bound is checked in the tests).
+with B the barrier, t_ac the analytic centre and B_min its value with each cable at its own
+barrier minimum (the a priori bound is checked in the tests).
 
-Every loop is bounded (:data:`MAX_NEWTON` iterations); iterations, convergence, the Newton
-decrement and the start are reported in ``Distribution.details``. The status comes from the
-one verdict rule (:mod:`solvers.tension.verdict`); the smooth slack answer, whose wrench error
-may exceed the verdict's residual tolerance, is ``wrench_error`` with the action of
+Every loop is bounded (:data:`MAX_NEWTON` iterations per solve); iterations (and stages),
+convergence, the Newton decrement and the start are reported in ``Distribution.details``.
+The status comes from the one verdict rule (:mod:`solvers.tension.verdict`); the smooth slack
+answer, whose wrench error may exceed the verdict's residual tolerance, is ``wrench_error``
+with the action of
 :func:`solvers.tension.verdict.wrench_error_action` (the caller's threshold).
 """
 

@@ -10,7 +10,8 @@ from fastapi.testclient import TestClient
 ROWC_POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
 METHODS = ["pseudo_inverse", "closed_form", "closed_form_improved", "barycenter", "sotda_grid",
            "sotda_corners", "sotda_exact", "intermediate", "qp_min_norm", "qp_reference",
-           "qp_stiffness", "lp_feasibility"]
+           "qp_stiffness", "lp_feasibility", "analytic_centre", "analytic_centre_weighted",
+           "smooth_slack"]
 
 
 def _W(client: TestClient, robot: str, pose: list[float]) -> np.ndarray:
