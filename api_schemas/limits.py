@@ -30,20 +30,29 @@ MAX_INERTIA = 1e9  # |J_ij| of an inertia matrix [kg·m²]
 #: any other number a robot definition stores (moduli, stiffnesses, friction, …): finite and
 #: below this, so a stored definition never holds a magnitude near float overflow
 MAX_NUMBER = 1e15
+MAX_BARRIER_WEIGHT = 1e3  # barrier weight of a cable (analytic centre, smooth slack) [-]
+MIN_BARRIER_WEIGHT = 1e-3  # (a weight ratio within 1e6 keeps the centre ≥ 1e-6 of a range
+                           # from its bounds, far above the float resolution)
+MAX_STIFFNESS_GAIN = 1e3  # γ of the stiffness-weighted analytic centre [-]
+MAX_PENALTY = 1e16  # ρ of smooth_slack (dimensionless: ρ ‖W t + w‖² / max(1, t_max)²) [-]
 
 __all__ = [
     "MAX_ACCELERATION",
     "MAX_ANGLE",
+    "MAX_BARRIER_WEIGHT",
     "MAX_CABLES",
     "MAX_CABLE_RATE",
     "MAX_INERTIA",
     "MAX_MASS",
     "MAX_MATRIX_ROWS",
     "MAX_NUMBER",
+    "MAX_PENALTY",
     "MAX_POSITION",
     "MAX_STIFFNESS",
+    "MAX_STIFFNESS_GAIN",
     "MAX_TENSION",
     "MAX_TORQUE",
     "MAX_TWIST",
     "MAX_WRENCH",
+    "MIN_BARRIER_WEIGHT",
 ]

@@ -523,7 +523,10 @@ class Client(_Base):
                    t_min: float | Sequence[float] | None = None,
                    t_max: float | Sequence[float] | None = None,
                    direction: Sequence[float] | None = None,
-                   reference: Sequence[float] | None = None) -> DistributionResponse:
+                   reference: Sequence[float] | None = None,
+                   barrier_weights: Sequence[float] | Sequence[Sequence[float]] | None = None,
+                   stiffness_gain: float | None = None, penalty: float | None = None,
+                   wrench_error_threshold: float | None = None) -> DistributionResponse:
         """Tension distribution at a pose (every method; infeasible is a status, not an error).
 
         Args:
@@ -540,6 +543,12 @@ class Client(_Base):
             t_min, t_max: tension bounds for this call [N], one value or one per cable.
             direction: SOTDA direction d (twist space, 6 values).
             reference: t_ref for ``qp_reference`` [N].
+            barrier_weights: ``analytic_centre_weighted`` / ``smooth_slack``: one barrier
+                weight per cable (m,) or lower / upper (2, m).
+            stiffness_gain: ``analytic_centre_weighted``: γ, more pretension on stiff cables.
+            penalty: ``smooth_slack``: ρ on the wrench error.
+            wrench_error_threshold: ``smooth_slack``: continue up to this wrench error
+                [N, N·m], else stop.
 
         Raises:
             RequestInvalid: an argument the wire model refuses (nothing sent).
@@ -548,7 +557,8 @@ class Client(_Base):
             method=method, nu=nu, pose=pose, model=model, external_wrench=external_wrench,
             wrench=wrench, twist=twist, acceleration=acceleration,
             controller_force=controller_force, t_min=t_min, t_max=t_max, direction=direction,
-            reference=reference,
+            reference=reference, barrier_weights=barrier_weights, stiffness_gain=stiffness_gain,
+            penalty=penalty, wrench_error_threshold=wrench_error_threshold,
         )))
 
     def solve(self, request: SolveRequest | None = None, *,
@@ -997,7 +1007,11 @@ class AsyncClient(_Base):
                          t_min: float | Sequence[float] | None = None,
                          t_max: float | Sequence[float] | None = None,
                          direction: Sequence[float] | None = None,
-                         reference: Sequence[float] | None = None) -> DistributionResponse:
+                         reference: Sequence[float] | None = None,
+                         barrier_weights: Sequence[float] | Sequence[Sequence[float]]
+                         | None = None,
+                         stiffness_gain: float | None = None, penalty: float | None = None,
+                         wrench_error_threshold: float | None = None) -> DistributionResponse:
         """Tension distribution at a pose (every method; infeasible is a status, not an error).
 
         Args:
@@ -1022,7 +1036,8 @@ class AsyncClient(_Base):
             method=method, nu=nu, pose=pose, model=model, external_wrench=external_wrench,
             wrench=wrench, twist=twist, acceleration=acceleration,
             controller_force=controller_force, t_min=t_min, t_max=t_max, direction=direction,
-            reference=reference,
+            reference=reference, barrier_weights=barrier_weights, stiffness_gain=stiffness_gain,
+            penalty=penalty, wrench_error_threshold=wrench_error_threshold,
         )))
 
     async def solve(self, request: SolveRequest | None = None, *,

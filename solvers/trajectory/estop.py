@@ -461,6 +461,8 @@ def plan_emergency_stop(
 
 
 STOP_OBJECTIVES = ("distance", "time", "weighted")
+#: tension margin of the optimal-control stop, as a fraction of the tightest range t_max − t_min
+OCP_TENSION_MARGIN = 1e-3
 
 
 def _ocp_weights(objective: str, time_weight: float) -> tuple[float, float]:
@@ -506,7 +508,9 @@ def _optimal(robot: Robot, st: MotionState, best: _Attempt, *, max_jerk: float,
 
     solve_time = build_time = 0.0
     iterations = 0
-    backoff = 0.0
+    # the tensions are constrained at the nodes only: a margin of 0.1 % of the tightest
+    # tension range keeps them inside between the nodes (a 0.4 mN dip was seen without)
+    backoff = OCP_TENSION_MARGIN * float(np.min(robot.t_max - robot.t_min))
     cand: _Attempt | None = None
     status = ""
     last: dict[str, float] = {}
