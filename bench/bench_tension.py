@@ -1,4 +1,4 @@
-"""Tension-distribution speed (SPEC §6.1, 500 Hz control cycle). Run:
+"""Tension-distribution speed (design §6.1, 500 Hz control cycle). Run:
 
     .venv/bin/python bench/bench_tension.py [--n 5000]
 

@@ -160,7 +160,7 @@ def sweep_case(rowc: Robot) -> dict[str, object]:
 
 
 def romp_path(n_per_segment: int = 60) -> np.ndarray:
-    """SPEC §6.3 pick-and-place A→B→C→D→E, sampled geometrically (positions, zero rotation).
+    """design §6.3 pick-and-place A→B→C→D→E, sampled geometrically (positions, zero rotation).
 
     A = [−0.3, −1.4, 1.0]; AB 0.2 m up; BC: +0.3 z, +0.3 x, +1.4 y with z rising as a
     quarter-sine (horizontal tangent at C); CD: −0.3 z, +0.3 x, +1.4 y, mirrored; DE 0.2 m down.

@@ -441,7 +441,7 @@ def _motion(data: dict[str, Any]) -> tuple[str, int]:
 
 def _gravity(data: dict[str, Any], motion: str) -> np.ndarray:
     """The gravity vector (3,) [m/s²]: a planar robot may set it (default along −z: no in-plane
-    load); every other robot has g = 9.81 m/s² along −z_b (SPEC §3)."""
+    load); every other robot has g = 9.81 m/s² along −z_b (design §3)."""
     if "gravity" not in data:
         return np.array([0.0, 0.0, -GRAVITY])
     if motion != "planar":

@@ -1,6 +1,6 @@
 """Rigid-platform dynamics (thesis §2.3, Eq. 2.18–2.24).
 
-Dynamic equilibrium (Eq. 2.18, SPEC §3)::
+Dynamic equilibrium (Eq. 2.18, design §3)::
 
     W t − 𝕀_p v̇ − C v + w_e + w_g = 0      ⇔      W t = 𝕀_p v̇ + C v − w_g − w_e
 

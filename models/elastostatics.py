@@ -1,4 +1,4 @@
-"""Elasto-static equilibrium with linear elastic cables (thesis §2.4.2, §2.6; SPEC §5).
+"""Elasto-static equilibrium with linear elastic cables (thesis §2.4.2, §2.6; design §5).
 
 Cable model (straight, massless, linear elastic, slack-aware)::
 

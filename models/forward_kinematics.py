@@ -1,6 +1,6 @@
 """Forward kinematics (direct geometric model) by non-linear least squares (thesis §2.5).
 
-Find the pose X* minimising Σ (l_i(X) − l_i,meas)² (Eq. 2.30–2.31; SPEC §8: the norm, not its
+Find the pose X* minimising Σ (l_i(X) − l_i,meas)² (Eq. 2.30–2.31; design §8: the norm, not its
 square, is the length). The solver is Levenberg–Marquardt in twist coordinates: the residual
 Jacobian is dl/dX = −Wᵀ (Eq. 2.16–2.17, for model I and II alike), a step δX = [δp, δθ] (δθ the
 rotation vector in F_b) is applied with :func:`models.rotation.perturb_pose`, so the Euler

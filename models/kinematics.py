@@ -1,4 +1,4 @@
-"""Inverse geometric and kinematic models (thesis §2.1–2.2, SPEC §3, §5).
+"""Inverse geometric and kinematic models (thesis §2.1–2.2, design §3, §5).
 
 Model I: point exit points A_i. Model II: 2-DoF swivel pulleys (§2.1.3): the sheave turns about
 its swivel axis so that its plane contains B_i; the cable arrives along the axis, touches the

@@ -17,7 +17,7 @@ with φx = φy = 0: its poses are the 6-vectors [x, y, z0, 0, 0, θ], its anchor
 the platform's plane (b_z = 0), and the out-of-plane wrench (fz, mx, my) is carried by the
 plane's support, not by the cables. Its ``gravity`` vector is configurable (default along −z:
 no in-plane load; a vertical planar robot drawn in x–y sets e.g. [0, −9.81, 0]); every other
-robot has gravity along −z_b (SPEC §3). Suspended robots (all exit points above the platform,
+robot has gravity along −z_b (design §3). Suspended robots (all exit points above the platform,
 gravity as the extra "cable") and fully constrained robots are both described by the same
 data: ``kind`` only informs defaults and reports.
 """

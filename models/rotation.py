@@ -1,4 +1,4 @@
-"""Orientation conventions (SPEC §3).
+"""Orientation conventions (design §3).
 
 On the wire, orientation is XYZ Euler angles φ = [φx, φy, φz] with R = Rz(φz)·Ry(φy)·Rx(φx)
 (thesis Eq. 3.2). Inside, rotation matrices; derivatives use the small-rotation twist

@@ -1,4 +1,4 @@
-"""Elastic cables and the platform stiffness matrix (thesis §2.4, §2.6; SPEC §5).
+"""Elastic cables and the platform stiffness matrix (thesis §2.4, §2.6; design §5).
 
 Cable i is straight, massless and linear elastic: t_i = k_i Δl_i + t_0,i with
 k_i = E_i S_i / l_total,i and l_total,i = l_i (exit point to anchor, incl. pulley wrap) + dead

@@ -12,7 +12,7 @@ The rule for non-finite numbers (NaN, ±inf), which JSON cannot carry:
   non-finite vector, and the caller marks the answer not applicable (``solver_error``,
   ``emergency_stop``), so :func:`reply_tensions` sends no numbers for it.
 
-The reply rule (SPEC §9; docs/service.md "What a gateway may apply") is applied to every
+The reply rule (design §9; docs/service.md "What a gateway may apply") is applied to every
 tension answer on the wire — REST distribute, raw problems, the stream (JSON and msgpack, the
 lean path included) — by :func:`reply_tensions` alone: when ``action`` is not "none",
 ``tensions`` and ``motor_torques`` are null and the informative solution of an infeasible,

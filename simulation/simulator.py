@@ -1,6 +1,6 @@
 """Closed-loop plant: rigid platform on straight elastic cables, driven by winch/motor chains.
 
-Physics (thesis §2.3–2.4, Eq. 2.18, 2.27, 4.17; SPEC §5):
+Physics (thesis §2.3–2.4, Eq. 2.18, 2.27, 4.17; design §5):
 
 * platform: 6-DoF rigid body, state p, R, v = [ṗ, ω] (F_b);
   𝕀_p v̇ = W t + w_g + w_e − C v with 𝕀_p, C v, w_g exactly as ``models.dynamics``

@@ -1,4 +1,4 @@
-"""Built-in robot definitions: ROMP and ROWC (SPEC §4), and two illustrative 3-DoF robots:
+"""Built-in robot definitions: ROMP and ROWC (design §4), and two illustrative 3-DoF robots:
 ``camera4`` (a 4-cable point-mass camera robot over a stadium) and ``planar4`` (a horizontal
 planar 4-cable robot, x, y, θ). Each file states its provenance."""
 

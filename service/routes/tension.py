@@ -1,6 +1,6 @@
 """Tension distribution, feasible polygon and stiffness (solvers.tension, models.stiffness).
 
-These routes keep the safety contract (SPEC §9): every answer is 200 with a ``status``; a
+These routes keep the safety contract (design §9): every answer is 200 with a ``status``; a
 failure of a numerical library inside a solver (:func:`service.errors.is_solver_failure`) or a
 non-finite result is answered as ``status: "solver_error"``, ``action: "emergency_stop"`` (logged
 once with the request id), never as a 500 and never with NaN sent as null.

@@ -2,7 +2,7 @@
 
 Thin: parse (:class:`api_schemas.tension.SolveRequest`), call
 :func:`solvers.tension.problem.solve_problem`, shape the answer. The safety contract of the
-robot routes holds (SPEC §9): a numerical library failing inside the solver, or a non-finite
+robot routes holds (design §9): a numerical library failing inside the solver, or a non-finite
 answer, is ``status: "solver_error"`` with ``action: "emergency_stop"`` (never a 500); bad
 input and methods that do not apply are 422 naming the field (service/errors.py).
 """

@@ -1,4 +1,4 @@
-"""Estimation and calibration with CasADi (thesis §2.5, §2.7, §3.3; SPEC §6.4).
+"""Estimation and calibration with CasADi (thesis §2.5, §2.7, §3.3; design §6.4).
 
 Public API (stable; the service calls these):
 

@@ -5,7 +5,7 @@ Unknowns x = [free exit-point coordinates (3m − k), initial lengths l_0 (m), p
 equations). Data: encoder length differences Δl_ij = l_ij − l_i1 (n, m) and, for M3 or the
 equilibrium equations, tensions t_ij. Residuals f_ij = l*_ij − (l_0,i + Δl_ij) with
 
-    M1  l* = ‖a_i − p_j − R_j b_i‖                                  (Eq. 3.1, the norm: SPEC §8)
+    M1  l* = ‖a_i − p_j − R_j b_i‖                                  (Eq. 3.1, the norm: design §8)
     M2  l* = l_c + r_p (π − α)   (swivel pulleys, IGM II)            (Eq. 3.16–3.17)
     M3  l* = l_M2 − (l_M2 + L_WA)(t_ij − t_0,i) / (E S)              (Eq. 3.18–3.20)
 

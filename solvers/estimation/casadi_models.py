@@ -6,7 +6,7 @@ them against the numpy models to machine precision.
 
 Pose X = [p (3), φ (3)], R = Rz(φz)·Ry(φy)·Rx(φx) (Eq. 3.2–3.4). Exit points A_i may be symbolic
 (self-calibration) or numeric. Model "I": point exit points, l_i = ‖a_i − p − R b_i‖ (Eq. 3.1,
-with the norm, SPEC §8). Model "II": 2-DoF swivel pulley of radius r_i about the axis w_i through
+with the norm, design §8). Model "II": 2-DoF swivel pulley of radius r_i about the axis w_i through
 A_i: sheave centre o = A + r x_p, tangent angle φ = atan2(d_w, d_u) + arccos(r / D), straight part
 l_c = √(D² − r²), wrap l_p = r (π − φ) (Eq. 2.7, 3.16).
 

@@ -1,4 +1,4 @@
-"""Forward kinematics as a CasADi nonlinear least-squares problem (thesis §2.5, SPEC §5).
+"""Forward kinematics as a CasADi nonlinear least-squares problem (thesis §2.5, design §5).
 
 Given measured cable lengths l_meas (m,) find the pose X minimising ‖r(X)‖² with
 

@@ -1,4 +1,4 @@
-"""Tension distribution for CDPRs (thesis §4.3, §4.6–4.7, App. D; SPEC §6.1).
+"""Tension distribution for CDPRs (thesis §4.3, §4.6–4.7, App. D; design §6.1).
 
     from solvers.tension import distribute, Method, Status, Distribution
     d = distribute(robot, pose, external_wrench=[0, 30, 0, 0, 0, 0], method="sotda_corners")

@@ -1,6 +1,6 @@
 """Public entry point: :func:`distribute` (one pose) and :func:`distribute_batch` (many poses).
 
-The wrench balanced is w with W t = −w (SPEC §3). If ``wrench`` is not given it is built as
+The wrench balanced is w with W t = −w (design §3). If ``wrench`` is not given it is built as
 
     w = w_g + w_e − (𝕀_p v̇ + C v) − f_c
 
@@ -15,7 +15,7 @@ path, which stays available with ``DistributionContext(robot, use_kernel=False)`
 automatically when the kernel's 6×6 partition is ill-conditioned). Call
 :func:`solvers.tension.warmup` at start-up: the first call otherwise compiles (or loads) it.
 
-The safety contract (SPEC §9): every answer is tensions within bounds with an honest residual
+The safety contract (design §9): every answer is tensions within bounds with an honest residual
 or a status with ``action == "emergency_stop"`` — infeasible (§4.3.3, §5.4), singular (W rank
 deficient, or a cable of ~zero length so W is undefined: checked before any linear algebra),
 out_of_bounds, unstable (stiffness methods, sym(K) not positive definite), solver_error —
@@ -151,7 +151,7 @@ def tension_bounds(t_min: Any, t_max: Any, m: int) -> tuple[Array, Array]:
     """(t_min, t_max) as (m,) arrays [N] from scalars or (m,).
 
     InvalidInputError unless every bound is finite and 0 < t_min ≤ t_max ≤ MAX_MAGNITUDE: a
-    cable's lower bound must be positive to keep it taut (SPEC §3, the bounds of the robot
+    cable's lower bound must be positive to keep it taut (design §3, the bounds of the robot
     definition and of the wire). The error's field names the bound that breaks the rule,
     ``t_min`` / ``t_max`` for a scalar and ``t_min[i]`` for entry i of a per-cable bound.
     """

@@ -1,4 +1,4 @@
-"""Per-robot solver state and continuity along a path (SPEC §6.1: no corner-to-corner jumps).
+"""Per-robot solver state and continuity along a path (design §6.1: no corner-to-corner jumps).
 
 :class:`DistributionContext` is built once per robot (and per stream or controller): it holds
 the robot's arrays for the fast model-I geometry, the QP's sizes and settings (solved afresh

@@ -1,4 +1,4 @@
-"""Result types of the tension-distribution solvers (thesis §4.3, SPEC §6.1).
+"""Result types of the tension-distribution solvers (thesis §4.3, design §6.1).
 
 Every solver returns a frozen result with a :class:`Status`; infeasible physics is a status
 (with ``action == "emergency_stop"``, §4.3.3 / §5.4), never an exception and never a silent clip.
@@ -112,7 +112,7 @@ DIAGNOSTIC_STATUSES = frozenset({Status.INFEASIBLE, Status.OUT_OF_BOUNDS, Status
 class Distribution:
     """A tension distribution at one pose.
 
-    The reply rule (SPEC §9; the wire's form in docs/service.md "What a gateway may apply"):
+    The reply rule (design §9; the wire's form in docs/service.md "What a gateway may apply"):
     only an answer with ``action == "none"`` (status FEASIBLE or DEGENERATE) holds tensions
     that may be sent to the drives, and those lie inside [t_min, t_max] exactly (clamped after
     the verdict, ``verdict.clamp_applicable``). In-process ``tensions`` is always an (m,)

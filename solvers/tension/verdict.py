@@ -1,4 +1,4 @@
-"""The one verdict rule of every tension answer (SPEC §9, the safety contract).
+"""The one verdict rule of every tension answer (design §9, the safety contract).
 
 Every path — :func:`solvers.tension.distribute` (reference and compiled kernel),
 :func:`solvers.tension.distribute_batch`, :class:`solvers.tension.stream_solver.StreamSolver` —

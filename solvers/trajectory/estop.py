@@ -1,4 +1,4 @@
-"""Emergency stops from the current state (thesis ch. 5, §5.2–5.3; SPEC §6.3).
+"""Emergency stops from the current state (thesis ch. 5, §5.2–5.3; design §6.3).
 
 Strategies (``plan_emergency_stop``):
 - "time_optimal": ruckig velocity interface, target velocity 0 and acceleration 0, per-axis

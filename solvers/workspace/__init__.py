@@ -1,4 +1,4 @@
-"""Wrench-feasible workspace maps (thesis §1.1.1, §5.1; SPEC §6.2).
+"""Wrench-feasible workspace maps (thesis §1.1.1, §5.1; design §6.2).
 
 Public API (stable; the service calls it)::
 

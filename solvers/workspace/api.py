@@ -1,4 +1,4 @@
-"""compute_map: wrench-feasible workspace maps (thesis §1.1.1, §5.1; SPEC §6.2).
+"""compute_map: wrench-feasible workspace maps (thesis §1.1.1, §5.1; design §6.2).
 
 See the package docstring (``solvers.workspace``) for the public API and the meaning of the
 margin. This module validates the options, cuts the pose list into chunks, runs them on an

@@ -1,7 +1,7 @@
 """Batch wrench-feasibility margins over N poses at once (numpy over a leading pose axis).
 
 The question at one pose: with W (d, m) the wrench matrix and b (d,) the wrench the cables must
-produce (W t = b, b = 𝕀_p v̇ − w_g − w_e, SPEC §3), is there a tension vector with
+produce (W t = b, b = 𝕀_p v̇ − w_g − w_e, design §3), is there a tension vector with
 t_min ≤ t ≤ t_max? We answer it with a number, the **margin** [N]:
 
     s* = max { s :  W t = b,  t_min + s ≤ t ≤ t_max − s }                      (LP in (t, s))

@@ -1,4 +1,4 @@
-"""The import graph of the packages: no cycles, and the layers point one way (SPEC §2).
+"""The import graph of the packages: no cycles, and the layers point one way (design §2).
 
 Every ``import`` / ``from … import`` counts, also those inside functions (an in-function import
 hides a cycle, it does not remove it); only imports under ``if TYPE_CHECKING:`` are left out
@@ -14,7 +14,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ("models", "solvers", "api_schemas", "service", "cdpr_client", "simulation",
             "cdpr_devtools")
-#: layer -> the project packages it may import (SPEC §2: service -> solvers -> models, …)
+#: layer -> the project packages it may import (design §2: service -> solvers -> models, …)
 ALLOWED = {
     "models": {"models"},
     "solvers": {"solvers", "models"},

@@ -1,4 +1,4 @@
-"""IGM I / II, wrench matrix and IKM (thesis §2.1–2.2, SPEC §5)."""
+"""IGM I / II, wrench matrix and IKM (thesis §2.1–2.2, design §5)."""
 
 from __future__ import annotations
 

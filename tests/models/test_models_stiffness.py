@@ -1,5 +1,5 @@
 """Gravity wrench, elastic cables, stiffness K = K_p + K_a and the elasto-static ground truth
-(thesis §2.4, §2.6; SPEC §5)."""
+(thesis §2.4, §2.6; design §5)."""
 
 from __future__ import annotations
 

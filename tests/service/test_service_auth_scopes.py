@@ -18,8 +18,8 @@ from service.scopes import Scope, grants, route_rule
 from service.settings import Settings
 
 ADMIN = "scopes-admin-token-77"
-SPEC = create_app(Settings(db_path=Path("/nonexistent/never-opened.sqlite3"))).openapi()
-OPERATIONS = sorted((method.upper(), path) for path, item in SPEC["paths"].items()
+OPENAPI = create_app(Settings(db_path=Path("/nonexistent/never-opened.sqlite3"))).openapi()
+OPERATIONS = sorted((method.upper(), path) for path, item in OPENAPI["paths"].items()
                     for method in item if method in ("get", "post", "put", "delete", "patch"))
 SCOPES = [s.value for s in Scope]
 POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
@@ -80,11 +80,11 @@ def _call(tc: TestClient, method: str, path: str, token: str | None) -> tuple[in
 
 
 def test_every_operation_declares_its_scope() -> None:
-    assert SPEC["components"]["securitySchemes"]["bearer"] == {
+    assert OPENAPI["components"]["securitySchemes"]["bearer"] == {
         "type": "http", "scheme": "bearer",
-        "description": SPEC["components"]["securitySchemes"]["bearer"]["description"]}
+        "description": OPENAPI["components"]["securitySchemes"]["bearer"]["description"]}
     for method, path in OPERATIONS:
-        op = SPEC["paths"][path][method.lower()]
+        op = OPENAPI["paths"][path][method.lower()]
         assert "x-scope" in op, (method, path)
         rule = route_rule(method, path.removeprefix("/api/v1"))
         assert op["x-scope"] == (rule.scope.value if rule.scope else None)
@@ -92,14 +92,14 @@ def test_every_operation_declares_its_scope() -> None:
         if op["x-scope"]:
             assert f"Scope: `{op['x-scope']}`" in op["description"]
     for key, scope in EXPECTED.items():
-        assert SPEC["paths"][key[1]][key[0].lower()]["x-scope"] == scope, key
+        assert OPENAPI["paths"][key[1]][key[0].lower()]["x-scope"] == scope, key
 
 
 @pytest.mark.parametrize(("method", "path"), OPERATIONS)
 def test_route_against_every_scope(world: tuple[TestClient, dict], method: str,
                                    path: str) -> None:
     tc, tokens = world
-    needed = SPEC["paths"][path][method.lower()]["x-scope"]
+    needed = OPENAPI["paths"][path][method.lower()]["x-scope"]
     status, code = _call(tc, method, path, None)
     if needed is None:
         assert status != 401

@@ -38,8 +38,8 @@ from service.settings import Settings
 TOKEN = "fuzz-token-0123456789abcdef"
 EXAMPLES = int(os.environ.get("CDPR_FUZZ_EXAMPLES", "6"))
 SEED = int(os.environ.get("CDPR_FUZZ_SEED", "0"))
-SPEC = create_app(Settings(db_path=Path("/nonexistent/never-opened.sqlite3"))).openapi()
-SCHEMA = schemathesis.openapi.from_dict(SPEC)
+OPENAPI = create_app(Settings(db_path=Path("/nonexistent/never-opened.sqlite3"))).openapi()
+SCHEMA = schemathesis.openapi.from_dict(OPENAPI)
 OPERATIONS = {r.ok().label: r.ok() for r in SCHEMA.get_all_operations()}  # type: ignore[union-attr]
 SKIP = {"GET /api/v1/metrics"}  # text exposition format, no JSON schema
 # operations that solve an optimisation per example (seconds each on a loaded machine): fewer

@@ -1,6 +1,6 @@
 """The one reply rule on every surface, and answers that depend on the request alone.
 
-The rule (SPEC §9, docs/service.md "What a gateway may apply"): when ``action`` is not
+The rule (design §9, docs/service.md "What a gateway may apply"): when ``action`` is not
 ``none`` no field a client could send to drives holds a number — ``tensions`` and
 ``motor_torques`` are null (JSON) / nil (msgpack), in-process ``command_tensions`` is None and
 a batch's ``command_tensions`` row is NaN; an applicable answer (feasible / degenerate) has its

@@ -1,4 +1,4 @@
-"""Edge atlas: the safety contract of SPEC §9 at every edge, as a property.
+"""Edge atlas: the safety contract of design §9 at every edge, as a property.
 
 Property: for ROMP (models I and II), ROWC and user robots (12 cables; 7, 9 and 10 cables —
 redundancy 1, 3, 4, served by the polytope methods; 3-DoF point masses with 4, 5, 6 cables;

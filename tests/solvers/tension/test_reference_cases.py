@@ -90,7 +90,7 @@ def test_overwhelming_force_empties_polygon(rowc):
 
 @pytest.mark.parametrize("mass", [366.0, 615.0])
 def test_romp_pick_and_place_model_ii(romp, mass):
-    """SPEC §6.3 path from A = [−0.3, −1.4, 1.0], model II: every sample feasible."""
+    """design §6.3 path from A = [−0.3, −1.4, 1.0], model II: every sample feasible."""
     mod = _cases()
     path = mod.romp_path(25)
     r = romp.with_platform(romp.platform.with_mass(mass))
