@@ -1028,6 +1028,12 @@ class AsyncClient(_Base):
             t_min, t_max: tension bounds for this call [N], one value or one per cable.
             direction: SOTDA direction d (twist space, 6 values).
             reference: t_ref for ``qp_reference`` [N].
+            barrier_weights: ``analytic_centre_weighted`` / ``smooth_slack``: one barrier
+                weight per cable (m,) or lower / upper (2, m).
+            stiffness_gain: ``analytic_centre_weighted``: γ, more pretension on stiff cables.
+            penalty: ``smooth_slack``: ρ on the wrench error.
+            wrench_error_threshold: ``smooth_slack``: continue up to this wrench error
+                [N, N·m], else stop.
 
         Raises:
             RequestInvalid: an argument the wire model refuses (nothing sent).

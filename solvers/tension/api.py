@@ -76,7 +76,7 @@ from solvers.tension import kernel_records as R
 from solvers.tension import sotda
 from solvers.tension.continuity import DistributionContext
 from solvers.tension.fast import batch, kernel_request, polygon_fast
-from solvers.tension.finish import finish
+from solvers.tension.finish import all_fixed, finish
 from solvers.tension.hot_path import distribute_lean
 from solvers.tension.linalg import NonFiniteError, is_finite, pinv, singular_values, svd
 from solvers.tension.literature import (
@@ -566,12 +566,7 @@ def qp_distribution(
     band = verdict_band(float(np.max(hi)))
     if float(np.max(hi - lo)) <= band:  # every cable fixed: the only candidate is t = t_min
         t = lo.copy()
-        d = finish(robot, ctx, meth, W, w, t, lo, hi, details=details, degenerate=True)
-        if d.status is Status.OUT_OF_BOUNDS:
-            return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.INFEASIBLE,
-                          details=details, message="every cable is fixed (t_min = t_max) and "
-                          "those tensions do not balance this wrench")
-        return d
+        return all_fixed(robot, ctx, meth, W, w, t, lo, hi, details)
     res = qp.solve(W, w, lo, hi, h, r)
     details.update(qp_status=res.status, qp_iterations=res.iterations, polished=res.polished)
     if res.solved and res.polished:

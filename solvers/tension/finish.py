@@ -105,4 +105,18 @@ def bounds_summary(ctx: DistributionContext | None, lo: Array, hi: Array) -> tup
     return float(np.max(hi)), has_fixed_cable(lo, hi)
 
 
-__all__ = ["bounds_summary", "finish"]
+def all_fixed(
+    robot: Robot | None, ctx: DistributionContext | None, meth: Method, W: Array, w: Array,
+    t: Array, lo: Array, hi: Array, details: dict[str, Any],
+) -> Distribution:
+    """The answer when every cable is fixed (t_min = t_max): t (m,) [N] is the only
+    candidate; ``degenerate`` if it balances w, else ``infeasible`` saying why."""
+    d = finish(robot, ctx, meth, W, w, t, lo, hi, details=details, degenerate=True)
+    if d.status is Status.OUT_OF_BOUNDS:
+        return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.INFEASIBLE,
+                      details=details, message="every cable is fixed (t_min = t_max) and "
+                      "those tensions do not balance this wrench")
+    return d
+
+
+__all__ = ["all_fixed", "bounds_summary", "finish"]

@@ -56,7 +56,7 @@ import numpy.typing as npt
 from models.errors import InvalidInputError
 from models.robot import Robot
 from solvers.tension.continuity import DistributionContext
-from solvers.tension.finish import finish
+from solvers.tension.finish import all_fixed, finish
 from solvers.tension.linalg import is_finite, singular_values, solve
 from solvers.tension.polygon import particular_and_basis, polygon_from_parametrisation
 from solvers.tension.reference import lp_margin
@@ -376,12 +376,7 @@ def distribute_literature(
         return _slack(robot, ctx, W, w, lo, hi, a, b, free, Wf, wf, prev_f,
                       check_penalty(penalty), check_threshold(wrench_error_threshold), details)
     if not free.any():  # every cable fixed: t = t_min is the only candidate
-        d = finish(robot, ctx, meth, W, w, t, lo, hi, details=details, degenerate=True)
-        if d.status is Status.OUT_OF_BOUNDS:
-            return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.INFEASIBLE,
-                          details=details, message="every cable is fixed (t_min = t_max) and "
-                          "those tensions do not balance this wrench")
-        return d
+        return all_fixed(robot, ctx, meth, W, w, t, lo, hi, details)
     c = analytic_centre_free(Wf, wf, lo[free], hi[free], a[free], b[free], prev_f)
     t[free] = c.t
     details.update(start=c.start, kind=c.kind,

@@ -109,7 +109,8 @@ class Polygon:
 #: statuses whose tensions are an informative (never applicable) solution: the closest
 #: candidate of an infeasible wrench, a candidate beyond the bounds, an unstable selection;
 #: a singular pose (t_min placeholders) and a solver error have none
-DIAGNOSTIC_STATUSES = frozenset({Status.INFEASIBLE, Status.OUT_OF_BOUNDS, Status.UNSTABLE})
+DIAGNOSTIC_STATUSES = frozenset({Status.INFEASIBLE, Status.OUT_OF_BOUNDS, Status.UNSTABLE,
+                                 Status.WRENCH_ERROR})
 
 
 @dataclass(frozen=True, eq=False)

@@ -51,6 +51,10 @@ from solvers.trajectory.types import Array, ElasticResponse, StopModel
 LengthCommand = Callable[[float], tuple[Array, Array]]  # t -> (Δl (m,) [m], d/dt Δl [m/s])
 
 
+#: |position| [m] beyond which the elastic integration is taken to have diverged
+DIVERGED_M = 1e4
+
+
 def _rotation(x: float, y: float, z: float) -> Array:
     """R = Rz·Ry·Rx (scalar fast path of models.rotation.euler_xyz_to_matrix)."""
     cx, sx, cy, sy, cz, sz = (math.cos(x), math.sin(x), math.cos(y), math.sin(y), math.cos(z),
@@ -260,15 +264,27 @@ def simulate(
     Y[0] = y
     T[0] = tensions_at(y, 0.0)[0]
     h = step
-    for k in range(n):
-        tk = k * h
-        k1 = rhs(y, tk)
-        k2 = rhs(y + 0.5 * h * k1, tk + 0.5 * h)
-        k3 = rhs(y + 0.5 * h * k2, tk + 0.5 * h)
-        k4 = rhs(y + h * k3, tk + h)
-        y = y + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-        Y[k + 1] = y
-        T[k + 1] = tensions_at(y, tk + h)[0]
+    tk = 0.0
+    # a state the model cannot carry (e.g. an angular acceleration of 1e5 rad/s²) makes the
+    # integration overflow: that is an answer about the state, not a number to report
+    try:
+        with np.errstate(over="raise", invalid="raise"):
+            for k in range(n):
+                tk = k * h
+                k1 = rhs(y, tk)
+                k2 = rhs(y + 0.5 * h * k1, tk + 0.5 * h)
+                k3 = rhs(y + 0.5 * h * k2, tk + 0.5 * h)
+                k4 = rhs(y + h * k3, tk + h)
+                y = y + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+                if not (np.all(np.isfinite(y)) and np.abs(y[:3]).max() <= DIVERGED_M):
+                    raise FloatingPointError
+                Y[k + 1] = y
+                T[k + 1] = tensions_at(y, tk + h)[0]
+    except (FloatingPointError, np.linalg.LinAlgError):
+        raise InvalidInputError(
+            f"the elastic simulation diverges from this state (by t = {tk:.3g} s): the "
+            "platform leaves any physical range, so no stop can be simulated", field="state"
+        ) from None
     time = np.arange(n + 1, dtype=float) * h
     return _summarise(time, Y, T, t0, twist, damping_ratio, w1, k_line0, sensor_time_constant)
 

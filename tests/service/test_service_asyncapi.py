@@ -130,7 +130,8 @@ def test_document_is_written_from_the_service_side() -> None:
     assert method["enum"] == list(STREAM_METHODS)
     assert schemas["CloseCode"]["enum"] == list(CLOSE_CODES)
     # the closed sets are the code's: the solver's statuses, the session's stream methods
-    assert set(REPLY_STATUSES) == {s.value for s in Status}
+    # every solver status but smooth_slack's wrench_error (not a stream method)
+    assert set(REPLY_STATUSES) == {s.value for s in Status} - {"wrench_error"}
     assert set(STREAM_METHODS) == set(stream_module._METHODS)
     assert set(STREAM_METHODS) <= {m.value for m in Method}
 

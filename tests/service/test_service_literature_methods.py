@@ -51,7 +51,9 @@ def test_wrench_error_status_and_threshold(client: TestClient) -> None:
     go = client.post(URL, json={**body, "wrench_error_threshold": 2 * err}).json()
     assert go["status"] == "wrench_error"
     assert go["action"] == "none"
-    assert go["tensions"] == stop["tensions"]
+    # the reply rule: the stop carries them as a diagnostic, the continue as a command
+    assert stop["tensions"] is None
+    assert go["tensions"] == stop["diagnostic_tensions"]
     ac = client.post(URL, json={**body, "method": "analytic_centre"}).json()
     assert ac["status"] == "infeasible"
     assert ac["action"] == "emergency_stop"
