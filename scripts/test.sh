@@ -8,8 +8,9 @@
 #   1. the suite but its long tier (tests marked `slow`);
 #   2. the portable tier (tests marked `portable`: the numerics whose last bits depend on the
 #      CPU and BLAS build) again, as on a machine unlike this one (see --portable);
-#   3. the long tier, when the time so far leaves room for it within CDPR_TEST_BUDGET_S
-#      (default 600 s; it is said when it is left out, and --all runs it whatever the time).
+#   3. the long tier, when the time so far (after the install) leaves room for it within
+#      CDPR_TEST_BUDGET_S (default 900 s; it is said when it is left out, and --all runs it
+#      whatever the time).
 # Options:
 #   --portable  the whole suite as on a machine unlike this one: numba compiles for a generic
 #               CPU (NUMBA_CPU_NAME=generic) and, on an x86-64 host with AVX where
@@ -33,10 +34,10 @@ while [ $# -gt 0 ]; do
     esac
     shift
 done
-start=$SECONDS
 bash scripts/bootstrap.sh dev || exit 1
+start=$SECONDS
 export MPLBACKEND=Agg OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-1} OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
-budget=${CDPR_TEST_BUDGET_S:-600}
+budget=${CDPR_TEST_BUDGET_S:-900}
 
 portable_env() {
     # the VAR=value pairs of a machine unlike this one (see the header)
@@ -92,13 +93,14 @@ else
         env $(portable_env) .venv/bin/python -m pytest -n 2 --dist loadfile -m portable \
             || failed+=(portable)
     fi
-    # the long tier costs about a third of the main tier's time (measured)
+    # the long tier costs about as much as the main tier (measured: 0.8-1.0x)
+    long_s=$main_s
     elapsed=$((SECONDS - start))
-    if [ "$all" = 1 ] || [ $((elapsed + main_s / 3)) -le "$budget" ]; then
+    if [ "$all" = 1 ] || [ $((elapsed + long_s)) -le "$budget" ]; then
         echo "== pytest: long tier (after ${elapsed} s)" >&2
         pytest_run -m slow || failed+=(long)
     else
-        echo "== long tier left out: ${elapsed} s so far, about $((main_s / 3)) s more would" \
+        echo "== long tier left out: ${elapsed} s so far, about ${long_s} s more would" \
             "pass the budget of ${budget} s (CDPR_TEST_BUDGET_S; --all runs it)" >&2
     fi
 fi

@@ -21,6 +21,9 @@ import pytest
 
 from cdpr_devtools import LiveServer
 
+# browser tests: the long tier (scripts/test.sh)
+pytestmark = pytest.mark.slow
+
 TOKEN = "console-model-token"
 ROOT = Path(__file__).resolve().parents[2]
 SHOTS = Path(os.environ.get("CDPR_SCREENSHOT_DIR", str(ROOT / "out")))

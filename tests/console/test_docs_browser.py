@@ -20,6 +20,9 @@ import pytest
 
 from cdpr_devtools import LiveServer
 
+# browser tests: the long tier (scripts/test.sh)
+pytestmark = pytest.mark.slow
+
 TOKEN = "docs-test-token"
 ROOT = Path(__file__).resolve().parents[2]
 SHOTS = Path(os.environ.get("CDPR_SCREENSHOT_DIR", str(ROOT / "out")))

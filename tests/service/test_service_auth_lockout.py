@@ -49,6 +49,7 @@ def _stream(url: str, address: str, token: str) -> tuple[int | None, dict[str, o
         return None, reply
 
 
+@pytest.mark.slow  # long tier (scripts/test.sh)
 def test_a_flood_of_wrong_secrets_never_locks_the_holder_out(tmp_path: Path) -> None:
     try:
         socket.create_connection(("127.0.0.1", 9), source_address=(ATTACKER_ADDRESS, 0),

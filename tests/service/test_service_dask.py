@@ -173,6 +173,7 @@ def test_a_worker_killed_mid_job_does_not_fail_the_job(client: TestClient, clust
     assert np.mean(got["feasible"]) == got["feasible_fraction"]
 
 
+@pytest.mark.slow  # long tier (scripts/test.sh)
 def test_a_lost_scheduler_is_reported_not_waited_for(tmp_path: Path) -> None:
     """The scheduler goes away: /ready answers 503 saying so (bounded, no hang) and a new job
     fails with the same message instead of waiting for ever."""

@@ -306,6 +306,7 @@ def test_metrics_cover_process_jobs_and_database(limited: TestClient) -> None:
 
 # -- a real server: chunked body, graceful shutdown ---------------------------------------------
 
+@pytest.mark.slow  # long tier (scripts/test.sh)
 def test_chunked_body_over_limit_and_sigterm_marks_running_job(tmp_path: Path) -> None:
     db_path = tmp_path / "live.sqlite3"
     with LiveServer(db_path, token=TOKEN, env={"CDPR_MAX_REQUEST_BYTES": "4096"}) as srv:

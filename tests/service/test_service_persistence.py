@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import httpx
+import pytest
 from testlib import wait_until
 
 from cdpr_devtools import LiveServer
@@ -32,6 +33,7 @@ def test_migrations_are_ordered_and_idempotent(tmp_path: Path) -> None:
     db.close()
 
 
+@pytest.mark.slow  # long tier (scripts/test.sh)
 def test_sigkill_mid_write_loses_nothing(tmp_path: Path) -> None:
     db_path = tmp_path / "cdpr.sqlite3"
     acked: list[str] = []

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import httpx
+import pytest
 from websockets.sync.client import connect
 
 from api_schemas.stream import CLOSE_SLOW_READER
@@ -94,6 +95,7 @@ def _audit_close(url: str, code: int) -> dict[str, Any] | None:
     return None
 
 
+@pytest.mark.slow  # long tier (scripts/test.sh)
 def test_a_flood_and_a_silent_client_never_hold_up_a_controller(tmp_path: Path) -> None:
     # the default slow-reader timeout (10 s): a reader starved of CPU for seconds on a loaded
     # host is still a reader

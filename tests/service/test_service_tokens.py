@@ -304,6 +304,7 @@ def test_a_named_token_allows_a_public_bind(tmp_path: Path) -> None:
         check_bind(s)
 
 
+@pytest.mark.slow  # long tier (scripts/test.sh)
 def test_stream_plane_process_honours_tickets_and_revocation(tmp_path: Path) -> None:
     """The plane is another process on the same database: a ticket issued by the HTTP app is
     redeemed there, and a revocation made through the HTTP app closes the plane's stream."""

@@ -55,6 +55,7 @@ def test_pc2_removes_static_error_when_mass_known():
     assert pc2_known < pc2_wrong < pc1
 
 
+@pytest.mark.slow  # long tier (scripts/test.sh)
 def test_pce_makes_height_independent_of_payload():
     """PC2+ sags with the load (elasticity, ≈ 10–20 mm between 366 and 615 kg); PCE keeps the
     height within 4 mm (Fig. 4.34)."""
