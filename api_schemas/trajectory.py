@@ -85,6 +85,11 @@ class PathRequest(WireModel):
         = None
     limits: LimitsIn | None = Field(default=None, description="required unless `reference`")
     duration: float | None = Field(default=None, gt=0, le=3600)
+    timing: Literal["ruckig", "time_optimal"] = Field(
+        default="ruckig",
+        description="ruckig: jerk-limited time scaling; time_optimal: the fastest traversal with "
+                    "the tensions feasible at every node (optimal control, acceleration level, "
+                    "no jerk limit; `duration` does not apply; seconds to solve)")
     sampling: SamplingOptions = Field(default_factory=SamplingOptions)
 
 

@@ -688,7 +688,8 @@ class Client(_Base):
 
     def path_trajectory(self, robot_id: str, request: PathRequest | None = None,
                         **fields: Any) -> TrajectoryResponse:
-        """Jerk-limited trajectory along a path, G-code or reference path."""
+        """Trajectory along a path, G-code or reference path: ``timing="ruckig"`` (jerk-limited,
+        default) or ``"time_optimal"`` (fastest with the tensions feasible at every node)."""
         return self._call(_Posts.trajectories_path(robot_id, request, fields))
 
     def emergency_stop(self, robot_id: str, request: EstopRequest | None = None, *,
@@ -1169,7 +1170,8 @@ class AsyncClient(_Base):
 
     async def path_trajectory(self, robot_id: str, request: PathRequest | None = None,
                               **fields: Any) -> TrajectoryResponse:
-        """Jerk-limited trajectory along a path, G-code or reference path."""
+        """Trajectory along a path, G-code or reference path: ``timing="ruckig"`` (jerk-limited,
+        default) or ``"time_optimal"`` (fastest with the tensions feasible at every node)."""
         return await self._call(_Posts.trajectories_path(robot_id, request, fields))
 
     async def emergency_stop(self, robot_id: str, request: EstopRequest | None = None, *,

@@ -252,7 +252,7 @@ def cmd_trajectory(args: argparse.Namespace) -> int:
             res = c.point_to_point(args.robot, current={"pose": args.pose or home},
                                    target=args.to, limits=limits, sampling=sampling)
         else:
-            kw: dict[str, Any] = {"sampling": sampling}
+            kw: dict[str, Any] = {"sampling": sampling, "timing": args.timing}
             if args.reference:
                 kw["reference"] = args.reference
             elif args.gcode:
@@ -454,6 +454,9 @@ def build_parser() -> argparse.ArgumentParser:
                    choices=["romp_pick_and_place", "romp_pick_and_place_one_way", "rowc_line"],
                    help="a reference path of the thesis")
     q.add_argument("--gcode", default=None, metavar="FILE", help="a G-code path (G0/G1/G2/G3)")
+    q.add_argument("--timing", default="ruckig", choices=["ruckig", "time_optimal"],
+                   help="a path's time scaling: ruckig (jerk-limited) or time_optimal (the "
+                        "fastest with feasible tensions at every node; default %(default)s)")
     q.add_argument("--period", type=float, default=0.002, help="sampling period [s]")
     q.add_argument("--max-velocity", type=float, default=0.1, help="[m/s] (default %(default)s)")
     q.add_argument("--max-acceleration", type=float, default=0.2,

@@ -144,7 +144,8 @@ def plan(robot: Robot, kind: str, body: PointToPointRequest | PathRequest,
                              f"({job_route})", fld)
     if limits is None:
         raise InvalidInputError("required for a path that is not a reference", field="limits")
-    return tr.plan_path(robot, path, limits, duration=duration)
+    return tr.plan_path(robot, path, limits, duration=duration, timing=body.timing,
+                        model=body.sampling.model, mass=body.sampling.mass)
 
 
 def trajectory_job(payload: dict[str, Any], reporter: Any) -> dict[str, Any]:
