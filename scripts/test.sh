@@ -54,7 +54,7 @@ if [ "$portable" = 1 ]; then
 fi
 if [ "$loaded" = 1 ]; then
     load_pids=()
-    for _ in $(seq "$(nproc)"); do
+    for _ in $(seq "$(getconf _NPROCESSORS_ONLN)"); do  # not nproc: it follows OMP_NUM_THREADS
         .venv/bin/python -c "while True: pass" &
         load_pids+=($!)
     done
