@@ -17,11 +17,11 @@ import shlex
 import signal
 import subprocess
 import sys
-import time
 import urllib.request
 from pathlib import Path
 
 import pytest
+from testlib import wait_until
 
 from cdpr_devtools import LiveServer
 from cdpr_devtools.live_server import free_port
@@ -67,18 +67,17 @@ def _serve(args: str, env: dict[str, str], tmp: Path) -> None:
     proc = subprocess.Popen([*shlex.split(CDPR), "serve", *shlex.split(args)], env=env,
                             cwd=ROOT, stdout=log, stderr=subprocess.STDOUT)
     try:
-        deadline = time.monotonic() + 300  # a hang detector (cold kernels compile)
-        while True:
+        def ready() -> bool:
             assert proc.poll() is None, (tmp / f"serve{port}.log").read_text()[-2000:]
             try:
                 with urllib.request.urlopen(f"http://127.0.0.1:{port}/api/v1/ready",
                                             timeout=2) as r:
-                    if r.status == 200:
-                        break
+                    return bool(r.status == 200)
             except OSError:
-                pass
-            assert time.monotonic() < deadline, "the server never became ready"
-            time.sleep(0.2)
+                return False
+
+        # cold kernels compile on a first start: the helper's generous hang limit
+        wait_until(ready, "the server to become ready", poll=0.2)
     finally:
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=60)

@@ -12,8 +12,6 @@ error behind. Waits are hang detectors (generous), never durations under test.
 from __future__ import annotations
 
 import fnmatch
-import os
-import shutil
 import tomllib
 import urllib.error
 import urllib.request
@@ -32,17 +30,6 @@ WAIT_MS = 60_000
 JOB_WAIT_MS = 180_000  # a job waits for the (loaded) worker pool: a hang detector only
 
 
-def _chromium() -> str | None:
-    """The system Chromium: ``CDPR_CHROMIUM`` when set (only that), else the usual paths."""
-    configured = os.environ.get("CDPR_CHROMIUM")
-    if configured is not None:
-        return configured if Path(configured).is_file() else None
-    for candidate in ("/usr/bin/chromium", shutil.which("chromium"),
-                      shutil.which("chromium-browser")):
-        if candidate and Path(candidate).is_file():
-            return candidate
-    return None
-
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
@@ -50,23 +37,6 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
     with LiveServer(db, token=TOKEN) as srv:
         yield srv
 
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Any]:
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError as exc:  # pragma: no cover - dev extras not installed
-        pytest.skip(f"console browser tests skipped: Playwright is not installed ({exc})")
-    exe = _chromium()
-    if exe is None:
-        pytest.skip("console browser tests skipped: no Chromium from the system packages "
-                    "(apt-get install chromium, or set CDPR_CHROMIUM)")
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=exe, args=["--no-sandbox"])
-        try:
-            yield b
-        finally:
-            b.close()
 
 
 class Page:

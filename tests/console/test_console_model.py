@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import urllib.request
 from collections.abc import Iterator
 from pathlib import Path
@@ -30,33 +29,6 @@ SHOTS = Path(os.environ.get("CDPR_SCREENSHOT_DIR", str(ROOT / "out")))
 WAIT_MS = 60_000
 
 
-def _chromium() -> str | None:
-    configured = os.environ.get("CDPR_CHROMIUM")
-    if configured is not None:
-        return configured if Path(configured).is_file() else None
-    for candidate in ("/usr/bin/chromium", shutil.which("chromium"),
-                      shutil.which("chromium-browser")):
-        if candidate and Path(candidate).is_file():
-            return candidate
-    return None
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Any]:
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError as exc:  # pragma: no cover - dev extras not installed
-        pytest.skip(f"console browser tests skipped: Playwright is not installed ({exc})")
-    exe = _chromium()
-    if exe is None:
-        pytest.skip("console browser tests skipped: no Chromium from the system packages "
-                    "(apt-get install chromium, or set CDPR_CHROMIUM)")
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=exe, args=["--no-sandbox"])
-        try:
-            yield b
-        finally:
-            b.close()
 
 
 @pytest.fixture

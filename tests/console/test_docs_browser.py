@@ -10,7 +10,6 @@ Playwright (as tests/console/test_console_browser.py).
 from __future__ import annotations
 
 import os
-import shutil
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -30,16 +29,6 @@ WAIT_MS = 60_000
 LOOPBACK = {"127.0.0.1", "localhost", "[::1]", "::1"}
 
 
-def _chromium() -> str | None:
-    configured = os.environ.get("CDPR_CHROMIUM")
-    if configured is not None:
-        return configured if Path(configured).is_file() else None
-    for candidate in ("/usr/bin/chromium", shutil.which("chromium"),
-                      shutil.which("chromium-browser")):
-        if candidate and Path(candidate).is_file():
-            return candidate
-    return None
-
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
@@ -47,23 +36,6 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
     with LiveServer(db, token=TOKEN) as srv:
         yield srv
 
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Any]:
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError as exc:  # pragma: no cover - dev extras not installed
-        pytest.skip(f"docs browser tests skipped: Playwright is not installed ({exc})")
-    exe = _chromium()
-    if exe is None:
-        pytest.skip("docs browser tests skipped: no Chromium from the system packages "
-                    "(apt-get install chromium, or set CDPR_CHROMIUM)")
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=exe, args=["--no-sandbox"])
-        try:
-            yield b
-        finally:
-            b.close()
 
 
 class OfflinePage:

@@ -8,13 +8,13 @@ deleted by age and count (retention)."""
 
 from __future__ import annotations
 
-import time
 from collections.abc import Iterator
 from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
 from pydantic import SecretStr
+from testlib import wait_until
 
 from service.app import create_app
 from service.settings import Settings
@@ -50,10 +50,9 @@ def _finished_job(tc: TestClient, token: str) -> str:
     r = tc.post("/api/v1/robots/rowc/workspace/jobs", json=WORKSPACE, headers=bearer(token))
     assert r.status_code == 202, r.text
     job_id: str = r.json()["id"]
-    deadline = time.monotonic() + 120.0  # a hang detector
-    while tc.get(f"/api/v1/jobs/{job_id}", headers=bearer(token)).json()["state"] != "succeeded":
-        assert time.monotonic() < deadline, "the job did not finish"
-        time.sleep(0.05)
+    wait_until(lambda: tc.get(f"/api/v1/jobs/{job_id}",
+                              headers=bearer(token)).json()["state"] == "succeeded",
+               "the job to finish")
     return job_id
 
 
