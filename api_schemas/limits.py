@@ -1,7 +1,8 @@
 """Schema limits: THE one place for the physical magnitudes the wire types accept.
 
 Every bound a request schema puts on a physical quantity is a constant here, in SI units; the
-schemas (``api_schemas/*``) and the stream's fast path (``service/stream.py``), which checks a
+schemas (``api_schemas/*``) and the stream's fast path (``service/stream/endpoint.py``), which
+checks a
 plain message without pydantic, import them instead of repeating literals. A value outside these
 bounds is refused with 422 naming the field before any solver sees it (a 1e308 tension would
 otherwise overflow inside the linear algebra).

@@ -124,12 +124,12 @@ def in_process_compute(encoding: str, cycles: int, method: str = "intermediate",
     the median of 200-pose batches)."""
     from models.presets import preset
     from service.db import Database
-    from service.jobs import JobRunner
+    from service.jobs.scheduler import JobRunner
     from service.metrics import Metrics
     from service.registry import Registry
     from service.settings import Settings
     from service.state import AppState
-    from service.stream import StreamSession
+    from service.stream.endpoint import StreamSession
     from solvers.tension import distribute_batch
 
     with tempfile.TemporaryDirectory() as tmp:

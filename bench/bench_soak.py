@@ -6,7 +6,8 @@
 8 REST clients (reads, /distribute, small synchronous maps, robot writes with If-Match, deletes
 and re-creates, 5 % invalid requests), 4 control streams at 500 Hz (cdpr_client, msgpack, the
 dedicated stream plane), workspace jobs back to back with cancels and deletes, a SIGKILL of the
-stream plane at 40 % and of a job worker at 60 % of the run (service/soak.py). Prints the server
+stream plane at 40 % and of a job worker at 60 % of the run (cdpr_devtools/soak.py). Prints the
+server
 RSS after warm-up, at the end and at its maximum (goal: growth ≤ 10 % after warm-up), the 5xx
 count (goal 0), acknowledged writes lost on re-read (goal 0), stream replies later than 2 ms,
 jobs completed / cancelled / failed and the database size.
@@ -21,7 +22,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from service.soak import run_soak  # noqa: E402
+from cdpr_devtools.soak import run_soak  # noqa: E402
 
 
 def main() -> int:

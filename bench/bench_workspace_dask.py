@@ -200,7 +200,8 @@ def service_run(address: str, poses: float, rings: int, reference: Any, tmp: Pat
                     "CDPR_MAX_GRID_POINTS": str(10 ** 7), "CDPR_MAX_JOB_POSES": str(10 ** 10),
                     "CDPR_DB_PATH": str(tmp / "bench.sqlite3"), "CDPR_LOG_LEVEL": "warning",
                     "CDPR_DASK_TASK_POSES": str(TASK_POSES)}
-    server = subprocess.Popen([sys.executable, "-m", "service.cli", "serve", "--port", str(port)],
+    server = subprocess.Popen([sys.executable, "-m", "service.cli.main", "serve",
+                               "--port", str(port)],
                               env=env, cwd=ROOT, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL)
     auth = {"Authorization": f"Bearer {TOKEN}"}

@@ -16,10 +16,9 @@ from fastapi.middleware.cors import CORSMiddleware
 
 import service
 from api_schemas.paths import API_PREFIX
-from service.auth import install_security
 from service.db import Database
 from service.errors import UnexpectedErrorMiddleware, install_error_handlers
-from service.jobs import JobRunner
+from service.jobs.scheduler import JobRunner
 from service.logs import configure_logging
 from service.metrics import BodyLimitMiddleware, Metrics, MetricsMiddleware
 from service.openapi_errors import document_errors
@@ -31,9 +30,10 @@ from service.realtime import (
 )
 from service.registry import Registry
 from service.routes.estimation import expire_sessions
+from service.security.auth import install_security
 from service.settings import Settings, load_settings
 from service.state import AppState
-from service.stream_plane import StreamPlane
+from service.stream.plane import StreamPlane
 from service.warmup import warm_up_solvers
 
 log = logging.getLogger("cdpr.app")
@@ -114,7 +114,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     api = APIRouter(prefix=API_PREFIX)
     for router in _routers():
         api.include_router(router)
-    from service.stream import register_stream
+    from service.stream.endpoint import register_stream
 
     register_stream(api, echo=settings.stream_echo)
     app.include_router(api)

@@ -2,7 +2,7 @@
 
 Tables: robots (versioned definitions with provenance), robot_ids (the last version ever
 issued per id: versions, hence ETags, never repeat for an id, also after a DELETE), jobs (state,
-cost, caller), job_results (compressed result blobs, service/job_store.py), calibrations,
+cost, caller), job_results (compressed result blobs, service/jobs/store.py), calibrations,
 estimation_sessions (with their owner); ``schema_version`` records the applied migrations,
 applied in order at open.
 Every write is one ``BEGIN IMMEDIATE … COMMIT`` transaction with ``synchronous=FULL``: a process
@@ -15,7 +15,6 @@ deletes.
 
 from __future__ import annotations
 
-import json
 import os
 import sqlite3
 import threading
@@ -103,7 +102,8 @@ MIGRATIONS: tuple[str, ...] = (
     );
     INSERT INTO robot_ids (id, last_version) SELECT id, MAX(version) FROM robots GROUP BY id;
     """,
-    # 5: estimation sessions belong to a caller (an owner key, service/callers.py: NULL for the
+    # 5: estimation sessions belong to a caller (an owner key, service/security/callers.py: NULL
+    # for the
     # sessions created before, admin's only) and are deleted by age and count (retention)
     """
     ALTER TABLE estimation_sessions ADD COLUMN owner TEXT;
@@ -183,10 +183,6 @@ class Database:
         with self._lock:
             return list(self._conn.execute(sql, params).fetchall())
 
-    def integrity_check(self) -> str:
-        with self._lock:
-            return str(self._conn.execute("PRAGMA integrity_check").fetchone()[0])
-
     def reclaim(self) -> None:
         """Give freed pages back to the file system (incremental vacuum) and truncate the WAL."""
         with self._lock:
@@ -207,62 +203,3 @@ class Database:
     def close(self) -> None:
         with self._lock:
             self._conn.close()
-
-    # -- jobs ---------------------------------------------------------------------------
-    def insert_job(self, job_id: str, kind: str, robot_id: str | None,
-                   request: dict[str, Any], *, submitted_at: str | None = None,
-                   caller: str | None = None, cost: str | None = None) -> str:
-        now = submitted_at or utcnow()
-        with self.transaction() as cur:
-            cur.execute(
-                "INSERT INTO jobs (id, kind, robot_id, state, submitted_at, request, caller, cost) "
-                "VALUES (?, ?, ?, 'queued', ?, ?, ?, ?)",
-                (job_id, kind, robot_id, now, json.dumps(request), caller, cost),
-            )
-        return now
-
-    def update_job(self, job_id: str, **fields: Any) -> None:
-        if not fields:
-            return
-        cols = ", ".join(f"{k} = ?" for k in fields)
-        values = [json.dumps(v) if k == "result" and v is not None else v
-                  for k, v in fields.items()]
-        with self.transaction() as cur:
-            cur.execute(f"UPDATE jobs SET {cols} WHERE id = ?", (*values, job_id))  # noqa: S608
-
-    def get_job(self, job_id: str) -> sqlite3.Row | None:
-        rows = self.query("SELECT * FROM jobs WHERE id = ?", (job_id,))
-        return rows[0] if rows else None
-
-    def finish_job(self, job_id: str, encoding: str | None, data: bytes | None,
-                   **fields: Any) -> None:
-        """Store a terminal state and (for a success) the encoded result in one transaction."""
-        cols = ", ".join(f"{k} = ?" for k in fields)
-        with self.transaction() as cur:
-            if data is not None:
-                cur.execute("INSERT OR REPLACE INTO job_results (job_id, encoding, data) "
-                            "VALUES (?, ?, ?)", (job_id, encoding, data))
-            if fields:
-                cur.execute(f"UPDATE jobs SET {cols} WHERE id = ?",  # noqa: S608
-                            (*fields.values(), job_id))
-
-    def job_result(self, job_id: str) -> tuple[str, bytes] | None:
-        """(encoding, data) of a stored result, or ('json', text) of a pre-4 row, or None."""
-        rows = self.query("SELECT encoding, data FROM job_results WHERE job_id = ?", (job_id,))
-        if rows:
-            return str(rows[0]["encoding"]), bytes(rows[0]["data"])
-        legacy = self.query("SELECT result FROM jobs WHERE id = ? AND result IS NOT NULL",
-                            (job_id,))
-        if legacy:
-            return "json", str(legacy[0]["result"]).encode()
-        return None
-
-    def delete_jobs(self, job_ids: list[str]) -> int:
-        """Delete jobs and their results (one transaction); the number deleted."""
-        if not job_ids:
-            return 0
-        with self.transaction() as cur:
-            n = 0
-            for job_id in job_ids:
-                n += cur.execute("DELETE FROM jobs WHERE id = ?", (job_id,)).rowcount
-        return n

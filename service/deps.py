@@ -1,7 +1,7 @@
 """Typed FastAPI dependencies: state, settings, robot record, the caller's identity.
 
-Authentication and scopes are enforced for every route by service/auth.py's middleware (the
-scope of each route: service/scopes.py). :data:`AuthDep` stays on the mutating routes as a
+Authentication and scopes are enforced for every route by service/security/auth.py's middleware (the
+scope of each route: service/security/scopes.py). :data:`AuthDep` stays on the mutating routes as a
 second line: it re-checks when the middleware did not run (an app built without it).
 """
 
@@ -15,8 +15,8 @@ from starlette.concurrency import run_in_threadpool
 from starlette.requests import HTTPConnection
 
 from service.registry import RobotRecord
+from service.security.tokens import ANONYMOUS, Identity
 from service.state import AppState
-from service.tokens import ANONYMOUS, Identity
 
 
 async def get_state(conn: HTTPConnection) -> AppState:
@@ -57,12 +57,12 @@ RobotDep = Annotated[RobotRecord, Depends(get_record)]
 
 
 def check_token(conn: HTTPConnection, state: AppState, allow_query: bool = False) -> Identity:
-    """The caller's identity for this route, or raise 401/403 (service/auth.py decides).
+    """The caller's identity for this route, or raise 401/403 (service/security/auth.py decides).
 
     Without any token configured the server only serves loopback: a mutation that arrived on a
     non-loopback address is refused (403)."""
-    from service.auth import authorize_sync, caller_of
-    from service.scopes import route_rule
+    from service.security.auth import authorize_sync, caller_of
+    from service.security.scopes import route_rule
 
     known = caller_of(conn)
     if known is not None:
@@ -80,8 +80,8 @@ AuthDep = Depends(require_token)
 
 
 def get_caller(conn: HTTPConnection) -> Identity:
-    """Who is calling (:data:`service.tokens.ANONYMOUS` without credentials)."""
-    from service.auth import caller_of
+    """Who is calling (:data:`service.security.tokens.ANONYMOUS` without credentials)."""
+    from service.security.auth import caller_of
 
     return caller_of(conn) or ANONYMOUS
 
@@ -91,17 +91,17 @@ CallerDep = Annotated[Identity, Depends(get_caller)]
 
 def check_job_owner(state: AppState, job_id: str, caller: Identity, *,
                     read: bool = False) -> None:
-    """Refuse ``caller`` another caller's job (service/callers.py ``may_access``).
+    """Refuse ``caller`` another caller's job (service/security/callers.py ``may_access``).
 
     A job submitted with a named token belongs to that token's id: another caller gets 404 for
     a read (``read=True``: status, result, plot) and 403 for a change, unless it holds
     ``admin``. Jobs of unnamed callers stay open; jobs recorded under a bare name before owners
     were keyed by id are readable by all and changeable by ``admin``. Unknown jobs pass (the
     route answers 404)."""
-    from service.callers import may_access
     from service.errors import ServiceError
+    from service.security.callers import may_access
 
-    row = state.db.get_job(job_id)
+    row = state.jobs.records.row(job_id)
     if row is None:
         return
     owner = row["caller"]

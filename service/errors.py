@@ -50,7 +50,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from api_schemas.common import ErrorDetail, ErrorResponse
 from models.errors import CdprError, UnsupportedError
 from service.registry import ReadOnlyRobot, RegistryError, RobotNotFound, VersionConflict
-from service.tokens import TokenError
+from service.security.tokens import TokenError
 
 log = logging.getLogger("cdpr.errors")
 

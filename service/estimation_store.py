@@ -8,7 +8,7 @@ sample per row, ``seq`` 0.. in arrival order, replayed to rebuild a session afte
 
 Retention (:meth:`EstimationStore.expired`): a session not updated for ``max_age_s`` is deleted
 with its samples, and past ``max_count`` sessions the least recently updated go first (the
-policy type of service/retention.py, without a byte limit).
+policy type of service/jobs/retention.py, without a byte limit).
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ class SessionRow:
     updated_at: str
     samples: int
     config: dict[str, Any]
-    owner: str | None = None  # owner key (service/callers.py); None: created before owners
+    owner: str | None = None  # owner key (service/security/callers.py); None: created before owners
 
     @classmethod
     def from_row(cls, row: sqlite3.Row) -> SessionRow:

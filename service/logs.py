@@ -1,6 +1,7 @@
 """Structured JSON logs (one object per line on stderr), with every secret masked.
 
-Every handler configured here carries :class:`service.redact.RedactFilter`: the app's ``cdpr``
+Every handler configured here carries :class:`service.security.redact.RedactFilter`: the app's
+``cdpr``
 logger, uvicorn's ``uvicorn`` / ``uvicorn.error`` / ``uvicorn.access`` loggers (which record the
 websocket path with its query string), and for the real server the root logger, through which
 libraries and job workers log.
@@ -14,7 +15,7 @@ import sys
 from datetime import UTC, datetime
 from typing import Any
 
-from service.redact import RedactFilter, install_on
+from service.security.redact import RedactFilter, install_on
 
 _RESERVED = set(vars(logging.makeLogRecord({}))) | {"message", "asctime", "color_message"}
 
@@ -72,7 +73,7 @@ def uvicorn_log_config(json_logs: bool, level: str) -> dict[str, object]:
     logger = {"handlers": ["default"], "level": level.upper(), "propagate": False}
     return {
         "version": 1, "disable_existing_loggers": False,
-        "filters": {"redact": {"()": "service.redact.RedactFilter"}},
+        "filters": {"redact": {"()": "service.security.redact.RedactFilter"}},
         "formatters": formatters,
         "handlers": {"default": handler},
         "loggers": {"uvicorn": logger, "uvicorn.error": logger, "uvicorn.access": logger},

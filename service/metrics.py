@@ -22,7 +22,7 @@ from prometheus_client import (
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from api_schemas.common import ErrorDetail, ErrorResponse
-from service.stream_metrics import StreamCycleCollector
+from service.stream.metrics import StreamCycleCollector
 
 LATENCY_BUCKETS = (0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10)
 CYCLE_BUCKETS = (2e-5, 5e-5, 1e-4, 2e-4, 3e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2)
@@ -34,7 +34,7 @@ BYTES_BUCKETS = (1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9)
 class Metrics:
     registry: CollectorRegistry
     http_latency: Histogram
-    #: cdpr_stream_cycle_seconds, _messages, _deadline_misses (service/stream_metrics.py)
+    #: cdpr_stream_cycle_seconds, _messages, _deadline_misses (service/stream/metrics.py)
     stream_cycles: StreamCycleCollector
     stream_errors: Counter
     streams_open: Gauge

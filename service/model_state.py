@@ -20,7 +20,7 @@ The robot definition (service/registry.py) is versioned and immutable; this modu
 Other processes sharing the database (the stream plane) see changes within ``poll_s``: the
 active model of a robot is re-read when the newest robot or payload version in the database
 moved (one indexed query per robot every ``poll_s`` at most). For robots with open streams a
-background thread (:class:`service.model_watch.ModelWatch`) does that query, and
+background thread (:class:`service.stream.model_watch.ModelWatch`) does that query, and
 :attr:`ModelState.generation` tells a stream at the cost of one integer comparison per message
 that it should look again.
 
@@ -42,8 +42,8 @@ import numpy as np
 from models.payload import Payload, payload, with_payload
 from models.robot import Robot
 from service.db import Database, utcnow
-from service.model_watch import ModelWatch
 from service.registry import Registry, RegistryError, RobotNotFound, RobotRecord, VersionConflict
+from service.stream.model_watch import ModelWatch
 from solvers.tension import distribute_batch
 
 SCHEMA = (
@@ -189,9 +189,9 @@ class ModelState:
         self._lock = threading.Lock()
         self._active: dict[str, tuple[float, ActiveModel]] = {}
         #: bumped whenever an active model may have changed (invalidated here, or found moved
-        #: in the database): a stream compares one integer per message (service/stream.py)
+        #: in the database): a stream compares one integer per message (service/stream/endpoint.py)
         self.generation = 0
-        #: re-reads the active models of robots with open streams (service/model_watch.py)
+        #: re-reads the active models of robots with open streams (service/stream/model_watch.py)
         self.watch = ModelWatch(self.active, poll_s)
         with db.transaction() as cur:
             for stmt in SCHEMA:

@@ -4,10 +4,10 @@ FastAPI documents 200 and a 422 of its own shape (``HTTPValidationError {detail}
 operation with a parameter; this service answers every error with
 :class:`api_schemas.ErrorResponse` ``{error, errors, request_id}`` (service/errors.py), and an
 operation can only answer some statuses. :func:`document_errors` rewrites the schema once,
-after the routes (and the security marks of service/auth.py) are in, so that each operation
+after the routes (and the security marks of service/security/auth.py) are in, so that each operation
 documents the statuses it can return and no other, each with a description of its causes:
 
-* **401** every route with a scope (service/scopes.py): a bad, rotated or revoked token;
+* **401** every route with a scope (service/security/scopes.py): a bad, rotated or revoked token;
 * **403** routes whose scope some token lacks (every scope grants ``read``, so not the
   ``read`` routes; nor the stateless computations under ``CDPR_ANONYMOUS=compute``, which are
   open to every caller then), and the causes of :data:`CAUSES` (a read-only built-in robot,
@@ -19,7 +19,8 @@ documents the statuses it can return and no other, each with a description of it
   per-request limits of batch and map routes); methods without a body do not read one;
 * **422** an operation with a request body or a parameter that can be invalid (a typed,
   bounded or patterned one: a plain string cannot be);
-* **429** the expensive routes of service/scopes.py (per-token rate and concurrency limits),
+* **429** the expensive routes of service/security/scopes.py (per-token rate and concurrency
+limits),
   job submissions (queue full) and the causes of :data:`CAUSES`;
 * **500** every operation: an unexpected failure, logged under ``request_id``. No request is
   meant to produce it (:data:`RESERVED` says so; the tests drive every other status).
@@ -38,7 +39,7 @@ from fastapi import FastAPI
 
 from api_schemas.common import ErrorResponse
 from api_schemas.paths import API_PREFIX
-from service.scopes import Scope, route_rule
+from service.security.scopes import Scope, route_rule
 
 REF = "#/components/schemas/{model}"
 #: the general cause of each status (the first line of its description)

@@ -2,7 +2,7 @@
 
 Without a token (CDPR_TOKEN / CDPR_TOKEN_FILE, or a named token in the database) the server
 refuses to bind to anything but a loopback address and says so at start. Every log handler masks
-secrets (service/logs.py, service/redact.py).
+secrets (service/logs.py, service/security/redact.py).
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import logging
 import sys
 
 from service.logs import configure_logging, uvicorn_log_config
-from service.redact import add_secret
+from service.security.redact import add_secret
 from service.settings import Settings, is_loopback, load_settings
 
 log = logging.getLogger("cdpr.server")
@@ -43,8 +43,8 @@ def check_port_free(host: str, port: int) -> None:
 
 def check_bind(settings: Settings) -> None:
     """Raise :class:`BindRefused` when a non-loopback host is asked for without a token (the
-    configured one, or an active named token in the database: service/tokens.py)."""
-    from service.tokens import has_active_tokens
+    configured one, or an active named token in the database: service/security/tokens.py)."""
+    from service.security.tokens import has_active_tokens
 
     if settings.resolved_token() is None and not is_loopback(settings.host) and \
             not has_active_tokens(str(settings.db_path)):

@@ -142,9 +142,9 @@ class Settings(BaseSettings):
 
     anonymous: Literal["compute", "read", "none"] = Field(
         default="compute",
-        description="what callers without a token may do once a token exists (service/scopes.py):"
-                    " 'compute' reads and stateless computations, 'read' reads only, 'none' "
-                    "nothing but /health and /ready")
+        description="what callers without a token may do once a token exists "
+                    "(service/security/scopes.py): 'compute' reads and stateless computations, "
+                    "'read' reads only, 'none' nothing but /health and /ready")
     stream_ticket_ttl_s: float = Field(default=10.0, gt=0, le=300,
                                        description="lifetime of a single-use stream ticket [s]")
     token_rate_per_s: float = Field(default=20.0, gt=0, description="expensive routes: "

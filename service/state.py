@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 
 from service.contexts import ContextPool
 from service.db import Database
-from service.jobs import JobRunner
+from service.jobs.scheduler import JobRunner
 from service.metrics import Metrics
 from service.model_state import ModelState
 from service.realtime import HostTuning
@@ -17,7 +17,7 @@ from service.registry import Registry
 from service.settings import Settings
 
 if TYPE_CHECKING:  # type only: the plane module imports this one
-    from service.stream_plane import StreamPlane
+    from service.stream.plane import StreamPlane
 
 
 @dataclass
@@ -35,7 +35,7 @@ class AppState:
     sessions: dict[str, Any] = field(default_factory=dict)  # live estimators by session id
     stream_plane: StreamPlane | None = None  # the child serving CDPR_STREAM_PORT, if set
     sessions_lock: threading.Lock = field(default_factory=threading.Lock)
-    security: Any = None  # service.auth.Security (tokens, tickets, audit, limits), on first use
+    security: Any = None  # security.auth.Security (tokens, tickets, audit, limits), on first use
     #: payload versions and the active model of every robot (service/model_state.py)
     models: ModelState = field(init=False)
 

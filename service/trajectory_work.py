@@ -6,7 +6,7 @@ is sized before it runs: its path segments against ``CDPR_MAX_SYNC_PATH_SEGMENTS
 planning: an 8,000-line G-code took 53 s to plan with a target duration), its samples against
 ``CDPR_MAX_TRAJECTORY_SAMPLES`` (413) and its estimated sampling time against
 ``CDPR_SYNC_BUDGET_S`` (503 before any sampling; the rate is learnt from the requests served,
-service/job_cost.py). Jobs allow ``JOB_SAMPLES_FACTOR`` times more samples and any path.
+service/jobs/cost.py). Jobs allow ``JOB_SAMPLES_FACTOR`` times more samples and any path.
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 
 from service.state import AppState
-from service.stream import warm_up as warm_up_stream
+from service.stream.endpoint import warm_up as warm_up_stream
 from solvers.tension import warmup as warm_up_kernels
 
 log = logging.getLogger("cdpr.app")

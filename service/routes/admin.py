@@ -1,6 +1,7 @@
 """Tokens, the audit trail (``admin`` scope) and stream tickets (``operate``).
 
-Scopes are enforced by service/auth.py from service/scopes.py; the routes here only act.
+Scopes are enforced by service/security/auth.py from service/security/scopes.py; the routes here
+only act.
 Token changes take effect at once in this process and within a poll period (0.5 s) in the
 stream plane; a revoked or rotated token's open streams are closed (code 4401).
 """
@@ -21,11 +22,11 @@ from api_schemas.auth import (
     TokenOut,
     TokenSecret,
 )
-from service.auth import security_of
 from service.deps import CallerDep, StateDep
 from service.errors import ServiceError
-from service.stream_tickets import TicketError
-from service.tokens import TokenInfo
+from service.security.auth import security_of
+from service.security.tickets import TicketError
+from service.security.tokens import TokenInfo
 
 router = APIRouter(tags=["security"])
 

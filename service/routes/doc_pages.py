@@ -9,7 +9,7 @@ allows this origin only (the inline start-up script of Swagger UI by its hash), 
 would still fetch from elsewhere (ReDoc's footer logo) is refused by the browser before any
 request leaves the host. The pages themselves hold no data and need no token;
 Swagger UI's *Authorize* button takes the bearer token and *Try it out* sends it as
-``Authorization: Bearer …`` (the security scheme is declared by service/auth.py).
+``Authorization: Bearer …`` (the security scheme is declared by service/security/auth.py).
 
 Also here: ``/`` redirects to the operator console (``/ui/``).
 """

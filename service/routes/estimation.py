@@ -1,7 +1,8 @@
 """Payload estimation (one-shot; streaming sessions persisted in SQLite), forward kinematics,
 self-calibration (job; results persisted).
 
-A streaming session belongs to the caller that opened it (its owner key, service/callers.py: a
+A streaming session belongs to the caller that opened it (its owner key,
+service/security/callers.py: a
 named token's id): only the owner and ``admin`` see it, add samples to it or delete it; anyone
 else is answered 404, as for a session that does not exist. Sessions are kept by age and count
 (``CDPR_SESSION_RETENTION_MAX_AGE_S`` since the last update, ``…_MAX_COUNT``; checked at every
@@ -36,7 +37,6 @@ from api_schemas.estimation import (
 from api_schemas.jobs import JobInfo
 from api_schemas.robots import Deleted
 from models.errors import CdprError, InvalidInputError
-from service.callers import caller_id, may_access, owner_key
 from service.convert import jsonable, with_own_model
 from service.deps import AuthDep, CallerDep, RobotDep, StateDep
 from service.errors import not_found
@@ -46,9 +46,10 @@ from service.estimation_store import (
     SessionRetention,
     SessionRow,
 )
-from service.jobfns import calibration_job
+from service.jobs.functions import calibration_job
+from service.security.callers import caller_id, may_access, owner_key
+from service.security.tokens import Identity
 from service.state import AppState
-from service.tokens import Identity
 from solvers.estimation import (
     ForwardKinematics,
     RecursivePayloadEstimator,

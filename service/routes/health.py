@@ -7,8 +7,8 @@ from prometheus_client import CONTENT_TYPE_LATEST, generate_latest
 
 import service
 from api_schemas.common import Health
-from service.auth import auth_mode
 from service.deps import StateDep
+from service.security.auth import auth_mode
 
 router = APIRouter(tags=["operations"])
 READY_CLUSTER_TIMEOUT_S = 1.5  # [s] per Dask question: /ready answers within ~3 s regardless
@@ -27,9 +27,9 @@ def ready(state: StateDep, response: Response) -> Health:
     except Exception:  # database unreachable or closed
         schema = "unavailable"
     detail = {"schema_version": schema,
-              "auth": auth_mode(state),  # the configured or a named token (service/auth.py)
+              "auth": auth_mode(state),  # the configured or a named token (security/auth.py)
               "jobs": "dask" if state.settings.dask_scheduler else "process-pool"}
-    # workers of another version, or a scheduler that does not answer (service/cluster.py)
+    # workers of another version, or a scheduler that does not answer (service/jobs/cluster.py)
     cluster = state.jobs.cluster_problem(timeout=READY_CLUSTER_TIMEOUT_S)
     if state.settings.dask_scheduler:
         detail["dask_workers"] = str(state.jobs.cluster_workers(READY_CLUSTER_TIMEOUT_S))

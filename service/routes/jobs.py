@@ -4,7 +4,8 @@
 never one string in the server). ``DELETE /jobs/{id}`` cancels a queued or running job (its record
 stays, ``cancelled``) and deletes a finished one with its result (``deleted: true``).
 
-A job submitted with a named token is its token's (by id, service/callers.py): other callers
+A job submitted with a named token is its token's (by id, service/security/callers.py): other
+callers
 neither list nor read it (404) nor change it (403), unless they hold ``admin``.
 """
 
@@ -16,11 +17,11 @@ from fastapi import APIRouter, Query, Response
 from fastapi.responses import StreamingResponse
 
 from api_schemas.jobs import JobInfo, JobList, JobResult
-from service.callers import is_admin, owner_key
 from service.deps import AuthDep, CallerDep, StateDep, check_job_owner
 from service.errors import ServiceError, not_found
-from service.jobs import JobNotFinished, JobNotFound
-from service.tokens import Identity
+from service.jobs.repository import JobNotFinished, JobNotFound
+from service.security.callers import is_admin, owner_key
+from service.security.tokens import Identity
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 

@@ -25,11 +25,11 @@ from api_schemas.trajectory import (
     TrajectoryResponse,
 )
 from models.robot import Robot
-from service.callers import caller_id
 from service.convert import jsonable
 from service.deps import AuthDep, RobotDep, StateDep
 from service.errors import limit_exceeded
 from service.registry import RobotRecord
+from service.security.callers import caller_id
 from service.state import AppState
 from service.sync_budget import budget_exceeded
 from service.trajectory_work import (

@@ -20,11 +20,10 @@ from api_schemas.workspace import (
     WorkspaceResponse,
 )
 from models.robot import Robot
-from service.callers import caller_id
 from service.convert import with_own_model
 from service.deps import AuthDep, RobotDep, StateDep
 from service.errors import limit_exceeded
-from service.jobfns import (
+from service.jobs.functions import (
     compute_workspace,
     orientation_spec,
     orientation_workspace_job,
@@ -34,7 +33,8 @@ from service.jobfns import (
     workspace_png,
     workspace_response,
 )
-from service.jobs import JobCancelled
+from service.jobs.worker import JobCancelled
+from service.security.callers import caller_id
 from service.state import AppState
 from service.sync_budget import Deadline, budget_exceeded
 
@@ -91,7 +91,7 @@ def workspace_job_route(body: WorkspaceRequest, rec: RobotDep, state: StateDep,
         raise limit_exceeded(f"{n} poses > CDPR_MAX_GRID_POINTS = "
                              f"{state.settings.max_grid_points}", "region")
     # validate the region now (a bad box fails here with 422, not later in the job)
-    from service.jobfns import workspace_spec
+    from service.jobs.functions import workspace_spec
 
     workspace_spec(rec.robot, body)
     body = with_own_model(body, rec.robot)  # the stored parameters name the model

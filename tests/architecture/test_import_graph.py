@@ -23,10 +23,22 @@ ALLOWED = {
     "simulation": {"simulation", "solvers", "models", "cdpr_client", "api_schemas"},
     "service": {"service", "solvers", "models", "api_schemas", "cdpr_client", "simulation",
                 "cdpr_devtools"},
-    # a leaf: starts the server as a subprocess, imports nothing of the project (so the CLI's
-    # ``bench --local`` / ``soak`` and the tests can use it without a cycle)
-    "cdpr_devtools": {"cdpr_devtools"},
+    # tools beside the product: they start the server as a subprocess and talk to it through the
+    # client only (so the CLI's ``bench --local`` / ``soak`` and the tests use them without a
+    # cycle)
+    "cdpr_devtools": {"cdpr_devtools", "cdpr_client", "api_schemas"},
 }
+#: sub-package of service -> the sub-packages of service it may not import: the web plumbing
+#: (security, jobs, stream) knows nothing of the routes or the command line, and the security
+#: layer nothing of jobs or streams (only the app, the server and the CLI join them up)
+SERVICE_FORBIDDEN = {
+    "service.security": {"service.routes", "service.cli", "service.jobs", "service.stream"},
+    "service.jobs": {"service.routes", "service.cli", "service.stream"},
+    "service.stream": {"service.routes", "service.cli"},
+    "service.routes": {"service.cli"},
+}
+#: the modules that assemble an application (routers, middleware, runners) are exempt
+APP_ASSEMBLIES = {"service.app", "service.server", "service.stream.plane"}
 
 
 def _modules() -> dict[str, Path]:
@@ -151,6 +163,21 @@ def test_layers_point_one_way() -> None:
         f"{a} -> {b}" for a, bs in _graph().items() for b in bs
         if b.split(".")[0] not in ALLOWED[a.split(".")[0]])
     assert bad == []
+
+
+def test_service_sub_packages_point_one_way() -> None:
+    bad = sorted(
+        f"{a} -> {b}" for a, bs in _graph().items() for b in bs
+        for pkg, forbidden in SERVICE_FORBIDDEN.items()
+        if (a == pkg or a.startswith(pkg + ".")) and a not in APP_ASSEMBLIES
+        and any(b == f or b.startswith(f + ".") for f in forbidden))
+    assert bad == []
+
+
+def test_the_service_sub_packages_exist() -> None:
+    """The rule above is about real packages (a renamed one would make it pass vacuously)."""
+    mods = _modules()
+    assert set(SERVICE_FORBIDDEN) <= set(mods)
 
 
 def test_wire_defaults_match_the_solver() -> None:

@@ -6,7 +6,7 @@ npm is absent). Real frames — at least 1,000 per status, in both encodings —
 ajv against the payload schema of the message they are sent as (``replyJson``,
 ``errorReplyMsgpack``, …; reply schemas are closed, so an undocumented field fails too).
 
-Where the frames come from: :meth:`service.stream.StreamSession.handle`, the function the
+Where the frames come from: :meth:`service.stream.endpoint.StreamSession.handle`, the function the
 websocket endpoint answers every frame with (a sample is also sent over a real websocket to
 show the two agree). ``feasible``, ``infeasible``, ``out_of_bounds``, ``singular`` and
 ``degenerate`` (a wrench on the feasibility boundary, found by bisection) come from real
@@ -31,7 +31,7 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
-import service.stream as stream_module
+import service.stream.endpoint as stream_module
 from api_schemas.asyncapi import CLOSE_CODES, stream_asyncapi
 from api_schemas.stream import (
     ACTIONS,
@@ -41,7 +41,7 @@ from api_schemas.stream import (
     REPLY_STATUSES,
     STREAM_METHODS,
 )
-from service.stream import StreamSession
+from service.stream.endpoint import StreamSession
 from solvers.tension import DistributionContext, Method, Status, distribute
 
 from .conftest import ROWC_POSE, TOKEN
@@ -278,7 +278,7 @@ def injected(monkeypatch: pytest.MonkeyPatch) -> dict[str, Any]:
     """Make the stream's distribution answer ``outcome['status']`` or raise
     ``outcome['raise']`` (messages with a ``nu`` take that path)."""
     outcome: dict[str, Any] = {}
-    real = distribute  # the function service.stream calls (imported from solvers.tension)
+    real = distribute  # the function service.stream.endpoint calls (imported from solvers.tension)
 
     def fake(*args: Any, **kwargs: Any) -> Any:
         if "raise" in outcome:

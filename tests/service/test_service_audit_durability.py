@@ -1,7 +1,8 @@
 """The audit trail of acknowledged changes survives SIGKILL, and never stores a secret.
 
 Every audited change is committed to ``audit_log`` before its answer leaves the server
-(service/audit.py ``commit``): a real uvicorn killed with SIGKILL while several clients make
+(service/security/audit.py ``commit``): a real uvicorn killed with SIGKILL while several clients
+make
 audited changes has an entry for every change any client saw acknowledged. Secrets are masked
 in every stored field, the path of the action included."""
 
@@ -113,7 +114,7 @@ def test_secrets_are_masked_in_every_audited_field(client: TestClient,
 
 def test_a_change_whose_audit_entry_cannot_be_written_is_not_acknowledged(
         client: TestClient, auth: dict[str, str], monkeypatch: pytest.MonkeyPatch) -> None:
-    from service.auth import security_of
+    from service.security.auth import security_of
 
     audit = security_of(client.app.state.cdpr).audit  # type: ignore[attr-defined]
 

@@ -20,7 +20,7 @@ from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
 from cdpr_devtools import LiveServer
-from service.tokens import ADDRESS_FAIL_MAX
+from service.security.tokens import ADDRESS_FAIL_MAX
 from tests.service.conftest import ROWC_POSE, TOKEN
 
 HOLDER_ADDRESS = "127.0.0.1"

@@ -14,7 +14,7 @@ from pydantic import SecretStr
 from testlib import stream_refused
 
 from service.app import create_app
-from service.scopes import Scope, grants, route_rule
+from service.security.scopes import Scope, grants, route_rule
 from service.settings import Settings
 
 ADMIN = "scopes-admin-token-77"

@@ -16,7 +16,7 @@ from typing import Any
 
 import pytest
 
-from service.cli import METHODS, Progress, build_parser, main
+from service.cli.main import METHODS, Progress, build_parser, main
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -124,7 +124,7 @@ def test_serve_on_a_busy_port_fails_before_the_warm_up(tmp_path: Path) -> None:
         env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
         env["CDPR_LOG_JSON"] = "false"
         run = subprocess.run(
-            [sys.executable, "-m", "service.cli", f"--db={tmp_path / 'db.sqlite3'}", "serve",
+            [sys.executable, "-m", "service.cli.main", f"--db={tmp_path / 'db.sqlite3'}", "serve",
              "--port", str(port)], capture_output=True, text=True, timeout=300, env=env,
             cwd=tmp_path, check=False)
     assert run.returncode == 2

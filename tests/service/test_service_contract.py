@@ -224,10 +224,11 @@ def test_unphysical_magnitudes_are_422_naming_the_field(
 
 
 def test_stream_fast_path_uses_the_schema_limits() -> None:
-    """service/stream.py checks plain messages against the same constants as the schemas."""
+    """service/stream/endpoint.py checks plain messages against the same constants as the
+    schemas."""
     import inspect
 
-    import service.stream as stream
+    import service.stream.endpoint as stream
     from api_schemas import limits
 
     src = inspect.getsource(stream._fast_fields)
@@ -366,7 +367,7 @@ def test_stream_error_replies_carry_an_action(tc: TestClient,
     a status; a solver failure is a solver_error reply without tensions; the stream goes on."""
     import json
 
-    import service.stream as stream
+    import service.stream.endpoint as stream
 
     auth = {"Authorization": f"Bearer {TOKEN}"}
     with tc.websocket_connect(f"{API}/robots/rowc/stream", headers=auth) as ws:

@@ -1,7 +1,7 @@
 """Jobs on a Dask cluster when CDPR_DASK_SCHEDULER is set: a workspace job fans out (its chunks
 are Dask tasks), gives the serial map bit for bit, reports progress from completed chunks, drops
 its pending chunks on cancel, survives a worker SIGKILLed mid-job, and the server refuses workers
-of another version (service/cluster.py)."""
+of another version (service/jobs/cluster.py)."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ from testlib import wait_until
 from api_schemas.workspace import OrientationWorkspaceRequest, WorkspaceRequest
 from models.presets import preset
 from service.app import create_app
-from service.jobfns import orientation_result, workspace_result
+from service.jobs.functions import orientation_result, workspace_result
 from service.settings import Settings
 
 distributed = pytest.importorskip("distributed")
@@ -67,8 +67,8 @@ def client(tmp_path: Path, cluster: Any) -> Iterator[TestClient]:
 
 def _serial(kind: str, body: dict[str, Any]) -> dict[str, Any]:
     """The same job's result computed in-process with the serial executor (the reference)."""
-    from service.job_store import ENCODING, decode_result, encode_result
-    from service.jobfns import compute_orientation_workspace, compute_workspace
+    from service.jobs.functions import compute_orientation_workspace, compute_workspace
+    from service.jobs.store import ENCODING, decode_result, encode_result
 
     robot = preset("rowc")
     if kind == "workspace":
@@ -136,9 +136,9 @@ def test_cancel_drops_the_pending_chunks(client: TestClient, cluster: Any) -> No
 
 def test_workers_of_another_version_are_refused(client: TestClient,
                                                 monkeypatch: pytest.MonkeyPatch) -> None:
-    import service.cluster
+    import service.jobs.cluster
 
-    monkeypatch.setattr(service.cluster, "source_fingerprint", lambda: "0123456789abcdef")
+    monkeypatch.setattr(service.jobs.cluster, "source_fingerprint", lambda: "0123456789abcdef")
     r = client.get("/api/v1/ready")
     assert r.status_code == 503
     assert "refusing the Dask cluster" in r.json()["detail"]["cluster"]

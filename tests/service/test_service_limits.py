@@ -23,8 +23,8 @@ from testlib import wait_until
 
 from cdpr_devtools import LiveServer
 from service.app import create_app
-from service.job_store import decode_result, encode_result, iter_result_json, result_field
-from service.retention import FinishedJob, RetentionPolicy, expired
+from service.jobs.retention import FinishedJob, RetentionPolicy, expired
+from service.jobs.store import decode_result, encode_result, iter_result_json, result_field
 from tests.service.conftest import TOKEN, make_settings
 
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
@@ -93,15 +93,16 @@ def test_deleted_results_give_the_disk_back(tmp_path: Path) -> None:
     import os
 
     from service.db import Database
+    from service.jobs.repository import JobRepository
 
     db = Database(tmp_path / "d.sqlite3")
-    db.insert_job("j1", "workspace", None, {})
-    db.finish_job("j1", "npz-v1", os.urandom(3_000_000), state="succeeded",
-                  result_bytes=3_000_000)
+    records = JobRepository(db)
+    records.insert("j1", "workspace", None, {})
+    records.finish("j1", "npz-v1", os.urandom(3_000_000), state="succeeded",
+                   result_bytes=3_000_000)
     db.reclaim()
     assert db.size_bytes() > 3_000_000
-    assert db.delete_jobs(["j1"]) == 1
-    db.reclaim()
+    assert records.delete(["j1"]) == 1
     assert db.query("PRAGMA freelist_count")[0][0] == 0
     assert db.size_bytes() < 500_000
     db.close()
@@ -174,7 +175,7 @@ def test_queue_full_answers_429_with_retry_after(limited: TestClient) -> None:
     assert int(r.headers["retry-after"]) >= 1
     # other callers (another token hash, anonymous clients) have their own share of the queue
     runner = limited.app.state.cdpr.jobs  # type: ignore[attr-defined]
-    from service.jobfns import workspace_job
+    from service.jobs.functions import workspace_job
 
     for caller in ("anon:a", "anon:b"):
         runner.submit("workspace", "rowc", workspace_job,
@@ -355,7 +356,7 @@ def test_a_version_3_database_migrates_with_its_jobs_and_robots(tmp_path: Path) 
     """Rows written before migration 4 stay readable: a JSON job result, the robot series (its
     last version is recorded, so a re-created robot continues after it)."""
     from service.db import MIGRATIONS, Database
-    from service.jobs import JobRunner
+    from service.jobs.scheduler import JobRunner
     from service.metrics import Metrics
 
     path = tmp_path / "v3.sqlite3"

@@ -21,12 +21,12 @@ from typing import Any
 import pytest
 from fastapi.testclient import TestClient
 
-import service.stream_tickets as tickets_module
+import service.security.tickets as tickets_module
 from api_schemas.common import ErrorResponse
 from service.app import create_app
 from service.estimation_store import CalibrationStore
 from service.openapi_errors import RESERVED, template_of
-from service.scopes import Scope, route_rule
+from service.security.scopes import Scope, route_rule
 
 from .conftest import ROWC_POSE, TOKEN, make_settings
 

@@ -10,7 +10,7 @@ from fastapi.testclient import TestClient
 from testlib import wait_until
 
 from service.convert import jsonable
-from service.job_store import ENCODING, decode_result, encode_result
+from service.jobs.store import ENCODING, decode_result, encode_result
 
 ROUTE = "/api/v1/robots/romp/workspace/orientation/jobs"
 SLICE = {"kind": "slice", "axis": "z", "value": 1.5175, "shape": [12, 10]}
@@ -88,7 +88,7 @@ def test_cli_max_tilt_map_with_plot(tmp_path, capsys) -> None:
     """``cdpr workspace ROBOT --orientation max_tilt`` runs the job and writes the PNG."""
     import json
 
-    from service.cli import main
+    from service.cli.main import main
 
     png = tmp_path / "tilt.png"
     assert main(["--local", "--db", str(tmp_path / "cli.sqlite3"), "workspace", "romp",

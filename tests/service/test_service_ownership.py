@@ -1,4 +1,4 @@
-"""Per-caller resources belong to their owner's token id (service/callers.py).
+"""Per-caller resources belong to their owner's token id (service/security/callers.py).
 
 The ownership table: every per-caller route, called by the owner, by another ``operate`` token,
 by a caller without a token, by a new token that reuses the owner's name after its revocation,

@@ -1,4 +1,5 @@
-"""Host tuning (service/realtime.py): CPU lists, pinning, the wake-up latency request, GC freeze,
+"""Host tuning (service/realtime.py): CPU lists, pinning, the wake-up latency request, GC
+freeze,
 and their wiring into the settings, the job pool and the lifespan."""
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from fastapi.testclient import TestClient
 from pydantic import ValidationError
 
 from service.app import create_app
-from service.jobs import _worker_init
+from service.jobs.worker import worker_init
 from service.realtime import (
     apply_host_tuning,
     freeze_gc,
@@ -101,7 +102,7 @@ def test_pinning_a_thread_restricts_it_and_its_children() -> None:
 def test_job_workers_pin_themselves_to_the_job_cpus() -> None:
     one = frozenset({max(os.sched_getaffinity(0))})
     ctx = mp.get_context("spawn")
-    with ProcessPoolExecutor(1, mp_context=ctx, initializer=_worker_init,
+    with ProcessPoolExecutor(1, mp_context=ctx, initializer=worker_init,
                              initargs=(None, None, os.getpid(), 0, one)) as pool:
         assert pool.submit(os.sched_getaffinity, 0).result(timeout=60) == one
 
@@ -192,7 +193,7 @@ def test_realtime_profile_puts_the_stream_on_its_own_cpu() -> None:
 
 def test_cdpr_serve_realtime_fills_only_what_is_not_set(monkeypatch: pytest.MonkeyPatch) -> None:
     import service.server
-    from service.cli import main
+    from service.cli.main import main
 
     seen: list[Settings] = []
     monkeypatch.setattr(service.server, "serve", lambda s: seen.append(s) or 0)

@@ -16,7 +16,7 @@ import pytest
 from websockets.sync.client import connect
 
 from cdpr_devtools import LiveServer
-from service.redact import MASK, RedactFilter, add_secret, redact
+from service.security.redact import MASK, RedactFilter, add_secret, redact
 
 CONFIGURED = "live-configured-Secret+/=token-0042"  # characters that URL-encoding changes
 WRONG = "wrong-guessed-secret-value-9913"

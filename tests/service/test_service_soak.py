@@ -1,4 +1,5 @@
-"""A short soak (service/soak.py, the engine of bench/bench_soak.py) against a real server: REST
+"""A short soak (cdpr_devtools/soak.py, the engine of bench/bench_soak.py) against a real server:
+REST
 clients with If-Match writes and invalid requests, one stream, jobs with cancels and deletes, a
 SIGKILL of the stream plane and of a job worker. Function only: 0 5xx, 0 lost writes, no stale
 ETag matching after a DELETE, the jobs keep completing after the worker is killed."""
@@ -9,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from service.soak import run_soak
+from cdpr_devtools.soak import run_soak
 
 
 @pytest.mark.slow  # long tier (scripts/test.sh)

@@ -1,4 +1,4 @@
-"""One client never slows another: the stream's per-connection limits (service/stream_flow.py).
+"""One client never slows another: the stream's per-connection limits (service/stream/flow.py).
 
 Against a real uvicorn: while one client pipelines 10,000 frames and another sends frames and
 never reads a reply, a well-behaved controller gets every reply, in order; the pipelining client
@@ -21,7 +21,7 @@ from websockets.sync.client import connect
 
 from api_schemas.stream import CLOSE_SLOW_READER
 from cdpr_devtools import LiveServer, RawStream
-from service.stream_flow import Outbox
+from service.stream.flow import Outbox
 from tests.service.conftest import ROWC_POSE
 
 N = 16  # the in-flight limit of the server under test

@@ -44,7 +44,7 @@ def test_json_frames_decode_as_the_standard_library_does() -> None:
     from hypothesis import given
     from hypothesis import strategies as st
 
-    from service.stream import _json_loads
+    from service.stream.endpoint import _json_loads
 
     for text in ('{"seq": 99999999999999999999, "pose": [0,0,0,0,0,0]}',
                  '{"seq": 1, "pose": [NaN, 0, 0, 0, 0, 0]}', '{"seq": 1e3}', "[1, 2]"):

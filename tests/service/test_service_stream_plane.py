@@ -1,4 +1,4 @@
-"""Dedicated stream plane (service/stream_plane.py) against a real uvicorn on 127.0.0.1: the
+"""Dedicated stream plane (service/stream/plane.py) against a real uvicorn on 127.0.0.1: the
 child process serves the stream on its own port with the same replies as the HTTP port, the
 client finds it through /ready, auth holds there, it sees robots created after it started, it
 has its own /metrics, and a killed plane is reported and restarted on the same port."""

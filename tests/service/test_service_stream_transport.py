@@ -78,10 +78,10 @@ def test_stream_follows_a_model_changed_by_another_process(tmp_path: Path) -> No
 
 
 def test_cycle_series_match_a_prometheus_histogram() -> None:
-    """The lock-free series (service/stream_metrics.py) expose the same buckets, count and sum
+    """The lock-free series (service/stream/metrics.py) expose the same buckets, count and sum
     as prometheus_client's Histogram fed the same values (bounds are inclusive: ``le``)."""
     from service.metrics import CYCLE_BUCKETS
-    from service.stream_metrics import StreamCycleCollector
+    from service.stream.metrics import StreamCycleCollector
 
     values = [1e-5, 2e-5, 2.1e-5, 1e-4, 3e-3, 0.02, 5e-4, 0.0]
     ours = CollectorRegistry()
@@ -138,7 +138,7 @@ def test_stream_reply_never_carries_non_finite_tensions(client: TestClient, tens
     """The reply rule (service/convert.py ``safe_tensions``, ``reply_tensions``) behind the
     one-check fast path: a finite vector of length m passes unchanged, any other makes the
     answer ``solver_error`` + ``emergency_stop`` with no tensions at all (null)."""
-    from service.stream import StreamSession
+    from service.stream.endpoint import StreamSession
 
     session = StreamSession(client.app.state.cdpr, "rowc", "json", "barycenter", 0.0, "I")
     reply = session._reply(1, list(tensions), list(torques), "feasible", True, "none", 0.0)

@@ -16,9 +16,9 @@ from starlette.websockets import WebSocketDisconnect
 from testlib import stream_refused
 
 from service.app import create_app
-from service.cli import main as cli_main
+from service.cli.main import main as cli_main
+from service.security.tokens import TokenStore, hash_secret
 from service.settings import Settings
-from service.tokens import TokenStore, hash_secret
 
 ADMIN = "tokens-admin-secret-42"
 POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
@@ -210,9 +210,9 @@ def test_ticket_works_once_for_one_robot_and_expires(tc: TestClient,
                 f"{STREAM}?ticket=cdprst_forged"):
         assert refused(tc, url), url
     late = ticket()
-    import service.stream_tickets
+    import service.security.tickets
 
-    monkeypatch.setattr(service.stream_tickets, "_now", lambda: time.time() + 6.0)  # > TTL
+    monkeypatch.setattr(service.security.tickets, "_now", lambda: time.time() + 6.0)  # > TTL
     assert refused(tc, f"{STREAM}?ticket={late}")
     monkeypatch.undo()
     # tickets need the operate scope, and a known robot
@@ -387,7 +387,7 @@ def test_guessing_is_throttled_per_address_and_never_locks_the_holder_out(
     """Wrong secrets for a known public id refuse the guessing address (without hashing), and
     the right secret from another address is accepted throughout, uncached each time."""
     from service.db import Database
-    from service.tokens import ADDRESS_FAIL_MAX
+    from service.security.tokens import ADDRESS_FAIL_MAX
 
     db = Database(tmp_path / "g.sqlite3")
     store = TokenStore(db, None, poll_s=None)

@@ -8,7 +8,7 @@
 Prints the JSON answer of ``/robots/{id}/calibration/design`` (designed poses, expected std of
 every parameter) or ``/calibration/expected-accuracy`` (``poses.json``: a list of (n, 6) poses
 or {"poses": [...]}); ``--plot`` writes the PNG of ``/calibration/design/plot``. Works against
-a server or ``--local`` like every other command (service/cli.py).
+a server or ``--local`` like every other command (service/cli/main.py).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from api_schemas.experiment_design import DesignResponse, ExpectedAccuracyOut
-from service.cli_model import ClientFactory, Printer
+from service.cli.model import ClientFactory, Printer
 
 
 def add_parser(sub: Any, client: ClientFactory, show: Printer) -> argparse.ArgumentParser:

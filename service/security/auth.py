@@ -1,11 +1,13 @@
 """Authentication, authorisation, audit and per-caller limits for every HTTP route and stream.
 
 One ASGI middleware (:class:`AuthMiddleware`, installed by :func:`install_security`) does, for
-each request under ``/api/v1``: look up the route's rule (service/scopes.py), identify the
-caller from the ``Authorization: Bearer`` header (service/tokens.py), refuse with 401 (no or bad
+each request under ``/api/v1``: look up the route's rule (service/security/scopes.py), identify the
+caller from the ``Authorization: Bearer`` header (service/security/tokens.py), refuse with 401 (no
+or bad
 credentials) or 403 (``insufficient_scope``) before any work, apply the per-caller limits of
-expensive routes (429 + ``Retry-After``, service/limits.py), record audited routes with the
-caller's name and the answer's status (service/audit.py: committed before the answer's first
+expensive routes (429 + ``Retry-After``, service/security/limits.py), record audited routes with the
+caller's name and the answer's status (service/security/audit.py: committed before the answer's
+first
 byte is sent, so no change is acknowledged off the record), and leave the identity in the request
 state (``request.state.cdpr_identity``, :func:`caller_of`) for the routes (job ownership, the
 per-caller job queue).
@@ -35,13 +37,13 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from api_schemas.paths import API_PREFIX
 from api_schemas.stream import CLOSE_REVOKED
-from service.audit import AuditLog
 from service.errors import ServiceError, error_response
-from service.limits import CallerLimits
-from service.scopes import Rule, anonymous_allows, grants, route_rule
+from service.security.audit import AuditLog
+from service.security.limits import CallerLimits
+from service.security.scopes import Rule, anonymous_allows, grants, route_rule
+from service.security.tickets import TicketBook, TicketError
+from service.security.tokens import ANONYMOUS, LOCAL, Identity, TokenStore
 from service.state import AppState
-from service.stream_tickets import TicketBook, TicketError
-from service.tokens import ANONYMOUS, LOCAL, Identity, TokenStore
 
 log = logging.getLogger("cdpr.auth")
 
@@ -278,7 +280,7 @@ class AuthMiddleware:
 
 class _AuditedSend:
     """The ``send`` of an audited request: the answer's ``http.response.start`` is held until
-    its audit entry is committed (service/audit.py ``commit``, in a worker thread), so no
+    its audit entry is committed (service/security/audit.py ``commit``, in a worker thread), so no
     client ever sees a change acknowledged that the audit trail lacks. If the entry cannot be
     written, the client gets a 500 instead and the app's own answer is dropped."""
 
@@ -344,7 +346,7 @@ class StreamAccess:
         self._sec = sec
         self._generation = sec.tokens.generation if sec is not None else 0
         self._revoked = False
-        #: the most replies the connection held unread at once (service/stream_flow.py)
+        #: the most replies the connection held unread at once (service/stream/flow.py)
         self.held_peak = 0
 
     def revoked(self) -> bool:

@@ -21,8 +21,8 @@ import hashlib
 
 from starlette.requests import HTTPConnection
 
-from service.scopes import Scope
-from service.tokens import Identity
+from service.security.scopes import Scope
+from service.security.tokens import Identity
 
 #: owner keys of unnamed callers: resources they own are shared
 _SHARED_PREFIXES = ("anon:", "tok:")
@@ -38,9 +38,9 @@ def owner_key(identity: Identity, host: str = "-") -> str:
 
 
 def caller_id(conn: HTTPConnection) -> str:
-    """The owner key of this request's caller once service/auth.py identified it, else
+    """The owner key of this request's caller once service/security/auth.py identified it, else
     ``tok:<12 hex>`` (sha256 of the bearer token) or ``anon:<host>``; never the token."""
-    from service.auth import caller_of
+    from service.security.auth import caller_of
 
     host = conn.client.host if conn.client else "-"
     identity = caller_of(conn)

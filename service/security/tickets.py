@@ -21,8 +21,8 @@ import secrets
 import time
 
 from service.db import Database
-from service.scopes import Scope
-from service.tokens import Identity
+from service.security.scopes import Scope
+from service.security.tokens import Identity
 
 PREFIX = "cdprst_"
 MAX_OUTSTANDING = 10_000  # unexpired tickets in the table (bounded resources)

@@ -41,8 +41,8 @@ from dataclasses import dataclass
 from typing import Literal
 
 from service.db import Database, utcnow
-from service.redact import add_secret
-from service.scopes import ALL_SCOPES, Scope, parse_scopes
+from service.security.redact import add_secret
+from service.security.scopes import ALL_SCOPES, Scope, parse_scopes
 
 log = logging.getLogger("cdpr.tokens")
 

@@ -7,7 +7,8 @@ extra fields of a record:
   registered with :func:`add_secret` (named tokens when they are created or rotated in this
   process);
 * every named token and stream ticket by its shape (``cdprtk_<id>.<secret>``,
-  ``cdprst_<secret>``: see service/tokens.py and service/stream_tickets.py), so a token created
+  ``cdprst_<secret>``: see service/security/tokens.py and service/security/tickets.py), so a token
+  created
   by another process is masked too; the public id of a named token is kept (``cdprtk_<id>.***``)
   so a log line still says which token was used;
 * the value of ``token=``, ``ticket=``, ``access_token=`` in query strings;

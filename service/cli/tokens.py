@@ -7,7 +7,8 @@
 
 Runs on the server host against its SQLite file (``--db``, env ``CDPR_DB_PATH``), so the first
 admin token can be made before any exists. A running server picks the change up within half a
-second without a restart (service/tokens.py); revoked or rotated tokens' streams are closed.
+second without a restart (service/security/tokens.py); revoked or rotated tokens' streams are
+closed.
 The same operations are offered over HTTP to ``admin`` tokens (``/api/v1/tokens``).
 """
 
@@ -38,7 +39,7 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 def cmd_tokens(args: argparse.Namespace) -> int:
     from service.db import Database
-    from service.tokens import TokenError, TokenStore
+    from service.security.tokens import TokenError, TokenStore
 
     if args.action != "list" and not args.name:
         print(f"error: tokens {args.action} needs a NAME", file=sys.stderr)

@@ -20,7 +20,7 @@ from api_schemas.workspace import (
 )
 from models.robot import Robot
 from service.convert import jsonable
-from service.jobs import JobCancelled, Reporter
+from service.jobs.worker import JobCancelled, Reporter
 
 
 def _fin(x: float) -> float | None:

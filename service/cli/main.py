@@ -20,7 +20,7 @@
                    [--known-orientations] [--encoder-noise σ] [--apply [--allow-not-converged]
                    [--allow-poorly-determined] [--allow-version-change]]
     cdpr bench [--seconds 5] [--encoding msgpack]
-    cdpr solve problem.yaml [--method M] [--nu ν]   (raw W, wrench, bounds: service/cli_solve.py;
+    cdpr solve problem.yaml [--method M] [--nu ν]   (raw W, wrench, bounds: service/cli/solve.py;
                                                      example: examples/data/problem.yaml)
     cdpr tokens (create NAME --scope S ... | list | rotate NAME | revoke NAME)   [--db PATH]
 
@@ -51,8 +51,8 @@ from api_schemas.tension import DistributionMethod
 from cdpr_client import ApiError, CdprClientError, Client, JobFailed, RequestInvalid
 from cdpr_client._errors import TransportError
 from cdpr_client.benchmark import rest_distribute, stream_round_trips, summarize
-from service.cli_model import add_parsers as add_model_parsers
-from service.cli_model import apply_after_calibration
+from service.cli.model import add_parsers as add_model_parsers
+from service.cli.model import apply_after_calibration
 
 
 def _print(obj: BaseModel | dict[str, Any] | list[Any]) -> None:
@@ -498,7 +498,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the pose orientations of --data are measured (levelled platform, "
                         "inclinometer): hold them, estimate positions only")
     q.add_argument("--apply", action="store_true",
-                   help="apply the result as the next robot version (service/cli_model.py)")
+                   help="apply the result as the next robot version (service/cli/model.py)")
     q.add_argument("--encoder-noise", dest="encoder_noise", type=float, default=None,
                    help="std of the encoder noise on the data's Δl [m] (the verdict uses it)")
     q.add_argument("--allow-not-converged", action="store_true",
@@ -525,16 +525,16 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--nu", type=float, default=0.5, help="ν of the intermediate method")
     b.set_defaults(fn=cmd_bench)
 
-    from service.cli_tokens import add_parser as add_tokens_parser
+    from service.cli.tokens import add_parser as add_tokens_parser
 
-    add_tokens_parser(sub)  # cdpr tokens create|list|rotate|revoke (service/cli_tokens.py)
-    from service.cli_design import add_parser as add_design_parser
+    add_tokens_parser(sub)  # cdpr tokens create|list|rotate|revoke (service/cli/tokens.py)
+    from service.cli.design import add_parser as add_design_parser
 
-    add_design_parser(sub, _client, _print)  # cdpr design (service/cli_design.py)
-    add_model_parsers(sub, _client, _print)  # cdpr model / payload (service/cli_model.py)
-    from service.cli_solve import add_parser as add_solve_parser
+    add_design_parser(sub, _client, _print)  # cdpr design (service/cli/design.py)
+    add_model_parsers(sub, _client, _print)  # cdpr model / payload (service/cli/model.py)
+    from service.cli.solve import add_parser as add_solve_parser
 
-    add_solve_parser(sub, _client, _print)  # cdpr solve (service/cli_solve.py)
+    add_solve_parser(sub, _client, _print)  # cdpr solve (service/cli/solve.py)
     return p
 
 

@@ -1,29 +1,30 @@
-"""Background jobs: submit -> id; progress (fraction, ETA); cancel; result.
+"""The job scheduler: submit -> id; progress (fraction, ETA); cancel; result.
 
 Jobs run off the event loop in a process pool (``spawn`` context; default) or on a Dask cluster
 when ``CDPR_DASK_SCHEDULER`` is set, so no job can stall a stream or ``/health``. A job function
-is a module-level callable ``fn(payload, reporter) -> dict`` (JSON-able result). In the pool, the
-reporter sends progress over a queue (read by a server thread) and reads cancellation from a
-shared-memory table; pool workers exit by themselves when the server process dies. On Dask, a job
-submitted with ``fanout=True`` (workspace maps) is driven from a server thread and its chunks run
-as separate Dask tasks (service/job_fanout.py: progress from completed chunks, cancel drops the
-pending ones, retries); any other job is one Dask task (progress 0 until it ends; cancel cancels
-the future). Before a job goes to Dask, the workers' package version and source fingerprint
-must equal the server's (service/cluster.py), else the job fails with a message saying so.
-Every state change is persisted (``jobs`` table); jobs left queued or running by a previous
+is a module-level callable ``fn(payload, reporter) -> dict`` (JSON-able result; the worker side
+is service/jobs/worker.py). In the pool, the reporter sends progress over a queue (read by a
+server thread) and reads cancellation from a shared-memory table; pool workers exit by
+themselves when the server process dies. On Dask, a job submitted with ``fanout=True``
+(workspace maps) is driven from a server thread and its chunks run as separate Dask tasks
+(service/jobs/fanout.py: progress from completed chunks, cancel drops the pending ones,
+retries); any other job is one Dask task (progress 0 until it ends; cancel cancels the future).
+Before a job goes to Dask, the workers' package version and source fingerprint must equal the
+server's (service/jobs/cluster.py), else the job fails with a message saying so. Every state
+change is persisted (service/jobs/repository.py); jobs left queued or running by a previous
 process are marked failed ("interrupted") at start-up.
 
 Bounded resources:
 
 - memory: the runner holds only queued and running jobs; the worker encodes its result
-  (service/job_store.py, compressed arrays) and the server stores the blob and forgets the job;
+  (service/jobs/store.py, compressed arrays) and the server stores the blob and forgets the job;
   ``GET …/result`` streams the JSON back from the blob;
-- disk: finished jobs are deleted by the retention policy (service/retention.py: count, age,
+- disk: finished jobs are deleted by the retention policy (service/jobs/retention.py: count, age,
   bytes; oldest finished first), checked after every job and every ``retention_sweep_s``;
   ``delete(job_id)`` of a finished job deletes it at once; freed pages go back to the file;
 - queue: at most ``max_active`` queued + running jobs, ``max_active_per_caller`` per caller
-  (service/callers.py); past either, :class:`QueueFull` (429 with ``Retry-After``);
-- cost: every submission gets an estimate (poses, seconds; service/job_cost.py);
+  (service/security/callers.py); past either, :class:`QueueFull` (429 with ``Retry-After``);
+- cost: every submission gets an estimate (poses, seconds; service/jobs/cost.py);
 - a pool worker that dies (SIGKILL, OOM) fails its job ("job worker died") and the pool is rebuilt;
 - shutdown: active jobs are cancelled, given ``shutdown_grace_s``, then marked cancelled
   ("interrupted by a server shutdown") and their workers terminated.
@@ -35,6 +36,7 @@ import contextlib
 import logging
 import math
 import multiprocessing as mp
+import os
 import threading
 import time
 import uuid
@@ -48,144 +50,23 @@ from typing import Any
 from api_schemas.jobs import TERMINAL_STATES, JobCost, JobInfo
 from service.db import Database, utcnow
 from service.errors import ServiceError
-from service.job_cost import CostModel
-from service.job_store import ENCODING, decode_result, encode_result, iter_result_json
+from service.jobs.cost import CostModel
+from service.jobs.repository import JobNotFinished, JobNotFound, JobRepository, result_url
+from service.jobs.retention import RetentionPolicy, expired
+from service.jobs.store import ENCODING, decode_result, iter_result_json, result_field
+from service.jobs.worker import (
+    CANCEL_SLOTS,
+    JobCancelled,
+    JobFunction,
+    ThreadReporter,
+    job_key,
+    run_in_worker,
+    warm_worker,
+    worker_init,
+)
 from service.metrics import Metrics
-from service.retention import FinishedJob, RetentionPolicy, expired
 
 log = logging.getLogger("cdpr.jobs")
-
-JobFunction = Callable[[dict[str, Any], "Reporter"], dict[str, Any]]
-
-
-class JobCancelled(Exception):
-    """Raised inside a job function when cancellation was requested."""
-
-
-CANCEL_SLOTS = 1024
-
-
-def job_key(job_id: str) -> int:
-    """A 60-bit integer key of a job id (uuid4 hex) for the shared cancellation table."""
-    return int(job_id[:15], 16) or 1
-
-
-class Reporter:
-    """Handed to a job function: ``progress(fraction)``, ``cancelled()``, ``check()``.
-
-    In a pool worker, progress goes to a queue read by the server and cancellation is read from
-    a shared-memory table; with neither (Dask, in-process), both are no-ops."""
-
-    def __init__(self, job_id: str, queue: Any | None = None, cancels: Any | None = None) -> None:
-        self.job_id = job_id
-        self._queue = queue
-        self._cancels = cancels
-        self._key = job_key(job_id)
-        self._last = 0.0
-        self._last_cancel_check = 0.0
-        self._cancelled = False
-        self.started_at = time.time()
-
-    def _put(self, fraction: float) -> None:
-        if self._queue is not None:
-            self._queue.put((self.job_id, fraction, self.started_at))
-
-    def started(self) -> None:
-        self._put(0.0)
-
-    def progress(self, fraction: float) -> None:
-        now = time.monotonic()
-        if now - self._last > 0.05 or fraction >= 1.0:
-            self._last = now
-            self._put(max(0.0, min(1.0, float(fraction))))
-
-    def cancelled(self) -> bool:
-        if self._cancelled:
-            return True
-        now = time.monotonic()
-        if self._cancels is not None and now - self._last_cancel_check > 0.01:
-            self._last_cancel_check = now
-            self._cancelled = self._key in self._cancels[:]
-        return self._cancelled
-
-    def is_set(self) -> bool:
-        """CancelToken protocol (threading.Event-like) for the solvers."""
-        return self.cancelled()
-
-    def check(self) -> None:
-        if self.cancelled():
-            raise JobCancelled(self.job_id)
-
-
-class ThreadReporter(Reporter):
-    """A Reporter for a job driven in a server thread (service/job_fanout.py): progress straight
-    into the job record, cancellation from an Event."""
-
-    def __init__(self, job_id: str, on_progress: Callable[[float], None],
-                 cancel: threading.Event) -> None:
-        super().__init__(job_id)
-        self._on_progress = on_progress
-        self._event = cancel
-
-    def _put(self, fraction: float) -> None:
-        self._on_progress(fraction)
-
-    def cancelled(self) -> bool:
-        return self._event.is_set()
-
-
-# Worker-process side (set by the pool initializer, one value per worker process).
-_WORKER: dict[str, Any] = {}
-
-
-def _worker_init(queue: Any, cancels: Any, parent_pid: int, nice: int = 0,
-                 cpus: frozenset[int] | None = None) -> None:
-    import os
-
-    _WORKER["queue"] = queue
-    _WORKER["cancels"] = cancels
-    from service.logs import configure_worker_logging
-
-    configure_worker_logging()  # job logs are masked like the server's
-    if cpus:  # off the stream's cores (CDPR_JOB_CPUS)
-        from service.realtime import pin_current_thread
-
-        pin_current_thread(cpus, "job worker")
-    if nice > 0:
-        # below the server's priority: on a loaded host the control stream wins the CPU
-        with contextlib.suppress(OSError):
-            os.nice(nice)
-
-    start_parent_watchdog(parent_pid)
-
-
-def start_parent_watchdog(parent_pid: int, period: float = 0.5) -> None:
-    """In a child process: exit as soon as the server process ``parent_pid`` is gone (also
-    after a SIGKILL, which runs no clean-up), checked every ``period`` seconds."""
-    import os
-
-    def watch() -> None:
-        while True:
-            time.sleep(period)
-            if os.getppid() != parent_pid:
-                os._exit(0)
-
-    threading.Thread(target=watch, daemon=True, name="parent-watchdog").start()
-
-
-def _run_in_worker(fn: JobFunction, payload: dict[str, Any], job_id: str) -> bytes:
-    """Run a job function and return its result encoded (service/job_store.py): only the
-    compressed blob crosses back to the server."""
-    reporter = Reporter(job_id, _WORKER.get("queue"), _WORKER.get("cancels"))
-    reporter.started()
-    reporter.check()
-    return encode_result(fn(payload, reporter))
-
-
-def _noop() -> int:
-    import models.kinematics  # noqa: F401  (warm the import cache of the worker)
-
-    return 0
 
 
 @dataclass
@@ -206,14 +87,6 @@ class _Job:
     future: Future[bytes] | Any | None = None
     cancel_event: threading.Event | None = None  # set for jobs driven in a server thread
     lock: threading.Lock = field(default_factory=threading.Lock)
-
-
-class JobNotFound(Exception):
-    pass
-
-
-class JobNotFinished(Exception):
-    pass
 
 
 class QueueFull(ServiceError):
@@ -244,6 +117,7 @@ class JobRunner:
                  retention: RetentionPolicy | None = None,
                  dask_task_poses: int = 32_768, dask_retries: int = 2) -> None:
         self.db = db
+        self.records = JobRepository(db)
         self.cpus = cpus
         self.metrics = metrics
         self.workers = workers
@@ -295,10 +169,7 @@ class JobRunner:
 
     # -- lifecycle ----------------------------------------------------------------------
     def start(self) -> None:
-        rows = self.db.query("SELECT id FROM jobs WHERE state IN ('queued', 'running')")
-        for row in rows:
-            self.db.update_job(row["id"], state="failed", error="interrupted by a restart",
-                               finished_at=utcnow())
+        self.records.interrupt_unfinished()
         self.enforce_retention()
         self._sweeper = threading.Thread(target=self._sweep, daemon=True, name="job-retention")
         self._sweeper.start()
@@ -321,14 +192,12 @@ class JobRunner:
         self._reader.start()
 
     def _new_pool(self) -> None:
-        import os
-
         ctx = mp.get_context("spawn")
         self._pool = ProcessPoolExecutor(
-            max_workers=self.workers, mp_context=ctx, initializer=_worker_init,
+            max_workers=self.workers, mp_context=ctx, initializer=worker_init,
             initargs=(self._queue, self._cancels, os.getpid(), self.nice, self.cpus))
         for _ in range(self.workers):
-            self._pool.submit(_noop)
+            self._pool.submit(warm_worker)
 
     def _replace_broken_pool(self, broken: ProcessPoolExecutor | None) -> None:
         """Rebuild the pool after a worker died (a broken pool refuses every submission)."""
@@ -381,7 +250,7 @@ class JobRunner:
         ``timeout`` [s]), or None (also None without Dask)."""
         if self._dask is None:
             return None
-        from service.cluster import cluster_problem
+        from service.jobs.cluster import cluster_problem
 
         return cluster_problem(self._dask, timeout)
 
@@ -389,7 +258,7 @@ class JobRunner:
         """Workers of the Dask cluster (None without Dask; 0 without an answer in time)."""
         if self._dask is None:
             return None
-        from service.cluster import worker_count
+        from service.jobs.cluster import worker_count
 
         return worker_count(self._dask, timeout)
 
@@ -401,10 +270,10 @@ class JobRunner:
         """Queue ``fn(payload, reporter)``; ``on_success(job_id, result)`` runs (in a server
         thread) before the job is published as succeeded, e.g. to persist a domain record.
 
-        ``caller`` (service/callers.py) is who the per-caller queue limit counts; ``poses``
+        ``caller`` (service/security/callers.py) is who the per-caller queue limit counts; ``poses``
         sizes the cost estimate. ``fanout``: on Dask, ``fn`` runs in a server thread with
         ``payload["executor"]`` a DaskExecutor, so its chunks fan out over the cluster
-        (service/job_fanout.py). Raises :class:`QueueFull` (429) past the queue limits."""
+        (service/jobs/fanout.py). Raises :class:`QueueFull` (429) past the queue limits."""
         job_id = uuid.uuid4().hex
         with self._lock:
             active = list(self._jobs.values())
@@ -424,8 +293,8 @@ class JobRunner:
                        (lambda result: on_success(job_id, result)))
             self._jobs[job_id] = job  # reserved under the lock: the limits are exact
         try:
-            self.db.insert_job(job_id, kind, robot_id, request, submitted_at=job.submitted_at,
-                               caller=caller, cost=cost.model_dump_json())
+            self.records.insert(job_id, kind, robot_id, request, submitted_at=job.submitted_at,
+                                caller=caller, cost=cost.model_dump_json())
             self._dispatch(job, fn, payload, fanout)
         except BaseException:
             with self._lock:
@@ -443,7 +312,7 @@ class JobRunner:
             if fanout:
                 self._drive(job, fn, payload)
                 return
-            fut = self._dask.submit(_run_in_worker, fn, payload, job.id, pure=False)
+            fut = self._dask.submit(run_in_worker, fn, payload, job.id, pure=False)
             job.future = fut
             fut.add_done_callback(lambda f: self._finish(job, f))
             self._mark_running(job)
@@ -452,7 +321,7 @@ class JobRunner:
             pool = self._pool
             assert pool is not None, "job runner not started"
             try:
-                fut2 = pool.submit(_run_in_worker, fn, payload, job.id)
+                fut2 = pool.submit(run_in_worker, fn, payload, job.id)
             except BrokenProcessPool:
                 if attempt:
                     raise
@@ -464,7 +333,7 @@ class JobRunner:
 
     def _drive(self, job: _Job, fn: JobFunction, payload: dict[str, Any]) -> None:
         """A fanned-out job: ``fn`` in a server thread, its chunks on the cluster."""
-        from service.job_fanout import start_driven_job
+        from service.jobs.fanout import start_driven_job
         from solvers.workspace import DaskExecutor
 
         def on_start(t: float) -> None:
@@ -507,7 +376,7 @@ class JobRunner:
         with self._lock:
             job = self._jobs.get(job_id)
         if job is None:
-            return self._info_from_db(job_id)
+            return self.records.info(job_id)
         eta: float | None = None
         if job.state == "running" and job.progress > 0 and job.t_started is not None:
             elapsed = time.time() - job.t_started
@@ -517,34 +386,24 @@ class JobRunner:
             progress=1.0 if job.state == "succeeded" else job.progress, eta_s=eta,
             submitted_at=job.submitted_at, started_at=job.started_at,
             finished_at=job.finished_at, error=job.error, cost=job.cost,
-            result_url=f"/api/v1/jobs/{job.id}/result" if job.state == "succeeded" else None,
+            result_url=result_url(job.id) if job.state == "succeeded" else None,
         )
 
     def list(self, robot_id: str | None = None, limit: int = 100,
              viewer: str | None = None) -> list[JobInfo]:
         """The newest jobs (of ``robot_id``); with ``viewer`` (an owner key,
-        service/callers.py) without the jobs of other named tokens."""
-        where: list[str] = []
-        params: list[Any] = []
-        if robot_id is not None:
-            where.append("robot_id = ?")
-            params.append(robot_id)
-        if viewer is not None:
-            where.append("(caller IS NULL OR substr(caller, 1, 3) != 'id:' OR caller = ?)")
-            params.append(viewer)
-        sql = "SELECT id FROM jobs" + (" WHERE " + " AND ".join(where) if where else "")
-        rows = self.db.query(sql + " ORDER BY submitted_at DESC LIMIT ?", (*params, limit))
+        service/security/callers.py) without the jobs of other named tokens."""
         out: list[JobInfo] = []
-        for r in rows:
+        for job_id in self.records.newest_ids(robot_id, limit, viewer):
             with contextlib.suppress(JobNotFound):  # deleted meanwhile
-                out.append(self.info(r["id"]))
+                out.append(self.info(job_id))
         return out
 
     def _stored(self, job_id: str) -> tuple[JobInfo, tuple[str, bytes]]:
         info = self.info(job_id)
         if info.state != "succeeded":
             raise JobNotFinished(info.state)
-        stored = self.db.job_result(job_id)
+        stored = self.records.result(job_id)
         if stored is None:
             raise JobNotFound(job_id)
         return info, stored
@@ -562,8 +421,6 @@ class JobRunner:
 
     def result_field(self, job_id: str, key: str) -> Any:
         """One top-level value of a finished job's result (e.g. its plot)."""
-        from service.job_store import result_field
-
         _info, (encoding, data) = self._stored(job_id)
         return result_field(encoding, data, key)
 
@@ -571,7 +428,7 @@ class JobRunner:
         with self._lock:
             job = self._jobs.get(job_id)
         if job is None:
-            return self._info_from_db(job_id)
+            return self.records.info(job_id)
         if job.state in TERMINAL_STATES:
             return self.info(job_id)
         if self._cancels is not None:
@@ -593,34 +450,22 @@ class JobRunner:
             active = job_id in self._jobs
         if active:
             return self.cancel(job_id)
-        info = self._info_from_db(job_id)
-        if self.db.delete_jobs([job_id]):
-            self.db.reclaim()
+        info = self.records.info(job_id)
+        self.records.delete([job_id])
         return info.model_copy(update={"deleted": True})
 
     def enforce_retention(self) -> int:
         """Delete the finished jobs the retention policy drops; the number deleted."""
         with self._retention_lock:
-            rows = self.db.query(
-                "SELECT id, finished_at, result_bytes FROM jobs "
-                "WHERE state IN ('succeeded', 'failed', 'cancelled')")
-            finished = [FinishedJob(r["id"], r["finished_at"] or "", int(r["result_bytes"] or 0))
-                        for r in rows]
+            finished = self.records.finished()
             with self._lock:
                 active = set(self._jobs)
             drop = [i for i in expired(finished, self.retention, datetime.now(UTC))
                     if i not in active]
-            n = self.db.delete_jobs(drop)
+            n = self.records.delete(drop)
             if n:
-                self.db.reclaim()
                 log.info("job retention", extra={"deleted": n})
             return n
-
-    def stored_summary(self) -> tuple[int, int]:
-        """(finished jobs stored, bytes of their results)."""
-        row = self.db.query("SELECT COUNT(*) AS n, COALESCE(SUM(result_bytes), 0) AS b "
-                            "FROM jobs WHERE state IN ('succeeded', 'failed', 'cancelled')")[0]
-        return int(row["n"]), int(row["b"])
 
     def wait(self, job_id: str, timeout: float | None = None) -> JobInfo:
         """Block until the job is terminal (tests and the in-process CLI)."""
@@ -641,21 +486,6 @@ class JobRunner:
                     sweep()
                 except Exception:  # a locked/closed database at shutdown: try again later
                     log.exception("retention sweep failed")
-
-    def _info_from_db(self, job_id: str) -> JobInfo:
-        row = self.db.get_job(job_id)
-        if row is None:
-            raise JobNotFound(job_id)
-        state = row["state"]
-        cost = JobCost.model_validate_json(row["cost"]) if row["cost"] else None
-        return JobInfo(
-            id=row["id"], kind=row["kind"], robot_id=row["robot_id"], state=state,
-            progress=1.0 if state == "succeeded" else float(row["progress"]), eta_s=None,
-            submitted_at=row["submitted_at"], started_at=row["started_at"],
-            finished_at=row["finished_at"], error=row["error"], cost=cost,
-            result_bytes=int(row["result_bytes"] or 0) if state == "succeeded" else None,
-            result_url=f"/api/v1/jobs/{row['id']}/result" if state == "succeeded" else None,
-        )
 
     def _read_progress(self) -> None:
         while True:
@@ -682,7 +512,7 @@ class JobRunner:
                 return
             job.state = "running"
             job.started_at = utcnow()
-        self.db.update_job(job.id, state="running", started_at=job.started_at)
+        self.records.update(job.id, state="running", started_at=job.started_at)
 
     def _finish(self, job: _Job, fut: Any) -> None:
         try:
@@ -738,7 +568,7 @@ class JobRunner:
             if state == "succeeded":
                 job.progress = 1.0
             # persist first, then publish the terminal state
-            self.db.finish_job(job.id, ENCODING if data is not None else None, data,
+            self.records.finish(job.id, ENCODING if data is not None else None, data,
                                state=state, error=error, finished_at=job.finished_at,
                                started_at=job.started_at, progress=job.progress,
                                result_bytes=0 if data is None else len(data))

@@ -21,7 +21,7 @@ Protocol (see docs/service.md):
   not a bare HTTP 403.
 * One reader loop, sequential: each message is decoded, solved inline (tens of µs, never a job)
   and answered before the next is read, so replies are never reordered. Each connection has a
-  bounded share (service/stream_flow.py): at most ``stream_max_in_flight`` replies held unread
+  bounded share (service/stream/flow.py): at most ``stream_max_in_flight`` replies held unread
   before its socket is no longer read, a close with 4408 for a client that stops reading, and
   a yield to the event loop between the frames of a backlog.
 * Per-stream state: a ``DistributionContext`` (warm starts, continuity along the path).
@@ -56,19 +56,19 @@ from api_schemas.stream import (
 )
 from models.errors import CdprError, InvalidInputError
 from models.kinematics import GeometricModel
-from service.auth import (
+from service.convert import reply_tensions, safe_tensions
+from service.errors import ServiceError, is_solver_failure, loc_to_field
+from service.registry import RegistryError, RobotNotFound
+from service.security.auth import (
     REVOKED_CLOSE_CODE,
     REVOKED_REASON,
     StreamAccess,
     authorize_stream,
     security_of,
 )
-from service.convert import reply_tensions, safe_tensions
-from service.errors import ServiceError, is_solver_failure, loc_to_field
-from service.registry import RegistryError, RobotNotFound
 from service.settings import STREAM_METHODS, is_loopback
 from service.state import AppState
-from service.stream_flow import FlowLimits, Outbox, Share, backlog, bound_buffers, protocol_of
+from service.stream.flow import FlowLimits, Outbox, Share, backlog, bound_buffers, protocol_of
 from solvers.tension import DEFAULT_DIRECTION, DistributionContext, Method, distribute
 from solvers.tension.stream_solver import StreamSolver
 
@@ -170,7 +170,7 @@ class StreamSession:
         self.solver = StreamSolver(self.robot, self.context)
         self._packer = msgpack.Packer(use_bin_type=True)
         self.deadline_s = state.settings.stream_deadline_us * 1e-6
-        # lock-free per-message figures (service/stream_metrics.py)
+        # lock-free per-message figures (service/stream/metrics.py)
         self._cycles = state.metrics.stream_cycles.series(robot_id, encoding, self.deadline_s)
         self._errors = state.metrics.stream_errors
         self.messages = 0
@@ -188,7 +188,8 @@ class StreamSession:
 
     def _follow_model(self) -> bool:
         """At a message boundary, once :attr:`ModelState.generation` moved (a model was set
-        here, or service/model_watch.py found one moved in the database): switch to a new active
+        here, or service/stream/model_watch.py found one moved in the database): switch to a new
+        active
         model (payload set, calibration applied, rollback) unless pinned; True when this message
         is the first one computed with it (its reply announces ``model_changed``)."""
         self._generation = self.models.generation  # before the read: a later change is seen
@@ -371,7 +372,8 @@ class _Refused(Exception):
 
 
 async def _authorize(ws: WebSocket, state: AppState, robot_id: str) -> StreamAccess:
-    """Who may open this stream (credentials: service/auth.py): :class:`_Refused` (1008) for a
+    """Who may open this stream (credentials: service/security/auth.py): :class:`_Refused` (1008)
+    for a
     bad or missing token or scope, or a cross-origin page (:func:`_check_origin`)."""
     try:
         access = await authorize_stream(ws, state, robot_id)
@@ -464,7 +466,7 @@ async def _refuse(ws: WebSocket, subprotocol: str | None, refusal: _Refused) -> 
 
 
 async def serve_stream(ws: WebSocket, robot_id: str) -> None:
-    """The websocket endpoint (HTTP app and the dedicated stream plane, service/stream_plane.py):
+    """The websocket endpoint (HTTP app and the dedicated stream plane, service/stream/plane.py):
     authenticate, negotiate, set the session up off the loop, then answer message by message."""
     state: AppState = ws.app.state.cdpr
     encoding, subprotocol = _negotiate(ws)
@@ -515,7 +517,7 @@ async def _pump(ws: WebSocket, access: StreamAccess,
                 limits: FlowLimits = _DEFAULT_FLOW) -> int:
     """The reader loop of an accepted stream: each frame is answered by ``answer`` before the
     next is read, in arrival order, within the connection's bounded share of the loop
-    (service/stream_flow.py: the in-flight limit, the slow-reader close, a yield between frames
+    (service/stream/flow.py: the in-flight limit, the slow-reader close, a yield between frames
     of a backlog). Returns the close code (1000: the client left; 4401: token revoked; 4408: a
     slow reader)."""
     proto = protocol_of(ws._receive)

@@ -10,7 +10,7 @@ Two ways in, by what is at stake:
 
 * :meth:`AuditLog.commit` — an acknowledged change (every audited HTTP route that answered):
   written and committed (``synchronous=FULL``) *before* the answer leaves the server
-  (service/auth.py holds the response until it returns). A process killed at any point has
+  (service/security/auth.py holds the response until it returns). A process killed at any point has
   therefore recorded every change a client saw acknowledged; when the write fails the client
   gets a 500 instead of the acknowledgement. Blocking: call it off the event loop.
 * :meth:`AuditLog.record` — events that acknowledge no change (refused requests, stream opens,
@@ -19,7 +19,7 @@ Two ways in, by what is at stake:
 
 :meth:`AuditLog.entries` flushes the queue first, so a listing sees every action recorded before
 it. Every text field (the action with its path, the robot id, the detail) is masked with
-service/redact.py before it is stored, plus any literal credential the caller presented
+service/security/redact.py before it is stored, plus any literal credential the caller presented
 (``mask=``), so a token that appears in a path (``DELETE /tokens/<a token>``) is never stored.
 The table keeps the newest ``max_rows`` entries (bounded resources).
 """
@@ -35,8 +35,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from service.db import Database, utcnow
-from service.redact import MASK, redact
-from service.tokens import Identity
+from service.security.redact import MASK, redact
+from service.security.tokens import Identity
 
 log = logging.getLogger("cdpr.audit")
 

@@ -7,7 +7,7 @@ blocks of positions as separate tasks — a bounded window of them in flight (4 
 retried on error (``CDPR_DASK_RETRIES``) and rescheduled by the scheduler when a worker dies. The
 thread assembles each block result into the map as it arrives (progress = positions done), so the
 server holds one copy of the per-position arrays (orientations are folded in the workers), then
-encodes the result (service/job_store.py, from the arrays) and hands the blob to the runner like
+encodes the result (service/jobs/store.py, from the arrays) and hands the blob to the runner like
 a pool worker would. Cancellation sets an event the solver polls between blocks; the pending
 futures are cancelled on the cluster.
 """
@@ -20,7 +20,7 @@ from collections.abc import Callable
 from concurrent.futures import Future
 from typing import Any
 
-from service.job_store import encode_result
+from service.jobs.store import encode_result
 
 JobFunction = Callable[[dict[str, Any], Any], dict[str, Any]]
 

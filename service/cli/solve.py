@@ -6,7 +6,7 @@ The file holds a ``POST /tension/solve`` body (:class:`api_schemas.tension.Solve
 ``W`` (d rows × m cables), ``wrench`` (d,), ``t_min``, ``t_max`` and optionally ``method``,
 ``nu``, ``stiffness`` ({"probe", "constant", "cable_stiffness", "per_tension"}), ``reference``;
 the flags override the file. Prints the JSON answer (status, action, tensions, residual …).
-Works against a server or ``--local`` like every other command (service/cli.py).
+Works against a server or ``--local`` like every other command (service/cli/main.py).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from api_schemas.tension import DistributionMethod
-from service.cli_model import ClientFactory, Printer
+from service.cli.model import ClientFactory, Printer
 
 
 def read_problem(path: str) -> dict[str, Any]:

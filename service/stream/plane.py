@@ -36,7 +36,8 @@ from fastapi import APIRouter, FastAPI
 
 from api_schemas.paths import API_PREFIX
 from service.db import Database
-from service.jobs import JobRunner, start_parent_watchdog
+from service.jobs.scheduler import JobRunner
+from service.jobs.worker import start_parent_watchdog
 from service.logs import configure_logging, uvicorn_log_config
 from service.metrics import Metrics
 from service.realtime import apply_host_tuning, freeze_gc, tune_stream_thread
@@ -44,7 +45,7 @@ from service.registry import Registry
 from service.routes import health
 from service.settings import Settings
 from service.state import AppState
-from service.stream import register_stream
+from service.stream.endpoint import register_stream
 from service.warmup import warm_up_solvers
 
 log = logging.getLogger("cdpr.stream_plane")

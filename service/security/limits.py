@@ -1,6 +1,6 @@
 """Per-caller limits on expensive routes: a token bucket per (caller, route) for the rate and a
 counter per caller for the concurrency. Over either limit the request is answered 429 with a
-``Retry-After`` header (service/auth.py) before any work is done.
+``Retry-After`` header (service/security/auth.py) before any work is done.
 
 Settings: ``CDPR_TOKEN_RATE_PER_S`` (refill rate of each bucket), ``CDPR_TOKEN_BURST`` (bucket
 size), ``CDPR_TOKEN_CONCURRENCY`` (expensive requests in flight per caller). The tables are

@@ -1,0 +1,16 @@
+"""``cdpr`` command line: run the service, or talk to one.
+
+Modules: main (the parser and the service commands), model (``cdpr model``, ``cdpr payload``),
+design (``cdpr design``), solve (``cdpr solve``), tokens (``cdpr tokens``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``cdpr`` command (kept here so ``service.cli:main`` stays a valid entry point)."""
+    from service.cli.main import main as run  # noqa: PLC0415 - the parser imports every command
+
+    return run(argv)
