@@ -7,6 +7,7 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, Field
 
 from api_schemas.common import CalibrationModelName, Pose, WireModel
+from api_schemas.limits import MAX_MASS
 
 FixedCoordinate = Annotated[str, Field(pattern=r"^A[1-9][0-9]?[xyz]$", max_length=4)]
 
@@ -22,7 +23,7 @@ class DesignOptions(WireModel):
         description="exit-point coordinates held fixed (the frame gauge; Tab. 3.5 default)")
     known_orientations: bool = Field(False, description="orientations measured (levelled "
                                      "platform / inclinometer): only positions are unknown")
-    mass: float | None = Field(None, gt=0.0, le=1e5, allow_inf_nan=False,
+    mass: float | None = Field(None, gt=0.0, le=MAX_MASS, allow_inf_nan=False,
                                description="platform + load [kg] for the wrench-feasibility of "
                                            "candidates and M3's elongation (default the robot's)")
 

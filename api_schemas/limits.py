@@ -1,11 +1,11 @@
-"""Schema limits: THE one place for the physical magnitudes the wire types accept.
+"""Physical bounds: THE one place for the magnitudes the product accepts, in SI units.
 
-Every bound a request schema puts on a physical quantity is a constant here, in SI units; the
-schemas (``api_schemas/*``) and the stream's fast path (``service/stream/endpoint.py``), which
-checks a
-plain message without pydantic, import them instead of repeating literals. A value outside these
-bounds is refused with 422 naming the field before any solver sees it (a 1e308 tension would
-otherwise overflow inside the linear algebra).
+The wire schemas (``api_schemas/*``), the stream's fast path (service/stream/endpoint.py, which
+checks a plain message without pydantic) and the robot definition loader (models/definition.py)
+import these constants instead of repeating literals. A value outside them is refused with 422
+naming the field before any solver sees it (a 1e308 tension would otherwise overflow inside the
+linear algebra). This module imports nothing of the project (and the package's ``__init__``
+nothing at all), so the domain may read it without depending on the wire types.
 
 The bounds are generous (orders of magnitude beyond any cable robot) and finite: they exist to
 keep products and squares of inputs far from float overflow (1e7² · 64 cables ≪ 1e308).

@@ -17,6 +17,7 @@ from api_schemas.common import (
     WireModel,
     Wrench,
 )
+from api_schemas.limits import MAX_MASS
 
 Positive = Annotated[float, Field(ge=1e-6, le=1e4, allow_inf_nan=False)]
 PerAxis = Positive | Annotated[list[Positive], Field(min_length=6, max_length=6)]
@@ -40,7 +41,7 @@ class SamplingOptions(WireModel):
     period: float = Field(default=0.002, ge=1e-4, le=1.0, description="control period [s]")
     model: GeometricModel = "II"
     feasibility: bool = Field(default=True, description="tension distribution at every sample")
-    mass: float | None = Field(default=None, gt=0, le=1e5, description="load [kg]")
+    mass: float | None = Field(default=None, gt=0, le=MAX_MASS, description="load [kg]")
     external_wrench: Wrench | None = None
     friction: bool = True
     tension_method: str = "barycenter"
@@ -142,7 +143,7 @@ class EstopRequest(WireModel):
     feasibility: bool = True
     period: float = Field(default=0.002, ge=1e-4, le=0.1)
     model: GeometricModel = "II"
-    mass: float | None = Field(default=None, gt=0, le=1e5)
+    mass: float | None = Field(default=None, gt=0, le=MAX_MASS)
     elastic: bool = False
     include_samples: bool = False
 

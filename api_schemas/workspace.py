@@ -7,12 +7,12 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, Field, ValidationInfo, field_validator
 
 from api_schemas.common import OWN_MODEL, Coordinate, GeometricModel, Point3, WireModel, bounded
-from api_schemas.limits import MAX_WRENCH
+from api_schemas.limits import MAX_ANGLE, MAX_WRENCH
 
 Count = Annotated[int, Field(ge=1, le=1000)]
 BoxVector6 = Annotated[list[Annotated[float, bounded(MAX_WRENCH)]],
                       Field(min_length=6, max_length=6)]
-Angle = Annotated[float, Field(allow_inf_nan=False, ge=-6.3, le=6.3)]
+Angle = Annotated[float, bounded(MAX_ANGLE)]
 Orientation = Annotated[list[Angle], Field(min_length=3, max_length=3)]
 
 
@@ -47,7 +47,17 @@ class SliceRegion(WireModel):
 class PointsRegion(WireModel):
     kind: Literal["points"] = "points"
     points: Annotated[list[Annotated[list[Coordinate], Field(min_length=3, max_length=6)]],
-                      Field(min_length=1)] = Field(description="(N, 3) positions or (N, 6) poses")
+                      Field(min_length=1)] = Field(
+        description="(N, 3) positions [m] or (N, 6) poses [m, rad] (angles within ±2π)")
+
+    @field_validator("points")
+    @classmethod
+    def _angles_bounded(cls, points: list[list[float]]) -> list[list[float]]:
+        for i, row in enumerate(points):
+            for j, value in enumerate(row[3:], start=3):
+                if abs(value) > MAX_ANGLE:
+                    raise ValueError(f"points[{i}][{j}]: an angle beyond ±{MAX_ANGLE:g} rad")
+        return points
 
 
 Region = Annotated[GridRegion | SliceRegion | PointsRegion, Field(discriminator="kind")]

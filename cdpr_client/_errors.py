@@ -18,6 +18,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from api_schemas.errors import ErrorCode
+
 
 class CdprClientError(Exception):
     """Base of every client error."""
@@ -42,12 +44,18 @@ class ResponseInvalid(CdprClientError):
 
 
 class ApiError(CdprClientError):
+    """The server's refusal: HTTP ``status``, ``code`` as sent, ``message``, the ``field`` it
+    is about; ``error_code`` is the code as an :class:`api_schemas.errors.ErrorCode` (None for
+    a code this client does not know, e.g. a proxy's answer)."""
+
     def __init__(self, status: int, code: str, message: str, field: str | None = None) -> None:
         super().__init__(f"{status} {code}: {message}" + (f" (field {field})" if field else ""))
         self.status = status
         self.code = code
         self.message = message
         self.field = field
+        known = ErrorCode._value2member_map_.get(code)
+        self.error_code = known if isinstance(known, ErrorCode) else None
 
 
 class TransportError(CdprClientError):

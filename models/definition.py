@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from api_schemas.limits import MAX_CABLES, MAX_INERTIA, MAX_MASS, MAX_NUMBER, MAX_POSITION
 from models.definition_checks import (
     check_planar_geometry,
     check_planar_pose,
@@ -71,20 +72,17 @@ def load_definition(path: str | Path) -> Robot:
     return parse_definition(text, fmt="yaml" if path.suffix in {".yaml", ".yml"} else "json")
 
 
-# Bounds on a definition document (every count is bounded: cables by MAX_CABLES below, the
-# rest here): a definition is a few KB of plain data, these leave ample room.
-MAX_CABLES = 64
+# Bounds on a definition document (every count is bounded: cables by MAX_CABLES of
+# api_schemas/limits.py, the rest here): a definition is a few KB of plain data, these leave ample
+# room.
 MAX_DOCUMENT_NODES = 20_000  # scalars + containers, after expansion
 MAX_DOCUMENT_DEPTH = 16
 MAX_REFERENCE_POSES = 64
 MAX_STRING_CHARS = 10_000
-# Bounds on the magnitudes a definition stores (the wire's api_schemas/limits.py values, which
-# this layer cannot import; tests pin them equal): coordinates (points, CoM, box, frame, pose
-# positions) [m], masses [kg], inertia entries [kg·m²], and every other number.
-MAX_COORDINATE = 1e4
-MAX_MASS = 1e6
-MAX_INERTIA = 1e9
-MAX_NUMBER = 1e15
+# Bounds on the magnitudes a definition stores (api_schemas/limits.py, as on the wire): coordinates
+# (points, CoM, box, frame, pose positions) [m], masses [kg], inertia entries [kg·m²], and every
+# other number.
+MAX_COORDINATE = MAX_POSITION
 
 
 def _strict_yaml_loader() -> Any:

@@ -25,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from models import argcheck
 from models.errors import InvalidInputError
 from models.kinematics import as_poses, check_planar_rates
 from models.robot import Robot
@@ -53,14 +54,7 @@ def _inertia_about_com(robot: Robot, mass: float) -> Array:
 
 
 def _vectors(value: npt.ArrayLike | None, shape: tuple[int, ...], name: str) -> Array:
-    if value is None:
-        return np.zeros(shape)
-    arr = np.asarray(value, dtype=float)
-    if arr.shape[-1:] != (6,) or arr.ndim > 2:
-        raise InvalidInputError(f"expected shape (6,) or (N, 6), got {arr.shape}", field=name)
-    if not np.all(np.isfinite(arr)):
-        raise InvalidInputError("must be finite (no NaN or inf)", field=name)
-    return arr
+    return np.zeros(shape) if value is None else argcheck.rows(value, 6, name)
 
 
 def first_moment(robot: Robot, pose: npt.ArrayLike, mass: float | None = None,

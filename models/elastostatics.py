@@ -31,6 +31,7 @@ from enum import StrEnum
 import numpy as np
 import numpy.typing as npt
 
+from models import argcheck
 from models.errors import InvalidInputError, UnsupportedError
 from models.forward_kinematics import twist_between
 from models.kinematics import GeometricModel, as_poses, cable_geometry, wrench_from_geometry
@@ -63,12 +64,7 @@ class ElasticCables:
 
 
 def _per_cable(robot: Robot, value: npt.ArrayLike, name: str) -> Array:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (robot.m,):
-        raise InvalidInputError(f"expected shape ({robot.m},), got {arr.shape}", field=name)
-    if not np.all(np.isfinite(arr)):
-        raise InvalidInputError("must be finite (no NaN or inf)", field=name)
-    return arr
+    return argcheck.vector(value, robot.m, name)
 
 
 def cables_at(robot: Robot, pose: npt.ArrayLike, tensions: npt.ArrayLike | None = None,

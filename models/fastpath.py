@@ -33,7 +33,7 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from models.errors import InvalidInputError
+from models import argcheck
 from models.kinematics import (
     GeometricModel,
     as_poses,
@@ -86,9 +86,7 @@ class WrenchKernel:
     """
 
     def __init__(self, robot: Robot, model: GeometricModel = "I") -> None:
-        if model not in ("I", "II"):
-            raise InvalidInputError(f"unknown geometric model '{model}', expected 'I' or 'II'",
-                                    "model")
+        argcheck.geometric_model(model)
         self.robot = robot
         self.model: GeometricModel = "II" if model == "II" and robot.has_pulleys else "I"
         self.m = robot.m

@@ -29,6 +29,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial.transform import Rotation
 
+from models import argcheck
 from models.errors import InvalidInputError
 from models.fastpath import kernel
 from models.kinematics import GeometricModel, as_poses, as_robot_poses
@@ -78,12 +79,7 @@ def twist_between(pose_from: npt.ArrayLike, pose_to: npt.ArrayLike) -> Array:
 
 
 def _check_lengths(robot: Robot, lengths: npt.ArrayLike, name: str) -> Array:
-    arr = np.asarray(lengths, dtype=float)
-    if arr.shape != (robot.m,):
-        raise InvalidInputError(f"expected shape ({robot.m},), got {arr.shape}", field=name)
-    if not np.all(np.isfinite(arr)):
-        raise InvalidInputError("must be finite (no NaN or inf)", field=name)
-    return arr
+    return argcheck.vector(lengths, robot.m, name)
 
 
 def forward_kinematics(

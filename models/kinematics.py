@@ -24,17 +24,17 @@ shorter than :func:`short_cable_tolerance` has no direction: its column of W is 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
 
+from models import argcheck
 from models.errors import InvalidInputError
 from models.robot import Robot
 from models.rotation import euler_xyz_to_matrix
 
 Array = npt.NDArray[np.float64]
-GeometricModel = Literal["I", "II"]
+GeometricModel = argcheck.GeometricModel
 WrenchMatrix = Array  # (..., 6, m): columns [u_i ; (R b_i) × u_i]
 
 #: a cable shorter than this [m] (plus LENGTH_REL_TOL × the coordinate magnitude) has no
@@ -85,14 +85,7 @@ class CableGeometry:
 def as_poses(pose: npt.ArrayLike, name: str = "pose") -> Array:
     """Validate a pose (6,) or batch (N, 6): finite floats. A non-finite entry k of a batch is
     reported on ``name[k]``."""
-    arr = np.asarray(pose, dtype=float)
-    if arr.shape[-1:] != (6,) or arr.ndim > 2:
-        raise InvalidInputError(f"expected shape (6,) or (N, 6), got {arr.shape}", field=name)
-    finite = np.all(np.isfinite(arr), axis=-1)
-    if not np.all(finite):
-        raise InvalidInputError("must be finite (no NaN or inf)",
-                                field=_entry(name, arr, np.logical_not(finite)))
-    return arr
+    return argcheck.rows(pose, 6, name)
 
 
 def _entry(name: str, X: Array, bad: npt.NDArray[np.bool_]) -> str:

@@ -14,6 +14,8 @@ from fastapi import Depends, Path, Request, Response
 from starlette.concurrency import run_in_threadpool
 from starlette.requests import HTTPConnection
 
+from api_schemas.errors import ErrorCode
+from api_schemas.paths import API_PREFIX
 from service.registry import RobotRecord
 from service.security.tokens import ANONYMOUS, Identity
 from service.state import AppState
@@ -68,7 +70,7 @@ def check_token(conn: HTTPConnection, state: AppState, allow_query: bool = False
     if known is not None:
         return known
     method = "WEBSOCKET" if conn.scope["type"] == "websocket" else conn.scope["method"]
-    path = conn.url.path.removeprefix("/api/v1")
+    path = conn.url.path.removeprefix(API_PREFIX)
     return authorize_sync(conn, state, route_rule(method, path), allow_query)
 
 
@@ -111,7 +113,7 @@ def check_job_owner(state: AppState, job_id: str, caller: Identity, *,
         return
     if read:
         raise not_found_job(job_id)
-    raise ServiceError(403, "insufficient_scope",
+    raise ServiceError(ErrorCode.INSUFFICIENT_SCOPE,
                        f"job '{job_id}' belongs to another caller: other callers' jobs need "
                        "the 'admin' scope", "job_id")
 

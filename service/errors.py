@@ -36,8 +36,10 @@ from __future__ import annotations
 import contextvars
 import logging
 import re
+import sys
 import uuid
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -48,6 +50,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from api_schemas.common import ErrorDetail, ErrorResponse
+from api_schemas.errors import ErrorCode, code_for_status
 from models.errors import CdprError, UnsupportedError
 from service.registry import ReadOnlyRobot, RegistryError, RobotNotFound, VersionConflict
 from service.security.tokens import TokenError
@@ -61,10 +64,13 @@ _request_id: contextvars.ContextVar[str | None] = contextvars.ContextVar(
 
 
 class ServiceError(Exception):
-    def __init__(self, status: int, code: str, message: str, field: str | None = None,
+    """An error answered with ``code``'s status (api_schemas/errors.py), ``message`` and the
+    ``field`` it is about."""
+
+    def __init__(self, code: ErrorCode, message: str, field: str | None = None,
                  headers: dict[str, str] | None = None) -> None:
         super().__init__(message)
-        self.status = status
+        self.status = code.status
         self.code = code
         self.message = message
         self.field = field
@@ -75,15 +81,15 @@ class UndefinedResult(ServiceError):
     """The answer would hold NaN/inf where its schema requires a number (422, never null)."""
 
     def __init__(self, message: str, field: str | None = None) -> None:
-        super().__init__(422, "undefined_result", message, field)
+        super().__init__(ErrorCode.UNDEFINED_RESULT, message, field)
 
 
 def not_found(message: str, field: str | None = None) -> ServiceError:
-    return ServiceError(404, "not_found", message, field)
+    return ServiceError(ErrorCode.NOT_FOUND, message, field)
 
 
 def limit_exceeded(message: str, field: str | None = None) -> ServiceError:
-    return ServiceError(413, "limit_exceeded", message, field)
+    return ServiceError(ErrorCode.LIMIT_EXCEEDED, message, field)
 
 
 # -- numerical-library failures ------------------------------------------------------------
@@ -166,37 +172,39 @@ def validation_details(errors: Sequence[Any]) -> list[ErrorDetail]:
     for e in errors:
         loc = e.get("loc", ()) if isinstance(e, dict) else ()
         msg = e.get("msg", "invalid") if isinstance(e, dict) else str(e)
-        details.append(ErrorDetail(code="invalid_input", message=str(msg), field=loc_to_field(loc)))
+        details.append(ErrorDetail(code=ErrorCode.INVALID_INPUT, message=str(msg),
+                                   field=loc_to_field(loc)))
     return details
 
 
 #: domain exception -> (HTTP status, error code), most specific class first; the message and the
 #: field are the exception's own
-_STATUS_OF: tuple[tuple[type[CdprError | RegistryError], int, str], ...] = (
-    (RobotNotFound, 404, "not_found"),
-    (VersionConflict, 409, "version_conflict"),
-    (ReadOnlyRobot, 403, "read_only"),
-    (RegistryError, 422, "invalid_input"),
-    (UnsupportedError, 422, "unsupported"),
-    (CdprError, 422, "invalid_input"),
+_CODE_OF: tuple[tuple[type[CdprError | RegistryError], ErrorCode], ...] = (
+    (RobotNotFound, ErrorCode.NOT_FOUND),
+    (VersionConflict, ErrorCode.VERSION_CONFLICT),
+    (ReadOnlyRobot, ErrorCode.READ_ONLY),
+    (RegistryError, ErrorCode.INVALID_INPUT),
+    (UnsupportedError, ErrorCode.UNSUPPORTED),
+    (CdprError, ErrorCode.INVALID_INPUT),
 )
-#: TokenError.code -> (HTTP status, error code); any other code is an invalid input
-_TOKEN_STATUS = {"not_found": (404, "not_found"), "conflict": (409, "conflict")}
+#: TokenError.code -> error code; any other code is an invalid input
+_TOKEN_CODE = {"not_found": ErrorCode.NOT_FOUND, "conflict": ErrorCode.CONFLICT}
 
 
-def map_exception(exc: BaseException) -> tuple[int, str, str, str | None]:
+def map_exception(exc: BaseException) -> tuple[int, ErrorCode, str, str | None]:
     """(status, code, message, field) for a domain or service exception."""
     if isinstance(exc, ServiceError):
         return exc.status, exc.code, exc.message, exc.field
     if isinstance(exc, TokenError):  # a token operation: the field is always the token's name
-        status, code = _TOKEN_STATUS.get(exc.code, (422, "invalid_input"))
-        return status, code, exc.message, "name"
-    for cls, status, code in _STATUS_OF:
+        code = _TOKEN_CODE.get(exc.code, ErrorCode.INVALID_INPUT)
+        return code.status, code, exc.message, "name"
+    for cls, code in _CODE_OF:
         if isinstance(exc, cls):
-            return status, code, exc.message, exc.field
+            return code.status, code, exc.message, exc.field
     if isinstance(exc, OverflowError | FloatingPointError):
-        return 422, "out_of_range", "inputs outside the numerically representable range", None
-    return 500, "internal_error", "internal error", None
+        return (422, ErrorCode.OUT_OF_RANGE, "inputs outside the numerically representable range",
+                None)
+    return 500, ErrorCode.INTERNAL_ERROR, "internal error", None
 
 
 class UnexpectedErrorMiddleware:
@@ -228,11 +236,36 @@ class UnexpectedErrorMiddleware:
             log.error("unhandled error on %s %s", scope.get("method"), scope.get("path"),
                       exc_info=exc, extra={"request_id": request_id})
             if not started:  # else the answer is half sent: nothing more can be said on it
-                response = error_response(500, "internal_error", "internal error",
+                response = error_response(500, ErrorCode.INTERNAL_ERROR, "internal error",
                                           request_id=request_id)
                 await response(scope, receive, send)
         finally:
             _request_id.reset(token)
+
+
+TABLE_START = "<!-- error table: generated by `python -m service.errors --write "
+TABLE_END = "<!-- end of the error table -->"
+
+
+def error_table() -> str:
+    """The Markdown table of every error code (api_schemas/errors.py): status, code, when."""
+    rows = ["| status | code | when |", "|---|---|---|"]
+    for code in sorted(ErrorCode, key=lambda c: (c is ErrorCode.MALFORMED, c.status, c.value)):
+        status = "stream" if code is ErrorCode.MALFORMED else str(code.status)
+        meaning = code.meaning.replace("|", "\\|")
+        rows.append(f"| {status} | `{code.value}` | {meaning} |")
+    return "\n".join(rows)
+
+
+def write_table(path: Path) -> bool:
+    """Replace the generated table in ``path`` (between its markers); True when it changed."""
+    text = path.read_text(encoding="utf-8")
+    body_start = text.index("\n", text.index(TABLE_START)) + 1
+    end = text.index(TABLE_END)
+    new = text[:body_start] + error_table() + "\n" + text[end:]
+    if new != text:
+        path.write_text(new, encoding="utf-8")
+    return new != text
 
 
 def install_error_handlers(app: FastAPI) -> None:
@@ -247,13 +280,13 @@ def install_error_handlers(app: FastAPI) -> None:
     async def on_validation(request: Request, exc: Exception) -> JSONResponse:
         assert isinstance(exc, RequestValidationError)
         details = validation_details(exc.errors())
-        first = details[0] if details else ErrorDetail(code="invalid_input", message="invalid")
-        return error_response(422, "invalid_input", first.message, first.field, details)
+        first = details[0] if details else ErrorDetail(code=ErrorCode.INVALID_INPUT,
+                                                       message="invalid")
+        return error_response(422, ErrorCode.INVALID_INPUT, first.message, first.field, details)
 
     async def on_http(request: Request, exc: Exception) -> JSONResponse:
         assert isinstance(exc, StarletteHTTPException)
-        code = {401: "unauthorized", 403: "forbidden", 404: "not_found",
-                405: "method_not_allowed", 413: "limit_exceeded"}.get(exc.status_code, "http_error")
+        code = code_for_status(exc.status_code)
         return error_response(exc.status_code, code, str(exc.detail), None,
                               headers=getattr(exc, "headers", None))
 
@@ -262,3 +295,10 @@ def install_error_handlers(app: FastAPI) -> None:
         app.add_exception_handler(cls, on_domain)
     app.add_exception_handler(RequestValidationError, on_validation)
     app.add_exception_handler(StarletteHTTPException, on_http)
+
+
+if __name__ == "__main__":  # python -m service.errors [--write docs/service.md]
+    if len(sys.argv) == 3 and sys.argv[1] == "--write":
+        print("updated" if write_table(Path(sys.argv[2])) else "up to date")
+    else:
+        print(error_table())

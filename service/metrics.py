@@ -22,6 +22,8 @@ from prometheus_client import (
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from api_schemas.common import ErrorDetail, ErrorResponse
+from api_schemas.errors import ErrorCode
+from api_schemas.paths import API_PREFIX
 from service.stream.metrics import StreamCycleCollector
 
 LATENCY_BUCKETS = (0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10)
@@ -111,7 +113,7 @@ class MetricsMiddleware:
             template = getattr(route, "path", None) or "<unmatched>"
             # routes of included routers report their own path: restore the API prefix
             if template.startswith("/") and not scope["path"].startswith(template.split("{")[0]):
-                template = "/api/v1" + template
+                template = API_PREFIX + template
             self.metrics.http_latency.labels(scope["method"], template, str(status)).observe(
                 time.perf_counter() - start)
 
@@ -180,11 +182,11 @@ class BodyLimitMiddleware:
 
 
 async def _reject(send: Send, limit: int) -> None:
-    detail = ErrorDetail(code="limit_exceeded", field="<body>",
+    detail = ErrorDetail(code=ErrorCode.LIMIT_EXCEEDED, field="<body>",
                          message=f"request body exceeds {limit} bytes")
     body = ErrorResponse(error=detail, errors=[detail]).model_dump_json(
         exclude_none=True).encode()
-    await send({"type": "http.response.start", "status": 413,
+    await send({"type": "http.response.start", "status": ErrorCode.LIMIT_EXCEEDED.status,
                 "headers": [(b"content-type", b"application/json"),
                             (b"content-length", str(len(body)).encode())]})
     await send({"type": "http.response.body", "body": body})

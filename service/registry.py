@@ -24,7 +24,7 @@ from collections import OrderedDict
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-from models.definition import robot_from_dict, robot_to_dict
+from models.definition import robot_from_dict
 from models.errors import DefinitionError
 from models.presets import PRESET_NAMES, preset, preset_path
 from models.robot import Robot
@@ -260,6 +260,3 @@ class Registry:
             for key in [k for k in self._cache if k[0] == robot_id]:
                 del self._cache[key]
 
-
-def definition_of(robot: Robot) -> dict[str, Any]:
-    return robot_to_dict(robot)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 
+from api_schemas.errors import ErrorCode
 from service.errors import ServiceError
 
 
@@ -36,7 +37,7 @@ class BudgetExceeded(ServiceError):
 def budget_exceeded(seconds: float, instead: str) -> BudgetExceeded:
     """The 503 answer; ``instead`` says what to do (e.g. the job route to submit to)."""
     return BudgetExceeded(
-        503, "budget_exceeded",
+        ErrorCode.BUDGET_EXCEEDED,
         f"the request exceeded the synchronous time budget of {seconds:g} s "
         f"(CDPR_SYNC_BUDGET_S) and was cancelled: {instead}",
         None, headers={"Retry-After": "1"})

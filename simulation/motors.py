@@ -60,11 +60,6 @@ class Drives:
         smooth = np.tanh(qd / self.friction_smoothing)
         return self.coulomb_friction * smooth + self.viscous_friction * qd
 
-    def friction_slope(self, qd: Array) -> Array:
-        """dτ_f/dq̇ (m,) [N·m·s/rad] for the linearly implicit update."""
-        c = np.cosh(qd / self.friction_smoothing)
-        return self.coulomb_friction / (self.friction_smoothing * c * c) + self.viscous_friction
-
     def saturate(self, torque: Array) -> Array:
         if self.torque_limit is None:
             return torque

@@ -12,6 +12,7 @@ import sqlite3
 from typing import Any
 
 from api_schemas.jobs import JobCost, JobInfo
+from api_schemas.paths import API_PREFIX
 from service.db import Database, utcnow
 from service.jobs.retention import FinishedJob
 
@@ -28,7 +29,7 @@ class JobNotFinished(Exception):
 
 def result_url(job_id: str) -> str:
     """Where a succeeded job's result is read."""
-    return f"/api/v1/jobs/{job_id}/result"
+    return f"{API_PREFIX}/jobs/{job_id}/result"
 
 
 class JobRepository:

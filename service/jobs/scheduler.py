@@ -47,6 +47,7 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from typing import Any
 
+from api_schemas.errors import ErrorCode
 from api_schemas.jobs import TERMINAL_STATES, JobCost, JobInfo
 from service.db import Database, utcnow
 from service.errors import ServiceError
@@ -93,7 +94,7 @@ class QueueFull(ServiceError):
     """429: too many queued or running jobs (in total or for this caller)."""
 
     def __init__(self, message: str, retry_after_s: int) -> None:
-        super().__init__(429, "queue_full", message, "job",
+        super().__init__(ErrorCode.QUEUE_FULL, message, "job",
                          headers={"Retry-After": str(retry_after_s)})
         self.retry_after_s = retry_after_s
 

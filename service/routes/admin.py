@@ -22,6 +22,7 @@ from api_schemas.auth import (
     TokenOut,
     TokenSecret,
 )
+from api_schemas.errors import ErrorCode
 from service.deps import CallerDep, StateDep
 from service.errors import ServiceError
 from service.security.auth import security_of
@@ -86,6 +87,6 @@ def stream_ticket(body: StreamTicketRequest, state: StateDep, caller: CallerDep)
     try:
         ticket, ttl = security_of(state).tickets.issue(caller, body.robot_id)
     except TicketError as exc:
-        raise ServiceError(429, "limit_exceeded", exc.message, headers={"Retry-After": "5"}) \
+        raise ServiceError(ErrorCode.RATE_LIMITED, exc.message, headers={"Retry-After": "5"}) \
             from None
     return StreamTicket(ticket=ticket, robot_id=body.robot_id, expires_in_s=ttl)

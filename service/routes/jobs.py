@@ -16,6 +16,7 @@ from typing import Annotated
 from fastapi import APIRouter, Query, Response
 from fastapi.responses import StreamingResponse
 
+from api_schemas.errors import ErrorCode
 from api_schemas.jobs import JobInfo, JobList, JobResult
 from service.deps import AuthDep, CallerDep, StateDep, check_job_owner
 from service.errors import ServiceError, not_found
@@ -57,7 +58,7 @@ def get_result(job_id: str, state: StateDep, caller: CallerDep) -> StreamingResp
     try:
         _info, body = state.jobs.result_stream(job_id)
     except JobNotFinished as exc:
-        raise ServiceError(409, "not_finished", f"job is {exc.args[0]}", "job_id") from None
+        raise ServiceError(ErrorCode.NOT_FINISHED, f"job is {exc.args[0]}", "job_id") from None
     except JobNotFound:
         raise not_found(f"unknown job '{job_id}'", "job_id") from None
     return StreamingResponse(body, media_type="application/json")
@@ -73,7 +74,7 @@ def get_plot(job_id: str, state: StateDep, caller: CallerDep) -> Response:
     try:
         png = state.jobs.result_field(job_id, "plot_png_base64")
     except JobNotFinished as exc:
-        raise ServiceError(409, "not_finished", f"job is {exc.args[0]}", "job_id") from None
+        raise ServiceError(ErrorCode.NOT_FINISHED, f"job is {exc.args[0]}", "job_id") from None
     except JobNotFound:
         raise not_found(f"unknown job '{job_id}'", "job_id") from None
     if not png:

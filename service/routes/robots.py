@@ -7,6 +7,8 @@ from typing import Annotated, Any
 import numpy as np
 from fastapi import APIRouter, Header, Query, Request, Response, status
 
+from api_schemas.errors import ErrorCode
+from api_schemas.paths import API_PREFIX
 from api_schemas.robots import (
     Deleted,
     RobotCreateRequest,
@@ -75,7 +77,7 @@ def _if_match(value: str | None) -> int | None:
     try:
         return int(raw)
     except ValueError:
-        raise ServiceError(422, "invalid_input", "If-Match must be a version number ETag",
+        raise ServiceError(ErrorCode.INVALID_INPUT, "If-Match must be a version number ETag",
                            "If-Match") from None
 
 
@@ -90,7 +92,7 @@ def create_robot(body: RobotCreateRequest, request: Request, response: Response,
                  state: StateDep) -> RobotDetail:
     rec = state.registry.create(_definition(body), body.id, _provenance(request, "upload"))
     response.headers["ETag"] = f'"{rec.version}"'
-    response.headers["Location"] = f"/api/v1/robots/{rec.id}"
+    response.headers["Location"] = f"{API_PREFIX}/robots/{rec.id}"
     return detail(rec)
 
 

@@ -35,6 +35,7 @@ from fastapi import FastAPI
 from starlette.requests import HTTPConnection
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from api_schemas.errors import ErrorCode
 from api_schemas.paths import API_PREFIX
 from api_schemas.stream import CLOSE_REVOKED
 from service.errors import ServiceError, error_response
@@ -95,7 +96,7 @@ def _server_is_public(conn: HTTPConnection) -> bool:
 
 
 def _unauthorized(message: str = "a valid bearer token is required") -> ServiceError:
-    return ServiceError(401, "unauthorized", message, headers={"WWW-Authenticate": "Bearer"})
+    return ServiceError(ErrorCode.UNAUTHORIZED, message, headers={"WWW-Authenticate": "Bearer"})
 
 
 def supplied_token(conn: HTTPConnection, allow_query: bool = False) -> str | None:
@@ -149,7 +150,8 @@ def _without_tokens(conn: HTTPConnection, rule: Rule) -> Identity:
         return LOCAL
     if anonymous_allows("compute", rule):
         return ANONYMOUS
-    raise ServiceError(403, "forbidden", "no token configured: mutations are refused off loopback")
+    raise ServiceError(ErrorCode.FORBIDDEN,
+                       "no token configured: mutations are refused off loopback")
 
 
 def _decide(sec: Security, rule: Rule, identity: Identity) -> Identity:
@@ -161,7 +163,7 @@ def _decide(sec: Security, rule: Rule, identity: Identity) -> Identity:
     if grants(identity.scopes, rule.scope) or anonymous_allows(sec.anonymous, rule):
         return identity
     raise ServiceError(
-        403, "insufficient_scope",
+        ErrorCode.INSUFFICIENT_SCOPE,
         f"this route needs the '{rule.scope.value}' scope; token '{identity.name}' has "
         f"{identity.scope_names}",
         headers={"WWW-Authenticate": f'Bearer error="insufficient_scope", '
@@ -253,7 +255,7 @@ class AuthMiddleware:
             retry = sec.limits.acquire(caller, f"{method} {sub}")
             if retry is not None:
                 await error_response(
-                    429, "rate_limited", f"too many expensive requests for '{caller}' "
+                    429, ErrorCode.RATE_LIMITED, f"too many expensive requests for '{caller}' "
                     f"(limits: {sec.limits.rate_per_s:g}/s per route, "
                     f"{sec.limits.concurrency} at a time); retry in {retry:g} s",
                     headers={"Retry-After": str(int(retry))})(scope, receive, send)
@@ -428,8 +430,8 @@ async def _authorize_stream(ws: HTTPConnection, state: AppState, sec: Security,
     if rule.scope is not None and identity.kind not in ("local",) and \
             not grants(identity.scopes, rule.scope):
         raise _unauthorized() if identity.kind == "anonymous" else ServiceError(
-            403, "insufficient_scope", f"streams need the 'operate' scope; '{identity.name}' "
-                                       f"has {identity.scope_names}")
+            ErrorCode.INSUFFICIENT_SCOPE,
+            f"streams need the 'operate' scope; '{identity.name}' has {identity.scope_names}")
     ws.scope.setdefault("state", {})[IDENTITY_KEY] = identity
     return StreamAccess(identity, sec, robot_id, via)
 

@@ -22,6 +22,7 @@ import casadi as ca
 import numpy as np
 import numpy.typing as npt
 
+from models import argcheck
 from models.errors import InvalidInputError
 from models.kinematics import GeometricModel
 from models.robot import Robot
@@ -29,7 +30,7 @@ from models.robot import Robot
 Array = npt.NDArray[np.float64]
 Sym = Any  # casadi SX / MX expression
 
-MODELS: tuple[GeometricModel, ...] = ("I", "II")
+MODELS: tuple[GeometricModel, ...] = argcheck.GEOMETRIC_MODELS
 
 
 def check_model(model: str) -> GeometricModel:

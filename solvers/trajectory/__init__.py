@@ -27,7 +27,7 @@ Public API (stable; the service calls these):
     parse_gcode(text, *, start=None, rapid_feed=None) -> Path   (G0/G1 X Y Z F, G20/21, G90/91)
     Path building: Line, Arc (Arc.through(start, via, end)), line(...), waypoints(points,
         blend_radius=..., blend="clothoid" | "arc"), ClothoidBlend, Path(segments),
-        Path.reversed(), Path.then(other).
+        Path.reversed().
         Orientation along a segment: Line(..., slerp=True), Arc(..., end_orientation=φ1) /
         Arc.through(..., end_orientation=φ1) slerp the orientation uniformly in s;
         rotation(pose, end_orientation) is a pure rotation segment (s = rotation angle).

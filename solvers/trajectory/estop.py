@@ -50,6 +50,7 @@ import numpy as np
 import numpy.typing as npt
 from ruckig import ControlInterface, InputParameter, Synchronization
 
+from models import argcheck
 from models.dynamics import dynamic_wrench
 from models.errors import InvalidInputError, UnsupportedError
 from models.kinematics import (
@@ -346,8 +347,7 @@ def plan_emergency_stop(
         window = _positive(window, "window")
     elif window is not None:
         window = _positive(window, "window")
-    if model not in ("I", "II"):
-        raise InvalidInputError(f"unknown geometric model '{model}'", field="model")
+    argcheck.geometric_model(model)
 
     if brake_time is not None and not (math.isfinite(brake_time) and brake_time >= 0):
         raise InvalidInputError("must be finite and >= 0", field="brake_time")

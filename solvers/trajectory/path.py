@@ -434,12 +434,6 @@ class Path:
                                     seg.feed, seg.orientation))
         return Path(tuple(segs), name=f"{self.name}-reversed" if self.name else "")
 
-    def then(self, other: Path) -> Path:
-        """Concatenation (other must start where self ends)."""
-        if np.linalg.norm(other.start - self.end) > 1e-9:
-            raise InvalidInputError("paths do not connect", field="path")
-        return Path(self.segments + other.segments, name=self.name)
-
     def evaluate(self, s: npt.ArrayLike) -> tuple[Array, Array, Array, Array]:
         """X(s), X'(s), X''(s), X'''(s) at path positions s (N,) -> each (N, 6)."""
         ss = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, self.length)

@@ -8,12 +8,11 @@ All six coordinates finish together (``Synchronization.Time``).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import numpy.typing as npt
 from ruckig import ControlInterface, Synchronization
 
+from models import argcheck
 from models.errors import InvalidInputError
 from models.kinematics import check_planar_state, on_plane
 from models.robot import Robot
@@ -31,18 +30,7 @@ from solvers.trajectory.types import (
 
 def as_vector(value: npt.ArrayLike, name: str, size: int = 6) -> Array:
     """Finite float vector of the given size, else InvalidInputError(field=name)."""
-    if (type(value) is np.ndarray and value.dtype == np.float64 and value.shape == (size,)
-            and all(map(math.isfinite, value.tolist()))):
-        return value  # fast path (emergency-stop planning): already a valid float vector
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(f"not a numeric array: {exc}", field=name) from exc
-    if arr.shape != (size,):
-        raise InvalidInputError(f"expected shape ({size},), got {arr.shape}", field=name)
-    if not np.all(np.isfinite(arr)):
-        raise InvalidInputError("must be finite (no NaN or inf)", field=name)
-    return arr
+    return argcheck.vector(value, size, name)
 
 
 def as_state(state: MotionState | npt.ArrayLike, name: str = "current") -> MotionState:

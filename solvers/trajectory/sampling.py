@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from models import argcheck
 from models.drives import (
     friction_compensation,
     motor_positions,
@@ -80,9 +81,7 @@ def sample(
     """
     if not (np.isfinite(period) and period > 0):
         raise InvalidInputError("must be finite and > 0", field="period")
-    if model not in ("I", "II"):
-        raise InvalidInputError(f"unknown geometric model '{model}', expected 'I' or 'II'",
-                                field="model")
+    argcheck.geometric_model(model)
     if mass is not None and not (np.isfinite(mass) and 0 < mass <= 1e9):
         raise InvalidInputError("must be > 0 and ≤ 1e9 [kg]", field="mass")
     t = (sample_times(trajectory.duration, period) if times is None

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from models.errors import InvalidInputError
+from models import argcheck
 from models.kinematics import GeometricModel
 
 if TYPE_CHECKING:
@@ -147,12 +147,7 @@ class Limits:
 
 def check_limit(arr: Array, name: str, size: int | None = None) -> None:
     """Raise InvalidInputError unless arr is finite and > 0 (and of the given size)."""
-    if size is not None and arr.shape != (size,):
-        raise InvalidInputError(f"expected shape ({size},), got {arr.shape}", field=name)
-    if not np.all(np.isfinite(arr)):
-        raise InvalidInputError("must be finite (no NaN or inf)", field=name)
-    if np.any(arr <= 0):
-        raise InvalidInputError("must be > 0", field=name)
+    argcheck.positive(arr, name, size)
 
 
 @dataclass(frozen=True)

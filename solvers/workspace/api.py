@@ -16,6 +16,7 @@ from typing import Literal, overload
 import numpy as np
 import numpy.typing as npt
 
+from models import argcheck
 from models.errors import InvalidInputError, UnsupportedError
 from models.kinematics import GeometricModel, on_plane
 from models.robot import Robot
@@ -300,9 +301,7 @@ def compute_map(
     O(N), not O(K N); ``per_orientation_margin`` is None)."""
     t0 = time.perf_counter()
     spec = _spec_arg(points)
-    if model not in ("I", "II"):
-        raise InvalidInputError(f"unknown geometric model '{model}', expected 'I' or 'II'",
-                                field="model")
+    argcheck.geometric_model(model)
     if orientation_mode not in ("all", "any"):
         raise InvalidInputError("expected 'all' or 'any'", field="orientation_mode")
     if not (np.isfinite(tolerance) and tolerance >= 0):

@@ -28,6 +28,8 @@ ALLOWED = {
     # cycle)
     "cdpr_devtools": {"cdpr_devtools", "cdpr_client", "api_schemas"},
 }
+#: modules any layer may import: they import nothing of the project (checked below)
+LEAVES = {"api_schemas", "api_schemas.limits", "api_schemas.errors"}
 #: sub-package of service -> the sub-packages of service it may not import: the web plumbing
 #: (security, jobs, stream) knows nothing of the routes or the command line, and the security
 #: layer nothing of jobs or streams (only the app, the server and the CLI join them up)
@@ -161,7 +163,7 @@ def test_no_import_cycles() -> None:
 def test_layers_point_one_way() -> None:
     bad = sorted(
         f"{a} -> {b}" for a, bs in _graph().items() for b in bs
-        if b.split(".")[0] not in ALLOWED[a.split(".")[0]])
+        if b.split(".")[0] not in ALLOWED[a.split(".")[0]] and b not in LEAVES)
     assert bad == []
 
 
@@ -172,6 +174,11 @@ def test_service_sub_packages_point_one_way() -> None:
         if (a == pkg or a.startswith(pkg + ".")) and a not in APP_ASSEMBLIES
         and any(b == f or b.startswith(f + ".") for f in forbidden))
     assert bad == []
+
+
+def test_the_leaves_import_nothing_of_the_project() -> None:
+    graph = _graph()
+    assert {leaf: graph[leaf] for leaf in LEAVES} == {leaf: set() for leaf in LEAVES}
 
 
 def test_the_service_sub_packages_exist() -> None:

@@ -26,11 +26,10 @@ def robot(client: TestClient) -> str:
 
 
 def test_the_definition_bounds_are_the_wire_limits() -> None:
-    """The model layer cannot import the wire's limits module: its bounds are pinned equal."""
-    assert definition.MAX_COORDINATE == limits.MAX_POSITION
-    assert definition.MAX_MASS == limits.MAX_MASS
-    assert definition.MAX_INERTIA == limits.MAX_INERTIA
-    assert definition.MAX_NUMBER == limits.MAX_NUMBER
+    """The definition loader reads the wire's bounds module (api_schemas/limits.py)."""
+    assert definition.MAX_COORDINATE is limits.MAX_POSITION
+    assert definition.MAX_MASS is limits.MAX_MASS
+    assert definition.MAX_CABLES is limits.MAX_CABLES
 
 
 @pytest.mark.parametrize(("body", "field"), [
