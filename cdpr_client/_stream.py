@@ -276,7 +276,7 @@ class StreamCodec:
 
     def _encode(self, obj: dict[str, Any]) -> str | bytes:
         if self.encoding == "msgpack":
-            return msgpack.packb(obj, use_bin_type=True)  # type: ignore[no-any-return]
+            return msgpack.packb(obj, use_bin_type=True)
         return orjson.dumps(obj, default=_json_default, option=orjson.OPT_SERIALIZE_NUMPY).decode()
 
     def _decode(self, frame: str | bytes) -> dict[str, Any]:

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Install (first run), then lint (ruff), type-check (mypy strict) and run the test suite; fails
-# if any step fails. Benchmarks are apart: `bash scripts/bench.sh`.
+# Install (first run), then lint and format check (ruff), type-check (mypy strict) and run the
+# test suite (printing its coverage); fails if any step fails. Benchmarks are apart:
+# `bash scripts/bench.sh`.
 #
 #   bash scripts/test.sh [--portable] [--loaded] [--quick] [--all] [pytest args...]
 #
@@ -76,6 +77,7 @@ pytest_run() {
 if [ "$quick" = 0 ]; then
     echo "== ruff" >&2
     .venv/bin/ruff check . || failed+=(ruff)
+    .venv/bin/ruff format --check . || failed+=(ruff-format)
     echo "== mypy (strict)" >&2
     .venv/bin/mypy || failed+=(mypy)
 fi
@@ -83,10 +85,19 @@ if [ $# -gt 0 ]; then
     echo "== pytest $*" >&2
     pytest_run "$@" || failed+=(pytest)
 else
-    echo "== pytest: the suite but its long tier" >&2
+    echo "== pytest: the suite but its long tier (with coverage)" >&2
     tier_start=$SECONDS
-    pytest_run -m "not slow" || failed+=(pytest)
+    rm -f .coverage .coverage.*
+    pytest_run -m "not slow" --cov --cov-report= || failed+=(pytest)
     main_s=$((SECONDS - tier_start))
+    if [ -f .coverage ]; then
+        # the figure is of the test processes: the servers that tests start as subprocesses
+        # (uvicorn, job workers, the stream plane) are not traced, so it is a lower bound
+        echo "== coverage of the main tier: $(.venv/bin/coverage report --format=total)% of" \
+            "the package lines; the ten least covered modules:" >&2
+        report=$(.venv/bin/coverage report --sort=cover --skip-covered)
+        echo "$report" | head -n 12 >&2
+    fi
     if [ "$quick" = 0 ] && [ "$portable" = 0 ]; then
         echo "== pytest: portable tier ($(portable_env | tr '\n' ' '))" >&2
         # shellcheck disable=SC2046
