@@ -15,20 +15,15 @@ printed for the analytic centre.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "solvers" / "tension"))
-
-from tension_helpers import extended_robot  # noqa: E402
-
 from models.presets import preset  # noqa: E402
 from models.robot import Robot  # noqa: E402
 from solvers.tension import DistributionContext, distribute, warmup  # noqa: E402
+from tests.solvers.tension.tension_helpers import extended_robot  # noqa: E402
 
 WATER = np.array([0.0, 5.0, 0.0, 0.0, 0.0, 0.0])
 METHODS: list[tuple[str, dict[str, Any]]] = [

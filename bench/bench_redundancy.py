@@ -21,15 +21,13 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "solvers" / "tension"))
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-
-from tension_helpers import extended_robot, redundancy_robots  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the tests package
 
 from models.errors import UnsupportedError  # noqa: E402
 from models.presets import preset  # noqa: E402
 from models.robot import Robot  # noqa: E402
 from solvers.tension import DistributionContext, distribute, warmup  # noqa: E402
+from tests.solvers.tension.tension_helpers import extended_robot, redundancy_robots  # noqa: E402
 
 METHODS = ("barycenter", "sotda_corners", "intermediate", "sotda_exact")
 WATER = [0.0, 5.0, 0.0, 0.0, 0.0, 0.0]

@@ -3,13 +3,10 @@
 from __future__ import annotations
 
 import os
-import sys
-from pathlib import Path
 
 import matplotlib
 from hypothesis import HealthCheck, settings
 
-sys.path.insert(0, str(Path(__file__).parent))  # robots_testlib and friends
 os.environ.setdefault("MPLBACKEND", "Agg")
 # in-process apps are created by the dozen here: do not freeze each one's objects out of the GC
 os.environ.setdefault("CDPR_GC_FREEZE", "false")

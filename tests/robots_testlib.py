@@ -1,5 +1,4 @@
-"""Robot definitions the tests share (importable from every test package: tests/conftest.py
-puts this folder on sys.path)."""
+"""Robot definitions the tests share (``from tests.robots_testlib import ...``)."""
 
 from __future__ import annotations
 

@@ -21,10 +21,10 @@ import urllib.request
 from pathlib import Path
 
 import pytest
-from testlib import wait_until
 
 from cdpr_devtools import LiveServer
 from cdpr_devtools.live_server import free_port
+from tests.testlib import wait_until
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"

@@ -1,4 +1,4 @@
-"""Helpers every test package shares (tests/conftest.py puts this folder on sys.path).
+"""Helpers every test package shares (import them as ``tests.testlib``).
 
 Waiting in tests is a hang detector, never a timing check: the limits are generous so a loaded
 CI machine passes, and only a server that never gets there fails."""

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-from models_testlib import ROBOTS, robot_by_name
 
 from models.errors import InvalidInputError
 from models.fastpath import WrenchKernel, kernel, wrench_and_lengths
 from models.kinematics import cable_geometry, wrench_from_geometry
 from models.presets import preset
+from tests.models.models_testlib import ROBOTS, robot_by_name
 
 offsets = st.tuples(
     *[st.floats(-0.4, 0.4) for _ in range(3)], *[st.floats(-0.3, 0.3) for _ in range(3)]

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from models_testlib import ROBOTS, robot_by_name
 
 from models.errors import InvalidInputError
 from models.forward_kinematics import FkStatus, forward_kinematics, twist_between
 from models.kinematics import cable_lengths
 from models.presets import preset
 from models.rotation import perturb_pose
+from tests.models.models_testlib import ROBOTS, robot_by_name
 
 
 @pytest.mark.parametrize("model", ["I", "II"])

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
-from models_testlib import ROBOTS, fd_twist, lengths_of, robot_by_name, rowc_with_pulleys
 
 from models.errors import InvalidInputError
 from models.kinematics import (
@@ -18,6 +17,13 @@ from models.kinematics import (
 )
 from models.presets import preset
 from models.robot import _frozen
+from tests.models.models_testlib import (
+    ROBOTS,
+    fd_twist,
+    lengths_of,
+    robot_by_name,
+    rowc_with_pulleys,
+)
 
 ROWC_REFERENCE_POSE = np.array([1.5, 0.35, 0.59, 0.0, 0.0, 0.0])  # Tab. 4.6
 

@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from robots_testlib import planar5_definition, planar_definition, planar_wrench_matrix
 
 from models.definition import robot_from_dict, robot_to_dict
 from models.dynamics import dynamic_wrench
@@ -22,6 +21,7 @@ from models.kinematics import cable_lengths, cable_rates, jacobian, wrench_matri
 from models.presets import preset, preset_path
 from models.statics import controlled_wrench, gravity_wrench
 from models.stiffness import stability_eigenvalue, stiffness_matrix
+from tests.robots_testlib import planar5_definition, planar_definition, planar_wrench_matrix
 
 RNG = np.random.default_rng(17)
 

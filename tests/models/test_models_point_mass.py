@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from robots_testlib import point_mass_definition
 
 from models.definition import robot_from_dict
 from models.drives import feedforward_torque
@@ -14,6 +13,7 @@ from models.errors import UnsupportedError
 from models.fastpath import wrench_and_lengths
 from models.forward_kinematics import forward_kinematics
 from models.kinematics import cable_lengths, wrench_matrix
+from tests.robots_testlib import point_mass_definition
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from models_testlib import balanced_tensions, fd_twist, robot_by_name
 
 from models.dynamics import gravity_stiffness
 from models.elastostatics import (
@@ -22,6 +21,7 @@ from models.robot import GRAVITY, Platform, _frozen
 from models.rotation import euler_xyz_to_matrix
 from models.statics import gravity_wrench, wrench_to_balance
 from models.stiffness import cable_stiffness, stiffness_matrix
+from tests.models.models_testlib import balanced_tensions, fd_twist, robot_by_name
 
 CASES = [("romp", "I"), ("romp", "II"), ("rowc", "I"), ("rowc-pulleys", "II"), ("romp-dead", "II")]
 

@@ -11,11 +11,11 @@ from pathlib import Path
 import pytest
 from fastapi.testclient import TestClient
 from pydantic import SecretStr
-from testlib import stream_refused
 
 from service.app import create_app
 from service.security.scopes import Scope, grants, route_rule
 from service.settings import Settings
+from tests.testlib import stream_refused
 
 ADMIN = "scopes-admin-token-77"
 OPENAPI = create_app(Settings(db_path=Path("/nonexistent/never-opened.sqlite3"))).openapi()

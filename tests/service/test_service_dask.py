@@ -15,13 +15,13 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 from pydantic import SecretStr
-from testlib import wait_until
 
 from api_schemas.workspace import OrientationWorkspaceRequest, WorkspaceRequest
 from models.presets import preset
 from service.app import create_app
 from service.jobs.functions import orientation_result, workspace_result
 from service.settings import Settings
+from tests.testlib import wait_until
 
 distributed = pytest.importorskip("distributed")
 AUTH = {"Authorization": "Bearer t"}

@@ -6,7 +6,8 @@ import time
 
 import pytest
 from fastapi.testclient import TestClient
-from testlib import wait_until
+
+from tests.testlib import wait_until
 
 
 def _wait(client: TestClient, job_id: str, timeout: float = 60.0) -> dict:

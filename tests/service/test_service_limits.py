@@ -19,13 +19,13 @@ import httpx
 import pytest
 import yaml
 from fastapi.testclient import TestClient
-from testlib import wait_until
 
 from cdpr_devtools import LiveServer
 from service.app import create_app
 from service.jobs.retention import FinishedJob, RetentionPolicy, expired
 from service.jobs.store import decode_result, encode_result, iter_result_json, result_field
 from tests.service.conftest import TOKEN, make_settings
+from tests.testlib import wait_until
 
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
 SMALL = {"region": {"kind": "grid", "shape": [6, 6, 6]}, "include_points": True}

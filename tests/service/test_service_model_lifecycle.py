@@ -18,7 +18,6 @@ from typing import Any
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
-from testlib import wait_until
 
 from models.kinematics import cable_lengths
 from models.payload import payload, with_payload
@@ -26,6 +25,7 @@ from models.presets import preset
 from solvers.estimation.calibration import DEFAULT_FIXED, parse_fixed
 from solvers.estimation.calibration_sim import simulate_calibration_data
 from solvers.tension import distribute
+from tests.testlib import wait_until
 
 from .conftest import TOKEN
 

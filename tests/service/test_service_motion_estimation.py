@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 from fastapi.testclient import TestClient
-from testlib import wait_until
+
+from tests.testlib import wait_until
 
 P = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
 LIM = {"max_velocity": 0.1, "max_acceleration": 0.2, "max_jerk": 1.0}

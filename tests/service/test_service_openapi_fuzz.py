@@ -27,13 +27,13 @@ from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, given, seed, settings
 from hypothesis.errors import FlakyStrategyDefinition
 from pydantic import SecretStr
-from robots_testlib import point_mass_definition as skycam_definition
 from schemathesis.checks import not_a_server_error
 from schemathesis.specs.openapi.checks import response_schema_conformance
-from testlib import wait_until
 
 from service.app import create_app
 from service.settings import Settings
+from tests.robots_testlib import point_mass_definition as skycam_definition
+from tests.testlib import wait_until
 
 TOKEN = "fuzz-token-0123456789abcdef"
 EXAMPLES = int(os.environ.get("CDPR_FUZZ_EXAMPLES", "6"))

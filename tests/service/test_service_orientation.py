@@ -7,10 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
-from testlib import wait_until
 
 from service.convert import jsonable
 from service.jobs.store import ENCODING, decode_result, encode_result
+from tests.testlib import wait_until
 
 ROUTE = "/api/v1/robots/romp/workspace/orientation/jobs"
 SLICE = {"kind": "slice", "axis": "z", "value": 1.5175, "shape": [12, 10]}

@@ -14,10 +14,10 @@ from typing import Any
 import pytest
 from fastapi.testclient import TestClient
 from pydantic import SecretStr
-from testlib import wait_until
 
 from service.app import create_app
 from service.settings import Settings
+from tests.testlib import wait_until
 
 ADMIN = "ownership-admin-secret-42"
 POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]

@@ -13,10 +13,10 @@ from pathlib import Path
 
 import httpx
 import pytest
-from testlib import wait_until
 
 from cdpr_devtools import LiveServer
 from service.db import MIGRATIONS, Database
+from tests.testlib import wait_until
 
 TOKEN = "persist-token"
 H = {"Authorization": f"Bearer {TOKEN}"}

@@ -11,10 +11,10 @@ import pytest
 from fastapi.testclient import TestClient
 from prometheus_client import CollectorRegistry, Histogram, generate_latest
 from starlette.websockets import WebSocketDisconnect
-from testlib import wait_until
 
 from service.app import create_app
 from tests.service.conftest import ROWC_POSE, TOKEN, make_settings
+from tests.testlib import wait_until
 
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
 ECHO = "/api/v1/robots/rowc/stream-echo"

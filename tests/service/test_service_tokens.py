@@ -13,12 +13,12 @@ import pytest
 from fastapi.testclient import TestClient
 from pydantic import SecretStr
 from starlette.websockets import WebSocketDisconnect
-from testlib import stream_refused
 
 from service.app import create_app
 from service.cli.main import main as cli_main
 from service.security.tokens import TokenStore, hash_secret
 from service.settings import Settings
+from tests.testlib import stream_refused
 
 ADMIN = "tokens-admin-secret-42"
 POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from robots_testlib import point_mass_definition
 
 from models.errors import InvalidInputError
 from solvers.estimation.calibration_sim import THESIS_POSITIONS, thesis_robot
@@ -17,6 +16,7 @@ from solvers.estimation.experiment_design import (
     pose_blocks,
     reduced_information,
 )
+from tests.robots_testlib import point_mass_definition
 
 ROBOT = thesis_robot()
 

@@ -39,9 +39,8 @@ def redundancy_robots() -> dict[str, Robot]:
     """User robots for the polytope methods, each feasible at its home pose:
     rigid platforms with 7, 9, 10 cables (redundancy 1, 3, 4; ROWC-based) and 3-DoF point
     masses with 4 and 6 cables (redundancy 1, 3)."""
-    from robots_testlib import FRAME_CORNERS, point_mass_definition
-
     from models.definition import robot_from_dict
+    from tests.robots_testlib import FRAME_CORNERS, point_mass_definition
 
     rowc = preset("rowc")
     return {

@@ -8,7 +8,6 @@ import math
 import numpy as np
 import numpy.typing as npt
 import pytest
-from tension_helpers import extended_robot, random_robot
 
 from models.errors import InvalidInputError
 from models.kinematics import wrench_matrix
@@ -18,6 +17,7 @@ from models.stiffness import stability_eigenvalue, stiffness_matrix
 from solvers.tension import distribute
 from solvers.tension.literature import MAX_NEWTON, distribute_literature
 from solvers.tension.result import Method, Status
+from tests.solvers.tension.tension_helpers import extended_robot, random_robot
 
 Array = npt.NDArray[np.float64]
 

@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tension_helpers import extended_robot, random_robot
 
 from models.errors import InvalidInputError, UnsupportedError
 from models.kinematics import wrench_matrix
 from solvers.tension import Distribution, DistributionContext, Method, Status, distribute
 from solvers.tension.reference import lp_margin, qp_reference
 from solvers.tension.verdict import VERDICT_BAND
+from tests.solvers.tension.tension_helpers import extended_robot, random_robot
 
 WATER = [0.0, 30.0, 0.0, 0.0, 0.0, 0.0]
 ALL = list(Method)

@@ -26,9 +26,6 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from robots_testlib import FRAME_CORNERS, point_mass_definition
-from tension_helpers import extended_robot
-from testlib import call_with_watchdog
 
 from models.definition import robot_from_dict
 from models.errors import InvalidInputError, UnsupportedError
@@ -45,6 +42,9 @@ from solvers.tension import (
     warmup,
 )
 from solvers.tension.stream_solver import StreamSolver
+from tests.robots_testlib import FRAME_CORNERS, point_mass_definition
+from tests.solvers.tension.tension_helpers import extended_robot
+from tests.testlib import call_with_watchdog
 
 HANG_LIMIT = 10.0  # [s] per call; generous: a hang detector on a loaded machine
 KERNEL = (Method.BARYCENTER, Method.SOTDA_CORNERS, Method.INTERMEDIATE)

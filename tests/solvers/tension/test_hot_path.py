@@ -8,12 +8,12 @@ from typing import Any
 
 import numpy as np
 import pytest
-from kernel_golden import exact, snapshot
 
 from models.errors import CdprError
 from models.presets import preset
 from solvers.tension import DistributionContext, Method, distribute, warmup
 from solvers.tension.stream_solver import StreamResult, StreamSolver
+from tests.solvers.tension.kernel_golden import exact, snapshot
 
 DIRECTION = (0.3, 1.0, 0.0, 0.0, 0.0, 0.2)
 

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from tension_helpers import random_robot
 
 from models.robot import Platform
 from models.stiffness import stiffness_matrix
@@ -28,6 +27,7 @@ from solvers.tension.kernel_records import (
     output_layout,
     robot_layout,
 )
+from tests.solvers.tension.tension_helpers import random_robot
 
 # rerun under a generic compile target by the test command (scripts/test.sh)
 pytestmark = pytest.mark.portable

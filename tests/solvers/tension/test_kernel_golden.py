@@ -16,7 +16,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from kernel_golden import (
+
+from solvers.tension import warmup
+from tests.solvers.tension.kernel_golden import (
     batch_cases,
     compare,
     distribute_cases,
@@ -25,8 +27,6 @@ from kernel_golden import (
     snapshot,
     stream_cases,
 )
-
-from solvers.tension import warmup
 
 # rerun under a generic compile target by the test command (scripts/test.sh)
 pytestmark = pytest.mark.portable

@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 from scipy.optimize import linprog
 from scipy.spatial import Delaunay
-from tension_helpers import redundancy_robots
 
 from models.kinematics import wrench_matrix
 from models.robot import Robot
@@ -25,6 +24,7 @@ from solvers.tension import DistributionContext, Method, Status, distribute, dis
 from solvers.tension.polygon import particular_and_basis, polygon_from_parametrisation
 from solvers.tension.polytope import Polytope, polytope_from_parametrisation
 from solvers.tension.stiffness_affine import affine_stiffness_general, probe_in_rows
+from tests.solvers.tension.tension_helpers import redundancy_robots
 
 ROBOTS = redundancy_robots()
 DIRECTION = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)

@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tension_helpers import redundancy_robots
 
 from models.errors import InvalidInputError, UnsupportedError
 from models.kinematics import wrench_matrix
@@ -23,6 +22,7 @@ from solvers.tension import Method, Status, distribute
 from solvers.tension.problem import StiffnessModel, solve_problem
 from solvers.tension.reference import lp_margin
 from solvers.tension.verdict import VERDICT_BAND
+from tests.solvers.tension.tension_helpers import redundancy_robots
 
 WATER = [0.0, 30.0, 0.0, 0.0, 0.0, 0.0]
 PROBE = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0])

@@ -13,8 +13,6 @@ from typing import Any
 import cvxpy as cp
 import numpy as np
 import pytest
-from robots_testlib import point_mass_definition
-from testlib import call_with_watchdog
 
 from models.definition import robot_from_dict
 from models.errors import InvalidInputError, UnsupportedError
@@ -37,6 +35,8 @@ from solvers.tension.verdict import (
     verdict_code,
     verdict_codes,
 )
+from tests.robots_testlib import point_mass_definition
+from tests.testlib import call_with_watchdog
 
 WATER = [0.0, 30.0, 0.0, 0.0, 0.0, 0.0]
 ALL = list(Method)

@@ -117,7 +117,7 @@ def test_large_penalty_tracks_the_analytic_centre(rowc: Robot) -> None:
 
 
 def test_three_dof_and_redundancy_four() -> None:
-    from tension_helpers import extended_robot
+    from tests.solvers.tension.tension_helpers import extended_robot
 
     for robot in (preset("planar4"), preset("camera4"),
                   extended_robot(preset("rowc"), 10, 0, "ext10")):

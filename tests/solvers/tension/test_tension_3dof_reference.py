@@ -11,13 +11,13 @@ import itertools
 import cvxpy as cp
 import numpy as np
 import pytest
-from robots_testlib import planar5_definition, planar_definition, planar_wrench_matrix
 
 from models.definition import robot_from_dict
 from models.errors import InvalidInputError
 from models.presets import preset
 from models.stiffness import stiffness_matrix
 from solvers.tension import DistributionContext, distribute, distribute_batch
+from tests.robots_testlib import planar5_definition, planar_definition, planar_wrench_matrix
 
 ATOL = 1e-6  # [N] against the reference solvers
 

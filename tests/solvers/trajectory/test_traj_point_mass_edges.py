@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from robots_testlib import point_mass_definition
 
 from models.definition import robot_from_dict
 from models.errors import InvalidInputError, UnsupportedError
@@ -22,6 +21,7 @@ from solvers.trajectory import (
     plan_point_to_point,
     sample,
 )
+from tests.robots_testlib import point_mass_definition
 
 
 @pytest.fixture(scope="module", params=[4, 5], ids=["4-cables", "5-cables"])

@@ -7,11 +7,11 @@ from __future__ import annotations
 import cvxpy as cp
 import numpy as np
 import pytest
-from robots_testlib import planar_wrench_matrix
 
 from models.errors import InvalidInputError
 from models.presets import preset
 from solvers.workspace import compute_map, grid_points, slice_points
+from tests.robots_testlib import planar_wrench_matrix
 
 
 def lp_margin(W: np.ndarray, bs: list[np.ndarray], lo, hi) -> float:

@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from workspace_testlib import random_robot, reference_margins
 
 from models.kinematics import wrench_matrix
 from models.presets import preset
 from models.statics import gravity_wrench
 from solvers.workspace import compute_map, grid_points
 from solvers.workspace.feasibility import lp_margin, pose_margins, wrench_margins
+from tests.solvers.workspace.workspace_testlib import random_robot, reference_margins
 
 BAND = 1e-3  # [N] points this close to the boundary may differ in the boolean map
 

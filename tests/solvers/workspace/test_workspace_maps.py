@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from workspace_testlib import random_robot
 
 from models.errors import InvalidInputError
 from models.presets import preset
@@ -20,6 +19,7 @@ from solvers.workspace import (
     point_list,
     slice_points,
 )
+from tests.solvers.workspace.workspace_testlib import random_robot
 
 ROMP_GRID = (30, 30, 15)
 
