@@ -82,6 +82,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             plane = StreamPlane(settings)
             tuning.stream_port = await asyncio.to_thread(plane.start)
             state.stream_plane = plane
+        if settings.opcua_port is not None:  # its own thread and loop (service/opcua)
+            from service.opcua import OpcUaPlane
+
+            state.opcua = OpcUaPlane(state)
+            await asyncio.to_thread(state.opcua.start)
         if settings.gc_freeze:
             tuning.gc_frozen = freeze_gc()
         log.info("host tuning", extra=tuning.as_dict())
@@ -97,6 +102,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             yield
         finally:
             state.ready = False
+            if state.opcua is not None:
+                await asyncio.to_thread(state.opcua.stop)
             if plane is not None:
                 await asyncio.to_thread(plane.stop)
             jobs.shutdown()

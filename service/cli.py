@@ -1,7 +1,7 @@
 """``cdpr`` command line: run the service, or talk to one.
 
     cdpr serve [--host 127.0.0.1] [--port 8000] [--db ./var/cdpr.sqlite3] [--stream-port P]
-               [--realtime]
+               [--realtime] [--opcua [PORT]]
     cdpr robots [list | show ID | create FILE [--id ID] | update ID FILE [--expected-version N]
                  | delete ID]
     cdpr polygon ROBOT [--pose x y z φx φy φz] [--wrench ...] [--nu 0.5] [--t-min N..] [--t-max N..]
@@ -152,6 +152,8 @@ def cmd_serve(args: argparse.Namespace) -> int:
         overrides["db_path"] = Path(args.db)
     if args.stream_port is not None:
         overrides["stream_port"] = args.stream_port
+    if args.opcua is not None:
+        overrides["opcua_port"] = args.opcua
     if args.realtime:  # the profile fills what neither a flag nor a CDPR_* variable set
         from service.realtime import realtime_profile
 
@@ -355,6 +357,7 @@ STREAM_METHOD_CHOICES = ("pseudo_inverse", "closed_form", "closed_form_improved"
                          "sotda_corners", "intermediate")
 DEFAULT_URL = "http://127.0.0.1:8000"
 DEFAULT_DB = "./var/cdpr.sqlite3"
+OPCUA_PORT = 4840  # the IANA port of opc.tcp
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -382,6 +385,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--realtime", action="store_true",
                    help="real-time profile for a 500 Hz loop: stream plane on port+1 and its "
                         "own CPU, SCHED_FIFO, no deep CPU idle (docs/service.md, Host tuning)")
+    s.add_argument("--opcua", type=int, nargs="?", const=OPCUA_PORT, default=None, metavar="PORT",
+                   help=f"also serve OPC UA (opc.tcp) on PORT, default {OPCUA_PORT} "
+                        "(CDPR_OPCUA_PORT; docs/opcua.md)")
     s.set_defaults(fn=cmd_serve)
 
     r = sub.add_parser("robots", help="robot registry")

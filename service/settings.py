@@ -140,6 +140,26 @@ class Settings(BaseSettings):
                                    "/api/v1/robots/{id}/stream-echo (same open checks and reader "
                                    "loop as the stream; bench/bench_service.py's reference)")
 
+    opcua_port: int | None = Field(
+        default=None, ge=0, le=65535,
+        description="serve OPC UA (opc.tcp) on this port beside REST and the stream, on the "
+                    "same host, from its own thread and event loop (docs/opcua.md; 0: any free "
+                    "port)")
+    opcua_security: Literal["none", "sign", "sign_and_encrypt"] = Field(
+        default="none",
+        description="weakest OPC UA message security offered: 'none' also offers the None "
+                    "policy (refused unless host is loopback), 'sign' Basic256Sha256 and "
+                    "Aes128_Sha256_RsaOaep with Sign and SignAndEncrypt, 'sign_and_encrypt' "
+                    "those with SignAndEncrypt only")
+    opcua_cert_dir: Path | None = Field(
+        default=None,
+        description="OPC UA server certificate and key (server_cert.der, server_key.pem; "
+                    "created on first start when missing, replaceable) and the trusted client "
+                    "certificates (trusted/*.der); default: opcua/ beside the database")
+    opcua_refresh_s: float = Field(
+        default=1.0, gt=0, le=60,
+        description="period of the OPC UA address space refresh: robots added or removed and "
+                    "active models changed appear within it [s]")
     anonymous: Literal["compute", "read", "none"] = Field(
         default="compute",
         description="what callers without a token may do once a token exists (service/scopes.py):"

@@ -34,6 +34,7 @@ class AppState:
     contexts: ContextPool = field(default_factory=ContextPool)
     sessions: dict[str, Any] = field(default_factory=dict)  # live estimators by session id
     stream_plane: StreamPlane | None = None  # the child serving CDPR_STREAM_PORT, if set
+    opcua: Any = None  # service.opcua.OpcUaPlane when CDPR_OPCUA_PORT is set
     sessions_lock: threading.Lock = field(default_factory=threading.Lock)
     security: Any = None  # service.auth.Security (tokens, tickets, audit, limits), on first use
     #: payload versions and the active model of every robot (service/model_state.py)

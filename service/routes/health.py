@@ -42,6 +42,8 @@ def ready(state: StateDep, response: Response) -> Health:
         if state.stream_plane is not None:
             detail["stream_plane_pid"] = str(state.stream_plane.pid)
             detail["stream_plane_restarts"] = str(state.stream_plane.restarts)
+    if state.opcua is not None and state.opcua.url:  # the OPC UA endpoint (service/opcua)
+        detail["opcua_url"] = state.opcua.url
     if not state.ready or schema == "unavailable" or plane_down or cluster:
         response.status_code = 503
         return Health(status="not_ready", version=service.__version__, detail=detail)

@@ -1,0 +1,332 @@
+"""The OPC UA endpoint with a real asyncua client over TCP on 127.0.0.1 (an ephemeral port):
+browse, read, Distribute (feasible, infeasible, bad input), SetPayload and its scope, the
+sessions' credentials, the audit trail, and a failing call that leaves the server serving."""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import Awaitable, Callable, Iterator
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+import pytest
+from asyncua import Client, ua
+from asyncua.ua.uaerrors import UaStatusCodeError
+from fastapi.testclient import TestClient
+
+from service.app import create_app
+from service.opcua.nodes import NAMESPACE_URI, unit_id
+from solvers.tension.result import Status
+from tests.service.conftest import ROWC_POSE, TOKEN, make_settings
+from tests.testlib import wait_until
+
+T = TypeVar("T")
+HOME: list[float] = []  # an empty array: the robot's home pose
+NONE: list[float] = []
+
+
+@pytest.fixture(scope="module")
+def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
+    """The service with OPC UA on (any free port), a configured token, anonymous refused."""
+    tmp = tmp_path_factory.mktemp("opcua")
+    settings = make_settings(tmp, opcua_port=0, anonymous="none", opcua_refresh_s=0.2)
+    with TestClient(create_app(settings)) as tc:
+        yield tc
+
+
+@pytest.fixture(scope="module")
+def url(app: TestClient) -> str:
+    value = app.get("/api/v1/ready", headers=H).json()["detail"]["opcua_url"]
+    assert value.startswith("opc.tcp://127.0.0.1:")
+    return str(value)
+
+
+@pytest.fixture(scope="module")
+def operator(app: TestClient) -> tuple[str, str]:
+    """(user name, token) of a named token with the operate scope only."""
+    r = app.post("/api/v1/tokens", json={"name": "plc-operate", "scopes": ["operate"]},
+                 headers=H)
+    assert r.status_code == 201, r.text
+    return "plc-operate", r.json()["token"]
+
+
+ADMIN = ("cdpr-token", TOKEN)
+H = {"Authorization": f"Bearer {TOKEN}"}  # REST (anonymous callers are refused here)
+
+
+def session(url: str, user: tuple[str, str] | None,
+            fn: Callable[[Client, int], Awaitable[T]]) -> T:
+    """Run ``fn(client, namespace index)`` in one OPC UA session as ``user``."""
+    async def main() -> T:
+        client = Client(url, timeout=30)
+        if user is not None:
+            client.set_user(user[0])
+            client.set_password(user[1])
+        async with client:
+            ns = await client.get_namespace_index(NAMESPACE_URI)
+            return await fn(client, ns)
+
+    return asyncio.run(main())
+
+
+def variant(values: list[float]) -> ua.Variant:
+    return ua.Variant(values, ua.VariantType.Double, is_array=True)
+
+
+def distribute_args(pose: list[float], wrench: list[float], method: str = "",
+                    nu: float = 0.0) -> list[ua.Variant]:
+    return [variant(pose), variant(wrench), ua.Variant(method, ua.VariantType.String),
+            ua.Variant(nu, ua.VariantType.Double)]
+
+
+async def call_raw(c: Client, ns: int, robot: str, method: str,
+                   args: list[ua.Variant]) -> ua.CallMethodResult:
+    """The full CallMethodResult (status, per-argument results and diagnostics)."""
+    req = ua.CallMethodRequest(ObjectId=ua.NodeId(f"Robots/{robot}", ns),
+                               MethodId=ua.NodeId(f"Robots/{robot}/{method}", ns),
+                               InputArguments=args)
+    results = await c.uaclient.call([req])
+    return results[0]
+
+
+async def enum_strings(c: Client, ns: int, name: str) -> list[str]:
+    node = c.get_node(ua.NodeId(f"Types/{name}/EnumStrings", ns))
+    return [t.Text for t in await node.read_value()]
+
+
+# -- browse and read ------------------------------------------------------------------------------
+def test_browse_robots_and_read_the_active_model(app: TestClient, url: str,
+                                                 operator: tuple[str, str]) -> None:
+    rest = app.get("/api/v1/robots/rowc", headers=H).json()["definition"]
+    model = app.get("/api/v1/robots/rowc/model", headers=H).json()
+
+    async def browse(c: Client, ns: int) -> dict[str, Any]:
+        root = await c.nodes.objects.get_child([f"{ns}:CDPR"])
+        robots = await root.get_child([f"{ns}:Robots"])
+        names = [(await n.read_browse_name()).Name for n in await robots.get_children()]
+        rowc = await robots.get_child([f"{ns}:rowc"])
+        members = [(await n.read_browse_name()).Name for n in await rowc.get_children()]
+        am = await rowc.get_child([f"{ns}:ActiveModel"])
+        values = {(await n.read_browse_name()).Name: await n.read_value()
+                  for n in await am.get_children()}
+        tmin = await am.get_child([f"{ns}:TMin"])
+        eu = await (await tmin.get_child(["0:EngineeringUnits"])).read_value()
+        mass_eu = await (await (await am.get_child([f"{ns}:Mass"])).get_child(
+            ["0:EngineeringUnits"])).read_value()
+        typedef = await tmin.read_type_definition()
+        return {"names": names, "members": members, "values": values, "eu": eu,
+                "mass_eu": mass_eu, "typedef": typedef}
+
+    got = session(url, operator, browse)
+    assert {"rowc", "romp", "camera4", "planar4"} <= set(got["names"])
+    assert {"ActiveModel", "Distribute", "SetPayload"} <= set(got["members"])
+    v = got["values"]
+    cables = rest["cables"]
+    assert v["Cables"] == len(cables)
+    limits = rest["tension_limits"]  # the definition's: one value for every cable, or a list
+    for name, key in (("TMin", "min"), ("TMax", "max")):
+        want = limits[key] if isinstance(limits[key], list) else [limits[key]] * len(cables)
+        assert v[name] == pytest.approx(want)
+    assert v["ModelTag"] == model["tag"]
+    assert v["Mass"] == pytest.approx(model["total_mass"])
+    assert v["GeometricModel"] == model["geometric_model"]
+    assert v["Redundancy"] == len(cables) - 6
+    # IEC 62541-8 units: the UNECE codes' published UnitIds (newton NEW, kilogram KGM)
+    assert got["eu"].UnitId == 5129559 == unit_id("NEW")
+    assert got["eu"].DisplayName.Text == "N"
+    assert got["mass_eu"].UnitId == 4933453 == unit_id("KGM")
+    assert got["typedef"] == ua.NodeId(ua.ObjectIds.AnalogItemType)
+
+
+def test_status_enumeration_is_a_datatype_with_every_status(url: str,
+                                                            operator: tuple[str, str]) -> None:
+    async def read(c: Client, ns: int) -> tuple[list[str], list[str]]:
+        return await enum_strings(c, ns, "TensionStatus"), await enum_strings(c, ns,
+                                                                              "SafetyAction")
+
+    statuses, actions = session(url, operator, read)
+    assert statuses == [s.value for s in Status]
+    assert actions == ["none", "emergency_stop"]
+
+
+# -- Distribute -----------------------------------------------------------------------------------
+def test_distribute_equals_rest_and_balances_the_wrench(app: TestClient, url: str,
+                                                        operator: tuple[str, str]) -> None:
+    wrench = [0.0, 30.0, 0.0, 0.0, 0.0, 0.0]
+    rest = app.post("/api/v1/robots/rowc/distribute", json={
+        "pose": ROWC_POSE, "external_wrench": wrench, "method": "closed_form"}, headers=H).json()
+
+    async def call(c: Client, ns: int) -> Any:
+        rowc = c.get_node(ua.NodeId("Robots/rowc", ns))
+        out = await rowc.call_method(ua.NodeId("Robots/rowc/Distribute", ns),
+                                     *distribute_args(ROWC_POSE, wrench, "closed_form"))
+        return out, await enum_strings(c, ns, "TensionStatus")
+
+    (tensions, diagnostic, status, action, message, tag), names = session(url, operator, call)
+    assert names[status] == rest["status"] == "feasible"
+    assert action == 0  # none
+    assert diagnostic == []
+    assert tensions == pytest.approx(rest["tensions"], rel=1e-12, abs=1e-9)
+    assert tag == app.get("/api/v1/robots/rowc/model", headers=H).json()["tag"]
+    # independent of both answers' code path: W t = −w with REST's wrench matrix
+    W = np.asarray(app.post("/api/v1/robots/rowc/wrench-matrix",
+                            json={"pose": ROWC_POSE}, headers=H).json()["matrix"])
+    t = np.asarray(tensions)
+    assert np.abs(W @ t + np.asarray(rest["wrench"])).max() < 1e-6 * (1 + np.abs(t).max())
+    assert np.all(t >= 10.0 - 1e-9)
+
+
+def test_infeasible_is_a_status_with_emergency_stop_and_no_tensions(
+        url: str, operator: tuple[str, str]) -> None:
+    async def call(c: Client, ns: int) -> Any:
+        res = await call_raw(c, ns, "rowc", "Distribute",
+                             distribute_args(ROWC_POSE, [0.0, 5000.0, 0.0, 0.0, 0.0, 0.0]))
+        return res, await enum_strings(c, ns, "TensionStatus"), await enum_strings(
+            c, ns, "SafetyAction")
+
+    res, statuses, actions = session(url, operator, call)
+    assert res.StatusCode.is_good()  # physics is an answer, not an error
+    tensions, diagnostic, status, action, message, _ = [v.Value for v in res.OutputArguments]
+    assert statuses[status] == "infeasible"
+    assert actions[action] == "emergency_stop"
+    assert tensions == []  # the reply rule: nothing to apply
+    assert len(diagnostic) == 8  # the candidate, as REST's diagnostic_tensions
+    assert message
+
+
+@pytest.mark.parametrize(("args", "code", "argument", "words"), [
+    (distribute_args([1.5, 0.35], NONE), "BadInvalidArgument", 0, "Pose"),
+    (distribute_args(ROWC_POSE, [1.0, 2.0, 3.0]), "BadInvalidArgument", 1, "ExternalWrench"),
+    (distribute_args(ROWC_POSE, NONE, "no_such_method"), "BadInvalidArgument", 2, "Method"),
+    (distribute_args(ROWC_POSE, NONE, "", 1.5), "BadInvalidArgument", 3, "Nu"),
+    ([ua.Variant("1.5, 0.35", ua.VariantType.String)] + distribute_args(HOME, NONE)[1:],
+     "BadTypeMismatch", 0, "Pose"),
+    (distribute_args(ROWC_POSE, NONE)[:2], "BadArgumentsMissing", -1, "expected 4"),
+])
+def test_bad_input_is_a_bad_status_naming_the_argument(url: str, operator: tuple[str, str],
+                                                      args: list[ua.Variant], code: str,
+                                                      argument: int, words: str) -> None:
+    async def call(c: Client, ns: int) -> tuple[ua.CallMethodResult, ua.CallMethodResult]:
+        bad = await call_raw(c, ns, "rowc", "Distribute", args)
+        good = await call_raw(c, ns, "rowc", "Distribute", distribute_args(HOME, NONE))
+        return bad, good
+
+    bad, good = session(url, operator, call)
+    assert bad.StatusCode.name == code
+    texts = [d.AdditionalInfo for d in bad.InputArgumentDiagnosticInfos if d.AdditionalInfo]
+    assert texts
+    assert words in texts[0]
+    if argument >= 0:
+        assert bad.InputArgumentResults[argument].name == code
+        assert [r.is_good() for i, r in enumerate(bad.InputArgumentResults)
+                if i != argument] == [True] * (len(args) - 1)
+    assert good.StatusCode.is_good()  # the same session goes on
+
+
+def test_unknown_robot_method_node_is_bad(url: str, operator: tuple[str, str]) -> None:
+    async def call(c: Client, ns: int) -> ua.CallMethodResult:
+        return await call_raw(c, ns, "no-such-robot", "Distribute", distribute_args(HOME, NONE))
+
+    assert session(url, operator, call).StatusCode.is_bad()
+
+
+def test_a_failing_call_leaves_the_server_serving(url: str, operator: tuple[str, str],
+                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    import service.routes.tension as tension
+
+    def broken(*args: Any, **kwargs: Any) -> Any:
+        raise RuntimeError("a bug")
+
+    monkeypatch.setattr(tension, "_distribute", broken)
+
+    async def failing(c: Client, ns: int) -> ua.CallMethodResult:
+        return await call_raw(c, ns, "rowc", "Distribute", distribute_args(HOME, NONE))
+
+    res = session(url, operator, failing)
+    assert res.StatusCode.name == "BadInternalError"
+    assert "internal error" in res.InputArgumentDiagnosticInfos[0].AdditionalInfo
+    monkeypatch.undo()
+
+    async def fine(c: Client, ns: int) -> ua.CallMethodResult:  # a new session, a good call
+        return await call_raw(c, ns, "rowc", "Distribute", distribute_args(HOME, NONE))
+
+    assert session(url, operator, fine).StatusCode.is_good()
+
+
+# -- credentials, scopes, audit -----------------------------------------------------------------
+def _refused(url: str, user: tuple[str, str] | None) -> str:
+    async def noop(c: Client, ns: int) -> None:
+        return None
+
+    with pytest.raises(UaStatusCodeError) as info:
+        session(url, user, noop)
+    return type(info.value).__name__
+
+
+def test_sessions_without_or_with_wrong_credentials_are_refused(
+        url: str, operator: tuple[str, str]) -> None:
+    assert _refused(url, None) == "BadUserAccessDenied"  # CDPR_ANONYMOUS=none
+    assert _refused(url, ("plc-operate", "cdprtk_0123456789ab.wrong-secret-wrong-secret"))\
+        == "BadUserAccessDenied"
+    assert _refused(url, ("someone-else", operator[1])) == "BadUserAccessDenied"
+    assert _refused(url, ("cdpr-token", TOKEN + "x")) == "BadUserAccessDenied"
+
+
+def test_operate_scope_cannot_set_payloads_configure_can(app: TestClient, url: str,
+                                                        operator: tuple[str, str]) -> None:
+    args = [ua.Variant(2.0, ua.VariantType.Double), variant([0.0, 0.0, 0.0]),
+            ua.Variant("tool change", ua.VariantType.String)]
+
+    async def set_payload(c: Client, ns: int) -> ua.CallMethodResult:
+        return await call_raw(c, ns, "rowc", "SetPayload", args)
+
+    before = app.get("/api/v1/robots/rowc/model", headers=H).json()
+    refused = session(url, operator, set_payload)
+    assert refused.StatusCode.name == "BadUserAccessDenied"
+    assert "configure" in refused.InputArgumentDiagnosticInfos[0].AdditionalInfo
+    assert app.get("/api/v1/robots/rowc/model", headers=H).json()["tag"] == before["tag"]
+
+    done = session(url, ADMIN, set_payload)
+    assert done.StatusCode.is_good()
+    version, tag = [v.Value for v in done.OutputArguments]
+    after = app.get("/api/v1/robots/rowc/model", headers=H).json()
+    assert (version, tag) == (after["payload_version"], after["tag"]) != (
+        before["payload_version"], before["tag"])
+    assert after["total_mass"] == pytest.approx(before["total_mass"] + 2.0)
+
+    async def model_of(c: Client, ns: int) -> tuple[str, float]:
+        am = "Robots/rowc/ActiveModel/"
+        return (await c.get_node(ua.NodeId(am + "ModelTag", ns)).read_value(),
+                await c.get_node(ua.NodeId(am + "Mass", ns)).read_value())
+
+    seen = wait_until(lambda: (m := session(url, operator, model_of))[0] == tag and m,
+                      "the new model tag in the address space")
+    assert seen[1] == pytest.approx(after["total_mass"])
+
+
+def test_every_call_is_audited_with_the_caller(app: TestClient, url: str,
+                                               operator: tuple[str, str]) -> None:
+    async def call(c: Client, ns: int) -> ua.CallMethodResult:
+        return await call_raw(c, ns, "rowc", "Distribute", distribute_args([1.0], NONE))
+
+    session(url, operator, call)
+    r = app.get("/api/v1/audit", params={"actor": "plc-operate", "action": "opcua.call"},
+                headers=H)
+    assert r.status_code == 200, r.text
+    entries = r.json()["entries"]
+    assert entries, "no audit entry for the OPC UA calls"
+    newest = entries[0]
+    assert newest["action"] == "opcua.call Distribute"
+    assert newest["robot_id"] == "rowc"
+    assert newest["status"] == 422
+    assert newest["detail"]["opcua_status"] == "BadInvalidArgument"
+    assert any(e["status"] == 200 for e in entries)
+
+
+def test_cert_and_key_are_created_on_first_start(app: TestClient) -> None:
+    from service.opcua.plane import cert_dir
+
+    directory = Path(cert_dir(app.app.state.cdpr.settings))  # type: ignore[attr-defined]
+    assert (directory / "server_cert.der").stat().st_size > 0
+    assert (directory / "server_key.pem").stat().st_mode & 0o077 == 0
