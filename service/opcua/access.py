@@ -20,7 +20,8 @@ The identity reaches the method through :class:`CallerRuleset`, the security pol
 permission check, which asyncua runs for every request of an activated session just before
 it dispatches it, in the same task: it leaves the session's identity in a context variable
 that the method reads (:func:`current_caller`). The ruleset also refuses every request that
-would change the address space (add/delete nodes and references) and client writes.
+would change the address space (add/delete nodes and references) and client writes, and every
+request of a session whose token was revoked or rotated after the session began.
 """
 
 from __future__ import annotations
@@ -97,11 +98,18 @@ class TokenUserManager:
 
 
 class CallerRuleset(PermissionRuleset):  # type: ignore[misc]
-    """The permission check of every security policy: remembers the caller (module doc)."""
+    """The permission check of every security policy: remembers the caller (module doc) and
+    refuses every request of a session whose token was revoked or rotated since it was
+    activated (``BadUserAccessDenied``; a dictionary lookup per request)."""
+
+    def __init__(self, sec: Security) -> None:
+        self.sec = sec
 
     def check_validity(self, user: Any, action_type_id: ua.NodeId, body: Any) -> bool:
         identity = user.identity if isinstance(user, SessionUser) else ANONYMOUS
         _caller.set(identity)
+        if identity.kind == "token" and not self.sec.tokens.still_valid(identity):
+            return False
         return action_type_id not in _REFUSED
 
 

@@ -173,7 +173,8 @@ class OpcUaPlane:
         await server.set_application_uri(APPLICATION_URI)
         server.product_uri = "urn:cdpr-service"
         await self._certificates(server)
-        server.set_security_policy(security_policies(settings), permission_ruleset=CallerRuleset())
+        server.set_security_policy(security_policies(settings),
+                                   permission_ruleset=CallerRuleset(sec))
         server.set_identity_tokens([ua.AnonymousIdentityToken, ua.UserNameIdentityToken])
         types = await add_types(server)
         await self._build(server, types)

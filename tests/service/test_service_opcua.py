@@ -22,6 +22,7 @@ from tests.service.conftest import ROWC_POSE, TOKEN, make_settings
 from tests.testlib import wait_until
 
 T = TypeVar("T")
+CLIENT_URI = "urn:cdpr-tests:opcua-client"
 HOME: list[float] = []  # an empty array: the robot's home pose
 NONE: list[float] = []
 
@@ -56,10 +57,14 @@ H = {"Authorization": f"Bearer {TOKEN}"}  # REST (anonymous callers are refused 
 
 
 def session(url: str, user: tuple[str, str] | None,
-            fn: Callable[[Client, int], Awaitable[T]]) -> T:
-    """Run ``fn(client, namespace index)`` in one OPC UA session as ``user``."""
+            fn: Callable[[Client, int], Awaitable[T]], security: str | None = None) -> T:
+    """Run ``fn(client, namespace index)`` in one OPC UA session as ``user`` (``security``:
+    asyncua's ``Policy,Mode,certificate,key``; default the None policy)."""
     async def main() -> T:
         client = Client(url, timeout=30)
+        if security is not None:
+            client.application_uri = CLIENT_URI
+            await client.set_security_string(security)
         if user is not None:
             client.set_user(user[0])
             client.set_password(user[1])
@@ -330,3 +335,67 @@ def test_cert_and_key_are_created_on_first_start(app: TestClient) -> None:
     directory = Path(cert_dir(app.app.state.cdpr.settings))  # type: ignore[attr-defined]
     assert (directory / "server_cert.der").stat().st_size > 0
     assert (directory / "server_key.pem").stat().st_mode & 0o077 == 0
+
+
+@pytest.fixture(scope="module")
+def client_cert(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    """A self-signed client application certificate (DER) and its key (PEM)."""
+    from asyncua.crypto.cert_gen import setup_self_signed_certificate
+    from cryptography.x509.oid import ExtendedKeyUsageOID
+
+    tmp = tmp_path_factory.mktemp("client-cert")
+    cert, key = tmp / "client_cert.der", tmp / "client_key.pem"
+    asyncio.run(setup_self_signed_certificate(
+        key, cert, CLIENT_URI, "localhost", [ExtendedKeyUsageOID.CLIENT_AUTH],
+        {"commonName": "cdpr tests"}))
+    return cert, key
+
+
+@pytest.mark.parametrize("policy", ["Basic256Sha256,SignAndEncrypt", "Basic256Sha256,Sign",
+                                    "Aes128Sha256RsaOaep,SignAndEncrypt",
+                                    "Aes128Sha256RsaOaep,Sign"])
+def test_signed_and_encrypted_policies_serve_the_same_methods(
+        url: str, operator: tuple[str, str], client_cert: tuple[Path, Path],
+        policy: str) -> None:
+    cert, key = client_cert
+
+    async def call(c: Client, ns: int) -> tuple[ua.CallMethodResult, str]:
+        res = await call_raw(c, ns, "rowc", "Distribute", distribute_args(HOME, NONE))
+        return res, c.security_policy.URI
+
+    res, uri = session(url, operator, call, security=f"{policy},{cert},{key}")
+    assert res.StatusCode.is_good()
+    assert uri.endswith("#" + policy.split(",")[0].replace("Aes128Sha256RsaOaep",
+                                                         "Aes128_Sha256_RsaOaep"))
+
+
+def test_the_none_policy_is_offered_on_loopback_only(tmp_path: Path) -> None:
+    from service.opcua.plane import security_policies
+
+    none = ua.SecurityPolicyType.NoSecurity
+    loopback = make_settings(tmp_path, opcua_security="none")
+    public = make_settings(tmp_path, opcua_security="none", host="0.0.0.0")
+    encrypted = make_settings(tmp_path, opcua_security="sign_and_encrypt")
+    assert none in security_policies(loopback)
+    assert none not in security_policies(public)
+    assert len(security_policies(public)) == 4  # both policies, Sign and SignAndEncrypt
+    assert {p.name for p in security_policies(encrypted)} == {
+        "Basic256Sha256_SignAndEncrypt", "Aes128Sha256RsaOaep_SignAndEncrypt"}
+
+
+def test_a_revoked_token_ends_its_open_sessions(app: TestClient, url: str) -> None:
+    r = app.post("/api/v1/tokens", json={"name": "plc-revoked", "scopes": ["operate"]},
+                 headers=H)
+    assert r.status_code == 201, r.text
+    user = ("plc-revoked", r.json()["token"])
+
+    async def call_revoke_call(c: Client, ns: int) -> tuple[bool, str]:
+        first = await call_raw(c, ns, "rowc", "Distribute", distribute_args(HOME, NONE))
+        gone = await asyncio.to_thread(app.delete, "/api/v1/tokens/plc-revoked", headers=H)
+        assert gone.status_code == 200, gone.text
+        with pytest.raises(UaStatusCodeError) as info:
+            await call_raw(c, ns, "rowc", "Distribute", distribute_args(HOME, NONE))
+        return first.StatusCode.is_good(), type(info.value).__name__
+
+    assert session(url, user, call_revoke_call) == (True, "BadUserAccessDenied")
+    assert _refused(url, user) == "BadUserAccessDenied"
