@@ -28,6 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from asyncua import Client as UaClient  # noqa: E402
 from asyncua import ua  # noqa: E402
 
+from api_schemas.tension import DistributionMethod  # noqa: E402
 from cdpr_client import Client  # noqa: E402
 from cdpr_client.benchmark import summarize  # noqa: E402
 from cdpr_devtools import LiveServer  # noqa: E402
@@ -35,7 +36,8 @@ from service.opcua.nodes import NAMESPACE_URI  # noqa: E402
 
 POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
 WRENCH = [0.0, 30.0, 0.0, 0.0, 0.0, 0.0]
-METHOD, NU = "intermediate", 0.5
+METHOD: DistributionMethod = "intermediate"
+NU = 0.5
 
 
 def _free_port() -> int:
