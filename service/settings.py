@@ -155,7 +155,7 @@ class Settings(BaseSettings):
         default=None,
         description="OPC UA server certificate and key (server_cert.der, server_key.pem; "
                     "created on first start when missing, replaceable) and the trusted client "
-                    "certificates (trusted/*.der); default: opcua/ beside the database")
+                    "certificates (trusted/*.der or *.pem)")
     opcua_refresh_s: float = Field(
         default=1.0, gt=0, le=60,
         description="period of the OPC UA address space refresh: robots added or removed and "
@@ -280,6 +280,7 @@ _HINTS: dict[str, str] = {
     "stream_origins": f"origins, {LIST_FORMAT}; each {ORIGIN_FORMAT}",
     "dask_scheduler": "a scheduler address, e.g. tcp://10.0.0.5:8786",
     "token": "text (a secret: masked in every log)",
+    "opcua_cert_dir": "a directory path; unset: opcua/ beside the database",
 }
 
 

@@ -20,6 +20,7 @@ CASES = [
     ("07_3dof_robots.py", ["--quick", "--out", "{tmp}"], "{tmp}/3dof", "planar4_theta_set.png"),
     ("08_orientation_workspace.py", ["--quick", "--out", "{tmp}"], "{tmp}",
      "orientation_romp_max_tilt_slice.png"),
+    ("10_opcua_client.py", ["--cycles", "5", "--out", "{tmp}"], "{tmp}", "opcua_loop.json"),
 ]
 
 
