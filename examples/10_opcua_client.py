@@ -8,8 +8,9 @@ What a PLC's OPC UA client does (docs/opcua.md): browse to the robot, read its a
 (tension limits in N, the model tag), then once per cycle call ``Distribute`` with the pose and
 the external wrench and apply ``Tensions`` only when ``Action`` is ``none``. The poses here
 sweep ROWC's water jet from 0 to 120 N along y, so the loop passes from feasible answers to the
-emergency stop asked for once no tensions within the limits balance the jet. Writes out/opcua_loop.json (one
-record per cycle: wrench, status, action, tensions or null) and prints a summary.
+emergency stop asked for once no tensions within the limits balance the jet. Writes
+out/opcua_loop.json (one record per cycle: wrench, status, action, tensions or null) and prints
+a summary.
 """
 
 from __future__ import annotations
