@@ -25,7 +25,12 @@ def test_serve_opcua_flag_sets_the_port(monkeypatch: pytest.MonkeyPatch) -> None
     from service.cli import OPCUA_PORT, main
 
     seen: list[Any] = []
-    monkeypatch.setattr(service.server, "serve", lambda settings: seen.append(settings) or 0)
+
+    def serve(settings: Any) -> int:
+        seen.append(settings)
+        return 0
+
+    monkeypatch.setattr(service.server, "serve", serve)
     monkeypatch.delenv("CDPR_OPCUA_PORT", raising=False)
     assert main(["serve", "--opcua"]) == 0
     assert main(["serve", "--opcua", "4900"]) == 0
