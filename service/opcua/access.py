@@ -5,13 +5,13 @@ A session authenticates once, when it is activated (OPC UA Part 4 §5.6.3):
 * **user name + password**: the password is a service token (a named ``cdprtk_…`` token or the
   configured ``CDPR_TOKEN``) and the user name is that token's name (``cdpr-token`` for the
   configured one); a token that is unknown, revoked or rotated, or a name that does not match,
-  is refused (``BadUserAccessDenied``). The scopes are the token's (service/scopes.py).
+  is refused (``BadUserAccessDenied``). The scopes are the token's (service/security/scopes.py).
 * **anonymous**: without any token configured (the server then listens on loopback only) the
   caller is the local operator with every scope, as on REST; once a token exists, anonymous
   sessions are what ``CDPR_ANONYMOUS`` allows (``none``: refused at activation).
 
 Each method call is then decided by the REST rule of the route it mirrors
-(:func:`service.scopes.route_rule`, :func:`authorize_call`): ``Distribute`` is
+(:func:`service.security.scopes.route_rule`, :func:`authorize_call`): ``Distribute`` is
 ``POST /robots/{id}/distribute`` (``operate``, stateless), ``SetPayload`` is
 ``PUT /robots/{id}/payload`` (``configure``, audited). Every call is written to the audit trail
 with the caller (:func:`audit_call`).
@@ -33,9 +33,9 @@ from typing import Any
 from asyncua import ua
 from asyncua.crypto.permission_rules import PermissionRuleset, User, UserRole
 
-from service.auth import Security
-from service.scopes import Rule, anonymous_allows, grants
-from service.tokens import ANONYMOUS, LOCAL, Identity
+from service.security.auth import Security
+from service.security.scopes import Rule, anonymous_allows, grants
+from service.security.tokens import ANONYMOUS, LOCAL, Identity
 
 #: the client label of OPC UA logins in the token store's guessing throttle
 THROTTLE_CLIENT = "opcua"
@@ -129,7 +129,7 @@ class CallRefused(Exception):
 
 def authorize_call(identity: Identity, rule: Rule, anonymous: str) -> None:
     """Refuse ``identity`` a call whose REST counterpart has ``rule`` (the REST decision:
-    service/auth.py).
+    service/security/auth.py).
 
     Raises:
         CallRefused: ``BadUserAccessDenied`` naming the scope that is needed.
@@ -181,7 +181,7 @@ def audit_call(sec: Security, identity: Identity, call: str, robot_id: str | Non
 def commit_call(sec: Security, identity: Identity, call: str, robot_id: str | None,
                 code: int, **detail: Any) -> None:
     """One audit entry for a method call that changes something, committed before the answer
-    (service/audit.py ``commit``; blocking).
+    (service/security/audit.py ``commit``; blocking).
 
     Raises:
         sqlite3.Error: the entry is not stored (the call must not be acknowledged).

@@ -34,7 +34,6 @@ from pydantic import ValidationError
 
 from api_schemas.model import PayloadSetRequest
 from api_schemas.tension import DistributionRequest, DistributionResponse
-from service.auth import Security
 from service.errors import loc_to_field, map_exception
 from service.opcua.access import (
     STATUS_CODES,
@@ -46,10 +45,11 @@ from service.opcua.access import (
 )
 from service.opcua.nodes import ACTIONS, STATUSES, Types
 from service.registry import RobotRecord
-from service.scopes import route_rule
+from service.security.auth import Security
+from service.security.scopes import route_rule
+from service.security.tokens import Identity
 from service.settings import STREAM_METHODS
 from service.state import AppState
-from service.tokens import Identity
 
 log = logging.getLogger("cdpr.opcua")
 

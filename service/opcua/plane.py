@@ -34,7 +34,6 @@ from asyncua.crypto.validator import CertificateValidator, CertificateValidatorO
 from cryptography.x509.oid import ExtendedKeyUsageOID
 
 import service
-from service.auth import security_of
 from service.opcua.access import CallerRuleset, TokenUserManager
 from service.opcua.methods import (
     DISTRIBUTE_IN,
@@ -53,6 +52,7 @@ from service.opcua.nodes import (
     nid,
     update_robot,
 )
+from service.security.auth import security_of
 from service.settings import Settings, is_loopback
 from service.state import AppState
 
