@@ -399,3 +399,42 @@ def test_a_revoked_token_ends_its_open_sessions(app: TestClient, url: str) -> No
 
     assert session(url, user, call_revoke_call) == (True, "BadUserAccessDenied")
     assert _refused(url, user) == "BadUserAccessDenied"
+
+
+def test_a_payload_change_reaches_the_subscribed_variables(app: TestClient, url: str,
+                                                           operator: tuple[str, str]) -> None:
+    """A payload set over REST: a subscriber to ROMP's ModelTag and Mass sees the new tag and
+    the new total mass (within the refresh period: the wait is a hang detector)."""
+    before = app.get("/api/v1/robots/romp/model", headers=H).json()
+
+    async def watch(c: Client, ns: int) -> dict[str, list[Any]]:
+        seen: dict[str, list[Any]] = {"ModelTag": [], "Mass": []}
+
+        class Handler:
+            def datachange_notification(self, node: Any, value: Any, data: Any) -> None:
+                seen["ModelTag" if "ModelTag" in str(node.nodeid.Identifier) else "Mass"].append(
+                    value)
+
+        sub = await c.create_subscription(50, Handler())
+        am = "Robots/romp/ActiveModel/"
+        await sub.subscribe_data_change([c.get_node(ua.NodeId(am + "ModelTag", ns)),
+                                         c.get_node(ua.NodeId(am + "Mass", ns))])
+        r = await asyncio.to_thread(app.put, "/api/v1/robots/romp/payload", headers=H,
+                                    json={"mass": 1.5, "reason": "gripper"})
+        assert r.status_code == 200, r.text
+        after = (await asyncio.to_thread(app.get, "/api/v1/robots/romp/model",
+                                         headers=H)).json()
+        give_up = asyncio.get_running_loop().time() + 60.0  # a hang detector, not a deadline
+        while after["tag"] not in seen["ModelTag"] and asyncio.get_running_loop().time() < \
+                give_up:
+            await asyncio.sleep(0.05)
+        await sub.delete()
+        seen["after"] = [after]
+        return seen
+
+    seen = session(url, operator, watch)
+    after = seen["after"][0]
+    assert seen["ModelTag"][0] == before["tag"]  # the initial notification
+    assert seen["ModelTag"][-1] == after["tag"] != before["tag"]
+    assert seen["Mass"][-1] == pytest.approx(after["total_mass"])
+    assert after["total_mass"] == pytest.approx(before["total_mass"] + 1.5)
