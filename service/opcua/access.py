@@ -20,8 +20,10 @@ The identity reaches the method through :class:`CallerRuleset`, the security pol
 permission check, which asyncua runs for every request of an activated session just before
 it dispatches it, in the same task: it leaves the session's identity in a context variable
 that the method reads (:func:`current_caller`). The ruleset also refuses every request that
-would change the address space (add/delete nodes and references) and client writes, and every
-request of a session whose token was revoked or rotated after the session began.
+would change the address space (add/delete nodes and references), writes from sessions that
+may not compute a distribution (the only writable variables are the cycle inputs,
+service/opcua/cycle.py), and every request of a session whose token was revoked or rotated after
+the session began.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from asyncua import ua
 from asyncua.crypto.permission_rules import PermissionRuleset, User, UserRole
 
 from service.security.auth import Security
-from service.security.scopes import Rule, anonymous_allows, grants
+from service.security.scopes import Rule, anonymous_allows, grants, route_rule
 from service.security.tokens import ANONYMOUS, LOCAL, Identity
 
 #: the client label of OPC UA logins in the token store's guessing throttle
@@ -49,8 +51,10 @@ _REFUSED = frozenset(ua.NodeId(i) for i in (
     ua.ObjectIds.DeleteNodesRequest_Encoding_DefaultBinary,
     ua.ObjectIds.AddReferencesRequest_Encoding_DefaultBinary,
     ua.ObjectIds.DeleteReferencesRequest_Encoding_DefaultBinary,
-    ua.ObjectIds.WriteRequest_Encoding_DefaultBinary,
 ))
+_WRITE = ua.NodeId(ua.ObjectIds.WriteRequest_Encoding_DefaultBinary)
+#: writes set the inputs of a cycle (service/opcua/cycle.py): a distribution's rule
+_WRITE_RULE = route_rule("POST", "/robots/-/distribute")
 
 
 @dataclass
@@ -110,6 +114,12 @@ class CallerRuleset(PermissionRuleset):  # type: ignore[misc]
         _caller.set(identity)
         if identity.kind == "token" and not self.sec.tokens.still_valid(identity):
             return False
+        if action_type_id == _WRITE:  # only the cycle inputs are writable (AccessLevel)
+            try:
+                authorize_call(identity, _WRITE_RULE, self.sec.anonymous)
+            except CallRefused:
+                return False
+            return True
         return action_type_id not in _REFUSED
 
 

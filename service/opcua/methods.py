@@ -284,33 +284,43 @@ class RobotMethods:
         return call
 
     # -- Distribute ---------------------------------------------------------------------------
+    async def solve(self, robot_id: str, args: Sequence[ua.Variant]
+                    ) -> tuple[list[ua.Variant], dict[str, Any]]:
+        """Distribute's outputs for its four input arguments, and the audit detail (also the
+        cyclic exchange's: service/opcua/cycle.py).
+
+        Raises:
+            BadCall: bad input, or the robot is gone.
+        """
+        from service.routes.tension import _distribute
+
+        pose = _numbers(args[0], 0, DISTRIBUTE_IN[0])
+        wrench = _numbers(args[1], 1, DISTRIBUTE_IN[1])
+        method = _text(args[2], 2, DISTRIBUTE_IN[2])
+        nu = _number(args[3], 3, DISTRIBUTE_IN[3])
+        values: dict[str, Any] = {"nu": nu}
+        for key, value in (("pose", pose), ("external_wrench", wrench), ("method", method)):
+            if value is not None:
+                values[key] = value
+        body: DistributionRequest = _validated(DistributionRequest, values, DISTRIBUTE_IN)
+        try:
+            rec, tag = await self._record(robot_id)
+            if body.method in STREAM_METHODS:  # bounded cost: inline, as REST does
+                answer = _distribute(body, rec, self.state)
+            else:
+                answer = await asyncio.to_thread(_distribute, body, rec, self.state)
+        except Exception as exc:
+            if map_exception(exc)[0] >= 500:
+                raise
+            raise _domain_error(exc, DISTRIBUTE_IN) from None
+        return distribution_outputs(answer, tag), {
+            "solver": answer.method, "result": answer.status, "stop": answer.action,
+            "model": tag}
+
     def distribute(self, robot_id: str) -> Handler:
         async def run(identity: Identity, args: Sequence[ua.Variant]
                       ) -> tuple[list[ua.Variant], dict[str, Any]]:
-            from service.routes.tension import _distribute
-
-            pose = _numbers(args[0], 0, DISTRIBUTE_IN[0])
-            wrench = _numbers(args[1], 1, DISTRIBUTE_IN[1])
-            method = _text(args[2], 2, DISTRIBUTE_IN[2])
-            nu = _number(args[3], 3, DISTRIBUTE_IN[3])
-            values: dict[str, Any] = {"nu": nu}
-            for key, value in (("pose", pose), ("external_wrench", wrench), ("method", method)):
-                if value is not None:
-                    values[key] = value
-            body: DistributionRequest = _validated(DistributionRequest, values, DISTRIBUTE_IN)
-            try:
-                rec, tag = await self._record(robot_id)
-                if body.method in STREAM_METHODS:  # bounded cost: inline, as REST does
-                    answer = _distribute(body, rec, self.state)
-                else:
-                    answer = await asyncio.to_thread(_distribute, body, rec, self.state)
-            except Exception as exc:
-                if map_exception(exc)[0] >= 500:
-                    raise
-                raise _domain_error(exc, DISTRIBUTE_IN) from None
-            return distribution_outputs(answer, tag), {
-                "solver": answer.method, "result": answer.status, "stop": answer.action,
-                "model": tag}
+            return await self.solve(robot_id, args)
 
         return self.handler(robot_id, "Distribute", DISTRIBUTE_IN, run, "POST",
                             "/robots/{robot_id}/distribute")

@@ -13,9 +13,10 @@ Basic256Sha256 and Aes128_Sha256_RsaOaep in Sign and SignAndEncrypt modes, and t
 only when ``CDPR_OPCUA_SECURITY=none`` *and* the host is loopback. Client certificates are
 checked against ``<cert dir>/trusted`` when it holds any. Users: service/opcua/access.py.
 
-The address space (service/opcua/nodes.py) is built from the registry at start and refreshed
-every ``CDPR_OPCUA_REFRESH_S``: new robots appear, deleted ones go, and a robot whose active
-model moved (a new version, a payload) gets its variables rewritten, ModelTag last.
+The address space (service/opcua/nodes.py; the cycle variables: service/opcua/cycle.py) is
+built from the registry at start and refreshed every ``CDPR_OPCUA_REFRESH_S``: new robots
+appear, deleted ones go, and a robot whose active model moved (a new version, a payload) gets
+its variables rewritten, ModelTag last.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from asyncua import Node, Server, ua
+from asyncua.common.callback import CallbackType
 from asyncua.crypto.cert_gen import setup_self_signed_certificate
 from asyncua.crypto.truststore import TrustStore
 from asyncua.crypto.validator import CertificateValidator, CertificateValidatorOptions
@@ -35,6 +37,7 @@ from cryptography.x509.oid import ExtendedKeyUsageOID
 
 import service
 from service.opcua.access import CallerRuleset, TokenUserManager
+from service.opcua.cycle import CycleExchange
 from service.opcua.methods import (
     DISTRIBUTE_IN,
     PAYLOAD_IN,
@@ -209,6 +212,8 @@ class OpcUaPlane:
         self.types = types
         self.sec = security_of(self.state)
         self.methods = RobotMethods(self.state, self.sec, self.counters)
+        self.cycle = CycleExchange(self.methods, types, self.sec, self.counters)
+        server.subscribe_server_callback(CallbackType.PostWrite, self.cycle.on_write)
         root = await server.nodes.objects.add_object(nid(ns, "CDPR"),
                                                      ua.QualifiedName("CDPR", ns))
         svc = await root.add_object(nid(ns, "Service"), ua.QualifiedName("Service", ns))
@@ -237,6 +242,7 @@ class OpcUaPlane:
             nid(ns, f"{base}/SetPayload"), ua.QualifiedName("SetPayload", ns),
             self.methods.set_payload(rid), [a.argument() for a in PAYLOAD_IN],
             [a.argument() for a in PAYLOAD_OUT])
+        await self.cycle.add(nodes.obj, rid)
         return nodes
 
     async def refresh(self, server: Server) -> None:
@@ -254,6 +260,7 @@ class OpcUaPlane:
 
         models = await asyncio.to_thread(read)
         for rid in [r for r in self._robots if r not in models]:
+            self.cycle.forget(rid)
             await server.delete_nodes([self._robots.pop(rid).obj], recursive=True)
         for rid, model in models.items():
             nodes = self._robots.get(rid)

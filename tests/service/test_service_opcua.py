@@ -438,3 +438,102 @@ def test_a_payload_change_reaches_the_subscribed_variables(app: TestClient, url:
     assert seen["ModelTag"][-1] == after["tag"] != before["tag"]
     assert seen["Mass"][-1] == pytest.approx(after["total_mass"])
     assert after["total_mass"] == pytest.approx(before["total_mass"] + 1.5)
+
+
+# -- the cyclic exchange ------------------------------------------------------------------------
+def _cycle_write(ns: int, robot: str, seq: int, pose: list[float] | None = None,
+                 wrench: list[float] | None = None) -> ua.WriteParameters:
+    """One cycle's Write: the inputs given, then Input/Seq."""
+    base = f"Robots/{robot}/Cycle/Input/"
+    items = [(n, variant(v)) for n, v in (("Pose", pose), ("ExternalWrench", wrench))
+             if v is not None]
+    items.append(("Seq", ua.Variant(seq, ua.VariantType.UInt64)))
+    return ua.WriteParameters(NodesToWrite=[
+        ua.WriteValue(NodeId=ua.NodeId(base + name, ns), AttributeId=ua.AttributeIds.Value,
+                      Value=ua.DataValue(value)) for name, value in items])
+
+
+async def _outputs(c: Client, ns: int, robot: str) -> dict[str, Any]:
+    base = f"Robots/{robot}/Cycle/Output/"
+    names = ("Tensions", "DiagnosticTensions", "Status", "Action", "Message", "Model", "Seq")
+    return {n: await c.get_node(ua.NodeId(base + n, ns)).read_value() for n in names}
+
+
+def test_a_cycle_write_updates_the_outputs_as_distribute_does(
+        app: TestClient, url: str, operator: tuple[str, str]) -> None:
+    wrench = [0.0, 30.0, 0.0, 0.0, 0.0, 0.0]
+    rest = app.post("/api/v1/robots/rowc/distribute", json={
+        "pose": ROWC_POSE, "external_wrench": wrench}, headers=H).json()
+
+    async def cycle(c: Client, ns: int) -> tuple[list[ua.StatusCode], dict[str, Any],
+                                                  list[ua.StatusCode], dict[str, Any]]:
+        ok = await c.uaclient.write(_cycle_write(ns, "rowc", 7, ROWC_POSE, wrench))
+        good = await _outputs(c, ns, "rowc")
+        bad = await c.uaclient.write(_cycle_write(ns, "rowc", 8, [1.0, 2.0]))
+        return ok, good, bad, await _outputs(c, ns, "rowc")
+
+    ok, good, bad, stopped = session(url, operator, cycle)
+    assert [r.is_good() for r in ok] == [True, True, True]
+    assert good["Seq"] == 7
+    assert good["Action"] == 0
+    assert good["Tensions"] == pytest.approx(rest["tensions"], rel=1e-12, abs=1e-9)
+    assert good["Status"] == [s.value for s in Status].index(rest["status"])
+    assert bad[0].is_good()  # the Pose value is stored; the cycle it starts is refused
+    assert bad[1].name == "BadInvalidArgument"
+    assert stopped["Seq"] == 8
+    assert stopped["Tensions"] == []
+    assert stopped["Action"] == 1  # emergency_stop
+    assert "Pose" in stopped["Message"]
+
+
+def test_subscribed_outputs_deliver_every_cycle_in_order(url: str,
+                                                        operator: tuple[str, str]) -> None:
+    cycles = 40
+
+    async def run(c: Client, ns: int) -> tuple[list[int], list[dict[str, Any]]]:
+        seen: list[int] = []
+
+        class Handler:
+            def datachange_notification(self, node: Any, value: Any, data: Any) -> None:
+                seen.append(int(value))
+
+        sub = await c.create_subscription(10, Handler())
+        await sub.subscribe_data_change(
+            c.get_node(ua.NodeId("Robots/romp/Cycle/Output/Seq", ns)), queuesize=cycles + 10)
+        results = []
+        for k in range(1, cycles + 1):
+            pose = [0.0, 0.0, 1.0 + 0.002 * k, 0.0, 0.0, 0.0]  # a slow climb
+            await c.uaclient.write(_cycle_write(ns, "romp", 1000 + k, pose, NONE))
+            results.append(await _outputs(c, ns, "romp"))
+        give_up = asyncio.get_running_loop().time() + 60.0  # a hang detector
+        while (not seen or seen[-1] != 1000 + cycles) and \
+                asyncio.get_running_loop().time() < give_up:
+            await asyncio.sleep(0.02)
+        await sub.delete()
+        return seen, results
+
+    seen, results = session(url, operator, run)
+    assert [r["Seq"] for r in results] == list(range(1001, 1001 + cycles))
+    cycle_seqs = [s for s in seen if s > 1000]
+    assert cycle_seqs == list(range(1001, 1001 + cycles))  # every cycle, in order
+
+
+def test_only_cycle_inputs_are_writable_and_only_with_the_operate_scope(
+        app: TestClient, url: str, operator: tuple[str, str]) -> None:
+    r = app.post("/api/v1/tokens", json={"name": "plc-read", "scopes": ["read"]}, headers=H)
+    assert r.status_code == 201, r.text
+    reader = ("plc-read", r.json()["token"])
+
+    async def write_limits(c: Client, ns: int) -> list[ua.StatusCode]:
+        return await c.uaclient.write(ua.WriteParameters(NodesToWrite=[ua.WriteValue(
+            NodeId=ua.NodeId("Robots/rowc/ActiveModel/TMin", ns),
+            AttributeId=ua.AttributeIds.Value, Value=ua.DataValue(variant([1.0] * 8)))]))
+
+    assert session(url, operator, write_limits)[0].name == "BadUserAccessDenied"
+
+    async def read_only_cycle(c: Client, ns: int) -> str:
+        with pytest.raises(UaStatusCodeError) as info:
+            await c.uaclient.write(_cycle_write(ns, "rowc", 99, ROWC_POSE))
+        return type(info.value).__name__
+
+    assert session(url, reader, read_only_cycle) == "BadUserAccessDenied"
