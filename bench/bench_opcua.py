@@ -1,7 +1,8 @@
-"""Round trip of one tension distribution over OPC UA against REST, on one real server.
+"""Round trip of one tension distribution over OPC UA against REST, and OPC UA's cyclic
+exchange against the websocket stream at 100 Hz and 500 Hz, on one real server.
 
-    .venv/bin/python bench/bench_opcua.py                # 10 blocks of 200 calls per surface
-    .venv/bin/python bench/bench_opcua.py --blocks 4 --calls 100
+    .venv/bin/python bench/bench_opcua.py                # 10 blocks of 200 calls; 2000 cycles
+    .venv/bin/python bench/bench_opcua.py --blocks 4 --calls 100 --cycles 500
 
 The server (``service.server`` on 127.0.0.1, OPC UA on: ``CDPR_OPCUA_PORT``) is started here as a
 subprocess with its defaults. One client per surface, one call at a time, the two alternating in
@@ -11,6 +12,13 @@ session (the None policy on loopback, the client's decode of the outputs include
 for both: ROWC at its reference pose, method ``intermediate`` (ν = 0.5), external wrench 30 N
 along y. The answers are compared once (equal tensions). Printed: p50 / p99 / max round trip
 [µs] per surface and the server's own solve time (REST's ``compute_us``) as the floor.
+
+Cycles (``--cycles`` per rate): the OPC UA client writes a cycle's inputs and ``Input/Seq`` in
+one Write each tick (service/opcua/cycle.py) and subscribes to ``Output/Seq`` with the tick as
+publishing interval; timed are the Write's round trip (the outputs are updated when it returns)
+and the delay from the Write's start to the notification of that cycle, plus the notifications
+that never came or came out of order. The stream does the same cycles (``cdpr_client``, msgpack,
+same pacing and poses). The publishing interval the server granted is printed.
 """
 
 from __future__ import annotations
@@ -30,7 +38,7 @@ from asyncua import ua  # noqa: E402
 
 from api_schemas.tension import DistributionMethod  # noqa: E402
 from cdpr_client import Client  # noqa: E402
-from cdpr_client.benchmark import summarize  # noqa: E402
+from cdpr_client.benchmark import stream_round_trips, summarize, sweep_pose  # noqa: E402
 from cdpr_devtools import LiveServer  # noqa: E402
 from service.opcua.nodes import NAMESPACE_URI  # noqa: E402
 
@@ -93,17 +101,87 @@ async def run(url: str, opc_url: str, blocks: int, calls: int) -> None:
     print(f"server solve (REST compute_us) p50 {summarize('s', rest_server, []).p50_us:.0f} µs")
 
 
+async def cycles(opc_url: str, rate_hz: float, n: int) -> None:
+    """The cyclic exchange at ``rate_hz`` (module doc)."""
+    period = 1.0 / rate_hz
+    write_rtt: list[float] = []
+    notify: list[float] = []
+    starts: dict[int, float] = {}
+    arrived: list[int] = []
+    async with UaClient(opc_url, timeout=30) as c:
+        ns = await c.get_namespace_index(NAMESPACE_URI)
+        base = "Robots/rowc/Cycle/"
+        method = ua.WriteValue(NodeId=ua.NodeId(base + "Input/Method", ns),
+                               AttributeId=ua.AttributeIds.Value,
+                               Value=ua.DataValue(ua.Variant(METHOD, ua.VariantType.String)))
+        await c.uaclient.write(ua.WriteParameters(NodesToWrite=[method]))
+
+        class Handler:
+            def datachange_notification(self, node: object, value: object, data: object) -> None:
+                seq = int(value)  # type: ignore[call-overload]
+                if seq in starts:
+                    notify.append(time.perf_counter() - starts[seq])
+                    arrived.append(seq)
+
+        sub = await c.create_subscription(period * 1000.0, Handler())
+        granted = sub.parameters.RequestedPublishingInterval
+        await sub.subscribe_data_change(c.get_node(ua.NodeId(base + "Output/Seq", ns)),
+                                        queuesize=1000)
+
+        def write(seq: int) -> ua.WriteParameters:
+            values = [("Pose", ua.Variant(sweep_pose(seq), ua.VariantType.Double)),
+                      ("ExternalWrench", ua.Variant(WRENCH, ua.VariantType.Double)),
+                      ("Seq", ua.Variant(seq, ua.VariantType.UInt64))]
+            return ua.WriteParameters(NodesToWrite=[ua.WriteValue(
+                NodeId=ua.NodeId(base + "Input/" + name, ns), AttributeId=ua.AttributeIds.Value,
+                Value=ua.DataValue(v)) for name, v in values])
+
+        for k in range(1, 51):  # warm-up
+            await c.uaclient.write(write(k))
+        loop = asyncio.get_running_loop()
+        next_t = loop.time()
+        for k in range(1, n + 1):
+            next_t += period
+            await asyncio.sleep(max(0.0, next_t - loop.time()))
+            seq = 1_000_000 + k
+            t0 = time.perf_counter()
+            starts[seq] = t0
+            await c.uaclient.write(write(seq))
+            write_rtt.append(time.perf_counter() - t0)
+        await asyncio.sleep(1.0)
+        await sub.delete()
+    in_order = arrived == sorted(arrived)
+    print(f"OPC UA cycle {rate_hz:g} Hz (publishing interval {granted:g} ms): "
+          f"{n - len(set(arrived))} notifications missing, in order: {in_order}")
+    for stats in (summarize(f"  write round trip {rate_hz:g} Hz", write_rtt, []),
+                  summarize(f"  write -> notification {rate_hz:g} Hz", notify, [])):
+        print(f"{stats.name:34s} n={stats.n:5d}  p50 {stats.p50_us:8.0f} µs  "
+              f"p99 {stats.p99_us:8.0f} µs  max {stats.max_us:8.0f} µs")
+
+
+def stream_cycles(url: str, rate_hz: float, n: int) -> None:
+    rtt, server = stream_round_trips(url, None, cycles=n, rate_hz=rate_hz, method=METHOD,
+                                     nu=NU, external_wrench=WRENCH, warmup=50)
+    stats = summarize(f"  stream round trip {rate_hz:g} Hz", rtt, [s * 1e-6 for s in server])
+    print(f"{stats.name:34s} n={stats.n:5d}  p50 {stats.p50_us:8.0f} µs  "
+          f"p99 {stats.p99_us:8.0f} µs  max {stats.max_us:8.0f} µs  late(>2 ms) {stats.late}")
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--blocks", type=int, default=10)
     p.add_argument("--calls", type=int, default=200, help="calls per block and surface")
+    p.add_argument("--cycles", type=int, default=2000, help="cycles per rate and surface")
     args = p.parse_args()
     opc_port = _free_port()
     with tempfile.TemporaryDirectory() as tmp, LiveServer(
             Path(tmp) / "bench.sqlite3",
             env={"CDPR_OPCUA_PORT": str(opc_port), "CDPR_LOG_LEVEL": "warning"}) as srv:
-        asyncio.run(run(srv.url, f"opc.tcp://127.0.0.1:{opc_port}/cdpr", args.blocks,
-                        args.calls))
+        opc_url = f"opc.tcp://127.0.0.1:{opc_port}/cdpr"
+        asyncio.run(run(srv.url, opc_url, args.blocks, args.calls))
+        for rate in (100.0, 500.0):
+            asyncio.run(cycles(opc_url, rate, args.cycles))
+            stream_cycles(srv.url, rate, args.cycles)
     return 0
 
 
