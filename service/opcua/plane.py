@@ -199,9 +199,10 @@ class OpcUaPlane:
         if trusted:
             store = TrustStore([directory / "trusted"], [])
             await store.load()
+            opts = CertificateValidatorOptions  # validity period, application URI, the list
             server.set_certificate_validator(CertificateValidator(
-                CertificateValidatorOptions.BASIC_VALIDATION
-                | CertificateValidatorOptions.PEER_CLIENT, store).validate)
+                opts.BASIC_VALIDATION | opts.TRUSTED | opts.REVOKED | opts.PEER_CLIENT,
+                store).validate)
         else:
             log.warning("no trusted OPC UA client certificates: any client certificate is "
                         "accepted on the signed policies (users still need a token)",
