@@ -34,6 +34,7 @@ from pydantic import ValidationError
 
 from api_schemas.model import PayloadSetRequest
 from api_schemas.tension import DistributionRequest, DistributionResponse
+from api_schemas.trajectory import EstopRequest
 from service.errors import loc_to_field, map_exception
 from service.opcua.access import (
     STATUS_CODES,
@@ -43,7 +44,7 @@ from service.opcua.access import (
     commit_call,
     current_caller,
 )
-from service.opcua.nodes import ACTIONS, STATUSES, Types
+from service.opcua.nodes import ACTIONS, STATUSES, STOP_STATUSES, Types
 from service.registry import RobotRecord
 from service.security.auth import Security
 from service.security.scopes import route_rule
@@ -88,6 +89,14 @@ DISTRIBUTE_IN = (
         "method"),
     Arg("Nu", DOUBLE, False, "ν of the intermediate solution, 0 ≤ ν < 1", "nu"),
 )
+STOP_IN = (
+    Arg("Pose", DOUBLE, True, "the current pose: [x, y, z] m, [φx, φy, φz] rad", "state"),
+    Arg("Twist", DOUBLE, True, "the current twist: [ṗ m/s, ω rad/s]; empty: at rest", "state"),
+    Arg("Strategy", STRING, False, "REST's 'strategy' (time_optimal, window, immediate, "
+        "shortest_feasible, optimal); empty: time_optimal", "strategy"),
+    Arg("Window", DOUBLE, False, "'window': the time the stop must take [s]; 0: none",
+        "window"),
+)
 PAYLOAD_IN = (
     Arg("Mass", DOUBLE, False, "payload mass [kg] (added to the nominal platform)", "mass"),
     Arg("Com", DOUBLE, True, "payload centre of mass in the platform frame [m]; empty: the "
@@ -105,6 +114,15 @@ def distribute_out(types: Types) -> tuple[Arg, ...]:
         Arg("Action", types.action_type, False, "SafetyAction: " + ", ".join(ACTIONS)),
         Arg("Message", STRING, False, "why, when not feasible"),
         Arg("Model", STRING, False, "the active model that computed the answer"),
+    )
+
+
+def stop_out(types: Types) -> tuple[Arg, ...]:
+    return (
+        Arg("Distance", DOUBLE, False, "stop distance [m]"),
+        Arg("Time", DOUBLE, False, "stop time [s]"),
+        Arg("Status", types.stop_type, False, "StopStatus: " + ", ".join(STOP_STATUSES)),
+        Arg("Message", STRING, False, "why, when not feasible"),
     )
 
 
@@ -235,6 +253,13 @@ class RobotMethods:
         self.sec = sec
         self.counters = counters
 
+    def _record_sync(self, robot_id: str) -> tuple[RobotRecord, str]:
+        """:meth:`_record` for a worker thread."""
+        active = self.state.models.active(robot_id)
+        rec = active.record if active.payload is None else replace(active.record,
+                                                                  robot=active.robot)
+        return rec, active.tag
+
     async def _record(self, robot_id: str) -> tuple[RobotRecord, str]:
         """The robot's active model (what REST's ``active_record`` hands a route) and tag."""
         models = self.state.models
@@ -325,6 +350,47 @@ class RobotMethods:
         return self.handler(robot_id, "Distribute", DISTRIBUTE_IN, run, "POST",
                             "/robots/{robot_id}/distribute")
 
+    # -- PlanStop -----------------------------------------------------------------------------
+    def plan_stop(self, robot_id: str) -> Handler:
+        async def run(identity: Identity, args: Sequence[ua.Variant]
+                      ) -> tuple[list[ua.Variant], dict[str, Any]]:
+            from service.routes.trajectory import emergency_stop
+
+            pose = _numbers(args[0], 0, STOP_IN[0])
+            twist = _numbers(args[1], 1, STOP_IN[1])
+            strategy = _text(args[2], 2, STOP_IN[2])
+            window = _number(args[3], 3, STOP_IN[3])
+            state: dict[str, Any] = {"pose": pose if pose is not None else []}
+            if twist is not None:
+                state["twist"] = twist
+            values: dict[str, Any] = {"state": state}
+            if strategy is not None:
+                values["strategy"] = strategy
+            if window:
+                values["window"] = window
+            body: EstopRequest = _validated(EstopRequest, values, STOP_IN)
+
+            def plan() -> tuple[Any, str]:
+                rec, tag = self._record_sync(robot_id)
+                plan = emergency_stop(body, rec)
+                commit_call(self.sec, identity, "PlanStop", robot_id, ua.StatusCodes.Good,
+                            strategy=plan.strategy, result=plan.status, model=tag)
+                return plan, tag
+
+            try:
+                answer, _ = await asyncio.to_thread(plan)
+            except Exception as exc:
+                if map_exception(exc)[0] >= 500:
+                    raise
+                raise _domain_error(exc, STOP_IN) from None
+            return [ua.Variant(answer.stop_distance, ua.VariantType.Double),
+                    ua.Variant(answer.stop_time, ua.VariantType.Double),
+                    ua.Variant(STOP_STATUSES.index(answer.status), ua.VariantType.Int32),
+                    ua.Variant(answer.message or "", ua.VariantType.String)], {}
+
+        return self.handler(robot_id, "PlanStop", STOP_IN, run, "POST",
+                            "/robots/{robot_id}/emergency-stop")
+
     # -- SetPayload ---------------------------------------------------------------------------
     def set_payload(self, robot_id: str) -> Handler:
         async def run(identity: Identity, args: Sequence[ua.Variant]
@@ -359,5 +425,5 @@ class RobotMethods:
                             "/robots/{robot_id}/payload")
 
 
-__all__ = ["DISTRIBUTE_IN", "PAYLOAD_IN", "PAYLOAD_OUT", "Arg", "BadCall", "Counters",
-           "RobotMethods", "bad_result", "distribute_out", "distribution_outputs"]
+__all__ = ["DISTRIBUTE_IN", "PAYLOAD_IN", "PAYLOAD_OUT", "STOP_IN", "Arg", "BadCall", "Counters",
+           "RobotMethods", "bad_result", "distribute_out", "distribution_outputs", "stop_out"]

@@ -11,8 +11,9 @@ restarts, so a PLC may store them)::
                               TMin [N] (m,), TMax [N] (m,), Cables, Dof, Redundancy,
                               GeometricModel, Motion
                 Distribute(...)                    (method, service/opcua/methods.py)
-                SetPayload(...)                    (method)
-    Types/DataTypes/BaseDataType/Enumeration/TensionStatus, SafetyAction
+                PlanStop(...), SetPayload(...)     (methods)
+                Cycle/                             (service/opcua/cycle.py)
+    Types/DataTypes/BaseDataType/Enumeration/TensionStatus, SafetyAction, StopStatus
 
 Quantities with a unit are ``AnalogItemType`` variables whose ``EngineeringUnits`` property is
 an ``EUInformation`` of the UNECE code (IEC 62541-8 §5.6.3: ``UnitId`` packs the code's three
@@ -32,6 +33,7 @@ from asyncua.common.structures104 import new_enum
 from api_schemas.limits import MAX_MASS, MAX_TENSION
 from service.model_state import ActiveModel
 from solvers.tension.result import Status
+from solvers.trajectory.types import StopStatus
 
 NAMESPACE_URI = "urn:cdpr-service:opcua"
 UNITS_NAMESPACE = "http://www.opcfoundation.org/UA/units/un/cefact"
@@ -45,6 +47,8 @@ KILOGRAM = ("KGM", "kg", "kilogram")
 #: every status a distribution answers, in the order of the TensionStatus enumeration
 STATUSES: tuple[str, ...] = tuple(s.value for s in Status)
 ACTIONS: tuple[str, ...] = ("none", "emergency_stop")
+#: every status a stop plan answers, in the order of the StopStatus enumeration
+STOP_STATUSES: tuple[str, ...] = tuple(s.value for s in StopStatus)
 
 
 def unit_id(code: str) -> int:
@@ -84,6 +88,7 @@ class Types:
     ns: int
     status_type: ua.NodeId
     action_type: ua.NodeId
+    stop_type: ua.NodeId
 
 
 async def add_enum(server: Server, ns: int, name: str, values: tuple[str, ...]) -> ua.NodeId:
@@ -99,7 +104,8 @@ async def add_enum(server: Server, ns: int, name: str, values: tuple[str, ...]) 
 async def add_types(server: Server) -> Types:
     ns = await server.register_namespace(NAMESPACE_URI)
     return Types(ns, await add_enum(server, ns, "TensionStatus", STATUSES),
-                 await add_enum(server, ns, "SafetyAction", ACTIONS))
+                 await add_enum(server, ns, "SafetyAction", ACTIONS),
+                 await add_enum(server, ns, "StopStatus", STOP_STATUSES))
 
 
 async def add_value(parent: Node, ns: int, path: str, name: str, value: Any,
@@ -180,5 +186,5 @@ async def update_robot(nodes: RobotNodes, model: ActiveModel) -> bool:
     return True
 
 
-__all__ = ["ACTIONS", "NAMESPACE_URI", "STATUSES", "RobotNodes", "Types", "add_robot",
-           "add_types", "eu_information", "unit_id", "update_robot"]
+__all__ = ["ACTIONS", "NAMESPACE_URI", "STATUSES", "STOP_STATUSES", "RobotNodes", "Types",
+           "add_robot", "add_types", "eu_information", "unit_id", "update_robot"]

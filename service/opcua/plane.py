@@ -42,9 +42,11 @@ from service.opcua.methods import (
     DISTRIBUTE_IN,
     PAYLOAD_IN,
     PAYLOAD_OUT,
+    STOP_IN,
     Counters,
     RobotMethods,
     distribute_out,
+    stop_out,
 )
 from service.opcua.nodes import (
     RobotNodes,
@@ -239,6 +241,10 @@ class OpcUaPlane:
             nid(ns, f"{base}/Distribute"), ua.QualifiedName("Distribute", ns),
             self.methods.distribute(rid), [a.argument() for a in DISTRIBUTE_IN],
             [a.argument() for a in distribute_out(self.types)])
+        await nodes.obj.add_method(
+            nid(ns, f"{base}/PlanStop"), ua.QualifiedName("PlanStop", ns),
+            self.methods.plan_stop(rid), [a.argument() for a in STOP_IN],
+            [a.argument() for a in stop_out(self.types)])
         await nodes.obj.add_method(
             nid(ns, f"{base}/SetPayload"), ua.QualifiedName("SetPayload", ns),
             self.methods.set_payload(rid), [a.argument() for a in PAYLOAD_IN],

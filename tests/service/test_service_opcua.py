@@ -537,3 +537,35 @@ def test_only_cycle_inputs_are_writable_and_only_with_the_operate_scope(
         return type(info.value).__name__
 
     assert session(url, reader, read_only_cycle) == "BadUserAccessDenied"
+
+
+# -- PlanStop -----------------------------------------------------------------------------------
+def test_plan_stop_equals_rest_and_the_window_formula(app: TestClient, url: str,
+                                                     operator: tuple[str, str]) -> None:
+    home = app.get("/api/v1/robots/romp", headers=H).json()["home_pose"]
+    twist = [0.4, 0.0, 0.0, 0.0, 0.0, 0.0]
+    rest = app.post("/api/v1/robots/romp/emergency-stop", headers=H, json={
+        "state": {"pose": home, "twist": twist}, "strategy": "window", "window": 0.5}).json()
+
+    def args(strategy: str) -> list[ua.Variant]:
+        return [variant(home), variant(twist), ua.Variant(strategy, ua.VariantType.String),
+                ua.Variant(0.5, ua.VariantType.Double)]
+
+    async def call(c: Client, ns: int) -> tuple[ua.CallMethodResult, ua.CallMethodResult,
+                                                list[str]]:
+        good = await call_raw(c, ns, "romp", "PlanStop", args("window"))
+        bad = await call_raw(c, ns, "romp", "PlanStop", args("sideways"))
+        return good, bad, await enum_strings(c, ns, "StopStatus")
+
+    good, bad, statuses = session(url, operator, call)
+    assert good.StatusCode.is_good()
+    distance, stop_time, status, _ = [v.Value for v in good.OutputArguments]
+    assert stop_time == pytest.approx(rest["stop_time"], abs=1e-12)
+    assert distance == pytest.approx(rest["stop_distance"], abs=1e-12)
+    assert statuses[status] == rest["status"]
+    # a symmetric stop from v within T covers v T / 2 (jerk-limited: within 5 mm)
+    assert stop_time == pytest.approx(0.5, abs=1e-6)
+    assert distance == pytest.approx(0.4 * 0.5 / 2, abs=5e-3)
+    assert bad.StatusCode.name == "BadInvalidArgument"
+    assert bad.InputArgumentResults[2].name == "BadInvalidArgument"
+    assert "Strategy" in bad.InputArgumentDiagnosticInfos[2].AdditionalInfo
