@@ -12,7 +12,8 @@ A session authenticates once, when it is activated (OPC UA Part 4 §5.6.3):
 
 Each method call is then decided by the REST rule of the route it mirrors
 (:func:`service.security.scopes.route_rule`, :func:`authorize_call`): ``Distribute`` is
-``POST /robots/{id}/distribute`` (``operate``, stateless), ``SetPayload`` is
+``POST /robots/{id}/distribute`` (``operate``, stateless), ``PlanStop`` is
+``POST /robots/{id}/emergency-stop`` (``operate``), ``SetPayload`` is
 ``PUT /robots/{id}/payload`` (``configure``, audited). Every call is written to the audit trail
 with the caller (:func:`audit_call`).
 

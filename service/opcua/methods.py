@@ -8,6 +8,10 @@ solver call, the same reply rule of service/convert.py): outputs ``Tensions`` [N
 out_of_bounds or unstable answer; else empty), ``Status`` (TensionStatus), ``Action``
 (SafetyAction), ``Message`` and ``Model`` (the active model's tag, ``rowc@3+p2``).
 
+``PlanStop(Pose, Twist, Strategy, Window)`` is ``POST /robots/{id}/emergency-stop`` (the route
+function itself, in a worker thread): outputs ``Distance`` [m], ``Time`` [s], ``Status``
+(StopStatus) and ``Message``.
+
 ``SetPayload(Mass, Com, Reason)`` is ``PUT /robots/{id}/payload`` by hand (``configure``
 scope, committed to the audit trail before the answer): outputs ``PayloadVersion`` and
 ``Model``.
@@ -16,8 +20,8 @@ Empty arrays and strings mean "not given" (the REST defaults: the home pose, no 
 ``barycenter``). Bad input is a Bad status code, never a crash: the call's status
 (``BadInvalidArgument``, ``BadTypeMismatch``, ``BadNotFound``, ``BadUserAccessDenied``,
 ``BadInternalError``) with, per input argument, its own status and a diagnostic whose
-``AdditionalInfo`` says what is wrong (``Pose: List should have at least 6 items …``); the
-call-level diagnostic (input argument -1 in the audit detail) carries the same text.
+``AdditionalInfo`` says what is wrong (``Pose: List should have at least 6 items …``); a call
+refused as a whole (scope, arity, a fault of the service) carries its reason on every argument.
 """
 
 from __future__ import annotations
