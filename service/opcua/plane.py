@@ -230,7 +230,6 @@ class OpcUaPlane:
                 ("MethodsRefused", 0, ua.VariantType.UInt64)):
             self._service[name] = await add_value(svc, ns, f"Service/{name}", name, value, vtype)
         self._folder = await root.add_folder(nid(ns, "Robots"), ua.QualifiedName("Robots", ns))
-        self._server_ref = server
         await self.refresh(server)
 
     async def _add_robot(self, server: Server, model: Any) -> RobotNodes:
