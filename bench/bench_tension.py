@@ -43,7 +43,11 @@ from models.statics import gravity_wrench
 from solvers.tension import DistributionContext, distribute, distribute_batch, warmup
 from solvers.tension.reference import ParametricSelection, qp_reference
 from solvers.tension.result import Method
-from solvers.tension.stream_solver import StreamSolver
+
+try:
+    from solvers.tension import StreamSolver
+except ImportError:  # a revision before the kernel sub-package
+    from solvers.tension.stream_solver import StreamSolver  # type: ignore[no-redef]
 
 WATER = np.array([0.0, 30.0, 0.0, 0.0, 0.0, 0.0])
 
@@ -100,31 +104,39 @@ def compile_times() -> None:
 
 def kernel_cost(robot: Any, poses: np.ndarray, ws: np.ndarray, method: str,
                 model: str) -> float | None:
-    """The kernel's per-distribution cost in a serial batch (``fast.batch``: one compiled loop
-    over the poses) [µs]: the median over batches of 20 poses less the cost of an empty call
-    (robust to other processes),
-    or best of 3 whole batches on a revision without ``fast.batch(context=...)``; None if the
-    revision has no kernel batch for the model."""
-    from solvers.tension import fast
-
-    params = fast.batch.__code__.co_varnames
-    if model == "II" and "point_model" not in params:
-        return None
+    """The kernel's per-distribution cost in a serial batch (one compiled loop over the poses,
+    ``KernelData.run_batch``; ``fast.batch`` on revisions before the kernel sub-package) [µs]:
+    the median over batches of 20 poses less the cost of an empty call (robust to other
+    processes); None if the revision has no kernel batch for the model."""
     lo, hi = np.asarray(robot.t_min, float), np.asarray(robot.t_max, float)
     meth, probe = Method(method), (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
-    if "context" not in params:
-        best = np.inf
-        for _ in range(3):
-            t0 = time.perf_counter()
-            fast.batch(robot, poses, ws, meth, lo, hi, 0.5, probe)
-            best = min(best, (time.perf_counter() - t0) / len(poses) * 1e6)
-        return float(best)
     ctx = DistributionContext(robot)
-    kw = {"point_model": model == "I", "context": ctx}
-    empty = []  # the Python cost of one fast.batch call, subtracted from every chunk
+    try:
+        from solvers.tension.kernel.data import kernel_data
+        from solvers.tension.kernel.plan import kernel_plan
+    except ImportError:  # a revision before the kernel sub-package
+        from solvers.tension import fast
+
+        if model == "II" and "point_model" not in fast.batch.__code__.co_varnames:
+            return None
+        kw = {"point_model": model == "I", "context": ctx}
+
+        def run(P: np.ndarray, w: np.ndarray) -> None:
+            fast.batch(robot, P, w, meth, lo, hi, 0.5, probe, **kw)
+    else:
+        kd, plan = kernel_data(ctx), kernel_plan(robot, meth, ctx, model)
+        assert kd is not None
+        assert plan is not None
+        bounds, fixed = kd.bounds(lo, hi)
+        probe_d = kd.mode_probe(plan.mode, probe)
+
+        def run(P: np.ndarray, w: np.ndarray) -> None:
+            kd.run_batch(P, w, bounds, probe_d, plan.mode, 0.5, fixed, plan.point)
+
+    empty = []  # the Python cost of one batch call, subtracted from every chunk
     for _ in range(200):
         t0 = time.perf_counter()
-        fast.batch(robot, poses[:0], ws[:0], meth, lo, hi, 0.5, probe, **kw)
+        run(poses[:0], ws[:0])
         empty.append(time.perf_counter() - t0)
     call = float(np.median(empty))
     chunk = 20  # short batches: a scheduler preemption spoils few of them
@@ -133,7 +145,7 @@ def kernel_cost(robot: Any, poses: np.ndarray, ws: np.ndarray, method: str,
         for k in range(0, len(poses) - chunk + 1, chunk):
             P, w = poses[k:k + chunk], ws[k:k + chunk]
             t0 = time.perf_counter()
-            fast.batch(robot, P, w, meth, lo, hi, 0.5, probe, **kw)
+            run(P, w)
             per.append((time.perf_counter() - t0 - call) / chunk * 1e6)
     return float(np.median(per))
 

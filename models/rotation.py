@@ -38,7 +38,7 @@ def rotation_tuple(ax: float, ay: float, az: float) -> tuple[float, ...]:
     """R = Rz(az)·Ry(ay)·Rx(ax) row-major as 9 plain floats [rad] -> (r00, r01, …, r22).
 
     The scalar form of :func:`euler_xyz_to_matrix` for per-cycle code (no numpy call); the
-    compiled copy in ``solvers.tension._kernel`` is tested against it.
+    compiled copy in ``solvers.tension.kernel.compiled`` is tested against it.
     """
     cx, sx, cy, sy = math.cos(ax), math.sin(ax), math.cos(ay), math.sin(ay)
     cz, sz = math.cos(az), math.sin(az)

@@ -69,8 +69,13 @@ from service.registry import RegistryError, RobotNotFound
 from service.settings import STREAM_METHODS, is_loopback
 from service.state import AppState
 from service.stream_flow import FlowLimits, Outbox, Share, backlog, bound_buffers, protocol_of
-from solvers.tension import DEFAULT_DIRECTION, DistributionContext, Method, distribute
-from solvers.tension.stream_solver import StreamSolver
+from solvers.tension import (
+    DEFAULT_DIRECTION,
+    DistributionContext,
+    Method,
+    StreamSolver,
+    distribute,
+)
 
 log = logging.getLogger("cdpr.stream")
 

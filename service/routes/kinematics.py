@@ -24,6 +24,7 @@ from models.kinematics import cable_geometry, cable_lengths, wrench_from_geometr
 from service.convert import NonFinite, numbers, with_own_model
 from service.deps import RobotDep, StateDep
 from service.errors import UndefinedResult, limit_exceeded
+from solvers.tension.linalg import numerical_rank
 
 router = APIRouter(prefix="/robots/{robot_id}", tags=["kinematics"])
 
@@ -70,7 +71,7 @@ def wrench_matrix(body: PoseRequest, rec: RobotDep) -> WrenchMatrixResponse:
     with _defined("pose"):
         matrix = numbers(W, "W")
     s = np.linalg.svd(W, compute_uv=False)
-    rank = int(np.sum(s > 1e-9 * max(float(s[0]), 1.0)))
+    rank = numerical_rank(s)
     cond = float(s[0] / s[-1]) if s[-1] > 0 else float("1e300")
     return WrenchMatrixResponse(pose=pose.tolist(), model=body.model, matrix=matrix,
                                 singular_values=s.tolist(), rank=rank,

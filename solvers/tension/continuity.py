@@ -86,11 +86,11 @@ class DistributionContext:
         self.t_min = np.array(robot.t_min, dtype=float)
         self.t_max = np.array(robot.t_max, dtype=float)
         self._bounds_cache: tuple[Array, Array, float, bool] | None = None
-        #: the compiled kernel's per-robot data (solvers.tension.fast.KernelData; built on first
-        #: use by fast.kernel_data)
-        self._kernel_data: Any = None
+        #: the compiled kernel's per-robot data (solvers.tension.kernel.data.KernelData; built
+        #: on first use by kernel.data.kernel_data)
+        self.kernel_data: Any = None
         #: serve barycenter / sotda_corners / intermediate (corner form) through the compiled
-        #: kernel (solvers.tension.fast); False: the Python reference path
+        #: kernel (solvers.tension.kernel); False: the Python reference path
         self.use_kernel = use_kernel
         self.com_offset = bool(np.any(np.asarray(robot.platform.com) != 0.0))
 

@@ -1,7 +1,7 @@
 """Assemble a :class:`Distribution` from a candidate t with the one verdict rule.
 
-Shared by the reference path (:mod:`solvers.tension.api`) and the kernel wrapper
-(:mod:`solvers.tension.fast`), so neither imports the other. The status comes from
+Shared by the reference path (:mod:`solvers.tension.methods`) and the kernel's answer
+(:mod:`solvers.tension.kernel.polygon`), so neither imports the other. The status comes from
 :func:`solvers.tension.verdict.verdict` unless the caller already knows it (an empty polygon,
 a singular pose, an unstable choice); the action always from
 :func:`solvers.tension.verdict.action_for`.

@@ -24,6 +24,23 @@ from scipy.linalg import lapack
 Array = npt.NDArray[np.float64]
 
 
+#: relative singular-value threshold of the numerical rank of W [-] (times the largest)
+RANK_TOL = 1e-10
+
+
+def numerical_rank(s: npt.ArrayLike) -> Any:
+    """The rank rule: the number of singular values s (..., k) (descending) above
+    RANK_TOL times the largest (0 when the largest is 0); an int for one
+    vector, an (...,) int array for a stack."""
+    sv = np.asarray(s, dtype=float)
+    if sv.shape[-1] == 0:
+        return 0 if sv.ndim == 1 else np.zeros(sv.shape[:-1], dtype=np.int64)
+    top = sv[..., :1]
+    with np.errstate(invalid="ignore"):
+        counts = np.sum((sv > RANK_TOL * top) & (top > 0.0), axis=-1)
+    return int(counts) if sv.ndim == 1 else counts.astype(np.int64)
+
+
 class NonFiniteError(np.linalg.LinAlgError):
     """A linear-algebra call was about to receive inf or NaN."""
 
@@ -106,5 +123,6 @@ def cond(A: Array) -> float:
     return float(np.linalg.cond(A))
 
 
-__all__ = ["NonFiniteError", "cond", "eig", "eigvalsh", "is_finite", "lstsq", "pinv",
-           "require_finite", "singular_values", "solve", "solve_many", "svd"]
+__all__ = ["RANK_TOL", "NonFiniteError", "cond", "eig", "eigvalsh", "is_finite", "lstsq",
+           "numerical_rank", "pinv", "require_finite", "singular_values", "solve", "solve_many",
+           "svd"]

@@ -21,20 +21,18 @@ import numpy as np
 import numpy.typing as npt
 
 from models.errors import InvalidInputError
-from solvers.tension.linalg import cond, solve, svd
+from solvers.tension.linalg import cond, numerical_rank, solve, svd
 from solvers.tension.result import Polygon
 
 Array = npt.NDArray[np.float64]
 
 BOX_LABEL = 1 << 30  # label of the initial box edges (never survives for a bounded polygon)
-RANK_TOL = 1e-10  # relative singular-value threshold for rank(W)
 
 
 def null_space(W: Array) -> tuple[Array, Array, Array, int]:
     """SVD of W (6, m): returns (U, s, Vt, rank)."""
     U, s, Vt = svd(W)
-    rank = int(np.sum(s > RANK_TOL * s[0])) if s.size and s[0] > 0 else 0
-    return U, s, Vt, rank
+    return U, s, Vt, numerical_rank(s)
 
 
 def particular_and_basis(W: Array, wrench: Array) -> tuple[Array, Array, int]:

@@ -5,7 +5,7 @@
 :class:`Distribution` with the one verdict rule (:func:`solvers.tension.finish.finish`): an
 empty set is INFEASIBLE, a set without interior (point, segment, flat polytope) DEGENERATE,
 an elastically unstable choice UNSTABLE. It serves both the robot path at redundancy ≠ 2
-(:func:`robot_polytope_method`, called from ``api._polygon_method``) and the raw-problem path
+(:func:`robot_polytope_method`, called from ``methods.polygon_method``) and the raw-problem path
 (:mod:`solvers.tension.problem`); continuity (rate limit) applies when a context is given.
 """
 

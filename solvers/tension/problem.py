@@ -30,7 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from models.errors import InvalidInputError, UnsupportedError
-from solvers.tension import api
+from solvers.tension import inputs, methods
 from solvers.tension.finish import finish
 from solvers.tension.linalg import NonFiniteError, eigvalsh
 from solvers.tension.literature import LITERATURE_METHODS, distribute_literature
@@ -41,6 +41,7 @@ from solvers.tension.qp import TensionQP
 from solvers.tension.result import POLYGON_METHODS, Distribution, Method, Status
 from solvers.tension.selection import Stiffness, so_form
 from solvers.tension.stiffness_affine import AffineStiffness, AffineStiffnessR
+from solvers.tension.verdict import stability_verdict, stable_eigenvalue
 
 Array = npt.NDArray[np.float64]
 
@@ -69,8 +70,9 @@ def _matrix(value: Any, shape: tuple[int, ...], name: str) -> Array:
         raise InvalidInputError(f"expected numbers of shape {shape}", field=name) from None
     if arr.shape != shape:
         raise InvalidInputError(f"expected shape {shape}, got {arr.shape}", field=name)
-    if not np.all(np.isfinite(arr)) or (arr.size and float(np.abs(arr).max()) > api.MAX_MAGNITUDE):
-        raise InvalidInputError(f"must be finite and within ±{api.MAX_MAGNITUDE:g}", field=name)
+    if not np.all(np.isfinite(arr)) or (arr.size and float(np.abs(arr).max())
+                                        > inputs.MAX_MAGNITUDE):
+        raise InvalidInputError(f"must be finite and within ±{inputs.MAX_MAGNITUDE:g}", field=name)
     return arr
 
 
@@ -138,7 +140,7 @@ def solve_problem(
         InvalidInputError: malformed input (field W, wrench, t_min, t_max, nu, stiffness.*).
         UnsupportedError: a method that does not apply (redundancy, missing stiffness model).
     """
-    meth = api._method(method)
+    meth = inputs.parse_method(method)
     Wa = np.asarray(W, dtype=float) if not isinstance(W, np.ndarray) else W.astype(float)
     if Wa.ndim != 2 or not 1 <= Wa.shape[0] <= MAX_ROWS or not 1 <= Wa.shape[1] <= MAX_CABLES:
         raise InvalidInputError(f"expected a (d, m) matrix with 1 ≤ d ≤ {MAX_ROWS} and "
@@ -146,18 +148,18 @@ def solve_problem(
     d, m = Wa.shape
     Wa = _matrix(Wa, (d, m), "W")
     w = _matrix(wrench, (d,), "wrench")
-    lo, hi = api.tension_bounds(t_min, t_max, m)
-    nu = api.check_nu(meth, nu)
+    lo, hi = inputs.tension_bounds(t_min, t_max, m)
+    nu = inputs.check_nu(meth, nu)
     if sotda_form not in ("corners", "exact", "grid"):
         raise InvalidInputError("expected 'corners', 'exact' or 'grid'", field="sotda_form")
     model = None if stiffness is None else validate_stiffness(stiffness, Wa)
-    needs_k = meth in api.SO_METHODS or meth is Method.QP_STIFFNESS
+    needs_k = meth in inputs.SO_METHODS or meth is Method.QP_STIFFNESS
     if needs_k and (model is None or (meth is Method.QP_STIFFNESS
                                       and model.cable_stiffness is None)):
         what = "cable_stiffness" if meth is Method.QP_STIFFNESS else "a stiffness model"
         raise UnsupportedError(f"method '{meth.value}' needs {what} (field 'stiffness')",
                                field="method")
-    rank = api._rank(Wa)
+    rank = methods.rank_of(Wa)
     if meth in POLYGON_METHODS and m - rank != 2:
         check_redundancy(m - rank, meth.value)
     if rank < d:
@@ -181,9 +183,9 @@ def _dispatch(meth: Method, W: Array, w: Array, lo: Array, hi: Array, nu: float,
               model: StiffnessModel | None, reference: Any, form: str,
               grid_resolution: int) -> Distribution:
     if meth in (Method.PSEUDO_INVERSE, Method.CLOSED_FORM, Method.CLOSED_FORM_IMPROVED):
-        return api._closed_method(None, None, meth, W, w, lo, hi)
+        return methods.closed_method(None, None, meth, W, w, lo, hi)
     if meth is Method.LP_FEASIBILITY:
-        return api._lp_method(None, None, W, w, lo, hi)
+        return methods.lp_method(None, None, W, w, lo, hi)
     if meth in POLYGON_METHODS:
         return _polygon_family(meth, W, w, lo, hi, nu, model, form, grid_resolution)
     if meth in LITERATURE_METHODS:  # default parameters (the plain barriers, ρ, stop on error)
@@ -223,7 +225,7 @@ def _qp(meth: Method, W: Array, w: Array, lo: Array, hi: Array, model: Stiffness
         assert model.cable_stiffness is not None
         k = model.cable_stiffness
         h = float(np.mean(k)) / k
-    out = api.qp_distribution(None, None, meth, W, w, lo, hi, h, r, TensionQP(m, d), details)
+    out = methods.qp_distribution(None, None, meth, W, w, lo, hi, h, r, TensionQP(m, d), details)
     if meth is Method.QP_STIFFNESS and out.feasible and model is not None:
         return _stability(out, model, W, lo, hi)
     return out
@@ -234,13 +236,14 @@ def _stability(out: Distribution, model: StiffnessModel, W: Array, lo: Array,
     """qp_stiffness: UNSTABLE + stop when sym K(t) is not positive definite at the answer."""
     K = affine_in_lambda(model, W, out.tensions, np.zeros((W.shape[1], 0))).K0
     eig = float(eigvalsh(0.5 * (K + K.T))[0])
-    out.details["stable"] = bool(eig > 0.0)
+    stable = stable_eigenvalue(eig)
+    out.details["stable"] = stable
     out.details["stability_eigenvalue"] = eig if math.isfinite(eig) else None
-    if eig > 0.0:
+    status, message = stability_verdict(True, stable)
+    if status is None:
         return out
     return finish(None, None, out.method, W, out.wrench, out.tensions, lo, hi,
-                  status=Status.UNSTABLE, details=out.details,
-                  message="the minimum-energy tensions leave K(t) not positive definite")
+                  status=status, details=out.details, message=message)
 
 
 __all__ = ["MAX_CABLES", "MAX_ROWS", "StiffnessModel", "affine_in_lambda", "solve_problem",

@@ -15,6 +15,8 @@ import numpy.typing as npt
 
 Array = npt.NDArray[np.float64]
 Action = Literal["none", "emergency_stop"]
+#: ``Distribution.details``: method specifics by name (keys: solvers.tension.dispatch doc)
+DistributionDetails = dict[str, Any]
 
 
 class Method(StrEnum):
@@ -151,7 +153,7 @@ class Distribution:
     margin_max: float
     wrench: Array
     method: Method
-    details: dict[str, Any] = field(default_factory=dict)
+    details: DistributionDetails = field(default_factory=dict)
     message: str = ""
 
     @property
@@ -183,5 +185,6 @@ class Distribution:
         return self.tensions
 
 
-__all__ = ["DIAGNOSTIC_STATUSES", "POLYGON_METHODS", "Action", "Distribution", "Method",
+__all__ = ["DIAGNOSTIC_STATUSES", "POLYGON_METHODS", "Action", "Distribution",
+           "DistributionDetails", "Method",
            "Polygon", "Status"]

@@ -1,6 +1,6 @@
 """Selection of λ on a feasible set by a polygon-family method (barycenter, SOTDA, ν-IS).
 
-Shared by the robot path at redundancy 2 (``api._polygon_method``, feasible polygon), at any
+Shared by the robot path at redundancy 2 (``methods.polygon_method``, feasible polygon), at any
 other redundancy (:mod:`solvers.tension.polytope_method`, feasible polytope) and the raw-problem
 path (:mod:`solvers.tension.problem`). The set is a :class:`Polygon` (r = 2, SOTDA forms of
 :mod:`solvers.tension.sotda`) or a :class:`Polytope` (forms of
@@ -19,6 +19,7 @@ from solvers.tension.polytope import Polytope
 from solvers.tension.result import Method, Polygon, Status
 from solvers.tension.sotda import SotdaResult
 from solvers.tension.stiffness_affine import AffineStiffness, AffineStiffnessR
+from solvers.tension.verdict import stability_verdict, stable_eigenvalue
 
 Array = npt.NDArray[np.float64]
 Stiffness = AffineStiffness | AffineStiffnessR
@@ -81,15 +82,9 @@ def stiffness_outcome(poly: FeasibleSet, stiff: Stiffness, so: SotdaResult, lam:
         stiff.displacement_one(poly.barycenter)
     details["displacement"] = so.displacement if lam is so.lam else stiff.displacement_one(lam)
     eig = so.stability if lam is so.lam else float(stiff.stability(lam))
-    details["stable"] = bool(eig > 0.0) and so.stable
+    details["stable"] = stable_eigenvalue(eig) and so.stable
     details["stability_eigenvalue"] = eig
-    if details["stable"]:
-        return None, ""
-    return Status.UNSTABLE, (
-        "no elastically stable choice: the symmetric part of K is not positive definite at "
-        "the selected tensions (long dead lengths?)" if so.stable else
-        f"no elastically stable candidate on the feasible {_noun(poly)}: the symmetric part of "
-        "K is not positive definite at any of them")
+    return stability_verdict(so.stable, stable_eigenvalue(eig), _noun(poly))
 
 
 def _noun(poly: FeasibleSet) -> str:

@@ -1,7 +1,7 @@
 """The one verdict rule of every tension answer (design §9, the safety contract).
 
 Every path — :func:`solvers.tension.distribute` (reference and compiled kernel),
-:func:`solvers.tension.distribute_batch`, :class:`solvers.tension.stream_solver.StreamSolver` —
+:func:`solvers.tension.distribute_batch`, :class:`solvers.tension.kernel.stream.StreamSolver` —
 decides the status of a candidate t (m,) [N] here, from the numbers it already has:
 
     residual   ‖W t + w‖∞ [N, N·m]
@@ -28,11 +28,17 @@ no tension by more than tol, and the answer's residual and margins are those of 
 (a gateway may check t_min ≤ t ≤ t_max strictly). Answers with another action are never
 clamped: their tensions are diagnostics, not commands (``Distribution.command_tensions``).
 
+Elastic stability (stiffness methods, §2.6) is the second rule owned here
+(:func:`stability_verdict`): a point is stable when the symmetric part of K is positive
+definite there (:func:`stable_eigenvalue`: its smallest eigenvalue > 0; the kernel decides by
+Cholesky); an answer is UNSTABLE, with ``emergency_stop``, when no candidate is stable or the
+selected one is not, with one message for each case on every path.
+
 A feasible set that is a single point (every cable fixed, or an LP margin of −2e-12 from
 rounding) is therefore DEGENERATE for every method, never INFEASIBLE or SOLVER_ERROR.
 
 :func:`verdict_code` is plain float arithmetic so the compiled kernel compiles this very
-function (``solvers.tension._kernel``); :func:`verdict_codes` is its vectorised form for
+function (:mod:`solvers.tension.kernel.compiled`); :func:`verdict_codes` is its vectorised form for
 batches (tests check the three agree).
 """
 
@@ -137,11 +143,33 @@ def wrench_error_action(error: float, threshold: float) -> Action:
     return "none" if math.isfinite(error) and error <= threshold else "emergency_stop"
 
 
+def stable_eigenvalue(eigenvalue: float) -> bool:
+    """The elastic-stability test on the smallest eigenvalue of sym K [N/m, N·m/rad]:
+    stable when > 0 (False for NaN)."""
+    return bool(eigenvalue > 0.0)
+
+
+def stability_verdict(candidates_stable: bool, selection_stable: bool,
+                      feasible_set: str = "polygon") -> tuple[Status | None, str]:
+    """(None, "") for an elastically stable answer, else (UNSTABLE, why): no stable candidate
+    on the feasible set ("polygon" / "polytope" / "set"), or the selected tensions not
+    stable (module doc; every path's one rule and message)."""
+    if candidates_stable and selection_stable:
+        return None, ""
+    if not candidates_stable:
+        return Status.UNSTABLE, (f"no elastically stable choice: the symmetric part of K is "
+                                 f"not positive definite at any candidate of the feasible "
+                                 f"{feasible_set}")
+    return Status.UNSTABLE, ("no elastically stable choice: the symmetric part of K is not "
+                             "positive definite at the selected tensions")
+
+
 #: the action of each verdict code (index into VERDICTS), for callers holding the code
 VERDICT_ACTIONS: tuple[Action, ...] = tuple(action_for(s) for s in VERDICTS)
 
 
 __all__ = ["BOUND_TOL", "DEGENERATE", "FEASIBLE", "INFEASIBLE", "OUT_OF_BOUNDS",
            "RESIDUAL_TOL", "SOLVER_ERROR", "VERDICTS", "VERDICT_ACTIONS", "VERDICT_BAND",
-           "action_for", "bound_tolerance", "clamp_applicable", "has_fixed_cable", "verdict",
+           "action_for", "bound_tolerance", "clamp_applicable", "has_fixed_cable",
+           "stability_verdict", "stable_eigenvalue", "verdict",
            "verdict_band", "verdict_code", "verdict_codes", "wrench_error_action"]

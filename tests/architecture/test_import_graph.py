@@ -169,3 +169,42 @@ def test_wire_bounds_match_the_solver() -> None:
     from solvers.tension.stiffness_affine import MAX_PROBE
 
     assert MAX_PROBE == MAX_WRENCH
+
+
+#: the compiled hot path's sub-package: its modules in import order (each imports only those
+#: before it, solvers.tension modules outside the sub-package, and models)
+KERNEL_ORDER = ("records", "compiled", "data", "plan", "polygon", "lean", "stream", "warmup")
+#: the reference path and the entry points built on the kernel (only the stream's solver,
+#: which finishes a kernel fallback on the reference path, imports one of them)
+ENTRY_MODULES = {"solvers.tension.dispatch", "solvers.tension.batch", "solvers.tension.methods"}
+
+
+def test_the_kernel_subpackage_is_layered() -> None:
+    """solvers.tension.kernel: the package file imports nothing (so the reference path can
+    import its modules and its stream module the reference path, without a cycle); each
+    module imports only the kernel modules before it in KERNEL_ORDER; only ``stream`` reaches
+    the entry modules; every module of the sub-package is in KERNEL_ORDER."""
+    graph = _graph()
+    prefix = "solvers.tension.kernel"
+    found = {m.rpartition(".")[2] for m in graph if m.startswith(prefix + ".")}
+    assert found == set(KERNEL_ORDER)
+    assert {m for m in graph[prefix] if m.startswith("solvers")} == set()
+    bad = []
+    for i, name in enumerate(KERNEL_ORDER):
+        module = f"{prefix}.{name}"
+        for target in graph[module]:
+            if target.startswith(prefix + "."):
+                if target.rpartition(".")[2] not in KERNEL_ORDER[:i]:
+                    bad.append(f"{module} -> {target}")
+            elif target in ENTRY_MODULES and name != "stream":
+                bad.append(f"{module} -> {target}")
+    assert bad == []
+
+
+def test_the_kernel_is_reached_through_the_tension_package() -> None:
+    """Outside solvers.tension no module of the product imports the kernel sub-package: the
+    service, the simulation and the other solvers use ``solvers.tension``'s public names."""
+    bad = sorted(f"{a} -> {b}" for a, bs in _graph().items() for b in bs
+                 if b.startswith("solvers.tension.kernel")
+                 and not a.startswith("solvers.tension"))
+    assert bad == []

@@ -28,7 +28,7 @@ from models.stiffness import stability_eigenvalue
 
 def test_rotation_copies_agree() -> None:
     """rotation_tuple (scalar), euler_xyz_to_matrix (vectorised) and the kernel's copy."""
-    from solvers.tension import _kernel as K
+    from solvers.tension.kernel import compiled
 
     rng = np.random.default_rng(0)
     for phi in rng.uniform(-np.pi, np.pi, (50, 3)):
@@ -36,14 +36,14 @@ def test_rotation_copies_agree() -> None:
         # math.cos (libm) and np.cos (numpy's SIMD loops) may differ by an ulp on some CPUs
         np.testing.assert_allclose(np.array(rotation_tuple(*phi)).reshape(3, 3), R, rtol=0,
                                    atol=1e-15)
-        np.testing.assert_allclose(K.rotation(*phi), R, atol=1e-15)
+        np.testing.assert_allclose(compiled.rotation(*phi), R, atol=1e-15)
 
 
 def test_length_tolerance_copies_agree() -> None:
-    from solvers.tension import _kernel as K
+    from solvers.tension.kernel import compiled
 
     for ext, pos in [(0.0, 0.0), (3.0, 1.0), (1e6, 2e6), (5.0, 1e5)]:
-        assert K.short_cable_tolerance(ext, pos) == short_cable_tolerance(ext, pos)
+        assert compiled.short_cable_tolerance(ext, pos) == short_cable_tolerance(ext, pos)
     assert short_cable_tolerance(0.0, 0.0) == MIN_CABLE_LENGTH
 
 

@@ -31,8 +31,8 @@ import numpy as np
 
 from models.presets import preset
 from solvers.tension import DistributionContext, distribute, distribute_batch, warmup
+from solvers.tension.kernel.stream import StreamSolver
 from solvers.tension.result import Distribution, Method, Polygon
-from solvers.tension.stream_solver import StreamSolver
 
 METHODS = ("barycenter", "sotda_corners", "intermediate")
 DIRECTION = (0.3, 1.0, 0.0, 0.0, 0.0, 0.2)

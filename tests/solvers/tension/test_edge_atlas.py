@@ -44,7 +44,7 @@ from solvers.tension import (
     distribute_batch,
     warmup,
 )
-from solvers.tension.stream_solver import StreamSolver
+from solvers.tension.kernel.stream import StreamSolver
 
 HANG_LIMIT = 10.0  # [s] per call; generous: a hang detector on a loaded machine
 KERNEL = (Method.BARYCENTER, Method.SOTDA_CORNERS, Method.INTERMEDIATE)

@@ -1,4 +1,4 @@
-"""The lean entry of distribute (solvers.tension.hot_path) answers exactly as the full path:
+"""The lean entry of distribute (solvers.tension.kernel.lean) answers exactly as the full path:
 same results bit for bit, the same exceptions for bad inputs, results that do not share
 buffers with the next call."""
 
@@ -13,7 +13,7 @@ from kernel_golden import exact, snapshot
 from models.errors import CdprError
 from models.presets import preset
 from solvers.tension import DistributionContext, Method, distribute, warmup
-from solvers.tension.stream_solver import StreamResult, StreamSolver
+from solvers.tension.kernel.stream import StreamResult, StreamSolver
 
 DIRECTION = (0.3, 1.0, 0.0, 0.0, 0.0, 0.2)
 
@@ -135,7 +135,7 @@ def test_a_control_loop_keeps_every_result(name: str, model: str) -> None:
         if i % 2:  # the others' details are built at the end, from their own records
             assert exact(snapshot(d)) == expected
         kept.append((d, expected))
-    assert any(e is not None for e in ctx._kernel_data.direct)  # type: ignore[attr-defined]
+    assert any(e is not None for e in ctx.kernel_data._direct)  # type: ignore[attr-defined]
     for d, snap in kept:
         assert exact(snapshot(d)) == snap
 
@@ -147,7 +147,7 @@ def test_a_kernel_result_behaves_as_any_distribution() -> None:
     import dataclasses
     import pickle
 
-    from solvers.tension.fast import KernelDistribution
+    from solvers.tension.kernel.polygon import KernelDistribution
     from solvers.tension.result import Distribution
 
     robot = preset("rowc")

@@ -1,4 +1,4 @@
-"""Compiled kernel (solvers.tension._kernel / fast) == Python reference path."""
+"""Compiled kernel (solvers.tension.kernel) == Python reference path."""
 
 from __future__ import annotations
 
@@ -18,8 +18,8 @@ from solvers.tension import (
     distribute_batch,
     warmup,
 )
-from solvers.tension import _kernel as K
-from solvers.tension.kernel_records import (
+from solvers.tension.kernel import compiled
+from solvers.tension.kernel.records import (
     O_CODE,
     R_BASIC,
     R_J1,
@@ -62,7 +62,7 @@ def assert_active(a, lo, hi):
         for c in labels:
             if c >= 0:
                 assert abs(tv[c] - lo[c]) <= tol
-            elif c != ~K.BOX_LABEL:
+            elif c != ~compiled.BOX_LABEL:
                 assert abs(tv[~c] - hi[~c]) <= tol
 
 
@@ -195,10 +195,11 @@ def test_fallback_on_singular_partition():
     robot[R_M], robot[R_J1], robot[R_J2] = m, 0, 1
     robot[R_BASIC:R_BASIC + 6] = [2, 3, 4, 5, 6, 7]
     out = np.empty(output_layout(m).size)
-    code = K.core(W, np.ones(m), np.zeros((m, 3)), np.zeros(6), np.ones(m), np.zeros((1, 1, 1)),
-                  False, np.zeros((6, 6)), robot, np.array([np.zeros(m), np.ones(m)]),
-                  np.ones((2, 6)), K.MODE_BM, 0.0, 0, out)
-    assert code == K.FALLBACK == out[O_CODE]
+    code = compiled.core(
+        W, np.ones(m), np.zeros((m, 3)), np.zeros(6), np.ones(m), np.zeros((1, 1, 1)), False,
+        np.zeros((6, 6)), robot, np.array([np.zeros(m), np.ones(m)]), np.ones((2, 6)),
+        compiled.MODE_BM, 0.0, 0, out)
+    assert code == compiled.FALLBACK == out[O_CODE]
 
 
 @pytest.mark.parametrize("model", ["I", "II"])

@@ -31,7 +31,7 @@ from solvers.tension import (
     distribute_batch,
     warmup,
 )
-from solvers.tension.stream_solver import StreamSolver
+from solvers.tension.kernel.stream import StreamSolver
 from solvers.tension.verdict import (
     VERDICTS,
     verdict_code,
@@ -157,7 +157,7 @@ def test_fixed_cables_give_one_verdict(rowc: Robot, cables: list[int]) -> None:
 
 def test_verdict_forms_agree() -> None:
     """Scalar, vectorised and compiled forms of the one rule give the same codes."""
-    from solvers.tension import _kernel as K
+    from solvers.tension.kernel import compiled
 
     rng = np.random.default_rng(3)
     n = 400
@@ -169,7 +169,7 @@ def test_verdict_forms_agree() -> None:
     vec = verdict_codes(res, scale, mmin, mmax, 150.0, deg)
     for i in range(n):
         c = verdict_code(res[i], scale[i], mmin[i], mmax[i], 150.0, bool(deg[i]), np.nan)
-        assert c == vec[i] == K.verdict_code(res[i], scale[i], mmin[i], mmax[i], 150.0,
+        assert c == vec[i] == compiled.verdict_code(res[i], scale[i], mmin[i], mmax[i], 150.0,
                                              bool(deg[i]), np.nan)
     assert VERDICTS[verdict_code(0.0, 1.0, 0.0, 0.0, 150.0, False, -2e-12)] is Status.DEGENERATE
     assert VERDICTS[verdict_code(0.0, 1.0, 0.0, 0.0, 150.0, False, -1.0)] is Status.INFEASIBLE

@@ -1,4 +1,4 @@
-"""Lean stream solver (solvers.tension.stream_solver) == distribute, value for value."""
+"""Lean stream solver (solvers.tension.kernel.stream) == distribute, value for value."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 
 from models.presets import preset
 from solvers.tension import DistributionContext, Method, distribute, warmup
-from solvers.tension.stream_solver import StreamSolver
+from solvers.tension.kernel.stream import StreamSolver, result_of
 
 FAST = [Method.BARYCENTER, Method.SOTDA_CORNERS, Method.INTERMEDIATE]
 DIRECTION = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
@@ -74,7 +74,9 @@ def test_lean_path_declines_what_it_does_not_cover() -> None:
     assert lean.solve(X, None, None, Method.BARYCENTER, 0.0, DIRECTION, "I") is None  # rate limit
     infeasible = StreamSolver(robot, DistributionContext(robot)).solve(
         X, [0, 5000, 0, 0, 0, 0], None, Method.BARYCENTER, 0.0, DIRECTION, "I")
-    assert infeasible is None  # empty polygon: distribute builds the reply
+    full = distribute(robot, X, external_wrench=[0, 5000, 0, 0, 0, 0], method="barycenter",
+                      context=DistributionContext(robot))
+    assert infeasible == result_of(full)  # empty polygon: answered here, as distribute does
 
 
 def test_prepared_session_follows_its_arguments_and_the_context() -> None:

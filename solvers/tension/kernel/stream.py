@@ -3,22 +3,24 @@
 :class:`StreamSolver` answers one control cycle with only what a stream reply needs
 (:class:`StreamResult`: tensions, motor torques, status, feasible, action, diagnostic
 tensions; the reply rule: no command numbers unless the action is "none"), with one kernel
-call (:mod:`solvers.tension._kernel` through the context's :class:`KernelData`) for the
-redundancy-2 polygon methods (barycenter, sotda_corners, intermediate with the corner form)
-when the wrench is gravity + external wrench − controller force. A stream's method, ν,
-direction and model are fixed when it opens, so what they decide (the plan, the probe) is
-prepared once (:meth:`StreamSolver.solve` checks that it is handed the same objects); per
-message it copies the request, calls the kernel's compiled entry point and reads the reply
-from the output record, building no :class:`Distribution`. Same request record, kernel,
-arguments and rules as :func:`solvers.tension.hot_path.distribute_lean` (``lean_plan``,
-``declines``, the verdict table), so the same numbers (tests/solvers/tension/
-test_kernel_golden.py, test_hot_path.py).
+run (:meth:`KernelData.run`) for the calls the gate gives to the kernel
+(:func:`solvers.tension.kernel.plan.kernel_plan`: the redundancy-2 polygon methods) when the
+wrench is gravity + external wrench − controller force. A stream's method, ν, direction and
+model are fixed when it opens, so what they decide (the plan, the probe) is prepared once
+(:meth:`StreamSolver.solve` checks that it is handed the same objects); per message it copies
+the request, runs the kernel and reads the reply from the output record, building no
+:class:`Distribution`. Same request record, kernel, arguments and rules as
+:func:`solvers.tension.kernel.lean.distribute_lean` (the gate, ``declines``, the verdict
+table), so the same numbers (tests/solvers/tension/test_kernel_golden.py, test_hot_path.py).
 
-Every other case returns None and the caller uses :func:`solvers.tension.distribute`: another
-method, a robot without redundancy 2, rate limiting on the context (``max_step`` /
-``max_deviation``), the kernel's fallback (ill-conditioned partition), an input the kernel
-refuses, or an empty polygon. A cable of ~zero length (the kernel's SINGULAR) and an
-elastically unstable choice (UNSTABLE) are answered here, with ``emergency_stop``.
+An elastically unstable choice (UNSTABLE), an empty polygon (INFEASIBLE, its particular
+solution as the diagnostic tensions) and a cable of ~zero length (SINGULAR) are answered here,
+with ``emergency_stop``; when the kernel falls back (an ill-conditioned partition) the
+reference path finishes the cycle from the kernel's outcome (``dispatch.distribute_outcome``),
+so the kernel runs once per message. Every other case returns None, without a kernel run, and
+the caller uses :func:`solvers.tension.distribute`: another method, a robot without
+redundancy 2, rate limiting on the context (``max_step`` / ``max_deviation``), or an input the
+request record does not take.
 """
 
 from __future__ import annotations
@@ -28,20 +30,21 @@ from typing import Any, NamedTuple
 from models.errors import InvalidInputError
 from models.kinematics import GeometricModel
 from models.robot import Robot
-from solvers.tension import _kernel as K
-from solvers.tension import kernel_records as R
 from solvers.tension.continuity import DistributionContext
-from solvers.tension.fast import kernel_data
-from solvers.tension.hot_path import declines, lean_plan
-from solvers.tension.result import DIAGNOSTIC_STATUSES, Status
+from solvers.tension.dispatch import distribute_outcome
+from solvers.tension.kernel import compiled, records
+from solvers.tension.kernel.data import kernel_data
+from solvers.tension.kernel.lean import KernelOutcome, declines
+from solvers.tension.kernel.plan import KernelPlan, kernel_plan
+from solvers.tension.result import DIAGNOSTIC_STATUSES, Distribution, Status
 from solvers.tension.verdict import VERDICT_ACTIONS, VERDICTS
 
 
 class StreamResult(NamedTuple):
-    """One stream reply's solver fields (a tuple: ``r[0]`` … ``r[5]`` work as well), under
-    the reply rule of :class:`solvers.tension.Distribution`: ``tensions`` and
-    ``motor_torques`` are None unless the action is "none" (then inside [t_min, t_max]
-    exactly); ``diagnostic_tensions`` is ``Distribution.diagnostic_tensions``."""
+    """One stream reply's solver fields, read by name, under the reply rule of
+    :class:`solvers.tension.Distribution`: ``tensions`` and ``motor_torques`` are None unless
+    the action is "none" (then inside [t_min, t_max] exactly); ``diagnostic_tensions`` is
+    ``Distribution.diagnostic_tensions``."""
 
     tensions: list[float] | None  # (m,) [N], the command
     motor_torques: list[float] | None  # (m,) [N·m], the command
@@ -55,10 +58,34 @@ class StreamResult(NamedTuple):
 _REPLY_BY_VERDICT: tuple[tuple[str, bool, str], ...] = tuple(
     (s.value, a == "none", str(a)) for s, a in zip(VERDICTS, VERDICT_ACTIONS, strict=True))
 _UNSTABLE: tuple[str, bool, str] = (Status.UNSTABLE.value, False, "emergency_stop")
-_OK, _CODE_UNSTABLE, _SINGULAR = K.OK, K.UNSTABLE, K.SINGULAR
+_INFEASIBLE: tuple[str, bool, str] = (Status.INFEASIBLE.value, False, "emergency_stop")
+_OK, _CODE_UNSTABLE, _SINGULAR = compiled.OK, compiled.UNSTABLE, compiled.SINGULAR
+_EMPTY, _FALLBACK = compiled.EMPTY, compiled.FALLBACK
 _DIAGNOSTIC = frozenset(s.value for s in DIAGNOSTIC_STATUSES)
 _SINGULAR_RESULT = StreamResult(None, None, Status.SINGULAR.value, False, "emergency_stop")
-_O_VERDICT = R.O_VERDICT
+_O_VERDICT = records.O_VERDICT
+
+
+class _Prepared(NamedTuple):
+    """What a stream's (method, ν, direction, model) decides, as handed in and prepared."""
+
+    method: Any
+    nu: Any
+    direction: Any
+    model: Any
+    plan: KernelPlan
+    probe_d: Any
+    nu_value: float
+
+
+def result_of(d: Distribution) -> StreamResult:
+    """The stream reply fields of a :class:`Distribution` (the reply rule)."""
+    if d.action == "none":
+        return StreamResult(d.tensions.tolist(), d.motor_torques.tolist(), d.status.value,
+                            True, d.action)
+    diagnostic = d.diagnostic_tensions
+    return StreamResult(None, None, d.status.value, False, d.action,
+                        None if diagnostic is None else diagnostic.tolist())
 
 
 class StreamSolver:
@@ -75,28 +102,25 @@ class StreamSolver:
         self.context = context
         kd = kernel_data(context) if context.use_kernel else None
         self.kd = kd
-        #: (method, nu, direction, model) as handed in, then (mode, point model, probe, ν)
-        self._prepared: tuple[Any, ...] | None = None
+        self._prepared: _Prepared | None = None
         if kd is not None:
             lay, m = kd.layout, kd.m
             assert lay.torques == lay.tensions + m  # adjacent: one tolist for both
             self.reply_at = slice(lay.tensions, lay.tensions + 2 * m)
             self.m = m
 
-    def _prepare(self, method: Any, nu: Any, direction: Any,
-                 model: Any) -> tuple[Any, ...] | None:
+    def _prepare(self, method: Any, nu: Any, direction: Any, model: Any) -> _Prepared | None:
         """What a (method, ν, direction, model) decides, kept for the next calls (None: not
         a lean stream; the full path answers, and names a bad argument)."""
         assert self.kd is not None
-        plan = lean_plan(self.kd, method, model)
+        plan = kernel_plan(self.robot, method, self.context, model)
         if plan is None or type(nu) not in (float, int):
             return None
-        mode, point = plan[1], plan[2]
         try:
-            probe_d = self.kd.default_probe if mode == K.MODE_BM else self.kd.probe(direction)
+            probe_d = self.kd.mode_probe(plan.mode, direction)
         except (InvalidInputError, TypeError, ValueError):  # the full path reports it
             return None
-        prepared = (method, nu, direction, model, mode, point, probe_d, float(nu))
+        prepared = _Prepared(method, nu, direction, model, plan, probe_d, float(nu))
         # kept for the next calls when its arguments are immutable (their identity is their
         # value: a list direction could be changed in place)
         self._prepared = prepared if type(direction) is tuple else None
@@ -107,32 +131,38 @@ class StreamSolver:
         nu: float, direction: Any, model: GeometricModel,
     ) -> StreamResult | None:
         """One cycle; pose (6,) [m, rad], wrenches (6,) [N, N·m] or None (lists or arrays).
-        None: not handled here, use :func:`distribute`."""
+        None: not handled here (the kernel did not run), use :func:`distribute`."""
         kd = self.kd
         if kd is None:
             return None
         ctx = self.context
         p = self._prepared
-        if p is None or p[0] is not method or p[1] is not nu or p[2] is not direction \
-                or p[3] is not model:
+        if p is None or p.method is not method or p.nu is not nu \
+                or p.direction is not direction or p.model is not model:
             p = self._prepare(method, nu, direction, model)
             if p is None:
                 return None
-        mode, point, probe_d, nu_f = p[4], p[5], p[6], p[7]
-        if ctx.robot is not self.robot or not ctx.use_kernel or declines(ctx, mode, nu_f):
+        plan, nu_f = p.plan, p.nu_value
+        if ctx.robot is not self.robot or not ctx.use_kernel or declines(ctx, plan.mode, nu_f):
             return None
         request = kd.fill_request(pose, external_wrench, controller_force)
         if request is None:
             return None
         bounds, fixed = kd.bounds(ctx.t_min, ctx.t_max)
-        out, code = kd.call_own(point, request, bounds, probe_d, mode, nu_f, 1, fixed)
+        out, code = kd.run(plan.point, request, bounds, p.probe_d, plan.mode, nu_f, 1, fixed)
         if code == _OK:
             status, feasible, action = _REPLY_BY_VERDICT[int(out.item(_O_VERDICT))]
         elif code == _CODE_UNSTABLE:
             status, feasible, action = _UNSTABLE
+        elif code == _EMPTY:
+            status, feasible, action = _INFEASIBLE
         elif code == _SINGULAR:  # a cable of ~zero length: stop, no tensions at all
             return _SINGULAR_RESULT
-        else:  # the full path decides
+        elif code == _FALLBACK:  # the reference path decides, from this run
+            return result_of(distribute_outcome(
+                self.robot, pose, external_wrench, controller_force, plan, nu_f, direction,
+                model, ctx, KernelOutcome(plan, out, code)))
+        else:  # INVALID: the full path names the input
             return None
         if feasible:
             ctx.previous = out[kd.fields[0]]
@@ -143,4 +173,4 @@ class StreamSolver:
         return StreamResult(None, None, status, False, action, diagnostic)
 
 
-__all__ = ["StreamResult", "StreamSolver"]
+__all__ = ["StreamResult", "StreamSolver", "result_of"]

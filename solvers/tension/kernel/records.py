@@ -17,7 +17,8 @@ A value can be followed from the request to the reply by its name:
 
 Small integers (m, the free pair, basic cable indices, codes, corner labels) are stored as
 floats, which holds them exactly. :func:`robot_layout` and :func:`output_layout` are plain
-arithmetic, compiled by the kernel (``solvers.tension._kernel``) and called as they are here.
+arithmetic, compiled by the kernel (:mod:`solvers.tension.kernel.compiled`) and called as
+they are here.
 """
 
 from __future__ import annotations
@@ -99,7 +100,7 @@ def pack_robot(exit_points: Array, anchors: Array, stiffness: Array, dead_length
 #: polygon area, |displacement| at the SO corner and at BM, displacement at λ, ‖W t + w‖∞,
 #: its scale, margins to t_min / t_max, 1 if sym K(λ) at the selection is positive definite
 #: (SO modes; its smallest eigenvalue is computed from the record's K by its reader,
-#: ``fast.kernel_details``)
+#: ``kernel.outcome.kernel_details``)
 (O_CODE, O_VERDICT, O_KIND, O_NV, O_CORNER, O_STABLE, O_AREA, O_SO_VALUE, O_BM_VALUE,
  O_DISPLACEMENT, O_RESIDUAL, O_SCALE, O_MARGIN_MIN, O_MARGIN_MAX, O_STABLE_AT) = range(15)
 N_HEADER = 15

@@ -19,14 +19,14 @@ Same method as the Python reference path (:mod:`solvers.tension.polygon`, ``sotd
    from central differences of W), one 6×6 solve per corner and at the barycenter; only corners
    where sym K(λ) is positive definite (Cholesky) are eligible, and the result is tested the
    same way (``UNSTABLE`` when no stable choice exists; its smallest eigenvalue, a LAPACK
-   call, is computed from the record's K by the reader: ``fast.record_stability``);
+   call, is computed from the record's K by the reader: ``kernel.outcome.record_stability``);
 5. λ = BM, SO or BM + ν (SO − BM), t, ‖W t + w‖∞, the bound margins and the verdict
    (``solvers.tension.verdict``, compiled) — the ``finish`` fields.
 
 The barycenter (area centroid) is affine invariant, so its tensions do not depend on the
 basis; corners are the same set in any basis.
 
-Calling convention (:mod:`solvers.tension.kernel_records`): the two entries
+Calling convention (:mod:`solvers.tension.kernel.records`): the two entries
 :func:`cycle_point` (model I) and :func:`cycle_pulleys` (model II) take
 
     (robot record, request, bounds (2, m), probe_d (2, 6), mode, nu, gravity, fixed, out)
@@ -51,8 +51,8 @@ import numpy.typing as npt
 
 from models.kinematics import short_cable_tolerance as _short_cable_tolerance
 from models.rotation import rotation_tuple as _rotation_tuple
-from solvers.tension import kernel_records as records
-from solvers.tension.kernel_records import (
+from solvers.tension.kernel import records
+from solvers.tension.kernel.records import (
     IN_CONTROLLER,
     IN_POSE,
     IN_WRENCH,

@@ -1,0 +1,292 @@
+"""The kernel's answer as a :class:`Distribution`, for the redundancy-2 polygon methods
+(barycenter, sotda_corners, intermediate with the corner form).
+
+:func:`kernel_answer` finishes a kernel output record (code OK, UNSTABLE, EMPTY, SINGULAR)
+into the same :class:`Distribution` as the reference path in
+``solvers.tension.methods.polygon_method`` (same parametrisation, clipping order, tolerances
+and details keys; tests check agreement to rounding), or None when the reference path must
+decide (FALLBACK: the 6×6 partition W_B is ill-conditioned at this pose, or a model II anchor
+on a swivel axis; INVALID: an input beyond ±MAX_MAGNITUDE, which the caller's validation
+names). :func:`polygon_fast` is one kernel run (:meth:`KernelData.run`) and its answer.
+
+Model I (or robots without pulleys): W, lengths, K_p, K_a and K_g are all computed in the
+kernel from the pose. Model II: W and lengths by the ``models.fastpath`` model II formulas,
+compiled (``compiled.wrench_pulleys``), and for SOTDA K_a(c) = −Σ_j (∂W/∂X_j) c with ∂W/∂X_j by
+central differences of the same compiled W (12 evaluations, h = 1e-6 as ``models.stiffness``;
+the rotation step is exp(±h [e_j]x) R, as ``models.rotation.perturb_pose``).
+
+The kernel checks every cable length it computes against the length tolerance of
+``models.kinematics`` (SINGULAR: an anchor on its exit point, answered with t_min and
+``emergency_stop``, no linear algebra on an undefined W), picks the SOTDA corner among the
+elastically stable ones (Cholesky of sym K) and tests the result the same way (the stability
+rule and its messages: ``verdict.stability_verdict``; the smallest eigenvalue of sym K at the
+result, a diagnostic in ``details``, is computed from the record's K when the details are
+read, :func:`record_stability`); statuses come from ``solvers.tension.verdict``, the same rule
+as the reference path (compiled in the kernel).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from models.robot import Robot
+from solvers.tension.continuity import DistributionContext, apply_continuity
+from solvers.tension.finish import finish
+from solvers.tension.kernel import compiled, records
+from solvers.tension.kernel.data import KernelData, kernel_array, kernel_data
+from solvers.tension.kernel.plan import KernelPlan
+from solvers.tension.result import Distribution, DistributionDetails, Method, Polygon, Status
+from solvers.tension.stiffness_affine import AffineStiffness
+from solvers.tension.verdict import (
+    VERDICT_ACTIONS,
+    VERDICTS,
+    stability_verdict,
+    stable_eigenvalue,
+)
+
+Array = npt.NDArray[np.float64]
+
+_EMPTY_MESSAGE = "feasible polygon is empty: no tensions balance this wrench"
+_SINGULAR_MESSAGE = ("singular pose: a cable is shorter than the length tolerance (an anchor "
+                     "on its exit point): its direction is undefined")
+
+
+def kernel_polygon(out: Array, lay: records.OutputLayout, m: int) -> Polygon:
+    """The feasible polygon from a kernel output record with code OK or UNSTABLE."""
+    nv = int(out[records.O_NV])
+    return Polygon(out[lay.vertices:lay.vertices + 2 * nv].reshape(nv, 2),
+                   out[lay.vertex_tensions:lay.vertex_tensions + nv * m].reshape(nv, m),
+                   out[lay.active:lay.active + 2 * nv].reshape(nv, 2).astype(np.int64),
+                   float(out[records.O_AREA]), out[lay.barycenter:lay.barycenter + 2],
+                   out[lay.barycenter_tensions:lay.barycenter_tensions + m],
+                   out[lay.particular:lay.particular + m],
+                   out[lay.null_basis:lay.null_basis + 2 * m].reshape(m, 2),
+                   compiled.KINDS[int(out[records.O_KIND])])  # type: ignore[arg-type]
+
+
+def empty_polygon(out: Array, lay: records.OutputLayout, m: int) -> Polygon:
+    """The (empty) polygon of a record with code EMPTY: no corners, its parametrisation."""
+    return Polygon(np.zeros((0, 2)), np.zeros((0, m)), np.zeros((0, 2), dtype=np.int64), 0.0,
+                   np.full(2, np.nan), np.full(m, np.nan),
+                   out[lay.particular:lay.particular + m],
+                   out[lay.null_basis:lay.null_basis + 2 * m].reshape(m, 2), "empty")
+
+
+def record_stability(out: Array, lay: records.OutputLayout, l1: float, l2: float) -> float:
+    """Smallest eigenvalue of sym K(λ) [N/m, N·m/rad] from the record's K(λ) = K[0] + λ1 K[1]
+    + λ2 K[2] (summed in the order of the kernel's ``is_stable``; NaN if not finite). The kernel
+    decides stability by Cholesky (``O_STABLE_AT``); this value is the diagnostic."""
+    Ks = out[lay.stiffness:lay.corner_values].reshape(3, 6, 6)
+    K0, K1, K2 = Ks[0], Ks[1], Ks[2]
+    S = 0.5 * (K0 + l1 * K1 + l2 * K2 + K0.T + l1 * K1.T + l2 * K2.T)
+    if not np.all(np.isfinite(S)):
+        return float("nan")
+    return float(np.linalg.eigvalsh(S)[0])
+
+
+def kernel_details(out: Array, lay: records.OutputLayout, m: int, mode: int,
+                   nu: float) -> DistributionDetails:
+    """``Distribution.details`` of a kernel result with code OK or UNSTABLE, without rate
+    limiting (keys and order as the reference path; "lambda" last)."""
+    poly = kernel_polygon(out, lay, m)
+    details: DistributionDetails = {"polygon": poly, "bm_lambda": poly.barycenter}
+    lam = out[lay.lam:lay.lam + 2]
+    if mode != compiled.MODE_BM:
+        so = out[lay.so_lambda:lay.so_lambda + 2]
+        so_stable = bool(out[records.O_STABLE] != 0.0)
+        details.update(so_lambda=so, so_displacement=float(out[records.O_SO_VALUE]),
+                       so_evaluations=int(out[records.O_NV]), so_form="corners",
+                       so_stable=so_stable, nu=nu if mode == compiled.MODE_IS else 1.0,
+                       stable=so_stable and bool(out[records.O_STABLE_AT] != 0.0),
+                       stability_eigenvalue=record_stability(out, lay, float(lam[0]),
+                                                             float(lam[1])),
+                       bm_displacement=float(out[records.O_BM_VALUE]),
+                       displacement=float(out[records.O_DISPLACEMENT]))
+        if mode == compiled.MODE_SO:
+            lam = so
+    details["lambda"] = lam
+    return details
+
+
+class KernelDistribution(Distribution):
+    """A :class:`Distribution` over the kernel's output record: a control loop reads the
+    tensions, status and action, set when the call returns; the other fields (motor torques,
+    residuals, margins, wrench) are read from the record on first access of any of them, and
+    ``details`` (the polygon, λ, the SOTDA values) on its first access. Same fields and
+    values as any Distribution (made by :func:`kernel_distribution`; the golden tests compare
+    them bit for bit). Copy it with ``dataclasses.replace``, which reads every field: its
+    ``__dict__`` holds only the fields read so far (the record is kept in a slot)."""
+
+    __slots__ = ("_record",)  # (output record, KernelData, mode, ν)
+
+    def __getattr__(self, name: str) -> Any:  # only called for a field not read yet
+        if name != "details" and name not in _RECORD_FIELDS:
+            raise AttributeError(name)
+        out, kd, mode, nu = self._record
+        fields = self.__dict__
+        if name == "details":
+            fields["details"] = kernel_details(out, kd.layout, kd.m, mode, nu)
+        else:
+            _, torques, wrench = kd.fields
+            head = out[:_N_HEADER].tolist()
+            residual = head[_O_RESIDUAL]
+            fields["motor_torques"] = out[torques]
+            fields["residual"] = residual
+            fields["scaled_residual"] = residual / head[_O_SCALE]
+            fields["margin_min"] = head[_O_MARGIN_MIN]
+            fields["margin_max"] = head[_O_MARGIN_MAX]
+            fields["wrench"] = out[wrench]
+        return fields[name]
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        """Pickled and copied as the plain Distribution of its field values (the record's
+        KernelData holds compiled entry points)."""
+        return Distribution, tuple(getattr(self, name) for name in _FIELD_NAMES)
+
+
+_FIELD_NAMES = tuple(f.name for f in dataclasses.fields(Distribution))
+#: the fields KernelDistribution reads from its record on first access
+_RECORD_FIELDS = frozenset(("motor_torques", "residual", "scaled_residual", "margin_min",
+                            "margin_max", "wrench"))
+
+
+def kernel_distribution(ctx: DistributionContext, kd: KernelData, meth: Method, out: Array,
+                        code: int, details: DistributionDetails | None, mode: int,
+                        nu: float) -> KernelDistribution:
+    """``finish.finish`` from a kernel output record with code OK, UNSTABLE or EMPTY (its t,
+    residual, margins, torques and verdict: the same rule on the same numbers); ``details``
+    None: built on first access."""
+    if code == _OK:
+        status, action = _BY_VERDICT[int(out.item(_O_VERDICT))]
+        message = ""
+    elif code == _UNSTABLE:
+        unstable, message = stability_verdict(out.item(_O_STABLE) != 0.0,
+                                              out.item(_O_STABLE_AT) != 0.0)
+        status, action = unstable or Status.UNSTABLE, "emergency_stop"
+    else:
+        status, action, message = Status.INFEASIBLE, "emergency_stop", _EMPTY_MESSAGE
+    t = out[kd.fields[0]]
+    if action == "none":
+        ctx.previous = t
+    d = _new(KernelDistribution)  # the fields, without the frozen __init__'s cost
+    fields = d.__dict__
+    fields["tensions"] = t
+    fields["status"] = status
+    fields["action"] = action
+    fields["method"] = meth
+    if message:  # else the class default ""
+        fields["message"] = message
+    if details is not None:
+        fields["details"] = details
+    _set_record(d, (out, kd, mode, nu))
+    return d
+
+
+_new = object.__new__
+_N_HEADER, _O_VERDICT, _O_RESIDUAL = records.N_HEADER, records.O_VERDICT, records.O_RESIDUAL
+_O_SCALE, _O_MARGIN_MIN, _O_MARGIN_MAX = records.O_SCALE, records.O_MARGIN_MIN, \
+    records.O_MARGIN_MAX
+_O_STABLE, _O_STABLE_AT = records.O_STABLE, records.O_STABLE_AT
+_OK, _UNSTABLE, _EMPTY, _SINGULAR = compiled.OK, compiled.UNSTABLE, compiled.EMPTY, \
+    compiled.SINGULAR
+_BY_VERDICT = tuple(zip(VERDICTS, VERDICT_ACTIONS, strict=True))  # verdict code -> both
+_RECORD_SLOT = KernelDistribution._record  # type: ignore[attr-defined]  # the slot descriptor
+_set_record = _RECORD_SLOT.__set__
+
+
+def singular_distribution(robot: Robot, ctx: DistributionContext, kd: KernelData, meth: Method,
+                          out: Array, lo: Array, hi: Array) -> Distribution:
+    """The answer to a kernel output record with code SINGULAR (a cable of ~zero length: its
+    direction is undefined): t_min as the tensions, status SINGULAR, ``emergency_stop``."""
+    m, lay = kd.m, kd.layout
+    W = out[lay.W:lay.W + 6 * m].reshape(6, m)
+    return finish(robot, ctx, meth, W, out[lay.wrench:lay.wrench + 6], lo.copy(), lo, hi,
+                  status=Status.SINGULAR, details={"rank": None}, message=_SINGULAR_MESSAGE)
+
+
+def kernel_answer(robot: Robot, ctx: DistributionContext, kd: KernelData, plan: KernelPlan,
+                  out: Array, code: int, lo: Array, hi: Array, nu: float,
+                  probe_d: Array) -> Distribution | None:
+    """The Distribution of a kernel run's record (module doc); None for FALLBACK / INVALID
+    (the reference path decides). A rate-limited context (``max_step`` / ``max_deviation``
+    and previous tensions) moves λ by the continuity rule (:func:`rate_limited_answer`)."""
+    if code in (_OK, _UNSTABLE):
+        if ctx.previous is not None and (ctx.max_step is not None
+                                         or ctx.max_deviation is not None):
+            return rate_limited_answer(robot, ctx, kd, plan.method, out, lo, hi, plan.mode,
+                                       nu, probe_d)
+        return kernel_distribution(ctx, kd, plan.method, out, code, None, plan.mode, nu)
+    if code == _EMPTY:
+        return kernel_distribution(ctx, kd, plan.method, out, code,
+                                   {"polygon": empty_polygon(out, kd.layout, kd.m)},
+                                   plan.mode, nu)
+    if code == _SINGULAR:
+        return singular_distribution(robot, ctx, kd, plan.method, out, lo, hi)
+    return None
+
+
+def polygon_fast(
+    robot: Robot, ctx: DistributionContext, plan: KernelPlan, request: Array, lo: Array,
+    hi: Array, nu: float, direction: Any, gravity: bool = False,
+) -> Distribution | None:
+    """One kernel run for ``plan`` and its answer (:func:`kernel_answer`; None: use the
+    reference path).
+
+    request: pose | wrench | controller force (``kernel_request``); the wrench balanced is
+    wrench − controller force, plus the gravity wrench (computed in the kernel, same
+    expression as ``DistributionContext.gravity``) if ``gravity``."""
+    kd = kernel_data(ctx)
+    assert kd is not None  # a plan exists only for a context with kernel data
+    probe_d = kd.mode_probe(plan.mode, direction)
+    lo, hi = kernel_array(lo), kernel_array(hi)
+    bounds, fixed = kd.bounds(lo, hi)
+    nu = float(nu)
+    out, code = kd.run(plan.point, kernel_array(request), bounds, probe_d, plan.mode, nu,
+                       int(gravity), fixed)
+    return kernel_answer(robot, ctx, kd, plan, out, code, lo, hi, nu, probe_d)
+
+
+def rate_limited_answer(
+    robot: Robot, ctx: DistributionContext, kd: KernelData, meth: Method, out: Array,
+    lo: Array, hi: Array, mode: int, nu: float, probe_d: Array,
+) -> Distribution:
+    """The kernel's polygon and stiffness, λ moved by the context's rate limit
+    (``continuity.apply_continuity``), the displacement and stability redone at that λ."""
+    m, lay = kd.m, kd.layout
+    details = kernel_details(out, lay, m, mode, nu)
+    lam = details.pop("lambda")  # re-added last, after the continuity keys
+    details.pop("bm_displacement", None)
+    details.pop("displacement", None)
+    poly = details["polygon"]
+    status: Status | None = None
+    message = ""
+    if int(out[records.O_CODE]) == _UNSTABLE:
+        status, message = stability_verdict(out.item(_O_STABLE) != 0.0,
+                                            out.item(_O_STABLE_AT) != 0.0)
+    lam, _ = apply_continuity(poly, lam, ctx, details)
+    t = poly.tensions_at(lam)
+    if mode != compiled.MODE_BM:
+        Ks = out[lay.stiffness:lay.corner_values].reshape(3, 6, 6)
+        stiff = AffineStiffness(Ks[0], Ks[1], Ks[2], probe_d[0], probe_d[1])
+        details["bm_displacement"] = float(out[records.O_BM_VALUE])
+        details["displacement"] = float(stiff.displacement_one(lam))
+        eig = float(stiff.stability(lam))
+        so_stable = bool(details["so_stable"])
+        details["stable"] = so_stable and stable_eigenvalue(eig)
+        details["stability_eigenvalue"] = eig
+        if not details["stable"]:
+            status, message = stability_verdict(so_stable, stable_eigenvalue(eig))
+    details["lambda"] = lam
+    W = out[lay.W:lay.W + 6 * m].reshape(6, m)
+    return finish(robot, ctx, meth, W, out[lay.wrench:lay.wrench + 6], t, lo, hi,
+                  status=status, details=details, message=message,
+                  degenerate=poly.kind != "polygon")
+
+
+__all__ = ["KernelDistribution", "empty_polygon", "kernel_answer", "kernel_details",
+           "kernel_distribution", "kernel_polygon", "polygon_fast", "rate_limited_answer",
+           "record_stability", "singular_distribution"]
