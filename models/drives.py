@@ -20,9 +20,14 @@ from models.robot import Robot
 Array = npt.NDArray[np.float64]
 
 
+def torque_per_tension(robot: Robot) -> Array:
+    """r_w / R (m,) [N·m/N]: the motor-side torque per newton of cable tension."""
+    return np.asarray(robot.winch_radius / robot.gear_ratio, dtype=float)
+
+
 def tension_to_torque(robot: Robot, tensions: npt.ArrayLike) -> Array:
     """Motor-side torque τ = t r_w / R (..., m) [N·m] for tensions (..., m) [N]."""
-    return np.asarray(tensions, dtype=float) * (robot.winch_radius / robot.gear_ratio)
+    return np.asarray(tensions, dtype=float) * torque_per_tension(robot)
 
 
 def torque_to_tension(robot: Robot, torques: npt.ArrayLike) -> Array:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from models.drives import friction_torque, motor_velocities, torque_to_tension
+from models.drives import motor_velocities, tension_from_motor_torque, torque_to_tension
 from models.errors import InvalidInputError
 from models.robot import Robot
 
@@ -26,9 +26,8 @@ def tensions_from_torques(
     t r_w / R = τ + τ_f(q̇) gives t = (τ + τ_f(q̇)) R / r_w ("torques minus friction": the motor
     torque corrected for the friction it overcomes). friction=False gives the raw estimate.
     """
-    tau = np.asarray(torques, dtype=float)
-    if friction:
-        if cable_rates is None:
-            raise InvalidInputError("needed for the friction correction", "cable_rates")
-        tau = tau + friction_torque(robot, motor_velocities(robot, cable_rates))
-    return torque_to_tension(robot, tau)
+    if not friction:
+        return torque_to_tension(robot, torques)
+    if cable_rates is None:
+        raise InvalidInputError("needed for the friction correction", "cable_rates")
+    return tension_from_motor_torque(robot, torques, motor_velocities(robot, cable_rates))

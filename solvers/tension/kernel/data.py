@@ -17,6 +17,7 @@ import numba
 import numpy as np
 import numpy.typing as npt
 
+from models.drives import torque_per_tension
 from models.robot import GRAVITY, Robot
 from models.rotation import rotation_vector_to_matrix
 from solvers.tension.continuity import DistributionContext
@@ -61,7 +62,7 @@ class KernelData:
     def __init__(self, robot: Robot, free: tuple[tuple[int, int], npt.NDArray[np.int64]]):
         m = robot.m
         self.m = m
-        self.torque = np.array(robot.winch_radius / robot.gear_ratio, dtype=float)
+        self.torque = np.array(torque_per_tension(robot), dtype=float)
         # rotations exp([±h e_j]x) for the model II finite differences (F_b, left product)
         fd_rotations = np.array([rotation_vector_to_matrix(s * FD_STEP * np.eye(3)[j])
                                  for s in (1.0, -1.0) for j in range(3)])

@@ -221,7 +221,8 @@ def stream_cases() -> Iterator[tuple[str, list[Any]]]:
                 fc = [1.0, 0.0, -2.0, 0.0, 0.0, 0.0] if i % 3 == 0 else None
                 r = lean.solve(x.tolist(), ext, fc, Method(meth), 0.4, DIRECTION, model)
                 yield f"stream/{name}/{model}/{meth}/{i}", (
-                    None if r is None else [r[0], r[1], r[2], r[3], r[4], r[5]])
+                    None if r is None else [r.tensions, r.motor_torques, r.status, r.feasible,
+                                            r.action, r.diagnostic_tensions])
 
 
 def record() -> dict[str, Any]:
