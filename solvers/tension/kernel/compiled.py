@@ -147,13 +147,19 @@ _rotation9 = numba.njit(cache=True)(_rotation_tuple)
 
 
 @jit
-def rotation(ax: float, ay: float, az: float) -> Array:
-    """R = Rz·Ry·Rx (3, 3) (compiled ``models.rotation.rotation_tuple``)."""
+def rotation_into(ax: float, ay: float, az: float, R: Array) -> None:
+    """R = Rz·Ry·Rx (3, 3) into R (compiled ``models.rotation.rotation_tuple``)."""
     r = _rotation9(ax, ay, az)
-    R = np.empty((3, 3))
     R[0, 0], R[0, 1], R[0, 2] = r[0], r[1], r[2]
     R[1, 0], R[1, 1], R[1, 2] = r[3], r[4], r[5]
     R[2, 0], R[2, 1], R[2, 2] = r[6], r[7], r[8]
+
+
+@jit
+def rotation(ax: float, ay: float, az: float) -> Array:
+    """R = Rz·Ry·Rx (3, 3) (:func:`rotation_into` into a new array)."""
+    R = np.empty((3, 3))
+    rotation_into(ax, ay, az, R)
     return R
 
 
@@ -169,14 +175,24 @@ def length_tolerance(pose: Array, A: Array) -> float:
 
 @jit
 def wrench_point(pose: Array, A: Array, Bp: Array) -> tuple[Array, Array, Array, bool]:
-    """(W (6, m), lengths (m,), b = R b_i (m, 3), ok) for point exit points (model I), from
-    the differences A_i − p − R b_i; ok False (W undefined, left 0) if a cable is shorter
-    than :func:`length_tolerance`."""
+    """(W (6, m), lengths (m,), b = R b_i (m, 3), ok) for point exit points (model I)
+    (:func:`wrench_point_into` into new arrays)."""
     m = A.shape[0]
-    R = rotation(pose[3], pose[4], pose[5])
-    W = np.zeros((6, m))
+    W = np.empty((6, m))
     ln = np.empty(m)
     b = np.empty((m, 3))
+    ok = wrench_point_into(pose, A, Bp, rotation(pose[3], pose[4], pose[5]), W, ln, b)
+    return W, ln, b, ok
+
+
+@jit
+def wrench_point_into(pose: Array, A: Array, Bp: Array, R: Array, W: Array, ln: Array,
+                      b: Array) -> bool:
+    """W (6, m), lengths (m,) and b = R b_i (m, 3) into W, ln, b for point exit points (model
+    I) at the pose (6,) with rotation R, from the differences A_i − p − R b_i; False (W
+    undefined, left 0) if a cable is shorter than :func:`length_tolerance`."""
+    m = A.shape[0]
+    W[:, :] = 0.0
     tol = length_tolerance(pose, A)
     ok = True
     for i in range(m):
@@ -197,7 +213,7 @@ def wrench_point(pose: Array, A: Array, Bp: Array) -> tuple[Array, Array, Array,
         W[3, i] = b[i, 1] * u2 - b[i, 2] * u1
         W[4, i] = b[i, 2] * u0 - b[i, 0] * u2
         W[5, i] = b[i, 0] * u1 - b[i, 1] * u0
-    return W, ln, b, ok
+    return ok
 
 
 @jit
@@ -246,11 +262,10 @@ def lu_solve(A: Array, B: Array) -> bool:
 
 @jit
 def partition(W: Array, w: Array, j1: int, j2: int, basic: IntArray,
-              tp: Array, N: Array) -> bool:
-    """t_p, N (m, 2) with λ = (t_j1, t_j2) (``polygon.partition_parametrisation``)."""
+              tp: Array, N: Array, WB: Array, rhs: Array) -> bool:
+    """t_p, N (m, 2) with λ = (t_j1, t_j2) (``polygon.partition_parametrisation``); WB (6, 6)
+    and rhs (6, 3) are scratch."""
     nb = basic.shape[0]
-    WB = np.empty((nb, nb))
-    rhs = np.empty((nb, 3))
     for r in range(nb):
         for c in range(nb):
             WB[r, c] = W[r, basic[c]]
@@ -278,18 +293,19 @@ def partition(W: Array, w: Array, j1: int, j2: int, basic: IntArray,
 @jit
 def clip_box(x0: float, x1: float, y0: float, y1: float, box_labels: IntArray,
              a1: Array, a2: Array, bb: Array, labels: IntArray, nc: int, tol: float,
-             xs: Array, ys: Array, ls: IntArray) -> int:
-    """``polygon.clip_polygon`` with a box start; corners into xs, ys, ls; returns their count."""
+             xs: Array, ys: Array, ls: IntArray, fw: Array, iw: IntArray) -> int:
+    """``polygon.clip_polygon`` with a box start; corners into xs, ys, ls; returns their
+    count. fw (5 cap,) and iw (2 cap,) are scratch (cap = xs.shape[0])."""
     cap = xs.shape[0]
     if x0 > x1 + tol or y0 > y1 + tol:
         return 0
-    cx = np.empty(cap)
-    cy = np.empty(cap)
-    cl = np.empty(cap, dtype=np.int64)
-    nx = np.empty(cap)
-    ny = np.empty(cap)
-    nl = np.empty(cap, dtype=np.int64)
-    s = np.empty(cap)
+    cx = fw[0:cap]
+    cy = fw[cap:2 * cap]
+    nx = fw[2 * cap:3 * cap]
+    ny = fw[3 * cap:4 * cap]
+    s = fw[4 * cap:5 * cap]
+    cl = iw[0:cap]
+    nl = iw[cap:2 * cap]
     cx[0], cx[1], cx[2], cx[3] = x0, x1, x1, x0
     cy[0], cy[1], cy[2], cy[3] = y0, y0, y1, y1
     for q in range(4):
@@ -356,8 +372,9 @@ def clip_box(x0: float, x1: float, y0: float, y1: float, box_labels: IntArray,
 
 @jit
 def polygon_partition(tp: Array, N: Array, lo: Array, hi: Array, j1: int, j2: int,
-                      xs: Array, ys: Array, ls: IntArray) -> int:
-    """``polygon.polygon_from_partition``: corners into xs, ys, ls; returns their count."""
+                      xs: Array, ys: Array, ls: IntArray, fw: Array, iw: IntArray) -> int:
+    """``polygon.polygon_from_partition``: corners into xs, ys, ls; returns their count.
+    fw (8 m + 5 cap,) and iw (6 m + 4 + 2 cap,) are scratch (cap = xs.shape[0])."""
     m = tp.shape[0]
     scale = 1.0
     for i in range(m):
@@ -365,9 +382,14 @@ def polygon_partition(tp: Array, N: Array, lo: Array, hi: Array, j1: int, j2: in
     tol = 1e-12 * scale
     x0, x1 = lo[j1] - tp[j1], hi[j1] - tp[j1]
     y0, y1 = lo[j2] - tp[j2], hi[j2] - tp[j2]
-    cut = np.empty(2 * m)
-    idx = np.empty(2 * m, dtype=np.int64)
-    up = np.empty(2 * m, dtype=np.int64)
+    cut = fw[0:2 * m]
+    a1 = fw[2 * m:4 * m]
+    a2 = fw[4 * m:6 * m]
+    bb = fw[6 * m:8 * m]
+    idx = iw[0:2 * m]
+    up = iw[2 * m:4 * m]
+    labels = iw[4 * m:6 * m]
+    box = iw[6 * m:6 * m + 4]
     nc = 0
     for i in range(m):
         if i == j1:
@@ -394,29 +416,27 @@ def polygon_partition(tp: Array, N: Array, lo: Array, hi: Array, j1: int, j2: in
             cut[b + 1], idx[b + 1], up[b + 1] = cut[b], idx[b], up[b]
             b -= 1
         cut[b + 1], idx[b + 1], up[b + 1] = kc, ki, ku
-    a1 = np.empty(nc)
-    a2 = np.empty(nc)
-    bb = np.empty(nc)
-    labels = np.empty(nc, dtype=np.int64)
     for q in range(nc):
         i = idx[q]
         if up[q] == 1:
             a1[q], a2[q], bb[q], labels[q] = N[i, 0], N[i, 1], hi[i] - tp[i], -i - 1
         else:
             a1[q], a2[q], bb[q], labels[q] = -N[i, 0], -N[i, 1], -(lo[i] - tp[i]), i
-    box = np.empty(4, dtype=np.int64)
     box[0], box[1], box[2], box[3] = j2, -j1 - 1, -j2 - 1, j1
-    return clip_box(x0, x1, y0, y1, box, a1, a2, bb, labels, nc, tol, xs, ys, ls)
+    return clip_box(x0, x1, y0, y1, box, a1, a2, bb, labels, nc, tol, xs, ys, ls,
+                    fw[8 * m:], iw[6 * m + 4:])
 
 
 # --- stiffness ------------------------------------------------------------------------------
 @jit
 def stiffness_affine(W: Array, ln: Array, b: Array, kc: Array, tp: Array, N: Array,
-                     D: Array, use_d: bool, Kg: Array, K: Array) -> None:
+                     D: Array, use_d: bool, Kg: Array, K: Array, blk: Array,
+                     cs: Array) -> None:
     """K[0] = K_p + K_g + K_a(t_p), K[1] = K_a(N[:, 0]), K[2] = K_a(N[:, 1]) into K (3, 6, 6).
 
     use_d False: model I per-cable closed form (``stiffness_affine`` module doc), b = R b_i;
-    use_d True: K_a(c)[:, j] = −Σ_i D[j, :, i] c_i (D[j] = ∂W/∂X_j, any model)."""
+    use_d True: K_a(c)[:, j] = −Σ_i D[j, :, i] c_i (D[j] = ∂W/∂X_j, any model). blk (6, 6)
+    and cs (3,) are scratch."""
     m = W.shape[1]
     K[:, :, :] = 0.0
     for r in range(6):
@@ -440,8 +460,6 @@ def stiffness_affine(W: Array, ln: Array, b: Array, kc: Array, tp: Array, N: Arr
                 K[1, r, j] -= s1
                 K[2, r, j] -= s2
         return
-    blk = np.empty((6, 6))
-    cs = np.empty(3)
     for i in range(m):
         # blk = [[I − u uᵀ, −[b]x − u mᵀ], [[b]x − m uᵀ, |b|² I − b bᵀ − m mᵀ]]  (m = b × u)
         bbn = b[i, 0] * b[i, 0] + b[i, 1] * b[i, 1] + b[i, 2] * b[i, 2]
@@ -539,37 +557,67 @@ def write_geometry(W: Array, ln: Array, w: Array, out: Array) -> OutputLayout:
 
 
 @jit
+def core_scratch(m: int) -> tuple[int, int]:
+    """(float, int) scratch sizes of :func:`core_into` for m cables."""
+    nv = 2 * m + 4
+    return 12 * m + 7 * nv + 243, 6 * m + 3 * nv + 10
+
+
+@jit
 def core(W: Array, ln: Array, b: Array, w: Array, kc: Array, D: Array, use_d: bool,
          Kg: Array, robot: Array, bounds: Array, probe_d: Array, mode: int, nu: float,
          fixed: int, out: Array) -> int:
+    """:func:`core_into` with its scratch allocated here."""
+    nf, ni = core_scratch(W.shape[1])
+    return core_into(W, ln, b, w, kc, D, use_d, Kg, robot, bounds, probe_d, mode, nu, fixed,
+                     out, np.empty(nf), np.empty(ni, dtype=np.int64))
+
+
+@jit
+def core_into(W: Array, ln: Array, b: Array, w: Array, kc: Array, D: Array, use_d: bool,
+              Kg: Array, robot: Array, bounds: Array, probe_d: Array, mode: int, nu: float,
+              fixed: int, out: Array, fw: Array, iw: IntArray) -> int:
     """Polygon + selection for a given W (6, m), lengths, b = R b_i (m, 3), w (6,), cable
     stiffness kc (m,), ∂W/∂X D (6, 6, m) if use_d, K_g (6, 6); fills the output record and
-    returns the code."""
+    returns the code. fw and iw (:func:`core_scratch`) are the scratch of every step: one
+    allocation per cycle instead of one per temporary."""
     m = W.shape[1]
     lay = write_geometry(W, ln, w, out)
     lo, hi = bounds[0], bounds[1]
     probe, d = probe_d[0], probe_d[1]
     j1, j2 = int(robot[R_J1]), int(robot[R_J2])
-    basic = np.empty(6, dtype=np.int64)
+    nvmax = 2 * m + 4
+    tp = fw[0:m]
+    N = fw[m:3 * m].reshape((m, 2))
+    WB = fw[3 * m:3 * m + 36].reshape((6, 6))
+    rhs = fw[3 * m + 36:3 * m + 54].reshape((6, 3))
+    o = 3 * m + 54
+    xs = fw[o:o + nvmax]
+    ys = fw[o + nvmax:o + 2 * nvmax]
+    o += 2 * nvmax
+    K = fw[o:o + 108].reshape((3, 6, 6))
+    A = fw[o + 108:o + 144].reshape((6, 6))  # scratch of every displacement / stability test
+    x = fw[o + 144:o + 150].reshape((6, 1))
+    blk = fw[o + 150:o + 186].reshape((6, 6))
+    cs = fw[o + 186:o + 189]
+    t = fw[o + 189:o + 189 + m]
+    fw_poly = fw[o + 189 + m:]
+    basic = iw[0:6]
+    ls = iw[6:6 + nvmax]
+    iw_poly = iw[6 + nvmax:]
     for r in range(6):
         basic[r] = int(robot[R_BASIC + r])
     rl = robot_layout(m)
     torque = robot[rl.torque:rl.torque + m]
-    nvmax = 2 * m + 4
     out[O_VERDICT] = -1.0
-    tp = np.empty(m)
-    N = np.empty((m, 2))
-    if not partition(W, w, j1, j2, basic, tp, N):
+    if not partition(W, w, j1, j2, basic, tp, N, WB, rhs):
         out[O_CODE] = FALLBACK
         return FALLBACK
     for i in range(m):
         out[lay.particular + i] = tp[i]
         out[lay.null_basis + 2 * i] = N[i, 0]
         out[lay.null_basis + 2 * i + 1] = N[i, 1]
-    xs = np.empty(nvmax)
-    ys = np.empty(nvmax)
-    ls = np.empty(nvmax, dtype=np.int64)
-    nv = polygon_partition(tp, N, lo, hi, j1, j2, xs, ys, ls)
+    nv = polygon_partition(tp, N, lo, hi, j1, j2, xs, ys, ls, fw_poly, iw_poly)
     out[O_NV] = nv
     kind = KIND_EMPTY
     if nv == 0:
@@ -593,10 +641,7 @@ def core(W: Array, ln: Array, b: Array, w: Array, kc: Array, D: Array, use_d: bo
             out[lay.barycenter_tensions + i] = tp[i] + N[i, 0] * bx + N[i, 1] * by
         l1, l2 = bx, by
         if mode != MODE_BM:
-            K = np.empty((3, 6, 6))
-            A = np.empty((6, 6))  # scratch of every displacement / stability test below
-            x = np.empty((6, 1))
-            stiffness_affine(W, ln, b, kc, tp, N, D, use_d, Kg, K)
+            stiffness_affine(W, ln, b, kc, tp, N, D, use_d, Kg, K, blk, cs)
             for q in range(3):
                 for r in range(6):
                     for c in range(6):
@@ -639,7 +684,6 @@ def core(W: Array, ln: Array, b: Array, w: Array, kc: Array, D: Array, use_d: bo
                 code = UNSTABLE
         out[lay.lam] = l1
         out[lay.lam + 1] = l2
-        t = np.empty(m)
         for i in range(m):
             t[i] = tp[i] + N[i, 0] * l1 + N[i, 1] * l2
     out[O_CODE] = code
@@ -711,10 +755,9 @@ def singular(W: Array, ln: Array, w: Array, out: Array) -> int:
 
 
 @jit
-def gravity_stiffness(pose: Array, mcom: Array, g: float) -> Array:
-    """K_g (6, 6): lower-right −[g]x [MS]x with MS = R (m s_p), g = (0, 0, −g)."""
-    R = rotation(pose[3], pose[4], pose[5])
-    Kg = np.zeros((6, 6))
+def gravity_stiffness(R: Array, mcom: Array, g: float, Kg: Array) -> None:
+    """K_g (6, 6) into Kg: lower-right −[g]x [MS]x with MS = R (m s_p), g = (0, 0, −g)."""
+    Kg[:, :] = 0.0
     ms0 = R[0, 0] * mcom[0] + R[0, 1] * mcom[1] + R[0, 2] * mcom[2]
     ms1 = R[1, 0] * mcom[0] + R[1, 1] * mcom[1] + R[1, 2] * mcom[2]
     ms2 = R[2, 0] * mcom[0] + R[2, 1] * mcom[1] + R[2, 2] * mcom[2]
@@ -723,15 +766,15 @@ def gravity_stiffness(pose: Array, mcom: Array, g: float) -> Array:
     Kg[3, 5] = g * ms0
     Kg[4, 4] = -g * ms2
     Kg[4, 5] = g * ms1
-    return Kg
 
 
 @jit
-def total_wrench(request: Array, R: Array, gravity: int, robot: Array, mcom: Array) -> Array:
-    """w = wrench − controller force (the request's parts, 0 when absent), plus the gravity
-    wrench w_g = [0, 0, −m g, (R m s_p) × (0, 0, −g)] if gravity (6,)."""
+def total_wrench(request: Array, R: Array, gravity: int, robot: Array, mcom: Array,
+                 w: Array) -> None:
+    """w (6,) = wrench − controller force (the request's parts, 0 when absent), plus the
+    gravity wrench w_g = [0, 0, −m g, (R m s_p) × (0, 0, −g)] if gravity."""
     n = request.shape[0]
-    w = np.zeros(6)
+    w[:] = 0.0
     for r in range(6):
         if n > IN_WRENCH:
             w[r] = request[IN_WRENCH + r]
@@ -744,34 +787,48 @@ def total_wrench(request: Array, R: Array, gravity: int, robot: Array, mcom: Arr
         w[2] += -robot[R_WEIGHT]
         w[3] += -g * ms1
         w[4] += g * ms0
-    return w
 
 
 @jit
-def cycle_stiffness(ln: Array, ES: Array, dead: Array, pose: Array, mcom: Array, g: float,
-                    mode: int) -> tuple[Array, Array]:
-    """(k_i = E S / (l_i + dead length) (m,), K_g (6, 6), zero for BM)."""
+def cycle_stiffness(ln: Array, ES: Array, dead: Array, R: Array, mcom: Array, g: float,
+                    mode: int, kc: Array, Kg: Array) -> None:
+    """k_i = E S / (l_i + dead length) (m,) into kc, K_g (6, 6) into Kg (zero for BM)."""
     m = ln.shape[0]
-    kc = np.empty(m)
     for i in range(m):
         kc[i] = ES[i] / (ln[i] + dead[i])
-    Kg = gravity_stiffness(pose, mcom, g) if mode != MODE_BM else np.zeros((6, 6))
-    return kc, Kg
+    if mode != MODE_BM:
+        gravity_stiffness(R, mcom, g, Kg)
+    else:
+        Kg[:, :] = 0.0
 
 
 @jit
 def point_cycle(robot: Array, request: Array, bounds: Array, probe_d: Array, mode: int,
                 nu: float, gravity: int, fixed: int, out: Array) -> int:
-    """Model I cycle from the pose (request unchecked): W, polygon, BM / SO corners / IS."""
+    """Model I cycle from the pose (request unchecked): W, polygon, BM / SO corners / IS.
+    Two allocations (float and int scratch) for every temporary of the cycle."""
     pose = request[IN_POSE:IN_POSE + 6]
     _, A, Bp, ES, dead, mcom = robot_arrays(robot)
-    W, ln, b, ok = wrench_point(pose, A, Bp)
-    w = total_wrench(request, rotation(pose[3], pose[4], pose[5]), gravity, robot, mcom)
+    m = A.shape[0]
+    nf, ni = core_scratch(m)
+    fw = np.empty(nf + 11 * m + 51)
+    W = fw[nf:nf + 6 * m].reshape((6, m))
+    o = nf + 6 * m
+    ln = fw[o:o + m]
+    b = fw[o + m:o + 4 * m].reshape((m, 3))
+    kc = fw[o + 4 * m:o + 5 * m]
+    o += 5 * m
+    R = fw[o:o + 9].reshape((3, 3))
+    w = fw[o + 9:o + 15]
+    Kg = fw[o + 15:o + 51].reshape((6, 6))
+    rotation_into(pose[3], pose[4], pose[5], R)
+    ok = wrench_point_into(pose, A, Bp, R, W, ln, b)
+    total_wrench(request, R, gravity, robot, mcom, w)
     if not ok:
         return singular(W, ln, w, out)
-    kc, Kg = cycle_stiffness(ln, ES, dead, pose, mcom, robot[R_GRAVITY], mode)
-    return core(W, ln, b, w, kc, np.zeros((1, 1, 1)), False, Kg, robot, bounds, probe_d, mode,
-                nu, fixed, out)
+    cycle_stiffness(ln, ES, dead, R, mcom, robot[R_GRAVITY], mode, kc, Kg)
+    return core_into(W, ln, b, w, kc, Kg.reshape((1, 6, 6)), False, Kg, robot, bounds,
+                     probe_d, mode, nu, fixed, out, fw[:nf], np.empty(ni, dtype=np.int64))
 
 
 @jit
@@ -788,10 +845,11 @@ def cycle_point(robot: Array, request: Array, bounds: Array, probe_d: Array, mod
 # --- model II (swivel pulleys) -------------------------------------------------------------
 @jit
 def wrench_pulleys(x: float, y: float, z: float, R: Array, A: Array, Bp: Array, axis: Array,
-                   radius: Array, W: Array, ln: Array) -> bool:
+                   radius: Array, W: Array, ln: Array, lengths: bool = True) -> bool:
     """W (6, m) and lengths (m,) incl. the pulley wrap (model II, ``models.fastpath`` formulas)
     into W, ln at position (x, y, z) and rotation R; False if an anchor is on a swivel axis or
-    a straight cable part is shorter than the length tolerance (``models.kinematics``)."""
+    a straight cable part is shorter than the length tolerance (``models.kinematics``).
+    ``lengths`` False: W only (the finite differences of W need no wrap angle)."""
     m = A.shape[0]
     two_pi = 2.0 * math.pi
     ext = 0.0
@@ -807,6 +865,7 @@ def wrench_pulleys(x: float, y: float, z: float, R: Array, A: Array, Bp: Array, 
         dx, dy, dz = x + px - A[i, 0], y + py - A[i, 1], z + pz - A[i, 2]  # B − A
         wx, wy, wz = axis[i, 0], axis[i, 1], axis[i, 2]
         r = radius[i]
+        length = 0.0
         dw = dx * wx + dy * wy + dz * wz
         qx, qy, qz = dx - dw * wx, dy - dw * wy, dz - dw * wz
         h = math.sqrt(qx * qx + qy * qy + qz * qz)
@@ -825,30 +884,29 @@ def wrench_pulleys(x: float, y: float, z: float, R: Array, A: Array, Bp: Array, 
                 return False
             cphi = (du * r - dw * free) / D2
             sphi = (dw * r + du * free) / D2
-            wrap = r * ((math.pi - math.atan2(sphi, cphi)) % two_pi)
             c1 = (r * cphi - du) / (h * free)
             c2 = (r * sphi - dw) / free - c1 * dw
             ux, uy, uz = c1 * dx + c2 * wx, c1 * dy + c2 * wy, c1 * dz + c2 * wz
-            length = free + wrap
+            if lengths:
+                length = free + r * ((math.pi - math.atan2(sphi, cphi)) % two_pi)
         W[0, i] = ux
         W[1, i] = uy
         W[2, i] = uz
         W[3, i] = py * uz - pz * uy
         W[4, i] = pz * ux - px * uz
         W[5, i] = px * uy - py * ux
-        ln[i] = length
+        if lengths:
+            ln[i] = length
     return True
 
 
 @jit
-def mat3(A: Array, B: Array) -> Array:
-    """A B for 3 × 3 matrices."""
-    C = np.empty((3, 3))
+def mat3(A: Array, B: Array, C: Array) -> Array:
+    """C = A B for 3 × 3 matrices (into C, returned)."""
     for r in range(3):
         for c in range(3):
             C[r, c] = A[r, 0] * B[0, c] + A[r, 1] * B[1, c] + A[r, 2] * B[2, c]
     return C
-
 
 
 @jit
@@ -864,40 +922,52 @@ def pulley_cycle(robot: Array, request: Array, bounds: Array, probe_d: Array, mo
     Rh = robot[rl.fd_rotations:rl.fd_rotations + 54].reshape((6, 3, 3))
     h = robot[R_FD_STEP]
     pose = request[IN_POSE:IN_POSE + 6]
-    R = rotation(pose[3], pose[4], pose[5])
-    w = total_wrench(request, R, gravity, robot, mcom)
-    W = np.empty((6, m))
-    ln = np.empty(m)
+    nf, ni = core_scratch(m)
+    fw = np.empty(nf + 63 * m + 60)
+    o = nf
+    W = fw[o:o + 6 * m].reshape((6, m))
+    Wp = fw[o + 6 * m:o + 12 * m].reshape((6, m))
+    Wm = fw[o + 12 * m:o + 18 * m].reshape((6, m))
+    D = fw[o + 18 * m:o + 54 * m].reshape((6, 6, m))
+    b0 = fw[o + 54 * m:o + 57 * m].reshape((m, 3))
+    ln = fw[o + 57 * m:o + 58 * m]
+    lt = fw[o + 58 * m:o + 59 * m]
+    kc = fw[o + 59 * m:o + 60 * m]
+    o += 60 * m
+    R = fw[o:o + 9].reshape((3, 3))
+    Rt = fw[o + 9:o + 18].reshape((3, 3))
+    w = fw[o + 18:o + 24]
+    Kg = fw[o + 24:o + 60].reshape((6, 6))
+    rotation_into(pose[3], pose[4], pose[5], R)
+    total_wrench(request, R, gravity, robot, mcom, w)
     if not wrench_pulleys(pose[0], pose[1], pose[2], R, A, Bp, axis, radius, W, ln):
         out[O_CODE] = FALLBACK
         return FALLBACK
-    D = np.zeros((6, 6, m))
     if mode != MODE_BM:
-        Wp = np.empty((6, m))
-        Wm = np.empty((6, m))
-        lt = np.empty(m)
         for j in range(6):
             if j < 3:
-                ep = np.zeros(3)
-                ep[j] = h
-                okp = wrench_pulleys(pose[0] + ep[0], pose[1] + ep[1], pose[2] + ep[2], R, A,
-                                     Bp, axis, radius, Wp, lt)
-                okm = wrench_pulleys(pose[0] - ep[0], pose[1] - ep[1], pose[2] - ep[2], R, A,
-                                     Bp, axis, radius, Wm, lt)
+                e0 = h if j == 0 else 0.0
+                e1 = h if j == 1 else 0.0
+                e2 = h if j == 2 else 0.0
+                okp = wrench_pulleys(pose[0] + e0, pose[1] + e1, pose[2] + e2, R, A, Bp, axis,
+                                     radius, Wp, lt, False)
+                okm = wrench_pulleys(pose[0] - e0, pose[1] - e1, pose[2] - e2, R, A, Bp, axis,
+                                     radius, Wm, lt, False)
             else:
-                okp = wrench_pulleys(pose[0], pose[1], pose[2], mat3(Rh[j - 3], R), A, Bp,
-                                     axis, radius, Wp, lt)
-                okm = wrench_pulleys(pose[0], pose[1], pose[2], mat3(Rh[j], R), A, Bp, axis,
-                                     radius, Wm, lt)
+                okp = wrench_pulleys(pose[0], pose[1], pose[2], mat3(Rh[j - 3], R, Rt), A, Bp,
+                                     axis, radius, Wp, lt, False)
+                okm = wrench_pulleys(pose[0], pose[1], pose[2], mat3(Rh[j], R, Rt), A, Bp,
+                                     axis, radius, Wm, lt, False)
             if not (okp and okm):
                 out[O_CODE] = FALLBACK
                 return FALLBACK
             for r in range(6):
                 for i in range(m):
                     D[j, r, i] = (Wp[r, i] - Wm[r, i]) / (2.0 * h)
-    kc, Kg = cycle_stiffness(ln, ES, dead, pose, mcom, robot[R_GRAVITY], mode)
-    return core(W, ln, np.zeros((m, 3)), w, kc, D, True, Kg, robot, bounds, probe_d, mode, nu,
-                fixed, out)
+    b0[:, :] = 0.0
+    cycle_stiffness(ln, ES, dead, R, mcom, robot[R_GRAVITY], mode, kc, Kg)
+    return core_into(W, ln, b0, w, kc, D, True, Kg, robot, bounds, probe_d, mode, nu, fixed,
+                     out, fw[:nf], np.empty(ni, dtype=np.int64))
 
 
 @jit
@@ -920,8 +990,9 @@ def batch_one(p: int, poses: Array, ws: Array, robot: Array, bounds: Array, prob
     SINGULAR T[p] is NaN / t_min and the residual and margins are NaN."""
     m = int(robot[R_M])
     lay = output_layout(m)
-    out = np.zeros(lay.size)
-    request = np.empty(12)
+    out = np.empty(lay.size + 12)  # the output record, then the request
+    out[:N_HEADER] = 0.0
+    request = out[lay.size:]
     for r in range(6):
         request[IN_POSE + r] = poses[p, r]
         request[IN_WRENCH + r] = ws[p, r]

@@ -37,13 +37,13 @@ from models.robot import Robot
 from solvers.tension.continuity import DistributionContext
 from solvers.tension.kernel import compiled
 from solvers.tension.kernel.plan import KernelPlan, kernel_plan
-from solvers.tension.kernel.polygon import kernel_answer
+from solvers.tension.kernel.polygon import kernel_answer, kernel_distribution
 from solvers.tension.result import Distribution
 
 Array = npt.NDArray[np.float64]
 
 _F8 = np.dtype(np.float64)
-_IS = compiled.MODE_IS
+_IS, _OK, _UNSTABLE = compiled.MODE_IS, compiled.OK, compiled.UNSTABLE
 _SIX = (6,)
 _NDARRAY = np.ndarray
 
@@ -116,6 +116,8 @@ def distribute_lean(
     lo, hi = ctx.t_min, ctx.t_max
     bounds, fixed = kd.bounds(lo, hi)
     out, code = kd.run(plan.point, request, bounds, probe_d, mode, nu, gravity, fixed)
+    if code in (_OK, _UNSTABLE):  # kernel_answer's first case (no rate limit here)
+        return kernel_distribution(ctx, kd, plan.method, out, code, None, mode, nu)
     answer = kernel_answer(robot, ctx, kd, plan, out, code, lo, hi, nu, probe_d)
     return answer if answer is not None else KernelOutcome(plan, out, code)
 

@@ -62,9 +62,11 @@ def kernel_plan(robot: Robot, method: Any, ctx: DistributionContext,
     call (module doc). Cached per (method, model) on the context's kernel data."""
     if ctx.robot is not robot or not ctx.use_kernel:
         return None
-    kd = kernel_data(ctx)
+    kd = ctx.kernel_data
     if kd is None:
-        return None
+        kd = kernel_data(ctx)
+        if kd is None:
+            return None
     plans = kd.plans
     try:
         plan = plans[method, model]

@@ -113,34 +113,22 @@ def kernel_details(out: Array, lay: records.OutputLayout, m: int, mode: int,
 
 
 class KernelDistribution(Distribution):
-    """A :class:`Distribution` over the kernel's output record: a control loop reads the
-    tensions, status and action, set when the call returns; the other fields (motor torques,
-    residuals, margins, wrench) are read from the record on first access of any of them, and
-    ``details`` (the polygon, λ, the SOTDA values) on its first access. Same fields and
-    values as any Distribution (made by :func:`kernel_distribution`; the golden tests compare
-    them bit for bit). Copy it with ``dataclasses.replace``, which reads every field: its
-    ``__dict__`` holds only the fields read so far (the record is kept in a slot)."""
+    """A :class:`Distribution` over the kernel's output record: every field a controller
+    reads (tensions, motor torques, status, action, residuals, margins, wrench) is set when
+    the call returns, as views of the record or numbers from its header; ``details`` (the
+    polygon, λ, the SOTDA values) is built from the record on its first access. Same fields
+    and values as any Distribution (made by :func:`kernel_distribution`; the golden tests
+    compare them bit for bit). Copy it with ``dataclasses.replace``, which reads every field
+    (the record is kept in a slot)."""
 
     __slots__ = ("_record",)  # (output record, KernelData, mode, ν)
 
     def __getattr__(self, name: str) -> Any:  # only called for a field not read yet
-        if name != "details" and name not in _RECORD_FIELDS:
+        if name != "details":
             raise AttributeError(name)
         out, kd, mode, nu = self._record
-        fields = self.__dict__
-        if name == "details":
-            fields["details"] = kernel_details(out, kd.layout, kd.m, mode, nu)
-        else:
-            _, torques, wrench = kd.fields
-            head = out[:_N_HEADER].tolist()
-            residual = head[_O_RESIDUAL]
-            fields["motor_torques"] = out[torques]
-            fields["residual"] = residual
-            fields["scaled_residual"] = residual / head[_O_SCALE]
-            fields["margin_min"] = head[_O_MARGIN_MIN]
-            fields["margin_max"] = head[_O_MARGIN_MAX]
-            fields["wrench"] = out[wrench]
-        return fields[name]
+        details = self.__dict__["details"] = kernel_details(out, kd.layout, kd.m, mode, nu)
+        return details
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         """Pickled and copied as the plain Distribution of its field values (the record's
@@ -149,9 +137,6 @@ class KernelDistribution(Distribution):
 
 
 _FIELD_NAMES = tuple(f.name for f in dataclasses.fields(Distribution))
-#: the fields KernelDistribution reads from its record on first access
-_RECORD_FIELDS = frozenset(("motor_torques", "residual", "scaled_residual", "margin_min",
-                            "margin_max", "wrench"))
 
 
 def kernel_distribution(ctx: DistributionContext, kd: KernelData, meth: Method, out: Array,
@@ -160,23 +145,32 @@ def kernel_distribution(ctx: DistributionContext, kd: KernelData, meth: Method, 
     """``finish.finish`` from a kernel output record with code OK, UNSTABLE or EMPTY (its t,
     residual, margins, torques and verdict: the same rule on the same numbers); ``details``
     None: built on first access."""
+    head = out[:_N_HEADER].tolist()
     if code == _OK:
-        status, action = _BY_VERDICT[int(out.item(_O_VERDICT))]
+        status, action = _BY_VERDICT[int(head[_O_VERDICT])]
         message = ""
     elif code == _UNSTABLE:
-        unstable, message = stability_verdict(out.item(_O_STABLE) != 0.0,
-                                              out.item(_O_STABLE_AT) != 0.0)
+        unstable, message = stability_verdict(head[_O_STABLE] != 0.0,
+                                              head[_O_STABLE_AT] != 0.0)
         status, action = unstable or Status.UNSTABLE, "emergency_stop"
     else:
         status, action, message = Status.INFEASIBLE, "emergency_stop", _EMPTY_MESSAGE
-    t = out[kd.fields[0]]
+    tensions, torques, wrench = kd.fields
+    t = out[tensions]
     if action == "none":
         ctx.previous = t
     d = _new(KernelDistribution)  # the fields, without the frozen __init__'s cost
     fields = d.__dict__
+    residual = head[_O_RESIDUAL]
     fields["tensions"] = t
+    fields["motor_torques"] = out[torques]
     fields["status"] = status
     fields["action"] = action
+    fields["residual"] = residual
+    fields["scaled_residual"] = residual / head[_O_SCALE]
+    fields["margin_min"] = head[_O_MARGIN_MIN]
+    fields["margin_max"] = head[_O_MARGIN_MAX]
+    fields["wrench"] = out[wrench]
     fields["method"] = meth
     if message:  # else the class default ""
         fields["message"] = message

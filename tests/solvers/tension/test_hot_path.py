@@ -156,7 +156,6 @@ def test_a_kernel_result_behaves_as_any_distribution() -> None:
     X = [1.2, 0.35, 0.59, 0.0, 0.0, 0.0]
     d = distribute(robot, X, context=DistributionContext(robot), **kw)
     assert type(d) is KernelDistribution
-    assert "motor_torques" not in d.__dict__  # not read yet
     assert "details" not in d.__dict__
     expected = exact(snapshot(full_path(robot, X, DistributionContext(robot), **kw)))
     for other in (pickle.loads(pickle.dumps(d)), copy.copy(d), copy.deepcopy(d),
