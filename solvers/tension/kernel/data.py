@@ -29,6 +29,7 @@ Array = npt.NDArray[np.float64]
 
 FD_STEP = 1e-6  # [m, rad], as models.stiffness._geometric_stiffness_fd
 _NO_DIRECTION = object()  # KernelData's last tuple direction before any
+_BM = compiled.MODE_BM
 
 
 def kernel_array(a: Any) -> Array:
@@ -159,29 +160,43 @@ class KernelData:
             self._bounds = cached
         return cached[2], cached[3]
 
-    def run(self, point_model: bool, request: Array, bounds: Array, probe_d: Array,
-            mode: int, nu: float, gravity: int, fixed: int) -> tuple[Array, int]:
-        """One kernel cycle into a fresh output record: (out, code).
+    def run(self, point_model: bool, request: Array, mode: int, nu: float, gravity: int,
+            lo: Array, hi: Array, direction: Any) -> tuple[Array, int, Array]:
+        """One kernel cycle into a fresh output record: (out, code, probe_d).
 
         Arguments of fixed types only: request a writable C-contiguous float64 (6,), (12,)
         or (18,) array (this context's buffer from :meth:`fill_request`, or
-        :func:`kernel_array`), bounds and probe_d from :meth:`bounds` / :meth:`probe`, mode,
-        gravity and fixed ints, nu a float. The compiled entry point of that signature is
-        called directly (numba's dispatcher would find the same one from the argument types
-        on every call); the dispatcher makes the first call (compiling or loading it)."""
+        :func:`kernel_array`), mode and gravity ints, nu a float, lo and hi (m,) kernel
+        arrays (:meth:`bounds`, cached for the last pair), ``direction`` the SOTDA direction
+        (:meth:`mode_probe`: raises InvalidInputError for a bad one). The compiled entry point
+        of that signature is called directly (numba's dispatcher would find the same one from
+        the argument types on every call); the dispatcher makes the first call (compiling or
+        loading it)."""
+        if mode == _BM:
+            probe_d = self.default_probe
+        elif direction is self._last_dir:  # a tuple cannot change: its identity is its value
+            probe_d = self._last_probe  # type: ignore[assignment]
+        else:
+            probe_d = self.probe(direction)
+        cached = self._bounds
+        if cached is None or cached[0] is not lo or cached[1] is not hi:
+            self.bounds(lo, hi)
+            cached = self._bounds
+            assert cached is not None
+        bounds, fixed = cached[2], cached[3]
         out = np.empty(self.size)
         point = point_model or self.point
         direct = self._direct[point]
         if direct is not None:
             return out, direct(self.robot, request, bounds, probe_d, mode, nu, gravity, fixed,
-                               out)
+                               out), probe_d
         entry = self._entries[point]
         args = (self.robot, request, bounds, probe_d, mode, nu, gravity, fixed, out)
         code = entry(*args)
         found = cast(Any, entry).overloads.get(tuple(numba.typeof(a) for a in args))
         if found is not None:
             self._direct[point] = found.entry_point
-        return out, code
+        return out, code, probe_d
 
     def run_batch(self, poses: Array, ws: Array, bounds: Array, probe_d: Array, mode: int,
                   nu: float, fixed: int, point_model: bool,

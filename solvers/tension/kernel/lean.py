@@ -92,10 +92,6 @@ def distribute_lean(
     if declines(ctx, mode, nu):
         return None
     kd = ctx.kernel_data
-    try:
-        probe_d = kd.mode_probe(mode, direction)
-    except InvalidInputError:  # the full path reports it, after the other inputs
-        return None
     gravity = 1 if wrench is None else 0
     part = external_wrench if gravity else wrench
     if controller_force is None and type(pose) is _NDARRAY and type(part) is _NDARRAY \
@@ -114,8 +110,10 @@ def distribute_lean(
         if request is None:
             return None
     lo, hi = ctx.t_min, ctx.t_max
-    bounds, fixed = kd.bounds(lo, hi)
-    out, code = kd.run(plan.point, request, bounds, probe_d, mode, nu, gravity, fixed)
+    try:
+        out, code, probe_d = kd.run(plan.point, request, mode, nu, gravity, lo, hi, direction)
+    except InvalidInputError:  # a bad direction: the full path reports it, after the others
+        return None
     if code in (_OK, _UNSTABLE):  # kernel_answer's first case (no rate limit here)
         return kernel_distribution(ctx, kd, plan.method, out, code, None, mode, nu)
     answer = kernel_answer(robot, ctx, kd, plan, out, code, lo, hi, nu, probe_d)

@@ -160,22 +160,17 @@ def kernel_distribution(ctx: DistributionContext, kd: KernelData, meth: Method, 
     if action == "none":
         ctx.previous = t
     d = _new(KernelDistribution)  # the fields, without the frozen __init__'s cost
-    fields = d.__dict__
     residual = head[_O_RESIDUAL]
-    fields["tensions"] = t
-    fields["motor_torques"] = out[torques]
-    fields["status"] = status
-    fields["action"] = action
-    fields["residual"] = residual
-    fields["scaled_residual"] = residual / head[_O_SCALE]
-    fields["margin_min"] = head[_O_MARGIN_MIN]
-    fields["margin_max"] = head[_O_MARGIN_MAX]
-    fields["wrench"] = out[wrench]
-    fields["method"] = meth
+    fields = {"tensions": t, "motor_torques": out[torques], "status": status,
+              "action": action, "residual": residual,
+              "scaled_residual": residual / head[_O_SCALE],
+              "margin_min": head[_O_MARGIN_MIN], "margin_max": head[_O_MARGIN_MAX],
+              "wrench": out[wrench], "method": meth}
     if message:  # else the class default ""
         fields["message"] = message
     if details is not None:
         fields["details"] = details
+    _set_dict(d, fields)
     _set_record(d, (out, kd, mode, nu))
     return d
 
@@ -190,6 +185,9 @@ _OK, _UNSTABLE, _EMPTY, _SINGULAR = compiled.OK, compiled.UNSTABLE, compiled.EMP
 _BY_VERDICT = tuple(zip(VERDICTS, VERDICT_ACTIONS, strict=True))  # verdict code -> both
 _RECORD_SLOT = KernelDistribution._record  # type: ignore[attr-defined]  # the slot descriptor
 _set_record = _RECORD_SLOT.__set__
+#: sets an instance's __dict__ in one step (the frozen dataclass's __setattr__ refuses it)
+_set_dict = next(c.__dict__["__dict__"] for c in KernelDistribution.__mro__
+                 if "__dict__" in c.__dict__).__set__
 
 
 def singular_distribution(robot: Robot, ctx: DistributionContext, kd: KernelData, meth: Method,
@@ -235,12 +233,10 @@ def polygon_fast(
     expression as ``DistributionContext.gravity``) if ``gravity``."""
     kd = kernel_data(ctx)
     assert kd is not None  # a plan exists only for a context with kernel data
-    probe_d = kd.mode_probe(plan.mode, direction)
     lo, hi = kernel_array(lo), kernel_array(hi)
-    bounds, fixed = kd.bounds(lo, hi)
     nu = float(nu)
-    out, code = kd.run(plan.point, kernel_array(request), bounds, probe_d, plan.mode, nu,
-                       int(gravity), fixed)
+    out, code, probe_d = kd.run(plan.point, kernel_array(request), plan.mode, nu, int(gravity),
+                                lo, hi, direction)
     return kernel_answer(robot, ctx, kd, plan, out, code, lo, hi, nu, probe_d)
 
 

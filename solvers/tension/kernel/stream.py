@@ -74,7 +74,6 @@ class _Prepared(NamedTuple):
     direction: Any
     model: Any
     plan: KernelPlan
-    probe_d: Any
     nu_value: float
 
 
@@ -117,10 +116,10 @@ class StreamSolver:
         if plan is None or type(nu) not in (float, int):
             return None
         try:
-            probe_d = self.kd.mode_probe(plan.mode, direction)
+            self.kd.mode_probe(plan.mode, direction)  # checked once (the run reuses it)
         except (InvalidInputError, TypeError, ValueError):  # the full path reports it
             return None
-        prepared = _Prepared(method, nu, direction, model, plan, probe_d, float(nu))
+        prepared = _Prepared(method, nu, direction, model, plan, float(nu))
         # kept for the next calls when its arguments are immutable (their identity is their
         # value: a list direction could be changed in place)
         self._prepared = prepared if type(direction) is tuple else None
@@ -148,8 +147,8 @@ class StreamSolver:
         request = kd.fill_request(pose, external_wrench, controller_force)
         if request is None:
             return None
-        bounds, fixed = kd.bounds(ctx.t_min, ctx.t_max)
-        out, code = kd.run(plan.point, request, bounds, p.probe_d, plan.mode, nu_f, 1, fixed)
+        out, code, _ = kd.run(plan.point, request, plan.mode, nu_f, 1, ctx.t_min, ctx.t_max,
+                              direction)
         if code == _OK:
             status, feasible, action = _REPLY_BY_VERDICT[int(out.item(_O_VERDICT))]
         elif code == _CODE_UNSTABLE:
