@@ -19,8 +19,8 @@ Prints, for ROWC along its test line with the water-jet wrench:
   ``StreamSolver.solve`` (the stream's solver step, lists in and out) per kernel method, each
   as a ratio to the kernel's own per-distribution cost in a serial batch (ROWC model I, ROMP
   model II), all measured in this run.
-Targets: median ≤ 50 µs, p99 ≤ 150 µs, ≥ 50× faster than cvxpy + clarabel; distribute() ≤ 2 ×
-and StreamSolver.solve ≤ 1.5 × the kernel's per-distribution cost.
+Targets: median ≤ 50 µs, p99 ≤ 150 µs, ≥ 50× faster than cvxpy + clarabel; distribute() with
+every field read and StreamSolver.solve ≤ 1.5 × the kernel's per-distribution cost.
 """
 
 from __future__ import annotations
