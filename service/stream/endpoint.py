@@ -69,8 +69,13 @@ from service.security.auth import (
 from service.settings import STREAM_METHODS, is_loopback
 from service.state import AppState
 from service.stream.flow import FlowLimits, Outbox, Share, backlog, bound_buffers, protocol_of
-from solvers.tension import DEFAULT_DIRECTION, DistributionContext, Method, distribute
-from solvers.tension.stream_solver import StreamSolver
+from solvers.tension import (
+    DEFAULT_DIRECTION,
+    DistributionContext,
+    Method,
+    StreamSolver,
+    distribute,
+)
 
 log = logging.getLogger("cdpr.stream")
 
@@ -223,7 +228,7 @@ class StreamSession:
 
     def encode(self, obj: dict[str, Any]) -> str | bytes:
         if self.encoding == "msgpack":
-            return self._packer.pack(obj)  # type: ignore[no-any-return]
+            return self._packer.pack(obj)
         try:
             return orjson.dumps(obj).decode()  # the replies hold finite floats only
         except TypeError:  # an echoed seq beyond 64 bits (error replies): the slow encoder

@@ -41,7 +41,7 @@ from solvers.tension import (
     distribute_batch,
     warmup,
 )
-from solvers.tension.stream_solver import StreamSolver
+from solvers.tension.kernel.stream import StreamSolver
 from tests.robots_testlib import FRAME_CORNERS, point_mass_definition
 from tests.solvers.tension.tension_helpers import extended_robot
 from tests.testlib import call_with_watchdog
