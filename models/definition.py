@@ -21,7 +21,10 @@ singular W, a home pose no tensions within the bounds can hold) is returned in
                     without indices, point i)
     gravity:      [gx, gy, gz]  (planar robots only; default [0, 0, -9.81] m/s^2)
     crossing_cables: [[i, j], ...]  (optional: cable index pairs crossed by design, not warned)
-    cable_material: {young_modulus: 1.022e11, cross_section: 7.1675e-6}
+    cable_material: {young_modulus: 1.022e11, cross_section: 7.1675e-6,
+                     linear_mass: 0.056}            (linear_mass [kg/m] optional, default 0)
+    cable_model:  straight | catenary                (optional, default straight; catenary
+                                                     needs linear_mass > 0, not planar)
     pretension:   474 | [..m..]                      (optional, default 0)
     tension_limits: {min: 100, max: 2667}
     drives: {winch_radius: 0.06, gear_ratio: 40, max_motor_torque: 4.0,
@@ -49,7 +52,7 @@ from models.definition_checks import (
     weak_direction,
 )
 from models.errors import DefinitionError
-from models.robot import GRAVITY, MOTION_ROWS, Platform, Robot, _frozen
+from models.robot import CABLE_MODELS, GRAVITY, MOTION_ROWS, Platform, Robot, _frozen
 
 FORMAT = "cdpr-robot"
 FORMAT_VERSION = 1
@@ -299,6 +302,9 @@ def robot_from_dict(data: Any) -> Robot:
         "cable_material.cross_section",
         positive=True,
     )
+    mu = _per_cable(material.get("linear_mass", 0.0), m, "cable_material.linear_mass",
+                    nonneg=True)
+    cable_model = _cable_model(data, motion, mu)
     t0 = _per_cable(data.get("pretension", 0.0), m, "pretension", nonneg=True)
 
     limits = _require(data, "tension_limits", "")
@@ -416,6 +422,8 @@ def robot_from_dict(data: Any) -> Robot:
         motion=motion,
         gravity=_frozen(gravity),
         crossing_cables=parse_crossings(data.get("crossing_cables", []), m),
+        cable_model=cable_model,
+        linear_mass=_frozen(mu),
     )
     _check_home_rank(robot)
     return replace(robot, warnings=home_pose_warnings(robot))
@@ -437,6 +445,26 @@ def _motion(data: dict[str, Any]) -> tuple[str, int]:
     if dof is not None and dof != n:
         raise DefinitionError(f"a '{motion}' robot has dof {n}, got {dof}", field="dof")
     return motion, n
+
+
+def _cable_model(data: dict[str, Any], motion: str, linear_mass: np.ndarray) -> str:
+    """The ``cable_model`` field: "straight" (default) or "catenary"; a catenary robot needs
+    every cable's ``cable_material.linear_mass`` > 0 and is not planar (its gravity is not
+    in the cables' plane of sag)."""
+    model = data.get("cable_model", "straight")
+    if model not in CABLE_MODELS:
+        raise DefinitionError(f"expected one of {list(CABLE_MODELS)}", field="cable_model")
+    if model == "catenary":
+        if motion == "planar":
+            raise DefinitionError("the catenary model is for robots whose cables hang in "
+                                  "gravity (spatial or point mass), not planar ones",
+                                  field="cable_model")
+        zero = np.flatnonzero(linear_mass <= 0)
+        if zero.size:
+            raise DefinitionError(f"the catenary model needs a linear mass > 0 [kg/m] for "
+                                  f"every cable (cable {zero[0] + 1} has 0)",
+                                  field="cable_material.linear_mass")
+    return str(model)
 
 
 def _gravity(data: dict[str, Any], motion: str) -> np.ndarray:
@@ -570,7 +598,9 @@ def robot_to_dict(robot: Robot) -> dict[str, Any]:
         "cable_material": {
             "young_modulus": lst(robot.young_modulus),
             "cross_section": lst(robot.cross_section),
+            **({"linear_mass": lst(robot.linear_mass)} if np.any(robot.linear_mass) else {}),
         },
+        **({"cable_model": robot.cable_model} if robot.sags else {}),
         "pretension": lst(robot.pretension),
         "tension_limits": {"min": lst(robot.t_min), "max": lst(robot.t_max)},
         "drives": {

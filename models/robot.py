@@ -35,6 +35,9 @@ Array = npt.NDArray[np.float64]
 
 GRAVITY = 9.81  # [m/s²], along −z_b
 
+#: the cable models a definition may name (class doc of :class:`Robot`)
+CABLE_MODELS = ("straight", "catenary")
+
 #: motion -> rows of the 6-row wrench matrix (and twist / pose coordinates) the cables control
 MOTION_ROWS: dict[str, tuple[int, ...]] = {
     "spatial": (0, 1, 2, 3, 4, 5),
@@ -91,6 +94,10 @@ class Robot:
         dead_lengths (m,)    cable length winch -> A_i [m] (counts for elasticity only)
     Cables: young_modulus (m,) [Pa], cross_section (m,) [m²], pretension (m,) t_0 [N].
     Tension limits: t_min (m,), t_max (m,) [N], 0 < t_min < t_max.
+    Cable model: ``cable_model`` "straight" (massless, straight: rigid for the kinematics,
+        linear elastic in models.elastostatics / models.stiffness) or "catenary" (sagging
+        elastic cables of linear mass ``linear_mass`` (m,) [kg/m], models.catenary; the
+        straight model is its limit μ → 0).
     Drives: winch_radius (m,) [m], gear_ratio (m,) [-], max_motor_torque (m,) [N·m, motor side],
         coulomb_friction (m,) [N·m], viscous_friction (m,) [N·m·s/rad] (Model A, App. B,
         motor side).
@@ -126,6 +133,10 @@ class Robot:
     crossing_cables: tuple[tuple[int, int], ...] = ()
     #: what the definition loader noticed but accepted (crossing cables at home, ...)
     warnings: tuple[str, ...] = ()
+    #: "straight" | "catenary" (class doc)
+    cable_model: str = "straight"
+    #: μ (m,) [kg/m], linear mass of the cables (empty: zero for every cable)
+    linear_mass: Array = field(default_factory=lambda: _frozen(np.zeros(0)))
 
     def __post_init__(self) -> None:
         if self.motion == "spatial" and self.dof == 3:  # dof 3 alone meant a point mass
@@ -136,6 +147,22 @@ class Robot:
                              f"{sorted(MOTION_ROWS)}")
         if self.dof != len(rows):
             raise ValueError(f"a '{self.motion}' robot has dof {len(rows)}, got {self.dof}")
+        if self.cable_model not in CABLE_MODELS:
+            raise ValueError(f"unknown cable model '{self.cable_model}', expected one of "
+                             f"{list(CABLE_MODELS)}")
+        if self.linear_mass.shape != (self.m,):
+            object.__setattr__(self, "linear_mass", _frozen(
+                np.zeros(self.m) if self.linear_mass.size == 0 else self.linear_mass))
+
+    @property
+    def sags(self) -> bool:
+        """True when the robot's cables are catenaries (``cable_model`` "catenary")."""
+        return self.cable_model == "catenary"
+
+    @property
+    def cable_weight(self) -> Array:
+        """w = μ |g| (m,) [N/m]: the cables' weight per unstrained length."""
+        return self.linear_mass * float(np.linalg.norm(self.gravity))
 
     @cached_property
     def wrench_rows(self) -> npt.NDArray[np.intp]:
@@ -250,6 +277,7 @@ PER_CABLE_FIELDS = (
     "max_motor_torque",
     "coulomb_friction",
     "viscous_friction",
+    "linear_mass",
 )
 
 
@@ -259,4 +287,5 @@ def _replace(robot: Robot, **changes: object) -> Robot:
     return replace(robot, **changes)  # type: ignore[arg-type]
 
 
-__all__ = ["GRAVITY", "MOTION_AXES", "MOTION_ROWS", "PER_CABLE_FIELDS", "Platform", "Robot"]
+__all__ = ["CABLE_MODELS", "GRAVITY", "MOTION_AXES", "MOTION_ROWS", "PER_CABLE_FIELDS",
+           "Platform", "Robot"]
