@@ -260,18 +260,24 @@ def solve_from_length(span: npt.ArrayLike, height: npt.ArrayLike,
 
 
 def solve_from_tension(span: npt.ArrayLike, height: npt.ArrayLike, tension: npt.ArrayLike,
-                       weight: npt.ArrayLike, axial_rigidity: npt.ArrayLike) -> Catenary:
+                       weight: npt.ArrayLike, axial_rigidity: npt.ArrayLike,
+                       start: Catenary | None = None) -> Catenary:
     """Unstrained length and shape of cables pulling the anchor with tension τ_B (m,) [N].
 
     Newton on (θ, L), H = τ_B cos θ, V_B = τ_B sin θ, from the straight elastic cable along
-    the chord: it finds the taut branch (the one that tends to the straight cable as w → 0).
+    the chord (or from ``start``'s θ and L, a nearby solution of the same cables): it finds
+    the taut branch (the one that tends to the straight cable as w → 0).
     Below a minimum tension no catenary spans B → A (the cable cannot carry its own weight
     there): those cables are returned with ``converged`` False, never an exception.
     """
     x, z, tau, w, EA = _inputs(span, height, tension, "tension", weight, axial_rigidity)
     chord = np.hypot(x, z)
-    theta = np.arctan2(z, x)
-    L = chord / (1.0 + tau / EA)
+    if start is None:
+        theta = np.arctan2(z, x)
+        L = chord / (1.0 + tau / EA)
+    else:
+        theta = np.array(start.anchor_angle, dtype=float)
+        L = np.array(start.unstrained_length, dtype=float)
     tol = POSITION_TOL * (chord + 1.0)
     done = np.zeros(x.shape, dtype=bool)
     limit = 0.5 * np.pi * (1.0 - 1e-12)
@@ -311,6 +317,42 @@ def solve_from_tension(span: npt.ArrayLike, height: npt.ArrayLike, tension: npt.
     return Catenary(x, z, H, VB, L, w, EA, done, it)
 
 
+
+
+def minimum_tension(span: npt.ArrayLike, height: npt.ArrayLike, weight: npt.ArrayLike
+                    ) -> Array:
+    """The smallest anchor tension τ_B (m,) [N] of any cable of weight w (m,) [N/m] hanging
+    from B to A (span, height (m,) [m]), inextensible: below it no catenary spans B → A.
+
+    The catenaries through both ends are z = a cosh(ξ / a) + c (a = H / w, ξ horizontal
+    from the vertex), B at ξ_B = a asinh(h / (2 a sinh(x / 2a))) − x / 2, so τ_B(a) =
+    w a cosh(ξ_B / a); minimised over a by golden section on log a (τ_B → ∞ at both ends).
+    The strain moves the minimum by ~τ / E S relative, which callers cover with a margin.
+    """
+    x = np.maximum(np.asarray(span, dtype=float), 1e-12)
+    h = np.asarray(height, dtype=float)
+    w = np.asarray(weight, dtype=float)
+    x, h, w = np.broadcast_arrays(x, h, w)
+    chord = np.hypot(x, h)
+
+    def tau(log_a: Array) -> Array:
+        a = np.exp(log_a)
+        with np.errstate(over="ignore"):
+            xi = a * np.arcsinh(h / (2.0 * a * np.sinh(x / (2.0 * a)))) - 0.5 * x
+            return w * a * np.cosh(xi / a)
+
+    lo = np.log(chord) - 8.0  # a from chord·3e-4 …
+    hi = np.log(chord) + 12.0  # … to chord·1.6e5 (τ_B → w a: the straight limit)
+    g = 0.5 * (np.sqrt(5.0) - 1.0)
+    c, d = hi - g * (hi - lo), lo + g * (hi - lo)
+    fc, fd = tau(c), tau(d)
+    for _ in range(80):
+        left = fc < fd
+        hi = np.where(left, d, hi)
+        lo = np.where(left, lo, c)
+        c, d = hi - g * (hi - lo), lo + g * (hi - lo)
+        fc, fd = tau(c), tau(d)
+    return np.asarray(np.minimum(fc, fd), dtype=float)
 
 
 # --- the robot's cables as catenaries ---------------------------------------------------------
@@ -377,6 +419,42 @@ class CableCatenaries:
         return c.unstrained_length + straight
 
 
+@dataclass(frozen=True, eq=False)
+class CablePlanes:
+    """Each cable's vertical plane at one pose, and its material: what the catenaries of
+    every tension share (computed once per pose). span, height (m,) [m]; horizontal_axes
+    (m, 3); vertical_axis (3,); anchors (m, 3) [m]; wrap_lengths, dead_lengths (m,) [m];
+    weight (m,) [N/m]; axial_rigidity (m,) [N]."""
+
+    span: Array
+    height: Array
+    horizontal_axes: Array
+    vertical_axis: Array
+    anchors: Array
+    wrap_lengths: Array
+    dead_lengths: Array
+    weight: Array
+    axial_rigidity: Array
+
+    def catenaries(self, tensions: Array, start: CableCatenaries | None = None
+                   ) -> CableCatenaries:
+        """The catenaries with anchor tensions (m,) [N] (Newton from ``start`` if given)."""
+        c = solve_from_tension(self.span, self.height, tensions, self.weight,
+                               self.axial_rigidity, None if start is None else start.catenary)
+        return CableCatenaries(c, self.horizontal_axes, self.vertical_axis, self.anchors,
+                               self.wrap_lengths, self.dead_lengths)
+
+
+def cable_planes(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I"
+                 ) -> CablePlanes:
+    """:class:`CablePlanes` of a sagging robot at one pose (6,) (model I or II)."""
+    _check_sagging(robot)
+    span, height, e_h, e_z, anchors, wrap = _planes(robot, pose, model)
+    return CablePlanes(span, height, e_h, e_z, anchors, wrap,
+                       np.asarray(robot.dead_lengths, dtype=float), robot.cable_weight,
+                       robot.stiffness_coefficients)
+
+
 def _planes(robot: Robot, pose: npt.ArrayLike, model: GeometricModel
             ) -> tuple[Array, Array, Array, Array, Array, Array]:
     """(span, height, e_h, e_z, anchors, wrap) of each cable's vertical plane at one pose."""
@@ -421,9 +499,7 @@ def cable_catenaries(robot: Robot, pose: npt.ArrayLike, tensions: npt.ArrayLike,
     if t.shape != (robot.m,):
         raise InvalidInputError(f"expected {robot.m} tensions, got shape {t.shape}",
                                 field="tensions")
-    span, height, e_h, e_z, anchors, wrap = _planes(robot, pose, model)
-    c = solve_from_tension(span, height, t, robot.cable_weight, robot.stiffness_coefficients)
-    return CableCatenaries(c, e_h, e_z, anchors, wrap, np.asarray(robot.dead_lengths))
+    return cable_planes(robot, pose, model).catenaries(t)
 
 
 def cable_catenaries_from_lengths(robot: Robot, pose: npt.ArrayLike,
@@ -456,6 +532,8 @@ def cable_catenaries_from_lengths(robot: Robot, pose: npt.ArrayLike,
     return CableCatenaries(c, e_h, e_z, anchors, wrap, np.asarray(robot.dead_lengths))
 
 
-__all__ = ["MAX_ITERATIONS", "POSITION_TOL", "CableCatenaries", "Catenary", "cable_catenaries",
-           "cable_catenaries_from_lengths", "flexibility", "solve_from_length",
+__all__ = ["MAX_ITERATIONS", "POSITION_TOL", "CableCatenaries", "CablePlanes", "Catenary",
+           "cable_catenaries", "cable_planes",
+           "cable_catenaries_from_lengths", "flexibility", "minimum_tension",
+           "solve_from_length",
            "solve_from_tension"]

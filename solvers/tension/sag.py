@@ -1,0 +1,355 @@
+"""Tension distribution with sagging cables: the catenary model (models.catenary).
+
+A sagging cable pulls the platform along its tangent at the anchor, not along the chord, and
+that tangent depends on the cable's own tension: with τ (m,) the anchor tensions [N], the
+statics is
+
+    W(τ) τ + w = 0,   t_min ≤ τ_B,i and τ_A,i ≤ t_max,
+
+W(τ) (dof, m) built from the tangents u_i(τ_i) (:attr:`CableCatenaries.wrench_matrix`), and
+the tension bounds holding at both ends of every cable (the exit end carries the weight of
+the cable, τ_A − τ_B ≈ w Δz). A distribution method D chooses τ = D(W, w, bounds) for a
+fixed W; with sag the answer is the fixed point
+
+    τ = Φ(τ) = D(W(τ), w, [t_min + max(0, τ_B − τ_A), t_max − max(0, τ_A − τ_B)]),
+
+which :func:`distribute_sag` finds from the straight cables' answer by fixed-point passes,
+with a Newton step on G(τ) = Φ(τ) − τ (its Jacobian by forward differences, m more
+evaluations of Φ) whenever a pass contracts by less than :data:`NEWTON_BELOW`, and damped
+passes when neither decreases ‖G‖. At most ``max_iterations`` passes and
+:data:`EVALUATIONS_PER_CABLE` × (m + 2) evaluations of Φ: a request never hangs; no
+convergence is the status ``solver_error``, never an exception. A tension too small for a
+cable to hold its own weight over its span has no catenary: the lower bound of each
+cable's anchor tension is raised to :data:`HANG_MARGIN` × that minimum
+(``details["catenary"]["minimum_tensions"]``); when it exceeds t_max the answer is
+``infeasible``.
+
+Methods: every method whose choice is a function of (W, w, bounds). The SOTDA family and the
+ν-intermediate solution choose by the platform stiffness along a probe, and that stiffness
+is the straight cables' (K = W K_l Wᵀ − (dW/dX) t): with sag the cable's in-plane stiffness
+(:attr:`Catenary.stiffness`) replaces its axial spring and that platform stiffness is not
+built, so they are refused (UnsupportedError naming the method and why). qp_stiffness weighs
+by E S / L, the cables' axial stiffness without sag.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from models.catenary import CableCatenaries, cable_planes, minimum_tension
+from models.drives import tension_to_torque
+from models.errors import InvalidInputError, UnsupportedError
+from models.kinematics import GeometricModel, cable_geometry, on_plane, wrench_from_geometry
+from models.robot import Robot
+from solvers.tension import api
+from solvers.tension.continuity import DistributionContext
+from solvers.tension.finish import finish
+from solvers.tension.problem import StiffnessModel, solve_problem
+from solvers.tension.result import Distribution, Method, Status
+
+Array = npt.NDArray[np.float64]
+
+#: iteration bound of the fixed point (passes: a plain, Newton or damped step each)
+MAX_ITERATIONS = 25
+#: and on the evaluations of Φ, EVALUATIONS_PER_CABLE × (m + 2): a call never hangs
+EVALUATIONS_PER_CABLE = 10
+#: converged when ‖Φ(τ) − τ‖∞ ≤ TOLERANCE × max(1 N, ‖τ‖∞)
+TOLERANCE = 1e-10
+#: anchor tensions stay above this × the smallest tension a catenary exists with (the fold
+#: where the taut and the deep-hanging cable meet; models.catenary.minimum_tension)
+HANG_MARGIN = 1.01
+#: a pass that shrinks ‖Φ(τ) − τ‖ by less than this factor is followed by a Newton step
+NEWTON_BELOW = 0.1
+
+#: methods refused with sag, and why
+REFUSED: dict[Method, str] = {
+    meth: "it chooses by the platform stiffness along a probe, and with sagging cables that "
+          "stiffness (from each cable's in-plane catenary stiffness) is not built; use "
+          "barycenter, a QP, the closed forms, lp_feasibility or the analytic centre"
+    for meth in api.SO_METHODS
+}
+
+
+@dataclass(frozen=True, eq=False)
+class SagDistribution:
+    """A tension distribution with catenary cables at one pose.
+
+    distribution   the :class:`Distribution` (tensions = anchor tensions τ_B (m,) [N], which
+                   balance w with the tangents' W; motor torques from the exit tensions;
+                   ``details["catenary"]`` the figures below for the wire)
+    cables         the catenaries at the answer (None when none exists)
+    iterations     fixed-point passes and Newton steps taken
+    evaluations    evaluations of Φ (each: m catenaries and one distribution)
+    converged      ‖Φ(τ) − τ‖∞ reached the tolerance
+    step           the last ‖Φ(τ) − τ‖∞ [N]
+    """
+
+    distribution: Distribution
+    cables: CableCatenaries | None
+    iterations: int
+    evaluations: int
+    converged: bool
+    step: float
+
+    @property
+    def exit_tensions(self) -> Array | None:
+        """τ_A (m,) [N]: the tensions the winches hold (None without catenaries)."""
+        return None if self.cables is None else self.cables.catenary.tension_exit
+
+    @property
+    def unstrained_lengths(self) -> Array | None:
+        """Unstrained total lengths (m,) [m] the winches must have paid out."""
+        return None if self.cables is None else self.cables.unstrained_lengths
+
+
+def check_method(meth: Method) -> None:
+    """UnsupportedError(field "method") for a method the sagging statics refuses (module doc)."""
+    if meth in REFUSED:
+        raise UnsupportedError(f"method '{meth.value}' does not apply to sagging cables: "
+                               f"{REFUSED[meth]}", field="method")
+
+
+def _bounds(cc: CableCatenaries, lo: Array, hi: Array) -> tuple[Array, Array]:
+    """Anchor-tension bounds that keep both ends of every cable in [lo, hi]."""
+    rise = cc.catenary.tension_exit - cc.catenary.tension_anchor
+    lo_e = lo + np.maximum(-rise, 0.0)
+    hi_e = np.maximum(hi - np.maximum(rise, 0.0), lo_e)
+    return lo_e, hi_e
+
+
+def distribute_sag(
+    robot: Robot,
+    pose: npt.ArrayLike,
+    *,
+    wrench: npt.ArrayLike | None = None,
+    external_wrench: npt.ArrayLike | None = None,
+    twist: npt.ArrayLike | None = None,
+    acceleration: npt.ArrayLike | None = None,
+    controller_force: npt.ArrayLike | None = None,
+    method: Method | str = "barycenter",
+    nu: float = 0.0,
+    model: GeometricModel | None = None,
+    t_min: npt.ArrayLike | None = None,
+    t_max: npt.ArrayLike | None = None,
+    reference: npt.ArrayLike | None = None,
+    max_iterations: int = MAX_ITERATIONS,
+    tolerance: float = TOLERANCE,
+) -> SagDistribution:
+    """Anchor tensions τ (m,) [N] with W(τ) τ + w = 0 for sagging cables (module doc).
+
+    Args:
+        robot: a robot with a linear mass > 0 on every cable (not planar).
+        pose: (6,) [m, rad]; wrench ... controller_force: the wrench to balance, as
+            :func:`solvers.tension.distribute` (the platform's dynamics only: the cables'
+            own inertia is not modelled).
+        method: a :class:`Method` name (the stiffness-selecting ones are refused).
+        model: "I" or "II" (default the robot's own: II with swivel pulleys).
+        t_min, t_max: override the robot's bounds (scalars or (m,)) [N].
+        reference: t_ref (m,) for ``qp_reference`` (default the median of the bounds).
+        max_iterations: bound on the passes (1 … 200); tolerance: on ‖Φ(τ) − τ‖∞ relative.
+    Raises:
+        InvalidInputError / UnsupportedError: malformed input, a refused method, a robot
+            without linear mass.
+    """
+    meth = api._method(method)
+    check_method(meth)
+    geo: GeometricModel = robot.own_model if model is None else model
+    if geo not in ("I", "II"):
+        raise InvalidInputError(f"unknown geometric model '{geo}', expected 'I' or 'II'",
+                                field="model")
+    if isinstance(max_iterations, bool) or not isinstance(max_iterations, int) \
+            or not 1 <= max_iterations <= 200:
+        raise InvalidInputError("expected an integer in [1, 200]", field="max_iterations")
+    if not 0 < tolerance < 1e-3:
+        raise InvalidInputError("expected a number in (0, 1e-3)", field="tolerance")
+    X = on_plane(robot, api._vec(pose, 6, "pose"))
+    ctx = DistributionContext(robot, use_kernel=False)
+    w = api.build_wrench(robot, X, ctx, wrench=wrench, external_wrench=external_wrench,
+                         twist=twist, acceleration=acceleration,
+                         controller_force=controller_force)
+    lo, hi = (ctx.t_min, ctx.t_max) if t_min is None and t_max is None else \
+        api._bounds(robot, t_min, t_max)
+    nu = api.check_nu(meth, nu)
+    ref = None if reference is None else api._vec(reference, robot.m, "reference")
+    EA = robot.stiffness_coefficients
+
+    def solve(W: Array, lo_e: Array, hi_e: Array, L: Array) -> Distribution:
+        stiff = StiffnessModel(probe=np.ones(W.shape[0]), cable_stiffness=EA / L) \
+            if meth is Method.QP_STIFFNESS else None
+        return solve_problem(W, w, lo_e, hi_e, method=meth, nu=nu, stiffness=stiff,
+                             reference=ref)
+
+    # start: the straight cables' answer
+    geom = cable_geometry(robot, X, geo)
+    W0 = robot.rows_of(wrench_from_geometry(geom), axis=-2)
+    problem = api.geometry_problem(robot, X, W0, geom.lengths)
+    if problem:
+        d = finish(robot, None, meth, W0, w, lo.copy(), lo, hi, status=Status.SINGULAR,
+                   message=problem)
+        return SagDistribution(d, None, 0, 0, False, float("nan"))
+    L0 = geom.lengths + robot.dead_lengths
+    planes = cable_planes(robot, X, geo)
+    hang = minimum_tension(planes.span, planes.height, planes.weight)
+    lo = np.maximum(lo, HANG_MARGIN * hang)
+    if np.any(lo > hi):
+        k = int(np.argmax(lo > hi))
+        d = finish(robot, None, meth, W0, w, np.minimum(lo, hi), np.minimum(lo, hi), hi,
+                   status=Status.INFEASIBLE,
+                   details={"catenary": {"minimum_tensions": hang.tolist()}},
+                   message=f"cable {k + 1} cannot hang between its ends with a tension "
+                   f"below t_max: its own weight needs at least {hang[k]:.4g} N here")
+        return SagDistribution(d, None, 0, 0, False, float("nan"))
+    t = solve(W0, lo, hi, L0).tensions
+    t = np.clip(np.where(np.isfinite(t), t, 0.5 * (lo + hi)), lo, hi)
+
+    evaluations = 0
+    budget = EVALUATIONS_PER_CABLE * (robot.m + 2)  # evaluations of Φ
+    last: list[CableCatenaries] = []  # the latest catenaries: Newton starts from them
+
+    def phi(tau: Array) -> tuple[Distribution, CableCatenaries] | None:
+        nonlocal evaluations
+        evaluations += 1
+        if not np.all(np.isfinite(tau)):
+            return None
+        cc = planes.catenaries(np.clip(tau, lo, hi), last[0] if last else None)
+        if not cc.converged and last:  # a far start: again from the straight cable
+            cc = planes.catenaries(np.clip(tau, lo, hi))
+        if not cc.converged:
+            return None
+        last[:] = [cc]
+        W = robot.rows_of(cc.wrench_matrix, axis=-2)
+        lo_e, hi_e = _bounds(cc, lo, hi)
+        return solve(W, lo_e, hi_e, cc.unstrained_lengths), cc
+
+    def settled(g: float, tau: Array) -> bool:
+        return g <= tolerance * max(1.0, float(np.abs(tau).max()))
+
+    out = phi(t)
+    if out is None:
+        return _no_catenary(robot, meth, W0, w, t, lo, hi, 0, evaluations)
+    d, cc = out
+    G = _clipped(d, lo, hi) - t
+    g_norm = float(np.abs(G).max())
+    converged = settled(g_norm, t)
+    it = 0
+    while not converged and it < max_iterations and evaluations < budget:
+        it += 1
+        # candidates from τ: the plain pass τ + G; if it contracts too little, a Newton step
+        # from it; if nothing decreases ‖G‖, damped passes τ + α G (α = 1/2, 1/4, 1/8)
+        best: tuple[float, Array, Distribution, CableCatenaries, Array] | None = None
+        for alpha in (1.0, 0.5, 0.25, 0.125):
+            t_try = np.clip(t + alpha * G, lo, hi)
+            nxt = phi(t_try)
+            if nxt is None:
+                continue
+            G_try = _clipped(nxt[0], lo, hi) - t_try
+            n_try = float(np.abs(G_try).max())
+            if best is None or n_try < best[0]:
+                best = (n_try, t_try, nxt[0], nxt[1], G_try)
+            if alpha == 1.0 and n_try > NEWTON_BELOW * g_norm \
+                    and evaluations + robot.m + 1 <= budget:
+                newton = _newton_step(phi, t_try, G_try, lo, hi)
+                if newton is not None and float(np.abs(newton[2]).max()) < best[0]:
+                    t_n, (d_n, cc_n), G_n = newton
+                    best = (float(np.abs(G_n).max()), t_n, d_n, cc_n, G_n)
+            if best[0] < g_norm or evaluations >= budget:
+                break
+        if best is None:
+            return _no_catenary(robot, meth, W0, w, t, lo, hi, it, evaluations)
+        g_norm, t, d, cc, G = best
+        converged = settled(g_norm, t)
+
+    # the answer: Φ's choice at the last τ, with its own catenaries
+    tau = _clipped(d, lo, hi) if d.feasible else d.tensions
+    final = phi(tau)
+    if final is None:
+        return _no_catenary(robot, meth, W0, w, tau, lo, hi, it, evaluations)
+    cc = final[1]
+    W = robot.rows_of(cc.wrench_matrix, axis=-2)
+    lo_e, hi_e = _bounds(cc, lo, hi)
+    figures = _figures(cc, it, evaluations, converged, g_norm) | {
+        "minimum_tensions": hang.tolist()}
+    details = dict(d.details) | {"catenary": figures}
+    if not converged:
+        out_d = finish(robot, None, meth, W, w, tau, lo_e, hi_e, status=Status.SOLVER_ERROR,
+                       details=details, message=f"the sagging cables' tensions did not settle "
+                       f"in {it} iterations, {evaluations} evaluations (last change "
+                       f"{g_norm:.3g} N)")
+    elif d.status in (Status.FEASIBLE, Status.DEGENERATE, Status.OUT_OF_BOUNDS):
+        out_d = finish(robot, None, meth, W, w, tau, lo_e, hi_e, details=details,
+                       degenerate=d.status is Status.DEGENERATE)
+    else:
+        out_d = finish(robot, None, meth, W, w, tau, lo_e, hi_e, status=d.status,
+                       details=details, message=d.message)
+    exit_t = cc.catenary.tension_exit
+    if out_d.action == "none":  # within the bounds at both ends
+        exit_t = np.clip(exit_t, lo, hi)
+    out_d = replace(out_d, motor_torques=np.asarray(tension_to_torque(robot, exit_t),
+                                                    dtype=float))
+    return SagDistribution(out_d, cc, it, evaluations, converged, g_norm)
+
+
+def _clipped(d: Distribution, lo: Array, hi: Array) -> Array:
+    """Φ's tensions (m,) [N] within [lo, hi] (the candidate of an answer outside the bounds
+    is only a diagnosis; the iteration goes on inside them), t_min where not finite."""
+    return np.clip(np.where(np.isfinite(d.tensions), d.tensions, lo), lo, hi)
+
+
+def _newton_step(phi: Any, t: Array, G: Array, lo: Array, hi: Array
+                 ) -> tuple[Array, tuple[Distribution, CableCatenaries], Array] | None:
+    """One Newton step on G(τ) = Φ(τ) − τ at τ = t (G given): J_Φ by forward differences;
+    None when a perturbed Φ has no catenary or the system is singular."""
+    m = t.size
+    J = np.empty((m, m))
+    for j in range(m):
+        h = 1e-7 * max(1.0, abs(float(t[j])))
+        tp = t.copy()
+        tp[j] += h
+        out = phi(tp)
+        if out is None:
+            return None
+        J[:, j] = (_clipped(out[0], lo, hi) - tp - G) / h
+    try:
+        delta = np.linalg.solve(J, -G)
+    except np.linalg.LinAlgError:
+        return None
+    t_new = np.clip(t + delta, lo, hi)
+    out = phi(t_new)
+    if out is None:
+        return None
+    return t_new, out, _clipped(out[0], lo, hi) - t_new
+
+
+def _figures(cc: CableCatenaries, iterations: int, evaluations: int, converged: bool,
+             step: float) -> dict[str, Any]:
+    c = cc.catenary
+    return {
+        "iterations": iterations,
+        "evaluations": evaluations,
+        "converged": converged,
+        "last_change": step,
+        "exit_tensions": c.tension_exit.tolist(),
+        "unstrained_lengths": cc.unstrained_lengths.tolist(),
+        "sag_ratio": c.sag_ratio.tolist(),
+        "chord_tangent_angle": c.chord_tangent_angle.tolist(),
+    }
+
+
+def _no_catenary(robot: Robot, meth: Method, W: Array, w: Array, t: Array, lo: Array,
+                 hi: Array, iterations: int, evaluations: int) -> SagDistribution:
+    """The answer when some cable cannot hang between its ends with its tension."""
+    tt = np.where(np.isfinite(t), t, lo)
+    d = finish(robot, None, meth, W, w, tt, lo, hi, status=Status.INFEASIBLE,
+               details={"catenary": {"iterations": iterations, "evaluations": evaluations,
+                                     "converged": False}},
+               message="no catenary: a cable's tension is too small to hold its own weight "
+               "over its span at this pose")
+    return SagDistribution(d, None, iterations, evaluations, False, float("nan"))
+
+
+__all__ = ["EVALUATIONS_PER_CABLE", "HANG_MARGIN", "MAX_ITERATIONS", "NEWTON_BELOW", "REFUSED",
+           "TOLERANCE", "SagDistribution", "check_method", "distribute_sag"]

@@ -1,0 +1,131 @@
+"""Tension distribution with sagging cables (solvers.tension.sag): the fixed point balances
+the platform with the catenaries' own end forces, computed independently from the returned
+unstrained lengths; the bounds hold at both ends of every cable; the straight answer is the
+limit of vanishing linear mass; ROMP barely sags, camera4 does."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from robots_testlib import sagging_definition
+
+from models.catenary import cable_catenaries_from_lengths
+from models.definition import robot_from_dict
+from models.errors import UnsupportedError
+from models.presets import preset
+from models.robot import Robot
+from models.statics import wrench_to_balance
+from solvers.tension import distribute
+from solvers.tension.result import Status
+from solvers.tension.sag import distribute_sag
+
+METHODS = ["barycenter", "qp_min_norm", "closed_form", "pseudo_inverse", "analytic_centre",
+           "qp_reference", "qp_stiffness"]
+
+
+def _robot(name: str, linear_mass: float | None = None) -> Robot:
+    return robot_from_dict(sagging_definition(name, linear_mass))
+
+
+def _platform_wrench(robot: Robot, pose: np.ndarray, L: np.ndarray) -> np.ndarray:
+    """Σ [F_B,i ; (R b_i) × F_B,i] (rows of the robot) of the catenaries of unstrained
+    lengths L, solved from the lengths (not from the tensions the distribution returned)."""
+    cc = cable_catenaries_from_lengths(robot, pose, L, robot.own_model)
+    assert cc.converged
+    f = cc.anchor_forces
+    total = np.concatenate([f.sum(axis=0), np.cross(cc.anchors, f).sum(axis=0)])
+    return robot.rows_of(total)
+
+
+@pytest.mark.parametrize(("name", "pose_name"), [("romp", "home"), ("camera4", "home"),
+                                                  ("camera4", "corner_flag")])
+@pytest.mark.parametrize("method", METHODS)
+def test_equilibrium_with_independent_catenaries(name: str, pose_name: str,
+                                                 method: str) -> None:
+    """‖W(τ) τ + w‖ ≤ 1e-9 ‖w‖ with the end forces of catenaries solved from the returned
+    unstrained lengths, and t_min ≤ τ_B, τ_A ≤ t_max at every cable (feasible answers)."""
+    robot = _robot(name)
+    X = robot.reference_poses[pose_name]
+    s = distribute_sag(robot, X, method=method)
+    d = s.distribution
+    if method in ("pseudo_inverse", "closed_form") and pose_name == "corner_flag":
+        # the bound-blind forms: no applicable answer there (none with straight cables
+        # either), and never an exception
+        assert d.action == "emergency_stop" or d.feasible
+        return
+    assert s.converged, d.message
+    assert d.status in (Status.FEASIBLE, Status.DEGENERATE), d.message
+    w = robot.rows_of(wrench_to_balance(robot, X))
+    residual = _platform_wrench(robot, X, s.unstrained_lengths) + w
+    assert np.abs(residual).max() <= 1e-9 * np.abs(w).max()
+    np.testing.assert_allclose(s.cables.catenary.tension_anchor, d.tensions, rtol=1e-12)
+    for ends in (d.tensions, s.exit_tensions):
+        assert np.all(ends >= robot.t_min - 1e-9)
+        assert np.all(ends <= robot.t_max + 1e-9)
+    figures = d.details["catenary"]
+    assert figures["converged"]
+    assert figures["iterations"] == s.iterations <= 25
+
+
+@pytest.mark.parametrize("method", ["barycenter", "qp_min_norm", "closed_form"])
+def test_vanishing_linear_mass_gives_the_straight_answer(method: str) -> None:
+    """ROMP with μ = 1e-9 kg/m: the tensions of the straight model (model II) within 1e-6 N."""
+    robot = _robot("romp", 1e-9)
+    X = robot.home_pose
+    s = distribute_sag(robot, X, method=method)
+    straight = distribute(robot, X, method=method, model="II")
+    np.testing.assert_allclose(s.distribution.tensions, straight.tensions, rtol=0, atol=1e-6)
+
+
+def test_romp_barely_sags_camera4_does() -> None:
+    """ROMP (steel, ~3 m spans): tensions within 0.5 % of the straight ones, sag ratios below
+    1e-3; camera4 (aramid, ~80 m spans): barycenter tensions ~50 % higher, sag ratio > 1 %,
+    unstrained lengths ~0.1 m longer than the straight elastic cable's."""
+    romp = _robot("romp")
+    s = distribute_sag(romp, romp.home_pose)
+    st = distribute(romp, romp.home_pose, model="II")
+    assert np.all(np.abs(s.distribution.tensions / st.tensions - 1) <= 5e-3)
+    assert s.cables.catenary.sag_ratio.max() <= 1e-3
+    cam = _robot("camera4")
+    s = distribute_sag(cam, cam.home_pose)
+    st = distribute(cam, cam.home_pose)
+    assert np.all(s.distribution.tensions / st.tensions - 1 >= 0.3)
+    assert s.cables.catenary.sag_ratio.min() >= 1e-2
+    straight_L = np.linalg.norm(cam.exit_points - cam.home_pose[:3], axis=1) / (
+        1 + st.tensions / cam.stiffness_coefficients)
+    assert np.all(s.unstrained_lengths - straight_L >= 0.05)
+
+
+def test_stiffness_choosing_methods_are_refused_with_the_reason() -> None:
+    robot = _robot("romp")
+    for method in ("sotda_corners", "sotda_exact", "sotda_grid", "intermediate"):
+        with pytest.raises(UnsupportedError) as err:
+            distribute_sag(robot, robot.home_pose, method=method, nu=0.5)
+        assert err.value.field == "method"
+        assert "stiffness" in err.value.message
+
+
+def test_a_straight_robot_without_linear_mass_is_refused() -> None:
+    with pytest.raises(UnsupportedError) as err:
+        distribute_sag(preset("romp"), preset("romp").home_pose)
+    assert err.value.field == "cable_material.linear_mass"
+
+
+def test_the_iteration_bound_is_a_status() -> None:
+    """One pass is not enough on camera4: the answer is solver_error naming the count, with
+    an emergency stop, no exception."""
+    cam = _robot("camera4")
+    s = distribute_sag(cam, cam.home_pose, max_iterations=1)
+    assert not s.converged
+    assert s.distribution.status is Status.SOLVER_ERROR
+    assert s.distribution.action == "emergency_stop"
+    assert "1 iterations" in s.distribution.message
+
+
+def test_too_heavy_to_hang_within_t_max_is_infeasible() -> None:
+    """A tension ceiling below what a 80 m aramid cable needs to hang is infeasible, saying
+    which cable and how much it needs."""
+    cam = _robot("camera4")
+    s = distribute_sag(cam, cam.home_pose, t_min=1.0, t_max=20.0)
+    assert s.distribution.status is Status.INFEASIBLE
+    assert "its own weight needs at least" in s.distribution.message
