@@ -328,6 +328,7 @@ def minimum_tension(span: npt.ArrayLike, height: npt.ArrayLike, weight: npt.Arra
     from the vertex), B at ξ_B = a asinh(h / (2 a sinh(x / 2a))) − x / 2, so τ_B(a) =
     w a cosh(ξ_B / a); minimised over a by golden section on log a (τ_B → ∞ at both ends).
     The strain moves the minimum by ~τ / E S relative, which callers cover with a margin.
+    It is below the weight of a cable as long as span plus rise, w (x + |h|).
     """
     x = np.maximum(np.asarray(span, dtype=float), 1e-12)
     h = np.asarray(height, dtype=float)
@@ -346,7 +347,7 @@ def minimum_tension(span: npt.ArrayLike, height: npt.ArrayLike, weight: npt.Arra
     g = 0.5 * (np.sqrt(5.0) - 1.0)
     c, d = hi - g * (hi - lo), lo + g * (hi - lo)
     fc, fd = tau(c), tau(d)
-    for _ in range(80):
+    for _ in range(60):
         left = fc < fd
         hi = np.where(left, d, hi)
         lo = np.where(left, lo, c)

@@ -63,16 +63,10 @@ def planar_wrench_matrix(robot: Any, q: Sequence[float]) -> np.ndarray:
     return np.vstack([u.T, rb[:, 0] * u[:, 1] - rb[:, 1] * u[:, 0]])
 
 
-#: illustrative linear masses [kg/m]: a solid section of the preset's cable material, ρ S
-#: (ROMP: steel 7850 kg/m³ × 7.1675e-6 m²; camera4: aramid 1440 kg/m³ × 5e-5 m²)
-LINEAR_MASS = {"romp": 7850.0 * 7.1675e-6, "camera4": 1440.0 * 5e-5}
-
 
 def sagging_definition(name: str, linear_mass: float | None = None) -> dict[str, Any]:
-    """The preset ``name``'s definition (a fresh copy) with the catenary cable model and a
-    linear mass [kg/m] (default :data:`LINEAR_MASS`) on every cable."""
-    d = json.loads(preset_path(name).read_text(encoding="utf-8"))
-    d["cable_model"] = "catenary"
-    d["cable_material"]["linear_mass"] = LINEAR_MASS[name] if linear_mass is None \
-        else linear_mass
-    return d
+    """The preset ``name``'s definition with the catenary cable model and a linear mass
+    [kg/m] (default ``models.presets.LINEAR_MASS``) on every cable."""
+    from models.presets import sagging_definition as sagging
+
+    return sagging(name, linear_mass)

@@ -14,15 +14,16 @@ fixed W; with sag the answer is the fixed point
     τ = Φ(τ) = D(W(τ), w, [t_min + max(0, τ_B − τ_A), t_max − max(0, τ_A − τ_B)]),
 
 which :func:`distribute_sag` finds from the straight cables' answer by fixed-point passes,
-with a Newton step on G(τ) = Φ(τ) − τ (its Jacobian by forward differences, m more
-evaluations of Φ) whenever a pass contracts by less than :data:`NEWTON_BELOW`, and damped
-passes when neither decreases ‖G‖. At most ``max_iterations`` passes and
+with a Newton step on G(τ) = Φ(τ) − τ whenever a pass contracts by less than
+:data:`NEWTON_BELOW` (its Jacobian by forward differences, m more evaluations of Φ, then
+kept and corrected by Broyden's rank-one update at each further step while ‖G‖ decreases),
+and damped passes when nothing decreases ‖G‖. At most ``max_iterations`` passes and
 :data:`EVALUATIONS_PER_CABLE` × (m + 2) evaluations of Φ: a request never hangs; no
 convergence is the status ``solver_error``, never an exception. A tension too small for a
 cable to hold its own weight over its span has no catenary: the lower bound of each
 cable's anchor tension is raised to :data:`HANG_MARGIN` × that minimum
-(``details["catenary"]["minimum_tensions"]``); when it exceeds t_max the answer is
-``infeasible``.
+(``details["catenary"]["minimum_tensions"]``, null when every t_min is far above the
+cables' weight, w (x + |h|)); when it exceeds t_max the answer is ``infeasible``.
 
 Methods: every method whose choice is a function of (W, w, bounds). The SOTDA family and the
 ν-intermediate solution choose by the platform stiffness along a probe, and that stiffness
@@ -193,7 +194,10 @@ def distribute_sag(
         return SagDistribution(d, None, 0, 0, False, float("nan"))
     L0 = geom.lengths + robot.dead_lengths
     planes = cable_planes(robot, X, geo)
-    hang = minimum_tension(planes.span, planes.height, planes.weight)
+    # τ_min < w (x + |h|) (the whole cable's weight and more): only near it is it computed
+    near = lo < HANG_MARGIN * 1.5 * planes.weight * (planes.span + np.abs(planes.height))
+    hang = minimum_tension(planes.span, planes.height, planes.weight) if np.any(near) \
+        else np.zeros(robot.m)
     lo = np.maximum(lo, HANG_MARGIN * hang)
     if np.any(lo > hi):
         k = int(np.argmax(lo > hi))
@@ -236,11 +240,31 @@ def distribute_sag(
     g_norm = float(np.abs(G).max())
     converged = settled(g_norm, t)
     it = 0
+    J: Array | None = None  # Jacobian of G (m, m): forward differences, then Broyden updates
     while not converged and it < max_iterations and evaluations < budget:
         it += 1
-        # candidates from τ: the plain pass τ + G; if it contracts too little, a Newton step
-        # from it; if nothing decreases ‖G‖, damped passes τ + α G (α = 1/2, 1/4, 1/8)
         best: tuple[float, Array, Distribution, CableCatenaries, Array] | None = None
+        if J is not None:  # a quasi-Newton step
+            try:
+                step = np.linalg.solve(J, -G)
+            except np.linalg.LinAlgError:
+                step = None
+            if step is not None and np.all(np.isfinite(step)):
+                t_try = np.clip(t + step, lo, hi)
+                nxt = phi(t_try)
+                if nxt is not None:
+                    G_try = _clipped(nxt[0], lo, hi) - t_try
+                    n_try = float(np.abs(G_try).max())
+                    if n_try < g_norm:
+                        dt = t_try - t
+                        J = J + np.outer(G_try - G - J @ dt, dt) / float(dt @ dt)
+                        g_norm, t, d, cc, G = n_try, t_try, nxt[0], nxt[1], G_try
+                        converged = settled(g_norm, t)
+                        continue
+            J = None  # no progress: plain and damped passes, a fresh Jacobian
+        # the plain pass τ + G; if it contracts too little, a Newton step from it (Jacobian by
+        # forward differences, kept for the next steps); if nothing decreases ‖G‖, damped
+        # passes τ + α G (α = 1/2, 1/4, 1/8)
         for alpha in (1.0, 0.5, 0.25, 0.125):
             t_try = np.clip(t + alpha * G, lo, hi)
             nxt = phi(t_try)
@@ -254,7 +278,7 @@ def distribute_sag(
                     and evaluations + robot.m + 1 <= budget:
                 newton = _newton_step(phi, t_try, G_try, lo, hi)
                 if newton is not None and float(np.abs(newton[2]).max()) < best[0]:
-                    t_n, (d_n, cc_n), G_n = newton
+                    t_n, (d_n, cc_n), G_n, J = newton
                     best = (float(np.abs(G_n).max()), t_n, d_n, cc_n, G_n)
             if best[0] < g_norm or evaluations >= budget:
                 break
@@ -272,7 +296,7 @@ def distribute_sag(
     W = robot.rows_of(cc.wrench_matrix, axis=-2)
     lo_e, hi_e = _bounds(cc, lo, hi)
     figures = _figures(cc, it, evaluations, converged, g_norm) | {
-        "minimum_tensions": hang.tolist()}
+        "minimum_tensions": hang.tolist() if np.any(near) else None}
     details = dict(d.details) | {"catenary": figures}
     if not converged:
         out_d = finish(robot, None, meth, W, w, tau, lo_e, hi_e, status=Status.SOLVER_ERROR,
@@ -300,9 +324,10 @@ def _clipped(d: Distribution, lo: Array, hi: Array) -> Array:
 
 
 def _newton_step(phi: Any, t: Array, G: Array, lo: Array, hi: Array
-                 ) -> tuple[Array, tuple[Distribution, CableCatenaries], Array] | None:
-    """One Newton step on G(τ) = Φ(τ) − τ at τ = t (G given): J_Φ by forward differences;
-    None when a perturbed Φ has no catenary or the system is singular."""
+                 ) -> tuple[Array, tuple[Distribution, CableCatenaries], Array, Array] | None:
+    """One Newton step on G(τ) = Φ(τ) − τ at τ = t (G given), its Jacobian (m, m) by forward
+    differences: (τ', Φ(τ'), G(τ'), Jacobian at τ); None when a perturbed Φ has no catenary
+    or the system is singular."""
     m = t.size
     J = np.empty((m, m))
     for j in range(m):
@@ -313,6 +338,7 @@ def _newton_step(phi: Any, t: Array, G: Array, lo: Array, hi: Array
         if out is None:
             return None
         J[:, j] = (_clipped(out[0], lo, hi) - tp - G) / h
+    J_G = J
     try:
         delta = np.linalg.solve(J, -G)
     except np.linalg.LinAlgError:
@@ -321,7 +347,7 @@ def _newton_step(phi: Any, t: Array, G: Array, lo: Array, hi: Array
     out = phi(t_new)
     if out is None:
         return None
-    return t_new, out, _clipped(out[0], lo, hi) - t_new
+    return t_new, out, _clipped(out[0], lo, hi) - t_new, J_G
 
 
 def _figures(cc: CableCatenaries, iterations: int, evaluations: int, converged: bool,

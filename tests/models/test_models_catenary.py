@@ -13,6 +13,7 @@ from scipy.optimize import fsolve
 from models.catenary import (
     cable_catenaries,
     cable_catenaries_from_lengths,
+    minimum_tension,
     solve_from_length,
     solve_from_tension,
 )
@@ -213,3 +214,16 @@ def test_definition_carries_the_cable_model() -> None:
     from models.presets import preset
     assert "cable_model" not in robot_to_dict(preset("romp"))
     assert "linear_mass" not in robot_to_dict(preset("romp"))["cable_material"]
+
+
+def test_minimum_tension_is_the_fold_and_below_the_span_weight() -> None:
+    """The level-span minimum is (w x/2) min cosh(a)/a (a ≈ 1.1997, tanh a = 1/a), 1e-9; a
+    little above it a catenary exists, a little below none; it never exceeds w (x + |h|)."""
+    tau = minimum_tension([100.0], [0.0], [W])
+    a = 1.19967864025773  # root of a tanh(a) = 1
+    assert abs(tau[0] - W * 50.0 * np.cosh(a) / a) <= 1e-9 * tau[0]
+    c = solve_from_tension([100.0, 100.0], [0.0, 0.0], [1.001 * tau[0], 0.999 * tau[0]], W,
+                           1e12)
+    assert c.converged.tolist() == [True, False]
+    h = np.linspace(-200.0, 200.0, 81)
+    assert np.all(minimum_tension(np.ones_like(h), h, 1.0) < 1.0 + np.abs(h))
