@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 
@@ -40,17 +41,17 @@ def main() -> None:
         model = robot.own_model
         for method in ("barycenter", "qp_min_norm"):
             ref_ctx = DistributionContext(robot, use_kernel=False)
-            t_ref = per_call(lambda: distribute(robot, X, method=method, model=model,
-                                                context=ref_ctx))
-            t_def = per_call(lambda: distribute(robot, X, method=method, model=model))
+            t_ref = per_call(partial(distribute, robot, X, method=method, model=model,
+                                     context=ref_ctx))
+            t_def = per_call(partial(distribute, robot, X, method=method, model=model))
             s = distribute_sag(robot, X, method=method)
-            t_sag = per_call(lambda: distribute_sag(robot, X, method=method))
+            t_sag = per_call(partial(distribute_sag, robot, X, method=method))
             print(f"{name:8s} {method:12s} straight {t_ref * 1e3:7.2f} ms (reference path), "
                   f"{t_def * 1e3:7.2f} ms (default); catenary {t_sag * 1e3:7.2f} ms: "
                   f"{t_sag / t_ref:5.1f}x the reference path; {s.iterations} iterations, "
                   f"{s.evaluations} evaluations, {s.distribution.status.value}")
         t = np.asarray(s.distribution.tensions)
-        t_cat = per_call(lambda: cable_catenaries(robot, X, t, model))
+        t_cat = per_call(partial(cable_catenaries, robot, X, t, model))
         print(f"{name:8s} {robot.m} catenaries from their tensions: {t_cat * 1e6:7.1f} µs")
 
 
