@@ -50,6 +50,9 @@ class RobotSummary(BaseModel):
     dof: int
     motion: str = Field(default="spatial",
                         description="spatial (6 DoF) | point_mass (x, y, z) | planar (x, y, θ)")
+    cable_model: Literal["straight", "catenary"] = Field(
+        default="straight", description="straight (massless) or catenary (sagging cables of "
+        "linear mass cable_material.linear_mass [kg/m]): what /distribute computes with")
     cables: int
     redundancy: int
     preset: bool = Field(description="built-in, read-only")

@@ -131,6 +131,10 @@ class DistributionResponse(BaseModel):
     compute_us: float
     geometric_model: GeometricModel | None = Field(
         default=None, description="the geometric model that computed W (I or II)")
+    cable_model: Literal["straight", "catenary"] | None = Field(
+        default=None, description="the robot's cable model: straight, or catenary (sagging "
+        "cables: tensions at the platform anchors, motor torques from the tensions at the exit "
+        "points, the fixed point's figures in details.catenary)")
 
 
 class PolygonRequest(WrenchInputs):

@@ -54,7 +54,7 @@ from api_schemas.stream import (
     SUBPROTOCOL_MSGPACK,
     StreamMessage,
 )
-from models.errors import CdprError, InvalidInputError
+from models.errors import CdprError, InvalidInputError, UnsupportedError
 from models.kinematics import GeometricModel
 from service.auth import (
     REVOKED_CLOSE_CODE,
@@ -134,6 +134,13 @@ def _fast_fields(raw: Any) -> tuple[int, Any, Any, Any] | None:
     return seq, pose, we, fc
 
 
+#: why a robot with catenary cables has no stream: its distribution is a fixed point over m
+#: catenaries and distributions (bench/bench_catenary.py: tens of ms per message here, some
+#: 100× a straight solve), beyond a control cycle (under 120 bytes: a close reason)
+SAG_REFUSAL = ("catenary cables cost tens of ms per message, beyond a control cycle: "
+               "use POST /distribute")
+
+
 class _BadMessage(Exception):
     def __init__(self, code: str, message: str, field: str | None) -> None:
         super().__init__(message)
@@ -156,6 +163,8 @@ class StreamSession:
         self.active = state.models.pinned(robot_id, *pin)
         self.tag = self.active.tag
         self.robot = self.active.robot
+        if self.robot.sags:
+            raise UnsupportedError(SAG_REFUSAL, field="cable_model")
         self.robot_id = robot_id
         self.encoding = encoding
         self.method = self._method(method)
@@ -239,6 +248,8 @@ class StreamSession:
                 s = raw.get("seq")
                 seq = s if type(s) is int else None  # not bool (an int subclass)
             changed = self.models.generation != self._generation and self._follow_model()
+            if self.robot.sags:  # followed to a version with sagging cables
+                raise _BadMessage("invalid_input", SAG_REFUSAL, "cable_model")
             reply = self._solve(raw, t0)
             if changed:
                 reply["model_changed"] = True

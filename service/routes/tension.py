@@ -58,6 +58,7 @@ from solvers.tension.polytope import (
     facets,
 )
 from solvers.tension.result import Status
+from solvers.tension.sag import distribute_sag
 
 router = APIRouter(prefix="/robots/{robot_id}", tags=["tension"])
 log = logging.getLogger("cdpr.tension")
@@ -189,7 +190,7 @@ async def distribute_route(body: DistributionRequest, robot_id: RobotIdPath, req
     Its OpenAPI description is :data:`DISTRIBUTE_DESCRIPTION` (for users, not this note)."""
     state: AppState = request.app.state.cdpr
     rec = await active_record(state, robot_id, response)
-    if body.method in STREAM_METHODS:
+    if body.method in STREAM_METHODS and not rec.robot.sags:
         answer = _distribute(body, rec, state)
     else:
         answer = await run_in_threadpool(_distribute, body, rec, state)
@@ -200,6 +201,8 @@ async def distribute_route(body: DistributionRequest, robot_id: RobotIdPath, req
 def _distribute(body: DistributionRequest, rec: RobotRecord,
                 state: AppState) -> DistributionResponse:
     robot = rec.robot
+    if robot.sags:
+        return _distribute_sag(body, robot)
     t0 = time.perf_counter()
     kw = wrench_kwargs(body, robot, state.contexts.get(rec))
     d = guarded(body.method, lambda: distribute(
@@ -207,6 +210,33 @@ def _distribute(body: DistributionRequest, rec: RobotRecord,
         reference=body.reference, **literature_kwargs(body), **kw))
     answer = distribution_response(d, (time.perf_counter() - t0) * 1e6, robot.m)
     answer.geometric_model = kw["model"]
+    answer.cable_model = "straight"
+    return answer
+
+
+def _distribute_sag(body: DistributionRequest, robot: Robot) -> DistributionResponse:
+    """/distribute for a robot with catenary cables (solvers.tension.sag): tensions at the
+    anchors, motor torques from the exit tensions, the fixed point's figures (iterations,
+    sag ratios, chord–tangent angles, exit tensions, unstrained lengths) in
+    ``details.catenary``. The barrier parameters of the literature methods are the straight
+    model's only: refused when set."""
+    defaults = LiteratureParameters()
+    for name in ("barrier_weights", "stiffness_gain", "penalty", "wrench_error_threshold"):
+        if getattr(body, name) != getattr(defaults, name):
+            raise UnsupportedError("the catenary cable model takes the literature methods "
+                                   "with their default parameters only", field=name)
+    t0 = time.perf_counter()
+    model = body.model or robot.own_model
+    d = guarded(body.method, lambda: distribute_sag(
+        robot, pose_of(body, robot), method=body.method, nu=body.nu,
+        reference=body.reference, wrench=body.wrench, external_wrench=body.external_wrench,
+        twist=body.twist, acceleration=body.acceleration,
+        controller_force=body.controller_force, model=model,
+        t_min=_bound(body.t_min, robot, "t_min"),
+        t_max=_bound(body.t_max, robot, "t_max")).distribution)
+    answer = distribution_response(d, (time.perf_counter() - t0) * 1e6, robot.m)
+    answer.geometric_model = model
+    answer.cable_model = "catenary"
     return answer
 
 

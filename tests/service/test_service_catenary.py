@@ -1,0 +1,95 @@
+"""A robot with catenary cables on the service: its summary names the cable model, /distribute
+answers with the sagging statics (named in the answer, figures in details.catenary, equal to
+the domain's), a refused method is 422 naming the field, and the stream refuses it at open
+with the reason."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+from starlette.websockets import WebSocketDisconnect
+
+from models.definition import robot_from_dict
+from models.presets import sagging_definition
+from solvers.tension.sag import distribute_sag
+
+from .conftest import TOKEN
+
+AUTH = {"Authorization": f"Bearer {TOKEN}"}
+
+
+@pytest.fixture(scope="module")
+def camera(client: TestClient) -> dict[str, Any]:
+    d = sagging_definition("camera4") | {"name": "camera4-sag"}
+    r = client.post("/api/v1/robots", json={"definition": d}, headers=AUTH)
+    assert r.status_code == 201, r.text
+    return r.json()
+
+
+def test_summary_names_the_cable_model(client: TestClient, camera: dict[str, Any]) -> None:
+    assert camera["cable_model"] == "catenary"
+    assert client.get("/api/v1/robots/romp").json()["cable_model"] == "straight"
+    listed = {r["id"]: r["cable_model"] for r in client.get("/api/v1/robots").json()["robots"]}
+    assert listed[camera["id"]] == "catenary"
+
+
+def test_distribute_uses_the_catenaries(client: TestClient, camera: dict[str, Any]) -> None:
+    """The answer is the domain's distribute_sag (tensions to 1e-9 N), cable_model catenary,
+    with the fixed point's figures; the straight preset's answer says straight."""
+    rid = camera["id"]
+    r = client.post(f"/api/v1/robots/{rid}/distribute", json={"method": "qp_min_norm"})
+    assert r.status_code == 200, r.text
+    body = r.json()
+    assert body["cable_model"] == "catenary"
+    assert body["status"] == "feasible"
+    robot = robot_from_dict(sagging_definition("camera4"))
+    s = distribute_sag(robot, robot.home_pose, method="qp_min_norm")
+    np.testing.assert_allclose(body["tensions"], s.distribution.tensions, rtol=0, atol=1e-9)
+    fig = body["details"]["catenary"]
+    assert fig["converged"]
+    assert fig["iterations"] == s.iterations
+    np.testing.assert_allclose(fig["exit_tensions"], s.exit_tensions, rtol=1e-12)
+    assert min(fig["sag_ratio"]) > 1e-2
+    straight = client.post("/api/v1/robots/camera4/distribute", json={}).json()
+    assert straight["cable_model"] == "straight"
+
+
+def test_refused_method_is_422_naming_the_field(client: TestClient,
+                                                camera: dict[str, Any]) -> None:
+    rid = camera["id"]
+    r = client.post(f"/api/v1/robots/{rid}/distribute", json={"method": "sotda_exact"})
+    assert r.status_code == 422
+    assert r.json()["error"]["field"] == "method"
+    assert "stiffness" in r.json()["error"]["message"]
+    r = client.post(f"/api/v1/robots/{rid}/distribute",
+                    json={"method": "smooth_slack", "penalty": 1e6})
+    assert r.status_code == 422
+    assert r.json()["error"]["field"] == "penalty"
+
+
+def test_definition_without_linear_mass_is_422(client: TestClient) -> None:
+    d = sagging_definition("camera4") | {"name": "camera4-massless"}
+    d["cable_material"]["linear_mass"] = 0.0
+    r = client.post("/api/v1/robots", json={"definition": d}, headers=AUTH)
+    assert r.status_code == 422
+    assert r.json()["error"]["field"] == "cable_material.linear_mass"
+
+
+def test_stream_refuses_sagging_cables_at_open(client: TestClient, camera: dict[str, Any],
+                                               auth: dict[str, str]) -> None:
+    """Closed with 1008 naming cable_model and the reason (the per-message cost)."""
+    url = f"/api/v1/robots/{camera['id']}/stream"
+    closed: WebSocketDisconnect | None = None
+    with client.websocket_connect(url, headers=auth) as ws:
+        try:
+            ws.send_json({"seq": 1, "pose": [0.0, 0.0, 20.0, 0.0, 0.0, 0.0]})
+            ws.receive_json()
+        except WebSocketDisconnect as exc:
+            closed = exc
+    assert closed is not None
+    assert closed.code == 1008
+    assert "cable_model" in closed.reason
+    assert "per message" in closed.reason
