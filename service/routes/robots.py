@@ -29,8 +29,8 @@ router = APIRouter(prefix="/robots", tags=["robots"])
 def summary(rec: RobotRecord) -> RobotSummary:
     r = rec.robot
     return RobotSummary(id=rec.id, name=r.name, version=rec.version, kind=r.kind, dof=r.dof,
-                        motion=r.motion, cable_model=r.cable_model, cables=r.m,
-                        redundancy=r.redundancy, preset=rec.preset,
+                        motion=r.motion, cable_model="catenary" if r.sags else "straight",
+                        cables=r.m, redundancy=r.redundancy, preset=rec.preset,
                         created_at=rec.created_at, provenance=rec.provenance,
                         warnings=list(r.warnings))
 
