@@ -331,7 +331,7 @@ def _newton_step(phi: Any, t: Array, G: Array, lo: Array, hi: Array
     m = t.size
     J = np.empty((m, m))
     for j in range(m):
-        h = 1e-7 * max(1.0, abs(float(t[j])))
+        h = 1e-5 * max(1.0, abs(float(t[j])))
         tp = t.copy()
         tp[j] += h
         out = phi(tp)
@@ -377,5 +377,51 @@ def _no_catenary(robot: Robot, meth: Method, W: Array, w: Array, t: Array, lo: A
     return SagDistribution(d, None, iterations, evaluations, False, float("nan"))
 
 
+@dataclass(frozen=True, eq=False)
+class SagLengths:
+    """Unstrained cable lengths along poses with sagging cables.
+
+    unstrained_lengths (N, m) [m]: what the winches must have paid out (exit → anchor
+    catenary + sheave wrap + dead length), NaN rows where no applicable answer exists;
+    tensions (N, m) [N] at the anchors and exit_tensions (N, m) [N] at the exits (NaN rows
+    likewise); statuses (N,) the distribution statuses; iterations (N,) of the fixed point.
+    """
+
+    unstrained_lengths: Array
+    tensions: Array
+    exit_tensions: Array
+    statuses: tuple[Status, ...]
+    iterations: npt.NDArray[np.int_]
+
+
+def sag_lengths(robot: Robot, poses: npt.ArrayLike, *, method: Method | str = "barycenter",
+                model: GeometricModel | None = None,
+                external_wrench: npt.ArrayLike | None = None) -> SagLengths:
+    """The unstrained lengths (N, m) [m] along poses (N, 6) [m, rad] (a trajectory's samples):
+    at each pose the sagging statics (:func:`distribute_sag` with ``method``) fixes the
+    tensions, and the catenaries with those tensions their unstrained lengths. A pose without
+    an applicable answer (infeasible, no convergence) has a NaN row and its status."""
+    from models.kinematics import as_robot_poses
+
+    X = np.atleast_2d(as_robot_poses(robot, poses, "poses"))
+    n, m = X.shape[0], robot.m
+    L = np.full((n, m), np.nan)
+    T = np.full((n, m), np.nan)
+    TA = np.full((n, m), np.nan)
+    statuses: list[Status] = []
+    its = np.zeros(n, dtype=np.int_)
+    for k in range(n):
+        s = distribute_sag(robot, X[k], method=method, model=model,
+                           external_wrench=external_wrench)
+        statuses.append(s.distribution.status)
+        its[k] = s.iterations
+        if s.distribution.action == "none" and s.cables is not None:
+            L[k] = s.cables.unstrained_lengths
+            T[k] = s.distribution.tensions
+            TA[k] = s.cables.catenary.tension_exit
+    return SagLengths(L, T, TA, tuple(statuses), its)
+
+
 __all__ = ["EVALUATIONS_PER_CABLE", "HANG_MARGIN", "MAX_ITERATIONS", "NEWTON_BELOW", "REFUSED",
-           "TOLERANCE", "SagDistribution", "check_method", "distribute_sag"]
+           "TOLERANCE", "SagDistribution", "SagLengths", "check_method", "distribute_sag",
+           "sag_lengths"]

@@ -129,3 +129,24 @@ def test_too_heavy_to_hang_within_t_max_is_infeasible() -> None:
     s = distribute_sag(cam, cam.home_pose, t_min=1.0, t_max=20.0)
     assert s.distribution.status is Status.INFEASIBLE
     assert "its own weight needs at least" in s.distribution.message
+
+
+def test_lengths_along_a_path_are_the_statics_lengths() -> None:
+    """sag_lengths along a straight camera4 path: each row is distribute_sag's unstrained
+    lengths at that pose (1e-12 m), and the catenaries of those lengths hold the platform
+    (equilibrium 1e-9 relative); lengths vary smoothly along the path."""
+    from solvers.tension.sag import sag_lengths
+
+    cam = _robot("camera4")
+    poses = np.array([[x, 0.5 * x, 20.0 - 0.1 * x, 0, 0, 0] for x in np.linspace(-20, 20, 5)])
+    out = sag_lengths(cam, poses)
+    assert all(s is Status.FEASIBLE for s in out.statuses)
+    for k, X in enumerate(poses):
+        s = distribute_sag(cam, X)
+        np.testing.assert_allclose(out.unstrained_lengths[k], s.unstrained_lengths, rtol=0,
+                                   atol=1e-12)
+        w = cam.rows_of(wrench_to_balance(cam, X))
+        residual = _platform_wrench(cam, X, out.unstrained_lengths[k]) + w
+        assert np.abs(residual).max() <= 1e-9 * np.abs(w).max()
+    steps = np.abs(np.diff(out.unstrained_lengths, axis=0))
+    assert steps.max() <= 20.0  # 10 m of path between samples: no jump
