@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import BaseModel, Field
 
 from api_schemas.common import OWN_MODEL, GeometricModel, Matrix, Pose, WireModel
+from api_schemas.tension import DistributionMethod
 
 
 class PoseRequest(WireModel):
@@ -38,9 +41,20 @@ class WrenchMatrixResponse(BaseModel):
 class CableLengthsRequest(WireModel):
     poses: list[Pose] = Field(min_length=1, description="batch of poses (N, 6)")
     model: GeometricModel | None = Field(default=None, description=OWN_MODEL)
+    method: DistributionMethod = Field(
+        default="barycenter", description="catenary cables only: the distribution method whose "
+        "tensions fix the sag at each pose (the unstrained lengths depend on the tensions)")
 
 
 class CableLengthsResponse(BaseModel):
     model: GeometricModel
-    lengths: Matrix = Field(description="(N, m) [m]")
-    motor_positions: Matrix = Field(description="(N, m) [rad]")
+    lengths: Matrix = Field(description="(N, m) [m] geometric: exit point to anchor (chord and "
+                            "sheave wrap)")
+    motor_positions: Matrix = Field(description="(N, m) [rad] of the geometric lengths")
+    cable_model: Literal["straight", "catenary"] = "straight"
+    unstrained_lengths: list[list[float] | None] | None = Field(
+        default=None, description="catenary cables only: (N, m) [m] the unstrained lengths the "
+        "winches pay out (catenary + sheave wrap + dead length) at the tensions of `method`; "
+        "null for a pose without an applicable distribution (see `statuses`)")
+    statuses: list[str] | None = Field(
+        default=None, description="catenary cables only: the distribution status per pose")

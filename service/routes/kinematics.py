@@ -24,6 +24,11 @@ from models.kinematics import cable_geometry, cable_lengths, wrench_from_geometr
 from service.convert import NonFinite, numbers, with_own_model
 from service.deps import RobotDep, StateDep
 from service.errors import UndefinedResult, limit_exceeded
+from solvers.tension.sag import sag_lengths
+
+#: poses per /cable-lengths request for a robot with catenary cables (each one is a
+#: distribution with sag: tens of ms)
+MAX_SAG_POSES = 200
 
 router = APIRouter(prefix="/robots/{robot_id}", tags=["kinematics"])
 
@@ -87,5 +92,16 @@ def lengths(body: CableLengthsRequest, rec: RobotDep, state: StateDep) -> CableL
     assert body.model is not None
     L = cable_lengths(robot, np.asarray(body.poses, dtype=float), body.model, name="poses")
     with _defined("poses"):
-        return CableLengthsResponse(model=body.model, lengths=numbers(L),
-                                    motor_positions=numbers(motor_positions(robot, L)))
+        answer = CableLengthsResponse(model=body.model, lengths=numbers(L),
+                                      motor_positions=numbers(motor_positions(robot, L)))
+    if robot.sags:
+        if len(body.poses) > MAX_SAG_POSES:
+            raise limit_exceeded(f"at most {MAX_SAG_POSES} poses per request with catenary "
+                                 "cables (a distribution per pose)", "poses")
+        sag = sag_lengths(robot, np.asarray(body.poses, dtype=float), method=body.method,
+                          model=body.model)
+        answer.cable_model = "catenary"
+        answer.unstrained_lengths = [row.tolist() if np.all(np.isfinite(row)) else None
+                                     for row in sag.unstrained_lengths]
+        answer.statuses = [s.value for s in sag.statuses]
+    return answer

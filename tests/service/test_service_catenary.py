@@ -93,3 +93,23 @@ def test_stream_refuses_sagging_cables_at_open(client: TestClient, camera: dict[
     assert closed.code == 1008
     assert "cable_model" in closed.reason
     assert "per message" in closed.reason
+
+
+def test_cable_lengths_carry_the_unstrained_lengths(client: TestClient,
+                                                    camera: dict[str, Any]) -> None:
+    """/cable-lengths of a catenary robot: the domain's sag_lengths per pose (1e-9 m) with
+    their statuses; a straight robot's answer has none."""
+    from solvers.tension.sag import sag_lengths
+
+    poses = [[x, 0.5 * x, 20.0, 0.0, 0.0, 0.0] for x in (-10.0, 0.0, 10.0)]
+    r = client.post(f"/api/v1/robots/{camera['id']}/cable-lengths", json={"poses": poses})
+    assert r.status_code == 200, r.text
+    body = r.json()
+    assert body["cable_model"] == "catenary"
+    assert body["statuses"] == ["feasible"] * 3
+    want = sag_lengths(robot_from_dict(sagging_definition("camera4")), np.array(poses))
+    np.testing.assert_allclose(body["unstrained_lengths"], want.unstrained_lengths, rtol=0,
+                               atol=1e-9)
+    plain = client.post("/api/v1/robots/camera4/cable-lengths", json={"poses": poses}).json()
+    assert plain["cable_model"] == "straight"
+    assert plain["unstrained_lengths"] is None
