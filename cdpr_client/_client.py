@@ -508,9 +508,13 @@ class Client(_Base):
                                        PoseRequest(pose=pose, model=model)))
 
     def cable_lengths(self, robot_id: str, poses: list[list[float]], *,
-                      model: GeometricModel | None = None) -> CableLengthsResponse:
+                      model: GeometricModel | None = None,
+                      method: DistributionMethod = "barycenter") -> CableLengthsResponse:
+        """Geometric lengths and motor angles for poses (N, 6); for a robot with catenary
+        cables also the unstrained lengths at the tensions of ``method``."""
         return self._call(_Api.compute(robot_id, "cable-lengths", CableLengthsResponse,
-                                       CableLengthsRequest(poses=poses, model=model)))
+                                       CableLengthsRequest(poses=poses, model=model,
+                                                           method=method)))
 
     # tension
     def distribute(self, robot_id: str, request: DistributionRequest | None = None, *,
@@ -992,10 +996,12 @@ class AsyncClient(_Base):
                                              PoseRequest(pose=pose, model=model)))
 
     async def cable_lengths(self, robot_id: str, poses: list[list[float]], *,
-                            model: GeometricModel | None = None) -> CableLengthsResponse:
+                            model: GeometricModel | None = None,
+                            method: DistributionMethod = "barycenter") -> CableLengthsResponse:
+        """As :meth:`Client.cable_lengths`."""
         return await self._call(_Api.compute(
             robot_id, "cable-lengths", CableLengthsResponse,
-            CableLengthsRequest(poses=poses, model=model)))
+            CableLengthsRequest(poses=poses, model=model, method=method)))
 
     async def distribute(self, robot_id: str, request: DistributionRequest | None = None, *,
                          method: DistributionMethod | None = None, nu: float | None = None,

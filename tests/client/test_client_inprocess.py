@@ -213,3 +213,21 @@ def test_motion_and_estimation_methods(client: Client) -> None:
     res = client.wait_job(job.id, poll=0.1, timeout=120)
     assert res.result["status"] in ("converged", "stationary")
     assert client.calibrations("romp").calibrations
+
+
+def test_catenary_robot_through_the_client(client: Client) -> None:
+    """A robot with sagging cables: its summary, /distribute and /cable-lengths say so and
+    carry the catenary figures."""
+    from models.presets import sagging_definition
+
+    d = sagging_definition("camera4") | {"name": "client-sag"}
+    created = client.create_robot(d)
+    assert created.cable_model == "catenary"
+    answer = client.distribute("client-sag")
+    assert answer.cable_model == "catenary"
+    assert answer.details["catenary"]["converged"]
+    lengths = client.cable_lengths("client-sag", [[0.0, 0.0, 20.0, 0.0, 0.0, 0.0]])
+    assert lengths.cable_model == "catenary"
+    assert lengths.statuses == ["feasible"]
+    assert lengths.unstrained_lengths is not None
+    assert client.delete_robot("client-sag", expected_version=1).deleted
