@@ -4,7 +4,9 @@ Run: .venv/bin/python bench/bench_catenary.py
 Prints, for ROMP and camera4 at their home pose: the per-call time of ``distribute`` with
 straight cables (the reference path, no compiled kernel, and the default path) and of
 ``distribute_sag`` with catenaries, their ratio (aim ≤ 10× the reference path), the
-fixed point's iterations and evaluations, and the per-call time of the m catenaries alone.
+fixed point's iterations and evaluations, the per-call time of the m catenaries alone, and
+a workspace slice (6 × 6 on ROMP at z = 1 m, 7 × 5 on camera4 at z = 20 m) with and without
+sag: the time ratio and the feasible shares.
 """
 
 from __future__ import annotations
@@ -16,9 +18,11 @@ from functools import partial
 import numpy as np
 
 from models.catenary import cable_catenaries
-from models.presets import sagging_preset
+from models.presets import preset, sagging_preset
 from solvers.tension import DistributionContext, distribute
 from solvers.tension.sag import distribute_sag
+from solvers.workspace import compute_map, slice_points
+from solvers.workspace.sag import sag_workspace
 
 REPEAT = 20
 
@@ -53,6 +57,18 @@ def main() -> None:
         t = np.asarray(s.distribution.tensions)
         t_cat = per_call(partial(cable_catenaries, robot, X, t, model))
         print(f"{name:8s} {robot.m} catenaries from their tensions: {t_cat * 1e6:7.1f} µs")
+        z, shape = (1.0, (6, 6)) if name == "romp" else (20.0, (7, 5))
+        spec = slice_points(robot, "z", z, shape, inset=0.0 if name == "romp" else 1.0)
+        t0 = time.perf_counter()
+        straight = compute_map(preset(name), spec, model=model, executor="serial")
+        t_map = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        ws = sag_workspace(robot, spec)
+        t_ws = time.perf_counter() - t0
+        print(f"{name:8s} workspace slice {shape} at z = {z} m: straight {t_map * 1e3:.1f} ms, "
+              f"{np.mean(straight.feasible):.0%} feasible; catenary {t_ws * 1e3:.0f} ms "
+              f"({t_ws / t_map:.0f}x), {ws.fraction:.0%} feasible, largest sag ratio "
+              f"{np.nanmax(ws.max_sag_ratio):.3g}")
 
 
 if __name__ == "__main__":
