@@ -141,12 +141,33 @@ def home_pose_warnings(robot: Robot) -> tuple[str, ...]:
         out.append(f"the wrench matrix is nearly singular at the home pose (singular values "
                    f"{np.array2string(sv, precision=3)}; the cables hardly produce the wrench "
                    f"{weak_direction(U[:, -1], robot.wrench_rows)}): check the cable pairing")
+    angle = sag_angle_estimate(robot, geom.unit_vectors, geom.lengths)
+    if not robot.sags and np.any(angle > SAG_ANGLE_TOL):
+        k = int(np.argmax(angle))
+        out.append(f"cables[{k}] sags at the home pose: at t_min its tangent leaves the chord by "
+                   f"about {np.degrees(angle[k]):.2g}° (w x / 2 t_min), so straight cables err by "
+                   "that order in directions and tensions: consider cable_model: catenary")
     w = controlled_wrench(robot, gravity_wrench(robot, pose))
     if not _holds(W, w, robot.t_min, robot.t_max):
         out.append("no tensions within tension_limits hold the platform at the home pose "
                    f"{np.round(pose, 4).tolist()}: check the cable pairing, the limits and the "
                    "mass")
     return tuple(out)
+
+
+#: a straight robot whose cables' chord–tangent angle at t_min exceeds this [rad] (0.57°) is
+#: warned: the straight model's directions, and so its tensions, err by about that fraction
+SAG_ANGLE_TOL = 1e-2
+
+
+def sag_angle_estimate(robot: Robot, unit_vectors: Array, lengths: Array) -> Array:
+    """The chord–tangent angle (m,) [rad] of each cable at its lowest tension t_min, from the
+    small-sag parabola: w x / (2 t_min), x the horizontal span (w = μ |g|; 0 without linear
+    mass). The rule behind the sag warning (docs/catenary.md)."""
+    g = np.asarray(robot.gravity, dtype=float)
+    up = -g / float(np.linalg.norm(g))
+    span = lengths * np.sqrt(np.maximum(1.0 - (unit_vectors @ up) ** 2, 0.0))
+    return np.asarray(robot.cable_weight * span / (2.0 * robot.t_min), dtype=float)
 
 
 WRENCH_NAMES = ("fx", "fy", "fz", "mx", "my", "mz")

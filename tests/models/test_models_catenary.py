@@ -227,3 +227,18 @@ def test_minimum_tension_is_the_fold_and_below_the_span_weight() -> None:
     assert c.converged.tolist() == [True, False]
     h = np.linspace(-200.0, 200.0, 81)
     assert np.all(minimum_tension(np.ones_like(h), h, 1.0) < 1.0 + np.abs(h))
+
+
+def test_straight_robot_with_linear_mass_is_warned_when_it_sags() -> None:
+    """camera4 with straight cables but 0.072 kg/m: warned (about 29° at t_min = 50 N over
+    its ~80 m spans, w x / 2 t_min); with the catenary model, or without linear mass (the
+    presets), no such warning."""
+    d = sagging_definition("camera4")
+    d["cable_model"] = "straight"
+    warned = [w for w in robot_from_dict(d).warnings if "sags" in w]
+    assert len(warned) == 1
+    assert "consider cable_model: catenary" in warned[0]
+    assert not [w for w in robot_from_dict(sagging_definition("camera4")).warnings
+                if "sags" in w]
+    from models.presets import preset
+    assert not [w for w in preset("camera4").warnings if "sags" in w]
