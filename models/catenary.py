@@ -149,12 +149,12 @@ def _asinh_term(H: Array, VB: Array, L: Array, w: Array) -> Array:
     den = np.where(same, p * rq + q * rp, 1.0)
     # Δ / w for the same-sign case: (p − q) = w L / H exactly
     delta_over_w = np.where(same, (L / H) * (p + q) / den, 0.0)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        delta_mixed = p * rq - q * rp
-        delta = np.where(same, w * delta_over_w, delta_mixed)
-        ratio = np.where(delta != 0.0, np.arcsinh(delta) / np.where(delta != 0.0, delta, 1.0),
-                         1.0)
-        over_w = np.where(same, delta_over_w, delta_mixed / np.where(w > 0, w, 1.0))
+    # (w > 0 here: the callers validate it, so nothing below divides by zero)
+    delta_mixed = p * rq - q * rp
+    delta = np.where(same, w * delta_over_w, delta_mixed)
+    nonzero = delta != 0.0
+    ratio = np.where(nonzero, np.arcsinh(delta) / np.where(nonzero, delta, 1.0), 1.0)
+    over_w = np.where(same, delta_over_w, delta_mixed / w)
     return np.asarray(ratio * over_w, dtype=float)
 
 
@@ -174,8 +174,7 @@ def _sin_difference_over_w(H: Array, VB: Array, L: Array, w: Array) -> Array:
     same = VA * VB > 0
     den = np.where(same, VA * tB + VB * tA, 1.0)
     stable = H * H * L * (VA + VB) / den  # (V_A τ_B − V_B τ_A) / w, same signs
-    with np.errstate(divide="ignore", invalid="ignore"):
-        mixed = (VA * tB - VB * tA) / np.where(w > 0, w, 1.0)
+    mixed = (VA * tB - VB * tA) / w  # w > 0 (validated by the callers)
     return np.where(same, stable, mixed) / (tA * tB)
 
 
@@ -271,6 +270,12 @@ def solve_from_tension(span: npt.ArrayLike, height: npt.ArrayLike, tension: npt.
     there): those cables are returned with ``converged`` False, never an exception.
     """
     x, z, tau, w, EA = _inputs(span, height, tension, "tension", weight, axial_rigidity)
+    return _tension_core(x, z, tau, w, EA, start)
+
+
+def _tension_core(x: Array, z: Array, tau: Array, w: Array, EA: Array,
+                  start: Catenary | None) -> Catenary:
+    """:func:`solve_from_tension` on validated arrays of one shape (x already ≥ its floor)."""
     chord = np.hypot(x, z)
     if start is None:
         theta = np.arctan2(z, x)
@@ -440,8 +445,12 @@ class CablePlanes:
     def catenaries(self, tensions: Array, start: CableCatenaries | None = None
                    ) -> CableCatenaries:
         """The catenaries with anchor tensions (m,) [N] (Newton from ``start`` if given)."""
-        c = solve_from_tension(self.span, self.height, tensions, self.weight,
-                               self.axial_rigidity, None if start is None else start.catenary)
+        t = np.asarray(tensions, dtype=float)
+        if t.shape != self.span.shape or not np.all(np.isfinite(t)) or np.any(t <= 0):
+            raise InvalidInputError(f"expected {self.span.size} finite tensions > 0",
+                                    field="tensions")
+        c = _tension_core(self.span, self.height, t, self.weight, self.axial_rigidity,
+                          None if start is None else start.catenary)
         return CableCatenaries(c, self.horizontal_axes, self.vertical_axis, self.anchors,
                                self.wrap_lengths, self.dead_lengths)
 
@@ -451,6 +460,7 @@ def cable_planes(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I"
     """:class:`CablePlanes` of a sagging robot at one pose (6,) (model I or II)."""
     _check_sagging(robot)
     span, height, e_h, e_z, anchors, wrap = _planes(robot, pose, model)
+    span = np.maximum(span, 1e-9 * np.hypot(span, height) + 1e-12)  # as _inputs does
     return CablePlanes(span, height, e_h, e_z, anchors, wrap,
                        np.asarray(robot.dead_lengths, dtype=float), robot.cable_weight,
                        robot.stiffness_coefficients)

@@ -289,10 +289,11 @@ def distribute_sag(
 
     # the answer: Φ's choice at the last τ, with its own catenaries
     tau = _clipped(d, lo, hi) if d.feasible else d.tensions
-    final = phi(tau)
-    if final is None:
+    cc_final = planes.catenaries(np.clip(tau, lo, hi), cc) if np.all(np.isfinite(tau)) \
+        else None  # the catenaries only: Φ's choice there is not needed
+    if cc_final is None or not cc_final.converged:
         return _no_catenary(robot, meth, W0, w, tau, lo, hi, it, evaluations)
-    cc = final[1]
+    cc = cc_final
     W = robot.rows_of(cc.wrench_matrix, axis=-2)
     lo_e, hi_e = _bounds(cc, lo, hi)
     figures = _figures(cc, it, evaluations, converged, g_norm) | {
