@@ -62,7 +62,6 @@ def planar_wrench_matrix(robot: Any, q: Sequence[float]) -> np.ndarray:
     return np.vstack([u.T, rb[:, 0] * u[:, 1] - rb[:, 1] * u[:, 0]])
 
 
-
 def sagging_definition(name: str, linear_mass: float | None = None) -> dict[str, Any]:
     """The preset ``name``'s definition with the catenary cable model and a linear mass
     [kg/m] (default ``models.presets.LINEAR_MASS``) on every cable."""

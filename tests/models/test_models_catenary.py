@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from robots_testlib import sagging_definition
 from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
 
@@ -20,6 +19,7 @@ from models.catenary import (
 from models.definition import robot_from_dict, robot_to_dict
 from models.errors import DefinitionError, InvalidInputError
 from models.kinematics import cable_geometry
+from tests.robots_testlib import sagging_definition
 
 EA = 3.5e6  # [N]: 70 GPa × 5e-5 m²
 W = 0.7  # [N/m]

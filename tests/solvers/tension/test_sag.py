@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from robots_testlib import sagging_definition
 
 from models.catenary import cable_catenaries_from_lengths
 from models.definition import robot_from_dict
@@ -18,6 +17,7 @@ from models.statics import wrench_to_balance
 from solvers.tension import distribute
 from solvers.tension.result import Status
 from solvers.tension.sag import distribute_sag
+from tests.robots_testlib import sagging_definition
 
 METHODS = ["barycenter", "qp_min_norm", "closed_form", "pseudo_inverse", "analytic_centre",
            "qp_reference", "qp_stiffness"]
