@@ -62,10 +62,24 @@ class RobotSummary(BaseModel):
                     "singular W, a home pose no tensions within the limits can hold)")
 
 
+class RobotCapability(BaseModel):
+    """One row of the capability table for this robot: a capability, the surfaces it names
+    (routes below /api/v1/robots/{id}, the stream, Python names), whether it is served, and
+    the reason of a refusal (or which methods of a served capability are refused)."""
+
+    capability: str
+    surfaces: list[str]
+    served: bool
+    reason: str | None = None
+
+
 class RobotDetail(RobotSummary):
     definition: dict[str, Any]
     home_pose: list[float]
     reference_poses: dict[str, list[float]]
+    capabilities: list[RobotCapability] = Field(
+        default_factory=list, description="what this robot can be asked: every capability, "
+        "served or refused (422 unsupported) with the reason")
 
 
 class RobotList(BaseModel):
@@ -80,3 +94,4 @@ class RobotVersions(BaseModel):
 class Deleted(BaseModel):
     id: str
     deleted: Literal[True] = True
+

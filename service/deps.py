@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import Annotated
 
-from fastapi import Depends, Path, Request, Response
+from fastapi import Depends, Path, Request, Response, params
 from starlette.concurrency import run_in_threadpool
 from starlette.requests import HTTPConnection
 
@@ -120,3 +120,16 @@ def not_found_job(job_id: str) -> Exception:
     from service.errors import not_found
 
     return not_found(f"unknown job '{job_id}'", "job_id")
+
+
+def requires(capability: str) -> params.Depends:
+    """A route dependency: the robot's record, or 422 ``unsupported`` with the reason when the
+    capability table (:mod:`solvers.capabilities`) refuses ``capability`` for this robot. It
+    runs before the body is read, so a robot that cannot be asked learns it whatever it sent."""
+    from solvers.capabilities import require
+
+    async def check(rec: RobotDep) -> RobotRecord:
+        require(capability, rec.robot)
+        return rec
+
+    return Depends(check)

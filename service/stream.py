@@ -69,6 +69,7 @@ from service.registry import RegistryError, RobotNotFound
 from service.settings import STREAM_METHODS, is_loopback
 from service.state import AppState
 from service.stream_flow import FlowLimits, Outbox, Share, backlog, bound_buffers, protocol_of
+from solvers.capabilities import require
 from solvers.tension import DEFAULT_DIRECTION, DistributionContext, Method, distribute
 from solvers.tension.stream_solver import StreamSolver
 
@@ -165,6 +166,7 @@ class StreamSession:
         self.model: GeometricModel = model or self.robot.own_model
         self._announce = True  # the first reply names the geometric model
         self.direction = DEFAULT_DIRECTION
+        require("stream", self.robot)  # the capability table: refused at open, with the reason
         self.context = DistributionContext(self.robot)
         warm_up(self.robot, self.method, nu, self.model, self.context)
         self.solver = StreamSolver(self.robot, self.context)

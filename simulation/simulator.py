@@ -43,6 +43,7 @@ from models.robot import GRAVITY, Robot
 from models.rotation import euler_xyz_to_matrix, matrix_to_euler_xyz
 from simulation.motors import Drives, default_drives
 from simulation.sources import static_tensions
+from solvers.capabilities import require
 
 Array = npt.NDArray[np.float64]
 WrenchFunction = Callable[[float, Array], Array]  # (time [s], pose (6,)) -> w_e (6,) [N, N·m]
@@ -172,6 +173,7 @@ class Simulator:
         external_wrench: npt.ArrayLike | WrenchFunction | None = None,
         motor_positions: npt.ArrayLike | None = None,
     ) -> None:
+        require("simulation", robot, field="robot")  # the capability table decides
         self.robot = robot
         self.params = params or PlantParameters()
         self.model: GeometricModel = self.params.model or ("II" if robot.has_pulleys else "I")

@@ -38,7 +38,7 @@ from api_schemas.robots import Deleted
 from models.errors import CdprError, InvalidInputError
 from service.callers import caller_id, may_access, owner_key
 from service.convert import jsonable, with_own_model
-from service.deps import AuthDep, CallerDep, RobotDep, StateDep
+from service.deps import AuthDep, CallerDep, RobotDep, StateDep, requires
 from service.errors import not_found
 from service.estimation_store import (
     CalibrationStore,
@@ -84,7 +84,8 @@ def _matrix(rows: list[list[float]] | None, n: int, m: int, name: str) -> np.nda
     return arr
 
 
-@router.post("/robots/{robot_id}/estimation/payload", response_model=PayloadResponse,
+@router.post("/robots/{robot_id}/estimation/payload",
+             dependencies=[requires("payload_estimation")], response_model=PayloadResponse,
              summary="Payload mass and CoM from tensions (or motor torques minus friction)")
 def payload(body: PayloadRequest, rec: RobotDep) -> PayloadResponse:
     robot = rec.robot
@@ -201,7 +202,8 @@ def _session_info(row: SessionRow, live: LiveSession | None, estimate: PayloadRe
 
 
 @router.post("/robots/{robot_id}/estimation/sessions", response_model=SessionInfo,
-             status_code=status.HTTP_201_CREATED, dependencies=[AuthDep],
+             status_code=status.HTTP_201_CREATED,
+             dependencies=[AuthDep, requires("payload_estimation")],
              summary="Open a streaming payload-estimation session (recursive, with forgetting)")
 def create_session(body: SessionCreateRequest, rec: RobotDep, state: StateDep,
                    caller: CallerDep, request: Request) -> SessionInfo:
@@ -265,7 +267,9 @@ def delete_session(session_id: str, state: StateDep, caller: CallerDep) -> Delet
 
 
 # -- forward kinematics --------------------------------------------------------------------
-@router.post("/robots/{robot_id}/forward-kinematics", response_model=ForwardKinematicsResponse,
+@router.post("/robots/{robot_id}/forward-kinematics",
+             dependencies=[requires("forward_kinematics")],
+             response_model=ForwardKinematicsResponse,
              summary="Pose from measured cable lengths (NLLS on the loop closure)")
 def forward_kinematics(body: ForwardKinematicsRequest, rec: RobotDep) -> ForwardKinematicsResponse:
     robot = rec.robot
@@ -282,7 +286,7 @@ def forward_kinematics(body: ForwardKinematicsRequest, rec: RobotDep) -> Forward
 
 # -- self-calibration ------------------------------------------------------------------------
 @router.post("/robots/{robot_id}/calibration/jobs", response_model=JobInfo,
-             status_code=status.HTTP_202_ACCEPTED, dependencies=[AuthDep],
+             status_code=status.HTTP_202_ACCEPTED, dependencies=[AuthDep, requires("calibration")],
              summary="Self-calibration (M1/M2/M3) as a job; the result is stored")
 def calibration(body: CalibrationRequest, rec: RobotDep, state: StateDep,
                 http: Request) -> JobInfo:

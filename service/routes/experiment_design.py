@@ -16,7 +16,7 @@ from api_schemas.experiment_design import (
     DesignResponse,
     ExpectedAccuracyOut,
 )
-from service.deps import RobotDep
+from service.deps import RobotDep, requires
 from solvers.estimation import experiment_design as ed
 
 router = APIRouter(prefix="/robots/{robot_id}/calibration", tags=["estimation"])
@@ -47,7 +47,8 @@ def _design(body: DesignRequest, rec: Any) -> Any:
         mass=body.mass, grid=body.grid, tilt=tuple(body.tilt))
 
 
-@router.post("/expected-accuracy", response_model=ExpectedAccuracyOut,
+@router.post("/expected-accuracy",
+             dependencies=[requires("calibration")], response_model=ExpectedAccuracyOut,
              summary="Expected std of every calibration parameter for a pose set")
 def expected_accuracy(body: AccuracyRequest, rec: RobotDep) -> ExpectedAccuracyOut:
     acc = ed.expected_accuracy(rec.robot, np.asarray(body.poses), body.encoder_noise,
@@ -56,7 +57,8 @@ def expected_accuracy(body: AccuracyRequest, rec: RobotDep) -> ExpectedAccuracyO
     return accuracy_out(acc)
 
 
-@router.post("/design", response_model=DesignResponse,
+@router.post("/design",
+             dependencies=[requires("calibration")], response_model=DesignResponse,
              summary="Greedy D/E-optimal calibration poses inside the wrench-feasible workspace")
 def design(body: DesignRequest, rec: RobotDep) -> DesignResponse:
     d = _design(body, rec)
@@ -67,7 +69,8 @@ def design(body: DesignRequest, rec: RobotDep) -> DesignResponse:
         target_reached=bool(d.target_reached))
 
 
-@router.post("/design/plot", response_class=Response,
+@router.post("/design/plot",
+             dependencies=[requires("calibration")], response_class=Response,
              responses={200: {"content": {"image/png": {}}, "description": "PNG"}},
              summary="The designed poses and their expected exit-point accuracy as a PNG")
 def design_plot(body: DesignRequest, rec: RobotDep) -> Response:

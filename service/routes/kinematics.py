@@ -22,7 +22,7 @@ from api_schemas.kinematics import (
 from models.drives import motor_positions
 from models.kinematics import cable_geometry, cable_lengths, wrench_from_geometry
 from service.convert import NonFinite, numbers, with_own_model
-from service.deps import RobotDep, StateDep
+from service.deps import RobotDep, StateDep, requires
 from service.errors import UndefinedResult, limit_exceeded
 
 router = APIRouter(prefix="/robots/{robot_id}", tags=["kinematics"])
@@ -42,7 +42,9 @@ def pose_or_home(rec_pose: list[float] | None, home: np.ndarray) -> np.ndarray:
     return np.asarray(home if rec_pose is None else rec_pose, dtype=float)
 
 
-@router.post("/geometry", response_model=GeometryResponse, summary="Cable geometry (IGM I/II)")
+@router.post("/geometry",
+             dependencies=[requires("kinematics")], response_model=GeometryResponse,
+             summary="Cable geometry (IGM I/II)")
 def geometry(body: PoseRequest, rec: RobotDep) -> GeometryResponse:
     robot = rec.robot
     body = with_own_model(body, robot)
@@ -59,7 +61,9 @@ def geometry(body: PoseRequest, rec: RobotDep) -> GeometryResponse:
         )
 
 
-@router.post("/wrench-matrix", response_model=WrenchMatrixResponse, summary="Wrench matrix W")
+@router.post("/wrench-matrix",
+             dependencies=[requires("kinematics")], response_model=WrenchMatrixResponse,
+             summary="Wrench matrix W")
 def wrench_matrix(body: PoseRequest, rec: RobotDep) -> WrenchMatrixResponse:
     robot = rec.robot
     body = with_own_model(body, robot)
@@ -77,7 +81,8 @@ def wrench_matrix(body: PoseRequest, rec: RobotDep) -> WrenchMatrixResponse:
                                 condition_number=min(cond, 1e300))
 
 
-@router.post("/cable-lengths", response_model=CableLengthsResponse,
+@router.post("/cable-lengths",
+             dependencies=[requires("kinematics")], response_model=CableLengthsResponse,
              summary="Cable lengths and motor angles for a batch of poses")
 def lengths(body: CableLengthsRequest, rec: RobotDep, state: StateDep) -> CableLengthsResponse:
     if len(body.poses) > state.settings.max_batch_poses:

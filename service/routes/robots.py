@@ -9,6 +9,7 @@ from fastapi import APIRouter, Header, Query, Request, Response, status
 
 from api_schemas.robots import (
     Deleted,
+    RobotCapability,
     RobotCreateRequest,
     RobotDefinitionUpload,
     RobotDetail,
@@ -22,6 +23,7 @@ from models.errors import DefinitionError
 from service.deps import AuthDep, StateDep
 from service.errors import ServiceError
 from service.registry import RobotRecord
+from solvers.capabilities import capabilities_of
 
 router = APIRouter(prefix="/robots", tags=["robots"])
 
@@ -39,7 +41,10 @@ def detail(rec: RobotRecord) -> RobotDetail:
     return RobotDetail(**summary(rec).model_dump(), definition=rec.definition,
                        home_pose=np.asarray(r.home_pose).tolist(),
                        reference_poses={k: np.asarray(v).tolist()
-                                        for k, v in r.reference_poses.items()})
+                                        for k, v in r.reference_poses.items()},
+                       capabilities=[RobotCapability(capability=v.key, surfaces=list(v.surfaces),
+                                                     served=v.served, reason=v.reason)
+                                     for v in capabilities_of(r)])
 
 
 def _definition(body: RobotDefinitionUpload) -> dict[str, Any]:

@@ -32,7 +32,7 @@ from api_schemas.tension import (
     StiffnessResponse,
     WrenchInputs,
 )
-from models.errors import InvalidInputError, UnsupportedError
+from models.errors import InvalidInputError
 from models.robot import Robot
 from models.stiffness import stiffness_matrix
 from service.convert import (
@@ -44,14 +44,13 @@ from service.convert import (
     safe_tensions,
     with_own_model,
 )
-from service.deps import RobotDep, RobotIdPath, StateDep, active_record
+from service.deps import RobotDep, RobotIdPath, StateDep, active_record, requires
 from service.errors import current_request_id, is_solver_failure
 from service.registry import RobotRecord
 from service.settings import STREAM_METHODS
 from service.state import AppState
 from solvers.tension import Distribution, DistributionContext, Polygon, distribute
 from solvers.tension.polytope import (
-    MAX_REDUNDANCY,
     Polytope,
     active_bounds,
     bound_label,
@@ -236,7 +235,8 @@ def _empty_polygon(status: str, body: PolygonRequest, m: int, r: int,
                            particular=particular, null_basis=[[0.0] * r] * m, wrench=wrench)
 
 
-@router.post("/polygon", response_model=PolygonResponse,
+@router.post("/polygon",
+             dependencies=[requires("polygon")], response_model=PolygonResponse,
              summary="Feasible set of the distribution (segment, polygon or polytope): "
                      "vertices, facets, barycenter, SO and IS")
 def polygon_route(body: PolygonRequest, rec: RobotDep, state: StateDep) -> PolygonResponse:
@@ -247,12 +247,7 @@ def polygon_route(body: PolygonRequest, rec: RobotDep, state: StateDep) -> Polyg
     ``/distribute`` answers for the same inputs; ``status`` is the barycenter's. A robot whose
     redundancy is 0 or above 4 is refused (422 on ``robot_id``)."""
     robot, m = rec.robot, rec.robot.m
-    r = robot.redundancy
-    if not 1 <= r <= MAX_REDUNDANCY:
-        raise UnsupportedError(
-            f"the feasible set is served at redundancy 1 to {MAX_REDUNDANCY}; this robot's is "
-            f"{r} (use /distribute with qp_min_norm, qp_reference or lp_feasibility)",
-            field="robot_id")
+    r = robot.redundancy  # 1 ≤ r ≤ 4: the capability table refused the others
     pose = pose_of(body, robot)
     ctx = state.contexts.get(rec)
     kw = wrench_kwargs(body, robot, ctx)
@@ -390,7 +385,8 @@ def _stiffness_failure(status: StiffnessStop, message: str,
                              tensions=None, stable=None)
 
 
-@router.post("/stiffness", response_model=StiffnessResponse,
+@router.post("/stiffness",
+             dependencies=[requires("distribute")], response_model=StiffnessResponse,
              summary="Stiffness K = K_p + K_a and the displacement δX = K⁻¹ δw")
 def stiffness_route(body: StiffnessRequest, rec: RobotDep,
                     state: StateDep) -> StiffnessResponse:

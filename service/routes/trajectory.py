@@ -27,7 +27,7 @@ from api_schemas.trajectory import (
 from models.robot import Robot
 from service.callers import caller_id
 from service.convert import jsonable
-from service.deps import AuthDep, RobotDep, StateDep
+from service.deps import AuthDep, RobotDep, StateDep, requires
 from service.errors import limit_exceeded
 from service.registry import RobotRecord
 from service.state import AppState
@@ -87,7 +87,8 @@ def _submit(kind: str, body: PointToPointRequest | PathRequest, rec: RobotRecord
                              caller=caller_id(request))
 
 
-@router.post("/trajectories/point-to-point", response_model=TrajectoryResponse,
+@router.post("/trajectories/point-to-point",
+             dependencies=[requires("trajectory")], response_model=TrajectoryResponse,
              summary="Jerk-limited point-to-point motion, sampled at the control period",
              responses={413: {"description": "too many samples: submit a job"},
                         503: {"description": "over CDPR_SYNC_BUDGET_S: submit a job"}})
@@ -97,7 +98,7 @@ def point_to_point(body: PointToPointRequest, rec: RobotDep,
 
 
 @router.post("/trajectories/point-to-point/jobs", response_model=JobInfo,
-             status_code=status.HTTP_202_ACCEPTED, dependencies=[AuthDep],
+             status_code=status.HTTP_202_ACCEPTED, dependencies=[AuthDep, requires("trajectory")],
              summary="Point-to-point motion as a background job",
              responses={429: {"description": "job queue full (Retry-After)"}})
 def point_to_point_job(body: PointToPointRequest, rec: RobotDep, state: StateDep,
@@ -105,7 +106,8 @@ def point_to_point_job(body: PointToPointRequest, rec: RobotDep, state: StateDep
     return _submit("point_to_point", body, rec, state, request)
 
 
-@router.post("/trajectories/path", response_model=TrajectoryResponse,
+@router.post("/trajectories/path",
+             dependencies=[requires("trajectory")], response_model=TrajectoryResponse,
              summary="Jerk-limited time scaling along a path (lines, arcs, G-code, references)",
              responses={413: {"description": "too many samples: submit a job"},
                         503: {"description": "over CDPR_SYNC_BUDGET_S: submit a job"}})
@@ -114,14 +116,15 @@ def path_route(body: PathRequest, rec: RobotDep, state: StateDep) -> TrajectoryR
 
 
 @router.post("/trajectories/path/jobs", response_model=JobInfo,
-             status_code=status.HTTP_202_ACCEPTED, dependencies=[AuthDep],
+             status_code=status.HTTP_202_ACCEPTED, dependencies=[AuthDep, requires("trajectory")],
              summary="Path trajectory as a background job",
              responses={429: {"description": "job queue full (Retry-After)"}})
 def path_job(body: PathRequest, rec: RobotDep, state: StateDep, request: Request) -> JobInfo:
     return _submit("path", body, rec, state, request)
 
 
-@router.post("/emergency-stop", response_model=EstopResponse,
+@router.post("/emergency-stop",
+             dependencies=[requires("trajectory")], response_model=EstopResponse,
              summary="Emergency-stop plan from the current state (immediate / controlled)")
 def emergency_stop(body: EstopRequest, rec: RobotDep) -> EstopResponse:
     try:

@@ -22,7 +22,7 @@ from api_schemas.workspace import (
 from models.robot import Robot
 from service.callers import caller_id
 from service.convert import with_own_model
-from service.deps import AuthDep, RobotDep, StateDep
+from service.deps import AuthDep, RobotDep, StateDep, requires
 from service.errors import limit_exceeded
 from service.jobfns import (
     compute_workspace,
@@ -59,7 +59,8 @@ def _within_budget(robot: Robot, body: WorkspaceRequest, state: AppState) -> Any
         raise budget_exceeded(seconds, f"submit a job ({JOB_ROUTE})") from None
 
 
-@router.post("/workspace", response_model=WorkspaceResponse,
+@router.post("/workspace",
+             dependencies=[requires("workspace")], response_model=WorkspaceResponse,
              summary="Workspace map, synchronous (at most CDPR_MAX_SYNC_GRID_POINTS poses)",
              responses={413: {"description": "too many poses: submit a job"},
                         503: {"description": "past CDPR_SYNC_BUDGET_S: cancelled"}})
@@ -70,7 +71,8 @@ def workspace_sync(body: WorkspaceRequest, rec: RobotDep, state: StateDep) -> Wo
     return workspace_response(wmap, body, png)
 
 
-@router.post("/workspace/plot", response_class=Response,
+@router.post("/workspace/plot",
+             dependencies=[requires("workspace")], response_class=Response,
              responses={200: {"content": {"image/png": {}}, "description": "PNG map"},
                         413: {"description": "too many poses: submit a job"},
                         503: {"description": "past CDPR_SYNC_BUDGET_S: cancelled"}},
@@ -82,7 +84,8 @@ def workspace_plot(body: WorkspaceRequest, rec: RobotDep, state: StateDep) -> Re
 
 
 @router.post("/workspace/jobs", response_model=JobInfo, status_code=status.HTTP_202_ACCEPTED,
-             dependencies=[AuthDep], summary="Workspace map as a background job (progress, ETA)",
+             dependencies=[AuthDep, requires("workspace")],
+             summary="Workspace map as a background job (progress, ETA)",
              responses={429: {"description": "job queue full (Retry-After)"}})
 def workspace_job_route(body: WorkspaceRequest, rec: RobotDep, state: StateDep,
                         request: Request) -> JobInfo:
@@ -103,7 +106,8 @@ def workspace_job_route(body: WorkspaceRequest, rec: RobotDep, state: StateDep,
 
 
 @router.post("/workspace/orientation/jobs", response_model=JobInfo,
-             status_code=status.HTTP_202_ACCEPTED, dependencies=[AuthDep],
+             status_code=status.HTTP_202_ACCEPTED,
+             dependencies=[AuthDep, requires("orientation_workspace")],
              summary="Constant-, total-orientation or maximum-tilt map as a job (fans out on "
                      "Dask); result: OrientationWorkspaceResponse",
              responses={429: {"description": "job queue full (Retry-After)"},
