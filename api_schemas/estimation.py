@@ -50,6 +50,15 @@ class PayloadResponse(BaseModel):
     residual: float | None
     sigma: float | None
     samples: float
+    parameters: list[str] | None = Field(
+        default=None, description="3-DoF robots: the identified parameters θ (point mass: "
+        "mass; planar: mass, first_moment_x, first_moment_y, inertia_normal)")
+    parameter_observable: list[bool] | None = Field(
+        default=None, description="3-DoF robots: per parameter of θ, identified by the data")
+    inertia_normal: float | None = Field(
+        default=None, description="planar robots: inertia about the plane's normal through "
+        "the platform origin P [kg·m²] (needs angular accelerations)")
+    std_inertia_normal: float | None = Field(default=None, description="[kg·m²]")
 
 
 class SessionCreateRequest(WireModel):

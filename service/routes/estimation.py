@@ -55,6 +55,7 @@ from solvers.estimation import (
     estimate_payload,
     tensions_from_torques,
 )
+from solvers.estimation.payload.reduced import ReducedPayloadEstimate, estimate_payload_reduced
 
 router = APIRouter(tags=["estimation"])
 log = logging.getLogger("cdpr.estimation")
@@ -71,6 +72,22 @@ def payload_response(e: Any) -> PayloadResponse:
         observable=[bool(x) for x in e.observable],
         com_status=[getattr(s, "value", str(s)) for s in e.com_status], status=e.status.value,
         residual=_fin(e.residual), sigma=_fin(e.sigma), samples=float(e.samples))
+
+
+def reduced_response(e: ReducedPayloadEstimate) -> PayloadResponse:
+    """A 3-DoF estimate on the wire: the CoM components a robot cannot identify are null,
+    with status ``unobservable``; a planar robot's J about P is ``inertia_normal``."""
+    obs = [bool(x) for x in e.com_observable]
+    return PayloadResponse(
+        mass=float(e.mass) if math.isfinite(e.mass) else 0.0, com=list(e.com),
+        std_mass=_fin(e.std_mass),
+        std_com=[None if v is None else _fin(v) for v in e.std_com], observable=obs,
+        com_status=[s.value for s in e.com_status], status=e.status.value,
+        residual=_fin(e.residual), sigma=_fin(e.sigma), samples=float(e.samples),
+        parameters=list(e.parameters), parameter_observable=[bool(x) for x in e.observable],
+        inertia_normal=None if e.inertia_normal is None else _fin(e.inertia_normal),
+        std_inertia_normal=(None if e.std_inertia_normal is None
+                            else _fin(e.std_inertia_normal)))
 
 
 def _matrix(rows: list[list[float]] | None, n: int, m: int, name: str) -> np.ndarray | None:
@@ -100,6 +117,10 @@ def payload(body: PayloadRequest, rec: RobotDep) -> PayloadResponse:
         t = tensions_from_torques(robot, tau, rates, friction=body.friction)
     acc = None if body.accelerations is None else _matrix(body.accelerations, n, 6,
                                                           "accelerations")
+    if robot.dof == 3:  # point mass, planar: their own regression (no CoM box bounds)
+        return reduced_response(estimate_payload_reduced(
+            robot, np.asarray(body.poses, dtype=float), t, model=body.model or robot.own_model,
+            accelerations=acc, tension_std=body.tension_std))
     e = estimate_payload(robot, np.asarray(body.poses, dtype=float), t,
                          model=body.model or robot.own_model,
                          accelerations=acc, bounds=body.bounds, tension_std=body.tension_std)
@@ -203,7 +224,7 @@ def _session_info(row: SessionRow, live: LiveSession | None, estimate: PayloadRe
 
 @router.post("/robots/{robot_id}/estimation/sessions", response_model=SessionInfo,
              status_code=status.HTTP_201_CREATED,
-             dependencies=[AuthDep, requires("payload_estimation")],
+             dependencies=[AuthDep, requires("payload_sessions")],
              summary="Open a streaming payload-estimation session (recursive, with forgetting)")
 def create_session(body: SessionCreateRequest, rec: RobotDep, state: StateDep,
                    caller: CallerDep, request: Request) -> SessionInfo:

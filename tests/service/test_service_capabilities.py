@@ -121,7 +121,7 @@ def _bodies(det: dict[str, Any], kind: str) -> dict[str, tuple[str, Any]]:
                                                     "twist": [0.05, 0, 0, 0, 0, 0]}}),
         "estimation/payload": ("payload_estimation", {"poses": [home],
                                                       "tensions": [[50.0] * m]}),
-        "estimation/sessions": ("payload_estimation", {}),
+        "estimation/sessions": ("payload_sessions", {}),
         "calibration/expected-accuracy": ("calibration", {"poses": poses,
                                                           "known_orientations": known}),
         "calibration/design": ("calibration", {"candidates": poses, "n_poses": len(poses) - 2,
@@ -305,3 +305,34 @@ def test_the_docs_hold_the_generated_table() -> None:
         encoding="utf-8")
     start = text.index("\n", text.index(TABLE_START)) + 1
     assert text[start:text.index(TABLE_END)].rstrip("\n") == capability_table()
+
+
+def test_planar_payload_over_the_wire(client: TestClient) -> None:
+    """A vertical planar robot (gravity in its plane) carrying a known load: POST
+    estimation/payload gives the mass and in-plane CoM to 1e-9 from exact tensions at several
+    θ, s_z null and unobservable, and names J about P unobservable without θ̈."""
+    from robots_testlib import planar_definition
+
+    from models.definition import robot_from_dict
+    from models.dynamics import dynamic_wrench
+    from models.kinematics import wrench_matrix
+
+    d = planar_definition(name="vertical4", gravity=[0.0, -9.81, 0.0])
+    d["platform"] = {**d["platform"], "mass": 3.0, "com": [0.02, -0.01, 0.0]}
+    r = client.post(API, json={"definition": d, "id": "vertical4"}, headers=AUTH)
+    assert r.status_code == 201, r.text
+    robot = robot_from_dict(d)
+    X = np.zeros((5, 6))
+    X[:, 0], X[:, 5] = np.linspace(-0.2, 0.2, 5), np.linspace(-0.3, 0.3, 5)
+    t = np.array([np.linalg.lstsq(wrench_matrix(robot, x), b, rcond=None)[0] + 0.0
+                  for x, b in zip(X, dynamic_wrench(robot, X), strict=True)])
+    r = client.post(f"{API}/vertical4/estimation/payload",
+                    json={"poses": X.tolist(), "tensions": t.tolist(), "bounds": False})
+    assert r.status_code == 200, r.text
+    e = r.json()
+    assert e["mass"] == pytest.approx(3.0, rel=1e-9)
+    assert e["com"][:2] == pytest.approx([0.02, -0.01], abs=1e-9)
+    assert e["com"][2] is None
+    assert e["com_status"] == ["observable", "observable", "unobservable"]
+    assert e["parameter_observable"] == [True, True, True, False]
+    assert e["status"] == "partially_observable"
