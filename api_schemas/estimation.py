@@ -165,6 +165,9 @@ class CalibrationOut(BaseModel):
         default=None, description="largest residual_std for 'converged' [m]")
     errors: dict[str, Any] | None = Field(
         default=None, description="simulated experiments: max |ΔA|, |Δl_0|, |ΔX| [m]")
+    not_identifiable: list[str] = Field(
+        default_factory=list, description="what this robot's calibration can never identify "
+        "(a planar robot: the exit points' height, the poses' z, φx, φy)")
 
 
 class CalibrationRecord(BaseModel):

@@ -68,6 +68,9 @@ class ExpectedAccuracyOut(BaseModel):
     encoder_noise: float
     n_poses: int
     model: CalibrationModelName
+    not_identifiable: list[str] = Field(
+        default_factory=list, description="what no pose set identifies on this robot (a "
+        "planar robot: the exit points' height, the poses' z, φx, φy)")
 
 
 class DesignResponse(BaseModel):

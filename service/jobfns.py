@@ -219,8 +219,52 @@ def calibration_out(res: Any, errors: dict[str, Any] | None = None) -> dict[str,
         solve_time=float(res.solve_time), condition_number=_fin(ident.condition_number),
         poorly_determined=list(ident.poorly_determined), errors=errors,
         encoder_noise=float(res.encoder_noise), residual_std=_fin(res.residual_std),
-        noise_limit=_fin(res.noise_limit),
+        noise_limit=_fin(res.noise_limit), not_identifiable=list(res.not_identifiable),
     ).model_dump(mode="json")
+
+
+def _planar_calibration(robot: Any, req: Any, progress: Any) -> dict[str, Any]:
+    """A planar robot's calibration (solvers/estimation/calibration_planar.py): from the
+    measurements, or simulated on its own geometry (``simulate``: 16 seeded poses over the
+    middle half of its frame, the exit-point guesses ±5 cm in the plane, l_0 +10 cm)."""
+    from solvers.estimation import CalibrationData
+    from solvers.estimation.calibration_planar import calibrate_planar, simulate_planar_data
+
+    if req.model != "M1":
+        from models.errors import UnsupportedError
+
+        raise UnsupportedError("a planar robot's calibration is the in-plane M1 model (no "
+                               "swivel pulleys, no elastic M3)", "model")
+    if req.simulate is None:
+        d = req.data
+        data = CalibrationData(
+            delta_lengths=np.asarray(d.delta_lengths, dtype=float),
+            pose_guesses=np.asarray(d.pose_guesses, dtype=float),
+            initial_lengths_guess=np.asarray(d.initial_lengths_guess, dtype=float),
+            exit_points_guess=None if d.exit_points_guess is None else
+            np.asarray(d.exit_points_guess, dtype=float))
+        res = calibrate_planar(robot, data, multistart=req.multistart, seed=req.seed,
+                               encoder_noise=d.encoder_noise, progress=progress)
+        return calibration_out(res)
+    rng = np.random.default_rng(req.seed)
+    lo, hi = np.asarray(robot.frame_box, dtype=float)
+    centre, half = (lo + hi) / 2, (hi - lo) / 4
+    X = np.zeros((16, 6))
+    X[:, :2] = centre[:2] + rng.uniform(-1, 1, (16, 2)) * half[:2]
+    X[:, 2] = robot.plane_height
+    X[:, 5] = rng.uniform(-0.25, 0.25, 16)
+    dl, l1 = simulate_planar_data(robot, X, encoder_noise=req.simulate.encoder_noise,
+                                  seed=req.seed)
+    A = np.array(robot.exit_points, dtype=float)
+    A[2:, :2] += rng.uniform(-0.05, 0.05, (robot.m - 2, 2))
+    A[1, 0] += rng.uniform(-0.05, 0.05)
+    res = calibrate_planar(robot, CalibrationData(dl, X, l1 + 0.1, A),
+                           multistart=req.multistart, seed=req.seed,
+                           encoder_noise=req.simulate.encoder_noise, progress=progress)
+    errors = {"max_D_A": float(np.abs(res.exit_points - robot.exit_points).max()),
+              "max_D_l": float(np.abs(res.initial_lengths - l1).max()),
+              "max_D_X_position": float(np.abs(res.poses[:, :2] - X[:, :2]).max())}
+    return calibration_out(res, errors)
 
 
 def calibration_job(payload: dict[str, Any], reporter: Reporter) -> dict[str, Any]:
@@ -234,6 +278,8 @@ def calibration_job(payload: dict[str, Any], reporter: Reporter) -> dict[str, An
     def progress(fraction: float) -> None:  # per solver iteration (solvers/estimation)
         reporter.progress(0.02 + 0.96 * fraction)
 
+    if payload["robot"].planar:
+        return _planar_calibration(payload["robot"], req, progress)
     if req.simulate is not None:
         sim = req.simulate
         rep = simulate_calibration_experiment(

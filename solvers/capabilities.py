@@ -96,13 +96,17 @@ def _spatial_only(what: str) -> Rule:
 
 
 def _calibratable(motion: str, redundancy: int) -> str | None:
-    if motion == PLANAR:
-        return ("self-calibration models a spatial platform or a point mass; a planar robot's "
-                "parameters (exit points in its plane, θ) are not modelled")
     if redundancy < 1:
         return (f"self-calibration needs redundant cables (m > dof): at redundancy {redundancy} "
                 "the encoder lengths only fix the poses")
     return None
+
+
+def _designable(motion: str, redundancy: int) -> str | None:
+    if motion == PLANAR:
+        return ("the pose design picks spatial or point-mass poses; for a planar robot give "
+                "your poses to POST calibration/expected-accuracy (in-plane parameters)")
+    return _calibratable(motion, redundancy)
 
 
 @dataclass(frozen=True)
@@ -146,10 +150,13 @@ CAPABILITIES: dict[str, Capability] = {c.key: c for c in (
     Capability("payload_sessions", ("POST estimation/sessions",),
                "recursive payload estimation (forgetting factor)",
                _spatial_only("the recursive payload estimator"), "spatial platforms"),
-    Capability("calibration", ("POST calibration/jobs", "POST calibration/expected-accuracy",
-                               "POST calibration/design(/plot)"),
-               "self-calibration and its experiment design", _calibratable,
-               "spatial platforms and point masses (known orientations), r ≥ 1"),
+    Capability("calibration", ("POST calibration/jobs", "POST calibration/expected-accuracy"),
+               "self-calibration and its expected accuracy (planar: in-plane exit points, "
+               "poses x, y, θ)", _calibratable,
+               "r ≥ 1 (a point mass with known orientations)"),
+    Capability("calibration_design", ("POST calibration/design(/plot)",),
+               "optimal calibration poses", _designable,
+               "spatial platforms and point masses, r ≥ 1"),
     Capability("stream", ("WS stream",), "one reply per control cycle", _every_kind,
                "every kind; each method by the method table"),
     Capability("simulation", ("simulation.Simulator",), "the closed-loop plant",

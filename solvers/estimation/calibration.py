@@ -174,6 +174,9 @@ class CalibrationResult:
     degrees_of_freedom: int = 0
     residual_std: float = 0.0
     noise_limit: float = 0.0
+    #: what this robot's calibration can never identify (a planar robot: the exit points'
+    #: height, the poses' z, φx, φy); empty for spatial robots and point masses
+    not_identifiable: tuple[str, ...] = ()
 
 
 # ----------------------------------------------------------------------------------------------

@@ -82,6 +82,8 @@ def _calibration_poses(det: dict[str, Any], kind: str) -> tuple[list[list[float]
     m, known = det["cables"], kind == "point_mass"
     d = 3 if known else 6
     need = int(np.ceil((4 * m - 6) / (m - d) - 1e-12)) if m > d else 2
+    if kind == "planar":  # in-plane parameters: n ≥ (3m − 3)/(m − 3)
+        need = int(np.ceil((3 * m - 3) / (m - 3) - 1e-12))
     return _near(det["home_pose"], need + 2, kind, seed=3), known
 
 
@@ -124,8 +126,8 @@ def _bodies(det: dict[str, Any], kind: str) -> dict[str, tuple[str, Any]]:
         "estimation/sessions": ("payload_sessions", {}),
         "calibration/expected-accuracy": ("calibration", {"poses": poses,
                                                           "known_orientations": known}),
-        "calibration/design": ("calibration", {"candidates": poses, "n_poses": len(poses) - 2,
-                                               "known_orientations": known}),
+        "calibration/design": ("calibration_design", {
+            "candidates": poses, "n_poses": len(poses) - 2, "known_orientations": known}),
         "calibration/jobs": ("calibration", {"simulate": {}, "known_orientations": known}),
     }
 
@@ -336,3 +338,38 @@ def test_planar_payload_over_the_wire(client: TestClient) -> None:
     assert e["com_status"] == ["observable", "observable", "unobservable"]
     assert e["parameter_observable"] == [True, True, True, False]
     assert e["status"] == "partially_observable"
+
+
+def test_planar_calibration_job_recovers_the_geometry(client: TestClient) -> None:
+    """POST calibration/jobs with ``simulate`` on planar4: the in-plane model on its own
+    geometry, noise-free: exit points, l_0 and poses to 1e-9; the answer names what a planar
+    robot cannot identify. Expected accuracy: finite in-plane std, z null."""
+    from testlib import wait_until
+
+    r = client.post(f"{API}/planar4/calibration/jobs", json={"simulate": {}}, headers=AUTH)
+    assert r.status_code == 202, r.text
+    job = r.json()["id"]
+    wait_until(lambda: client.get(f"/api/v1/jobs/{job}").json()["state"] in
+               ("succeeded", "failed", "cancelled"), "the planar calibration job")
+    out = client.get(f"/api/v1/jobs/{job}/result").json()
+    res = out.get("result", out)
+    assert res["status"] == "converged", res
+    assert max(res["errors"].values()) < 1e-9
+    assert "A1z" in res["not_identifiable"]
+    rng = np.random.default_rng(2)
+    X = np.zeros((16, 6))
+    X[:, 0], X[:, 1] = rng.uniform(-0.3, 0.3, 16), rng.uniform(-0.2, 0.2, 16)
+    X[:, 5] = rng.uniform(-0.25, 0.25, 16)
+    r = client.post(f"{API}/planar4/calibration/expected-accuracy",
+                    json={"poses": X.tolist(), "encoder_noise": 1e-4})
+    assert r.status_code == 200, r.text
+    acc = r.json()
+    assert acc["rank"] == acc["n_parameters"]
+    assert all(row[2] is None for row in acc["exit_point_std"])
+    from models.presets import preset
+    from solvers.estimation.calibration_planar import planar_expected_accuracy
+
+    direct = planar_expected_accuracy(preset("planar4"), X, 1e-4)
+    assert acc["max_exit_point_std"] == pytest.approx(direct.max_exit_point_std, rel=1e-12)
+    assert 0 < acc["max_exit_point_std"] < np.inf
+    assert "pose φy" in acc["not_identifiable"]
