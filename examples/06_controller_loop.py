@@ -2,6 +2,7 @@
 
     .venv/bin/python examples/06_controller_loop.py            # full: 60 s trajectories (~10 min)
     .venv/bin/python examples/06_controller_loop.py --quick    # smoke test (~1 min)
+    .venv/bin/python examples/06_controller_loop.py --robot planar4   # a planar robot (~30 s)
     .venv/bin/python examples/06_controller_loop.py --url http://127.0.0.1:8000 --token T
                                                                 # the ROWC part through the service
 
@@ -194,19 +195,43 @@ def stop_part(report: list[str]) -> None:
                    title="ROWC hand push until the polygon empties (Fig. 5.7)")
 
 
+def planar_part(robot: str, report: list[str]) -> None:
+    """A 3-DoF planar platform in TC2 with PD along a line and back, turning on the way."""
+    rec = scenarios.planar_line(robot)
+    err = rec.pose - rec.pose_d
+    report.append(f"\n## {robot}: TC2 + PD along a line in the plane and back\n")
+    report.append("| max error x, y [mm] | max error θ [mrad] | off-plane motion | feasible | "
+                  "tensions [N] |\n|---|---|---|---|---|")
+    report.append(f"| {1e3 * np.abs(err[:, :2]).max():.3f} | {1e3 * np.abs(err[:, 5]).max():.3f} "
+                  f"| {np.abs(rec.pose[:, 2:5] - rec.pose[0, 2:5]).max():.1e} "
+                  f"| {100 * rec.feasible.mean():.0f} % | [{rec.tensions.min():.1f}, "
+                  f"{rec.tensions.max():.1f}] |")
+    plots.tensions(rec, OUT / f"{robot}_tensions.png", distributed=True,
+                   title=f"{robot}: TC2 tensions along the line")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="short horizons (smoke test)")
     ap.add_argument("--url", default=None, help="service URL for the ROWC part (else in-process)")
     ap.add_argument("--token", default=None)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--robot", default=None, choices=["planar4"],
+                    help="run the closed loop on this 3-DoF preset only")
     args = ap.parse_args()
     global OUT
     if args.quick:  # keep the full report apart from the smoke test's
         OUT = OUT / "quick"
+    if args.robot:
+        OUT = OUT / args.robot
     OUT.mkdir(parents=True, exist_ok=True)
     report = ["# Closed-loop simulation report (simulation/, thesis ch. 4–5)\n"]
     t0 = time.perf_counter()
+    if args.robot:
+        planar_part(args.robot, report)
+        (OUT / "report.md").write_text("\n".join(report), encoding="utf-8")
+        print("\n".join(report))
+        return 0
     romp_part(args.quick, report, args.workers)
     rowc_part(args.quick, report, args.url, args.token)
     stop_part(report)

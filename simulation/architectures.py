@@ -236,8 +236,8 @@ class Architecture:
         assert plan is not None
         assert ref is not None
         assert self.source is not None
-        f_c = plan.W[k] @ (tau_c / ratio)
-        wrench = None if plan.target is None else -(plan.target[k] + f_c)
+        f_c = plan.W[k] @ (tau_c / ratio)  # (6,); the target is in the robot's rows (dof,)
+        wrench = None if plan.target is None else -(plan.target[k] + self.robot.rows_of(f_c))
         reply = self.source.request(TensionQuery(
             ref.poses[k], ref.twists[k], ref.accelerations[k], controller_force=f_c,
             mass=plan.ff_mass, method=self.method, nu=self.nu, direction=self.direction,

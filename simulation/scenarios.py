@@ -305,6 +305,36 @@ def rowc_jet(method: str = "barycenter", nu: float = 0.0, *, line: bool = True,
     return run(sim, arch, ref, realtime=realtime)
 
 
+#: planar4's PD gains per degree of motor angle (a light platform, like ROWC's Tab. 4.1 gains)
+PLANAR_PD = (0.008, 0.0012)
+
+
+def planar_line(robot_name: str = "planar4", *, method: str = "barycenter",
+                duration: float | None = None, realtime: bool = False) -> Record:
+    """A planar robot in TC2 with PD along a line and back in its plane (x −0.2 → +0.2 m,
+    y 0 → 0.1 m at 0.1 m/s, 0.3 m/s², 0.5 s hold), turning by 0.1 rad on the way: the
+    closed loop of a 3-DoF platform (the simulator moves it in x, y, θ only)."""
+    from models.presets import preset
+    from simulation.controllers import PD
+
+    robot = preset(robot_name)
+    ref = truncate(line_reference([-0.2, 0.0, robot.plane_height], [0.2, 0.1, robot.plane_height],
+                                  speed=0.1, accel=0.3, back=True, hold=0.5), duration)
+    poses = ref.poses.copy()
+    span = max(float(ref.times[-1]), PERIOD)
+    poses[:, 5] = 0.1 * np.sin(np.pi * ref.times / span) ** 2  # θ(t), back to 0 at the end
+    twists, accs = ref.twists.copy(), ref.accelerations.copy()
+    w = np.pi / span
+    twists[:, 5] = 0.1 * w * np.sin(2 * w * ref.times)
+    accs[:, 5] = 0.2 * w * w * np.cos(2 * w * ref.times)
+    ref = Reference(ref.times, poses, twists, accs)
+    source = InProcessSource(robot, model="I")
+    arch = Architecture("TC2", robot, PD(*PLANAR_PD), source=source, model="I", method=method)
+    sim = Simulator(robot, pose=ref.poses[0], tensions=_first_distribution(robot, ref, method,
+                                                                           0.0))
+    return run(sim, arch, ref, realtime=realtime)
+
+
 def _first_distribution(robot: Robot, ref: Reference, method: str, nu: float) -> Array:
     """The TDA's tensions at the first reference sample (the robot waits there in TC2)."""
     src = InProcessSource(robot, model="I")

@@ -4,7 +4,11 @@ Physics (thesis §2.3–2.4, Eq. 2.18, 2.27, 4.17; design §5):
 
 * platform: 6-DoF rigid body, state p, R, v = [ṗ, ω] (F_b);
   𝕀_p v̇ = W t + w_g + w_e − C v with 𝕀_p, C v, w_g exactly as ``models.dynamics``
-  (spatial inertia about P, Coriolis/centrifugal, gravity with CoM offset);
+  (spatial inertia about P, Coriolis/centrifugal, gravity with CoM offset). A 3-DoF robot
+  moves in its rows only (``robot.wrench_rows``: a point mass ṗ, a planar platform ẋ, ẏ, θ̇):
+  v̇ in those rows solves the rows' block of 𝕀_p, the other twist components stay zero and
+  the support (the plane, the point's lack of orientation) takes the rest of the wrench;
+  a planar robot's gravity is its own vector (``robot.gravity``);
 * cables: straight, massless, elastic in tension only,
   t_i = max(0, E S (l_tot,i − L0_i) / L0_i + c_i (l̇_i − ρ_i q̇_i)), l_tot = l(X) + dead length,
   L0_i = dead_i + ρ_i q_i − e_cal,i the unstrained length paid out by winch i. The encoder
@@ -175,6 +179,12 @@ class Simulator:
     ) -> None:
         require("simulation", robot, field="robot")  # the capability table decides
         self.robot = robot
+        #: the twist rows the platform moves in (point mass: ṗ; planar: ẋ, ẏ, θ̇); the others
+        #: stay zero, their wrench taken by the support (module doc)
+        self._rows = np.asarray(robot.wrench_rows, dtype=np.intp)
+        #: gravity [m/s²] (F_b): a planar robot's own vector, else along −z_b
+        self._g = (np.asarray(robot.gravity, dtype=float) if robot.planar
+                   else np.array([0.0, 0.0, -GRAVITY]))
         self.params = params or PlantParameters()
         self.model: GeometricModel = self.params.model or ("II" if robot.has_pulleys else "I")
         self.drives = drives or default_drives(robot)
@@ -368,16 +378,22 @@ class Simulator:
         M[:3, 3:] = -S
         M[3:, :3] = S
         M[3:, 3:] = I_P
-        f.Minv = np.asarray(np.linalg.inv(M), dtype=np.float64)
+        rows = self._rows
+        if rows.size == 6:
+            f.Minv = np.asarray(np.linalg.inv(M), dtype=np.float64)
+        else:  # the plane / the point: v̇ only in the robot's rows, the support takes the rest
+            block = np.ix_(rows, rows)
+            Minv = np.zeros((6, 6))
+            Minv[block] = np.linalg.inv(M[block])
+            f.Minv = Minv
         w = self.vw[3:]
         bias = np.empty(6)
         bias[:3] = _cross(w, _cross(w, MS))
         bias[3:] = _cross(w, I_P @ w)
         f.bias = bias
-        gravity = np.zeros(6)
-        gravity[2] = -m * GRAVITY
-        gravity[3] = -MS[1] * GRAVITY  # MS × [0, 0, −g]
-        gravity[4] = MS[0] * GRAVITY
+        gravity = np.empty(6)
+        gravity[:3] = m * self._g
+        gravity[3:] = _cross(MS, self._g)  # MS × g
         f.gravity = gravity
         if self._wrench_fn is None:
             f.external = self._wrench_const
@@ -425,13 +441,14 @@ class Simulator:
         self.qd = np.zeros(self.robot.m)
         h = 1e-7
         scale = max(self.mass * GRAVITY, 1.0)
+        rows = self._rows
         for it in range(max_iter):
-            r = self.static_residual()
+            r = self.static_residual()[rows]
             if np.abs(r).max() < tol * scale:
                 return it
-            J = np.empty((6, 6))
+            J = np.zeros((rows.size, 6))
             p0, R0 = self.p.copy(), self.R.copy()
-            for j in range(6):
+            for j in rows:
                 if j < 3:
                     self.p = p0.copy()
                     self.p[j] += h
@@ -439,9 +456,10 @@ class Simulator:
                     e = np.zeros(3)
                     e[j - 3] = h
                     self.R = rotation_vector_to_matrix(e) @ R0
-                J[:, j] = (self.static_residual() - r) / h
+                J[:, j] = (self.static_residual()[rows] - r) / h
                 self.p, self.R = p0.copy(), R0.copy()
-            dx = np.linalg.solve(J, -r)
+            dx = np.zeros(6)
+            dx[rows] = np.linalg.solve(J[:, rows], -r)
             step = min(1.0, 0.05 / max(np.abs(dx).max(), 1e-300))  # ≤ 5 cm / 0.05 rad per step
             self.p = p0 + step * dx[:3]
             self.R = rotation_vector_to_matrix(step * dx[3:]) @ R0
@@ -464,7 +482,7 @@ class Simulator:
     def _initial_tensions(self, pose: Array, tensions: npt.ArrayLike | None) -> Array:
         if tensions is not None:
             return np.asarray(tensions, dtype=float).copy()
-        g = np.array([0.0, 0.0, -GRAVITY])
+        g = self._g
         MS = self._payload.mass * (self.R @ self._payload.com)
         w = np.concatenate([self._payload.mass * g, np.cross(MS, g)])
         w = w + (self._wrench_const if self._wrench_fn is None else self._wrench_fn(0.0, pose))

@@ -159,8 +159,8 @@ CAPABILITIES: dict[str, Capability] = {c.key: c for c in (
                "spatial platforms and point masses, r ≥ 1"),
     Capability("stream", ("WS stream",), "one reply per control cycle", _every_kind,
                "every kind; each method by the method table"),
-    Capability("simulation", ("simulation.Simulator",), "the closed-loop plant",
-               _spatial_only("the simulator"), "spatial platforms"),
+    Capability("simulation", ("simulation.Simulator",), "the closed-loop plant (3-DoF: "
+               "the platform moves in its own coordinates)", _every_kind, "every kind"),
 )}
 
 

@@ -17,6 +17,8 @@ CASES = [
     ("04_calibration.py", ["--out", "{tmp}"], "{tmp}", "calibration_M1_data_M1_solve.png"),
     ("05_tension_reference_cases.py", ["--quick"], "out", "tension_rowc_overwhelming.png"),
     ("06_controller_loop.py", ["--quick"], "out/simulation/quick", "report.md"),
+    ("06_controller_loop.py", ["--robot", "planar4"], "out/simulation/planar4",
+     "planar4_tensions.png"),
     ("07_3dof_robots.py", ["--quick", "--out", "{tmp}"], "{tmp}/3dof", "planar4_theta_set.png"),
     ("08_orientation_workspace.py", ["--quick", "--out", "{tmp}"], "{tmp}",
      "orientation_romp_max_tilt_slice.png"),
@@ -25,7 +27,8 @@ CASES = [
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("script", "args", "out_dir", "artefact"), CASES,
-                         ids=[c[0] for c in CASES])
+                         ids=[c[0] + (f"-{c[1][1]}" if c[1][:1] == ["--robot"] else "")
+                              for c in CASES])
 def test_example_runs(script, args, out_dir, artefact, tmp_path):
     argv = [a.format(tmp=tmp_path) for a in args]
     env = {**os.environ, "MPLBACKEND": "Agg", "OPENBLAS_NUM_THREADS": "1"}
