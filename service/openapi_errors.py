@@ -107,6 +107,7 @@ CAUSES: dict[tuple[str, str], dict[str, str]] = {
                                   "429": "too many unused stream tickets outstanding"},
     ("post", "/robots/{robot_id}/workspace"): {"503": _BUDGET},
     ("post", "/robots/{robot_id}/workspace/plot"): {"503": _BUDGET},
+    ("post", "/robots/{robot_id}/workspace/orientation"): {"503": _BUDGET},
     ("post", "/robots/{robot_id}/trajectories/point-to-point"): {"503": _BUDGET},
     ("post", "/robots/{robot_id}/trajectories/path"): {"503": _BUDGET},
 }

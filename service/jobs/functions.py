@@ -62,6 +62,11 @@ def region_size(req: WorkspaceRequest) -> int:
     return region_points(req) * max(1, len(req.orientations or []))
 
 
+def figure_png(fig: Any) -> bytes:
+    """A matplotlib figure as PNG bytes."""
+    return _png(fig)
+
+
 def _png(fig: Any) -> bytes:
     import io
 
@@ -164,9 +169,12 @@ def orientation_spec(robot: Robot, req: OrientationWorkspaceRequest) -> tuple[An
 
 def compute_orientation_workspace(robot: Robot, req: OrientationWorkspaceRequest,
                                   progress: Any = None, cancel: Any = None,
-                                  executor: Any = "serial") -> Any:
-    """The solver's OrientationMap of a request (raises JobCancelled when cancelled)."""
-    from solvers.workspace import MapStatus, orientation_map
+                                  executor: Any = "serial",
+                                  chunk_size: int | None = None) -> Any:
+    """The solver's OrientationMap of a request (raises JobCancelled when cancelled).
+
+    ``chunk_size``: poses between two cancellation checks (default: the solver's)."""
+    from solvers.workspace import DEFAULT_CHUNK, MapStatus, orientation_map
 
     spec, tilts = orientation_spec(robot, req)
     omap = orientation_map(
@@ -174,7 +182,8 @@ def compute_orientation_workspace(robot: Robot, req: OrientationWorkspaceRequest
         acceleration_box=_box(req.acceleration_box), remove_cable=req.remove_cable,
         wrench_closure=req.wrench_closure, model=req.model or robot.own_model,
         tolerance=req.tolerance,
-        executor=executor, progress=progress, cancel=cancel)
+        executor=executor, progress=progress, cancel=cancel,
+        chunk_size=chunk_size or DEFAULT_CHUNK)
     if omap.wmap.status is MapStatus.CANCELLED:
         raise JobCancelled("orientation workspace")
     return omap
@@ -193,6 +202,17 @@ def orientation_result(omap: Any, req: OrientationWorkspaceRequest,
         tilt_reached_fraction=reached)
     return _with_arrays(summary, req.include_points, points=wmap.points, feasible=wmap.feasible,
                         margin=wmap.margin, max_tilt=omap.max_tilt)
+
+
+def orientation_response(omap: Any, req: OrientationWorkspaceRequest,
+                         png: bytes | None = None) -> OrientationWorkspaceResponse:
+    """The synchronous answer of an orientation map (small maps: the arrays as JSON lists)."""
+    out = orientation_result(omap, req, png)
+    if req.include_points:
+        wmap = omap.wmap
+        out.update(points=jsonable(wmap.points), feasible=[bool(x) for x in wmap.feasible],
+                   margin=jsonable(wmap.margin), max_tilt=jsonable(omap.max_tilt))
+    return OrientationWorkspaceResponse.model_validate(out)
 
 
 def orientation_workspace_job(payload: dict[str, Any], reporter: Reporter) -> dict[str, Any]:

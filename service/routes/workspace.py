@@ -24,7 +24,10 @@ from service.convert import with_own_model
 from service.deps import AuthDep, RobotDep, StateDep, requires
 from service.errors import limit_exceeded
 from service.jobs.functions import (
+    compute_orientation_workspace,
     compute_workspace,
+    figure_png,
+    orientation_response,
     orientation_spec,
     orientation_workspace_job,
     region_points,
@@ -40,6 +43,7 @@ from service.sync_budget import Deadline, budget_exceeded
 
 router = APIRouter(prefix="/robots/{robot_id}", tags=["workspace"])
 JOB_ROUTE = "POST /api/v1/robots/{id}/workspace/jobs"
+ORIENTATION_JOB_ROUTE = "POST /api/v1/robots/{id}/workspace/orientation/jobs"
 SYNC_CHUNK = 128  # poses between two budget checks (a 12-cable robot: ~0.5 s at worst)
 
 
@@ -103,6 +107,46 @@ def workspace_job_route(body: WorkspaceRequest, rec: RobotDep, state: StateDep,
                              {"robot": rec.robot, "request": payload},
                              {"robot_version": rec.version, **payload},
                              caller=caller_id(request), poses=n, fanout=True)
+
+
+def _check_orientation_size(body: OrientationWorkspaceRequest, state: AppState) -> int:
+    """The synchronous size limit of a position map, counted in poses (points × orientations):
+    413 naming the limit and the job route."""
+    points = region_points(body)
+    poses = points * body.n_orientations
+    limit = state.settings.max_sync_grid_points
+    if poses > limit:
+        raise limit_exceeded(f"{points} points × {body.n_orientations} orientations = {poses} "
+                             f"poses > CDPR_MAX_SYNC_GRID_POINTS = {limit} for a synchronous "
+                             f"map: submit a job ({ORIENTATION_JOB_ROUTE})", "region")
+    return poses
+
+
+@router.post("/workspace/orientation",
+             dependencies=[requires("orientation_workspace")],
+             response_model=OrientationWorkspaceResponse,
+             summary="Constant-, total-orientation or maximum-tilt map, synchronous (at most "
+                     "CDPR_MAX_SYNC_GRID_POINTS poses = points × orientations)",
+             responses={413: {"description": "too many poses: submit a job"},
+                        503: {"description": "past CDPR_SYNC_BUDGET_S: cancelled"}})
+def orientation_sync(body: OrientationWorkspaceRequest, rec: RobotDep,
+                     state: StateDep) -> OrientationWorkspaceResponse:
+    """The same map as the job, bounded like a synchronous position map: its poses (points ×
+    orientations) by ``CDPR_MAX_SYNC_GRID_POINTS`` (413), its time by ``CDPR_SYNC_BUDGET_S``
+    (cancelled: 503); both name the job route."""
+    _check_orientation_size(body, state)
+    seconds = state.settings.sync_budget_s
+    try:
+        omap = compute_orientation_workspace(rec.robot, body, cancel=Deadline(seconds),
+                                             chunk_size=SYNC_CHUNK)
+    except JobCancelled:
+        raise budget_exceeded(seconds, f"submit a job ({ORIENTATION_JOB_ROUTE})") from None
+    png = None
+    if body.plot:
+        from solvers.workspace import plots
+
+        png = figure_png(plots.orientation_figure(rec.robot, omap))
+    return orientation_response(omap, body, png)
 
 
 @router.post("/workspace/orientation/jobs", response_model=JobInfo,

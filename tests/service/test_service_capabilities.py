@@ -107,6 +107,8 @@ def _bodies(det: dict[str, Any], kind: str) -> dict[str, tuple[str, Any]]:
         "workspace": ("workspace", region),
         "workspace/plot": ("workspace", region),
         "workspace/jobs": ("workspace", region),
+        "workspace/orientation": ("orientation_workspace",
+                                  {**region, "rings": 1, "azimuths": 2}),
         "workspace/orientation/jobs": ("orientation_workspace",
                                        {**region, "rings": 1, "azimuths": 2}),
         "trajectories/point-to-point": ("trajectory", {
@@ -373,3 +375,30 @@ def test_planar_calibration_job_recovers_the_geometry(client: TestClient) -> Non
     assert acc["max_exit_point_std"] == pytest.approx(direct.max_exit_point_std, rel=1e-12)
     assert 0 < acc["max_exit_point_std"] < np.inf
     assert "pose φy" in acc["not_identifiable"]
+
+
+def test_orientation_map_synchronous_matches_the_job(client: TestClient) -> None:
+    """POST workspace/orientation answers what the job answers (same fields, same numbers);
+    past the synchronous size limit (points × orientations) it is 413 naming the job route."""
+    from testlib import wait_until
+
+    body = {"region": {"kind": "grid", "shape": [3, 3, 2]}, "kind": "max_tilt",
+            "half_angle": 0.2, "rings": 2, "azimuths": 4, "include_points": True}
+    r = client.post(f"{API}/rowc/workspace/orientation", json=body, headers=AUTH)
+    assert r.status_code == 200, r.text
+    sync = r.json()
+    job = client.post(f"{API}/rowc/workspace/orientation/jobs", json=body, headers=AUTH).json()
+    wait_until(lambda: client.get(f"/api/v1/jobs/{job['id']}").json()["state"] in
+               ("succeeded", "failed", "cancelled"), "the orientation job")
+    res = client.get(f"/api/v1/jobs/{job['id']}/result").json()
+    res = res.get("result", res)
+    for key in ("n_points", "n_orientations", "n_poses", "tilt_angles",
+                "tilt_reached_fraction", "feasible_fraction"):
+        assert sync[key] == res[key], key
+    assert sync["feasible"] == res["feasible"]
+    np.testing.assert_allclose(np.array(sync["max_tilt"], dtype=float),
+                               np.array(res["max_tilt"], dtype=float), equal_nan=True)
+    big = {**body, "region": {"kind": "grid", "shape": [40, 40, 20]}, "include_points": False}
+    r = client.post(f"{API}/rowc/workspace/orientation", json=big, headers=AUTH)
+    assert r.status_code == 413, r.text
+    assert "workspace/orientation/jobs" in r.json()["error"]["message"]

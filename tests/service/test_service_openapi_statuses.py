@@ -49,6 +49,8 @@ VALID: dict[tuple[str, str], Any] = {
     ("post", "/robots/{robot_id}/cable-lengths"): {"poses": [ROWC_POSE]},
     ("post", "/robots/{robot_id}/workspace"): SMALL_MAP,
     ("post", "/robots/{robot_id}/workspace/plot"): SMALL_MAP,
+    ("post", "/robots/{robot_id}/workspace/orientation"): {**SMALL_MAP, "rings": 1,
+                                                           "azimuths": 2},
     ("post", "/robots/{robot_id}/workspace/jobs"): SMALL_MAP,
     ("post", "/robots/{robot_id}/trajectories/point-to-point"): P2P,
     ("post", "/robots/{robot_id}/trajectories/point-to-point/jobs"): P2P,
@@ -293,6 +295,8 @@ def _specific(env: Env) -> list[Case]:
         *[Case("post", t, "503", _url(t, v), {"json": body, "headers": ADMIN}, app="tight")
           for t, body in (("/robots/{robot_id}/workspace", MAP),
                           ("/robots/{robot_id}/workspace/plot", MAP),
+                          ("/robots/{robot_id}/workspace/orientation",
+                           {**MAP, "kind": "constant"}),
                           ("/robots/{robot_id}/trajectories/point-to-point", P2P),
                           ("/robots/{robot_id}/trajectories/path", PATH))],
         *[Case("post", t, "429", _url(t, v), {"json": _body("post", t), "headers": ADMIN},
