@@ -20,6 +20,7 @@ The rows and columns: :data:`CAPABILITIES` and :data:`KINDS`.
 
 from __future__ import annotations
 
+import math
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -29,6 +30,9 @@ from models.errors import UnsupportedError
 from models.robot import MOTION_ROWS, Robot
 from solvers.tension.polytope import MAX_REDUNDANCY, check_redundancy
 from solvers.tension.result import POLYGON_METHODS, Method
+
+#: the vertex methods the compiled kernel serves on the stream (spatial, r = 2)
+_KERNEL_METHODS = frozenset({Method.BARYCENTER, Method.SOTDA_CORNERS, Method.INTERMEDIATE})
 
 #: (motion, redundancy) -> the reason a surface refuses, or None when it serves
 Rule = Callable[[str, int], str | None]
@@ -158,7 +162,7 @@ CAPABILITIES: dict[str, Capability] = {c.key: c for c in (
                "optimal calibration poses", _designable,
                "spatial platforms and point masses, r ≥ 1"),
     Capability("stream", ("WS stream",), "one reply per control cycle", _every_kind,
-               "every kind; each method by the method table"),
+               "every kind; each method by the stream table"),
     Capability("simulation", ("simulation.Simulator",), "the closed-loop plant (3-DoF: "
                "the platform moves in its own coordinates)", _every_kind, "every kind"),
 )}
@@ -173,6 +177,44 @@ def method_refusal(method: str, motion: str, redundancy: int) -> str | None:
             check_redundancy(redundancy, meth.value)
         except UnsupportedError as exc:
             return exc.message
+    return None
+
+
+#: vertex candidates C(m, r)·2^r per message above which the stream refuses a vertex method off
+#: the compiled kernel (the full path's cost grows with them: ≈ 0.5 ms at 14, 1 ms at 672, 8 ms
+#: at 3360 per message, bench/bench_stream_redundancy.py); r = 2 spatial robots use the kernel
+STREAM_MAX_CANDIDATES = 1000
+
+
+def vertex_candidates(motion: str, redundancy: int) -> int:
+    """C(m, r)·2^r: the vertex candidates a vertex method enumerates per solve (m = r + dof)."""
+    r = max(redundancy, 0)
+    m = r + len(MOTION_ROWS[motion])
+    return math.comb(m, r) * 2 ** r
+
+
+def stream_path(method: str, motion: str, redundancy: int) -> str:
+    """How the stream answers ``method``: "kernel" (compiled, spatial r = 2 vertex methods),
+    "full" (the distribution's Python path, per message), or "refused"."""
+    if stream_method_refusal(method, motion, redundancy) is not None:
+        return "refused"
+    if Method(method) in _KERNEL_METHODS and motion == SPATIAL and redundancy == 2:
+        return "kernel"
+    return "full"
+
+
+def stream_method_refusal(method: str, motion: str, redundancy: int) -> str | None:
+    """Why the stream refuses ``method`` for (motion, redundancy) at open, or None: the method
+    rule, then the bound on the full path's per-message work (:data:`STREAM_MAX_CANDIDATES`).
+    Short: it is a websocket close reason (≤ 123 bytes, with the measured cost appended)."""
+    reason = method_refusal(method, motion, redundancy)
+    if reason is not None:
+        return reason
+    if Method(method) in POLYGON_METHODS and redundancy != 2:
+        n = vertex_candidates(motion, redundancy)
+        if n > STREAM_MAX_CANDIDATES:
+            return (f"r={redundancy}: {method} enumerates {n} vertex candidates/message "
+                    f"(stream limit {STREAM_MAX_CANDIDATES})")
     return None
 
 
@@ -205,8 +247,9 @@ def capabilities_of(robot: Robot) -> list[Verdict]:
     for cap in CAPABILITIES.values():
         reason = refusal(cap.key, robot)
         if reason is None and cap.key in ("distribute", "stream"):
+            rule = method_refusal if cap.key == "distribute" else stream_method_refusal
             refused = [m.value for m in Method
-                       if method_refusal(m.value, robot.motion, robot.redundancy)]
+                       if rule(m.value, robot.motion, robot.redundancy)]
             if refused:
                 reason = f"methods refused at redundancy {robot.redundancy}: {', '.join(refused)}"
                 out.append(Verdict(cap.key, cap.surfaces, True, reason))
@@ -235,6 +278,13 @@ def capability_table() -> str:
         cells = " | ".join(_cell(method_refusal(meth.value, k.motion, k.redundancy))
                            for k in KINDS)
         rows.append(f"| `{meth.value}` | {cells} |")
+    rows += ["", "| stream, vertex method | " + " | ".join(k.label for k in KINDS) + " |",
+             "|---|" + "---|" * len(KINDS)]
+    for meth in sorted(_KERNEL_METHODS, key=lambda m: m.value):
+        cells = " | ".join(
+            {"kernel": "✓ kernel", "full": f"✓ full ({vertex_candidates(k.motion, k.redundancy)})",
+             "refused": "—"}[stream_path(meth.value, k.motion, k.redundancy)] for k in KINDS)
+        rows.append(f"| `{meth.value}` | {cells} |")
     return "\n".join(rows)
 
 
@@ -256,8 +306,10 @@ def write_table(path: Path) -> bool:
 
 assert set(MOTION_ROWS) == {k.motion for k in KINDS}  # every motion has its column
 
-__all__ = ["CAPABILITIES", "KINDS", "Capability", "RobotKind", "Verdict", "capabilities_of",
-           "capability_table", "kind_of", "method_refusal", "refusal", "require", "write_table"]
+__all__ = ["CAPABILITIES", "KINDS", "STREAM_MAX_CANDIDATES", "Capability", "RobotKind",
+           "Verdict", "capabilities_of", "capability_table", "kind_of", "method_refusal",
+           "refusal", "require", "stream_method_refusal", "stream_path", "vertex_candidates",
+           "write_table"]
 
 if __name__ == "__main__":  # python -m solvers.capabilities [--write docs/capabilities.md]
     if len(sys.argv) == 3 and sys.argv[1] == "--write":

@@ -18,7 +18,11 @@ Protocol (see docs/service.md):
   ``encoding``, a method that cannot serve this robot, e.g. a polygon method on a robot of
   redundancy above 4) accept the websocket and close it at once with the documented code and
   a reason (1008 policy / invalid parameter, 4404 unknown robot), so a client sees the code,
-  not a bare HTTP 403.
+  not a bare HTTP 403. What is served is the capability table's (solvers/capabilities.py):
+  the vertex methods run on the compiled kernel for spatial robots of redundancy 2, on the
+  full path elsewhere while it enumerates at most ``STREAM_MAX_CANDIDATES`` vertex candidates
+  C(m, r)·2^r per message, and are refused above it (spatial r = 4: 3360) with the reason and
+  the per-message cost measured at open.
 * One reader loop, sequential: each message is decoded, solved inline (tens of µs, never a job)
   and answered before the next is read, so replies are never reordered. Each connection has a
   bounded share (service/stream/flow.py): at most ``stream_max_in_flight`` replies held unread
@@ -54,7 +58,7 @@ from api_schemas.stream import (
     SUBPROTOCOL_MSGPACK,
     StreamMessage,
 )
-from models.errors import CdprError, InvalidInputError
+from models.errors import CdprError, InvalidInputError, UnsupportedError
 from models.kinematics import GeometricModel
 from service.convert import reply_tensions, safe_tensions
 from service.errors import ServiceError, is_solver_failure, loc_to_field
@@ -69,7 +73,7 @@ from service.security.auth import (
 from service.settings import STREAM_METHODS, is_loopback
 from service.state import AppState
 from service.stream.flow import FlowLimits, Outbox, Share, backlog, bound_buffers, protocol_of
-from solvers.capabilities import require
+from solvers.capabilities import require, stream_method_refusal
 from solvers.tension import DEFAULT_DIRECTION, DistributionContext, Method, distribute
 from solvers.tension.stream_solver import StreamSolver
 
@@ -169,6 +173,12 @@ class StreamSession:
         require("stream", self.robot)  # the capability table: refused at open, with the reason
         self.context = DistributionContext(self.robot)
         warm_up(self.robot, self.method, nu, self.model, self.context)
+        refused = stream_method_refusal(self.method.value, self.robot.motion,
+                                        self.robot.redundancy)
+        if refused is not None:  # past the full path's bound: the reason and what it costs
+            cost = full_path_cost(self.robot, self.method, nu, self.model, self.context)
+            raise UnsupportedError(f"{refused}, measured {1e3 * cost:.1f} ms",
+                                   field="method")
         self.solver = StreamSolver(self.robot, self.context)
         self._packer = msgpack.Packer(use_bin_type=True)
         self.deadline_s = state.settings.stream_deadline_us * 1e-6
@@ -335,6 +345,18 @@ class StreamSession:
         diagnostic = d.diagnostic_tensions
         return self._reply(msg.seq, None, None, d.status.value, False, d.action, t0,
                            None if diagnostic is None else diagnostic.tolist())
+
+
+def full_path_cost(robot: Any, method: Method | str, nu: float, model: GeometricModel,
+                   context: DistributionContext) -> float:
+    """Wall time [s] of one full-path solve at the home pose (after :func:`warm_up`): the
+    per-message cost a refused stream would have had, named in its close reason."""
+    t0 = time.perf_counter()
+    with contextlib.suppress(InvalidInputError):
+        distribute(robot, np.asarray(robot.home_pose, dtype=float), method=method, nu=nu,
+                   model=model, context=context)
+    context.previous = None
+    return time.perf_counter() - t0
 
 
 def warm_up(robot: Any, method: Method | str = "barycenter", nu: float = 0.0,

@@ -22,7 +22,13 @@ from fastapi.testclient import TestClient
 from robots_testlib import planar_wrench_matrix
 
 from models.rotation import euler_xyz_to_matrix
-from solvers.capabilities import CAPABILITIES, KINDS, capability_table, method_refusal
+from solvers.capabilities import (
+    CAPABILITIES,
+    KINDS,
+    capability_table,
+    method_refusal,
+    stream_method_refusal,
+)
 
 from .conftest import TOKEN
 
@@ -274,20 +280,23 @@ def test_robot_detail_names_what_it_can_be_asked(robots: dict[str, dict[str, Any
 def test_stream_serves_or_refuses_at_open(client: TestClient,
                                           robots: dict[str, dict[str, Any]],
                                           kind: str) -> None:
-    """The stream with the default method: a feasible reply that matches /distribute, or a
-    close at open (1008) naming the reason the table gives."""
+    """The stream with the default method (barycenter): a reply that matches /distribute (the
+    kernel at spatial r = 2, the full path elsewhere), or a close at open (1008) naming the
+    table's reason and, past the full path's bound (spatial r = 4), the measured cost."""
     from starlette.websockets import WebSocketDisconnect
 
     det = robots[kind]
     rid, home = det["id"], det["home_pose"]
     reason = CAPABILITIES["stream"].refusal(det["motion"], det["redundancy"]) or \
-        method_refusal("barycenter", det["motion"], det["redundancy"])
+        stream_method_refusal("barycenter", det["motion"], det["redundancy"])
     with client.websocket_connect(f"{API}/{rid}/stream", headers=AUTH) as ws:
         if reason is not None:
             with pytest.raises(WebSocketDisconnect) as exc:
                 ws.receive_text()
             assert exc.value.code == 1008
             assert reason[:60] in exc.value.reason
+            if "vertex candidates" in reason:
+                assert exc.value.reason.endswith(" ms")
             return
         ws.send_text(json.dumps({"seq": 1, "pose": home}))
         reply = json.loads(ws.receive_text())
