@@ -46,8 +46,9 @@ def _extended(base: dict[str, Any], m: int, seed: int, name: str) -> dict[str, A
     d = copy.deepcopy(base)
     d["name"] = name
     cables = [copy.deepcopy(base["cables"][i % len(base["cables"])]) for i in range(m)]
-    for c, de, da in zip(cables, rng.normal(0.0, 0.2, (m, 3)), rng.normal(0.0, 0.03, (m, 3)),
-                         strict=True):
+    for c, de, da in zip(
+        cables, rng.normal(0.0, 0.2, (m, 3)), rng.normal(0.0, 0.03, (m, 3)), strict=True
+    ):
         c["exit_point"] = (np.asarray(c["exit_point"]) + de).tolist()
         c["anchor_point"] = (np.asarray(c["anchor_point"]) + da).tolist()
     d["cables"] = cables
@@ -89,24 +90,35 @@ def measure(state: Any, rid: str, method: str, frames: list[str]) -> dict[str, A
     t = np.array(times)
     robot = session.robot
     r = robot.redundancy
-    return {"robot": rid, "m": robot.m, "r": r, "motion": robot.motion, "method": method,
-            "candidates": math.comb(robot.m, r) * 2 ** r,
-            "compiled": session.solver.kd is not None and r == 2 and robot.dof == 6,
-            "refused": refused,
-            "median": float(np.median(t)), "p99": float(np.percentile(t, 99)),
-            "max": float(t.max()), "statuses": sorted(str(s) for s in statuses)}
+    return {
+        "robot": rid,
+        "m": robot.m,
+        "r": r,
+        "motion": robot.motion,
+        "method": method,
+        "candidates": math.comb(robot.m, r) * 2**r,
+        "compiled": session.solver.kd is not None and r == 2 and robot.dof == 6,
+        "refused": refused,
+        "median": float(np.median(t)),
+        "p99": float(np.percentile(t, 99)),
+        "max": float(t.max()),
+        "statuses": sorted(str(s) for s in statuses),
+    }
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--n", type=int, default=2000, help="messages per robot and method")
-    ap.add_argument("--methods", nargs="+", default=["barycenter", "sotda_corners",
-                                                     "closed_form_improved"])
+    ap.add_argument(
+        "--methods", nargs="+", default=["barycenter", "sotda_corners", "closed_form_improved"]
+    )
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp())
-    app = create_app(Settings(db_path=tmp / "bench.sqlite3", token=TOKEN, log_json=False,
-                              log_level="warning"))  # type: ignore[call-arg]
+    app = create_app(
+        Settings(db_path=tmp / "bench.sqlite3", token=TOKEN, log_json=False, log_level="warning")
+    )  # type: ignore[call-arg]
     auth = {"Authorization": f"Bearer {TOKEN}"}
     rows = []
     with TestClient(app) as c:
@@ -114,8 +126,11 @@ def main() -> int:
         for rid, m in ROBOTS.items():
             if rid != "rowc":
                 seed = 1 if m == 7 else 0
-                r = c.post("/api/v1/robots", headers=auth,
-                           json={"definition": _extended(base, m, seed, rid), "id": rid})
+                r = c.post(
+                    "/api/v1/robots",
+                    headers=auth,
+                    json={"definition": _extended(base, m, seed, rid), "id": rid},
+                )
                 assert r.status_code == 201, r.text
         state = app.state.cdpr
         for rid in [*ROBOTS, "camera4", "planar4"]:
@@ -128,11 +143,14 @@ def main() -> int:
     print("| robot | m | r | path | C(m,r)·2^r | method | median | p99 | max | × r=2 | statuses |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for row in rows:
-        path = "kernel" if row["compiled"] else ("full, refused at open" if row["refused"]
-                                                 else "full")
-        print(f"| {row['robot']} | {row['m']} | {row['r']} | {path} | {row['candidates']} | "
-              f"{row['method']} | {row['median']:.0f} | {row['p99']:.0f} | {row['max']:.0f} | "
-              f"{row['median'] / ref[row['method']]:.1f} | {', '.join(row['statuses'])} |")
+        path = (
+            "kernel" if row["compiled"] else ("full, refused at open" if row["refused"] else "full")
+        )
+        print(
+            f"| {row['robot']} | {row['m']} | {row['r']} | {path} | {row['candidates']} | "
+            f"{row['method']} | {row['median']:.0f} | {row['p99']:.0f} | {row['max']:.0f} | "
+            f"{row['median'] / ref[row['method']]:.1f} | {', '.join(row['statuses'])} |"
+        )
     return 0
 
 

@@ -75,8 +75,10 @@ def _every_kind(motion: str, redundancy: int) -> str | None:
 def _feasible_set(motion: str, redundancy: int) -> str | None:
     if 1 <= redundancy <= MAX_REDUNDANCY:
         return None
-    return (f"the feasible set is served at redundancy 1 to {MAX_REDUNDANCY}; this robot's is "
-            f"{redundancy} (use /distribute with qp_min_norm or lp_feasibility)")
+    return (
+        f"the feasible set is served at redundancy 1 to {MAX_REDUNDANCY}; this robot's is "
+        f"{redundancy} (use /distribute with qp_min_norm or lp_feasibility)"
+    )
 
 
 def _oriented(motion: str, redundancy: int) -> str | None:
@@ -84,8 +86,10 @@ def _oriented(motion: str, redundancy: int) -> str | None:
         return None
     if motion == POINT_MASS:
         return "a point mass has no orientation: use the position map (POST .../workspace)"
-    return ("a planar platform turns about its plane's normal only, it has no tilt: give the "
-            "yaw angles as the position map's orientations (POST .../workspace)")
+    return (
+        "a planar platform turns about its plane's normal only, it has no tilt: give the "
+        "yaw angles as the position map's orientations (POST .../workspace)"
+    )
 
 
 def _spatial_only(what: str) -> Rule:
@@ -101,15 +105,19 @@ def _spatial_only(what: str) -> Rule:
 
 def _calibratable(motion: str, redundancy: int) -> str | None:
     if redundancy < 1:
-        return (f"self-calibration needs redundant cables (m > dof): at redundancy {redundancy} "
-                "the encoder lengths only fix the poses")
+        return (
+            f"self-calibration needs redundant cables (m > dof): at redundancy {redundancy} "
+            "the encoder lengths only fix the poses"
+        )
     return None
 
 
 def _designable(motion: str, redundancy: int) -> str | None:
     if motion == PLANAR:
-        return ("the pose design picks spatial or point-mass poses; for a planar robot give "
-                "your poses to POST calibration/expected-accuracy (in-plane parameters)")
+        return (
+            "the pose design picks spatial or point-mass poses; for a planar robot give "
+            "your poses to POST calibration/expected-accuracy (in-plane parameters)"
+        )
     return _calibratable(motion, redundancy)
 
 
@@ -128,44 +136,108 @@ class Capability:
         return self.rule(motion, redundancy)
 
 
-CAPABILITIES: dict[str, Capability] = {c.key: c for c in (
-    Capability("distribute", ("POST distribute", "POST stiffness"),
-               "tension distribution and stiffness", _every_kind,
-               "every kind; each method by the method table"),
-    Capability("polygon", ("POST polygon",), "the feasible set of tensions (segment, polygon, "
-               "polytope)", _feasible_set, f"1 ≤ r ≤ {MAX_REDUNDANCY}"),
-    Capability("kinematics", ("POST geometry", "POST wrench-matrix", "POST cable-lengths"),
-               "inverse geometry and the wrench matrix", _every_kind, "every kind"),
-    Capability("forward_kinematics", ("POST forward-kinematics",),
-               "the pose from cable lengths", _every_kind, "every kind"),
-    Capability("workspace", ("POST workspace", "POST workspace/plot", "POST workspace/jobs"),
-               "wrench-feasible position maps (fixed orientations)", _every_kind, "every kind"),
-    Capability("orientation_workspace", ("POST workspace/orientation",
-                                         "POST workspace/orientation/jobs"),
-               "constant-, total-orientation and maximum-tilt maps", _oriented,
-               "spatial platforms (tilts)"),
-    Capability("trajectory", ("POST trajectories/point-to-point(/jobs)",
-                              "POST trajectories/path(/jobs)", "POST emergency-stop"),
-               "jerk-limited motion and stops", _every_kind, "every kind"),
-    Capability("payload_estimation", ("POST estimation/payload",),
-               "payload mass and centre of mass from tensions (planar: the in-plane CoM and "
-               "the inertia about the normal)", _every_kind,
-               "every kind; what the data cannot identify is reported unobservable"),
-    Capability("payload_sessions", ("POST estimation/sessions",),
-               "recursive payload estimation (forgetting factor)",
-               _spatial_only("the recursive payload estimator"), "spatial platforms"),
-    Capability("calibration", ("POST calibration/jobs", "POST calibration/expected-accuracy"),
-               "self-calibration and its expected accuracy (planar: in-plane exit points, "
-               "poses x, y, θ)", _calibratable,
-               "r ≥ 1 (a point mass with known orientations)"),
-    Capability("calibration_design", ("POST calibration/design(/plot)",),
-               "optimal calibration poses", _designable,
-               "spatial platforms and point masses, r ≥ 1"),
-    Capability("stream", ("WS stream",), "one reply per control cycle", _every_kind,
-               "every kind; each method by the stream table"),
-    Capability("simulation", ("simulation.Simulator",), "the closed-loop plant (3-DoF: "
-               "the platform moves in its own coordinates)", _every_kind, "every kind"),
-)}
+CAPABILITIES: dict[str, Capability] = {
+    c.key: c
+    for c in (
+        Capability(
+            "distribute",
+            ("POST distribute", "POST stiffness"),
+            "tension distribution and stiffness",
+            _every_kind,
+            "every kind; each method by the method table",
+        ),
+        Capability(
+            "polygon",
+            ("POST polygon",),
+            "the feasible set of tensions (segment, polygon, polytope)",
+            _feasible_set,
+            f"1 ≤ r ≤ {MAX_REDUNDANCY}",
+        ),
+        Capability(
+            "kinematics",
+            ("POST geometry", "POST wrench-matrix", "POST cable-lengths"),
+            "inverse geometry and the wrench matrix",
+            _every_kind,
+            "every kind",
+        ),
+        Capability(
+            "forward_kinematics",
+            ("POST forward-kinematics",),
+            "the pose from cable lengths",
+            _every_kind,
+            "every kind",
+        ),
+        Capability(
+            "workspace",
+            ("POST workspace", "POST workspace/plot", "POST workspace/jobs"),
+            "wrench-feasible position maps (fixed orientations)",
+            _every_kind,
+            "every kind",
+        ),
+        Capability(
+            "orientation_workspace",
+            ("POST workspace/orientation", "POST workspace/orientation/jobs"),
+            "constant-, total-orientation and maximum-tilt maps",
+            _oriented,
+            "spatial platforms (tilts)",
+        ),
+        Capability(
+            "trajectory",
+            (
+                "POST trajectories/point-to-point(/jobs)",
+                "POST trajectories/path(/jobs)",
+                "POST emergency-stop",
+            ),
+            "jerk-limited motion and stops",
+            _every_kind,
+            "every kind",
+        ),
+        Capability(
+            "payload_estimation",
+            ("POST estimation/payload",),
+            "payload mass and centre of mass from tensions (planar: the in-plane CoM and "
+            "the inertia about the normal)",
+            _every_kind,
+            "every kind; what the data cannot identify is reported unobservable",
+        ),
+        Capability(
+            "payload_sessions",
+            ("POST estimation/sessions",),
+            "recursive payload estimation (forgetting factor)",
+            _spatial_only("the recursive payload estimator"),
+            "spatial platforms",
+        ),
+        Capability(
+            "calibration",
+            ("POST calibration/jobs", "POST calibration/expected-accuracy"),
+            "self-calibration and its expected accuracy (planar: in-plane exit points, "
+            "poses x, y, θ)",
+            _calibratable,
+            "r ≥ 1 (a point mass with known orientations)",
+        ),
+        Capability(
+            "calibration_design",
+            ("POST calibration/design(/plot)",),
+            "optimal calibration poses",
+            _designable,
+            "spatial platforms and point masses, r ≥ 1",
+        ),
+        Capability(
+            "stream",
+            ("WS stream",),
+            "one reply per control cycle",
+            _every_kind,
+            "every kind; each method by the stream table",
+        ),
+        Capability(
+            "simulation",
+            ("simulation.Simulator",),
+            "the closed-loop plant (3-DoF: the platform moves in its own coordinates)",
+            _every_kind,
+            "every kind",
+        ),
+    )
+}
 
 
 def method_refusal(method: str, motion: str, redundancy: int) -> str | None:
@@ -190,7 +262,7 @@ def vertex_candidates(motion: str, redundancy: int) -> int:
     """C(m, r)·2^r: the vertex candidates a vertex method enumerates per solve (m = r + dof)."""
     r = max(redundancy, 0)
     m = r + len(MOTION_ROWS[motion])
-    return math.comb(m, r) * 2 ** r
+    return math.comb(m, r) * 2**r
 
 
 def stream_path(method: str, motion: str, redundancy: int) -> str:
@@ -213,8 +285,10 @@ def stream_method_refusal(method: str, motion: str, redundancy: int) -> str | No
     if Method(method) in POLYGON_METHODS and redundancy != 2:
         n = vertex_candidates(motion, redundancy)
         if n > STREAM_MAX_CANDIDATES:
-            return (f"r={redundancy}: {method} enumerates {n} vertex candidates/message "
-                    f"(stream limit {STREAM_MAX_CANDIDATES})")
+            return (
+                f"r={redundancy}: {method} enumerates {n} vertex candidates/message "
+                f"(stream limit {STREAM_MAX_CANDIDATES})"
+            )
     return None
 
 
@@ -248,8 +322,7 @@ def capabilities_of(robot: Robot) -> list[Verdict]:
         reason = refusal(cap.key, robot)
         if reason is None and cap.key in ("distribute", "stream"):
             rule = method_refusal if cap.key == "distribute" else stream_method_refusal
-            refused = [m.value for m in Method
-                       if rule(m.value, robot.motion, robot.redundancy)]
+            refused = [m.value for m in Method if rule(m.value, robot.motion, robot.redundancy)]
             if refused:
                 reason = f"methods refused at redundancy {robot.redundancy}: {', '.join(refused)}"
                 out.append(Verdict(cap.key, cap.surfaces, True, reason))
@@ -272,18 +345,28 @@ def capability_table() -> str:
         cells = " | ".join(_cell(cap.refusal(k.motion, k.redundancy)) for k in KINDS)
         surfaces = ", ".join(f"`{s}`" for s in cap.surfaces)
         rows.append(f"| `{cap.key}` | {surfaces} | {cells} | {cap.condition} |")
-    rows += ["", "| method | " + " | ".join(k.label for k in KINDS) + " |",
-             "|---|" + "---|" * len(KINDS)]
+    rows += [
+        "",
+        "| method | " + " | ".join(k.label for k in KINDS) + " |",
+        "|---|" + "---|" * len(KINDS),
+    ]
     for meth in Method:
-        cells = " | ".join(_cell(method_refusal(meth.value, k.motion, k.redundancy))
-                           for k in KINDS)
+        cells = " | ".join(_cell(method_refusal(meth.value, k.motion, k.redundancy)) for k in KINDS)
         rows.append(f"| `{meth.value}` | {cells} |")
-    rows += ["", "| stream, vertex method | " + " | ".join(k.label for k in KINDS) + " |",
-             "|---|" + "---|" * len(KINDS)]
+    rows += [
+        "",
+        "| stream, vertex method | " + " | ".join(k.label for k in KINDS) + " |",
+        "|---|" + "---|" * len(KINDS),
+    ]
     for meth in sorted(_KERNEL_METHODS, key=lambda m: m.value):
         cells = " | ".join(
-            {"kernel": "✓ kernel", "full": f"✓ full ({vertex_candidates(k.motion, k.redundancy)})",
-             "refused": "—"}[stream_path(meth.value, k.motion, k.redundancy)] for k in KINDS)
+            {
+                "kernel": "✓ kernel",
+                "full": f"✓ full ({vertex_candidates(k.motion, k.redundancy)})",
+                "refused": "—",
+            }[stream_path(meth.value, k.motion, k.redundancy)]
+            for k in KINDS
+        )
         rows.append(f"| `{meth.value}` | {cells} |")
     return "\n".join(rows)
 
@@ -306,10 +389,24 @@ def write_table(path: Path) -> bool:
 
 assert set(MOTION_ROWS) == {k.motion for k in KINDS}  # every motion has its column
 
-__all__ = ["CAPABILITIES", "KINDS", "STREAM_MAX_CANDIDATES", "Capability", "RobotKind",
-           "Verdict", "capabilities_of", "capability_table", "kind_of", "method_refusal",
-           "refusal", "require", "stream_method_refusal", "stream_path", "vertex_candidates",
-           "write_table"]
+__all__ = [
+    "CAPABILITIES",
+    "KINDS",
+    "STREAM_MAX_CANDIDATES",
+    "Capability",
+    "RobotKind",
+    "Verdict",
+    "capabilities_of",
+    "capability_table",
+    "kind_of",
+    "method_refusal",
+    "refusal",
+    "require",
+    "stream_method_refusal",
+    "stream_path",
+    "vertex_candidates",
+    "write_table",
+]
 
 if __name__ == "__main__":  # python -m solvers.capabilities [--write docs/capabilities.md]
     if len(sys.argv) == 3 and sys.argv[1] == "--write":

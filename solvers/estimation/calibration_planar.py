@@ -68,16 +68,22 @@ def _parse_fixed(fixed: Sequence[str], m: int) -> tuple[int, ...]:
     out = []
     for name in fixed:
         if len(name) < 3 or name[0] != "A" or name[-1] not in _AXES or not name[1:-1].isdigit():
-            raise InvalidInputError(f"bad in-plane coordinate name '{name}', expected like "
-                                    "'A2x' or 'A2y' (a planar robot's exit points have no "
-                                    "free z)", "fixed")
+            raise InvalidInputError(
+                f"bad in-plane coordinate name '{name}', expected like "
+                "'A2x' or 'A2y' (a planar robot's exit points have no "
+                "free z)",
+                "fixed",
+            )
         i = int(name[1:-1]) - 1
         if not 0 <= i < m:
             raise InvalidInputError(f"cable index in '{name}' out of range 1..{m}", "fixed")
         out.append(2 * i + _AXES.index(name[-1]))
     if len(set(out)) != 3:
-        raise InvalidInputError("a planar calibration fixes exactly 3 distinct in-plane "
-                                "coordinates (the plane's rigid motions)", "fixed")
+        raise InvalidInputError(
+            "a planar calibration fixes exactly 3 distinct in-plane "
+            "coordinates (the plane's rigid motions)",
+            "fixed",
+        )
     return tuple(out)
 
 
@@ -98,8 +104,11 @@ class _PlanarLayout:
 
     def names(self) -> list[str]:
         a = [f"A{k // 2 + 1}{_AXES[k % 2]}" for k in self.free]
-        return [*a, *(f"l0_{i + 1}" for i in range(self.m)),
-                *(f"X{j + 1}_{c}" for j in range(self.n) for c in ("x", "y", "theta"))]
+        return [
+            *a,
+            *(f"l0_{i + 1}" for i in range(self.m)),
+            *(f"X{j + 1}_{c}" for j in range(self.n) for c in ("x", "y", "theta")),
+        ]
 
 
 def _residual_function(robot: Robot, layout: _PlanarLayout) -> ca.Function:
@@ -130,8 +139,25 @@ def _residual_function(robot: Robot, layout: _PlanarLayout) -> ca.Function:
 
 def _check_robot(robot: Robot) -> None:
     if not robot.planar:
-        raise UnsupportedError("the planar calibration serves planar robots; spatial robots "
-                               "and point masses use solvers.estimation.calibrate", "robot")
+        raise UnsupportedError(
+            "the planar calibration serves planar robots; spatial robots "
+            "and point masses use solvers.estimation.calibrate",
+            "robot",
+        )
+
+
+def _start_progress(
+    progress: Callable[[float], None] | None, start: int, starts: int
+) -> Callable[[float], None] | None:
+    """The progress of start ``start`` of ``starts`` (they share [0, 1] equally)."""
+    if progress is None:
+        return None
+    report = progress
+
+    def each(fraction: float) -> None:
+        report((start + fraction) / starts)
+
+    return each
 
 
 def calibrate_planar(
@@ -175,11 +201,14 @@ def calibrate_planar(
     fixed_idx = _parse_fixed(fixed, m)
     need = planar_minimum_poses(m, len(fixed_idx))
     if n < need:
-        raise InvalidInputError(f"{n} poses given; a planar calibration with m = {m} cables "
-                                f"needs n ≥ (3m − 3)/(m − 3), i.e. at least {need}",
-                                "data.delta_lengths")
-    A0 = np.asarray(robot.exit_points if data.exit_points_guess is None
-                    else data.exit_points_guess, dtype=float)
+        raise InvalidInputError(
+            f"{n} poses given; a planar calibration with m = {m} cables "
+            f"needs n ≥ (3m − 3)/(m − 3), i.e. at least {need}",
+            "data.delta_lengths",
+        )
+    A0 = np.asarray(
+        robot.exit_points if data.exit_points_guess is None else data.exit_points_guess, dtype=float
+    )
     if A0.shape != (m, 3) or not np.all(np.isfinite(A0)):
         raise InvalidInputError(f"expected finite shape ({m}, 3)", "data.exit_points_guess")
     a_flat = A0[:, :2].ravel()
@@ -188,7 +217,7 @@ def calibrate_planar(
     fun = _residual_function(robot, layout)
     p = np.concatenate([a_flat[list(fixed_idx)], dl.ravel()])
     x0 = np.concatenate([a_flat[list(free_idx)], l0, X0[:, [0, 1, 5]].ravel()])
-    noise_cost = noise_ftol * sigma ** 2 * max(1, n * m - layout.size)
+    noise_cost = noise_ftol * sigma**2 * max(1, n * m - layout.size)
     rng = np.random.default_rng(seed)
     start = time.perf_counter()
     best = None
@@ -200,10 +229,16 @@ def calibrate_planar(
             xs[: layout.n_a] += rng.uniform(-0.1, 0.1, layout.n_a)
             xs[layout.n_a : layout.n_a + m] += rng.uniform(-0.2, 0.2, m)
         out = _levenberg_marquardt(
-            fun, xs, p, max_iterations=max_iterations, xtol=1e-14, gtol=1e-18, ftol=1e-28,
+            fun,
+            xs,
+            p,
+            max_iterations=max_iterations,
+            xtol=1e-14,
+            gtol=1e-18,
+            ftol=1e-28,
             noise_cost=noise_cost,
-            progress=None if progress is None else
-            (lambda f, s=s: progress((s + f) / starts)))  # type: ignore[misc]
+            progress=_start_progress(progress, s, starts),
+        )
         c = float(out.r @ out.r)
         costs.append(c)
         if best is None or c < float(best.r @ best.r) or (best.failed and not out.failed):
@@ -217,8 +252,7 @@ def calibrate_planar(
     poses = X0.copy()
     poses[:, [0, 1, 5]] = x[layout.n_a + m :].reshape(n, 3)
     r = best.r
-    report = identifiability(best.J, layout.names(), rel_tol=rel_tol,
-                             std_threshold=std_threshold)
+    report = identifiability(best.J, layout.names(), rel_tol=rel_tol, std_threshold=std_threshold)
     dof, std, limit = noise_test(r, report.rank, sigma, residual_tolerance)
     if best.failed or not np.all(np.isfinite(x)):
         status = CalibrationStatus.FAILED
@@ -229,14 +263,27 @@ def calibrate_planar(
     else:
         status = CalibrationStatus.CONVERGED
     return CalibrationResult(
-        exit_points=exits, initial_lengths=x[layout.n_a : layout.n_a + m].copy(), poses=poses,
-        status=status, cost=float(r @ r), residual_max=float(np.abs(r).max(initial=0.0)),
-        residual_rms=float(np.sqrt(np.mean(r ** 2))), iterations=best.iterations,
-        evaluations=best.evaluations, first_order_optimality=float(np.abs(best.J.T @ r).max()),
-        identifiability=report, model="M1", fixed=tuple(fixed),
-        solve_time=time.perf_counter() - start, restarts=tuple(costs), encoder_noise=sigma,
-        degrees_of_freedom=dof, residual_std=std, noise_limit=limit,
-        not_identifiable=not_identifiable(m))
+        exit_points=exits,
+        initial_lengths=x[layout.n_a : layout.n_a + m].copy(),
+        poses=poses,
+        status=status,
+        cost=float(r @ r),
+        residual_max=float(np.abs(r).max(initial=0.0)),
+        residual_rms=float(np.sqrt(np.mean(r**2))),
+        iterations=best.iterations,
+        evaluations=best.evaluations,
+        first_order_optimality=float(np.abs(best.J.T @ r).max()),
+        identifiability=report,
+        model="M1",
+        fixed=tuple(fixed),
+        solve_time=time.perf_counter() - start,
+        restarts=tuple(costs),
+        encoder_noise=sigma,
+        degrees_of_freedom=dof,
+        residual_std=std,
+        noise_limit=limit,
+        not_identifiable=not_identifiable(m),
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -265,9 +312,14 @@ class PlanarAccuracy:
     report: IdentifiabilityReport
 
 
-def planar_expected_accuracy(robot: Robot, poses: npt.ArrayLike, encoder_noise: float = 1e-4,
-                             *, fixed: Sequence[str] = PLANAR_FIXED,
-                             std_threshold: float = 1e-3) -> PlanarAccuracy:
+def planar_expected_accuracy(
+    robot: Robot,
+    poses: npt.ArrayLike,
+    encoder_noise: float = 1e-4,
+    *,
+    fixed: Sequence[str] = PLANAR_FIXED,
+    std_threshold: float = 1e-3,
+) -> PlanarAccuracy:
     """σ · sqrt(diag((JᵀJ)⁺)) of every parameter at the robot's nominal geometry and these
     poses (n, 6) on the plane (the first is the reference); std_threshold [m] lists the
     poorly determined ones."""
@@ -282,8 +334,11 @@ def planar_expected_accuracy(robot: Robot, poses: npt.ArrayLike, encoder_noise: 
     fixed_idx = _parse_fixed(fixed, m)
     need = planar_minimum_poses(m, len(fixed_idx))
     if n < need:
-        raise InvalidInputError(f"{n} poses < {need} needed for {m} cables (planar, "
-                                f"{len(fixed_idx)} fixed coordinates)", "poses")
+        raise InvalidInputError(
+            f"{n} poses < {need} needed for {m} cables (planar, "
+            f"{len(fixed_idx)} fixed coordinates)",
+            "poses",
+        )
     free_idx = tuple(k for k in range(2 * m) if k not in fixed_idx)
     layout = _PlanarLayout(m, n, fixed_idx, free_idx)
     fun = _residual_function(robot, layout)
@@ -291,9 +346,17 @@ def planar_expected_accuracy(robot: Robot, poses: npt.ArrayLike, encoder_noise: 
     c, s = np.cos(X[:, 5]), np.sin(X[:, 5])
     B = np.asarray(robot.anchor_points, dtype=float)[:, :2]
     lengths = np.linalg.norm(
-        a_flat.reshape(m, 2)[None] - X[:, None, :2]
-        - np.stack([c[:, None] * B[:, 0] - s[:, None] * B[:, 1],
-                    s[:, None] * B[:, 0] + c[:, None] * B[:, 1]], axis=-1), axis=-1)
+        a_flat.reshape(m, 2)[None]
+        - X[:, None, :2]
+        - np.stack(
+            [
+                c[:, None] * B[:, 0] - s[:, None] * B[:, 1],
+                s[:, None] * B[:, 0] + c[:, None] * B[:, 1],
+            ],
+            axis=-1,
+        ),
+        axis=-1,
+    )
     dl = lengths - lengths[0]
     x = np.concatenate([a_flat[list(free_idx)], lengths[0], X[:, [0, 1, 5]].ravel()])
     p = np.concatenate([a_flat[list(fixed_idx)], dl.ravel()])
@@ -307,15 +370,25 @@ def planar_expected_accuracy(robot: Robot, poses: npt.ArrayLike, encoder_noise: 
     finite = [v for row in exit_std for v in row[:2] if v is not None]
     s_min = float(report.singular_values[report.rank - 1]) if report.rank else 0.0
     return PlanarAccuracy(
-        parameter_names=tuple(layout.names()), std=std, exit_point_std=exit_std,
-        initial_length_std=l_std, max_exit_point_std=float(max(finite, default=0.0)),
-        rank=report.rank, n_parameters=layout.size, smallest_singular_value=s_min,
-        poorly_determined=report.poorly_determined, not_identifiable=not_identifiable(m),
-        encoder_noise=float(encoder_noise), n_poses=n, report=report)
+        parameter_names=tuple(layout.names()),
+        std=std,
+        exit_point_std=exit_std,
+        initial_length_std=l_std,
+        max_exit_point_std=float(max(finite, default=0.0)),
+        rank=report.rank,
+        n_parameters=layout.size,
+        smallest_singular_value=s_min,
+        poorly_determined=report.poorly_determined,
+        not_identifiable=not_identifiable(m),
+        encoder_noise=float(encoder_noise),
+        n_poses=n,
+        report=report,
+    )
 
 
-def simulate_planar_data(robot: Robot, poses: npt.ArrayLike, *, encoder_noise: float = 0.0,
-                         seed: int = 0) -> tuple[Array, Array]:
+def simulate_planar_data(
+    robot: Robot, poses: npt.ArrayLike, *, encoder_noise: float = 0.0, seed: int = 0
+) -> tuple[Array, Array]:
     """(Δl (n, m), true lengths at pose 1 (m,)) of the robot's nominal geometry at poses
     (n, 6), with i.i.d. Gaussian encoder noise on poses 2…n [m] (seeded)."""
     _check_robot(robot)
@@ -324,8 +397,10 @@ def simulate_planar_data(robot: Robot, poses: npt.ArrayLike, *, encoder_noise: f
     c, s = np.cos(X[:, 5]), np.sin(X[:, 5])
     A = np.asarray(robot.exit_points, dtype=float)[:, :2]
     B = np.asarray(robot.anchor_points, dtype=float)[:, :2]
-    rb = np.stack([c[:, None] * B[:, 0] - s[:, None] * B[:, 1],
-                   s[:, None] * B[:, 0] + c[:, None] * B[:, 1]], axis=-1)
+    rb = np.stack(
+        [c[:, None] * B[:, 0] - s[:, None] * B[:, 1], s[:, None] * B[:, 0] + c[:, None] * B[:, 1]],
+        axis=-1,
+    )
     lengths = np.linalg.norm(A[None] - X[:, None, :2] - rb, axis=-1)
     dl = lengths - lengths[0]
     if encoder_noise > 0:
@@ -334,5 +409,12 @@ def simulate_planar_data(robot: Robot, poses: npt.ArrayLike, *, encoder_noise: f
     return dl, lengths[0]
 
 
-__all__ = ["PLANAR_FIXED", "PlanarAccuracy", "calibrate_planar", "not_identifiable",
-           "planar_expected_accuracy", "planar_minimum_poses", "simulate_planar_data"]
+__all__ = [
+    "PLANAR_FIXED",
+    "PlanarAccuracy",
+    "calibrate_planar",
+    "not_identifiable",
+    "planar_expected_accuracy",
+    "planar_minimum_poses",
+    "simulate_planar_data",
+]

@@ -19,7 +19,6 @@ from typing import Any
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
-from robots_testlib import planar_wrench_matrix
 
 from models.rotation import euler_xyz_to_matrix
 from solvers.capabilities import (
@@ -29,15 +28,23 @@ from solvers.capabilities import (
     method_refusal,
     stream_method_refusal,
 )
+from tests.robots_testlib import planar_wrench_matrix
 
 from .conftest import TOKEN
 
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
 API = "/api/v1/robots"
 #: kind key -> robot id (spatial robots other than r = 2: ROWC's cables repeated and perturbed)
-ROBOT_OF = {"spatial_r0": "kind-r0", "spatial_r1": "kind-r1", "spatial_r2": "rowc",
-            "spatial_r3": "kind-r3", "spatial_r4": "kind-r4", "spatial_r5_plus": "kind-r5",
-            "point_mass": "camera4", "planar": "planar4"}
+ROBOT_OF = {
+    "spatial_r0": "kind-r0",
+    "spatial_r1": "kind-r1",
+    "spatial_r2": "rowc",
+    "spatial_r3": "kind-r3",
+    "spatial_r4": "kind-r4",
+    "spatial_r5_plus": "kind-r5",
+    "point_mass": "camera4",
+    "planar": "planar4",
+}
 LIMITS = {"max_velocity": 0.5, "max_acceleration": 2.0, "max_jerk": 20.0}
 
 
@@ -47,8 +54,9 @@ def _extended(base: dict[str, Any], m: int, seed: int, name: str) -> dict[str, A
     d = copy.deepcopy(base)
     d["name"] = name
     cables = [copy.deepcopy(base["cables"][i % len(base["cables"])]) for i in range(m)]
-    for c, de, da in zip(cables, rng.normal(0.0, 0.2, (m, 3)), rng.normal(0.0, 0.03, (m, 3)),
-                         strict=True):
+    for c, de, da in zip(
+        cables, rng.normal(0.0, 0.2, (m, 3)), rng.normal(0.0, 0.03, (m, 3)), strict=True
+    ):
         c["exit_point"] = (np.asarray(c["exit_point"]) + de).tolist()
         c["anchor_point"] = (np.asarray(c["anchor_point"]) + da).tolist()
     d["cables"] = cables
@@ -60,10 +68,16 @@ def _extended(base: dict[str, Any], m: int, seed: int, name: str) -> dict[str, A
 def robots(client: TestClient) -> dict[str, dict[str, Any]]:
     """kind key -> the robot's GET /robots/{id} answer."""
     base = client.get(f"{API}/rowc").json()["definition"]
-    for rid, m, seed in (("kind-r0", 6, 0), ("kind-r1", 7, 1), ("kind-r3", 9, 0),
-                         ("kind-r4", 10, 0), ("kind-r5", 11, 0)):
-        r = client.post(API, json={"definition": _extended(base, m, seed, rid), "id": rid},
-                        headers=AUTH)
+    for rid, m, seed in (
+        ("kind-r0", 6, 0),
+        ("kind-r1", 7, 1),
+        ("kind-r3", 9, 0),
+        ("kind-r4", 10, 0),
+        ("kind-r5", 11, 0),
+    ):
+        r = client.post(
+            API, json={"definition": _extended(base, m, seed, rid), "id": rid}, headers=AUTH
+        )
         assert r.status_code == 201, r.text
     return {k: client.get(f"{API}/{rid}").json() for k, rid in ROBOT_OF.items()}
 
@@ -113,29 +127,48 @@ def _bodies(det: dict[str, Any], kind: str) -> dict[str, tuple[str, Any]]:
         "workspace": ("workspace", region),
         "workspace/plot": ("workspace", region),
         "workspace/jobs": ("workspace", region),
-        "workspace/orientation": ("orientation_workspace",
-                                  {**region, "rings": 1, "azimuths": 2}),
-        "workspace/orientation/jobs": ("orientation_workspace",
-                                       {**region, "rings": 1, "azimuths": 2}),
-        "trajectories/point-to-point": ("trajectory", {
-            "current": {"pose": home}, "target": target, "limits": LIMITS,
-            "sampling": {"include_samples": False}}),
-        "trajectories/point-to-point/jobs": ("trajectory", {
-            "current": {"pose": home}, "target": target, "limits": LIMITS}),
-        "trajectories/path": ("trajectory", {"gcode": gcode, "start": home[:3],
-                                             "limits": LIMITS,
-                                             "sampling": {"include_samples": False}}),
-        "trajectories/path/jobs": ("trajectory", {"gcode": gcode, "start": home[:3],
-                                                  "limits": LIMITS}),
-        "emergency-stop": ("trajectory", {"state": {"pose": home,
-                                                    "twist": [0.05, 0, 0, 0, 0, 0]}}),
-        "estimation/payload": ("payload_estimation", {"poses": [home],
-                                                      "tensions": [[50.0] * m]}),
+        "workspace/orientation": ("orientation_workspace", {**region, "rings": 1, "azimuths": 2}),
+        "workspace/orientation/jobs": (
+            "orientation_workspace",
+            {**region, "rings": 1, "azimuths": 2},
+        ),
+        "trajectories/point-to-point": (
+            "trajectory",
+            {
+                "current": {"pose": home},
+                "target": target,
+                "limits": LIMITS,
+                "sampling": {"include_samples": False},
+            },
+        ),
+        "trajectories/point-to-point/jobs": (
+            "trajectory",
+            {"current": {"pose": home}, "target": target, "limits": LIMITS},
+        ),
+        "trajectories/path": (
+            "trajectory",
+            {
+                "gcode": gcode,
+                "start": home[:3],
+                "limits": LIMITS,
+                "sampling": {"include_samples": False},
+            },
+        ),
+        "trajectories/path/jobs": (
+            "trajectory",
+            {"gcode": gcode, "start": home[:3], "limits": LIMITS},
+        ),
+        "emergency-stop": ("trajectory", {"state": {"pose": home, "twist": [0.05, 0, 0, 0, 0, 0]}}),
+        "estimation/payload": ("payload_estimation", {"poses": [home], "tensions": [[50.0] * m]}),
         "estimation/sessions": ("payload_sessions", {}),
-        "calibration/expected-accuracy": ("calibration", {"poses": poses,
-                                                          "known_orientations": known}),
-        "calibration/design": ("calibration_design", {
-            "candidates": poses, "n_poses": len(poses) - 2, "known_orientations": known}),
+        "calibration/expected-accuracy": (
+            "calibration",
+            {"poses": poses, "known_orientations": known},
+        ),
+        "calibration/design": (
+            "calibration_design",
+            {"candidates": poses, "n_poses": len(poses) - 2, "known_orientations": known},
+        ),
         "calibration/jobs": ("calibration", {"simulate": {}, "known_orientations": known}),
     }
 
@@ -145,22 +178,26 @@ ROUTES = list(_bodies({"home_pose": [0.0] * 6, "cables": 8}, "spatial_r2"))
 
 def test_every_capability_has_a_route_here() -> None:
     """The walk covers every capability the table holds (stream and simulator: below)."""
-    walked = {cap for cap, _ in _bodies({"home_pose": [0.0] * 6, "cables": 8},
-                                        "spatial_r2").values()}
+    walked = {
+        cap for cap, _ in _bodies({"home_pose": [0.0] * 6, "cables": 8}, "spatial_r2").values()
+    }
     assert walked | {"stream", "simulation"} == set(CAPABILITIES)
 
 
 @pytest.mark.parametrize("kind", [k.key for k in KINDS])
 @pytest.mark.parametrize("route", ROUTES)
-def test_route_serves_or_refuses(client: TestClient, robots: dict[str, dict[str, Any]],
-                                 kind: str, route: str) -> None:
+def test_route_serves_or_refuses(
+    client: TestClient, robots: dict[str, dict[str, Any]], kind: str, route: str
+) -> None:
     """Property: the answer is the table's: 2xx when served, else 422 ``unsupported`` with the
     table's reason on ``robot_id``; never a 500."""
     det = robots[kind]
     cap, body = _bodies(det, kind)[route]
     k = next(k for k in KINDS if k.key == kind)
-    assert (k.motion, k.redundancy) == (det["motion"], max(det["redundancy"], 0)) or \
-        kind == "spatial_r5_plus"
+    assert (k.motion, k.redundancy) == (
+        det["motion"],
+        max(det["redundancy"], 0),
+    ) or kind == "spatial_r5_plus"
     reason = CAPABILITIES[cap].refusal(det["motion"], det["redundancy"])
     r = client.post(f"{API}/{det['id']}/{route}", json=body, headers=AUTH)
     assert r.status_code != 500, r.text
@@ -184,7 +221,7 @@ def _independent_W(det: dict[str, Any], kind: str, pose: list[float]) -> np.ndar
         robot = _PlanarPoints(d)
         return planar_wrench_matrix(robot, [pose[0], pose[1], pose[5]])
     A = np.array([c["exit_point"] for c in d["cables"]], float)
-    B = (np.array([c.get("anchor_point", [0.0, 0.0, 0.0]) for c in d["cables"]], float))
+    B = np.array([c.get("anchor_point", [0.0, 0.0, 0.0]) for c in d["cables"]], float)
     R = euler_xyz_to_matrix(np.asarray(pose[3:], float))
     rb = B @ R.T
     v = A - np.asarray(pose[:3]) - rb
@@ -200,39 +237,51 @@ class _PlanarPoints:
         points = d.get("platform_points")
         self.exit_points = np.array([c["exit_point"] for c in d["cables"]], float)
         self.anchor_points = np.array(
-            [points[c["platform_point_index"]] if points else c["anchor_point"]
-             for c in d["cables"]], float)
+            [
+                points[c["platform_point_index"]] if points else c["anchor_point"]
+                for c in d["cables"]
+            ],
+            float,
+        )
 
 
-def _check(client: TestClient, det: dict[str, Any], kind: str, route: str,
-           a: dict[str, Any]) -> None:
+def _check(
+    client: TestClient, det: dict[str, Any], kind: str, route: str, a: dict[str, Any]
+) -> None:
     """Independent checks of the answers that carry numbers a sample can be checked on."""
     home, m = det["home_pose"], det["cables"]
     has_pulleys = any(c.get("pulley_radius", 0) for c in det["definition"]["cables"])
     if route == "wrench-matrix" and not has_pulleys:
-        np.testing.assert_allclose(np.array(a["matrix"]), _independent_W(det, kind, home),
-                                   atol=1e-9)
+        np.testing.assert_allclose(
+            np.array(a["matrix"]), _independent_W(det, kind, home), atol=1e-9
+        )
     elif route == "distribute" and a["status"] == "feasible":
         t, w = np.array(a["tensions"]), np.array(a["wrench"])
-        W = np.array(client.post(f"{API}/{det['id']}/wrench-matrix",
-                                 json={"pose": home}).json()["matrix"])
+        W = np.array(
+            client.post(f"{API}/{det['id']}/wrench-matrix", json={"pose": home}).json()["matrix"]
+        )
         assert np.abs(W @ t + w).max() <= 1e-6 * (1 + np.abs(t).max())
         lim = det["definition"]["tension_limits"]
         assert (t >= np.asarray(lim["min"]) - 1e-9).all()
         assert (t <= np.asarray(lim["max"]) + 1e-9).all()
     elif route == "polygon" and a["status"] == "feasible":
         T = np.array(a["corner_tensions"])
-        W = np.array(client.post(f"{API}/{det['id']}/wrench-matrix",
-                                 json={"pose": home}).json()["matrix"])
+        W = np.array(
+            client.post(f"{API}/{det['id']}/wrench-matrix", json={"pose": home}).json()["matrix"]
+        )
         assert T.shape[1] == m
         assert np.abs(T @ W.T + np.array(a["wrench"])[: W.shape[0]]).max() <= 1e-6 * (
-            1 + np.abs(T).max())
+            1 + np.abs(T).max()
+        )
     elif route == "cable-lengths" and not has_pulleys:
         d = det["definition"]
         pts = _PlanarPoints(d) if kind == "planar" else None
         A = np.array([c["exit_point"] for c in d["cables"]], float)
-        B = pts.anchor_points if pts is not None else np.array(
-            [c.get("anchor_point", [0.0, 0.0, 0.0]) for c in d["cables"]], float)
+        B = (
+            pts.anchor_points
+            if pts is not None
+            else np.array([c.get("anchor_point", [0.0, 0.0, 0.0]) for c in d["cables"]], float)
+        )
         R = euler_xyz_to_matrix(np.asarray(home[3:], float))
         expected = np.linalg.norm(A - np.asarray(home[:3]) - B @ R.T, axis=1)
         np.testing.assert_allclose(a["lengths"][0], expected, atol=1e-9)
@@ -241,9 +290,9 @@ def _check(client: TestClient, det: dict[str, Any], kind: str, route: str,
 
 
 @pytest.mark.parametrize("kind", [k.key for k in KINDS])
-def test_forward_kinematics_recovers_the_pose(client: TestClient,
-                                              robots: dict[str, dict[str, Any]],
-                                              kind: str) -> None:
+def test_forward_kinematics_recovers_the_pose(
+    client: TestClient, robots: dict[str, dict[str, Any]], kind: str
+) -> None:
     """FK from the exact lengths of a pose near home gives that pose back (1e-7), for every
     kind (the robot's own coordinates; a planar robot stays on its plane)."""
     det = robots[kind]
@@ -258,8 +307,9 @@ def test_forward_kinematics_recovers_the_pose(client: TestClient,
 
 
 @pytest.mark.parametrize("kind", [k.key for k in KINDS])
-def test_robot_detail_names_what_it_can_be_asked(robots: dict[str, dict[str, Any]],
-                                                 kind: str) -> None:
+def test_robot_detail_names_what_it_can_be_asked(
+    robots: dict[str, dict[str, Any]], kind: str
+) -> None:
     """GET /robots/{id}: one entry per capability, served as the table says, with its reason;
     the distribution methods a robot refuses are named in that row."""
     det = robots[kind]
@@ -270,16 +320,19 @@ def test_robot_detail_names_what_it_can_be_asked(robots: dict[str, dict[str, Any
         assert caps[key]["served"] is (reason is None)
         if reason is not None:
             assert caps[key]["reason"] == reason
-    refused = [m for m in ("barycenter", "sotda_corners")
-               if method_refusal(m, det["motion"], det["redundancy"])]
+    refused = [
+        m
+        for m in ("barycenter", "sotda_corners")
+        if method_refusal(m, det["motion"], det["redundancy"])
+    ]
     for m in refused:
         assert m in caps["distribute"]["reason"]
 
 
 @pytest.mark.parametrize("kind", [k.key for k in KINDS])
-def test_stream_serves_or_refuses_at_open(client: TestClient,
-                                          robots: dict[str, dict[str, Any]],
-                                          kind: str) -> None:
+def test_stream_serves_or_refuses_at_open(
+    client: TestClient, robots: dict[str, dict[str, Any]], kind: str
+) -> None:
     """The stream with the default method (barycenter): a reply that matches /distribute (the
     kernel at spatial r = 2, the full path elsewhere), or a close at open (1008) naming the
     table's reason and, past the full path's bound (spatial r = 4), the measured cost."""
@@ -287,8 +340,9 @@ def test_stream_serves_or_refuses_at_open(client: TestClient,
 
     det = robots[kind]
     rid, home = det["id"], det["home_pose"]
-    reason = CAPABILITIES["stream"].refusal(det["motion"], det["redundancy"]) or \
-        stream_method_refusal("barycenter", det["motion"], det["redundancy"])
+    reason = CAPABILITIES["stream"].refusal(
+        det["motion"], det["redundancy"]
+    ) or stream_method_refusal("barycenter", det["motion"], det["redundancy"])
     with client.websocket_connect(f"{API}/{rid}/stream", headers=AUTH) as ws:
         if reason is not None:
             with pytest.raises(WebSocketDisconnect) as exc:
@@ -315,20 +369,20 @@ def test_the_docs_hold_the_generated_table() -> None:
     from solvers.capabilities import TABLE_END, TABLE_START
 
     text = (Path(__file__).resolve().parents[2] / "docs" / "capabilities.md").read_text(
-        encoding="utf-8")
+        encoding="utf-8"
+    )
     start = text.index("\n", text.index(TABLE_START)) + 1
-    assert text[start:text.index(TABLE_END)].rstrip("\n") == capability_table()
+    assert text[start : text.index(TABLE_END)].rstrip("\n") == capability_table()
 
 
 def test_planar_payload_over_the_wire(client: TestClient) -> None:
     """A vertical planar robot (gravity in its plane) carrying a known load: POST
     estimation/payload gives the mass and in-plane CoM to 1e-9 from exact tensions at several
     θ, s_z null and unobservable, and names J about P unobservable without θ̈."""
-    from robots_testlib import planar_definition
-
     from models.definition import robot_from_dict
     from models.dynamics import dynamic_wrench
     from models.kinematics import wrench_matrix
+    from tests.robots_testlib import planar_definition
 
     d = planar_definition(name="vertical4", gravity=[0.0, -9.81, 0.0])
     d["platform"] = {**d["platform"], "mass": 3.0, "com": [0.02, -0.01, 0.0]}
@@ -337,10 +391,16 @@ def test_planar_payload_over_the_wire(client: TestClient) -> None:
     robot = robot_from_dict(d)
     X = np.zeros((5, 6))
     X[:, 0], X[:, 5] = np.linspace(-0.2, 0.2, 5), np.linspace(-0.3, 0.3, 5)
-    t = np.array([np.linalg.lstsq(wrench_matrix(robot, x), b, rcond=None)[0] + 0.0
-                  for x, b in zip(X, dynamic_wrench(robot, X), strict=True)])
-    r = client.post(f"{API}/vertical4/estimation/payload",
-                    json={"poses": X.tolist(), "tensions": t.tolist(), "bounds": False})
+    t = np.array(
+        [
+            np.linalg.lstsq(wrench_matrix(robot, x), b, rcond=None)[0] + 0.0
+            for x, b in zip(X, dynamic_wrench(robot, X), strict=True)
+        ]
+    )
+    r = client.post(
+        f"{API}/vertical4/estimation/payload",
+        json={"poses": X.tolist(), "tensions": t.tolist(), "bounds": False},
+    )
     assert r.status_code == 200, r.text
     e = r.json()
     assert e["mass"] == pytest.approx(3.0, rel=1e-9)
@@ -355,13 +415,18 @@ def test_planar_calibration_job_recovers_the_geometry(client: TestClient) -> Non
     """POST calibration/jobs with ``simulate`` on planar4: the in-plane model on its own
     geometry, noise-free: exit points, l_0 and poses to 1e-9; the answer names what a planar
     robot cannot identify. Expected accuracy: finite in-plane std, z null."""
-    from testlib import wait_until
+    from tests.testlib import wait_until
 
     r = client.post(f"{API}/planar4/calibration/jobs", json={"simulate": {}}, headers=AUTH)
     assert r.status_code == 202, r.text
     job = r.json()["id"]
-    wait_until(lambda: client.get(f"/api/v1/jobs/{job}").json()["state"] in
-               ("succeeded", "failed", "cancelled"), "the planar calibration job")
+    wait_until(
+        lambda: (
+            client.get(f"/api/v1/jobs/{job}").json()["state"]
+            in ("succeeded", "failed", "cancelled")
+        ),
+        "the planar calibration job",
+    )
     out = client.get(f"/api/v1/jobs/{job}/result").json()
     res = out.get("result", out)
     assert res["status"] == "converged", res
@@ -371,8 +436,10 @@ def test_planar_calibration_job_recovers_the_geometry(client: TestClient) -> Non
     X = np.zeros((16, 6))
     X[:, 0], X[:, 1] = rng.uniform(-0.3, 0.3, 16), rng.uniform(-0.2, 0.2, 16)
     X[:, 5] = rng.uniform(-0.25, 0.25, 16)
-    r = client.post(f"{API}/planar4/calibration/expected-accuracy",
-                    json={"poses": X.tolist(), "encoder_noise": 1e-4})
+    r = client.post(
+        f"{API}/planar4/calibration/expected-accuracy",
+        json={"poses": X.tolist(), "encoder_noise": 1e-4},
+    )
     assert r.status_code == 200, r.text
     acc = r.json()
     assert acc["rank"] == acc["n_parameters"]
@@ -389,24 +456,44 @@ def test_planar_calibration_job_recovers_the_geometry(client: TestClient) -> Non
 def test_orientation_map_synchronous_matches_the_job(client: TestClient) -> None:
     """POST workspace/orientation answers what the job answers (same fields, same numbers);
     past the synchronous size limit (points × orientations) it is 413 naming the job route."""
-    from testlib import wait_until
+    from tests.testlib import wait_until
 
-    body = {"region": {"kind": "grid", "shape": [3, 3, 2]}, "kind": "max_tilt",
-            "half_angle": 0.2, "rings": 2, "azimuths": 4, "include_points": True}
+    body = {
+        "region": {"kind": "grid", "shape": [3, 3, 2]},
+        "kind": "max_tilt",
+        "half_angle": 0.2,
+        "rings": 2,
+        "azimuths": 4,
+        "include_points": True,
+    }
     r = client.post(f"{API}/rowc/workspace/orientation", json=body, headers=AUTH)
     assert r.status_code == 200, r.text
     sync = r.json()
     job = client.post(f"{API}/rowc/workspace/orientation/jobs", json=body, headers=AUTH).json()
-    wait_until(lambda: client.get(f"/api/v1/jobs/{job['id']}").json()["state"] in
-               ("succeeded", "failed", "cancelled"), "the orientation job")
+    wait_until(
+        lambda: (
+            client.get(f"/api/v1/jobs/{job['id']}").json()["state"]
+            in ("succeeded", "failed", "cancelled")
+        ),
+        "the orientation job",
+    )
     res = client.get(f"/api/v1/jobs/{job['id']}/result").json()
     res = res.get("result", res)
-    for key in ("n_points", "n_orientations", "n_poses", "tilt_angles",
-                "tilt_reached_fraction", "feasible_fraction"):
+    for key in (
+        "n_points",
+        "n_orientations",
+        "n_poses",
+        "tilt_angles",
+        "tilt_reached_fraction",
+        "feasible_fraction",
+    ):
         assert sync[key] == res[key], key
     assert sync["feasible"] == res["feasible"]
-    np.testing.assert_allclose(np.array(sync["max_tilt"], dtype=float),
-                               np.array(res["max_tilt"], dtype=float), equal_nan=True)
+    np.testing.assert_allclose(
+        np.array(sync["max_tilt"], dtype=float),
+        np.array(res["max_tilt"], dtype=float),
+        equal_nan=True,
+    )
     big = {**body, "region": {"kind": "grid", "shape": [40, 40, 20]}, "include_points": False}
     r = client.post(f"{API}/rowc/workspace/orientation", json=big, headers=AUTH)
     assert r.status_code == 413, r.text

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from robots_testlib import planar_definition
 
 from models.definition import robot_from_dict
 from models.dynamics import spatial_inertia
@@ -21,12 +20,14 @@ from models.robot import Platform, Robot
 from models.statics import gravity_wrench
 from simulation import scenarios
 from simulation.simulator import Simulator
+from tests.robots_testlib import planar_definition
 
 
 def _vertical() -> Robot:
     r = robot_from_dict(planar_definition(gravity=[0.0, -9.81, 0.0]))
-    return r.with_platform(Platform(2.5, np.array([0.02, -0.01, 0.0]), np.diag([0.01, 0.01, 0.02]),
-                                    r.platform.box))
+    return r.with_platform(
+        Platform(2.5, np.array([0.02, -0.01, 0.0]), np.diag([0.01, 0.01, 0.02]), r.platform.box)
+    )
 
 
 @pytest.mark.parametrize("robot", [_vertical(), preset("camera4")], ids=["planar", "point"])

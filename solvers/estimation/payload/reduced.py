@@ -73,8 +73,11 @@ class ReducedPayloadEstimate:
     @property
     def com_status(self) -> tuple[Observability, Observability, Observability]:
         o, u = Observability.OBSERVABLE, Observability.UNOBSERVABLE
-        return (o if self.com_observable[0] else u, o if self.com_observable[1] else u,
-                o if self.com_observable[2] else u)
+        return (
+            o if self.com_observable[0] else u,
+            o if self.com_observable[1] else u,
+            o if self.com_observable[2] else u,
+        )
 
 
 def parameter_names(robot: Robot) -> tuple[str, ...]:
@@ -83,8 +86,11 @@ def parameter_names(robot: Robot) -> tuple[str, ...]:
         return ("mass",)
     if robot.motion == "planar":
         return ("mass", "first_moment_x", "first_moment_y", "inertia_normal")
-    raise UnsupportedError("the 3-DoF payload model serves point-mass and planar robots; a "
-                           "spatial platform has its own estimator", "robot")
+    raise UnsupportedError(
+        "the 3-DoF payload model serves point-mass and planar robots; a "
+        "spatial platform has its own estimator",
+        "robot",
+    )
 
 
 def reduced_regressor(robot: Robot, poses: Array, accelerations: Array | None) -> Array:
@@ -114,14 +120,21 @@ def prior_theta(robot: Robot) -> Array:
     if robot.motion == "point_mass":
         return np.array([m])
     sx, sy = float(robot.platform.com[0]), float(robot.platform.com[1])
-    J = float(robot.platform.inertia[2, 2]) * (m / robot.platform.mass
-                                               if robot.platform.mass > 0 else 1.0)
+    J = float(robot.platform.inertia[2, 2]) * (
+        m / robot.platform.mass if robot.platform.mass > 0 else 1.0
+    )
     return np.array([m, m * sx, m * sy, J + m * (sx * sx + sy * sy)])
 
 
-def estimate_payload_reduced(robot: Robot, poses: npt.ArrayLike, tensions: npt.ArrayLike, *,
-                             model: GeometricModel = "I", accelerations: npt.ArrayLike | None
-                             = None, tension_std: float | None = None) -> ReducedPayloadEstimate:
+def estimate_payload_reduced(
+    robot: Robot,
+    poses: npt.ArrayLike,
+    tensions: npt.ArrayLike,
+    *,
+    model: GeometricModel = "I",
+    accelerations: npt.ArrayLike | None = None,
+    tension_std: float | None = None,
+) -> ReducedPayloadEstimate:
     """Mass (and for a planar robot the in-plane CoM and J) from N samples (module doc).
 
     Args:
@@ -184,22 +197,41 @@ def estimate_payload_reduced(robot: Robot, poses: npt.ArrayLike, tensions: npt.A
         for i in (1, 2):
             if observable[0] and observable[i]:
                 jac = np.zeros(len(names))
-                jac[0], jac[i] = -theta[i] / mass ** 2, 1.0 / mass
+                jac[0], jac[i] = -theta[i] / mass**2, 1.0 / mass
                 out_std.append(float(np.sqrt(max(jac @ (sigma2 * Hplus) @ jac, 0.0))))
             else:
                 out_std.append(float("inf"))
         com, std_com = (float(sx), float(sy), None), (out_std[0], out_std[1], None)
-        com_obs = (bool(observable[0] and observable[1]), bool(observable[0] and observable[2]),
-                   False)
+        com_obs = (
+            bool(observable[0] and observable[1]),
+            bool(observable[0] and observable[2]),
+            False,
+        )
         inertia, std_inertia = float(theta[3]), float(std[3])
     status = PayloadStatus.OK if bool(observable.all()) else PayloadStatus.PARTIALLY_OBSERVABLE
     return ReducedPayloadEstimate(
-        parameters=names, theta=theta, covariance=cov, observable=observable, mass=mass,
-        std_mass=float(std[0]), com=com, std_com=std_com, com_observable=com_obs,
-        inertia_normal=inertia, std_inertia_normal=std_inertia, status=status,
-        residual=float(np.abs(resid).max(initial=0.0)), sigma=float(np.sqrt(sigma2)),
-        samples=n)
+        parameters=names,
+        theta=theta,
+        covariance=cov,
+        observable=observable,
+        mass=mass,
+        std_mass=float(std[0]),
+        com=com,
+        std_com=std_com,
+        com_observable=com_obs,
+        inertia_normal=inertia,
+        std_inertia_normal=std_inertia,
+        status=status,
+        residual=float(np.abs(resid).max(initial=0.0)),
+        sigma=float(np.sqrt(sigma2)),
+        samples=n,
+    )
 
 
-__all__ = ["ReducedPayloadEstimate", "estimate_payload_reduced", "parameter_names",
-           "prior_theta", "reduced_regressor"]
+__all__ = [
+    "ReducedPayloadEstimate",
+    "estimate_payload_reduced",
+    "parameter_names",
+    "prior_theta",
+    "reduced_regressor",
+]

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from robots_testlib import planar5_definition
 
 from models.definition import robot_from_dict
 from models.errors import InvalidInputError
@@ -25,6 +24,7 @@ from solvers.estimation.calibration_planar import (
     planar_minimum_poses,
     simulate_planar_data,
 )
+from tests.robots_testlib import planar5_definition
 
 
 def _poses(n: int, seed: int) -> np.ndarray:
@@ -74,8 +74,14 @@ def test_noisy_errors_match_the_expected_accuracy() -> None:
     acc = planar_expected_accuracy(robot, X, sigma)
     assert acc.rank == acc.n_parameters
     assert "A3z" in acc.not_identifiable
-    expected = np.array([acc.exit_point_std[i][k] for i in range(robot.m) for k in (0, 1)
-                         if acc.exit_point_std[i][k]])
+    expected = np.array(
+        [
+            acc.exit_point_std[i][k]
+            for i in range(robot.m)
+            for k in (0, 1)
+            if acc.exit_point_std[i][k]
+        ]
+    )
     errors = []
     for draw in range(60):
         dl, l1 = simulate_planar_data(robot, X, encoder_noise=sigma, seed=100 + draw)
@@ -85,7 +91,7 @@ def test_noisy_errors_match_the_expected_accuracy() -> None:
         err = (res.exit_points - robot.exit_points)[:, :2].ravel()
         errors.append(err[np.abs(err) > 0])
     E = np.array(errors)
-    rms = np.sqrt((E ** 2).mean(axis=0))
+    rms = np.sqrt((E**2).mean(axis=0))
     assert np.mean(rms / expected) == pytest.approx(1.0, abs=0.25)
     assert (np.abs(E) < 5 * expected).all()
 

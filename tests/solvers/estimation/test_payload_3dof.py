@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from robots_testlib import planar_definition
 
 from models.definition import robot_from_dict
 from models.dynamics import dynamic_wrench
@@ -21,6 +20,7 @@ from models.kinematics import wrench_matrix
 from models.presets import preset
 from models.robot import Platform, Robot
 from solvers.estimation.payload.reduced import estimate_payload_reduced
+from tests.robots_testlib import planar_definition
 
 MASS, COM, IZZ = 3.2, (0.03, -0.02, 0.0), 0.011
 
@@ -38,7 +38,7 @@ def _tensions(robot: Robot, poses: np.ndarray, acc: np.ndarray | None) -> np.nda
     for X, bk in zip(poses, b, strict=True):
         W = wrench_matrix(robot, X)
         t = np.linalg.lstsq(W, bk, rcond=None)[0]
-        N = np.linalg.svd(W)[2][robot.dof:].T
+        N = np.linalg.svd(W)[2][robot.dof :].T
         n = N[:, 0] * np.sign(N[:, 0].sum())
         out.append(t + n * (50.0 - (t / np.where(n > 1e-6, n, np.inf)).min(initial=0.0)))
     return np.array(out)
@@ -62,8 +62,10 @@ def test_vertical_planar_static_noise_free() -> None:
     robot = _vertical_planar()
     X = _planar_poses(8, 0)
     t = _tensions(robot, X, None)
-    assert np.abs(np.einsum("kdm,km->kd", wrench_matrix(robot, X), t)
-                  - dynamic_wrench(robot, X)).max() < 1e-9
+    assert (
+        np.abs(np.einsum("kdm,km->kd", wrench_matrix(robot, X), t) - dynamic_wrench(robot, X)).max()
+        < 1e-9
+    )
     e = estimate_payload_reduced(robot, X, t)
     assert e.mass == pytest.approx(MASS, rel=1e-9)
     assert e.com[0] == pytest.approx(COM[0], abs=1e-9)
@@ -85,8 +87,9 @@ def test_horizontal_planar_with_accelerations_identifies_j() -> None:
     t = _tensions(robot, X, acc)
     e = estimate_payload_reduced(robot, X, t, accelerations=acc)
     J = IZZ + MASS * (COM[0] ** 2 + COM[1] ** 2)
-    np.testing.assert_allclose(e.theta, [MASS, MASS * COM[0], MASS * COM[1], J], rtol=1e-9,
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        e.theta, [MASS, MASS * COM[0], MASS * COM[1], J], rtol=1e-9, atol=1e-12
+    )
     assert e.status.value == "ok"
     assert e.inertia_normal == pytest.approx(J, rel=1e-9)
     static = estimate_payload_reduced(robot, X, _tensions(robot, X, None))
@@ -97,8 +100,12 @@ def test_horizontal_planar_with_accelerations_identifies_j() -> None:
 def test_point_mass_noise_free() -> None:
     robot = _loaded(preset("camera4"))
     home = np.asarray(robot.home_pose)
-    X = np.array([home + [dx, dy, dz, 0, 0, 0] for dx, dy, dz in
-                  np.random.default_rng(2).uniform(-2, 2, (5, 3))])
+    X = np.array(
+        [
+            home + [dx, dy, dz, 0, 0, 0]
+            for dx, dy, dz in np.random.default_rng(2).uniform(-2, 2, (5, 3))
+        ]
+    )
     e = estimate_payload_reduced(robot, X, _tensions(robot, X, None))
     assert e.parameters == ("mass",)
     assert e.mass == pytest.approx(MASS, rel=1e-9)
@@ -115,8 +122,12 @@ def test_vertical_planar_noisy_within_reported_std(known: bool) -> None:
     t0 = _tensions(robot, X, None)
     rng = np.random.default_rng(4)
     sigma, draws = 0.5, 400
-    est = [estimate_payload_reduced(robot, X, t0 + rng.normal(0, sigma, t0.shape),
-                                    tension_std=sigma if known else None) for _ in range(draws)]
+    est = [
+        estimate_payload_reduced(
+            robot, X, t0 + rng.normal(0, sigma, t0.shape), tension_std=sigma if known else None
+        )
+        for _ in range(draws)
+    ]
     m = np.array([e.mass for e in est])
     sx = np.array([e.com[0] for e in est])
     std_m = np.mean([e.std_mass for e in est])
