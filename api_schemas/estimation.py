@@ -50,6 +50,15 @@ class PayloadResponse(BaseModel):
     residual: float | None
     sigma: float | None
     samples: float
+    parameters: list[str] | None = Field(
+        default=None, description="3-DoF robots: the identified parameters θ (point mass: "
+        "mass; planar: mass, first_moment_x, first_moment_y, inertia_normal)")
+    parameter_observable: list[bool] | None = Field(
+        default=None, description="3-DoF robots: per parameter of θ, identified by the data")
+    inertia_normal: float | None = Field(
+        default=None, description="planar robots: inertia about the plane's normal through "
+        "the platform origin P [kg·m²] (needs angular accelerations)")
+    std_inertia_normal: float | None = Field(default=None, description="[kg·m²]")
 
 
 class SessionCreateRequest(WireModel):
@@ -156,6 +165,9 @@ class CalibrationOut(BaseModel):
         default=None, description="largest residual_std for 'converged' [m]")
     errors: dict[str, Any] | None = Field(
         default=None, description="simulated experiments: max |ΔA|, |Δl_0|, |ΔX| [m]")
+    not_identifiable: list[str] = Field(
+        default_factory=list, description="what this robot's calibration can never identify "
+        "(a planar robot: the exit points' height, the poses' z, φx, φy)")
 
 
 class CalibrationRecord(BaseModel):

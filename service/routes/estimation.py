@@ -38,7 +38,7 @@ from api_schemas.jobs import JobInfo
 from api_schemas.robots import Deleted
 from models.errors import CdprError, InvalidInputError
 from service.convert import jsonable, with_own_model
-from service.deps import AuthDep, CallerDep, RobotDep, StateDep
+from service.deps import AuthDep, CallerDep, RobotDep, StateDep, requires
 from service.errors import not_found
 from service.estimation_store import (
     CalibrationStore,
@@ -56,6 +56,7 @@ from solvers.estimation import (
     estimate_payload,
     tensions_from_torques,
 )
+from solvers.estimation.payload.reduced import ReducedPayloadEstimate, estimate_payload_reduced
 
 router = APIRouter(tags=["estimation"])
 log = logging.getLogger("cdpr.estimation")
@@ -74,6 +75,22 @@ def payload_response(e: Any) -> PayloadResponse:
         residual=_fin(e.residual), sigma=_fin(e.sigma), samples=float(e.samples))
 
 
+def reduced_response(e: ReducedPayloadEstimate) -> PayloadResponse:
+    """A 3-DoF estimate on the wire: the CoM components a robot cannot identify are null,
+    with status ``unobservable``; a planar robot's J about P is ``inertia_normal``."""
+    obs = [bool(x) for x in e.com_observable]
+    return PayloadResponse(
+        mass=float(e.mass) if math.isfinite(e.mass) else 0.0, com=list(e.com),
+        std_mass=_fin(e.std_mass),
+        std_com=[None if v is None else _fin(v) for v in e.std_com], observable=obs,
+        com_status=[s.value for s in e.com_status], status=e.status.value,
+        residual=_fin(e.residual), sigma=_fin(e.sigma), samples=float(e.samples),
+        parameters=list(e.parameters), parameter_observable=[bool(x) for x in e.observable],
+        inertia_normal=None if e.inertia_normal is None else _fin(e.inertia_normal),
+        std_inertia_normal=(None if e.std_inertia_normal is None
+                            else _fin(e.std_inertia_normal)))
+
+
 def _matrix(rows: list[list[float]] | None, n: int, m: int, name: str) -> np.ndarray | None:
     if rows is None:
         return None
@@ -85,7 +102,8 @@ def _matrix(rows: list[list[float]] | None, n: int, m: int, name: str) -> np.nda
     return arr
 
 
-@router.post("/robots/{robot_id}/estimation/payload", response_model=PayloadResponse,
+@router.post("/robots/{robot_id}/estimation/payload",
+             dependencies=[requires("payload_estimation")], response_model=PayloadResponse,
              summary="Payload mass and CoM from tensions (or motor torques minus friction)")
 def payload(body: PayloadRequest, rec: RobotDep) -> PayloadResponse:
     robot = rec.robot
@@ -100,6 +118,10 @@ def payload(body: PayloadRequest, rec: RobotDep) -> PayloadResponse:
         t = tensions_from_torques(robot, tau, rates, friction=body.friction)
     acc = None if body.accelerations is None else _matrix(body.accelerations, n, 6,
                                                           "accelerations")
+    if robot.dof == 3:  # point mass, planar: their own regression (no CoM box bounds)
+        return reduced_response(estimate_payload_reduced(
+            robot, np.asarray(body.poses, dtype=float), t, model=body.model or robot.own_model,
+            accelerations=acc, tension_std=body.tension_std))
     e = estimate_payload(robot, np.asarray(body.poses, dtype=float), t,
                          model=body.model or robot.own_model,
                          accelerations=acc, bounds=body.bounds, tension_std=body.tension_std)
@@ -202,7 +224,8 @@ def _session_info(row: SessionRow, live: LiveSession | None, estimate: PayloadRe
 
 
 @router.post("/robots/{robot_id}/estimation/sessions", response_model=SessionInfo,
-             status_code=status.HTTP_201_CREATED, dependencies=[AuthDep],
+             status_code=status.HTTP_201_CREATED,
+             dependencies=[AuthDep, requires("payload_sessions")],
              summary="Open a streaming payload-estimation session (recursive, with forgetting)")
 def create_session(body: SessionCreateRequest, rec: RobotDep, state: StateDep,
                    caller: CallerDep, request: Request) -> SessionInfo:
@@ -266,7 +289,9 @@ def delete_session(session_id: str, state: StateDep, caller: CallerDep) -> Delet
 
 
 # -- forward kinematics --------------------------------------------------------------------
-@router.post("/robots/{robot_id}/forward-kinematics", response_model=ForwardKinematicsResponse,
+@router.post("/robots/{robot_id}/forward-kinematics",
+             dependencies=[requires("forward_kinematics")],
+             response_model=ForwardKinematicsResponse,
              summary="Pose from measured cable lengths (NLLS on the loop closure)")
 def forward_kinematics(body: ForwardKinematicsRequest, rec: RobotDep) -> ForwardKinematicsResponse:
     robot = rec.robot
@@ -283,7 +308,7 @@ def forward_kinematics(body: ForwardKinematicsRequest, rec: RobotDep) -> Forward
 
 # -- self-calibration ------------------------------------------------------------------------
 @router.post("/robots/{robot_id}/calibration/jobs", response_model=JobInfo,
-             status_code=status.HTTP_202_ACCEPTED, dependencies=[AuthDep],
+             status_code=status.HTTP_202_ACCEPTED, dependencies=[AuthDep, requires("calibration")],
              summary="Self-calibration (M1/M2/M3) as a job; the result is stored")
 def calibration(body: CalibrationRequest, rec: RobotDep, state: StateDep,
                 http: Request) -> JobInfo:

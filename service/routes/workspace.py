@@ -21,10 +21,13 @@ from api_schemas.workspace import (
 )
 from models.robot import Robot
 from service.convert import with_own_model
-from service.deps import AuthDep, RobotDep, StateDep
+from service.deps import AuthDep, RobotDep, StateDep, requires
 from service.errors import limit_exceeded
 from service.jobs.functions import (
+    compute_orientation_workspace,
     compute_workspace,
+    figure_png,
+    orientation_response,
     orientation_spec,
     orientation_workspace_job,
     region_points,
@@ -40,6 +43,7 @@ from service.sync_budget import Deadline, budget_exceeded
 
 router = APIRouter(prefix="/robots/{robot_id}", tags=["workspace"])
 JOB_ROUTE = "POST /api/v1/robots/{id}/workspace/jobs"
+ORIENTATION_JOB_ROUTE = "POST /api/v1/robots/{id}/workspace/orientation/jobs"
 SYNC_CHUNK = 128  # poses between two budget checks (a 12-cable robot: ~0.5 s at worst)
 
 
@@ -59,7 +63,8 @@ def _within_budget(robot: Robot, body: WorkspaceRequest, state: AppState) -> Any
         raise budget_exceeded(seconds, f"submit a job ({JOB_ROUTE})") from None
 
 
-@router.post("/workspace", response_model=WorkspaceResponse,
+@router.post("/workspace",
+             dependencies=[requires("workspace")], response_model=WorkspaceResponse,
              summary="Workspace map, synchronous (at most CDPR_MAX_SYNC_GRID_POINTS poses)",
              responses={413: {"description": "too many poses: submit a job"},
                         503: {"description": "past CDPR_SYNC_BUDGET_S: cancelled"}})
@@ -70,7 +75,8 @@ def workspace_sync(body: WorkspaceRequest, rec: RobotDep, state: StateDep) -> Wo
     return workspace_response(wmap, body, png)
 
 
-@router.post("/workspace/plot", response_class=Response,
+@router.post("/workspace/plot",
+             dependencies=[requires("workspace")], response_class=Response,
              responses={200: {"content": {"image/png": {}}, "description": "PNG map"},
                         413: {"description": "too many poses: submit a job"},
                         503: {"description": "past CDPR_SYNC_BUDGET_S: cancelled"}},
@@ -82,7 +88,8 @@ def workspace_plot(body: WorkspaceRequest, rec: RobotDep, state: StateDep) -> Re
 
 
 @router.post("/workspace/jobs", response_model=JobInfo, status_code=status.HTTP_202_ACCEPTED,
-             dependencies=[AuthDep], summary="Workspace map as a background job (progress, ETA)",
+             dependencies=[AuthDep, requires("workspace")],
+             summary="Workspace map as a background job (progress, ETA)",
              responses={429: {"description": "job queue full (Retry-After)"}})
 def workspace_job_route(body: WorkspaceRequest, rec: RobotDep, state: StateDep,
                         request: Request) -> JobInfo:
@@ -102,8 +109,49 @@ def workspace_job_route(body: WorkspaceRequest, rec: RobotDep, state: StateDep,
                              caller=caller_id(request), poses=n, fanout=True)
 
 
+def _check_orientation_size(body: OrientationWorkspaceRequest, state: AppState) -> int:
+    """The synchronous size limit of a position map, counted in poses (points × orientations):
+    413 naming the limit and the job route."""
+    points = region_points(body)
+    poses = points * body.n_orientations
+    limit = state.settings.max_sync_grid_points
+    if poses > limit:
+        raise limit_exceeded(f"{points} points × {body.n_orientations} orientations = {poses} "
+                             f"poses > CDPR_MAX_SYNC_GRID_POINTS = {limit} for a synchronous "
+                             f"map: submit a job ({ORIENTATION_JOB_ROUTE})", "region")
+    return poses
+
+
+@router.post("/workspace/orientation",
+             dependencies=[requires("orientation_workspace")],
+             response_model=OrientationWorkspaceResponse,
+             summary="Constant-, total-orientation or maximum-tilt map, synchronous (at most "
+                     "CDPR_MAX_SYNC_GRID_POINTS poses = points × orientations)",
+             responses={413: {"description": "too many poses: submit a job"},
+                        503: {"description": "past CDPR_SYNC_BUDGET_S: cancelled"}})
+def orientation_sync(body: OrientationWorkspaceRequest, rec: RobotDep,
+                     state: StateDep) -> OrientationWorkspaceResponse:
+    """The same map as the job, bounded like a synchronous position map: its poses (points ×
+    orientations) by ``CDPR_MAX_SYNC_GRID_POINTS`` (413), its time by ``CDPR_SYNC_BUDGET_S``
+    (cancelled: 503); both name the job route."""
+    _check_orientation_size(body, state)
+    seconds = state.settings.sync_budget_s
+    try:
+        omap = compute_orientation_workspace(rec.robot, body, cancel=Deadline(seconds),
+                                             chunk_size=SYNC_CHUNK)
+    except JobCancelled:
+        raise budget_exceeded(seconds, f"submit a job ({ORIENTATION_JOB_ROUTE})") from None
+    png = None
+    if body.plot:
+        from solvers.workspace import plots
+
+        png = figure_png(plots.orientation_figure(rec.robot, omap))
+    return orientation_response(omap, body, png)
+
+
 @router.post("/workspace/orientation/jobs", response_model=JobInfo,
-             status_code=status.HTTP_202_ACCEPTED, dependencies=[AuthDep],
+             status_code=status.HTTP_202_ACCEPTED,
+             dependencies=[AuthDep, requires("orientation_workspace")],
              summary="Constant-, total-orientation or maximum-tilt map as a job (fans out on "
                      "Dask); result: OrientationWorkspaceResponse",
              responses={429: {"description": "job queue full (Retry-After)"},
