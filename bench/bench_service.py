@@ -66,15 +66,6 @@ TOKEN = "bench-token"
 WRENCH = [0.0, 30.0, 0.0, 0.0, 0.0, 0.0]
 
 
-def _one_stream(args: tuple[str, str, int, float]) -> tuple[list[float], list[float],
-                                                             list[float]]:
-    url, encoding, cycles, rate = args
-    starts: list[float] = []
-    rtt, server = stream_round_trips(url, TOKEN, encoding=encoding, cycles=cycles, rate_hz=rate,
-                                     starts=starts)
-    return rtt, server, starts
-
-
 def shared_late(results: list[tuple[list[float], list[float], list[float]]],
                 late_s: float = 2e-3, window_s: float = 3e-3) -> tuple[int, int]:
     """(late replies that start within ``window_s`` of a late reply on another stream, all
@@ -161,38 +152,97 @@ def in_process_compute(encoding: str, cycles: int, method: str = "intermediate",
     return float(np.percentile(times, 50)) * 1e6, float(np.median(per_chunk)) / chunk * 1e6
 
 
-def echo_reference(base: str, plane: int | None, encoding: str, cycles: int,
-                   rate: float, blocks: int = 10) -> tuple[float, float]:
-    """(stream p50, echo p50) [µs]: the same frames on the stream and on the bare echo, the
-    same transport (cdpr_client's SansIOTransport), the same port (the plane's, if any); the
-    two alternate in ``blocks`` blocks so that both see the same host load."""
+def _ws_host(base: str, plane: int | None) -> str:
+    """The websocket base URL of the stream (the plane's port, if any)."""
     host = base.replace("http://", "ws://")
-    if plane is not None:
-        host = host.rsplit(":", 1)[0] + f":{plane}"
+    return host if plane is None else host.rsplit(":", 1)[0] + f":{plane}"
+
+
+def _compute_us(encoding: str, answers: list[str | bytes]) -> list[float]:
+    """The server's ``compute_us`` of each stream reply [µs]."""
+    import msgpack
+    import orjson
+
+    def load(a: str | bytes) -> Any:
+        return msgpack.unpackb(a, raw=False) if encoding == "msgpack" else orjson.loads(a)
+
+    return [float(load(a).get("compute_us") or 0.0) for a in answers]
+
+
+def paired_round_trips(args: tuple[str, str, int, float, int, int | None]
+                       ) -> dict[str, list[float]]:
+    """The same frames on the stream and on the bare echo, with the same transport
+    (cdpr_client's SansIOTransport) and port, the two alternating in ``blocks`` blocks so that
+    both see the same host load; then one block on the stream back to back (no idle gap).
+    ``args``: (ws base URL, encoding, cycles, rate [Hz], blocks, rt): ``rt`` runs this client
+    at SCHED_FIFO ``rt`` (None: ordinary scheduling). Keys of the answer: ``stream`` / ``echo``
+    round trips [s], ``stream_starts`` send times [s] (CLOCK_MONOTONIC), ``compute`` /
+    ``compute_b2b`` the server's compute per message paced / back to back [µs]."""
+    host, encoding, cycles, rate, blocks, rt = args
+    policy = os.sched_getscheduler(0), os.sched_getparam(0)
+    if rt is not None:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt))
+    try:
+        return _paired(host, encoding, cycles, rate, blocks)
+    finally:
+        os.sched_setscheduler(0, *policy)
+
+
+def _paired(host: str, encoding: str, cycles: int, rate: float, blocks: int
+            ) -> dict[str, list[float]]:
     frames = encoded_frames(encoding, cycles)
-    rtt: dict[str, list[float]] = {"stream": [], "echo": []}
+    out: dict[str, list[float]] = {"stream": [], "echo": [], "stream_starts": [],
+                                   "compute": [], "compute_b2b": []}
     with contextlib.ExitStack() as stack:
         transports = {}
         for name, path in (("echo", "stream-echo"),
                            ("stream", "stream?method=intermediate&nu=0.5")):
-            t = SansIOTransport(f"{host}/api/v1/robots/rowc/{path}", encoding=encoding,
-                                token=TOKEN)  # type: ignore[arg-type]
+            t = SansIOTransport(f"{host}/api/v1/robots/rowc/{path}",
+                                encoding=encoding, token=TOKEN)  # type: ignore[arg-type]
             stack.callback(t.close)
             frame_round_trips(t, frames[:200], rate_hz=rate, warmup=200)
             transports[name] = t
         size = max(1, cycles // blocks)
         for k in range(0, cycles, size):
             for name, t in transports.items():
+                starts: list[float] = []
                 times, answers = frame_round_trips(t, frames[k:k + size], rate_hz=rate,
-                                                   warmup=0)
+                                                   warmup=0, starts=starts)
                 if name == "echo":
                     assert answers == frames[k:k + size], "the echo changed a frame"
-                rtt[name] += times
-    return (float(np.percentile(rtt["stream"], 50)) * 1e6,
-            float(np.percentile(rtt["echo"], 50)) * 1e6)
+                else:
+                    out["compute"] += _compute_us(encoding, answers)
+                    out["stream_starts"] += starts
+                out[name] += times
+        _, answers = frame_round_trips(transports["stream"], frames[:min(cycles, 2000)],
+                                       rate_hz=0.0, warmup=0)
+        out["compute_b2b"] = _compute_us(encoding, answers)
+    return out
 
 
-def _hiccup_meter(cpu: int, stop: Any, out: Any, period: float = 1e-3) -> None:
+def goal_line(name: str, res: list[dict[str, list[float]]], period_s: float) -> str:
+    """Goal 1 for these streams: late (> one period) ≤ 0.1 %, stream p99 ≤ 1.5 × the echo's p99
+    (same run, same transport), paced server compute ≤ 2 × back to back (p50s)."""
+    rtt = np.concatenate([r["stream"] for r in res]) * 1e6
+    echo = np.concatenate([r["echo"] for r in res]) * 1e6
+    comp = np.concatenate([r["compute"] for r in res])
+    b2b = np.concatenate([r["compute_b2b"] for r in res])
+    late = float(np.mean(rtt > period_s * 1e6)) * 100
+    late_echo = float(np.mean(echo > period_s * 1e6)) * 100
+    p99, p99e = float(np.percentile(rtt, 99)), float(np.percentile(echo, 99))
+    c50, b50 = float(np.percentile(comp, 50)), float(np.percentile(b2b, 50))
+    c99 = float(np.percentile(comp, 99))
+    ok = late <= 0.1 and p99 <= 1.5 * p99e and c50 <= 2 * b50
+    return (f"{name}: stream p50 {np.percentile(rtt, 50):.0f} p99 {p99:.0f} max {rtt.max():.0f} "
+            f"µs, late(>{period_s * 1e3:g} ms) {late:.3f} % | echo p50 "
+            f"{np.percentile(echo, 50):.0f} p99 {p99e:.0f} µs, late {late_echo:.3f} % | "
+            f"p99 ratio {p99 / p99e:.2f} (≤ 1.5) | server compute paced p50 {c50:.1f} "
+            f"(p99 {c99:.0f}) µs vs "
+            f"back to back {b50:.1f} µs, ratio {c50 / b50:.2f} (≤ 2) | "
+            f"{'OK' if ok else 'MISSED'}")
+
+
+def _hiccup_meter(cpu: int, stop: Any, out: Any, ready: Any, period: float = 1e-3) -> None:
     """cyclictest in miniature: on ``cpu`` at SCHED_FIFO 99 (when permitted), sleep ``period``
     again and again and record how late each wake-up is. What even the highest-priority task on
     that CPU suffers (hypervisor preemption, non-preemptible kernel work) bounds from below what
@@ -203,6 +253,7 @@ def _hiccup_meter(cpu: int, stop: Any, out: Any, period: float = 1e-3) -> None:
         rt = True
     except OSError:
         rt = False
+    ready.release()
     late: list[float] = []
     stalls: list[tuple[float, float]] = []  # (due, woke) of wake-ups more than 1 ms late
     while not stop.is_set():
@@ -225,11 +276,13 @@ class Hiccups:
         self._stop = ctx.Event()
         self._out: Any = ctx.Queue()
         cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
-        self._procs = [ctx.Process(target=_hiccup_meter, args=(c, self._stop, self._out),
+        ready = ctx.Semaphore(0)
+        self._procs = [ctx.Process(target=_hiccup_meter, args=(c, self._stop, self._out, ready),
                                    daemon=True) for c in cpus]
         for p in self._procs:
             p.start()
-        time.sleep(0.5)
+        for _ in self._procs:  # every meter runs before the phase starts
+            ready.acquire(timeout=120)
         self.report = "platform: no hiccup meter"
         self.stalls: list[tuple[float, float]] = []
         return self
@@ -291,6 +344,15 @@ def main() -> int:
                     help="comma-separated, for every stream phase (default msgpack,json)")
     ap.add_argument("--phases", default="0,1,2,3,4",
                     help="comma-separated phases to run (default all: 0,1,2,3,4)")
+    ap.add_argument("--client-rt", type=int, default=None, metavar="PRIORITY",
+                    help="run the controller clients of phases 1-3 at SCHED_FIFO PRIORITY "
+                         "(a real-time controller; default: ordinary scheduling)")
+    ap.add_argument("--server-env", action="append", default=[], metavar="CDPR_X=VALUE",
+                    help="extra server setting (repeatable), e.g. CDPR_STREAM_PREWARM_US=300; "
+                         "CDPR_X= removes one the tuning sets")
+    ap.add_argument("--with-client", action="store_true",
+                    help="phase 1 also times cdpr_client's Client.stream().step (reply "
+                         "validation included)")
     ap.add_argument("--client-cpus", default=None,
                     help="CPUs of the controller client of phases 1 and 3, e.g. 1 or 0-1 "
                          "(default: the stream CPUs under --tuning realtime, else any)")
@@ -301,7 +363,13 @@ def main() -> int:
     env, client_cpus = tuning_env(args.tuning)
     if args.client_cpus is not None:
         client_cpus = parse_cpus(args.client_cpus)
-    env["CDPR_STREAM_ECHO"] = "true"  # the reference of phase 1 (off in production)
+    env["CDPR_STREAM_ECHO"] = "true"  # the reference of phases 1-3 (off in production)
+    for item in args.server_env:
+        key, _, value = item.partition("=")
+        if value:
+            env[key] = value
+        else:
+            env.pop(key, None)
 
     with tempfile.TemporaryDirectory() as tmp, LiveServer(Path(tmp) / "bench.sqlite3",
                                                           token=TOKEN, env=env) as srv:
@@ -333,44 +401,42 @@ def main() -> int:
                 print(f"stream {enc:<8} handle p50 = {handle_us:.1f} µs, kernel (distribute_batch"
                       f", intermediate) = {kernel_us:.2f} µs/distribution, ratio = {ratio:.2f} "
                       f"(target ≤ 2.5) {'OK' if ratio <= 2.5 else 'MISSED'}")
-        print(f"\n[1] one stream, {args.rate:g} Hz, {cycles} cycles")
+        print(f"\n[1] one stream, {args.rate:g} Hz, {cycles} cycles, against the bare echo "
+              "(same transport, port and frames, alternating in ten blocks)")
+        host = _ws_host(url, plane)
+        period = 1.0 / args.rate
         for enc in encodings if 1 in phases else []:
-            with pinned(client_cpus):
-                stream_p50, echo_p50 = echo_reference(url, plane, enc, cycles, args.rate)
-            ratio = stream_p50 / echo_p50
-            print(f"stream {enc} vs bare echo (same transport, port and frames): round trip p50 "
-                  f"{stream_p50:.1f} µs vs {echo_p50:.1f} µs, ratio = {ratio:.2f} (target ≤ 1.5) "
-                  f"{'OK' if ratio <= 1.5 else 'MISSED'}")
-            starts: list[float] = []
             with Hiccups() as hic, pinned(client_cpus):
-                rtt, server = stream_round_trips(url, TOKEN, encoding=enc, cycles=cycles,
-                                                 rate_hz=args.rate, starts=starts)
-            st = summarize(f"stream {enc}", rtt, server)
-            verdict = ("OK" if st.p50_us <= 300 and st.p99_us <= 1000 and st.late == 0
-                       else "MISSED")
-            print(st.line(), f" ratio rtt/in-process = {st.p50_us / ref_p50:.2f}", verdict)
+                res = paired_round_trips((host, enc, cycles, args.rate, 10, args.client_rt))
+            print(goal_line(f"stream {enc}", [res], period))
             print(hic.report)
-            print(hic.attribute(rtt, starts))
+            print(hic.attribute(res["stream"], res["stream_starts"], period))
+            if args.with_client:
+                starts: list[float] = []
+                with pinned(client_cpus):
+                    rtt, server = stream_round_trips(url, TOKEN, encoding=enc, cycles=cycles,
+                                                     rate_hz=args.rate, starts=starts)
+                st = summarize(f"stream {enc} (Client.step)", rtt, server,
+                               late_us=period * 1e6)
+                print(st.line(), f" ratio rtt/in-process = {st.p50_us / ref_p50:.2f}")
 
         ctx = mp.get_context("spawn")
         for enc in encodings if 2 in phases else []:
-            print(f"\n[2] four simultaneous streams ({enc}), {cycles} cycles each")
+            print(f"\n[2] four simultaneous streams ({enc}), {cycles} cycles each, each against "
+                  "its own bare echo (alternating blocks)")
             with Hiccups() as hic, ctx.Pool(4) as pool:
-                results = pool.map(_one_stream, [(url, enc, cycles, args.rate)] * 4)
-            for k, (rtt, server, _) in enumerate(results):
-                print(summarize(f"stream {k + 1}/4 {enc}", rtt, server).line())
-            allr = [x for r, _, _ in results for x in r]
-            st = summarize(f"all 4 streams {enc}", allr,
-                           [s for _, ss, _ in results for s in ss])
-            verdict = ("OK" if st.p50_us <= 300 and st.p99_us <= 1000 and st.late == 0
-                       else "MISSED")
-            print(st.line(), verdict)
-            shared, n_late = shared_late(results)
+                results = pool.map(paired_round_trips,
+                                   [(host, enc, cycles, args.rate, 10, args.client_rt)] * 4)
+            for k, res in enumerate(results):
+                print("    " + goal_line(f"stream {k + 1}/4", [res], period))
+            print(goal_line(f"all 4 streams {enc}", results, period))
+            shared, n_late = shared_late(
+                [(r["stream"], [], r["stream_starts"]) for r in results], period)
             print(f"    {shared} of {n_late} late replies start within 3 ms of a late reply on "
                   "another stream (one stall, several streams)")
             print(hic.report)
-            print(hic.attribute([x for r, _, _ in results for x in r],
-                                [t for _, _, ts in results for t in ts]))
+            print(hic.attribute([x for r in results for x in r["stream"]],
+                                [t for r in results for t in r["stream_starts"]], period))
 
         n = int(round(args.workspace_points ** (1 / 3)))
         for enc in encodings if 3 in phases else []:
@@ -390,16 +456,13 @@ def main() -> int:
             worker = threading.Thread(target=jobs)
             worker.start()
             time.sleep(1.0)
-            starts3: list[float] = []
             with Hiccups() as hic, pinned(client_cpus):
-                rtt, server = stream_round_trips(url, TOKEN, encoding=enc, cycles=cycles,
-                                                 rate_hz=args.rate, warmup=0, starts=starts3)
+                res = paired_round_trips((host, enc, cycles, args.rate, 10, args.client_rt))
             stop.set()
             worker.join()
-            st = summarize(f"stream {enc} during jobs", rtt, server)
-            print(st.line(), "OK" if st.late <= 0.001 * st.n else "MISSED")
+            print(goal_line(f"stream {enc} during jobs", [res], period))
             print(hic.report)
-            print(hic.attribute(rtt, starts3))
+            print(hic.attribute(res["stream"], res["stream_starts"], period))
             busy = sum(done)
             print(f"    {len(done)} jobs of {n ** 3} poses ran ({busy:.1f} s of worker compute, "
                   f"median {np.median(done) if done else float('nan'):.2f} s per job)")

@@ -113,11 +113,14 @@ def stream_round_trips(url: str, token: str | None, *, robot: str = "rowc",
 
 
 def frame_round_trips(transport: StreamTransport, frames: list[str | bytes], *,
-                      rate_hz: float = 500.0, warmup: int = 200
+                      rate_hz: float = 500.0, warmup: int = 200,
+                      starts: list[float] | None = None,
                       ) -> tuple[list[float], list[str | bytes]]:
-    """Send each of ``frames`` (already encoded) on ``transport`` paced at ``rate_hz`` and wait
-    for its answer: (round trips [s], answers). Nothing but the transport is timed, so the same
-    call measures the control stream and a bare echo alike (bench/bench_service.py)."""
+    """Send each of ``frames`` (already encoded) on ``transport`` paced at ``rate_hz`` (0: back
+    to back) and wait for its answer: (round trips [s], answers). Nothing but the transport is
+    timed, so the same call measures the control stream and a bare echo alike
+    (bench/bench_service.py). ``starts`` (if given) receives each send time
+    (``time.perf_counter``)."""
     for frame in frames[:warmup]:
         transport.send(frame)
         transport.recv(30.0)
@@ -128,6 +131,8 @@ def frame_round_trips(transport: StreamTransport, frames: list[str | bytes], *,
         transport.send(frames[i])
         answers.append(transport.recv(30.0))  # an overloaded host can stall for a second
         rtt.append(time.perf_counter() - t0)
+        if starts is not None:
+            starts.append(t0)
     return rtt, answers
 
 

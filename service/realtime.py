@@ -19,15 +19,27 @@ configuration. Linux-only calls degrade to a logged warning elsewhere or without
   It costs power, not CPU time available to other processes.
 * :func:`freeze_gc` moves everything allocated at start-up (solvers, kernels, presets) out of the
   collector's generations, so the rare full collections no longer walk it.
+* :class:`StreamSelector` (the stream plane's event loop, :func:`stream_loop_factory`): timers
+  to the microsecond instead of epoll's millisecond (``CDPR_STREAM_PREWARM_US`` schedules the
+  rehearsal of a message a few hundred µs before it is due, service/stream.py), and with
+  ``CDPR_STREAM_BUSY_POLL_US`` a spin-then-sleep wait: the loop polls its sockets without
+  sleeping for that long before it blocks, so a frame that arrives meets a CPU that never halted
+  (it burns that CPU: for a dedicated stream CPU only).
 """
 
 from __future__ import annotations
 
+import asyncio
 import gc
 import logging
+import math
 import os
+import select
+import selectors
 import struct
 import sys
+import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import IO
 
@@ -119,6 +131,57 @@ def freeze_gc() -> int:
     return gc.get_freeze_count()
 
 
+class StreamSelector(selectors.EpollSelector):
+    """An epoll selector with microsecond timeouts and an optional spin-then-sleep wait.
+
+    ``select(timeout)`` first polls without sleeping for up to ``spin_s`` [s] (bounded by the
+    timeout; 0: no spin), then blocks for what is left of the timeout. A finite wait blocks in
+    ``select(2)`` on the epoll descriptor (microsecond resolution) rather than in
+    ``epoll_wait`` (milliseconds, rounded up), so an asyncio timer fires when it is due, not up
+    to a millisecond later. Linux only (epoll)."""
+
+    def __init__(self, spin_s: float = 0.0) -> None:
+        super().__init__()
+        self.spin_s = max(0.0, float(spin_s))
+        self.spins = 0  # waits that ended during the spin (a frame came while polling)
+
+    def select(self, timeout: float | None = None) -> list[tuple[selectors.SelectorKey, int]]:
+        poll = super().select
+        if timeout is not None and timeout <= 0:
+            return poll(0)
+        if self.spin_s > 0.0:
+            start = time.perf_counter()
+            end = start + (self.spin_s if timeout is None else min(self.spin_s, timeout))
+            while True:
+                ready = poll(0)
+                if ready:
+                    self.spins += 1
+                    return ready
+                now = time.perf_counter()
+                if now >= end:
+                    break
+            if timeout is not None:
+                timeout = max(0.0, timeout - (now - start))
+                if timeout == 0.0:
+                    return poll(0)
+        if timeout is None or math.isinf(timeout):
+            return poll(None)
+        select.select([self.fileno()], [], [], timeout)  # retried on EINTR (PEP 475)
+        return poll(0)
+
+
+def stream_loop_factory(spin_us: float | None) -> Callable[[], asyncio.AbstractEventLoop]:
+    """A factory of asyncio event loops on a :class:`StreamSelector` spinning ``spin_us`` [µs]
+    (None: no spin, microsecond timers only); the default loop where epoll is missing."""
+    if not hasattr(selectors, "EpollSelector"):
+        return asyncio.new_event_loop
+
+    def factory() -> asyncio.AbstractEventLoop:
+        return asyncio.SelectorEventLoop(StreamSelector((spin_us or 0.0) * 1e-6))
+
+    return factory
+
+
 @dataclass
 class HostTuning:
     """What was applied at start-up (reported by ``/health`` and the start-up log)."""
@@ -130,6 +193,8 @@ class HostTuning:
     dma_latency_us: int | None = None
     switch_interval_us: float | None = None
     rt_priority: int | None = None
+    prewarm_us: float | None = None
+    busy_poll_us: float | None = None
     gc_frozen: int = 0
     _dma: IO[bytes] | None = field(default=None, repr=False)
 
@@ -139,6 +204,8 @@ class HostTuning:
                 "cpu_dma_latency_us": self.dma_latency_us,
                 "gil_switch_interval_us": self.switch_interval_us,
                 "stream_rt_priority": self.rt_priority,
+                "stream_prewarm_us": self.prewarm_us,
+                "stream_busy_poll_us": self.busy_poll_us,
                 "gc_frozen_objects": self.gc_frozen}
 
     def release(self) -> None:
@@ -193,6 +260,6 @@ def realtime_profile(http_port: int) -> dict[str, object]:
     return profile
 
 
-__all__ = ["HostTuning", "apply_host_tuning", "freeze_gc", "hold_dma_latency", "parse_cpus",
-           "pin_configured", "pin_current_thread", "realtime_profile", "set_realtime_priority",
-           "tune_stream_thread"]
+__all__ = ["HostTuning", "StreamSelector", "apply_host_tuning", "freeze_gc", "hold_dma_latency",
+           "parse_cpus", "pin_configured", "pin_current_thread", "realtime_profile",
+           "set_realtime_priority", "stream_loop_factory", "tune_stream_thread"]

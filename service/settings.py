@@ -134,6 +134,16 @@ class Settings(BaseSettings):
         default=None, ge=1, le=99,
         description="SCHED_FIFO priority of the event-loop thread (needs CAP_SYS_NICE; threads "
                     "and job workers it starts stay ordinary)")
+    stream_prewarm_us: float | None = Field(
+        default=None, gt=0, le=100_000,
+        description="rehearse a stream's last message (decode, solve, encode; reply discarded) "
+                    "this long [µs] before its next one is due, so that message meets warm "
+                    "caches; costs one solve per cycle")
+    stream_busy_poll_us: float | None = Field(
+        default=None, gt=0, le=100_000,
+        description="the stream plane's loop polls its sockets without sleeping this long [µs] "
+                    "before it blocks (spin, then sleep); burns that CPU: a dedicated stream "
+                    "CPU only")
     gc_freeze: bool = Field(default=True, description="freeze start-up objects out of the GC")
     stream_echo: bool = Field(
         default=False, description="benchmarks only: also serve a bare websocket echo at "

@@ -25,6 +25,13 @@ Protocol (see docs/service.md):
   before its socket is no longer read, a close with 4408 for a client that stops reading, and
   a yield to the event loop between the frames of a backlog.
 * Per-stream state: a ``DistributionContext`` (warm starts, continuity along the path).
+* Pre-warming (``stream_prewarm_us``, off by default): a control loop sends at a steady period,
+  and after each idle gap the first solve runs on caches that the rest of the host cooled
+  (measured: 3–4× its back-to-back cost). With the setting, the reader learns the stream's
+  period and, that long before the next message is due, rehearses the last one (decode, the
+  same solve on the same context, encode; the reply is discarded and the context's state left
+  as it was), so the real message finds the code and the data warm. A message that arrives
+  first cancels the rehearsal.
 """
 
 from __future__ import annotations
@@ -68,7 +75,15 @@ from service.errors import ServiceError, is_solver_failure, loc_to_field
 from service.registry import RegistryError, RobotNotFound
 from service.settings import STREAM_METHODS, is_loopback
 from service.state import AppState
-from service.stream_flow import FlowLimits, Outbox, Share, backlog, bound_buffers, protocol_of
+from service.stream_flow import (
+    Cadence,
+    FlowLimits,
+    Outbox,
+    Share,
+    backlog,
+    bound_buffers,
+    protocol_of,
+)
 from solvers.tension import DEFAULT_DIRECTION, DistributionContext, Method, distribute
 from solvers.tension.stream_solver import StreamSolver
 
@@ -174,6 +189,9 @@ class StreamSession:
         self._cycles = state.metrics.stream_cycles.series(robot_id, encoding, self.deadline_s)
         self._errors = state.metrics.stream_errors
         self.messages = 0
+        self._last: tuple[int, Any, Any, Any] | None = None  # the last plain message's fields
+        self._last_frame: str | bytes | None = None
+        self.rehearsals = 0
 
     @staticmethod
     def _method(name: str) -> Method:
@@ -233,6 +251,7 @@ class StreamSession:
         """Decode, solve and encode the reply for one message (always returns a reply)."""
         t0 = time.perf_counter()
         seq: int | None = None
+        self._last = None  # set again by a message that takes the lean path
         try:
             raw = self.decode(frame)
             if type(raw) is dict:
@@ -257,7 +276,35 @@ class StreamSession:
                 reply = self._error(seq, "internal_error", "internal error", None)
         self._cycles.record(time.perf_counter() - t0)
         self.messages += 1
+        self._last_frame = frame
         return self.encode(reply)
+
+    def rehearse(self) -> bool:
+        """Run the last plain message's cycle again without answering it: decode its frame,
+        the same lean solve on the same context, encode the reply, discard it. The context's
+        state is restored (the tensions continuity follows stay those of the real message;
+        the same inputs give the same numbers), no metric counts it. False (nothing done) when
+        the last message did not take the lean path."""
+        last, frame = self._last, self._last_frame
+        if last is None or frame is None:
+            return False
+        t0 = time.perf_counter()
+        ctx = self.context
+        previous = ctx.previous
+        try:
+            _fast_fields(self.decode(frame))
+            r = self.solver.solve(last[1], last[2], last[3], self.method, self.nu,
+                                  self.direction, self.model)
+            if r is not None:
+                self.encode(self._reply(last[0], r[0], r[1], r[2], r[3], r[4], t0, r[5]))
+        except Exception:  # a rehearsal never fails a stream: stop rehearsing this one
+            log.debug("stream rehearsal failed", exc_info=True)
+            self._last = None
+            return False
+        finally:
+            ctx.previous = previous
+        self.rehearsals += 1
+        return True
 
     def _error(self, seq: int | None, code: str, message: str, field: str | None) -> dict[str, Any]:
         """An error reply: no tensions to apply, so ``action: "emergency_stop"``."""
@@ -310,6 +357,7 @@ class StreamSession:
             r = self.solver.solve(fast[1], fast[2], fast[3], self.method, self.nu,
                                   self.direction, self.model)
             if r is not None:
+                self._last = fast
                 return self._reply(fast[0], r[0], r[1], r[2], r[3], r[4], t0, r[5])
         try:
             msg = StreamMessage.model_validate(raw)
@@ -501,7 +549,10 @@ async def serve_stream(ws: WebSocket, robot_id: str) -> None:
     watch = contextlib.nullcontext() if session.pinned else state.models.watch.watching(robot_id)
     try:
         with watch:
-            close_code = await _pump(ws, access, session.handle, flow_limits(state))
+            prewarm_us = state.settings.stream_prewarm_us
+            close_code = await _pump(ws, access, session.handle, flow_limits(state),
+                                     session.rehearse if prewarm_us else None,
+                                     (prewarm_us or 0.0) * 1e-6)
     except WebSocketDisconnect:
         pass
     finally:
@@ -512,19 +563,29 @@ async def serve_stream(ws: WebSocket, robot_id: str) -> None:
 
 async def _pump(ws: WebSocket, access: StreamAccess,
                 answer: Callable[[str | bytes], str | bytes],
-                limits: FlowLimits = _DEFAULT_FLOW) -> int:
+                limits: FlowLimits = _DEFAULT_FLOW,
+                rehearse: Callable[[], object] | None = None, lead_s: float = 0.0) -> int:
     """The reader loop of an accepted stream: each frame is answered by ``answer`` before the
     next is read, in arrival order, within the connection's bounded share of the loop
     (service/stream_flow.py: the in-flight limit, the slow-reader close, a yield between frames
-    of a backlog). Returns the close code (1000: the client left; 4401: token revoked; 4408: a
-    slow reader)."""
+    of a backlog). With ``rehearse``, that is called ``lead_s`` [s] before the next frame is
+    due (the stream's learnt period, :class:`Cadence`), unless the frame comes first. Returns
+    the close code (1000: the client left; 4401: token revoked; 4408: a slow reader)."""
     proto = protocol_of(ws._receive)
     outbox = Outbox(None if proto is None else proto.transport)
     bound_buffers(outbox.transport, limits)
     share = Share(limits.backlog_share)
+    loop = asyncio.get_running_loop()
+    cadence = Cadence(lead_s) if rehearse is not None else None
+    timer: asyncio.TimerHandle | None = None
     try:
         while True:
             message = await ws.receive()
+            if timer is not None:
+                timer.cancel()
+                timer = None
+            if cadence is not None:
+                cadence.arrived(loop.time())
             if message["type"] == "websocket.disconnect":
                 return 1000
             if access.revoked():  # one int compare until the token table changes
@@ -549,9 +610,16 @@ async def _pump(ws: WebSocket, access: StreamAccess,
                 return await _close_slow_reader(ws, outbox)
             if backlog(proto):  # frames wait: every other connection first, and the share
                 await share.turn(time.perf_counter() - t0, True)
-            else:
-                share.idle()
+                continue
+            share.idle()
+            if cadence is not None and rehearse is not None:
+                now = loop.time()
+                at = cadence.rehearsal_at(now)
+                if at is not None:
+                    timer = loop.call_at(at, rehearse)
     finally:
+        if timer is not None:
+            timer.cancel()
         if outbox.peak:
             access.held_peak = max(access.held_peak, outbox.peak)
 

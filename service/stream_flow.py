@@ -180,6 +180,40 @@ class Share:
             await asyncio.sleep(0)
 
 
+class Cadence:
+    """A stream's message period, learnt from arrival times [s] (an exponential average of the
+    gaps shorter than :attr:`MAX_PERIOD_S`), and when to rehearse before the next message:
+    ``lead_s`` [s] ahead of the moment it is due."""
+
+    MAX_PERIOD_S = 0.1  # [s] longer gaps are not a control loop: no rehearsal
+    WEIGHT = 0.125  # of a new gap in the average
+
+    def __init__(self, lead_s: float) -> None:
+        self.lead_s = lead_s
+        self.period: float | None = None  # [s]
+        self._last: float | None = None
+
+    def arrived(self, t: float) -> None:
+        """A message arrived at ``t`` [s] (any monotonic clock, the same every call)."""
+        last, self._last = self._last, t
+        if last is None:
+            return
+        gap = t - last
+        if not 0.0 < gap <= self.MAX_PERIOD_S:
+            self.period = None
+            return
+        p = self.period
+        self.period = gap if p is None else p + self.WEIGHT * (gap - p)
+
+    def rehearsal_at(self, now: float) -> float | None:
+        """When to rehearse [s, the clock of :meth:`arrived`]; None: no period known yet, or
+        that moment has passed (the lead is longer than what is left of the period)."""
+        if self.period is None or self._last is None:
+            return None
+        at = self._last + self.period - self.lead_s
+        return at if at > now else None
+
+
 def protocol_of(receive: Any) -> Any | None:
     """The uvicorn websocket protocol behind an ASGI ``receive`` callable (a bound method of
     it), when it has a transport and a frame queue; None under another server."""
@@ -198,4 +232,4 @@ def backlog(proto: Any | None) -> bool:
     return bool(queue.qsize()) if isinstance(queue, asyncio.Queue) else True
 
 
-__all__ = ["FlowLimits", "Outbox", "Share", "backlog", "bound_buffers", "protocol_of"]
+__all__ = ["Cadence", "FlowLimits", "Outbox", "Share", "backlog", "bound_buffers", "protocol_of"]

@@ -7,7 +7,9 @@ of the same process still shares the GIL, and a GIL holder preempted by a job wo
 stream for a whole scheduler slice (measured: 4–7 ms). The child has nothing else to do: it
 opens the same SQLite database (robots are read at stream open, so new versions are seen), pins
 itself to ``CDPR_STREAM_CPUS``, takes ``CDPR_STREAM_RT_PRIORITY`` and warms the kernels before
-it reports ready. It exits with its parent.
+it reports ready. It exits with its parent. Its event loop runs on
+:class:`service.realtime.StreamSelector` when ``CDPR_STREAM_PREWARM_US`` or
+``CDPR_STREAM_BUSY_POLL_US`` is set (microsecond timers; the spin-then-sleep wait).
 
 The child serves ``/api/v1/robots/{id}/stream``, ``/api/v1/ready`` and its own ``/metrics``
 (stream cycle histograms, deadline misses): scrape both ports. The main app's ``/ready``
@@ -39,7 +41,12 @@ from service.db import Database
 from service.jobs import JobRunner, start_parent_watchdog
 from service.logs import configure_logging, uvicorn_log_config
 from service.metrics import Metrics
-from service.realtime import apply_host_tuning, freeze_gc, tune_stream_thread
+from service.realtime import (
+    apply_host_tuning,
+    freeze_gc,
+    stream_loop_factory,
+    tune_stream_thread,
+)
 from service.registry import Registry
 from service.routes import health
 from service.settings import Settings
@@ -58,6 +65,8 @@ def stream_app(settings: Settings) -> FastAPI:
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         tuning = apply_host_tuning(settings.cpu_dma_latency_us, settings.gil_switch_interval_us)
         tune_stream_thread(tuning, settings.stream_cpus, settings.stream_rt_priority)
+        tuning.prewarm_us = settings.stream_prewarm_us
+        tuning.busy_poll_us = settings.stream_busy_poll_us
         db = Database(settings.db_path)
         # never started: the plane runs no jobs, the state type just carries one
         jobs = JobRunner(db, metrics, 1, None, settings.job_nice)
@@ -94,7 +103,12 @@ def _plane_main(settings_data: dict[str, Any], sock: socket.socket, parent_pid: 
                             log_level=settings.log_level, ws_max_size=1 << 20,
                             log_config=uvicorn_log_config(settings.log_json, settings.log_level),
                             timeout_graceful_shutdown=2)
-    uvicorn.Server(config).run(sockets=[sock])
+    server = uvicorn.Server(config)
+    if settings.stream_prewarm_us is None and settings.stream_busy_poll_us is None:
+        server.run(sockets=[sock])
+        return
+    with asyncio.Runner(loop_factory=stream_loop_factory(settings.stream_busy_poll_us)) as runner:
+        runner.run(server.serve(sockets=[sock]))
 
 
 def _probe_host(host: str) -> str:

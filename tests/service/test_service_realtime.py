@@ -121,7 +121,7 @@ def test_apply_host_tuning_without_configuration_changes_nothing() -> None:
     assert tuning.as_dict() == {
         "stream_cpus": None, "http_cpus": None, "job_cpus": None, "stream_port": None,
         "cpu_dma_latency_us": None, "gil_switch_interval_us": None, "stream_rt_priority": None,
-        "gc_frozen_objects": 0}
+        "stream_prewarm_us": None, "stream_busy_poll_us": None, "gc_frozen_objects": 0}
     assert sys.getswitchinterval() == before
     tuning.release()
 
