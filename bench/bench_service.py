@@ -3,32 +3,36 @@
     .venv/bin/python bench/bench_service.py               # 60 s per stream phase (30,000 cycles)
     .venv/bin/python bench/bench_service.py --seconds 10  # shorter
 
-Phases (ROWC, method ``intermediate`` = SOTDA corners + ν = 0.5, water-jet wrench 30 N along y):
-  1. one stream at 500 Hz, msgpack and JSON: round trip p50 / p99 / max, replies > 2 ms
-     (targets: p50 ≤ 300 µs, p99 ≤ 1 ms, none > 2 ms);
-  2. four simultaneous streams (one client process each), msgpack and JSON;
-  3. one stream while 50,000-pose workspace jobs run back to back in the job pool
-     (target ≤ 0.1 % late), msgpack and JSON;
-  4. REST /distribute with 8 concurrent clients: requests/s, p50 and p99, next to the same load
-     on ``GET /health`` (targets: /distribute ≥ 50 % of /health's requests/s, p99 ≤ 3 × p50).
+Phases (ROWC, method ``intermediate`` = SOTDA corners + ν = 0.5, water-jet wrench 30 N along y;
+``--rate`` 500 Hz by default, 1000 for a 1 kHz loop; "late" is a round trip beyond one period):
+  1. one stream against a bare websocket echo (``CDPR_STREAM_ECHO=true``: the stream's open
+     checks and reader loop on the same port, answering each frame with itself), the same
+     frames on the same client transport, the two alternating in ten blocks; then the stream
+     back to back. Goal: late ≤ 0.1 %, stream p99 ≤ 1.5 × the echo's p99, the server's compute
+     per message paced ≤ 2 × back to back (the ``compute_us`` of the replies);
+  2. four such clients at once (one process each), the same goal per stream and for all;
+  3. one such client while 50,000-pose workspace jobs run back to back in the job pool;
+  4. REST ``POST /distribute`` and ``GET /health``, 8 client processes each, alternating
+     rounds: requests/s, p50 / p99, the server's and the clients' CPU per request (goal:
+     /distribute ≥ 75 % of /health's requests/s, p99 ≤ 3 × p50).
 Reference measured in the same run: the in-process ``solvers.tension.distribute`` time for the
-same states, so ``ratio = round trip / in-process compute`` shows the service overhead, and
+same states, and
   0. the server compute per message in-process (``StreamSession.handle``: decode, solve, encode),
      back to back, against the compiled kernel's cost per distribution in batch
-     (``solvers.tension.distribute_batch`` on the same states; target ≤ 2.5 ×);
-  1. a bare websocket echo (``CDPR_STREAM_ECHO=true``: the stream's open checks and reader loop on
-     the same port, answering each frame with itself), timed with the same client transport and
-     frames as the stream, the two alternating in ten blocks (target: stream round trip
-     p50 ≤ 1.5 × the echo's).
+     (``solvers.tension.distribute_batch`` on the same states; target ≤ 2.5 ×).
+Every stream phase prints a platform meter (a SCHED_FIFO-99 sleeper per CPU) and how many late
+replies were in flight during one of its stalls.
 
 Host tuning (``--tuning``, default ``realtime``): the server is started as deploy/cdpr.env's
 real-time profile configures it: ``CDPR_CPU_DMA_LATENCY_US=0`` (no deep CPU idle states while it
 runs), ``CDPR_GIL_SWITCH_INTERVAL_US=250``, ``CDPR_STREAM_RT_PRIORITY=50`` (SCHED_FIFO stream
 loop) and, with ≥ 2 CPUs, the stream plane (``CDPR_STREAM_PORT=0``: a child process serving only
 the stream) on ``CDPR_STREAM_CPUS`` = the first CPU, the HTTP loop and the job workers on the
-others (``CDPR_HTTP_CPUS``, ``CDPR_JOB_CPUS``). The controller client of phases 1 and 3 runs on
-the stream CPU too (it alternates with the server: it waits while the server answers); the four
-clients of phase 2 float. ``cdpr_client`` finds the plane's port through ``/ready``.
+others (``CDPR_HTTP_CPUS``, ``CDPR_JOB_CPUS``), ``CDPR_STREAM_PREWARM_US=300``. The controller
+client of phases 1 and 3 runs on the stream CPU too (``--client-cpus``; it alternates with the
+server: it waits while the server answers), at SCHED_FIFO 40 (``--client-rt``) as a real-time
+controller would; the four clients of phase 2 float. ``--server-env CDPR_X=V`` adds or
+(``CDPR_X=``) removes a server setting, for A/B runs of one option.
 ``--tuning none`` starts the server with the defaults (no pinning, no latency request) for
 comparison.
 """
@@ -305,6 +309,26 @@ class Hiccups:
                 "of the FIFO-99 sleeper (on either CPU)")
 
 
+def _cpu_s(pid: int | None) -> float:
+    """CPU time [s] (user + system) of process ``pid`` and its waited-for children so far
+    (``/proc/PID/stat``; 0 where unreadable)."""
+    if pid is None:
+        return 0.0
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return sum(int(x) for x in fields[11:13]) / os.sysconf("SC_CLK_TCK")
+
+
+def _children_cpu_s() -> float:
+    """CPU time [s] of this process's finished children (the client pool once closed)."""
+    import resource
+
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
 def tuning_env(kind: str) -> tuple[dict[str, str], frozenset[int] | None]:
     """(server environment, CPUs of the controller client) for ``--tuning``: ``realtime`` is
     exactly ``cdpr serve --realtime`` (:func:`service.realtime.realtime_profile`), with the
@@ -338,6 +362,9 @@ def main() -> int:
     ap.add_argument("--rate", type=float, default=500.0)
     ap.add_argument("--workspace-points", type=int, default=50_000)
     ap.add_argument("--rest-seconds", type=float, default=10.0)
+    ap.add_argument("--rest-clients", type=int, default=8, help="client processes of phase 4")
+    ap.add_argument("--rest-rounds", type=int, default=2,
+                    help="phase 4: /health and /distribute alternate this many times")
     ap.add_argument("--tuning", choices=("realtime", "none"), default="realtime",
                     help="server host tuning (see the module docstring)")
     ap.add_argument("--encodings", default="msgpack,json",
@@ -345,8 +372,9 @@ def main() -> int:
     ap.add_argument("--phases", default="0,1,2,3,4",
                     help="comma-separated phases to run (default all: 0,1,2,3,4)")
     ap.add_argument("--client-rt", type=int, default=None, metavar="PRIORITY",
-                    help="run the controller clients of phases 1-3 at SCHED_FIFO PRIORITY "
-                         "(a real-time controller; default: ordinary scheduling)")
+                    help="run the controller clients of phases 1-3 at SCHED_FIFO PRIORITY, as a "
+                         "real-time controller runs (default: 40 under --tuning realtime, else "
+                         "ordinary; 0: ordinary scheduling)")
     ap.add_argument("--server-env", action="append", default=[], metavar="CDPR_X=VALUE",
                     help="extra server setting (repeatable), e.g. CDPR_STREAM_PREWARM_US=300; "
                          "CDPR_X= removes one the tuning sets")
@@ -361,6 +389,9 @@ def main() -> int:
     encodings = [e.strip() for e in args.encodings.split(",") if e.strip()]
     phases = {int(p) for p in args.phases.split(",") if p.strip()}
     env, client_cpus = tuning_env(args.tuning)
+    if args.client_rt is None:
+        args.client_rt = 40 if args.tuning == "realtime" else 0
+    args.client_rt = args.client_rt or None
     if args.client_cpus is not None:
         client_cpus = parse_cpus(args.client_cpus)
     env["CDPR_STREAM_ECHO"] = "true"  # the reference of phases 1-3 (off in production)
@@ -401,8 +432,9 @@ def main() -> int:
                 print(f"stream {enc:<8} handle p50 = {handle_us:.1f} µs, kernel (distribute_batch"
                       f", intermediate) = {kernel_us:.2f} µs/distribution, ratio = {ratio:.2f} "
                       f"(target ≤ 2.5) {'OK' if ratio <= 2.5 else 'MISSED'}")
-        print(f"\n[1] one stream, {args.rate:g} Hz, {cycles} cycles, against the bare echo "
-              "(same transport, port and frames, alternating in ten blocks)")
+        if 1 in phases:
+            print(f"\n[1] one stream, {args.rate:g} Hz, {cycles} cycles, against the bare echo "
+                  "(same transport, port and frames, alternating in ten blocks)")
         host = _ws_host(url, plane)
         period = 1.0 / args.rate
         for enc in encodings if 1 in phases else []:
@@ -468,23 +500,35 @@ def main() -> int:
                   f"median {np.median(done) if done else float('nan'):.2f} s per job)")
 
         if 4 in phases:
-            print("\n[4] REST /distribute and /health, 8 concurrent clients each")
+            print(f"\n[4] REST /distribute and /health, {args.rest_clients} client processes each, "
+                  f"{args.rest_rounds} alternating rounds")
             # one process per client: eight threads of one client process would queue for its
             # GIL (5 ms switch interval) and make the latency tail the client's
-            health = rest_health(url, TOKEN, clients=8, seconds=args.rest_seconds,
-                                 processes=True)
-            st = rest_distribute(url, TOKEN, clients=8, seconds=args.rest_seconds,
-                                 processes=True)
-            for r in (health, st):
-                print(f"{r.name}: {r.extra['requests_per_s']:.0f} req/s, p50 = {r.p50_us:.0f} µs, "
-                      f"p99 = {r.p99_us:.0f} µs (p99/p50 = {r.p99_us / r.p50_us:.2f}), "
-                      f"max = {r.max_us:.0f} µs")
-            share = st.extra["requests_per_s"] / health.extra["requests_per_s"]
+            pid = srv.proc.pid if srv.proc else None
+            runs: dict[str, list[tuple[Any, float, float]]] = {"health": [], "distribute": []}
+            for _ in range(args.rest_rounds):
+                for kind, load in (("health", rest_health), ("distribute", rest_distribute)):
+                    cpu0, kids0 = _cpu_s(pid), _children_cpu_s()
+                    r = load(url, TOKEN, clients=args.rest_clients, seconds=args.rest_seconds,
+                             processes=True)
+                    n = max(1, r.n)
+                    runs[kind].append((r, (_cpu_s(pid) - cpu0) / n * 1e6,
+                                       (_children_cpu_s() - kids0) / n * 1e6))
+            for kind in ("health", "distribute"):
+                for r, server_us, client_us in runs[kind]:
+                    print(f"{r.name}: {r.extra['requests_per_s']:.0f} req/s, p50 = "
+                          f"{r.p50_us:.0f} µs, p99 = {r.p99_us:.0f} µs (p99/p50 = "
+                          f"{r.p99_us / r.p50_us:.2f}), max = {r.max_us:.0f} µs; CPU per "
+                          f"request: server {server_us:.0f} µs, clients {client_us:.0f} µs")
+            shares = [d[0].extra["requests_per_s"] / h[0].extra["requests_per_s"]
+                      for h, d in zip(runs["health"], runs["distribute"], strict=True)]
+            st = runs["distribute"][-1][0]
             tail = st.p99_us / st.p50_us
-            print(f"    /distribute throughput = {100 * share:.0f} % of /health's (target ≥ 50 %), "
-                  f"p99/p50 = {tail:.2f} (target ≤ 3), ratio p50/in-process = "
+            print(f"    /distribute throughput = "
+                  f"{', '.join(f'{100 * x:.0f}' for x in shares)} % of /health's (target ≥ 75 %)"
+                  f", p99/p50 = {tail:.2f} (target ≤ 3), ratio p50/in-process = "
                   f"{st.p50_us / ref_p50:.1f} "
-                  f"{'OK' if share >= 0.5 and tail <= 3 else 'MISSED'}")
+                  f"{'OK' if min(shares) >= 0.75 and tail <= 3 else 'MISSED'}")
     return 0
 
 

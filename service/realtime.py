@@ -250,9 +250,12 @@ def tune_stream_thread(tuning: HostTuning, cpus: str | None, rt_priority: int | 
 def realtime_profile(http_port: int) -> dict[str, object]:
     """Settings of the real-time profile (``cdpr serve --realtime``): the stream plane on
     ``http_port + 1``, on the first CPU this process may use, at SCHED_FIFO 50, with HTTP and
-    jobs on the other CPUs, no deep CPU idle states and a 250 µs GIL switch interval."""
+    jobs on the other CPUs, no deep CPU idle states, a 250 µs GIL switch interval and each
+    stream's last message rehearsed 300 µs before the next is due (no busy poll: it would burn
+    the stream CPU)."""
     profile: dict[str, object] = {"stream_port": http_port + 1, "stream_rt_priority": 50,
-                                  "cpu_dma_latency_us": 0, "gil_switch_interval_us": 250.0}
+                                  "cpu_dma_latency_us": 0, "gil_switch_interval_us": 250.0,
+                                  "stream_prewarm_us": 300.0}
     allowed = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
     if len(allowed) >= 2:
         rest = ",".join(str(c) for c in allowed[1:])

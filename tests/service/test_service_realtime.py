@@ -182,6 +182,8 @@ def test_realtime_profile_puts_the_stream_on_its_own_cpu() -> None:
     assert p["stream_port"] == 8001
     assert p["stream_rt_priority"] == 50
     assert p["cpu_dma_latency_us"] == 0
+    assert p["stream_prewarm_us"] == 300.0
+    assert "stream_busy_poll_us" not in p  # it would burn the stream CPU
     allowed = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
     if len(allowed) >= 2:
         assert p["stream_cpus"] == str(allowed[0])
