@@ -21,7 +21,7 @@ configuration. Linux-only calls degrade to a logged warning elsewhere or without
   collector's generations, so the rare full collections no longer walk it.
 * :class:`StreamSelector` (the stream plane's event loop, :func:`stream_loop_factory`): timers
   to the microsecond instead of epoll's millisecond (``CDPR_STREAM_PREWARM_US`` schedules the
-  rehearsal of a message a few hundred µs before it is due, service/stream.py), and with
+  rehearsal of a message a few hundred µs before it is due, service/stream/endpoint.py), and with
   ``CDPR_STREAM_BUSY_POLL_US`` a spin-then-sleep wait: the loop polls its sockets without
   sleeping for that long before it blocks, so a frame that arrives meets a CPU that never halted
   (it burns that CPU: for a dedicated stream CPU only).

@@ -1,6 +1,6 @@
-"""The stream's pre-warming and the stream loop's selector (service/stream.py rehearsals,
-service/stream_flow.py Cadence, service/realtime.py StreamSelector): behaviour only, no timing
-asserts. A rehearsal never changes a reply or the session's state; the selector answers ready
+"""The stream's pre-warming and the stream loop's selector (service/stream/endpoint.py
+rehearsals, service/stream/flow.py Cadence, service/realtime.py StreamSelector): behaviour only,
+no timing asserts. A rehearsal never changes a reply or the session's state; the selector answers ready
 sockets, with and without a spin, and runs asyncio timers; the plane answers the same with
 both options on."""
 
@@ -21,8 +21,8 @@ from pydantic import ValidationError
 
 from service.realtime import StreamSelector, stream_loop_factory
 from service.settings import Settings, SettingsInvalid, load_settings
-from service.stream import StreamSession
-from service.stream_flow import Cadence
+from service.stream.endpoint import StreamSession
+from service.stream.flow import Cadence
 
 from .conftest import make_settings
 
