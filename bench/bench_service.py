@@ -321,14 +321,6 @@ def _cpu_s(pid: int | None) -> float:
     return sum(int(x) for x in fields[11:13]) / os.sysconf("SC_CLK_TCK")
 
 
-def _children_cpu_s() -> float:
-    """CPU time [s] of this process's finished children (the client pool once closed)."""
-    import resource
-
-    r = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return r.ru_utime + r.ru_stime
-
-
 def tuning_env(kind: str) -> tuple[dict[str, str], frozenset[int] | None]:
     """(server environment, CPUs of the controller client) for ``--tuning``: ``realtime`` is
     exactly ``cdpr serve --realtime`` (:func:`service.realtime.realtime_profile`), with the
@@ -508,12 +500,11 @@ def main() -> int:
             runs: dict[str, list[tuple[Any, float, float]]] = {"health": [], "distribute": []}
             for _ in range(args.rest_rounds):
                 for kind, load in (("health", rest_health), ("distribute", rest_distribute)):
-                    cpu0, kids0 = _cpu_s(pid), _children_cpu_s()
+                    cpu0 = _cpu_s(pid)
                     r = load(url, TOKEN, clients=args.rest_clients, seconds=args.rest_seconds,
                              processes=True)
-                    n = max(1, r.n)
-                    runs[kind].append((r, (_cpu_s(pid) - cpu0) / n * 1e6,
-                                       (_children_cpu_s() - kids0) / n * 1e6))
+                    runs[kind].append((r, (_cpu_s(pid) - cpu0) / max(1, r.n) * 1e6,
+                                       r.extra["client_cpu_us"]))
             for kind in ("health", "distribute"):
                 for r, server_us, client_us in runs[kind]:
                     print(f"{r.name}: {r.extra['requests_per_s']:.0f} req/s, p50 = "

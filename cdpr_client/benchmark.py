@@ -160,11 +160,14 @@ def parallel_streams(url: str, token: str | None, n_streams: int, **kw: Any) -> 
     return [r for r in results if r is not None]
 
 
-def _rest_client(args: tuple[str, str | None, str, float, str, str]) -> list[float]:
+def _rest_client(args: tuple[str, str | None, str, float, str, str]
+                 ) -> tuple[list[float], float]:
     """One REST client: ``kind`` requests back to back until ``stop`` (``time.perf_counter``,
-    CLOCK_MONOTONIC: comparable across processes on Linux), at least one; latencies [s]."""
+    CLOCK_MONOTONIC: comparable across processes on Linux), at least one; (latencies [s], the
+    client's own CPU time for them [s])."""
     url, token, kind, stop, robot, method = args
     lat: list[float] = []
+    cpu0 = time.process_time()
     with Client(url, token=token) as c:
         i = 0
         while i == 0 or time.perf_counter() < stop:
@@ -177,7 +180,7 @@ def _rest_client(args: tuple[str, str | None, str, float, str, str]) -> list[flo
                              external_wrench=[0, 30, 0, 0, 0, 0])
             lat.append(time.perf_counter() - t0)
             i += 1
-    return lat
+    return lat, time.process_time() - cpu0
 
 
 def rest_load(url: str, token: str | None, kind: Literal["health", "distribute"], *,
@@ -186,9 +189,11 @@ def rest_load(url: str, token: str | None, kind: Literal["health", "distribute"]
     """``clients`` clients calling ``GET /health`` or ``POST …/distribute`` back to back for
     ``seconds``: threads of this process, or (``processes``) one process each, so that the
     clients do not queue for one GIL and the latency tail is the server's. Requests/s in
-    ``extra['requests_per_s']``."""
+    ``extra['requests_per_s']``, the clients' CPU per request [µs] in
+    ``extra['client_cpu_us']`` (with threads: the whole process's, GIL waits excluded)."""
     t_start = time.perf_counter()
     jobs = [(url, token, kind, t_start + seconds, robot, method)] * clients
+    answers: list[tuple[list[float], float]]
     if processes:
         import multiprocessing as mp
 
@@ -196,12 +201,12 @@ def rest_load(url: str, token: str | None, kind: Literal["health", "distribute"]
             pool.map(_rest_client, [(url, token, "health", 0.0, robot, method)] * clients)
             t_start = time.perf_counter()
             jobs = [(url, token, kind, t_start + seconds, robot, method)] * clients
-            lat = pool.map(_rest_client, jobs)
+            answers = pool.map(_rest_client, jobs)
     else:
-        lat = [[] for _ in range(clients)]
+        answers = [([], 0.0) for _ in range(clients)]
 
         def run(k: int) -> None:
-            lat[k] = _rest_client(jobs[k])
+            answers[k] = _rest_client(jobs[k])
 
         threads = [threading.Thread(target=run, args=(k,)) for k in range(clients)]
         for t in threads:
@@ -209,10 +214,13 @@ def rest_load(url: str, token: str | None, kind: Literal["health", "distribute"]
         for t in threads:
             t.join()
     elapsed = time.perf_counter() - t_start
-    flat = [x for xs in lat for x in xs]
+    flat = [x for xs, _ in answers for x in xs]
+    # threads share one process clock: count it once
+    cpu_s = sum(c for _, c in answers) if processes else max(c for _, c in answers)
     name = "REST health" if kind == "health" else "REST distribute"
     return summarize(f"{name} x{clients} {'processes' if processes else 'clients'}", flat, [],
-                     late_us=1e9, requests_per_s=len(flat) / elapsed)
+                     late_us=1e9, requests_per_s=len(flat) / elapsed,
+                     client_cpu_us=cpu_s / max(1, len(flat)) * 1e6)
 
 
 def rest_distribute(url: str, token: str | None, *, clients: int = 8, seconds: float = 5.0,

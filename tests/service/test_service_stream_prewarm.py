@@ -1,8 +1,8 @@
 """The stream's pre-warming and the stream loop's selector (service/stream/endpoint.py
 rehearsals, service/stream/flow.py Cadence, service/realtime.py StreamSelector): behaviour only,
-no timing asserts. A rehearsal never changes a reply or the session's state; the selector answers ready
-sockets, with and without a spin, and runs asyncio timers; the plane answers the same with
-both options on."""
+no timing asserts. A rehearsal never changes a reply or the session's state; the selector
+answers ready sockets, with and without a spin, and runs asyncio timers; the plane answers the
+same with both options on."""
 
 from __future__ import annotations
 
@@ -65,7 +65,9 @@ def test_a_rehearsal_changes_no_reply_and_no_state(client: TestClient) -> None:
     assert warmed.messages == plain.messages == len(_frames())
     assert warmed.rehearsals == sum(done) > 0
     # lean messages are rehearsed; the malformed one and the full-path one are not
-    assert done[2 * 7: 2 * 9] == [False] * 4 and done[0] and done[-1]
+    assert done[2 * 7: 2 * 9] == [False] * 4
+    assert done[0]
+    assert done[-1]
 
 
 def test_cadence_learns_the_period_and_when_to_rehearse() -> None:
@@ -78,7 +80,8 @@ def test_cadence_learns_the_period_and_when_to_rehearse() -> None:
     assert c.rehearsal_at(last + 1e-4) == pytest.approx(last + 2e-3 - 3e-4)
     assert c.rehearsal_at(last + 1.9e-3) is None  # that moment has passed
     c.arrived(last + 1.0)  # an idle stream: no period, no rehearsal
-    assert c.period is None and c.rehearsal_at(last + 1.0) is None
+    assert c.period is None
+    assert c.rehearsal_at(last + 1.0) is None
     assert Cadence(lead_s=5e-3).rehearsal_at(0.0) is None
 
 
@@ -129,7 +132,8 @@ def test_the_prewarm_and_busy_poll_settings_parse_and_name_the_field(
         monkeypatch: pytest.MonkeyPatch) -> None:
     s = Settings(stream_prewarm_us=300, stream_busy_poll_us=150.5)
     assert (s.stream_prewarm_us, s.stream_busy_poll_us) == (300.0, 150.5)
-    assert Settings().stream_prewarm_us is None and Settings().stream_busy_poll_us is None
+    assert Settings().stream_prewarm_us is None
+    assert Settings().stream_busy_poll_us is None
     for name in ("stream_prewarm_us", "stream_busy_poll_us"):
         with pytest.raises(ValidationError) as info:
             Settings(**{name: 0})
@@ -198,7 +202,8 @@ def test_the_plane_with_busy_poll_and_prewarm_answers_like_rest(tuned_plane: Any
                 time.sleep(2e-3)
                 pose = [1.5 + 1e-3 * (i % 20), *POSE[1:]]
                 reply = s.step({"seq": i + 1, "pose": pose, "external_wrench": WE})
-                assert reply.seq == i + 1 and reply.feasible
+                assert reply.seq == i + 1
+                assert reply.feasible
                 if i % 15 == 0:
                     rest = c.distribute("rowc", pose=pose, method="intermediate", nu=0.5,
                                         external_wrench=WE)
