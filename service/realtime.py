@@ -123,6 +123,22 @@ def set_realtime_priority(priority: int) -> bool:
     return True
 
 
+def set_idle_scheduling() -> bool:
+    """SCHED_IDLE for the calling thread (Linux): it runs only when no ordinary task on its CPU
+    wants to, and a waking ordinary task preempts it at once (niceness alone leaves it its time
+    slice); False (logged) where unsupported or refused."""
+    setscheduler = getattr(os, "sched_setscheduler", None)
+    if setscheduler is None or not hasattr(os, "SCHED_IDLE"):
+        log.warning("SCHED_IDLE unsupported on this platform")
+        return False
+    try:
+        setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    except OSError as exc:
+        log.warning("SCHED_IDLE refused", extra={"error": str(exc)})
+        return False
+    return True
+
+
 def freeze_gc() -> int:
     """Collect once, then move every surviving object to the permanent generation; returns the
     number of frozen objects."""
@@ -265,4 +281,5 @@ def realtime_profile(http_port: int) -> dict[str, object]:
 
 __all__ = ["HostTuning", "StreamSelector", "apply_host_tuning", "freeze_gc", "hold_dma_latency",
            "parse_cpus", "pin_configured", "pin_current_thread", "realtime_profile",
-           "set_realtime_priority", "stream_loop_factory", "tune_stream_thread"]
+           "set_idle_scheduling", "set_realtime_priority", "stream_loop_factory",
+           "tune_stream_thread"]

@@ -111,6 +111,9 @@ class Settings(BaseSettings):
         description="poses (positions × orientations) of one orientation-workspace job")
     job_nice: int = Field(default=10, ge=0, le=19,
                           description="niceness of pool workers (the stream keeps priority)")
+    job_sched_idle: bool = Field(
+        default=False, description="run pool workers under SCHED_IDLE (Linux): any ordinary "
+                                   "task that wakes on their CPUs preempts them at once")
 
     stream_port: int | None = Field(
         default=None, ge=0, le=65535,

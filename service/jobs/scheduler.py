@@ -115,8 +115,10 @@ class JobRunner:
                  cpus: frozenset[int] | None = None, *,
                  limits: JobLimits | None = None,
                  retention: RetentionPolicy | None = None,
-                 dask_task_poses: int = 32_768, dask_retries: int = 2) -> None:
+                 dask_task_poses: int = 32_768, dask_retries: int = 2,
+                 sched_idle: bool = False) -> None:
         self.db = db
+        self.sched_idle = sched_idle
         self.records = JobRepository(db)
         self.cpus = cpus
         self.metrics = metrics
@@ -161,7 +163,8 @@ class JobRunner:
                        max_count=settings.job_retention_max_count,
                        max_age_s=settings.job_retention_max_age_s,
                        max_bytes=settings.job_retention_max_bytes),
-                   dask_task_poses=settings.dask_task_poses, dask_retries=settings.dask_retries)
+                   dask_task_poses=settings.dask_task_poses, dask_retries=settings.dask_retries,
+                   sched_idle=settings.job_sched_idle)
 
     def _count(self, state: str) -> float:
         with self._lock:
@@ -195,7 +198,8 @@ class JobRunner:
         ctx = mp.get_context("spawn")
         self._pool = ProcessPoolExecutor(
             max_workers=self.workers, mp_context=ctx, initializer=worker_init,
-            initargs=(self._queue, self._cancels, os.getpid(), self.nice, self.cpus))
+            initargs=(self._queue, self._cancels, os.getpid(), self.nice, self.cpus,
+                      self.sched_idle))
         for _ in range(self.workers):
             self._pool.submit(warm_worker)
 

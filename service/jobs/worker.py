@@ -100,7 +100,7 @@ _WORKER: dict[str, Any] = {}
 
 
 def worker_init(queue: Any, cancels: Any, parent_pid: int, nice: int = 0,
-                 cpus: frozenset[int] | None = None) -> None:
+                 cpus: frozenset[int] | None = None, idle: bool = False) -> None:
     import os
 
     _WORKER["queue"] = queue
@@ -116,6 +116,10 @@ def worker_init(queue: Any, cancels: Any, parent_pid: int, nice: int = 0,
         # below the server's priority: on a loaded host the control stream wins the CPU
         with contextlib.suppress(OSError):
             os.nice(nice)
+    if idle:  # CDPR_JOB_SCHED_IDLE: any ordinary task that wakes on these CPUs goes first
+        from service.realtime import set_idle_scheduling
+
+        set_idle_scheduling()
 
     start_parent_watchdog(parent_pid)
 

@@ -107,6 +107,31 @@ def test_job_workers_pin_themselves_to_the_job_cpus() -> None:
         assert pool.submit(os.sched_getaffinity, 0).result(timeout=60) == one
 
 
+@pytest.mark.skipif(not hasattr(os, "SCHED_IDLE"), reason="Linux SCHED_IDLE")
+def test_job_workers_run_under_sched_idle_when_configured() -> None:
+    from service.jobs.scheduler import JobRunner
+
+    assert Settings().job_sched_idle is False
+    assert Settings(job_sched_idle=True).job_sched_idle is True
+    ctx = mp.get_context("spawn")
+    for idle, policy in ((True, os.SCHED_IDLE), (False, os.sched_getscheduler(0))):
+        with ProcessPoolExecutor(1, mp_context=ctx, initializer=worker_init,
+                                 initargs=(None, None, os.getpid(), 0, None, idle)) as pool:
+            assert pool.submit(os.sched_getscheduler, 0).result(timeout=60) == policy
+    runner = JobRunner.from_settings(None, _StubMetrics(), Settings(job_sched_idle=True))  # type: ignore[arg-type]
+    assert runner.sched_idle is True
+
+
+class _StubMetrics:
+    """What JobRunner's constructor touches on its metrics (gauges with a function)."""
+
+    class _Gauge:
+        def set_function(self, f: object) -> None:
+            pass
+
+    jobs_queued = jobs_running = db_bytes = _Gauge()
+
+
 def test_freeze_gc_moves_objects_to_the_permanent_generation() -> None:
     try:
         assert freeze_gc() > 0
