@@ -24,7 +24,7 @@ from service.settings import Settings, SettingsInvalid, load_settings
 from service.stream.endpoint import StreamSession
 from service.stream.flow import Cadence
 
-from .conftest import make_settings
+from tests.service.conftest import make_settings
 
 POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
 WE = [0.0, 30.0, 0.0, 0.0, 0.0, 0.0]
