@@ -23,7 +23,6 @@ from service.realtime import StreamSelector, stream_loop_factory
 from service.settings import Settings, SettingsInvalid, load_settings
 from service.stream.endpoint import StreamSession
 from service.stream.flow import Cadence
-
 from tests.service.conftest import make_settings
 
 POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
