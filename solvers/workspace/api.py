@@ -20,7 +20,7 @@ from models.errors import InvalidInputError, UnsupportedError
 from models.kinematics import GeometricModel, on_plane
 from models.robot import Robot
 from solvers.workspace.executor import CancelToken, Executor, resolve_executor
-from solvers.workspace.feasibility import pose_margins
+from solvers.workspace.feasibility import compiled_case, orientation_margins, pose_margins
 from solvers.workspace.grid import WorkspaceSpec, point_list
 
 Array = npt.NDArray[np.float64]
@@ -142,17 +142,27 @@ def _block_poses(block: _Block) -> Array:
 
 
 def _run_block(block: _Block) -> _BlockResult:
-    """Module-level (picklable) task worker: every pose of the block, then the reduction."""
-    poses = _block_poses(block)
-    margin = np.empty(poses.shape[0])
-    lp = 0
-    for a in range(0, poses.shape[0], block.chunk_size):
-        res = pose_margins(block.robot, np.ascontiguousarray(poses[a:a + block.chunk_size]),
-                           model=block.model, external_wrench_box=block.external_wrench_box,
-                           acceleration_box=block.acceleration_box,
-                           wrench_closure=block.wrench_closure)
-        margin[a:a + block.chunk_size] = res.margin
-        lp += int(np.count_nonzero(res.lp_mask))
+    """Module-level (picklable) task worker: every pose of the block, then the reduction.
+
+    Positions × orientations of a redundancy-2 robot go to the compiled kernel in one call
+    (:func:`feasibility.orientation_margins`); anything else in batches of ``chunk_size`` poses."""
+    if block.poses is None and compiled_case(block.robot, block.model, block.wrench_closure):
+        res = orientation_margins(block.robot, block.points, block.orientations,
+                                  model=block.model, external_wrench_box=block.external_wrench_box,
+                                  acceleration_box=block.acceleration_box,
+                                  wrench_closure=block.wrench_closure)
+        margin, lp = res.margin, int(np.count_nonzero(res.lp_mask))
+    else:
+        poses = _block_poses(block)
+        margin = np.empty(poses.shape[0])
+        lp = 0
+        for a in range(0, poses.shape[0], block.chunk_size):
+            res = pose_margins(block.robot, np.ascontiguousarray(poses[a:a + block.chunk_size]),
+                               model=block.model, external_wrench_box=block.external_wrench_box,
+                               acceleration_box=block.acceleration_box,
+                               wrench_closure=block.wrench_closure)
+            margin[a:a + block.chunk_size] = res.margin
+            lp += int(np.count_nonzero(res.lp_mask))
     margins = margin.reshape(-1, block.points.shape[0])
     if block.reduction is None:
         return _BlockResult(margins, None, None, None, lp)

@@ -56,8 +56,9 @@ import numpy.typing as npt
 from scipy.optimize import linprog
 
 from models.dynamics import spatial_inertia
-from models.kinematics import GeometricModel, wrench_matrix
+from models.kinematics import GeometricModel, as_robot_poses, wrench_matrix
 from models.robot import Robot
+from models.rotation import euler_xyz_to_matrix
 from models.statics import gravity_wrench
 
 Array = npt.NDArray[np.float64]
@@ -452,6 +453,41 @@ def wrench_set(
     return b, G
 
 
+def compiled_case(robot: Robot, model: str, wrench_closure: bool) -> bool:
+    """True when the compiled kernel (:mod:`solvers.workspace._kernel`) evaluates this robot's
+    margins: redundancy 2 (C(m, 3) candidates), model I or II, and t_max either finite for every
+    cable or dropped (``wrench_closure``); other cases take the numpy path."""
+    if robot.m - robot.dof != 2 or model not in ("I", "II"):
+        return False
+    hi = np.asarray(robot.t_max, dtype=float)
+    return bool(wrench_closure or np.all(np.isfinite(hi)) or np.all(np.isinf(hi)))
+
+
+def _compiled(robot: Robot, points: Array, outer: bool, R: Array, b: Array, G: Array | None,
+              model: GeometricModel, wrench_closure: bool) -> tuple[Array, BoolArray]:
+    """Margins (N,) [N] and the fallback mask (N,) from the compiled kernel; points (n, 3),
+    R (K, 3, 3), b (K, d), G (K, d, g) | None (see ``_kernel.margins_r2`` for ``outer``)."""
+    from solvers.workspace import _kernel
+
+    n, K, d = points.shape[0], R.shape[0], robot.dof
+    N = n * K if outer else n
+    Rb = np.ascontiguousarray(np.einsum("...jk,ik->...ij", R, robot.anchor_points))
+    Gk = np.zeros((K, d, 0)) if G is None else np.ascontiguousarray(G, dtype=float)
+    lo = np.ascontiguousarray(robot.t_min, dtype=float)
+    hi = (np.full(robot.m, np.inf) if wrench_closure
+          else np.ascontiguousarray(robot.t_max, dtype=float))
+    margin = np.empty(N)
+    fallback = np.empty(N, dtype=np.bool_)
+    _kernel.margins_r2(
+        np.ascontiguousarray(points, dtype=float), outer, Rb, np.ascontiguousarray(b, dtype=float),
+        Gk, np.ascontiguousarray(robot.exit_points, dtype=float),
+        np.ascontiguousarray(robot.pulley_axis, dtype=float),
+        np.ascontiguousarray(robot.pulley_radius, dtype=float),
+        model == "II" and robot.has_pulleys, np.array(robot.wrench_rows, dtype=np.intp), lo, hi,
+        bool(np.all(np.isinf(hi))), margin, fallback)
+    return margin, fallback
+
+
 def pose_margins(
     robot: Robot,
     poses: Array,
@@ -463,8 +499,88 @@ def pose_margins(
 ) -> BatchMargins:
     """Margins (N,) [N] at poses (N, 6) for gravity + a wrench box + an acceleration box.
 
-    ``wrench_closure`` drops the upper tension limit (t_max → ∞, t_min kept).
+    ``wrench_closure`` drops the upper tension limit (t_max → ∞, t_min kept). Redundancy-2
+    robots go through the compiled kernel (:func:`compiled_case`); the poses it flags, and every
+    other robot, through :func:`reference_pose_margins` (the answers agree to rounding).
     """
+    if not compiled_case(robot, model, wrench_closure):
+        return reference_pose_margins(robot, poses, model=model,
+                                      external_wrench_box=external_wrench_box,
+                                      acceleration_box=acceleration_box,
+                                      wrench_closure=wrench_closure)
+    X = as_robot_poses(robot, poses)
+    if X.ndim != 2:
+        X = X.reshape(-1, 6)
+    b, G = wrench_set(robot, X, external_wrench_box, acceleration_box)
+    margin, fallback = _compiled(robot, X[:, :3], False, euler_xyz_to_matrix(X[:, 3:]), b, G,
+                                 model, wrench_closure)
+    return _finish(robot, X, margin, fallback, model, external_wrench_box, acceleration_box,
+                   wrench_closure)
+
+
+def orientation_margins(
+    robot: Robot,
+    points: Array,
+    orientations: Array | None,
+    *,
+    model: GeometricModel = "I",
+    external_wrench_box: tuple[Array, Array] | None = None,
+    acceleration_box: tuple[Array, Array] | None = None,
+    wrench_closure: bool = False,
+) -> BatchMargins:
+    """Margins (K n,) [N] of every position (n, 3) [m] at every orientation (K, 3) (XYZ Euler
+    [rad]; None = upright, K = 1), orientation-major (entry j n + i: position i, orientation j):
+    :func:`pose_margins` of those K n poses without building them. The wrench set (gravity and
+    the boxes, zero twist) depends on the orientation only, so it is computed K times, not K n.
+    """
+    O = np.zeros((1, 3)) if orientations is None else np.asarray(orientations, dtype=float)
+    n, K = points.shape[0], O.shape[0]
+    if not compiled_case(robot, model, wrench_closure):
+        poses = np.concatenate([np.hstack([points, np.broadcast_to(o, (n, 3))]) for o in O])
+        return reference_pose_margins(robot, poses, model=model,
+                                      external_wrench_box=external_wrench_box,
+                                      acceleration_box=acceleration_box,
+                                      wrench_closure=wrench_closure)
+    at = np.hstack([np.zeros((K, 3)), O])
+    b, G = wrench_set(robot, at, external_wrench_box, acceleration_box)
+    margin, fallback = _compiled(robot, points, True, euler_xyz_to_matrix(O), b, G, model,
+                                 wrench_closure)
+    if not fallback.any():
+        return BatchMargins(margin, fallback)
+    k = np.flatnonzero(fallback)
+    poses = np.hstack([points[k % n], O[k // n]])
+    return _finish(robot, poses, margin, fallback, model, external_wrench_box, acceleration_box,
+                   wrench_closure, k)
+
+
+def _finish(robot: Robot, poses: Array, margin: Array, fallback: BoolArray,
+            model: GeometricModel, ebox: tuple[Array, Array] | None,
+            abox: tuple[Array, Array] | None, closure: bool,
+            where: npt.NDArray[np.intp] | None = None) -> BatchMargins:
+    """The kernel's flagged poses through the reference path: ``poses`` are all N poses
+    (``where`` None) or only the flagged ones at indices ``where``. lp_mask: the reference's."""
+    k = np.flatnonzero(fallback) if where is None else where
+    lp_mask = np.zeros(margin.shape[0], dtype=bool)
+    if k.size:
+        ref = reference_pose_margins(robot, poses[k] if where is None else poses, model=model,
+                                     external_wrench_box=ebox, acceleration_box=abox,
+                                     wrench_closure=closure)
+        margin[k] = ref.margin
+        lp_mask[k] = ref.lp_mask
+    return BatchMargins(margin, lp_mask)
+
+
+def reference_pose_margins(
+    robot: Robot,
+    poses: Array,
+    *,
+    model: GeometricModel = "I",
+    external_wrench_box: tuple[Array, Array] | None = None,
+    acceleration_box: tuple[Array, Array] | None = None,
+    wrench_closure: bool = False,
+) -> BatchMargins:
+    """:func:`pose_margins` in numpy: ``models.kinematics`` geometry and
+    :func:`wrench_margins` (LU basis, QR where it is poor, per-pose LP fallback)."""
     W = wrench_matrix(robot, poses, model)
     b, G = wrench_set(robot, poses, external_wrench_box, acceleration_box)
     t_max = np.full(robot.m, np.inf) if wrench_closure else np.asarray(robot.t_max, dtype=float)
@@ -474,8 +590,11 @@ def pose_margins(
 __all__ = [
     "MAX_SUBSETS",
     "BatchMargins",
+    "compiled_case",
     "lp_margin",
+    "orientation_margins",
     "pose_margins",
+    "reference_pose_margins",
     "wrench_margins",
     "wrench_set",
 ]
