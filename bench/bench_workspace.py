@@ -3,9 +3,13 @@
     .venv/bin/python bench/bench_workspace.py [--lp-subset 400] [--repeat 3] [--process]
 
 Prints seconds and poses/s of ``compute_map`` (serial, one core: BLAS threads pinned to 1) for
-models I and II, and the same for a per-pose LP (SciPy HiGHS, W precomputed in one batch so the
-reference is not charged for geometry; and cvxpy + Clarabel with a parametrised problem) on a
-random subset of the same grid, measured in the same run; then the throughput ratio.
+models I and II; next to it, alternating with it round by round, the numpy reference path
+(``reference_pose_margins``: ``models.kinematics`` geometry, batched LU and the (56, N)
+candidate rows, in chunks of ``DEFAULT_CHUNK`` poses, as the map ran before the compiled kernel)
+with the speed-up and the largest margin difference; and the same for a per-pose LP (SciPy
+HiGHS, W precomputed in one batch so the reference is not charged for geometry; and cvxpy +
+Clarabel with a parametrised problem) on a random subset of the same grid, measured in the same
+run; then the throughput ratio.
 Target: <= 1 s for model I and >= 100x the per-pose LP throughput.
 """
 
@@ -24,8 +28,23 @@ import numpy as np  # noqa: E402
 from models.kinematics import wrench_matrix  # noqa: E402
 from models.presets import preset  # noqa: E402
 from models.statics import gravity_wrench  # noqa: E402
-from solvers.workspace import ProcessExecutor, compute_map, grid_points  # noqa: E402
-from solvers.workspace.feasibility import lp_margin  # noqa: E402
+from solvers.workspace import (  # noqa: E402
+    DEFAULT_CHUNK,
+    ProcessExecutor,
+    compute_map,
+    grid_points,
+)
+from solvers.workspace.feasibility import lp_margin, reference_pose_margins  # noqa: E402
+
+
+def _reference_map(robot: object, points: np.ndarray, model: str) -> np.ndarray:
+    """Margins (N,) [N] of the upright poses at ``points`` by the numpy reference path."""
+    poses = np.hstack([points, np.zeros((len(points), 3))])
+    out = np.empty(len(poses))
+    for a in range(0, len(poses), DEFAULT_CHUNK):
+        part = np.ascontiguousarray(poses[a:a + DEFAULT_CHUNK])
+        out[a:a + DEFAULT_CHUNK] = reference_pose_margins(robot, part, model=model).margin  # type: ignore[arg-type]
+    return out
 
 
 def _cvxpy_margins(W: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -57,19 +76,34 @@ def main() -> None:
     print(f"ROMP, gravity only, zero orientation, {spec.shape} grid = {n} poses over the frame")
     maps = {}
     best_time = {}
-    for model in ("I", "II"):
-        compute_map(robot, spec, model=model, executor="serial")  # warm-up
-        times = []
-        for _ in range(args.repeat):
+    times: dict[tuple[str, str], list[float]] = {}
+    ref = {}
+    for model in ("I", "II"):  # warm-up (the compiled kernel loads from its cache)
+        compute_map(robot, spec, model=model, executor="serial")
+    for _ in range(args.repeat):  # alternating rounds: the host is shared
+        for model in ("I", "II"):
+            t0 = time.perf_counter()
+            ref[model] = _reference_map(robot, spec.points, model)
+            times.setdefault((model, "ref"), []).append(time.perf_counter() - t0)
             t0 = time.perf_counter()
             maps[model] = compute_map(robot, spec, model=model, executor="serial")
-            times.append(time.perf_counter() - t0)
-        best = min(times)
+            times.setdefault((model, "map"), []).append(time.perf_counter() - t0)
+    for model in ("I", "II"):
+        best = min(times[(model, "map")])
+        best_ref = min(times[(model, "ref")])
         best_time[model] = best
         wm = maps[model]
+        diff = float(np.max(np.abs(wm.margin - ref[model])))
+        rounds = ", ".join(f"{r / t:.2f}" for r, t in zip(times[(model, "ref")],
+                                                          times[(model, "map")], strict=True))
+        same = bool(np.array_equal(wm.feasible, ref[model] >= -wm.tolerance))
         print(f"  vectorised, model {model:2s}: {best:.3f} s  {n / best:10.0f} poses/s  "
               f"feasible {wm.feasible_fraction:.4f} ({wm.feasible_volume:.2f} m³), "
               f"LP fallbacks {wm.lp_fallbacks}")
+        print(f"    numpy reference path: {best_ref:.3f} s  {n / best_ref:10.0f} poses/s; "
+              f"compiled / reference {best_ref / best:5.2f}x (best of {args.repeat} alternating "
+              f"rounds; per round {rounds}); "
+              f"max |margin difference| {diff:.2e} N, same feasible set: {same}")
     if args.process:
         t0 = time.perf_counter()
         pm = compute_map(robot, spec, executor=ProcessExecutor())

@@ -7,7 +7,8 @@ The same computation as the numpy path of :mod:`solvers.workspace.feasibility`
 
 1. the cable directions u_i and W's columns [u_i ; (R b_i) × u_i] at the pose (model I from the
    differences A_i − p − R b_i; model II the swivel-pulley tangent point, as
-   ``models.kinematics._pulley_geometry``), restricted to the robot's wrench rows;
+   ``models.kinematics._pulley_geometry``, its tangent angle by the angle-sum formulas, no
+   trigonometric call), restricted to the robot's wrench rows;
 2. W_B X = [W_N, b, G] for the first d cables as basis (Gaussian elimination with partial
    pivoting, d × d), null-space rows n_i = [−X_i ; I_2] and t_p = [X_b ; 0];
 3. the C(m, 3) dual candidates in the symmetric form (finite t_max) or the one-sided form
@@ -20,13 +21,13 @@ anything non-finite; a singular or poorly conditioned basis (|X| ≥ ``BASIS_GRO
 evaluates those poses with the reference path (QR basis, per-pose LP), so the margins agree with
 it to rounding (≈ 1e-12 relative; the feasible sets are the same).
 
-Shapes: points (N, 3) [m]; oidx (N,) the orientation row of every pose; Rb (K, m, 3) [m] the
+Shapes: points (n, 3) [m] (pose k: see ``outer`` in :func:`margins_r2`); Rb (K, m, 3) [m] the
 rotated anchors R b_i of each orientation row; bw (K, d) [N, N·m] and G (K, d, g) the wrench set
 of each orientation row (gravity, boxes: they depend on the orientation only); A (m, 3) exit
 points, axes (m, 3) swivel axes, radius (m,) [m]; rows (d,) the wrench rows; lo, hi (m,) [N].
 
 All functions are ``@njit(cache=True, nogil=True)`` with IEEE semantics (``fastmath`` off);
-compiled code is cached in ``__pycache__`` (:func:`solvers.workspace.warmup` loads it).
+compiled code is cached in ``__pycache__`` (:func:`warmup` loads it).
 """
 
 from __future__ import annotations
@@ -81,14 +82,14 @@ def _columns(p0: float, p1: float, p2: float, Rb: Array, A: Array, axes: Array, 
                 return False
             x0, x1, x2 = q0 / h, q1 / h, q2 / h
             du = h - r
-            D = math.sqrt(du * du + dw * dw)
-            c = r / D
-            c = min(max(c, -1.0), 1.0)
-            phi = math.atan2(dw, du) + math.acos(c)
-            cphi, sphi = math.cos(phi), math.sin(phi)
-            free = math.sqrt(max(D * D - r * r, 0.0))
+            D2 = du * du + dw * dw
+            free = math.sqrt(max(D2 - r * r, 0.0))
             if not free > tol:
                 return False
+            # φ = atan2(d_w, d_u) + arccos(r / D), by the angle sum (no trigonometric call):
+            # cos φ = (d_u r − d_w f) / D², sin φ = (d_w r + d_u f) / D², f = √(D² − r²)
+            cphi = (du * r - dw * free) / D2
+            sphi = (dw * r + du * free) / D2
             t0 = (A[i, 0] + r * x0) + r * (cphi * x0 + sphi * w0)
             t1 = (A[i, 1] + r * x1) + r * (cphi * x1 + sphi * w1)
             t2 = (A[i, 2] + r * x2) + r * (cphi * x2 + sphi * w2)

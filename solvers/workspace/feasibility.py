@@ -473,16 +473,15 @@ def _compiled(robot: Robot, points: Array, outer: bool, R: Array, b: Array, G: A
     N = n * K if outer else n
     Rb = np.ascontiguousarray(np.einsum("...jk,ik->...ij", R, robot.anchor_points))
     Gk = np.zeros((K, d, 0)) if G is None else np.ascontiguousarray(G, dtype=float)
-    lo = np.ascontiguousarray(robot.t_min, dtype=float)
-    hi = (np.full(robot.m, np.inf) if wrench_closure
-          else np.ascontiguousarray(robot.t_max, dtype=float))
+    # writeable copies: the kernel has one compiled signature (a read-only array is another)
+    lo = np.array(robot.t_min, dtype=float)
+    hi = np.full(robot.m, np.inf) if wrench_closure else np.array(robot.t_max, dtype=float)
     margin = np.empty(N)
     fallback = np.empty(N, dtype=np.bool_)
     _kernel.margins_r2(
-        np.ascontiguousarray(points, dtype=float), outer, Rb, np.ascontiguousarray(b, dtype=float),
-        Gk, np.ascontiguousarray(robot.exit_points, dtype=float),
-        np.ascontiguousarray(robot.pulley_axis, dtype=float),
-        np.ascontiguousarray(robot.pulley_radius, dtype=float),
+        np.array(points, dtype=float, order="C"), outer, Rb, np.ascontiguousarray(b, dtype=float),
+        Gk, np.array(robot.exit_points, dtype=float), np.array(robot.pulley_axis, dtype=float),
+        np.array(robot.pulley_radius, dtype=float),
         model == "II" and robot.has_pulleys, np.array(robot.wrench_rows, dtype=np.intp), lo, hi,
         bool(np.all(np.isinf(hi))), margin, fallback)
     return margin, fallback
