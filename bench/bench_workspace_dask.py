@@ -2,16 +2,21 @@
 
     .venv/bin/python bench/bench_workspace_dask.py [--poses 1e7] [--orientations-rings 9]
                                                    [--check-poses 2e4] [--no-service]
+                                                   [--task-poses 262144] [--worker-profile]
 
 Starts ``dask scheduler`` and ``dask worker`` processes (one thread each, PYTHONPATH = this
-checkout, BLAS pinned to one thread) on this machine and measures, in one run:
+checkout, BLAS pinned to one thread, Dask's statistical profiler off unless
+``--worker-profile``: it samples every thread every 10 ms, ~2 % of a core) on this machine,
+loads the compiled kernel on every worker (as ``DaskExecutor`` does before a map), and
+measures, in one run:
 
 1. identical: a small map (``--check-poses``) computed serially in this process and on the
    cluster — bit-identical arrays (margin, feasibility, max tilt);
 2. scaling: the ``--poses`` map (ROMP grid × a cone of 100 orientations: tilt ≤ 0.45 rad, 9 rings
    × 11 azimuths + upright) on 1 and on 2 worker processes: seconds, poses/s, poses/s per
    worker, and the ratio 2-worker / 1-worker throughput (ideal 2 × on 2 cores); plus the serial
-   throughput of one process on a slice of the same map as the per-core reference;
+   throughput of one process on a slice of the same map (``--serial-poses``, every k-th
+   position) as the per-core reference, in wall and in CPU seconds;
 3. the service: ``cdpr serve`` with CDPR_DASK_SCHEDULER, the same map as a REST job on 2 workers;
    one worker is SIGKILLed once the job passes 30 % (its nanny restarts it) and the job must still
    succeed with the same map as step 2; the service's RSS is sampled during the job (peak and
@@ -48,13 +53,25 @@ from solvers.workspace import (  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 DASK = str(Path(sys.executable).with_name("dask"))
-TASK_POSES = 32_768
+TASK_POSES = 262_144  # ~0.3 s of one core per task with the compiled kernel
 TOKEN = "bench-token-0123456789"
 
 
+WORKER_PROFILE = False  # set by --worker-profile
+
+
 def _env() -> dict[str, str]:
-    return {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1",
-            "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1",
+           "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
+    if not WORKER_PROFILE:
+        env["DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED"] = "False"
+    return env
+
+
+def _warm() -> None:
+    import solvers.workspace
+
+    solvers.workspace.warmup()
 
 
 def _free_port() -> int:
@@ -98,7 +115,7 @@ def workers(address: str, n: int) -> Iterator[Any]:
     try:
         with Client(address, set_as_default=False, timeout=60) as client:
             client.wait_for_workers(n, timeout=120)
-            client.run(lambda: __import__("solvers.workspace"))  # warm the imports
+            client.run(_warm)  # the imports and the compiled kernel, as a running service has
             yield client
             with contextlib.suppress(Exception):
                 client.retire_workers(close_workers=True)
@@ -133,12 +150,12 @@ def check_identical(address: str, poses: float, rings: int) -> None:
           f"2 Dask workers bit for bit: {_same(serial, dask)}")
 
 
-def serial_rate(poses: float, rings: int) -> tuple[float, float]:
-    """(poses per wall second, poses per CPU second) of one process (this one) on ~100k poses
-    spread over the whole map (every k-th point): the per-core reference, measured next to each
-    cluster run (the host is shared)."""
+def serial_rate(poses: float, rings: int, sample: float) -> tuple[float, float]:
+    """(poses per wall second, poses per CPU second) of one process (this one) on ~``sample``
+    poses spread over the whole map (every k-th point): the per-core reference, measured next
+    to each cluster run (the host is shared)."""
     robot, spec, tilts = the_map(poses, rings)
-    stride = max(1, spec.n * tilts.size // 100_000)
+    stride = max(1, spec.n * tilts.size // int(sample))
     part = spec.points[::stride]
     t0, c0 = time.perf_counter(), time.process_time()
     orientation_map(robot, part, tilts, "max_tilt", executor="serial")
@@ -151,20 +168,21 @@ def _worker_cpu(client: Any) -> float:
     return float(sum(client.run(time.process_time).values()))
 
 
-def scaling(address: str, poses: float, rings: int) -> Any:
+def scaling(address: str, poses: float, rings: int, task_poses: int, sample: float) -> Any:
     robot, spec, tilts = the_map(poses, rings)
     n = spec.n * tilts.size
     print(f"[scaling] ROMP grid {spec.shape} = {spec.n} points × {tilts.size} orientations "
-          f"(tilt ≤ 0.45 rad) = {n:.3g} poses, {TASK_POSES} poses per task")
+          f"(tilt ≤ 0.45 rad) = {n:.3g} poses, {task_poses} poses per task; Dask profiler "
+          f"{'on' if WORKER_PROFILE else 'off'}")
     rate, ref, per_cpu, cores = {}, {}, {}, {}
     result = None
     for k in (1, 2):
-        ref[k] = serial_rate(poses, rings)
+        ref[k] = serial_rate(poses, rings, sample)
         with workers(address, k) as client:
             load0, cpu0 = os.getloadavg()[0], _worker_cpu(client)
             t0 = time.perf_counter()
             result = orientation_map(robot, spec, tilts, "max_tilt",
-                                     executor=DaskExecutor(client=client, task_poses=TASK_POSES))
+                                     executor=DaskExecutor(client=client, task_poses=task_poses))
             dt = time.perf_counter() - t0
             cpu = _worker_cpu(client) - cpu0
         rate[k], per_cpu[k], cores[k] = n / dt, n / cpu, cpu / dt
@@ -191,7 +209,8 @@ def _rss_kib(pid: int) -> tuple[int, int]:
     return int(fields["VmRSS"].split()[0]), int(fields["VmHWM"].split()[0])
 
 
-def service_run(address: str, poses: float, rings: int, reference: Any, tmp: Path) -> None:
+def service_run(address: str, poses: float, rings: int, reference: Any, tmp: Path,
+                task_poses: int) -> None:
     import httpx
 
     robot, spec, tilts = the_map(poses, rings)
@@ -199,7 +218,7 @@ def service_run(address: str, poses: float, rings: int, reference: Any, tmp: Pat
     env = _env() | {"CDPR_DASK_SCHEDULER": address, "CDPR_TOKEN": TOKEN,
                     "CDPR_MAX_GRID_POINTS": str(10 ** 7), "CDPR_MAX_JOB_POSES": str(10 ** 10),
                     "CDPR_DB_PATH": str(tmp / "bench.sqlite3"), "CDPR_LOG_LEVEL": "warning",
-                    "CDPR_DASK_TASK_POSES": str(TASK_POSES)}
+                    "CDPR_DASK_TASK_POSES": str(task_poses)}
     server = subprocess.Popen([sys.executable, "-m", "service.cli", "serve", "--port", str(port)],
                               env=env, cwd=ROOT, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL)
@@ -259,16 +278,23 @@ def main() -> None:
     ap.add_argument("--check-poses", type=float, default=2e4, help="poses of the identity check")
     ap.add_argument("--rings", type=int, default=9, help="tilt rings (× 11 azimuths + 1)")
     ap.add_argument("--no-service", action="store_true", help="skip the REST / SIGKILL part")
+    ap.add_argument("--task-poses", type=int, default=TASK_POSES, help="poses per Dask task")
+    ap.add_argument("--serial-poses", type=float, default=3e5,
+                    help="poses of the serial per-core reference")
+    ap.add_argument("--worker-profile", action="store_true",
+                    help="leave Dask's statistical profiler on in the workers")
     args = ap.parse_args()
+    global WORKER_PROFILE
+    WORKER_PROFILE = args.worker_profile
     import tempfile
 
     print(f"host: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} (other work "
           f"shares the cores); workers: dask worker --nthreads 1 (nanny)")
     with scheduler() as address, tempfile.TemporaryDirectory() as tmp:
         check_identical(address, args.check_poses, args.rings)
-        reference = scaling(address, args.poses, args.rings)
+        reference = scaling(address, args.poses, args.rings, args.task_poses, args.serial_poses)
         if not args.no_service:
-            service_run(address, args.poses, args.rings, reference, Path(tmp))
+            service_run(address, args.poses, args.rings, reference, Path(tmp), args.task_poses)
     print(f"load average at the end: {os.getloadavg()[0]:.1f}")
 
 

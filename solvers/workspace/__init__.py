@@ -22,9 +22,10 @@ Public API (stable; the service calls it)::
                                               # | SerialExecutor/ProcessExecutor/DaskExecutor
                 progress=None,                # callable(fraction in [0, 1]) after every chunk
                 cancel=None,                  # threading.Event-like; polled between chunks
-                chunk_size=1024,              # poses per vectorised evaluation
+                chunk_size=None,              # poses per numpy batch (default 1024)
                 task_size=None,               # poses per executor task (default: the
-                                              # executor's task_poses, else chunk_size)
+                                              # executor's task_poses, else chunk_size,
+                                              # else DEFAULT_TASK_POSES = 32768)
                 orientation_levels=None,      # (K,) int level (tilt ring) of each orientation
                 keep_per_orientation=True) -> WorkspaceMap   # False: fold K in the workers
 
@@ -60,7 +61,9 @@ of b, so its minimum over the set is at a vertex; ``feasibility.wrench_margins``
 minimum in closed form instead of enumerating 2^g vertices.
 
 Maps are computed by ``feasibility.wrench_margins`` — exact LP duality, vectorised over poses
-(see its docstring) — in chunks on an executor (``executor.py``). Plots: ``plots.py``.
+(see its docstring) — in chunks on an executor (``executor.py``); for redundancy-2 robots the
+same computation runs compiled, fused per pose (``_kernel.py``; :func:`warmup` loads it, which a
+process does once, ~0.3 s from the on-disk cache). Plots: ``plots.py``.
 """
 
 from solvers.workspace.api import DEFAULT_CHUNK, MapStatus, WorkspaceMap, compute_map
@@ -74,6 +77,15 @@ from solvers.workspace.orientation import (
     constant_set,
     orientation_map,
 )
+
+
+def warmup() -> None:
+    """Load (or compile, on the first run of a checkout) the compiled margin kernel, so that the
+    first map a process computes does not pay for it."""
+    from solvers.workspace import _kernel
+
+    _kernel.warmup()
+
 
 __all__ = [
     "DEFAULT_CHUNK",
@@ -93,5 +105,6 @@ __all__ = [
     "point_list",
     "pose_margins",
     "slice_points",
+    "warmup",
     "wrench_margins",
 ]

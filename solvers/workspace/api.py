@@ -30,6 +30,10 @@ Box = tuple[Array, Array]
 OrientationMode = Literal["all", "any"]
 
 DEFAULT_CHUNK = 1024  # poses per chunk: the (56, chunk) candidate rows stay in cache
+#: poses per task when neither ``task_size``, the executor's ``task_poses`` nor ``chunk_size`` is
+#: given: a task sets up its orientations once (wrench set, rotations: ~0.4 ms for 100), which
+#: the compiled kernel (~1 µs per pose) would otherwise pay every 1 024 poses
+DEFAULT_TASK_POSES = 32_768
 
 
 class MapStatus(Enum):
@@ -295,7 +299,7 @@ def compute_map(
     executor: Executor | str | None = None,
     progress: Callable[[float], None] | None = None,
     cancel: CancelToken | None = None,
-    chunk_size: int = DEFAULT_CHUNK,
+    chunk_size: int | None = None,
     task_size: int | None = None,
     orientation_levels: npt.ArrayLike | None = None,
     keep_per_orientation: bool = True,
@@ -303,9 +307,11 @@ def compute_map(
     """Wrench-feasible (static or dynamic) workspace map; see ``solvers.workspace`` docstring.
 
     A task (one executor call) is a block of positions with all K orientations, about
-    ``task_size`` poses (default: the executor's ``task_poses``, else ``chunk_size``); inside it
-    poses are evaluated ``chunk_size`` at a time. The margin of a pose does not depend on the
-    batch it is computed in, so maps are bit-identical for every executor and task size.
+    ``task_size`` poses (default: the executor's ``task_poses``, else ``chunk_size`` if given,
+    else ``DEFAULT_TASK_POSES``); inside it the numpy path evaluates ``chunk_size`` poses at a
+    time (default ``DEFAULT_CHUNK``), the compiled kernel the whole block at once. The margin of
+    a pose does not depend on the batch it is computed in, so maps are bit-identical for every
+    executor and task size.
     ``keep_per_orientation=False`` folds the K orientations in the worker (the caller then holds
     O(N), not O(K N); ``per_orientation_margin`` is None)."""
     t0 = time.perf_counter()
@@ -317,8 +323,9 @@ def compute_map(
         raise InvalidInputError("expected 'all' or 'any'", field="orientation_mode")
     if not (np.isfinite(tolerance) and tolerance >= 0):
         raise InvalidInputError("must be finite and >= 0 [N]", field="tolerance")
-    if chunk_size < 1:
+    if chunk_size is not None and chunk_size < 1:
         raise InvalidInputError("must be >= 1", field="chunk_size")
+    chunk = chunk_size or DEFAULT_CHUNK
     ebox = _box_arg(external_wrench_box, "external_wrench_box")
     abox = _box_arg(acceleration_box, "acceleration_box")
     eff = robot
@@ -339,10 +346,10 @@ def compute_map(
     if task_size is not None and task_size < 1:
         raise InvalidInputError("must be >= 1", field="task_size")
     runner = resolve_executor(executor, n * K)
-    per_task = task_size or getattr(runner, "task_poses", None) or chunk_size
+    per_task = task_size or getattr(runner, "task_poses", None) or chunk_size or DEFAULT_TASK_POSES
     reduction = None if keep_per_orientation else _Reduction(tolerance, orientation_mode, levels)
     tasks = _Blocks(_Block(eff, spec.points[:0], orient, None, model, ebox, abox, wrench_closure,
-                           chunk_size, reduction), spec, max(1, per_task // K))
+                           chunk, reduction), spec, max(1, per_task // K))
 
     per_margin = np.full((K, n) if reduction is None else (0, n), np.nan)
     margin = np.full(n, np.nan)
@@ -415,4 +422,4 @@ def compute_map(
     )
 
 
-__all__ = ["DEFAULT_CHUNK", "MapStatus", "WorkspaceMap", "compute_map"]
+__all__ = ["DEFAULT_CHUNK", "DEFAULT_TASK_POSES", "MapStatus", "WorkspaceMap", "compute_map"]
