@@ -117,10 +117,10 @@ class DaskExecutor:
     the scheduler itself: its tasks are rescheduled on the other workers, up to
     ``distributed.scheduler.allowed-failures``). ``task_poses``: the preferred poses per task
     (``compute_map`` groups positions to about that many; None = its ``chunk_size``): larger
-    tasks amortise the per-task overhead of the scheduler (~1 ms). ``warm``: before the first
-    task, every worker loads the compiled margin kernel (:func:`solvers.workspace.warmup`: once
-    per worker process, ~0.3 s from the on-disk cache; a no-op afterwards), so no task carries
-    that load.
+    tasks amortise the per-task overhead of the scheduler (~1 ms). ``warm``: with the first
+    tasks, every worker is asked (without waiting) to load the compiled margin kernel
+    (:func:`solvers.workspace.warmup`: once per worker process, ~0.3 s from the on-disk cache; a
+    no-op afterwards).
     """
 
     def __init__(self, address: str | None = None, *, client: Any = None,
@@ -149,7 +149,7 @@ class DaskExecutor:
         """Submit a window of tasks, hand each result over as it lands, refill the window;
         cancellation is polled every 0.1 s also while no task finishes (a stalled cluster)."""
         if self.warm and tasks:
-            client.run(_warm_worker, on_error="ignore")
+            client.run(_warm_worker, wait=False)  # no wait: a stalled cluster stays cancellable
         window = self.window
         if window is None:
             threads = sum(client.nthreads().values()) or 1
