@@ -117,15 +117,14 @@ class DaskExecutor:
     the scheduler itself: its tasks are rescheduled on the other workers, up to
     ``distributed.scheduler.allowed-failures``). ``task_poses``: the preferred poses per task
     (``compute_map`` groups positions to about that many; None = its ``chunk_size``): larger
-    tasks amortise the per-task overhead of the scheduler (~1 ms). ``warm``: with the first
-    tasks, every worker is asked (without waiting) to load the compiled margin kernel
-    (:func:`solvers.workspace.warmup`: once per worker process, ~0.3 s from the on-disk cache; a
-    no-op afterwards).
+    tasks amortise the per-task overhead of the scheduler (~1 ms). A worker process loads the
+    compiled margin kernel with its first task (~0.3 s once, from the on-disk cache; or earlier
+    by ``client.run(solvers.workspace.warmup)``).
     """
 
     def __init__(self, address: str | None = None, *, client: Any = None,
                  window: int | None = None, retries: int = 0,
-                 task_poses: int | None = None, warm: bool = True) -> None:
+                 task_poses: int | None = None) -> None:
         if (address is None) == (client is None):
             raise ValueError("give exactly one of address or client")
         self.address = address
@@ -133,7 +132,6 @@ class DaskExecutor:
         self.window = window
         self.retries = retries
         self.task_poses = task_poses
-        self.warm = warm
 
     def run(self, fn: Callable[[Any], Any], tasks: Sequence[Any],
             on_result: Callable[[int, Any], None], cancel: CancelToken | None = None) -> bool:
@@ -148,8 +146,6 @@ class DaskExecutor:
              on_result: Callable[[int, Any], None], cancel: CancelToken | None) -> bool:
         """Submit a window of tasks, hand each result over as it lands, refill the window;
         cancellation is polled every 0.1 s also while no task finishes (a stalled cluster)."""
-        if self.warm and tasks:
-            client.run(_warm_worker, wait=False)  # no wait: a stalled cluster stays cancellable
         window = self.window
         if window is None:
             threads = sum(client.nthreads().values()) or 1
@@ -184,13 +180,6 @@ class DaskExecutor:
         finally:
             if pending:
                 client.cancel([f for _, f in pending.values()])
-
-
-def _warm_worker() -> None:
-    """Run on every Dask worker before a map's first task (module-level: shipped by name)."""
-    from solvers.workspace import warmup
-
-    warmup()
 
 
 def resolve_executor(executor: Executor | str | None, work: int) -> Executor:
