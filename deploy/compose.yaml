@@ -52,7 +52,7 @@ services:
       CDPR_HOST: 0.0.0.0
       CDPR_MAX_GRID_POINTS: "10000000"     # positions of one job (the server holds O(positions))
       CDPR_MAX_JOB_POSES: "1000000000"     # positions × orientations of an orientation map
-      CDPR_DASK_TASK_POSES: "32768"        # poses per Dask task (~0.3-1 s on one core)
+      CDPR_DASK_TASK_POSES: "262144"       # poses per Dask task (~0.3-1 s on one core)
       CDPR_DASK_RETRIES: "2"
     secrets: [cdpr_token]
     volumes: ["cdpr-data:/var/lib/cdpr"]

@@ -103,7 +103,7 @@ class Settings(BaseSettings):
     job_workers: int = Field(default=1, ge=1, le=64, description="process-pool workers")
     dask_scheduler: str | None = Field(default=None, description="dask scheduler address")
     dask_task_poses: int = Field(
-        default=32_768, ge=1, description="poses per Dask task of a fanned-out workspace job")
+        default=262_144, ge=1, description="poses per Dask task of a fanned-out workspace job")
     dask_retries: int = Field(default=2, ge=0, le=10,
                               description="resubmissions of a Dask task that raised")
     max_job_poses: int = Field(

@@ -115,7 +115,7 @@ class JobRunner:
                  cpus: frozenset[int] | None = None, *,
                  limits: JobLimits | None = None,
                  retention: RetentionPolicy | None = None,
-                 dask_task_poses: int = 32_768, dask_retries: int = 2) -> None:
+                 dask_task_poses: int = 262_144, dask_retries: int = 2) -> None:
         self.db = db
         self.records = JobRepository(db)
         self.cpus = cpus
