@@ -5,8 +5,9 @@
                                                    [--task-poses 262144] [--worker-profile]
 
 Starts ``dask scheduler`` and ``dask worker`` processes (one thread each, PYTHONPATH = this
-checkout, BLAS pinned to one thread, Dask's statistical profiler off unless
-``--worker-profile``: it samples every thread every 10 ms, ~2 % of a core) on this machine,
+checkout, BLAS pinned to one thread; Dask's statistical profiler off unless
+``--worker-profile``, its event-loop tick at 1 s and system monitor at 5 s unless
+``--dask-defaults``: together ~4 % of a core per idle worker by default) on this machine,
 loads the compiled kernel on every worker (as ``DaskExecutor`` does before a map), and
 measures, in one run:
 
@@ -58,6 +59,12 @@ TOKEN = "bench-token-0123456789"
 
 
 WORKER_PROFILE = False  # set by --worker-profile
+DASK_DEFAULTS = False  # set by --dask-defaults
+#: Dask's housekeeping, slowed down (docs/cluster.md): an idle worker then uses ~0.3 % of a core
+#: instead of ~4 % (statistical profiler every 10 ms, event-loop tick every 20 ms, system
+#: monitor every 0.5 s), which counts against every CPU-second of a map
+QUIET_DASK = {"DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL": "1s",
+              "DASK_DISTRIBUTED__ADMIN__SYSTEM_MONITOR__INTERVAL": "5s"}
 
 
 def _env() -> dict[str, str]:
@@ -65,6 +72,8 @@ def _env() -> dict[str, str]:
            "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MPLBACKEND": "Agg"}
     if not WORKER_PROFILE:
         env["DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED"] = "False"
+    if not DASK_DEFAULTS:
+        env |= QUIET_DASK
     return env
 
 
@@ -173,7 +182,8 @@ def scaling(address: str, poses: float, rings: int, task_poses: int, sample: flo
     n = spec.n * tilts.size
     print(f"[scaling] ROMP grid {spec.shape} = {spec.n} points × {tilts.size} orientations "
           f"(tilt ≤ 0.45 rad) = {n:.3g} poses, {task_poses} poses per task; Dask profiler "
-          f"{'on' if WORKER_PROFILE else 'off'}")
+          f"{'on' if WORKER_PROFILE else 'off'}, housekeeping "
+          f"{'default' if DASK_DEFAULTS else 'slowed (tick 1 s, monitor 5 s)'}")
     rate, ref, per_cpu, cores = {}, {}, {}, {}
     result = None
     for k in (1, 2):
@@ -284,9 +294,11 @@ def main() -> None:
                     help="poses of the serial per-core reference")
     ap.add_argument("--worker-profile", action="store_true",
                     help="leave Dask's statistical profiler on in the workers")
+    ap.add_argument("--dask-defaults", action="store_true",
+                    help="Dask's default event-loop tick and system-monitor intervals")
     args = ap.parse_args()
-    global WORKER_PROFILE
-    WORKER_PROFILE = args.worker_profile
+    global WORKER_PROFILE, DASK_DEFAULTS
+    WORKER_PROFILE, DASK_DEFAULTS = args.worker_profile, args.dask_defaults
     import tempfile
 
     print(f"host: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} (other work "
