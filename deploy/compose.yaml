@@ -33,6 +33,11 @@ services:
     <<: *image
     entrypoint: ["dask", "worker", "tcp://scheduler:8786", "--nworkers", "1", "--nthreads", "1",
                  "--memory-limit", "2GiB", "--no-dashboard"]
+    environment:                        # quiet housekeeping: ~0.3 % of a core idle, not ~4 %
+      <<: *env
+      DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED: "False"
+      DASK_DISTRIBUTED__ADMIN__TICK__INTERVAL: "1s"
+      DASK_DISTRIBUTED__ADMIN__SYSTEM_MONITOR__INTERVAL: "5s"
     depends_on:
       scheduler:
         condition: service_healthy
