@@ -54,8 +54,20 @@ def jit(fn: F) -> F:
 
 
 @jit
-def _columns(p0: float, p1: float, p2: float, Rb: Array, A: Array, axes: Array, radius: Array,
-             pulleys: bool, rows: Any, W6: Array, W: Array, tol: float) -> bool:
+def _columns(
+    p0: float,
+    p1: float,
+    p2: float,
+    Rb: Array,
+    A: Array,
+    axes: Array,
+    radius: Array,
+    pulleys: bool,
+    rows: Any,
+    W6: Array,
+    W: Array,
+    tol: float,
+) -> bool:
     """W (d, m) at position p and rotated anchors Rb (m, 3); W6 (6,) scratch. False: a cable
     shorter than ``tol``, an anchor on a swivel axis or a non-finite entry (reference path)."""
     m = A.shape[0]
@@ -160,9 +172,20 @@ def _basis_solve(W: Array, bw: Array, G: Array, M: Array, X: Array) -> bool:
 
 
 @jit
-def _margin_symmetric(X: Array, m: int, lo: Array, hi: Array, uniform: bool,
-                      n0: Array, n1: Array, u: Array, pg: Array, cross: Array,
-                      S: Array, num: Array) -> float:
+def _margin_symmetric(
+    X: Array,
+    m: int,
+    lo: Array,
+    hi: Array,
+    uniform: bool,
+    n0: Array,
+    n1: Array,
+    u: Array,
+    pg: Array,
+    cross: Array,
+    S: Array,
+    num: Array,
+) -> float:
     """s* of one pose, finite t_max (``feasibility._candidates_r2`` for one column)."""
     d = X.shape[0]
     g = pg.shape[1]
@@ -223,8 +246,18 @@ def _margin_symmetric(X: Array, m: int, lo: Array, hi: Array, uniform: bool,
 
 
 @jit
-def _margin_closure(X: Array, m: int, lo: Array, n0: Array, n1: Array, u: Array, pg: Array,
-                    cross: Array, S: Array, num: Array) -> float:
+def _margin_closure(
+    X: Array,
+    m: int,
+    lo: Array,
+    n0: Array,
+    n1: Array,
+    u: Array,
+    pg: Array,
+    cross: Array,
+    S: Array,
+    num: Array,
+) -> float:
     """s* of one pose, t_max = ∞ (``feasibility._candidates_r2_closure`` for one column)."""
     d = X.shape[0]
     g = pg.shape[1]
@@ -274,9 +307,23 @@ def _margin_closure(X: Array, m: int, lo: Array, n0: Array, n1: Array, u: Array,
 
 
 @jit
-def margins_r2(points: Array, outer: bool, Rb: Array, bw: Array, G: Array, A: Array,
-               axes: Array, radius: Array, pulleys: bool, rows: Any, lo: Array, hi: Array,
-               closure: bool, margin: Array, fallback: Any) -> int:
+def margins_r2(
+    points: Array,
+    outer: bool,
+    Rb: Array,
+    bw: Array,
+    G: Array,
+    A: Array,
+    axes: Array,
+    radius: Array,
+    pulleys: bool,
+    rows: Any,
+    lo: Array,
+    hi: Array,
+    closure: bool,
+    margin: Array,
+    fallback: Any,
+) -> int:
     """Fill margin (N,) [N] and fallback (N,) bool (module docstring); returns the number of
     fallback poses (their margin is left NaN). ``outer``: pose k is point k % n at orientation
     row k // n (N = n K, orientation-major); else pose k is point k at orientation row k
@@ -311,8 +358,12 @@ def margins_r2(points: Array, outer: bool, Rb: Array, bw: Array, G: Array, A: Ar
             o, pt = k, k
         p0, p1, p2 = points[pt, 0], points[pt, 1], points[pt, 2]
         tol = MIN_CABLE_LENGTH + LENGTH_REL_TOL * max(ext, max(abs(p0), abs(p1), abs(p2)))
-        ok = (math.isfinite(p0) and math.isfinite(p1) and math.isfinite(p2)
-              and _columns(p0, p1, p2, Rb[o], A, axes, radius, pulleys, rows, W6, W, tol))
+        ok = (
+            math.isfinite(p0)
+            and math.isfinite(p1)
+            and math.isfinite(p2)
+            and _columns(p0, p1, p2, Rb[o], A, axes, radius, pulleys, rows, W6, W, tol)
+        )
         if ok:
             for i in range(d):
                 if not math.isfinite(bw[o, i]):
@@ -337,17 +388,40 @@ def margins_r2(points: Array, outer: bool, Rb: Array, bw: Array, G: Array, A: Ar
 
 def warmup() -> None:
     """Compile (or load from the cache) :func:`margins_r2` for both models and both forms."""
-    A = np.array([[1.0, 1, 1], [-1, 1, 1], [-1, -1, 1], [1, -1, 1],
-                  [1, 1, -1], [-1, 1, -1], [-1, -1, -1], [1, -1, -1]])
+    A = np.array(
+        [
+            [1.0, 1, 1],
+            [-1, 1, 1],
+            [-1, -1, 1],
+            [1, -1, 1],
+            [1, 1, -1],
+            [-1, 1, -1],
+            [-1, -1, -1],
+            [1, -1, -1],
+        ]
+    )
     Rb = np.zeros((1, 8, 3))
     rows = np.arange(6, dtype=np.intp)
     out, flags = np.empty(1), np.zeros(1, dtype=np.bool_)
     for pulleys in (False, True):
         for closure in (False, True):
-            margins_r2(np.zeros((1, 3)), True, Rb, np.zeros((1, 6)),
-                       np.zeros((1, 6, 0)), A, np.tile([0.0, 0.0, 1.0], (8, 1)), np.zeros(8),
-                       pulleys, rows, np.zeros(8), np.full(8, np.inf if closure else 1.0),
-                       closure, out, flags)
+            margins_r2(
+                np.zeros((1, 3)),
+                True,
+                Rb,
+                np.zeros((1, 6)),
+                np.zeros((1, 6, 0)),
+                A,
+                np.tile([0.0, 0.0, 1.0], (8, 1)),
+                np.zeros(8),
+                pulleys,
+                rows,
+                np.zeros(8),
+                np.full(8, np.inf if closure else 1.0),
+                closure,
+                out,
+                flags,
+            )
 
 
 __all__ = ["BASIS_GROWTH", "margins_r2", "warmup"]

@@ -8,7 +8,6 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from workspace_testlib import random_robot
 
 from models import kinematics
 from models.presets import preset
@@ -20,9 +19,12 @@ from solvers.workspace.feasibility import (
     pose_margins,
     reference_pose_margins,
 )
+from tests.solvers.workspace.workspace_testlib import random_robot
 
-EBOX = (np.array([-20.0, -20.0, -30.0, -2.0, -2.0, -1.0]),
-        np.array([20.0, 20.0, 0.0, 2.0, 2.0, 1.0]))  # [N, N·m] for ROMP's 2667 N; scaled
+EBOX = (
+    np.array([-20.0, -20.0, -30.0, -2.0, -2.0, -1.0]),
+    np.array([20.0, 20.0, 0.0, 2.0, 2.0, 1.0]),
+)  # [N, N·m] for ROMP's 2667 N; scaled
 ABOX = (np.array([-1.0, -1.0, -1.0, 0.0, 0.0, 0.0]), np.array([1.0, 1.0, 2.0, 0.0, 0.0, 0.0]))
 TOL = 1e-6  # [N] the maps' default feasibility tolerance
 
@@ -35,8 +37,7 @@ def _sample(robot, shape=(7, 6, 5), half_angle=0.3):
 
 def _poses(points, orientations):
     n = len(points)
-    return np.concatenate([np.hstack([points, np.broadcast_to(o, (n, 3))])
-                           for o in orientations])
+    return np.concatenate([np.hstack([points, np.broadcast_to(o, (n, 3))]) for o in orientations])
 
 
 def _assert_same(got, ref, scale):
@@ -56,8 +57,7 @@ def test_compiled_equals_reference(name, model, case):
     kw = {"model": model}
     if case == "boxes":
         scale = float(robot.t_max.max()) / 2667.0
-        kw |= {"external_wrench_box": (EBOX[0] * scale, EBOX[1] * scale),
-               "acceleration_box": ABOX}
+        kw |= {"external_wrench_box": (EBOX[0] * scale, EBOX[1] * scale), "acceleration_box": ABOX}
     if case == "closure":
         kw |= {"wrench_closure": True}
     assert compiled_case(robot, model, case == "closure")
@@ -101,9 +101,13 @@ def test_zero_length_cable_goes_to_the_reference_path():
     anchors = np.array(base.anchor_points)
     anchors[:2] = 0.0
     robot = replace(base, anchor_points=anchors)
-    poses = np.array([np.r_[robot.exit_points[0], 0.0, 0.0, 0.0],
-                      np.r_[robot.exit_points[1] * (1 + 1e-15), 0.0, 0.0, 0.0],
-                      [0.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
+    poses = np.array(
+        [
+            np.r_[robot.exit_points[0], 0.0, 0.0, 0.0],
+            np.r_[robot.exit_points[1] * (1 + 1e-15), 0.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0, 0.0, 0.0, 0.0],
+        ]
+    )
     got = pose_margins(robot, poses)
     ref = reference_pose_margins(robot, poses)
     assert got.margin[0] == -np.inf
