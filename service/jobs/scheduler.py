@@ -116,7 +116,7 @@ class JobRunner:
                  cpus: frozenset[int] | None = None, *,
                  limits: JobLimits | None = None,
                  retention: RetentionPolicy | None = None,
-                 dask_task_poses: int = 32_768, dask_retries: int = 2,
+                 dask_task_poses: int = 262_144, dask_retries: int = 2,
                  sched_idle: bool = False) -> None:
         self.db = db
         self.sched_idle = sched_idle
