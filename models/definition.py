@@ -21,12 +21,16 @@ singular W, a home pose no tensions within the bounds can hold) is returned in
                     without indices, point i)
     gravity:      [gx, gy, gz]  (planar robots only; default [0, 0, -9.81] m/s^2)
     crossing_cables: [[i, j], ...]  (optional: cable index pairs crossed by design, not warned)
-    cable_material: {young_modulus: 1.022e11, cross_section: 7.1675e-6}
+    cable_material: {young_modulus: 1.022e11, cross_section: 7.1675e-6,
+                     diameter: 0.003 | [..m..]}      (optional; default 2 √(S/π))
     pretension:   474 | [..m..]                      (optional, default 0)
     tension_limits: {min: 100, max: 2667}
     drives: {winch_radius: 0.06, gear_ratio: 40, max_motor_torque: 4.0,
              coulomb_friction: [...], viscous_friction: [...]}
-    platform: {mass: 366, com: [0,0,0], inertia: [[..],[..],[..]], box: [0.75,0.75,0.5]}
+    platform: {mass: 366, com: [0,0,0], inertia: [[..],[..],[..]], box: [0.75,0.75,0.5],
+               collision: {shape: hull | box | parts | none, ...}}   (optional; default hull)
+    obstacles: [{name, shape: box | cylinder | sphere | mesh, ...}, ...]   (optional)
+    interference: {end_exclusion: 0.01}             (optional) — models.collision
     reference_poses: {home: [x, y, z, φx, φy, φz]}
     frame: {min: [x,y,z], max: [x,y,z]}             (optional; default: box of the exit points)
 """
@@ -41,6 +45,13 @@ from typing import Any
 
 import numpy as np
 
+from models.collision import (
+    END_EXCLUSION,
+    inline_mesh_files,
+    parse_end_exclusion,
+    parse_obstacles,
+    parse_platform_collision,
+)
 from models.definition_checks import (
     check_planar_geometry,
     check_planar_pose,
@@ -65,10 +76,19 @@ SI_UNITS = {
 
 
 def load_definition(path: str | Path) -> Robot:
-    """Read a JSON or YAML robot-definition file and validate it."""
+    """Read a JSON or YAML robot-definition file and validate it (mesh files of obstacles are
+    read relative to its folder: :func:`load_definition_document`)."""
+    return robot_from_dict(load_definition_document(path))
+
+
+def load_definition_document(path: str | Path) -> Any:
+    """The parsed definition file as plain data, every obstacle mesh ``file`` read (relative to
+    the file's folder) and inlined as the vertices of its hull (``models.collision``): what a
+    registry stores, so the robot version covers the obstacle geometry."""
     path = Path(path)
     text = path.read_text(encoding="utf-8")
-    return parse_definition(text, fmt="yaml" if path.suffix in {".yaml", ".yml"} else "json")
+    data = load_document(text, fmt="yaml" if path.suffix in {".yaml", ".yml"} else "json")
+    return inline_mesh_files(data, path.parent)
 
 
 # Bounds on a definition document (every count is bounded: cables by MAX_CABLES below, the
@@ -299,6 +319,8 @@ def robot_from_dict(data: Any) -> Robot:
         "cable_material.cross_section",
         positive=True,
     )
+    diameter = (_per_cable(material["diameter"], m, "cable_material.diameter", positive=True)
+                if "diameter" in material else np.zeros(0))
     t0 = _per_cable(data.get("pretension", 0.0), m, "pretension", nonneg=True)
 
     limits = _require(data, "tension_limits", "")
@@ -389,6 +411,9 @@ def robot_from_dict(data: Any) -> Robot:
                                   "robot's may be flat in z)", field="frame.max")
 
     _check_geometry(A, B, motion)
+    shape_kind, parts = parse_platform_collision(plat.get("collision"), B, box)
+    if shape_kind == "hull" and (motion == "point_mass" or not np.any(B)):
+        shape_kind, parts = "none", ()
     robot = Robot(
         name=name.strip(),
         version=version,
@@ -416,6 +441,11 @@ def robot_from_dict(data: Any) -> Robot:
         motion=motion,
         gravity=_frozen(gravity),
         crossing_cables=parse_crossings(data.get("crossing_cables", []), m),
+        cable_diameter=_frozen(diameter),
+        platform_parts=parts,
+        platform_shape=shape_kind,
+        obstacles=parse_obstacles(data.get("obstacles")),
+        end_exclusion=parse_end_exclusion(data.get("interference")),
     )
     _check_home_rank(robot)
     return replace(robot, warnings=home_pose_warnings(robot))
@@ -570,6 +600,8 @@ def robot_to_dict(robot: Robot) -> dict[str, Any]:
         "cable_material": {
             "young_modulus": lst(robot.young_modulus),
             "cross_section": lst(robot.cross_section),
+            **({"diameter": lst(robot.cable_diameter)}
+               if robot.cable_diameter.size == robot.m else {}),
         },
         "pretension": lst(robot.pretension),
         "tension_limits": {"min": lst(robot.t_min), "max": lst(robot.t_max)},
@@ -585,10 +617,24 @@ def robot_to_dict(robot: Robot) -> dict[str, Any]:
             "com": lst(p.com),
             "inertia": lst(p.inertia),
             "box": lst(p.box),
+            **_collision_dict(robot),
         },
         "reference_poses": {k: lst(v) for k, v in robot.reference_poses.items()},
         "frame": {"min": lst(robot.frame_box[0]), "max": lst(robot.frame_box[1])},
         **({"gravity": lst(robot.gravity)} if robot.planar else {}),
         **({"crossing_cables": [list(p) for p in robot.crossing_cables]}
            if robot.crossing_cables else {}),
+        **({"obstacles": [dict(o.spec) for o in robot.obstacles]} if robot.obstacles else {}),
+        **({"interference": {"end_exclusion": robot.end_exclusion}}
+           if robot.end_exclusion != END_EXCLUSION else {}),
     }
+
+
+def _collision_dict(robot: Robot) -> dict[str, Any]:
+    """``platform.collision`` of a robot (nothing for the default hull)."""
+    if robot.platform_shape == "hull":
+        return {}
+    if robot.platform_shape == "none":
+        return {"collision": {"shape": "none"}} if np.any(robot.anchor_points) else {}
+    return {"collision": {"shape": "parts",
+                          "parts": [part.vertices.tolist() for part in robot.collision_parts]}}

@@ -31,6 +31,8 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
+from models.collision import END_EXCLUSION, ConvexShape, Obstacle, default_diameters, hull_vertices
+
 Array = npt.NDArray[np.float64]
 
 GRAVITY = 9.81  # [m/s²], along −z_b
@@ -126,6 +128,14 @@ class Robot:
     crossing_cables: tuple[tuple[int, int], ...] = ()
     #: what the definition loader noticed but accepted (crossing cables at home, ...)
     warnings: tuple[str, ...] = ()
+    #: collision geometry (models.collision): cable diameters (m,) [m] (empty: 2 √(S/π)), the
+    #: platform's convex parts in F_p (None: the hull of the anchor points), the platform
+    #: shape's kind, the cell's obstacles in F_b and the end-exclusion length [m]
+    cable_diameter: Array = field(default_factory=lambda: _frozen(np.zeros(0)))
+    platform_parts: tuple[ConvexShape, ...] | None = None
+    platform_shape: str = "hull"
+    obstacles: tuple[Obstacle, ...] = ()
+    end_exclusion: float = END_EXCLUSION
 
     def __post_init__(self) -> None:
         if self.motion == "spatial" and self.dof == 3:  # dof 3 alone meant a point mass
@@ -181,6 +191,23 @@ class Robot:
         """max |coordinate| of the exit points [m] (sets the rounding scale of the geometry)."""
         return float(np.max(np.abs(self.exit_points))) if self.exit_points.size else 0.0
 
+    @cached_property
+    def cable_diameters(self) -> Array:
+        """Cable diameters (m,) [m]: the definition's, else 2 √(S/π) from the cross-section."""
+        if self.cable_diameter.size == self.m:
+            return self.cable_diameter
+        return _frozen(default_diameters(self.cross_section))
+
+    @cached_property
+    def collision_parts(self) -> tuple[ConvexShape, ...]:
+        """The platform's convex parts in F_p: the definition's, else the convex hull of the
+        anchor points (none for a point mass, whose anchors all sit at the origin)."""
+        if self.platform_parts is not None:
+            return self.platform_parts
+        if self.motion == "point_mass" or not np.any(self.anchor_points):
+            return ()
+        return (ConvexShape(_frozen(hull_vertices(self.anchor_points, "platform.collision"))),)
+
     @property
     def has_pulleys(self) -> bool:
         return bool(np.any(self.pulley_radius > 0))
@@ -221,6 +248,9 @@ class Robot:
         changes: dict[str, object] = {}
         for name in PER_CABLE_FIELDS:
             changes[name] = _frozen(getattr(self, name)[keep])
+        if self.cable_diameter.size == self.m:
+            changes["cable_diameter"] = _frozen(self.cable_diameter[keep])
+        changes["platform_parts"] = self.collision_parts  # the platform itself is unchanged
         changes["crossing_cables"] = tuple((i - (i > k), j - (j > k))
                                            for i, j in self.crossing_cables if k not in (i, j))
         return _replace(self, name=f"{self.name}-without-{k + 1}", **changes)
