@@ -1,0 +1,24 @@
+"""Cable interference: clearances of cables, platform and obstacles at poses and along motions.
+
+    from solvers.interference import clearances, pair_table, Clearances, InterferenceStatus
+    c = clearances(robot, poses, margin=0.005)     # c.clearance (N, P) [m], c.interference (N,)
+
+Modules: clearance (pairs, per-pose clearances, the verdict), _kernel (compiled distance
+kernels: closed-form segment–segment, GJK for convex shapes). The collision geometry itself
+(cable diameters, platform shape, obstacles, mesh files) is ``models.collision``.
+"""
+
+from solvers.interference.clearance import (
+    Clearances,
+    InterferenceStatus,
+    Pair,
+    PairKind,
+    check_margin,
+    clearances,
+    pair_table,
+    shared_ends,
+    warmup,
+)
+
+__all__ = ["Clearances", "InterferenceStatus", "Pair", "PairKind", "check_margin", "clearances",
+           "pair_table", "shared_ends", "warmup"]
