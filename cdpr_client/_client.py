@@ -38,6 +38,7 @@ from api_schemas.estimation import (
     SessionInfo,
     SessionUpdateRequest,
 )
+from api_schemas.interference import ClearanceDetail, ClearanceRequest, ClearanceResponse
 from api_schemas.jobs import TERMINAL_STATES, JobInfo, JobList, JobResult
 from api_schemas.kinematics import (
     CableLengthsRequest,
@@ -511,6 +512,22 @@ class Client(_Base):
                       model: GeometricModel | None = None) -> CableLengthsResponse:
         return self._call(_Api.compute(robot_id, "cable-lengths", CableLengthsResponse,
                                        CableLengthsRequest(poses=poses, model=model)))
+
+    def clearance(self, robot_id: str, poses: Sequence[Sequence[float]] | None = None, *,
+                  margin: float = 0.0, model: GeometricModel | None = None,
+                  detail: ClearanceDetail = "pairs") -> ClearanceResponse:
+        """Clearances of every cable pair, cable against the platform and cable or platform
+        against every obstacle of the robot definition, at poses.
+
+        Args:
+            robot_id: the robot.
+            poses: poses (N, 6) [m, rad] (default: the robot's home pose).
+            margin: a pose interferes when a clearance is below this [m] (default 0).
+            model: geometric model "I" or "II" (default: the robot's own).
+            detail: "pairs" (every pair's clearance per pose) or "worst" (the smallest only).
+        """
+        return self._call(_Api.compute(robot_id, "clearance", ClearanceResponse,
+                                       _clearance_request(poses, margin, model, detail)))
 
     # tension
     def distribute(self, robot_id: str, request: DistributionRequest | None = None, *,
@@ -997,6 +1014,23 @@ class AsyncClient(_Base):
             robot_id, "cable-lengths", CableLengthsResponse,
             CableLengthsRequest(poses=poses, model=model)))
 
+    async def clearance(self, robot_id: str, poses: Sequence[Sequence[float]] | None = None, *,
+                        margin: float = 0.0, model: GeometricModel | None = None,
+                        detail: ClearanceDetail = "pairs") -> ClearanceResponse:
+        """Clearances of every cable pair, cable against the platform and cable or platform
+        against every obstacle of the robot definition, at poses.
+
+        Args:
+            robot_id: the robot.
+            poses: poses (N, 6) [m, rad] (default: the robot's home pose).
+            margin: a pose interferes when a clearance is below this [m] (default 0).
+            model: geometric model "I" or "II" (default: the robot's own).
+            detail: "pairs" (every pair's clearance per pose) or "worst" (the smallest only).
+        """
+        return await self._call(_Api.compute(
+            robot_id, "clearance", ClearanceResponse,
+            _clearance_request(poses, margin, model, detail)))
+
     async def distribute(self, robot_id: str, request: DistributionRequest | None = None, *,
                          method: DistributionMethod | None = None, nu: float | None = None,
                          pose: Sequence[float] | None = None, model: GeometricModel | None = None,
@@ -1380,3 +1414,10 @@ class _AsyncStreamOpener:
     async def __aexit__(self, *exc: object) -> None:
         if self._stream is not None:
             await self._stream.close()
+
+
+def _clearance_request(poses: Sequence[Sequence[float]] | None, margin: float,
+                       model: GeometricModel | None, detail: ClearanceDetail
+                       ) -> ClearanceRequest:
+    return ClearanceRequest(poses=None if poses is None else [list(p) for p in poses],
+                            margin=margin, model=model, detail=detail)

@@ -5,6 +5,7 @@
     cdpr robots [list | show ID | create FILE [--id ID] | update ID FILE [--expected-version N]
                  | delete ID]
     cdpr polygon ROBOT [--pose x y z φx φy φz] [--wrench ...] [--nu 0.5] [--t-min N..] [--t-max N..]
+    cdpr clearance ROBOT [--pose x y z φx φy φz] [--margin M] [--detail pairs|worst] [--model I|II]
     cdpr distribute ROBOT [--pose ...] [--method M] [--nu ν] [--wrench ...] [--t-min N..]
                     [--t-max N..]   (bounds: one value, or one per cable [N])
                     [--barrier-weights W..] [--stiffness-gain γ] [--penalty ρ]
@@ -119,8 +120,21 @@ class Progress:
 
 
 def _read_definition(path: str) -> tuple[str, RobotFileFormat]:
+    """The definition file's text and format; with obstacle mesh files (``obstacles[k].file``)
+    the parsed document as JSON, each mesh read beside the file and inlined as its hull's
+    vertices (the server takes vertices, not file names)."""
     text = Path(path).read_text(encoding="utf-8")
-    return text, "yaml" if path.endswith((".yaml", ".yml")) else "json"
+    fmt: RobotFileFormat = "yaml" if path.endswith((".yaml", ".yml")) else "json"
+    if '"file"' not in text and "file:" not in text:
+        return text, fmt
+    from models.definition import load_definition_document
+    from models.errors import DefinitionError
+
+    try:
+        doc = load_definition_document(path)
+    except DefinitionError as exc:
+        raise SystemExit(f"{path}: {exc}") from None
+    return json.dumps(doc), "json"
 
 
 def _wrench_kw(args: argparse.Namespace) -> dict[str, Any]:
@@ -178,6 +192,13 @@ def cmd_robots(args: argparse.Namespace) -> int:
                                   expected_version=args.expected_version))
         elif action == "delete":
             _print(c.delete_robot(args.id))
+    return 0
+
+
+def cmd_clearance(args: argparse.Namespace) -> int:
+    with _client(args) as c:
+        _print(c.clearance(args.robot, None if args.pose is None else [args.pose],
+                           margin=args.margin, model=args.model, detail=args.detail))
     return 0
 
 
@@ -410,6 +431,11 @@ def build_parser() -> argparse.ArgumentParser:
                            help="tension bound for this call [N]: one value, or one per cable "
                                 "(default: the robot's)")
 
+    q = robot_cmd("clearance", cmd_clearance, "clearances of cables, platform and obstacles")
+    q.add_argument("--margin", type=float, default=0.0,
+                   help="interference below this clearance [m] (default %(default)s)")
+    q.add_argument("--detail", default="pairs", choices=["pairs", "worst"],
+                   help="every pair's clearance, or the smallest only (default %(default)s)")
     q = robot_cmd("polygon", cmd_polygon, "feasible polygon, barycenter, SO and IS")
     q.add_argument("--wrench", **_floats(6), metavar=("FX", "FY", "FZ", "MX", "MY", "MZ"),
                    help="external wrench [N, N·m]")

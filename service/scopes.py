@@ -92,7 +92,8 @@ _TABLE: tuple[tuple[str, str, Rule], ...] = (
     ("POST", r"/robots/[^/]+/estimation/sessions", Rule(Scope.OPERATE, audited=True)),
     ("DELETE", r"/jobs/[^/]+", Rule(Scope.OPERATE, audited=True)),
     ("POST", r"/robots/[^/]+/(distribute|polygon|stiffness|geometry|wrench-matrix|"
-             r"cable-lengths|forward-kinematics)", Rule(Scope.OPERATE, stateless=True)),
+             r"cable-lengths|forward-kinematics|clearance)", Rule(Scope.OPERATE,
+                                                                  stateless=True)),
     ("POST", r"/tension/solve", Rule(Scope.OPERATE, stateless=True)),  # raw problems
 )
 _COMPILED = tuple((m, re.compile(p + r"/?"), r) for m, p, r in _TABLE)

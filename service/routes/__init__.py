@@ -10,6 +10,7 @@ def domain_routers() -> list[APIRouter]:
     from service.routes import (
         estimation,
         experiment_design,
+        interference,
         model,
         tension,
         tension_solve,
@@ -18,4 +19,4 @@ def domain_routers() -> list[APIRouter]:
     )
 
     return [tension.router, workspace.router, trajectory.router, estimation.router,
-            experiment_design.router, model.router, tension_solve.router]
+            experiment_design.router, model.router, tension_solve.router, interference.router]

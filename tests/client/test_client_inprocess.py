@@ -35,6 +35,18 @@ def test_public_surface() -> None:
     assert (Path(cdpr_client.__file__).parent / "py.typed").exists()
 
 
+def test_clearance(client: Client) -> None:
+    """ROWC at home: its lower crossing pairs touch (the worst clearance −d); tilted 0.05 rad
+    about z every pair is clear."""
+    c = client.clearance("rowc")
+    assert c.interference
+    assert c.worst == pytest.approx(-2 * np.sqrt(8.1e-7 / np.pi), abs=1e-12)
+    assert c.pairs[c.worst_pair or 0].crossing
+    tilted = client.clearance("rowc", [[1.5, 0.35, 0.59, 0, 0, 0.05]], margin=0.0)
+    assert not tilted.interference
+    assert tilted.poses[0].status == "clear"
+
+
 def test_registry_roundtrip(client: Client) -> None:
     ids = [r.id for r in client.list_robots().robots]
     assert ids[:2] == ["romp", "rowc"]
@@ -166,6 +178,9 @@ def test_async_client_over_asgi_transport(tmp_path: Path) -> None:
                 assert d.feasible
                 p = await c.polygon("romp")
                 assert p.kind == "polygon"
+                cl = await c.clearance("rowc", [POSE], detail="worst")
+                assert cl.poses[0].status == "interference"
+                assert cl.poses[0].clearances is None
                 rowc = await c.get_robot("rowc")
                 made = await c.create_robot(dict(rowc.definition, name="async-bot"))
                 assert made.version == 1

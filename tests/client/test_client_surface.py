@@ -30,7 +30,7 @@ from cdpr_devtools.live_server import free_port
 ROOT = Path(__file__).resolve().parents[2]
 MISUSE = Path(__file__).with_name("data") / "misuse.py"
 TYPED = ("distribute", "polygon", "solve", "emergency_stop", "estop", "submit_workspace",
-         "stream")
+         "clearance", "stream")
 
 
 def test_version_is_the_distributions() -> None:
