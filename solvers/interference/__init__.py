@@ -3,7 +3,8 @@
     from solvers.interference import clearances, pair_table, Clearances, InterferenceStatus
     c = clearances(robot, poses, margin=0.005)     # c.clearance (N, P) [m], c.interference (N,)
 
-Modules: clearance (pairs, per-pose clearances, the verdict), _kernel (compiled distance
+Modules: clearance (pairs, per-pose clearances, the verdict), motion (the minimum clearance
+along a trajectory, path or stop with a proven bound between instants), _kernel (compiled distance
 kernels: closed-form segment–segment, GJK for convex shapes). The collision geometry itself
 (cable diameters, platform shape, obstacles, mesh files) is ``models.collision``.
 """
@@ -19,6 +20,8 @@ from solvers.interference.clearance import (
     shared_ends,
     warmup,
 )
+from solvers.interference.motion import MotionClearance, MotionStatus, motion_clearance
 
-__all__ = ["Clearances", "InterferenceStatus", "Pair", "PairKind", "check_margin", "clearances",
-           "pair_table", "shared_ends", "warmup"]
+__all__ = ["Clearances", "InterferenceStatus", "MotionClearance", "MotionStatus", "Pair",
+           "PairKind", "check_margin", "clearances", "motion_clearance", "pair_table",
+           "shared_ends", "warmup"]
