@@ -110,6 +110,16 @@ class _Motion:
         return np.asarray(dev[:, :1] * self.d1[None, :], dtype=float)
 
 
+def _select(c: Clearances, obstacle: str | None) -> Clearances:
+    """``c`` restricted to the pairs of ``obstacle`` (all pairs for None)."""
+    if obstacle is None:
+        return c
+    keep = np.array([p.obstacle == obstacle for p in c.pairs], dtype=bool)
+    return Clearances(pairs=tuple(p for p, k in zip(c.pairs, keep, strict=True) if k),
+                      clearance=c.clearance[:, keep], points=c.points[:, keep],
+                      margin=c.margin, model=c.model)
+
+
 def _cable_motion(robot: Robot, c: Clearances, X: Array, dev: Array, model: GeometricModel
                   ) -> tuple[Array, Array]:
     """Per interval: δ (N, m) cable segment bound and δP (N,) platform bound [m]."""
@@ -166,20 +176,26 @@ def _lower_bounds(robot: Robot, c: Clearances, delta: Array, dP: Array) -> Array
 
 def motion_clearance(robot: Robot, trajectory: object, *, margin: float = 0.0,
                      model: GeometricModel | None = None, tolerance: float = TOLERANCE,
-                     max_evaluations: int = MAX_EVALUATIONS) -> MotionClearance:
+                     max_evaluations: int = MAX_EVALUATIONS, minimum: bool = True,
+                     obstacle: str | None = None) -> MotionClearance:
     """Minimum clearance along a planned trajectory (point-to-point, path or stop), with the
-    proven bound of the module doc; ``model`` the cable geometry (default the robot's own)."""
+    proven bound of the module doc; ``model`` the cable geometry (default the robot's own).
+    ``minimum=False`` refines only what the verdict needs (the minimum is then an upper
+    bound, not within ``tolerance``); ``obstacle`` restricts the pairs to that obstacle's."""
     margin = check_margin(margin)
     if not (math.isfinite(tolerance) and tolerance > 0):
         raise InvalidInputError("must be finite and > 0", field="tolerance")
     mdl: GeometricModel = robot.own_model if model is None else model
+    if obstacle is not None and obstacle not in {o.name for o in robot.obstacles}:
+        raise InvalidInputError(f"no obstacle named '{obstacle}'", field="obstacle")
     mo = _Motion(trajectory)
     T = mo.duration
     n0 = max(INITIAL_INTERVALS, math.ceil(T / MAX_INITIAL_STEP)) if T > 0 else 1
     edges = np.linspace(0.0, T, n0 + 1)
     lo, hi = edges[:-1], edges[1:]
     # the end points themselves (exact instants), then the midpoints with their bounds
-    ends = clearances(robot, mo.poses(np.array([0.0, T])), margin=margin, model=mdl)
+    ends = _select(clearances(robot, mo.poses(np.array([0.0, T])), margin=margin, model=mdl),
+                   obstacle)
     best_val = float(ends.worst.min())
     kb = int(np.argmin(ends.worst))
     best = (best_val, [0.0, T][kb], mo.poses(np.array([[0.0, T][kb]]))[0],
@@ -191,7 +207,7 @@ def motion_clearance(robot: Robot, trajectory: object, *, margin: float = 0.0,
         t = 0.5 * (lo + hi)
         tau = 0.5 * (hi - lo)
         X = mo.poses(t)
-        c = clearances(robot, X, margin=margin, model=mdl)
+        c = _select(clearances(robot, X, margin=margin, model=mdl), obstacle)
         evaluations += t.size
         worst = c.worst
         k = int(np.argmin(worst))
@@ -199,9 +215,10 @@ def motion_clearance(robot: Robot, trajectory: object, *, margin: float = 0.0,
             best = (float(worst[k]), float(t[k]), X[k].copy(), int(c.worst_pair[k]))
         delta, dP = _cable_motion(robot, c, X, mo.deviation(t, tau), mdl)
         lb = _lower_bounds(robot, c, delta, dP)
-        refine = (lb < best[0] - tolerance) | ((lb < margin) & (best[0] >= margin))
+        verdict = (lb < margin) & (best[0] >= margin)
+        refine = (lb < best[0] - tolerance) | verdict if minimum else verdict
         if best[0] < margin:  # interference proven: only the minimum is still refined
-            refine = lb < best[0] - tolerance
+            refine = lb < best[0] - tolerance if minimum else np.zeros_like(verdict)
         refine &= tau > 1e-9 * max(T, 1.0)
         bounds.extend(lb[~refine].tolist())
         if evaluations + 2 * int(refine.sum()) > max_evaluations:

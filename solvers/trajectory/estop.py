@@ -45,6 +45,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
@@ -60,6 +61,9 @@ from models.kinematics import (
     wrench_matrix,
 )
 from models.robot import Robot
+
+if TYPE_CHECKING:
+    from solvers.interference.motion import MotionClearance
 from solvers.trajectory import _ruckig
 from solvers.trajectory._euler import body_to_euler_rates
 from solvers.trajectory._physics import distribute_batch, hold_tensions, least_norm
@@ -297,6 +301,8 @@ def plan_emergency_stop(
     stop_objective: str = "distance",
     time_weight: float = 0.5,
     intervals: int = 40,
+    interference: bool = False,
+    interference_margin: float = 0.0,
 ) -> StopPlan:
     """Plan an emergency stop from ``state`` (pose, twist [ṗ, ω], acceleration, F_b).
 
@@ -325,6 +331,11 @@ def plan_emergency_stop(
             "time" (T) or "weighted" ((1 − w) d/d_ref + w T/T_ref, w = ``time_weight`` ∈ [0, 1],
             references from the ruckig warm start).
         intervals: "optimal" only: N, equal jerk intervals of the OCP (8 … 200).
+        interference: also check the cables, platform and obstacles along the stop (the
+            minimum clearance with a proven bound, ``solvers.interference.motion``): a stop
+            whose clearance falls below ``interference_margin`` [m] is not feasible, and
+            "shortest_feasible" returns the shortest stop that keeps tensions feasible and
+            hits nothing (status INTERFERENCE for a single stop that hits something).
     Returns: StopPlan (status, stop time, distance, pose, peak deceleration, trajectory, ...).
     """
     try:
@@ -348,6 +359,10 @@ def plan_emergency_stop(
         window = _positive(window, "window")
     if model not in ("I", "II"):
         raise InvalidInputError(f"unknown geometric model '{model}'", field="model")
+    if interference:
+        from solvers.interference import check_margin
+
+        interference_margin = check_margin(interference_margin, "interference_margin")
 
     if brake_time is not None and not (math.isfinite(brake_time) and brake_time >= 0):
         raise InvalidInputError("must be finite and >= 0", field="brake_time")
@@ -407,7 +422,8 @@ def plan_emergency_stop(
     def attempt(sj: float, sa: float, traj: Trajectory | None = None) -> _Attempt:
         return _evaluate(robot, plan(sj, sa) if traj is None else traj, sj,
                          check=feasibility or search, period=period, model=model, mass=mass,
-                         skip_outside=search, acceleration_scale=sa)
+                         skip_outside=search, acceleration_scale=sa,
+                         interference_margin=interference_margin if interference else None)
 
     message = ""
     if search:
@@ -440,6 +456,8 @@ def plan_emergency_stop(
     dist, stop_pose, peak = _stop_metrics(traj)
     if search and not best.feasible:
         status = StopStatus.NO_FEASIBLE_STOP
+    elif best.clearance is not None and not best.clearance.clear and best.tension_ok:
+        status = StopStatus.INTERFERENCE
     elif not (feasibility or search):
         status = StopStatus.NOT_CHECKED
     else:
@@ -457,7 +475,7 @@ def plan_emergency_stop(
         max_acceleration=max_acceleration * best.acceleration_scale, trajectory=traj,
         sampled=sampled, elastic=soft, hold=_hold(robot, stop_pose, model, mass), scale=scale,
         message=message, violations=violations, window_met=window_met,
-        acceleration_scale=best.acceleration_scale, optimal=report)
+        acceleration_scale=best.acceleration_scale, optimal=report, clearance=best.clearance)
 
 
 STOP_OBJECTIVES = ("distance", "time", "weighted")
@@ -573,6 +591,8 @@ class _Attempt:
     excursion: float
     score: float
     acceleration_scale: float = 1.0
+    clearance: MotionClearance | None = None
+    tension_ok: bool = True
 
 
 def frame_excursion(robot: Robot, traj: Trajectory) -> float:
@@ -589,8 +609,10 @@ def frame_excursion(robot: Robot, traj: Trajectory) -> float:
 
 def _evaluate(robot: Robot, traj: Trajectory, scale: float, *, check: bool, period: float,
               model: GeometricModel, mass: float | None, skip_outside: bool,
-              acceleration_scale: float = 1.0) -> _Attempt:
-    """Plan verdict: ruckig status, frame box (exact), tensions (dense check of ``sample``)."""
+              acceleration_scale: float = 1.0,
+              interference_margin: float | None = None) -> _Attempt:
+    """Plan verdict: ruckig status, frame box (exact), tensions (dense check of ``sample``),
+    and with ``interference_margin`` [m] the clearance along the stop (proven bound)."""
     sa = acceleration_scale
     if not traj.ok:
         return _Attempt(scale, traj, None, False, (f"ruckig: {traj.status.value}",), math.inf,
@@ -610,8 +632,21 @@ def _evaluate(robot: Robot, traj: Trajectory, scale: float, *, check: bool, peri
         cable = "" if sp.worst_cable < 0 else f" (cable {sp.worst_cable + 1})"
         violations.append(f"tension margin {sp.min_margin:.4g} N at t = {sp.worst_time:.4g} s"
                           f"{cable}")
-    return _Attempt(scale, traj, sp, ok and out <= 1e-9, tuple(violations), out,
-                    float(sp.min_margin), sa)
+    clearance = None
+    if interference_margin is not None and ok and out <= 1e-9:
+        from solvers.interference.motion import motion_clearance
+
+        clearance = motion_clearance(robot, traj, margin=interference_margin, model=model,
+                                     minimum=False)
+        if not clearance.clear:
+            pair = "" if clearance.pair is None else f" ({clearance.pair.label})"
+            violations.append(f"interference: clearance {clearance.min_clearance:.4g} m at "
+                              f"t = {clearance.time:.4g} s{pair}" if clearance.status.value
+                              == "interference" else "interference not ruled out: clearance "
+                              f"bound {clearance.lower_bound:.4g} m")
+    clear = clearance is None or clearance.clear
+    return _Attempt(scale, traj, sp, ok and out <= 1e-9 and clear, tuple(violations), out,
+                    float(sp.min_margin), sa, clearance, ok)
 
 
 def shortest_feasible_search(plan: Callable[[float, float], Trajectory],

@@ -19,6 +19,7 @@ from models.errors import InvalidInputError
 from models.kinematics import GeometricModel
 
 if TYPE_CHECKING:
+    from solvers.interference.motion import MotionClearance
     from solvers.trajectory.optimal_stop import OptimalStopReport
     from solvers.trajectory.path import Path
 
@@ -69,6 +70,9 @@ class StopStatus(enum.Enum):
     #: ``StopPlan.window_met`` is False either way)
     WINDOW_NOT_MET = "window_not_met"
     NO_FEASIBLE_STOP = "no_feasible_stop"  # shortest_feasible: even the softest stop is infeasible
+    #: interference checked: tensions feasible, but the stop hits something (or comes closer
+    #: than the margin); ``StopPlan.clearance`` says where
+    INTERFERENCE = "interference"
     PLANNING_FAILED = "planning_failed"  # ruckig did not return a trajectory
 
 
@@ -470,7 +474,9 @@ class StopPlan:
         family, solve time; :class:`solvers.trajectory.optimal_stop.OptimalStopReport`);
     violations: why the returned plan is not feasible (worst tension sample: margin, time,
         cable; frame-box excursion; a window not met), empty when feasible or not checked;
-    window_met: strategy "window": whether the stop ends within the window (None otherwise).
+    window_met: strategy "window": whether the stop ends within the window (None otherwise);
+    clearance: with the interference check, the minimum clearance along the stop
+        (``solvers.interference.MotionClearance``: status, value, time, pair), else None.
     The worst tension sample itself (time, cable, margin) is ``sampled.worst_time`` /
     ``worst_cable`` / ``min_margin``.
     """
@@ -493,3 +499,4 @@ class StopPlan:
     window_met: bool | None = None
     acceleration_scale: float = 1.0
     optimal: OptimalStopReport | None = None
+    clearance: MotionClearance | None = None
