@@ -4,7 +4,9 @@
     c = clearances(robot, poses, margin=0.005)     # c.clearance (N, P) [m], c.interference (N,)
 
 Modules: clearance (pairs, per-pose clearances, the verdict), motion (the minimum clearance
-along a trajectory, path or stop with a proven bound between instants), _kernel (compiled distance
+along a trajectory, path or stop with a proven bound between instants), stops (which stop
+strategies end before a given obstacle), maps (the clear and feasible ∧ clear layers of a
+workspace map, and their PNG with the obstacles drawn), _kernel (compiled distance
 kernels: closed-form segment–segment, GJK for convex shapes). The collision geometry itself
 (cable diameters, platform shape, obstacles, mesh files) is ``models.collision``.
 """

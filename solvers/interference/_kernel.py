@@ -102,16 +102,15 @@ def _support(verts: Any, s: int, e: int, disc: float, axis: Any, dx: float, dy: 
 
 
 @jit
-def _closest_on_simplex(Y: Any, n: int, lam: Any) -> int:
+def _closest_on_simplex(Y: Any, n: int, lam: Any, G: Any, w1: Any, idx: Any) -> int:
     """Barycentric coordinates lam (4,) of the point of conv(Y[:n]) closest to the origin
-    (faces enumerated, module doc); returns the bit mask of the face used."""
+    (faces enumerated, module doc); returns the bit mask of the face used. Scratch: G (3, 3),
+    w1 (10,), idx (4,) int."""
     best = np.inf
     best_mask = 1
-    G = np.empty((3, 3))
-    rhs = np.empty(3)
-    mu = np.empty(3)
-    idx = np.empty(4, dtype=np.int64)
-    trial = np.empty(4)
+    rhs = w1[0:3]
+    mu = w1[3:6]
+    trial = w1[6:10]
     for i in range(4):
         lam[i] = 0.0
     lam[0] = 1.0
@@ -202,19 +201,31 @@ def gjk(va: Any, sa: int, ea: int, disc_a: float, axis_a: Any,
         vb: Any, sb: int, eb: int, disc_b: float, axis_b: Any, wit: Any) -> float:
     """Distance [m] between the cores A = conv(va[sa:ea]) ⊕ disc_a and B (module doc); the
     closest points go to wit (2, 3) (A's, B's). 0 when the cores meet."""
-    Y = np.empty((4, 3))
-    PA = np.empty((4, 3))
-    PB = np.empty((4, 3))
-    lam = np.zeros(4)
-    a = np.empty(3)
-    b = np.empty(3)
+    return gjk_ws(va, sa, ea, disc_a, axis_a, vb, sb, eb, disc_b, axis_b, wit,
+                  np.empty((18, 3)), np.empty(14), np.empty(4, dtype=np.int64))
+
+
+@jit
+def gjk_ws(va: Any, sa: int, ea: int, disc_a: float, axis_a: Any,
+           vb: Any, sb: int, eb: int, disc_b: float, axis_b: Any, wit: Any,
+           w3: Any, w1: Any, idx: Any) -> float:
+    """:func:`gjk` with caller-owned scratch: w3 (18, 3), w1 (14,), idx (4,) int."""
+    Y = w3[0:4]
+    PA = w3[4:8]
+    PB = w3[8:12]
+    a = w3[12]
+    b = w3[13]
+    v = w3[14]
+    G = w3[15:18]
+    lam = w1[10:14]
+    for i in range(4):
+        lam[i] = 0.0
     for d in range(3):
         PA[0, d] = va[sa, d]
         PB[0, d] = vb[sb, d]
         Y[0, d] = va[sa, d] - vb[sb, d]
     n = 1
     lam[0] = 1.0
-    v = np.empty(3)
     for d in range(3):
         v[d] = Y[0, d]
     scale = 0.0
@@ -247,7 +258,7 @@ def gjk(va: Any, sa: int, ea: int, disc_a: float, axis_a: Any,
             PA[n, d] = a[d]
             PB[n, d] = b[d]
         n += 1
-        mask = _closest_on_simplex(Y, n, lam)
+        mask = _closest_on_simplex(Y, n, lam, G, w1, idx)
         # keep the face's points only
         k = 0
         for i in range(n):
@@ -287,6 +298,7 @@ def gjk(va: Any, sa: int, ea: int, disc_a: float, axis_a: Any,
 def pose_clearances(E: Any, Bw: Any, R: Any, P: Any, radius: Any, shared: Any,
                     excl: float, pp_verts: Any, pp_start: Any,
                     ob_verts: Any, ob_start: Any, ob_radius: Any, ob_disc: Any, ob_axis: Any,
+                    ob_centre: Any, ob_bound: Any, pp_centre: Any, pp_bound: float, far: float,
                     out: Any, wit: Any) -> None:
     """Clearances [m] of every pair at N poses (order: ``clearance.pair_table``).
 
@@ -295,6 +307,10 @@ def pose_clearances(E: Any, Bw: Any, R: Any, P: Any, radius: Any, shared: Any,
     shares its exit point, 2 its anchor, 0 neither; excl the end exclusion [m]; platform parts
     in F_p: pp_verts (k, 3), pp_start (n_parts + 1,); obstacles in F_b: ob_verts, ob_start
     (K + 1,), ob_radius (K,) ball radii, ob_disc (K,) disc radii, ob_axis (K, 3).
+    Bounding spheres: ob_centre (K, 3), ob_bound (K,) (ball radius included) of the
+    obstacles; pp_centre (3,) in F_p, pp_bound of all platform parts. A pair with an obstacle
+    whose bounding-sphere lower bound exceeds ``far`` [m] gets that lower bound instead of its
+    exact clearance (witness points zero); far = inf: every value exact.
     Output: out (N, n_pairs) [m], wit (N, n_pairs, 2, 3) closest points."""
     N = E.shape[0]
     m = E.shape[1]
@@ -306,7 +322,14 @@ def pose_clearances(E: Any, Bw: Any, R: Any, P: Any, radius: Any, shared: Any,
     zaxis = np.zeros(3)
     zaxis[2] = 1.0
     parts = np.empty((pp_verts.shape[0], 3))
+    w3 = np.empty((18, 3))
+    w1 = np.empty(14)
+    idx = np.empty(4, dtype=np.int64)
+    pc = np.empty(3)
     for n in range(N):
+        for d in range(3):
+            pc[d] = (P[n, d] + R[n, d, 0] * pp_centre[0] + R[n, d, 1] * pp_centre[1]
+                     + R[n, d, 2] * pp_centre[2])
         # platform parts in F_b
         for k in range(pp_verts.shape[0]):
             for d in range(3):
@@ -326,8 +349,8 @@ def pose_clearances(E: Any, Bw: Any, R: Any, P: Any, radius: Any, shared: Any,
                 _cable_ends(E, Bw, n, i, 2, excl, seg)
                 best = np.inf
                 for q in range(n_parts):
-                    dist = gjk(seg, 0, 2, 0.0, zaxis, parts, pp_start[q], pp_start[q + 1], 0.0,
-                               zaxis, w)
+                    dist = gjk_ws(seg, 0, 2, 0.0, zaxis, parts, pp_start[q], pp_start[q + 1],
+                                  0.0, zaxis, w, w3, w1, idx)
                     if dist < best:
                         best = dist
                         wit[n, c] = w
@@ -338,22 +361,49 @@ def pose_clearances(E: Any, Bw: Any, R: Any, P: Any, radius: Any, shared: Any,
                 seg[0, d] = E[n, i, d]
                 seg[1, d] = Bw[n, i, d]
             for k in range(K):
-                dist = gjk(seg, 0, 2, 0.0, zaxis, ob_verts, ob_start[k], ob_start[k + 1],
-                           ob_disc[k], ob_axis[k], w)
+                lower = _point_segment(ob_centre[k], seg) - ob_bound[k] - radius[i]
+                if lower > far:
+                    out[n, c] = lower
+                    wit[n, c] = 0.0
+                    c += 1
+                    continue
+                dist = gjk_ws(seg, 0, 2, 0.0, zaxis, ob_verts, ob_start[k], ob_start[k + 1],
+                              ob_disc[k], ob_axis[k], w, w3, w1, idx)
                 out[n, c] = dist - radius[i] - ob_radius[k]
                 wit[n, c] = w
                 c += 1
         if n_parts > 0:
             for k in range(K):
+                gx = pc[0] - ob_centre[k, 0]
+                gy = pc[1] - ob_centre[k, 1]
+                gz = pc[2] - ob_centre[k, 2]
+                lower = math.sqrt(gx * gx + gy * gy + gz * gz) - pp_bound - ob_bound[k]
+                if lower > far:
+                    out[n, c] = lower
+                    wit[n, c] = 0.0
+                    c += 1
+                    continue
                 best = np.inf
                 for q in range(n_parts):
-                    dist = gjk(parts, pp_start[q], pp_start[q + 1], 0.0, zaxis, ob_verts,
-                               ob_start[k], ob_start[k + 1], ob_disc[k], ob_axis[k], w)
+                    dist = gjk_ws(parts, pp_start[q], pp_start[q + 1], 0.0, zaxis, ob_verts,
+                                  ob_start[k], ob_start[k + 1], ob_disc[k], ob_axis[k], w, w3,
+                                  w1, idx)
                     if dist < best:
                         best = dist
                         wit[n, c] = w
                 out[n, c] = best - ob_radius[k]
                 c += 1
+
+
+@jit
+def _point_segment(x: Any, seg: Any) -> float:
+    """Distance [m] of point x (3,) from the segment seg (2, 3)."""
+    dx, dy, dz = seg[1, 0] - seg[0, 0], seg[1, 1] - seg[0, 1], seg[1, 2] - seg[0, 2]
+    rx, ry, rz = x[0] - seg[0, 0], x[1] - seg[0, 1], x[2] - seg[0, 2]
+    dd = dx * dx + dy * dy + dz * dz
+    t = min(max((rx * dx + ry * dy + rz * dz) / dd, 0.0), 1.0) if dd > 0.0 else 0.0
+    ex, ey, ez = rx - t * dx, ry - t * dy, rz - t * dz
+    return math.sqrt(ex * ex + ey * ey + ez * ez)
 
 
 @jit

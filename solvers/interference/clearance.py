@@ -122,6 +122,10 @@ class _Packed:
     ob_radius: Array
     ob_disc: Array
     ob_axis: Array
+    ob_centre: Array
+    ob_bound: Array
+    pp_centre: Array
+    pp_bound: float
 
 
 _PACKED: weakref.WeakKeyDictionary[Robot, _Packed] = weakref.WeakKeyDictionary()
@@ -172,13 +176,24 @@ def _packed(robot: Robot) -> _Packed:
 
     pp_verts, pp_start = stack([p.vertices for p in parts])
     ob_verts, ob_start = stack([o.shape.vertices for o in obs])
+    ob_centre = np.zeros((len(obs), 3))
+    ob_bound = np.zeros(len(obs))
+    for k, o in enumerate(obs):  # a bounding sphere (not the smallest: centre of the box)
+        v = o.shape.vertices
+        ob_centre[k] = 0.5 * (v.min(axis=0) + v.max(axis=0))
+        ob_bound[k] = (float(np.linalg.norm(v - ob_centre[k], axis=1).max())
+                       + o.shape.disc_radius + o.shape.radius)
+    pp_centre = 0.5 * (pp_verts.min(axis=0) + pp_verts.max(axis=0)) if parts else np.zeros(3)
+    pp_bound = float(np.linalg.norm(pp_verts - pp_centre, axis=1).max()) if parts else 0.0
     packed = _Packed(
         pairs=tuple(pairs), radius=np.ascontiguousarray(robot.cable_diameters / 2.0),
         shared=shared, pp_verts=pp_verts, pp_start=pp_start, ob_verts=ob_verts,
         ob_start=ob_start, ob_radius=np.array([o.shape.radius for o in obs], dtype=float),
         ob_disc=np.array([o.shape.disc_radius for o in obs], dtype=float),
         ob_axis=np.ascontiguousarray(np.array([o.shape.axis for o in obs],
-                                              dtype=float).reshape(-1, 3)))
+                                              dtype=float).reshape(-1, 3)),
+        ob_centre=ob_centre, ob_bound=ob_bound, pp_centre=np.ascontiguousarray(pp_centre),
+        pp_bound=pp_bound)
     _PACKED[robot] = packed
     return packed
 
@@ -192,10 +207,13 @@ def check_margin(margin: float, field: str = "margin") -> float:
 
 
 def clearances(robot: Robot, poses: npt.ArrayLike, *, margin: float = 0.0,
-               model: GeometricModel | None = None, name: str = "poses") -> Clearances:
+               model: GeometricModel | None = None, name: str = "poses",
+               exact_below: float = np.inf) -> Clearances:
     """Clearances of every pair (:func:`pair_table`) at poses (6,) or (N, 6) [m, rad] (module
     doc); ``model`` the cable geometry (default the robot's own: II with pulleys). An invalid
-    pose is an InvalidInputError naming ``name`` (``name[k]``)."""
+    pose is an InvalidInputError naming ``name`` (``name[k]``). ``exact_below`` [m] (default
+    inf: all exact): a pair with an obstacle whose bounding spheres are farther apart than
+    this gets that lower bound instead (closest points zero) — what a verdict needs (maps)."""
     margin = check_margin(margin)
     X = np.atleast_2d(as_robot_poses(robot, poses, name))
     mdl: GeometricModel = robot.own_model if model is None else model
@@ -214,7 +232,8 @@ def clearances(robot: Robot, poses: npt.ArrayLike, *, margin: float = 0.0,
                                 np.ascontiguousarray(X[:, :3]), pk.radius, pk.shared,
                                 float(robot.end_exclusion), pk.pp_verts, pk.pp_start,
                                 pk.ob_verts, pk.ob_start, pk.ob_radius, pk.ob_disc, pk.ob_axis,
-                                out, wit)
+                                pk.ob_centre, pk.ob_bound, pk.pp_centre, pk.pp_bound,
+                                float(exact_below), out, wit)
     return Clearances(pairs=pk.pairs, clearance=out, points=wit, margin=margin, model=mdl)
 
 

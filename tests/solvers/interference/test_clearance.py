@@ -4,6 +4,7 @@ QP/SOCP between the convex solids, dense sampling on both, and closed-form refer
 from __future__ import annotations
 
 import json
+import warnings
 from dataclasses import replace
 from typing import Any
 
@@ -38,7 +39,10 @@ def qp_distance(a: ConvexShape, b: ConvexShape) -> float:
     x, ca = point(a)
     y, cb = point(b)
     prob = cp.Problem(cp.Minimize(cp.norm(x - y)), ca + cb)
-    prob.solve(solver="CLARABEL", tol_gap_abs=1e-11, tol_gap_rel=1e-11, tol_feas=1e-11)
+    with warnings.catch_warnings():  # "may be inaccurate" at these tolerances: compared below
+        warnings.simplefilter("ignore", UserWarning)
+        prob.solve(solver="CLARABEL", tol_gap_abs=1e-11, tol_gap_rel=1e-11,
+                   tol_feas=1e-11)
     return float(prob.value)
 
 
