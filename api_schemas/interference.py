@@ -64,3 +64,17 @@ class ClearanceResponse(BaseModel):
     worst: float | None = Field(description="smallest clearance over all poses [m]")
     worst_pose: int | None = Field(description="index of the pose where it occurs")
     worst_pair: int | None = Field(description="index into pairs where it occurs")
+
+
+class MotionClearanceOut(BaseModel):
+    """The minimum clearance along a motion (a stop plan checked for interference), with a
+    proven lower bound between the evaluated instants."""
+
+    status: Literal["clear", "interference", "unresolved"]
+    margin: float = Field(description="[m]")
+    min_clearance: float | None = Field(description="smallest evaluated clearance [m]")
+    lower_bound: float | None = Field(description="no instant has a smaller clearance [m]")
+    time: float = Field(description="[s] where the smallest evaluated clearance occurs")
+    pair: str | None = Field(default=None, description="its pair, e.g. 'cables[0]–column'")
+    evaluations: int = Field(description="poses evaluated")
+

@@ -17,6 +17,7 @@ from api_schemas.common import (
     WireModel,
     Wrench,
 )
+from api_schemas.interference import MAX_MARGIN, MotionClearanceOut
 
 Positive = Annotated[float, Field(ge=1e-6, le=1e4, allow_inf_nan=False)]
 PerAxis = Positive | Annotated[list[Positive], Field(min_length=6, max_length=6)]
@@ -145,6 +146,12 @@ class EstopRequest(WireModel):
     mass: float | None = Field(default=None, gt=0, le=1e5)
     elastic: bool = False
     include_samples: bool = False
+    interference: bool = Field(
+        default=False, description="also check cables, platform and obstacles along the stop: "
+                                   "a stop that hits something is not feasible (status "
+                                   "'interference'; shortest_feasible avoids it)")
+    interference_margin: float = Field(default=0.0, allow_inf_nan=False, ge=-MAX_MARGIN,
+                                       le=MAX_MARGIN, description="[m] with interference")
 
 
 class HoldOut(BaseModel):
@@ -188,7 +195,7 @@ class EstopResponse(BaseModel):
 
     strategy: str
     status: str = Field(description="feasible | infeasible | not_checked | window_not_met | "
-                        "no_feasible_stop | planning_failed")
+                        "no_feasible_stop | planning_failed | interference")
     stop_time: float = Field(description="[s]")
     stop_distance: float = Field(description="[m]")
     stop_pose: list[float]
@@ -214,4 +221,6 @@ class EstopResponse(BaseModel):
     hold: HoldOut | None = None
     elastic: ElasticOut | None = None
     optimal: OptimalStopOut | None = None
+    clearance: MotionClearanceOut | None = Field(
+        default=None, description="with interference: the minimum clearance along the stop")
     samples: Samples | None = None

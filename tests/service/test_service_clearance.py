@@ -114,3 +114,39 @@ def test_cli_inlines_a_mesh_file_and_reports_clearances(
     out = json.loads(capsys.readouterr().out)
     assert out["pairs"][-1]["label"] == "platform–crate"
     assert "clearances" not in out["poses"][0]  # null fields are left out when printed
+
+
+def test_emergency_stop_checks_interference(client: TestClient) -> None:
+    """ROMP with a 3 mm ball where cable 0's midpoint is after 0.1 m of travel along x: a
+    0.6 s window stop from 0.5 m/s passes it (status 'interference', the pair named), the
+    time-optimal stop ends before it (clear, with its proven bound)."""
+    from models.kinematics import cable_geometry
+    from models.presets import preset
+
+    robot = preset("romp")
+    X = robot.home_pose + np.array([0.1, 0, 0, 0, 0, 0])
+    g = cable_geometry(robot, X, "II")
+    point = 0.5 * (g.exit_points[0] + X[:3] + g.anchors[0])
+    d = copy.deepcopy(client.get(f"{API}/romp").json()["definition"])
+    d["name"] = "romp-ball"
+    d["obstacles"] = [{"name": "ball", "shape": "sphere", "centre": point.tolist(),
+                       "radius": 0.003}]
+    assert client.post(API, json={"definition": d}, headers=AUTH).status_code == 201
+    state = {"pose": robot.home_pose.tolist(), "twist": [0.5, 0, 0, 0, 0, 0]}
+    base = {"state": state, "max_jerk": 100.0, "max_acceleration": 5.0, "interference": True}
+    win = client.post(f"{API}/romp-ball/emergency-stop",
+                      json={**base, "strategy": "window", "window": 0.6})
+    assert win.status_code == 200, win.text
+    w = win.json()
+    assert w["status"] == "interference"
+    assert w["clearance"]["status"] == "interference"
+    assert w["clearance"]["pair"] == "cables[0]–ball"
+    fast = client.post(f"{API}/romp-ball/emergency-stop", json=base).json()
+    assert fast["status"] == "feasible"
+    assert fast["clearance"]["status"] == "clear"
+    assert fast["clearance"]["lower_bound"] >= 0.0
+    off = client.post(f"{API}/romp-ball/emergency-stop",
+                      json={**base, "interference": False, "strategy": "window",
+                            "window": 0.6}).json()
+    assert off["status"] == "feasible"
+    assert off["clearance"] is None
