@@ -721,7 +721,9 @@ class Client(_Base):
                        max_velocity: float | None = None,
                        stop_objective: StopObjective | None = None,
                        time_weight: float | None = None,
-                       intervals: int | None = None) -> EstopResponse:
+                       intervals: int | None = None,
+                       interference: bool | None = None,
+                       interference_margin: float | None = None) -> EstopResponse:
         """Emergency-stop plan from the current state.
 
         Args:
@@ -738,13 +740,17 @@ class Client(_Base):
             elastic: elastic cables; include_samples: return the sampled profiles.
             max_velocity, stop_objective, time_weight, intervals: ``optimal`` only: the
                 per-axis speed limit [m/s], what it minimises (``distance``, ``time`` or
-                ``weighted``), the time weight w of ``weighted``, the jerk intervals."""
+                ``weighted``), the time weight w of ``weighted``, the jerk intervals.
+            interference: also check cables, platform and obstacles along the stop (a stop
+                that hits something is not feasible); interference_margin: the clearance it
+                must keep [m] (default 0)."""
         return self._call(_Posts.emergency_stop(robot_id, request, _given(
             state=_state(state, pose, twist), strategy=strategy, max_jerk=max_jerk,
             max_acceleration=max_acceleration, window=window, feasibility=feasibility,
             period=period, model=model, mass=mass, elastic=elastic,
             include_samples=include_samples, max_velocity=max_velocity,
             stop_objective=stop_objective, time_weight=time_weight, intervals=intervals,
+            interference=interference, interference_margin=interference_margin,
         )))
 
     estop = emergency_stop  # the CLI's name for it
@@ -1221,7 +1227,9 @@ class AsyncClient(_Base):
                              max_velocity: float | None = None,
                              stop_objective: StopObjective | None = None,
                              time_weight: float | None = None,
-                             intervals: int | None = None) -> EstopResponse:
+                             intervals: int | None = None,
+                             interference: bool | None = None,
+                             interference_margin: float | None = None) -> EstopResponse:
         """Emergency-stop plan from the current state.
 
         Args:
@@ -1238,13 +1246,17 @@ class AsyncClient(_Base):
             elastic: elastic cables; include_samples: return the sampled profiles.
             max_velocity, stop_objective, time_weight, intervals: ``optimal`` only: the
                 per-axis speed limit [m/s], what it minimises (``distance``, ``time`` or
-                ``weighted``), the time weight w of ``weighted``, the jerk intervals."""
+                ``weighted``), the time weight w of ``weighted``, the jerk intervals.
+            interference: also check cables, platform and obstacles along the stop (a stop
+                that hits something is not feasible); interference_margin: the clearance it
+                must keep [m] (default 0)."""
         return await self._call(_Posts.emergency_stop(robot_id, request, _given(
             state=_state(state, pose, twist), strategy=strategy, max_jerk=max_jerk,
             max_acceleration=max_acceleration, window=window, feasibility=feasibility,
             period=period, model=model, mass=mass, elastic=elastic,
             include_samples=include_samples, max_velocity=max_velocity,
             stop_objective=stop_objective, time_weight=time_weight, intervals=intervals,
+            interference=interference, interference_margin=interference_margin,
         )))
 
     estop = emergency_stop  # the CLI's name for it

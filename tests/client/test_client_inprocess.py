@@ -45,6 +45,10 @@ def test_clearance(client: Client) -> None:
     tilted = client.clearance("rowc", [[1.5, 0.35, 0.59, 0, 0, 0.05]], margin=0.0)
     assert not tilted.interference
     assert tilted.poses[0].status == "clear"
+    stop = client.emergency_stop("romp", pose=[0, -0.12, 1.5175, 0, 0, 0],
+                                 twist=[0.5, 0, 0, 0, 0, 0], interference=True)
+    assert stop.clearance is not None
+    assert stop.clearance.status == "clear"
 
 
 def test_registry_roundtrip(client: Client) -> None:
