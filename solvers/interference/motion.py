@@ -48,7 +48,7 @@ INITIAL_INTERVALS = 64
 MAX_INITIAL_STEP = 0.05
 #: default accuracy of the minimum [m] and evaluation budget [poses]
 TOLERANCE = 1e-4
-MAX_EVALUATIONS = 20_000
+MAX_EVALUATIONS = 100_000
 
 
 class MotionStatus(StrEnum):

@@ -69,3 +69,21 @@ def test_margin_decides_clear_or_interference() -> None:
     mc = motion_clearance(robot, traj, margin=0.002)
     assert mc.status is MotionStatus.INTERFERENCE
     assert mc.min_clearance < 0.002
+
+
+def test_path_is_proven_clear_with_its_bound() -> None:
+    """ROMP's pick-and-place path (A → E, 30 s, model II): the closest approach is 0.28 mm
+    (cable 3 against the platform at the start); the verdict-only refinement proves it clear,
+    and its lower bound is below every one of 4001 sampled clearances."""
+    from solvers.trajectory import plan_path, reference_limits, reference_path
+
+    robot = preset("romp")
+    limits, duration = reference_limits("romp_pick_and_place_one_way")
+    traj = plan_path(robot, reference_path("romp_pick_and_place_one_way"), limits,
+                     duration=duration)
+    mc = motion_clearance(robot, traj, minimum=False)
+    assert mc.status is MotionStatus.CLEAR
+    ts = np.linspace(0.0, traj.duration, 4001)
+    dense = clearances(robot, traj.pose(ts)).worst
+    assert 0.0 <= mc.lower_bound <= dense.min() + 1e-12
+    assert mc.min_clearance == pytest.approx(2.8138e-4, abs=1e-7)
