@@ -47,6 +47,11 @@ class SamplingOptions(WireModel):
     tension_method: str = "barycenter"
     decimate: int = Field(default=1, ge=1, le=10_000, description="return every k-th sample")
     include_samples: bool = True
+    interference: bool = Field(
+        default=False, description="also the minimum clearance of cables, platform and "
+                                   "obstacles along the motion, with a proven bound")
+    interference_margin: float = Field(default=0.0, allow_inf_nan=False, ge=-MAX_MARGIN,
+                                       le=MAX_MARGIN, description="[m] with interference")
 
 
 class PointToPointRequest(WireModel):
@@ -121,6 +126,9 @@ class TrajectoryResponse(BaseModel):
     feasibility: str = Field(description="feasible | infeasible | not_checked")
     first_infeasible: int
     min_margin: float | None
+    clearance: MotionClearanceOut | None = Field(
+        default=None, description="with sampling.interference: the minimum clearance along "
+                                  "the motion")
     samples: Samples | None = None
 
 

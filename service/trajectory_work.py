@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from api_schemas.interference import MotionClearanceOut
 from api_schemas.trajectory import (
     LimitsIn,
     MotionStateIn,
@@ -87,12 +88,30 @@ def sampled_response(robot: Robot, traj: Any, opt: SamplingOptions) -> Trajector
     s = tr.sample(robot, traj, opt.period, opt.model, opt.feasibility, opt.mass,
                   external=opt.external_wrench, friction=opt.friction,
                   tension_method=opt.tension_method)
+    clearance = None
+    if opt.interference:
+        from solvers.interference import motion_clearance
+
+        clearance = clearance_out(motion_clearance(
+            robot, traj, margin=opt.interference_margin,
+            model=opt.model if robot.has_pulleys else "I", minimum=False))
     return TrajectoryResponse(
         status=traj.status.value, kind=traj.kind, duration=float(traj.duration),
         message=traj.message, n_samples=int(s.n), feasibility=s.feasibility.value,
         first_infeasible=int(s.first_infeasible), min_margin=fin(s.min_margin),
+        clearance=clearance,
         samples=samples_out(s, opt.decimate) if opt.include_samples else None,
     )
+
+
+def clearance_out(mc: Any) -> MotionClearanceOut | None:
+    """A MotionClearance (``solvers.interference``) on the wire (None when not checked)."""
+    if mc is None:
+        return None
+    return MotionClearanceOut(
+        status=mc.status.value, margin=float(mc.margin), min_clearance=fin(mc.min_clearance),
+        lower_bound=fin(mc.lower_bound), time=float(mc.time),
+        pair=None if mc.pair is None else mc.pair.label, evaluations=int(mc.evaluations))
 
 
 def build_path(body: PathRequest) -> tuple[Any, tr.Limits | None, float | None]:

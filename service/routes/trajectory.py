@@ -9,12 +9,10 @@ times more samples, queue limits, cost estimate). See service/trajectory_work.py
 from __future__ import annotations
 
 import time
-from typing import Any
 
 import numpy as np
 from fastapi import APIRouter, Request, status
 
-from api_schemas.interference import MotionClearanceOut
 from api_schemas.jobs import JobInfo
 from api_schemas.trajectory import (
     ElasticOut,
@@ -37,6 +35,7 @@ from service.sync_budget import budget_exceeded
 from service.trajectory_work import (
     JOB_SAMPLES_FACTOR,
     SAMPLE_COST_KIND,
+    clearance_out,
     sample_count,
     sampled_response,
     samples_out,
@@ -176,17 +175,6 @@ def emergency_stop(body: EstopRequest, rec: RobotDep) -> EstopResponse:
         violations=list(plan.violations),
         worst_time=None if s is None else _fin(s.worst_time),
         worst_cable=None if s is None or s.worst_cable < 0 else s.worst_cable + 1,
-        hold=hold, elastic=elastic, optimal=optimal, clearance=_clearance_out(plan.clearance),
+        hold=hold, elastic=elastic, optimal=optimal, clearance=clearance_out(plan.clearance),
         samples=samples_out(s, 1) if (s is not None and body.include_samples) else None,
     )
-
-
-def _clearance_out(mc: Any) -> MotionClearanceOut | None:
-    """A stop's MotionClearance on the wire (None when not checked)."""
-    if mc is None:
-        return None
-    return MotionClearanceOut(
-        status=mc.status.value, margin=float(mc.margin), min_clearance=_fin(mc.min_clearance),
-        lower_bound=_fin(mc.lower_bound), time=float(mc.time),
-        pair=None if mc.pair is None else mc.pair.label, evaluations=int(mc.evaluations))
-

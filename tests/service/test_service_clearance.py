@@ -150,3 +150,20 @@ def test_emergency_stop_checks_interference(client: TestClient) -> None:
                             "window": 0.6}).json()
     assert off["status"] == "feasible"
     assert off["clearance"] is None
+
+
+def test_point_to_point_reports_the_clearance_along_the_motion(client: TestClient) -> None:
+    """ROMP point-to-point with sampling.interference: the clearance block is there, clear at
+    margin 0 with a proven non-negative bound; without it, null."""
+    home = [0.0, -0.12, 1.5175, 0, 0, 0]
+    body = {"current": {"pose": home}, "target": [0.3, 0.08, 1.6175, 0, 0, 0.1],
+            "limits": {"max_velocity": 0.5, "max_acceleration": 1.0, "max_jerk": 5.0},
+            "sampling": {"include_samples": False, "interference": True}}
+    r = client.post(f"{API}/romp/trajectories/point-to-point", json=body)
+    assert r.status_code == 200, r.text
+    cl = r.json()["clearance"]
+    assert cl["status"] == "clear"
+    assert 0.0 <= cl["lower_bound"] <= cl["min_clearance"]
+    body["sampling"] = {"include_samples": False}
+    assert client.post(f"{API}/romp/trajectories/point-to-point",
+                       json=body).json()["clearance"] is None
