@@ -20,6 +20,8 @@ CASES = [
     ("07_3dof_robots.py", ["--quick", "--out", "{tmp}"], "{tmp}/3dof", "planar4_theta_set.png"),
     ("08_orientation_workspace.py", ["--quick", "--out", "{tmp}"], "{tmp}",
      "orientation_romp_max_tilt_slice.png"),
+    ("10_interference_cell.py", ["--quick", "--out", "{tmp}"], "{tmp}/interference",
+     "cell_map.png"),
 ]
 
 
