@@ -91,11 +91,17 @@ def _support(verts: Any, s: int, e: int, disc: float, axis: Any, dx: float, dy: 
     out[1] = verts[kb, 1]
     out[2] = verts[kb, 2]
     if disc > 0.0:
+        # d's part perpendicular to the axis, projected twice: once is not enough when d is
+        # nearly along the axis (the rounding of the first projection then tilts q/|q| out of
+        # the disc's plane, and the support point leaves the cylinder)
         dot = dx * axis[0] + dy * axis[1] + dz * axis[2]
         qx, qy, qz = dx - dot * axis[0], dy - dot * axis[1], dz - dot * axis[2]
+        dot = qx * axis[0] + qy * axis[1] + qz * axis[2]
+        qx, qy, qz = qx - dot * axis[0], qy - dot * axis[1], qz - dot * axis[2]
         nq = math.sqrt(qx * qx + qy * qy + qz * qz)
         dn = math.sqrt(dx * dx + dy * dy + dz * dz)
-        if nq > 1e-15 * dn:
+        if nq > 1e-12 * dn:  # else d is along the axis: every disc point supports (error
+            # ≤ 1e-12 disc |d| in the support value)
             out[0] += disc * qx / nq
             out[1] += disc * qy / nq
             out[2] += disc * qz / nq

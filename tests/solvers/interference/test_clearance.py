@@ -296,3 +296,82 @@ def test_obstacle_kinds_parse_into_shapes() -> None:
     np.testing.assert_allclose(obs[1].shape.axis, [0, 0, 1])
     assert isinstance(obs[1], Obstacle)
     assert replace(obs[0], name="x").name == "x"
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 2**31 - 1))
+def test_random_robots_and_obstacles_match_the_cone_program(seed: int) -> None:
+    """Property: for a random 8-cable robot (exit points on a box, anchors on a smaller box, a
+    random pose) with a random box, sphere and cylinder, every pair's clearance equals the
+    cone program's distance minus the radii to 1e-9 m (end exclusion as documented)."""
+    from hypothesis import assume
+
+    from models.errors import DefinitionError
+    from solvers.interference import shared_ends
+
+    rng = np.random.default_rng(seed)
+    d = robot_to_dict(preset("rowc"))
+    d.pop("crossing_cables", None)
+    for c in d["cables"]:
+        c["exit_point"] = (rng.uniform(-1, 1, 3) * [2, 2, 1.5] + [0, 0, 1.5]).tolist()
+        c["anchor_point"] = (rng.uniform(-1, 1, 3) * 0.2).tolist()
+    d["reference_poses"] = {"home": [*rng.uniform(-0.3, 0.3, 3).tolist(),
+                                     *rng.uniform(-0.2, 0.2, 3).tolist()]}
+    d["frame"] = {"min": [-2, -2, 0], "max": [2, 2, 3]}
+    d["obstacles"] = [
+        {"name": "b", "shape": "box", "centre": rng.uniform(-1, 1, 3).tolist(),
+         "half_extents": rng.uniform(0.05, 0.3, 3).tolist(),
+         "orientation": rng.uniform(-1, 1, 3).tolist()},
+        {"name": "s", "shape": "sphere", "centre": rng.uniform(-1, 1, 3).tolist(),
+         "radius": float(rng.uniform(0.05, 0.3))},
+        {"name": "c", "shape": "cylinder", "centre": rng.uniform(-1, 1, 3).tolist(),
+         "axis": rng.normal(size=3).tolist(), "radius": float(rng.uniform(0.05, 0.3)),
+         "length": float(rng.uniform(0.2, 1.0))}]
+    try:
+        r = robot_from_dict(d)
+    except DefinitionError:
+        assume(False)
+        return
+    from models.kinematics import cable_geometry
+
+    X = r.home_pose
+    c = clearances(r, X)
+    g = cable_geometry(r, X, "I")
+    E, B = g.exit_points, X[:3] + g.anchors
+    rad = r.cable_diameters / 2
+    parts = [p.transformed(g.rotation, X[:3]) for p in r.collision_parts]
+    sh = shared_ends(r)
+    assert not sh.any()
+    for n, p in enumerate(c.pairs):
+        if p.kind == "cable_cable":
+            i, j = p.cables
+            ref = qp_distance(seg(E[i], B[i]), seg(E[j], B[j])) - rad[i] - rad[j]
+        elif p.kind == "cable_platform":
+            (i,) = p.cables
+            u = (E[i] - B[i]) / np.linalg.norm(E[i] - B[i])
+            a = seg(E[i], B[i] + r.end_exclusion * u)
+            ref = min(qp_distance(a, q) for q in parts) - rad[i]
+        elif p.kind == "cable_obstacle":
+            (i,) = p.cables
+            ob = next(o for o in r.obstacles if o.name == p.obstacle)
+            ref = qp_distance(seg(E[i], B[i]), ob.shape) - rad[i] - ob.shape.radius
+        else:
+            ob = next(o for o in r.obstacles if o.name == p.obstacle)
+            ref = min(qp_distance(q, ob.shape) for q in parts) - ob.shape.radius
+        assert c.clearance[0, n] == pytest.approx(ref, abs=1e-9), p.label
+
+
+def test_cylinder_support_stays_in_the_cylinder_near_its_axis() -> None:
+    """Directions within 1e-14 … 1e-6 rad of a cylinder's (oblique) axis: the support point
+    stays on the cylinder (axial part ±h, radial part ≤ r) to rounding."""
+    ax = np.array([0.3, -0.5, 0.81])
+    ax /= np.linalg.norm(ax)
+    perp = np.cross(ax, [1.0, 0, 0])
+    perp /= np.linalg.norm(perp)
+    V = np.array([-0.4 * ax, 0.4 * ax])
+    out = np.empty(3)
+    for eps in (1e-14, 1e-12, 1e-10, 1e-8, 1e-6):
+        d = ax + eps * perp
+        k._support(V, 0, 2, 0.25, ax, d[0], d[1], d[2], out)
+        assert abs(out @ ax) == pytest.approx(0.4, abs=1e-12)
+        assert np.linalg.norm(out - (out @ ax) * ax) <= 0.25 + 1e-12
