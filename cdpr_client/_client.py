@@ -38,6 +38,7 @@ from api_schemas.estimation import (
     SessionInfo,
     SessionUpdateRequest,
 )
+from api_schemas.interference import ClearanceDetail, ClearanceRequest, ClearanceResponse
 from api_schemas.jobs import TERMINAL_STATES, JobInfo, JobList, JobResult
 from api_schemas.kinematics import (
     CableLengthsRequest,
@@ -516,6 +517,22 @@ class Client(_Base):
                                        CableLengthsRequest(poses=poses, model=model,
                                                            method=method)))
 
+    def clearance(self, robot_id: str, poses: Sequence[Sequence[float]] | None = None, *,
+                  margin: float = 0.0, model: GeometricModel | None = None,
+                  detail: ClearanceDetail = "pairs") -> ClearanceResponse:
+        """Clearances of every cable pair, cable against the platform and cable or platform
+        against every obstacle of the robot definition, at poses.
+
+        Args:
+            robot_id: the robot.
+            poses: poses (N, 6) [m, rad] (default: the robot's home pose).
+            margin: a pose interferes when a clearance is below this [m] (default 0).
+            model: geometric model "I" or "II" (default: the robot's own).
+            detail: "pairs" (every pair's clearance per pose) or "worst" (the smallest only).
+        """
+        return self._call(_Api.compute(robot_id, "clearance", ClearanceResponse,
+                                       _clearance_request(poses, margin, model, detail)))
+
     # tension
     def distribute(self, robot_id: str, request: DistributionRequest | None = None, *,
                    method: DistributionMethod | None = None, nu: float | None = None,
@@ -708,7 +725,9 @@ class Client(_Base):
                        max_velocity: float | None = None,
                        stop_objective: StopObjective | None = None,
                        time_weight: float | None = None,
-                       intervals: int | None = None) -> EstopResponse:
+                       intervals: int | None = None,
+                       interference: bool | None = None,
+                       interference_margin: float | None = None) -> EstopResponse:
         """Emergency-stop plan from the current state.
 
         Args:
@@ -725,13 +744,17 @@ class Client(_Base):
             elastic: elastic cables; include_samples: return the sampled profiles.
             max_velocity, stop_objective, time_weight, intervals: ``optimal`` only: the
                 per-axis speed limit [m/s], what it minimises (``distance``, ``time`` or
-                ``weighted``), the time weight w of ``weighted``, the jerk intervals."""
+                ``weighted``), the time weight w of ``weighted``, the jerk intervals.
+            interference: also check cables, platform and obstacles along the stop (a stop
+                that hits something is not feasible); interference_margin: the clearance it
+                must keep [m] (default 0)."""
         return self._call(_Posts.emergency_stop(robot_id, request, _given(
             state=_state(state, pose, twist), strategy=strategy, max_jerk=max_jerk,
             max_acceleration=max_acceleration, window=window, feasibility=feasibility,
             period=period, model=model, mass=mass, elastic=elastic,
             include_samples=include_samples, max_velocity=max_velocity,
             stop_objective=stop_objective, time_weight=time_weight, intervals=intervals,
+            interference=interference, interference_margin=interference_margin,
         )))
 
     estop = emergency_stop  # the CLI's name for it
@@ -1003,6 +1026,23 @@ class AsyncClient(_Base):
             robot_id, "cable-lengths", CableLengthsResponse,
             CableLengthsRequest(poses=poses, model=model, method=method)))
 
+    async def clearance(self, robot_id: str, poses: Sequence[Sequence[float]] | None = None, *,
+                        margin: float = 0.0, model: GeometricModel | None = None,
+                        detail: ClearanceDetail = "pairs") -> ClearanceResponse:
+        """Clearances of every cable pair, cable against the platform and cable or platform
+        against every obstacle of the robot definition, at poses.
+
+        Args:
+            robot_id: the robot.
+            poses: poses (N, 6) [m, rad] (default: the robot's home pose).
+            margin: a pose interferes when a clearance is below this [m] (default 0).
+            model: geometric model "I" or "II" (default: the robot's own).
+            detail: "pairs" (every pair's clearance per pose) or "worst" (the smallest only).
+        """
+        return await self._call(_Api.compute(
+            robot_id, "clearance", ClearanceResponse,
+            _clearance_request(poses, margin, model, detail)))
+
     async def distribute(self, robot_id: str, request: DistributionRequest | None = None, *,
                          method: DistributionMethod | None = None, nu: float | None = None,
                          pose: Sequence[float] | None = None, model: GeometricModel | None = None,
@@ -1193,7 +1233,9 @@ class AsyncClient(_Base):
                              max_velocity: float | None = None,
                              stop_objective: StopObjective | None = None,
                              time_weight: float | None = None,
-                             intervals: int | None = None) -> EstopResponse:
+                             intervals: int | None = None,
+                             interference: bool | None = None,
+                             interference_margin: float | None = None) -> EstopResponse:
         """Emergency-stop plan from the current state.
 
         Args:
@@ -1210,13 +1252,17 @@ class AsyncClient(_Base):
             elastic: elastic cables; include_samples: return the sampled profiles.
             max_velocity, stop_objective, time_weight, intervals: ``optimal`` only: the
                 per-axis speed limit [m/s], what it minimises (``distance``, ``time`` or
-                ``weighted``), the time weight w of ``weighted``, the jerk intervals."""
+                ``weighted``), the time weight w of ``weighted``, the jerk intervals.
+            interference: also check cables, platform and obstacles along the stop (a stop
+                that hits something is not feasible); interference_margin: the clearance it
+                must keep [m] (default 0)."""
         return await self._call(_Posts.emergency_stop(robot_id, request, _given(
             state=_state(state, pose, twist), strategy=strategy, max_jerk=max_jerk,
             max_acceleration=max_acceleration, window=window, feasibility=feasibility,
             period=period, model=model, mass=mass, elastic=elastic,
             include_samples=include_samples, max_velocity=max_velocity,
             stop_objective=stop_objective, time_weight=time_weight, intervals=intervals,
+            interference=interference, interference_margin=interference_margin,
         )))
 
     estop = emergency_stop  # the CLI's name for it
@@ -1386,3 +1432,10 @@ class _AsyncStreamOpener:
     async def __aexit__(self, *exc: object) -> None:
         if self._stream is not None:
             await self._stream.close()
+
+
+def _clearance_request(poses: Sequence[Sequence[float]] | None, margin: float,
+                       model: GeometricModel | None, detail: ClearanceDetail
+                       ) -> ClearanceRequest:
+    return ClearanceRequest(poses=None if poses is None else [list(p) for p in poses],
+                            margin=margin, model=model, detail=detail)

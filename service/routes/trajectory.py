@@ -35,6 +35,7 @@ from service.sync_budget import budget_exceeded
 from service.trajectory_work import (
     JOB_SAMPLES_FACTOR,
     SAMPLE_COST_KIND,
+    clearance_out,
     sample_count,
     sampled_response,
     samples_out,
@@ -133,7 +134,8 @@ def emergency_stop(body: EstopRequest, rec: RobotDep) -> EstopResponse:
             body.window, feasibility=body.feasibility, period=body.period, model=body.model,
             mass=body.mass, elastic=body.elastic, max_velocity=body.max_velocity,
             stop_objective=body.stop_objective, time_weight=body.time_weight,
-            intervals=body.intervals)
+            intervals=body.intervals, interference=body.interference,
+            interference_margin=body.interference_margin)
     except ValueError as exc:
         # ruckig can return result codes its Python enum does not know (e.g. -101 for extreme
         # states): that is a planning failure, a status, not a server error
@@ -176,6 +178,6 @@ def emergency_stop(body: EstopRequest, rec: RobotDep) -> EstopResponse:
         violations=list(plan.violations),
         worst_time=None if s is None else _fin(s.worst_time),
         worst_cable=None if s is None or s.worst_cable < 0 else s.worst_cable + 1,
-        hold=hold, elastic=elastic, optimal=optimal,
+        hold=hold, elastic=elastic, optimal=optimal, clearance=clearance_out(plan.clearance),
         samples=samples_out(s, 1) if (s is not None and body.include_samples) else None,
     )
