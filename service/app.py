@@ -34,7 +34,7 @@ from service.security.auth import install_security
 from service.settings import Settings, load_settings
 from service.state import AppState
 from service.stream.plane import StreamPlane
-from service.warmup import warm_up_solvers
+from service.warmup import warmup
 
 log = logging.getLogger("cdpr.app")
 
@@ -76,7 +76,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         jobs.sweepers.append(lambda: expire_sessions(state))
         jobs.start()
         expire_sessions(state)
-        await asyncio.to_thread(warm_up_solvers, state)
+        await asyncio.to_thread(warmup, state)
         plane: StreamPlane | None = None
         if settings.stream_port is not None:
             plane = StreamPlane(settings)

@@ -5,23 +5,27 @@ from __future__ import annotations
 import logging
 import time
 
+import solvers.interference
+import solvers.tension
+import solvers.workspace
 from service.state import AppState
-from service.stream.endpoint import warm_up as warm_up_stream
-from solvers.interference import warmup as warm_up_clearances
-from solvers.tension import warmup as warm_up_kernels
+from service.stream.endpoint import warmup_stream
 
 log = logging.getLogger("cdpr.app")
 
 
-def warm_up_solvers(state: AppState) -> None:
-    """Compile / load the solver kernels and solve once per preset, before /ready."""
-    timings = warm_up_kernels()
-    t0 = time.perf_counter()
-    warm_up_clearances()
-    timings = {**timings, "clearance": time.perf_counter() - t0}
+def warmup(state: AppState) -> None:
+    """Compile or load every compiled kernel (tension, clearance, workspace map) and solve once
+    per preset on the stream's path, before /ready."""
+    timings = solvers.tension.warmup()
+    for name, load in (("clearance", solvers.interference.warmup),
+                       ("workspace", solvers.workspace.warmup)):
+        t0 = time.perf_counter()
+        load()
+        timings[name] = time.perf_counter() - t0
     for rec in state.registry.list()[:2]:
-        warm_up_stream(rec.robot, "intermediate", 0.5)
+        warmup_stream(rec.robot, "intermediate", 0.5)
     log.info("solvers warm", extra={"warmup_s": timings})
 
 
-__all__ = ["warm_up_solvers"]
+__all__ = ["warmup"]

@@ -87,8 +87,9 @@ def compute_workspace(robot: Robot, req: WorkspaceRequest, progress: Any = None,
                       chunk_size: int | None = None) -> Any:
     """The solver's WorkspaceMap for a request (raises JobCancelled when cancelled).
 
-    ``chunk_size``: poses between two cancellation checks (default: the solver's)."""
-    from solvers.workspace import DEFAULT_CHUNK, MapStatus, compute_map
+    ``chunk_size``: poses per batch of the numpy path and per task (default: the solver's,
+    a task of ``DEFAULT_TASK_POSES`` for the compiled kernel)."""
+    from solvers.workspace import MapStatus, compute_map
 
     spec = workspace_spec(robot, req)
     wmap = compute_map(
@@ -98,7 +99,7 @@ def compute_workspace(robot: Robot, req: WorkspaceRequest, progress: Any = None,
         wrench_closure=req.wrench_closure, model=req.model or robot.own_model,
         tolerance=req.tolerance,
         executor=executor, progress=progress, cancel=cancel,
-        chunk_size=chunk_size or DEFAULT_CHUNK, keep_per_orientation=False,
+        chunk_size=chunk_size, keep_per_orientation=False,
     )
     if wmap.status is MapStatus.CANCELLED:
         raise JobCancelled("workspace")
@@ -173,8 +174,9 @@ def compute_orientation_workspace(robot: Robot, req: OrientationWorkspaceRequest
                                   chunk_size: int | None = None) -> Any:
     """The solver's OrientationMap of a request (raises JobCancelled when cancelled).
 
-    ``chunk_size``: poses between two cancellation checks (default: the solver's)."""
-    from solvers.workspace import DEFAULT_CHUNK, MapStatus, orientation_map
+    ``chunk_size``: poses per batch of the numpy path and per task (default: the solver's,
+    a task of ``DEFAULT_TASK_POSES`` for the compiled kernel)."""
+    from solvers.workspace import MapStatus, orientation_map
 
     spec, tilts = orientation_spec(robot, req)
     omap = orientation_map(
@@ -183,7 +185,7 @@ def compute_orientation_workspace(robot: Robot, req: OrientationWorkspaceRequest
         wrench_closure=req.wrench_closure, model=req.model or robot.own_model,
         tolerance=req.tolerance,
         executor=executor, progress=progress, cancel=cancel,
-        chunk_size=chunk_size or DEFAULT_CHUNK)
+        chunk_size=chunk_size)
     if omap.wmap.status is MapStatus.CANCELLED:
         raise JobCancelled("orientation workspace")
     return omap

@@ -201,7 +201,7 @@ class StreamSession:
         self.direction = DEFAULT_DIRECTION
         require("stream", self.robot)  # the capability table: refused at open, with the reason
         self.context = DistributionContext(self.robot)
-        warm_up(self.robot, self.method, nu, self.model, self.context)
+        warmup_stream(self.robot, self.method, nu, self.model, self.context)
         refused = stream_method_refusal(self.method.value, self.robot.motion,
                                         self.robot.redundancy)
         if refused is not None:  # past the full path's bound: the reason and what it costs
@@ -250,7 +250,7 @@ class StreamSession:
         self.robot = active.robot
         self.model = self.requested_model or self.robot.own_model
         self.context = DistributionContext(self.robot)
-        warm_up(self.robot, self.method, self.nu, self.model, self.context)
+        warmup_stream(self.robot, self.method, self.nu, self.model, self.context)
         self.solver = StreamSolver(self.robot, self.context)
         log.info("stream follows a new model", extra={"robot": self.robot_id,
                                                       "model": active.tag})
@@ -325,7 +325,8 @@ class StreamSession:
             r = self.solver.solve(last[1], last[2], last[3], self.method, self.nu,
                                   self.direction, self.model)
             if r is not None:
-                self.encode(self._reply(last[0], r[0], r[1], r[2], r[3], r[4], t0, r[5]))
+                self.encode(self._reply(last[0], r.tensions, r.motor_torques, r.status,
+                                        r.feasible, r.action, t0, r.diagnostic_tensions))
         except Exception:  # a rehearsal never fails a stream: stop rehearsing this one
             log.debug("stream rehearsal failed", exc_info=True)
             self._last = None
@@ -387,7 +388,8 @@ class StreamSession:
                                   self.direction, self.model)
             if r is not None:
                 self._last = fast
-                return self._reply(fast[0], r[0], r[1], r[2], r[3], r[4], t0, r[5])
+                return self._reply(fast[0], r.tensions, r.motor_torques, r.status, r.feasible,
+                                   r.action, t0, r.diagnostic_tensions)
         try:
             msg = StreamMessage.model_validate(raw)
         except ValidationError as exc:
@@ -413,7 +415,7 @@ class StreamSession:
 
 def full_path_cost(robot: Any, method: Method | str, nu: float, model: GeometricModel,
                    context: DistributionContext) -> float:
-    """Wall time [s] of one full-path solve at the home pose (after :func:`warm_up`): the
+    """Wall time [s] of one full-path solve at the home pose (after :func:`warmup_stream`): the
     per-message cost a refused stream would have had, named in its close reason."""
     t0 = time.perf_counter()
     with contextlib.suppress(InvalidInputError):
@@ -423,7 +425,7 @@ def full_path_cost(robot: Any, method: Method | str, nu: float, model: Geometric
     return time.perf_counter() - t0
 
 
-def warm_up(robot: Any, method: Method | str = "barycenter", nu: float = 0.0,
+def warmup_stream(robot: Any, method: Method | str = "barycenter", nu: float = 0.0,
             model: GeometricModel = "I", context: DistributionContext | None = None) -> None:
     """One throw-away solve at the home pose so the first control cycle does not pay for lazy
     set-up (kernel compilation, context caches); done before the stream is accepted. The

@@ -53,7 +53,7 @@ from service.routes import health
 from service.settings import Settings
 from service.state import AppState
 from service.stream.endpoint import register_stream
-from service.warmup import warm_up_solvers
+from service.warmup import warmup
 
 log = logging.getLogger("cdpr.stream_plane")
 
@@ -74,7 +74,7 @@ def stream_app(settings: Settings) -> FastAPI:
         state = AppState(settings=settings, db=db, registry=Registry(db), jobs=jobs,
                          metrics=metrics, token=settings.resolved_token(), tuning=tuning)
         app.state.cdpr = state
-        await asyncio.to_thread(warm_up_solvers, state)
+        await asyncio.to_thread(warmup, state)
         if settings.gc_freeze:
             tuning.gc_frozen = freeze_gc()
         log.info("stream plane tuning", extra=tuning.as_dict())
