@@ -235,8 +235,9 @@ class Robot:
             return ()
         return (ConvexShape(_frozen(hull_vertices(self.anchor_points, "platform.collision"))),)
 
-    @property
+    @cached_property
     def has_pulleys(self) -> bool:
+        """Some cable has a swivel pulley (a sheave radius > 0)."""
         return bool(np.any(self.pulley_radius > 0))
 
     @property

@@ -118,11 +118,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                     "cable-driven parallel robots. REST under /api/v1; websocket control stream "
                     "at /api/v1/robots/{id}/stream (see docs/service.md).",
     )
-    api = APIRouter(prefix=API_PREFIX)
+    # each router straight under the app (one level of nesting fewer for every request to
+    # match through)
     for router in _routers():
-        api.include_router(router)
+        app.include_router(router, prefix=API_PREFIX)
     from service.stream.endpoint import register_stream
 
+    api = APIRouter(prefix=API_PREFIX)
     register_stream(api, echo=settings.stream_echo)
     app.include_router(api)
     from service.routes.console import router as console_router  # /ui, outside /api/v1
