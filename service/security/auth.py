@@ -24,6 +24,7 @@ costs one integer comparison per message until the token table changes.
 from __future__ import annotations
 
 import asyncio
+import functools
 import ipaddress
 import logging
 import re
@@ -87,10 +88,14 @@ def security_of(state: AppState) -> Security:
 
 def _server_is_public(conn: HTTPConnection) -> bool:
     server = conn.scope.get("server")
-    if not server:
-        return False
+    return _is_public_address(str(server[0])) if server else False
+
+
+@functools.lru_cache(maxsize=64)
+def _is_public_address(host: str) -> bool:
+    """The server's own address is not loopback (an address per listening socket: cached)."""
     try:
-        return not ipaddress.ip_address(str(server[0])).is_loopback
+        return not ipaddress.ip_address(host).is_loopback
     except ValueError:
         return False  # in-process transports ('testserver')
 
