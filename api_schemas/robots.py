@@ -74,6 +74,9 @@ class RobotCapability(BaseModel):
     surfaces: list[str]
     served: bool
     reason: str | None = None
+    methods: list[str] | None = Field(
+        default=None, description="distribute and stream only: the tension-selection methods "
+        "this robot is served (the others are refused 422, or at the stream's open)")
 
 
 class RobotDetail(RobotSummary):

@@ -5,9 +5,10 @@ import { ApiError, api, coalesce, getToken, onModelTag, setToken } from "./api.j
 import { EstopView } from "./estop.js";
 import { FrameView } from "./frame3d.js";
 import { LiveView } from "./live.js";
+import { sagCurves } from "./sag.js";
 import {
-  POSE_LABELS, S, WRENCH_LABELS, anchorPoints, emit, exitPoints, frameBox, onError, subscribe,
-  tensionBounds,
+  POSE_LABELS, S, WRENCH_LABELS, anchorPoints, capability, emit, exitPoints, frameBox,
+  gravityNorm, linearMasses, motionRows, onError, subscribe, tensionBounds,
 } from "./state.js";
 import { fmt, kvTable } from "./svg.js";
 import { drawBars, drawPolygon } from "./tension.js";
@@ -103,7 +104,9 @@ function buildPoseControls(robot) {
   const holder = $("pose-controls");
   holder.replaceChildren();
   poseInputs.length = 0;
-  POSE_LABELS.forEach((label, k) => {
+  const planar = robot.motion === "planar";
+  motionRows(robot).forEach((k) => {
+    const label = planar && k === 5 ? "θ" : POSE_LABELS[k];
     const angle = k >= 3;
     const lo = angle ? -0.6 : (box ? box.min[k] : -2);
     const hi = angle ? 0.6 : (box ? box.max[k] : 2);
@@ -126,13 +129,13 @@ function buildPoseControls(robot) {
     lab.htmlFor = range.id;
     row.append(lab, range, num);
     holder.appendChild(row);
-    poseInputs.push([range, num]);
+    poseInputs.push([range, num, k]);
   });
   showPose();
 }
 
 function showPose(except = null) {
-  poseInputs.forEach(([range, num], k) => {
+  poseInputs.forEach(([range, num, k]) => {
     if (except !== "range") range.value = String(S.pose[k]);
     if (except !== "number") num.value = S.pose[k].toFixed(4).replace(/\.?0+$/, "") || "0";
   });
@@ -151,10 +154,14 @@ export function setPose(pose) {
   emit("pose");
 }
 
-function buildWrenchControls() {
+/** The external wrench's inputs: the components the robot's motion balances (a point mass
+ * fx, fy, fz; a planar platform fx, fy, mz; spatial all six); the others stay 0. */
+function buildWrenchControls(robot) {
   const holder = $("wrench-controls");
   holder.replaceChildren();
-  WRENCH_LABELS.forEach((label, k) => {
+  S.wrench = [0, 0, 0, 0, 0, 0];
+  motionRows(robot).forEach((k) => {
+    const label = WRENCH_LABELS[k];
     const lab = document.createElement("label");
     lab.textContent = label;
     const n = numberInput(S.wrench[k], k < 3 ? 10 : 1, (v) => {
@@ -170,7 +177,11 @@ function buildWrenchControls() {
 }
 
 function initOptions() {
-  $("method-select").addEventListener("change", (e) => { S.method = e.target.value; emit("options"); });
+  $("method-select").addEventListener("change", (e) => {
+    S.method = e.target.value;
+    showStreamMethod();
+    emit("options");
+  });
   $("model-select").addEventListener("change", (e) => { S.model = e.target.value; emit("options"); });
   $("nu-input").addEventListener("input", (e) => {
     S.nu = Number(e.target.value);
@@ -219,12 +230,119 @@ async function selectRobot(id) {
   [S.tMin, S.tMax] = tensionBounds(robot);
   S.pose = robot.home_pose.slice();
   S.tensions = null;
+  S.distribution = null;
+  const motion = { spatial: "spatial", point_mass: "point mass", planar: "planar" }[robot.motion]
+    || robot.motion;
   $("robot-summary").textContent =
-    `${robot.kind}, ${robot.cables} cables, ${robot.dof} DoF, redundancy ${robot.redundancy}`;
+    `${robot.kind}, ${motion}, ${robot.cables} cables, ${robot.dof} DoF, redundancy `
+    + `${robot.redundancy}${robot.cable_model === "catenary" ? ", catenary cables" : ""}`;
+  document.body.dataset.motion = robot.motion || "spatial";
+  document.body.dataset.redundancy = String(robot.redundancy);
+  document.body.dataset.cableModel = robot.cable_model || "straight";
+  if (frameView) frameView.setMotion(robot.motion || "spatial");
   buildPoseControls(robot);
+  buildWrenchControls(robot);
+  buildMethods(robot);
+  showCapabilities(robot);
   showDefinition(robot);
   showActiveModel(false);
   emit("robot");
+}
+
+const METHOD_NAMES = {
+  barycenter: "barycenter", sotda_corners: "SOTDA (corners)", sotda_grid: "SOTDA (grid)",
+  sotda_exact: "SOTDA (exact)", intermediate: "ν-intermediate", qp_min_norm: "QP min-norm",
+  qp_reference: "QP to a reference", qp_stiffness: "QP stiffness-weighted",
+  lp_feasibility: "LP feasibility", analytic_centre: "analytic centre",
+  analytic_centre_weighted: "analytic centre (weighted)", smooth_slack: "smooth slack",
+  pseudo_inverse: "pseudo-inverse", closed_form: "closed form",
+  closed_form_improved: "closed form (improved)",
+};
+const PREFERRED = ["barycenter", "qp_min_norm", "closed_form_improved"];
+
+/** The methods select: the distribution methods the capability table serves for this robot
+ * (`distribute` row, `methods`); the current method kept when served, else barycenter,
+ * else the first served. */
+function buildMethods(robot) {
+  const row = capability(robot, "distribute");
+  const served = row.methods || Object.keys(METHOD_NAMES);
+  const sel = $("method-select");
+  sel.replaceChildren();
+  for (const m of served) {
+    const o = document.createElement("option");
+    o.value = m;
+    o.textContent = METHOD_NAMES[m] || m;
+    sel.appendChild(o);
+  }
+  if (!served.includes(S.method)) S.method = PREFERRED.find((m) => served.includes(m)) || served[0];
+  sel.value = S.method;
+  const refused = Object.keys(METHOD_NAMES).filter((m) => !served.includes(m));
+  $("method-note").textContent = refused.length
+    ? `not served for this robot: ${refused.join(", ")}` + (row.reason ? ` (${row.reason})` : "")
+      + (robot.cable_model === "catenary" ? "; the sagging statics has no stiffness-oriented "
+        + "choice" : "")
+    : "";
+  $("nu-row").hidden = !served.includes("intermediate");
+}
+
+/** What the stream serves for this robot and the chosen method (Live tab). */
+function streamVerdict(robot) {
+  const row = capability(robot, "stream");
+  if (!row.served) return { ok: false, reason: row.reason };
+  if (robot.cable_model === "catenary") {
+    return { ok: false, reason: "catenary cables cost tens of ms per message, beyond a control "
+      + "cycle: the stream refuses them at open (the Tensions tab answers by POST /distribute)" };
+  }
+  if (row.methods && !row.methods.includes(S.method)) {
+    return { ok: false, reason: `the stream does not serve ${S.method} for this robot`
+      + (row.reason ? ` (${row.reason})` : "") + `; it serves ${row.methods.join(", ")}` };
+  }
+  return { ok: true, reason: null };
+}
+
+function showStreamMethod() {
+  if (!S.robot) return;
+  const v = streamVerdict(S.robot);
+  S.streamRefusal = v.ok ? null : v.reason;
+  const box = $("live-refused");
+  box.textContent = v.ok ? "" : `Stream not served: ${v.reason}`;
+  box.hidden = v.ok;
+  $("live-start").disabled = !v.ok;
+}
+
+/** Each tab shows what this robot is served: a refused surface shows the table's reason. */
+function showCapabilities(robot) {
+  const poly = capability(robot, "polygon");
+  const sag = robot.cable_model === "catenary";
+  $("polygon-title").textContent = !poly.served ? "Feasible set"
+    : (robot.redundancy === 2 ? "Feasible polygon" : `Feasible set (redundancy ${robot.redundancy})`);
+  $("polygon-refused").hidden = poly.served && !sag;
+  $("polygon-refused").textContent = !poly.served ? `Not served for this robot: ${poly.reason}`
+    : (sag ? "Catenary cables: the feasible set of straight cables does not hold for sagging "
+      + "ones (their directions depend on the tensions); the bars are the sagging statics'." : "");
+  const drawn = poly.served && !sag && robot.redundancy === 2;
+  $("polygon-svg").toggleAttribute("hidden", !drawn);  // an SVG element has no .hidden
+  $("polygon-legend").hidden = !drawn;
+  const orient = capability(robot, "orientation_workspace");
+  $("ow-panel").dataset.served = String(orient.served);
+  $("ow-refused").hidden = orient.served;
+  $("ow-refused").textContent = orient.served ? "" : `Not served for this robot: ${orient.reason}`;
+  $("ow-form").hidden = !orient.served;
+  const axis = $("ws-axis");
+  for (const o of axis.options) o.disabled = robot.motion === "planar" && o.value !== "z";
+  if (robot.motion === "planar") axis.value = "z";
+  const dir = $("es-dir");
+  for (const o of dir.options) o.disabled = robot.motion === "planar" && o.value === "z";
+  if (robot.motion === "planar" && dir.value === "z") dir.value = "x";
+  const traj = capability(robot, "trajectory");
+  $("es-refused").hidden = traj.served;
+  $("es-refused").textContent = traj.served ? "" : `Not served for this robot: ${traj.reason}`;
+  $("es-plan").disabled = !traj.served;
+  const ws = capability(robot, "workspace");
+  $("ws-refused").hidden = ws.served;
+  $("ws-refused").textContent = ws.served ? "" : `Not served for this robot: ${ws.reason}`;
+  $("ws-submit").disabled = !ws.served;
+  showStreamMethod();
 }
 
 const MODEL_NAMES = { I: "I (point exits)", II: "II (swivel pulleys)" };
@@ -292,7 +410,10 @@ function showDefinition(robot) {
     ["active model", a ? a.tag : "–"],
     ["payload", payload],
     ["total mass [kg]", a ? `${fmt(a.total_mass)} (platform ${fmt(platform.mass)})` : fmt(platform.mass)],
-    ["kind", `${robot.kind}, ${robot.dof} DoF`],
+    ["kind", `${robot.kind}, ${robot.motion || "spatial"}, ${robot.dof} DoF`],
+    ["cable model", robot.cable_model === "catenary"
+      ? `catenary (μ = ${[...new Set(linearMasses(robot).map((v) => fmt(v, 4)))].join(", ")} kg/m)`
+      : "straight"],
     ["cables m", `${robot.cables} (redundancy ${robot.redundancy})`],
     ["frame box [m]", box ? `[${box.min.map((v) => fmt(v)).join(", ")}] – [${box.max.map((v) => fmt(v)).join(", ")}]` : "–"],
     ["tension bounds [N]", `${fmt(Math.min(...S.tMin))} … ${fmt(Math.max(...S.tMax))}`],
@@ -344,7 +465,19 @@ function drawFrame() {
   frameView.set({
     exits: exitPoints(S.robot), box: frameBox(S.robot), pose: S.pose, geometry: lastGeometry,
     platformAnchors: platformAnchorsOf(S.robot), tensions: S.tensions, tMin: S.tMin, tMax: S.tMax,
+    sag: sagOf(),
   });
+}
+
+/** The sagging cables at the pose (catenary robots with an applicable answer), else null. */
+function sagOf() {
+  const g = lastGeometry;
+  const d = S.distribution;
+  if (!g || !d || S.robot.cable_model !== "catenary" || !d.tensions) return null;
+  const p = S.pose;
+  const anchors = g.anchors.map((a) => [p[0] + a[0], p[1] + a[1], p[2] + a[2]]);
+  return sagCurves(g.exit_points, anchors, (d.details || {}).catenary, d.tensions,
+    linearMasses(S.robot), gravityNorm(S.robot));
 }
 
 const anchorCache = new WeakMap();
@@ -361,19 +494,20 @@ function wrenchBody() {
 
 async function updateTension() {
   if (!S.robot) return;
-  const id = encodeURIComponent(S.robot.id);
-  const twoRedundant = S.robot.redundancy === 2;
-  // the feasible set is served at redundancy 1 to 4; the λ-plane drawing needs two coordinates
-  const served = S.robot.redundancy >= 1 && S.robot.redundancy <= 4;
+  const robot = S.robot;
+  const id = encodeURIComponent(robot.id);
+  const twoRedundant = robot.redundancy === 2;
+  // the feasible set where the table serves it (straight cables: a catenary robot's set
+  // depends on its tensions); the λ-plane drawing needs two coordinates
+  const served = capability(robot, "polygon").served && robot.cable_model !== "catenary";
   const [poly, dist] = await Promise.all([
     served
       ? api(`/robots/${id}/polygon`, { method: "POST", body: { ...wrenchBody(), sotda: "sotda_corners" } })
       : Promise.resolve(null),
-    api(`/robots/${id}/distribute`, {
-      method: "POST",
-      body: { ...wrenchBody(), method: twoRedundant ? S.method : "qp_min_norm" },
-    }),
+    api(`/robots/${id}/distribute`, { method: "POST", body: { ...wrenchBody(), method: S.method } }),
   ]);
+  if (S.robot !== robot) return;  // another robot was selected meanwhile
+  S.distribution = dist;
   S.tensions = dist.feasible ? dist.tensions : null;
   const svg = $("polygon-svg");
   if (poly && !twoRedundant) {
@@ -386,8 +520,8 @@ async function updateTension() {
       ["size in λ", poly.volume === null ? "–" : fmt(poly.volume, 1)],
       ["barycenter λ", lam(poly.barycenter)],
       ["SOTDA λ", lam(poly.so)],
-      ["drawing", `the λ-plane needs redundancy 2 (this robot: ${S.robot.redundancy}); `
-        + "tensions by qp_min_norm"],
+      ["drawing", `the λ-plane needs redundancy 2 (this robot: ${robot.redundancy}): `
+        + "the set is listed, the tensions drawn as bars"],
     ]);
   } else if (poly) {
     lastPolygonD = drawPolygon(svg, poly, dist.details ? dist.details.lambda : null);
@@ -403,8 +537,15 @@ async function updateTension() {
     ]);
   } else {
     svg.replaceChildren();
-    kvTable($("polygon-table"), [["feasible set", `served at redundancy 1 to 4 (this robot: `
-      + `${S.robot.redundancy}); tensions by qp_min_norm`]]);
+    const cat = dist.details && dist.details.catenary;
+    kvTable($("polygon-table"), cat && Array.isArray(cat.sag_ratio) ? [
+      ["fixed point", `${cat.iterations} passes, ${cat.evaluations} evaluations`
+        + (cat.converged ? "" : " (not settled)"), cat.converged ? "" : "bad"],
+      ["largest sag ratio", `${fmt(100 * Math.max(...cat.sag_ratio), 2)} %`],
+      ["largest chord–tangent angle [°]",
+        fmt((180 / Math.PI) * Math.max(...cat.chord_tangent_angle), 2)],
+      ["exit tensions [N]", cat.exit_tensions.map((v) => fmt(v, 1)).join(", ")],
+    ] : []);
   }
   const markers = poly && twoRedundant ? {
     bm: poly.barycenter.lam ? poly.barycenter.tensions : null,

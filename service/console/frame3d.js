@@ -3,7 +3,10 @@
 // Points come from the service only: the definition's exit points A_i and frame box, and the
 // geometry at the pose (POST /robots/{id}/geometry): effective exit points A'_i and the anchors
 // R b_i, drawn at p + R b_i. The platform is drawn by joining each anchor to its nearest
-// anchors (distances are the same in F_p and F_b), so no rotation is computed here.
+// anchors (distances are the same in F_p and F_b), so no rotation is computed here. A point
+// mass is one point (its cables meet there); a planar robot is drawn in its plane (the flat
+// frame box, seen from above at first). Sagging cables (catenary robots) are drawn as the
+// curves of sag.js when the scene has them, straight chords otherwise.
 
 import { clear, el } from "./svg.js";
 
@@ -69,9 +72,20 @@ export class FrameView {
     }, { passive: false });
   }
 
+  /** The default view for a robot of `motion`: a planar robot from above (its plane), the
+   * others from the side. */
+  setMotion(motion) {
+    this.motion = motion;
+    this.yaw = motion === "planar" ? -0.35 : -0.75;
+    this.pitch = motion === "planar" ? 1.1 : 0.32;
+    this.zoom = 1;
+    this.svg.dataset.motion = motion;
+  }
+
   /**
    * scene: { exits: (m,3) A_i, box: {min, max} | null, pose: (6), geometry: GeometryResponse |
-   * null, platformAnchors: (m,3) b_i, tensions: (m) | null, tMin: (m), tMax: (m) }
+   * null, platformAnchors: (m,3) b_i, tensions: (m) | null, tMin: (m), tMax: (m),
+   * sag: (m) curves of sag.js | null (catenary cables) }
    */
   set(scene) {
     this.scene = scene;
@@ -122,8 +136,21 @@ export class FrameView {
       const anchors = g.anchors.map((a) => [p[0] + a[0], p[1] + a[1], p[2] + a[2]]);
       g.exit_points.forEach((a, i) => {
         const t = sc.tensions ? sc.tensions[i] : null;
-        this.line(a, anchors[i], { class: "cable-line", stroke: tensionColour(t, sc.tMin[i], sc.tMax[i]),
-          "data-cable": i + 1 });
+        const stroke = tensionColour(t, sc.tMin[i], sc.tMax[i]);
+        const curve = sc.sag ? sc.sag[i] : null;
+        if (curve && !curve.straight) {
+          const d = curve.points.map((q, k) => {
+            const [x, y] = this.project(q);
+            return `${k ? "L" : "M"}${x.toFixed(2)},${y.toFixed(2)}`;
+          }).join(" ");
+          el("path", { d, class: "cable-sag", stroke, "data-cable": i + 1,
+            "data-sag": curve.sag.toFixed(6),
+            "data-answer-sag": curve.answerSag === null ? "" : curve.answerSag.toFixed(6) }, svg);
+          el("title", {}, svg.lastChild, `cable ${i + 1}: mid-span sag ${curve.sag.toFixed(3)} m`
+            + (curve.answerSag === null ? "" : ` (answer: ${curve.answerSag.toFixed(3)} m)`));
+        } else {
+          this.line(a, anchors[i], { class: "cable-line", stroke, "data-cable": i + 1 });
+        }
       });
       for (const [i, j] of this.edges) this.line(anchors[i], anchors[j], { class: "platform-edge" });
       anchors.forEach((b, i) => {
@@ -132,6 +159,10 @@ export class FrameView {
         el("title", {}, svg.lastChild, `B${i + 1} = [${b.map((v) => v.toFixed(3)).join(", ")}] m`);
       });
       const [cx, cy] = this.project(p);
+      if (this.motion === "point_mass") {
+        el("circle", { cx, cy, r: 6, class: "platform-pt" }, svg);
+        el("title", {}, svg.lastChild, `point mass at [${p.map((v) => v.toFixed(3)).join(", ")}] m`);
+      }
       el("circle", { cx, cy, r: 3, class: "centre-pt" }, svg);
     }
     sc.exits.forEach((a, i) => {
@@ -158,5 +189,10 @@ export class FrameView {
       [c(0, 0, 0), c(0, 0, 1)], [c(1, 0, 0), c(1, 0, 1)], [c(0, 1, 0), c(0, 1, 1)], [c(1, 1, 0), c(1, 1, 1)],
     ];
     for (const [p, q] of edges) this.line(p, q, { class: "frame-edge" });
+    if (this.motion === "planar") {
+      const [x, y] = this.project([b[0], a[1], a[2]]);
+      el("text", { x: x + 6, y: y + 14, class: "tick", id: "plane-label" }, this.svg,
+        `plane z = ${a[2]} m (x, y, θ)`);
+    }
   }
 }

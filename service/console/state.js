@@ -61,6 +61,45 @@ export function exitPoints(robot) {
   return ((robot.definition || {}).cables || []).map((c) => c.exit_point);
 }
 
+/** Platform points b_i (m,3) [m] in F_p: each cable's anchor_point, or the shared
+ * platform_points by platform_point_index; a point mass (neither): the origin. */
 export function anchorPoints(robot) {
-  return ((robot.definition || {}).cables || []).map((c) => c.anchor_point);
+  const def = robot.definition || {};
+  const shared = def.platform_points || [];
+  return (def.cables || []).map((c) => {
+    if (Array.isArray(c.anchor_point)) return c.anchor_point;
+    if (Number.isInteger(c.platform_point_index) && shared[c.platform_point_index]) {
+      return shared[c.platform_point_index];
+    }
+    return [0, 0, 0];
+  });
+}
+
+/** The pose and wrench coordinates (indices into the 6-vectors) a robot of `motion` moves
+ * in: spatial all six, a point mass x, y, z, a planar platform x, y, θ (φz). */
+export const MOTION_ROWS = { spatial: [0, 1, 2, 3, 4, 5], point_mass: [0, 1, 2], planar: [0, 1, 5] };
+
+export function motionRows(robot) {
+  return MOTION_ROWS[robot && robot.motion] || MOTION_ROWS.spatial;
+}
+
+/** One row of the robot's capability table (GET /robots/{id} `capabilities`): {capability,
+ * served, reason, methods}; a row the answer lacks counts as served (an older server). */
+export function capability(robot, key) {
+  const row = ((robot && robot.capabilities) || []).find((c) => c.capability === key);
+  return row || { capability: key, served: true, reason: null, methods: null };
+}
+
+/** Linear mass μ_i [kg/m] of every cable (scalar or per cable; 0 when not given). */
+export function linearMasses(robot) {
+  const mat = (robot.definition || {}).cable_material || {};
+  return perCable(mat.linear_mass, robot.cables, 0);
+}
+
+/** |g| [m/s²] of the definition (default 9.81). */
+export function gravityNorm(robot) {
+  const g = (robot.definition || {}).gravity;
+  if (Array.isArray(g) && g.length === 3) return Math.hypot(g[0], g[1], g[2]);
+  if (Number.isFinite(g)) return Math.abs(g);
+  return 9.81;
 }

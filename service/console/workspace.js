@@ -1,6 +1,8 @@
 // Workspace maps from background jobs: submit a slice (POST /robots/{id}/workspace/jobs), show
 // the progress while it runs (GET /jobs/{id}), cancel it (DELETE /jobs/{id}), draw the result
 // (GET /jobs/{id}/result) and the server's PNG (GET /jobs/{id}/plot.png, fetched with the token).
+// Where the capability table serves orientation maps (spatial platforms), a synchronous
+// maximum-tilt map of the same slice (POST /robots/{id}/workspace/orientation).
 
 import { api, apiRaw } from "./api.js";
 import { S, exitPoints, subscribe } from "./state.js";
@@ -35,6 +37,7 @@ export class WorkspaceView {
     $("ws-cancel").addEventListener("click", () => this.cancel());
     $("ws-axis").addEventListener("change", () => this.defaultLevel());
     $("ws-jobs-refresh").addEventListener("click", () => this.listJobs());
+    $("ow-submit").addEventListener("click", () => this.tiltMap());
     ctx.onTab((name) => { if (name === "workspace") this.listJobs(); });
     subscribe((kind) => {
       if (kind === "robot") this.robotChanged();
@@ -56,6 +59,9 @@ export class WorkspaceView {
     this.defaultLevel();
     this.result = null;
     clear($("ws-svg"));
+    clear($("ow-svg"));
+    $("ow-svg").setAttribute("hidden", "");  // an SVG element has no .hidden
+    delete $("ow-svg").dataset.cells;
     if (this.ctx.activeTab() === "workspace") this.listJobs();
   }
 
@@ -248,6 +254,71 @@ export class WorkspaceView {
     } catch (err) {
       this.ctx.notice("plot: " + this.ctx.describe(err));
     }
+  }
+
+  /** The largest feasible tilt on the slice of the form (rings 0 … half-angle, 8 directions,
+   * the current yaw): POST /workspace/orientation, drawn as cells shaded by the tilt. */
+  async tiltMap() {
+    if (!S.robot) return;
+    const robot = S.robot;
+    const n = Math.max(2, Math.min(14, Math.round(Number($("ow-n").value) || 10)));
+    const half = Math.max(0.05, Math.min(1.4, Number($("ow-angle").value) || 0.3));
+    const axis = $("ws-axis").value;
+    const body = {
+      kind: "max_tilt", half_angle: half, rings: 3, azimuths: 8, yaws: [S.pose[5]],
+      region: { kind: "slice", axis, value: Number($("ws-value").value), shape: [n, n] },
+      model: S.model, include_points: true,
+    };
+    $("ow-state").textContent = "computing…";
+    let res;
+    try {
+      res = await api(`/robots/${encodeURIComponent(robot.id)}/workspace/orientation`,
+        { method: "POST", body });
+    } catch (err) {
+      $("ow-state").textContent = "not computed";
+      this.ctx.notice("tilt map: " + this.ctx.describe(err));
+      return;
+    }
+    if (S.robot !== robot) return;
+    const svg = $("ow-svg");
+    svg.removeAttribute("hidden");
+    clear(svg);
+    const [a, b] = PLANE[axis];
+    const pts = res.points || [];
+    const us = pts.map((p) => p[a]);
+    const vs = pts.map((p) => p[b]);
+    const step = (xs) => {
+      const u = [...new Set(xs.map((x) => x.toFixed(9)))].map(Number).sort((p, q) => p - q);
+      return u.length > 1 ? u[1] - u[0] : 0.1;
+    };
+    const [da, db] = [step(us), step(vs)];
+    const box = { x: 56, y: 12, w: 450, h: 380 };
+    const { X, Y } = axes(svg, box, extent(us.concat([Math.min(...us) - da / 2,
+      Math.max(...us) + da / 2])), extent(vs.concat([Math.min(...vs) - db / 2,
+      Math.max(...vs) + db / 2])), { xlabel: `${NAMES[a]} [m]`, ylabel: `${NAMES[b]} [m]`,
+      equal: true });
+    const cw = Math.abs(X(da) - X(0)) + 0.5;
+    const ch = Math.abs(Y(0) - Y(db)) + 0.5;
+    const tilts = res.max_tilt || [];
+    pts.forEach((p, i) => {
+      const t = tilts[i];
+      const attrs = { x: X(p[a]) - cw / 2, y: Y(p[b]) - ch / 2, width: cw, height: ch };
+      if (t === null || t === undefined) {
+        el("rect", { ...attrs, class: "cell-off" }, svg);
+      } else {
+        const f = Math.max(0.15, Math.min(1, t / half));
+        const g = [Math.round(200 - 154 * f), Math.round(230 - 105 * f), Math.round(201 - 151 * f)];
+        el("rect", { ...attrs, fill: `rgb(${g.join(",")})`, class: "cell-on tilt-cell" }, svg);
+      }
+      el("title", {}, svg.lastChild, t === null || t === undefined ? "not even upright"
+        : `largest feasible tilt ${fmt(t, 3)} rad`);
+    });
+    el("circle", { cx: X(S.pose[a]), cy: Y(S.pose[b]), r: 6, class: "here" }, svg);
+    svg.dataset.cells = String(pts.length);
+    const reached = res.tilt_reached_fraction || [];
+    $("ow-state").textContent = `${res.n_orientations} orientations × ${res.n_points} points: `
+      + `upright feasible at ${fmt(100 * (reached[0] || 0), 1)} %, `
+      + `the whole cone (${fmt(half, 2)} rad) at ${fmt(100 * res.feasible_fraction, 1)} %`;
   }
 
   draw() {

@@ -22,10 +22,13 @@ from api_schemas.robots import (
 )
 from models.definition import check_document, load_document
 from models.errors import DefinitionError
+from models.robot import Robot
 from service.deps import AuthDep, StateDep
 from service.errors import ServiceError
 from service.registry import RobotRecord
-from solvers.capabilities import capabilities_of
+from solvers.capabilities import capabilities_of, method_refusal, stream_method_refusal
+from solvers.tension.result import Method
+from solvers.tension.sag import REFUSED as SAG_REFUSED
 
 router = APIRouter(prefix="/robots", tags=["robots"])
 
@@ -46,8 +49,20 @@ def detail(rec: RobotRecord) -> RobotDetail:
                        reference_poses={k: np.asarray(v).tolist()
                                         for k, v in r.reference_poses.items()},
                        capabilities=[RobotCapability(capability=v.key, surfaces=list(v.surfaces),
-                                                     served=v.served, reason=v.reason)
+                                                     served=v.served, reason=v.reason,
+                                                     methods=_methods(v.key, r))
                                      for v in capabilities_of(r)])
+
+
+def _methods(key: str, r: Robot) -> list[str] | None:
+    """The methods ``distribute`` (or the stream) serves for ``r``: the capability table's
+    method rules, and for catenary cables the sagging statics' refusals; None for the other
+    capabilities."""
+    if key not in ("distribute", "stream"):
+        return None
+    rule = method_refusal if key == "distribute" else stream_method_refusal
+    return [m.value for m in Method if rule(m.value, r.motion, r.redundancy) is None
+            and not (r.sags and m in SAG_REFUSED)]
 
 
 def _definition(body: RobotDefinitionUpload) -> dict[str, Any]:
