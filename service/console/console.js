@@ -231,12 +231,14 @@ async function selectRobot(id) {
   S.pose = robot.home_pose.slice();
   S.tensions = null;
   S.distribution = null;
+  lastGeometry = null;  // the previous robot's: never drawn with this one's cables
   const motion = { spatial: "spatial", point_mass: "point mass", planar: "planar" }[robot.motion]
     || robot.motion;
   $("robot-summary").textContent =
     `${robot.kind}, ${motion}, ${robot.cables} cables, ${robot.dof} DoF, redundancy `
     + `${robot.redundancy}${robot.cable_model === "catenary" ? ", catenary cables" : ""}`;
   document.body.dataset.motion = robot.motion || "spatial";
+  document.body.dataset.cables = String(robot.cables);
   document.body.dataset.redundancy = String(robot.redundancy);
   document.body.dataset.cableModel = robot.cable_model || "straight";
   if (frameView) frameView.setMotion(robot.motion || "spatial");
@@ -435,7 +437,11 @@ function poseBody() {
 async function updateGeometry() {
   if (!S.robot) return;
   const id = encodeURIComponent(S.robot.id);
-  lastGeometry = await api(`/robots/${id}/geometry`, { method: "POST", body: poseBody() });
+  const body = poseBody();
+  const g = await api(`/robots/${id}/geometry`, { method: "POST", body });
+  if (!S.robot || encodeURIComponent(S.robot.id) !== id) return;
+  lastGeometry = g;
+  lastGeometry.pose = body.pose;
   drawFrame();
   cableTable();
 }
@@ -462,8 +468,9 @@ function cableTable() {
 
 function drawFrame() {
   if (!S.robot || !frameView) return;
+  const g = lastGeometry && lastGeometry.lengths.length === S.robot.cables ? lastGeometry : null;
   frameView.set({
-    exits: exitPoints(S.robot), box: frameBox(S.robot), pose: S.pose, geometry: lastGeometry,
+    exits: exitPoints(S.robot), box: frameBox(S.robot), pose: S.pose, geometry: g,
     platformAnchors: platformAnchorsOf(S.robot), tensions: S.tensions, tMin: S.tMin, tMax: S.tMax,
     sag: sagOf(),
   });
@@ -473,7 +480,13 @@ function drawFrame() {
 function sagOf() {
   const g = lastGeometry;
   const d = S.distribution;
-  if (!g || !d || S.robot.cable_model !== "catenary" || !d.tensions) return null;
+  const svg = $("frame-svg");
+  if (!g || !d || S.robot.cable_model !== "catenary" || !d.tensions
+      || String(g.pose) !== String(d.pose)) {
+    delete svg.dataset.sagPose;
+    return null;
+  }
+  svg.dataset.sagPose = String(d.pose);  // the pose of the curves drawn (tests read it)
   const p = S.pose;
   const anchors = g.anchors.map((a) => [p[0] + a[0], p[1] + a[1], p[2] + a[2]]);
   return sagCurves(g.exit_points, anchors, (d.details || {}).catenary, d.tensions,
@@ -500,14 +513,15 @@ async function updateTension() {
   // the feasible set where the table serves it (straight cables: a catenary robot's set
   // depends on its tensions); the λ-plane drawing needs two coordinates
   const served = capability(robot, "polygon").served && robot.cable_model !== "catenary";
+  const body = { ...wrenchBody(), method: S.method };
   const [poly, dist] = await Promise.all([
     served
       ? api(`/robots/${id}/polygon`, { method: "POST", body: { ...wrenchBody(), sotda: "sotda_corners" } })
       : Promise.resolve(null),
-    api(`/robots/${id}/distribute`, { method: "POST", body: { ...wrenchBody(), method: S.method } }),
+    api(`/robots/${id}/distribute`, { method: "POST", body }),
   ]);
   if (S.robot !== robot) return;  // another robot was selected meanwhile
-  S.distribution = dist;
+  S.distribution = { ...dist, pose: body.pose };
   S.tensions = dist.feasible ? dist.tensions : null;
   const svg = $("polygon-svg");
   if (poly && !twoRedundant) {
@@ -557,6 +571,7 @@ async function updateTension() {
   const barState = dist.action === "emergency_stop" ? "bad" : (dist.feasible ? "ok" : "warn");
   const shown = dist.tensions || dist.diagnostic_tensions || null;
   drawBars($("bars-svg"), shown, S.tMin, S.tMax, markers, barState);
+  $("bars-svg").dataset.robot = robot.id;
   $("tension-method").textContent = `(${dist.method})`;
   const bad = dist.action === "emergency_stop";
   kvTable($("distribution-table"), [
