@@ -110,7 +110,7 @@ def test_console_is_served_with_a_strict_policy(server: LiveServer) -> None:
     assert b"http://" not in body
     assert b"https://" not in body
     for name in ("console.js", "api.js", "frame3d.js", "tension.js", "workspace.js", "estop.js",
-                 "live.js", "state.js", "svg.js", "console.css"):
+                 "live.js", "state.js", "svg.js", "sag.js", "console.css"):
         status, headers, body = _get(f"{server.url}/ui/{name}")
         assert status == 200, name
         body = body.replace(b"http://www.w3.org/2000/svg", b"")  # a name, not a fetch

@@ -19,6 +19,7 @@ import copy
 import json
 import math
 import os
+import urllib.error
 import urllib.request
 from collections.abc import Iterator
 from pathlib import Path
@@ -42,9 +43,11 @@ TABS = ("robot", "tension", "workspace", "estop", "live")
 
 def _request(base: str, path: str, body: Any = None) -> Any:
     req = urllib.request.Request(
-        f"{base}/api/v1{path}", method="GET" if body is None else "POST",
+        f"{base}/api/v1{path}",
+        method="GET" if body is None else "POST",
         data=None if body is None else json.dumps(body).encode(),
-        headers={"Authorization": f"Bearer {TOKEN}", "Content-Type": "application/json"})
+        headers={"Authorization": f"Bearer {TOKEN}", "Content-Type": "application/json"},
+    )
     with urllib.request.urlopen(req, timeout=60) as r:
         return json.loads(r.read())
 
@@ -81,12 +84,16 @@ class Watched:
     def __init__(self, page: Any) -> None:
         self.page = page
         self.problems: list[str] = []
-        page.on("console", lambda m: self.problems.append(f"console: {m.text}")
-                if m.type == "error" else None)
+        page.on(
+            "console",
+            lambda m: self.problems.append(f"console: {m.text}") if m.type == "error" else None,
+        )
         page.on("pageerror", lambda e: self.problems.append(f"pageerror: {e}"))
         page.on("requestfailed", lambda r: self.problems.append(f"failed: {r.url}"))
-        page.on("response", lambda r: self.problems.append(f"{r.status}: {r.url}")
-                if r.status >= 400 else None)
+        page.on(
+            "response",
+            lambda r: self.problems.append(f"{r.status}: {r.url}") if r.status >= 400 else None,
+        )
 
     def open(self, base: str, tab: str = "robot") -> None:
         page = self.page
@@ -101,7 +108,9 @@ class Watched:
         page.select_option("#robot-select", robot)
         page.wait_for_function(
             "(id) => document.querySelector('#active-model').textContent.startsWith(id + ' v')",
-            arg=robot, timeout=WAIT_MS)
+            arg=robot,
+            timeout=WAIT_MS,
+        )
         _bars(page, robot)
 
 
@@ -116,8 +125,7 @@ def watched(browser: Any) -> Iterator[Watched]:
 
 def _bars(page: Any, robot: str) -> None:
     """Wait until the tension bars of ``robot`` are drawn (one bar per cable)."""
-    page.wait_for_selector(f"#bars-svg[data-robot='{robot}']", state="attached",
-                           timeout=WAIT_MS)
+    page.wait_for_selector(f"#bars-svg[data-robot='{robot}']", state="attached", timeout=WAIT_MS)
     n = int(page.locator("body").get_attribute("data-cables") or "0")
     assert page.locator("#bars-svg rect.bar").count() == n
 
@@ -160,16 +168,18 @@ def test_every_robot_every_tab_without_an_error(watched: Watched, server: LiveSe
                 if drawn:
                     page.wait_for_selector("#polygon-path", timeout=WAIT_MS)
                 elif caps["polygon"]["served"] and not sags:
-                    page.wait_for_selector("#polygon-table:has-text('redundancy / dimension')",
-                                           timeout=WAIT_MS)
+                    page.wait_for_selector(
+                        "#polygon-table:has-text('redundancy / dimension')", timeout=WAIT_MS
+                    )
             if tab == "workspace":
                 served = caps["orientation_workspace"]["served"]
                 assert page.locator("#ow-form").is_visible() == served, rid
                 if served:
                     page.fill("#ow-n", "4")
                     page.click("#ow-submit")
-                    page.wait_for_selector("#ow-svg[data-cells='16']", state="attached",
-                                           timeout=WAIT_MS)
+                    page.wait_for_selector(
+                        "#ow-svg[data-cells='16']", state="attached", timeout=WAIT_MS
+                    )
                 else:
                     text = page.locator("#ow-refused").inner_text()
                     assert caps["orientation_workspace"]["reason"] in text, rid
@@ -192,8 +202,9 @@ def test_frames_of_planar_point_mass_and_r3_robots(watched: Watched, server: Liv
     page.wait_for_selector("#plane-label", timeout=WAIT_MS)
     labels = page.eval_on_selector_all("#pose-controls label", "ls => ls.map(l => l.textContent)")
     assert labels == ["x", "y", "θ"]
-    assert page.eval_on_selector_all("#wrench-controls label",
-                                     "ls => ls.map(l => l.textContent)") == ["fx", "fy", "mz"]
+    assert page.eval_on_selector_all(
+        "#wrench-controls label", "ls => ls.map(l => l.textContent)"
+    ) == ["fx", "fy", "mz"]
     assert page.locator("#frame-svg line.cable-line").count() == 4
     assert page.locator("#frame-svg line.platform-edge").count() >= 4
     _shot(page, "kind_planar4")
@@ -210,15 +221,20 @@ def test_frames_of_planar_point_mass_and_r3_robots(watched: Watched, server: Liv
     watched.select("planar4")
     page.click("#tab-workspace")
     assert "plane's normal" in page.locator("#ow-refused").inner_text()
-    assert page.eval_on_selector_all("#ws-axis option:not([disabled])",
-                                     "os => os.map(o => o.value)") == ["z"]
+    assert page.eval_on_selector_all(
+        "#ws-axis option:not([disabled])", "os => os.map(o => o.value)"
+    ) == ["z"]
     assert watched.problems == []
 
 
 def _sag_figures(page: Any) -> list[tuple[float, float]]:
-    return [(float(p.get_attribute("data-sag") or "nan"),
-             float(p.get_attribute("data-answer-sag") or "nan"))
-            for p in page.locator("#frame-svg path.cable-sag").all()]
+    return [
+        (
+            float(p.get_attribute("data-sag") or "nan"),
+            float(p.get_attribute("data-answer-sag") or "nan"),
+        )
+        for p in page.locator("#frame-svg path.cable-sag").all()
+    ]
 
 
 def test_catenary_cables_sag_as_the_answer_says(watched: Watched, server: LiveServer) -> None:
@@ -238,8 +254,9 @@ def test_catenary_cables_sag_as_the_answer_says(watched: Watched, server: LiveSe
     for k, v in ((0, -45.0), (1, -30.0), (2, 5.0)):
         page.fill(f"#pose-num-{k}", str(v))
     # the curves of the answer at that pose (the inputs coalesce into one request)
-    page.wait_for_selector("#frame-svg[data-sag-pose='-45,-30,5,0,0,0']", state="attached",
-                           timeout=WAIT_MS)
+    page.wait_for_selector(
+        "#frame-svg[data-sag-pose='-45,-30,5,0,0,0']", state="attached", timeout=WAIT_MS
+    )
     page.wait_for_selector("#frame-svg path.cable-sag", timeout=WAIT_MS)
     figures = _sag_figures(page)
     assert max(a for _, a in figures) > 5.0  # the far cable hangs deep there
@@ -252,8 +269,9 @@ def test_catenary_cables_sag_as_the_answer_says(watched: Watched, server: LiveSe
     assert watched.problems == []
 
 
-def test_page_catenary_matches_the_level_span_closed_form(watched: Watched,
-                                                          server: LiveServer) -> None:
+def test_page_catenary_matches_the_level_span_closed_form(
+    watched: Watched, server: LiveServer
+) -> None:
     """sag.js on a level span x between equal heights: the mid-span sag is
     (H/w)(cosh(w x / 2H) − 1) with H = τ_B cos θ_B and tan θ_B = −sinh(w x / 2H) (the
     tangent at B below the level chord by the angle α); a weightless cable is the chord."""
@@ -267,7 +285,8 @@ def test_page_catenary_matches_the_level_span_closed_form(watched: Watched,
         "const c = m.catenaryCurve([0, 0, 10], [span, 0, 10], tau, theta, w, 64); "
         "const s = m.catenaryCurve([0, 0, 10], [span, 0, 10], tau, theta, 0, 8); "
         "return [c.sag, c.closure, c.points[32], s.straight, s.sag]; }",
-        [span, w, tau, theta])
+        [span, w, tau, theta],
+    )
     sag, closure, mid, straight, straight_sag = out
     exact = (H / w) * (math.cosh(w * span / (2 * H)) - 1.0)
     assert sag == pytest.approx(exact, rel=1e-9)
@@ -276,3 +295,33 @@ def test_page_catenary_matches_the_level_span_closed_form(watched: Watched,
     assert straight is True
     assert straight_sag == 0
     assert watched.problems == []
+
+
+def test_the_methods_offered_are_the_ones_served(server: LiveServer) -> None:
+    """GET /robots/{id}: the ``methods`` of the distribute row are exactly the methods
+    /distribute answers at the home pose (200); every other method is refused (422 naming
+    ``method``). camera4 with catenary cables: the stiffness-oriented choices are refused."""
+    from solvers.tension.result import Method
+
+    for rid in ("romp", "camera4", "planar4", "rowc9", "camera4-sag"):
+        detail = _request(server.url, f"/robots/{rid}")
+        served = _caps(detail)["distribute"]["methods"]
+        assert _caps(detail)["stream"]["methods"] is not None
+        assert _caps(detail)["polygon"]["methods"] is None
+        for meth in Method:
+            try:
+                _request(
+                    server.url,
+                    f"/robots/{rid}/distribute",
+                    {"pose": detail["home_pose"], "method": meth.value},
+                )
+                status, field = 200, None
+            except urllib.error.HTTPError as exc:
+                status, field = exc.code, json.loads(exc.read())["error"]["field"]
+            if meth.value in served:
+                assert status == 200, (rid, meth)
+            else:
+                assert (status, field) == (422, "method"), (rid, meth)
+    sag = _caps(_request(server.url, "/robots/camera4-sag"))["distribute"]["methods"]
+    assert "barycenter" in sag
+    assert not {"sotda_corners", "sotda_grid", "sotda_exact", "intermediate"} & set(sag)
