@@ -330,6 +330,7 @@ function showCapabilities(robot) {
   $("ow-refused").hidden = orient.served;
   $("ow-refused").textContent = orient.served ? "" : `Not served for this robot: ${orient.reason}`;
   $("ow-form").hidden = !orient.served;
+  $("ow-legend").hidden = !orient.served;
   const axis = $("ws-axis");
   for (const o of axis.options) o.disabled = robot.motion === "planar" && o.value !== "z";
   if (robot.motion === "planar") axis.value = "z";
