@@ -23,6 +23,8 @@ CASES = [
     ("08_orientation_workspace.py", ["--quick", "--out", "{tmp}"], "{tmp}",
      "orientation_romp_max_tilt_slice.png"),
     ("10_opcua_client.py", ["--cycles", "5", "--out", "{tmp}"], "{tmp}", "opcua_loop.json"),
+    ("12_interference_cell.py", ["--quick", "--out", "{tmp}"], "{tmp}/interference",
+     "cell_map.png"),
 ]
 
 

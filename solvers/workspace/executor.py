@@ -117,7 +117,9 @@ class DaskExecutor:
     the scheduler itself: its tasks are rescheduled on the other workers, up to
     ``distributed.scheduler.allowed-failures``). ``task_poses``: the preferred poses per task
     (``compute_map`` groups positions to about that many; None = its ``chunk_size``): larger
-    tasks amortise the per-task overhead of the scheduler (~1 ms).
+    tasks amortise the per-task overhead of the scheduler (~1 ms). A worker process loads the
+    compiled margin kernel with its first task (~0.3 s once, from the on-disk cache; or earlier
+    by ``client.run(solvers.workspace.warmup)``).
     """
 
     def __init__(self, address: str | None = None, *, client: Any = None,
