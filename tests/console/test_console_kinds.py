@@ -3,12 +3,13 @@
 A real uvicorn with a token and the system Chromium driven by Playwright (as
 tests/console/test_console_browser.py; skipped with the reason without them). The robots: the
 four presets (ROMP and ROWC, spatial r = 2; camera4, a point mass; planar4, planar; both
-r = 1), a spatial r = 3 robot (ROWC's cables repeated and perturbed to 9) and camera4 with
-catenary cables. For each, every tab is opened: no console error, no page error and no failed
-request. The polygon is drawn at r = 2 only, the methods offered are the table's, a refused
-surface shows the table's reason. Sagging cables are drawn as catenaries whose mid-span sag,
-computed in the page from the answer's anchor tensions and chord–tangent angles, matches the
-answer's own sag figure, and the page's catenary matches the closed form of a level span.
+r = 1), spatial r = 0 and r = 3 robots (ROWC's cables cut to 6, repeated and perturbed to 9)
+and camera4 with catenary cables. For each, every tab is opened: no console error, no page
+error and no failed request. The polygon is drawn at r = 2 only, the methods offered are the
+table's, a refused surface shows the table's reason. Sagging cables are drawn as catenaries
+whose mid-span sag, computed in the page from the answer's anchor tensions and chord–tangent
+angles, matches the answer's own sag figure; the page's catenary matches the closed form of a
+level span.
 Screenshots go to ``CDPR_SCREENSHOT_DIR`` (default ``out/``). Waits are hang detectors, never
 durations under test.
 """
@@ -52,12 +53,12 @@ def _request(base: str, path: str, body: Any = None) -> Any:
         return json.loads(r.read())
 
 
-def _nine_cables(rowc: dict[str, Any]) -> dict[str, Any]:
-    """ROWC with 9 cables (redundancy 3): its cables repeated and perturbed."""
+def _cables(rowc: dict[str, Any], m: int) -> dict[str, Any]:
+    """ROWC with m cables (redundancy m − 6): its cables repeated (or cut) and perturbed."""
     rng = np.random.default_rng(0)
     d = copy.deepcopy(rowc)
-    d["name"] = "rowc9"
-    cables = [copy.deepcopy(rowc["cables"][i % len(rowc["cables"])]) for i in range(9)]
+    d["name"] = f"rowc{m}"
+    cables = [copy.deepcopy(rowc["cables"][i % len(rowc["cables"])]) for i in range(m)]
     for c in cables:
         c["exit_point"] = (np.asarray(c["exit_point"]) + rng.normal(0.0, 0.2, 3)).tolist()
         c["anchor_point"] = (np.asarray(c["anchor_point"]) + rng.normal(0.0, 0.03, 3)).tolist()
@@ -71,7 +72,8 @@ def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
     db = tmp_path_factory.mktemp("kinds") / "kinds.sqlite3"
     with LiveServer(db, token=TOKEN) as srv:
         rowc = _request(srv.url, "/robots/rowc")["definition"]
-        _request(srv.url, "/robots", {"definition": _nine_cables(rowc), "id": "rowc9"})
+        for m in (6, 9):  # redundancy 0 (no feasible set) and 3 (a polytope)
+            _request(srv.url, "/robots", {"definition": _cables(rowc, m), "id": f"rowc{m}"})
         sag = sagging_definition("camera4")
         sag["name"] = "camera4-sag"
         _request(srv.url, "/robots", {"definition": sag, "id": "camera4-sag"})
@@ -142,7 +144,7 @@ def _caps(detail: dict[str, Any]) -> dict[str, dict[str, Any]]:
 def test_every_robot_every_tab_without_an_error(watched: Watched, server: LiveServer) -> None:
     """Every registered robot, every tab: no error of any kind; each tab per the table."""
     robots = [r["id"] for r in _request(server.url, "/robots")["robots"]]
-    assert {"romp", "rowc", "camera4", "planar4", "rowc9", "camera4-sag"} <= set(robots)
+    assert {"romp", "rowc", "camera4", "planar4", "rowc6", "rowc9", "camera4-sag"} <= set(robots)
     watched.open(server.url)
     page = watched.page
     for rid in robots:
@@ -171,6 +173,9 @@ def test_every_robot_every_tab_without_an_error(watched: Watched, server: LiveSe
                     page.wait_for_selector(
                         "#polygon-table:has-text('redundancy / dimension')", timeout=WAIT_MS
                     )
+                elif not caps["polygon"]["served"]:
+                    text = page.locator("#polygon-refused").inner_text()
+                    assert caps["polygon"]["reason"] in text, rid
             if tab == "workspace":
                 served = caps["orientation_workspace"]["served"]
                 assert page.locator("#ow-form").is_visible() == served, rid
@@ -303,7 +308,7 @@ def test_the_methods_offered_are_the_ones_served(server: LiveServer) -> None:
     ``method``). camera4 with catenary cables: the stiffness-oriented choices are refused."""
     from solvers.tension.result import Method
 
-    for rid in ("romp", "camera4", "planar4", "rowc9", "camera4-sag"):
+    for rid in ("romp", "camera4", "planar4", "rowc6", "rowc9", "camera4-sag"):
         detail = _request(server.url, f"/robots/{rid}")
         served = _caps(detail)["distribute"]["methods"]
         assert _caps(detail)["stream"]["methods"] is not None
@@ -322,6 +327,7 @@ def test_the_methods_offered_are_the_ones_served(server: LiveServer) -> None:
                 assert status == 200, (rid, meth)
             else:
                 assert (status, field) == (422, "method"), (rid, meth)
+    assert "barycenter" not in _caps(_request(server.url, "/robots/rowc6"))["distribute"]["methods"]
     sag = _caps(_request(server.url, "/robots/camera4-sag"))["distribute"]["methods"]
     assert "barycenter" in sag
     assert not {"sotda_corners", "sotda_grid", "sotda_exact", "intermediate"} & set(sag)
