@@ -245,7 +245,8 @@ def _sag_figures(page: Any) -> list[tuple[float, float]]:
 def test_catenary_cables_sag_as_the_answer_says(watched: Watched, server: LiveServer) -> None:
     """camera4 with aramid cables (0.072 kg/m over ~75 m): four curves; the page's mid-span
     sag (from the anchor tensions and chord–tangent angles) matches the answer's sag ratio ×
-    chord within 2 %, at home and at a corner pose where one cable hangs deep."""
+    chord within 1e-3 (the drawing leaves out the stretch, 1e-4), at home and at a corner pose
+    where one cable hangs deep."""
     watched.open(server.url, "robot")
     page = watched.page
     watched.select("camera4-sag")
@@ -254,7 +255,7 @@ def test_catenary_cables_sag_as_the_answer_says(watched: Watched, server: LiveSe
     assert len(figures) == 4
     for drawn, answer in figures:
         assert answer > 0.5  # metres of sag at home (docs: 1.76 m)
-        assert drawn == pytest.approx(answer, rel=0.02)
+        assert drawn == pytest.approx(answer, rel=1e-3)
     _shot(page, "kind_camera4_sag")
     for k, v in ((0, -45.0), (1, -30.0), (2, 5.0)):
         page.fill(f"#pose-num-{k}", str(v))
@@ -266,7 +267,7 @@ def test_catenary_cables_sag_as_the_answer_says(watched: Watched, server: LiveSe
     figures = _sag_figures(page)
     assert max(a for _, a in figures) > 5.0  # the far cable hangs deep there
     for drawn, answer in figures:
-        assert drawn == pytest.approx(answer, rel=0.02, abs=1e-3)
+        assert drawn == pytest.approx(answer, rel=1e-3)
     _shot(page, "kind_camera4_sag_corner")
     page.click("#tab-tension")
     page.wait_for_selector("#polygon-table:has-text('largest sag ratio')", timeout=WAIT_MS)
