@@ -132,5 +132,7 @@ export function drawBars(svg, tensions, tMin, tMax, markers = {}, state = "ok") 
       state === "bad" ? "not applicable: emergency stop" : "not feasible");
   }
   el("text", { x: box.x + box.w / 2, y: box.y + box.h + 32, "text-anchor": "middle",
-    class: "label" }, svg, "cable  (band: [t_min, t_max]; ticks: barycenter / SOTDA / IS)");
+    class: "label" }, svg, Object.values(markers).some((v) => v)
+    ? "cable  (band: [t_min, t_max]; ticks: barycenter / SOTDA / IS)"
+    : "cable  (band: [t_min, t_max])");
 }
