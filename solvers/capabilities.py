@@ -292,9 +292,28 @@ def stream_method_refusal(method: str, motion: str, redundancy: int) -> str | No
     return None
 
 
+#: the capabilities that model sagging cables (``cable_model: catenary``); every other one
+#: computes with straight cables and is refused for such a robot rather than answer for the
+#: wrong physics
+SAG_SERVED = frozenset({"distribute", "kinematics"})
+
+
+def sag_refusal(key: str) -> str:
+    """The reason capability ``key`` is refused for a robot whose cables sag."""
+    if key == "stream":
+        return ("cable_model catenary: the stream serves straight cables only (a distribution "
+                "with sag costs tens of ms, over a 500 Hz cycle)")
+    return (f"cable_model catenary: {CAPABILITIES[key].summary}: modelled with straight "
+            "cables only")
+
+
 def refusal(key: str, robot: Robot) -> str | None:
-    """Why capability ``key`` is refused for ``robot`` (None: served)."""
-    return CAPABILITIES[key].refusal(robot.motion, robot.redundancy)
+    """Why capability ``key`` is refused for ``robot`` (None: served): by the robot's kind
+    (motion, redundancy), then by its cable model."""
+    reason = CAPABILITIES[key].refusal(robot.motion, robot.redundancy)
+    if reason is None and robot.sags and key not in SAG_SERVED:
+        return sag_refusal(key)
+    return reason
 
 
 def require(key: str, robot: Robot, field: str = "robot_id") -> None:

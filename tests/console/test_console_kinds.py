@@ -271,7 +271,7 @@ def test_catenary_cables_sag_as_the_answer_says(watched: Watched, server: LiveSe
     _shot(page, "kind_camera4_sag_corner")
     page.click("#tab-tension")
     page.wait_for_selector("#polygon-table:has-text('largest sag ratio')", timeout=WAIT_MS)
-    assert "sagging" in page.locator("#polygon-refused").inner_text()
+    assert "cable_model catenary" in page.locator("#polygon-refused").inner_text()
     assert watched.problems == []
 
 
