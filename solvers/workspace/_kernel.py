@@ -172,6 +172,31 @@ def _basis_solve(W: Array, bw: Array, G: Array, M: Array, X: Array) -> bool:
 
 
 @jit
+def _unpack(X: Array, m: int, n0: Array, n1: Array, u: Array, pg: Array, cross: Array) -> int:
+    """One pose's reduced system: the null-space rows n0, n1 (m,), the particular tensions u
+    (m,), their gradients pg (m, g) and the 2×2 determinants cross[i, j] (i < j); the number of
+    gradient columns g. Rows past X's (the basis cables) are unit rows."""
+    d = X.shape[0]
+    g = pg.shape[1]
+    for i in range(m):
+        if i < d:
+            n0[i], n1[i] = -X[i, 0], -X[i, 1]
+            u[i] = X[i, 2]
+            for j in range(g):
+                pg[i, j] = X[i, 3 + j]
+        else:
+            n0[i] = 1.0 if i == d else 0.0
+            n1[i] = 1.0 if i == d + 1 else 0.0
+            u[i] = 0.0
+            for j in range(g):
+                pg[i, j] = 0.0
+    for i in range(m):
+        for j in range(i + 1, m):
+            cross[i, j] = n0[i] * n1[j] - n1[i] * n0[j]
+    return g
+
+
+@jit
 def _margin_symmetric(
     X: Array,
     m: int,
@@ -187,24 +212,9 @@ def _margin_symmetric(
     num: Array,
 ) -> float:
     """s* of one pose, finite t_max (``feasibility._candidates_r2`` for one column)."""
-    d = X.shape[0]
-    g = pg.shape[1]
+    g = _unpack(X, m, n0, n1, u, pg, cross)
     for i in range(m):
-        if i < d:
-            n0[i], n1[i] = -X[i, 0], -X[i, 1]
-            tp = X[i, 2]
-            for j in range(g):
-                pg[i, j] = X[i, 3 + j]
-        else:
-            n0[i] = 1.0 if i == d else 0.0
-            n1[i] = 1.0 if i == d + 1 else 0.0
-            tp = 0.0
-            for j in range(g):
-                pg[i, j] = 0.0
-        u[i] = tp - 0.5 * (lo[i] + hi[i])
-    for i in range(m):
-        for j in range(i + 1, m):
-            cross[i, j] = n0[i] * n1[j] - n1[i] * n0[j]
+        u[i] -= 0.5 * (lo[i] + hi[i])
     rho0 = hi[0] - lo[0]
     c = 0
     top = 0.0
@@ -259,24 +269,9 @@ def _margin_closure(
     num: Array,
 ) -> float:
     """s* of one pose, t_max = ∞ (``feasibility._candidates_r2_closure`` for one column)."""
-    d = X.shape[0]
-    g = pg.shape[1]
+    g = _unpack(X, m, n0, n1, u, pg, cross)
     for i in range(m):
-        if i < d:
-            n0[i], n1[i] = -X[i, 0], -X[i, 1]
-            tp = X[i, 2]
-            for j in range(g):
-                pg[i, j] = X[i, 3 + j]
-        else:
-            n0[i] = 1.0 if i == d else 0.0
-            n1[i] = 1.0 if i == d + 1 else 0.0
-            tp = 0.0
-            for j in range(g):
-                pg[i, j] = 0.0
-        u[i] = tp - lo[i]
-    for i in range(m):
-        for j in range(i + 1, m):
-            cross[i, j] = n0[i] * n1[j] - n1[i] * n0[j]
+        u[i] -= lo[i]
     c = 0
     top = 0.0
     for i in range(m):
