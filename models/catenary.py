@@ -41,6 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from models import catenary_compiled as _compiled
 from models.errors import InvalidInputError, UnsupportedError
 from models.kinematics import GeometricModel
 from models.robot import Robot
@@ -112,18 +113,13 @@ class Catenary:
     def sag(self) -> Array:
         """Mid-span sag (m,) [m]: how far the cable hangs below the chord, measured vertically
         at half the span (0 for a vertical cable)."""
-        H, VB, w, EA = self.horizontal, self.vertical_anchor, self.weight, self.axial_rigidity
-        half = 0.5 * self.span
-        s = self.unstrained_length * 0.5
-        for _ in range(MAX_ITERATIONS):  # x(s) is increasing: Newton from the middle
-            x, _z = _end(H, VB, s, w, EA)
-            tau = np.hypot(H, VB + w * s)
-            step = (x - half) / (H / tau + H / EA)
-            s = np.clip(s - step, 0.0, self.unstrained_length)
-            if np.all(np.abs(step) <= 1e-15 * (self.unstrained_length + 1.0)):
-                break
-        _x, z = _end(H, VB, s, w, EA)
-        return np.where(self.span > 0, 0.5 * self.height - z, 0.0)
+        shape = np.broadcast(self.span, self.horizontal).shape
+        args = [np.ascontiguousarray(np.broadcast_to(a, shape), dtype=float).ravel() for a in
+                (self.span, self.height, self.horizontal, self.vertical_anchor,
+                 self.unstrained_length, self.weight, self.axial_rigidity)]
+        out = np.empty(shape)
+        _compiled.mid_span_sag(*args, MAX_ITERATIONS, out.reshape(-1))
+        return out
 
     @property
     def sag_ratio(self) -> Array:
@@ -226,35 +222,11 @@ def solve_from_length(span: npt.ArrayLike, height: npt.ArrayLike,
     """
     x, z, L, w, EA = _inputs(span, height, unstrained_length, "unstrained_length", weight,
                              axial_rigidity)
-    chord = np.hypot(x, z)
-    taut = chord > L * (1.0 + 1e-9)
-    # taut: the straight elastic tension along the chord; slack: the parabolic estimate
-    t0 = EA * (chord / L - 1.0) + 0.5 * w * L
-    lam = np.sqrt(np.maximum(3.0 * ((L * L - z * z) / (x * x) - 1.0), 0.04))
-    H = np.where(taut, t0 * x / chord, np.abs(w * x / (2.0 * lam)))
-    VA0 = 0.5 * w * (z / np.tanh(lam) + L)
-    VB = np.where(taut, t0 * z / chord - 0.5 * w * L, VA0 - w * L)
-    tol = POSITION_TOL * (chord + 1.0)
+    H, VB = np.empty(x.shape), np.empty(x.shape)
     done = np.zeros(x.shape, dtype=bool)
-    it = 0
-    for it in range(1, MAX_ITERATIONS + 1):  # noqa: B007
-        xe, ze = _end(H, VB, L, w, EA)
-        rx, rz = xe - x, ze - z
-        done = (np.abs(rx) <= tol) & (np.abs(rz) <= tol)
-        if np.all(done):
-            it -= 1
-            break
-        F = flexibility(H, VB, L, w, EA)
-        det = F[..., 0, 0] * F[..., 1, 1] - F[..., 0, 1] ** 2
-        dH = -(F[..., 1, 1] * rx - F[..., 0, 1] * rz) / det
-        dV = -(-F[..., 0, 1] * rx + F[..., 0, 0] * rz) / det
-        # keep H > 0: at most halve it per step
-        scale = np.where(H + dH < 0.5 * H, 0.5 * H / np.maximum(np.abs(dH), 1e-300), 1.0)
-        H = np.where(done, H, H + scale * dH)
-        VB = np.where(done, VB, VB + scale * dV)
-    else:
-        xe, ze = _end(H, VB, L, w, EA)
-        done = (np.abs(xe - x) <= tol) & (np.abs(ze - z) <= tol)
+    it = _compiled.from_length(x.ravel(), z.ravel(), L.ravel(), w.ravel(), EA.ravel(),
+                               POSITION_TOL, MAX_ITERATIONS, H.reshape(-1), VB.reshape(-1),
+                               done.reshape(-1))
     return Catenary(x, z, H, VB, L, w, EA, done, it)
 
 
@@ -276,48 +248,17 @@ def solve_from_tension(span: npt.ArrayLike, height: npt.ArrayLike, tension: npt.
 def _tension_core(x: Array, z: Array, tau: Array, w: Array, EA: Array,
                   start: Catenary | None) -> Catenary:
     """:func:`solve_from_tension` on validated arrays of one shape (x already ≥ its floor)."""
-    chord = np.hypot(x, z)
-    if start is None:
-        theta = np.arctan2(z, x)
-        L = chord / (1.0 + tau / EA)
-    else:
-        theta = np.array(start.anchor_angle, dtype=float)
-        L = np.array(start.unstrained_length, dtype=float)
-    tol = POSITION_TOL * (chord + 1.0)
+    theta, L = np.empty(x.shape), np.empty(x.shape)
     done = np.zeros(x.shape, dtype=bool)
-    limit = 0.5 * np.pi * (1.0 - 1e-12)
-    it = 0
-    for it in range(1, MAX_ITERATIONS + 1):  # noqa: B007
-        H, VB = tau * np.cos(theta), tau * np.sin(theta)
-        xe, ze = _end(H, VB, L, w, EA)
-        rx, rz = xe - x, ze - z
-        done = (np.abs(rx) <= tol) & (np.abs(rz) <= tol)
-        if np.all(done):
-            it -= 1
-            break
-        F = flexibility(H, VB, L, w, EA)
-        VA = VB + w * L
-        tA = np.hypot(H, VA)
-        # columns: ∂/∂θ = −V_B ∂/∂H + H ∂/∂V_B ; ∂/∂L at fixed (H, V_B)
-        a = -VB * F[..., 0, 0] + H * F[..., 0, 1]
-        c = -VB * F[..., 1, 0] + H * F[..., 1, 1]
-        b = H / EA + H / tA
-        d = VA / EA + VA / tA
-        det = a * d - b * c
-        with np.errstate(divide="ignore", invalid="ignore"):
-            dth = -(d * rx - b * rz) / det
-            dL = -(-c * rx + a * rz) / det
-        bad = ~np.isfinite(dth) | ~np.isfinite(dL)
-        dth, dL = np.where(bad, 0.0, dth), np.where(bad, 0.0, dL)
-        # damp: |Δθ| ≤ 0.2 rad and L stays positive
-        s = np.minimum(1.0, 0.2 / np.maximum(np.abs(dth), 1e-300))
-        s = np.where(L + s * dL < 0.5 * L, 0.5 * L / np.maximum(np.abs(dL), 1e-300), s)
-        theta = np.where(done, theta, np.clip(theta + s * dth, -limit, limit))
-        L = np.where(done, L, L + s * dL)
+    if start is None:
+        th0 = L0 = theta
     else:
-        H, VB = tau * np.cos(theta), tau * np.sin(theta)
-        xe, ze = _end(H, VB, L, w, EA)
-        done = (np.abs(xe - x) <= tol) & (np.abs(ze - z) <= tol)
+        th0 = np.ascontiguousarray(start.anchor_angle, dtype=float).reshape(-1)
+        L0 = np.ascontiguousarray(start.unstrained_length, dtype=float).reshape(-1)
+    it = _compiled.from_tension(x.ravel(), z.ravel(), tau.ravel(), w.ravel(), EA.ravel(),
+                                th0.ravel(), L0.ravel(), start is not None, POSITION_TOL,
+                                MAX_ITERATIONS, theta.reshape(-1), L.reshape(-1),
+                                done.reshape(-1))
     H, VB = tau * np.cos(theta), tau * np.sin(theta)
     return Catenary(x, z, H, VB, L, w, EA, done, it)
 
@@ -335,30 +276,13 @@ def minimum_tension(span: npt.ArrayLike, height: npt.ArrayLike, weight: npt.Arra
     The strain moves the minimum by ~τ / E S relative, which callers cover with a margin.
     It is below the weight of a cable as long as span plus rise, w (x + |h|).
     """
-    x = np.maximum(np.asarray(span, dtype=float), 1e-12)
-    h = np.asarray(height, dtype=float)
-    w = np.asarray(weight, dtype=float)
-    x, h, w = np.broadcast_arrays(x, h, w)
-    chord = np.hypot(x, h)
-
-    def tau(log_a: Array) -> Array:
-        a = np.exp(log_a)
-        with np.errstate(over="ignore"):
-            xi = a * np.arcsinh(h / (2.0 * a * np.sinh(x / (2.0 * a)))) - 0.5 * x
-            return w * a * np.cosh(xi / a)
-
-    lo = np.log(chord) - 8.0  # a from chord·3e-4 …
-    hi = np.log(chord) + 12.0  # … to chord·1.6e5 (τ_B → w a: the straight limit)
-    g = 0.5 * (np.sqrt(5.0) - 1.0)
-    c, d = hi - g * (hi - lo), lo + g * (hi - lo)
-    fc, fd = tau(c), tau(d)
-    for _ in range(60):
-        left = fc < fd
-        hi = np.where(left, d, hi)
-        lo = np.where(left, lo, c)
-        c, d = hi - g * (hi - lo), lo + g * (hi - lo)
-        fc, fd = tau(c), tau(d)
-    return np.asarray(np.minimum(fc, fd), dtype=float)
+    x, h, w = (np.ascontiguousarray(a, dtype=float) for a in
+               np.broadcast_arrays(np.asarray(span, dtype=float),
+                                   np.asarray(height, dtype=float),
+                                   np.asarray(weight, dtype=float)))
+    out = np.empty(x.shape)
+    _compiled.minimum_tension(x.ravel(), h.ravel(), w.ravel(), out.reshape(-1))
+    return out
 
 
 # --- the robot's cables as catenaries ---------------------------------------------------------
