@@ -43,7 +43,7 @@ import numpy.typing as npt
 
 from models import catenary_compiled as _compiled
 from models.errors import InvalidInputError, UnsupportedError
-from models.kinematics import GeometricModel
+from models.kinematics import CableGeometry, GeometricModel
 from models.robot import Robot
 
 Array = npt.NDArray[np.float64]
@@ -337,7 +337,13 @@ class CableCatenaries:
         """W (6, m) with columns [u_i ; (R b_i) × u_i] from the tangents at the anchors: the
         platform wrench of the cables is W τ_B (τ_B = ``catenary.tension_anchor``)."""
         u = self.unit_vectors
-        return np.concatenate([u.T, np.cross(self.anchors, u).T], axis=0)
+        b = self.anchors
+        W = np.empty((6, u.shape[0]))
+        W[:3] = u.T
+        W[3] = b[:, 1] * u[:, 2] - b[:, 2] * u[:, 1]  # (R b_i) × u_i, written out
+        W[4] = b[:, 2] * u[:, 0] - b[:, 0] * u[:, 2]
+        W[5] = b[:, 0] * u[:, 1] - b[:, 1] * u[:, 0]
+        return W
 
     @property
     def unstrained_lengths(self) -> Array:
@@ -379,18 +385,21 @@ class CablePlanes:
                                self.wrap_lengths, self.dead_lengths)
 
 
-def cable_planes(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I"
-                 ) -> CablePlanes:
-    """:class:`CablePlanes` of a sagging robot at one pose (6,) (model I or II)."""
+def cable_planes(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I",
+                 geometry: CableGeometry | None = None) -> CablePlanes:
+    """:class:`CablePlanes` of a sagging robot at one pose (6,) (model I or II); ``geometry``
+    the straight cables' :func:`models.kinematics.cable_geometry` at that pose and model, when
+    the caller has it already."""
     _check_sagging(robot)
-    span, height, e_h, e_z, anchors, wrap = _planes(robot, pose, model)
+    span, height, e_h, e_z, anchors, wrap = _planes(robot, pose, model, geometry)
     span = np.maximum(span, 1e-9 * np.hypot(span, height) + 1e-12)  # as _inputs does
     return CablePlanes(span, height, e_h, e_z, anchors, wrap,
                        np.asarray(robot.dead_lengths, dtype=float), robot.cable_weight,
                        robot.stiffness_coefficients)
 
 
-def _planes(robot: Robot, pose: npt.ArrayLike, model: GeometricModel
+def _planes(robot: Robot, pose: npt.ArrayLike, model: GeometricModel,
+            geometry: CableGeometry | None = None
             ) -> tuple[Array, Array, Array, Array, Array, Array]:
     """(span, height, e_h, e_z, anchors, wrap) of each cable's vertical plane at one pose."""
     from models.kinematics import as_robot_poses, cable_geometry
@@ -398,7 +407,7 @@ def _planes(robot: Robot, pose: npt.ArrayLike, model: GeometricModel
     X = as_robot_poses(robot, pose)
     if X.shape != (6,):
         raise InvalidInputError(f"expected a single pose (6,), got {X.shape}", field="pose")
-    geom = cable_geometry(robot, X, model)
+    geom = cable_geometry(robot, X, model) if geometry is None else geometry
     B = X[:3] + geom.anchors
     g = np.asarray(robot.gravity, dtype=float)
     e_z = -g / float(np.linalg.norm(g))

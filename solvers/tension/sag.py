@@ -52,6 +52,7 @@ from solvers.tension.finish import finish
 from solvers.tension.inputs import SO_METHODS, check_nu, parse_method, robot_bounds, vector
 from solvers.tension.methods import geometry_problem
 from solvers.tension.problem import StiffnessModel, solve_problem
+from solvers.tension.problem import _dispatch as problem_dispatch
 from solvers.tension.result import Distribution, Method, Status
 from solvers.tension.wrench import build_wrench
 
@@ -178,11 +179,28 @@ def distribute_sag(
     ref = None if reference is None else vector(reference, robot.m, "reference")
     EA = robot.stiffness_coefficients
 
+    full_rank: list[bool] = []  # the straight W's rank check, reused by every evaluation
+
     def solve(W: Array, lo_e: Array, hi_e: Array, L: Array) -> Distribution:
         stiff = StiffnessModel(probe=np.ones(W.shape[0]), cable_stiffness=EA / L) \
             if meth is Method.QP_STIFFNESS else None
-        return solve_problem(W, w, lo_e, hi_e, method=meth, nu=nu, stiffness=stiff,
-                             reference=ref)
+        if not full_rank:  # the first (straight) problem: every check of a raw problem
+            out = solve_problem(W, w, lo_e, hi_e, method=meth, nu=nu, stiffness=stiff,
+                                reference=ref)
+            full_rank.append(out.status is not Status.SINGULAR)
+            return out
+        if not full_rank[0] or not np.all(np.isfinite(W)):
+            return solve_problem(W, w, lo_e, hi_e, method=meth, nu=nu, stiffness=stiff,
+                                 reference=ref)
+        # the catenaries' W is the straight one turned by the chord–tangent angles: same
+        # shape, finite, of full rank like it; only the method's own work is repeated
+        try:
+            out = problem_dispatch(meth, W, w, lo_e, hi_e, nu, stiff, ref, "corners", 100)
+        except np.linalg.LinAlgError:  # the raw problem's answer to it (a status)
+            return solve_problem(W, w, lo_e, hi_e, method=meth, nu=nu, stiffness=stiff,
+                                 reference=ref)
+        out.details["redundancy"] = W.shape[1] - W.shape[0]
+        return out
 
     # start: the straight cables' answer
     geom = cable_geometry(robot, X, geo)
@@ -193,7 +211,7 @@ def distribute_sag(
                    message=problem)
         return SagDistribution(d, None, 0, 0, False, float("nan"))
     L0 = geom.lengths + robot.dead_lengths
-    planes = cable_planes(robot, X, geo)
+    planes = cable_planes(robot, X, geo, geom)
     # τ_min < w (x + |h|) (the whole cable's weight and more): only near it is it computed
     near = lo < HANG_MARGIN * 1.5 * planes.weight * (planes.span + np.abs(planes.height))
     hang = minimum_tension(planes.span, planes.height, planes.weight) if np.any(near) \
@@ -240,7 +258,9 @@ def distribute_sag(
     g_norm = float(np.abs(G).max())
     converged = settled(g_norm, t)
     it = 0
-    J: Array | None = None  # Jacobian of G (m, m): forward differences, then Broyden updates
+    # Jacobian of G (m, m): −I at first (the plain pass), Broyden updates at each step; forward
+    # differences when a step does not decrease ‖G‖
+    J: Array | None = -np.eye(robot.m)
     while not converged and it < max_iterations and evaluations < budget:
         it += 1
         best: tuple[float, Array, Distribution, CableCatenaries, Array] | None = None
