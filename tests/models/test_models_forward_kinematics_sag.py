@@ -24,7 +24,8 @@ def test_round_trip_to_1e_9_m(name: str, pose_name: str) -> None:
     robot = sagging_preset(name)
     X = robot.reference_poses[pose_name]
     s = distribute_sag(robot, X)
-    assert s.converged and s.unstrained_lengths is not None
+    assert s.converged
+    assert s.unstrained_lengths is not None
     fk = forward_kinematics_sag(robot, s.unstrained_lengths)
     assert fk.status is FkStatus.CONVERGED, fk.message
     assert np.abs(fk.pose[:3] - X[:3]).max() <= 1e-9
