@@ -23,6 +23,7 @@ CASES = [
     ("08_orientation_workspace.py", ["--quick", "--out", "{tmp}"], "{tmp}",
      "orientation_romp_max_tilt_slice.png"),
     ("10_opcua_client.py", ["--cycles", "5", "--out", "{tmp}"], "{tmp}", "opcua_loop.json"),
+    ("11_sag.py", ["--quick", "--out", "{tmp}"], "{tmp}/sag", "sag_side_by_side.png"),
 ]
 
 
