@@ -114,11 +114,13 @@ class Catenary:
         """Mid-span sag (m,) [m]: how far the cable hangs below the chord, measured vertically
         at half the span (0 for a vertical cable)."""
         shape = np.broadcast(self.span, self.horizontal).shape
-        args = [np.ascontiguousarray(np.broadcast_to(a, shape), dtype=float).ravel() for a in
-                (self.span, self.height, self.horizontal, self.vertical_anchor,
-                 self.unstrained_length, self.weight, self.axial_rigidity)]
+        x, z, H, VB, L, w, EA = (np.ascontiguousarray(np.broadcast_to(a, shape),
+                                                      dtype=float).ravel()
+                                 for a in (self.span, self.height, self.horizontal,
+                                           self.vertical_anchor, self.unstrained_length,
+                                           self.weight, self.axial_rigidity))
         out = np.empty(shape)
-        _compiled.mid_span_sag(*args, MAX_ITERATIONS, out.reshape(-1))
+        _compiled.mid_span_sag(x, z, H, VB, L, w, EA, MAX_ITERATIONS, out.reshape(-1))
         return out
 
     @property
@@ -250,9 +252,9 @@ def _tension_core(x: Array, z: Array, tau: Array, w: Array, EA: Array,
     """:func:`solve_from_tension` on validated arrays of one shape (x already ≥ its floor)."""
     theta, L = np.empty(x.shape), np.empty(x.shape)
     done = np.zeros(x.shape, dtype=bool)
-    if start is None:
-        th0 = L0 = theta
-    else:
+    th0: Array = theta.reshape(-1)
+    L0: Array = th0
+    if start is not None:
         th0 = np.ascontiguousarray(start.anchor_angle, dtype=float).reshape(-1)
         L0 = np.ascontiguousarray(start.unstrained_length, dtype=float).reshape(-1)
     it = _compiled.from_tension(x.ravel(), z.ravel(), tau.ravel(), w.ravel(), EA.ravel(),
