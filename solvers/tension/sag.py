@@ -69,6 +69,8 @@ TOLERANCE = 1e-10
 HANG_MARGIN = 1.01
 #: a pass that shrinks ‖Φ(τ) − τ‖ by less than this factor is followed by a Newton step
 NEWTON_BELOW = 0.1
+#: iteration bound of the tangent formulation (one evaluation of the method each)
+TANGENT_ITERATIONS = 30
 
 #: methods refused with sag, and why
 REFUSED: dict[Method, str] = {
@@ -181,23 +183,25 @@ def distribute_sag(
 
     full_rank: list[bool] = []  # the straight W's rank check, reused by every evaluation
 
-    def solve(W: Array, lo_e: Array, hi_e: Array, L: Array) -> Distribution:
+    def solve(W: Array, lo_e: Array, hi_e: Array, L: Array, wr: Array | None = None
+              ) -> Distribution:
+        wv = w if wr is None else wr
         stiff = StiffnessModel(probe=np.ones(W.shape[0]), cable_stiffness=EA / L) \
             if meth is Method.QP_STIFFNESS else None
         if not full_rank:  # the first (straight) problem: every check of a raw problem
-            out = solve_problem(W, w, lo_e, hi_e, method=meth, nu=nu, stiffness=stiff,
+            out = solve_problem(W, wv, lo_e, hi_e, method=meth, nu=nu, stiffness=stiff,
                                 reference=ref)
             full_rank.append(out.status is not Status.SINGULAR)
             return out
-        if not full_rank[0] or not np.all(np.isfinite(W)):
-            return solve_problem(W, w, lo_e, hi_e, method=meth, nu=nu, stiffness=stiff,
+        if not full_rank[0] or not np.all(np.isfinite(W)) or not np.all(np.isfinite(wv)):
+            return solve_problem(W, wv, lo_e, hi_e, method=meth, nu=nu, stiffness=stiff,
                                  reference=ref)
         # the catenaries' W is the straight one turned by the chord–tangent angles: same
         # shape, finite, of full rank like it; only the method's own work is repeated
         try:
-            out = problem_dispatch(meth, W, w, lo_e, hi_e, nu, stiff, ref, "corners", 100)
+            out = problem_dispatch(meth, W, wv, lo_e, hi_e, nu, stiff, ref, "corners", 100)
         except np.linalg.LinAlgError:  # the raw problem's answer to it (a status)
-            return solve_problem(W, w, lo_e, hi_e, method=meth, nu=nu, stiffness=stiff,
+            return solve_problem(W, wv, lo_e, hi_e, method=meth, nu=nu, stiffness=stiff,
                                  reference=ref)
         out.details["redundancy"] = W.shape[1] - W.shape[0]
         return out
@@ -249,6 +253,36 @@ def distribute_sag(
 
     def settled(g: float, tau: Array) -> bool:
         return g <= tolerance * max(1.0, float(np.abs(tau).max()))
+
+    def tangent_choice(tau: Array, start: CableCatenaries
+                       ) -> tuple[Distribution, CableCatenaries, Array, bool, int, float]:
+        """The method D on the tangent of the equilibrium set E = {τ : W(τ) τ + w = 0}:
+        τ ← D(W̃(τ), W(τ) τ + w − W̃ τ) with W̃ = ∂(W(τ) τ)/∂τ (column i: the change of
+        cable i's anchor force and moment with its own tension, central differences);
+        (distribution, catenaries, τ, converged, evaluations, last step [N])."""
+        cc_k, d_k, n_eval, step_n = start, None, 0, float("inf")
+        for _ in range(TANGENT_ITERATIONS):
+            cc_k = planes.catenaries(tau, cc_k)
+            h = 1e-6 * np.maximum(tau, 1.0)
+            cc_p = planes.catenaries(tau + h, cc_k)
+            cc_m = planes.catenaries(np.maximum(tau - h, 0.5 * tau), cc_k)
+            if not (cc_k.converged and cc_p.converged and cc_m.converged):
+                break
+            W_k = robot.rows_of(cc_k.wrench_matrix, axis=-2)
+            tm = np.maximum(tau - h, 0.5 * tau)
+            Wt = (robot.rows_of(cc_p.wrench_matrix, axis=-2) * (tau + h)
+                  - robot.rows_of(cc_m.wrench_matrix, axis=-2) * tm) / (tau + h - tm)
+            lo_e, hi_e = _bounds(cc_k, lo, hi)
+            n_eval += 1
+            d_k = solve(Wt, lo_e, hi_e, cc_k.unstrained_lengths, W_k @ tau + w - Wt @ tau)
+            if not np.all(np.isfinite(d_k.tensions)):
+                break
+            new = _clipped(d_k, lo, hi)
+            step_n = float(np.abs(new - tau).max())
+            tau = new
+            if settled(step_n, tau):
+                return d_k, planes.catenaries(tau, cc_k), tau, True, n_eval, step_n
+        return (d_k if d_k is not None else d), cc_k, tau, False, n_eval, step_n
 
     out = phi(t)
     if out is None:
@@ -307,6 +341,18 @@ def distribute_sag(
         g_norm, t, d, cc, G = best
         converged = settled(g_norm, t)
 
+    formulation = "fixed_point"
+    if not converged and np.all(np.isfinite(t)):
+        # the fixed point stalled (Φ not contracting, and its finite-difference Newton steps
+        # misled by a Φ that is only piecewise smooth, or by an iterative method's rounding):
+        # the method's choice on the tangent of the true equilibrium set instead (module doc)
+        tangent = tangent_choice(t, cc)
+        evaluations += tangent[4]
+        if tangent[3]:
+            d, cc, t, it_t, _n, g_norm = tangent
+            it += it_t
+            converged, formulation = True, "tangent"
+
     # the answer: Φ's choice at the last τ, with its own catenaries
     tau = _clipped(d, lo, hi) if d.feasible else d.tensions
     cc_final = planes.catenaries(np.clip(tau, lo, hi), cc) if np.all(np.isfinite(tau)) \
@@ -317,7 +363,8 @@ def distribute_sag(
     W = robot.rows_of(cc.wrench_matrix, axis=-2)
     lo_e, hi_e = _bounds(cc, lo, hi)
     figures = _figures(cc, it, evaluations, converged, g_norm) | {
-        "minimum_tensions": hang.tolist() if np.any(near) else None}
+        "minimum_tensions": hang.tolist() if np.any(near) else None,
+        "formulation": formulation}
     details = dict(d.details) | {"catenary": figures}
     if not converged:
         out_d = finish(robot, None, meth, W, w, tau, lo_e, hi_e, status=Status.SOLVER_ERROR,
