@@ -261,7 +261,7 @@ def distribute_sag(
         cable i's anchor force and moment with its own tension, central differences);
         (distribution, catenaries, τ, converged, evaluations, last step [N])."""
         cc_k, d_k, n_eval, step_n = start, None, 0, float("inf")
-        for _ in range(TANGENT_ITERATIONS):
+        for _ in range(min(TANGENT_ITERATIONS, max_iterations)):
             cc_k = planes.catenaries(tau, cc_k)
             h = 1e-6 * np.maximum(tau, 1.0)
             cc_p = planes.catenaries(tau + h, cc_k)

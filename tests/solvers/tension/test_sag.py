@@ -150,3 +150,42 @@ def test_lengths_along_a_path_are_the_statics_lengths() -> None:
         assert np.abs(residual).max() <= 1e-9 * np.abs(w).max()
     steps = np.abs(np.diff(out.unstrained_lengths, axis=0))
     assert steps.max() <= 20.0  # 10 m of path between samples: no jump
+
+
+#: camera4 poses where the fixed point of Φ stalls for the methods below (the far cables
+#: hang near their minimum tension, a slice corner and two interior points)
+STALLING = [(-47.2, -29.25, 5.0), (-23.6, -9.75, 20.0), (23.6, -29.25, 5.0)]
+
+
+@pytest.mark.parametrize("point", STALLING)
+@pytest.mark.parametrize("method", ["qp_min_norm", "qp_reference", "closed_form_improved",
+                                    "smooth_slack"])
+def test_stalled_fixed_points_settle_on_the_tangent(point: tuple[float, float, float],
+                                                    method: str) -> None:
+    """Where the fixed point stalls, the method's choice on the tangent of the equilibrium set
+    settles: feasible, ‖W(τ) τ + w‖ ≤ 1e-9 ‖w‖ with catenaries re-solved from the returned
+    lengths, both ends within the bounds, and the formulation named."""
+    robot = _robot("camera4")
+    X = np.array([*point, 0.0, 0.0, 0.0])
+    s = distribute_sag(robot, X, method=method)
+    d = s.distribution
+    assert s.converged, d.message
+    assert d.status in (Status.FEASIBLE, Status.DEGENERATE), d.message
+    assert d.details["catenary"]["formulation"] in ("fixed_point", "tangent")
+    w = robot.rows_of(wrench_to_balance(robot, X))
+    residual = _platform_wrench(robot, X, s.unstrained_lengths) + w
+    assert np.abs(residual).max() <= 1e-9 * np.abs(w).max()
+    assert s.cables is not None
+    c = s.cables.catenary
+    for ends in (c.tension_anchor, c.tension_exit):
+        assert np.all(ends >= robot.t_min * (1 - 1e-9))
+        assert np.all(ends <= robot.t_max * (1 + 1e-9))
+
+
+def test_tangent_formulation_is_used_where_the_fixed_point_stalls() -> None:
+    """qp_reference at camera4's slice corner: the fixed point does not settle, the tangent
+    formulation does."""
+    robot = _robot("camera4")
+    s = distribute_sag(robot, np.array([*STALLING[0], 0.0, 0.0, 0.0]), method="qp_reference")
+    assert s.converged
+    assert s.distribution.details["catenary"]["formulation"] == "tangent"
