@@ -51,6 +51,7 @@ from solvers.tension.continuity import DistributionContext
 from solvers.tension.finish import finish
 from solvers.tension.inputs import SO_METHODS, check_nu, parse_method, robot_bounds, vector
 from solvers.tension.methods import geometry_problem
+from solvers.tension.polygon import particular_and_basis, polygon_from_parametrisation
 from solvers.tension.problem import StiffnessModel, solve_problem
 from solvers.tension.problem import _dispatch as problem_dispatch
 from solvers.tension.result import Distribution, Method, Status
@@ -211,9 +212,9 @@ def distribute_sag(
     W0 = robot.rows_of(wrench_from_geometry(geom), axis=-2)
     problem = geometry_problem(robot, X, W0, geom.lengths)
     if problem:
-        d = finish(robot, None, meth, W0, w, lo.copy(), lo, hi, status=Status.SINGULAR,
-                   message=problem)
-        return SagDistribution(d, None, 0, 0, False, float("nan"))
+        return SagDistribution(finish(robot, None, meth, W0, w, lo.copy(), lo, hi,
+                                      status=Status.SINGULAR, message=problem),
+                               None, 0, 0, False, float("nan"))
     L0 = geom.lengths + robot.dead_lengths
     planes = cable_planes(robot, X, geo, geom)
     # τ_min < w (x + |h|) (the whole cable's weight and more): only near it is it computed
@@ -223,12 +224,12 @@ def distribute_sag(
     lo = np.maximum(lo, HANG_MARGIN * hang)
     if np.any(lo > hi):
         k = int(np.argmax(lo > hi))
-        d = finish(robot, None, meth, W0, w, np.minimum(lo, hi), np.minimum(lo, hi), hi,
-                   status=Status.INFEASIBLE,
-                   details={"catenary": {"minimum_tensions": hang.tolist()}},
-                   message=f"cable {k + 1} cannot hang between its ends with a tension "
-                   f"below t_max: its own weight needs at least {hang[k]:.4g} N here")
-        return SagDistribution(d, None, 0, 0, False, float("nan"))
+        d0 = finish(robot, None, meth, W0, w, np.minimum(lo, hi), np.minimum(lo, hi), hi,
+                    status=Status.INFEASIBLE,
+                    details={"catenary": {"minimum_tensions": hang.tolist()}},
+                    message=f"cable {k + 1} cannot hang between its ends with a tension "
+                    f"below t_max: its own weight needs at least {hang[k]:.4g} N here")
+        return SagDistribution(d0, None, 0, 0, False, float("nan"))
     t = solve(W0, lo, hi, L0).tensions
     t = np.clip(np.where(np.isfinite(t), t, 0.5 * (lo + hi)), lo, hi)
 
@@ -236,7 +237,7 @@ def distribute_sag(
     budget = EVALUATIONS_PER_CABLE * (robot.m + 2)  # evaluations of Φ
     last: list[CableCatenaries] = []  # the latest catenaries: Newton starts from them
 
-    def phi(tau: Array) -> tuple[Distribution, CableCatenaries] | None:
+    def phi(tau: Array) -> tuple[Distribution | Choice, CableCatenaries] | None:
         nonlocal evaluations
         evaluations += 1
         if not np.all(np.isfinite(tau)):
@@ -249,13 +250,29 @@ def distribute_sag(
         last[:] = [cc]
         W = robot.rows_of(cc.wrench_matrix, axis=-2)
         lo_e, hi_e = _bounds(cc, lo, hi)
+        if meth is Method.BARYCENTER and full_rank and full_rank[0]:
+            fast = barycenter_tensions(W, w, lo_e, hi_e)
+            if fast is not None:
+                return Choice(fast), cc
         return solve(W, lo_e, hi_e, cc.unstrained_lengths), cc
 
     def settled(g: float, tau: Array) -> bool:
         return g <= tolerance * max(1.0, float(np.abs(tau).max()))
 
+    def phi_full(tau: Array, start: CableCatenaries) -> Distribution | None:
+        """Φ(τ) by the method's full path (its status, figures and message)."""
+        nonlocal evaluations
+        evaluations += 1
+        cc_k = planes.catenaries(np.clip(tau, lo, hi), start)
+        if not cc_k.converged:
+            return None
+        lo_e, hi_e = _bounds(cc_k, lo, hi)
+        return solve(robot.rows_of(cc_k.wrench_matrix, axis=-2), lo_e, hi_e,
+                     cc_k.unstrained_lengths)
+
     def tangent_choice(tau: Array, start: CableCatenaries
-                       ) -> tuple[Distribution, CableCatenaries, Array, bool, int, float]:
+                       ) -> tuple[Distribution | None, CableCatenaries, Array, bool, int,
+                                  float]:
         """The method D on the tangent of the equilibrium set E = {τ : W(τ) τ + w = 0}:
         τ ← D(W̃(τ), W(τ) τ + w − W̃ τ) with W̃ = ∂(W(τ) τ)/∂τ (column i: the change of
         cable i's anchor force and moment with its own tension, central differences);
@@ -282,12 +299,13 @@ def distribute_sag(
             tau = new
             if settled(step_n, tau):
                 return d_k, planes.catenaries(tau, cc_k), tau, True, n_eval, step_n
-        return (d_k if d_k is not None else d), cc_k, tau, False, n_eval, step_n
+        return d_k, cc_k, tau, False, n_eval, step_n
 
     out = phi(t)
     if out is None:
         return _no_catenary(robot, meth, W0, w, t, lo, hi, 0, evaluations)
-    d, cc = out
+    d: Distribution | Choice = out[0]
+    cc = out[1]
     G = _clipped(d, lo, hi) - t
     g_norm = float(np.abs(G).max())
     converged = settled(g_norm, t)
@@ -297,7 +315,7 @@ def distribute_sag(
     J: Array | None = -np.eye(robot.m)
     while not converged and it < max_iterations and evaluations < budget:
         it += 1
-        best: tuple[float, Array, Distribution, CableCatenaries, Array] | None = None
+        best: tuple[float, Array, Distribution | Choice, CableCatenaries, Array] | None = None
         if J is not None:  # a quasi-Newton step
             try:
                 step = np.linalg.solve(J, -G)
@@ -348,11 +366,16 @@ def distribute_sag(
         # the method's choice on the tangent of the true equilibrium set instead (module doc)
         tangent = tangent_choice(t, cc)
         evaluations += tangent[4]
-        if tangent[3]:
-            d, cc, t, it_t, _n, g_norm = tangent
-            it += it_t
+        if tangent[3] and tangent[0] is not None:
+            d, cc, t, _ok, n_t, g_norm = tangent[0], *tangent[1:]
+            it += n_t
             converged, formulation = True, "tangent"
 
+    if isinstance(d, Choice):  # the method's full answer at the last τ (its figures, status)
+        full = phi_full(t, cc)
+        if full is None:
+            return _no_catenary(robot, meth, W0, w, t, lo, hi, it, evaluations)
+        d = full
     # the answer: Φ's choice at the last τ, with its own catenaries
     tau = _clipped(d, lo, hi) if d.feasible else d.tensions
     cc_final = planes.catenaries(np.clip(tau, lo, hi), cc) if np.all(np.isfinite(tau)) \
@@ -385,14 +408,52 @@ def distribute_sag(
     return SagDistribution(out_d, cc, it, evaluations, converged, g_norm)
 
 
-def _clipped(d: Distribution, lo: Array, hi: Array) -> Array:
+@dataclass(frozen=True, eq=False)
+class Choice:
+    """A method's tensions (m,) [N] alone, from its fast path (the barycenter's centroid):
+    what the fixed point iterates on; the answer is the method's full path at the end."""
+
+    tensions: Array
+
+
+def barycenter_tensions(W: Array, w: Array, lo: Array, hi: Array) -> Array | None:
+    """The barycenter (m,) [N] of {t : W t = −w, lo ≤ t ≤ hi} for W (d, m) of full rank d at
+    redundancy 1 (the midpoint of the feasible segment) or 2 (the area centroid of the
+    feasible polygon, :func:`solvers.tension.polygon.polygon_from_parametrisation`), without
+    the distribution's figures; None when the set is empty or a point, or at another
+    redundancy (the full path decides there)."""
+    t_p, N, rank = particular_and_basis(W, w)
+    if rank != W.shape[0]:
+        return None
+    if N.shape[1] == 1:
+        n = N[:, 0]
+        tol = 1e-12 * max(1.0, float(np.abs(hi).max()), float(np.abs(t_p).max()))
+        flat = np.abs(n) <= 1e-14
+        if np.any(flat & ((t_p < lo - tol) | (t_p > hi + tol))):
+            return None
+        nz = np.where(flat, 1.0, n)
+        a, b = (lo - t_p) / nz, (hi - t_p) / nz
+        lam_lo = float(np.max(np.where(flat, -np.inf, np.minimum(a, b))))
+        lam_hi = float(np.min(np.where(flat, np.inf, np.maximum(a, b))))
+        if not lam_hi > lam_lo + tol:
+            return None
+        return np.asarray(t_p + n * (0.5 * (lam_lo + lam_hi)), dtype=float)
+    if N.shape[1] == 2:
+        poly = polygon_from_parametrisation(t_p, N, lo, hi)
+        return None if poly.kind != "polygon" else np.asarray(poly.barycenter_tensions,
+                                                              dtype=float)
+    return None
+
+
+def _clipped(d: Distribution | Choice, lo: Array, hi: Array) -> Array:
     """Φ's tensions (m,) [N] within [lo, hi] (the candidate of an answer outside the bounds
     is only a diagnosis; the iteration goes on inside them), t_min where not finite."""
     return np.clip(np.where(np.isfinite(d.tensions), d.tensions, lo), lo, hi)
 
 
 def _newton_step(phi: Any, t: Array, G: Array, lo: Array, hi: Array
-                 ) -> tuple[Array, tuple[Distribution, CableCatenaries], Array, Array] | None:
+                 ) -> tuple[Array, tuple[Distribution | Choice, CableCatenaries], Array,
+                            Array] | None:
     """One Newton step on G(τ) = Φ(τ) − τ at τ = t (G given), its Jacobian (m, m) by forward
     differences: (τ', Φ(τ'), G(τ'), Jacobian at τ); None when a perturbed Φ has no catenary
     or the system is singular."""

@@ -189,3 +189,23 @@ def test_tangent_formulation_is_used_where_the_fixed_point_stalls() -> None:
     s = distribute_sag(robot, np.array([*STALLING[0], 0.0, 0.0, 0.0]), method="qp_reference")
     assert s.converged
     assert s.distribution.details["catenary"]["formulation"] == "tangent"
+
+
+@pytest.mark.parametrize("name", ["romp", "camera4"])
+def test_fast_barycenter_is_the_methods_barycenter(name: str) -> None:
+    """The fixed point's fast barycenter (segment midpoint at r = 1, polygon centroid at
+    r = 2) equals the full method's tensions on the same raw problem."""
+    from solvers.tension.problem import solve_problem
+    from solvers.tension.sag import barycenter_tensions
+
+    robot = _robot(name)
+    X = robot.home_pose
+    s = distribute_sag(robot, X)
+    assert s.cables is not None
+    W = robot.rows_of(s.cables.wrench_matrix, axis=-2)
+    w = robot.rows_of(wrench_to_balance(robot, X))
+    full = solve_problem(W, w, robot.t_min, robot.t_max, method="barycenter")
+    fast = barycenter_tensions(W, w, robot.t_min, robot.t_max)
+    assert fast is not None
+    np.testing.assert_allclose(fast, full.tensions, rtol=0, atol=1e-9 * robot.t_max.max())
+    assert barycenter_tensions(W, w, robot.t_max * 2, robot.t_max * 3) is None  # empty
