@@ -230,7 +230,12 @@ def distribute_sag(
                     message=f"cable {k + 1} cannot hang between its ends with a tension "
                     f"below t_max: its own weight needs at least {hang[k]:.4g} N here")
         return SagDistribution(d0, None, 0, 0, False, float("nan"))
-    t = solve(W0, lo, hi, L0).tensions
+    fast0 = barycenter_tensions(W0, w, lo, hi) if meth is Method.BARYCENTER else None
+    if fast0 is not None:  # of full rank (checked there): the raw problem's checks hold
+        full_rank.append(True)
+        t = fast0
+    else:
+        t = solve(W0, lo, hi, L0).tensions
     t = np.clip(np.where(np.isfinite(t), t, 0.5 * (lo + hi)), lo, hi)
 
     evaluations = 0
@@ -256,8 +261,25 @@ def distribute_sag(
                 return Choice(fast), cc
         return solve(W, lo_e, hi_e, cc.unstrained_lengths), cc
 
-    def settled(g: float, tau: Array) -> bool:
-        return g <= tolerance * max(1.0, float(np.abs(tau).max()))
+    w_scale = max(1.0, float(np.abs(w).max()))
+
+    def settled(g: float, tau: Array, g_before: float = float("inf"),
+                nxt: Array | None = None, cc_t: CableCatenaries | None = None) -> bool:
+        """‖Φ(τ) − τ‖∞ = g within the tolerance; or, contracting by ρ = g / g_before < 1/2,
+        the a-posteriori bound ρ g / (1 − ρ) of Φ(τ)'s distance to the fixed point within it
+        and Φ(τ) = ``nxt`` balancing the platform with its own catenaries (‖W t + w‖∞ ≤
+        tolerance × max(1, ‖w‖∞)): the answer is then Φ(τ), one evaluation earlier."""
+        tol = tolerance * max(1.0, float(np.abs(tau).max()))
+        if g <= tol:
+            return True
+        rho = g / g_before if 0.0 < g_before < float("inf") else 1.0
+        if nxt is None or not (rho < 0.5 and rho * g / (1.0 - rho) <= tol):
+            return False
+        cc_n = planes.catenaries(np.clip(nxt, lo, hi), cc_t)
+        if not cc_n.converged:
+            return False
+        r = robot.rows_of(cc_n.wrench_matrix, axis=-2) @ cc_n.catenary.tension_anchor + w
+        return float(np.abs(r).max()) <= tolerance * w_scale
 
     def phi_full(tau: Array, start: CableCatenaries) -> Distribution | None:
         """Φ(τ) by the method's full path (its status, figures and message)."""
@@ -330,8 +352,8 @@ def distribute_sag(
                     if n_try < g_norm:
                         dt = t_try - t
                         J = J + np.outer(G_try - G - J @ dt, dt) / float(dt @ dt)
+                        converged = settled(n_try, t_try, g_norm, t_try + G_try, nxt[1])
                         g_norm, t, d, cc, G = n_try, t_try, nxt[0], nxt[1], G_try
-                        converged = settled(g_norm, t)
                         continue
             J = None  # no progress: plain and damped passes, a fresh Jacobian
         # the plain pass τ + G; if it contracts too little, a Newton step from it (Jacobian by
@@ -356,8 +378,8 @@ def distribute_sag(
                 break
         if best is None:
             return _no_catenary(robot, meth, W0, w, t, lo, hi, it, evaluations)
+        converged = settled(best[0], best[1], g_norm, best[1] + best[4], best[3])
         g_norm, t, d, cc, G = best
-        converged = settled(g_norm, t)
 
     formulation = "fixed_point"
     if not converged and np.all(np.isfinite(t)):
