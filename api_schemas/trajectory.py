@@ -17,6 +17,7 @@ from api_schemas.common import (
     WireModel,
     Wrench,
 )
+from api_schemas.interference import MAX_MARGIN, MotionClearanceOut
 from api_schemas.limits import MAX_MASS
 
 Positive = Annotated[float, Field(ge=1e-6, le=1e4, allow_inf_nan=False)]
@@ -47,6 +48,11 @@ class SamplingOptions(WireModel):
     tension_method: str = "barycenter"
     decimate: int = Field(default=1, ge=1, le=10_000, description="return every k-th sample")
     include_samples: bool = True
+    interference: bool = Field(
+        default=False, description="also the minimum clearance of cables, platform and "
+                                   "obstacles along the motion, with a proven bound")
+    interference_margin: float = Field(default=0.0, allow_inf_nan=False, ge=-MAX_MARGIN,
+                                       le=MAX_MARGIN, description="[m] with interference")
 
 
 class PointToPointRequest(WireModel):
@@ -121,6 +127,9 @@ class TrajectoryResponse(BaseModel):
     feasibility: str = Field(description="feasible | infeasible | not_checked")
     first_infeasible: int
     min_margin: float | None
+    clearance: MotionClearanceOut | None = Field(
+        default=None, description="with sampling.interference: the minimum clearance along "
+                                  "the motion")
     samples: Samples | None = None
 
 
@@ -146,6 +155,12 @@ class EstopRequest(WireModel):
     mass: float | None = Field(default=None, gt=0, le=MAX_MASS)
     elastic: bool = False
     include_samples: bool = False
+    interference: bool = Field(
+        default=False, description="also check cables, platform and obstacles along the stop: "
+                                   "a stop that hits something is not feasible (status "
+                                   "'interference'; shortest_feasible avoids it)")
+    interference_margin: float = Field(default=0.0, allow_inf_nan=False, ge=-MAX_MARGIN,
+                                       le=MAX_MARGIN, description="[m] with interference")
 
 
 class HoldOut(BaseModel):
@@ -189,7 +204,7 @@ class EstopResponse(BaseModel):
 
     strategy: str
     status: str = Field(description="feasible | infeasible | not_checked | window_not_met | "
-                        "no_feasible_stop | planning_failed")
+                        "no_feasible_stop | planning_failed | interference")
     stop_time: float = Field(description="[s]")
     stop_distance: float = Field(description="[m]")
     stop_pose: list[float]
@@ -215,4 +230,6 @@ class EstopResponse(BaseModel):
     hold: HoldOut | None = None
     elastic: ElasticOut | None = None
     optimal: OptimalStopOut | None = None
+    clearance: MotionClearanceOut | None = Field(
+        default=None, description="with interference: the minimum clearance along the stop")
     samples: Samples | None = None

@@ -103,7 +103,7 @@ class Settings(BaseSettings):
     job_workers: int = Field(default=1, ge=1, le=64, description="process-pool workers")
     dask_scheduler: str | None = Field(default=None, description="dask scheduler address")
     dask_task_poses: int = Field(
-        default=32_768, ge=1, description="poses per Dask task of a fanned-out workspace job")
+        default=262_144, ge=1, description="poses per Dask task of a fanned-out workspace job")
     dask_retries: int = Field(default=2, ge=0, le=10,
                               description="resubmissions of a Dask task that raised")
     max_job_poses: int = Field(
@@ -111,6 +111,9 @@ class Settings(BaseSettings):
         description="poses (positions × orientations) of one orientation-workspace job")
     job_nice: int = Field(default=10, ge=0, le=19,
                           description="niceness of pool workers (the stream keeps priority)")
+    job_sched_idle: bool = Field(
+        default=False, description="run pool workers under SCHED_IDLE (Linux): any ordinary "
+                                   "task that wakes on their CPUs preempts them at once")
 
     stream_port: int | None = Field(
         default=None, ge=0, le=65535,
@@ -134,6 +137,16 @@ class Settings(BaseSettings):
         default=None, ge=1, le=99,
         description="SCHED_FIFO priority of the event-loop thread (needs CAP_SYS_NICE; threads "
                     "and job workers it starts stay ordinary)")
+    stream_prewarm_us: float | None = Field(
+        default=None, gt=0, le=100_000,
+        description="rehearse a stream's last message (decode, solve, encode; reply discarded) "
+                    "this long [µs] before its next one is due, so that message meets warm "
+                    "caches; costs one solve per cycle")
+    stream_busy_poll_us: float | None = Field(
+        default=None, gt=0, le=100_000,
+        description="the stream plane's loop polls its sockets without sleeping this long [µs] "
+                    "before it blocks (spin, then sleep); burns that CPU: a dedicated stream "
+                    "CPU only")
     gc_freeze: bool = Field(default=True, description="freeze start-up objects out of the GC")
     stream_echo: bool = Field(
         default=False, description="benchmarks only: also serve a bare websocket echo at "
