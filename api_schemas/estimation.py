@@ -108,8 +108,17 @@ class ForwardKinematicsResponse(BaseModel):
     pose: list[float] | None = Field(description="[m, rad]; null when the solve failed "
                                      "(diverged): a failed solve has no pose")
     status: str = Field(description="converged | inconsistent | max_iterations | failed")
-    residual: float | None = Field(description="‖loop-closure residual‖∞ [m]")
+    residual: float | None = Field(description="‖loop-closure residual‖∞ [m]; with catenary "
+                                   "cables the platform's unbalanced wrench ‖r‖∞ [N, N·m]")
     iterations: int
+    cable_model: str = Field(default="straight", description="straight | catenary: with "
+                             "catenary cables the lengths are the unstrained total lengths "
+                             "(as /cable-lengths' unstrained_lengths) and the pose is where "
+                             "their catenaries balance the platform")
+    anchor_tensions: list[float | None] | None = Field(
+        default=None, description="catenary cables: τ_B (m,) [N] at the pose")
+    sag_ratio: list[float | None] | None = Field(
+        default=None, description="catenary cables: mid-span sag / chord (m,) [-]")
 
 
 class CalibrationDataIn(WireModel):

@@ -37,6 +37,9 @@ from api_schemas.estimation import (
 from api_schemas.jobs import JobInfo
 from api_schemas.robots import Deleted
 from models.errors import CdprError, InvalidInputError
+from models.forward_kinematics import FkStatus
+from models.forward_kinematics_sag import forward_kinematics_sag
+from models.robot import Robot
 from service.convert import jsonable, with_own_model
 from service.deps import AuthDep, CallerDep, RobotDep, StateDep, requires
 from service.errors import not_found
@@ -297,6 +300,8 @@ def forward_kinematics(body: ForwardKinematicsRequest, rec: RobotDep) -> Forward
     robot = rec.robot
     if len(body.lengths) != robot.m:
         raise InvalidInputError(f"expected {robot.m} lengths", field="lengths")
+    if robot.sags:
+        return _forward_kinematics_sag(body, robot)
     fk = ForwardKinematics(robot, body.model or robot.own_model, body.elastic)
     r = fk.solve(body.lengths, body.guess, body.tensions)
     pose = None if r.pose is None else jsonable(r.pose)
@@ -304,6 +309,26 @@ def forward_kinematics(body: ForwardKinematicsRequest, rec: RobotDep) -> Forward
         pose = None
     return ForwardKinematicsResponse(pose=pose, status=r.status.value, residual=_fin(r.residual),
                                      iterations=int(r.iterations))
+
+
+def _forward_kinematics_sag(body: ForwardKinematicsRequest, robot: Robot
+                            ) -> ForwardKinematicsResponse:
+    """The pose of a catenary robot from its cables' unstrained total lengths
+    (models.forward_kinematics_sag); elasticity is in the catenaries, so measured tensions
+    are not taken."""
+    if body.tensions is not None or body.elastic:
+        raise InvalidInputError("catenary cables are elastic already: give the unstrained "
+                                "lengths only", field="tensions" if body.tensions is not None
+                                else "elastic")
+    r = forward_kinematics_sag(robot, body.lengths, body.guess,
+                               model=body.model or robot.own_model)
+    pose = jsonable(r.pose) if r.status is not FkStatus.DIVERGED else None
+    if pose is not None and any(p is None for p in pose):
+        pose = None
+    return ForwardKinematicsResponse(pose=pose, status=r.status.value, residual=_fin(r.residual),
+                                     iterations=int(r.iterations), cable_model="catenary",
+                                     anchor_tensions=jsonable(r.anchor_tensions),
+                                     sag_ratio=jsonable(r.sag_ratio))
 
 
 # -- self-calibration ------------------------------------------------------------------------

@@ -113,3 +113,31 @@ def test_cable_lengths_carry_the_unstrained_lengths(client: TestClient,
     plain = client.post("/api/v1/robots/camera4/cable-lengths", json={"poses": poses}).json()
     assert plain["cable_model"] == "straight"
     assert plain["unstrained_lengths"] is None
+
+
+def test_forward_kinematics_with_catenaries(client: TestClient,
+                                            camera: dict[str, Any]) -> None:
+    """/forward-kinematics of a catenary robot takes the unstrained lengths of /cable-lengths
+    and returns the pose to 1e-9 m, its anchor tensions and sag ratios; tensions are refused
+    with the field named."""
+    rid = camera["id"]
+    robot = robot_from_dict(sagging_definition("camera4"))
+    X = robot.home_pose
+    r = client.post(f"/api/v1/robots/{rid}/cable-lengths", json={"poses": [X.tolist()]})
+    assert r.status_code == 200, r.text
+    lengths = r.json()["unstrained_lengths"][0]
+    r = client.post(f"/api/v1/robots/{rid}/forward-kinematics", json={"lengths": lengths})
+    assert r.status_code == 200, r.text
+    body = r.json()
+    assert body["cable_model"] == "catenary"
+    assert body["status"] == "converged"
+    assert np.abs(np.array(body["pose"]) - X).max() <= 1e-9
+    assert len(body["anchor_tensions"]) == robot.m
+    assert all(0.0 < s < 0.1 for s in body["sag_ratio"])
+    r = client.post(f"/api/v1/robots/{rid}/forward-kinematics",
+                    json={"lengths": lengths, "tensions": [100.0] * robot.m})
+    assert r.status_code == 422
+    assert "tensions" in r.text
+    straight = client.post("/api/v1/robots/romp/forward-kinematics",
+                           json={"lengths": [1.0] * 8}).json()
+    assert straight["cable_model"] == "straight"
