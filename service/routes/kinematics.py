@@ -17,6 +17,8 @@ from api_schemas.kinematics import (
     CableLengthsResponse,
     GeometryResponse,
     PoseRequest,
+    SagCheckRequest,
+    SagCheckResponse,
     WrenchMatrixResponse,
 )
 from models.drives import motor_positions
@@ -26,6 +28,7 @@ from service.deps import RobotDep, StateDep, requires
 from service.errors import UndefinedResult, limit_exceeded
 from solvers.tension.linalg import numerical_rank
 from solvers.tension.sag import sag_lengths
+from solvers.workspace.sag import sag_negligible
 
 #: poses per /cable-lengths request for a robot with catenary cables (each one is a
 #: distribution with sag: tens of ms)
@@ -111,3 +114,29 @@ def lengths(body: CableLengthsRequest, rec: RobotDep, state: StateDep) -> CableL
                                      for row in sag.unstrained_lengths]
         answer.statuses = [s.value for s in sag.statuses]
     return answer
+
+
+@router.post("/sag-check",
+             dependencies=[requires("kinematics")], response_model=SagCheckResponse,
+             summary="Is sag negligible? The straight model against the catenary over poses")
+def sag_check(body: SagCheckRequest, rec: RobotDep) -> SagCheckResponse:
+    """For a robot with catenary cables (linear mass > 0): the worst tension and length error
+    of the straight model over the given poses, and the verdict against the tolerances (a
+    distribution of each model per pose: at most MAX_SAG_POSES poses)."""
+    robot = rec.robot
+    if len(body.points) > MAX_SAG_POSES:
+        raise limit_exceeded(f"at most {MAX_SAG_POSES} poses per request (two distributions "
+                             "per pose)", "points")
+    v = sag_negligible(robot, body.points, tension_tolerance=body.tension_tolerance,
+                       length_tolerance=body.length_tolerance, method=body.method,
+                       model=body.model)
+
+    def opt(a: np.ndarray) -> list[float | None]:
+        return [float(x) if np.isfinite(x) else None for x in a]
+
+    return SagCheckResponse(
+        negligible=v.negligible, reason=v.reason,
+        worst_tension_error=float(v.worst_tension) if np.isfinite(v.worst_tension) else None,
+        worst_length_error=float(v.worst_length) if np.isfinite(v.worst_length) else None,
+        tension_errors=opt(v.tension_error), length_errors=opt(v.length_error),
+        disagree=[bool(x) for x in v.disagree], max_sag_ratio=opt(v.max_sag_ratio))

@@ -96,6 +96,8 @@ _TABLE: tuple[tuple[str, str, Rule], ...] = (
              r"cable-lengths|forward-kinematics|clearance)", Rule(Scope.OPERATE,
                                                                   stateless=True)),
     ("POST", r"/tension/solve", Rule(Scope.OPERATE, stateless=True)),  # raw problems
+    ("POST", r"/robots/[^/]+/sag-check", Rule(Scope.OPERATE, stateless=True,
+                                             expensive=True)),  # two models per pose
 )
 _COMPILED = tuple((m, re.compile(p + r"/?"), r) for m, p, r in _TABLE)
 _SAFE = ("GET", "HEAD", "OPTIONS")

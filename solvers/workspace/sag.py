@@ -88,7 +88,11 @@ def sag_workspace(robot: Robot, points: WorkspaceSpec | npt.ArrayLike, *,
 def _poses(points: WorkspaceSpec | npt.ArrayLike) -> Array:
     """Poses (N, 6) from points (N, 3) (zero orientation), poses (N, 6) or a spec's points."""
     raw = points.points if isinstance(points, WorkspaceSpec) else points
-    P = np.atleast_2d(np.asarray(raw, dtype=float))
+    try:
+        P = np.atleast_2d(np.asarray(raw, dtype=float))
+    except (TypeError, ValueError):
+        raise InvalidInputError("expected (N, 3) points or (N, 6) poses of numbers",
+                                field="points") from None
     if P.ndim != 2 or P.shape[1] not in (3, 6):
         raise InvalidInputError(f"expected (N, 3) points or (N, 6) poses, got {P.shape}",
                                 field="points")

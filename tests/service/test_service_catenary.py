@@ -141,3 +141,30 @@ def test_forward_kinematics_with_catenaries(client: TestClient,
     straight = client.post("/api/v1/robots/romp/forward-kinematics",
                            json={"lengths": [1.0] * 8}).json()
     assert straight["cable_model"] == "straight"
+
+
+def test_sag_check_route(client: TestClient, camera: dict[str, Any]) -> None:
+    """/sag-check: camera4's home pose is not negligible (the domain's figures), bad input is
+    422 naming the field, a straight robot is refused with the reason."""
+    from solvers.workspace.sag import sag_negligible
+
+    rid = camera["id"]
+    robot = robot_from_dict(sagging_definition("camera4"))
+    points = [robot.home_pose[:3].tolist(), [10.0, 5.0, 20.0]]
+    r = client.post(f"/api/v1/robots/{rid}/sag-check", json={"points": points})
+    assert r.status_code == 200, r.text
+    body = r.json()
+    v = sag_negligible(robot, points)
+    assert body["negligible"] is False
+    assert body["worst_tension_error"] == pytest.approx(v.worst_tension, rel=1e-9)
+    assert body["worst_length_error"] == pytest.approx(v.worst_length, rel=1e-9)
+    assert len(body["tension_errors"]) == 2
+    for bad, field in (({"points": [[1.0, 2.0]]}, "points"),
+                       ({"points": [[1.0, 2.0, 3.0], [1.0]]}, "points"),
+                       ({"points": points, "tension_tolerance": 0}, "tension_tolerance")):
+        r = client.post(f"/api/v1/robots/{rid}/sag-check", json=bad)
+        assert r.status_code == 422, r.text
+        assert field in r.text
+    r = client.post("/api/v1/robots/romp/sag-check", json={"points": [[0.0, 0.0, 1.0]]})
+    assert r.status_code == 422
+    assert "linear_mass" in r.text
