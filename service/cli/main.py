@@ -567,6 +567,9 @@ def build_parser() -> argparse.ArgumentParser:
     from service.cli.solve import add_parser as add_solve_parser
 
     add_solve_parser(sub, _client, _print)  # cdpr solve (service/cli/solve.py)
+    from service.cli.sag import add_parser as add_sag_parser
+
+    add_sag_parser(sub, _client, _print)  # cdpr sag (service/cli/sag.py)
     return p
 
 
