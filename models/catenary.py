@@ -478,8 +478,17 @@ def cable_catenaries_from_lengths(robot: Robot, pose: npt.ArrayLike,
     return CableCatenaries(c, e_h, e_z, anchors, wrap, np.asarray(robot.dead_lengths))
 
 
+def warmup() -> None:
+    """Compile or load (from numba's cache) the per-cable kernels: one cable of each solve."""
+    c = solve_from_tension(np.array([3.0]), np.array([1.0]), np.array([100.0]),
+                           np.array([0.5]), np.array([1e6]))
+    solve_from_length(c.span, c.height, c.unstrained_length, c.weight, c.axial_rigidity)
+    _ = c.sag
+    minimum_tension(c.span, c.height, c.weight)
+
+
 __all__ = ["MAX_ITERATIONS", "POSITION_TOL", "CableCatenaries", "CablePlanes", "Catenary",
            "cable_catenaries", "cable_planes",
            "cable_catenaries_from_lengths", "flexibility", "minimum_tension",
            "solve_from_length",
-           "solve_from_tension"]
+           "solve_from_tension", "warmup"]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 import time
 
+import models.catenary
 import solvers.interference
 import solvers.tension
 import solvers.workspace
@@ -15,11 +16,12 @@ log = logging.getLogger("cdpr.app")
 
 
 def warmup(state: AppState) -> None:
-    """Compile or load every compiled kernel (tension, clearance, workspace map) and solve once
-    per preset on the stream's path, before /ready."""
+    """Compile or load every compiled kernel (tension, clearance, workspace map, catenary) and
+    solve once per preset on the stream's path, before /ready."""
     timings = solvers.tension.warmup()
     for name, load in (("clearance", solvers.interference.warmup),
-                       ("workspace", solvers.workspace.warmup)):
+                       ("workspace", solvers.workspace.warmup),
+                       ("catenary", models.catenary.warmup)):
         t0 = time.perf_counter()
         load()
         timings[name] = time.perf_counter() - t0

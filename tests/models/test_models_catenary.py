@@ -242,3 +242,10 @@ def test_straight_robot_with_linear_mass_is_warned_when_it_sags() -> None:
                 if "sags" in w]
     from models.presets import preset
     assert not [w for w in preset("camera4").warnings if "sags" in w]
+
+
+def test_warmup_loads_the_compiled_solves() -> None:
+    """The service's warm-up entry runs every compiled per-cable solve once, without error."""
+    from models.catenary import warmup
+
+    warmup()
