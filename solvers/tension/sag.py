@@ -51,7 +51,9 @@ from solvers.tension.continuity import DistributionContext
 from solvers.tension.finish import finish
 from solvers.tension.inputs import SO_METHODS, check_nu, parse_method, robot_bounds, vector
 from solvers.tension.methods import geometry_problem
+from solvers.tension.polygon import particular_and_basis, polygon_from_parametrisation
 from solvers.tension.problem import StiffnessModel, solve_problem
+from solvers.tension.problem import _dispatch as problem_dispatch
 from solvers.tension.result import Distribution, Method, Status
 from solvers.tension.wrench import build_wrench
 
@@ -68,6 +70,8 @@ TOLERANCE = 1e-10
 HANG_MARGIN = 1.01
 #: a pass that shrinks ‖Φ(τ) − τ‖ by less than this factor is followed by a Newton step
 NEWTON_BELOW = 0.1
+#: iteration bound of the tangent formulation (one evaluation of the method each)
+TANGENT_ITERATIONS = 30
 
 #: methods refused with sag, and why
 REFUSED: dict[Method, str] = {
@@ -178,22 +182,41 @@ def distribute_sag(
     ref = None if reference is None else vector(reference, robot.m, "reference")
     EA = robot.stiffness_coefficients
 
-    def solve(W: Array, lo_e: Array, hi_e: Array, L: Array) -> Distribution:
+    full_rank: list[bool] = []  # the straight W's rank check, reused by every evaluation
+
+    def solve(W: Array, lo_e: Array, hi_e: Array, L: Array, wr: Array | None = None
+              ) -> Distribution:
+        wv = w if wr is None else wr
         stiff = StiffnessModel(probe=np.ones(W.shape[0]), cable_stiffness=EA / L) \
             if meth is Method.QP_STIFFNESS else None
-        return solve_problem(W, w, lo_e, hi_e, method=meth, nu=nu, stiffness=stiff,
-                             reference=ref)
+        if not full_rank:  # the first (straight) problem: every check of a raw problem
+            out = solve_problem(W, wv, lo_e, hi_e, method=meth, nu=nu, stiffness=stiff,
+                                reference=ref)
+            full_rank.append(out.status is not Status.SINGULAR)
+            return out
+        if not full_rank[0] or not np.all(np.isfinite(W)) or not np.all(np.isfinite(wv)):
+            return solve_problem(W, wv, lo_e, hi_e, method=meth, nu=nu, stiffness=stiff,
+                                 reference=ref)
+        # the catenaries' W is the straight one turned by the chord–tangent angles: same
+        # shape, finite, of full rank like it; only the method's own work is repeated
+        try:
+            out = problem_dispatch(meth, W, wv, lo_e, hi_e, nu, stiff, ref, "corners", 100)
+        except np.linalg.LinAlgError:  # the raw problem's answer to it (a status)
+            return solve_problem(W, wv, lo_e, hi_e, method=meth, nu=nu, stiffness=stiff,
+                                 reference=ref)
+        out.details["redundancy"] = W.shape[1] - W.shape[0]
+        return out
 
     # start: the straight cables' answer
     geom = cable_geometry(robot, X, geo)
     W0 = robot.rows_of(wrench_from_geometry(geom), axis=-2)
     problem = geometry_problem(robot, X, W0, geom.lengths)
     if problem:
-        d = finish(robot, None, meth, W0, w, lo.copy(), lo, hi, status=Status.SINGULAR,
-                   message=problem)
-        return SagDistribution(d, None, 0, 0, False, float("nan"))
+        return SagDistribution(finish(robot, None, meth, W0, w, lo.copy(), lo, hi,
+                                      status=Status.SINGULAR, message=problem),
+                               None, 0, 0, False, float("nan"))
     L0 = geom.lengths + robot.dead_lengths
-    planes = cable_planes(robot, X, geo)
+    planes = cable_planes(robot, X, geo, geom)
     # τ_min < w (x + |h|) (the whole cable's weight and more): only near it is it computed
     near = lo < HANG_MARGIN * 1.5 * planes.weight * (planes.span + np.abs(planes.height))
     hang = minimum_tension(planes.span, planes.height, planes.weight) if np.any(near) \
@@ -201,20 +224,25 @@ def distribute_sag(
     lo = np.maximum(lo, HANG_MARGIN * hang)
     if np.any(lo > hi):
         k = int(np.argmax(lo > hi))
-        d = finish(robot, None, meth, W0, w, np.minimum(lo, hi), np.minimum(lo, hi), hi,
-                   status=Status.INFEASIBLE,
-                   details={"catenary": {"minimum_tensions": hang.tolist()}},
-                   message=f"cable {k + 1} cannot hang between its ends with a tension "
-                   f"below t_max: its own weight needs at least {hang[k]:.4g} N here")
-        return SagDistribution(d, None, 0, 0, False, float("nan"))
-    t = solve(W0, lo, hi, L0).tensions
+        d0 = finish(robot, None, meth, W0, w, np.minimum(lo, hi), np.minimum(lo, hi), hi,
+                    status=Status.INFEASIBLE,
+                    details={"catenary": {"minimum_tensions": hang.tolist()}},
+                    message=f"cable {k + 1} cannot hang between its ends with a tension "
+                    f"below t_max: its own weight needs at least {hang[k]:.4g} N here")
+        return SagDistribution(d0, None, 0, 0, False, float("nan"))
+    fast0 = barycenter_tensions(W0, w, lo, hi) if meth is Method.BARYCENTER else None
+    if fast0 is not None:  # of full rank (checked there): the raw problem's checks hold
+        full_rank.append(True)
+        t = fast0
+    else:
+        t = solve(W0, lo, hi, L0).tensions
     t = np.clip(np.where(np.isfinite(t), t, 0.5 * (lo + hi)), lo, hi)
 
     evaluations = 0
     budget = EVALUATIONS_PER_CABLE * (robot.m + 2)  # evaluations of Φ
     last: list[CableCatenaries] = []  # the latest catenaries: Newton starts from them
 
-    def phi(tau: Array) -> tuple[Distribution, CableCatenaries] | None:
+    def phi(tau: Array) -> tuple[Distribution | Choice, CableCatenaries] | None:
         nonlocal evaluations
         evaluations += 1
         if not np.all(np.isfinite(tau)):
@@ -227,23 +255,89 @@ def distribute_sag(
         last[:] = [cc]
         W = robot.rows_of(cc.wrench_matrix, axis=-2)
         lo_e, hi_e = _bounds(cc, lo, hi)
+        if meth is Method.BARYCENTER and full_rank and full_rank[0]:
+            fast = barycenter_tensions(W, w, lo_e, hi_e)
+            if fast is not None:
+                return Choice(fast), cc
         return solve(W, lo_e, hi_e, cc.unstrained_lengths), cc
 
-    def settled(g: float, tau: Array) -> bool:
-        return g <= tolerance * max(1.0, float(np.abs(tau).max()))
+    w_scale = max(1.0, float(np.abs(w).max()))
+
+    def settled(g: float, tau: Array, g_before: float = float("inf"),
+                nxt: Array | None = None, cc_t: CableCatenaries | None = None) -> bool:
+        """‖Φ(τ) − τ‖∞ = g within the tolerance; or, contracting by ρ = g / g_before < 1/2,
+        the a-posteriori bound ρ g / (1 − ρ) of Φ(τ)'s distance to the fixed point within it
+        and Φ(τ) = ``nxt`` balancing the platform with its own catenaries (‖W t + w‖∞ ≤
+        tolerance × max(1, ‖w‖∞)): the answer is then Φ(τ), one evaluation earlier."""
+        tol = tolerance * max(1.0, float(np.abs(tau).max()))
+        if g <= tol:
+            return True
+        rho = g / g_before if 0.0 < g_before < float("inf") else 1.0
+        if nxt is None or not (rho < 0.5 and rho * g / (1.0 - rho) <= tol):
+            return False
+        cc_n = planes.catenaries(np.clip(nxt, lo, hi), cc_t)
+        if not cc_n.converged:
+            return False
+        r = robot.rows_of(cc_n.wrench_matrix, axis=-2) @ cc_n.catenary.tension_anchor + w
+        return float(np.abs(r).max()) <= tolerance * w_scale
+
+    def phi_full(tau: Array, start: CableCatenaries) -> Distribution | None:
+        """Φ(τ) by the method's full path (its status, figures and message)."""
+        nonlocal evaluations
+        evaluations += 1
+        cc_k = planes.catenaries(np.clip(tau, lo, hi), start)
+        if not cc_k.converged:
+            return None
+        lo_e, hi_e = _bounds(cc_k, lo, hi)
+        return solve(robot.rows_of(cc_k.wrench_matrix, axis=-2), lo_e, hi_e,
+                     cc_k.unstrained_lengths)
+
+    def tangent_choice(tau: Array, start: CableCatenaries
+                       ) -> tuple[Distribution | None, CableCatenaries, Array, bool, int,
+                                  float]:
+        """The method D on the tangent of the equilibrium set E = {τ : W(τ) τ + w = 0}:
+        τ ← D(W̃(τ), W(τ) τ + w − W̃ τ) with W̃ = ∂(W(τ) τ)/∂τ (column i: the change of
+        cable i's anchor force and moment with its own tension, central differences);
+        (distribution, catenaries, τ, converged, evaluations, last step [N])."""
+        cc_k, d_k, n_eval, step_n = start, None, 0, float("inf")
+        for _ in range(min(TANGENT_ITERATIONS, max_iterations)):
+            cc_k = planes.catenaries(tau, cc_k)
+            h = 1e-6 * np.maximum(tau, 1.0)
+            cc_p = planes.catenaries(tau + h, cc_k)
+            cc_m = planes.catenaries(np.maximum(tau - h, 0.5 * tau), cc_k)
+            if not (cc_k.converged and cc_p.converged and cc_m.converged):
+                break
+            W_k = robot.rows_of(cc_k.wrench_matrix, axis=-2)
+            tm = np.maximum(tau - h, 0.5 * tau)
+            Wt = (robot.rows_of(cc_p.wrench_matrix, axis=-2) * (tau + h)
+                  - robot.rows_of(cc_m.wrench_matrix, axis=-2) * tm) / (tau + h - tm)
+            lo_e, hi_e = _bounds(cc_k, lo, hi)
+            n_eval += 1
+            d_k = solve(Wt, lo_e, hi_e, cc_k.unstrained_lengths, W_k @ tau + w - Wt @ tau)
+            if not np.all(np.isfinite(d_k.tensions)):
+                break
+            new = _clipped(d_k, lo, hi)
+            step_n = float(np.abs(new - tau).max())
+            tau = new
+            if settled(step_n, tau):
+                return d_k, planes.catenaries(tau, cc_k), tau, True, n_eval, step_n
+        return d_k, cc_k, tau, False, n_eval, step_n
 
     out = phi(t)
     if out is None:
         return _no_catenary(robot, meth, W0, w, t, lo, hi, 0, evaluations)
-    d, cc = out
+    d: Distribution | Choice = out[0]
+    cc = out[1]
     G = _clipped(d, lo, hi) - t
     g_norm = float(np.abs(G).max())
     converged = settled(g_norm, t)
     it = 0
-    J: Array | None = None  # Jacobian of G (m, m): forward differences, then Broyden updates
+    # Jacobian of G (m, m): −I at first (the plain pass), Broyden updates at each step; forward
+    # differences when a step does not decrease ‖G‖
+    J: Array | None = -np.eye(robot.m)
     while not converged and it < max_iterations and evaluations < budget:
         it += 1
-        best: tuple[float, Array, Distribution, CableCatenaries, Array] | None = None
+        best: tuple[float, Array, Distribution | Choice, CableCatenaries, Array] | None = None
         if J is not None:  # a quasi-Newton step
             try:
                 step = np.linalg.solve(J, -G)
@@ -258,8 +352,8 @@ def distribute_sag(
                     if n_try < g_norm:
                         dt = t_try - t
                         J = J + np.outer(G_try - G - J @ dt, dt) / float(dt @ dt)
+                        converged = settled(n_try, t_try, g_norm, t_try + G_try, nxt[1])
                         g_norm, t, d, cc, G = n_try, t_try, nxt[0], nxt[1], G_try
-                        converged = settled(g_norm, t)
                         continue
             J = None  # no progress: plain and damped passes, a fresh Jacobian
         # the plain pass τ + G; if it contracts too little, a Newton step from it (Jacobian by
@@ -284,9 +378,26 @@ def distribute_sag(
                 break
         if best is None:
             return _no_catenary(robot, meth, W0, w, t, lo, hi, it, evaluations)
+        converged = settled(best[0], best[1], g_norm, best[1] + best[4], best[3])
         g_norm, t, d, cc, G = best
-        converged = settled(g_norm, t)
 
+    formulation = "fixed_point"
+    if not converged and np.all(np.isfinite(t)):
+        # the fixed point stalled (Φ not contracting, and its finite-difference Newton steps
+        # misled by a Φ that is only piecewise smooth, or by an iterative method's rounding):
+        # the method's choice on the tangent of the true equilibrium set instead (module doc)
+        tangent = tangent_choice(t, cc)
+        evaluations += tangent[4]
+        if tangent[3] and tangent[0] is not None:
+            d, cc, t, _ok, n_t, g_norm = tangent[0], *tangent[1:]
+            it += n_t
+            converged, formulation = True, "tangent"
+
+    if isinstance(d, Choice):  # the method's full answer at the last τ (its figures, status)
+        full = phi_full(t, cc)
+        if full is None:
+            return _no_catenary(robot, meth, W0, w, t, lo, hi, it, evaluations)
+        d = full
     # the answer: Φ's choice at the last τ, with its own catenaries
     tau = _clipped(d, lo, hi) if d.feasible else d.tensions
     cc_final = planes.catenaries(np.clip(tau, lo, hi), cc) if np.all(np.isfinite(tau)) \
@@ -297,7 +408,8 @@ def distribute_sag(
     W = robot.rows_of(cc.wrench_matrix, axis=-2)
     lo_e, hi_e = _bounds(cc, lo, hi)
     figures = _figures(cc, it, evaluations, converged, g_norm) | {
-        "minimum_tensions": hang.tolist() if np.any(near) else None}
+        "minimum_tensions": hang.tolist() if np.any(near) else None,
+        "formulation": formulation}
     details = dict(d.details) | {"catenary": figures}
     if not converged:
         out_d = finish(robot, None, meth, W, w, tau, lo_e, hi_e, status=Status.SOLVER_ERROR,
@@ -318,14 +430,52 @@ def distribute_sag(
     return SagDistribution(out_d, cc, it, evaluations, converged, g_norm)
 
 
-def _clipped(d: Distribution, lo: Array, hi: Array) -> Array:
+@dataclass(frozen=True, eq=False)
+class Choice:
+    """A method's tensions (m,) [N] alone, from its fast path (the barycenter's centroid):
+    what the fixed point iterates on; the answer is the method's full path at the end."""
+
+    tensions: Array
+
+
+def barycenter_tensions(W: Array, w: Array, lo: Array, hi: Array) -> Array | None:
+    """The barycenter (m,) [N] of {t : W t = −w, lo ≤ t ≤ hi} for W (d, m) of full rank d at
+    redundancy 1 (the midpoint of the feasible segment) or 2 (the area centroid of the
+    feasible polygon, :func:`solvers.tension.polygon.polygon_from_parametrisation`), without
+    the distribution's figures; None when the set is empty or a point, or at another
+    redundancy (the full path decides there)."""
+    t_p, N, rank = particular_and_basis(W, w)
+    if rank != W.shape[0]:
+        return None
+    if N.shape[1] == 1:
+        n = N[:, 0]
+        tol = 1e-12 * max(1.0, float(np.abs(hi).max()), float(np.abs(t_p).max()))
+        flat = np.abs(n) <= 1e-14
+        if np.any(flat & ((t_p < lo - tol) | (t_p > hi + tol))):
+            return None
+        nz = np.where(flat, 1.0, n)
+        a, b = (lo - t_p) / nz, (hi - t_p) / nz
+        lam_lo = float(np.max(np.where(flat, -np.inf, np.minimum(a, b))))
+        lam_hi = float(np.min(np.where(flat, np.inf, np.maximum(a, b))))
+        if not lam_hi > lam_lo + tol:
+            return None
+        return np.asarray(t_p + n * (0.5 * (lam_lo + lam_hi)), dtype=float)
+    if N.shape[1] == 2:
+        poly = polygon_from_parametrisation(t_p, N, lo, hi)
+        return None if poly.kind != "polygon" else np.asarray(poly.barycenter_tensions,
+                                                              dtype=float)
+    return None
+
+
+def _clipped(d: Distribution | Choice, lo: Array, hi: Array) -> Array:
     """Φ's tensions (m,) [N] within [lo, hi] (the candidate of an answer outside the bounds
     is only a diagnosis; the iteration goes on inside them), t_min where not finite."""
     return np.clip(np.where(np.isfinite(d.tensions), d.tensions, lo), lo, hi)
 
 
 def _newton_step(phi: Any, t: Array, G: Array, lo: Array, hi: Array
-                 ) -> tuple[Array, tuple[Distribution, CableCatenaries], Array, Array] | None:
+                 ) -> tuple[Array, tuple[Distribution | Choice, CableCatenaries], Array,
+                            Array] | None:
     """One Newton step on G(τ) = Φ(τ) − τ at τ = t (G given), its Jacobian (m, m) by forward
     differences: (τ', Φ(τ'), G(τ'), Jacobian at τ); None when a perturbed Φ has no catenary
     or the system is singular."""
