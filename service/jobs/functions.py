@@ -258,15 +258,10 @@ def _planar_calibration(robot: Any, req: Any, progress: Any) -> dict[str, Any]:
         raise UnsupportedError("a planar robot's calibration is the in-plane M1 model (no "
                                "swivel pulleys, no elastic M3)", "model")
     if req.simulate is None:
-        d = req.data
-        data = CalibrationData(
-            delta_lengths=np.asarray(d.delta_lengths, dtype=float),
-            pose_guesses=np.asarray(d.pose_guesses, dtype=float),
-            initial_lengths_guess=np.asarray(d.initial_lengths_guess, dtype=float),
-            exit_points_guess=None if d.exit_points_guess is None else
-            np.asarray(d.exit_points_guess, dtype=float))
-        res = calibrate_planar(robot, data, multistart=req.multistart, seed=req.seed,
-                               encoder_noise=d.encoder_noise, progress=progress)
+        assert req.data is not None
+        res = calibrate_planar(robot, calibration_data(req.data), multistart=req.multistart,
+                               seed=req.seed, encoder_noise=req.data.encoder_noise,
+                               progress=progress)
         return calibration_out(res)
     rng = np.random.default_rng(req.seed)
     lo, hi = np.asarray(robot.frame_box, dtype=float)
@@ -289,10 +284,24 @@ def _planar_calibration(robot: Any, req: Any, progress: Any) -> dict[str, Any]:
     return calibration_out(res, errors)
 
 
+def calibration_data(d: Any) -> Any:
+    """The solver's CalibrationData of a request's measured ``data`` (api_schemas.estimation)."""
+    from solvers.estimation import CalibrationData
+
+    def arr(value: Any) -> np.ndarray | None:
+        return None if value is None else np.asarray(value, dtype=float)
+
+    return CalibrationData(
+        delta_lengths=np.asarray(d.delta_lengths, dtype=float),
+        pose_guesses=np.asarray(d.pose_guesses, dtype=float),
+        initial_lengths_guess=np.asarray(d.initial_lengths_guess, dtype=float),
+        exit_points_guess=arr(d.exit_points_guess), tensions=arr(getattr(d, "tensions", None)))
+
+
 def calibration_job(payload: dict[str, Any], reporter: Reporter) -> dict[str, Any]:
     """Self-calibration (M1/M2/M3) from measurements, or the thesis' simulated experiment."""
     from api_schemas.estimation import CalibrationRequest
-    from solvers.estimation import CalibrationData, calibrate, simulate_calibration_experiment
+    from solvers.estimation import calibrate, simulate_calibration_experiment
 
     req = CalibrationRequest.model_validate(payload["request"])
     reporter.progress(0.02)
@@ -314,13 +323,7 @@ def calibration_job(payload: dict[str, Any], reporter: Reporter) -> dict[str, An
         return calibration_out(rep.result, errors)
     assert req.data is not None
     d = req.data
-    data = CalibrationData(
-        delta_lengths=np.asarray(d.delta_lengths, dtype=float),
-        pose_guesses=np.asarray(d.pose_guesses, dtype=float),
-        initial_lengths_guess=np.asarray(d.initial_lengths_guess, dtype=float),
-        exit_points_guess=None if d.exit_points_guess is None else
-        np.asarray(d.exit_points_guess, dtype=float),
-        tensions=None if d.tensions is None else np.asarray(d.tensions, dtype=float))
+    data = calibration_data(d)
     res = calibrate(payload["robot"], data, req.model, multistart=req.multistart,
                     equilibrium=req.equilibrium, known_orientations=req.known_orientations,
                     seed=req.seed, progress=progress, encoder_noise=d.encoder_noise)

@@ -631,14 +631,7 @@ def calibrate(
     residual_max = float(np.abs(r).max())
     report = identifiability(best.J, layout.names(), rel_tol=rel_tol, std_threshold=std_threshold)
     dof, std, limit = noise_test(length_r, report.rank, sigma, residual_tolerance)
-    if best.failed or not np.all(np.isfinite(x)):
-        status = CalibrationStatus.FAILED
-    elif not best.converged:
-        status = CalibrationStatus.MAX_ITERATIONS
-    elif not std <= limit:
-        status = CalibrationStatus.STATIONARY
-    else:
-        status = CalibrationStatus.CONVERGED
+    status = calibration_status(best.failed, best.converged, x, std, limit)
     mass = com = None
     if equilibrium:
         theta = x[layout.size - 4 :]
@@ -667,6 +660,20 @@ def calibrate(
         residual_std=std,
         noise_limit=limit,
     )
+
+
+def calibration_status(failed: bool, converged: bool, x: Array, std: float,
+                       limit: float) -> CalibrationStatus:
+    """The verdict of a solution x (p,): failed (a failed step or a non-finite parameter),
+    max_iterations (not converged), stationary (residual std [m] above the noise ``limit``)
+    or converged."""
+    if failed or not np.all(np.isfinite(x)):
+        return CalibrationStatus.FAILED
+    if not converged:
+        return CalibrationStatus.MAX_ITERATIONS
+    if not std <= limit:
+        return CalibrationStatus.STATIONARY
+    return CalibrationStatus.CONVERGED
 
 
 def noise_test(length_residuals: Array, rank: int, encoder_noise: float,

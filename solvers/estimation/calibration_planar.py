@@ -38,9 +38,9 @@ from models.robot import Robot
 from solvers.estimation.calibration import (
     CalibrationData,
     CalibrationResult,
-    CalibrationStatus,
     IdentifiabilityReport,
     _levenberg_marquardt,
+    calibration_status,
     identifiability,
     noise_test,
 )
@@ -254,14 +254,7 @@ def calibrate_planar(
     r = best.r
     report = identifiability(best.J, layout.names(), rel_tol=rel_tol, std_threshold=std_threshold)
     dof, std, limit = noise_test(r, report.rank, sigma, residual_tolerance)
-    if best.failed or not np.all(np.isfinite(x)):
-        status = CalibrationStatus.FAILED
-    elif not best.converged:
-        status = CalibrationStatus.MAX_ITERATIONS
-    elif not std <= limit:
-        status = CalibrationStatus.STATIONARY
-    else:
-        status = CalibrationStatus.CONVERGED
+    status = calibration_status(best.failed, best.converged, x, std, limit)
     return CalibrationResult(
         exit_points=exits,
         initial_lengths=x[layout.n_a : layout.n_a + m].copy(),
