@@ -432,33 +432,36 @@ def polygon_partition(tp: Array, N: Array, lo: Array, hi: Array, j1: int, j2: in
 def stiffness_affine(W: Array, ln: Array, b: Array, kc: Array, tp: Array, N: Array,
                      D: Array, use_d: bool, Kg: Array, K: Array, blk: Array,
                      cs: Array) -> None:
-    """K[0] = K_p + K_g + K_a(t_p), K[1] = K_a(N[:, 0]), K[2] = K_a(N[:, 1]) into K (3, 6, 6).
+    """K[0] = K_p + K_g + K_a(t_p), K[1] = K_a(N[:, 0]), K[2] = K_a(N[:, 1]) into K (108,),
+    the three (6, 6) row-major one after the other.
 
     use_d False: model I per-cable closed form (``stiffness_affine`` module doc), b = R b_i;
-    use_d True: K_a(c)[:, j] = −Σ_i D[j, :, i] c_i (D[j] = ∂W/∂X_j, any model). blk (6, 6)
-    and cs (3,) are scratch."""
+    use_d True: K_a(c)[:, j] = −Σ_i D[j, :, i] c_i (D (6·6·m,) the row-major (6, 6, m)
+    ∂W/∂X_j, any model). blk (36,) and cs (3,) are scratch. Flat indices: the same sums in
+    the same order as nested (3, 6, 6) loops, fewer address computations."""
     m = W.shape[1]
-    K[:, :, :] = 0.0
+    K[:] = 0.0
     for r in range(6):
         for c in range(6):
             acc = 0.0
             for i in range(m):
                 acc += kc[i] * W[r, i] * W[c, i]
-            K[0, r, c] = acc + Kg[r, c]
+            K[6 * r + c] = acc + Kg[r, c]
     if use_d:
         for j in range(6):
             for r in range(6):
                 s0 = 0.0
                 s1 = 0.0
                 s2 = 0.0
+                base = (6 * j + r) * m
                 for i in range(m):
-                    dv = D[j, r, i]
+                    dv = D[base + i]
                     s0 += dv * tp[i]
                     s1 += dv * N[i, 0]
                     s2 += dv * N[i, 1]
-                K[0, r, j] -= s0
-                K[1, r, j] -= s1
-                K[2, r, j] -= s2
+                K[6 * r + j] -= s0
+                K[36 + 6 * r + j] -= s1
+                K[72 + 6 * r + j] -= s2
         return
     for i in range(m):
         # blk = [[I − u uᵀ, −[b]x − u mᵀ], [[b]x − m uᵀ, |b|² I − b bᵀ − m mᵀ]]  (m = b × u)
@@ -467,23 +470,24 @@ def stiffness_affine(W: Array, ln: Array, b: Array, kc: Array, tp: Array, N: Arr
         for r in range(3):
             for c in range(3):
                 eye = 1.0 if r == c else 0.0
-                blk[r, c] = eye - W[r, i] * W[c, i]
-                blk[r + 3, c + 3] = bbn * eye - b[i, r] * b[i, c] - W[3 + r, i] * W[3 + c, i]
-                blk[r, c + 3] = -W[r, i] * W[3 + c, i]
-                blk[r + 3, c] = -W[3 + r, i] * W[c, i]
+                blk[6 * r + c] = eye - W[r, i] * W[c, i]
+                blk[6 * (r + 3) + c + 3] = (bbn * eye - b[i, r] * b[i, c]
+                                            - W[3 + r, i] * W[3 + c, i])
+                blk[6 * r + c + 3] = -W[r, i] * W[3 + c, i]
+                blk[6 * (r + 3) + c] = -W[3 + r, i] * W[c, i]
         # ± [b]x
-        blk[0, 4] += b[i, 2]
-        blk[0, 5] -= b[i, 1]
-        blk[1, 3] -= b[i, 2]
-        blk[1, 5] += b[i, 0]
-        blk[2, 3] += b[i, 1]
-        blk[2, 4] -= b[i, 0]
-        blk[3, 1] -= b[i, 2]
-        blk[3, 2] += b[i, 1]
-        blk[4, 0] += b[i, 2]
-        blk[4, 2] -= b[i, 0]
-        blk[5, 0] -= b[i, 1]
-        blk[5, 1] += b[i, 0]
+        blk[4] += b[i, 2]
+        blk[5] -= b[i, 1]
+        blk[9] -= b[i, 2]
+        blk[11] += b[i, 0]
+        blk[15] += b[i, 1]
+        blk[16] -= b[i, 0]
+        blk[19] -= b[i, 2]
+        blk[20] += b[i, 1]
+        blk[24] += b[i, 2]
+        blk[26] -= b[i, 0]
+        blk[30] -= b[i, 1]
+        blk[31] += b[i, 0]
         li = ln[i]
         cs[0], cs[1], cs[2] = tp[i], N[i, 0], N[i, 1]
         for q in range(3):
@@ -491,52 +495,157 @@ def stiffness_affine(W: Array, ln: Array, b: Array, kc: Array, tp: Array, N: Arr
             if cq == 0.0:
                 continue
             sq = cq / li
-            for r in range(6):
-                for c in range(6):
-                    K[q, r, c] += sq * blk[r, c]
+            kq = 36 * q
+            for t in range(36):
+                K[kq + t] += sq * blk[t]
             for r in range(3):
                 for c in range(3):
                     eye = 1.0 if r == c else 0.0
-                    K[q, r + 3, c + 3] += cq * (ub * eye - b[i, r] * W[c, i])
+                    K[kq + 6 * (r + 3) + c + 3] += cq * (ub * eye - b[i, r] * W[c, i])
+
+
+@jit
+def lu_solve6(a: Array, x: Array) -> bool:
+    """:func:`lu_solve` for one 6×6 system stored flat: a (36,) row-major overwritten by its
+    LU, x (6,) by the solution; False if singular. The same operations in the same order
+    (so the same bits), at a size the compiler unrolls."""
+    for c in range(6):
+        p = c
+        big = abs(a[7 * c])
+        for r in range(c + 1, 6):
+            v = abs(a[6 * r + c])
+            if v > big:
+                big = v
+                p = r
+        if big == 0.0 or not math.isfinite(big):
+            return False
+        if p != c:
+            for j in range(6):
+                tmp = a[6 * c + j]
+                a[6 * c + j] = a[6 * p + j]
+                a[6 * p + j] = tmp
+            tmp = x[c]
+            x[c] = x[p]
+            x[p] = tmp
+        piv = a[7 * c]
+        for r in range(c + 1, 6):
+            f = a[6 * r + c] / piv
+            if f != 0.0:
+                for j in range(c + 1, 6):
+                    a[6 * r + j] -= f * a[6 * c + j]
+                x[r] -= f * x[c]
+    for c in range(5, -1, -1):
+        s = x[c]
+        for q in range(c + 1, 6):
+            s -= a[6 * c + q] * x[q]
+        x[c] = s / a[7 * c]
+    return True
 
 
 @jit
 def displacement(K: Array, l1: float, l2: float, probe: Array, d: Array, A: Array,
                  x: Array) -> float:
-    """dᵀ K(λ)⁻¹ δw (NaN if K(λ) is singular); A (6, 6) and x (6, 1) are scratch."""
+    """dᵀ K(λ)⁻¹ δw (NaN if K(λ) is singular); K (108,) the flat K[0], K[1], K[2] (6, 6)
+    each; A (36,) and x (6,) are scratch."""
+    for t in range(36):
+        A[t] = K[t] + l1 * K[36 + t] + l2 * K[72 + t]
     for r in range(6):
-        for c in range(6):
-            A[r, c] = K[0, r, c] + l1 * K[1, r, c] + l2 * K[2, r, c]
-        x[r, 0] = probe[r]
-    if not lu_solve(A, x):
+        x[r] = probe[r]
+    if not lu_solve6(A, x):
         return math.nan
     s = 0.0
     for r in range(6):
-        s += x[r, 0] * d[r]
+        s += x[r] * d[r]
     return s
 
 
 @jit
+def displacements(K: Array, xs: Array, ys: Array, n: int, bx: float, by: float,
+                  probe: Array, d: Array, a: Array, x: Array, f: Array) -> None:
+    """f[k] = dᵀ K(λ_k)⁻¹ δw for the n corners λ_k = (xs[k], ys[k]) and f[n] at (bx, by)
+    (NaN where K(λ) is singular): the n + 1 systems of :func:`displacement`, each with the
+    operations of :func:`lu_solve6` in the same order (the same bits), but step by step over
+    all systems at once, so the processor overlaps their dependency chains (one system's
+    solve is a chain of divisions). K (108,) flat; a (36 (n + 1),), x (6 (n + 1),) scratch."""
+    ns = n + 1
+    for k in range(ns):
+        l1, l2 = (xs[k], ys[k]) if k < n else (bx, by)
+        ak = 36 * k
+        for t in range(36):
+            a[ak + t] = K[t] + l1 * K[36 + t] + l2 * K[72 + t]
+        for r in range(6):
+            x[6 * k + r] = probe[r]
+        f[k] = 0.0  # NaN: singular
+    for c in range(6):
+        for k in range(ns):
+            if f[k] != 0.0:
+                continue
+            ak, xk = 36 * k, 6 * k
+            p = c
+            big = abs(a[ak + 7 * c])
+            for r in range(c + 1, 6):
+                v = abs(a[ak + 6 * r + c])
+                if v > big:
+                    big = v
+                    p = r
+            if big == 0.0 or not math.isfinite(big):
+                f[k] = math.nan
+                continue
+            if p != c:
+                for j in range(6):
+                    tmp = a[ak + 6 * c + j]
+                    a[ak + 6 * c + j] = a[ak + 6 * p + j]
+                    a[ak + 6 * p + j] = tmp
+                tmp = x[xk + c]
+                x[xk + c] = x[xk + p]
+                x[xk + p] = tmp
+            piv = a[ak + 7 * c]
+            for r in range(c + 1, 6):
+                g = a[ak + 6 * r + c] / piv
+                if g != 0.0:
+                    for j in range(c + 1, 6):
+                        a[ak + 6 * r + j] -= g * a[ak + 6 * c + j]
+                    x[xk + r] -= g * x[xk + c]
+    for c in range(5, -1, -1):
+        for k in range(ns):
+            if f[k] != 0.0:
+                continue
+            ak, xk = 36 * k, 6 * k
+            s = x[xk + c]
+            for q in range(c + 1, 6):
+                s -= a[ak + 6 * c + q] * x[xk + q]
+            x[xk + c] = s / a[ak + 7 * c]
+    for k in range(ns):
+        if f[k] != 0.0:
+            continue
+        s = 0.0
+        for r in range(6):
+            s += x[6 * k + r] * d[r]
+        f[k] = s
+
+
+@jit
 def is_stable(K: Array, l1: float, l2: float, S: Array) -> bool:
-    """sym K(λ) positive definite (Cholesky succeeds): elastically stable at λ; S (6, 6) is
-    scratch (it is left holding the factor)."""
+    """sym K(λ) positive definite (Cholesky succeeds): elastically stable at λ; K (108,) flat
+    as :func:`displacement`; S (36,) is scratch (it is left holding the factor)."""
     for r in range(6):
         for c in range(6):
-            S[r, c] = 0.5 * (K[0, r, c] + l1 * K[1, r, c] + l2 * K[2, r, c]
-                             + K[0, c, r] + l1 * K[1, c, r] + l2 * K[2, c, r])
+            u, v = 6 * r + c, 6 * c + r
+            S[u] = 0.5 * (K[u] + l1 * K[36 + u] + l2 * K[72 + u]
+                          + K[v] + l1 * K[36 + v] + l2 * K[72 + v])
     for j in range(6):
-        acc = S[j, j]
+        acc = S[7 * j]
         for q in range(j):
-            acc -= S[j, q] * S[j, q]
+            acc -= S[6 * j + q] * S[6 * j + q]
         if not acc > 0.0:
             return False
         dj = math.sqrt(acc)
-        S[j, j] = dj
+        S[7 * j] = dj
         for r in range(j + 1, 6):
-            v = S[r, j]
+            v = S[6 * r + j]
             for q in range(j):
-                v -= S[r, q] * S[j, q]
-            S[r, j] = v / dj
+                v -= S[6 * r + q] * S[6 * j + q]
+            S[6 * r + j] = v / dj
     return True
 
 
@@ -560,7 +669,7 @@ def write_geometry(W: Array, ln: Array, w: Array, out: Array) -> OutputLayout:
 def core_scratch(m: int) -> tuple[int, int]:
     """(float, int) scratch sizes of :func:`core_into` for m cables."""
     nv = 2 * m + 4
-    return 12 * m + 7 * nv + 243, 6 * m + 3 * nv + 10
+    return 12 * m + 7 * nv + 243 + 43 * (nv + 1), 6 * m + 3 * nv + 10
 
 
 @jit
@@ -595,13 +704,18 @@ def core_into(W: Array, ln: Array, b: Array, w: Array, kc: Array, D: Array, use_
     xs = fw[o:o + nvmax]
     ys = fw[o + nvmax:o + 2 * nvmax]
     o += 2 * nvmax
-    K = fw[o:o + 108].reshape((3, 6, 6))
-    A = fw[o + 108:o + 144].reshape((6, 6))  # scratch of every displacement / stability test
-    x = fw[o + 144:o + 150].reshape((6, 1))
-    blk = fw[o + 150:o + 186].reshape((6, 6))
+    Kf = fw[o:o + 108]  # K(λ)'s three (6, 6) coefficients, flat
+    A = fw[o + 108:o + 144]  # scratch of every displacement / stability test (6, 6) flat
+    x = fw[o + 144:o + 150]
+    blk = fw[o + 150:o + 186]
     cs = fw[o + 186:o + 189]
     t = fw[o + 189:o + 189 + m]
-    fw_poly = fw[o + 189 + m:]
+    o += 189 + m
+    fw_poly = fw[o:o + 8 * m + 5 * nvmax]
+    o += 8 * m + 5 * nvmax
+    sys_a = fw[o:o + 36 * (nvmax + 1)]  # the corners' and the barycenter's 6×6 systems
+    sys_x = fw[o + 36 * (nvmax + 1):o + 42 * (nvmax + 1)]
+    sys_f = fw[o + 42 * (nvmax + 1):o + 43 * (nvmax + 1)]
     basic = iw[0:6]
     ls = iw[6:6 + nvmax]
     iw_poly = iw[6 + nvmax:]
@@ -641,23 +755,22 @@ def core_into(W: Array, ln: Array, b: Array, w: Array, kc: Array, D: Array, use_
             out[lay.barycenter_tensions + i] = tp[i] + N[i, 0] * bx + N[i, 1] * by
         l1, l2 = bx, by
         if mode != MODE_BM:
-            stiffness_affine(W, ln, b, kc, tp, N, D, use_d, Kg, K, blk, cs)
-            for q in range(3):
-                for r in range(6):
-                    for c in range(6):
-                        out[lay.stiffness + 36 * q + 6 * r + c] = K[q, r, c]
+            stiffness_affine(W, ln, b, kc, tp, N, D, use_d, Kg, Kf, blk, cs)
+            for q in range(108):
+                out[lay.stiffness + q] = Kf[q]
             # best stable corner (``sotda.best_stable``); none stable: best of all, UNSTABLE
             best = math.inf
             best_any = math.inf
             kb = -1
             ka = 0
+            displacements(Kf, xs, ys, nv, bx, by, probe, d, sys_a, sys_x, sys_f)
             for k in range(nv):
-                f = displacement(K, xs[k], ys[k], probe, d, A, x)
+                f = sys_f[k]
                 out[lay.corner_values + k] = f
                 if abs(f) < best_any:
                     best_any = abs(f)
                     ka = k
-                if abs(f) < best and is_stable(K, xs[k], ys[k], A):
+                if abs(f) < best and is_stable(Kf, xs[k], ys[k], A):
                     best = abs(f)
                     kb = k
             stable = kb >= 0
@@ -666,7 +779,7 @@ def core_into(W: Array, ln: Array, b: Array, w: Array, kc: Array, D: Array, use_
                 kb = ka
             out[O_CORNER] = kb
             out[O_SO_VALUE] = out[lay.corner_values + kb]
-            out[O_BM_VALUE] = displacement(K, bx, by, probe, d, A, x)
+            out[O_BM_VALUE] = sys_f[nv]
             out[lay.so_lambda] = xs[kb]
             out[lay.so_lambda + 1] = ys[kb]
             if mode == MODE_SO:
@@ -675,10 +788,10 @@ def core_into(W: Array, ln: Array, b: Array, w: Array, kc: Array, D: Array, use_
             else:
                 l1 = bx + nu * (xs[kb] - bx)
                 l2 = by + nu * (ys[kb] - by)
-                out[O_DISPLACEMENT] = displacement(K, l1, l2, probe, d, A, x)
+                out[O_DISPLACEMENT] = displacement(Kf, l1, l2, probe, d, A, x)
             # elastic stability at λ: sym K(λ) positive definite (Cholesky, the corners' test);
             # its smallest eigenvalue (a LAPACK call) is left to the record's reader
-            stable_at = is_stable(K, l1, l2, A)
+            stable_at = is_stable(Kf, l1, l2, A)
             out[O_STABLE_AT] = 1.0 if stable_at else 0.0
             if not stable or not stable_at:
                 code = UNSTABLE
@@ -827,7 +940,7 @@ def point_cycle(robot: Array, request: Array, bounds: Array, probe_d: Array, mod
     if not ok:
         return singular(W, ln, w, out)
     cycle_stiffness(ln, ES, dead, R, mcom, robot[R_GRAVITY], mode, kc, Kg)
-    return core_into(W, ln, b, w, kc, Kg.reshape((1, 6, 6)), False, Kg, robot, bounds,
+    return core_into(W, ln, b, w, kc, w, False, Kg, robot, bounds,
                      probe_d, mode, nu, fixed, out, fw[:nf], np.empty(ni, dtype=np.int64))
 
 
@@ -851,17 +964,41 @@ def wrench_pulleys(x: float, y: float, z: float, R: Array, A: Array, Bp: Array, 
     a straight cable part is shorter than the length tolerance (``models.kinematics``).
     ``lengths`` False: W only (the finite differences of W need no wrap angle)."""
     m = A.shape[0]
-    two_pi = 2.0 * math.pi
+    P = np.empty((m, 3))
+    rotate_anchors(R, Bp, P)
+    return pulley_columns(x, y, z, P, A, axis, radius, exit_extent(A), W, ln, lengths)
+
+
+@jit
+def exit_extent(A: Array) -> float:
+    """max |coordinate| of the exit points A (m, 3) [m] (``short_cable_tolerance``)."""
     ext = 0.0
-    for i in range(m):
+    for i in range(A.shape[0]):
         for c in range(3):
             ext = max(ext, abs(A[i, c]))
+    return ext
+
+
+@jit
+def rotate_anchors(R: Array, Bp: Array, P: Array) -> None:
+    """P = R b_i (m, 3) into P for the platform anchors Bp (m, 3)."""
+    for i in range(Bp.shape[0]):
+        bx, by, bz = Bp[i, 0], Bp[i, 1], Bp[i, 2]
+        P[i, 0] = R[0, 0] * bx + R[0, 1] * by + R[0, 2] * bz
+        P[i, 1] = R[1, 0] * bx + R[1, 1] * by + R[1, 2] * bz
+        P[i, 2] = R[2, 0] * bx + R[2, 1] * by + R[2, 2] * bz
+
+
+@jit
+def pulley_columns(x: float, y: float, z: float, P: Array, A: Array, axis: Array,
+                   radius: Array, ext: float, W: Array, ln: Array, lengths: bool) -> bool:
+    """:func:`wrench_pulleys` from the rotated anchors P = R b_i (m, 3) and the exit points'
+    extent ``ext`` [m] (:func:`exit_extent`), which the finite differences share."""
+    m = A.shape[0]
+    two_pi = 2.0 * math.pi
     tol = short_cable_tolerance(ext, max(abs(x), abs(y), abs(z)))
     for i in range(m):
-        bx, by, bz = Bp[i, 0], Bp[i, 1], Bp[i, 2]
-        px = R[0, 0] * bx + R[0, 1] * by + R[0, 2] * bz
-        py = R[1, 0] * bx + R[1, 1] * by + R[1, 2] * bz
-        pz = R[2, 0] * bx + R[2, 1] * by + R[2, 2] * bz
+        px, py, pz = P[i, 0], P[i, 1], P[i, 2]
         dx, dy, dz = x + px - A[i, 0], y + py - A[i, 1], z + pz - A[i, 2]  # B − A
         wx, wy, wz = axis[i, 0], axis[i, 1], axis[i, 2]
         r = radius[i]
@@ -923,12 +1060,12 @@ def pulley_cycle(robot: Array, request: Array, bounds: Array, probe_d: Array, mo
     h = robot[R_FD_STEP]
     pose = request[IN_POSE:IN_POSE + 6]
     nf, ni = core_scratch(m)
-    fw = np.empty(nf + 63 * m + 60)
+    fw = np.empty(nf + 63 * m + 60)  # (the last 3 m: R b_i of a rotated pose)
     o = nf
     W = fw[o:o + 6 * m].reshape((6, m))
     Wp = fw[o + 6 * m:o + 12 * m].reshape((6, m))
     Wm = fw[o + 12 * m:o + 18 * m].reshape((6, m))
-    D = fw[o + 18 * m:o + 54 * m].reshape((6, 6, m))
+    D = fw[o + 18 * m:o + 54 * m]  # ∂W/∂X_j: (6, 6, m) row-major
     b0 = fw[o + 54 * m:o + 57 * m].reshape((m, 3))
     ln = fw[o + 57 * m:o + 58 * m]
     lt = fw[o + 58 * m:o + 59 * m]
@@ -940,30 +1077,35 @@ def pulley_cycle(robot: Array, request: Array, bounds: Array, probe_d: Array, mo
     Kg = fw[o + 24:o + 60].reshape((6, 6))
     rotation_into(pose[3], pose[4], pose[5], R)
     total_wrench(request, R, gravity, robot, mcom, w)
-    if not wrench_pulleys(pose[0], pose[1], pose[2], R, A, Bp, axis, radius, W, ln):
+    ext = exit_extent(A)
+    P = b0  # R b_i, shared by the pose and its translations (b0 is zeroed after)
+    rotate_anchors(R, Bp, P)
+    x0, y0, z0 = pose[0], pose[1], pose[2]
+    if not pulley_columns(x0, y0, z0, P, A, axis, radius, ext, W, ln, True):
         out[O_CODE] = FALLBACK
         return FALLBACK
     if mode != MODE_BM:
+        Pr = fw[o + 60:o + 60 + 3 * m].reshape((m, 3))  # R b_i of a rotated pose
         for j in range(6):
             if j < 3:
                 e0 = h if j == 0 else 0.0
                 e1 = h if j == 1 else 0.0
                 e2 = h if j == 2 else 0.0
-                okp = wrench_pulleys(pose[0] + e0, pose[1] + e1, pose[2] + e2, R, A, Bp, axis,
-                                     radius, Wp, lt, False)
-                okm = wrench_pulleys(pose[0] - e0, pose[1] - e1, pose[2] - e2, R, A, Bp, axis,
-                                     radius, Wm, lt, False)
+                okp = pulley_columns(x0 + e0, y0 + e1, z0 + e2, P, A, axis, radius, ext, Wp,
+                                     lt, False)
+                okm = pulley_columns(x0 - e0, y0 - e1, z0 - e2, P, A, axis, radius, ext, Wm,
+                                     lt, False)
             else:
-                okp = wrench_pulleys(pose[0], pose[1], pose[2], mat3(Rh[j - 3], R, Rt), A, Bp,
-                                     axis, radius, Wp, lt, False)
-                okm = wrench_pulleys(pose[0], pose[1], pose[2], mat3(Rh[j], R, Rt), A, Bp,
-                                     axis, radius, Wm, lt, False)
+                rotate_anchors(mat3(Rh[j - 3], R, Rt), Bp, Pr)
+                okp = pulley_columns(x0, y0, z0, Pr, A, axis, radius, ext, Wp, lt, False)
+                rotate_anchors(mat3(Rh[j], R, Rt), Bp, Pr)
+                okm = pulley_columns(x0, y0, z0, Pr, A, axis, radius, ext, Wm, lt, False)
             if not (okp and okm):
                 out[O_CODE] = FALLBACK
                 return FALLBACK
             for r in range(6):
                 for i in range(m):
-                    D[j, r, i] = (Wp[r, i] - Wm[r, i]) / (2.0 * h)
+                    D[(6 * j + r) * m + i] = (Wp[r, i] - Wm[r, i]) / (2.0 * h)
     b0[:, :] = 0.0
     cycle_stiffness(ln, ES, dead, R, mcom, robot[R_GRAVITY], mode, kc, Kg)
     return core_into(W, ln, b0, w, kc, D, True, Kg, robot, bounds, probe_d, mode, nu, fixed,

@@ -196,7 +196,7 @@ def test_fallback_on_singular_partition():
     robot[R_BASIC:R_BASIC + 6] = [2, 3, 4, 5, 6, 7]
     out = np.empty(output_layout(m).size)
     code = compiled.core(
-        W, np.ones(m), np.zeros((m, 3)), np.zeros(6), np.ones(m), np.zeros((1, 1, 1)), False,
+        W, np.ones(m), np.zeros((m, 3)), np.zeros(6), np.ones(m), np.zeros(1), False,
         np.zeros((6, 6)), robot, np.array([np.zeros(m), np.ones(m)]), np.ones((2, 6)),
         compiled.MODE_BM, 0.0, 0, out)
     assert code == compiled.FALLBACK == out[O_CODE]
