@@ -35,7 +35,10 @@ Calling convention (:mod:`solvers.tension.kernel.records`): the two entries
 controller force), scalars mode / ν / gravity (1: add the gravity wrench) / fixed (1: a cable
 with t_min = t_max) — and fill one output record, read by its named slots, returning the code.
 
-All functions are ``@njit(cache=True, fastmath=False, nogil=True)``; compiled code is cached in
+All functions are ``@njit(cache=True, fastmath=False, nogil=True, error_model="numpy")`` (IEEE
+division: no zero test before each division, which also lets the compiler vectorise the
+branch-free loops; every division of the kernel is guarded by its own test, and a non-finite
+result is caught by the finiteness checks); compiled code is cached in
 ``__pycache__`` (see :func:`solvers.tension.warmup`).
 """
 
@@ -107,16 +110,17 @@ KIND_EMPTY, KIND_POINT, KIND_SEGMENT, KIND_POLYGON = range(4)
 
 
 def jit(fn: F) -> F:
-    return numba.njit(cache=True, fastmath=False, nogil=True)(fn)  # type: ignore[return-value]
+    return numba.njit(cache=True, fastmath=False, nogil=True,  # type: ignore[return-value]
+                      error_model="numpy")(fn)
 
 
 #: compiled copies of the one rule / formula / layout (tests check them against the reference)
-short_cable_tolerance = numba.njit(cache=True)(_short_cable_tolerance)
-verdict_code = numba.njit(cache=True)(_verdict_code)
-centroid = cast(Callable[[Array, Array], tuple[float, float, float]],
-                numba.njit(cache=True)(_centroid))  # the reference's lists, compiled for arrays
-robot_layout = numba.njit(cache=True)(records.robot_layout)
-output_layout = numba.njit(cache=True)(records.output_layout)
+short_cable_tolerance = numba.njit(cache=True, error_model="numpy")(_short_cable_tolerance)
+verdict_code = numba.njit(cache=True, error_model="numpy")(_verdict_code)
+centroid = cast(Callable[[Array, Array], tuple[float, float, float]],  # the reference's
+                numba.njit(cache=True, error_model="numpy")(_centroid))  # lists, for arrays
+robot_layout = numba.njit(cache=True, error_model="numpy")(records.robot_layout)
+output_layout = numba.njit(cache=True, error_model="numpy")(records.output_layout)
 
 
 @jit
@@ -143,7 +147,7 @@ def request_ok(request: Array) -> bool:
 
 
 # --- geometry -------------------------------------------------------------------------------
-_rotation9 = numba.njit(cache=True)(_rotation_tuple)
+_rotation9 = numba.njit(cache=True, error_model="numpy")(_rotation_tuple)
 
 
 @jit
@@ -1038,6 +1042,45 @@ def pulley_columns(x: float, y: float, z: float, P: Array, A: Array, axis: Array
 
 
 @jit
+def pulley_directions(x: float, y: float, z: float, P: Array, A: Array, axis: Array,
+                      radius: Array, ext: float, W: Array) -> bool:
+    """W (6, m) of :func:`pulley_columns` (``lengths`` False) for the finite differences:
+    every cable first through the swivel-pulley formulas in one loop without branches (the
+    compiler vectorises it across cables: the same operations per cable, so the same bits),
+    then, if a cable has no pulley, an anchor on its swivel axis or a short cable,
+    :func:`pulley_columns` decides for all of them."""
+    m = A.shape[0]
+    tol = short_cable_tolerance(ext, max(abs(x), abs(y), abs(z)))
+    nbad = 0
+    for i in range(m):
+        px, py, pz = P[i, 0], P[i, 1], P[i, 2]
+        dx, dy, dz = x + px - A[i, 0], y + py - A[i, 1], z + pz - A[i, 2]  # B − A
+        wx, wy, wz = axis[i, 0], axis[i, 1], axis[i, 2]
+        r = radius[i]
+        dw = dx * wx + dy * wy + dz * wz
+        qx, qy, qz = dx - dw * wx, dy - dw * wy, dz - dw * wz
+        h = math.sqrt(qx * qx + qy * qy + qz * qz)
+        du = h - r
+        D2 = du * du + dw * dw
+        free = math.sqrt(max(D2 - r * r, 0.0))
+        cphi = (du * r - dw * free) / D2
+        sphi = (dw * r + du * free) / D2
+        c1 = (r * cphi - du) / (h * free)
+        c2 = (r * sphi - dw) / free - c1 * dw
+        ux, uy, uz = c1 * dx + c2 * wx, c1 * dy + c2 * wy, c1 * dz + c2 * wz
+        W[0, i] = ux
+        W[1, i] = uy
+        W[2, i] = uz
+        W[3, i] = py * uz - pz * uy
+        W[4, i] = pz * ux - px * uz
+        W[5, i] = px * uy - py * ux
+        nbad += (r <= 0.0) | (h <= 1e-12) | (not free > tol)
+    if nbad == 0:
+        return True
+    return pulley_columns(x, y, z, P, A, axis, radius, ext, W, W[0], False)
+
+
+@jit
 def mat3(A: Array, B: Array, C: Array) -> Array:
     """C = A B for 3 × 3 matrices (into C, returned)."""
     for r in range(3):
@@ -1068,7 +1111,7 @@ def pulley_cycle(robot: Array, request: Array, bounds: Array, probe_d: Array, mo
     D = fw[o + 18 * m:o + 54 * m]  # ∂W/∂X_j: (6, 6, m) row-major
     b0 = fw[o + 54 * m:o + 57 * m].reshape((m, 3))
     ln = fw[o + 57 * m:o + 58 * m]
-    lt = fw[o + 58 * m:o + 59 * m]
+    # fw[o + 58 m:o + 59 m]: unused (the finite differences need no lengths)
     kc = fw[o + 59 * m:o + 60 * m]
     o += 60 * m
     R = fw[o:o + 9].reshape((3, 3))
@@ -1091,15 +1134,15 @@ def pulley_cycle(robot: Array, request: Array, bounds: Array, probe_d: Array, mo
                 e0 = h if j == 0 else 0.0
                 e1 = h if j == 1 else 0.0
                 e2 = h if j == 2 else 0.0
-                okp = pulley_columns(x0 + e0, y0 + e1, z0 + e2, P, A, axis, radius, ext, Wp,
-                                     lt, False)
-                okm = pulley_columns(x0 - e0, y0 - e1, z0 - e2, P, A, axis, radius, ext, Wm,
-                                     lt, False)
+                okp = pulley_directions(x0 + e0, y0 + e1, z0 + e2, P, A, axis, radius, ext,
+                                        Wp)
+                okm = pulley_directions(x0 - e0, y0 - e1, z0 - e2, P, A, axis, radius, ext,
+                                        Wm)
             else:
                 rotate_anchors(mat3(Rh[j - 3], R, Rt), Bp, Pr)
-                okp = pulley_columns(x0, y0, z0, Pr, A, axis, radius, ext, Wp, lt, False)
+                okp = pulley_directions(x0, y0, z0, Pr, A, axis, radius, ext, Wp)
                 rotate_anchors(mat3(Rh[j], R, Rt), Bp, Pr)
-                okm = pulley_columns(x0, y0, z0, Pr, A, axis, radius, ext, Wm, lt, False)
+                okm = pulley_directions(x0, y0, z0, Pr, A, axis, radius, ext, Wm)
             if not (okp and okm):
                 out[O_CODE] = FALLBACK
                 return FALLBACK
@@ -1171,7 +1214,8 @@ def _batch_parallel(poses: Array, ws: Array, robot: Array, bounds: Array, probe_
 
 
 #: prange over poses (each pose independent, so results equal batch_serial's)
-batch_parallel = numba.njit(cache=True, fastmath=False, nogil=True, parallel=True)(
+batch_parallel = numba.njit(cache=True, fastmath=False, nogil=True, parallel=True,
+                            error_model="numpy")(
     _batch_parallel)
 
 __all__ = ["EMPTY", "FALLBACK", "INVALID", "KINDS", "MODE_BM", "MODE_IS", "MODE_SO", "OK",

@@ -89,8 +89,9 @@ def distribute_lean(
             return None
         nu = float(nu)
     mode = plan.mode
-    if declines(ctx, mode, nu):
-        return None
+    if (mode == _IS and not 0.0 <= nu < 1.0) or (ctx.previous is not None and (
+            ctx.max_step is not None or ctx.max_deviation is not None)):
+        return None  # ``declines``, inline
     kd = ctx.kernel_data
     gravity = 1 if wrench is None else 0
     part = external_wrench if gravity else wrench

@@ -145,13 +145,13 @@ def kernel_distribution(ctx: DistributionContext, kd: KernelData, meth: Method, 
     """``finish.finish`` from a kernel output record with code OK, UNSTABLE or EMPTY (its t,
     residual, margins, torques and verdict: the same rule on the same numbers); ``details``
     None: built on first access."""
-    head = out[:_N_HEADER].tolist()
+    item = out.item  # the header's numbers one by one (cheaper than a slice and a list)
     if code == _OK:
-        status, action = _BY_VERDICT[int(head[_O_VERDICT])]
+        status, action = _BY_VERDICT[int(item(_O_VERDICT))]
         message = ""
     elif code == _UNSTABLE:
-        unstable, message = stability_verdict(head[_O_STABLE] != 0.0,
-                                              head[_O_STABLE_AT] != 0.0)
+        unstable, message = stability_verdict(item(_O_STABLE) != 0.0,
+                                              item(_O_STABLE_AT) != 0.0)
         status, action = unstable or Status.UNSTABLE, "emergency_stop"
     else:
         status, action, message = Status.INFEASIBLE, "emergency_stop", _EMPTY_MESSAGE
@@ -160,11 +160,11 @@ def kernel_distribution(ctx: DistributionContext, kd: KernelData, meth: Method, 
     if action == "none":
         ctx.previous = t
     d = _new(KernelDistribution)  # the fields, without the frozen __init__'s cost
-    residual = head[_O_RESIDUAL]
+    residual = item(_O_RESIDUAL)
     fields = {"tensions": t, "motor_torques": out[torques], "status": status,
               "action": action, "residual": residual,
-              "scaled_residual": residual / head[_O_SCALE],
-              "margin_min": head[_O_MARGIN_MIN], "margin_max": head[_O_MARGIN_MAX],
+              "scaled_residual": residual / item(_O_SCALE),
+              "margin_min": item(_O_MARGIN_MIN), "margin_max": item(_O_MARGIN_MAX),
               "wrench": out[wrench], "method": meth}
     if message:  # else the class default ""
         fields["message"] = message
@@ -176,7 +176,7 @@ def kernel_distribution(ctx: DistributionContext, kd: KernelData, meth: Method, 
 
 
 _new = object.__new__
-_N_HEADER, _O_VERDICT, _O_RESIDUAL = records.N_HEADER, records.O_VERDICT, records.O_RESIDUAL
+_O_VERDICT, _O_RESIDUAL = records.O_VERDICT, records.O_RESIDUAL
 _O_SCALE, _O_MARGIN_MIN, _O_MARGIN_MAX = records.O_SCALE, records.O_MARGIN_MIN, \
     records.O_MARGIN_MAX
 _O_STABLE, _O_STABLE_AT = records.O_STABLE, records.O_STABLE_AT
