@@ -677,6 +677,14 @@ def core_scratch(m: int) -> tuple[int, int]:
 
 
 @jit
+def cycle_scratch(m: int) -> tuple[int, int]:
+    """(float, int) scratch sizes of :func:`point_cycle` and :func:`pulley_cycle` for m
+    cables (:func:`core_scratch` and the cycle's own arrays; the larger, model II's)."""
+    nf, ni = core_scratch(m)
+    return nf + 63 * m + 60, ni
+
+
+@jit
 def core(W: Array, ln: Array, b: Array, w: Array, kc: Array, D: Array, use_d: bool,
          Kg: Array, robot: Array, bounds: Array, probe_d: Array, mode: int, nu: float,
          fixed: int, out: Array) -> int:
@@ -921,14 +929,14 @@ def cycle_stiffness(ln: Array, ES: Array, dead: Array, R: Array, mcom: Array, g:
 
 @jit
 def point_cycle(robot: Array, request: Array, bounds: Array, probe_d: Array, mode: int,
-                nu: float, gravity: int, fixed: int, out: Array) -> int:
+                nu: float, gravity: int, fixed: int, out: Array, fw: Array,
+                iw: IntArray) -> int:
     """Model I cycle from the pose (request unchecked): W, polygon, BM / SO corners / IS.
-    Two allocations (float and int scratch) for every temporary of the cycle."""
+    fw and iw (:func:`cycle_scratch`) hold every temporary of the cycle."""
     pose = request[IN_POSE:IN_POSE + 6]
     _, A, Bp, ES, dead, mcom = robot_arrays(robot)
     m = A.shape[0]
-    nf, ni = core_scratch(m)
-    fw = np.empty(nf + 11 * m + 51)
+    nf, _ = core_scratch(m)
     W = fw[nf:nf + 6 * m].reshape((6, m))
     o = nf + 6 * m
     ln = fw[o:o + m]
@@ -945,7 +953,7 @@ def point_cycle(robot: Array, request: Array, bounds: Array, probe_d: Array, mod
         return singular(W, ln, w, out)
     cycle_stiffness(ln, ES, dead, R, mcom, robot[R_GRAVITY], mode, kc, Kg)
     return core_into(W, ln, b, w, kc, w, False, Kg, robot, bounds,
-                     probe_d, mode, nu, fixed, out, fw[:nf], np.empty(ni, dtype=np.int64))
+                     probe_d, mode, nu, fixed, out, fw[:nf], iw)
 
 
 @jit
@@ -956,7 +964,9 @@ def cycle_point(robot: Array, request: Array, bounds: Array, probe_d: Array, mod
     if not request_ok(request):
         out[O_CODE] = INVALID
         return INVALID
-    return point_cycle(robot, request, bounds, probe_d, mode, nu, gravity, fixed, out)
+    nf, ni = cycle_scratch(int(robot[R_M]))
+    return point_cycle(robot, request, bounds, probe_d, mode, nu, gravity, fixed, out,
+                       np.empty(nf), np.empty(ni, dtype=np.int64))
 
 
 # --- model II (swivel pulleys) -------------------------------------------------------------
@@ -1091,7 +1101,8 @@ def mat3(A: Array, B: Array, C: Array) -> Array:
 
 @jit
 def pulley_cycle(robot: Array, request: Array, bounds: Array, probe_d: Array, mode: int,
-                 nu: float, gravity: int, fixed: int, out: Array) -> int:
+                 nu: float, gravity: int, fixed: int, out: Array, fw: Array,
+                 iw: IntArray) -> int:
     """Model II cycle from the pose (request unchecked). For SO modes ∂W/∂X_j by central
     differences (step h: p ± h e_j, R → exp(±h [e_j]x) R, the record's rotations); FALLBACK
     (the reference path decides) if an anchor is on a swivel axis or at its sheave."""
@@ -1102,9 +1113,8 @@ def pulley_cycle(robot: Array, request: Array, bounds: Array, probe_d: Array, mo
     Rh = robot[rl.fd_rotations:rl.fd_rotations + 54].reshape((6, 3, 3))
     h = robot[R_FD_STEP]
     pose = request[IN_POSE:IN_POSE + 6]
-    nf, ni = core_scratch(m)
-    fw = np.empty(nf + 63 * m + 60)  # (the last 3 m: R b_i of a rotated pose)
-    o = nf
+    nf, _ = core_scratch(m)
+    o = nf  # fw: core_into's scratch, then this cycle's (the last 3 m: R b_i rotated)
     W = fw[o:o + 6 * m].reshape((6, m))
     Wp = fw[o + 6 * m:o + 12 * m].reshape((6, m))
     Wm = fw[o + 12 * m:o + 18 * m].reshape((6, m))
@@ -1152,7 +1162,7 @@ def pulley_cycle(robot: Array, request: Array, bounds: Array, probe_d: Array, mo
     b0[:, :] = 0.0
     cycle_stiffness(ln, ES, dead, R, mcom, robot[R_GRAVITY], mode, kc, Kg)
     return core_into(W, ln, b0, w, kc, D, True, Kg, robot, bounds, probe_d, mode, nu, fixed,
-                     out, fw[:nf], np.empty(ni, dtype=np.int64))
+                     out, fw[:nf], iw)
 
 
 @jit
@@ -1163,28 +1173,32 @@ def cycle_pulleys(robot: Array, request: Array, bounds: Array, probe_d: Array, m
     if not request_ok(request):
         out[O_CODE] = INVALID
         return INVALID
-    return pulley_cycle(robot, request, bounds, probe_d, mode, nu, gravity, fixed, out)
+    nf, ni = cycle_scratch(int(robot[R_M]))
+    return pulley_cycle(robot, request, bounds, probe_d, mode, nu, gravity, fixed, out,
+                        np.empty(nf), np.empty(ni, dtype=np.int64))
 
 
 # --- batch ----------------------------------------------------------------------------------
 @jit
 def batch_one(p: int, poses: Array, ws: Array, robot: Array, bounds: Array, probe_d: Array,
-              mode: int, nu: float, fixed: int, pulleys: int, T: Array, headers: Array) -> None:
+              mode: int, nu: float, fixed: int, pulleys: int, T: Array, headers: Array,
+              out: Array, fw: Array, iw: IntArray) -> None:
     """Pose p (6,) of a batch balancing ws[p] (6,) (model I, or model II if pulleys):
     tensions T[p] (m,) and the output record's header headers[p] (N_HEADER,); for FALLBACK /
-    SINGULAR T[p] is NaN / t_min and the residual and margins are NaN."""
+    SINGULAR T[p] is NaN / t_min and the residual and margins are NaN. out (output record
+    size + 12: the record, then the request), fw and iw (:func:`cycle_scratch`) are scratch,
+    reused from pose to pose."""
     m = int(robot[R_M])
     lay = output_layout(m)
-    out = np.empty(lay.size + 12)  # the output record, then the request
     out[:N_HEADER] = 0.0
     request = out[lay.size:]
     for r in range(6):
         request[IN_POSE + r] = poses[p, r]
         request[IN_WRENCH + r] = ws[p, r]
     if pulleys != 0:
-        code = pulley_cycle(robot, request, bounds, probe_d, mode, nu, 0, fixed, out)
+        code = pulley_cycle(robot, request, bounds, probe_d, mode, nu, 0, fixed, out, fw, iw)
     else:
-        code = point_cycle(robot, request, bounds, probe_d, mode, nu, 0, fixed, out)
+        code = point_cycle(robot, request, bounds, probe_d, mode, nu, 0, fixed, out, fw, iw)
     failed = code in (FALLBACK, SINGULAR)
     for i in range(m):
         T[p, i] = (bounds[0, i] if code == SINGULAR else math.nan) if failed else \
@@ -1201,16 +1215,27 @@ def batch_one(p: int, poses: Array, ws: Array, robot: Array, bounds: Array, prob
 def batch_serial(poses: Array, ws: Array, robot: Array, bounds: Array, probe_d: Array,
                  mode: int, nu: float, fixed: int, pulleys: int, T: Array,
                  headers: Array) -> None:
-    """All poses in order (deterministic); arguments as :func:`batch_one`."""
+    """All poses in order (deterministic); arguments as :func:`batch_one`, its scratch
+    allocated once."""
+    m = int(robot[R_M])
+    nf, ni = cycle_scratch(m)
+    out = np.empty(output_layout(m).size + 12)
+    fw = np.empty(nf)
+    iw = np.empty(ni, dtype=np.int64)
     for p in range(poses.shape[0]):
-        batch_one(p, poses, ws, robot, bounds, probe_d, mode, nu, fixed, pulleys, T, headers)
+        batch_one(p, poses, ws, robot, bounds, probe_d, mode, nu, fixed, pulleys, T, headers,
+                  out, fw, iw)
 
 
 def _batch_parallel(poses: Array, ws: Array, robot: Array, bounds: Array, probe_d: Array,
                     mode: int, nu: float, fixed: int, pulleys: int, T: Array,
                     headers: Array) -> None:
-    for p in numba.prange(poses.shape[0]):
-        batch_one(p, poses, ws, robot, bounds, probe_d, mode, nu, fixed, pulleys, T, headers)
+    m = int(robot[R_M])
+    nf, ni = cycle_scratch(m)
+    size = output_layout(m).size + 12
+    for p in numba.prange(poses.shape[0]):  # each pose its own scratch
+        batch_one(p, poses, ws, robot, bounds, probe_d, mode, nu, fixed, pulleys, T, headers,
+                  np.empty(size), np.empty(nf), np.empty(ni, dtype=np.int64))
 
 
 #: prange over poses (each pose independent, so results equal batch_serial's)
