@@ -266,3 +266,52 @@ def test_warmup_reports_times():
     times = warmup()
     assert {"cycle_point", "cycle_pulleys", "batch_serial"} <= set(times)
     assert all(v >= 0 for v in times.values())
+
+
+def test_corner_solves_at_once_equal_one_at_a_time_and_numpy():
+    """``displacements`` (all corners' 6×6 solves step by step together) gives the bits of
+    ``displacement`` per corner, NaN for a singular K(λ), and agrees with numpy's solve."""
+    rng = np.random.default_rng(3)
+    K = rng.normal(size=108) + np.concatenate([np.eye(6).ravel() * 8.0, np.zeros(72)])
+    n = 7
+    xs, ys = rng.normal(size=20) * 0.3, rng.normal(size=20) * 0.3
+    probe = rng.normal(size=6)
+    d = probe / np.linalg.norm(probe)
+    f = np.empty(n + 1)
+    compiled.displacements(K, xs, ys, n, 0.1, -0.2, probe, d, np.empty(36 * (n + 1)),
+                           np.empty(6 * (n + 1)), f)
+    for k in range(n + 1):
+        l1, l2 = (xs[k], ys[k]) if k < n else (0.1, -0.2)
+        one = compiled.displacement(K, l1, l2, probe, d, np.empty(36), np.empty(6))
+        assert f[k] == one  # the same operations in the same order
+        Kl = (K[:36] + l1 * K[36:72] + l2 * K[72:]).reshape(6, 6)
+        assert f[k] == pytest.approx(d @ np.linalg.solve(Kl, probe), rel=1e-10)
+    Ks = np.zeros(108)  # K(λ) = 0: singular at every λ
+    compiled.displacements(Ks, xs, ys, 2, 0.0, 0.0, probe, d, np.empty(108), np.empty(18),
+                           f[:3])
+    assert np.isnan(f[:3]).all()
+
+
+@pytest.mark.parametrize("case", ["pulleys", "one without pulley", "anchor at the sheave"])
+def test_branch_free_pulley_columns_equal_the_scalar_form(romp, case):
+    """``pulley_directions`` (the finite differences' W) gives the bits of ``pulley_columns``
+    and its verdict, including the cases its branch-free loop hands to the scalar form."""
+    A = np.array(romp.exit_points, dtype=float)
+    axis = np.array(romp.pulley_axis, dtype=float)
+    radius = np.array(romp.pulley_radius, dtype=float)
+    P = np.empty((romp.m, 3))
+    compiled.rotate_anchors(compiled.rotation(0.05, -0.03, 0.1),
+                            np.array(romp.anchor_points, dtype=float), P)
+    x, y, z = 0.1, 0.3, 1.1
+    if case == "one without pulley":
+        radius[2] = 0.0
+    elif case == "anchor at the sheave":  # B at exit point 0: the free length is ~0
+        x, y, z = A[0] - P[0]
+    ext = compiled.exit_extent(A)
+    W1, W2 = np.full((6, romp.m), 7.0), np.full((6, romp.m), 7.0)
+    ok1 = compiled.pulley_directions(x, y, z, P, A, axis, radius, ext, W1)
+    ok2 = compiled.pulley_columns(x, y, z, P, A, axis, radius, ext, W2, np.empty(romp.m),
+                                  False)
+    assert ok1 == ok2 == (case != "anchor at the sheave")
+    if ok1:
+        assert np.array_equal(W1, W2)
