@@ -55,8 +55,8 @@ class AsyncStream(StreamCodec):
 
     async def open(self) -> None:
         """Connect (the handshake sends the token in the ``Authorization`` header)."""
-        from websockets.asyncio.client import connect
-        from websockets.exceptions import InvalidHandshake, InvalidStatus
+        from websockets.asyncio.client import connect  # noqa: PLC0415 - optional or heavy, loaded on first use
+        from websockets.exceptions import InvalidHandshake, InvalidStatus  # noqa: PLC0415 - optional or heavy, loaded on first use
 
         headers = {"Authorization": f"Bearer {self._token}"} if self._token else None
         proto = subprotocol(self.encoding)
@@ -78,7 +78,7 @@ class AsyncStream(StreamCodec):
             self._ws = None
 
     async def _recv(self, timeout: float | None) -> str | bytes:
-        from websockets.exceptions import ConnectionClosed
+        from websockets.exceptions import ConnectionClosed  # noqa: PLC0415 - optional or heavy, loaded on first use
 
         if self._ws is None:
             raise StreamClosed("stream not open (use `async with client.stream(...)`)")
@@ -90,7 +90,7 @@ class AsyncStream(StreamCodec):
 
     async def send_raw(self, frame: str | bytes) -> None:
         """Send an already encoded frame (tests: malformed messages)."""
-        from websockets.exceptions import ConnectionClosed
+        from websockets.exceptions import ConnectionClosed  # noqa: PLC0415 - optional or heavy, loaded on first use
 
         if self._ws is None:
             raise StreamClosed("stream not open (use `async with client.stream(...)`)")

@@ -12,6 +12,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Generic, Literal, TypeVar
+from urllib.parse import urlencode, urlsplit, urlunsplit
 
 import httpx
 from pydantic import BaseModel
@@ -171,7 +172,7 @@ def _raise_for(response: httpx.Response) -> None:
 
 def _parse(model: type[T], response: httpx.Response) -> T:
     """The typed answer, or :class:`ResponseInvalid` (not JSON, or not the documented shape)."""
-    from pydantic import ValidationError
+    from pydantic import ValidationError  # noqa: PLC0415 - optional or heavy, loaded on first use
 
     try:
         return model.model_validate(response.json())
@@ -346,7 +347,6 @@ class _Base:
 
     def _ws_url(self, robot_id: str, query: dict[str, Any], base: str | None = None) -> str:
         """ws(s):// URL of the stream; ``base`` (http(s)://host:port) defaults to the client's."""
-        from urllib.parse import urlencode
 
         url = (base or self.base_url).rstrip("/")
         url = url.replace("https://", "wss://").replace("http://", "ws://")
@@ -364,7 +364,6 @@ class _Base:
 
     def _with_port(self, port: int) -> str:
         """The client's base URL with another port (the server's advertised stream plane)."""
-        from urllib.parse import urlsplit, urlunsplit
 
         parts = urlsplit(self.base_url)
         host = parts.hostname or "127.0.0.1"

@@ -34,7 +34,7 @@ if TYPE_CHECKING:
 
 def subprotocol(encoding: Encoding) -> Subprotocol:
     """The websocket subprotocol that negotiates ``encoding`` (``api_schemas.stream`` names)."""
-    from websockets.typing import Subprotocol
+    from websockets.typing import Subprotocol  # noqa: PLC0415 - optional or heavy, loaded on first use
 
     return Subprotocol(SUBPROTOCOL_MSGPACK if encoding == "msgpack" else SUBPROTOCOL_JSON)
 
@@ -50,7 +50,7 @@ class WebsocketsTransport:
 
     def __init__(self, url: str, *, encoding: Encoding = "json", token: str | None = None,
                  open_timeout: float = 10.0) -> None:
-        from websockets.sync.client import connect
+        from websockets.sync.client import connect  # noqa: PLC0415 - optional or heavy, loaded on first use
 
         parts = urlsplit(url)
         host = parts.hostname or "127.0.0.1"
@@ -73,7 +73,7 @@ class WebsocketsTransport:
         """A refused stream is accepted and closed at once (1008 bad token, 4404 unknown robot,
         …): one ping round trip at open turns that close into :class:`StreamClosed` here,
         with the server's code and reason, instead of at the first step."""
-        from websockets.exceptions import ConnectionClosed
+        from websockets.exceptions import ConnectionClosed  # noqa: PLC0415 - optional or heavy, loaded on first use
 
         try:
             pong = self._ws.ping()
@@ -86,7 +86,7 @@ class WebsocketsTransport:
         raise StreamClosed(f"stream refused by the server ({code}: {reason})")
 
     def send(self, frame: str | bytes) -> None:
-        from websockets.exceptions import ConnectionClosed
+        from websockets.exceptions import ConnectionClosed  # noqa: PLC0415 - optional or heavy, loaded on first use
 
         try:
             self._ws.send(frame)
@@ -94,7 +94,7 @@ class WebsocketsTransport:
             raise StreamClosed(str(exc)) from exc
 
     def recv(self, timeout: float | None) -> str | bytes:
-        from websockets.exceptions import ConnectionClosed
+        from websockets.exceptions import ConnectionClosed  # noqa: PLC0415 - optional or heavy, loaded on first use
 
         try:
             return self._ws.recv(timeout=timeout)
@@ -112,9 +112,9 @@ class SansIOTransport:
 
     def __init__(self, url: str, *, encoding: Encoding = "json", token: str | None = None,
                  open_timeout: float = 10.0) -> None:
-        from websockets.client import ClientProtocol
-        from websockets.protocol import State
-        from websockets.uri import parse_uri
+        from websockets.client import ClientProtocol  # noqa: PLC0415 - optional or heavy, loaded on first use
+        from websockets.protocol import State  # noqa: PLC0415 - optional or heavy, loaded on first use
+        from websockets.uri import parse_uri  # noqa: PLC0415 - optional or heavy, loaded on first use
 
         self._State = State
         parts = urlsplit(url)
@@ -152,7 +152,7 @@ class SansIOTransport:
     def _check_accepted(self, deadline: float) -> None:
         """One ping round trip at open: a refused stream (accepted, then closed at once with
         1008 / 4404 …) raises :class:`StreamClosed` here with the server's code and reason."""
-        from websockets.frames import Opcode
+        from websockets.frames import Opcode  # noqa: PLC0415 - optional or heavy, loaded on first use
 
         self._ws.send_ping(b"open")
         self._flush()
@@ -201,7 +201,7 @@ class SansIOTransport:
         self._flush()
 
     def recv(self, timeout: float | None) -> str | bytes:
-        from websockets.frames import Opcode
+        from websockets.frames import Opcode  # noqa: PLC0415 - optional or heavy, loaded on first use
 
         deadline = None if timeout is None else time.perf_counter() + timeout
         while True:

@@ -25,7 +25,7 @@ def translate(exc: Exception) -> CdprClientError:
     """The client error that stands for ``exc`` (raised from it by the wrappers)."""
     if isinstance(exc, CdprClientError):
         return exc
-    from pydantic import ValidationError
+    from pydantic import ValidationError  # noqa: PLC0415 - optional or heavy, loaded on first use
 
     if isinstance(exc, ValidationError):
         errors = [dict(e) for e in exc.errors(include_url=False)]

@@ -5,6 +5,7 @@ library, numpy's default "linear" definition)."""
 
 from __future__ import annotations
 
+import multiprocessing as mp
 import statistics
 import threading
 import time
@@ -195,7 +196,6 @@ def rest_load(url: str, token: str | None, kind: Literal["health", "distribute"]
     jobs = [(url, token, kind, t_start + seconds, robot, method)] * clients
     answers: list[tuple[list[float], float]]
     if processes:
-        import multiprocessing as mp
 
         with mp.get_context("spawn").Pool(clients) as pool:  # start-up is not timed below
             pool.map(_rest_client, [(url, token, "health", 0.0, robot, method)] * clients)

@@ -35,6 +35,8 @@ from typing import Any
 
 import httpx
 
+from cdpr_devtools import LiveServer
+
 TOKEN = "soak-token-0123456789"
 H = {"Authorization": f"Bearer {TOKEN}"}
 POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
@@ -129,7 +131,7 @@ def _cmdline(pid: int) -> str:
 # -- streams (one process each) -----------------------------------------------------------------
 
 def _stream_main(url: str, until: float, rate_hz: float, out: Any) -> None:
-    from cdpr_client import Client
+    from cdpr_client import Client  # noqa: PLC0415 - loads msgpack, orjson, pydantic on first use
 
     period = 1.0 / rate_hz
     n = late = reconnects = 0
@@ -380,7 +382,6 @@ def run_soak(seconds: float = 600.0, *, rest_clients: int = 8, streams: int = 4,
              seed: int = 0, workdir: str | Path | None = None,
              env: dict[str, str] | None = None, progress: bool = False) -> SoakReport:
     """Start a server, soak it for ``seconds`` and return what was measured."""
-    from cdpr_devtools import LiveServer
 
     tmp = tempfile.TemporaryDirectory(prefix="cdpr-soak-") if workdir is None else None
     root = Path(workdir or (tmp.name if tmp else "."))

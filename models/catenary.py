@@ -43,7 +43,7 @@ import numpy.typing as npt
 
 from models import catenary_compiled as _compiled
 from models.errors import InvalidInputError, UnsupportedError
-from models.kinematics import CableGeometry, GeometricModel
+from models.kinematics import CableGeometry, GeometricModel, as_robot_poses, cable_geometry
 from models.robot import Robot
 
 Array = npt.NDArray[np.float64]
@@ -404,7 +404,6 @@ def _planes(robot: Robot, pose: npt.ArrayLike, model: GeometricModel,
             geometry: CableGeometry | None = None
             ) -> tuple[Array, Array, Array, Array, Array, Array]:
     """(span, height, e_h, e_z, anchors, wrap) of each cable's vertical plane at one pose."""
-    from models.kinematics import as_robot_poses, cable_geometry
 
     X = as_robot_poses(robot, pose)
     if X.shape != (6,):

@@ -124,7 +124,7 @@ def hull_vertices(points: Array, fld: str) -> Array:
     """Vertices (k, 3) of the convex hull of points (n, 3); a flat or collinear set (no volume)
     keeps its extreme points in its own plane/line. DefinitionError naming ``fld`` past
     MAX_HULL_VERTICES."""
-    from scipy.spatial import ConvexHull, QhullError
+    from scipy.spatial import ConvexHull, QhullError  # noqa: PLC0415 - optional or heavy, loaded on first use
 
     pts = np.unique(np.asarray(points, float), axis=0)
     if pts.shape[0] <= 4:

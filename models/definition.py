@@ -64,6 +64,7 @@ from models.definition_checks import (
     weak_direction,
 )
 from models.errors import DefinitionError
+from models.kinematics import cable_geometry, wrench_from_geometry
 from models.robot import CABLE_MODELS, GRAVITY, MOTION_ROWS, Platform, Robot, _frozen
 
 FORMAT = "cdpr-robot"
@@ -111,7 +112,7 @@ MAX_COORDINATE = MAX_POSITION
 def _strict_yaml_loader() -> Any:
     """A ``yaml.SafeLoader`` that refuses aliases and anchors (an alias bomb expands a 3 KB file
     into ~50 MB) and reads timestamps as plain strings (JSON has no dates)."""
-    import yaml
+    import yaml  # noqa: PLC0415 - optional or heavy, loaded on first use
 
     class StrictLoader(yaml.SafeLoader):
         def compose_node(self, parent: Any, index: Any) -> Any:
@@ -167,7 +168,7 @@ def load_document(text: str, fmt: str = "json") -> Any:
     aliases, dates as strings, :func:`check_document`)."""
     try:
         if fmt == "yaml":
-            import yaml
+            import yaml  # noqa: PLC0415 - optional or heavy, loaded on first use
 
             data = yaml.load(text, Loader=_strict_yaml_loader())  # noqa: S506 (a SafeLoader)
         else:
@@ -564,7 +565,6 @@ def _check_geometry(A: np.ndarray, B: np.ndarray, motion: str) -> None:
 
 
 def _check_home_rank(robot: Robot) -> None:
-    from models.kinematics import cable_geometry, wrench_from_geometry
 
     pose = robot.home_pose
     geom = cable_geometry(robot, pose, model="I")

@@ -188,7 +188,7 @@ def weak_direction(v: Array, rows: npt.ArrayLike) -> str:
 
 def _holds(W: Array, w: Array, t_min: Array, t_max: Array) -> bool:
     """Whether some t with t_min ≤ t ≤ t_max solves W t = −w (LP feasibility, HiGHS)."""
-    from scipy.optimize import linprog
+    from scipy.optimize import linprog  # noqa: PLC0415 - optional or heavy, loaded on first use
 
     res = linprog(np.zeros(W.shape[1]), A_eq=W, b_eq=-w,
                   bounds=list(zip(t_min.tolist(), t_max.tolist(), strict=True)), method="highs")

@@ -33,7 +33,7 @@ import numpy as np
 import numpy.typing as npt
 
 from models import argcheck
-from models.catenary import cable_catenaries_from_lengths
+from models.catenary import _check_sagging, cable_catenaries_from_lengths
 from models.errors import InvalidInputError
 from models.forward_kinematics import FkStatus, forward_kinematics
 from models.kinematics import GeometricModel, as_robot_poses
@@ -95,7 +95,6 @@ def forward_kinematics_sag(
         step_tolerance: stop when the twist step is below this [m, rad].
         max_iterations: bound on the Levenberg–Marquardt steps (1 … 500).
     """
-    from models.catenary import _check_sagging
 
     _check_sagging(robot)
     L = argcheck.vector(unstrained_lengths, robot.m, "unstrained_lengths")

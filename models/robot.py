@@ -24,7 +24,7 @@ data: ``kind`` only informs defaults and reports.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Literal
 
@@ -313,7 +313,6 @@ PER_CABLE_FIELDS = (
 
 
 def _replace(robot: Robot, **changes: object) -> Robot:
-    from dataclasses import replace
 
     return replace(robot, **changes)  # type: ignore[arg-type]
 

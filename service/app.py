@@ -29,10 +29,15 @@ from service.realtime import (
     tune_stream_thread,
 )
 from service.registry import Registry
+from service.routes import admin, docs, domain_routers, health, jobs, kinematics, robots, tension
+from service.routes.console import router as console_router
+from service.routes.doc_pages import router as doc_pages_router
 from service.routes.estimation import expire_sessions
+from service.routes.health import root_router as root_metrics_router
 from service.security.auth import install_security
 from service.settings import Settings, load_settings
 from service.state import AppState
+from service.stream.endpoint import register_stream
 from service.stream.plane import StreamPlane
 from service.warmup import warmup
 
@@ -41,13 +46,11 @@ log = logging.getLogger("cdpr.app")
 
 def _routers() -> list[APIRouter]:
     """Every HTTP router of the API (the websocket stream is registered separately)."""
-    from service.routes import admin, docs, health, jobs, kinematics, robots, tension
 
     # FastAPI tries the routes in order (a regex each, ~24 before /distribute otherwise): the
     # busiest ones first (health probes, then the tension routes)
     routers = [health.router, tension.router, robots.router, kinematics.router, jobs.router,
                admin.router, docs.router]
-    from service.routes import domain_routers
 
     routers.extend(r for r in domain_routers() if r is not tension.router)
     return routers
@@ -83,7 +86,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             tuning.stream_port = await asyncio.to_thread(plane.start)
             state.stream_plane = plane
         if settings.opcua_port is not None:  # its own thread and loop (service/opcua)
-            from service.opcua import OpcUaPlane
+            from service.opcua import OpcUaPlane  # noqa: PLC0415 - loads asyncua, cryptography, ruckig on first use
 
             state.opcua = OpcUaPlane(state)
             await asyncio.to_thread(state.opcua.start)
@@ -122,14 +125,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     # match through)
     for router in _routers():
         app.include_router(router, prefix=API_PREFIX)
-    from service.stream.endpoint import register_stream
 
     api = APIRouter(prefix=API_PREFIX)
     register_stream(api, echo=settings.stream_echo)
     app.include_router(api)
-    from service.routes.console import router as console_router  # /ui, outside /api/v1
-    from service.routes.doc_pages import router as doc_pages_router  # /docs, /redoc, /
-    from service.routes.health import root_router as root_metrics_router  # /metrics
 
     app.include_router(console_router)
     app.include_router(doc_pages_router)

@@ -16,9 +16,14 @@ from starlette.requests import HTTPConnection
 
 from api_schemas.errors import ErrorCode
 from api_schemas.paths import API_PREFIX
+from service.errors import ServiceError, not_found
 from service.registry import RobotRecord
+from service.security.auth import authorize_sync, caller_of
+from service.security.callers import may_access
+from service.security.scopes import route_rule
 from service.security.tokens import ANONYMOUS, Identity
 from service.state import AppState
+from solvers.capabilities import require
 
 
 async def get_state(conn: HTTPConnection) -> AppState:
@@ -63,8 +68,6 @@ def check_token(conn: HTTPConnection, state: AppState, allow_query: bool = False
 
     Without any token configured the server only serves loopback: a mutation that arrived on a
     non-loopback address is refused (403)."""
-    from service.security.auth import authorize_sync, caller_of
-    from service.security.scopes import route_rule
 
     known = caller_of(conn)
     if known is not None:
@@ -83,7 +86,6 @@ AuthDep = Depends(require_token)
 
 def get_caller(conn: HTTPConnection) -> Identity:
     """Who is calling (:data:`service.security.tokens.ANONYMOUS` without credentials)."""
-    from service.security.auth import caller_of
 
     return caller_of(conn) or ANONYMOUS
 
@@ -100,8 +102,6 @@ def check_job_owner(state: AppState, job_id: str, caller: Identity, *,
     ``admin``. Jobs of unnamed callers stay open; jobs recorded under a bare name before owners
     were keyed by id are readable by all and changeable by ``admin``. Unknown jobs pass (the
     route answers 404)."""
-    from service.errors import ServiceError
-    from service.security.callers import may_access
 
     row = state.jobs.records.row(job_id)
     if row is None:
@@ -119,7 +119,6 @@ def check_job_owner(state: AppState, job_id: str, caller: Identity, *,
 
 
 def not_found_job(job_id: str) -> Exception:
-    from service.errors import not_found
 
     return not_found(f"unknown job '{job_id}'", "job_id")
 
@@ -128,7 +127,6 @@ def requires(capability: str) -> params.Depends:
     """A route dependency: the robot's record, or 422 ``unsupported`` with the reason when the
     capability table (:mod:`solvers.capabilities`) refuses ``capability`` for this robot. It
     runs before the body is read, so a robot that cannot be asked learns it whatever it sent."""
-    from solvers.capabilities import require
 
     async def check(rec: RobotDep) -> RobotRecord:
         require(capability, rec.robot)

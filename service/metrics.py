@@ -24,6 +24,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from api_schemas.common import ErrorDetail, ErrorResponse
 from api_schemas.errors import ErrorCode
 from api_schemas.paths import API_PREFIX
+from service.build import git_sha, version
 from service.stream.metrics import StreamCycleCollector
 
 LATENCY_BUCKETS = (0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10)
@@ -49,7 +50,6 @@ class Metrics:
 
     @classmethod
     def create(cls) -> Metrics:
-        from service.build import git_sha, version
 
         reg = CollectorRegistry(auto_describe=True)
         ProcessCollector(registry=reg)  # process_resident_memory_bytes, _cpu_seconds, _open_fds

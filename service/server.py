@@ -7,11 +7,14 @@ secrets (service/logs.py, service/security/redact.py).
 
 from __future__ import annotations
 
+import errno
 import logging
+import socket
 import sys
 
 from service.logs import configure_logging, uvicorn_log_config
 from service.security.redact import add_secret
+from service.security.tokens import has_active_tokens
 from service.settings import Settings, is_loopback, load_settings
 
 log = logging.getLogger("cdpr.server")
@@ -25,8 +28,6 @@ def check_port_free(host: str, port: int) -> None:
     """Raise :class:`BindRefused` when ``host:port`` cannot be bound now (in use, or not an
     address of this host): checked before the warm-up, so a busy port fails in a second, not
     after the kernels compiled. Binds as uvicorn does (``SO_REUSEADDR``) and lets go at once."""
-    import errno
-    import socket
 
     if port == 0:
         return
@@ -44,7 +45,6 @@ def check_port_free(host: str, port: int) -> None:
 def check_bind(settings: Settings) -> None:
     """Raise :class:`BindRefused` when a non-loopback host is asked for without a token (the
     configured one, or an active named token in the database: service/security/tokens.py)."""
-    from service.security.tokens import has_active_tokens
 
     if settings.resolved_token() is None and not is_loopback(settings.host) and \
             not has_active_tokens(str(settings.db_path)):
@@ -55,9 +55,9 @@ def check_bind(settings: Settings) -> None:
 
 
 def serve(settings: Settings | None = None) -> int:
-    import uvicorn
+    import uvicorn  # noqa: PLC0415 - optional or heavy, loaded on first use
 
-    from service.app import create_app
+    from service.app import create_app  # noqa: PLC0415 - loads casadi, fastapi, msgpack, ... on first use
 
     settings = settings or load_settings()
     configure_logging(settings.log_level, settings.log_json)

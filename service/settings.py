@@ -31,6 +31,7 @@ from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 from pydantic_settings.exceptions import SettingsError
 
 from api_schemas.stream import STREAM_METHODS as STREAM_METHOD_NAMES
+from service.realtime import parse_cpus
 
 ENV_PREFIX = "CDPR_"
 #: a list setting: comma-separated text (``a,b``) or a JSON list (``["a", "b"]``)
@@ -213,7 +214,6 @@ class Settings(BaseSettings):
     @classmethod
     def _cpu_list(cls, v: str | None) -> str | None:
         if v is not None and v.strip():
-            from service.realtime import parse_cpus
 
             parse_cpus(v)  # ValueError → a validation error naming the field
             return v.strip()
@@ -222,7 +222,6 @@ class Settings(BaseSettings):
     def resolved_job_cpus(self) -> frozenset[int] | None:
         """``job_cpus``, or when only ``stream_cpus`` is set, the other CPUs this process may
         use (None when that leaves none, or nothing is configured)."""
-        from service.realtime import parse_cpus
 
         if self.job_cpus:
             return parse_cpus(self.job_cpus)

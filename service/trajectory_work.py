@@ -30,6 +30,7 @@ from models.errors import InvalidInputError
 from models.robot import Robot
 from service.convert import jsonable
 from solvers import trajectory as tr
+from solvers.interference import motion_clearance
 
 JOB_SAMPLES_FACTOR = 10
 SAMPLE_COST_KIND = "trajectory"  # CostModel kind: seconds per sample
@@ -90,7 +91,6 @@ def sampled_response(robot: Robot, traj: Any, opt: SamplingOptions) -> Trajector
                   tension_method=opt.tension_method)
     clearance = None
     if opt.interference:
-        from solvers.interference import motion_clearance
 
         clearance = clearance_out(motion_clearance(
             robot, traj, margin=opt.interference_margin,
@@ -155,7 +155,7 @@ def plan(robot: Robot, kind: str, body: PointToPointRequest | PathRequest,
     assert isinstance(body, PathRequest)
     path, limits, duration = build_path(body)
     if max_segments is not None and len(path.segments) > max_segments:
-        from service.errors import limit_exceeded
+        from service.errors import limit_exceeded  # noqa: PLC0415 - loads fastapi, starlette on first use
 
         fld = "gcode" if body.gcode is not None else "segments"
         raise limit_exceeded(f"{len(path.segments)} path segments > CDPR_MAX_SYNC_PATH_SEGMENTS "

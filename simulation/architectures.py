@@ -41,6 +41,7 @@ import numpy.typing as npt
 
 from models.drives import friction_torque, motor_positions, motor_velocities
 from models.dynamics import dynamic_wrench
+from models.errors import UnsupportedError
 from models.kinematics import GeometricModel, cable_geometry, wrench_from_geometry
 from models.robot import GRAVITY, Robot
 from simulation.controllers import PD, SML
@@ -144,7 +145,6 @@ class Architecture:
 
     def __post_init__(self) -> None:
         if self.name not in ARCHITECTURES:
-            from models.errors import UnsupportedError
 
             raise UnsupportedError(f"unknown architecture '{self.name}', expected one of "
                                    f"{', '.join(ARCHITECTURES)}", field="architecture")
@@ -269,7 +269,7 @@ def _make_estimator(robot: Robot, model: GeometricModel,
     """PC3's streaming mass estimator, or None (the vertical force balance takes over) when the
     estimator is unavailable or refuses the robot."""
     try:
-        from solvers.estimation.payload import RecursivePayloadEstimator
+        from solvers.estimation.payload import RecursivePayloadEstimator  # noqa: PLC0415 - loads casadi on first use
     except ImportError:
         return None
     try:
@@ -284,7 +284,6 @@ def make_controller(kind: str, robot_name: str, m: int) -> Controller:
         return PD.thesis(robot_name)
     if kind == "SML":
         return SML(m=m)
-    from models.errors import UnsupportedError
 
     raise UnsupportedError(f"unknown controller '{kind}', expected PD or SML", field="controller")
 

@@ -17,10 +17,10 @@ DEG = 180.0 / np.pi
 
 
 def _plt() -> Any:
-    import matplotlib
+    import matplotlib  # noqa: PLC0415 - optional or heavy, loaded on first use
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415 - optional or heavy, loaded on first use
 
     return plt
 

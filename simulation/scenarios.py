@@ -30,12 +30,14 @@ import numpy as np
 import numpy.typing as npt
 
 from api_schemas.stream import Encoding
+from models.drives import motor_positions
 from models.errors import UnsupportedError
-from models.kinematics import GeometricModel
+from models.kinematics import GeometricModel, cable_lengths
 from models.presets import preset
 from models.robot import Robot
 from simulation import statistics
 from simulation.architectures import Architecture, Reference, make_controller
+from simulation.controllers import PD
 from simulation.loop import Event, Record, StreamSource, run
 from simulation.simulator import PlantParameters, SensorNoise, Simulator
 from simulation.sources import InProcessSource, TensionQuery, TensionSource
@@ -121,7 +123,7 @@ def solver_reference(name: str, robot: Robot, period: float = PERIOD) -> Referen
     ``reference_path(name)``, sampled at ``period``), or None if that package is unavailable.
     Names: "romp_pick_and_place", "romp_pick_and_place_one_way", "rowc_line"."""
     try:
-        from solvers.trajectory import plan_path, reference_limits, reference_path, sample
+        from solvers.trajectory import plan_path, reference_limits, reference_path, sample  # noqa: PLC0415 - loads casadi, ruckig on first use
     except ImportError:
         return None
     limits, duration = reference_limits(name)
@@ -274,8 +276,6 @@ def romp_pick_and_place(architecture: str, controller: str, load: str = "MP", *,
 def initial_motor_positions(robot: Robot, pose: npt.ArrayLike) -> Array:
     """q_d at ``pose`` (model II if pulleys): the robot waits there on its brakes, the platform
     hanging in elastic equilibrium below the pose (as before each thesis run)."""
-    from models.drives import motor_positions
-    from models.kinematics import cable_lengths
 
     return motor_positions(robot, cable_lengths(robot, pose, "II" if robot.has_pulleys else "I"))
 
@@ -314,8 +314,6 @@ def planar_line(robot_name: str = "planar4", *, method: str = "barycenter",
     """A planar robot in TC2 with PD along a line and back in its plane (x −0.2 → +0.2 m,
     y 0 → 0.1 m at 0.1 m/s, 0.3 m/s², 0.5 s hold), turning by 0.1 rad on the way: the
     closed loop of a 3-DoF platform (the simulator moves it in x, y, θ only)."""
-    from models.presets import preset
-    from simulation.controllers import PD
 
     robot = preset(robot_name)
     ref = truncate(line_reference([-0.2, 0.0, robot.plane_height], [0.2, 0.1, robot.plane_height],
@@ -410,7 +408,7 @@ def stream_source(url: str, token: str | None, robot_id: str, *,
                   encoding: Encoding = "msgpack", deadline: float | None = 0.05) -> StreamSource:
     """Open ``cdpr_client.Client(url).stream(robot_id)`` and wrap it as a TensionSource
     (:class:`simulation.loop.StreamSource`; model II for ROMP). Close it with ``.close()``."""
-    from cdpr_client import Client  # only stream users pay for the client's import
+    from cdpr_client import Client  # noqa: PLC0415 - loads httpx, msgpack, orjson on first use
 
     client = Client(url, token=token)
     model: GeometricModel = "II" if robot_id == "romp" else "I"

@@ -42,9 +42,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from models.dynamics import spatial_inertia
 from models.kinematics import GeometricModel, cable_geometry, wrench_from_geometry
 from models.robot import GRAVITY, Robot
-from models.rotation import euler_xyz_to_matrix, matrix_to_euler_xyz
+from models.rotation import euler_xyz_to_matrix, matrix_to_euler_xyz, rotation_vector_to_matrix
 from simulation.motors import Drives, default_drives
 from simulation.sources import static_tensions
 from solvers.capabilities import require
@@ -435,7 +436,6 @@ class Simulator:
         """Move the platform (at rest) to its elasto-static equilibrium for the current motor
         positions: Newton on W t(X) + w_g + w_e = 0 with a finite-difference Jacobian (twist
         δX = [δp, δθ], δθ in F_b). Returns the number of iterations."""
-        from models.rotation import rotation_vector_to_matrix
 
         self.vw = np.zeros(6)
         self.qd = np.zeros(self.robot.m)
@@ -504,7 +504,6 @@ def highest_frequency(robot: Robot, pose: npt.ArrayLike | None = None,
     (ii) the motor modes sqrt(k_i ρ_i² / J_i) on a clamped platform. Use ω_max · step < 2
     (semi-implicit Euler) — the default step gives ≤ 0.2 on both reference robots.
     """
-    from models.dynamics import spatial_inertia
 
     X = np.asarray(robot.home_pose if pose is None else pose, dtype=float)
     drives = drives or default_drives(robot)

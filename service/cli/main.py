@@ -36,11 +36,14 @@ failure.
 from __future__ import annotations
 
 import argparse
+import base64
 import contextlib
 import json
 import os
 import sys
+import tempfile
 import typing
+import warnings
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -52,8 +55,15 @@ from api_schemas.tension import DistributionMethod
 from cdpr_client import ApiError, CdprClientError, Client, JobFailed, RequestInvalid
 from cdpr_client._errors import TransportError
 from cdpr_client.benchmark import rest_distribute, stream_round_trips, summarize
+from cdpr_devtools import LiveServer
+from models.errors import DefinitionError
+from service.cli.design import add_parser as add_design_parser
 from service.cli.model import add_parsers as add_model_parsers
 from service.cli.model import apply_after_calibration
+from service.cli.sag import add_parser as add_sag_parser
+from service.cli.solve import add_parser as add_solve_parser
+from service.cli.tokens import add_parser as add_tokens_parser
+from service.realtime import realtime_profile
 
 
 def _print(obj: BaseModel | dict[str, Any] | list[Any]) -> None:
@@ -66,14 +76,13 @@ def _print(obj: BaseModel | dict[str, Any] | list[Any]) -> None:
 @contextlib.contextmanager
 def _client(args: argparse.Namespace) -> Iterator[Client]:
     if args.local:
-        import warnings
 
         warnings.filterwarnings("ignore", category=DeprecationWarning)
         warnings.filterwarnings("ignore", message="Using `httpx` with `starlette.testclient`")
-        from fastapi.testclient import TestClient
+        from fastapi.testclient import TestClient  # noqa: PLC0415 - optional or heavy, loaded on first use
 
-        from service.app import create_app
-        from service.settings import load_settings
+        from service.app import create_app  # noqa: PLC0415 - loads annotated_types, casadi, fastapi, ... on first use
+        from service.settings import load_settings  # noqa: PLC0415 - loads annotated_types, pydantic_settings on first use
 
         # the in-process server stays quiet (errors reach the user as one line with their
         # request id); CDPR_LOG_LEVEL=error shows its log, traces included, on stderr
@@ -127,8 +136,7 @@ def _read_definition(path: str) -> tuple[str, RobotFileFormat]:
     fmt: RobotFileFormat = "yaml" if path.endswith((".yaml", ".yml")) else "json"
     if '"file"' not in text and "file:" not in text:
         return text, fmt
-    from models.definition import load_definition_document
-    from models.errors import DefinitionError
+    from models.definition import load_definition_document  # noqa: PLC0415 - loads numpy on first use
 
     try:
         doc = load_definition_document(path)
@@ -154,8 +162,8 @@ def _wrench_kw(args: argparse.Namespace) -> dict[str, Any]:
 
 # -- commands -------------------------------------------------------------------------------
 def cmd_serve(args: argparse.Namespace) -> int:
-    from service.server import serve
-    from service.settings import Settings
+    from service.server import serve  # noqa: PLC0415 - loads annotated_types, pydantic_settings on first use
+    from service.settings import Settings  # noqa: PLC0415 - loads annotated_types, pydantic_settings on first use
 
     overrides: dict[str, Any] = {}
     if args.host:
@@ -169,7 +177,6 @@ def cmd_serve(args: argparse.Namespace) -> int:
     if args.opcua is not None:
         overrides["opcua_port"] = args.opcua
     if args.realtime:  # the profile fills what neither a flag nor a CDPR_* variable set
-        from service.realtime import realtime_profile
 
         port = overrides.get("port") or Settings().port
         for key, value in realtime_profile(int(port)).items():
@@ -255,7 +262,6 @@ def cmd_workspace(args: argparse.Namespace) -> int:
             res = c.workspace(args.robot, **body).model_dump(mode="json")
         png = res.pop("plot_png_base64", None)
         if args.plot and png:
-            import base64
 
             Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
             Path(args.plot).write_bytes(base64.b64decode(png))
@@ -333,9 +339,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     cycles = int(args.seconds * args.rate)
     if args.local:
-        import tempfile
 
-        from cdpr_devtools import LiveServer
 
         with tempfile.TemporaryDirectory() as tmp, LiveServer(Path(tmp) / "b.sqlite3",
                                                               token="bench") as srv:
@@ -357,9 +361,8 @@ def _bench(url: str, token: str | None, args: argparse.Namespace, cycles: int) -
 
 def cmd_demo(args: argparse.Namespace) -> int:
     """A closed-loop scenario end to end: simulator + controller, tensions from the service."""
-    import json
 
-    from simulation.scenarios import demo
+    from simulation.scenarios import demo  # noqa: PLC0415 - loads numba, numpy, scipy on first use
 
     url = None if args.local else args.url
     report = demo(args.scenario, url=url, token=args.token, duration=args.duration)
@@ -557,17 +560,13 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--nu", type=float, default=0.5, help="ν of the intermediate method")
     b.set_defaults(fn=cmd_bench)
 
-    from service.cli.tokens import add_parser as add_tokens_parser
 
     add_tokens_parser(sub)  # cdpr tokens create|list|rotate|revoke (service/cli/tokens.py)
-    from service.cli.design import add_parser as add_design_parser
 
     add_design_parser(sub, _client, _print)  # cdpr design (service/cli/design.py)
     add_model_parsers(sub, _client, _print)  # cdpr model / payload (service/cli/model.py)
-    from service.cli.solve import add_parser as add_solve_parser
 
     add_solve_parser(sub, _client, _print)  # cdpr solve (service/cli/solve.py)
-    from service.cli.sag import add_parser as add_sag_parser
 
     add_sag_parser(sub, _client, _print)  # cdpr sag (service/cli/sag.py)
     return p
@@ -609,9 +608,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def error_line(exc: BaseException, url: str) -> tuple[str, int]:
     """(one-line message, exit code) for an error of a command (see the module docstring)."""
-    from pydantic import ValidationError
+    from pydantic import ValidationError  # noqa: PLC0415 - optional or heavy, loaded on first use
 
-    from service.settings import SettingsInvalid
+    from service.settings import SettingsInvalid  # noqa: PLC0415 - loads annotated_types, pydantic_settings on first use
 
     if isinstance(exc, SettingsInvalid):
         return str(exc), 2

@@ -25,7 +25,7 @@ def read_problem(path: str) -> dict[str, Any]:
     """The request body in a JSON or YAML file (by extension) as a dict."""
     text = Path(path).read_text(encoding="utf-8")
     if path.endswith((".yaml", ".yml")):
-        import yaml
+        import yaml  # noqa: PLC0415 - optional or heavy, loaded on first use
 
         data = yaml.safe_load(text)
     else:

@@ -21,6 +21,9 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+from service.db import Database
+from service.security.tokens import TokenError, TokenStore
+
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
     """Register ``tokens`` on the ``cdpr`` sub-command parser."""
@@ -38,8 +41,6 @@ def add_parser(sub: Any) -> argparse.ArgumentParser:
 
 
 def cmd_tokens(args: argparse.Namespace) -> int:
-    from service.db import Database
-    from service.security.tokens import TokenError, TokenStore
 
     if args.action != "list" and not args.name:
         print(f"error: tokens {args.action} needs a NAME", file=sys.stderr)

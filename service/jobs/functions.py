@@ -6,11 +6,14 @@ solver result into a JSON-able dict shaped like the matching api_schemas respons
 
 from __future__ import annotations
 
+import base64
+import io
 from typing import Any
 
 import numpy as np
 from pydantic import BaseModel
 
+from api_schemas.estimation import CalibrationOut, CalibrationRequest
 from api_schemas.workspace import (
     MapOptions,
     OrientationWorkspaceRequest,
@@ -18,9 +21,20 @@ from api_schemas.workspace import (
     WorkspaceRequest,
     WorkspaceResponse,
 )
+from models.errors import InvalidInputError, UnsupportedError
 from models.robot import Robot
 from service.convert import jsonable
 from service.jobs.worker import JobCancelled, Reporter
+from solvers.workspace import (
+    MapStatus,
+    compute_map,
+    cone_set,
+    constant_set,
+    grid_points,
+    orientation_map,
+    point_list,
+    slice_points,
+)
 
 
 def _fin(x: float) -> float | None:
@@ -32,8 +46,6 @@ def _box(b: Any) -> tuple[list[float], list[float]] | None:
 
 
 def workspace_spec(robot: Robot, req: MapOptions) -> Any:
-    from models.errors import InvalidInputError
-    from solvers.workspace import grid_points, point_list, slice_points
 
     region = req.region
     if req.remove_cable is not None and req.remove_cable >= robot.m:
@@ -68,7 +80,6 @@ def figure_png(fig: Any) -> bytes:
 
 
 def _png(fig: Any) -> bytes:
-    import io
 
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
@@ -77,7 +88,7 @@ def _png(fig: Any) -> bytes:
 
 def workspace_png(robot: Robot, wmap: Any) -> bytes:
     """PNG of a map: one slice, a few grid levels, or a 3-D scatter of a point list."""
-    from solvers.workspace import plots
+    from solvers.workspace import plots  # noqa: PLC0415 - loads matplotlib on first use
 
     return _png(plots.map_figure(robot, wmap))
 
@@ -89,7 +100,6 @@ def compute_workspace(robot: Robot, req: WorkspaceRequest, progress: Any = None,
 
     ``chunk_size``: poses per batch of the numpy path and per task (default: the solver's,
     a task of ``DEFAULT_TASK_POSES`` for the compiled kernel)."""
-    from solvers.workspace import MapStatus, compute_map
 
     spec = workspace_spec(robot, req)
     wmap = compute_map(
@@ -108,7 +118,6 @@ def compute_workspace(robot: Robot, req: WorkspaceRequest, progress: Any = None,
 
 def _summary(wmap: Any, png: bytes | None) -> dict[str, Any]:
     """The fields of a WorkspaceResponse but the per-point arrays."""
-    import base64
 
     spec = wmap.spec
     return dict(
@@ -156,8 +165,6 @@ def workspace_job(payload: dict[str, Any], reporter: Reporter) -> dict[str, Any]
 
 def orientation_spec(robot: Robot, req: OrientationWorkspaceRequest) -> tuple[Any, Any]:
     """(WorkspaceSpec of positions, TiltSet) of an orientation-workspace request."""
-    from models.errors import InvalidInputError
-    from solvers.workspace import cone_set, constant_set
 
     spec = workspace_spec(robot, req)
     if spec.poses is not None:
@@ -176,7 +183,6 @@ def compute_orientation_workspace(robot: Robot, req: OrientationWorkspaceRequest
 
     ``chunk_size``: poses per batch of the numpy path and per task (default: the solver's,
     a task of ``DEFAULT_TASK_POSES`` for the compiled kernel)."""
-    from solvers.workspace import MapStatus, orientation_map
 
     spec, tilts = orientation_spec(robot, req)
     omap = orientation_map(
@@ -219,7 +225,7 @@ def orientation_response(omap: Any, req: OrientationWorkspaceRequest,
 
 def orientation_workspace_job(payload: dict[str, Any], reporter: Reporter) -> dict[str, Any]:
     """Constant-/total-orientation or max-tilt map (``payload["executor"]`` as for workspace)."""
-    from solvers.workspace import plots
+    from solvers.workspace import plots  # noqa: PLC0415 - loads matplotlib on first use
 
     req = OrientationWorkspaceRequest.model_validate(payload["request"])
     robot = payload["robot"]
@@ -230,7 +236,6 @@ def orientation_workspace_job(payload: dict[str, Any], reporter: Reporter) -> di
 
 
 def calibration_out(res: Any, errors: dict[str, Any] | None = None) -> dict[str, Any]:
-    from api_schemas.estimation import CalibrationOut
 
     ident = res.identifiability
     return CalibrationOut(
@@ -249,11 +254,10 @@ def _planar_calibration(robot: Any, req: Any, progress: Any) -> dict[str, Any]:
     """A planar robot's calibration (solvers/estimation/calibration_planar.py): from the
     measurements, or simulated on its own geometry (``simulate``: 16 seeded poses over the
     middle half of its frame, the exit-point guesses ±5 cm in the plane, l_0 +10 cm)."""
-    from solvers.estimation import CalibrationData
-    from solvers.estimation.calibration_planar import calibrate_planar, simulate_planar_data
+    from solvers.estimation import CalibrationData  # noqa: PLC0415 - loads casadi on first use
+    from solvers.estimation.calibration_planar import calibrate_planar, simulate_planar_data  # noqa: PLC0415 - loads casadi on first use
 
     if req.model != "M1":
-        from models.errors import UnsupportedError
 
         raise UnsupportedError("a planar robot's calibration is the in-plane M1 model (no "
                                "swivel pulleys, no elastic M3)", "model")
@@ -286,7 +290,7 @@ def _planar_calibration(robot: Any, req: Any, progress: Any) -> dict[str, Any]:
 
 def calibration_data(d: Any) -> Any:
     """The solver's CalibrationData of a request's measured ``data`` (api_schemas.estimation)."""
-    from solvers.estimation import CalibrationData
+    from solvers.estimation import CalibrationData  # noqa: PLC0415 - loads casadi on first use
 
     def arr(value: Any) -> np.ndarray | None:
         return None if value is None else np.asarray(value, dtype=float)
@@ -300,8 +304,7 @@ def calibration_data(d: Any) -> Any:
 
 def calibration_job(payload: dict[str, Any], reporter: Reporter) -> dict[str, Any]:
     """Self-calibration (M1/M2/M3) from measurements, or the thesis' simulated experiment."""
-    from api_schemas.estimation import CalibrationRequest
-    from solvers.estimation import calibrate, simulate_calibration_experiment
+    from solvers.estimation import calibrate, simulate_calibration_experiment  # noqa: PLC0415 - loads casadi on first use
 
     req = CalibrationRequest.model_validate(payload["request"])
     reporter.progress(0.02)

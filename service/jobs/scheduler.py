@@ -50,8 +50,10 @@ from typing import Any
 from api_schemas.errors import ErrorCode
 from api_schemas.jobs import TERMINAL_STATES, JobCost, JobInfo
 from service.db import Database, utcnow
-from service.errors import ServiceError
+from service.errors import ServiceError, map_exception
+from service.jobs.cluster import cluster_problem, worker_count
 from service.jobs.cost import CostModel
+from service.jobs.fanout import start_driven_job
 from service.jobs.repository import JobNotFinished, JobNotFound, JobRepository, result_url
 from service.jobs.retention import RetentionPolicy, expired
 from service.jobs.store import ENCODING, decode_result, iter_result_json, result_field
@@ -178,7 +180,7 @@ class JobRunner:
         self._sweeper = threading.Thread(target=self._sweep, daemon=True, name="job-retention")
         self._sweeper.start()
         if self.dask_scheduler:
-            from distributed import Client
+            from distributed import Client  # noqa: PLC0415 - optional or heavy, loaded on first use
 
             self._dask = Client(self.dask_scheduler, timeout=10, set_as_default=False)
             problem = self.cluster_problem()
@@ -255,7 +257,6 @@ class JobRunner:
         ``timeout`` [s]), or None (also None without Dask)."""
         if self._dask is None:
             return None
-        from service.jobs.cluster import cluster_problem
 
         return cluster_problem(self._dask, timeout)
 
@@ -263,7 +264,6 @@ class JobRunner:
         """Workers of the Dask cluster (None without Dask; 0 without an answer in time)."""
         if self._dask is None:
             return None
-        from service.jobs.cluster import worker_count
 
         return worker_count(self._dask, timeout)
 
@@ -338,8 +338,7 @@ class JobRunner:
 
     def _drive(self, job: _Job, fn: JobFunction, payload: dict[str, Any]) -> None:
         """A fanned-out job: ``fn`` in a server thread, its chunks on the cluster."""
-        from service.jobs.fanout import start_driven_job
-        from solvers.workspace import DaskExecutor
+        from solvers.workspace import DaskExecutor  # noqa: PLC0415 - loads scipy on first use
 
         def on_start(t: float) -> None:
             job.t_started = t
@@ -552,7 +551,6 @@ class JobRunner:
             self._replace_broken_pool(self._pool if self._pool is not None and
                                       getattr(self._pool, "_broken", False) else None)
         else:
-            from service.errors import map_exception
 
             status, _code, message, fld = map_exception(exc)
             text = message if status < 500 else f"{type(exc).__name__}: {exc}"

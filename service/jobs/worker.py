@@ -9,12 +9,15 @@ cancellation from a shared-memory table; a worker exits by itself when the serve
 from __future__ import annotations
 
 import contextlib
+import os
 import threading
 import time
 from collections.abc import Callable
 from typing import Any
 
 from service.jobs.store import encode_result
+from service.logs import configure_worker_logging
+from service.realtime import pin_current_thread, set_idle_scheduling
 
 JobFunction = Callable[[dict[str, Any], "Reporter"], dict[str, Any]]
 
@@ -101,15 +104,12 @@ _WORKER: dict[str, Any] = {}
 
 def worker_init(queue: Any, cancels: Any, parent_pid: int, nice: int = 0,
                  cpus: frozenset[int] | None = None, idle: bool = False) -> None:
-    import os
 
     _WORKER["queue"] = queue
     _WORKER["cancels"] = cancels
-    from service.logs import configure_worker_logging
 
     configure_worker_logging()  # job logs are masked like the server's
     if cpus:  # off the stream's cores (CDPR_JOB_CPUS)
-        from service.realtime import pin_current_thread
 
         pin_current_thread(cpus, "job worker")
     if nice > 0:
@@ -117,7 +117,6 @@ def worker_init(queue: Any, cancels: Any, parent_pid: int, nice: int = 0,
         with contextlib.suppress(OSError):
             os.nice(nice)
     if idle:  # CDPR_JOB_SCHED_IDLE: any ordinary task that wakes on these CPUs goes first
-        from service.realtime import set_idle_scheduling
 
         set_idle_scheduling()
 
@@ -127,7 +126,6 @@ def worker_init(queue: Any, cancels: Any, parent_pid: int, nice: int = 0,
 def start_parent_watchdog(parent_pid: int, period: float = 0.5) -> None:
     """In a child process: exit as soon as the server process ``parent_pid`` is gone (also
     after a SIGKILL, which runs no clean-up), checked every ``period`` seconds."""
-    import os
 
     def watch() -> None:
         while True:
@@ -148,6 +146,5 @@ def run_in_worker(fn: JobFunction, payload: dict[str, Any], job_id: str) -> byte
 
 
 def warm_worker() -> int:
-    import models.kinematics  # noqa: F401  (warm the import cache of the worker)
 
     return 0

@@ -50,6 +50,9 @@ from service.opcua.access import (
 )
 from service.opcua.nodes import ACTIONS, STATUSES, STOP_STATUSES, Types
 from service.registry import RobotRecord
+from service.routes.model import set_payload
+from service.routes.tension import _distribute
+from service.routes.trajectory import emergency_stop
 from service.security.auth import Security
 from service.security.scopes import route_rule
 from service.security.tokens import Identity
@@ -321,7 +324,6 @@ class RobotMethods:
         Raises:
             BadCall: bad input, or the robot is gone.
         """
-        from service.routes.tension import _distribute
 
         pose = _numbers(args[0], 0, DISTRIBUTE_IN[0])
         wrench = _numbers(args[1], 1, DISTRIBUTE_IN[1])
@@ -358,7 +360,6 @@ class RobotMethods:
     def plan_stop(self, robot_id: str) -> Handler:
         async def run(identity: Identity, args: Sequence[ua.Variant]
                       ) -> tuple[list[ua.Variant], dict[str, Any]]:
-            from service.routes.trajectory import emergency_stop
 
             pose = _numbers(args[0], 0, STOP_IN[0])
             twist = _numbers(args[1], 1, STOP_IN[1])
@@ -399,7 +400,6 @@ class RobotMethods:
     def set_payload(self, robot_id: str) -> Handler:
         async def run(identity: Identity, args: Sequence[ua.Variant]
                       ) -> tuple[list[ua.Variant], dict[str, Any]]:
-            from service.routes.model import set_payload
 
             mass = _number(args[0], 0, PAYLOAD_IN[0])
             com = _numbers(args[1], 1, PAYLOAD_IN[1])

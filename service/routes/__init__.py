@@ -7,7 +7,7 @@ from fastapi import APIRouter
 
 def domain_routers() -> list[APIRouter]:
     """Routers of the solver-backed endpoints (tension, workspace, trajectory, estimation)."""
-    from service.routes import (
+    from service.routes import (  # noqa: PLC0415 - the routers load with the app, not the package
         estimation,
         experiment_design,
         interference,

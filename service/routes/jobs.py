@@ -11,6 +11,7 @@ neither list nor read it (404) nor change it (403), unless they hold ``admin``.
 
 from __future__ import annotations
 
+import base64
 from typing import Annotated
 
 from fastapi import APIRouter, Query, Response
@@ -68,7 +69,6 @@ def get_result(job_id: str, state: StateDep, caller: CallerDep) -> StreamingResp
             responses={200: {"content": {"image/png": {}}}, 404: {"description": "no plot"}},
             summary="PNG of a finished workspace job submitted with plot=true")
 def get_plot(job_id: str, state: StateDep, caller: CallerDep) -> Response:
-    import base64
 
     job_info(state, job_id, caller)
     try:

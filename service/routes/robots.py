@@ -23,7 +23,7 @@ from api_schemas.robots import (
 from models.definition import check_document, load_document
 from models.errors import DefinitionError
 from models.robot import Robot
-from service.deps import AuthDep, StateDep
+from service.deps import AuthDep, StateDep, get_caller
 from service.errors import ServiceError
 from service.registry import RobotRecord
 from solvers.capabilities import capabilities_of, method_refusal, stream_method_refusal
@@ -84,7 +84,6 @@ def _definition(body: RobotDefinitionUpload) -> dict[str, Any]:
 
 
 def _provenance(request: Request, source: str) -> dict[str, Any]:
-    from service.deps import get_caller
 
     client = request.client.host if request.client else None
     return {"source": source, "actor": get_caller(request).name, "client": client,

@@ -35,6 +35,7 @@ from service.jobs.functions import (
     workspace_job,
     workspace_png,
     workspace_response,
+    workspace_spec,
 )
 from service.jobs.worker import JobCancelled
 from service.security.callers import caller_id
@@ -98,7 +99,6 @@ def workspace_job_route(body: WorkspaceRequest, rec: RobotDep, state: StateDep,
         raise limit_exceeded(f"{n} poses > CDPR_MAX_GRID_POINTS = "
                              f"{state.settings.max_grid_points}", "region")
     # validate the region now (a bad box fails here with 422, not later in the job)
-    from service.jobs.functions import workspace_spec
 
     workspace_spec(rec.robot, body)
     body = with_own_model(body, rec.robot)  # the stored parameters name the model
@@ -143,7 +143,7 @@ def orientation_sync(body: OrientationWorkspaceRequest, rec: RobotDep,
         raise budget_exceeded(seconds, f"submit a job ({ORIENTATION_JOB_ROUTE})") from None
     png = None
     if body.plot:
-        from solvers.workspace import plots
+        from solvers.workspace import plots  # noqa: PLC0415 - loads matplotlib on first use
 
         png = figure_png(plots.orientation_figure(rec.robot, omap))
     return orientation_response(omap, body, png)

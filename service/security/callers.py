@@ -40,7 +40,7 @@ def owner_key(identity: Identity, host: str = "-") -> str:
 def caller_id(conn: HTTPConnection) -> str:
     """The owner key of this request's caller once service/security/auth.py identified it, else
     ``tok:<12 hex>`` (sha256 of the bearer token) or ``anon:<host>``; never the token."""
-    from service.security.auth import caller_of
+    from service.security.auth import caller_of  # noqa: PLC0415 - loads annotated_types, fastapi, numba, ... on first use
 
     host = conn.client.host if conn.client else "-"
     identity = caller_of(conn)

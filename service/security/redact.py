@@ -28,6 +28,7 @@ import re
 import threading
 from collections.abc import Callable
 from typing import Any
+from urllib.parse import quote, quote_plus
 
 MASK = "***"
 _MIN_SECRET = 4  # shorter literals would mask ordinary words
@@ -57,7 +58,6 @@ def add_secret(secret: str | None) -> None:
     global _compiled
     if not secret or len(secret) < _MIN_SECRET:
         return
-    from urllib.parse import quote, quote_plus
 
     with _lock:
         if secret in _secrets:

@@ -32,6 +32,7 @@ import collections
 import hashlib
 import hmac
 import logging
+import pathlib
 import re
 import secrets
 import sqlite3
@@ -420,7 +421,6 @@ def _info(r: sqlite3.Row) -> TokenInfo:
 def has_active_tokens(db_path: str) -> bool:
     """True when the database file holds an active named token (read-only peek, for the bind
     check before the app starts); False when the file or the table does not exist."""
-    import pathlib
 
     if not pathlib.Path(db_path).exists():
         return False

@@ -28,6 +28,7 @@ requested number of poses, or until the expected exit-point std reaches a target
 
 from __future__ import annotations
 
+import io
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -42,9 +43,11 @@ from models.kinematics import cable_lengths, wrench_matrix
 from models.robot import Robot
 from solvers.estimation.calibration import (
     DEFAULT_FIXED,
+    CalibrationData,
     CalibrationModel,
     _Layout,
     _residual_function,
+    calibrate,
     check_calibration_model,
     geometric_model,
     minimum_poses,
@@ -271,7 +274,7 @@ def candidate_poses(robot: Robot, *, grid: int = 6,
     (default the platform's) has a tension distribution within [t_min, t_max] (barycenter /
     LP max-margin, as along paths).
     """
-    from solvers.trajectory._physics import distribute_batch_detailed
+    from solvers.trajectory._physics import distribute_batch_detailed  # noqa: PLC0415 - loads numba, ruckig on first use
 
     box = np.asarray(robot.frame_box, dtype=float)
     if not np.all(box[1] > box[0]):
@@ -412,7 +415,6 @@ def monte_carlo_accuracy(robot: Robot, poses: npt.ArrayLike, encoder_noise: floa
     (m, 3) [m] for ``poses`` and i.i.d. encoder noise on Δl (reference pose exact, as in
     ``simulate_calibration_data``); guesses: truth + N(0, guess_error) on the free exit-point
     coordinates, l_0 and the poses. The check of :func:`expected_accuracy`."""
-    from solvers.estimation.calibration import CalibrationData, calibrate
 
     X = _poses(poses)
     L = cable_lengths(robot, X, "I")
@@ -438,7 +440,7 @@ def monte_carlo_accuracy(robot: Robot, poses: npt.ArrayLike, encoder_noise: floa
 
 def _filter_feasible(robot: Robot, X: Array, mass: float | None,
                      model: CalibrationModel) -> Array:
-    from solvers.trajectory._physics import distribute_batch_detailed
+    from solvers.trajectory._physics import distribute_batch_detailed  # noqa: PLC0415 - loads numba, ruckig on first use
 
     W = wrench_matrix(robot, X, geometric_model(model))
     b = dynamic_wrench(robot, X, mass=mass)
@@ -449,8 +451,8 @@ def _filter_feasible(robot: Robot, X: Array, mass: float | None,
 def design_figure(robot: Robot, design: PoseDesign) -> Figure:
     """matplotlib Figure (Agg, no pyplot): the designed poses in the frame (top and side views,
     tilted poses marked) and the expected std of every exit-point coordinate [mm]."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: PLC0415 - optional or heavy, loaded on first use
+    from matplotlib.figure import Figure  # noqa: PLC0415 - optional or heavy, loaded on first use
 
     fig = Figure(figsize=(12, 4.2))
     FigureCanvasAgg(fig)
@@ -487,7 +489,6 @@ def design_figure(robot: Robot, design: PoseDesign) -> Figure:
 
 def design_png(robot: Robot, design: PoseDesign) -> bytes:
     """The :func:`design_figure` as PNG bytes."""
-    import io
 
     fig = design_figure(robot, design)
     buf = io.BytesIO()

@@ -22,15 +22,17 @@ checked in 3-D like every other pair: crossing is allowed, touching is not.
 from __future__ import annotations
 
 import weakref
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import StrEnum
 from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
 
+from models.collision import ConvexShape, Obstacle
 from models.errors import InvalidInputError
 from models.kinematics import GeometricModel, as_robot_poses, cable_geometry
+from models.presets import preset
 from models.robot import Robot
 from solvers.interference import _kernel
 
@@ -239,14 +241,11 @@ def clearances(robot: Robot, poses: npt.ArrayLike, *, margin: float = 0.0,
 
 def warmup() -> None:
     """Compile (or load from the on-disk cache) the distance kernels."""
-    from models.collision import ConvexShape, Obstacle
-    from models.presets import preset
 
     robot = preset("rowc")
     ob = Obstacle("warmup", "cylinder",
                   ConvexShape(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]), 0.0, 0.1,
                               np.array([0.0, 0.0, 1.0])), {})
-    from dataclasses import replace
 
     clearances(replace(robot, obstacles=(ob,)), robot.home_pose)
 

@@ -50,7 +50,7 @@ def interference_map(robot: Robot, points: Any, *, margin: float = 0.0,
                      **map_options: Any) -> tuple[Any, ClearanceLayers]:
     """The wrench-feasible map (``solvers.workspace.compute_map``, options passed on) and the
     clearance layers of the same poses (module doc)."""
-    from solvers.workspace import compute_map
+    from solvers.workspace import compute_map  # noqa: PLC0415 - loads scipy on first use
 
     margin = check_margin(margin)
     mdl: GeometricModel = robot.own_model if model is None else model
@@ -77,7 +77,7 @@ def interference_map(robot: Robot, points: Any, *, margin: float = 0.0,
 
 def _outline(shape: Any, plane: tuple[int, int]) -> Array:
     """The projection of a convex shape onto ``plane``: its 2-D hull (k, 2) [m]."""
-    from scipy.spatial import ConvexHull, QhullError
+    from scipy.spatial import ConvexHull, QhullError  # noqa: PLC0415 - optional or heavy, loaded on first use
 
     pts = np.asarray(shape.vertices, dtype=float)
     ang = np.linspace(0.0, 2 * np.pi, 48, endpoint=False)
@@ -107,9 +107,9 @@ def interference_figure(robot: Robot, wmap: Any, layers: ClearanceLayers, *,
                         title: str | None = None) -> Any:
     """A slice map in three panels — wrench-feasible, clear, feasible ∧ clear — with every
     obstacle's projection drawn (hatched) and the exit points; returns a matplotlib Figure."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-    from matplotlib.patches import Polygon
+    from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: PLC0415 - optional or heavy, loaded on first use
+    from matplotlib.figure import Figure  # noqa: PLC0415 - optional or heavy, loaded on first use
+    from matplotlib.patches import Polygon  # noqa: PLC0415 - optional or heavy, loaded on first use
 
     spec = wmap.spec
     if spec.kind != "slice" or spec.slice_axis is None:

@@ -41,6 +41,7 @@ from models.errors import InvalidInputError
 from models.kinematics import GeometricModel, cable_geometry
 from models.robot import Robot
 from solvers.interference.clearance import Clearances, Pair, check_margin, clearances
+from solvers.trajectory.types import Trajectory
 
 Array = npt.NDArray[np.float64]
 #: the first pass evaluates at least this many intervals, and at most this long [s] each
@@ -84,7 +85,6 @@ class _Motion:
     """X(t) and the per-coordinate deviation bound dev(t_m, τ) of a trajectory (module doc)."""
 
     def __init__(self, traj: object) -> None:
-        from solvers.trajectory.types import Trajectory
 
         if not isinstance(traj, Trajectory) or not traj.ok:
             raise InvalidInputError("expected a planned trajectory", field="trajectory")

@@ -49,7 +49,7 @@ def stops_before_obstacle(robot: Robot, state: Any, obstacle: str, *,
                           mass: float | None = None) -> list[StopAgainstObstacle]:
     """Plan each strategy's stop from ``state`` (pose, twist, acceleration; module doc) and
     measure it against ``obstacle`` (its name in the robot definition)."""
-    from solvers.trajectory import plan_emergency_stop
+    from solvers.trajectory import plan_emergency_stop  # noqa: PLC0415 - loads casadi, ruckig, scipy on first use
 
     margin = check_margin(margin)
     if obstacle not in {o.name for o in robot.obstacles}:

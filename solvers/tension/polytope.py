@@ -125,7 +125,7 @@ class Polytope:
         """
         if self.is_empty or bool(self.contains(lam)[0]):
             return lam
-        import proxsuite
+        import proxsuite  # noqa: PLC0415 - optional or heavy, loaded on first use
 
         N, t_p = self.null_basis, self.particular
         r = N.shape[1]

@@ -47,7 +47,7 @@ class TensionQP:
 
     def __init__(self, m: int, n: int, *, eps_abs: float = 1e-9, max_iter: int = 100,
                  max_iter_in: int = 300) -> None:
-        import proxsuite
+        import proxsuite  # noqa: PLC0415 - optional or heavy, loaded on first use
 
         self.m, self.n = m, n
         self._px = proxsuite

@@ -29,7 +29,7 @@ class LpResult:
 
 def lp_margin(W: Array, wrench: Array, t_min: Array, t_max: Array) -> LpResult:
     """Largest uniform margin s* over all t with W t = −w (clarabel)."""
-    import cvxpy as cp
+    import cvxpy as cp  # noqa: PLC0415 - optional or heavy, loaded on first use
 
     m = W.shape[1]
     if not is_finite(W, wrench, t_min, t_max):  # cvxpy raises ValueError on inf / NaN data
@@ -54,7 +54,7 @@ def qp_reference(
     W: Array, wrench: Array, t_min: Array, t_max: Array, h: Array, r: Array
 ) -> tuple[Array | None, str]:
     """min ½ Σ h_i (t_i − r_i)² s.t. W t = −w, bounds (clarabel); (t or None, status)."""
-    import cvxpy as cp
+    import cvxpy as cp  # noqa: PLC0415 - optional or heavy, loaded on first use
 
     if not is_finite(W, wrench, t_min, t_max, h, r):  # cvxpy raises ValueError on inf / NaN
         return None, "non_finite_input"
@@ -78,7 +78,7 @@ class ParametricSelection:
     """
 
     def __init__(self, m: int, n: int) -> None:
-        import cvxpy as cp
+        import cvxpy as cp  # noqa: PLC0415 - optional or heavy, loaded on first use
 
         self._cp = cp
         self.W = cp.Parameter((n, m))

@@ -45,7 +45,13 @@ from models import argcheck
 from models.catenary import CableCatenaries, cable_planes, minimum_tension
 from models.drives import tension_to_torque
 from models.errors import InvalidInputError, UnsupportedError
-from models.kinematics import GeometricModel, cable_geometry, on_plane, wrench_from_geometry
+from models.kinematics import (
+    GeometricModel,
+    as_robot_poses,
+    cable_geometry,
+    on_plane,
+    wrench_from_geometry,
+)
 from models.robot import Robot
 from solvers.tension.continuity import DistributionContext
 from solvers.tension.finish import finish
@@ -552,7 +558,6 @@ def sag_lengths(robot: Robot, poses: npt.ArrayLike, *, method: Method | str = "b
     at each pose the sagging statics (:func:`distribute_sag` with ``method``) fixes the
     tensions, and the catenaries with those tensions their unstrained lengths. A pose without
     an applicable answer (infeasible, no convergence) has a NaN row and its status."""
-    from models.kinematics import as_robot_poses
 
     X = np.atleast_2d(as_robot_poses(robot, poses, "poses"))
     n, m = X.shape[0], robot.m

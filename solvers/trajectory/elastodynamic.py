@@ -34,6 +34,7 @@ stiffness −(dW/dX) t0 when models.stiffness is available).
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Callable
 
@@ -42,10 +43,11 @@ import numpy.typing as npt
 from scipy.signal import lfilter
 
 from models.dynamics import coriolis_wrench, spatial_inertia
-from models.errors import InvalidInputError
+from models.errors import InvalidInputError, UnsupportedError
 from models.kinematics import GeometricModel, cable_geometry, wrench_from_geometry
 from models.robot import GRAVITY, Robot
 from models.statics import gravity_wrench
+from models.stiffness import stiffness_matrix
 from solvers.trajectory.types import Array, ElasticResponse, StopModel
 
 LengthCommand = Callable[[float], tuple[Array, Array]]  # t -> (Δl (m,) [m], d/dt Δl [m/s])
@@ -85,12 +87,8 @@ def first_mode(robot: Robot, pose: Array, tensions: Array, model: GeometricModel
     W = wrench_from_geometry(geom)
     k = robot.stiffness_coefficients / lengths0 if stiffness is None else stiffness
     K = W @ np.diag(k) @ W.T
-    try:
-        from models.stiffness import stiffness_matrix
-
+    with contextlib.suppress(Exception):  # fall back to the elastic part only
         K = K + np.asarray(stiffness_matrix(robot, pose, tensions, model=model).K_a)
-    except Exception:  # noqa: BLE001 - fall back to the elastic part only
-        pass
     M = spatial_inertia(robot, pose, mass)
     ev = np.linalg.eigvals(np.linalg.solve(M, 0.5 * (K + K.T)))
     ev = np.real(ev)
@@ -109,7 +107,6 @@ def check_resolvable(robot: Robot, pose: Array, model: GeometricModel, mass: flo
     ω_max · step ≤ 2.5 (explicit RK4). A subnormal or tiny mass fails here with the reason,
     instead of a singular solve or a diverging integration."""
     if robot.dof != 6:
-        from models.errors import UnsupportedError
 
         raise UnsupportedError("the elasto-dynamic stop model needs a rigid 6-DoF platform "
                                f"(this robot has dof {robot.dof})", field="robot")

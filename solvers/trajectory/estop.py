@@ -62,6 +62,9 @@ from models.kinematics import (
     wrench_matrix,
 )
 from models.robot import Robot
+from solvers.interference import check_margin
+from solvers.interference.motion import motion_clearance
+from solvers.trajectory.point_to_point import failed_trajectory
 
 if TYPE_CHECKING:
     from solvers.interference.motion import MotionClearance
@@ -154,7 +157,6 @@ def plan_controlled_stop(
     inp.current_acceleration = acc_now
     status, profile, duration = _ruckig.calculate(inp)
     if profile is None:
-        from solvers.trajectory.point_to_point import failed_trajectory
         return failed_trajectory(status, "stop", state.pose, None)
     return Trajectory(status, "stop", duration, profile, None)
 
@@ -360,7 +362,6 @@ def plan_emergency_stop(
         window = _positive(window, "window")
     argcheck.geometric_model(model)
     if interference:
-        from solvers.interference import check_margin
 
         interference_margin = check_margin(interference_margin, "interference_margin")
 
@@ -634,7 +635,6 @@ def _evaluate(robot: Robot, traj: Trajectory, scale: float, *, check: bool, peri
                           f"{cable}")
     clearance = None
     if interference_margin is not None and ok and out <= 1e-9:
-        from solvers.interference.motion import motion_clearance
 
         clearance = motion_clearance(robot, traj, margin=interference_margin, model=model,
                                      minimum=False)

@@ -40,6 +40,7 @@ from models.errors import InvalidInputError
 from models.kinematics import GeometricModel, cable_geometry, wrench_from_geometry
 from models.robot import Robot
 from solvers.trajectory._euler import euler_to_body_rates
+from solvers.trajectory.point_to_point import failed_trajectory
 from solvers.trajectory.sampling import sample
 from solvers.trajectory.types import (
     Array,
@@ -180,7 +181,6 @@ def plan_path_time_optimal(
             break
         backoff = max(0.0, -margin) + 0.01 * float(np.min(robot.t_max - robot.t_min))
     if traj is None:
-        from solvers.trajectory.point_to_point import failed_trajectory
         traj = failed_trajectory(TrajectoryStatus.ERROR, "path", path.start, limits)
     return traj, PathTimingReport(status, total, K + 1, float(traj.duration), backoff,
                                   verified, margin)

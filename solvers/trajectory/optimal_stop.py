@@ -48,7 +48,7 @@ import casadi as ca
 import numpy as np
 
 from models.dynamics import dynamic_wrench
-from models.kinematics import GeometricModel
+from models.kinematics import GeometricModel, cable_geometry, wrench_from_geometry
 from models.robot import Robot
 from solvers.estimation.casadi_models import geometry_sym
 from solvers.trajectory._physics import distribute_batch, least_norm
@@ -227,7 +227,6 @@ def solve_stop_ocp(
     ts = float(np.max(robot.t_max))
 
     def tensions_at(P: Array, A: Array) -> Array:
-        from models.kinematics import cable_geometry, wrench_from_geometry
         poses = np.c_[P[:, :3], np.broadcast_to(pose0[3:], (P.shape[0], 3))]
         W = robot.rows_of(wrench_from_geometry(cable_geometry(robot, poses, model)), axis=-2)
         b = b0[None] + A[:, :3] @ B.T

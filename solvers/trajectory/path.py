@@ -44,7 +44,13 @@ from models.robot import Robot
 from models.rotation import euler_xyz_to_matrix, matrix_to_euler_xyz
 from solvers.trajectory import _ruckig
 from solvers.trajectory._euler import _E_parts
-from solvers.trajectory.point_to_point import as_limits, as_vector, check_in_frame
+from solvers.trajectory.optimal_path import plan_path_time_optimal
+from solvers.trajectory.point_to_point import (
+    as_limits,
+    as_vector,
+    check_in_frame,
+    failed_trajectory,
+)
 from solvers.trajectory.types import Array, Limits, PiecewiseJerk, Trajectory, TrajectoryStatus
 
 _TANGENT_TOL = 1e-6  # [rad] tangent directions closer than this are "smooth"
@@ -736,7 +742,6 @@ def plan_path(
     if duration is not None and not (np.isfinite(duration) and duration > 0):
         raise InvalidInputError("must be finite and > 0", field="duration")
     if timing == "time_optimal":
-        from solvers.trajectory.optimal_path import plan_path_time_optimal
         return plan_path_time_optimal(robot, path, lim, model=model, mass=mass)[0]
     ranges = path.chunks(stop_at_curvature_jumps)
     lengths = [float(path.offsets[j] - path.offsets[i]) for i, j in ranges]
@@ -769,7 +774,6 @@ def plan_path(
                     break
             chunk_lim = [(v * hi, a, j) for v, a, j in chunk_lim]
     if status is not TrajectoryStatus.OK:
-        from solvers.trajectory.point_to_point import failed_trajectory
         return failed_trajectory(status, "path", path.start, lim)
     offsets = list(np.concatenate([[0.0], np.cumsum(durations)[:-1]]))
     # shift each chunk's s to the global path coordinate

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from models.errors import InvalidInputError
 from solvers.trajectory.path import Arc, Line, Path, parse_gcode
 from solvers.trajectory.types import Limits
 
@@ -80,7 +81,6 @@ def reference_path(name: str) -> Path:
     if name == "rowc_line":
         p = parse_gcode(ROWC_GCODE)
         return Path(p.segments, name="rowc_line")
-    from models.errors import InvalidInputError
     raise InvalidInputError(f"unknown reference path '{name}', expected one of {REFERENCE_NAMES}",
                             field="name")
 
@@ -93,5 +93,4 @@ def reference_limits(name: str) -> tuple[Limits, float | None]:
         return ROMP_LIMITS, ROMP_DURATION_EACH_WAY
     if name == "rowc_line":
         return ROWC_LIMITS, None
-    from models.errors import InvalidInputError
     raise InvalidInputError(f"unknown reference path '{name}'", field="name")

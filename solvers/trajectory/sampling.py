@@ -34,6 +34,7 @@ from models.dynamics import dynamic_wrench
 from models.errors import InvalidInputError
 from models.kinematics import GeometricModel, cable_geometry, wrench_from_geometry
 from models.robot import Robot
+from solvers.tension import distribute_batch as tension_batch
 from solvers.trajectory._euler import euler_to_body_rates
 from solvers.trajectory._physics import distribute_batch_detailed, least_norm
 from solvers.trajectory.checks import MAX_CHECK_STEP, refine_margins, sample_times
@@ -156,7 +157,7 @@ def _delegate(robot: Robot, X: Array, b: Array, model: GeometricModel, method: s
               ) -> tuple[Array, npt.NDArray[np.int8], Array, str]:
     """Per-sample selection by solvers.tension (W t = −w with w = −b)."""
     try:
-        from solvers.tension import distribute_batch as tension_batch
+        pass
     except ImportError as exc:  # pragma: no cover - the tension package ships with the service
         raise InvalidInputError("solvers.tension is not available", field="tension_method") from exc
     try:

@@ -82,7 +82,7 @@ from solvers.workspace.orientation import (
 def warmup() -> None:
     """Load (or compile, on the first run of a checkout) the compiled margin kernel, so that the
     first map a process computes does not pay for it."""
-    from solvers.workspace import _kernel
+    from solvers.workspace import _kernel  # noqa: PLC0415 - loads numba on first use
 
     _kernel.warmup()
 

@@ -135,7 +135,7 @@ class DaskExecutor:
 
     def run(self, fn: Callable[[Any], Any], tasks: Sequence[Any],
             on_result: Callable[[int, Any], None], cancel: CancelToken | None = None) -> bool:
-        from distributed import Client
+        from distributed import Client  # noqa: PLC0415 - optional or heavy, loaded on first use
 
         if self.client is not None:
             return self._run(self.client, fn, tasks, on_result, cancel)

@@ -467,7 +467,7 @@ def _compiled(robot: Robot, points: Array, outer: bool, R: Array, b: Array, G: A
               model: GeometricModel, wrench_closure: bool) -> tuple[Array, BoolArray]:
     """Margins (N,) [N] and the fallback mask (N,) from the compiled kernel; points (n, 3),
     R (K, 3, 3), b (K, d), G (K, d, g) | None (see ``_kernel.margins_r2`` for ``outer``)."""
-    from solvers.workspace import _kernel
+    from solvers.workspace import _kernel  # noqa: PLC0415 - loads numba on first use
 
     n, K, d = points.shape[0], R.shape[0], robot.dof
     N = n * K if outer else n

@@ -16,11 +16,13 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from models.catenary import _check_sagging
 from models.errors import InvalidInputError
-from models.kinematics import GeometricModel
+from models.kinematics import GeometricModel, cable_geometry, wrench_from_geometry
 from models.robot import Robot
+from models.statics import wrench_to_balance
 from solvers.tension.inputs import parse_method
-from solvers.tension.problem import solve_problem
+from solvers.tension.problem import StiffnessModel, solve_problem
 from solvers.tension.result import Method, Status
 from solvers.tension.sag import check_method, distribute_sag
 from solvers.workspace.grid import WorkspaceSpec
@@ -143,9 +145,6 @@ def sag_negligible(robot: Robot, points: WorkspaceSpec | npt.ArrayLike, *,
     The robot is a catenary robot (linear mass > 0 on every cable): its straight twin has the
     same geometry, bounds and material, and massless cables.
     """
-    from models.catenary import _check_sagging
-    from models.kinematics import cable_geometry, wrench_from_geometry
-    from models.statics import wrench_to_balance
 
     _check_sagging(robot)
     meth = parse_method(method)
@@ -166,7 +165,6 @@ def sag_negligible(robot: Robot, points: WorkspaceSpec | npt.ArrayLike, *,
         W0 = robot.rows_of(wrench_from_geometry(geom), axis=-2)
         w = robot.rows_of(wrench_to_balance(robot, X))
         if meth is Method.QP_STIFFNESS:
-            from solvers.tension.problem import StiffnessModel
 
             stiff = StiffnessModel(probe=np.ones(W0.shape[0]),
                                    cable_stiffness=EA / (geom.lengths + robot.dead_lengths))
