@@ -62,8 +62,6 @@ from models.kinematics import (
     wrench_matrix,
 )
 from models.robot import Robot
-from solvers.interference import check_margin
-from solvers.interference.motion import motion_clearance
 from solvers.trajectory.point_to_point import failed_trajectory
 
 if TYPE_CHECKING:
@@ -362,6 +360,7 @@ def plan_emergency_stop(
         window = _positive(window, "window")
     argcheck.geometric_model(model)
     if interference:
+        from solvers.interference import check_margin  # noqa: PLC0415 - solvers.interference imports solvers.trajectory: a cycle at load time
 
         interference_margin = check_margin(interference_margin, "interference_margin")
 
@@ -635,6 +634,7 @@ def _evaluate(robot: Robot, traj: Trajectory, scale: float, *, check: bool, peri
                           f"{cable}")
     clearance = None
     if interference_margin is not None and ok and out <= 1e-9:
+        from solvers.interference.motion import motion_clearance  # noqa: PLC0415 - solvers.interference imports solvers.trajectory: a cycle at load time
 
         clearance = motion_clearance(robot, traj, margin=interference_margin, model=model,
                                      minimum=False)
