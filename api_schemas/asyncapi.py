@@ -46,37 +46,51 @@ CHANNEL = "controlStream"
 CONTENT_TYPES = {"Json": "application/json", "Msgpack": "application/msgpack"}
 #: query parameters of the websocket URL: name -> (JSON schema, description)
 QUERY: dict[str, tuple[dict[str, Any], str]] = {
-    "encoding": ({"type": "string", "enum": ["json", "msgpack"], "default": "json"},
-                 "frame encoding when no subprotocol is negotiated"),
-    "method": ({"type": "string", "enum": list(STREAM_METHODS), "default": "barycenter"},
-               "the session's distribution method (a message may override it)"),
-    "nu": ({"type": "number", "minimum": 0, "exclusiveMaximum": 1},
-           "the session's ν for the intermediate method"),
-    "model": ({"type": "string", "enum": ["I", "II"]},
-              "geometric model (default: the robot's own, II with swivel pulleys)"),
-    "robot_version": ({"type": "string", "pattern": "^[0-9]{1,9}$"},
-                      "compute with this robot version for the whole stream (default: follow "
-                      "the active model)"),
-    "payload_version": ({"type": "string", "pattern": "^[0-9]{1,9}$"},
-                        "compute with this payload version (0: no payload) for the whole "
-                        "stream"),
-    "ticket": ({"type": "string"},
-               "single-use stream ticket from POST /api/v1/stream-tickets (browsers)"),
-    "token": ({"type": "string"},
-              "fallback for clients that cannot send the Authorization header (redacted in "
-              "logs; prefer the header or a ticket)"),
+    "encoding": (
+        {"type": "string", "enum": ["json", "msgpack"], "default": "json"},
+        "frame encoding when no subprotocol is negotiated",
+    ),
+    "method": (
+        {"type": "string", "enum": list(STREAM_METHODS), "default": "barycenter"},
+        "the session's distribution method (a message may override it)",
+    ),
+    "nu": (
+        {"type": "number", "minimum": 0, "exclusiveMaximum": 1},
+        "the session's ν for the intermediate method",
+    ),
+    "model": (
+        {"type": "string", "enum": ["I", "II"]},
+        "geometric model (default: the robot's own, II with swivel pulleys)",
+    ),
+    "robot_version": (
+        {"type": "string", "pattern": "^[0-9]{1,9}$"},
+        "compute with this robot version for the whole stream (default: follow the active model)",
+    ),
+    "payload_version": (
+        {"type": "string", "pattern": "^[0-9]{1,9}$"},
+        "compute with this payload version (0: no payload) for the whole stream",
+    ),
+    "ticket": (
+        {"type": "string"},
+        "single-use stream ticket from POST /api/v1/stream-tickets (browsers)",
+    ),
+    "token": (
+        {"type": "string"},
+        "fallback for clients that cannot send the Authorization header (redacted in "
+        "logs; prefer the header or a ticket)",
+    ),
 }
 #: close code -> when the service closes with it
 CLOSE_CODES = {
     CLOSE_NORMAL: "the client closed the stream",
     CLOSE_POLICY: "refused at open: bad or missing token, cross-origin page, invalid session "
-                  "parameter",
+    "parameter",
     CLOSE_INTERNAL_ERROR: "the server failed while opening the stream (logged)",
     CLOSE_REVOKED: "the stream's token was revoked or rotated (closed before the next reply)",
     CLOSE_UNKNOWN_ROBOT: "refused at open: no robot with that id (or no such pinned version)",
     CLOSE_SLOW_READER: "slow reader: the client left the in-flight limit of replies "
-                       "(CDPR_STREAM_MAX_IN_FLIGHT, 64) unread for "
-                       "CDPR_STREAM_SLOW_READER_TIMEOUT_S (10 s)",
+    "(CDPR_STREAM_MAX_IN_FLIGHT, 64) unread for "
+    "CDPR_STREAM_SLOW_READER_TIMEOUT_S (10 s)",
 }
 #: payload field -> its closed set, per message schema
 ENUMS: dict[str, dict[str, tuple[str, ...]]] = {
@@ -87,13 +101,18 @@ ENUMS: dict[str, dict[str, tuple[str, ...]]] = {
 }
 #: message name -> (payload model, title, summary)
 MESSAGES: dict[str, tuple[type[BaseModel], str, str]] = {
-    "state": (StreamMessage, "Controller state",
-              "the controller's state for one control cycle"),
-    "reply": (StreamReply, "Tension reply",
-              "the tensions for that cycle, or a status with action emergency_stop"),
-    "errorReply": (StreamErrorReply, "Error reply",
-                   "the message could not be answered with tensions (malformed, invalid input, "
-                   "internal error): action emergency_stop, the stream goes on"),
+    "state": (StreamMessage, "Controller state", "the controller's state for one control cycle"),
+    "reply": (
+        StreamReply,
+        "Tension reply",
+        "the tensions for that cycle, or a status with action emergency_stop",
+    ),
+    "errorReply": (
+        StreamErrorReply,
+        "Error reply",
+        "the message could not be answered with tensions (malformed, invalid input, "
+        "internal error): action emergency_stop, the stream goes on",
+    ),
 }
 
 
@@ -123,8 +142,10 @@ def _schemas() -> dict[str, Any]:
     for name in ("StreamReply", "StreamErrorReply", "StreamError"):
         out[name]["additionalProperties"] = False
     out["CloseCode"] = {
-        "type": "integer", "enum": list(CLOSE_CODES),
-        "description": "; ".join(f"{code}: {text}" for code, text in CLOSE_CODES.items())}
+        "type": "integer",
+        "enum": list(CLOSE_CODES),
+        "description": "; ".join(f"{code}: {text}" for code, text in CLOSE_CODES.items()),
+    }
     return out
 
 
@@ -145,26 +166,46 @@ def _messages() -> dict[str, Any]:
 
 
 def _refs(names: tuple[str, ...]) -> list[dict[str, str]]:
-    return [{"$ref": f"#/channels/{CHANNEL}/messages/{name}{suffix}"}
-            for name in names for suffix in CONTENT_TYPES]
+    return [
+        {"$ref": f"#/channels/{CHANNEL}/messages/{name}{suffix}"}
+        for name in names
+        for suffix in CONTENT_TYPES
+    ]
 
 
 def stream_asyncapi(version: str = "0") -> dict[str, Any]:
     """AsyncAPI 3.0 document of ``{API_PREFIX}/robots/{robot_id}/stream`` from the service's
     side (module doc); ``version`` is the service's version."""
     address = f"{API_PREFIX}/robots/{{robot_id}}/stream"
-    query = {"type": "object", "properties": {
-        name: {**schema, "description": text} for name, (schema, text) in QUERY.items()}}
-    headers = {"type": "object", "properties": {
-        "Authorization": {"type": "string", "pattern": "^Bearer .+$",
-                          "description": "the bearer token (or ?ticket= / ?token=)"},
-        "Sec-WebSocket-Protocol": {"type": "string",
-                                   "enum": [SUBPROTOCOL_JSON, SUBPROTOCOL_MSGPACK],
-                                   "description": "the encoding (else ?encoding=)"}}}
+    query = {
+        "type": "object",
+        "properties": {
+            name: {**schema, "description": text} for name, (schema, text) in QUERY.items()
+        },
+    }
+    headers = {
+        "type": "object",
+        "properties": {
+            "Authorization": {
+                "type": "string",
+                "pattern": "^Bearer .+$",
+                "description": "the bearer token (or ?ticket= / ?token=)",
+            },
+            "Sec-WebSocket-Protocol": {
+                "type": "string",
+                "enum": [SUBPROTOCOL_JSON, SUBPROTOCOL_MSGPACK],
+                "description": "the encoding (else ?encoding=)",
+            },
+        },
+    }
     server_vars = {
         "host": {"default": "127.0.0.1", "description": "the service's host"},
-        "port": {"default": "8000", "description": "the HTTP port, or the stream plane's port "
-                                                   "(GET /api/v1/ready: detail.stream_port)"}}
+        "port": {
+            "default": "8000",
+            "description": "the HTTP port, or the stream plane's port "
+            "(GET /api/v1/ready: detail.stream_port)",
+        },
+    }
     messages = _messages()
     return {
         "asyncapi": "3.0.0",
@@ -174,7 +215,7 @@ def stream_asyncapi(version: str = "0") -> dict[str, Any]:
             "description": (
                 "The service receives one state message per control cycle and answers each "
                 "with one reply carrying the same `seq`, in order, before it reads the next. "
-                "A reply without applicable tensions says `action: \"emergency_stop\"` with a "
+                'A reply without applicable tensions says `action: "emergency_stop"` with a '
                 "`status`: the solver's status for physics (infeasible, singular, …) and "
                 "solver failures (`solver_error`), the error code for an error reply; a bad "
                 "message never ends the stream. Refusals accept the websocket, then close it "
@@ -184,45 +225,66 @@ def stream_asyncapi(version: str = "0") -> dict[str, Any]:
                 f"`{SUBPROTOCOL_JSON}` (JSON text frames, `application/json`) or "
                 f"`{SUBPROTOCOL_MSGPACK}` (msgpack binary frames, `application/msgpack`), "
                 "same field names; without a subprotocol, `?encoding=`. Authentication: the "
-                "`Authorization: Bearer` header, a `?ticket=`, or `?token=` as a fallback."),
+                "`Authorization: Bearer` header, a `?ticket=`, or `?token=` as a fallback."
+            ),
         },
         "defaultContentType": "application/json",
         "servers": {
-            "service": {"host": "{host}:{port}", "protocol": "ws", "variables": server_vars,
-                        "description": "the service, plain websocket"},
-            "serviceTls": {"host": "{host}:{port}", "protocol": "wss",
-                           "variables": server_vars,
-                           "description": "the service behind a TLS-terminating proxy"},
+            "service": {
+                "host": "{host}:{port}",
+                "protocol": "ws",
+                "variables": server_vars,
+                "description": "the service, plain websocket",
+            },
+            "serviceTls": {
+                "host": "{host}:{port}",
+                "protocol": "wss",
+                "variables": server_vars,
+                "description": "the service behind a TLS-terminating proxy",
+            },
         },
-        "channels": {CHANNEL: {
-            "address": address,
-            "title": "Control stream of one robot",
-            "servers": [{"$ref": "#/servers/service"}, {"$ref": "#/servers/serviceTls"}],
-            "parameters": {"robot_id": {"description": "robot id (GET /api/v1/robots)"}},
-            "messages": {name: {"$ref": f"#/components/messages/{name}"} for name in messages},
-            "bindings": {"ws": {"method": "GET", "query": query, "headers": headers,
-                                "bindingVersion": "0.1.0"}},
-            "x-close-codes": {str(code): text for code, text in CLOSE_CODES.items()},
-        }},
+        "channels": {
+            CHANNEL: {
+                "address": address,
+                "title": "Control stream of one robot",
+                "servers": [{"$ref": "#/servers/service"}, {"$ref": "#/servers/serviceTls"}],
+                "parameters": {"robot_id": {"description": "robot id (GET /api/v1/robots)"}},
+                "messages": {name: {"$ref": f"#/components/messages/{name}"} for name in messages},
+                "bindings": {
+                    "ws": {
+                        "method": "GET",
+                        "query": query,
+                        "headers": headers,
+                        "bindingVersion": "0.1.0",
+                    }
+                },
+                "x-close-codes": {str(code): text for code, text in CLOSE_CODES.items()},
+            }
+        },
         "operations": {
             "receiveState": {
                 "action": "receive",
                 "channel": {"$ref": f"#/channels/{CHANNEL}"},
                 "title": "One control cycle",
                 "summary": "receive the controller's state; answer it with one reply (same "
-                           "seq, same encoding), in order",
+                "seq, same encoding), in order",
                 "messages": _refs(("state",)),
-                "reply": {"channel": {"$ref": f"#/channels/{CHANNEL}"},
-                          "messages": _refs(("reply", "errorReply"))},
+                "reply": {
+                    "channel": {"$ref": f"#/channels/{CHANNEL}"},
+                    "messages": _refs(("reply", "errorReply")),
+                },
             },
         },
         "components": {
             "messages": messages,
             "schemas": _schemas(),
-            "correlationIds": {"seq": {
-                "location": "$message.payload#/seq",
-                "description": "the reply echoes the state message's `seq` (null in an error "
-                               "reply to a message without a readable seq)"}},
+            "correlationIds": {
+                "seq": {
+                    "location": "$message.payload#/seq",
+                    "description": "the reply echoes the state message's `seq` (null in an error "
+                    "reply to a message without a readable seq)",
+                }
+            },
         },
         "x-api-version": API_VERSION,
     }

@@ -14,8 +14,10 @@ ScopeName = Literal["read", "operate", "configure", "admin"]
 
 
 class TokenCreate(BaseModel):
-    name: str = Field(pattern=r"^[a-z0-9][a-z0-9._-]{0,63}$",
-                      description="unique name, recorded in the audit trail")
+    name: str = Field(
+        pattern=r"^[a-z0-9][a-z0-9._-]{0,63}$",
+        description="unique name, recorded in the audit trail",
+    )
     scopes: list[ScopeName] = Field(min_length=1, max_length=4)
 
 
@@ -63,5 +65,14 @@ class AuditList(BaseModel):
     entries: list[AuditEntryOut]
 
 
-__all__ = ["AuditEntryOut", "AuditList", "ScopeName", "StreamTicket", "StreamTicketRequest",
-           "TokenCreate", "TokenList", "TokenOut", "TokenSecret"]
+__all__ = [
+    "AuditEntryOut",
+    "AuditList",
+    "ScopeName",
+    "StreamTicket",
+    "StreamTicketRequest",
+    "TokenCreate",
+    "TokenList",
+    "TokenOut",
+    "TokenSecret",
+]

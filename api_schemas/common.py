@@ -52,21 +52,30 @@ def _angles_in_range(pose: list[float]) -> list[float]:
 
 Pose = Annotated[
     list[Annotated[float, bounded(MAX_POSITION)]],
-    Field(min_length=6, max_length=6,
-          description=f"[x, y, z] m (|.| ≤ {MAX_POSITION:g}), [φx, φy, φz] rad (|.| ≤ 2π), "
-                      "R = Rz·Ry·Rx"),
+    Field(
+        min_length=6,
+        max_length=6,
+        description=f"[x, y, z] m (|.| ≤ {MAX_POSITION:g}), [φx, φy, φz] rad (|.| ≤ 2π), "
+        "R = Rz·Ry·Rx",
+    ),
     AfterValidator(_angles_in_range),
 ]
 Wrench = Annotated[
     list[Annotated[float, bounded(MAX_WRENCH)]],
-    Field(min_length=6, max_length=6,
-          description=f"[fx, fy, fz] N, [mx, my, mz] N·m, base frame, |.| ≤ {MAX_WRENCH:g}"),
+    Field(
+        min_length=6,
+        max_length=6,
+        description=f"[fx, fy, fz] N, [mx, my, mz] N·m, base frame, |.| ≤ {MAX_WRENCH:g}",
+    ),
 ]
 Direction = Annotated[
     list[Annotated[float, bounded(MAX_WRENCH)]],
-    Field(min_length=6, max_length=6,
-          description="SOTDA probe direction δw = [fx, fy, fz] N, [mx, my, mz] N·m (twist space "
-                      f"for the objective), |.| ≤ {MAX_WRENCH:g}, not all zero"),
+    Field(
+        min_length=6,
+        max_length=6,
+        description="SOTDA probe direction δw = [fx, fy, fz] N, [mx, my, mz] N·m (twist space "
+        f"for the objective), |.| ≤ {MAX_WRENCH:g}, not all zero",
+    ),
 ]
 Twist = Annotated[
     list[Annotated[float, bounded(MAX_TWIST)]],
@@ -74,22 +83,33 @@ Twist = Annotated[
 ]
 Acceleration = Annotated[
     list[Annotated[float, bounded(MAX_ACCELERATION)]],
-    Field(min_length=6, max_length=6,
-          description=f"[p̈ m/s², ω̇ rad/s²], |.| ≤ {MAX_ACCELERATION:g}"),
+    Field(
+        min_length=6, max_length=6, description=f"[p̈ m/s², ω̇ rad/s²], |.| ≤ {MAX_ACCELERATION:g}"
+    ),
 ]
-Tensions = Annotated[list[Tension], Field(min_length=1, max_length=MAX_CABLES,
-                                          description=f"(m,) [N], |.| ≤ {MAX_TENSION:g}")]
-Torques = Annotated[list[Torque], Field(min_length=1, max_length=MAX_CABLES,
-                                        description=f"(m,) [N·m], |.| ≤ {MAX_TORQUE:g}")]
-CableRates = Annotated[list[CableRate], Field(min_length=1, max_length=MAX_CABLES,
-                                              description=f"(m,) [m/s], |.| ≤ {MAX_CABLE_RATE:g}")]
-Lengths = Annotated[list[Coordinate], Field(min_length=1, max_length=MAX_CABLES,
-                                            description=f"(m,) [m], |.| ≤ {MAX_POSITION:g}")]
+Tensions = Annotated[
+    list[Tension],
+    Field(min_length=1, max_length=MAX_CABLES, description=f"(m,) [N], |.| ≤ {MAX_TENSION:g}"),
+]
+Torques = Annotated[
+    list[Torque],
+    Field(min_length=1, max_length=MAX_CABLES, description=f"(m,) [N·m], |.| ≤ {MAX_TORQUE:g}"),
+]
+CableRates = Annotated[
+    list[CableRate],
+    Field(min_length=1, max_length=MAX_CABLES, description=f"(m,) [m/s], |.| ≤ {MAX_CABLE_RATE:g}"),
+]
+Lengths = Annotated[
+    list[Coordinate],
+    Field(min_length=1, max_length=MAX_CABLES, description=f"(m,) [m], |.| ≤ {MAX_POSITION:g}"),
+]
 Matrix = list[list[float]]
 GeometricModel = Literal["I", "II"]
 #: the description of every request's ``model`` field (None: the robot's own)
-OWN_MODEL = ("geometric model: I (point exits) or II (swivel pulleys); default: the robot's own "
-             "(II when its definition has pulleys, else I), named in the answer")
+OWN_MODEL = (
+    "geometric model: I (point exits) or II (swivel pulleys); default: the robot's own "
+    "(II when its definition has pulleys, else I), named in the answer"
+)
 #: self-calibration models (solvers.estimation.calibration.CalibrationModel: M1 point exits,
 #: M2 swivel pulleys, M3 pulleys + cable elasticity)
 CalibrationModelName = Literal["M1", "M2", "M3"]
@@ -113,8 +133,10 @@ class ErrorResponse(BaseModel):
     error: ErrorDetail
     errors: list[ErrorDetail] = Field(default_factory=list, description="all validation errors")
     request_id: str | None = Field(
-        default=None, description="500 answers: the id under which the error was logged (also "
-                                  "the X-Request-ID header)")
+        default=None,
+        description="500 answers: the id under which the error was logged (also "
+        "the X-Request-ID header)",
+    )
 
 
 class Health(BaseModel):

@@ -45,19 +45,25 @@ class PayloadResponse(BaseModel):
     std_com: list[float | None]
     observable: list[bool]
     com_status: list[str]
-    status: str = Field(description="ok | partially_observable | bounds_active | no_data | "
-                        "solver_failed")
+    status: str = Field(
+        description="ok | partially_observable | bounds_active | no_data | solver_failed"
+    )
     residual: float | None
     sigma: float | None
     samples: float
     parameters: list[str] | None = Field(
-        default=None, description="3-DoF robots: the identified parameters θ (point mass: "
-        "mass; planar: mass, first_moment_x, first_moment_y, inertia_normal)")
+        default=None,
+        description="3-DoF robots: the identified parameters θ (point mass: "
+        "mass; planar: mass, first_moment_x, first_moment_y, inertia_normal)",
+    )
     parameter_observable: list[bool] | None = Field(
-        default=None, description="3-DoF robots: per parameter of θ, identified by the data")
+        default=None, description="3-DoF robots: per parameter of θ, identified by the data"
+    )
     inertia_normal: float | None = Field(
-        default=None, description="planar robots: inertia about the plane's normal through "
-        "the platform origin P [kg·m²] (needs angular accelerations)")
+        default=None,
+        description="planar robots: inertia about the plane's normal through "
+        "the platform origin P [kg·m²] (needs angular accelerations)",
+    )
     std_inertia_normal: float | None = Field(default=None, description="[kg·m²]")
 
 
@@ -93,7 +99,8 @@ class SessionInfo(BaseModel):
     skipped_samples: list[int] = Field(
         default_factory=list,
         description="seq of stored samples the replay after a restart could not absorb (invalid "
-                    "under today's limits or refused by the estimator): skipped, not fatal")
+        "under today's limits or refused by the estimator): skipped, not fatal",
+    )
 
 
 class ForwardKinematicsRequest(WireModel):
@@ -105,33 +112,46 @@ class ForwardKinematicsRequest(WireModel):
 
 
 class ForwardKinematicsResponse(BaseModel):
-    pose: list[float] | None = Field(description="[m, rad]; null when the solve failed "
-                                     "(diverged): a failed solve has no pose")
+    pose: list[float] | None = Field(
+        description="[m, rad]; null when the solve failed (diverged): a failed solve has no pose"
+    )
     status: str = Field(description="converged | inconsistent | max_iterations | failed")
-    residual: float | None = Field(description="‖loop-closure residual‖∞ [m]; with catenary "
-                                   "cables the platform's unbalanced wrench ‖r‖∞ [N, N·m]")
+    residual: float | None = Field(
+        description="‖loop-closure residual‖∞ [m]; with catenary "
+        "cables the platform's unbalanced wrench ‖r‖∞ [N, N·m]"
+    )
     iterations: int
-    cable_model: str = Field(default="straight", description="straight | catenary: with "
-                             "catenary cables the lengths are the unstrained total lengths "
-                             "(as /cable-lengths' unstrained_lengths) and the pose is where "
-                             "their catenaries balance the platform")
+    cable_model: str = Field(
+        default="straight",
+        description="straight | catenary: with "
+        "catenary cables the lengths are the unstrained total lengths "
+        "(as /cable-lengths' unstrained_lengths) and the pose is where "
+        "their catenaries balance the platform",
+    )
     anchor_tensions: list[float | None] | None = Field(
-        default=None, description="catenary cables: τ_B (m,) [N] at the pose")
+        default=None, description="catenary cables: τ_B (m,) [N] at the pose"
+    )
     sag_ratio: list[float | None] | None = Field(
-        default=None, description="catenary cables: mid-span sag / chord (m,) [-]")
+        default=None, description="catenary cables: mid-span sag / chord (m,) [-]"
+    )
 
 
 class CalibrationDataIn(WireModel):
     delta_lengths: Annotated[list[Lengths], Field(min_length=2, max_length=1000)] = Field(
-        description="(n, m) encoder length changes relative to pose 1 [m]")
+        description="(n, m) encoder length changes relative to pose 1 [m]"
+    )
     pose_guesses: Annotated[list[Pose], Field(min_length=2, max_length=1000)]
     initial_lengths_guess: Lengths = Field(description="l_0 guess (m,) [m]")
     exit_points_guess: Annotated[list[Point3], Field(max_length=MAX_CABLES)] | None = None
     tensions: Annotated[list[Tensions], Field(max_length=1000)] | None = None
     encoder_noise: float = Field(
-        default=0.0, ge=0, le=0.1, description="std of the i.i.d. encoder noise on "
+        default=0.0,
+        ge=0,
+        le=0.1,
+        description="std of the i.i.d. encoder noise on "
         "delta_lengths [m]; the stopping rules and the converged verdict scale with it "
-        "(0: exact data, residual floor 1e-9 m)")
+        "(0: exact data, residual floor 1e-9 m)",
+    )
 
 
 class CalibrationSimulation(WireModel):
@@ -169,14 +189,19 @@ class CalibrationOut(BaseModel):
     poorly_determined: list[str]
     encoder_noise: float = Field(default=0.0, description="the stated encoder noise std [m]")
     residual_std: float | None = Field(
-        default=None, description="noise std the length residuals imply, sqrt(Σr²/ν) [m]")
+        default=None, description="noise std the length residuals imply, sqrt(Σr²/ν) [m]"
+    )
     noise_limit: float | None = Field(
-        default=None, description="largest residual_std for 'converged' [m]")
+        default=None, description="largest residual_std for 'converged' [m]"
+    )
     errors: dict[str, Any] | None = Field(
-        default=None, description="simulated experiments: max |ΔA|, |Δl_0|, |ΔX| [m]")
+        default=None, description="simulated experiments: max |ΔA|, |Δl_0|, |ΔX| [m]"
+    )
     not_identifiable: list[str] = Field(
-        default_factory=list, description="what this robot's calibration can never identify "
-        "(a planar robot: the exit points' height, the poses' z, φx, φy)")
+        default_factory=list,
+        description="what this robot's calibration can never identify "
+        "(a planar robot: the exit points' height, the poses' z, φx, φy)",
+    )
 
 
 class CalibrationRecord(BaseModel):

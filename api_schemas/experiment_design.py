@@ -15,17 +15,31 @@ FixedCoordinate = Annotated[str, Field(pattern=r"^A[1-9][0-9]?[xyz]$", max_lengt
 class DesignOptions(WireModel):
     """Options shared by both requests (the calibration's own vocabulary)."""
 
-    encoder_noise: float = Field(1e-4, gt=0.0, le=1.0, allow_inf_nan=False,
-                                 description="std of the encoder length noise on Δl [m]")
+    encoder_noise: float = Field(
+        1e-4,
+        gt=0.0,
+        le=1.0,
+        allow_inf_nan=False,
+        description="std of the encoder length noise on Δl [m]",
+    )
     model: CalibrationModelName = "M1"
     fixed: Annotated[list[FixedCoordinate], Field(min_length=6, max_length=6)] = Field(
         default_factory=lambda: ["A2x", "A2y", "A2z", "A3y", "A3z", "A4z"],
-        description="exit-point coordinates held fixed (the frame gauge; Tab. 3.5 default)")
-    known_orientations: bool = Field(False, description="orientations measured (levelled "
-                                     "platform / inclinometer): only positions are unknown")
-    mass: float | None = Field(None, gt=0.0, le=MAX_MASS, allow_inf_nan=False,
-                               description="platform + load [kg] for the wrench-feasibility of "
-                                           "candidates and M3's elongation (default the robot's)")
+        description="exit-point coordinates held fixed (the frame gauge; Tab. 3.5 default)",
+    )
+    known_orientations: bool = Field(
+        False,
+        description="orientations measured (levelled "
+        "platform / inclinometer): only positions are unknown",
+    )
+    mass: float | None = Field(
+        None,
+        gt=0.0,
+        le=MAX_MASS,
+        allow_inf_nan=False,
+        description="platform + load [kg] for the wrench-feasibility of "
+        "candidates and M3's elongation (default the robot's)",
+    )
 
 
 class AccuracyRequest(DesignOptions):
@@ -39,18 +53,24 @@ class DesignRequest(DesignOptions):
     ``target_std`` on every exit-point coordinate needs (≤ max_poses), or both."""
 
     n_poses: int | None = Field(None, ge=2, le=200)
-    target_std: float | None = Field(None, gt=0.0, le=1.0, allow_inf_nan=False,
-                                     description="target largest exit-point std [m]")
+    target_std: float | None = Field(
+        None, gt=0.0, le=1.0, allow_inf_nan=False, description="target largest exit-point std [m]"
+    )
     max_poses: int = Field(60, ge=2, le=200)
-    criterion: Literal["D", "E"] = Field("D", description="D: max log det of the information; "
-                                         "E: max its smallest eigenvalue")
+    criterion: Literal["D", "E"] = Field(
+        "D", description="D: max log det of the information; E: max its smallest eigenvalue"
+    )
     grid: int = Field(6, ge=2, le=8, description="candidate positions per axis")
-    tilt: Annotated[list[Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]],
-                    Field(min_length=1, max_length=5)] = Field(
+    tilt: Annotated[
+        list[Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]],
+        Field(min_length=1, max_length=5),
+    ] = Field(
         default_factory=lambda: [0.15, 0.3, 0.5],
-        description="candidate tilt magnitudes about x, y, z [rad] (0: level only)")
+        description="candidate tilt magnitudes about x, y, z [rad] (0: level only)",
+    )
     candidates: Annotated[list[Pose], Field(min_length=2, max_length=5000)] | None = Field(
-        None, description="your own candidate poses instead of the grid")
+        None, description="your own candidate poses instead of the grid"
+    )
 
 
 class ExpectedAccuracyOut(BaseModel):
@@ -70,13 +90,16 @@ class ExpectedAccuracyOut(BaseModel):
     n_poses: int
     model: CalibrationModelName
     not_identifiable: list[str] = Field(
-        default_factory=list, description="what no pose set identifies on this robot (a "
-        "planar robot: the exit points' height, the poses' z, φx, φy)")
+        default_factory=list,
+        description="what no pose set identifies on this robot (a "
+        "planar robot: the exit points' height, the poses' z, φx, φy)",
+    )
 
 
 class DesignResponse(BaseModel):
-    poses: list[list[float]] = Field(description="(n, 6) designed poses; the first is the "
-                                                 "reference pose")
+    poses: list[list[float]] = Field(
+        description="(n, 6) designed poses; the first is the reference pose"
+    )
     accuracy: ExpectedAccuracyOut
     criterion: str
     history: list[float | None] = Field(description="criterion after each added pose")

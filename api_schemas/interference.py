@@ -23,14 +23,21 @@ InterferenceVerdict = Literal["clear", "interference"]
 
 
 class ClearanceRequest(WireModel):
-    poses: list[Pose] | None = Field(default=None, min_length=1,
-                                     description="poses (N, 6); default: the home pose")
-    margin: float = Field(default=0.0, allow_inf_nan=False, ge=-MAX_MARGIN, le=MAX_MARGIN,
-                          description="a pose interferes when a clearance is below this [m]")
+    poses: list[Pose] | None = Field(
+        default=None, min_length=1, description="poses (N, 6); default: the home pose"
+    )
+    margin: float = Field(
+        default=0.0,
+        allow_inf_nan=False,
+        ge=-MAX_MARGIN,
+        le=MAX_MARGIN,
+        description="a pose interferes when a clearance is below this [m]",
+    )
     model: GeometricModel | None = Field(default=None, description=OWN_MODEL)
     detail: ClearanceDetail = Field(
-        default="pairs", description="'pairs': every pair's clearance per pose; 'worst': the "
-                                     "smallest per pose only")
+        default="pairs",
+        description="'pairs': every pair's clearance per pose; 'worst': the smallest per pose only",
+    )
 
 
 class ClearancePair(BaseModel):
@@ -39,9 +46,9 @@ class ClearancePair(BaseModel):
     kind: PairKind
     cables: list[int] = Field(description="0-based cable indices (two, one or none)")
     obstacle: str | None = Field(default=None, description="the obstacle's name")
-    crossing: bool = Field(default=False,
-                           description="declared in crossing_cables (checked in 3-D all the "
-                                       "same)")
+    crossing: bool = Field(
+        default=False, description="declared in crossing_cables (checked in 3-D all the same)"
+    )
     label: str
 
 
@@ -50,9 +57,11 @@ class PoseClearance(BaseModel):
     worst: float | None = Field(description="smallest clearance [m]; null: nothing to check")
     worst_pair: int | None = Field(description="index into pairs of the smallest clearance")
     worst_points: list[list[FiniteFloat]] | None = Field(
-        default=None, description="(2, 3) closest points of that pair in F_b [m]")
+        default=None, description="(2, 3) closest points of that pair in F_b [m]"
+    )
     clearances: list[float] | None = Field(
-        default=None, description="per pair [m] (detail 'pairs')")
+        default=None, description="per pair [m] (detail 'pairs')"
+    )
 
 
 class ClearanceResponse(BaseModel):
@@ -77,4 +86,3 @@ class MotionClearanceOut(BaseModel):
     time: float = Field(description="[s] where the smallest evaluated clearance occurs")
     pair: str | None = Field(default=None, description="its pair, e.g. 'cables[0]–column'")
     evaluations: int = Field(description="poses evaluated")
-

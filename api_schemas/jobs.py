@@ -16,8 +16,9 @@ class JobCost(BaseModel):
     poses: int | None = Field(default=None, description="poses to evaluate (None: not sized)")
     estimated_s: float = Field(ge=0.0, description="estimated run time [s] once started")
     queued_ahead: int = Field(default=0, ge=0, description="jobs queued or running before it")
-    estimated_start_s: float = Field(default=0.0, ge=0.0,
-                                     description="estimated wait before it starts [s]")
+    estimated_start_s: float = Field(
+        default=0.0, ge=0.0, description="estimated wait before it starts [s]"
+    )
 
 
 class JobInfo(BaseModel):
@@ -33,10 +34,12 @@ class JobInfo(BaseModel):
     error: str | None = None
     result_url: str | None = None
     cost: JobCost | None = Field(default=None, description="estimate made at submission")
-    result_bytes: int | None = Field(default=None, ge=0,
-                                     description="stored (compressed) size of the result [B]")
-    deleted: bool = Field(default=False,
-                          description="true in the answer to a DELETE that removed the job")
+    result_bytes: int | None = Field(
+        default=None, ge=0, description="stored (compressed) size of the result [B]"
+    )
+    deleted: bool = Field(
+        default=False, description="true in the answer to a DELETE that removed the job"
+    )
 
 
 class JobList(BaseModel):

@@ -42,48 +42,64 @@ class CableLengthsRequest(WireModel):
     poses: list[Pose] = Field(min_length=1, description="batch of poses (N, 6)")
     model: GeometricModel | None = Field(default=None, description=OWN_MODEL)
     method: DistributionMethod = Field(
-        default="barycenter", description="catenary cables only: the distribution method whose "
-        "tensions fix the sag at each pose (the unstrained lengths depend on the tensions)")
+        default="barycenter",
+        description="catenary cables only: the distribution method whose "
+        "tensions fix the sag at each pose (the unstrained lengths depend on the tensions)",
+    )
 
 
 class CableLengthsResponse(BaseModel):
     model: GeometricModel
-    lengths: Matrix = Field(description="(N, m) [m] geometric: exit point to anchor (chord and "
-                            "sheave wrap)")
+    lengths: Matrix = Field(
+        description="(N, m) [m] geometric: exit point to anchor (chord and sheave wrap)"
+    )
     motor_positions: Matrix = Field(description="(N, m) [rad] of the geometric lengths")
     cable_model: Literal["straight", "catenary"] = "straight"
     unstrained_lengths: list[list[float] | None] | None = Field(
-        default=None, description="catenary cables only: (N, m) [m] the unstrained lengths the "
+        default=None,
+        description="catenary cables only: (N, m) [m] the unstrained lengths the "
         "winches pay out (catenary + sheave wrap + dead length) at the tensions of `method`; "
-        "null for a pose without an applicable distribution (see `statuses`)")
+        "null for a pose without an applicable distribution (see `statuses`)",
+    )
     statuses: list[str] | None = Field(
-        default=None, description="catenary cables only: the distribution status per pose")
+        default=None, description="catenary cables only: the distribution status per pose"
+    )
 
 
 class SagCheckRequest(WireModel):
     points: list[list[float]] = Field(
-        min_length=1, description="(N, 3) positions [m] (zero orientation) or (N, 6) poses "
-        "[m, rad] over which the straight model is compared with the catenary")
-    tension_tolerance: float = Field(default=0.01, gt=0, lt=1, description="[-] relative to "
-                                     "the catenary's anchor tensions")
-    length_tolerance: float = Field(default=1e-3, gt=0, le=10, description="[m] on the "
-                                    "unstrained lengths")
+        min_length=1,
+        description="(N, 3) positions [m] (zero orientation) or (N, 6) poses "
+        "[m, rad] over which the straight model is compared with the catenary",
+    )
+    tension_tolerance: float = Field(
+        default=0.01, gt=0, lt=1, description="[-] relative to the catenary's anchor tensions"
+    )
+    length_tolerance: float = Field(
+        default=1e-3, gt=0, le=10, description="[m] on the unstrained lengths"
+    )
     model: GeometricModel | None = Field(default=None, description=OWN_MODEL)
-    method: DistributionMethod = Field(default="barycenter",
-                                       description="the distribution method of both models")
+    method: DistributionMethod = Field(
+        default="barycenter", description="the distribution method of both models"
+    )
 
 
 class SagCheckResponse(BaseModel):
-    negligible: bool = Field(description="every pose within both tolerances, and no pose "
-                             "feasible in one model only")
+    negligible: bool = Field(
+        description="every pose within both tolerances, and no pose feasible in one model only"
+    )
     reason: str
-    worst_tension_error: float | None = Field(description="[-] the largest relative tension "
-                                              "error of the straight model (null: no pose "
-                                              "with an answer in both models)")
-    worst_length_error: float | None = Field(description="[m] the largest unstrained-length "
-                                             "error of the straight model")
+    worst_tension_error: float | None = Field(
+        description="[-] the largest relative tension "
+        "error of the straight model (null: no pose "
+        "with an answer in both models)"
+    )
+    worst_length_error: float | None = Field(
+        description="[m] the largest unstrained-length error of the straight model"
+    )
     tension_errors: list[float | None] = Field(description="(N,) [-] per pose")
     length_errors: list[float | None] = Field(description="(N,) [m] per pose")
     disagree: list[bool] = Field(description="(N,) feasible in one model only")
-    max_sag_ratio: list[float | None] = Field(description="(N,) [-] the largest mid-span "
-                                              "sag / chord over the cables")
+    max_sag_ratio: list[float | None] = Field(
+        description="(N,) [-] the largest mid-span sag / chord over the cables"
+    )

@@ -33,7 +33,7 @@ MAX_INERTIA = 1e9  # |J_ij| of an inertia matrix [kg·m²]
 MAX_NUMBER = 1e15
 MAX_BARRIER_WEIGHT = 1e3  # barrier weight of a cable (analytic centre, smooth slack) [-]
 MIN_BARRIER_WEIGHT = 1e-3  # (a weight ratio within 1e6 keeps the centre ≥ 1e-6 of a range
-                           # from its bounds, far above the float resolution)
+# from its bounds, far above the float resolution)
 MAX_STIFFNESS_GAIN = 1e3  # γ of the stiffness-weighted analytic centre [-]
 MAX_PENALTY = 1e16  # ρ of smooth_slack (dimensionless: ρ ‖W t + w‖² / max(1, t_max)²) [-]
 

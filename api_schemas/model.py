@@ -14,8 +14,9 @@ from api_schemas.robots import RobotDetail
 
 Vector3 = list[float]
 #: one row of an inertia matrix, 3 finite values in [−MAX_INERTIA, MAX_INERTIA] [kg·m²]
-InertiaRow = Annotated[list[Annotated[float, bounded(MAX_INERTIA)]],
-                       Field(min_length=3, max_length=3)]
+InertiaRow = Annotated[
+    list[Annotated[float, bounded(MAX_INERTIA)]], Field(min_length=3, max_length=3)
+]
 
 
 class PayloadEstimate(WireModel):
@@ -32,12 +33,16 @@ class PayloadSetRequest(WireModel):
     mass: float | None = Field(default=None, ge=0, le=MAX_MASS, description="payload mass [kg]")
     com: Point3 | None = Field(default=None, description="payload CoM in F_p [m] (default: origin)")
     inertia: list[InertiaRow] | None = Field(
-        default=None, min_length=3, max_length=3,
-        description="payload inertia about its CoM in F_p (3×3) [kg·m²] (default: point mass)")
+        default=None,
+        min_length=3,
+        max_length=3,
+        description="payload inertia about its CoM in F_p (3×3) [kg·m²] (default: point mass)",
+    )
     estimate: PayloadEstimate | None = None
     reason: str = Field(default="", max_length=500, description="why (kept in the history)")
     expected_version: int | None = Field(
-        default=None, ge=0, description="the current payload version you saw (409 if moved)")
+        default=None, ge=0, description="the current payload version you saw (409 if moved)"
+    )
 
     @model_validator(mode="after")
     def _one_source(self) -> PayloadSetRequest:
@@ -71,21 +76,27 @@ class ActiveModelOut(BaseModel):
     total_com: Vector3 = Field(description="[m] in F_p")
     geometric_model: GeometricModel = Field(
         description="the robot's own geometric model, the default of every answer: II when "
-                    "its definition has swivel pulleys, else I")
+        "its definition has swivel pulleys, else I"
+    )
 
 
 class ApplyCalibrationRequest(WireModel):
     """Each override names the one check it lifts; no override lifts a non-finite result."""
 
     allow_not_converged: bool = Field(
-        default=False, description="apply a calibration whose status is 'stationary' (residual "
-        "above what its encoder noise explains) or 'max_iterations'")
+        default=False,
+        description="apply a calibration whose status is 'stationary' (residual "
+        "above what its encoder noise explains) or 'max_iterations'",
+    )
     allow_poorly_determined: bool = Field(
-        default=False, description="apply although some exit-point coordinates are poorly "
-        "determined (identifiability report)")
+        default=False,
+        description="apply although some exit-point coordinates are poorly "
+        "determined (identifiability report)",
+    )
     allow_version_change: bool = Field(
-        default=False, description="apply although the robot has a newer version than the one "
-        "calibrated")
+        default=False,
+        description="apply although the robot has a newer version than the one calibrated",
+    )
     reason: str = Field(default="", max_length=500)
 
 
@@ -116,6 +127,15 @@ class RollbackRequest(WireModel):
     reason: str = Field(default="", max_length=500)
 
 
-__all__ = ["ActiveModelOut", "ApplyCalibrationRequest", "ApplyCalibrationResponse",
-           "PayloadEstimate", "PayloadOut", "PayloadSetRequest", "PayloadVersions",
-           "RollbackRequest", "VersionChange", "VersionDiff"]
+__all__ = [
+    "ActiveModelOut",
+    "ApplyCalibrationRequest",
+    "ApplyCalibrationResponse",
+    "PayloadEstimate",
+    "PayloadOut",
+    "PayloadSetRequest",
+    "PayloadVersions",
+    "RollbackRequest",
+    "VersionChange",
+    "VersionDiff",
+]

@@ -30,14 +30,16 @@ class RobotDefinitionUpload(WireModel):
 
 class RobotCreateRequest(RobotDefinitionUpload):
     id: str | None = Field(
-        default=None, pattern=ROBOT_ID_PATTERN,
+        default=None,
+        pattern=ROBOT_ID_PATTERN,
         description="registry id; default: the definition's name (lower-cased)",
     )
 
 
 class RobotUpdateRequest(RobotDefinitionUpload):
     expected_version: int | None = Field(
-        default=None, ge=1,
+        default=None,
+        ge=1,
         description="the version being replaced (optimistic concurrency; or the If-Match header)",
     )
 
@@ -48,11 +50,14 @@ class RobotSummary(BaseModel):
     version: int
     kind: str
     dof: int
-    motion: str = Field(default="spatial",
-                        description="spatial (6 DoF) | point_mass (x, y, z) | planar (x, y, θ)")
+    motion: str = Field(
+        default="spatial", description="spatial (6 DoF) | point_mass (x, y, z) | planar (x, y, θ)"
+    )
     cable_model: Literal["straight", "catenary"] = Field(
-        default="straight", description="straight (massless) or catenary (sagging cables of "
-        "linear mass cable_material.linear_mass [kg/m]): what /distribute computes with")
+        default="straight",
+        description="straight (massless) or catenary (sagging cables of "
+        "linear mass cable_material.linear_mass [kg/m]): what /distribute computes with",
+    )
     cables: int
     redundancy: int
     preset: bool = Field(description="built-in, read-only")
@@ -61,8 +66,9 @@ class RobotSummary(BaseModel):
     warnings: list[str] = Field(
         default_factory=list,
         description="what the definition check accepted but found suspicious at the home pose "
-                    "(crossing cables: a wrong pairing of exit and platform points?, a nearly "
-                    "singular W, a home pose no tensions within the limits can hold)")
+        "(crossing cables: a wrong pairing of exit and platform points?, a nearly "
+        "singular W, a home pose no tensions within the limits can hold)",
+    )
 
 
 class RobotCapability(BaseModel):
@@ -75,8 +81,10 @@ class RobotCapability(BaseModel):
     served: bool
     reason: str | None = None
     methods: list[str] | None = Field(
-        default=None, description="distribute and stream only: the tension-selection methods "
-        "this robot is served (the others are refused 422, or at the stream's open)")
+        default=None,
+        description="distribute and stream only: the tension-selection methods "
+        "this robot is served (the others are refused 422, or at the stream's open)",
+    )
 
 
 class RobotDetail(RobotSummary):
@@ -84,8 +92,10 @@ class RobotDetail(RobotSummary):
     home_pose: list[float]
     reference_poses: dict[str, list[float]]
     capabilities: list[RobotCapability] = Field(
-        default_factory=list, description="what this robot can be asked: every capability, "
-        "served or refused (422 unsupported) with the reason")
+        default_factory=list,
+        description="what this robot can be asked: every capability, "
+        "served or refused (422 unsupported) with the reason",
+    )
 
 
 class RobotList(BaseModel):
@@ -100,4 +110,3 @@ class RobotVersions(BaseModel):
 class Deleted(BaseModel):
     id: str
     deleted: Literal[True] = True
-

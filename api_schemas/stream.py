@@ -39,12 +39,25 @@ Encoding = Literal["json", "msgpack"]
 
 #: the closed sets of the stream's fields (the AsyncAPI document's enums; the tests hold the
 #: solver's statuses, the server's error codes and its stream methods to them)
-REPLY_STATUSES = ("feasible", "degenerate", "out_of_bounds", "infeasible", "singular",
-                  "unstable", "solver_error")
+REPLY_STATUSES = (
+    "feasible",
+    "degenerate",
+    "out_of_bounds",
+    "infeasible",
+    "singular",
+    "unstable",
+    "solver_error",
+)
 ERROR_STATUSES = ("malformed", "invalid_input", "internal_error")
 ACTIONS = ("none", "emergency_stop")
-STREAM_METHODS = ("pseudo_inverse", "closed_form", "closed_form_improved", "barycenter",
-                  "sotda_corners", "intermediate")
+STREAM_METHODS = (
+    "pseudo_inverse",
+    "closed_form",
+    "closed_form_improved",
+    "barycenter",
+    "sotda_corners",
+    "intermediate",
+)
 
 
 class StreamMessage(WireModel):
@@ -75,27 +88,37 @@ class StreamReply(BaseModel):
 
     seq: int
     tensions: list[float] | None = Field(
-        description="[N] the command; null unless action is 'none'")
+        description="[N] the command; null unless action is 'none'"
+    )
     motor_torques: list[float] | None = Field(
-        description="[N·m] motor side, the command; null unless action is 'none'")
+        description="[N·m] motor side, the command; null unless action is 'none'"
+    )
     diagnostic_tensions: list[float] | None = Field(
-        default=None, description="[N] not a command: the informative solution of an "
-                                  "infeasible, out_of_bounds or unstable reply; else null")
+        default=None,
+        description="[N] not a command: the informative solution of an "
+        "infeasible, out_of_bounds or unstable reply; else null",
+    )
     status: str
     feasible: bool
     action: str = Field(description="'none' or 'emergency_stop'")
     compute_us: float = Field(description="server compute time for this message [µs]")
     message: str | None = Field(default=None, description="why, for a solver_error")
     model: str | None = Field(
-        default=None, description="the model that computed it: '<robot id>@<robot version>"
-                                  "+p<payload version>' (p0: no payload)")
+        default=None,
+        description="the model that computed it: '<robot id>@<robot version>"
+        "+p<payload version>' (p0: no payload)",
+    )
     model_changed: bool = Field(
-        default=False, description="true on the first reply computed with a new model "
-                                   "(payload set, calibration applied, rollback)")
+        default=False,
+        description="true on the first reply computed with a new model "
+        "(payload set, calibration applied, rollback)",
+    )
     geometric_model: GeometricModel | None = Field(
-        default=None, description="on the first reply and on each model_changed one: the "
-                                  "geometric model of the session (the robot's own unless the "
-                                  "stream was opened with ?model=)")
+        default=None,
+        description="on the first reply and on each model_changed one: the "
+        "geometric model of the session (the robot's own unless the "
+        "stream was opened with ?model=)",
+    )
 
 
 class StreamError(BaseModel):

@@ -49,10 +49,17 @@ class SamplingOptions(WireModel):
     decimate: int = Field(default=1, ge=1, le=10_000, description="return every k-th sample")
     include_samples: bool = True
     interference: bool = Field(
-        default=False, description="also the minimum clearance of cables, platform and "
-                                   "obstacles along the motion, with a proven bound")
-    interference_margin: float = Field(default=0.0, allow_inf_nan=False, ge=-MAX_MARGIN,
-                                       le=MAX_MARGIN, description="[m] with interference")
+        default=False,
+        description="also the minimum clearance of cables, platform and "
+        "obstacles along the motion, with a proven bound",
+    )
+    interference_margin: float = Field(
+        default=0.0,
+        allow_inf_nan=False,
+        ge=-MAX_MARGIN,
+        le=MAX_MARGIN,
+        description="[m] with interference",
+    )
 
 
 class PointToPointRequest(WireModel):
@@ -88,15 +95,17 @@ class PathRequest(WireModel):
     blend_radius: float = Field(default=0.0, ge=0, le=10)
     gcode: str | None = Field(default=None, max_length=200_000)
     start: Annotated[list[Coordinate], Field(min_length=3, max_length=6)] | None = None
-    reference: Literal["romp_pick_and_place", "romp_pick_and_place_one_way", "rowc_line"] | None \
-        = None
+    reference: Literal["romp_pick_and_place", "romp_pick_and_place_one_way", "rowc_line"] | None = (
+        None
+    )
     limits: LimitsIn | None = Field(default=None, description="required unless `reference`")
     duration: float | None = Field(default=None, gt=0, le=3600)
     timing: Literal["ruckig", "time_optimal"] = Field(
         default="ruckig",
         description="ruckig: jerk-limited time scaling; time_optimal: the fastest traversal with "
-                    "the tensions feasible at every node (optimal control, acceleration level, "
-                    "no jerk limit; `duration` does not apply; seconds to solve)")
+        "the tensions feasible at every node (optimal control, acceleration level, "
+        "no jerk limit; `duration` does not apply; seconds to solve)",
+    )
     sampling: SamplingOptions = Field(default_factory=SamplingOptions)
 
 
@@ -112,7 +121,8 @@ class Samples(BaseModel):
     motor_positions: Matrix
     motor_velocities: Matrix
     feedforward_torques: list[list[float | None]] = Field(
-        description="[N·m]; null where no tension set exists")
+        description="[N·m]; null where no tension set exists"
+    )
     tensions: list[list[float | None]] = Field(description="[N]; null where infeasible")
     sample_status: list[int] = Field(description="0 feasible, 1 infeasible, 2 not checked")
     margins: list[float | None]
@@ -128,26 +138,37 @@ class TrajectoryResponse(BaseModel):
     first_infeasible: int
     min_margin: float | None
     clearance: MotionClearanceOut | None = Field(
-        default=None, description="with sampling.interference: the minimum clearance along "
-                                  "the motion")
+        default=None,
+        description="with sampling.interference: the minimum clearance along the motion",
+    )
     samples: Samples | None = None
 
 
 class EstopRequest(WireModel):
     state: MotionStateIn
-    strategy: Literal["time_optimal", "window", "immediate", "shortest_feasible",
-                      "optimal"] = "time_optimal"
+    strategy: Literal["time_optimal", "window", "immediate", "shortest_feasible", "optimal"] = (
+        "time_optimal"
+    )
     max_jerk: float = Field(default=10.0, gt=0, le=1e4, description="[m/s³]")
     max_acceleration: float = Field(default=10.0, gt=0, le=1e4, description="[m/s²]")
     max_velocity: float | None = Field(
-        default=None, gt=0, le=100, description="'optimal': per-axis speed limit [m/s]")
+        default=None, gt=0, le=100, description="'optimal': per-axis speed limit [m/s]"
+    )
     stop_objective: Literal["distance", "time", "weighted"] = Field(
-        default="distance", description="'optimal': what the optimal-control stop minimises")
+        default="distance", description="'optimal': what the optimal-control stop minimises"
+    )
     time_weight: float = Field(
-        default=0.5, ge=0, le=1, description="'optimal', 'weighted': w in (1 − w) d/d_ref + "
-        "w T/T_ref")
-    intervals: int = Field(default=40, ge=8, le=200,
-                           description="'optimal': jerk intervals of the optimal-control stop")
+        default=0.5,
+        ge=0,
+        le=1,
+        description="'optimal', 'weighted': w in (1 − w) d/d_ref + w T/T_ref",
+    )
+    intervals: int = Field(
+        default=40,
+        ge=8,
+        le=200,
+        description="'optimal': jerk intervals of the optimal-control stop",
+    )
     window: float | None = Field(default=None, gt=0, le=60, description="[s] for 'window'")
     feasibility: bool = True
     period: float = Field(default=0.002, ge=1e-4, le=0.1)
@@ -156,17 +177,25 @@ class EstopRequest(WireModel):
     elastic: bool = False
     include_samples: bool = False
     interference: bool = Field(
-        default=False, description="also check cables, platform and obstacles along the stop: "
-                                   "a stop that hits something is not feasible (status "
-                                   "'interference'; shortest_feasible avoids it)")
-    interference_margin: float = Field(default=0.0, allow_inf_nan=False, ge=-MAX_MARGIN,
-                                       le=MAX_MARGIN, description="[m] with interference")
+        default=False,
+        description="also check cables, platform and obstacles along the stop: "
+        "a stop that hits something is not feasible (status "
+        "'interference'; shortest_feasible avoids it)",
+    )
+    interference_margin: float = Field(
+        default=0.0,
+        allow_inf_nan=False,
+        ge=-MAX_MARGIN,
+        le=MAX_MARGIN,
+        description="[m] with interference",
+    )
 
 
 class HoldOut(BaseModel):
     feasible: bool
     tensions: list[float] | None = Field(
-        description="[N] the hold set; null unless feasible (the reply rule)")
+        description="[N] the hold set; null unless feasible (the reply rule)"
+    )
     residual: float
 
 
@@ -186,8 +215,9 @@ class OptimalStopOut(BaseModel):
     iterations: int
     intervals: int
     verified: bool = Field(description="the OCP stop passed the dense check")
-    used: bool = Field(description="the returned stop is the OCP's (else the best verified "
-                       "ruckig stop)")
+    used: bool = Field(
+        description="the returned stop is the OCP's (else the best verified ruckig stop)"
+    )
     ruckig_time: float = Field(description="best ruckig stop [s]")
     ruckig_distance: float = Field(description="best ruckig stop [m]")
     ocp_time: float | None = Field(description="[s]; null without a solution")
@@ -203,8 +233,10 @@ class EstopResponse(BaseModel):
     fail too), with ``window_met: false`` either way."""
 
     strategy: str
-    status: str = Field(description="feasible | infeasible | not_checked | window_not_met | "
-                        "no_feasible_stop | planning_failed | interference")
+    status: str = Field(
+        description="feasible | infeasible | not_checked | window_not_met | "
+        "no_feasible_stop | planning_failed | interference"
+    )
     stop_time: float = Field(description="[s]")
     stop_distance: float = Field(description="[m]")
     stop_pose: list[float]
@@ -213,23 +245,30 @@ class EstopResponse(BaseModel):
     max_acceleration: float
     scale: float = Field(description="shortest_feasible: factor applied to max_jerk")
     acceleration_scale: float = Field(
-        default=1.0, description="shortest_feasible: factor applied to max_acceleration")
+        default=1.0, description="shortest_feasible: factor applied to max_acceleration"
+    )
     message: str = ""
     feasibility: str
     min_margin: float | None
     window_met: bool | None = Field(
-        default=None, description="strategy window: the stop ends within the window; else null")
+        default=None, description="strategy window: the stop ends within the window; else null"
+    )
     violations: list[str] = Field(
-        default_factory=list, description="why the plan is not feasible (worst tension "
-                                          "sample, frame-box excursion, window not met)")
+        default_factory=list,
+        description="why the plan is not feasible (worst tension "
+        "sample, frame-box excursion, window not met)",
+    )
     worst_time: float | None = Field(
-        default=None, description="[s] time of the worst tension sample (null: not checked)")
+        default=None, description="[s] time of the worst tension sample (null: not checked)"
+    )
     worst_cable: int | None = Field(
-        default=None, description="cable (1-based) at the worst tension sample (null: not "
-                                  "checked or unknown)")
+        default=None,
+        description="cable (1-based) at the worst tension sample (null: not checked or unknown)",
+    )
     hold: HoldOut | None = None
     elastic: ElasticOut | None = None
     optimal: OptimalStopOut | None = None
     clearance: MotionClearanceOut | None = Field(
-        default=None, description="with interference: the minimum clearance along the stop")
+        default=None, description="with interference: the minimum clearance along the stop"
+    )
     samples: Samples | None = None

@@ -10,8 +10,9 @@ from api_schemas.common import OWN_MODEL, Coordinate, GeometricModel, Point3, Wi
 from api_schemas.limits import MAX_ANGLE, MAX_WRENCH
 
 Count = Annotated[int, Field(ge=1, le=1000)]
-BoxVector6 = Annotated[list[Annotated[float, bounded(MAX_WRENCH)]],
-                      Field(min_length=6, max_length=6)]
+BoxVector6 = Annotated[
+    list[Annotated[float, bounded(MAX_WRENCH)]], Field(min_length=6, max_length=6)
+]
 Angle = Annotated[float, bounded(MAX_ANGLE)]
 Orientation = Annotated[list[Angle], Field(min_length=3, max_length=3)]
 
@@ -46,9 +47,9 @@ class SliceRegion(WireModel):
 
 class PointsRegion(WireModel):
     kind: Literal["points"] = "points"
-    points: Annotated[list[Annotated[list[Coordinate], Field(min_length=3, max_length=6)]],
-                      Field(min_length=1)] = Field(
-        description="(N, 3) positions [m] or (N, 6) poses [m, rad] (angles within ±2π)")
+    points: Annotated[
+        list[Annotated[list[Coordinate], Field(min_length=3, max_length=6)]], Field(min_length=1)
+    ] = Field(description="(N, 3) positions [m] or (N, 6) poses [m, rad] (angles within ±2π)")
 
     @field_validator("points")
     @classmethod
@@ -69,8 +70,9 @@ class MapOptions(WireModel):
     region: Region = Field(default_factory=GridRegion)
     external_wrench_box: Box6 | None = Field(default=None, description="[N, N·m], vertex check")
     acceleration_box: Box6 | None = Field(default=None, description="[m/s², rad/s²], zero twist")
-    remove_cable: int | None = Field(default=None, ge=0, le=63,
-                                     description="0-based index of a failed cable")
+    remove_cable: int | None = Field(
+        default=None, ge=0, le=63, description="0-based index of a failed cable"
+    )
     wrench_closure: bool = Field(default=False, description="t_max -> ∞")
     model: GeometricModel | None = Field(default=None, description=OWN_MODEL)
     tolerance: float = Field(default=1e-6, ge=0.0, le=1e3, description="[N]")
@@ -80,7 +82,8 @@ class MapOptions(WireModel):
 
 class WorkspaceRequest(MapOptions):
     orientations: Annotated[list[Orientation], Field(max_length=64)] | None = Field(
-        default=None, description="(K, 3) XYZ Euler [rad] tried at every point (default: zero)")
+        default=None, description="(K, 3) XYZ Euler [rad] tried at every point (default: zero)"
+    )
     orientation_mode: Literal["all", "any"] = "all"
 
 
@@ -95,14 +98,23 @@ class OrientationWorkspaceRequest(MapOptions):
     K = len(yaws) · (1 + rings · azimuths) orientations at every position."""
 
     kind: Literal["constant", "total", "max_tilt"] = Field(
-        default="max_tilt", description="constant: ``orientation`` only; total: feasible for "
-        "the whole cone; max_tilt: the largest feasible ring tilt at every position")
-    orientation: Orientation = Field(default=[0.0, 0.0, 0.0],
-                                     description="XYZ Euler [rad] (kind constant)")
-    half_angle: float = Field(default=0.3, ge=0.0, le=1.4, allow_inf_nan=False,
-                              description="largest tilt of the cone [rad]")
+        default="max_tilt",
+        description="constant: ``orientation`` only; total: feasible for "
+        "the whole cone; max_tilt: the largest feasible ring tilt at every position",
+    )
+    orientation: Orientation = Field(
+        default=[0.0, 0.0, 0.0], description="XYZ Euler [rad] (kind constant)"
+    )
+    half_angle: float = Field(
+        default=0.3,
+        ge=0.0,
+        le=1.4,
+        allow_inf_nan=False,
+        description="largest tilt of the cone [rad]",
+    )
     yaws: Annotated[list[Angle], Field(min_length=1, max_length=36)] = Field(
-        default=[0.0], description="yaw angles about the tilted platform axis [rad]")
+        default=[0.0], description="yaw angles about the tilted platform axis [rad]"
+    )
     rings: int = Field(default=3, ge=1, le=90, description="tilt levels above 0")
     azimuths: int = Field(default=8, ge=1, le=360, description="tilt directions per ring")
 
@@ -116,8 +128,9 @@ class OrientationWorkspaceRequest(MapOptions):
         yaws, rings = info.data.get("yaws") or [0.0], info.data.get("rings") or 1
         k = len(yaws) * (1 + rings * azimuths)
         if info.data.get("kind") != "constant" and k > MAX_ORIENTATIONS:
-            raise ValueError(f"len(yaws) · (1 + rings · azimuths) = {k} orientations > "
-                             f"{MAX_ORIENTATIONS}")
+            raise ValueError(
+                f"len(yaws) · (1 + rings · azimuths) = {k} orientations > {MAX_ORIENTATIONS}"
+            )
         return azimuths
 
 
@@ -134,7 +147,8 @@ class WorkspaceResponse(BaseModel):
     points: list[list[float]] | None = None
     feasible: list[bool] | None = None
     margin: list[float | None] | None = Field(
-        default=None, description="[N] largest uniform slack; null = ±inf (closure / no solution)")
+        default=None, description="[N] largest uniform slack; null = ±inf (closure / no solution)"
+    )
     plot_png_base64: str | None = Field(default=None, description="PNG when plot=true")
 
 
@@ -147,6 +161,8 @@ class OrientationWorkspaceResponse(WorkspaceResponse):
     n_poses: int = Field(description="points × orientations evaluated")
     tilt_angles: list[float] = Field(description="[rad] tilt of each ring (0 first)")
     tilt_reached_fraction: list[float] = Field(
-        description="per ring: fraction of the points whose cone up to that tilt is feasible")
+        description="per ring: fraction of the points whose cone up to that tilt is feasible"
+    )
     max_tilt: list[float | None] | None = Field(
-        default=None, description="[rad] per point; null = not even the upright platform")
+        default=None, description="[rad] per point; null = not even the upright platform"
+    )

@@ -48,8 +48,9 @@ def survey() -> None:
     from solvers.tension.sag import REFUSED
 
     robot = sagging_preset("camera4")
-    pts = np.vstack([slice_points(robot, "z", z, (5, 4), inset=1.0).points
-                     for z in (5.0, 20.0, 35.0)])
+    pts = np.vstack(
+        [slice_points(robot, "z", z, (5, 4), inset=1.0).points for z in (5.0, 20.0, 35.0)]
+    )
     for meth in Method:
         if meth in REFUSED:
             continue
@@ -69,17 +70,20 @@ def main() -> None:
         model = robot.own_model
         for method in ("barycenter", "qp_min_norm"):
             ref_ctx = DistributionContext(robot, use_kernel=False)
-            t_ref, f_ref = per_call(partial(distribute, robot, X, method=method, model=model,
-                                            context=ref_ctx))
+            t_ref, f_ref = per_call(
+                partial(distribute, robot, X, method=method, model=model, context=ref_ctx)
+            )
             t_def, _f = per_call(partial(distribute, robot, X, method=method, model=model))
             s = distribute_sag(robot, X, method=method)
             t_sag, f_sag = per_call(partial(distribute_sag, robot, X, method=method))
-            print(f"{name:8s} {method:12s} straight {t_ref * 1e3:6.2f} ms (reference path), "
-                  f"{t_def * 1e3:6.2f} ms (default); catenary {t_sag * 1e3:6.2f} ms: "
-                  f"{t_sag / t_ref:5.1f}x the reference path (fastest calls "
-                  f"{f_sag * 1e3:.2f} / {f_ref * 1e3:.2f} ms: {f_sag / f_ref:4.1f}x); "
-                  f"{s.iterations} iterations, {s.evaluations} evaluations, "
-                  f"{s.distribution.status.value}")
+            print(
+                f"{name:8s} {method:12s} straight {t_ref * 1e3:6.2f} ms (reference path), "
+                f"{t_def * 1e3:6.2f} ms (default); catenary {t_sag * 1e3:6.2f} ms: "
+                f"{t_sag / t_ref:5.1f}x the reference path (fastest calls "
+                f"{f_sag * 1e3:.2f} / {f_ref * 1e3:.2f} ms: {f_sag / f_ref:4.1f}x); "
+                f"{s.iterations} iterations, {s.evaluations} evaluations, "
+                f"{s.distribution.status.value}"
+            )
         t = np.asarray(s.distribution.tensions)
         t_cat, _f = per_call(partial(cable_catenaries, robot, X, t, model))
         print(f"{name:8s} {robot.m} catenaries from their tensions: {t_cat * 1e6:7.1f} µs")
@@ -91,10 +95,12 @@ def main() -> None:
         t0 = time.perf_counter()
         ws = sag_workspace(robot, spec)
         t_ws = time.perf_counter() - t0
-        print(f"{name:8s} workspace slice {shape} at z = {z} m: straight {t_map * 1e3:.1f} ms, "
-              f"{np.mean(straight.feasible):.0%} feasible; catenary {t_ws * 1e3:.0f} ms "
-              f"({t_ws / t_map:.0f}x), {ws.fraction:.0%} feasible, largest sag ratio "
-              f"{np.nanmax(ws.max_sag_ratio):.3g}")
+        print(
+            f"{name:8s} workspace slice {shape} at z = {z} m: straight {t_map * 1e3:.1f} ms, "
+            f"{np.mean(straight.feasible):.0%} feasible; catenary {t_ws * 1e3:.0f} ms "
+            f"({t_ws / t_map:.0f}x), {ws.fraction:.0%} feasible, largest sag ratio "
+            f"{np.nanmax(ws.max_sag_ratio):.3g}"
+        )
 
 
 if __name__ == "__main__":

@@ -54,8 +54,9 @@ def payload_data(n: int) -> tuple[np.ndarray, np.ndarray]:
     return X, T
 
 
-def interleaved(fns: dict[str, Callable[[], object]], number: int, rounds: int = 15
-                ) -> dict[str, float]:
+def interleaved(
+    fns: dict[str, Callable[[], object]], number: int, rounds: int = 15
+) -> dict[str, float]:
     """Best per-call time [s] of each function over ``rounds`` interleaved rounds (so a load
     spike on the shared VM hits every candidate alike)."""
     best = dict.fromkeys(fns, np.inf)
@@ -70,9 +71,15 @@ def interleaved(fns: dict[str, Callable[[], object]], number: int, rounds: int =
     return best
 
 
-def _payload_calls(robot: Robot, model: str, X: np.ndarray, T: np.ndarray, tilted: np.ndarray,
-                   rec: RecursivePayloadEstimator, rec_t: RecursivePayloadEstimator
-                   ) -> tuple[Callable[[], object], Callable[[], object], Callable[[], object]]:
+def _payload_calls(
+    robot: Robot,
+    model: str,
+    X: np.ndarray,
+    T: np.ndarray,
+    tilted: np.ndarray,
+    rec: RecursivePayloadEstimator,
+    rec_t: RecursivePayloadEstimator,
+) -> tuple[Callable[[], object], Callable[[], object], Callable[[], object]]:
     ks = iter(range(10**9))
 
     def single() -> object:
@@ -107,28 +114,39 @@ def bench_payload() -> None:
         for k in range(20):
             rec_t.update(tilted[k], T[k])
         fns[f"single {model}"], fns[f"update {model} level"], fns[f"update {model} tilted"] = (
-            _payload_calls(robot, model, X, T, tilted, rec, rec_t))
+            _payload_calls(robot, model, X, T, tilted, rec, rec_t)
+        )
     best = interleaved(fns, 200)
     ref = best.pop("reference")
     print(f"payload reference (numpy lstsq, models.kinematics W, model II): {ref * 1e6:.1f} µs")
     for name, sec in best.items():
-        what = "estimate_payload, one sample" if name.startswith("single") else \
-            "RecursivePayloadEstimator.update"
-        print(f"payload {what:33s} [{name:16s}]: {sec * 1e6:6.1f} µs (target ≤ 100 µs), "
-              f"ratio to reference {sec / ref:.2f}")
+        what = (
+            "estimate_payload, one sample"
+            if name.startswith("single")
+            else "RecursivePayloadEstimator.update"
+        )
+        print(
+            f"payload {what:33s} [{name:16s}]: {sec * 1e6:6.1f} µs (target ≤ 100 µs), "
+            f"ratio to reference {sec / ref:.2f}"
+        )
     series = timeit(lambda: estimate_payload_series(robot, X, T, model="II"), 3) / len(X)
     print(f"payload per sample (series of 500): {series * 1e6:6.1f} µs  (target ≤ 100 µs)")
     window = timeit(lambda: estimate_payload(robot, X, T, model="II"), 10)
     upd = best["update II level"]
-    print(f"payload window of 500 samples: {window * 1e3:8.2f} ms;  500 recursive updates "
-          f"{500 * upd * 1e3:.1f} ms (ratio {window / (500 * upd):.2f})")
+    print(
+        f"payload window of 500 samples: {window * 1e3:8.2f} ms;  500 recursive updates "
+        f"{500 * upd * 1e3:.1f} ms (ratio {window / (500 * upd):.2f})"
+    )
     acc = np.c_[np.random.default_rng(2).uniform(-1, 1, (500, 6))]
-    moving = timeit(lambda: estimate_payload(robot, X, T, model="II", accelerations=acc,
-                                             twists=acc), 5)
+    moving = timeit(
+        lambda: estimate_payload(robot, X, T, model="II", accelerations=acc, twists=acc), 5
+    )
     rec_m = RecursivePayloadEstimator(robot, forgetting=0.99, model="II")
     upd_m = timeit(lambda: rec_m.update(X[0], T[0], acc[0], acc[0]), 100)
-    print(f"payload with inertial compensation: window of 500 {moving * 1e3:.2f} ms; "
-          f"recursive update {upd_m * 1e6:.0f} µs (generic path, models.dynamics)")
+    print(
+        f"payload with inertial compensation: window of 500 {moving * 1e3:.2f} ms; "
+        f"recursive update {upd_m * 1e6:.0f} µs (generic path, models.dynamics)"
+    )
 
 
 def bench_fk() -> None:
@@ -136,8 +154,9 @@ def bench_fk() -> None:
     models: tuple[GeometricModel, ...] = ("I", "II")
     for model in models:
         fk = ForwardKinematics(robot, model)
-        path = np.c_[np.zeros(400), np.linspace(-0.4, 0.4, 400), np.full(400, 1.5),
-                     np.zeros((400, 3))]
+        path = np.c_[
+            np.zeros(400), np.linspace(-0.4, 0.4, 400), np.full(400, 1.5), np.zeros((400, 3))
+        ]
         L = cable_lengths(robot, path, model)
         fk.reset(path[0])
         t0 = time.perf_counter()
@@ -145,14 +164,21 @@ def bench_fk() -> None:
             fk.solve(lm)
         per = (time.perf_counter() - t0) / len(L)
 
-        def scipy_fk(k: int = 200, model: GeometricModel = model, L: np.ndarray = L,
-                     path: np.ndarray = path) -> object:
-            return least_squares(lambda x: cable_lengths(robot, x, model) - L[k], path[k - 1],
-                                 method="lm", xtol=1e-12)
+        def scipy_fk(
+            k: int = 200, model: GeometricModel = model, L: np.ndarray = L, path: np.ndarray = path
+        ) -> object:
+            return least_squares(
+                lambda x: cable_lengths(robot, x, model) - L[k],
+                path[k - 1],
+                method="lm",
+                xtol=1e-12,
+            )
 
         ref = timeit(scipy_fk, 20)
-        print(f"FK model {model} warm-started: {per * 1e6:8.1f} µs / call (target ≤ 500 µs)   "
-              f"scipy least_squares {ref * 1e6:.0f} µs, ratio {per / ref:.3f}")
+        print(
+            f"FK model {model} warm-started: {per * 1e6:8.1f} µs / call (target ≤ 500 µs)   "
+            f"scipy least_squares {ref * 1e6:.0f} µs, ratio {per / ref:.3f}"
+        )
 
 
 def bench_calibration() -> None:
@@ -162,8 +188,10 @@ def bench_calibration() -> None:
         t0 = time.perf_counter()
         res = calibrate(sim.robot, sim.data, model)
         wall = time.perf_counter() - t0
-        print(f"self-calibration {model}/{model} (thesis case, 30 poses, 206 unknowns): "
-              f"{wall:6.2f} s (target ≤ 5 s), {res.iterations} iterations, cost {res.cost:.1e} m²")
+        print(
+            f"self-calibration {model}/{model} (thesis case, 30 poses, 206 unknowns): "
+            f"{wall:6.2f} s (target ≤ 5 s), {res.iterations} iterations, cost {res.cost:.1e} m²"
+        )
     # reference: scipy least_squares (finite differences) on the well-posed M2 case
     sim = simulate_calibration_data("M2")
     rob, d = sim.robot, sim.data
@@ -187,8 +215,10 @@ def bench_calibration() -> None:
     t0 = time.perf_counter()
     least_squares(residual, x0, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
     ref = time.perf_counter() - t0
-    print(f"self-calibration M2, known orientations (116 unknowns): {mine:.3f} s   scipy "
-          f"least_squares {ref:.3f} s, ratio {mine / ref:.3f}")
+    print(
+        f"self-calibration M2, known orientations (116 unknowns): {mine:.3f} s   scipy "
+        f"least_squares {ref:.3f} s, ratio {mine / ref:.3f}"
+    )
     if ipopt_available():  # bounded alternative (A within ±0.5 m of the guess, l_0 > 0)
         for ko in (True, False):
             calibrate(rob, d, "M2", known_orientations=ko, solver="ipopt")  # build
@@ -200,10 +230,12 @@ def bench_calibration() -> None:
             t_lm = time.perf_counter() - t0
             err = np.abs(r_ip.exit_points - sim.true_exit_points).max()
             err_lm = np.abs(r_lm.exit_points - sim.true_exit_points).max()
-            print(f"self-calibration M2 ipopt (bounded, known orientations={ko}): {t_ip:.2f} s, "
-                  f"{r_ip.iterations} iterations, {r_ip.status.value}, cost {r_ip.cost:.1e} m², "
-                  f"max|D_A| {err * 1e3:.2g} mm;  LM {t_lm:.2f} s, max|D_A| {err_lm * 1e3:.2g} mm "
-                  f"(ratio {t_ip / t_lm:.1f})")
+            print(
+                f"self-calibration M2 ipopt (bounded, known orientations={ko}): {t_ip:.2f} s, "
+                f"{r_ip.iterations} iterations, {r_ip.status.value}, cost {r_ip.cost:.1e} m², "
+                f"max|D_A| {err * 1e3:.2g} mm;  LM {t_lm:.2f} s, max|D_A| {err_lm * 1e3:.2g} mm "
+                f"(ratio {t_ip / t_lm:.1f})"
+            )
 
 
 if __name__ == "__main__":

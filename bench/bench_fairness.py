@@ -112,7 +112,7 @@ def flooder(ws_url: str, stop: Any, out: Any) -> None:
 
         def send_all(s: RawStream = raw) -> None:
             for k in range(0, PIPELINE, 100):
-                s.send(frames[k:k + 100])
+                s.send(frames[k : k + 100])
 
         sender = threading.Thread(target=send_all)
         sender.start()
@@ -162,10 +162,18 @@ def phase(http_url: str, ws_url: str, seconds: float, flood_url: str | None) -> 
     ctx = mp.get_context("spawn")
     out: Any = ctx.Queue()
     stop = ctx.Event()
-    procs = [ctx.Process(target=controller, args=(ws_url, seconds, out)),
-             ctx.Process(target=rest, args=(http_url, seconds, out))]
-    noise = [ctx.Process(target=flooder, args=(flood_url, stop, out)),
-             ctx.Process(target=silent, args=(flood_url, stop, out))] if flood_url else []
+    procs = [
+        ctx.Process(target=controller, args=(ws_url, seconds, out)),
+        ctx.Process(target=rest, args=(http_url, seconds, out)),
+    ]
+    noise = (
+        [
+            ctx.Process(target=flooder, args=(flood_url, stop, out)),
+            ctx.Process(target=silent, args=(flood_url, stop, out)),
+        ]
+        if flood_url
+        else []
+    )
     for p in noise:
         p.start()
     if flood_url:
@@ -189,12 +197,17 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=8.0, help="per phase [s]")
     args = ap.parse_args()
-    env = {"CDPR_STREAM_PORT": "0", "CDPR_LOG_LEVEL": "error",
-           # the silent client is closed within a phase
-           "CDPR_STREAM_SLOW_READER_TIMEOUT_S": str(max(1.0, args.seconds / 2))}
-    with tempfile.TemporaryDirectory() as tmp, \
-            LiveServer(Path(tmp) / "bench.sqlite3", env=env) as srv, \
-            LiveServer(Path(tmp) / "elsewhere.sqlite3", env={"CDPR_LOG_LEVEL": "error"}) as other:
+    env = {
+        "CDPR_STREAM_PORT": "0",
+        "CDPR_LOG_LEVEL": "error",
+        # the silent client is closed within a phase
+        "CDPR_STREAM_SLOW_READER_TIMEOUT_S": str(max(1.0, args.seconds / 2)),
+    }
+    with (
+        tempfile.TemporaryDirectory() as tmp,
+        LiveServer(Path(tmp) / "bench.sqlite3", env=env) as srv,
+        LiveServer(Path(tmp) / "elsewhere.sqlite3", env={"CDPR_LOG_LEVEL": "error"}) as other,
+    ):
         import httpx
 
         elsewhere = f"ws://127.0.0.1:{other.port}/api/v1/robots/{ROBOT}/stream"
@@ -202,30 +215,42 @@ def main() -> int:
         ready = httpx.get(srv.url + "/api/v1/ready", timeout=30).json()
         plane = int(ready["detail"]["stream_port"])
         host = srv.url.split("//", 1)[1].rsplit(":", 1)[0]
-        targets = {"main process": f"ws://{host}:{srv.port}/api/v1/robots/{ROBOT}/stream",
-                   "stream plane": f"ws://{host}:{plane}/api/v1/robots/{ROBOT}/stream"}
-        print(f"fairness: {args.seconds:g} s per phase; controller 500 Hz JSON, REST 50 Hz; "
-              f"flood = {PIPELINE} pipelined frames, repeated, + one client that never reads")
+        targets = {
+            "main process": f"ws://{host}:{srv.port}/api/v1/robots/{ROBOT}/stream",
+            "stream plane": f"ws://{host}:{plane}/api/v1/robots/{ROBOT}/stream",
+        }
+        print(
+            f"fairness: {args.seconds:g} s per phase; controller 500 Hz JSON, REST 50 Hz; "
+            f"flood = {PIPELINE} pipelined frames, repeated, + one client that never reads"
+        )
         for name, ws_url in targets.items():
             quiet = phase(srv.url, ws_url, args.seconds, None)
             host = phase(srv.url, ws_url, args.seconds, elsewhere)
             loud = phase(srv.url, ws_url, args.seconds, ws_url)
             for who in ("controller", "rest"):
                 q, h, f = quiet[who], host[who], loud[who]
-                q50, q99, h50, h99, f50, f99 = (pct(x, k) * 1e6 for x in (q, h, f)
-                                                for k in (50, 99))
-                print(f"{name:13s} {who:10s} quiet p50 {q50:7.0f} p99 {q99:7.0f} | flood "
-                      f"elsewhere p50 {h50:7.0f} p99 {h99:7.0f} | flood here p50 {f50:7.0f} "
-                      f"p99 {f99:7.0f} max {max(f) * 1e6:7.0f} µs | ratio to quiet p50 "
-                      f"{f50 / q50:4.2f}× p99 {f99 / q99:4.2f}×, to elsewhere p50 "
-                      f"{f50 / h50:4.2f}× p99 {f99 / h99:4.2f}× (n={len(f)})")
-            closes = httpx.get(srv.url + "/api/v1/audit", timeout=30, params={
-                "action": "stream.close", "limit": 1000}).json()["entries"]
+                q50, q99, h50, h99, f50, f99 = (
+                    pct(x, k) * 1e6 for x in (q, h, f) for k in (50, 99)
+                )
+                print(
+                    f"{name:13s} {who:10s} quiet p50 {q50:7.0f} p99 {q99:7.0f} | flood "
+                    f"elsewhere p50 {h50:7.0f} p99 {h99:7.0f} | flood here p50 {f50:7.0f} "
+                    f"p99 {f99:7.0f} max {max(f) * 1e6:7.0f} µs | ratio to quiet p50 "
+                    f"{f50 / q50:4.2f}× p99 {f99 / q99:4.2f}×, to elsewhere p50 "
+                    f"{f50 / h50:4.2f}× p99 {f99 / h99:4.2f}× (n={len(f)})"
+                )
+            closes = httpx.get(
+                srv.url + "/api/v1/audit",
+                timeout=30,
+                params={"action": "stream.close", "limit": 1000},
+            ).json()["entries"]
             slow = [e for e in closes if e["status"] == 4408]
             held = max((e["detail"]["held_peak"] for e in slow), default=0)
-            print(f"{name:13s} flood answered {loud['flood']:8.0f} frames/s; the silent client "
-                  f"was dropped after {loud['silent']} frames; closes with 4408 so far: "
-                  f"{len(slow)} (held at most {held} unread replies)")
+            print(
+                f"{name:13s} flood answered {loud['flood']:8.0f} frames/s; the silent client "
+                f"was dropped after {loud['silent']} frames; closes with 4408 so far: "
+                f"{len(slow)} (held at most {held} unread replies)"
+            )
     return 0
 
 

@@ -34,8 +34,11 @@ def obstacles(robot: Robot, n: int, seed: int = 5) -> tuple[Obstacle, ...]:
         kind = ("box", "cylinder", "sphere", "mesh")[k % 4]
         s = 0.02 * span
         if kind == "box":
-            shape = ConvexShape(box_vertices(c, rng.uniform(0.5, 1.0, 3) * s,
-                                             euler_xyz_to_matrix(rng.uniform(-3, 3, 3))))
+            shape = ConvexShape(
+                box_vertices(
+                    c, rng.uniform(0.5, 1.0, 3) * s, euler_xyz_to_matrix(rng.uniform(-3, 3, 3))
+                )
+            )
         elif kind == "cylinder":
             ax = rng.normal(size=3)
             ax /= np.linalg.norm(ax)
@@ -69,10 +72,14 @@ def main() -> None:
         base = preset(name)
         for n in (0, 5, 50):
             robot = replace(base, obstacles=obstacles(base, n))
-            print(f"  {name} ({robot.own_model}) {n:3d} obstacles: {len(pair_table(robot)):4d} "
-                  f"pairs, {per_pose(robot) * 1e6:8.1f} µs/pose")
-    print("clearance layer (verdict: exact below the margin) vs wrench-feasible map, 20x20x20 "
-          "grid, serial")
+            print(
+                f"  {name} ({robot.own_model}) {n:3d} obstacles: {len(pair_table(robot)):4d} "
+                f"pairs, {per_pose(robot) * 1e6:8.1f} µs/pose"
+            )
+    print(
+        "clearance layer (verdict: exact below the margin) vs wrench-feasible map, 20x20x20 "
+        "grid, serial"
+    )
     for name in ("romp", "rowc"):
         robot = replace(preset(name), obstacles=obstacles(preset(name), 5))
         spec = grid_points(robot, shape=(20, 20, 20))
@@ -86,10 +93,12 @@ def main() -> None:
         c = clearances(robot, X, exact_below=0.0)  # the verdict only (margin 0)
         t_clear = time.perf_counter() - t0
         both = wmap.feasible & ~c.interference
-        print(f"  {name}: feasible map {t_map:.3f} s, clearance {t_clear:.3f} s, ratio "
-              f"{t_clear / t_map:.2f}; feasible {int(wmap.feasible.sum())}, clear "
-              f"{int((~c.interference).sum())}, feasible and clear {int(both.sum())} of "
-              f"{X.shape[0]}")
+        print(
+            f"  {name}: feasible map {t_map:.3f} s, clearance {t_clear:.3f} s, ratio "
+            f"{t_clear / t_map:.2f}; feasible {int(wmap.feasible.sum())}, clear "
+            f"{int((~c.interference).sum())}, feasible and clear {int(both.sum())} of "
+            f"{X.shape[0]}"
+        )
 
 
 if __name__ == "__main__":

@@ -27,8 +27,11 @@ from tests.solvers.tension.tension_helpers import extended_robot  # noqa: E402
 
 WATER = np.array([0.0, 5.0, 0.0, 0.0, 0.0, 0.0])
 METHODS: list[tuple[str, dict[str, Any]]] = [
-    ("barycenter", {}), ("analytic_centre", {}),
-    ("analytic_centre_weighted", {"stiffness_gain": 1.0}), ("smooth_slack", {})]
+    ("barycenter", {}),
+    ("analytic_centre", {}),
+    ("analytic_centre_weighted", {"stiffness_gain": 1.0}),
+    ("smooth_slack", {}),
+]
 
 
 def poses(robot: Robot, n: int) -> np.ndarray:
@@ -40,8 +43,9 @@ def poses(robot: Robot, n: int) -> np.ndarray:
     return X
 
 
-def cost(robot: Robot, meth: str, kw: dict[str, Any], X: np.ndarray, repeat: int,
-         cold: bool = False) -> float:
+def cost(
+    robot: Robot, meth: str, kw: dict[str, Any], X: np.ndarray, repeat: int, cold: bool = False
+) -> float:
     """Median CPU cost of one call [µs] over the poses, best of ``repeat`` passes."""
     best = np.inf
     for _ in range(repeat):
@@ -64,8 +68,12 @@ def main() -> None:
     args = ap.parse_args()
     warmup()
     rowc = preset("rowc")
-    robots = [preset("rowc"), preset("romp"), extended_robot(rowc, 9, 0, "rigid9"),
-              extended_robot(rowc, 10, 0, "rigid10")]
+    robots = [
+        preset("rowc"),
+        preset("romp"),
+        extended_robot(rowc, 9, 0, "rigid9"),
+        extended_robot(rowc, 10, 0, "rigid10"),
+    ]
     print(f"median CPU µs per call (n = {args.n}, best of {args.repeat}); ratio to barycenter")
     for robot in robots:
         X = poses(robot, args.n)

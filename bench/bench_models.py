@@ -44,8 +44,10 @@ def main() -> None:
     print(f"load average: {os.getloadavg()}, cpus: {os.cpu_count()}, numpy {np.__version__}")
     rng = np.random.default_rng(0)
     print("\n== one pose: W (6, m) + lengths (m,) ==")
-    print(f"{'robot':6} {'model':5} {'reference µs':>13} {'fast µs':>9} {'fast cpu µs':>12} "
-          f"{'speed-up':>9}")
+    print(
+        f"{'robot':6} {'model':5} {'reference µs':>13} {'fast µs':>9} {'fast cpu µs':>12} "
+        f"{'speed-up':>9}"
+    )
     for name in ("rowc", "romp"):
         robot = preset(name)
         X = robot.home_pose + np.array([0.05, -0.03, 0.02, 0.05, -0.02, 0.1])
@@ -60,12 +62,16 @@ def main() -> None:
 
             t_ref, _ = measure(ref, n_single // 4, rep)
             t_fast, c_fast = measure(fast, n_single, rep)
-            print(f"{name:6} {model:5} {t_ref * 1e6:13.2f} {t_fast * 1e6:9.2f} "
-                  f"{c_fast * 1e6:12.2f} {t_ref / t_fast:8.1f}x")
+            print(
+                f"{name:6} {model:5} {t_ref * 1e6:13.2f} {t_fast * 1e6:9.2f} "
+                f"{c_fast * 1e6:12.2f} {t_ref / t_fast:8.1f}x"
+            )
 
     print("\n== batch of 10,000 poses: W (N, 6, m) + lengths (N, m) ==")
-    print(f"{'robot':6} {'model':5} {'reference ms':>13} {'fast ms':>8} {'fast cpu ms':>12} "
-          f"{'fast poses/s':>13} {'speed-up':>9}")
+    print(
+        f"{'robot':6} {'model':5} {'reference ms':>13} {'fast ms':>8} {'fast cpu ms':>12} "
+        f"{'fast poses/s':>13} {'speed-up':>9}"
+    )
     for name in ("rowc", "romp"):
         robot = preset(name)
         XB = robot.home_pose + rng.uniform(-0.2, 0.2, (10_000, 6))
@@ -80,8 +86,10 @@ def main() -> None:
 
             t_ref, _ = measure(refb, max(1, n_batch // 3), rep)
             t_fast, c_fast = measure(fastb, n_batch, rep)
-            print(f"{name:6} {model:5} {t_ref * 1e3:13.2f} {t_fast * 1e3:8.2f} "
-                  f"{c_fast * 1e3:12.2f} {1e4 / t_fast:13,.0f} {t_ref / t_fast:8.1f}x")
+            print(
+                f"{name:6} {model:5} {t_ref * 1e3:13.2f} {t_fast * 1e3:8.2f} "
+                f"{c_fast * 1e3:12.2f} {1e4 / t_fast:13,.0f} {t_ref / t_fast:8.1f}x"
+            )
 
     print("\n== stiffness K = K_p + K_a at one pose (models.stiffness) ==")
     for name in ("rowc", "romp"):
@@ -89,6 +97,7 @@ def main() -> None:
         X = robot.home_pose
         t = np.full(robot.m, 100.0)
         for model in ("I", "II"):
+
             def stiff(X=X, robot=robot, t=t, model=model) -> object:
                 return stiffness_matrix(robot, X, t, model)  # type: ignore[arg-type]
 

@@ -67,8 +67,12 @@ def rest_block(c: Client, n: int, rtt: list[float], server: list[float]) -> list
 
 
 async def opcua_block(obj: object, method: ua.NodeId, n: int, rtt: list[float]) -> list[float]:
-    args = [ua.Variant(POSE, ua.VariantType.Double), ua.Variant(WRENCH, ua.VariantType.Double),
-            ua.Variant(METHOD, ua.VariantType.String), ua.Variant(NU, ua.VariantType.Double)]
+    args = [
+        ua.Variant(POSE, ua.VariantType.Double),
+        ua.Variant(WRENCH, ua.VariantType.Double),
+        ua.Variant(METHOD, ua.VariantType.String),
+        ua.Variant(NU, ua.VariantType.Double),
+    ]
     out: list[float] = []
     for _ in range(n):
         t0 = time.perf_counter()
@@ -94,10 +98,14 @@ async def run(url: str, opc_url: str, blocks: int, calls: int) -> None:
             for _ in range(blocks):
                 rest_block(c, calls, rest_rtt, rest_server)
                 await opcua_block(obj, method, calls, opc_rtt)
-    for stats in (summarize("REST POST /distribute", rest_rtt, rest_server),
-                  summarize("OPC UA Distribute", opc_rtt, rest_server)):
-        print(f"{stats.name:24s} n={stats.n:5d}  p50 {stats.p50_us:8.0f} µs  "
-              f"p99 {stats.p99_us:8.0f} µs  max {stats.max_us:8.0f} µs")
+    for stats in (
+        summarize("REST POST /distribute", rest_rtt, rest_server),
+        summarize("OPC UA Distribute", opc_rtt, rest_server),
+    ):
+        print(
+            f"{stats.name:24s} n={stats.n:5d}  p50 {stats.p50_us:8.0f} µs  "
+            f"p99 {stats.p99_us:8.0f} µs  max {stats.max_us:8.0f} µs"
+        )
     print(f"server solve (REST compute_us) p50 {summarize('s', rest_server, []).p50_us:.0f} µs")
 
 
@@ -111,9 +119,11 @@ async def cycles(opc_url: str, rate_hz: float, n: int) -> None:
     async with UaClient(opc_url, timeout=30) as c:
         ns = await c.get_namespace_index(NAMESPACE_URI)
         base = "Robots/rowc/Cycle/"
-        method = ua.WriteValue(NodeId=ua.NodeId(base + "Input/Method", ns),
-                               AttributeId=ua.AttributeIds.Value,
-                               Value=ua.DataValue(ua.Variant(METHOD, ua.VariantType.String)))
+        method = ua.WriteValue(
+            NodeId=ua.NodeId(base + "Input/Method", ns),
+            AttributeId=ua.AttributeIds.Value,
+            Value=ua.DataValue(ua.Variant(METHOD, ua.VariantType.String)),
+        )
         await c.uaclient.write(ua.WriteParameters(NodesToWrite=[method]))
 
         class Handler:
@@ -125,16 +135,26 @@ async def cycles(opc_url: str, rate_hz: float, n: int) -> None:
 
         sub = await c.create_subscription(period * 1000.0, Handler())
         granted = sub.parameters.RequestedPublishingInterval
-        await sub.subscribe_data_change(c.get_node(ua.NodeId(base + "Output/Seq", ns)),
-                                        queuesize=1000)
+        await sub.subscribe_data_change(
+            c.get_node(ua.NodeId(base + "Output/Seq", ns)), queuesize=1000
+        )
 
         def write(seq: int) -> ua.WriteParameters:
-            values = [("Pose", ua.Variant(sweep_pose(seq), ua.VariantType.Double)),
-                      ("ExternalWrench", ua.Variant(WRENCH, ua.VariantType.Double)),
-                      ("Seq", ua.Variant(seq, ua.VariantType.UInt64))]
-            return ua.WriteParameters(NodesToWrite=[ua.WriteValue(
-                NodeId=ua.NodeId(base + "Input/" + name, ns), AttributeId=ua.AttributeIds.Value,
-                Value=ua.DataValue(v)) for name, v in values])
+            values = [
+                ("Pose", ua.Variant(sweep_pose(seq), ua.VariantType.Double)),
+                ("ExternalWrench", ua.Variant(WRENCH, ua.VariantType.Double)),
+                ("Seq", ua.Variant(seq, ua.VariantType.UInt64)),
+            ]
+            return ua.WriteParameters(
+                NodesToWrite=[
+                    ua.WriteValue(
+                        NodeId=ua.NodeId(base + "Input/" + name, ns),
+                        AttributeId=ua.AttributeIds.Value,
+                        Value=ua.DataValue(v),
+                    )
+                    for name, v in values
+                ]
+            )
 
         for k in range(1, 51):  # warm-up
             await c.uaclient.write(write(k))
@@ -151,20 +171,36 @@ async def cycles(opc_url: str, rate_hz: float, n: int) -> None:
         await asyncio.sleep(1.0)
         await sub.delete()
     in_order = arrived == sorted(arrived)
-    print(f"OPC UA cycle {rate_hz:g} Hz (publishing interval {granted:g} ms): "
-          f"{n - len(set(arrived))} notifications missing, in order: {in_order}")
-    for stats in (summarize(f"  write round trip {rate_hz:g} Hz", write_rtt, []),
-                  summarize(f"  write -> notification {rate_hz:g} Hz", notify, [])):
-        print(f"{stats.name:34s} n={stats.n:5d}  p50 {stats.p50_us:8.0f} µs  "
-              f"p99 {stats.p99_us:8.0f} µs  max {stats.max_us:8.0f} µs")
+    print(
+        f"OPC UA cycle {rate_hz:g} Hz (publishing interval {granted:g} ms): "
+        f"{n - len(set(arrived))} notifications missing, in order: {in_order}"
+    )
+    for stats in (
+        summarize(f"  write round trip {rate_hz:g} Hz", write_rtt, []),
+        summarize(f"  write -> notification {rate_hz:g} Hz", notify, []),
+    ):
+        print(
+            f"{stats.name:34s} n={stats.n:5d}  p50 {stats.p50_us:8.0f} µs  "
+            f"p99 {stats.p99_us:8.0f} µs  max {stats.max_us:8.0f} µs"
+        )
 
 
 def stream_cycles(url: str, rate_hz: float, n: int) -> None:
-    rtt, server = stream_round_trips(url, None, cycles=n, rate_hz=rate_hz, method=METHOD,
-                                     nu=NU, external_wrench=WRENCH, warmup=50)
+    rtt, server = stream_round_trips(
+        url,
+        None,
+        cycles=n,
+        rate_hz=rate_hz,
+        method=METHOD,
+        nu=NU,
+        external_wrench=WRENCH,
+        warmup=50,
+    )
     stats = summarize(f"  stream round trip {rate_hz:g} Hz", rtt, [s * 1e-6 for s in server])
-    print(f"{stats.name:34s} n={stats.n:5d}  p50 {stats.p50_us:8.0f} µs  "
-          f"p99 {stats.p99_us:8.0f} µs  max {stats.max_us:8.0f} µs  late(>2 ms) {stats.late}")
+    print(
+        f"{stats.name:34s} n={stats.n:5d}  p50 {stats.p50_us:8.0f} µs  "
+        f"p99 {stats.p99_us:8.0f} µs  max {stats.max_us:8.0f} µs  late(>2 ms) {stats.late}"
+    )
 
 
 def main() -> int:
@@ -174,9 +210,13 @@ def main() -> int:
     p.add_argument("--cycles", type=int, default=2000, help="cycles per rate and surface")
     args = p.parse_args()
     opc_port = _free_port()
-    with tempfile.TemporaryDirectory() as tmp, LiveServer(
+    with (
+        tempfile.TemporaryDirectory() as tmp,
+        LiveServer(
             Path(tmp) / "bench.sqlite3",
-            env={"CDPR_OPCUA_PORT": str(opc_port), "CDPR_LOG_LEVEL": "warning"}) as srv:
+            env={"CDPR_OPCUA_PORT": str(opc_port), "CDPR_LOG_LEVEL": "warning"},
+        ) as srv,
+    ):
         opc_url = f"opc.tcp://127.0.0.1:{opc_port}/cdpr"
         asyncio.run(run(srv.url, opc_url, args.blocks, args.calls))
         for rate in (100.0, 500.0):

@@ -30,8 +30,7 @@ from solvers.trajectory import (
     sample,
 )
 
-ANGULAR = {"max_angular_velocity": 0.1, "max_angular_acceleration": 1.0,
-           "max_angular_jerk": 10.0}
+ANGULAR = {"max_angular_velocity": 0.1, "max_angular_acceleration": 1.0, "max_angular_jerk": 10.0}
 
 
 def main() -> None:
@@ -54,20 +53,32 @@ def main() -> None:
             hi = mid
     r_traj, r_s = ruckig(lo)
     start = time.perf_counter()
-    o_traj = plan_path(robot, path, Limits.uniform(0.5, 10.0, 100.0, **ANGULAR),
-                       timing="time_optimal", model="II", mass=366.0)
+    o_traj = plan_path(
+        robot,
+        path,
+        Limits.uniform(0.5, 10.0, 100.0, **ANGULAR),
+        timing="time_optimal",
+        model="II",
+        mass=366.0,
+    )
     elapsed = time.perf_counter() - start
     o_s = sample(robot, o_traj, model="II", mass=366.0)
     gain = 1.0 - o_traj.duration / r_traj.duration
-    print(f"ruckig, fastest uniform scale λ = {lo:.1f}: {r_traj.duration:.3f} s, "
-          f"min margin {r_s.min_margin:.1f} N")
-    print(f"time-optimal path following: {o_traj.duration:.3f} s ({100 * gain:.1f} % faster), "
-          f"{o_s.feasibility.value}, min margin {o_s.min_margin:.1f} N, planned in {elapsed:.2f} s")
+    print(
+        f"ruckig, fastest uniform scale λ = {lo:.1f}: {r_traj.duration:.3f} s, "
+        f"min margin {r_s.min_margin:.1f} N"
+    )
+    print(
+        f"time-optimal path following: {o_traj.duration:.3f} s ({100 * gain:.1f} % faster), "
+        f"{o_s.feasibility.value}, min margin {o_s.min_margin:.1f} N, planned in {elapsed:.2f} s"
+    )
     fig = Figure(figsize=(9, 6))
     FigureCanvasAgg(fig)
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
-    for s, name in ((r_s, f"ruckig λ = {lo:.0f} ({r_traj.duration:.2f} s)"),
-                    (o_s, f"time-optimal ({o_traj.duration:.2f} s)")):
+    for s, name in (
+        (r_s, f"ruckig λ = {lo:.0f} ({r_traj.duration:.2f} s)"),
+        (o_s, f"time-optimal ({o_traj.duration:.2f} s)"),
+    ):
         ax1.plot(s.time, np.linalg.norm(s.twist[:, :3], axis=1), label=name)
         ax2.plot(s.time, s.margins, label=name)
     ax1.set_ylabel("speed ‖ṗ‖ [m/s]")

@@ -42,8 +42,9 @@ def poses(robot: Robot, n: int) -> np.ndarray:
     return X
 
 
-def cost(robot: Robot, method: str, X: np.ndarray, repeat: int,
-         use_kernel: bool = True) -> tuple[float, float, float, str]:
+def cost(
+    robot: Robot, method: str, X: np.ndarray, repeat: int, use_kernel: bool = True
+) -> tuple[float, float, float, str]:
     """(median CPU, p99 CPU, median wall) [µs] of distribute over the poses, and the statuses.
 
     CPU time (CLOCK_PROCESS_CPUTIME_ID) is what one call costs; wall time on a shared,
@@ -59,8 +60,12 @@ def cost(robot: Robot, method: str, X: np.ndarray, repeat: int,
             wall.append((time.perf_counter_ns() - t0) * 1e-3)
             cpu.append((time.process_time_ns() - c0) * 1e-3)
             seen.add(d.status.value)
-    return (float(np.median(cpu)), float(np.percentile(cpu, 99)), float(np.median(wall)),
-            ",".join(sorted(seen)))
+    return (
+        float(np.median(cpu)),
+        float(np.percentile(cpu, 99)),
+        float(np.median(wall)),
+        ",".join(sorted(seen)),
+    )
 
 
 def main() -> None:
@@ -72,28 +77,39 @@ def main() -> None:
     users = redundancy_robots()
     rowc = preset("rowc")
     rows: list[tuple[str, Robot, bool]] = [
-        ("rigid7", users["rigid7"], True), ("rowc (kernel)", rowc, True),
-        ("rowc (reference)", rowc, False), ("rigid9", users["rigid9"], True),
-        ("rigid10", users["rigid10"], True), ("mass4", users["mass4"], True),
-        ("mass6", users["mass6"], True)]
+        ("rigid7", users["rigid7"], True),
+        ("rowc (kernel)", rowc, True),
+        ("rowc (reference)", rowc, False),
+        ("rigid9", users["rigid9"], True),
+        ("rigid10", users["rigid10"], True),
+        ("mass4", users["mass4"], True),
+        ("mass6", users["mass6"], True),
+    ]
     X_ref = poses(rowc, args.n)
     ref_bm = cost(rowc, "barycenter", X_ref, args.repeat)[0]
     lp, _, lp_wall, _ = cost(rowc, "lp_feasibility", X_ref, 1)
-    print(f"reference, same run (CPU time): r = 2 kernel barycenter {ref_bm:.1f} µs; cvxpy + "
-          f"clarabel LP (lp_feasibility) {lp:.0f} µs (wall {lp_wall:.0f} µs)\n")
-    print(f"{'robot':<18}{'r':>2} {'dof':>3} {'vertices':>8}  {'method':<14}"
-          f"{'CPU µs':>9}{'p99':>9}{'wall µs':>9}{'× r2 BM':>8}{'× LP':>7}  status")
+    print(
+        f"reference, same run (CPU time): r = 2 kernel barycenter {ref_bm:.1f} µs; cvxpy + "
+        f"clarabel LP (lp_feasibility) {lp:.0f} µs (wall {lp_wall:.0f} µs)\n"
+    )
+    print(
+        f"{'robot':<18}{'r':>2} {'dof':>3} {'vertices':>8}  {'method':<14}"
+        f"{'CPU µs':>9}{'p99':>9}{'wall µs':>9}{'× r2 BM':>8}{'× LP':>7}  status"
+    )
     for label, robot, kernel in rows:
         X = poses(robot, args.n)
         d = distribute(robot, X[0], external_wrench=WATER)
         feas = d.details.get("polytope", d.details.get("polygon"))
         nv = 0 if feas is None else feas.vertices.shape[0]
         for method in METHODS:
-            med, p99, wall, seen = cost(robot, method, X, args.repeat if method != "sotda_exact"
-                                        else 1, kernel)
-            print(f"{label:<18}{robot.redundancy:>2} {robot.dof:>3} {nv:>8}  {method:<14}"
-                  f"{med:>9.1f}{p99:>9.1f}{wall:>9.1f}{med / ref_bm:>8.1f}{med / lp:>7.2f}  "
-                  f"{seen}")
+            med, p99, wall, seen = cost(
+                robot, method, X, args.repeat if method != "sotda_exact" else 1, kernel
+            )
+            print(
+                f"{label:<18}{robot.redundancy:>2} {robot.dof:>3} {nv:>8}  {method:<14}"
+                f"{med:>9.1f}{p99:>9.1f}{wall:>9.1f}{med / ref_bm:>8.1f}{med / lp:>7.2f}  "
+                f"{seen}"
+            )
     r11 = extended_robot(rowc, 11, 3, "user11")
     try:
         distribute(r11, r11.home_pose, method="barycenter")

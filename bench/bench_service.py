@@ -70,14 +70,22 @@ TOKEN = "bench-token"
 WRENCH = [0.0, 30.0, 0.0, 0.0, 0.0, 0.0]
 
 
-def shared_late(results: list[tuple[list[float], list[float], list[float]]],
-                late_s: float = 2e-3, window_s: float = 3e-3) -> tuple[int, int]:
+def shared_late(
+    results: list[tuple[list[float], list[float], list[float]]],
+    late_s: float = 2e-3,
+    window_s: float = 3e-3,
+) -> tuple[int, int]:
     """(late replies that start within ``window_s`` of a late reply on another stream, all
     late replies): one stall seen by several streams (server or platform) vs. one stream's."""
-    events = [(t, k) for k, (rtt, _, st) in enumerate(results)
-              for r, t in zip(rtt, st, strict=True) if r > late_s]
-    shared = sum(1 for t, k in events
-                 if any(k2 != k and abs(t - t2) < window_s for t2, k2 in events))
+    events = [
+        (t, k)
+        for k, (rtt, _, st) in enumerate(results)
+        for r, t in zip(rtt, st, strict=True)
+        if r > late_s
+    ]
+    shared = sum(
+        1 for t, k in events if any(k2 != k and abs(t - t2) < window_s for t2, k2 in events)
+    )
     return shared, len(events)
 
 
@@ -94,8 +102,14 @@ def in_process_reference(cycles: int, rate_hz: float = 0.0) -> list[float]:
         if rate_hz > 0:
             time.sleep(1.0 / rate_hz)
         t0 = time.perf_counter()
-        distribute(robot, np.array(_pose(i)), external_wrench=WRENCH, method="intermediate",
-                   nu=0.5, context=ctx)
+        distribute(
+            robot,
+            np.array(_pose(i)),
+            external_wrench=WRENCH,
+            method="intermediate",
+            nu=0.5,
+            context=ctx,
+        )
         out.append(time.perf_counter() - t0)
     return out
 
@@ -112,8 +126,9 @@ def encoded_frames(encoding: str, cycles: int) -> list[str | bytes]:
     return [orjson.dumps(m).decode() for m in msgs]
 
 
-def in_process_compute(encoding: str, cycles: int, method: str = "intermediate",
-                       nu: float = 0.5) -> tuple[float, float]:
+def in_process_compute(
+    encoding: str, cycles: int, method: str = "intermediate", nu: float = 0.5
+) -> tuple[float, float]:
     """(p50 [µs] of ``StreamSession.handle`` on encoded frames, back to back: decode → solve →
     encode; the kernel's cost per distribution [µs]: ``distribute_batch`` on the same poses,
     the median of 200-pose batches)."""
@@ -131,8 +146,14 @@ def in_process_compute(encoding: str, cycles: int, method: str = "intermediate",
         settings = Settings(db_path=Path(tmp) / "in-process.sqlite3")
         db = Database(settings.db_path)
         metrics = Metrics.create()
-        state = AppState(settings=settings, db=db, registry=Registry(db), metrics=metrics,
-                         jobs=JobRunner(db, metrics, 1, None, settings.job_nice), token=None)
+        state = AppState(
+            settings=settings,
+            db=db,
+            registry=Registry(db),
+            metrics=metrics,
+            jobs=JobRunner(db, metrics, 1, None, settings.job_nice),
+            token=None,
+        )
         session = StreamSession(state, "rowc", encoding, method, nu, "I")
         frames = encoded_frames(encoding, cycles)
         for frame in frames[:500]:
@@ -150,8 +171,7 @@ def in_process_compute(encoding: str, cycles: int, method: str = "intermediate",
     per_chunk = []
     for k in range(0, cycles - chunk + 1, chunk):
         t0 = time.perf_counter()
-        distribute_batch(robot, poses[k:k + chunk], external_wrench=WRENCH, method=method,
-                         nu=nu)
+        distribute_batch(robot, poses[k : k + chunk], external_wrench=WRENCH, method=method, nu=nu)
         per_chunk.append(time.perf_counter() - t0)
     return float(np.percentile(times, 50)) * 1e6, float(np.median(per_chunk)) / chunk * 1e6
 
@@ -173,8 +193,9 @@ def _compute_us(encoding: str, answers: list[str | bytes]) -> list[float]:
     return [float(load(a).get("compute_us") or 0.0) for a in answers]
 
 
-def paired_round_trips(args: tuple[str, str, int, float, int, int | None]
-                       ) -> dict[str, list[float]]:
+def paired_round_trips(
+    args: tuple[str, str, int, float, int, int | None],
+) -> dict[str, list[float]]:
     """The same frames on the stream and on the bare echo, with the same transport
     (cdpr_client's SansIOTransport) and port, the two alternating in ``blocks`` blocks so that
     both see the same host load; then one block on the stream back to back (no idle gap).
@@ -192,17 +213,24 @@ def paired_round_trips(args: tuple[str, str, int, float, int, int | None]
         os.sched_setscheduler(0, *policy)
 
 
-def _paired(host: str, encoding: str, cycles: int, rate: float, blocks: int
-            ) -> dict[str, list[float]]:
+def _paired(
+    host: str, encoding: str, cycles: int, rate: float, blocks: int
+) -> dict[str, list[float]]:
     frames = encoded_frames(encoding, cycles)
-    out: dict[str, list[float]] = {"stream": [], "echo": [], "stream_starts": [],
-                                   "compute": [], "compute_b2b": []}
+    out: dict[str, list[float]] = {
+        "stream": [],
+        "echo": [],
+        "stream_starts": [],
+        "compute": [],
+        "compute_b2b": [],
+    }
     with contextlib.ExitStack() as stack:
         transports = {}
-        for name, path in (("echo", "stream-echo"),
-                           ("stream", "stream?method=intermediate&nu=0.5")):
-            t = SansIOTransport(f"{host}/api/v1/robots/rowc/{path}",
-                                encoding=encoding, token=TOKEN)  # type: ignore[arg-type]
+        for name, path in (
+            ("echo", "stream-echo"),
+            ("stream", "stream?method=intermediate&nu=0.5"),
+        ):
+            t = SansIOTransport(f"{host}/api/v1/robots/rowc/{path}", encoding=encoding, token=TOKEN)  # type: ignore[arg-type]
             stack.callback(t.close)
             frame_round_trips(t, frames[:200], rate_hz=rate, warmup=200)
             transports[name] = t
@@ -210,16 +238,18 @@ def _paired(host: str, encoding: str, cycles: int, rate: float, blocks: int
         for k in range(0, cycles, size):
             for name, t in transports.items():
                 starts: list[float] = []
-                times, answers = frame_round_trips(t, frames[k:k + size], rate_hz=rate,
-                                                   warmup=0, starts=starts)
+                times, answers = frame_round_trips(
+                    t, frames[k : k + size], rate_hz=rate, warmup=0, starts=starts
+                )
                 if name == "echo":
-                    assert answers == frames[k:k + size], "the echo changed a frame"
+                    assert answers == frames[k : k + size], "the echo changed a frame"
                 else:
                     out["compute"] += _compute_us(encoding, answers)
                     out["stream_starts"] += starts
                 out[name] += times
-        _, answers = frame_round_trips(transports["stream"], frames[:min(cycles, 2000)],
-                                       rate_hz=0.0, warmup=0)
+        _, answers = frame_round_trips(
+            transports["stream"], frames[: min(cycles, 2000)], rate_hz=0.0, warmup=0
+        )
         out["compute_b2b"] = _compute_us(encoding, answers)
     return out
 
@@ -237,13 +267,15 @@ def goal_line(name: str, res: list[dict[str, list[float]]], period_s: float) -> 
     c50, b50 = float(np.percentile(comp, 50)), float(np.percentile(b2b, 50))
     c99 = float(np.percentile(comp, 99))
     ok = late <= 0.1 and p99 <= 1.5 * p99e and c50 <= 2 * b50
-    return (f"{name}: stream p50 {np.percentile(rtt, 50):.0f} p99 {p99:.0f} max {rtt.max():.0f} "
-            f"µs, late(>{period_s * 1e3:g} ms) {late:.3f} % | echo p50 "
-            f"{np.percentile(echo, 50):.0f} p99 {p99e:.0f} µs, late {late_echo:.3f} % | "
-            f"p99 ratio {p99 / p99e:.2f} (≤ 1.5) | server compute paced p50 {c50:.1f} "
-            f"(p99 {c99:.0f}) µs vs "
-            f"back to back {b50:.1f} µs, ratio {c50 / b50:.2f} (≤ 2) | "
-            f"{'OK' if ok else 'MISSED'}")
+    return (
+        f"{name}: stream p50 {np.percentile(rtt, 50):.0f} p99 {p99:.0f} max {rtt.max():.0f} "
+        f"µs, late(>{period_s * 1e3:g} ms) {late:.3f} % | echo p50 "
+        f"{np.percentile(echo, 50):.0f} p99 {p99e:.0f} µs, late {late_echo:.3f} % | "
+        f"p99 ratio {p99 / p99e:.2f} (≤ 1.5) | server compute paced p50 {c50:.1f} "
+        f"(p99 {c99:.0f}) µs vs "
+        f"back to back {b50:.1f} µs, ratio {c50 / b50:.2f} (≤ 2) | "
+        f"{'OK' if ok else 'MISSED'}"
+    )
 
 
 def _hiccup_meter(cpu: int, stop: Any, out: Any, ready: Any, period: float = 1e-3) -> None:
@@ -268,8 +300,18 @@ def _hiccup_meter(cpu: int, stop: Any, out: Any, ready: Any, period: float = 1e-
         if late[-1] > 1e-3:
             stalls.append((t0 + period, t1))
     a = np.asarray(late or [0.0]) * 1e6  # an overloaded host may leave it no wake-up
-    out.put((cpu, rt, len(a), float(np.percentile(a, 99.99)), float(a.max()),
-             int(np.sum(a > 1000)), int(np.sum(a > 2000)), stalls))
+    out.put(
+        (
+            cpu,
+            rt,
+            len(a),
+            float(np.percentile(a, 99.99)),
+            float(a.max()),
+            int(np.sum(a > 1000)),
+            int(np.sum(a > 2000)),
+            stalls,
+        )
+    )
 
 
 class Hiccups:
@@ -281,8 +323,10 @@ class Hiccups:
         self._out: Any = ctx.Queue()
         cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
         ready = ctx.Semaphore(0)
-        self._procs = [ctx.Process(target=_hiccup_meter, args=(c, self._stop, self._out, ready),
-                                   daemon=True) for c in cpus]
+        self._procs = [
+            ctx.Process(target=_hiccup_meter, args=(c, self._stop, self._out, ready), daemon=True)
+            for c in cpus
+        ]
         for p in self._procs:
             p.start()
         for _ in self._procs:  # every meter runs before the phase starts
@@ -299,14 +343,18 @@ class Hiccups:
         self.stalls = [(a, b) for row in rows for a, b in row[7]]
         self.report = "    platform (FIFO-99 sleeper per CPU, 1 ms period): " + "; ".join(
             f"cpu{c}{'' if rt else ' (not RT)'}: {n} wake-ups, p99.99 {p:.0f} µs, "
-            f"max {mx:.0f} µs, >1 ms {n1}, >2 ms {n2}" for c, rt, n, p, mx, n1, n2, _ in rows)
+            f"max {mx:.0f} µs, >1 ms {n1}, >2 ms {n2}"
+            for c, rt, n, p, mx, n1, n2, _ in rows
+        )
 
     def attribute(self, rtt: list[float], starts: list[float], late_s: float = 2e-3) -> str:
         """How many late replies were in flight while a FIFO-99 sleeper was stalled > 1 ms."""
         late = [(t, t + r) for r, t in zip(rtt, starts, strict=True) if r > late_s]
         hit = sum(1 for a, b in late if any(s < b and e > a for s, e in self.stalls))
-        return (f"    {hit} of {len(late)} late replies were in flight during a > 1 ms stall "
-                "of the FIFO-99 sleeper (on either CPU)")
+        return (
+            f"    {hit} of {len(late)} late replies were in flight during a > 1 ms stall "
+            "of the FIFO-99 sleeper (on either CPU)"
+        )
 
 
 def _cpu_s(pid: int | None) -> float:
@@ -355,27 +403,56 @@ def main() -> int:
     ap.add_argument("--workspace-points", type=int, default=50_000)
     ap.add_argument("--rest-seconds", type=float, default=10.0)
     ap.add_argument("--rest-clients", type=int, default=8, help="client processes of phase 4")
-    ap.add_argument("--rest-rounds", type=int, default=2,
-                    help="phase 4: /health and /distribute alternate this many times")
-    ap.add_argument("--tuning", choices=("realtime", "none"), default="realtime",
-                    help="server host tuning (see the module docstring)")
-    ap.add_argument("--encodings", default="msgpack,json",
-                    help="comma-separated, for every stream phase (default msgpack,json)")
-    ap.add_argument("--phases", default="0,1,2,3,4",
-                    help="comma-separated phases to run (default all: 0,1,2,3,4)")
-    ap.add_argument("--client-rt", type=int, default=None, metavar="PRIORITY",
-                    help="run the controller clients of phases 1-3 at SCHED_FIFO PRIORITY, as a "
-                         "real-time controller runs (default: 40 under --tuning realtime, else "
-                         "ordinary; 0: ordinary scheduling)")
-    ap.add_argument("--server-env", action="append", default=[], metavar="CDPR_X=VALUE",
-                    help="extra server setting (repeatable), e.g. CDPR_STREAM_PREWARM_US=300; "
-                         "CDPR_X= removes one the tuning sets")
-    ap.add_argument("--with-client", action="store_true",
-                    help="phase 1 also times cdpr_client's Client.stream().step (reply "
-                         "validation included)")
-    ap.add_argument("--client-cpus", default=None,
-                    help="CPUs of the controller client of phases 1 and 3, e.g. 1 or 0-1 "
-                         "(default: the stream CPUs under --tuning realtime, else any)")
+    ap.add_argument(
+        "--rest-rounds",
+        type=int,
+        default=2,
+        help="phase 4: /health and /distribute alternate this many times",
+    )
+    ap.add_argument(
+        "--tuning",
+        choices=("realtime", "none"),
+        default="realtime",
+        help="server host tuning (see the module docstring)",
+    )
+    ap.add_argument(
+        "--encodings",
+        default="msgpack,json",
+        help="comma-separated, for every stream phase (default msgpack,json)",
+    )
+    ap.add_argument(
+        "--phases",
+        default="0,1,2,3,4",
+        help="comma-separated phases to run (default all: 0,1,2,3,4)",
+    )
+    ap.add_argument(
+        "--client-rt",
+        type=int,
+        default=None,
+        metavar="PRIORITY",
+        help="run the controller clients of phases 1-3 at SCHED_FIFO PRIORITY, as a "
+        "real-time controller runs (default: 40 under --tuning realtime, else "
+        "ordinary; 0: ordinary scheduling)",
+    )
+    ap.add_argument(
+        "--server-env",
+        action="append",
+        default=[],
+        metavar="CDPR_X=VALUE",
+        help="extra server setting (repeatable), e.g. CDPR_STREAM_PREWARM_US=300; "
+        "CDPR_X= removes one the tuning sets",
+    )
+    ap.add_argument(
+        "--with-client",
+        action="store_true",
+        help="phase 1 also times cdpr_client's Client.stream().step (reply validation included)",
+    )
+    ap.add_argument(
+        "--client-cpus",
+        default=None,
+        help="CPUs of the controller client of phases 1 and 3, e.g. 1 or 0-1 "
+        "(default: the stream CPUs under --tuning realtime, else any)",
+    )
     args = ap.parse_args()
     cycles = int(args.seconds * args.rate)
     encodings = [e.strip() for e in args.encodings.split(",") if e.strip()]
@@ -394,39 +471,57 @@ def main() -> int:
         else:
             env.pop(key, None)
 
-    with tempfile.TemporaryDirectory() as tmp, LiveServer(Path(tmp) / "bench.sqlite3",
-                                                          token=TOKEN, env=env) as srv:
+    with (
+        tempfile.TemporaryDirectory() as tmp,
+        LiveServer(Path(tmp) / "bench.sqlite3", token=TOKEN, env=env) as srv,
+    ):
         url = srv.url
-        print(f"server: {url} (uvicorn subprocess, pid {srv.proc.pid if srv.proc else '?'}), "
-              f"tuning {args.tuning}: "
-              + (", ".join(f"{k}={v}" for k, v in env.items() if v) or "defaults")
-              + (f"; controller client on CPUs {sorted(client_cpus)}" if client_cpus else ""))
+        print(
+            f"server: {url} (uvicorn subprocess, pid {srv.proc.pid if srv.proc else '?'}), "
+            f"tuning {args.tuning}: "
+            + (", ".join(f"{k}={v}" for k, v in env.items() if v) or "defaults")
+            + (f"; controller client on CPUs {sorted(client_cpus)}" if client_cpus else "")
+        )
         with Client(url, token=TOKEN) as c:
             plane = c.stream_port()
-        print("streams: " + (f"dedicated stream plane on port {plane}" if plane is not None
-                             else "served by the HTTP event loop"))
+        print(
+            "streams: "
+            + (
+                f"dedicated stream plane on port {plane}"
+                if plane is not None
+                else "served by the HTTP event loop"
+            )
+        )
         # reference under the same host state (the server's latency request is system-wide)
         with pinned(client_cpus):
             hot = np.asarray(in_process_reference(min(cycles, 5000))) * 1e6
             ref = np.asarray(in_process_reference(min(cycles, 2500), args.rate)) * 1e6
         ref_p50 = float(np.percentile(ref, 50))
-        print(f"reference: in-process distribute (intermediate, ν=0.5), back to back: "
-              f"p50 = {np.percentile(hot, 50):.1f} µs, p99 = {np.percentile(hot, 99):.1f} µs; "
-              f"paced at {args.rate:g} Hz (idle gaps as in the stream): p50 = {ref_p50:.1f} µs, "
-              f"p99 = {np.percentile(ref, 99):.1f} µs")
+        print(
+            f"reference: in-process distribute (intermediate, ν=0.5), back to back: "
+            f"p50 = {np.percentile(hot, 50):.1f} µs, p99 = {np.percentile(hot, 99):.1f} µs; "
+            f"paced at {args.rate:g} Hz (idle gaps as in the stream): p50 = {ref_p50:.1f} µs, "
+            f"p99 = {np.percentile(ref, 99):.1f} µs"
+        )
         if 0 in phases:
-            print("\n[0] server compute per message in-process (StreamSession.handle: decode, "
-                  "solve, encode; back to back) vs the kernel per distribution in batch")
+            print(
+                "\n[0] server compute per message in-process (StreamSession.handle: decode, "
+                "solve, encode; back to back) vs the kernel per distribution in batch"
+            )
             for enc in encodings:
                 with pinned(client_cpus):
                     handle_us, kernel_us = in_process_compute(enc, min(cycles, 10_000))
                 ratio = handle_us / kernel_us
-                print(f"stream {enc:<8} handle p50 = {handle_us:.1f} µs, kernel (distribute_batch"
-                      f", intermediate) = {kernel_us:.2f} µs/distribution, ratio = {ratio:.2f} "
-                      f"(target ≤ 2.5) {'OK' if ratio <= 2.5 else 'MISSED'}")
+                print(
+                    f"stream {enc:<8} handle p50 = {handle_us:.1f} µs, kernel (distribute_batch"
+                    f", intermediate) = {kernel_us:.2f} µs/distribution, ratio = {ratio:.2f} "
+                    f"(target ≤ 2.5) {'OK' if ratio <= 2.5 else 'MISSED'}"
+                )
         if 1 in phases:
-            print(f"\n[1] one stream, {args.rate:g} Hz, {cycles} cycles, against the bare echo "
-                  "(same transport, port and frames, alternating in ten blocks)")
+            print(
+                f"\n[1] one stream, {args.rate:g} Hz, {cycles} cycles, against the bare echo "
+                "(same transport, port and frames, alternating in ten blocks)"
+            )
         host = _ws_host(url, plane)
         period = 1.0 / args.rate
         for enc in encodings if 1 in phases else []:
@@ -438,42 +533,58 @@ def main() -> int:
             if args.with_client:
                 starts: list[float] = []
                 with pinned(client_cpus):
-                    rtt, server = stream_round_trips(url, TOKEN, encoding=enc, cycles=cycles,
-                                                     rate_hz=args.rate, starts=starts)
-                st = summarize(f"stream {enc} (Client.step)", rtt, server,
-                               late_us=period * 1e6)
+                    rtt, server = stream_round_trips(
+                        url, TOKEN, encoding=enc, cycles=cycles, rate_hz=args.rate, starts=starts
+                    )
+                st = summarize(f"stream {enc} (Client.step)", rtt, server, late_us=period * 1e6)
                 print(st.line(), f" ratio rtt/in-process = {st.p50_us / ref_p50:.2f}")
 
         ctx = mp.get_context("spawn")
         for enc in encodings if 2 in phases else []:
-            print(f"\n[2] four simultaneous streams ({enc}), {cycles} cycles each, each against "
-                  "its own bare echo (alternating blocks)")
+            print(
+                f"\n[2] four simultaneous streams ({enc}), {cycles} cycles each, each against "
+                "its own bare echo (alternating blocks)"
+            )
             with Hiccups() as hic, ctx.Pool(4) as pool:
-                results = pool.map(paired_round_trips,
-                                   [(host, enc, cycles, args.rate, 10, args.client_rt)] * 4)
+                results = pool.map(
+                    paired_round_trips, [(host, enc, cycles, args.rate, 10, args.client_rt)] * 4
+                )
             for k, res in enumerate(results):
                 print("    " + goal_line(f"stream {k + 1}/4", [res], period))
             print(goal_line(f"all 4 streams {enc}", results, period))
             shared, n_late = shared_late(
-                [(r["stream"], [], r["stream_starts"]) for r in results], period)
-            print(f"    {shared} of {n_late} late replies start within 3 ms of a late reply on "
-                  "another stream (one stall, several streams)")
+                [(r["stream"], [], r["stream_starts"]) for r in results], period
+            )
+            print(
+                f"    {shared} of {n_late} late replies start within 3 ms of a late reply on "
+                "another stream (one stall, several streams)"
+            )
             print(hic.report)
-            print(hic.attribute([x for r in results for x in r["stream"]],
-                                [t for r in results for t in r["stream_starts"]], period))
+            print(
+                hic.attribute(
+                    [x for r in results for x in r["stream"]],
+                    [t for r in results for t in r["stream_starts"]],
+                    period,
+                )
+            )
 
         n = int(round(args.workspace_points ** (1 / 3)))
         for enc in encodings if 3 in phases else []:
-            print(f"\n[3] one stream ({enc}) while {n ** 3}-pose workspace jobs run back to "
-                  "back in the job pool (the submitting client polls progress every 50 ms)")
+            print(
+                f"\n[3] one stream ({enc}) while {n**3}-pose workspace jobs run back to "
+                "back in the job pool (the submitting client polls progress every 50 ms)"
+            )
             stop = threading.Event()
             done: list[float] = []
 
             def jobs(stop: threading.Event = stop, done: list[float] = done) -> None:
                 with Client(url, token=TOKEN) as c:
                     while not stop.is_set():
-                        job = c.submit_workspace("rowc", include_points=False,
-                                                 region={"kind": "grid", "shape": [n, n, n]})
+                        job = c.submit_workspace(
+                            "rowc",
+                            include_points=False,
+                            region={"kind": "grid", "shape": [n, n, n]},
+                        )
                         res = c.wait_job(job.id, poll=0.05)
                         done.append(float(res.result["elapsed_s"]))
 
@@ -488,12 +599,16 @@ def main() -> int:
             print(hic.report)
             print(hic.attribute(res["stream"], res["stream_starts"], period))
             busy = sum(done)
-            print(f"    {len(done)} jobs of {n ** 3} poses ran ({busy:.1f} s of worker compute, "
-                  f"median {np.median(done) if done else float('nan'):.2f} s per job)")
+            print(
+                f"    {len(done)} jobs of {n**3} poses ran ({busy:.1f} s of worker compute, "
+                f"median {np.median(done) if done else float('nan'):.2f} s per job)"
+            )
 
         if 4 in phases:
-            print(f"\n[4] REST /distribute and /health, {args.rest_clients} client processes each, "
-                  f"{args.rest_rounds} alternating rounds")
+            print(
+                f"\n[4] REST /distribute and /health, {args.rest_clients} client processes each, "
+                f"{args.rest_rounds} alternating rounds"
+            )
             # one process per client: eight threads of one client process would queue for its
             # GIL (5 ms switch interval) and make the latency tail the client's
             pid = srv.proc.pid if srv.proc else None
@@ -501,25 +616,37 @@ def main() -> int:
             for _ in range(args.rest_rounds):
                 for kind, load in (("health", rest_health), ("distribute", rest_distribute)):
                     cpu0 = _cpu_s(pid)
-                    r = load(url, TOKEN, clients=args.rest_clients, seconds=args.rest_seconds,
-                             processes=True)
-                    runs[kind].append((r, (_cpu_s(pid) - cpu0) / max(1, r.n) * 1e6,
-                                       r.extra["client_cpu_us"]))
+                    r = load(
+                        url,
+                        TOKEN,
+                        clients=args.rest_clients,
+                        seconds=args.rest_seconds,
+                        processes=True,
+                    )
+                    runs[kind].append(
+                        (r, (_cpu_s(pid) - cpu0) / max(1, r.n) * 1e6, r.extra["client_cpu_us"])
+                    )
             for kind in ("health", "distribute"):
                 for r, server_us, client_us in runs[kind]:
-                    print(f"{r.name}: {r.extra['requests_per_s']:.0f} req/s, p50 = "
-                          f"{r.p50_us:.0f} µs, p99 = {r.p99_us:.0f} µs (p99/p50 = "
-                          f"{r.p99_us / r.p50_us:.2f}), max = {r.max_us:.0f} µs; CPU per "
-                          f"request: server {server_us:.0f} µs, clients {client_us:.0f} µs")
-            shares = [d[0].extra["requests_per_s"] / h[0].extra["requests_per_s"]
-                      for h, d in zip(runs["health"], runs["distribute"], strict=True)]
+                    print(
+                        f"{r.name}: {r.extra['requests_per_s']:.0f} req/s, p50 = "
+                        f"{r.p50_us:.0f} µs, p99 = {r.p99_us:.0f} µs (p99/p50 = "
+                        f"{r.p99_us / r.p50_us:.2f}), max = {r.max_us:.0f} µs; CPU per "
+                        f"request: server {server_us:.0f} µs, clients {client_us:.0f} µs"
+                    )
+            shares = [
+                d[0].extra["requests_per_s"] / h[0].extra["requests_per_s"]
+                for h, d in zip(runs["health"], runs["distribute"], strict=True)
+            ]
             st = runs["distribute"][-1][0]
             tail = st.p99_us / st.p50_us
-            print(f"    /distribute throughput = "
-                  f"{', '.join(f'{100 * x:.0f}' for x in shares)} % of /health's (target ≥ 75 %)"
-                  f", p99/p50 = {tail:.2f} (target ≤ 3), ratio p50/in-process = "
-                  f"{st.p50_us / ref_p50:.1f} "
-                  f"{'OK' if min(shares) >= 0.75 and tail <= 3 else 'MISSED'}")
+            print(
+                f"    /distribute throughput = "
+                f"{', '.join(f'{100 * x:.0f}' for x in shares)} % of /health's (target ≥ 75 %)"
+                f", p99/p50 = {tail:.2f} (target ≤ 3), ratio p50/in-process = "
+                f"{st.p50_us / ref_p50:.1f} "
+                f"{'OK' if min(shares) >= 0.75 and tail <= 3 else 'MISSED'}"
+            )
     return 0
 
 

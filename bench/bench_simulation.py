@@ -59,12 +59,21 @@ def main() -> int:
     print(f"plant only (ROMP, model II, 0.5 ms step)         {r_plant:7.2f} × real time")
     print(f"plant only (ROMP, 0.25 ms step, reference)       {r_plant_fine:7.2f} × real time")
     for arch, ctrl in (("PC2", "PD"), ("PC2", "SML"), ("PC1", "PD"), ("PCE", "SML")):
-        r = _rate(lambda a=arch, c=ctrl: scenarios.romp_pick_and_place(
-            a, c, "MPM1", each_way=30.0, back=False, horizon=H), H)
-        print(f"ROMP pick-and-place {arch}-{ctrl:<3} in-process           {r:7.2f} × real time "
-              f"(plant-only ratio {r / r_plant:.2f})")
-    r_rowc = _rate(lambda: scenarios.rowc_jet("intermediate", 0.9, line=True, duration=min(H, 10)),
-                   min(H, 10), 1)
+        r = _rate(
+            lambda a=arch, c=ctrl: scenarios.romp_pick_and_place(
+                a, c, "MPM1", each_way=30.0, back=False, horizon=H
+            ),
+            H,
+        )
+        print(
+            f"ROMP pick-and-place {arch}-{ctrl:<3} in-process           {r:7.2f} × real time "
+            f"(plant-only ratio {r / r_plant:.2f})"
+        )
+    r_rowc = _rate(
+        lambda: scenarios.rowc_jet("intermediate", 0.9, line=True, duration=min(H, 10)),
+        min(H, 10),
+        1,
+    )
     print(f"ROWC line TC2-PD IS(0.9) in-process               {r_rowc:7.2f} × real time")
 
     if args.no_service:
@@ -75,14 +84,25 @@ def main() -> int:
         print("service not available: skipped")
         return 0
     token = "bench-token"
-    with tempfile.TemporaryDirectory() as tmp, LiveServer(Path(tmp) / "db.sqlite3",
-                                                          token=token) as srv:
+    with (
+        tempfile.TemporaryDirectory() as tmp,
+        LiveServer(Path(tmp) / "db.sqlite3", token=token) as srv,
+    ):
         for robot_id, label, fn in (
-            ("romp", "ROMP pick-and-place PC2-PD via service", lambda src: scenarios.
-             romp_pick_and_place("PC2", "PD", "MPM1", back=False, horizon=min(H, 10),
-                                 source=src)),
-            ("rowc", "ROWC line TC2-PD BM via service      ", lambda src: scenarios.rowc_jet(
-                "barycenter", 0.0, line=True, duration=min(H, 10), source=src)),
+            (
+                "romp",
+                "ROMP pick-and-place PC2-PD via service",
+                lambda src: scenarios.romp_pick_and_place(
+                    "PC2", "PD", "MPM1", back=False, horizon=min(H, 10), source=src
+                ),
+            ),
+            (
+                "rowc",
+                "ROWC line TC2-PD BM via service      ",
+                lambda src: scenarios.rowc_jet(
+                    "barycenter", 0.0, line=True, duration=min(H, 10), source=src
+                ),
+            ),
         ):
             src = scenarios.stream_source(srv.url, token, robot_id, deadline=1.0)
             try:
@@ -92,9 +112,11 @@ def main() -> int:
             finally:
                 src.close()
             rtt = np.array(src.round_trips)
-            print(f"{label} {rec.times[-1] / wall:7.2f} × real time; round trip median "
-                  f"{np.median(rtt) * 1e3:.3f} ms, p99 {np.percentile(rtt, 99) * 1e3:.3f} ms, "
-                  f"{rtt.size} requests")
+            print(
+                f"{label} {rec.times[-1] / wall:7.2f} × real time; round trip median "
+                f"{np.median(rtt) * 1e3:.3f} ms, p99 {np.percentile(rtt, 99) * 1e3:.3f} ms, "
+                f"{rtt.size} requests"
+            )
     return 0
 
 

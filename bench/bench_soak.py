@@ -35,12 +35,22 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    report = run_soak(args.minutes * 60.0, rest_clients=args.rest_clients,
-                      streams=args.streams, rate_hz=args.rate, chaos=not args.no_chaos,
-                      seed=args.seed, progress=True)
+    report = run_soak(
+        args.minutes * 60.0,
+        rest_clients=args.rest_clients,
+        streams=args.streams,
+        rate_hz=args.rate,
+        chaos=not args.no_chaos,
+        seed=args.seed,
+        progress=True,
+    )
     print("\n".join(report.lines()))
-    ok = (report.count_5xx == 0 and not report.writes_lost and report.etag_reuse == 0
-          and report.rss_growth <= 0.10)
+    ok = (
+        report.count_5xx == 0
+        and not report.writes_lost
+        and report.etag_reuse == 0
+        and report.rss_growth <= 0.10
+    )
     print("goals (0 5xx, 0 lost writes, RSS growth <= 10 %):", "met" if ok else "NOT met")
     return 0 if ok else 1
 

@@ -88,22 +88,31 @@ def stats(name: str, us: np.ndarray) -> float:
 
 def compile_times() -> None:
     """warmup() in fresh interpreters: uncached (empty cache dir), then cached."""
-    code = ("import time, json; t0 = time.perf_counter(); from solvers.tension import warmup; "
-            "t1 = time.perf_counter(); w = warmup(); "
-            "print(json.dumps({'import': t1 - t0, 'warmup': time.perf_counter() - t1, **w}))")
+    code = (
+        "import time, json; t0 = time.perf_counter(); from solvers.tension import warmup; "
+        "t1 = time.perf_counter(); w = warmup(); "
+        "print(json.dumps({'import': t1 - t0, 'warmup': time.perf_counter() - t1, **w}))"
+    )
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     with tempfile.TemporaryDirectory() as cache:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
         for label in ("uncached", "cached"):
-            r = subprocess.run([sys.executable, "-c", code], env=env, cwd=root,
-                               capture_output=True, text=True, check=True)
+            r = subprocess.run(
+                [sys.executable, "-c", code],
+                env=env,
+                cwd=root,
+                capture_output=True,
+                text=True,
+                check=True,
+            )
             res = json.loads(r.stdout.strip().splitlines()[-1])
             parts = ", ".join(f"{k} {v:.2f} s" for k, v in res.items())
             print(f"{'compile (' + label + ', fresh process)':<52s} {parts}")
 
 
-def kernel_cost(robot: Any, poses: np.ndarray, ws: np.ndarray, method: str,
-                model: str) -> float | None:
+def kernel_cost(
+    robot: Any, poses: np.ndarray, ws: np.ndarray, method: str, model: str
+) -> float | None:
     """The kernel's per-distribution cost in a serial batch (one compiled loop over the poses,
     ``KernelData.run_batch``; ``fast.batch`` on revisions before the kernel sub-package) [µs]:
     the median over batches of 20 poses less the cost of an empty call (robust to other
@@ -143,7 +152,7 @@ def kernel_cost(robot: Any, poses: np.ndarray, ws: np.ndarray, method: str,
     per: list[float] = []
     for _ in range(3):
         for k in range(0, len(poses) - chunk + 1, chunk):
-            P, w = poses[k:k + chunk], ws[k:k + chunk]
+            P, w = poses[k : k + chunk], ws[k : k + chunk]
             t0 = time.perf_counter()
             run(P, w)
             per.append((time.perf_counter() - t0 - call) / chunk * 1e6)
@@ -172,16 +181,28 @@ def python_overhead(robot: Any, poses: np.ndarray, wrench: np.ndarray, model: st
         meth = Method(method)
 
         def one(X: np.ndarray, method: str = method) -> Any:
-            return distribute(robot, X, external_wrench=wrench, method=method, nu=0.5,
-                              model=model, context=ctx)
+            return distribute(
+                robot, X, external_wrench=wrench, method=method, nu=0.5, model=model, context=ctx
+            )
 
         def stream(X: list[float], meth: Method = meth) -> Any:
             return lean.solve(X, ext, None, meth, 0.5, (0.0, 1.0, 0, 0, 0, 0), model)
 
         def every_field(X: np.ndarray) -> Any:  # the call, then every field but details read
             d = one(X)
-            return (d.tensions, d.motor_torques, d.status, d.action, d.residual,
-                    d.scaled_residual, d.margin_min, d.margin_max, d.wrench, d.method, d.message)
+            return (
+                d.tensions,
+                d.motor_torques,
+                d.status,
+                d.action,
+                d.residual,
+                d.scaled_residual,
+                d.margin_min,
+                d.margin_max,
+                d.wrench,
+                d.method,
+                d.message,
+            )
 
         for X, L in zip(poses[:100], pose_lists[:100]):  # warm-up
             one(X)
@@ -193,21 +214,28 @@ def python_overhead(robot: Any, poses: np.ndarray, wrench: np.ndarray, model: st
         f_us = float(np.median(timed(every_field, poses, 3))) - clock
         label = f"{robot.name.upper()} model {model} {method}"
         if kernel is None:
-            print(f"{label:<40s} distribute {d_us:6.1f} µs, stream {s_us:6.1f} µs "
-                  "(no model II kernel batch in this revision)")
+            print(
+                f"{label:<40s} distribute {d_us:6.1f} µs, stream {s_us:6.1f} µs "
+                "(no model II kernel batch in this revision)"
+            )
             continue
-        print(f"{label:<40s} kernel {kernel:6.1f} µs | distribute {d_us:6.1f} µs "
-              f"= {d_us / kernel:4.2f} × | StreamSolver.solve {s_us:6.1f} µs "
-              f"= {s_us / kernel:4.2f} × | distribute + every field read {f_us:6.1f} µs "
-              f"= {f_us / kernel:4.2f} ×")
+        print(
+            f"{label:<40s} kernel {kernel:6.1f} µs | distribute {d_us:6.1f} µs "
+            f"= {d_us / kernel:4.2f} × | StreamSolver.solve {s_us:6.1f} µs "
+            f"= {s_us / kernel:4.2f} × | distribute + every field read {f_us:6.1f} µs "
+            f"= {f_us / kernel:4.2f} ×"
+        )
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--n", type=int, default=3000)
     ap.add_argument("--no-compile", action="store_true", help="skip the compile-time runs")
-    ap.add_argument("--overhead-only", action="store_true",
-                    help="only the distribute() / StreamSolver.solve vs kernel ratios")
+    ap.add_argument(
+        "--overhead-only",
+        action="store_true",
+        help="only the distribute() / StreamSolver.solve vs kernel ratios",
+    )
     args = ap.parse_args()
     if not args.no_compile:
         compile_times()
@@ -229,12 +257,14 @@ def main() -> None:
     ctx_ref = DistributionContext(rowc, use_kernel=False)
 
     def cycle(X: np.ndarray) -> Any:
-        return distribute(rowc, X, external_wrench=WATER, method="intermediate", nu=0.5,
-                          context=ctx)
+        return distribute(
+            rowc, X, external_wrench=WATER, method="intermediate", nu=0.5, context=ctx
+        )
 
     def cycle_ref(X: np.ndarray) -> Any:
-        return distribute(rowc, X, external_wrench=WATER, method="intermediate", nu=0.5,
-                          context=ctx_ref)
+        return distribute(
+            rowc, X, external_wrench=WATER, method="intermediate", nu=0.5, context=ctx_ref
+        )
 
     def bm(X: np.ndarray) -> Any:
         return distribute(rowc, X, external_wrench=WATER, method="barycenter", context=ctx)
@@ -284,47 +314,72 @@ def main() -> None:
     print(f"{'speed ratio proxsuite QP / polygon cycle':<52s} {med_qp / med_cycle:8.1f} ×")
     ctx_r = DistributionContext(romp)
     ctx_rr = DistributionContext(romp, use_kernel=False)
-    stats("ROMP proxsuite QP (qp_min_norm, model I)", timed(
-        lambda X: distribute(romp, X, method="qp_min_norm", context=ctx_r), rposes))
-    stats("ROMP barycenter, model II (kernel)", timed(
-        lambda X: distribute(romp, X, method="barycenter", model="II", context=ctx_r),
-        rposes))
-    med_r2 = stats("ROMP intermediate (BM+SO+IS), model II (kernel)", timed(
-        lambda X: distribute(romp, X, method="intermediate", nu=0.5, model="II",
-                             context=ctx_r), rposes))
-    stats("ROMP barycenter, model II (reference path)", timed(
-        lambda X: distribute(romp, X, method="barycenter", model="II", context=ctx_rr),
-        rposes[:500]))
-    med_r2ref = stats("ROMP intermediate, model II (reference path)", timed(
-        lambda X: distribute(romp, X, method="intermediate", nu=0.5, model="II",
-                             context=ctx_rr), rposes[:100]))
+    stats(
+        "ROMP proxsuite QP (qp_min_norm, model I)",
+        timed(lambda X: distribute(romp, X, method="qp_min_norm", context=ctx_r), rposes),
+    )
+    stats(
+        "ROMP barycenter, model II (kernel)",
+        timed(
+            lambda X: distribute(romp, X, method="barycenter", model="II", context=ctx_r), rposes
+        ),
+    )
+    med_r2 = stats(
+        "ROMP intermediate (BM+SO+IS), model II (kernel)",
+        timed(
+            lambda X: distribute(romp, X, method="intermediate", nu=0.5, model="II", context=ctx_r),
+            rposes,
+        ),
+    )
+    stats(
+        "ROMP barycenter, model II (reference path)",
+        timed(
+            lambda X: distribute(romp, X, method="barycenter", model="II", context=ctx_rr),
+            rposes[:500],
+        ),
+    )
+    med_r2ref = stats(
+        "ROMP intermediate, model II (reference path)",
+        timed(
+            lambda X: distribute(
+                romp, X, method="intermediate", nu=0.5, model="II", context=ctx_rr
+            ),
+            rposes[:100],
+        ),
+    )
     print(f"{'speed ratio model II intermediate ref / kernel':<52s} {med_r2ref / med_r2:8.1f} ×")
 
     nb = 100_000
     bposes = line(nb)
     for meth in ("barycenter", "intermediate"):
         for par in (False, True):
-            distribute_batch(rowc, bposes[:10], external_wrench=WATER, method=meth, nu=0.5,
-                             parallel=par)
+            distribute_batch(
+                rowc, bposes[:10], external_wrench=WATER, method=meth, nu=0.5, parallel=par
+            )
             t0 = time.perf_counter()
-            res = distribute_batch(rowc, bposes, external_wrench=WATER, method=meth, nu=0.5,
-                                   parallel=par)
+            res = distribute_batch(
+                rowc, bposes, external_wrench=WATER, method=meth, nu=0.5, parallel=par
+            )
             dt = time.perf_counter() - t0
             n_ok = sum(1 for s in res.status if s.value == "feasible")
             label = f"batch {meth} ({'parallel' if par else 'serial'})"
             print(f"{label:<52s} {nb / dt:10.0f} distributions/s ({n_ok}/{nb} feasible)")
     t0 = time.perf_counter()
-    distribute_batch(rowc, bposes[:5000], external_wrench=WATER, method="intermediate", nu=0.5,
-                     use_kernel=False)
+    distribute_batch(
+        rowc, bposes[:5000], external_wrench=WATER, method="intermediate", nu=0.5, use_kernel=False
+    )
     dt = time.perf_counter() - t0
-    print(f"{'batch intermediate, reference (use_kernel=False)':<52s} {5000 / dt:10.0f} "
-          "distributions/s")
+    print(
+        f"{'batch intermediate, reference (use_kernel=False)':<52s} {5000 / dt:10.0f} "
+        "distributions/s"
+    )
     t0 = time.perf_counter()
     for X in bposes[:5000]:
         bm(X)
     dt = time.perf_counter() - t0
-    print(f"{'loop of distribute(barycenter), for comparison':<52s} {5000 / dt:10.0f} "
-          "distributions/s")
+    print(
+        f"{'loop of distribute(barycenter), for comparison':<52s} {5000 / dt:10.0f} distributions/s"
+    )
 
 
 if __name__ == "__main__":

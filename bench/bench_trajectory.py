@@ -47,8 +47,10 @@ def main() -> None:
     t0 = time.perf_counter()
     traj = plan_path(romp, reference_path("romp_pick_and_place"), lim, duration=T)
     t_plan = time.perf_counter() - t0
-    print(f"plan_path ROMP pick-and-place (incl. duration fit): {t_plan * 1e3:.2f} ms, "
-          f"duration {traj.duration:.3f} s")
+    print(
+        f"plan_path ROMP pick-and-place (incl. duration fit): {t_plan * 1e3:.2f} ms, "
+        f"duration {traj.duration:.3f} s"
+    )
 
     s = sample(romp, traj, model="II", feasibility=False)
     n = s.n
@@ -69,8 +71,10 @@ def main() -> None:
             feedforward_torque(romp, X[0], Xd[0], Xdd[0], model="II")
 
     t_loop = best_of(loop, 1) * n / k_ref
-    print(f"reference per-sample loop (extrapolated from {k_ref}):   {t_loop:.3f} s  "
-          f"-> vectorised is {t_loop / t_ff:.0f}x faster")
+    print(
+        f"reference per-sample loop (extrapolated from {k_ref}):   {t_loop:.3f} s  "
+        f"-> vectorised is {t_loop / t_ff:.0f}x faster"
+    )
 
     r266 = romp.with_platform(romp.platform.with_mass(266.0))
     state = MotionState(np.array([0.0, 0.0, 1.0, 0, 0, 0]), np.array([0.0, -0.4, 0, 0, 0, 0]))
@@ -86,15 +90,25 @@ def main() -> None:
         from solvers.trajectory import _ruckig
         from solvers.trajectory._euler import body_to_euler_rates
 
-        for name, v in (("state.pose", state.pose), ("state.twist", state.twist),
-                        ("state.acceleration", state.acceleration)):
+        for name, v in (
+            ("state.pose", state.pose),
+            ("state.twist", state.twist),
+            ("state.acceleration", state.acceleration),
+        ):
             arr = np.asarray(v, dtype=float)
             if arr.shape != (6,) or not np.all(np.isfinite(arr)):
                 raise InvalidInputError("bad", field=name)
         Xd, Xdd = body_to_euler_rates(state.pose, state.twist, state.acceleration)
-        inp = _ruckig.make_input(state.pose, Xd, Xdd, np.full(6, 1e3), np.full(6, 10.0),
-                                 np.full(6, 10.0), interface=ControlInterface.Velocity,
-                                 synchronization=Synchronization.Phase)
+        inp = _ruckig.make_input(
+            state.pose,
+            Xd,
+            Xdd,
+            np.full(6, 1e3),
+            np.full(6, 10.0),
+            np.full(6, 10.0),
+            interface=ControlInterface.Velocity,
+            synchronization=Synchronization.Phase,
+        )
         otg, tr = Ruckig(6), RuckigTrajectory(6)
         otg.calculate(inp, tr)
         prof = _ruckig.extract_profile(tr)
@@ -126,8 +140,11 @@ def main() -> None:
     assert abs(plan.stop_distance - ref[0]) < 1e-12
     assert abs(plan.peak_deceleration - ref[2]) < 1e-12
     stats = {}
-    for name, fn in (("plan_emergency_stop", fast), ("naive reference", naive),
-                     ("bare ruckig calculate", bare)):
+    for name, fn in (
+        ("plan_emergency_stop", fast),
+        ("naive reference", naive),
+        ("bare ruckig calculate", bare),
+    ):
         for _ in range(100):
             fn()
         ts = np.empty(reps)
@@ -136,22 +153,28 @@ def main() -> None:
             fn()
             ts[k] = time.perf_counter() - t0
         stats[name] = (float(np.median(ts)) * 1e6, float(np.percentile(ts, 99)) * 1e6)
-    print(f"controlled stop planning (time_optimal, no scan), {reps} plans each, single-call "
-          "timing:")
+    print(
+        f"controlled stop planning (time_optimal, no scan), {reps} plans each, single-call timing:"
+    )
     for name, (med, p99) in stats.items():
         print(f"  {name:24s} median {med:7.1f} µs   p99 {p99:7.1f} µs")
     f_med, f_p99 = stats["plan_emergency_stop"]
     n_med, n_p99 = stats["naive reference"]
-    print(f"  -> target ≤ 200 µs: median {f_med:.1f} µs, p99 {f_p99:.1f} µs; "
-          f"{n_med / f_med:.1f}x faster than the naive reference (median), "
-          f"{n_p99 / f_p99:.1f}x (p99); {f_med / stats['bare ruckig calculate'][0]:.0f}x "
-          "the bare ruckig calculate")
+    print(
+        f"  -> target ≤ 200 µs: median {f_med:.1f} µs, p99 {f_p99:.1f} µs; "
+        f"{n_med / f_med:.1f}x faster than the naive reference (median), "
+        f"{n_p99 / f_p99:.1f}x (p99); {f_med / stats['bare ruckig calculate'][0]:.0f}x "
+        "the bare ruckig calculate"
+    )
     t_scan = best_of(lambda: plan_emergency_stop(r266, state, "window", 10.0, 10.0, 0.5), 5)
-    print(f"plan_emergency_stop window 500 ms with feasibility scan (251 samples): "
-          f"{t_scan * 1e3:.2f} ms")
+    print(
+        f"plan_emergency_stop window 500 ms with feasibility scan (251 samples): "
+        f"{t_scan * 1e3:.2f} ms"
+    )
     t_imm = best_of(lambda: plan_emergency_stop(r266, state, "immediate"), 1)
-    print(f"plan_emergency_stop immediate (elasto-dynamic RK4, 0.6 s at 0.5 ms): "
-          f"{t_imm * 1e3:.0f} ms")
+    print(
+        f"plan_emergency_stop immediate (elasto-dynamic RK4, 0.6 s at 0.5 ms): {t_imm * 1e3:.0f} ms"
+    )
 
 
 if __name__ == "__main__":

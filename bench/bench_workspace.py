@@ -42,8 +42,8 @@ def _reference_map(robot: object, points: np.ndarray, model: str) -> np.ndarray:
     poses = np.hstack([points, np.zeros((len(points), 3))])
     out = np.empty(len(poses))
     for a in range(0, len(poses), DEFAULT_CHUNK):
-        part = np.ascontiguousarray(poses[a:a + DEFAULT_CHUNK])
-        out[a:a + DEFAULT_CHUNK] = reference_pose_margins(robot, part, model=model).margin  # type: ignore[arg-type]
+        part = np.ascontiguousarray(poses[a : a + DEFAULT_CHUNK])
+        out[a : a + DEFAULT_CHUNK] = reference_pose_margins(robot, part, model=model).margin  # type: ignore[arg-type]
     return out
 
 
@@ -94,23 +94,31 @@ def main() -> None:
         best_time[model] = best
         wm = maps[model]
         diff = float(np.max(np.abs(wm.margin - ref[model])))
-        rounds = ", ".join(f"{r / t:.2f}" for r, t in zip(times[(model, "ref")],
-                                                          times[(model, "map")], strict=True))
+        rounds = ", ".join(
+            f"{r / t:.2f}"
+            for r, t in zip(times[(model, "ref")], times[(model, "map")], strict=True)
+        )
         same = bool(np.array_equal(wm.feasible, ref[model] >= -wm.tolerance))
-        print(f"  vectorised, model {model:2s}: {best:.3f} s  {n / best:10.0f} poses/s  "
-              f"feasible {wm.feasible_fraction:.4f} ({wm.feasible_volume:.2f} m³), "
-              f"LP fallbacks {wm.lp_fallbacks}")
-        print(f"    numpy reference path: {best_ref:.3f} s  {n / best_ref:10.0f} poses/s; "
-              f"compiled / reference {best_ref / best:5.2f}x (best of {args.repeat} alternating "
-              f"rounds; per round {rounds}); "
-              f"max |margin difference| {diff:.2e} N, same feasible set: {same}")
+        print(
+            f"  vectorised, model {model:2s}: {best:.3f} s  {n / best:10.0f} poses/s  "
+            f"feasible {wm.feasible_fraction:.4f} ({wm.feasible_volume:.2f} m³), "
+            f"LP fallbacks {wm.lp_fallbacks}"
+        )
+        print(
+            f"    numpy reference path: {best_ref:.3f} s  {n / best_ref:10.0f} poses/s; "
+            f"compiled / reference {best_ref / best:5.2f}x (best of {args.repeat} alternating "
+            f"rounds; per round {rounds}); "
+            f"max |margin difference| {diff:.2e} N, same feasible set: {same}"
+        )
     if args.process:
         t0 = time.perf_counter()
         pm = compute_map(robot, spec, executor=ProcessExecutor())
         dt = time.perf_counter() - t0
         same = np.array_equal(pm.margin, maps["I"].margin)
-        print(f"  process pool ({os.cpu_count()} workers), model I: {dt:.3f} s (incl. start-up), "
-              f"identical map: {same}")
+        print(
+            f"  process pool ({os.cpu_count()} workers), model I: {dt:.3f} s (incl. start-up), "
+            f"identical map: {same}"
+        )
 
     rng = np.random.default_rng(0)
     idx = rng.choice(n, size=min(args.lp_subset, n), replace=False)
@@ -123,19 +131,25 @@ def main() -> None:
     lp_rate = len(idx) / lp_time
     err = np.max(np.abs(lp - maps["I"].margin[idx]))
     agree = np.mean((lp >= -1e-6) == maps["I"].feasible[idx])
-    print(f"  per-pose LP (SciPy HiGHS), model I, {len(idx)} poses: {lp_time:.3f} s "
-          f"{lp_rate:10.0f} poses/s; max |margin difference| {err:.2e} N, agreement {agree:.4f}")
+    print(
+        f"  per-pose LP (SciPy HiGHS), model I, {len(idx)} poses: {lp_time:.3f} s "
+        f"{lp_rate:10.0f} poses/s; max |margin difference| {err:.2e} N, agreement {agree:.4f}"
+    )
     k = min(args.cvxpy_subset, len(idx))
     t0 = time.perf_counter()
     cv = _cvxpy_margins(W[:k], b[:k], robot.t_min, robot.t_max)
     cv_time = time.perf_counter() - t0
     cv_rate = k / cv_time
     cv_err = np.nanmax(np.abs(cv - maps["I"].margin[idx[:k]]))
-    print(f"  per-pose LP (cvxpy + Clarabel), model I, {k} poses: {cv_time:.3f} s "
-          f"{cv_rate:10.0f} poses/s; max |margin difference| {cv_err:.2e} N")
+    print(
+        f"  per-pose LP (cvxpy + Clarabel), model I, {k} poses: {cv_time:.3f} s "
+        f"{cv_rate:10.0f} poses/s; max |margin difference| {cv_err:.2e} N"
+    )
     best_i = n / best_time["I"]
-    print(f"  throughput ratio vectorised / HiGHS per-pose LP: {best_i / lp_rate:8.1f}x "
-          f"(target >= 100x); vs cvxpy: {best_i / cv_rate:8.1f}x")
+    print(
+        f"  throughput ratio vectorised / HiGHS per-pose LP: {best_i / lp_rate:8.1f}x "
+        f"(target >= 100x); vs cvxpy: {best_i / cv_rate:8.1f}x"
+    )
 
 
 if __name__ == "__main__":

@@ -37,8 +37,15 @@ class AsyncStream(StreamCodec):
     :class:`StreamClosed` when the server closed the stream.
     """
 
-    def __init__(self, url: str, *, encoding: Encoding = "json", token: str | None = None,
-                 deadline: float | None = 0.002, open_timeout: float = 10.0) -> None:
+    def __init__(
+        self,
+        url: str,
+        *,
+        encoding: Encoding = "json",
+        token: str | None = None,
+        deadline: float | None = 0.002,
+        open_timeout: float = 10.0,
+    ) -> None:
         super().__init__(encoding=encoding, deadline=deadline)
         self.url = url
         self._token = token
@@ -62,9 +69,14 @@ class AsyncStream(StreamCodec):
         proto = subprotocol(self.encoding)
         try:
             self._ws = await connect(
-                self.url, subprotocols=[proto],
-                additional_headers=headers, open_timeout=self._open_timeout,
-                compression=None, max_size=2**22, user_agent_header=USER_AGENT)
+                self.url,
+                subprotocols=[proto],
+                additional_headers=headers,
+                open_timeout=self._open_timeout,
+                compression=None,
+                max_size=2**22,
+                user_agent_header=USER_AGENT,
+            )
         except (InvalidStatus, InvalidHandshake, OSError, TimeoutError) as exc:
             raise StreamClosed(f"handshake failed: {exc}") from exc
         sock = self._ws.transport.get_extra_info("socket")
@@ -102,8 +114,9 @@ class AsyncStream(StreamCodec):
     async def recv_raw(self, timeout: float | None = None) -> dict[str, Any]:
         return self._decode(await self._recv(timeout))
 
-    async def step(self, state: StreamMessage | dict[str, Any], *,
-                   deadline: float | None = None) -> StreamReply:
+    async def step(
+        self, state: StreamMessage | dict[str, Any], *, deadline: float | None = None
+    ) -> StreamReply:
         """Send one cycle's state and return the server's reply for it."""
         frame, seq = self._prepare(state)
         limit = self.deadline if deadline is None else deadline

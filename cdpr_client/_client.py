@@ -137,8 +137,11 @@ def _given(**fields: Any) -> dict[str, Any]:
     return {k: v for k, v in fields.items() if v is not None}
 
 
-def _state(state: MotionStateIn | dict[str, Any] | None, pose: Sequence[float] | None,
-           twist: Sequence[float] | None) -> MotionStateIn | dict[str, Any] | None:
+def _state(
+    state: MotionStateIn | dict[str, Any] | None,
+    pose: Sequence[float] | None,
+    twist: Sequence[float] | None,
+) -> MotionStateIn | dict[str, Any] | None:
     """An emergency stop's motion state: ``state``, or one made of ``pose`` and ``twist``."""
     if state is not None or pose is None:
         return state
@@ -177,8 +180,10 @@ def _parse(model: type[T], response: httpx.Response) -> T:
     try:
         return model.model_validate(response.json())
     except (ValueError, ValidationError) as exc:  # JSONDecodeError is a ValueError
-        raise ResponseInvalid(f"{response.request.method} {response.request.url.path}: the "
-                              f"answer is not a {model.__name__} ({str(exc)[:200]})") from exc
+        raise ResponseInvalid(
+            f"{response.request.method} {response.request.url.path}: the "
+            f"answer is not a {model.__name__} ({str(exc)[:200]})"
+        ) from exc
 
 
 class _Api:
@@ -190,25 +195,38 @@ class _Api:
 
     @staticmethod
     def robot(robot_id: str, version: int | None) -> _Req[RobotDetail]:
-        return _Req("GET", f"/robots/{robot_id}", RobotDetail,
-                    params={"version": version} if version else None)
+        return _Req(
+            "GET",
+            f"/robots/{robot_id}",
+            RobotDetail,
+            params={"version": version} if version else None,
+        )
 
     @staticmethod
     def versions(robot_id: str) -> _Req[RobotVersions]:
         return _Req("GET", f"/robots/{robot_id}/versions", RobotVersions)
 
     @staticmethod
-    def create(definition: dict[str, Any] | None, text: str | None, fmt: RobotFileFormat,
-               robot_id: str | None) -> _Req[RobotDetail]:
-        body = RobotCreateRequest(definition=definition, text=text, format=fmt,
-                                  id=robot_id)
+    def create(
+        definition: dict[str, Any] | None,
+        text: str | None,
+        fmt: RobotFileFormat,
+        robot_id: str | None,
+    ) -> _Req[RobotDetail]:
+        body = RobotCreateRequest(definition=definition, text=text, format=fmt, id=robot_id)
         return _Req("POST", "/robots", RobotDetail, _body(body), idempotent=False)
 
     @staticmethod
-    def update(robot_id: str, definition: dict[str, Any] | None, text: str | None,
-               fmt: RobotFileFormat, expected_version: int | None) -> _Req[RobotDetail]:
-        body = RobotUpdateRequest(definition=definition, text=text, format=fmt,
-                                  expected_version=expected_version)
+    def update(
+        robot_id: str,
+        definition: dict[str, Any] | None,
+        text: str | None,
+        fmt: RobotFileFormat,
+        expected_version: int | None,
+    ) -> _Req[RobotDetail]:
+        body = RobotUpdateRequest(
+            definition=definition, text=text, format=fmt, expected_version=expected_version
+        )
         return _Req("PUT", f"/robots/{robot_id}", RobotDetail, _body(body), idempotent=False)
 
     @staticmethod
@@ -217,25 +235,42 @@ class _Api:
         return _Req("DELETE", f"/robots/{robot_id}", Deleted, headers=headers)
 
     @staticmethod
-    def compute(robot_id: str, path: str, model: type[T], body: BaseModel | dict[str, Any] | None,
-                **extra: Any) -> _Req[T]:
+    def compute(
+        robot_id: str,
+        path: str,
+        model: type[T],
+        body: BaseModel | dict[str, Any] | None,
+        **extra: Any,
+    ) -> _Req[T]:
         return _Req("POST", f"/robots/{robot_id}/{path}", model, _body(body, **extra))
 
     @staticmethod
-    def typed(robot_id: str, path: str, req_model: type[BaseModel], model: type[T],
-              request: BaseModel | None, fields: dict[str, Any],
-              idempotent: bool = True) -> _Req[T]:
+    def typed(
+        robot_id: str,
+        path: str,
+        req_model: type[BaseModel],
+        model: type[T],
+        request: BaseModel | None,
+        fields: dict[str, Any],
+        idempotent: bool = True,
+    ) -> _Req[T]:
         """Validate ``request`` or ``fields`` client-side with the wire model, then POST."""
         body = request if request is not None else req_model.model_validate(fields)
-        return _Req("POST", f"/robots/{robot_id}/{path}", model,
-                    body.model_dump(mode="json", exclude_none=True), idempotent=idempotent)
+        return _Req(
+            "POST",
+            f"/robots/{robot_id}/{path}",
+            model,
+            body.model_dump(mode="json", exclude_none=True),
+            idempotent=idempotent,
+        )
 
     @staticmethod
     def solve(request: SolveRequest | None, fields: dict[str, Any]) -> _Req[SolveResponse]:
         """POST /tension/solve: a raw problem (no robot), validated client-side."""
         body = request if request is not None else SolveRequest.model_validate(fields)
-        return _Req("POST", "/tension/solve", SolveResponse,
-                    body.model_dump(mode="json", exclude_none=True))
+        return _Req(
+            "POST", "/tension/solve", SolveResponse, body.model_dump(mode="json", exclude_none=True)
+        )
 
     # -- the model lifecycle (payloads, calibrations applied, rollbacks, diffs)
     @staticmethod
@@ -245,8 +280,13 @@ class _Api:
     @staticmethod
     def set_payload(robot_id: str, fields: dict[str, Any]) -> _Req[PayloadOut]:
         body = PayloadSetRequest.model_validate(fields)
-        return _Req("PUT", f"/robots/{robot_id}/payload", PayloadOut,
-                    body.model_dump(mode="json", exclude_none=True), idempotent=False)
+        return _Req(
+            "PUT",
+            f"/robots/{robot_id}/payload",
+            PayloadOut,
+            body.model_dump(mode="json", exclude_none=True),
+            idempotent=False,
+        )
 
     @staticmethod
     def payload_versions(robot_id: str) -> _Req[PayloadVersions]:
@@ -254,24 +294,51 @@ class _Api:
 
     @staticmethod
     def rollback_payload(robot_id: str, to_version: int, reason: str) -> _Req[PayloadOut]:
-        return _Api.typed(robot_id, "payload/rollback", RollbackRequest, PayloadOut, None,
-                          {"to_version": to_version, "reason": reason}, idempotent=False)
+        return _Api.typed(
+            robot_id,
+            "payload/rollback",
+            RollbackRequest,
+            PayloadOut,
+            None,
+            {"to_version": to_version, "reason": reason},
+            idempotent=False,
+        )
 
     @staticmethod
-    def apply_calibration(robot_id: str, calibration_id: str, allow_not_converged: bool,
-                          allow_poorly_determined: bool, allow_version_change: bool,
-                          reason: str) -> _Req[ApplyCalibrationResponse]:
-        return _Api.typed(robot_id, f"calibrations/{calibration_id}/apply",
-                          ApplyCalibrationRequest, ApplyCalibrationResponse, None,
-                          {"allow_not_converged": allow_not_converged,
-                           "allow_poorly_determined": allow_poorly_determined,
-                           "allow_version_change": allow_version_change, "reason": reason},
-                          idempotent=False)
+    def apply_calibration(
+        robot_id: str,
+        calibration_id: str,
+        allow_not_converged: bool,
+        allow_poorly_determined: bool,
+        allow_version_change: bool,
+        reason: str,
+    ) -> _Req[ApplyCalibrationResponse]:
+        return _Api.typed(
+            robot_id,
+            f"calibrations/{calibration_id}/apply",
+            ApplyCalibrationRequest,
+            ApplyCalibrationResponse,
+            None,
+            {
+                "allow_not_converged": allow_not_converged,
+                "allow_poorly_determined": allow_poorly_determined,
+                "allow_version_change": allow_version_change,
+                "reason": reason,
+            },
+            idempotent=False,
+        )
 
     @staticmethod
     def rollback(robot_id: str, to_version: int, reason: str) -> _Req[RobotDetail]:
-        return _Api.typed(robot_id, "rollback", RollbackRequest, RobotDetail, None,
-                          {"to_version": to_version, "reason": reason}, idempotent=False)
+        return _Api.typed(
+            robot_id,
+            "rollback",
+            RollbackRequest,
+            RobotDetail,
+            None,
+            {"to_version": to_version, "reason": reason},
+            idempotent=False,
+        )
 
     @staticmethod
     def version_diff(robot_id: str, a: int, b: int) -> _Req[VersionDiff]:
@@ -296,8 +363,13 @@ class _Api:
     # -- authentication (docs/service.md, Authentication) ----------------------------------
     @staticmethod
     def stream_ticket(robot_id: str) -> _Req[StreamTicket]:
-        return _Req("POST", "/stream-tickets", StreamTicket,
-                    _body(StreamTicketRequest(robot_id=robot_id)), idempotent=False)
+        return _Req(
+            "POST",
+            "/stream-tickets",
+            StreamTicket,
+            _body(StreamTicketRequest(robot_id=robot_id)),
+            idempotent=False,
+        )
 
     @staticmethod
     def tokens() -> _Req[TokenList]:
@@ -317,10 +389,19 @@ class _Api:
         return _Req("DELETE", f"/tokens/{name}", TokenOut)
 
     @staticmethod
-    def audit(actor: str | None, robot_id: str | None, action: str | None,
-              limit: int) -> _Req[AuditList]:
-        params = {k: v for k, v in (("actor", actor), ("robot_id", robot_id),
-                                    ("action", action), ("limit", limit)) if v is not None}
+    def audit(
+        actor: str | None, robot_id: str | None, action: str | None, limit: int
+    ) -> _Req[AuditList]:
+        params = {
+            k: v
+            for k, v in (
+                ("actor", actor),
+                ("robot_id", robot_id),
+                ("action", action),
+                ("limit", limit),
+            )
+            if v is not None
+        }
         return _Req("GET", "/audit", AuditList, params=params)
 
 
@@ -353,8 +434,9 @@ class _Base:
         qs = urlencode({k: v for k, v in query.items() if v is not None})
         return f"{url}{API_PREFIX}/robots/{robot_id}/stream" + (f"?{qs}" if qs else "")
 
-    def _stream_url(self, robot_id: str, query: dict[str, Any], stream_url: str | None,
-                    port: int | None) -> str:
+    def _stream_url(
+        self, robot_id: str, query: dict[str, Any], stream_url: str | None, port: int | None
+    ) -> str:
         """Where a stream connects: ``stream_url`` (an http(s):// base, e.g. behind a proxy),
         else the advertised stream-plane ``port`` on the client's host, else the base URL."""
         base = stream_url
@@ -381,10 +463,16 @@ class _Post(Generic[T]):
     response_model: type[T]
     idempotent: bool = True
 
-    def __call__(self, robot_id: str, request: BaseModel | None,
-                 fields: dict[str, Any]) -> _Req[T]:
-        return _Api.typed(robot_id, self.path, self.request_model, self.response_model,
-                          request, fields, self.idempotent)
+    def __call__(self, robot_id: str, request: BaseModel | None, fields: dict[str, Any]) -> _Req[T]:
+        return _Api.typed(
+            robot_id,
+            self.path,
+            self.request_model,
+            self.response_model,
+            request,
+            fields,
+            self.idempotent,
+        )
 
 
 class _Posts:
@@ -396,15 +484,18 @@ class _Posts:
     workspace = _Post("workspace", WorkspaceRequest, WorkspaceResponse)
     workspace_plot = _Post("workspace/plot", WorkspaceRequest, WorkspaceResponse)
     workspace_jobs = _Post("workspace/jobs", WorkspaceRequest, JobInfo, idempotent=False)
-    trajectories_point_to_point = _Post("trajectories/point-to-point", PointToPointRequest,
-                                        TrajectoryResponse)
+    trajectories_point_to_point = _Post(
+        "trajectories/point-to-point", PointToPointRequest, TrajectoryResponse
+    )
     trajectories_path = _Post("trajectories/path", PathRequest, TrajectoryResponse)
     emergency_stop = _Post("emergency-stop", EstopRequest, EstopResponse)
     estimation_payload = _Post("estimation/payload", PayloadRequest, PayloadResponse)
-    forward_kinematics = _Post("forward-kinematics", ForwardKinematicsRequest,
-                               ForwardKinematicsResponse)
-    estimation_sessions = _Post("estimation/sessions", SessionCreateRequest, SessionInfo,
-                                idempotent=False)
+    forward_kinematics = _Post(
+        "forward-kinematics", ForwardKinematicsRequest, ForwardKinematicsResponse
+    )
+    estimation_sessions = _Post(
+        "estimation/sessions", SessionCreateRequest, SessionInfo, idempotent=False
+    )
     calibration_jobs = _Post("calibration/jobs", CalibrationRequest, JobInfo, idempotent=False)
 
 
@@ -415,12 +506,23 @@ class Client(_Base):
     Keyword-only options: ``transport`` (httpx transport), ``timeout`` [s], ``retries``
     (idempotent calls), ``backoff`` [s, doubled per retry]."""
 
-    def __init__(self, base_url: str = "http://127.0.0.1:8000", *, token: str | None = None,
-                 transport: httpx.BaseTransport | None = None, timeout: float = 30.0,
-                 retries: int = 3, backoff: float = 0.05) -> None:
+    def __init__(
+        self,
+        base_url: str = "http://127.0.0.1:8000",
+        *,
+        token: str | None = None,
+        transport: httpx.BaseTransport | None = None,
+        timeout: float = 30.0,
+        retries: int = 3,
+        backoff: float = 0.05,
+    ) -> None:
         super().__init__(base_url, token, retries, backoff)
-        self._http = httpx.Client(base_url=self.base_url + API_PREFIX, transport=transport,
-                                  timeout=timeout, headers={"User-Agent": USER_AGENT})
+        self._http = httpx.Client(
+            base_url=self.base_url + API_PREFIX,
+            transport=transport,
+            timeout=timeout,
+            headers={"User-Agent": USER_AGENT},
+        )
 
     def __enter__(self) -> Client:
         return self
@@ -436,8 +538,13 @@ class Client(_Base):
         delay = self.backoff
         for attempt in range(attempts):
             try:
-                response = self._http.request(req.method, req.path, json=req.body,
-                                              params=req.params, headers=self._headers(req.headers))
+                response = self._http.request(
+                    req.method,
+                    req.path,
+                    json=req.body,
+                    params=req.params,
+                    headers=self._headers(req.headers),
+                )
             except httpx.TransportError as exc:
                 if attempt + 1 >= attempts:
                     raise TransportError(str(exc)) from exc
@@ -462,8 +569,15 @@ class Client(_Base):
         """POST to a route under /api/v1 that answers a binary body (e.g. a PNG plot)."""
         return self._send(_Req("POST", path, None, body, raw=True)).content
 
-    def request(self, method: str, path: str, model: type[T], body: dict[str, Any] | None = None,
-                *, idempotent: bool = True) -> T:
+    def request(
+        self,
+        method: str,
+        path: str,
+        model: type[T],
+        body: dict[str, Any] | None = None,
+        *,
+        idempotent: bool = True,
+    ) -> T:
         """Any endpoint under /api/v1, typed by ``model``."""
         return self._call(_Req(method, path, model, body, idempotent=idempotent))
 
@@ -484,41 +598,77 @@ class Client(_Base):
     def robot_versions(self, robot_id: str) -> RobotVersions:
         return self._call(_Api.versions(robot_id))
 
-    def create_robot(self, definition: dict[str, Any] | None = None, *, text: str | None = None,
-                     format: RobotFileFormat = "json", robot_id: str | None = None) -> RobotDetail:
+    def create_robot(
+        self,
+        definition: dict[str, Any] | None = None,
+        *,
+        text: str | None = None,
+        format: RobotFileFormat = "json",
+        robot_id: str | None = None,
+    ) -> RobotDetail:
         return self._call(_Api.create(definition, text, format, robot_id))
 
-    def update_robot(self, robot_id: str, definition: dict[str, Any] | None = None, *,
-                     text: str | None = None, format: RobotFileFormat = "json",
-                     expected_version: int | None = None) -> RobotDetail:
+    def update_robot(
+        self,
+        robot_id: str,
+        definition: dict[str, Any] | None = None,
+        *,
+        text: str | None = None,
+        format: RobotFileFormat = "json",
+        expected_version: int | None = None,
+    ) -> RobotDetail:
         return self._call(_Api.update(robot_id, definition, text, format, expected_version))
 
     def delete_robot(self, robot_id: str, *, expected_version: int | None = None) -> Deleted:
         return self._call(_Api.delete(robot_id, expected_version))
 
     # kinematics
-    def geometry(self, robot_id: str, pose: list[float] | None = None, *,
-                 model: GeometricModel | None = None) -> GeometryResponse:
-        return self._call(_Api.compute(robot_id, "geometry", GeometryResponse,
-                                       PoseRequest(pose=pose, model=model)))
+    def geometry(
+        self, robot_id: str, pose: list[float] | None = None, *, model: GeometricModel | None = None
+    ) -> GeometryResponse:
+        return self._call(
+            _Api.compute(
+                robot_id, "geometry", GeometryResponse, PoseRequest(pose=pose, model=model)
+            )
+        )
 
-    def wrench_matrix(self, robot_id: str, pose: list[float] | None = None, *,
-                      model: GeometricModel | None = None) -> WrenchMatrixResponse:
-        return self._call(_Api.compute(robot_id, "wrench-matrix", WrenchMatrixResponse,
-                                       PoseRequest(pose=pose, model=model)))
+    def wrench_matrix(
+        self, robot_id: str, pose: list[float] | None = None, *, model: GeometricModel | None = None
+    ) -> WrenchMatrixResponse:
+        return self._call(
+            _Api.compute(
+                robot_id, "wrench-matrix", WrenchMatrixResponse, PoseRequest(pose=pose, model=model)
+            )
+        )
 
-    def cable_lengths(self, robot_id: str, poses: list[list[float]], *,
-                      model: GeometricModel | None = None,
-                      method: DistributionMethod = "barycenter") -> CableLengthsResponse:
+    def cable_lengths(
+        self,
+        robot_id: str,
+        poses: list[list[float]],
+        *,
+        model: GeometricModel | None = None,
+        method: DistributionMethod = "barycenter",
+    ) -> CableLengthsResponse:
         """Geometric lengths and motor angles for poses (N, 6); for a robot with catenary
         cables also the unstrained lengths at the tensions of ``method``."""
-        return self._call(_Api.compute(robot_id, "cable-lengths", CableLengthsResponse,
-                                       CableLengthsRequest(poses=poses, model=model,
-                                                           method=method)))
+        return self._call(
+            _Api.compute(
+                robot_id,
+                "cable-lengths",
+                CableLengthsResponse,
+                CableLengthsRequest(poses=poses, model=model, method=method),
+            )
+        )
 
-    def clearance(self, robot_id: str, poses: Sequence[Sequence[float]] | None = None, *,
-                  margin: float = 0.0, model: GeometricModel | None = None,
-                  detail: ClearanceDetail = "pairs") -> ClearanceResponse:
+    def clearance(
+        self,
+        robot_id: str,
+        poses: Sequence[Sequence[float]] | None = None,
+        *,
+        margin: float = 0.0,
+        model: GeometricModel | None = None,
+        detail: ClearanceDetail = "pairs",
+    ) -> ClearanceResponse:
         """Clearances of every cable pair, cable against the platform and cable or platform
         against every obstacle of the robot definition, at poses.
 
@@ -529,24 +679,39 @@ class Client(_Base):
             model: geometric model "I" or "II" (default: the robot's own).
             detail: "pairs" (every pair's clearance per pose) or "worst" (the smallest only).
         """
-        return self._call(_Api.compute(robot_id, "clearance", ClearanceResponse,
-                                       _clearance_request(poses, margin, model, detail)))
+        return self._call(
+            _Api.compute(
+                robot_id,
+                "clearance",
+                ClearanceResponse,
+                _clearance_request(poses, margin, model, detail),
+            )
+        )
 
     # tension
-    def distribute(self, robot_id: str, request: DistributionRequest | None = None, *,
-                   method: DistributionMethod | None = None, nu: float | None = None,
-                   pose: Sequence[float] | None = None, model: GeometricModel | None = None,
-                   external_wrench: Sequence[float] | None = None,
-                   wrench: Sequence[float] | None = None, twist: Sequence[float] | None = None,
-                   acceleration: Sequence[float] | None = None,
-                   controller_force: Sequence[float] | None = None,
-                   t_min: float | Sequence[float] | None = None,
-                   t_max: float | Sequence[float] | None = None,
-                   direction: Sequence[float] | None = None,
-                   reference: Sequence[float] | None = None,
-                   barrier_weights: Sequence[float] | Sequence[Sequence[float]] | None = None,
-                   stiffness_gain: float | None = None, penalty: float | None = None,
-                   wrench_error_threshold: float | None = None) -> DistributionResponse:
+    def distribute(
+        self,
+        robot_id: str,
+        request: DistributionRequest | None = None,
+        *,
+        method: DistributionMethod | None = None,
+        nu: float | None = None,
+        pose: Sequence[float] | None = None,
+        model: GeometricModel | None = None,
+        external_wrench: Sequence[float] | None = None,
+        wrench: Sequence[float] | None = None,
+        twist: Sequence[float] | None = None,
+        acceleration: Sequence[float] | None = None,
+        controller_force: Sequence[float] | None = None,
+        t_min: float | Sequence[float] | None = None,
+        t_max: float | Sequence[float] | None = None,
+        direction: Sequence[float] | None = None,
+        reference: Sequence[float] | None = None,
+        barrier_weights: Sequence[float] | Sequence[Sequence[float]] | None = None,
+        stiffness_gain: float | None = None,
+        penalty: float | None = None,
+        wrench_error_threshold: float | None = None,
+    ) -> DistributionResponse:
         """Tension distribution at a pose (every method; infeasible is a status, not an error).
 
         Args:
@@ -573,23 +738,47 @@ class Client(_Base):
         Raises:
             RequestInvalid: an argument the wire model refuses (nothing sent).
             ApiError: the server refused (unknown robot, 422, …)."""
-        return self._call(_Posts.distribute(robot_id, request, _given(
-            method=method, nu=nu, pose=pose, model=model, external_wrench=external_wrench,
-            wrench=wrench, twist=twist, acceleration=acceleration,
-            controller_force=controller_force, t_min=t_min, t_max=t_max, direction=direction,
-            reference=reference, barrier_weights=barrier_weights, stiffness_gain=stiffness_gain,
-            penalty=penalty, wrench_error_threshold=wrench_error_threshold,
-        )))
+        return self._call(
+            _Posts.distribute(
+                robot_id,
+                request,
+                _given(
+                    method=method,
+                    nu=nu,
+                    pose=pose,
+                    model=model,
+                    external_wrench=external_wrench,
+                    wrench=wrench,
+                    twist=twist,
+                    acceleration=acceleration,
+                    controller_force=controller_force,
+                    t_min=t_min,
+                    t_max=t_max,
+                    direction=direction,
+                    reference=reference,
+                    barrier_weights=barrier_weights,
+                    stiffness_gain=stiffness_gain,
+                    penalty=penalty,
+                    wrench_error_threshold=wrench_error_threshold,
+                ),
+            )
+        )
 
-    def solve(self, request: SolveRequest | None = None, *,
-            W: Sequence[Sequence[float]] | None = None, wrench: Sequence[float] | None = None,
-            t_min: float | Sequence[float] | None = None,
-            t_max: float | Sequence[float] | None = None,
-            method: DistributionMethod | None = None, nu: float | None = None,
-            stiffness: StiffnessModelSpec | dict[str, Any] | None = None,
-            reference: Sequence[float] | None = None,
-            sotda_form: SotdaForm | None = None,
-            grid_resolution: int | None = None) -> SolveResponse:
+    def solve(
+        self,
+        request: SolveRequest | None = None,
+        *,
+        W: Sequence[Sequence[float]] | None = None,
+        wrench: Sequence[float] | None = None,
+        t_min: float | Sequence[float] | None = None,
+        t_max: float | Sequence[float] | None = None,
+        method: DistributionMethod | None = None,
+        nu: float | None = None,
+        stiffness: StiffnessModelSpec | dict[str, Any] | None = None,
+        reference: Sequence[float] | None = None,
+        sotda_form: SotdaForm | None = None,
+        grid_resolution: int | None = None,
+    ) -> SolveResponse:
         """Tension distribution of a raw problem W t = −w (no robot definition).
 
         Args:
@@ -603,22 +792,42 @@ class Client(_Base):
             reference: t_ref for ``qp_reference`` [N].
             sotda_form: the SOTDA form behind ``intermediate``.
             grid_resolution: points per axis of ``sotda_grid``."""
-        return self._call(_Api.solve(request, _given(
-            W=W, wrench=wrench, t_min=t_min, t_max=t_max, method=method, nu=nu,
-            stiffness=stiffness, reference=reference, sotda_form=sotda_form,
-            grid_resolution=grid_resolution,
-        )))
+        return self._call(
+            _Api.solve(
+                request,
+                _given(
+                    W=W,
+                    wrench=wrench,
+                    t_min=t_min,
+                    t_max=t_max,
+                    method=method,
+                    nu=nu,
+                    stiffness=stiffness,
+                    reference=reference,
+                    sotda_form=sotda_form,
+                    grid_resolution=grid_resolution,
+                ),
+            )
+        )
 
-    def polygon(self, robot_id: str, request: PolygonRequest | None = None, *,
-                nu: float | None = None, pose: Sequence[float] | None = None,
-                model: GeometricModel | None = None, external_wrench: Sequence[float] | None = None,
-                wrench: Sequence[float] | None = None, twist: Sequence[float] | None = None,
-                acceleration: Sequence[float] | None = None,
-                controller_force: Sequence[float] | None = None,
-                t_min: float | Sequence[float] | None = None,
-                t_max: float | Sequence[float] | None = None,
-                direction: Sequence[float] | None = None,
-                sotda: PolygonSotda | None = None) -> PolygonResponse:
+    def polygon(
+        self,
+        robot_id: str,
+        request: PolygonRequest | None = None,
+        *,
+        nu: float | None = None,
+        pose: Sequence[float] | None = None,
+        model: GeometricModel | None = None,
+        external_wrench: Sequence[float] | None = None,
+        wrench: Sequence[float] | None = None,
+        twist: Sequence[float] | None = None,
+        acceleration: Sequence[float] | None = None,
+        controller_force: Sequence[float] | None = None,
+        t_min: float | Sequence[float] | None = None,
+        t_max: float | Sequence[float] | None = None,
+        direction: Sequence[float] | None = None,
+        sotda: PolygonSotda | None = None,
+    ) -> PolygonResponse:
         """Feasible polygon (redundancy 2) with barycenter, SO and IS.
 
         Args:
@@ -634,24 +843,42 @@ class Client(_Base):
             t_min, t_max: tension bounds for this call [N], one value or one per cable.
             direction: SOTDA direction d (6 values).
             sotda: the SOTDA form behind SO (default ``sotda_corners``)."""
-        return self._call(_Posts.polygon(robot_id, request, _given(
-            nu=nu, pose=pose, model=model, external_wrench=external_wrench, wrench=wrench,
-            twist=twist, acceleration=acceleration, controller_force=controller_force, t_min=t_min,
-            t_max=t_max, direction=direction, sotda=sotda,
-        )))
+        return self._call(
+            _Posts.polygon(
+                robot_id,
+                request,
+                _given(
+                    nu=nu,
+                    pose=pose,
+                    model=model,
+                    external_wrench=external_wrench,
+                    wrench=wrench,
+                    twist=twist,
+                    acceleration=acceleration,
+                    controller_force=controller_force,
+                    t_min=t_min,
+                    t_max=t_max,
+                    direction=direction,
+                    sotda=sotda,
+                ),
+            )
+        )
 
-    def stiffness(self, robot_id: str, request: StiffnessRequest | None = None,
-                  **fields: Any) -> StiffnessResponse:
+    def stiffness(
+        self, robot_id: str, request: StiffnessRequest | None = None, **fields: Any
+    ) -> StiffnessResponse:
         return self._call(_Posts.stiffness(robot_id, request, fields))
 
     # workspace
-    def workspace(self, robot_id: str, request: WorkspaceRequest | None = None,
-                  **fields: Any) -> WorkspaceResponse:
+    def workspace(
+        self, robot_id: str, request: WorkspaceRequest | None = None, **fields: Any
+    ) -> WorkspaceResponse:
         """Synchronous (small) workspace map."""
         return self._call(_Posts.workspace(robot_id, request, fields))
 
-    def workspace_plot(self, robot_id: str, request: WorkspaceRequest | None = None,
-                       **fields: Any) -> bytes:
+    def workspace_plot(
+        self, robot_id: str, request: WorkspaceRequest | None = None, **fields: Any
+    ) -> bytes:
         """PNG of a synchronous workspace map."""
         return self._send(_Posts.workspace_plot(robot_id, request, fields)).content
 
@@ -659,15 +886,23 @@ class Client(_Base):
         """PNG of a finished workspace job submitted with ``plot=True``."""
         return self.get_bytes(f"/jobs/{job_id}/plot.png")
 
-    def submit_workspace(self, robot_id: str, request: WorkspaceRequest | None = None, *,
-                         region: RegionArg | None = None,
-                         external_wrench_box: Sequence[Sequence[float]] | None = None,
-                         acceleration_box: Sequence[Sequence[float]] | None = None,
-                         remove_cable: int | None = None, wrench_closure: bool | None = None,
-                         model: GeometricModel | None = None, tolerance: float | None = None,
-                         include_points: bool | None = None, plot: bool | None = None,
-                         orientations: Sequence[Sequence[float]] | None = None,
-                         orientation_mode: Literal["all", "any"] | None = None) -> JobInfo:
+    def submit_workspace(
+        self,
+        robot_id: str,
+        request: WorkspaceRequest | None = None,
+        *,
+        region: RegionArg | None = None,
+        external_wrench_box: Sequence[Sequence[float]] | None = None,
+        acceleration_box: Sequence[Sequence[float]] | None = None,
+        remove_cable: int | None = None,
+        wrench_closure: bool | None = None,
+        model: GeometricModel | None = None,
+        tolerance: float | None = None,
+        include_points: bool | None = None,
+        plot: bool | None = None,
+        orientations: Sequence[Sequence[float]] | None = None,
+        orientation_mode: Literal["all", "any"] | None = None,
+    ) -> JobInfo:
         """Workspace map as a job; follow it with :meth:`wait_job`.
 
         Args:
@@ -684,49 +919,81 @@ class Client(_Base):
             tolerance: [N]; include_points: return the per-point arrays; plot: render a PNG.
             orientations: (K, 3) XYZ Euler [rad] tried at every point;
             orientation_mode: ``all`` (default) or ``any`` of them."""
-        return self._call(_Posts.workspace_jobs(robot_id, request, _given(
-            region=region, external_wrench_box=external_wrench_box,
-            acceleration_box=acceleration_box, remove_cable=remove_cable,
-            wrench_closure=wrench_closure, model=model, tolerance=tolerance,
-            include_points=include_points, plot=plot, orientations=orientations,
-            orientation_mode=orientation_mode,
-        )))
+        return self._call(
+            _Posts.workspace_jobs(
+                robot_id,
+                request,
+                _given(
+                    region=region,
+                    external_wrench_box=external_wrench_box,
+                    acceleration_box=acceleration_box,
+                    remove_cable=remove_cable,
+                    wrench_closure=wrench_closure,
+                    model=model,
+                    tolerance=tolerance,
+                    include_points=include_points,
+                    plot=plot,
+                    orientations=orientations,
+                    orientation_mode=orientation_mode,
+                ),
+            )
+        )
 
-    def submit_orientation_workspace(self, robot_id: str,
-                                     request: OrientationWorkspaceRequest | None = None,
-                                     **fields: Any) -> JobInfo:
+    def submit_orientation_workspace(
+        self, robot_id: str, request: OrientationWorkspaceRequest | None = None, **fields: Any
+    ) -> JobInfo:
         """Constant-/total-orientation or max-tilt map as a job (``kind``, ``half_angle``,
         ``rings``, ``azimuths``, ``yaws``); its result is an OrientationWorkspaceResponse."""
-        return self._call(_Api.typed(robot_id, "workspace/orientation/jobs",
-                                     OrientationWorkspaceRequest, JobInfo, request, fields,
-                                     idempotent=False))
+        return self._call(
+            _Api.typed(
+                robot_id,
+                "workspace/orientation/jobs",
+                OrientationWorkspaceRequest,
+                JobInfo,
+                request,
+                fields,
+                idempotent=False,
+            )
+        )
 
-    def point_to_point(self, robot_id: str, request: PointToPointRequest | None = None,
-                       **fields: Any) -> TrajectoryResponse:
+    def point_to_point(
+        self, robot_id: str, request: PointToPointRequest | None = None, **fields: Any
+    ) -> TrajectoryResponse:
         """Jerk-limited point-to-point trajectory, sampled at the control period."""
         return self._call(_Posts.trajectories_point_to_point(robot_id, request, fields))
 
-    def path_trajectory(self, robot_id: str, request: PathRequest | None = None,
-                        **fields: Any) -> TrajectoryResponse:
+    def path_trajectory(
+        self, robot_id: str, request: PathRequest | None = None, **fields: Any
+    ) -> TrajectoryResponse:
         """Trajectory along a path, G-code or reference path: ``timing="ruckig"`` (jerk-limited,
         default) or ``"time_optimal"`` (fastest with the tensions feasible at every node)."""
         return self._call(_Posts.trajectories_path(robot_id, request, fields))
 
-    def emergency_stop(self, robot_id: str, request: EstopRequest | None = None, *,
-                       state: MotionStateIn | dict[str, Any] | None = None,
-                       pose: Sequence[float] | None = None, twist: Sequence[float] | None = None,
-                       strategy: EstopStrategy | None = None,
-                       max_jerk: float | None = None, max_acceleration: float | None = None,
-                       window: float | None = None, feasibility: bool | None = None,
-                       period: float | None = None, model: GeometricModel | None = None,
-                       mass: float | None = None, elastic: bool | None = None,
-                       include_samples: bool | None = None,
-                       max_velocity: float | None = None,
-                       stop_objective: StopObjective | None = None,
-                       time_weight: float | None = None,
-                       intervals: int | None = None,
-                       interference: bool | None = None,
-                       interference_margin: float | None = None) -> EstopResponse:
+    def emergency_stop(
+        self,
+        robot_id: str,
+        request: EstopRequest | None = None,
+        *,
+        state: MotionStateIn | dict[str, Any] | None = None,
+        pose: Sequence[float] | None = None,
+        twist: Sequence[float] | None = None,
+        strategy: EstopStrategy | None = None,
+        max_jerk: float | None = None,
+        max_acceleration: float | None = None,
+        window: float | None = None,
+        feasibility: bool | None = None,
+        period: float | None = None,
+        model: GeometricModel | None = None,
+        mass: float | None = None,
+        elastic: bool | None = None,
+        include_samples: bool | None = None,
+        max_velocity: float | None = None,
+        stop_objective: StopObjective | None = None,
+        time_weight: float | None = None,
+        intervals: int | None = None,
+        interference: bool | None = None,
+        interference_margin: float | None = None,
+    ) -> EstopResponse:
         """Emergency-stop plan from the current state.
 
         Args:
@@ -747,42 +1014,69 @@ class Client(_Base):
             interference: also check cables, platform and obstacles along the stop (a stop
                 that hits something is not feasible); interference_margin: the clearance it
                 must keep [m] (default 0)."""
-        return self._call(_Posts.emergency_stop(robot_id, request, _given(
-            state=_state(state, pose, twist), strategy=strategy, max_jerk=max_jerk,
-            max_acceleration=max_acceleration, window=window, feasibility=feasibility,
-            period=period, model=model, mass=mass, elastic=elastic,
-            include_samples=include_samples, max_velocity=max_velocity,
-            stop_objective=stop_objective, time_weight=time_weight, intervals=intervals,
-            interference=interference, interference_margin=interference_margin,
-        )))
+        return self._call(
+            _Posts.emergency_stop(
+                robot_id,
+                request,
+                _given(
+                    state=_state(state, pose, twist),
+                    strategy=strategy,
+                    max_jerk=max_jerk,
+                    max_acceleration=max_acceleration,
+                    window=window,
+                    feasibility=feasibility,
+                    period=period,
+                    model=model,
+                    mass=mass,
+                    elastic=elastic,
+                    include_samples=include_samples,
+                    max_velocity=max_velocity,
+                    stop_objective=stop_objective,
+                    time_weight=time_weight,
+                    intervals=intervals,
+                    interference=interference,
+                    interference_margin=interference_margin,
+                ),
+            )
+        )
 
     estop = emergency_stop  # the CLI's name for it
 
-    def estimate_payload(self, robot_id: str, request: PayloadRequest | None = None,
-                         **fields: Any) -> PayloadResponse:
+    def estimate_payload(
+        self, robot_id: str, request: PayloadRequest | None = None, **fields: Any
+    ) -> PayloadResponse:
         """Payload mass and CoM (one shot)."""
         return self._call(_Posts.estimation_payload(robot_id, request, fields))
 
-    def forward_kinematics(self, robot_id: str, request: ForwardKinematicsRequest | None = None,
-                           **fields: Any) -> ForwardKinematicsResponse:
+    def forward_kinematics(
+        self, robot_id: str, request: ForwardKinematicsRequest | None = None, **fields: Any
+    ) -> ForwardKinematicsResponse:
         """Pose from measured cable lengths."""
         return self._call(_Posts.forward_kinematics(robot_id, request, fields))
 
-    def create_session(self, robot_id: str, request: SessionCreateRequest | None = None,
-                       **fields: Any) -> SessionInfo:
+    def create_session(
+        self, robot_id: str, request: SessionCreateRequest | None = None, **fields: Any
+    ) -> SessionInfo:
         """Open a streaming payload-estimation session."""
         return self._call(_Posts.estimation_sessions(robot_id, request, fields))
 
-    def submit_calibration(self, robot_id: str, request: CalibrationRequest | None = None,
-                           **fields: Any) -> JobInfo:
+    def submit_calibration(
+        self, robot_id: str, request: CalibrationRequest | None = None, **fields: Any
+    ) -> JobInfo:
         """Self-calibration job; follow it with wait_job."""
         return self._call(_Posts.calibration_jobs(robot_id, request, fields))
 
     def add_samples(self, session_id: str, samples: list[dict[str, Any]]) -> SessionInfo:
         body = SessionUpdateRequest.model_validate({"samples": samples})
-        return self._call(_Req("POST", f"/estimation/sessions/{session_id}/samples", SessionInfo,
-                               body.model_dump(mode="json", exclude_none=True),
-                               idempotent=False))
+        return self._call(
+            _Req(
+                "POST",
+                f"/estimation/sessions/{session_id}/samples",
+                SessionInfo,
+                body.model_dump(mode="json", exclude_none=True),
+                idempotent=False,
+            )
+        )
 
     def get_session(self, session_id: str) -> SessionInfo:
         return self._call(_Req("GET", f"/estimation/sessions/{session_id}", SessionInfo))
@@ -809,18 +1103,30 @@ class Client(_Base):
     def rollback_payload(self, robot_id: str, to_version: int, reason: str = "") -> PayloadOut:
         return self._call(_Api.rollback_payload(robot_id, to_version, reason))
 
-    def apply_calibration(self, robot_id: str, calibration_id: str, *,
-                          allow_not_converged: bool = False,
-                          allow_poorly_determined: bool = False,
-                          allow_version_change: bool = False,
-                          reason: str = "") -> ApplyCalibrationResponse:
+    def apply_calibration(
+        self,
+        robot_id: str,
+        calibration_id: str,
+        *,
+        allow_not_converged: bool = False,
+        allow_poorly_determined: bool = False,
+        allow_version_change: bool = False,
+        reason: str = "",
+    ) -> ApplyCalibrationResponse:
         """The next robot version with a stored calibration's exit points (and the diff).
 
         Each ``allow_*`` lifts one named check (status not converged, exit-point coordinates
         poorly determined, robot changed since the calibration); none lifts a failed one."""
-        return self._call(_Api.apply_calibration(robot_id, calibration_id, allow_not_converged,
-                                                 allow_poorly_determined, allow_version_change,
-                                                 reason))
+        return self._call(
+            _Api.apply_calibration(
+                robot_id,
+                calibration_id,
+                allow_not_converged,
+                allow_poorly_determined,
+                allow_version_change,
+                reason,
+            )
+        )
 
     def rollback(self, robot_id: str, to_version: int, reason: str = "") -> RobotDetail:
         return self._call(_Api.rollback(robot_id, to_version, reason))
@@ -860,13 +1166,25 @@ class Client(_Base):
     def revoke_token(self, name: str) -> TokenOut:
         return self._call(_Api.revoke_token(name))
 
-    def audit(self, *, actor: str | None = None, robot_id: str | None = None,
-              action: str | None = None, limit: int = 100) -> AuditList:
+    def audit(
+        self,
+        *,
+        actor: str | None = None,
+        robot_id: str | None = None,
+        action: str | None = None,
+        limit: int = 100,
+    ) -> AuditList:
         """Who acted, newest first (admin)."""
         return self._call(_Api.audit(actor, robot_id, action, limit))
 
-    def wait_job(self, job_id: str, callback: ProgressCallback | None = None, *,
-                 poll: float = 0.1, timeout: float | None = None) -> JobResult:
+    def wait_job(
+        self,
+        job_id: str,
+        callback: ProgressCallback | None = None,
+        *,
+        poll: float = 0.1,
+        timeout: float | None = None,
+    ) -> JobResult:
         """Poll until the job is terminal, calling ``callback(info)`` on each poll; return the
         result or raise :class:`JobFailed` (failed / cancelled) or TimeoutError."""
         deadline = None if timeout is None else time.monotonic() + timeout
@@ -883,12 +1201,19 @@ class Client(_Base):
             time.sleep(poll)
 
     # stream
-    def stream(self, robot_id: str, *, encoding: Encoding = "json",
-               method: DistributionMethod | None = None,
-               nu: float | None = None, model: GeometricModel | None = None,
-               deadline: float | None = 0.002,
-               transport: StreamTransport | None = None,
-               stream_url: str | None = None, discover: bool = True) -> Stream:
+    def stream(
+        self,
+        robot_id: str,
+        *,
+        encoding: Encoding = "json",
+        method: DistributionMethod | None = None,
+        nu: float | None = None,
+        model: GeometricModel | None = None,
+        deadline: float | None = 0.002,
+        transport: StreamTransport | None = None,
+        stream_url: str | None = None,
+        discover: bool = True,
+    ) -> Stream:
         """Open the control stream (a real websocket unless ``transport`` is given).
 
         Where: ``stream_url`` (an http(s):// base, e.g. behind a proxy), else the server's
@@ -909,14 +1234,14 @@ class Client(_Base):
             stream_url, discover: where to connect (above)."""
         if transport is None:
             port = self.stream_port() if stream_url is None and discover else None
-            url = self._stream_url(robot_id, {"method": method, "nu": nu, "model": model},
-                                   stream_url, port)
+            url = self._stream_url(
+                robot_id, {"method": method, "nu": nu, "model": model}, stream_url, port
+            )
             if url.startswith("wss://"):
                 transport = WebsocketsTransport(url, encoding=encoding, token=self.token)
             else:
                 transport = SansIOTransport(url, encoding=encoding, token=self.token)
         return Stream(transport, encoding=encoding, deadline=deadline)
-
 
     def stream_port(self) -> int | None:
         """The port of the server's dedicated stream plane (``/ready`` → ``detail.stream_port``),
@@ -931,12 +1256,23 @@ class Client(_Base):
 class AsyncClient(_Base):
     """Asynchronous twin of :class:`Client` (same methods, awaitable)."""
 
-    def __init__(self, base_url: str = "http://127.0.0.1:8000", *, token: str | None = None,
-                 transport: httpx.AsyncBaseTransport | None = None, timeout: float = 30.0,
-                 retries: int = 3, backoff: float = 0.05) -> None:
+    def __init__(
+        self,
+        base_url: str = "http://127.0.0.1:8000",
+        *,
+        token: str | None = None,
+        transport: httpx.AsyncBaseTransport | None = None,
+        timeout: float = 30.0,
+        retries: int = 3,
+        backoff: float = 0.05,
+    ) -> None:
         super().__init__(base_url, token, retries, backoff)
-        self._http = httpx.AsyncClient(base_url=self.base_url + API_PREFIX, transport=transport,
-                                       timeout=timeout, headers={"User-Agent": USER_AGENT})
+        self._http = httpx.AsyncClient(
+            base_url=self.base_url + API_PREFIX,
+            transport=transport,
+            timeout=timeout,
+            headers={"User-Agent": USER_AGENT},
+        )
 
     async def __aenter__(self) -> AsyncClient:
         return self
@@ -953,8 +1289,12 @@ class AsyncClient(_Base):
         for attempt in range(attempts):
             try:
                 response = await self._http.request(
-                    req.method, req.path, json=req.body, params=req.params,
-                    headers=self._headers(req.headers))
+                    req.method,
+                    req.path,
+                    json=req.body,
+                    params=req.params,
+                    headers=self._headers(req.headers),
+                )
             except httpx.TransportError as exc:
                 if attempt + 1 >= attempts:
                     raise TransportError(str(exc)) from exc
@@ -974,8 +1314,15 @@ class AsyncClient(_Base):
     async def get_bytes(self, path: str, params: dict[str, Any] | None = None) -> bytes:
         return (await self._send(_Req("GET", path, None, params=params))).content
 
-    async def request(self, method: str, path: str, model: type[T],
-                      body: dict[str, Any] | None = None, *, idempotent: bool = True) -> T:
+    async def request(
+        self,
+        method: str,
+        path: str,
+        model: type[T],
+        body: dict[str, Any] | None = None,
+        *,
+        idempotent: bool = True,
+    ) -> T:
         return await self._call(_Req(method, path, model, body, idempotent=idempotent))
 
     async def health(self) -> Health:
@@ -993,41 +1340,75 @@ class AsyncClient(_Base):
     async def robot_versions(self, robot_id: str) -> RobotVersions:
         return await self._call(_Api.versions(robot_id))
 
-    async def create_robot(self, definition: dict[str, Any] | None = None, *,
-                           text: str | None = None, format: RobotFileFormat = "json",
-                           robot_id: str | None = None) -> RobotDetail:
+    async def create_robot(
+        self,
+        definition: dict[str, Any] | None = None,
+        *,
+        text: str | None = None,
+        format: RobotFileFormat = "json",
+        robot_id: str | None = None,
+    ) -> RobotDetail:
         return await self._call(_Api.create(definition, text, format, robot_id))
 
-    async def update_robot(self, robot_id: str, definition: dict[str, Any] | None = None, *,
-                           text: str | None = None, format: RobotFileFormat = "json",
-                           expected_version: int | None = None) -> RobotDetail:
+    async def update_robot(
+        self,
+        robot_id: str,
+        definition: dict[str, Any] | None = None,
+        *,
+        text: str | None = None,
+        format: RobotFileFormat = "json",
+        expected_version: int | None = None,
+    ) -> RobotDetail:
         return await self._call(_Api.update(robot_id, definition, text, format, expected_version))
 
-    async def delete_robot(self, robot_id: str, *,
-                           expected_version: int | None = None) -> Deleted:
+    async def delete_robot(self, robot_id: str, *, expected_version: int | None = None) -> Deleted:
         return await self._call(_Api.delete(robot_id, expected_version))
 
-    async def geometry(self, robot_id: str, pose: list[float] | None = None, *,
-                       model: GeometricModel | None = None) -> GeometryResponse:
-        return await self._call(_Api.compute(robot_id, "geometry", GeometryResponse,
-                                             PoseRequest(pose=pose, model=model)))
+    async def geometry(
+        self, robot_id: str, pose: list[float] | None = None, *, model: GeometricModel | None = None
+    ) -> GeometryResponse:
+        return await self._call(
+            _Api.compute(
+                robot_id, "geometry", GeometryResponse, PoseRequest(pose=pose, model=model)
+            )
+        )
 
-    async def wrench_matrix(self, robot_id: str, pose: list[float] | None = None, *,
-                            model: GeometricModel | None = None) -> WrenchMatrixResponse:
-        return await self._call(_Api.compute(robot_id, "wrench-matrix", WrenchMatrixResponse,
-                                             PoseRequest(pose=pose, model=model)))
+    async def wrench_matrix(
+        self, robot_id: str, pose: list[float] | None = None, *, model: GeometricModel | None = None
+    ) -> WrenchMatrixResponse:
+        return await self._call(
+            _Api.compute(
+                robot_id, "wrench-matrix", WrenchMatrixResponse, PoseRequest(pose=pose, model=model)
+            )
+        )
 
-    async def cable_lengths(self, robot_id: str, poses: list[list[float]], *,
-                            model: GeometricModel | None = None,
-                            method: DistributionMethod = "barycenter") -> CableLengthsResponse:
+    async def cable_lengths(
+        self,
+        robot_id: str,
+        poses: list[list[float]],
+        *,
+        model: GeometricModel | None = None,
+        method: DistributionMethod = "barycenter",
+    ) -> CableLengthsResponse:
         """As :meth:`Client.cable_lengths`."""
-        return await self._call(_Api.compute(
-            robot_id, "cable-lengths", CableLengthsResponse,
-            CableLengthsRequest(poses=poses, model=model, method=method)))
+        return await self._call(
+            _Api.compute(
+                robot_id,
+                "cable-lengths",
+                CableLengthsResponse,
+                CableLengthsRequest(poses=poses, model=model, method=method),
+            )
+        )
 
-    async def clearance(self, robot_id: str, poses: Sequence[Sequence[float]] | None = None, *,
-                        margin: float = 0.0, model: GeometricModel | None = None,
-                        detail: ClearanceDetail = "pairs") -> ClearanceResponse:
+    async def clearance(
+        self,
+        robot_id: str,
+        poses: Sequence[Sequence[float]] | None = None,
+        *,
+        margin: float = 0.0,
+        model: GeometricModel | None = None,
+        detail: ClearanceDetail = "pairs",
+    ) -> ClearanceResponse:
         """Clearances of every cable pair, cable against the platform and cable or platform
         against every obstacle of the robot definition, at poses.
 
@@ -1038,26 +1419,38 @@ class AsyncClient(_Base):
             model: geometric model "I" or "II" (default: the robot's own).
             detail: "pairs" (every pair's clearance per pose) or "worst" (the smallest only).
         """
-        return await self._call(_Api.compute(
-            robot_id, "clearance", ClearanceResponse,
-            _clearance_request(poses, margin, model, detail)))
+        return await self._call(
+            _Api.compute(
+                robot_id,
+                "clearance",
+                ClearanceResponse,
+                _clearance_request(poses, margin, model, detail),
+            )
+        )
 
-    async def distribute(self, robot_id: str, request: DistributionRequest | None = None, *,
-                         method: DistributionMethod | None = None, nu: float | None = None,
-                         pose: Sequence[float] | None = None, model: GeometricModel | None = None,
-                         external_wrench: Sequence[float] | None = None,
-                         wrench: Sequence[float] | None = None,
-                         twist: Sequence[float] | None = None,
-                         acceleration: Sequence[float] | None = None,
-                         controller_force: Sequence[float] | None = None,
-                         t_min: float | Sequence[float] | None = None,
-                         t_max: float | Sequence[float] | None = None,
-                         direction: Sequence[float] | None = None,
-                         reference: Sequence[float] | None = None,
-                         barrier_weights: Sequence[float] | Sequence[Sequence[float]]
-                         | None = None,
-                         stiffness_gain: float | None = None, penalty: float | None = None,
-                         wrench_error_threshold: float | None = None) -> DistributionResponse:
+    async def distribute(
+        self,
+        robot_id: str,
+        request: DistributionRequest | None = None,
+        *,
+        method: DistributionMethod | None = None,
+        nu: float | None = None,
+        pose: Sequence[float] | None = None,
+        model: GeometricModel | None = None,
+        external_wrench: Sequence[float] | None = None,
+        wrench: Sequence[float] | None = None,
+        twist: Sequence[float] | None = None,
+        acceleration: Sequence[float] | None = None,
+        controller_force: Sequence[float] | None = None,
+        t_min: float | Sequence[float] | None = None,
+        t_max: float | Sequence[float] | None = None,
+        direction: Sequence[float] | None = None,
+        reference: Sequence[float] | None = None,
+        barrier_weights: Sequence[float] | Sequence[Sequence[float]] | None = None,
+        stiffness_gain: float | None = None,
+        penalty: float | None = None,
+        wrench_error_threshold: float | None = None,
+    ) -> DistributionResponse:
         """Tension distribution at a pose (every method; infeasible is a status, not an error).
 
         Args:
@@ -1084,24 +1477,47 @@ class AsyncClient(_Base):
         Raises:
             RequestInvalid: an argument the wire model refuses (nothing sent).
             ApiError: the server refused (unknown robot, 422, …)."""
-        return await self._call(_Posts.distribute(robot_id, request, _given(
-            method=method, nu=nu, pose=pose, model=model, external_wrench=external_wrench,
-            wrench=wrench, twist=twist, acceleration=acceleration,
-            controller_force=controller_force, t_min=t_min, t_max=t_max, direction=direction,
-            reference=reference, barrier_weights=barrier_weights, stiffness_gain=stiffness_gain,
-            penalty=penalty, wrench_error_threshold=wrench_error_threshold,
-        )))
+        return await self._call(
+            _Posts.distribute(
+                robot_id,
+                request,
+                _given(
+                    method=method,
+                    nu=nu,
+                    pose=pose,
+                    model=model,
+                    external_wrench=external_wrench,
+                    wrench=wrench,
+                    twist=twist,
+                    acceleration=acceleration,
+                    controller_force=controller_force,
+                    t_min=t_min,
+                    t_max=t_max,
+                    direction=direction,
+                    reference=reference,
+                    barrier_weights=barrier_weights,
+                    stiffness_gain=stiffness_gain,
+                    penalty=penalty,
+                    wrench_error_threshold=wrench_error_threshold,
+                ),
+            )
+        )
 
-    async def solve(self, request: SolveRequest | None = None, *,
-                    W: Sequence[Sequence[float]] | None = None,
-                    wrench: Sequence[float] | None = None,
-                    t_min: float | Sequence[float] | None = None,
-                    t_max: float | Sequence[float] | None = None,
-                    method: DistributionMethod | None = None, nu: float | None = None,
-                    stiffness: StiffnessModelSpec | dict[str, Any] | None = None,
-                    reference: Sequence[float] | None = None,
-                    sotda_form: SotdaForm | None = None,
-                    grid_resolution: int | None = None) -> SolveResponse:
+    async def solve(
+        self,
+        request: SolveRequest | None = None,
+        *,
+        W: Sequence[Sequence[float]] | None = None,
+        wrench: Sequence[float] | None = None,
+        t_min: float | Sequence[float] | None = None,
+        t_max: float | Sequence[float] | None = None,
+        method: DistributionMethod | None = None,
+        nu: float | None = None,
+        stiffness: StiffnessModelSpec | dict[str, Any] | None = None,
+        reference: Sequence[float] | None = None,
+        sotda_form: SotdaForm | None = None,
+        grid_resolution: int | None = None,
+    ) -> SolveResponse:
         """Tension distribution of a raw problem W t = −w (no robot definition).
 
         Args:
@@ -1115,23 +1531,42 @@ class AsyncClient(_Base):
             reference: t_ref for ``qp_reference`` [N].
             sotda_form: the SOTDA form behind ``intermediate``.
             grid_resolution: points per axis of ``sotda_grid``."""
-        return await self._call(_Api.solve(request, _given(
-            W=W, wrench=wrench, t_min=t_min, t_max=t_max, method=method, nu=nu,
-            stiffness=stiffness, reference=reference, sotda_form=sotda_form,
-            grid_resolution=grid_resolution,
-        )))
+        return await self._call(
+            _Api.solve(
+                request,
+                _given(
+                    W=W,
+                    wrench=wrench,
+                    t_min=t_min,
+                    t_max=t_max,
+                    method=method,
+                    nu=nu,
+                    stiffness=stiffness,
+                    reference=reference,
+                    sotda_form=sotda_form,
+                    grid_resolution=grid_resolution,
+                ),
+            )
+        )
 
-    async def polygon(self, robot_id: str, request: PolygonRequest | None = None, *,
-                      nu: float | None = None, pose: Sequence[float] | None = None,
-                      model: GeometricModel | None = None,
-                      external_wrench: Sequence[float] | None = None,
-                      wrench: Sequence[float] | None = None, twist: Sequence[float] | None = None,
-                      acceleration: Sequence[float] | None = None,
-                      controller_force: Sequence[float] | None = None,
-                      t_min: float | Sequence[float] | None = None,
-                      t_max: float | Sequence[float] | None = None,
-                      direction: Sequence[float] | None = None,
-                      sotda: PolygonSotda | None = None) -> PolygonResponse:
+    async def polygon(
+        self,
+        robot_id: str,
+        request: PolygonRequest | None = None,
+        *,
+        nu: float | None = None,
+        pose: Sequence[float] | None = None,
+        model: GeometricModel | None = None,
+        external_wrench: Sequence[float] | None = None,
+        wrench: Sequence[float] | None = None,
+        twist: Sequence[float] | None = None,
+        acceleration: Sequence[float] | None = None,
+        controller_force: Sequence[float] | None = None,
+        t_min: float | Sequence[float] | None = None,
+        t_max: float | Sequence[float] | None = None,
+        direction: Sequence[float] | None = None,
+        sotda: PolygonSotda | None = None,
+    ) -> PolygonResponse:
         """Feasible polygon (redundancy 2) with barycenter, SO and IS.
 
         Args:
@@ -1147,36 +1582,62 @@ class AsyncClient(_Base):
             t_min, t_max: tension bounds for this call [N], one value or one per cable.
             direction: SOTDA direction d (6 values).
             sotda: the SOTDA form behind SO (default ``sotda_corners``)."""
-        return await self._call(_Posts.polygon(robot_id, request, _given(
-            nu=nu, pose=pose, model=model, external_wrench=external_wrench, wrench=wrench,
-            twist=twist, acceleration=acceleration, controller_force=controller_force, t_min=t_min,
-            t_max=t_max, direction=direction, sotda=sotda,
-        )))
+        return await self._call(
+            _Posts.polygon(
+                robot_id,
+                request,
+                _given(
+                    nu=nu,
+                    pose=pose,
+                    model=model,
+                    external_wrench=external_wrench,
+                    wrench=wrench,
+                    twist=twist,
+                    acceleration=acceleration,
+                    controller_force=controller_force,
+                    t_min=t_min,
+                    t_max=t_max,
+                    direction=direction,
+                    sotda=sotda,
+                ),
+            )
+        )
 
-    async def stiffness(self, robot_id: str, request: StiffnessRequest | None = None,
-                        **fields: Any) -> StiffnessResponse:
+    async def stiffness(
+        self, robot_id: str, request: StiffnessRequest | None = None, **fields: Any
+    ) -> StiffnessResponse:
         return await self._call(_Posts.stiffness(robot_id, request, fields))
 
-    async def workspace(self, robot_id: str, request: WorkspaceRequest | None = None,
-                        **fields: Any) -> WorkspaceResponse:
+    async def workspace(
+        self, robot_id: str, request: WorkspaceRequest | None = None, **fields: Any
+    ) -> WorkspaceResponse:
         return await self._call(_Posts.workspace(robot_id, request, fields))
 
-    async def workspace_plot(self, robot_id: str, request: WorkspaceRequest | None = None,
-                             **fields: Any) -> bytes:
+    async def workspace_plot(
+        self, robot_id: str, request: WorkspaceRequest | None = None, **fields: Any
+    ) -> bytes:
         return (await self._send(_Posts.workspace_plot(robot_id, request, fields))).content
 
     async def job_plot(self, job_id: str) -> bytes:
         return await self.get_bytes(f"/jobs/{job_id}/plot.png")
 
-    async def submit_workspace(self, robot_id: str, request: WorkspaceRequest | None = None, *,
-                               region: RegionArg | None = None,
-                               external_wrench_box: Sequence[Sequence[float]] | None = None,
-                               acceleration_box: Sequence[Sequence[float]] | None = None,
-                               remove_cable: int | None = None, wrench_closure: bool | None = None,
-                               model: GeometricModel | None = None, tolerance: float | None = None,
-                               include_points: bool | None = None, plot: bool | None = None,
-                               orientations: Sequence[Sequence[float]] | None = None,
-                               orientation_mode: Literal["all", "any"] | None = None) -> JobInfo:
+    async def submit_workspace(
+        self,
+        robot_id: str,
+        request: WorkspaceRequest | None = None,
+        *,
+        region: RegionArg | None = None,
+        external_wrench_box: Sequence[Sequence[float]] | None = None,
+        acceleration_box: Sequence[Sequence[float]] | None = None,
+        remove_cable: int | None = None,
+        wrench_closure: bool | None = None,
+        model: GeometricModel | None = None,
+        tolerance: float | None = None,
+        include_points: bool | None = None,
+        plot: bool | None = None,
+        orientations: Sequence[Sequence[float]] | None = None,
+        orientation_mode: Literal["all", "any"] | None = None,
+    ) -> JobInfo:
         """Workspace map as a job; follow it with :meth:`wait_job`.
 
         Args:
@@ -1193,48 +1654,79 @@ class AsyncClient(_Base):
             tolerance: [N]; include_points: return the per-point arrays; plot: render a PNG.
             orientations: (K, 3) XYZ Euler [rad] tried at every point;
             orientation_mode: ``all`` (default) or ``any`` of them."""
-        return await self._call(_Posts.workspace_jobs(robot_id, request, _given(
-            region=region, external_wrench_box=external_wrench_box,
-            acceleration_box=acceleration_box, remove_cable=remove_cable,
-            wrench_closure=wrench_closure, model=model, tolerance=tolerance,
-            include_points=include_points, plot=plot, orientations=orientations,
-            orientation_mode=orientation_mode,
-        )))
+        return await self._call(
+            _Posts.workspace_jobs(
+                robot_id,
+                request,
+                _given(
+                    region=region,
+                    external_wrench_box=external_wrench_box,
+                    acceleration_box=acceleration_box,
+                    remove_cable=remove_cable,
+                    wrench_closure=wrench_closure,
+                    model=model,
+                    tolerance=tolerance,
+                    include_points=include_points,
+                    plot=plot,
+                    orientations=orientations,
+                    orientation_mode=orientation_mode,
+                ),
+            )
+        )
 
     async def submit_orientation_workspace(
-            self, robot_id: str, request: OrientationWorkspaceRequest | None = None,
-            **fields: Any) -> JobInfo:
-        return await self._call(_Api.typed(robot_id, "workspace/orientation/jobs",
-                                           OrientationWorkspaceRequest, JobInfo, request,
-                                           fields, idempotent=False))
+        self, robot_id: str, request: OrientationWorkspaceRequest | None = None, **fields: Any
+    ) -> JobInfo:
+        return await self._call(
+            _Api.typed(
+                robot_id,
+                "workspace/orientation/jobs",
+                OrientationWorkspaceRequest,
+                JobInfo,
+                request,
+                fields,
+                idempotent=False,
+            )
+        )
 
-    async def point_to_point(self, robot_id: str, request: PointToPointRequest | None = None,
-                             **fields: Any) -> TrajectoryResponse:
+    async def point_to_point(
+        self, robot_id: str, request: PointToPointRequest | None = None, **fields: Any
+    ) -> TrajectoryResponse:
         """Jerk-limited point-to-point trajectory, sampled at the control period."""
         return await self._call(_Posts.trajectories_point_to_point(robot_id, request, fields))
 
-    async def path_trajectory(self, robot_id: str, request: PathRequest | None = None,
-                              **fields: Any) -> TrajectoryResponse:
+    async def path_trajectory(
+        self, robot_id: str, request: PathRequest | None = None, **fields: Any
+    ) -> TrajectoryResponse:
         """Trajectory along a path, G-code or reference path: ``timing="ruckig"`` (jerk-limited,
         default) or ``"time_optimal"`` (fastest with the tensions feasible at every node)."""
         return await self._call(_Posts.trajectories_path(robot_id, request, fields))
 
-    async def emergency_stop(self, robot_id: str, request: EstopRequest | None = None, *,
-                             state: MotionStateIn | dict[str, Any] | None = None,
-                             pose: Sequence[float] | None = None,
-                             twist: Sequence[float] | None = None,
-                             strategy: EstopStrategy | None = None,
-                             max_jerk: float | None = None, max_acceleration: float | None = None,
-                             window: float | None = None, feasibility: bool | None = None,
-                             period: float | None = None, model: GeometricModel | None = None,
-                             mass: float | None = None, elastic: bool | None = None,
-                             include_samples: bool | None = None,
-                             max_velocity: float | None = None,
-                             stop_objective: StopObjective | None = None,
-                             time_weight: float | None = None,
-                             intervals: int | None = None,
-                             interference: bool | None = None,
-                             interference_margin: float | None = None) -> EstopResponse:
+    async def emergency_stop(
+        self,
+        robot_id: str,
+        request: EstopRequest | None = None,
+        *,
+        state: MotionStateIn | dict[str, Any] | None = None,
+        pose: Sequence[float] | None = None,
+        twist: Sequence[float] | None = None,
+        strategy: EstopStrategy | None = None,
+        max_jerk: float | None = None,
+        max_acceleration: float | None = None,
+        window: float | None = None,
+        feasibility: bool | None = None,
+        period: float | None = None,
+        model: GeometricModel | None = None,
+        mass: float | None = None,
+        elastic: bool | None = None,
+        include_samples: bool | None = None,
+        max_velocity: float | None = None,
+        stop_objective: StopObjective | None = None,
+        time_weight: float | None = None,
+        intervals: int | None = None,
+        interference: bool | None = None,
+        interference_margin: float | None = None,
+    ) -> EstopResponse:
         """Emergency-stop plan from the current state.
 
         Args:
@@ -1255,43 +1747,69 @@ class AsyncClient(_Base):
             interference: also check cables, platform and obstacles along the stop (a stop
                 that hits something is not feasible); interference_margin: the clearance it
                 must keep [m] (default 0)."""
-        return await self._call(_Posts.emergency_stop(robot_id, request, _given(
-            state=_state(state, pose, twist), strategy=strategy, max_jerk=max_jerk,
-            max_acceleration=max_acceleration, window=window, feasibility=feasibility,
-            period=period, model=model, mass=mass, elastic=elastic,
-            include_samples=include_samples, max_velocity=max_velocity,
-            stop_objective=stop_objective, time_weight=time_weight, intervals=intervals,
-            interference=interference, interference_margin=interference_margin,
-        )))
+        return await self._call(
+            _Posts.emergency_stop(
+                robot_id,
+                request,
+                _given(
+                    state=_state(state, pose, twist),
+                    strategy=strategy,
+                    max_jerk=max_jerk,
+                    max_acceleration=max_acceleration,
+                    window=window,
+                    feasibility=feasibility,
+                    period=period,
+                    model=model,
+                    mass=mass,
+                    elastic=elastic,
+                    include_samples=include_samples,
+                    max_velocity=max_velocity,
+                    stop_objective=stop_objective,
+                    time_weight=time_weight,
+                    intervals=intervals,
+                    interference=interference,
+                    interference_margin=interference_margin,
+                ),
+            )
+        )
 
     estop = emergency_stop  # the CLI's name for it
 
-    async def estimate_payload(self, robot_id: str, request: PayloadRequest | None = None,
-                               **fields: Any) -> PayloadResponse:
+    async def estimate_payload(
+        self, robot_id: str, request: PayloadRequest | None = None, **fields: Any
+    ) -> PayloadResponse:
         """Payload mass and CoM (one shot)."""
         return await self._call(_Posts.estimation_payload(robot_id, request, fields))
 
     async def forward_kinematics(
-            self, robot_id: str, request: ForwardKinematicsRequest | None = None,
-            **fields: Any) -> ForwardKinematicsResponse:
+        self, robot_id: str, request: ForwardKinematicsRequest | None = None, **fields: Any
+    ) -> ForwardKinematicsResponse:
         """Pose from measured cable lengths."""
         return await self._call(_Posts.forward_kinematics(robot_id, request, fields))
 
-    async def create_session(self, robot_id: str, request: SessionCreateRequest | None = None,
-                             **fields: Any) -> SessionInfo:
+    async def create_session(
+        self, robot_id: str, request: SessionCreateRequest | None = None, **fields: Any
+    ) -> SessionInfo:
         """Open a streaming payload-estimation session."""
         return await self._call(_Posts.estimation_sessions(robot_id, request, fields))
 
-    async def submit_calibration(self, robot_id: str, request: CalibrationRequest | None = None,
-                                 **fields: Any) -> JobInfo:
+    async def submit_calibration(
+        self, robot_id: str, request: CalibrationRequest | None = None, **fields: Any
+    ) -> JobInfo:
         """Self-calibration job; follow it with wait_job."""
         return await self._call(_Posts.calibration_jobs(robot_id, request, fields))
 
     async def add_samples(self, session_id: str, samples: list[dict[str, Any]]) -> SessionInfo:
         body = SessionUpdateRequest.model_validate({"samples": samples})
-        return await self._call(_Req("POST", f"/estimation/sessions/{session_id}/samples",
-                                     SessionInfo, body.model_dump(mode="json", exclude_none=True),
-                                     idempotent=False))
+        return await self._call(
+            _Req(
+                "POST",
+                f"/estimation/sessions/{session_id}/samples",
+                SessionInfo,
+                body.model_dump(mode="json", exclude_none=True),
+                idempotent=False,
+            )
+        )
 
     async def get_session(self, session_id: str) -> SessionInfo:
         return await self._call(_Req("GET", f"/estimation/sessions/{session_id}", SessionInfo))
@@ -1300,8 +1818,7 @@ class AsyncClient(_Base):
         return await self._call(_Req("DELETE", f"/estimation/sessions/{session_id}", Deleted))
 
     async def calibrations(self, robot_id: str) -> CalibrationList:
-        return await self._call(_Req("GET", f"/robots/{robot_id}/calibrations",
-                                     CalibrationList))
+        return await self._call(_Req("GET", f"/robots/{robot_id}/calibrations", CalibrationList))
 
     async def model(self, robot_id: str) -> ActiveModelOut:
         return await self._call(_Api.active_model(robot_id))
@@ -1312,19 +1829,32 @@ class AsyncClient(_Base):
     async def payload_versions(self, robot_id: str) -> PayloadVersions:
         return await self._call(_Api.payload_versions(robot_id))
 
-    async def rollback_payload(self, robot_id: str, to_version: int,
-                               reason: str = "") -> PayloadOut:
+    async def rollback_payload(
+        self, robot_id: str, to_version: int, reason: str = ""
+    ) -> PayloadOut:
         return await self._call(_Api.rollback_payload(robot_id, to_version, reason))
 
-    async def apply_calibration(self, robot_id: str, calibration_id: str, *,
-                                allow_not_converged: bool = False,
-                                allow_poorly_determined: bool = False,
-                                allow_version_change: bool = False,
-                                reason: str = "") -> ApplyCalibrationResponse:
+    async def apply_calibration(
+        self,
+        robot_id: str,
+        calibration_id: str,
+        *,
+        allow_not_converged: bool = False,
+        allow_poorly_determined: bool = False,
+        allow_version_change: bool = False,
+        reason: str = "",
+    ) -> ApplyCalibrationResponse:
         """As :meth:`Client.apply_calibration`."""
-        return await self._call(_Api.apply_calibration(
-            robot_id, calibration_id, allow_not_converged, allow_poorly_determined,
-            allow_version_change, reason))
+        return await self._call(
+            _Api.apply_calibration(
+                robot_id,
+                calibration_id,
+                allow_not_converged,
+                allow_poorly_determined,
+                allow_version_change,
+                reason,
+            )
+        )
 
     async def rollback(self, robot_id: str, to_version: int, reason: str = "") -> RobotDetail:
         return await self._call(_Api.rollback(robot_id, to_version, reason))
@@ -1360,12 +1890,24 @@ class AsyncClient(_Base):
     async def revoke_token(self, name: str) -> TokenOut:
         return await self._call(_Api.revoke_token(name))
 
-    async def audit(self, *, actor: str | None = None, robot_id: str | None = None,
-                    action: str | None = None, limit: int = 100) -> AuditList:
+    async def audit(
+        self,
+        *,
+        actor: str | None = None,
+        robot_id: str | None = None,
+        action: str | None = None,
+        limit: int = 100,
+    ) -> AuditList:
         return await self._call(_Api.audit(actor, robot_id, action, limit))
 
-    async def wait_job(self, job_id: str, callback: ProgressCallback | None = None, *,
-                       poll: float = 0.1, timeout: float | None = None) -> JobResult:
+    async def wait_job(
+        self,
+        job_id: str,
+        callback: ProgressCallback | None = None,
+        *,
+        poll: float = 0.1,
+        timeout: float | None = None,
+    ) -> JobResult:
         deadline = None if timeout is None else time.monotonic() + timeout
         while True:
             info = await self.job(job_id)
@@ -1379,11 +1921,18 @@ class AsyncClient(_Base):
                 raise JobTimeout(job_id, info.state, timeout)
             await asyncio.sleep(poll)
 
-    def stream(self, robot_id: str, *, encoding: Encoding = "json",
-               method: DistributionMethod | None = None,
-               nu: float | None = None, model: GeometricModel | None = None,
-               deadline: float | None = 0.002, stream_url: str | None = None,
-               discover: bool = True) -> _AsyncStreamOpener:
+    def stream(
+        self,
+        robot_id: str,
+        *,
+        encoding: Encoding = "json",
+        method: DistributionMethod | None = None,
+        nu: float | None = None,
+        model: GeometricModel | None = None,
+        deadline: float | None = 0.002,
+        stream_url: str | None = None,
+        discover: bool = True,
+    ) -> _AsyncStreamOpener:
         """The control stream, opened with ``async with client.stream(...) as s`` (then
         ``await s.step(state)``); where it connects: as :meth:`Client.stream`.
 
@@ -1398,8 +1947,15 @@ class AsyncClient(_Base):
             deadline: seconds a step waits for its reply (StreamTimeout past it; None: no
                 limit).
             stream_url, discover: where to connect (as :meth:`Client.stream`)."""
-        return _AsyncStreamOpener(self, robot_id, {"method": method, "nu": nu, "model": model},
-                                  encoding, deadline, stream_url, discover)
+        return _AsyncStreamOpener(
+            self,
+            robot_id,
+            {"method": method, "nu": nu, "model": model},
+            encoding,
+            deadline,
+            stream_url,
+            discover,
+        )
 
     async def stream_port(self) -> int | None:
         """The port of the server's dedicated stream plane, or None (see Client.stream_port)."""
@@ -1414,9 +1970,16 @@ class _AsyncStreamOpener:
     """``async with`` target of :meth:`AsyncClient.stream`: discovers the stream plane (an
     awaited ``/ready``), then opens an :class:`AsyncStream`."""
 
-    def __init__(self, client: AsyncClient, robot_id: str, query: dict[str, Any],
-                 encoding: Encoding, deadline: float | None, stream_url: str | None,
-                 discover: bool) -> None:
+    def __init__(
+        self,
+        client: AsyncClient,
+        robot_id: str,
+        query: dict[str, Any],
+        encoding: Encoding,
+        deadline: float | None,
+        stream_url: str | None,
+        discover: bool,
+    ) -> None:
         self._args = (client, robot_id, query, encoding, deadline, stream_url, discover)
         self._stream: AsyncStream | None = None
 
@@ -1433,8 +1996,15 @@ class _AsyncStreamOpener:
             await self._stream.close()
 
 
-def _clearance_request(poses: Sequence[Sequence[float]] | None, margin: float,
-                       model: GeometricModel | None, detail: ClearanceDetail
-                       ) -> ClearanceRequest:
-    return ClearanceRequest(poses=None if poses is None else [list(p) for p in poses],
-                            margin=margin, model=model, detail=detail)
+def _clearance_request(
+    poses: Sequence[Sequence[float]] | None,
+    margin: float,
+    model: GeometricModel | None,
+    detail: ClearanceDetail,
+) -> ClearanceRequest:
+    return ClearanceRequest(
+        poses=None if poses is None else [list(p) for p in poses],
+        margin=margin,
+        model=model,
+        detail=detail,
+    )

@@ -1,17 +1,17 @@
 """Client exceptions.
 
-    CdprClientError
-    ├── RequestInvalid        the arguments fail the wire model (checked before sending; also
-    │                         a ValueError): ``field``, ``errors``
-    ├── ResponseInvalid       the server's answer is not what the API promises
-    ├── ApiError              the server answered 4xx/5xx (status, code, field, message)
-    ├── TransportError        the server could not be reached (after retries)
-    ├── JobFailed             a job ended failed or cancelled
-    ├── JobTimeout            ``wait_job(timeout=)`` ran out (also a TimeoutError)
-    └── StreamError
-        ├── StreamTimeout     no reply within the step deadline
-        ├── StreamReplyError  the server answered this message with an error reply
-        └── StreamClosed      the connection is gone
+CdprClientError
+├── RequestInvalid        the arguments fail the wire model (checked before sending; also
+│                         a ValueError): ``field``, ``errors``
+├── ResponseInvalid       the server's answer is not what the API promises
+├── ApiError              the server answered 4xx/5xx (status, code, field, message)
+├── TransportError        the server could not be reached (after retries)
+├── JobFailed             a job ended failed or cancelled
+├── JobTimeout            ``wait_job(timeout=)`` ran out (also a TimeoutError)
+└── StreamError
+    ├── StreamTimeout     no reply within the step deadline
+    ├── StreamReplyError  the server answered this message with an error reply
+    └── StreamClosed      the connection is gone
 """
 
 from __future__ import annotations
@@ -29,10 +29,12 @@ class RequestInvalid(CdprClientError, ValueError):
     """Arguments the wire model refuses; nothing was sent. ``field`` is the dotted path of the
     first bad value (``pose.0``), ``errors`` pydantic's list of every error."""
 
-    def __init__(self, message: str, field: str | None = None,
-                 errors: list[dict[str, Any]] | None = None) -> None:
-        super().__init__(f"invalid input: {field}: {message}" if field else
-                         f"invalid input: {message}")
+    def __init__(
+        self, message: str, field: str | None = None, errors: list[dict[str, Any]] | None = None
+    ) -> None:
+        super().__init__(
+            f"invalid input: {field}: {message}" if field else f"invalid input: {message}"
+        )
         self.message = message
         self.field = field
         self.errors = errors or []

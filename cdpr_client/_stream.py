@@ -48,8 +48,14 @@ class StreamTransport(Protocol):
 class WebsocketsTransport:
     """A real websocket (``websockets.sync.client``) with Nagle disabled."""
 
-    def __init__(self, url: str, *, encoding: Encoding = "json", token: str | None = None,
-                 open_timeout: float = 10.0) -> None:
+    def __init__(
+        self,
+        url: str,
+        *,
+        encoding: Encoding = "json",
+        token: str | None = None,
+        open_timeout: float = 10.0,
+    ) -> None:
         from websockets.sync.client import connect  # noqa: PLC0415 - optional or heavy, loaded on first use
 
         parts = urlsplit(url)
@@ -62,10 +68,18 @@ class WebsocketsTransport:
         # entered as a context manager (websockets ≥ 17.1 deprecates bare connect()); the
         # ExitStack keeps the connection open for the object's life and closes it in close()
         self._exit = ExitStack()
-        self._ws = self._exit.enter_context(connect(
-            url, sock=sock, subprotocols=[proto],
-            additional_headers=headers, open_timeout=open_timeout, compression=None,
-            max_size=2**22, user_agent_header=USER_AGENT))
+        self._ws = self._exit.enter_context(
+            connect(
+                url,
+                sock=sock,
+                subprotocols=[proto],
+                additional_headers=headers,
+                open_timeout=open_timeout,
+                compression=None,
+                max_size=2**22,
+                user_agent_header=USER_AGENT,
+            )
+        )
         self.subprotocol = self._ws.subprotocol
         self._check_accepted(open_timeout)
 
@@ -110,8 +124,14 @@ class SansIOTransport:
     caller's thread: no background reader thread, so a reply costs no thread hand-off (the
     lowest-latency choice for a one-message-per-cycle control loop)."""
 
-    def __init__(self, url: str, *, encoding: Encoding = "json", token: str | None = None,
-                 open_timeout: float = 10.0) -> None:
+    def __init__(
+        self,
+        url: str,
+        *,
+        encoding: Encoding = "json",
+        token: str | None = None,
+        open_timeout: float = 10.0,
+    ) -> None:
         from websockets.client import ClientProtocol  # noqa: PLC0415 - optional or heavy, loaded on first use
         from websockets.protocol import State  # noqa: PLC0415 - optional or heavy, loaded on first use
         from websockets.uri import parse_uri  # noqa: PLC0415 - optional or heavy, loaded on first use
@@ -140,8 +160,10 @@ class SansIOTransport:
             if self._ws.state is State.CLOSED or time.monotonic() > deadline:
                 if self._ws.handshake_exc is None and self._ws.close_code is not None:
                     # accepted and closed at once (the 101 and the close in one read)
-                    raise StreamClosed(f"stream refused by the server ({self._ws.close_code}: "
-                                       f"{self._ws.close_reason})")
+                    raise StreamClosed(
+                        f"stream refused by the server ({self._ws.close_code}: "
+                        f"{self._ws.close_reason})"
+                    )
                 raise StreamClosed(f"handshake failed: {self._ws.handshake_exc}")
             self._read(max(1e-3, deadline - time.monotonic()))
             if self._ws.handshake_exc is not None:
@@ -290,8 +312,11 @@ class StreamCodec:
 
     def _prepare(self, state: StreamMessage | dict[str, Any]) -> tuple[str | bytes, int]:
         """The encoded frame of one cycle's state and its ``seq`` (assigned if absent)."""
-        payload = (state.model_dump(exclude_none=True) if isinstance(state, StreamMessage)
-                   else {k: v for k, v in state.items() if v is not None})
+        payload = (
+            state.model_dump(exclude_none=True)
+            if isinstance(state, StreamMessage)
+            else {k: v for k, v in state.items() if v is not None}
+        )
         if "seq" not in payload:
             self._seq += 1
             payload["seq"] = self._seq
@@ -308,8 +333,9 @@ class StreamCodec:
         self.last_round_trip = time.perf_counter() - t0
         if "error" in reply:
             err = reply["error"] or {}
-            raise StreamReplyError(rseq, str(err.get("code")), str(err.get("message")),
-                                   err.get("field"))
+            raise StreamReplyError(
+                rseq, str(err.get("code")), str(err.get("message")), err.get("field")
+            )
         return StreamReply.model_validate(reply)
 
 
@@ -320,8 +346,13 @@ class Stream(StreamCodec):
     (a late reply is discarded by the next step), :class:`StreamReplyError` for an error reply.
     """
 
-    def __init__(self, transport: StreamTransport, *, encoding: Encoding = "json",
-                 deadline: float | None = 0.002) -> None:
+    def __init__(
+        self,
+        transport: StreamTransport,
+        *,
+        encoding: Encoding = "json",
+        deadline: float | None = 0.002,
+    ) -> None:
         super().__init__(encoding=encoding, deadline=deadline)
         self.transport = transport
 
@@ -341,8 +372,9 @@ class Stream(StreamCodec):
     def recv_raw(self, timeout: float | None = None) -> dict[str, Any]:
         return self._decode(self.transport.recv(timeout))
 
-    def step(self, state: StreamMessage | dict[str, Any], *,
-             deadline: float | None = None) -> StreamReply:
+    def step(
+        self, state: StreamMessage | dict[str, Any], *, deadline: float | None = None
+    ) -> StreamReply:
         """Send one cycle's state and return the server's reply for it."""
         frame, seq = self._prepare(state)
         limit = self.deadline if deadline is None else deadline

@@ -31,8 +31,9 @@ def translate(exc: Exception) -> CdprClientError:
         errors = [dict(e) for e in exc.errors(include_url=False)]
         first: dict[str, Any] = errors[0] if errors else {}
         field = ".".join(str(p) for p in first.get("loc", ())) or None
-        return RequestInvalid(str(first.get("msg", "invalid")).removeprefix("Value error, "),
-                              field, errors)
+        return RequestInvalid(
+            str(first.get("msg", "invalid")).removeprefix("Value error, "), field, errors
+        )
     module = type(exc).__module__
     if module.startswith("httpx") or isinstance(exc, OSError):
         return TransportError(f"{type(exc).__name__}: {exc}")
@@ -45,6 +46,7 @@ def translate(exc: Exception) -> CdprClientError:
 
 def _wrap(fn: Callable[..., Any]) -> Callable[..., Any]:
     if inspect.iscoroutinefunction(fn):
+
         @functools.wraps(fn)
         async def awrapper(*args: Any, **kwargs: Any) -> Any:
             try:

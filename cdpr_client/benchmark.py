@@ -35,10 +35,12 @@ class Stats:
 
     def line(self) -> str:
         share = 100 * self.late / max(1, self.n)
-        return (f"{self.name:<34} n={self.n:>6}  p50={self.p50_us:7.1f} µs  "
-                f"p99={self.p99_us:7.1f} µs  max={self.max_us:8.1f} µs  "
-                f"late(>{self.late_us / 1000:g} ms)={self.late} ({share:.3f} %)"
-                f"  server p50={self.server_p50_us:.1f} µs")
+        return (
+            f"{self.name:<34} n={self.n:>6}  p50={self.p50_us:7.1f} µs  "
+            f"p99={self.p99_us:7.1f} µs  max={self.max_us:8.1f} µs  "
+            f"late(>{self.late_us / 1000:g} ms)={self.late} ({share:.3f} %)"
+            f"  server p50={self.server_p50_us:.1f} µs"
+        )
 
 
 def percentile(ordered: list[float], q: float) -> float:
@@ -50,20 +52,38 @@ def percentile(ordered: list[float], q: float) -> float:
     return ordered[lower] + (ordered[upper] - ordered[lower]) * (position - lower)
 
 
-def summarize(name: str, rtt: list[float], server: list[float], late_us: float = 2000.0,
-              **extra: Any) -> Stats:
+def summarize(
+    name: str, rtt: list[float], server: list[float], late_us: float = 2000.0, **extra: Any
+) -> Stats:
     """Statistics of ``rtt`` [s]; an empty sample (a run too short to finish one request)
     gives n = 0 and NaN figures instead of an error."""
     if not rtt:
         nan = float("nan")
-        return Stats(name=name, n=0, p50_us=nan, p99_us=nan, max_us=nan, mean_us=nan, late=0,
-                     late_us=late_us, server_p50_us=nan, extra=extra)
+        return Stats(
+            name=name,
+            n=0,
+            p50_us=nan,
+            p99_us=nan,
+            max_us=nan,
+            mean_us=nan,
+            late=0,
+            late_us=late_us,
+            server_p50_us=nan,
+            extra=extra,
+        )
     us = sorted(x * 1e6 for x in rtt)
-    return Stats(name=name, n=len(us), p50_us=percentile(us, 50), p99_us=percentile(us, 99),
-                 max_us=us[-1], mean_us=statistics.fmean(us),
-                 late=sum(x > late_us for x in us), late_us=late_us,
-                 server_p50_us=float(statistics.median(server)) if server else float("nan"),
-                 extra=extra)
+    return Stats(
+        name=name,
+        n=len(us),
+        p50_us=percentile(us, 50),
+        p99_us=percentile(us, 99),
+        max_us=us[-1],
+        mean_us=statistics.fmean(us),
+        late=sum(x > late_us for x in us),
+        late_us=late_us,
+        server_p50_us=float(statistics.median(server)) if server else float("nan"),
+        extra=extra,
+    )
 
 
 def paced(cycles: int, rate_hz: float, spin_us: float = 150.0) -> Iterator[int]:
@@ -84,14 +104,21 @@ def paced(cycles: int, rate_hz: float, spin_us: float = 150.0) -> Iterator[int]:
         yield i
 
 
-def stream_round_trips(url: str, token: str | None, *, robot: str = "rowc",
-                       encoding: Encoding = "msgpack", method: str = "intermediate",
-                       nu: float = 0.5,
-                       cycles: int = 1000, rate_hz: float = 500.0,
-                       external_wrench: list[float] | None = None,
-                       warmup: int = 200, spin_us: float = 150.0,
-                       starts: list[float] | None = None,
-                       ) -> tuple[list[float], list[float]]:
+def stream_round_trips(
+    url: str,
+    token: str | None,
+    *,
+    robot: str = "rowc",
+    encoding: Encoding = "msgpack",
+    method: str = "intermediate",
+    nu: float = 0.5,
+    cycles: int = 1000,
+    rate_hz: float = 500.0,
+    external_wrench: list[float] | None = None,
+    warmup: int = 200,
+    spin_us: float = 150.0,
+    starts: list[float] | None = None,
+) -> tuple[list[float], list[float]]:
     """Send ``cycles`` messages paced at ``rate_hz`` (:func:`paced`); return the round-trip
     times [s] and the server compute times [µs]. ``starts`` (if given) receives each send time
     (``time.perf_counter``: CLOCK_MONOTONIC, comparable across processes on Linux)."""
@@ -99,8 +126,10 @@ def stream_round_trips(url: str, token: str | None, *, robot: str = "rowc",
     rtt: list[float] = []
     server: list[float] = []
     stream_method = cast(DistributionMethod, method)
-    with Client(url, token=token) as c, c.stream(robot, encoding=encoding, method=stream_method,
-                                                 nu=nu, deadline=1.0) as s:
+    with (
+        Client(url, token=token) as c,
+        c.stream(robot, encoding=encoding, method=stream_method, nu=nu, deadline=1.0) as s,
+    ):
         for i in range(warmup):
             s.step({"pose": sweep_pose(i), "external_wrench": wrench}, deadline=30.0)
         for i in paced(cycles, rate_hz, spin_us):
@@ -113,10 +142,14 @@ def stream_round_trips(url: str, token: str | None, *, robot: str = "rowc",
     return rtt, server
 
 
-def frame_round_trips(transport: StreamTransport, frames: list[str | bytes], *,
-                      rate_hz: float = 500.0, warmup: int = 200,
-                      starts: list[float] | None = None,
-                      ) -> tuple[list[float], list[str | bytes]]:
+def frame_round_trips(
+    transport: StreamTransport,
+    frames: list[str | bytes],
+    *,
+    rate_hz: float = 500.0,
+    warmup: int = 200,
+    starts: list[float] | None = None,
+) -> tuple[list[float], list[str | bytes]]:
     """Send each of ``frames`` (already encoded) on ``transport`` paced at ``rate_hz`` (0: back
     to back) and wait for its answer: (round trips [s], answers). Nothing but the transport is
     timed, so the same call measures the control stream and a bare echo alike
@@ -150,8 +183,9 @@ def parallel_streams(url: str, token: str | None, n_streams: int, **kw: Any) -> 
 
     def run(k: int) -> None:
         rtt, server = stream_round_trips(url, token, **kw)
-        results[k] = summarize(f"stream {k + 1}/{n_streams} {kw.get('encoding', 'msgpack')}",
-                               rtt, server)
+        results[k] = summarize(
+            f"stream {k + 1}/{n_streams} {kw.get('encoding', 'msgpack')}", rtt, server
+        )
 
     threads = [threading.Thread(target=run, args=(k,)) for k in range(n_streams)]
     for t in threads:
@@ -161,8 +195,7 @@ def parallel_streams(url: str, token: str | None, n_streams: int, **kw: Any) -> 
     return [r for r in results if r is not None]
 
 
-def _rest_client(args: tuple[str, str | None, str, float, str, str]
-                 ) -> tuple[list[float], float]:
+def _rest_client(args: tuple[str, str | None, str, float, str, str]) -> tuple[list[float], float]:
     """One REST client: ``kind`` requests back to back until ``stop`` (``time.perf_counter``,
     CLOCK_MONOTONIC: comparable across processes on Linux), at least one; (latencies [s], the
     client's own CPU time for them [s])."""
@@ -176,17 +209,29 @@ def _rest_client(args: tuple[str, str | None, str, float, str, str]
             if kind == "health":
                 c.health()
             else:
-                c.distribute(robot, pose=sweep_pose(i), nu=0.5,
-                             method=cast(DistributionMethod, method),
-                             external_wrench=[0, 30, 0, 0, 0, 0])
+                c.distribute(
+                    robot,
+                    pose=sweep_pose(i),
+                    nu=0.5,
+                    method=cast(DistributionMethod, method),
+                    external_wrench=[0, 30, 0, 0, 0, 0],
+                )
             lat.append(time.perf_counter() - t0)
             i += 1
     return lat, time.process_time() - cpu0
 
 
-def rest_load(url: str, token: str | None, kind: Literal["health", "distribute"], *,
-              clients: int = 8, seconds: float = 5.0, processes: bool = False,
-              robot: str = "rowc", method: str = "intermediate") -> Stats:
+def rest_load(
+    url: str,
+    token: str | None,
+    kind: Literal["health", "distribute"],
+    *,
+    clients: int = 8,
+    seconds: float = 5.0,
+    processes: bool = False,
+    robot: str = "rowc",
+    method: str = "intermediate",
+) -> Stats:
     """``clients`` clients calling ``GET /health`` or ``POST …/distribute`` back to back for
     ``seconds``: threads of this process, or (``processes``) one process each, so that the
     clients do not queue for one GIL and the latency tail is the server's. Requests/s in
@@ -196,7 +241,6 @@ def rest_load(url: str, token: str | None, kind: Literal["health", "distribute"]
     jobs = [(url, token, kind, t_start + seconds, robot, method)] * clients
     answers: list[tuple[list[float], float]]
     if processes:
-
         with mp.get_context("spawn").Pool(clients) as pool:  # start-up is not timed below
             pool.map(_rest_client, [(url, token, "health", 0.0, robot, method)] * clients)
             t_start = time.perf_counter()
@@ -218,21 +262,41 @@ def rest_load(url: str, token: str | None, kind: Literal["health", "distribute"]
     # threads share one process clock: count it once
     cpu_s = sum(c for _, c in answers) if processes else max(c for _, c in answers)
     name = "REST health" if kind == "health" else "REST distribute"
-    return summarize(f"{name} x{clients} {'processes' if processes else 'clients'}", flat, [],
-                     late_us=1e9, requests_per_s=len(flat) / elapsed,
-                     client_cpu_us=cpu_s / max(1, len(flat)) * 1e6)
+    return summarize(
+        f"{name} x{clients} {'processes' if processes else 'clients'}",
+        flat,
+        [],
+        late_us=1e9,
+        requests_per_s=len(flat) / elapsed,
+        client_cpu_us=cpu_s / max(1, len(flat)) * 1e6,
+    )
 
 
-def rest_distribute(url: str, token: str | None, *, clients: int = 8, seconds: float = 5.0,
-                    robot: str = "rowc", method: str = "intermediate",
-                    processes: bool = False) -> Stats:
+def rest_distribute(
+    url: str,
+    token: str | None,
+    *,
+    clients: int = 8,
+    seconds: float = 5.0,
+    robot: str = "rowc",
+    method: str = "intermediate",
+    processes: bool = False,
+) -> Stats:
     """``clients`` clients posting /distribute for ``seconds``; requests/s and latency."""
-    return rest_load(url, token, "distribute", clients=clients, seconds=seconds,
-                     processes=processes, robot=robot, method=method)
+    return rest_load(
+        url,
+        token,
+        "distribute",
+        clients=clients,
+        seconds=seconds,
+        processes=processes,
+        robot=robot,
+        method=method,
+    )
 
 
-def rest_health(url: str, token: str | None, *, clients: int = 8, seconds: float = 5.0,
-                processes: bool = False) -> Stats:
+def rest_health(
+    url: str, token: str | None, *, clients: int = 8, seconds: float = 5.0, processes: bool = False
+) -> Stats:
     """The same load on ``GET /health``: the server stack's own cost per request (reference)."""
-    return rest_load(url, token, "health", clients=clients, seconds=seconds,
-                     processes=processes)
+    return rest_load(url, token, "health", clients=clients, seconds=seconds, processes=processes)

@@ -29,8 +29,15 @@ class _PortTaken(RuntimeError):
 class LiveServer:
     """``with LiveServer(db_path, token=...) as srv: srv.url`` — starts ``service.server``."""
 
-    def __init__(self, db_path: str | Path, *, token: str | None = None, port: int | None = None,
-                 env: dict[str, str] | None = None, startup_timeout: float = 180.0) -> None:
+    def __init__(
+        self,
+        db_path: str | Path,
+        *,
+        token: str | None = None,
+        port: int | None = None,
+        env: dict[str, str] | None = None,
+        startup_timeout: float = 180.0,
+    ) -> None:
         self.db_path = Path(db_path)
         self.token = token
         self._own_port = port is None  # a port we chose may be retaken: retried (start)
@@ -58,9 +65,15 @@ class LiveServer:
 
     def _start_once(self) -> LiveServer:
         env = dict(os.environ)
-        env.update({"CDPR_DB_PATH": str(self.db_path), "CDPR_HOST": "127.0.0.1",
-                    "CDPR_PORT": str(self.port), "CDPR_LOG_LEVEL": "warning",
-                    "CDPR_GC_FREEZE": "true"})
+        env.update(
+            {
+                "CDPR_DB_PATH": str(self.db_path),
+                "CDPR_HOST": "127.0.0.1",
+                "CDPR_PORT": str(self.port),
+                "CDPR_LOG_LEVEL": "warning",
+                "CDPR_GC_FREEZE": "true",
+            }
+        )
         env.pop("CDPR_TOKEN", None)
         env.pop("CDPR_TOKEN_FILE", None)
         if self.token:
@@ -70,8 +83,13 @@ class LiveServer:
         env["PYTHONPATH"] = str(root) + os.pathsep + env.get("PYTHONPATH", "")
         self._log = open(self.log_path, "ab")  # noqa: SIM115
         offset = self._log.tell()  # this start's lines only
-        self.proc = subprocess.Popen([sys.executable, "-m", "service.server"], env=env,
-                                     stdout=self._log, stderr=subprocess.STDOUT, cwd=root)
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "service.server"],
+            env=env,
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            cwd=root,
+        )
         deadline = time.monotonic() + self.startup_timeout
         while time.monotonic() < deadline:
             if self.proc.poll() is not None:
@@ -110,6 +128,7 @@ class LiveServer:
     def __enter__(self) -> LiveServer:
         return self.start()
 
-    def __exit__(self, t: type[BaseException] | None, e: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self, t: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None
+    ) -> None:
         self.stop()

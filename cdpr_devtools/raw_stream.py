@@ -40,17 +40,29 @@ class RawStream:
     """``s = RawStream(host, port, path)``; ``s.send(frames)`` from one thread,
     ``s.recv()`` from another; ``s.close()``."""
 
-    def __init__(self, host: str, port: int, path: str, *, timeout: float = 60.0,
-                 receive_buffer: int | None = None, source: str | None = None) -> None:
-        self.sock = socket.create_connection((host, port), timeout=timeout,
-                                             source_address=(source, 0) if source else None)
+    def __init__(
+        self,
+        host: str,
+        port: int,
+        path: str,
+        *,
+        timeout: float = 60.0,
+        receive_buffer: int | None = None,
+        source: str | None = None,
+    ) -> None:
+        self.sock = socket.create_connection(
+            (host, port), timeout=timeout, source_address=(source, 0) if source else None
+        )
         if receive_buffer is not None:
             self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, receive_buffer)
         key = base64.b64encode(os.urandom(16)).decode()
-        self.sock.sendall((f"GET {path} HTTP/1.1\r\nHost: {host}:{port}\r\n"
-                           "Upgrade: websocket\r\nConnection: Upgrade\r\n"
-                           f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n")
-                          .encode())
+        self.sock.sendall(
+            (
+                f"GET {path} HTTP/1.1\r\nHost: {host}:{port}\r\n"
+                "Upgrade: websocket\r\nConnection: Upgrade\r\n"
+                f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n"
+            ).encode()
+        )
         head = b""
         while b"\r\n\r\n" not in head:
             chunk = self.sock.recv(1)

@@ -101,6 +101,7 @@ class SoakReport:
 
 # -- process helpers ----------------------------------------------------------------------------
 
+
 def rss_mib(pid: int) -> float:
     """Resident set size of ``pid`` [MiB] (0 if gone)."""
     try:
@@ -130,6 +131,7 @@ def _cmdline(pid: int) -> str:
 
 # -- streams (one process each) -----------------------------------------------------------------
 
+
 def _stream_main(url: str, until: float, rate_hz: float, out: Any) -> None:
     from cdpr_client import Client  # noqa: PLC0415 - loads msgpack, orjson, pydantic on first use
 
@@ -138,9 +140,12 @@ def _stream_main(url: str, until: float, rate_hz: float, out: Any) -> None:
     worst = 0.0
     while time.time() < until:
         try:
-            with Client(url, token=TOKEN) as c, c.stream("rowc", encoding="msgpack",
-                                                        method="intermediate", nu=0.5,
-                                                        deadline=5.0) as s:
+            with (
+                Client(url, token=TOKEN) as c,
+                c.stream(
+                    "rowc", encoding="msgpack", method="intermediate", nu=0.5, deadline=5.0
+                ) as s,
+            ):
                 for _ in range(50):  # warm the connection (not counted)
                     s.step({"pose": POSE, "external_wrench": WRENCH})
                 next_t = time.perf_counter()
@@ -168,9 +173,11 @@ def _stream_main(url: str, until: float, rate_hz: float, out: Any) -> None:
 
 # -- the run ------------------------------------------------------------------------------------
 
+
 class _Soak:
-    def __init__(self, url: str, seconds: float, rest_clients: int, invalid_share: float,
-                 seed: int) -> None:
+    def __init__(
+        self, url: str, seconds: float, rest_clients: int, invalid_share: float, seed: int
+    ) -> None:
         self.url = url
         self.t0 = time.time()
         self.until = self.t0 + seconds
@@ -214,16 +221,39 @@ class _Soak:
                 if x < self.invalid_share:
                     self._invalid(c, rng)
                 elif x < 0.25:
-                    self.call(c, "GET", rng.choice(["/robots", "/robots/rowc", "/health",
-                                                    f"/robots/{rid}/versions", "/jobs"]))
+                    self.call(
+                        c,
+                        "GET",
+                        rng.choice(
+                            [
+                                "/robots",
+                                "/robots/rowc",
+                                "/health",
+                                f"/robots/{rid}/versions",
+                                "/jobs",
+                            ]
+                        ),
+                    )
                 elif x < 0.55:
-                    self.call(c, "POST", "/robots/rowc/distribute",
-                              json={"pose": [POSE[0] + rng.uniform(-0.1, 0.1), *POSE[1:]],
-                                    "external_wrench": WRENCH, "method": "barycenter"})
+                    self.call(
+                        c,
+                        "POST",
+                        "/robots/rowc/distribute",
+                        json={
+                            "pose": [POSE[0] + rng.uniform(-0.1, 0.1), *POSE[1:]],
+                            "external_wrench": WRENCH,
+                            "method": "barycenter",
+                        },
+                    )
                 elif x < 0.65:
-                    self.call(c, "POST", "/robots/rowc/workspace",
-                              json={"region": {"kind": "slice", "axis": "z", "value": 0.59,
-                                               "shape": [8, 8]}})
+                    self.call(
+                        c,
+                        "POST",
+                        "/robots/rowc/workspace",
+                        json={
+                            "region": {"kind": "slice", "axis": "z", "value": 0.59, "shape": [8, 8]}
+                        },
+                    )
                 elif x < 0.97:
                     self._write(c, rid, d, rng)
                 else:
@@ -242,8 +272,13 @@ class _Soak:
             return
         mass = round(rng.uniform(10.0, 20.0), 6)
         d["platform"]["mass"] = mass
-        w = self.call(c, "PUT", f"/robots/{rid}", json={"definition": d},
-                      headers={**H, "If-Match": r.headers["etag"]})
+        w = self.call(
+            c,
+            "PUT",
+            f"/robots/{rid}",
+            json={"definition": d},
+            headers={**H, "If-Match": r.headers["etag"]},
+        )
         if w is not None and w.status_code == 200:
             with self.lock:
                 self.acked.setdefault(rid, []).append((int(w.json()["version"]), mass))
@@ -260,8 +295,9 @@ class _Soak:
             self.acked.pop(rid, None)
         self._create(c, rid, d, 14.0)
         # the deleted robot's ETag must not match the new one
-        s = self.call(c, "PUT", f"/robots/{rid}", json={"definition": d},
-                      headers={**H, "If-Match": stale})
+        s = self.call(
+            c, "PUT", f"/robots/{rid}", json={"definition": d}, headers={**H, "If-Match": stale}
+        )
         if s is not None and s.status_code == 200:
             with self.lock:
                 self.etag_reuse += 1
@@ -269,15 +305,24 @@ class _Soak:
     def _invalid(self, c: httpx.Client, rng: random.Random) -> None:
         choice = rng.randrange(6)
         if choice == 0:
-            self.call(c, "POST", "/robots/rowc/distribute", content=b"{not json",
-                      headers={**H, "content-type": "application/json"})
+            self.call(
+                c,
+                "POST",
+                "/robots/rowc/distribute",
+                content=b"{not json",
+                headers={**H, "content-type": "application/json"},
+            )
         elif choice == 1:
             self.call(c, "GET", "/robots/no-such-robot")
         elif choice == 2:
             self.call(c, "POST", "/robots/rowc/distribute", json={"pose": [1.0, 2.0]})
         elif choice == 3:
-            self.call(c, "POST", "/robots/rowc/workspace",
-                      json={"region": {"kind": "grid", "shape": [100, 100, 100]}})
+            self.call(
+                c,
+                "POST",
+                "/robots/rowc/workspace",
+                json={"region": {"kind": "grid", "shape": [100, 100, 100]}},
+            )
         elif choice == 4:
             self.call(c, "POST", "/robots", json={"text": "a: &a [1]\nb: *a", "format": "yaml"})
         else:
@@ -327,8 +372,7 @@ class _Soak:
             info = r.json()
             if info["state"] in ("succeeded", "failed", "cancelled"):
                 return str(info["state"])
-            if info["state"] == "running" and cancel and not cancelled and \
-                    info["progress"] > 0.2:
+            if info["state"] == "running" and cancel and not cancelled and info["progress"] > 0.2:
                 self.call(c, "DELETE", f"/jobs/{job_id}")
                 cancelled = True
             time.sleep(0.05)
@@ -377,17 +421,30 @@ def _kill_job_worker(server_pid: int, plane_pid: int | None) -> str:
     return "job worker: none found"
 
 
-def run_soak(seconds: float = 600.0, *, rest_clients: int = 8, streams: int = 4,
-             rate_hz: float = 500.0, invalid_share: float = 0.05, chaos: bool = True,
-             seed: int = 0, workdir: str | Path | None = None,
-             env: dict[str, str] | None = None, progress: bool = False) -> SoakReport:
+def run_soak(
+    seconds: float = 600.0,
+    *,
+    rest_clients: int = 8,
+    streams: int = 4,
+    rate_hz: float = 500.0,
+    invalid_share: float = 0.05,
+    chaos: bool = True,
+    seed: int = 0,
+    workdir: str | Path | None = None,
+    env: dict[str, str] | None = None,
+    progress: bool = False,
+) -> SoakReport:
     """Start a server, soak it for ``seconds`` and return what was measured."""
 
     tmp = tempfile.TemporaryDirectory(prefix="cdpr-soak-") if workdir is None else None
     root = Path(workdir or (tmp.name if tmp else "."))
     db_path = root / "soak.sqlite3"
-    server_env = {"CDPR_STREAM_PORT": "0", "CDPR_JOB_RETENTION_MAX_COUNT": "20",
-                  "CDPR_JOB_RETENTION_SWEEP_S": "5", **(env or {})}
+    server_env = {
+        "CDPR_STREAM_PORT": "0",
+        "CDPR_JOB_RETENTION_MAX_COUNT": "20",
+        "CDPR_JOB_RETENTION_SWEEP_S": "5",
+        **(env or {}),
+    }
     report = SoakReport(seconds=seconds)
     try:
         with LiveServer(db_path, token=TOKEN, env=server_env) as srv:
@@ -397,12 +454,18 @@ def run_soak(seconds: float = 600.0, *, rest_clients: int = 8, streams: int = 4,
             soak = _Soak(srv.url, seconds, rest_clients, invalid_share, seed)
             ctx = mp.get_context("spawn")
             out: Any = ctx.Queue()
-            procs = [ctx.Process(target=_stream_main, args=(srv.url, soak.until, rate_hz, out),
-                                 daemon=True) for _ in range(streams)]
+            procs = [
+                ctx.Process(
+                    target=_stream_main, args=(srv.url, soak.until, rate_hz, out), daemon=True
+                )
+                for _ in range(streams)
+            ]
             for p in procs:
                 p.start()
-            threads = [threading.Thread(target=soak.rest, args=(k, base_def), daemon=True)
-                       for k in range(rest_clients)]
+            threads = [
+                threading.Thread(target=soak.rest, args=(k, base_def), daemon=True)
+                for k in range(rest_clients)
+            ]
             threads.append(threading.Thread(target=soak.job_loop, daemon=True))
             for t in threads:
                 t.start()
@@ -430,8 +493,11 @@ def run_soak(seconds: float = 600.0, *, rest_clients: int = 8, streams: int = 4,
                     report.chaos.append(_kill_job_worker(server_pid, plane_pid))
                     worker_at = 0.0
                 if progress:
-                    print(f"  t={now - soak.t0:6.0f} s  rss={rss[-1]:7.1f} MiB  "
-                          f"requests={sum(soak.statuses.values())}", flush=True)
+                    print(
+                        f"  t={now - soak.t0:6.0f} s  rss={rss[-1]:7.1f} MiB  "
+                        f"requests={sum(soak.statuses.values())}",
+                        flush=True,
+                    )
             for t in threads:
                 t.join(timeout=120)
             for _ in procs:
@@ -455,8 +521,9 @@ def run_soak(seconds: float = 600.0, *, rest_clients: int = 8, streams: int = 4,
             report.jobs = soak.jobs
             report.jobs_429 = soak.jobs_429
             report.etag_reuse = soak.etag_reuse
-        report.db_mib = sum(os.path.getsize(p) for p in (db_path, Path(f"{db_path}-wal"))
-                            if p.exists()) / 2**20
+        report.db_mib = (
+            sum(os.path.getsize(p) for p in (db_path, Path(f"{db_path}-wal")) if p.exists()) / 2**20
+        )
     finally:
         if tmp is not None:
             tmp.cleanup()

@@ -36,13 +36,18 @@ def main() -> None:
         sl = compute_map(romp, slice_points(romp, "z", z_home, n2), remove_cable=cable)
         written.append(save_png(slice_figure(romp, sl), out / f"workspace_romp_{tag}_slice.png"))
         grid = compute_map(romp, grid_points(romp, n3), remove_cable=cable)
-        written.append(save_png(grid_slices_figure(romp, grid, levels=4),
-                                out / f"workspace_romp_{tag}_layers.png"))
+        written.append(
+            save_png(
+                grid_slices_figure(romp, grid, levels=4), out / f"workspace_romp_{tag}_layers.png"
+            )
+        )
         written.append(save_png(view3d_figure(romp, grid), out / f"workspace_romp_{tag}_3d.png"))
-        print(f"ROMP {tag}: slice z = {z_home} m feasible {sl.feasible_fraction:.3f} "
-              f"({sl.feasible_area:.2f} m²); grid {grid.spec.shape} feasible "
-              f"{grid.feasible_fraction:.4f} ({grid.feasible_volume:.2f} m³), "
-              f"{grid.elapsed:.2f} s")
+        print(
+            f"ROMP {tag}: slice z = {z_home} m feasible {sl.feasible_fraction:.3f} "
+            f"({sl.feasible_area:.2f} m²); grid {grid.spec.shape} feasible "
+            f"{grid.feasible_fraction:.4f} ({grid.feasible_volume:.2f} m³), "
+            f"{grid.elapsed:.2f} s"
+        )
 
     rowc = preset("rowc")
     y_ref = float(rowc.home_pose[1])
@@ -50,8 +55,10 @@ def main() -> None:
     for box, tag in [(None, "gravity"), ((-jet, jet), "waterjet30N")]:
         sl = compute_map(rowc, slice_points(rowc, "y", y_ref, n2), external_wrench_box=box)
         written.append(save_png(slice_figure(rowc, sl), out / f"workspace_rowc_{tag}_slice.png"))
-        print(f"ROWC {tag}: slice y = {y_ref} m feasible {sl.feasible_fraction:.3f} "
-              f"({sl.feasible_area:.2f} m²)")
+        print(
+            f"ROWC {tag}: slice y = {y_ref} m feasible {sl.feasible_fraction:.3f} "
+            f"({sl.feasible_area:.2f} m²)"
+        )
     for path in written:
         print("wrote", path)
 

@@ -47,9 +47,11 @@ def main() -> None:
     traj = plan_path(romp, path, lim, duration=T)
     s366 = sample(romp, traj, model="II", mass=366.0)
     s615 = sample(romp, traj, model="II", mass=615.0)
-    print(f"ROMP path: {path.length:.3f} m, {traj.duration:.1f} s, {s366.n} samples; "
-          f"min margin 366 kg {s366.min_margin:.1f} N, 615 kg {s615.min_margin:.1f} N "
-          f"({s366.feasibility.value}, {s615.feasibility.value})")
+    print(
+        f"ROMP path: {path.length:.3f} m, {traj.duration:.1f} s, {s366.n} samples; "
+        f"min margin 366 kg {s366.min_margin:.1f} N, 615 kg {s615.min_margin:.1f} N "
+        f"({s366.feasibility.value}, {s615.feasibility.value})"
+    )
 
     pts = romp_points()
     fig = plt.figure(figsize=(13, 4.2))
@@ -89,8 +91,9 @@ def main() -> None:
         axs[1].plot(t, s366.twist[:, i], label=labels[i])
         axs[2].plot(t, s366.acceleration[:, i], label=labels[i])
         axs[3].plot(t, s366.jerk[:, i], label=labels[i])
-    for a, name in zip(axs, ("position [m]", "velocity [m/s]", "acceleration [m/s²]",
-                             "jerk [m/s³]")):
+    for a, name in zip(
+        axs, ("position [m]", "velocity [m/s]", "acceleration [m/s²]", "jerk [m/s³]")
+    ):
         a.set_ylabel(name)
         a.grid(True, alpha=0.3)
         a.legend(loc="upper right", fontsize=8)
@@ -124,13 +127,16 @@ def main() -> None:
     for name, plan in (("time-optimal", opt), ("500 ms window", soft), ("immediate", hard)):
         e = plan.elastic
         assert e is not None
-        print(f"{name:14s}: stop {plan.stop_time * 1e3:6.1f} ms, travel "
-              f"{plan.stop_distance * 1e3:6.1f} mm, peak decel {plan.peak_deceleration:5.2f} "
-              f"m/s², elastic tension peak {e.peak_increase * 100:+6.1f} % "
-              f"({plan.status.value})")
+        print(
+            f"{name:14s}: stop {plan.stop_time * 1e3:6.1f} ms, travel "
+            f"{plan.stop_distance * 1e3:6.1f} mm, peak decel {plan.peak_deceleration:5.2f} "
+            f"m/s², elastic tension peak {e.peak_increase * 100:+6.1f} % "
+            f"({plan.status.value})"
+        )
     fig, axs = plt.subplots(2, 2, figsize=(12, 7), sharex=True)
-    for col, (plan, name) in enumerate(((hard, "immediate (motors locked)"),
-                                        (soft, "500 ms soft stop (10 m/s³, 10 m/s²)"))):
+    for col, (plan, name) in enumerate(
+        ((hard, "immediate (motors locked)"), (soft, "500 ms soft stop (10 m/s³, 10 m/s²)"))
+    ):
         e = plan.elastic
         assert e is not None
         axs[0, col].plot(e.time, (e.pose[:, :3] - e.pose[0, :3]) * 1e3)
@@ -140,8 +146,9 @@ def main() -> None:
         axs[1, col].plot(e.time, e.tensions)
         axs[1, col].set_ylabel("tension [N]")
         axs[1, col].set_xlabel("time after the stop request [s]")
-        axs[1, col].set_title(f"peak +{e.peak_increase * 100:.0f} % "
-                              f"(thesis: +{66 if col == 0 else 15} %)")
+        axs[1, col].set_title(
+            f"peak +{e.peak_increase * 100:.0f} % (thesis: +{66 if col == 0 else 15} %)"
+        )
     fig.tight_layout()
     fig.savefig(OUT / "trajectory_estop.png", dpi=110)
     plt.close(fig)
@@ -152,16 +159,20 @@ def main() -> None:
     axs[0].plot(fit.time, (fit.pose[:, :3] - fit.pose[0, :3]) * 1e3)
     axs[0].set_ylabel("displacement [mm]")
     axs[0].legend(["x", "y", "z"])
-    axs[0].set_title(f"immediate stop, stop model 'romp_thesis_fit': travel "
-                     f"{fit.stop_distance * 1e3:.1f} mm (thesis ≈ 7 mm)")
+    axs[0].set_title(
+        f"immediate stop, stop model 'romp_thesis_fit': travel "
+        f"{fit.stop_distance * 1e3:.1f} mm (thesis ≈ 7 mm)"
+    )
     axs[1].plot(fit.time, fit.tensions, lw=0.8, alpha=0.5)
     axs[1].set_prop_cycle(None)
     axs[1].plot(fit.time, fit.sensor_tensions, lw=1.6)
     axs[1].set_ylabel("tension [N]")
     axs[1].set_xlabel("time after the stop request [s]")
-    axs[1].set_title(f"thin: true (+{fit.peak_increase * 100:.0f} %), thick: sensor τ = "
-                     f"{fit.sensor_time_constant * 1e3:.0f} ms "
-                     f"(+{fit.sensor_peak_increase * 100:.0f} %; thesis +66 %)")
+    axs[1].set_title(
+        f"thin: true (+{fit.peak_increase * 100:.0f} %), thick: sensor τ = "
+        f"{fit.sensor_time_constant * 1e3:.0f} ms "
+        f"(+{fit.sensor_peak_increase * 100:.0f} %; thesis +66 %)"
+    )
     fig.tight_layout()
     fig.savefig(OUT / "trajectory_estop_fit.png", dpi=110)
     plt.close(fig)
@@ -174,54 +185,93 @@ def stop_sensitivity_table(robot: Robot, state: MotionState) -> None:
     """Immediate stop vs drive stiffness k_d, brake engagement (torque ramp) and dead length,
     with the 500 ms soft stop for the same elastic parameters (docs/trajectory.md table)."""
     print("\nimmediate stop sensitivity (ROMP 266 kg, 0.4 m/s along -y; torque-ramp brakes)")
-    print("| k_d [N/m] | brake [ms] | dead [m] | f1 [Hz] | peak | travel [mm] | stop [s] "
-          "| 500 ms: peak | 500 ms: travel [mm] |")
+    print(
+        "| k_d [N/m] | brake [ms] | dead [m] | f1 [Hz] | peak | travel [mm] | stop [s] "
+        "| 500 ms: peak | 500 ms: travel [mm] |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     rows = [(kd, tb, 0.0) for kd in (float("inf"), 4e5, 1e5, 5e4) for tb in (0.0, 0.02)]
     rows += [(float("inf"), 0.0, 3.0), (1e5, 0.0, 3.0)]
     soft_cache: dict[tuple[float, float], object] = {}
     for kd, tb, dead in rows:
-        hard = plan_emergency_stop(robot, state, "immediate", drive_stiffness=kd,
-                                   brake_time=tb, dead_lengths=dead, elastic_duration=0.5)
+        hard = plan_emergency_stop(
+            robot,
+            state,
+            "immediate",
+            drive_stiffness=kd,
+            brake_time=tb,
+            dead_lengths=dead,
+            elastic_duration=0.5,
+        )
         if (kd, dead) not in soft_cache:
             soft_cache[(kd, dead)] = plan_emergency_stop(
-                robot, state, "window", 10.0, 10.0, 0.5, feasibility=False, elastic=True,
-                drive_stiffness=kd, dead_lengths=dead).elastic
+                robot,
+                state,
+                "window",
+                10.0,
+                10.0,
+                0.5,
+                feasibility=False,
+                elastic=True,
+                drive_stiffness=kd,
+                dead_lengths=dead,
+            ).elastic
         e, es = hard.elastic, soft_cache[(kd, dead)]
         assert e is not None
         kd_txt = "rigid" if kd == float("inf") else f"{kd:.0e}"
-        print(f"| {kd_txt} | {tb * 1e3:.0f} | {dead:.0f} | {e.first_mode_frequency:.2f} | "
-              f"+{e.peak_increase * 100:.0f} % | {e.stop_distance * 1e3:.1f} | "
-              f"{e.stop_time:.3f} | +{es.peak_increase * 100:.1f} % | "  # type: ignore[attr-defined]
-              f"{es.stop_distance * 1e3:.1f} |")  # type: ignore[attr-defined]
+        print(
+            f"| {kd_txt} | {tb * 1e3:.0f} | {dead:.0f} | {e.first_mode_frequency:.2f} | "
+            f"+{e.peak_increase * 100:.0f} % | {e.stop_distance * 1e3:.1f} | "
+            f"{e.stop_time:.3f} | +{es.peak_increase * 100:.1f} % | "  # type: ignore[attr-defined]
+            f"{es.stop_distance * 1e3:.1f} |"
+        )  # type: ignore[attr-defined]
     for name in ("neutral", "romp_thesis_fit"):
         hard = plan_emergency_stop(robot, state, "immediate", stop_model=name)
-        soft = plan_emergency_stop(robot, state, "window", 10.0, 10.0, 0.5, elastic=True,
-                                   feasibility=False, stop_model=name)
+        soft = plan_emergency_stop(
+            robot,
+            state,
+            "window",
+            10.0,
+            10.0,
+            0.5,
+            elastic=True,
+            feasibility=False,
+            stop_model=name,
+        )
         e, es = hard.elastic, soft.elastic
         assert e is not None
         assert es is not None
-        print(f"stop model {name!r}: immediate true peak +{e.peak_increase * 100:.0f} %, "
-              f"sensor peak +{e.sensor_peak_increase * 100:.0f} %, travel "
-              f"{e.stop_distance * 1e3:.1f} mm, stop {e.stop_time:.3f} s; 500 ms: true "
-              f"+{es.peak_increase * 100:.1f} %, sensor +{es.sensor_peak_increase * 100:.1f} %,"
-              f" travel {es.stop_distance * 1e3:.1f} mm")
+        print(
+            f"stop model {name!r}: immediate true peak +{e.peak_increase * 100:.0f} %, "
+            f"sensor peak +{e.sensor_peak_increase * 100:.0f} %, travel "
+            f"{e.stop_distance * 1e3:.1f} mm, stop {e.stop_time:.3f} s; 500 ms: true "
+            f"+{es.peak_increase * 100:.1f} %, sensor +{es.sensor_peak_increase * 100:.1f} %,"
+            f" travel {es.stop_distance * 1e3:.1f} mm"
+        )
 
 
 def orientation_moves(robot: Robot) -> None:
     """A pure rotation and an arc with an orientation change (slerp along the arc)."""
-    lim = Limits.uniform(0.3, 0.5, 2.0, max_angular_velocity=0.2,
-                         max_angular_acceleration=0.4, max_angular_jerk=2.0)
+    lim = Limits.uniform(
+        0.3, 0.5, 2.0, max_angular_velocity=0.2, max_angular_acceleration=0.4, max_angular_jerk=2.0
+    )
     start = np.array([0.0, 0.0, 1.2, 0.0, 0.0, 0.0])
     turn = rotation(start, [0.05, -0.05, 0.4])
-    arc = Arc.through([0.0, 0.0, 1.2], [0.25, 0.25, 1.2], [0.5, 0.0, 1.2],
-                      orientation=[0.05, -0.05, 0.4], end_orientation=[0.0, 0.0, -0.2])
+    arc = Arc.through(
+        [0.0, 0.0, 1.2],
+        [0.25, 0.25, 1.2],
+        [0.5, 0.0, 1.2],
+        orientation=[0.05, -0.05, 0.4],
+        end_orientation=[0.0, 0.0, -0.2],
+    )
     path = TPath((turn, arc))
     traj = plan_path(robot, path, lim)
     s = sample(robot, traj, feasibility=True)
-    print(f"\nrotation (0.41 rad) then arc with -0.6 rad yaw change: {traj.duration:.2f} s, "
-          f"max |Euler rate| {np.abs(s.euler_rates[:, 3:]).max():.3f} rad/s (limit 0.2), "
-          f"{s.feasibility.value}, min margin {s.min_margin:.0f} N")
+    print(
+        f"\nrotation (0.41 rad) then arc with -0.6 rad yaw change: {traj.duration:.2f} s, "
+        f"max |Euler rate| {np.abs(s.euler_rates[:, 3:]).max():.3f} rad/s (limit 0.2), "
+        f"{s.feasibility.value}, min margin {s.min_margin:.0f} N"
+    )
 
 
 if __name__ == "__main__":

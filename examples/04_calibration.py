@@ -40,8 +40,12 @@ def bars(ax: Axes, values: np.ndarray, labels: list[str], title: str, unit: str)
     rows, k = values.shape
     width = 0.8 / k
     for c in range(k):
-        ax.bar(np.arange(rows) + (c - (k - 1) / 2) * width, values[:, c], width,
-               label="xyz"[c] if k > 1 else None)
+        ax.bar(
+            np.arange(rows) + (c - (k - 1) / 2) * width,
+            values[:, c],
+            width,
+            label="xyz"[c] if k > 1 else None,
+        )
     ax.set_xticks(np.arange(rows))
     ax.set_xticklabels(labels, fontsize=7)
     ax.set_title(title, fontsize=9)
@@ -54,17 +58,34 @@ def bars(ax: Axes, values: np.ndarray, labels: list[str], title: str, unit: str)
 def plot_report(rep: CalibrationReport, path: Path, title: str) -> None:
     fig, axes = plt.subplots(3, 1, figsize=(9, 9))
     m = rep.D_A.shape[0]
-    bars(axes[0], rep.D_A * 1e3, [f"A{i + 1}" for i in range(m)],
-         f"D_A = A − A* (max {rep.max_D_A * 1e3:.3g} mm)", "mm")
-    bars(axes[1], rep.D_l[:, None] * 1e3, [f"l0,{i + 1}" for i in range(m)],
-         f"D_l = l0 − l0* (max {rep.max_D_l * 1e3:.3g} mm)", "mm")
+    bars(
+        axes[0],
+        rep.D_A * 1e3,
+        [f"A{i + 1}" for i in range(m)],
+        f"D_A = A − A* (max {rep.max_D_A * 1e3:.3g} mm)",
+        "mm",
+    )
+    bars(
+        axes[1],
+        rep.D_l[:, None] * 1e3,
+        [f"l0,{i + 1}" for i in range(m)],
+        f"D_l = l0 − l0* (max {rep.max_D_l * 1e3:.3g} mm)",
+        "mm",
+    )
     n = rep.D_X.shape[0]
-    bars(axes[2], rep.D_X[:, :3] * 1e3, [str(j + 1) for j in range(n)],
-         f"D_X position (max {rep.max_D_X_position * 1e3:.3g} mm)", "mm")
+    bars(
+        axes[2],
+        rep.D_X[:, :3] * 1e3,
+        [str(j + 1) for j in range(n)],
+        f"D_X position (max {rep.max_D_X_position * 1e3:.3g} mm)",
+        "mm",
+    )
     res = rep.result
-    fig.suptitle(f"{title}: data {rep.data_model}, solver {rep.solve_model} — "
-                 f"{res.status.value}, resnorm {res.cost:.2e} m², {res.iterations} it.",
-                 fontsize=10)
+    fig.suptitle(
+        f"{title}: data {rep.data_model}, solver {rep.solve_model} — "
+        f"{res.status.value}, resnorm {res.cost:.2e} m², {res.iterations} it.",
+        fontsize=10,
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -85,19 +106,31 @@ def main() -> None:
         r = rep.result
         name = out / f"calibration_{data_model}_data_{solve_model}_solve.png"
         plot_report(rep, name, fig)
-        print(f"{data_model} data / {solve_model} solve ({fig}): {r.status.value:15s} "
-              f"resnorm {r.cost:.2e} m², max|D_A| {rep.max_D_A * 1e3:8.3g} mm, "
-              f"max|D_l| {rep.max_D_l * 1e3:8.3g} mm, "
-              f"max|D_X| {rep.max_D_X_position * 1e3:8.3g} mm,"
-              f" rank {r.identifiability.rank}/{len(r.identifiability.parameter_names)}, "
-              f"{r.solve_time:.2f} s   [thesis: {thesis}]  -> {name}")
+        print(
+            f"{data_model} data / {solve_model} solve ({fig}): {r.status.value:15s} "
+            f"resnorm {r.cost:.2e} m², max|D_A| {rep.max_D_A * 1e3:8.3g} mm, "
+            f"max|D_l| {rep.max_D_l * 1e3:8.3g} mm, "
+            f"max|D_X| {rep.max_D_X_position * 1e3:8.3g} mm,"
+            f" rank {r.identifiability.rank}/{len(r.identifiability.parameter_names)}, "
+            f"{r.solve_time:.2f} s   [thesis: {thesis}]  -> {name}"
+        )
     # the initial errors of the guesses (Fig. 3.2)
     assert first is not None
     fig2, axes = plt.subplots(2, 1, figsize=(9, 6))
-    bars(axes[0], first.initial_D_A * 1e3, [f"A{i + 1}" for i in range(first.D_A.shape[0])],
-         "D_A = A − A_0 (guess)", "mm")
-    bars(axes[1], first.initial_D_X[:, :3] * 1e3, [str(j + 1) for j in range(first.D_X.shape[0])],
-         "D_X = X − X_0 (guess)", "mm")
+    bars(
+        axes[0],
+        first.initial_D_A * 1e3,
+        [f"A{i + 1}" for i in range(first.D_A.shape[0])],
+        "D_A = A − A_0 (guess)",
+        "mm",
+    )
+    bars(
+        axes[1],
+        first.initial_D_X[:, :3] * 1e3,
+        [str(j + 1) for j in range(first.D_X.shape[0])],
+        "D_X = X − X_0 (guess)",
+        "mm",
+    )
     fig2.suptitle("Fig. 3.2: errors of the initial solution", fontsize=10)
     fig2.tight_layout()
     fig2.savefig(out / "calibration_initial_errors.png", dpi=110)
@@ -105,9 +138,11 @@ def main() -> None:
     # beyond the thesis: level poses with known orientation are fully identifiable
     rep = simulate_calibration_experiment("M2", "M2", seed=args.seed, known_orientations=True)
     plot_report(rep, out / "calibration_M2_known_orientations.png", "known orientations")
-    print(f"M2/M2 with known (level) orientations: max|D_A| {rep.max_D_A * 1e3:.2e} mm, "
-          f"rank {rep.result.identifiability.rank}/"
-          f"{len(rep.result.identifiability.parameter_names)}")
+    print(
+        f"M2/M2 with known (level) orientations: max|D_A| {rep.max_D_A * 1e3:.2e} mm, "
+        f"rank {rep.result.identifiability.rank}/"
+        f"{len(rep.result.identifiability.parameter_names)}"
+    )
     # bounded alternative: IPOPT with A within ±0.5 m of the guess and l_0 > 0
     if ipopt_available():
         for data_model, solve_model in (("M2", "M2"), ("M2", "M1"), ("M3", "M2")):
@@ -115,11 +150,13 @@ def main() -> None:
             guess = np.asarray(sim.data.exit_points_guess)
             for solver in ("lm", "ipopt"):
                 r = calibrate(sim.robot, sim.data, solve_model, solver=solver)
-                print(f"{data_model} data / {solve_model} solve, {solver:5s}: {r.status.value:15s}"
-                      f" resnorm {r.cost:.2e} m², max|D_A| "
-                      f"{np.abs(r.exit_points - sim.true_exit_points).max() * 1e3:8.3g} mm, "
-                      f"max|A − guess| {np.abs(r.exit_points - guess).max() * 1e3:6.0f} mm, "
-                      f"{r.iterations} iterations, {r.solve_time:.2f} s")
+                print(
+                    f"{data_model} data / {solve_model} solve, {solver:5s}: {r.status.value:15s}"
+                    f" resnorm {r.cost:.2e} m², max|D_A| "
+                    f"{np.abs(r.exit_points - sim.true_exit_points).max() * 1e3:8.3g} mm, "
+                    f"max|A − guess| {np.abs(r.exit_points - guess).max() * 1e3:6.0f} mm, "
+                    f"{r.iterations} iterations, {r.solve_time:.2f} s"
+                )
 
 
 if __name__ == "__main__":

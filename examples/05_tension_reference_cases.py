@@ -37,15 +37,23 @@ def static_case(rowc: Robot) -> dict[str, object]:
     pg = feasible_polygon(W, g, 10, 150)
     pw = feasible_polygon(W, g + WATER, 10, 150)
     res: dict[str, object] = {
-        "gravity_only": {"corners": int(pg.vertices.shape[0]), "area_N2": pg.area,
-                         "bm_tensions": pg.barycenter_tensions.round(2).tolist(),
-                         "active": pg.active_labels()},
-        "water_30N": {"corners": int(pw.vertices.shape[0]), "area_N2": pw.area,
-                      "bm_tensions": pw.barycenter_tensions.round(2).tolist(),
-                      "active": pw.active_labels()},
+        "gravity_only": {
+            "corners": int(pg.vertices.shape[0]),
+            "area_N2": pg.area,
+            "bm_tensions": pg.barycenter_tensions.round(2).tolist(),
+            "active": pg.active_labels(),
+        },
+        "water_30N": {
+            "corners": int(pw.vertices.shape[0]),
+            "area_N2": pw.area,
+            "bm_tensions": pw.barycenter_tensions.round(2).tolist(),
+            "active": pw.active_labels(),
+        },
     }
-    d = {m: distribute(rowc, P0, external_wrench=WATER, method=m, direction=WATER)
-         for m in ("sotda_corners", "sotda_exact", "sotda_grid")}
+    d = {
+        m: distribute(rowc, P0, external_wrench=WATER, method=m, direction=WATER)
+        for m in ("sotda_corners", "sotda_exact", "sotda_grid")
+    }
     grid = d["sotda_grid"]
     # the grid's points: max displacement over the polygon (Fig. 4.36 amplitude)
     from solvers.tension import sotda
@@ -65,12 +73,20 @@ def static_case(rowc: Robot) -> dict[str, object]:
         "max_dp_mm": float(vals.max()) * 1e3,
         "amplitude_mm": float(vals.max() - vals.min()) * 1e3,
         "reduction_pct": 100 * (1 - d["sotda_exact"].details["displacement"] / bm),
-        "corner_gap_mm": (d["sotda_corners"].details["displacement"]
-                          - d["sotda_exact"].details["displacement"]) * 1e3,
+        "corner_gap_mm": (
+            d["sotda_corners"].details["displacement"] - d["sotda_exact"].details["displacement"]
+        )
+        * 1e3,
         "so_tensions": d["sotda_corners"].tensions.round(2).tolist(),
-        "kp_only_dp_mm": float(np.linalg.solve(
-            __import__("models.stiffness", fromlist=["x"]).stiffness_matrix(
-                rowc, P0, d["sotda_corners"].tensions).K_p, WATER)[1]) * 1e3,
+        "kp_only_dp_mm": float(
+            np.linalg.solve(
+                __import__("models.stiffness", fromlist=["x"])
+                .stiffness_matrix(rowc, P0, d["sotda_corners"].tensions)
+                .K_p,
+                WATER,
+            )[1]
+        )
+        * 1e3,
     }
     return res
 
@@ -83,29 +99,41 @@ def line_case(rowc: Robot, n: int) -> dict[str, Any]:
         bm, so, co, mx, T_bm, T_so = [], [], [], [], [], []
         for x in xs:
             X = [x, 0.35, 0.59, 0, 0, 0]
-            e = distribute(rowc, X, external_wrench=WATER, method="sotda_exact",
-                           direction=WATER, t_max=tmax)
-            c = distribute(rowc, X, external_wrench=WATER, method="sotda_corners",
-                           direction=WATER, t_max=tmax)
+            e = distribute(
+                rowc, X, external_wrench=WATER, method="sotda_exact", direction=WATER, t_max=tmax
+            )
+            c = distribute(
+                rowc, X, external_wrench=WATER, method="sotda_corners", direction=WATER, t_max=tmax
+            )
             bm.append(e.details["bm_displacement"])
             so.append(e.details["displacement"])
             co.append(c.details["displacement"])
-            mx.append(float(np.max(c.details["so_evaluations"] and
-                                   np.abs(_corner_values(rowc, X, tmax)))))
+            mx.append(
+                float(np.max(c.details["so_evaluations"] and np.abs(_corner_values(rowc, X, tmax))))
+            )
             T_bm.append(e.details["polygon"].barycenter_tensions)
             T_so.append(c.tensions)
         bm_a, so_a = np.array(bm), np.array(so)
         out[f"tmax_{int(tmax)}"] = {
-            "bm_mean_mm": float(bm_a.mean() * 1e3), "so_mean_mm": float(so_a.mean() * 1e3),
+            "bm_mean_mm": float(bm_a.mean() * 1e3),
+            "so_mean_mm": float(so_a.mean() * 1e3),
             "max_mean_mm": float(np.mean(mx) * 1e3),
             "reduction_mean_pct": float(100 * (1 - so_a.mean() / bm_a.mean())),
             "reduction_min_pct": float(100 * np.min(1 - so_a / bm_a)),
             "reduction_max_pct": float(100 * np.max(1 - so_a / bm_a)),
             "corner_gap_max_mm": float(np.max(np.abs(np.array(co) - so_a)) * 1e3),
-            "bm": bm, "so": so, "max": mx,
-            "saturated_so": sorted({f"t{i + 1}" for t in T_so for i in
-                                    np.flatnonzero((t <= 10 + 1e-6) | (t >= tmax - 1e-6))}),
-            "T_bm": np.array(T_bm).tolist(), "T_so": np.array(T_so).tolist(),
+            "bm": bm,
+            "so": so,
+            "max": mx,
+            "saturated_so": sorted(
+                {
+                    f"t{i + 1}"
+                    for t in T_so
+                    for i in np.flatnonzero((t <= 10 + 1e-6) | (t >= tmax - 1e-6))
+                }
+            ),
+            "T_bm": np.array(T_bm).tolist(),
+            "T_so": np.array(T_so).tolist(),
         }
     return out
 
@@ -114,8 +142,9 @@ def _corner_values(rowc: Robot, X: list[float], tmax: float) -> np.ndarray:
     """δp_y at every polygon corner (the largest is the 'maximum' curve of Fig. 4.38)."""
     from solvers.tension import sotda
 
-    d = distribute(rowc, X, external_wrench=WATER, method="sotda_corners", direction=WATER,
-                   t_max=tmax)
+    d = distribute(
+        rowc, X, external_wrench=WATER, method="sotda_corners", direction=WATER, t_max=tmax
+    )
     from solvers.tension.stiffness_affine import affine_stiffness, unit_direction
 
     poly = d.details["polygon"]
@@ -150,13 +179,20 @@ def sweep_case(rowc: Robot) -> dict[str, object]:
     ctx = DistributionContext(rowc)
     gaps = []
     for w in wys[:-1]:
-        d = distribute(rowc, X, external_wrench=[0, w, 0, 0, 0, 0], method="intermediate",
-                       nu=0.9, context=ctx)
+        d = distribute(
+            rowc, X, external_wrench=[0, w, 0, 0, 0, 0], method="intermediate", nu=0.9, context=ctx
+        )
         P = d.details["polygon"]
-        gaps.append(float(np.linalg.norm(P.tensions_at(d.details["so_lambda"])
-                                         - P.barycenter_tensions)))
-    return {"empty_at_wy_negative_N": neg, "empty_at_wy_positive_N": pos,
-            "wy": wys.tolist(), "area_N2": areas, "bm_so_distance_N": gaps}
+        gaps.append(
+            float(np.linalg.norm(P.tensions_at(d.details["so_lambda"]) - P.barycenter_tensions))
+        )
+    return {
+        "empty_at_wy_negative_N": neg,
+        "empty_at_wy_positive_N": pos,
+        "wy": wys.tolist(),
+        "area_N2": areas,
+        "bm_so_distance_N": gaps,
+    }
 
 
 def romp_path(n_per_segment: int = 60) -> np.ndarray:
@@ -194,9 +230,11 @@ def romp_case(n_per_segment: int = 60) -> dict[str, object]:
             st.append(d.status.value)
             margins.append(d.margin)
             tmax.append(float(d.tensions.max()))
-        out[f"{int(mass)}kg"] = {"all_feasible": all(s == "feasible" for s in st),
-                                 "min_margin_N": float(min(margins)),
-                                 "max_tension_N": float(max(tmax))}
+        out[f"{int(mass)}kg"] = {
+            "all_feasible": all(s == "feasible" for s in st),
+            "min_margin_N": float(min(margins)),
+            "max_tension_N": float(max(tmax)),
+        }
     return out
 
 
@@ -253,10 +291,16 @@ def main() -> None:
     sweep = sweep_case(rowc)
     romp = romp_case(20 if args.quick else 60)
     OUT.mkdir(exist_ok=True)
-    summary = {"static": static, "sweep": sweep, "romp": romp,
-               "line": {k: {kk: vv for kk, vv in v.items() if not isinstance(vv, list)
-                            or kk == "saturated_so"}
-                        for k, v in line.items() if k != "x"}}
+    summary = {
+        "static": static,
+        "sweep": sweep,
+        "romp": romp,
+        "line": {
+            k: {kk: vv for kk, vv in v.items() if not isinstance(vv, list) or kk == "saturated_so"}
+            for k, v in line.items()
+            if k != "x"
+        },
+    }
     (OUT / "tension_reference.json").write_text(json.dumps(summary, indent=1))
     print(json.dumps(summary, indent=1))
     plots(static, line, sweep)

@@ -50,24 +50,36 @@ def main() -> None:
     }
     cam = preset("camera4")
     cam_map = compute_map(cam, slice_points(cam, "z", 20.0, n2))
-    save_png(slice_figure(cam, cam_map, title="camera4, z = 20 m, 20 kg"),
-             out / "camera4_slice.png")
+    save_png(
+        slice_figure(cam, cam_map, title="camera4, z = 20 m, 20 kg"), out / "camera4_slice.png"
+    )
     planar = preset("planar4")
     flat = compute_map(planar, slice_points(planar, "z", None, n2))
     save_png(slice_figure(planar, flat, title="planar4, θ = 0"), out / "planar4_theta0.png")
-    turning = compute_map(planar, slice_points(planar, "z", None, n2),
-                          orientations=[[0, 0, -0.05], [0, 0, 0.0], [0, 0, 0.05]])
-    save_png(slice_figure(planar, turning, title="planar4, every θ in ±0.05 rad"),
-             out / "planar4_theta_set.png")
-    report["workspace"] = {"camera4_z20_fraction": cam_map.feasible_fraction,
-                           "planar4_theta0_fraction": flat.feasible_fraction,
-                           "planar4_theta_set_fraction": turning.feasible_fraction}
-    move = plan_point_to_point(planar, planar.home_pose, [0.3, 0.2, 0, 0, 0, 0.05],
-                               Limits.uniform(0.5, 1.0, 10.0))
+    turning = compute_map(
+        planar,
+        slice_points(planar, "z", None, n2),
+        orientations=[[0, 0, -0.05], [0, 0, 0.0], [0, 0, 0.05]],
+    )
+    save_png(
+        slice_figure(planar, turning, title="planar4, every θ in ±0.05 rad"),
+        out / "planar4_theta_set.png",
+    )
+    report["workspace"] = {
+        "camera4_z20_fraction": cam_map.feasible_fraction,
+        "planar4_theta0_fraction": flat.feasible_fraction,
+        "planar4_theta_set_fraction": turning.feasible_fraction,
+    }
+    move = plan_point_to_point(
+        planar, planar.home_pose, [0.3, 0.2, 0, 0, 0, 0.05], Limits.uniform(0.5, 1.0, 10.0)
+    )
     s = sample(planar, move, model="I")
-    report["planar4_move"] = {"duration_s": move.duration, "samples": s.n,
-                              "feasibility": s.feasibility.value,
-                              "min_margin_N": s.min_margin}
+    report["planar4_move"] = {
+        "duration_s": move.duration,
+        "samples": s.n,
+        "feasibility": s.feasibility.value,
+        "min_margin_N": s.min_margin,
+    }
     unpaired = json.loads(preset_path("planar4").read_text(encoding="utf-8"))
     for c in unpaired["cables"]:
         del c["platform_point_index"]

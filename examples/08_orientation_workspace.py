@@ -34,8 +34,12 @@ def executor(args: argparse.Namespace) -> Iterator[Any]:
     elif args.local:
         from distributed import Client, LocalCluster
 
-        with LocalCluster(n_workers=args.local, threads_per_worker=1, processes=True,
-                          dashboard_address=":0") as cluster, Client(cluster) as client:
+        with (
+            LocalCluster(
+                n_workers=args.local, threads_per_worker=1, processes=True, dashboard_address=":0"
+            ) as cluster,
+            Client(cluster) as client,
+        ):
             yield DaskExecutor(client=client, task_poses=32_768, retries=2)
     else:
         yield "serial"
@@ -49,23 +53,29 @@ def main() -> None:
     ap.add_argument("--local", type=int, default=0, help="a local cluster of N workers")
     args = ap.parse_args()
     out = Path(args.out)
-    n2, n3, rings, azimuths = ((24, 30), (10, 10, 8), 3, 6) if args.quick else \
-        ((80, 160), (30, 60, 30), 9, 11)
+    n2, n3, rings, azimuths = (
+        ((24, 30), (10, 10, 8), 3, 6) if args.quick else ((80, 160), (30, 60, 30), 9, 11)
+    )
     romp = preset("romp")
     z_home = float(romp.home_pose[2])
     tilts = cone_set(0.45, rings=rings, azimuths=azimuths)
     with executor(args) as ex:
-        for name, spec, kind in [("slice", slice_points(romp, "z", z_home, n2), "max_tilt"),
-                                 ("layers", grid_points(romp, n3, inset=0.1), "max_tilt"),
-                                 ("slice", slice_points(romp, "z", z_home, n2), "total")]:
+        for name, spec, kind in [
+            ("slice", slice_points(romp, "z", z_home, n2), "max_tilt"),
+            ("layers", grid_points(romp, n3, inset=0.1), "max_tilt"),
+            ("slice", slice_points(romp, "z", z_home, n2), "total"),
+        ]:
             t0 = time.perf_counter()
             omap = orientation_map(romp, spec, tilts, kind, executor=ex)
             dt = time.perf_counter() - t0
-            path = save_png(orientation_figure(romp, omap),
-                            out / f"orientation_romp_{kind}_{name}.png")
-            print(f"{path}: {omap.n_poses} poses in {dt:.1f} s; whole cone feasible at "
-                  f"{omap.wmap.feasible_fraction:.1%}, upright at "
-                  f"{np.isfinite(omap.max_tilt).mean():.1%} of the points")
+            path = save_png(
+                orientation_figure(romp, omap), out / f"orientation_romp_{kind}_{name}.png"
+            )
+            print(
+                f"{path}: {omap.n_poses} poses in {dt:.1f} s; whole cone feasible at "
+                f"{omap.wmap.feasible_fraction:.1%}, upright at "
+                f"{np.isfinite(omap.max_tilt).mean():.1%} of the points"
+            )
 
 
 if __name__ == "__main__":

@@ -32,14 +32,25 @@ from solvers.trajectory import plan_path, reference_limits, reference_path, samp
 OUT = Path(__file__).resolve().parents[1] / "out"
 Array = npt.NDArray[np.float64]
 PERIOD = 0.01  # [s] sampling of the trajectory
-METHODS = [("barycenter", {}), ("sotda_corners", {}), ("intermediate", {"nu": 0.5}),
-           ("analytic_centre", {}), ("smooth_slack", {})]
-LABELS = {"barycenter": "barycenter", "sotda_corners": "SOTDA", "intermediate": "ν-IS 0.5",
-          "analytic_centre": "analytic centre", "smooth_slack": "smooth slack"}
+METHODS = [
+    ("barycenter", {}),
+    ("sotda_corners", {}),
+    ("intermediate", {"nu": 0.5}),
+    ("analytic_centre", {}),
+    ("smooth_slack", {}),
+]
+LABELS = {
+    "barycenter": "barycenter",
+    "sotda_corners": "SOTDA",
+    "intermediate": "ν-IS 0.5",
+    "analytic_centre": "analytic centre",
+    "smooth_slack": "smooth slack",
+}
 
 
-def along(robot_name: str, path_name: str
-          ) -> tuple[Array, dict[str, Array], dict[str, int], npt.NDArray[np.bool_]]:
+def along(
+    robot_name: str, path_name: str
+) -> tuple[Array, dict[str, Array], dict[str, int], npt.NDArray[np.bool_]]:
     """(time (N,), tensions per method (N, m) [N], max Newton iterations per method, quiet
     (N − 2,): ẗ samples whose trajectory jerk is the same at the three samples involved —
     away from the trajectory's own jerk switches, a jump of ṫ there is the method's)."""
@@ -53,8 +64,9 @@ def along(robot_name: str, path_name: str
         ctx = DistributionContext(robot)
         rows, n_it = [], 0
         for i in range(s.time.size):
-            d = distribute(robot, s.pose[i], wrench=-s.cable_wrench[i], method=meth,
-                           context=ctx, **kw)  # type: ignore[arg-type]
+            d = distribute(
+                robot, s.pose[i], wrench=-s.cable_wrench[i], method=meth, context=ctx, **kw
+            )  # type: ignore[arg-type]
             if not d.feasible:
                 raise SystemExit(f"{robot_name} {meth}: {d.status.value} at t = {s.time[i]}")
             rows.append(d.tensions)
@@ -62,8 +74,11 @@ def along(robot_name: str, path_name: str
         out[meth] = np.array(rows)
         iters[meth] = n_it
     jerk = s.jerk
-    quiet = np.all(np.isclose(jerk[:-2], jerk[1:-1], rtol=1e-9, atol=1e-12)
-                   & np.isclose(jerk[1:-1], jerk[2:], rtol=1e-9, atol=1e-12), axis=1)
+    quiet = np.all(
+        np.isclose(jerk[:-2], jerk[1:-1], rtol=1e-9, atol=1e-12)
+        & np.isclose(jerk[1:-1], jerk[2:], rtol=1e-9, atol=1e-12),
+        axis=1,
+    )
     return s.time, out, iters, quiet
 
 
@@ -97,8 +112,10 @@ def figure(name: str, t: Array, runs: dict[str, Array]) -> None:
 
 def main() -> None:
     OUT.mkdir(exist_ok=True)
-    print("| robot | method | max abs t' [N/s] | max abs t'' [N/s²] | max abs t'' away from "
-          "the trajectory's jerk switches [N/s²] | max Newton iterations |")
+    print(
+        "| robot | method | max abs t' [N/s] | max abs t'' [N/s²] | max abs t'' away from "
+        "the trajectory's jerk switches [N/s²] | max Newton iterations |"
+    )
     print("|---|---|---|---|---|---|")
     for robot, path in (("romp", "romp_pick_and_place"), ("rowc", "rowc_line")):
         t, runs, iters, quiet = along(robot, path)
@@ -106,8 +123,10 @@ def main() -> None:
         for meth, T in runs.items():
             dT, ddT = rates(t, T)
             it = str(iters[meth]) if meth in ("analytic_centre", "smooth_slack") else "–"
-            print(f"| {robot} | {LABELS[meth]} | {np.abs(dT).max():.1f} | "
-                  f"{np.abs(ddT).max():.0f} | {np.abs(ddT[quiet]).max():.1f} | {it} |")
+            print(
+                f"| {robot} | {LABELS[meth]} | {np.abs(dT).max():.1f} | "
+                f"{np.abs(ddT).max():.0f} | {np.abs(ddT[quiet]).max():.1f} | {it} |"
+            )
 
 
 if __name__ == "__main__":

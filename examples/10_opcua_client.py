@@ -32,8 +32,9 @@ NAMESPACE_URI = "urn:cdpr-service:opcua"
 POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
 
 
-async def loop(url: str, user: str | None, token: str | None, robot: str,
-               cycles: int) -> list[dict[str, Any]]:
+async def loop(
+    url: str, user: str | None, token: str | None, robot: str, cycles: int
+) -> list[dict[str, Any]]:
     client = Client(url, timeout=30)
     if token:
         client.set_user(user or "")
@@ -46,22 +47,34 @@ async def loop(url: str, user: str | None, token: str | None, robot: str,
         t_min = await client.get_node(ua.NodeId(model + "TMin", ns)).read_value()
         t_max = await client.get_node(ua.NodeId(model + "TMax", ns)).read_value()
         tag = await client.get_node(ua.NodeId(model + "ModelTag", ns)).read_value()
-        statuses = [t.Text for t in await client.get_node(
-            ua.NodeId("Types/TensionStatus/EnumStrings", ns)).read_value()]
-        print(f"{robot}: model {tag}, {len(t_min)} cables, t in [{min(t_min):g}, "
-              f"{max(t_max):g}] N")
+        statuses = [
+            t.Text
+            for t in await client.get_node(
+                ua.NodeId("Types/TensionStatus/EnumStrings", ns)
+            ).read_value()
+        ]
+        print(f"{robot}: model {tag}, {len(t_min)} cables, t in [{min(t_min):g}, {max(t_max):g}] N")
         method = ua.NodeId(f"Robots/{robot}/Distribute", ns)
         for k in range(cycles):
             fy = 120.0 * k / max(cycles - 1, 1)
             tensions, _, status, action, message, tag = await obj.call_method(
-                method, ua.Variant(POSE, ua.VariantType.Double),
+                method,
+                ua.Variant(POSE, ua.VariantType.Double),
                 ua.Variant([0.0, fy, 0.0, 0.0, 0.0, 0.0], ua.VariantType.Double),
-                "barycenter", 0.0)
+                "barycenter",
+                0.0,
+            )
             apply = action == 0  # SafetyAction none: the only answer a drive may apply
-            records.append({"wrench_y": fy, "status": statuses[status],
-                            "action": "none" if apply else "emergency_stop",
-                            "tensions": tensions if apply else None, "message": message,
-                            "model": tag})
+            records.append(
+                {
+                    "wrench_y": fy,
+                    "status": statuses[status],
+                    "action": "none" if apply else "emergency_stop",
+                    "tensions": tensions if apply else None,
+                    "message": message,
+                    "model": tag,
+                }
+            )
     return records
 
 
@@ -81,18 +94,25 @@ def main() -> int:
         from cdpr_devtools.live_server import free_port
 
         port = free_port()
-        with tempfile.TemporaryDirectory() as tmp, LiveServer(
+        with (
+            tempfile.TemporaryDirectory() as tmp,
+            LiveServer(
                 Path(tmp) / "example.sqlite3",
-                env={"CDPR_OPCUA_PORT": str(port), "CDPR_LOG_LEVEL": "warning"}):
-            records = asyncio.run(loop(f"opc.tcp://127.0.0.1:{port}/cdpr", None, None,
-                                       args.robot, args.cycles))
+                env={"CDPR_OPCUA_PORT": str(port), "CDPR_LOG_LEVEL": "warning"},
+            ),
+        ):
+            records = asyncio.run(
+                loop(f"opc.tcp://127.0.0.1:{port}/cdpr", None, None, args.robot, args.cycles)
+            )
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "opcua_loop.json").write_text(json.dumps(records, indent=1), encoding="utf-8")
     applied = [r for r in records if r["action"] == "none"]
     stops = [r for r in records if r["action"] != "none"]
-    print(f"{len(applied)} cycles applied, {len(stops)} asked for an emergency stop"
-          + (f" (first at {stops[0]['wrench_y']:.1f} N: {stops[0]['status']})" if stops else ""))
+    print(
+        f"{len(applied)} cycles applied, {len(stops)} asked for an emergency stop"
+        + (f" (first at {stops[0]['wrench_y']:.1f} N: {stops[0]['status']})" if stops else "")
+    )
     print(f"wrote {out / 'opcua_loop.json'}")
     return 0
 

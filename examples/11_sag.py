@@ -34,8 +34,9 @@ SLICES = {"romp": (1.0, 0.0), "camera4": (20.0, 1.0)}  # height z [m], inset [m]
 def side_by_side(name: str, shape: tuple[int, int]) -> dict[str, Any]:
     robot, straight = sagging_preset(name), preset(name)
     X = robot.home_pose
-    d0 = distribute(straight, X, model=robot.own_model,
-                    context=DistributionContext(straight, use_kernel=False))
+    d0 = distribute(
+        straight, X, model=robot.own_model, context=DistributionContext(straight, use_kernel=False)
+    )
     s = distribute_sag(robot, X)
     assert s.cables is not None, s.distribution.message
     c = s.cables.catenary
@@ -58,8 +59,12 @@ def side_by_side(name: str, shape: tuple[int, int]) -> dict[str, Any]:
         "fixed_point": {"iterations": s.iterations, "evaluations": s.evaluations},
         "fk_round_trip_m": float(np.abs(fk.pose[:3] - X[:3]).max()),
         "fk_status": fk.status.value,
-        "slice": {"z": z, "shape": list(shape), "feasible_straight": float(np.mean(flat.feasible)),
-                  "feasible_catenary": ws.fraction},
+        "slice": {
+            "z": z,
+            "shape": list(shape),
+            "feasible_straight": float(np.mean(flat.feasible)),
+            "feasible_catenary": ws.fraction,
+        },
         "negligible": verdict.negligible,
         "worst_tension_error": verdict.worst_tension,
         "worst_length_error_m": verdict.worst_length,
@@ -103,14 +108,22 @@ def main() -> None:
     results = {name: side_by_side(name, shape) for name in ("romp", "camera4")}
     for name, r in results.items():
         print(f"--- {name}")
-        for key in ("tensions_straight", "tensions_catenary", "exit_tensions",
-                    "lengths_straight", "lengths_catenary", "sag_ratio",
-                    "chord_tangent_angle_deg"):
+        for key in (
+            "tensions_straight",
+            "tensions_catenary",
+            "exit_tensions",
+            "lengths_straight",
+            "lengths_catenary",
+            "sag_ratio",
+            "chord_tangent_angle_deg",
+        ):
             print(f"{key:24s} " + " ".join(f"{v:10.5g}" for v in r[key]))
         print(f"forward kinematics round trip {r['fk_round_trip_m']:.2e} m ({r['fk_status']})")
         sl = r["slice"]
-        print(f"slice z = {sl['z']} m {tuple(sl['shape'])}: feasible straight "
-              f"{sl['feasible_straight']:.0%}, with sag {sl['feasible_catenary']:.0%}")
+        print(
+            f"slice z = {sl['z']} m {tuple(sl['shape'])}: feasible straight "
+            f"{sl['feasible_straight']:.0%}, with sag {sl['feasible_catenary']:.0%}"
+        )
         print(f"sag negligible (1 %, 1 mm): {r['negligible']}: {r['verdict']}")
     (out / "sag.json").write_text(json.dumps(results, indent=1))
     figure(results, out / "sag_side_by_side.png")

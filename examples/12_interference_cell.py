@@ -28,10 +28,15 @@ from solvers.workspace import slice_points
 from solvers.workspace.plots import save_png
 
 OBSTACLES = [
-    {"name": "pallet", "shape": "box", "centre": [0.3, 1.4, 0.3],
-     "half_extents": [0.5, 0.4, 0.3]},
-    {"name": "column", "shape": "cylinder", "centre": [1.15, 0.0, 1.5], "axis": [0, 0, 1],
-     "radius": 0.12, "length": 3.0},
+    {"name": "pallet", "shape": "box", "centre": [0.3, 1.4, 0.3], "half_extents": [0.5, 0.4, 0.3]},
+    {
+        "name": "column",
+        "shape": "cylinder",
+        "centre": [1.15, 0.0, 1.5],
+        "axis": [0, 0, 1],
+        "radius": 0.12,
+        "length": 3.0,
+    },
 ]
 
 
@@ -47,16 +52,21 @@ def main() -> None:
     robot = robot_from_dict(d)
 
     limits, duration = reference_limits("romp_pick_and_place_one_way")
-    traj = plan_path(robot, reference_path("romp_pick_and_place_one_way"), limits,
-                     duration=duration)
+    traj = plan_path(
+        robot, reference_path("romp_pick_and_place_one_way"), limits, duration=duration
+    )
     mc = motion_clearance(robot, traj, minimum=False)
     pair = mc.pair.label if mc.pair else "-"
-    print(f"path A→E ({traj.duration:.1f} s): {mc.status.value}; minimum clearance "
-          f"{mc.min_clearance * 1e3:.3f} mm at t = {mc.time:.2f} s ({pair}); proven bound "
-          f"{mc.lower_bound * 1e3:.3f} mm ({mc.evaluations} poses)")
+    print(
+        f"path A→E ({traj.duration:.1f} s): {mc.status.value}; minimum clearance "
+        f"{mc.min_clearance * 1e3:.3f} mm at t = {mc.time:.2f} s ({pair}); proven bound "
+        f"{mc.lower_bound * 1e3:.3f} mm ({mc.evaluations} poses)"
+    )
     col = motion_clearance(robot, traj, minimum=False, obstacle="column")
-    print(f"  against the column alone: {col.min_clearance * 1e3:.1f} mm at "
-          f"t = {col.time:.2f} s ({col.pair.label if col.pair else '-'})")
+    print(
+        f"  against the column alone: {col.min_clearance * 1e3:.1f} mm at "
+        f"t = {col.time:.2f} s ({col.pair.label if col.pair else '-'})"
+    )
 
     ts = np.linspace(0.0, traj.duration, 301 if args.quick else 1501)
     c = clearances(robot, traj.pose(ts))
@@ -80,25 +90,36 @@ def main() -> None:
     k = int(np.argmax(near < 0.02)) if np.any(near < 0.02) else int(np.argmin(near))
     _, v, _, _ = traj.euler_derivatives(ts[k : k + 1])
     state = MotionState(pose=traj.pose(ts[k : k + 1])[0], twist=v[0].copy())
-    rows = stops_before_obstacle(robot, state, "column",
-                                 strategies=("time_optimal", "shortest_feasible",
-                                             ("window", 0.5), ("window", 2.0)),
-                                 max_jerk=0.5, max_acceleration=0.2)
-    print(f"stops from t = {ts[k]:.2f} s (speed {np.linalg.norm(v[0, :3]):.3f} m/s, column "
-          f"{near[k] * 1e3:.1f} mm away):")
+    rows = stops_before_obstacle(
+        robot,
+        state,
+        "column",
+        strategies=("time_optimal", "shortest_feasible", ("window", 0.5), ("window", 2.0)),
+        max_jerk=0.5,
+        max_acceleration=0.2,
+    )
+    print(
+        f"stops from t = {ts[k]:.2f} s (speed {np.linalg.norm(v[0, :3]):.3f} m/s, column "
+        f"{near[k] * 1e3:.1f} mm away):"
+    )
     for r in rows:
         name = r.strategy + (f" {r.window:g} s" if r.window else "")
         gap = r.clearance.min_clearance * 1e3 if r.clearance else float("nan")
-        print(f"  {name:18s} {r.status:10s} {r.stop_time:.3f} s {r.stop_distance * 1e3:7.1f} mm"
-              f"  column clearance {gap:8.1f} mm  ends before the column: {r.ends_before}")
+        print(
+            f"  {name:18s} {r.status:10s} {r.stop_time:.3f} s {r.stop_distance * 1e3:7.1f} mm"
+            f"  column clearance {gap:8.1f} mm  ends before the column: {r.ends_before}"
+        )
 
     n = 24 if args.quick else 60
-    wmap, layers = interference_map(robot, slice_points(robot, "z", 1.5175, (n, n)),
-                                    executor="serial")
+    wmap, layers = interference_map(
+        robot, slice_points(robot, "z", 1.5175, (n, n)), executor="serial"
+    )
     save_png(interference_figure(robot, wmap, layers), out / "cell_map.png")
-    print(f"map z = 1.5175 m: feasible {100 * layers.fraction('feasible'):.1f} %, clear "
-          f"{100 * layers.fraction('clear'):.1f} %, feasible and clear "
-          f"{100 * layers.fraction('feasible_and_clear'):.1f} %")
+    print(
+        f"map z = 1.5175 m: feasible {100 * layers.fraction('feasible'):.1f} %, clear "
+        f"{100 * layers.fraction('clear'):.1f} %, feasible and clear "
+        f"{100 * layers.fraction('feasible_and_clear'):.1f} %"
+    )
 
 
 if __name__ == "__main__":

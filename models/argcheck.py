@@ -30,8 +30,9 @@ def geometric_model(value: object, field: str = "model") -> GeometricModel:
     """``value`` if it is a geometric model ('I': exit points fixed, 'II': pulleys), else
     :class:`InvalidInputError` on ``field``."""
     if value not in GEOMETRIC_MODELS:
-        raise InvalidInputError(f"unknown geometric model '{value}', expected 'I' or 'II'",
-                                field=field)
+        raise InvalidInputError(
+            f"unknown geometric model '{value}', expected 'I' or 'II'", field=field
+        )
     return value
 
 
@@ -65,8 +66,9 @@ def rows(value: npt.ArrayLike, width: int, field: str) -> Array:
     on ``field[k]``."""
     arr = _floats(value, field)
     if arr.shape[-1:] != (width,) or arr.ndim > 2:
-        raise InvalidInputError(f"expected shape ({width},) or (N, {width}), got {arr.shape}",
-                                field=field)
+        raise InvalidInputError(
+            f"expected shape ({width},) or (N, {width}), got {arr.shape}", field=field
+        )
     finite = np.all(np.isfinite(arr), axis=-1)
     if not np.all(finite):
         where = f"{field}[{int(np.argmax(~finite))}]" if arr.ndim == 2 else field
@@ -86,5 +88,12 @@ def positive(value: npt.ArrayLike, field: str, size: int | None = None) -> Array
     return arr
 
 
-__all__ = ["GEOMETRIC_MODELS", "NOT_FINITE", "GeometricModel", "geometric_model", "positive",
-           "rows", "vector"]
+__all__ = [
+    "GEOMETRIC_MODELS",
+    "NOT_FINITE",
+    "GeometricModel",
+    "geometric_model",
+    "positive",
+    "rows",
+    "vector",
+]

@@ -106,19 +106,31 @@ class Catenary:
     def position(self, s: npt.ArrayLike) -> tuple[Array, Array]:
         """(x(s), z(s)) [m] of the material point at unstrained arc length s from B (same shape
         as the cables, or broadcasting against them)."""
-        return _end(self.horizontal, self.vertical_anchor, np.asarray(s, dtype=float),
-                    self.weight, self.axial_rigidity)
+        return _end(
+            self.horizontal,
+            self.vertical_anchor,
+            np.asarray(s, dtype=float),
+            self.weight,
+            self.axial_rigidity,
+        )
 
     @property
     def sag(self) -> Array:
         """Mid-span sag (m,) [m]: how far the cable hangs below the chord, measured vertically
         at half the span (0 for a vertical cable)."""
         shape = np.broadcast(self.span, self.horizontal).shape
-        x, z, H, VB, L, w, EA = (np.ascontiguousarray(np.broadcast_to(a, shape),
-                                                      dtype=float).ravel()
-                                 for a in (self.span, self.height, self.horizontal,
-                                           self.vertical_anchor, self.unstrained_length,
-                                           self.weight, self.axial_rigidity))
+        x, z, H, VB, L, w, EA = (
+            np.ascontiguousarray(np.broadcast_to(a, shape), dtype=float).ravel()
+            for a in (
+                self.span,
+                self.height,
+                self.horizontal,
+                self.vertical_anchor,
+                self.unstrained_length,
+                self.weight,
+                self.axial_rigidity,
+            )
+        )
         out = np.empty(shape)
         _compiled.mid_span_sag(x, z, H, VB, L, w, EA, MAX_ITERATIONS, out.reshape(-1))
         return out
@@ -132,8 +144,13 @@ class Catenary:
     def stiffness(self) -> Array:
         """In-plane stiffness K = d(H, V_B)/d(x, z) at fixed L (m, 2, 2) [N/m]: the change of
         the anchor force (components along e_h, e_z) per displacement of A relative to B."""
-        F = flexibility(self.horizontal, self.vertical_anchor, self.unstrained_length,
-                        self.weight, self.axial_rigidity)
+        F = flexibility(
+            self.horizontal,
+            self.vertical_anchor,
+            self.unstrained_length,
+            self.weight,
+            self.axial_rigidity,
+        )
         return np.asarray(np.linalg.inv(F), dtype=float)
 
 
@@ -176,8 +193,9 @@ def _sin_difference_over_w(H: Array, VB: Array, L: Array, w: Array) -> Array:
     return np.where(same, stable, mixed) / (tA * tB)
 
 
-def flexibility(H: npt.ArrayLike, VB: npt.ArrayLike, L: npt.ArrayLike, w: npt.ArrayLike,
-                EA: npt.ArrayLike) -> Array:
+def flexibility(
+    H: npt.ArrayLike, VB: npt.ArrayLike, L: npt.ArrayLike, w: npt.ArrayLike, EA: npt.ArrayLike
+) -> Array:
     """∂(x, z)/∂(H, V_B) at fixed L (..., 2, 2) [m/N], symmetric (module doc)."""
     H, VB, L, w, EA = (np.asarray(a, dtype=float) for a in (H, VB, L, w, EA))
     VA = VB + w * L
@@ -192,13 +210,25 @@ def flexibility(H: npt.ArrayLike, VB: npt.ArrayLike, L: npt.ArrayLike, w: npt.Ar
     return out
 
 
-def _inputs(span: npt.ArrayLike, height: npt.ArrayLike, third: npt.ArrayLike, third_name: str,
-            weight: npt.ArrayLike, axial_rigidity: npt.ArrayLike) -> tuple[Array, ...]:
-    arrays = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in
-                                   (span, height, third, weight, axial_rigidity)))
+def _inputs(
+    span: npt.ArrayLike,
+    height: npt.ArrayLike,
+    third: npt.ArrayLike,
+    third_name: str,
+    weight: npt.ArrayLike,
+    axial_rigidity: npt.ArrayLike,
+) -> tuple[Array, ...]:
+    arrays = np.broadcast_arrays(
+        *(np.asarray(a, dtype=float) for a in (span, height, third, weight, axial_rigidity))
+    )
     x, z, c, w, EA = (np.array(a, dtype=float) for a in arrays)
-    for name, a in (("span", x), ("height", z), (third_name, c), ("weight", w),
-                    ("axial_rigidity", EA)):
+    for name, a in (
+        ("span", x),
+        ("height", z),
+        (third_name, c),
+        ("weight", w),
+        ("axial_rigidity", EA),
+    ):
         if not np.all(np.isfinite(a)):
             raise InvalidInputError("must be finite (no NaN or inf)", field=name)
     if np.any(x < 0):
@@ -212,9 +242,13 @@ def _inputs(span: npt.ArrayLike, height: npt.ArrayLike, third: npt.ArrayLike, th
     return x, z, c, w, EA
 
 
-def solve_from_length(span: npt.ArrayLike, height: npt.ArrayLike,
-                      unstrained_length: npt.ArrayLike, weight: npt.ArrayLike,
-                      axial_rigidity: npt.ArrayLike) -> Catenary:
+def solve_from_length(
+    span: npt.ArrayLike,
+    height: npt.ArrayLike,
+    unstrained_length: npt.ArrayLike,
+    weight: npt.ArrayLike,
+    axial_rigidity: npt.ArrayLike,
+) -> Catenary:
     """End forces of cables of given unstrained length L (m,) [m] between B and A.
 
     span, height (m,) [m] of A relative to B (module doc); weight w (m,) [N/m] > 0;
@@ -222,19 +256,34 @@ def solve_from_length(span: npt.ArrayLike, height: npt.ArrayLike,
     cables) or Irvine's parabolic guess (slack ones). ``converged`` is False where it did
     not reach the tolerance within :data:`MAX_ITERATIONS` steps.
     """
-    x, z, L, w, EA = _inputs(span, height, unstrained_length, "unstrained_length", weight,
-                             axial_rigidity)
+    x, z, L, w, EA = _inputs(
+        span, height, unstrained_length, "unstrained_length", weight, axial_rigidity
+    )
     H, VB = np.empty(x.shape), np.empty(x.shape)
     done = np.zeros(x.shape, dtype=bool)
-    it = _compiled.from_length(x.ravel(), z.ravel(), L.ravel(), w.ravel(), EA.ravel(),
-                               POSITION_TOL, MAX_ITERATIONS, H.reshape(-1), VB.reshape(-1),
-                               done.reshape(-1))
+    it = _compiled.from_length(
+        x.ravel(),
+        z.ravel(),
+        L.ravel(),
+        w.ravel(),
+        EA.ravel(),
+        POSITION_TOL,
+        MAX_ITERATIONS,
+        H.reshape(-1),
+        VB.reshape(-1),
+        done.reshape(-1),
+    )
     return Catenary(x, z, H, VB, L, w, EA, done, it)
 
 
-def solve_from_tension(span: npt.ArrayLike, height: npt.ArrayLike, tension: npt.ArrayLike,
-                       weight: npt.ArrayLike, axial_rigidity: npt.ArrayLike,
-                       start: Catenary | None = None) -> Catenary:
+def solve_from_tension(
+    span: npt.ArrayLike,
+    height: npt.ArrayLike,
+    tension: npt.ArrayLike,
+    weight: npt.ArrayLike,
+    axial_rigidity: npt.ArrayLike,
+    start: Catenary | None = None,
+) -> Catenary:
     """Unstrained length and shape of cables pulling the anchor with tension τ_B (m,) [N].
 
     Newton on (θ, L), H = τ_B cos θ, V_B = τ_B sin θ, from the straight elastic cable along
@@ -247,8 +296,9 @@ def solve_from_tension(span: npt.ArrayLike, height: npt.ArrayLike, tension: npt.
     return _tension_core(x, z, tau, w, EA, start)
 
 
-def _tension_core(x: Array, z: Array, tau: Array, w: Array, EA: Array,
-                  start: Catenary | None) -> Catenary:
+def _tension_core(
+    x: Array, z: Array, tau: Array, w: Array, EA: Array, start: Catenary | None
+) -> Catenary:
     """:func:`solve_from_tension` on validated arrays of one shape (x already ≥ its floor)."""
     theta, L = np.empty(x.shape), np.empty(x.shape)
     done = np.zeros(x.shape, dtype=bool)
@@ -257,18 +307,26 @@ def _tension_core(x: Array, z: Array, tau: Array, w: Array, EA: Array,
     if start is not None:
         th0 = np.ascontiguousarray(start.anchor_angle, dtype=float).reshape(-1)
         L0 = np.ascontiguousarray(start.unstrained_length, dtype=float).reshape(-1)
-    it = _compiled.from_tension(x.ravel(), z.ravel(), tau.ravel(), w.ravel(), EA.ravel(),
-                                th0.ravel(), L0.ravel(), start is not None, POSITION_TOL,
-                                MAX_ITERATIONS, theta.reshape(-1), L.reshape(-1),
-                                done.reshape(-1))
+    it = _compiled.from_tension(
+        x.ravel(),
+        z.ravel(),
+        tau.ravel(),
+        w.ravel(),
+        EA.ravel(),
+        th0.ravel(),
+        L0.ravel(),
+        start is not None,
+        POSITION_TOL,
+        MAX_ITERATIONS,
+        theta.reshape(-1),
+        L.reshape(-1),
+        done.reshape(-1),
+    )
     H, VB = tau * np.cos(theta), tau * np.sin(theta)
     return Catenary(x, z, H, VB, L, w, EA, done, it)
 
 
-
-
-def minimum_tension(span: npt.ArrayLike, height: npt.ArrayLike, weight: npt.ArrayLike
-                    ) -> Array:
+def minimum_tension(span: npt.ArrayLike, height: npt.ArrayLike, weight: npt.ArrayLike) -> Array:
     """The smallest anchor tension τ_B (m,) [N] of any cable of weight w (m,) [N/m] hanging
     from B to A (span, height (m,) [m]), inextensible: below it no catenary spans B → A.
 
@@ -278,10 +336,14 @@ def minimum_tension(span: npt.ArrayLike, height: npt.ArrayLike, weight: npt.Arra
     The strain moves the minimum by ~τ / E S relative, which callers cover with a margin.
     It is below the weight of a cable as long as span plus rise, w (x + |h|).
     """
-    x, h, w = (np.ascontiguousarray(a, dtype=float) for a in
-               np.broadcast_arrays(np.asarray(span, dtype=float),
-                                   np.asarray(height, dtype=float),
-                                   np.asarray(weight, dtype=float)))
+    x, h, w = (
+        np.ascontiguousarray(a, dtype=float)
+        for a in np.broadcast_arrays(
+            np.asarray(span, dtype=float),
+            np.asarray(height, dtype=float),
+            np.asarray(weight, dtype=float),
+        )
+    )
     out = np.empty(x.shape)
     _compiled.minimum_tension(x.ravel(), h.ravel(), w.ravel(), out.reshape(-1))
     return out
@@ -318,16 +380,20 @@ class CableCatenaries:
     def anchor_forces(self) -> Array:
         """F_B,i (m, 3) [N]: the force each cable exerts on the platform at its anchor."""
         c = self.catenary
-        return (c.horizontal[:, None] * self.horizontal_axes
-                + c.vertical_anchor[:, None] * self.vertical_axis)
+        return (
+            c.horizontal[:, None] * self.horizontal_axes
+            + c.vertical_anchor[:, None] * self.vertical_axis
+        )
 
     @property
     def exit_forces(self) -> Array:
         """F_A,i (m, 3) [N]: the force each cable exerts on its exit point; F_A + F_B =
         −w L e_z."""
         c = self.catenary
-        return -(c.horizontal[:, None] * self.horizontal_axes
-                 + c.vertical_exit[:, None] * self.vertical_axis)
+        return -(
+            c.horizontal[:, None] * self.horizontal_axes
+            + c.vertical_exit[:, None] * self.vertical_axis
+        )
 
     @property
     def unit_vectors(self) -> Array:
@@ -353,7 +419,8 @@ class CableCatenaries:
         straight at the exit tension: what the winch has paid out."""
         c = self.catenary
         straight = (self.wrap_lengths + self.dead_lengths) / (
-            1.0 + c.tension_exit / c.axial_rigidity)
+            1.0 + c.tension_exit / c.axial_rigidity
+        )
         return c.unstrained_length + straight
 
 
@@ -374,35 +441,59 @@ class CablePlanes:
     weight: Array
     axial_rigidity: Array
 
-    def catenaries(self, tensions: Array, start: CableCatenaries | None = None
-                   ) -> CableCatenaries:
+    def catenaries(self, tensions: Array, start: CableCatenaries | None = None) -> CableCatenaries:
         """The catenaries with anchor tensions (m,) [N] (Newton from ``start`` if given)."""
         t = np.asarray(tensions, dtype=float)
         if t.shape != self.span.shape or not np.all(np.isfinite(t)) or np.any(t <= 0):
-            raise InvalidInputError(f"expected {self.span.size} finite tensions > 0",
-                                    field="tensions")
-        c = _tension_core(self.span, self.height, t, self.weight, self.axial_rigidity,
-                          None if start is None else start.catenary)
-        return CableCatenaries(c, self.horizontal_axes, self.vertical_axis, self.anchors,
-                               self.wrap_lengths, self.dead_lengths)
+            raise InvalidInputError(
+                f"expected {self.span.size} finite tensions > 0", field="tensions"
+            )
+        c = _tension_core(
+            self.span,
+            self.height,
+            t,
+            self.weight,
+            self.axial_rigidity,
+            None if start is None else start.catenary,
+        )
+        return CableCatenaries(
+            c,
+            self.horizontal_axes,
+            self.vertical_axis,
+            self.anchors,
+            self.wrap_lengths,
+            self.dead_lengths,
+        )
 
 
-def cable_planes(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I",
-                 geometry: CableGeometry | None = None) -> CablePlanes:
+def cable_planes(
+    robot: Robot,
+    pose: npt.ArrayLike,
+    model: GeometricModel = "I",
+    geometry: CableGeometry | None = None,
+) -> CablePlanes:
     """:class:`CablePlanes` of a sagging robot at one pose (6,) (model I or II); ``geometry``
     the straight cables' :func:`models.kinematics.cable_geometry` at that pose and model, when
     the caller has it already."""
     _check_sagging(robot)
     span, height, e_h, e_z, anchors, wrap = _planes(robot, pose, model, geometry)
     span = np.maximum(span, 1e-9 * np.hypot(span, height) + 1e-12)  # as _inputs does
-    return CablePlanes(span, height, e_h, e_z, anchors, wrap,
-                       np.asarray(robot.dead_lengths, dtype=float), robot.cable_weight,
-                       robot.stiffness_coefficients)
+    return CablePlanes(
+        span,
+        height,
+        e_h,
+        e_z,
+        anchors,
+        wrap,
+        np.asarray(robot.dead_lengths, dtype=float),
+        robot.cable_weight,
+        robot.stiffness_coefficients,
+    )
 
 
-def _planes(robot: Robot, pose: npt.ArrayLike, model: GeometricModel,
-            geometry: CableGeometry | None = None
-            ) -> tuple[Array, Array, Array, Array, Array, Array]:
+def _planes(
+    robot: Robot, pose: npt.ArrayLike, model: GeometricModel, geometry: CableGeometry | None = None
+) -> tuple[Array, Array, Array, Array, Array, Array]:
     """(span, height, e_h, e_z, anchors, wrap) of each cable's vertical plane at one pose."""
 
     X = as_robot_poses(robot, pose)
@@ -425,15 +516,20 @@ def _planes(robot: Robot, pose: npt.ArrayLike, model: GeometricModel,
 
 def _check_sagging(robot: Robot) -> None:
     if robot.planar:
-        raise UnsupportedError("the catenary model is for cables hanging in gravity: not for "
-                               "a planar robot", field="cable_model")
+        raise UnsupportedError(
+            "the catenary model is for cables hanging in gravity: not for a planar robot",
+            field="cable_model",
+        )
     if np.any(robot.linear_mass <= 0):
-        raise UnsupportedError("the catenary model needs a linear mass > 0 for every cable",
-                               field="cable_material.linear_mass")
+        raise UnsupportedError(
+            "the catenary model needs a linear mass > 0 for every cable",
+            field="cable_material.linear_mass",
+        )
 
 
-def cable_catenaries(robot: Robot, pose: npt.ArrayLike, tensions: npt.ArrayLike,
-                     model: GeometricModel = "I") -> CableCatenaries:
+def cable_catenaries(
+    robot: Robot, pose: npt.ArrayLike, tensions: npt.ArrayLike, model: GeometricModel = "I"
+) -> CableCatenaries:
     """The catenaries at one pose (6,) whose anchor tensions are ``tensions`` τ_B (m,) [N] > 0
     (:func:`solve_from_tension`), from the exit points (model I) or the sheaves' tangent
     points (model II, placed as for a straight cable: the catenary's tangent there differs
@@ -442,22 +538,27 @@ def cable_catenaries(robot: Robot, pose: npt.ArrayLike, tensions: npt.ArrayLike,
     _check_sagging(robot)
     t = np.asarray(tensions, dtype=float)
     if t.shape != (robot.m,):
-        raise InvalidInputError(f"expected {robot.m} tensions, got shape {t.shape}",
-                                field="tensions")
+        raise InvalidInputError(
+            f"expected {robot.m} tensions, got shape {t.shape}", field="tensions"
+        )
     return cable_planes(robot, pose, model).catenaries(t)
 
 
-def cable_catenaries_from_lengths(robot: Robot, pose: npt.ArrayLike,
-                                  unstrained_lengths: npt.ArrayLike,
-                                  model: GeometricModel = "I") -> CableCatenaries:
+def cable_catenaries_from_lengths(
+    robot: Robot,
+    pose: npt.ArrayLike,
+    unstrained_lengths: npt.ArrayLike,
+    model: GeometricModel = "I",
+) -> CableCatenaries:
     """The catenaries at one pose (6,) of cables with unstrained total lengths (m,) [m] (as
     :attr:`CableCatenaries.unstrained_lengths`: the sheave wrap and dead length are taken
     at the exit tension, by a few fixed-point passes on that small correction)."""
     _check_sagging(robot)
     Lt = np.asarray(unstrained_lengths, dtype=float)
     if Lt.shape != (robot.m,) or not np.all(np.isfinite(Lt)):
-        raise InvalidInputError(f"expected {robot.m} finite lengths, got shape {Lt.shape}",
-                                field="unstrained_lengths")
+        raise InvalidInputError(
+            f"expected {robot.m} finite lengths, got shape {Lt.shape}", field="unstrained_lengths"
+        )
     span, height, e_h, e_z, anchors, wrap = _planes(robot, pose, model)
     straight = wrap + robot.dead_lengths
     EA, w = robot.stiffness_coefficients, robot.cable_weight
@@ -472,22 +573,35 @@ def cable_catenaries_from_lengths(robot: Robot, pose: npt.ArrayLike,
             break
         L = L_new
     if np.any(L <= 0):
-        raise InvalidInputError("an unstrained length is shorter than the sheave wrap and "
-                                "dead length", field="unstrained_lengths")
+        raise InvalidInputError(
+            "an unstrained length is shorter than the sheave wrap and dead length",
+            field="unstrained_lengths",
+        )
     return CableCatenaries(c, e_h, e_z, anchors, wrap, np.asarray(robot.dead_lengths))
 
 
 def warmup() -> None:
     """Compile or load (from numba's cache) the per-cable kernels: one cable of each solve."""
-    c = solve_from_tension(np.array([3.0]), np.array([1.0]), np.array([100.0]),
-                           np.array([0.5]), np.array([1e6]))
+    c = solve_from_tension(
+        np.array([3.0]), np.array([1.0]), np.array([100.0]), np.array([0.5]), np.array([1e6])
+    )
     solve_from_length(c.span, c.height, c.unstrained_length, c.weight, c.axial_rigidity)
     _ = c.sag
     minimum_tension(c.span, c.height, c.weight)
 
 
-__all__ = ["MAX_ITERATIONS", "POSITION_TOL", "CableCatenaries", "CablePlanes", "Catenary",
-           "cable_catenaries", "cable_planes",
-           "cable_catenaries_from_lengths", "flexibility", "minimum_tension",
-           "solve_from_length",
-           "solve_from_tension", "warmup"]
+__all__ = [
+    "MAX_ITERATIONS",
+    "POSITION_TOL",
+    "CableCatenaries",
+    "CablePlanes",
+    "Catenary",
+    "cable_catenaries",
+    "cable_planes",
+    "cable_catenaries_from_lengths",
+    "flexibility",
+    "minimum_tension",
+    "solve_from_length",
+    "solve_from_tension",
+    "warmup",
+]

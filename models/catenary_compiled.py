@@ -61,8 +61,7 @@ def end(H: float, VB: float, L: float, w: float, EA: float) -> tuple[float, floa
 
 
 @jit
-def flexibility(H: float, VB: float, L: float, w: float, EA: float
-                ) -> tuple[float, float, float]:
+def flexibility(H: float, VB: float, L: float, w: float, EA: float) -> tuple[float, float, float]:
     """(f_xx, f_xz, f_zz) of ∂(x, z)/∂(H, V_B) at fixed L [m/N] (symmetric)."""
     VA = VB + w * L
     tA = math.hypot(H, VA)
@@ -76,9 +75,21 @@ def flexibility(H: float, VB: float, L: float, w: float, EA: float
 
 
 @jit
-def from_tension(x: Array, z: Array, tau: Array, w: Array, EA: Array, theta0: Array,
-                 L0: Array, use_start: bool, tol_rel: float, max_it: int, theta: Array,
-                 L: Array, converged: npt.NDArray[np.bool_]) -> int:
+def from_tension(
+    x: Array,
+    z: Array,
+    tau: Array,
+    w: Array,
+    EA: Array,
+    theta0: Array,
+    L0: Array,
+    use_start: bool,
+    tol_rel: float,
+    max_it: int,
+    theta: Array,
+    L: Array,
+    converged: npt.NDArray[np.bool_],
+) -> int:
     """Newton on (θ, L) per cable (``models.catenary.solve_from_tension``): fills θ, L and
     converged (m,); returns the largest number of steps a cable took."""
     limit = 0.5 * math.pi * (1.0 - 1e-12)
@@ -128,9 +139,18 @@ def from_tension(x: Array, z: Array, tau: Array, w: Array, EA: Array, theta0: Ar
 
 
 @jit
-def from_length(x: Array, z: Array, L: Array, w: Array, EA: Array, tol_rel: float,
-                max_it: int, H_out: Array, VB_out: Array,
-                converged: npt.NDArray[np.bool_]) -> int:
+def from_length(
+    x: Array,
+    z: Array,
+    L: Array,
+    w: Array,
+    EA: Array,
+    tol_rel: float,
+    max_it: int,
+    H_out: Array,
+    VB_out: Array,
+    converged: npt.NDArray[np.bool_],
+) -> int:
     """Newton on (H, V_B) per cable (``models.catenary.solve_from_length``): fills H, V_B and
     converged (m,); returns the largest number of steps a cable took."""
     most = 0
@@ -170,8 +190,17 @@ def from_length(x: Array, z: Array, L: Array, w: Array, EA: Array, tol_rel: floa
 
 
 @jit
-def mid_span_sag(span: Array, height: Array, H: Array, VB: Array, L: Array, w: Array,
-                 EA: Array, max_it: int, out: Array) -> None:
+def mid_span_sag(
+    span: Array,
+    height: Array,
+    H: Array,
+    VB: Array,
+    L: Array,
+    w: Array,
+    EA: Array,
+    max_it: int,
+    out: Array,
+) -> None:
     """Mid-span sag [m] per cable (``models.catenary.Catenary.sag``) into ``out`` (m,)."""
     for i in range(span.size):
         if not span[i] > 0:
@@ -226,5 +255,12 @@ def _hang(log_a: float, x: float, h: float, w: float) -> float:
     return w * a * math.cosh(r)
 
 
-__all__ = ["asinh_term", "end", "flexibility", "from_length", "from_tension",
-           "mid_span_sag", "minimum_tension"]
+__all__ = [
+    "asinh_term",
+    "end",
+    "flexibility",
+    "from_length",
+    "from_tension",
+    "mid_span_sag",
+    "minimum_tension",
+]

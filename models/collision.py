@@ -91,8 +91,9 @@ class ConvexShape:
 
     def transformed(self, R: Array, p: Array) -> ConvexShape:
         """The shape moved by rotation R (3, 3) and translation p (3,): x -> R x + p."""
-        return ConvexShape(_frozen(self.vertices @ R.T + p), self.radius, self.disc_radius,
-                           _frozen(R @ self.axis))
+        return ConvexShape(
+            _frozen(self.vertices @ R.T + p), self.radius, self.disc_radius, _frozen(R @ self.axis)
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -144,19 +145,24 @@ def hull_vertices(points: Array, fld: str) -> Array:
         raise DefinitionError(f"cannot build the convex hull: {exc}", field=fld) from exc
     out = pts[np.sort(idx)]
     if out.shape[0] > MAX_HULL_VERTICES:
-        raise DefinitionError(f"the convex hull has {out.shape[0]} vertices, at most "
-                              f"{MAX_HULL_VERTICES} are accepted (simplify the mesh)", field=fld)
+        raise DefinitionError(
+            f"the convex hull has {out.shape[0]} vertices, at most "
+            f"{MAX_HULL_VERTICES} are accepted (simplify the mesh)",
+            field=fld,
+        )
     return out
 
 
 # ---- mesh files ----------------------------------------------------------------------------
 
+
 def read_mesh_vertices(data: bytes, name: str, fld: str) -> Array:
     """Vertices (n, 3) of an STL (ASCII or binary) or OBJ file's bytes; ``name`` gives the
     format by its suffix. DefinitionError naming ``fld`` for anything malformed or too big."""
     if len(data) > MAX_MESH_BYTES:
-        raise DefinitionError(f"the mesh file has {len(data)} bytes, at most {MAX_MESH_BYTES}",
-                              field=fld)
+        raise DefinitionError(
+            f"the mesh file has {len(data)} bytes, at most {MAX_MESH_BYTES}", field=fld
+        )
     suffix = Path(name).suffix.lower()
     if suffix == ".stl":
         pts = _stl_vertices(data, fld)
@@ -167,8 +173,9 @@ def read_mesh_vertices(data: bytes, name: str, fld: str) -> Array:
     if pts.shape[0] < 1:
         raise DefinitionError("the mesh file has no vertices", field=fld)
     if not np.all(np.isfinite(pts)) or np.abs(pts).max() > MAX_COORDINATE:
-        raise DefinitionError(f"mesh coordinates must be finite and within ±{MAX_COORDINATE:g}",
-                              field=fld)
+        raise DefinitionError(
+            f"mesh coordinates must be finite and within ±{MAX_COORDINATE:g}", field=fld
+        )
     return pts
 
 
@@ -184,8 +191,10 @@ def _stl_vertices(data: bytes, fld: str) -> Array:
     try:
         text = data.decode("ascii")
     except UnicodeDecodeError:
-        raise DefinitionError("not an STL file: neither binary (80-byte header, count, 50-byte "
-                              "triangles) nor ASCII", field=fld) from None
+        raise DefinitionError(
+            "not an STL file: neither binary (80-byte header, count, 50-byte triangles) nor ASCII",
+            field=fld,
+        ) from None
     if not text.lstrip().lower().startswith("solid"):
         raise DefinitionError("not an STL file (an ASCII STL starts with 'solid')", field=fld)
     pts = []
@@ -240,13 +249,15 @@ def inline_mesh_files(data: Any, base_dir: Path) -> Any:
             root = base_dir.resolve()
             path = (root / name).resolve()
             if not path.is_relative_to(root):
-                raise DefinitionError("a mesh file lies in the definition's folder or below",
-                                      field=fld)
+                raise DefinitionError(
+                    "a mesh file lies in the definition's folder or below", field=fld
+                )
             if not path.is_file():
                 raise DefinitionError(f"no such file '{name}'", field=fld)
             if path.stat().st_size > MAX_MESH_BYTES:
-                raise DefinitionError(f"the mesh file is larger than {MAX_MESH_BYTES} bytes",
-                                      field=fld)
+                raise DefinitionError(
+                    f"the mesh file is larger than {MAX_MESH_BYTES} bytes", field=fld
+                )
             pts = hull_vertices(read_mesh_vertices(path.read_bytes(), name, fld), fld)
             ob = {key: v for key, v in ob.items() if key != "file"}
             ob["vertices"] = pts.tolist()
@@ -257,6 +268,7 @@ def inline_mesh_files(data: Any, base_dir: Path) -> Any:
 
 
 # ---- definition fields ---------------------------------------------------------------------
+
 
 def _num(value: Any, fld: str, *, positive: bool = False, nonneg: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
@@ -288,8 +300,9 @@ def _points(value: Any, fld: str, limit: int = MAX_INLINE_VERTICES) -> Array:
 def _check_keys(d: dict[str, Any], allowed: set[str], path: str) -> None:
     for key in d:
         if key not in allowed:
-            raise DefinitionError(f"unknown field (expected one of {sorted(allowed)})",
-                                  field=f"{path}.{key}")
+            raise DefinitionError(
+                f"unknown field (expected one of {sorted(allowed)})", field=f"{path}.{key}"
+            )
 
 
 def parse_obstacles(value: Any) -> tuple[Obstacle, ...]:
@@ -312,13 +325,17 @@ def parse_obstacles(value: Any) -> tuple[Obstacle, ...]:
             raise DefinitionError(f"expected one of {list(SHAPES)}", field=f"{p}.shape")
         name = ob.get("name", f"obstacle-{k + 1}")
         if not isinstance(name, str) or not name.strip() or len(name) > 64:
-            raise DefinitionError("expected a non-empty string of at most 64 characters",
-                                  field=f"{p}.name")
+            raise DefinitionError(
+                "expected a non-empty string of at most 64 characters", field=f"{p}.name"
+            )
         if name in names:
             raise DefinitionError(f"two obstacles are named '{name}'", field=f"{p}.name")
         names.add(name)
-        out.append(Obstacle(name=name, kind=kind, shape=_obstacle_shape(ob, kind, p),
-                            spec=dict(ob, name=name)))
+        out.append(
+            Obstacle(
+                name=name, kind=kind, shape=_obstacle_shape(ob, kind, p), spec=dict(ob, name=name)
+            )
+        )
     return tuple(out)
 
 
@@ -339,8 +356,9 @@ def _obstacle_shape(ob: dict[str, Any], kind: str, p: str) -> ConvexShape:
     if kind == "sphere":
         _check_keys(ob, {"name", "shape", "centre", "radius"}, p)
         centre = _vec(need("centre"), 3, f"{p}.centre")
-        return ConvexShape(_frozen(centre[None, :]), _num(need("radius"), f"{p}.radius",
-                                                          positive=True))
+        return ConvexShape(
+            _frozen(centre[None, :]), _num(need("radius"), f"{p}.radius", positive=True)
+        )
     if kind == "cylinder":
         _check_keys(ob, {"name", "shape", "centre", "axis", "radius", "length"}, p)
         centre = _vec(need("centre"), 3, f"{p}.centre")
@@ -355,9 +373,11 @@ def _obstacle_shape(ob: dict[str, Any], kind: str, p: str) -> ConvexShape:
         return ConvexShape(_frozen(ends), 0.0, radius, _frozen(axis))
     _check_keys(ob, {"name", "shape", "file", "vertices", "source", "pose", "scale"}, p)
     if "file" in ob:
-        raise DefinitionError("a mesh file is read where the definition file is loaded (the "
-                              "command line and the loader inline it); send its vertices",
-                              field=f"{p}.file")
+        raise DefinitionError(
+            "a mesh file is read where the definition file is loaded (the "
+            "command line and the loader inline it); send its vertices",
+            field=f"{p}.file",
+        )
     if "source" in ob and not isinstance(ob["source"], str):
         raise DefinitionError("expected a string", field=f"{p}.source")
     pts = _points(need("vertices"), f"{p}.vertices", MAX_HULL_VERTICES)
@@ -367,8 +387,9 @@ def _obstacle_shape(ob: dict[str, Any], kind: str, p: str) -> ConvexShape:
     return ConvexShape(_frozen(verts + pose[:3]))
 
 
-def parse_platform_collision(value: Any, anchors: Array, box: Array
-                             ) -> tuple[str, tuple[ConvexShape, ...]]:
+def parse_platform_collision(
+    value: Any, anchors: Array, box: Array
+) -> tuple[str, tuple[ConvexShape, ...]]:
     """``platform.collision`` (module doc) -> (kind, convex parts in F_p); anchors (m, 3) and
     the platform's half extents ``box`` (3,) give the defaults."""
     p = "platform.collision"
@@ -395,13 +416,15 @@ def parse_platform_collision(value: Any, anchors: Array, box: Array
     _check_keys(value, {"shape", "parts"}, p)
     parts = value.get("parts")
     if not isinstance(parts, list) or not parts:
-        raise DefinitionError("expected a non-empty list of convex parts (lists of points)",
-                              field=f"{p}.parts")
+        raise DefinitionError(
+            "expected a non-empty list of convex parts (lists of points)", field=f"{p}.parts"
+        )
     if len(parts) > MAX_PLATFORM_PARTS:
         raise DefinitionError(f"at most {MAX_PLATFORM_PARTS} parts", field=f"{p}.parts")
     return kind, tuple(
         ConvexShape(_frozen(hull_vertices(_points(part, f"{p}.parts[{k}]"), f"{p}.parts[{k}]")))
-        for k, part in enumerate(parts))
+        for k, part in enumerate(parts)
+    )
 
 
 def parse_end_exclusion(value: Any) -> float:
@@ -411,11 +434,24 @@ def parse_end_exclusion(value: Any) -> float:
     if not isinstance(value, dict):
         raise DefinitionError("expected a mapping", field="interference")
     _check_keys(value, {"end_exclusion"}, "interference")
-    return _num(value.get("end_exclusion", END_EXCLUSION), "interference.end_exclusion",
-                nonneg=True)
+    return _num(
+        value.get("end_exclusion", END_EXCLUSION), "interference.end_exclusion", nonneg=True
+    )
 
 
-__all__ = ["END_EXCLUSION", "MAX_OBSTACLES", "PLATFORM_SHAPES", "SHAPES", "ConvexShape",
-           "Obstacle", "box_vertices", "default_diameters", "hull_vertices",
-           "inline_mesh_files", "parse_end_exclusion", "parse_obstacles",
-           "parse_platform_collision", "read_mesh_vertices"]
+__all__ = [
+    "END_EXCLUSION",
+    "MAX_OBSTACLES",
+    "PLATFORM_SHAPES",
+    "SHAPES",
+    "ConvexShape",
+    "Obstacle",
+    "box_vertices",
+    "default_diameters",
+    "hull_vertices",
+    "inline_mesh_files",
+    "parse_end_exclusion",
+    "parse_obstacles",
+    "parse_platform_collision",
+    "read_mesh_vertices",
+]

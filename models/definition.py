@@ -121,7 +121,8 @@ def _strict_yaml_loader() -> Any:
                 mark = event.start_mark
                 raise DefinitionError(
                     f"YAML anchors and aliases are not accepted (line {mark.line + 1})",
-                    field="<document>")
+                    field="<document>",
+                )
             return super().compose_node(parent, index)
 
     StrictLoader.yaml_implicit_resolvers = {
@@ -140,27 +141,33 @@ def check_document(data: Any) -> None:
         value, path, depth = stack.pop()
         nodes += 1
         if nodes > MAX_DOCUMENT_NODES:
-            raise DefinitionError(f"the document has more than {MAX_DOCUMENT_NODES} values",
-                                  field="<document>")
+            raise DefinitionError(
+                f"the document has more than {MAX_DOCUMENT_NODES} values", field="<document>"
+            )
         if depth > MAX_DOCUMENT_DEPTH:
-            raise DefinitionError(f"nested deeper than {MAX_DOCUMENT_DEPTH} levels",
-                                  field=path or "<document>")
+            raise DefinitionError(
+                f"nested deeper than {MAX_DOCUMENT_DEPTH} levels", field=path or "<document>"
+            )
         if isinstance(value, dict):
             for k, v in value.items():
                 if not isinstance(k, str):
-                    raise DefinitionError(f"keys must be strings, got {type(k).__name__}",
-                                          field=path or "<document>")
+                    raise DefinitionError(
+                        f"keys must be strings, got {type(k).__name__}", field=path or "<document>"
+                    )
                 stack.append((v, f"{path}.{k}" if path else k, depth + 1))
         elif isinstance(value, list):
             stack.extend((v, f"{path}[{i}]", depth + 1) for i, v in enumerate(value))
         elif isinstance(value, str):
             if len(value) > MAX_STRING_CHARS:
-                raise DefinitionError(f"strings are limited to {MAX_STRING_CHARS} characters",
-                                      field=path or "<document>")
+                raise DefinitionError(
+                    f"strings are limited to {MAX_STRING_CHARS} characters",
+                    field=path or "<document>",
+                )
         elif value is not None and not isinstance(value, bool | int | float):
             raise DefinitionError(
                 f"not a JSON value ({type(value).__name__}): quote it to make it a string",
-                field=path or "<document>")
+                field=path or "<document>",
+            )
 
 
 def load_document(text: str, fmt: str = "json") -> Any:
@@ -192,8 +199,9 @@ def _require(d: dict[str, Any], key: str, path: str) -> Any:
     return d[key]
 
 
-def _number(value: Any, fld: str, *, positive: bool = False, nonneg: bool = False,
-            bound: float = MAX_NUMBER) -> float:
+def _number(
+    value: Any, fld: str, *, positive: bool = False, nonneg: bool = False, bound: float = MAX_NUMBER
+) -> float:
     """A finite number with |x| ≤ ``bound`` (DefinitionError naming ``fld`` otherwise)."""
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise DefinitionError(f"expected a number, got {type(value).__name__}", field=fld)
@@ -274,8 +282,7 @@ def robot_from_dict(data: Any) -> Robot:
     if m < dof:
         raise DefinitionError(f"a {dof}-DoF robot needs at least {dof} cables, got {m}", "cables")
     if m > MAX_CABLES:
-        raise DefinitionError(f"at most {MAX_CABLES} cables are supported, got {m}",
-                              field="cables")
+        raise DefinitionError(f"at most {MAX_CABLES} cables are supported, got {m}", field="cables")
 
     A = np.zeros((m, 3))
     B = _platform_points(data, cables)
@@ -321,11 +328,13 @@ def robot_from_dict(data: Any) -> Robot:
         "cable_material.cross_section",
         positive=True,
     )
-    mu = _per_cable(material.get("linear_mass", 0.0), m, "cable_material.linear_mass",
-                    nonneg=True)
+    mu = _per_cable(material.get("linear_mass", 0.0), m, "cable_material.linear_mass", nonneg=True)
     cable_model = _cable_model(data, motion, mu)
-    diameter = (_per_cable(material["diameter"], m, "cable_material.diameter", positive=True)
-                if "diameter" in material else np.zeros(0))
+    diameter = (
+        _per_cable(material["diameter"], m, "cable_material.diameter", positive=True)
+        if "diameter" in material
+        else np.zeros(0)
+    )
     t0 = _per_cable(data.get("pretension", 0.0), m, "pretension", nonneg=True)
 
     limits = _require(data, "tension_limits", "")
@@ -361,8 +370,9 @@ def robot_from_dict(data: Any) -> Robot:
     plat = _require(data, "platform", "")
     if not isinstance(plat, dict):
         raise DefinitionError("expected a mapping", field="platform")
-    mass = _number(_require(plat, "mass", "platform."), "platform.mass", positive=True,
-                   bound=MAX_MASS)
+    mass = _number(
+        _require(plat, "mass", "platform."), "platform.mass", positive=True, bound=MAX_MASS
+    )
     com = _vector(plat.get("com", [0.0, 0.0, 0.0]), 3, "platform.com")
     inertia_raw = plat.get("inertia")
     box = _vector(plat.get("box", list(np.abs(B).max(axis=0) + 1e-3)), 3, "platform.box")
@@ -375,24 +385,29 @@ def robot_from_dict(data: Any) -> Robot:
         if not isinstance(inertia_raw, list) or len(inertia_raw) != 3:
             raise DefinitionError("expected a 3x3 matrix", field="platform.inertia")
         inertia = np.array(
-            [_vector(row, 3, f"platform.inertia[{k}]", MAX_INERTIA)
-             for k, row in enumerate(inertia_raw)]
+            [
+                _vector(row, 3, f"platform.inertia[{k}]", MAX_INERTIA)
+                for k, row in enumerate(inertia_raw)
+            ]
         )
         if not np.allclose(inertia, inertia.T, atol=1e-9 * max(1.0, np.abs(inertia).max())):
             raise DefinitionError("must be symmetric", field="platform.inertia")
         if dof == 6 and np.linalg.eigvalsh(inertia).min() <= 0:
             raise DefinitionError("must be positive definite", field="platform.inertia")
         if motion == "planar" and inertia[2, 2] <= 0:
-            raise DefinitionError("a planar platform turns about z: I_zz must be > 0",
-                                  field="platform.inertia")
+            raise DefinitionError(
+                "a planar platform turns about z: I_zz must be > 0", field="platform.inertia"
+            )
 
     poses: dict[str, np.ndarray] = {}
     raw_poses = data.get("reference_poses", {})
     if not isinstance(raw_poses, dict):
         raise DefinitionError("expected a mapping name -> pose", field="reference_poses")
     if len(raw_poses) > MAX_REFERENCE_POSES:
-        raise DefinitionError(f"at most {MAX_REFERENCE_POSES} reference poses, got "
-                              f"{len(raw_poses)}", field="reference_poses")
+        raise DefinitionError(
+            f"at most {MAX_REFERENCE_POSES} reference poses, got {len(raw_poses)}",
+            field="reference_poses",
+        )
     for key, pose in raw_poses.items():
         poses[str(key)] = _frozen(_vector(pose, 6, f"reference_poses.{key}"))
         if motion == "planar":
@@ -412,8 +427,11 @@ def robot_from_dict(data: Any) -> Robot:
         )
         flat_ok = np.array([False, False, motion != "spatial"])  # a 3-DoF robot's frame may
         if np.any((frame_box[1] < frame_box[0]) | ((frame_box[1] == frame_box[0]) & ~flat_ok)):
-            raise DefinitionError("max must exceed min on every axis (a point-mass or planar "
-                                  "robot's may be flat in z)", field="frame.max")
+            raise DefinitionError(
+                "max must exceed min on every axis (a point-mass or planar "
+                "robot's may be flat in z)",
+                field="frame.max",
+            )
 
     _check_geometry(A, B, motion)
     shape_kind, parts = parse_platform_collision(plat.get("collision"), B, box)
@@ -463,8 +481,9 @@ def _motion(data: dict[str, Any]) -> tuple[str, int]:
     as before ``motion`` existed; both given must agree)."""
     dof = data.get("dof")
     if dof is not None and (isinstance(dof, bool) or dof not in {3, 6}):
-        raise DefinitionError("expected 6 (spatial rigid platform) or 3 (point mass, planar)",
-                              field="dof")
+        raise DefinitionError(
+            "expected 6 (spatial rigid platform) or 3 (point mass, planar)", field="dof"
+        )
     motion = data.get("motion")
     if motion is None:
         motion = "point_mass" if dof == 3 else "spatial"
@@ -485,14 +504,18 @@ def _cable_model(data: dict[str, Any], motion: str, linear_mass: np.ndarray) -> 
         raise DefinitionError(f"expected one of {list(CABLE_MODELS)}", field="cable_model")
     if model == "catenary":
         if motion == "planar":
-            raise DefinitionError("the catenary model is for robots whose cables hang in "
-                                  "gravity (spatial or point mass), not planar ones",
-                                  field="cable_model")
+            raise DefinitionError(
+                "the catenary model is for robots whose cables hang in "
+                "gravity (spatial or point mass), not planar ones",
+                field="cable_model",
+            )
         zero = np.flatnonzero(linear_mass <= 0)
         if zero.size:
-            raise DefinitionError(f"the catenary model needs a linear mass > 0 [kg/m] for "
-                                  f"every cable (cable {zero[0] + 1} has 0)",
-                                  field="cable_material.linear_mass")
+            raise DefinitionError(
+                f"the catenary model needs a linear mass > 0 [kg/m] for "
+                f"every cable (cable {zero[0] + 1} has 0)",
+                field="cable_material.linear_mass",
+            )
     return str(model)
 
 
@@ -502,8 +525,11 @@ def _gravity(data: dict[str, Any], motion: str) -> np.ndarray:
     if "gravity" not in data:
         return np.array([0.0, 0.0, -GRAVITY])
     if motion != "planar":
-        raise DefinitionError("only a planar robot sets gravity (the others have 9.81 m/s² "
-                              "along -z of the base frame)", field="gravity")
+        raise DefinitionError(
+            "only a planar robot sets gravity (the others have 9.81 m/s² "
+            "along -z of the base frame)",
+            field="gravity",
+        )
     g = _vector(data["gravity"], 3, "gravity")
     if float(np.linalg.norm(g)) > 100.0:
         raise DefinitionError("expected an acceleration of at most 100 m/s^2", field="gravity")
@@ -520,18 +546,27 @@ def _platform_points(data: dict[str, Any], cables: list[Any]) -> np.ndarray:
         if not isinstance(c, dict):
             raise DefinitionError("expected a mapping", field=f"cables[{i}]")
         if listed is not None and "anchor_point" in c:
-            raise DefinitionError("give either the top-level platform_points (paired by "
-                                  "platform_point_index) or a per-cable anchor_point, not both",
-                                  field=f"cables[{i}].anchor_point")
+            raise DefinitionError(
+                "give either the top-level platform_points (paired by "
+                "platform_point_index) or a per-cable anchor_point, not both",
+                field=f"cables[{i}].anchor_point",
+            )
         if listed is None and "platform_point_index" in c:
-            raise DefinitionError("names a point of the top-level platform_points list, "
-                                  "which is missing", field=f"cables[{i}].platform_point_index")
+            raise DefinitionError(
+                "names a point of the top-level platform_points list, which is missing",
+                field=f"cables[{i}].platform_point_index",
+            )
     if listed is None:
-        return np.array([_vector(c.get("anchor_point", [0.0, 0.0, 0.0]), 3,
-                                 f"cables[{i}].anchor_point") for i, c in enumerate(cables)])
+        return np.array(
+            [
+                _vector(c.get("anchor_point", [0.0, 0.0, 0.0]), 3, f"cables[{i}].anchor_point")
+                for i, c in enumerate(cables)
+            ]
+        )
     if not isinstance(listed, list) or len(listed) != m:
-        raise DefinitionError(f"expected a list of {m} points (one per cable)",
-                              field="platform_points")
+        raise DefinitionError(
+            f"expected a list of {m} points (one per cable)", field="platform_points"
+        )
     points = np.array([_vector(v, 3, f"platform_points[{k}]") for k, v in enumerate(listed)])
     indexed = ["platform_point_index" in c for c in cables]
     if not any(indexed):
@@ -543,11 +578,13 @@ def _platform_points(data: dict[str, Any], cables: list[Any]) -> np.ndarray:
             raise DefinitionError("required once any cable names its platform point", field=fld)
         k = c["platform_point_index"]
         if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k < m:
-            raise DefinitionError(f"expected an index 0..{m - 1} into platform_points",
-                                  field=fld)
+            raise DefinitionError(f"expected an index 0..{m - 1} into platform_points", field=fld)
         if k in owner:
-            raise DefinitionError(f"platform point {k} is already used by cable {owner[k] + 1} "
-                                  "(the pairing must be a permutation)", field=fld)
+            raise DefinitionError(
+                f"platform point {k} is already used by cable {owner[k] + 1} "
+                "(the pairing must be a permutation)",
+                field=fld,
+            )
         owner[k] = i
     return points[[c["platform_point_index"] for c in cables]]
 
@@ -627,8 +664,11 @@ def robot_to_dict(robot: Robot) -> dict[str, Any]:
             "young_modulus": lst(robot.young_modulus),
             "cross_section": lst(robot.cross_section),
             **({"linear_mass": lst(robot.linear_mass)} if np.any(robot.linear_mass) else {}),
-            **({"diameter": lst(robot.cable_diameter)}
-               if robot.cable_diameter.size == robot.m else {}),
+            **(
+                {"diameter": lst(robot.cable_diameter)}
+                if robot.cable_diameter.size == robot.m
+                else {}
+            ),
         },
         **({"cable_model": robot.cable_model} if robot.sags else {}),
         "pretension": lst(robot.pretension),
@@ -650,11 +690,17 @@ def robot_to_dict(robot: Robot) -> dict[str, Any]:
         "reference_poses": {k: lst(v) for k, v in robot.reference_poses.items()},
         "frame": {"min": lst(robot.frame_box[0]), "max": lst(robot.frame_box[1])},
         **({"gravity": lst(robot.gravity)} if robot.planar else {}),
-        **({"crossing_cables": [list(p) for p in robot.crossing_cables]}
-           if robot.crossing_cables else {}),
+        **(
+            {"crossing_cables": [list(p) for p in robot.crossing_cables]}
+            if robot.crossing_cables
+            else {}
+        ),
         **({"obstacles": [dict(o.spec) for o in robot.obstacles]} if robot.obstacles else {}),
-        **({"interference": {"end_exclusion": robot.end_exclusion}}
-           if robot.end_exclusion != END_EXCLUSION else {}),
+        **(
+            {"interference": {"end_exclusion": robot.end_exclusion}}
+            if robot.end_exclusion != END_EXCLUSION
+            else {}
+        ),
     }
 
 
@@ -664,5 +710,9 @@ def _collision_dict(robot: Robot) -> dict[str, Any]:
         return {}
     if robot.platform_shape == "none":
         return {"collision": {"shape": "none"}} if np.any(robot.anchor_points) else {}
-    return {"collision": {"shape": "parts",
-                          "parts": [part.vertices.tolist() for part in robot.collision_parts]}}
+    return {
+        "collision": {
+            "shape": "parts",
+            "parts": [part.vertices.tolist() for part in robot.collision_parts],
+        }
+    }

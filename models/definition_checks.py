@@ -52,24 +52,33 @@ def check_planar_geometry(A: Array, B: Array, radius: Array, axis: Array, listed
         if abs(float(A[i, 2]) - z0) > tol:
             raise DefinitionError(
                 f"a planar robot's exit points lie in one horizontal plane: z = {z0:g} m "
-                f"(cable 1), got {float(A[i, 2]):g}", field=f"cables[{i}].exit_point")
+                f"(cable 1), got {float(A[i, 2]):g}",
+                field=f"cables[{i}].exit_point",
+            )
         if abs(float(B[i, 2])) > PLANAR_TOL:
             fld = "platform_points" if listed else f"cables[{i}].anchor_point"
-            raise DefinitionError(f"a planar robot's platform points lie in the platform plane "
-                                  f"(z = 0 in F_p); cable {i + 1} has z = {float(B[i, 2]):g}",
-                                  field=fld)
+            raise DefinitionError(
+                f"a planar robot's platform points lie in the platform plane "
+                f"(z = 0 in F_p); cable {i + 1} has z = {float(B[i, 2]):g}",
+                field=fld,
+            )
         if radius[i] > 0 and abs(float(axis[i, 2])) > PLANAR_TOL:
-            raise DefinitionError("a planar robot's pulley axis must lie in the plane (z "
-                                  "component 0) so the sheave turns in the plane of motion",
-                                  field=f"cables[{i}].pulley.axis")
+            raise DefinitionError(
+                "a planar robot's pulley axis must lie in the plane (z "
+                "component 0) so the sheave turns in the plane of motion",
+                field=f"cables[{i}].pulley.axis",
+            )
 
 
 def check_planar_pose(pose: Array, z0: float, field: str) -> None:
     """A planar robot's reference pose (6,) must be [x, y, z0, 0, 0, θ]."""
     off = np.abs(np.asarray(pose[2:5], dtype=float) - [z0, 0.0, 0.0])
     if np.any(off > PLANAR_TOL * np.array([max(1.0, abs(z0)), 1.0, 1.0])):
-        raise DefinitionError(f"a planar robot's poses lie on its plane: z = {z0:g} m (the "
-                              "exit points' height) and φx = φy = 0", field=field)
+        raise DefinitionError(
+            f"a planar robot's poses lie on its plane: z = {z0:g} m (the "
+            "exit points' height) and φx = φy = 0",
+            field=field,
+        )
 
 
 def segment_distance(p0: Array, p1: Array, q0: Array, q1: Array) -> tuple[float, float, float]:
@@ -93,21 +102,26 @@ def parse_crossings(value: object, m: int) -> tuple[tuple[int, int], ...]:
     """The ``crossing_cables`` field: pairs [i, j] of cable indices (0-based, as in
     ``cables[i]``) that cross by design, sorted (i < j); DefinitionError naming the entry."""
     if not isinstance(value, list):
-        raise DefinitionError("expected a list of [i, j] cable index pairs",
-                              field="crossing_cables")
+        raise DefinitionError(
+            "expected a list of [i, j] cable index pairs", field="crossing_cables"
+        )
     pairs = []
     for k, pair in enumerate(value):
         fld = f"crossing_cables[{k}]"
-        if (not isinstance(pair, list) or len(pair) != 2
-                or any(isinstance(v, bool) or not isinstance(v, int) or not 0 <= v < m
-                       for v in pair) or pair[0] == pair[1]):
+        if (
+            not isinstance(pair, list)
+            or len(pair) != 2
+            or any(isinstance(v, bool) or not isinstance(v, int) or not 0 <= v < m for v in pair)
+            or pair[0] == pair[1]
+        ):
             raise DefinitionError(f"expected two different cable indices 0..{m - 1}", fld)
         pairs.append((min(pair), max(pair)))
     return tuple(sorted(set(pairs)))
 
 
-def crossing_cables(exit_points: Array, platform_points: Array, size: float
-                    ) -> list[tuple[int, int, float]]:
+def crossing_cables(
+    exit_points: Array, platform_points: Array, size: float
+) -> list[tuple[int, int, float]]:
     """Pairs (i, j, distance [m]) of cables whose segments exit point (m, 3) → platform point
     (m, 3) in F_b meet or nearly do (``CROSSING_TOL`` × size [m]) away from their ends."""
     tol = CROSSING_TOL * max(size, 1e-3)
@@ -115,8 +129,9 @@ def crossing_cables(exit_points: Array, platform_points: Array, size: float
     m = exit_points.shape[0]
     for i in range(m):
         for j in range(i + 1, m):
-            dist, s, t = segment_distance(exit_points[i], platform_points[i],
-                                          exit_points[j], platform_points[j])
+            dist, s, t = segment_distance(
+                exit_points[i], platform_points[i], exit_points[j], platform_points[j]
+            )
             interior = min(s, 1 - s, t, 1 - t) > END_FRACTION
             if dist < tol and interior:
                 out.append((i, j, dist))
@@ -131,27 +146,35 @@ def home_pose_warnings(robot: Robot) -> tuple[str, ...]:
     size = float(np.ptp(robot.exit_points, axis=0).max())
     for i, j, dist in crossing_cables(robot.exit_points, pose[:3] + geom.anchors, size):
         if (i, j) not in robot.crossing_cables:
-            out.append(f"cables[{i}] and cables[{j}] cross at the home pose (closest approach "
-                       f"{dist * 1e3:.2f} mm): check the pairing of exit points and platform "
-                       "points (platform_point_index), or declare the pair in crossing_cables "
-                       "if it crosses by design")
+            out.append(
+                f"cables[{i}] and cables[{j}] cross at the home pose (closest approach "
+                f"{dist * 1e3:.2f} mm): check the pairing of exit points and platform "
+                "points (platform_point_index), or declare the pair in crossing_cables "
+                "if it crosses by design"
+            )
     W = robot.rows_of(wrench_from_geometry(geom), axis=-2)
     U, sv, _ = np.linalg.svd(W)
     if sv[-1] < CONDITION_TOL * sv[0]:
-        out.append(f"the wrench matrix is nearly singular at the home pose (singular values "
-                   f"{np.array2string(sv, precision=3)}; the cables hardly produce the wrench "
-                   f"{weak_direction(U[:, -1], robot.wrench_rows)}): check the cable pairing")
+        out.append(
+            f"the wrench matrix is nearly singular at the home pose (singular values "
+            f"{np.array2string(sv, precision=3)}; the cables hardly produce the wrench "
+            f"{weak_direction(U[:, -1], robot.wrench_rows)}): check the cable pairing"
+        )
     angle = sag_angle_estimate(robot, geom.unit_vectors, geom.lengths)
     if not robot.sags and np.any(angle > SAG_ANGLE_TOL):
         k = int(np.argmax(angle))
-        out.append(f"cables[{k}] sags at the home pose: at t_min its tangent leaves the chord by "
-                   f"about {np.degrees(angle[k]):.2g}° (w x / 2 t_min), so straight cables err by "
-                   "that order in directions and tensions: consider cable_model: catenary")
+        out.append(
+            f"cables[{k}] sags at the home pose: at t_min its tangent leaves the chord by "
+            f"about {np.degrees(angle[k]):.2g}° (w x / 2 t_min), so straight cables err by "
+            "that order in directions and tensions: consider cable_model: catenary"
+        )
     w = controlled_wrench(robot, gravity_wrench(robot, pose))
     if not _holds(W, w, robot.t_min, robot.t_max):
-        out.append("no tensions within tension_limits hold the platform at the home pose "
-                   f"{np.round(pose, 4).tolist()}: check the cable pairing, the limits and the "
-                   "mass")
+        out.append(
+            "no tensions within tension_limits hold the platform at the home pose "
+            f"{np.round(pose, 4).tolist()}: check the cable pairing, the limits and the "
+            "mass"
+        )
     return tuple(out)
 
 
@@ -190,10 +213,22 @@ def _holds(W: Array, w: Array, t_min: Array, t_max: Array) -> bool:
     """Whether some t with t_min ≤ t ≤ t_max solves W t = −w (LP feasibility, HiGHS)."""
     from scipy.optimize import linprog  # noqa: PLC0415 - optional or heavy, loaded on first use
 
-    res = linprog(np.zeros(W.shape[1]), A_eq=W, b_eq=-w,
-                  bounds=list(zip(t_min.tolist(), t_max.tolist(), strict=True)), method="highs")
+    res = linprog(
+        np.zeros(W.shape[1]),
+        A_eq=W,
+        b_eq=-w,
+        bounds=list(zip(t_min.tolist(), t_max.tolist(), strict=True)),
+        method="highs",
+    )
     return bool(res.status != 2)
 
 
-__all__ = ["check_planar_geometry", "check_planar_pose", "crossing_cables",
-           "home_pose_warnings", "parse_crossings", "segment_distance", "weak_direction"]
+__all__ = [
+    "check_planar_geometry",
+    "check_planar_pose",
+    "crossing_cables",
+    "home_pose_warnings",
+    "parse_crossings",
+    "segment_distance",
+    "weak_direction",
+]

@@ -88,8 +88,9 @@ class Feedforward:
         return self.dynamic + self.friction
 
 
-def friction_compensation(robot: Robot, motor_velocity: npt.ArrayLike,
-                          smoothing: float = 0.0) -> Array:
+def friction_compensation(
+    robot: Robot, motor_velocity: npt.ArrayLike, smoothing: float = 0.0
+) -> Array:
     """τ_fc (..., m) [N·m] overcoming Model A friction at motor speeds q̇ (q = R l / r_w) [rad/s].
 
     Counted in the tension direction (see the note above): τ_fc = −(F_c sign(q̇) + F_v q̇).
@@ -128,7 +129,7 @@ def feedforward_torque(
     t = np.einsum("...ij,...j->...i", np.linalg.pinv(W), w)
     tau_da = tension_to_torque(robot, t)
     if friction and twist is not None:
-        v = np.broadcast_to(np.asarray(twist, dtype=float)[..., :w.shape[-1]], w.shape)
+        v = np.broadcast_to(np.asarray(twist, dtype=float)[..., : w.shape[-1]], w.shape)
         rates = -np.einsum("...ji,...j->...i", W, v)  # l̇ = −Wᵀ v
         tau_fc = friction_compensation(robot, motor_velocities(robot, rates), smoothing)
     else:
@@ -143,9 +144,14 @@ def feedforward_torque(
 # its "R / r_w · t" is dimensionally a typo for r_w t / R, the §3.2 check 1 N·m ↔ 666.7 N).
 
 
-def motor_torque(robot: Robot, tensions: npt.ArrayLike, motor_velocity: npt.ArrayLike,
-                 motor_acceleration: npt.ArrayLike | None = None, rotor_inertia: float = 0.0,
-                 smoothing: float = 0.0) -> Array:
+def motor_torque(
+    robot: Robot,
+    tensions: npt.ArrayLike,
+    motor_velocity: npt.ArrayLike,
+    motor_acceleration: npt.ArrayLike | None = None,
+    rotor_inertia: float = 0.0,
+    smoothing: float = 0.0,
+) -> Array:
     """Motor torque (..., m) [N·m] that holds tensions t [N] at motor speeds q̇ [rad/s] and
     accelerations q̈ [rad/s²]; rotor_inertia I_q [kg·m², motor side] (not in the robot file)."""
     tau = tension_to_torque(robot, tensions) - friction_torque(robot, motor_velocity, smoothing)
@@ -154,10 +160,14 @@ def motor_torque(robot: Robot, tensions: npt.ArrayLike, motor_velocity: npt.Arra
     return tau
 
 
-def tension_from_motor_torque(robot: Robot, torques: npt.ArrayLike,
-                              motor_velocity: npt.ArrayLike,
-                              motor_acceleration: npt.ArrayLike | None = None,
-                              rotor_inertia: float = 0.0, smoothing: float = 0.0) -> Array:
+def tension_from_motor_torque(
+    robot: Robot,
+    torques: npt.ArrayLike,
+    motor_velocity: npt.ArrayLike,
+    motor_acceleration: npt.ArrayLike | None = None,
+    rotor_inertia: float = 0.0,
+    smoothing: float = 0.0,
+) -> Array:
     """Cable tensions (..., m) [N] from measured motor torques minus friction (and rotor inertia),
     the inverse of :func:`motor_torque` ('torques minus friction', §2.7.3)."""
     tau = np.asarray(torques, dtype=float) + friction_torque(robot, motor_velocity, smoothing)

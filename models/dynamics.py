@@ -57,8 +57,9 @@ def _vectors(value: npt.ArrayLike | None, shape: tuple[int, ...], name: str) -> 
     return np.zeros(shape) if value is None else argcheck.rows(value, 6, name)
 
 
-def first_moment(robot: Robot, pose: npt.ArrayLike, mass: float | None = None,
-                 com: npt.ArrayLike | None = None) -> Array:
+def first_moment(
+    robot: Robot, pose: npt.ArrayLike, mass: float | None = None, com: npt.ArrayLike | None = None
+) -> Array:
     """MS_p = R m s_p (..., 3) [kg·m]: first moment of the platform about P, in F_b (Eq. 2.19)."""
     X = as_poses(pose)
     m, s = _mass_com(robot, mass, com)
@@ -66,8 +67,9 @@ def first_moment(robot: Robot, pose: npt.ArrayLike, mass: float | None = None,
     return m * np.einsum("...ij,j->...i", R, s)
 
 
-def _mass_moments(robot: Robot, X: Array, mass: float | None,
-                  com: npt.ArrayLike | None) -> tuple[float, Array, Array, Array]:
+def _mass_moments(
+    robot: Robot, X: Array, mass: float | None, com: npt.ArrayLike | None
+) -> tuple[float, Array, Array, Array]:
     """(m [kg], MS_p (..., 3) [kg·m], [MS_p]ₓ (..., 3, 3), I_P (..., 3, 3) [kg·m²]) at the
     validated poses X (..., 6): the first moment and the inertia tensor about P in F_b,
     I_P = R I_G Rᵀ − [MS]ₓ[MS]ₓ / m (parallel-axis theorem, Eq. 2.21–2.22)."""
@@ -80,8 +82,9 @@ def _mass_moments(robot: Robot, X: Array, mass: float | None,
     return m, MS, S, I_P
 
 
-def spatial_inertia(robot: Robot, pose: npt.ArrayLike, mass: float | None = None,
-                    com: npt.ArrayLike | None = None) -> SpatialInertia:
+def spatial_inertia(
+    robot: Robot, pose: npt.ArrayLike, mass: float | None = None, com: npt.ArrayLike | None = None
+) -> SpatialInertia:
     """𝕀_p (..., 6, 6) about P in F_b (Eq. 2.21–2.22).
 
     Args: pose (6,) or (N, 6); mass [kg] and com s_p (3,) in F_p [m] default to the platform's
@@ -98,8 +101,13 @@ def spatial_inertia(robot: Robot, pose: npt.ArrayLike, mass: float | None = None
     return out
 
 
-def coriolis_wrench(robot: Robot, pose: npt.ArrayLike, twist: npt.ArrayLike,
-                    mass: float | None = None, com: npt.ArrayLike | None = None) -> Array:
+def coriolis_wrench(
+    robot: Robot,
+    pose: npt.ArrayLike,
+    twist: npt.ArrayLike,
+    mass: float | None = None,
+    com: npt.ArrayLike | None = None,
+) -> Array:
     """C v (..., 6) [N, N·m]: centrifugal and Coriolis wrench (Eq. 2.23).
 
     twist v = [ṗ, ω] (..., 6) [m/s, rad/s], both in F_b. Only ω enters:
@@ -114,8 +122,13 @@ def coriolis_wrench(robot: Robot, pose: npt.ArrayLike, twist: npt.ArrayLike,
     return np.concatenate([force, moment], axis=-1)
 
 
-def gravity_stiffness(robot: Robot, pose: npt.ArrayLike, mass: float | None = None,
-                      com: npt.ArrayLike | None = None, gravity: float | None = None) -> Array:
+def gravity_stiffness(
+    robot: Robot,
+    pose: npt.ArrayLike,
+    mass: float | None = None,
+    com: npt.ArrayLike | None = None,
+    gravity: float | None = None,
+) -> Array:
     """K_g = −d w_g / dX (..., 6, 6) [N/m, N, N·m/rad] for the twist δX = [δp, δθ] (δθ in F_b).
 
     The gravity moment MS_p × g turns with the platform: d(MS × g) = (δθ × MS) × g
@@ -125,17 +138,27 @@ def gravity_stiffness(robot: Robot, pose: npt.ArrayLike, mass: float | None = No
     its magnitude along −z_b.
     """
     MS = first_moment(robot, pose, mass, com)
-    g = np.asarray(robot.gravity, dtype=float) if gravity is None else \
-        np.array([0.0, 0.0, -gravity])
+    g = (
+        np.asarray(robot.gravity, dtype=float)
+        if gravity is None
+        else np.array([0.0, 0.0, -gravity])
+    )
     out = np.zeros(MS.shape[:-1] + (6, 6))
     out[..., 3:, 3:] = -skew(g) @ skew(MS)
     return out
 
 
-def dynamic_wrench(robot: Robot, pose: npt.ArrayLike, twist: npt.ArrayLike | None = None,
-                   accel: npt.ArrayLike | None = None, external: npt.ArrayLike | None = None, *,
-                   mass: float | None = None, com: npt.ArrayLike | None = None,
-                   coriolis: bool = True) -> Array:
+def dynamic_wrench(
+    robot: Robot,
+    pose: npt.ArrayLike,
+    twist: npt.ArrayLike | None = None,
+    accel: npt.ArrayLike | None = None,
+    external: npt.ArrayLike | None = None,
+    *,
+    mass: float | None = None,
+    com: npt.ArrayLike | None = None,
+    coriolis: bool = True,
+) -> Array:
     """The wrench the cables must produce, (..., 6) [N, N·m]: W t = 𝕀_p v̇ + C v − w_g − w_e.
 
     Args:

@@ -67,8 +67,12 @@ def _per_cable(robot: Robot, value: npt.ArrayLike, name: str) -> Array:
     return argcheck.vector(value, robot.m, name)
 
 
-def cables_at(robot: Robot, pose: npt.ArrayLike, tensions: npt.ArrayLike | None = None,
-              model: GeometricModel = "I") -> ElasticCables:
+def cables_at(
+    robot: Robot,
+    pose: npt.ArrayLike,
+    tensions: npt.ArrayLike | None = None,
+    model: GeometricModel = "I",
+) -> ElasticCables:
     """Eq. 2.27 linearised at X₀: k = E S / l_total(X₀), L = l_total(X₀) − t₀ / k.
 
     tensions t₀ (m,) [N] are the tensions at ``pose`` X₀ (6,), ≥ 0; default the robot's
@@ -86,14 +90,16 @@ def cables_at(robot: Robot, pose: npt.ArrayLike, tensions: npt.ArrayLike | None 
     return ElasticCables(stiffness=k, rest_lengths=l_total - t0 / k, model=model)
 
 
-def cables_from_unstrained(robot: Robot, unstrained_lengths: npt.ArrayLike,
-                           model: GeometricModel = "I") -> ElasticCables:
+def cables_from_unstrained(
+    robot: Robot, unstrained_lengths: npt.ArrayLike, model: GeometricModel = "I"
+) -> ElasticCables:
     """Hooke's law on the unstrained total lengths L (m,) [m] (incl. dead length): k = E S / L."""
     L = _per_cable(robot, unstrained_lengths, "unstrained_lengths")
     if np.any(L <= 0):
         raise InvalidInputError("must be > 0", field="unstrained_lengths")
-    return ElasticCables(stiffness=robot.young_modulus * robot.cross_section / L,
-                         rest_lengths=L, model=model)
+    return ElasticCables(
+        stiffness=robot.young_modulus * robot.cross_section / L, rest_lengths=L, model=model
+    )
 
 
 class EquilibriumStatus(StrEnum):
@@ -119,9 +125,16 @@ class Equilibrium:
         return self.status is EquilibriumStatus.CONVERGED
 
 
-def equilibrium_residual(robot: Robot, cables: ElasticCables, pose: npt.ArrayLike,
-                         external: Array, *, gravity: bool = True, mass: float | None = None,
-                         com: npt.ArrayLike | None = None) -> tuple[Array, Array]:
+def equilibrium_residual(
+    robot: Robot,
+    cables: ElasticCables,
+    pose: npt.ArrayLike,
+    external: Array,
+    *,
+    gravity: bool = True,
+    mass: float | None = None,
+    com: npt.ArrayLike | None = None,
+) -> tuple[Array, Array]:
     """F(X) = W(X) t(X) + w_e + w_g(X) (6,) [N, N·m] and t(X) (m,) [N]."""
     geom = cable_geometry(robot, pose, cables.model)
     t = cables.stiffness * np.maximum(geom.lengths + robot.dead_lengths - cables.rest_lengths, 0.0)
@@ -159,8 +172,10 @@ def equilibrium(
     w_e = np.zeros(6) if external is None else np.asarray(external, dtype=float)
     if w_e.shape != (6,) or not np.all(np.isfinite(w_e)):
         raise InvalidInputError("expected a finite wrench (6,)", field="external")
-    X = np.array(as_poses(robot.home_pose if initial_pose is None else initial_pose,
-                          "initial_pose"), dtype=float)
+    X = np.array(
+        as_poses(robot.home_pose if initial_pose is None else initial_pose, "initial_pose"),
+        dtype=float,
+    )
     if X.shape != (6,):
         raise InvalidInputError("expected a single pose (6,)", field="initial_pose")
 
@@ -211,14 +226,28 @@ def equilibrium(
             status = EquilibriumStatus.CONVERGED
     pose = np.array(X)
     pose.setflags(write=False)
-    return Equilibrium(pose=pose, tensions=t, status=status, residual=float(np.abs(F).max()),
-                       slack=t <= 0.0, iterations=it)
+    return Equilibrium(
+        pose=pose,
+        tensions=t,
+        status=status,
+        residual=float(np.abs(F).max()),
+        slack=t <= 0.0,
+        iterations=it,
+    )
 
 
-def displacement(robot: Robot, cables: ElasticCables, base_pose: npt.ArrayLike,
-                 delta_wrench: npt.ArrayLike, external: npt.ArrayLike | None = None, *,
-                 gravity: bool = True, mass: float | None = None,
-                 com: npt.ArrayLike | None = None, symmetric: bool = True) -> Array:
+def displacement(
+    robot: Robot,
+    cables: ElasticCables,
+    base_pose: npt.ArrayLike,
+    delta_wrench: npt.ArrayLike,
+    external: npt.ArrayLike | None = None,
+    *,
+    gravity: bool = True,
+    mass: float | None = None,
+    com: npt.ArrayLike | None = None,
+    symmetric: bool = True,
+) -> Array:
     """Twist δX (6,) [m, rad] of the equilibrium when the external wrench grows by δw.
 
     With ``symmetric`` the equilibria for w_e ± δw are solved and δX = (X₊ ⊖ X₋)/2, which

@@ -64,7 +64,7 @@ def _linear_map(A: Array, b: Array) -> Array:
         for c in range(3):
             G[c, i, ione] = Ai[c]
             G[c, i, ip][c] = -1.0
-            G[c, i, iR][3 * c:3 * c + 3] = -bi
+            G[c, i, iR][3 * c : 3 * c + 3] = -bi
         # ((R b) × A)_c = Σ_jkl ε_cjl R_jk b_k A_l ;  ((R b) × p)_c = Σ_jkl ε_cjl b_k R_jk p_l
         rbA = np.einsum("cjl,k,l->cjk", eps, bi, Ai).reshape(3, 9)
         rbp = np.einsum("cjl,k->cjkl", eps, bi).reshape(3, 27)
@@ -94,8 +94,12 @@ class WrenchKernel:
         b = np.asarray(robot.anchor_points, dtype=float)
         self._G = _linear_map(A, b)
         self._cables = [
-            (tuple(map(float, A[i])), tuple(map(float, b[i])),
-             tuple(map(float, robot.pulley_axis[i])), float(robot.pulley_radius[i]))
+            (
+                tuple(map(float, A[i])),
+                tuple(map(float, b[i])),
+                tuple(map(float, robot.pulley_axis[i])),
+                float(robot.pulley_radius[i]),
+            )
             for i in range(self.m)
         ]
         # Batch constants, shaped (m, 1) for broadcasting against (1, N).
@@ -116,13 +120,51 @@ class WrenchKernel:
         if self.model == "II":
             return self._single_pulleys(x, y, z, rotation_tuple(ax, ay, az))
         r0, r1, r2, r3, r4, r5, r6, r7, r8 = rotation_tuple(ax, ay, az)
-        zvec = np.array((
-            r0, r1, r2, r3, r4, r5, r6, r7, r8, x, y, z,
-            r0 * x, r0 * y, r0 * z, r1 * x, r1 * y, r1 * z, r2 * x, r2 * y, r2 * z,
-            r3 * x, r3 * y, r3 * z, r4 * x, r4 * y, r4 * z, r5 * x, r5 * y, r5 * z,
-            r6 * x, r6 * y, r6 * z, r7 * x, r7 * y, r7 * z, r8 * x, r8 * y, r8 * z,
-            x * x + y * y + z * z, 1.0,
-        ))
+        zvec = np.array(
+            (
+                r0,
+                r1,
+                r2,
+                r3,
+                r4,
+                r5,
+                r6,
+                r7,
+                r8,
+                x,
+                y,
+                z,
+                r0 * x,
+                r0 * y,
+                r0 * z,
+                r1 * x,
+                r1 * y,
+                r1 * z,
+                r2 * x,
+                r2 * y,
+                r2 * z,
+                r3 * x,
+                r3 * y,
+                r3 * z,
+                r4 * x,
+                r4 * y,
+                r4 * z,
+                r5 * x,
+                r5 * y,
+                r5 * z,
+                r6 * x,
+                r6 * y,
+                r6 * z,
+                r7 * x,
+                r7 * y,
+                r7 * z,
+                r8 * x,
+                r8 * y,
+                r8 * z,
+                x * x + y * y + z * z,
+                1.0,
+            )
+        )
         W = (self._G @ zvec).reshape(6, self.m)
         n = W[:3]
         lengths = np.sqrt((n * n).sum(axis=0))
@@ -133,8 +175,9 @@ class WrenchKernel:
                 W /= lengths
         return W, lengths
 
-    def _single_pulleys(self, x: float, y: float, z: float,
-                        R: tuple[float, ...]) -> tuple[Array, Array]:
+    def _single_pulleys(
+        self, x: float, y: float, z: float, R: tuple[float, ...]
+    ) -> tuple[Array, Array]:
         r0, r1, r2, r3, r4, r5, r6, r7, r8 = R
         m = self.m
         out = [0.0] * (7 * m)
@@ -181,8 +224,9 @@ class WrenchKernel:
         arr = np.array(out).reshape(7, m)
         return arr[:6], arr[6]
 
-    def _reference_single(self, x: float, y: float, z: float,
-                          R: tuple[float, ...]) -> tuple[Array, Array]:
+    def _reference_single(
+        self, x: float, y: float, z: float, R: tuple[float, ...]
+    ) -> tuple[Array, Array]:
         phi = matrix_to_euler_xyz(np.array(R).reshape(3, 3))
         geom = cable_geometry(self.robot, np.r_[x, y, z, phi], self.model)
         return wrench_from_geometry(geom), geom.lengths
@@ -217,12 +261,14 @@ class WrenchKernel:
         cx, cy, cz = c[0:1], c[1:2], c[2:3]  # (1, N)
         sx, sy, sz = s[0:1], s[1:2], s[2:3]
         szcx, szsx, czcx, czsx = sz * cx, sz * sx, cz * cx, cz * sx
-        R = ((cz * cy, czsx * sy - szcx, czcx * sy + szsx),
-             (sz * cy, szsx * sy + czcx, szcx * sy - czsx),
-             (-sy, cy * sx, cy * cx))
+        R = (
+            (cz * cy, czsx * sy - szcx, czcx * sy + szsx),
+            (sz * cy, szsx * sy + czcx, szcx * sy - czsx),
+            (-sy, cy * sx, cy * cx),
+        )
         bx, by, bz = self._b  # (m, 1)
         rb = [R[k][0] * bx + R[k][1] * by + R[k][2] * bz for k in range(3)]  # R b (m, N)
-        P = [Xt[k:k + 1] for k in range(3)]
+        P = [Xt[k : k + 1] for k in range(3)]
         if self.model == "I":
             n = [np.subtract(self._A[k] - P[k], rb[k], out=out[k]) for k in range(3)]  # A − B
             lengths = np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2], out=out[6])
@@ -285,8 +331,9 @@ def kernel(robot: Robot, model: GeometricModel = "I") -> WrenchKernel:
     return per_robot[model]
 
 
-def wrench_and_lengths(robot: Robot, pose: npt.ArrayLike,
-                       model: GeometricModel = "I") -> tuple[Array, Array]:
+def wrench_and_lengths(
+    robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I"
+) -> tuple[Array, Array]:
     """(W, lengths) for one pose (6,) -> ((6, m), (m,)) or a batch (N, 6) -> ((N, 6, m), (N, m)).
 
     Validated entry point to the fast path (same values as ``models.kinematics`` to ~1e-15).

@@ -120,8 +120,13 @@ def forward_kinematics(
     violation = loop_closure_violation(robot, l_meas, model)
     if violation:
         return ForwardKinematicsResult(
-            pose=_frozen(X), status=FkStatus.INCONSISTENT, residual=math.inf,
-            residuals=_frozen(np.full(robot.m, np.nan)), iterations=0, step=0.0, message=violation,
+            pose=_frozen(X),
+            status=FkStatus.INCONSISTENT,
+            residual=math.inf,
+            residuals=_frozen(np.full(robot.m, np.nan)),
+            iterations=0,
+            step=0.0,
+            message=violation,
         )
     size = float(np.max(robot.frame_box[1] - robot.frame_box[0])) or 1.0
     centre = robot.frame_box.mean(axis=0)
@@ -183,14 +188,19 @@ def forward_kinematics(
     message = {
         FkStatus.CONVERGED: "",
         FkStatus.INCONSISTENT: f"least-squares minimum leaves a residual of {residual:.3g} m "
-                               f"(> {residual_tolerance:.3g} m): the lengths do not close the loop",
+        f"(> {residual_tolerance:.3g} m): the lengths do not close the loop",
         FkStatus.MAX_ITERATIONS: f"no convergence in {max_iterations} iterations "
-                                 f"(residual {residual:.3g} m)",
+        f"(residual {residual:.3g} m)",
         FkStatus.DIVERGED: "the iterate left the robot's region or no descent step was found",
     }[status]
     return ForwardKinematicsResult(
-        pose=_frozen(X), status=status, residual=residual, residuals=_frozen(r),
-        iterations=it, step=step_norm, message=message,
+        pose=_frozen(X),
+        status=status,
+        residual=residual,
+        residuals=_frozen(r),
+        iterations=it,
+        step=step_norm,
+        message=message,
     )
 
 
@@ -212,12 +222,16 @@ def loop_closure_violation(robot: Robot, lengths: Array, model: GeometricModel =
     pair_slack = slack[:, None] + slack[None] + 1e-9
     too_close = lengths[:, None] + lengths[None] + pair_slack < dA - db
     too_apart = np.abs(lengths[:, None] - lengths[None]) > dA + db + pair_slack
-    for bad, what in ((too_close, "too short to reach each other"),
-                      (too_apart, "too different for the frame and platform geometry")):
+    for bad, what in (
+        (too_close, "too short to reach each other"),
+        (too_apart, "too different for the frame and platform geometry"),
+    ):
         if np.any(bad):
             i, j = np.argwhere(bad)[0]
-            return (f"cables {i + 1} and {j + 1} cannot close the loop: lengths "
-                    f"{lengths[i]:.6g} m and {lengths[j]:.6g} m are {what}")
+            return (
+                f"cables {i + 1} and {j + 1} cannot close the loop: lengths "
+                f"{lengths[i]:.6g} m and {lengths[j]:.6g} m are {what}"
+            )
     return ""
 
 

@@ -101,16 +101,22 @@ def forward_kinematics_sag(
     if np.any(L <= 0):
         raise InvalidInputError("unstrained lengths must be > 0", field="unstrained_lengths")
     geo = argcheck.geometric_model(robot.own_model if model is None else model)
-    if isinstance(max_iterations, bool) or not isinstance(max_iterations, int) \
-            or not 1 <= max_iterations <= 500:
+    if (
+        isinstance(max_iterations, bool)
+        or not isinstance(max_iterations, int)
+        or not 1 <= max_iterations <= 500
+    ):
         raise InvalidInputError("expected an integer in [1, 500]", field="max_iterations")
-    ext = None if external_wrench is None else argcheck.vector(external_wrench, 6,
-                                                                "external_wrench")
+    ext = (
+        None if external_wrench is None else argcheck.vector(external_wrench, 6, "external_wrench")
+    )
     if initial_pose is None:
-        straight = forward_kinematics(robot, np.maximum(L - robot.dead_lengths, 1e-9),
-                                      model=geo, residual_tolerance=math.inf)
-        X = np.array(straight.pose if np.all(np.isfinite(straight.pose))
-                     else robot.home_pose, dtype=float)
+        straight = forward_kinematics(
+            robot, np.maximum(L - robot.dead_lengths, 1e-9), model=geo, residual_tolerance=math.inf
+        )
+        X = np.array(
+            straight.pose if np.all(np.isfinite(straight.pose)) else robot.home_pose, dtype=float
+        )
     else:
         X = np.array(as_robot_poses(robot, initial_pose, "initial_pose"), dtype=float)
         if X.shape != (6,):
@@ -133,8 +139,9 @@ def forward_kinematics_sag(
         w = wrench_to_balance(robot, pose, ext)
         total = np.concatenate([f.sum(axis=0), np.cross(b, f).sum(axis=0)]) + w
         r = np.asarray(robot.rows_of(total), dtype=float)
-        return (r, max(1.0, float(np.abs(robot.rows_of(w)).max()))) \
-            if np.all(np.isfinite(r)) else None
+        return (
+            (r, max(1.0, float(np.abs(robot.rows_of(w)).max()))) if np.all(np.isfinite(r)) else None
+        )
 
     def jacobian(pose: Array, r: Array) -> Array | None:
         J = np.empty((n, n))
@@ -149,8 +156,18 @@ def forward_kinematics_sag(
 
     first = residual(X)
     if first is None:
-        return _answer(robot, X, FkStatus.DIVERGED, math.inf, np.full(n, np.nan), 0, 0.0, L,
-                       geo, "no catenary spans some cable at the start pose")
+        return _answer(
+            robot,
+            X,
+            FkStatus.DIVERGED,
+            math.inf,
+            np.full(n, np.nan),
+            0,
+            0.0,
+            L,
+            geo,
+            "no catenary spans some cable at the start pose",
+        )
     r, scale = first
     cost = float(r @ r)
     lam = 1e-9
@@ -175,8 +192,9 @@ def forward_kinematics_sag(
                 continue
             X_new = perturb_pose(X, delta)
             out = residual(X_new) if np.all(np.isfinite(X_new)) else None
-            if out is not None and (float(out[0] @ out[0]) <= cost
-                                    or float(np.linalg.norm(delta)) < step_tolerance):
+            if out is not None and (
+                float(out[0] @ out[0]) <= cost or float(np.linalg.norm(delta)) < step_tolerance
+            ):
                 accepted = True
                 break
             lam *= 10.0
@@ -196,23 +214,32 @@ def forward_kinematics_sag(
     res = float(np.abs(r).max())
     if status is FkStatus.CONVERGED and res > residual_tolerance * scale:
         status = FkStatus.INCONSISTENT
-    if status is FkStatus.MAX_ITERATIONS and res <= residual_tolerance * scale \
-            and step_norm < 1e-9:
+    if status is FkStatus.MAX_ITERATIONS and res <= residual_tolerance * scale and step_norm < 1e-9:
         status = FkStatus.CONVERGED
     message = {
         FkStatus.CONVERGED: "",
         FkStatus.INCONSISTENT: f"the cables of these lengths cannot hold the platform: the "
-                               f"best pose leaves {res:.3g} N unbalanced",
+        f"best pose leaves {res:.3g} N unbalanced",
         FkStatus.MAX_ITERATIONS: f"no convergence in {max_iterations} iterations "
-                                 f"(unbalanced {res:.3g} N)",
+        f"(unbalanced {res:.3g} N)",
         FkStatus.DIVERGED: "the iterate left the robot's region or no catenary spans a cable "
-                           "at any trial step",
+        "at any trial step",
     }[status]
     return _answer(robot, X, status, res, r, it, step_norm, L, geo, message)
 
 
-def _answer(robot: Robot, X: Array, status: FkStatus, res: float, r: Array, it: int,
-            step: float, L: Array, geo: GeometricModel, message: str) -> SagForwardKinematics:
+def _answer(
+    robot: Robot,
+    X: Array,
+    status: FkStatus,
+    res: float,
+    r: Array,
+    it: int,
+    step: float,
+    L: Array,
+    geo: GeometricModel,
+    message: str,
+) -> SagForwardKinematics:
     nan = np.full(robot.m, np.nan)
     tb, ta, sr = nan, nan, nan
     try:
@@ -222,8 +249,18 @@ def _answer(robot: Robot, X: Array, status: FkStatus, res: float, r: Array, it: 
             tb, ta, sr = c.tension_anchor, c.tension_exit, c.sag_ratio
     except InvalidInputError:
         pass
-    return SagForwardKinematics(_frozen(X), status, res, _frozen(r), it, step, _frozen(tb),
-                                _frozen(ta), _frozen(sr), message)
+    return SagForwardKinematics(
+        _frozen(X),
+        status,
+        res,
+        _frozen(r),
+        it,
+        step,
+        _frozen(tb),
+        _frozen(ta),
+        _frozen(sr),
+        message,
+    )
 
 
 def _frozen(a: Array) -> Array:

@@ -55,8 +55,9 @@ def short_cables(robot: Robot, pose: npt.ArrayLike, lengths: npt.ArrayLike) -> b
     """True if any length (m,) at pose (6,) is below the tolerance or not finite."""
     X = np.asarray(pose, dtype=float)
     ln = np.asarray(lengths, dtype=float)
-    tol = short_cable_tolerance(float(np.max(np.abs(robot.exit_points))),
-                                float(np.max(np.abs(X[:3]))))
+    tol = short_cable_tolerance(
+        float(np.max(np.abs(robot.exit_points))), float(np.max(np.abs(X[:3])))
+    )
     return not bool(np.all(ln > tol))  # False for NaN too
 
 
@@ -118,7 +119,9 @@ def on_plane(robot: Robot, X: Array, name: str = "pose", *, per_entry: bool = Fa
         raise InvalidInputError(
             f"{np.atleast_2d(X)[k].tolist()} is off the plane of this planar robot: it moves "
             f"in x, y, θ only, so a pose must have z = {robot.plane_height:g} m and "
-            "φx = φy = 0", field=_entry(name, X, np.atleast_1d(bad)) if per_entry else name)
+            "φx = φy = 0",
+            field=_entry(name, X, np.atleast_1d(bad)) if per_entry else name,
+        )
     return X
 
 
@@ -134,12 +137,15 @@ def check_planar_rates(robot: Robot, rates: npt.ArrayLike, name: str) -> None:
     if robot.motion != "planar":
         return
     if np.any(_planar_offenders(robot, np.asarray(rates, dtype=float), np.zeros(3))):
-        raise InvalidInputError("a planar robot moves in x, y, θ only: the z, ωx and ωy "
-                                "components must be zero", field=name)
+        raise InvalidInputError(
+            "a planar robot moves in x, y, θ only: the z, ωx and ωy components must be zero",
+            field=name,
+        )
 
 
-def check_planar_state(robot: Robot, pose: Array, twist: Array, acceleration: Array,
-                       name: str) -> None:
+def check_planar_state(
+    robot: Robot, pose: Array, twist: Array, acceleration: Array, name: str
+) -> None:
     """A planar robot's motion state — pose (6,), twist (6,), acceleration (6,) — must lie on
     its plane (pose z = z0, φx = φy = 0; no vz, ωx, ωy): InvalidInputError naming
     ``{name}.pose`` / ``{name}.twist`` / ``{name}.acceleration`` otherwise. Nothing to check
@@ -149,8 +155,9 @@ def check_planar_state(robot: Robot, pose: Array, twist: Array, acceleration: Ar
     check_planar_rates(robot, acceleration, f"{name}.acceleration")
 
 
-def cable_geometry(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I", *,
-                   name: str = "pose") -> CableGeometry:
+def cable_geometry(
+    robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I", *, name: str = "pose"
+) -> CableGeometry:
     """IGM I or II at one pose (6,) or a batch (N, 6) (a planar robot's on its plane); an
     invalid pose is reported on ``name`` (``name[k]`` for entry k of a batch)."""
     X = as_robot_poses(robot, pose, name)
@@ -221,8 +228,9 @@ def wrench_matrix(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I"
     return robot.rows_of(W, axis=-2)
 
 
-def cable_lengths(robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I", *,
-                  name: str = "pose") -> Array:
+def cable_lengths(
+    robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I", *, name: str = "pose"
+) -> Array:
     """Geometric cable lengths l_i (..., m) [m], exit point (incl. pulley wrap) to anchor; an
     invalid pose is reported on ``name`` (``name[k]`` for entry k of a batch)."""
     return cable_geometry(robot, pose, model, name=name).lengths

@@ -38,28 +38,36 @@ class Payload:
     inertia: Array
 
 
-def payload(mass: float, com: npt.ArrayLike = (0.0, 0.0, 0.0),
-            inertia: npt.ArrayLike | None = None) -> Payload:
+def payload(
+    mass: float, com: npt.ArrayLike = (0.0, 0.0, 0.0), inertia: npt.ArrayLike | None = None
+) -> Payload:
     """A validated :class:`Payload` (InvalidInputError naming the field otherwise)."""
     if not np.isfinite(mass) or not 0.0 <= mass <= MAX_PAYLOAD_MASS:
-        raise InvalidInputError(f"payload mass must be in [0, {MAX_PAYLOAD_MASS:g}] kg",
-                                field="mass")
+        raise InvalidInputError(
+            f"payload mass must be in [0, {MAX_PAYLOAD_MASS:g}] kg", field="mass"
+        )
     c = np.asarray(com, dtype=float)
     if c.shape != (3,) or not np.all(np.isfinite(c)) or np.max(np.abs(c)) > 1e3:
         raise InvalidInputError("com must be 3 finite values within ±1000 m", field="com")
     try:
         J = np.zeros((3, 3)) if inertia is None else np.asarray(inertia, dtype=float)
     except (TypeError, ValueError):  # ragged rows, non-numbers
-        raise InvalidInputError("inertia must be a 3×3 matrix of numbers",
-                                field="inertia") from None
-    if J.shape != (3, 3) or not np.all(np.isfinite(J)) or \
-            float(np.abs(J).max()) > MAX_PAYLOAD_INERTIA:
-        raise InvalidInputError(f"inertia must be a finite 3×3 matrix, |J_ij| ≤ "
-                                f"{MAX_PAYLOAD_INERTIA:g} kg·m²", field="inertia")
-    if not np.allclose(J, J.T, atol=1e-9 * max(1.0, float(np.abs(J).max()))) or \
-            np.linalg.eigvalsh(0.5 * (J + J.T)).min() < -1e-9 * max(1.0, float(np.abs(J).max())):
-        raise InvalidInputError("inertia must be symmetric positive semi-definite",
-                                field="inertia")
+        raise InvalidInputError(
+            "inertia must be a 3×3 matrix of numbers", field="inertia"
+        ) from None
+    if (
+        J.shape != (3, 3)
+        or not np.all(np.isfinite(J))
+        or float(np.abs(J).max()) > MAX_PAYLOAD_INERTIA
+    ):
+        raise InvalidInputError(
+            f"inertia must be a finite 3×3 matrix, |J_ij| ≤ {MAX_PAYLOAD_INERTIA:g} kg·m²",
+            field="inertia",
+        )
+    if not np.allclose(J, J.T, atol=1e-9 * max(1.0, float(np.abs(J).max()))) or np.linalg.eigvalsh(
+        0.5 * (J + J.T)
+    ).min() < -1e-9 * max(1.0, float(np.abs(J).max())):
+        raise InvalidInputError("inertia must be symmetric positive semi-definite", field="inertia")
     return Payload(float(mass), c, 0.5 * (J + J.T))
 
 
@@ -74,9 +82,9 @@ def combined_platform(platform: Platform, load: Payload) -> Platform:
     if m <= 0.0:
         raise InvalidInputError("platform and payload have no mass", field="mass")
     s = (platform.mass * np.asarray(platform.com) + load.mass * load.com) / m
-    inertia = _shifted(np.asarray(platform.inertia, dtype=float), platform.mass,
-                       np.asarray(platform.com) - s) + _shifted(load.inertia, load.mass,
-                                                                load.com - s)
+    inertia = _shifted(
+        np.asarray(platform.inertia, dtype=float), platform.mass, np.asarray(platform.com) - s
+    ) + _shifted(load.inertia, load.mass, load.com - s)
     return Platform(mass=float(m), com=s, inertia=inertia, box=platform.box)
 
 
@@ -93,13 +101,24 @@ def payload_from_total(robot: Robot, total_mass: float, total_com: npt.ArrayLike
     if not np.isfinite(m_l) or m_l < -1e-9 * max(1.0, m_p):
         raise InvalidInputError(
             f"an estimated total mass of {total_mass:g} kg is below the empty platform's "
-            f"{m_p:g} kg: no payload gives it", field="estimate.mass")
+            f"{m_p:g} kg: no payload gives it",
+            field="estimate.mass",
+        )
     m_l = max(0.0, m_l)
     s = np.asarray(total_com, dtype=float)
-    s_l = np.zeros(3) if m_l == 0.0 else (float(total_mass) * s
-                                         - m_p * np.asarray(robot.platform.com)) / m_l
+    s_l = (
+        np.zeros(3)
+        if m_l == 0.0
+        else (float(total_mass) * s - m_p * np.asarray(robot.platform.com)) / m_l
+    )
     return payload(m_l, s_l)
 
 
-__all__ = ["MAX_PAYLOAD_MASS", "Payload", "combined_platform", "payload", "payload_from_total",
-           "with_payload"]
+__all__ = [
+    "MAX_PAYLOAD_MASS",
+    "Payload",
+    "combined_platform",
+    "payload",
+    "payload_from_total",
+    "with_payload",
+]

@@ -153,16 +153,21 @@ class Robot:
             object.__setattr__(self, "motion", "point_mass")
         rows = MOTION_ROWS.get(self.motion)
         if rows is None:
-            raise ValueError(f"unknown motion '{self.motion}', expected one of "
-                             f"{sorted(MOTION_ROWS)}")
+            raise ValueError(
+                f"unknown motion '{self.motion}', expected one of {sorted(MOTION_ROWS)}"
+            )
         if self.dof != len(rows):
             raise ValueError(f"a '{self.motion}' robot has dof {len(rows)}, got {self.dof}")
         if self.cable_model not in CABLE_MODELS:
-            raise ValueError(f"unknown cable model '{self.cable_model}', expected one of "
-                             f"{list(CABLE_MODELS)}")
+            raise ValueError(
+                f"unknown cable model '{self.cable_model}', expected one of {list(CABLE_MODELS)}"
+            )
         if self.linear_mass.shape != (self.m,):
-            object.__setattr__(self, "linear_mass", _frozen(
-                np.zeros(self.m) if self.linear_mass.size == 0 else self.linear_mass))
+            object.__setattr__(
+                self,
+                "linear_mass",
+                _frozen(np.zeros(self.m) if self.linear_mass.size == 0 else self.linear_mass),
+            )
 
     @property
     def sags(self) -> bool:
@@ -279,8 +284,9 @@ class Robot:
         if self.cable_diameter.size == self.m:
             changes["cable_diameter"] = _frozen(self.cable_diameter[keep])
         changes["platform_parts"] = self.collision_parts  # the platform itself is unchanged
-        changes["crossing_cables"] = tuple((i - (i > k), j - (j > k))
-                                           for i, j in self.crossing_cables if k not in (i, j))
+        changes["crossing_cables"] = tuple(
+            (i - (i > k), j - (j > k)) for i, j in self.crossing_cables if k not in (i, j)
+        )
         return _replace(self, name=f"{self.name}-without-{k + 1}", **changes)
 
     def with_tension_limits(self, t_min: npt.ArrayLike, t_max: npt.ArrayLike) -> Robot:
@@ -317,5 +323,12 @@ def _replace(robot: Robot, **changes: object) -> Robot:
     return replace(robot, **changes)  # type: ignore[arg-type]
 
 
-__all__ = ["CABLE_MODELS", "GRAVITY", "MOTION_AXES", "MOTION_ROWS", "PER_CABLE_FIELDS",
-           "Platform", "Robot"]
+__all__ = [
+    "CABLE_MODELS",
+    "GRAVITY",
+    "MOTION_AXES",
+    "MOTION_ROWS",
+    "PER_CABLE_FIELDS",
+    "Platform",
+    "Robot",
+]

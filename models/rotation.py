@@ -42,9 +42,17 @@ def rotation_tuple(ax: float, ay: float, az: float) -> tuple[float, ...]:
     """
     cx, sx, cy, sy = math.cos(ax), math.sin(ax), math.cos(ay), math.sin(ay)
     cz, sz = math.cos(az), math.sin(az)
-    return (cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx,
-            sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx,
-            -sy, cy * sx, cy * cx)
+    return (
+        cz * cy,
+        cz * sy * sx - sz * cx,
+        cz * sy * cx + sz * sx,
+        sz * cy,
+        sz * sy * sx + cz * cx,
+        sz * sy * cx - cz * sx,
+        -sy,
+        cy * sx,
+        cy * cx,
+    )
 
 
 def matrix_to_euler_xyz(R: npt.ArrayLike) -> Array:

@@ -57,8 +57,10 @@ def controlled_wrench(robot: Robot, wrench: npt.ArrayLike, name: str = "wrench")
     if robot.dof == 6 or w.shape[-1:] == (robot.dof,):
         return w
     if robot.motion == "point_mass" and np.any(w[..., 3:] != 0.0):
-        raise InvalidInputError("a point-mass robot (dof 3) cannot balance a moment: the "
-                                "moment part must be zero", field=name)
+        raise InvalidInputError(
+            "a point-mass robot (dof 3) cannot balance a moment: the moment part must be zero",
+            field=name,
+        )
     return robot.rows_of(w)
 
 

@@ -131,8 +131,9 @@ def stiffness_matrix(
     if gravity and robot.motion != "point_mass":
         K_g = gravity_stiffness(robot, X, mass, com)
         K = K + K_g
-    return Stiffness(K=K, K_p=K_p, K_a=K_a, K_g=K_g, cable_stiffness=k,
-                     rows=np.array(robot.wrench_rows))
+    return Stiffness(
+        K=K, K_p=K_p, K_a=K_a, K_g=K_g, cable_stiffness=k, rows=np.array(robot.wrench_rows)
+    )
 
 
 def _geometric_stiffness_point(u: Array, b: Array, l: Array, t: Array) -> Array:

@@ -49,8 +49,15 @@ def _routers() -> list[APIRouter]:
 
     # FastAPI tries the routes in order (a regex each, ~24 before /distribute otherwise): the
     # busiest ones first (health probes, then the tension routes)
-    routers = [health.router, tension.router, robots.router, kinematics.router, jobs.router,
-               admin.router, docs.router]
+    routers = [
+        health.router,
+        tension.router,
+        robots.router,
+        kinematics.router,
+        jobs.router,
+        admin.router,
+        docs.router,
+    ]
 
     routers.extend(r for r in domain_routers() if r is not tension.router)
     return routers
@@ -73,8 +80,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             tuning.http_cpus = pin_configured(settings.http_cpus, "http")
         db = Database(settings.db_path)
         jobs = JobRunner.from_settings(db, metrics, settings, job_cpus)
-        state = AppState(settings=settings, db=db, registry=Registry(db), jobs=jobs,
-                         metrics=metrics, token=token, tuning=tuning)
+        state = AppState(
+            settings=settings,
+            db=db,
+            registry=Registry(db),
+            jobs=jobs,
+            metrics=metrics,
+            token=token,
+            tuning=tuning,
+        )
         app.state.cdpr = state
         jobs.sweepers.append(lambda: expire_sessions(state))
         jobs.start()
@@ -94,13 +108,20 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             tuning.gc_frozen = freeze_gc()
         log.info("host tuning", extra=tuning.as_dict())
         state.ready = True
-        log.info("service started", extra={
-            "db": str(settings.db_path), "schema_version": db.schema_version,
-            "auth": "bearer token" if token else "none: loopback only",
-            "jobs": settings.dask_scheduler or f"process pool ({settings.job_workers})"})
+        log.info(
+            "service started",
+            extra={
+                "db": str(settings.db_path),
+                "schema_version": db.schema_version,
+                "auth": "bearer token" if token else "none: loopback only",
+                "jobs": settings.dask_scheduler or f"process pool ({settings.job_workers})",
+            },
+        )
         if token is None:
-            log.warning("no token configured (CDPR_TOKEN / CDPR_TOKEN_FILE): the server serves "
-                        "loopback only and refuses to bind elsewhere")
+            log.warning(
+                "no token configured (CDPR_TOKEN / CDPR_TOKEN_FILE): the server serves "
+                "loopback only and refuses to bind elsewhere"
+            )
         try:
             yield
         finally:
@@ -115,11 +136,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             log.info("service stopped")
 
     app = FastAPI(
-        title="CDPR service", version=service.__version__, lifespan=lifespan,
-        docs_url=None, openapi_url="/openapi.json", redoc_url=None,  # service/routes/doc_pages
+        title="CDPR service",
+        version=service.__version__,
+        lifespan=lifespan,
+        docs_url=None,
+        openapi_url="/openapi.json",
+        redoc_url=None,  # service/routes/doc_pages
         description="Tension distribution, workspace, trajectories and estimation for "
-                    "cable-driven parallel robots. REST under /api/v1; websocket control stream "
-                    "at /api/v1/robots/{id}/stream (see docs/service.md).",
+        "cable-driven parallel robots. REST under /api/v1; websocket control stream "
+        "at /api/v1/robots/{id}/stream (see docs/service.md).",
     )
     # each router straight under the app (one level of nesting fewer for every request to
     # match through)
@@ -143,6 +168,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     # inside CORS (the 500 carries the CORS headers): see service/errors.py
     app.add_middleware(UnexpectedErrorMiddleware)
     if settings.cors_origins:
-        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
-                           allow_methods=["*"], allow_headers=["*"])
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=settings.cors_origins,
+            allow_methods=["*"],
+            allow_headers=["*"],
+        )
     return app

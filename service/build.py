@@ -27,8 +27,14 @@ def git_sha() -> str:
         return configured if _SHA.fullmatch(configured) else "unknown"
     root = Path(service.__file__).resolve().parent.parent
     try:
-        out = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=root,
-                             capture_output=True, text=True, timeout=5, check=False)
+        out = subprocess.run(
+            ["git", "rev-parse", "--short=12", "HEAD"],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=False,
+        )
     except (OSError, subprocess.SubprocessError):
         return "unknown"
     sha = out.stdout.strip()

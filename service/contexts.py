@@ -18,8 +18,7 @@ class ContextPool:
         self._local = threading.local()
 
     def get(self, rec: RobotRecord) -> DistributionContext:
-        pool: dict[tuple[str, int], DistributionContext] | None = getattr(self._local, "pool",
-                                                                          None)
+        pool: dict[tuple[str, int], DistributionContext] | None = getattr(self._local, "pool", None)
         if pool is None:
             pool = self._local.pool = {}
         key = (rec.id, rec.version)

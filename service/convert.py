@@ -57,16 +57,20 @@ def jsonable(value: Any, depth: int = 0) -> Any:
                 return out
         if value.dtype.kind in "fc":
             arr = np.where(np.isfinite(value), value, np.nan).astype(float)
-            return [jsonable(v, depth + 1) for v in arr] if arr.ndim > 1 else [
-                (float(v) if math.isfinite(v) else None) for v in arr.ravel()]
+            return (
+                [jsonable(v, depth + 1) for v in arr]
+                if arr.ndim > 1
+                else [(float(v) if math.isfinite(v) else None) for v in arr.ravel()]
+            )
         return [jsonable(v, depth + 1) for v in value.tolist()]
     if isinstance(value, dict):
         return {str(k): jsonable(v, depth + 1) for k, v in value.items()}
     if isinstance(value, list | tuple | set | frozenset):
         return [jsonable(v, depth + 1) for v in value]
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: jsonable(getattr(value, f.name), depth + 1)
-                for f in dataclasses.fields(value)}
+        return {
+            f.name: jsonable(getattr(value, f.name), depth + 1) for f in dataclasses.fields(value)
+        }
     return str(value)[:200]
 
 
@@ -97,9 +101,9 @@ def numbers(arr: Any, what: str = "value") -> Any:
     return a.tolist()
 
 
-def reply_tensions(status: str, action: str, tensions: list[float] | None,
-                   torques: list[float] | None
-                   ) -> tuple[list[float] | None, list[float] | None, list[float] | None]:
+def reply_tensions(
+    status: str, action: str, tensions: list[float] | None, torques: list[float] | None
+) -> tuple[list[float] | None, list[float] | None, list[float] | None]:
     """(tensions, motor_torques, diagnostic_tensions) for the wire: the one reply rule
     (module doc). ``tensions`` / ``torques`` must be finite (:func:`safe_tensions` decided)."""
     if action == "none":

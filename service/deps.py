@@ -93,8 +93,7 @@ def get_caller(conn: HTTPConnection) -> Identity:
 CallerDep = Annotated[Identity, Depends(get_caller)]
 
 
-def check_job_owner(state: AppState, job_id: str, caller: Identity, *,
-                    read: bool = False) -> None:
+def check_job_owner(state: AppState, job_id: str, caller: Identity, *, read: bool = False) -> None:
     """Refuse ``caller`` another caller's job (service/security/callers.py ``may_access``).
 
     A job submitted with a named token belongs to that token's id: another caller gets 404 for
@@ -113,9 +112,11 @@ def check_job_owner(state: AppState, job_id: str, caller: Identity, *,
         return
     if read:
         raise not_found_job(job_id)
-    raise ServiceError(ErrorCode.INSUFFICIENT_SCOPE,
-                       f"job '{job_id}' belongs to another caller: other callers' jobs need "
-                       "the 'admin' scope", "job_id")
+    raise ServiceError(
+        ErrorCode.INSUFFICIENT_SCOPE,
+        f"job '{job_id}' belongs to another caller: other callers' jobs need the 'admin' scope",
+        "job_id",
+    )
 
 
 def not_found_job(job_id: str) -> Exception:

@@ -60,15 +60,21 @@ log = logging.getLogger("cdpr.errors")
 REQUEST_ID_HEADER = "X-Request-ID"
 _REQUEST_ID_OK = re.compile(r"^[A-Za-z0-9._:-]{1,64}$")
 _request_id: contextvars.ContextVar[str | None] = contextvars.ContextVar(
-    "cdpr_request_id", default=None)
+    "cdpr_request_id", default=None
+)
 
 
 class ServiceError(Exception):
     """An error answered with ``code``'s status (api_schemas/errors.py), ``message`` and the
     ``field`` it is about."""
 
-    def __init__(self, code: ErrorCode, message: str, field: str | None = None,
-                 headers: dict[str, str] | None = None) -> None:
+    def __init__(
+        self,
+        code: ErrorCode,
+        message: str,
+        field: str | None = None,
+        headers: dict[str, str] | None = None,
+    ) -> None:
         super().__init__(message)
         self.status = code.status
         self.code = code
@@ -93,8 +99,19 @@ def limit_exceeded(message: str, field: str | None = None) -> ServiceError:
 
 
 # -- numerical-library failures ------------------------------------------------------------
-_SOLVER_MODULES = ("numpy", "scipy", "cvxpy", "proxsuite", "clarabel", "casadi", "ruckig",
-                   "qpoases", "osqp", "ecos", "scs")
+_SOLVER_MODULES = (
+    "numpy",
+    "scipy",
+    "cvxpy",
+    "proxsuite",
+    "clarabel",
+    "casadi",
+    "ruckig",
+    "qpoases",
+    "osqp",
+    "ecos",
+    "scs",
+)
 
 
 def is_solver_failure(exc: BaseException) -> bool:
@@ -126,21 +143,33 @@ def _incoming_request_id(scope: Scope) -> str:
 
 
 # -- bodies --------------------------------------------------------------------------------
-def _body(code: str, message: str, field: str | None,
-          errors: Sequence[ErrorDetail] = (), request_id: str | None = None) -> dict[str, Any]:
+def _body(
+    code: str,
+    message: str,
+    field: str | None,
+    errors: Sequence[ErrorDetail] = (),
+    request_id: str | None = None,
+) -> dict[str, Any]:
     detail = ErrorDetail(code=code, message=message, field=field)
-    return ErrorResponse(error=detail, errors=list(errors) or [detail],
-                         request_id=request_id).model_dump(exclude_none=request_id is None)
+    return ErrorResponse(
+        error=detail, errors=list(errors) or [detail], request_id=request_id
+    ).model_dump(exclude_none=request_id is None)
 
 
-def error_response(status: int, code: str, message: str, field: str | None = None,
-                   errors: Sequence[ErrorDetail] = (),
-                   headers: dict[str, str] | None = None,
-                   request_id: str | None = None) -> JSONResponse:
+def error_response(
+    status: int,
+    code: str,
+    message: str,
+    field: str | None = None,
+    errors: Sequence[ErrorDetail] = (),
+    headers: dict[str, str] | None = None,
+    request_id: str | None = None,
+) -> JSONResponse:
     if request_id is not None:
         headers = {**(headers or {}), REQUEST_ID_HEADER: request_id}
-    return JSONResponse(_body(code, message, field, errors, request_id), status_code=status,
-                        headers=headers)
+    return JSONResponse(
+        _body(code, message, field, errors, request_id), status_code=status, headers=headers
+    )
 
 
 _TYPE_TAGS = frozenset({"float", "int", "str", "bool", "list", "dict", "none"})
@@ -151,8 +180,11 @@ def _is_field_part(p: Any) -> bool:
     if isinstance(p, int):
         return True
     s = str(p)
-    return s not in ("body", "query", "path", "header") and s not in _TYPE_TAGS and not any(
-        ch in s for ch in "-[]() ")
+    return (
+        s not in ("body", "query", "path", "header")
+        and s not in _TYPE_TAGS
+        and not any(ch in s for ch in "-[]() ")
+    )
 
 
 def loc_to_field(loc: Sequence[Any]) -> str:
@@ -172,8 +204,9 @@ def validation_details(errors: Sequence[Any]) -> list[ErrorDetail]:
     for e in errors:
         loc = e.get("loc", ()) if isinstance(e, dict) else ()
         msg = e.get("msg", "invalid") if isinstance(e, dict) else str(e)
-        details.append(ErrorDetail(code=ErrorCode.INVALID_INPUT, message=str(msg),
-                                   field=loc_to_field(loc)))
+        details.append(
+            ErrorDetail(code=ErrorCode.INVALID_INPUT, message=str(msg), field=loc_to_field(loc))
+        )
     return details
 
 
@@ -202,8 +235,12 @@ def map_exception(exc: BaseException) -> tuple[int, ErrorCode, str, str | None]:
         if isinstance(exc, cls):
             return code.status, code, exc.message, exc.field
     if isinstance(exc, OverflowError | FloatingPointError):
-        return (422, ErrorCode.OUT_OF_RANGE, "inputs outside the numerically representable range",
-                None)
+        return (
+            422,
+            ErrorCode.OUT_OF_RANGE,
+            "inputs outside the numerically representable range",
+            None,
+        )
     return 500, ErrorCode.INTERNAL_ERROR, "internal error", None
 
 
@@ -233,11 +270,17 @@ class UnexpectedErrorMiddleware:
         try:
             await self.app(scope, receive, send_wrapper)
         except Exception as exc:
-            log.error("unhandled error on %s %s", scope.get("method"), scope.get("path"),
-                      exc_info=exc, extra={"request_id": request_id})
+            log.error(
+                "unhandled error on %s %s",
+                scope.get("method"),
+                scope.get("path"),
+                exc_info=exc,
+                extra={"request_id": request_id},
+            )
             if not started:  # else the answer is half sent: nothing more can be said on it
-                response = error_response(500, ErrorCode.INTERNAL_ERROR, "internal error",
-                                          request_id=request_id)
+                response = error_response(
+                    500, ErrorCode.INTERNAL_ERROR, "internal error", request_id=request_id
+                )
                 await response(scope, receive, send)
         finally:
             _request_id.reset(token)
@@ -280,18 +323,26 @@ def install_error_handlers(app: FastAPI) -> None:
     async def on_validation(request: Request, exc: Exception) -> JSONResponse:
         assert isinstance(exc, RequestValidationError)
         details = validation_details(exc.errors())
-        first = details[0] if details else ErrorDetail(code=ErrorCode.INVALID_INPUT,
-                                                       message="invalid")
+        first = (
+            details[0] if details else ErrorDetail(code=ErrorCode.INVALID_INPUT, message="invalid")
+        )
         return error_response(422, ErrorCode.INVALID_INPUT, first.message, first.field, details)
 
     async def on_http(request: Request, exc: Exception) -> JSONResponse:
         assert isinstance(exc, StarletteHTTPException)
         code = code_for_status(exc.status_code)
-        return error_response(exc.status_code, code, str(exc.detail), None,
-                              headers=getattr(exc, "headers", None))
+        return error_response(
+            exc.status_code, code, str(exc.detail), None, headers=getattr(exc, "headers", None)
+        )
 
-    for cls in (ServiceError, RegistryError, CdprError, TokenError, OverflowError,
-                FloatingPointError):
+    for cls in (
+        ServiceError,
+        RegistryError,
+        CdprError,
+        TokenError,
+        OverflowError,
+        FloatingPointError,
+    ):
         app.add_exception_handler(cls, on_domain)
     app.add_exception_handler(RequestValidationError, on_validation)
     app.add_exception_handler(StarletteHTTPException, on_http)

@@ -52,8 +52,11 @@ def configure_logging(level: str = "info", json_logs: bool = True) -> None:
         if isinstance(h, _OwnHandler):
             logger.removeHandler(h)
     handler = _OwnHandler(sys.stderr)
-    handler.setFormatter(JsonFormatter() if json_logs else logging.Formatter(
-        "%(asctime)s %(levelname)s %(name)s %(message)s"))
+    handler.setFormatter(
+        JsonFormatter()
+        if json_logs
+        else logging.Formatter("%(asctime)s %(levelname)s %(name)s %(message)s")
+    )
     handler.addFilter(RedactFilter())
     logger.addHandler(handler)
     logger.propagate = False
@@ -68,11 +71,16 @@ def uvicorn_log_config(json_logs: bool, level: str) -> dict[str, object]:
         formatters: dict[str, object] = {"default": {"()": "service.logs.JsonFormatter"}}
     else:
         formatters = {"default": {"format": "%(asctime)s %(levelname)s %(name)s %(message)s"}}
-    handler = {"class": "logging.StreamHandler", "formatter": "default",
-               "stream": "ext://sys.stderr", "filters": ["redact"]}
+    handler = {
+        "class": "logging.StreamHandler",
+        "formatter": "default",
+        "stream": "ext://sys.stderr",
+        "filters": ["redact"],
+    }
     logger = {"handlers": ["default"], "level": level.upper(), "propagate": False}
     return {
-        "version": 1, "disable_existing_loggers": False,
+        "version": 1,
+        "disable_existing_loggers": False,
         "filters": {"redact": {"()": "service.security.redact.RedactFilter"}},
         "formatters": formatters,
         "handlers": {"default": handler},

@@ -53,35 +53,52 @@ class Metrics:
 
         reg = CollectorRegistry(auto_describe=True)
         ProcessCollector(registry=reg)  # process_resident_memory_bytes, _cpu_seconds, _open_fds
-        Info("cdpr_build", "the server's version and source commit",
-             registry=reg).info({"version": version(), "git_sha": git_sha()})
+        Info("cdpr_build", "the server's version and source commit", registry=reg).info(
+            {"version": version(), "git_sha": git_sha()}
+        )
         return cls(
             registry=reg,
             http_latency=Histogram(
-                "cdpr_http_request_duration_seconds", "HTTP request latency per endpoint",
-                ["method", "route", "status"], registry=reg, buckets=LATENCY_BUCKETS),
+                "cdpr_http_request_duration_seconds",
+                "HTTP request latency per endpoint",
+                ["method", "route", "status"],
+                registry=reg,
+                buckets=LATENCY_BUCKETS,
+            ),
             stream_cycles=_registered(reg, StreamCycleCollector(CYCLE_BUCKETS)),
             stream_errors=Counter(
-                "cdpr_stream_errors", "stream messages answered with an error", ["robot", "code"],
-                registry=reg),
+                "cdpr_stream_errors",
+                "stream messages answered with an error",
+                ["robot", "code"],
+                registry=reg,
+            ),
             streams_open=Gauge("cdpr_streams_open", "open websocket streams", registry=reg),
-            jobs=Counter("cdpr_jobs", "jobs by kind and final state", ["kind", "state"],
-                         registry=reg),
+            jobs=Counter(
+                "cdpr_jobs", "jobs by kind and final state", ["kind", "state"], registry=reg
+            ),
             jobs_queued=Gauge("cdpr_jobs_queued", "jobs waiting for a worker", registry=reg),
             jobs_running=Gauge("cdpr_jobs_running", "jobs running on a worker", registry=reg),
             job_duration=Histogram(
-                "cdpr_job_duration_seconds", "run time of finished jobs (from start)",
-                ["kind", "state"], registry=reg, buckets=JOB_BUCKETS),
+                "cdpr_job_duration_seconds",
+                "run time of finished jobs (from start)",
+                ["kind", "state"],
+                registry=reg,
+                buckets=JOB_BUCKETS,
+            ),
             job_result_bytes=Histogram(
-                "cdpr_job_result_bytes", "stored (compressed) size of job results",
-                ["kind"], registry=reg, buckets=BYTES_BUCKETS),
-            db_bytes=Gauge("cdpr_db_bytes", "database size on disk (file + WAL)",
-                           registry=reg),
+                "cdpr_job_result_bytes",
+                "stored (compressed) size of job results",
+                ["kind"],
+                registry=reg,
+                buckets=BYTES_BUCKETS,
+            ),
+            db_bytes=Gauge("cdpr_db_bytes", "database size on disk (file + WAL)", registry=reg),
         )
 
 
-def _registered(registry: CollectorRegistry,
-                collector: StreamCycleCollector) -> StreamCycleCollector:
+def _registered(
+    registry: CollectorRegistry, collector: StreamCycleCollector
+) -> StreamCycleCollector:
     registry.register(collector)
     return collector
 
@@ -115,7 +132,8 @@ class MetricsMiddleware:
             if template.startswith("/") and not scope["path"].startswith(template.split("{")[0]):
                 template = API_PREFIX + template
             self.metrics.http_latency.labels(scope["method"], template, str(status)).observe(
-                time.perf_counter() - start)
+                time.perf_counter() - start
+            )
 
 
 #: the methods whose request body the service reads (and limits)
@@ -182,11 +200,18 @@ class BodyLimitMiddleware:
 
 
 async def _reject(send: Send, limit: int) -> None:
-    detail = ErrorDetail(code=ErrorCode.LIMIT_EXCEEDED, field="<body>",
-                         message=f"request body exceeds {limit} bytes")
-    body = ErrorResponse(error=detail, errors=[detail]).model_dump_json(
-        exclude_none=True).encode()
-    await send({"type": "http.response.start", "status": ErrorCode.LIMIT_EXCEEDED.status,
-                "headers": [(b"content-type", b"application/json"),
-                            (b"content-length", str(len(body)).encode())]})
+    detail = ErrorDetail(
+        code=ErrorCode.LIMIT_EXCEEDED, field="<body>", message=f"request body exceeds {limit} bytes"
+    )
+    body = ErrorResponse(error=detail, errors=[detail]).model_dump_json(exclude_none=True).encode()
+    await send(
+        {
+            "type": "http.response.start",
+            "status": ErrorCode.LIMIT_EXCEEDED.status,
+            "headers": [
+                (b"content-type", b"application/json"),
+                (b"content-length", str(len(body)).encode()),
+            ],
+        }
+    )
     await send({"type": "http.response.body", "body": body})

@@ -61,8 +61,15 @@ SCHEMA = (
 #: exit-point coordinates named like the calibration's identifiability report (A1x, A3z, …)
 _EXIT_POINT_PARAMETER = "A"
 #: length-like definition fields reported in millimetres by :func:`definition_diff`
-_LENGTH_KEYS = ("exit_point", "anchor_point", "platform_points", "dead_length", "radius", "box",
-                "com")
+_LENGTH_KEYS = (
+    "exit_point",
+    "anchor_point",
+    "platform_points",
+    "dead_length",
+    "radius",
+    "box",
+    "com",
+)
 
 
 def _is_number(value: object) -> TypeGuard[int | float]:
@@ -90,10 +97,15 @@ class PayloadRecord:
     provenance: dict[str, Any] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
-        return {"robot_id": self.robot_id, "version": self.version,
-                "mass": self.payload.mass, "com": self.payload.com.tolist(),
-                "inertia": self.payload.inertia.tolist(), "created_at": self.created_at,
-                "provenance": self.provenance}
+        return {
+            "robot_id": self.robot_id,
+            "version": self.version,
+            "mass": self.payload.mass,
+            "com": self.payload.com.tolist(),
+            "inertia": self.payload.inertia.tolist(),
+            "created_at": self.created_at,
+            "provenance": self.provenance,
+        }
 
 
 @dataclass(frozen=True)
@@ -120,8 +132,13 @@ class ActiveModel:
 
 def _payload_row(row: Any) -> PayloadRecord:
     load = payload(float(row["mass"]), json.loads(row["com"]), json.loads(row["inertia"]))
-    return PayloadRecord(str(row["robot_id"]), int(row["version"]), load, row["created_at"],
-                         json.loads(row["provenance"]))
+    return PayloadRecord(
+        str(row["robot_id"]),
+        int(row["version"]),
+        load,
+        row["created_at"],
+        json.loads(row["provenance"]),
+    )
 
 
 def _flatten(value: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
@@ -200,28 +217,38 @@ class ModelState:
     # -- payloads --------------------------------------------------------------------------
     def payload_versions(self, robot_id: str) -> list[PayloadRecord]:
         self.registry.get(robot_id)  # 404 for an unknown robot
-        rows = self.db.query("SELECT * FROM payloads WHERE robot_id = ? ORDER BY version",
-                             (robot_id,))
+        rows = self.db.query(
+            "SELECT * FROM payloads WHERE robot_id = ? ORDER BY version", (robot_id,)
+        )
         return [_payload_row(r) for r in rows]
 
     def current_payload(self, robot_id: str) -> PayloadRecord | None:
-        rows = self.db.query("SELECT * FROM payloads WHERE robot_id = ? "
-                             "ORDER BY version DESC LIMIT 1", (robot_id,))
+        rows = self.db.query(
+            "SELECT * FROM payloads WHERE robot_id = ? ORDER BY version DESC LIMIT 1", (robot_id,)
+        )
         return _payload_row(rows[0]) if rows else None
 
-    def get_payload(self, robot_id: str, version: int, *,
-                    version_field: str = "payload_version") -> PayloadRecord:
+    def get_payload(
+        self, robot_id: str, version: int, *, version_field: str = "payload_version"
+    ) -> PayloadRecord:
         """Payload ``version`` of the robot; RobotNotFound naming ``version_field`` (the
         caller's name for it) when there is none."""
-        rows = self.db.query("SELECT * FROM payloads WHERE robot_id = ? AND version = ?",
-                             (robot_id, version))
+        rows = self.db.query(
+            "SELECT * FROM payloads WHERE robot_id = ? AND version = ?", (robot_id, version)
+        )
         if not rows:
-            raise RobotNotFound(f"robot '{robot_id}' has no payload version {version}",
-                                version_field)
+            raise RobotNotFound(
+                f"robot '{robot_id}' has no payload version {version}", version_field
+            )
         return _payload_row(rows[0])
 
-    def set_payload(self, robot_id: str, load: Payload, provenance: dict[str, Any],
-                    expected_version: int | None = None) -> PayloadRecord:
+    def set_payload(
+        self,
+        robot_id: str,
+        load: Payload,
+        provenance: dict[str, Any],
+        expected_version: int | None = None,
+    ) -> PayloadRecord:
         """Store ``load`` as the next payload version of ``robot_id`` after checking the robot
         can hold it somewhere (PayloadRefused otherwise); ``expected_version``: the current
         payload version the caller saw (409 when it moved)."""
@@ -232,36 +259,57 @@ class ModelState:
             raise PayloadRefused(
                 f"robot '{robot_id}' cannot hold a {loaded.platform.mass:g} kg platform "
                 f"(payload {load.mass:g} kg) statically at any of {checked} poses of its "
-                "workspace within its tension limits", "mass")
+                "workspace within its tension limits",
+                "mass",
+            )
         with self.db.transaction() as cur:
-            row = cur.execute("SELECT MAX(version) FROM payloads WHERE robot_id = ?",
-                              (robot_id,)).fetchone()
+            row = cur.execute(
+                "SELECT MAX(version) FROM payloads WHERE robot_id = ?", (robot_id,)
+            ).fetchone()
             current = int(row[0] or 0)
             if expected_version is not None and expected_version != current:
-                raise VersionConflict(f"payload version conflict: expected {expected_version}, "
-                                      f"current is {current}", "expected_version")
+                raise VersionConflict(
+                    f"payload version conflict: expected {expected_version}, current is {current}",
+                    "expected_version",
+                )
             version = current + 1
-            cur.execute("INSERT INTO payloads (robot_id, version, mass, com, inertia, "
-                        "created_at, provenance) VALUES (?, ?, ?, ?, ?, ?, ?)",
-                        (robot_id, version, load.mass, json.dumps(load.com.tolist()),
-                         json.dumps(load.inertia.tolist()), utcnow(),
-                         json.dumps(dict(provenance, previous_version=current or None))))
+            cur.execute(
+                "INSERT INTO payloads (robot_id, version, mass, com, inertia, "
+                "created_at, provenance) VALUES (?, ?, ?, ?, ?, ?, ?)",
+                (
+                    robot_id,
+                    version,
+                    load.mass,
+                    json.dumps(load.com.tolist()),
+                    json.dumps(load.inertia.tolist()),
+                    utcnow(),
+                    json.dumps(dict(provenance, previous_version=current or None)),
+                ),
+            )
         self.invalidate(robot_id)
         return self.get_payload(robot_id, version)
 
-    def rollback_payload(self, robot_id: str, to_version: int,
-                         provenance: dict[str, Any]) -> PayloadRecord:
+    def rollback_payload(
+        self, robot_id: str, to_version: int, provenance: dict[str, Any]
+    ) -> PayloadRecord:
         old = self.get_payload(robot_id, to_version, version_field="to_version")
-        return self.set_payload(robot_id, old.payload,
-                                dict(provenance, source="rollback", rollback_to=to_version))
+        return self.set_payload(
+            robot_id, old.payload, dict(provenance, source="rollback", rollback_to=to_version)
+        )
 
     # -- robot versions ----------------------------------------------------------------------
-    def apply_calibration(self, robot_id: str, calibration: dict[str, Any],
-                          calibration_id: str, calibrated_version: int, *,
-                          allow_not_converged: bool = False,
-                          allow_poorly_determined: bool = False,
-                          allow_version_change: bool = False,
-                          provenance: dict[str, Any]) -> tuple[RobotRecord, list[dict[str, Any]]]:
+    def apply_calibration(
+        self,
+        robot_id: str,
+        calibration: dict[str, Any],
+        calibration_id: str,
+        calibrated_version: int,
+        *,
+        allow_not_converged: bool = False,
+        allow_poorly_determined: bool = False,
+        allow_version_change: bool = False,
+        provenance: dict[str, Any],
+    ) -> tuple[RobotRecord, list[dict[str, Any]]]:
         """The next robot version with the calibration's exit points; returns it and the diff.
 
         Each check has its own override, named in the refusal (``field``):
@@ -274,10 +322,16 @@ class ModelState:
         current = self.registry.get(robot_id)
         status = calibration.get("status")
         exits = np.asarray(calibration["exit_points"], dtype=float)
-        if status == "failed" or exits.shape != (current.robot.m, 3) \
-                or not np.all(np.isfinite(exits)):
-            raise CalibrationRefused(f"the calibration failed or its exit points are not "
-                                     f"({current.robot.m}, 3) finite values", "calibration_id")
+        if (
+            status == "failed"
+            or exits.shape != (current.robot.m, 3)
+            or not np.all(np.isfinite(exits))
+        ):
+            raise CalibrationRefused(
+                f"the calibration failed or its exit points are not "
+                f"({current.robot.m}, 3) finite values",
+                "calibration_id",
+            )
         used: list[str] = []
         if status != "converged":
             if not allow_not_converged:
@@ -285,43 +339,56 @@ class ModelState:
                     f"the calibration did not converge (status '{status}'; residual std "
                     f"{calibration.get('residual_std')} m for a stated encoder noise of "
                     f"{calibration.get('encoder_noise')} m); allow_not_converged=true applies "
-                    "it anyway", "allow_not_converged")
+                    "it anyway",
+                    "allow_not_converged",
+                )
             used.append("allow_not_converged")
-        poor = [p for p in calibration.get("poorly_determined", [])
-                if str(p).startswith(_EXIT_POINT_PARAMETER)]
+        poor = [
+            p
+            for p in calibration.get("poorly_determined", [])
+            if str(p).startswith(_EXIT_POINT_PARAMETER)
+        ]
         if poor:
             if not allow_poorly_determined:
                 raise CalibrationRefused(
                     f"exit-point coordinates poorly determined: {', '.join(poor[:12])}"
                     + (" …" if len(poor) > 12 else "")
                     + "; allow_poorly_determined=true applies it anyway",
-                    "allow_poorly_determined")
+                    "allow_poorly_determined",
+                )
             used.append("allow_poorly_determined")
         if current.version != calibrated_version:
             if not allow_version_change:
                 raise VersionConflict(
                     f"the calibration ran on version {calibrated_version}; robot '{robot_id}' "
                     f"is at version {current.version} (allow_version_change=true applies it "
-                    "anyway)", "allow_version_change")
+                    "anyway)",
+                    "allow_version_change",
+                )
             used.append("allow_version_change")
         definition = copy.deepcopy(current.definition)
         for cable, point in zip(definition["cables"], exits.tolist()):
             cable["exit_point"] = [float(v) for v in point]
-        prov = dict(provenance, source="calibration", calibration_id=calibration_id,
-                    calibration_model=calibration.get("model"),
-                    residual_rms=calibration.get("residual_rms"),
-                    residual_max=calibration.get("residual_max"),
-                    condition_number=calibration.get("condition_number"),
-                    encoder_noise=calibration.get("encoder_noise"),
-                    residual_std=calibration.get("residual_std"),
-                    identifiability="ok" if not poor else "poorly determined: " + ", ".join(poor),
-                    overrides=used)
+        prov = dict(
+            provenance,
+            source="calibration",
+            calibration_id=calibration_id,
+            calibration_model=calibration.get("model"),
+            residual_rms=calibration.get("residual_rms"),
+            residual_max=calibration.get("residual_max"),
+            condition_number=calibration.get("condition_number"),
+            encoder_noise=calibration.get("encoder_noise"),
+            residual_std=calibration.get("residual_std"),
+            identifiability="ok" if not poor else "poorly determined: " + ", ".join(poor),
+            overrides=used,
+        )
         new = self.registry.update(robot_id, definition, current.version, prov)
         self.invalidate(robot_id)
         return new, definition_diff(current.definition, new.definition)
 
-    def rollback_robot(self, robot_id: str, to_version: int,
-                       provenance: dict[str, Any]) -> RobotRecord:
+    def rollback_robot(
+        self, robot_id: str, to_version: int, provenance: dict[str, Any]
+    ) -> RobotRecord:
         current = self.registry.get(robot_id)
         old = self.registry.get(robot_id, to_version, version_field="to_version")
         prov = dict(provenance, source="rollback", rollback_to=to_version)
@@ -330,8 +397,10 @@ class ModelState:
         return new
 
     def diff(self, robot_id: str, a: int, b: int) -> list[dict[str, Any]]:
-        return definition_diff(self.registry.get(robot_id, a, version_field="a").definition,
-                               self.registry.get(robot_id, b, version_field="b").definition)
+        return definition_diff(
+            self.registry.get(robot_id, a, version_field="a").definition,
+            self.registry.get(robot_id, b, version_field="b").definition,
+        )
 
     # -- the active model ----------------------------------------------------------------------
     def forget(self, robot_id: str) -> None:
@@ -362,7 +431,9 @@ class ModelState:
         if hit is not None and now - hit[0] < self.poll_s:
             return hit[1]
         if hit is not None and self._versions(robot_id, hit[1].record.preset) == (
-                hit[1].record.version, hit[1].payload_version):
+            hit[1].record.version,
+            hit[1].payload_version,
+        ):
             model = hit[1]  # one small indexed query: nothing moved
         else:
             rec = self.registry.get(robot_id)
@@ -380,12 +451,15 @@ class ModelState:
         preset: its built-in one; None: the robot is gone)."""
         row = self.db.query(
             "SELECT (SELECT MAX(version) FROM robots WHERE id = ?), "
-            "(SELECT MAX(version) FROM payloads WHERE robot_id = ?)", (robot_id, robot_id))[0]
+            "(SELECT MAX(version) FROM payloads WHERE robot_id = ?)",
+            (robot_id, robot_id),
+        )[0]
         robot_version = self.registry.get(robot_id).version if preset else row[0]
         return (None if robot_version is None else int(robot_version)), int(row[1] or 0)
 
-    def pinned(self, robot_id: str, robot_version: int | None,
-               payload_version: int | None) -> ActiveModel:
+    def pinned(
+        self, robot_id: str, robot_version: int | None, payload_version: int | None
+    ) -> ActiveModel:
         """A model pinned to given versions (None: the current one); RobotNotFound (404)
         when a pinned version does not exist."""
         if robot_version is None and payload_version is None:
@@ -401,5 +475,11 @@ class ModelState:
         return ActiveModel(rec, load, robot)
 
 
-__all__ = ["ActiveModel", "CalibrationRefused", "ModelState", "PayloadRecord", "PayloadRefused",
-           "definition_diff"]
+__all__ = [
+    "ActiveModel",
+    "CalibrationRefused",
+    "ModelState",
+    "PayloadRecord",
+    "PayloadRefused",
+    "definition_diff",
+]

@@ -49,18 +49,18 @@ DESCRIPTIONS = {
     "404": "no such resource",
     "409": "conflict",
     "413": "request too large: the body is over CDPR_MAX_REQUEST_BYTES, or the request is "
-           "over a per-request limit (then `error.field` names it; use the job route)",
+    "over a per-request limit (then `error.field` names it; use the job route)",
     "422": "invalid input: `error.field` names the offending field",
     "429": "too many requests: per-token rate or concurrency limit of this expensive route "
-           "(retry after `Retry-After` seconds)",
+    "(retry after `Retry-After` seconds)",
     "500": "internal error: logged under `request_id` (also the X-Request-ID header)",
     "503": "service unavailable",
 }
 #: statuses documented on every operation that no request is meant to produce, and why
 RESERVED = {
     "500": "an unexpected failure (a bug): answered as an ErrorResponse with a request id by "
-           "service/errors.py UnexpectedErrorMiddleware; physics and solver failures are 200 "
-           "with a status, so no valid or invalid request produces it by design",
+    "service/errors.py UnexpectedErrorMiddleware; physics and solver failures are 200 "
+    "with a status, so no valid or invalid request produces it by design",
 }
 _NOT_FOUND = {
     "robot_id": "no robot with this id",
@@ -73,38 +73,51 @@ _NOT_FOUND = {
 }
 _READ_ONLY = "the robot is a built-in preset (read-only)"
 _JOB_QUEUE = "the job queue is full (in total or for this caller)"
-_BUDGET = ("the synchronous work would exceed CDPR_SYNC_BUDGET_S (cancelled; submit the job "
-           "route instead)")
+_BUDGET = (
+    "the synchronous work would exceed CDPR_SYNC_BUDGET_S (cancelled; submit the job route instead)"
+)
 #: (method, path below the API prefix) -> {status: cause} beyond the general rules
 CAUSES: dict[tuple[str, str], dict[str, str]] = {
-    ("get", "/ready"): {"503": "not ready: warming up, the database, the stream plane or the "
-                               "cluster is unavailable (body: the Health detail)"},
+    ("get", "/ready"): {
+        "503": "not ready: warming up, the database, the stream plane or the "
+        "cluster is unavailable (body: the Health detail)"
+    },
     ("post", "/robots"): {"409": "a robot with this id exists", "403": _READ_ONLY},
     ("put", "/robots/{robot_id}"): {
         "409": "stale version: If-Match or expected_version is not the current version",
-        "403": _READ_ONLY},
+        "403": _READ_ONLY,
+    },
     ("delete", "/robots/{robot_id}"): {
-        "409": "stale version: If-Match is not the current version", "403": _READ_ONLY,
-        "422": "If-Match is not a version ETag"},
+        "409": "stale version: If-Match is not the current version",
+        "403": _READ_ONLY,
+        "422": "If-Match is not a version ETag",
+    },
     ("get", "/robots/{robot_id}"): {"404": "the robot has no such `version`"},
-    ("put", "/robots/{robot_id}/payload"): {
-        "409": "stale expected_version: the payload moved on"},
+    ("put", "/robots/{robot_id}/payload"): {"409": "stale expected_version: the payload moved on"},
     ("post", "/robots/{robot_id}/payload/rollback"): {
-        "404": "the robot has no payload version `to_version`"},
+        "404": "the robot has no payload version `to_version`"
+    },
     ("post", "/robots/{robot_id}/rollback"): {
-        "404": "the robot has no version `to_version`", "403": _READ_ONLY},
+        "404": "the robot has no version `to_version`",
+        "403": _READ_ONLY,
+    },
     ("post", "/robots/{robot_id}/calibrations/{calibration_id}/apply"): {
-        "409": "the calibration ran on an older robot version (give force=true to apply "
-               "anyway)", "403": _READ_ONLY},
+        "409": "the calibration ran on an older robot version (give force=true to apply anyway)",
+        "403": _READ_ONLY,
+    },
     ("get", "/jobs/{job_id}/result"): {
-        "409": "the job has not finished (queued, running, failed or cancelled)"},
+        "409": "the job has not finished (queued, running, failed or cancelled)"
+    },
     ("get", "/jobs/{job_id}/plot.png"): {
         "409": "the job has not finished (queued, running, failed or cancelled)",
-        "404": "the job has no plot (submit it with plot=true)"},
+        "404": "the job has no plot (submit it with plot=true)",
+    },
     ("delete", "/jobs/{job_id}"): {"403": "the job belongs to another caller (needs admin)"},
     ("post", "/tokens"): {"409": "a token with this name exists"},
-    ("post", "/stream-tickets"): {"404": "no robot with this id",
-                                  "429": "too many unused stream tickets outstanding"},
+    ("post", "/stream-tickets"): {
+        "404": "no robot with this id",
+        "429": "too many unused stream tickets outstanding",
+    },
     ("post", "/robots/{robot_id}/workspace"): {"503": _BUDGET},
     ("post", "/robots/{robot_id}/workspace/plot"): {"503": _BUDGET},
     ("post", "/robots/{robot_id}/workspace/orientation"): {"503": _BUDGET},
@@ -113,8 +126,20 @@ CAUSES: dict[tuple[str, str], dict[str, str]] = {
 }
 _BODY_METHODS = ("post", "put", "patch")
 _HTTP_METHODS = ("get", "put", "post", "delete", "options", "head", "patch", "trace")
-_CONSTRAINTS = ("maxLength", "minLength", "pattern", "enum", "const", "format", "minimum",
-                "maximum", "exclusiveMinimum", "exclusiveMaximum", "minItems", "maxItems")
+_CONSTRAINTS = (
+    "maxLength",
+    "minLength",
+    "pattern",
+    "enum",
+    "const",
+    "format",
+    "minimum",
+    "maximum",
+    "exclusiveMinimum",
+    "exclusiveMaximum",
+    "minItems",
+    "maxItems",
+)
 
 
 def _can_fail(schema: dict[str, Any]) -> bool:
@@ -128,8 +153,9 @@ def _job_submission(path: str) -> bool:
     return path.endswith("/jobs") and path.startswith("/robots/")
 
 
-def error_statuses(method: str, path: str, op: dict[str, Any],
-                   anonymous: str = "compute") -> dict[str, list[str]]:
+def error_statuses(
+    method: str, path: str, op: dict[str, Any], anonymous: str = "compute"
+) -> dict[str, list[str]]:
     """The error statuses operation ``op`` (``method`` on ``path`` below the API prefix, a
     template) can answer under the ``CDPR_ANONYMOUS`` policy ``anonymous``, each with its
     causes (module doc)."""
@@ -211,5 +237,4 @@ def template_of(schema: dict[str, Any], method: str, url: str) -> str | None:
     return None
 
 
-__all__ = ["CAUSES", "DESCRIPTIONS", "RESERVED", "document_errors", "error_statuses",
-           "template_of"]
+__all__ = ["CAUSES", "DESCRIPTIONS", "RESERVED", "document_errors", "error_statuses", "template_of"]

@@ -81,8 +81,9 @@ def pin_current_thread(cpus: frozenset[int], what: str) -> bool:
     try:
         setaffinity(0, cpus)
     except OSError as exc:
-        log.warning("CPU pinning refused", extra={"what": what, "cpus": sorted(cpus),
-                                                   "error": str(exc)})
+        log.warning(
+            "CPU pinning refused", extra={"what": what, "cpus": sorted(cpus), "error": str(exc)}
+        )
         return False
     return True
 
@@ -93,8 +94,9 @@ def hold_dma_latency(latency_us: int, device: str = DMA_LATENCY_DEVICE) -> IO[by
     try:
         f = open(device, "wb", buffering=0)  # noqa: SIM115 (held open on purpose)
     except OSError as exc:
-        log.warning("cannot request a CPU wake-up latency", extra={"device": device,
-                                                                    "error": str(exc)})
+        log.warning(
+            "cannot request a CPU wake-up latency", extra={"device": device, "error": str(exc)}
+        )
         return None
     try:
         f.write(struct.pack("i", latency_us))
@@ -117,8 +119,7 @@ def set_realtime_priority(priority: int) -> bool:
     try:
         setscheduler(0, policy, os.sched_param(priority))
     except OSError as exc:
-        log.warning("real-time priority refused", extra={"priority": priority,
-                                                         "error": str(exc)})
+        log.warning("real-time priority refused", extra={"priority": priority, "error": str(exc)})
         return False
     return True
 
@@ -215,14 +216,18 @@ class HostTuning:
     _dma: IO[bytes] | None = field(default=None, repr=False)
 
     def as_dict(self) -> dict[str, object]:
-        return {"stream_cpus": self.stream_cpus, "http_cpus": self.http_cpus,
-                "job_cpus": self.job_cpus, "stream_port": self.stream_port,
-                "cpu_dma_latency_us": self.dma_latency_us,
-                "gil_switch_interval_us": self.switch_interval_us,
-                "stream_rt_priority": self.rt_priority,
-                "stream_prewarm_us": self.prewarm_us,
-                "stream_busy_poll_us": self.busy_poll_us,
-                "gc_frozen_objects": self.gc_frozen}
+        return {
+            "stream_cpus": self.stream_cpus,
+            "http_cpus": self.http_cpus,
+            "job_cpus": self.job_cpus,
+            "stream_port": self.stream_port,
+            "cpu_dma_latency_us": self.dma_latency_us,
+            "gil_switch_interval_us": self.switch_interval_us,
+            "stream_rt_priority": self.rt_priority,
+            "stream_prewarm_us": self.prewarm_us,
+            "stream_busy_poll_us": self.busy_poll_us,
+            "gc_frozen_objects": self.gc_frozen,
+        }
 
     def release(self) -> None:
         """Drop the wake-up latency request (closing the device restores the default)."""
@@ -232,8 +237,9 @@ class HostTuning:
             self.dma_latency_us = None
 
 
-def apply_host_tuning(dma_latency_us: int | None,
-                      switch_interval_us: float | None = None) -> HostTuning:
+def apply_host_tuning(
+    dma_latency_us: int | None, switch_interval_us: float | None = None
+) -> HostTuning:
     """Process-wide settings: hold the wake-up latency request, set the GIL switch interval."""
     tuning = HostTuning()
     if switch_interval_us is not None:
@@ -269,9 +275,13 @@ def realtime_profile(http_port: int) -> dict[str, object]:
     jobs on the other CPUs, no deep CPU idle states, a 250 µs GIL switch interval and each
     stream's last message rehearsed 300 µs before the next is due (no busy poll: it would burn
     the stream CPU)."""
-    profile: dict[str, object] = {"stream_port": http_port + 1, "stream_rt_priority": 50,
-                                  "cpu_dma_latency_us": 0, "gil_switch_interval_us": 250.0,
-                                  "stream_prewarm_us": 300.0}
+    profile: dict[str, object] = {
+        "stream_port": http_port + 1,
+        "stream_rt_priority": 50,
+        "cpu_dma_latency_us": 0,
+        "gil_switch_interval_us": 250.0,
+        "stream_prewarm_us": 300.0,
+    }
     allowed = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
     if len(allowed) >= 2:
         rest = ",".join(str(c) for c in allowed[1:])
@@ -279,7 +289,18 @@ def realtime_profile(http_port: int) -> dict[str, object]:
     return profile
 
 
-__all__ = ["HostTuning", "StreamSelector", "apply_host_tuning", "freeze_gc", "hold_dma_latency",
-           "parse_cpus", "pin_configured", "pin_current_thread", "realtime_profile",
-           "set_idle_scheduling", "set_realtime_priority", "stream_loop_factory",
-           "tune_stream_thread"]
+__all__ = [
+    "HostTuning",
+    "StreamSelector",
+    "apply_host_tuning",
+    "freeze_gc",
+    "hold_dma_latency",
+    "parse_cpus",
+    "pin_configured",
+    "pin_current_thread",
+    "realtime_profile",
+    "set_idle_scheduling",
+    "set_realtime_priority",
+    "stream_loop_factory",
+    "tune_stream_thread",
+]

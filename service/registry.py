@@ -76,8 +76,14 @@ def _sha256(definition: dict[str, Any]) -> str:
 def _log_warnings(rec: RobotRecord) -> None:
     """Log what the definition check found suspicious (also returned in the response)."""
     if rec.robot.warnings:
-        log.warning("robot definition warnings", extra={
-            "robot_id": rec.id, "version": rec.version, "warnings": list(rec.robot.warnings)})
+        log.warning(
+            "robot definition warnings",
+            extra={
+                "robot_id": rec.id,
+                "version": rec.version,
+                "warnings": list(rec.robot.warnings),
+            },
+        )
 
 
 class Registry:
@@ -91,10 +97,18 @@ class Registry:
             robot = preset(name)
             definition = json.loads(preset_path(name).read_text(encoding="utf-8"))
             self._presets[name] = RobotRecord(
-                id=name, version=robot.version, robot=robot, definition=definition,
-                created_at="1970-01-01T00:00:00.000Z", preset=True,
-                provenance={"source": "preset", "file": preset_path(name).name,
-                            "sha256": _sha256(definition), "note": robot.provenance},
+                id=name,
+                version=robot.version,
+                robot=robot,
+                definition=definition,
+                created_at="1970-01-01T00:00:00.000Z",
+                preset=True,
+                provenance={
+                    "source": "preset",
+                    "file": preset_path(name).name,
+                    "sha256": _sha256(definition),
+                    "note": robot.provenance,
+                },
             )
 
     # -- reads --------------------------------------------------------------------------
@@ -109,20 +123,22 @@ class Registry:
             try:
                 out.append(self._record(row))
             except DefinitionError as exc:  # stored before a bound was added: skip, say so
-                log.warning("stored robot no longer valid", extra={
-                    "robot_id": row["id"], "version": row["version"], "error": exc.message})
+                log.warning(
+                    "stored robot no longer valid",
+                    extra={"robot_id": row["id"], "version": row["version"], "error": exc.message},
+                )
         return out
 
-    def get(self, robot_id: str, version: int | None = None, *,
-            version_field: str = "version") -> RobotRecord:
+    def get(
+        self, robot_id: str, version: int | None = None, *, version_field: str = "version"
+    ) -> RobotRecord:
         """The robot's newest version, or ``version``; RobotNotFound naming ``robot_id`` for an
         unknown robot, ``version_field`` (the caller's name for the version) for a version
         the robot does not have."""
         if robot_id in self._presets:
             rec = self._presets[robot_id]
             if version is not None and version != rec.version:
-                raise RobotNotFound(f"robot '{robot_id}' has no version {version}",
-                                    version_field)
+                raise RobotNotFound(f"robot '{robot_id}' has no version {version}", version_field)
             return rec
         if version is None:
             rows = self.db.query(
@@ -134,9 +150,9 @@ class Registry:
             )
         if not rows:
             if version is not None and self.db.query(
-                    "SELECT 1 FROM robots WHERE id = ? LIMIT 1", (robot_id,)):
-                raise RobotNotFound(f"robot '{robot_id}' has no version {version}",
-                                    version_field)
+                "SELECT 1 FROM robots WHERE id = ? LIMIT 1", (robot_id,)
+            ):
+                raise RobotNotFound(f"robot '{robot_id}' has no version {version}", version_field)
             raise RobotNotFound(f"unknown robot '{robot_id}'", "robot_id")
         return self._record(rows[0])
 
@@ -159,8 +175,13 @@ class Registry:
         definition = json.loads(row["definition"])
         robot = replace(robot_from_dict(definition), version=key[1])
         rec = RobotRecord(
-            id=key[0], version=key[1], robot=robot, definition=definition,
-            created_at=row["created_at"], preset=False, provenance=json.loads(row["provenance"]),
+            id=key[0],
+            version=key[1],
+            robot=robot,
+            definition=definition,
+            created_at=row["created_at"],
+            preset=False,
+            provenance=json.loads(row["provenance"]),
         )
         with self._lock:
             self._cache[key] = rec
@@ -183,7 +204,10 @@ class Registry:
         return rec
 
     def update(
-        self, robot_id: str, definition: dict[str, Any], expected_version: int | None,
+        self,
+        robot_id: str,
+        definition: dict[str, Any],
+        expected_version: int | None,
         provenance: dict[str, Any],
     ) -> RobotRecord:
         if robot_id in self._presets:
@@ -194,19 +218,25 @@ class Registry:
         return rec
 
     def _store(
-        self, rid: str, definition: dict[str, Any], provenance: dict[str, Any],
+        self,
+        rid: str,
+        definition: dict[str, Any],
+        provenance: dict[str, Any],
         expected_version: int | None,
     ) -> RobotRecord:
         with self.db.transaction() as cur:
             row = cur.execute("SELECT MAX(version) FROM robots WHERE id = ?", (rid,)).fetchone()
             current = int(row[0] or 0)
-            issued = cur.execute("SELECT last_version FROM robot_ids WHERE id = ?",
-                                 (rid,)).fetchone()
+            issued = cur.execute(
+                "SELECT last_version FROM robot_ids WHERE id = ?", (rid,)
+            ).fetchone()
             last = max(current, int(issued[0]) if issued else 0)
             if expected_version == 0 and current:
                 raise VersionConflict(f"robot '{rid}' already exists (version {current})", "id")
-            if expected_version is None and current == 0 or (
-                expected_version not in (None, 0) and current == 0
+            if (
+                expected_version is None
+                and current == 0
+                or (expected_version not in (None, 0) and current == 0)
             ):
                 raise RobotNotFound(f"unknown robot '{rid}'", "robot_id")
             if expected_version not in (None, 0) and expected_version != current:
@@ -222,22 +252,33 @@ class Registry:
                 "INSERT INTO robots "
                 "(id, version, name, definition, sha256, created_at, provenance) "
                 "VALUES (?, ?, ?, ?, ?, ?, ?)",
-                (rid, version, str(definition.get("name", rid)), json.dumps(stored),
-                 prov["sha256"], now, json.dumps(prov)),
+                (
+                    rid,
+                    version,
+                    str(definition.get("name", rid)),
+                    json.dumps(stored),
+                    prov["sha256"],
+                    now,
+                    json.dumps(prov),
+                ),
             )
-            cur.execute("INSERT INTO robot_ids (id, last_version) VALUES (?, ?) "
-                        "ON CONFLICT (id) DO UPDATE SET last_version = excluded.last_version",
-                        (rid, version))
+            cur.execute(
+                "INSERT INTO robot_ids (id, last_version) VALUES (?, ?) "
+                "ON CONFLICT (id) DO UPDATE SET last_version = excluded.last_version",
+                (rid, version),
+            )
             pruned = cur.execute(
                 "DELETE FROM robots WHERE id = ? AND version <= ? "
                 "AND version NOT IN (SELECT robot_version FROM calibrations WHERE robot_id = ?) "
                 "AND version NOT IN (SELECT robot_version FROM estimation_sessions "
                 "WHERE robot_id = ?)",
-                (rid, version - self.max_versions, rid, rid)).rowcount
+                (rid, version - self.max_versions, rid, rid),
+            ).rowcount
         if pruned:
             with self._lock:
-                for key in [k for k in self._cache
-                            if k[0] == rid and k[1] <= version - self.max_versions]:
+                for key in [
+                    k for k in self._cache if k[0] == rid and k[1] <= version - self.max_versions
+                ]:
                     del self._cache[key]
         return self.get(rid, version)
 
@@ -245,8 +286,9 @@ class Registry:
         if robot_id in self._presets:
             raise ReadOnlyRobot(f"'{robot_id}' is a built-in preset and read-only", "robot_id")
         with self.db.transaction() as cur:
-            row = cur.execute("SELECT MAX(version) FROM robots WHERE id = ?",
-                              (robot_id,)).fetchone()
+            row = cur.execute(
+                "SELECT MAX(version) FROM robots WHERE id = ?", (robot_id,)
+            ).fetchone()
             current = int(row[0] or 0)
             if current == 0:
                 raise RobotNotFound(f"unknown robot '{robot_id}'", "robot_id")
@@ -259,4 +301,3 @@ class Registry:
         with self._lock:
             for key in [k for k in self._cache if k[0] == robot_id]:
                 del self._cache[key]
-

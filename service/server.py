@@ -37,8 +37,11 @@ def check_port_free(host: str, port: int) -> None:
         try:
             sock.bind((host.strip("[]"), port))
         except OSError as exc:
-            why = ("is in use (another server? pick another with --port or CDPR_PORT)"
-                   if exc.errno == errno.EADDRINUSE else f"cannot be bound ({exc.strerror})")
+            why = (
+                "is in use (another server? pick another with --port or CDPR_PORT)"
+                if exc.errno == errno.EADDRINUSE
+                else f"cannot be bound ({exc.strerror})"
+            )
             raise BindRefused(f"{host}:{port} {why}") from None
 
 
@@ -46,12 +49,16 @@ def check_bind(settings: Settings) -> None:
     """Raise :class:`BindRefused` when a non-loopback host is asked for without a token (the
     configured one, or an active named token in the database: service/security/tokens.py)."""
 
-    if settings.resolved_token() is None and not is_loopback(settings.host) and \
-            not has_active_tokens(str(settings.db_path)):
+    if (
+        settings.resolved_token() is None
+        and not is_loopback(settings.host)
+        and not has_active_tokens(str(settings.db_path))
+    ):
         raise BindRefused(
             f"refusing to bind to {settings.host}: no token configured (set CDPR_TOKEN or "
             "CDPR_TOKEN_FILE, or create one: cdpr tokens create NAME --scope admin), only "
-            "loopback addresses are allowed without one")
+            "loopback addresses are allowed without one"
+        )
 
 
 def serve(settings: Settings | None = None) -> int:
@@ -70,10 +77,17 @@ def serve(settings: Settings | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     log.info("binding", extra={"host": settings.host, "port": settings.port})
-    uvicorn.run(create_app(settings), host=settings.host, port=settings.port,
-                log_level=settings.log_level, access_log=False, ws=settings.ws_impl,
-                log_config=uvicorn_log_config(settings.log_json, settings.log_level),
-                ws_max_size=1 << 20, timeout_graceful_shutdown=5)
+    uvicorn.run(
+        create_app(settings),
+        host=settings.host,
+        port=settings.port,
+        log_level=settings.log_level,
+        access_log=False,
+        ws=settings.ws_impl,
+        log_config=uvicorn_log_config(settings.log_json, settings.log_level),
+        ws_max_size=1 << 20,
+        timeout_graceful_shutdown=5,
+    )
     return 0
 
 

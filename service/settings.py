@@ -54,150 +54,219 @@ class Settings(BaseSettings):
     db_path: Path = Field(default=Path("./var/cdpr.sqlite3"), description="SQLite database file")
     token: SecretStr | None = Field(default=None, description="bearer token for mutations/stream")
     token_file: Path | None = Field(default=None, description="file holding the bearer token")
-    host: str = Field(default="127.0.0.1", description="address to bind (anything but "
-                                                       "loopback needs a token)")
+    host: str = Field(
+        default="127.0.0.1", description="address to bind (anything but loopback needs a token)"
+    )
     port: int = Field(default=8000, ge=0, le=65535, description="HTTP port")
 
     max_request_bytes: int = Field(default=2_000_000, ge=1024, description="request body limit")
     max_batch_poses: int = Field(default=10_000, ge=1, description="poses per batch request")
     max_sync_grid_points: int = Field(default=5_000, ge=1, description="sync workspace limit")
     max_grid_points: int = Field(default=1_000_000, ge=1, description="workspace job limit")
-    max_trajectory_samples: int = Field(default=200_000, ge=10,
-                                        description="samples of a synchronous trajectory")
+    max_trajectory_samples: int = Field(
+        default=200_000, ge=10, description="samples of a synchronous trajectory"
+    )
     max_sync_path_segments: int = Field(
-        default=1000, ge=1, description="segments of a synchronous path (G-code lines): "
-                                        "planning costs ~1-7 ms each")
+        default=1000,
+        ge=1,
+        description="segments of a synchronous path (G-code lines): planning costs ~1-7 ms each",
+    )
     stream_deadline_us: float = Field(default=2000.0, gt=0, description="late-reply threshold")
     stream_max_in_flight: int = Field(
-        default=64, ge=1, le=4096,
+        default=64,
+        ge=1,
+        le=4096,
         description="per stream connection: replies the server holds unread by the client "
-                    "before it stops reading that connection (back-pressure to that client only)")
+        "before it stops reading that connection (back-pressure to that client only)",
+    )
     stream_slow_reader_timeout_s: float = Field(
-        default=10.0, gt=0, le=3600,
+        default=10.0,
+        gt=0,
+        le=3600,
         description="a stream held at its in-flight limit this long without the client "
-                    "reading is closed with code 4408 [s]")
+        "reading is closed with code 4408 [s]",
+    )
     ws_impl: Literal["websockets-sansio", "websockets", "auto"] = Field(
         default="websockets-sansio",
-        description="uvicorn websocket implementation (sans-I/O: lowest stream latency tails)")
+        description="uvicorn websocket implementation (sans-I/O: lowest stream latency tails)",
+    )
 
     sync_budget_s: float = Field(
-        default=10.0, gt=0, le=3600,
+        default=10.0,
+        gt=0,
+        le=3600,
         description="server-side time budget of one synchronous workspace/trajectory request "
-                    "[s]: past it the work is cancelled and the answer is 503 (submit a job)")
+        "[s]: past it the work is cancelled and the answer is 503 (submit a job)",
+    )
     max_active_jobs: int = Field(default=16, ge=1, description="queued + running jobs (429 past)")
     max_active_jobs_per_caller: int = Field(
-        default=4, ge=1, description="queued + running jobs per caller (token) (429 past)")
+        default=4, ge=1, description="queued + running jobs per caller (token) (429 past)"
+    )
     job_retention_max_count: int = Field(default=200, ge=0, description="finished jobs kept")
-    job_retention_max_age_s: float = Field(default=7 * 86400.0, ge=0,
-                                           description="finished jobs older than this go [s]")
-    job_retention_max_bytes: int = Field(default=512 << 20, ge=0,
-                                         description="stored job results kept at most [B]")
-    job_retention_sweep_s: float = Field(default=60.0, gt=0,
-                                         description="period of the retention check [s]")
+    job_retention_max_age_s: float = Field(
+        default=7 * 86400.0, ge=0, description="finished jobs older than this go [s]"
+    )
+    job_retention_max_bytes: int = Field(
+        default=512 << 20, ge=0, description="stored job results kept at most [B]"
+    )
+    job_retention_sweep_s: float = Field(
+        default=60.0, gt=0, description="period of the retention check [s]"
+    )
     session_retention_max_count: int = Field(
-        default=200, ge=0, description="estimation sessions kept (least recently updated go)")
+        default=200, ge=0, description="estimation sessions kept (least recently updated go)"
+    )
     session_retention_max_age_s: float = Field(
-        default=7 * 86400.0, ge=0, description="estimation sessions idle longer are deleted [s]")
+        default=7 * 86400.0, ge=0, description="estimation sessions idle longer are deleted [s]"
+    )
     job_shutdown_grace_s: float = Field(
-        default=3.0, ge=0, description="at shutdown, time for cancelled jobs to stop [s]")
+        default=3.0, ge=0, description="at shutdown, time for cancelled jobs to stop [s]"
+    )
 
     job_workers: int = Field(default=1, ge=1, le=64, description="process-pool workers")
     dask_scheduler: str | None = Field(default=None, description="dask scheduler address")
     dask_task_poses: int = Field(
-        default=262_144, ge=1, description="poses per Dask task of a fanned-out workspace job")
-    dask_retries: int = Field(default=2, ge=0, le=10,
-                              description="resubmissions of a Dask task that raised")
+        default=262_144, ge=1, description="poses per Dask task of a fanned-out workspace job"
+    )
+    dask_retries: int = Field(
+        default=2, ge=0, le=10, description="resubmissions of a Dask task that raised"
+    )
     max_job_poses: int = Field(
-        default=100_000_000, ge=1,
-        description="poses (positions × orientations) of one orientation-workspace job")
-    job_nice: int = Field(default=10, ge=0, le=19,
-                          description="niceness of pool workers (the stream keeps priority)")
+        default=100_000_000,
+        ge=1,
+        description="poses (positions × orientations) of one orientation-workspace job",
+    )
+    job_nice: int = Field(
+        default=10, ge=0, le=19, description="niceness of pool workers (the stream keeps priority)"
+    )
     job_sched_idle: bool = Field(
-        default=False, description="run pool workers under SCHED_IDLE (Linux): any ordinary "
-                                   "task that wakes on their CPUs preempts them at once")
+        default=False,
+        description="run pool workers under SCHED_IDLE (Linux): any ordinary "
+        "task that wakes on their CPUs preempts them at once",
+    )
 
     stream_port: int | None = Field(
-        default=None, ge=0, le=65535,
+        default=None,
+        ge=0,
+        le=65535,
         description="serve the control stream also on this port, from a dedicated child "
-                    "process (the stream plane; 0: any free port)")
+        "process (the stream plane; 0: any free port)",
+    )
     stream_cpus: str | None = Field(
-        default=None, description="CPU list for the event loop that answers streams, e.g. '0'")
+        default=None, description="CPU list for the event loop that answers streams, e.g. '0'"
+    )
     http_cpus: str | None = Field(
-        default=None, description="CPU list for the HTTP event loop when the stream plane is on")
+        default=None, description="CPU list for the HTTP event loop when the stream plane is on"
+    )
     job_cpus: str | None = Field(
-        default=None, description="CPU list for job workers (default: the others, when "
-                                  "stream_cpus is set)")
+        default=None,
+        description="CPU list for job workers (default: the others, when stream_cpus is set)",
+    )
     cpu_dma_latency_us: int | None = Field(
-        default=None, ge=0, le=100_000,
-        description="hold /dev/cpu_dma_latency at this value [µs] (0: CPUs never sleep deeply)")
+        default=None,
+        ge=0,
+        le=100_000,
+        description="hold /dev/cpu_dma_latency at this value [µs] (0: CPUs never sleep deeply)",
+    )
     gil_switch_interval_us: float | None = Field(
-        default=None, gt=0, le=100_000,
+        default=None,
+        gt=0,
+        le=100_000,
         description="sys.setswitchinterval for the server [µs] (Python's default: 5000); a "
-                    "shorter one bounds how long a busy server thread delays the stream")
+        "shorter one bounds how long a busy server thread delays the stream",
+    )
     stream_rt_priority: int | None = Field(
-        default=None, ge=1, le=99,
+        default=None,
+        ge=1,
+        le=99,
         description="SCHED_FIFO priority of the event-loop thread (needs CAP_SYS_NICE; threads "
-                    "and job workers it starts stay ordinary)")
+        "and job workers it starts stay ordinary)",
+    )
     stream_prewarm_us: float | None = Field(
-        default=None, gt=0, le=100_000,
+        default=None,
+        gt=0,
+        le=100_000,
         description="rehearse a stream's last message (decode, solve, encode; reply discarded) "
-                    "this long [µs] before its next one is due, so that message meets warm "
-                    "caches; costs one solve per cycle")
+        "this long [µs] before its next one is due, so that message meets warm "
+        "caches; costs one solve per cycle",
+    )
     stream_busy_poll_us: float | None = Field(
-        default=None, gt=0, le=100_000,
+        default=None,
+        gt=0,
+        le=100_000,
         description="the stream plane's loop polls its sockets without sleeping this long [µs] "
-                    "before it blocks (spin, then sleep); burns that CPU: a dedicated stream "
-                    "CPU only")
+        "before it blocks (spin, then sleep); burns that CPU: a dedicated stream "
+        "CPU only",
+    )
     gc_freeze: bool = Field(default=True, description="freeze start-up objects out of the GC")
     stream_echo: bool = Field(
-        default=False, description="benchmarks only: also serve a bare websocket echo at "
-                                   "/api/v1/robots/{id}/stream-echo (same open checks and reader "
-                                   "loop as the stream; bench/bench_service.py's reference)")
+        default=False,
+        description="benchmarks only: also serve a bare websocket echo at "
+        "/api/v1/robots/{id}/stream-echo (same open checks and reader "
+        "loop as the stream; bench/bench_service.py's reference)",
+    )
 
     opcua_port: int | None = Field(
-        default=None, ge=0, le=65535,
+        default=None,
+        ge=0,
+        le=65535,
         description="serve OPC UA (opc.tcp) on this port beside REST and the stream, on the "
-                    "same host, from its own thread and event loop (docs/opcua.md; 0: any free "
-                    "port)")
+        "same host, from its own thread and event loop (docs/opcua.md; 0: any free "
+        "port)",
+    )
     opcua_security: Literal["none", "sign", "sign_and_encrypt"] = Field(
         default="none",
         description="weakest OPC UA message security offered: 'none' also offers the None "
-                    "policy (refused unless host is loopback), 'sign' Basic256Sha256 and "
-                    "Aes128_Sha256_RsaOaep with Sign and SignAndEncrypt, 'sign_and_encrypt' "
-                    "those with SignAndEncrypt only")
+        "policy (refused unless host is loopback), 'sign' Basic256Sha256 and "
+        "Aes128_Sha256_RsaOaep with Sign and SignAndEncrypt, 'sign_and_encrypt' "
+        "those with SignAndEncrypt only",
+    )
     opcua_cert_dir: Path | None = Field(
         default=None,
         description="OPC UA server certificate and key (server_cert.der, server_key.pem; "
-                    "created on first start when missing, replaceable) and the trusted client "
-                    "certificates (trusted/*.der or *.pem)")
+        "created on first start when missing, replaceable) and the trusted client "
+        "certificates (trusted/*.der or *.pem)",
+    )
     opcua_refresh_s: float = Field(
-        default=1.0, gt=0, le=60,
+        default=1.0,
+        gt=0,
+        le=60,
         description="period of the OPC UA address space refresh: robots added or removed and "
-                    "active models changed appear within it [s]")
+        "active models changed appear within it [s]",
+    )
     anonymous: Literal["compute", "read", "none"] = Field(
         default="compute",
         description="what callers without a token may do once a token exists "
-                    "(service/security/scopes.py): 'compute' reads and stateless computations, "
-                    "'read' reads only, 'none' nothing but /health and /ready")
-    stream_ticket_ttl_s: float = Field(default=10.0, gt=0, le=300,
-                                       description="lifetime of a single-use stream ticket [s]")
-    token_rate_per_s: float = Field(default=20.0, gt=0, description="expensive routes: "
-                                    "requests per second per caller and route (429 past)")
-    token_burst: int = Field(default=40, ge=1, description="expensive routes: burst per caller "
-                                                           "and route")
-    token_concurrency: int = Field(default=4, ge=1, description="expensive requests in flight "
-                                                                "per caller (429 past)")
+        "(service/security/scopes.py): 'compute' reads and stateless computations, "
+        "'read' reads only, 'none' nothing but /health and /ready",
+    )
+    stream_ticket_ttl_s: float = Field(
+        default=10.0, gt=0, le=300, description="lifetime of a single-use stream ticket [s]"
+    )
+    token_rate_per_s: float = Field(
+        default=20.0,
+        gt=0,
+        description="expensive routes: requests per second per caller and route (429 past)",
+    )
+    token_burst: int = Field(
+        default=40, ge=1, description="expensive routes: burst per caller and route"
+    )
+    token_concurrency: int = Field(
+        default=4, ge=1, description="expensive requests in flight per caller (429 past)"
+    )
     audit_max_rows: int = Field(default=100_000, ge=100, description="audit entries kept")
-    cors_origins: TextList = Field(default_factory=list,
-                                   description="browser origins allowed by CORS (off when empty)")
+    cors_origins: TextList = Field(
+        default_factory=list, description="browser origins allowed by CORS (off when empty)"
+    )
     stream_origins: TextList = Field(
         default_factory=list,
         description="without a token: browser pages (Origin header) allowed to open the stream, "
-                    "besides the server's own loopback origin (the console on "
-                    "http://127.0.0.1:<port> or http://localhost:<port>) and cors_origins; "
-                    "clients that send no Origin are not checked")
+        "besides the server's own loopback origin (the console on "
+        "http://127.0.0.1:<port> or http://localhost:<port>) and cors_origins; "
+        "clients that send no Origin are not checked",
+    )
     log_level: Literal["critical", "error", "warning", "info", "debug", "trace"] = Field(
-        default="info", description="log level of the service and uvicorn")
+        default="info", description="log level of the service and uvicorn"
+    )
     log_json: bool = Field(default=True, description="log lines as JSON (else plain text)")
 
     @field_validator("cors_origins", "stream_origins", mode="before")
@@ -214,7 +283,6 @@ class Settings(BaseSettings):
     @classmethod
     def _cpu_list(cls, v: str | None) -> str | None:
         if v is not None and v.strip():
-
             parse_cpus(v)  # ValueError → a validation error naming the field
             return v.strip()
         return None
@@ -263,7 +331,7 @@ def text_list(value: Any) -> list[str]:
     return [x.strip() for x in text.split(",") if x.strip()]
 
 
-LIST_FORMAT = "comma-separated text (a,b) or a JSON list ([\"a\", \"b\"])"
+LIST_FORMAT = 'comma-separated text (a,b) or a JSON list (["a", "b"])'
 ORIGIN_FORMAT = "scheme://host[:port] with no path, e.g. http://127.0.0.1:8000, or *"
 
 
@@ -272,8 +340,13 @@ def _origin(value: str) -> str:
     if value == "*":
         return value
     parts = urlsplit(value.rstrip("/"))
-    if parts.scheme not in ("http", "https") or not parts.hostname or parts.path or \
-            parts.query or parts.fragment:
+    if (
+        parts.scheme not in ("http", "https")
+        or not parts.hostname
+        or parts.path
+        or parts.query
+        or parts.fragment
+    ):
         raise ValueError(f"'{value[:80]}' is not an origin: expected {ORIGIN_FORMAT}")
     return value.rstrip("/")
 
@@ -299,8 +372,12 @@ _HINTS: dict[str, str] = {
 def _bounds(info: FieldInfo) -> str:
     words = []
     for m in info.metadata:
-        for cls, attr, sign in ((annotated_types.Ge, "ge", "≥"), (annotated_types.Gt, "gt", ">"),
-                                (annotated_types.Le, "le", "≤"), (annotated_types.Lt, "lt", "<")):
+        for cls, attr, sign in (
+            (annotated_types.Ge, "ge", "≥"),
+            (annotated_types.Gt, "gt", ">"),
+            (annotated_types.Le, "le", "≤"),
+            (annotated_types.Lt, "lt", "<"),
+        ):
             if isinstance(m, cls):
                 words.append(f"{sign} {getattr(m, attr)}")
     return f" ({', '.join(words)})" if words else ""
@@ -358,8 +435,9 @@ def settings_table() -> str:
     for name, info in Settings.model_fields.items():
         meaning = (info.description or "").replace("|", "\\|")
         fmt = expected_format(name).replace("|", "\\|")
-        rows.append(f"| `{ENV_PREFIX}{name.upper()}` | `{_default_text(name)}` | {fmt} | "
-                    f"{meaning} |")
+        rows.append(
+            f"| `{ENV_PREFIX}{name.upper()}` | `{_default_text(name)}` | {fmt} | {meaning} |"
+        )
     return "\n".join(rows)
 
 
@@ -385,16 +463,19 @@ def load_settings(**overrides: Any) -> Settings:
             name = str(err["loc"][0]) if err.get("loc") else "?"
             msg = str(err.get("msg", "invalid")).removeprefix("Value error, ")
             fmt = expected_format(name) if name in Settings.model_fields else "?"
-            lines.append(f"{ENV_PREFIX}{name.upper()}={_bad_value(name, overrides)}: {msg} "
-                         f"(expected: {fmt})")
+            lines.append(
+                f"{ENV_PREFIX}{name.upper()}={_bad_value(name, overrides)}: {msg} (expected: {fmt})"
+            )
         raise SettingsInvalid("invalid configuration: " + "; ".join(lines)) from None
     except SettingsError as exc:  # a source could not decode a value at all
         match = re.search(r'field "(\w+)"', str(exc))
         name = match.group(1) if match else "?"
         fmt = expected_format(name) if name in Settings.model_fields else "?"
-        raise SettingsInvalid(f"invalid configuration: {ENV_PREFIX}{name.upper()}="
-                              f"{_bad_value(name, overrides)}: cannot be read "
-                              f"(expected: {fmt})") from None
+        raise SettingsInvalid(
+            f"invalid configuration: {ENV_PREFIX}{name.upper()}="
+            f"{_bad_value(name, overrides)}: cannot be read "
+            f"(expected: {fmt})"
+        ) from None
 
 
 def write_table(path: Path) -> bool:

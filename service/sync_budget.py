@@ -40,4 +40,6 @@ def budget_exceeded(seconds: float, instead: str) -> BudgetExceeded:
         ErrorCode.BUDGET_EXCEEDED,
         f"the request exceeded the synchronous time budget of {seconds:g} s "
         f"(CDPR_SYNC_BUDGET_S) and was cancelled: {instead}",
-        None, headers={"Retry-After": "1"})
+        None,
+        headers={"Retry-After": "1"},
+    )

@@ -42,10 +42,11 @@ def limits_of(lim: LimitsIn) -> tr.Limits:
 
 def state_of(s: MotionStateIn) -> tr.MotionState:
     z = np.zeros(6)
-    return tr.MotionState(pose=np.asarray(s.pose, dtype=float),
-                          twist=z if s.twist is None else np.asarray(s.twist, dtype=float),
-                          acceleration=z if s.acceleration is None else
-                          np.asarray(s.acceleration, dtype=float))
+    return tr.MotionState(
+        pose=np.asarray(s.pose, dtype=float),
+        twist=z if s.twist is None else np.asarray(s.twist, dtype=float),
+        acceleration=z if s.acceleration is None else np.asarray(s.acceleration, dtype=float),
+    )
 
 
 def fin(x: float) -> float | None:
@@ -58,13 +59,20 @@ def samples_out(s: Any, k: int) -> Samples:
     def mat(a: Any) -> Any:
         return jsonable(np.asarray(a)[sl])
 
-    return Samples(time=mat(s.time), pose=mat(s.pose), twist=mat(s.twist),
-                   acceleration=mat(s.acceleration), cable_lengths=mat(s.cable_lengths),
-                   cable_rates=mat(s.cable_rates), motor_positions=mat(s.motor_positions),
-                   motor_velocities=mat(s.motor_velocities),
-                   feedforward_torques=mat(s.feedforward_torques), tensions=mat(s.tensions),
-                   sample_status=[int(v) for v in np.asarray(s.sample_status)[sl]],
-                   margins=mat(s.margins))
+    return Samples(
+        time=mat(s.time),
+        pose=mat(s.pose),
+        twist=mat(s.twist),
+        acceleration=mat(s.acceleration),
+        cable_lengths=mat(s.cable_lengths),
+        cable_rates=mat(s.cable_rates),
+        motor_positions=mat(s.motor_positions),
+        motor_velocities=mat(s.motor_velocities),
+        feedforward_torques=mat(s.feedforward_torques),
+        tensions=mat(s.tensions),
+        sample_status=[int(v) for v in np.asarray(s.sample_status)[sl]],
+        margins=mat(s.margins),
+    )
 
 
 def sample_count(traj: Any, opt: SamplingOptions) -> int:
@@ -76,29 +84,53 @@ def sample_count(traj: Any, opt: SamplingOptions) -> int:
 
 def unsampled(traj: Any) -> TrajectoryResponse:
     """The answer for a trajectory that could not be planned (nothing to sample)."""
-    return TrajectoryResponse(status=traj.status.value, kind=traj.kind,
-                              duration=fin(traj.duration) or 0.0, message=traj.message,
-                              n_samples=0, feasibility="not_checked", first_infeasible=-1,
-                              min_margin=None)
+    return TrajectoryResponse(
+        status=traj.status.value,
+        kind=traj.kind,
+        duration=fin(traj.duration) or 0.0,
+        message=traj.message,
+        n_samples=0,
+        feasibility="not_checked",
+        first_infeasible=-1,
+        min_margin=None,
+    )
 
 
 def sampled_response(robot: Robot, traj: Any, opt: SamplingOptions) -> TrajectoryResponse:
     """Sample a planned trajectory and shape the answer (check the size first)."""
     if sample_count(traj, opt) == 0:
         return unsampled(traj)
-    s = tr.sample(robot, traj, opt.period, opt.model, opt.feasibility, opt.mass,
-                  external=opt.external_wrench, friction=opt.friction,
-                  tension_method=opt.tension_method)
+    s = tr.sample(
+        robot,
+        traj,
+        opt.period,
+        opt.model,
+        opt.feasibility,
+        opt.mass,
+        external=opt.external_wrench,
+        friction=opt.friction,
+        tension_method=opt.tension_method,
+    )
     clearance = None
     if opt.interference:
-
-        clearance = clearance_out(motion_clearance(
-            robot, traj, margin=opt.interference_margin,
-            model=opt.model if robot.has_pulleys else "I", minimum=False))
+        clearance = clearance_out(
+            motion_clearance(
+                robot,
+                traj,
+                margin=opt.interference_margin,
+                model=opt.model if robot.has_pulleys else "I",
+                minimum=False,
+            )
+        )
     return TrajectoryResponse(
-        status=traj.status.value, kind=traj.kind, duration=float(traj.duration),
-        message=traj.message, n_samples=int(s.n), feasibility=s.feasibility.value,
-        first_infeasible=int(s.first_infeasible), min_margin=fin(s.min_margin),
+        status=traj.status.value,
+        kind=traj.kind,
+        duration=float(traj.duration),
+        message=traj.message,
+        n_samples=int(s.n),
+        feasibility=s.feasibility.value,
+        first_infeasible=int(s.first_infeasible),
+        min_margin=fin(s.min_margin),
         clearance=clearance,
         samples=samples_out(s, opt.decimate) if opt.include_samples else None,
     )
@@ -109,22 +141,31 @@ def clearance_out(mc: Any) -> MotionClearanceOut | None:
     if mc is None:
         return None
     return MotionClearanceOut(
-        status=mc.status.value, margin=float(mc.margin), min_clearance=fin(mc.min_clearance),
-        lower_bound=fin(mc.lower_bound), time=float(mc.time),
-        pair=None if mc.pair is None else mc.pair.label, evaluations=int(mc.evaluations))
+        status=mc.status.value,
+        margin=float(mc.margin),
+        min_clearance=fin(mc.min_clearance),
+        lower_bound=fin(mc.lower_bound),
+        time=float(mc.time),
+        pair=None if mc.pair is None else mc.pair.label,
+        evaluations=int(mc.evaluations),
+    )
 
 
 def build_path(body: PathRequest) -> tuple[Any, tr.Limits | None, float | None]:
     given = [x is not None for x in (body.segments, body.waypoints, body.gcode, body.reference)]
     if sum(given) != 1:
-        raise InvalidInputError("give exactly one of segments, waypoints, gcode, reference",
-                                field="segments")
+        raise InvalidInputError(
+            "give exactly one of segments, waypoints, gcode, reference", field="segments"
+        )
     limits = None if body.limits is None else limits_of(body.limits)
     duration = body.duration
     if body.reference is not None:
         ref_limits, ref_duration = tr.reference_limits(body.reference)
-        return (tr.reference_path(body.reference), limits or ref_limits,
-                duration if duration is not None else ref_duration)
+        return (
+            tr.reference_path(body.reference),
+            limits or ref_limits,
+            duration if duration is not None else ref_duration,
+        )
     if body.gcode is not None:
         path = tr.parse_gcode(body.gcode, start=body.start)
     elif body.waypoints is not None:
@@ -141,30 +182,49 @@ def build_path(body: PathRequest) -> tuple[Any, tr.Limits | None, float | None]:
     return path, limits, duration
 
 
-def plan(robot: Robot, kind: str, body: PointToPointRequest | PathRequest,
-         max_segments: int | None = None, job_route: str = "") -> Any:
+def plan(
+    robot: Robot,
+    kind: str,
+    body: PointToPointRequest | PathRequest,
+    max_segments: int | None = None,
+    job_route: str = "",
+) -> Any:
     """The planned trajectory of a point-to-point (``kind`` 'point_to_point') or path request.
 
     ``max_segments``: refuse (413) a path of more segments before planning it (planning costs
     ~1 ms per segment, ~7 ms with a target ``duration``)."""
     if kind == "point_to_point":
         assert isinstance(body, PointToPointRequest)
-        return tr.plan_point_to_point(robot, state_of(body.current), np.asarray(body.target),
-                                      limits_of(body.limits),
-                                      minimum_duration=body.minimum_duration)
+        return tr.plan_point_to_point(
+            robot,
+            state_of(body.current),
+            np.asarray(body.target),
+            limits_of(body.limits),
+            minimum_duration=body.minimum_duration,
+        )
     assert isinstance(body, PathRequest)
     path, limits, duration = build_path(body)
     if max_segments is not None and len(path.segments) > max_segments:
         from service.errors import limit_exceeded  # noqa: PLC0415 - loads fastapi, starlette on first use
 
         fld = "gcode" if body.gcode is not None else "segments"
-        raise limit_exceeded(f"{len(path.segments)} path segments > CDPR_MAX_SYNC_PATH_SEGMENTS "
-                             f"= {max_segments} for a synchronous request: submit a job "
-                             f"({job_route})", fld)
+        raise limit_exceeded(
+            f"{len(path.segments)} path segments > CDPR_MAX_SYNC_PATH_SEGMENTS "
+            f"= {max_segments} for a synchronous request: submit a job "
+            f"({job_route})",
+            fld,
+        )
     if limits is None:
         raise InvalidInputError("required for a path that is not a reference", field="limits")
-    return tr.plan_path(robot, path, limits, duration=duration, timing=body.timing,
-                        model=body.sampling.model, mass=body.sampling.mass)
+    return tr.plan_path(
+        robot,
+        path,
+        limits,
+        duration=duration,
+        timing=body.timing,
+        model=body.sampling.model,
+        mass=body.sampling.mass,
+    )
 
 
 def trajectory_job(payload: dict[str, Any], reporter: Any) -> dict[str, Any]:
@@ -178,7 +238,9 @@ def trajectory_job(payload: dict[str, Any], reporter: Any) -> dict[str, Any]:
     reporter.check()
     n = sample_count(traj, body.sampling)
     if n > payload["max_samples"]:
-        raise InvalidInputError(f"{n} samples > {payload['max_samples']} for a trajectory job: "
-                                "raise sampling.period", field="sampling.period")
+        raise InvalidInputError(
+            f"{n} samples > {payload['max_samples']} for a trajectory job: raise sampling.period",
+            field="sampling.period",
+        )
     out = sampled_response(robot, traj, body.sampling)
     return out.model_dump(mode="json")

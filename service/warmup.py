@@ -19,9 +19,11 @@ def warmup(state: AppState) -> None:
     """Compile or load every compiled kernel (tension, clearance, workspace map, catenary) and
     solve once per preset on the stream's path, before /ready."""
     timings = solvers.tension.warmup()
-    for name, load in (("clearance", solvers.interference.warmup),
-                       ("workspace", solvers.workspace.warmup),
-                       ("catenary", models.catenary.warmup)):
+    for name, load in (
+        ("clearance", solvers.interference.warmup),
+        ("workspace", solvers.workspace.warmup),
+        ("catenary", models.catenary.warmup),
+    ):
         t0 = time.perf_counter()
         load()
         timings[name] = time.perf_counter() - t0

@@ -16,5 +16,14 @@ This package sits beside the service: it imports models, solvers and (for the st
 cdpr_client; nothing below it imports it.
 """
 
-__all__ = ["architectures", "controllers", "loop", "motors", "plots", "scenarios", "simulator",
-           "sources", "statistics"]
+__all__ = [
+    "architectures",
+    "controllers",
+    "loop",
+    "motors",
+    "plots",
+    "scenarios",
+    "simulator",
+    "sources",
+    "statistics",
+]

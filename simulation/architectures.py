@@ -145,9 +145,10 @@ class Architecture:
 
     def __post_init__(self) -> None:
         if self.name not in ARCHITECTURES:
-
-            raise UnsupportedError(f"unknown architecture '{self.name}', expected one of "
-                                   f"{', '.join(ARCHITECTURES)}", field="architecture")
+            raise UnsupportedError(
+                f"unknown architecture '{self.name}', expected one of {', '.join(ARCHITECTURES)}",
+                field="architecture",
+            )
         if not self.robot.has_pulleys:
             self.model = "I"
         if self.source is None:
@@ -168,13 +169,15 @@ class Architecture:
         q_d = motor_positions(robot, geom.lengths)
         qd_d = motor_velocities(robot, rates)
         tau_fc = -friction_torque(robot, qd_d)
-        m_ff = (robot.platform.mass if self.feedforward_mass is None
-                else float(self.feedforward_mass))
+        m_ff = (
+            robot.platform.mass if self.feedforward_mass is None else float(self.feedforward_mass)
+        )
         ff = None
         target = None
         if self.name == "TC2":  # the feedforward wrench along the reference, once
-            target = dynamic_wrench(robot, reference.poses, reference.twists,
-                                    reference.accelerations, mass=m_ff)
+            target = dynamic_wrench(
+                robot, reference.poses, reference.twists, reference.accelerations, mass=m_ff
+            )
         batch = getattr(self.source, "feedforward_batch", None)
         if batch is not None and self.name != "PC1":
             ff = batch(reference.poses, reference.twists, reference.accelerations, mass=m_ff)
@@ -197,8 +200,9 @@ class Architecture:
         q_d, qd_d = plan.q_d[k], plan.qd_d[k]
         ratio = robot.winch_radius / robot.gear_ratio
         if self.name == "PCE":
-            t_cal = (robot.pretension if self.calibration_tensions is None
-                     else self.calibration_tensions)
+            t_cal = (
+                robot.pretension if self.calibration_tensions is None else self.calibration_tensions
+            )
             dt_e = meas.tensions - t_cal
             if self.elasticity_projection:
                 W = plan.W[k]
@@ -223,29 +227,50 @@ class Architecture:
             t_ff = plan.ff_tensions[k] * (m_ff / plan.ff_mass)
         else:
             assert self.source is not None
-            reply = self.source.request(TensionQuery(ref.poses[k], ref.twists[k],
-                                                     ref.accelerations[k], mass=m_ff))
+            reply = self.source.request(
+                TensionQuery(ref.poses[k], ref.twists[k], ref.accelerations[k], mass=m_ff)
+            )
             t_ff, compute = reply.tensions, reply.compute_time
         tau_ff = ratio * t_ff + plan.tau_fc[k]
-        return Command(tau_c + tau_ff, q_d, qd_d, e, tau_c, tau_ff, mass_estimate=m_ff,
-                       compute_time=compute)
+        return Command(
+            tau_c + tau_ff, q_d, qd_d, e, tau_c, tau_ff, mass_estimate=m_ff, compute_time=compute
+        )
 
-    def _tc2(self, k: int, q_d: Array, qd_d: Array, e: Array, tau_c: Array,
-             ratio: Array) -> Command:
+    def _tc2(
+        self, k: int, q_d: Array, qd_d: Array, e: Array, tau_c: Array, ratio: Array
+    ) -> Command:
         plan, ref = self._plan, self._reference
         assert plan is not None
         assert ref is not None
         assert self.source is not None
         f_c = plan.W[k] @ (tau_c / ratio)  # (6,); the target is in the robot's rows (dof,)
         wrench = None if plan.target is None else -(plan.target[k] + self.robot.rows_of(f_c))
-        reply = self.source.request(TensionQuery(
-            ref.poses[k], ref.twists[k], ref.accelerations[k], controller_force=f_c,
-            mass=plan.ff_mass, method=self.method, nu=self.nu, direction=self.direction,
-            wrench=wrench))
+        reply = self.source.request(
+            TensionQuery(
+                ref.poses[k],
+                ref.twists[k],
+                ref.accelerations[k],
+                controller_force=f_c,
+                mass=plan.ff_mass,
+                method=self.method,
+                nu=self.nu,
+                direction=self.direction,
+                wrench=wrench,
+            )
+        )
         tau = ratio * reply.tensions + plan.tau_fc[k]
-        return Command(tau, q_d, qd_d, e, tau_c, tau - tau_c, feasible=reply.feasible,
-                       action=reply.action, compute_time=reply.compute_time,
-                       distribution=reply.tensions)
+        return Command(
+            tau,
+            q_d,
+            qd_d,
+            e,
+            tau_c,
+            tau - tau_c,
+            feasible=reply.feasible,
+            action=reply.action,
+            compute_time=reply.compute_time,
+            distribution=reply.tensions,
+        )
 
     def _estimate_mass(self, k: int, meas: Measurement) -> float:
         ref = self._reference
@@ -264,8 +289,9 @@ class Architecture:
         return self._mass_hat
 
 
-def _make_estimator(robot: Robot, model: GeometricModel,
-                    forgetting: float) -> RecursivePayloadEstimator | None:
+def _make_estimator(
+    robot: Robot, model: GeometricModel, forgetting: float
+) -> RecursivePayloadEstimator | None:
     """PC3's streaming mass estimator, or None (the vertical force balance takes over) when the
     estimator is unavailable or refuses the robot."""
     try:
@@ -288,5 +314,11 @@ def make_controller(kind: str, robot_name: str, m: int) -> Controller:
     raise UnsupportedError(f"unknown controller '{kind}', expected PD or SML", field="controller")
 
 
-__all__ = ["ARCHITECTURES", "Architecture", "ArchitectureName", "Command", "Reference",
-           "make_controller"]
+__all__ = [
+    "ARCHITECTURES",
+    "Architecture",
+    "ArchitectureName",
+    "Command",
+    "Reference",
+    "make_controller",
+]

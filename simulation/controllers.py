@@ -36,8 +36,9 @@ class PD:
 
     name = "PD"
 
-    def __init__(self, kp: float | npt.ArrayLike, kd: float | npt.ArrayLike, *,
-                 angle_unit: str = "deg") -> None:
+    def __init__(
+        self, kp: float | npt.ArrayLike, kd: float | npt.ArrayLike, *, angle_unit: str = "deg"
+    ) -> None:
         self.kp = np.asarray(kp, dtype=float)
         self.kd = np.asarray(kd, dtype=float)
         self.scale = DEG if angle_unit == "deg" else 1.0
@@ -81,8 +82,14 @@ class SML:
 
     name = "SML"
 
-    def __init__(self, params: SMLParameters | None = None, *, m: int = 8,
-                 angle_unit: str = "deg", u0: npt.ArrayLike | None = None) -> None:
+    def __init__(
+        self,
+        params: SMLParameters | None = None,
+        *,
+        m: int = 8,
+        angle_unit: str = "deg",
+        u0: npt.ArrayLike | None = None,
+    ) -> None:
         self.params = params or SMLParameters()
         self.m = m
         self.scale = DEG if angle_unit == "deg" else 1.0
@@ -141,22 +148,34 @@ class TwistingReport:
         return self.gains_ordered and self.reaching and self.twisting and self.energy
 
 
-def twisting_conditions(params: SMLParameters, a_M: float, b_m: float,
-                        b_M: float) -> TwistingReport:
+def twisting_conditions(
+    params: SMLParameters, a_M: float, b_m: float, b_M: float
+) -> TwistingReport:
     """Evaluate Eq. 4.33 and Eq. 4.36 for given bounds (see :class:`TwistingReport`)."""
     k1, k2 = params.k1, params.k2
     lhs = k1 * params.eps_sigma + k2 * params.eps_sigma_dot
     return TwistingReport(
-        a_M=float(a_M), b_m=float(b_m), b_M=float(b_M),
+        a_M=float(a_M),
+        b_m=float(b_m),
+        b_M=float(b_M),
         gains_ordered=bool(k1 > k2 > 0),
         reaching=bool((k1 - k2) * b_m > a_M),
         twisting=bool((k1 + k2) * b_m - a_M > (k1 - k2) * b_M + a_M),
-        energy=bool(lhs < k1 - k2), energy_lhs=float(lhs), energy_rhs=float(k1 - k2),
+        energy=bool(lhs < k1 - k2),
+        energy_lhs=float(lhs),
+        energy_rhs=float(k1 - k2),
     )
 
 
-def twisting_bounds(inertia: Array, ratio: Array, mass: float, sigma_ddot: Array,
-                    u_dot: Array, *, scale: float = DEG) -> tuple[float, float, float]:
+def twisting_bounds(
+    inertia: Array,
+    ratio: Array,
+    mass: float,
+    sigma_ddot: Array,
+    u_dot: Array,
+    *,
+    scale: float = DEG,
+) -> tuple[float, float, float]:
     """Bounds (a_M, b_m, b_M) for :func:`twisting_conditions` from a recorded run.
 
     j = scale / J_eff: b_M with the bare motor inertia J, b_m with J + ρ² m (as if one motor
@@ -171,5 +190,13 @@ def twisting_bounds(inertia: Array, ratio: Array, mass: float, sigma_ddot: Array
     return float(np.max(np.abs(h))) if h.size else 0.0, b_m, b_M
 
 
-__all__ = ["DEG", "PD", "PD_GAINS", "SML", "SMLParameters", "TwistingReport", "twisting_bounds",
-           "twisting_conditions"]
+__all__ = [
+    "DEG",
+    "PD",
+    "PD_GAINS",
+    "SML",
+    "SMLParameters",
+    "TwistingReport",
+    "twisting_bounds",
+    "twisting_conditions",
+]

@@ -84,16 +84,37 @@ class Record:
         return float(self.cycle_time.sum())
 
 
-def run(sim: Simulator, arch: Architecture, reference: Reference, *,
-        events: list[Event] | None = None, stop_on_action: bool = True,
-        realtime: bool = False, record_sml: bool = False) -> Record:
+def run(
+    sim: Simulator,
+    arch: Architecture,
+    reference: Reference,
+    *,
+    events: list[Event] | None = None,
+    stop_on_action: bool = True,
+    realtime: bool = False,
+    record_sml: bool = False,
+) -> Record:
     """Run the loop over the whole reference (see module docstring)."""
     arch.prepare(reference)
     n, m = len(reference), sim.robot.m
     period = sim.params.control_period
-    buf = {k: np.full((n, m), np.nan) for k in
-           ("q", "q_d", "error", "tensions", "measured", "torque", "controller", "feedforward",
-            "alpha", "sd", "ud", "dist")}
+    buf = {
+        k: np.full((n, m), np.nan)
+        for k in (
+            "q",
+            "q_d",
+            "error",
+            "tensions",
+            "measured",
+            "torque",
+            "controller",
+            "feedforward",
+            "alpha",
+            "sd",
+            "ud",
+            "dist",
+        )
+    }
     pose = np.full((n, 6), np.nan)
     mass = np.full(n, np.nan)
     feasible = np.ones(n, dtype=bool)
@@ -108,28 +129,76 @@ def run(sim: Simulator, arch: Architecture, reference: Reference, *,
         gc.disable()
     try:
         stop_time, missed, overruns = _cycles(
-            sim, arch, reference, n, m, period, pending, realtime, record_sml, stop_on_action,
-            meas, buf, pose, mass, feasible, compute, cycle, command_time)
+            sim,
+            arch,
+            reference,
+            n,
+            m,
+            period,
+            pending,
+            realtime,
+            record_sml,
+            stop_on_action,
+            meas,
+            buf,
+            pose,
+            mass,
+            feasible,
+            compute,
+            cycle,
+            command_time,
+        )
     finally:
         if realtime and gc_was_enabled:
             gc.enable()
     return Record(
-        times=reference.times.copy(), pose=pose, pose_d=reference.poses.copy(), q=buf["q"],
-        q_d=buf["q_d"], error=buf["error"], tensions=buf["tensions"], measured=buf["measured"],
-        torque=buf["torque"], controller=buf["controller"], feedforward=buf["feedforward"],
-        alpha=buf["alpha"], mass_estimate=mass, feasible=feasible, compute_time=compute,
-        cycle_time=cycle, stop_time=stop_time, missed_deadlines=missed, label=arch.label,
-        command_time=command_time, overruns=overruns,
-        sigma_dot=buf["sd"] if record_sml else None, u_dot=buf["ud"] if record_sml else None,
+        times=reference.times.copy(),
+        pose=pose,
+        pose_d=reference.poses.copy(),
+        q=buf["q"],
+        q_d=buf["q_d"],
+        error=buf["error"],
+        tensions=buf["tensions"],
+        measured=buf["measured"],
+        torque=buf["torque"],
+        controller=buf["controller"],
+        feedforward=buf["feedforward"],
+        alpha=buf["alpha"],
+        mass_estimate=mass,
+        feasible=feasible,
+        compute_time=compute,
+        cycle_time=cycle,
+        stop_time=stop_time,
+        missed_deadlines=missed,
+        label=arch.label,
+        command_time=command_time,
+        overruns=overruns,
+        sigma_dot=buf["sd"] if record_sml else None,
+        u_dot=buf["ud"] if record_sml else None,
         distribution=buf["dist"],
     )
 
 
-def _cycles(sim: Simulator, arch: Architecture, reference: Reference, n: int, m: int,
-            period: float, pending: list[Event], realtime: bool, record_sml: bool,
-            stop_on_action: bool, meas: Any, buf: dict[str, Array], pose: Array, mass: Array,
-            feasible: npt.NDArray[np.bool_], compute: Array, cycle: Array,
-            command_time: Array) -> tuple[float, int, int]:
+def _cycles(
+    sim: Simulator,
+    arch: Architecture,
+    reference: Reference,
+    n: int,
+    m: int,
+    period: float,
+    pending: list[Event],
+    realtime: bool,
+    record_sml: bool,
+    stop_on_action: bool,
+    meas: Any,
+    buf: dict[str, Array],
+    pose: Array,
+    mass: Array,
+    feasible: npt.NDArray[np.bool_],
+    compute: Array,
+    cycle: Array,
+    command_time: Array,
+) -> tuple[float, int, int]:
     stop_time = float("nan")
     missed = 0
     overruns = 0
@@ -203,8 +272,14 @@ class StreamSource:
     are held for that cycle (status "late"), as a real-time controller would.
     """
 
-    def __init__(self, stream: Any, robot: Robot, *, model: GeometricModel | None = None,
-                 close: Callable[[], None] | None = None) -> None:
+    def __init__(
+        self,
+        stream: Any,
+        robot: Robot,
+        *,
+        model: GeometricModel | None = None,
+        close: Callable[[], None] | None = None,
+    ) -> None:
         self.stream = stream
         self.robot = robot
         self.model = model
@@ -233,8 +308,15 @@ class StreamSource:
         if query.wrench is not None:
             w = np.asarray(query.wrench, dtype=float)
         else:
-            target = dynamic_wrench(self.robot, pose, query.twist, query.acceleration,
-                                    query.external_wrench, mass=query.mass, com=query.com)
+            target = dynamic_wrench(
+                self.robot,
+                pose,
+                query.twist,
+                query.acceleration,
+                query.external_wrench,
+                mass=query.mass,
+                com=query.com,
+            )
             if query.controller_force is not None:
                 target = target + np.asarray(query.controller_force, dtype=float)
             w = -target
@@ -256,8 +338,15 @@ class StreamSource:
             self.timeouts += 1
             self.round_trips.append(time.perf_counter() - t0)
             last = self._last
-            return TensionReply(last.tensions, last.motor_torques, "late", last.feasible,
-                                last.action, 0.0, {"late": True})
+            return TensionReply(
+                last.tensions,
+                last.motor_torques,
+                "late",
+                last.feasible,
+                last.action,
+                0.0,
+                {"late": True},
+            )
         self.round_trips.append(time.perf_counter() - t0)
         if not isinstance(reply, dict):
             reply = reply.model_dump() if hasattr(reply, "model_dump") else vars(reply)
@@ -272,8 +361,14 @@ class StreamSource:
         else:
             t = np.asarray(raw_t, dtype=float)
             tau = np.asarray(raw_tau, dtype=float)
-        out = TensionReply(t, tau, str(get("status", "")), bool(get("feasible", True)),
-                           str(get("action", "none")), float(get("compute_us", 0.0)) * 1e-6)
+        out = TensionReply(
+            t,
+            tau,
+            str(get("status", "")),
+            bool(get("feasible", True)),
+            str(get("action", "none")),
+            float(get("compute_us", 0.0)) * 1e-6,
+        )
         self._last = out
         return out
 

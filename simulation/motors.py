@@ -66,8 +66,13 @@ class Drives:
         return np.clip(torque, -self.torque_limit, self.torque_limit)
 
 
-def default_drives(robot: Robot, inertia: float | npt.ArrayLike | None = None,
-                   *, friction: bool = True, torque_limit: bool = True) -> Drives:
+def default_drives(
+    robot: Robot,
+    inertia: float | npt.ArrayLike | None = None,
+    *,
+    friction: bool = True,
+    torque_limit: bool = True,
+) -> Drives:
     """Drives of ``robot``: ρ from winch radius and gear ratio, friction from the robot data.
 
     inertia [kg·m²]: scalar or (m,); default ROMP/ROWC assumption chosen by the gear ratio
@@ -82,12 +87,14 @@ def default_drives(robot: Robot, inertia: float | npt.ArrayLike | None = None,
     fc = robot.coulomb_friction.copy() if friction else np.zeros(m)
     fv = robot.viscous_friction.copy() if friction else np.zeros(m)
     lim = robot.max_motor_torque.copy() if torque_limit else None
-    return Drives(ratio=ratio, inertia=J, coulomb_friction=fc, viscous_friction=fv,
-                  torque_limit=lim)
+    return Drives(
+        ratio=ratio, inertia=J, coulomb_friction=fc, viscous_friction=fv, torque_limit=lim
+    )
 
 
-def motor_step(drives: Drives, q: Array, qd: Array, torque: Array, tensions: Array,
-               dt: float) -> tuple[Array, Array]:
+def motor_step(
+    drives: Drives, q: Array, qd: Array, torque: Array, tensions: Array, dt: float
+) -> tuple[Array, Array]:
     """One semi-implicit step of J q̈ = ρ t − τ − τ_f(q̇); returns (q, q̇) after dt [s].
 
     The friction is linearised at the current speed (q̇⁺ = q̇ + dt f / (J + dt τ_f')), which is

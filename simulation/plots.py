@@ -25,8 +25,9 @@ def _plt() -> Any:
     return plt
 
 
-def _save_time_plot(fig: Any, ax: Any, path: str | Path, ylabel: str, title: str,
-                    **legend: Any) -> Path:
+def _save_time_plot(
+    fig: Any, ax: Any, path: str | Path, ylabel: str, title: str, **legend: Any
+) -> Path:
     """Label a plot over time t [s] (grid, legend with ``legend`` options) and save it."""
     ax.set_xlabel("t [s]")
     ax.set_ylabel(ylabel)
@@ -46,15 +47,22 @@ def _save(fig: Any, path: str | Path) -> Path:
     return p
 
 
-def joint_error(records: dict[str, Record], path: str | Path, motor: int = 3,
-                title: str | None = None) -> Path:
+def joint_error(
+    records: dict[str, Record], path: str | Path, motor: int = 3, title: str | None = None
+) -> Path:
     """e_q of one motor (default Motor 4, as Fig. 4.15/4.18/4.22) [deg] vs time."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8, 4))
     for label, rec in records.items():
         ax.plot(rec.times, rec.error[:, motor] * DEG, lw=0.8, label=label)
-    return _save_time_plot(fig, ax, path, f"e_q motor {motor + 1} [deg]",
-                           title or f"Motor {motor + 1} position error", fontsize=8)
+    return _save_time_plot(
+        fig,
+        ax,
+        path,
+        f"e_q motor {motor + 1} [deg]",
+        title or f"Motor {motor + 1} position error",
+        fontsize=8,
+    )
 
 
 def all_joint_errors(rec: Record, path: str | Path, title: str | None = None) -> Path:
@@ -66,8 +74,11 @@ def all_joint_errors(rec: Record, path: str | Path, title: str | None = None) ->
     return _save_time_plot(fig, ax, path, "e_q [deg]", title or rec.label, fontsize=7, ncol=4)
 
 
-def joint_statistics_bars(stats: dict[str, dict[str, np.ndarray]], path: str | Path,
-                          title: str = "e_q over the second half") -> Path:
+def joint_statistics_bars(
+    stats: dict[str, dict[str, np.ndarray]],
+    path: str | Path,
+    title: str = "e_q over the second half",
+) -> Path:
     """RMS / STD / MAX ABS per motor for several runs (Fig. 4.17/4.19/4.23)."""
     plt = _plt()
     fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
@@ -85,20 +96,27 @@ def joint_statistics_bars(stats: dict[str, dict[str, np.ndarray]], path: str | P
     return _save(fig, path)
 
 
-def platform_axis_error(records: dict[str, Record], path: str | Path, axis: int = 2,
-                        title: str | None = None) -> Path:
+def platform_axis_error(
+    records: dict[str, Record], path: str | Path, axis: int = 2, title: str | None = None
+) -> Path:
     """Error of P along a base axis [mm] (Fig. 4.27, 4.34)."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8, 4))
     name = "xyz"[axis]
     for label, rec in records.items():
         ax.plot(rec.times, (rec.pose[:, axis] - rec.pose_d[:, axis]) * 1e3, lw=0.9, label=label)
-    return _save_time_plot(fig, ax, path, f"e_{name} of P [mm]",
-                           title or f"Platform error along {name}_b", fontsize=8)
+    return _save_time_plot(
+        fig, ax, path, f"e_{name} of P [mm]", title or f"Platform error along {name}_b", fontsize=8
+    )
 
 
-def tensions(rec: Record, path: str | Path, bounds: tuple[float, float] | None = None,
-             title: str | None = None, distributed: bool = False) -> Path:
+def tensions(
+    rec: Record,
+    path: str | Path,
+    bounds: tuple[float, float] | None = None,
+    title: str | None = None,
+    distributed: bool = False,
+) -> Path:
     """Cable tensions vs time (Fig. 4.14, 4.40, 4.44, 5.6, 5.7); dashed: the TDA's."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8, 4))
@@ -111,12 +129,14 @@ def tensions(rec: Record, path: str | Path, bounds: tuple[float, float] | None =
             ax.axhline(b, color="k", ls=":", lw=0.8)
     if np.isfinite(rec.stop_time):
         ax.axvline(rec.stop_time, color="r", lw=0.8, label="emergency stop")
-    return _save_time_plot(fig, ax, path, "t [N]", title or f"Cable tensions, {rec.label}",
-                           fontsize=7, ncol=5)
+    return _save_time_plot(
+        fig, ax, path, "t [N]", title or f"Cable tensions, {rec.label}", fontsize=7, ncol=5
+    )
 
 
-def controller_output(records: dict[str, Record], path: str | Path, motor: int = 3,
-                      title: str | None = None) -> Path:
+def controller_output(
+    records: dict[str, Record], path: str | Path, motor: int = 3, title: str | None = None
+) -> Path:
     """Motor torque τ_m and feedforward τ_ff of one motor (Fig. 4.16, 4.20, 4.21)."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8, 4))
@@ -124,8 +144,9 @@ def controller_output(records: dict[str, Record], path: str | Path, motor: int =
         ax.plot(rec.times, rec.torque[:, motor], lw=0.8, label=f"{label} τ_m")
         if np.any(rec.feedforward[:, motor] != 0):
             ax.plot(rec.times, rec.feedforward[:, motor], lw=0.8, ls="--", label=f"{label} τ_ff")
-    return _save_time_plot(fig, ax, path, f"torque motor {motor + 1} [N·m]",
-                           title or "Control input", fontsize=7)
+    return _save_time_plot(
+        fig, ax, path, f"torque motor {motor + 1} [N·m]", title or "Control input", fontsize=7
+    )
 
 
 def stop_comparison(records: dict[str, Record], path: str | Path, request: float = 1.0) -> Path:
@@ -135,9 +156,10 @@ def stop_comparison(records: dict[str, Record], path: str | Path, request: float
     for label, rec in records.items():
         k0 = int(np.searchsorted(rec.times, request))
         axes[0].plot(rec.times, (rec.pose[:, 1] - rec.pose[k0, 1]) * 1e3, label=label)
-        nominal = rec.tensions[k0 - 50:k0].mean(axis=0)
-        axes[1].plot(rec.times, 100 * np.max(np.abs(rec.tensions - nominal) / nominal, axis=1),
-                     label=label)
+        nominal = rec.tensions[k0 - 50 : k0].mean(axis=0)
+        axes[1].plot(
+            rec.times, 100 * np.max(np.abs(rec.tensions - nominal) / nominal, axis=1), label=label
+        )
     for a in axes:
         a.axvline(request, color="k", ls=":", lw=0.8)
         a.grid(alpha=0.3)
@@ -163,5 +185,13 @@ def bar_summary(values: dict[str, float], path: str | Path, ylabel: str, title: 
     return _save(fig, path)
 
 
-__all__ = ["all_joint_errors", "bar_summary", "controller_output", "joint_error",
-           "joint_statistics_bars", "platform_axis_error", "stop_comparison", "tensions"]
+__all__ = [
+    "all_joint_errors",
+    "bar_summary",
+    "controller_output",
+    "joint_error",
+    "joint_statistics_bars",
+    "platform_axis_error",
+    "stop_comparison",
+    "tensions",
+]

@@ -80,8 +80,9 @@ def _line(a: Array, b: Array, duration: float, period: float) -> tuple[Array, Ar
     return (a + s[:, None] * d, (ds / duration)[:, None] * d, (dds / duration**2)[:, None] * d)
 
 
-def _arc(b: Array, d: Array, rise: float, duration: float, period: float
-         ) -> tuple[Array, Array, Array]:
+def _arc(
+    b: Array, d: Array, rise: float, duration: float, period: float
+) -> tuple[Array, Array, Array]:
     """Circular arc in the vertical plane from b to d (same height), apex ``rise`` above the
     midpoint, rest-to-rest quintic in the arc angle."""
     n = int(round(duration / period)) + 1
@@ -128,14 +129,22 @@ def solver_reference(name: str, robot: Robot, period: float = PERIOD) -> Referen
         return None
     limits, duration = reference_limits(name)
     traj = plan_path(robot, reference_path(name), limits, duration=duration)
-    smp = sample(robot, traj, period, model="II" if robot.has_pulleys else "I",
-                 feasibility=False)
-    return Reference(np.asarray(smp.time, dtype=np.float64), np.asarray(smp.pose),
-                     np.asarray(smp.twist), np.asarray(smp.acceleration))
+    smp = sample(robot, traj, period, model="II" if robot.has_pulleys else "I", feasibility=False)
+    return Reference(
+        np.asarray(smp.time, dtype=np.float64),
+        np.asarray(smp.pose),
+        np.asarray(smp.twist),
+        np.asarray(smp.acceleration),
+    )
 
 
-def romp_reference(each_way: float = 30.0, period: float = PERIOD, *, back: bool = True,
-                   start: npt.ArrayLike = ROMP_A) -> Reference:
+def romp_reference(
+    each_way: float = 30.0,
+    period: float = PERIOD,
+    *,
+    back: bool = True,
+    start: npt.ArrayLike = ROMP_A,
+) -> Reference:
     """ROMP pick-and-place reference A→E (and back), sampled at ``period``: our own sampler
     (rest-to-rest quintic sections AB 4 s, BD 22 s, DE 4 s per 30 s), see the module doc."""
     A = np.asarray(start, dtype=float)
@@ -143,16 +152,30 @@ def romp_reference(each_way: float = 30.0, period: float = PERIOD, *, back: bool
     D = A + [0.6, 2.8, 0.2]
     E = A + [0.6, 2.8, 0.0]
     f = each_way / 30.0
-    parts = [_line(A, B, 4.0 * f, period), _arc(B, D, 0.3, 22.0 * f, period),
-             _line(D, E, 4.0 * f, period)]
+    parts = [
+        _line(A, B, 4.0 * f, period),
+        _arc(B, D, 0.3, 22.0 * f, period),
+        _line(D, E, 4.0 * f, period),
+    ]
     if back:
-        parts += [_line(E, D, 4.0 * f, period), _arc(D, B, 0.3, 22.0 * f, period),
-                  _line(B, A, 4.0 * f, period)]
+        parts += [
+            _line(E, D, 4.0 * f, period),
+            _arc(D, B, 0.3, 22.0 * f, period),
+            _line(B, A, 4.0 * f, period),
+        ]
     return _assemble(parts, period)
 
 
-def line_reference(a: npt.ArrayLike, b: npt.ArrayLike, *, speed: float, accel: float,
-                   period: float = PERIOD, back: bool = False, hold: float = 0.0) -> Reference:
+def line_reference(
+    a: npt.ArrayLike,
+    b: npt.ArrayLike,
+    *,
+    speed: float,
+    accel: float,
+    period: float = PERIOD,
+    back: bool = False,
+    hold: float = 0.0,
+) -> Reference:
     """Straight line a→b with a trapezoidal speed profile (and back), then ``hold`` s at rest."""
     a, b = np.asarray(a, float), np.asarray(b, float)
     L = float(np.linalg.norm(b - a))
@@ -162,9 +185,15 @@ def line_reference(a: npt.ArrayLike, b: npt.ArrayLike, *, speed: float, accel: f
         speed = accel * ta
     T = 2 * ta + (L - accel * ta * ta) / speed
     t = np.arange(int(round(T / period)) + 1) * period
-    s = np.where(t < ta, 0.5 * accel * t**2,
-                 np.where(t < T - ta, 0.5 * accel * ta**2 + speed * (t - ta),
-                          L - 0.5 * accel * np.maximum(T - t, 0) ** 2))
+    s = np.where(
+        t < ta,
+        0.5 * accel * t**2,
+        np.where(
+            t < T - ta,
+            0.5 * accel * ta**2 + speed * (t - ta),
+            L - 0.5 * accel * np.maximum(T - t, 0) ** 2,
+        ),
+    )
     sd = np.where(t < ta, accel * t, np.where(t < T - ta, speed, accel * np.maximum(T - t, 0)))
     sdd = np.where(t < ta, accel, np.where(t < T - ta, 0.0, -accel))
     u = (b - a) / L
@@ -200,9 +229,17 @@ def rowc_line_reference(period: float = PERIOD) -> Reference:
     return line_reference(a, b, speed=0.1, accel=0.2, period=period, back=True)
 
 
-def estop_reference(strategy: str, *, speed: float = 0.4, request: float = 1.0,
-                    window: float = 0.5, accel_time: float = 0.5, after: float = 1.0,
-                    start: npt.ArrayLike = (0.0, 0.5, 1.0), period: float = PERIOD) -> Reference:
+def estop_reference(
+    strategy: str,
+    *,
+    speed: float = 0.4,
+    request: float = 1.0,
+    window: float = 0.5,
+    accel_time: float = 0.5,
+    after: float = 1.0,
+    start: npt.ArrayLike = (0.0, 0.5, 1.0),
+    period: float = PERIOD,
+) -> Reference:
     """Motion along −y at ``speed``; at ``request`` s either stop immediately (the reference
     freezes; the loop brakes) or decelerate with constant-jerk phases within ``window`` s
     (triangular deceleration: peak 2 v / T, jerk 4 v / T²), then hold ``after`` s."""
@@ -224,8 +261,9 @@ def estop_reference(strategy: str, *, speed: float = 0.4, request: float = 1.0,
         a = np.where(first, -jerk * s, a)
         a = np.where(second, -ap + jerk * (s - T / 2), a)
         v = np.where(first, speed - 0.5 * jerk * s**2, v)
-        v = np.where(second, speed - 0.5 * ap * T / 2 - ap * (s - T / 2)
-                     + 0.5 * jerk * (s - T / 2) ** 2, v)
+        v = np.where(
+            second, speed - 0.5 * ap * T / 2 - ap * (s - T / 2) + 0.5 * jerk * (s - T / 2) ** 2, v
+        )
         v = np.where(s >= T, 0.0, v)
         a = np.where(s >= T, 0.0, a)
     elif strategy == "immediate":
@@ -245,11 +283,20 @@ def estop_reference(strategy: str, *, speed: float = 0.4, request: float = 1.0,
 
 
 # ------------------------------------------------------------------ scenarios
-def romp_pick_and_place(architecture: str, controller: str, load: str = "MP", *,
-                        each_way: float = 30.0, back: bool = True, reference: str = "solvers",
-                        source: TensionSource | None = None,
-                        noise: SensorNoise | None = None, params: PlantParameters | None = None,
-                        realtime: bool = False, horizon: float | None = None) -> Record:
+def romp_pick_and_place(
+    architecture: str,
+    controller: str,
+    load: str = "MP",
+    *,
+    each_way: float = 30.0,
+    back: bool = True,
+    reference: str = "solvers",
+    source: TensionSource | None = None,
+    noise: SensorNoise | None = None,
+    params: PlantParameters | None = None,
+    realtime: bool = False,
+    horizon: float | None = None,
+) -> Record:
     """ROMP along the pick-and-place reference with a load of Tab. 4.3 (``horizon``: stop
     after that many seconds). ``reference``: "solvers" (``solvers.trajectory``'s ruckig
     reference, 30 s each way, when available) or "internal" (:func:`romp_reference`)."""
@@ -266,10 +313,17 @@ def romp_pick_and_place(architecture: str, controller: str, load: str = "MP", *,
     ff_mass = total if architecture in ("PC2+", "PCE") else platform_mass
     ctrl_robot = robot.with_platform(robot.platform.with_mass(platform_mass))
     ctrl = make_controller(controller, "romp", robot.m)
-    arch = Architecture(architecture, ctrl_robot, ctrl, source=source, model="II",
-                        feedforward_mass=ff_mass)
-    sim = Simulator(robot, pose=ref.poses[0], mass=total, noise=noise, params=params,
-                    motor_positions=initial_motor_positions(ctrl_robot, ref.poses[0]))
+    arch = Architecture(
+        architecture, ctrl_robot, ctrl, source=source, model="II", feedforward_mass=ff_mass
+    )
+    sim = Simulator(
+        robot,
+        pose=ref.poses[0],
+        mass=total,
+        noise=noise,
+        params=params,
+        motor_positions=initial_motor_positions(ctrl_robot, ref.poses[0]),
+    )
     return run(sim, arch, ref, realtime=realtime, record_sml=(controller == "SML"))
 
 
@@ -280,10 +334,19 @@ def initial_motor_positions(robot: Robot, pose: npt.ArrayLike) -> Array:
     return motor_positions(robot, cable_lengths(robot, pose, "II" if robot.has_pulleys else "I"))
 
 
-def rowc_jet(method: str = "barycenter", nu: float = 0.0, *, line: bool = True,
-             jet: npt.ArrayLike = JET, jet_start: float = 0.0, duration: float | None = None,
-             source: TensionSource | None = None, controller: str = "PD",
-             t_max: float | None = None, realtime: bool = False) -> Record:
+def rowc_jet(
+    method: str = "barycenter",
+    nu: float = 0.0,
+    *,
+    line: bool = True,
+    jet: npt.ArrayLike = JET,
+    jet_start: float = 0.0,
+    duration: float | None = None,
+    source: TensionSource | None = None,
+    controller: str = "PD",
+    t_max: float | None = None,
+    realtime: bool = False,
+) -> Record:
     """ROWC TC2 along the line (or holding the reference pose) under the water jet."""
     robot = rowc_robot()
     if t_max is not None:
@@ -300,8 +363,12 @@ def rowc_jet(method: str = "barycenter", nu: float = 0.0, *, line: bool = True,
     def jet_fn(t: float, pose: Array) -> Array:
         return w * float(np.clip((t - jet_start) / JET_RAMP, 0.0, 1.0))
 
-    sim = Simulator(robot, pose=ref.poses[0], external_wrench=jet_fn,
-                    tensions=_first_distribution(robot, ref, method, nu))
+    sim = Simulator(
+        robot,
+        pose=ref.poses[0],
+        external_wrench=jet_fn,
+        tensions=_first_distribution(robot, ref, method, nu),
+    )
     return run(sim, arch, ref, realtime=realtime)
 
 
@@ -309,15 +376,29 @@ def rowc_jet(method: str = "barycenter", nu: float = 0.0, *, line: bool = True,
 PLANAR_PD = (0.008, 0.0012)
 
 
-def planar_line(robot_name: str = "planar4", *, method: str = "barycenter",
-                duration: float | None = None, realtime: bool = False) -> Record:
+def planar_line(
+    robot_name: str = "planar4",
+    *,
+    method: str = "barycenter",
+    duration: float | None = None,
+    realtime: bool = False,
+) -> Record:
     """A planar robot in TC2 with PD along a line and back in its plane (x −0.2 → +0.2 m,
     y 0 → 0.1 m at 0.1 m/s, 0.3 m/s², 0.5 s hold), turning by 0.1 rad on the way: the
     closed loop of a 3-DoF platform (the simulator moves it in x, y, θ only)."""
 
     robot = preset(robot_name)
-    ref = truncate(line_reference([-0.2, 0.0, robot.plane_height], [0.2, 0.1, robot.plane_height],
-                                  speed=0.1, accel=0.3, back=True, hold=0.5), duration)
+    ref = truncate(
+        line_reference(
+            [-0.2, 0.0, robot.plane_height],
+            [0.2, 0.1, robot.plane_height],
+            speed=0.1,
+            accel=0.3,
+            back=True,
+            hold=0.5,
+        ),
+        duration,
+    )
     poses = ref.poses.copy()
     span = max(float(ref.times[-1]), PERIOD)
     poses[:, 5] = 0.1 * np.sin(np.pi * ref.times / span) ** 2  # θ(t), back to 0 at the end
@@ -328,20 +409,21 @@ def planar_line(robot_name: str = "planar4", *, method: str = "barycenter",
     ref = Reference(ref.times, poses, twists, accs)
     source = InProcessSource(robot, model="I")
     arch = Architecture("TC2", robot, PD(*PLANAR_PD), source=source, model="I", method=method)
-    sim = Simulator(robot, pose=ref.poses[0], tensions=_first_distribution(robot, ref, method,
-                                                                           0.0))
+    sim = Simulator(robot, pose=ref.poses[0], tensions=_first_distribution(robot, ref, method, 0.0))
     return run(sim, arch, ref, realtime=realtime)
 
 
 def _first_distribution(robot: Robot, ref: Reference, method: str, nu: float) -> Array:
     """The TDA's tensions at the first reference sample (the robot waits there in TC2)."""
     src = InProcessSource(robot, model="I")
-    return src.request(TensionQuery(ref.poses[0], ref.twists[0], ref.accelerations[0],
-                                    method=method, nu=nu)).tensions
+    return src.request(
+        TensionQuery(ref.poses[0], ref.twists[0], ref.accelerations[0], method=method, nu=nu)
+    ).tensions
 
 
-def emergency_stop(strategy: str, *, source: TensionSource | None = None,
-                   controller: str = "PD") -> tuple[Record, dict[str, float]]:
+def emergency_stop(
+    strategy: str, *, source: TensionSource | None = None, controller: str = "PD"
+) -> tuple[Record, dict[str, float]]:
     """§5.3 test (MPNC, 0.4 m/s along −y, request at 1 s) with PC2+ and the chosen stop.
 
     Returns the record and figures: travel after the request along y [m], stop time [s]
@@ -351,10 +433,20 @@ def emergency_stop(strategy: str, *, source: TensionSource | None = None,
     ref = estop_reference(strategy)
     mass = LOADS["MPNC"]
     ctrl_robot = robot.with_platform(robot.platform.with_mass(mass))
-    arch = Architecture("PC2+", ctrl_robot, make_controller(controller, "romp", robot.m),
-                        source=source, model="II", feedforward_mass=mass)
-    sim = Simulator(robot, pose=ref.poses[0], mass=mass,
-                    motor_positions=initial_motor_positions(ctrl_robot, ref.poses[0]))
+    arch = Architecture(
+        "PC2+",
+        ctrl_robot,
+        make_controller(controller, "romp", robot.m),
+        source=source,
+        model="II",
+        feedforward_mass=mass,
+    )
+    sim = Simulator(
+        robot,
+        pose=ref.poses[0],
+        mass=mass,
+        motor_positions=initial_motor_positions(ctrl_robot, ref.poses[0]),
+    )
     request = 1.0
     brake_at = request if strategy == "immediate" else request + 0.5
     events: list[Event] = [(brake_at, lambda s: s.brake())]
@@ -364,7 +456,7 @@ def emergency_stop(strategy: str, *, source: TensionSource | None = None,
     vy = np.gradient(y, PERIOD)
     stopped = np.nonzero(vy[k0:] >= 0.0)[0]  # the platform no longer moves along −y
     stop_k = k0 + (int(stopped[0]) if stopped.size else len(y) - 1 - k0)
-    nominal = np.abs(rec.tensions[k0 - 50:k0]).mean(axis=0)
+    nominal = np.abs(rec.tensions[k0 - 50 : k0]).mean(axis=0)
     peak = np.max((rec.tensions[k0:] - nominal) / nominal)  # largest increase
     slack = bool(np.any(rec.tensions[k0:] <= 0.0))
     figures = {
@@ -379,20 +471,37 @@ def emergency_stop(strategy: str, *, source: TensionSource | None = None,
     return rec, figures
 
 
-def hand_push(*, rate: float = 20.0, start: float = 1.0, duration: float = 12.0, nu: float = 0.9,
-              source: TensionSource | None = None) -> Record:
+def hand_push(
+    *,
+    rate: float = 20.0,
+    start: float = 1.0,
+    duration: float = 12.0,
+    nu: float = 0.9,
+    source: TensionSource | None = None,
+) -> Record:
     """§5.4: TC2-SO(ν) at p = [1.5, 0.35, 1.2] m, push along −y growing at ``rate`` N/s."""
     robot = rowc_robot()
     ref = hold_reference([1.5, 0.35, 1.2, 0, 0, 0], duration)
     source = source or InProcessSource(robot, model="I", max_step=TC2_MAX_STEP)
-    arch = Architecture("TC2", robot, make_controller("PD", "rowc", robot.m), source=source,
-                        model="I", method="intermediate", nu=nu)
+    arch = Architecture(
+        "TC2",
+        robot,
+        make_controller("PD", "rowc", robot.m),
+        source=source,
+        model="I",
+        method="intermediate",
+        nu=nu,
+    )
 
     def push(t: float, pose: Array) -> Array:
         return np.array([0.0, -rate * max(t - start, 0.0), 0, 0, 0, 0])
 
-    sim = Simulator(robot, pose=ref.poses[0], external_wrench=push,
-                    tensions=_first_distribution(robot, ref, "intermediate", nu))
+    sim = Simulator(
+        robot,
+        pose=ref.poses[0],
+        external_wrench=push,
+        tensions=_first_distribution(robot, ref, "intermediate", nu),
+    )
     return run(sim, arch, ref)
 
 
@@ -404,8 +513,14 @@ DEMOS: dict[str, str] = {
 }
 
 
-def stream_source(url: str, token: str | None, robot_id: str, *,
-                  encoding: Encoding = "msgpack", deadline: float | None = 0.05) -> StreamSource:
+def stream_source(
+    url: str,
+    token: str | None,
+    robot_id: str,
+    *,
+    encoding: Encoding = "msgpack",
+    deadline: float | None = 0.05,
+) -> StreamSource:
     """Open ``cdpr_client.Client(url).stream(robot_id)`` and wrap it as a TensionSource
     (:class:`simulation.loop.StreamSource`; model II for ROMP). Close it with ``.close()``."""
     from cdpr_client import Client  # noqa: PLC0415 - loads httpx, msgpack, orjson on first use
@@ -422,17 +537,26 @@ def stream_source(url: str, token: str | None, robot_id: str, *,
     return StreamSource(stream, robot, model=model, close=close)
 
 
-def demo(name: str = "rowc_jet", *, url: str | None = None, token: str | None = None,
-         duration: float | None = None) -> dict[str, Any]:
+def demo(
+    name: str = "rowc_jet",
+    *,
+    url: str | None = None,
+    token: str | None = None,
+    duration: float | None = None,
+) -> dict[str, Any]:
     """``cdpr demo``: run a demo scenario (see :data:`DEMOS`) and return a report dict.
 
     url: the service base URL (tensions over cdpr_client's websocket Stream; ``token`` for
     authenticated deployments) or None (in-process tension solver)."""
     if name not in DEMOS:
-        raise UnsupportedError(f"unknown demo '{name}', expected one of {sorted(DEMOS)}",
-                               field="scenario")
-    report: dict[str, Any] = {"scenario": name, "description": DEMOS[name],
-                              "source": "in-process" if url is None else url}
+        raise UnsupportedError(
+            f"unknown demo '{name}', expected one of {sorted(DEMOS)}", field="scenario"
+        )
+    report: dict[str, Any] = {
+        "scenario": name,
+        "description": DEMOS[name],
+        "source": "in-process" if url is None else url,
+    }
     sources: list[Any] = []
 
     def source(robot_id: str) -> TensionSource | None:
@@ -445,14 +569,26 @@ def demo(name: str = "rowc_jet", *, url: str | None = None, token: str | None = 
     try:
         if name == "rowc_jet":
             for label, method, nu in (("BM", "barycenter", 0.0), ("SO-0.9", "intermediate", 0.9)):
-                rec = rowc_jet(method, nu, line=False, duration=duration or 2.0,
-                               source=source("rowc"), jet_start=0.5)
+                rec = rowc_jet(
+                    method,
+                    nu,
+                    line=False,
+                    duration=duration or 2.0,
+                    source=source("rowc"),
+                    jet_start=0.5,
+                )
                 report[label] = statistics.jet_summary(rec, settle=0.5)
         elif name == "romp_pc2":
-            rec = romp_pick_and_place("PC2+", "PD", "MPM1", each_way=30.0, back=False,
-                                      source=source("romp"), horizon=duration or 10.0)
-            report["PC2+-PD"] = statistics.summary(rec, window=(0.5 * rec.times[-1],
-                                                                rec.times[-1]))
+            rec = romp_pick_and_place(
+                "PC2+",
+                "PD",
+                "MPM1",
+                each_way=30.0,
+                back=False,
+                source=source("romp"),
+                horizon=duration or 10.0,
+            )
+            report["PC2+-PD"] = statistics.summary(rec, window=(0.5 * rec.times[-1], rec.times[-1]))
         else:
             for strategy in ("immediate", "soft"):
                 _, fig = emergency_stop(strategy, source=source("romp"))
@@ -465,7 +601,23 @@ def demo(name: str = "rowc_jet", *, url: str | None = None, token: str | None = 
 
 EventFactory = Callable[[Simulator], None]
 
-__all__ = ["DEMOS", "JET", "LOADS", "ROMP_A", "ROMP_DEAD_LENGTH", "ROWC_REFERENCE", "demo",
-           "emergency_stop", "estop_reference", "hand_push", "hold_reference", "line_reference",
-           "romp_pick_and_place", "romp_reference", "romp_robot", "rowc_jet",
-           "rowc_line_reference", "rowc_robot"]
+__all__ = [
+    "DEMOS",
+    "JET",
+    "LOADS",
+    "ROMP_A",
+    "ROMP_DEAD_LENGTH",
+    "ROWC_REFERENCE",
+    "demo",
+    "emergency_stop",
+    "estop_reference",
+    "hand_push",
+    "hold_reference",
+    "line_reference",
+    "romp_pick_and_place",
+    "romp_reference",
+    "romp_robot",
+    "rowc_jet",
+    "rowc_line_reference",
+    "rowc_robot",
+]

@@ -143,8 +143,9 @@ _MOMENT_INDEX = np.array([5, 6, 1])  # (G − Gᵀ)[1,2], [2,0], [0,1] of G = Σ
 
 
 def _cross(a: Array, b: Array) -> Array:
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
 
 
 class Simulator:
@@ -184,8 +185,11 @@ class Simulator:
         #: stay zero, their wrench taken by the support (module doc)
         self._rows = np.asarray(robot.wrench_rows, dtype=np.intp)
         #: gravity [m/s²] (F_b): a planar robot's own vector, else along −z_b
-        self._g = (np.asarray(robot.gravity, dtype=float) if robot.planar
-                   else np.array([0.0, 0.0, -GRAVITY]))
+        self._g = (
+            np.asarray(robot.gravity, dtype=float)
+            if robot.planar
+            else np.array([0.0, 0.0, -GRAVITY])
+        )
         self.params = params or PlantParameters()
         self.model: GeometricModel = self.params.model or ("II" if robot.has_pulleys else "I")
         self.drives = drives or default_drives(robot)
@@ -278,8 +282,15 @@ class Simulator:
         return self._tensions.copy()
 
     def state(self) -> PlantState:
-        return PlantState(self.time, self.pose, self.twist, self.q.copy(), self.qd.copy(),
-                          self.tensions, self.braked)
+        return PlantState(
+            self.time,
+            self.pose,
+            self.twist,
+            self.q.copy(),
+            self.qd.copy(),
+            self.tensions,
+            self.braked,
+        )
 
     def measure(self) -> Measurement:
         """Sensor readings now (noisy if configured)."""
@@ -288,8 +299,13 @@ class Simulator:
         def noisy(x: Array, s: float) -> Array:
             return x + rng.normal(0.0, s, m) if s > 0 else x.copy()
 
-        return Measurement(self.time, noisy(self.q, n.position), noisy(self.qd, n.velocity),
-                           noisy(self._tensions, n.tension), noisy(self._torque, n.torque))
+        return Measurement(
+            self.time,
+            noisy(self.q, n.position),
+            noisy(self.qd, n.velocity),
+            noisy(self._tensions, n.tension),
+            noisy(self._torque, n.torque),
+        )
 
     # ---------------------------------------------------------------- stepping
     def step(self, torque: npt.ArrayLike, duration: float | None = None) -> Measurement:
@@ -429,8 +445,11 @@ class Simulator:
         fc = t[:, None] * u
         G = rb.T @ fc
         G = G - G.T
-        return np.concatenate((fc.sum(axis=0), G.ravel()[_MOMENT_INDEX])) + self._fast.gravity \
+        return (
+            np.concatenate((fc.sum(axis=0), G.ravel()[_MOMENT_INDEX]))
+            + self._fast.gravity
             + self._fast.external
+        )
 
     def settle(self, tol: float = 1e-7, max_iter: int = 50) -> int:
         """Move the platform (at rest) to its elasto-static equilibrium for the current motor
@@ -496,8 +515,12 @@ class Simulator:
         self.qd = np.zeros(self.robot.m)
 
 
-def highest_frequency(robot: Robot, pose: npt.ArrayLike | None = None,
-                      drives: Drives | None = None, mass: float | None = None) -> float:
+def highest_frequency(
+    robot: Robot,
+    pose: npt.ArrayLike | None = None,
+    drives: Drives | None = None,
+    mass: float | None = None,
+) -> float:
     """Estimate of the highest natural frequency ω_max [rad/s] of the plant (stiff cables).
 
     max of (i) the platform modes sqrt(eig(𝕀_p⁻¹ K_p)) with K_p = W diag(E S / l_tot) Wᵀ and

@@ -81,8 +81,15 @@ def wrench_to_balance(robot: Robot, query: TensionQuery) -> Array:
     (``query.wrench`` when given)."""
     if query.wrench is not None:
         return np.asarray(query.wrench, dtype=float)
-    target = dynamic_wrench(robot, query.pose, query.twist, query.acceleration,
-                            query.external_wrench, mass=query.mass, com=query.com)
+    target = dynamic_wrench(
+        robot,
+        query.pose,
+        query.twist,
+        query.acceleration,
+        query.external_wrench,
+        mass=query.mass,
+        com=query.com,
+    )
     if query.controller_force is not None:
         target = target + np.asarray(query.controller_force, dtype=float)
     return -np.asarray(target, dtype=float)
@@ -98,8 +105,9 @@ class InProcessSource:
         cycle keeps it well damped (the wrench is still balanced exactly every cycle).
     """
 
-    def __init__(self, robot: Robot, *, model: GeometricModel = "I",
-                 max_step: float | None = None) -> None:
+    def __init__(
+        self, robot: Robot, *, model: GeometricModel = "I", max_step: float | None = None
+    ) -> None:
         self.robot = robot
         self.model: GeometricModel = model
         self._context = DistributionContext(robot, max_step=max_step)
@@ -110,14 +118,33 @@ class InProcessSource:
     def request(self, query: TensionQuery) -> TensionReply:
         start = time.perf_counter()
         w = wrench_to_balance(self.robot, query)
-        d = distribute(self.robot, query.pose, wrench=w, method=query.method, nu=query.nu,
-                       direction=query.direction, model=self.model, context=self._context)
-        return TensionReply(np.asarray(d.tensions, dtype=float),
-                            np.asarray(d.motor_torques, dtype=float), d.status.value,
-                            d.feasible, d.action, time.perf_counter() - start)
+        d = distribute(
+            self.robot,
+            query.pose,
+            wrench=w,
+            method=query.method,
+            nu=query.nu,
+            direction=query.direction,
+            model=self.model,
+            context=self._context,
+        )
+        return TensionReply(
+            np.asarray(d.tensions, dtype=float),
+            np.asarray(d.motor_torques, dtype=float),
+            d.status.value,
+            d.feasible,
+            d.action,
+            time.perf_counter() - start,
+        )
 
-    def feedforward_batch(self, poses: Array, twists: Array | None, accels: Array | None,
-                          mass: float | None = None, com: Array | None = None) -> Array:
+    def feedforward_batch(
+        self,
+        poses: Array,
+        twists: Array | None,
+        accels: Array | None,
+        mass: float | None = None,
+        com: Array | None = None,
+    ) -> Array:
         """Pseudo-inverse feedforward tensions (N, m) for a whole reference (Eq. 4.1, 4.7):
         t = W⁺ (𝕀 v̇ + C v − w_g), vectorised (the PC2/PC3/PCE fast path)."""
         W = wrench_matrix(self.robot, poses, self.model)
@@ -125,8 +152,9 @@ class InProcessSource:
         return np.einsum("nij,nj->ni", np.linalg.pinv(W), target)
 
 
-def static_tensions(robot: Robot, pose: npt.ArrayLike, wrench: Array,
-                    model: GeometricModel = "I") -> Array:
+def static_tensions(
+    robot: Robot, pose: npt.ArrayLike, wrench: Array, model: GeometricModel = "I"
+) -> Array:
     """Tensions (m,) holding ``wrench`` (W t = −w) at rest: the barycenter for redundancy 2
     (when feasible), else the median closed form (Eq. 4.10), both by
     ``solvers.tension.distribute`` — used to start the simulator at equilibrium."""

@@ -31,18 +31,27 @@ def joint_statistics(rec: Record, window: tuple[float, float] | None = None) -> 
     (default: second half)."""
     e = rec.error[_mask(rec, window)] * DEG
     e = e[np.all(np.isfinite(e), axis=1)]
-    return {"rms": np.sqrt(np.mean(e**2, axis=0)), "std": np.std(e, axis=0),
-            "max_abs": np.max(np.abs(e), axis=0), "mean": np.mean(e, axis=0)}
+    return {
+        "rms": np.sqrt(np.mean(e**2, axis=0)),
+        "std": np.std(e, axis=0),
+        "max_abs": np.max(np.abs(e), axis=0),
+        "mean": np.mean(e, axis=0),
+    }
 
 
-def platform_error(rec: Record, axis: int = 2, window: tuple[float, float] | None = None
-                   ) -> dict[str, float]:
+def platform_error(
+    rec: Record, axis: int = 2, window: tuple[float, float] | None = None
+) -> dict[str, float]:
     """Error of P along a base axis (true − desired) over ``window`` [mm]:
     mean, rms, std, max_abs."""
     mk = _mask(rec, window)
     err = (rec.pose[mk, axis] - rec.pose_d[mk, axis]) * 1e3
-    return {"mean": float(err.mean()), "rms": float(np.sqrt(np.mean(err**2))),
-            "std": float(err.std()), "max_abs": float(np.max(np.abs(err)))}
+    return {
+        "mean": float(err.mean()),
+        "rms": float(np.sqrt(np.mean(err**2))),
+        "std": float(err.std()),
+        "max_abs": float(np.max(np.abs(err))),
+    }
 
 
 def summary(rec: Record, window: tuple[float, float] | None = None) -> dict[str, Any]:
@@ -61,8 +70,11 @@ def summary(rec: Record, window: tuple[float, float] | None = None) -> dict[str,
         "alpha_mean": float(np.nanmean(alpha)) if np.any(np.isfinite(alpha)) else None,
         "tension_min": float(np.nanmin(rec.tensions[mk])),
         "tension_max": float(np.nanmax(rec.tensions[mk])),
-        "mass_estimate_mean": (float(np.nanmean(rec.mass_estimate[mk]))
-                               if np.any(np.isfinite(rec.mass_estimate[mk])) else None),
+        "mass_estimate_mean": (
+            float(np.nanmean(rec.mass_estimate[mk]))
+            if np.any(np.isfinite(rec.mass_estimate[mk]))
+            else None
+        ),
         "wall_time_s": rec.wall_time,
         "simulated_s": float(rec.times[-1]),
     }
@@ -73,14 +85,20 @@ def jet_summary(rec: Record, settle: float = 1.0) -> dict[str, Any]:
     ``settle`` s [mm]; tension range; any infeasible cycle."""
     mk = rec.times >= rec.times[-1] - settle
     dy = (rec.pose[mk, 1] - rec.pose_d[mk, 1]) * 1e3
-    return {"label": rec.label, "dy_mm": float(dy.mean()), "dy_std_mm": float(dy.std()),
-            "tension_min": float(np.nanmin(rec.tensions)),
-            "tension_max": float(np.nanmax(rec.tensions)),
-            "all_feasible": bool(rec.feasible.all()), "wall_time_s": rec.wall_time}
+    return {
+        "label": rec.label,
+        "dy_mm": float(dy.mean()),
+        "dy_std_mm": float(dy.std()),
+        "tension_min": float(np.nanmin(rec.tensions)),
+        "tension_max": float(np.nanmax(rec.tensions)),
+        "all_feasible": bool(rec.feasible.all()),
+        "wall_time_s": rec.wall_time,
+    }
 
 
 def format_table(rows: list[list[Any]], header: list[str]) -> str:
     """A Markdown table."""
+
     def cell(x: Any) -> str:
         if isinstance(x, float):
             return f"{x:.2f}"

@@ -301,10 +301,11 @@ SAG_SERVED = frozenset({"distribute", "kinematics", "forward_kinematics"})
 def sag_refusal(key: str) -> str:
     """The reason capability ``key`` is refused for a robot whose cables sag."""
     if key == "stream":
-        return ("cable_model catenary: the stream serves straight cables only (a distribution "
-                "with sag costs tens of ms, over a 500 Hz cycle)")
-    return (f"cable_model catenary: {CAPABILITIES[key].summary}: modelled with straight "
-            "cables only")
+        return (
+            "cable_model catenary: the stream serves straight cables only (a distribution "
+            "with sag costs tens of ms, over a 500 Hz cycle)"
+        )
+    return f"cable_model catenary: {CAPABILITIES[key].summary}: modelled with straight cables only"
 
 
 def refusal(key: str, robot: Robot) -> str | None:

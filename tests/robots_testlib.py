@@ -12,13 +12,16 @@ import numpy as np
 from models.presets import preset_path
 
 
-def point_mass_definition(corners: Sequence[Sequence[float]], name: str = "skycam",
-                          mass: float = 5.0) -> dict[str, Any]:
+def point_mass_definition(
+    corners: Sequence[Sequence[float]], name: str = "skycam", mass: float = 5.0
+) -> dict[str, Any]:
     """A Skycam-like 3-DoF point mass (cable-robot definition, format ``cdpr-robot`` v1) with
     one cable per exit point in ``corners`` (m, 3) [m], tensions in [1, 500] N, a ``mass`` [kg]
     platform, home pose [2, 1.5, 1] m."""
     return {
-        "name": name, "dof": 3, "kind": "suspended",
+        "name": name,
+        "dof": 3,
+        "kind": "suspended",
         "cables": [{"exit_point": list(c)} for c in corners],
         "cable_material": {"young_modulus": 1e11, "cross_section": 1e-6},
         "tension_limits": {"min": 1.0, "max": 500.0},

@@ -33,7 +33,7 @@ CDPR = f"{shlex.quote(sys.executable)} -m service.cli.main"
 NOT_RUN = {
     "bash scripts/test.sh": "the whole suite, of which this test is a part",
     "bash scripts/serve.sh --realtime": "SCHED_FIFO and CPU pinning of the host's CPUs for a "
-                                        "500 Hz loop (tests/service/test_service_realtime.py)",
+    "500 Hz loop (tests/service/test_service_realtime.py)",
 }
 
 
@@ -51,8 +51,14 @@ def readme_commands() -> list[str]:
 
 def _env(server: LiveServer, tmp: Path) -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if not k.startswith("CDPR_")}
-    env.update({"CDPR_URL": server.url, "CDPR_DB_PATH": str(tmp / "local.sqlite3"),
-                "CDPR_LOG_LEVEL": "warning", "OPENBLAS_NUM_THREADS": "1"})
+    env.update(
+        {
+            "CDPR_URL": server.url,
+            "CDPR_DB_PATH": str(tmp / "local.sqlite3"),
+            "CDPR_LOG_LEVEL": "warning",
+            "OPENBLAS_NUM_THREADS": "1",
+        }
+    )
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
     return env
 
@@ -64,14 +70,21 @@ def _serve(args: str, env: dict[str, str], tmp: Path) -> None:
     port = free_port()
     env = dict(env, CDPR_DB_PATH=str(tmp / f"serve{port}.sqlite3"), CDPR_PORT=str(port))
     log = (tmp / f"serve{port}.log").open("wb")
-    proc = subprocess.Popen([*shlex.split(CDPR), "serve", *shlex.split(args)], env=env,
-                            cwd=ROOT, stdout=log, stderr=subprocess.STDOUT)
+    proc = subprocess.Popen(
+        [*shlex.split(CDPR), "serve", *shlex.split(args)],
+        env=env,
+        cwd=ROOT,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+    )
     try:
+
         def ready() -> bool:
             assert proc.poll() is None, (tmp / f"serve{port}.log").read_text()[-2000:]
             try:
-                with urllib.request.urlopen(f"http://127.0.0.1:{port}/api/v1/ready",
-                                            timeout=2) as r:
+                with urllib.request.urlopen(
+                    f"http://127.0.0.1:{port}/api/v1/ready", timeout=2
+                ) as r:
                     return bool(r.status == 200)
             except OSError:
                 return False
@@ -107,8 +120,15 @@ def test_every_readme_command_runs(tmp_path: Path) -> None:
             assert command.startswith(".venv/bin/cdpr "), f"unknown kind of command: {command}"
             line = CDPR + command.removeprefix(".venv/bin/cdpr")
             line = re.sub(r"(?<![\w/])out/", f"{tmp_path}/out/", line)
-            run = subprocess.run(["bash", "-c", line], env=env, cwd=ROOT, capture_output=True,
-                                 text=True, timeout=900, check=False)
+            run = subprocess.run(
+                ["bash", "-c", line],
+                env=env,
+                cwd=ROOT,
+                capture_output=True,
+                text=True,
+                timeout=900,
+                check=False,
+            )
             assert run.returncode == 0, f"{command}\n{run.stderr[-3000:]}"
             assert "Traceback" not in run.stderr, command
             ran.append(command)

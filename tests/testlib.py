@@ -15,8 +15,9 @@ T = TypeVar("T")
 HANG_LIMIT_S = 300.0
 
 
-def wait_until(probe: Callable[[], T], what: str, *, timeout: float = HANG_LIMIT_S,
-               poll: float = 0.05) -> T:
+def wait_until(
+    probe: Callable[[], T], what: str, *, timeout: float = HANG_LIMIT_S, poll: float = 0.05
+) -> T:
     """Call ``probe`` every ``poll`` [s] until it returns something truthy; return that. Fails
     the test (AssertionError naming ``what``) after ``timeout`` [s]."""
     # a hang detector, not a speed check: the limit is generous and only ends a wait that
@@ -49,8 +50,9 @@ def call_with_watchdog(fn: Callable[[], T], limit: float) -> T:
     return box["value"]  # type: ignore[no-any-return]
 
 
-def stream_refused(tc: Any, url: str, pose: list[float],
-                   headers: dict[str, str] | None = None) -> bool:
+def stream_refused(
+    tc: Any, url: str, pose: list[float], headers: dict[str, str] | None = None
+) -> bool:
     """True when the server closes the stream at ``url`` instead of answering a message."""
     from starlette.websockets import WebSocketDisconnect
 

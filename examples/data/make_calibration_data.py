@@ -35,10 +35,12 @@ def main() -> None:
     def rounded(a: np.ndarray) -> list:
         return np.round(np.asarray(a, dtype=float), 9).tolist()
 
-    body = {"delta_lengths": rounded(data.delta_lengths),
-            "pose_guesses": rounded(data.pose_guesses),
-            "initial_lengths_guess": rounded(data.initial_lengths_guess),
-            "exit_points_guess": rounded(data.exit_points_guess)}
+    body = {
+        "delta_lengths": rounded(data.delta_lengths),
+        "pose_guesses": rounded(data.pose_guesses),
+        "initial_lengths_guess": rounded(data.initial_lengths_guess),
+        "exit_points_guess": rounded(data.exit_points_guess),
+    }
     OUT.write_text(json.dumps(body, indent=1) + "\n", encoding="utf-8")
     print(f"wrote {OUT.name}: {len(body['delta_lengths'])} poses")
 

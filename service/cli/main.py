@@ -76,7 +76,6 @@ def _print(obj: BaseModel | dict[str, Any] | list[Any]) -> None:
 @contextlib.contextmanager
 def _client(args: argparse.Namespace) -> Iterator[Client]:
     if args.local:
-
         warnings.filterwarnings("ignore", category=DeprecationWarning)
         warnings.filterwarnings("ignore", message="Using `httpx` with `starlette.testclient`")
         from fastapi.testclient import TestClient  # noqa: PLC0415 - optional or heavy, loaded on first use
@@ -86,11 +85,15 @@ def _client(args: argparse.Namespace) -> Iterator[Client]:
 
         # the in-process server stays quiet (errors reach the user as one line with their
         # request id); CDPR_LOG_LEVEL=error shows its log, traces included, on stderr
-        settings = load_settings(db_path=Path(args.db),
-                                 log_level=os.environ.get("CDPR_LOG_LEVEL", "critical"))
-        with TestClient(create_app(settings), raise_server_exceptions=False) as tc, Client(
-                "http://testserver", token=settings.resolved_token(),
-                transport=tc._transport) as c:
+        settings = load_settings(
+            db_path=Path(args.db), log_level=os.environ.get("CDPR_LOG_LEVEL", "critical")
+        )
+        with (
+            TestClient(create_app(settings), raise_server_exceptions=False) as tc,
+            Client(
+                "http://testserver", token=settings.resolved_token(), transport=tc._transport
+            ) as c,
+        ):
             yield c
     else:
         with Client(args.url, token=args.token) as c:
@@ -116,8 +119,10 @@ class Progress:
         end = info.state in self.TERMINAL
         if self.tty:
             done = int(round(info.progress * self.WIDTH))
-            self.stream.write(f"\r[{'#' * done}{'.' * (self.WIDTH - done)}] {pct:5.1f} % "
-                              f"{info.state:<9}{eta}   " + ("\n" if end else ""))
+            self.stream.write(
+                f"\r[{'#' * done}{'.' * (self.WIDTH - done)}] {pct:5.1f} % "
+                f"{info.state:<9}{eta}   " + ("\n" if end else "")
+            )
         else:
             decile = min(10, int(pct // 10))
             if (decile > self._decile or end) and not self._ended:
@@ -125,7 +130,6 @@ class Progress:
                 self.stream.write(f"{info.state} {pct:.0f} %{eta}\n")
         self._ended = self._ended or end
         self.stream.flush()
-
 
 
 def _read_definition(path: str) -> tuple[str, RobotFileFormat]:
@@ -177,7 +181,6 @@ def cmd_serve(args: argparse.Namespace) -> int:
     if args.opcua is not None:
         overrides["opcua_port"] = args.opcua
     if args.realtime:  # the profile fills what neither a flag nor a CDPR_* variable set
-
         port = overrides.get("port") or Settings().port
         for key, value in realtime_profile(int(port)).items():
             if key not in overrides and f"CDPR_{key.upper()}" not in os.environ:
@@ -197,8 +200,11 @@ def cmd_robots(args: argparse.Namespace) -> int:
             _print(c.create_robot(text=text, format=fmt, robot_id=args.id))
         elif action == "update":
             text, fmt = _read_definition(args.file)
-            _print(c.update_robot(args.id, text=text, format=fmt,
-                                  expected_version=args.expected_version))
+            _print(
+                c.update_robot(
+                    args.id, text=text, format=fmt, expected_version=args.expected_version
+                )
+            )
         elif action == "delete":
             _print(c.delete_robot(args.id))
     return 0
@@ -206,8 +212,15 @@ def cmd_robots(args: argparse.Namespace) -> int:
 
 def cmd_clearance(args: argparse.Namespace) -> int:
     with _client(args) as c:
-        _print(c.clearance(args.robot, None if args.pose is None else [args.pose],
-                           margin=args.margin, model=args.model, detail=args.detail))
+        _print(
+            c.clearance(
+                args.robot,
+                None if args.pose is None else [args.pose],
+                margin=args.margin,
+                model=args.model,
+                detail=args.detail,
+            )
+        )
     return 0
 
 
@@ -219,23 +232,37 @@ def cmd_polygon(args: argparse.Namespace) -> int:
 
 def cmd_distribute(args: argparse.Namespace) -> int:
     with _client(args) as c:
-        _print(c.distribute(args.robot, method=args.method, nu=args.nu, **_literature_kw(args),
-                            **_wrench_kw(args)))
+        _print(
+            c.distribute(
+                args.robot,
+                method=args.method,
+                nu=args.nu,
+                **_literature_kw(args),
+                **_wrench_kw(args),
+            )
+        )
     return 0
 
 
 def _literature_kw(args: argparse.Namespace) -> dict[str, Any]:
     """analytic_centre_weighted / smooth_slack parameters given on the command line."""
-    kw = {"barrier_weights": args.barrier_weights, "stiffness_gain": args.stiffness_gain,
-          "penalty": args.penalty, "wrench_error_threshold": args.wrench_error_threshold}
+    kw = {
+        "barrier_weights": args.barrier_weights,
+        "stiffness_gain": args.stiffness_gain,
+        "penalty": args.penalty,
+        "wrench_error_threshold": args.wrench_error_threshold,
+    }
     return {k: v for k, v in kw.items() if v is not None}
 
 
 def _region(args: argparse.Namespace) -> dict[str, Any]:
     if args.slice:
         axis, _, value = args.slice.partition("=")
-        region: dict[str, Any] = {"kind": "slice", "axis": axis or "z",
-                                  "shape": args.shape or [40, 40]}
+        region: dict[str, Any] = {
+            "kind": "slice",
+            "axis": axis or "z",
+            "shape": args.shape or [40, 40],
+        }
         if value:
             region["value"] = float(value)
         return region
@@ -243,14 +270,23 @@ def _region(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def cmd_workspace(args: argparse.Namespace) -> int:
-    body: dict[str, Any] = {"region": _region(args), "include_points": False,
-                            "plot": bool(args.plot), "model": args.model}
+    body: dict[str, Any] = {
+        "region": _region(args),
+        "include_points": False,
+        "plot": bool(args.plot),
+        "model": args.model,
+    }
     if args.remove_cable is not None:
         body["remove_cable"] = args.remove_cable
     with _client(args) as c:
         if args.orientation:
-            body |= {"kind": args.orientation, "half_angle": args.half_angle,
-                     "rings": args.rings, "azimuths": args.azimuths, "yaws": args.yaws}
+            body |= {
+                "kind": args.orientation,
+                "half_angle": args.half_angle,
+                "rings": args.rings,
+                "azimuths": args.azimuths,
+                "yaws": args.yaws,
+            }
             if args.euler is not None:
                 body["orientation"] = args.euler
             job = c.submit_orientation_workspace(args.robot, **body)
@@ -262,7 +298,6 @@ def cmd_workspace(args: argparse.Namespace) -> int:
             res = c.workspace(args.robot, **body).model_dump(mode="json")
         png = res.pop("plot_png_base64", None)
         if args.plot and png:
-
             Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
             Path(args.plot).write_bytes(base64.b64decode(png))
             res["plot"] = args.plot
@@ -271,24 +306,37 @@ def cmd_workspace(args: argparse.Namespace) -> int:
 
 
 def cmd_trajectory(args: argparse.Namespace) -> int:
-    sampling = {"period": args.period, "model": args.model or "II",
-                "include_samples": bool(args.out)}
+    sampling = {
+        "period": args.period,
+        "model": args.model or "II",
+        "include_samples": bool(args.out),
+    }
     with _client(args) as c:
         if args.to is not None:
             home = c.get_robot(args.robot).home_pose
-            limits = {"max_velocity": args.max_velocity, "max_acceleration": args.max_acceleration,
-                      "max_jerk": args.max_jerk}
-            res = c.point_to_point(args.robot, current={"pose": args.pose or home},
-                                   target=args.to, limits=limits, sampling=sampling)
+            limits = {
+                "max_velocity": args.max_velocity,
+                "max_acceleration": args.max_acceleration,
+                "max_jerk": args.max_jerk,
+            }
+            res = c.point_to_point(
+                args.robot,
+                current={"pose": args.pose or home},
+                target=args.to,
+                limits=limits,
+                sampling=sampling,
+            )
         else:
             kw: dict[str, Any] = {"sampling": sampling, "timing": args.timing}
             if args.reference:
                 kw["reference"] = args.reference
             elif args.gcode:
                 kw["gcode"] = Path(args.gcode).read_text(encoding="utf-8")
-                kw["limits"] = {"max_velocity": args.max_velocity,
-                                "max_acceleration": args.max_acceleration,
-                                "max_jerk": args.max_jerk}
+                kw["limits"] = {
+                    "max_velocity": args.max_velocity,
+                    "max_acceleration": args.max_acceleration,
+                    "max_jerk": args.max_jerk,
+                }
             res = c.path_trajectory(args.robot, **kw)
         if args.out:
             Path(args.out).write_text(res.model_dump_json(), encoding="utf-8")
@@ -299,11 +347,19 @@ def cmd_trajectory(args: argparse.Namespace) -> int:
 def cmd_estop(args: argparse.Namespace) -> int:
     with _client(args) as c:
         state = {"pose": args.pose, "twist": args.twist}
-        _print(c.emergency_stop(args.robot, state=state, strategy=args.strategy,
-                                window=args.window, max_jerk=args.max_jerk,
-                                max_acceleration=args.max_acceleration,
-                                model=args.model or "II", stop_objective=args.objective,
-                                time_weight=args.time_weight))
+        _print(
+            c.emergency_stop(
+                args.robot,
+                state=state,
+                strategy=args.strategy,
+                window=args.window,
+                max_jerk=args.max_jerk,
+                max_acceleration=args.max_acceleration,
+                model=args.model or "II",
+                stop_objective=args.objective,
+                time_weight=args.time_weight,
+            )
+        )
     return 0
 
 
@@ -315,8 +371,11 @@ def cmd_estimate(args: argparse.Namespace) -> int:
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
-    body: dict[str, Any] = {"model": args.model, "multistart": args.multistart,
-                            "known_orientations": args.known_orientations}
+    body: dict[str, Any] = {
+        "model": args.model,
+        "multistart": args.multistart,
+        "known_orientations": args.known_orientations,
+    }
     if args.simulate:
         body["simulate"] = {"data_model": args.simulate}
         if args.encoder_noise is not None:
@@ -329,32 +388,45 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         job = c.submit_calibration(args.robot, **body)
         _print(c.wait_job(job.id, Progress(), poll=0.2).result)
         if args.apply:
-            apply_after_calibration(c, args.robot, job.id, _print,
-                                    allow_not_converged=args.allow_not_converged,
-                                    allow_poorly_determined=args.allow_poorly_determined,
-                                    allow_version_change=args.allow_version_change)
+            apply_after_calibration(
+                c,
+                args.robot,
+                job.id,
+                _print,
+                allow_not_converged=args.allow_not_converged,
+                allow_poorly_determined=args.allow_poorly_determined,
+                allow_version_change=args.allow_version_change,
+            )
     return 0
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
     cycles = int(args.seconds * args.rate)
     if args.local:
-
-
-        with tempfile.TemporaryDirectory() as tmp, LiveServer(Path(tmp) / "b.sqlite3",
-                                                              token="bench") as srv:
+        with (
+            tempfile.TemporaryDirectory() as tmp,
+            LiveServer(Path(tmp) / "b.sqlite3", token="bench") as srv,
+        ):
             return _bench(srv.url, "bench", args, cycles)
     return _bench(args.url, args.token, args, cycles)
 
 
 def _bench(url: str, token: str | None, args: argparse.Namespace, cycles: int) -> int:
     for enc in args.encoding:
-        rtt, server = stream_round_trips(url, token, robot=args.robot, encoding=enc,
-                                         method=args.method, nu=args.nu, cycles=cycles,
-                                         rate_hz=args.rate)
+        rtt, server = stream_round_trips(
+            url,
+            token,
+            robot=args.robot,
+            encoding=enc,
+            method=args.method,
+            nu=args.nu,
+            cycles=cycles,
+            rate_hz=args.rate,
+        )
         print(summarize(f"stream {enc} {args.method}", rtt, server).line())
-    st = rest_distribute(url, token, clients=8, seconds=min(args.seconds, 5.0), robot=args.robot,
-                         method=args.method)
+    st = rest_distribute(
+        url, token, clients=8, seconds=min(args.seconds, 5.0), robot=args.robot, method=args.method
+    )
     print(st.line().split("  late")[0] + f"  {st.extra['requests_per_s']:.0f} req/s")
     return 0
 
@@ -377,8 +449,14 @@ def _floats(n: int) -> dict[str, Any]:
 
 #: the values of the enum options (the wire types' own closed sets)
 METHODS: tuple[str, ...] = typing.get_args(DistributionMethod)
-STREAM_METHOD_CHOICES = ("pseudo_inverse", "closed_form", "closed_form_improved", "barycenter",
-                         "sotda_corners", "intermediate")
+STREAM_METHOD_CHOICES = (
+    "pseudo_inverse",
+    "closed_form",
+    "closed_form_improved",
+    "barycenter",
+    "sotda_corners",
+    "intermediate",
+)
 DEFAULT_URL = "http://127.0.0.1:8000"
 DEFAULT_DB = "./var/cdpr.sqlite3"
 OPCUA_PORT = 4840  # the IANA port of opc.tcp
@@ -386,166 +464,343 @@ OPCUA_PORT = 4840  # the IANA port of opc.tcp
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        prog="cdpr", description=__doc__.split("\n\n")[0],
+        prog="cdpr",
+        description=__doc__.split("\n\n")[0],
         epilog="Environment: CDPR_URL (the server, default http://127.0.0.1:8000), CDPR_TOKEN "
-               "(bearer token), CDPR_DB_PATH (--local, serve, tokens); the server's settings "
-               "are listed in docs/service.md (Configuration).")
-    p.add_argument("--url", default=os.environ.get("CDPR_URL", DEFAULT_URL),
-                   help="the server to talk to (default: CDPR_URL, else %(default)s)")
-    p.add_argument("--token", default=os.environ.get("CDPR_TOKEN"),
-                   help="bearer token sent to the server (default: CDPR_TOKEN)")
-    p.add_argument("--local", action="store_true",
-                   help="run the command on an in-process app over the --db file (no server)")
-    p.add_argument("--db", default=None, metavar="PATH",
-                   help="SQLite file of --local, serve and tokens (default: CDPR_DB_PATH, else "
-                        f"{DEFAULT_DB}); --db PATH and --db=PATH alike")
+        "(bearer token), CDPR_DB_PATH (--local, serve, tokens); the server's settings "
+        "are listed in docs/service.md (Configuration).",
+    )
+    p.add_argument(
+        "--url",
+        default=os.environ.get("CDPR_URL", DEFAULT_URL),
+        help="the server to talk to (default: CDPR_URL, else %(default)s)",
+    )
+    p.add_argument(
+        "--token",
+        default=os.environ.get("CDPR_TOKEN"),
+        help="bearer token sent to the server (default: CDPR_TOKEN)",
+    )
+    p.add_argument(
+        "--local",
+        action="store_true",
+        help="run the command on an in-process app over the --db file (no server)",
+    )
+    p.add_argument(
+        "--db",
+        default=None,
+        metavar="PATH",
+        help="SQLite file of --local, serve and tokens (default: CDPR_DB_PATH, else "
+        f"{DEFAULT_DB}); --db PATH and --db=PATH alike",
+    )
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     s = sub.add_parser("serve", help="run the service (uvicorn; presets on SQLite)")
     s.add_argument("--host", default=None, help="default 127.0.0.1 (CDPR_HOST)")
     s.add_argument("--port", type=int, default=None, help="default 8000 (CDPR_PORT)")
-    s.add_argument("--stream-port", type=int, default=None,
-                   help="also serve the stream from a dedicated process here (CDPR_STREAM_PORT)")
-    s.add_argument("--realtime", action="store_true",
-                   help="real-time profile for a 500 Hz loop: stream plane on port+1 and its "
-                        "own CPU, SCHED_FIFO, no deep CPU idle (docs/service.md, Host tuning)")
-    s.add_argument("--opcua", type=int, nargs="?", const=OPCUA_PORT, default=None, metavar="PORT",
-                   help=f"also serve OPC UA (opc.tcp) on PORT, default {OPCUA_PORT} "
-                        "(CDPR_OPCUA_PORT; docs/opcua.md)")
+    s.add_argument(
+        "--stream-port",
+        type=int,
+        default=None,
+        help="also serve the stream from a dedicated process here (CDPR_STREAM_PORT)",
+    )
+    s.add_argument(
+        "--realtime",
+        action="store_true",
+        help="real-time profile for a 500 Hz loop: stream plane on port+1 and its "
+        "own CPU, SCHED_FIFO, no deep CPU idle (docs/service.md, Host tuning)",
+    )
+    s.add_argument(
+        "--opcua",
+        type=int,
+        nargs="?",
+        const=OPCUA_PORT,
+        default=None,
+        metavar="PORT",
+        help=f"also serve OPC UA (opc.tcp) on PORT, default {OPCUA_PORT} "
+        "(CDPR_OPCUA_PORT; docs/opcua.md)",
+    )
     s.set_defaults(fn=cmd_serve)
 
     r = sub.add_parser("robots", help="robot registry")
-    r.add_argument("action", nargs="?", choices=["list", "show", "create", "update", "delete"],
-                   help="what to do (default: list)")
-    r.add_argument("args", nargs="*", metavar="ID|FILE",
-                   help="show/delete ID; create FILE (JSON or YAML definition); update ID FILE")
+    r.add_argument(
+        "action",
+        nargs="?",
+        choices=["list", "show", "create", "update", "delete"],
+        help="what to do (default: list)",
+    )
+    r.add_argument(
+        "args",
+        nargs="*",
+        metavar="ID|FILE",
+        help="show/delete ID; create FILE (JSON or YAML definition); update ID FILE",
+    )
     r.add_argument("--id", default=None, help="create: the new robot's id (default: its name)")
-    r.add_argument("--expected-version", type=int, default=None,
-                   help="update: the version you saw (409 if the robot moved on)")
+    r.add_argument(
+        "--expected-version",
+        type=int,
+        default=None,
+        help="update: the version you saw (409 if the robot moved on)",
+    )
     r.set_defaults(fn=cmd_robots)
 
     def robot_cmd(name: str, fn: Any, help_: str) -> argparse.ArgumentParser:
         q = sub.add_parser(name, help=help_)
         q.add_argument("robot", help="robot id (cdpr robots list)")
-        q.add_argument("--pose", **_floats(6), metavar=("X", "Y", "Z", "RX", "RY", "RZ"),
-                       help="platform pose [m, rad] (default: the robot's home pose)")
-        q.add_argument("--model", choices=["I", "II"], default=None,
-                       help="geometric model (default: the robot's own: II with pulleys)")
+        q.add_argument(
+            "--pose",
+            **_floats(6),
+            metavar=("X", "Y", "Z", "RX", "RY", "RZ"),
+            help="platform pose [m, rad] (default: the robot's home pose)",
+        )
+        q.add_argument(
+            "--model",
+            choices=["I", "II"],
+            default=None,
+            help="geometric model (default: the robot's own: II with pulleys)",
+        )
         q.set_defaults(fn=fn)
         return q
 
     def tension_bounds(q: argparse.ArgumentParser) -> None:
         for flag in ("--t-min", "--t-max"):
-            q.add_argument(flag, type=float, nargs="+", default=None, metavar="N",
-                           help="tension bound for this call [N]: one value, or one per cable "
-                                "(default: the robot's)")
+            q.add_argument(
+                flag,
+                type=float,
+                nargs="+",
+                default=None,
+                metavar="N",
+                help="tension bound for this call [N]: one value, or one per cable "
+                "(default: the robot's)",
+            )
 
     q = robot_cmd("clearance", cmd_clearance, "clearances of cables, platform and obstacles")
-    q.add_argument("--margin", type=float, default=0.0,
-                   help="interference below this clearance [m] (default %(default)s)")
-    q.add_argument("--detail", default="pairs", choices=["pairs", "worst"],
-                   help="every pair's clearance, or the smallest only (default %(default)s)")
+    q.add_argument(
+        "--margin",
+        type=float,
+        default=0.0,
+        help="interference below this clearance [m] (default %(default)s)",
+    )
+    q.add_argument(
+        "--detail",
+        default="pairs",
+        choices=["pairs", "worst"],
+        help="every pair's clearance, or the smallest only (default %(default)s)",
+    )
     q = robot_cmd("polygon", cmd_polygon, "feasible polygon, barycenter, SO and IS")
-    q.add_argument("--wrench", **_floats(6), metavar=("FX", "FY", "FZ", "MX", "MY", "MZ"),
-                   help="external wrench [N, N·m]")
+    q.add_argument(
+        "--wrench",
+        **_floats(6),
+        metavar=("FX", "FY", "FZ", "MX", "MY", "MZ"),
+        help="external wrench [N, N·m]",
+    )
     q.add_argument("--nu", type=float, default=0.5, help="ν of IS = BM + ν (SO − BM), [0, 1)")
     tension_bounds(q)
     q = robot_cmd("distribute", cmd_distribute, "tension distribution")
-    q.add_argument("--wrench", **_floats(6), metavar=("FX", "FY", "FZ", "MX", "MY", "MZ"),
-                   help="external wrench [N, N·m]")
+    q.add_argument(
+        "--wrench",
+        **_floats(6),
+        metavar=("FX", "FY", "FZ", "MX", "MY", "MZ"),
+        help="external wrench [N, N·m]",
+    )
     tension_bounds(q)
-    q.add_argument("--method", default="barycenter", choices=METHODS, metavar="METHOD",
-                   help="one of: " + ", ".join(METHODS) + " (default: %(default)s)")
+    q.add_argument(
+        "--method",
+        default="barycenter",
+        choices=METHODS,
+        metavar="METHOD",
+        help="one of: " + ", ".join(METHODS) + " (default: %(default)s)",
+    )
     q.add_argument("--nu", type=float, default=0.0, help="ν of the intermediate method, [0, 1)")
-    q.add_argument("--barrier-weights", type=float, nargs="+", default=None, metavar="W",
-                   help="analytic_centre_weighted / smooth_slack: one barrier weight per cable")
-    q.add_argument("--stiffness-gain", type=float, default=None, metavar="γ",
-                   help="analytic_centre_weighted: more pretension on the stiff cables")
-    q.add_argument("--penalty", type=float, default=None, metavar="ρ",
-                   help="smooth_slack: penalty on the wrench error (default 1e14)")
-    q.add_argument("--wrench-error-threshold", type=float, default=None, metavar="E",
-                   help="smooth_slack: continue up to this wrench error [N, N·m], else stop")
+    q.add_argument(
+        "--barrier-weights",
+        type=float,
+        nargs="+",
+        default=None,
+        metavar="W",
+        help="analytic_centre_weighted / smooth_slack: one barrier weight per cable",
+    )
+    q.add_argument(
+        "--stiffness-gain",
+        type=float,
+        default=None,
+        metavar="γ",
+        help="analytic_centre_weighted: more pretension on the stiff cables",
+    )
+    q.add_argument(
+        "--penalty",
+        type=float,
+        default=None,
+        metavar="ρ",
+        help="smooth_slack: penalty on the wrench error (default 1e14)",
+    )
+    q.add_argument(
+        "--wrench-error-threshold",
+        type=float,
+        default=None,
+        metavar="E",
+        help="smooth_slack: continue up to this wrench error [N, N·m], else stop",
+    )
     q = robot_cmd("workspace", cmd_workspace, "wrench-feasible workspace map")
     q.add_argument("--slice", default=None, help="e.g. z=1.5175 (default: a 3-D grid)")
-    q.add_argument("--shape", type=int, nargs=2, default=None, metavar=("N1", "N2"),
-                   help="points of a --slice along its two axes (default 40 40)")
-    q.add_argument("--grid", type=int, nargs=3, default=None, metavar=("NX", "NY", "NZ"),
-                   help="points of the 3-D grid (default 20 20 20)")
+    q.add_argument(
+        "--shape",
+        type=int,
+        nargs=2,
+        default=None,
+        metavar=("N1", "N2"),
+        help="points of a --slice along its two axes (default 40 40)",
+    )
+    q.add_argument(
+        "--grid",
+        type=int,
+        nargs=3,
+        default=None,
+        metavar=("NX", "NY", "NZ"),
+        help="points of the 3-D grid (default 20 20 20)",
+    )
     q.add_argument("--remove-cable", type=int, default=None, help="0-based cable index")
     q.add_argument("--job", action="store_true", help="run as a job with a progress bar")
     q.add_argument("--plot", default=None, help="write a PNG")
-    q.add_argument("--orientation", default=None, choices=["constant", "total", "max_tilt"],
-                   help="orientation workspace (a job): constant (--euler), total or max_tilt "
-                        "over a cone of tilts")
+    q.add_argument(
+        "--orientation",
+        default=None,
+        choices=["constant", "total", "max_tilt"],
+        help="orientation workspace (a job): constant (--euler), total or max_tilt "
+        "over a cone of tilts",
+    )
     q.add_argument("--half-angle", type=float, default=0.3, help="cone half-angle [rad]")
     q.add_argument("--rings", type=int, default=3, help="tilt levels above 0")
     q.add_argument("--azimuths", type=int, default=8, help="tilt directions per ring")
     q.add_argument("--yaws", type=float, nargs="+", default=[0.0], help="yaw angles [rad]")
     q.add_argument("--euler", **_floats(3), help="the orientation of --orientation constant [rad]")
     q = robot_cmd("trajectory", cmd_trajectory, "jerk-limited trajectory")
-    q.add_argument("--to", **_floats(6), metavar=("X", "Y", "Z", "RX", "RY", "RZ"),
-                   help="point-to-point target pose [m, rad]")
-    q.add_argument("--reference", default=None,
-                   choices=["romp_pick_and_place", "romp_pick_and_place_one_way", "rowc_line"],
-                   help="a reference path of the thesis")
+    q.add_argument(
+        "--to",
+        **_floats(6),
+        metavar=("X", "Y", "Z", "RX", "RY", "RZ"),
+        help="point-to-point target pose [m, rad]",
+    )
+    q.add_argument(
+        "--reference",
+        default=None,
+        choices=["romp_pick_and_place", "romp_pick_and_place_one_way", "rowc_line"],
+        help="a reference path of the thesis",
+    )
     q.add_argument("--gcode", default=None, metavar="FILE", help="a G-code path (G0/G1/G2/G3)")
-    q.add_argument("--timing", default="ruckig", choices=["ruckig", "time_optimal"],
-                   help="a path's time scaling: ruckig (jerk-limited) or time_optimal (the "
-                        "fastest with feasible tensions at every node; default %(default)s)")
+    q.add_argument(
+        "--timing",
+        default="ruckig",
+        choices=["ruckig", "time_optimal"],
+        help="a path's time scaling: ruckig (jerk-limited) or time_optimal (the "
+        "fastest with feasible tensions at every node; default %(default)s)",
+    )
     q.add_argument("--period", type=float, default=0.002, help="sampling period [s]")
     q.add_argument("--max-velocity", type=float, default=0.1, help="[m/s] (default %(default)s)")
-    q.add_argument("--max-acceleration", type=float, default=0.2,
-                   help="[m/s²] (default %(default)s)")
+    q.add_argument(
+        "--max-acceleration", type=float, default=0.2, help="[m/s²] (default %(default)s)"
+    )
     q.add_argument("--max-jerk", type=float, default=1.0, help="[m/s³] (default %(default)s)")
     q.add_argument("--out", default=None, help="write the sampled trajectory (JSON)")
     q = robot_cmd("estop", cmd_estop, "emergency-stop plan")
-    q.add_argument("--twist", **_floats(6), metavar=("VX", "VY", "VZ", "WX", "WY", "WZ"),
-                   help="current twist [m/s, rad/s] (required, with --pose)")
-    q.add_argument("--strategy", default="time_optimal",
-                   choices=["time_optimal", "window", "immediate", "shortest_feasible",
-                            "optimal"],
-                   help="how to stop (default: %(default)s)")
-    q.add_argument("--objective", default="distance", choices=["distance", "time", "weighted"],
-                   help="--strategy optimal: what the optimal-control stop minimises")
-    q.add_argument("--time-weight", dest="time_weight", type=float, default=0.5,
-                   help="--objective weighted: w in (1 − w) d/d_ref + w T/T_ref")
-    q.add_argument("--window", type=float, default=None, help="stop duration of --strategy "
-                                                              "window [s]")
+    q.add_argument(
+        "--twist",
+        **_floats(6),
+        metavar=("VX", "VY", "VZ", "WX", "WY", "WZ"),
+        help="current twist [m/s, rad/s] (required, with --pose)",
+    )
+    q.add_argument(
+        "--strategy",
+        default="time_optimal",
+        choices=["time_optimal", "window", "immediate", "shortest_feasible", "optimal"],
+        help="how to stop (default: %(default)s)",
+    )
+    q.add_argument(
+        "--objective",
+        default="distance",
+        choices=["distance", "time", "weighted"],
+        help="--strategy optimal: what the optimal-control stop minimises",
+    )
+    q.add_argument(
+        "--time-weight",
+        dest="time_weight",
+        type=float,
+        default=0.5,
+        help="--objective weighted: w in (1 − w) d/d_ref + w T/T_ref",
+    )
+    q.add_argument(
+        "--window", type=float, default=None, help="stop duration of --strategy window [s]"
+    )
     q.add_argument("--max-jerk", type=float, default=10.0, help="[m/s³] (default %(default)s)")
-    q.add_argument("--max-acceleration", type=float, default=10.0,
-                   help="[m/s²] (default %(default)s)")
+    q.add_argument(
+        "--max-acceleration", type=float, default=10.0, help="[m/s²] (default %(default)s)"
+    )
     q = robot_cmd("estimate", cmd_estimate, "payload mass and CoM from samples")
     q.add_argument("--samples", required=True, help='JSON {"poses": [...], "tensions": [...]}')
     q = robot_cmd("calibrate", cmd_calibrate, "self-calibration job")
-    q.add_argument("--simulate", choices=["M1", "M2", "M3"], default=None,
-                   help="calibrate on the thesis experiment simulated with this data model")
-    q.add_argument("--data", default=None, metavar="FILE",
-                   help="measurements, a JSON object: delta_lengths (n × m encoder length "
-                        "changes from pose 1 [m]), pose_guesses (n × 6), initial_lengths_guess "
-                        "(m) [m], optional exit_points_guess (m × 3) [m] and tensions (n × m) "
-                        "[N] (M3); example: examples/data/calibration.json")
-    q.add_argument("--calibration-model", dest="model_cal", default=None,
-                   choices=["M1", "M2", "M3"],
-                   help="M1 point exits, M2 swivel pulleys, M3 pulleys + elasticity "
-                        "(default M1)")
+    q.add_argument(
+        "--simulate",
+        choices=["M1", "M2", "M3"],
+        default=None,
+        help="calibrate on the thesis experiment simulated with this data model",
+    )
+    q.add_argument(
+        "--data",
+        default=None,
+        metavar="FILE",
+        help="measurements, a JSON object: delta_lengths (n × m encoder length "
+        "changes from pose 1 [m]), pose_guesses (n × 6), initial_lengths_guess "
+        "(m) [m], optional exit_points_guess (m × 3) [m] and tensions (n × m) "
+        "[N] (M3); example: examples/data/calibration.json",
+    )
+    q.add_argument(
+        "--calibration-model",
+        dest="model_cal",
+        default=None,
+        choices=["M1", "M2", "M3"],
+        help="M1 point exits, M2 swivel pulleys, M3 pulleys + elasticity (default M1)",
+    )
     q.add_argument("--multistart", type=int, default=1, help="solver starts (default 1)")
-    q.add_argument("--known-orientations", action="store_true",
-                   help="the pose orientations of --data are measured (levelled platform, "
-                        "inclinometer): hold them, estimate positions only")
-    q.add_argument("--apply", action="store_true",
-                   help="apply the result as the next robot version (service/cli/model.py)")
-    q.add_argument("--encoder-noise", dest="encoder_noise", type=float, default=None,
-                   help="std of the encoder noise on the data's Δl [m] (the verdict uses it)")
-    q.add_argument("--allow-not-converged", action="store_true",
-                   help="--apply a stationary / max_iterations result")
-    q.add_argument("--allow-poorly-determined", action="store_true",
-                   help="--apply although exit-point coordinates are poorly determined")
-    q.add_argument("--allow-version-change", action="store_true",
-                   help="--apply although the robot changed since the calibration")
+    q.add_argument(
+        "--known-orientations",
+        action="store_true",
+        help="the pose orientations of --data are measured (levelled platform, "
+        "inclinometer): hold them, estimate positions only",
+    )
+    q.add_argument(
+        "--apply",
+        action="store_true",
+        help="apply the result as the next robot version (service/cli/model.py)",
+    )
+    q.add_argument(
+        "--encoder-noise",
+        dest="encoder_noise",
+        type=float,
+        default=None,
+        help="std of the encoder noise on the data's Δl [m] (the verdict uses it)",
+    )
+    q.add_argument(
+        "--allow-not-converged",
+        action="store_true",
+        help="--apply a stationary / max_iterations result",
+    )
+    q.add_argument(
+        "--allow-poorly-determined",
+        action="store_true",
+        help="--apply although exit-point coordinates are poorly determined",
+    )
+    q.add_argument(
+        "--allow-version-change",
+        action="store_true",
+        help="--apply although the robot changed since the calibration",
+    )
 
     d = sub.add_parser("demo", help="closed-loop scenario against the server (or --local)")
-    d.add_argument("--scenario", default="rowc_jet", choices=["rowc_jet", "romp_pc2", "estop"],
-                   help="closed-loop scenario (default: %(default)s)")
+    d.add_argument(
+        "--scenario",
+        default="rowc_jet",
+        choices=["rowc_jet", "romp_pc2", "estop"],
+        help="closed-loop scenario (default: %(default)s)",
+    )
     d.add_argument("--duration", type=float, default=None, help="simulated seconds")
     d.set_defaults(fn=cmd_demo)
 
@@ -553,13 +808,21 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--robot", default="rowc", help="robot id (default %(default)s)")
     b.add_argument("--seconds", type=float, default=5.0, help="per encoding [s]")
     b.add_argument("--rate", type=float, default=500.0, help="stream rate [Hz]")
-    b.add_argument("--encoding", nargs="+", default=["msgpack", "json"],
-                   choices=["json", "msgpack"], help="stream encodings to measure")
-    b.add_argument("--method", default="intermediate", choices=STREAM_METHOD_CHOICES,
-                   help="stream method (default %(default)s)")
+    b.add_argument(
+        "--encoding",
+        nargs="+",
+        default=["msgpack", "json"],
+        choices=["json", "msgpack"],
+        help="stream encodings to measure",
+    )
+    b.add_argument(
+        "--method",
+        default="intermediate",
+        choices=STREAM_METHOD_CHOICES,
+        help="stream method (default %(default)s)",
+    )
     b.add_argument("--nu", type=float, default=0.5, help="ν of the intermediate method")
     b.set_defaults(fn=cmd_bench)
-
 
     add_tokens_parser(sub)  # cdpr tokens create|list|rotate|revoke (service/cli/tokens.py)
 

@@ -41,11 +41,21 @@ def add_parser(sub: Any, client: ClientFactory, show: Printer) -> argparse.Argum
     q = sub.add_parser("solve", help="tension distribution of a raw problem (own W, w, bounds)")
     q.add_argument("problem", help="JSON or YAML file with a /tension/solve body")
     methods = typing.get_args(DistributionMethod)
-    q.add_argument("--method", default=None, choices=methods, metavar="METHOD",
-                   help="overrides the file's method; one of: " + ", ".join(methods))
+    q.add_argument(
+        "--method",
+        default=None,
+        choices=methods,
+        metavar="METHOD",
+        help="overrides the file's method; one of: " + ", ".join(methods),
+    )
     q.add_argument("--nu", type=float, default=None, help="ν of the intermediate method")
-    q.add_argument("--sotda-form", dest="sotda_form", default=None,
-                   choices=["corners", "exact", "grid"], help="SOTDA form behind intermediate")
+    q.add_argument(
+        "--sotda-form",
+        dest="sotda_form",
+        default=None,
+        choices=["corners", "exact", "grid"],
+        help="SOTDA form behind intermediate",
+    )
     q.set_defaults(fn=lambda args: cmd_solve(args, client, show))
     return q
 

@@ -28,13 +28,22 @@ from service.security.tokens import TokenError, TokenStore
 def add_parser(sub: Any) -> argparse.ArgumentParser:
     """Register ``tokens`` on the ``cdpr`` sub-command parser."""
     t = sub.add_parser("tokens", help="named, scoped API tokens (on the server's database)")
-    t.add_argument("action", choices=["create", "list", "rotate", "revoke"],
-                   help="what to do with named tokens")
-    t.add_argument("name", nargs="?", default=None, help="the token's name (create, rotate, "
-                                                         "revoke)")
-    t.add_argument("--scope", action="append", dest="scopes", default=None,
-                   choices=["read", "operate", "configure", "admin"],
-                   help="repeat for several scopes (create)")
+    t.add_argument(
+        "action",
+        choices=["create", "list", "rotate", "revoke"],
+        help="what to do with named tokens",
+    )
+    t.add_argument(
+        "name", nargs="?", default=None, help="the token's name (create, rotate, revoke)"
+    )
+    t.add_argument(
+        "--scope",
+        action="append",
+        dest="scopes",
+        default=None,
+        choices=["read", "operate", "configure", "admin"],
+        help="repeat for several scopes (create)",
+    )
     t.add_argument("--active", action="store_true", help="list only active tokens")
     t.set_defaults(fn=cmd_tokens)
     return t

@@ -36,8 +36,11 @@ def source_fingerprint() -> str:
 
 def identity() -> dict[str, str]:
     """What a process runs: package version, source fingerprint, Python version."""
-    return {"version": service.__version__, "source": source_fingerprint(),
-            "python": platform.python_version()}
+    return {
+        "version": service.__version__,
+        "source": source_fingerprint(),
+        "python": platform.python_version(),
+    }
 
 
 def _describe(who: dict[str, str]) -> str:
@@ -82,8 +85,10 @@ def cluster_problem(client: Any, timeout: float = CHECK_TIMEOUT_S) -> str | None
             wrong.append(f"{worker} runs {_describe(who)}")
     if not wrong:
         return None
-    return (f"refusing the Dask cluster: the server runs {_describe(mine)} but "
-            f"{'; '.join(wrong)}. Install the same package on every worker (docs/cluster.md)")
+    return (
+        f"refusing the Dask cluster: the server runs {_describe(mine)} but "
+        f"{'; '.join(wrong)}. Install the same package on every worker (docs/cluster.md)"
+    )
 
 
 def worker_count(client: Any, timeout: float = CHECK_TIMEOUT_S) -> int:

@@ -25,8 +25,14 @@ from service.jobs.store import encode_result
 JobFunction = Callable[[dict[str, Any], Any], dict[str, Any]]
 
 
-def start_driven_job(job_id: str, fn: JobFunction, payload: dict[str, Any], executor: Any,
-                     reporter: Any, on_start: Callable[[float], None]) -> Future[bytes]:
+def start_driven_job(
+    job_id: str,
+    fn: JobFunction,
+    payload: dict[str, Any],
+    executor: Any,
+    reporter: Any,
+    on_start: Callable[[float], None],
+) -> Future[bytes]:
     """Run ``fn({**payload, "executor": executor}, reporter)`` in a daemon thread; the returned
     future (already running, so ``cancel()`` on it is a no-op: the reporter's event cancels) gets
     the encoded result or the exception. ``on_start(t)`` runs first in the thread (t: epoch s).

@@ -53,13 +53,20 @@ def workspace_spec(robot: Robot, req: MapOptions) -> Any:
     if region.kind == "points":
         widths = {len(p) for p in region.points}
         if len(widths) != 1 or widths - {3, 6}:
-            raise InvalidInputError("every point needs 3 (positions) or every point 6 (poses) "
-                                    "values", field="region.points")
+            raise InvalidInputError(
+                "every point needs 3 (positions) or every point 6 (poses) values",
+                field="region.points",
+            )
         return point_list(np.asarray(region.points, dtype=float))
     box = robot if region.box is None else np.array([region.box.min, region.box.max])
     if region.kind == "slice":
-        return slice_points(box, region.axis, region.value, tuple(region.shape),  # type: ignore[arg-type]
-                            inset=region.inset)
+        return slice_points(
+            box,
+            region.axis,
+            region.value,
+            tuple(region.shape),  # type: ignore[arg-type]
+            inset=region.inset,
+        )
     return grid_points(box, tuple(region.shape), inset=region.inset)  # type: ignore[arg-type]
 
 
@@ -93,9 +100,14 @@ def workspace_png(robot: Robot, wmap: Any) -> bytes:
     return _png(plots.map_figure(robot, wmap))
 
 
-def compute_workspace(robot: Robot, req: WorkspaceRequest, progress: Any = None,
-                      cancel: Any = None, executor: Any = "serial",
-                      chunk_size: int | None = None) -> Any:
+def compute_workspace(
+    robot: Robot,
+    req: WorkspaceRequest,
+    progress: Any = None,
+    cancel: Any = None,
+    executor: Any = "serial",
+    chunk_size: int | None = None,
+) -> Any:
     """The solver's WorkspaceMap for a request (raises JobCancelled when cancelled).
 
     ``chunk_size``: poses per batch of the numpy path and per task (default: the solver's,
@@ -103,13 +115,21 @@ def compute_workspace(robot: Robot, req: WorkspaceRequest, progress: Any = None,
 
     spec = workspace_spec(robot, req)
     wmap = compute_map(
-        robot, spec, orientations=None if req.orientations is None else np.array(req.orientations),
-        orientation_mode=req.orientation_mode, external_wrench_box=_box(req.external_wrench_box),
-        acceleration_box=_box(req.acceleration_box), remove_cable=req.remove_cable,
-        wrench_closure=req.wrench_closure, model=req.model or robot.own_model,
+        robot,
+        spec,
+        orientations=None if req.orientations is None else np.array(req.orientations),
+        orientation_mode=req.orientation_mode,
+        external_wrench_box=_box(req.external_wrench_box),
+        acceleration_box=_box(req.acceleration_box),
+        remove_cable=req.remove_cable,
+        wrench_closure=req.wrench_closure,
+        model=req.model or robot.own_model,
         tolerance=req.tolerance,
-        executor=executor, progress=progress, cancel=cancel,
-        chunk_size=chunk_size, keep_per_orientation=False,
+        executor=executor,
+        progress=progress,
+        cancel=cancel,
+        chunk_size=chunk_size,
+        keep_per_orientation=False,
     )
     if wmap.status is MapStatus.CANCELLED:
         raise JobCancelled("workspace")
@@ -121,21 +141,27 @@ def _summary(wmap: Any, png: bytes | None) -> dict[str, Any]:
 
     spec = wmap.spec
     return dict(
-        status=wmap.status.value, kind=spec.kind, shape=list(spec.shape), n_points=spec.n,
-        feasible_fraction=float(wmap.feasible_fraction), feasible_volume=_fin(wmap.feasible_volume),
-        feasible_area=_fin(wmap.feasible_area), lp_fallbacks=int(wmap.lp_fallbacks),
+        status=wmap.status.value,
+        kind=spec.kind,
+        shape=list(spec.shape),
+        n_points=spec.n,
+        feasible_fraction=float(wmap.feasible_fraction),
+        feasible_volume=_fin(wmap.feasible_volume),
+        feasible_area=_fin(wmap.feasible_area),
+        lp_fallbacks=int(wmap.lp_fallbacks),
         elapsed_s=float(wmap.elapsed),
-        plot_png_base64=None if png is None else base64.b64encode(png).decode())
+        plot_png_base64=None if png is None else base64.b64encode(png).decode(),
+    )
 
 
-def workspace_response(wmap: Any, req: MapOptions,
-                       png: bytes | None = None) -> WorkspaceResponse:
+def workspace_response(wmap: Any, req: MapOptions, png: bytes | None = None) -> WorkspaceResponse:
     """The synchronous answer (small maps: the arrays as JSON lists)."""
     return WorkspaceResponse(
         **_summary(wmap, png),
         points=jsonable(wmap.points) if req.include_points else None,
         feasible=[bool(x) for x in wmap.feasible] if req.include_points else None,
-        margin=jsonable(wmap.margin) if req.include_points else None)
+        margin=jsonable(wmap.margin) if req.include_points else None,
+    )
 
 
 def _with_arrays(summary: BaseModel, include: bool, **arrays: Any) -> dict[str, Any]:
@@ -149,8 +175,13 @@ def _with_arrays(summary: BaseModel, include: bool, **arrays: Any) -> dict[str, 
 
 def workspace_result(wmap: Any, req: MapOptions, png: bytes | None = None) -> dict[str, Any]:
     """A workspace job's result: WorkspaceResponse as a dict, per-point arrays as numpy."""
-    return _with_arrays(WorkspaceResponse(**_summary(wmap, png)), req.include_points,
-                        points=wmap.points, feasible=wmap.feasible, margin=wmap.margin)
+    return _with_arrays(
+        WorkspaceResponse(**_summary(wmap, png)),
+        req.include_points,
+        points=wmap.points,
+        feasible=wmap.feasible,
+        margin=wmap.margin,
+    )
 
 
 def workspace_job(payload: dict[str, Any], reporter: Reporter) -> dict[str, Any]:
@@ -158,8 +189,9 @@ def workspace_job(payload: dict[str, Any], reporter: Reporter) -> dict[str, Any]
     runner fans the job out)."""
     req = WorkspaceRequest.model_validate(payload["request"])
     robot = payload["robot"]
-    wmap = compute_workspace(robot, req, reporter.progress, reporter,
-                             payload.get("executor", "serial"))
+    wmap = compute_workspace(
+        robot, req, reporter.progress, reporter, payload.get("executor", "serial")
+    )
     return workspace_result(wmap, req, workspace_png(robot, wmap) if req.plot else None)
 
 
@@ -168,17 +200,20 @@ def orientation_spec(robot: Robot, req: OrientationWorkspaceRequest) -> tuple[An
 
     spec = workspace_spec(robot, req)
     if spec.poses is not None:
-        raise InvalidInputError("an orientation map takes positions (N, 3)",
-                                field="region.points")
+        raise InvalidInputError("an orientation map takes positions (N, 3)", field="region.points")
     if req.kind == "constant":
         return spec, constant_set(req.orientation)
     return spec, cone_set(req.half_angle, req.rings, req.azimuths, req.yaws)
 
 
-def compute_orientation_workspace(robot: Robot, req: OrientationWorkspaceRequest,
-                                  progress: Any = None, cancel: Any = None,
-                                  executor: Any = "serial",
-                                  chunk_size: int | None = None) -> Any:
+def compute_orientation_workspace(
+    robot: Robot,
+    req: OrientationWorkspaceRequest,
+    progress: Any = None,
+    cancel: Any = None,
+    executor: Any = "serial",
+    chunk_size: int | None = None,
+) -> Any:
     """The solver's OrientationMap of a request (raises JobCancelled when cancelled).
 
     ``chunk_size``: poses per batch of the numpy path and per task (default: the solver's,
@@ -186,40 +221,64 @@ def compute_orientation_workspace(robot: Robot, req: OrientationWorkspaceRequest
 
     spec, tilts = orientation_spec(robot, req)
     omap = orientation_map(
-        robot, spec, tilts, req.kind, external_wrench_box=_box(req.external_wrench_box),
-        acceleration_box=_box(req.acceleration_box), remove_cable=req.remove_cable,
-        wrench_closure=req.wrench_closure, model=req.model or robot.own_model,
+        robot,
+        spec,
+        tilts,
+        req.kind,
+        external_wrench_box=_box(req.external_wrench_box),
+        acceleration_box=_box(req.acceleration_box),
+        remove_cable=req.remove_cable,
+        wrench_closure=req.wrench_closure,
+        model=req.model or robot.own_model,
         tolerance=req.tolerance,
-        executor=executor, progress=progress, cancel=cancel,
-        chunk_size=chunk_size)
+        executor=executor,
+        progress=progress,
+        cancel=cancel,
+        chunk_size=chunk_size,
+    )
     if omap.wmap.status is MapStatus.CANCELLED:
         raise JobCancelled("orientation workspace")
     return omap
 
 
-def orientation_result(omap: Any, req: OrientationWorkspaceRequest,
-                       png: bytes | None = None) -> dict[str, Any]:
+def orientation_result(
+    omap: Any, req: OrientationWorkspaceRequest, png: bytes | None = None
+) -> dict[str, Any]:
     """An orientation job's result: OrientationWorkspaceResponse, per-point arrays as numpy."""
     wmap, tilts = omap.wmap, omap.tilts
     depth = wmap.max_level
-    reached = [float(np.mean(depth >= j)) if depth.size else 0.0
-               for j in range(len(tilts.angles))]
+    reached = [float(np.mean(depth >= j)) if depth.size else 0.0 for j in range(len(tilts.angles))]
     summary = OrientationWorkspaceResponse(
-        **_summary(wmap, png), orientation_kind=omap.kind, n_orientations=tilts.size,
-        n_poses=omap.n_poses, tilt_angles=[float(a) for a in tilts.angles],
-        tilt_reached_fraction=reached)
-    return _with_arrays(summary, req.include_points, points=wmap.points, feasible=wmap.feasible,
-                        margin=wmap.margin, max_tilt=omap.max_tilt)
+        **_summary(wmap, png),
+        orientation_kind=omap.kind,
+        n_orientations=tilts.size,
+        n_poses=omap.n_poses,
+        tilt_angles=[float(a) for a in tilts.angles],
+        tilt_reached_fraction=reached,
+    )
+    return _with_arrays(
+        summary,
+        req.include_points,
+        points=wmap.points,
+        feasible=wmap.feasible,
+        margin=wmap.margin,
+        max_tilt=omap.max_tilt,
+    )
 
 
-def orientation_response(omap: Any, req: OrientationWorkspaceRequest,
-                         png: bytes | None = None) -> OrientationWorkspaceResponse:
+def orientation_response(
+    omap: Any, req: OrientationWorkspaceRequest, png: bytes | None = None
+) -> OrientationWorkspaceResponse:
     """The synchronous answer of an orientation map (small maps: the arrays as JSON lists)."""
     out = orientation_result(omap, req, png)
     if req.include_points:
         wmap = omap.wmap
-        out.update(points=jsonable(wmap.points), feasible=[bool(x) for x in wmap.feasible],
-                   margin=jsonable(wmap.margin), max_tilt=jsonable(omap.max_tilt))
+        out.update(
+            points=jsonable(wmap.points),
+            feasible=[bool(x) for x in wmap.feasible],
+            margin=jsonable(wmap.margin),
+            max_tilt=jsonable(omap.max_tilt),
+        )
     return OrientationWorkspaceResponse.model_validate(out)
 
 
@@ -229,8 +288,9 @@ def orientation_workspace_job(payload: dict[str, Any], reporter: Reporter) -> di
 
     req = OrientationWorkspaceRequest.model_validate(payload["request"])
     robot = payload["robot"]
-    omap = compute_orientation_workspace(robot, req, reporter.progress, reporter,
-                                         payload.get("executor", "serial"))
+    omap = compute_orientation_workspace(
+        robot, req, reporter.progress, reporter, payload.get("executor", "serial")
+    )
     png = _png(plots.orientation_figure(robot, omap)) if req.plot else None
     return orientation_result(omap, req, png)
 
@@ -239,14 +299,23 @@ def calibration_out(res: Any, errors: dict[str, Any] | None = None) -> dict[str,
 
     ident = res.identifiability
     return CalibrationOut(
-        status=res.status.value, model=res.model, exit_points=jsonable(res.exit_points),
-        initial_lengths=jsonable(res.initial_lengths), poses=jsonable(res.poses),
-        cost=_fin(res.cost), residual_max=_fin(res.residual_max),
-        residual_rms=_fin(res.residual_rms), iterations=int(res.iterations),
-        solve_time=float(res.solve_time), condition_number=_fin(ident.condition_number),
-        poorly_determined=list(ident.poorly_determined), errors=errors,
-        encoder_noise=float(res.encoder_noise), residual_std=_fin(res.residual_std),
-        noise_limit=_fin(res.noise_limit), not_identifiable=list(res.not_identifiable),
+        status=res.status.value,
+        model=res.model,
+        exit_points=jsonable(res.exit_points),
+        initial_lengths=jsonable(res.initial_lengths),
+        poses=jsonable(res.poses),
+        cost=_fin(res.cost),
+        residual_max=_fin(res.residual_max),
+        residual_rms=_fin(res.residual_rms),
+        iterations=int(res.iterations),
+        solve_time=float(res.solve_time),
+        condition_number=_fin(ident.condition_number),
+        poorly_determined=list(ident.poorly_determined),
+        errors=errors,
+        encoder_noise=float(res.encoder_noise),
+        residual_std=_fin(res.residual_std),
+        noise_limit=_fin(res.noise_limit),
+        not_identifiable=list(res.not_identifiable),
     ).model_dump(mode="json")
 
 
@@ -258,14 +327,21 @@ def _planar_calibration(robot: Any, req: Any, progress: Any) -> dict[str, Any]:
     from solvers.estimation.calibration_planar import calibrate_planar, simulate_planar_data  # noqa: PLC0415 - loads casadi on first use
 
     if req.model != "M1":
-
-        raise UnsupportedError("a planar robot's calibration is the in-plane M1 model (no "
-                               "swivel pulleys, no elastic M3)", "model")
+        raise UnsupportedError(
+            "a planar robot's calibration is the in-plane M1 model (no "
+            "swivel pulleys, no elastic M3)",
+            "model",
+        )
     if req.simulate is None:
         assert req.data is not None
-        res = calibrate_planar(robot, calibration_data(req.data), multistart=req.multistart,
-                               seed=req.seed, encoder_noise=req.data.encoder_noise,
-                               progress=progress)
+        res = calibrate_planar(
+            robot,
+            calibration_data(req.data),
+            multistart=req.multistart,
+            seed=req.seed,
+            encoder_noise=req.data.encoder_noise,
+            progress=progress,
+        )
         return calibration_out(res)
     rng = np.random.default_rng(req.seed)
     lo, hi = np.asarray(robot.frame_box, dtype=float)
@@ -274,17 +350,23 @@ def _planar_calibration(robot: Any, req: Any, progress: Any) -> dict[str, Any]:
     X[:, :2] = centre[:2] + rng.uniform(-1, 1, (16, 2)) * half[:2]
     X[:, 2] = robot.plane_height
     X[:, 5] = rng.uniform(-0.25, 0.25, 16)
-    dl, l1 = simulate_planar_data(robot, X, encoder_noise=req.simulate.encoder_noise,
-                                  seed=req.seed)
+    dl, l1 = simulate_planar_data(robot, X, encoder_noise=req.simulate.encoder_noise, seed=req.seed)
     A = np.array(robot.exit_points, dtype=float)
     A[2:, :2] += rng.uniform(-0.05, 0.05, (robot.m - 2, 2))
     A[1, 0] += rng.uniform(-0.05, 0.05)
-    res = calibrate_planar(robot, CalibrationData(dl, X, l1 + 0.1, A),
-                           multistart=req.multistart, seed=req.seed,
-                           encoder_noise=req.simulate.encoder_noise, progress=progress)
-    errors = {"max_D_A": float(np.abs(res.exit_points - robot.exit_points).max()),
-              "max_D_l": float(np.abs(res.initial_lengths - l1).max()),
-              "max_D_X_position": float(np.abs(res.poses[:, :2] - X[:, :2]).max())}
+    res = calibrate_planar(
+        robot,
+        CalibrationData(dl, X, l1 + 0.1, A),
+        multistart=req.multistart,
+        seed=req.seed,
+        encoder_noise=req.simulate.encoder_noise,
+        progress=progress,
+    )
+    errors = {
+        "max_D_A": float(np.abs(res.exit_points - robot.exit_points).max()),
+        "max_D_l": float(np.abs(res.initial_lengths - l1).max()),
+        "max_D_X_position": float(np.abs(res.poses[:, :2] - X[:, :2]).max()),
+    }
     return calibration_out(res, errors)
 
 
@@ -299,7 +381,9 @@ def calibration_data(d: Any) -> Any:
         delta_lengths=np.asarray(d.delta_lengths, dtype=float),
         pose_guesses=np.asarray(d.pose_guesses, dtype=float),
         initial_lengths_guess=np.asarray(d.initial_lengths_guess, dtype=float),
-        exit_points_guess=arr(d.exit_points_guess), tensions=arr(getattr(d, "tensions", None)))
+        exit_points_guess=arr(d.exit_points_guess),
+        tensions=arr(getattr(d, "tensions", None)),
+    )
 
 
 def calibration_job(payload: dict[str, Any], reporter: Reporter) -> dict[str, Any]:
@@ -317,17 +401,34 @@ def calibration_job(payload: dict[str, Any], reporter: Reporter) -> dict[str, An
     if req.simulate is not None:
         sim = req.simulate
         rep = simulate_calibration_experiment(
-            sim.data_model, req.model, req.seed, multistart=req.multistart,
-            encoder_noise=sim.encoder_noise, tension_noise=sim.tension_noise,
-            equilibrium=req.equilibrium, known_orientations=req.known_orientations,
-            progress=progress)
-        errors = {"max_D_A": float(rep.max_D_A), "max_D_l": float(rep.max_D_l),
-                  "max_D_X_position": float(rep.max_D_X_position)}
+            sim.data_model,
+            req.model,
+            req.seed,
+            multistart=req.multistart,
+            encoder_noise=sim.encoder_noise,
+            tension_noise=sim.tension_noise,
+            equilibrium=req.equilibrium,
+            known_orientations=req.known_orientations,
+            progress=progress,
+        )
+        errors = {
+            "max_D_A": float(rep.max_D_A),
+            "max_D_l": float(rep.max_D_l),
+            "max_D_X_position": float(rep.max_D_X_position),
+        }
         return calibration_out(rep.result, errors)
     assert req.data is not None
     d = req.data
     data = calibration_data(d)
-    res = calibrate(payload["robot"], data, req.model, multistart=req.multistart,
-                    equilibrium=req.equilibrium, known_orientations=req.known_orientations,
-                    seed=req.seed, progress=progress, encoder_noise=d.encoder_noise)
+    res = calibrate(
+        payload["robot"],
+        data,
+        req.model,
+        multistart=req.multistart,
+        equilibrium=req.equilibrium,
+        known_orientations=req.known_orientations,
+        seed=req.seed,
+        progress=progress,
+        encoder_noise=d.encoder_noise,
+    )
     return calibration_out(res)

@@ -43,13 +43,22 @@ class JobRepository:
         restart"); the number marked."""
         rows = self.db.query("SELECT id FROM jobs WHERE state IN ('queued', 'running')")
         for row in rows:
-            self.update(row["id"], state="failed", error="interrupted by a restart",
-                        finished_at=utcnow())
+            self.update(
+                row["id"], state="failed", error="interrupted by a restart", finished_at=utcnow()
+            )
         return len(rows)
 
-    def insert(self, job_id: str, kind: str, robot_id: str | None, request: dict[str, Any], *,
-               submitted_at: str | None = None, caller: str | None = None,
-               cost: str | None = None) -> str:
+    def insert(
+        self,
+        job_id: str,
+        kind: str,
+        robot_id: str | None,
+        request: dict[str, Any],
+        *,
+        submitted_at: str | None = None,
+        caller: str | None = None,
+        cost: str | None = None,
+    ) -> str:
         """A new queued job; its submission time (ISO 8601)."""
         now = submitted_at or utcnow()
         with self.db.transaction() as cur:
@@ -65,8 +74,9 @@ class JobRepository:
         if not fields:
             return
         cols = ", ".join(f"{k} = ?" for k in fields)
-        values = [json.dumps(v) if k == "result" and v is not None else v
-                  for k, v in fields.items()]
+        values = [
+            json.dumps(v) if k == "result" and v is not None else v for k, v in fields.items()
+        ]
         with self.db.transaction() as cur:
             cur.execute(f"UPDATE jobs SET {cols} WHERE id = ?", (*values, job_id))  # noqa: S608
 
@@ -75,27 +85,30 @@ class JobRepository:
         rows = self.db.query("SELECT * FROM jobs WHERE id = ?", (job_id,))
         return rows[0] if rows else None
 
-    def finish(self, job_id: str, encoding: str | None, data: bytes | None,
-               **fields: Any) -> None:
+    def finish(self, job_id: str, encoding: str | None, data: bytes | None, **fields: Any) -> None:
         """Store a terminal state and (for a success) the encoded result in one transaction."""
         cols = ", ".join(f"{k} = ?" for k in fields)
         with self.db.transaction() as cur:
             if data is not None:
-                cur.execute("INSERT OR REPLACE INTO job_results (job_id, encoding, data) "
-                            "VALUES (?, ?, ?)", (job_id, encoding, data))
+                cur.execute(
+                    "INSERT OR REPLACE INTO job_results (job_id, encoding, data) VALUES (?, ?, ?)",
+                    (job_id, encoding, data),
+                )
             if fields:
-                cur.execute(f"UPDATE jobs SET {cols} WHERE id = ?",  # noqa: S608
-                            (*fields.values(), job_id))
+                cur.execute(
+                    f"UPDATE jobs SET {cols} WHERE id = ?",  # noqa: S608
+                    (*fields.values(), job_id),
+                )
 
     def result(self, job_id: str) -> tuple[str, bytes] | None:
         """(encoding, data) of a stored result, or ('json', text) of a row from before results
         had their own table, or None."""
-        rows = self.db.query("SELECT encoding, data FROM job_results WHERE job_id = ?",
-                             (job_id,))
+        rows = self.db.query("SELECT encoding, data FROM job_results WHERE job_id = ?", (job_id,))
         if rows:
             return str(rows[0]["encoding"]), bytes(rows[0]["data"])
-        legacy = self.db.query("SELECT result FROM jobs WHERE id = ? AND result IS NOT NULL",
-                               (job_id,))
+        legacy = self.db.query(
+            "SELECT result FROM jobs WHERE id = ? AND result IS NOT NULL", (job_id,)
+        )
         if legacy:
             return "json", str(legacy[0]["result"]).encode()
         return None
@@ -117,9 +130,11 @@ class JobRepository:
         """Every finished job with its finish time and result size (what retention weighs)."""
         rows = self.db.query(
             "SELECT id, finished_at, result_bytes FROM jobs WHERE state IN (?, ?, ?)",
-            FINISHED_STATES)
-        return [FinishedJob(r["id"], r["finished_at"] or "", int(r["result_bytes"] or 0))
-                for r in rows]
+            FINISHED_STATES,
+        )
+        return [
+            FinishedJob(r["id"], r["finished_at"] or "", int(r["result_bytes"] or 0)) for r in rows
+        ]
 
     def newest_ids(self, robot_id: str | None, limit: int, viewer: str | None) -> list[str]:
         """Ids of the newest jobs (of ``robot_id``); with ``viewer`` (an owner key,
@@ -144,10 +159,17 @@ class JobRepository:
         state = row["state"]
         cost = JobCost.model_validate_json(row["cost"]) if row["cost"] else None
         return JobInfo(
-            id=row["id"], kind=row["kind"], robot_id=row["robot_id"], state=state,
-            progress=1.0 if state == "succeeded" else float(row["progress"]), eta_s=None,
-            submitted_at=row["submitted_at"], started_at=row["started_at"],
-            finished_at=row["finished_at"], error=row["error"], cost=cost,
+            id=row["id"],
+            kind=row["kind"],
+            robot_id=row["robot_id"],
+            state=state,
+            progress=1.0 if state == "succeeded" else float(row["progress"]),
+            eta_s=None,
+            submitted_at=row["submitted_at"],
+            started_at=row["started_at"],
+            finished_at=row["finished_at"],
+            error=row["error"],
+            cost=cost,
             result_bytes=int(row["result_bytes"] or 0) if state == "succeeded" else None,
             result_url=result_url(row["id"]) if state == "succeeded" else None,
         )

@@ -96,8 +96,9 @@ class QueueFull(ServiceError):
     """429: too many queued or running jobs (in total or for this caller)."""
 
     def __init__(self, message: str, retry_after_s: int) -> None:
-        super().__init__(ErrorCode.QUEUE_FULL, message, "job",
-                         headers={"Retry-After": str(retry_after_s)})
+        super().__init__(
+            ErrorCode.QUEUE_FULL, message, "job", headers={"Retry-After": str(retry_after_s)}
+        )
         self.retry_after_s = retry_after_s
 
 
@@ -113,13 +114,21 @@ DEFAULT_POLICY = RetentionPolicy(max_count=200, max_age_s=7 * 86400.0, max_bytes
 
 
 class JobRunner:
-    def __init__(self, db: Database, metrics: Metrics, workers: int = 1,
-                 dask_scheduler: str | None = None, nice: int = 10,
-                 cpus: frozenset[int] | None = None, *,
-                 limits: JobLimits | None = None,
-                 retention: RetentionPolicy | None = None,
-                 dask_task_poses: int = 262_144, dask_retries: int = 2,
-                 sched_idle: bool = False) -> None:
+    def __init__(
+        self,
+        db: Database,
+        metrics: Metrics,
+        workers: int = 1,
+        dask_scheduler: str | None = None,
+        nice: int = 10,
+        cpus: frozenset[int] | None = None,
+        *,
+        limits: JobLimits | None = None,
+        retention: RetentionPolicy | None = None,
+        dask_task_poses: int = 262_144,
+        dask_retries: int = 2,
+        sched_idle: bool = False,
+    ) -> None:
         self.db = db
         self.sched_idle = sched_idle
         self.records = JobRepository(db)
@@ -152,22 +161,33 @@ class JobRunner:
         metrics.db_bytes.set_function(lambda: float(self.db.size_bytes()))
 
     @classmethod
-    def from_settings(cls, db: Database, metrics: Metrics, settings: Any,
-                      cpus: frozenset[int] | None = None) -> JobRunner:
+    def from_settings(
+        cls, db: Database, metrics: Metrics, settings: Any, cpus: frozenset[int] | None = None
+    ) -> JobRunner:
         """A runner configured by :class:`service.settings.Settings` (workers, limits,
         retention)."""
-        return cls(db, metrics, settings.job_workers, settings.dask_scheduler, settings.job_nice,
-                   cpus, limits=JobLimits(
-                       max_active=settings.max_active_jobs,
-                       max_active_per_caller=settings.max_active_jobs_per_caller,
-                       shutdown_grace_s=settings.job_shutdown_grace_s,
-                       retention_sweep_s=settings.job_retention_sweep_s),
-                   retention=RetentionPolicy(
-                       max_count=settings.job_retention_max_count,
-                       max_age_s=settings.job_retention_max_age_s,
-                       max_bytes=settings.job_retention_max_bytes),
-                   dask_task_poses=settings.dask_task_poses, dask_retries=settings.dask_retries,
-                   sched_idle=settings.job_sched_idle)
+        return cls(
+            db,
+            metrics,
+            settings.job_workers,
+            settings.dask_scheduler,
+            settings.job_nice,
+            cpus,
+            limits=JobLimits(
+                max_active=settings.max_active_jobs,
+                max_active_per_caller=settings.max_active_jobs_per_caller,
+                shutdown_grace_s=settings.job_shutdown_grace_s,
+                retention_sweep_s=settings.job_retention_sweep_s,
+            ),
+            retention=RetentionPolicy(
+                max_count=settings.job_retention_max_count,
+                max_age_s=settings.job_retention_max_age_s,
+                max_bytes=settings.job_retention_max_bytes,
+            ),
+            dask_task_poses=settings.dask_task_poses,
+            dask_retries=settings.dask_retries,
+            sched_idle=settings.job_sched_idle,
+        )
 
     def _count(self, state: str) -> float:
         with self._lock:
@@ -184,8 +204,9 @@ class JobRunner:
 
             self._dask = Client(self.dask_scheduler, timeout=10, set_as_default=False)
             problem = self.cluster_problem()
-            log.info("jobs on dask", extra={"scheduler": self.dask_scheduler,
-                                            "cluster": problem or "ok"})
+            log.info(
+                "jobs on dask", extra={"scheduler": self.dask_scheduler, "cluster": problem or "ok"}
+            )
             if problem:
                 log.error(problem)
             return
@@ -193,16 +214,26 @@ class JobRunner:
         self._queue = ctx.Queue()
         self._cancels = ctx.Array("q", CANCEL_SLOTS, lock=False)
         self._new_pool()
-        self._reader = threading.Thread(target=self._read_progress, daemon=True,
-                                        name="job-progress")
+        self._reader = threading.Thread(
+            target=self._read_progress, daemon=True, name="job-progress"
+        )
         self._reader.start()
 
     def _new_pool(self) -> None:
         ctx = mp.get_context("spawn")
         self._pool = ProcessPoolExecutor(
-            max_workers=self.workers, mp_context=ctx, initializer=worker_init,
-            initargs=(self._queue, self._cancels, os.getpid(), self.nice, self.cpus,
-                      self.sched_idle))
+            max_workers=self.workers,
+            mp_context=ctx,
+            initializer=worker_init,
+            initargs=(
+                self._queue,
+                self._cancels,
+                os.getpid(),
+                self.nice,
+                self.cpus,
+                self.sched_idle,
+            ),
+        )
         for _ in range(self.workers):
             self._pool.submit(warm_worker)
 
@@ -268,10 +299,19 @@ class JobRunner:
         return worker_count(self._dask, timeout)
 
     # -- API ----------------------------------------------------------------------------
-    def submit(self, kind: str, robot_id: str | None, fn: JobFunction, payload: dict[str, Any],
-               request: dict[str, Any],
-               on_success: Callable[[str, dict[str, Any]], None] | None = None, *,
-               caller: str = "-", poses: int | None = None, fanout: bool = False) -> JobInfo:
+    def submit(
+        self,
+        kind: str,
+        robot_id: str | None,
+        fn: JobFunction,
+        payload: dict[str, Any],
+        request: dict[str, Any],
+        on_success: Callable[[str, dict[str, Any]], None] | None = None,
+        *,
+        caller: str = "-",
+        poses: int | None = None,
+        fanout: bool = False,
+    ) -> JobInfo:
         """Queue ``fn(payload, reporter)``; ``on_success(job_id, result)`` runs (in a server
         thread) before the job is published as succeeded, e.g. to persist a domain record.
 
@@ -284,22 +324,40 @@ class JobRunner:
             active = list(self._jobs.values())
             mine = sum(1 for j in active if j.caller == caller)
             if len(active) >= self.limits.max_active:
-                raise QueueFull(f"the job queue is full ({len(active)} queued or running jobs, "
-                                f"limit {self.limits.max_active}): retry later",
-                                self._retry_after(active))
+                raise QueueFull(
+                    f"the job queue is full ({len(active)} queued or running jobs, "
+                    f"limit {self.limits.max_active}): retry later",
+                    self._retry_after(active),
+                )
             if mine >= self.limits.max_active_per_caller:
-                raise QueueFull(f"this caller has {mine} queued or running jobs (limit "
-                                f"{self.limits.max_active_per_caller}): retry later",
-                                self._retry_after([j for j in active if j.caller == caller]))
+                raise QueueFull(
+                    f"this caller has {mine} queued or running jobs (limit "
+                    f"{self.limits.max_active_per_caller}): retry later",
+                    self._retry_after([j for j in active if j.caller == caller]),
+                )
             cost = self._estimate(kind, poses, active)
-            job = _Job(id=job_id, kind=kind, robot_id=robot_id, submitted_at=utcnow(),
-                       caller=caller, cost=cost,
-                       on_success=None if on_success is None else
-                       (lambda result: on_success(job_id, result)))
+            job = _Job(
+                id=job_id,
+                kind=kind,
+                robot_id=robot_id,
+                submitted_at=utcnow(),
+                caller=caller,
+                cost=cost,
+                on_success=None
+                if on_success is None
+                else (lambda result: on_success(job_id, result)),
+            )
             self._jobs[job_id] = job  # reserved under the lock: the limits are exact
         try:
-            self.records.insert(job_id, kind, robot_id, request, submitted_at=job.submitted_at,
-                                caller=caller, cost=cost.model_dump_json())
+            self.records.insert(
+                job_id,
+                kind,
+                robot_id,
+                request,
+                submitted_at=job.submitted_at,
+                caller=caller,
+                cost=cost.model_dump_json(),
+            )
             self._dispatch(job, fn, payload, fanout)
         except BaseException:
             with self._lock:
@@ -307,8 +365,9 @@ class JobRunner:
             raise
         return self.info(job_id)
 
-    def _dispatch(self, job: _Job, fn: JobFunction, payload: dict[str, Any],
-                  fanout: bool = False) -> None:
+    def _dispatch(
+        self, job: _Job, fn: JobFunction, payload: dict[str, Any], fanout: bool = False
+    ) -> None:
         if self._dask is not None:
             problem = self.cluster_problem()
             if problem:
@@ -349,8 +408,9 @@ class JobRunner:
                 job.progress = fraction
 
         job.cancel_event = threading.Event()
-        executor = DaskExecutor(client=self._dask, retries=self.dask_retries,
-                                task_poses=self.dask_task_poses)
+        executor = DaskExecutor(
+            client=self._dask, retries=self.dask_retries, task_poses=self.dask_task_poses
+        )
         reporter = ThreadReporter(job.id, on_progress, job.cancel_event)
         fut = start_driven_job(job.id, fn, payload, executor, reporter, on_start)
         job.future = fut
@@ -359,8 +419,9 @@ class JobRunner:
     def _estimate(self, kind: str, poses: int | None, active: list[_Job]) -> JobCost:
         seconds = self.costs.estimate(kind, poses)
         ahead = sum(self._remaining_s(j) for j in active) / max(1, self.workers)
-        return JobCost(poses=poses, estimated_s=seconds, queued_ahead=len(active),
-                       estimated_start_s=ahead)
+        return JobCost(
+            poses=poses, estimated_s=seconds, queued_ahead=len(active), estimated_start_s=ahead
+        )
 
     def _remaining_s(self, job: _Job) -> float:
         est = job.cost.estimated_s if job.cost is not None else 1.0
@@ -386,15 +447,23 @@ class JobRunner:
             elapsed = time.time() - job.t_started
             eta = elapsed * (1.0 - job.progress) / job.progress
         return JobInfo(
-            id=job.id, kind=job.kind, robot_id=job.robot_id, state=job.state,  # type: ignore[arg-type]
-            progress=1.0 if job.state == "succeeded" else job.progress, eta_s=eta,
-            submitted_at=job.submitted_at, started_at=job.started_at,
-            finished_at=job.finished_at, error=job.error, cost=job.cost,
+            id=job.id,
+            kind=job.kind,
+            robot_id=job.robot_id,
+            state=job.state,  # type: ignore[arg-type]
+            progress=1.0 if job.state == "succeeded" else job.progress,
+            eta_s=eta,
+            submitted_at=job.submitted_at,
+            started_at=job.started_at,
+            finished_at=job.finished_at,
+            error=job.error,
+            cost=job.cost,
             result_url=result_url(job.id) if job.state == "succeeded" else None,
         )
 
-    def list(self, robot_id: str | None = None, limit: int = 100,
-             viewer: str | None = None) -> list[JobInfo]:
+    def list(
+        self, robot_id: str | None = None, limit: int = 100, viewer: str | None = None
+    ) -> list[JobInfo]:
         """The newest jobs (of ``robot_id``); with ``viewer`` (an owner key,
         service/security/callers.py) without the jobs of other named tokens."""
         out: list[JobInfo] = []
@@ -464,8 +533,9 @@ class JobRunner:
             finished = self.records.finished()
             with self._lock:
                 active = set(self._jobs)
-            drop = [i for i in expired(finished, self.retention, datetime.now(UTC))
-                    if i not in active]
+            drop = [
+                i for i in expired(finished, self.retention, datetime.now(UTC)) if i not in active
+            ]
             n = self.records.delete(drop)
             if n:
                 log.info("job retention", extra={"deleted": n})
@@ -546,12 +616,18 @@ class JobRunner:
         elif isinstance(exc, JobCancelled) or type(exc).__name__ == "JobCancelled":
             self._set_terminal(job, "cancelled", None, None)
         elif isinstance(exc, BrokenProcessPool):
-            self._set_terminal(job, "failed", None, "the job worker died (killed or out of "
-                               "memory); resubmit the job")
-            self._replace_broken_pool(self._pool if self._pool is not None and
-                                      getattr(self._pool, "_broken", False) else None)
+            self._set_terminal(
+                job,
+                "failed",
+                None,
+                "the job worker died (killed or out of memory); resubmit the job",
+            )
+            self._replace_broken_pool(
+                self._pool
+                if self._pool is not None and getattr(self._pool, "_broken", False)
+                else None
+            )
         else:
-
             status, _code, message, fld = map_exception(exc)
             text = message if status < 500 else f"{type(exc).__name__}: {exc}"
             if fld:
@@ -559,8 +635,7 @@ class JobRunner:
             log.warning("job failed", extra={"job_id": job.id, "kind": job.kind, "error": text})
             self._set_terminal(job, "failed", None, text)
 
-    def _set_terminal(self, job: _Job, state: str, data: bytes | None,
-                      error: str | None) -> None:
+    def _set_terminal(self, job: _Job, state: str, data: bytes | None, error: str | None) -> None:
         with job.lock:
             if job.state in TERMINAL_STATES:
                 return
@@ -571,10 +646,17 @@ class JobRunner:
             if state == "succeeded":
                 job.progress = 1.0
             # persist first, then publish the terminal state
-            self.records.finish(job.id, ENCODING if data is not None else None, data,
-                               state=state, error=error, finished_at=job.finished_at,
-                               started_at=job.started_at, progress=job.progress,
-                               result_bytes=0 if data is None else len(data))
+            self.records.finish(
+                job.id,
+                ENCODING if data is not None else None,
+                data,
+                state=state,
+                error=error,
+                finished_at=job.finished_at,
+                started_at=job.started_at,
+                progress=job.progress,
+                result_bytes=0 if data is None else len(data),
+            )
             job.state = state
         with self._lock:
             self._jobs.pop(job.id, None)

@@ -62,8 +62,9 @@ def _as_array(value: list[Any]) -> tuple[np.ndarray, bool] | None:
         return None
     if kind == "f":
         nulls = any(x is None for x in flat)
-        arr = np.array([math.nan if x is None else x for x in flat] if nulls else flat,
-                       dtype=np.float64)
+        arr = np.array(
+            [math.nan if x is None else x for x in flat] if nulls else flat, dtype=np.float64
+        )
         if not nulls and not np.all(np.isfinite(arr)):
             return None  # NaN/inf are not JSON: leave such a list alone
         return arr.reshape(shape), nulls
@@ -78,8 +79,12 @@ def _ndarray(value: np.ndarray) -> tuple[np.ndarray, bool] | Any:
     """(array, has_nulls) of a numpy value (non-finite floats -> NaN -> null), or as a list when
     it is short or of another dtype (what a JSON list of it would have become)."""
     kind = value.dtype.kind
-    if value.ndim not in (1, 2) or len(value) < MIN_ARRAY or kind not in "fbiu" or (
-            value.ndim == 2 and value.shape[1] == 0):
+    if (
+        value.ndim not in (1, 2)
+        or len(value) < MIN_ARRAY
+        or kind not in "fbiu"
+        or (value.ndim == 2 and value.shape[1] == 0)
+    ):
         return _list_of(value)
     if kind == "f":
         finite = np.isfinite(value)
@@ -90,8 +95,11 @@ def _ndarray(value: np.ndarray) -> tuple[np.ndarray, bool] | Any:
 
 def _list_of(value: np.ndarray) -> Any:
     if value.dtype.kind == "f":
-        return [None if not math.isfinite(x) else x for x in value.tolist()] if value.ndim == 1 \
+        return (
+            [None if not math.isfinite(x) else x for x in value.tolist()]
+            if value.ndim == 1
             else [_list_of(row) for row in value]
+        )
     return value.tolist()
 
 
@@ -138,7 +146,7 @@ def _nulls(rows: list[Any]) -> list[Any]:
 def _iter_array(arr: np.ndarray, nulls: bool) -> Iterator[str]:
     yield "["
     for start in range(0, arr.shape[0], CHUNK):
-        rows = arr[start:start + CHUNK].tolist()
+        rows = arr[start : start + CHUNK].tolist()
         if nulls:
             rows = [_nulls(r) for r in rows] if arr.ndim == 2 else _nulls(rows)
         text = json.dumps(rows)[1:-1]
@@ -176,8 +184,9 @@ def _open(encoding: str, data: bytes) -> tuple[Any, Any]:
     return json.loads(npz["meta"].tobytes()), npz
 
 
-def iter_result_json(encoding: str, data: bytes,
-                     envelope: dict[str, Any] | None = None) -> Iterator[bytes]:
+def iter_result_json(
+    encoding: str, data: bytes, envelope: dict[str, Any] | None = None
+) -> Iterator[bytes]:
     """The result as JSON text in pieces; with ``envelope``, ``{**envelope, "result": …}``."""
     meta, npz = _open(encoding, data)
     pending: list[str] = []

@@ -85,8 +85,9 @@ class ThreadReporter(Reporter):
     """A Reporter for a job driven in a server thread (service/jobs/fanout.py): progress straight
     into the job record, cancellation from an Event."""
 
-    def __init__(self, job_id: str, on_progress: Callable[[float], None],
-                 cancel: threading.Event) -> None:
+    def __init__(
+        self, job_id: str, on_progress: Callable[[float], None], cancel: threading.Event
+    ) -> None:
         super().__init__(job_id)
         self._on_progress = on_progress
         self._event = cancel
@@ -102,22 +103,26 @@ class ThreadReporter(Reporter):
 _WORKER: dict[str, Any] = {}
 
 
-def worker_init(queue: Any, cancels: Any, parent_pid: int, nice: int = 0,
-                 cpus: frozenset[int] | None = None, idle: bool = False) -> None:
+def worker_init(
+    queue: Any,
+    cancels: Any,
+    parent_pid: int,
+    nice: int = 0,
+    cpus: frozenset[int] | None = None,
+    idle: bool = False,
+) -> None:
 
     _WORKER["queue"] = queue
     _WORKER["cancels"] = cancels
 
     configure_worker_logging()  # job logs are masked like the server's
     if cpus:  # off the stream's cores (CDPR_JOB_CPUS)
-
         pin_current_thread(cpus, "job worker")
     if nice > 0:
         # below the server's priority: on a loaded host the control stream wins the CPU
         with contextlib.suppress(OSError):
             os.nice(nice)
     if idle:  # CDPR_JOB_SCHED_IDLE: any ordinary task that wakes on these CPUs goes first
-
         set_idle_scheduling()
 
     start_parent_watchdog(parent_pid)

@@ -44,15 +44,19 @@ from service.security.tokens import ANONYMOUS, LOCAL, Identity
 THROTTLE_CLIENT = "opcua"
 
 _caller: contextvars.ContextVar[Identity | None] = contextvars.ContextVar(
-    "cdpr_opcua_caller", default=None)
+    "cdpr_opcua_caller", default=None
+)
 
 #: requests no OPC UA client may make: the address space is the service's, not the client's
-_REFUSED = frozenset(ua.NodeId(i) for i in (
-    ua.ObjectIds.AddNodesRequest_Encoding_DefaultBinary,
-    ua.ObjectIds.DeleteNodesRequest_Encoding_DefaultBinary,
-    ua.ObjectIds.AddReferencesRequest_Encoding_DefaultBinary,
-    ua.ObjectIds.DeleteReferencesRequest_Encoding_DefaultBinary,
-))
+_REFUSED = frozenset(
+    ua.NodeId(i)
+    for i in (
+        ua.ObjectIds.AddNodesRequest_Encoding_DefaultBinary,
+        ua.ObjectIds.DeleteNodesRequest_Encoding_DefaultBinary,
+        ua.ObjectIds.AddReferencesRequest_Encoding_DefaultBinary,
+        ua.ObjectIds.DeleteReferencesRequest_Encoding_DefaultBinary,
+    )
+)
 _WRITE = ua.NodeId(ua.ObjectIds.WriteRequest_Encoding_DefaultBinary)
 #: writes set the inputs of a cycle (service/opcua/cycle.py): a distribution's rule
 _WRITE_RULE = route_rule("POST", "/robots/-/distribute")
@@ -74,8 +78,13 @@ class TokenUserManager:
     def __init__(self, sec: Security) -> None:
         self.sec = sec
 
-    def get_user(self, iserver: Any, username: str | None = None, password: str | None = None,
-                 certificate: Any = None) -> SessionUser | None:
+    def get_user(
+        self,
+        iserver: Any,
+        username: str | None = None,
+        password: str | None = None,
+        certificate: Any = None,
+    ) -> SessionUser | None:
         """The session's user, or None (the session is refused: ``BadUserAccessDenied``)."""
         identity = self.identify(username, password)
         if identity is None:
@@ -150,14 +159,17 @@ def authorize_call(identity: Identity, rule: Rule, anonymous: str) -> None:
     if identity.kind == "anonymous":
         if anonymous_allows(anonymous, rule):
             return
-        raise CallRefused(ua.StatusCodes.BadUserAccessDenied,
-                          f"this method needs the '{rule.scope.value}' scope: connect with a "
-                          "user name and token")
+        raise CallRefused(
+            ua.StatusCodes.BadUserAccessDenied,
+            f"this method needs the '{rule.scope.value}' scope: connect with a user name and token",
+        )
     if grants(identity.scopes, rule.scope) or anonymous_allows(anonymous, rule):
         return
-    raise CallRefused(ua.StatusCodes.BadUserAccessDenied,
-                      f"this method needs the '{rule.scope.value}' scope; token "
-                      f"'{identity.name}' has {identity.scope_names}")
+    raise CallRefused(
+        ua.StatusCodes.BadUserAccessDenied,
+        f"this method needs the '{rule.scope.value}' scope; token "
+        f"'{identity.name}' has {identity.scope_names}",
+    )
 
 
 #: HTTP-like status of the audit trail -> OPC UA status code of a refused or failed call
@@ -181,26 +193,46 @@ def http_status_of(code: int) -> int:
     return 500
 
 
-def audit_call(sec: Security, identity: Identity, call: str, robot_id: str | None,
-               code: int, **detail: Any) -> None:
+def audit_call(
+    sec: Security, identity: Identity, call: str, robot_id: str | None, code: int, **detail: Any
+) -> None:
     """One audit entry for a method call (queued: the call acknowledges no change)."""
-    sec.audit.record(identity, f"opcua.call {call}", robot_id=robot_id,
-                     status=http_status_of(code), opcua_status=ua.StatusCode(code).name,
-                     **detail)
+    sec.audit.record(
+        identity,
+        f"opcua.call {call}",
+        robot_id=robot_id,
+        status=http_status_of(code),
+        opcua_status=ua.StatusCode(code).name,
+        **detail,
+    )
 
 
-def commit_call(sec: Security, identity: Identity, call: str, robot_id: str | None,
-                code: int, **detail: Any) -> None:
+def commit_call(
+    sec: Security, identity: Identity, call: str, robot_id: str | None, code: int, **detail: Any
+) -> None:
     """One audit entry for a method call that changes something, committed before the answer
     (service/security/audit.py ``commit``; blocking).
 
     Raises:
         sqlite3.Error: the entry is not stored (the call must not be acknowledged).
     """
-    sec.audit.commit(identity, f"opcua.call {call}", robot_id=robot_id,
-                     status=http_status_of(code), opcua_status=ua.StatusCode(code).name,
-                     **detail)
+    sec.audit.commit(
+        identity,
+        f"opcua.call {call}",
+        robot_id=robot_id,
+        status=http_status_of(code),
+        opcua_status=ua.StatusCode(code).name,
+        **detail,
+    )
 
 
-__all__ = ["CallRefused", "CallerRuleset", "SessionUser", "TokenUserManager", "audit_call",
-           "authorize_call", "commit_call", "current_caller"]
+__all__ = [
+    "CallRefused",
+    "CallerRuleset",
+    "SessionUser",
+    "TokenUserManager",
+    "audit_call",
+    "authorize_call",
+    "commit_call",
+    "current_caller",
+]

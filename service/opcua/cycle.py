@@ -39,9 +39,12 @@ log = logging.getLogger("cdpr.opcua")
 
 #: input name -> (initial value, variant type); the order of Distribute's arguments
 INPUTS: dict[str, tuple[Any, ua.VariantType]] = {
-    "Pose": ([], ua.VariantType.Double), "ExternalWrench": ([], ua.VariantType.Double),
-    "Method": ("barycenter", ua.VariantType.String), "Nu": (0.0, ua.VariantType.Double),
-    "Seq": (0, ua.VariantType.UInt64)}
+    "Pose": ([], ua.VariantType.Double),
+    "ExternalWrench": ([], ua.VariantType.Double),
+    "Method": ("barycenter", ua.VariantType.String),
+    "Nu": (0.0, ua.VariantType.Double),
+    "Seq": (0, ua.VariantType.UInt64),
+}
 
 
 @dataclass
@@ -54,8 +57,9 @@ class CycleNodes:
 class CycleExchange:
     """The cycle variables of every robot and the write listener that runs a cycle."""
 
-    def __init__(self, methods: RobotMethods, types: Types, sec: Security,
-                 counters: Counters) -> None:
+    def __init__(
+        self, methods: RobotMethods, types: Types, sec: Security, counters: Counters
+    ) -> None:
         self.methods = methods
         self.types = types
         self.sec = sec
@@ -73,16 +77,20 @@ class CycleExchange:
             nodes.inputs[name] = node
         out = await cycle.add_object(nid(ns, f"{base}/Output"), ua.QualifiedName("Output", ns))
         for name, value, vtype, dtype in (
-                ("Tensions", [], ua.VariantType.Double, None),
-                ("DiagnosticTensions", [], ua.VariantType.Double, None),
-                ("Status", 0, ua.VariantType.Int32, self.types.status_type),
-                ("Action", 1, ua.VariantType.Int32, self.types.action_type),
-                ("Message", "no cycle yet", ua.VariantType.String, None),
-                ("Model", "", ua.VariantType.String, None),
-                ("Seq", 0, ua.VariantType.UInt64, None)):
-            node = await out.add_variable(nid(ns, f"{base}/Output/{name}"),
-                                          ua.QualifiedName(name, ns), ua.Variant(value, vtype),
-                                          datatype=dtype)
+            ("Tensions", [], ua.VariantType.Double, None),
+            ("DiagnosticTensions", [], ua.VariantType.Double, None),
+            ("Status", 0, ua.VariantType.Int32, self.types.status_type),
+            ("Action", 1, ua.VariantType.Int32, self.types.action_type),
+            ("Message", "no cycle yet", ua.VariantType.String, None),
+            ("Model", "", ua.VariantType.String, None),
+            ("Seq", 0, ua.VariantType.UInt64, None),
+        ):
+            node = await out.add_variable(
+                nid(ns, f"{base}/Output/{name}"),
+                ua.QualifiedName(name, ns),
+                ua.Variant(value, vtype),
+                datatype=dtype,
+            )
             nodes.outputs[name] = node
         self._by_seq[nodes.inputs["Seq"].nodeid] = nodes
         return nodes
@@ -110,15 +118,22 @@ class CycleExchange:
         out = nodes.outputs
         try:
             authorize_call(identity, rule, self.sec.anonymous)
-            args = [ua.Variant(await nodes.inputs[n].read_value(), INPUTS[n][1])
-                    for n in ("Pose", "ExternalWrench", "Method", "Nu")]
+            args = [
+                ua.Variant(await nodes.inputs[n].read_value(), INPUTS[n][1])
+                for n in ("Pose", "ExternalWrench", "Method", "Nu")
+            ]
             outputs, _ = await self.methods.solve(nodes.robot_id, args)
         except (BadCall, CallRefused) as exc:
             self.counters.failures += 1
             if isinstance(exc, CallRefused):
                 self.counters.refused += 1
-                self.sec.audit.record(identity, "opcua.cycle", robot_id=nodes.robot_id,
-                                      status=403, refused=exc.message)
+                self.sec.audit.record(
+                    identity,
+                    "opcua.cycle",
+                    robot_id=nodes.robot_id,
+                    status=403,
+                    refused=exc.message,
+                )
             await self._stop(out, exc.message, seq)
             return exc.code
         except Exception as exc:  # a bug: logged, answered as a stop, the server goes on
@@ -126,8 +141,11 @@ class CycleExchange:
             await self._stop(out, f"internal error ({type(exc).__name__})", seq)
             return ua.StatusCodes.BadInternalError
         self.counters.calls += 1
-        for name, value in zip(("Tensions", "DiagnosticTensions", "Status", "Action", "Message",
-                                "Model"), outputs, strict=True):
+        for name, value in zip(
+            ("Tensions", "DiagnosticTensions", "Status", "Action", "Message", "Model"),
+            outputs,
+            strict=True,
+        ):
             await out[name].write_value(value)
         await out["Seq"].write_value(ua.Variant(seq, ua.VariantType.UInt64))
         return ua.StatusCodes.Good
@@ -138,8 +156,9 @@ class CycleExchange:
         empty = ua.Variant([], ua.VariantType.Double, is_array=True)
         await out["Tensions"].write_value(empty)
         await out["DiagnosticTensions"].write_value(empty)
-        await out["Action"].write_value(ua.Variant(ACTIONS.index("emergency_stop"),
-                                                   ua.VariantType.Int32))
+        await out["Action"].write_value(
+            ua.Variant(ACTIONS.index("emergency_stop"), ua.VariantType.Int32)
+        )
         await out["Message"].write_value(ua.Variant(message, ua.VariantType.String))
         await out["Seq"].write_value(ua.Variant(seq, ua.VariantType.UInt64))
 

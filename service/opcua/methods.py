@@ -61,10 +61,20 @@ from service.state import AppState
 
 log = logging.getLogger("cdpr.opcua")
 
-_NUMERIC = frozenset({ua.VariantType.Double, ua.VariantType.Float, ua.VariantType.Int16,
-                      ua.VariantType.Int32, ua.VariantType.Int64, ua.VariantType.UInt16,
-                      ua.VariantType.UInt32, ua.VariantType.Int64, ua.VariantType.Byte,
-                      ua.VariantType.SByte})
+_NUMERIC = frozenset(
+    {
+        ua.VariantType.Double,
+        ua.VariantType.Float,
+        ua.VariantType.Int16,
+        ua.VariantType.Int32,
+        ua.VariantType.Int64,
+        ua.VariantType.UInt16,
+        ua.VariantType.UInt32,
+        ua.VariantType.Int64,
+        ua.VariantType.Byte,
+        ua.VariantType.SByte,
+    }
+)
 
 
 @dataclass(frozen=True)
@@ -78,36 +88,60 @@ class Arg:
     field: str = ""  # the REST request field it fills
 
     def argument(self) -> ua.Argument:
-        dtype = self.datatype if isinstance(self.datatype, ua.NodeId) else ua.NodeId(
-            self.datatype)
-        return ua.Argument(Name=self.name, DataType=dtype, ValueRank=1 if self.array else -1,
-                           ArrayDimensions=[0] if self.array else [],
-                           Description=ua.LocalizedText(self.description))
+        dtype = self.datatype if isinstance(self.datatype, ua.NodeId) else ua.NodeId(self.datatype)
+        return ua.Argument(
+            Name=self.name,
+            DataType=dtype,
+            ValueRank=1 if self.array else -1,
+            ArrayDimensions=[0] if self.array else [],
+            Description=ua.LocalizedText(self.description),
+        )
 
 
 DOUBLE, STRING, INT64 = ua.ObjectIds.Double, ua.ObjectIds.String, ua.ObjectIds.Int64
 
 DISTRIBUTE_IN = (
-    Arg("Pose", DOUBLE, True, "[x, y, z] m, [φx, φy, φz] rad (R = Rz·Ry·Rx); empty: the home "
-        "pose", "pose"),
-    Arg("ExternalWrench", DOUBLE, True, "w_e: [fx, fy, fz] N, [mx, my, mz] N·m, base frame "
-        "(gravity is added); empty: none", "external_wrench"),
-    Arg("Method", STRING, False, "tension method (as REST's 'method'); empty: barycenter",
-        "method"),
+    Arg(
+        "Pose",
+        DOUBLE,
+        True,
+        "[x, y, z] m, [φx, φy, φz] rad (R = Rz·Ry·Rx); empty: the home pose",
+        "pose",
+    ),
+    Arg(
+        "ExternalWrench",
+        DOUBLE,
+        True,
+        "w_e: [fx, fy, fz] N, [mx, my, mz] N·m, base frame (gravity is added); empty: none",
+        "external_wrench",
+    ),
+    Arg(
+        "Method", STRING, False, "tension method (as REST's 'method'); empty: barycenter", "method"
+    ),
     Arg("Nu", DOUBLE, False, "ν of the intermediate solution, 0 ≤ ν < 1", "nu"),
 )
 STOP_IN = (
     Arg("Pose", DOUBLE, True, "the current pose: [x, y, z] m, [φx, φy, φz] rad", "state"),
     Arg("Twist", DOUBLE, True, "the current twist: [ṗ m/s, ω rad/s]; empty: at rest", "state"),
-    Arg("Strategy", STRING, False, "REST's 'strategy' (time_optimal, window, immediate, "
-        "shortest_feasible, optimal); empty: time_optimal", "strategy"),
-    Arg("Window", DOUBLE, False, "'window': the time the stop must take [s]; 0: none",
-        "window"),
+    Arg(
+        "Strategy",
+        STRING,
+        False,
+        "REST's 'strategy' (time_optimal, window, immediate, "
+        "shortest_feasible, optimal); empty: time_optimal",
+        "strategy",
+    ),
+    Arg("Window", DOUBLE, False, "'window': the time the stop must take [s]; 0: none", "window"),
 )
 PAYLOAD_IN = (
     Arg("Mass", DOUBLE, False, "payload mass [kg] (added to the nominal platform)", "mass"),
-    Arg("Com", DOUBLE, True, "payload centre of mass in the platform frame [m]; empty: the "
-        "origin", "com"),
+    Arg(
+        "Com",
+        DOUBLE,
+        True,
+        "payload centre of mass in the platform frame [m]; empty: the origin",
+        "com",
+    ),
     Arg("Reason", STRING, False, "why (kept in the payload history)", "reason"),
 )
 
@@ -115,8 +149,13 @@ PAYLOAD_IN = (
 def distribute_out(types: Types) -> tuple[Arg, ...]:
     return (
         Arg("Tensions", DOUBLE, True, "cable tensions to apply [N]; empty unless Action is none"),
-        Arg("DiagnosticTensions", DOUBLE, True, "the candidate of a stop answer (infeasible, "
-            "out_of_bounds, unstable) [N], never to be applied; else empty"),
+        Arg(
+            "DiagnosticTensions",
+            DOUBLE,
+            True,
+            "the candidate of a stop answer (infeasible, "
+            "out_of_bounds, unstable) [N], never to be applied; else empty",
+        ),
         Arg("Status", types.status_type, False, "TensionStatus: " + ", ".join(STATUSES)),
         Arg("Action", types.action_type, False, "SafetyAction: " + ", ".join(ACTIONS)),
         Arg("Message", STRING, False, "why, when not feasible"),
@@ -162,8 +201,9 @@ def bad_result(exc: BadCall, n_inputs: int) -> ua.CallMethodResult:
     for i in range(n_inputs):
         at_fault = exc.argument in (i, -1)
         res.InputArgumentResults.append(ua.StatusCode(exc.code if at_fault else 0))
-        res.InputArgumentDiagnosticInfos.append(_diagnostic(exc.message) if at_fault
-                                                else ua.DiagnosticInfo())
+        res.InputArgumentDiagnosticInfos.append(
+            _diagnostic(exc.message) if at_fault else ua.DiagnosticInfo()
+        )
     return res
 
 
@@ -173,16 +213,22 @@ def _numbers(v: ua.Variant, i: int, arg: Arg) -> list[float] | None:
     if value is None or (isinstance(value, list) and not value):
         return None
     if v.VariantType not in _NUMERIC or not isinstance(value, list):
-        raise BadCall(ua.StatusCodes.BadTypeMismatch,
-                      f"{arg.name}: expected an array of Double, got {v.VariantType.name}"
-                      f"{' array' if isinstance(value, list) else ''}", i)
+        raise BadCall(
+            ua.StatusCodes.BadTypeMismatch,
+            f"{arg.name}: expected an array of Double, got {v.VariantType.name}"
+            f"{' array' if isinstance(value, list) else ''}",
+            i,
+        )
     return [float(x) for x in value]
 
 
 def _number(v: ua.Variant, i: int, arg: Arg) -> float:
     if v.VariantType not in _NUMERIC or isinstance(v.Value, list) or v.Value is None:
-        raise BadCall(ua.StatusCodes.BadTypeMismatch,
-                      f"{arg.name}: expected a Double, got {v.VariantType.name}", i)
+        raise BadCall(
+            ua.StatusCodes.BadTypeMismatch,
+            f"{arg.name}: expected a Double, got {v.VariantType.name}",
+            i,
+        )
     return float(v.Value)
 
 
@@ -190,17 +236,23 @@ def _text(v: ua.Variant, i: int, arg: Arg) -> str | None:
     if v.Value is None or v.Value == "":
         return None
     if v.VariantType is not ua.VariantType.String or isinstance(v.Value, list):
-        raise BadCall(ua.StatusCodes.BadTypeMismatch,
-                      f"{arg.name}: expected a String, got {v.VariantType.name}", i)
+        raise BadCall(
+            ua.StatusCodes.BadTypeMismatch,
+            f"{arg.name}: expected a String, got {v.VariantType.name}",
+            i,
+        )
     return str(v.Value)
 
 
 def _arity(args: Sequence[ua.Variant], inputs: tuple[Arg, ...]) -> None:
     if len(args) != len(inputs):
-        raise BadCall(ua.StatusCodes.BadArgumentsMissing if len(args) < len(inputs)
-                      else ua.StatusCodes.BadTooManyArguments,
-                      f"expected {len(inputs)} input arguments "
-                      f"({', '.join(a.name for a in inputs)}), got {len(args)}")
+        raise BadCall(
+            ua.StatusCodes.BadArgumentsMissing
+            if len(args) < len(inputs)
+            else ua.StatusCodes.BadTooManyArguments,
+            f"expected {len(inputs)} input arguments "
+            f"({', '.join(a.name for a in inputs)}), got {len(args)}",
+        )
 
 
 def _validated(model: type[Any], values: dict[str, Any], inputs: tuple[Arg, ...]) -> Any:
@@ -213,9 +265,10 @@ def _validated(model: type[Any], values: dict[str, Any], inputs: tuple[Arg, ...]
         where = loc_to_field(err.get("loc", ()))
         top = where.split("[")[0].split(".")[0]
         index = next((i for i, a in enumerate(inputs) if a.field == top), -1)
-        name = inputs[index].name + where[len(top):] if index >= 0 else where
-        raise BadCall(ua.StatusCodes.BadInvalidArgument,
-                      f"{name}: {err.get('msg', 'invalid')}", index) from None
+        name = inputs[index].name + where[len(top) :] if index >= 0 else where
+        raise BadCall(
+            ua.StatusCodes.BadInvalidArgument, f"{name}: {err.get('msg', 'invalid')}", index
+        ) from None
 
 
 def _domain_error(exc: Exception, inputs: tuple[Arg, ...]) -> BadCall:
@@ -223,21 +276,28 @@ def _domain_error(exc: Exception, inputs: tuple[Arg, ...]) -> BadCall:
     status, _, message, fld = map_exception(exc)
     index = next((i for i, a in enumerate(inputs) if fld and a.field == fld.split("[")[0]), -1)
     name = inputs[index].name if index >= 0 else fld
-    return BadCall(STATUS_CODES.get(status, ua.StatusCodes.BadInternalError),
-                   f"{name}: {message}" if name else message, index)
+    return BadCall(
+        STATUS_CODES.get(status, ua.StatusCodes.BadInternalError),
+        f"{name}: {message}" if name else message,
+        index,
+    )
 
 
 def distribution_outputs(answer: DistributionResponse, tag: str) -> list[ua.Variant]:
     """The output arguments of Distribute from the REST answer (already under the reply rule:
     ``tensions`` is None unless ``action`` is ``none``)."""
+
     def arr(values: list[float] | None) -> ua.Variant:
         return ua.Variant(list(values or []), ua.VariantType.Double, is_array=True)
 
-    return [arr(answer.tensions), arr(answer.diagnostic_tensions),
-            ua.Variant(STATUSES.index(answer.status), ua.VariantType.Int32),
-            ua.Variant(ACTIONS.index(answer.action), ua.VariantType.Int32),
-            ua.Variant(answer.message or "", ua.VariantType.String),
-            ua.Variant(tag, ua.VariantType.String)]
+    return [
+        arr(answer.tensions),
+        arr(answer.diagnostic_tensions),
+        ua.Variant(STATUSES.index(answer.status), ua.VariantType.Int32),
+        ua.Variant(ACTIONS.index(answer.action), ua.VariantType.Int32),
+        ua.Variant(answer.message or "", ua.VariantType.String),
+        ua.Variant(tag, ua.VariantType.String),
+    ]
 
 
 @dataclass
@@ -263,8 +323,9 @@ class RobotMethods:
     def _record_sync(self, robot_id: str) -> tuple[RobotRecord, str]:
         """:meth:`_record` for a worker thread."""
         active = self.state.models.active(robot_id)
-        rec = active.record if active.payload is None else replace(active.record,
-                                                                  robot=active.robot)
+        rec = (
+            active.record if active.payload is None else replace(active.record, robot=active.robot)
+        )
         return rec, active.tag
 
     async def _record(self, robot_id: str) -> tuple[RobotRecord, str]:
@@ -273,20 +334,29 @@ class RobotMethods:
         active = models.cached(robot_id)
         if active is None:
             active = await asyncio.to_thread(models.active, robot_id)
-        rec = active.record if active.payload is None else replace(active.record,
-                                                                  robot=active.robot)
+        rec = (
+            active.record if active.payload is None else replace(active.record, robot=active.robot)
+        )
         return rec, active.tag
 
-    def handler(self, robot_id: str, name: str, inputs: tuple[Arg, ...],
-                run: Callable[[Identity, Sequence[ua.Variant]], Awaitable[
-                    tuple[list[ua.Variant], dict[str, Any]]]],
-                method: str, path: str) -> Handler:
+    def handler(
+        self,
+        robot_id: str,
+        name: str,
+        inputs: tuple[Arg, ...],
+        run: Callable[
+            [Identity, Sequence[ua.Variant]], Awaitable[tuple[list[ua.Variant], dict[str, Any]]]
+        ],
+        method: str,
+        path: str,
+    ) -> Handler:
         """The asyncua callback of one method: authorise by the REST rule of ``method path``,
         run, audit; every failure is a Bad status (never an exception out of the callback)."""
         rule = route_rule(method, path.format(robot_id=robot_id))
 
-        async def call(parent: ua.NodeId, *args: ua.Variant) -> list[ua.Variant] | \
-                ua.CallMethodResult:
+        async def call(
+            parent: ua.NodeId, *args: ua.Variant
+        ) -> list[ua.Variant] | ua.CallMethodResult:
             identity = current_caller()
             t0 = time.perf_counter()
             try:
@@ -305,19 +375,31 @@ class RobotMethods:
                 self.counters.failures += 1
                 log.exception("OPC UA method failed", extra={"method": name, "robot": robot_id})
                 audit_call(self.sec, identity, name, robot_id, ua.StatusCodes.BadInternalError)
-                return bad_result(BadCall(ua.StatusCodes.BadInternalError,
-                                          f"internal error ({type(exc).__name__})"), len(args))
+                return bad_result(
+                    BadCall(
+                        ua.StatusCodes.BadInternalError, f"internal error ({type(exc).__name__})"
+                    ),
+                    len(args),
+                )
             self.counters.calls += 1
             if not rule.audited:  # a change was committed by run() itself
-                audit_call(self.sec, identity, name, robot_id, ua.StatusCodes.Good,
-                           compute_us=round((time.perf_counter() - t0) * 1e6), **detail)
+                audit_call(
+                    self.sec,
+                    identity,
+                    name,
+                    robot_id,
+                    ua.StatusCodes.Good,
+                    compute_us=round((time.perf_counter() - t0) * 1e6),
+                    **detail,
+                )
             return outputs
 
         return call
 
     # -- Distribute ---------------------------------------------------------------------------
-    async def solve(self, robot_id: str, args: Sequence[ua.Variant]
-                    ) -> tuple[list[ua.Variant], dict[str, Any]]:
+    async def solve(
+        self, robot_id: str, args: Sequence[ua.Variant]
+    ) -> tuple[list[ua.Variant], dict[str, Any]]:
         """Distribute's outputs for its four input arguments, and the audit detail (also the
         cyclic exchange's: service/opcua/cycle.py).
 
@@ -345,21 +427,27 @@ class RobotMethods:
                 raise
             raise _domain_error(exc, DISTRIBUTE_IN) from None
         return distribution_outputs(answer, tag), {
-            "solver": answer.method, "result": answer.status, "stop": answer.action,
-            "model": tag}
+            "solver": answer.method,
+            "result": answer.status,
+            "stop": answer.action,
+            "model": tag,
+        }
 
     def distribute(self, robot_id: str) -> Handler:
-        async def run(identity: Identity, args: Sequence[ua.Variant]
-                      ) -> tuple[list[ua.Variant], dict[str, Any]]:
+        async def run(
+            identity: Identity, args: Sequence[ua.Variant]
+        ) -> tuple[list[ua.Variant], dict[str, Any]]:
             return await self.solve(robot_id, args)
 
-        return self.handler(robot_id, "Distribute", DISTRIBUTE_IN, run, "POST",
-                            "/robots/{robot_id}/distribute")
+        return self.handler(
+            robot_id, "Distribute", DISTRIBUTE_IN, run, "POST", "/robots/{robot_id}/distribute"
+        )
 
     # -- PlanStop -----------------------------------------------------------------------------
     def plan_stop(self, robot_id: str) -> Handler:
-        async def run(identity: Identity, args: Sequence[ua.Variant]
-                      ) -> tuple[list[ua.Variant], dict[str, Any]]:
+        async def run(
+            identity: Identity, args: Sequence[ua.Variant]
+        ) -> tuple[list[ua.Variant], dict[str, Any]]:
 
             pose = _numbers(args[0], 0, STOP_IN[0])
             twist = _numbers(args[1], 1, STOP_IN[1])
@@ -378,8 +466,16 @@ class RobotMethods:
             def plan() -> tuple[Any, str]:
                 rec, tag = self._record_sync(robot_id)
                 plan = emergency_stop(body, rec)
-                commit_call(self.sec, identity, "PlanStop", robot_id, ua.StatusCodes.Good,
-                            strategy=plan.strategy, result=plan.status, model=tag)
+                commit_call(
+                    self.sec,
+                    identity,
+                    "PlanStop",
+                    robot_id,
+                    ua.StatusCodes.Good,
+                    strategy=plan.strategy,
+                    result=plan.status,
+                    model=tag,
+                )
                 return plan, tag
 
             try:
@@ -388,18 +484,22 @@ class RobotMethods:
                 if map_exception(exc)[0] >= 500:
                     raise
                 raise _domain_error(exc, STOP_IN) from None
-            return [ua.Variant(answer.stop_distance, ua.VariantType.Double),
-                    ua.Variant(answer.stop_time, ua.VariantType.Double),
-                    ua.Variant(STOP_STATUSES.index(answer.status), ua.VariantType.Int32),
-                    ua.Variant(answer.message or "", ua.VariantType.String)], {}
+            return [
+                ua.Variant(answer.stop_distance, ua.VariantType.Double),
+                ua.Variant(answer.stop_time, ua.VariantType.Double),
+                ua.Variant(STOP_STATUSES.index(answer.status), ua.VariantType.Int32),
+                ua.Variant(answer.message or "", ua.VariantType.String),
+            ], {}
 
-        return self.handler(robot_id, "PlanStop", STOP_IN, run, "POST",
-                            "/robots/{robot_id}/emergency-stop")
+        return self.handler(
+            robot_id, "PlanStop", STOP_IN, run, "POST", "/robots/{robot_id}/emergency-stop"
+        )
 
     # -- SetPayload ---------------------------------------------------------------------------
     def set_payload(self, robot_id: str) -> Handler:
-        async def run(identity: Identity, args: Sequence[ua.Variant]
-                      ) -> tuple[list[ua.Variant], dict[str, Any]]:
+        async def run(
+            identity: Identity, args: Sequence[ua.Variant]
+        ) -> tuple[list[ua.Variant], dict[str, Any]]:
 
             mass = _number(args[0], 0, PAYLOAD_IN[0])
             com = _numbers(args[1], 1, PAYLOAD_IN[1])
@@ -412,8 +512,15 @@ class RobotMethods:
             def change() -> tuple[int, str]:
                 out = set_payload(robot_id, body, self.state, identity)
                 tag = self.state.models.active(robot_id).tag
-                commit_call(self.sec, identity, "SetPayload", robot_id, ua.StatusCodes.Good,
-                            payload_version=out.version, model=tag)
+                commit_call(
+                    self.sec,
+                    identity,
+                    "SetPayload",
+                    robot_id,
+                    ua.StatusCodes.Good,
+                    payload_version=out.version,
+                    model=tag,
+                )
                 return out.version, tag
 
             try:
@@ -422,12 +529,27 @@ class RobotMethods:
                 if map_exception(exc)[0] >= 500:
                     raise
                 raise _domain_error(exc, PAYLOAD_IN) from None
-            return [ua.Variant(version, ua.VariantType.Int64),
-                    ua.Variant(tag, ua.VariantType.String)], {}
+            return [
+                ua.Variant(version, ua.VariantType.Int64),
+                ua.Variant(tag, ua.VariantType.String),
+            ], {}
 
-        return self.handler(robot_id, "SetPayload", PAYLOAD_IN, run, "PUT",
-                            "/robots/{robot_id}/payload")
+        return self.handler(
+            robot_id, "SetPayload", PAYLOAD_IN, run, "PUT", "/robots/{robot_id}/payload"
+        )
 
 
-__all__ = ["DISTRIBUTE_IN", "PAYLOAD_IN", "PAYLOAD_OUT", "STOP_IN", "Arg", "BadCall", "Counters",
-           "RobotMethods", "bad_result", "distribute_out", "distribution_outputs", "stop_out"]
+__all__ = [
+    "DISTRIBUTE_IN",
+    "PAYLOAD_IN",
+    "PAYLOAD_OUT",
+    "STOP_IN",
+    "Arg",
+    "BadCall",
+    "Counters",
+    "RobotMethods",
+    "bad_result",
+    "distribute_out",
+    "distribution_outputs",
+    "stop_out",
+]

@@ -62,9 +62,12 @@ def unit_id(code: str) -> int:
 
 def eu_information(unit: tuple[str, str, str]) -> ua.EUInformation:
     code, display, description = unit
-    return ua.EUInformation(NamespaceUri=UNITS_NAMESPACE, UnitId=unit_id(code),
-                            DisplayName=ua.LocalizedText(display),
-                            Description=ua.LocalizedText(description))
+    return ua.EUInformation(
+        NamespaceUri=UNITS_NAMESPACE,
+        UnitId=unit_id(code),
+        DisplayName=ua.LocalizedText(display),
+        Description=ua.LocalizedText(description),
+    )
 
 
 def nid(ns: int, path: str) -> ua.NodeId:
@@ -94,39 +97,65 @@ class Types:
 async def add_enum(server: Server, ns: int, name: str, values: tuple[str, ...]) -> ua.NodeId:
     """An enumeration DataType with its DataTypeDefinition and EnumStrings."""
     node = await new_enum(server, ns, name, list(values))
-    await node.add_property(nid(ns, f"Types/{name}/EnumStrings"),
-                            ua.QualifiedName("EnumStrings", 0),
-                            [ua.LocalizedText(v) for v in values], ua.VariantType.LocalizedText)
+    await node.add_property(
+        nid(ns, f"Types/{name}/EnumStrings"),
+        ua.QualifiedName("EnumStrings", 0),
+        [ua.LocalizedText(v) for v in values],
+        ua.VariantType.LocalizedText,
+    )
     result: ua.NodeId = node.nodeid
     return result
 
 
 async def add_types(server: Server) -> Types:
     ns = await server.register_namespace(NAMESPACE_URI)
-    return Types(ns, await add_enum(server, ns, "TensionStatus", STATUSES),
-                 await add_enum(server, ns, "SafetyAction", ACTIONS),
-                 await add_enum(server, ns, "StopStatus", STOP_STATUSES))
+    return Types(
+        ns,
+        await add_enum(server, ns, "TensionStatus", STATUSES),
+        await add_enum(server, ns, "SafetyAction", ACTIONS),
+        await add_enum(server, ns, "StopStatus", STOP_STATUSES),
+    )
 
 
-async def add_value(parent: Node, ns: int, path: str, name: str, value: Any,
-                    vtype: ua.VariantType) -> Node:
-    node = await parent.add_variable(nid(ns, path), ua.QualifiedName(name, ns),
-                                     ua.Variant(value, vtype))
+async def add_value(
+    parent: Node, ns: int, path: str, name: str, value: Any, vtype: ua.VariantType
+) -> Node:
+    node = await parent.add_variable(
+        nid(ns, path), ua.QualifiedName(name, ns), ua.Variant(value, vtype)
+    )
     return node
 
 
-async def add_analog(server: Server, parent: Node, ns: int, path: str, name: str, value: Any,
-                     unit: tuple[str, str, str], low: float, high: float) -> Node:
+async def add_analog(
+    server: Server,
+    parent: Node,
+    ns: int,
+    path: str,
+    name: str,
+    value: Any,
+    unit: tuple[str, str, str],
+    low: float,
+    high: float,
+) -> Node:
     """An ``AnalogItemType`` Double (scalar or array) with EURange and EngineeringUnits."""
-    nodes = await instantiate(parent, server.get_node(ua.ObjectIds.AnalogItemType),
-                              nodeid=nid(ns, path), bname=ua.QualifiedName(name, ns),
-                              dname=ua.LocalizedText(name), idx=ns, instantiate_optional=False)
+    nodes = await instantiate(
+        parent,
+        server.get_node(ua.ObjectIds.AnalogItemType),
+        nodeid=nid(ns, path),
+        bname=ua.QualifiedName(name, ns),
+        dname=ua.LocalizedText(name),
+        idx=ns,
+        instantiate_optional=False,
+    )
     node: Node = nodes[0]
     await node.write_value(ua.Variant(value, ua.VariantType.Double))
     await (await node.get_child("0:EURange")).write_value(ua.Range(Low=low, High=high))
-    await node.add_property(nid(ns, f"{path}/EngineeringUnits"),
-                            ua.QualifiedName("EngineeringUnits", 0), eu_information(unit),
-                            ua.VariantType.ExtensionObject)
+    await node.add_property(
+        nid(ns, f"{path}/EngineeringUnits"),
+        ua.QualifiedName("EngineeringUnits", 0),
+        eu_information(unit),
+        ua.VariantType.ExtensionObject,
+    )
     return node
 
 
@@ -148,8 +177,11 @@ def model_values(model: ActiveModel) -> dict[str, tuple[Any, ua.VariantType]]:
     }
 
 
-_UNITS = {"Mass": (KILOGRAM, 0.0, MAX_MASS), "TMin": (NEWTON, 0.0, MAX_TENSION),
-          "TMax": (NEWTON, 0.0, MAX_TENSION)}
+_UNITS = {
+    "Mass": (KILOGRAM, 0.0, MAX_MASS),
+    "TMin": (NEWTON, 0.0, MAX_TENSION),
+    "TMax": (NEWTON, 0.0, MAX_TENSION),
+}
 
 
 async def add_robot(server: Server, folder: Node, ns: int, model: ActiveModel) -> RobotNodes:
@@ -158,15 +190,15 @@ async def add_robot(server: Server, folder: Node, ns: int, model: ActiveModel) -
     rid = model.record.id
     base = f"Robots/{rid}"
     obj = await folder.add_object(nid(ns, base), ua.QualifiedName(rid, ns))
-    am = await obj.add_object(nid(ns, f"{base}/ActiveModel"),
-                              ua.QualifiedName("ActiveModel", ns))
+    am = await obj.add_object(nid(ns, f"{base}/ActiveModel"), ua.QualifiedName("ActiveModel", ns))
     nodes = RobotNodes(rid, obj, model.tag)
     for name, (value, vtype) in model_values(model).items():
         path = f"{base}/ActiveModel/{name}"
         if name in _UNITS:
             unit, low, high = _UNITS[name]
-            nodes.values[name] = await add_analog(server, am, ns, path, name, value, unit, low,
-                                                  high)
+            nodes.values[name] = await add_analog(
+                server, am, ns, path, name, value, unit, low, high
+            )
         else:
             nodes.values[name] = await add_value(am, ns, path, name, value, vtype)
     return nodes
@@ -186,5 +218,16 @@ async def update_robot(nodes: RobotNodes, model: ActiveModel) -> bool:
     return True
 
 
-__all__ = ["ACTIONS", "NAMESPACE_URI", "STATUSES", "STOP_STATUSES", "RobotNodes", "Types",
-           "add_robot", "add_types", "eu_information", "unit_id", "update_robot"]
+__all__ = [
+    "ACTIONS",
+    "NAMESPACE_URI",
+    "STATUSES",
+    "STOP_STATUSES",
+    "RobotNodes",
+    "Types",
+    "add_robot",
+    "add_types",
+    "eu_information",
+    "unit_id",
+    "update_robot",
+]

@@ -68,10 +68,14 @@ ENDPOINT_PATH = "/cdpr"
 START_TIMEOUT_S = 120.0  # the standard address space alone takes seconds on a loaded host
 
 _POLICIES = {
-    "sign": [ua.SecurityPolicyType.Basic256Sha256_Sign,
-             ua.SecurityPolicyType.Aes128Sha256RsaOaep_Sign],
-    "sign_and_encrypt": [ua.SecurityPolicyType.Basic256Sha256_SignAndEncrypt,
-                         ua.SecurityPolicyType.Aes128Sha256RsaOaep_SignAndEncrypt],
+    "sign": [
+        ua.SecurityPolicyType.Basic256Sha256_Sign,
+        ua.SecurityPolicyType.Aes128Sha256RsaOaep_Sign,
+    ],
+    "sign_and_encrypt": [
+        ua.SecurityPolicyType.Basic256Sha256_SignAndEncrypt,
+        ua.SecurityPolicyType.Aes128Sha256RsaOaep_SignAndEncrypt,
+    ],
 }
 
 
@@ -123,8 +127,7 @@ class OpcUaPlane:
         if not self._started.wait(START_TIMEOUT_S):
             raise RuntimeError("the OPC UA server did not start in time")
         if self._error is not None:
-            raise RuntimeError(f"the OPC UA server could not start: {self._error}") \
-                from self._error
+            raise RuntimeError(f"the OPC UA server could not start: {self._error}") from self._error
         assert self.port is not None
         return self.port
 
@@ -151,8 +154,10 @@ class OpcUaPlane:
         self._stop = asyncio.Event()
         server = await self._server()
         await server.start()
-        log.info("OPC UA server listening", extra={"url": self.url, "policies": [
-            p.name for p in security_policies(self.settings)]})
+        log.info(
+            "OPC UA server listening",
+            extra={"url": self.url, "policies": [p.name for p in security_policies(self.settings)]},
+        )
         self._started.set()
         refresher = asyncio.create_task(self._refresh_loop(server))
         try:
@@ -178,8 +183,9 @@ class OpcUaPlane:
         await server.set_application_uri(APPLICATION_URI)
         server.product_uri = "urn:cdpr-service"
         await self._certificates(server)
-        server.set_security_policy(security_policies(settings),
-                                   permission_ruleset=CallerRuleset(sec))
+        server.set_security_policy(
+            security_policies(settings), permission_ruleset=CallerRuleset(sec)
+        )
         server.set_identity_tokens([ua.AnonymousIdentityToken, ua.UserNameIdentityToken])
         types = await add_types(server)
         await self._build(server, types)
@@ -190,25 +196,38 @@ class OpcUaPlane:
         (directory / "trusted").mkdir(parents=True, exist_ok=True)
         key, cert = directory / "server_key.pem", directory / "server_cert.der"
         await setup_self_signed_certificate(
-            key, cert, APPLICATION_URI, socket.gethostname(), [ExtendedKeyUsageOID.SERVER_AUTH],
-            {"countryName": "XX", "organizationName": "CDPR service",
-             "commonName": "CDPR service OPC UA"})
+            key,
+            cert,
+            APPLICATION_URI,
+            socket.gethostname(),
+            [ExtendedKeyUsageOID.SERVER_AUTH],
+            {
+                "countryName": "XX",
+                "organizationName": "CDPR service",
+                "commonName": "CDPR service OPC UA",
+            },
+        )
         key.chmod(0o600)
         await server.load_certificate(str(cert))
         await server.load_private_key(str(key))
-        trusted = [p for p in (directory / "trusted").iterdir()
-                   if p.suffix.lower() in (".der", ".pem")]
+        trusted = [
+            p for p in (directory / "trusted").iterdir() if p.suffix.lower() in (".der", ".pem")
+        ]
         if trusted:
             store = TrustStore([directory / "trusted"], [])
             await store.load()
             opts = CertificateValidatorOptions  # validity period, application URI, the list
-            server.set_certificate_validator(CertificateValidator(
-                opts.BASIC_VALIDATION | opts.TRUSTED | opts.REVOKED | opts.PEER_CLIENT,
-                store).validate)
+            server.set_certificate_validator(
+                CertificateValidator(
+                    opts.BASIC_VALIDATION | opts.TRUSTED | opts.REVOKED | opts.PEER_CLIENT, store
+                ).validate
+            )
         else:
-            log.warning("no trusted OPC UA client certificates: any client certificate is "
-                        "accepted on the signed policies (users still need a token)",
-                        extra={"trusted_dir": str(directory / "trusted")})
+            log.warning(
+                "no trusted OPC UA client certificates: any client certificate is "
+                "accepted on the signed policies (users still need a token)",
+                extra={"trusted_dir": str(directory / "trusted")},
+            )
 
     async def _build(self, server: Server, types: Types) -> None:
         ns = types.ns
@@ -217,17 +236,17 @@ class OpcUaPlane:
         self.methods = RobotMethods(self.state, self.sec, self.counters)
         self.cycle = CycleExchange(self.methods, types, self.sec, self.counters)
         server.subscribe_server_callback(CallbackType.PostWrite, self.cycle.on_write)
-        root = await server.nodes.objects.add_object(nid(ns, "CDPR"),
-                                                     ua.QualifiedName("CDPR", ns))
+        root = await server.nodes.objects.add_object(nid(ns, "CDPR"), ua.QualifiedName("CDPR", ns))
         svc = await root.add_object(nid(ns, "Service"), ua.QualifiedName("Service", ns))
         self._service: dict[str, Node] = {}
         for name, value, vtype in (
-                ("Version", service.__version__, ua.VariantType.String),
-                ("Ready", False, ua.VariantType.Boolean),
-                ("Robots", 0, ua.VariantType.UInt32),
-                ("MethodCalls", 0, ua.VariantType.UInt64),
-                ("MethodFailures", 0, ua.VariantType.UInt64),
-                ("MethodsRefused", 0, ua.VariantType.UInt64)):
+            ("Version", service.__version__, ua.VariantType.String),
+            ("Ready", False, ua.VariantType.Boolean),
+            ("Robots", 0, ua.VariantType.UInt32),
+            ("MethodCalls", 0, ua.VariantType.UInt64),
+            ("MethodFailures", 0, ua.VariantType.UInt64),
+            ("MethodsRefused", 0, ua.VariantType.UInt64),
+        ):
             self._service[name] = await add_value(svc, ns, f"Service/{name}", name, value, vtype)
         self._folder = await root.add_folder(nid(ns, "Robots"), ua.QualifiedName("Robots", ns))
         await self.refresh(server)
@@ -237,17 +256,26 @@ class OpcUaPlane:
         nodes = await add_robot(server, self._folder, ns, model)
         base = f"Robots/{rid}"
         await nodes.obj.add_method(
-            nid(ns, f"{base}/Distribute"), ua.QualifiedName("Distribute", ns),
-            self.methods.distribute(rid), [a.argument() for a in DISTRIBUTE_IN],
-            [a.argument() for a in distribute_out(self.types)])
+            nid(ns, f"{base}/Distribute"),
+            ua.QualifiedName("Distribute", ns),
+            self.methods.distribute(rid),
+            [a.argument() for a in DISTRIBUTE_IN],
+            [a.argument() for a in distribute_out(self.types)],
+        )
         await nodes.obj.add_method(
-            nid(ns, f"{base}/PlanStop"), ua.QualifiedName("PlanStop", ns),
-            self.methods.plan_stop(rid), [a.argument() for a in STOP_IN],
-            [a.argument() for a in stop_out(self.types)])
+            nid(ns, f"{base}/PlanStop"),
+            ua.QualifiedName("PlanStop", ns),
+            self.methods.plan_stop(rid),
+            [a.argument() for a in STOP_IN],
+            [a.argument() for a in stop_out(self.types)],
+        )
         await nodes.obj.add_method(
-            nid(ns, f"{base}/SetPayload"), ua.QualifiedName("SetPayload", ns),
-            self.methods.set_payload(rid), [a.argument() for a in PAYLOAD_IN],
-            [a.argument() for a in PAYLOAD_OUT])
+            nid(ns, f"{base}/SetPayload"),
+            ua.QualifiedName("SetPayload", ns),
+            self.methods.set_payload(rid),
+            [a.argument() for a in PAYLOAD_IN],
+            [a.argument() for a in PAYLOAD_OUT],
+        )
         await self.cycle.add(nodes.obj, rid)
         return nodes
 
@@ -275,11 +303,18 @@ class OpcUaPlane:
             else:
                 await update_robot(nodes, model)
         c = self.counters
-        for name, value in (("Ready", state.ready), ("Robots", len(self._robots)),
-                            ("MethodCalls", c.calls), ("MethodFailures", c.failures),
-                            ("MethodsRefused", c.refused)):
-            vtype = ua.VariantType.Boolean if name == "Ready" else (
-                ua.VariantType.UInt32 if name == "Robots" else ua.VariantType.UInt64)
+        for name, value in (
+            ("Ready", state.ready),
+            ("Robots", len(self._robots)),
+            ("MethodCalls", c.calls),
+            ("MethodFailures", c.failures),
+            ("MethodsRefused", c.refused),
+        ):
+            vtype = (
+                ua.VariantType.Boolean
+                if name == "Ready"
+                else (ua.VariantType.UInt32 if name == "Robots" else ua.VariantType.UInt64)
+            )
             await self._service[name].write_value(ua.Variant(value, vtype))
 
     async def _refresh_loop(self, server: Server) -> None:

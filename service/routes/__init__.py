@@ -18,5 +18,13 @@ def domain_routers() -> list[APIRouter]:
         workspace,
     )
 
-    return [tension.router, workspace.router, trajectory.router, estimation.router,
-            experiment_design.router, model.router, tension_solve.router, interference.router]
+    return [
+        tension.router,
+        workspace.router,
+        trajectory.router,
+        estimation.router,
+        experiment_design.router,
+        model.router,
+        tension_solve.router,
+        interference.router,
+    ]

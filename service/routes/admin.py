@@ -33,9 +33,16 @@ router = APIRouter(tags=["security"])
 
 
 def _out(info: TokenInfo) -> TokenOut:
-    return TokenOut(id=info.id, name=info.name, scopes=list(info.scopes),
-                    created_at=info.created_at, created_by=info.created_by,
-                    rotated_at=info.rotated_at, revoked_at=info.revoked_at, active=info.active)
+    return TokenOut(
+        id=info.id,
+        name=info.name,
+        scopes=list(info.scopes),
+        created_at=info.created_at,
+        created_by=info.created_by,
+        rotated_at=info.rotated_at,
+        revoked_at=info.revoked_at,
+        active=info.active,
+    )
 
 
 def _secret(info: TokenInfo, token: str) -> TokenSecret:
@@ -47,46 +54,70 @@ def list_tokens(state: StateDep) -> TokenList:
     return TokenList(tokens=[_out(t) for t in security_of(state).tokens.list()])
 
 
-@router.post("/tokens", response_model=TokenSecret, status_code=status.HTTP_201_CREATED,
-             summary="Create a named token; its secret is in this answer only")
+@router.post(
+    "/tokens",
+    response_model=TokenSecret,
+    status_code=status.HTTP_201_CREATED,
+    summary="Create a named token; its secret is in this answer only",
+)
 def create_token(body: TokenCreate, state: StateDep, caller: CallerDep) -> TokenSecret:
-    info, token = security_of(state).tokens.create(body.name, list(body.scopes),
-                                                   created_by=caller.name)
+    info, token = security_of(state).tokens.create(
+        body.name, list(body.scopes), created_by=caller.name
+    )
     return _secret(info, token)
 
 
-@router.post("/tokens/{name}/rotate", response_model=TokenSecret,
-             summary="New secret for a token (the old one stops working, its streams close)")
+@router.post(
+    "/tokens/{name}/rotate",
+    response_model=TokenSecret,
+    summary="New secret for a token (the old one stops working, its streams close)",
+)
 def rotate_token(name: str, state: StateDep) -> TokenSecret:
     info, token = security_of(state).tokens.rotate(name)
     return _secret(info, token)
 
 
-@router.delete("/tokens/{name}", response_model=TokenOut,
-               summary="Revoke a token now (its open streams are closed with code 4401)")
+@router.delete(
+    "/tokens/{name}",
+    response_model=TokenOut,
+    summary="Revoke a token now (its open streams are closed with code 4401)",
+)
 def revoke_token(name: str, state: StateDep) -> TokenOut:
     return _out(security_of(state).tokens.revoke(name))
 
 
-@router.get("/audit", response_model=AuditList,
-            summary="Who acted: mutating requests and stream opens/closes, newest first")
-def audit(state: StateDep, actor: str | None = None, robot_id: str | None = None,
-          action: str | None = None,
-          before_id: Annotated[int | None, Query(ge=1)] = None,
-          limit: Annotated[int, Query(ge=1, le=1000)] = 100) -> AuditList:
-    entries = security_of(state).audit.entries(actor=actor, robot_id=robot_id, action=action,
-                                               before_id=before_id, limit=limit)
+@router.get(
+    "/audit",
+    response_model=AuditList,
+    summary="Who acted: mutating requests and stream opens/closes, newest first",
+)
+def audit(
+    state: StateDep,
+    actor: str | None = None,
+    robot_id: str | None = None,
+    action: str | None = None,
+    before_id: Annotated[int | None, Query(ge=1)] = None,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 100,
+) -> AuditList:
+    entries = security_of(state).audit.entries(
+        actor=actor, robot_id=robot_id, action=action, before_id=before_id, limit=limit
+    )
     return AuditList(entries=[AuditEntryOut(**vars(e)) for e in entries])
 
 
-@router.post("/stream-tickets", response_model=StreamTicket, status_code=status.HTTP_201_CREATED,
-             summary="A single-use ticket to open one robot's stream within seconds "
-                     "(keeps the token out of the URL)")
+@router.post(
+    "/stream-tickets",
+    response_model=StreamTicket,
+    status_code=status.HTTP_201_CREATED,
+    summary="A single-use ticket to open one robot's stream within seconds "
+    "(keeps the token out of the URL)",
+)
 def stream_ticket(body: StreamTicketRequest, state: StateDep, caller: CallerDep) -> StreamTicket:
     state.registry.get(body.robot_id)  # 404 for an unknown robot
     try:
         ticket, ttl = security_of(state).tickets.issue(caller, body.robot_id)
     except TicketError as exc:
-        raise ServiceError(ErrorCode.RATE_LIMITED, exc.message, headers={"Retry-After": "5"}) \
-            from None
+        raise ServiceError(
+            ErrorCode.RATE_LIMITED, exc.message, headers={"Retry-After": "5"}
+        ) from None
     return StreamTicket(ticket=ticket, robot_id=body.robot_id, expires_in_s=ttl)

@@ -46,10 +46,12 @@ TITLE = "CDPR service"
 _INLINE_SCRIPT = re.compile(r"<script>(.*?)</script>", re.DOTALL)
 #: ReDoc and Swagger UI style themselves at run time (inline styles) and ReDoc's search runs in
 #: a blob: worker; scripts are this origin's files plus the page's own hashed inline script
-_CSP = ("default-src 'self'; script-src 'self' {hashes}; style-src 'self' 'unsafe-inline'; "
-        "img-src 'self' data:; font-src 'self' data:; connect-src 'self'; "
-        "worker-src 'self' blob:; object-src 'none'; base-uri 'none'; form-action 'self'; "
-        "frame-ancestors 'none'")
+_CSP = (
+    "default-src 'self'; script-src 'self' {hashes}; style-src 'self' 'unsafe-inline'; "
+    "img-src 'self' data:; font-src 'self' data:; connect-src 'self'; "
+    "worker-src 'self' blob:; object-src 'none'; base-uri 'none'; form-action 'self'; "
+    "frame-ancestors 'none'"
+)
 
 router = APIRouter(include_in_schema=False)
 
@@ -69,7 +71,8 @@ def _with_policy(page: HTMLResponse) -> HTMLResponse:
     html = bytes(page.body).decode("utf-8")
     hashes = " ".join(
         "'sha256-" + base64.b64encode(hashlib.sha256(m.encode()).digest()).decode() + "'"
-        for m in _INLINE_SCRIPT.findall(html))
+        for m in _INLINE_SCRIPT.findall(html)
+    )
     page.headers["Content-Security-Policy"] = _CSP.format(hashes=hashes).replace("  ", " ")
     page.headers["X-Content-Type-Options"] = "nosniff"
     page.headers["Referrer-Policy"] = "no-referrer"
@@ -80,22 +83,34 @@ def _with_policy(page: HTMLResponse) -> HTMLResponse:
 def swagger_ui() -> HTMLResponse:
     """Swagger UI over ``/openapi.json`` with local assets; the token set with *Authorize* is
     kept for the tab (``persistAuthorization``) and sent by *Try it out*."""
-    return _with_policy(get_swagger_ui_html(
-        openapi_url=OPENAPI_URL, title=f"{TITLE} — Swagger UI",
-        swagger_js_url=f"{ASSETS_URL}/swagger-ui-bundle.js",
-        swagger_css_url=f"{ASSETS_URL}/swagger-ui.css",
-        swagger_favicon_url=f"{ASSETS_URL}/favicon.png",
-        swagger_ui_parameters={"persistAuthorization": True, "displayRequestDuration": True,
-                               "validatorUrl": None}))
+    return _with_policy(
+        get_swagger_ui_html(
+            openapi_url=OPENAPI_URL,
+            title=f"{TITLE} — Swagger UI",
+            swagger_js_url=f"{ASSETS_URL}/swagger-ui-bundle.js",
+            swagger_css_url=f"{ASSETS_URL}/swagger-ui.css",
+            swagger_favicon_url=f"{ASSETS_URL}/favicon.png",
+            swagger_ui_parameters={
+                "persistAuthorization": True,
+                "displayRequestDuration": True,
+                "validatorUrl": None,
+            },
+        )
+    )
 
 
 @router.get(REDOC_URL)
 def redoc() -> HTMLResponse:
     """ReDoc over ``/openapi.json`` with the local bundle and no web fonts."""
-    return _with_policy(get_redoc_html(openapi_url=OPENAPI_URL, title=f"{TITLE} — ReDoc",
-                                       redoc_js_url=f"{ASSETS_URL}/redoc.standalone.js",
-                                       redoc_favicon_url=f"{ASSETS_URL}/favicon.png",
-                                       with_google_fonts=False))
+    return _with_policy(
+        get_redoc_html(
+            openapi_url=OPENAPI_URL,
+            title=f"{TITLE} — ReDoc",
+            redoc_js_url=f"{ASSETS_URL}/redoc.standalone.js",
+            redoc_favicon_url=f"{ASSETS_URL}/favicon.png",
+            with_google_fonts=False,
+        )
+    )
 
 
 @router.get(ASSETS_URL + "/{name}")

@@ -71,11 +71,17 @@ def _fin(x: float) -> float | None:
 
 def payload_response(e: Any) -> PayloadResponse:
     return PayloadResponse(
-        mass=float(e.mass) if math.isfinite(e.mass) else 0.0, com=jsonable(e.com),
-        std_mass=_fin(e.std_mass), std_com=jsonable(e.std_com),
+        mass=float(e.mass) if math.isfinite(e.mass) else 0.0,
+        com=jsonable(e.com),
+        std_mass=_fin(e.std_mass),
+        std_com=jsonable(e.std_com),
         observable=[bool(x) for x in e.observable],
-        com_status=[getattr(s, "value", str(s)) for s in e.com_status], status=e.status.value,
-        residual=_fin(e.residual), sigma=_fin(e.sigma), samples=float(e.samples))
+        com_status=[getattr(s, "value", str(s)) for s in e.com_status],
+        status=e.status.value,
+        residual=_fin(e.residual),
+        sigma=_fin(e.sigma),
+        samples=float(e.samples),
+    )
 
 
 def reduced_response(e: ReducedPayloadEstimate) -> PayloadResponse:
@@ -83,15 +89,21 @@ def reduced_response(e: ReducedPayloadEstimate) -> PayloadResponse:
     with status ``unobservable``; a planar robot's J about P is ``inertia_normal``."""
     obs = [bool(x) for x in e.com_observable]
     return PayloadResponse(
-        mass=float(e.mass) if math.isfinite(e.mass) else 0.0, com=list(e.com),
+        mass=float(e.mass) if math.isfinite(e.mass) else 0.0,
+        com=list(e.com),
         std_mass=_fin(e.std_mass),
-        std_com=[None if v is None else _fin(v) for v in e.std_com], observable=obs,
-        com_status=[s.value for s in e.com_status], status=e.status.value,
-        residual=_fin(e.residual), sigma=_fin(e.sigma), samples=float(e.samples),
-        parameters=list(e.parameters), parameter_observable=[bool(x) for x in e.observable],
+        std_com=[None if v is None else _fin(v) for v in e.std_com],
+        observable=obs,
+        com_status=[s.value for s in e.com_status],
+        status=e.status.value,
+        residual=_fin(e.residual),
+        sigma=_fin(e.sigma),
+        samples=float(e.samples),
+        parameters=list(e.parameters),
+        parameter_observable=[bool(x) for x in e.observable],
         inertia_normal=None if e.inertia_normal is None else _fin(e.inertia_normal),
-        std_inertia_normal=(None if e.std_inertia_normal is None
-                            else _fin(e.std_inertia_normal)))
+        std_inertia_normal=(None if e.std_inertia_normal is None else _fin(e.std_inertia_normal)),
+    )
 
 
 def _matrix(rows: list[list[float]] | None, n: int, m: int, name: str) -> np.ndarray | None:
@@ -105,9 +117,12 @@ def _matrix(rows: list[list[float]] | None, n: int, m: int, name: str) -> np.nda
     return arr
 
 
-@router.post("/robots/{robot_id}/estimation/payload",
-             dependencies=[requires("payload_estimation")], response_model=PayloadResponse,
-             summary="Payload mass and CoM from tensions (or motor torques minus friction)")
+@router.post(
+    "/robots/{robot_id}/estimation/payload",
+    dependencies=[requires("payload_estimation")],
+    response_model=PayloadResponse,
+    summary="Payload mass and CoM from tensions (or motor torques minus friction)",
+)
 def payload(body: PayloadRequest, rec: RobotDep) -> PayloadResponse:
     robot = rec.robot
     n, m = len(body.poses), robot.m
@@ -119,15 +134,27 @@ def payload(body: PayloadRequest, rec: RobotDep) -> PayloadResponse:
         assert tau is not None
         rates = _matrix(body.cable_rates, n, m, "cable_rates")
         t = tensions_from_torques(robot, tau, rates, friction=body.friction)
-    acc = None if body.accelerations is None else _matrix(body.accelerations, n, 6,
-                                                          "accelerations")
+    acc = None if body.accelerations is None else _matrix(body.accelerations, n, 6, "accelerations")
     if robot.dof == 3:  # point mass, planar: their own regression (no CoM box bounds)
-        return reduced_response(estimate_payload_reduced(
-            robot, np.asarray(body.poses, dtype=float), t, model=body.model or robot.own_model,
-            accelerations=acc, tension_std=body.tension_std))
-    e = estimate_payload(robot, np.asarray(body.poses, dtype=float), t,
-                         model=body.model or robot.own_model,
-                         accelerations=acc, bounds=body.bounds, tension_std=body.tension_std)
+        return reduced_response(
+            estimate_payload_reduced(
+                robot,
+                np.asarray(body.poses, dtype=float),
+                t,
+                model=body.model or robot.own_model,
+                accelerations=acc,
+                tension_std=body.tension_std,
+            )
+        )
+    e = estimate_payload(
+        robot,
+        np.asarray(body.poses, dtype=float),
+        t,
+        model=body.model or robot.own_model,
+        accelerations=acc,
+        bounds=body.bounds,
+        tension_std=body.tension_std,
+    )
     return payload_response(e)
 
 
@@ -156,6 +183,7 @@ def _replay(robot: Any, row: SessionRow, stored: Iterator[tuple[int, str]]) -> L
     """Rebuild a session's estimator from its stored samples. A sample that is invalid today
     (schema limits) or that the estimator cannot absorb is skipped and reported, never fatal:
     the estimator is then rebuilt from the samples absorbed so far (its state may be spoiled)."""
+
     def fresh() -> RecursivePayloadEstimator:
         return RecursivePayloadEstimator(robot, **row.config)
 
@@ -175,16 +203,19 @@ def _replay(robot: Any, row: SessionRow, stored: Iterator[tuple[int, str]]) -> L
             continue
         absorbed.append(sample)
     if live.skipped:
-        log.warning("estimation session replay skipped stored samples",
-                    extra={"session_id": row.id, "skipped": live.skipped[:20]})
+        log.warning(
+            "estimation session replay skipped stored samples",
+            extra={"session_id": row.id, "skipped": live.skipped[:20]},
+        )
     return live
 
 
 def expire_sessions(state: AppState) -> int:
     """Delete the sessions the retention settings drop (stored and in memory); how many."""
     s = state.settings
-    ids = EstimationStore(state.db).expired(SessionRetention(s.session_retention_max_count,
-                                                             s.session_retention_max_age_s))
+    ids = EstimationStore(state.db).expired(
+        SessionRetention(s.session_retention_max_count, s.session_retention_max_age_s)
+    )
     with state.sessions_lock:
         for sid in ids:
             state.sessions.pop(sid, None)
@@ -201,8 +232,7 @@ def _owned(state: AppState, session_id: str, caller: Identity) -> SessionRow:
     return row
 
 
-def _live(state: AppState, session_id: str,
-          caller: Identity) -> tuple[SessionRow, LiveSession]:
+def _live(state: AppState, session_id: str, caller: Identity) -> tuple[SessionRow, LiveSession]:
     """(row, live session) of a session ``caller`` may use: the one in memory, rebuilt from
     the stored samples after a restart."""
     store = EstimationStore(state.db)
@@ -217,26 +247,40 @@ def _live(state: AppState, session_id: str,
     return row, live
 
 
-def _session_info(row: SessionRow, live: LiveSession | None, estimate: PayloadResponse | None,
-                  samples: int | None = None, updated: str | None = None) -> SessionInfo:
-    return SessionInfo(id=row.id, robot_id=row.robot_id, robot_version=row.robot_version,
-                       created_at=row.created_at, updated_at=updated or row.updated_at,
-                       samples=row.samples if samples is None else samples,
-                       config=row.config, estimate=estimate,
-                       skipped_samples=list(live.skipped) if live is not None else [])
+def _session_info(
+    row: SessionRow,
+    live: LiveSession | None,
+    estimate: PayloadResponse | None,
+    samples: int | None = None,
+    updated: str | None = None,
+) -> SessionInfo:
+    return SessionInfo(
+        id=row.id,
+        robot_id=row.robot_id,
+        robot_version=row.robot_version,
+        created_at=row.created_at,
+        updated_at=updated or row.updated_at,
+        samples=row.samples if samples is None else samples,
+        config=row.config,
+        estimate=estimate,
+        skipped_samples=list(live.skipped) if live is not None else [],
+    )
 
 
-@router.post("/robots/{robot_id}/estimation/sessions", response_model=SessionInfo,
-             status_code=status.HTTP_201_CREATED,
-             dependencies=[AuthDep, requires("payload_sessions")],
-             summary="Open a streaming payload-estimation session (recursive, with forgetting)")
-def create_session(body: SessionCreateRequest, rec: RobotDep, state: StateDep,
-                   caller: CallerDep, request: Request) -> SessionInfo:
+@router.post(
+    "/robots/{robot_id}/estimation/sessions",
+    response_model=SessionInfo,
+    status_code=status.HTTP_201_CREATED,
+    dependencies=[AuthDep, requires("payload_sessions")],
+    summary="Open a streaming payload-estimation session (recursive, with forgetting)",
+)
+def create_session(
+    body: SessionCreateRequest, rec: RobotDep, state: StateDep, caller: CallerDep, request: Request
+) -> SessionInfo:
     config = with_own_model(body, rec.robot).model_dump()
     est = RecursivePayloadEstimator(rec.robot, **config)  # validates the options
     host = request.client.host if request.client else "-"
-    row = EstimationStore(state.db).create(rec.id, rec.version, config,
-                                           owner_key(caller, host))
+    row = EstimationStore(state.db).create(rec.id, rec.version, config, owner_key(caller, host))
     expire_sessions(state)
     live = LiveSession(est)
     with state.sessions_lock:
@@ -244,10 +288,15 @@ def create_session(body: SessionCreateRequest, rec: RobotDep, state: StateDep,
     return _session_info(row, live, None)
 
 
-@router.post("/estimation/sessions/{session_id}/samples", response_model=SessionInfo,
-             dependencies=[AuthDep], summary="Add samples to a session; returns the estimate")
-def add_samples(session_id: str, body: SessionUpdateRequest, state: StateDep,
-                caller: CallerDep) -> SessionInfo:
+@router.post(
+    "/estimation/sessions/{session_id}/samples",
+    response_model=SessionInfo,
+    dependencies=[AuthDep],
+    summary="Add samples to a session; returns the estimate",
+)
+def add_samples(
+    session_id: str, body: SessionUpdateRequest, state: StateDep, caller: CallerDep
+) -> SessionInfo:
     """Samples are validated (schema limits, m tensions) before any is absorbed or stored; a
     sample the estimator cannot absorb is refused with 422 naming it, and the batch is not
     stored (the session keeps its state)."""
@@ -262,26 +311,35 @@ def add_samples(session_id: str, body: SessionUpdateRequest, state: StateDep,
             estimate = _absorb(live.estimator, s)
             if estimate is None:  # forget the spoiled state: the next access replays the DB
                 state.sessions.pop(session_id, None)
-                raise InvalidInputError("the estimator cannot absorb this sample",
-                                        field=f"samples[{k}]")
+                raise InvalidInputError(
+                    "the estimator cannot absorb this sample", field=f"samples[{k}]"
+                )
         total, now = EstimationStore(state.db).append(
-            session_id, [s.model_dump(exclude_none=True) for s in body.samples])
+            session_id, [s.model_dump(exclude_none=True) for s in body.samples]
+        )
     assert estimate is not None
     return _session_info(row, live, payload_response(estimate), total, now)
 
 
-@router.get("/estimation/sessions/{session_id}", response_model=SessionInfo,
-            dependencies=[AuthDep],
-            summary="Session state and current estimate (skipped_samples: stored samples the "
-                    "replay could not absorb)")
+@router.get(
+    "/estimation/sessions/{session_id}",
+    response_model=SessionInfo,
+    dependencies=[AuthDep],
+    summary="Session state and current estimate (skipped_samples: stored samples the "
+    "replay could not absorb)",
+)
 def get_session(session_id: str, state: StateDep, caller: CallerDep) -> SessionInfo:
     row, live = _live(state, session_id, caller)
     estimate = payload_response(live.estimator.estimate()) if row.samples else None
     return _session_info(row, live, estimate)
 
 
-@router.delete("/estimation/sessions/{session_id}", response_model=Deleted,
-               dependencies=[AuthDep], summary="Close and delete a session")
+@router.delete(
+    "/estimation/sessions/{session_id}",
+    response_model=Deleted,
+    dependencies=[AuthDep],
+    summary="Close and delete a session",
+)
 def delete_session(session_id: str, state: StateDep, caller: CallerDep) -> Deleted:
     _owned(state, session_id, caller)
     if not EstimationStore(state.db).delete(session_id):
@@ -292,10 +350,12 @@ def delete_session(session_id: str, state: StateDep, caller: CallerDep) -> Delet
 
 
 # -- forward kinematics --------------------------------------------------------------------
-@router.post("/robots/{robot_id}/forward-kinematics",
-             dependencies=[requires("forward_kinematics")],
-             response_model=ForwardKinematicsResponse,
-             summary="Pose from measured cable lengths (NLLS on the loop closure)")
+@router.post(
+    "/robots/{robot_id}/forward-kinematics",
+    dependencies=[requires("forward_kinematics")],
+    response_model=ForwardKinematicsResponse,
+    summary="Pose from measured cable lengths (NLLS on the loop closure)",
+)
 def forward_kinematics(body: ForwardKinematicsRequest, rec: RobotDep) -> ForwardKinematicsResponse:
     robot = rec.robot
     if len(body.lengths) != robot.m:
@@ -307,36 +367,46 @@ def forward_kinematics(body: ForwardKinematicsRequest, rec: RobotDep) -> Forward
     pose = None if r.pose is None else jsonable(r.pose)
     if pose is not None and any(p is None for p in pose):
         pose = None
-    return ForwardKinematicsResponse(pose=pose, status=r.status.value, residual=_fin(r.residual),
-                                     iterations=int(r.iterations))
+    return ForwardKinematicsResponse(
+        pose=pose, status=r.status.value, residual=_fin(r.residual), iterations=int(r.iterations)
+    )
 
 
-def _forward_kinematics_sag(body: ForwardKinematicsRequest, robot: Robot
-                            ) -> ForwardKinematicsResponse:
+def _forward_kinematics_sag(
+    body: ForwardKinematicsRequest, robot: Robot
+) -> ForwardKinematicsResponse:
     """The pose of a catenary robot from its cables' unstrained total lengths
     (models.forward_kinematics_sag); elasticity is in the catenaries, so measured tensions
     are not taken."""
     if body.tensions is not None or body.elastic:
-        raise InvalidInputError("catenary cables are elastic already: give the unstrained "
-                                "lengths only", field="tensions" if body.tensions is not None
-                                else "elastic")
-    r = forward_kinematics_sag(robot, body.lengths, body.guess,
-                               model=body.model or robot.own_model)
+        raise InvalidInputError(
+            "catenary cables are elastic already: give the unstrained lengths only",
+            field="tensions" if body.tensions is not None else "elastic",
+        )
+    r = forward_kinematics_sag(robot, body.lengths, body.guess, model=body.model or robot.own_model)
     pose = jsonable(r.pose) if r.status is not FkStatus.DIVERGED else None
     if pose is not None and any(p is None for p in pose):
         pose = None
-    return ForwardKinematicsResponse(pose=pose, status=r.status.value, residual=_fin(r.residual),
-                                     iterations=int(r.iterations), cable_model="catenary",
-                                     anchor_tensions=jsonable(r.anchor_tensions),
-                                     sag_ratio=jsonable(r.sag_ratio))
+    return ForwardKinematicsResponse(
+        pose=pose,
+        status=r.status.value,
+        residual=_fin(r.residual),
+        iterations=int(r.iterations),
+        cable_model="catenary",
+        anchor_tensions=jsonable(r.anchor_tensions),
+        sag_ratio=jsonable(r.sag_ratio),
+    )
 
 
 # -- self-calibration ------------------------------------------------------------------------
-@router.post("/robots/{robot_id}/calibration/jobs", response_model=JobInfo,
-             status_code=status.HTTP_202_ACCEPTED, dependencies=[AuthDep, requires("calibration")],
-             summary="Self-calibration (M1/M2/M3) as a job; the result is stored")
-def calibration(body: CalibrationRequest, rec: RobotDep, state: StateDep,
-                http: Request) -> JobInfo:
+@router.post(
+    "/robots/{robot_id}/calibration/jobs",
+    response_model=JobInfo,
+    status_code=status.HTTP_202_ACCEPTED,
+    dependencies=[AuthDep, requires("calibration")],
+    summary="Self-calibration (M1/M2/M3) as a job; the result is stored",
+)
+def calibration(body: CalibrationRequest, rec: RobotDep, state: StateDep, http: Request) -> JobInfo:
     if (body.data is None) == (body.simulate is None):
         raise InvalidInputError("give exactly one of data or simulate", field="data")
     if body.data is not None:
@@ -352,17 +422,33 @@ def calibration(body: CalibrationRequest, rec: RobotDep, state: StateDep,
     def store(job_id: str, result: dict[str, Any]) -> None:
         CalibrationStore(state.db).add(rec.id, rec.version, job_id, result)
 
-    return state.jobs.submit("calibration", rec.id, calibration_job,
-                             {"robot": rec.robot, "request": request},
-                             {"robot_version": rec.version, **request}, on_success=store,
-                             caller=caller_id(http))
+    return state.jobs.submit(
+        "calibration",
+        rec.id,
+        calibration_job,
+        {"robot": rec.robot, "request": request},
+        {"robot_version": rec.version, **request},
+        on_success=store,
+        caller=caller_id(http),
+    )
 
 
-@router.get("/robots/{robot_id}/calibrations", response_model=CalibrationList,
-            summary="Stored calibration results of a robot")
+@router.get(
+    "/robots/{robot_id}/calibrations",
+    response_model=CalibrationList,
+    summary="Stored calibration results of a robot",
+)
 def calibrations(rec: RobotDep, state: StateDep) -> CalibrationList:
-    return CalibrationList(calibrations=[
-        CalibrationRecord(id=r.id, robot_id=r.robot_id, robot_version=r.robot_version,
-                          job_id=r.job_id, created_at=r.created_at,
-                          result=CalibrationOut.model_validate(r.result))
-        for r in CalibrationStore(state.db).of_robot(rec.id)])
+    return CalibrationList(
+        calibrations=[
+            CalibrationRecord(
+                id=r.id,
+                robot_id=r.robot_id,
+                robot_version=r.robot_version,
+                job_id=r.job_id,
+                created_at=r.created_at,
+                result=CalibrationOut.model_validate(r.result),
+            )
+            for r in CalibrationStore(state.db).of_robot(rec.id)
+        ]
+    )

@@ -19,16 +19,22 @@ async def health() -> Health:
     return Health(status="ok", version=service.__version__)
 
 
-@router.get("/ready", response_model=Health, responses={503: {"model": Health}},
-            summary="Readiness: database reachable and job runner started")
+@router.get(
+    "/ready",
+    response_model=Health,
+    responses={503: {"model": Health}},
+    summary="Readiness: database reachable and job runner started",
+)
 def ready(state: StateDep, response: Response) -> Health:
     try:
         schema = str(state.db.schema_version)
     except Exception:  # database unreachable or closed
         schema = "unavailable"
-    detail = {"schema_version": schema,
-              "auth": auth_mode(state),  # the configured or a named token (security/auth.py)
-              "jobs": "dask" if state.settings.dask_scheduler else "process-pool"}
+    detail = {
+        "schema_version": schema,
+        "auth": auth_mode(state),  # the configured or a named token (security/auth.py)
+        "jobs": "dask" if state.settings.dask_scheduler else "process-pool",
+    }
     # workers of another version, or a scheduler that does not answer (service/jobs/cluster.py)
     cluster = state.jobs.cluster_problem(timeout=READY_CLUSTER_TIMEOUT_S)
     if state.settings.dask_scheduler:
@@ -54,8 +60,12 @@ def ready(state: StateDep, response: Response) -> Health:
 root_router = APIRouter(include_in_schema=False)
 
 
-@router.get("/metrics", summary="Prometheus metrics (text exposition format)",
-            response_class=Response, responses={200: {"content": {CONTENT_TYPE_LATEST: {}}}})
+@router.get(
+    "/metrics",
+    summary="Prometheus metrics (text exposition format)",
+    response_class=Response,
+    responses={200: {"content": {CONTENT_TYPE_LATEST: {}}}},
+)
 @root_router.get("/metrics")
 def metrics(state: StateDep) -> Response:
     """The app's registry: requests, stream cycles, jobs, database, process, build info."""

@@ -25,36 +25,59 @@ router = APIRouter(prefix="/robots/{robot_id}", tags=["interference"])
 MAX_CLEARANCE_VALUES = 1_000_000
 
 
-@router.post("/clearance", response_model=ClearanceResponse,
-             summary="Clearances of cables, platform and obstacles at poses")
+@router.post(
+    "/clearance",
+    response_model=ClearanceResponse,
+    summary="Clearances of cables, platform and obstacles at poses",
+)
 def clearance(body: ClearanceRequest, rec: RobotDep, state: StateDep) -> ClearanceResponse:
     robot = rec.robot
-    poses = (np.asarray(robot.home_pose, dtype=float)[None, :] if body.poses is None
-             else np.asarray(body.poses, dtype=float))
+    poses = (
+        np.asarray(robot.home_pose, dtype=float)[None, :]
+        if body.poses is None
+        else np.asarray(body.poses, dtype=float)
+    )
     if poses.shape[0] > state.settings.max_batch_poses:
-        raise limit_exceeded(f"at most {state.settings.max_batch_poses} poses per request",
-                             "poses")
+        raise limit_exceeded(f"at most {state.settings.max_batch_poses} poses per request", "poses")
     pairs = pair_table(robot)
     if body.detail == "pairs" and poses.shape[0] * len(pairs) > MAX_CLEARANCE_VALUES:
-        raise limit_exceeded(f"{poses.shape[0]} poses × {len(pairs)} pairs exceed "
-                             f"{MAX_CLEARANCE_VALUES} values: send fewer poses or detail "
-                             "'worst'", "poses")
+        raise limit_exceeded(
+            f"{poses.shape[0]} poses × {len(pairs)} pairs exceed "
+            f"{MAX_CLEARANCE_VALUES} values: send fewer poses or detail "
+            "'worst'",
+            "poses",
+        )
     c = clearances(robot, poses, margin=body.margin, model=body.model)
     worst, worst_pair, status = c.worst, c.worst_pair, c.status
     out = []
     for n in range(poses.shape[0]):
         k = int(worst_pair[n])
-        out.append(PoseClearance(
-            status=status[n].value,
-            worst=float(worst[n]) if k >= 0 else None,
-            worst_pair=k if k >= 0 else None,
-            worst_points=c.points[n, k].tolist() if k >= 0 else None,
-            clearances=c.clearance[n].tolist() if body.detail == "pairs" else None))
+        out.append(
+            PoseClearance(
+                status=status[n].value,
+                worst=float(worst[n]) if k >= 0 else None,
+                worst_pair=k if k >= 0 else None,
+                worst_points=c.points[n, k].tolist() if k >= 0 else None,
+                clearances=c.clearance[n].tolist() if body.detail == "pairs" else None,
+            )
+        )
     n_best = int(np.argmin(worst)) if pairs else None
     return ClearanceResponse(
-        model=c.model, margin=c.margin,
-        pairs=[ClearancePair(kind=p.kind, cables=list(p.cables), obstacle=p.obstacle,
-                             crossing=p.crossing, label=p.label) for p in pairs],
-        poses=out, interference=bool(np.any(c.interference)),
+        model=c.model,
+        margin=c.margin,
+        pairs=[
+            ClearancePair(
+                kind=p.kind,
+                cables=list(p.cables),
+                obstacle=p.obstacle,
+                crossing=p.crossing,
+                label=p.label,
+            )
+            for p in pairs
+        ],
+        poses=out,
+        interference=bool(np.any(c.interference)),
         worst=float(worst[n_best]) if n_best is not None else None,
-        worst_pose=n_best, worst_pair=int(worst_pair[n_best]) if n_best is not None else None)
+        worst_pose=n_best,
+        worst_pair=int(worst_pair[n_best]) if n_best is not None else None,
+    )

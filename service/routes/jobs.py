@@ -39,8 +39,12 @@ def job_info(state: StateDep, job_id: str, caller: Identity | None = None) -> Jo
 
 
 @router.get("", response_model=JobList, summary="Recent jobs")
-def list_jobs(state: StateDep, caller: CallerDep, robot_id: str | None = None,
-              limit: Annotated[int, Query(ge=1, le=1000)] = 100) -> JobList:
+def list_jobs(
+    state: StateDep,
+    caller: CallerDep,
+    robot_id: str | None = None,
+    limit: Annotated[int, Query(ge=1, le=1000)] = 100,
+) -> JobList:
     viewer = None if is_admin(caller) else owner_key(caller)
     return JobList(jobs=state.jobs.list(robot_id, limit, viewer=viewer))
 
@@ -50,10 +54,15 @@ def get_job(job_id: str, state: StateDep, caller: CallerDep) -> JobInfo:
     return job_info(state, job_id, caller)
 
 
-@router.get("/{job_id}/result", response_class=StreamingResponse,
-            summary="Result of a finished job (streamed JSON)",
-            responses={200: {"model": JobResult, "content": {"application/json": {}}},
-                       409: {"description": "job not finished (or failed/cancelled)"}})
+@router.get(
+    "/{job_id}/result",
+    response_class=StreamingResponse,
+    summary="Result of a finished job (streamed JSON)",
+    responses={
+        200: {"model": JobResult, "content": {"application/json": {}}},
+        409: {"description": "job not finished (or failed/cancelled)"},
+    },
+)
 def get_result(job_id: str, state: StateDep, caller: CallerDep) -> StreamingResponse:
     job_info(state, job_id, caller)
     try:
@@ -65,9 +74,12 @@ def get_result(job_id: str, state: StateDep, caller: CallerDep) -> StreamingResp
     return StreamingResponse(body, media_type="application/json")
 
 
-@router.get("/{job_id}/plot.png", response_class=Response,
-            responses={200: {"content": {"image/png": {}}}, 404: {"description": "no plot"}},
-            summary="PNG of a finished workspace job submitted with plot=true")
+@router.get(
+    "/{job_id}/plot.png",
+    response_class=Response,
+    responses={200: {"content": {"image/png": {}}}, 404: {"description": "no plot"}},
+    summary="PNG of a finished workspace job submitted with plot=true",
+)
 def get_plot(job_id: str, state: StateDep, caller: CallerDep) -> Response:
 
     job_info(state, job_id, caller)
@@ -82,8 +94,12 @@ def get_plot(job_id: str, state: StateDep, caller: CallerDep) -> Response:
     return Response(base64.b64decode(png), media_type="image/png")
 
 
-@router.delete("/{job_id}", response_model=JobInfo, dependencies=[AuthDep],
-               summary="Cancel a queued/running job; delete a finished one and its result")
+@router.delete(
+    "/{job_id}",
+    response_model=JobInfo,
+    dependencies=[AuthDep],
+    summary="Cancel a queued/running job; delete a finished one and its result",
+)
 def cancel_job(job_id: str, state: StateDep, caller: CallerDep) -> JobInfo:
     check_job_owner(state, job_id, caller)  # other callers' jobs: admin scope
     try:

@@ -83,10 +83,16 @@ def guarded(method: str, fn: Callable[[], T]) -> T | SolverFailure:
         if not is_solver_failure(exc):
             raise
         rid = current_request_id()
-        log.warning("solver failed (%s: %s)", type(exc).__name__, exc, exc_info=exc,
-                    extra={"request_id": rid, "method": method})
-        return SolverFailure(method, f"solver failed ({type(exc).__name__}: {str(exc)[:160]}; "
-                                     f"request id {rid})")
+        log.warning(
+            "solver failed (%s: %s)",
+            type(exc).__name__,
+            exc,
+            exc_info=exc,
+            extra={"request_id": rid, "method": method},
+        )
+        return SolverFailure(
+            method, f"solver failed ({type(exc).__name__}: {str(exc)[:160]}; request id {rid})"
+        )
 
 
 def _bound(value: float | list[float] | None, robot: Robot, name: str) -> Any:
@@ -95,23 +101,30 @@ def _bound(value: float | list[float] | None, robot: Robot, name: str) -> Any:
     return value
 
 
-def wrench_kwargs(body: WrenchInputs, robot: Robot,
-                  context: DistributionContext) -> dict[str, Any]:
+def wrench_kwargs(body: WrenchInputs, robot: Robot, context: DistributionContext) -> dict[str, Any]:
     """Common keyword arguments of ``distribute`` from a request (``context`` from the
     per-thread pool: warm, with no previous tensions, so REST calls stay stateless)."""
     return {
         "context": context,
-        "wrench": body.wrench, "external_wrench": body.external_wrench, "twist": body.twist,
-        "acceleration": body.acceleration, "controller_force": body.controller_force,
-        "model": body.model or robot.own_model, "t_min": _bound(body.t_min, robot, "t_min"),
+        "wrench": body.wrench,
+        "external_wrench": body.external_wrench,
+        "twist": body.twist,
+        "acceleration": body.acceleration,
+        "controller_force": body.controller_force,
+        "model": body.model or robot.own_model,
+        "t_min": _bound(body.t_min, robot, "t_min"),
         "t_max": _bound(body.t_max, robot, "t_max"),
     }
 
 
 def literature_kwargs(body: LiteratureParameters) -> dict[str, Any]:
     """The analytic-centre / smooth-slack parameters of ``distribute`` from a request."""
-    return {"barrier_weights": body.barrier_weights, "stiffness_gain": body.stiffness_gain,
-            "penalty": body.penalty, "wrench_error_threshold": body.wrench_error_threshold}
+    return {
+        "barrier_weights": body.barrier_weights,
+        "stiffness_gain": body.stiffness_gain,
+        "penalty": body.penalty,
+        "wrench_error_threshold": body.wrench_error_threshold,
+    }
 
 
 def pose_of(body: WrenchInputs, robot: Robot) -> np.ndarray:
@@ -122,8 +135,11 @@ def _details(details: dict[str, Any]) -> dict[str, Any]:
     out = {}
     for key, value in details.items():
         if isinstance(value, Polygon):
-            out[key] = {"kind": value.kind, "area": finite_or(value.area),
-                        "vertices": jsonable(value.vertices)}
+            out[key] = {
+                "kind": value.kind,
+                "area": finite_or(value.area),
+                "vertices": jsonable(value.vertices),
+            }
         else:
             out[key] = jsonable(value)
     return out
@@ -132,14 +148,26 @@ def _details(details: dict[str, Any]) -> dict[str, Any]:
 def failure_response(f: SolverFailure, m: int, compute_us: float) -> DistributionResponse:
     """The answer of a distribution that could not be computed: no tensions, a stop."""
     return DistributionResponse(
-        method=f.method, status=SOLVER_ERROR, feasible=False, action="emergency_stop",
-        tensions=None, motor_torques=None, residual=1e300, scaled_residual=1e300,
-        margin_min=-1e300, margin_max=-1e300, wrench=[0.0] * 6, message=f.message,
-        details={}, compute_us=compute_us)
+        method=f.method,
+        status=SOLVER_ERROR,
+        feasible=False,
+        action="emergency_stop",
+        tensions=None,
+        motor_torques=None,
+        residual=1e300,
+        scaled_residual=1e300,
+        margin_min=-1e300,
+        margin_max=-1e300,
+        wrench=[0.0] * 6,
+        message=f.message,
+        details={},
+        compute_us=compute_us,
+    )
 
 
-def distribution_response(d: Distribution | SolverFailure, compute_us: float,
-                          m: int) -> DistributionResponse:
+def distribution_response(
+    d: Distribution | SolverFailure, compute_us: float, m: int
+) -> DistributionResponse:
     """The wire answer of a distribution under the reply rule (service/convert.py
     ``reply_tensions``); non-finite tensions, torques or wrench turn it into ``solver_error``
     + ``emergency_stop``."""
@@ -156,11 +184,20 @@ def distribution_response(d: Distribution | SolverFailure, compute_us: float,
         action = "emergency_stop"  # applied ask for a stop (wrench_error: the caller's rule)
     command, command_torques, diagnostic = reply_tensions(status, action, tensions, torques)
     return DistributionResponse(
-        method=d.method.value, status=status, feasible=feasible, action=action,
-        tensions=command, motor_torques=command_torques, diagnostic_tensions=diagnostic,
-        residual=finite_or(d.residual, 1e300), scaled_residual=finite_or(d.scaled_residual, 1e300),
-        margin_min=finite_or(d.margin_min, -1e300), margin_max=finite_or(d.margin_max, -1e300),
-        wrench=wrench, message=message, details=_details(d.details),
+        method=d.method.value,
+        status=status,
+        feasible=feasible,
+        action=action,
+        tensions=command,
+        motor_torques=command_torques,
+        diagnostic_tensions=diagnostic,
+        residual=finite_or(d.residual, 1e300),
+        scaled_residual=finite_or(d.scaled_residual, 1e300),
+        margin_min=finite_or(d.margin_min, -1e300),
+        margin_max=finite_or(d.margin_max, -1e300),
+        wrench=wrench,
+        message=message,
+        details=_details(d.details),
         compute_us=compute_us,
     )
 
@@ -170,16 +207,21 @@ DISTRIBUTE_DESCRIPTION = (
     "dynamics and controller force unless `wrench` gives the total), by `method`: "
     "pseudo-inverse, closed forms, barycenter of the feasible set, SOTDA, ν-intermediate, QP "
     "or LP. Physics is never an error: an infeasible, singular or unstable state is a 200 "
-    "with its `status` and `action: \"emergency_stop\"`; `action: \"none\"` only with "
+    'with its `status` and `action: "emergency_stop"`; `action: "none"` only with '
     "tensions inside [t_min, t_max]. The answer names the model that computed it in the "
-    "`X-CDPR-Model` header.")
+    "`X-CDPR-Model` header."
+)
 
 
-@router.post("/distribute", response_model=DistributionResponse,
-             summary="Tension distribution (all methods); infeasible is 200 with a status",
-             description=DISTRIBUTE_DESCRIPTION)
-async def distribute_route(body: DistributionRequest, robot_id: RobotIdPath, request: Request,
-                           response: Response) -> Response:
+@router.post(
+    "/distribute",
+    response_model=DistributionResponse,
+    summary="Tension distribution (all methods); infeasible is 200 with a status",
+    description=DISTRIBUTE_DESCRIPTION,
+)
+async def distribute_route(
+    body: DistributionRequest, robot_id: RobotIdPath, request: Request, response: Response
+) -> Response:
     """The busiest route, kept lean (profile: docs/service.md): no sub-dependencies (FastAPI's
     resolution of each costs about what the solve does; :func:`active_record` is what
     ``RobotDep`` does). The methods with a bounded per-call cost (those the stream serves, tens
@@ -193,20 +235,34 @@ async def distribute_route(body: DistributionRequest, robot_id: RobotIdPath, req
         answer = _distribute(body, rec, state)
     else:
         answer = await run_in_threadpool(_distribute, body, rec, state)
-    return Response(answer.__pydantic_serializer__.to_json(answer), headers=response.headers,
-                    media_type="application/json")
+    return Response(
+        answer.__pydantic_serializer__.to_json(answer),
+        headers=response.headers,
+        media_type="application/json",
+    )
 
 
-def _distribute(body: DistributionRequest, rec: RobotRecord,
-                state: AppState) -> DistributionResponse:
+def _distribute(
+    body: DistributionRequest, rec: RobotRecord, state: AppState
+) -> DistributionResponse:
     robot = rec.robot
     if robot.sags:
         return _distribute_sag(body, robot)
     t0 = time.perf_counter()
     kw = wrench_kwargs(body, robot, state.contexts.get(rec))
-    d = guarded(body.method, lambda: distribute(
-        robot, pose_of(body, robot), method=body.method, nu=body.nu, direction=body.direction,
-        reference=body.reference, **literature_kwargs(body), **kw))
+    d = guarded(
+        body.method,
+        lambda: distribute(
+            robot,
+            pose_of(body, robot),
+            method=body.method,
+            nu=body.nu,
+            direction=body.direction,
+            reference=body.reference,
+            **literature_kwargs(body),
+            **kw,
+        ),
+    )
     answer = distribution_response(d, (time.perf_counter() - t0) * 1e6, robot.m)
     answer.geometric_model = kw["model"]
     answer.cable_model = "straight"
@@ -222,32 +278,53 @@ def _distribute_sag(body: DistributionRequest, robot: Robot) -> DistributionResp
     defaults = LiteratureParameters()
     for name in ("barrier_weights", "stiffness_gain", "penalty", "wrench_error_threshold"):
         if getattr(body, name) != getattr(defaults, name):
-            raise UnsupportedError("the catenary cable model takes the literature methods "
-                                   "with their default parameters only", field=name)
+            raise UnsupportedError(
+                "the catenary cable model takes the literature methods "
+                "with their default parameters only",
+                field=name,
+            )
     t0 = time.perf_counter()
     model = body.model or robot.own_model
-    d = guarded(body.method, lambda: distribute_sag(
-        robot, pose_of(body, robot), method=body.method, nu=body.nu,
-        reference=body.reference, wrench=body.wrench, external_wrench=body.external_wrench,
-        twist=body.twist, acceleration=body.acceleration,
-        controller_force=body.controller_force, model=model,
-        t_min=_bound(body.t_min, robot, "t_min"),
-        t_max=_bound(body.t_max, robot, "t_max")).distribution)
+    d = guarded(
+        body.method,
+        lambda: (
+            distribute_sag(
+                robot,
+                pose_of(body, robot),
+                method=body.method,
+                nu=body.nu,
+                reference=body.reference,
+                wrench=body.wrench,
+                external_wrench=body.external_wrench,
+                twist=body.twist,
+                acceleration=body.acceleration,
+                controller_force=body.controller_force,
+                model=model,
+                t_min=_bound(body.t_min, robot, "t_min"),
+                t_max=_bound(body.t_max, robot, "t_max"),
+            ).distribution
+        ),
+    )
     answer = distribution_response(d, (time.perf_counter() - t0) * 1e6, robot.m)
     answer.geometric_model = model
     answer.cable_model = "catenary"
     return answer
 
 
-def point_solution(status: str, action: str, tensions: Any = None,
-                   lam: Any = None) -> PointSolution:
+def point_solution(
+    status: str, action: str, tensions: Any = None, lam: Any = None
+) -> PointSolution:
     """A selection on the wire under the reply rule (``convert.reply_tensions``): tensions
     only when ``action`` is ``none``, the candidate of a stop as ``diagnostic_tensions``."""
     t = None if tensions is None else numbers(tensions, "tensions")
     command, _, diagnostic = reply_tensions(status, action, t, None)
-    return PointSolution(status=status, action="none" if action == "none" else "emergency_stop",
-                         tensions=command, diagnostic_tensions=diagnostic,
-                         lam=None if lam is None else numbers(lam, "lambda"))
+    return PointSolution(
+        status=status,
+        action="none" if action == "none" else "emergency_stop",
+        tensions=command,
+        diagnostic_tensions=diagnostic,
+        lam=None if lam is None else numbers(lam, "lambda"),
+    )
 
 
 def _point(d: Distribution | SolverFailure, key: str, m: int) -> PointSolution:
@@ -256,19 +333,43 @@ def _point(d: Distribution | SolverFailure, key: str, m: int) -> PointSolution:
     return point_solution(d.status.value, d.action, d.tensions, d.details.get(key))
 
 
-def _empty_polygon(status: str, body: PolygonRequest, m: int, r: int,
-                   barycenter: PointSolution, particular: list[float],
-                   wrench: list[float]) -> PolygonResponse:
-    return PolygonResponse(kind="empty", status=status, redundancy=r, dimension=-1, vertices=[],
-                           corner_tensions=[], active=[], facets=[], area=0.0, volume=0.0,
-                           barycenter=barycenter, so=None, intermediate=None, nu=body.nu,
-                           particular=particular, null_basis=[[0.0] * r] * m, wrench=wrench)
+def _empty_polygon(
+    status: str,
+    body: PolygonRequest,
+    m: int,
+    r: int,
+    barycenter: PointSolution,
+    particular: list[float],
+    wrench: list[float],
+) -> PolygonResponse:
+    return PolygonResponse(
+        kind="empty",
+        status=status,
+        redundancy=r,
+        dimension=-1,
+        vertices=[],
+        corner_tensions=[],
+        active=[],
+        facets=[],
+        area=0.0,
+        volume=0.0,
+        barycenter=barycenter,
+        so=None,
+        intermediate=None,
+        nu=body.nu,
+        particular=particular,
+        null_basis=[[0.0] * r] * m,
+        wrench=wrench,
+    )
 
 
-@router.post("/polygon",
-             dependencies=[requires("polygon")], response_model=PolygonResponse,
-             summary="Feasible set of the distribution (segment, polygon or polytope): "
-                     "vertices, facets, barycenter, SO and IS")
+@router.post(
+    "/polygon",
+    dependencies=[requires("polygon")],
+    response_model=PolygonResponse,
+    summary="Feasible set of the distribution (segment, polygon or polytope): "
+    "vertices, facets, barycenter, SO and IS",
+)
 def polygon_route(body: PolygonRequest, rec: RobotDep, state: StateDep) -> PolygonResponse:
     """The set of all feasible tensions at the pose, in the null-space coordinates λ of
     t = t_p + N λ, at redundancy 1 to 4: a segment at r = 1, the polygon at r = 2 (corners
@@ -282,9 +383,15 @@ def polygon_route(body: PolygonRequest, rec: RobotDep, state: StateDep) -> Polyg
     ctx = state.contexts.get(rec)
     kw = wrench_kwargs(body, robot, ctx)
     bm = guarded("barycenter", lambda: distribute(robot, pose, method="barycenter", **kw))
-    failed = _empty_polygon(SOLVER_ERROR, body, m, r,
-                            point_solution(SOLVER_ERROR, "emergency_stop"),
-                            [0.0] * m, [0.0] * 6)
+    failed = _empty_polygon(
+        SOLVER_ERROR,
+        body,
+        m,
+        r,
+        point_solution(SOLVER_ERROR, "emergency_stop"),
+        [0.0] * m,
+        [0.0] * 6,
+    )
     failed.geometric_model = kw["model"]
     if isinstance(bm, SolverFailure):
         return failed
@@ -296,48 +403,85 @@ def polygon_route(body: PolygonRequest, rec: RobotDep, state: StateDep) -> Polyg
     return answer
 
 
-def _selections(body: PolygonRequest, robot: Robot, pose: np.ndarray, ctx: DistributionContext,
-                kw: dict[str, Any]) -> tuple[PointSolution, PointSolution]:
+def _selections(
+    body: PolygonRequest,
+    robot: Robot,
+    pose: np.ndarray,
+    ctx: DistributionContext,
+    kw: dict[str, Any],
+) -> tuple[PointSolution, PointSolution]:
     """The SO point and the ν-intermediate point, each solved without a previous answer."""
     m = robot.m
     ctx.previous = None
-    d_so = guarded(body.sotda, lambda: distribute(robot, pose, method=body.sotda,
-                                                  direction=body.direction, **kw))
+    d_so = guarded(
+        body.sotda,
+        lambda: distribute(robot, pose, method=body.sotda, direction=body.direction, **kw),
+    )
     ctx.previous = None
-    d_is = guarded("intermediate", lambda: distribute(
-        robot, pose, method="intermediate", nu=body.nu, direction=body.direction, **kw))
+    d_is = guarded(
+        "intermediate",
+        lambda: distribute(
+            robot, pose, method="intermediate", nu=body.nu, direction=body.direction, **kw
+        ),
+    )
     return _point(d_so, "lambda", m), _point(d_is, "lambda", m)
 
 
-def _polygon_answer(body: PolygonRequest, robot: Robot, pose: np.ndarray,
-                    ctx: DistributionContext, kw: dict[str, Any],
-                    bm: Distribution) -> PolygonResponse:
+def _polygon_answer(
+    body: PolygonRequest,
+    robot: Robot,
+    pose: np.ndarray,
+    ctx: DistributionContext,
+    kw: dict[str, Any],
+    bm: Distribution,
+) -> PolygonResponse:
     m = robot.m
     poly = bm.details.get("polygon")
     if poly is None:
         polytope = bm.details.get("polytope")
         if isinstance(polytope, Polytope):
             return _polytope_answer(body, robot, pose, ctx, kw, bm, polytope)
-        return _empty_polygon(bm.status.value, body, m, max(robot.redundancy, 0),
-                              _point(bm, "lambda", m), numbers(bm.tensions, "tensions"),
-                              numbers(bm.wrench, "wrench"))
+        return _empty_polygon(
+            bm.status.value,
+            body,
+            m,
+            max(robot.redundancy, 0),
+            _point(bm, "lambda", m),
+            numbers(bm.tensions, "tensions"),
+            numbers(bm.wrench, "wrench"),
+        )
     so = is_ = None
     if not poly.is_empty:
         so, is_ = _selections(body, robot, pose, ctx, kw)
     dimension = {"empty": -1, "point": 0, "segment": 1, "polygon": 2}[poly.kind]
     return PolygonResponse(
-        kind=poly.kind, status=bm.status.value, redundancy=2, dimension=dimension,
+        kind=poly.kind,
+        status=bm.status.value,
+        redundancy=2,
+        dimension=dimension,
         vertices=numbers(poly.vertices, "vertices"),
         corner_tensions=numbers(poly.tensions, "corner_tensions"),
-        active=[list(p) for p in poly.active_labels()], facets=_polygon_edges(poly),
-        area=numbers(poly.area, "area"), volume=numbers(poly.area, "area") if dimension == 2
-        else 0.0 if dimension < 1 else _segment_length(poly.vertices),
-        barycenter=(point_solution(bm.status.value, bm.action, bm.tensions)
-                    if poly.is_empty else
-                    point_solution(bm.status.value, bm.action, poly.barycenter_tensions,
-                                   poly.barycenter)),
-        so=so, intermediate=is_, nu=body.nu, particular=numbers(poly.particular, "particular"),
-        null_basis=numbers(poly.null_basis, "null_basis"), wrench=numbers(bm.wrench, "wrench"),
+        active=[list(p) for p in poly.active_labels()],
+        facets=_polygon_edges(poly),
+        area=numbers(poly.area, "area"),
+        volume=numbers(poly.area, "area")
+        if dimension == 2
+        else 0.0
+        if dimension < 1
+        else _segment_length(poly.vertices),
+        barycenter=(
+            point_solution(bm.status.value, bm.action, bm.tensions)
+            if poly.is_empty
+            else point_solution(
+                bm.status.value, bm.action, poly.barycenter_tensions, poly.barycenter
+            )
+        ),
+        so=so,
+        intermediate=is_,
+        nu=body.nu,
+        particular=numbers(poly.particular, "particular"),
+        null_basis=numbers(poly.null_basis, "null_basis"),
+        wrench=numbers(bm.wrench, "wrench"),
     )
 
 
@@ -356,33 +500,55 @@ def _polygon_edges(poly: Polygon) -> list[PolygonFacet]:
         pairs = [(codes[i] & codes[(i + 1) % k], (i, (i + 1) % k)) for i in range(k)]
     elif poly.kind == "segment" and k == 2:
         pairs = [(codes[0] - codes[1], (0,)), (codes[1] - codes[0], (1,))]
-    return [_facet_wire(min(shared), poly.null_basis, poly.particular, poly.tensions,
-                        tuple(sorted(idx)))
-            for shared, idx in pairs if shared]
+    return [
+        _facet_wire(
+            min(shared), poly.null_basis, poly.particular, poly.tensions, tuple(sorted(idx))
+        )
+        for shared, idx in pairs
+        if shared
+    ]
 
 
-def _facet_wire(code: int, N: np.ndarray, t_p: np.ndarray, corner_t: np.ndarray,
-                idx: tuple[int, ...]) -> PolygonFacet:
+def _facet_wire(
+    code: int, N: np.ndarray, t_p: np.ndarray, corner_t: np.ndarray, idx: tuple[int, ...]
+) -> PolygonFacet:
     """One bound as a facet: n·λ ≤ offset with n = ±N_i, offset = ±(bound − t_p,i)."""
     i = code if code >= 0 else ~code
     sign = 1.0 if code < 0 else -1.0
     bound = float(corner_t[idx[0], i])
-    return PolygonFacet(bound=bound_label(code), normal=numbers(sign * N[i], "normal"),
-                        offset=numbers(sign * (bound - t_p[i]), "offset"), vertices=list(idx))
+    return PolygonFacet(
+        bound=bound_label(code),
+        normal=numbers(sign * N[i], "normal"),
+        offset=numbers(sign * (bound - t_p[i]), "offset"),
+        vertices=list(idx),
+    )
 
 
-def _polytope_answer(body: PolygonRequest, robot: Robot, pose: np.ndarray,
-                     ctx: DistributionContext, kw: dict[str, Any], bm: Distribution,
-                     p: Polytope) -> PolygonResponse:
+def _polytope_answer(
+    body: PolygonRequest,
+    robot: Robot,
+    pose: np.ndarray,
+    ctx: DistributionContext,
+    kw: dict[str, Any],
+    bm: Distribution,
+    p: Polytope,
+) -> PolygonResponse:
     """The answer at redundancy 1, 3 or 4 from the distribution's own feasible polytope."""
     m, r = robot.m, p.redundancy
     status = bm.status.value
     if p.is_empty:
-        return _empty_polygon(status, body, m, r,
-                              point_solution(status, bm.action, bm.tensions),
-            numbers(p.particular, "particular"), numbers(bm.wrench, "wrench"))
-    order = np.argsort(p.vertices[:, 0], kind="stable") if r == 1 else \
-        np.arange(p.vertices.shape[0])
+        return _empty_polygon(
+            status,
+            body,
+            m,
+            r,
+            point_solution(status, bm.action, bm.tensions),
+            numbers(p.particular, "particular"),
+            numbers(bm.wrench, "wrench"),
+        )
+    order = (
+        np.argsort(p.vertices[:, 0], kind="stable") if r == 1 else np.arange(p.vertices.shape[0])
+    )
     rank = np.empty_like(order)
     rank[order] = np.arange(order.size)
     V, T = p.vertices[order], p.tensions[order]
@@ -390,36 +556,53 @@ def _polytope_answer(body: PolygonRequest, robot: Robot, pose: np.ndarray,
     kind: PolygonKind = ("point", "segment", "polygon", "polytope", "polytope")[p.dimension]
     so, is_ = _selections(body, robot, pose, ctx, kw)
     return PolygonResponse(
-        kind=kind, status=status, redundancy=r, dimension=p.dimension,
-        vertices=numbers(V, "vertices"), corner_tensions=numbers(T, "corner_tensions"),
+        kind=kind,
+        status=status,
+        redundancy=r,
+        dimension=p.dimension,
+        vertices=numbers(V, "vertices"),
+        corner_tensions=numbers(T, "corner_tensions"),
         active=[[bound_label(c) for c in active[int(i)]] for i in order],
-        facets=[PolygonFacet(bound=bound_label(f.bound), normal=numbers(f.normal, "normal"),
-                             offset=numbers(f.offset, "offset"),
-                             vertices=sorted(int(rank[v]) for v in f.vertices))
-                for f in facets(p)],
-        area=0.0, volume=(p.volume if math.isfinite(p.volume) else None) if p.dimension > 0
-        else 0.0,
+        facets=[
+            PolygonFacet(
+                bound=bound_label(f.bound),
+                normal=numbers(f.normal, "normal"),
+                offset=numbers(f.offset, "offset"),
+                vertices=sorted(int(rank[v]) for v in f.vertices),
+            )
+            for f in facets(p)
+        ],
+        area=0.0,
+        volume=(p.volume if math.isfinite(p.volume) else None) if p.dimension > 0 else 0.0,
         barycenter=point_solution(status, bm.action, p.barycenter_tensions, p.barycenter),
-        so=so, intermediate=is_, nu=body.nu, particular=numbers(p.particular, "particular"),
-        null_basis=numbers(p.null_basis, "null_basis"), wrench=numbers(bm.wrench, "wrench"))
+        so=so,
+        intermediate=is_,
+        nu=body.nu,
+        particular=numbers(p.particular, "particular"),
+        null_basis=numbers(p.null_basis, "null_basis"),
+        wrench=numbers(bm.wrench, "wrench"),
+    )
 
 
 StiffnessStop = Literal["singular", "solver_error", "infeasible", "out_of_bounds", "unstable"]
 
 
-def _stiffness_failure(status: StiffnessStop, message: str,
-                       t: list[float] | None,
-                       m: int) -> StiffnessResponse:
+def _stiffness_failure(
+    status: StiffnessStop, message: str, t: list[float] | None, m: int
+) -> StiffnessResponse:
     """A stiffness answer that asks for a stop: no tensions (the reply rule)."""
-    return StiffnessResponse(status=status, action="emergency_stop", message=message,
-                             tensions=None, stable=None)
+    return StiffnessResponse(
+        status=status, action="emergency_stop", message=message, tensions=None, stable=None
+    )
 
 
-@router.post("/stiffness",
-             dependencies=[requires("distribute")], response_model=StiffnessResponse,
-             summary="Stiffness K = K_p + K_a and the displacement δX = K⁻¹ δw")
-def stiffness_route(body: StiffnessRequest, rec: RobotDep,
-                    state: StateDep) -> StiffnessResponse:
+@router.post(
+    "/stiffness",
+    dependencies=[requires("distribute")],
+    response_model=StiffnessResponse,
+    summary="Stiffness K = K_p + K_a and the displacement δX = K⁻¹ δw",
+)
+def stiffness_route(body: StiffnessRequest, rec: RobotDep, state: StateDep) -> StiffnessResponse:
     robot = rec.robot
     body = with_own_model(body, robot)
     answer = _stiffness(body, rec, state)
@@ -440,22 +623,27 @@ def _stiffness(body: StiffnessRequest, rec: RobotDep, state: StateDep) -> Stiffn
         if isinstance(d, SolverFailure):
             return _stiffness_failure(SOLVER_ERROR, d.message, None, robot.m)
         if not np.isfinite(d.tensions).all():
-            return _stiffness_failure(SOLVER_ERROR, "the distribution is not finite", None,
-                                      robot.m)
+            return _stiffness_failure(SOLVER_ERROR, "the distribution is not finite", None, robot.m)
         if d.action != "none":  # the reply rule: no K (nor tensions) for a stop's candidate
             stop: StiffnessStop = d.status.value  # type: ignore[assignment]
-            return _stiffness_failure(stop, d.message or f"the distribution is {stop}", None,
-                                      robot.m)
+            return _stiffness_failure(
+                stop, d.message or f"the distribution is {stop}", None, robot.m
+            )
         t = d.tensions
     model = body.model or robot.own_model
     s = guarded("stiffness", lambda: stiffness_matrix(robot, pose, t, model))
     tl = t.tolist()
     if isinstance(s, SolverFailure):
         return _stiffness_failure(SOLVER_ERROR, s.message, tl, robot.m)
-    if not (np.isfinite(s.K).all() and np.isfinite(s.K_p).all() and np.isfinite(s.K_a).all()
-            and np.isfinite(s.cable_stiffness).all()):
-        return _stiffness_failure("singular", "K is not finite at this pose (a cable of zero "
-                                  "length?)", tl, robot.m)
+    if not (
+        np.isfinite(s.K).all()
+        and np.isfinite(s.K_p).all()
+        and np.isfinite(s.K_a).all()
+        and np.isfinite(s.cable_stiffness).all()
+    ):
+        return _stiffness_failure(
+            "singular", "K is not finite at this pose (a cable of zero length?)", tl, robot.m
+        )
     eig = np.linalg.eigvalsh(0.5 * (s.K + s.K.T))
     disp = None
     if body.wrench_increment is not None:
@@ -465,8 +653,14 @@ def _stiffness(body: StiffnessRequest, rec: RobotDep, state: StateDep) -> Stiffn
         except np.linalg.LinAlgError:
             disp = None  # K singular at this pose: no finite displacement
     return StiffnessResponse(
-        status="ok", action="none", tensions=tl, K=s.K.tolist(), K_p=s.K_p.tolist(),
+        status="ok",
+        action="none",
+        tensions=tl,
+        K=s.K.tolist(),
+        K_p=s.K_p.tolist(),
         K_a=s.K_a.tolist(),
-        cable_stiffness=s.cable_stiffness.tolist(), eigenvalues=eig.tolist(),
+        cable_stiffness=s.cable_stiffness.tolist(),
+        eigenvalues=eig.tolist(),
         stable=bool(eig[0] > 0.0),
-        displacement=disp)
+        displacement=disp,
+    )

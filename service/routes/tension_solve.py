@@ -34,7 +34,8 @@ def _stiffness(body: SolveRequest) -> StiffnessModel | None:
         probe=np.asarray(k.probe, dtype=float),
         constant=None if k.constant is None else np.asarray(k.constant, dtype=float),
         cable_stiffness=None if k.cable_stiffness is None else np.asarray(k.cable_stiffness),
-        per_tension=None if k.per_tension is None else np.asarray(k.per_tension, dtype=float))
+        per_tension=None if k.per_tension is None else np.asarray(k.per_tension, dtype=float),
+    )
 
 
 def _details(details: dict[str, Any]) -> dict[str, Any]:
@@ -43,8 +44,12 @@ def _details(details: dict[str, Any]) -> dict[str, Any]:
     polytopes = {k: v for k, v in details.items() if isinstance(v, Polytope)}
     out = details_wire({k: v for k, v in details.items() if k not in polytopes})
     for key, p in polytopes.items():
-        out[key] = {"kind": p.kind, "dimension": p.dimension, "volume": finite_or(p.volume),
-                    "vertices": jsonable(p.vertices)}
+        out[key] = {
+            "kind": p.kind,
+            "dimension": p.dimension,
+            "volume": finite_or(p.volume),
+            "vertices": jsonable(p.vertices),
+        }
     return out
 
 
@@ -52,34 +57,69 @@ def solve_response(d: Distribution | SolverFailure, m: int, compute_us: float) -
     """The wire answer under the reply rule (service/convert.py ``reply_tensions``);
     non-finite tensions or wrench turn it into solver_error + stop."""
     if isinstance(d, SolverFailure):
-        return SolveResponse(method=d.method, status=SOLVER_ERROR, feasible=False,
-                             action="emergency_stop", tensions=None, motor_torques=None,
-                             residual=1e300, scaled_residual=1e300, margin_min=-1e300,
-                             margin_max=-1e300, wrench=[], redundancy=0, message=d.message,
-                             compute_us=compute_us)
+        return SolveResponse(
+            method=d.method,
+            status=SOLVER_ERROR,
+            feasible=False,
+            action="emergency_stop",
+            tensions=None,
+            motor_torques=None,
+            residual=1e300,
+            scaled_residual=1e300,
+            margin_min=-1e300,
+            margin_max=-1e300,
+            wrench=[],
+            redundancy=0,
+            message=d.message,
+            compute_us=compute_us,
+        )
     tensions, ok_t = safe_tensions(d.tensions.tolist(), m)
     wrench, ok_w = safe_tensions(d.wrench.tolist(), d.wrench.shape[0])
     status, feasible, message = d.status.value, d.feasible and ok_t and ok_w, d.message
     if not (ok_t and ok_w):
-        status, message = SOLVER_ERROR, (message + "; " if message else "") + \
-            "non-finite result"
+        status, message = SOLVER_ERROR, (message + "; " if message else "") + "non-finite result"
     action: Literal["none", "emergency_stop"] = "none" if feasible else "emergency_stop"
     command, torques, diagnostic = reply_tensions(status, action, tensions, [])
     return SolveResponse(
-        method=d.method.value, status=status, feasible=feasible, action=action,
-        tensions=command, motor_torques=torques, diagnostic_tensions=diagnostic,
-        residual=finite_or(d.residual, 1e300), scaled_residual=finite_or(d.scaled_residual, 1e300),
-        margin_min=finite_or(d.margin_min, -1e300), margin_max=finite_or(d.margin_max, -1e300),
-        wrench=wrench, redundancy=int(d.details.get("redundancy", 0)), message=message,
-        details=_details(d.details), compute_us=compute_us)
+        method=d.method.value,
+        status=status,
+        feasible=feasible,
+        action=action,
+        tensions=command,
+        motor_torques=torques,
+        diagnostic_tensions=diagnostic,
+        residual=finite_or(d.residual, 1e300),
+        scaled_residual=finite_or(d.scaled_residual, 1e300),
+        margin_min=finite_or(d.margin_min, -1e300),
+        margin_max=finite_or(d.margin_max, -1e300),
+        wrench=wrench,
+        redundancy=int(d.details.get("redundancy", 0)),
+        message=message,
+        details=_details(d.details),
+        compute_us=compute_us,
+    )
 
 
-@router.post("/solve", response_model=SolveResponse,
-             summary="Tension distribution of a raw problem (own W, w, bounds, stiffness)")
+@router.post(
+    "/solve",
+    response_model=SolveResponse,
+    summary="Tension distribution of a raw problem (own W, w, bounds, stiffness)",
+)
 def solve_route(body: SolveRequest) -> SolveResponse:
     t0 = time.perf_counter()
-    d = guarded(body.method, lambda: solve_problem(
-        body.W, body.wrench, body.t_min, body.t_max, method=body.method, nu=body.nu,
-        stiffness=_stiffness(body), reference=body.reference, sotda_form=body.sotda_form,
-        grid_resolution=body.grid_resolution))
+    d = guarded(
+        body.method,
+        lambda: solve_problem(
+            body.W,
+            body.wrench,
+            body.t_min,
+            body.t_max,
+            method=body.method,
+            nu=body.nu,
+            stiffness=_stiffness(body),
+            reference=body.reference,
+            sotda_form=body.sotda_form,
+            grid_resolution=body.grid_resolution,
+        ),
+    )
     return solve_response(d, len(body.W[0]), (time.perf_counter() - t0) * 1e6)

@@ -52,8 +52,11 @@ def _check_sync_size(body: WorkspaceRequest, state: AppState, hint: str) -> None
     n = region_size(body)
     limit = state.settings.max_sync_grid_points
     if n > limit:
-        raise limit_exceeded(f"{n} poses > CDPR_MAX_SYNC_GRID_POINTS = {limit} for a "
-                             f"synchronous map: submit a job ({hint})", "region")
+        raise limit_exceeded(
+            f"{n} poses > CDPR_MAX_SYNC_GRID_POINTS = {limit} for a "
+            f"synchronous map: submit a job ({hint})",
+            "region",
+        )
 
 
 def _within_budget(robot: Robot, body: WorkspaceRequest, state: AppState) -> Any:
@@ -64,11 +67,16 @@ def _within_budget(robot: Robot, body: WorkspaceRequest, state: AppState) -> Any
         raise budget_exceeded(seconds, f"submit a job ({JOB_ROUTE})") from None
 
 
-@router.post("/workspace",
-             dependencies=[requires("workspace")], response_model=WorkspaceResponse,
-             summary="Workspace map, synchronous (at most CDPR_MAX_SYNC_GRID_POINTS poses)",
-             responses={413: {"description": "too many poses: submit a job"},
-                        503: {"description": "past CDPR_SYNC_BUDGET_S: cancelled"}})
+@router.post(
+    "/workspace",
+    dependencies=[requires("workspace")],
+    response_model=WorkspaceResponse,
+    summary="Workspace map, synchronous (at most CDPR_MAX_SYNC_GRID_POINTS poses)",
+    responses={
+        413: {"description": "too many poses: submit a job"},
+        503: {"description": "past CDPR_SYNC_BUDGET_S: cancelled"},
+    },
+)
 def workspace_sync(body: WorkspaceRequest, rec: RobotDep, state: StateDep) -> WorkspaceResponse:
     _check_sync_size(body, state, JOB_ROUTE)
     wmap = _within_budget(rec.robot, body, state)
@@ -76,37 +84,54 @@ def workspace_sync(body: WorkspaceRequest, rec: RobotDep, state: StateDep) -> Wo
     return workspace_response(wmap, body, png)
 
 
-@router.post("/workspace/plot",
-             dependencies=[requires("workspace")], response_class=Response,
-             responses={200: {"content": {"image/png": {}}, "description": "PNG map"},
-                        413: {"description": "too many poses: submit a job"},
-                        503: {"description": "past CDPR_SYNC_BUDGET_S: cancelled"}},
-             summary="Workspace map as a PNG (synchronous size limit)")
+@router.post(
+    "/workspace/plot",
+    dependencies=[requires("workspace")],
+    response_class=Response,
+    responses={
+        200: {"content": {"image/png": {}}, "description": "PNG map"},
+        413: {"description": "too many poses: submit a job"},
+        503: {"description": "past CDPR_SYNC_BUDGET_S: cancelled"},
+    },
+    summary="Workspace map as a PNG (synchronous size limit)",
+)
 def workspace_plot(body: WorkspaceRequest, rec: RobotDep, state: StateDep) -> Response:
     _check_sync_size(body, state, f"{JOB_ROUTE} with plot=true, then GET /jobs/{{id}}/plot.png")
     png = workspace_png(rec.robot, _within_budget(rec.robot, body, state))
     return Response(png, media_type="image/png")
 
 
-@router.post("/workspace/jobs", response_model=JobInfo, status_code=status.HTTP_202_ACCEPTED,
-             dependencies=[AuthDep, requires("workspace")],
-             summary="Workspace map as a background job (progress, ETA)",
-             responses={429: {"description": "job queue full (Retry-After)"}})
-def workspace_job_route(body: WorkspaceRequest, rec: RobotDep, state: StateDep,
-                        request: Request) -> JobInfo:
+@router.post(
+    "/workspace/jobs",
+    response_model=JobInfo,
+    status_code=status.HTTP_202_ACCEPTED,
+    dependencies=[AuthDep, requires("workspace")],
+    summary="Workspace map as a background job (progress, ETA)",
+    responses={429: {"description": "job queue full (Retry-After)"}},
+)
+def workspace_job_route(
+    body: WorkspaceRequest, rec: RobotDep, state: StateDep, request: Request
+) -> JobInfo:
     n = region_size(body)
     if n > state.settings.max_grid_points:
-        raise limit_exceeded(f"{n} poses > CDPR_MAX_GRID_POINTS = "
-                             f"{state.settings.max_grid_points}", "region")
+        raise limit_exceeded(
+            f"{n} poses > CDPR_MAX_GRID_POINTS = {state.settings.max_grid_points}", "region"
+        )
     # validate the region now (a bad box fails here with 422, not later in the job)
 
     workspace_spec(rec.robot, body)
     body = with_own_model(body, rec.robot)  # the stored parameters name the model
     payload = body.model_dump(mode="json")
-    return state.jobs.submit("workspace", rec.id, workspace_job,
-                             {"robot": rec.robot, "request": payload},
-                             {"robot_version": rec.version, **payload},
-                             caller=caller_id(request), poses=n, fanout=True)
+    return state.jobs.submit(
+        "workspace",
+        rec.id,
+        workspace_job,
+        {"robot": rec.robot, "request": payload},
+        {"robot_version": rec.version, **payload},
+        caller=caller_id(request),
+        poses=n,
+        fanout=True,
+    )
 
 
 def _check_orientation_size(body: OrientationWorkspaceRequest, state: AppState) -> int:
@@ -116,29 +141,38 @@ def _check_orientation_size(body: OrientationWorkspaceRequest, state: AppState) 
     poses = points * body.n_orientations
     limit = state.settings.max_sync_grid_points
     if poses > limit:
-        raise limit_exceeded(f"{points} points × {body.n_orientations} orientations = {poses} "
-                             f"poses > CDPR_MAX_SYNC_GRID_POINTS = {limit} for a synchronous "
-                             f"map: submit a job ({ORIENTATION_JOB_ROUTE})", "region")
+        raise limit_exceeded(
+            f"{points} points × {body.n_orientations} orientations = {poses} "
+            f"poses > CDPR_MAX_SYNC_GRID_POINTS = {limit} for a synchronous "
+            f"map: submit a job ({ORIENTATION_JOB_ROUTE})",
+            "region",
+        )
     return poses
 
 
-@router.post("/workspace/orientation",
-             dependencies=[requires("orientation_workspace")],
-             response_model=OrientationWorkspaceResponse,
-             summary="Constant-, total-orientation or maximum-tilt map, synchronous (at most "
-                     "CDPR_MAX_SYNC_GRID_POINTS poses = points × orientations)",
-             responses={413: {"description": "too many poses: submit a job"},
-                        503: {"description": "past CDPR_SYNC_BUDGET_S: cancelled"}})
-def orientation_sync(body: OrientationWorkspaceRequest, rec: RobotDep,
-                     state: StateDep) -> OrientationWorkspaceResponse:
+@router.post(
+    "/workspace/orientation",
+    dependencies=[requires("orientation_workspace")],
+    response_model=OrientationWorkspaceResponse,
+    summary="Constant-, total-orientation or maximum-tilt map, synchronous (at most "
+    "CDPR_MAX_SYNC_GRID_POINTS poses = points × orientations)",
+    responses={
+        413: {"description": "too many poses: submit a job"},
+        503: {"description": "past CDPR_SYNC_BUDGET_S: cancelled"},
+    },
+)
+def orientation_sync(
+    body: OrientationWorkspaceRequest, rec: RobotDep, state: StateDep
+) -> OrientationWorkspaceResponse:
     """The same map as the job, bounded like a synchronous position map: its poses (points ×
     orientations) by ``CDPR_MAX_SYNC_GRID_POINTS`` (413), its time by ``CDPR_SYNC_BUDGET_S``
     (cancelled: 503); both name the job route."""
     _check_orientation_size(body, state)
     seconds = state.settings.sync_budget_s
     try:
-        omap = compute_orientation_workspace(rec.robot, body, cancel=Deadline(seconds),
-                                             chunk_size=SYNC_CHUNK)
+        omap = compute_orientation_workspace(
+            rec.robot, body, cancel=Deadline(seconds), chunk_size=SYNC_CHUNK
+        )
     except JobCancelled:
         raise budget_exceeded(seconds, f"submit a job ({ORIENTATION_JOB_ROUTE})") from None
     png = None
@@ -149,30 +183,48 @@ def orientation_sync(body: OrientationWorkspaceRequest, rec: RobotDep,
     return orientation_response(omap, body, png)
 
 
-@router.post("/workspace/orientation/jobs", response_model=JobInfo,
-             status_code=status.HTTP_202_ACCEPTED,
-             dependencies=[AuthDep, requires("orientation_workspace")],
-             summary="Constant-, total-orientation or maximum-tilt map as a job (fans out on "
-                     "Dask); result: OrientationWorkspaceResponse",
-             responses={429: {"description": "job queue full (Retry-After)"},
-                        413: {"description": "too many points or poses"},
-                        200: {"model": OrientationWorkspaceResponse,
-                              "description": "(the job result, GET /jobs/{id}/result)"}})
-def orientation_job_route(body: OrientationWorkspaceRequest, rec: RobotDep, state: StateDep,
-                          request: Request) -> JobInfo:
+@router.post(
+    "/workspace/orientation/jobs",
+    response_model=JobInfo,
+    status_code=status.HTTP_202_ACCEPTED,
+    dependencies=[AuthDep, requires("orientation_workspace")],
+    summary="Constant-, total-orientation or maximum-tilt map as a job (fans out on "
+    "Dask); result: OrientationWorkspaceResponse",
+    responses={
+        429: {"description": "job queue full (Retry-After)"},
+        413: {"description": "too many points or poses"},
+        200: {
+            "model": OrientationWorkspaceResponse,
+            "description": "(the job result, GET /jobs/{id}/result)",
+        },
+    },
+)
+def orientation_job_route(
+    body: OrientationWorkspaceRequest, rec: RobotDep, state: StateDep, request: Request
+) -> JobInfo:
     points = region_points(body)
     poses = points * body.n_orientations
     limits = state.settings
     if points > limits.max_grid_points:
-        raise limit_exceeded(f"{points} points > CDPR_MAX_GRID_POINTS = "
-                             f"{limits.max_grid_points}", "region")
+        raise limit_exceeded(
+            f"{points} points > CDPR_MAX_GRID_POINTS = {limits.max_grid_points}", "region"
+        )
     if poses > limits.max_job_poses:
-        raise limit_exceeded(f"{points} points × {body.n_orientations} orientations = {poses} "
-                             f"poses > CDPR_MAX_JOB_POSES = {limits.max_job_poses}", "region")
+        raise limit_exceeded(
+            f"{points} points × {body.n_orientations} orientations = {poses} "
+            f"poses > CDPR_MAX_JOB_POSES = {limits.max_job_poses}",
+            "region",
+        )
     orientation_spec(rec.robot, body)  # a bad region fails here with 422, not in the job
     body = with_own_model(body, rec.robot)  # the stored parameters name the model
     payload = body.model_dump(mode="json")
-    return state.jobs.submit("orientation_workspace", rec.id, orientation_workspace_job,
-                             {"robot": rec.robot, "request": payload},
-                             {"robot_version": rec.version, **payload},
-                             caller=caller_id(request), poses=poses, fanout=True)
+    return state.jobs.submit(
+        "orientation_workspace",
+        rec.id,
+        orientation_workspace_job,
+        {"robot": rec.robot, "request": payload},
+        {"robot_version": rec.version, **payload},
+        caller=caller_id(request),
+        poses=poses,
+        fanout=True,
+    )

@@ -86,21 +86,42 @@ class AuditLog:
                 cur.execute(statement)
 
     @staticmethod
-    def _row(identity: Identity, action: str, robot_id: str | None, status: int | None,
-             detail: dict[str, Any], mask: tuple[str, ...]) -> tuple[Any, ...]:
+    def _row(
+        identity: Identity,
+        action: str,
+        robot_id: str | None,
+        status: int | None,
+        detail: dict[str, Any],
+        mask: tuple[str, ...],
+    ) -> tuple[Any, ...]:
         """The stored row, every text field masked (the module docstring)."""
+
         def clean(text: str) -> str:
             for secret in mask:
                 if len(secret) >= 4:
                     text = text.replace(secret, MASK)
             return redact(text)
 
-        return (utcnow(), identity.name, identity.token_id, clean(action),
-                None if robot_id is None else clean(robot_id), status,
-                clean(json.dumps(detail, default=str)))
+        return (
+            utcnow(),
+            identity.name,
+            identity.token_id,
+            clean(action),
+            None if robot_id is None else clean(robot_id),
+            status,
+            clean(json.dumps(detail, default=str)),
+        )
 
-    def record(self, identity: Identity, action: str, *, robot_id: str | None = None,
-               status: int | None = None, mask: tuple[str, ...] = (), **detail: Any) -> None:
+    def record(
+        self,
+        identity: Identity,
+        action: str,
+        *,
+        robot_id: str | None = None,
+        status: int | None = None,
+        mask: tuple[str, ...] = (),
+        **detail: Any,
+    ) -> None:
         """Queue one entry that acknowledges no change (never blocks, never raises)."""
         self._ensure_writer()
         row = self._row(identity, action, robot_id, status, detail, mask)
@@ -108,11 +129,20 @@ class AuditLog:
             self._queue.put_nowait(row)
         except queue.Full:
             self.dropped += 1
-            log.warning("audit queue full: entry dropped", extra={"action": action,
-                                                                   "actor": identity.name})
+            log.warning(
+                "audit queue full: entry dropped", extra={"action": action, "actor": identity.name}
+            )
 
-    def commit(self, identity: Identity, action: str, *, robot_id: str | None = None,
-               status: int | None = None, mask: tuple[str, ...] = (), **detail: Any) -> None:
+    def commit(
+        self,
+        identity: Identity,
+        action: str,
+        *,
+        robot_id: str | None = None,
+        status: int | None = None,
+        mask: tuple[str, ...] = (),
+        **detail: Any,
+    ) -> None:
         """Write one entry of an acknowledged change now, in its own committed transaction
         (blocking: a few ms with the fsync; call it off the event loop).
 
@@ -129,9 +159,15 @@ class AuditLog:
         self._queue.put(done, timeout=timeout)
         done.wait(timeout)
 
-    def entries(self, *, actor: str | None = None, robot_id: str | None = None,
-                action: str | None = None, before_id: int | None = None,
-                limit: int = 100) -> list[AuditEntry]:
+    def entries(
+        self,
+        *,
+        actor: str | None = None,
+        robot_id: str | None = None,
+        action: str | None = None,
+        before_id: int | None = None,
+        limit: int = 100,
+    ) -> list[AuditEntry]:
         """Newest first, filtered; ``before_id`` pages backwards."""
         self.flush()
         where: list[str] = []
@@ -151,9 +187,19 @@ class AuditLog:
             sql += " WHERE " + " AND ".join(where)
         sql += " ORDER BY id DESC LIMIT ?"
         rows = self.db.query(sql, (*params, limit))
-        return [AuditEntry(id=int(r["id"]), ts=r["ts"], actor=r["actor"], token_id=r["token_id"],
-                           action=r["action"], robot_id=r["robot_id"], status=r["status"],
-                           detail=json.loads(r["detail"])) for r in rows]
+        return [
+            AuditEntry(
+                id=int(r["id"]),
+                ts=r["ts"],
+                actor=r["actor"],
+                token_id=r["token_id"],
+                action=r["action"],
+                robot_id=r["robot_id"],
+                status=r["status"],
+                detail=json.loads(r["detail"]),
+            )
+            for r in rows
+        ]
 
     # -- writer ---------------------------------------------------------------------------------
     def _ensure_writer(self) -> None:
@@ -161,8 +207,9 @@ class AuditLog:
             return
         with self._start_lock:
             if self._writer is None:
-                self._writer = threading.Thread(target=self._write_loop, daemon=True,
-                                                name="cdpr-audit-writer")
+                self._writer = threading.Thread(
+                    target=self._write_loop, daemon=True, name="cdpr-audit-writer"
+                )
                 self._writer.start()
 
     def _write_loop(self) -> None:
@@ -187,23 +234,27 @@ class AuditLog:
                     e.set()
                 return
             except sqlite3.Error as exc:
-                log.error("audit write failed", extra={"error": str(exc),
-                                                       "entries": len(batch)})
+                log.error("audit write failed", extra={"error": str(exc), "entries": len(batch)})
             for e in events:
                 e.set()
 
     def _insert(self, batch: list[tuple[Any, ...]]) -> None:
         with self.db.transaction() as cur:
-            cur.executemany("INSERT INTO audit_log (ts, actor, token_id, action, robot_id, "
-                            "status, detail) VALUES (?, ?, ?, ?, ?, ?, ?)", batch)
+            cur.executemany(
+                "INSERT INTO audit_log (ts, actor, token_id, action, robot_id, "
+                "status, detail) VALUES (?, ?, ?, ?, ?, ?, ?)",
+                batch,
+            )
             with self._start_lock:  # the writer thread and committing requests
                 self._written += len(batch)
                 prune = self._written >= _PRUNE_EVERY
                 if prune:
                     self._written = 0
             if prune:
-                cur.execute("DELETE FROM audit_log WHERE id <= (SELECT MAX(id) FROM audit_log)"
-                            " - ?", (self.max_rows,))
+                cur.execute(
+                    "DELETE FROM audit_log WHERE id <= (SELECT MAX(id) FROM audit_log) - ?",
+                    (self.max_rows,),
+                )
 
 
 __all__ = ["AuditEntry", "AuditLog"]

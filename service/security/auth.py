@@ -81,7 +81,8 @@ def security_of(state: AppState) -> Security:
                 tickets=TicketBook(state.db, s.stream_ticket_ttl_s),
                 audit=AuditLog(state.db, s.audit_max_rows),
                 limits=CallerLimits(s.token_rate_per_s, s.token_burst, s.token_concurrency),
-                anonymous=s.anonymous)
+                anonymous=s.anonymous,
+            )
         result: Security = state.security
     return result
 
@@ -155,8 +156,9 @@ def _without_tokens(conn: HTTPConnection, rule: Rule) -> Identity:
         return LOCAL
     if anonymous_allows("compute", rule):
         return ANONYMOUS
-    raise ServiceError(ErrorCode.FORBIDDEN,
-                       "no token configured: mutations are refused off loopback")
+    raise ServiceError(
+        ErrorCode.FORBIDDEN, "no token configured: mutations are refused off loopback"
+    )
 
 
 def _decide(sec: Security, rule: Rule, identity: Identity) -> Identity:
@@ -171,12 +173,15 @@ def _decide(sec: Security, rule: Rule, identity: Identity) -> Identity:
         ErrorCode.INSUFFICIENT_SCOPE,
         f"this route needs the '{rule.scope.value}' scope; token '{identity.name}' has "
         f"{identity.scope_names}",
-        headers={"WWW-Authenticate": f'Bearer error="insufficient_scope", '
-                                     f'scope="{rule.scope.value}"'})
+        headers={
+            "WWW-Authenticate": f'Bearer error="insufficient_scope", scope="{rule.scope.value}"'
+        },
+    )
 
 
-async def authorize(conn: HTTPConnection, state: AppState, rule: Rule,
-                    allow_query: bool = False) -> Identity:
+async def authorize(
+    conn: HTTPConnection, state: AppState, rule: Rule, allow_query: bool = False
+) -> Identity:
     """The identity allowed to use a route with ``rule``.
 
     Raises:
@@ -191,8 +196,9 @@ async def authorize(conn: HTTPConnection, state: AppState, rule: Rule,
     return _decide(sec, rule, await identify(conn, sec, allow_query))
 
 
-def authorize_sync(conn: HTTPConnection, state: AppState, rule: Rule,
-                   allow_query: bool = False) -> Identity:
+def authorize_sync(
+    conn: HTTPConnection, state: AppState, rule: Rule, allow_query: bool = False
+) -> Identity:
     """:func:`authorize` for synchronous callers."""
     if rule.scope is None:
         return ANONYMOUS
@@ -230,7 +236,7 @@ class AuthMiddleware:
             await self.app(scope, receive, send)
             return
         if path.startswith(API_PREFIX + "/"):
-            sub = path[len(API_PREFIX):]
+            sub = path[len(API_PREFIX) :]
         elif path in ROOT_ALIASES:  # served at the root too, under the same rule
             sub = path
         else:
@@ -248,11 +254,17 @@ class AuthMiddleware:
             identity = await authorize(conn, state, rule)
         except ServiceError as exc:
             if rule.audited:
-                sec.audit.record(ANONYMOUS if exc.status == 401 else _presented(conn, sec),
-                                 action, robot_id=_robot_of(sub), status=exc.status,
-                                 refused=exc.code, mask=_credentials(conn))
-            await error_response(exc.status, exc.code, exc.message, exc.field,
-                                 headers=exc.headers)(scope, receive, send)
+                sec.audit.record(
+                    ANONYMOUS if exc.status == 401 else _presented(conn, sec),
+                    action,
+                    robot_id=_robot_of(sub),
+                    status=exc.status,
+                    refused=exc.code,
+                    mask=_credentials(conn),
+                )
+            await error_response(exc.status, exc.code, exc.message, exc.field, headers=exc.headers)(
+                scope, receive, send
+            )
             return
         scope.setdefault("state", {})[IDENTITY_KEY] = identity
         caller = identity.name if identity.kind != "anonymous" else f"anonymous@{_host(conn)}"
@@ -260,10 +272,13 @@ class AuthMiddleware:
             retry = sec.limits.acquire(caller, f"{method} {sub}")
             if retry is not None:
                 await error_response(
-                    429, ErrorCode.RATE_LIMITED, f"too many expensive requests for '{caller}' "
+                    429,
+                    ErrorCode.RATE_LIMITED,
+                    f"too many expensive requests for '{caller}' "
                     f"(limits: {sec.limits.rate_per_s:g}/s per route, "
                     f"{sec.limits.concurrency} at a time); retry in {retry:g} s",
-                    headers={"Retry-After": str(int(retry))})(scope, receive, send)
+                    headers={"Retry-After": str(int(retry))},
+                )(scope, receive, send)
                 return
         if not rule.audited:
             try:
@@ -277,8 +292,9 @@ class AuthMiddleware:
             await self.app(scope, receive, audited)
         except BaseException:
             if not audited.started:  # the outer error handler answers 500: on the record too
-                sec.audit.record(identity, action, robot_id=_robot_of(sub), status=500,
-                                 mask=_credentials(conn))
+                sec.audit.record(
+                    identity, action, robot_id=_robot_of(sub), status=500, mask=_credentials(conn)
+                )
             raise
         finally:
             if rule.expensive:
@@ -291,8 +307,15 @@ class _AuditedSend:
     client ever sees a change acknowledged that the audit trail lacks. If the entry cannot be
     written, the client gets a 500 instead and the app's own answer is dropped."""
 
-    def __init__(self, send: Send, sec: Security, identity: Identity, action: str,
-                 robot_id: str | None, mask: tuple[str, ...]) -> None:
+    def __init__(
+        self,
+        send: Send,
+        sec: Security,
+        identity: Identity,
+        action: str,
+        robot_id: str | None,
+        mask: tuple[str, ...],
+    ) -> None:
         self._send = send
         self._sec = sec
         self._identity = identity
@@ -308,18 +331,36 @@ class _AuditedSend:
         if message["type"] == "http.response.start":
             self.started = True
             try:
-                await asyncio.to_thread(self._sec.audit.commit, self._identity, self._action,
-                                        robot_id=self._robot_id,
-                                        status=int(message["status"]), mask=self._mask)
+                await asyncio.to_thread(
+                    self._sec.audit.commit,
+                    self._identity,
+                    self._action,
+                    robot_id=self._robot_id,
+                    status=int(message["status"]),
+                    mask=self._mask,
+                )
             except Exception:
-                log.exception("audit write failed: the change is not acknowledged",
-                              extra={"action": self._action})
+                log.exception(
+                    "audit write failed: the change is not acknowledged",
+                    extra={"action": self._action},
+                )
                 self._failed = True
-                await self._send({"type": "http.response.start", "status": 500,
-                                  "headers": [(b"content-type", b"application/json")]})
-                await self._send({"type": "http.response.body", "body": (
-                    b'{"error":{"code":"internal_error","message":"the audit entry of this '
-                    b'change could not be written","field":null},"errors":[]}')})
+                await self._send(
+                    {
+                        "type": "http.response.start",
+                        "status": 500,
+                        "headers": [(b"content-type", b"application/json")],
+                    }
+                )
+                await self._send(
+                    {
+                        "type": "http.response.body",
+                        "body": (
+                            b'{"error":{"code":"internal_error","message":"the audit entry of this '
+                            b'change could not be written","field":null},"errors":[]}'
+                        ),
+                    }
+                )
                 return
         await self._send(message)
 
@@ -345,8 +386,9 @@ def _presented(conn: HTTPConnection, sec: Security) -> Identity:
 class StreamAccess:
     """The authenticated identity of one stream; :meth:`revoked` is checked every message."""
 
-    def __init__(self, identity: Identity, sec: Security | None, robot_id: str,
-                 via: str = "header") -> None:
+    def __init__(
+        self, identity: Identity, sec: Security | None, robot_id: str, via: str = "header"
+    ) -> None:
         self.identity = identity
         self.robot_id = robot_id
         self.via = via  # how the stream authenticated: header, ticket, query, none
@@ -371,8 +413,14 @@ class StreamAccess:
     def opened(self, **detail: Any) -> None:
         """Audit: the stream was accepted."""
         if self._sec is not None:
-            self._sec.audit.record(self.identity, "stream.open", robot_id=self.robot_id,
-                                   status=101, auth=self.via, **detail)
+            self._sec.audit.record(
+                self.identity,
+                "stream.open",
+                robot_id=self.robot_id,
+                status=101,
+                auth=self.via,
+                **detail,
+            )
 
     def closed(self, messages: int, code: int = 1000, reason: str = "") -> None:
         """Audit: the stream ended (``code``: the close code, 4401 on revocation)."""
@@ -381,9 +429,15 @@ class StreamAccess:
                 reason = REVOKED_REASON
             elif not reason and code == SLOW_READER_CLOSE_CODE:
                 reason = "slow reader"
-            self._sec.audit.record(self.identity, "stream.close", robot_id=self.robot_id,
-                                   status=code, messages=messages, reason=reason,
-                                   held_peak=self.held_peak)
+            self._sec.audit.record(
+                self.identity,
+                "stream.close",
+                robot_id=self.robot_id,
+                status=code,
+                messages=messages,
+                reason=reason,
+                held_peak=self.held_peak,
+            )
 
 
 REVOKED_CLOSE_CODE = CLOSE_REVOKED
@@ -402,16 +456,19 @@ async def authorize_stream(ws: HTTPConnection, state: AppState, robot_id: str) -
     try:
         return await _authorize_stream(ws, state, sec, robot_id)
     except ServiceError as exc:
-        sec.audit.record(ANONYMOUS, "stream.refused", robot_id=robot_id, status=exc.status,
-                         refused=exc.code)
+        sec.audit.record(
+            ANONYMOUS, "stream.refused", robot_id=robot_id, status=exc.status, refused=exc.code
+        )
         raise
 
 
-async def _authorize_stream(ws: HTTPConnection, state: AppState, sec: Security,
-                            robot_id: str) -> StreamAccess:
+async def _authorize_stream(
+    ws: HTTPConnection, state: AppState, sec: Security, robot_id: str
+) -> StreamAccess:
     rule = route_rule("WEBSOCKET", f"/robots/{robot_id}/stream")
     ticket = ws.query_params.get("ticket")
     if ticket is not None:
+
         def redeem() -> tuple[Identity, bool]:
             identity = sec.tickets.redeem(ticket, robot_id)
             return identity, sec.tokens.confirm_valid(identity)
@@ -425,18 +482,31 @@ async def _authorize_stream(ws: HTTPConnection, state: AppState, sec: Security,
         via = "ticket"
     else:
         identity = await authorize(ws, state, rule, allow_query=True)
-        via = "header" if "authorization" in ws.headers else (
-            "query" if "token" in ws.query_params else "none")
+        via = (
+            "header"
+            if "authorization" in ws.headers
+            else ("query" if "token" in ws.query_params else "none")
+        )
         if via == "query" and identity.name not in _warned_query:
             _warned_query.add(identity.name)
-            log.warning("a stream was opened with ?token= (the token travels in the URL): "
-                        "prefer the Authorization header or a stream ticket",
-                        extra={"actor": identity.name, "robot": robot_id})
-    if rule.scope is not None and identity.kind not in ("local",) and \
-            not grants(identity.scopes, rule.scope):
-        raise _unauthorized() if identity.kind == "anonymous" else ServiceError(
-            ErrorCode.INSUFFICIENT_SCOPE,
-            f"streams need the 'operate' scope; '{identity.name}' has {identity.scope_names}")
+            log.warning(
+                "a stream was opened with ?token= (the token travels in the URL): "
+                "prefer the Authorization header or a stream ticket",
+                extra={"actor": identity.name, "robot": robot_id},
+            )
+    if (
+        rule.scope is not None
+        and identity.kind not in ("local",)
+        and not grants(identity.scopes, rule.scope)
+    ):
+        raise (
+            _unauthorized()
+            if identity.kind == "anonymous"
+            else ServiceError(
+                ErrorCode.INSUFFICIENT_SCOPE,
+                f"streams need the 'operate' scope; '{identity.name}' has {identity.scope_names}",
+            )
+        )
     ws.scope.setdefault("state", {})[IDENTITY_KEY] = identity
     return StreamAccess(identity, sec, robot_id, via)
 
@@ -448,12 +518,14 @@ SCHEME = "bearer"
 def _mark_openapi(schema: dict[str, Any], anonymous: str) -> dict[str, Any]:
     components = schema.setdefault("components", {})
     components.setdefault("securitySchemes", {})[SCHEME] = {
-        "type": "http", "scheme": "bearer",
+        "type": "http",
+        "scheme": "bearer",
         "description": "A named token (`cdprtk_<id>.<secret>`, scopes read / operate / "
-                       "configure / admin) or the configured CDPR_TOKEN (admin). "
-                       "See docs/service.md, Authentication."}
+        "configure / admin) or the configured CDPR_TOKEN (admin). "
+        "See docs/service.md, Authentication.",
+    }
     for path, item in schema.get("paths", {}).items():
-        sub = path[len(API_PREFIX):] if path.startswith(API_PREFIX) else path
+        sub = path[len(API_PREFIX) :] if path.startswith(API_PREFIX) else path
         for method, op in item.items():
             if not isinstance(op, dict) or method.startswith("x-") or method == "parameters":
                 continue
@@ -467,12 +539,15 @@ def _mark_openapi(schema: dict[str, Any], anonymous: str) -> dict[str, Any]:
                 open_ = anonymous_allows(anonymous, rule)
                 op["security"] = [{SCHEME: []}, {}] if open_ else [{SCHEME: []}]
                 note = f"Scope: `{scope}`" + (
-                    " (also open to callers without a token under "
-                    f"CDPR_ANONYMOUS={anonymous})." if open_ else ".")
+                    f" (also open to callers without a token under CDPR_ANONYMOUS={anonymous})."
+                    if open_
+                    else "."
+                )
                 if rule.expensive:
                     note += " Per-token rate and concurrency limits apply (429 + Retry-After)."
                 op.setdefault("responses", {}).setdefault(
-                    "401", {"description": "missing or invalid token"})
+                    "401", {"description": "missing or invalid token"}
+                )
                 op["responses"].setdefault("403", {"description": "token lacks the scope"})
             op["description"] = (op.get("description", "") + "\n\n" + note).strip()
     return schema
@@ -491,9 +566,21 @@ def install_security(app: FastAPI, anonymous: str = "compute") -> None:
     app.openapi = openapi  # type: ignore[method-assign]
 
 
-__all__ = ["IDENTITY_KEY", "REVOKED_CLOSE_CODE", "REVOKED_REASON", "Security", "StreamAccess",
-           "authorize", "authorize_stream", "authorize_sync", "caller_of", "identify",
-           "identify_sync", "install_security", "security_of"]
+__all__ = [
+    "IDENTITY_KEY",
+    "REVOKED_CLOSE_CODE",
+    "REVOKED_REASON",
+    "Security",
+    "StreamAccess",
+    "authorize",
+    "authorize_stream",
+    "authorize_sync",
+    "caller_of",
+    "identify",
+    "identify_sync",
+    "install_security",
+    "security_of",
+]
 
 
 def auth_mode(state: AppState) -> str:

@@ -24,8 +24,9 @@ class _Bucket:
 class CallerLimits:
     """``retry = limits.acquire(caller, route)``; None: admitted (call :meth:`release`)."""
 
-    def __init__(self, rate_per_s: float, burst: int, concurrency: int,
-                 max_keys: int = 10_000) -> None:
+    def __init__(
+        self, rate_per_s: float, burst: int, concurrency: int, max_keys: int = 10_000
+    ) -> None:
         self.rate_per_s = rate_per_s
         self.burst = burst
         self.concurrency = concurrency
@@ -63,8 +64,11 @@ class CallerLimits:
                 self._in_flight.pop(caller, None)
 
     def _forget_idle(self, now: float) -> None:
-        full = [k for k, b in self._buckets.items()
-                if b.tokens + (now - b.stamp) * self.rate_per_s >= self.burst]
+        full = [
+            k
+            for k, b in self._buckets.items()
+            if b.tokens + (now - b.stamp) * self.rate_per_s >= self.burst
+        ]
         for k in full or list(self._buckets)[: len(self._buckets) // 2]:
             del self._buckets[k]
 

@@ -39,12 +39,21 @@ _PATTERNS: tuple[tuple[re.Pattern[str], str | Callable[[re.Match[str]], str]], .
     # stream tickets
     (re.compile(r"cdprst_[A-Za-z0-9_\-]+"), "cdprst_" + MASK),
     # query-string credentials (also URL-encoded '%3D')
-    (re.compile(r"(?i)((?:^|[?&;\s\"'])(?:token|ticket|access_token|api_key)(?:=|%3D))"
-                r"[^&\s\"'#;,]+"), r"\1" + MASK),
+    (
+        re.compile(
+            r"(?i)((?:^|[?&;\s\"'])(?:token|ticket|access_token|api_key)(?:=|%3D))"
+            r"[^&\s\"'#;,]+"
+        ),
+        r"\1" + MASK,
+    ),
     # header dumps: 'authorization: Bearer x', ('authorization', 'Bearer x'), "Authorization": x
-    (re.compile(r"(?i)(authorization['\"]?\s*[:=,]\s*(?:b?['\"])?)(?:(bearer|basic)\s+)?"
-                r"[^\s'\"\],}]+"), lambda m: m.group(1) + (m.group(2) or "").strip()
-     + (" " if m.group(2) else "") + MASK),
+    (
+        re.compile(
+            r"(?i)(authorization['\"]?\s*[:=,]\s*(?:b?['\"])?)(?:(bearer|basic)\s+)?"
+            r"[^\s'\"\],}]+"
+        ),
+        lambda m: m.group(1) + (m.group(2) or "").strip() + (" " if m.group(2) else "") + MASK,
+    ),
     (re.compile(r"(?i)\b(bearer|basic)\s+[A-Za-z0-9_\-.~+/=%]{8,}"), r"\1 " + MASK),
 )
 

@@ -67,24 +67,36 @@ _TABLE: tuple[tuple[str, str, Rule], ...] = (
     ("POST", r"/stream-tickets", Rule(Scope.OPERATE, audited=True)),
     ("WEBSOCKET", r"/robots/[^/]+/stream", Rule(Scope.OPERATE, audited=True)),
     # experiment design: computations that plan a calibration (nothing is stored)
-    ("POST", r"/robots/[^/]+/calibration/design/plot", Rule(Scope.READ, stateless=True,
-                                                            expensive=True)),
-    ("POST", r"/robots/[^/]+/calibration/(expected-accuracy|design)",
-     Rule(Scope.OPERATE, stateless=True, expensive=True)),
-    ("POST", r"/robots/[^/]+/calibration.*", Rule(Scope.CONFIGURE, audited=True,
-                                                  expensive=True)),
+    (
+        "POST",
+        r"/robots/[^/]+/calibration/design/plot",
+        Rule(Scope.READ, stateless=True, expensive=True),
+    ),
+    (
+        "POST",
+        r"/robots/[^/]+/calibration/(expected-accuracy|design)",
+        Rule(Scope.OPERATE, stateless=True, expensive=True),
+    ),
+    ("POST", r"/robots/[^/]+/calibration.*", Rule(Scope.CONFIGURE, audited=True, expensive=True)),
     ("POST", r"/robots/[^/]+/.*/jobs", Rule(Scope.OPERATE, audited=True, expensive=True)),
     ("POST", r"/robots/[^/]+/workspace/plot", Rule(Scope.READ, stateless=True, expensive=True)),
-    ("POST", r"/robots/[^/]+/workspace(/orientation)?", Rule(Scope.OPERATE, stateless=True,
-                                                            expensive=True)),
-    ("POST", r"/robots/[^/]+/trajectories/[^/]+", Rule(Scope.OPERATE, stateless=True,
-                                                    expensive=True)),
-    ("POST", r"/robots/[^/]+/emergency-stop", Rule(Scope.OPERATE, stateless=True,
-                                                   audited=True)),
-    ("POST", r"/robots/[^/]+/estimation/payload", Rule(Scope.OPERATE, stateless=True,
-                                                       expensive=True)),
-    ("MUT", r"/robots/[^/]+/(calibrations?|payloads?)(/.*)?", Rule(Scope.CONFIGURE,
-                                                                  audited=True)),
+    (
+        "POST",
+        r"/robots/[^/]+/workspace(/orientation)?",
+        Rule(Scope.OPERATE, stateless=True, expensive=True),
+    ),
+    (
+        "POST",
+        r"/robots/[^/]+/trajectories/[^/]+",
+        Rule(Scope.OPERATE, stateless=True, expensive=True),
+    ),
+    ("POST", r"/robots/[^/]+/emergency-stop", Rule(Scope.OPERATE, stateless=True, audited=True)),
+    (
+        "POST",
+        r"/robots/[^/]+/estimation/payload",
+        Rule(Scope.OPERATE, stateless=True, expensive=True),
+    ),
+    ("MUT", r"/robots/[^/]+/(calibrations?|payloads?)(/.*)?", Rule(Scope.CONFIGURE, audited=True)),
     ("MUT", r"/robots/[^/]+/rollback", Rule(Scope.CONFIGURE, audited=True)),
     ("MUT", r"/robots(/[^/]+)?", Rule(Scope.CONFIGURE, audited=True)),
     ("GET", r"/estimation/sessions/[^/]+", Rule(Scope.OPERATE)),  # the owner's (or admin)
@@ -92,12 +104,18 @@ _TABLE: tuple[tuple[str, str, Rule], ...] = (
     ("MUT", r"/estimation/sessions(/.*)?", Rule(Scope.OPERATE, audited=True)),
     ("POST", r"/robots/[^/]+/estimation/sessions", Rule(Scope.OPERATE, audited=True)),
     ("DELETE", r"/jobs/[^/]+", Rule(Scope.OPERATE, audited=True)),
-    ("POST", r"/robots/[^/]+/(distribute|polygon|stiffness|geometry|wrench-matrix|"
-             r"cable-lengths|forward-kinematics|clearance)", Rule(Scope.OPERATE,
-                                                                  stateless=True)),
+    (
+        "POST",
+        r"/robots/[^/]+/(distribute|polygon|stiffness|geometry|wrench-matrix|"
+        r"cable-lengths|forward-kinematics|clearance)",
+        Rule(Scope.OPERATE, stateless=True),
+    ),
     ("POST", r"/tension/solve", Rule(Scope.OPERATE, stateless=True)),  # raw problems
-    ("POST", r"/robots/[^/]+/sag-check", Rule(Scope.OPERATE, stateless=True,
-                                             expensive=True)),  # two models per pose
+    (
+        "POST",
+        r"/robots/[^/]+/sag-check",
+        Rule(Scope.OPERATE, stateless=True, expensive=True),
+    ),  # two models per pose
 )
 _COMPILED = tuple((m, re.compile(p + r"/?"), r) for m, p, r in _TABLE)
 _SAFE = ("GET", "HEAD", "OPTIONS")
@@ -155,5 +173,13 @@ def parse_scopes(values: str | list[str] | tuple[str, ...]) -> frozenset[Scope]:
     return frozenset(Scope(n) for n in names)
 
 
-__all__ = ["ALL_SCOPES", "PUBLIC", "Rule", "Scope", "anonymous_allows", "grants",
-           "parse_scopes", "route_rule"]
+__all__ = [
+    "ALL_SCOPES",
+    "PUBLIC",
+    "Rule",
+    "Scope",
+    "anonymous_allows",
+    "grants",
+    "parse_scopes",
+    "route_rule",
+]

@@ -76,16 +76,29 @@ class TicketBook:
         now = _now()
         with self.db.transaction() as cur:
             cur.execute("DELETE FROM stream_tickets WHERE expires_at < ?", (now - 60.0,))
-            (outstanding,) = cur.execute("SELECT COUNT(*) FROM stream_tickets WHERE "
-                                         "used_at IS NULL AND expires_at >= ?", (now,)).fetchone()
+            (outstanding,) = cur.execute(
+                "SELECT COUNT(*) FROM stream_tickets WHERE used_at IS NULL AND expires_at >= ?",
+                (now,),
+            ).fetchone()
             if outstanding >= MAX_OUTSTANDING:
-                raise TicketError("limit", f"{outstanding} unused stream tickets outstanding; "
-                                           "try again in a few seconds")
-            cur.execute("INSERT INTO stream_tickets (hash, robot_id, actor, kind, token_id, "
-                        "secret_version, scopes, expires_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
-                        (_digest(ticket), robot_id, identity.name, identity.kind,
-                         identity.token_id, identity.secret_version,
-                         ",".join(identity.scope_names), now + self.ttl_s))
+                raise TicketError(
+                    "limit",
+                    f"{outstanding} unused stream tickets outstanding; try again in a few seconds",
+                )
+            cur.execute(
+                "INSERT INTO stream_tickets (hash, robot_id, actor, kind, token_id, "
+                "secret_version, scopes, expires_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                (
+                    _digest(ticket),
+                    robot_id,
+                    identity.name,
+                    identity.kind,
+                    identity.token_id,
+                    identity.secret_version,
+                    ",".join(identity.scope_names),
+                    now + self.ttl_s,
+                ),
+            )
         return ticket, self.ttl_s
 
     def redeem(self, ticket: str, robot_id: str) -> Identity:
@@ -97,19 +110,31 @@ class TicketBook:
         """
         now = _now()
         with self.db.transaction() as cur:
-            row = cur.execute("SELECT * FROM stream_tickets WHERE hash = ?",
-                              (_digest(ticket),)).fetchone()
-            ok = (row is not None and row["used_at"] is None and row["expires_at"] >= now
-                  and row["robot_id"] == robot_id)
+            row = cur.execute(
+                "SELECT * FROM stream_tickets WHERE hash = ?", (_digest(ticket),)
+            ).fetchone()
+            ok = (
+                row is not None
+                and row["used_at"] is None
+                and row["expires_at"] >= now
+                and row["robot_id"] == robot_id
+            )
             if row is not None:
-                cur.execute("UPDATE stream_tickets SET used_at = ? WHERE hash = ? AND "
-                            "used_at IS NULL", (now, row["hash"]))
+                cur.execute(
+                    "UPDATE stream_tickets SET used_at = ? WHERE hash = ? AND used_at IS NULL",
+                    (now, row["hash"]),
+                )
                 ok = ok and cur.rowcount == 1
         if not ok or row is None:
             raise TicketError("invalid", "the stream ticket is invalid, used or expired")
         scopes = frozenset(Scope(s) for s in str(row["scopes"]).split(",") if s)
-        return Identity(str(row["actor"]), scopes, kind=row["kind"], token_id=row["token_id"],
-                        secret_version=int(row["secret_version"]))
+        return Identity(
+            str(row["actor"]),
+            scopes,
+            kind=row["kind"],
+            token_id=row["token_id"],
+            secret_version=int(row["secret_version"]),
+        )
 
 
 __all__ = ["PREFIX", "TicketBook", "TicketError"]

@@ -158,16 +158,19 @@ def ensure_schema(db: Database) -> None:
 
 def validate_name(name: str) -> str:
     if not NAME_RE.fullmatch(name) or name in RESERVED_NAMES:
-        raise TokenError("invalid", f"token name must match {NAME_RE.pattern} and not be one "
-                                    f"of {sorted(RESERVED_NAMES)}")
+        raise TokenError(
+            "invalid",
+            f"token name must match {NAME_RE.pattern} and not be one of {sorted(RESERVED_NAMES)}",
+        )
     return name
 
 
 class TokenStore:
     """The token table of one database, cached in memory (see the module docstring)."""
 
-    def __init__(self, db: Database, configured: str | None = None, *,
-                 poll_s: float | None = 0.5) -> None:
+    def __init__(
+        self, db: Database, configured: str | None = None, *, poll_s: float | None = 0.5
+    ) -> None:
         self.db = db
         self._configured = configured
         add_secret(configured)
@@ -175,8 +178,9 @@ class TokenStore:
         self._active: dict[str, _Row] = {}
         self._verified: dict[str, Identity] = {}
         # monotonic times [s] of recent failures, by client address and by token id
-        self._address_failures: collections.OrderedDict[str, list[float]] = \
+        self._address_failures: collections.OrderedDict[str, list[float]] = (
             collections.OrderedDict()
+        )
         self._id_failures: collections.OrderedDict[str, list[float]] = collections.OrderedDict()
         self._db_generation = -1
         self.generation = 0
@@ -185,8 +189,9 @@ class TokenStore:
         self._stop = threading.Event()
         self._poller: threading.Thread | None = None
         if poll_s is not None:
-            self._poller = threading.Thread(target=self._poll, args=(poll_s,), daemon=True,
-                                            name="cdpr-token-poll")
+            self._poller = threading.Thread(
+                target=self._poll, args=(poll_s,), daemon=True, name="cdpr-token-poll"
+            )
             self._poller.start()
 
     # -- cache --------------------------------------------------------------------------------
@@ -197,8 +202,9 @@ class TokenStore:
             if value == self._db_generation:
                 return
             rows = self.db.query("SELECT * FROM api_tokens WHERE revoked_at IS NULL")
-            self._active = {r["id"]: _Row(_info(r), bytes(r["salt"]), bytes(r["hash"]))
-                            for r in rows}
+            self._active = {
+                r["id"]: _Row(_info(r), bytes(r["salt"]), bytes(r["hash"])) for r in rows
+            }
             self._verified = {}
             self._db_generation = value
             self.generation += 1
@@ -225,7 +231,8 @@ class TokenStore:
         """The identity of ``token`` when known without hashing; False when certainly invalid;
         None when :meth:`verify` must hash it."""
         if self._configured is not None and hmac.compare_digest(
-                token.encode(), self._configured.encode()):
+            token.encode(), self._configured.encode()
+        ):
             return Identity(CONFIGURED_NAME, ALL_SCOPES, kind="configured")
         key = hashlib.sha256(token.encode()).hexdigest()
         with self._lock:
@@ -266,9 +273,13 @@ class TokenStore:
         if not hmac.compare_digest(hash_secret(m.group(2), row.salt), row.hash):
             self._failed(client, row.info.id)
             return None
-        identity = Identity(row.info.name, frozenset(Scope(s) for s in row.info.scopes),
-                            kind="token", token_id=row.info.id,
-                            secret_version=row.info.secret_version)
+        identity = Identity(
+            row.info.name,
+            frozenset(Scope(s) for s in row.info.scopes),
+            kind="token",
+            token_id=row.info.id,
+            secret_version=row.info.secret_version,
+        )
         with self._lock:
             if generation == self.generation:
                 if len(self._verified) >= _CACHE_MAX:
@@ -277,8 +288,9 @@ class TokenStore:
         return identity
 
     @staticmethod
-    def _recent(table: collections.OrderedDict[str, list[float]], key: str,
-                now: float) -> list[float]:
+    def _recent(
+        table: collections.OrderedDict[str, list[float]], key: str, now: float
+    ) -> list[float]:
         """The failures of ``key`` still inside the window (the table's lock is held)."""
         recent = [t for t in table.get(key, ()) if now - t < FAIL_WINDOW_S]
         if recent:
@@ -313,8 +325,10 @@ class TokenStore:
             self._address_failures.move_to_end(client)
             while len(self._address_failures) > _CACHE_MAX:
                 self._address_failures.popitem(last=False)
-        log.warning("a named token failed to verify",
-                    extra={"token_id": token_id, "client": client, "weight": weight})
+        log.warning(
+            "a named token failed to verify",
+            extra={"token_id": token_id, "client": client, "weight": weight},
+        )
 
     def still_valid(self, identity: Identity) -> bool:
         """False once the named token behind ``identity`` was revoked or rotated (memory only:
@@ -346,8 +360,12 @@ class TokenStore:
             raise TokenError("not_found", f"unknown token '{name}'")
         return _info(rows[0])
 
-    def create(self, name: str, scopes: str | builtins.list[str] | tuple[str, ...],
-               created_by: str | None = None) -> tuple[TokenInfo, str]:
+    def create(
+        self,
+        name: str,
+        scopes: str | builtins.list[str] | tuple[str, ...],
+        created_by: str | None = None,
+    ) -> tuple[TokenInfo, str]:
         """A new token; returns its info and the token itself (shown once, never stored).
         A revoked token's name may be reused."""
         validate_name(name)
@@ -358,15 +376,25 @@ class TokenStore:
         token_id = secrets.token_hex(6)
         secret, salt, digest = new_secret()
         with self.db.transaction() as cur:
-            old = cur.execute("SELECT revoked_at FROM api_tokens WHERE name = ?",
-                              (name,)).fetchone()
+            old = cur.execute(
+                "SELECT revoked_at FROM api_tokens WHERE name = ?", (name,)
+            ).fetchone()
             if old is not None and old["revoked_at"] is None:
                 raise TokenError("conflict", f"token '{name}' exists (rotate or revoke it)")
             cur.execute("DELETE FROM api_tokens WHERE name = ?", (name,))
-            cur.execute("INSERT INTO api_tokens (id, name, scopes, salt, hash, created_at, "
-                        "created_by) VALUES (?, ?, ?, ?, ?, ?, ?)",
-                        (token_id, name, ",".join(sorted(s.value for s in wanted)), salt,
-                         digest, utcnow(), created_by))
+            cur.execute(
+                "INSERT INTO api_tokens (id, name, scopes, salt, hash, created_at, "
+                "created_by) VALUES (?, ?, ?, ?, ?, ?, ?)",
+                (
+                    token_id,
+                    name,
+                    ",".join(sorted(s.value for s in wanted)),
+                    salt,
+                    digest,
+                    utcnow(),
+                    created_by,
+                ),
+            )
             _bump(cur)
         self.reload()
         return self.get(name), self._issue(token_id, secret)
@@ -376,13 +404,16 @@ class TokenStore:
         at once, and streams opened with it are closed."""
         secret, salt, digest = new_secret()
         with self.db.transaction() as cur:
-            row = cur.execute("SELECT id FROM api_tokens WHERE name = ? AND revoked_at IS NULL",
-                              (name,)).fetchone()
+            row = cur.execute(
+                "SELECT id FROM api_tokens WHERE name = ? AND revoked_at IS NULL", (name,)
+            ).fetchone()
             if row is None:
                 raise TokenError("not_found", f"no active token '{name}'")
-            cur.execute("UPDATE api_tokens SET salt = ?, hash = ?, rotated_at = ?, "
-                        "secret_version = secret_version + 1 WHERE id = ?",
-                        (salt, digest, utcnow(), row["id"]))
+            cur.execute(
+                "UPDATE api_tokens SET salt = ?, hash = ?, rotated_at = ?, "
+                "secret_version = secret_version + 1 WHERE id = ?",
+                (salt, digest, utcnow(), row["id"]),
+            )
             _bump(cur)
         self.reload()
         return self.get(name), self._issue(str(row["id"]), secret)
@@ -393,8 +424,10 @@ class TokenStore:
             row = cur.execute("SELECT id FROM api_tokens WHERE name = ?", (name,)).fetchone()
             if row is None:
                 raise TokenError("not_found", f"unknown token '{name}'")
-            cur.execute("UPDATE api_tokens SET revoked_at = COALESCE(revoked_at, ?) "
-                        "WHERE id = ?", (utcnow(), row["id"]))
+            cur.execute(
+                "UPDATE api_tokens SET revoked_at = COALESCE(revoked_at, ?) WHERE id = ?",
+                (utcnow(), row["id"]),
+            )
             _bump(cur)
         self.reload()
         return self.get(name)
@@ -411,11 +444,16 @@ def _bump(cur: sqlite3.Cursor) -> None:
 
 
 def _info(r: sqlite3.Row) -> TokenInfo:
-    return TokenInfo(id=str(r["id"]), name=str(r["name"]),
-                     scopes=tuple(s for s in str(r["scopes"]).split(",") if s),
-                     created_at=str(r["created_at"]), created_by=r["created_by"],
-                     rotated_at=r["rotated_at"], revoked_at=r["revoked_at"],
-                     secret_version=int(r["secret_version"]))
+    return TokenInfo(
+        id=str(r["id"]),
+        name=str(r["name"]),
+        scopes=tuple(s for s in str(r["scopes"]).split(",") if s),
+        created_at=str(r["created_at"]),
+        created_by=r["created_by"],
+        rotated_at=r["rotated_at"],
+        revoked_at=r["revoked_at"],
+        secret_version=int(r["secret_version"]),
+    )
 
 
 def has_active_tokens(db_path: str) -> bool:
@@ -427,8 +465,9 @@ def has_active_tokens(db_path: str) -> bool:
     try:
         conn = sqlite3.connect(f"file:{db_path}?mode=ro", uri=True, timeout=5.0)
         try:
-            row = conn.execute("SELECT COUNT(*) FROM api_tokens WHERE revoked_at IS NULL")\
-                .fetchone()
+            row = conn.execute(
+                "SELECT COUNT(*) FROM api_tokens WHERE revoked_at IS NULL"
+            ).fetchone()
         finally:
             conn.close()
     except sqlite3.Error:
@@ -436,5 +475,14 @@ def has_active_tokens(db_path: str) -> bool:
     return bool(row and row[0])
 
 
-__all__ = ["ANONYMOUS", "CONFIGURED_NAME", "LOCAL", "Identity", "TokenError", "TokenInfo",
-           "TokenStore", "has_active_tokens", "hash_secret"]
+__all__ = [
+    "ANONYMOUS",
+    "CONFIGURED_NAME",
+    "LOCAL",
+    "Identity",
+    "TokenError",
+    "TokenInfo",
+    "TokenStore",
+    "has_active_tokens",
+    "hash_secret",
+]

@@ -162,8 +162,9 @@ def _fast_fields(raw: Any) -> tuple[int, Any, Any, Any] | None:
 #: why a robot with catenary cables has no stream: its distribution is a fixed point over m
 #: catenaries and distributions (bench/bench_catenary.py: tens of ms per message here, some
 #: 100× a straight solve), beyond a control cycle (under 120 bytes: a close reason)
-SAG_REFUSAL = ("catenary cables cost tens of ms per message, beyond a control cycle: "
-               "use POST /distribute")
+SAG_REFUSAL = (
+    "catenary cables cost tens of ms per message, beyond a control cycle: use POST /distribute"
+)
 
 
 class _BadMessage(Exception):
@@ -177,9 +178,16 @@ class _BadMessage(Exception):
 class StreamSession:
     """State and per-message computation of one stream (no I/O here; unit-testable)."""
 
-    def __init__(self, state: AppState, robot_id: str, encoding: str, method: str,
-                 nu: float, model: GeometricModel | None,
-                 pin: tuple[int | None, int | None] = (None, None)) -> None:
+    def __init__(
+        self,
+        state: AppState,
+        robot_id: str,
+        encoding: str,
+        method: str,
+        nu: float,
+        model: GeometricModel | None,
+        pin: tuple[int | None, int | None] = (None, None),
+    ) -> None:
         # the active model (newest robot version + current payload), or the pinned versions
         # (RobotNotFound when one is gone: the stream is refused with 4404)
         self.models = state.models
@@ -202,12 +210,10 @@ class StreamSession:
         require("stream", self.robot)  # the capability table: refused at open, with the reason
         self.context = DistributionContext(self.robot)
         warmup_stream(self.robot, self.method, nu, self.model, self.context)
-        refused = stream_method_refusal(self.method.value, self.robot.motion,
-                                        self.robot.redundancy)
+        refused = stream_method_refusal(self.method.value, self.robot.motion, self.robot.redundancy)
         if refused is not None:  # past the full path's bound: the reason and what it costs
             cost = full_path_cost(self.robot, self.method, nu, self.model, self.context)
-            raise UnsupportedError(f"{refused}, measured {1e3 * cost:.1f} ms",
-                                   field="method")
+            raise UnsupportedError(f"{refused}, measured {1e3 * cost:.1f} ms", field="method")
         self.solver = StreamSolver(self.robot, self.context)
         self._packer = msgpack.Packer(use_bin_type=True)
         self.deadline_s = state.settings.stream_deadline_us * 1e-6
@@ -225,10 +231,15 @@ class StreamSession:
             return _METHODS[name]
         except KeyError:
             known = name in {m.value for m in Method}
-            why = (f"method '{name}' has no bounded per-message cost and is not served on "
-                   "the stream (use POST …/distribute)" if known else f"unknown method '{name}'")
-            raise _BadMessage("invalid_input", f"{why}; stream methods: {sorted(_METHODS)}",
-                              "method") from None
+            why = (
+                f"method '{name}' has no bounded per-message cost and is not served on "
+                "the stream (use POST …/distribute)"
+                if known
+                else f"unknown method '{name}'"
+            )
+            raise _BadMessage(
+                "invalid_input", f"{why}; stream methods: {sorted(_METHODS)}", "method"
+            ) from None
 
     def _follow_model(self) -> bool:
         """At a message boundary, once :attr:`ModelState.generation` moved (a model was set
@@ -252,8 +263,7 @@ class StreamSession:
         self.context = DistributionContext(self.robot)
         warmup_stream(self.robot, self.method, self.nu, self.model, self.context)
         self.solver = StreamSolver(self.robot, self.context)
-        log.info("stream follows a new model", extra={"robot": self.robot_id,
-                                                      "model": active.tag})
+        log.info("stream follows a new model", extra={"robot": self.robot_id, "model": active.tag})
         return True
 
     # -- codec ----------------------------------------------------------------------------
@@ -322,11 +332,22 @@ class StreamSession:
         previous = ctx.previous
         try:
             _fast_fields(self.decode(frame))
-            r = self.solver.solve(last[1], last[2], last[3], self.method, self.nu,
-                                  self.direction, self.model)
+            r = self.solver.solve(
+                last[1], last[2], last[3], self.method, self.nu, self.direction, self.model
+            )
             if r is not None:
-                self.encode(self._reply(last[0], r.tensions, r.motor_torques, r.status,
-                                        r.feasible, r.action, t0, r.diagnostic_tensions))
+                self.encode(
+                    self._reply(
+                        last[0],
+                        r.tensions,
+                        r.motor_torques,
+                        r.status,
+                        r.feasible,
+                        r.action,
+                        t0,
+                        r.diagnostic_tensions,
+                    )
+                )
         except Exception:  # a rehearsal never fails a stream: stop rehearsing this one
             log.debug("stream rehearsal failed", exc_info=True)
             self._last = None
@@ -339,22 +360,42 @@ class StreamSession:
     def _error(self, seq: int | None, code: str, message: str, field: str | None) -> dict[str, Any]:
         """An error reply: no tensions to apply, so ``action: "emergency_stop"``."""
         self._errors.labels(self.robot_id, code).inc()
-        return {"seq": seq, "status": code, "feasible": False, "action": "emergency_stop",
-                "error": {"code": code, "message": message, "field": field}}
+        return {
+            "seq": seq,
+            "status": code,
+            "feasible": False,
+            "action": "emergency_stop",
+            "error": {"code": code, "message": message, "field": field},
+        }
 
     def _solver_failure(self, seq: int, exc: BaseException, t0: float) -> dict[str, Any]:
         """A numerical library failed inside the solver: the REST answer's shape and rule
         (no tensions, ``solver_error``, ``emergency_stop``; service/routes/tension.py)."""
         self._errors.labels(self.robot_id, "solver_error").inc()
-        return {"seq": seq, "tensions": None, "motor_torques": None,
-                "diagnostic_tensions": None, "status": "solver_error",
-                "feasible": False, "action": "emergency_stop",
-                "compute_us": round((time.perf_counter() - t0) * 1e6, 1),
-                "message": f"solver failed ({type(exc).__name__})", "model": self.tag}
+        return {
+            "seq": seq,
+            "tensions": None,
+            "motor_torques": None,
+            "diagnostic_tensions": None,
+            "status": "solver_error",
+            "feasible": False,
+            "action": "emergency_stop",
+            "compute_us": round((time.perf_counter() - t0) * 1e6, 1),
+            "message": f"solver failed ({type(exc).__name__})",
+            "model": self.tag,
+        }
 
-    def _reply(self, seq: int, tensions: list[float] | None, torques: list[float] | None,
-               status: str, feasible: bool, action: str, t0: float,
-               diagnostic: list[float] | None = None) -> dict[str, Any]:
+    def _reply(
+        self,
+        seq: int,
+        tensions: list[float] | None,
+        torques: list[float] | None,
+        status: str,
+        feasible: bool,
+        action: str,
+        t0: float,
+        diagnostic: list[float] | None = None,
+    ) -> dict[str, Any]:
         """One distribution reply under the reply rule (service/convert.py
         ``reply_tensions``): numbers in ``tensions`` / ``motor_torques`` only when applicable;
         non-finite tensions or torques make it ``solver_error`` + ``emergency_stop``."""
@@ -362,71 +403,127 @@ class StreamSession:
             # a finite total proves both vectors finite (one check, usually)
             m = self.robot.m
             if len(tensions) == m == len(torques) and (
-                    math.isfinite(sum(tensions) + sum(torques))
-                    or (safe_tensions(tensions, m)[1] and safe_tensions(torques, m)[1])):
-                return {"seq": seq, "tensions": tensions, "motor_torques": torques,
-                        "diagnostic_tensions": None, "status": status, "feasible": True,
-                        "action": "none",
-                        "compute_us": round((time.perf_counter() - t0) * 1e6, 1),
-                        "model": self.tag}
+                math.isfinite(sum(tensions) + sum(torques))
+                or (safe_tensions(tensions, m)[1] and safe_tensions(torques, m)[1])
+            ):
+                return {
+                    "seq": seq,
+                    "tensions": tensions,
+                    "motor_torques": torques,
+                    "diagnostic_tensions": None,
+                    "status": status,
+                    "feasible": True,
+                    "action": "none",
+                    "compute_us": round((time.perf_counter() - t0) * 1e6, 1),
+                    "model": self.tag,
+                }
             status, diagnostic = "solver_error", None
-        if diagnostic is not None and not (len(diagnostic) == self.robot.m and safe_tensions(
-                diagnostic, self.robot.m)[1]):
+        if diagnostic is not None and not (
+            len(diagnostic) == self.robot.m and safe_tensions(diagnostic, self.robot.m)[1]
+        ):
             diagnostic = None
         # tensions that cannot be applied always ask for a stop, and are never sent as such
         _, _, diagnostic = reply_tensions(status, "emergency_stop", diagnostic, None)
-        return {"seq": seq, "tensions": None, "motor_torques": None,
-                "diagnostic_tensions": diagnostic, "status": status, "feasible": False,
-                "action": "emergency_stop",
-                "compute_us": round((time.perf_counter() - t0) * 1e6, 1),
-                "model": self.tag}
+        return {
+            "seq": seq,
+            "tensions": None,
+            "motor_torques": None,
+            "diagnostic_tensions": diagnostic,
+            "status": status,
+            "feasible": False,
+            "action": "emergency_stop",
+            "compute_us": round((time.perf_counter() - t0) * 1e6, 1),
+            "model": self.tag,
+        }
 
     def _solve(self, raw: Any, t0: float) -> dict[str, Any]:
         fast = _fast_fields(raw)
         if fast is not None:  # plain message: the lean kernel path (None: not applicable)
-            r = self.solver.solve(fast[1], fast[2], fast[3], self.method, self.nu,
-                                  self.direction, self.model)
+            r = self.solver.solve(
+                fast[1], fast[2], fast[3], self.method, self.nu, self.direction, self.model
+            )
             if r is not None:
                 self._last = fast
-                return self._reply(fast[0], r.tensions, r.motor_torques, r.status, r.feasible,
-                                   r.action, t0, r.diagnostic_tensions)
+                return self._reply(
+                    fast[0],
+                    r.tensions,
+                    r.motor_torques,
+                    r.status,
+                    r.feasible,
+                    r.action,
+                    t0,
+                    r.diagnostic_tensions,
+                )
         try:
             msg = StreamMessage.model_validate(raw)
         except ValidationError as exc:
             err = exc.errors()[0]
-            raise _BadMessage("invalid_input", str(err.get("msg", "invalid")),
-                              loc_to_field(err.get("loc", ()))) from None
+            raise _BadMessage(
+                "invalid_input", str(err.get("msg", "invalid")), loc_to_field(err.get("loc", ()))
+            ) from None
         method = self._method(msg.method) if msg.method is not None else self.method
         d = distribute(
-            self.robot, np.asarray(msg.pose, dtype=float),
-            external_wrench=msg.external_wrench, twist=msg.twist,
-            acceleration=msg.acceleration, controller_force=msg.controller_force,
-            method=method, nu=self.nu if msg.nu is None else msg.nu,
+            self.robot,
+            np.asarray(msg.pose, dtype=float),
+            external_wrench=msg.external_wrench,
+            twist=msg.twist,
+            acceleration=msg.acceleration,
+            controller_force=msg.controller_force,
+            method=method,
+            nu=self.nu if msg.nu is None else msg.nu,
             direction=self.direction if msg.direction is None else msg.direction,
-            model=msg.model or self.model, context=self.context,
+            model=msg.model or self.model,
+            context=self.context,
         )
         if d.action == "none":
-            return self._reply(msg.seq, d.tensions.tolist(), d.motor_torques.tolist(),
-                               d.status.value, d.feasible, d.action, t0)
+            return self._reply(
+                msg.seq,
+                d.tensions.tolist(),
+                d.motor_torques.tolist(),
+                d.status.value,
+                d.feasible,
+                d.action,
+                t0,
+            )
         diagnostic = d.diagnostic_tensions
-        return self._reply(msg.seq, None, None, d.status.value, False, d.action, t0,
-                           None if diagnostic is None else diagnostic.tolist())
+        return self._reply(
+            msg.seq,
+            None,
+            None,
+            d.status.value,
+            False,
+            d.action,
+            t0,
+            None if diagnostic is None else diagnostic.tolist(),
+        )
 
 
-def full_path_cost(robot: Any, method: Method | str, nu: float, model: GeometricModel,
-                   context: DistributionContext) -> float:
+def full_path_cost(
+    robot: Any, method: Method | str, nu: float, model: GeometricModel, context: DistributionContext
+) -> float:
     """Wall time [s] of one full-path solve at the home pose (after :func:`warmup_stream`): the
     per-message cost a refused stream would have had, named in its close reason."""
     t0 = time.perf_counter()
     with contextlib.suppress(InvalidInputError):
-        distribute(robot, np.asarray(robot.home_pose, dtype=float), method=method, nu=nu,
-                   model=model, context=context)
+        distribute(
+            robot,
+            np.asarray(robot.home_pose, dtype=float),
+            method=method,
+            nu=nu,
+            model=model,
+            context=context,
+        )
     context.previous = None
     return time.perf_counter() - t0
 
 
-def warmup_stream(robot: Any, method: Method | str = "barycenter", nu: float = 0.0,
-            model: GeometricModel = "I", context: DistributionContext | None = None) -> None:
+def warmup_stream(
+    robot: Any,
+    method: Method | str = "barycenter",
+    nu: float = 0.0,
+    model: GeometricModel = "I",
+    context: DistributionContext | None = None,
+) -> None:
     """One throw-away solve at the home pose so the first control cycle does not pay for lazy
     set-up (kernel compilation, context caches); done before the stream is accepted. The
     context keeps its caches but forgets the tensions of this solve.
@@ -437,8 +534,14 @@ def warmup_stream(robot: Any, method: Method | str = "barycenter", nu: float = 0
             reason), not answered with an error per message."""
     ctx = context if context is not None else DistributionContext(robot)
     with contextlib.suppress(InvalidInputError):
-        distribute(robot, np.asarray(robot.home_pose, dtype=float), method=method, nu=nu,
-                   model=model, context=ctx)
+        distribute(
+            robot,
+            np.asarray(robot.home_pose, dtype=float),
+            method=method,
+            nu=nu,
+            model=model,
+            context=ctx,
+        )
     ctx.previous = None
 
 
@@ -486,8 +589,11 @@ def _check_origin(ws: WebSocket, state: AppState) -> None:
         return
     allowed = {*state.settings.stream_origins, *state.settings.cors_origins}
     if origin not in allowed and "*" not in allowed:
-        raise _Refused(CLOSE_POLICY, f"origin {origin[:60]} not allowed (no token configured; "
-                                     "allow it with CDPR_STREAM_ORIGINS)")
+        raise _Refused(
+            CLOSE_POLICY,
+            f"origin {origin[:60]} not allowed (no token configured; "
+            "allow it with CDPR_STREAM_ORIGINS)",
+        )
 
 
 def own_loopback_origins(server: tuple[str, int | None] | list[Any] | None) -> frozenset[str]:
@@ -501,8 +607,9 @@ def own_loopback_origins(server: tuple[str, int | None] | list[Any] | None) -> f
     host, port = str(server[0]), int(server[1])
     if not is_loopback(host):
         return frozenset()
-    return frozenset({f"http://127.0.0.1:{port}", f"http://localhost:{port}",
-                      f"http://[::1]:{port}"})
+    return frozenset(
+        {f"http://127.0.0.1:{port}", f"http://localhost:{port}", f"http://[::1]:{port}"}
+    )
 
 
 #: the ``?model=`` values a stream accepts
@@ -566,9 +673,16 @@ async def serve_stream(ws: WebSocket, robot_id: str) -> None:
         # set-up (context, free-pair choice, a warm-up solve: ~1-2 ms) off the event loop,
         # so that opening a stream never delays the replies of the running ones
         pin = _pinned_versions(ws)
-        session = await asyncio.to_thread(StreamSession, state, robot_id, encoding,
-                                          ws.query_params.get("method", "barycenter"), nu, model,
-                                          pin)
+        session = await asyncio.to_thread(
+            StreamSession,
+            state,
+            robot_id,
+            encoding,
+            ws.query_params.get("method", "barycenter"),
+            nu,
+            model,
+            pin,
+        )
     except _Refused as exc:
         await _refuse(ws, subprotocol, exc)
         return
@@ -578,8 +692,11 @@ async def serve_stream(ws: WebSocket, robot_id: str) -> None:
         return
     except (_BadMessage, CdprError) as exc:
         field = getattr(exc, "field", None)
-        await _refuse(ws, subprotocol, _Refused(
-            CLOSE_POLICY, f"invalid {field}: {exc.message}" if field else exc.message))
+        await _refuse(
+            ws,
+            subprotocol,
+            _Refused(CLOSE_POLICY, f"invalid {field}: {exc.message}" if field else exc.message),
+        )
         return
     except Exception:  # a bug while opening: logged once, the client sees 1011
         log.exception("stream open failed", extra={"robot": robot_id})
@@ -594,9 +711,14 @@ async def serve_stream(ws: WebSocket, robot_id: str) -> None:
     try:
         with watch:
             prewarm_us = state.settings.stream_prewarm_us
-            close_code = await _pump(ws, access, session.handle, flow_limits(state),
-                                     session.rehearse if prewarm_us else None,
-                                     (prewarm_us or 0.0) * 1e-6)
+            close_code = await _pump(
+                ws,
+                access,
+                session.handle,
+                flow_limits(state),
+                session.rehearse if prewarm_us else None,
+                (prewarm_us or 0.0) * 1e-6,
+            )
     except WebSocketDisconnect:
         pass
     finally:
@@ -605,10 +727,14 @@ async def serve_stream(ws: WebSocket, robot_id: str) -> None:
         access.closed(session.messages, close_code)
 
 
-async def _pump(ws: WebSocket, access: StreamAccess,
-                answer: Callable[[str | bytes], str | bytes],
-                limits: FlowLimits = _DEFAULT_FLOW,
-                rehearse: Callable[[], object] | None = None, lead_s: float = 0.0) -> int:
+async def _pump(
+    ws: WebSocket,
+    access: StreamAccess,
+    answer: Callable[[str | bytes], str | bytes],
+    limits: FlowLimits = _DEFAULT_FLOW,
+    rehearse: Callable[[], object] | None = None,
+    lead_s: float = 0.0,
+) -> int:
     """The reader loop of an accepted stream: each frame is answered by ``answer`` before the
     next is read, in arrival order, within the connection's bounded share of the loop
     (service/stream/flow.py: the in-flight limit, the slow-reader close, a yield between frames
@@ -648,9 +774,9 @@ async def _pump(ws: WebSocket, access: StreamAccess,
                 await ws.send_bytes(reply)
             else:
                 await ws.send_text(reply)
-            if outbox.wrote(before) >= limits.max_in_flight and not \
-                    await outbox.drained_below(limits.max_in_flight,
-                                               limits.slow_reader_timeout_s):
+            if outbox.wrote(before) >= limits.max_in_flight and not await outbox.drained_below(
+                limits.max_in_flight, limits.slow_reader_timeout_s
+            ):
                 return await _close_slow_reader(ws, outbox)
             if backlog(proto):  # frames wait: every other connection first, and the share
                 await share.turn(time.perf_counter() - t0, True)
@@ -685,8 +811,10 @@ async def _close_slow_reader(ws: WebSocket, outbox: Outbox) -> int:
     """Close a connection whose client stopped reading (4408 ``slow reader``) and abort its
     transport: the close frame cannot get through a full buffer, and what the connection holds
     is given back at once."""
-    log.warning("stream closed: the client does not read its replies",
-                extra={"held": outbox.held, "buffered": outbox.buffered()})
+    log.warning(
+        "stream closed: the client does not read its replies",
+        extra={"held": outbox.held, "buffered": outbox.buffered()},
+    )
     with contextlib.suppress(Exception):
         async with asyncio.timeout(0.5):
             await ws.close(code=CLOSE_SLOW_READER, reason="slow reader")

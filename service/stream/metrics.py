@@ -63,14 +63,19 @@ class StreamCycleCollector:
     def collect(self) -> Iterator[Metric]:
         with self._lock:
             items = sorted(self._series.items())
-        cycle = HistogramMetricFamily("cdpr_stream_cycle_seconds",
-                                      "server compute time per stream message",
-                                      labels=["robot", "encoding"])
-        messages = CounterMetricFamily("cdpr_stream_messages", "stream messages answered",
-                                       labels=["robot", "encoding"])
+        cycle = HistogramMetricFamily(
+            "cdpr_stream_cycle_seconds",
+            "server compute time per stream message",
+            labels=["robot", "encoding"],
+        )
+        messages = CounterMetricFamily(
+            "cdpr_stream_messages", "stream messages answered", labels=["robot", "encoding"]
+        )
         misses = CounterMetricFamily(
             "cdpr_stream_deadline_misses",
-            "stream messages whose server time exceeded the deadline (2 ms)", labels=["robot"])
+            "stream messages whose server time exceeded the deadline (2 ms)",
+            labels=["robot"],
+        )
         per_robot: dict[str, int] = {}
         for (robot, encoding), s in items:
             counts, total = list(s.counts), s.total

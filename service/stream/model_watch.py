@@ -38,8 +38,9 @@ class ModelWatch:
         with self._lock:
             self._watched[robot_id] += 1
             if self._thread is None:
-                self._thread = threading.Thread(target=self._run, daemon=True,
-                                                name="cdpr-model-watch")
+                self._thread = threading.Thread(
+                    target=self._run, daemon=True, name="cdpr-model-watch"
+                )
                 self._thread.start()
         try:
             yield
@@ -66,8 +67,9 @@ class ModelWatch:
                 try:
                     self._refresh(robot_id)
                 except Exception as exc:  # a deleted robot: its streams keep their model
-                    log.debug("active model not re-read", extra={"robot": robot_id,
-                                                                 "error": str(exc)})
+                    log.debug(
+                        "active model not re-read", extra={"robot": robot_id, "error": str(exc)}
+                    )
 
 
 __all__ = ["ModelWatch"]

@@ -71,8 +71,15 @@ def stream_app(settings: Settings) -> FastAPI:
         db = Database(settings.db_path)
         # never started: the plane runs no jobs, the state type just carries one
         jobs = JobRunner(db, metrics, 1, None, settings.job_nice)
-        state = AppState(settings=settings, db=db, registry=Registry(db), jobs=jobs,
-                         metrics=metrics, token=settings.resolved_token(), tuning=tuning)
+        state = AppState(
+            settings=settings,
+            db=db,
+            registry=Registry(db),
+            jobs=jobs,
+            metrics=metrics,
+            token=settings.resolved_token(),
+            tuning=tuning,
+        )
         app.state.cdpr = state
         await asyncio.to_thread(warmup, state)
         if settings.gc_freeze:
@@ -100,10 +107,15 @@ def _plane_main(settings_data: dict[str, Any], sock: socket.socket, parent_pid: 
     settings = Settings.model_validate(settings_data)
     configure_logging(settings.log_level, settings.log_json)
     start_parent_watchdog(parent_pid)
-    config = uvicorn.Config(stream_app(settings), ws=settings.ws_impl, access_log=False,
-                            log_level=settings.log_level, ws_max_size=1 << 20,
-                            log_config=uvicorn_log_config(settings.log_json, settings.log_level),
-                            timeout_graceful_shutdown=2)
+    config = uvicorn.Config(
+        stream_app(settings),
+        ws=settings.ws_impl,
+        access_log=False,
+        log_level=settings.log_level,
+        ws_max_size=1 << 20,
+        log_config=uvicorn_log_config(settings.log_json, settings.log_level),
+        timeout_graceful_shutdown=2,
+    )
     server = uvicorn.Server(config)
     if settings.stream_prewarm_us is None and settings.stream_busy_poll_us is None:
         server.run(sockets=[sock])
@@ -149,8 +161,9 @@ class StreamPlane:
             RuntimeError: the child exited or did not become ready within ``timeout`` [s].
         """
         port = self._spawn(self.settings.stream_port or 0, timeout)  # 0: any free port
-        self._supervisor = threading.Thread(target=self._supervise, daemon=True,
-                                            name="stream-plane-supervisor")
+        self._supervisor = threading.Thread(
+            target=self._supervise, daemon=True, name="stream-plane-supervisor"
+        )
         self._supervisor.start()
         return port
 
@@ -161,8 +174,7 @@ class StreamPlane:
                 backoff = period
                 continue
             code = None if self._proc is None else self._proc.exitcode
-            log.error("stream plane down; restarting", extra={"exitcode": code,
-                                                              "port": self.port})
+            log.error("stream plane down; restarting", extra={"exitcode": code, "port": self.port})
             self._up = False
             self.restarts += 1
             try:
@@ -182,8 +194,12 @@ class StreamPlane:
         data = self.settings.model_dump(mode="json")
         data["token"] = self.settings.resolved_token()  # SecretStr dumps as '**********'
         ctx = mp.get_context("spawn")
-        self._proc = ctx.Process(target=_plane_main, name="cdpr-stream-plane", daemon=True,
-                                 args=(data, sock, os.getpid()))
+        self._proc = ctx.Process(
+            target=_plane_main,
+            name="cdpr-stream-plane",
+            daemon=True,
+            args=(data, sock, os.getpid()),
+        )
         self._proc.start()  # the socket is duplicated into the child while it is spawned
         sock.close()
         url = f"http://{_probe_host(self.settings.host)}:{self.port}/api/v1/ready"
@@ -195,8 +211,9 @@ class StreamPlane:
                 with urllib.request.urlopen(url, timeout=1) as r:  # noqa: S310 (our own URL)
                     if r.status == 200:
                         self._up = True
-                        log.info("stream plane ready", extra={"port": self.port,
-                                                              "pid": self._proc.pid})
+                        log.info(
+                            "stream plane ready", extra={"port": self.port, "pid": self._proc.pid}
+                        )
                         return self.port
             except OSError:
                 pass

@@ -76,12 +76,14 @@ def check_calibration_model(model: str, field: str = "model") -> CalibrationMode
         if model == known:
             return known
     raise InvalidInputError(
-        f"unknown calibration model '{model}', expected one of {CALIBRATION_MODELS}", field)
+        f"unknown calibration model '{model}', expected one of {CALIBRATION_MODELS}", field
+    )
 
 
 def geometric_model(model: CalibrationModel) -> GeometricModel:
     """The IGM a calibration model uses: I for M1, II (pulleys) for M2 and M3."""
     return "I" if model == "M1" else "II"
+
 
 THESIS_TEXT_FIXED: tuple[str, ...] = ("A2x", "A2y", "A2z", "A3x", "A3z", "A4z")
 THESIS_TABLE_FIXED: tuple[str, ...] = ("A2x", "A2y", "A2z", "A3y", "A3z", "A4z")
@@ -340,8 +342,9 @@ def _levenberg_marquardt(
 
     def finish(x: Array, it: int, evals: int, converged: bool, failed: bool) -> _LMOutcome:
         r, J = fun(x, p)
-        return _LMOutcome(x, np.asarray(r).ravel(), np.asarray(ca.densify(J)), it, evals,
-                          converged, failed, trace)
+        return _LMOutcome(
+            x, np.asarray(r).ravel(), np.asarray(ca.densify(J)), it, evals, converged, failed, trace
+        )
 
     x = x0.copy()
     trace: list[float] = []
@@ -379,8 +382,10 @@ def _levenberg_marquardt(
         evaluations += 1
         rho = (cost - cost_new) / predicted if predicted > 0 and np.isfinite(cost_new) else -1.0
         if rho > 0:
-            step_small = float(np.abs(dx).max()) < xtol * (float(np.abs(x).max()) + xtol) \
+            step_small = (
+                float(np.abs(dx).max()) < xtol * (float(np.abs(x).max()) + xtol)
                 or cost - cost_new < noise_cost
+            )
             x = x_new
             mu *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
             mu = max(mu, 1e-20)
@@ -395,8 +400,9 @@ def _levenberg_marquardt(
     return finish(x, it, evaluations, False, False)
 
 
-def iteration_progress(it: int, max_iterations: int, cost0: float, cost: float,
-                       ftol: float) -> float:
+def iteration_progress(
+    it: int, max_iterations: int, cost0: float, cost: float, ftol: float
+) -> float:
     """How far one solve has come, in [0, 1): the larger of the iterations used
     (it / max_iterations) and the decades of cost reduction achieved towards ``ftol``
     (log(cost0 / cost) / log(cost0 / ftol)); never 1 (the caller reports the end)."""
@@ -428,15 +434,27 @@ def _ipopt_solver(fun: ca.Function, max_iterations: int, tol: float) -> ca.Funct
     p = ca.SX.sym("p", fun.size1_in(1))
     r = fun(x, p)[0]
     opts: dict[str, Any] = {
-        "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-        "ipopt.max_iter": int(max_iterations), "ipopt.tol": float(tol),
-        "ipopt.acceptable_iter": 0, "error_on_fail": False,
+        "ipopt.print_level": 0,
+        "print_time": False,
+        "ipopt.sb": "yes",
+        "ipopt.max_iter": int(max_iterations),
+        "ipopt.tol": float(tol),
+        "ipopt.acceptable_iter": 0,
+        "error_on_fail": False,
     }
     return ca.nlpsol("calib_ipopt", "ipopt", {"x": x, "p": p, "f": 0.5 * ca.dot(r, r)}, opts)
 
 
-def _ipopt(fun: ca.Function, x0: Array, p: Array, lbx: Array, ubx: Array, *,
-           max_iterations: int, tol: float) -> _LMOutcome:
+def _ipopt(
+    fun: ca.Function,
+    x0: Array,
+    p: Array,
+    lbx: Array,
+    ubx: Array,
+    *,
+    max_iterations: int,
+    tol: float,
+) -> _LMOutcome:
     solver = _ipopt_solver(fun, max_iterations, tol)
     x_start = np.clip(x0, lbx, ubx)
     sol = solver(x0=x_start, p=p, lbx=lbx, ubx=ubx)
@@ -445,12 +463,25 @@ def _ipopt(fun: ca.Function, x0: Array, p: Array, lbx: Array, ubx: Array, *,
     r, J = fun(x, p)
     status = str(stats.get("return_status", ""))
     converged = bool(stats.get("success", False)) or status in (
-        "Solve_Succeeded", "Solved_To_Acceptable_Level", "Search_Direction_Becomes_Too_Small")
-    failed = not np.all(np.isfinite(x)) or status in ("Invalid_Number_Detected",
-                                                      "Error_In_Step_Computation")
+        "Solve_Succeeded",
+        "Solved_To_Acceptable_Level",
+        "Search_Direction_Becomes_Too_Small",
+    )
+    failed = not np.all(np.isfinite(x)) or status in (
+        "Invalid_Number_Detected",
+        "Error_In_Step_Computation",
+    )
     iterations = int(stats.get("iter_count", 0))
-    return _LMOutcome(x, np.asarray(r).ravel(), np.asarray(ca.densify(J)), iterations,
-                      iterations + 1, converged and not failed, failed, [])
+    return _LMOutcome(
+        x,
+        np.asarray(r).ravel(),
+        np.asarray(ca.densify(J)),
+        iterations,
+        iterations + 1,
+        converged and not failed,
+        failed,
+        [],
+    )
 
 
 def _bounds(layout: _Layout, x0: Array, exit_point_bound: float) -> tuple[Array, Array]:
@@ -541,8 +572,9 @@ def calibrate(
     """
     dl, X0, l0 = _validate_data(robot, data, model)
     if solver not in CALIBRATION_SOLVERS:
-        raise InvalidInputError(f"unknown solver '{solver}', expected one of "
-                                f"{CALIBRATION_SOLVERS}", "solver")
+        raise InvalidInputError(
+            f"unknown solver '{solver}', expected one of {CALIBRATION_SOLVERS}", "solver"
+        )
     if solver == "ipopt" and not ipopt_available():
         raise UnsupportedError("this CasADi build has no IPOPT plugin", "solver")
     if not exit_point_bound > 0:
@@ -563,16 +595,18 @@ def calibrate(
     needs_t = model == "M3" or equilibrium
     if needs_t:
         if data.tensions is None:
-            raise InvalidInputError(f"tensions are required for {model}"
-                                    f"{' with equilibrium' if equilibrium else ''}",
-                                    "data.tensions")
+            raise InvalidInputError(
+                f"tensions are required for {model}{' with equilibrium' if equilibrium else ''}",
+                "data.tensions",
+            )
         t = np.asarray(data.tensions, dtype=float)
         if t.shape != (n, m) or not np.all(np.isfinite(t)):
             raise InvalidInputError(f"expected finite shape ({n}, {m})", "data.tensions")
     else:
         t = np.zeros((n, m)) if data.tensions is None else np.asarray(data.tensions, dtype=float)
-    A0 = np.asarray(robot.exit_points if data.exit_points_guess is None
-                    else data.exit_points_guess, dtype=float)
+    A0 = np.asarray(
+        robot.exit_points if data.exit_points_guess is None else data.exit_points_guess, dtype=float
+    )
     if A0.shape != (m, 3) or not np.all(np.isfinite(A0)):
         raise InvalidInputError(f"expected finite shape ({m}, 3)", "data.exit_points_guess")
     free_idx = tuple(k for k in range(3 * m) if k not in fixed_idx)
@@ -593,6 +627,7 @@ def calibrate(
     costs = []
     starts = max(1, int(multistart))
     for s in range(starts):
+
         def start_progress(fraction: float, s: int = s) -> None:
             if progress is not None:
                 progress((s + fraction) / starts)
@@ -608,9 +643,17 @@ def calibrate(
             lbx, ubx = _bounds(layout, x0, exit_point_bound)
             out = _ipopt(fun, xs, p, lbx, ubx, max_iterations=max_iterations, tol=ipopt_tol)
         else:
-            out = _levenberg_marquardt(fun, xs, p, max_iterations=max_iterations, xtol=xtol,
-                                       gtol=gtol, ftol=ftol, progress=start_progress,
-                                       noise_cost=noise_cost)
+            out = _levenberg_marquardt(
+                fun,
+                xs,
+                p,
+                max_iterations=max_iterations,
+                xtol=xtol,
+                gtol=gtol,
+                ftol=ftol,
+                progress=start_progress,
+                noise_cost=noise_cost,
+            )
         start_progress(1.0)
         c = float(out.r @ out.r)
         costs.append(c)
@@ -662,8 +705,9 @@ def calibrate(
     )
 
 
-def calibration_status(failed: bool, converged: bool, x: Array, std: float,
-                       limit: float) -> CalibrationStatus:
+def calibration_status(
+    failed: bool, converged: bool, x: Array, std: float, limit: float
+) -> CalibrationStatus:
     """The verdict of a solution x (p,): failed (a failed step or a non-finite parameter),
     max_iterations (not converged), stationary (residual std [m] above the noise ``limit``)
     or converged."""
@@ -676,8 +720,9 @@ def calibration_status(failed: bool, converged: bool, x: Array, std: float,
     return CalibrationStatus.CONVERGED
 
 
-def noise_test(length_residuals: Array, rank: int, encoder_noise: float,
-               residual_tolerance: float) -> tuple[int, float, float]:
+def noise_test(
+    length_residuals: Array, rank: int, encoder_noise: float, residual_tolerance: float
+) -> tuple[int, float, float]:
     """(ν, residual_std [m], noise_limit [m]) of the verdict (module doc "Noise") for the
     length residuals (N,) [m] at a solution whose Jacobian has ``rank``."""
     dof = max(1, int(length_residuals.size) - int(rank))

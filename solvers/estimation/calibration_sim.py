@@ -248,12 +248,26 @@ def simulate_calibration_experiment(
     simulated ``encoder_noise``): Eq. 3.21 errors (``progress``: as :func:`calibrate`'s)."""
     rob = thesis_robot(float(dead_length))
     sim = simulate_calibration_data(
-        data_model, seed=seed, robot=rob, mass=mass, encoder_noise=encoder_noise,
-        tension_noise=tension_noise, fixed=fixed,
+        data_model,
+        seed=seed,
+        robot=rob,
+        mass=mass,
+        encoder_noise=encoder_noise,
+        tension_noise=tension_noise,
+        fixed=fixed,
     )
-    res = calibrate(rob, sim.data, solve_model, fixed=fixed, multistart=multistart,
-                    equilibrium=equilibrium, known_orientations=known_orientations, seed=seed,
-                    progress=progress, encoder_noise=encoder_noise)
+    res = calibrate(
+        rob,
+        sim.data,
+        solve_model,
+        fixed=fixed,
+        multistart=multistart,
+        equilibrium=equilibrium,
+        known_orientations=known_orientations,
+        seed=seed,
+        progress=progress,
+        encoder_noise=encoder_noise,
+    )
     D_A = sim.true_exit_points - res.exit_points
     D_l = sim.true_initial_lengths - res.initial_lengths
     D_X = sim.true_poses - res.poses

@@ -141,13 +141,12 @@ def lengths_function(robot: Robot, model: GeometricModel = "I") -> ca.Function:
     X = ca.SX.sym("X", 6)
     a = ca.SX.sym("a", 3 * robot.m)
     lengths, _, _ = geometry_sym(robot, X, model, exit_points=a)
-    return ca.Function(
-        f"lengths_{model}", [X, a], [lengths], ["pose", "exit_points"], ["lengths"]
-    )
+    return ca.Function(f"lengths_{model}", [X, a], [lengths], ["pose", "exit_points"], ["lengths"])
 
 
-def evaluate_igm(robot: Robot, pose: npt.ArrayLike,
-                 model: GeometricModel = "I") -> tuple[Array, Array]:
+def evaluate_igm(
+    robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I"
+) -> tuple[Array, Array]:
     """Numeric IGM via CasADi: (lengths (m,), W (6, m)) at one pose (6,)."""
     out = igm_function(robot, check_model(model))(np.asarray(pose, dtype=float))
     return np.asarray(out[0]).ravel(), np.asarray(out[1])

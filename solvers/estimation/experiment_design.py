@@ -67,8 +67,11 @@ MAX_DESIGN_WORK = 400_000  # feasible candidates × poses to pick (≈ 1–2 s o
 
 def _check_point_mass(robot: Robot, known_orientations: bool) -> None:
     if robot.dof == 3 and not known_orientations:
-        raise InvalidInputError("a point-mass robot (dof 3) has no orientation to estimate: "
-                                "use known_orientations=true", "known_orientations")
+        raise InvalidInputError(
+            "a point-mass robot (dof 3) has no orientation to estimate: "
+            "use known_orientations=true",
+            "known_orientations",
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -138,9 +141,15 @@ def _tensions(robot: Robot, X: Array, mass: float | None) -> Array:
     return t_c + np.einsum("nij,nj->ni", np.linalg.pinv(W), rhs)
 
 
-def pose_blocks(robot: Robot, poses: npt.ArrayLike, *, model: CalibrationModel = "M1",
-                fixed: Sequence[str] = DEFAULT_FIXED, known_orientations: bool = False,
-                mass: float | None = None) -> tuple[Array, Array, tuple[str, ...]]:
+def pose_blocks(
+    robot: Robot,
+    poses: npt.ArrayLike,
+    *,
+    model: CalibrationModel = "M1",
+    fixed: Sequence[str] = DEFAULT_FIXED,
+    known_orientations: bool = False,
+    mass: float | None = None,
+) -> tuple[Array, Array, tuple[str, ...]]:
     """Per-pose Jacobian blocks at the robot's nominal parameters.
 
     Returns (J_θ (n, m, p) w.r.t. θ = [A_free, l_0], J_X (n, m, d) w.r.t. the pose's own d
@@ -182,8 +191,8 @@ def _full_jacobian(Jt: Array, Jx: Array) -> Array:
     d = Jx.shape[2]
     J = np.zeros((n * m, p + d * n))
     for j in range(n):
-        J[j * m:(j + 1) * m, :p] = Jt[j]
-        J[j * m:(j + 1) * m, p + d * j:p + d * (j + 1)] = Jx[j]
+        J[j * m : (j + 1) * m, :p] = Jt[j]
+        J[j * m : (j + 1) * m, p + d * j : p + d * (j + 1)] = Jx[j]
     return J
 
 
@@ -222,16 +231,23 @@ def expected_accuracy(
     d = 3 if known_orientations else 6
     need = minimum_poses(m, len(tuple(fixed)), d)
     if X.shape[0] < need:
-        raise InvalidInputError(f"{X.shape[0]} poses < {need} needed for {m} cables "
-                                f"({len(tuple(fixed))} fixed coordinates)", "poses")
-    Jt, Jx, names_rob = pose_blocks(robot, X, model=model, fixed=fixed,
-                                    known_orientations=known_orientations, mass=mass)
+        raise InvalidInputError(
+            f"{X.shape[0]} poses < {need} needed for {m} cables "
+            f"({len(tuple(fixed))} fixed coordinates)",
+            "poses",
+        )
+    Jt, Jx, names_rob = pose_blocks(
+        robot, X, model=model, fixed=fixed, known_orientations=known_orientations, mass=mass
+    )
     J = _full_jacobian(Jt, Jx)
     if not np.all(np.isfinite(J)):
-        bad = int(np.flatnonzero(~np.isfinite(Jt).all(axis=(1, 2))
-                                 | ~np.isfinite(Jx).all(axis=(1, 2)))[0])
-        raise InvalidInputError(f"pose {bad + 1}: the identification Jacobian is not finite "
-                                "(a cable of zero length?)", "poses")
+        bad = int(
+            np.flatnonzero(~np.isfinite(Jt).all(axis=(1, 2)) | ~np.isfinite(Jx).all(axis=(1, 2)))[0]
+        )
+        raise InvalidInputError(
+            f"pose {bad + 1}: the identification Jacobian is not finite (a cable of zero length?)",
+            "poses",
+        )
     comp = ("x", "y", "z", "phix", "phiy", "phiz")[:d]
     names = names_rob + tuple(f"X{j + 1}_{c}" for j in range(X.shape[0]) for c in comp)
     U, s, Vt = np.linalg.svd(J, full_matrices=False)
@@ -249,23 +265,39 @@ def expected_accuracy(
     fixed_idx = parse_fixed(tuple(fixed), m)
     free = [k for k in range(3 * m) if k not in fixed_idx]
     a_std = np.zeros(3 * m)
-    a_std[free] = std[:len(free)]
-    l_std = std[len(free):len(free) + m]
+    a_std[free] = std[: len(free)]
+    l_std = std[len(free) : len(free) + m]
     F = reduced_information(Jt, Jx)[1:].sum(axis=0)  # reference pose: no noise, no info term
     logdet, lam = _criteria(F)
     poor = tuple(nm for nm, sd in zip(names, std, strict=True) if not sd <= std_threshold)
     return ExpectedAccuracy(
-        parameter_names=names, std=std, covariance=cov, exit_point_std=a_std.reshape(m, 3),
-        initial_length_std=l_std, max_exit_point_std=float(a_std.max()),
-        rank=int(keep.sum()), n_parameters=int(J.shape[1]),
-        smallest_singular_value=math.sqrt(lam), log_det=logdet, poorly_determined=poor,
-        encoder_noise=float(encoder_noise), n_poses=int(X.shape[0]), model=model,
-        fixed=tuple(fixed))
+        parameter_names=names,
+        std=std,
+        covariance=cov,
+        exit_point_std=a_std.reshape(m, 3),
+        initial_length_std=l_std,
+        max_exit_point_std=float(a_std.max()),
+        rank=int(keep.sum()),
+        n_parameters=int(J.shape[1]),
+        smallest_singular_value=math.sqrt(lam),
+        log_det=logdet,
+        poorly_determined=poor,
+        encoder_noise=float(encoder_noise),
+        n_poses=int(X.shape[0]),
+        model=model,
+        fixed=tuple(fixed),
+    )
 
 
-def candidate_poses(robot: Robot, *, grid: int = 6,
-                    tilt: float | Sequence[float] = (0.15, 0.3, 0.5), margin: float = 0.15,
-                    mass: float | None = None, model: CalibrationModel = "M1") -> tuple[Array, int]:
+def candidate_poses(
+    robot: Robot,
+    *,
+    grid: int = 6,
+    tilt: float | Sequence[float] = (0.15, 0.3, 0.5),
+    margin: float = 0.15,
+    mass: float | None = None,
+    model: CalibrationModel = "M1",
+) -> tuple[Array, int]:
     """Candidate poses inside the wrench-feasible workspace, and how many were generated.
 
     Positions on a grid³ over the frame box shrunk by ``margin`` [m] on every side (the lower
@@ -342,8 +374,9 @@ def design_poses(
     d = 3 if known_orientations else 6
     need = minimum_poses(robot.m, len(tuple(fixed)), d)
     if n_poses is not None and not need <= int(n_poses) <= 500:
-        raise InvalidInputError(f"must be in [{need}, 500] (counting rule, Eq. 3.12–3.14)",
-                                "n_poses")
+        raise InvalidInputError(
+            f"must be in [{need}, 500] (counting rule, Eq. 3.12–3.14)", "n_poses"
+        )
     if not need <= max_poses <= 500:
         raise InvalidInputError(f"must be in [{need}, 500]", "max_poses")
     if candidates is None:
@@ -352,22 +385,30 @@ def design_poses(
         given = _poses(candidates)
         cand, generated = _filter_feasible(robot, given, mass, model), int(given.shape[0])
     if cand.shape[0] < need:
-        raise InvalidInputError(f"only {cand.shape[0]} wrench-feasible candidates, {need} "
-                                "needed", "candidates")
+        raise InvalidInputError(
+            f"only {cand.shape[0]} wrench-feasible candidates, {need} needed", "candidates"
+        )
     if n_poses is not None and cand.shape[0] < int(n_poses):
-        raise InvalidInputError(f"only {cand.shape[0]} wrench-feasible candidates for "
-                                f"{n_poses} poses: refine the grid or lower the tilt",
-                                "n_poses")
+        raise InvalidInputError(
+            f"only {cand.shape[0]} wrench-feasible candidates for "
+            f"{n_poses} poses: refine the grid or lower the tilt",
+            "n_poses",
+        )
     work = cand.shape[0] * (max(max_poses, need) if target_std is not None else int(n_poses or 0))
     if work > MAX_DESIGN_WORK:
-        raise InvalidInputError(f"{cand.shape[0]} candidates × {work // cand.shape[0]} poses "
-                                f"exceeds {MAX_DESIGN_WORK}: reduce grid, tilts or poses", "grid")
-    Jt, Jx, _ = pose_blocks(robot, cand, model=model, fixed=fixed,
-                            known_orientations=known_orientations, mass=mass)
+        raise InvalidInputError(
+            f"{cand.shape[0]} candidates × {work // cand.shape[0]} poses "
+            f"exceeds {MAX_DESIGN_WORK}: reduce grid, tilts or poses",
+            "grid",
+        )
+    Jt, Jx, _ = pose_blocks(
+        robot, cand, model=model, fixed=fixed, known_orientations=known_orientations, mass=mass
+    )
     info = reduced_information(Jt, Jx)
     centre = cand[:, :3].mean(axis=0)
-    ref = int(np.argmin(np.linalg.norm(cand[:, :3] - centre, axis=1)
-                        + np.abs(cand[:, 3:]).sum(axis=1)))
+    ref = int(
+        np.argmin(np.linalg.norm(cand[:, :3] - centre, axis=1) + np.abs(cand[:, 3:]).sum(axis=1))
+    )
     chosen = [ref]
     p_rob = int(info.shape[1])
     F = np.zeros((p_rob, p_rob))
@@ -398,19 +439,40 @@ def design_poses(
                 reached = True
                 break
     poses = cand[chosen]
-    acc = expected_accuracy(robot, poses, encoder_noise, model=model, fixed=fixed,
-                            known_orientations=known_orientations, mass=mass)
+    acc = expected_accuracy(
+        robot,
+        poses,
+        encoder_noise,
+        model=model,
+        fixed=fixed,
+        known_orientations=known_orientations,
+        mass=mass,
+    )
     if target_std is not None:
         reached = acc.max_exit_point_std <= target_std
-    return PoseDesign(poses=poses, accuracy=acc, criterion=criterion, history=np.array(history),
-                      candidates=generated, feasible_candidates=int(cand.shape[0]),
-                      target_std=target_std, target_reached=reached)
+    return PoseDesign(
+        poses=poses,
+        accuracy=acc,
+        criterion=criterion,
+        history=np.array(history),
+        candidates=generated,
+        feasible_candidates=int(cand.shape[0]),
+        target_std=target_std,
+        target_reached=reached,
+    )
 
 
-def monte_carlo_accuracy(robot: Robot, poses: npt.ArrayLike, encoder_noise: float = 1e-4, *,
-                         runs: int = 200, seed: int = 0, guess_error: float = 0.01,
-                         fixed: Sequence[str] = DEFAULT_FIXED,
-                         known_orientations: bool = False) -> Array:
+def monte_carlo_accuracy(
+    robot: Robot,
+    poses: npt.ArrayLike,
+    encoder_noise: float = 1e-4,
+    *,
+    runs: int = 200,
+    seed: int = 0,
+    guess_error: float = 0.01,
+    fixed: Sequence[str] = DEFAULT_FIXED,
+    known_orientations: bool = False,
+) -> Array:
     """Spread (std over ``runs`` seeded M1 self-calibrations) of every exit-point coordinate
     (m, 3) [m] for ``poses`` and i.i.d. encoder noise on Δl (reference pose exact, as in
     ``simulate_calibration_data``); guesses: truth + N(0, guess_error) on the free exit-point
@@ -430,16 +492,21 @@ def monte_carlo_accuracy(robot: Robot, poses: npt.ArrayLike, encoder_noise: floa
         Xg = X + rng.normal(0.0, guess_error, X.shape)
         if known_orientations:
             Xg[:, 3:] = X[:, 3:]
-        data = CalibrationData(delta_lengths=dl, pose_guesses=Xg,
-                               initial_lengths_guess=L[0] + rng.normal(0, guess_error, robot.m),
-                               exit_points_guess=A0)
-        est.append(calibrate(robot, data, "M1", fixed=tuple(fixed),
-                             known_orientations=known_orientations).exit_points)
+        data = CalibrationData(
+            delta_lengths=dl,
+            pose_guesses=Xg,
+            initial_lengths_guess=L[0] + rng.normal(0, guess_error, robot.m),
+            exit_points_guess=A0,
+        )
+        est.append(
+            calibrate(
+                robot, data, "M1", fixed=tuple(fixed), known_orientations=known_orientations
+            ).exit_points
+        )
     return np.asarray(np.std(np.asarray(est), axis=0, ddof=1), dtype=float)
 
 
-def _filter_feasible(robot: Robot, X: Array, mass: float | None,
-                     model: CalibrationModel) -> Array:
+def _filter_feasible(robot: Robot, X: Array, mass: float | None, model: CalibrationModel) -> Array:
     from solvers.trajectory._physics import distribute_batch_detailed  # noqa: PLC0415 - loads numba, ruckig on first use
 
     W = wrench_matrix(robot, X, geometric_model(model))
@@ -476,12 +543,13 @@ def design_figure(robot: Robot, design: PoseDesign) -> Figure:
     m = s.shape[0]
     for c, col in enumerate(("tab:blue", "tab:green", "tab:purple")):
         vals = np.where(np.isfinite(s[:, c]), s[:, c], np.nan)
-        ax.bar(np.arange(m) + 1 + (c - 1) * 0.27, vals, width=0.27, color=col,
-               label="xyz"[c])
+        ax.bar(np.arange(m) + 1 + (c - 1) * 0.27, vals, width=0.27, color=col, label="xyz"[c])
     ax.set_xlabel("exit point")
     ax.set_ylabel("expected std [mm]")
-    ax.set_title(f"{design.accuracy.n_poses} poses, σ_enc = "
-                 f"{design.accuracy.encoder_noise * 1e3:g} mm ({design.criterion}-optimal)")
+    ax.set_title(
+        f"{design.accuracy.n_poses} poses, σ_enc = "
+        f"{design.accuracy.encoder_noise * 1e3:g} mm ({design.criterion}-optimal)"
+    )
     ax.legend(fontsize=7)
     fig.tight_layout()
     return fig
@@ -496,6 +564,16 @@ def design_png(robot: Robot, design: PoseDesign) -> bytes:
     return buf.getvalue()
 
 
-__all__ = ["CRITERIA", "ExpectedAccuracy", "PoseDesign", "candidate_poses", "design_figure",
-           "design_png", "design_poses", "expected_accuracy", "monte_carlo_accuracy",
-           "pose_blocks", "reduced_information"]
+__all__ = [
+    "CRITERIA",
+    "ExpectedAccuracy",
+    "PoseDesign",
+    "candidate_poses",
+    "design_figure",
+    "design_png",
+    "design_poses",
+    "expected_accuracy",
+    "monte_carlo_accuracy",
+    "pose_blocks",
+    "reduced_information",
+]

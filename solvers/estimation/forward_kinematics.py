@@ -81,9 +81,11 @@ def _fk_functions(
         lengths, _, _ = geometry_sym(robot, pose, model)
         if elastic:
             compliance = ca.DM((1.0 / robot.stiffness_coefficients).tolist())
-            elong = (lengths + ca.DM(robot.dead_lengths.tolist())) * (
-                t - ca.DM(robot.pretension.tolist())
-            ) * compliance
+            elong = (
+                (lengths + ca.DM(robot.dead_lengths.tolist()))
+                * (t - ca.DM(robot.pretension.tolist()))
+                * compliance
+            )
             return lengths - elong - lm
         return lengths - lm
 
@@ -181,8 +183,11 @@ class ForwardKinematics:
                     continue
                 res = self._run(seed, lm, t)
                 iterations += res.iterations
-                if res.status is FKStatus.CONVERGED or res.residual < best.residual or (
-                        best.status is FKStatus.FAILED and res.status is not FKStatus.FAILED):
+                if (
+                    res.status is FKStatus.CONVERGED
+                    or res.residual < best.residual
+                    or (best.status is FKStatus.FAILED and res.status is not FKStatus.FAILED)
+                ):
                     best = res
                 if best.status is FKStatus.CONVERGED:
                     break
@@ -190,9 +195,13 @@ class ForwardKinematics:
             self._last = best.pose.copy()
         else:  # never warm-start from a failed solve: restart from the home pose next time
             self._last = np.asarray(self.robot.home_pose, dtype=float).copy()
-        return FKResult(pose=None if best.status is FKStatus.FAILED else best.pose,
-                        status=best.status, residual=best.residual,
-                        residuals=best.residuals, iterations=iterations)
+        return FKResult(
+            pose=None if best.status is FKStatus.FAILED else best.pose,
+            status=best.status,
+            residual=best.residual,
+            residuals=best.residuals,
+            iterations=iterations,
+        )
 
     def _robust_guesses(self) -> list[Array]:
         """Restart points after a failed solve: home pose, frame centre (zero orientation)."""
@@ -229,8 +238,9 @@ class ForwardKinematics:
             status = FKStatus.INCONSISTENT
         X = X.copy()
         X[3:] = _wrap(X[3:])
-        return FKResult(pose=X, status=status, residual=residual, residuals=r,
-                        iterations=iterations)
+        return FKResult(
+            pose=X, status=status, residual=residual, residuals=r, iterations=iterations
+        )
 
 
 def _wrap(angles: Array) -> Array:

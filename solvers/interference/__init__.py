@@ -24,6 +24,17 @@ from solvers.interference.clearance import (
 )
 from solvers.interference.motion import MotionClearance, MotionStatus, motion_clearance
 
-__all__ = ["Clearances", "InterferenceStatus", "MotionClearance", "MotionStatus", "Pair",
-           "PairKind", "check_margin", "clearances", "motion_clearance", "pair_table",
-           "shared_ends", "warmup"]
+__all__ = [
+    "Clearances",
+    "InterferenceStatus",
+    "MotionClearance",
+    "MotionStatus",
+    "Pair",
+    "PairKind",
+    "check_margin",
+    "clearances",
+    "motion_clearance",
+    "pair_table",
+    "shared_ends",
+    "warmup",
+]

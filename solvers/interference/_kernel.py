@@ -77,8 +77,9 @@ def segment_segment(p0: Any, p1: Any, q0: Any, q1: Any, wit: Any) -> float:
 
 
 @jit
-def _support(verts: Any, s: int, e: int, disc: float, axis: Any, dx: float, dy: float,
-             dz: float, out: Any) -> None:
+def _support(
+    verts: Any, s: int, e: int, disc: float, axis: Any, dx: float, dy: float, dz: float, out: Any
+) -> None:
     """Support point of conv(verts[s:e]) ⊕ disc(disc ⊥ axis) in direction d -> out (3,)."""
     best = -np.inf
     kb = s
@@ -203,18 +204,56 @@ def _closest_on_simplex(Y: Any, n: int, lam: Any, G: Any, w1: Any, idx: Any) -> 
 
 
 @jit
-def gjk(va: Any, sa: int, ea: int, disc_a: float, axis_a: Any,
-        vb: Any, sb: int, eb: int, disc_b: float, axis_b: Any, wit: Any) -> float:
+def gjk(
+    va: Any,
+    sa: int,
+    ea: int,
+    disc_a: float,
+    axis_a: Any,
+    vb: Any,
+    sb: int,
+    eb: int,
+    disc_b: float,
+    axis_b: Any,
+    wit: Any,
+) -> float:
     """Distance [m] between the cores A = conv(va[sa:ea]) ⊕ disc_a and B (module doc); the
     closest points go to wit (2, 3) (A's, B's). 0 when the cores meet."""
-    return gjk_ws(va, sa, ea, disc_a, axis_a, vb, sb, eb, disc_b, axis_b, wit,
-                  np.empty((18, 3)), np.empty(14), np.empty(4, dtype=np.int64))
+    return gjk_ws(
+        va,
+        sa,
+        ea,
+        disc_a,
+        axis_a,
+        vb,
+        sb,
+        eb,
+        disc_b,
+        axis_b,
+        wit,
+        np.empty((18, 3)),
+        np.empty(14),
+        np.empty(4, dtype=np.int64),
+    )
 
 
 @jit
-def gjk_ws(va: Any, sa: int, ea: int, disc_a: float, axis_a: Any,
-           vb: Any, sb: int, eb: int, disc_b: float, axis_b: Any, wit: Any,
-           w3: Any, w1: Any, idx: Any) -> float:
+def gjk_ws(
+    va: Any,
+    sa: int,
+    ea: int,
+    disc_a: float,
+    axis_a: Any,
+    vb: Any,
+    sb: int,
+    eb: int,
+    disc_b: float,
+    axis_b: Any,
+    wit: Any,
+    w3: Any,
+    w1: Any,
+    idx: Any,
+) -> float:
     """:func:`gjk` with caller-owned scratch: w3 (18, 3), w1 (14,), idx (4,) int."""
     Y = w3[0:4]
     PA = w3[4:8]
@@ -301,11 +340,29 @@ def gjk_ws(va: Any, sa: int, ea: int, disc_a: float, axis_a: Any,
 
 
 @jit
-def pose_clearances(E: Any, Bw: Any, R: Any, P: Any, radius: Any, shared: Any,
-                    excl: float, pp_verts: Any, pp_start: Any,
-                    ob_verts: Any, ob_start: Any, ob_radius: Any, ob_disc: Any, ob_axis: Any,
-                    ob_centre: Any, ob_bound: Any, pp_centre: Any, pp_bound: float, far: float,
-                    out: Any, wit: Any) -> None:
+def pose_clearances(
+    E: Any,
+    Bw: Any,
+    R: Any,
+    P: Any,
+    radius: Any,
+    shared: Any,
+    excl: float,
+    pp_verts: Any,
+    pp_start: Any,
+    ob_verts: Any,
+    ob_start: Any,
+    ob_radius: Any,
+    ob_disc: Any,
+    ob_axis: Any,
+    ob_centre: Any,
+    ob_bound: Any,
+    pp_centre: Any,
+    pp_bound: float,
+    far: float,
+    out: Any,
+    wit: Any,
+) -> None:
     """Clearances [m] of every pair at N poses (order: ``clearance.pair_table``).
 
     E (N, m, 3) cable exit points A'_i and Bw (N, m, 3) anchors B_i in F_b [m]; R (N, 3, 3),
@@ -334,13 +391,21 @@ def pose_clearances(E: Any, Bw: Any, R: Any, P: Any, radius: Any, shared: Any,
     pc = np.empty(3)
     for n in range(N):
         for d in range(3):
-            pc[d] = (P[n, d] + R[n, d, 0] * pp_centre[0] + R[n, d, 1] * pp_centre[1]
-                     + R[n, d, 2] * pp_centre[2])
+            pc[d] = (
+                P[n, d]
+                + R[n, d, 0] * pp_centre[0]
+                + R[n, d, 1] * pp_centre[1]
+                + R[n, d, 2] * pp_centre[2]
+            )
         # platform parts in F_b
         for k in range(pp_verts.shape[0]):
             for d in range(3):
-                parts[k, d] = (P[n, d] + R[n, d, 0] * pp_verts[k, 0] + R[n, d, 1] * pp_verts[k, 1]
-                               + R[n, d, 2] * pp_verts[k, 2])
+                parts[k, d] = (
+                    P[n, d]
+                    + R[n, d, 0] * pp_verts[k, 0]
+                    + R[n, d, 1] * pp_verts[k, 1]
+                    + R[n, d, 2] * pp_verts[k, 2]
+                )
         c = 0
         for i in range(m):
             for j in range(i + 1, m):
@@ -355,8 +420,22 @@ def pose_clearances(E: Any, Bw: Any, R: Any, P: Any, radius: Any, shared: Any,
                 _cable_ends(E, Bw, n, i, 2, excl, seg)
                 best = np.inf
                 for q in range(n_parts):
-                    dist = gjk_ws(seg, 0, 2, 0.0, zaxis, parts, pp_start[q], pp_start[q + 1],
-                                  0.0, zaxis, w, w3, w1, idx)
+                    dist = gjk_ws(
+                        seg,
+                        0,
+                        2,
+                        0.0,
+                        zaxis,
+                        parts,
+                        pp_start[q],
+                        pp_start[q + 1],
+                        0.0,
+                        zaxis,
+                        w,
+                        w3,
+                        w1,
+                        idx,
+                    )
                     if dist < best:
                         best = dist
                         wit[n, c] = w
@@ -373,8 +452,22 @@ def pose_clearances(E: Any, Bw: Any, R: Any, P: Any, radius: Any, shared: Any,
                     wit[n, c] = 0.0
                     c += 1
                     continue
-                dist = gjk_ws(seg, 0, 2, 0.0, zaxis, ob_verts, ob_start[k], ob_start[k + 1],
-                              ob_disc[k], ob_axis[k], w, w3, w1, idx)
+                dist = gjk_ws(
+                    seg,
+                    0,
+                    2,
+                    0.0,
+                    zaxis,
+                    ob_verts,
+                    ob_start[k],
+                    ob_start[k + 1],
+                    ob_disc[k],
+                    ob_axis[k],
+                    w,
+                    w3,
+                    w1,
+                    idx,
+                )
                 out[n, c] = dist - radius[i] - ob_radius[k]
                 wit[n, c] = w
                 c += 1
@@ -391,9 +484,22 @@ def pose_clearances(E: Any, Bw: Any, R: Any, P: Any, radius: Any, shared: Any,
                     continue
                 best = np.inf
                 for q in range(n_parts):
-                    dist = gjk_ws(parts, pp_start[q], pp_start[q + 1], 0.0, zaxis, ob_verts,
-                                  ob_start[k], ob_start[k + 1], ob_disc[k], ob_axis[k], w, w3,
-                                  w1, idx)
+                    dist = gjk_ws(
+                        parts,
+                        pp_start[q],
+                        pp_start[q + 1],
+                        0.0,
+                        zaxis,
+                        ob_verts,
+                        ob_start[k],
+                        ob_start[k + 1],
+                        ob_disc[k],
+                        ob_axis[k],
+                        w,
+                        w3,
+                        w1,
+                        idx,
+                    )
                     if dist < best:
                         best = dist
                         wit[n, c] = w

@@ -108,8 +108,10 @@ class Clearances:
 
     @property
     def status(self) -> list[InterferenceStatus]:
-        return [InterferenceStatus.INTERFERENCE if x else InterferenceStatus.CLEAR
-                for x in self.interference.tolist()]
+        return [
+            InterferenceStatus.INTERFERENCE if x else InterferenceStatus.CLEAR
+            for x in self.interference.tolist()
+        ]
 
 
 @dataclass(frozen=True, eq=False)
@@ -151,8 +153,11 @@ def _packed(robot: Robot) -> _Packed:
         return got
     m = robot.m
     crossing = set(robot.crossing_cables)
-    pairs: list[Pair] = [Pair("cable_cable", (i, j), crossing=(i, j) in crossing)
-                         for i in range(m) for j in range(i + 1, m)]
+    pairs: list[Pair] = [
+        Pair("cable_cable", (i, j), crossing=(i, j) in crossing)
+        for i in range(m)
+        for j in range(i + 1, m)
+    ]
     parts = robot.collision_parts
     if parts:
         pairs += [Pair("cable_platform", (i,)) for i in range(m)]
@@ -183,19 +188,31 @@ def _packed(robot: Robot) -> _Packed:
     for k, o in enumerate(obs):  # a bounding sphere (not the smallest: centre of the box)
         v = o.shape.vertices
         ob_centre[k] = 0.5 * (v.min(axis=0) + v.max(axis=0))
-        ob_bound[k] = (float(np.linalg.norm(v - ob_centre[k], axis=1).max())
-                       + o.shape.disc_radius + o.shape.radius)
+        ob_bound[k] = (
+            float(np.linalg.norm(v - ob_centre[k], axis=1).max())
+            + o.shape.disc_radius
+            + o.shape.radius
+        )
     pp_centre = 0.5 * (pp_verts.min(axis=0) + pp_verts.max(axis=0)) if parts else np.zeros(3)
     pp_bound = float(np.linalg.norm(pp_verts - pp_centre, axis=1).max()) if parts else 0.0
     packed = _Packed(
-        pairs=tuple(pairs), radius=np.ascontiguousarray(robot.cable_diameters / 2.0),
-        shared=shared, pp_verts=pp_verts, pp_start=pp_start, ob_verts=ob_verts,
-        ob_start=ob_start, ob_radius=np.array([o.shape.radius for o in obs], dtype=float),
+        pairs=tuple(pairs),
+        radius=np.ascontiguousarray(robot.cable_diameters / 2.0),
+        shared=shared,
+        pp_verts=pp_verts,
+        pp_start=pp_start,
+        ob_verts=ob_verts,
+        ob_start=ob_start,
+        ob_radius=np.array([o.shape.radius for o in obs], dtype=float),
         ob_disc=np.array([o.shape.disc_radius for o in obs], dtype=float),
-        ob_axis=np.ascontiguousarray(np.array([o.shape.axis for o in obs],
-                                              dtype=float).reshape(-1, 3)),
-        ob_centre=ob_centre, ob_bound=ob_bound, pp_centre=np.ascontiguousarray(pp_centre),
-        pp_bound=pp_bound)
+        ob_axis=np.ascontiguousarray(
+            np.array([o.shape.axis for o in obs], dtype=float).reshape(-1, 3)
+        ),
+        ob_centre=ob_centre,
+        ob_bound=ob_bound,
+        pp_centre=np.ascontiguousarray(pp_centre),
+        pp_bound=pp_bound,
+    )
     _PACKED[robot] = packed
     return packed
 
@@ -208,9 +225,15 @@ def check_margin(margin: float, field: str = "margin") -> float:
     return x
 
 
-def clearances(robot: Robot, poses: npt.ArrayLike, *, margin: float = 0.0,
-               model: GeometricModel | None = None, name: str = "poses",
-               exact_below: float = np.inf) -> Clearances:
+def clearances(
+    robot: Robot,
+    poses: npt.ArrayLike,
+    *,
+    margin: float = 0.0,
+    model: GeometricModel | None = None,
+    name: str = "poses",
+    exact_below: float = np.inf,
+) -> Clearances:
     """Clearances of every pair (:func:`pair_table`) at poses (6,) or (N, 6) [m, rad] (module
     doc); ``model`` the cable geometry (default the robot's own: II with pulleys). An invalid
     pose is an InvalidInputError naming ``name`` (``name[k]``). ``exact_below`` [m] (default
@@ -223,19 +246,37 @@ def clearances(robot: Robot, poses: npt.ArrayLike, *, margin: float = 0.0,
     E = np.ascontiguousarray(geom.exit_points, dtype=float)
     Bw = np.ascontiguousarray(X[:, None, :3] + geom.anchors, dtype=float)
     if not (np.all(np.isfinite(E)) and np.all(np.isfinite(Bw))):
-        raise InvalidInputError("the cable geometry is undefined at this pose (an anchor on "
-                                "its pulley)", field=name)
+        raise InvalidInputError(
+            "the cable geometry is undefined at this pose (an anchor on its pulley)", field=name
+        )
     pk = _packed(robot)
     P = len(pk.pairs)
     out = np.empty((X.shape[0], P))
     wit = np.zeros((X.shape[0], P, 2, 3))
     if P:
-        _kernel.pose_clearances(E, Bw, np.ascontiguousarray(geom.rotation),
-                                np.ascontiguousarray(X[:, :3]), pk.radius, pk.shared,
-                                float(robot.end_exclusion), pk.pp_verts, pk.pp_start,
-                                pk.ob_verts, pk.ob_start, pk.ob_radius, pk.ob_disc, pk.ob_axis,
-                                pk.ob_centre, pk.ob_bound, pk.pp_centre, pk.pp_bound,
-                                float(exact_below), out, wit)
+        _kernel.pose_clearances(
+            E,
+            Bw,
+            np.ascontiguousarray(geom.rotation),
+            np.ascontiguousarray(X[:, :3]),
+            pk.radius,
+            pk.shared,
+            float(robot.end_exclusion),
+            pk.pp_verts,
+            pk.pp_start,
+            pk.ob_verts,
+            pk.ob_start,
+            pk.ob_radius,
+            pk.ob_disc,
+            pk.ob_axis,
+            pk.ob_centre,
+            pk.ob_bound,
+            pk.pp_centre,
+            pk.pp_bound,
+            float(exact_below),
+            out,
+            wit,
+        )
     return Clearances(pairs=pk.pairs, clearance=out, points=wit, margin=margin, model=mdl)
 
 
@@ -243,12 +284,26 @@ def warmup() -> None:
     """Compile (or load from the on-disk cache) the distance kernels."""
 
     robot = preset("rowc")
-    ob = Obstacle("warmup", "cylinder",
-                  ConvexShape(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]), 0.0, 0.1,
-                              np.array([0.0, 0.0, 1.0])), {})
+    ob = Obstacle(
+        "warmup",
+        "cylinder",
+        ConvexShape(
+            np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]), 0.0, 0.1, np.array([0.0, 0.0, 1.0])
+        ),
+        {},
+    )
 
     clearances(replace(robot, obstacles=(ob,)), robot.home_pose)
 
 
-__all__ = ["Clearances", "InterferenceStatus", "Pair", "PairKind", "check_margin", "clearances",
-           "pair_table", "shared_ends", "warmup"]
+__all__ = [
+    "Clearances",
+    "InterferenceStatus",
+    "Pair",
+    "PairKind",
+    "check_margin",
+    "clearances",
+    "pair_table",
+    "shared_ends",
+    "warmup",
+]

@@ -44,10 +44,16 @@ class ClearanceLayers:
         return float(values.mean()) if values.size else 0.0
 
 
-def interference_map(robot: Robot, points: Any, *, margin: float = 0.0,
-                     orientation: npt.ArrayLike | None = None,
-                     model: GeometricModel | None = None, chunk: int = 4096,
-                     **map_options: Any) -> tuple[Any, ClearanceLayers]:
+def interference_map(
+    robot: Robot,
+    points: Any,
+    *,
+    margin: float = 0.0,
+    orientation: npt.ArrayLike | None = None,
+    model: GeometricModel | None = None,
+    chunk: int = 4096,
+    **map_options: Any,
+) -> tuple[Any, ClearanceLayers]:
     """The wrench-feasible map (``solvers.workspace.compute_map``, options passed on) and the
     clearance layers of the same poses (module doc)."""
     from solvers.workspace import compute_map  # noqa: PLC0415 - loads scipy on first use
@@ -66,13 +72,18 @@ def interference_map(robot: Robot, points: Any, *, margin: float = 0.0,
     X[:, 3:] = phi
     worst = np.empty(X.shape[0])
     for k in range(0, X.shape[0], chunk):
-        worst[k:k + chunk] = clearances(robot, X[k:k + chunk], margin=margin, model=mdl,
-                                        exact_below=margin).worst
+        worst[k : k + chunk] = clearances(
+            robot, X[k : k + chunk], margin=margin, model=mdl, exact_below=margin
+        ).worst
     clear = worst >= margin
     feasible = np.asarray(wmap.feasible, dtype=bool)
-    return wmap, ClearanceLayers(feasible=feasible, clear=clear,
-                                 feasible_and_clear=feasible & clear, worst=worst,
-                                 margin=margin)
+    return wmap, ClearanceLayers(
+        feasible=feasible,
+        clear=clear,
+        feasible_and_clear=feasible & clear,
+        worst=worst,
+        margin=margin,
+    )
 
 
 def _outline(shape: Any, plane: tuple[int, int]) -> Array:
@@ -103,8 +114,9 @@ def _outline(shape: Any, plane: tuple[int, int]) -> Array:
         return np.asarray(xy, dtype=float)
 
 
-def interference_figure(robot: Robot, wmap: Any, layers: ClearanceLayers, *,
-                        title: str | None = None) -> Any:
+def interference_figure(
+    robot: Robot, wmap: Any, layers: ClearanceLayers, *, title: str | None = None
+) -> Any:
     """A slice map in three panels — wrench-feasible, clear, feasible ∧ clear — with every
     obstacle's projection drawn (hatched) and the exit points; returns a matplotlib Figure."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: PLC0415 - optional or heavy, loaded on first use
@@ -119,33 +131,57 @@ def interference_figure(robot: Robot, wmap: Any, layers: ClearanceLayers, *,
     fig = Figure(figsize=(13.0, 4.6))
     FigureCanvasAgg(fig)
     na, nb = len(spec.axes[0]), len(spec.axes[1])
-    panels = (("wrench-feasible", layers.feasible, "Greens"),
-              (f"clear (clearance ≥ {layers.margin * 1e3:g} mm)", layers.clear, "Blues"),
-              ("feasible and clear", layers.feasible_and_clear, "Purples"))
+    panels = (
+        ("wrench-feasible", layers.feasible, "Greens"),
+        (f"clear (clearance ≥ {layers.margin * 1e3:g} mm)", layers.clear, "Blues"),
+        ("feasible and clear", layers.feasible_and_clear, "Purples"),
+    )
     box = np.asarray(robot.frame_box, dtype=float)
     for k, (name, mask, cmap) in enumerate(panels):
         ax = fig.add_subplot(1, 3, k + 1)
         grid = np.where(mask, 1.0, 0.15).reshape(na, nb)
-        ax.pcolormesh(spec.axes[0], spec.axes[1], grid.T, cmap=cmap, vmin=0.0, vmax=1.3,
-                      shading="nearest")
+        ax.pcolormesh(
+            spec.axes[0], spec.axes[1], grid.T, cmap=cmap, vmin=0.0, vmax=1.3, shading="nearest"
+        )
         a, b = plane
-        ax.plot([box[0, a], box[1, a], box[1, a], box[0, a], box[0, a]],
-                [box[0, b], box[0, b], box[1, b], box[1, b], box[0, b]], color="black", lw=1.0)
-        ax.scatter(robot.exit_points[:, a], robot.exit_points[:, b], color="black", s=14,
-                   zorder=5, clip_on=False)
+        ax.plot(
+            [box[0, a], box[1, a], box[1, a], box[0, a], box[0, a]],
+            [box[0, b], box[0, b], box[1, b], box[1, b], box[0, b]],
+            color="black",
+            lw=1.0,
+        )
+        ax.scatter(
+            robot.exit_points[:, a],
+            robot.exit_points[:, b],
+            color="black",
+            s=14,
+            zorder=5,
+            clip_on=False,
+        )
         for ob in robot.obstacles:
             poly = _outline(ob.shape, plane)
-            ax.add_patch(Polygon(poly, closed=True, facecolor=(0.9, 0.3, 0.1, 0.35),
-                                 edgecolor=(0.6, 0.1, 0.0), hatch="//", lw=1.0, zorder=4))
+            ax.add_patch(
+                Polygon(
+                    poly,
+                    closed=True,
+                    facecolor=(0.9, 0.3, 0.1, 0.35),
+                    edgecolor=(0.6, 0.1, 0.0),
+                    hatch="//",
+                    lw=1.0,
+                    zorder=4,
+                )
+            )
             c = poly.mean(axis=0)
-            ax.annotate(ob.name, (c[0], c[1]), fontsize=7, ha="center", color=(0.4, 0.0, 0.0),
-                        zorder=6)
+            ax.annotate(
+                ob.name, (c[0], c[1]), fontsize=7, ha="center", color=(0.4, 0.0, 0.0), zorder=6
+            )
         ax.set_xlabel(f"{names[a]} [m]")
         ax.set_ylabel(f"{names[b]} [m]")
         ax.set_aspect("equal")
         ax.set_title(f"{name}: {100 * float(mask.mean()):.1f} %", fontsize=9)
-    head = title or (f"{robot.name}, model {wmap.model}: {names[spec.slice_axis]} = "
-                     f"{spec.slice_value:.3f} m")
+    head = title or (
+        f"{robot.name}, model {wmap.model}: {names[spec.slice_axis]} = {spec.slice_value:.3f} m"
+    )
     fig.suptitle(head, fontsize=10)
     fig.tight_layout()
     return fig

@@ -103,8 +103,11 @@ class _Motion:
     def deviation(self, t: Array, tau: Array) -> Array:
         """(N, 6) bound on |X_k(t') − X_k(t)| for |t' − t| ≤ τ."""
         p, v, a, _ = self.traj.profile.evaluate(t)
-        dev = (np.abs(v) * tau[:, None] + np.abs(a) * tau[:, None] ** 2 / 2
-               + self.jerk[None, :] * tau[:, None] ** 3 / 6)
+        dev = (
+            np.abs(v) * tau[:, None]
+            + np.abs(a) * tau[:, None] ** 2 / 2
+            + self.jerk[None, :] * tau[:, None] ** 3 / 6
+        )
         if self.path is None:
             return np.asarray(dev, dtype=float)
         return np.asarray(dev[:, :1] * self.d1[None, :], dtype=float)
@@ -115,13 +118,18 @@ def _select(c: Clearances, obstacle: str | None) -> Clearances:
     if obstacle is None:
         return c
     keep = np.array([p.obstacle == obstacle for p in c.pairs], dtype=bool)
-    return Clearances(pairs=tuple(p for p, k in zip(c.pairs, keep, strict=True) if k),
-                      clearance=c.clearance[:, keep], points=c.points[:, keep],
-                      margin=c.margin, model=c.model)
+    return Clearances(
+        pairs=tuple(p for p, k in zip(c.pairs, keep, strict=True) if k),
+        clearance=c.clearance[:, keep],
+        points=c.points[:, keep],
+        margin=c.margin,
+        model=c.model,
+    )
 
 
-def _cable_motion(robot: Robot, c: Clearances, X: Array, dev: Array, model: GeometricModel
-                  ) -> tuple[Array, Array]:
+def _cable_motion(
+    robot: Robot, c: Clearances, X: Array, dev: Array, model: GeometricModel
+) -> tuple[Array, Array]:
     """Per interval: δ (N, m) cable segment bound and δP (N,) platform bound [m]."""
     dp = np.linalg.norm(dev[:, :3], axis=1)
     dth = dev[:, 3:].sum(axis=1)
@@ -174,10 +182,17 @@ def _lower_bounds(robot: Robot, c: Clearances, delta: Array, dP: Array) -> Array
     return np.asarray(np.nan_to_num(lb, nan=-np.inf).min(axis=1), dtype=float)
 
 
-def motion_clearance(robot: Robot, trajectory: object, *, margin: float = 0.0,
-                     model: GeometricModel | None = None, tolerance: float = TOLERANCE,
-                     max_evaluations: int = MAX_EVALUATIONS, minimum: bool = True,
-                     obstacle: str | None = None) -> MotionClearance:
+def motion_clearance(
+    robot: Robot,
+    trajectory: object,
+    *,
+    margin: float = 0.0,
+    model: GeometricModel | None = None,
+    tolerance: float = TOLERANCE,
+    max_evaluations: int = MAX_EVALUATIONS,
+    minimum: bool = True,
+    obstacle: str | None = None,
+) -> MotionClearance:
     """Minimum clearance along a planned trajectory (point-to-point, path or stop), with the
     proven bound of the module doc; ``model`` the cable geometry (default the robot's own).
     ``minimum=False`` refines only what the verdict needs (the minimum is then an upper
@@ -194,12 +209,12 @@ def motion_clearance(robot: Robot, trajectory: object, *, margin: float = 0.0,
     edges = np.linspace(0.0, T, n0 + 1)
     lo, hi = edges[:-1], edges[1:]
     # the end points themselves (exact instants), then the midpoints with their bounds
-    ends = _select(clearances(robot, mo.poses(np.array([0.0, T])), margin=margin, model=mdl),
-                   obstacle)
+    ends = _select(
+        clearances(robot, mo.poses(np.array([0.0, T])), margin=margin, model=mdl), obstacle
+    )
     best_val = float(ends.worst.min())
     kb = int(np.argmin(ends.worst))
-    best = (best_val, [0.0, T][kb], mo.poses(np.array([[0.0, T][kb]]))[0],
-            int(ends.worst_pair[kb]))
+    best = (best_val, [0.0, T][kb], mo.poses(np.array([[0.0, T][kb]]))[0], int(ends.worst_pair[kb]))
     pairs = ends.pairs
     evaluations = 2
     bounds: list[float] = []
@@ -234,9 +249,17 @@ def motion_clearance(robot: Robot, trajectory: object, *, margin: float = 0.0,
     else:
         status = MotionStatus.UNRESOLVED
     pair = pairs[best[3]] if best[3] >= 0 else None
-    return MotionClearance(status=status, margin=margin, min_clearance=best[0],
-                           lower_bound=lower, time=best[1], pose=best[2], pair=pair,
-                           evaluations=evaluations, duration=T)
+    return MotionClearance(
+        status=status,
+        margin=margin,
+        min_clearance=best[0],
+        lower_bound=lower,
+        time=best[1],
+        pose=best[2],
+        pair=pair,
+        evaluations=evaluations,
+        duration=T,
+    )
 
 
 __all__ = ["MotionClearance", "MotionStatus", "motion_clearance"]

@@ -41,12 +41,18 @@ class StopAgainstObstacle:
     ends_before: bool
 
 
-def stops_before_obstacle(robot: Robot, state: Any, obstacle: str, *,
-                          strategies: Sequence[StrategySpec] = ("time_optimal",
-                                                                "shortest_feasible"),
-                          margin: float = 0.0, model: GeometricModel = "II",
-                          max_jerk: float = 10.0, max_acceleration: float = 10.0,
-                          mass: float | None = None) -> list[StopAgainstObstacle]:
+def stops_before_obstacle(
+    robot: Robot,
+    state: Any,
+    obstacle: str,
+    *,
+    strategies: Sequence[StrategySpec] = ("time_optimal", "shortest_feasible"),
+    margin: float = 0.0,
+    model: GeometricModel = "II",
+    max_jerk: float = 10.0,
+    max_acceleration: float = 10.0,
+    mass: float | None = None,
+) -> list[StopAgainstObstacle]:
     """Plan each strategy's stop from ``state`` (pose, twist, acceleration; module doc) and
     measure it against ``obstacle`` (its name in the robot definition)."""
     from solvers.trajectory import plan_emergency_stop  # noqa: PLC0415 - loads casadi, ruckig, scipy on first use
@@ -59,19 +65,35 @@ def stops_before_obstacle(robot: Robot, state: Any, obstacle: str, *,
     for k, spec in enumerate(strategies):
         name, window = (spec, None) if isinstance(spec, str) else (spec[0], float(spec[1]))
         if name == "immediate":
-            raise InvalidInputError("'immediate' has no planned trajectory to compare",
-                                    field=f"strategies[{k}]")
-        plan = plan_emergency_stop(robot, state, name, max_jerk=max_jerk,
-                                   max_acceleration=max_acceleration, window=window,
-                                   model=mdl, mass=mass)
+            raise InvalidInputError(
+                "'immediate' has no planned trajectory to compare", field=f"strategies[{k}]"
+            )
+        plan = plan_emergency_stop(
+            robot,
+            state,
+            name,
+            max_jerk=max_jerk,
+            max_acceleration=max_acceleration,
+            window=window,
+            model=mdl,
+            mass=mass,
+        )
         mc = None
         if plan.trajectory is not None and plan.trajectory.ok:
-            mc = motion_clearance(robot, plan.trajectory, margin=margin, model=mdl,
-                                  obstacle=obstacle, minimum=False)
-        rows.append(StopAgainstObstacle(
-            strategy=name, window=window, status=plan.status.value, stop_time=plan.stop_time,
-            stop_distance=plan.stop_distance, clearance=mc,
-            ends_before=bool(mc is not None and mc.clear)))
+            mc = motion_clearance(
+                robot, plan.trajectory, margin=margin, model=mdl, obstacle=obstacle, minimum=False
+            )
+        rows.append(
+            StopAgainstObstacle(
+                strategy=name,
+                window=window,
+                status=plan.status.value,
+                stop_time=plan.stop_time,
+                stop_distance=plan.stop_distance,
+                clearance=mc,
+                ends_before=bool(mc is not None and mc.clear),
+            )
+        )
     return rows
 
 

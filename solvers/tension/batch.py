@@ -74,8 +74,9 @@ class BatchDistribution:
     @property
     def applicable(self) -> npt.NDArray[np.bool_]:
         """(N,) True where the row's action is "none" (feasible / degenerate)."""
-        return np.array([s in (Status.FEASIBLE, Status.DEGENERATE) for s in self.status],
-                        dtype=bool)
+        return np.array(
+            [s in (Status.FEASIBLE, Status.DEGENERATE) for s in self.status], dtype=bool
+        )
 
     @property
     def command_tensions(self) -> Array:
@@ -119,18 +120,22 @@ def distribute_batch(
     nu = check_nu(meth, nu)
     if meth in SO_METHODS:
         probe_in_rows(direction, robot.wrench_rows)
-    X = on_plane(robot, as_poses(np.asarray(poses, dtype=float).reshape(-1, 6), "poses"),
-                 "poses", per_entry=True)
+    X = on_plane(
+        robot,
+        as_poses(np.asarray(poses, dtype=float).reshape(-1, 6), "poses"),
+        "poses",
+        per_entry=True,
+    )
     if X.size and float(np.abs(X).max()) > MAX_MAGNITUDE:
-        raise InvalidInputError(f"values beyond ±{MAX_MAGNITUDE:g} are not physical",
-                                field="poses")
+        raise InvalidInputError(f"values beyond ±{MAX_MAGNITUDE:g} are not physical", field="poses")
     lo, hi = robot_bounds(robot, t_min, t_max)
     n_pose, m = X.shape[0], robot.m
     ws_in: Array | None = None
     if wrenches is not None:
         try:
-            ws_in = np.broadcast_to(np.asarray(wrenches, dtype=float),
-                                    (n_pose, wrench_width(robot, wrenches)))
+            ws_in = np.broadcast_to(
+                np.asarray(wrenches, dtype=float), (n_pose, wrench_width(robot, wrenches))
+            )
         except (TypeError, ValueError):
             raise InvalidInputError("expected (6,) or (N, 6)", field="wrenches") from None
         if not is_finite(ws_in) or (ws_in.size and np.abs(ws_in).max() > MAX_MAGNITUDE):
@@ -139,15 +144,31 @@ def distribute_batch(
     ctx = DistributionContext(robot, use_kernel=use_kernel)
     plan = None if per_pose else kernel_plan(robot, meth, ctx, model)
     if plan is None and (per_pose or robot.dof != 6 or meth not in VECTORISED):
-        ds = [distribute(robot, X[i], wrench=None if ws_in is None else ws_in[i],
-                         external_wrench=ext, method=meth, nu=nu, direction=direction,
-                         model=model, t_min=lo, t_max=hi, context=ctx)
-              for i in range(n_pose)]
+        ds = [
+            distribute(
+                robot,
+                X[i],
+                wrench=None if ws_in is None else ws_in[i],
+                external_wrench=ext,
+                method=meth,
+                nu=nu,
+                direction=direction,
+                model=model,
+                t_min=lo,
+                t_max=hi,
+                context=ctx,
+            )
+            for i in range(n_pose)
+        ]
         st = np.empty(len(ds), dtype=object)
         st[:] = [d.status for d in ds]
         return BatchDistribution(
-            np.array([d.tensions for d in ds]).reshape(-1, m), st,
-            np.array([d.residual for d in ds]), np.array([d.margin for d in ds]), meth)
+            np.array([d.tensions for d in ds]).reshape(-1, m),
+            st,
+            np.array([d.residual for d in ds]),
+            np.array([d.margin for d in ds]),
+            meth,
+        )
     if ws_in is not None:
         ws = ws_in
     else:
@@ -159,14 +180,19 @@ def distribute_batch(
     return _closed_batch(robot, meth, X, ws, lo, hi, model)
 
 
-def _closed_batch(robot: Robot, meth: Method, X: Array, ws: Array, lo: Array, hi: Array,
-                  model: GeometricModel) -> BatchDistribution:
+def _closed_batch(
+    robot: Robot, meth: Method, X: Array, ws: Array, lo: Array, hi: Array, model: GeometricModel
+) -> BatchDistribution:
     """pseudo_inverse / closed_form vectorised over the poses X (N, 6), wrenches ws (N, 6)."""
     n_pose = X.shape[0]
     geom = cable_geometry(robot, X, model)
     Ws = wrench_from_geometry(geom)
-    tol = np.array([short_cable_tolerance(robot.exit_extent, float(v))
-                    for v in np.abs(X[:, :3]).max(axis=1).tolist()])
+    tol = np.array(
+        [
+            short_cable_tolerance(robot.exit_extent, float(v))
+            for v in np.abs(X[:, :3]).max(axis=1).tolist()
+        ]
+    )
     bad = ~np.all(geom.lengths > tol[:, None], axis=1) | ~np.all(np.isfinite(Ws), axis=(1, 2))
     Ws = np.where(bad[:, None, None], 0.0, Ws)  # never an SVD of a non-finite W
     rank = numerical_rank(singular_values(Ws))
@@ -179,36 +205,52 @@ def _closed_batch(robot: Robot, meth: Method, X: Array, ws: Array, lo: Array, hi
         T = tm - np.einsum("nij,nj->ni", P, np.einsum("nij,j->ni", Ws, tm) + ws)
     T = np.where(np.isfinite(T), T, lo)  # singular poses: t_min (never applied)
     res = np.abs(np.einsum("nij,nj->ni", Ws, T) + ws).max(axis=1)
-    scale = 1.0 + np.abs(ws).max(axis=1) + np.abs(Ws).sum(axis=2).max(axis=1) * \
-        np.abs(T).max(axis=1)
+    scale = (
+        1.0 + np.abs(ws).max(axis=1) + np.abs(Ws).sum(axis=2).max(axis=1) * np.abs(T).max(axis=1)
+    )
     mmin, mmax = (T - lo).min(axis=1), (hi - T).min(axis=1)
-    codes = verdict_codes(res, scale, mmin, mmax, float(np.max(hi)),
-                          np.full(n_pose, has_fixed_cable(lo, hi)))
+    codes = verdict_codes(
+        res, scale, mmin, mmax, float(np.max(hi)), np.full(n_pose, has_fixed_cable(lo, hi))
+    )
     verdicts = np.empty(len(VERDICTS), dtype=object)
     verdicts[:] = list(VERDICTS)
     status = verdicts[codes]
     status[rank < robot.dof] = Status.SINGULAR
-    applicable = np.array([s is Status.FEASIBLE or s is Status.DEGENERATE for s in status],
-                          dtype=bool)
+    applicable = np.array(
+        [s is Status.FEASIBLE or s is Status.DEGENERATE for s in status], dtype=bool
+    )
     if applicable.any():  # within tol of the bounds: clamped, as finish does (verdict doc)
         T = np.where(applicable[:, None], clamp_applicable(T, lo, hi), T)
         res = np.abs(np.einsum("nij,nj->ni", Ws, T) + ws).max(axis=1)
         mmin, mmax = (T - lo).min(axis=1), (hi - T).min(axis=1)
-    redo = np.flatnonzero(status == Status.OUT_OF_BOUNDS) if meth is Method.CLOSED_FORM \
+    redo = (
+        np.flatnonzero(status == Status.OUT_OF_BOUNDS)
+        if meth is Method.CLOSED_FORM
         else np.zeros(0, dtype=np.int64)
+    )
     margin = np.minimum(mmin, mmax)
     if redo.size:  # the LP decides infeasible vs out of bounds, as in distribute
         ctx = DistributionContext(robot)
         for i in redo.tolist():
-            dd = distribute(robot, X[i], wrench=ws[i], method=meth, t_min=lo, t_max=hi,
-                            model=model, context=ctx)
+            dd = distribute(
+                robot, X[i], wrench=ws[i], method=meth, t_min=lo, t_max=hi, model=model, context=ctx
+            )
             T[i], status[i], res[i], margin[i] = dd.tensions, dd.status, dd.residual, dd.margin
     return BatchDistribution(T, status, res, margin, meth)
 
 
 def _kernel_batch(
-    robot: Robot, ctx: DistributionContext, plan: KernelPlan, X: Array, ws: Array, lo: Array,
-    hi: Array, nu: float, direction: Any, model: GeometricModel, parallel: bool,
+    robot: Robot,
+    ctx: DistributionContext,
+    plan: KernelPlan,
+    X: Array,
+    ws: Array,
+    lo: Array,
+    hi: Array,
+    nu: float,
+    direction: Any,
+    model: GeometricModel,
+    parallel: bool,
 ) -> BatchDistribution:
     """The kernel over the poses X (N, 6) balancing ws (N, 6) (``KernelData.run_batch``), its
     codes mapped to statuses as ``kernel.polygon.kernel_answer`` maps them; FALLBACK poses
@@ -217,8 +259,7 @@ def _kernel_batch(
     lo, hi = kernel_array(lo), kernel_array(hi)
     bounds, fixed = kd.bounds(lo, hi)
     probe_d = kd.mode_probe(plan.mode, direction)
-    T, headers = kd.run_batch(X, ws, bounds, probe_d, plan.mode, nu, fixed, plan.point,
-                              parallel)
+    T, headers = kd.run_batch(X, ws, bounds, probe_d, plan.mode, nu, fixed, plan.point, parallel)
     codes = headers[:, records.O_CODE].astype(np.int64)
     verdicts = headers[:, records.O_VERDICT].astype(np.int64)
     res = headers[:, records.O_RESIDUAL]
@@ -227,19 +268,37 @@ def _kernel_batch(
     table = np.empty(len(VERDICTS) + 4, dtype=object)
     table[:] = [*VERDICTS, Status.INFEASIBLE, None, Status.SINGULAR, Status.UNSTABLE]
     n_v = len(VERDICTS)
-    sel = np.where(codes == compiled.OK, verdicts, n_v + np.where(
-        codes == compiled.EMPTY, 0, np.where(codes == compiled.FALLBACK, 1, np.where(
-            codes == compiled.SINGULAR, 2, 3))))
+    sel = np.where(
+        codes == compiled.OK,
+        verdicts,
+        n_v
+        + np.where(
+            codes == compiled.EMPTY,
+            0,
+            np.where(codes == compiled.FALLBACK, 1, np.where(codes == compiled.SINGULAR, 2, 3)),
+        ),
+    )
     status = table[sel]
     res = np.where(codes == compiled.SINGULAR, np.abs(ws).max(axis=1), res)
-    margin = np.where(codes == compiled.SINGULAR, np.minimum((T - lo).min(axis=1),
-                                                             (hi - T).min(axis=1)), margin)
+    margin = np.where(
+        codes == compiled.SINGULAR, np.minimum((T - lo).min(axis=1), (hi - T).min(axis=1)), margin
+    )
     redo = np.flatnonzero(codes == compiled.FALLBACK)
     if redo.size:
         ref = DistributionContext(robot, use_kernel=False)
         for i in redo.tolist():
-            dd = distribute(robot, X[i], wrench=ws[i], method=plan.method, nu=nu,
-                            direction=direction, model=model, t_min=lo, t_max=hi, context=ref)
+            dd = distribute(
+                robot,
+                X[i],
+                wrench=ws[i],
+                method=plan.method,
+                nu=nu,
+                direction=direction,
+                model=model,
+                t_min=lo,
+                t_max=hi,
+                context=ref,
+            )
             T[i], status[i], res[i], margin[i] = dd.tensions, dd.status, dd.residual, dd.margin
     return BatchDistribution(T, status, res, margin, plan.method)
 

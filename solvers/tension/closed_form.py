@@ -47,9 +47,7 @@ def closed_form(W: Array, wrench: Array, t_min: Array, t_max: Array) -> ClosedFo
     return ClosedFormResult(t, _within(t, t_min, t_max, tol), (), 1)
 
 
-def closed_form_improved(
-    W: Array, wrench: Array, t_min: Array, t_max: Array
-) -> ClosedFormResult:
+def closed_form_improved(W: Array, wrench: Array, t_min: Array, t_max: Array) -> ClosedFormResult:
     """Improved closed form: clamp the worst violating cable, re-solve (≤ m − n passes)."""
     n, m = W.shape
     free = np.ones(m, dtype=bool)

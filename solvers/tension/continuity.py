@@ -164,8 +164,11 @@ def rate_limited(
     G = N.T @ N
     lam_prev = solve(G, N.T @ (previous - poly.particular))
     lam_prev = np.asarray(lam_prev, dtype=np.float64)
-    lam0 = poly.project(lam_prev) if isinstance(poly, Polytope) else \
-        project_onto_polygon(poly, lam_prev)
+    lam0 = (
+        poly.project(lam_prev)
+        if isinstance(poly, Polytope)
+        else project_onto_polygon(poly, lam_prev)
+    )
     delta = lam_target - lam0
     dist = float(np.sqrt(delta @ G @ delta))  # ‖N Δλ‖₂ [N]
     frac = 1.0
@@ -183,8 +186,9 @@ def rate_limited(
     }
 
 
-def apply_continuity(poly: Polygon | Polytope, lam: Array, ctx: DistributionContext,
-                     details: dict[str, Any]) -> tuple[Array, bool]:
+def apply_continuity(
+    poly: Polygon | Polytope, lam: Array, ctx: DistributionContext, details: dict[str, Any]
+) -> tuple[Array, bool]:
     """Rate-limit λ with the context's bounds; record target and step in ``details``.
 
     Returns (λ to use, whether the limit changed anything worth reporting).

@@ -146,41 +146,111 @@ def distribute(
         UnsupportedError: a method that does not apply to this robot (named reason).
     """
     outcome: KernelOutcome | None = None
-    if context is not None and twist is None and acceleration is None and t_min is None \
-            and t_max is None:  # the control cycle: the lean entry (kernel.lean)
-        lean = distribute_lean(robot, pose, wrench, external_wrench, controller_force, method,
-                               nu, direction, model, context)
+    if (
+        context is not None
+        and twist is None
+        and acceleration is None
+        and t_min is None
+        and t_max is None
+    ):  # the control cycle: the lean entry (kernel.lean)
+        lean = distribute_lean(
+            robot,
+            pose,
+            wrench,
+            external_wrench,
+            controller_force,
+            method,
+            nu,
+            direction,
+            model,
+            context,
+        )
         if isinstance(lean, Distribution):
             return lean
         outcome = lean
-    return _full_path(robot, pose, wrench, external_wrench, twist, acceleration,
-                      controller_force, method, nu, direction, model, t_min, t_max, reference,
-                      context, barrier_weights, stiffness_gain, penalty,
-                      wrench_error_threshold, outcome)
+    return _full_path(
+        robot,
+        pose,
+        wrench,
+        external_wrench,
+        twist,
+        acceleration,
+        controller_force,
+        method,
+        nu,
+        direction,
+        model,
+        t_min,
+        t_max,
+        reference,
+        context,
+        barrier_weights,
+        stiffness_gain,
+        penalty,
+        wrench_error_threshold,
+        outcome,
+    )
 
 
 def distribute_outcome(
-    robot: Robot, pose: npt.ArrayLike, external_wrench: npt.ArrayLike | None,
-    controller_force: npt.ArrayLike | None, plan: KernelPlan, nu: float,
-    direction: npt.ArrayLike, model: GeometricModel, context: DistributionContext,
+    robot: Robot,
+    pose: npt.ArrayLike,
+    external_wrench: npt.ArrayLike | None,
+    controller_force: npt.ArrayLike | None,
+    plan: KernelPlan,
+    nu: float,
+    direction: npt.ArrayLike,
+    model: GeometricModel,
+    context: DistributionContext,
     outcome: KernelOutcome,
 ) -> Distribution:
     """``distribute(robot, pose, external_wrench=..., controller_force=..., method=plan.method,
     ...)`` finished from a kernel run's ``outcome`` (the kernel does not run again): the
     stream's solver on a FALLBACK."""
-    return _full_path(robot, pose, None, external_wrench, None, None, controller_force,
-                      plan.method, nu, direction, model, None, None, None, context, None, 0.0,
-                      DEFAULT_PENALTY, 0.0, outcome)
+    return _full_path(
+        robot,
+        pose,
+        None,
+        external_wrench,
+        None,
+        None,
+        controller_force,
+        plan.method,
+        nu,
+        direction,
+        model,
+        None,
+        None,
+        None,
+        context,
+        None,
+        0.0,
+        DEFAULT_PENALTY,
+        0.0,
+        outcome,
+    )
 
 
 def _full_path(
-    robot: Robot, pose: npt.ArrayLike, wrench: npt.ArrayLike | None,
-    external_wrench: npt.ArrayLike | None, twist: npt.ArrayLike | None,
-    acceleration: npt.ArrayLike | None, controller_force: npt.ArrayLike | None,
-    method: Method | str, nu: float, direction: npt.ArrayLike, model: GeometricModel,
-    t_min: npt.ArrayLike | None, t_max: npt.ArrayLike | None, reference: npt.ArrayLike | None,
-    context: DistributionContext | None, barrier_weights: npt.ArrayLike | None,
-    stiffness_gain: float, penalty: float, wrench_error_threshold: float,
+    robot: Robot,
+    pose: npt.ArrayLike,
+    wrench: npt.ArrayLike | None,
+    external_wrench: npt.ArrayLike | None,
+    twist: npt.ArrayLike | None,
+    acceleration: npt.ArrayLike | None,
+    controller_force: npt.ArrayLike | None,
+    method: Method | str,
+    nu: float,
+    direction: npt.ArrayLike,
+    model: GeometricModel,
+    t_min: npt.ArrayLike | None,
+    t_max: npt.ArrayLike | None,
+    reference: npt.ArrayLike | None,
+    context: DistributionContext | None,
+    barrier_weights: npt.ArrayLike | None,
+    stiffness_gain: float,
+    penalty: float,
+    wrench_error_threshold: float,
     outcome: KernelOutcome | None,
 ) -> Distribution:
     """:func:`distribute` after its lean entry: every input checked, the kernel run unless
@@ -209,33 +279,61 @@ def _full_path(
         grav = wrench is None and twist is None and acceleration is None
         if grav:  # w = external − controller + gravity, in the kernel (as ctx.gravity)
             request = kernel_request(
-                X, None if external_wrench is None else vector(external_wrench, 6,
-                                                               "external_wrench"),
-                None if controller_force is None else vector(controller_force, 6,
-                                                             "controller_force"))
+                X,
+                None if external_wrench is None else vector(external_wrench, 6, "external_wrench"),
+                None
+                if controller_force is None
+                else vector(controller_force, 6, "controller_force"),
+            )
         else:
-            w = build_wrench(robot, X, ctx, wrench=wrench, twist=twist,
-                             external_wrench=external_wrench, acceleration=acceleration,
-                             controller_force=controller_force)
+            w = build_wrench(
+                robot,
+                X,
+                ctx,
+                wrench=wrench,
+                twist=twist,
+                external_wrench=external_wrench,
+                acceleration=acceleration,
+                controller_force=controller_force,
+            )
             request = kernel_request(X, w)
         fast = polygon_fast(robot, ctx, plan, request, lo, hi, nu, direction, grav)
         if fast is not None:
             return fast
     if w is None:
-        w = build_wrench(robot, X, ctx, wrench=wrench, external_wrench=external_wrench,
-                         twist=twist, acceleration=acceleration,
-                         controller_force=controller_force)
+        w = build_wrench(
+            robot,
+            X,
+            ctx,
+            wrench=wrench,
+            external_wrench=external_wrench,
+            twist=twist,
+            acceleration=acceleration,
+            controller_force=controller_force,
+        )
     probe_d = probe_in_rows(direction, robot.wrench_rows) if meth in SO_METHODS else None
     W, l = ctx.wrench_and_lengths(X, "I" if point_model else "II")
     W = robot.rows_of(W, axis=-2)
     problem = geometry_problem(robot, X, W, l)
     if problem:
-        return finish(robot, ctx, meth, W, w, lo.copy(), lo, hi, status=Status.SINGULAR,
-                      details={"rank": None}, message=problem)
+        return finish(
+            robot,
+            ctx,
+            meth,
+            W,
+            w,
+            lo.copy(),
+            lo,
+            hi,
+            status=Status.SINGULAR,
+            details={"rank": None},
+            message=problem,
+        )
     try:
         if meth in POLYGON_METHODS:
-            return polygon_method(robot, X, ctx, meth, W, w, lo, hi, nu, probe_d, model,
-                                   point_model, l)
+            return polygon_method(
+                robot, X, ctx, meth, W, w, lo, hi, nu, probe_d, model, point_model, l
+            )
         rank = rank_of(W)
         if rank < W.shape[0]:
             return singular_answer(robot, ctx, meth, W, w, lo, hi, rank)
@@ -246,19 +344,52 @@ def _full_path(
         if meth in LITERATURE_METHODS:
             k = None
             if stiffness_gain:
-                k = ctx.cable_stiffness(l) if point_model else np.asarray(
-                    cable_stiffness(robot, X, model), dtype=float)
+                k = (
+                    ctx.cable_stiffness(l)
+                    if point_model
+                    else np.asarray(cable_stiffness(robot, X, model), dtype=float)
+                )
             return distribute_literature(
-                robot, ctx, meth, W, w, lo, hi, weights=barrier_weights,
-                stiffness_gain=stiffness_gain, cable_stiffness=k, penalty=penalty,
-                wrench_error_threshold=wrench_error_threshold)
+                robot,
+                ctx,
+                meth,
+                W,
+                w,
+                lo,
+                hi,
+                weights=barrier_weights,
+                stiffness_gain=stiffness_gain,
+                cable_stiffness=k,
+                penalty=penalty,
+                wrench_error_threshold=wrench_error_threshold,
+            )
         return qp_method(robot, ctx, meth, W, w, lo, hi, reference, point_model, l, X, model)
     except NonFiniteError as err:  # a guard fired: the pose is numerically singular
-        return finish(robot, ctx, meth, W, w, lo.copy(), lo, hi, status=Status.SINGULAR,
-                      message=f"singular pose: {err}")
+        return finish(
+            robot,
+            ctx,
+            meth,
+            W,
+            w,
+            lo.copy(),
+            lo,
+            hi,
+            status=Status.SINGULAR,
+            message=f"singular pose: {err}",
+        )
     except np.linalg.LinAlgError as err:
-        return finish(robot, ctx, meth, W, w, lo.copy(), lo, hi, status=Status.SOLVER_ERROR,
-                      message=f"linear algebra failed: {err}")
+        return finish(
+            robot,
+            ctx,
+            meth,
+            W,
+            w,
+            lo.copy(),
+            lo,
+            hi,
+            status=Status.SOLVER_ERROR,
+            message=f"linear algebra failed: {err}",
+        )
 
 
 _FALLBACK = compiled.FALLBACK

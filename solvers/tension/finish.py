@@ -60,8 +60,9 @@ def finish(
     residual, scale, mmin, mmax = _numbers(W, w, t, lo, hi)
     if status is None:
         hi_max, fixed = bounds_summary(ctx, lo, hi)
-        status = verdict(residual, scale, mmin, mmax, hi_max, degenerate=degenerate or fixed,
-                         lp_margin=lp_margin)
+        status = verdict(
+            residual, scale, mmin, mmax, hi_max, degenerate=degenerate or fixed, lp_margin=lp_margin
+        )
     action = action_for(status)
     if action == "none" and (mmin < 0.0 or mmax < 0.0):  # within tol: clamp (verdict doc)
         t = clamp_applicable(t, lo, hi)
@@ -70,8 +71,9 @@ def finish(
         ctx.previous = t
     return Distribution(
         tensions=t,
-        motor_torques=np.zeros(0) if robot is None else np.asarray(tension_to_torque(robot, t),
-                                                                     dtype=float),
+        motor_torques=np.zeros(0)
+        if robot is None
+        else np.asarray(tension_to_torque(robot, t), dtype=float),
         status=status,
         action=action,
         residual=residual,
@@ -85,14 +87,14 @@ def finish(
     )
 
 
-def _numbers(W: Array, w: Array, t: Array, lo: Array,
-             hi: Array) -> tuple[float, float, float, float]:
+def _numbers(
+    W: Array, w: Array, t: Array, lo: Array, hi: Array
+) -> tuple[float, float, float, float]:
     """(‖W t + w‖∞, 1 + ‖w‖∞ + ‖W‖∞ ‖t‖∞, min(t − lo), min(hi − t)) for t (m,) [N]."""
     rl = (W @ t + w).tolist()
     tl, lol, hil = t.tolist(), lo.tolist(), hi.tolist()
     residual = max(map(abs, rl))
-    scale = 1.0 + max(map(abs, w.tolist())) + float(np.abs(W).sum(axis=1).max()) * max(
-        map(abs, tl))
+    scale = 1.0 + max(map(abs, w.tolist())) + float(np.abs(W).sum(axis=1).max()) * max(map(abs, tl))
     mmin = min([a - c for a, c in zip(tl, lol)])
     mmax = min([c - a for a, c in zip(tl, hil)])
     return residual, scale, mmin, mmax
@@ -106,16 +108,34 @@ def bounds_summary(ctx: DistributionContext | None, lo: Array, hi: Array) -> tup
 
 
 def all_fixed(
-    robot: Robot | None, ctx: DistributionContext | None, meth: Method, W: Array, w: Array,
-    t: Array, lo: Array, hi: Array, details: dict[str, Any],
+    robot: Robot | None,
+    ctx: DistributionContext | None,
+    meth: Method,
+    W: Array,
+    w: Array,
+    t: Array,
+    lo: Array,
+    hi: Array,
+    details: dict[str, Any],
 ) -> Distribution:
     """The answer when every cable is fixed (t_min = t_max): t (m,) [N] is the only
     candidate; ``degenerate`` if it balances w, else ``infeasible`` saying why."""
     d = finish(robot, ctx, meth, W, w, t, lo, hi, details=details, degenerate=True)
     if d.status is Status.OUT_OF_BOUNDS:
-        return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.INFEASIBLE,
-                      details=details, message="every cable is fixed (t_min = t_max) and "
-                      "those tensions do not balance this wrench")
+        return finish(
+            robot,
+            ctx,
+            meth,
+            W,
+            w,
+            t,
+            lo,
+            hi,
+            status=Status.INFEASIBLE,
+            details=details,
+            message="every cable is fixed (t_min = t_max) and "
+            "those tensions do not balance this wrench",
+        )
     return d
 
 

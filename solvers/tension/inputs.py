@@ -26,8 +26,9 @@ from solvers.tension.result import Method
 Array = npt.NDArray[np.float64]
 
 #: methods that select by the platform stiffness along a probe direction
-SO_METHODS = frozenset({Method.SOTDA_GRID, Method.SOTDA_CORNERS, Method.SOTDA_EXACT,
-                        Method.INTERMEDIATE})
+SO_METHODS = frozenset(
+    {Method.SOTDA_GRID, Method.SOTDA_CORNERS, Method.SOTDA_EXACT, Method.INTERMEDIATE}
+)
 
 
 def check_nu(meth: Method, nu: Any) -> float:
@@ -48,21 +49,24 @@ def parse_method(method: Method | str) -> Method:
         return Method(method)
     except ValueError:
         names = ", ".join(m.value for m in Method)
-        raise UnsupportedError(f"unknown method '{method}', expected one of: {names}",
-                               field="method") from None
+        raise UnsupportedError(
+            f"unknown method '{method}', expected one of: {names}", field="method"
+        ) from None
 
 
 def check_model(model: Any) -> None:
     """The geometric model is "I" or "II" (else InvalidInputError on field "model")."""
     if model not in ("I", "II"):
-        raise InvalidInputError(f"unknown geometric model '{model}', expected 'I' or 'II'",
-                                field="model")
+        raise InvalidInputError(
+            f"unknown geometric model '{model}', expected 'I' or 'II'", field="model"
+        )
 
 
 def robot_bounds(robot: Robot, t_min: Any, t_max: Any) -> tuple[Array, Array]:
     """:func:`tension_bounds` with the robot's bounds where ``t_min`` / ``t_max`` is None."""
-    return tension_bounds(robot.t_min if t_min is None else t_min,
-                          robot.t_max if t_max is None else t_max, robot.m)
+    return tension_bounds(
+        robot.t_min if t_min is None else t_min, robot.t_max if t_max is None else t_max, robot.m
+    )
 
 
 def tension_bounds(t_min: Any, t_max: Any, m: int) -> tuple[Array, Array]:
@@ -78,14 +82,24 @@ def tension_bounds(t_min: Any, t_max: Any, m: int) -> tuple[Array, Array]:
     for arr, raw, name in ((lo, t_min, "t_min"), (hi, t_max, "t_max")):
         bad = np.flatnonzero(~np.isfinite(arr))
         if bad.size:
-            raise InvalidInputError("tension bounds must be finite",
-                                    field=_bound_field(name, raw, int(bad[0])))
+            raise InvalidInputError(
+                "tension bounds must be finite", field=_bound_field(name, raw, int(bad[0]))
+            )
     for bad, name, raw, message in (
-            (np.flatnonzero(lo <= 0.0), "t_min", t_min,
-             "t_min must be > 0 (a cable's lower bound keeps it taut)"),
-            (np.flatnonzero(lo > hi), "t_min", t_min, "need t_min ≤ t_max"),
-            (np.flatnonzero(hi > MAX_MAGNITUDE), "t_max", t_max,
-             f"bounds beyond {MAX_MAGNITUDE:g} N are not physical")):
+        (
+            np.flatnonzero(lo <= 0.0),
+            "t_min",
+            t_min,
+            "t_min must be > 0 (a cable's lower bound keeps it taut)",
+        ),
+        (np.flatnonzero(lo > hi), "t_min", t_min, "need t_min ≤ t_max"),
+        (
+            np.flatnonzero(hi > MAX_MAGNITUDE),
+            "t_max",
+            t_max,
+            f"bounds beyond {MAX_MAGNITUDE:g} N are not physical",
+        ),
+    ):
         if bad.size:
             raise InvalidInputError(message, field=_bound_field(name, raw, int(bad[0])))
     return lo.astype(float), hi.astype(float)
@@ -96,8 +110,7 @@ def _bound_array(value: Any, m: int, name: str) -> Array:
     try:
         return np.broadcast_to(np.asarray(value, float), (m,))
     except (TypeError, ValueError):
-        raise InvalidInputError(f"tension bounds must be scalars or ({m},)",
-                                field=name) from None
+        raise InvalidInputError(f"tension bounds must be scalars or ({m},)", field=name) from None
 
 
 def _bound_field(name: str, raw: Any, index: int) -> str:
@@ -119,5 +132,13 @@ def vector(value: Any, n: int, name: str) -> Array:
     return arr
 
 
-__all__ = ["MAX_MAGNITUDE", "SO_METHODS", "check_model", "check_nu", "parse_method",
-           "robot_bounds", "tension_bounds", "vector"]
+__all__ = [
+    "MAX_MAGNITUDE",
+    "SO_METHODS",
+    "check_model",
+    "check_nu",
+    "parse_method",
+    "robot_bounds",
+    "tension_bounds",
+    "vector",
+]

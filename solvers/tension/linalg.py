@@ -123,6 +123,19 @@ def cond(A: Array) -> float:
     return float(np.linalg.cond(A))
 
 
-__all__ = ["RANK_TOL", "NonFiniteError", "cond", "eig", "eigvalsh", "is_finite", "lstsq",
-           "numerical_rank", "pinv", "require_finite", "singular_values", "solve", "solve_many",
-           "svd"]
+__all__ = [
+    "RANK_TOL",
+    "NonFiniteError",
+    "cond",
+    "eig",
+    "eigvalsh",
+    "is_finite",
+    "lstsq",
+    "numerical_rank",
+    "pinv",
+    "require_finite",
+    "singular_values",
+    "solve",
+    "solve_many",
+    "svd",
+]

@@ -66,8 +66,9 @@ from solvers.tension.verdict import verdict_band, wrench_error_action
 Array = npt.NDArray[np.float64]
 
 #: the methods of this module
-LITERATURE_METHODS = frozenset({Method.ANALYTIC_CENTRE, Method.ANALYTIC_CENTRE_WEIGHTED,
-                                Method.SMOOTH_SLACK})
+LITERATURE_METHODS = frozenset(
+    {Method.ANALYTIC_CENTRE, Method.ANALYTIC_CENTRE_WEIGHTED, Method.SMOOTH_SLACK}
+)
 #: bound on the Newton iterations of every solve here
 MAX_NEWTON = 80
 #: converged when the squared Newton decrement (dimensionless, affine invariant) is below it
@@ -103,8 +104,9 @@ class NewtonResult:
     decrement: float
 
 
-def barrier_weights(m: int, weights: npt.ArrayLike | None, gain: float,
-                    k: Array | None) -> tuple[Array, Array]:
+def barrier_weights(
+    m: int, weights: npt.ArrayLike | None, gain: float, k: Array | None
+) -> tuple[Array, Array]:
     """(a, b) (m,) each: lower- and upper-barrier weights [-].
 
     weights: None (ones), (m,) for both barriers, or (2, m) = (a, b); finite, in
@@ -123,41 +125,58 @@ def barrier_weights(m: int, weights: npt.ArrayLike | None, gain: float,
         elif arr.shape == (2, m):
             a, b = arr[0].copy(), arr[1].copy()
         else:
-            raise InvalidInputError(f"expected ({m},) or (2, {m}), got {arr.shape}",
-                                    field="barrier_weights")
-        if not (is_finite(a, b) and float(min(a.min(), b.min())) > 0.0
-                and float(max(a.max(), b.max())) <= MAX_WEIGHT):
-            raise InvalidInputError(f"weights must be finite and in (0, {MAX_WEIGHT:g}]",
-                                    field="barrier_weights")
-    if isinstance(gain, bool) or not isinstance(gain, (int, float, np.integer, np.floating)) \
-            or not 0.0 <= float(gain) <= MAX_STIFFNESS_GAIN:
-        raise InvalidInputError(f"stiffness gain must be a number in [0, {MAX_STIFFNESS_GAIN:g}]",
-                                field="stiffness_gain")
+            raise InvalidInputError(
+                f"expected ({m},) or (2, {m}), got {arr.shape}", field="barrier_weights"
+            )
+        if not (
+            is_finite(a, b)
+            and float(min(a.min(), b.min())) > 0.0
+            and float(max(a.max(), b.max())) <= MAX_WEIGHT
+        ):
+            raise InvalidInputError(
+                f"weights must be finite and in (0, {MAX_WEIGHT:g}]", field="barrier_weights"
+            )
+    if (
+        isinstance(gain, bool)
+        or not isinstance(gain, (int, float, np.integer, np.floating))
+        or not 0.0 <= float(gain) <= MAX_STIFFNESS_GAIN
+    ):
+        raise InvalidInputError(
+            f"stiffness gain must be a number in [0, {MAX_STIFFNESS_GAIN:g}]",
+            field="stiffness_gain",
+        )
     if gain > 0.0:
         if k is None or k.shape != (m,) or not is_finite(k) or float(k.min()) <= 0.0:
-            raise InvalidInputError("the stiffness gain needs positive cable stiffness",
-                                    field="stiffness_gain")
+            raise InvalidInputError(
+                "the stiffness gain needs positive cable stiffness", field="stiffness_gain"
+            )
         a = a * (1.0 + float(gain) * k / float(np.mean(k)))
     return a, b
 
 
 def check_penalty(penalty: Any) -> float:
     """ρ as a float in (0, MAX_PENALTY] (else InvalidInputError on field "penalty")."""
-    if isinstance(penalty, bool) or not isinstance(
-            penalty, (int, float, np.integer, np.floating)) \
-            or not 0.0 < float(penalty) <= MAX_PENALTY:
-        raise InvalidInputError(f"penalty must be a number in (0, {MAX_PENALTY:g}]",
-                                field="penalty")
+    if (
+        isinstance(penalty, bool)
+        or not isinstance(penalty, (int, float, np.integer, np.floating))
+        or not 0.0 < float(penalty) <= MAX_PENALTY
+    ):
+        raise InvalidInputError(
+            f"penalty must be a number in (0, {MAX_PENALTY:g}]", field="penalty"
+        )
     return float(penalty)
 
 
 def check_threshold(threshold: Any) -> float:
     """The wrench-error threshold [N, N·m] as a float ≥ 0 (field "wrench_error_threshold")."""
-    if isinstance(threshold, bool) or not isinstance(
-            threshold, (int, float, np.integer, np.floating)) \
-            or not 0.0 <= float(threshold) <= 1e7:
-        raise InvalidInputError("threshold must be a number in [0, 1e7]",
-                                field="wrench_error_threshold")
+    if (
+        isinstance(threshold, bool)
+        or not isinstance(threshold, (int, float, np.integer, np.floating))
+        or not 0.0 <= float(threshold) <= 1e7
+    ):
+        raise InvalidInputError(
+            "threshold must be a number in [0, 1e7]", field="wrench_error_threshold"
+        )
     return float(threshold)
 
 
@@ -180,8 +199,9 @@ def _max_step(t: Array, dt: Array, lo: Array, hi: Array) -> float:
     return STEP_FRACTION * alpha
 
 
-def centre_newton(t_p: Array, N: Array, lo: Array, hi: Array, a: Array, b: Array,
-                  lam0: Array) -> NewtonResult:
+def centre_newton(
+    t_p: Array, N: Array, lo: Array, hi: Array, a: Array, b: Array, lam0: Array
+) -> NewtonResult:
     """Damped Newton for min B(t_p + N λ) over λ (r,) from a strictly feasible λ0.
 
     t_p (m,) [N], N (m, r), lo / hi (m,) [N], a / b (m,) weights; returns λ."""
@@ -218,8 +238,9 @@ def centre_newton(t_p: Array, N: Array, lo: Array, hi: Array, a: Array, b: Array
     return NewtonResult(lam, MAX_NEWTON, False, dec2)
 
 
-def _barrier_change(t: Array, dt: Array, alpha: float, lo: Array, hi: Array, a: Array,
-                    b: Array) -> float:
+def _barrier_change(
+    t: Array, dt: Array, alpha: float, lo: Array, hi: Array, a: Array, b: Array
+) -> float:
     """B(t + α dt) − B(t), from the ratios of the slacks (no cancellation of large B);
     inf when the step leaves the open box."""
     rl = 1.0 + alpha * dt / (t - lo)
@@ -229,8 +250,17 @@ def _barrier_change(t: Array, dt: Array, alpha: float, lo: Array, hi: Array, a: 
     return -float(a @ np.log(rl) + b @ np.log(rh))
 
 
-def slack_newton(W: Array, w: Array, lo: Array, hi: Array, a: Array, b: Array, c: float,
-                 t0: Array, max_iter: int = MAX_NEWTON) -> NewtonResult:
+def slack_newton(
+    W: Array,
+    w: Array,
+    lo: Array,
+    hi: Array,
+    a: Array,
+    b: Array,
+    c: float,
+    t0: Array,
+    max_iter: int = MAX_NEWTON,
+) -> NewtonResult:
     """Damped Newton for min φ(t) = B(t) + c ‖W t + w‖² over the open box from t0 (m,).
 
     W (n, m), w (n,), c = ρ / f² [1/N²]; at most ``max_iter`` iterations. The Newton system
@@ -264,8 +294,9 @@ def slack_newton(W: Array, w: Array, lo: Array, hi: Array, a: Array, b: Array, c
         for _ in range(60):
             t_new = t + alpha * dt
             if bool(np.all(t_new > lo)) and bool(np.all(t_new < hi)):  # strictly, in floats
-                change = _barrier_change(t, dt, alpha, lo, hi, a, b) + \
-                    c * float((alpha * de) @ (2.0 * e + alpha * de))
+                change = _barrier_change(t, dt, alpha, lo, hi, a, b) + c * float(
+                    (alpha * de) @ (2.0 * e + alpha * de)
+                )
                 if change <= -0.25 * alpha * dec2 or dec2 <= floor:
                     break
             change = math.inf
@@ -277,8 +308,7 @@ def slack_newton(W: Array, w: Array, lo: Array, hi: Array, a: Array, b: Array, c
     return NewtonResult(t, max_iter, False, dec2)
 
 
-def _split(W: Array, w: Array, lo: Array,
-           hi: Array) -> tuple[npt.NDArray[np.bool_], Array, Array]:
+def _split(W: Array, w: Array, lo: Array, hi: Array) -> tuple[npt.NDArray[np.bool_], Array, Array]:
     """(free mask (m,), W of the free cables, w with the fixed cables' t_min moved in)."""
     band = verdict_band(float(np.max(hi)))
     free = (hi - lo) > band
@@ -305,17 +335,20 @@ class Centre:
     lp_margin: float
 
 
-def analytic_centre_free(W: Array, w: Array, lo: Array, hi: Array, a: Array, b: Array,
-                         previous: Array | None) -> Centre:
+def analytic_centre_free(
+    W: Array, w: Array, lo: Array, hi: Array, a: Array, b: Array, previous: Array | None
+) -> Centre:
     """The analytic centre of {t | W t = −w, lo ≤ t ≤ hi} with every range above the band.
 
     W (n, m) [-, m], w (n,) [N, N·m], lo / hi / a / b / previous (m,)."""
     band = verdict_band(float(np.max(hi)))
     t_p, N, rank = particular_and_basis(W, w)
     r = N.shape[1]
-    if float(np.max(np.abs(W @ t_p + w))) > 1e-9 * (1.0 + float(np.max(np.abs(w)))
-                                                      + float(np.abs(W).sum(axis=1).max())
-                                                      * float(np.max(np.abs(t_p)))):
+    if float(np.max(np.abs(W @ t_p + w))) > 1e-9 * (
+        1.0
+        + float(np.max(np.abs(w)))
+        + float(np.abs(W).sum(axis=1).max()) * float(np.max(np.abs(t_p)))
+    ):
         return Centre(t_p, "empty", "none", None, -math.inf)  # W t = −w has no solution
     if r == 0:
         inside = _strict(t_p, lo, hi)
@@ -351,9 +384,18 @@ def analytic_centre_free(W: Array, w: Array, lo: Array, hi: Array, a: Array, b: 
 
 
 def distribute_literature(
-    robot: Robot | None, ctx: DistributionContext | None, meth: Method, W: Array, w: Array,
-    lo: Array, hi: Array, *, weights: npt.ArrayLike | None = None, stiffness_gain: float = 0.0,
-    cable_stiffness: Array | None = None, penalty: float = DEFAULT_PENALTY,
+    robot: Robot | None,
+    ctx: DistributionContext | None,
+    meth: Method,
+    W: Array,
+    w: Array,
+    lo: Array,
+    hi: Array,
+    *,
+    weights: npt.ArrayLike | None = None,
+    stiffness_gain: float = 0.0,
+    cable_stiffness: Array | None = None,
+    penalty: float = DEFAULT_PENALTY,
     wrench_error_threshold: float = 0.0,
 ) -> Distribution:
     """A literature-method distribution (module doc) of W (n, m) t = −w (n,) in [lo, hi] (m,).
@@ -373,34 +415,87 @@ def distribute_literature(
     details: dict[str, Any] = {"fixed_cables": [i for i in range(m) if not free[i]]}
     t = lo.copy()
     if meth is Method.SMOOTH_SLACK:
-        return _slack(robot, ctx, W, w, lo, hi, a, b, free, Wf, wf, prev_f,
-                      check_penalty(penalty), check_threshold(wrench_error_threshold), details)
+        return _slack(
+            robot,
+            ctx,
+            W,
+            w,
+            lo,
+            hi,
+            a,
+            b,
+            free,
+            Wf,
+            wf,
+            prev_f,
+            check_penalty(penalty),
+            check_threshold(wrench_error_threshold),
+            details,
+        )
     if not free.any():  # every cable fixed: t = t_min is the only candidate
         return all_fixed(robot, ctx, meth, W, w, t, lo, hi, details)
     c = analytic_centre_free(Wf, wf, lo[free], hi[free], a[free], b[free], prev_f)
     t[free] = c.t
-    details.update(start=c.start, kind=c.kind,
-                   lp_margin=c.lp_margin if math.isfinite(c.lp_margin) else None)
+    details.update(
+        start=c.start, kind=c.kind, lp_margin=c.lp_margin if math.isfinite(c.lp_margin) else None
+    )
     if c.newton is not None:
-        details.update(iterations=c.newton.iterations, converged=c.newton.converged,
-                       newton_decrement=c.newton.decrement)
+        details.update(
+            iterations=c.newton.iterations,
+            converged=c.newton.converged,
+            newton_decrement=c.newton.decrement,
+        )
     if c.kind == "empty":
-        return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.INFEASIBLE,
-                      details=details, message="the feasible tension set is empty: no "
-                      "tensions within the bounds balance this wrench")
+        return finish(
+            robot,
+            ctx,
+            meth,
+            W,
+            w,
+            t,
+            lo,
+            hi,
+            status=Status.INFEASIBLE,
+            details=details,
+            message="the feasible tension set is empty: no "
+            "tensions within the bounds balance this wrench",
+        )
     if c.newton is not None and not c.newton.converged:
-        return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.SOLVER_ERROR,
-                      details=details, message=f"Newton did not converge in {MAX_NEWTON} "
-                      "iterations")
-    return finish(robot, ctx, meth, W, w, t, lo, hi, details=details,
-                  degenerate=c.kind == "degenerate")
+        return finish(
+            robot,
+            ctx,
+            meth,
+            W,
+            w,
+            t,
+            lo,
+            hi,
+            status=Status.SOLVER_ERROR,
+            details=details,
+            message=f"Newton did not converge in {MAX_NEWTON} iterations",
+        )
+    return finish(
+        robot, ctx, meth, W, w, t, lo, hi, details=details, degenerate=c.kind == "degenerate"
+    )
 
 
-def _slack(robot: Robot | None, ctx: DistributionContext | None, W: Array, w: Array,
-           lo: Array, hi: Array, a: Array, b: Array, free: npt.NDArray[np.bool_], Wf: Array,
-           wf: Array,
-           prev_f: Array | None, rho: float, threshold: float,
-           details: dict[str, Any]) -> Distribution:
+def _slack(
+    robot: Robot | None,
+    ctx: DistributionContext | None,
+    W: Array,
+    w: Array,
+    lo: Array,
+    hi: Array,
+    a: Array,
+    b: Array,
+    free: npt.NDArray[np.bool_],
+    Wf: Array,
+    wf: Array,
+    prev_f: Array | None,
+    rho: float,
+    threshold: float,
+    details: dict[str, Any],
+) -> Distribution:
     meth = Method.SMOOTH_SLACK
     t = lo.copy()
     fscale = max(1.0, float(np.max(hi)))
@@ -417,8 +512,7 @@ def _slack(robot: Robot | None, ctx: DistributionContext | None, W: Array, w: Ar
             res = NewtonResult(t0, 0, True, 0.0)
             while res.converged and stages <= MAX_SLACK_STAGES:
                 rho_k = min(rho, rho_k * SLACK_STEP)
-                res = slack_newton(Wf, wf, lf, hf, af, bf, rho_k / (fscale * fscale),
-                                   res.x)
+                res = slack_newton(Wf, wf, lf, hf, af, bf, rho_k / (fscale * fscale), res.x)
                 iterations, stages = iterations + res.iterations, stages + 1
                 if rho_k >= rho:
                     break
@@ -429,35 +523,78 @@ def _slack(robot: Robot | None, ctx: DistributionContext | None, W: Array, w: Ar
         grad = g_b + 2.0 * c * (Wf.T @ e_f)
         s = singular_values(Wf)
         s_min = float(s[-1]) if s.size == Wf.shape[0] else 0.0
-        bound = fscale * fscale * (float(np.linalg.norm(g_b)) + float(np.linalg.norm(grad))) \
-            / (2.0 * rho * s_min) if s_min > 0.0 else None
-        details.update(start=start, iterations=iterations, stages=stages,
-                       converged=res.converged,
-                       newton_decrement=res.decrement, wrench_error_bound=bound)
+        bound = (
+            fscale
+            * fscale
+            * (float(np.linalg.norm(g_b)) + float(np.linalg.norm(grad)))
+            / (2.0 * rho * s_min)
+            if s_min > 0.0
+            else None
+        )
+        details.update(
+            start=start,
+            iterations=iterations,
+            stages=stages,
+            converged=res.converged,
+            newton_decrement=res.decrement,
+            wrench_error_bound=bound,
+        )
         if not res.converged:
             e = W @ t + w
-            details.update(wrench_error=float(np.max(np.abs(e))),
-                           wrench_error_2=float(np.linalg.norm(e)))
-            return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.SOLVER_ERROR,
-                          details=details, message=f"Newton did not converge ({iterations} "
-                          f"iterations, {stages} stages)")
+            details.update(
+                wrench_error=float(np.max(np.abs(e))), wrench_error_2=float(np.linalg.norm(e))
+            )
+            return finish(
+                robot,
+                ctx,
+                meth,
+                W,
+                w,
+                t,
+                lo,
+                hi,
+                status=Status.SOLVER_ERROR,
+                details=details,
+                message=f"Newton did not converge ({iterations} iterations, {stages} stages)",
+            )
     e = W @ t + w
     err = float(np.max(np.abs(e)))
     details.update(wrench_error=err, wrench_error_2=float(np.linalg.norm(e)))
-    d = finish(robot, ctx, meth, W, w, t, lo, hi, details=details,
-               degenerate=not free.all())
+    d = finish(robot, ctx, meth, W, w, t, lo, hi, details=details, degenerate=not free.all())
     if d.feasible or d.margin < -verdict_band(float(np.max(hi))):
         return d
     action = wrench_error_action(err, threshold)
     if ctx is not None and action == "none":
         ctx.previous = t
-    return Distribution(d.tensions, d.motor_torques, Status.WRENCH_ERROR, action, d.residual,
-                        d.scaled_residual, d.margin_min, d.margin_max, d.wrench, meth,
-                        d.details, f"wrench error {err:.3g} (‖W t + w‖∞) "
-                        f"{'within' if action == 'none' else 'above'} the threshold "
-                        f"{threshold:.3g}")
+    return Distribution(
+        d.tensions,
+        d.motor_torques,
+        Status.WRENCH_ERROR,
+        action,
+        d.residual,
+        d.scaled_residual,
+        d.margin_min,
+        d.margin_max,
+        d.wrench,
+        meth,
+        d.details,
+        f"wrench error {err:.3g} (‖W t + w‖∞) "
+        f"{'within' if action == 'none' else 'above'} the threshold "
+        f"{threshold:.3g}",
+    )
 
 
-__all__ = ["DEFAULT_PENALTY", "LITERATURE_METHODS", "MAX_NEWTON", "Centre", "NewtonResult",
-           "analytic_centre_free", "barrier_weights", "centre_newton", "check_penalty",
-           "check_threshold", "distribute_literature", "slack_newton"]
+__all__ = [
+    "DEFAULT_PENALTY",
+    "LITERATURE_METHODS",
+    "MAX_NEWTON",
+    "Centre",
+    "NewtonResult",
+    "analytic_centre_free",
+    "barrier_weights",
+    "centre_newton",
+    "check_penalty",
+    "check_threshold",
+    "distribute_literature",
+    "slack_newton",
+]

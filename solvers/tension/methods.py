@@ -55,8 +55,10 @@ def geometry_problem(robot: Robot, X: Array, W: Array, lengths: Array) -> str:
     tol = short_cable_tolerance(robot.exit_extent, max(abs(X[0]), abs(X[1]), abs(X[2])))
     if not lengths.min() > tol:  # also for NaN
         short = [i + 1 for i, v in enumerate(lengths.tolist()) if not v > tol]
-        return (f"singular pose: cable(s) {short} shorter than {tol:.3g} m (an anchor on its "
-                "exit point): their direction is undefined")
+        return (
+            f"singular pose: cable(s) {short} shorter than {tol:.3g} m (an anchor on its "
+            "exit point): their direction is undefined"
+        )
     if not is_finite(W):
         return "singular pose: the wrench matrix is not finite (an anchor on a pulley)"
     return ""
@@ -67,13 +69,31 @@ def rank_of(W: Array) -> int:
     return int(numerical_rank(singular_values(W)))
 
 
-def singular_answer(robot: Robot, ctx: DistributionContext, meth: Method, W: Array, w: Array,
-              lo: Array, hi: Array, rank: int) -> Distribution:
+def singular_answer(
+    robot: Robot,
+    ctx: DistributionContext,
+    meth: Method,
+    W: Array,
+    w: Array,
+    lo: Array,
+    hi: Array,
+    rank: int,
+) -> Distribution:
     """SINGULAR: W has rank < n at this pose (the least-squares tensions for reference)."""
     t = closed_form.pseudo_inverse(W, w)
-    return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.SINGULAR,
-                  details={"rank": rank},
-                  message=f"wrench matrix rank {rank} < {W.shape[0]}: singular pose")
+    return finish(
+        robot,
+        ctx,
+        meth,
+        W,
+        w,
+        t,
+        lo,
+        hi,
+        status=Status.SINGULAR,
+        details={"rank": rank},
+        message=f"wrench matrix rank {rank} < {W.shape[0]}: singular pose",
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -90,9 +110,19 @@ def fast_polygon(W: Array, w: Array, lo: Array, hi: Array) -> tuple[Polygon | No
 
 
 def polygon_method(
-    robot: Robot, X: Array, ctx: DistributionContext, meth: Method, W: Array, w: Array,
-    lo: Array, hi: Array, nu: float, probe_d: tuple[Array, Array] | None, model: GeometricModel,
-    point_model: bool, l: Array,
+    robot: Robot,
+    X: Array,
+    ctx: DistributionContext,
+    meth: Method,
+    W: Array,
+    w: Array,
+    lo: Array,
+    hi: Array,
+    nu: float,
+    probe_d: tuple[Array, Array] | None,
+    model: GeometricModel,
+    point_model: bool,
+    l: Array,
 ) -> Distribution:
     """Polygon methods on the reference path; probe_d = (δw, d) for the SOTDA methods.
     Redundancy ≠ 2: the feasible polytope (:mod:`solvers.tension.polytope_method`)."""
@@ -100,8 +130,7 @@ def polygon_method(
         t_p, N, rank = particular_and_basis(W, w)
         if rank < W.shape[0]:
             return singular_answer(robot, ctx, meth, W, w, lo, hi, rank)
-        return robot_polytope_method(robot, X, ctx, meth, W, w, lo, hi, nu, probe_d, model,
-                                     t_p, N)
+        return robot_polytope_method(robot, X, ctx, meth, W, w, lo, hi, nu, probe_d, model, t_p, N)
     poly: Polygon | None = None
     fp = ctx.free_pair()
     if fp is not None:
@@ -116,21 +145,46 @@ def polygon_method(
     if meth is not Method.BARYCENTER and not poly.is_empty:
         probe, d = probe_d if probe_d is not None else unit_direction(DEFAULT_DIRECTION)
         if robot.dof != 6:  # point mass: the 3 × 3 translational block (stiffness_affine)
-            gen = affine_stiffness_general(robot, X, poly.particular, poly.null_basis, probe, d,
-                                           model)
+            gen = affine_stiffness_general(
+                robot, X, poly.particular, poly.null_basis, probe, d, model
+            )
             stiff = AffineStiffness(gen.K0, gen.Ks[0], gen.Ks[1], probe, d)
         elif point_model:
             k = ctx.cable_stiffness(l)
             R, b = ctx.anchors(X)
-            stiff = affine_stiffness_rotated(ctx.platform_blocks, R, W, W[:3].T, b, l, k,
-                                             poly.particular, poly.null_basis, probe, d)
+            stiff = affine_stiffness_rotated(
+                ctx.platform_blocks,
+                R,
+                W,
+                W[:3].T,
+                b,
+                l,
+                k,
+                poly.particular,
+                poly.null_basis,
+                probe,
+                d,
+            )
             if ctx.com_offset:  # K_g (models.stiffness, gravity=True)
-                stiff = AffineStiffness(stiff.K0 + gravity_stiffness(robot, X), stiff.K1,
-                                        stiff.K2, probe, d)
+                stiff = AffineStiffness(
+                    stiff.K0 + gravity_stiffness(robot, X), stiff.K1, stiff.K2, probe, d
+                )
         else:
             stiff = affine_stiffness(robot, X, poly.particular, poly.null_basis, probe, d, model)
-    return on_feasible_set(robot, ctx, meth, W, w, lo, hi, nu, poly, stiff,
-                           so_form(meth, ctx.so_form), ctx.grid_resolution)
+    return on_feasible_set(
+        robot,
+        ctx,
+        meth,
+        W,
+        w,
+        lo,
+        hi,
+        nu,
+        poly,
+        stiff,
+        so_form(meth, ctx.so_form),
+        ctx.grid_resolution,
+    )
 
 
 def _margin_or_none(margin: float) -> float | None:
@@ -149,15 +203,23 @@ def feasible_set_margin(W: Array, w: Array, lo: Array, hi: Array) -> float:
 
 
 def closed_method(
-    robot: Robot | None, ctx: DistributionContext | None, meth: Method, W: Array, w: Array,
-    lo: Array, hi: Array,
+    robot: Robot | None,
+    ctx: DistributionContext | None,
+    meth: Method,
+    W: Array,
+    w: Array,
+    lo: Array,
+    hi: Array,
 ) -> Distribution:
     details: DistributionDetails = {}
     if meth is Method.PSEUDO_INVERSE:
         t = closed_form.pseudo_inverse(W, w)
     else:
-        res = closed_form.closed_form(W, w, lo, hi) if meth is Method.CLOSED_FORM else \
-            closed_form.closed_form_improved(W, w, lo, hi)
+        res = (
+            closed_form.closed_form(W, w, lo, hi)
+            if meth is Method.CLOSED_FORM
+            else closed_form.closed_form_improved(W, w, lo, hi)
+        )
         t = res.tensions
         details = {"clamped": res.clamped, "passes": res.passes}
     d = finish(robot, ctx, meth, W, w, t, lo, hi, details=details)
@@ -165,11 +227,15 @@ def closed_method(
         margin = feasible_set_margin(W, w, lo, hi)
         details["lp_margin"] = _margin_or_none(margin)
         d = finish(robot, ctx, meth, W, w, t, lo, hi, details=details, lp_margin=margin)
-        msg = "no tensions within the bounds balance this wrench" \
-            if d.status is Status.INFEASIBLE else f"{meth.value} leaves the bounds although " \
+        msg = (
+            "no tensions within the bounds balance this wrench"
+            if d.status is Status.INFEASIBLE
+            else f"{meth.value} leaves the bounds although "
             "a feasible distribution exists: use a polygon or QP method"
-        return finish(robot, ctx, meth, W, w, t, lo, hi, status=d.status, details=details,
-                      message=msg)
+        )
+        return finish(
+            robot, ctx, meth, W, w, t, lo, hi, status=d.status, details=details, message=msg
+        )
     return d
 
 
@@ -177,23 +243,57 @@ def lp_method(
     robot: Robot | None, ctx: DistributionContext | None, W: Array, w: Array, lo: Array, hi: Array
 ) -> Distribution:
     res = lp_margin(W, w, lo, hi)
-    details: DistributionDetails = {"lp_margin": _margin_or_none(res.margin),
-                               "lp_status": res.status}
+    details: DistributionDetails = {
+        "lp_margin": _margin_or_none(res.margin),
+        "lp_status": res.status,
+    }
     meth = Method.LP_FEASIBILITY
     if math.isnan(res.margin):
-        return finish(robot, ctx, meth, W, w, closed_form.pseudo_inverse(W, w), lo, hi,
-                      status=Status.SOLVER_ERROR, details=details, message="LP solver failed")
+        return finish(
+            robot,
+            ctx,
+            meth,
+            W,
+            w,
+            closed_form.pseudo_inverse(W, w),
+            lo,
+            hi,
+            status=Status.SOLVER_ERROR,
+            details=details,
+            message="LP solver failed",
+        )
     t = res.tensions if is_finite(res.tensions) else closed_form.pseudo_inverse(W, w)
     d = finish(robot, ctx, meth, W, w, t, lo, hi, details=details, lp_margin=res.margin)
     if d.status is Status.INFEASIBLE:
-        return finish(robot, ctx, meth, W, w, t, lo, hi, status=d.status, details=details,
-                      message="LP: no tensions within the bounds")
+        return finish(
+            robot,
+            ctx,
+            meth,
+            W,
+            w,
+            t,
+            lo,
+            hi,
+            status=d.status,
+            details=details,
+            message="LP: no tensions within the bounds",
+        )
     return d
 
 
 def qp_method(
-    robot: Robot, ctx: DistributionContext, meth: Method, W: Array, w: Array, lo: Array,
-    hi: Array, reference: Any, point_model: bool, l: Array, X: Array, model: GeometricModel,
+    robot: Robot,
+    ctx: DistributionContext,
+    meth: Method,
+    W: Array,
+    w: Array,
+    lo: Array,
+    hi: Array,
+    reference: Any,
+    point_model: bool,
+    l: Array,
+    X: Array,
+    model: GeometricModel,
 ) -> Distribution:
     m = W.shape[1]
     h = np.ones(m)
@@ -223,8 +323,17 @@ def qp_method(
 
 
 def qp_distribution(
-    robot: Robot | None, ctx: DistributionContext | None, meth: Method, W: Array, w: Array,
-    lo: Array, hi: Array, h: Array, r: Array, qp: TensionQP, details: dict[str, Any],
+    robot: Robot | None,
+    ctx: DistributionContext | None,
+    meth: Method,
+    W: Array,
+    w: Array,
+    lo: Array,
+    hi: Array,
+    h: Array,
+    r: Array,
+    qp: TensionQP,
+    details: dict[str, Any],
 ) -> Distribution:
     """min ½ Σ h_i (t_i − r_i)² on W t = −w within the bounds: proxsuite (``qp``), the LP
     verdict when it does not deliver, then the clarabel reference; every cable fixed: t_min.
@@ -246,24 +355,61 @@ def qp_distribution(
     # problem is not (it can differ between processes in the last digits)
     t = closed_form.pseudo_inverse(W, w)
     if margin < -band:
-        return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.INFEASIBLE,
-                      details=details, message="no tensions within the bounds balance this "
-                      "wrench")
+        return finish(
+            robot,
+            ctx,
+            meth,
+            W,
+            w,
+            t,
+            lo,
+            hi,
+            status=Status.INFEASIBLE,
+            details=details,
+            message="no tensions within the bounds balance this wrench",
+        )
     # feasible but the QP did not deliver: fall back to the reference solver
     t2, st = qp_reference(W, w, lo, hi, h, r)
     details["fallback"] = f"clarabel: {st}"
     if t2 is not None:
         tp = polish(W, w, lo, hi, h, r, t2)
-        d = finish(robot, ctx, meth, W, w, tp if tp is not None else t2, lo, hi,
-                   details=details, lp_margin=margin)
+        d = finish(
+            robot,
+            ctx,
+            meth,
+            W,
+            w,
+            tp if tp is not None else t2,
+            lo,
+            hi,
+            details=details,
+            lp_margin=margin,
+        )
         if d.feasible:
             return d
-    return finish(robot, ctx, meth, W, w, t, lo, hi, status=Status.SOLVER_ERROR,
-                  details=details, message="QP did not converge on a feasible problem")
+    return finish(
+        robot,
+        ctx,
+        meth,
+        W,
+        w,
+        t,
+        lo,
+        hi,
+        status=Status.SOLVER_ERROR,
+        details=details,
+        message="QP did not converge on a feasible problem",
+    )
 
 
-def with_stability(robot: Robot, ctx: DistributionContext, meth: Method, d: Distribution,
-                    X: Array, model: GeometricModel) -> Distribution:
+def with_stability(
+    robot: Robot,
+    ctx: DistributionContext,
+    meth: Method,
+    d: Distribution,
+    X: Array,
+    model: GeometricModel,
+) -> Distribution:
     """qp_stiffness: report the elastic stability at the result (UNSTABLE if not stable)."""
     if meth is not Method.QP_STIFFNESS:
         return d
@@ -277,12 +423,32 @@ def with_stability(robot: Robot, ctx: DistributionContext, meth: Method, d: Dist
         return d
     if ctx.previous is d.tensions:  # finish kept it: an unstable choice is not a reference
         ctx.previous = None
-    return Distribution(d.tensions, d.motor_torques, status, "emergency_stop", d.residual,
-                        d.scaled_residual, d.margin_min, d.margin_max, d.wrench, d.method,
-                        d.details, message)
+    return Distribution(
+        d.tensions,
+        d.motor_torques,
+        status,
+        "emergency_stop",
+        d.residual,
+        d.scaled_residual,
+        d.margin_min,
+        d.margin_max,
+        d.wrench,
+        d.method,
+        d.details,
+        message,
+    )
 
 
-
-__all__ = ["closed_method", "fast_polygon", "feasible_set_margin", "geometry_problem", "lp_method",
-           "polygon_method", "qp_distribution", "qp_method", "rank_of", "singular_answer",
-           "with_stability"]
+__all__ = [
+    "closed_method",
+    "fast_polygon",
+    "feasible_set_margin",
+    "geometry_problem",
+    "lp_method",
+    "polygon_method",
+    "qp_distribution",
+    "qp_method",
+    "rank_of",
+    "singular_answer",
+    "with_stability",
+]

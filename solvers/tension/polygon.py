@@ -44,7 +44,12 @@ def particular_and_basis(W: Array, wrench: Array) -> tuple[Array, Array, int]:
 
 
 def clip_polygon(
-    a1: list[float], a2: list[float], b: list[float], labels: list[int], bound: float, tol: float,
+    a1: list[float],
+    a2: list[float],
+    b: list[float],
+    labels: list[int],
+    bound: float,
+    tol: float,
     box: tuple[float, float, float, float, list[int]] | None = None,
 ) -> tuple[list[float], list[float], list[int]]:
     """Intersect the box [−bound, bound]² (or ``box`` = (x0, x1, y0, y1, edge labels)) with
@@ -173,8 +178,10 @@ def polygon_from_parametrisation(
     scale = max(1.0, float(np.max(np.abs(t_max))), float(np.max(np.abs(t_p))))
     tol = rel_tol * scale
     # |λ| ≤ ‖t − t_p‖₂ / σ_min(N) for any t in the box
-    g11, g12, g22 = sum(x * x for x in n1), sum(x * y for x, y in zip(n1, n2)), sum(
-        y * y for y in n2
+    g11, g12, g22 = (
+        sum(x * x for x in n1),
+        sum(x * y for x, y in zip(n1, n2)),
+        sum(y * y for y in n2),
     )
     tr, det = g11 + g22, g11 * g22 - g12 * g12
     smin2 = 0.5 * (tr - math.sqrt(max(tr * tr - 4.0 * det, 0.0)))
@@ -197,8 +204,13 @@ def polygon_from_parametrisation(
 
 
 def polygon_from_partition(
-    t_p: Array, N: Array, t_min: Array, t_max: Array, free: tuple[int, int],
-    *, rel_tol: float = 1e-12,
+    t_p: Array,
+    N: Array,
+    t_min: Array,
+    t_max: Array,
+    free: tuple[int, int],
+    *,
+    rel_tol: float = 1e-12,
 ) -> Polygon:
     """Polygon for a parametrisation whose λ are the tensions of the cables ``free``
     (N[free] = I, t_p[free] = 0): the box of their bounds is the starting polygon, so only

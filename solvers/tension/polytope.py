@@ -135,9 +135,15 @@ class Polytope:
         try:
             qp.settings.eps_abs = 1e-10
             qp.settings.verbose = False
-            qp.init(H, np.ascontiguousarray(-(H @ lam)), None, None, np.ascontiguousarray(N),
-                    np.ascontiguousarray(self.lower - t_p),
-                    np.ascontiguousarray(self.upper - t_p))
+            qp.init(
+                H,
+                np.ascontiguousarray(-(H @ lam)),
+                None,
+                None,
+                np.ascontiguousarray(N),
+                np.ascontiguousarray(self.lower - t_p),
+                np.ascontiguousarray(self.upper - t_p),
+            )
             qp.solve()
             x = np.array(qp.results.x, dtype=float)
         finally:
@@ -155,13 +161,17 @@ def check_redundancy(r: int, method: str) -> None:
         raise UnsupportedError(
             f"method '{method}' selects within the set of redundant tensions, but redundancy "
             f"is {r}: there is at most one solution (use pseudo_inverse, a QP or "
-            "lp_feasibility)", field="method")
+            "lp_feasibility)",
+            field="method",
+        )
     if r > MAX_REDUNDANCY:
         raise UnsupportedError(
             f"method '{method}' needs the vertices of the feasible polytope; at redundancy {r} "
             f"their enumeration (C(m, r)·2^r candidates) and the exact centroid leave the "
             f"control cycle (served up to redundancy {MAX_REDUNDANCY}): use qp_min_norm, "
-            "qp_reference, qp_stiffness or lp_feasibility", field="method")
+            "qp_reference, qp_stiffness or lp_feasibility",
+            field="method",
+        )
 
 
 @functools.cache
@@ -242,8 +252,7 @@ def volume_centroid(V: Array, N: Array, band: float) -> tuple[int, float, Array]
         try:
             hull = ConvexHull(Y, qhull_options="QJ")
         except QhullError as err:
-            raise np.linalg.LinAlgError(f"qhull failed on the feasible polytope: {err}") \
-                from None
+            raise np.linalg.LinAlgError(f"qhull failed on the feasible polytope: {err}") from None
     simp = hull.simplices  # (n_s, dim) triangulated boundary facets
     # cone from the vertex mean (Y = 0) to each facet simplex: |det| / dim!
     vols = np.abs(np.linalg.det(Y[simp])) / math.factorial(dim)
@@ -266,8 +275,19 @@ def polytope_from_parametrisation(t_p: Array, N: Array, lo: Array, hi: Array) ->
     m, r = N.shape
     V = enumerate_vertices(t_p, N, lo, hi)
     if V.shape[0] == 0:
-        return Polytope(np.zeros((0, r)), np.zeros((0, m)), -1, 0.0, np.full(r, np.nan),
-                        np.full(m, np.nan), t_p, N, lo, hi, "empty")
+        return Polytope(
+            np.zeros((0, r)),
+            np.zeros((0, m)),
+            -1,
+            0.0,
+            np.full(r, np.nan),
+            np.full(m, np.nan),
+            t_p,
+            N,
+            lo,
+            hi,
+            "empty",
+        )
     dim, volume, bc = volume_centroid(V, N, verdict_band(float(np.max(np.abs(hi)))))
     kind: Kind = "full" if dim == r else ("point" if dim == 0 else "flat")
     return Polytope(V, t_p + V @ N.T, dim, volume, bc, t_p + N @ bc, t_p, N, lo, hi, kind)
@@ -336,8 +356,7 @@ def facets(poly: Polytope) -> list[Facet]:
         if len(idx) < k or idx in seen:
             continue
         T = poly.tensions[list(idx)]
-        spread = svd(T - T.mean(axis=0), full_matrices=False)[1] if len(idx) > 1 else \
-            np.zeros(0)
+        spread = svd(T - T.mean(axis=0), full_matrices=False)[1] if len(idx) > 1 else np.zeros(0)
         if int(np.sum(spread > band)) != k - 1:
             continue
         seen.add(idx)

@@ -29,16 +29,35 @@ Array = npt.NDArray[np.float64]
 
 
 def on_feasible_set(
-    robot: Robot | None, ctx: DistributionContext | None, meth: Method, W: Array, w: Array,
-    lo: Array, hi: Array, nu: float, poly: FeasibleSet, stiff: Stiffness | None, form: str,
+    robot: Robot | None,
+    ctx: DistributionContext | None,
+    meth: Method,
+    W: Array,
+    w: Array,
+    lo: Array,
+    hi: Array,
+    nu: float,
+    poly: FeasibleSet,
+    stiff: Stiffness | None,
+    form: str,
     grid_resolution: int,
 ) -> Distribution:
     """The method's tensions on ``poly`` (module doc); ``stiff`` is needed unless barycenter."""
     key = "polygon" if isinstance(poly, Polygon) else "polytope"
     if poly.is_empty:
-        return finish(robot, ctx, meth, W, w, poly.particular, lo, hi, status=Status.INFEASIBLE,
-                      details={key: poly}, message=f"feasible {key} is empty: no tensions "
-                      "balance this wrench")
+        return finish(
+            robot,
+            ctx,
+            meth,
+            W,
+            w,
+            poly.particular,
+            lo,
+            hi,
+            status=Status.INFEASIBLE,
+            details={key: poly},
+            message=f"feasible {key} is empty: no tensions balance this wrench",
+        )
     details: dict[str, Any] = {key: poly}
     lam, so = select(poly, stiff, meth, nu, form, grid_resolution, details)
     if ctx is not None:
@@ -49,14 +68,36 @@ def on_feasible_set(
         status, message = stiffness_outcome(poly, stiff, so, lam, details)
     details["lambda"] = lam
     full = "polygon" if isinstance(poly, Polygon) else "full"
-    return finish(robot, ctx, meth, W, w, poly.tensions_at(lam), lo, hi, status=status,
-                  details=details, message=message, degenerate=poly.kind != full)
+    return finish(
+        robot,
+        ctx,
+        meth,
+        W,
+        w,
+        poly.tensions_at(lam),
+        lo,
+        hi,
+        status=status,
+        details=details,
+        message=message,
+        degenerate=poly.kind != full,
+    )
 
 
 def robot_polytope_method(
-    robot: Robot, X: Array, ctx: DistributionContext, meth: Method, W: Array, w: Array,
-    lo: Array, hi: Array, nu: float, probe_d: tuple[Array, Array] | None, model: GeometricModel,
-    t_p: Array, N: Array,
+    robot: Robot,
+    X: Array,
+    ctx: DistributionContext,
+    meth: Method,
+    W: Array,
+    w: Array,
+    lo: Array,
+    hi: Array,
+    nu: float,
+    probe_d: tuple[Array, Array] | None,
+    model: GeometricModel,
+    t_p: Array,
+    N: Array,
 ) -> Distribution:
     """A polygon-family method for a robot at redundancy r = N.shape[1] ≠ 2.
 
@@ -67,8 +108,20 @@ def robot_polytope_method(
     if meth is not Method.BARYCENTER and not poly.is_empty:
         assert probe_d is not None
         stiff = affine_stiffness_general(robot, X, t_p, N, probe_d[0], probe_d[1], model)
-    return on_feasible_set(robot, ctx, meth, W, w, lo, hi, nu, poly, stiff,
-                           so_form(meth, ctx.so_form), ctx.grid_resolution)
+    return on_feasible_set(
+        robot,
+        ctx,
+        meth,
+        W,
+        w,
+        lo,
+        hi,
+        nu,
+        poly,
+        stiff,
+        so_form(meth, ctx.so_form),
+        ctx.grid_resolution,
+    )
 
 
 __all__ = ["on_feasible_set", "robot_polytope_method"]

@@ -70,8 +70,9 @@ def _matrix(value: Any, shape: tuple[int, ...], name: str) -> Array:
         raise InvalidInputError(f"expected numbers of shape {shape}", field=name) from None
     if arr.shape != shape:
         raise InvalidInputError(f"expected shape {shape}, got {arr.shape}", field=name)
-    if not np.all(np.isfinite(arr)) or (arr.size and float(np.abs(arr).max())
-                                        > inputs.MAX_MAGNITUDE):
+    if not np.all(np.isfinite(arr)) or (
+        arr.size and float(np.abs(arr).max()) > inputs.MAX_MAGNITUDE
+    ):
         raise InvalidInputError(f"must be finite and within ±{inputs.MAX_MAGNITUDE:g}", field=name)
     return arr
 
@@ -84,17 +85,25 @@ def validate_stiffness(model: StiffnessModel, W: Array) -> StiffnessModel:
     probe = _matrix(model.probe, (d,), "stiffness.probe")
     if not float(np.abs(probe).max()) > 0.0:
         raise InvalidInputError("must be non-zero", field="stiffness.probe")
-    const = None if model.constant is None else _matrix(model.constant, (d, d),
-                                                        "stiffness.constant")
-    k = None if model.cable_stiffness is None else _matrix(model.cable_stiffness, (m,),
-                                                           "stiffness.cable_stiffness")
+    const = (
+        None if model.constant is None else _matrix(model.constant, (d, d), "stiffness.constant")
+    )
+    k = (
+        None
+        if model.cable_stiffness is None
+        else _matrix(model.cable_stiffness, (m,), "stiffness.cable_stiffness")
+    )
     if k is not None and np.any(k <= 0.0):
         raise InvalidInputError("cable stiffness must be > 0", field="stiffness.cable_stiffness")
-    G = None if model.per_tension is None else _matrix(model.per_tension, (m, d, d),
-                                                       "stiffness.per_tension")
+    G = (
+        None
+        if model.per_tension is None
+        else _matrix(model.per_tension, (m, d, d), "stiffness.per_tension")
+    )
     if const is None and k is None:
-        raise InvalidInputError("give a constant part and/or the cable stiffness",
-                                field="stiffness.constant")
+        raise InvalidInputError(
+            "give a constant part and/or the cable stiffness", field="stiffness.constant"
+        )
     return StiffnessModel(probe, const, k, G)
 
 
@@ -143,8 +152,11 @@ def solve_problem(
     meth = inputs.parse_method(method)
     Wa = np.asarray(W, dtype=float) if not isinstance(W, np.ndarray) else W.astype(float)
     if Wa.ndim != 2 or not 1 <= Wa.shape[0] <= MAX_ROWS or not 1 <= Wa.shape[1] <= MAX_CABLES:
-        raise InvalidInputError(f"expected a (d, m) matrix with 1 ≤ d ≤ {MAX_ROWS} and "
-                                f"1 ≤ m ≤ {MAX_CABLES}, got shape {Wa.shape}", field="W")
+        raise InvalidInputError(
+            f"expected a (d, m) matrix with 1 ≤ d ≤ {MAX_ROWS} and "
+            f"1 ≤ m ≤ {MAX_CABLES}, got shape {Wa.shape}",
+            field="W",
+        )
     d, m = Wa.shape
     Wa = _matrix(Wa, (d, m), "W")
     w = _matrix(wrench, (d,), "wrench")
@@ -154,34 +166,74 @@ def solve_problem(
         raise InvalidInputError("expected 'corners', 'exact' or 'grid'", field="sotda_form")
     model = None if stiffness is None else validate_stiffness(stiffness, Wa)
     needs_k = meth in inputs.SO_METHODS or meth is Method.QP_STIFFNESS
-    if needs_k and (model is None or (meth is Method.QP_STIFFNESS
-                                      and model.cable_stiffness is None)):
+    if needs_k and (
+        model is None or (meth is Method.QP_STIFFNESS and model.cable_stiffness is None)
+    ):
         what = "cable_stiffness" if meth is Method.QP_STIFFNESS else "a stiffness model"
-        raise UnsupportedError(f"method '{meth.value}' needs {what} (field 'stiffness')",
-                               field="method")
+        raise UnsupportedError(
+            f"method '{meth.value}' needs {what} (field 'stiffness')", field="method"
+        )
     rank = methods.rank_of(Wa)
     if meth in POLYGON_METHODS and m - rank != 2:
         check_redundancy(m - rank, meth.value)
     if rank < d:
-        return finish(None, None, meth, Wa, w, lo.copy(), lo, hi, status=Status.SINGULAR,
-                      details={"rank": rank, "redundancy": m - rank},
-                      message=f"W has rank {rank} < {d} rows: not every wrench can be balanced")
+        return finish(
+            None,
+            None,
+            meth,
+            Wa,
+            w,
+            lo.copy(),
+            lo,
+            hi,
+            status=Status.SINGULAR,
+            details={"rank": rank, "redundancy": m - rank},
+            message=f"W has rank {rank} < {d} rows: not every wrench can be balanced",
+        )
     try:
-        out = _dispatch(meth, Wa, w, lo, hi, nu, model, reference, sotda_form,
-                        grid_resolution)
+        out = _dispatch(meth, Wa, w, lo, hi, nu, model, reference, sotda_form, grid_resolution)
     except NonFiniteError as err:
-        out = finish(None, None, meth, Wa, w, lo.copy(), lo, hi, status=Status.SINGULAR,
-                     message=f"singular problem: {err}")
+        out = finish(
+            None,
+            None,
+            meth,
+            Wa,
+            w,
+            lo.copy(),
+            lo,
+            hi,
+            status=Status.SINGULAR,
+            message=f"singular problem: {err}",
+        )
     except np.linalg.LinAlgError as err:
-        out = finish(None, None, meth, Wa, w, lo.copy(), lo, hi, status=Status.SOLVER_ERROR,
-                     message=f"linear algebra failed: {err}")
+        out = finish(
+            None,
+            None,
+            meth,
+            Wa,
+            w,
+            lo.copy(),
+            lo,
+            hi,
+            status=Status.SOLVER_ERROR,
+            message=f"linear algebra failed: {err}",
+        )
     out.details["redundancy"] = m - rank
     return out
 
 
-def _dispatch(meth: Method, W: Array, w: Array, lo: Array, hi: Array, nu: float,
-              model: StiffnessModel | None, reference: Any, form: str,
-              grid_resolution: int) -> Distribution:
+def _dispatch(
+    meth: Method,
+    W: Array,
+    w: Array,
+    lo: Array,
+    hi: Array,
+    nu: float,
+    model: StiffnessModel | None,
+    reference: Any,
+    form: str,
+    grid_resolution: int,
+) -> Distribution:
     if meth in (Method.PSEUDO_INVERSE, Method.CLOSED_FORM, Method.CLOSED_FORM_IMPROVED):
         return methods.closed_method(None, None, meth, W, w, lo, hi)
     if meth is Method.LP_FEASIBILITY:
@@ -193,26 +245,44 @@ def _dispatch(meth: Method, W: Array, w: Array, lo: Array, hi: Array, nu: float,
     return _qp(meth, W, w, lo, hi, model, reference)
 
 
-def _polygon_family(meth: Method, W: Array, w: Array, lo: Array, hi: Array, nu: float,
-                    model: StiffnessModel | None, form: str,
-                    grid_resolution: int) -> Distribution:
+def _polygon_family(
+    meth: Method,
+    W: Array,
+    w: Array,
+    lo: Array,
+    hi: Array,
+    nu: float,
+    model: StiffnessModel | None,
+    form: str,
+    grid_resolution: int,
+) -> Distribution:
     t_p, N, _ = particular_and_basis(W, w)
-    stiff_r = None if model is None or meth is Method.BARYCENTER else \
-        affine_in_lambda(model, W, t_p, N)
+    stiff_r = (
+        None if model is None or meth is Method.BARYCENTER else affine_in_lambda(model, W, t_p, N)
+    )
     stiff: Stiffness | None = stiff_r
     if N.shape[1] == 2:
         poly: Any = polygon_from_parametrisation(t_p, N, lo, hi)
         if stiff_r is not None:  # the r = 2 SOTDA forms take the two-coordinate model
-            stiff = AffineStiffness(stiff_r.K0, stiff_r.Ks[0], stiff_r.Ks[1], stiff_r.probe,
-                                    stiff_r.direction)
+            stiff = AffineStiffness(
+                stiff_r.K0, stiff_r.Ks[0], stiff_r.Ks[1], stiff_r.probe, stiff_r.direction
+            )
     else:
         poly = polytope_from_parametrisation(t_p, N, lo, hi)
-    return on_feasible_set(None, None, meth, W, w, lo, hi, nu, poly, stiff,
-                           so_form(meth, form), grid_resolution)
+    return on_feasible_set(
+        None, None, meth, W, w, lo, hi, nu, poly, stiff, so_form(meth, form), grid_resolution
+    )
 
 
-def _qp(meth: Method, W: Array, w: Array, lo: Array, hi: Array, model: StiffnessModel | None,
-        reference: Any) -> Distribution:
+def _qp(
+    meth: Method,
+    W: Array,
+    w: Array,
+    lo: Array,
+    hi: Array,
+    model: StiffnessModel | None,
+    reference: Any,
+) -> Distribution:
     d, m = W.shape
     h, r = np.ones(m), np.zeros(m)
     details: dict[str, Any] = {}
@@ -231,8 +301,9 @@ def _qp(meth: Method, W: Array, w: Array, lo: Array, hi: Array, model: Stiffness
     return out
 
 
-def _stability(out: Distribution, model: StiffnessModel, W: Array, lo: Array,
-               hi: Array) -> Distribution:
+def _stability(
+    out: Distribution, model: StiffnessModel, W: Array, lo: Array, hi: Array
+) -> Distribution:
     """qp_stiffness: UNSTABLE + stop when sym K(t) is not positive definite at the answer."""
     K = affine_in_lambda(model, W, out.tensions, np.zeros((W.shape[1], 0))).K0
     eig = float(eigvalsh(0.5 * (K + K.T))[0])
@@ -242,9 +313,26 @@ def _stability(out: Distribution, model: StiffnessModel, W: Array, lo: Array,
     status, message = stability_verdict(True, stable)
     if status is None:
         return out
-    return finish(None, None, out.method, W, out.wrench, out.tensions, lo, hi,
-                  status=status, details=out.details, message=message)
+    return finish(
+        None,
+        None,
+        out.method,
+        W,
+        out.wrench,
+        out.tensions,
+        lo,
+        hi,
+        status=status,
+        details=out.details,
+        message=message,
+    )
 
 
-__all__ = ["MAX_CABLES", "MAX_ROWS", "StiffnessModel", "affine_in_lambda", "solve_problem",
-           "validate_stiffness"]
+__all__ = [
+    "MAX_CABLES",
+    "MAX_ROWS",
+    "StiffnessModel",
+    "affine_in_lambda",
+    "solve_problem",
+    "validate_stiffness",
+]

@@ -45,8 +45,9 @@ class QpResult:
 class TensionQP:
     """A proxsuite dense QP with box constraints for m tensions and n equality rows."""
 
-    def __init__(self, m: int, n: int, *, eps_abs: float = 1e-9, max_iter: int = 100,
-                 max_iter_in: int = 300) -> None:
+    def __init__(
+        self, m: int, n: int, *, eps_abs: float = 1e-9, max_iter: int = 100, max_iter_in: int = 300
+    ) -> None:
         import proxsuite  # noqa: PLC0415 - optional or heavy, loaded on first use
 
         self.m, self.n = m, n
@@ -100,12 +101,24 @@ class TensionQP:
             tp = polish(W, wrench, t_min, t_max, h, r, t)
             if tp is not None:
                 t, polished = tp, True
-        return QpResult(t, solved, st == S.PROXQP_PRIMAL_INFEASIBLE, int(res.info.iter),
-                        str(st).rsplit(".", 1)[-1], polished)
+        return QpResult(
+            t,
+            solved,
+            st == S.PROXQP_PRIMAL_INFEASIBLE,
+            int(res.info.iter),
+            str(st).rsplit(".", 1)[-1],
+            polished,
+        )
 
 
 def polish(
-    W: Array, wrench: Array, t_min: Array, t_max: Array, h: Array, r: Array, t: Array,
+    W: Array,
+    wrench: Array,
+    t_min: Array,
+    t_max: Array,
+    h: Array,
+    r: Array,
+    t: Array,
     passes: int = 4,
 ) -> Array | None:
     """Exact KKT solve with the active bounds of t fixed; None if no consistent active set."""

@@ -46,8 +46,11 @@ def lp_margin(W: Array, wrench: Array, t_min: Array, t_max: Array) -> LpResult:
     if prob.status not in ("optimal", "optimal_inaccurate") or t.value is None:
         # s is free: an infeasible LP means W t = −w has no solution at all (rank)
         return LpResult(-float("inf"), np.full(m, np.nan), str(prob.status))
-    return LpResult(float(s.value), np.asarray(t.value, dtype=float),  # type: ignore[arg-type]
-                    str(prob.status))
+    return LpResult(
+        float(s.value),  # type: ignore[arg-type]
+        np.asarray(t.value, dtype=float),
+        str(prob.status),
+    )
 
 
 def qp_reference(

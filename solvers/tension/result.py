@@ -111,8 +111,9 @@ class Polygon:
 #: statuses whose tensions are an informative (never applicable) solution: the closest
 #: candidate of an infeasible wrench, a candidate beyond the bounds, an unstable selection;
 #: a singular pose (t_min placeholders) and a solver error have none
-DIAGNOSTIC_STATUSES = frozenset({Status.INFEASIBLE, Status.OUT_OF_BOUNDS, Status.UNSTABLE,
-                                 Status.WRENCH_ERROR})
+DIAGNOSTIC_STATUSES = frozenset(
+    {Status.INFEASIBLE, Status.OUT_OF_BOUNDS, Status.UNSTABLE, Status.WRENCH_ERROR}
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -185,6 +186,13 @@ class Distribution:
         return self.tensions
 
 
-__all__ = ["DIAGNOSTIC_STATUSES", "POLYGON_METHODS", "Action", "Distribution",
-           "DistributionDetails", "Method",
-           "Polygon", "Status"]
+__all__ = [
+    "DIAGNOSTIC_STATUSES",
+    "POLYGON_METHODS",
+    "Action",
+    "Distribution",
+    "DistributionDetails",
+    "Method",
+    "Polygon",
+    "Status",
+]

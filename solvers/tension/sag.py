@@ -82,8 +82,8 @@ TANGENT_ITERATIONS = 30
 #: methods refused with sag, and why
 REFUSED: dict[Method, str] = {
     meth: "it chooses by the platform stiffness along a probe, and with sagging cables that "
-          "stiffness (from each cable's in-plane catenary stiffness) is not built; use "
-          "barycenter, a QP, the closed forms, lp_feasibility or the analytic centre"
+    "stiffness (from each cable's in-plane catenary stiffness) is not built; use "
+    "barycenter, a QP, the closed forms, lp_feasibility or the analytic centre"
     for meth in SO_METHODS
 }
 
@@ -123,8 +123,10 @@ class SagDistribution:
 def check_method(meth: Method) -> None:
     """UnsupportedError(field "method") for a method the sagging statics refuses (module doc)."""
     if meth in REFUSED:
-        raise UnsupportedError(f"method '{meth.value}' does not apply to sagging cables: "
-                               f"{REFUSED[meth]}", field="method")
+        raise UnsupportedError(
+            f"method '{meth.value}' does not apply to sagging cables: {REFUSED[meth]}",
+            field="method",
+        )
 
 
 def _bounds(cc: CableCatenaries, lo: Array, hi: Array) -> tuple[Array, Array]:
@@ -172,44 +174,64 @@ def distribute_sag(
     meth = parse_method(method)
     check_method(meth)
     geo = argcheck.geometric_model(robot.own_model if model is None else model)
-    if isinstance(max_iterations, bool) or not isinstance(max_iterations, int) \
-            or not 1 <= max_iterations <= 200:
+    if (
+        isinstance(max_iterations, bool)
+        or not isinstance(max_iterations, int)
+        or not 1 <= max_iterations <= 200
+    ):
         raise InvalidInputError("expected an integer in [1, 200]", field="max_iterations")
     if not 0 < tolerance < 1e-3:
         raise InvalidInputError("expected a number in (0, 1e-3)", field="tolerance")
     X = on_plane(robot, vector(pose, 6, "pose"))
     ctx = DistributionContext(robot, use_kernel=False)
-    w = build_wrench(robot, X, ctx, wrench=wrench, external_wrench=external_wrench,
-                         twist=twist, acceleration=acceleration,
-                         controller_force=controller_force)
-    lo, hi = (ctx.t_min, ctx.t_max) if t_min is None and t_max is None else \
-        robot_bounds(robot, t_min, t_max)
+    w = build_wrench(
+        robot,
+        X,
+        ctx,
+        wrench=wrench,
+        external_wrench=external_wrench,
+        twist=twist,
+        acceleration=acceleration,
+        controller_force=controller_force,
+    )
+    lo, hi = (
+        (ctx.t_min, ctx.t_max)
+        if t_min is None and t_max is None
+        else robot_bounds(robot, t_min, t_max)
+    )
     nu = check_nu(meth, nu)
     ref = None if reference is None else vector(reference, robot.m, "reference")
     EA = robot.stiffness_coefficients
 
     full_rank: list[bool] = []  # the straight W's rank check, reused by every evaluation
 
-    def solve(W: Array, lo_e: Array, hi_e: Array, L: Array, wr: Array | None = None
-              ) -> Distribution:
+    def solve(
+        W: Array, lo_e: Array, hi_e: Array, L: Array, wr: Array | None = None
+    ) -> Distribution:
         wv = w if wr is None else wr
-        stiff = StiffnessModel(probe=np.ones(W.shape[0]), cable_stiffness=EA / L) \
-            if meth is Method.QP_STIFFNESS else None
+        stiff = (
+            StiffnessModel(probe=np.ones(W.shape[0]), cable_stiffness=EA / L)
+            if meth is Method.QP_STIFFNESS
+            else None
+        )
         if not full_rank:  # the first (straight) problem: every check of a raw problem
-            out = solve_problem(W, wv, lo_e, hi_e, method=meth, nu=nu, stiffness=stiff,
-                                reference=ref)
+            out = solve_problem(
+                W, wv, lo_e, hi_e, method=meth, nu=nu, stiffness=stiff, reference=ref
+            )
             full_rank.append(out.status is not Status.SINGULAR)
             return out
         if not full_rank[0] or not np.all(np.isfinite(W)) or not np.all(np.isfinite(wv)):
-            return solve_problem(W, wv, lo_e, hi_e, method=meth, nu=nu, stiffness=stiff,
-                                 reference=ref)
+            return solve_problem(
+                W, wv, lo_e, hi_e, method=meth, nu=nu, stiffness=stiff, reference=ref
+            )
         # the catenaries' W is the straight one turned by the chord–tangent angles: same
         # shape, finite, of full rank like it; only the method's own work is repeated
         try:
             out = problem_dispatch(meth, W, wv, lo_e, hi_e, nu, stiff, ref, "corners", 100)
         except np.linalg.LinAlgError:  # the raw problem's answer to it (a status)
-            return solve_problem(W, wv, lo_e, hi_e, method=meth, nu=nu, stiffness=stiff,
-                                 reference=ref)
+            return solve_problem(
+                W, wv, lo_e, hi_e, method=meth, nu=nu, stiffness=stiff, reference=ref
+            )
         out.details["redundancy"] = W.shape[1] - W.shape[0]
         return out
 
@@ -218,23 +240,42 @@ def distribute_sag(
     W0 = robot.rows_of(wrench_from_geometry(geom), axis=-2)
     problem = geometry_problem(robot, X, W0, geom.lengths)
     if problem:
-        return SagDistribution(finish(robot, None, meth, W0, w, lo.copy(), lo, hi,
-                                      status=Status.SINGULAR, message=problem),
-                               None, 0, 0, False, float("nan"))
+        return SagDistribution(
+            finish(
+                robot, None, meth, W0, w, lo.copy(), lo, hi, status=Status.SINGULAR, message=problem
+            ),
+            None,
+            0,
+            0,
+            False,
+            float("nan"),
+        )
     L0 = geom.lengths + robot.dead_lengths
     planes = cable_planes(robot, X, geo, geom)
     # τ_min < w (x + |h|) (the whole cable's weight and more): only near it is it computed
     near = lo < HANG_MARGIN * 1.5 * planes.weight * (planes.span + np.abs(planes.height))
-    hang = minimum_tension(planes.span, planes.height, planes.weight) if np.any(near) \
+    hang = (
+        minimum_tension(planes.span, planes.height, planes.weight)
+        if np.any(near)
         else np.zeros(robot.m)
+    )
     lo = np.maximum(lo, HANG_MARGIN * hang)
     if np.any(lo > hi):
         k = int(np.argmax(lo > hi))
-        d0 = finish(robot, None, meth, W0, w, np.minimum(lo, hi), np.minimum(lo, hi), hi,
-                    status=Status.INFEASIBLE,
-                    details={"catenary": {"minimum_tensions": hang.tolist()}},
-                    message=f"cable {k + 1} cannot hang between its ends with a tension "
-                    f"below t_max: its own weight needs at least {hang[k]:.4g} N here")
+        d0 = finish(
+            robot,
+            None,
+            meth,
+            W0,
+            w,
+            np.minimum(lo, hi),
+            np.minimum(lo, hi),
+            hi,
+            status=Status.INFEASIBLE,
+            details={"catenary": {"minimum_tensions": hang.tolist()}},
+            message=f"cable {k + 1} cannot hang between its ends with a tension "
+            f"below t_max: its own weight needs at least {hang[k]:.4g} N here",
+        )
         return SagDistribution(d0, None, 0, 0, False, float("nan"))
     fast0 = barycenter_tensions(W0, w, lo, hi) if meth is Method.BARYCENTER else None
     if fast0 is not None:  # of full rank (checked there): the raw problem's checks hold
@@ -269,8 +310,13 @@ def distribute_sag(
 
     w_scale = max(1.0, float(np.abs(w).max()))
 
-    def settled(g: float, tau: Array, g_before: float = float("inf"),
-                nxt: Array | None = None, cc_t: CableCatenaries | None = None) -> bool:
+    def settled(
+        g: float,
+        tau: Array,
+        g_before: float = float("inf"),
+        nxt: Array | None = None,
+        cc_t: CableCatenaries | None = None,
+    ) -> bool:
         """‖Φ(τ) − τ‖∞ = g within the tolerance; or, contracting by ρ = g / g_before < 1/2,
         the a-posteriori bound ρ g / (1 − ρ) of Φ(τ)'s distance to the fixed point within it
         and Φ(τ) = ``nxt`` balancing the platform with its own catenaries (‖W t + w‖∞ ≤
@@ -295,12 +341,13 @@ def distribute_sag(
         if not cc_k.converged:
             return None
         lo_e, hi_e = _bounds(cc_k, lo, hi)
-        return solve(robot.rows_of(cc_k.wrench_matrix, axis=-2), lo_e, hi_e,
-                     cc_k.unstrained_lengths)
+        return solve(
+            robot.rows_of(cc_k.wrench_matrix, axis=-2), lo_e, hi_e, cc_k.unstrained_lengths
+        )
 
-    def tangent_choice(tau: Array, start: CableCatenaries
-                       ) -> tuple[Distribution | None, CableCatenaries, Array, bool, int,
-                                  float]:
+    def tangent_choice(
+        tau: Array, start: CableCatenaries
+    ) -> tuple[Distribution | None, CableCatenaries, Array, bool, int, float]:
         """The method D on the tangent of the equilibrium set E = {τ : W(τ) τ + w = 0}:
         τ ← D(W̃(τ), W(τ) τ + w − W̃ τ) with W̃ = ∂(W(τ) τ)/∂τ (column i: the change of
         cable i's anchor force and moment with its own tension, central differences);
@@ -315,8 +362,10 @@ def distribute_sag(
                 break
             W_k = robot.rows_of(cc_k.wrench_matrix, axis=-2)
             tm = np.maximum(tau - h, 0.5 * tau)
-            Wt = (robot.rows_of(cc_p.wrench_matrix, axis=-2) * (tau + h)
-                  - robot.rows_of(cc_m.wrench_matrix, axis=-2) * tm) / (tau + h - tm)
+            Wt = (
+                robot.rows_of(cc_p.wrench_matrix, axis=-2) * (tau + h)
+                - robot.rows_of(cc_m.wrench_matrix, axis=-2) * tm
+            ) / (tau + h - tm)
             lo_e, hi_e = _bounds(cc_k, lo, hi)
             n_eval += 1
             d_k = solve(Wt, lo_e, hi_e, cc_k.unstrained_lengths, W_k @ tau + w - Wt @ tau)
@@ -374,8 +423,11 @@ def distribute_sag(
             n_try = float(np.abs(G_try).max())
             if best is None or n_try < best[0]:
                 best = (n_try, t_try, nxt[0], nxt[1], G_try)
-            if alpha == 1.0 and n_try > NEWTON_BELOW * g_norm \
-                    and evaluations + robot.m + 1 <= budget:
+            if (
+                alpha == 1.0
+                and n_try > NEWTON_BELOW * g_norm
+                and evaluations + robot.m + 1 <= budget
+            ):
                 newton = _newton_step(phi, t_try, G_try, lo, hi)
                 if newton is not None and float(np.abs(newton[2]).max()) < best[0]:
                     t_n, (d_n, cc_n), G_n, J = newton
@@ -406,8 +458,9 @@ def distribute_sag(
         d = full
     # the answer: Φ's choice at the last τ, with its own catenaries
     tau = _clipped(d, lo, hi) if d.feasible else d.tensions
-    cc_final = planes.catenaries(np.clip(tau, lo, hi), cc) if np.all(np.isfinite(tau)) \
-        else None  # the catenaries only: Φ's choice there is not needed
+    cc_final = (
+        planes.catenaries(np.clip(tau, lo, hi), cc) if np.all(np.isfinite(tau)) else None
+    )  # the catenaries only: Φ's choice there is not needed
     if cc_final is None or not cc_final.converged:
         return _no_catenary(robot, meth, W0, w, tau, lo, hi, it, evaluations)
     cc = cc_final
@@ -415,24 +468,56 @@ def distribute_sag(
     lo_e, hi_e = _bounds(cc, lo, hi)
     figures = _figures(cc, it, evaluations, converged, g_norm) | {
         "minimum_tensions": hang.tolist() if np.any(near) else None,
-        "formulation": formulation}
+        "formulation": formulation,
+    }
     details = dict(d.details) | {"catenary": figures}
     if not converged:
-        out_d = finish(robot, None, meth, W, w, tau, lo_e, hi_e, status=Status.SOLVER_ERROR,
-                       details=details, message=f"the sagging cables' tensions did not settle "
-                       f"in {it} iterations, {evaluations} evaluations (last change "
-                       f"{g_norm:.3g} N)")
+        out_d = finish(
+            robot,
+            None,
+            meth,
+            W,
+            w,
+            tau,
+            lo_e,
+            hi_e,
+            status=Status.SOLVER_ERROR,
+            details=details,
+            message=f"the sagging cables' tensions did not settle "
+            f"in {it} iterations, {evaluations} evaluations (last change "
+            f"{g_norm:.3g} N)",
+        )
     elif d.status in (Status.FEASIBLE, Status.DEGENERATE, Status.OUT_OF_BOUNDS):
-        out_d = finish(robot, None, meth, W, w, tau, lo_e, hi_e, details=details,
-                       degenerate=d.status is Status.DEGENERATE)
+        out_d = finish(
+            robot,
+            None,
+            meth,
+            W,
+            w,
+            tau,
+            lo_e,
+            hi_e,
+            details=details,
+            degenerate=d.status is Status.DEGENERATE,
+        )
     else:
-        out_d = finish(robot, None, meth, W, w, tau, lo_e, hi_e, status=d.status,
-                       details=details, message=d.message)
+        out_d = finish(
+            robot,
+            None,
+            meth,
+            W,
+            w,
+            tau,
+            lo_e,
+            hi_e,
+            status=d.status,
+            details=details,
+            message=d.message,
+        )
     exit_t = cc.catenary.tension_exit
     if out_d.action == "none":  # within the bounds at both ends
         exit_t = np.clip(exit_t, lo, hi)
-    out_d = replace(out_d, motor_torques=np.asarray(tension_to_torque(robot, exit_t),
-                                                    dtype=float))
+    out_d = replace(out_d, motor_torques=np.asarray(tension_to_torque(robot, exit_t), dtype=float))
     return SagDistribution(out_d, cc, it, evaluations, converged, g_norm)
 
 
@@ -468,8 +553,7 @@ def barycenter_tensions(W: Array, w: Array, lo: Array, hi: Array) -> Array | Non
         return np.asarray(t_p + n * (0.5 * (lam_lo + lam_hi)), dtype=float)
     if N.shape[1] == 2:
         poly = polygon_from_parametrisation(t_p, N, lo, hi)
-        return None if poly.kind != "polygon" else np.asarray(poly.barycenter_tensions,
-                                                              dtype=float)
+        return None if poly.kind != "polygon" else np.asarray(poly.barycenter_tensions, dtype=float)
     return None
 
 
@@ -479,9 +563,9 @@ def _clipped(d: Distribution | Choice, lo: Array, hi: Array) -> Array:
     return np.clip(np.where(np.isfinite(d.tensions), d.tensions, lo), lo, hi)
 
 
-def _newton_step(phi: Any, t: Array, G: Array, lo: Array, hi: Array
-                 ) -> tuple[Array, tuple[Distribution | Choice, CableCatenaries], Array,
-                            Array] | None:
+def _newton_step(
+    phi: Any, t: Array, G: Array, lo: Array, hi: Array
+) -> tuple[Array, tuple[Distribution | Choice, CableCatenaries], Array, Array] | None:
     """One Newton step on G(τ) = Φ(τ) − τ at τ = t (G given), its Jacobian (m, m) by forward
     differences: (τ', Φ(τ'), G(τ'), Jacobian at τ); None when a perturbed Φ has no catenary
     or the system is singular."""
@@ -507,8 +591,9 @@ def _newton_step(phi: Any, t: Array, G: Array, lo: Array, hi: Array
     return t_new, out, _clipped(out[0], lo, hi) - t_new, J_G
 
 
-def _figures(cc: CableCatenaries, iterations: int, evaluations: int, converged: bool,
-             step: float) -> dict[str, Any]:
+def _figures(
+    cc: CableCatenaries, iterations: int, evaluations: int, converged: bool, step: float
+) -> dict[str, Any]:
     c = cc.catenary
     return {
         "iterations": iterations,
@@ -522,15 +607,35 @@ def _figures(cc: CableCatenaries, iterations: int, evaluations: int, converged: 
     }
 
 
-def _no_catenary(robot: Robot, meth: Method, W: Array, w: Array, t: Array, lo: Array,
-                 hi: Array, iterations: int, evaluations: int) -> SagDistribution:
+def _no_catenary(
+    robot: Robot,
+    meth: Method,
+    W: Array,
+    w: Array,
+    t: Array,
+    lo: Array,
+    hi: Array,
+    iterations: int,
+    evaluations: int,
+) -> SagDistribution:
     """The answer when some cable cannot hang between its ends with its tension."""
     tt = np.where(np.isfinite(t), t, lo)
-    d = finish(robot, None, meth, W, w, tt, lo, hi, status=Status.INFEASIBLE,
-               details={"catenary": {"iterations": iterations, "evaluations": evaluations,
-                                     "converged": False}},
-               message="no catenary: a cable's tension is too small to hold its own weight "
-               "over its span at this pose")
+    d = finish(
+        robot,
+        None,
+        meth,
+        W,
+        w,
+        tt,
+        lo,
+        hi,
+        status=Status.INFEASIBLE,
+        details={
+            "catenary": {"iterations": iterations, "evaluations": evaluations, "converged": False}
+        },
+        message="no catenary: a cable's tension is too small to hold its own weight "
+        "over its span at this pose",
+    )
     return SagDistribution(d, None, iterations, evaluations, False, float("nan"))
 
 
@@ -551,9 +656,14 @@ class SagLengths:
     iterations: npt.NDArray[np.int_]
 
 
-def sag_lengths(robot: Robot, poses: npt.ArrayLike, *, method: Method | str = "barycenter",
-                model: GeometricModel | None = None,
-                external_wrench: npt.ArrayLike | None = None) -> SagLengths:
+def sag_lengths(
+    robot: Robot,
+    poses: npt.ArrayLike,
+    *,
+    method: Method | str = "barycenter",
+    model: GeometricModel | None = None,
+    external_wrench: npt.ArrayLike | None = None,
+) -> SagLengths:
     """The unstrained lengths (N, m) [m] along poses (N, 6) [m, rad] (a trajectory's samples):
     at each pose the sagging statics (:func:`distribute_sag` with ``method``) fixes the
     tensions, and the catenaries with those tensions their unstrained lengths. A pose without
@@ -567,8 +677,7 @@ def sag_lengths(robot: Robot, poses: npt.ArrayLike, *, method: Method | str = "b
     statuses: list[Status] = []
     its = np.zeros(n, dtype=np.int_)
     for k in range(n):
-        s = distribute_sag(robot, X[k], method=method, model=model,
-                           external_wrench=external_wrench)
+        s = distribute_sag(robot, X[k], method=method, model=model, external_wrench=external_wrench)
         statuses.append(s.distribution.status)
         its[k] = s.iterations
         if s.distribution.action == "none" and s.cables is not None:
@@ -578,6 +687,16 @@ def sag_lengths(robot: Robot, poses: npt.ArrayLike, *, method: Method | str = "b
     return SagLengths(L, T, TA, tuple(statuses), its)
 
 
-__all__ = ["EVALUATIONS_PER_CABLE", "HANG_MARGIN", "MAX_ITERATIONS", "NEWTON_BELOW", "REFUSED",
-           "TOLERANCE", "SagDistribution", "SagLengths", "check_method", "distribute_sag",
-           "sag_lengths"]
+__all__ = [
+    "EVALUATIONS_PER_CABLE",
+    "HANG_MARGIN",
+    "MAX_ITERATIONS",
+    "NEWTON_BELOW",
+    "REFUSED",
+    "TOLERANCE",
+    "SagDistribution",
+    "SagLengths",
+    "check_method",
+    "distribute_sag",
+    "sag_lengths",
+]

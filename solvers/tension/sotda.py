@@ -79,9 +79,15 @@ def corners(poly: Polygon, stiff: AffineStiffness) -> SotdaResult:
     ev = stiff.stability(V)
     f = fa[:n]
     k, stable = best_stable(f, ev)
-    return SotdaResult(V[k].copy(), float(f[k]), n, "corners",
-                       {"corner": k, "corner_values": f, "bm_value": float(fa[n]),
-                        "corner_stability": ev}, stable, float(ev[k]))
+    return SotdaResult(
+        V[k].copy(),
+        float(f[k]),
+        n,
+        "corners",
+        {"corner": k, "corner_values": f, "bm_value": float(fa[n]), "corner_stability": ev},
+        stable,
+        float(ev[k]),
+    )
 
 
 def inside_mask(poly: Polygon, pts: Array, tol: float = 0.0) -> npt.NDArray[np.bool_]:
@@ -113,15 +119,23 @@ def grid(poly: Polygon, stiff: AffineStiffness, resolution: int = 100) -> SotdaR
     f = stiff.displacement(pts)
     ev = stiff.stability(pts)
     k, stable = best_stable(f, ev)
-    return SotdaResult(pts[k].copy(), float(f[k]), pts.shape[0], "grid",
-                       {"points": pts, "values": f}, stable, float(ev[k]))
+    return SotdaResult(
+        pts[k].copy(),
+        float(f[k]),
+        pts.shape[0],
+        "grid",
+        {"points": pts, "values": f},
+        stable,
+        float(ev[k]),
+    )
 
 
 def _edge_candidates(stiff: AffineStiffness, a: Array, b: Array) -> list[float]:
     """Parameters s ∈ (0, 1) where f'(s) = 0 or f(s) = 0 along a → b (exact, partial fractions)."""
     d = b - a
-    return segment_candidates(stiff.matrix(a), d[0] * stiff.K1 + d[1] * stiff.K2, stiff.probe,
-                              stiff.direction)
+    return segment_candidates(
+        stiff.matrix(a), d[0] * stiff.K1 + d[1] * stiff.K2, stiff.probe, stiff.direction
+    )
 
 
 def segment_candidates(Ka: Array, Kd: Array, probe: Array, direction: Array) -> list[float]:
@@ -204,13 +218,22 @@ def exact(poly: Polygon, stiff: AffineStiffness, grid_resolution: int = 25) -> S
     ev = stiff.stability(C)
     k, stable = best_stable(fc, ev)
     kc, _ = best_stable(fc[:n], ev[:n])
-    return SotdaResult(C[k].copy(), float(fc[k]), C.shape[0], "exact",
-                       {"corner_value": float(fc[kc]),
-                        "corner_gap": float(abs(fc[kc]) - abs(fc[k])),
-                        "candidates": C, "values": fc, "interior_search": interior,
-                        "on_boundary": k < n or not any(
-                            bool(i["inside_stationary"]) for i in interior)},
-                       stable, float(ev[k]))
+    return SotdaResult(
+        C[k].copy(),
+        float(fc[k]),
+        C.shape[0],
+        "exact",
+        {
+            "corner_value": float(fc[kc]),
+            "corner_gap": float(abs(fc[kc]) - abs(fc[k])),
+            "candidates": C,
+            "values": fc,
+            "interior_search": interior,
+            "on_boundary": k < n or not any(bool(i["inside_stationary"]) for i in interior),
+        },
+        stable,
+        float(ev[k]),
+    )
 
 
 def intermediate(bm: Array, so: Array, nu: float) -> Array:
@@ -218,5 +241,13 @@ def intermediate(bm: Array, so: Array, nu: float) -> Array:
     return bm + nu * (so - bm)
 
 
-__all__ = ["SotdaResult", "best_stable", "corners", "exact", "grid", "inside_mask", "intermediate",
-           "segment_candidates"]
+__all__ = [
+    "SotdaResult",
+    "best_stable",
+    "corners",
+    "exact",
+    "grid",
+    "inside_mask",
+    "intermediate",
+    "segment_candidates",
+]

@@ -43,15 +43,27 @@ Array = npt.NDArray[np.float64]
 GRID_POINTS = 20_000
 
 
-def _pick(points: Array, stiff: AffineStiffnessR, form: str, info: dict[str, object],
-          evaluations: int | None = None) -> SotdaResult:
+def _pick(
+    points: Array,
+    stiff: AffineStiffnessR,
+    form: str,
+    info: dict[str, object],
+    evaluations: int | None = None,
+) -> SotdaResult:
     """The best stable candidate among points (n, r)."""
     f = stiff.displacement(points)
     ev = stiff.stability(points)
     k, stable = best_stable(f, ev)
     info.setdefault("values", f)
-    return SotdaResult(points[k].copy(), float(f[k]), evaluations or points.shape[0], form,
-                       info, stable, float(ev[k]))
+    return SotdaResult(
+        points[k].copy(),
+        float(f[k]),
+        evaluations or points.shape[0],
+        form,
+        info,
+        stable,
+        float(ev[k]),
+    )
 
 
 def corners(poly: Polytope, stiff: AffineStiffnessR) -> SotdaResult:
@@ -61,9 +73,15 @@ def corners(poly: Polytope, stiff: AffineStiffnessR) -> SotdaResult:
     fa = stiff.displacement(pts)
     ev = stiff.stability(V)
     k, stable = best_stable(fa[:-1], ev)
-    return SotdaResult(V[k].copy(), float(fa[k]), V.shape[0], "corners",
-                       {"corner": k, "corner_values": fa[:-1], "bm_value": float(fa[-1]),
-                        "corner_stability": ev}, stable, float(ev[k]))
+    return SotdaResult(
+        V[k].copy(),
+        float(fa[k]),
+        V.shape[0],
+        "corners",
+        {"corner": k, "corner_values": fa[:-1], "bm_value": float(fa[-1]), "corner_stability": ev},
+        stable,
+        float(ev[k]),
+    )
 
 
 def grid(poly: Polytope, stiff: AffineStiffnessR, resolution: int = 100) -> SotdaResult:
@@ -105,9 +123,15 @@ def exact(poly: Polytope, stiff: AffineStiffnessR) -> SotdaResult:
     kc, _ = best_stable(fc[:n_v], ev_c[:n_v])
     lam = C[k].copy()
     kkt, hmin, active = _kkt(poly, stiff, lam)
-    info.update(corner_value=float(fc[kc]), corner_gap=float(abs(fc[kc]) - abs(fc[k])),
-                candidates=C, values=fc, on_boundary=bool(k < n_v or active > 0),
-                kkt_residual=kkt, hessian_min=hmin)
+    info.update(
+        corner_value=float(fc[kc]),
+        corner_gap=float(abs(fc[kc]) - abs(fc[k])),
+        candidates=C,
+        values=fc,
+        on_boundary=bool(k < n_v or active > 0),
+        kkt_residual=kkt,
+        hessian_min=hmin,
+    )
     return SotdaResult(lam, float(fc[k]), C.shape[0], "exact", info, stable, float(ev_c[k]))
 
 
@@ -132,11 +156,20 @@ def _local_minimum(poly: Polytope, stiff: AffineStiffnessR, start: Array) -> Arr
         f, g, _ = stiff.gradient_hessian(start + span * z)
         return f / f0, g * (span / f0)
 
-    cons = {"type": "ineq", "fun": lambda z: (b - A @ (start + span * z)) / b_scale,
-            "jac": lambda z: -A * (span / b_scale)}
+    cons = {
+        "type": "ineq",
+        "fun": lambda z: (b - A @ (start + span * z)) / b_scale,
+        "jac": lambda z: -A * (span / b_scale),
+    }
     try:
-        res = minimize(objective, np.zeros(start.shape[0]), jac=True, method="SLSQP",
-                       constraints=[cons], options={"maxiter": 100, "ftol": 1e-15})
+        res = minimize(
+            objective,
+            np.zeros(start.shape[0]),
+            jac=True,
+            method="SLSQP",
+            constraints=[cons],
+            options={"maxiter": 100, "ftol": 1e-15},
+        )
     except (np.linalg.LinAlgError, ValueError, ArithmeticError):
         return None
     lam = start + span * np.asarray(res.x, dtype=float)

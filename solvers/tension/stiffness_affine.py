@@ -166,8 +166,9 @@ def unit_direction(direction: npt.ArrayLike) -> tuple[Array, Array]:
         raise InvalidInputError("must be non-zero", field="direction")
     if scale > MAX_PROBE:
         # the probe is a wrench: K⁻¹ δw and its squares must stay far from overflow
-        raise InvalidInputError(f"entries must be within ±{MAX_PROBE:g} (N, N·m)",
-                                field="direction")
+        raise InvalidInputError(
+            f"entries must be within ±{MAX_PROBE:g} (N, N·m)", field="direction"
+        )
     unit = probe / scale  # scaled first: the norm of a tiny vector would underflow
     return probe, unit / float(np.linalg.norm(unit))
 
@@ -227,9 +228,7 @@ def stiffness_blocks_point(
     out[:, :3, :3] = sum_s[:, None, None] * eye - uu
     out[:, :3, 3:] = -(Bx + um)
     out[:, 3:, :3] = Bx - np.swapaxes(um, 1, 2)
-    out[:, 3:, 3:] = (
-        -(buT - c_ub[:, None, None] * eye) - (bbT - s_bb[:, None, None] * eye + mm)
-    )
+    out[:, 3:, 3:] = -(buT - c_ub[:, None, None] * eye) - (bbT - s_bb[:, None, None] * eye + mm)
     return Kp, out
 
 
@@ -242,8 +241,9 @@ def platform_blocks(anchor_points: Array) -> Array:
     Q[:, :3, 3:] = -Bx
     Q[:, 3:, :3] = Bx
     bb = (anchor_points * anchor_points).sum(axis=1)
-    Q[:, 3:, 3:] = bb[:, None, None] * np.eye(3) - anchor_points[:, :, None] * anchor_points[
-        :, None, :]
+    Q[:, 3:, 3:] = (
+        bb[:, None, None] * np.eye(3) - anchor_points[:, :, None] * anchor_points[:, None, :]
+    )
     return Q.reshape(m, 36)
 
 
@@ -304,8 +304,7 @@ def affine_stiffness_point(
     return AffineStiffness(Kp + Ka[0], Ka[1], Ka[2], probe, direction)
 
 
-def probe_in_rows(direction: npt.ArrayLike,
-                  rows: npt.NDArray[np.intp]) -> tuple[Array, Array]:
+def probe_in_rows(direction: npt.ArrayLike, rows: npt.NDArray[np.intp]) -> tuple[Array, Array]:
     """(probe δw (d,), unit d (d,)) for the robot's rows (``Robot.wrench_rows``) from the
     user's direction (6,).
 
@@ -319,13 +318,22 @@ def probe_in_rows(direction: npt.ArrayLike,
     if np.any(outside != 0.0):
         raise InvalidInputError(
             f"this robot's wrench has the rows {rows.tolist()} only: the probe's other "
-            "components must be zero", field="direction")
+            "components must be zero",
+            field="direction",
+        )
     sub = probe[rows]
     return sub, sub / float(np.linalg.norm(sub))
 
 
-def affine_stiffness_general(robot: Robot, pose: Array, t_p: Array, N: Array, probe: Array,
-                             direction: Array, model: GeometricModel = "I") -> AffineStiffnessR:
+def affine_stiffness_general(
+    robot: Robot,
+    pose: Array,
+    t_p: Array,
+    N: Array,
+    probe: Array,
+    direction: Array,
+    model: GeometricModel = "I",
+) -> AffineStiffnessR:
     """K(λ) = K0 + Σ_j λ_j K_j (d × d, the robot's rows) for t = t_p + N λ, N (m, r), any r.
 
     Model I (or no pulleys): :func:`stiffness_blocks_point` in one pass over the r + 1
@@ -339,19 +347,25 @@ def affine_stiffness_general(robot: Robot, pose: Array, t_p: Array, N: Array, pr
         geom = cable_geometry(robot, pose, "I")
         k = robot.stiffness_coefficients / (geom.lengths + robot.dead_lengths)
         coeffs = np.vstack([t_p[None, :], N.T])
-        Kp, Ka = stiffness_blocks_point(geom.unit_vectors, geom.anchors, geom.free_lengths, k,
-                                        coeffs)
+        Kp, Ka = stiffness_blocks_point(
+            geom.unit_vectors, geom.anchors, geom.free_lengths, k, coeffs
+        )
         K0 = Kp + Ka[0]
         if robot.dof == 6:
             K0 = K0 + gravity_stiffness(robot, pose)
         Ks = Ka[1:]
     else:
         K0 = stiffness_matrix(robot, pose, t_p, model).K
-        Ks = np.stack([stiffness_matrix(robot, pose, N[:, j], model).K_a
-                       for j in range(N.shape[1])])
+        Ks = np.stack(
+            [stiffness_matrix(robot, pose, N[:, j], model).K_a for j in range(N.shape[1])]
+        )
     ix = np.ix_(rows, rows)
-    return AffineStiffnessR(np.ascontiguousarray(K0[ix]),
-                            np.ascontiguousarray(Ks[:, rows][:, :, rows]), probe, direction)
+    return AffineStiffnessR(
+        np.ascontiguousarray(K0[ix]),
+        np.ascontiguousarray(Ks[:, rows][:, :, rows]),
+        probe,
+        direction,
+    )
 
 
 __all__ = [

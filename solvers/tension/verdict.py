@@ -63,8 +63,13 @@ RESIDUAL_TOL = 1e-8
 
 #: verdict codes (index into VERDICTS); the kernel reports them as integers
 FEASIBLE, DEGENERATE, OUT_OF_BOUNDS, INFEASIBLE, SOLVER_ERROR = 0, 1, 2, 3, 4
-VERDICTS = (Status.FEASIBLE, Status.DEGENERATE, Status.OUT_OF_BOUNDS, Status.INFEASIBLE,
-            Status.SOLVER_ERROR)
+VERDICTS = (
+    Status.FEASIBLE,
+    Status.DEGENERATE,
+    Status.OUT_OF_BOUNDS,
+    Status.INFEASIBLE,
+    Status.SOLVER_ERROR,
+)
 
 
 def bound_tolerance(hi_max: float) -> float:
@@ -77,11 +82,17 @@ def verdict_band(hi_max: float) -> float:
     return VERDICT_BAND * max(1.0, hi_max)
 
 
-def verdict_code(residual: float, scale: float, margin_min: float, margin_max: float,
-                 hi_max: float, degenerate: bool, lp_margin: float) -> int:
+def verdict_code(
+    residual: float,
+    scale: float,
+    margin_min: float,
+    margin_max: float,
+    hi_max: float,
+    degenerate: bool,
+    lp_margin: float,
+) -> int:
     """The verdict (module doc) as a code into :data:`VERDICTS`; lp_margin NaN = unknown."""
-    if not (math.isfinite(residual) and math.isfinite(margin_min)
-            and math.isfinite(margin_max)):
+    if not (math.isfinite(residual) and math.isfinite(margin_min) and math.isfinite(margin_max)):
         return SOLVER_ERROR
     s = max(1.0, hi_max)
     if lp_margin < -VERDICT_BAND * s:  # False for NaN
@@ -94,16 +105,38 @@ def verdict_code(residual: float, scale: float, margin_min: float, margin_max: f
     return FEASIBLE
 
 
-def verdict(residual: float, scale: float, margin_min: float, margin_max: float,
-            hi_max: float, *, degenerate: bool = False,
-            lp_margin: float | None = None) -> Status:
+def verdict(
+    residual: float,
+    scale: float,
+    margin_min: float,
+    margin_max: float,
+    hi_max: float,
+    *,
+    degenerate: bool = False,
+    lp_margin: float | None = None,
+) -> Status:
     """:func:`verdict_code` as a :class:`Status`."""
-    return VERDICTS[verdict_code(residual, scale, margin_min, margin_max, hi_max, degenerate,
-                                 math.nan if lp_margin is None else lp_margin)]
+    return VERDICTS[
+        verdict_code(
+            residual,
+            scale,
+            margin_min,
+            margin_max,
+            hi_max,
+            degenerate,
+            math.nan if lp_margin is None else lp_margin,
+        )
+    ]
 
 
-def verdict_codes(residual: Array, scale: Array, margin_min: Array, margin_max: Array,
-                  hi_max: float, degenerate: npt.ArrayLike) -> npt.NDArray[np.int64]:
+def verdict_codes(
+    residual: Array,
+    scale: Array,
+    margin_min: Array,
+    margin_max: Array,
+    hi_max: float,
+    degenerate: npt.ArrayLike,
+) -> npt.NDArray[np.int64]:
     """:func:`verdict_code` over N candidates (N,) each (no LP margin) -> codes (N,)."""
     s = max(1.0, hi_max)
     tol = BOUND_TOL * s
@@ -131,7 +164,7 @@ _FEASIBLE, _DEGENERATE = Status.FEASIBLE, Status.DEGENERATE
 
 
 def action_for(status: Status) -> Action:
-    """"none" when the tensions may be applied, else "emergency_stop" (§4.3.3, §5.4)."""
+    """ "none" when the tensions may be applied, else "emergency_stop" (§4.3.3, §5.4)."""
     return "none" if status is _FEASIBLE or status is _DEGENERATE else "emergency_stop"
 
 
@@ -149,27 +182,50 @@ def stable_eigenvalue(eigenvalue: float) -> bool:
     return bool(eigenvalue > 0.0)
 
 
-def stability_verdict(candidates_stable: bool, selection_stable: bool,
-                      feasible_set: str = "polygon") -> tuple[Status | None, str]:
+def stability_verdict(
+    candidates_stable: bool, selection_stable: bool, feasible_set: str = "polygon"
+) -> tuple[Status | None, str]:
     """(None, "") for an elastically stable answer, else (UNSTABLE, why): no stable candidate
     on the feasible set ("polygon" / "polytope" / "set"), or the selected tensions not
     stable (module doc; every path's one rule and message)."""
     if candidates_stable and selection_stable:
         return None, ""
     if not candidates_stable:
-        return Status.UNSTABLE, (f"no elastically stable choice: the symmetric part of K is "
-                                 f"not positive definite at any candidate of the feasible "
-                                 f"{feasible_set}")
-    return Status.UNSTABLE, ("no elastically stable choice: the symmetric part of K is not "
-                             "positive definite at the selected tensions")
+        return Status.UNSTABLE, (
+            f"no elastically stable choice: the symmetric part of K is "
+            f"not positive definite at any candidate of the feasible "
+            f"{feasible_set}"
+        )
+    return Status.UNSTABLE, (
+        "no elastically stable choice: the symmetric part of K is not "
+        "positive definite at the selected tensions"
+    )
 
 
 #: the action of each verdict code (index into VERDICTS), for callers holding the code
 VERDICT_ACTIONS: tuple[Action, ...] = tuple(action_for(s) for s in VERDICTS)
 
 
-__all__ = ["BOUND_TOL", "DEGENERATE", "FEASIBLE", "INFEASIBLE", "OUT_OF_BOUNDS",
-           "RESIDUAL_TOL", "SOLVER_ERROR", "VERDICTS", "VERDICT_ACTIONS", "VERDICT_BAND",
-           "action_for", "bound_tolerance", "clamp_applicable", "has_fixed_cable",
-           "stability_verdict", "stable_eigenvalue", "verdict",
-           "verdict_band", "verdict_code", "verdict_codes", "wrench_error_action"]
+__all__ = [
+    "BOUND_TOL",
+    "DEGENERATE",
+    "FEASIBLE",
+    "INFEASIBLE",
+    "OUT_OF_BOUNDS",
+    "RESIDUAL_TOL",
+    "SOLVER_ERROR",
+    "VERDICTS",
+    "VERDICT_ACTIONS",
+    "VERDICT_BAND",
+    "action_for",
+    "bound_tolerance",
+    "clamp_applicable",
+    "has_fixed_cable",
+    "stability_verdict",
+    "stable_eigenvalue",
+    "verdict",
+    "verdict_band",
+    "verdict_code",
+    "verdict_codes",
+    "wrench_error_action",
+]

@@ -53,8 +53,9 @@ def build_wrench(
         if external_wrench is not None:
             w = w + vector(external_wrench, 6, "external_wrench")
     if controller_force is not None:
-        f = controlled_wrench(robot, vector(controller_force, 6, "controller_force"),
-                              "controller_force")
+        f = controlled_wrench(
+            robot, vector(controller_force, 6, "controller_force"), "controller_force"
+        )
         w = controlled_wrench(robot, w, "external_wrench") - f
     return controlled_wrench(robot, w, "external_wrench")
 

@@ -35,15 +35,19 @@ def _mv(M: Array, x: Array) -> Array:
     return np.einsum("nij,nj->ni", M, x)
 
 
-def euler_to_body_rates(X: Array, Xd: Array, Xdd: Array, Xddd: Array
-                        ) -> tuple[Array, Array, Array]:
+def euler_to_body_rates(X: Array, Xd: Array, Xdd: Array, Xddd: Array) -> tuple[Array, Array, Array]:
     """Pose-coordinate derivatives (N, 6) -> twist [ṗ, ω], accel [p̈, ω̇], jerk [p⃛, ω̈] (N, 6)."""
     phi, d1, d2, d3 = X[:, 3:], Xd[:, 3:], Xdd[:, 3:], Xddd[:, 3:]
     E, Ey, Ez, Eyy, Eyz, Ezz = _E_parts(phi)
     dy, dz = d1[:, 1, None, None], d1[:, 2, None, None]
     Ed = Ey * dy + Ez * dz
-    Edd = (Ey * d2[:, 1, None, None] + Ez * d2[:, 2, None, None]
-           + Eyy * dy**2 + 2.0 * Eyz * dy * dz + Ezz * dz**2)
+    Edd = (
+        Ey * d2[:, 1, None, None]
+        + Ez * d2[:, 2, None, None]
+        + Eyy * dy**2
+        + 2.0 * Eyz * dy * dz
+        + Ezz * dz**2
+    )
     w = _mv(E, d1)
     wd = _mv(E, d2) + _mv(Ed, d1)
     wdd = _mv(E, d3) + 2.0 * _mv(Ed, d2) + _mv(Edd, d1)

@@ -69,8 +69,9 @@ def _pairs(m: int) -> tuple[Array, Array, Array, Array]:
     return (np.array(I), np.array(K), np.array(BI), np.array(BK))
 
 
-def _polygon_chunk(t_p: Array, Nb: Array, lo: Array, hi: Array, tol: float
-                   ) -> tuple[Array, Array, Array, Array]:
+def _polygon_chunk(
+    t_p: Array, Nb: Array, lo: Array, hi: Array, tol: float
+) -> tuple[Array, Array, Array, Array]:
     n, m = t_p.shape
     I, K, BI, BK = _pairs(m)
     bounds = np.stack([lo, hi])  # (2, m)
@@ -80,8 +81,10 @@ def _polygon_chunk(t_p: Array, Nb: Array, lo: Array, hi: Array, tol: float
     det = ni[..., 0] * nk[..., 1] - ni[..., 1] * nk[..., 0]
     ok = np.abs(det) > 1e-12
     det = np.where(ok, det, 1.0)
-    lam = np.stack([(ri * nk[..., 1] - rk * ni[..., 1]) / det,
-                    (ni[..., 0] * rk - nk[..., 0] * ri) / det], axis=-1)  # (n, P, 2)
+    lam = np.stack(
+        [(ri * nk[..., 1] - rk * ni[..., 1]) / det, (ni[..., 0] * rk - nk[..., 0] * ri) / det],
+        axis=-1,
+    )  # (n, P, 2)
     mid, half = (lo + hi) / 2.0, (hi - lo) / 2.0
     dev = t_p - mid  # (n, m)
     # slack_c = min_i (half_i − |t_i − mid_i|), accumulated cable by cable on (n, P) arrays
@@ -91,7 +94,7 @@ def _polygon_chunk(t_p: Array, Nb: Array, lo: Array, hi: Array, tol: float
     for i in range(m):
         ti = l0 * Nb[:, i, 0:1]
         ti += l1 * Nb[:, i, 1:2]
-        ti += dev[:, i:i + 1]
+        ti += dev[:, i : i + 1]
         np.abs(ti, out=ti)
         np.subtract(half[i], ti, out=ti)
         which[ti < slack] = i
@@ -131,20 +134,19 @@ def _polygon_chunk(t_p: Array, Nb: Array, lo: Array, hi: Array, tol: float
     size = (np.abs(x0) + np.abs(y0)).max(axis=1)
     big = np.abs(area) > 1e-9 * np.maximum(1.0, size) ** 2
     safe = np.where(big, area, 1.0)
-    centre = mean + np.where(big[:, None], np.stack([cx, cy], axis=1) / (6.0 * safe[:, None]),
-                             0.0)
+    centre = mean + np.where(big[:, None], np.stack([cx, cy], axis=1) / (6.0 * safe[:, None]), 0.0)
     tens = t_p + np.einsum("nmr,nr->nm", Nb, centre)
     slacks = np.minimum(tens - lo, hi - tens)
     best = np.argmax(slack, axis=1)
     margin = np.where(feasible, slacks.min(axis=1), slack.max(axis=1))
-    cable = np.where(feasible, np.argmin(slacks, axis=1),
-                     np.take_along_axis(which, best[:, None], axis=1)[:, 0])
+    cable = np.where(
+        feasible, np.argmin(slacks, axis=1), np.take_along_axis(which, best[:, None], axis=1)[:, 0]
+    )
     tens = np.where(feasible[:, None], tens, np.nan)
     return tens, feasible, margin, cable
 
 
-def _lp_max_margin(W: Array, b: Array, lo: Array, hi: Array
-                   ) -> tuple[Array, bool, float, int]:
+def _lp_max_margin(W: Array, b: Array, lo: Array, hi: Array) -> tuple[Array, bool, float, int]:
     m = W.shape[1]
     # variables [t (m), s]; maximise s
     c = np.zeros(m + 1)
@@ -152,8 +154,9 @@ def _lp_max_margin(W: Array, b: Array, lo: Array, hi: Array
     A_ub = np.block([[-np.eye(m), np.ones((m, 1))], [np.eye(m), np.ones((m, 1))]])
     b_ub = np.concatenate([-lo, hi])
     A_eq = np.hstack([W, np.zeros((W.shape[0], 1))])
-    res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b,
-                  bounds=[(None, None)] * (m + 1), method="highs")
+    res = linprog(
+        c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b, bounds=[(None, None)] * (m + 1), method="highs"
+    )
     if res.status != 0:
         return np.full(m, np.nan), False, -np.inf, -1
     s = float(res.x[-1])
@@ -162,17 +165,18 @@ def _lp_max_margin(W: Array, b: Array, lo: Array, hi: Array
     return (t if s >= -1e-9 else np.full(m, np.nan)), s >= -1e-9, s, cable
 
 
-def distribute_batch(robot: Robot, W: Array, b: Array
-                     ) -> tuple[Array, npt.NDArray[np.int8], Array, str]:
+def distribute_batch(
+    robot: Robot, W: Array, b: Array
+) -> tuple[Array, npt.NDArray[np.int8], Array, str]:
     """Tensions (N, m) [N] (NaN where infeasible), status (N,) int8 SampleStatus,
     margins (N,) [N], method name; W (N, d, m), b (N, d) with W t = b (d = robot.dof)."""
     tens, status, marg, method, _ = distribute_batch_detailed(robot, W, b)
     return tens, status, marg, method
 
 
-def distribute_batch_detailed(robot: Robot, W: Array, b: Array
-                              ) -> tuple[Array, npt.NDArray[np.int8], Array, str,
-                                         npt.NDArray[np.intp]]:
+def distribute_batch_detailed(
+    robot: Robot, W: Array, b: Array
+) -> tuple[Array, npt.NDArray[np.int8], Array, str, npt.NDArray[np.intp]]:
     """``distribute_batch`` plus the limiting cable (N,) of each sample: the cable with the
     smallest slack at the selection (feasible) or at the least-violating corner / LP point
     (infeasible); −1 when unknown. Non-finite W or b give infeasible samples (margin −inf)."""
@@ -187,15 +191,16 @@ def distribute_batch_detailed(robot: Robot, W: Array, b: Array
     if m - d == 2:
         tol = 1e-7 * float(np.max(hi))
         for s in range(0, idx.size, _CHUNK):
-            chunk = idx[s:s + _CHUNK]
+            chunk = idx[s : s + _CHUNK]
             try:
                 parts = [(chunk, particular_and_null(W[chunk], b[chunk]))]
             except np.linalg.LinAlgError:  # a singular pose in the chunk: one by one
                 parts = []
                 for k in chunk:
                     try:
-                        parts.append((np.array([k]), particular_and_null(W[k:k + 1],
-                                                                         b[k:k + 1])))
+                        parts.append(
+                            (np.array([k]), particular_and_null(W[k : k + 1], b[k : k + 1]))
+                        )
                     except np.linalg.LinAlgError:
                         continue  # rank-deficient W: stays infeasible
             for sl, (t_p, Nb) in parts:

@@ -72,8 +72,9 @@ def make_input(
     zeros = [0.0] * d
     inp.target_position = zeros if target_position is None else [float(x) for x in target_position]
     inp.target_velocity = zeros if target_velocity is None else [float(x) for x in target_velocity]
-    inp.target_acceleration = (zeros if target_acceleration is None
-                               else [float(x) for x in target_acceleration])
+    inp.target_acceleration = (
+        zeros if target_acceleration is None else [float(x) for x in target_acceleration]
+    )
     inp.max_velocity = [float(x) for x in max_velocity]
     inp.max_acceleration = [float(x) for x in max_acceleration]
     inp.max_jerk = [float(x) for x in max_jerk]
@@ -103,8 +104,7 @@ def engine(d: int) -> tuple[Ruckig, RuckigTrajectory]:
     return pair
 
 
-def cached_input(key: tuple[object, ...], build: Callable[[], InputParameter]
-                 ) -> InputParameter:
+def cached_input(key: tuple[object, ...], build: Callable[[], InputParameter]) -> InputParameter:
     """The calling thread's InputParameter for ``key`` (``build()`` on first use).
 
     The caller overwrites the current state before every calculate; everything else (limits,
@@ -153,6 +153,7 @@ def extract_profile(traj: RuckigTrajectory) -> PiecewiseJerk:
     """Copy ruckig's per-dof profiles (single section, no waypoints) into a PiecewiseJerk
     (eager numpy arrays; see types.phase_rows_to_arrays for the layout)."""
     return PiecewiseJerk(*phase_rows_to_arrays(compact_profile(traj).phases))
+
 
 def concatenate(parts: list[PiecewiseJerk], offsets: list[float]) -> PiecewiseJerk:
     """Chain 1-D profiles in time: part i starts at time offsets[i] (its own t = 0) and

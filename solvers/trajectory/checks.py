@@ -73,15 +73,19 @@ class TensionCheck:
     n_checked: int
 
 
-def _segments(profile: PiecewiseJerk, duration: float
-              ) -> tuple[Array, Array, Array, Array, Array]:
+def _segments(profile: PiecewiseJerk, duration: float) -> tuple[Array, Array, Array, Array, Array]:
     """Per coordinate and segment: (T, p0, v0, a0, j) (d, K), T clipped to [0, duration]."""
     starts = np.asarray(profile.starts, dtype=float)
     ends = np.concatenate([starts[:, 1:], np.full((starts.shape[0], 1), duration)], axis=1)
     ends = np.minimum(np.maximum(ends, starts), duration)
     T = np.maximum(ends - np.minimum(starts, duration), 0.0)
-    return T, np.asarray(profile.p), np.asarray(profile.v), np.asarray(profile.a), \
-        np.asarray(profile.j)
+    return (
+        T,
+        np.asarray(profile.p),
+        np.asarray(profile.v),
+        np.asarray(profile.a),
+        np.asarray(profile.j),
+    )
 
 
 def profile_extrema(profile: PiecewiseJerk, duration: float) -> KinematicExtrema:
@@ -126,9 +130,14 @@ def profile_extrema(profile: PiecewiseJerk, duration: float) -> KinematicExtrema
     ia = fa.argmax(axis=1)
     jmax = np.where(T > 0, np.abs(j), 0.0).max(axis=1)
     return KinematicExtrema(
-        position_min=P_lo.min(axis=(0, 2)), position_max=P_hi.max(axis=(0, 2)),
-        max_velocity=fv[rows, iv], max_acceleration=fa[rows, ia], max_jerk=jmax,
-        time_max_velocity=ftv[rows, iv], time_max_acceleration=fta[rows, ia])
+        position_min=P_lo.min(axis=(0, 2)),
+        position_max=P_hi.max(axis=(0, 2)),
+        max_velocity=fv[rows, iv],
+        max_acceleration=fa[rows, ia],
+        max_jerk=jmax,
+        time_max_velocity=ftv[rows, iv],
+        time_max_acceleration=fta[rows, ia],
+    )
 
 
 def kinematic_violations(traj: Trajectory, *, rtol: float = 1e-9) -> tuple[str, ...]:
@@ -139,9 +148,11 @@ def kinematic_violations(traj: Trajectory, *, rtol: float = 1e-9) -> tuple[str, 
         return ()
     ext = profile_extrema(traj.profile, traj.duration)
     out: list[str] = []
-    for name, peak, lim in (("velocity", ext.max_velocity, traj.limits.max_velocity),
-                            ("acceleration", ext.max_acceleration, traj.limits.max_acceleration),
-                            ("jerk", ext.max_jerk, traj.limits.max_jerk)):
+    for name, peak, lim in (
+        ("velocity", ext.max_velocity, traj.limits.max_velocity),
+        ("acceleration", ext.max_acceleration, traj.limits.max_acceleration),
+        ("jerk", ext.max_jerk, traj.limits.max_jerk),
+    ):
         bad = np.flatnonzero(peak > lim * (1.0 + rtol))
         out.extend(f"{name} of coordinate {k}: {peak[k]:.6g} > {lim[k]:.6g}" for k in bad)
     return tuple(out)
@@ -154,10 +165,16 @@ def phase_boundaries(traj: Trajectory) -> Array:
     return np.unique(np.concatenate([t, [0.0, traj.duration]]))
 
 
-def margins_at(robot: Robot, traj: Trajectory, times: Array, *, model: GeometricModel = "II",
-               mass: float | None = None, com: npt.ArrayLike | None = None,
-               external: npt.ArrayLike | None = None
-               ) -> tuple[Array, npt.NDArray[np.intp]]:
+def margins_at(
+    robot: Robot,
+    traj: Trajectory,
+    times: Array,
+    *,
+    model: GeometricModel = "II",
+    mass: float | None = None,
+    com: npt.ArrayLike | None = None,
+    external: npt.ArrayLike | None = None,
+) -> tuple[Array, npt.NDArray[np.intp]]:
     """Tension margins (N,) [N] and limiting cables (N,) at ``times`` (N,) [s] (rigid dynamics,
     barycenter / LP max-margin distribution as in ``sample``)."""
     if times.size == 0:
@@ -194,16 +211,24 @@ def _refine_times(t: Array, margins: Array, max_step: float, full: bool = False)
     return np.concatenate(extra) if extra else np.zeros(0)
 
 
-def refine_margins(robot: Robot, traj: Trajectory, times: Array, margins: Array,
-                   cables: npt.NDArray[np.intp] | None = None, *, model: GeometricModel = "II",
-                   mass: float | None = None, com: npt.ArrayLike | None = None,
-                   external: npt.ArrayLike | None = None,
-                   max_step: float = MAX_CHECK_STEP, full: bool = False) -> TensionCheck:
+def refine_margins(
+    robot: Robot,
+    traj: Trajectory,
+    times: Array,
+    margins: Array,
+    cables: npt.NDArray[np.intp] | None = None,
+    *,
+    model: GeometricModel = "II",
+    mass: float | None = None,
+    com: npt.ArrayLike | None = None,
+    external: npt.ArrayLike | None = None,
+    max_step: float = MAX_CHECK_STEP,
+    full: bool = False,
+) -> TensionCheck:
     """Worst tension sample over ``times`` (N,) with known ``margins`` (N,), every phase
     boundary, and a ≤ ``max_step`` grid where the margin may cross zero (module docstring;
     ``full``: everywhere, except between two already-infeasible samples)."""
-    extra = np.concatenate([phase_boundaries(traj),
-                            _refine_times(times, margins, max_step, full)])
+    extra = np.concatenate([phase_boundaries(traj), _refine_times(times, margins, max_step, full)])
     extra = np.setdiff1d(np.unique(extra), times)
     m2, c2 = margins_at(robot, traj, extra, model=model, mass=mass, com=com, external=external)
     c1 = np.full(times.size, -1, dtype=np.intp) if cables is None else cables
@@ -218,8 +243,9 @@ def refine_margins(robot: Robot, traj: Trajectory, times: Array, margins: Array,
     k = int(np.argmin(score))
     bad = ~(score >= 0.0)
     first = float(allt[int(np.argmax(bad))]) if bad.any() else float("nan")
-    return TensionCheck(bool(not bad.any()), float(score[k]), float(allt[k]), int(allc[k]),
-                        first, int(allt.size))
+    return TensionCheck(
+        bool(not bad.any()), float(score[k]), float(allt[k]), int(allc[k]), first, int(allt.size)
+    )
 
 
 def sample_times(duration: float, period: float) -> Array:
@@ -231,18 +257,35 @@ def sample_times(duration: float, period: float) -> Array:
     return t
 
 
-def check_tensions(robot: Robot, traj: Trajectory, *, period: float = 0.002,
-                   model: GeometricModel = "II", mass: float | None = None,
-                   com: npt.ArrayLike | None = None, external: npt.ArrayLike | None = None,
-                   max_step: float = MAX_CHECK_STEP) -> TensionCheck:
+def check_tensions(
+    robot: Robot,
+    traj: Trajectory,
+    *,
+    period: float = 0.002,
+    model: GeometricModel = "II",
+    mass: float | None = None,
+    com: npt.ArrayLike | None = None,
+    external: npt.ArrayLike | None = None,
+    max_step: float = MAX_CHECK_STEP,
+) -> TensionCheck:
     """Dense tension check of ``traj``: control grid of ``period`` refined as in the module
     docstring (phase boundaries + ≤ ``max_step`` grid near zero margin)."""
     t = sample_times(traj.duration, period)
     m, c = margins_at(robot, traj, t, model=model, mass=mass, com=com, external=external)
-    return refine_margins(robot, traj, t, m, c, model=model, mass=mass, com=com,
-                          external=external, max_step=max_step)
+    return refine_margins(
+        robot, traj, t, m, c, model=model, mass=mass, com=com, external=external, max_step=max_step
+    )
 
 
-__all__ = ["MAX_CHECK_STEP", "KinematicExtrema", "TensionCheck", "check_tensions",
-           "kinematic_violations", "margins_at", "phase_boundaries", "profile_extrema",
-           "refine_margins", "sample_times"]
+__all__ = [
+    "MAX_CHECK_STEP",
+    "KinematicExtrema",
+    "TensionCheck",
+    "check_tensions",
+    "kinematic_violations",
+    "margins_at",
+    "phase_boundaries",
+    "profile_extrema",
+    "refine_margins",
+    "sample_times",
+]

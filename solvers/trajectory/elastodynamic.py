@@ -59,11 +59,21 @@ DIVERGED_M = 1e4
 
 def _rotation(x: float, y: float, z: float) -> Array:
     """R = Rz·Ry·Rx (scalar fast path of models.rotation.euler_xyz_to_matrix)."""
-    cx, sx, cy, sy, cz, sz = (math.cos(x), math.sin(x), math.cos(y), math.sin(y), math.cos(z),
-                              math.sin(z))
-    return np.array([[cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx],
-                     [sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx],
-                     [-sy, cy * sx, cy * cx]])
+    cx, sx, cy, sy, cz, sz = (
+        math.cos(x),
+        math.sin(x),
+        math.cos(y),
+        math.sin(y),
+        math.cos(z),
+        math.sin(z),
+    )
+    return np.array(
+        [
+            [cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx],
+            [sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx],
+            [-sy, cy * sx, cy * cx],
+        ]
+    )
 
 
 def _omega_to_euler_rates(y: float, z: float, w: Array) -> Array:
@@ -76,8 +86,15 @@ def _omega_to_euler_rates(y: float, z: float, w: Array) -> Array:
     return np.array([fx, fy, fz])
 
 
-def first_mode(robot: Robot, pose: Array, tensions: Array, model: GeometricModel,
-               mass: float | None, lengths0: Array, stiffness: Array | None = None) -> float:
+def first_mode(
+    robot: Robot,
+    pose: Array,
+    tensions: Array,
+    model: GeometricModel,
+    mass: float | None,
+    lengths0: Array,
+    stiffness: Array | None = None,
+) -> float:
     """ω₁ [rad/s] of the locked robot at ``pose`` with ``tensions``.
 
     stiffness (m,) [N/m]: the axial stiffness of each cable line (default E S / lengths0);
@@ -99,17 +116,25 @@ def first_mode(robot: Robot, pose: Array, tensions: Array, model: GeometricModel
 _RK4_LIMIT = 2.5  # ω_max · step below RK4's stability bound (≈ 2.78 on the imaginary axis)
 
 
-def check_resolvable(robot: Robot, pose: Array, model: GeometricModel, mass: float | None,
-                     stiffness: Array, step: float) -> None:
+def check_resolvable(
+    robot: Robot,
+    pose: Array,
+    model: GeometricModel,
+    mass: float | None,
+    stiffness: Array,
+    step: float,
+) -> None:
     """Raise InvalidInputError unless the elastic model can be integrated with ``step`` [s]:
     the spatial inertia must be positive definite (a rigid body with mass and inertia) and the
     fastest locked mode ω_max of K x = ω² 𝕀_p x (K = W diag(k) Wᵀ) must satisfy
     ω_max · step ≤ 2.5 (explicit RK4). A subnormal or tiny mass fails here with the reason,
     instead of a singular solve or a diverging integration."""
     if robot.dof != 6:
-
-        raise UnsupportedError("the elasto-dynamic stop model needs a rigid 6-DoF platform "
-                               f"(this robot has dof {robot.dof})", field="robot")
+        raise UnsupportedError(
+            "the elasto-dynamic stop model needs a rigid 6-DoF platform "
+            f"(this robot has dof {robot.dof})",
+            field="robot",
+        )
     M = np.asarray(spatial_inertia(robot, pose, mass), dtype=float)
     mass_value = float(robot.platform.mass if mass is None else mass)
     try:
@@ -121,19 +146,30 @@ def check_resolvable(robot: Robot, pose: Array, model: GeometricModel, mass: flo
         Ci = np.linalg.inv(C)
         ev = np.linalg.eigvalsh(Ci @ (0.5 * (K + K.T)) @ Ci.T)
     except np.linalg.LinAlgError:
-        raise InvalidInputError(f"mass {mass_value:g} kg: the platform's spatial inertia is "
-                                "singular, the elastic model cannot be integrated",
-                                field="mass") from None
+        raise InvalidInputError(
+            f"mass {mass_value:g} kg: the platform's spatial inertia is "
+            "singular, the elastic model cannot be integrated",
+            field="mass",
+        ) from None
     w_max = math.sqrt(max(float(ev.max()), 0.0)) if np.all(np.isfinite(ev)) else math.inf
     if not w_max * step <= _RK4_LIMIT:
         raise InvalidInputError(
             f"mass {mass_value:g} kg: the fastest elastic mode ({w_max / (2 * math.pi):.3g} Hz) "
             f"is too fast for the elastic model's {step * 1e3:g} ms step (a platform this "
-            "light cannot be predicted by it)", field="mass")
+            "light cannot be predicted by it)",
+            field="mass",
+        )
 
 
-def per_cable(value: float | npt.ArrayLike | None, m: int, name: str, default: Array,
-              *, allow_inf: bool = False, positive: bool = False) -> Array:
+def per_cable(
+    value: float | npt.ArrayLike | None,
+    m: int,
+    name: str,
+    default: Array,
+    *,
+    allow_inf: bool = False,
+    positive: bool = False,
+) -> Array:
     """Scalar or (m,) parameter -> (m,) float array (``default`` when None); validated."""
     if value is None:
         return np.asarray(default, dtype=float)
@@ -186,8 +222,14 @@ def simulate(
     ES = robot.stiffness_coefficients
     m_rob = robot.m
     dead = per_cable(dead_lengths, m_rob, "dead_lengths", robot.dead_lengths)
-    kd = per_cable(drive_stiffness, m_rob, "drive_stiffness", np.full(m_rob, np.inf),
-                   allow_inf=True, positive=True)
+    kd = per_cable(
+        drive_stiffness,
+        m_rob,
+        "drive_stiffness",
+        np.full(m_rob, np.inf),
+        allow_inf=True,
+        positive=True,
+    )
     cd = 1.0 / kd  # drive compliance [m/N] (0 = rigid)
     t0 = np.asarray(initial_tensions, dtype=float)
     geom0 = cable_geometry(robot, pose, model)
@@ -242,14 +284,16 @@ def simulate(
             w = v[3:]
             force = W[:3] @ t + gravity_force + w_ext[:3]
             h = I_P @ w
-            gyro = np.array([w[1] * h[2] - w[2] * h[1], w[2] * h[0] - w[0] * h[2],
-                             w[0] * h[1] - w[1] * h[0]])
+            gyro = np.array(
+                [w[1] * h[2] - w[2] * h[1], w[2] * h[0] - w[0] * h[2], w[0] * h[1] - w[1] * h[0]]
+            )
             moment = W[3:] @ t + w_ext[3:] - gyro
             vdot = np.concatenate([force / mass_value, np.linalg.solve(I_P, moment)])
         else:
             M = spatial_inertia(robot, X, mass)
-            rhs_w = (W @ t + gravity_wrench(robot, X, mass) + w_ext
-                     - coriolis_wrench(robot, X, v, mass))
+            rhs_w = (
+                W @ t + gravity_wrench(robot, X, mass) + w_ext - coriolis_wrench(robot, X, v, mass)
+            )
             vdot = np.linalg.solve(M, rhs_w)
         phid = _omega_to_euler_rates(X[4], X[5], v[3:])
         return np.concatenate([v[:3], phid, vdot])
@@ -280,14 +324,24 @@ def simulate(
     except (FloatingPointError, np.linalg.LinAlgError):
         raise InvalidInputError(
             f"the elastic simulation diverges from this state (by t = {tk:.3g} s): the "
-            "platform leaves any physical range, so no stop can be simulated", field="state"
+            "platform leaves any physical range, so no stop can be simulated",
+            field="state",
         ) from None
     time = np.arange(n + 1, dtype=float) * h
     return _summarise(time, Y, T, t0, twist, damping_ratio, w1, k_line0, sensor_time_constant)
 
 
-def _summarise(time: Array, Y: Array, T: Array, t0: Array, twist0: Array, zeta: float,
-               w1: float, k_line: Array, tau: float = 0.0) -> ElasticResponse:
+def _summarise(
+    time: Array,
+    Y: Array,
+    T: Array,
+    t0: Array,
+    twist0: Array,
+    zeta: float,
+    w1: float,
+    k_line: Array,
+    tau: float = 0.0,
+) -> ElasticResponse:
     v0 = twist0[:3]
     speed = float(np.linalg.norm(v0))
     disp = Y[:, :3] - Y[0, :3]
@@ -313,31 +367,49 @@ def _summarise(time: Array, Y: Array, T: Array, t0: Array, twist0: Array, zeta: 
     with np.errstate(divide="ignore", invalid="ignore"):
         s_inc = np.where(t0 > 0, (S.max(axis=0) - t0) / t0, np.inf)
     return ElasticResponse(
-        time=time, pose=Y[:, :6], twist=Y[:, 6:], tensions=T, stop_time=stop_time,
-        stop_distance=stop_distance, max_displacement=float(np.linalg.norm(disp, axis=1).max()),
-        initial_tensions=t0, peak_tensions=peak, peak_increase=float(inc.max()),
-        slack=bool(np.any(T[1:] <= 0.0)), damping_ratio=zeta,
-        first_mode_frequency=float(w1 / (2 * np.pi)), line_stiffness=k_line,
-        sensor_tensions=S, sensor_peak_increase=float(s_inc.max()), sensor_time_constant=tau,
+        time=time,
+        pose=Y[:, :6],
+        twist=Y[:, 6:],
+        tensions=T,
+        stop_time=stop_time,
+        stop_distance=stop_distance,
+        max_displacement=float(np.linalg.norm(disp, axis=1).max()),
+        initial_tensions=t0,
+        peak_tensions=peak,
+        peak_increase=float(inc.max()),
+        slack=bool(np.any(T[1:] <= 0.0)),
+        damping_ratio=zeta,
+        first_mode_frequency=float(w1 / (2 * np.pi)),
+        line_stiffness=k_line,
+        sensor_tensions=S,
+        sensor_peak_increase=float(s_inc.max()),
+        sensor_time_constant=tau,
     )
 
 
 STOP_MODELS: dict[str, StopModel] = {
     "neutral": StopModel(
         description="physically neutral defaults: rigid drives, the robot's dead lengths, "
-                    "brakes locked at the request, 3 % structural damping, ideal sensors"),
+        "brakes locked at the request, 3 % structural damping, ideal sensors"
+    ),
     # Fit to the thesis' immediate stop (§5.3.2: ROMP MPNC 266 kg at 0.4 m/s along −y:
     # ≈ 7 mm of travel, tension peaks up to +66 %). See docs/trajectory.md for the sweep.
     "romp_thesis_fit": StopModel(
-        name="romp_thesis_fit", damping_ratio=0.03, drive_stiffness=4.0e5, dead_lengths=None,
-        brake_time=0.0, brake_profile="torque_ramp", sensor_time_constant=0.05,
+        name="romp_thesis_fit",
+        damping_ratio=0.03,
+        drive_stiffness=4.0e5,
+        dead_lengths=None,
+        brake_time=0.0,
+        brake_profile="torque_ramp",
+        sensor_time_constant=0.05,
         description="fitted, not measured: drive train 4e5 N/m at each cable in series with "
-                    "the cable (line ≈ 1.24e5 N/m, first mode 3.4 Hz), brakes locked at "
-                    "once, force-sensor bandwidth τ = 50 ms (≈ 3.2 Hz). Reproduces 8.3 mm "
-                    "of travel and a *measured* (sensor) peak of +67 %; the true cable peak "
-                    "is +133 %: no rigid-platform model stops 0.4 m/s within 10 mm below "
-                    "≈ +98 % (constant 8–11 m/s² deceleration), so the thesis' +66 % is "
-                    "read as a band-limited measurement."),
+        "the cable (line ≈ 1.24e5 N/m, first mode 3.4 Hz), brakes locked at "
+        "once, force-sensor bandwidth τ = 50 ms (≈ 3.2 Hz). Reproduces 8.3 mm "
+        "of travel and a *measured* (sensor) peak of +67 %; the true cable peak "
+        "is +133 %: no rigid-platform model stops 0.4 m/s within 10 mm below "
+        "≈ +98 % (constant 8–11 m/s² deceleration), so the thesis' +66 % is "
+        "read as a band-limited measurement.",
+    ),
 }
 
 
@@ -346,8 +418,10 @@ def stop_model(name: str) -> StopModel:
     try:
         return STOP_MODELS[name]
     except KeyError:
-        raise InvalidInputError(f"unknown stop model '{name}', expected one of "
-                                f"{sorted(STOP_MODELS)}", field="stop_model") from None
+        raise InvalidInputError(
+            f"unknown stop model '{name}', expected one of {sorted(STOP_MODELS)}",
+            field="stop_model",
+        ) from None
 
 
 def resolve_stop_model(
@@ -373,10 +447,13 @@ def resolve_stop_model(
         raise InvalidInputError("must be finite and >= 0", field="brake_time")
     prof = sm.brake_profile if brake_profile is None else brake_profile
     if prof not in ("torque_ramp", "constant"):
-        raise InvalidInputError(f"unknown brake profile '{prof}', expected 'torque_ramp' or "
-                                "'constant'", field="brake_profile")
-    kd_arr = np.asarray(sm.drive_stiffness if drive_stiffness is None else drive_stiffness,
-                        dtype=float)
+        raise InvalidInputError(
+            f"unknown brake profile '{prof}', expected 'torque_ramp' or 'constant'",
+            field="brake_profile",
+        )
+    kd_arr = np.asarray(
+        sm.drive_stiffness if drive_stiffness is None else drive_stiffness, dtype=float
+    )
     kd = float(kd_arr) if kd_arr.ndim == 0 else tuple(float(x) for x in kd_arr.ravel())
     dead_in = sm.dead_lengths if dead_lengths is None else dead_lengths
     dead: float | tuple[float, ...] | None = None

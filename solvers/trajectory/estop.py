@@ -108,16 +108,23 @@ def _positive(value: float, name: str) -> float:
     return v
 
 
-def _stop_input(jerk: float, acc: float, ajerk: float, aacc: float,
-                window: float | None) -> InputParameter:
+def _stop_input(
+    jerk: float, acc: float, ajerk: float, aacc: float, window: float | None
+) -> InputParameter:
     """A cached velocity-interface InputParameter (6 dofs) with these limits."""
 
     def build() -> InputParameter:
         return _ruckig.make_input(
-            np.zeros(6), np.zeros(6), np.zeros(6), np.full(6, _BIG_VELOCITY),
-            np.array([acc] * 3 + [aacc] * 3), np.array([jerk] * 3 + [ajerk] * 3),
-            interface=ControlInterface.Velocity, synchronization=Synchronization.Phase,
-            minimum_duration=window)
+            np.zeros(6),
+            np.zeros(6),
+            np.zeros(6),
+            np.full(6, _BIG_VELOCITY),
+            np.array([acc] * 3 + [aacc] * 3),
+            np.array([jerk] * 3 + [ajerk] * 3),
+            interface=ControlInterface.Velocity,
+            synchronization=Synchronization.Phase,
+            minimum_duration=window,
+        )
 
     return _ruckig.cached_input(("stop", jerk, acc, ajerk, aacc, window), build)
 
@@ -138,8 +145,11 @@ def plan_controlled_stop(
     numpy arrays are built only when the trajectory is sampled). ``state`` is not validated
     here (plan_emergency_stop does it).
     """
-    if not (type(state.pose) is np.ndarray and type(state.twist) is np.ndarray
-            and type(state.acceleration) is np.ndarray):
+    if not (
+        type(state.pose) is np.ndarray
+        and type(state.twist) is np.ndarray
+        and type(state.acceleration) is np.ndarray
+    ):
         state = as_state(state, "state")
     pose, twist, accel = state.pose, state.twist, state.acceleration
     vel, acc_now = twist.tolist(), accel.tolist()
@@ -148,8 +158,13 @@ def plan_controlled_stop(
         vel, acc_now = Xd.tolist(), Xdd.tolist()
     aj = max_jerk if max_angular_jerk is None else max_angular_jerk
     aa = max_acceleration if max_angular_acceleration is None else max_angular_acceleration
-    inp = _stop_input(float(max_jerk), float(max_acceleration), float(aj), float(aa),
-                      None if window is None else float(window))
+    inp = _stop_input(
+        float(max_jerk),
+        float(max_acceleration),
+        float(aj),
+        float(aa),
+        None if window is None else float(window),
+    )
     inp.current_position = pose.tolist()
     inp.current_velocity = vel
     inp.current_acceleration = acc_now
@@ -186,8 +201,9 @@ def _stop_metrics(traj: Trajectory) -> tuple[float, Array, float]:
     return float(np.sqrt(((final_arr[:3] - prof.p[:3, 0]) ** 2).sum())), final_arr, peak
 
 
-def _hold(robot: Robot, pose: Array, model: GeometricModel,
-          mass: float | None) -> HoldTensions | None:
+def _hold(
+    robot: Robot, pose: Array, model: GeometricModel, mass: float | None
+) -> HoldTensions | None:
     if robot.kind != "fully_constrained":
         return None
     W = wrench_matrix(robot, pose, model)
@@ -195,8 +211,9 @@ def _hold(robot: Robot, pose: Array, model: GeometricModel,
     return hold_tensions(W, b, robot.t_min, robot.t_max)
 
 
-def initial_tensions(robot: Robot, state: MotionState, model: GeometricModel,
-                     mass: float | None) -> Array:
+def initial_tensions(
+    robot: Robot, state: MotionState, model: GeometricModel, mass: float | None
+) -> Array:
     """Tension distribution of the rigid dynamic wrench at the state (m,) [N] (NaN if none)."""
     geom = cable_geometry(robot, state.pose, model)
     W = robot.rows_of(wrench_from_geometry(geom), axis=-2)[None]
@@ -210,8 +227,9 @@ def initial_tensions(robot: Robot, state: MotionState, model: GeometricModel,
 BRAKE_PROFILES = ("torque_ramp", "constant")
 
 
-def _brake_command(robot: Robot, state: MotionState, brake_time: float,
-                   profile: str = "torque_ramp") -> LengthCommand | None:
+def _brake_command(
+    robot: Robot, state: MotionState, brake_time: float, profile: str = "torque_ramp"
+) -> LengthCommand | None:
     """Winch motion while the brakes engage: from l̇(0) = −Wᵀ v0 to rest at ``brake_time``.
 
     "torque_ramp": the brake torque, hence the winch deceleration, rises linearly from 0 at the
@@ -226,20 +244,23 @@ def _brake_command(robot: Robot, state: MotionState, brake_time: float,
     tb = brake_time
     zero = np.zeros_like(rate0)
     if profile == "constant":
+
         def command(t: float) -> tuple[Array, Array]:
             tc = min(t, tb)
             return rate0 * (tc - tc * tc / (2 * tb)), rate0 * (1.0 - tc / tb)
     else:
+
         def command(t: float) -> tuple[Array, Array]:
             if t >= tb:
                 return rate0 * (2.0 * tb / 3.0), zero
-            return rate0 * (t - t ** 3 / (3 * tb * tb)), rate0 * (1.0 - (t / tb) ** 2)
+            return rate0 * (t - t**3 / (3 * tb * tb)), rate0 * (1.0 - (t / tb) ** 2)
 
     return command
 
 
-def _length_command(robot: Robot, traj: Trajectory, model: GeometricModel, step: float
-                    ) -> LengthCommand:
+def _length_command(
+    robot: Robot, traj: Trajectory, model: GeometricModel, step: float
+) -> LengthCommand:
     """Winch command for the elastic model: (l(X_d(t)) − l(X_d(0)), l̇(X_d(t))), interpolated."""
     h = step / 2.0
     times = sample_times(traj.duration, h)
@@ -258,18 +279,33 @@ def _length_command(robot: Robot, traj: Trajectory, model: GeometricModel, step:
     return command
 
 
-def _simulate_stop(robot: Robot, state: MotionState, mass: float | None, stop_model: StopModel,
-                   step: float, duration: float, command: LengthCommand | None
-                   ) -> ElasticResponse:
+def _simulate_stop(
+    robot: Robot,
+    state: MotionState,
+    mass: float | None,
+    stop_model: StopModel,
+    step: float,
+    duration: float,
+    command: LengthCommand | None,
+) -> ElasticResponse:
     """The elasto-dynamic prediction of a stop (model I cables): from ``state`` with the tensions
     that hold it, for ``duration`` [s] at ``step`` [s], under the winch ``command`` (None: locked
     at once), with ``stop_model``'s damping, drive stiffness, dead lengths and sensor filter."""
-    return simulate(robot, state.pose, state.twist, initial_tensions(robot, state, "I", mass),
-                    duration=duration, step=step, model="I", mass=mass, command=command,
-                    damping_ratio=stop_model.damping_ratio,
-                    sensor_time_constant=stop_model.sensor_time_constant,
-                    drive_stiffness=stop_model.drive_stiffness,
-                    dead_lengths=stop_model.dead_lengths)
+    return simulate(
+        robot,
+        state.pose,
+        state.twist,
+        initial_tensions(robot, state, "I", mass),
+        duration=duration,
+        step=step,
+        model="I",
+        mass=mass,
+        command=command,
+        damping_ratio=stop_model.damping_ratio,
+        sensor_time_constant=stop_model.sensor_time_constant,
+        drive_stiffness=stop_model.drive_stiffness,
+        dead_lengths=stop_model.dead_lengths,
+    )
 
 
 def plan_emergency_stop(
@@ -342,8 +378,10 @@ def plan_emergency_stop(
     try:
         strat = StopStrategy(strategy)
     except ValueError as exc:
-        raise InvalidInputError(f"unknown strategy '{strategy}', expected one of "
-                                f"{[s.value for s in StopStrategy]}", field="strategy") from exc
+        raise InvalidInputError(
+            f"unknown strategy '{strategy}', expected one of {[s.value for s in StopStrategy]}",
+            field="strategy",
+        ) from exc
     st = as_state(state, "state")
     check_planar_state(robot, st.pose, st.twist, st.acceleration, "state")  # in its plane
     max_jerk = _positive(max_jerk, "max_jerk")
@@ -385,29 +423,51 @@ def plan_emergency_stop(
     if (strat is StopStrategy.IMMEDIATE or elastic) and robot.dof != 6:
         raise UnsupportedError(
             "the elasto-dynamic stop model (strategy 'immediate', elastic=true) needs a rigid "
-            f"6-DoF platform; this robot is a {robot.dof}-DoF {robot.motion}", field="elastic"
-            if strat is not StopStrategy.IMMEDIATE else "strategy")
+            f"6-DoF platform; this robot is a {robot.dof}-DoF {robot.motion}",
+            field="elastic" if strat is not StopStrategy.IMMEDIATE else "strategy",
+        )
     if strat is StopStrategy.IMMEDIATE or elastic:
-        sm = resolve_stop_model(stop_model, damping_ratio=damping_ratio, brake_time=brake_time,
-                                brake_profile=brake_profile, drive_stiffness=drive_stiffness,
-                                dead_lengths=dead_lengths,
-                                sensor_time_constant=sensor_time_constant)
+        sm = resolve_stop_model(
+            stop_model,
+            damping_ratio=damping_ratio,
+            brake_time=brake_time,
+            brake_profile=brake_profile,
+            drive_stiffness=drive_stiffness,
+            dead_lengths=dead_lengths,
+            sensor_time_constant=sensor_time_constant,
+        )
     if strat is StopStrategy.IMMEDIATE:
-        resp = _simulate_stop(robot, st, mass, sm, elastic_step, elastic_duration,
-                              _brake_command(robot, st, sm.brake_time, sm.brake_profile))
+        resp = _simulate_stop(
+            robot,
+            st,
+            mass,
+            sm,
+            elastic_step,
+            elastic_duration,
+            _brake_command(robot, st, sm.brake_time, sm.brake_profile),
+        )
         stop_pose = st.pose.copy()
         stop_pose[:3] += resp.pose[-1, :3] - st.pose[:3]
         ok = bool(np.all(resp.tensions <= robot.t_max) and np.all(resp.tensions >= robot.t_min))
         acc = np.gradient(resp.twist[:, :3], resp.time, axis=0)
         return StopPlan(
-            strategy=strat, status=StopStatus.FEASIBLE if ok else StopStatus.INFEASIBLE,
-            stop_time=resp.stop_time, stop_distance=resp.stop_distance,
+            strategy=strat,
+            status=StopStatus.FEASIBLE if ok else StopStatus.INFEASIBLE,
+            stop_time=resp.stop_time,
+            stop_distance=resp.stop_distance,
             stop_pose=resp.pose[-1].copy(),
             peak_deceleration=float(np.linalg.norm(acc, axis=1).max()),
-            max_jerk=float("inf"), max_acceleration=float("inf"), trajectory=None, sampled=None,
-            elastic=resp, hold=_hold(robot, resp.pose[-1], model, mass),
-            message=(f"brakes engaged at t = 0 ({sm.brake_profile}, {sm.brake_time} s); "
-                     f"elasto-dynamic prediction (model I cables, stop model '{sm.name}')"))
+            max_jerk=float("inf"),
+            max_acceleration=float("inf"),
+            trajectory=None,
+            sampled=None,
+            elastic=resp,
+            hold=_hold(robot, resp.pose[-1], model, mass),
+            message=(
+                f"brakes engaged at t = 0 ({sm.brake_profile}, {sm.brake_time} s); "
+                f"elasto-dynamic prediction (model I cables, stop model '{sm.name}')"
+            ),
+        )
 
     stop_window = window if strat is StopStrategy.WINDOW else None
     search = strat in (StopStrategy.SHORTEST_FEASIBLE, StopStrategy.OPTIMAL)
@@ -415,44 +475,85 @@ def plan_emergency_stop(
     def plan(sj: float, sa: float) -> Trajectory:
         aj = None if max_angular_jerk is None else max_angular_jerk * sj
         aa = None if max_angular_acceleration is None else max_angular_acceleration * sa
-        return plan_controlled_stop(st, max_jerk * sj, max_acceleration * sa,
-                                    window=stop_window, max_angular_jerk=aj,
-                                    max_angular_acceleration=aa)
+        return plan_controlled_stop(
+            st,
+            max_jerk * sj,
+            max_acceleration * sa,
+            window=stop_window,
+            max_angular_jerk=aj,
+            max_angular_acceleration=aa,
+        )
 
     def attempt(sj: float, sa: float, traj: Trajectory | None = None) -> _Attempt:
-        return _evaluate(robot, plan(sj, sa) if traj is None else traj, sj,
-                         check=feasibility or search, period=period, model=model, mass=mass,
-                         skip_outside=search, acceleration_scale=sa,
-                         interference_margin=interference_margin if interference else None)
+        return _evaluate(
+            robot,
+            plan(sj, sa) if traj is None else traj,
+            sj,
+            check=feasibility or search,
+            period=period,
+            model=model,
+            mass=mass,
+            skip_outside=search,
+            acceleration_scale=sa,
+            interference_margin=interference_margin if interference else None,
+        )
 
     message = ""
     if search:
         best, n_tried = shortest_feasible_search(plan, attempt, min_scale, scan_points)
         if not best.feasible and best.traj.ok:
-            message = (f"no feasible stop among {n_tried} (jerk, acceleration) scales in "
-                       f"[{min_scale:g}, 1]²: the least-infeasible one is returned")
+            message = (
+                f"no feasible stop among {n_tried} (jerk, acceleration) scales in "
+                f"[{min_scale:g}, 1]²: the least-infeasible one is returned"
+            )
     else:
         best = attempt(1.0, 1.0)
     report = None
     if strat is StopStrategy.OPTIMAL and best.traj.ok:
         best, report, message = _optimal(
-            robot, st, best, max_jerk=max_jerk, max_acceleration=max_acceleration,
-            max_velocity=max_velocity, model=model, mass=mass, period=period,
-            weights=weights, intervals=int(intervals), search_message=message)
+            robot,
+            st,
+            best,
+            max_jerk=max_jerk,
+            max_acceleration=max_acceleration,
+            max_velocity=max_velocity,
+            model=model,
+            mass=mass,
+            period=period,
+            weights=weights,
+            intervals=int(intervals),
+            search_message=message,
+        )
     traj, sampled, scale = best.traj, best.sampled, best.scale
     if not traj.ok:
-        return StopPlan(strat, StopStatus.PLANNING_FAILED, 0.0, 0.0, st.pose.copy(), 0.0,
-                        max_jerk, max_acceleration, traj, None, None, None,
-                        message=f"ruckig: {traj.status.value}")
+        return StopPlan(
+            strat,
+            StopStatus.PLANNING_FAILED,
+            0.0,
+            0.0,
+            st.pose.copy(),
+            0.0,
+            max_jerk,
+            max_acceleration,
+            traj,
+            None,
+            None,
+            None,
+            message=f"ruckig: {traj.status.value}",
+        )
     window_met: bool | None = None
     violations = best.violations
     if strat is StopStrategy.WINDOW and window is not None:
         window_met = traj.duration <= window + 1e-9
         if not window_met:
-            message = (f"window {window} s shorter than the time-optimal stop "
-                       f"{traj.duration:.4f} s: time-optimal stop returned")
-            violations = (*violations, f"window {window:g} s not met: the stop takes "
-                                       f"{traj.duration:.4g} s")
+            message = (
+                f"window {window} s shorter than the time-optimal stop "
+                f"{traj.duration:.4f} s: time-optimal stop returned"
+            )
+            violations = (
+                *violations,
+                f"window {window:g} s not met: the stop takes {traj.duration:.4g} s",
+            )
     dist, stop_pose, peak = _stop_metrics(traj)
     if search and not best.feasible:
         status = StopStatus.NO_FEASIBLE_STOP
@@ -466,16 +567,36 @@ def plan_emergency_stop(
         status = StopStatus.WINDOW_NOT_MET  # never plain feasible: the request was not met
     soft: ElasticResponse | None = None
     if elastic:
-        soft = _simulate_stop(robot, st, mass, sm, elastic_step,
-                              max(elastic_duration, traj.duration + 0.1),
-                              _length_command(robot, traj, "I", elastic_step))
+        soft = _simulate_stop(
+            robot,
+            st,
+            mass,
+            sm,
+            elastic_step,
+            max(elastic_duration, traj.duration + 0.1),
+            _length_command(robot, traj, "I", elastic_step),
+        )
     return StopPlan(
-        strategy=strat, status=status, stop_time=traj.duration, stop_distance=dist,
-        stop_pose=stop_pose, peak_deceleration=peak, max_jerk=max_jerk * scale,
-        max_acceleration=max_acceleration * best.acceleration_scale, trajectory=traj,
-        sampled=sampled, elastic=soft, hold=_hold(robot, stop_pose, model, mass), scale=scale,
-        message=message, violations=violations, window_met=window_met,
-        acceleration_scale=best.acceleration_scale, optimal=report, clearance=best.clearance)
+        strategy=strat,
+        status=status,
+        stop_time=traj.duration,
+        stop_distance=dist,
+        stop_pose=stop_pose,
+        peak_deceleration=peak,
+        max_jerk=max_jerk * scale,
+        max_acceleration=max_acceleration * best.acceleration_scale,
+        trajectory=traj,
+        sampled=sampled,
+        elastic=soft,
+        hold=_hold(robot, stop_pose, model, mass),
+        scale=scale,
+        message=message,
+        violations=violations,
+        window_met=window_met,
+        acceleration_scale=best.acceleration_scale,
+        optimal=report,
+        clearance=best.clearance,
+    )
 
 
 STOP_OBJECTIVES = ("distance", "time", "weighted")
@@ -494,31 +615,69 @@ def _ocp_weights(objective: str, time_weight: float) -> tuple[float, float]:
         if not (math.isfinite(w) and 0.0 <= w <= 1.0):
             raise InvalidInputError("must be in [0, 1]", field="time_weight")
         return 1.0 - w, w
-    raise InvalidInputError(f"unknown objective '{objective}', expected one of "
-                            f"{list(STOP_OBJECTIVES)}", field="stop_objective")
+    raise InvalidInputError(
+        f"unknown objective '{objective}', expected one of {list(STOP_OBJECTIVES)}",
+        field="stop_objective",
+    )
 
 
-def _optimal(robot: Robot, st: MotionState, best: _Attempt, *, max_jerk: float,
-             max_acceleration: float, max_velocity: float | None, model: GeometricModel,
-             mass: float | None, period: float, weights: tuple[float, float], intervals: int,
-             search_message: str) -> tuple[_Attempt, OptimalStopReport, str]:
+def _optimal(
+    robot: Robot,
+    st: MotionState,
+    best: _Attempt,
+    *,
+    max_jerk: float,
+    max_acceleration: float,
+    max_velocity: float | None,
+    model: GeometricModel,
+    mass: float | None,
+    period: float,
+    weights: tuple[float, float],
+    intervals: int,
+    search_message: str,
+) -> tuple[_Attempt, OptimalStopReport, str]:
     """The OCP stop warm-started from the best ruckig stop ``best``, verified (module doc of
     ``optimal_stop``); returns (the attempt to report, the report, the message)."""
     r_time, r_dist = best.traj.duration, _stop_metrics(best.traj)[0]
     nan = math.nan
 
-    def report(status: str, info: dict[str, float], backoff: float, verified: bool,
-               used: bool, o_time: float, o_dist: float) -> OptimalStopReport:
+    def report(
+        status: str,
+        info: dict[str, float],
+        backoff: float,
+        verified: bool,
+        used: bool,
+        o_time: float,
+        o_dist: float,
+    ) -> OptimalStopReport:
         return OptimalStopReport(
-            status, info.get("solve_time", 0.0), info.get("build_time", 0.0),
-            int(info.get("iterations", 0)), intervals, backoff, verified, used, r_time, r_dist,
-            o_time, o_dist, (r_time - o_time) / r_time if r_time > 0 else nan,
-            (r_dist - o_dist) / r_dist if r_dist > 0 else nan, info.get("objective", nan))
+            status,
+            info.get("solve_time", 0.0),
+            info.get("build_time", 0.0),
+            int(info.get("iterations", 0)),
+            intervals,
+            backoff,
+            verified,
+            used,
+            r_time,
+            r_dist,
+            o_time,
+            o_dist,
+            (r_time - o_time) / r_time if r_time > 0 else nan,
+            (r_dist - o_dist) / r_dist if r_dist > 0 else nan,
+            info.get("objective", nan),
+        )
 
     if any(st.twist[3:]) or any(st.acceleration[3:]):
         rep = report("not_solved", {}, 0.0, False, False, nan, nan)
-        return best, rep, ("optimal: the optimal-control stop holds the orientation; this state "
-                           "rotates, so the best ruckig stop is returned")
+        return (
+            best,
+            rep,
+            (
+                "optimal: the optimal-control stop holds the orientation; this state "
+                "rotates, so the best ruckig stop is returned"
+            ),
+        )
     wd, wt = weights
 
     def cost(d: float, T: float) -> float:
@@ -533,10 +692,19 @@ def _optimal(robot: Robot, st: MotionState, best: _Attempt, *, max_jerk: float,
     status = ""
     last: dict[str, float] = {}
     for attempt_no in range(2):
-        traj, info = solve_stop_ocp(robot, st, best.traj, max_jerk=max_jerk,
-                                    max_acceleration=max_acceleration,
-                                    max_velocity=max_velocity, model=model, mass=mass,
-                                    weights=weights, intervals=intervals, backoff=backoff)
+        traj, info = solve_stop_ocp(
+            robot,
+            st,
+            best.traj,
+            max_jerk=max_jerk,
+            max_acceleration=max_acceleration,
+            max_velocity=max_velocity,
+            model=model,
+            mass=mass,
+            weights=weights,
+            intervals=intervals,
+            backoff=backoff,
+        )
         solve_time += float(info["solve_time"])
         build_time += float(info["build_time"])
         iterations += int(info["iterations"])
@@ -544,37 +712,62 @@ def _optimal(robot: Robot, st: MotionState, best: _Attempt, *, max_jerk: float,
         last = info
         if traj is None:
             break
-        a = _evaluate(robot, traj, 1.0, check=True, period=period, model=model, mass=mass,
-                      skip_outside=True)
+        a = _evaluate(
+            robot, traj, 1.0, check=True, period=period, model=model, mass=mass, skip_outside=True
+        )
         kin = kinematic_ok(traj)
         if a.feasible and not kin:
             cand = a
             break
-        cand = _Attempt(a.scale, a.traj, a.sampled, False, a.violations + kin, a.excursion,
-                        a.score)
+        cand = _Attempt(a.scale, a.traj, a.sampled, False, a.violations + kin, a.excursion, a.score)
         if attempt_no == 0:
             miss = max(0.0, -a.score) if math.isfinite(a.score) else 0.0
             backoff = miss + 0.01 * float(np.min(robot.t_max - robot.t_min))
     info_all = dict(last, solve_time=solve_time, build_time=build_time, iterations=iterations)
     if cand is None:
         rep = report(status, info_all, backoff, False, False, nan, nan)
-        return best, rep, (f"optimal: IPOPT did not solve the stop ({status}); the best ruckig "
-                           f"stop is returned. {search_message}").strip()
+        return (
+            best,
+            rep,
+            (
+                f"optimal: IPOPT did not solve the stop ({status}); the best ruckig "
+                f"stop is returned. {search_message}"
+            ).strip(),
+        )
     o_dist = _stop_metrics(cand.traj)[0]
     o_time = cand.traj.duration
     if not cand.feasible:
         rep = report(status, info_all, backoff, False, False, o_time, o_dist)
-        return best, rep, ("optimal: the optimal-control stop failed the dense check ("
-                           + "; ".join(cand.violations) + "); the best verified ruckig stop is "
-                           "returned")
+        return (
+            best,
+            rep,
+            (
+                "optimal: the optimal-control stop failed the dense check ("
+                + "; ".join(cand.violations)
+                + "); the best verified ruckig stop is "
+                "returned"
+            ),
+        )
     better = not best.feasible or cost(o_dist, o_time) < cost(r_dist, r_time) * (1 - 1e-9)
     rep = report(status, info_all, backoff, True, better, o_time, o_dist)
     if not better:
-        return best, rep, ("optimal: the verified optimal-control stop is not better than the "
-                           "best ruckig stop, which is returned")
-    return cand, rep, (f"optimal-control stop (N = {intervals}, IPOPT {status}), verified; "
-                       f"gap to the best ruckig stop: {100 * rep.gap_time:.1f} % in time, "
-                       f"{100 * rep.gap_distance:.1f} % in distance")
+        return (
+            best,
+            rep,
+            (
+                "optimal: the verified optimal-control stop is not better than the "
+                "best ruckig stop, which is returned"
+            ),
+        )
+    return (
+        cand,
+        rep,
+        (
+            f"optimal-control stop (N = {intervals}, IPOPT {status}), verified; "
+            f"gap to the best ruckig stop: {100 * rep.gap_time:.1f} % in time, "
+            f"{100 * rep.gap_distance:.1f} % in distance"
+        ),
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -607,16 +800,26 @@ def frame_excursion(robot: Robot, traj: Trajectory) -> float:
     return float(max(0.0, low.max(), high.max()))
 
 
-def _evaluate(robot: Robot, traj: Trajectory, scale: float, *, check: bool, period: float,
-              model: GeometricModel, mass: float | None, skip_outside: bool,
-              acceleration_scale: float = 1.0,
-              interference_margin: float | None = None) -> _Attempt:
+def _evaluate(
+    robot: Robot,
+    traj: Trajectory,
+    scale: float,
+    *,
+    check: bool,
+    period: float,
+    model: GeometricModel,
+    mass: float | None,
+    skip_outside: bool,
+    acceleration_scale: float = 1.0,
+    interference_margin: float | None = None,
+) -> _Attempt:
     """Plan verdict: ruckig status, frame box (exact), tensions (dense check of ``sample``),
     and with ``interference_margin`` [m] the clearance along the stop (proven bound)."""
     sa = acceleration_scale
     if not traj.ok:
-        return _Attempt(scale, traj, None, False, (f"ruckig: {traj.status.value}",), math.inf,
-                        -math.inf, sa)
+        return _Attempt(
+            scale, traj, None, False, (f"ruckig: {traj.status.value}",), math.inf, -math.inf, sa
+        )
     violations: list[str] = []
     out = frame_excursion(robot, traj) if check else 0.0
     if out > 1e-9:
@@ -625,33 +828,57 @@ def _evaluate(robot: Robot, traj: Trajectory, scale: float, *, check: bool, peri
             return _Attempt(scale, traj, None, False, tuple(violations), out, -math.inf, sa)
     if not check:
         return _Attempt(scale, traj, None, True, (), 0.0, math.nan, sa)
-    sp = sample(robot, traj, period=period, model=model, feasibility=True, mass=mass,
-                check_everywhere=traj.duration <= _FULL_CHECK_DURATION)
+    sp = sample(
+        robot,
+        traj,
+        period=period,
+        model=model,
+        feasibility=True,
+        mass=mass,
+        check_everywhere=traj.duration <= _FULL_CHECK_DURATION,
+    )
     ok = sp.feasibility is FeasibilityStatus.FEASIBLE
     if not ok:
         cable = "" if sp.worst_cable < 0 else f" (cable {sp.worst_cable + 1})"
-        violations.append(f"tension margin {sp.min_margin:.4g} N at t = {sp.worst_time:.4g} s"
-                          f"{cable}")
+        violations.append(
+            f"tension margin {sp.min_margin:.4g} N at t = {sp.worst_time:.4g} s{cable}"
+        )
     clearance = None
     if interference_margin is not None and ok and out <= 1e-9:
         from solvers.interference.motion import motion_clearance  # noqa: PLC0415 - solvers.interference imports solvers.trajectory: a cycle at load time
 
-        clearance = motion_clearance(robot, traj, margin=interference_margin, model=model,
-                                     minimum=False)
+        clearance = motion_clearance(
+            robot, traj, margin=interference_margin, model=model, minimum=False
+        )
         if not clearance.clear:
             pair = "" if clearance.pair is None else f" ({clearance.pair.label})"
-            violations.append(f"interference: clearance {clearance.min_clearance:.4g} m at "
-                              f"t = {clearance.time:.4g} s{pair}" if clearance.status.value
-                              == "interference" else "interference not ruled out: clearance "
-                              f"bound {clearance.lower_bound:.4g} m")
+            violations.append(
+                f"interference: clearance {clearance.min_clearance:.4g} m at "
+                f"t = {clearance.time:.4g} s{pair}"
+                if clearance.status.value == "interference"
+                else f"interference not ruled out: clearance bound {clearance.lower_bound:.4g} m"
+            )
     clear = clearance is None or clearance.clear
-    return _Attempt(scale, traj, sp, ok and out <= 1e-9 and clear, tuple(violations), out,
-                    float(sp.min_margin), sa, clearance, ok)
+    return _Attempt(
+        scale,
+        traj,
+        sp,
+        ok and out <= 1e-9 and clear,
+        tuple(violations),
+        out,
+        float(sp.min_margin),
+        sa,
+        clearance,
+        ok,
+    )
 
 
-def shortest_feasible_search(plan: Callable[[float, float], Trajectory],
-                             attempt: Callable[..., _Attempt], min_scale: float,
-                             scan_points: int) -> tuple[_Attempt, int]:
+def shortest_feasible_search(
+    plan: Callable[[float, float], Trajectory],
+    attempt: Callable[..., _Attempt],
+    min_scale: float,
+    scan_points: int,
+) -> tuple[_Attempt, int]:
     """Shortest feasible stop of the family (λ_j, λ_a) ↦ stop(λ_j·max_jerk, λ_a·max_acc).
 
     ``plan(λ_j, λ_a)`` is the ruckig stop (no check), ``attempt(λ_j, λ_a, traj)`` its verdict.
@@ -663,8 +890,9 @@ def shortest_feasible_search(plan: Callable[[float, float], Trajectory],
     None feasible: the least-infeasible plan inside the frame box (largest worst margin), else
     the one leaving it least. Returns (attempt, number of stops checked).
     """
-    scales = np.geomspace(1.0, min_scale, max(2, scan_points)) if min_scale < 1.0 \
-        else np.array([1.0])
+    scales = (
+        np.geomspace(1.0, min_scale, max(2, scan_points)) if min_scale < 1.0 else np.array([1.0])
+    )
     grid: list[tuple[float, float, float, Trajectory]] = []
     seen: set[tuple[float, float]] = set()
     for sj in scales.tolist():
@@ -700,8 +928,7 @@ def shortest_feasible_search(plan: Callable[[float, float], Trajectory],
             hi = min(1.0, lo * step)
             while hi / lo > 1.005:
                 mid = math.sqrt(lo * hi)
-                b = attempt(mid, best.acceleration_scale) if axis == 0 \
-                    else attempt(best.scale, mid)
+                b = attempt(mid, best.acceleration_scale) if axis == 0 else attempt(best.scale, mid)
                 tried.append(b)
                 if b.feasible and b.traj.duration <= best.traj.duration:
                     lo, best = mid, b

@@ -70,8 +70,7 @@ class PathTimingReport:
     min_margin: float
 
 
-def _grid(path: Path, per_metre: float, min_per_chunk: int
-          ) -> tuple[Array, npt.NDArray[np.bool_]]:
+def _grid(path: Path, per_metre: float, min_per_chunk: int) -> tuple[Array, npt.NDArray[np.bool_]]:
     """Nodes s (K+1,) [m] with every chunk boundary, and a stop flag per node (K+1,)."""
     pieces, stops = [], []
     offsets = np.asarray(path.offsets, dtype=float)
@@ -85,8 +84,9 @@ def _grid(path: Path, per_metre: float, min_per_chunk: int
     return s, stop
 
 
-def _affine_wrench(robot: Robot, path: Path, s: Array, mass: float | None
-                   ) -> tuple[Array, Array, Array, Array, Array, Array]:
+def _affine_wrench(
+    robot: Robot, path: Path, s: Array, mass: float | None
+) -> tuple[Array, Array, Array, Array, Array, Array]:
     """(X, X', X'' (N, 6); b_g, c_1, c_2 (N, dof)) at path positions s (N,)."""
     X, X1, X2, _ = path.evaluate(s)
     zero, one = np.zeros_like(s), np.ones_like(s)
@@ -113,8 +113,9 @@ def plan_path_time_optimal(
     """Time-optimal, tension-feasible traversal of ``path`` (module doc): the trajectory
     (kind "path") and its report. ``limits``: per-coordinate max_velocity and
     max_acceleration (max_jerk is not used: acceleration level)."""
-    if not all(hasattr(path, a) for a in ("chunks", "offsets", "evaluate", "kinematics",
-                                           "length", "start")):
+    if not all(
+        hasattr(path, a) for a in ("chunks", "offsets", "evaluate", "kinematics", "length", "start")
+    ):
         raise InvalidInputError("expected a Path", field="path")
     if not (math.isfinite(nodes_per_metre) and 1.0 <= nodes_per_metre <= 1000.0):
         raise InvalidInputError("must be in [1, 1000]", field="nodes_per_metre")
@@ -127,8 +128,7 @@ def plan_path_time_optimal(
     ts = float(np.max(robot.t_max))
     vmax, amax = np.asarray(limits.max_velocity), np.asarray(limits.max_acceleration)
     moving = np.abs(X1) > 1e-9
-    bmax = np.min(np.where(moving, (vmax / np.where(moving, np.abs(X1), 1.0)) ** 2, np.inf),
-                  axis=1)
+    bmax = np.min(np.where(moving, (vmax / np.where(moving, np.abs(X1), 1.0)) ** 2, np.inf), axis=1)
     beta = ca.SX.sym("beta", K + 1)
     alpha = ca.SX.sym("alpha", K)
     T0 = ca.SX.sym("t0", m, K)  # tensions at the start of each interval / ts
@@ -150,21 +150,42 @@ def plan_path_time_optimal(
     eps = 1e-9
     J = ca.sum1(ca.DM(2 * ds) / (ca.sqrt(beta[:-1] + eps) + ca.sqrt(beta[1:] + eps)))
     z = ca.vertcat(beta, alpha, ca.vec(T0), ca.vec(T1))
-    solver = ca.nlpsol("path_topp", "ipopt", {"x": z, "f": J, "g": ca.vertcat(*g)},
-                       {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-                        "ipopt.max_iter": 500, "ipopt.tol": 1e-9, "error_on_fail": False})
+    solver = ca.nlpsol(
+        "path_topp",
+        "ipopt",
+        {"x": z, "f": J, "g": ca.vertcat(*g)},
+        {
+            "ipopt.print_level": 0,
+            "print_time": False,
+            "ipopt.sb": "yes",
+            "ipopt.max_iter": 500,
+            "ipopt.tol": 1e-9,
+            "error_on_fail": False,
+        },
+    )
     lbg_a, ubg_a = np.concatenate(lbg), np.concatenate(ubg)
     # warm start: a slow uniform traversal (β small, tensions at mid-range)
     total, backoff, status = 0.0, 0.0, ""
     traj: Trajectory | None = None
     margin, verified = -math.inf, False
     for _ in range(2):
-        lbx = np.concatenate([np.zeros(K + 1), np.full(K, -np.inf),
-                              np.tile((robot.t_min + backoff) / ts, 2 * K)])
-        ubx = np.concatenate([np.where(stop, 0.0, bmax), np.full(K, np.inf),
-                              np.tile((robot.t_max - backoff) / ts, 2 * K)])
-        x0 = np.concatenate([np.where(stop, 0.0, np.minimum(1e-4, bmax)), np.zeros(K),
-                             np.full(2 * K * m, 0.5 * (lbx[-1] + ubx[-1]))])
+        lbx = np.concatenate(
+            [np.zeros(K + 1), np.full(K, -np.inf), np.tile((robot.t_min + backoff) / ts, 2 * K)]
+        )
+        ubx = np.concatenate(
+            [
+                np.where(stop, 0.0, bmax),
+                np.full(K, np.inf),
+                np.tile((robot.t_max - backoff) / ts, 2 * K),
+            ]
+        )
+        x0 = np.concatenate(
+            [
+                np.where(stop, 0.0, np.minimum(1e-4, bmax)),
+                np.zeros(K),
+                np.full(2 * K * m, 0.5 * (lbx[-1] + ubx[-1])),
+            ]
+        )
         start = time.perf_counter()
         sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg_a, ubg=ubg_a)
         total += time.perf_counter() - start
@@ -173,7 +194,7 @@ def plan_path_time_optimal(
         if not bool(stats.get("success", False)):
             break
         zs = np.asarray(sol["x"], dtype=float).ravel()
-        traj = _trajectory(path, s, np.maximum(zs[:K + 1], 0.0), limits)
+        traj = _trajectory(path, s, np.maximum(zs[: K + 1], 0.0), limits)
         sp = sample(robot, traj, period=0.002, model=model, mass=mass)
         margin = float(sp.min_margin)
         verified = sp.feasibility is FeasibilityStatus.FEASIBLE
@@ -182,8 +203,9 @@ def plan_path_time_optimal(
         backoff = max(0.0, -margin) + 0.01 * float(np.min(robot.t_max - robot.t_min))
     if traj is None:
         traj = failed_trajectory(TrajectoryStatus.ERROR, "path", path.start, limits)
-    return traj, PathTimingReport(status, total, K + 1, float(traj.duration), backoff,
-                                  verified, margin)
+    return traj, PathTimingReport(
+        status, total, K + 1, float(traj.duration), backoff, verified, margin
+    )
 
 
 def _trajectory(path: Path, s: Array, beta: Array, limits: Limits) -> Trajectory:
@@ -193,10 +215,22 @@ def _trajectory(path: Path, s: Array, beta: Array, limits: Limits) -> Trajectory
     dt = 2 * ds / np.maximum(sd[:-1] + sd[1:], 1e-300)
     acc = (beta[1:] - beta[:-1]) / (2 * ds)
     starts = np.concatenate([[0.0], np.cumsum(dt)])
-    prof = PiecewiseJerk(starts[None, :], s[None, :], np.r_[sd[:-1], 0.0][None, :],
-                         np.r_[acc, 0.0][None, :], np.zeros((1, s.size)))
-    return Trajectory(TrajectoryStatus.OK, "path", float(starts[-1]), prof, limits, path=path,
-                      message="time-optimal path following (tension-feasible)")
+    prof = PiecewiseJerk(
+        starts[None, :],
+        s[None, :],
+        np.r_[sd[:-1], 0.0][None, :],
+        np.r_[acc, 0.0][None, :],
+        np.zeros((1, s.size)),
+    )
+    return Trajectory(
+        TrajectoryStatus.OK,
+        "path",
+        float(starts[-1]),
+        prof,
+        limits,
+        path=path,
+        message="time-optimal path following (tension-feasible)",
+    )
 
 
 __all__ = ["PathTimingReport", "plan_path_time_optimal"]

@@ -100,9 +100,14 @@ class OptimalStopReport:
 def _geometry_key(robot: Robot) -> tuple[Any, ...]:
     """What the NLP depends on (the geometry, not the load): exit and anchor points, pulleys,
     cable count and wrench rows."""
-    return (robot.exit_points.tobytes(), robot.anchor_points.tobytes(),
-            np.asarray(robot.pulley_radius).tobytes(), np.asarray(robot.pulley_axis).tobytes(),
-            robot.m, tuple(int(r) for r in robot.wrench_rows))
+    return (
+        robot.exit_points.tobytes(),
+        robot.anchor_points.tobytes(),
+        np.asarray(robot.pulley_radius).tobytes(),
+        np.asarray(robot.pulley_axis).tobytes(),
+        robot.m,
+        tuple(int(r) for r in robot.wrench_rows),
+    )
 
 
 _SOLVERS: dict[tuple[Any, ...], tuple[Any, dict[str, Any]]] = {}
@@ -123,26 +128,31 @@ def _solver(robot: Robot, model: GeometricModel, n: int) -> tuple[Any, dict[str,
     nx = 9
     # one collocation point (SX, built once) -> mapped over the 2N points (MX)
     xs, ts_ = ca.SX.sym("x", nx), ca.SX.sym("t", m)
-    phi, b0, Bv, tsc = ca.SX.sym("phi", 3), ca.SX.sym("b0", dof), ca.SX.sym("B", 3 * dof), \
-        ca.SX.sym("ts")
+    phi, b0, Bv, tsc = (
+        ca.SX.sym("phi", 3),
+        ca.SX.sym("b0", dof),
+        ca.SX.sym("B", 3 * dof),
+        ca.SX.sym("ts"),
+    )
     _, _, W6 = geometry_sym(robot, ca.vertcat(xs[0:3], phi), model)
     Bm = ca.reshape(Bv, dof, 3)
     bal = (W6[rows, :] @ (ts_ * tsc) - (b0 + Bm @ xs[6:9])) / tsc
     balance = ca.Function("balance", [xs, ts_, phi, b0, Bv, tsc], [bal]).map(2 * n)
     us, hs = ca.SX.sym("u", 3), ca.SX.sym("h")
     p_, v_, a_ = xs[0:3], xs[3:6], xs[6:9]
-    nxt = ca.vertcat(p_ + hs * v_ + hs**2 / 2 * a_ + hs**3 / 6 * us,
-                     v_ + hs * a_ + hs**2 / 2 * us, a_ + hs * us)
+    nxt = ca.vertcat(
+        p_ + hs * v_ + hs**2 / 2 * a_ + hs**3 / 6 * us, v_ + hs * a_ + hs**2 / 2 * us, a_ + hs * us
+    )
     step = ca.Function("step", [xs, us, hs], [nxt]).map(n)
     nz = 1 + nx * (n + 1) + 3 * n + 2 * m * n
     z = ca.MX.sym("z", nz)
     T = z[0]
     o = 1
-    X = ca.reshape(z[o:o + nx * (n + 1)], nx, n + 1)
+    X = ca.reshape(z[o : o + nx * (n + 1)], nx, n + 1)
     o += nx * (n + 1)
-    U = ca.reshape(z[o:o + 3 * n], 3, n)
+    U = ca.reshape(z[o : o + 3 * n], 3, n)
     o += 3 * n
-    Tc = ca.reshape(z[o:o + 2 * m * n], m, 2 * n)  # [nodes 1..N | midpoints] / t_scale
+    Tc = ca.reshape(z[o : o + 2 * m * n], m, 2 * n)  # [nodes 1..N | midpoints] / t_scale
     P_phi, P_b0, P_B = ca.MX.sym("phi", 3), ca.MX.sym("b0", dof), ca.MX.sym("B", 3 * dof)
     P_j, P_w, P_ts = ca.MX.sym("jmax", 3), ca.MX.sym("w", 2), ca.MX.sym("ts")
     h = T / n
@@ -155,13 +165,29 @@ def _solver(robot: Robot, model: GeometricModel, n: int) -> tuple[Any, dict[str,
     J = P_w[0] * ca.dot(dp, dp) + P_w[1] * T
     g = ca.vertcat(ca.vec(dyn), ca.vec(bal_g), ca.vec(mids[0:3, :]))
     p = ca.vertcat(P_phi, P_b0, P_B, P_j, P_w, P_ts)
-    opts: dict[str, Any] = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-                            "ipopt.max_iter": 150, "ipopt.tol": 1e-8,
-                            "ipopt.max_wall_time": 5.0, "ipopt.constr_viol_tol": 1e-8,
-                            "error_on_fail": False, "expand": True}
+    opts: dict[str, Any] = {
+        "ipopt.print_level": 0,
+        "print_time": False,
+        "ipopt.sb": "yes",
+        "ipopt.max_iter": 150,
+        "ipopt.tol": 1e-8,
+        "ipopt.max_wall_time": 5.0,
+        "ipopt.constr_viol_tol": 1e-8,
+        "error_on_fail": False,
+        "expand": True,
+    }
     solver = ca.nlpsol("stop_ocp", "ipopt", {"x": z, "p": p, "f": J, "g": g}, opts)
-    layout = {"n": n, "m": m, "dof": dof, "nz": nz, "n_dyn": nx * n, "n_bal": 2 * dof * n,
-              "n_pos": 3 * n, "u0": 1 + nx * (n + 1), "tn0": 1 + nx * (n + 1) + 3 * n}
+    layout = {
+        "n": n,
+        "m": m,
+        "dof": dof,
+        "nz": nz,
+        "n_dyn": nx * n,
+        "n_bal": 2 * dof * n,
+        "n_pos": 3 * n,
+        "u0": 1 + nx * (n + 1),
+        "tn0": 1 + nx * (n + 1) + 3 * n,
+    }
     if len(_SOLVERS) >= _MAX_SOLVERS:
         _SOLVERS.pop(next(iter(_SOLVERS)))
     _SOLVERS[key] = (solver, layout)
@@ -171,8 +197,9 @@ def _solver(robot: Robot, model: GeometricModel, n: int) -> tuple[Any, dict[str,
 def _linear_wrench(robot: Robot, pose: Array, mass: float | None) -> tuple[Array, Array]:
     """b = b_0 + B p̈ at the held orientation (dof,), (dof, 3) [N, N·m; kg, kg·m]."""
     b0 = dynamic_wrench(robot, pose, mass=mass)
-    B = np.stack([dynamic_wrench(robot, pose, accel=np.eye(6)[k], mass=mass) - b0
-                  for k in range(3)], axis=1)
+    B = np.stack(
+        [dynamic_wrench(robot, pose, accel=np.eye(6)[k], mass=mass) - b0 for k in range(3)], axis=1
+    )
     return np.asarray(b0, dtype=float), B
 
 
@@ -190,8 +217,11 @@ def profile_from_jerks(state: MotionState, h: float, jerks: Array) -> PiecewiseJ
     for k in range(n):
         p[:3, k], v[:3, k], a[:3, k], j[:3, k] = x[0:3], x[3:6], x[6:9], jerks[k]
         u = jerks[k]
-        x = np.r_[x[0:3] + h * x[3:6] + h * h / 2 * x[6:9] + h**3 / 6 * u,
-                  x[3:6] + h * x[6:9] + h * h / 2 * u, x[6:9] + h * u]
+        x = np.r_[
+            x[0:3] + h * x[3:6] + h * h / 2 * x[6:9] + h**3 / 6 * u,
+            x[3:6] + h * x[6:9] + h * h / 2 * u,
+            x[6:9] + h * u,
+        ]
     p[:3, n] = x[0:3]
     starts = np.broadcast_to(np.arange(n + 1) * h, (6, n + 1)).copy()
     return PiecewiseJerk(starts, p, v, a, j)
@@ -236,8 +266,15 @@ def solve_stop_ocp(
 
     t_nodes = tensions_at(Xw[1:], Aw[1:])
     t_mids = tensions_at(Xm, Am)
-    z0 = np.concatenate([[T0], np.c_[Xw[:, :3], Vw[:, :3], Aw[:, :3]].ravel(),
-                         (jw / max_jerk).ravel(), t_nodes.ravel() / ts, t_mids.ravel() / ts])
+    z0 = np.concatenate(
+        [
+            [T0],
+            np.c_[Xw[:, :3], Vw[:, :3], Aw[:, :3]].ravel(),
+            (jw / max_jerk).ravel(),
+            t_nodes.ravel() / ts,
+            t_mids.ravel() / ts,
+        ]
+    )
     # z layout: T, X (9 per node), U (3 per interval), tensions (m per point: nodes 1..N, mids)
     lbx = np.full(lay["nz"], -np.inf)
     ubx = np.full(lay["nz"], np.inf)
@@ -284,15 +321,20 @@ def solve_stop_ocp(
         lbg[pos], ubg[pos] = -np.inf, np.inf
     d_ref = max(float(np.linalg.norm(Xw[-1, :3] - Xw[0, :3])), 1e-6)
     wd, wt = weights
-    par = np.concatenate([pose0[3:], b0, B.ravel(order="F"), np.full(3, max_jerk),
-                          [wd / d_ref**2, wt / T0], [ts]])
+    par = np.concatenate(
+        [pose0[3:], b0, B.ravel(order="F"), np.full(3, max_jerk), [wd / d_ref**2, wt / T0], [ts]]
+    )
     t_solve = time.perf_counter()
     sol = solver(x0=z0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     elapsed = time.perf_counter() - t_solve
     stats = solver.stats()
-    info = {"status": str(stats.get("return_status", "")), "solve_time": elapsed,
-            "build_time": build, "iterations": int(stats.get("iter_count", 0)),
-            "objective": float(sol["f"])}
+    info = {
+        "status": str(stats.get("return_status", "")),
+        "solve_time": elapsed,
+        "build_time": build,
+        "iterations": int(stats.get("iter_count", 0)),
+        "objective": float(sol["f"]),
+    }
     if not bool(stats.get("success", False)):
         return None, info
     z = np.asarray(sol["x"], dtype=float).ravel()
@@ -300,10 +342,12 @@ def solve_stop_ocp(
     jerks = np.clip(z[us].reshape(n, 3) * max_jerk, -max_jerk, max_jerk)
     prof = profile_from_jerks(state, T / n, jerks)
     vlim = _BIG if max_velocity is None else max_velocity
-    limits = Limits.of([vlim] * 3 + [_BIG] * 3, [max_acceleration] * 3 + [_BIG] * 3,
-                       [max_jerk] * 3 + [_BIG] * 3)
-    return Trajectory(TrajectoryStatus.OK, "stop", T, prof, limits,
-                      message="optimal-control stop"), info
+    limits = Limits.of(
+        [vlim] * 3 + [_BIG] * 3, [max_acceleration] * 3 + [_BIG] * 3, [max_jerk] * 3 + [_BIG] * 3
+    )
+    return Trajectory(
+        TrajectoryStatus.OK, "stop", T, prof, limits, message="optimal-control stop"
+    ), info
 
 
 _BIG = 1e9
@@ -314,5 +358,10 @@ def kinematic_ok(traj: Trajectory) -> tuple[str, ...]:
     return kinematic_violations(traj, rtol=1e-6)
 
 
-__all__ = ["DEFAULT_INTERVALS", "TIME_EPSILON", "OptimalStopReport", "profile_from_jerks",
-           "solve_stop_ocp"]
+__all__ = [
+    "DEFAULT_INTERVALS",
+    "TIME_EPSILON",
+    "OptimalStopReport",
+    "profile_from_jerks",
+    "solve_stop_ocp",
+]

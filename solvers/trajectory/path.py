@@ -125,8 +125,13 @@ class Slerp:
         y1, z1 = g1[:, 1, None, None], g1[:, 2, None, None]
         Ed = Ey * y1 + Ez * z1
         g2 = -np.linalg.solve(E, Ed @ g1[..., None])[..., 0]
-        Edd = (Ey * g2[:, 1, None, None] + Ez * g2[:, 2, None, None]
-               + Eyy * y1**2 + 2.0 * Eyz * y1 * z1 + Ezz * z1**2)
+        Edd = (
+            Ey * g2[:, 1, None, None]
+            + Ez * g2[:, 2, None, None]
+            + Eyy * y1**2
+            + 2.0 * Eyz * y1 * z1
+            + Ezz * z1**2
+        )
         g3 = -np.linalg.solve(E, Edd @ g1[..., None] + 2.0 * (Ed @ g2[..., None]))[..., 0]
         return phi, g1.astype(float), g2.astype(float), g3.astype(float)
 
@@ -152,8 +157,10 @@ class Line:
         if not (math.isfinite(self.rotation_length) and self.rotation_length > 0):
             raise InvalidInputError("must be finite and > 0", field="path.rotation_length")
         if self.translation < 1e-12 and not (self.slerp and self._rotation_angle() > 1e-12):
-            raise InvalidInputError("a path line needs a non-zero translation (or slerp=True "
-                                    "and a rotation)", field="path")
+            raise InvalidInputError(
+                "a path line needs a non-zero translation (or slerp=True and a rotation)",
+                field="path",
+            )
 
     def _rotation_angle(self) -> float:
         return Slerp(self.start[3:], self.end[3:], 1.0).angle
@@ -182,8 +189,9 @@ class Line:
         if not self.slerp:
             return X, d1, d2, d2
         d3 = np.zeros_like(X)
-        X[:, 3:], d1[:, 3:], d2[:, 3:], d3[:, 3:] = Slerp(self.start[3:], self.end[3:],
-                                                          self.length).evaluate(u)
+        X[:, 3:], d1[:, 3:], d2[:, 3:], d3[:, 3:] = Slerp(
+            self.start[3:], self.end[3:], self.length
+        ).evaluate(u)
         return X, d1, d2, d3
 
     def tangent(self, at_end: bool) -> Array:
@@ -214,10 +222,14 @@ class Arc:
     end_orientation: Array | None = None
 
     @staticmethod
-    def through(start: npt.ArrayLike, via: npt.ArrayLike, end: npt.ArrayLike,
-                orientation: npt.ArrayLike = (0.0, 0.0, 0.0),
-                feed: float | None = None,
-                end_orientation: npt.ArrayLike | None = None) -> Arc:
+    def through(
+        start: npt.ArrayLike,
+        via: npt.ArrayLike,
+        end: npt.ArrayLike,
+        orientation: npt.ArrayLike = (0.0, 0.0, 0.0),
+        feed: float | None = None,
+        end_orientation: npt.ArrayLike | None = None,
+    ) -> Arc:
         """The arc from ``start`` through ``via`` to ``end`` (positions (3,) [m])."""
         a, b, c = (np.asarray(x, dtype=float)[:3] for x in (start, via, end))
         ab, ac = b - a, c - a
@@ -226,17 +238,22 @@ class Arc:
         if nn < 1e-20:
             raise InvalidInputError("arc points are collinear", field="path")
         n = axb / math.sqrt(nn)
-        centre = a + (np.dot(ac, ac) * np.cross(axb, ab) + np.dot(ab, ab) * np.cross(ac, axb)) \
-            / (2.0 * nn)
+        centre = a + (np.dot(ac, ac) * np.cross(axb, ab) + np.dot(ab, ab) * np.cross(ac, axb)) / (
+            2.0 * nn
+        )
         r = float(np.linalg.norm(a - centre))
         e1 = (a - centre) / r
         e2 = np.cross(n, e1)
         ang_end = math.atan2(float(np.dot(c - centre, e2)), float(np.dot(c - centre, e1)))
         ang_end %= 2 * math.pi
-        eo = None if end_orientation is None else as_vector(end_orientation,
-                                                             "path.end_orientation", 3)
-        return Arc(centre, r, e1, e2, ang_end, as_vector(orientation, "path.orientation", 3),
-                   feed, eo)
+        eo = (
+            None
+            if end_orientation is None
+            else as_vector(end_orientation, "path.end_orientation", 3)
+        )
+        return Arc(
+            centre, r, e1, e2, ang_end, as_vector(orientation, "path.orientation", 3), feed, eo
+        )
 
     @property
     def length(self) -> float:
@@ -265,7 +282,8 @@ class Arc:
             X[:, 3:] = self.orientation
         else:
             X[:, 3:], d1[:, 3:], d2[:, 3:], d3[:, 3:] = Slerp(
-                self.orientation, self.end_orientation, self.length).evaluate(u)
+                self.orientation, self.end_orientation, self.length
+            ).evaluate(u)
         return X, d1, d2, d3
 
     def tangent(self, at_end: bool) -> Array:
@@ -358,7 +376,7 @@ class ClothoidBlend:
         out = []
         for k, d in enumerate((d1, d2, d3), start=1):
             D = np.zeros((n, 6))
-            D[:, :3] = sign ** k * (d[:, :1] * et + d[:, 1:] * en)
+            D[:, :3] = sign**k * (d[:, :1] * et + d[:, 1:] * en)
             out.append(D)
         return X, out[0], out[1], out[2]
 
@@ -369,8 +387,9 @@ class ClothoidBlend:
         return _grid_bounds(self)
 
     def reversed(self) -> ClothoidBlend:
-        return ClothoidBlend(self.corner, -self.d_out, -self.d_in, self.tangent_length,
-                             self.orientation, self.feed)
+        return ClothoidBlend(
+            self.corner, -self.d_out, -self.d_in, self.tangent_length, self.orientation, self.feed
+        )
 
 
 def _clothoid_tangent_factor(theta: float) -> float:
@@ -433,18 +452,28 @@ class Path:
                 e1 = math.cos(th) * seg.e1 + math.sin(th) * seg.e2
                 e2 = -(-math.sin(th) * seg.e1 + math.cos(th) * seg.e2)
                 if seg.end_orientation is None:
-                    segs.append(Arc(seg.center, seg.radius, e1, e2, th, seg.orientation,
-                                    seg.feed))
+                    segs.append(Arc(seg.center, seg.radius, e1, e2, th, seg.orientation, seg.feed))
                 else:
-                    segs.append(Arc(seg.center, seg.radius, e1, e2, th, seg.end_orientation,
-                                    seg.feed, seg.orientation))
+                    segs.append(
+                        Arc(
+                            seg.center,
+                            seg.radius,
+                            e1,
+                            e2,
+                            th,
+                            seg.end_orientation,
+                            seg.feed,
+                            seg.orientation,
+                        )
+                    )
         return Path(tuple(segs), name=f"{self.name}-reversed" if self.name else "")
 
     def evaluate(self, s: npt.ArrayLike) -> tuple[Array, Array, Array, Array]:
         """X(s), X'(s), X''(s), X'''(s) at path positions s (N,) -> each (N, 6)."""
         ss = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, self.length)
-        idx = np.clip(np.searchsorted(self.offsets, ss, side="right") - 1, 0,
-                      len(self.segments) - 1)
+        idx = np.clip(
+            np.searchsorted(self.offsets, ss, side="right") - 1, 0, len(self.segments) - 1
+        )
         out = [np.empty((ss.size, 6)) for _ in range(4)]
         for k, seg in enumerate(self.segments):
             sel = idx == k
@@ -455,8 +484,9 @@ class Path:
                 o[sel] = v
         return out[0], out[1], out[2], out[3]
 
-    def kinematics(self, s: Array, sd: Array, sdd: Array, sddd: Array
-                   ) -> tuple[Array, Array, Array, Array]:
+    def kinematics(
+        self, s: Array, sd: Array, sdd: Array, sddd: Array
+    ) -> tuple[Array, Array, Array, Array]:
         """Chain rule: pose coordinates and their time derivatives from s, ṡ, s̈, s⃛ (N,)."""
         X, d1, d2, d3 = self.evaluate(s)
         sd_, sdd_, sddd_ = sd[:, None], sdd[:, None], sddd[:, None]
@@ -489,8 +519,9 @@ class Path:
         out = []
         for k in range(1, len(self.segments)):
             a, b = self.segments[k - 1], self.segments[k]
-            if curvature_jump(a.evaluate(np.array([a.length]))[2][0],
-                              b.evaluate(np.array([0.0]))[2][0]):
+            if curvature_jump(
+                a.evaluate(np.array([a.length]))[2][0], b.evaluate(np.array([0.0]))[2][0]
+            ):
                 out.append(k)
         return out
 
@@ -503,13 +534,19 @@ def curvature_jump(d2_end: Array, d2_start: Array) -> bool:
 
 # --------------------------------------------------------------------------- constructors
 
+
 def line(start: npt.ArrayLike, end: npt.ArrayLike, feed: float | None = None) -> Line:
     """A Line between two poses (6,) or positions (3,) (zero orientation)."""
     return Line(_pose(start, "path.start"), _pose(end, "path.end"), feed)
 
 
-def rotation(pose: npt.ArrayLike, end_orientation: npt.ArrayLike, *,
-             rotation_length: float = 1.0, feed: float | None = None) -> Line:
+def rotation(
+    pose: npt.ArrayLike,
+    end_orientation: npt.ArrayLike,
+    *,
+    rotation_length: float = 1.0,
+    feed: float | None = None,
+) -> Line:
     """A pure-rotation segment at the position of ``pose`` (6,): slerp from its orientation to
     ``end_orientation`` (3,) [rad]; the path coordinate runs over rotation_length × angle."""
     start = _pose(pose, "path.start")
@@ -525,9 +562,14 @@ def _pose(x: npt.ArrayLike, name: str) -> Array:
     return as_vector(arr, name)
 
 
-def waypoints(points: npt.ArrayLike, *, blend_radius: float = 0.0,
-              orientation: npt.ArrayLike = (0.0, 0.0, 0.0), name: str = "",
-              blend: str = "clothoid") -> Path:
+def waypoints(
+    points: npt.ArrayLike,
+    *,
+    blend_radius: float = 0.0,
+    orientation: npt.ArrayLike = (0.0, 0.0, 0.0),
+    name: str = "",
+    blend: str = "clothoid",
+) -> Path:
     """Polyline through waypoints (K, 3) with optional blends at the interior corners.
 
     The blend of a corner with turn angle θ spans the same tangent points as a circular arc of
@@ -537,8 +579,9 @@ def waypoints(points: npt.ArrayLike, *, blend_radius: float = 0.0,
     (the circular arc: the path leaves the corner by r (1/cos(θ/2) − 1), but the curvature
     jumps at both ends, where ``plan_path`` then stops by default)."""
     if blend not in ("clothoid", "arc"):
-        raise InvalidInputError(f"unknown blend '{blend}', expected 'clothoid' or 'arc'",
-                                field="blend")
+        raise InvalidInputError(
+            f"unknown blend '{blend}', expected 'clothoid' or 'arc'", field="blend"
+        )
     P = np.asarray(points, dtype=float)
     if P.ndim != 2 or P.shape[1] != 3 or P.shape[0] < 2:
         raise InvalidInputError("expected (K, 3) waypoints with K >= 2", field="points")
@@ -564,8 +607,9 @@ def waypoints(points: npt.ArrayLike, *, blend_radius: float = 0.0,
             segs.append(Line(np.r_[cur, phi], np.r_[corner, phi]))
             cur = corner
             continue
-        room = min(float(np.linalg.norm(corner - cur)),
-                   float(np.linalg.norm(P[k + 1] - corner)) / 2.0)
+        room = min(
+            float(np.linalg.norm(corner - cur)), float(np.linalg.norm(P[k + 1] - corner)) / 2.0
+        )
         d_tan = min(blend_radius * math.tan(theta / 2.0), room)
         r = d_tan / math.tan(theta / 2.0)
         a, b = corner - d1 * d_tan, corner + d2 * d_tan
@@ -584,8 +628,9 @@ def waypoints(points: npt.ArrayLike, *, blend_radius: float = 0.0,
 _GCODE_WORD = re.compile(r"([A-Z])\s*([-+]?\d*\.?\d+(?:[eE][-+]?\d+)?)")
 
 
-def parse_gcode(text: str, *, start: npt.ArrayLike | None = None,
-                rapid_feed: float | None = None) -> Path:
+def parse_gcode(
+    text: str, *, start: npt.ArrayLike | None = None, rapid_feed: float | None = None
+) -> Path:
     """Parse a G-code subset into a Path of Lines.
 
     Supported: G0 (rapid, speed = the limits) and G1 (linear, speed capped by F), words
@@ -634,8 +679,7 @@ def parse_gcode(text: str, *, start: npt.ArrayLike | None = None,
                     raise InvalidInputError(f"line {lineno}: F must be > 0", field="gcode")
                 feed = v * scale / 60.0
             else:
-                raise UnsupportedError(f"line {lineno}: word {letter} not supported",
-                                       field="gcode")
+                raise UnsupportedError(f"line {lineno}: word {letter} not supported", field="gcode")
         if not coords:
             continue
         if motion is None:
@@ -651,7 +695,7 @@ def parse_gcode(text: str, *, start: npt.ArrayLike | None = None,
             continue
         if np.linalg.norm(target[:3] - cur[:3]) < 1e-12:
             continue
-        seg_feed = (rapid_feed if motion == 0 else feed)
+        seg_feed = rapid_feed if motion == 0 else feed
         segs.append(Line(cur, target, seg_feed))
         cur = target
     if not segs:
@@ -660,6 +704,7 @@ def parse_gcode(text: str, *, start: npt.ArrayLike | None = None,
 
 
 # --------------------------------------------------------------------------- time scaling
+
 
 def chunk_limits(segments: tuple[Segment, ...], limits: Limits) -> tuple[float, float, float]:
     """(v_s, a_s, j_s) on the path coordinate for a smooth chunk (see module docstring)."""
@@ -685,14 +730,22 @@ def chunk_limits(segments: tuple[Segment, ...], limits: Limits) -> tuple[float, 
     raise InvalidInputError("no positive path limits for this curvature", field="limits")
 
 
-def _plan_chunks(lengths: list[float], lim: list[tuple[float, float, float]], vscale: float
-                 ) -> tuple[TrajectoryStatus, list[PiecewiseJerk], list[float]]:
+def _plan_chunks(
+    lengths: list[float], lim: list[tuple[float, float, float]], vscale: float
+) -> tuple[TrajectoryStatus, list[PiecewiseJerk], list[float]]:
     profiles, durations = [], []
     for L, (v, a, j) in zip(lengths, lim):
         inp = _ruckig.make_input(
-            np.zeros(1), np.zeros(1), np.zeros(1), np.array([v * vscale]), np.array([a]),
-            np.array([j]), target_position=np.array([L]),
-            interface=ControlInterface.Position, synchronization=Synchronization.Time)
+            np.zeros(1),
+            np.zeros(1),
+            np.zeros(1),
+            np.array([v * vscale]),
+            np.array([a]),
+            np.array([j]),
+            target_position=np.array([L]),
+            interface=ControlInterface.Position,
+            synchronization=Synchronization.Time,
+        )
         status, prof, dur = _ruckig.calculate(inp)
         if prof is None:
             return status, [], []
@@ -733,8 +786,9 @@ def plan_path(
     if not isinstance(path, Path):
         raise InvalidInputError("expected a Path", field="path")
     if timing not in ("ruckig", "time_optimal"):
-        raise InvalidInputError(f"unknown timing '{timing}', expected 'ruckig' or "
-                                "'time_optimal'", field="timing")
+        raise InvalidInputError(
+            f"unknown timing '{timing}', expected 'ruckig' or 'time_optimal'", field="timing"
+        )
     probe = np.linspace(0.0, path.length, 2001)
     probe_poses = path.evaluate(probe)[0]
     check_in_frame(robot, probe_poses[:, :3], "path")
@@ -751,13 +805,16 @@ def plan_path(
     if not stop_at_curvature_jumps:
         jumps = len(path.curvature_jumps())
         if jumps:
-            message = (f"{jumps} curvature jump(s) passed at speed: the jerk limit is exceeded "
-                       "there (stop_at_curvature_jumps=False)")
+            message = (
+                f"{jumps} curvature jump(s) passed at speed: the jerk limit is exceeded "
+                "there (stop_at_curvature_jumps=False)"
+            )
     if status is TrajectoryStatus.OK and duration is not None:
         total = sum(durations)
         if total > duration + 1e-9:
             message = (message + "; " if message else "") + (
-                f"requested duration {duration} s is shorter than the fastest {total:.4f} s")
+                f"requested duration {duration} s is shorter than the fastest {total:.4f} s"
+            )
         else:
             lo, hi = 1e-6, 1.0
             for _ in range(80):
@@ -781,5 +838,13 @@ def plan_path(
     for prof, s0 in zip(profiles, [float(path.offsets[i]) for i, _ in ranges]):
         shifted.append(PiecewiseJerk(prof.starts, prof.p + s0, prof.v, prof.a, prof.j))
     profile = _ruckig.concatenate(shifted, offsets)
-    return Trajectory(TrajectoryStatus.OK, "path", float(sum(durations)), profile, lim,
-                      path=path, path_limits=tuple(chunk_lim), message=message)
+    return Trajectory(
+        TrajectoryStatus.OK,
+        "path",
+        float(sum(durations)),
+        profile,
+        lim,
+        path=path,
+        path_limits=tuple(chunk_lim),
+        message=message,
+    )

@@ -55,7 +55,9 @@ def check_in_frame(robot: Robot, position: Array, name: str, tol: float = 1e-9) 
         k = int(np.argmax(bad))
         raise InvalidInputError(
             f"position {pts[k].tolist()} is outside the robot frame box "
-            f"[{box[0].tolist()}, {box[1].tolist()}]", field=name)
+            f"[{box[0].tolist()}, {box[1].tolist()}]",
+            field=name,
+        )
 
 
 def as_limits(limits: Limits | dict[str, npt.ArrayLike]) -> Limits:
@@ -63,12 +65,12 @@ def as_limits(limits: Limits | dict[str, npt.ArrayLike]) -> Limits:
         return Limits.of(limits.max_velocity, limits.max_acceleration, limits.max_jerk)
     if isinstance(limits, dict):
         try:
-            return Limits.of(limits["max_velocity"], limits["max_acceleration"],
-                             limits["max_jerk"])
+            return Limits.of(limits["max_velocity"], limits["max_acceleration"], limits["max_jerk"])
         except KeyError as exc:
             raise InvalidInputError(f"missing {exc.args[0]}", field="limits") from exc
-    raise InvalidInputError("expected Limits or a dict of max_velocity/acceleration/jerk",
-                            field="limits")
+    raise InvalidInputError(
+        "expected Limits or a dict of max_velocity/acceleration/jerk", field="limits"
+    )
 
 
 def plan_point_to_point(
@@ -96,24 +98,33 @@ def plan_point_to_point(
     check_in_frame(robot, goal[:3], "target")
     check_planar_state(robot, state.pose, state.twist, state.acceleration, "current")
     on_plane(robot, goal, "target")  # a planar robot moves in x, y, θ only
-    if minimum_duration is not None and not (np.isfinite(minimum_duration)
-                                             and minimum_duration >= 0):
+    if minimum_duration is not None and not (
+        np.isfinite(minimum_duration) and minimum_duration >= 0
+    ):
         raise InvalidInputError("must be finite and >= 0", field="minimum_duration")
     Xd, Xdd = body_to_euler_rates(state.pose, state.twist, state.acceleration)
     inp = _ruckig.make_input(
-        state.pose, Xd, Xdd, lim.max_velocity, lim.max_acceleration, lim.max_jerk,
-        target_position=goal, interface=ControlInterface.Position,
-        synchronization=Synchronization.Time, minimum_duration=minimum_duration)
+        state.pose,
+        Xd,
+        Xdd,
+        lim.max_velocity,
+        lim.max_acceleration,
+        lim.max_jerk,
+        target_position=goal,
+        interface=ControlInterface.Position,
+        synchronization=Synchronization.Time,
+        minimum_duration=minimum_duration,
+    )
     status, profile, duration = _ruckig.calculate(inp)
     if profile is None:
         return failed_trajectory(status, "point_to_point", state.pose, lim)
     return Trajectory(status, "point_to_point", duration, profile, lim)
 
 
-def failed_trajectory(status: TrajectoryStatus, kind: str, pose: Array,
-                      limits: Limits | None, message: str = "") -> Trajectory:
+def failed_trajectory(
+    status: TrajectoryStatus, kind: str, pose: Array, limits: Limits | None, message: str = ""
+) -> Trajectory:
     """A zero-length Trajectory that holds ``pose`` (for failed plans: status says why)."""
     z = np.zeros((pose.size, 1))
     prof = PiecewiseJerk(np.zeros((pose.size, 1)), pose.reshape(-1, 1).copy(), z, z, z)
-    return Trajectory(status, kind, 0.0, prof, limits,
-                      message=message or f"ruckig: {status.value}")
+    return Trajectory(status, kind, 0.0, prof, limits, message=message or f"ruckig: {status.value}")

@@ -28,13 +28,15 @@ from solvers.trajectory.path import Arc, Line, Path, parse_gcode
 from solvers.trajectory.types import Limits
 
 ROMP_A = np.array([-0.3, -1.4, 1.0])
-ROMP_LIMITS = Limits.uniform(0.5, 0.3, 1.0, max_angular_velocity=0.1,
-                             max_angular_acceleration=0.1, max_angular_jerk=1.0)
+ROMP_LIMITS = Limits.uniform(
+    0.5, 0.3, 1.0, max_angular_velocity=0.1, max_angular_acceleration=0.1, max_angular_jerk=1.0
+)
 ROMP_DURATION_EACH_WAY = 30.0  # [s]
 
 ROWC_REFERENCE = np.array([1.5, 0.35, 0.59])
-ROWC_LIMITS = Limits.uniform(0.1, 0.2, 1.0, max_angular_velocity=0.1,
-                             max_angular_acceleration=0.1, max_angular_jerk=1.0)
+ROWC_LIMITS = Limits.uniform(
+    0.1, 0.2, 1.0, max_angular_velocity=0.1, max_angular_acceleration=0.1, max_angular_jerk=1.0
+)
 ROWC_GCODE = """; ROWC test line (thesis 1.4.2): along x at constant height, 0.1 m/s
 G21 G90
 G0 X1000 Y350 Z590
@@ -65,8 +67,12 @@ def _romp_one_way(start: np.ndarray = ROMP_A) -> Path:
     e2c = -np.sin(th) * whole.e1 + np.cos(th) * whole.e2
     bc = Arc(whole.center, whole.radius, whole.e1, whole.e2, half, phi)
     cd = Arc(whole.center, whole.radius, e1c, e2c, whole.angle - half, phi)
-    segs = (Line(np.r_[P["A"], phi], np.r_[P["B"], phi]), bc, cd,
-            Line(np.r_[P["D"], phi], np.r_[P["E"], phi]))
+    segs = (
+        Line(np.r_[P["A"], phi], np.r_[P["B"], phi]),
+        bc,
+        cd,
+        Line(np.r_[P["D"], phi], np.r_[P["E"], phi]),
+    )
     return Path(segs, name="romp_pick_and_place_one_way")
 
 
@@ -81,8 +87,9 @@ def reference_path(name: str) -> Path:
     if name == "rowc_line":
         p = parse_gcode(ROWC_GCODE)
         return Path(p.segments, name="rowc_line")
-    raise InvalidInputError(f"unknown reference path '{name}', expected one of {REFERENCE_NAMES}",
-                            field="name")
+    raise InvalidInputError(
+        f"unknown reference path '{name}', expected one of {REFERENCE_NAMES}", field="name"
+    )
 
 
 def reference_limits(name: str) -> tuple[Limits, float | None]:

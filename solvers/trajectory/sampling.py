@@ -85,8 +85,11 @@ def sample(
     argcheck.geometric_model(model)
     if mass is not None and not (np.isfinite(mass) and 0 < mass <= 1e9):
         raise InvalidInputError("must be > 0 and ≤ 1e9 [kg]", field="mass")
-    t = (sample_times(trajectory.duration, period) if times is None
-         else np.asarray(times, dtype=float))
+    t = (
+        sample_times(trajectory.duration, period)
+        if times is None
+        else np.asarray(times, dtype=float)
+    )
     X, Xd, Xdd, Xddd = trajectory.euler_derivatives(t)
     twist, accel, jerk = euler_to_body_rates(X, Xd, Xdd, Xddd)
     geom = cable_geometry(robot, X, model)
@@ -113,13 +116,26 @@ def sample(
             worst_time = float(t[k])
             worst_cable = -1 if cables is None else int(cables[k])
         if check_step is not None and tension_method == "barycenter" and t.size:
-            chk = refine_margins(robot, trajectory, t, margins, cables, model=model,
-                                 mass=mass, com=com, external=external,
-                                 max_step=float(check_step), full=check_everywhere)
+            chk = refine_margins(
+                robot,
+                trajectory,
+                t,
+                margins,
+                cables,
+                model=model,
+                mass=mass,
+                com=com,
+                external=external,
+                max_step=float(check_step),
+                full=check_everywhere,
+            )
             n_checked = chk.n_checked
             if chk.worst_margin < min_margin or not np.isfinite(min_margin):
-                min_margin, worst_time, worst_cable = (chk.worst_margin, chk.worst_time,
-                                                       chk.worst_cable)
+                min_margin, worst_time, worst_cable = (
+                    chk.worst_margin,
+                    chk.worst_time,
+                    chk.worst_cable,
+                )
             if not chk.feasible and first < 0:  # infeasible between two samples
                 first = max(0, int(np.searchsorted(t, chk.first_infeasible_time)) - 1)
         feas = FeasibilityStatus.FEASIBLE if first < 0 else FeasibilityStatus.INFEASIBLE
@@ -132,8 +148,12 @@ def sample(
         t_ff = least_norm(W, b)
         status = np.full(t.size, SampleStatus.NOT_CHECKED, dtype=np.int8)
         margins = np.full(t.size, np.nan)
-        first, feas, min_margin, method = -1, FeasibilityStatus.NOT_CHECKED, float("nan"), \
-            "pseudo_inverse"
+        first, feas, min_margin, method = (
+            -1,
+            FeasibilityStatus.NOT_CHECKED,
+            float("nan"),
+            "pseudo_inverse",
+        )
     tau = tension_to_torque(robot, t_ff)
     if friction:
         tau = tau + friction_compensation(robot, qd)
@@ -143,18 +163,38 @@ def sample(
     else:
         s_pos = s_vel = np.zeros(0)
     return SampledTrajectory(
-        time=t, pose=X, euler_rates=Xd, twist=twist, acceleration=accel, jerk=jerk,
-        path_position=s_pos, path_velocity=s_vel, cable_lengths=geom.lengths,
-        cable_rates=rates, motor_positions=q, motor_velocities=qd, cable_wrench=b,
-        tensions=tens, feedforward_torques=tau, sample_status=status, margins=margins,
-        feasibility=feas, first_infeasible=first, min_margin=min_margin, model=model,
-        mass=float(robot.platform.mass if mass is None else mass), tension_method=method,
-        worst_time=worst_time, worst_cable=worst_cable, n_checked=n_checked,
+        time=t,
+        pose=X,
+        euler_rates=Xd,
+        twist=twist,
+        acceleration=accel,
+        jerk=jerk,
+        path_position=s_pos,
+        path_velocity=s_vel,
+        cable_lengths=geom.lengths,
+        cable_rates=rates,
+        motor_positions=q,
+        motor_velocities=qd,
+        cable_wrench=b,
+        tensions=tens,
+        feedforward_torques=tau,
+        sample_status=status,
+        margins=margins,
+        feasibility=feas,
+        first_infeasible=first,
+        min_margin=min_margin,
+        model=model,
+        mass=float(robot.platform.mass if mass is None else mass),
+        tension_method=method,
+        worst_time=worst_time,
+        worst_cable=worst_cable,
+        n_checked=n_checked,
     )
 
 
-def _delegate(robot: Robot, X: Array, b: Array, model: GeometricModel, method: str
-              ) -> tuple[Array, npt.NDArray[np.int8], Array, str]:
+def _delegate(
+    robot: Robot, X: Array, b: Array, model: GeometricModel, method: str
+) -> tuple[Array, npt.NDArray[np.int8], Array, str]:
     """Per-sample selection by solvers.tension (W t = −w with w = −b)."""
     try:
         pass
@@ -167,5 +207,9 @@ def _delegate(robot: Robot, X: Array, b: Array, model: GeometricModel, method: s
     ok = np.array([getattr(s, "value", s) in ("feasible", "degenerate") for s in res.status])
     tens = np.where(ok[:, None], np.asarray(res.tensions, dtype=float), np.nan)
     status = np.where(ok, SampleStatus.FEASIBLE, SampleStatus.INFEASIBLE).astype(np.int8)
-    return tens, status, np.asarray(res.margin, dtype=float), str(getattr(res.method, "value",
-                                                                          res.method))
+    return (
+        tens,
+        status,
+        np.asarray(res.margin, dtype=float),
+        str(getattr(res.method, "value", res.method)),
+    )

@@ -135,14 +135,21 @@ class Limits:
         )
 
     @staticmethod
-    def of(max_velocity: npt.ArrayLike, max_acceleration: npt.ArrayLike,
-           max_jerk: npt.ArrayLike) -> Limits:
+    def of(
+        max_velocity: npt.ArrayLike, max_acceleration: npt.ArrayLike, max_jerk: npt.ArrayLike
+    ) -> Limits:
         """Validated limits from scalars or (6,) arrays; raises InvalidInputError (with field)."""
         out = []
-        for name, value in (("max_velocity", max_velocity),
-                            ("max_acceleration", max_acceleration), ("max_jerk", max_jerk)):
-            arr = np.broadcast_to(np.asarray(value, dtype=float), (6,)).copy() \
-                if np.ndim(value) == 0 else np.asarray(value, dtype=float)
+        for name, value in (
+            ("max_velocity", max_velocity),
+            ("max_acceleration", max_acceleration),
+            ("max_jerk", max_jerk),
+        ):
+            arr = (
+                np.broadcast_to(np.asarray(value, dtype=float), (6,)).copy()
+                if np.ndim(value) == 0
+                else np.asarray(value, dtype=float)
+            )
             check_limit(arr, f"limits.{name}", size=6)
             arr.setflags(write=False)
             out.append(arr)
@@ -208,12 +215,12 @@ class PiecewiseJerk:
 # ruckig phase data of one coordinate, as plain lists: (t (7,), j (7,), p (8,), v (8,), a (8,),
 # brake) with brake None or (t (2,), j (2,), p (2,), v (2,), a (2,)) — see _ruckig.
 BrakeRow = tuple[list[float], list[float], list[float], list[float], list[float]]
-PhaseRow = tuple[list[float], list[float], list[float], list[float], list[float],
-                 BrakeRow | None]
+PhaseRow = tuple[list[float], list[float], list[float], list[float], list[float], BrakeRow | None]
 
 
-def phase_rows_to_arrays(rows: tuple[PhaseRow, ...] | list[PhaseRow]
-                         ) -> tuple[Array, Array, Array, Array, Array]:
+def phase_rows_to_arrays(
+    rows: tuple[PhaseRow, ...] | list[PhaseRow],
+) -> tuple[Array, Array, Array, Array, Array]:
     """ruckig phase rows -> (starts, p, v, a, j) arrays (d, K) of a PiecewiseJerk.
 
     Each coordinate gets its brake phases (if any), its seven phases (zero-length ones kept:
@@ -260,9 +267,15 @@ class CompactPiecewiseJerk(PiecewiseJerk):
 
     phases: tuple[PhaseRow, ...]
 
-    def __init__(self, phases: tuple[PhaseRow, ...] | None = None, starts: Array | None = None,
-                 p: Array | None = None, v: Array | None = None, a: Array | None = None,
-                 j: Array | None = None) -> None:  # noqa: D107
+    def __init__(
+        self,
+        phases: tuple[PhaseRow, ...] | None = None,
+        starts: Array | None = None,
+        p: Array | None = None,
+        v: Array | None = None,
+        a: Array | None = None,
+        j: Array | None = None,
+    ) -> None:  # noqa: D107
         if phases is None:  # eager form (e.g. dataclasses.replace): behaves as PiecewiseJerk
             if starts is None or p is None or v is None or a is None or j is None:
                 raise TypeError("CompactPiecewiseJerk needs phases or all five arrays")
@@ -270,8 +283,9 @@ class CompactPiecewiseJerk(PiecewiseJerk):
             rows: list[PhaseRow] = []
             for k in range(p.shape[0]):
                 dt = np.diff(starts[k]).tolist()
-                rows.append((dt, j[k, :-1].tolist(), p[k].tolist(), v[k].tolist(),
-                             a[k].tolist(), None))
+                rows.append(
+                    (dt, j[k, :-1].tolist(), p[k].tolist(), v[k].tolist(), a[k].tolist(), None)
+                )
             phases = tuple(rows)
         object.__setattr__(self, "phases", phases)
 
@@ -305,8 +319,7 @@ class CompactPiecewiseJerk(PiecewiseJerk):
         rows = self.__dict__["phases"]
         first = rows[dofs[0]]
         key = (first[0], None if first[5] is None else first[5][0])
-        return all((rows[k][0], None if rows[k][5] is None else rows[k][5][0]) == key
-                   for k in dofs)
+        return all((rows[k][0], None if rows[k][5] is None else rows[k][5][0]) == key for k in dofs)
 
     def breakpoint_accelerations(self, k: int) -> list[float]:
         """Accelerations of coordinate k at its segment starts (brake phases first)."""

@@ -142,8 +142,9 @@ def _block_poses(block: _Block) -> Array:
     n = block.points.shape[0]
     if block.orientations is None:
         return np.hstack([block.points, np.zeros((n, 3))])
-    return np.concatenate([np.hstack([block.points, np.broadcast_to(o, (n, 3))])
-                           for o in block.orientations], axis=0)
+    return np.concatenate(
+        [np.hstack([block.points, np.broadcast_to(o, (n, 3))]) for o in block.orientations], axis=0
+    )
 
 
 def _run_block(block: _Block) -> _BlockResult:
@@ -152,21 +153,30 @@ def _run_block(block: _Block) -> _BlockResult:
     Positions × orientations of a redundancy-2 robot go to the compiled kernel in one call
     (:func:`feasibility.orientation_margins`); anything else in batches of ``chunk_size`` poses."""
     if block.poses is None and compiled_case(block.robot, block.model, block.wrench_closure):
-        res = orientation_margins(block.robot, block.points, block.orientations,
-                                  model=block.model, external_wrench_box=block.external_wrench_box,
-                                  acceleration_box=block.acceleration_box,
-                                  wrench_closure=block.wrench_closure)
+        res = orientation_margins(
+            block.robot,
+            block.points,
+            block.orientations,
+            model=block.model,
+            external_wrench_box=block.external_wrench_box,
+            acceleration_box=block.acceleration_box,
+            wrench_closure=block.wrench_closure,
+        )
         margin, lp = res.margin, int(np.count_nonzero(res.lp_mask))
     else:
         poses = _block_poses(block)
         margin = np.empty(poses.shape[0])
         lp = 0
         for a in range(0, poses.shape[0], block.chunk_size):
-            res = pose_margins(block.robot, np.ascontiguousarray(poses[a:a + block.chunk_size]),
-                               model=block.model, external_wrench_box=block.external_wrench_box,
-                               acceleration_box=block.acceleration_box,
-                               wrench_closure=block.wrench_closure)
-            margin[a:a + block.chunk_size] = res.margin
+            res = pose_margins(
+                block.robot,
+                np.ascontiguousarray(poses[a : a + block.chunk_size]),
+                model=block.model,
+                external_wrench_box=block.external_wrench_box,
+                acceleration_box=block.acceleration_box,
+                wrench_closure=block.wrench_closure,
+            )
+            margin[a : a + block.chunk_size] = res.margin
             lp += int(np.count_nonzero(res.lp_mask))
     margins = margin.reshape(-1, block.points.shape[0])
     if block.reduction is None:
@@ -175,8 +185,7 @@ def _run_block(block: _Block) -> _BlockResult:
     return _BlockResult(None, folded, feasible, level, lp)
 
 
-def _fold_orientations(margins: Array,
-                       how: _Reduction) -> tuple[Array, BoolArray, IntArray | None]:
+def _fold_orientations(margins: Array, how: _Reduction) -> tuple[Array, BoolArray, IntArray | None]:
     """Per-position margin (n,), feasibility (n,) and deepest feasible level (n,) | None of
     margins (K, n) [N]: the level is the largest ℓ such that every orientation of level ≤ ℓ is
     feasible (−1: one of level 0 is not)."""
@@ -217,8 +226,9 @@ class _Blocks(Sequence[_Block]):
             return [self[k] for k in range(*i.indices(len(self)))]
         a, b = self.bounds[i]
         poses = None if self.spec.poses is None else np.ascontiguousarray(self.spec.poses[a:b])
-        return replace(self.template, points=np.ascontiguousarray(self.spec.points[a:b]),
-                       poses=poses)
+        return replace(
+            self.template, points=np.ascontiguousarray(self.spec.points[a:b]), poses=poses
+        )
 
 
 def _box_arg(box: tuple[npt.ArrayLike, npt.ArrayLike] | None, name: str) -> Box | None:
@@ -230,8 +240,9 @@ def _box_arg(box: tuple[npt.ArrayLike, npt.ArrayLike] | None, name: str) -> Box 
         raise InvalidInputError("expected a pair (lo (6,), hi (6,))", field=name) from exc
     lo_a, hi_a = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
     if lo_a.shape != (6,) or hi_a.shape != (6,):
-        raise InvalidInputError(f"lo and hi must have shape (6,), got {lo_a.shape}, {hi_a.shape}",
-                                field=name)
+        raise InvalidInputError(
+            f"lo and hi must have shape (6,), got {lo_a.shape}, {hi_a.shape}", field=name
+        )
     if not (np.all(np.isfinite(lo_a)) and np.all(np.isfinite(hi_a))):
         raise InvalidInputError("must be finite", field=name)
     if np.any(hi_a < lo_a):
@@ -243,13 +254,19 @@ def _orientations_arg(orientations: npt.ArrayLike | None, spec: WorkspaceSpec) -
     if orientations is None:
         return None
     if spec.poses is not None:
-        raise InvalidInputError("give orientations or full poses (N, 6), not both",
-                                field="orientations")
+        raise InvalidInputError(
+            "give orientations or full poses (N, 6), not both", field="orientations"
+        )
     orient = np.atleast_2d(np.asarray(orientations, dtype=float))
-    if orient.ndim != 2 or orient.shape[1] != 3 or orient.shape[0] == 0 or not np.all(
-            np.isfinite(orient)):
-        raise InvalidInputError("expected a finite (K, 3) array of XYZ Euler angles, K >= 1",
-                                field="orientations")
+    if (
+        orient.ndim != 2
+        or orient.shape[1] != 3
+        or orient.shape[0] == 0
+        or not np.all(np.isfinite(orient))
+    ):
+        raise InvalidInputError(
+            "expected a finite (K, 3) array of XYZ Euler angles, K >= 1", field="orientations"
+        )
     return orient
 
 
@@ -274,8 +291,10 @@ def _levels_arg(levels: npt.ArrayLike | None, k: int) -> IntArray | None:
         return None
     arr = np.asarray(levels)
     if arr.shape != (k,) or arr.dtype.kind not in "iu" or arr.min() < 0:
-        raise InvalidInputError(f"expected {k} non-negative integer levels (one per orientation)",
-                                field="orientation_levels")
+        raise InvalidInputError(
+            f"expected {k} non-negative integer levels (one per orientation)",
+            field="orientation_levels",
+        )
     return arr.astype(np.int64)
 
 
@@ -330,12 +349,14 @@ def compute_map(
     eff = robot
     if remove_cable is not None:
         if not 0 <= int(remove_cable) < robot.m:
-            raise InvalidInputError(f"cable index must be in 0..{robot.m - 1}",
-                                    field="remove_cable")
+            raise InvalidInputError(
+                f"cable index must be in 0..{robot.m - 1}", field="remove_cable"
+            )
         eff = robot.without_cable(int(remove_cable))
     if eff.m < eff.dof:
-        raise UnsupportedError(f"{eff.m} cables cannot hold a {eff.dof}-DoF platform",
-                               field="remove_cable")
+        raise UnsupportedError(
+            f"{eff.m} cables cannot hold a {eff.dof}-DoF platform", field="remove_cable"
+        )
 
     n = spec.n
     orient = _orientations_arg(orientations, spec)
@@ -347,8 +368,13 @@ def compute_map(
     runner = resolve_executor(executor, n * K)
     per_task = task_size or getattr(runner, "task_poses", None) or chunk_size or DEFAULT_TASK_POSES
     reduction = None if keep_per_orientation else _Reduction(tolerance, orientation_mode, levels)
-    tasks = _Blocks(_Block(eff, spec.points[:0], orient, None, model, ebox, abox, wrench_closure,
-                           chunk, reduction), spec, max(1, per_task // K))
+    tasks = _Blocks(
+        _Block(
+            eff, spec.points[:0], orient, None, model, ebox, abox, wrench_closure, chunk, reduction
+        ),
+        spec,
+        max(1, per_task // K),
+    )
 
     per_margin = np.full((K, n) if reduction is None else (0, n), np.nan)
     margin = np.full(n, np.nan)

@@ -39,8 +39,13 @@ class CancelToken(Protocol):
 class Executor(Protocol):
     """Runs fn over tasks; on_result(i, fn(tasks[i])) in the caller's thread; False if cancelled."""
 
-    def run(self, fn: Callable[[Any], Any], tasks: Sequence[Any],
-            on_result: Callable[[int, Any], None], cancel: CancelToken | None = None) -> bool: ...
+    def run(
+        self,
+        fn: Callable[[Any], Any],
+        tasks: Sequence[Any],
+        on_result: Callable[[int, Any], None],
+        cancel: CancelToken | None = None,
+    ) -> bool: ...
 
 
 def _cancelled(cancel: CancelToken | None) -> bool:
@@ -50,8 +55,13 @@ def _cancelled(cancel: CancelToken | None) -> bool:
 class SerialExecutor:
     """Chunks one after another in the calling thread."""
 
-    def run(self, fn: Callable[[Any], Any], tasks: Sequence[Any],
-            on_result: Callable[[int, Any], None], cancel: CancelToken | None = None) -> bool:
+    def run(
+        self,
+        fn: Callable[[Any], Any],
+        tasks: Sequence[Any],
+        on_result: Callable[[int, Any], None],
+        cancel: CancelToken | None = None,
+    ) -> bool:
         for i, task in enumerate(tasks):
             if _cancelled(cancel):
                 return False
@@ -68,14 +78,23 @@ class ProcessExecutor:
         pool: an existing concurrent.futures.Executor to submit to (not shut down here).
     """
 
-    def __init__(self, max_workers: int | None = None, mp_context: str | None = None,
-                 pool: cf.Executor | None = None) -> None:
+    def __init__(
+        self,
+        max_workers: int | None = None,
+        mp_context: str | None = None,
+        pool: cf.Executor | None = None,
+    ) -> None:
         self.max_workers = max_workers or os.cpu_count() or 1
         self.mp_context = mp_context or ("forkserver" if sys.platform != "win32" else "spawn")
         self.pool = pool
 
-    def run(self, fn: Callable[[Any], Any], tasks: Sequence[Any],
-            on_result: Callable[[int, Any], None], cancel: CancelToken | None = None) -> bool:
+    def run(
+        self,
+        fn: Callable[[Any], Any],
+        tasks: Sequence[Any],
+        on_result: Callable[[int, Any], None],
+        cancel: CancelToken | None = None,
+    ) -> bool:
         if self.pool is not None:
             return _run_futures(self.pool, fn, tasks, on_result, cancel, 2 * self.max_workers)
         ctx = multiprocessing.get_context(self.mp_context)
@@ -86,9 +105,14 @@ class ProcessExecutor:
                 pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _run_futures(pool: cf.Executor, fn: Callable[[Any], Any], tasks: Sequence[Any],
-                 on_result: Callable[[int, Any], None], cancel: CancelToken | None,
-                 window: int) -> bool:
+def _run_futures(
+    pool: cf.Executor,
+    fn: Callable[[Any], Any],
+    tasks: Sequence[Any],
+    on_result: Callable[[int, Any], None],
+    cancel: CancelToken | None,
+    window: int,
+) -> bool:
     """Keep at most ``window`` chunks in flight so a cancel drops the rest quickly."""
     pending: dict[cf.Future[Any], int] = {}
     next_task = 0
@@ -122,9 +146,15 @@ class DaskExecutor:
     by ``client.run(solvers.workspace.warmup)``).
     """
 
-    def __init__(self, address: str | None = None, *, client: Any = None,
-                 window: int | None = None, retries: int = 0,
-                 task_poses: int | None = None) -> None:
+    def __init__(
+        self,
+        address: str | None = None,
+        *,
+        client: Any = None,
+        window: int | None = None,
+        retries: int = 0,
+        task_poses: int | None = None,
+    ) -> None:
         if (address is None) == (client is None):
             raise ValueError("give exactly one of address or client")
         self.address = address
@@ -133,8 +163,13 @@ class DaskExecutor:
         self.retries = retries
         self.task_poses = task_poses
 
-    def run(self, fn: Callable[[Any], Any], tasks: Sequence[Any],
-            on_result: Callable[[int, Any], None], cancel: CancelToken | None = None) -> bool:
+    def run(
+        self,
+        fn: Callable[[Any], Any],
+        tasks: Sequence[Any],
+        on_result: Callable[[int, Any], None],
+        cancel: CancelToken | None = None,
+    ) -> bool:
         from distributed import Client  # noqa: PLC0415 - optional or heavy, loaded on first use
 
         if self.client is not None:
@@ -142,8 +177,14 @@ class DaskExecutor:
         with Client(self.address, set_as_default=False) as client:
             return self._run(client, fn, tasks, on_result, cancel)
 
-    def _run(self, client: Any, fn: Callable[[Any], Any], tasks: Sequence[Any],
-             on_result: Callable[[int, Any], None], cancel: CancelToken | None) -> bool:
+    def _run(
+        self,
+        client: Any,
+        fn: Callable[[Any], Any],
+        tasks: Sequence[Any],
+        on_result: Callable[[int, Any], None],
+        cancel: CancelToken | None,
+    ) -> bool:
         """Submit a window of tasks, hand each result over as it lands, refill the window;
         cancellation is polled every 0.1 s also while no task finishes (a stalled cluster)."""
         window = self.window

@@ -186,7 +186,7 @@ def _solution_space(
     PG = None
     if G is not None:
         PG = np.zeros((N, m, G.shape[2]))
-        PG[:, :d, :] = X[:, :, r + 1:]
+        PG[:, :d, :] = X[:, :, r + 1 :]
     solved = good.copy()
     bad = np.flatnonzero(~good)
     if bad.size:
@@ -227,8 +227,16 @@ def _r2_tables(m: int) -> tuple[npt.NDArray[np.intp], ...]:
     jl = np.array([row[(int(j), int(l))] for _, j, l in tri], dtype=np.intp)
     il = np.array([row[(int(i), int(l))] for i, _, l in tri], dtype=np.intp)
     ij = np.array([row[(int(i), int(j))] for i, j, _ in tri], dtype=np.intp)
-    return (pairs[:, 0].copy(), pairs[:, 1].copy(), jl, il, ij, tri[:, 0].copy(),
-            tri[:, 1].copy(), tri[:, 2].copy())
+    return (
+        pairs[:, 0].copy(),
+        pairs[:, 1].copy(),
+        jl,
+        il,
+        ij,
+        tri[:, 0].copy(),
+        tri[:, 1].copy(),
+        tri[:, 2].copy(),
+    )
 
 
 def _candidates_r2(null: Array, t_p: Array, lo: Array, hi: Array, PG: Array | None) -> Array:
@@ -304,8 +312,7 @@ def _candidates_r2_closure(null: Array, t_p: Array, lo: Array, PG: Array | None)
     return value.min(axis=0)
 
 
-def _symmetric_candidates(null: Array, t_p: Array, lo: Array, hi: Array,
-                          PG: Array | None) -> Array:
+def _symmetric_candidates(null: Array, t_p: Array, lo: Array, hi: Array, PG: Array | None) -> Array:
     """Finite t_max, any r: the symmetric form of :func:`_candidates_r2` with gathers."""
     N, m, r = null.shape
     rho = hi - lo
@@ -384,8 +391,11 @@ def lp_margin(
     d, m = W.shape
     lo = np.asarray(t_min, dtype=float)
     hi = np.asarray(t_max, dtype=float)
-    if not (np.all(np.isfinite(W)) and np.all(np.isfinite(b))
-            and (generators is None or np.all(np.isfinite(generators)))):
+    if not (
+        np.all(np.isfinite(W))
+        and np.all(np.isfinite(b))
+        and (generators is None or np.all(np.isfinite(generators)))
+    ):
         return -np.inf  # degenerate geometry (e.g. a zero-length cable): not wrench-feasible
     if generators is None or generators.shape[1] == 0:
         vertices = b[None, :]
@@ -398,8 +408,12 @@ def lp_margin(
     A_eq = np.hstack([W, np.zeros((d, 1))])
     finite = np.isfinite(hi)
     eye = np.eye(m)
-    A_ub = np.vstack([np.hstack([-eye, np.ones((m, 1))]),
-                      np.hstack([eye[finite], np.ones((int(finite.sum()), 1))])])
+    A_ub = np.vstack(
+        [
+            np.hstack([-eye, np.ones((m, 1))]),
+            np.hstack([eye[finite], np.ones((int(finite.sum()), 1))]),
+        ]
+    )
     b_ub = np.concatenate([-lo, hi[finite]])
     bounds = [(None, None)] * (m + 1)
     worst = np.inf
@@ -463,8 +477,16 @@ def compiled_case(robot: Robot, model: str, wrench_closure: bool) -> bool:
     return bool(wrench_closure or np.all(np.isfinite(hi)) or np.all(np.isinf(hi)))
 
 
-def _compiled(robot: Robot, points: Array, outer: bool, R: Array, b: Array, G: Array | None,
-              model: GeometricModel, wrench_closure: bool) -> tuple[Array, BoolArray]:
+def _compiled(
+    robot: Robot,
+    points: Array,
+    outer: bool,
+    R: Array,
+    b: Array,
+    G: Array | None,
+    model: GeometricModel,
+    wrench_closure: bool,
+) -> tuple[Array, BoolArray]:
     """Margins (N,) [N] and the fallback mask (N,) from the compiled kernel; points (n, 3),
     R (K, 3, 3), b (K, d), G (K, d, g) | None (see ``_kernel.margins_r2`` for ``outer``)."""
     from solvers.workspace import _kernel  # noqa: PLC0415 - loads numba on first use
@@ -479,11 +501,22 @@ def _compiled(robot: Robot, points: Array, outer: bool, R: Array, b: Array, G: A
     margin = np.empty(N)
     fallback = np.empty(N, dtype=np.bool_)
     _kernel.margins_r2(
-        np.array(points, dtype=float, order="C"), outer, Rb, np.ascontiguousarray(b, dtype=float),
-        Gk, np.array(robot.exit_points, dtype=float), np.array(robot.pulley_axis, dtype=float),
+        np.array(points, dtype=float, order="C"),
+        outer,
+        Rb,
+        np.ascontiguousarray(b, dtype=float),
+        Gk,
+        np.array(robot.exit_points, dtype=float),
+        np.array(robot.pulley_axis, dtype=float),
         np.array(robot.pulley_radius, dtype=float),
-        model == "II" and robot.has_pulleys, np.array(robot.wrench_rows, dtype=np.intp), lo, hi,
-        bool(np.all(np.isinf(hi))), margin, fallback)
+        model == "II" and robot.has_pulleys,
+        np.array(robot.wrench_rows, dtype=np.intp),
+        lo,
+        hi,
+        bool(np.all(np.isinf(hi))),
+        margin,
+        fallback,
+    )
     return margin, fallback
 
 
@@ -503,18 +536,24 @@ def pose_margins(
     other robot, through :func:`reference_pose_margins` (the answers agree to rounding).
     """
     if not compiled_case(robot, model, wrench_closure):
-        return reference_pose_margins(robot, poses, model=model,
-                                      external_wrench_box=external_wrench_box,
-                                      acceleration_box=acceleration_box,
-                                      wrench_closure=wrench_closure)
+        return reference_pose_margins(
+            robot,
+            poses,
+            model=model,
+            external_wrench_box=external_wrench_box,
+            acceleration_box=acceleration_box,
+            wrench_closure=wrench_closure,
+        )
     X = as_robot_poses(robot, poses)
     if X.ndim != 2:
         X = X.reshape(-1, 6)
     b, G = wrench_set(robot, X, external_wrench_box, acceleration_box)
-    margin, fallback = _compiled(robot, X[:, :3], False, euler_xyz_to_matrix(X[:, 3:]), b, G,
-                                 model, wrench_closure)
-    return _finish(robot, X, margin, fallback, model, external_wrench_box, acceleration_box,
-                   wrench_closure)
+    margin, fallback = _compiled(
+        robot, X[:, :3], False, euler_xyz_to_matrix(X[:, 3:]), b, G, model, wrench_closure
+    )
+    return _finish(
+        robot, X, margin, fallback, model, external_wrench_box, acceleration_box, wrench_closure
+    )
 
 
 def orientation_margins(
@@ -536,34 +575,60 @@ def orientation_margins(
     n, K = points.shape[0], O.shape[0]
     if not compiled_case(robot, model, wrench_closure):
         poses = np.concatenate([np.hstack([points, np.broadcast_to(o, (n, 3))]) for o in O])
-        return reference_pose_margins(robot, poses, model=model,
-                                      external_wrench_box=external_wrench_box,
-                                      acceleration_box=acceleration_box,
-                                      wrench_closure=wrench_closure)
+        return reference_pose_margins(
+            robot,
+            poses,
+            model=model,
+            external_wrench_box=external_wrench_box,
+            acceleration_box=acceleration_box,
+            wrench_closure=wrench_closure,
+        )
     at = np.hstack([np.zeros((K, 3)), O])
     b, G = wrench_set(robot, at, external_wrench_box, acceleration_box)
-    margin, fallback = _compiled(robot, points, True, euler_xyz_to_matrix(O), b, G, model,
-                                 wrench_closure)
+    margin, fallback = _compiled(
+        robot, points, True, euler_xyz_to_matrix(O), b, G, model, wrench_closure
+    )
     if not fallback.any():
         return BatchMargins(margin, fallback)
     k = np.flatnonzero(fallback)
     poses = np.hstack([points[k % n], O[k // n]])
-    return _finish(robot, poses, margin, fallback, model, external_wrench_box, acceleration_box,
-                   wrench_closure, k)
+    return _finish(
+        robot,
+        poses,
+        margin,
+        fallback,
+        model,
+        external_wrench_box,
+        acceleration_box,
+        wrench_closure,
+        k,
+    )
 
 
-def _finish(robot: Robot, poses: Array, margin: Array, fallback: BoolArray,
-            model: GeometricModel, ebox: tuple[Array, Array] | None,
-            abox: tuple[Array, Array] | None, closure: bool,
-            where: npt.NDArray[np.intp] | None = None) -> BatchMargins:
+def _finish(
+    robot: Robot,
+    poses: Array,
+    margin: Array,
+    fallback: BoolArray,
+    model: GeometricModel,
+    ebox: tuple[Array, Array] | None,
+    abox: tuple[Array, Array] | None,
+    closure: bool,
+    where: npt.NDArray[np.intp] | None = None,
+) -> BatchMargins:
     """The kernel's flagged poses through the reference path: ``poses`` are all N poses
     (``where`` None) or only the flagged ones at indices ``where``. lp_mask: the reference's."""
     k = np.flatnonzero(fallback) if where is None else where
     lp_mask = np.zeros(margin.shape[0], dtype=bool)
     if k.size:
-        ref = reference_pose_margins(robot, poses[k] if where is None else poses, model=model,
-                                     external_wrench_box=ebox, acceleration_box=abox,
-                                     wrench_closure=closure)
+        ref = reference_pose_margins(
+            robot,
+            poses[k] if where is None else poses,
+            model=model,
+            external_wrench_box=ebox,
+            acceleration_box=abox,
+            wrench_closure=closure,
+        )
         margin[k] = ref.margin
         lp_mask[k] = ref.lp_mask
     return BatchMargins(margin, lp_mask)

@@ -62,8 +62,9 @@ def _box(robot_or_box: Robot | npt.ArrayLike | None, name: str = "box") -> Array
     else:
         box = np.asarray(robot_or_box, dtype=float)
     if box.shape != (2, 3) or not np.all(np.isfinite(box)):
-        raise InvalidInputError(f"expected a finite (2, 3) [[min], [max]] box, got {box.shape}",
-                                field=name)
+        raise InvalidInputError(
+            f"expected a finite (2, 3) [[min], [max]] box, got {box.shape}", field=name
+        )
     if np.any(box[1] < box[0]):
         raise InvalidInputError("max must be >= min on every axis", field=name)
     return box
@@ -81,8 +82,9 @@ def _counts(shape: int | tuple[int, ...], size: int, name: str) -> tuple[int, ..
     return counts
 
 
-def grid_points(box: Robot | npt.ArrayLike, shape: int | tuple[int, int, int] = 20, *,
-                inset: float = 0.0) -> WorkspaceSpec:
+def grid_points(
+    box: Robot | npt.ArrayLike, shape: int | tuple[int, int, int] = 20, *, inset: float = 0.0
+) -> WorkspaceSpec:
     """A cell-centred 3-D grid over a box (a Robot means its ``frame_box``).
 
     Args:
@@ -101,12 +103,19 @@ def grid_points(box: Robot | npt.ArrayLike, shape: int | tuple[int, int, int] = 
     mesh = np.meshgrid(*axes, indexing="ij")
     points = np.stack(mesh, axis=-1).reshape(-1, 3)
     cell = float(np.prod((b[1] - b[0]) / np.array(counts)))
-    return WorkspaceSpec(points=points, kind="grid", shape=counts, axes=axes, box=b,
-                         cell_volume=cell)
+    return WorkspaceSpec(
+        points=points, kind="grid", shape=counts, axes=axes, box=b, cell_volume=cell
+    )
 
 
-def slice_points(box: Robot | npt.ArrayLike, axis: int | str = "z", value: float | None = None,
-                 shape: int | tuple[int, int] = 50, *, inset: float = 0.0) -> WorkspaceSpec:
+def slice_points(
+    box: Robot | npt.ArrayLike,
+    axis: int | str = "z",
+    value: float | None = None,
+    shape: int | tuple[int, int] = 50,
+    *,
+    inset: float = 0.0,
+) -> WorkspaceSpec:
     """A cell-centred planar slice through a box, normal to ``axis`` at ``value``.
 
     Args:
@@ -141,8 +150,17 @@ def slice_points(box: Robot | npt.ArrayLike, axis: int | str = "z", value: float
     sbox[0, list(plane)], sbox[1, list(plane)] = lo, hi
     sbox[:, k] = level
     area = float(np.prod((hi - lo) / np.array(counts)))
-    return WorkspaceSpec(points=points, kind="slice", shape=counts, axes=axes, plane_axes=plane,
-                         slice_axis=k, slice_value=level, box=sbox, cell_area=area)
+    return WorkspaceSpec(
+        points=points,
+        kind="slice",
+        shape=counts,
+        axes=axes,
+        plane_axes=plane,
+        slice_axis=k,
+        slice_value=level,
+        box=sbox,
+        cell_area=area,
+    )
 
 
 def point_list(points: npt.ArrayLike) -> WorkspaceSpec:
@@ -151,13 +169,15 @@ def point_list(points: npt.ArrayLike) -> WorkspaceSpec:
     if arr.ndim == 1 and arr.shape[0] in (3, 6):
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] not in (3, 6):
-        raise InvalidInputError(f"expected (N, 3) points or (N, 6) poses, got {arr.shape}",
-                                field="points")
+        raise InvalidInputError(
+            f"expected (N, 3) points or (N, 6) poses, got {arr.shape}", field="points"
+        )
     if not np.all(np.isfinite(arr)):
         raise InvalidInputError("must be finite (no NaN or inf)", field="points")
     poses = arr if arr.shape[1] == 6 else None
-    return WorkspaceSpec(points=np.ascontiguousarray(arr[:, :3]), kind="points",
-                         shape=(arr.shape[0],), poses=poses)
+    return WorkspaceSpec(
+        points=np.ascontiguousarray(arr[:, :3]), kind="points", shape=(arr.shape[0],), poses=poses
+    )
 
 
 __all__ = ["WorkspaceSpec", "grid_points", "point_list", "slice_points"]

@@ -67,8 +67,9 @@ def tilted(tilt: float, azimuth: float, yaw: float) -> Array:
     return np.asarray(matrix_to_euler_xyz(R), dtype=np.float64)
 
 
-def cone_set(half_angle: float, rings: int = 3, azimuths: int = 8,
-             yaws: Sequence[float] = (0.0,)) -> TiltSet:
+def cone_set(
+    half_angle: float, rings: int = 3, azimuths: int = 8, yaws: Sequence[float] = (0.0,)
+) -> TiltSet:
     """Tilts 0, θ/rings, …, θ (``rings`` + 1 levels, θ = ``half_angle`` [rad]); ``azimuths``
     directions on every tilted ring; every orientation repeated for each yaw [rad].
     K = len(yaws) · (1 + rings · azimuths)."""
@@ -115,24 +116,42 @@ class OrientationMap:
         return self.wmap.n * self.tilts.size
 
 
-def orientation_map(robot: Robot, points: WorkspaceSpec | npt.ArrayLike, tilts: TiltSet,
-                    kind: OrientationKind = "total", **options: Any) -> OrientationMap:
+def orientation_map(
+    robot: Robot,
+    points: WorkspaceSpec | npt.ArrayLike,
+    tilts: TiltSet,
+    kind: OrientationKind = "total",
+    **options: Any,
+) -> OrientationMap:
     """The orientation workspace of ``tilts`` over ``points`` (positions (N, 3) or a spec).
 
     ``options`` go to :func:`compute_map` (boxes, remove_cable, model, tolerance, executor,
     progress, cancel, chunk_size, task_size); the orientations are folded in the workers.
     """
-    for name in ("orientations", "orientation_mode", "orientation_levels",
-                 "keep_per_orientation"):
+    for name in ("orientations", "orientation_mode", "orientation_levels", "keep_per_orientation"):
         if name in options:
             raise InvalidInputError("set by the orientation set", field=name)
-    wmap = compute_map(robot, points, orientations=tilts.orientations, orientation_mode="all",
-                       orientation_levels=tilts.levels, keep_per_orientation=False, **options)
+    wmap = compute_map(
+        robot,
+        points,
+        orientations=tilts.orientations,
+        orientation_mode="all",
+        orientation_levels=tilts.levels,
+        keep_per_orientation=False,
+        **options,
+    )
     assert wmap.max_level is not None
     reached = wmap.max_level >= 0
     max_tilt = np.where(reached, tilts.angles[np.maximum(wmap.max_level, 0)], np.nan)
     return OrientationMap(kind, wmap, tilts, max_tilt)
 
 
-__all__ = ["MAX_TILT", "OrientationMap", "TiltSet", "cone_set", "constant_set",
-           "orientation_map", "tilted"]
+__all__ = [
+    "MAX_TILT",
+    "OrientationMap",
+    "TiltSet",
+    "cone_set",
+    "constant_set",
+    "orientation_map",
+    "tilted",
+]

@@ -55,8 +55,9 @@ def _frame_outline(ax: Any, box: Array, plane: tuple[int, int]) -> None:
     ax.plot(xs, ys, color="black", lw=1.2, label="frame")
 
 
-def _exit_points(ax: Any, robot: Robot, removed: int | None, plane: tuple[int, int] | None,
-                 three_d: bool = False) -> None:
+def _exit_points(
+    ax: Any, robot: Robot, removed: int | None, plane: tuple[int, int] | None, three_d: bool = False
+) -> None:
     pts = np.asarray(robot.exit_points)
     proj = pts if three_d or plane is None else pts[:, list(plane)]
     groups: dict[tuple[float, ...], list[int]] = {}
@@ -72,15 +73,39 @@ def _exit_points(ax: Any, robot: Robot, removed: int | None, plane: tuple[int, i
             ax.scatter(*p, color=colour, marker=marker, s=40 if lost else 18, depthshade=False)
             ax.text(*p, f" {label}", color=colour, fontsize=7)
         else:
-            ax.scatter(p[0], p[1], color=colour, marker=marker, s=50 if lost else 22, zorder=5,
-                       clip_on=False)
-            ax.annotate(label, (p[0], p[1]), textcoords="offset points", xytext=(4, -10),
-                        fontsize=7, color=colour, annotation_clip=False)
+            ax.scatter(
+                p[0],
+                p[1],
+                color=colour,
+                marker=marker,
+                s=50 if lost else 22,
+                zorder=5,
+                clip_on=False,
+            )
+            ax.annotate(
+                label,
+                (p[0], p[1]),
+                textcoords="offset points",
+                xytext=(4, -10),
+                fontsize=7,
+                color=colour,
+                annotation_clip=False,
+            )
 
 
-def _slice_axes(fig: Figure, ax: Any, robot: Robot, wmap: WorkspaceMap, values: Array,
-                feasible: npt.NDArray[np.bool_], plane: tuple[int, int], axes: tuple[Array, ...],
-                norm: Normalize, title: str, cmap: str = CMAP) -> Any:
+def _slice_axes(
+    fig: Figure,
+    ax: Any,
+    robot: Robot,
+    wmap: WorkspaceMap,
+    values: Array,
+    feasible: npt.NDArray[np.bool_],
+    plane: tuple[int, int],
+    axes: tuple[Array, ...],
+    norm: Normalize,
+    title: str,
+    cmap: str = CMAP,
+) -> Any:
     na, nb = len(axes[0]), len(axes[1])
     grid = np.where(feasible, values, np.nan).reshape(na, nb)
     base = np.where(feasible, np.nan, 1.0).reshape(na, nb)  # infeasible: light grey
@@ -123,18 +148,29 @@ def slice_figure(robot: Robot, wmap: WorkspaceMap, *, title: str | None = None) 
     ax = fig.add_subplot(1, 1, 1)
     norm = _norm(robot, wmap)
     head = title or _describe(robot, wmap)
-    sub = (f"{AXIS_NAMES[spec.slice_axis]} = {spec.slice_value:.3f} m: feasible "
-           f"{100 * wmap.feasible_fraction:.1f} % ({wmap.feasible_area:.2f} m²)")
-    mesh = _slice_axes(fig, ax, robot, wmap, wmap.margin, wmap.feasible, plane, spec.axes, norm,
-                       f"{head}\n{sub}")
+    sub = (
+        f"{AXIS_NAMES[spec.slice_axis]} = {spec.slice_value:.3f} m: feasible "
+        f"{100 * wmap.feasible_fraction:.1f} % ({wmap.feasible_area:.2f} m²)"
+    )
+    mesh = _slice_axes(
+        fig, ax, robot, wmap, wmap.margin, wmap.feasible, plane, spec.axes, norm, f"{head}\n{sub}"
+    )
     fig.colorbar(mesh, ax=ax, label="margin [N] (uniform tension slack)")
     fig.tight_layout()
     return fig
 
 
-def _layer_panels(fig: Figure, robot: Robot, wmap: WorkspaceMap, values: Array,
-                  feasible: npt.NDArray[np.bool_], norm: Normalize, cmap: str,
-                  axis: int | str, levels: int) -> Any:
+def _layer_panels(
+    fig: Figure,
+    robot: Robot,
+    wmap: WorkspaceMap,
+    values: Array,
+    feasible: npt.NDArray[np.bool_],
+    norm: Normalize,
+    cmap: str,
+    axis: int | str,
+    levels: int,
+) -> Any:
     """``levels`` evenly spaced layers of grid values (N,) side by side; the last mesh."""
     spec = wmap.spec
     k = AXIS_NAMES.index(axis) if isinstance(axis, str) else int(axis)
@@ -151,10 +187,19 @@ def _layer_panels(fig: Figure, robot: Robot, wmap: WorkspaceMap, values: Array,
         m2 = np.moveaxis(grid_values[tuple(sl)], k, -1)[..., 0]
         f2 = np.moveaxis(feas[tuple(sl)], k, -1)[..., 0]
         frac = float(f2.mean())
-        mesh = _slice_axes(fig, ax, robot, wmap, m2.ravel(), f2.ravel(), plane,
-                           (spec.axes[plane[0]], spec.axes[plane[1]]), norm,
-                           f"{AXIS_NAMES[k]} = {spec.axes[k][level]:.2f} m ({100 * frac:.0f} %)",
-                           cmap)
+        mesh = _slice_axes(
+            fig,
+            ax,
+            robot,
+            wmap,
+            m2.ravel(),
+            f2.ravel(),
+            plane,
+            (spec.axes[plane[0]], spec.axes[plane[1]]),
+            norm,
+            f"{AXIS_NAMES[k]} = {spec.axes[k][level]:.2f} m ({100 * frac:.0f} %)",
+            cmap,
+        )
     fig.subplots_adjust(top=0.8)  # room for a two-line title
     return mesh
 
@@ -165,24 +210,43 @@ def _layers_size(wmap: WorkspaceMap, axis: int | str, levels: int) -> tuple[floa
     return 3.6 * n + 1.2, 4.6
 
 
-def grid_slices_figure(robot: Robot, wmap: WorkspaceMap, *, axis: int | str = "z",
-                       levels: int = 4, title: str | None = None) -> Figure:
+def grid_slices_figure(
+    robot: Robot,
+    wmap: WorkspaceMap,
+    *,
+    axis: int | str = "z",
+    levels: int = 4,
+    title: str | None = None,
+) -> Figure:
     """``levels`` evenly spaced layers of a 3-D grid map, normal to ``axis``."""
     if wmap.spec.kind != "grid":
         raise InvalidInputError("expected a map over grid_points(...)", field="wmap")
     fig = Figure(figsize=_layers_size(wmap, axis, levels))
     FigureCanvasAgg(fig)
-    mesh = _layer_panels(fig, robot, wmap, wmap.margin, wmap.feasible, _norm(robot, wmap), CMAP,
-                         axis, levels)
-    fig.suptitle(title or f"{_describe(robot, wmap)}: feasible {100 * wmap.feasible_fraction:.1f}"
-                 f" % of the grid, {wmap.feasible_volume:.1f} m³", fontsize=10)
+    mesh = _layer_panels(
+        fig, robot, wmap, wmap.margin, wmap.feasible, _norm(robot, wmap), CMAP, axis, levels
+    )
+    fig.suptitle(
+        title
+        or f"{_describe(robot, wmap)}: feasible {100 * wmap.feasible_fraction:.1f}"
+        f" % of the grid, {wmap.feasible_volume:.1f} m³",
+        fontsize=10,
+    )
     if mesh is not None:
         fig.colorbar(mesh, ax=fig.axes, label="margin [N]", shrink=0.8)
     return fig
 
 
-def tilt_figure(robot: Robot, wmap: WorkspaceMap, max_tilt: Array, max_angle: float, *,
-                axis: int | str = "z", levels: int = 4, title: str | None = None) -> Figure:
+def tilt_figure(
+    robot: Robot,
+    wmap: WorkspaceMap,
+    max_tilt: Array,
+    max_angle: float,
+    *,
+    axis: int | str = "z",
+    levels: int = 4,
+    title: str | None = None,
+) -> Figure:
     """The largest reachable tilt at every position [deg] as a colour map (grey: not even the
     upright platform is feasible): one slice, or ``levels`` layers of a grid.
 
@@ -190,21 +254,34 @@ def tilt_figure(robot: Robot, wmap: WorkspaceMap, max_tilt: Array, max_angle: fl
     """
     spec = wmap.spec
     if spec.kind not in ("slice", "grid"):
-        raise InvalidInputError("expected a map over slice_points(...) or grid_points(...)",
-                                field="wmap")
+        raise InvalidInputError(
+            "expected a map over slice_points(...) or grid_points(...)", field="wmap"
+        )
     degrees = np.degrees(max_tilt)
     reached = np.isfinite(max_tilt)
     norm = Normalize(vmin=0.0, vmax=max(float(np.degrees(max_angle)), 1e-9))
     full = 100.0 * float(np.mean(max_tilt >= max_angle - 1e-12)) if max_tilt.size else 0.0
-    head = title or (f"{_describe(robot, wmap)}\nmax tilt (cone up to "
-                     f"{np.degrees(max_angle):.0f}°: {full:.1f} % of the points)")
+    head = title or (
+        f"{_describe(robot, wmap)}\nmax tilt (cone up to "
+        f"{np.degrees(max_angle):.0f}°: {full:.1f} % of the points)"
+    )
     if spec.kind == "slice" and spec.slice_axis is not None:
         plane = (spec.plane_axes[0], spec.plane_axes[1])
         fig = _slice_canvas(robot, plane)
         ax = fig.add_subplot(1, 1, 1)
-        mesh = _slice_axes(fig, ax, robot, wmap, degrees, reached, plane, spec.axes, norm,
-                           f"{head}\n{AXIS_NAMES[spec.slice_axis]} = {spec.slice_value:.3f} m",
-                           TILT_CMAP)
+        mesh = _slice_axes(
+            fig,
+            ax,
+            robot,
+            wmap,
+            degrees,
+            reached,
+            plane,
+            spec.axes,
+            norm,
+            f"{head}\n{AXIS_NAMES[spec.slice_axis]} = {spec.slice_value:.3f} m",
+            TILT_CMAP,
+        )
         fig.colorbar(mesh, ax=ax, label="largest feasible tilt [deg]")
         fig.tight_layout()
         return fig
@@ -217,8 +294,14 @@ def tilt_figure(robot: Robot, wmap: WorkspaceMap, max_tilt: Array, max_angle: fl
     return fig
 
 
-def view3d_figure(robot: Robot, wmap: WorkspaceMap, *, max_points: int = 6000,
-                  title: str | None = None, seed: int = 0) -> Figure:
+def view3d_figure(
+    robot: Robot,
+    wmap: WorkspaceMap,
+    *,
+    max_points: int = 6000,
+    title: str | None = None,
+    seed: int = 0,
+) -> Figure:
     """3-D scatter of the feasible points coloured by margin, with the frame and exit points."""
     fig = Figure(figsize=(7.0, 6.0))
     FigureCanvasAgg(fig)
@@ -229,8 +312,17 @@ def view3d_figure(robot: Robot, wmap: WorkspaceMap, *, max_points: int = 6000,
         keep = np.random.default_rng(seed).choice(len(pts), size=max_points, replace=False)
         pts, vals = pts[keep], vals[keep]
     norm = _norm(robot, wmap)
-    sc = ax.scatter(pts[:, 0], pts[:, 1], pts[:, 2], c=np.clip(vals, norm.vmin, norm.vmax),
-                    cmap=CMAP, norm=norm, s=4, alpha=0.5, depthshade=False)
+    sc = ax.scatter(
+        pts[:, 0],
+        pts[:, 1],
+        pts[:, 2],
+        c=np.clip(vals, norm.vmin, norm.vmax),
+        cmap=CMAP,
+        norm=norm,
+        s=4,
+        alpha=0.5,
+        depthshade=False,
+    )
     box = np.asarray(robot.frame_box, dtype=float)
     corners = np.array(list(itertools.product(*box.T)))
     for a, b in itertools.combinations(range(8), 2):
@@ -243,8 +335,10 @@ def view3d_figure(robot: Robot, wmap: WorkspaceMap, *, max_points: int = 6000,
     span = box[1] - box[0]
     ax.set_box_aspect(tuple(np.maximum(span, 0.15 * span.max())))
     vol = "" if not np.isfinite(wmap.feasible_volume) else f", {wmap.feasible_volume:.1f} m³"
-    ax.set_title(title or f"{_describe(robot, wmap)}\nfeasible "
-                 f"{100 * wmap.feasible_fraction:.1f} %{vol}", fontsize=9)
+    ax.set_title(
+        title or f"{_describe(robot, wmap)}\nfeasible {100 * wmap.feasible_fraction:.1f} %{vol}",
+        fontsize=9,
+    )
     fig.colorbar(sc, ax=ax, label="margin [N]", shrink=0.6)
     return fig
 
@@ -268,8 +362,10 @@ def orientation_figure(robot: Robot, omap: OrientationMap) -> Figure:
         o = np.degrees(omap.tilts.orientations[0])
         what = f"constant orientation ({o[0]:.0f}°, {o[1]:.0f}°, {o[2]:.0f}°)"
     else:
-        what = (f"total orientation: {omap.tilts.size} orientations, tilt ≤ "
-                f"{np.degrees(angles[-1]):.0f}°")
+        what = (
+            f"total orientation: {omap.tilts.size} orientations, tilt ≤ "
+            f"{np.degrees(angles[-1]):.0f}°"
+        )
     return map_figure(robot, omap.wmap, title=f"{_describe(robot, omap.wmap)}\n{what}")
 
 
@@ -281,5 +377,12 @@ def save_png(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
     return out
 
 
-__all__ = ["grid_slices_figure", "map_figure", "orientation_figure", "save_png",
-           "slice_figure", "tilt_figure", "view3d_figure"]
+__all__ = [
+    "grid_slices_figure",
+    "map_figure",
+    "orientation_figure",
+    "save_png",
+    "slice_figure",
+    "tilt_figure",
+    "view3d_figure",
+]

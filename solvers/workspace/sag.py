@@ -57,9 +57,14 @@ class SagWorkspace:
         return float(np.mean(self.feasible)) if self.feasible.size else 0.0
 
 
-def sag_workspace(robot: Robot, points: WorkspaceSpec | npt.ArrayLike, *,
-                  method: Method | str = "barycenter", model: GeometricModel | None = None,
-                  external_wrench: npt.ArrayLike | None = None) -> SagWorkspace:
+def sag_workspace(
+    robot: Robot,
+    points: WorkspaceSpec | npt.ArrayLike,
+    *,
+    method: Method | str = "barycenter",
+    model: GeometricModel | None = None,
+    external_wrench: npt.ArrayLike | None = None,
+) -> SagWorkspace:
     """Feasibility with sag at points (N, 3) (zero orientation) or poses (N, 6), or a
     :class:`WorkspaceSpec`'s points (module doc)."""
     X = _poses(points)
@@ -69,8 +74,7 @@ def sag_workspace(robot: Robot, points: WorkspaceSpec | npt.ArrayLike, *,
     its = np.zeros(n, dtype=np.int_)
     statuses: list[Status] = []
     for k in range(n):
-        s = distribute_sag(robot, X[k], method=method, model=model,
-                           external_wrench=external_wrench)
+        s = distribute_sag(robot, X[k], method=method, model=model, external_wrench=external_wrench)
         d = s.distribution
         statuses.append(d.status)
         its[k] = s.iterations
@@ -85,24 +89,25 @@ def sag_workspace(robot: Robot, points: WorkspaceSpec | npt.ArrayLike, *,
     return SagWorkspace(X, feasible, tuple(statuses), margins, sag, angle, its)
 
 
-
-
 def _poses(points: WorkspaceSpec | npt.ArrayLike) -> Array:
     """Poses (N, 6) from points (N, 3) (zero orientation), poses (N, 6) or a spec's points."""
     raw = points.points if isinstance(points, WorkspaceSpec) else points
     try:
         P = np.atleast_2d(np.asarray(raw, dtype=float))
     except (TypeError, ValueError):
-        raise InvalidInputError("expected (N, 3) points or (N, 6) poses of numbers",
-                                field="points") from None
+        raise InvalidInputError(
+            "expected (N, 3) points or (N, 6) poses of numbers", field="points"
+        ) from None
     if P.ndim != 2 or P.shape[1] not in (3, 6):
-        raise InvalidInputError(f"expected (N, 3) points or (N, 6) poses, got {P.shape}",
-                                field="points")
+        raise InvalidInputError(
+            f"expected (N, 3) points or (N, 6) poses, got {P.shape}", field="points"
+        )
     if not np.all(np.isfinite(P)):
         raise InvalidInputError("must be finite (no NaN or inf)", field="points")
     if P.shape[0] > MAX_SAG_POSES:
-        raise InvalidInputError(f"at most {MAX_SAG_POSES} poses with catenary cables",
-                                field="points")
+        raise InvalidInputError(
+            f"at most {MAX_SAG_POSES} poses with catenary cables", field="points"
+        )
     return np.hstack([P, np.zeros((P.shape[0], 3))]) if P.shape[1] == 3 else P
 
 
@@ -133,10 +138,15 @@ class SagVerdict:
     reason: str
 
 
-def sag_negligible(robot: Robot, points: WorkspaceSpec | npt.ArrayLike, *,
-                   tension_tolerance: float = 0.01, length_tolerance: float = 1e-3,
-                   method: Method | str = "barycenter", model: GeometricModel | None = None
-                   ) -> SagVerdict:
+def sag_negligible(
+    robot: Robot,
+    points: WorkspaceSpec | npt.ArrayLike,
+    *,
+    tension_tolerance: float = 0.01,
+    length_tolerance: float = 1e-3,
+    method: Method | str = "barycenter",
+    model: GeometricModel | None = None,
+) -> SagVerdict:
     """Compare the straight model with the catenary over points (N, 3) / poses (N, 6) or a
     :class:`WorkspaceSpec` (at most :data:`MAX_SAG_POSES`): the worst tension error relative
     to the catenary's tensions, the worst unstrained-length error [m], and the verdict
@@ -165,9 +175,9 @@ def sag_negligible(robot: Robot, points: WorkspaceSpec | npt.ArrayLike, *,
         W0 = robot.rows_of(wrench_from_geometry(geom), axis=-2)
         w = robot.rows_of(wrench_to_balance(robot, X))
         if meth is Method.QP_STIFFNESS:
-
-            stiff = StiffnessModel(probe=np.ones(W0.shape[0]),
-                                   cable_stiffness=EA / (geom.lengths + robot.dead_lengths))
+            stiff = StiffnessModel(
+                probe=np.ones(W0.shape[0]), cable_stiffness=EA / (geom.lengths + robot.dead_lengths)
+            )
         else:
             stiff = None
         d0 = solve_problem(W0, w, robot.t_min, robot.t_max, method=meth, stiffness=stiff)
@@ -187,19 +197,45 @@ def sag_negligible(robot: Robot, points: WorkspaceSpec | npt.ArrayLike, *,
     worst_l = float(np.max(l_err[both])) if np.any(both) else float("nan")
     if np.any(disagree):
         k = int(np.argmax(disagree))
-        ok, reason = False, (f"{int(disagree.sum())} of {n} poses are feasible in one model "
-                             f"only (first: pose {k}, {poses[k, :3].tolist()} m)")
+        ok, reason = (
+            False,
+            (
+                f"{int(disagree.sum())} of {n} poses are feasible in one model "
+                f"only (first: pose {k}, {poses[k, :3].tolist()} m)"
+            ),
+        )
     elif not np.any(both):
         ok, reason = False, "no pose has an applicable answer in both models"
     elif worst_t > tension_tolerance or worst_l > length_tolerance:
-        ok, reason = False, (f"the straight model errs by up to {worst_t:.3g} in tension "
-                             f"(tolerance {tension_tolerance:g}) and {worst_l:.3g} m in length "
-                             f"(tolerance {length_tolerance:g} m)")
+        ok, reason = (
+            False,
+            (
+                f"the straight model errs by up to {worst_t:.3g} in tension "
+                f"(tolerance {tension_tolerance:g}) and {worst_l:.3g} m in length "
+                f"(tolerance {length_tolerance:g} m)"
+            ),
+        )
     else:
-        ok, reason = True, (f"the straight model is within {worst_t:.3g} in tension and "
-                            f"{worst_l:.3g} m in length over {int(both.sum())} poses")
-    return SagVerdict(poses, t_err, l_err, disagree, sag, worst_t, worst_l,
-                      tension_tolerance, length_tolerance, ok, reason)
+        ok, reason = (
+            True,
+            (
+                f"the straight model is within {worst_t:.3g} in tension and "
+                f"{worst_l:.3g} m in length over {int(both.sum())} poses"
+            ),
+        )
+    return SagVerdict(
+        poses,
+        t_err,
+        l_err,
+        disagree,
+        sag,
+        worst_t,
+        worst_l,
+        tension_tolerance,
+        length_tolerance,
+        ok,
+        reason,
+    )
 
 
 __all__ = ["MAX_SAG_POSES", "SagVerdict", "SagWorkspace", "sag_negligible", "sag_workspace"]

@@ -13,8 +13,15 @@ import functools
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-PACKAGES = ("models", "solvers", "api_schemas", "service", "cdpr_client", "simulation",
-            "cdpr_devtools")
+PACKAGES = (
+    "models",
+    "solvers",
+    "api_schemas",
+    "service",
+    "cdpr_client",
+    "simulation",
+    "cdpr_devtools",
+)
 #: layer -> the project packages it may import (design §2: service -> solvers -> models, …)
 ALLOWED = {
     "models": {"models"},
@@ -22,8 +29,15 @@ ALLOWED = {
     "api_schemas": {"api_schemas"},
     "cdpr_client": {"cdpr_client", "api_schemas"},
     "simulation": {"simulation", "solvers", "models", "cdpr_client", "api_schemas"},
-    "service": {"service", "solvers", "models", "api_schemas", "cdpr_client", "simulation",
-                "cdpr_devtools"},
+    "service": {
+        "service",
+        "solvers",
+        "models",
+        "api_schemas",
+        "cdpr_client",
+        "simulation",
+        "cdpr_devtools",
+    },
     # tools beside the product: they start the server as a subprocess and talk to it through the
     # client only (so the CLI's ``bench --local`` / ``soak`` and the tests use them without a
     # cycle)
@@ -58,7 +72,8 @@ def _modules() -> dict[str, Path]:
 def _is_type_checking(node: ast.If) -> bool:
     t = node.test
     return (isinstance(t, ast.Name) and t.id == "TYPE_CHECKING") or (
-        isinstance(t, ast.Attribute) and t.attr == "TYPE_CHECKING")
+        isinstance(t, ast.Attribute) and t.attr == "TYPE_CHECKING"
+    )
 
 
 def _imports(module: str, path: Path, known: set[str]) -> set[str]:
@@ -159,22 +174,30 @@ def test_the_walker_finds_a_cycle() -> None:
 def test_no_import_cycles() -> None:
     cycles = _package_cycles(_graph())
     assert cycles == [], "import cycles (in-function imports included): " + "; ".join(
-        " <-> ".join(c) for c in cycles)
+        " <-> ".join(c) for c in cycles
+    )
 
 
 def test_layers_point_one_way() -> None:
     bad = sorted(
-        f"{a} -> {b}" for a, bs in _graph().items() for b in bs
-        if b.split(".")[0] not in ALLOWED[a.split(".")[0]] and b not in LEAVES)
+        f"{a} -> {b}"
+        for a, bs in _graph().items()
+        for b in bs
+        if b.split(".")[0] not in ALLOWED[a.split(".")[0]] and b not in LEAVES
+    )
     assert bad == []
 
 
 def test_service_sub_packages_point_one_way() -> None:
     bad = sorted(
-        f"{a} -> {b}" for a, bs in _graph().items() for b in bs
+        f"{a} -> {b}"
+        for a, bs in _graph().items()
+        for b in bs
         for pkg, forbidden in SERVICE_FORBIDDEN.items()
-        if (a == pkg or a.startswith(pkg + ".")) and a not in APP_ASSEMBLIES
-        and any(b == f or b.startswith(f + ".") for f in forbidden))
+        if (a == pkg or a.startswith(pkg + "."))
+        and a not in APP_ASSEMBLIES
+        and any(b == f or b.startswith(f + ".") for f in forbidden)
+    )
     assert bad == []
 
 
@@ -240,7 +263,10 @@ def test_the_kernel_subpackage_is_layered() -> None:
 def test_the_kernel_is_reached_through_the_tension_package() -> None:
     """Outside solvers.tension no module of the product imports the kernel sub-package: the
     service, the simulation and the other solvers use ``solvers.tension``'s public names."""
-    bad = sorted(f"{a} -> {b}" for a, bs in _graph().items() for b in bs
-                 if b.startswith("solvers.tension.kernel")
-                 and not a.startswith("solvers.tension"))
+    bad = sorted(
+        f"{a} -> {b}"
+        for a, bs in _graph().items()
+        for b in bs
+        if b.startswith("solvers.tension.kernel") and not a.startswith("solvers.tension")
+    )
     assert bad == []

@@ -19,8 +19,14 @@ TOKEN = "client-token-42"
 
 @pytest.fixture(scope="module")
 def test_client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
-    app = create_app(Settings(db_path=tmp_path_factory.mktemp("cl") / "db.sqlite3",
-                              token=SecretStr(TOKEN), log_json=False, log_level="warning"))
+    app = create_app(
+        Settings(
+            db_path=tmp_path_factory.mktemp("cl") / "db.sqlite3",
+            token=SecretStr(TOKEN),
+            log_json=False,
+            log_level="warning",
+        )
+    )
     with TestClient(app) as tc:
         yield tc
 

@@ -18,11 +18,20 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_the_benchmark_imports_nothing_beyond_the_client() -> None:
     """Importing the benchmark loads neither numpy nor any server or solver package (the
     client distribution installs without them)."""
-    code = ("import json, sys, cdpr_client.benchmark; print(json.dumps(sorted(m for m in "
-            "('numpy', 'service', 'solvers', 'models', 'simulation', 'fastapi') "
-            "if m in sys.modules)))")
-    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         cwd=ROOT, env={"PYTHONPATH": str(ROOT)}, timeout=120, check=True)
+    code = (
+        "import json, sys, cdpr_client.benchmark; print(json.dumps(sorted(m for m in "
+        "('numpy', 'service', 'solvers', 'models', 'simulation', 'fastapi') "
+        "if m in sys.modules)))"
+    )
+    run = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env={"PYTHONPATH": str(ROOT)},
+        timeout=120,
+        check=True,
+    )
     assert json.loads(run.stdout) == []
 
 
@@ -31,8 +40,7 @@ def test_percentiles_equal_numpy_linear_interpolation(n: int) -> None:
     """p50 / p99 of any sample equal numpy.percentile's default (linear) to rounding."""
     values = sorted(np.random.default_rng(n).lognormal(5.0, 1.0, n).tolist())
     for q in (0.0, 50.0, 99.0, 100.0):
-        assert percentile(values, q) == pytest.approx(float(np.percentile(values, q)),
-                                                      rel=1e-12)
+        assert percentile(values, q) == pytest.approx(float(np.percentile(values, q)), rel=1e-12)
     st = summarize("s", [v * 1e-6 for v in values], [1.0, 3.0])
     assert st.p99_us == pytest.approx(float(np.percentile(values, 99)), rel=1e-12)
     assert st.mean_us == pytest.approx(float(np.mean(values)), rel=1e-12)

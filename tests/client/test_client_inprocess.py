@@ -45,8 +45,9 @@ def test_clearance(client: Client) -> None:
     tilted = client.clearance("rowc", [[1.5, 0.35, 0.59, 0, 0, 0.05]], margin=0.0)
     assert not tilted.interference
     assert tilted.poses[0].status == "clear"
-    stop = client.emergency_stop("romp", pose=[0, -0.12, 1.5175, 0, 0, 0],
-                                 twist=[0.5, 0, 0, 0, 0, 0], interference=True)
+    stop = client.emergency_stop(
+        "romp", pose=[0, -0.12, 1.5175, 0, 0, 0], twist=[0.5, 0, 0, 0, 0, 0], interference=True
+    )
     assert stop.clearance is not None
     assert stop.clearance.status == "clear"
 
@@ -83,8 +84,9 @@ def test_compute_endpoints(client: Client) -> None:
     assert W.shape == (6, 8)
     L = client.cable_lengths("rowc", [POSE, POSE]).lengths
     assert np.allclose(L[0], g.lengths)
-    d = client.distribute("rowc", pose=POSE, method="intermediate", nu=0.5,
-                          external_wrench=[0, 30, 0, 0, 0, 0])
+    d = client.distribute(
+        "rowc", pose=POSE, method="intermediate", nu=0.5, external_wrench=[0, 30, 0, 0, 0, 0]
+    )
     assert d.status == "feasible"
     assert np.abs(W @ np.array(d.tensions) + np.array(d.wrench)).max() < 1e-6
     p = client.polygon("rowc", pose=POSE)
@@ -95,8 +97,7 @@ def test_compute_endpoints(client: Client) -> None:
     with pytest.raises(RequestInvalid):  # validated client-side with the wire model
         client.distribute("rowc", pose=[1, 2, 3])
     with pytest.raises(ApiError) as exc:  # and server-side
-        client.request("POST", "/robots/rowc/distribute", DistributionResponse,
-                       {"pose": [1, 2, 3]})
+        client.request("POST", "/robots/rowc/distribute", DistributionResponse, {"pose": [1, 2, 3]})
     assert exc.value.status == 422
     assert exc.value.field == "pose"
 
@@ -104,22 +105,25 @@ def test_compute_endpoints(client: Client) -> None:
 def test_jobs_with_progress(client: Client) -> None:
     ws = client.workspace("rowc", region={"kind": "slice", "shape": [10, 10]})
     assert ws.n_points == 100
-    assert client.workspace_plot("rowc", region={"kind": "slice", "shape": [8, 8]})[:4] == \
-        b"\x89PNG"
-    small = client.submit_workspace("rowc", region={"kind": "grid", "shape": [6, 6, 6]},
-                                    plot=True, include_points=False)
+    assert (
+        client.workspace_plot("rowc", region={"kind": "slice", "shape": [8, 8]})[:4] == b"\x89PNG"
+    )
+    small = client.submit_workspace(
+        "rowc", region={"kind": "grid", "shape": [6, 6, 6]}, plot=True, include_points=False
+    )
     client.wait_job(small.id, poll=0.05, timeout=60)
     assert client.job_plot(small.id)[:4] == b"\x89PNG"
-    job = client.submit_workspace("rowc", region={"kind": "grid", "shape": [25, 25, 25]},
-                                  include_points=False)
+    job = client.submit_workspace(
+        "rowc", region={"kind": "grid", "shape": [25, 25, 25]}, include_points=False
+    )
     seen: list[float] = []
-    result = client.wait_job(job.id, lambda info: seen.append(info.progress), poll=0.05,
-                             timeout=60)
+    result = client.wait_job(job.id, lambda info: seen.append(info.progress), poll=0.05, timeout=60)
     assert result.result["n_points"] == 25**3
     assert seen
     assert seen[-1] == 1.0
-    big = client.submit_workspace("rowc", region={"kind": "grid", "shape": [90, 90, 90]},
-                                  include_points=False)
+    big = client.submit_workspace(
+        "rowc", region={"kind": "grid", "shape": [90, 90, 90]}, include_points=False
+    )
     client.cancel_job(big.id)
     with pytest.raises(JobFailed) as exc:
         client.wait_job(big.id, poll=0.05, timeout=60)
@@ -127,11 +131,15 @@ def test_jobs_with_progress(client: Client) -> None:
 
 
 def test_stream_in_process(client: Client, test_client: TestClient) -> None:
-    with test_client.websocket_connect(
-        "/api/v1/robots/rowc/stream?encoding=msgpack&method=sotda_corners",
-        headers={"Authorization": f"Bearer {client.token}"},
-    ) as session, client.stream("rowc", encoding="msgpack", deadline=None,
-                                transport=InProcessTransport(session)) as s:
+    with (
+        test_client.websocket_connect(
+            "/api/v1/robots/rowc/stream?encoding=msgpack&method=sotda_corners",
+            headers={"Authorization": f"Bearer {client.token}"},
+        ) as session,
+        client.stream(
+            "rowc", encoding="msgpack", deadline=None, transport=InProcessTransport(session)
+        ) as s,
+    ):
         for _ in range(20):
             reply = s.step({"pose": POSE})
             assert reply.status == "feasible"
@@ -168,8 +176,14 @@ def test_retries_idempotent_calls_only() -> None:
 
 
 def test_async_client_over_asgi_transport(tmp_path: Path) -> None:
-    app = create_app(Settings(db_path=tmp_path / "a.sqlite3", token=SecretStr("t"), log_json=False,
-                              log_level="warning"))
+    app = create_app(
+        Settings(
+            db_path=tmp_path / "a.sqlite3",
+            token=SecretStr("t"),
+            log_json=False,
+            log_level="warning",
+        )
+    )
 
     async def run() -> None:
         async with app.router.lifespan_context(app):
@@ -188,8 +202,7 @@ def test_async_client_over_asgi_transport(tmp_path: Path) -> None:
                 rowc = await c.get_robot("rowc")
                 made = await c.create_robot(dict(rowc.definition, name="async-bot"))
                 assert made.version == 1
-                job = await c.submit_workspace("rowc", region={"kind": "grid",
-                                                               "shape": [8, 8, 8]})
+                job = await c.submit_workspace("rowc", region={"kind": "grid", "shape": [8, 8, 8]})
                 res = await c.wait_job(job.id, poll=0.05, timeout=60)
                 assert res.result["n_points"] == 512
                 with pytest.raises(ApiError):
@@ -200,19 +213,32 @@ def test_async_client_over_asgi_transport(tmp_path: Path) -> None:
 
 def test_motion_and_estimation_methods(client: Client) -> None:
     lim = {"max_velocity": 0.1, "max_acceleration": 0.2, "max_jerk": 1.0}
-    tr = client.point_to_point("rowc", current={"pose": POSE}, target=[1.6, 0.35, 0.59, 0, 0, 0],
-                               limits=lim, sampling={"model": "I", "decimate": 10})
+    tr = client.point_to_point(
+        "rowc",
+        current={"pose": POSE},
+        target=[1.6, 0.35, 0.59, 0, 0, 0],
+        limits=lim,
+        sampling={"model": "I", "decimate": 10},
+    )
     assert tr.status == "ok"
     assert tr.samples is not None
-    path = client.path_trajectory("rowc", reference="rowc_line",
-                                  sampling={"model": "I", "include_samples": False})
+    path = client.path_trajectory(
+        "rowc", reference="rowc_line", sampling={"model": "I", "include_samples": False}
+    )
     assert path.feasibility == "feasible"
-    stop = client.emergency_stop("rowc", state={"pose": POSE, "twist": [0.1, 0, 0, 0, 0, 0]},
-                                 model="I")
+    stop = client.emergency_stop(
+        "rowc", state={"pose": POSE, "twist": [0.1, 0, 0, 0, 0, 0]}, model="I"
+    )
     assert stop.hold is not None
-    opt = client.emergency_stop("rowc", state={"pose": POSE, "twist": [0.2, 0, 0, 0, 0, 0]},
-                                model="I", strategy="optimal", max_jerk=100.0,
-                                max_acceleration=100.0, stop_objective="time")
+    opt = client.emergency_stop(
+        "rowc",
+        state={"pose": POSE, "twist": [0.2, 0, 0, 0, 0, 0]},
+        model="I",
+        strategy="optimal",
+        max_jerk=100.0,
+        max_acceleration=100.0,
+        stop_objective="time",
+    )
     assert opt.strategy == "optimal"
     assert opt.status == "feasible"
     assert opt.optimal is not None

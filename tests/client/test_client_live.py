@@ -40,8 +40,10 @@ def test_rest_over_real_socket(live: LiveServer) -> None:
 
 @pytest.mark.parametrize("encoding", ["json", "msgpack"])
 def test_stream_10000_cycles(live: LiveServer, encoding: Literal["json", "msgpack"]) -> None:
-    with Client(live.url, token=live.token) as c, c.stream(
-            "rowc", encoding=encoding, method="intermediate", nu=0.5, deadline=5.0) as s:
+    with (
+        Client(live.url, token=live.token) as c,
+        c.stream("rowc", encoding=encoding, method="intermediate", nu=0.5, deadline=5.0) as s,
+    ):
         for i in range(1, 10_001):
             pose = [1.5 + 1e-5 * (i % 100), 0.35, 0.59, 0.0, 0.0, 0.0]
             reply = s.step({"seq": i, "pose": pose, "external_wrench": [0, 30, 0, 0, 0, 0]})
@@ -81,8 +83,9 @@ def test_stream_rejects_bad_token(live: LiveServer) -> None:
 @pytest.mark.parametrize("transport_cls", [SansIOTransport, WebsocketsTransport])
 def test_both_socket_transports(live: LiveServer, transport_cls: type) -> None:
     url = live.url.replace("http://", "ws://") + "/api/v1/robots/rowc/stream?method=barycenter"
-    with Stream(transport_cls(url, encoding="msgpack", token=live.token), encoding="msgpack",
-                deadline=5.0) as s:
+    with Stream(
+        transport_cls(url, encoding="msgpack", token=live.token), encoding="msgpack", deadline=5.0
+    ) as s:
         for _ in range(200):
             reply = s.step({"pose": POSE})
         assert reply.seq == 200

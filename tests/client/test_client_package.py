@@ -43,17 +43,28 @@ print(json.dumps({"status": str(d.status), "tensions": list(d.tensions), "stream
 
 
 @pytest.mark.slow
-def test_client_package_installs_alone_and_drives_a_server(tmp_path: Path,
-                                                           live: LiveServer) -> None:
+def test_client_package_installs_alone_and_drives_a_server(
+    tmp_path: Path, live: LiveServer
+) -> None:
     env_dir = tmp_path / "client-venv"
     venv.EnvBuilder(with_pip=True, clear=True).create(env_dir)
     py = env_dir / "bin" / "python"
-    install = subprocess.run([str(py), "-m", "pip", "install", "--quiet",
-                              str(ROOT / "clients" / "python")],
-                             capture_output=True, text=True, timeout=900, check=False)
+    install = subprocess.run(
+        [str(py), "-m", "pip", "install", "--quiet", str(ROOT / "clients" / "python")],
+        capture_output=True,
+        text=True,
+        timeout=900,
+        check=False,
+    )
     assert install.returncode == 0, install.stderr[-3000:]
-    run = subprocess.run([str(py), "-c", DRIVER, live.url, TOKEN], capture_output=True,
-                         text=True, timeout=300, check=False, cwd=tmp_path)
+    run = subprocess.run(
+        [str(py), "-c", DRIVER, live.url, TOKEN],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+        cwd=tmp_path,
+    )
     assert run.returncode == 0, run.stderr[-3000:]
     out = json.loads(run.stdout.strip().splitlines()[-1])
     assert out["has_numpy"] is False  # the solver stack is not installed
@@ -62,10 +73,19 @@ def test_client_package_installs_alone_and_drives_a_server(tmp_path: Path,
     assert out["stream"] == "feasible"
     assert len(out["tensions"]) == len(out["stream_tensions"]) == 8
     # the client distribution ships the type marker of both packages
-    site = subprocess.run([str(py), "-c", "import cdpr_client, api_schemas, pathlib; print("
-                           "pathlib.Path(cdpr_client.__file__).with_name('py.typed').exists(), "
-                           "pathlib.Path(api_schemas.__file__).with_name('py.typed').exists())"],
-                          capture_output=True, text=True, check=True, cwd=tmp_path)
+    site = subprocess.run(
+        [
+            str(py),
+            "-c",
+            "import cdpr_client, api_schemas, pathlib; print("
+            "pathlib.Path(cdpr_client.__file__).with_name('py.typed').exists(), "
+            "pathlib.Path(api_schemas.__file__).with_name('py.typed').exists())",
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=tmp_path,
+    )
     assert site.stdout.split() == ["True", "True"]
 
 

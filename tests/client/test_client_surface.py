@@ -29,8 +29,16 @@ from cdpr_devtools.live_server import free_port
 
 ROOT = Path(__file__).resolve().parents[2]
 MISUSE = Path(__file__).with_name("data") / "misuse.py"
-TYPED = ("distribute", "polygon", "solve", "emergency_stop", "estop", "submit_workspace",
-         "clearance", "stream")
+TYPED = (
+    "distribute",
+    "polygon",
+    "solve",
+    "emergency_stop",
+    "estop",
+    "submit_workspace",
+    "clearance",
+    "stream",
+)
 
 
 def test_version_is_the_distributions() -> None:
@@ -74,8 +82,7 @@ def test_every_error_is_a_client_error() -> None:
             c.solve(W=[[1.0]], wrench=[0.0, 1.0], t_min=1.0, t_max=2.0)
         with pytest.raises(ResponseInvalid):
             c.request("GET", "/robots/rowc", DistributionResponse)
-    with Client(f"http://127.0.0.1:{free_port()}", retries=0) as c, \
-            pytest.raises(TransportError):
+    with Client(f"http://127.0.0.1:{free_port()}", retries=0) as c, pytest.raises(TransportError):
         c.health()
 
 
@@ -116,10 +123,27 @@ def test_mypy_flags_every_misuse() -> None:
     assert len(bad) >= 15
     cache = Path(tempfile.gettempdir()) / "cdpr-mypy-cache"
     run = subprocess.run(
-        [sys.executable, "-m", "mypy", "--strict", "--no-error-summary", "--hide-error-context",
-         "--cache-dir", str(cache), "--config-file", "/dev/null", str(MISUSE)],
-        capture_output=True, text=True, timeout=600, check=False, cwd=ROOT)
-    flagged = {int(m.group(1)) for m in re.finditer(
-        rf"{re.escape(MISUSE.name)}:(\d+): error", run.stdout)}
+        [
+            sys.executable,
+            "-m",
+            "mypy",
+            "--strict",
+            "--no-error-summary",
+            "--hide-error-context",
+            "--cache-dir",
+            str(cache),
+            "--config-file",
+            "/dev/null",
+            str(MISUSE),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+        cwd=ROOT,
+    )
+    flagged = {
+        int(m.group(1)) for m in re.finditer(rf"{re.escape(MISUSE.name)}:(\d+): error", run.stdout)
+    }
     assert run.returncode == 1, run.stdout[-2000:] + run.stderr[-2000:]
     assert flagged == bad, run.stdout[-3000:]

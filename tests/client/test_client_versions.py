@@ -52,8 +52,7 @@ print(json.dumps({"status": d.status, "stream": r.status, "n": len(r.tensions),
 
 def ranges() -> dict[str, tuple[str, str]]:
     """name -> (lowest allowed, upper cap) of every client dependency (each ``>=a,<b``)."""
-    deps = tomllib.loads((CLIENT / "pyproject.toml").read_text("utf-8"))["project"][
-        "dependencies"]
+    deps = tomllib.loads((CLIENT / "pyproject.toml").read_text("utf-8"))["project"]["dependencies"]
     out = {}
     for dep in deps:
         m = _REQ.match(dep.strip())
@@ -73,8 +72,7 @@ def test_client_dependencies_are_ranges_not_pins() -> None:
     environment; the service's own pins satisfy them."""
     r = ranges()
     assert set(r) == {"httpx", "pydantic", "msgpack", "orjson", "websockets"}
-    pins = tomllib.loads((ROOT / "pyproject.toml").read_text("utf-8"))["project"][
-        "dependencies"]
+    pins = tomllib.loads((ROOT / "pyproject.toml").read_text("utf-8"))["project"]["dependencies"]
     for dep in pins:
         name, _, pinned = dep.partition("==")
         base = name.split("[")[0].lower()
@@ -88,34 +86,57 @@ ENV = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOM
 
 
 def _pip(py: Path, *args: str, timeout: float = 900) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([str(py), "-m", "pip", "--disable-pip-version-check", *args],
-                          capture_output=True, text=True, timeout=timeout, check=False,
-                          env=ENV)
+    return subprocess.run(
+        [str(py), "-m", "pip", "--disable-pip-version-check", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=False,
+        env=ENV,
+    )
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("end", ["lowest", "highest"])
-def test_client_works_at_both_ends_of_its_ranges(end: str, tmp_path: Path,
-                                                 live: LiveServer) -> None:
+def test_client_works_at_both_ends_of_its_ranges(
+    end: str, tmp_path: Path, live: LiveServer
+) -> None:
     r = ranges()
     env_dir = tmp_path / f"client-{end}"
     venv.EnvBuilder(with_pip=True, clear=True).create(env_dir)
     py = env_dir / "bin" / "python"
-    probe = _pip(py, "download", "--no-deps", "--quiet", "--dest", str(tmp_path / "probe"),
-                 f"httpx=={r['httpx'][0]}", timeout=300)
+    probe = _pip(
+        py,
+        "download",
+        "--no-deps",
+        "--quiet",
+        "--dest",
+        str(tmp_path / "probe"),
+        f"httpx=={r['httpx'][0]}",
+        timeout=300,
+    )
     if probe.returncode != 0:
         pytest.skip(f"package registry unreachable: {probe.stderr.strip()[-300:]}")
-    wanted = ([f"{n}=={low}" for n, (low, _) in r.items()] if end == "lowest" else
-              [f"{n}>={low},<{cap}" for n, (low, cap) in r.items()])
+    wanted = (
+        [f"{n}=={low}" for n, (low, _) in r.items()]
+        if end == "lowest"
+        else [f"{n}>={low},<{cap}" for n, (low, cap) in r.items()]
+    )
     deps = _pip(py, "install", "--quiet", *wanted)
     assert deps.returncode == 0, deps.stderr[-3000:]
     client = _pip(py, "install", "--quiet", "--no-deps", str(CLIENT))
     assert client.returncode == 0, client.stderr[-3000:]
     check = _pip(py, "check")
     assert check.returncode == 0, check.stdout[-2000:]  # the ranges admit what is installed
-    run = subprocess.run([str(py), "-W", "error::RuntimeWarning", "-c", DRIVER, live.url, TOKEN],
-                         capture_output=True, text=True, timeout=300, check=False, cwd=tmp_path,
-                         env=ENV)
+    run = subprocess.run(
+        [str(py), "-W", "error::RuntimeWarning", "-c", DRIVER, live.url, TOKEN],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+        cwd=tmp_path,
+        env=ENV,
+    )
     assert run.returncode == 0, run.stderr[-3000:]
     out = json.loads(run.stdout.strip().splitlines()[-1])
     for name, (low, cap) in r.items():

@@ -17,8 +17,11 @@ def chromium_path() -> str | None:
     configured = os.environ.get("CDPR_CHROMIUM")
     if configured is not None:
         return configured if Path(configured).is_file() else None
-    for candidate in ("/usr/bin/chromium", shutil.which("chromium"),
-                      shutil.which("chromium-browser")):
+    for candidate in (
+        "/usr/bin/chromium",
+        shutil.which("chromium"),
+        shutil.which("chromium-browser"),
+    ):
         if candidate and Path(candidate).is_file():
             return candidate
     return None
@@ -32,8 +35,10 @@ def browser() -> Iterator[Any]:
         pytest.skip(f"browser tests skipped: Playwright is not installed ({exc})")
     exe = chromium_path()
     if exe is None:
-        pytest.skip("browser tests skipped: no Chromium from the system packages "
-                    "(apt-get install chromium, or set CDPR_CHROMIUM)")
+        pytest.skip(
+            "browser tests skipped: no Chromium from the system packages "
+            "(apt-get install chromium, or set CDPR_CHROMIUM)"
+        )
     with sync_playwright() as p:
         b = p.chromium.launch(executable_path=exe, args=["--no-sandbox"])
         try:

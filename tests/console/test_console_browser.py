@@ -30,13 +30,11 @@ WAIT_MS = 60_000
 JOB_WAIT_MS = 180_000  # a job waits for the (loaded) worker pool: a hang detector only
 
 
-
 @pytest.fixture(scope="module")
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
     db = tmp_path_factory.mktemp("console") / "console.sqlite3"
     with LiveServer(db, token=TOKEN) as srv:
         yield srv
-
 
 
 class Page:
@@ -47,8 +45,10 @@ class Page:
         self.base = base
         self.errors: list[str] = []
         self.sockets: list[str] = []
-        page.on("console", lambda m: self.errors.append(f"console: {m.text}")
-                if m.type == "error" else None)
+        page.on(
+            "console",
+            lambda m: self.errors.append(f"console: {m.text}") if m.type == "error" else None,
+        )
         page.on("pageerror", lambda e: self.errors.append(f"pageerror: {e}"))
         page.on("websocket", lambda ws: self.sockets.append(ws.url))
 
@@ -109,8 +109,19 @@ def test_console_is_served_with_a_strict_policy(server: LiveServer) -> None:
     assert "frame-ancestors 'none'" in csp
     assert b"http://" not in body
     assert b"https://" not in body
-    for name in ("console.js", "api.js", "frame3d.js", "tension.js", "workspace.js", "estop.js",
-                 "live.js", "state.js", "svg.js", "sag.js", "console.css"):
+    for name in (
+        "console.js",
+        "api.js",
+        "frame3d.js",
+        "tension.js",
+        "workspace.js",
+        "estop.js",
+        "live.js",
+        "state.js",
+        "svg.js",
+        "sag.js",
+        "console.css",
+    ):
         status, headers, body = _get(f"{server.url}/ui/{name}")
         assert status == 200, name
         body = body.replace(b"http://www.w3.org/2000/svg", b"")  # a name, not a fetch
@@ -127,8 +138,9 @@ def test_console_files_ship_as_package_data() -> None:
     installed server has its console)."""
     config = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
     patterns = config["tool"]["setuptools"]["package-data"]["service"]
-    files = sorted(p.relative_to(ROOT / "service").as_posix()
-                   for p in (ROOT / "service" / "console").iterdir())
+    files = sorted(
+        p.relative_to(ROOT / "service").as_posix() for p in (ROOT / "service" / "console").iterdir()
+    )
     assert "console/index.html" in files
     for f in files:
         assert any(fnmatch.fnmatch(f, pat) for pat in patterns), f
@@ -145,8 +157,11 @@ def test_robot_view_draws_the_frame_from_the_model(console: Page) -> None:
     assert page.locator("#frame-svg line.platform-edge").count() >= 4
     assert page.locator("#cable-table tr").count() == m + 1
     # cables are coloured by their tension once the distribution arrived
-    _wait(page, "() => document.querySelector('#frame-svg line.cable-line')"
-                ".getAttribute('stroke') !== '#90a4ae'")
+    _wait(
+        page,
+        "() => document.querySelector('#frame-svg line.cable-line')"
+        ".getAttribute('stroke') !== '#90a4ae'",
+    )
     console.shot("robot")
     # drag to rotate
     before = page.locator("#frame-svg circle.exit-pt").first.get_attribute("cx")
@@ -192,14 +207,21 @@ def test_tension_view_redraws_the_polygon_for_a_new_pose(console: Page) -> None:
     # ν moves the intermediate point
     cx = page.locator("#pt-is").get_attribute("cx")
     page.locator("#nu-input").fill("0.9")
-    _wait(page, "(cx) => document.querySelector('#pt-is') && "
-                "document.querySelector('#pt-is').getAttribute('cx') !== cx", cx)
+    _wait(
+        page,
+        "(cx) => document.querySelector('#pt-is') && "
+        "document.querySelector('#pt-is').getAttribute('cx') !== cx",
+        cx,
+    )
     # the applied distribution (ring) is the one chosen in the side panel
     page.select_option("#method-select", "intermediate")
-    _wait(page, "() => { const a = document.querySelector('#pt-applied'); "
-                "const i = document.querySelector('#pt-is'); return a && i && "
-                "Math.abs(a.getAttribute('cx') - i.getAttribute('cx')) < 0.5 && "
-                "Math.abs(a.getAttribute('cy') - i.getAttribute('cy')) < 0.5; }")
+    _wait(
+        page,
+        "() => { const a = document.querySelector('#pt-applied'); "
+        "const i = document.querySelector('#pt-is'); return a && i && "
+        "Math.abs(a.getAttribute('cx') - i.getAttribute('cx')) < 0.5 && "
+        "Math.abs(a.getAttribute('cy') - i.getAttribute('cy')) < 0.5; }",
+    )
     assert "(intermediate)" in page.locator("#tension-method").inner_text()
     console.shot("tension")
     # a wrench no cable set can balance: empty polygon, red banner asking for an emergency stop

@@ -29,8 +29,6 @@ SHOTS = Path(os.environ.get("CDPR_SCREENSHOT_DIR", str(ROOT / "out")))
 WAIT_MS = 60_000
 
 
-
-
 @pytest.fixture
 def page(browser: Any) -> Iterator[Any]:
     context = browser.new_context(viewport={"width": 1400, "height": 900})
@@ -61,9 +59,11 @@ def _open(page: Any, base: str, tab: str, token: str | None) -> None:
 
 def _put_payload(base: str, robot: str, mass: float) -> dict[str, Any]:
     req = urllib.request.Request(
-        f"{base}/api/v1/robots/{robot}/payload", method="PUT",
+        f"{base}/api/v1/robots/{robot}/payload",
+        method="PUT",
         data=json.dumps({"mass": mass, "com": [0, 0, 0], "reason": "plates"}).encode(),
-        headers={"Authorization": f"Bearer {TOKEN}", "Content-Type": "application/json"})
+        headers={"Authorization": f"Bearer {TOKEN}", "Content-Type": "application/json"},
+    )
     with urllib.request.urlopen(req, timeout=30) as r:
         return json.loads(r.read())  # type: ignore[no-any-return]
 
@@ -73,8 +73,7 @@ def _shot(page: Any, name: str) -> None:
     page.screenshot(path=str(SHOTS / f"console_{name}.png"), full_page=True)
 
 
-def test_console_follows_a_payload_set_elsewhere(browser: Any, page: Any,
-                                                 tmp_path: Path) -> None:
+def test_console_follows_a_payload_set_elsewhere(browser: Any, page: Any, tmp_path: Path) -> None:
     """ROMP opens with its own model II and 366 kg; a payload of 122 kg set by another client
     while the Live stream runs reaches the console (the stream's model_changed reply): the
     header and the robot table show payload v1 and 488 kg, and the tensions recompute."""
@@ -118,8 +117,9 @@ def test_bars_draw_values_outside_the_band(browser: Any, page: Any, tmp_path: Pa
         # every tension off the axis is drawn to its edge with a marker (when the answer
         # carries tensions at all: none is applicable in an emergency stop)
         bars = page.locator("#bars-svg rect.bar")
-        values = [float(bars.nth(i).get_attribute("data-tension") or "nan")
-                  for i in range(bars.count())]
+        values = [
+            float(bars.nth(i).get_attribute("data-tension") or "nan") for i in range(bars.count())
+        ]
         off = [v for v in values if v > 1.25 * 2667.0 or v < 0.0]
         assert page.locator("#bars-svg path.clip-marker").count() == len(off)
         assert page.locator("#bars-svg rect.bar.clipped").count() == len(off)
@@ -131,8 +131,7 @@ def test_bars_draw_values_outside_the_band(browser: Any, page: Any, tmp_path: Pa
         assert page.errors == []
 
 
-def test_live_tab_on_the_default_loopback_server(browser: Any, page: Any,
-                                                 tmp_path: Path) -> None:
+def test_live_tab_on_the_default_loopback_server(browser: Any, page: Any, tmp_path: Path) -> None:
     """No token, nothing configured: the console served by this server streams (its origin
     is the server's own loopback origin), both as 127.0.0.1 and as localhost."""
     with LiveServer(tmp_path / "l.sqlite3") as srv:
@@ -141,8 +140,7 @@ def test_live_tab_on_the_default_loopback_server(browser: Any, page: Any,
             _open(page, base, "live", None)
             page.click("#live-start")
             page.wait_for_selector("#live-state:has-text('open')", timeout=WAIT_MS)
-            _wait(page,
-                  "() => Number(document.querySelector('#live-table').dataset.replies) >= 10")
+            _wait(page, "() => Number(document.querySelector('#live-table').dataset.replies) >= 10")
             page.click("#live-stop")
             page.wait_for_selector("#live-state:has-text('closed')", timeout=WAIT_MS)
         assert page.errors == []

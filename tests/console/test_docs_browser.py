@@ -29,13 +29,11 @@ WAIT_MS = 60_000
 LOOPBACK = {"127.0.0.1", "localhost", "[::1]", "::1"}
 
 
-
 @pytest.fixture(scope="module")
 def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LiveServer]:
     db = tmp_path_factory.mktemp("docs") / "docs.sqlite3"
     with LiveServer(db, token=TOKEN) as srv:
         yield srv
-
 
 
 class OfflinePage:
@@ -74,7 +72,8 @@ def offline(browser: Any) -> Iterator[OfflinePage]:
 
 
 def test_swagger_ui_renders_offline_and_try_it_out_sends_the_token(
-        server: LiveServer, offline: OfflinePage) -> None:
+    server: LiveServer, offline: OfflinePage
+) -> None:
     """The operation list renders with every outside request blocked; *Authorize* + *Try it
     out* + *Execute* on ``GET /api/v1/robots`` sends ``Authorization: Bearer <token>``."""
     page = offline.page
@@ -91,12 +90,14 @@ def test_swagger_ui_renders_offline_and_try_it_out_sends_the_token(
     summary.first.click()
     block = page.locator(".opblock.is-open")
     block.locator("button.try-out__btn").click()
-    with page.expect_request(lambda r: r.url.endswith("/api/v1/robots")
-                             and r.method == "GET", timeout=WAIT_MS) as req:
+    with page.expect_request(
+        lambda r: r.url.endswith("/api/v1/robots") and r.method == "GET", timeout=WAIT_MS
+    ) as req:
         block.locator("button.execute").click()
     assert req.value.headers.get("authorization") == f"Bearer {TOKEN}"
-    page.wait_for_selector(".opblock.is-open .live-responses-table tbody .response-col_status",
-                           timeout=WAIT_MS)
+    page.wait_for_selector(
+        ".opblock.is-open .live-responses-table tbody .response-col_status", timeout=WAIT_MS
+    )
     status = block.locator(".live-responses-table tbody .response-col_status").first.inner_text()
     assert status.strip().startswith("200")
     offline.shot("swagger_try_it_out")
@@ -108,8 +109,7 @@ def test_redoc_renders_offline(server: LiveServer, offline: OfflinePage) -> None
     """ReDoc renders the operations from the shipped bundle, no web fonts, nothing outside."""
     page = offline.page
     page.goto(server.url + "/redoc")
-    page.wait_for_selector("[data-section-id^='operation/']", state="attached",
-                           timeout=WAIT_MS)
+    page.wait_for_selector("[data-section-id^='operation/']", state="attached", timeout=WAIT_MS)
     assert page.locator("[data-section-id^='operation/']").count() > 20
     offline.shot("redoc")
     assert offline.blocked == []

@@ -20,8 +20,12 @@ def rowc_with_pulleys(radius: float = 0.01) -> Robot:
     """
     r = preset("rowc")
     axis = np.where(r.exit_points[:, 2:3] > 1.5, [[0.0, 0.0, 1.0]], [[0.0, 0.0, -1.0]])
-    return replace(r, name="rowc-pulleys", pulley_radius=_frozen(np.full(r.m, radius)),
-                   pulley_axis=_frozen(axis))
+    return replace(
+        r,
+        name="rowc-pulleys",
+        pulley_radius=_frozen(np.full(r.m, radius)),
+        pulley_axis=_frozen(axis),
+    )
 
 
 def with_dead_lengths(robot: Robot, dead: float) -> Robot:
@@ -39,8 +43,9 @@ def robot_by_name(name: str) -> Robot:
 ROBOTS = ("romp", "rowc", "rowc-pulleys")
 
 
-def balanced_tensions(robot: Robot, pose: np.ndarray, model: str = "I",
-                      external: np.ndarray | None = None) -> np.ndarray:
+def balanced_tensions(
+    robot: Robot, pose: np.ndarray, model: str = "I", external: np.ndarray | None = None
+) -> np.ndarray:
     """Tensions with W t = −(w_g + w_e): least-norm plus a null-space push to mid-range."""
     W = wrench_matrix(robot, pose, model)  # type: ignore[arg-type]
     w = gravity_wrench(robot, pose) + (np.zeros(6) if external is None else external)
@@ -57,8 +62,9 @@ def fd_twist(f, pose: np.ndarray, h: float = 1e-6) -> np.ndarray:
     for j in range(6):
         e = np.zeros(6)
         e[j] = h
-        cols.append((np.asarray(f(perturb_pose(pose, e))) - np.asarray(f(perturb_pose(pose, -e))))
-                    / (2 * h))
+        cols.append(
+            (np.asarray(f(perturb_pose(pose, e))) - np.asarray(f(perturb_pose(pose, -e)))) / (2 * h)
+        )
     return np.stack(cols, axis=-1)
 
 

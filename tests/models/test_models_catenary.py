@@ -49,6 +49,7 @@ def test_level_span_matches_irvines_closed_form() -> None:
 def _shooting(x: float, z: float, L: float, guess: tuple[float, float]) -> tuple[float, float]:
     """(H, V_B) of the elastic catenary through (x, z) by shooting: integrate the equilibrium
     and Hooke's law ds' = (1 + τ/EA) ds along the unstrained arc (DOP853), root-find the end."""
+
     def end(v: np.ndarray) -> np.ndarray:
         H, VB = v
 
@@ -71,8 +72,12 @@ def test_from_length_matches_an_independent_shooting_solution() -> None:
     c = solve_from_length(SPANS, HEIGHTS, c0.unstrained_length, W, EA)
     assert c.converged.all()
     for i in range(SPANS.size):
-        H, VB = _shooting(SPANS[i], HEIGHTS[i], c.unstrained_length[i],
-                          (0.9 * c.horizontal[i], 0.9 * c.vertical_anchor[i]))
+        H, VB = _shooting(
+            SPANS[i],
+            HEIGHTS[i],
+            c.unstrained_length[i],
+            (0.9 * c.horizontal[i], 0.9 * c.vertical_anchor[i]),
+        )
         scale = c.tension_anchor[i]
         assert abs(H - c.horizontal[i]) <= 1e-9 * scale
         assert abs(VB - c.vertical_anchor[i]) <= 1e-9 * scale
@@ -129,8 +134,13 @@ def test_stiffness_matches_finite_differences() -> None:
     for j, (dx, dz) in enumerate([(h, 0.0), (0.0, h)]):
         p = solve_from_length(SPANS + dx, HEIGHTS + dz, c.unstrained_length, W, EA)
         m = solve_from_length(SPANS - dx, HEIGHTS - dz, c.unstrained_length, W, EA)
-        fd = np.stack([(p.horizontal - m.horizontal) / (2 * h),
-                       (p.vertical_anchor - m.vertical_anchor) / (2 * h)], axis=1)
+        fd = np.stack(
+            [
+                (p.horizontal - m.horizontal) / (2 * h),
+                (p.vertical_anchor - m.vertical_anchor) / (2 * h),
+            ],
+            axis=1,
+        )
         scale = np.linalg.norm(K, axis=(1, 2))
         assert np.all(np.abs(fd - K[:, :, j]).max(axis=1) <= 1e-6 * scale)
 
@@ -147,8 +157,11 @@ def test_end_forces_differ_by_the_cable_weight() -> None:
         total = cc.anchor_forces + cc.exit_forces
         weight = -(c.weight * c.unstrained_length)[:, None] * cc.vertical_axis
         np.testing.assert_allclose(total, weight, rtol=0, atol=1e-12 * t.max())
-        np.testing.assert_allclose(c.tension_exit**2 - c.tension_anchor**2,
-                                   c.vertical_exit**2 - c.vertical_anchor**2, rtol=1e-9)
+        np.testing.assert_allclose(
+            c.tension_exit**2 - c.tension_anchor**2,
+            c.vertical_exit**2 - c.vertical_anchor**2,
+            rtol=1e-9,
+        )
 
 
 def test_robot_lengths_round_trip_and_model_ii_adds_the_wrap() -> None:
@@ -165,8 +178,9 @@ def test_robot_lengths_round_trip_and_model_ii_adds_the_wrap() -> None:
     geom = cable_geometry(robot, X, "II")
     cc = cable_catenaries(robot, X, t, "II")
     extra = cc.unstrained_lengths - cc.catenary.unstrained_length
-    np.testing.assert_allclose(extra, geom.wrap_lengths / (1 + cc.catenary.tension_exit
-                                                            / robot.stiffness_coefficients))
+    np.testing.assert_allclose(
+        extra, geom.wrap_lengths / (1 + cc.catenary.tension_exit / robot.stiffness_coefficients)
+    )
 
 
 def test_no_catenary_below_the_minimum_tension_is_a_flag_not_an_exception() -> None:
@@ -212,6 +226,7 @@ def test_definition_carries_the_cable_model() -> None:
     plain = robot_from_dict(sagging_definition("romp") | {"cable_model": "straight"})
     assert plain.cable_model == "straight"
     from models.presets import preset
+
     assert "cable_model" not in robot_to_dict(preset("romp"))
     assert "linear_mass" not in robot_to_dict(preset("romp"))["cable_material"]
 
@@ -222,8 +237,7 @@ def test_minimum_tension_is_the_fold_and_below_the_span_weight() -> None:
     tau = minimum_tension([100.0], [0.0], [W])
     a = 1.19967864025773  # root of a tanh(a) = 1
     assert abs(tau[0] - W * 50.0 * np.cosh(a) / a) <= 1e-9 * tau[0]
-    c = solve_from_tension([100.0, 100.0], [0.0, 0.0], [1.001 * tau[0], 0.999 * tau[0]], W,
-                           1e12)
+    c = solve_from_tension([100.0, 100.0], [0.0, 0.0], [1.001 * tau[0], 0.999 * tau[0]], W, 1e12)
     assert c.converged.tolist() == [True, False]
     h = np.linspace(-200.0, 200.0, 81)
     assert np.all(minimum_tension(np.ones_like(h), h, 1.0) < 1.0 + np.abs(h))
@@ -238,9 +252,9 @@ def test_straight_robot_with_linear_mass_is_warned_when_it_sags() -> None:
     warned = [w for w in robot_from_dict(d).warnings if "sags" in w]
     assert len(warned) == 1
     assert "consider cable_model: catenary" in warned[0]
-    assert not [w for w in robot_from_dict(sagging_definition("camera4")).warnings
-                if "sags" in w]
+    assert not [w for w in robot_from_dict(sagging_definition("camera4")).warnings if "sags" in w]
     from models.presets import preset
+
     assert not [w for w in preset("camera4").warnings if "sags" in w]
 
 

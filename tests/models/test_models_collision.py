@@ -22,8 +22,20 @@ from models.errors import DefinitionError
 from models.presets import preset
 
 CUBE = box_vertices(np.zeros(3), np.full(3, 0.5))
-FACES = [(0, 1, 3), (0, 3, 2), (4, 6, 7), (4, 7, 5), (0, 4, 5), (0, 5, 1),
-         (2, 3, 7), (2, 7, 6), (0, 2, 6), (0, 6, 4), (1, 5, 7), (1, 7, 3)]
+FACES = [
+    (0, 1, 3),
+    (0, 3, 2),
+    (4, 6, 7),
+    (4, 7, 5),
+    (0, 4, 5),
+    (0, 5, 1),
+    (2, 3, 7),
+    (2, 7, 6),
+    (0, 2, 6),
+    (0, 6, 4),
+    (1, 5, 7),
+    (1, 7, 3),
+]
 
 
 def ascii_stl(v: np.ndarray) -> str:
@@ -59,8 +71,17 @@ def test_mesh_files_are_read_and_inlined(tmp_path: Path, kind: str) -> None:
         (tmp_path / name).write_bytes(binary_stl(CUBE))
     else:
         (tmp_path / name).write_text(ascii_stl(CUBE) if kind == "ascii" else obj(CUBE))
-    d = rowc_dict(obstacles=[{"name": "crate", "shape": "mesh", "file": name, "scale": 2.0,
-                              "pose": [1.0, 0.3, 0.2, 0, 0, 0]}])
+    d = rowc_dict(
+        obstacles=[
+            {
+                "name": "crate",
+                "shape": "mesh",
+                "file": name,
+                "scale": 2.0,
+                "pose": [1.0, 0.3, 0.2, 0, 0, 0],
+            }
+        ]
+    )
     (tmp_path / "robot.json").write_text(json.dumps(d))
     robot = load_definition(tmp_path / "robot.json")
     verts = robot.obstacles[0].shape.vertices
@@ -97,19 +118,28 @@ def test_mesh_file_errors_name_the_field(tmp_path: Path) -> None:
     assert sent.value.field == "obstacles[0].file"
 
 
-@pytest.mark.parametrize(("ob", "field"), [
-    ({"shape": "cone"}, "obstacles[0].shape"),
-    ({"shape": "box", "centre": [0, 0, 0]}, "obstacles[0].half_extents"),
-    ({"shape": "box", "centre": [0, 0, 0], "half_extents": [1, 0, 1]},
-     "obstacles[0].half_extents"),
-    ({"shape": "sphere", "centre": [0, 0, 0], "radius": -1}, "obstacles[0].radius"),
-    ({"shape": "cylinder", "centre": [0, 0, 0], "radius": 1, "length": 1, "axis": [0, 0, 0]},
-     "obstacles[0].axis"),
-    ({"shape": "sphere", "centre": [0, 0, "x"], "radius": 1}, "obstacles[0].centre[2]"),
-    ({"shape": "sphere", "centre": [0, 0, 0], "radius": 1, "colour": "red"},
-     "obstacles[0].colour"),
-    ({"shape": "mesh", "vertices": [[0, 0]]}, "obstacles[0].vertices[0]"),
-])
+@pytest.mark.parametrize(
+    ("ob", "field"),
+    [
+        ({"shape": "cone"}, "obstacles[0].shape"),
+        ({"shape": "box", "centre": [0, 0, 0]}, "obstacles[0].half_extents"),
+        (
+            {"shape": "box", "centre": [0, 0, 0], "half_extents": [1, 0, 1]},
+            "obstacles[0].half_extents",
+        ),
+        ({"shape": "sphere", "centre": [0, 0, 0], "radius": -1}, "obstacles[0].radius"),
+        (
+            {"shape": "cylinder", "centre": [0, 0, 0], "radius": 1, "length": 1, "axis": [0, 0, 0]},
+            "obstacles[0].axis",
+        ),
+        ({"shape": "sphere", "centre": [0, 0, "x"], "radius": 1}, "obstacles[0].centre[2]"),
+        (
+            {"shape": "sphere", "centre": [0, 0, 0], "radius": 1, "colour": "red"},
+            "obstacles[0].colour",
+        ),
+        ({"shape": "mesh", "vertices": [[0, 0]]}, "obstacles[0].vertices[0]"),
+    ],
+)
 def test_obstacle_errors_name_the_field(ob: dict[str, Any], field: str) -> None:
     with pytest.raises(DefinitionError) as err:
         robot_from_dict(rowc_dict(obstacles=[ob]))
@@ -138,8 +168,10 @@ def test_diameter_platform_shape_and_defaults() -> None:
     np.testing.assert_allclose(again.collision_parts[0].vertices, r.collision_parts[0].vertices)
     assert again.end_exclusion == 0.02
     np.testing.assert_allclose(again.cable_diameters, 0.004)
-    d["platform"]["collision"] = {"shape": "parts", "parts": [[[0, 0, 0], [0.1, 0, 0],
-                                                                [0, 0.1, 0], [0, 0, 0.1]]]}
+    d["platform"]["collision"] = {
+        "shape": "parts",
+        "parts": [[[0, 0, 0], [0.1, 0, 0], [0, 0.1, 0], [0, 0, 0.1]]],
+    }
     assert robot_from_dict(d).collision_parts[0].vertices.shape == (4, 3)
     d["platform"]["collision"] = {"shape": "none"}
     assert robot_from_dict(d).collision_parts == ()

@@ -81,11 +81,13 @@ def _mutations():
     def missing(*keys):
         def f(d):
             _del(d, *keys)
+
         return f
 
     def setter(value, *keys):
         def f(d):
             _set(d, value, *keys)
+
         return f
 
     def coincident(d):
@@ -103,8 +105,11 @@ def _mutations():
         ("missing cables", missing("cables"), "cables"),
         ("missing exit point", missing("cables", 3, "exit_point"), "cables[3].exit_point"),
         ("missing material", missing("cable_material"), "cable_material"),
-        ("missing modulus", missing("cable_material", "young_modulus"),
-         "cable_material.young_modulus"),
+        (
+            "missing modulus",
+            missing("cable_material", "young_modulus"),
+            "cable_material.young_modulus",
+        ),
         ("missing mass", missing("platform", "mass"), "platform.mass"),
         ("missing drives", missing("drives"), "drives"),
         ("missing winch", missing("drives", "winch_radius"), "drives.winch_radius"),
@@ -112,10 +117,16 @@ def _mutations():
         ("wrong count", seven_pretensions, "pretension"),
         ("short vector", setter([1.0, 2.0], "cables", 2, "anchor_point"), "cables[2].anchor_point"),
         ("too few cables", lambda d: d.__setitem__("cables", d["cables"][:5]), "cables"),
-        ("NaN", setter([0.0, float("nan"), 1.0], "cables", 1, "exit_point"),
-         "cables[1].exit_point[1]"),
-        ("inf modulus", setter(float("inf"), "cable_material", "young_modulus"),
-         "cable_material.young_modulus"),
+        (
+            "NaN",
+            setter([0.0, float("nan"), 1.0], "cables", 1, "exit_point"),
+            "cables[1].exit_point[1]",
+        ),
+        (
+            "inf modulus",
+            setter(float("inf"), "cable_material", "young_modulus"),
+            "cable_material.young_modulus",
+        ),
         ("string number", setter("14", "platform", "mass"), "platform.mass"),
         ("negative mass", setter(-14.0, "platform", "mass"), "platform.mass"),
         ("zero winch", setter(0.0, "drives", "winch_radius"), "drives.winch_radius"),
@@ -126,12 +137,21 @@ def _mutations():
         ("kilonewtons", setter("kN", "units", "force"), "units.force"),
         ("degrees", setter("deg", "units", "angle"), "units.angle"),
         ("unknown quantity", setter("s", "units", "time"), "units.time"),
-        ("zero axis", setter({"radius": 0.01, "axis": [0, 0, 0]}, "cables", 0, "pulley"),
-         "cables[0].pulley.axis"),
-        ("negative radius", setter({"radius": -0.01}, "cables", 0, "pulley"),
-         "cables[0].pulley.radius"),
-        ("asymmetric inertia", setter([[1, 0.5, 0], [0, 1, 0], [0, 0, 1]], "platform", "inertia"),
-         "platform.inertia"),
+        (
+            "zero axis",
+            setter({"radius": 0.01, "axis": [0, 0, 0]}, "cables", 0, "pulley"),
+            "cables[0].pulley.axis",
+        ),
+        (
+            "negative radius",
+            setter({"radius": -0.01}, "cables", 0, "pulley"),
+            "cables[0].pulley.radius",
+        ),
+        (
+            "asymmetric inertia",
+            setter([[1, 0.5, 0], [0, 1, 0], [0, 0, 1]], "platform", "inertia"),
+            "platform.inertia",
+        ),
         ("wrong format", setter("urdf", "format"), "format"),
         ("bad kind", setter("planar", "kind"), "kind"),
         ("bad pose", setter([1.5, 0.35], "reference_poses", "home"), "reference_poses.home"),
@@ -165,9 +185,10 @@ def test_yaml_aliases_are_refused_before_they_expand():
     anchor; nothing is expanded."""
     from models.definition import load_document
 
-    bomb = "\n".join(["a0: &a0 [x, x, x, x, x, x, x, x, x, x]"] +
-                     [f"a{k}: &a{k} [" + ", ".join([f"*a{k - 1}"] * 10) + "]"
-                      for k in range(1, 8)])
+    bomb = "\n".join(
+        ["a0: &a0 [x, x, x, x, x, x, x, x, x, x]"]
+        + [f"a{k}: &a{k} [" + ", ".join([f"*a{k - 1}"] * 10) + "]" for k in range(1, 8)]
+    )
     with pytest.raises(DefinitionError, match="aliases") as exc:
         load_document(bomb, "yaml")
     assert exc.value.field == "<document>"
@@ -181,21 +202,24 @@ def test_yaml_values_stay_json(tmp_path):
     from models.definition import MAX_DOCUMENT_NODES, check_document, load_document
 
     data = robot_to_dict(preset("rowc"))
-    text = yaml.safe_dump(dict(data, commissioned="X")).replace("commissioned: X",
-                                                                "commissioned: 2024-05-01")
+    text = yaml.safe_dump(dict(data, commissioned="X")).replace(
+        "commissioned: X", "commissioned: 2024-05-01"
+    )
     doc = load_document(text, "yaml")
     assert doc["commissioned"] == "2024-05-01"
     json.dumps(doc)  # storable
     robot_from_dict(doc)
-    for bad, field in (("x: !!binary aGVsbG8=", "x"), ("x: !!set {a: null}", "x"),
-                       ("1: 2", "<document>")):
+    for bad, field in (
+        ("x: !!binary aGVsbG8=", "x"),
+        ("x: !!set {a: null}", "x"),
+        ("1: 2", "<document>"),
+    ):
         with pytest.raises(DefinitionError) as exc:
             load_document(bad, "yaml")
         assert exc.value.field == field
     with pytest.raises(DefinitionError, match="values"):
         check_document({"junk": [0] * (MAX_DOCUMENT_NODES + 1)})
-    big = dict(data, reference_poses={f"p{k}": data["reference_poses"]["home"]
-                                      for k in range(100)})
+    big = dict(data, reference_poses={f"p{k}": data["reference_poses"]["home"] for k in range(100)})
     with pytest.raises(DefinitionError) as exc:
         robot_from_dict(big)
     assert exc.value.field == "reference_poses"

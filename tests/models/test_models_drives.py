@@ -49,7 +49,8 @@ def test_friction_model_a_table_b1():
     robot = preset("romp")
     qd = np.full(8, 10.0)
     expected = np.array([0.27, 0.26, 0.29, 0.29, 0.29, 0.26, 0.35, 0.29]) + 10 * np.array(
-        [0.0022, 0.002, 0.002, 0.0027, 0.0022, 0.0023, 0.0018, 0.0018])
+        [0.0022, 0.002, 0.002, 0.0027, 0.0022, 0.0023, 0.0018, 0.0018]
+    )
     np.testing.assert_allclose(friction_torque(robot, qd), expected)
     np.testing.assert_allclose(friction_torque(robot, -qd), -expected)
     np.testing.assert_array_equal(friction_torque(robot, np.zeros(8)), 0.0)
@@ -67,8 +68,9 @@ def test_feedforward_at_rest_is_the_holding_torque():
     np.testing.assert_allclose(ff.dynamic, t * 0.06 / 40)
     np.testing.assert_array_equal(ff.friction, 0.0)
     assert np.all((ff.dynamic > 1.2) & (ff.dynamic < 1.9))
-    np.testing.assert_allclose(W @ ff.tensions, -robot.platform.mass * np.r_[0, 0, -9.81, 0, 0, 0],
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        W @ ff.tensions, -robot.platform.mass * np.r_[0, 0, -9.81, 0, 0, 0], atol=1e-9
+    )
 
 
 def test_feedforward_friction_sign():

@@ -20,14 +20,23 @@ INERTIA = np.array([[60.0, 2.0, -3.0], [2.0, 75.0, 1.5], [-3.0, 1.5, 90.0]])
 
 def _robot():
     base = preset("romp")
-    return base.with_platform(Platform(mass=366.0, com=_frozen(COM), inertia=_frozen(INERTIA),
-                                       box=base.platform.box))
+    return base.with_platform(
+        Platform(mass=366.0, com=_frozen(COM), inertia=_frozen(INERTIA), box=base.platform.box)
+    )
 
 
 def _pose(t: float) -> np.ndarray:
     """A smooth, non-trivial motion X(t) = [p(t), φ(t)]."""
-    return np.array([0.3 * np.sin(1.3 * t), -0.12 + 0.2 * t**2, 1.5 + 0.1 * np.cos(2.1 * t),
-                     0.2 * np.sin(0.9 * t), -0.15 * t + 0.1 * t**3, 0.4 * np.sin(1.7 * t)])
+    return np.array(
+        [
+            0.3 * np.sin(1.3 * t),
+            -0.12 + 0.2 * t**2,
+            1.5 + 0.1 * np.cos(2.1 * t),
+            0.2 * np.sin(0.9 * t),
+            -0.15 * t + 0.1 * t**3,
+            0.4 * np.sin(1.7 * t),
+        ]
+    )
 
 
 def _d(f, t: float, h: float = 1e-3):
@@ -43,6 +52,7 @@ def _omega(t: float) -> np.ndarray:
 
 def _newton_euler(t: float, mass: float) -> np.ndarray:
     """[f; n_P] = [d(m v_G)/dt ; dH_G/dt + (G − P) × f] by finite differences of the motion."""
+
     def G(s):
         X = _pose(s)
         return X[:3] + euler_xyz_to_matrix(X[3:]) @ COM
@@ -99,15 +109,21 @@ def test_dynamic_wrench_sign_convention():
     robot = _robot()
     X = np.array([0.1, -0.1, 1.4, 0.05, 0.02, -0.1])
     w_e = np.array([5.0, -3.0, 2.0, 0.5, 0.1, -0.2])
-    np.testing.assert_allclose(dynamic_wrench(robot, X, external=w_e),
-                               -gravity_wrench(robot, X) - w_e, atol=1e-12)
+    np.testing.assert_allclose(
+        dynamic_wrench(robot, X, external=w_e), -gravity_wrench(robot, X) - w_e, atol=1e-12
+    )
     v = np.array([0.2, 0.1, -0.1, 0.1, 0.05, 0.2])
     a = np.array([0.5, -0.2, 0.3, 0.2, -0.1, 0.4])
     w = dynamic_wrench(robot, X, v, a, w_e)
     W = wrench_matrix(robot, X, "II")
     t = np.linalg.pinv(W) @ w
-    eq_2_18 = (W @ t - spatial_inertia(robot, X) @ a - coriolis_wrench(robot, X, v)
-               + w_e + gravity_wrench(robot, X))
+    eq_2_18 = (
+        W @ t
+        - spatial_inertia(robot, X) @ a
+        - coriolis_wrench(robot, X, v)
+        + w_e
+        + gravity_wrench(robot, X)
+    )
     np.testing.assert_allclose(eq_2_18, 0.0, atol=1e-9)
     no_cv = dynamic_wrench(robot, X, v, a, w_e, coriolis=False)
     np.testing.assert_allclose(w - no_cv, coriolis_wrench(robot, X, v), atol=1e-12)
@@ -121,18 +137,25 @@ def test_dynamic_wrench_batch_equals_single_and_mass_override():
     a = rng.normal(size=(5, 6))
     wb = dynamic_wrench(robot, X, v, a, mass=500.0)
     for k in range(5):
-        np.testing.assert_allclose(wb[k], dynamic_wrench(robot, X[k], v[k], a[k], mass=500.0),
-                                   atol=1e-10)
+        np.testing.assert_allclose(
+            wb[k], dynamic_wrench(robot, X[k], v[k], a[k], mass=500.0), atol=1e-10
+        )
     # A single acceleration broadcasts over the batch.
     assert dynamic_wrench(robot, X, None, a[0]).shape == (5, 6)
     # The mass override scales inertia and first moment with the mass.
-    np.testing.assert_allclose(spatial_inertia(robot, X[0], mass=732.0),
-                               2 * spatial_inertia(robot, X[0]), rtol=1e-12)
+    np.testing.assert_allclose(
+        spatial_inertia(robot, X[0], mass=732.0), 2 * spatial_inertia(robot, X[0]), rtol=1e-12
+    )
 
 
-@pytest.mark.parametrize(("kwargs", "field"), [({"accel": [0, 0, np.nan, 0, 0, 0]}, "accel"),
-                                               ({"twist": np.zeros(4)}, "twist"),
-                                               ({"external": [np.inf] * 6}, "external")])
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"accel": [0, 0, np.nan, 0, 0, 0]}, "accel"),
+        ({"twist": np.zeros(4)}, "twist"),
+        ({"external": [np.inf] * 6}, "external"),
+    ],
+)
 def test_bad_inputs_name_the_field(kwargs, field):
     robot = preset("rowc")
     with pytest.raises(InvalidInputError) as err:

@@ -100,16 +100,21 @@ def _tilted_axes_robot():
     return replace(base, pulley_axis=_frozen(axes))
 
 
-@pytest.mark.parametrize("robot_factory", [lambda: preset("romp"), _tilted_axes_robot],
-                         ids=["vertical-axes", "tilted-axes"])
+@pytest.mark.parametrize(
+    "robot_factory",
+    [lambda: preset("romp"), _tilted_axes_robot],
+    ids=["vertical-axes", "tilted-axes"],
+)
 def test_close_to_the_swivel_axis(robot_factory):
     """Anchor 1e-3 … 1e-7 m from the swivel axis of cable 1: still the reference's values."""
     robot = robot_factory()
     w = robot.pulley_axis[0]
     side = np.cross(w, [1.0, 0.0, 0.0])
     side /= np.linalg.norm(side)
-    poses = [np.r_[robot.exit_points[0] - robot.anchor_points[0] - 2.0 * w + eps * side, 0, 0, 0]
-             for eps in (1e-3, 1e-5, 1e-7)]
+    poses = [
+        np.r_[robot.exit_points[0] - robot.anchor_points[0] - 2.0 * w + eps * side, 0, 0, 0]
+        for eps in (1e-3, 1e-5, 1e-7)
+    ]
     X = np.stack(poses)
     geom = cable_geometry(robot, X, "II")
     W, lengths = kernel(robot, "II").batch(X)

@@ -84,8 +84,7 @@ def test_nonpositive_length_is_a_status():
     assert "not positive" in res.message
 
 
-@pytest.mark.parametrize(("lengths", "field"), [(np.ones(7), "lengths"),
-                                                ([np.nan] * 8, "lengths")])
+@pytest.mark.parametrize(("lengths", "field"), [(np.ones(7), "lengths"), ([np.nan] * 8, "lengths")])
 def test_malformed_input_raises(lengths, field):
     with pytest.raises(InvalidInputError) as err:
         forward_kinematics(preset("rowc"), lengths)

@@ -16,8 +16,9 @@ from models.statics import wrench_to_balance
 from solvers.tension.sag import distribute_sag
 
 
-@pytest.mark.parametrize(("name", "pose_name"), [("romp", "home"), ("camera4", "home"),
-                                                  ("camera4", "corner_flag")])
+@pytest.mark.parametrize(
+    ("name", "pose_name"), [("romp", "home"), ("camera4", "home"), ("camera4", "corner_flag")]
+)
 def test_round_trip_to_1e_9_m(name: str, pose_name: str) -> None:
     """Pose → sagging statics → unstrained lengths → forward kinematics: the pose to 1e-9 m
     (from the straight forward kinematics' start)."""

@@ -34,8 +34,9 @@ def test_rotation_copies_agree() -> None:
     for phi in rng.uniform(-np.pi, np.pi, (50, 3)):
         R = euler_xyz_to_matrix(phi)
         # math.cos (libm) and np.cos (numpy's SIMD loops) may differ by an ulp on some CPUs
-        np.testing.assert_allclose(np.array(rotation_tuple(*phi)).reshape(3, 3), R, rtol=0,
-                                   atol=1e-15)
+        np.testing.assert_allclose(
+            np.array(rotation_tuple(*phi)).reshape(3, 3), R, rtol=0, atol=1e-15
+        )
         np.testing.assert_allclose(compiled.rotation(*phi), R, atol=1e-15)
 
 
@@ -51,8 +52,10 @@ def _exact_lengths(A: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.ndarray:
     """|A − p − b| with exact rational differences (identity rotation)."""
     out = []
     for Ai, bi in zip(A, b):
-        d = [Fraction(float(a)) - Fraction(float(q)) - Fraction(float(c))
-             for a, q, c in zip(Ai, p, bi)]
+        d = [
+            Fraction(float(a)) - Fraction(float(q)) - Fraction(float(c))
+            for a, q, c in zip(Ai, p, bi)
+        ]
         out.append(float(sum(x * x for x in d)) ** 0.5)
     return np.array(out)
 
@@ -68,8 +71,11 @@ def test_far_from_origin_lengths_match_exact_arithmetic(offset: float) -> None:
     ref = cable_geometry(far, X).lengths
     for lengths in (l1, lb[0], ref):
         np.testing.assert_allclose(lengths, exact, rtol=0, atol=1e-15 * max(offset, 1.0) * 8)
-    np.testing.assert_allclose(W1, wrench_matrix(rowc, X - np.r_[np.full(3, offset), 0, 0, 0]),
-                               atol=1e-15 * max(offset, 1.0) * 8)
+    np.testing.assert_allclose(
+        W1,
+        wrench_matrix(rowc, X - np.r_[np.full(3, offset), 0, 0, 0]),
+        atol=1e-15 * max(offset, 1.0) * 8,
+    )
 
 
 @pytest.mark.parametrize("gap", [0.0, 1e-12, 1e-9, 1e-7, 1e-5])

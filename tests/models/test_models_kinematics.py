@@ -88,8 +88,9 @@ def test_igm2_tangent_point_geometry(name, offset):
         assert g.wrap_lengths[i] == pytest.approx(r * s, abs=1e-12)
         assert g.free_lengths[i] == pytest.approx(np.linalg.norm(B[i] - Ap), abs=1e-12)
         assert g.lengths[i] == pytest.approx(g.free_lengths[i] + g.wrap_lengths[i], abs=1e-12)
-        np.testing.assert_allclose(g.unit_vectors[i], (Ap - B[i]) / np.linalg.norm(Ap - B[i]),
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            g.unit_vectors[i], (Ap - B[i]) / np.linalg.norm(Ap - B[i]), atol=1e-12
+        )
 
 
 def test_romp_wrap_is_about_a_half_turn():
@@ -155,14 +156,33 @@ def test_rowc_reference_pose_full_rank_and_lengths():
     lengths = cable_lengths(robot, ROWC_REFERENCE_POSE)
     print("ROWC cable lengths at the reference pose [m]:", np.array2string(lengths, precision=6))
     # Independent: A from Tab. 1.4, B from Tab. 1.5, l = |A − p − B|.
-    A = np.array([[-0.54, 0.02, 2.71], [-0.08, 0.13, 0.44], [-0.08, 0.57, 0.44],
-                  [-0.54, 0.68, 2.71], [3.41, 0.68, 2.71], [2.95, 0.57, 0.44],
-                  [2.95, 0.13, 0.44], [3.41, 0.02, 2.71]])
-    B = np.array([[-0.21, 0.19, -0.24], [-0.21, 0.19, 0.24], [-0.21, -0.19, 0.24],
-                  [-0.21, -0.19, -0.24], [0.21, -0.19, -0.24], [0.21, -0.19, 0.24],
-                  [0.21, 0.19, 0.24], [0.21, 0.19, -0.24]])
-    np.testing.assert_allclose(lengths, np.linalg.norm(A - ROWC_REFERENCE_POSE[:3] - B, axis=1),
-                               atol=1e-12)
+    A = np.array(
+        [
+            [-0.54, 0.02, 2.71],
+            [-0.08, 0.13, 0.44],
+            [-0.08, 0.57, 0.44],
+            [-0.54, 0.68, 2.71],
+            [3.41, 0.68, 2.71],
+            [2.95, 0.57, 0.44],
+            [2.95, 0.13, 0.44],
+            [3.41, 0.02, 2.71],
+        ]
+    )
+    B = np.array(
+        [
+            [-0.21, 0.19, -0.24],
+            [-0.21, 0.19, 0.24],
+            [-0.21, -0.19, 0.24],
+            [-0.21, -0.19, -0.24],
+            [0.21, -0.19, -0.24],
+            [0.21, -0.19, 0.24],
+            [0.21, 0.19, 0.24],
+            [0.21, 0.19, -0.24],
+        ]
+    )
+    np.testing.assert_allclose(
+        lengths, np.linalg.norm(A - ROWC_REFERENCE_POSE[:3] - B, axis=1), atol=1e-12
+    )
     reference = [3.031320, 1.482262, 1.482262, 3.031320, 2.954657, 1.363011, 1.363011, 2.954657]
     np.testing.assert_allclose(lengths, reference, atol=1e-6)
 

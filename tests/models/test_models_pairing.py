@@ -70,19 +70,28 @@ def _set(d: dict, i: int, value: object) -> dict:
     return d
 
 
-@pytest.mark.parametrize(("edit", "field", "match"), [
-    (lambda d: _set(d, 1, 2), "cables[1].platform_point_index", "already used by cable 1"),
-    (lambda d: _set(d, 3, 4), "cables[3].platform_point_index", "0..3"),
-    (lambda d: _set(d, 0, -1), "cables[0].platform_point_index", "0..3"),
-    (lambda d: _set(d, 2, True), "cables[2].platform_point_index", "index"),
-    (lambda d: _set(d, 2, 1.0), "cables[2].platform_point_index", "index"),
-    (lambda d: (d["cables"][1].pop("platform_point_index"), d)[1],
-     "cables[1].platform_point_index", "required"),
-    (lambda d: (d["platform_points"].pop(), d)[1], "platform_points", "4 points"),
-    (lambda d: (d["cables"][0].update(anchor_point=[0, 0, 0]), d)[1],
-     "cables[0].anchor_point", "not both"),
-    (lambda d: (d.pop("platform_points"), d)[1], "cables[0].platform_point_index", "missing"),
-])
+@pytest.mark.parametrize(
+    ("edit", "field", "match"),
+    [
+        (lambda d: _set(d, 1, 2), "cables[1].platform_point_index", "already used by cable 1"),
+        (lambda d: _set(d, 3, 4), "cables[3].platform_point_index", "0..3"),
+        (lambda d: _set(d, 0, -1), "cables[0].platform_point_index", "0..3"),
+        (lambda d: _set(d, 2, True), "cables[2].platform_point_index", "index"),
+        (lambda d: _set(d, 2, 1.0), "cables[2].platform_point_index", "index"),
+        (
+            lambda d: (d["cables"][1].pop("platform_point_index"), d)[1],
+            "cables[1].platform_point_index",
+            "required",
+        ),
+        (lambda d: (d["platform_points"].pop(), d)[1], "platform_points", "4 points"),
+        (
+            lambda d: (d["cables"][0].update(anchor_point=[0, 0, 0]), d)[1],
+            "cables[0].anchor_point",
+            "not both",
+        ),
+        (lambda d: (d.pop("platform_points"), d)[1], "cables[0].platform_point_index", "missing"),
+    ],
+)
 def test_pairing_errors_name_the_field(edit, field, match) -> None:
     d = definition("planar4")
     d["cables"][0]["platform_point_index"] = 2  # the preset's pairing, explicit
@@ -102,12 +111,15 @@ def test_rowc_crosses_by_design_and_says_so() -> None:
     assert "cables[1] and cables[2] cross" in warnings[1]
 
 
-@pytest.mark.parametrize(("value", "field"), [
-    ("0-3", "crossing_cables"),
-    ([[0, 0]], "crossing_cables[0]"),
-    ([[0, 1], [2, 9]], "crossing_cables[1]"),
-    ([[0, 1, 2]], "crossing_cables[0]"),
-])
+@pytest.mark.parametrize(
+    ("value", "field"),
+    [
+        ("0-3", "crossing_cables"),
+        ([[0, 0]], "crossing_cables[0]"),
+        ([[0, 1], [2, 9]], "crossing_cables[1]"),
+        ([[0, 1, 2]], "crossing_cables[0]"),
+    ],
+)
 def test_crossing_declarations_are_validated(value, field) -> None:
     d = definition("rowc")
     d["crossing_cables"] = value
@@ -135,8 +147,7 @@ def test_a_nearly_singular_home_pose_is_reported() -> None:
         p[0] *= 1e-5
         p[1] *= 1e-5
     warnings = robot_from_dict(d).warnings
-    assert any("nearly singular" in w and "hardly produce the wrench 1 mz" in w
-               for w in warnings)
+    assert any("nearly singular" in w and "hardly produce the wrench 1 mz" in w for w in warnings)
 
 
 def test_weak_direction_is_written_out() -> None:
@@ -167,8 +178,9 @@ def test_cables_meeting_at_their_ends_do_not_cross() -> None:
     assert crossing_cables(A, B[[0, 1, 2, 3]] + [[0, 0, 0]] * 4, 4.0) == []
     X = np.array([[0, 0, 0.0], [2, 2, 0]])
     Y = np.array([[2, 0, 0.0], [0, 2, 0]])
-    assert [(i, j) for i, j, _ in crossing_cables(np.stack([X[0], Y[0]]),
-                                                   np.stack([X[1], Y[1]]), 2.0)] == [(0, 1)]
+    assert [
+        (i, j) for i, j, _ in crossing_cables(np.stack([X[0], Y[0]]), np.stack([X[1], Y[1]]), 2.0)
+    ] == [(0, 1)]
 
 
 def test_a_rank_deficient_home_pose_says_which_wrench_is_missing() -> None:

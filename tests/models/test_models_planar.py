@@ -80,9 +80,13 @@ def test_random_planar_robots_w_is_the_length_gradient(seed: int) -> None:
     side = rng.integers(0, 4, m)  # exit points on the frame's edges, platform points inside
     along = rng.uniform(0, 1, (m, 1))
     exits = corners[side] + along * (corners[(side + 1) % 4] - corners[side])
-    d["cables"] = [{"exit_point": [*map(float, a), z0],
-                    "anchor_point": [*map(float, rng.uniform(-0.15, 0.15, 2)), 0.0]}
-                   for a in exits]
+    d["cables"] = [
+        {
+            "exit_point": [*map(float, a), z0],
+            "anchor_point": [*map(float, rng.uniform(-0.15, 0.15, 2)), 0.0],
+        }
+        for a in exits
+    ]
     d["reference_poses"] = {}
     try:
         robot = robot_from_dict(d)
@@ -138,8 +142,9 @@ def test_dynamics_match_planar_newton_euler() -> None:
     x–y), the cable wrench is [m a_G − m g ; I_G α + (r_G × m (a_G − g))_z] with
     a_G = a + α × r − ω² r, r = R(θ) s (planar Newton–Euler about P)."""
     d = planar_definition(gravity=[0.0, -9.81, 0.0])
-    d["platform"].update(com=[0.03, -0.01, 0.0], inertia=[[0.01, 0, 0], [0, 0.02, 0],
-                                                           [0, 0, 0.025]])
+    d["platform"].update(
+        com=[0.03, -0.01, 0.0], inertia=[[0.01, 0, 0], [0, 0.02, 0], [0, 0, 0.025]]
+    )
     robot = robot_from_dict(d)
     m, Izz, g = 2.0, 0.025, np.array([0.0, -9.81])
     theta, omega, alpha = 0.3, 1.5, -2.0
@@ -187,7 +192,8 @@ def test_planar_stiffness_block_is_the_derivative_of_the_cable_wrench() -> None:
     Kp = (W * S.cable_stiffness) @ W.T
     np.testing.assert_allclose(S.block, Kp + Ka + Kg, rtol=1e-6, atol=1e-4)
     assert stability_eigenvalue(S.K, robot.wrench_rows) == pytest.approx(
-        float(np.linalg.eigvalsh(0.5 * (S.block + S.block.T))[0]))
+        float(np.linalg.eigvalsh(0.5 * (S.block + S.block.T))[0])
+    )
     dx = S.displacement([0.5, -0.2, 3.0, 0.1, 0.1, 0.01])  # fz, mx, my: the table's
     assert dx[2] == dx[3] == dx[4] == 0.0
     np.testing.assert_allclose(S.block @ dx[[0, 1, 5]], [0.5, -0.2, 0.01], atol=1e-12)
@@ -222,13 +228,18 @@ def test_a_raised_plane_is_the_exit_points_height() -> None:
     assert wrench_matrix(robot, robot.home_pose).shape == (3, 4)
 
 
-@pytest.mark.parametrize(("change", "field"), [
-    ({"motion": "planar", "dof": 6}, "dof"),
-    ({"platform": {"mass": 2.0, "inertia": [[1, 0, 0], [0, 1, 0], [0, 0, 0]]}},
-     "platform.inertia"),
-    ({"motion": "flying"}, "motion"),
-    ({"dof": True}, "dof"),
-])
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        ({"motion": "planar", "dof": 6}, "dof"),
+        (
+            {"platform": {"mass": 2.0, "inertia": [[1, 0, 0], [0, 1, 0], [0, 0, 0]]}},
+            "platform.inertia",
+        ),
+        ({"motion": "flying"}, "motion"),
+        ({"dof": True}, "dof"),
+    ],
+)
 def test_motion_and_dof_must_agree(change, field) -> None:
     with pytest.raises(DefinitionError) as err:
         robot_from_dict(planar_definition(**change))
@@ -266,12 +277,15 @@ def _break(d: dict, where: str) -> dict:
     return d
 
 
-@pytest.mark.parametrize(("where", "field"), [
-    ("exit", "cables[2].exit_point"),
-    ("platform", "platform_points"),
-    ("pulley", "cables[3].pulley.axis"),
-    ("pose", "reference_poses.offset"),
-])
+@pytest.mark.parametrize(
+    ("where", "field"),
+    [
+        ("exit", "cables[2].exit_point"),
+        ("platform", "platform_points"),
+        ("pulley", "cables[3].pulley.axis"),
+        ("pose", "reference_poses.offset"),
+    ],
+)
 def test_planar_geometry_must_be_planar(where, field) -> None:
     with pytest.raises(DefinitionError) as err:
         robot_from_dict(_break(planar_definition(), where))
@@ -303,8 +317,13 @@ def test_point_mass_w_is_the_length_gradient() -> None:
     X = np.array([12.0, -7.0, 15.0, 0, 0, 0])
     W = wrench_matrix(cam, X)
     h = 1e-6
-    J = np.stack([(cable_lengths(cam, X + h * e) - cable_lengths(cam, X - h * e)) / (2 * h)
-                  for e in np.eye(6)[:3]], axis=1)
+    J = np.stack(
+        [
+            (cable_lengths(cam, X + h * e) - cable_lengths(cam, X - h * e)) / (2 * h)
+            for e in np.eye(6)[:3]
+        ],
+        axis=1,
+    )
     np.testing.assert_allclose(W, -J.T, atol=1e-8)
     with pytest.raises(InvalidInputError, match="moment"):
         controlled_wrench(cam, [0, 0, -10, 1.0, 0, 0])

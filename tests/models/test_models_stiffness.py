@@ -54,8 +54,11 @@ def test_cable_stiffness_uses_total_length(name, model):
     robot = robot_by_name(name)
     X = robot.home_pose
     l_total = cable_geometry(robot, X, model).lengths + robot.dead_lengths
-    np.testing.assert_allclose(cable_stiffness(robot, X, model),
-                               robot.young_modulus * robot.cross_section / l_total, rtol=1e-14)
+    np.testing.assert_allclose(
+        cable_stiffness(robot, X, model),
+        robot.young_modulus * robot.cross_section / l_total,
+        rtol=1e-14,
+    )
 
 
 @pytest.mark.parametrize(("name", "model"), CASES)
@@ -105,8 +108,14 @@ def test_displacement_matches_elastostatic_equilibrium(name, model):
 def test_displacement_with_com_offset_needs_gravity_stiffness():
     """With the CoM off P the gravity moment turns with the platform: δX = (K + K_g)⁻¹ δw."""
     base = preset("romp")
-    robot = base.with_platform(Platform(mass=base.platform.mass, com=_frozen([0.1, -0.05, -0.4]),
-                                        inertia=base.platform.inertia, box=base.platform.box))
+    robot = base.with_platform(
+        Platform(
+            mass=base.platform.mass,
+            com=_frozen([0.1, -0.05, -0.4]),
+            inertia=base.platform.inertia,
+            box=base.platform.box,
+        )
+    )
     X0 = robot.home_pose
     t0 = balanced_tensions(robot, X0, "II")
     cables = cables_at(robot, X0, t0, "II")

@@ -16,8 +16,12 @@ ROWC_POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
 
 
 def make_settings(tmp: Path, **kw: object) -> Settings:
-    base: dict[str, object] = {"db_path": tmp / "cdpr.sqlite3", "token": TOKEN, "log_json": False,
-                               "log_level": "warning"}
+    base: dict[str, object] = {
+        "db_path": tmp / "cdpr.sqlite3",
+        "token": TOKEN,
+        "log_json": False,
+        "log_level": "warning",
+    }
     base.update(kw)
     return Settings(**base)  # type: ignore[arg-type]
 
@@ -57,6 +61,9 @@ def no_token_in_server_logs() -> Iterator[None]:
     LiveServer.start = start  # type: ignore[method-assign]
     yield
     LiveServer.start = original  # type: ignore[method-assign]
-    leaks = [str(path) for path, token in started
-             if path.exists() and token in path.read_text(errors="replace")]
+    leaks = [
+        str(path)
+        for path, token in started
+        if path.exists() and token in path.read_text(errors="replace")
+    ]
     assert not leaks, f"a configured token is in these server logs: {leaks}"

@@ -63,8 +63,13 @@ def validator(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., dict[st
     if node is None or npm is None:
         pytest.skip("Node.js and npm are needed for the AsyncAPI parser (tools/asyncapi)")
     if not (TOOL / "node_modules" / "@asyncapi" / "parser").is_dir():
-        subprocess.run([npm, "ci", "--ignore-scripts", "--no-audit", "--no-fund"], cwd=TOOL,
-                       check=True, capture_output=True, timeout=900)
+        subprocess.run(
+            [npm, "ci", "--ignore-scripts", "--no-audit", "--no-fund"],
+            cwd=TOOL,
+            check=True,
+            capture_output=True,
+            timeout=900,
+        )
     tmp = tmp_path_factory.mktemp("asyncapi")
 
     def validate(document: dict[str, Any], frames: list[Frame] | None = None) -> dict[str, Any]:
@@ -74,8 +79,9 @@ def validator(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., dict[st
         if frames is not None:
             frames_path.write_text(json.dumps(frames))
             args.append(str(frames_path))
-        done = subprocess.run(args, cwd=TOOL, capture_output=True, text=True, timeout=600,
-                              check=False)
+        done = subprocess.run(
+            args, cwd=TOOL, capture_output=True, text=True, timeout=600, check=False
+        )
         assert done.stdout, done.stderr
         report: dict[str, Any] = json.loads(done.stdout)
         report["returncode"] = done.returncode
@@ -89,8 +95,9 @@ def test_the_served_document_is_valid_asyncapi(client: TestClient, validator: An
     report = validator(doc)
     assert report["errors"] == [], report["errors"]
     assert report["returncode"] == 0
-    assert set(report["messages"]) == {f"{name}{s}" for name in ("state", "reply", "errorReply")
-                                       for s in SUFFIX.values()}
+    assert set(report["messages"]) == {
+        f"{name}{s}" for name in ("state", "reply", "errorReply") for s in SUFFIX.values()
+    }
 
 
 def test_the_parser_catches_a_broken_document(validator: Any) -> None:
@@ -109,16 +116,25 @@ def test_document_is_written_from_the_service_side() -> None:
     doc = stream_asyncapi("test")
     (op,) = doc["operations"].values()
     assert op["action"] == "receive"
-    assert op["messages"] == [{"$ref": "#/channels/controlStream/messages/stateJson"},
-                              {"$ref": "#/channels/controlStream/messages/stateMsgpack"}]
+    assert op["messages"] == [
+        {"$ref": "#/channels/controlStream/messages/stateJson"},
+        {"$ref": "#/channels/controlStream/messages/stateMsgpack"},
+    ]
     assert {m["$ref"].rsplit("/", 1)[1] for m in op["reply"]["messages"]} == {
-        "replyJson", "replyMsgpack", "errorReplyJson", "errorReplyMsgpack"}
+        "replyJson",
+        "replyMsgpack",
+        "errorReplyJson",
+        "errorReplyMsgpack",
+    }
     messages = doc["components"]["messages"]
-    assert {m["contentType"] for m in messages.values()} == {"application/json",
-                                                             "application/msgpack"}
+    assert {m["contentType"] for m in messages.values()} == {
+        "application/json",
+        "application/msgpack",
+    }
     assert doc["components"]["correlationIds"]["seq"]["location"] == "$message.payload#/seq"
-    assert all(m["correlationId"] == {"$ref": "#/components/correlationIds/seq"}
-               for m in messages.values())
+    assert all(
+        m["correlationId"] == {"$ref": "#/components/correlationIds/seq"} for m in messages.values()
+    )
     server = doc["servers"]["service"]
     assert server["host"] == "{host}:{port}"
     assert set(server["variables"]) == {"host", "port"}
@@ -137,8 +153,10 @@ def test_document_is_written_from_the_service_side() -> None:
 
 
 def test_refusals_close_with_documented_codes(client: TestClient) -> None:
-    for url, code in (("/api/v1/robots/no-such-robot/stream", CLOSE_UNKNOWN_ROBOT),
-                      ("/api/v1/robots/rowc/stream?nu=2", CLOSE_POLICY)):
+    for url, code in (
+        ("/api/v1/robots/no-such-robot/stream", CLOSE_UNKNOWN_ROBOT),
+        ("/api/v1/robots/rowc/stream?nu=2", CLOSE_POLICY),
+    ):
         with client.websocket_connect(url, headers=dict(AUTH)) as ws:
             message = ws.receive()
         assert message["type"] == "websocket.close"
@@ -163,15 +181,20 @@ class Frames:
             self.sessions[key] = StreamSession(self.state, robot_id, encoding, method, 0.5, "I")
         return self.sessions[key]
 
-    def send(self, robot_id: str, encoding: str, message: Any, method: str = "barycenter",
-             raw: bytes | str | None = None) -> Frame:
+    def send(
+        self,
+        robot_id: str,
+        encoding: str,
+        message: Any,
+        method: str = "barycenter",
+        raw: bytes | str | None = None,
+    ) -> Frame:
         """Answer ``message`` (or the ``raw`` frame) and keep the reply."""
         s = self.session(robot_id, encoding, method)
         if raw is None:
             raw = msgpack.packb(message) if encoding == "msgpack" else json.dumps(message)
         out = s.handle(raw)
-        reply: Frame = msgpack.unpackb(out, raw=False) if encoding == "msgpack" else \
-            json.loads(out)
+        reply: Frame = msgpack.unpackb(out, raw=False) if encoding == "msgpack" else json.loads(out)
         name = "errorReply" if "error" in reply else "reply"
         self.frames.append({"message": name + SUFFIX[encoding], "payload": reply})
         self._count(reply)
@@ -188,8 +211,9 @@ class Frames:
         self.counts[reply["status"]] += 1
 
 
-def _random_state(rng: np.random.Generator, home: np.ndarray, scale: float) -> tuple[
-        list[float], list[float]]:
+def _random_state(
+    rng: np.random.Generator, home: np.ndarray, scale: float
+) -> tuple[list[float], list[float]]:
     pose = home.copy()
     pose[:3] += rng.normal(0.0, 0.05, 3)
     return pose.tolist(), (rng.normal(0.0, 1.0, 6) * scale).tolist()
@@ -217,8 +241,12 @@ def _physics(f: Frames, rng: np.random.Generator) -> None:
             robot_id, method, scale = plans[k % len(plans)]
             home = np.asarray(f.session(robot_id, "json", method).robot.home_pose)
             pose, wrench = _random_state(rng, home, scale)
-            f.send(robot_id, ENCODINGS[k % 2], {"seq": f.next_seq(), "pose": pose,
-                                                "external_wrench": wrench}, method)
+            f.send(
+                robot_id,
+                ENCODINGS[k % 2],
+                {"seq": f.next_seq(), "pose": pose, "external_wrench": wrench},
+                method,
+            )
 
 
 def _singular(f: Frames, rng: np.random.Generator) -> None:
@@ -227,9 +255,12 @@ def _singular(f: Frames, rng: np.random.Generator) -> None:
     for k in range(PER_STATUS + 10):
         i = k % robot.m
         pose = [*(robot.exit_points[i] - robot.anchor_points[i]).tolist(), 0.0, 0.0, 0.0]
-        f.send("rowc", ENCODINGS[k % 2], {"seq": f.next_seq(), "pose": pose,
-                                          "external_wrench": rng.normal(0, 3, 6).tolist()},
-               ("barycenter", "closed_form", "sotda_corners")[k % 3])
+        f.send(
+            "rowc",
+            ENCODINGS[k % 2],
+            {"seq": f.next_seq(), "pose": pose, "external_wrench": rng.normal(0, 3, 6).tolist()},
+            ("barycenter", "closed_form", "sotda_corners")[k % 3],
+        )
 
 
 def _boundary_scale(robot: Any, pose: np.ndarray, direction: np.ndarray) -> float | None:
@@ -238,8 +269,10 @@ def _boundary_scale(robot: Any, pose: np.ndarray, direction: np.ndarray) -> floa
 
     def empty(s: float) -> bool:
         ctx.previous = None
-        return distribute(robot, pose, external_wrench=s * direction, context=ctx).status \
+        return (
+            distribute(robot, pose, external_wrench=s * direction, context=ctx).status
             is Status.INFEASIBLE
+        )
 
     lo, hi = 0.0, 1.0
     while not empty(hi):
@@ -268,9 +301,12 @@ def _degenerate(f: Frames, rng: np.random.Generator) -> None:
             continue
         found += 1
         for k in range(50):
-            f.send("rowc", ENCODINGS[k % 2], {"seq": f.next_seq(), "pose": home.tolist(),
-                                              "external_wrench": (s * d).tolist()},
-                   ("barycenter", "sotda_corners", "intermediate")[k % 3])
+            f.send(
+                "rowc",
+                ENCODINGS[k % 2],
+                {"seq": f.next_seq(), "pose": home.tolist(), "external_wrench": (s * d).tolist()},
+                ("barycenter", "sotda_corners", "intermediate")[k % 3],
+            )
 
 
 @pytest.fixture
@@ -297,15 +333,21 @@ def _injected(f: Frames, outcome: dict[str, Any], rng: np.random.Generator) -> N
     """unstable (the solver found no elastically stable choice), solver_error (a numerical
     library failed), internal_error (a bug): each framed by the service."""
     home = np.asarray(f.session("rowc", "json").robot.home_pose, dtype=float)
-    for key, value in (("status", Status.UNSTABLE), ("raise", np.linalg.LinAlgError("SVD")),
-                       ("raise", KeyError("bug"))):
+    for key, value in (
+        ("status", Status.UNSTABLE),
+        ("raise", np.linalg.LinAlgError("SVD")),
+        ("raise", KeyError("bug")),
+    ):
         outcome.clear()
         outcome[key] = value
         for k in range(PER_STATUS + 10):
             pose, wrench = _random_state(rng, home, 3.0)
-            f.send("rowc", ENCODINGS[k % 2], {"seq": f.next_seq(), "pose": pose,
-                                              "external_wrench": wrench, "nu": 0.25},
-                   "sotda_corners")
+            f.send(
+                "rowc",
+                ENCODINGS[k % 2],
+                {"seq": f.next_seq(), "pose": pose, "external_wrench": wrench, "nu": 0.25},
+                "sotda_corners",
+            )
     outcome.clear()
 
 
@@ -329,8 +371,9 @@ def _broken(f: Frames, rng: np.random.Generator) -> None:
     del rng
 
 
-def test_real_frames_of_every_status_match_the_document(client: TestClient, validator: Any,
-                                                         injected: dict[str, Any]) -> None:
+def test_real_frames_of_every_status_match_the_document(
+    client: TestClient, validator: Any, injected: dict[str, Any]
+) -> None:
     """Property: every reply frame the service sends, of every status and in both encodings,
     is valid against the payload schema of its message (ajv on the parsed document)."""
     rng = np.random.default_rng(20261222)
@@ -346,8 +389,11 @@ def test_real_frames_of_every_status_match_the_document(client: TestClient, vali
     assert set(counts) <= {*REPLY_STATUSES, *ERROR_STATUSES}, counts
     assert {fr["payload"]["action"] for fr in f.frames} == set(ACTIONS)
     by_message = Counter(fr["message"] for fr in f.frames)
-    assert all(by_message[f"{name}{s}"] > PER_STATUS for name in ("reply", "errorReply")
-               for s in SUFFIX.values()), by_message
+    assert all(
+        by_message[f"{name}{s}"] > PER_STATUS
+        for name in ("reply", "errorReply")
+        for s in SUFFIX.values()
+    ), by_message
     report = validator(client.get("/api/v1/asyncapi.json").json(), f.frames)
     assert report["errors"] == []
     assert report["failures"] == [], report["failures"][:3]
@@ -360,9 +406,11 @@ def test_an_undocumented_field_fails_validation(client: TestClient, validator: A
     with client.websocket_connect("/api/v1/robots/rowc/stream", headers=dict(AUTH)) as ws:
         ws.send_json({"seq": 1, "pose": ROWC_POSE})
         reply = ws.receive_json()
-    frames = [{"message": "replyJson", "payload": reply},
-              {"message": "replyJson", "payload": {**reply, "tension_hint": [1.0]}},
-              {"message": "replyJson", "payload": {**reply, "status": "clipped"}}]
+    frames = [
+        {"message": "replyJson", "payload": reply},
+        {"message": "replyJson", "payload": {**reply, "tension_hint": [1.0]}},
+        {"message": "replyJson", "payload": {**reply, "status": "clipped"}},
+    ]
     report = validator(client.get("/api/v1/asyncapi.json").json(), frames)
     assert report["returncode"] == 1
     assert sorted(fail["index"] for fail in report["failures"]) == [1, 2]
@@ -373,12 +421,16 @@ def test_wire_frames_are_the_sessions_frames(client: TestClient, validator: Any)
     session's frames have."""
     frames: list[Frame] = []
     for enc, sub in (("json", "cdpr.v1.json"), ("msgpack", "cdpr.v1.msgpack")):
-        with client.websocket_connect("/api/v1/robots/rowc/stream", headers=dict(AUTH),
-                                      subprotocols=[sub]) as ws:
-            for i, msg in enumerate([{"seq": 1, "pose": ROWC_POSE},
-                                     {"seq": 2, "pose": ROWC_POSE,
-                                      "external_wrench": [0, 5000, 0, 0, 0, 0]},
-                                     {"seq": 3}]):
+        with client.websocket_connect(
+            "/api/v1/robots/rowc/stream", headers=dict(AUTH), subprotocols=[sub]
+        ) as ws:
+            for i, msg in enumerate(
+                [
+                    {"seq": 1, "pose": ROWC_POSE},
+                    {"seq": 2, "pose": ROWC_POSE, "external_wrench": [0, 5000, 0, 0, 0, 0]},
+                    {"seq": 3},
+                ]
+            ):
                 if enc == "json":
                     ws.send_text(json.dumps(msg))
                     reply = json.loads(ws.receive_text())
@@ -390,8 +442,11 @@ def test_wire_frames_are_the_sessions_frames(client: TestClient, validator: Any)
                 assert reply["seq"] == i + 1
                 name = "errorReply" if "error" in reply else "reply"
                 frames.append({"message": name + SUFFIX[enc], "payload": reply})
-    assert [fr["payload"]["status"] for fr in frames] == ["feasible", "infeasible",
-                                                          "invalid_input"] * 2
+    assert [fr["payload"]["status"] for fr in frames] == [
+        "feasible",
+        "infeasible",
+        "invalid_input",
+    ] * 2
     report = validator(client.get("/api/v1/asyncapi.json").json(), frames)
     assert report["failures"] == []
     assert report["returncode"] == 0

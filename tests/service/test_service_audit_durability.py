@@ -28,7 +28,8 @@ WRITERS = 4
 
 
 def test_sigkill_during_concurrent_changes_loses_no_acknowledged_audit_entry(
-        tmp_path: Path) -> None:
+    tmp_path: Path,
+) -> None:
     db_path = tmp_path / "cdpr.sqlite3"
     acked = [0] * WRITERS
     created: list[list[str]] = [[] for _ in range(WRITERS)]
@@ -50,8 +51,10 @@ def test_sigkill_during_concurrent_changes_loses_no_acknowledged_audit_entry(
                 i += 1
                 try:
                     if i % 3:
-                        r = c.put(f"/robots/audit-{k}/payload",
-                                  json={"mass": 0.1 * (i % 50), "reason": f"w{k}-{i}"})
+                        r = c.put(
+                            f"/robots/audit-{k}/payload",
+                            json={"mass": 0.1 * (i % 50), "reason": f"w{k}-{i}"},
+                        )
                         if r.status_code == 200:
                             acked[k] += 1
                             if sum(acked) >= 40 and not stop.is_set():
@@ -60,8 +63,7 @@ def test_sigkill_during_concurrent_changes_loses_no_acknowledged_audit_entry(
                                 os.kill(pid, signal.SIGKILL)
                                 stop.set()
                     else:
-                        r = c.post("/robots", json={"definition": dict(base,
-                                                                       name=f"n{k}x{i}")})
+                        r = c.post("/robots", json={"definition": dict(base, name=f"n{k}x{i}")})
                         if r.status_code == 201:
                             created[k].append(r.json()["id"])
                 except httpx.HTTPError:
@@ -85,20 +87,24 @@ def test_sigkill_during_concurrent_changes_loses_no_acknowledged_audit_entry(
     for k in range(WRITERS):
         audited = con.execute(
             "SELECT COUNT(*) FROM audit_log WHERE action = ? AND status = 200 AND actor = ?",
-            (f"PUT /robots/audit-{k}/payload", "cdpr-token")).fetchone()[0]
+            (f"PUT /robots/audit-{k}/payload", "cdpr-token"),
+        ).fetchone()[0]
         assert audited >= acked[k], f"writer {k}: {acked[k]} acknowledged, {audited} audited"
-    robots_created = con.execute("SELECT COUNT(*) FROM audit_log WHERE action = "
-                                 "'POST /robots' AND status = 201").fetchone()[0]
+    robots_created = con.execute(
+        "SELECT COUNT(*) FROM audit_log WHERE action = 'POST /robots' AND status = 201"
+    ).fetchone()[0]
     assert robots_created >= WRITERS + sum(len(c) for c in created)
     con.close()
 
 
-def test_secrets_are_masked_in_every_audited_field(client: TestClient,
-                                                   auth: dict[str, str]) -> None:
+def test_secrets_are_masked_in_every_audited_field(
+    client: TestClient, auth: dict[str, str]
+) -> None:
     """A named token's secret in the path (``DELETE /tokens/<the token>``), the configured
     token in the path, and a presented credential of any shape never reach ``audit_log``."""
-    made = client.post("/api/v1/tokens", json={"name": "masked-one", "scopes": ["operate"]},
-                       headers=auth).json()
+    made = client.post(
+        "/api/v1/tokens", json={"name": "masked-one", "scopes": ["operate"]}, headers=auth
+    ).json()
     secret = made["token"].split(".", 1)[1]
     assert client.delete(f"/api/v1/tokens/{made['token']}", headers=auth).status_code == 404
     client.delete(f"/api/v1/tokens/x{TOKEN}y", headers=auth)
@@ -113,7 +119,8 @@ def test_secrets_are_masked_in_every_audited_field(client: TestClient,
 
 
 def test_a_change_whose_audit_entry_cannot_be_written_is_not_acknowledged(
-        client: TestClient, auth: dict[str, str], monkeypatch: pytest.MonkeyPatch) -> None:
+    client: TestClient, auth: dict[str, str], monkeypatch: pytest.MonkeyPatch
+) -> None:
     from service.security.auth import security_of
 
     audit = security_of(client.app.state.cdpr).audit  # type: ignore[attr-defined]
@@ -122,8 +129,9 @@ def test_a_change_whose_audit_entry_cannot_be_written_is_not_acknowledged(
         raise sqlite3.OperationalError("disk I/O error")
 
     monkeypatch.setattr(audit, "commit", broken)
-    r = client.post("/api/v1/tokens", json={"name": "never-acked", "scopes": ["read"]},
-                    headers=auth)
+    r = client.post(
+        "/api/v1/tokens", json={"name": "never-acked", "scopes": ["read"]}, headers=auth
+    )
     assert r.status_code == 500
     assert r.json()["error"]["code"] == "internal_error"
     assert "token" not in r.json()  # the secret of the unacknowledged change is not shown

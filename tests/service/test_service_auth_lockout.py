@@ -28,19 +28,22 @@ ATTACKER_ADDRESS = "127.0.0.2"  # another loopback address: another client as fa
 
 
 def _client(url: str, address: str, token: str) -> httpx.Client:
-    return httpx.Client(base_url=url + "/api/v1", timeout=30,
-                        headers={"Authorization": f"Bearer {token}"},
-                        transport=httpx.HTTPTransport(local_address=address))
+    return httpx.Client(
+        base_url=url + "/api/v1",
+        timeout=30,
+        headers={"Authorization": f"Bearer {token}"},
+        transport=httpx.HTTPTransport(local_address=address),
+    )
 
 
 def _stream(url: str, address: str, token: str) -> tuple[int | None, dict[str, object] | None]:
     """(close code or None, first reply or None) of a stream opened from ``address``."""
     u = urlsplit(url)
-    sock = socket.create_connection((u.hostname, u.port), timeout=30,
-                                    source_address=(address, 0))
+    sock = socket.create_connection((u.hostname, u.port), timeout=30, source_address=(address, 0))
     ws_url = f"ws://{u.hostname}:{u.port}/api/v1/robots/rowc/stream"
-    with connect(ws_url, sock=sock, additional_headers={"Authorization": f"Bearer {token}"},
-                 open_timeout=30) as ws:
+    with connect(
+        ws_url, sock=sock, additional_headers={"Authorization": f"Bearer {token}"}, open_timeout=30
+    ) as ws:
         try:
             ws.send(json.dumps({"seq": 1, "pose": ROWC_POSE}))
             reply = json.loads(ws.recv(timeout=30))
@@ -52,8 +55,9 @@ def _stream(url: str, address: str, token: str) -> tuple[int | None, dict[str, o
 @pytest.mark.slow  # long tier (scripts/test.sh)
 def test_a_flood_of_wrong_secrets_never_locks_the_holder_out(tmp_path: Path) -> None:
     try:
-        socket.create_connection(("127.0.0.1", 9), source_address=(ATTACKER_ADDRESS, 0),
-                                 timeout=1).close()
+        socket.create_connection(
+            ("127.0.0.1", 9), source_address=(ATTACKER_ADDRESS, 0), timeout=1
+        ).close()
     except ConnectionRefusedError:
         pass
     except OSError:
@@ -86,10 +90,15 @@ def test_a_flood_of_wrong_secrets_never_locks_the_holder_out(tmp_path: Path) -> 
                 assert reply["seq"] == 1
         assert refused == 3 * ADDRESS_FAIL_MAX
         # past the limit the attacker's address is refused without hashing, whatever it sends
-        assert flood.get("/robots/rowc", headers={
-            "Authorization": f"Bearer {other['token']}"}).status_code == 401
+        assert (
+            flood.get(
+                "/robots/rowc", headers={"Authorization": f"Bearer {other['token']}"}
+            ).status_code
+            == 401
+        )
         # ... while that token works from anywhere else
-        assert _client(srv.url, HOLDER_ADDRESS, other["token"]).get(
-            "/robots/rowc").status_code == 200
+        assert (
+            _client(srv.url, HOLDER_ADDRESS, other["token"]).get("/robots/rowc").status_code == 200
+        )
         flood.close()
         admin.close()

@@ -19,8 +19,12 @@ from tests.testlib import stream_refused
 
 ADMIN = "scopes-admin-token-77"
 OPENAPI = create_app(Settings(db_path=Path("/nonexistent/never-opened.sqlite3"))).openapi()
-OPERATIONS = sorted((method.upper(), path) for path, item in OPENAPI["paths"].items()
-                    for method in item if method in ("get", "post", "put", "delete", "patch"))
+OPERATIONS = sorted(
+    (method.upper(), path)
+    for path, item in OPENAPI["paths"].items()
+    for method in item
+    if method in ("get", "post", "put", "delete", "patch")
+)
 SCOPES = [s.value for s in Scope]
 POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
 
@@ -49,14 +53,23 @@ EXPECTED = {
 @pytest.fixture(scope="module")
 def world(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[TestClient, dict]]:
     """An app where callers without a token get nothing, and one token per scope."""
-    app = create_app(Settings(db_path=tmp_path_factory.mktemp("scopes") / "db.sqlite3",
-                              token=SecretStr(ADMIN), anonymous="none", log_json=False,
-                              log_level="critical"))
+    app = create_app(
+        Settings(
+            db_path=tmp_path_factory.mktemp("scopes") / "db.sqlite3",
+            token=SecretStr(ADMIN),
+            anonymous="none",
+            log_json=False,
+            log_level="critical",
+        )
+    )
     with TestClient(app, raise_server_exceptions=False) as tc:
         tokens = {}
         for scope in SCOPES:
-            r = tc.post("/api/v1/tokens", json={"name": f"only-{scope}", "scopes": [scope]},
-                        headers={"Authorization": f"Bearer {ADMIN}"})
+            r = tc.post(
+                "/api/v1/tokens",
+                json={"name": f"only-{scope}", "scopes": [scope]},
+                headers={"Authorization": f"Bearer {ADMIN}"},
+            )
             assert r.status_code == 201
             tokens[scope] = r.json()["token"]
         yield tc, tokens
@@ -81,8 +94,10 @@ def _call(tc: TestClient, method: str, path: str, token: str | None) -> tuple[in
 
 def test_every_operation_declares_its_scope() -> None:
     assert OPENAPI["components"]["securitySchemes"]["bearer"] == {
-        "type": "http", "scheme": "bearer",
-        "description": OPENAPI["components"]["securitySchemes"]["bearer"]["description"]}
+        "type": "http",
+        "scheme": "bearer",
+        "description": OPENAPI["components"]["securitySchemes"]["bearer"]["description"],
+    }
     for method, path in OPERATIONS:
         op = OPENAPI["paths"][path][method.lower()]
         assert "x-scope" in op, (method, path)
@@ -96,8 +111,7 @@ def test_every_operation_declares_its_scope() -> None:
 
 
 @pytest.mark.parametrize(("method", "path"), OPERATIONS)
-def test_route_against_every_scope(world: tuple[TestClient, dict], method: str,
-                                   path: str) -> None:
+def test_route_against_every_scope(world: tuple[TestClient, dict], method: str, path: str) -> None:
     tc, tokens = world
     needed = OPENAPI["paths"][path][method.lower()]["x-scope"]
     status, code = _call(tc, method, path, None)
@@ -129,8 +143,14 @@ def test_stream_needs_operate(world: tuple[TestClient, dict], scope: str) -> Non
 
 def test_default_policy_keeps_reads_and_stateless_computations_open(tmp_path: Path) -> None:
     """CDPR_ANONYMOUS=compute (default): what was open before named tokens stays open."""
-    app = create_app(Settings(db_path=tmp_path / "d.sqlite3", token=SecretStr(ADMIN),
-                              log_json=False, log_level="critical"))
+    app = create_app(
+        Settings(
+            db_path=tmp_path / "d.sqlite3",
+            token=SecretStr(ADMIN),
+            log_json=False,
+            log_level="critical",
+        )
+    )
     with TestClient(app) as tc:
         assert tc.get("/api/v1/robots").status_code == 200
         assert tc.post("/api/v1/robots/rowc/distribute", json={"pose": POSE}).status_code == 200
@@ -138,14 +158,20 @@ def test_default_policy_keeps_reads_and_stateless_computations_open(tmp_path: Pa
         assert tc.get("/api/v1/audit").status_code == 401
         assert tc.post("/api/v1/stream-tickets", json={"robot_id": "rowc"}).status_code == 401
         # a wrong token is an error even where no token is needed
-        assert tc.get("/api/v1/robots", headers={"Authorization": "Bearer nope"}).status_code \
-            == 401
+        assert tc.get("/api/v1/robots", headers={"Authorization": "Bearer nope"}).status_code == 401
         assert refused(tc, "/api/v1/robots/rowc/stream")
 
 
 def test_read_policy_closes_computations(tmp_path: Path) -> None:
-    app = create_app(Settings(db_path=tmp_path / "r.sqlite3", token=SecretStr(ADMIN),
-                              anonymous="read", log_json=False, log_level="critical"))
+    app = create_app(
+        Settings(
+            db_path=tmp_path / "r.sqlite3",
+            token=SecretStr(ADMIN),
+            anonymous="read",
+            log_json=False,
+            log_level="critical",
+        )
+    )
     with TestClient(app) as tc:
         assert tc.get("/api/v1/robots").status_code == 200
         assert tc.post("/api/v1/robots/rowc/distribute", json={"pose": POSE}).status_code == 401
@@ -153,14 +179,12 @@ def test_read_policy_closes_computations(tmp_path: Path) -> None:
 
 
 def test_without_any_token_loopback_does_everything(tmp_path: Path) -> None:
-    app = create_app(Settings(db_path=tmp_path / "n.sqlite3", log_json=False,
-                              log_level="critical"))
+    app = create_app(Settings(db_path=tmp_path / "n.sqlite3", log_json=False, log_level="critical"))
     with TestClient(app) as tc:
         assert tc.get("/api/v1/tokens").status_code == 200
         r = tc.post("/api/v1/stream-tickets", json={"robot_id": "rowc"})
         assert r.status_code == 201
-        with tc.websocket_connect(f"/api/v1/robots/rowc/stream?ticket={r.json()['ticket']}") \
-                as ws:
+        with tc.websocket_connect(f"/api/v1/robots/rowc/stream?ticket={r.json()['ticket']}") as ws:
             ws.send_json({"seq": 3, "pose": POSE})
             assert ws.receive_json()["seq"] == 3
         entries = tc.get("/api/v1/audit").json()["entries"]

@@ -57,15 +57,15 @@ def test_distribute_uses_the_catenaries(client: TestClient, camera: dict[str, An
     assert straight["cable_model"] == "straight"
 
 
-def test_refused_method_is_422_naming_the_field(client: TestClient,
-                                                camera: dict[str, Any]) -> None:
+def test_refused_method_is_422_naming_the_field(client: TestClient, camera: dict[str, Any]) -> None:
     rid = camera["id"]
     r = client.post(f"/api/v1/robots/{rid}/distribute", json={"method": "sotda_exact"})
     assert r.status_code == 422
     assert r.json()["error"]["field"] == "method"
     assert "stiffness" in r.json()["error"]["message"]
-    r = client.post(f"/api/v1/robots/{rid}/distribute",
-                    json={"method": "smooth_slack", "penalty": 1e6})
+    r = client.post(
+        f"/api/v1/robots/{rid}/distribute", json={"method": "smooth_slack", "penalty": 1e6}
+    )
     assert r.status_code == 422
     assert r.json()["error"]["field"] == "penalty"
 
@@ -78,8 +78,9 @@ def test_definition_without_linear_mass_is_422(client: TestClient) -> None:
     assert r.json()["error"]["field"] == "cable_material.linear_mass"
 
 
-def test_stream_refuses_sagging_cables_at_open(client: TestClient, camera: dict[str, Any],
-                                               auth: dict[str, str]) -> None:
+def test_stream_refuses_sagging_cables_at_open(
+    client: TestClient, camera: dict[str, Any], auth: dict[str, str]
+) -> None:
     """Closed with 1008 naming cable_model and the reason (the per-message cost)."""
     url = f"/api/v1/robots/{camera['id']}/stream"
     closed: WebSocketDisconnect | None = None
@@ -95,8 +96,9 @@ def test_stream_refuses_sagging_cables_at_open(client: TestClient, camera: dict[
     assert "per message" in closed.reason
 
 
-def test_cable_lengths_carry_the_unstrained_lengths(client: TestClient,
-                                                    camera: dict[str, Any]) -> None:
+def test_cable_lengths_carry_the_unstrained_lengths(
+    client: TestClient, camera: dict[str, Any]
+) -> None:
     """/cable-lengths of a catenary robot: the domain's sag_lengths per pose (1e-9 m) with
     their statuses; a straight robot's answer has none."""
     from solvers.tension.sag import sag_lengths
@@ -108,15 +110,15 @@ def test_cable_lengths_carry_the_unstrained_lengths(client: TestClient,
     assert body["cable_model"] == "catenary"
     assert body["statuses"] == ["feasible"] * 3
     want = sag_lengths(robot_from_dict(sagging_definition("camera4")), np.array(poses))
-    np.testing.assert_allclose(body["unstrained_lengths"], want.unstrained_lengths, rtol=0,
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        body["unstrained_lengths"], want.unstrained_lengths, rtol=0, atol=1e-9
+    )
     plain = client.post("/api/v1/robots/camera4/cable-lengths", json={"poses": poses}).json()
     assert plain["cable_model"] == "straight"
     assert plain["unstrained_lengths"] is None
 
 
-def test_forward_kinematics_with_catenaries(client: TestClient,
-                                            camera: dict[str, Any]) -> None:
+def test_forward_kinematics_with_catenaries(client: TestClient, camera: dict[str, Any]) -> None:
     """/forward-kinematics of a catenary robot takes the unstrained lengths of /cable-lengths
     and returns the pose to 1e-9 m, its anchor tensions and sag ratios; tensions are refused
     with the field named."""
@@ -134,12 +136,15 @@ def test_forward_kinematics_with_catenaries(client: TestClient,
     assert np.abs(np.array(body["pose"]) - X).max() <= 1e-9
     assert len(body["anchor_tensions"]) == robot.m
     assert all(0.0 < s < 0.1 for s in body["sag_ratio"])
-    r = client.post(f"/api/v1/robots/{rid}/forward-kinematics",
-                    json={"lengths": lengths, "tensions": [100.0] * robot.m})
+    r = client.post(
+        f"/api/v1/robots/{rid}/forward-kinematics",
+        json={"lengths": lengths, "tensions": [100.0] * robot.m},
+    )
     assert r.status_code == 422
     assert "tensions" in r.text
-    straight = client.post("/api/v1/robots/romp/forward-kinematics",
-                           json={"lengths": [1.0] * 8}).json()
+    straight = client.post(
+        "/api/v1/robots/romp/forward-kinematics", json={"lengths": [1.0] * 8}
+    ).json()
     assert straight["cable_model"] == "straight"
 
 
@@ -159,9 +164,11 @@ def test_sag_check_route(client: TestClient, camera: dict[str, Any]) -> None:
     assert body["worst_tension_error"] == pytest.approx(v.worst_tension, rel=1e-9)
     assert body["worst_length_error"] == pytest.approx(v.worst_length, rel=1e-9)
     assert len(body["tension_errors"]) == 2
-    for bad, field in (({"points": [[1.0, 2.0]]}, "points"),
-                       ({"points": [[1.0, 2.0, 3.0], [1.0]]}, "points"),
-                       ({"points": points, "tension_tolerance": 0}, "tension_tolerance")):
+    for bad, field in (
+        ({"points": [[1.0, 2.0]]}, "points"),
+        ({"points": [[1.0, 2.0, 3.0], [1.0]]}, "points"),
+        ({"points": points, "tension_tolerance": 0}, "tension_tolerance"),
+    ):
         r = client.post(f"/api/v1/robots/{rid}/sag-check", json=bad)
         assert r.status_code == 422, r.text
         assert field in r.text

@@ -37,8 +37,24 @@ def test_local_commands(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     assert main([*base, "polygon", "rowc", *pose]) == 0
     assert _json(capsys)["kind"] == "polygon"
     png = tmp_path / "ws.png"
-    assert main([*base, "workspace", "romp", "--slice", "z=1.5175", "--shape", "12", "12",
-                 "--job", "--plot", str(png)]) == 0
+    assert (
+        main(
+            [
+                *base,
+                "workspace",
+                "romp",
+                "--slice",
+                "z=1.5175",
+                "--shape",
+                "12",
+                "12",
+                "--job",
+                "--plot",
+                str(png),
+            ]
+        )
+        == 0
+    )
     captured = capsys.readouterr()
     assert json.loads(captured.out)["n_points"] == 144
     assert "succeeded 100 %" in captured.err  # progress: plain lines (stderr is no terminal)
@@ -46,8 +62,26 @@ def test_local_commands(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     assert png.read_bytes()[:4] == b"\x89PNG"
     assert main([*base, "trajectory", "rowc", "--reference", "rowc_line", "--model", "I"]) == 0
     assert _json(capsys)["feasibility"] == "feasible"
-    assert main([*base, "estop", "rowc", *pose, "--twist", "0.1", "0", "0", "0", "0", "0",
-                 "--model", "I"]) == 0
+    assert (
+        main(
+            [
+                *base,
+                "estop",
+                "rowc",
+                *pose,
+                "--twist",
+                "0.1",
+                "0",
+                "0",
+                "0",
+                "0",
+                "0",
+                "--model",
+                "I",
+            ]
+        )
+        == 0
+    )
     assert _json(capsys)["status"] == "feasible"
     assert main([*base, "calibrate", "romp", "--simulate", "M1"]) == 0
     assert _json(capsys)["status"] in ("converged", "stationary")
@@ -77,13 +111,12 @@ def test_bench_summary_of_an_empty_sample() -> None:
 
 
 def test_local_errors_are_one_line_with_exit_code_2(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str],
-        monkeypatch: pytest.MonkeyPatch) -> None:
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
     """12.11: a NaN in --pose and an unexpected server error print one line on stderr (no
     traceback) and exit with 2; an unknown method is refused by the parser (exit 2)."""
     base = ["--local", "--db", str(tmp_path / "cli.sqlite3")]
-    assert main([*base, "distribute", "rowc", "--pose", "nan", "0.35", "0.59", "0", "0",
-                 "0"]) == 2
+    assert main([*base, "distribute", "rowc", "--pose", "nan", "0.35", "0.59", "0", "0", "0"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: invalid input: pose")
     assert err.count("\n") == 1

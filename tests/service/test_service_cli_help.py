@@ -32,35 +32,49 @@ def _actions(parser: argparse.ArgumentParser, path: str = "cdpr") -> list[tuple[
     return out
 
 
-
 def test_every_option_has_help() -> None:
-    missing = [f"{path} {a.option_strings or a.dest}" for path, a in _actions(build_parser())
-               if not a.help]
+    missing = [
+        f"{path} {a.option_strings or a.dest}" for path, a in _actions(build_parser()) if not a.help
+    ]
     assert missing == []
 
 
-@pytest.mark.parametrize(("command", "option", "expected"), [
-    ("distribute", "--method", set(METHODS)),
-    ("solve", "--method", set(METHODS)),
-    ("distribute", "--model", {"I", "II"}),
-    ("estop", "--strategy", {"time_optimal", "window", "immediate", "shortest_feasible",
-                                 "optimal"}),
-    ("calibrate", "--calibration-model", {"M1", "M2", "M3"}),
-    ("calibrate", "--simulate", {"M1", "M2", "M3"}),
-    ("workspace", "--orientation", {"constant", "total", "max_tilt"}),
-    ("bench", "--encoding", {"json", "msgpack"}),
-])
+@pytest.mark.parametrize(
+    ("command", "option", "expected"),
+    [
+        ("distribute", "--method", set(METHODS)),
+        ("solve", "--method", set(METHODS)),
+        ("distribute", "--model", {"I", "II"}),
+        (
+            "estop",
+            "--strategy",
+            {"time_optimal", "window", "immediate", "shortest_feasible", "optimal"},
+        ),
+        ("calibrate", "--calibration-model", {"M1", "M2", "M3"}),
+        ("calibrate", "--simulate", {"M1", "M2", "M3"}),
+        ("workspace", "--orientation", {"constant", "total", "max_tilt"}),
+        ("bench", "--encoding", {"json", "msgpack"}),
+    ],
+)
 def test_enum_options_list_their_values(command: str, option: str, expected: set[str]) -> None:
-    action = next(a for path, a in _actions(build_parser())
-                  if path == f"cdpr {command}" and option in a.option_strings)
+    action = next(
+        a
+        for path, a in _actions(build_parser())
+        if path == f"cdpr {command}" and option in a.option_strings
+    )
     assert set(action.choices or ()) == expected
     if action.metavar == "METHOD":  # a long list: the help names every value instead
         assert all(v in action.help for v in expected)
     with pytest.raises(SystemExit) as exc:
-        build_parser().parse_args([command, "x", option, "no_such_value"]
-                                  if command not in ("bench", "solve") else
-                                  ([command, option, "no_such_value"] if command == "bench"
-                                   else [command, "p.yaml", option, "no_such_value"]))
+        build_parser().parse_args(
+            [command, "x", option, "no_such_value"]
+            if command not in ("bench", "solve")
+            else (
+                [command, option, "no_such_value"]
+                if command == "bench"
+                else [command, "p.yaml", option, "no_such_value"]
+            )
+        )
     assert exc.value.code == 2
 
 
@@ -73,8 +87,9 @@ def test_global_options_are_documented_in_help(capsys: pytest.CaptureFixture[str
 
 
 @pytest.mark.parametrize("spelling", ["--db=PATH", "--db PATH"])
-def test_db_option_in_both_spellings(tmp_path: Path, spelling: str,
-                                     capsys: pytest.CaptureFixture[str]) -> None:
+def test_db_option_in_both_spellings(
+    tmp_path: Path, spelling: str, capsys: pytest.CaptureFixture[str]
+) -> None:
     db = tmp_path / "given.sqlite3"
     argv = spelling.replace("PATH", str(db)).split(" ") + ["tokens", "list"]
     assert main(argv) == 0
@@ -95,8 +110,19 @@ def test_progress_off_a_terminal_is_a_line_per_ten_percent() -> None:
     p(_info(1.0, "succeeded"))  # polled again: nothing more
     lines = out.getvalue().splitlines()
     assert "\r" not in out.getvalue()
-    assert [ln.split()[1] for ln in lines] == ["0", "12", "21", "30", "42", "51", "60", "72",
-                                               "81", "90", "100"]
+    assert [ln.split()[1] for ln in lines] == [
+        "0",
+        "12",
+        "21",
+        "30",
+        "42",
+        "51",
+        "60",
+        "72",
+        "81",
+        "90",
+        "100",
+    ]
     assert lines[-1].startswith("succeeded 100 %")
 
 
@@ -124,9 +150,22 @@ def test_serve_on_a_busy_port_fails_before_the_warm_up(tmp_path: Path) -> None:
         env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
         env["CDPR_LOG_JSON"] = "false"
         run = subprocess.run(
-            [sys.executable, "-m", "service.cli.main", f"--db={tmp_path / 'db.sqlite3'}", "serve",
-             "--port", str(port)], capture_output=True, text=True, timeout=300, env=env,
-            cwd=tmp_path, check=False)
+            [
+                sys.executable,
+                "-m",
+                "service.cli.main",
+                f"--db={tmp_path / 'db.sqlite3'}",
+                "serve",
+                "--port",
+                str(port),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=300,
+            env=env,
+            cwd=tmp_path,
+            check=False,
+        )
     assert run.returncode == 2
     assert f"127.0.0.1:{port} is in use" in run.stderr
     assert "solvers warm" not in run.stderr + run.stdout  # no warm-up was started

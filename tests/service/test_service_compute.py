@@ -8,10 +8,23 @@ import pytest
 from fastapi.testclient import TestClient
 
 ROWC_POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
-METHODS = ["pseudo_inverse", "closed_form", "closed_form_improved", "barycenter", "sotda_grid",
-           "sotda_corners", "sotda_exact", "intermediate", "qp_min_norm", "qp_reference",
-           "qp_stiffness", "lp_feasibility", "analytic_centre", "analytic_centre_weighted",
-           "smooth_slack"]
+METHODS = [
+    "pseudo_inverse",
+    "closed_form",
+    "closed_form_improved",
+    "barycenter",
+    "sotda_grid",
+    "sotda_corners",
+    "sotda_exact",
+    "intermediate",
+    "qp_min_norm",
+    "qp_reference",
+    "qp_stiffness",
+    "lp_feasibility",
+    "analytic_centre",
+    "analytic_centre_weighted",
+    "smooth_slack",
+]
 
 
 def _W(client: TestClient, robot: str, pose: list[float]) -> np.ndarray:
@@ -30,8 +43,9 @@ def test_geometry_and_lengths_agree(client: TestClient) -> None:
     assert np.allclose(np.linalg.norm(u, axis=1), 1.0)
     # ROMP: q = R l / r_w with R = 40, r_w = 0.06
     assert np.allclose(g["motor_positions"], L * 40 / 0.06)
-    r = client.post("/api/v1/robots/romp/cable-lengths",
-                    json={"poses": [g["pose"], g["pose"]], "model": "II"})
+    r = client.post(
+        "/api/v1/robots/romp/cable-lengths", json={"poses": [g["pose"], g["pose"]], "model": "II"}
+    )
     assert r.status_code == 200
     assert np.allclose(r.json()["lengths"], [L, L])
 
@@ -71,16 +85,19 @@ def test_distribute_every_method(client: TestClient, method: str) -> None:
 
 
 def test_infeasible_is_200_with_emergency_stop(client: TestClient) -> None:
-    r = client.post("/api/v1/robots/rowc/distribute",
-                    json={"pose": ROWC_POSE, "external_wrench": [0, 5000, 0, 0, 0, 0]})
+    r = client.post(
+        "/api/v1/robots/rowc/distribute",
+        json={"pose": ROWC_POSE, "external_wrench": [0, 5000, 0, 0, 0, 0]},
+    )
     assert r.status_code == 200
     assert r.json()["status"] == "infeasible"
     assert r.json()["action"] == "emergency_stop"
     assert r.json()["feasible"] is False
 
 
-def test_polygon_methods_by_redundancy(client: TestClient, rowc_definition: dict,
-                                       auth: dict) -> None:
+def test_polygon_methods_by_redundancy(
+    client: TestClient, rowc_definition: dict, auth: dict
+) -> None:
     """Redundancy 1 (7 cables) is served by the polytope methods: 200 with a
     status; redundancy 0 (6 cables) is 422 naming the field."""
     for m in (7, 6):
@@ -97,16 +114,19 @@ def test_polygon_methods_by_redundancy(client: TestClient, rowc_definition: dict
     r = client.post("/api/v1/robots/rowc6/distribute", json={"pose": ROWC_POSE})
     assert r.status_code == 422
     assert r.json()["error"]["field"] == "method"
-    r = client.post("/api/v1/robots/rowc7/distribute",
-                    json={"pose": ROWC_POSE, "method": "qp_min_norm"})
+    r = client.post(
+        "/api/v1/robots/rowc7/distribute", json={"pose": ROWC_POSE, "method": "qp_min_norm"}
+    )
     assert r.status_code == 200
     body = r.json()
     assert len(body["tensions"] if body["action"] == "none" else body["diagnostic_tensions"]) == 7
 
 
 def test_polygon(client: TestClient) -> None:
-    r = client.post("/api/v1/robots/rowc/polygon",
-                    json={"pose": ROWC_POSE, "nu": 0.5, "external_wrench": [0, 30, 0, 0, 0, 0]})
+    r = client.post(
+        "/api/v1/robots/rowc/polygon",
+        json={"pose": ROWC_POSE, "nu": 0.5, "external_wrench": [0, 30, 0, 0, 0, 0]},
+    )
     assert r.status_code == 200, r.text
     p = r.json()
     assert p["kind"] == "polygon"
@@ -121,16 +141,20 @@ def test_polygon(client: TestClient) -> None:
     assert np.allclose(is_, bm + 0.5 * (so - bm), atol=1e-6)
     assert len(p["active"]) == len(V)
     # empty polygon: infeasible wrench -> 200, kind 'empty'
-    r = client.post("/api/v1/robots/rowc/polygon",
-                    json={"pose": ROWC_POSE, "external_wrench": [0, 5000, 0, 0, 0, 0]})
+    r = client.post(
+        "/api/v1/robots/rowc/polygon",
+        json={"pose": ROWC_POSE, "external_wrench": [0, 5000, 0, 0, 0, 0]},
+    )
     assert r.status_code == 200
     assert r.json()["kind"] == "empty"
     assert r.json()["status"] == "infeasible"
 
 
 def test_stiffness_displacement(client: TestClient) -> None:
-    r = client.post("/api/v1/robots/rowc/stiffness",
-                    json={"pose": ROWC_POSE, "wrench_increment": [0, 1, 0, 0, 0, 0]})
+    r = client.post(
+        "/api/v1/robots/rowc/stiffness",
+        json={"pose": ROWC_POSE, "wrench_increment": [0, 1, 0, 0, 0, 0]},
+    )
     assert r.status_code == 200, r.text
     s = r.json()
     K = np.array(s["K"])
@@ -153,6 +177,9 @@ def test_bad_input_names_the_field(client: TestClient) -> None:
         r = client.post("/api/v1/robots/rowc/distribute", json=body)
         assert r.status_code == 422, (body, r.text)
         assert r.json()["error"]["field"] == field, (body, r.json())
-    r = client.post("/api/v1/robots/rowc/distribute", content=b"{not json",
-                    headers={"content-type": "application/json"})
+    r = client.post(
+        "/api/v1/robots/rowc/distribute",
+        content=b"{not json",
+        headers={"content-type": "application/json"},
+    )
     assert r.status_code == 422

@@ -43,9 +43,18 @@ class ThreadServer:
 
     def __init__(self, app: FastAPI) -> None:
         self.port = free_port()
-        self.server = uvicorn.Server(uvicorn.Config(
-            app, host="127.0.0.1", port=self.port, log_config=None, log_level="warning",
-            access_log=False, ws="websockets-sansio", lifespan="on"))
+        self.server = uvicorn.Server(
+            uvicorn.Config(
+                app,
+                host="127.0.0.1",
+                port=self.port,
+                log_config=None,
+                log_level="warning",
+                access_log=False,
+                ws="websockets-sansio",
+                lifespan="on",
+            )
+        )
         self.thread = threading.Thread(target=self.server.run, daemon=True)
 
     @property
@@ -81,7 +90,8 @@ def _client_port(response: httpx.Response) -> int:
 
 # -- 12.10: an unexpected error is a JSON 500 with a request id, logged once, keep-alive kept --
 def test_unexpected_error_is_json_500_logged_once_and_keeps_the_connection(
-        live: ThreadServer, monkeypatch: pytest.MonkeyPatch) -> None:
+    live: ThreadServer, monkeypatch: pytest.MonkeyPatch
+) -> None:
     import service.routes.kinematics as kin
 
     def boom(*a: Any, **k: Any) -> Any:
@@ -96,8 +106,11 @@ def test_unexpected_error_is_json_500_logged_once_and_keeps_the_connection(
         with httpx.Client(base_url=live.url) as c:
             first = c.get(f"{API}/health")
             ports = [_client_port(first)]
-            r = c.post(f"{API}/robots/rowc/geometry", json={"pose": ROWC_POSE},
-                       headers={"X-Request-ID": "probe-42"})
+            r = c.post(
+                f"{API}/robots/rowc/geometry",
+                json={"pose": ROWC_POSE},
+                headers={"X-Request-ID": "probe-42"},
+            )
             after = c.get(f"{API}/robots")
             ports.append(_client_port(after))
     finally:
@@ -118,14 +131,16 @@ def test_unexpected_error_is_json_500_logged_once_and_keeps_the_connection(
 
 
 def test_a_fresh_request_id_when_the_client_sends_none_or_a_bad_one(
-        live: ThreadServer, monkeypatch: pytest.MonkeyPatch) -> None:
+    live: ThreadServer, monkeypatch: pytest.MonkeyPatch
+) -> None:
     import service.routes.kinematics as kin
 
     monkeypatch.setattr(kin, "cable_geometry", lambda *a, **k: {}["x"])
     with httpx.Client(base_url=live.url) as c:
         a = c.post(f"{API}/robots/rowc/geometry", json={})
-        b = c.post(f"{API}/robots/rowc/geometry", json={},
-                   headers={"X-Request-ID": "a b" + "x" * 80})
+        b = c.post(
+            f"{API}/robots/rowc/geometry", json={}, headers={"X-Request-ID": "a b" + "x" * 80}
+        )
     ids = {a.json()["request_id"], b.json()["request_id"]}
     assert len(ids) == 2
     assert all(len(i) == 32 for i in ids)
@@ -142,14 +157,22 @@ def tc(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
 def _raise(exc: BaseException) -> Any:
     def f(*a: Any, **k: Any) -> Any:
         raise exc
+
     return f
 
 
-@pytest.mark.parametrize("exc", [np.linalg.LinAlgError("SVD did not converge"),
-                                 FloatingPointError("overflow"), ValueError("cvxpy: inf data"),
-                                 RuntimeError("proxsuite: workspace")])
+@pytest.mark.parametrize(
+    "exc",
+    [
+        np.linalg.LinAlgError("SVD did not converge"),
+        FloatingPointError("overflow"),
+        ValueError("cvxpy: inf data"),
+        RuntimeError("proxsuite: workspace"),
+    ],
+)
 def test_solver_failure_is_solver_error_with_emergency_stop(
-        tc: TestClient, monkeypatch: pytest.MonkeyPatch, exc: BaseException) -> None:
+    tc: TestClient, monkeypatch: pytest.MonkeyPatch, exc: BaseException
+) -> None:
     import service.routes.tension as routes
 
     monkeypatch.setattr(routes, "distribute", _raise(exc))
@@ -169,7 +192,8 @@ def test_solver_failure_is_solver_error_with_emergency_stop(
 
 
 def test_a_bug_in_the_tension_route_is_still_a_500(
-        tc: TestClient, monkeypatch: pytest.MonkeyPatch) -> None:
+    tc: TestClient, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """Only numerical-library failures become statuses: a programming error stays visible."""
     import service.routes.tension as routes
 
@@ -180,7 +204,8 @@ def test_a_bug_in_the_tension_route_is_still_a_500(
 
 
 def test_nan_from_a_solver_is_never_null_on_the_wire(
-        tc: TestClient, monkeypatch: pytest.MonkeyPatch) -> None:
+    tc: TestClient, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """NaN from a solver → solver_error + emergency_stop with no tensions at all (never NaN,
     never zeros that look like a command)."""
     import service.routes.tension as routes
@@ -206,18 +231,31 @@ def test_nan_from_a_solver_is_never_null_on_the_wire(
 
 
 # -- 12.8: physical magnitudes are bounded by the schemas (api_schemas/limits.py) -------------
-@pytest.mark.parametrize(("path", "body", "field"), [
-    ("robots/rowc/stiffness", {"tensions": [1e308] * 8}, "tensions[0]"),
-    ("robots/rowc/stiffness", {"tensions": [50.0] * 8, "wrench_increment": [1e300] + [0] * 5},
-     "wrench_increment[0]"),
-    ("robots/rowc/distribute", {"reference": [1e308] * 8, "method": "qp_reference"},
-     "reference[0]"),
-    ("robots/rowc/forward-kinematics", {"lengths": [1e308] * 8}, "lengths[0]"),
-    ("robots/rowc/estimation/payload",
-     {"poses": [ROWC_POSE], "tensions": [[1.7e308] * 8]}, "tensions[0][0]"),
-])
+@pytest.mark.parametrize(
+    ("path", "body", "field"),
+    [
+        ("robots/rowc/stiffness", {"tensions": [1e308] * 8}, "tensions[0]"),
+        (
+            "robots/rowc/stiffness",
+            {"tensions": [50.0] * 8, "wrench_increment": [1e300] + [0] * 5},
+            "wrench_increment[0]",
+        ),
+        (
+            "robots/rowc/distribute",
+            {"reference": [1e308] * 8, "method": "qp_reference"},
+            "reference[0]",
+        ),
+        ("robots/rowc/forward-kinematics", {"lengths": [1e308] * 8}, "lengths[0]"),
+        (
+            "robots/rowc/estimation/payload",
+            {"poses": [ROWC_POSE], "tensions": [[1.7e308] * 8]},
+            "tensions[0][0]",
+        ),
+    ],
+)
 def test_unphysical_magnitudes_are_422_naming_the_field(
-        tc: TestClient, path: str, body: dict[str, Any], field: str) -> None:
+    tc: TestClient, path: str, body: dict[str, Any], field: str
+) -> None:
     r = tc.post(f"{API}/{path}", json=body)
     assert r.status_code == 422, r.text
     assert r.json()["error"]["field"] == field
@@ -235,8 +273,9 @@ def test_stream_fast_path_uses_the_schema_limits() -> None:
     assert "1e4" not in src
     assert "1e7" not in src
     assert stream._fast_fields({"seq": 1, "pose": [limits.MAX_POSITION, 0, 0, 0, 0, 0]})
-    assert stream._fast_fields({"seq": 1, "pose": [limits.MAX_POSITION * 1.01, 0, 0, 0, 0, 0]}) \
-        is None
+    assert (
+        stream._fast_fields({"seq": 1, "pose": [limits.MAX_POSITION * 1.01, 0, 0, 0, 0, 0]}) is None
+    )
 
 
 # -- 12.9: one extreme sample cannot poison an estimation session -----------------------------
@@ -257,12 +296,14 @@ def test_estimation_session_refuses_and_survives_extreme_samples(tmp_path: Path)
     with TestClient(create_app(settings), raise_server_exceptions=False) as c:
         sid = c.post(f"{API}/robots/rowc/estimation/sessions", json={}, headers=auth).json()["id"]
         good = _rowc_sample(c)
-        r = c.post(f"{API}/estimation/sessions/{sid}/samples", json={"samples": [good]},
-                   headers=auth)
+        r = c.post(
+            f"{API}/estimation/sessions/{sid}/samples", json={"samples": [good]}, headers=auth
+        )
         assert r.status_code == 200, r.text
         bad = {"pose": ROWC_POSE, "tensions": [1.7e308] * 8}
-        r = c.post(f"{API}/estimation/sessions/{sid}/samples", json={"samples": [good, bad]},
-                   headers=auth)
+        r = c.post(
+            f"{API}/estimation/sessions/{sid}/samples", json={"samples": [good, bad]}, headers=auth
+        )
         assert r.status_code == 422
         assert r.json()["error"]["field"] == "samples[1].tensions[0]"
         ok = c.get(f"{API}/estimation/sessions/{sid}", headers=auth).json()
@@ -270,17 +311,19 @@ def test_estimation_session_refuses_and_survives_extreme_samples(tmp_path: Path)
         assert ok["skipped_samples"] == []
     # what an older version let in: poisoned rows in the database
     with sqlite3.connect(settings.db_path) as db:
-        db.executemany("INSERT INTO estimation_samples (session_id, seq, sample) VALUES (?, ?, ?)",
-                       [(sid, 1, json.dumps(bad)), (sid, 2, "{not json"),
-                        (sid, 3, json.dumps(good))])
+        db.executemany(
+            "INSERT INTO estimation_samples (session_id, seq, sample) VALUES (?, ?, ?)",
+            [(sid, 1, json.dumps(bad)), (sid, 2, "{not json"), (sid, 3, json.dumps(good))],
+        )
         db.execute("UPDATE estimation_sessions SET samples = 4 WHERE id = ?", (sid,))
     with TestClient(create_app(settings), raise_server_exceptions=False) as c:  # a restart
         r = c.get(f"{API}/estimation/sessions/{sid}", headers=auth)
         assert r.status_code == 200, r.text
         assert r.json()["skipped_samples"] == [1, 2]
         assert r.json()["estimate"]["status"] != "no_data"
-        r = c.post(f"{API}/estimation/sessions/{sid}/samples", json={"samples": [good]},
-                   headers=auth)
+        r = c.post(
+            f"{API}/estimation/sessions/{sid}/samples", json={"samples": [good]}, headers=auth
+        )
         assert r.status_code == 200, r.text
         assert r.json()["samples"] == 5
         assert r.json()["skipped_samples"] == [1, 2]
@@ -327,8 +370,7 @@ def test_stream_origin_checked_without_a_token(tmp_path: Path) -> None:
     origin (CDPR_STREAM_ORIGINS) and clients without Origin can."""
     from websockets.sync.client import connect
 
-    app = create_app(make_settings(tmp_path, token=None,
-                                   stream_origins=["http://hmi.local"]))
+    app = create_app(make_settings(tmp_path, token=None, stream_origins=["http://hmi.local"]))
     with ThreadServer(app) as srv:
         url = f"ws://127.0.0.1:{srv.port}{API}/robots/rowc/stream"
         code, reason = _close_of(url, origin="http://evil.example")  # type: ignore[arg-type]
@@ -353,16 +395,21 @@ def test_stream_accepts_the_servers_own_loopback_origin(tmp_path: Path) -> None:
             with connect(url, open_timeout=30, origin=origin) as ws:  # type: ignore[arg-type]
                 ws.send('{"seq": 1, "pose": [1.5, 0.35, 0.59, 0, 0, 0]}')
                 assert '"seq":1' in str(ws.recv(timeout=30))
-        for origin in (f"http://127.0.0.1:{srv.port + 1}", f"https://127.0.0.1:{srv.port}",
-                       f"http://rebound.example:{srv.port}", "http://127.0.0.1",
-                       "null"):
+        for origin in (
+            f"http://127.0.0.1:{srv.port + 1}",
+            f"https://127.0.0.1:{srv.port}",
+            f"http://rebound.example:{srv.port}",
+            "http://127.0.0.1",
+            "null",
+        ):
             code, reason = _close_of(url, origin=origin)  # type: ignore[arg-type]
             assert code == 1008, origin
             assert "not allowed" in reason
 
 
-def test_stream_error_replies_carry_an_action(tc: TestClient,
-                                              monkeypatch: pytest.MonkeyPatch) -> None:
+def test_stream_error_replies_carry_an_action(
+    tc: TestClient, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """12 (stream): every reply that carries no applicable tensions says emergency_stop with
     a status; a solver failure is a solver_error reply without tensions; the stream goes on."""
     import json
@@ -371,8 +418,11 @@ def test_stream_error_replies_carry_an_action(tc: TestClient,
 
     auth = {"Authorization": f"Bearer {TOKEN}"}
     with tc.websocket_connect(f"{API}/robots/rowc/stream", headers=auth) as ws:
-        for frame in ("{bad json", json.dumps({"seq": 2, "pose": [1, 2]}),
-                      json.dumps({"seq": 3, "pose": [float("nan")] * 6}).replace("NaN", "1e999")):
+        for frame in (
+            "{bad json",
+            json.dumps({"seq": 2, "pose": [1, 2]}),
+            json.dumps({"seq": 3, "pose": [float("nan")] * 6}).replace("NaN", "1e999"),
+        ):
             ws.send_text(frame)
             reply = json.loads(ws.receive_text())
             assert reply["action"] == "emergency_stop", reply
@@ -396,7 +446,8 @@ def test_stream_error_replies_carry_an_action(tc: TestClient,
 
 
 def test_undefined_geometry_is_422_naming_the_pose(
-        tc: TestClient, monkeypatch: pytest.MonkeyPatch) -> None:
+    tc: TestClient, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """A NaN in a numbers-only geometry answer (a cable of zero length has no direction) is a
     422 ``undefined_result`` naming ``pose``, never null in a number field and never a 500."""
 
@@ -417,9 +468,20 @@ def test_undefined_geometry_is_422_naming_the_pose(
 
 
 # -- 12.1 / 12.2 (service side): degenerate poses through REST and the stream ----------------
-METHODS = ["pseudo_inverse", "closed_form", "closed_form_improved", "barycenter", "sotda_grid",
-           "sotda_corners", "sotda_exact", "intermediate", "qp_min_norm", "qp_reference",
-           "qp_stiffness", "lp_feasibility"]
+METHODS = [
+    "pseudo_inverse",
+    "closed_form",
+    "closed_form_improved",
+    "barycenter",
+    "sotda_grid",
+    "sotda_corners",
+    "sotda_exact",
+    "intermediate",
+    "qp_min_norm",
+    "qp_reference",
+    "qp_stiffness",
+    "lp_feasibility",
+]
 
 
 def _edge_poses(tc: TestClient) -> list[list[float]]:
@@ -443,8 +505,7 @@ def _holds_the_contract(reply: dict[str, Any]) -> None:
 
 
 @pytest.mark.parametrize("method", METHODS)
-def test_degenerate_poses_keep_the_contract_on_rest_and_stream(tc: TestClient,
-                                                               method: str) -> None:
+def test_degenerate_poses_keep_the_contract_on_rest_and_stream(tc: TestClient, method: str) -> None:
     """Every method at a zero-length cable, 1e-9 m from it and far outside the frame: 200 with
     applicable tensions or a status with emergency_stop, on REST and on the stream alike."""
     import json
@@ -492,8 +553,10 @@ def test_the_python_client_sees_the_refusal_at_open(live: ThreadServer) -> None:
         assert s.step({"pose": ROWC_POSE}).feasible
 
 
-@pytest.mark.parametrize("method", ["sotda_exact", "sotda_grid", "lp_feasibility",
-                                    "qp_min_norm", "qp_reference", "qp_stiffness"])
+@pytest.mark.parametrize(
+    "method",
+    ["sotda_exact", "sotda_grid", "lp_feasibility", "qp_min_norm", "qp_reference", "qp_stiffness"],
+)
 def test_stream_refuses_methods_without_a_bounded_cost(tc: TestClient, method: str) -> None:
     """A method whose per-message cost has no bound is refused at stream open
     (1008 with the reason) and, asked for in a message, answered with an error reply that
@@ -501,8 +564,10 @@ def test_stream_refuses_methods_without_a_bounded_cost(tc: TestClient, method: s
     from starlette.websockets import WebSocketDisconnect
 
     auth = {"Authorization": f"Bearer {TOKEN}"}
-    with pytest.raises(WebSocketDisconnect) as refused, tc.websocket_connect(
-            f"{API}/robots/rowc/stream?method={method}", headers=auth) as ws:
+    with (
+        pytest.raises(WebSocketDisconnect) as refused,
+        tc.websocket_connect(f"{API}/robots/rowc/stream?method={method}", headers=auth) as ws,
+    ):
         ws.receive_json()
     assert refused.value.code == 1008
     assert "bounded" in (refused.value.reason or "")

@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[2]
 def _docs_table() -> str:
     text = (ROOT / "docs" / "service.md").read_text(encoding="utf-8")
     start = text.index("\n", text.index(TABLE_START)) + 1
-    return text[start:text.index(TABLE_END)].strip()
+    return text[start : text.index(TABLE_END)].strip()
 
 
 def test_the_docs_table_is_the_generated_one() -> None:
@@ -34,7 +34,8 @@ def test_every_code_has_one_status_and_a_meaning() -> None:
         assert code.meaning, code
     # a too-large request and a rate limit are told apart by their code alone
     assert {c for c in ErrorCode if c.status == 413}.isdisjoint(
-        {c for c in ErrorCode if c.status == 429})
+        {c for c in ErrorCode if c.status == 429}
+    )
     assert code_for_status(413) is ErrorCode.LIMIT_EXCEEDED
     assert code_for_status(418) is ErrorCode.HTTP_ERROR
 
@@ -50,8 +51,12 @@ def test_no_service_code_is_a_bare_string() -> None:
     bad = []
     for path in (ROOT / "service").rglob("*.py"):
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-            if (isinstance(node, ast.Call) and getattr(node.func, "id", None) == "ServiceError"
-                    and node.args and isinstance(node.args[0], ast.Constant)):
+            if (
+                isinstance(node, ast.Call)
+                and getattr(node.func, "id", None) == "ServiceError"
+                and node.args
+                and isinstance(node.args[0], ast.Constant)
+            ):
                 bad.append(f"{path.relative_to(ROOT)}:{node.lineno}")
     assert bad == []
 

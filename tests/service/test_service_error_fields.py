@@ -28,17 +28,20 @@ AUTH = {"Authorization": f"Bearer {TOKEN}"}
 NAN = math.nan
 
 
-@pytest.mark.parametrize(("kwargs", "field"), [
-    ({"t_min": NAN}, "t_min"),
-    ({"t_max": NAN}, "t_max"),
-    ({"t_min": [10.0] * 7 + [NAN]}, "t_min[7]"),
-    ({"t_max": [150.0] * 3 + [math.inf] + [150.0] * 4}, "t_max[3]"),
-    ({"t_min": 0.0}, "t_min"),
-    ({"t_min": [10.0, 0.0, *[10.0] * 6]}, "t_min[1]"),
-    ({"t_min": -5.0}, "t_min"),
-    ({"t_min": 200.0}, "t_min"),
-    ({"t_max": 1e12}, "t_max"),
-])
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"t_min": NAN}, "t_min"),
+        ({"t_max": NAN}, "t_max"),
+        ({"t_min": [10.0] * 7 + [NAN]}, "t_min[7]"),
+        ({"t_max": [150.0] * 3 + [math.inf] + [150.0] * 4}, "t_max[3]"),
+        ({"t_min": 0.0}, "t_min"),
+        ({"t_min": [10.0, 0.0, *[10.0] * 6]}, "t_min[1]"),
+        ({"t_min": -5.0}, "t_min"),
+        ({"t_min": 200.0}, "t_min"),
+        ({"t_max": 1e12}, "t_max"),
+    ],
+)
 def test_python_bounds_name_the_offending_field(kwargs: dict[str, Any], field: str) -> None:
     robot = preset("rowc")
     for method in ("barycenter", "qp_min_norm"):
@@ -54,23 +57,31 @@ def test_python_refuses_a_zero_lower_bound_like_rest(client: TestClient) -> None
     with pytest.raises(InvalidInputError) as err:
         solve_problem(W, np.zeros(3), 0.0, 10.0, method="barycenter")
     assert err.value.field == "t_min"
-    for url, body in (("/api/v1/robots/rowc/distribute", {"pose": ROWC_POSE, "t_min": 0.0}),
-                      ("/api/v1/tension/solve", {"W": W.tolist(), "wrench": [0, 0, 0],
-                                                 "t_min": 0.0, "t_max": 10.0})):
+    for url, body in (
+        ("/api/v1/robots/rowc/distribute", {"pose": ROWC_POSE, "t_min": 0.0}),
+        (
+            "/api/v1/tension/solve",
+            {"W": W.tolist(), "wrench": [0, 0, 0], "t_min": 0.0, "t_max": 10.0},
+        ),
+    ):
         r = client.post(url, json=body)
         assert r.status_code == 422, r.text
         assert r.json()["error"]["field"] == "t_min"
-    r = client.post("/api/v1/tension/solve", json={"W": W.tolist(), "wrench": [0, 0, 0],
-                                                   "t_min": 1.0, "t_max": 10.0})
+    r = client.post(
+        "/api/v1/tension/solve",
+        json={"W": W.tolist(), "wrench": [0, 0, 0], "t_min": 1.0, "t_max": 10.0},
+    )
     assert r.status_code == 200, r.text  # a positive bound is served
 
 
 def test_rest_non_finite_bound_is_reported_on_it(client: TestClient) -> None:
     """JSON NaN (which Python's json accepts) in t_min is an error on t_min, not on t_max."""
     for field in ("t_min", "t_max"):
-        r = client.post("/api/v1/robots/rowc/distribute",
-                        content=f'{{"pose": {ROWC_POSE}, "{field}": NaN}}',
-                        headers={"Content-Type": "application/json"})
+        r = client.post(
+            "/api/v1/robots/rowc/distribute",
+            content=f'{{"pose": {ROWC_POSE}, "{field}": NaN}}',
+            headers={"Content-Type": "application/json"},
+        )
         assert r.status_code == 422, r.text
         assert r.json()["error"]["field"] == field
 
@@ -90,29 +101,35 @@ def test_off_plane_entry_of_a_batch_is_named(client: TestClient) -> None:
     assert r.status_code == 422, r.text
     assert r.json()["error"]["field"] == "poses[3]"
     poses[3, 2] -= 0.1
-    assert client.post("/api/v1/robots/planar4/cable-lengths",
-                       json={"poses": poses.tolist()}).status_code == 200
+    assert (
+        client.post(
+            "/api/v1/robots/planar4/cable-lengths", json={"poses": poses.tolist()}
+        ).status_code
+        == 200
+    )
 
 
-def test_missing_version_names_the_version_field(client: TestClient,
-                                                 rowc_definition: dict[str, Any]) -> None:
+def test_missing_version_names_the_version_field(
+    client: TestClient, rowc_definition: dict[str, Any]
+) -> None:
     d = copy.deepcopy(rowc_definition)
     d["name"] = "fields-versions"
     r = client.post("/api/v1/robots", json={"definition": d}, headers=AUTH)
     assert r.status_code == 201, r.text
     rid = r.json()["id"]
-    for url, field in ((f"/api/v1/robots/{rid}/versions/1/diff/99", "b"),
-                       (f"/api/v1/robots/{rid}/versions/99/diff/1", "a"),
-                       ("/api/v1/robots/rowc/versions/7/diff/1", "a"),
-                       ("/api/v1/robots/no-such-robot/versions/1/diff/1", "robot_id")):
+    for url, field in (
+        (f"/api/v1/robots/{rid}/versions/1/diff/99", "b"),
+        (f"/api/v1/robots/{rid}/versions/99/diff/1", "a"),
+        ("/api/v1/robots/rowc/versions/7/diff/1", "a"),
+        ("/api/v1/robots/no-such-robot/versions/1/diff/1", "robot_id"),
+    ):
         r = client.get(url)
         assert r.status_code == 404, (url, r.text)
         assert r.json()["error"]["field"] == field, url
     r = client.post(f"/api/v1/robots/{rid}/rollback", json={"to_version": 99}, headers=AUTH)
     assert r.status_code == 404, r.text
     assert r.json()["error"]["field"] == "to_version"
-    r = client.post(f"/api/v1/robots/{rid}/payload/rollback", json={"to_version": 5},
-                    headers=AUTH)
+    r = client.post(f"/api/v1/robots/{rid}/payload/rollback", json={"to_version": 5}, headers=AUTH)
     assert r.status_code == 404, r.text
     assert r.json()["error"]["field"] == "to_version"
     assert client.delete(f"/api/v1/robots/{rid}", headers=AUTH).status_code == 200

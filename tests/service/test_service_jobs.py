@@ -24,9 +24,10 @@ def _wait(client: TestClient, job_id: str, timeout: float = 60.0) -> dict:
 
 
 def test_sync_workspace_slice(client: TestClient) -> None:
-    r = client.post("/api/v1/robots/romp/workspace",
-                    json={"region": {"kind": "slice", "axis": "z", "value": 1.5175,
-                                     "shape": [12, 12]}})
+    r = client.post(
+        "/api/v1/robots/romp/workspace",
+        json={"region": {"kind": "slice", "axis": "z", "value": 1.5175, "shape": [12, 12]}},
+    )
     assert r.status_code == 200, r.text
     j = r.json()
     assert j["kind"] == "slice"
@@ -38,17 +39,21 @@ def test_sync_workspace_slice(client: TestClient) -> None:
 
 
 def test_sync_workspace_limits_and_points(client: TestClient) -> None:
-    r = client.post("/api/v1/robots/rowc/workspace",
-                    json={"region": {"kind": "grid", "shape": [100, 100, 100]}})
+    r = client.post(
+        "/api/v1/robots/rowc/workspace", json={"region": {"kind": "grid", "shape": [100, 100, 100]}}
+    )
     assert r.status_code == 413
     assert r.json()["error"]["field"] == "region"
-    r = client.post("/api/v1/robots/rowc/workspace",
-                    json={"region": {"kind": "points", "points": [[1.5, 0.35, 0.59]]},
-                          "remove_cable": 0})
+    r = client.post(
+        "/api/v1/robots/rowc/workspace",
+        json={"region": {"kind": "points", "points": [[1.5, 0.35, 0.59]]}, "remove_cable": 0},
+    )
     assert r.status_code == 200
     assert r.json()["n_points"] == 1
-    r = client.post("/api/v1/robots/rowc/workspace",
-                    json={"region": {"kind": "points", "points": [[1.5, 0.35, 0.59, 0.0]]}})
+    r = client.post(
+        "/api/v1/robots/rowc/workspace",
+        json={"region": {"kind": "points", "points": [[1.5, 0.35, 0.59, 0.0]]}},
+    )
     assert r.status_code == 422
 
 
@@ -74,8 +79,10 @@ def test_workspace_job_progress_result_and_cancel(client: TestClient, auth: dict
     # a big job, cancelled while it runs
     big = {"region": {"kind": "grid", "shape": [80, 80, 80]}, "include_points": False}
     job2 = client.post("/api/v1/robots/rowc/workspace/jobs", json=big, headers=auth).json()
-    wait_until(lambda: client.get(f"/api/v1/jobs/{job2['id']}").json()["progress"] > 0.0,
-               "the big job made progress")
+    wait_until(
+        lambda: client.get(f"/api/v1/jobs/{job2['id']}").json()["progress"] > 0.0,
+        "the big job made progress",
+    )
     running = client.get(f"/api/v1/jobs/{job2['id']}").json()
     assert running["state"] == "running"
     assert running["eta_s"] is not None
@@ -95,14 +102,22 @@ def test_workspace_job_progress_result_and_cancel(client: TestClient, auth: dict
 
 @pytest.mark.slow  # long tier (scripts/test.sh)
 def test_png_plots(client: TestClient, auth: dict) -> None:
-    r = client.post("/api/v1/robots/romp/workspace/plot",
-                    json={"region": {"kind": "slice", "value": 1.5175, "shape": [10, 10]}})
+    r = client.post(
+        "/api/v1/robots/romp/workspace/plot",
+        json={"region": {"kind": "slice", "value": 1.5175, "shape": [10, 10]}},
+    )
     assert r.status_code == 200
     assert r.headers["content-type"] == "image/png"
     assert r.content[:8] == b"\x89PNG\r\n\x1a\n"
-    job = client.post("/api/v1/robots/rowc/workspace/jobs", headers=auth,
-                      json={"region": {"kind": "grid", "shape": [8, 8, 8]}, "plot": True,
-                            "include_points": False}).json()
+    job = client.post(
+        "/api/v1/robots/rowc/workspace/jobs",
+        headers=auth,
+        json={
+            "region": {"kind": "grid", "shape": [8, 8, 8]},
+            "plot": True,
+            "include_points": False,
+        },
+    ).json()
     assert _wait(client, job["id"])["state"] == "succeeded"
     r = client.get(f"/api/v1/jobs/{job['id']}/plot.png")
     assert r.status_code == 200

@@ -44,18 +44,25 @@ def _wait(c: TestClient | httpx.Client, job_id: str, timeout: float = 120.0) -> 
 
 
 def _wait_running(c: TestClient | httpx.Client, job_id: str, timeout: float = 120.0) -> None:
-    wait_until(lambda: c.get(f"/api/v1/jobs/{job_id}").json()["state"] == "running",
-               "the job never started", timeout=timeout)
+    wait_until(
+        lambda: c.get(f"/api/v1/jobs/{job_id}").json()["state"] == "running",
+        "the job never started",
+        timeout=timeout,
+    )
 
 
 # -- the job store and the retention policy (pure) ----------------------------------------------
+
 
 def test_result_store_round_trips_exactly_and_compresses() -> None:
     """decode(encode(r)) == r for long float/int/bool/null lists, 2-D lists, nested and short
     values; the blob is smaller than the JSON; one field decodes on its own."""
     n = 5000
     result = {
-        "status": "ok", "n_points": n, "feasible_fraction": 0.25, "shape": [10, 10, 50],
+        "status": "ok",
+        "n_points": n,
+        "feasible_fraction": 0.25,
+        "shape": [10, 10, 50],
         "points": [[0.1 * i, 1.0 / (i + 1), -2.5] for i in range(n)],
         "feasible": [i % 4 == 0 for i in range(n)],
         "margin": [None if i % 7 == 0 else i * 0.001 for i in range(n)],
@@ -84,8 +91,9 @@ def test_retention_drops_oldest_finished_first() -> None:
     jobs = [FinishedJob(f"j{k}", at(k), 100) for k in range(10)]  # j0 newest
     assert expired(jobs, RetentionPolicy(3, 1e9, 10**9), now) == [f"j{k}" for k in range(3, 10)]
     assert expired(jobs, RetentionPolicy(100, 1e9, 450), now) == [f"j{k}" for k in range(4, 10)]
-    assert expired(jobs, RetentionPolicy(100, 5 * 60 - 1, 10**9), now) == \
-        [f"j{k}" for k in range(5, 10)]
+    assert expired(jobs, RetentionPolicy(100, 5 * 60 - 1, 10**9), now) == [
+        f"j{k}" for k in range(5, 10)
+    ]
     assert expired(jobs, RetentionPolicy(100, 1e9, 10**9), now) == []
 
 
@@ -98,8 +106,7 @@ def test_deleted_results_give_the_disk_back(tmp_path: Path) -> None:
     db = Database(tmp_path / "d.sqlite3")
     records = JobRepository(db)
     records.insert("j1", "workspace", None, {})
-    records.finish("j1", "npz-v1", os.urandom(3_000_000), state="succeeded",
-                   result_bytes=3_000_000)
+    records.finish("j1", "npz-v1", os.urandom(3_000_000), state="succeeded", result_bytes=3_000_000)
     db.reclaim()
     assert db.size_bytes() > 3_000_000
     assert records.delete(["j1"]) == 1
@@ -110,10 +117,18 @@ def test_deleted_results_give_the_disk_back(tmp_path: Path) -> None:
 
 # -- jobs: memory and disk given back, back-pressure --------------------------------------------
 
+
 @pytest.fixture
 def limited(tmp_path: Path) -> Iterator[TestClient]:
-    app = create_app(make_settings(tmp_path, job_retention_max_count=3, max_sync_path_segments=5,
-                                   max_active_jobs=3, max_active_jobs_per_caller=1))
+    app = create_app(
+        make_settings(
+            tmp_path,
+            job_retention_max_count=3,
+            max_sync_path_segments=5,
+            max_active_jobs=3,
+            max_active_jobs_per_caller=1,
+        )
+    )
     with TestClient(app) as c:
         yield c
 
@@ -157,8 +172,10 @@ def test_jobs_expire_by_age(tmp_path: Path) -> None:
     app = create_app(make_settings(tmp_path, job_retention_max_age_s=0.0))
     with TestClient(app) as c:
         job = c.post("/api/v1/robots/rowc/workspace/jobs", json=SMALL, headers=AUTH).json()
-        wait_until(lambda: c.get(f"/api/v1/jobs/{job['id']}").status_code == 404,
-                   "the finished job expired")
+        wait_until(
+            lambda: c.get(f"/api/v1/jobs/{job['id']}").status_code == 404,
+            "the finished job expired",
+        )
         assert _rows(c, "SELECT COUNT(*) FROM job_results") == 0
 
 
@@ -167,7 +184,7 @@ def test_queue_full_answers_429_with_retry_after(limited: TestClient) -> None:
     first = limited.post("/api/v1/robots/rowc/workspace/jobs", json=BIG, headers=AUTH)
     assert first.status_code == 202
     cost = first.json()["cost"]
-    assert cost["poses"] == 90 ** 3
+    assert cost["poses"] == 90**3
     assert cost["estimated_s"] > 0
     r = limited.post("/api/v1/robots/rowc/workspace/jobs", json=BIG, headers=AUTH)
     assert r.status_code == 429, r.text
@@ -178,11 +195,21 @@ def test_queue_full_answers_429_with_retry_after(limited: TestClient) -> None:
     from service.jobs.functions import workspace_job
 
     for caller in ("anon:a", "anon:b"):
-        runner.submit("workspace", "rowc", workspace_job,
-                      {"robot": limited.app.state.cdpr.registry.get("rowc").robot,  # type: ignore[attr-defined]
-                       "request": BIG}, {}, caller=caller, poses=1)
-    r = limited.post("/api/v1/robots/rowc/workspace/jobs", json=BIG,
-                     headers={"Authorization": "Bearer another"})
+        runner.submit(
+            "workspace",
+            "rowc",
+            workspace_job,
+            {
+                "robot": limited.app.state.cdpr.registry.get("rowc").robot,  # type: ignore[attr-defined]
+                "request": BIG,
+            },
+            {},
+            caller=caller,
+            poses=1,
+        )
+    r = limited.post(
+        "/api/v1/robots/rowc/workspace/jobs", json=BIG, headers={"Authorization": "Bearer another"}
+    )
     assert r.status_code in (401, 429)  # the total limit (3) is reached either way
     for job in runner.list():
         limited.delete(f"/api/v1/jobs/{job.id}", headers=AUTH)
@@ -195,29 +222,38 @@ def test_queue_full_answers_429_with_retry_after(limited: TestClient) -> None:
 
 # -- synchronous budgets ------------------------------------------------------------------------
 
-P2P = {"current": {"pose": [1.5, 0.35, 0.59, 0, 0, 0]}, "target": [1.6, 0.4, 0.6, 0, 0, 0],
-       "limits": {"max_velocity": 0.01, "max_acceleration": 0.1, "max_jerk": 1.0}}
+P2P = {
+    "current": {"pose": [1.5, 0.35, 0.59, 0, 0, 0]},
+    "target": [1.6, 0.4, 0.6, 0, 0, 0],
+    "limits": {"max_velocity": 0.01, "max_acceleration": 0.1, "max_jerk": 1.0},
+}
 SLOW_P2P = {**P2P, "limits": {"max_velocity": 0.001, "max_acceleration": 0.01, "max_jerk": 0.1}}
 
 
 def test_sync_size_limits_name_the_limit_and_the_job_route(limited: TestClient) -> None:
-    r = limited.post("/api/v1/robots/rowc/workspace",
-                     json={"region": {"kind": "grid", "shape": [100, 100, 100]}})
+    r = limited.post(
+        "/api/v1/robots/rowc/workspace", json={"region": {"kind": "grid", "shape": [100, 100, 100]}}
+    )
     assert r.status_code == 413
     msg = r.json()["error"]["message"]
     assert "CDPR_MAX_SYNC_GRID_POINTS" in msg
     assert "workspace/jobs" in msg
-    r = limited.post("/api/v1/robots/rowc/trajectories/point-to-point",
-                     json={**SLOW_P2P, "sampling": {"period": 0.0001, "include_samples": False}})
+    r = limited.post(
+        "/api/v1/robots/rowc/trajectories/point-to-point",
+        json={**SLOW_P2P, "sampling": {"period": 0.0001, "include_samples": False}},
+    )
     assert r.status_code == 413, r.text
     msg = r.json()["error"]["message"]
     assert "CDPR_MAX_TRAJECTORY_SAMPLES" in msg
     assert "point-to-point/jobs" in msg
     assert r.json()["error"]["field"] == "sampling.period"
     gcode = "G90\n" + "\n".join(f"G1 X{1.4 + 0.01 * k:.3f} Y0.35 Z0.59 F60" for k in range(10))
-    body = {"gcode": gcode, "start": [1.5, 0.35, 0.59],
-            "limits": {"max_velocity": 0.5, "max_acceleration": 2.0, "max_jerk": 20.0},
-            "sampling": {"include_samples": False}}
+    body = {
+        "gcode": gcode,
+        "start": [1.5, 0.35, 0.59],
+        "limits": {"max_velocity": 0.5, "max_acceleration": 2.0, "max_jerk": 20.0},
+        "sampling": {"include_samples": False},
+    }
     r = limited.post("/api/v1/robots/rowc/trajectories/path", json=body)
     assert r.status_code == 413, r.text
     assert "CDPR_MAX_SYNC_PATH_SEGMENTS" in r.json()["error"]["message"]
@@ -232,19 +268,26 @@ def test_sync_size_limits_name_the_limit_and_the_job_route(limited: TestClient) 
 def test_sync_time_budget_cancels_and_answers_503(tmp_path: Path) -> None:
     app = create_app(make_settings(tmp_path, sync_budget_s=1e-6))
     with TestClient(app) as c:
-        r = c.post("/api/v1/robots/rowc/workspace",
-                   json={"region": {"kind": "grid", "shape": [17, 17, 17]}})
+        r = c.post(
+            "/api/v1/robots/rowc/workspace",
+            json={"region": {"kind": "grid", "shape": [17, 17, 17]}},
+        )
         assert r.status_code == 503, r.text
         assert r.json()["error"]["code"] == "budget_exceeded"
         assert "workspace/jobs" in r.json()["error"]["message"]
         assert "retry-after" in r.headers
-        r = c.post("/api/v1/robots/rowc/trajectories/point-to-point",
-                   json={**P2P, "sampling": {"include_samples": False}})
+        r = c.post(
+            "/api/v1/robots/rowc/trajectories/point-to-point",
+            json={**P2P, "sampling": {"include_samples": False}},
+        )
         assert r.status_code == 503, r.text
         assert "point-to-point/jobs" in r.json()["error"]["message"]
         # the same request as a job
-        job = c.post("/api/v1/robots/rowc/trajectories/point-to-point/jobs", headers=AUTH,
-                     json={**P2P, "sampling": {"include_samples": False}})
+        job = c.post(
+            "/api/v1/robots/rowc/trajectories/point-to-point/jobs",
+            headers=AUTH,
+            json={**P2P, "sampling": {"include_samples": False}},
+        )
         assert job.status_code == 202, job.text
         assert _wait(c, job.json()["id"])["state"] == "succeeded"
         out = c.get(f"/api/v1/jobs/{job.json()['id']}/result").json()["result"]
@@ -256,8 +299,10 @@ def test_sync_time_budget_cancels_and_answers_503(tmp_path: Path) -> None:
 
 # -- definitions, registry ----------------------------------------------------------------------
 
-BOMB = "\n".join(["a0: &a0 [x, x, x, x, x, x, x, x, x, x]"] +
-                 [f"a{k}: &a{k} [" + ", ".join([f"*a{k - 1}"] * 10) + "]" for k in range(1, 8)])
+BOMB = "\n".join(
+    ["a0: &a0 [x, x, x, x, x, x, x, x, x, x]"]
+    + [f"a{k}: &a{k} [" + ", ".join([f"*a{k - 1}"] * 10) + "]" for k in range(1, 8)]
+)
 
 
 def test_yaml_alias_bomb_and_dates(limited: TestClient) -> None:
@@ -271,8 +316,9 @@ def test_yaml_alias_bomb_and_dates(limited: TestClient) -> None:
     r = limited.post("/api/v1/robots", json={"text": text, "format": "yaml"}, headers=AUTH)
     assert r.status_code == 201, r.text
     assert r.json()["definition"]["commissioned"] == "2024-05-01"
-    r = limited.post("/api/v1/robots", json={"text": "!!binary aGVsbG8=", "format": "yaml"},
-                     headers=AUTH)
+    r = limited.post(
+        "/api/v1/robots", json={"text": "!!binary aGVsbG8=", "format": "yaml"}, headers=AUTH
+    )
     assert r.status_code == 422
 
 
@@ -285,27 +331,37 @@ def test_etag_never_repeats_after_delete(limited: TestClient) -> None:
     r = limited.post("/api/v1/robots", json={"definition": d}, headers=AUTH)
     assert r.status_code == 201
     assert r.headers["etag"] != stale
-    r = limited.put("/api/v1/robots/again", json={"definition": d},
-                    headers={**AUTH, "If-Match": stale})
+    r = limited.put(
+        "/api/v1/robots/again", json={"definition": d}, headers={**AUTH, "If-Match": stale}
+    )
     assert r.status_code == 409
-    r = limited.put("/api/v1/robots/again", json={"definition": d, "expected_version": 1},
-                    headers=AUTH)
+    r = limited.put(
+        "/api/v1/robots/again", json={"definition": d, "expected_version": 1}, headers=AUTH
+    )
     assert r.status_code == 409
     fresh = limited.get("/api/v1/robots/again").headers["etag"]
-    r = limited.put("/api/v1/robots/again", json={"definition": d},
-                    headers={**AUTH, "If-Match": fresh})
+    r = limited.put(
+        "/api/v1/robots/again", json={"definition": d}, headers={**AUTH, "If-Match": fresh}
+    )
     assert r.status_code == 200
 
 
 def test_metrics_cover_process_jobs_and_database(limited: TestClient) -> None:
     text = limited.get("/api/v1/metrics").text
-    for name in ("process_resident_memory_bytes", "process_open_fds", "cdpr_jobs_queued",
-                 "cdpr_jobs_running", "cdpr_db_bytes", "cdpr_job_duration_seconds",
-                 "cdpr_job_result_bytes"):
+    for name in (
+        "process_resident_memory_bytes",
+        "process_open_fds",
+        "cdpr_jobs_queued",
+        "cdpr_jobs_running",
+        "cdpr_db_bytes",
+        "cdpr_job_duration_seconds",
+        "cdpr_job_result_bytes",
+    ):
         assert name in text, name
 
 
 # -- a real server: chunked body, graceful shutdown ---------------------------------------------
+
 
 @pytest.mark.slow  # long tier (scripts/test.sh)
 def test_chunked_body_over_limit_and_sigterm_marks_running_job(tmp_path: Path) -> None:
@@ -328,8 +384,9 @@ def test_chunked_body_over_limit_and_sigterm_marks_running_job(tmp_path: Path) -
         c.close()
         srv.kill(signal.SIGTERM)
     con = sqlite3.connect(db_path)
-    state, error = con.execute("SELECT state, error FROM jobs WHERE id = ?",
-                               (job["id"],)).fetchone()
+    state, error = con.execute(
+        "SELECT state, error FROM jobs WHERE id = ?", (job["id"],)
+    ).fetchone()
     con.close()
     assert state == "cancelled", (state, error)
 
@@ -365,9 +422,12 @@ def test_a_version_3_database_migrates_with_its_jobs_and_robots(tmp_path: Path) 
     for number, script in enumerate(MIGRATIONS[:3], start=1):
         con.executescript(script)
         con.execute("INSERT INTO schema_version VALUES (?, 'then')", (number,))
-    con.execute("INSERT INTO jobs (id, kind, state, submitted_at, finished_at, result) VALUES "
-                "('old', 'workspace', 'succeeded', '2026-01-01T00:00:00.000Z', "
-                "'2026-01-01T00:00:01.000Z', ?)", (json.dumps({"n_points": 3}),))
+    con.execute(
+        "INSERT INTO jobs (id, kind, state, submitted_at, finished_at, result) VALUES "
+        "('old', 'workspace', 'succeeded', '2026-01-01T00:00:00.000Z', "
+        "'2026-01-01T00:00:01.000Z', ?)",
+        (json.dumps({"n_points": 3}),),
+    )
     con.execute("INSERT INTO robots VALUES ('bot', 2, 'bot', '{}', 'x', 'then', '{}')")
     con.commit()
     con.close()

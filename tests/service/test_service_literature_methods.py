@@ -14,8 +14,7 @@ ROWC_POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
 URL = "/api/v1/robots/rowc/distribute"
 
 
-@pytest.mark.parametrize("method", ["analytic_centre", "analytic_centre_weighted",
-                                    "smooth_slack"])
+@pytest.mark.parametrize("method", ["analytic_centre", "analytic_centre_weighted", "smooth_slack"])
 def test_literature_methods_match_the_library(client: TestClient, method: str) -> None:
     body = {"pose": ROWC_POSE, "method": method, "stiffness_gain": 1.0}
     r = client.post(URL, json=body)
@@ -32,15 +31,15 @@ def test_literature_methods_match_the_library(client: TestClient, method: str) -
 def test_barrier_weights_on_the_wire(client: TestClient) -> None:
     plain = client.post(URL, json={"pose": ROWC_POSE, "method": "analytic_centre"}).json()
     pair = [[4.0] * 8, [1.0] * 8]  # lower barriers 4×: more pretension
-    d = client.post(URL, json={"pose": ROWC_POSE, "method": "analytic_centre_weighted",
-                               "barrier_weights": pair}).json()
+    d = client.post(
+        URL, json={"pose": ROWC_POSE, "method": "analytic_centre_weighted", "barrier_weights": pair}
+    ).json()
     assert d["status"] == "feasible"
     assert min(np.subtract(d["tensions"], plain["tensions"])) > 0.0
 
 
 def test_wrench_error_status_and_threshold(client: TestClient) -> None:
-    body = {"pose": ROWC_POSE, "method": "smooth_slack",
-            "external_wrench": [0, 0, -400, 0, 0, 0]}
+    body = {"pose": ROWC_POSE, "method": "smooth_slack", "external_wrench": [0, 0, -400, 0, 0, 0]}
     stop = client.post(URL, json=body).json()
     assert stop["status"] == "wrench_error"
     assert stop["action"] == "emergency_stop"
@@ -59,13 +58,20 @@ def test_wrench_error_status_and_threshold(client: TestClient) -> None:
     assert ac["action"] == "emergency_stop"
 
 
-@pytest.mark.parametrize(("field", "value"), [
-    ("penalty", 0.0), ("penalty", 1e17), ("stiffness_gain", -1.0),
-    ("wrench_error_threshold", -0.5), ("barrier_weights", [1.0, 0.0]),
-    ("barrier_weights", [1.0, 2.0, 3.0]),  # not one per cable: the solver names it
-])
-def test_bad_parameters_are_422_naming_the_field(client: TestClient, field: str,
-                                                 value: object) -> None:
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("penalty", 0.0),
+        ("penalty", 1e17),
+        ("stiffness_gain", -1.0),
+        ("wrench_error_threshold", -0.5),
+        ("barrier_weights", [1.0, 0.0]),
+        ("barrier_weights", [1.0, 2.0, 3.0]),  # not one per cable: the solver names it
+    ],
+)
+def test_bad_parameters_are_422_naming_the_field(
+    client: TestClient, field: str, value: object
+) -> None:
     r = client.post(URL, json={"pose": ROWC_POSE, "method": "smooth_slack", field: value})
     assert r.status_code == 422, r.text
     assert r.json()["error"]["field"].split(".")[0].split("[")[0] == field

@@ -35,18 +35,34 @@ HOME = [0.0, -0.12, 1.5175, 0.0, 0.0, 0.0]
 
 
 def _wait(client: TestClient, job_id: str) -> dict[str, Any]:
-    return wait_until(lambda: (i := client.get(f"/api/v1/jobs/{job_id}").json())["state"]
-                      in ("succeeded", "failed", "cancelled") and i, f"job {job_id} finished",
-                      poll=0.1)
+    return wait_until(
+        lambda: (
+            (i := client.get(f"/api/v1/jobs/{job_id}").json())["state"]
+            in ("succeeded", "failed", "cancelled")
+            and i
+        ),
+        f"job {job_id} finished",
+        poll=0.1,
+    )
 
 
-def _calibrate(client: TestClient, data: Any, known_orientations: bool,
-               encoder_noise: float | None = None, robot: str = ROBOT) -> dict[str, Any]:
-    body: dict[str, Any] = {"data": {"delta_lengths": data.delta_lengths.tolist(),
-                                     "pose_guesses": data.pose_guesses.tolist(),
-                                     "initial_lengths_guess": data.initial_lengths_guess.tolist(),
-                                     "exit_points_guess": data.exit_points_guess.tolist()},
-                            "model": "M1", "known_orientations": known_orientations}
+def _calibrate(
+    client: TestClient,
+    data: Any,
+    known_orientations: bool,
+    encoder_noise: float | None = None,
+    robot: str = ROBOT,
+) -> dict[str, Any]:
+    body: dict[str, Any] = {
+        "data": {
+            "delta_lengths": data.delta_lengths.tolist(),
+            "pose_guesses": data.pose_guesses.tolist(),
+            "initial_lengths_guess": data.initial_lengths_guess.tolist(),
+            "exit_points_guess": data.exit_points_guess.tolist(),
+        },
+        "model": "M1",
+        "known_orientations": known_orientations,
+    }
     if encoder_noise is not None:
         body["data"]["encoder_noise"] = encoder_noise
     r = client.post(f"/api/v1/robots/{robot}/calibration/jobs", json=body, headers=AUTH)
@@ -70,8 +86,10 @@ def test_calibration_applied_becomes_the_next_version(client: TestClient, pertur
     true_robot, delta = perturbed
     definition = copy.deepcopy(client.get("/api/v1/robots/romp").json()["definition"])
     definition["name"] = ROBOT
-    assert client.post("/api/v1/robots", json={"definition": definition},
-                       headers=AUTH).status_code == 201
+    assert (
+        client.post("/api/v1/robots", json={"definition": definition}, headers=AUTH).status_code
+        == 201
+    )
     sim = simulate_calibration_data("M1", robot=true_robot, seed=3)
     good = _calibrate(client, sim.data, known_orientations=True)
     assert good["result"]["status"] == "converged"
@@ -93,8 +111,9 @@ def test_calibration_applied_becomes_the_next_version(client: TestClient, pertur
     assert {c["field"] for c in diff["changes"]} == set(changes)
     # the new version computes the perturbed robot's cable lengths (to calibration accuracy)
     test_poses = [[0.3, -0.5, 1.2, 0.05, -0.03, 0.1], [-0.6, 1.1, 1.8, 0.0, 0.08, -0.05], HOME]
-    r = client.post(f"/api/v1/robots/{ROBOT}/cable-lengths",
-                    json={"poses": test_poses, "model": "I"})
+    r = client.post(
+        f"/api/v1/robots/{ROBOT}/cable-lengths", json={"poses": test_poses, "model": "I"}
+    )
     assert r.status_code == 200
     assert r.headers["X-CDPR-Model"] == f"{ROBOT}@2+p0"
     lengths = np.array(r.json()["lengths"])
@@ -106,8 +125,9 @@ def test_calibration_applied_becomes_the_next_version(client: TestClient, pertur
     # no single flag skips every check: the old one is an unknown field
     assert client.post(url, json={"force": True}, headers=AUTH).status_code == 422
     # lifting another check does not lift this one
-    r = client.post(url, json={"allow_poorly_determined": True, "allow_not_converged": True},
-                    headers=AUTH)
+    r = client.post(
+        url, json={"allow_poorly_determined": True, "allow_not_converged": True}, headers=AUTH
+    )
     assert r.status_code == 409
     # ... and a calibration whose exit points are poorly determined (orientations unknown)
     poor = _calibrate(client, sim.data, known_orientations=False)
@@ -125,8 +145,9 @@ def test_calibration_applied_becomes_the_next_version(client: TestClient, pertur
     assert r.json()["robot"]["version"] == 3
     assert r.json()["robot"]["provenance"]["overrides"] == ["allow_poorly_determined"]
     # rollback to the good calibration: a new version equal to version 2
-    r = client.post(f"/api/v1/robots/{ROBOT}/rollback", json={"to_version": 2, "reason": "x"},
-                    headers=AUTH)
+    r = client.post(
+        f"/api/v1/robots/{ROBOT}/rollback", json={"to_version": 2, "reason": "x"}, headers=AUTH
+    )
     assert r.status_code == 200
     assert r.json()["version"] == 4
     assert r.json()["provenance"]["rollback_to"] == 2
@@ -134,13 +155,16 @@ def test_calibration_applied_becomes_the_next_version(client: TestClient, pertur
     versions = client.get(f"/api/v1/robots/{ROBOT}/versions").json()["versions"]
     assert [v["version"] for v in versions] == [1, 2, 3, 4]  # immutable history
     # scopes: applying needs a token
-    assert client.post(f"/api/v1/robots/{ROBOT}/rollback", json={"to_version": 1}).status_code \
-        in (401, 403)
+    assert client.post(f"/api/v1/robots/{ROBOT}/rollback", json={"to_version": 1}).status_code in (
+        401,
+        403,
+    )
 
 
 @pytest.mark.parametrize("noise", [1e-6, 1e-5, 2.5e-4])
-def test_noisy_calibration_applies_without_override(client: TestClient, perturbed: Any,
-                                                    noise: float) -> None:
+def test_noisy_calibration_applies_without_override(
+    client: TestClient, perturbed: Any, noise: float
+) -> None:
     """Encoder noise of 1 µm, 10 µm and 0.25 mm, stated in the request: the calibration
     converges at its noise floor and applies with no override; the new version's lengths are
     as accurate as the noise allows. Stating a tenth of the noise makes it 'stationary', which
@@ -149,16 +173,17 @@ def test_noisy_calibration_applies_without_override(client: TestClient, perturbe
     name = f"romp-noise-{round(noise * 1e7)}"
     definition = copy.deepcopy(client.get("/api/v1/robots/romp").json()["definition"])
     definition["name"] = name
-    assert client.post("/api/v1/robots", json={"definition": definition},
-                       headers=AUTH).status_code == 201
+    assert (
+        client.post("/api/v1/robots", json={"definition": definition}, headers=AUTH).status_code
+        == 201
+    )
     sim = simulate_calibration_data("M1", robot=true_robot, seed=3, encoder_noise=noise)
     cal = _calibrate(client, sim.data, True, encoder_noise=noise, robot=name)
     res = cal["result"]
     assert res["status"] == "converged"
     assert res["encoder_noise"] == noise
     assert res["residual_std"] <= res["noise_limit"] < 1.3 * noise
-    r = client.post(f"/api/v1/robots/{name}/calibrations/{cal['id']}/apply", json={},
-                    headers=AUTH)
+    r = client.post(f"/api/v1/robots/{name}/calibrations/{cal['id']}/apply", json={}, headers=AUTH)
     assert r.status_code == 200, r.text
     assert r.json()["robot"]["provenance"]["overrides"] == []
     A = np.array([c["exit_point"] for c in r.json()["robot"]["definition"]["cables"]])
@@ -173,8 +198,10 @@ def test_noisy_calibration_applies_without_override(client: TestClient, perturbe
 
 def _simulated_tensions(robot: Any, poses: list[list[float]]) -> list[list[float]]:
     """Barycenter tensions with the robot's own geometric model (the service's default)."""
-    return [distribute(robot, p, method="barycenter", model=robot.own_model).tensions.tolist()
-            for p in poses]
+    return [
+        distribute(robot, p, method="barycenter", model=robot.own_model).tensions.tolist()
+        for p in poses
+    ]
 
 
 def test_payload_estimate_switches_a_running_stream(client: TestClient) -> None:
@@ -193,8 +220,10 @@ def test_payload_estimate_switches_a_running_stream(client: TestClient) -> None:
     robot = robot_from_dict(base["definition"])
     heavy = with_payload(robot, payload(122.0))
     poses = [[0.2 * k - 0.4, 0.1 * k - 0.5, 1.4, 0.08 * (-1) ** k, 0.06, 0.0] for k in range(6)]
-    est = client.post(f"/api/v1/robots/{ROBOT}/estimation/payload",
-                      json={"poses": poses, "tensions": _simulated_tensions(heavy, poses)})
+    est = client.post(
+        f"/api/v1/robots/{ROBOT}/estimation/payload",
+        json={"poses": poses, "tensions": _simulated_tensions(heavy, poses)},
+    )
     assert est.status_code == 200, est.text
     m_hat = est.json()["mass"]
     assert m_hat == pytest.approx(488.0, rel=1e-9)
@@ -205,9 +234,11 @@ def test_payload_estimate_switches_a_running_stream(client: TestClient) -> None:
         for seq in range(1, 6):
             ws.send_json({"seq": seq, "pose": pose})
             replies.append(ws.receive_json())
-        r = client.put(f"/api/v1/robots/{ROBOT}/payload", headers=AUTH,
-                       json={"estimate": {"mass": m_hat, "com": com_hat},
-                             "reason": "plates mounted"})
+        r = client.put(
+            f"/api/v1/robots/{ROBOT}/payload",
+            headers=AUTH,
+            json={"estimate": {"mass": m_hat, "com": com_hat}, "reason": "plates mounted"},
+        )
         assert r.status_code == 200, r.text
         assert r.json()["version"] == 1
         assert r.json()["mass"] == pytest.approx(122.0, abs=1e-6)
@@ -238,18 +269,26 @@ def test_payload_estimate_switches_a_running_stream(client: TestClient) -> None:
     assert np.allclose(pinned["tensions"], light, atol=1e-6)
     from starlette.websockets import WebSocketDisconnect
 
-    with pytest.raises(WebSocketDisconnect) as gone, client.websocket_connect(
-            f"/api/v1/robots/{ROBOT}/stream?payload_version=99", headers=AUTH) as ws:
+    with (
+        pytest.raises(WebSocketDisconnect) as gone,
+        client.websocket_connect(
+            f"/api/v1/robots/{ROBOT}/stream?payload_version=99", headers=AUTH
+        ) as ws,
+    ):
         ws.receive_json()
     assert gone.value.code == 4404
     # a payload the robot cannot hold anywhere is refused with the reason
-    r = client.put(f"/api/v1/robots/{ROBOT}/payload", headers=AUTH,
-                   json={"mass": 5e5, "reason": "typo"})
+    r = client.put(
+        f"/api/v1/robots/{ROBOT}/payload", headers=AUTH, json={"mass": 5e5, "reason": "typo"}
+    )
     assert r.status_code == 422
     assert "cannot hold" in r.json()["error"]["message"]
     # rollback and history
-    r = client.post(f"/api/v1/robots/{ROBOT}/payload/rollback", headers=AUTH,
-                    json={"to_version": 1, "reason": "again"})
+    r = client.post(
+        f"/api/v1/robots/{ROBOT}/payload/rollback",
+        headers=AUTH,
+        json={"to_version": 1, "reason": "again"},
+    )
     assert r.status_code == 200
     assert r.json()["version"] == 2
     hist = client.get(f"/api/v1/robots/{ROBOT}/payload/versions").json()["versions"]
@@ -272,10 +311,25 @@ def test_cli_payload_and_model(tmp_path: Any, capsys: pytest.CaptureFixture[str]
         shown = run("model", "rowc")
         assert shown["payload_version"] == 0
         assert shown["total_mass"] == pytest.approx(14.0)
-        assert run("payload", "rowc", "set", "--mass", "2.5", "--com", "0", "0", "0.01",
-                   "--reason", "tool")["version"] == 1
-        assert run("payload", "rowc", "set", "--estimate-mass", "15", "--estimate-com", "0",
-                   "0", "0")["mass"] == pytest.approx(1.0)
+        assert (
+            run(
+                "payload",
+                "rowc",
+                "set",
+                "--mass",
+                "2.5",
+                "--com",
+                "0",
+                "0",
+                "0.01",
+                "--reason",
+                "tool",
+            )["version"]
+            == 1
+        )
+        assert run(
+            "payload", "rowc", "set", "--estimate-mass", "15", "--estimate-com", "0", "0", "0"
+        )["mass"] == pytest.approx(1.0)
         assert run("payload", "rowc", "rollback", "1")["version"] == 3
         shown = run("model", "rowc")
         assert shown["payload_version"] == 3
@@ -287,8 +341,9 @@ def test_cli_payload_and_model(tmp_path: Any, capsys: pytest.CaptureFixture[str]
         assert "cannot hold" in capsys.readouterr().err
 
 
-def test_a_deleted_robot_takes_its_payloads_along(client: TestClient,
-                                                  rowc_definition: dict[str, Any]) -> None:
+def test_a_deleted_robot_takes_its_payloads_along(
+    client: TestClient, rowc_definition: dict[str, Any]
+) -> None:
     d = copy.deepcopy(rowc_definition)
     d["name"] = "payload-gone"
     assert client.post("/api/v1/robots", json={"definition": d}, headers=AUTH).status_code == 201
@@ -299,4 +354,3 @@ def test_a_deleted_robot_takes_its_payloads_along(client: TestClient,
     model = client.get("/api/v1/robots/payload-gone/model").json()
     assert model["payload"] is None
     assert model["total_mass"] == pytest.approx(14.0)
-

@@ -46,8 +46,7 @@ def url(app: TestClient) -> str:
 @pytest.fixture(scope="module")
 def operator(app: TestClient) -> tuple[str, str]:
     """(user name, token) of a named token with the operate scope only."""
-    r = app.post("/api/v1/tokens", json={"name": "plc-operate", "scopes": ["operate"]},
-                 headers=H)
+    r = app.post("/api/v1/tokens", json={"name": "plc-operate", "scopes": ["operate"]}, headers=H)
     assert r.status_code == 201, r.text
     return "plc-operate", r.json()["token"]
 
@@ -56,10 +55,15 @@ ADMIN = ("cdpr-token", TOKEN)
 H = {"Authorization": f"Bearer {TOKEN}"}  # REST (anonymous callers are refused here)
 
 
-def session(url: str, user: tuple[str, str] | None,
-            fn: Callable[[Client, int], Awaitable[T]], security: str | None = None) -> T:
+def session(
+    url: str,
+    user: tuple[str, str] | None,
+    fn: Callable[[Client, int], Awaitable[T]],
+    security: str | None = None,
+) -> T:
     """Run ``fn(client, namespace index)`` in one OPC UA session as ``user`` (``security``:
     asyncua's ``Policy,Mode,certificate,key``; default the None policy)."""
+
     async def main() -> T:
         client = Client(url, timeout=30)
         if security is not None:
@@ -79,18 +83,26 @@ def variant(values: list[float]) -> ua.Variant:
     return ua.Variant(values, ua.VariantType.Double, is_array=True)
 
 
-def distribute_args(pose: list[float], wrench: list[float], method: str = "",
-                    nu: float = 0.0) -> list[ua.Variant]:
-    return [variant(pose), variant(wrench), ua.Variant(method, ua.VariantType.String),
-            ua.Variant(nu, ua.VariantType.Double)]
+def distribute_args(
+    pose: list[float], wrench: list[float], method: str = "", nu: float = 0.0
+) -> list[ua.Variant]:
+    return [
+        variant(pose),
+        variant(wrench),
+        ua.Variant(method, ua.VariantType.String),
+        ua.Variant(nu, ua.VariantType.Double),
+    ]
 
 
-async def call_raw(c: Client, ns: int, robot: str, method: str,
-                   args: list[ua.Variant]) -> ua.CallMethodResult:
+async def call_raw(
+    c: Client, ns: int, robot: str, method: str, args: list[ua.Variant]
+) -> ua.CallMethodResult:
     """The full CallMethodResult (status, per-argument results and diagnostics)."""
-    req = ua.CallMethodRequest(ObjectId=ua.NodeId(f"Robots/{robot}", ns),
-                               MethodId=ua.NodeId(f"Robots/{robot}/{method}", ns),
-                               InputArguments=args)
+    req = ua.CallMethodRequest(
+        ObjectId=ua.NodeId(f"Robots/{robot}", ns),
+        MethodId=ua.NodeId(f"Robots/{robot}/{method}", ns),
+        InputArguments=args,
+    )
     results = await c.uaclient.call([req])
     return results[0]
 
@@ -101,8 +113,9 @@ async def enum_strings(c: Client, ns: int, name: str) -> list[str]:
 
 
 # -- browse and read ------------------------------------------------------------------------------
-def test_browse_robots_and_read_the_active_model(app: TestClient, url: str,
-                                                 operator: tuple[str, str]) -> None:
+def test_browse_robots_and_read_the_active_model(
+    app: TestClient, url: str, operator: tuple[str, str]
+) -> None:
     rest = app.get("/api/v1/robots/rowc", headers=H).json()["definition"]
     model = app.get("/api/v1/robots/rowc/model", headers=H).json()
 
@@ -113,15 +126,23 @@ def test_browse_robots_and_read_the_active_model(app: TestClient, url: str,
         rowc = await robots.get_child([f"{ns}:rowc"])
         members = [(await n.read_browse_name()).Name for n in await rowc.get_children()]
         am = await rowc.get_child([f"{ns}:ActiveModel"])
-        values = {(await n.read_browse_name()).Name: await n.read_value()
-                  for n in await am.get_children()}
+        values = {
+            (await n.read_browse_name()).Name: await n.read_value() for n in await am.get_children()
+        }
         tmin = await am.get_child([f"{ns}:TMin"])
         eu = await (await tmin.get_child(["0:EngineeringUnits"])).read_value()
-        mass_eu = await (await (await am.get_child([f"{ns}:Mass"])).get_child(
-            ["0:EngineeringUnits"])).read_value()
+        mass_eu = await (
+            await (await am.get_child([f"{ns}:Mass"])).get_child(["0:EngineeringUnits"])
+        ).read_value()
         typedef = await tmin.read_type_definition()
-        return {"names": names, "members": members, "values": values, "eu": eu,
-                "mass_eu": mass_eu, "typedef": typedef}
+        return {
+            "names": names,
+            "members": members,
+            "values": values,
+            "eu": eu,
+            "mass_eu": mass_eu,
+            "typedef": typedef,
+        }
 
     got = session(url, operator, browse)
     assert {"rowc", "romp", "camera4", "planar4"} <= set(got["names"])
@@ -144,11 +165,11 @@ def test_browse_robots_and_read_the_active_model(app: TestClient, url: str,
     assert got["typedef"] == ua.NodeId(ua.ObjectIds.AnalogItemType)
 
 
-def test_status_enumeration_is_a_datatype_with_every_status(url: str,
-                                                            operator: tuple[str, str]) -> None:
+def test_status_enumeration_is_a_datatype_with_every_status(
+    url: str, operator: tuple[str, str]
+) -> None:
     async def read(c: Client, ns: int) -> tuple[list[str], list[str]]:
-        return await enum_strings(c, ns, "TensionStatus"), await enum_strings(c, ns,
-                                                                              "SafetyAction")
+        return await enum_strings(c, ns, "TensionStatus"), await enum_strings(c, ns, "SafetyAction")
 
     statuses, actions = session(url, operator, read)
     assert statuses == [s.value for s in Status]
@@ -156,16 +177,22 @@ def test_status_enumeration_is_a_datatype_with_every_status(url: str,
 
 
 # -- Distribute -----------------------------------------------------------------------------------
-def test_distribute_equals_rest_and_balances_the_wrench(app: TestClient, url: str,
-                                                        operator: tuple[str, str]) -> None:
+def test_distribute_equals_rest_and_balances_the_wrench(
+    app: TestClient, url: str, operator: tuple[str, str]
+) -> None:
     wrench = [0.0, 30.0, 0.0, 0.0, 0.0, 0.0]
-    rest = app.post("/api/v1/robots/rowc/distribute", json={
-        "pose": ROWC_POSE, "external_wrench": wrench, "method": "closed_form"}, headers=H).json()
+    rest = app.post(
+        "/api/v1/robots/rowc/distribute",
+        json={"pose": ROWC_POSE, "external_wrench": wrench, "method": "closed_form"},
+        headers=H,
+    ).json()
 
     async def call(c: Client, ns: int) -> Any:
         rowc = c.get_node(ua.NodeId("Robots/rowc", ns))
-        out = await rowc.call_method(ua.NodeId("Robots/rowc/Distribute", ns),
-                                     *distribute_args(ROWC_POSE, wrench, "closed_form"))
+        out = await rowc.call_method(
+            ua.NodeId("Robots/rowc/Distribute", ns),
+            *distribute_args(ROWC_POSE, wrench, "closed_form"),
+        )
         return out, await enum_strings(c, ns, "TensionStatus")
 
     (tensions, diagnostic, status, action, message, tag), names = session(url, operator, call)
@@ -175,20 +202,32 @@ def test_distribute_equals_rest_and_balances_the_wrench(app: TestClient, url: st
     assert tensions == pytest.approx(rest["tensions"], rel=1e-12, abs=1e-9)
     assert tag == app.get("/api/v1/robots/rowc/model", headers=H).json()["tag"]
     # independent of both answers' code path: W t = −w with REST's wrench matrix
-    W = np.asarray(app.post("/api/v1/robots/rowc/wrench-matrix",
-                            json={"pose": ROWC_POSE}, headers=H).json()["matrix"])
+    W = np.asarray(
+        app.post("/api/v1/robots/rowc/wrench-matrix", json={"pose": ROWC_POSE}, headers=H).json()[
+            "matrix"
+        ]
+    )
     t = np.asarray(tensions)
     assert np.abs(W @ t + np.asarray(rest["wrench"])).max() < 1e-6 * (1 + np.abs(t).max())
     assert np.all(t >= 10.0 - 1e-9)
 
 
 def test_infeasible_is_a_status_with_emergency_stop_and_no_tensions(
-        url: str, operator: tuple[str, str]) -> None:
+    url: str, operator: tuple[str, str]
+) -> None:
     async def call(c: Client, ns: int) -> Any:
-        res = await call_raw(c, ns, "rowc", "Distribute",
-                             distribute_args(ROWC_POSE, [0.0, 5000.0, 0.0, 0.0, 0.0, 0.0]))
-        return res, await enum_strings(c, ns, "TensionStatus"), await enum_strings(
-            c, ns, "SafetyAction")
+        res = await call_raw(
+            c,
+            ns,
+            "rowc",
+            "Distribute",
+            distribute_args(ROWC_POSE, [0.0, 5000.0, 0.0, 0.0, 0.0, 0.0]),
+        )
+        return (
+            res,
+            await enum_strings(c, ns, "TensionStatus"),
+            await enum_strings(c, ns, "SafetyAction"),
+        )
 
     res, statuses, actions = session(url, operator, call)
     assert res.StatusCode.is_good()  # physics is an answer, not an error
@@ -200,18 +239,30 @@ def test_infeasible_is_a_status_with_emergency_stop_and_no_tensions(
     assert message
 
 
-@pytest.mark.parametrize(("args", "code", "argument", "words"), [
-    (distribute_args([1.5, 0.35], NONE), "BadInvalidArgument", 0, "Pose"),
-    (distribute_args(ROWC_POSE, [1.0, 2.0, 3.0]), "BadInvalidArgument", 1, "ExternalWrench"),
-    (distribute_args(ROWC_POSE, NONE, "no_such_method"), "BadInvalidArgument", 2, "Method"),
-    (distribute_args(ROWC_POSE, NONE, "", 1.5), "BadInvalidArgument", 3, "Nu"),
-    ([ua.Variant("1.5, 0.35", ua.VariantType.String)] + distribute_args(HOME, NONE)[1:],
-     "BadTypeMismatch", 0, "Pose"),
-    (distribute_args(ROWC_POSE, NONE)[:2], "BadArgumentsMissing", -1, "expected 4"),
-])
-def test_bad_input_is_a_bad_status_naming_the_argument(url: str, operator: tuple[str, str],
-                                                      args: list[ua.Variant], code: str,
-                                                      argument: int, words: str) -> None:
+@pytest.mark.parametrize(
+    ("args", "code", "argument", "words"),
+    [
+        (distribute_args([1.5, 0.35], NONE), "BadInvalidArgument", 0, "Pose"),
+        (distribute_args(ROWC_POSE, [1.0, 2.0, 3.0]), "BadInvalidArgument", 1, "ExternalWrench"),
+        (distribute_args(ROWC_POSE, NONE, "no_such_method"), "BadInvalidArgument", 2, "Method"),
+        (distribute_args(ROWC_POSE, NONE, "", 1.5), "BadInvalidArgument", 3, "Nu"),
+        (
+            [ua.Variant("1.5, 0.35", ua.VariantType.String)] + distribute_args(HOME, NONE)[1:],
+            "BadTypeMismatch",
+            0,
+            "Pose",
+        ),
+        (distribute_args(ROWC_POSE, NONE)[:2], "BadArgumentsMissing", -1, "expected 4"),
+    ],
+)
+def test_bad_input_is_a_bad_status_naming_the_argument(
+    url: str,
+    operator: tuple[str, str],
+    args: list[ua.Variant],
+    code: str,
+    argument: int,
+    words: str,
+) -> None:
     async def call(c: Client, ns: int) -> tuple[ua.CallMethodResult, ua.CallMethodResult]:
         bad = await call_raw(c, ns, "rowc", "Distribute", args)
         good = await call_raw(c, ns, "rowc", "Distribute", distribute_args(HOME, NONE))
@@ -224,8 +275,9 @@ def test_bad_input_is_a_bad_status_naming_the_argument(url: str, operator: tuple
     assert words in texts[0]
     if argument >= 0:
         assert bad.InputArgumentResults[argument].name == code
-        assert [r.is_good() for i, r in enumerate(bad.InputArgumentResults)
-                if i != argument] == [True] * (len(args) - 1)
+        assert [r.is_good() for i, r in enumerate(bad.InputArgumentResults) if i != argument] == [
+            True
+        ] * (len(args) - 1)
     assert good.StatusCode.is_good()  # the same session goes on
 
 
@@ -236,8 +288,9 @@ def test_unknown_robot_method_node_is_bad(url: str, operator: tuple[str, str]) -
     assert session(url, operator, call).StatusCode.is_bad()
 
 
-def test_a_failing_call_leaves_the_server_serving(url: str, operator: tuple[str, str],
-                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_failing_call_leaves_the_server_serving(
+    url: str, operator: tuple[str, str], monkeypatch: pytest.MonkeyPatch
+) -> None:
     import service.routes.tension as tension
 
     def broken(*args: Any, **kwargs: Any) -> Any:
@@ -270,18 +323,25 @@ def _refused(url: str, user: tuple[str, str] | None) -> str:
 
 
 def test_sessions_without_or_with_wrong_credentials_are_refused(
-        url: str, operator: tuple[str, str]) -> None:
+    url: str, operator: tuple[str, str]
+) -> None:
     assert _refused(url, None) == "BadUserAccessDenied"  # CDPR_ANONYMOUS=none
-    assert _refused(url, ("plc-operate", "cdprtk_0123456789ab.wrong-secret-wrong-secret"))\
+    assert (
+        _refused(url, ("plc-operate", "cdprtk_0123456789ab.wrong-secret-wrong-secret"))
         == "BadUserAccessDenied"
+    )
     assert _refused(url, ("someone-else", operator[1])) == "BadUserAccessDenied"
     assert _refused(url, ("cdpr-token", TOKEN + "x")) == "BadUserAccessDenied"
 
 
-def test_operate_scope_cannot_set_payloads_configure_can(app: TestClient, url: str,
-                                                        operator: tuple[str, str]) -> None:
-    args = [ua.Variant(2.0, ua.VariantType.Double), variant([0.0, 0.0, 0.0]),
-            ua.Variant("tool change", ua.VariantType.String)]
+def test_operate_scope_cannot_set_payloads_configure_can(
+    app: TestClient, url: str, operator: tuple[str, str]
+) -> None:
+    args = [
+        ua.Variant(2.0, ua.VariantType.Double),
+        variant([0.0, 0.0, 0.0]),
+        ua.Variant("tool change", ua.VariantType.String),
+    ]
 
     async def set_payload(c: Client, ns: int) -> ua.CallMethodResult:
         return await call_raw(c, ns, "rowc", "SetPayload", args)
@@ -296,28 +356,35 @@ def test_operate_scope_cannot_set_payloads_configure_can(app: TestClient, url: s
     assert done.StatusCode.is_good()
     version, tag = [v.Value for v in done.OutputArguments]
     after = app.get("/api/v1/robots/rowc/model", headers=H).json()
-    assert (version, tag) == (after["payload_version"], after["tag"]) != (
-        before["payload_version"], before["tag"])
+    assert (
+        (version, tag)
+        == (after["payload_version"], after["tag"])
+        != (before["payload_version"], before["tag"])
+    )
     assert after["total_mass"] == pytest.approx(before["total_mass"] + 2.0)
 
     async def model_of(c: Client, ns: int) -> tuple[str, float]:
         am = "Robots/rowc/ActiveModel/"
-        return (await c.get_node(ua.NodeId(am + "ModelTag", ns)).read_value(),
-                await c.get_node(ua.NodeId(am + "Mass", ns)).read_value())
+        return (
+            await c.get_node(ua.NodeId(am + "ModelTag", ns)).read_value(),
+            await c.get_node(ua.NodeId(am + "Mass", ns)).read_value(),
+        )
 
-    seen = wait_until(lambda: (m := session(url, operator, model_of))[0] == tag and m,
-                      "the new model tag in the address space")
+    seen = wait_until(
+        lambda: (m := session(url, operator, model_of))[0] == tag and m,
+        "the new model tag in the address space",
+    )
     assert seen[1] == pytest.approx(after["total_mass"])
 
 
-def test_every_call_is_audited_with_the_caller(app: TestClient, url: str,
-                                               operator: tuple[str, str]) -> None:
+def test_every_call_is_audited_with_the_caller(
+    app: TestClient, url: str, operator: tuple[str, str]
+) -> None:
     async def call(c: Client, ns: int) -> ua.CallMethodResult:
         return await call_raw(c, ns, "rowc", "Distribute", distribute_args([1.0], NONE))
 
     session(url, operator, call)
-    r = app.get("/api/v1/audit", params={"actor": "plc-operate", "action": "opcua.call"},
-                headers=H)
+    r = app.get("/api/v1/audit", params={"actor": "plc-operate", "action": "opcua.call"}, headers=H)
     assert r.status_code == 200, r.text
     entries = r.json()["entries"]
     assert entries, "no audit entry for the OPC UA calls"
@@ -345,18 +412,31 @@ def client_cert(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
 
     tmp = tmp_path_factory.mktemp("client-cert")
     cert, key = tmp / "client_cert.der", tmp / "client_key.pem"
-    asyncio.run(setup_self_signed_certificate(
-        key, cert, CLIENT_URI, "localhost", [ExtendedKeyUsageOID.CLIENT_AUTH],
-        {"commonName": "cdpr tests"}))
+    asyncio.run(
+        setup_self_signed_certificate(
+            key,
+            cert,
+            CLIENT_URI,
+            "localhost",
+            [ExtendedKeyUsageOID.CLIENT_AUTH],
+            {"commonName": "cdpr tests"},
+        )
+    )
     return cert, key
 
 
-@pytest.mark.parametrize("policy", ["Basic256Sha256,SignAndEncrypt", "Basic256Sha256,Sign",
-                                    "Aes128Sha256RsaOaep,SignAndEncrypt",
-                                    "Aes128Sha256RsaOaep,Sign"])
+@pytest.mark.parametrize(
+    "policy",
+    [
+        "Basic256Sha256,SignAndEncrypt",
+        "Basic256Sha256,Sign",
+        "Aes128Sha256RsaOaep,SignAndEncrypt",
+        "Aes128Sha256RsaOaep,Sign",
+    ],
+)
 def test_signed_and_encrypted_policies_serve_the_same_methods(
-        url: str, operator: tuple[str, str], client_cert: tuple[Path, Path],
-        policy: str) -> None:
+    url: str, operator: tuple[str, str], client_cert: tuple[Path, Path], policy: str
+) -> None:
     cert, key = client_cert
 
     async def call(c: Client, ns: int) -> tuple[ua.CallMethodResult, str]:
@@ -365,8 +445,9 @@ def test_signed_and_encrypted_policies_serve_the_same_methods(
 
     res, uri = session(url, operator, call, security=f"{policy},{cert},{key}")
     assert res.StatusCode.is_good()
-    assert uri.endswith("#" + policy.split(",")[0].replace("Aes128Sha256RsaOaep",
-                                                         "Aes128_Sha256_RsaOaep"))
+    assert uri.endswith(
+        "#" + policy.split(",")[0].replace("Aes128Sha256RsaOaep", "Aes128_Sha256_RsaOaep")
+    )
 
 
 def test_the_none_policy_is_offered_on_loopback_only(tmp_path: Path) -> None:
@@ -380,12 +461,13 @@ def test_the_none_policy_is_offered_on_loopback_only(tmp_path: Path) -> None:
     assert none not in security_policies(public)
     assert len(security_policies(public)) == 4  # both policies, Sign and SignAndEncrypt
     assert {p.name for p in security_policies(encrypted)} == {
-        "Basic256Sha256_SignAndEncrypt", "Aes128Sha256RsaOaep_SignAndEncrypt"}
+        "Basic256Sha256_SignAndEncrypt",
+        "Aes128Sha256RsaOaep_SignAndEncrypt",
+    }
 
 
 def test_a_revoked_token_ends_its_open_sessions(app: TestClient, url: str) -> None:
-    r = app.post("/api/v1/tokens", json={"name": "plc-revoked", "scopes": ["operate"]},
-                 headers=H)
+    r = app.post("/api/v1/tokens", json={"name": "plc-revoked", "scopes": ["operate"]}, headers=H)
     assert r.status_code == 201, r.text
     user = ("plc-revoked", r.json()["token"])
 
@@ -401,8 +483,9 @@ def test_a_revoked_token_ends_its_open_sessions(app: TestClient, url: str) -> No
     assert _refused(url, user) == "BadUserAccessDenied"
 
 
-def test_a_payload_change_reaches_the_subscribed_variables(app: TestClient, url: str,
-                                                           operator: tuple[str, str]) -> None:
+def test_a_payload_change_reaches_the_subscribed_variables(
+    app: TestClient, url: str, operator: tuple[str, str]
+) -> None:
     """A payload set over REST: a subscriber to ROMP's ModelTag and Mass sees the new tag and
     the new total mass (within the refresh period: the wait is a hang detector)."""
     before = app.get("/api/v1/robots/romp/model", headers=H).json()
@@ -413,20 +496,24 @@ def test_a_payload_change_reaches_the_subscribed_variables(app: TestClient, url:
         class Handler:
             def datachange_notification(self, node: Any, value: Any, data: Any) -> None:
                 seen["ModelTag" if "ModelTag" in str(node.nodeid.Identifier) else "Mass"].append(
-                    value)
+                    value
+                )
 
         sub = await c.create_subscription(50, Handler())
         am = "Robots/romp/ActiveModel/"
-        await sub.subscribe_data_change([c.get_node(ua.NodeId(am + "ModelTag", ns)),
-                                         c.get_node(ua.NodeId(am + "Mass", ns))])
-        r = await asyncio.to_thread(app.put, "/api/v1/robots/romp/payload", headers=H,
-                                    json={"mass": 1.5, "reason": "gripper"})
+        await sub.subscribe_data_change(
+            [c.get_node(ua.NodeId(am + "ModelTag", ns)), c.get_node(ua.NodeId(am + "Mass", ns))]
+        )
+        r = await asyncio.to_thread(
+            app.put,
+            "/api/v1/robots/romp/payload",
+            headers=H,
+            json={"mass": 1.5, "reason": "gripper"},
+        )
         assert r.status_code == 200, r.text
-        after = (await asyncio.to_thread(app.get, "/api/v1/robots/romp/model",
-                                         headers=H)).json()
+        after = (await asyncio.to_thread(app.get, "/api/v1/robots/romp/model", headers=H)).json()
         give_up = asyncio.get_running_loop().time() + 60.0  # a hang detector, not a deadline
-        while after["tag"] not in seen["ModelTag"] and asyncio.get_running_loop().time() < \
-                give_up:
+        while after["tag"] not in seen["ModelTag"] and asyncio.get_running_loop().time() < give_up:
             await asyncio.sleep(0.05)
         await sub.delete()
         seen["after"] = [after]
@@ -441,16 +528,29 @@ def test_a_payload_change_reaches_the_subscribed_variables(app: TestClient, url:
 
 
 # -- the cyclic exchange ------------------------------------------------------------------------
-def _cycle_write(ns: int, robot: str, seq: int, pose: list[float] | None = None,
-                 wrench: list[float] | None = None) -> ua.WriteParameters:
+def _cycle_write(
+    ns: int,
+    robot: str,
+    seq: int,
+    pose: list[float] | None = None,
+    wrench: list[float] | None = None,
+) -> ua.WriteParameters:
     """One cycle's Write: the inputs given, then Input/Seq."""
     base = f"Robots/{robot}/Cycle/Input/"
-    items = [(n, variant(v)) for n, v in (("Pose", pose), ("ExternalWrench", wrench))
-             if v is not None]
+    items = [
+        (n, variant(v)) for n, v in (("Pose", pose), ("ExternalWrench", wrench)) if v is not None
+    ]
     items.append(("Seq", ua.Variant(seq, ua.VariantType.UInt64)))
-    return ua.WriteParameters(NodesToWrite=[
-        ua.WriteValue(NodeId=ua.NodeId(base + name, ns), AttributeId=ua.AttributeIds.Value,
-                      Value=ua.DataValue(value)) for name, value in items])
+    return ua.WriteParameters(
+        NodesToWrite=[
+            ua.WriteValue(
+                NodeId=ua.NodeId(base + name, ns),
+                AttributeId=ua.AttributeIds.Value,
+                Value=ua.DataValue(value),
+            )
+            for name, value in items
+        ]
+    )
 
 
 async def _outputs(c: Client, ns: int, robot: str) -> dict[str, Any]:
@@ -460,13 +560,18 @@ async def _outputs(c: Client, ns: int, robot: str) -> dict[str, Any]:
 
 
 def test_a_cycle_write_updates_the_outputs_as_distribute_does(
-        app: TestClient, url: str, operator: tuple[str, str]) -> None:
+    app: TestClient, url: str, operator: tuple[str, str]
+) -> None:
     wrench = [0.0, 30.0, 0.0, 0.0, 0.0, 0.0]
-    rest = app.post("/api/v1/robots/rowc/distribute", json={
-        "pose": ROWC_POSE, "external_wrench": wrench}, headers=H).json()
+    rest = app.post(
+        "/api/v1/robots/rowc/distribute",
+        json={"pose": ROWC_POSE, "external_wrench": wrench},
+        headers=H,
+    ).json()
 
-    async def cycle(c: Client, ns: int) -> tuple[list[ua.StatusCode], dict[str, Any],
-                                                  list[ua.StatusCode], dict[str, Any]]:
+    async def cycle(
+        c: Client, ns: int
+    ) -> tuple[list[ua.StatusCode], dict[str, Any], list[ua.StatusCode], dict[str, Any]]:
         ok = await c.uaclient.write(_cycle_write(ns, "rowc", 7, ROWC_POSE, wrench))
         good = await _outputs(c, ns, "rowc")
         bad = await c.uaclient.write(_cycle_write(ns, "rowc", 8, [1.0, 2.0]))
@@ -486,8 +591,9 @@ def test_a_cycle_write_updates_the_outputs_as_distribute_does(
     assert "Pose" in stopped["Message"]
 
 
-def test_subscribed_outputs_deliver_every_cycle_in_order(url: str,
-                                                        operator: tuple[str, str]) -> None:
+def test_subscribed_outputs_deliver_every_cycle_in_order(
+    url: str, operator: tuple[str, str]
+) -> None:
     cycles = 40
 
     async def run(c: Client, ns: int) -> tuple[list[int], list[dict[str, Any]]]:
@@ -499,15 +605,17 @@ def test_subscribed_outputs_deliver_every_cycle_in_order(url: str,
 
         sub = await c.create_subscription(10, Handler())
         await sub.subscribe_data_change(
-            c.get_node(ua.NodeId("Robots/romp/Cycle/Output/Seq", ns)), queuesize=cycles + 10)
+            c.get_node(ua.NodeId("Robots/romp/Cycle/Output/Seq", ns)), queuesize=cycles + 10
+        )
         results = []
         for k in range(1, cycles + 1):
             pose = [0.0, 0.0, 1.0 + 0.002 * k, 0.0, 0.0, 0.0]  # a slow climb
             await c.uaclient.write(_cycle_write(ns, "romp", 1000 + k, pose, NONE))
             results.append(await _outputs(c, ns, "romp"))
         give_up = asyncio.get_running_loop().time() + 60.0  # a hang detector
-        while (not seen or seen[-1] != 1000 + cycles) and \
-                asyncio.get_running_loop().time() < give_up:
+        while (
+            not seen or seen[-1] != 1000 + cycles
+        ) and asyncio.get_running_loop().time() < give_up:
             await asyncio.sleep(0.02)
         await sub.delete()
         return seen, results
@@ -519,15 +627,24 @@ def test_subscribed_outputs_deliver_every_cycle_in_order(url: str,
 
 
 def test_only_cycle_inputs_are_writable_and_only_with_the_operate_scope(
-        app: TestClient, url: str, operator: tuple[str, str]) -> None:
+    app: TestClient, url: str, operator: tuple[str, str]
+) -> None:
     r = app.post("/api/v1/tokens", json={"name": "plc-read", "scopes": ["read"]}, headers=H)
     assert r.status_code == 201, r.text
     reader = ("plc-read", r.json()["token"])
 
     async def write_limits(c: Client, ns: int) -> list[ua.StatusCode]:
-        return await c.uaclient.write(ua.WriteParameters(NodesToWrite=[ua.WriteValue(
-            NodeId=ua.NodeId("Robots/rowc/ActiveModel/TMin", ns),
-            AttributeId=ua.AttributeIds.Value, Value=ua.DataValue(variant([1.0] * 8)))]))
+        return await c.uaclient.write(
+            ua.WriteParameters(
+                NodesToWrite=[
+                    ua.WriteValue(
+                        NodeId=ua.NodeId("Robots/rowc/ActiveModel/TMin", ns),
+                        AttributeId=ua.AttributeIds.Value,
+                        Value=ua.DataValue(variant([1.0] * 8)),
+                    )
+                ]
+            )
+        )
 
     assert session(url, operator, write_limits)[0].name == "BadUserAccessDenied"
 
@@ -540,19 +657,28 @@ def test_only_cycle_inputs_are_writable_and_only_with_the_operate_scope(
 
 
 # -- PlanStop -----------------------------------------------------------------------------------
-def test_plan_stop_equals_rest_and_the_window_formula(app: TestClient, url: str,
-                                                     operator: tuple[str, str]) -> None:
+def test_plan_stop_equals_rest_and_the_window_formula(
+    app: TestClient, url: str, operator: tuple[str, str]
+) -> None:
     home = app.get("/api/v1/robots/romp", headers=H).json()["home_pose"]
     twist = [0.4, 0.0, 0.0, 0.0, 0.0, 0.0]
-    rest = app.post("/api/v1/robots/romp/emergency-stop", headers=H, json={
-        "state": {"pose": home, "twist": twist}, "strategy": "window", "window": 0.5}).json()
+    rest = app.post(
+        "/api/v1/robots/romp/emergency-stop",
+        headers=H,
+        json={"state": {"pose": home, "twist": twist}, "strategy": "window", "window": 0.5},
+    ).json()
 
     def args(strategy: str) -> list[ua.Variant]:
-        return [variant(home), variant(twist), ua.Variant(strategy, ua.VariantType.String),
-                ua.Variant(0.5, ua.VariantType.Double)]
+        return [
+            variant(home),
+            variant(twist),
+            ua.Variant(strategy, ua.VariantType.String),
+            ua.Variant(0.5, ua.VariantType.Double),
+        ]
 
-    async def call(c: Client, ns: int) -> tuple[ua.CallMethodResult, ua.CallMethodResult,
-                                                list[str]]:
+    async def call(
+        c: Client, ns: int
+    ) -> tuple[ua.CallMethodResult, ua.CallMethodResult, list[str]]:
         good = await call_raw(c, ns, "romp", "PlanStop", args("window"))
         bad = await call_raw(c, ns, "romp", "PlanStop", args("sideways"))
         return good, bad, await enum_strings(c, ns, "StopStatus")

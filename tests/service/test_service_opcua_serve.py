@@ -48,9 +48,10 @@ def _listening(port: int) -> bool:
 @pytest.mark.slow
 def test_sigterm_stops_the_server_with_a_session_open(tmp_path: Path) -> None:
     port = free_port()
-    srv = LiveServer(tmp_path / "cdpr.sqlite3", env={"CDPR_OPCUA_PORT": str(port),
-                                                     "CDPR_LOG_LEVEL": "info",
-                                                     "CDPR_LOG_JSON": "false"}).start()
+    srv = LiveServer(
+        tmp_path / "cdpr.sqlite3",
+        env={"CDPR_OPCUA_PORT": str(port), "CDPR_LOG_LEVEL": "info", "CDPR_LOG_JSON": "false"},
+    ).start()
     try:
         url = f"opc.tcp://127.0.0.1:{port}/cdpr"
 
@@ -58,8 +59,9 @@ def test_sigterm_stops_the_server_with_a_session_open(tmp_path: Path) -> None:
             client = Client(url, timeout=30)
             await client.connect()
             ns = await client.get_namespace_index(NAMESPACE_URI)
-            tag = await client.get_node(ua.NodeId("Robots/rowc/ActiveModel/ModelTag",
-                                                  ns)).read_value()
+            tag = await client.get_node(
+                ua.NodeId("Robots/rowc/ActiveModel/ModelTag", ns)
+            ).read_value()
             assert srv.proc is not None
             srv.proc.terminate()  # SIGTERM, the session still open
             await asyncio.to_thread(srv.proc.wait, 30)
@@ -80,8 +82,12 @@ def test_sigterm_stops_the_server_with_a_session_open(tmp_path: Path) -> None:
 
 
 def test_cli_help_names_the_flag() -> None:
-    out = subprocess.run([sys.executable, "-m", "service.cli.main", "serve", "--help"],
-                         capture_output=True, text=True, check=True,
-                         cwd=Path(__file__).resolve().parents[2]).stdout
+    out = subprocess.run(
+        [sys.executable, "-m", "service.cli.main", "serve", "--help"],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=Path(__file__).resolve().parents[2],
+    ).stdout
     assert "--opcua [PORT]" in out
     assert "docs/opcua.md" in out

@@ -60,8 +60,9 @@ def _robot(client: TestClient, rowc_definition: dict[str, Any], name: str) -> st
     return str(r.json()["id"])
 
 
-def test_real_error_answers_match_the_schema(client: TestClient, schema: dict[str, Any],
-                                             rowc_definition: dict[str, Any]) -> None:
+def test_real_error_answers_match_the_schema(
+    client: TestClient, schema: dict[str, Any], rowc_definition: dict[str, Any]
+) -> None:
     rid = _robot(client, rowc_definition, "OpenAPI-Errors")
     d = copy.deepcopy(rowc_definition)
     d["name"] = "OpenAPI-Errors"
@@ -69,19 +70,37 @@ def test_real_error_answers_match_the_schema(client: TestClient, schema: dict[st
         ("get", "/api/v1/robots/no-such-robot", {}, 404),
         ("get", "/api/v1/jobs/no-such-job", {}, 404),
         ("post", "/api/v1/robots/rowc/distribute", {"json": {"pose": [1, 2]}}, 422),
-        ("post", "/api/v1/robots/rowc/distribute",
-         {"content": b"{not json", "headers": {"Content-Type": "application/json"}}, 422),
-        ("post", "/api/v1/robots/rowc/distribute",
-         {"json": {"pose": ROWC_POSE, "method": "no_such_method"}}, 422),
+        (
+            "post",
+            "/api/v1/robots/rowc/distribute",
+            {"content": b"{not json", "headers": {"Content-Type": "application/json"}},
+            422,
+        ),
+        (
+            "post",
+            "/api/v1/robots/rowc/distribute",
+            {"json": {"pose": ROWC_POSE, "method": "no_such_method"}},
+            422,
+        ),
         ("post", "/api/v1/robots/no-such-robot/distribute", {"json": {"pose": ROWC_POSE}}, 404),
         ("delete", "/api/v1/robots/romp", {}, 401),
         ("delete", "/api/v1/robots/romp", {"headers": AUTH}, 403),
         ("post", "/api/v1/robots", {"json": {"definition": d}, "headers": AUTH}, 409),
-        ("put", f"/api/v1/robots/{rid}",
-         {"json": {"definition": d}, "headers": {**AUTH, "If-Match": '"999"'}}, 409),
-        ("post", "/api/v1/robots/rowc/distribute",
-         {"content": b"[" + b"0," * 1_100_000 + b"0]",
-          "headers": {"Content-Type": "application/json"}}, 413),
+        (
+            "put",
+            f"/api/v1/robots/{rid}",
+            {"json": {"definition": d}, "headers": {**AUTH, "If-Match": '"999"'}},
+            409,
+        ),
+        (
+            "post",
+            "/api/v1/robots/rowc/distribute",
+            {
+                "content": b"[" + b"0," * 1_100_000 + b"0]",
+                "headers": {"Content-Type": "application/json"},
+            },
+            413,
+        ),
     ]
     for method, url, kw, expected in cases:
         r = client.request(method.upper(), url, **kw)

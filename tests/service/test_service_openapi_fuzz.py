@@ -69,16 +69,25 @@ def twelve_cables(rowc: dict[str, Any]) -> dict[str, Any]:
 @pytest.fixture(scope="module")
 def fuzz_client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
     db: Path = tmp_path_factory.mktemp("fuzz") / "db.sqlite3"
-    app = create_app(Settings(db_path=db, token=SecretStr(TOKEN), log_json=False,
-                              log_level="critical",
-                              max_sync_grid_points=300, max_grid_points=2000,
-                              max_batch_poses=200, max_trajectory_samples=5000,
-                              sync_budget_s=300.0,
-                              # no 429 from the per-caller bucket: its refill depends on the
-                              # time, which would make the stateful phase's links (drawn from
-                              # the answers) differ between hypothesis' runs of one case
-                              token_rate_per_s=1e6, token_burst=1_000_000,
-                              token_concurrency=1000))
+    app = create_app(
+        Settings(
+            db_path=db,
+            token=SecretStr(TOKEN),
+            log_json=False,
+            log_level="critical",
+            max_sync_grid_points=300,
+            max_grid_points=2000,
+            max_batch_poses=200,
+            max_trajectory_samples=5000,
+            sync_budget_s=300.0,
+            # no 429 from the per-caller bucket: its refill depends on the
+            # time, which would make the stateful phase's links (drawn from
+            # the answers) differ between hypothesis' runs of one case
+            token_rate_per_s=1e6,
+            token_burst=1_000_000,
+            token_concurrency=1000,
+        )
+    )
     auth = {"Authorization": f"Bearer {TOKEN}"}
     with TestClient(app, raise_server_exceptions=False) as tc:
         rowc = tc.get("/api/v1/robots/rowc").json()["definition"]
@@ -90,15 +99,21 @@ def fuzz_client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient
             r = tc.post(f"/api/v1/robots/{rid}/estimation/sessions", json={}, headers=auth)
             assert r.status_code == 201, r.text
             IDS["session_id"].append(r.json()["id"])
-        r = tc.post("/api/v1/robots/rowc/workspace/jobs", headers=auth,
-                    json={"region": {"kind": "slice", "axis": "z", "shape": [4, 4]}})
+        r = tc.post(
+            "/api/v1/robots/rowc/workspace/jobs",
+            headers=auth,
+            json={"region": {"kind": "slice", "axis": "z", "shape": [4, 4]}},
+        )
         assert r.status_code == 202, r.text
         IDS["job_id"].append(r.json()["id"])
         # a settled job (its state no longer changes with the time the fuzz takes)
         settled = ("succeeded", "failed", "cancelled")
-        wait_until(lambda: tc.get(f"/api/v1/jobs/{IDS['job_id'][0]}",
-                                  headers=auth).json()["state"] in settled,
-                   "the fixture's workspace job to finish")
+        wait_until(
+            lambda: (
+                tc.get(f"/api/v1/jobs/{IDS['job_id'][0]}", headers=auth).json()["state"] in settled
+            ),
+            "the fixture's workspace job to finish",
+        )
         yield tc
 
 
@@ -120,12 +135,18 @@ def test_no_server_errors(label: str, fuzz_client: TestClient) -> None:
 
     @seed(SEED)
     @given(case=operation.as_strategy())
-    @settings(max_examples=examples, deadline=None, derandomize=SEED == 0, database=None,
-              suppress_health_check=list(HealthCheck))
+    @settings(
+        max_examples=examples,
+        deadline=None,
+        derandomize=SEED == 0,
+        database=None,
+        suppress_health_check=list(HealthCheck),
+    )
     def run(case: schemathesis.Case) -> None:
         if case.path_parameters and "robot_id" in case.path_parameters:
-            case.path_parameters["robot_id"] = _robot_for(str(case.path_parameters["robot_id"]),
-                                                          label)
+            case.path_parameters["robot_id"] = _robot_for(
+                str(case.path_parameters["robot_id"]), label
+            )
         for name, real in IDS.items():  # half the generated ids aim at real objects
             if case.path_parameters and name in case.path_parameters and real:
                 raw = str(case.path_parameters[name])
@@ -135,10 +156,10 @@ def test_no_server_errors(label: str, fuzz_client: TestClient) -> None:
         headers = dict(kwargs.get("headers") or {})
         headers["Authorization"] = f"Bearer {TOKEN}"
         allowed = ("method", "url", "params", "json", "content", "data")
-        response = fuzz_client.request(headers=headers,
-                                       **{k: v for k, v in kwargs.items() if k in allowed})
-        case.validate_response(response,
-                               checks=[not_a_server_error, response_schema_conformance])
+        response = fuzz_client.request(
+            headers=headers, **{k: v for k, v in kwargs.items() if k in allowed}
+        )
+        case.validate_response(response, checks=[not_a_server_error, response_schema_conformance])
 
     run()
 
@@ -169,25 +190,40 @@ def test_stateful_workflows_have_no_server_errors(fuzz_client: TestClient) -> No
             calls.append(label)
             if case.path_parameters and "robot_id" in case.path_parameters:
                 case.path_parameters["robot_id"] = _robot_for(
-                    str(case.path_parameters["robot_id"]), label)
+                    str(case.path_parameters["robot_id"]), label
+                )
             kw = case.as_transport_kwargs(base_url="http://testserver")
             headers = dict(kw.get("headers") or {})
             headers["Authorization"] = f"Bearer {TOKEN}"
             allowed = ("method", "url", "params", "json", "content", "data")
-            r = fuzz_client.request(headers=headers,
-                                    **{k: v for k, v in kw.items() if k in allowed})
+            r = fuzz_client.request(
+                headers=headers, **{k: v for k, v in kw.items() if k in allowed}
+            )
             return Response.from_httpx(r, verify=False)
 
-        def validate_response(self, response: Response, case: schemathesis.Case,
-                              additional_checks: Any = None, **kwargs: Any) -> None:
-            case.validate_response(response,
-                                   checks=[not_a_server_error, response_schema_conformance])
+        def validate_response(
+            self,
+            response: Response,
+            case: schemathesis.Case,
+            additional_checks: Any = None,
+            **kwargs: Any,
+        ) -> None:
+            case.validate_response(
+                response, checks=[not_a_server_error, response_schema_conformance]
+            )
 
     for attempt in range(3):
         try:
-            Workflow.run(settings=hsettings(max_examples=max(2, EXAMPLES), stateful_step_count=5,
-                                            deadline=None, derandomize=SEED == 0, database=None,
-                                            suppress_health_check=list(HealthCheck)))
+            Workflow.run(
+                settings=hsettings(
+                    max_examples=max(2, EXAMPLES),
+                    stateful_step_count=5,
+                    deadline=None,
+                    derandomize=SEED == 0,
+                    database=None,
+                    suppress_health_check=list(HealthCheck),
+                )
+            )
             break
         except FlakyStrategyDefinition:
             # the links are drawn from the answers, and a job the machine started may finish

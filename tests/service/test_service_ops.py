@@ -21,10 +21,16 @@ def test_health_ready_metrics(client: TestClient) -> None:
     assert ready["detail"]["schema_version"] == str(len(MIGRATIONS))
     client.post("/api/v1/robots/rowc/geometry", json={})
     text = client.get("/api/v1/metrics").text
-    assert 'cdpr_http_request_duration_seconds_bucket{le="0.0005",method="POST",' \
-           'route="/api/v1/robots/{robot_id}/geometry",status="200"}' in text
-    for name in ("cdpr_stream_cycle_seconds", "cdpr_stream_deadline_misses", "cdpr_jobs",
-                 "cdpr_streams_open"):
+    assert (
+        'cdpr_http_request_duration_seconds_bucket{le="0.0005",method="POST",'
+        'route="/api/v1/robots/{robot_id}/geometry",status="200"}' in text
+    )
+    for name in (
+        "cdpr_stream_cycle_seconds",
+        "cdpr_stream_deadline_misses",
+        "cdpr_jobs",
+        "cdpr_streams_open",
+    ):
         assert name in text
     assert client.get("/docs").status_code == 200
     spec = client.get("/openapi.json").json()
@@ -46,11 +52,18 @@ def test_mutations_need_the_token(client: TestClient, rowc_definition: dict, aut
 
 
 def test_request_size_limit(tmp_path: Path) -> None:
-    app = create_app(Settings(db_path=tmp_path / "db.sqlite3", max_request_bytes=2048,
-                              log_json=False, log_level="warning"))
+    app = create_app(
+        Settings(
+            db_path=tmp_path / "db.sqlite3",
+            max_request_bytes=2048,
+            log_json=False,
+            log_level="warning",
+        )
+    )
     with TestClient(app) as c:
-        r = c.post("/api/v1/robots/rowc/cable-lengths",
-                   json={"poses": [[1.5, 0.35, 0.59, 0, 0, 0]] * 200})
+        r = c.post(
+            "/api/v1/robots/rowc/cable-lengths", json={"poses": [[1.5, 0.35, 0.59, 0, 0, 0]] * 200}
+        )
         assert r.status_code == 413
         assert r.json()["error"]["code"] == "limit_exceeded"
         # CORS is off by default
@@ -59,8 +72,14 @@ def test_request_size_limit(tmp_path: Path) -> None:
 
 
 def test_cors_when_configured(tmp_path: Path) -> None:
-    app = create_app(Settings(db_path=tmp_path / "db.sqlite3", cors_origins=["https://hmi"],
-                              log_json=False, log_level="warning"))
+    app = create_app(
+        Settings(
+            db_path=tmp_path / "db.sqlite3",
+            cors_origins=["https://hmi"],
+            log_json=False,
+            log_level="warning",
+        )
+    )
     with TestClient(app) as c:
         r = c.get("/api/v1/health", headers={"Origin": "https://hmi"})
         assert r.headers["access-control-allow-origin"] == "https://hmi"
@@ -82,8 +101,7 @@ def test_loopback_only_without_token(tmp_path: Path) -> None:
 
 def test_public_server_address_without_token_is_refused(tmp_path: Path) -> None:
     """Defence in depth: if an ASGI server binds publicly without a token, mutations are 403."""
-    app = create_app(Settings(db_path=tmp_path / "db.sqlite3", log_json=False,
-                              log_level="warning"))
+    app = create_app(Settings(db_path=tmp_path / "db.sqlite3", log_json=False, log_level="warning"))
     with TestClient(app) as c:
         d = c.get("/api/v1/robots/rowc").json()["definition"]
         d["name"] = "local"
@@ -96,8 +114,9 @@ def test_public_server_address_without_token_is_refused(tmp_path: Path) -> None:
 
 
 def test_no_stack_traces(tmp_path: Path) -> None:
-    app = create_app(Settings(db_path=tmp_path / "db.sqlite3", log_json=False,
-                              log_level="critical"))
+    app = create_app(
+        Settings(db_path=tmp_path / "db.sqlite3", log_json=False, log_level="critical")
+    )
 
     @app.get("/boom")
     def boom() -> None:
@@ -106,7 +125,10 @@ def test_no_stack_traces(tmp_path: Path) -> None:
     with TestClient(app, raise_server_exceptions=False) as c:
         r = c.get("/boom")
         assert r.status_code == 500
-        assert r.json()["error"] == {"code": "internal_error", "message": "internal error",
-                                     "field": None}
+        assert r.json()["error"] == {
+            "code": "internal_error",
+            "message": "internal error",
+            "field": None,
+        }
         assert "secret" not in r.text
         assert "Traceback" not in r.text

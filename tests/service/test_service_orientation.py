@@ -21,15 +21,31 @@ def _result(client: TestClient, auth: dict, body: dict) -> dict:
     assert r.status_code == 202, r.text
     job = r.json()
     assert job["kind"] == "orientation_workspace"
-    info = wait_until(lambda: (i := client.get(f"/api/v1/jobs/{job['id']}").json())["state"]
-                      in ("succeeded", "failed", "cancelled") and i, "the job finished")
+    info = wait_until(
+        lambda: (
+            (i := client.get(f"/api/v1/jobs/{job['id']}").json())["state"]
+            in ("succeeded", "failed", "cancelled")
+            and i
+        ),
+        "the job finished",
+    )
     assert info["state"] == "succeeded", info["error"]
     return client.get(f"/api/v1/jobs/{job['id']}/result").json()["result"] | {"_id": job["id"]}
 
 
 def test_max_tilt_total_and_constant_maps(client: TestClient, auth: dict) -> None:
-    tilt = _result(client, auth, {"region": SLICE, "kind": "max_tilt", "half_angle": 0.4,
-                                  "rings": 4, "azimuths": 6, "plot": True})
+    tilt = _result(
+        client,
+        auth,
+        {
+            "region": SLICE,
+            "kind": "max_tilt",
+            "half_angle": 0.4,
+            "rings": 4,
+            "azimuths": 6,
+            "plot": True,
+        },
+    )
     assert tilt["n_orientations"] == 25
     assert tilt["n_poses"] == 120 * 25
     np.testing.assert_allclose(tilt["tilt_angles"], [0.0, 0.1, 0.2, 0.3, 0.4])
@@ -43,12 +59,16 @@ def test_max_tilt_total_and_constant_maps(client: TestClient, auth: dict) -> Non
     png = client.get(f"/api/v1/jobs/{tilt['_id']}/plot.png")
     assert png.content[:4] == b"\x89PNG"
 
-    total = _result(client, auth, {"region": SLICE, "kind": "total", "half_angle": 0.4,
-                                   "rings": 4, "azimuths": 6})
+    total = _result(
+        client,
+        auth,
+        {"region": SLICE, "kind": "total", "half_angle": 0.4, "rings": 4, "azimuths": 6},
+    )
     assert total["feasible"] == tilt["feasible"]
     assert total["margin"] == tilt["margin"]
-    upright = _result(client, auth, {"region": SLICE, "kind": "constant",
-                                     "orientation": [0.0, 0.0, 0.0]})
+    upright = _result(
+        client, auth, {"region": SLICE, "kind": "constant", "orientation": [0.0, 0.0, 0.0]}
+    )
     assert upright["n_orientations"] == 1
     np.testing.assert_array_equal(upright["feasible"], np.isfinite(max_tilt))
 
@@ -60,8 +80,11 @@ def test_orientation_requests_are_bounded(client: TestClient, auth: dict) -> Non
     r = client.post(ROUTE, headers=auth, json={"half_angle": 2.0})
     assert r.status_code == 422
     assert r.json()["error"]["field"] == "half_angle"
-    r = client.post(ROUTE, headers=auth,
-                    json={"region": {"kind": "points", "points": [[0, 0, 1.5, 0, 0, 0]] * 2}})
+    r = client.post(
+        ROUTE,
+        headers=auth,
+        json={"region": {"kind": "points", "points": [[0, 0, 1.5, 0, 0, 0]] * 2}},
+    )
     assert r.status_code == 422
     assert r.json()["error"]["field"] == "region.points"
     big = {"region": {"kind": "grid", "shape": [100, 100, 100]}, "rings": 90, "azimuths": 100}
@@ -76,10 +99,14 @@ def test_arrays_encode_like_their_json_lists() -> None:
     rng = np.random.default_rng(3)
     margin = rng.normal(size=40)
     margin[[2, 7, 9]] = [np.inf, -np.inf, np.nan]
-    arrays = {"points": rng.random((40, 3)), "feasible": margin > 0, "margin": margin,
-              "short": margin[:5], "levels": np.arange(40)}
-    lists = {k: [bool(x) for x in v] if v.dtype == bool else jsonable(v)
-             for k, v in arrays.items()}
+    arrays = {
+        "points": rng.random((40, 3)),
+        "feasible": margin > 0,
+        "margin": margin,
+        "short": margin[:5],
+        "levels": np.arange(40),
+    }
+    lists = {k: [bool(x) for x in v] if v.dtype == bool else jsonable(v) for k, v in arrays.items()}
     assert decode_result(ENCODING, encode_result(arrays)) == lists
 
 
@@ -91,10 +118,33 @@ def test_cli_max_tilt_map_with_plot(tmp_path, capsys) -> None:
     from service.cli.main import main
 
     png = tmp_path / "tilt.png"
-    assert main(["--local", "--db", str(tmp_path / "cli.sqlite3"), "workspace", "romp",
-                 "--slice", "z=1.5175", "--shape", "10", "8", "--orientation", "max_tilt",
-                 "--half-angle", "0.2", "--rings", "2", "--azimuths", "4",
-                 "--plot", str(png)]) == 0
+    assert (
+        main(
+            [
+                "--local",
+                "--db",
+                str(tmp_path / "cli.sqlite3"),
+                "workspace",
+                "romp",
+                "--slice",
+                "z=1.5175",
+                "--shape",
+                "10",
+                "8",
+                "--orientation",
+                "max_tilt",
+                "--half-angle",
+                "0.2",
+                "--rings",
+                "2",
+                "--azimuths",
+                "4",
+                "--plot",
+                str(png),
+            ]
+        )
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     assert out["orientation_kind"] == "max_tilt"
     assert out["n_orientations"] == 9

@@ -21,8 +21,7 @@ from tests.testlib import wait_until
 
 ADMIN = "ownership-admin-secret-42"
 POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
-WORKSPACE = {"region": {"kind": "grid", "shape": [4, 4, 4]}, "include_points": False,
-             "plot": True}
+WORKSPACE = {"region": {"kind": "grid", "shape": [4, 4, 4]}, "include_points": False, "plot": True}
 
 
 def bearer(token: str | None) -> dict[str, str]:
@@ -31,16 +30,21 @@ def bearer(token: str | None) -> dict[str, str]:
 
 @pytest.fixture(scope="module")
 def tc(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
-    settings = Settings(db_path=tmp_path_factory.mktemp("own") / "db.sqlite3",  # type: ignore[call-arg]
-                        token=SecretStr(ADMIN), log_json=False, log_level="warning",
-                        session_retention_max_count=50)
+    settings = Settings(
+        db_path=tmp_path_factory.mktemp("own") / "db.sqlite3",  # type: ignore[call-arg]
+        token=SecretStr(ADMIN),
+        log_json=False,
+        log_level="warning",
+        session_retention_max_count=50,
+    )
     with TestClient(create_app(settings)) as c:
         yield c
 
 
 def create(tc: TestClient, name: str, *scopes: str) -> str:
-    r = tc.post("/api/v1/tokens", json={"name": name, "scopes": list(scopes)},
-                headers=bearer(ADMIN))
+    r = tc.post(
+        "/api/v1/tokens", json={"name": name, "scopes": list(scopes)}, headers=bearer(ADMIN)
+    )
     assert r.status_code == 201, r.text
     token: str = r.json()["token"]
     return token
@@ -50,9 +54,12 @@ def _finished_job(tc: TestClient, token: str) -> str:
     r = tc.post("/api/v1/robots/rowc/workspace/jobs", json=WORKSPACE, headers=bearer(token))
     assert r.status_code == 202, r.text
     job_id: str = r.json()["id"]
-    wait_until(lambda: tc.get(f"/api/v1/jobs/{job_id}",
-                              headers=bearer(token)).json()["state"] == "succeeded",
-               "the job to finish")
+    wait_until(
+        lambda: (
+            tc.get(f"/api/v1/jobs/{job_id}", headers=bearer(token)).json()["state"] == "succeeded"
+        ),
+        "the job to finish",
+    )
     return job_id
 
 
@@ -64,8 +71,9 @@ def _session(tc: TestClient, token: str) -> str:
 
 
 def _sample(tc: TestClient) -> dict[str, Any]:
-    t = tc.post("/api/v1/robots/rowc/distribute", json={"pose": POSE},
-                headers=bearer(ADMIN)).json()["tensions"]
+    t = tc.post(
+        "/api/v1/robots/rowc/distribute", json={"pose": POSE}, headers=bearer(ADMIN)
+    ).json()["tensions"]
     return {"samples": [{"pose": POSE, "tensions": t}]}
 
 
@@ -82,8 +90,9 @@ ROUTES: list[tuple[str, str, str | None]] = [
 ]
 
 
-def _call(tc: TestClient, method: str, path: str, body: dict[str, Any] | None,
-          token: str | None) -> int:
+def _call(
+    tc: TestClient, method: str, path: str, body: dict[str, Any] | None, token: str | None
+) -> int:
     return tc.request(method, path, json=body, headers=bearer(token)).status_code
 
 
@@ -97,8 +106,7 @@ def test_every_per_caller_route_refuses_every_other_caller(tc: TestClient) -> No
         path = template.format(sid=sid, jid=jid)
         body = sample if body_key else None
         other_code = _call(tc, method, path, body, other)
-        expected = {403} if template.startswith("/api/v1/jobs") and method == "DELETE" \
-            else {404}
+        expected = {403} if template.startswith("/api/v1/jobs") and method == "DELETE" else {404}
         assert other_code in expected, f"{method} {template} by another caller: {other_code}"
         anonymous = _call(tc, method, path, body, None)
         assert anonymous in {401, 404}, f"{method} {template} without a token: {anonymous}"
@@ -159,8 +167,10 @@ def test_sessions_are_deleted_by_age_and_count(tc: TestClient) -> None:
     state = tc.app.state.cdpr  # type: ignore[attr-defined]
     old = _session(tc, token)
     with state.db.transaction() as cur:  # idle for longer than the retention age
-        cur.execute("UPDATE estimation_sessions SET updated_at = '2000-01-01T00:00:00.000Z' "
-                    "WHERE id = ?", (old,))
+        cur.execute(
+            "UPDATE estimation_sessions SET updated_at = '2000-01-01T00:00:00.000Z' WHERE id = ?",
+            (old,),
+        )
     kept = [_session(tc, token) for _ in range(3)]  # opening a session applies the policy
     assert _call(tc, "GET", f"/api/v1/estimation/sessions/{old}", None, token) == 404
     assert old not in state.sessions

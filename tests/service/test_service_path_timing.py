@@ -6,9 +6,11 @@ from __future__ import annotations
 
 from fastapi.testclient import TestClient
 
-BODY = {"waypoints": [[1.2, 0.35, 0.59], [1.8, 0.35, 0.59]],
-        "limits": {"max_velocity": 0.5, "max_acceleration": 2.0, "max_jerk": 20.0},
-        "sampling": {"model": "I"}}
+BODY = {
+    "waypoints": [[1.2, 0.35, 0.59], [1.8, 0.35, 0.59]],
+    "limits": {"max_velocity": 0.5, "max_acceleration": 2.0, "max_jerk": 20.0},
+    "sampling": {"model": "I"},
+}
 URL = "/api/v1/robots/rowc/trajectories/path"
 
 

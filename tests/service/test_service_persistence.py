@@ -44,11 +44,15 @@ def test_sigkill_mid_write_loses_nothing(tmp_path: Path) -> None:
         c = httpx.Client(base_url=srv.url + "/api/v1", headers=H, timeout=10)
         first = dict(base, name="series")
         assert c.post("/robots", json={"definition": first}).status_code == 201
-        job = c.post("/robots/rowc/workspace/jobs",
-                     json={"region": {"kind": "grid", "shape": [12, 12, 12]},
-                           "include_points": False}).json()
-        wait_until(lambda: c.get(f"/jobs/{job['id']}").json()["state"] == "succeeded",
-                   "the job succeeded", poll=0.1)
+        job = c.post(
+            "/robots/rowc/workspace/jobs",
+            json={"region": {"kind": "grid", "shape": [12, 12, 12]}, "include_points": False},
+        ).json()
+        wait_until(
+            lambda: c.get(f"/jobs/{job['id']}").json()["state"] == "succeeded",
+            "the job succeeded",
+            poll=0.1,
+        )
 
         def writer() -> None:
             nonlocal updates_acked
@@ -60,8 +64,9 @@ def test_sigkill_mid_write_loses_nothing(tmp_path: Path) -> None:
                     r = c.post("/robots", json={"definition": dict(base, name=f"bot-{i}")})
                     if r.status_code == 201:
                         acked.append(r.json()["id"])
-                    r = c.put("/robots/series", json={"definition": first,
-                                                      "expected_version": version})
+                    r = c.put(
+                        "/robots/series", json={"definition": first, "expected_version": version}
+                    )
                     if r.status_code == 200:
                         version = r.json()["version"]
                         updates_acked = version
@@ -72,9 +77,10 @@ def test_sigkill_mid_write_loses_nothing(tmp_path: Path) -> None:
         t.start()
         time.sleep(2.0)
         # a running job at the moment of the kill
-        running = c.post("/robots/rowc/workspace/jobs",
-                         json={"region": {"kind": "grid", "shape": [90, 90, 90]},
-                               "include_points": False}).json()
+        running = c.post(
+            "/robots/rowc/workspace/jobs",
+            json={"region": {"kind": "grid", "shape": [90, 90, 90]}, "include_points": False},
+        ).json()
         time.sleep(0.3)
         srv.kill(signal.SIGKILL)
         stop.set()
@@ -106,7 +112,9 @@ def test_sigkill_mid_write_loses_nothing(tmp_path: Path) -> None:
         assert interrupted["state"] == "failed"
         assert "interrupted" in interrupted["error"]
         # the restarted server keeps working
-        r = c.post("/robots", json={"definition": dict(json.loads(json.dumps(first)),
-                                                       name="after-restart")})
+        r = c.post(
+            "/robots",
+            json={"definition": dict(json.loads(json.dumps(first)), name="after-restart")},
+        )
         assert r.status_code == 201
         c.close()

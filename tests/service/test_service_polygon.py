@@ -18,8 +18,14 @@ from fastapi.testclient import TestClient
 from .conftest import ROWC_POSE, TOKEN
 
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
-KIND_OF_DIMENSION = {-1: "empty", 0: "point", 1: "segment", 2: "polygon", 3: "polytope",
-                     4: "polytope"}
+KIND_OF_DIMENSION = {
+    -1: "empty",
+    0: "point",
+    1: "segment",
+    2: "polygon",
+    3: "polytope",
+    4: "polytope",
+}
 #: robot id -> its redundancy (each feasible at its home pose)
 ROBOTS = {"camera4": 1, "poly7": 1, "rowc": 2, "poly9": 3, "poly10": 4}
 
@@ -44,27 +50,32 @@ def _extended(base: dict[str, Any], m: int, seed: int, name: str) -> dict[str, A
 def robots(client: TestClient) -> dict[str, int]:
     base = client.get("/api/v1/robots/rowc").json()["definition"]
     for name, m, seed in (("poly7", 7, 1), ("poly9", 9, 0), ("poly10", 10, 0)):
-        r = client.post("/api/v1/robots", json={"definition": _extended(base, m, seed, name)},
-                        headers=AUTH)
+        r = client.post(
+            "/api/v1/robots", json={"definition": _extended(base, m, seed, name)}, headers=AUTH
+        )
         assert r.status_code == 201, r.text
     return ROBOTS
 
 
 def _pose(client: TestClient, rid: str) -> list[float]:
-    home: list[float] = client.get(f"/api/v1/robots/{rid}").json()["definition"].get(
-        "reference_poses", {}).get("home")
+    home: list[float] = (
+        client.get(f"/api/v1/robots/{rid}")
+        .json()["definition"]
+        .get("reference_poses", {})
+        .get("home")
+    )
     return home
 
 
 def _bounds(client: TestClient, rid: str, m: int) -> tuple[np.ndarray, np.ndarray]:
     lim = client.get(f"/api/v1/robots/{rid}").json()["definition"]["tension_limits"]
-    return np.broadcast_to(np.asarray(lim["min"], float), (m,)), \
-        np.broadcast_to(np.asarray(lim["max"], float), (m,))
+    return np.broadcast_to(np.asarray(lim["min"], float), (m,)), np.broadcast_to(
+        np.asarray(lim["max"], float), (m,)
+    )
 
 
 @pytest.mark.parametrize("rid", list(ROBOTS))
-def test_polygon_is_the_feasible_set(client: TestClient, robots: dict[str, int],
-                                     rid: str) -> None:
+def test_polygon_is_the_feasible_set(client: TestClient, robots: dict[str, int], rid: str) -> None:
     """Property: each corner t_p + N λ balances the wrench and lies within [t_min, t_max]
     (1e-6 N); each facet n·λ ≤ offset holds at every corner and with equality at its own;
     the barycenter, SO and IS are /distribute's barycenter, sotda_corners and intermediate."""
@@ -99,23 +110,26 @@ def test_polygon_is_the_feasible_set(client: TestClient, robots: dict[str, int],
     assert p["volume"] > 0
     bm, so, is_ = p["barycenter"], p["so"], p["intermediate"]
     lam = np.array(bm["lam"])
-    assert (np.array([f["offset"] for f in p["facets"]])
-            - np.array([f["normal"] for f in p["facets"]]) @ lam > 0).all()  # interior
+    assert (
+        np.array([f["offset"] for f in p["facets"]])
+        - np.array([f["normal"] for f in p["facets"]]) @ lam
+        > 0
+    ).all()  # interior
     for method, point in (("barycenter", bm), ("sotda_corners", so), ("intermediate", is_)):
-        d = client.post(f"/api/v1/robots/{rid}/distribute",
-                        json={**body, "method": method}).json()
+        d = client.post(f"/api/v1/robots/{rid}/distribute", json={**body, "method": method}).json()
         assert point["status"] == d["status"], method
         assert np.allclose(point["tensions"], d["tensions"], atol=1e-6), method
-    assert np.allclose(is_["lam"], np.array(bm["lam"]) + 0.5 * (np.array(so["lam"]) - lam),
-                       atol=1e-6)
+    assert np.allclose(
+        is_["lam"], np.array(bm["lam"]) + 0.5 * (np.array(so["lam"]) - lam), atol=1e-6
+    )
     if p["redundancy"] == 1:
         assert V[0, 0] <= V[1, 0]  # a segment's ends in ascending order
 
 
 @pytest.mark.parametrize("rid", list(ROBOTS))
-def test_an_infeasible_wrench_is_empty_and_infeasible(client: TestClient,
-                                                       robots: dict[str, int],
-                                                       rid: str) -> None:
+def test_an_infeasible_wrench_is_empty_and_infeasible(
+    client: TestClient, robots: dict[str, int], rid: str
+) -> None:
     """kind 'empty' comes with the status of the distribution (infeasible), never with
     'feasible'; nothing to draw and no SO / IS point."""
     body = {"pose": _pose(client, rid), "external_wrench": [0.0, 50_000.0, 0, 0, 0, 0]}
@@ -135,8 +149,10 @@ def test_an_infeasible_wrench_is_empty_and_infeasible(client: TestClient,
 def test_rowc_polygon_is_unchanged_in_shape(client: TestClient) -> None:
     """At r = 2 the corners stay counter-clockwise and every edge is a facet whose bound is
     active at both of its corners (what the console draws)."""
-    r = client.post("/api/v1/robots/rowc/polygon",
-                    json={"pose": ROWC_POSE, "external_wrench": [0, 30, 0, 0, 0, 0]})
+    r = client.post(
+        "/api/v1/robots/rowc/polygon",
+        json={"pose": ROWC_POSE, "external_wrench": [0, 30, 0, 0, 0, 0]},
+    )
     p = r.json()
     V = np.array(p["vertices"])
     x, y = V[:, 0], V[:, 1]

@@ -32,9 +32,16 @@ from service.settings import Settings
 linux_only = pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="Linux affinity")
 
 
-@pytest.mark.parametrize(("text", "cpus"), [
-    ("0", {0}), ("0-3", {0, 1, 2, 3}), ("0,2-3", {0, 2, 3}), (" 1 , 5 ", {1, 5}), ("2-2", {2}),
-])
+@pytest.mark.parametrize(
+    ("text", "cpus"),
+    [
+        ("0", {0}),
+        ("0-3", {0, 1, 2, 3}),
+        ("0,2-3", {0, 2, 3}),
+        (" 1 , 5 ", {1, 5}),
+        ("2-2", {2}),
+    ],
+)
 def test_parse_cpus(text: str, cpus: set[int]) -> None:
     assert parse_cpus(text) == cpus
 
@@ -102,8 +109,9 @@ def test_pinning_a_thread_restricts_it_and_its_children() -> None:
 def test_job_workers_pin_themselves_to_the_job_cpus() -> None:
     one = frozenset({max(os.sched_getaffinity(0))})
     ctx = mp.get_context("spawn")
-    with ProcessPoolExecutor(1, mp_context=ctx, initializer=worker_init,
-                             initargs=(None, None, os.getpid(), 0, one)) as pool:
+    with ProcessPoolExecutor(
+        1, mp_context=ctx, initializer=worker_init, initargs=(None, None, os.getpid(), 0, one)
+    ) as pool:
         assert pool.submit(os.sched_getaffinity, 0).result(timeout=60) == one
 
 
@@ -115,8 +123,12 @@ def test_job_workers_run_under_sched_idle_when_configured() -> None:
     assert Settings(job_sched_idle=True).job_sched_idle is True
     ctx = mp.get_context("spawn")
     for idle, policy in ((True, os.SCHED_IDLE), (False, os.sched_getscheduler(0))):
-        with ProcessPoolExecutor(1, mp_context=ctx, initializer=worker_init,
-                                 initargs=(None, None, os.getpid(), 0, None, idle)) as pool:
+        with ProcessPoolExecutor(
+            1,
+            mp_context=ctx,
+            initializer=worker_init,
+            initargs=(None, None, os.getpid(), 0, None, idle),
+        ) as pool:
             assert pool.submit(os.sched_getscheduler, 0).result(timeout=60) == policy
     runner = JobRunner.from_settings(None, _StubMetrics(), Settings(job_sched_idle=True))  # type: ignore[arg-type]
     assert runner.sched_idle is True
@@ -145,9 +157,17 @@ def test_apply_host_tuning_without_configuration_changes_nothing() -> None:
     tuning = apply_host_tuning(None, None)
     tune_stream_thread(tuning, None, None)
     assert tuning.as_dict() == {
-        "stream_cpus": None, "http_cpus": None, "job_cpus": None, "stream_port": None,
-        "cpu_dma_latency_us": None, "gil_switch_interval_us": None, "stream_rt_priority": None,
-        "stream_prewarm_us": None, "stream_busy_poll_us": None, "gc_frozen_objects": 0}
+        "stream_cpus": None,
+        "http_cpus": None,
+        "job_cpus": None,
+        "stream_port": None,
+        "cpu_dma_latency_us": None,
+        "gil_switch_interval_us": None,
+        "stream_rt_priority": None,
+        "stream_prewarm_us": None,
+        "stream_busy_poll_us": None,
+        "gc_frozen_objects": 0,
+    }
     assert sys.getswitchinterval() == before
     tuning.release()
 
@@ -172,8 +192,7 @@ def test_realtime_priority_resets_for_new_threads() -> None:
     def body() -> None:
         seen["ok"] = set_realtime_priority(10)
         seen["self"] = os.sched_getscheduler(0)
-        inner = threading.Thread(target=lambda: seen.setdefault("child",
-                                                                os.sched_getscheduler(0)))
+        inner = threading.Thread(target=lambda: seen.setdefault("child", os.sched_getscheduler(0)))
         inner.start()
         inner.join()
 
@@ -189,8 +208,11 @@ def test_realtime_priority_resets_for_new_threads() -> None:
 @linux_only
 def test_lifespan_applies_and_releases_the_tuning(tmp_path: Path) -> None:
     cpus = ",".join(str(c) for c in sorted(os.sched_getaffinity(0)))
-    app = create_app(Settings(db_path=tmp_path / "db.sqlite3", stream_cpus=cpus,
-                              cpu_dma_latency_us=0, gc_freeze=False))
+    app = create_app(
+        Settings(
+            db_path=tmp_path / "db.sqlite3", stream_cpus=cpus, cpu_dma_latency_us=0, gc_freeze=False
+        )
+    )
     with TestClient(app) as client:
         assert client.get("/api/v1/ready").status_code == 200
         tuning = app.state.cdpr.tuning
@@ -227,8 +249,12 @@ def test_cdpr_serve_realtime_fills_only_what_is_not_set(monkeypatch: pytest.Monk
     monkeypatch.setenv("CDPR_STREAM_RT_PRIORITY", "20")  # the environment wins over the profile
     assert main(["serve", "--port", "9000", "--realtime"]) == 0
     s = seen[-1]
-    assert (s.port, s.stream_port, s.stream_rt_priority, s.cpu_dma_latency_us) == (9000, 9001,
-                                                                                 20, 0)
+    assert (s.port, s.stream_port, s.stream_rt_priority, s.cpu_dma_latency_us) == (
+        9000,
+        9001,
+        20,
+        0,
+    )
     assert main(["serve", "--stream-port", "7001", "--realtime"]) == 0
     assert seen[-1].stream_port == 7001  # an explicit flag wins too
     assert main(["serve"]) == 0

@@ -41,14 +41,16 @@ def test_create_update_conflict_delete(
     assert client.post("/api/v1/robots", json={"definition": d}, headers=auth).status_code == 409
     # update with If-Match -> version 2
     d["platform"]["mass"] = 15.0
-    r = client.put("/api/v1/robots/cell-a", json={"definition": d},
-                   headers={**auth, "If-Match": '"1"'})
+    r = client.put(
+        "/api/v1/robots/cell-a", json={"definition": d}, headers={**auth, "If-Match": '"1"'}
+    )
     assert r.status_code == 200
     assert r.json()["version"] == 2
     assert r.json()["definition"]["platform"]["mass"] == 15.0
     # stale expected_version -> 409
-    r = client.put("/api/v1/robots/cell-a", json={"definition": d, "expected_version": 1},
-                   headers=auth)
+    r = client.put(
+        "/api/v1/robots/cell-a", json={"definition": d, "expected_version": 1}, headers=auth
+    )
     assert r.status_code == 409
     assert r.json()["error"]["field"] == "expected_version"
     # both versions readable
@@ -63,13 +65,12 @@ def test_create_update_conflict_delete(
     assert client.get("/api/v1/robots/cell-a").status_code == 404
 
 
-def test_yaml_upload(
-    client: TestClient, rowc_definition: dict, auth: dict
-) -> None:
+def test_yaml_upload(client: TestClient, rowc_definition: dict, auth: dict) -> None:
     d = copy.deepcopy(rowc_definition)
     d["name"] = "yaml-bot"
-    r = client.post("/api/v1/robots", json={"text": yaml.safe_dump(d), "format": "yaml"},
-                    headers=auth)
+    r = client.post(
+        "/api/v1/robots", json={"text": yaml.safe_dump(d), "format": "yaml"}, headers=auth
+    )
     assert r.status_code == 201, r.text
     assert r.json()["cables"] == 8
 
@@ -139,9 +140,7 @@ def test_stored_versions_per_robot_are_bounded(tmp_path) -> None:
     db.close()
 
 
-def test_3dof_presets_and_pairing_warnings(
-    client: TestClient, auth: dict, caplog
-) -> None:
+def test_3dof_presets_and_pairing_warnings(client: TestClient, auth: dict, caplog) -> None:
     """camera4 and planar4 are built in; a planar file whose separately listed platform points
     are read in the wrong order registers, with warnings naming the crossing cables (also
     logged); the planar wrench matrix has the rows fx, fy, mz."""
@@ -167,7 +166,6 @@ def test_3dof_presets_and_pairing_warnings(
     assert r.status_code == 422
     assert r.json()["error"]["field"] == "pose"
     d["cables"][1]["platform_point_index"] = 0
-    r = client.post("/api/v1/robots", json={"definition": {**d, "name": "bad-index"}},
-                    headers=auth)
+    r = client.post("/api/v1/robots", json={"definition": {**d, "name": "bad-index"}}, headers=auth)
     assert r.status_code == 422
     assert r.json()["error"]["field"] == "cables[0].platform_point_index"

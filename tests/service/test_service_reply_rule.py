@@ -40,9 +40,20 @@ from tests.service.conftest import TOKEN, make_settings
 
 API = "/api/v1"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
-METHODS = ["pseudo_inverse", "closed_form", "closed_form_improved", "barycenter", "sotda_grid",
-           "sotda_corners", "sotda_exact", "intermediate", "qp_min_norm", "qp_reference",
-           "qp_stiffness", "lp_feasibility"]
+METHODS = [
+    "pseudo_inverse",
+    "closed_form",
+    "closed_form_improved",
+    "barycenter",
+    "sotda_grid",
+    "sotda_corners",
+    "sotda_exact",
+    "intermediate",
+    "qp_min_norm",
+    "qp_reference",
+    "qp_stiffness",
+    "lp_feasibility",
+]
 ROBOTS = ["romp", "rowc", "camera4", "planar4", "c12", "soft"]
 #: far beyond what any robot here holds; fx, fy survive a planar robot's rows
 HUGE = [3e5, 2e5, -3e5, 0.0, 0.0, 0.0]
@@ -64,8 +75,12 @@ def _soft(rowc: dict[str, Any]) -> dict[str, Any]:
     every polygon corner (tests/solvers/tension/test_safety_contract.py), so the stiffness
     methods answer unstable."""
     cables = [{**c, "dead_length": 400.0} for c in rowc["cables"]]
-    return {**rowc, "name": "soft", "cables": cables,
-            "tension_limits": {"min": 100.0, "max": 400.0}}
+    return {
+        **rowc,
+        "name": "soft",
+        "cables": cables,
+        "tension_limits": {"min": 100.0, "max": 400.0},
+    }
 
 
 @pytest.fixture(scope="module")
@@ -107,8 +122,7 @@ def _bounds(robot: Robot, case: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]
     return lo, hi
 
 
-def check_wire(reply: dict[str, Any], lo: np.ndarray, hi: np.ndarray,
-               torques: bool = True) -> None:
+def check_wire(reply: dict[str, Any], lo: np.ndarray, hi: np.ndarray, torques: bool = True) -> None:
     """The reply rule on one wire answer (REST, raw problem, stream)."""
     m = lo.size
     if reply["action"] == "none":
@@ -167,8 +181,7 @@ def _stiffness_model(d: int, m: int) -> dict[str, Any]:
 
 
 @pytest.mark.parametrize("rid", ROBOTS)
-def test_rest_python_batch_and_raw_problems_keep_the_reply_rule(tc: TestClient,
-                                                                rid: str) -> None:
+def test_rest_python_batch_and_raw_problems_keep_the_reply_rule(tc: TestClient, rid: str) -> None:
     """Every method × case: REST == Python (command numbers bit for bit), both under the
     rule; the batch and the raw problem (the robot's W at the pose) under the rule too."""
     robot = _robot(tc, rid)
@@ -206,12 +219,19 @@ def test_rest_python_batch_and_raw_problems_keep_the_reply_rule(tc: TestClient,
             # the raw problem of this pose: the robot's W and the wrench it balanced
             if name == "singular":
                 continue
-            W = tc.post(f"{API}/robots/{rid}/wrench-matrix",
-                        json={"pose": case["pose"]}).json()["matrix"]
+            W = tc.post(f"{API}/robots/{rid}/wrench-matrix", json={"pose": case["pose"]}).json()[
+                "matrix"
+            ]
             W = [W[i] for i in robot.wrench_rows] if len(W) != len(rest["wrench"]) else W
-            raw = {"W": W, "wrench": rest["wrench"], "t_min": lo.tolist(), "t_max": hi.tolist(),
-                   "method": method, "nu": 0.5,
-                   "stiffness": _stiffness_model(len(W), robot.m)}
+            raw = {
+                "W": W,
+                "wrench": rest["wrench"],
+                "t_min": lo.tolist(),
+                "t_max": hi.tolist(),
+                "method": method,
+                "nu": 0.5,
+                "stiffness": _stiffness_model(len(W), robot.m),
+            }
             r = tc.post(f"{API}/tension/solve", json=raw)
             if r.status_code == 422:
                 assert r.json()["error"]["field"] in ("method", "stiffness"), r.text
@@ -256,8 +276,9 @@ def _assert_refused(tc: TestClient, url: str, encoding: str) -> None:
 
 @pytest.mark.parametrize("encoding", ["json", "msgpack"])
 @pytest.mark.parametrize("rid", ROBOTS)
-def test_stream_keeps_the_reply_rule_and_refuses_at_open(tc: TestClient, rid: str,
-                                                          encoding: str) -> None:
+def test_stream_keeps_the_reply_rule_and_refuses_at_open(
+    tc: TestClient, rid: str, encoding: str
+) -> None:
     """Every stream method × case (the stream has the robot's bounds: no degenerate case):
     the rule holds (null / nil tensions for a stop), the numbers equal the REST answer's, and
     a method that cannot serve the robot is refused at open with 1008 and the reason."""
@@ -266,8 +287,10 @@ def test_stream_keeps_the_reply_rule_and_refuses_at_open(tc: TestClient, rid: st
     lo, hi = _bounds(robot, {})
     served = 0
     for method in sorted(STREAM_METHODS):
-        rest = {name: _rest(tc, rid, {**case, "method": method, "nu": 0.5})
-                for name, case in cases.items()}
+        rest = {
+            name: _rest(tc, rid, {**case, "method": method, "nu": 0.5})
+            for name, case in cases.items()
+        }
         url = _stream_url(rid, method, encoding)
         if rest["feasible"] is None:  # REST says 422: the stream must refuse at open
             _assert_refused(tc, url, encoding)
@@ -307,16 +330,24 @@ def test_the_reported_stops_carry_no_command() -> None:
 
 
 # -- determinism ------------------------------------------------------------------------------
-REPLAY = [
-    ("rowc", [100, 0.35, 0.59, 0, 0, 0], m) for m in ("qp_min_norm", "qp_reference",
-                                                        "qp_stiffness", "lp_feasibility")
-] + [
-    ("rowc", [1.2, 0.3, 0.5, 0, 0, 0.05], m) for m in ("qp_min_norm", "qp_stiffness",
-                                                         "sotda_exact", "closed_form_improved")
-] + [
-    ("romp", None, m) for m in ("qp_min_norm", "qp_reference", "barycenter", "sotda_grid")
-] + [("c12", None, "qp_min_norm"), ("c12", None, "qp_stiffness"), ("c12", None, "lp_feasibility"),
-     ("camera4", None, "qp_min_norm"), ("planar4", None, "qp_reference")]
+REPLAY = (
+    [
+        ("rowc", [100, 0.35, 0.59, 0, 0, 0], m)
+        for m in ("qp_min_norm", "qp_reference", "qp_stiffness", "lp_feasibility")
+    ]
+    + [
+        ("rowc", [1.2, 0.3, 0.5, 0, 0, 0.05], m)
+        for m in ("qp_min_norm", "qp_stiffness", "sotda_exact", "closed_form_improved")
+    ]
+    + [("romp", None, m) for m in ("qp_min_norm", "qp_reference", "barycenter", "sotda_grid")]
+    + [
+        ("c12", None, "qp_min_norm"),
+        ("c12", None, "qp_stiffness"),
+        ("c12", None, "lp_feasibility"),
+        ("camera4", None, "qp_min_norm"),
+        ("planar4", None, "qp_reference"),
+    ]
+)
 
 
 def _replay_body(pose: list[float] | None, method: str) -> dict[str, Any]:
@@ -327,9 +358,19 @@ def _replay_body(pose: list[float] | None, method: str) -> dict[str, Any]:
 
 
 def _fingerprint(answer: dict[str, Any]) -> str:
-    keep = {k: answer[k] for k in ("status", "action", "tensions", "motor_torques",
-                                   "diagnostic_tensions", "residual", "margin_min",
-                                   "margin_max")}
+    keep = {
+        k: answer[k]
+        for k in (
+            "status",
+            "action",
+            "tensions",
+            "motor_torques",
+            "diagnostic_tensions",
+            "residual",
+            "margin_min",
+            "margin_max",
+        )
+    }
     keep["iterations"] = answer["details"].get("qp_iterations")
     return json.dumps(keep, sort_keys=True)
 
@@ -341,12 +382,19 @@ def test_the_same_request_gives_the_same_answer_whatever_came_before(tc: TestCli
     alone: list[str] = []
     for rid, pose, method in REPLAY:
         robot = _robot(tc, rid)
-        d = distribute(robot, robot.home_pose if pose is None else pose, method=method,
-                       nu=0.5, context=DistributionContext(robot))
-        alone.append(json.dumps([d.status.value, d.tensions.tolist(),
-                                 d.details.get("qp_iterations")]))
-    first = [_fingerprint(_rest_ok(tc, rid, _replay_body(pose, method)))
-             for rid, pose, method in REPLAY]
+        d = distribute(
+            robot,
+            robot.home_pose if pose is None else pose,
+            method=method,
+            nu=0.5,
+            context=DistributionContext(robot),
+        )
+        alone.append(
+            json.dumps([d.status.value, d.tensions.tolist(), d.details.get("qp_iterations")])
+        )
+    first = [
+        _fingerprint(_rest_ok(tc, rid, _replay_body(pose, method))) for rid, pose, method in REPLAY
+    ]
     rng = random.Random(27)
     shared = {rid: DistributionContext(_robot(tc, rid)) for rid, _, _ in REPLAY}
     for _ in range(3):
@@ -359,10 +407,13 @@ def test_the_same_request_gives_the_same_answer_whatever_came_before(tc: TestCli
             robot = _robot(tc, rid)
             ctx = shared[rid]
             ctx.reset()  # a REST-like call: no continuity, the solver objects reused
-            d = distribute(robot, robot.home_pose if pose is None else pose, method=method,
-                           nu=0.5, context=ctx)
-            assert json.dumps([d.status.value, d.tensions.tolist(),
-                               d.details.get("qp_iterations")]) == alone[i], REPLAY[i]
+            d = distribute(
+                robot, robot.home_pose if pose is None else pose, method=method, nu=0.5, context=ctx
+            )
+            assert (
+                json.dumps([d.status.value, d.tensions.tolist(), d.details.get("qp_iterations")])
+                == alone[i]
+            ), REPLAY[i]
 
 
 def _rest_ok(tc: TestClient, rid: str, body: dict[str, Any]) -> dict[str, Any]:
@@ -381,25 +432,41 @@ def test_the_client_typed_results_follow_the_wire_rule(tc: TestClient) -> None:
     with Client("http://testserver", token=TOKEN, transport=tc._transport) as client:
         d = client.distribute("rowc", pose=pose, method="barycenter")
         assert (d.status, d.action, d.tensions, d.motor_torques) == (
-            "infeasible", "emergency_stop", None, None)
+            "infeasible",
+            "emergency_stop",
+            None,
+            None,
+        )
         assert d.diagnostic_tensions is not None
         ok = client.distribute("rowc", method="sotda_corners")
         assert ok.tensions is not None
         assert min(ok.tensions) >= 10.0
         for encoding in ("json", "msgpack"):
-            with tc.websocket_connect(f"{API}/robots/rowc/stream?encoding={encoding}",
-                                      headers=AUTH) as session, \
-                    client.stream("rowc", encoding=encoding,  # type: ignore[arg-type]
-                                  deadline=None,
-                                  transport=InProcessTransport(session)) as s:
+            with (
+                tc.websocket_connect(
+                    f"{API}/robots/rowc/stream?encoding={encoding}", headers=AUTH
+                ) as session,
+                client.stream(
+                    "rowc",
+                    encoding=encoding,  # type: ignore[arg-type]
+                    deadline=None,
+                    transport=InProcessTransport(session),
+                ) as s,
+            ):
                 reply = s.step({"pose": pose})
                 assert (reply.action, reply.tensions, reply.motor_torques) == (
-                    "emergency_stop", None, None)
+                    "emergency_stop",
+                    None,
+                    None,
+                )
                 assert s.step({"pose": ROWC_HOME}).tensions is not None
         romp = client.get_robot("romp")
-        plan = client.emergency_stop("romp", state={"pose": romp.home_pose,
-                                                    "twist": [0.4, 0, 0, 0, 0, 0]},
-                                     strategy="window", window=0.01)
+        plan = client.emergency_stop(
+            "romp",
+            state={"pose": romp.home_pose, "twist": [0.4, 0, 0, 0, 0, 0]},
+            strategy="window",
+            window=0.01,
+        )
         assert plan.status in ("window_not_met", "infeasible")
         assert plan.window_met is False
         assert any("window" in v for v in plan.violations)

@@ -23,10 +23,16 @@ WRONG = "wrong-guessed-secret-value-9913"
 POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
 
 
-def _http(srv: LiveServer, method: str, path: str, token: str | None = None,
-          body: dict[str, Any] | None = None) -> tuple[int, Any]:
-    req = urllib.request.Request(srv.url + path, method=method,
-                                 data=None if body is None else json.dumps(body).encode())
+def _http(
+    srv: LiveServer,
+    method: str,
+    path: str,
+    token: str | None = None,
+    body: dict[str, Any] | None = None,
+) -> tuple[int, Any]:
+    req = urllib.request.Request(
+        srv.url + path, method=method, data=None if body is None else json.dumps(body).encode()
+    )
     req.add_header("Content-Type", "application/json")
     if token:
         req.add_header("Authorization", f"Bearer {token}")
@@ -58,10 +64,12 @@ def captured(tmp_path_factory: pytest.TempPathFactory) -> tuple[str, list[str]]:
 
     db = tmp_path_factory.mktemp("secrets") / "db.sqlite3"
     secrets: list[str] = [CONFIGURED, quote(CONFIGURED, safe=""), WRONG]
-    with LiveServer(db, token=CONFIGURED, env={"CDPR_LOG_LEVEL": "debug",
-                                               "CDPR_LOG_JSON": "true"}) as srv:
-        status, made = _http(srv, "POST", "/api/v1/tokens", CONFIGURED,
-                             {"name": "hmi", "scopes": ["operate"]})
+    with LiveServer(
+        db, token=CONFIGURED, env={"CDPR_LOG_LEVEL": "debug", "CDPR_LOG_JSON": "true"}
+    ) as srv:
+        status, made = _http(
+            srv, "POST", "/api/v1/tokens", CONFIGURED, {"name": "hmi", "scopes": ["operate"]}
+        )
         assert status == 201
         named = made["token"]
         secrets += [named, named.split(".", 1)[1]]
@@ -106,16 +114,21 @@ def test_every_log_line_is_json(captured: tuple[str, list[str]]) -> None:
     assert not bad, bad[:3]
 
 
-@pytest.mark.parametrize(("raw", "secret"), [
-    ('127.0.0.1:5 - "WebSocket /api/v1/robots/rowc/stream?token=abc123def456" [accepted]',
-     "abc123def456"),
-    ("GET /x?encoding=json&ticket=cdprst_Zm9vYmFyYmF6&y=1", "cdprst_Zm9vYmFyYmF6"),
-    ("headers: [(b'authorization', b'Bearer s3cr3t-v4lue')]", "s3cr3t-v4lue"),
-    ('{"Authorization": "Bearer xyz-987-secret"}', "xyz-987-secret"),
-    ("Authorization: Basic dXNlcjpwYXNz", "dXNlcjpwYXNz"),
-    ("used cdprtk_0123456789ab.AbCdEfGhIjKlMnOpQrStUvWxYz_-0123456789", "AbCdEfGhIjKlMnOpQrSt"),
-    ("redirect to /stream?token%3Dabcdef123456", "abcdef123456"),
-])
+@pytest.mark.parametrize(
+    ("raw", "secret"),
+    [
+        (
+            '127.0.0.1:5 - "WebSocket /api/v1/robots/rowc/stream?token=abc123def456" [accepted]',
+            "abc123def456",
+        ),
+        ("GET /x?encoding=json&ticket=cdprst_Zm9vYmFyYmF6&y=1", "cdprst_Zm9vYmFyYmF6"),
+        ("headers: [(b'authorization', b'Bearer s3cr3t-v4lue')]", "s3cr3t-v4lue"),
+        ('{"Authorization": "Bearer xyz-987-secret"}', "xyz-987-secret"),
+        ("Authorization: Basic dXNlcjpwYXNz", "dXNlcjpwYXNz"),
+        ("used cdprtk_0123456789ab.AbCdEfGhIjKlMnOpQrStUvWxYz_-0123456789", "AbCdEfGhIjKlMnOpQrSt"),
+        ("redirect to /stream?token%3Dabcdef123456", "abcdef123456"),
+    ],
+)
 def test_redact_masks_every_shape(raw: str, secret: str) -> None:
     out = redact(raw)
     assert secret not in out
@@ -123,8 +136,7 @@ def test_redact_masks_every_shape(raw: str, secret: str) -> None:
 
 
 def test_redact_keeps_the_public_token_id() -> None:
-    assert redact("cdprtk_0123456789ab.AbCdEfGhIjKlMnOpQrStUvWxYz") == \
-        "cdprtk_0123456789ab." + MASK
+    assert redact("cdprtk_0123456789ab.AbCdEfGhIjKlMnOpQrStUvWxYz") == "cdprtk_0123456789ab." + MASK
 
 
 def test_filter_masks_message_args_extras_and_tracebacks() -> None:
@@ -140,8 +152,11 @@ def test_filter_masks_message_args_extras_and_tracebacks() -> None:
     logger.propagate = False
     logger.setLevel(logging.INFO)  # 'cdpr' may have been set to critical by an earlier app
     try:
-        logger.warning("token %s used", "literal-configured-secret",
-                       extra={"url": "/s?token=literal-configured-secret", "n": 3})
+        logger.warning(
+            "token %s used",
+            "literal-configured-secret",
+            extra={"url": "/s?token=literal-configured-secret", "n": 3},
+        )
         try:
             raise ValueError("bad token literal-configured-secret")
         except ValueError:

@@ -15,8 +15,9 @@ URL = "/api/v1/robots/rowc/stream"
 
 
 def test_json_stream_echoes_seq_and_matches_rest(client: TestClient, auth: dict) -> None:
-    rest = client.post("/api/v1/robots/rowc/distribute",
-                       json={"pose": POSE, "method": "sotda_corners"}).json()
+    rest = client.post(
+        "/api/v1/robots/rowc/distribute", json={"pose": POSE, "method": "sotda_corners"}
+    ).json()
     with client.websocket_connect(URL + "?method=sotda_corners", headers=auth) as ws:
         for seq in range(50):
             ws.send_text(json.dumps({"seq": seq, "pose": POSE}))
@@ -45,14 +46,24 @@ def test_msgpack_subprotocol_and_errors_keep_the_stream(client: TestClient, auth
             reply = msgpack.unpackb(ws.receive_bytes())
             assert reply["seq"] == seq, reply
             assert reply["error"]["code"] == code, reply
-            ws.send_bytes(msgpack.packb({"seq": 100, "pose": POSE, "method": "intermediate",
-                                         "nu": 0.3, "external_wrench": [0, 30, 0, 0, 0, 0]}))
+            ws.send_bytes(
+                msgpack.packb(
+                    {
+                        "seq": 100,
+                        "pose": POSE,
+                        "method": "intermediate",
+                        "nu": 0.3,
+                        "external_wrench": [0, 30, 0, 0, 0, 0],
+                    }
+                )
+            )
             ok = msgpack.unpackb(ws.receive_bytes())
             assert ok["seq"] == 100
             assert ok["feasible"] is True
         # infeasible state: a reply (not an error) asking for an emergency stop
-        ws.send_bytes(msgpack.packb({"seq": 7, "pose": POSE,
-                                     "external_wrench": [0, 5000, 0, 0, 0, 0]}))
+        ws.send_bytes(
+            msgpack.packb({"seq": 7, "pose": POSE, "external_wrench": [0, 5000, 0, 0, 0, 0]})
+        )
         reply = msgpack.unpackb(ws.receive_bytes())
         assert reply["status"] == "infeasible"
         assert reply["action"] == "emergency_stop"
@@ -60,9 +71,17 @@ def test_msgpack_subprotocol_and_errors_keep_the_stream(client: TestClient, auth
 
 def test_query_encoding_and_dynamics(client: TestClient, auth: dict) -> None:
     with client.websocket_connect(URL + "?encoding=msgpack", headers=auth) as ws:
-        ws.send_bytes(msgpack.packb({"seq": 1, "pose": POSE, "twist": [0.1, 0, 0, 0, 0, 0],
-                                     "acceleration": [0.2, 0, 0, 0, 0, 0],
-                                     "controller_force": [1, 0, 0, 0, 0, 0]}))
+        ws.send_bytes(
+            msgpack.packb(
+                {
+                    "seq": 1,
+                    "pose": POSE,
+                    "twist": [0.1, 0, 0, 0, 0, 0],
+                    "acceleration": [0.2, 0, 0, 0, 0, 0],
+                    "controller_force": [1, 0, 0, 0, 0, 0],
+                }
+            )
+        )
         reply = msgpack.unpackb(ws.receive_bytes())
         assert reply["seq"] == 1, reply
         assert "tensions" in reply, reply

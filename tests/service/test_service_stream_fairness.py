@@ -87,8 +87,9 @@ def _silent(port: int, stop: threading.Event) -> RawStream:
 
 
 def _audit_close(url: str, code: int) -> dict[str, Any] | None:
-    entries = httpx.get(url + "/api/v1/audit", params={"action": "stream.close", "limit": 50},
-                        timeout=30).json()["entries"]
+    entries = httpx.get(
+        url + "/api/v1/audit", params={"action": "stream.close", "limit": 50}, timeout=30
+    ).json()["entries"]
     for e in entries:
         if e["status"] == code:
             return dict(e)
@@ -116,7 +117,7 @@ def test_a_flood_and_a_silent_client_never_hold_up_a_controller(tmp_path: Path) 
 
                 def send_all() -> None:
                     for k in range(0, PIPELINE, 100):
-                        raw.send(frames[k:k + 100])
+                        raw.send(frames[k : k + 100])
 
                 sender = threading.Thread(target=send_all)
                 sender.start()
@@ -138,8 +139,12 @@ def test_a_flood_and_a_silent_client_never_hold_up_a_controller(tmp_path: Path) 
                 mine.append(reply["seq"])
         flooder.join(timeout=300)
         assert not flooder.is_alive(), "the pipelining client hangs"
-        assert not flood_error, (flood_error, httpx.get(
-            srv.url + "/api/v1/audit", params={"action": "stream.close"}, timeout=30).json())
+        assert not flood_error, (
+            flood_error,
+            httpx.get(
+                srv.url + "/api/v1/audit", params={"action": "stream.close"}, timeout=30
+            ).json(),
+        )
         assert mine == list(range(300))  # every reply, in order
         assert flood_seqs == list(range(PIPELINE))
 
@@ -154,7 +159,10 @@ def test_a_flood_and_a_silent_client_never_hold_up_a_controller(tmp_path: Path) 
         assert closed["detail"]["reason"] == "slow reader"
         assert closed["detail"]["held_peak"] == N  # never more unread replies than the limit
         # the controller's and the flood's streams ended normally
-        normal = httpx.get(srv.url + "/api/v1/audit", timeout=30,
-                           params={"action": "stream.close", "limit": 50}).json()["entries"]
-        assert sorted(e["detail"]["messages"] for e in normal if e["status"] == 1000) \
-            == [300, PIPELINE]
+        normal = httpx.get(
+            srv.url + "/api/v1/audit", timeout=30, params={"action": "stream.close", "limit": 50}
+        ).json()["entries"]
+        assert sorted(e["detail"]["messages"] for e in normal if e["status"] == 1000) == [
+            300,
+            PIPELINE,
+        ]

@@ -21,12 +21,24 @@ from hypothesis import strategies as st
 from tests.service.conftest import ROWC_POSE
 
 EXAMPLES = int(os.environ.get("CDPR_FUZZ_EXAMPLES", "150"))
-METHODS = ["pseudo_inverse", "closed_form", "closed_form_improved", "barycenter", "sotda_grid",
-           "sotda_corners", "intermediate", "nope"]
+METHODS = [
+    "pseudo_inverse",
+    "closed_form",
+    "closed_form_improved",
+    "barycenter",
+    "sotda_grid",
+    "sotda_corners",
+    "intermediate",
+    "nope",
+]
 BOUNDS = {"rowc": (10.0, 150.0)}  # else: the definition's tension_limits
 
-_num = st.one_of(st.floats(-2.0, 3.0), st.floats(allow_nan=False, allow_infinity=False),
-                 st.integers(-10**20, 10**20), st.sampled_from([0.0, 1e-12, -1e-9, 1e4, 1e7]))
+_num = st.one_of(
+    st.floats(-2.0, 3.0),
+    st.floats(allow_nan=False, allow_infinity=False),
+    st.integers(-(10**20), 10**20),
+    st.sampled_from([0.0, 1e-12, -1e-9, 1e4, 1e7]),
+)
 _vec6 = st.lists(_num, min_size=5, max_size=7)
 _near = st.lists(st.floats(-1e-6, 1e-6), min_size=6, max_size=6)
 
@@ -38,17 +50,27 @@ def _message(exit_pose: list[float]) -> st.SearchStrategy[dict[str, Any]]:
         _near.map(lambda d: [p + x for p, x in zip(ROWC_POSE, d, strict=True)]),
     )
     return st.fixed_dictionaries(
-        {"seq": st.one_of(st.integers(0, 2**63 - 1), st.integers(-5, -1), st.text(max_size=3)),
-         "pose": pose},
-        optional={"method": st.sampled_from(METHODS), "nu": st.floats(-0.5, 1.5),
-                  "external_wrench": _vec6, "controller_force": _vec6,
-                  "twist": _vec6, "direction": _vec6, "model": st.sampled_from(["I", "II", "X"]),
-                  "extra": st.just(1)})
+        {
+            "seq": st.one_of(st.integers(0, 2**63 - 1), st.integers(-5, -1), st.text(max_size=3)),
+            "pose": pose,
+        },
+        optional={
+            "method": st.sampled_from(METHODS),
+            "nu": st.floats(-0.5, 1.5),
+            "external_wrench": _vec6,
+            "controller_force": _vec6,
+            "twist": _vec6,
+            "direction": _vec6,
+            "model": st.sampled_from(["I", "II", "X"]),
+            "extra": st.just(1),
+        },
+    )
 
 
 @pytest.mark.parametrize("robot_id", ["rowc", "romp"])
 def test_every_frame_gets_one_reply_that_keeps_the_contract(
-        client: TestClient, auth: dict[str, str], robot_id: str) -> None:
+    client: TestClient, auth: dict[str, str], robot_id: str
+) -> None:
     definition = client.get(f"/api/v1/robots/{robot_id}").json()["definition"]
     limits = definition.get("tension_limits") or {}
     t_min, t_max = BOUNDS.get(robot_id) or (limits.get("min", 0.0), limits.get("max", 1e9))
@@ -57,8 +79,13 @@ def test_every_frame_gets_one_reply_that_keeps_the_contract(
     with client.websocket_connect(f"/api/v1/robots/{robot_id}/stream", headers=auth) as ws:
 
         @given(msg=_message(exit_pose))
-        @settings(max_examples=EXAMPLES, deadline=None, derandomize=True, database=None,
-                  suppress_health_check=list(HealthCheck))
+        @settings(
+            max_examples=EXAMPLES,
+            deadline=None,
+            derandomize=True,
+            database=None,
+            suppress_health_check=list(HealthCheck),
+        )
         def run(msg: dict[str, Any]) -> None:
             ws.send_text(json.dumps(msg))
             reply = json.loads(ws.receive_text())
@@ -76,6 +103,9 @@ def test_every_frame_gets_one_reply_that_keeps_the_contract(
                 assert max(t) <= t_max + tol, reply
 
         run()
-        ws.send_text(json.dumps({"seq": 1, "pose": definition.get("reference_poses", {}).get(
-            "home", ROWC_POSE)}))
+        ws.send_text(
+            json.dumps(
+                {"seq": 1, "pose": definition.get("reference_poses", {}).get("home", ROWC_POSE)}
+            )
+        )
         assert json.loads(ws.receive_text())["seq"] == 1  # still open

@@ -18,18 +18,32 @@ def _strip(r: dict) -> dict:
 def test_lean_and_full_paths_give_the_same_reply(client: TestClient, auth: dict) -> None:
     with client.websocket_connect(URL, subprotocols=["cdpr.v1.msgpack"], headers=auth) as ws:
         replies = []
-        for extra in ({}, {"twist": None, "model": None},  # lean path (nulls = absent)
-                      {"direction": [0, 1, 0, 0, 0, 0]}, {"model": "I"}):  # full path
-            ws.send_bytes(msgpack.packb({"seq": 1, "pose": POSE, "external_wrench": WE,
-                                         "controller_force": [1, 0, 0, 0, 0.5, 0], **extra}))
+        for extra in (
+            {},
+            {"twist": None, "model": None},  # lean path (nulls = absent)
+            {"direction": [0, 1, 0, 0, 0, 0]},
+            {"model": "I"},
+        ):  # full path
+            ws.send_bytes(
+                msgpack.packb(
+                    {
+                        "seq": 1,
+                        "pose": POSE,
+                        "external_wrench": WE,
+                        "controller_force": [1, 0, 0, 0, 0.5, 0],
+                        **extra,
+                    }
+                )
+            )
             replies.append(_strip(msgpack.unpackb(ws.receive_bytes())))
         assert all(r == replies[0] for r in replies), replies
         assert replies[0]["status"] == "feasible"
-        for frame, field in (({"seq": 2, "pose": POSE, "bogus": None}, "bogus"),
-                             ({"seq": 3, "pose": POSE[:3] + [0, 0, 7.0]}, "pose"),
-                             ({"seq": -1, "pose": POSE}, "seq"),
-                             ({"seq": 4, "pose": POSE, "external_wrench": [0] * 5},
-                              "external_wrench")):
+        for frame, field in (
+            ({"seq": 2, "pose": POSE, "bogus": None}, "bogus"),
+            ({"seq": 3, "pose": POSE[:3] + [0, 0, 7.0]}, "pose"),
+            ({"seq": -1, "pose": POSE}, "seq"),
+            ({"seq": 4, "pose": POSE, "external_wrench": [0] * 5}, "external_wrench"),
+        ):
             ws.send_bytes(msgpack.packb(frame))
             err = msgpack.unpackb(ws.receive_bytes())
             assert "error" in err, (frame, err)
@@ -46,15 +60,24 @@ def test_json_frames_decode_as_the_standard_library_does() -> None:
 
     from service.stream.endpoint import _json_loads
 
-    for text in ('{"seq": 99999999999999999999, "pose": [0,0,0,0,0,0]}',
-                 '{"seq": 1, "pose": [NaN, 0, 0, 0, 0, 0]}', '{"seq": 1e3}', "[1, 2]"):
+    for text in (
+        '{"seq": 99999999999999999999, "pose": [0,0,0,0,0,0]}',
+        '{"seq": 1, "pose": [NaN, 0, 0, 0, 0, 0]}',
+        '{"seq": 1e3}',
+        "[1, 2]",
+    ):
         got, want = _json_loads(text), json.loads(text)
         assert repr(got) == repr(want), text  # same types (int vs float), NaN where json has it
 
-    values = st.recursive(st.none() | st.booleans() | st.integers(-2**63, 2**63 - 1)
-                          | st.floats(allow_nan=False, allow_infinity=False) | st.text(),
-                          lambda kids: st.lists(kids) | st.dictionaries(st.text(), kids),
-                          max_leaves=20)
+    values = st.recursive(
+        st.none()
+        | st.booleans()
+        | st.integers(-(2**63), 2**63 - 1)
+        | st.floats(allow_nan=False, allow_infinity=False)
+        | st.text(),
+        lambda kids: st.lists(kids) | st.dictionaries(st.text(), kids),
+        max_leaves=20,
+    )
 
     @given(values)
     def same(v: object) -> None:
@@ -65,8 +88,9 @@ def test_json_frames_decode_as_the_standard_library_does() -> None:
     same()
 
 
-def test_json_stream_errors_name_the_field_for_big_seq_and_nan(client: TestClient,
-                                                                auth: dict) -> None:
+def test_json_stream_errors_name_the_field_for_big_seq_and_nan(
+    client: TestClient, auth: dict
+) -> None:
     with client.websocket_connect(URL, headers=auth) as ws:
         ws.send_text('{"seq": 99999999999999999999, "pose": [1.5, 0.35, 0.59, 0, 0, 0]}')
         err = ws.receive_json()
@@ -79,8 +103,9 @@ def test_json_stream_errors_name_the_field_for_big_seq_and_nan(client: TestClien
         assert ws.receive_json()["seq"] == 6  # the stream goes on
 
 
-def test_the_first_reply_names_the_robots_own_geometric_model(client: TestClient,
-                                                               auth: dict) -> None:
+def test_the_first_reply_names_the_robots_own_geometric_model(
+    client: TestClient, auth: dict
+) -> None:
     """Opened without ?model=, a stream computes with the robot's own model (ROMP: II, its
     definition has swivel pulleys; ROWC: I) and says so once, on its first reply; the tensions
     are those of a REST call that names that model."""
@@ -89,18 +114,17 @@ def test_the_first_reply_names_the_robots_own_geometric_model(client: TestClient
     for robot, own in (("romp", "II"), ("rowc", "I")):
         url = f"/api/v1/robots/{robot}/stream"
         pose = client.get(f"/api/v1/robots/{robot}").json()["home_pose"]
-        with client.websocket_connect(url, subprotocols=["cdpr.v1.msgpack"],
-                                      headers=auth) as ws:
+        with client.websocket_connect(url, subprotocols=["cdpr.v1.msgpack"], headers=auth) as ws:
             replies = []
             for seq in (1, 2):
                 ws.send_bytes(msgpack.packb({"seq": seq, "pose": pose}))
                 replies.append(msgpack.unpackb(ws.receive_bytes()))
         assert replies[0]["geometric_model"] == own
         assert "geometric_model" not in replies[1]
-        rest = client.post(f"/api/v1/robots/{robot}/distribute",
-                           json={"pose": pose, "model": own}).json()
-        other = client.post(f"/api/v1/robots/{robot}/distribute",
-                            json={"pose": pose}).json()
+        rest = client.post(
+            f"/api/v1/robots/{robot}/distribute", json={"pose": pose, "model": own}
+        ).json()
+        other = client.post(f"/api/v1/robots/{robot}/distribute", json={"pose": pose}).json()
         assert other["geometric_model"] == own
         assert np.allclose(replies[1]["tensions"], rest["tensions"], atol=1e-6)
         assert np.allclose(other["tensions"], rest["tensions"], atol=1e-9)

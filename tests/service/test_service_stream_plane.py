@@ -34,8 +34,9 @@ def _ready(srv: LiveServer) -> dict[str, str]:
 
 
 def _steps(c: Client, n: int, **kw: object) -> list[list[float]]:
-    with c.stream("rowc", encoding="msgpack", method="intermediate", nu=0.5, deadline=5.0,
-                  **kw) as s:  # type: ignore[arg-type]
+    with c.stream(
+        "rowc", encoding="msgpack", method="intermediate", nu=0.5, deadline=5.0, **kw
+    ) as s:  # type: ignore[arg-type]
         out = []
         for i in range(n):
             pose = [POSE[0] + 1e-4 * i, *POSE[1:]]
@@ -59,11 +60,16 @@ def test_ready_advertises_the_plane_and_the_client_uses_it(plane_server: LiveSer
 
 
 def test_plane_requires_the_token_and_answers_bad_frames(plane_server: LiveServer) -> None:
-    with Client(plane_server.url) as anonymous, pytest.raises(StreamClosed), \
-            anonymous.stream("rowc", deadline=5.0) as s:
+    with (
+        Client(plane_server.url) as anonymous,
+        pytest.raises(StreamClosed),
+        anonymous.stream("rowc", deadline=5.0) as s,
+    ):
         s.step({"pose": POSE})
-    with Client(plane_server.url, token=plane_server.token) as c, \
-            c.stream("rowc", encoding="json", deadline=5.0) as s:
+    with (
+        Client(plane_server.url, token=plane_server.token) as c,
+        c.stream("rowc", encoding="json", deadline=5.0) as s,
+    ):
         s.send_raw("{oops")
         assert s.recv_raw(5.0)["error"]["code"] == "malformed"
         assert s.step({"seq": 7, "pose": POSE}).seq == 7
@@ -83,8 +89,11 @@ def test_plane_has_its_own_metrics(plane_server: LiveServer) -> None:
         _steps(c, 50)
     with urllib.request.urlopen(f"http://127.0.0.1:{port}/metrics", timeout=5) as r:
         text = r.read().decode()
-    counts = [float(line.split()[-1]) for line in text.splitlines()
-              if line.startswith('cdpr_stream_messages_total{encoding="msgpack",robot="rowc"}')]
+    counts = [
+        float(line.split()[-1])
+        for line in text.splitlines()
+        if line.startswith('cdpr_stream_messages_total{encoding="msgpack",robot="rowc"}')
+    ]
     assert counts
     assert counts[0] >= 50
 
@@ -109,8 +118,7 @@ def test_a_killed_plane_is_reported_and_restarted(plane_server: LiveServer) -> N
     # warm-up), so the down state is observable well before the plane is back
     deadline = time.monotonic() + 10
     status, detail = _ready_status(plane_server)
-    while status == 200 and detail["stream_plane_pid"] == str(pid) \
-            and time.monotonic() < deadline:
+    while status == 200 and detail["stream_plane_pid"] == str(pid) and time.monotonic() < deadline:
         time.sleep(0.02)
         status, detail = _ready_status(plane_server)
     assert status == 503, detail

@@ -37,13 +37,16 @@ def _strip(reply: dict[str, Any]) -> dict[str, Any]:
 def _frames() -> list[bytes]:
     """Plain messages along a line, one far outside the workspace (infeasible), a malformed
     one, one that takes the full path (a direction) and plain ones again."""
-    msgs: list[Any] = [{"seq": i + 1, "pose": [1.5 + 1e-3 * i, *POSE[1:]], "external_wrench": WE}
-                       for i in range(6)]
+    msgs: list[Any] = [
+        {"seq": i + 1, "pose": [1.5 + 1e-3 * i, *POSE[1:]], "external_wrench": WE} for i in range(6)
+    ]
     msgs.append({"seq": 7, "pose": [9.0, 0.35, 0.59, 0, 0, 0], "external_wrench": WE})
     msgs.append({"seq": 8, "pose": POSE[:5]})
     msgs.append({"seq": 9, "pose": POSE, "direction": [0, 1, 0, 0, 0, 0]})
-    msgs += [{"seq": 10 + i, "pose": [1.52 - 1e-3 * i, *POSE[1:]], "external_wrench": WE}
-             for i in range(4)]
+    msgs += [
+        {"seq": 10 + i, "pose": [1.52 - 1e-3 * i, *POSE[1:]], "external_wrench": WE}
+        for i in range(4)
+    ]
     return [msgpack.packb(m) for m in msgs]
 
 
@@ -64,7 +67,7 @@ def test_a_rehearsal_changes_no_reply_and_no_state(client: TestClient) -> None:
     assert warmed.messages == plain.messages == len(_frames())
     assert warmed.rehearsals == sum(done) > 0
     # lean messages are rehearsed; the malformed one and the full-path one are not
-    assert done[2 * 7: 2 * 9] == [False] * 4
+    assert done[2 * 7 : 2 * 9] == [False] * 4
     assert done[0]
     assert done[-1]
 
@@ -128,7 +131,8 @@ def test_a_loop_on_the_selector_runs_timers_and_readers(spin_us: float | None) -
 
 
 def test_the_prewarm_and_busy_poll_settings_parse_and_name_the_field(
-        monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
     s = Settings(stream_prewarm_us=300, stream_busy_poll_us=150.5)
     assert (s.stream_prewarm_us, s.stream_busy_poll_us) == (300.0, 150.5)
     assert Settings().stream_prewarm_us is None
@@ -152,8 +156,11 @@ def prewarm_client(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestCli
 
 
 def test_a_paced_stream_with_prewarm_is_rehearsed_and_answers_the_same(
-        prewarm_client: TestClient, client: TestClient, auth: dict[str, str],
-        monkeypatch: pytest.MonkeyPatch) -> None:
+    prewarm_client: TestClient,
+    client: TestClient,
+    auth: dict[str, str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
     calls: list[bool] = []
     original = StreamSession.rehearse
 
@@ -181,8 +188,11 @@ def tuned_plane(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
     from cdpr_devtools import LiveServer
 
     db: Path = tmp_path_factory.mktemp("tuned-plane") / "plane.sqlite3"
-    env = {"CDPR_STREAM_PORT": "0", "CDPR_STREAM_PREWARM_US": "400",
-           "CDPR_STREAM_BUSY_POLL_US": "300"}
+    env = {
+        "CDPR_STREAM_PORT": "0",
+        "CDPR_STREAM_PREWARM_US": "400",
+        "CDPR_STREAM_BUSY_POLL_US": "300",
+    }
     with LiveServer(db, token="plane-token", env=env) as srv:
         yield srv
 
@@ -195,8 +205,7 @@ def test_the_plane_with_busy_poll_and_prewarm_answers_like_rest(tuned_plane: Any
 
     with Client(tuned_plane.url, token=tuned_plane.token) as c:
         assert c.stream_port() is not None
-        with c.stream("rowc", encoding="msgpack", method="intermediate", nu=0.5,
-                      deadline=5.0) as s:
+        with c.stream("rowc", encoding="msgpack", method="intermediate", nu=0.5, deadline=5.0) as s:
             for i in range(60):
                 time.sleep(2e-3)
                 pose = [1.5 + 1e-3 * (i % 20), *POSE[1:]]
@@ -204,6 +213,7 @@ def test_the_plane_with_busy_poll_and_prewarm_answers_like_rest(tuned_plane: Any
                 assert reply.seq == i + 1
                 assert reply.feasible
                 if i % 15 == 0:
-                    rest = c.distribute("rowc", pose=pose, method="intermediate", nu=0.5,
-                                        external_wrench=WE)
+                    rest = c.distribute(
+                        "rowc", pose=pose, method="intermediate", nu=0.5, external_wrench=WE
+                    )
                     assert np.allclose(reply.tensions, rest.tensions, rtol=1e-12, atol=1e-9)

@@ -49,8 +49,10 @@ def test_stream_follows_a_model_changed_by_another_process(tmp_path: Path) -> No
     from service.registry import Registry
 
     settings = make_settings(tmp_path)
-    with TestClient(create_app(settings)) as c, \
-            c.websocket_connect("/api/v1/robots/rowc/stream", headers=AUTH) as ws:
+    with (
+        TestClient(create_app(settings)) as c,
+        c.websocket_connect("/api/v1/robots/rowc/stream", headers=AUTH) as ws,
+    ):
         seq = 0
 
         def step() -> dict:
@@ -69,8 +71,9 @@ def test_stream_follows_a_model_changed_by_another_process(tmp_path: Path) -> No
             other.set_payload("rowc", payload(5.0), {"source": "test"})
         finally:
             other_db.close()
-        changed = wait_until(lambda: (r := step()).get("model_changed") and r,
-                             "the stream follows the new payload")
+        changed = wait_until(
+            lambda: (r := step()).get("model_changed") and r, "the stream follows the new payload"
+        )
         assert changed["model"].endswith("+p1"), changed
         assert not step().get("model_changed"), "announced once"
         assert c.app.state.cdpr.models.watch.watched == ["rowc"]
@@ -89,15 +92,23 @@ def test_cycle_series_match_a_prometheus_histogram() -> None:
     ours.register(collector)
     series = collector.series("rowc", "json", deadline_s=2e-3)
     theirs = CollectorRegistry()
-    hist = Histogram("cdpr_stream_cycle_seconds", "server compute time per stream message",
-                     ["robot", "encoding"], registry=theirs, buckets=CYCLE_BUCKETS)
+    hist = Histogram(
+        "cdpr_stream_cycle_seconds",
+        "server compute time per stream message",
+        ["robot", "encoding"],
+        registry=theirs,
+        buckets=CYCLE_BUCKETS,
+    )
     for v in values:
         series.record(v)
         hist.labels("rowc", "json").observe(v)
 
     def samples(reg: CollectorRegistry) -> list[str]:
-        return [line for line in generate_latest(reg).decode().splitlines()
-                if line.startswith("cdpr_stream_cycle_seconds_") and "_created" not in line]
+        return [
+            line
+            for line in generate_latest(reg).decode().splitlines()
+            if line.startswith("cdpr_stream_cycle_seconds_") and "_created" not in line
+        ]
 
     assert samples(ours) == samples(theirs)
     text = generate_latest(ours).decode()
@@ -105,10 +116,19 @@ def test_cycle_series_match_a_prometheus_histogram() -> None:
     assert 'cdpr_stream_deadline_misses_total{robot="rowc"} 2.0' in text  # 3 ms and 20 ms
 
 
-@pytest.mark.parametrize("arr", [np.float64(2.5), np.array(1.5), np.array([0.25, -3.0]),
-                                 np.arange(6.0).reshape(3, 2), np.ones((2, 2, 2)),
-                                 np.array([1e308, 1e308]), np.array([np.nan, 1.0]),
-                                 np.array([[np.inf, 0.0], [1.0, -np.inf]])])
+@pytest.mark.parametrize(
+    "arr",
+    [
+        np.float64(2.5),
+        np.array(1.5),
+        np.array([0.25, -3.0]),
+        np.arange(6.0).reshape(3, 2),
+        np.ones((2, 2, 2)),
+        np.array([1e308, 1e308]),
+        np.array([np.nan, 1.0]),
+        np.array([[np.inf, 0.0], [1.0, -np.inf]]),
+    ],
+)
 def test_jsonable_float_arrays(arr: np.ndarray) -> None:
     """Finite arrays become their ``tolist()`` (also when their sum overflows); NaN and
     infinities become None at their place."""
@@ -125,16 +145,20 @@ def test_jsonable_float_arrays(arr: np.ndarray) -> None:
     assert jsonable(arr) == nulls(want)
 
 
-@pytest.mark.parametrize(("tensions", "torques"), [
-    ([50.0] * 8, [0.4] * 8),
-    ([np.nan] + [50.0] * 7, [0.4] * 8),
-    ([50.0] * 8, [np.inf] + [0.4] * 7),
-    ([np.inf] + [50.0] * 7, [-np.inf] + [0.4] * 7),  # totals that cancel into NaN
-    ([1e308] * 8, [1e308] * 8),  # finite, but the total overflows
-    ([50.0] * 7, [0.4] * 8),  # a vector of the wrong length
-])
-def test_stream_reply_never_carries_non_finite_tensions(client: TestClient, tensions: list,
-                                                        torques: list) -> None:
+@pytest.mark.parametrize(
+    ("tensions", "torques"),
+    [
+        ([50.0] * 8, [0.4] * 8),
+        ([np.nan] + [50.0] * 7, [0.4] * 8),
+        ([50.0] * 8, [np.inf] + [0.4] * 7),
+        ([np.inf] + [50.0] * 7, [-np.inf] + [0.4] * 7),  # totals that cancel into NaN
+        ([1e308] * 8, [1e308] * 8),  # finite, but the total overflows
+        ([50.0] * 7, [0.4] * 8),  # a vector of the wrong length
+    ],
+)
+def test_stream_reply_never_carries_non_finite_tensions(
+    client: TestClient, tensions: list, torques: list
+) -> None:
     """The reply rule (service/convert.py ``safe_tensions``, ``reply_tensions``) behind the
     one-check fast path: a finite vector of length m passes unchanged, any other makes the
     answer ``solver_error`` + ``emergency_stop`` with no tensions at all (null)."""

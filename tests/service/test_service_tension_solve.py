@@ -35,21 +35,42 @@ def rowc_problem(method: str = "barycenter") -> dict[str, Any]:
     w = np.array([0.0, 30.0, -14.0 * 9.81, 0.0, 0.0, 0.0])
     k = stiffness_matrix(rowc, X, np.zeros(8), gravity=False).cable_stiffness
     G = [stiffness_matrix(rowc, X, e, gravity=False).K_a.tolist() for e in np.eye(8)]
-    return {"W": W.tolist(), "wrench": w.tolist(), "t_min": 10.0, "t_max": 150.0,
-            "method": method, "nu": 0.5,
-            "stiffness": {"probe": [0, 1, 0, 0, 0, 0], "cable_stiffness": k.tolist(),
-                          "per_tension": G}}
+    return {
+        "W": W.tolist(),
+        "wrench": w.tolist(),
+        "t_min": 10.0,
+        "t_max": 150.0,
+        "method": method,
+        "nu": 0.5,
+        "stiffness": {"probe": [0, 1, 0, 0, 0, 0], "cable_stiffness": k.tolist(), "per_tension": G},
+    }
 
 
-@pytest.mark.parametrize("method", ["barycenter", "sotda_corners", "intermediate",
-                                    "qp_min_norm", "qp_stiffness", "lp_feasibility"])
+@pytest.mark.parametrize(
+    "method",
+    [
+        "barycenter",
+        "sotda_corners",
+        "intermediate",
+        "qp_min_norm",
+        "qp_stiffness",
+        "lp_feasibility",
+    ],
+)
 def test_rest_answers_as_the_robot_route(client: TestClient, method: str) -> None:
     r = client.post(URL, json=rowc_problem(method))
     assert r.status_code == 200, r.text
     body = r.json()
-    ref = client.post("/api/v1/robots/rowc/distribute", json={
-        "pose": ROWC_POSE, "external_wrench": [0, 30, 0, 0, 0, 0], "method": method, "nu": 0.5,
-        "model": "I"}).json()
+    ref = client.post(
+        "/api/v1/robots/rowc/distribute",
+        json={
+            "pose": ROWC_POSE,
+            "external_wrench": [0, 30, 0, 0, 0, 0],
+            "method": method,
+            "nu": 0.5,
+            "model": "I",
+        },
+    ).json()
     assert body["status"] == ref["status"] == "feasible"
     assert body["action"] == "none"
     assert body["redundancy"] == 2
@@ -81,8 +102,9 @@ def test_rest_statuses_and_errors(client: TestClient) -> None:
     assert "stiffness" in r.text
 
 
-def test_client_and_cli(client: TestClient, tmp_path: Path,
-                        capsys: pytest.CaptureFixture[str]) -> None:
+def test_client_and_cli(
+    client: TestClient, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     transport: httpx.BaseTransport = client._transport
     with Client("http://testserver", token=TOKEN, transport=transport) as c:
         out = c.solve(**rowc_problem("sotda_exact"))

@@ -40,22 +40,26 @@ def wait_for(predicate: Callable[[], bool], timeout: float = 15.0) -> bool:
 
 
 def make_app(db: Path, **kw: object) -> TestClient:
-    base: dict[str, object] = {"db_path": db, "token": SecretStr(ADMIN), "log_json": False,
-                               "log_level": "warning"}
+    base: dict[str, object] = {
+        "db_path": db,
+        "token": SecretStr(ADMIN),
+        "log_json": False,
+        "log_level": "warning",
+    }
     base.update(kw)
     return TestClient(create_app(Settings(**base)))  # type: ignore[arg-type]
 
 
 @pytest.fixture(scope="module")
 def tc(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TestClient]:
-    with make_app(tmp_path_factory.mktemp("tokens") / "db.sqlite3",
-                  stream_ticket_ttl_s=5.0) as c:
+    with make_app(tmp_path_factory.mktemp("tokens") / "db.sqlite3", stream_ticket_ttl_s=5.0) as c:
         yield c
 
 
 def create(tc: TestClient, name: str, *scopes: str) -> str:
-    r = tc.post("/api/v1/tokens", json={"name": name, "scopes": list(scopes)},
-                headers=bearer(ADMIN))
+    r = tc.post(
+        "/api/v1/tokens", json={"name": name, "scopes": list(scopes)}, headers=bearer(ADMIN)
+    )
     assert r.status_code == 201, r.text
     token: str = r.json()["token"]
     return token
@@ -93,20 +97,31 @@ def test_configured_token_is_admin_and_listing_hides_secrets(tc: TestClient) -> 
     assert r.status_code == 403
     assert r.json()["error"]["code"] == "insufficient_scope"
     # duplicate names conflict; bad names and scopes are 422
-    assert tc.post("/api/v1/tokens", json={"name": "lister", "scopes": ["read"]},
-                   headers=bearer(ADMIN)).status_code == 409
-    assert tc.post("/api/v1/tokens", json={"name": "Bad Name", "scopes": ["read"]},
-                   headers=bearer(ADMIN)).status_code == 422
-    assert tc.post("/api/v1/tokens", json={"name": "x", "scopes": ["root"]},
-                   headers=bearer(ADMIN)).status_code == 422
+    assert (
+        tc.post(
+            "/api/v1/tokens", json={"name": "lister", "scopes": ["read"]}, headers=bearer(ADMIN)
+        ).status_code
+        == 409
+    )
+    assert (
+        tc.post(
+            "/api/v1/tokens", json={"name": "Bad Name", "scopes": ["read"]}, headers=bearer(ADMIN)
+        ).status_code
+        == 422
+    )
+    assert (
+        tc.post(
+            "/api/v1/tokens", json={"name": "x", "scopes": ["root"]}, headers=bearer(ADMIN)
+        ).status_code
+        == 422
+    )
 
 
 def test_rotation_and_revocation_without_restart(tc: TestClient) -> None:
     old = create(tc, "rot", "configure")
     d = tc.get("/api/v1/robots/rowc").json()["definition"]
     d["name"] = "rotbot"
-    assert tc.post("/api/v1/robots", json={"definition": d},
-                   headers=bearer(old)).status_code == 201
+    assert tc.post("/api/v1/robots", json={"definition": d}, headers=bearer(old)).status_code == 201
     r = tc.post("/api/v1/tokens/rot/rotate", headers=bearer(ADMIN))
     assert r.status_code == 200
     new = r.json()["token"]
@@ -143,52 +158,71 @@ def refused(tc: TestClient, url: str, headers: dict[str, str] | None = None) -> 
 def test_open_stream_is_closed_when_its_token_is_revoked(tc: TestClient, change: str) -> None:
     token = create(tc, f"streamer-{change}", "operate")
     other = create(tc, f"bystander-{change}", "operate")
-    with tc.websocket_connect(STREAM, headers=bearer(token)) as ws, \
-            tc.websocket_connect(STREAM, headers=bearer(other)) as ws2:
+    with (
+        tc.websocket_connect(STREAM, headers=bearer(token)) as ws,
+        tc.websocket_connect(STREAM, headers=bearer(other)) as ws2,
+    ):
         ws.send_json({"seq": 1, "pose": POSE})
         assert ws.receive_json()["seq"] == 1
         if change == "revoke":
-            assert tc.delete(f"/api/v1/tokens/streamer-{change}",
-                             headers=bearer(ADMIN)).status_code == 200
+            assert (
+                tc.delete(f"/api/v1/tokens/streamer-{change}", headers=bearer(ADMIN)).status_code
+                == 200
+            )
         else:
-            assert tc.post(f"/api/v1/tokens/streamer-{change}/rotate",
-                           headers=bearer(ADMIN)).status_code == 200
+            assert (
+                tc.post(
+                    f"/api/v1/tokens/streamer-{change}/rotate", headers=bearer(ADMIN)
+                ).status_code
+                == 200
+            )
         assert _closed_code(ws) == 4401
         ws2.send_json({"seq": 2, "pose": POSE})  # another token's stream goes on
         assert ws2.receive_json()["seq"] == 2
-    entries = tc.get("/api/v1/audit", params={"actor": f"streamer-{change}"},
-                     headers=bearer(ADMIN)).json()["entries"]
+    entries = tc.get(
+        "/api/v1/audit", params={"actor": f"streamer-{change}"}, headers=bearer(ADMIN)
+    ).json()["entries"]
     close = [e for e in entries if e["action"] == "stream.close"]
     assert close
     assert close[0]["status"] == 4401
-    assert close[0]["detail"]["reason"] == \
-        "token revoked"
+    assert close[0]["detail"]["reason"] == "token revoked"
 
 
-def test_cli_changes_reach_the_running_server(tmp_path: Path,
-                                              capsys: pytest.CaptureFixture[str]) -> None:
+def test_cli_changes_reach_the_running_server(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     db = tmp_path / "cli.sqlite3"
     with make_app(db) as c:
         assert cli_main(["--db", str(db), "tokens", "create", "ops", "--scope", "operate"]) == 0
         import json
 
         token = json.loads(capsys.readouterr().out)["token"]
-        assert wait_for(lambda: c.post("/api/v1/stream-tickets", json={"robot_id": "rowc"},
-                                       headers=bearer(token)).status_code == 201)
+        assert wait_for(
+            lambda: (
+                c.post(
+                    "/api/v1/stream-tickets", json={"robot_id": "rowc"}, headers=bearer(token)
+                ).status_code
+                == 201
+            )
+        )
         with c.websocket_connect(STREAM, headers=bearer(token)) as ws:
             ws.send_json({"seq": 1, "pose": POSE})
             assert ws.receive_json()["seq"] == 1
             assert cli_main(["--db", str(db), "tokens", "revoke", "ops"]) == 0
-            assert wait_for(lambda: c.get("/api/v1/robots/rowc/versions",
-                                          headers=bearer(token)).status_code == 401)
+            assert wait_for(
+                lambda: (
+                    c.get("/api/v1/robots/rowc/versions", headers=bearer(token)).status_code == 401
+                )
+            )
             assert _closed_code(ws) == 4401
         assert cli_main(["--db", str(db), "tokens", "list"]) == 0
         assert token.split(".", 1)[1] not in capsys.readouterr().out
         assert cli_main(["--db", str(db), "tokens", "rotate", "ops"]) == 1  # revoked
 
 
-def test_ticket_works_once_for_one_robot_and_expires(tc: TestClient,
-                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+def test_ticket_works_once_for_one_robot_and_expires(
+    tc: TestClient, monkeypatch: pytest.MonkeyPatch
+) -> None:
     token = create(tc, "browser", "operate")
 
     def ticket(robot: str = "rowc") -> str:
@@ -202,12 +236,15 @@ def test_ticket_works_once_for_one_robot_and_expires(tc: TestClient,
     with tc.websocket_connect(f"{STREAM}?ticket={t}") as ws:
         ws.send_json({"seq": 7, "pose": POSE})
         assert ws.receive_json()["seq"] == 7
-    opened = tc.get("/api/v1/audit", params={"actor": "browser", "action": "stream.open"},
-                    headers=bearer(ADMIN)).json()["entries"]
+    opened = tc.get(
+        "/api/v1/audit", params={"actor": "browser", "action": "stream.open"}, headers=bearer(ADMIN)
+    ).json()["entries"]
     assert opened[0]["detail"]["auth"] == "ticket"
-    for url in (f"{STREAM}?ticket={t}",  # used
-                f"/api/v1/robots/romp/stream?ticket={ticket()}",  # for rowc, not romp
-                f"{STREAM}?ticket=cdprst_forged"):
+    for url in (
+        f"{STREAM}?ticket={t}",  # used
+        f"/api/v1/robots/romp/stream?ticket={ticket()}",  # for rowc, not romp
+        f"{STREAM}?ticket=cdprst_forged",
+    ):
         assert refused(tc, url), url
     late = ticket()
     import service.security.tickets
@@ -217,12 +254,21 @@ def test_ticket_works_once_for_one_robot_and_expires(tc: TestClient,
     monkeypatch.undo()
     # tickets need the operate scope, and a known robot
     reader = create(tc, "ticket-reader", "read")
-    assert tc.post("/api/v1/stream-tickets", json={"robot_id": "rowc"},
-                   headers=bearer(reader)).status_code == 403
-    assert tc.post("/api/v1/stream-tickets", json={"robot_id": "nope"},
-                   headers=bearer(token)).status_code == 404
-    refusals = tc.get("/api/v1/audit", params={"action": "stream.refused"},
-                     headers=bearer(ADMIN)).json()["entries"]
+    assert (
+        tc.post(
+            "/api/v1/stream-tickets", json={"robot_id": "rowc"}, headers=bearer(reader)
+        ).status_code
+        == 403
+    )
+    assert (
+        tc.post(
+            "/api/v1/stream-tickets", json={"robot_id": "nope"}, headers=bearer(token)
+        ).status_code
+        == 404
+    )
+    refusals = tc.get(
+        "/api/v1/audit", params={"action": "stream.refused"}, headers=bearer(ADMIN)
+    ).json()["entries"]
     assert len(refusals) >= 4
 
 
@@ -230,25 +276,31 @@ def test_audit_names_who_acted(tc: TestClient) -> None:
     cfg = create(tc, "engineer", "configure")
     d = tc.get("/api/v1/robots/rowc").json()["definition"]
     d["name"] = "auditbot"
-    assert tc.post("/api/v1/robots", json={"definition": d}, headers=bearer(cfg)).status_code \
-        == 201
+    assert tc.post("/api/v1/robots", json={"definition": d}, headers=bearer(cfg)).status_code == 201
     assert tc.delete("/api/v1/robots/auditbot", headers=bearer(cfg)).status_code == 200
     with tc.websocket_connect(STREAM, headers=bearer(ADMIN)) as ws:
         ws.send_json({"seq": 1, "pose": POSE})
         ws.receive_json()
-    mine = tc.get("/api/v1/audit", params={"actor": "engineer"},
-                  headers=bearer(ADMIN)).json()["entries"]
+    mine = tc.get("/api/v1/audit", params={"actor": "engineer"}, headers=bearer(ADMIN)).json()[
+        "entries"
+    ]
     assert [(e["action"], e["status"], e["robot_id"]) for e in mine] == [
-        ("DELETE /robots/auditbot", 200, "auditbot"), ("POST /robots", 201, None)]
-    streams = tc.get("/api/v1/audit", params={"actor": "cdpr-token", "action": "stream."},
-                     headers=bearer(ADMIN)).json()["entries"]
+        ("DELETE /robots/auditbot", 200, "auditbot"),
+        ("POST /robots", 201, None),
+    ]
+    streams = tc.get(
+        "/api/v1/audit", params={"actor": "cdpr-token", "action": "stream."}, headers=bearer(ADMIN)
+    ).json()["entries"]
     assert [e["action"] for e in streams[:2]] == ["stream.close", "stream.open"]
     assert streams[0]["detail"]["messages"] == 1
     assert streams[1]["detail"]["auth"] == "header"
     # stateless computations are not audited; the audit is admin-only
     tc.post("/api/v1/robots/rowc/distribute", json={"pose": POSE}, headers=bearer(cfg))
-    assert not [e for e in tc.get("/api/v1/audit", headers=bearer(ADMIN)).json()["entries"]
-                if "distribute" in e["action"]]
+    assert not [
+        e
+        for e in tc.get("/api/v1/audit", headers=bearer(ADMIN)).json()["entries"]
+        if "distribute" in e["action"]
+    ]
     assert tc.get("/api/v1/audit", headers=bearer(cfg)).status_code == 403
 
 
@@ -267,8 +319,13 @@ def test_per_token_limits_answer_429_with_retry_after(tmp_path: Path) -> None:
         assert r.json()["error"]["code"] == "rate_limited"
         assert c.post(url, json=body, headers=bearer(b)).status_code != 429  # per token
         # cheap routes are not limited
-        assert all(c.post("/api/v1/robots/rowc/distribute", json={"pose": POSE},
-                          headers=bearer(a)).status_code == 200 for _ in range(5))
+        assert all(
+            c.post(
+                "/api/v1/robots/rowc/distribute", json={"pose": POSE}, headers=bearer(a)
+            ).status_code
+            == 200
+            for _ in range(5)
+        )
 
 
 def test_other_callers_jobs_need_admin(tc: TestClient) -> None:
@@ -316,27 +373,39 @@ def test_stream_plane_process_honours_tickets_and_revocation(tmp_path: Path) -> 
     from cdpr_devtools import LiveServer
 
     def http(srv: LiveServer, method: str, path: str, token: str, body: object) -> object:
-        req = urllib.request.Request(srv.url + path, method=method,
-                                     data=json.dumps(body).encode() if body else None,
-                                     headers={"Authorization": f"Bearer {token}",
-                                              "Content-Type": "application/json"})
+        req = urllib.request.Request(
+            srv.url + path,
+            method=method,
+            data=json.dumps(body).encode() if body else None,
+            headers={"Authorization": f"Bearer {token}", "Content-Type": "application/json"},
+        )
         with urllib.request.urlopen(req, timeout=30) as r:
             return json.loads(r.read())
 
-    with LiveServer(tmp_path / "plane.sqlite3", token=ADMIN,
-                    env={"CDPR_STREAM_PORT": "0"}) as srv:
+    with LiveServer(tmp_path / "plane.sqlite3", token=ADMIN, env={"CDPR_STREAM_PORT": "0"}) as srv:
         with urllib.request.urlopen(srv.url + "/api/v1/ready", timeout=30) as r:
             port = int(json.loads(r.read())["detail"]["stream_port"])
-        made: dict = http(srv, "POST", "/api/v1/tokens", ADMIN,  # type: ignore[assignment]
-                          {"name": "plane-op", "scopes": ["operate"]})
-        ticket: dict = http(srv, "POST", "/api/v1/stream-tickets", made["token"],  # type: ignore[assignment]
-                            {"robot_id": "rowc"})
+        made: dict = http(
+            srv,
+            "POST",
+            "/api/v1/tokens",
+            ADMIN,  # type: ignore[assignment]
+            {"name": "plane-op", "scopes": ["operate"]},
+        )
+        ticket: dict = http(
+            srv,
+            "POST",
+            "/api/v1/stream-tickets",
+            made["token"],  # type: ignore[assignment]
+            {"robot_id": "rowc"},
+        )
         url = f"ws://127.0.0.1:{port}/api/v1/robots/rowc/stream"
         with connect(f"{url}?ticket={ticket['ticket']}", open_timeout=30) as ws:
             ws.send(json.dumps({"seq": 1, "pose": POSE}))
             assert json.loads(ws.recv(timeout=30))["seq"] == 1
-        with connect(url, additional_headers={"Authorization": f"Bearer {made['token']}"},
-                     open_timeout=30) as ws:
+        with connect(
+            url, additional_headers={"Authorization": f"Bearer {made['token']}"}, open_timeout=30
+        ) as ws:
             ws.send(json.dumps({"seq": 1, "pose": POSE}))
             assert json.loads(ws.recv(timeout=30))["seq"] == 1
             http(srv, "DELETE", "/api/v1/tokens/plane-op", ADMIN, None)
@@ -382,8 +451,7 @@ def test_python_client_manages_tokens_and_tickets(tc: TestClient) -> None:
         assert actions[0] == "DELETE /tokens/client-made"
 
 
-def test_guessing_is_throttled_per_address_and_never_locks_the_holder_out(
-        tmp_path: Path) -> None:
+def test_guessing_is_throttled_per_address_and_never_locks_the_holder_out(tmp_path: Path) -> None:
     """Wrong secrets for a known public id refuse the guessing address (without hashing), and
     the right secret from another address is accepted throughout, uncached each time."""
     from service.db import Database

@@ -26,10 +26,10 @@ X_A = np.r_[ROMP_A, 0, 0, 0]
 def _hold(name: str, mass: float, ff_mass: float, duration: float = 2.0, controller=None):
     robot = romp_robot()
     ctrl_robot = robot.with_platform(robot.platform.with_mass(366.0))
-    arch = Architecture(name, ctrl_robot, controller or PD.thesis("romp"),
-                        feedforward_mass=ff_mass)
-    sim = Simulator(robot, pose=X_A, mass=mass,
-                    motor_positions=initial_motor_positions(ctrl_robot, X_A))
+    arch = Architecture(name, ctrl_robot, controller or PD.thesis("romp"), feedforward_mass=ff_mass)
+    sim = Simulator(
+        robot, pose=X_A, mass=mass, motor_positions=initial_motor_positions(ctrl_robot, X_A)
+    )
     rec = run(sim, arch, hold_reference(X_A, duration))
     tail = slice(-250, None)
     err = np.degrees(np.abs(rec.error[tail])).mean(axis=0)  # steady |e_q| per motor [deg]
@@ -79,10 +79,13 @@ def test_so_beats_bm_under_the_jet_and_improves_with_nu():
     """ROWC TC2-PD holding p_0 under the 30 N jet: the y displacement decreases from BM (ν = 0)
     through IS(0.5) to IS(0.9) and SO (§4.6–4.7, Fig. 4.42)."""
     dy = {}
-    for label, method, nu in (("BM", "barycenter", 0.0), ("IS05", "intermediate", 0.5),
-                              ("IS09", "intermediate", 0.9), ("SO", "sotda_corners", 0.0)):
-        s = jet_summary(rowc_jet(method, nu, line=False, duration=1.5, jet_start=0.2),
-                        settle=0.5)
+    for label, method, nu in (
+        ("BM", "barycenter", 0.0),
+        ("IS05", "intermediate", 0.5),
+        ("IS09", "intermediate", 0.9),
+        ("SO", "sotda_corners", 0.0),
+    ):
+        s = jet_summary(rowc_jet(method, nu, line=False, duration=1.5, jet_start=0.2), settle=0.5)
         assert s["all_feasible"]
         dy[label] = s["dy_mm"]
     assert dy["BM"] > 0
@@ -115,7 +118,7 @@ def test_tc2_keeps_tensions_in_bounds_until_polygon_empties():
     assert true.min() > robot_lo - 5.0
     assert true.max() < robot_hi + 5.0
     # after the stop the controller outputs nothing and the motors are locked
-    assert np.all(rec.torque[k + 1:] == 0.0)
+    assert np.all(rec.torque[k + 1 :] == 0.0)
 
 
 def test_pc3_estimates_the_mass_and_removes_the_static_error():

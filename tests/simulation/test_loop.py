@@ -22,12 +22,25 @@ class FakeStream:
 
     def step(self, state: dict[str, Any]) -> dict[str, Any]:
         self.states.append(state)
-        d = distribute(self.robot, state["pose"], external_wrench=state["external_wrench"],
-                       twist=state.get("twist"), acceleration=state.get("acceleration"),
-                       method=state["method"], nu=state["nu"], model=self.model)
-        return {"seq": len(self.states), "tensions": d.tensions.tolist(),
-                "motor_torques": d.motor_torques.tolist(), "status": d.status.value,
-                "feasible": d.feasible, "action": d.action, "compute_us": 12.0}
+        d = distribute(
+            self.robot,
+            state["pose"],
+            external_wrench=state["external_wrench"],
+            twist=state.get("twist"),
+            acceleration=state.get("acceleration"),
+            method=state["method"],
+            nu=state["nu"],
+            model=self.model,
+        )
+        return {
+            "seq": len(self.states),
+            "tensions": d.tensions.tolist(),
+            "motor_torques": d.motor_torques.tolist(),
+            "status": d.status.value,
+            "feasible": d.feasible,
+            "action": d.action,
+            "compute_us": 12.0,
+        }
 
 
 @pytest.mark.parametrize(("robot_name", "model"), [("rowc", "I"), ("romp", "II")])
@@ -36,10 +49,14 @@ def test_stream_source_matches_in_process(robot_name, model):
     tensions as the in-process call."""
     robot = preset(robot_name)
     pose = robot.home_pose
-    q = TensionQuery(pose, twist=np.r_[0.05, 0, 0, 0, 0, 0], acceleration=np.r_[0, 0.1, 0, 0, 0, 0],
-                     controller_force=np.r_[1.0, -2.0, 3.0, 0.1, 0, 0],
-                     mass=robot.platform.mass * 1.1,
-                     method="barycenter")
+    q = TensionQuery(
+        pose,
+        twist=np.r_[0.05, 0, 0, 0, 0, 0],
+        acceleration=np.r_[0, 0.1, 0, 0, 0, 0],
+        controller_force=np.r_[1.0, -2.0, 3.0, 0.1, 0, 0],
+        mass=robot.platform.mass * 1.1,
+        method="barycenter",
+    )
     local = InProcessSource(robot, model=model).request(q)
     remote_src = StreamSource(FakeStream(robot, model), robot, model=model)
     remote = remote_src.request(q)
@@ -59,19 +76,24 @@ def test_in_process_service_stream_drives_the_loop(tmp_path):
     from service.app import create_app
     from service.settings import Settings
 
-    app = create_app(Settings(db_path=tmp_path / "db.sqlite3", token="t0k", log_json=False,
-                              log_level="warning"))
+    app = create_app(
+        Settings(db_path=tmp_path / "db.sqlite3", token="t0k", log_json=False, log_level="warning")
+    )
     robot = preset("rowc")
     url = "/api/v1/robots/rowc/stream?encoding=msgpack"
-    with TestClient(app) as tc, Client("http://testserver", token="t0k",
-                                        transport=tc._transport) as client, \
-            tc.websocket_connect(url, headers={"Authorization": "Bearer t0k"}) as ws:
-        s = client.stream("rowc", encoding="msgpack", deadline=None,
-                          transport=InProcessTransport(ws))
+    with (
+        TestClient(app) as tc,
+        Client("http://testserver", token="t0k", transport=tc._transport) as client,
+        tc.websocket_connect(url, headers={"Authorization": "Bearer t0k"}) as ws,
+    ):
+        s = client.stream(
+            "rowc", encoding="msgpack", deadline=None, transport=InProcessTransport(ws)
+        )
         src = StreamSource(s, robot, model="I")
         remote = rowc_jet("barycenter", line=True, duration=0.3, source=src)
-    local = rowc_jet("barycenter", line=True, duration=0.3,
-                     source=InProcessSource(robot, model="I"))
+    local = rowc_jet(
+        "barycenter", line=True, duration=0.3, source=InProcessSource(robot, model="I")
+    )
     assert remote.feasible.all()
     assert np.abs(remote.pose - local.pose).max() < 1e-6
     assert np.abs(remote.tensions - local.tensions).max() < 1e-3

@@ -43,7 +43,9 @@ def test_loop_runs_every_cycle_against_a_real_server(live):
     assert (rtt > 0).all()
     ct = rec.compute_time[rec.compute_time > 0]
     assert len(ct) > 0  # answered replies carry the server's compute time
-    print(f"cycles {len(rec.times)}, missed {rec.missed_deadlines}, overruns {rec.overruns}, "
-          f"round trip median {np.median(rtt) * 1e3:.3f} ms p99 "
-          f"{np.percentile(rtt, 99) * 1e3:.3f} ms, server compute median "
-          f"{np.median(ct) * 1e3:.3f} ms")
+    print(
+        f"cycles {len(rec.times)}, missed {rec.missed_deadlines}, overruns {rec.overruns}, "
+        f"round trip median {np.median(rtt) * 1e3:.3f} ms p99 "
+        f"{np.percentile(rtt, 99) * 1e3:.3f} ms, server compute median "
+        f"{np.median(ct) * 1e3:.3f} ms"
+    )

@@ -111,8 +111,9 @@ def _static_function(robot: Robot, model: GeometricModel) -> ca.Function:
     mu = y3 - r3
     wrss = ca.dot(yo, sol[:, 3])
     g = GRAVITY
-    G3 = ca.vertcat(ca.horzcat(-g, 0, 0, 0), ca.horzcat(0, -g * R[1, :]),
-                    ca.horzcat(0, g * R[0, :]))
+    G3 = ca.vertcat(
+        ca.horzcat(-g, 0, 0, 0), ca.horzcat(0, -g * R[1, :]), ca.horzcat(0, g * R[0, :])
+    )
     Ga = ca.horzcat(G3, mu)
     e5 = ca.DM.zeros(5, 5)
     e5[4, 4] = 1.0
@@ -129,9 +130,15 @@ def _static_function(robot: Robot, model: GeometricModel) -> ca.Function:
     covms = _delta_covariance(theta, JB @ C @ JB.T)
     r = ca.vertcat(yo, r3)
     out = _pack(
-        STATIC, theta=theta, covms=covms.T, fit=ca.vertcat(wrss, ca.mmax(ca.fabs(r)), ca.dot(r, r)),
-        K=ca.vertcat(ca.vec(Kw.T), ca.vec(Ku.T)), G3=G3.T,
-        y=ca.vertcat(yp[0], yp[1], yp[3:6], yp[2]), R=R.T, yo_max=ca.mmax(ca.fabs(yo)),
+        STATIC,
+        theta=theta,
+        covms=covms.T,
+        fit=ca.vertcat(wrss, ca.mmax(ca.fabs(r)), ca.dot(r, r)),
+        K=ca.vertcat(ca.vec(Kw.T), ca.vec(Ku.T)),
+        G3=G3.T,
+        y=ca.vertcat(yp[0], yp[1], yp[3:6], yp[2]),
+        R=R.T,
+        yo_max=ca.mmax(ca.fabs(yo)),
     )
     return ca.Function(f"payload_static_{model}", [X, t, s2, prior], [out])
 
@@ -139,8 +146,9 @@ def _static_function(robot: Robot, model: GeometricModel) -> ca.Function:
 _Bind = Callable[[int, memoryview], None]
 
 
-def _bind(fun: ca.Function, args: tuple[Array, ...],
-          out: Array) -> tuple[ca.FunctionBuffer, Callable[[], None]]:
+def _bind(
+    fun: ca.Function, args: tuple[Array, ...], out: Array
+) -> tuple[ca.FunctionBuffer, Callable[[], None]]:
     """(FunctionBuffer, its eval) reading ``args`` and writing ``out`` in place."""
     buf, evaluate = fun.buffer()
     # The casadi stubs declare a size argument the runtime binding does not take.
@@ -192,8 +200,12 @@ def _post_function() -> ca.Function:
     cov_theta = (V @ ca.diag(w)) @ V.T
     theta = prior + cov_theta @ (f - H @ prior)
     ta = ca.vertcat(theta, -1.0)
-    out = _pack(POST, theta=theta, covms=_delta_covariance(theta, cov_theta).T,
-                fit=ca.vertcat(ca.dot(ta, Kw @ ta), ca.dot(ta, Ku @ ta)))
+    out = _pack(
+        POST,
+        theta=theta,
+        covms=_delta_covariance(theta, cov_theta).T,
+        fit=ca.vertcat(ca.dot(ta, Kw @ ta), ca.dot(ta, Ku @ ta)),
+    )
     return ca.Function("payload_post", [Kin, Vin, w, prior], [out])
 
 
@@ -208,8 +220,9 @@ class PostBuffer:
         self.w = np.zeros(4)
         self.prior = np.zeros(4)
         self.out = np.zeros(POST[-1].stop)
-        self._buf, self._eval = _bind(_post_function(), (self.K, self.V, self.w, self.prior),
-                                      self.out)
+        self._buf, self._eval = _bind(
+            _post_function(), (self.K, self.V, self.w, self.prior), self.out
+        )
 
     def eval(self) -> None:
         """Evaluate with the current inputs into ``out``."""

@@ -43,8 +43,9 @@ def validate(robot: Robot, poses: npt.ArrayLike, tensions: npt.ArrayLike) -> tup
     return X2, t2
 
 
-def single_or_none(robot: Robot, pose: npt.ArrayLike,
-                   tensions: npt.ArrayLike) -> tuple[Array, Array] | None:
+def single_or_none(
+    robot: Robot, pose: npt.ArrayLike, tensions: npt.ArrayLike
+) -> tuple[Array, Array] | None:
     """(X (6,), t (m,)) when they are one valid sample (cheap checks), else None."""
     X = np.asarray(pose, dtype=float)
     t = np.asarray(tensions, dtype=float)
@@ -74,13 +75,13 @@ def absolute_noise_std(robot: Robot, std: float | npt.ArrayLike | None) -> tuple
     s = np.broadcast_to(np.asarray(std, dtype=float), (robot.m,)).copy()
     # the estimators weigh by 1/σ²: σ must keep σ² and 1/σ² finite and non-zero
     if not np.all((s >= STD_RANGE[0]) & (s <= STD_RANGE[1])):
-        raise InvalidInputError(f"must be in [{STD_RANGE[0]:g}, {STD_RANGE[1]:g}]",
-                                "tension_std")
+        raise InvalidInputError(f"must be in [{STD_RANGE[0]:g}, {STD_RANGE[1]:g}]", "tension_std")
     return s, True
 
 
-def noise_std(robot: Robot, std: float | npt.ArrayLike | None, noise: str,
-              t: Array) -> tuple[Array, bool]:
+def noise_std(
+    robot: Robot, std: float | npt.ArrayLike | None, noise: str, t: Array
+) -> tuple[Array, bool]:
     """σ_t per cable (m,) or per sample and cable (N, m) [N], and whether its scale is known.
 
     noise "absolute": σ_t = std [N] (scalar or (m,)); "relative": σ_t,k,i = std × |t_k,i| (std a
@@ -89,8 +90,10 @@ def noise_std(robot: Robot, std: float | npt.ArrayLike | None, noise: str,
     :func:`~solvers.estimation.payload.model.fitted_tensions`); with std None the shape
     (1 or |t|) is used and the scale is estimated from the residuals."""
     if noise not in NOISE_MODELS:
-        raise InvalidInputError(f"unknown tension noise model '{noise}', expected one of "
-                                f"{list(NOISE_MODELS)}", "tension_noise")
+        raise InvalidInputError(
+            f"unknown tension noise model '{noise}', expected one of {list(NOISE_MODELS)}",
+            "tension_noise",
+        )
     if noise == "absolute":
         return absolute_noise_std(robot, std)
     scale, known = absolute_noise_std(robot, 1.0 if std is None else std)
@@ -108,7 +111,9 @@ def _defaults(robot: Robot) -> tuple[Array, Array, Array]:
 
 
 def absolute_noise_setup(
-    robot: Robot, std: float | npt.ArrayLike | None, prior_com: npt.ArrayLike | None,
+    robot: Robot,
+    std: float | npt.ArrayLike | None,
+    prior_com: npt.ArrayLike | None,
     bounds: bool,
 ) -> tuple[Array, bool, Array, Array | None]:
     """(σ_t (m,), scale known, prior θ (4,), box (3,) or None without bounds) for the absolute

@@ -95,8 +95,12 @@ class PayloadSeries:
     window: int
 
 
-def regressor(rotation: Array, lin_acc: Array | None = None, ang_acc: Array | None = None,
-              ang_vel: Array | None = None) -> Array:
+def regressor(
+    rotation: Array,
+    lin_acc: Array | None = None,
+    ang_acc: Array | None = None,
+    ang_vel: Array | None = None,
+) -> Array:
     """G (..., 6, 4) with −(the θ-linear part of the cable wrench) = G θ, θ = [m, h] (h = m s).
 
     rotation (..., 3, 3); lin_acc p̈ (..., 3) [m/s²], ang_acc ω̇ (..., 3) [rad/s²] and ang_vel ω
@@ -125,8 +129,13 @@ def regressor(rotation: Array, lin_acc: Array | None = None, ang_acc: Array | No
 def static_G3(R: tuple[float, ...]) -> Array:
     """Rows 2–4 of G (3, 4) for a static sample (B Jᵀ); R (9,) row-major rotation."""
     g = GRAVITY
-    return np.array(((-g, 0.0, 0.0, 0.0), (0.0, -g * R[3], -g * R[4], -g * R[5]),
-                     (0.0, g * R[0], g * R[1], g * R[2])))
+    return np.array(
+        (
+            (-g, 0.0, 0.0, 0.0),
+            (0.0, -g * R[3], -g * R[4], -g * R[5]),
+            (0.0, g * R[0], g * R[1], g * R[2]),
+        )
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -165,8 +174,14 @@ def nominal_theta(robot: Robot, prior_com: npt.ArrayLike | None) -> Array:
     return out
 
 
-def known_dynamics(robot: Robot, X: Array, G: Array, acc: Array | None, twist: Array | None,
-                   theta_ref: Array | None) -> Array:
+def known_dynamics(
+    robot: Robot,
+    X: Array,
+    G: Array,
+    acc: Array | None,
+    twist: Array | None,
+    theta_ref: Array | None,
+) -> Array:
     """b (N, 6) = dynamic_wrench(reference load) + G θ_ref: the part of the cable wrench not
     linear in θ (rotational inertia about P, package docstring), for the reference load θ_ref
     (None: the nominal platform). Zero without a known platform (mass ≤ 0)."""
@@ -181,9 +196,16 @@ def known_dynamics(robot: Robot, X: Array, G: Array, acc: Array | None, twist: A
     return D + G @ theta_ref
 
 
-def information(robot: Robot, X: Array, t: Array, model: GeometricModel, sigma_t: Array,
-                acc: Array | None, twist: Array | None,
-                theta_ref: Array | None = None) -> Information:
+def information(
+    robot: Robot,
+    X: Array,
+    t: Array,
+    model: GeometricModel,
+    sigma_t: Array,
+    acc: Array | None,
+    twist: Array | None,
+    theta_ref: Array | None = None,
+) -> Information:
     """Per-sample information of N samples (vectorised; any motion).
 
     X (N, 6) poses, t (N, m) tensions [N], sigma_t (m,) or (N, m) [N]; acc, twist (N, 6) or
@@ -203,7 +225,8 @@ def information(robot: Robot, X: Array, t: Array, model: GeometricModel, sigma_t
     QGy = np.linalg.solve(Sigma, np.concatenate([G, y[..., None]], axis=-1))  # (N, 6, 5)
     GT = np.swapaxes(G, -1, -2)
     return Information(
-        G=G, y=y,
+        G=G,
+        y=y,
         H=GT @ QGy[..., :4],
         f=np.einsum("nji,nj->ni", G, QGy[..., 4]),
         S=np.einsum("nj,nj->n", y, QGy[..., 4]),
@@ -213,8 +236,15 @@ def information(robot: Robot, X: Array, t: Array, model: GeometricModel, sigma_t
     )
 
 
-def fitted_tensions(robot: Robot, X: Array, t: Array, model: GeometricModel, sigma_t: Array,
-                    info: Information, theta: Array) -> Array:
+def fitted_tensions(
+    robot: Robot,
+    X: Array,
+    t: Array,
+    model: GeometricModel,
+    sigma_t: Array,
+    info: Information,
+    theta: Array,
+) -> Array:
     """The tensions the estimate θ (4,) or per sample (N, 4) predicts (N, m) [N]: the
     maximum-likelihood correction
     of the measured t (N, m) onto the equilibrium of θ,
@@ -248,8 +278,9 @@ class StaticSample:
     wrss: float  # yₒᵀ Σₒₒ⁻¹ yₒ
 
 
-def static_sample(kern: WrenchKernel, X: Array, t: Array, s2: Array, neg_inv_s2: Array
-                  ) -> StaticSample:
+def static_sample(
+    kern: WrenchKernel, X: Array, t: Array, s2: Array, neg_inv_s2: Array
+) -> StaticSample:
     """The static-sample pieces (numpy) at pose X (6,), tensions t (m,) [N], σ_t² (m,) [N²] and
     −1/σ_t² (m,) (precomputed by per-cycle callers)."""
     x = X.tolist()
@@ -264,5 +295,11 @@ def static_sample(kern: WrenchKernel, X: Array, t: Array, s2: Array, neg_inv_s2:
     r3 = D[:, 3]
     y = np.empty(6)
     y[STATIC_ROW_ORDER] = Z[:, 6]
-    return StaticSample(rotation_tuple(x[3], x[4], x[5]), y, Z[3:, 3:6] - D[:, :3],
-                        Z[3:, 6] - r3, r3, float(Z[:3, 6] @ sol[:, 3]))
+    return StaticSample(
+        rotation_tuple(x[3], x[4], x[5]),
+        y,
+        Z[3:, 3:6] - D[:, :3],
+        Z[3:, 6] - r3,
+        r3,
+        float(Z[:3, 6] @ sol[:, 3]),
+    )

@@ -121,8 +121,9 @@ def estimate_payload(
         sigma_t, known = noise_std(robot, tension_std, tension_noise, t)
         prior, box = nominal_theta(robot, prior_com), platform_box(robot, bounds)
         if static and X.shape[0] == 1:
-            return _single_relative(robot, X, t, model, sigma_t, known, prior, box, min_mass,
-                                    tension_std)
+            return _single_relative(
+                robot, X, t, model, sigma_t, known, prior, box, min_mass, tension_std
+            )
     acc = motion(accelerations, X.shape[0], "accelerations")
     twist = motion(twists, X.shape[0], "twists")
     info = information(robot, X, t, model, sigma_t, acc, twist)
@@ -139,8 +140,9 @@ def estimate_payload(
     for _ in range(RELATIVE_PASSES):  # weights from the predicted tensions
         t_hat = fitted_tensions(robot, X, t, model, sigma_t, info, theta)
         sigma_t, _ = noise_std(robot, tension_std, tension_noise, t_hat)
-        info = information(robot, X, t, model, sigma_t, acc, twist,
-                           theta_ref=None if ref is None else theta)
+        info = information(
+            robot, X, t, model, sigma_t, acc, twist, theta_ref=None if ref is None else theta
+        )
         est, new = _estimate_from(info, prior, box, min_mass, known)
         moved = float(np.abs(new - theta).max())
         theta = new
@@ -150,8 +152,16 @@ def estimate_payload(
 
 
 def _single_relative(
-    robot: Robot, X: Array, t: Array, model: GeometricModel, sigma_t: Array, known: bool,
-    prior: Array, box: Array | None, min_mass: float, tension_std: float | npt.ArrayLike | None,
+    robot: Robot,
+    X: Array,
+    t: Array,
+    model: GeometricModel,
+    sigma_t: Array,
+    known: bool,
+    prior: Array,
+    box: Array | None,
+    min_mass: float,
+    tension_std: float | npt.ArrayLike | None,
 ) -> PayloadEstimate:
     """One static sample (1, 6) / (1, m) with relative noise: :func:`_single_static`
     re-weighted with the tensions its estimate predicts until θ settles."""
@@ -159,8 +169,12 @@ def _single_relative(
     theta = np.r_[est.mass, est.mass * est.com]
     for _ in range(RELATIVE_PASSES):
         info = information(robot, X, t, model, sigma_t, None, None)
-        sigma_t, _ = noise_std(robot, tension_std, "relative",
-                               fitted_tensions(robot, X, t, model, sigma_t, info, theta))
+        sigma_t, _ = noise_std(
+            robot,
+            tension_std,
+            "relative",
+            fitted_tensions(robot, X, t, model, sigma_t, info, theta),
+        )
         est = _single_static(robot, X[0], t[0], model, sigma_t[0], known, prior, box, min_mass)
         new = np.r_[est.mass, est.mass * est.com]
         moved = float(np.abs(new - theta).max())
@@ -170,8 +184,9 @@ def _single_relative(
     return est
 
 
-def _estimate_from(info: Information, prior: Array, box: Array | None, min_mass: float,
-                   known: bool) -> tuple[PayloadEstimate, Array]:
+def _estimate_from(
+    info: Information, prior: Array, box: Array | None, min_mass: float, known: bool
+) -> tuple[PayloadEstimate, Array]:
     """(estimate, θ (4,)) over all the samples of ``info``."""
     n = info.G.shape[0]
     H, f, S = info.H.sum(axis=0), info.f.sum(axis=0), float(info.S.sum())
@@ -186,8 +201,15 @@ def _estimate_from(info: Information, prior: Array, box: Array | None, min_mass:
 
 
 def _single_compiled(
-    robot: Robot, X: Array, t: Array, model: GeometricModel, sigma_t: Array, known: bool,
-    prior: Array, box: Array | None, min_mass: float,
+    robot: Robot,
+    X: Array,
+    t: Array,
+    model: GeometricModel,
+    sigma_t: Array,
+    known: bool,
+    prior: Array,
+    box: Array | None,
+    min_mass: float,
 ) -> PayloadEstimate | None:
     """One static sample through the compiled function; None when the numpy path must take over
     (non-finite geometry, or a bound violated: the bounded QP lives there)."""
@@ -206,13 +228,28 @@ def _single_compiled(
     cov = out[STATIC.covms].reshape(4, 4) * sigma2
     m = float(theta[0])
     return estimate_from_covariance(
-        m, theta[1:] * inverse_mass(m), cov, np.array(obs_l), observability_status(all(obs_l)),
-        residual=res, sigma2=sigma2, samples=1.0, residual_rms=math.sqrt(max(rsq, 0.0)))
+        m,
+        theta[1:] * inverse_mass(m),
+        cov,
+        np.array(obs_l),
+        observability_status(all(obs_l)),
+        residual=res,
+        sigma2=sigma2,
+        samples=1.0,
+        residual_rms=math.sqrt(max(rsq, 0.0)),
+    )
 
 
 def _single_static(
-    robot: Robot, X: Array, t: Array, model: GeometricModel, sigma_t: Array, known: bool,
-    prior: Array, box: Array | None, min_mass: float,
+    robot: Robot,
+    X: Array,
+    t: Array,
+    model: GeometricModel,
+    sigma_t: Array,
+    known: bool,
+    prior: Array,
+    box: Array | None,
+    min_mass: float,
 ) -> PayloadEstimate:
     """One static sample (numpy): θ = J u + n (n·θ_prior) from μ̂; the bounded QP only when a
     bound is violated. Same result as the generic path (tested)."""
@@ -224,10 +261,17 @@ def _single_static(
     m, u1, u2 = -mu0 / g, mu2 / g, -mu1 / g
     _, hx0, hy0, hz0 = prior.tolist()
     vz = R[6] * hx0 + R[7] * hy0 + R[8] * hz0  # (R h)_z kept at the prior
-    theta = np.array((m, R[0] * u1 + R[3] * u2 + R[6] * vz, R[1] * u1 + R[4] * u2 + R[7] * vz,
-                      R[2] * u1 + R[5] * u2 + R[8] * vz))
-    obs = np.array((abs(R[6]) < COMPONENT_TOL, abs(R[7]) < COMPONENT_TOL,
-                    abs(R[8]) < COMPONENT_TOL))
+    theta = np.array(
+        (
+            m,
+            R[0] * u1 + R[3] * u2 + R[6] * vz,
+            R[1] * u1 + R[4] * u2 + R[7] * vz,
+            R[2] * u1 + R[5] * u2 + R[8] * vz,
+        )
+    )
+    obs = np.array(
+        (abs(R[6]) < COMPONENT_TOL, abs(R[7]) < COMPONENT_TOL, abs(R[8]) < COMPONENT_TOL)
+    )
     wrss, r3 = st.wrss, st.r3
     solved = None
     if box is not None and not inside(theta, box, min_mass):
@@ -238,8 +282,17 @@ def _single_static(
         H = G3.T @ Ci @ G3
         V = np.zeros((4, 4))
         V[1:, 3] = R[6:9]
-        solved = bound(H, H @ theta, theta, JB @ st.C @ JB.T, V, [True, True, True, False],
-                       prior, box, min_mass)
+        solved = bound(
+            H,
+            H @ theta,
+            theta,
+            JB @ st.C @ JB.T,
+            V,
+            [True, True, True, False],
+            prior,
+            box,
+            min_mass,
+        )
         r3 = st.y[2:5] - G3 @ solved.theta
         d = st.mu - st.y[2:5] + r3  # μ̂ − G₃ θ_b
         wrss = wrss + float(d @ Ci @ d)
@@ -254,9 +307,26 @@ def _single_static(
     # covariance of [m, s] = σ² (D J B⁻¹) C (D J B⁻¹)ᵀ, D the delta-method Jacobian
     mi = inverse_mass(m)
     sx, sy, sz = theta[1] * mi, theta[2] * mi, theta[3] * mi
-    M = np.array(((1.0, 0.0, 0.0), (-sx * mi, R[0] * mi, R[3] * mi),
-                  (-sy * mi, R[1] * mi, R[4] * mi), (-sz * mi, R[2] * mi, R[5] * mi))) @ B_INV
+    M = (
+        np.array(
+            (
+                (1.0, 0.0, 0.0),
+                (-sx * mi, R[0] * mi, R[3] * mi),
+                (-sy * mi, R[1] * mi, R[4] * mi),
+                (-sz * mi, R[2] * mi, R[5] * mi),
+            )
+        )
+        @ B_INV
+    )
     cov = (sigma2 * M) @ st.C @ M.T
     return estimate_from_covariance(
-        m, np.array((sx, sy, sz)), cov, obs, observability_status(bool(obs.all())),
-        residual=res, sigma2=sigma2, samples=1.0, residual_rms=rms)
+        m,
+        np.array((sx, sy, sz)),
+        cov,
+        obs,
+        observability_status(bool(obs.all())),
+        residual=res,
+        sigma2=sigma2,
+        samples=1.0,
+        residual_rms=rms,
+    )

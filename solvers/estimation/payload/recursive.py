@@ -138,8 +138,11 @@ class RecursivePayloadEstimator:
         if single is not None and self._buffer(single[0], single[1]):
             out = self._buffer.out
             new = out[STATIC.K].reshape(2, 5, 5)
-            self._last = (out[STATIC.G3].reshape(3, 4).copy(), out[STATIC.y][2:5].copy(),
-                          scalar(out, STATIC.yo_max))
+            self._last = (
+                out[STATIC.G3].reshape(3, 4).copy(),
+                out[STATIC.y][2:5].copy(),
+                scalar(out, STATIC.yo_max),
+            )
             n_new = 1.0
         elif single is not None:  # numpy fallback (singular model-II geometry in the compiled path)
             new = self._static_information(single[0], single[1])
@@ -196,9 +199,13 @@ class RecursivePayloadEstimator:
         th = np.concatenate((solved.theta, _MINUS_ONE))
         rss, uss = ((self._K @ th) @ th).tolist()
         dof = 6 * self._count - solved.rank
-        return finish(solved, noise_variance(max(rss, 0.0), dof, self._known),
-                      self._latest_residual(solved.theta), self._count,
-                      math.sqrt(max(uss, 0.0) / self._count))
+        return finish(
+            solved,
+            noise_variance(max(rss, 0.0), dof, self._known),
+            self._latest_residual(solved.theta),
+            self._count,
+            math.sqrt(max(uss, 0.0) / self._count),
+        )
 
     def _estimate_compiled(self) -> PayloadEstimate | None:
         """estimate() through LAPACK dsyevd + one compiled evaluation; None when a bound is
@@ -223,7 +230,13 @@ class RecursivePayloadEstimator:
         cov = out[POST.covms].reshape(4, 4) * sigma2
         m = float(theta[0])
         return estimate_from_covariance(
-            m, theta[1:] * inverse_mass(m), cov, np.array(observable_components(V, keep)),
-            observability_status(rank == 4), residual=self._latest_residual(theta),
-            sigma2=sigma2, samples=self._count,
-            residual_rms=math.sqrt(max(uss, 0.0) / self._count))
+            m,
+            theta[1:] * inverse_mass(m),
+            cov,
+            np.array(observable_components(V, keep)),
+            observability_status(rank == 4),
+            residual=self._latest_residual(theta),
+            sigma2=sigma2,
+            samples=self._count,
+            residual_rms=math.sqrt(max(uss, 0.0) / self._count),
+        )

@@ -36,15 +36,20 @@ def inside(theta: Array, box: Array, min_mass: float) -> bool:
     m, hx, hy, hz = theta.tolist()
     bx, by, bz = box.tolist()
     tol = _BOUND_TOL
-    return (m >= min_mass and abs(hx) <= bx * m + tol and abs(hy) <= by * m + tol
-            and abs(hz) <= bz * m + tol)
+    return (
+        m >= min_mass
+        and abs(hx) <= bx * m + tol
+        and abs(hy) <= by * m + tol
+        and abs(hz) <= bz * m + tol
+    )
 
 
 def outside(theta: Array, box: Array, min_mass: float) -> npt.NDArray[np.bool_]:
     """Vectorised ``not inside`` for θ (N, 4) -> (N,) bool."""
     m = theta[:, 0]
     return (m < min_mass) | np.any(
-        np.abs(theta[:, 1:]) > box * np.maximum(m, 0)[:, None] + _BOUND_TOL, axis=1)
+        np.abs(theta[:, 1:]) > box * np.maximum(m, 0)[:, None] + _BOUND_TOL, axis=1
+    )
 
 
 @lru_cache(maxsize=1)
@@ -66,8 +71,9 @@ def _constraint_matrix(box: Array) -> Array:
     return A
 
 
-def solve_information(H: Array, f: Array, prior: Array, box: Array | None,
-                      min_mass: float) -> Solved:
+def solve_information(
+    H: Array, f: Array, prior: Array, box: Array | None, min_mass: float
+) -> Solved:
     """Minimum-deviation-from-prior solution of H θ = f (H (4, 4), f (4,), prior θ (4,)),
     plus the bounds (box (3,) [m] or None, min_mass [kg])."""
     # One scale for all of θ (h = m s per metre of lever is commensurate with m): a near-zero
@@ -82,16 +88,24 @@ def solve_information(H: Array, f: Array, prior: Array, box: Array | None,
             return Solved(theta_f, cov_f, ALL_OBSERVABLE, PayloadStatus.OK, 4)
     lam_l = lam.tolist()
     keep_l = observable_directions(lam_l)
-    cov = (V * np.array([1.0 / (v * c) if k else 0.0 for v, k in zip(lam_l, keep_l, strict=True)])
-           ) @ V.T
+    cov = (
+        V * np.array([1.0 / (v * c) if k else 0.0 for v, k in zip(lam_l, keep_l, strict=True)])
+    ) @ V.T
     theta = cov @ (f - H @ prior)
     theta += prior
     return bound(H, f, theta, cov, V, keep_l, prior, box, min_mass)
 
 
 def bound(
-    H: Array, f: Array, theta: Array, cov: Array, V: Array, keep: list[bool],
-    prior: Array, box: Array | None, min_mass: float,
+    H: Array,
+    f: Array,
+    theta: Array,
+    cov: Array,
+    V: Array,
+    keep: list[bool],
+    prior: Array,
+    box: Array | None,
+    min_mass: float,
 ) -> Solved:
     """Observability from the null space V[:, ~keep] (V (4, 4) eigenvectors of H, keep (4,)
     its observable directions), then the bounded QP if θ (4,) violates the bounds."""
@@ -105,8 +119,15 @@ def bound(
     Hq = H + 1e-8 * max(float(np.trace(H)), 1.0) * (Vu @ Vu.T)
     g = -(f + (Hq - H) @ prior)
     qp = _bounded_qp()
-    sol = qp(h=Hq, g=g, a=_constraint_matrix(box), lba=np.r_[min_mass, np.zeros(6)],
-             uba=np.full(7, np.inf), lbx=-np.inf, ubx=np.inf)
+    sol = qp(
+        h=Hq,
+        g=g,
+        a=_constraint_matrix(box),
+        lba=np.r_[min_mass, np.zeros(6)],
+        uba=np.full(7, np.inf),
+        lbx=-np.inf,
+        ubx=np.inf,
+    )
     if not qp.stats().get("success", False):
         return Solved(theta, cov, observable, PayloadStatus.SOLVER_FAILED, rank)
     theta_b = np.asarray(sol["x"]).ravel()

@@ -115,39 +115,83 @@ class Solved(NamedTuple):
 
 
 def estimate_from_covariance(
-    mass: float, com: Array, cov: Array, observable: Array, status: PayloadStatus, *,
-    residual: float, sigma2: float, samples: float, residual_rms: float,
+    mass: float,
+    com: Array,
+    cov: Array,
+    observable: Array,
+    status: PayloadStatus,
+    *,
+    residual: float,
+    sigma2: float,
+    samples: float,
+    residual_rms: float,
 ) -> PayloadEstimate:
     """A PayloadEstimate from cov (4, 4) of [m, s] (σ² included; masked here, in place)."""
     com_status = mask_unobservable(cov, observable.tolist())
     std = np.sqrt(np.maximum(cov.diagonal(), 0.0))
     return PayloadEstimate(
-        mass=mass, com=com, std_mass=float(std[0]), std_com=std[1:], covariance=cov,
-        observable=observable, com_status=com_status, status=status, residual=residual,
-        sigma=math.sqrt(sigma2), samples=samples, residual_rms=residual_rms,
+        mass=mass,
+        com=com,
+        std_mass=float(std[0]),
+        std_com=std[1:],
+        covariance=cov,
+        observable=observable,
+        com_status=com_status,
+        status=status,
+        residual=residual,
+        sigma=math.sqrt(sigma2),
+        samples=samples,
+        residual_rms=residual_rms,
     )
 
 
-def finish(solved: Solved, sigma2: float, residual: float, samples: float,
-           residual_rms: float = float("nan")) -> PayloadEstimate:
+def finish(
+    solved: Solved,
+    sigma2: float,
+    residual: float,
+    samples: float,
+    residual_rms: float = float("nan"),
+) -> PayloadEstimate:
     """The estimate of a solved information set: [m, s] = φ(θ) and its covariance
     σ² (dφ/dθ) H⁺ (dφ/dθ)ᵀ (delta method)."""
     m, hx, hy, hz = solved.theta.tolist()
     mi = inverse_mass(m)
     sx, sy, sz = hx * mi, hy * mi, hz * mi
-    J = np.array(((1.0, 0.0, 0.0, 0.0), (-sx * mi, mi, 0.0, 0.0), (-sy * mi, 0.0, mi, 0.0),
-                  (-sz * mi, 0.0, 0.0, mi)))
+    J = np.array(
+        (
+            (1.0, 0.0, 0.0, 0.0),
+            (-sx * mi, mi, 0.0, 0.0),
+            (-sy * mi, 0.0, mi, 0.0),
+            (-sz * mi, 0.0, 0.0, mi),
+        )
+    )
     cov = (sigma2 * J) @ solved.cov_theta @ J.T
     return estimate_from_covariance(
-        m, np.array((sx, sy, sz)), cov, solved.observable, solved.status, residual=residual,
-        sigma2=sigma2, samples=samples, residual_rms=residual_rms)
+        m,
+        np.array((sx, sy, sz)),
+        cov,
+        solved.observable,
+        solved.status,
+        residual=residual,
+        sigma2=sigma2,
+        samples=samples,
+        residual_rms=residual_rms,
+    )
 
 
 def no_data_estimate() -> PayloadEstimate:
     """The estimate before any information (status NO_DATA: NaN values, infinite std)."""
     return PayloadEstimate(
-        mass=float("nan"), com=np.full(3, np.nan), std_mass=float("inf"),
-        std_com=np.full(3, np.inf), covariance=np.full((4, 4), np.inf),
-        observable=np.zeros(3, dtype=bool), com_status=_NO_STATUS, status=PayloadStatus.NO_DATA,
-        residual=float("nan"), sigma=float("nan"), samples=0.0, residual_rms=float("nan"),
+        mass=float("nan"),
+        com=np.full(3, np.nan),
+        std_mass=float("inf"),
+        std_com=np.full(3, np.inf),
+        covariance=np.full((4, 4), np.inf),
+        observable=np.zeros(3, dtype=bool),
+        com_status=_NO_STATUS,
+        status=PayloadStatus.NO_DATA,
+        residual=float("nan"),
+        sigma=float("nan"),
+        samples=0.0,
+        residual_rms=float("nan"),
     )

@@ -81,22 +81,47 @@ def estimate_payload_series(
 
     counts = np.minimum(np.arange(1, n + 1), window).astype(float)
     prior, box = nominal_theta(robot, prior_com), platform_box(robot, bounds)
-    series = _solve_series(windowed(info.H), windowed(info.f), windowed(info.S), counts, prior,
-                           box, min_mass, known, window)
+    series = _solve_series(
+        windowed(info.H),
+        windowed(info.f),
+        windowed(info.S),
+        counts,
+        prior,
+        box,
+        min_mass,
+        known,
+        window,
+    )
     for _ in range(RELATIVE_SERIES_PASSES if tension_noise == "relative" else 0):
         last = np.minimum(np.arange(n) + window - 1, n - 1)
         theta = np.c_[series.mass, series.mass[:, None] * series.com][last]
         t_hat = fitted_tensions(robot, X, t, model, sigma_t, info, theta)
         sigma_t, _ = noise_std(robot, tension_std, tension_noise, t_hat)
         info = information(robot, X, t, model, sigma_t, acc, twist)
-        series = _solve_series(windowed(info.H), windowed(info.f), windowed(info.S), counts,
-                               prior, box, min_mass, known, window)
+        series = _solve_series(
+            windowed(info.H),
+            windowed(info.f),
+            windowed(info.S),
+            counts,
+            prior,
+            box,
+            min_mass,
+            known,
+            window,
+        )
     return series
 
 
 def _solve_series(
-    H: Array, f: Array, S: Array, counts: Array, prior: Array, box: Array | None,
-    min_mass: float, known: bool, window: int,
+    H: Array,
+    f: Array,
+    S: Array,
+    counts: Array,
+    prior: Array,
+    box: Array | None,
+    min_mass: float,
+    known: bool,
+    window: int,
 ) -> PayloadSeries:
     """Batched :func:`~.solve.solve_information` + delta method over N information sets
     (H (N, 4, 4), f (N, 4), S (N,), counts (N,) samples in each)."""
@@ -114,12 +139,14 @@ def _solve_series(
     status = [observability_status(bool(o.all())) for o in obs]
     if box is not None:
         for k in np.flatnonzero(outside(theta, box, min_mass)):
-            solved = bound(H[k], f[k], theta[k], cov[k], V[k], keep[k].tolist(), prior, box,
-                           min_mass)
+            solved = bound(
+                H[k], f[k], theta[k], cov[k], V[k], keep[k].tolist(), prior, box, min_mass
+            )
             theta[k] = solved.theta
             status[k] = solved.status
-    rss = np.maximum(S - 2 * np.einsum("ni,ni->n", theta, f)
-                     + np.einsum("ni,nij,nj->n", theta, H, theta), 0.0)
+    rss = np.maximum(
+        S - 2 * np.einsum("ni,ni->n", theta, f) + np.einsum("ni,nij,nj->n", theta, H, theta), 0.0
+    )
     dof = 6 * counts - rank
     sigma2 = np.ones(n) if known else np.where(dof > 0, rss / np.maximum(dof, 1), 0.0)
     mass = theta[:, 0]

@@ -110,15 +110,21 @@ KIND_EMPTY, KIND_POINT, KIND_SEGMENT, KIND_POLYGON = range(4)
 
 
 def jit(fn: F) -> F:
-    return numba.njit(cache=True, fastmath=False, nogil=True,  # type: ignore[return-value]
-                      error_model="numpy")(fn)
+    return numba.njit(
+        cache=True,
+        fastmath=False,
+        nogil=True,  # type: ignore[return-value]
+        error_model="numpy",
+    )(fn)
 
 
 #: compiled copies of the one rule / formula / layout (tests check them against the reference)
 short_cable_tolerance = numba.njit(cache=True, error_model="numpy")(_short_cable_tolerance)
 verdict_code = numba.njit(cache=True, error_model="numpy")(_verdict_code)
-centroid = cast(Callable[[Array, Array], tuple[float, float, float]],  # the reference's
-                numba.njit(cache=True, error_model="numpy")(_centroid))  # lists, for arrays
+centroid = cast(
+    Callable[[Array, Array], tuple[float, float, float]],  # the reference's
+    numba.njit(cache=True, error_model="numpy")(_centroid),
+)  # lists, for arrays
 robot_layout = numba.njit(cache=True, error_model="numpy")(records.robot_layout)
 output_layout = numba.njit(cache=True, error_model="numpy")(records.output_layout)
 
@@ -129,11 +135,11 @@ def robot_arrays(robot: Array) -> tuple[RobotLayout, Array, Array, Array, Array,
     m s_p (3,)) as views of the robot record."""
     m = int(robot[R_M])
     rl = robot_layout(m)
-    A = robot[rl.exit_points:rl.exit_points + 3 * m].reshape((m, 3))
-    Bp = robot[rl.anchors:rl.anchors + 3 * m].reshape((m, 3))
-    ES = robot[rl.stiffness:rl.stiffness + m]
-    dead = robot[rl.dead_lengths:rl.dead_lengths + m]
-    mcom = robot[rl.mass_com:rl.mass_com + 3]
+    A = robot[rl.exit_points : rl.exit_points + 3 * m].reshape((m, 3))
+    Bp = robot[rl.anchors : rl.anchors + 3 * m].reshape((m, 3))
+    ES = robot[rl.stiffness : rl.stiffness + m]
+    dead = robot[rl.dead_lengths : rl.dead_lengths + m]
+    mcom = robot[rl.mass_com : rl.mass_com + 3]
     return rl, A, Bp, ES, dead, mcom
 
 
@@ -190,8 +196,9 @@ def wrench_point(pose: Array, A: Array, Bp: Array) -> tuple[Array, Array, Array,
 
 
 @jit
-def wrench_point_into(pose: Array, A: Array, Bp: Array, R: Array, W: Array, ln: Array,
-                      b: Array) -> bool:
+def wrench_point_into(
+    pose: Array, A: Array, Bp: Array, R: Array, W: Array, ln: Array, b: Array
+) -> bool:
     """W (6, m), lengths (m,) and b = R b_i (m, 3) into W, ln, b for point exit points (model
     I) at the pose (6,) with rotation R, from the differences A_i − p − R b_i; False (W
     undefined, left 0) if a cable is shorter than :func:`length_tolerance`."""
@@ -265,8 +272,17 @@ def lu_solve(A: Array, B: Array) -> bool:
 
 
 @jit
-def partition(W: Array, w: Array, j1: int, j2: int, basic: IntArray,
-              tp: Array, N: Array, WB: Array, rhs: Array) -> bool:
+def partition(
+    W: Array,
+    w: Array,
+    j1: int,
+    j2: int,
+    basic: IntArray,
+    tp: Array,
+    N: Array,
+    WB: Array,
+    rhs: Array,
+) -> bool:
     """t_p, N (m, 2) with λ = (t_j1, t_j2) (``polygon.partition_parametrisation``); WB (6, 6)
     and rhs (6, 3) are scratch."""
     nb = basic.shape[0]
@@ -295,21 +311,36 @@ def partition(W: Array, w: Array, j1: int, j2: int, basic: IntArray,
 
 # --- polygon --------------------------------------------------------------------------------
 @jit
-def clip_box(x0: float, x1: float, y0: float, y1: float, box_labels: IntArray,
-             a1: Array, a2: Array, bb: Array, labels: IntArray, nc: int, tol: float,
-             xs: Array, ys: Array, ls: IntArray, fw: Array, iw: IntArray) -> int:
+def clip_box(
+    x0: float,
+    x1: float,
+    y0: float,
+    y1: float,
+    box_labels: IntArray,
+    a1: Array,
+    a2: Array,
+    bb: Array,
+    labels: IntArray,
+    nc: int,
+    tol: float,
+    xs: Array,
+    ys: Array,
+    ls: IntArray,
+    fw: Array,
+    iw: IntArray,
+) -> int:
     """``polygon.clip_polygon`` with a box start; corners into xs, ys, ls; returns their
     count. fw (5 cap,) and iw (2 cap,) are scratch (cap = xs.shape[0])."""
     cap = xs.shape[0]
     if x0 > x1 + tol or y0 > y1 + tol:
         return 0
     cx = fw[0:cap]
-    cy = fw[cap:2 * cap]
-    nx = fw[2 * cap:3 * cap]
-    ny = fw[3 * cap:4 * cap]
-    s = fw[4 * cap:5 * cap]
+    cy = fw[cap : 2 * cap]
+    nx = fw[2 * cap : 3 * cap]
+    ny = fw[3 * cap : 4 * cap]
+    s = fw[4 * cap : 5 * cap]
     cl = iw[0:cap]
-    nl = iw[cap:2 * cap]
+    nl = iw[cap : 2 * cap]
     cx[0], cx[1], cx[2], cx[3] = x0, x1, x1, x0
     cy[0], cy[1], cy[2], cy[3] = y0, y0, y1, y1
     for q in range(4):
@@ -375,8 +406,19 @@ def clip_box(x0: float, x1: float, y0: float, y1: float, box_labels: IntArray,
 
 
 @jit
-def polygon_partition(tp: Array, N: Array, lo: Array, hi: Array, j1: int, j2: int,
-                      xs: Array, ys: Array, ls: IntArray, fw: Array, iw: IntArray) -> int:
+def polygon_partition(
+    tp: Array,
+    N: Array,
+    lo: Array,
+    hi: Array,
+    j1: int,
+    j2: int,
+    xs: Array,
+    ys: Array,
+    ls: IntArray,
+    fw: Array,
+    iw: IntArray,
+) -> int:
     """``polygon.polygon_from_partition``: corners into xs, ys, ls; returns their count.
     fw (8 m + 5 cap,) and iw (6 m + 4 + 2 cap,) are scratch (cap = xs.shape[0])."""
     m = tp.shape[0]
@@ -386,14 +428,14 @@ def polygon_partition(tp: Array, N: Array, lo: Array, hi: Array, j1: int, j2: in
     tol = 1e-12 * scale
     x0, x1 = lo[j1] - tp[j1], hi[j1] - tp[j1]
     y0, y1 = lo[j2] - tp[j2], hi[j2] - tp[j2]
-    cut = fw[0:2 * m]
-    a1 = fw[2 * m:4 * m]
-    a2 = fw[4 * m:6 * m]
-    bb = fw[6 * m:8 * m]
-    idx = iw[0:2 * m]
-    up = iw[2 * m:4 * m]
-    labels = iw[4 * m:6 * m]
-    box = iw[6 * m:6 * m + 4]
+    cut = fw[0 : 2 * m]
+    a1 = fw[2 * m : 4 * m]
+    a2 = fw[4 * m : 6 * m]
+    bb = fw[6 * m : 8 * m]
+    idx = iw[0 : 2 * m]
+    up = iw[2 * m : 4 * m]
+    labels = iw[4 * m : 6 * m]
+    box = iw[6 * m : 6 * m + 4]
     nc = 0
     for i in range(m):
         if i == j1:
@@ -415,8 +457,9 @@ def polygon_partition(tp: Array, N: Array, lo: Array, hi: Array, j1: int, j2: in
     for a in range(1, nc):
         kc, ki, ku = cut[a], idx[a], up[a]
         b = a - 1
-        while b >= 0 and (cut[b] < kc or (cut[b] == kc and (
-                idx[b] < ki or (idx[b] == ki and up[b] < ku)))):
+        while b >= 0 and (
+            cut[b] < kc or (cut[b] == kc and (idx[b] < ki or (idx[b] == ki and up[b] < ku)))
+        ):
             cut[b + 1], idx[b + 1], up[b + 1] = cut[b], idx[b], up[b]
             b -= 1
         cut[b + 1], idx[b + 1], up[b + 1] = kc, ki, ku
@@ -427,15 +470,27 @@ def polygon_partition(tp: Array, N: Array, lo: Array, hi: Array, j1: int, j2: in
         else:
             a1[q], a2[q], bb[q], labels[q] = -N[i, 0], -N[i, 1], -(lo[i] - tp[i]), i
     box[0], box[1], box[2], box[3] = j2, -j1 - 1, -j2 - 1, j1
-    return clip_box(x0, x1, y0, y1, box, a1, a2, bb, labels, nc, tol, xs, ys, ls,
-                    fw[8 * m:], iw[6 * m + 4:])
+    return clip_box(
+        x0, x1, y0, y1, box, a1, a2, bb, labels, nc, tol, xs, ys, ls, fw[8 * m :], iw[6 * m + 4 :]
+    )
 
 
 # --- stiffness ------------------------------------------------------------------------------
 @jit
-def stiffness_affine(W: Array, ln: Array, b: Array, kc: Array, tp: Array, N: Array,
-                     D: Array, use_d: bool, Kg: Array, K: Array, blk: Array,
-                     cs: Array) -> None:
+def stiffness_affine(
+    W: Array,
+    ln: Array,
+    b: Array,
+    kc: Array,
+    tp: Array,
+    N: Array,
+    D: Array,
+    use_d: bool,
+    Kg: Array,
+    K: Array,
+    blk: Array,
+    cs: Array,
+) -> None:
     """K[0] = K_p + K_g + K_a(t_p), K[1] = K_a(N[:, 0]), K[2] = K_a(N[:, 1]) into K (108,),
     the three (6, 6) row-major one after the other.
 
@@ -475,8 +530,7 @@ def stiffness_affine(W: Array, ln: Array, b: Array, kc: Array, tp: Array, N: Arr
             for c in range(3):
                 eye = 1.0 if r == c else 0.0
                 blk[6 * r + c] = eye - W[r, i] * W[c, i]
-                blk[6 * (r + 3) + c + 3] = (bbn * eye - b[i, r] * b[i, c]
-                                            - W[3 + r, i] * W[3 + c, i])
+                blk[6 * (r + 3) + c + 3] = bbn * eye - b[i, r] * b[i, c] - W[3 + r, i] * W[3 + c, i]
                 blk[6 * r + c + 3] = -W[r, i] * W[3 + c, i]
                 blk[6 * (r + 3) + c] = -W[3 + r, i] * W[c, i]
         # ± [b]x
@@ -547,8 +601,9 @@ def lu_solve6(a: Array, x: Array) -> bool:
 
 
 @jit
-def displacement(K: Array, l1: float, l2: float, probe: Array, d: Array, A: Array,
-                 x: Array) -> float:
+def displacement(
+    K: Array, l1: float, l2: float, probe: Array, d: Array, A: Array, x: Array
+) -> float:
     """dᵀ K(λ)⁻¹ δw (NaN if K(λ) is singular); K (108,) the flat K[0], K[1], K[2] (6, 6)
     each; A (36,) and x (6,) are scratch."""
     for t in range(36):
@@ -564,8 +619,19 @@ def displacement(K: Array, l1: float, l2: float, probe: Array, d: Array, A: Arra
 
 
 @jit
-def displacements(K: Array, xs: Array, ys: Array, n: int, bx: float, by: float,
-                  probe: Array, d: Array, a: Array, x: Array, f: Array) -> None:
+def displacements(
+    K: Array,
+    xs: Array,
+    ys: Array,
+    n: int,
+    bx: float,
+    by: float,
+    probe: Array,
+    d: Array,
+    a: Array,
+    x: Array,
+    f: Array,
+) -> None:
     """f[k] = dᵀ K(λ_k)⁻¹ δw for the n corners λ_k = (xs[k], ys[k]) and f[n] at (bx, by)
     (NaN where K(λ) is singular): the n + 1 systems of :func:`displacement`, each with the
     operations of :func:`lu_solve6` in the same order (the same bits), but step by step over
@@ -635,8 +701,9 @@ def is_stable(K: Array, l1: float, l2: float, S: Array) -> bool:
     for r in range(6):
         for c in range(6):
             u, v = 6 * r + c, 6 * c + r
-            S[u] = 0.5 * (K[u] + l1 * K[36 + u] + l2 * K[72 + u]
-                          + K[v] + l1 * K[36 + v] + l2 * K[72 + v])
+            S[u] = 0.5 * (
+                K[u] + l1 * K[36 + u] + l2 * K[72 + u] + K[v] + l1 * K[36 + v] + l2 * K[72 + v]
+            )
     for j in range(6):
         acc = S[7 * j]
         for q in range(j):
@@ -685,19 +752,66 @@ def cycle_scratch(m: int) -> tuple[int, int]:
 
 
 @jit
-def core(W: Array, ln: Array, b: Array, w: Array, kc: Array, D: Array, use_d: bool,
-         Kg: Array, robot: Array, bounds: Array, probe_d: Array, mode: int, nu: float,
-         fixed: int, out: Array) -> int:
+def core(
+    W: Array,
+    ln: Array,
+    b: Array,
+    w: Array,
+    kc: Array,
+    D: Array,
+    use_d: bool,
+    Kg: Array,
+    robot: Array,
+    bounds: Array,
+    probe_d: Array,
+    mode: int,
+    nu: float,
+    fixed: int,
+    out: Array,
+) -> int:
     """:func:`core_into` with its scratch allocated here."""
     nf, ni = core_scratch(W.shape[1])
-    return core_into(W, ln, b, w, kc, D, use_d, Kg, robot, bounds, probe_d, mode, nu, fixed,
-                     out, np.empty(nf), np.empty(ni, dtype=np.int64))
+    return core_into(
+        W,
+        ln,
+        b,
+        w,
+        kc,
+        D,
+        use_d,
+        Kg,
+        robot,
+        bounds,
+        probe_d,
+        mode,
+        nu,
+        fixed,
+        out,
+        np.empty(nf),
+        np.empty(ni, dtype=np.int64),
+    )
 
 
 @jit
-def core_into(W: Array, ln: Array, b: Array, w: Array, kc: Array, D: Array, use_d: bool,
-              Kg: Array, robot: Array, bounds: Array, probe_d: Array, mode: int, nu: float,
-              fixed: int, out: Array, fw: Array, iw: IntArray) -> int:
+def core_into(
+    W: Array,
+    ln: Array,
+    b: Array,
+    w: Array,
+    kc: Array,
+    D: Array,
+    use_d: bool,
+    Kg: Array,
+    robot: Array,
+    bounds: Array,
+    probe_d: Array,
+    mode: int,
+    nu: float,
+    fixed: int,
+    out: Array,
+    fw: Array,
+    iw: IntArray,
+) -> int:
     """Polygon + selection for a given W (6, m), lengths, b = R b_i (m, 3), w (6,), cable
     stiffness kc (m,), ∂W/∂X D (6, 6, m) if use_d, K_g (6, 6); fills the output record and
     returns the code. fw and iw (:func:`core_scratch`) are the scratch of every step: one
@@ -709,32 +823,32 @@ def core_into(W: Array, ln: Array, b: Array, w: Array, kc: Array, D: Array, use_
     j1, j2 = int(robot[R_J1]), int(robot[R_J2])
     nvmax = 2 * m + 4
     tp = fw[0:m]
-    N = fw[m:3 * m].reshape((m, 2))
-    WB = fw[3 * m:3 * m + 36].reshape((6, 6))
-    rhs = fw[3 * m + 36:3 * m + 54].reshape((6, 3))
+    N = fw[m : 3 * m].reshape((m, 2))
+    WB = fw[3 * m : 3 * m + 36].reshape((6, 6))
+    rhs = fw[3 * m + 36 : 3 * m + 54].reshape((6, 3))
     o = 3 * m + 54
-    xs = fw[o:o + nvmax]
-    ys = fw[o + nvmax:o + 2 * nvmax]
+    xs = fw[o : o + nvmax]
+    ys = fw[o + nvmax : o + 2 * nvmax]
     o += 2 * nvmax
-    Kf = fw[o:o + 108]  # K(λ)'s three (6, 6) coefficients, flat
-    A = fw[o + 108:o + 144]  # scratch of every displacement / stability test (6, 6) flat
-    x = fw[o + 144:o + 150]
-    blk = fw[o + 150:o + 186]
-    cs = fw[o + 186:o + 189]
-    t = fw[o + 189:o + 189 + m]
+    Kf = fw[o : o + 108]  # K(λ)'s three (6, 6) coefficients, flat
+    A = fw[o + 108 : o + 144]  # scratch of every displacement / stability test (6, 6) flat
+    x = fw[o + 144 : o + 150]
+    blk = fw[o + 150 : o + 186]
+    cs = fw[o + 186 : o + 189]
+    t = fw[o + 189 : o + 189 + m]
     o += 189 + m
-    fw_poly = fw[o:o + 8 * m + 5 * nvmax]
+    fw_poly = fw[o : o + 8 * m + 5 * nvmax]
     o += 8 * m + 5 * nvmax
-    sys_a = fw[o:o + 36 * (nvmax + 1)]  # the corners' and the barycenter's 6×6 systems
-    sys_x = fw[o + 36 * (nvmax + 1):o + 42 * (nvmax + 1)]
-    sys_f = fw[o + 42 * (nvmax + 1):o + 43 * (nvmax + 1)]
+    sys_a = fw[o : o + 36 * (nvmax + 1)]  # the corners' and the barycenter's 6×6 systems
+    sys_x = fw[o + 36 * (nvmax + 1) : o + 42 * (nvmax + 1)]
+    sys_f = fw[o + 42 * (nvmax + 1) : o + 43 * (nvmax + 1)]
     basic = iw[0:6]
-    ls = iw[6:6 + nvmax]
-    iw_poly = iw[6 + nvmax:]
+    ls = iw[6 : 6 + nvmax]
+    iw_poly = iw[6 + nvmax :]
     for r in range(6):
         basic[r] = int(robot[R_BASIC + r])
     rl = robot_layout(m)
-    torque = robot[rl.torque:rl.torque + m]
+    torque = robot[rl.torque : rl.torque + m]
     out[O_VERDICT] = -1.0
     if not partition(W, w, j1, j2, basic, tp, N, WB, rhs):
         out[O_CODE] = FALLBACK
@@ -821,8 +935,15 @@ def core_into(W: Array, ln: Array, b: Array, w: Array, kc: Array, D: Array, use_
         hmax = max(hmax, hi[i])
     finish_fields(W, w, t, lo, hi, torque, m, lay, out)
     if code == OK:
-        v = verdict_code(out[O_RESIDUAL], out[O_SCALE], out[O_MARGIN_MIN], out[O_MARGIN_MAX],
-                         hmax, fixed != 0 or kind != KIND_POLYGON, math.nan)
+        v = verdict_code(
+            out[O_RESIDUAL],
+            out[O_SCALE],
+            out[O_MARGIN_MIN],
+            out[O_MARGIN_MAX],
+            hmax,
+            fixed != 0 or kind != KIND_POLYGON,
+            math.nan,
+        )
         out[O_VERDICT] = v
         if v == V_FEASIBLE or v == V_DEGENERATE:  # noqa: SIM109 (two int compares, compiled)
             moved = False
@@ -837,8 +958,17 @@ def core_into(W: Array, ln: Array, b: Array, w: Array, kc: Array, D: Array, use_
 
 
 @jit
-def finish_fields(W: Array, w: Array, t: Array, lo: Array, hi: Array, torque: Array, m: int,
-                  lay: OutputLayout, out: Array) -> None:
+def finish_fields(
+    W: Array,
+    w: Array,
+    t: Array,
+    lo: Array,
+    hi: Array,
+    torque: Array,
+    m: int,
+    lay: OutputLayout,
+    out: Array,
+) -> None:
     """``finish.finish``'s numbers for t (m,): tensions, torques, ‖W t + w‖∞, the scale
     1 + ‖w‖∞ + ‖W‖∞ ‖t‖∞ and the bound margins, written into the output record."""
     res = 0.0
@@ -894,8 +1024,9 @@ def gravity_stiffness(R: Array, mcom: Array, g: float, Kg: Array) -> None:
 
 
 @jit
-def total_wrench(request: Array, R: Array, gravity: int, robot: Array, mcom: Array,
-                 w: Array) -> None:
+def total_wrench(
+    request: Array, R: Array, gravity: int, robot: Array, mcom: Array, w: Array
+) -> None:
     """w (6,) = wrench − controller force (the request's parts, 0 when absent), plus the
     gravity wrench w_g = [0, 0, −m g, (R m s_p) × (0, 0, −g)] if gravity."""
     n = request.shape[0]
@@ -915,8 +1046,17 @@ def total_wrench(request: Array, R: Array, gravity: int, robot: Array, mcom: Arr
 
 
 @jit
-def cycle_stiffness(ln: Array, ES: Array, dead: Array, R: Array, mcom: Array, g: float,
-                    mode: int, kc: Array, Kg: Array) -> None:
+def cycle_stiffness(
+    ln: Array,
+    ES: Array,
+    dead: Array,
+    R: Array,
+    mcom: Array,
+    g: float,
+    mode: int,
+    kc: Array,
+    Kg: Array,
+) -> None:
     """k_i = E S / (l_i + dead length) (m,) into kc, K_g (6, 6) into Kg (zero for BM)."""
     m = ln.shape[0]
     for i in range(m):
@@ -928,51 +1068,93 @@ def cycle_stiffness(ln: Array, ES: Array, dead: Array, R: Array, mcom: Array, g:
 
 
 @jit
-def point_cycle(robot: Array, request: Array, bounds: Array, probe_d: Array, mode: int,
-                nu: float, gravity: int, fixed: int, out: Array, fw: Array,
-                iw: IntArray) -> int:
+def point_cycle(
+    robot: Array,
+    request: Array,
+    bounds: Array,
+    probe_d: Array,
+    mode: int,
+    nu: float,
+    gravity: int,
+    fixed: int,
+    out: Array,
+    fw: Array,
+    iw: IntArray,
+) -> int:
     """Model I cycle from the pose (request unchecked): W, polygon, BM / SO corners / IS.
     fw and iw (:func:`cycle_scratch`) hold every temporary of the cycle."""
-    pose = request[IN_POSE:IN_POSE + 6]
+    pose = request[IN_POSE : IN_POSE + 6]
     _, A, Bp, ES, dead, mcom = robot_arrays(robot)
     m = A.shape[0]
     nf, _ = core_scratch(m)
-    W = fw[nf:nf + 6 * m].reshape((6, m))
+    W = fw[nf : nf + 6 * m].reshape((6, m))
     o = nf + 6 * m
-    ln = fw[o:o + m]
-    b = fw[o + m:o + 4 * m].reshape((m, 3))
-    kc = fw[o + 4 * m:o + 5 * m]
+    ln = fw[o : o + m]
+    b = fw[o + m : o + 4 * m].reshape((m, 3))
+    kc = fw[o + 4 * m : o + 5 * m]
     o += 5 * m
-    R = fw[o:o + 9].reshape((3, 3))
-    w = fw[o + 9:o + 15]
-    Kg = fw[o + 15:o + 51].reshape((6, 6))
+    R = fw[o : o + 9].reshape((3, 3))
+    w = fw[o + 9 : o + 15]
+    Kg = fw[o + 15 : o + 51].reshape((6, 6))
     rotation_into(pose[3], pose[4], pose[5], R)
     ok = wrench_point_into(pose, A, Bp, R, W, ln, b)
     total_wrench(request, R, gravity, robot, mcom, w)
     if not ok:
         return singular(W, ln, w, out)
     cycle_stiffness(ln, ES, dead, R, mcom, robot[R_GRAVITY], mode, kc, Kg)
-    return core_into(W, ln, b, w, kc, w, False, Kg, robot, bounds,
-                     probe_d, mode, nu, fixed, out, fw[:nf], iw)
+    return core_into(
+        W, ln, b, w, kc, w, False, Kg, robot, bounds, probe_d, mode, nu, fixed, out, fw[:nf], iw
+    )
 
 
 @jit
-def cycle_point(robot: Array, request: Array, bounds: Array, probe_d: Array, mode: int,
-                nu: float, gravity: int, fixed: int, out: Array) -> int:
+def cycle_point(
+    robot: Array,
+    request: Array,
+    bounds: Array,
+    probe_d: Array,
+    mode: int,
+    nu: float,
+    gravity: int,
+    fixed: int,
+    out: Array,
+) -> int:
     """Model I (point exit points) cycle: the kernel entry (module doc); INVALID if a request
     entry is not finite or beyond MAX_MAGNITUDE."""
     if not request_ok(request):
         out[O_CODE] = INVALID
         return INVALID
     nf, ni = cycle_scratch(int(robot[R_M]))
-    return point_cycle(robot, request, bounds, probe_d, mode, nu, gravity, fixed, out,
-                       np.empty(nf), np.empty(ni, dtype=np.int64))
+    return point_cycle(
+        robot,
+        request,
+        bounds,
+        probe_d,
+        mode,
+        nu,
+        gravity,
+        fixed,
+        out,
+        np.empty(nf),
+        np.empty(ni, dtype=np.int64),
+    )
 
 
 # --- model II (swivel pulleys) -------------------------------------------------------------
 @jit
-def wrench_pulleys(x: float, y: float, z: float, R: Array, A: Array, Bp: Array, axis: Array,
-                   radius: Array, W: Array, ln: Array, lengths: bool = True) -> bool:
+def wrench_pulleys(
+    x: float,
+    y: float,
+    z: float,
+    R: Array,
+    A: Array,
+    Bp: Array,
+    axis: Array,
+    radius: Array,
+    W: Array,
+    ln: Array,
+    lengths: bool = True,
+) -> bool:
     """W (6, m) and lengths (m,) incl. the pulley wrap (model II, ``models.fastpath`` formulas)
     into W, ln at position (x, y, z) and rotation R; False if an anchor is on a swivel axis or
     a straight cable part is shorter than the length tolerance (``models.kinematics``).
@@ -1004,8 +1186,19 @@ def rotate_anchors(R: Array, Bp: Array, P: Array) -> None:
 
 
 @jit
-def pulley_columns(x: float, y: float, z: float, P: Array, A: Array, axis: Array,
-                   radius: Array, ext: float, W: Array, ln: Array, lengths: bool) -> bool:
+def pulley_columns(
+    x: float,
+    y: float,
+    z: float,
+    P: Array,
+    A: Array,
+    axis: Array,
+    radius: Array,
+    ext: float,
+    W: Array,
+    ln: Array,
+    lengths: bool,
+) -> bool:
     """:func:`wrench_pulleys` from the rotated anchors P = R b_i (m, 3) and the exit points'
     extent ``ext`` [m] (:func:`exit_extent`), which the finite differences share."""
     m = A.shape[0]
@@ -1052,8 +1245,17 @@ def pulley_columns(x: float, y: float, z: float, P: Array, A: Array, axis: Array
 
 
 @jit
-def pulley_directions(x: float, y: float, z: float, P: Array, A: Array, axis: Array,
-                      radius: Array, ext: float, W: Array) -> bool:
+def pulley_directions(
+    x: float,
+    y: float,
+    z: float,
+    P: Array,
+    A: Array,
+    axis: Array,
+    radius: Array,
+    ext: float,
+    W: Array,
+) -> bool:
     """W (6, m) of :func:`pulley_columns` (``lengths`` False) for the finite differences:
     every cable first through the swivel-pulley formulas in one loop without branches (the
     compiler vectorises it across cables: the same operations per cable, so the same bits),
@@ -1100,34 +1302,44 @@ def mat3(A: Array, B: Array, C: Array) -> Array:
 
 
 @jit
-def pulley_cycle(robot: Array, request: Array, bounds: Array, probe_d: Array, mode: int,
-                 nu: float, gravity: int, fixed: int, out: Array, fw: Array,
-                 iw: IntArray) -> int:
+def pulley_cycle(
+    robot: Array,
+    request: Array,
+    bounds: Array,
+    probe_d: Array,
+    mode: int,
+    nu: float,
+    gravity: int,
+    fixed: int,
+    out: Array,
+    fw: Array,
+    iw: IntArray,
+) -> int:
     """Model II cycle from the pose (request unchecked). For SO modes ∂W/∂X_j by central
     differences (step h: p ± h e_j, R → exp(±h [e_j]x) R, the record's rotations); FALLBACK
     (the reference path decides) if an anchor is on a swivel axis or at its sheave."""
     rl, A, Bp, ES, dead, mcom = robot_arrays(robot)
     m = A.shape[0]
-    axis = robot[rl.pulley_axis:rl.pulley_axis + 3 * m].reshape((m, 3))
-    radius = robot[rl.pulley_radius:rl.pulley_radius + m]
-    Rh = robot[rl.fd_rotations:rl.fd_rotations + 54].reshape((6, 3, 3))
+    axis = robot[rl.pulley_axis : rl.pulley_axis + 3 * m].reshape((m, 3))
+    radius = robot[rl.pulley_radius : rl.pulley_radius + m]
+    Rh = robot[rl.fd_rotations : rl.fd_rotations + 54].reshape((6, 3, 3))
     h = robot[R_FD_STEP]
-    pose = request[IN_POSE:IN_POSE + 6]
+    pose = request[IN_POSE : IN_POSE + 6]
     nf, _ = core_scratch(m)
     o = nf  # fw: core_into's scratch, then this cycle's (the last 3 m: R b_i rotated)
-    W = fw[o:o + 6 * m].reshape((6, m))
-    Wp = fw[o + 6 * m:o + 12 * m].reshape((6, m))
-    Wm = fw[o + 12 * m:o + 18 * m].reshape((6, m))
-    D = fw[o + 18 * m:o + 54 * m]  # ∂W/∂X_j: (6, 6, m) row-major
-    b0 = fw[o + 54 * m:o + 57 * m].reshape((m, 3))
-    ln = fw[o + 57 * m:o + 58 * m]
+    W = fw[o : o + 6 * m].reshape((6, m))
+    Wp = fw[o + 6 * m : o + 12 * m].reshape((6, m))
+    Wm = fw[o + 12 * m : o + 18 * m].reshape((6, m))
+    D = fw[o + 18 * m : o + 54 * m]  # ∂W/∂X_j: (6, 6, m) row-major
+    b0 = fw[o + 54 * m : o + 57 * m].reshape((m, 3))
+    ln = fw[o + 57 * m : o + 58 * m]
     # fw[o + 58 m:o + 59 m]: unused (the finite differences need no lengths)
-    kc = fw[o + 59 * m:o + 60 * m]
+    kc = fw[o + 59 * m : o + 60 * m]
     o += 60 * m
-    R = fw[o:o + 9].reshape((3, 3))
-    Rt = fw[o + 9:o + 18].reshape((3, 3))
-    w = fw[o + 18:o + 24]
-    Kg = fw[o + 24:o + 60].reshape((6, 6))
+    R = fw[o : o + 9].reshape((3, 3))
+    Rt = fw[o + 9 : o + 18].reshape((3, 3))
+    w = fw[o + 18 : o + 24]
+    Kg = fw[o + 24 : o + 60].reshape((6, 6))
     rotation_into(pose[3], pose[4], pose[5], R)
     total_wrench(request, R, gravity, robot, mcom, w)
     ext = exit_extent(A)
@@ -1138,16 +1350,14 @@ def pulley_cycle(robot: Array, request: Array, bounds: Array, probe_d: Array, mo
         out[O_CODE] = FALLBACK
         return FALLBACK
     if mode != MODE_BM:
-        Pr = fw[o + 60:o + 60 + 3 * m].reshape((m, 3))  # R b_i of a rotated pose
+        Pr = fw[o + 60 : o + 60 + 3 * m].reshape((m, 3))  # R b_i of a rotated pose
         for j in range(6):
             if j < 3:
                 e0 = h if j == 0 else 0.0
                 e1 = h if j == 1 else 0.0
                 e2 = h if j == 2 else 0.0
-                okp = pulley_directions(x0 + e0, y0 + e1, z0 + e2, P, A, axis, radius, ext,
-                                        Wp)
-                okm = pulley_directions(x0 - e0, y0 - e1, z0 - e2, P, A, axis, radius, ext,
-                                        Wm)
+                okp = pulley_directions(x0 + e0, y0 + e1, z0 + e2, P, A, axis, radius, ext, Wp)
+                okm = pulley_directions(x0 - e0, y0 - e1, z0 - e2, P, A, axis, radius, ext, Wm)
             else:
                 rotate_anchors(mat3(Rh[j - 3], R, Rt), Bp, Pr)
                 okp = pulley_directions(x0, y0, z0, Pr, A, axis, radius, ext, Wp)
@@ -1161,28 +1371,63 @@ def pulley_cycle(robot: Array, request: Array, bounds: Array, probe_d: Array, mo
                     D[(6 * j + r) * m + i] = (Wp[r, i] - Wm[r, i]) / (2.0 * h)
     b0[:, :] = 0.0
     cycle_stiffness(ln, ES, dead, R, mcom, robot[R_GRAVITY], mode, kc, Kg)
-    return core_into(W, ln, b0, w, kc, D, True, Kg, robot, bounds, probe_d, mode, nu, fixed,
-                     out, fw[:nf], iw)
+    return core_into(
+        W, ln, b0, w, kc, D, True, Kg, robot, bounds, probe_d, mode, nu, fixed, out, fw[:nf], iw
+    )
 
 
 @jit
-def cycle_pulleys(robot: Array, request: Array, bounds: Array, probe_d: Array, mode: int,
-                  nu: float, gravity: int, fixed: int, out: Array) -> int:
+def cycle_pulleys(
+    robot: Array,
+    request: Array,
+    bounds: Array,
+    probe_d: Array,
+    mode: int,
+    nu: float,
+    gravity: int,
+    fixed: int,
+    out: Array,
+) -> int:
     """Model II (swivel pulleys) cycle: the kernel entry (module doc); INVALID as
     :func:`cycle_point`."""
     if not request_ok(request):
         out[O_CODE] = INVALID
         return INVALID
     nf, ni = cycle_scratch(int(robot[R_M]))
-    return pulley_cycle(robot, request, bounds, probe_d, mode, nu, gravity, fixed, out,
-                        np.empty(nf), np.empty(ni, dtype=np.int64))
+    return pulley_cycle(
+        robot,
+        request,
+        bounds,
+        probe_d,
+        mode,
+        nu,
+        gravity,
+        fixed,
+        out,
+        np.empty(nf),
+        np.empty(ni, dtype=np.int64),
+    )
 
 
 # --- batch ----------------------------------------------------------------------------------
 @jit
-def batch_one(p: int, poses: Array, ws: Array, robot: Array, bounds: Array, probe_d: Array,
-              mode: int, nu: float, fixed: int, pulleys: int, T: Array, headers: Array,
-              out: Array, fw: Array, iw: IntArray) -> None:
+def batch_one(
+    p: int,
+    poses: Array,
+    ws: Array,
+    robot: Array,
+    bounds: Array,
+    probe_d: Array,
+    mode: int,
+    nu: float,
+    fixed: int,
+    pulleys: int,
+    T: Array,
+    headers: Array,
+    out: Array,
+    fw: Array,
+    iw: IntArray,
+) -> None:
     """Pose p (6,) of a batch balancing ws[p] (6,) (model I, or model II if pulleys):
     tensions T[p] (m,) and the output record's header headers[p] (N_HEADER,); for FALLBACK /
     SINGULAR T[p] is NaN / t_min and the residual and margins are NaN. out (output record
@@ -1191,7 +1436,7 @@ def batch_one(p: int, poses: Array, ws: Array, robot: Array, bounds: Array, prob
     m = int(robot[R_M])
     lay = output_layout(m)
     out[:N_HEADER] = 0.0
-    request = out[lay.size:]
+    request = out[lay.size :]
     for r in range(6):
         request[IN_POSE + r] = poses[p, r]
         request[IN_WRENCH + r] = ws[p, r]
@@ -1201,8 +1446,9 @@ def batch_one(p: int, poses: Array, ws: Array, robot: Array, bounds: Array, prob
         code = point_cycle(robot, request, bounds, probe_d, mode, nu, 0, fixed, out, fw, iw)
     failed = code in (FALLBACK, SINGULAR)
     for i in range(m):
-        T[p, i] = (bounds[0, i] if code == SINGULAR else math.nan) if failed else \
-            out[lay.tensions + i]
+        T[p, i] = (
+            (bounds[0, i] if code == SINGULAR else math.nan) if failed else out[lay.tensions + i]
+        )
     if failed:
         out[O_RESIDUAL] = math.nan
         out[O_MARGIN_MIN] = math.nan
@@ -1212,9 +1458,19 @@ def batch_one(p: int, poses: Array, ws: Array, robot: Array, bounds: Array, prob
 
 
 @jit
-def batch_serial(poses: Array, ws: Array, robot: Array, bounds: Array, probe_d: Array,
-                 mode: int, nu: float, fixed: int, pulleys: int, T: Array,
-                 headers: Array) -> None:
+def batch_serial(
+    poses: Array,
+    ws: Array,
+    robot: Array,
+    bounds: Array,
+    probe_d: Array,
+    mode: int,
+    nu: float,
+    fixed: int,
+    pulleys: int,
+    T: Array,
+    headers: Array,
+) -> None:
     """All poses in order (deterministic); arguments as :func:`batch_one`, its scratch
     allocated once."""
     m = int(robot[R_M])
@@ -1223,28 +1479,78 @@ def batch_serial(poses: Array, ws: Array, robot: Array, bounds: Array, probe_d: 
     fw = np.empty(nf)
     iw = np.empty(ni, dtype=np.int64)
     for p in range(poses.shape[0]):
-        batch_one(p, poses, ws, robot, bounds, probe_d, mode, nu, fixed, pulleys, T, headers,
-                  out, fw, iw)
+        batch_one(
+            p, poses, ws, robot, bounds, probe_d, mode, nu, fixed, pulleys, T, headers, out, fw, iw
+        )
 
 
-def _batch_parallel(poses: Array, ws: Array, robot: Array, bounds: Array, probe_d: Array,
-                    mode: int, nu: float, fixed: int, pulleys: int, T: Array,
-                    headers: Array) -> None:
+def _batch_parallel(
+    poses: Array,
+    ws: Array,
+    robot: Array,
+    bounds: Array,
+    probe_d: Array,
+    mode: int,
+    nu: float,
+    fixed: int,
+    pulleys: int,
+    T: Array,
+    headers: Array,
+) -> None:
     m = int(robot[R_M])
     nf, ni = cycle_scratch(m)
     size = output_layout(m).size + 12
     for p in numba.prange(poses.shape[0]):  # each pose its own scratch
-        batch_one(p, poses, ws, robot, bounds, probe_d, mode, nu, fixed, pulleys, T, headers,
-                  np.empty(size), np.empty(nf), np.empty(ni, dtype=np.int64))
+        batch_one(
+            p,
+            poses,
+            ws,
+            robot,
+            bounds,
+            probe_d,
+            mode,
+            nu,
+            fixed,
+            pulleys,
+            T,
+            headers,
+            np.empty(size),
+            np.empty(nf),
+            np.empty(ni, dtype=np.int64),
+        )
 
 
 #: prange over poses (each pose independent, so results equal batch_serial's)
-batch_parallel = numba.njit(cache=True, fastmath=False, nogil=True, parallel=True,
-                            error_model="numpy")(
-    _batch_parallel)
+batch_parallel = numba.njit(
+    cache=True, fastmath=False, nogil=True, parallel=True, error_model="numpy"
+)(_batch_parallel)
 
-__all__ = ["EMPTY", "FALLBACK", "INVALID", "KINDS", "MODE_BM", "MODE_IS", "MODE_SO", "OK",
-           "SINGULAR", "UNSTABLE", "batch_one", "batch_parallel", "batch_serial", "centroid",
-           "core", "cycle_point", "cycle_pulleys", "is_stable", "length_tolerance",
-           "output_layout", "robot_layout", "rotation", "short_cable_tolerance",
-           "finish_fields", "verdict_code", "wrench_point", "wrench_pulleys"]
+__all__ = [
+    "EMPTY",
+    "FALLBACK",
+    "INVALID",
+    "KINDS",
+    "MODE_BM",
+    "MODE_IS",
+    "MODE_SO",
+    "OK",
+    "SINGULAR",
+    "UNSTABLE",
+    "batch_one",
+    "batch_parallel",
+    "batch_serial",
+    "centroid",
+    "core",
+    "cycle_point",
+    "cycle_pulleys",
+    "is_stable",
+    "length_tolerance",
+    "output_layout",
+    "robot_layout",
+    "rotation",
+    "short_cable_tolerance",
+    "finish_fields",
+    "verdict_code",
+    "wrench_point",
+    "wrench_pulleys",
+]

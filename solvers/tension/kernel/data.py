@@ -38,14 +38,19 @@ def kernel_array(a: Any) -> Array:
     numba compiles one specialisation per argument type, and a read-only array (every array
     of a frozen Robot, e.g. ``robot.home_pose``) is another type than a writable one: passing
     one would compile the kernel again (tens of seconds) in the middle of a control loop."""
-    if (isinstance(a, np.ndarray) and a.dtype == np.float64 and a.flags.c_contiguous
-            and a.flags.writeable):
+    if (
+        isinstance(a, np.ndarray)
+        and a.dtype == np.float64
+        and a.flags.c_contiguous
+        and a.flags.writeable
+    ):
         return a
     return np.array(a, dtype=np.float64)
 
 
-def kernel_request(pose: Array, wrench: Array | None = None,
-                   controller_force: Array | None = None) -> Array:
+def kernel_request(
+    pose: Array, wrench: Array | None = None, controller_force: Array | None = None
+) -> Array:
     """The request record (``records``): pose (6,), wrench (6,) and controller force (6,)
     [m, rad, N, N·m], absent parts zero (or left off at the end)."""
     parts = [pose]
@@ -65,15 +70,29 @@ class KernelData:
         self.m = m
         self.torque = np.array(torque_per_tension(robot), dtype=float)
         # rotations exp([±h e_j]x) for the model II finite differences (F_b, left product)
-        fd_rotations = np.array([rotation_vector_to_matrix(s * FD_STEP * np.eye(3)[j])
-                                 for s in (1.0, -1.0) for j in range(3)])
+        fd_rotations = np.array(
+            [
+                rotation_vector_to_matrix(s * FD_STEP * np.eye(3)[j])
+                for s in (1.0, -1.0)
+                for j in range(3)
+            ]
+        )
         self.robot = records.pack_robot(
-            robot.exit_points, robot.anchor_points, robot.stiffness_coefficients,
-            robot.dead_lengths, self.torque,
+            robot.exit_points,
+            robot.anchor_points,
+            robot.stiffness_coefficients,
+            robot.dead_lengths,
+            self.torque,
             robot.platform.mass * np.asarray(robot.platform.com, dtype=float),
-            robot.pulley_axis, robot.pulley_radius, fd_rotations,
-            float(robot.platform.mass * GRAVITY), GRAVITY, FD_STEP,
-            (int(free[0][0]), int(free[0][1])), free[1])
+            robot.pulley_axis,
+            robot.pulley_radius,
+            fd_rotations,
+            float(robot.platform.mass * GRAVITY),
+            GRAVITY,
+            FD_STEP,
+            (int(free[0][0]), int(free[0][1])),
+            free[1],
+        )
         self.layout = records.output_layout(m)
         self.point = not robot.has_pulleys
         self._dirs: dict[tuple[float, ...], Array] = {}
@@ -89,8 +108,11 @@ class KernelData:
         lay = self.layout
         self.size = lay.size
         #: the result's arrays in the output record: tensions, motor torques, wrench
-        self.fields = (slice(lay.tensions, lay.tensions + m),
-                       slice(lay.torques, lay.torques + m), slice(lay.wrench, lay.wrench + 6))
+        self.fields = (
+            slice(lay.tensions, lay.tensions + m),
+            slice(lay.torques, lay.torques + m),
+            slice(lay.wrench, lay.wrench + 6),
+        )
         #: the compiled entry points :meth:`run` calls, by point model (None until its first
         #: call, which goes through numba's dispatcher)
         self._direct: list[Any] = [None, None]
@@ -160,8 +182,17 @@ class KernelData:
             self._bounds = cached
         return cached[2], cached[3]
 
-    def run(self, point_model: bool, request: Array, mode: int, nu: float, gravity: int,
-            lo: Array, hi: Array, direction: Any) -> tuple[Array, int, Array]:
+    def run(
+        self,
+        point_model: bool,
+        request: Array,
+        mode: int,
+        nu: float,
+        gravity: int,
+        lo: Array,
+        hi: Array,
+        direction: Any,
+    ) -> tuple[Array, int, Array]:
         """One kernel cycle into a fresh output record: (out, code, probe_d).
 
         Arguments of fixed types only: request a writable C-contiguous float64 (6,), (12,)
@@ -188,8 +219,11 @@ class KernelData:
         point = point_model or self.point
         direct = self._direct[point]
         if direct is not None:
-            return out, direct(self.robot, request, bounds, probe_d, mode, nu, gravity, fixed,
-                               out), probe_d
+            return (
+                out,
+                direct(self.robot, request, bounds, probe_d, mode, nu, gravity, fixed, out),
+                probe_d,
+            )
         entry = self._entries[point]
         args = (self.robot, request, bounds, probe_d, mode, nu, gravity, fixed, out)
         code = entry(*args)
@@ -198,17 +232,37 @@ class KernelData:
             self._direct[point] = found.entry_point
         return out, code, probe_d
 
-    def run_batch(self, poses: Array, ws: Array, bounds: Array, probe_d: Array, mode: int,
-                  nu: float, fixed: int, point_model: bool,
-                  parallel: bool = False) -> tuple[Array, Array]:
+    def run_batch(
+        self,
+        poses: Array,
+        ws: Array,
+        bounds: Array,
+        probe_d: Array,
+        mode: int,
+        nu: float,
+        fixed: int,
+        point_model: bool,
+        parallel: bool = False,
+    ) -> tuple[Array, Array]:
         """The kernel over N poses (N, 6) balancing ws (N, 6): (T (N, m), headers
         (N, N_HEADER): each pose's output-record header, ``records.O_*`` slots)."""
         n = poses.shape[0]
         T = np.empty((n, self.m))
         headers = np.empty((n, records.N_HEADER))
         fn = compiled.batch_parallel if parallel else compiled.batch_serial
-        fn(kernel_array(poses), kernel_array(ws), self.robot, bounds, probe_d, mode,
-           float(nu), fixed, int(not (point_model or self.point)), T, headers)
+        fn(
+            kernel_array(poses),
+            kernel_array(ws),
+            self.robot,
+            bounds,
+            probe_d,
+            mode,
+            float(nu),
+            fixed,
+            int(not (point_model or self.point)),
+            T,
+            headers,
+        )
         return T, headers
 
 

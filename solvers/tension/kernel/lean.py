@@ -60,8 +60,13 @@ class KernelOutcome(NamedTuple):
 def plain_vector(a: Any) -> bool:
     """a is a (6,) writable C-contiguous float64 array: the kernel takes it as it is (any
     other array type would compile a new specialisation)."""
-    return (type(a) is np.ndarray and a.shape == _SIX and a.dtype is _F8
-            and a.flags.c_contiguous and a.flags.writeable)
+    return (
+        type(a) is np.ndarray
+        and a.shape == _SIX
+        and a.dtype is _F8
+        and a.flags.c_contiguous
+        and a.flags.writeable
+    )
 
 
 def declines(ctx: DistributionContext, mode: int, nu: float) -> bool:
@@ -70,13 +75,20 @@ def declines(ctx: DistributionContext, mode: int, nu: float) -> bool:
     continuity rule, ``kernel.polygon.rate_limited_answer``)."""
     if mode == _IS and not 0.0 <= nu < 1.0:
         return True
-    return ctx.previous is not None and (ctx.max_step is not None
-                                         or ctx.max_deviation is not None)
+    return ctx.previous is not None and (ctx.max_step is not None or ctx.max_deviation is not None)
 
 
 def distribute_lean(
-    robot: Robot, pose: Any, wrench: Any, external_wrench: Any, controller_force: Any,
-    method: Any, nu: Any, direction: Any, model: Any, ctx: DistributionContext,
+    robot: Robot,
+    pose: Any,
+    wrench: Any,
+    external_wrench: Any,
+    controller_force: Any,
+    method: Any,
+    nu: Any,
+    direction: Any,
+    model: Any,
+    ctx: DistributionContext,
 ) -> Distribution | KernelOutcome | None:
     """``distribute(robot, pose, ...)`` without twist / acceleration / bounds / reference
     (module doc): the answer, the outcome of a kernel run the full path finishes, or None
@@ -89,14 +101,20 @@ def distribute_lean(
             return None
         nu = float(nu)
     mode = plan.mode
-    if (mode == _IS and not 0.0 <= nu < 1.0) or (ctx.previous is not None and (
-            ctx.max_step is not None or ctx.max_deviation is not None)):
+    if (mode == _IS and not 0.0 <= nu < 1.0) or (
+        ctx.previous is not None and (ctx.max_step is not None or ctx.max_deviation is not None)
+    ):
         return None  # ``declines``, inline
     kd = ctx.kernel_data
     gravity = 1 if wrench is None else 0
     part = external_wrench if gravity else wrench
-    if controller_force is None and type(pose) is _NDARRAY and type(part) is _NDARRAY \
-            and pose.shape == _SIX and part.shape == _SIX:  # fill_request, inline
+    if (
+        controller_force is None
+        and type(pose) is _NDARRAY
+        and type(part) is _NDARRAY
+        and pose.shape == _SIX
+        and part.shape == _SIX
+    ):  # fill_request, inline
         pose_part, wrench_part, _ = kd.parts
         try:
             pose_part[...] = pose

@@ -55,8 +55,9 @@ def _plan(kd: KernelData, method: Any, model: Any) -> KernelPlan | None:
     return None if mode is None else KernelPlan(meth, mode, model == "I" or kd.point)
 
 
-def kernel_plan(robot: Robot, method: Any, ctx: DistributionContext,
-                model: Any = "I") -> KernelPlan | None:
+def kernel_plan(
+    robot: Robot, method: Any, ctx: DistributionContext, model: Any = "I"
+) -> KernelPlan | None:
     """The kernel's plan for ``method`` (a :class:`Method` or its name) and geometric
     ``model`` on ``robot`` with context ``ctx``, or None when the kernel does not serve the
     call (module doc). Cached per (method, model) on the context's kernel data."""

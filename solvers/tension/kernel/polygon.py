@@ -51,36 +51,48 @@ from solvers.tension.verdict import (
 Array = npt.NDArray[np.float64]
 
 _EMPTY_MESSAGE = "feasible polygon is empty: no tensions balance this wrench"
-_SINGULAR_MESSAGE = ("singular pose: a cable is shorter than the length tolerance (an anchor "
-                     "on its exit point): its direction is undefined")
+_SINGULAR_MESSAGE = (
+    "singular pose: a cable is shorter than the length tolerance (an anchor "
+    "on its exit point): its direction is undefined"
+)
 
 
 def kernel_polygon(out: Array, lay: records.OutputLayout, m: int) -> Polygon:
     """The feasible polygon from a kernel output record with code OK or UNSTABLE."""
     nv = int(out[records.O_NV])
-    return Polygon(out[lay.vertices:lay.vertices + 2 * nv].reshape(nv, 2),
-                   out[lay.vertex_tensions:lay.vertex_tensions + nv * m].reshape(nv, m),
-                   out[lay.active:lay.active + 2 * nv].reshape(nv, 2).astype(np.int64),
-                   float(out[records.O_AREA]), out[lay.barycenter:lay.barycenter + 2],
-                   out[lay.barycenter_tensions:lay.barycenter_tensions + m],
-                   out[lay.particular:lay.particular + m],
-                   out[lay.null_basis:lay.null_basis + 2 * m].reshape(m, 2),
-                   compiled.KINDS[int(out[records.O_KIND])])  # type: ignore[arg-type]
+    return Polygon(
+        out[lay.vertices : lay.vertices + 2 * nv].reshape(nv, 2),
+        out[lay.vertex_tensions : lay.vertex_tensions + nv * m].reshape(nv, m),
+        out[lay.active : lay.active + 2 * nv].reshape(nv, 2).astype(np.int64),
+        float(out[records.O_AREA]),
+        out[lay.barycenter : lay.barycenter + 2],
+        out[lay.barycenter_tensions : lay.barycenter_tensions + m],
+        out[lay.particular : lay.particular + m],
+        out[lay.null_basis : lay.null_basis + 2 * m].reshape(m, 2),
+        compiled.KINDS[int(out[records.O_KIND])],  # type: ignore[arg-type]
+    )
 
 
 def empty_polygon(out: Array, lay: records.OutputLayout, m: int) -> Polygon:
     """The (empty) polygon of a record with code EMPTY: no corners, its parametrisation."""
-    return Polygon(np.zeros((0, 2)), np.zeros((0, m)), np.zeros((0, 2), dtype=np.int64), 0.0,
-                   np.full(2, np.nan), np.full(m, np.nan),
-                   out[lay.particular:lay.particular + m],
-                   out[lay.null_basis:lay.null_basis + 2 * m].reshape(m, 2), "empty")
+    return Polygon(
+        np.zeros((0, 2)),
+        np.zeros((0, m)),
+        np.zeros((0, 2), dtype=np.int64),
+        0.0,
+        np.full(2, np.nan),
+        np.full(m, np.nan),
+        out[lay.particular : lay.particular + m],
+        out[lay.null_basis : lay.null_basis + 2 * m].reshape(m, 2),
+        "empty",
+    )
 
 
 def record_stability(out: Array, lay: records.OutputLayout, l1: float, l2: float) -> float:
     """Smallest eigenvalue of sym K(λ) [N/m, N·m/rad] from the record's K(λ) = K[0] + λ1 K[1]
     + λ2 K[2] (summed in the order of the kernel's ``is_stable``; NaN if not finite). The kernel
     decides stability by Cholesky (``O_STABLE_AT``); this value is the diagnostic."""
-    Ks = out[lay.stiffness:lay.corner_values].reshape(3, 6, 6)
+    Ks = out[lay.stiffness : lay.corner_values].reshape(3, 6, 6)
     K0, K1, K2 = Ks[0], Ks[1], Ks[2]
     S = 0.5 * (K0 + l1 * K1 + l2 * K2 + K0.T + l1 * K1.T + l2 * K2.T)
     if not np.all(np.isfinite(S)):
@@ -88,24 +100,29 @@ def record_stability(out: Array, lay: records.OutputLayout, l1: float, l2: float
     return float(np.linalg.eigvalsh(S)[0])
 
 
-def kernel_details(out: Array, lay: records.OutputLayout, m: int, mode: int,
-                   nu: float) -> DistributionDetails:
+def kernel_details(
+    out: Array, lay: records.OutputLayout, m: int, mode: int, nu: float
+) -> DistributionDetails:
     """``Distribution.details`` of a kernel result with code OK or UNSTABLE, without rate
     limiting (keys and order as the reference path; "lambda" last)."""
     poly = kernel_polygon(out, lay, m)
     details: DistributionDetails = {"polygon": poly, "bm_lambda": poly.barycenter}
-    lam = out[lay.lam:lay.lam + 2]
+    lam = out[lay.lam : lay.lam + 2]
     if mode != compiled.MODE_BM:
-        so = out[lay.so_lambda:lay.so_lambda + 2]
+        so = out[lay.so_lambda : lay.so_lambda + 2]
         so_stable = bool(out[records.O_STABLE] != 0.0)
-        details.update(so_lambda=so, so_displacement=float(out[records.O_SO_VALUE]),
-                       so_evaluations=int(out[records.O_NV]), so_form="corners",
-                       so_stable=so_stable, nu=nu if mode == compiled.MODE_IS else 1.0,
-                       stable=so_stable and bool(out[records.O_STABLE_AT] != 0.0),
-                       stability_eigenvalue=record_stability(out, lay, float(lam[0]),
-                                                             float(lam[1])),
-                       bm_displacement=float(out[records.O_BM_VALUE]),
-                       displacement=float(out[records.O_DISPLACEMENT]))
+        details.update(
+            so_lambda=so,
+            so_displacement=float(out[records.O_SO_VALUE]),
+            so_evaluations=int(out[records.O_NV]),
+            so_form="corners",
+            so_stable=so_stable,
+            nu=nu if mode == compiled.MODE_IS else 1.0,
+            stable=so_stable and bool(out[records.O_STABLE_AT] != 0.0),
+            stability_eigenvalue=record_stability(out, lay, float(lam[0]), float(lam[1])),
+            bm_displacement=float(out[records.O_BM_VALUE]),
+            displacement=float(out[records.O_DISPLACEMENT]),
+        )
         if mode == compiled.MODE_SO:
             lam = so
     details["lambda"] = lam
@@ -139,9 +156,16 @@ class KernelDistribution(Distribution):
 _FIELD_NAMES = tuple(f.name for f in dataclasses.fields(Distribution))
 
 
-def kernel_distribution(ctx: DistributionContext, kd: KernelData, meth: Method, out: Array,
-                        code: int, details: DistributionDetails | None, mode: int,
-                        nu: float) -> KernelDistribution:
+def kernel_distribution(
+    ctx: DistributionContext,
+    kd: KernelData,
+    meth: Method,
+    out: Array,
+    code: int,
+    details: DistributionDetails | None,
+    mode: int,
+    nu: float,
+) -> KernelDistribution:
     """``finish.finish`` from a kernel output record with code OK, UNSTABLE or EMPTY (its t,
     residual, margins, torques and verdict: the same rule on the same numbers); ``details``
     None: built on first access."""
@@ -150,8 +174,7 @@ def kernel_distribution(ctx: DistributionContext, kd: KernelData, meth: Method, 
         status, action = _BY_VERDICT[int(item(_O_VERDICT))]
         message = ""
     elif code == _UNSTABLE:
-        unstable, message = stability_verdict(item(_O_STABLE) != 0.0,
-                                              item(_O_STABLE_AT) != 0.0)
+        unstable, message = stability_verdict(item(_O_STABLE) != 0.0, item(_O_STABLE_AT) != 0.0)
         status, action = unstable or Status.UNSTABLE, "emergency_stop"
     else:
         status, action, message = Status.INFEASIBLE, "emergency_stop", _EMPTY_MESSAGE
@@ -161,11 +184,18 @@ def kernel_distribution(ctx: DistributionContext, kd: KernelData, meth: Method, 
         ctx.previous = t
     d = _new(KernelDistribution)  # the fields, without the frozen __init__'s cost
     residual = item(_O_RESIDUAL)
-    fields = {"tensions": t, "motor_torques": out[torques], "status": status,
-              "action": action, "residual": residual,
-              "scaled_residual": residual / item(_O_SCALE),
-              "margin_min": item(_O_MARGIN_MIN), "margin_max": item(_O_MARGIN_MAX),
-              "wrench": out[wrench], "method": meth}
+    fields = {
+        "tensions": t,
+        "motor_torques": out[torques],
+        "status": status,
+        "action": action,
+        "residual": residual,
+        "scaled_residual": residual / item(_O_SCALE),
+        "margin_min": item(_O_MARGIN_MIN),
+        "margin_max": item(_O_MARGIN_MAX),
+        "wrench": out[wrench],
+        "method": meth,
+    }
     if message:  # else the class default ""
         fields["message"] = message
     if details is not None:
@@ -177,53 +207,98 @@ def kernel_distribution(ctx: DistributionContext, kd: KernelData, meth: Method, 
 
 _new = object.__new__
 _O_VERDICT, _O_RESIDUAL = records.O_VERDICT, records.O_RESIDUAL
-_O_SCALE, _O_MARGIN_MIN, _O_MARGIN_MAX = records.O_SCALE, records.O_MARGIN_MIN, \
-    records.O_MARGIN_MAX
+_O_SCALE, _O_MARGIN_MIN, _O_MARGIN_MAX = records.O_SCALE, records.O_MARGIN_MIN, records.O_MARGIN_MAX
 _O_STABLE, _O_STABLE_AT = records.O_STABLE, records.O_STABLE_AT
-_OK, _UNSTABLE, _EMPTY, _SINGULAR = compiled.OK, compiled.UNSTABLE, compiled.EMPTY, \
-    compiled.SINGULAR
+_OK, _UNSTABLE, _EMPTY, _SINGULAR = (
+    compiled.OK,
+    compiled.UNSTABLE,
+    compiled.EMPTY,
+    compiled.SINGULAR,
+)
 _BY_VERDICT = tuple(zip(VERDICTS, VERDICT_ACTIONS, strict=True))  # verdict code -> both
 _RECORD_SLOT = KernelDistribution._record  # type: ignore[attr-defined]  # the slot descriptor
 _set_record = _RECORD_SLOT.__set__
 #: sets an instance's __dict__ in one step (the frozen dataclass's __setattr__ refuses it)
-_set_dict = next(c.__dict__["__dict__"] for c in KernelDistribution.__mro__
-                 if "__dict__" in c.__dict__).__set__
+_set_dict = next(
+    c.__dict__["__dict__"] for c in KernelDistribution.__mro__ if "__dict__" in c.__dict__
+).__set__
 
 
-def singular_distribution(robot: Robot, ctx: DistributionContext, kd: KernelData, meth: Method,
-                          out: Array, lo: Array, hi: Array) -> Distribution:
+def singular_distribution(
+    robot: Robot,
+    ctx: DistributionContext,
+    kd: KernelData,
+    meth: Method,
+    out: Array,
+    lo: Array,
+    hi: Array,
+) -> Distribution:
     """The answer to a kernel output record with code SINGULAR (a cable of ~zero length: its
     direction is undefined): t_min as the tensions, status SINGULAR, ``emergency_stop``."""
     m, lay = kd.m, kd.layout
-    W = out[lay.W:lay.W + 6 * m].reshape(6, m)
-    return finish(robot, ctx, meth, W, out[lay.wrench:lay.wrench + 6], lo.copy(), lo, hi,
-                  status=Status.SINGULAR, details={"rank": None}, message=_SINGULAR_MESSAGE)
+    W = out[lay.W : lay.W + 6 * m].reshape(6, m)
+    return finish(
+        robot,
+        ctx,
+        meth,
+        W,
+        out[lay.wrench : lay.wrench + 6],
+        lo.copy(),
+        lo,
+        hi,
+        status=Status.SINGULAR,
+        details={"rank": None},
+        message=_SINGULAR_MESSAGE,
+    )
 
 
-def kernel_answer(robot: Robot, ctx: DistributionContext, kd: KernelData, plan: KernelPlan,
-                  out: Array, code: int, lo: Array, hi: Array, nu: float,
-                  probe_d: Array) -> Distribution | None:
+def kernel_answer(
+    robot: Robot,
+    ctx: DistributionContext,
+    kd: KernelData,
+    plan: KernelPlan,
+    out: Array,
+    code: int,
+    lo: Array,
+    hi: Array,
+    nu: float,
+    probe_d: Array,
+) -> Distribution | None:
     """The Distribution of a kernel run's record (module doc); None for FALLBACK / INVALID
     (the reference path decides). A rate-limited context (``max_step`` / ``max_deviation``
     and previous tensions) moves λ by the continuity rule (:func:`rate_limited_answer`)."""
     if code in (_OK, _UNSTABLE):
-        if ctx.previous is not None and (ctx.max_step is not None
-                                         or ctx.max_deviation is not None):
-            return rate_limited_answer(robot, ctx, kd, plan.method, out, lo, hi, plan.mode,
-                                       nu, probe_d)
+        if ctx.previous is not None and (ctx.max_step is not None or ctx.max_deviation is not None):
+            return rate_limited_answer(
+                robot, ctx, kd, plan.method, out, lo, hi, plan.mode, nu, probe_d
+            )
         return kernel_distribution(ctx, kd, plan.method, out, code, None, plan.mode, nu)
     if code == _EMPTY:
-        return kernel_distribution(ctx, kd, plan.method, out, code,
-                                   {"polygon": empty_polygon(out, kd.layout, kd.m)},
-                                   plan.mode, nu)
+        return kernel_distribution(
+            ctx,
+            kd,
+            plan.method,
+            out,
+            code,
+            {"polygon": empty_polygon(out, kd.layout, kd.m)},
+            plan.mode,
+            nu,
+        )
     if code == _SINGULAR:
         return singular_distribution(robot, ctx, kd, plan.method, out, lo, hi)
     return None
 
 
 def polygon_fast(
-    robot: Robot, ctx: DistributionContext, plan: KernelPlan, request: Array, lo: Array,
-    hi: Array, nu: float, direction: Any, gravity: bool = False,
+    robot: Robot,
+    ctx: DistributionContext,
+    plan: KernelPlan,
+    request: Array,
+    lo: Array,
+    hi: Array,
+    nu: float,
+    direction: Any,
+    gravity: bool = False,
 ) -> Distribution | None:
     """One kernel run for ``plan`` and its answer (:func:`kernel_answer`; None: use the
     reference path).
@@ -235,14 +310,23 @@ def polygon_fast(
     assert kd is not None  # a plan exists only for a context with kernel data
     lo, hi = kernel_array(lo), kernel_array(hi)
     nu = float(nu)
-    out, code, probe_d = kd.run(plan.point, kernel_array(request), plan.mode, nu, int(gravity),
-                                lo, hi, direction)
+    out, code, probe_d = kd.run(
+        plan.point, kernel_array(request), plan.mode, nu, int(gravity), lo, hi, direction
+    )
     return kernel_answer(robot, ctx, kd, plan, out, code, lo, hi, nu, probe_d)
 
 
 def rate_limited_answer(
-    robot: Robot, ctx: DistributionContext, kd: KernelData, meth: Method, out: Array,
-    lo: Array, hi: Array, mode: int, nu: float, probe_d: Array,
+    robot: Robot,
+    ctx: DistributionContext,
+    kd: KernelData,
+    meth: Method,
+    out: Array,
+    lo: Array,
+    hi: Array,
+    mode: int,
+    nu: float,
+    probe_d: Array,
 ) -> Distribution:
     """The kernel's polygon and stiffness, λ moved by the context's rate limit
     (``continuity.apply_continuity``), the displacement and stability redone at that λ."""
@@ -255,12 +339,13 @@ def rate_limited_answer(
     status: Status | None = None
     message = ""
     if int(out[records.O_CODE]) == _UNSTABLE:
-        status, message = stability_verdict(out.item(_O_STABLE) != 0.0,
-                                            out.item(_O_STABLE_AT) != 0.0)
+        status, message = stability_verdict(
+            out.item(_O_STABLE) != 0.0, out.item(_O_STABLE_AT) != 0.0
+        )
     lam, _ = apply_continuity(poly, lam, ctx, details)
     t = poly.tensions_at(lam)
     if mode != compiled.MODE_BM:
-        Ks = out[lay.stiffness:lay.corner_values].reshape(3, 6, 6)
+        Ks = out[lay.stiffness : lay.corner_values].reshape(3, 6, 6)
         stiff = AffineStiffness(Ks[0], Ks[1], Ks[2], probe_d[0], probe_d[1])
         details["bm_displacement"] = float(out[records.O_BM_VALUE])
         details["displacement"] = float(stiff.displacement_one(lam))
@@ -271,12 +356,32 @@ def rate_limited_answer(
         if not details["stable"]:
             status, message = stability_verdict(so_stable, stable_eigenvalue(eig))
     details["lambda"] = lam
-    W = out[lay.W:lay.W + 6 * m].reshape(6, m)
-    return finish(robot, ctx, meth, W, out[lay.wrench:lay.wrench + 6], t, lo, hi,
-                  status=status, details=details, message=message,
-                  degenerate=poly.kind != "polygon")
+    W = out[lay.W : lay.W + 6 * m].reshape(6, m)
+    return finish(
+        robot,
+        ctx,
+        meth,
+        W,
+        out[lay.wrench : lay.wrench + 6],
+        t,
+        lo,
+        hi,
+        status=status,
+        details=details,
+        message=message,
+        degenerate=poly.kind != "polygon",
+    )
 
 
-__all__ = ["KernelDistribution", "empty_polygon", "kernel_answer", "kernel_details",
-           "kernel_distribution", "kernel_polygon", "polygon_fast", "rate_limited_answer",
-           "record_stability", "singular_distribution"]
+__all__ = [
+    "KernelDistribution",
+    "empty_polygon",
+    "kernel_answer",
+    "kernel_details",
+    "kernel_distribution",
+    "kernel_polygon",
+    "polygon_fast",
+    "rate_limited_answer",
+    "record_stability",
+    "singular_distribution",
+]

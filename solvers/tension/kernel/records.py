@@ -69,28 +69,56 @@ def robot_layout(m: int) -> RobotLayout:
     pulley_axis = mass_com + 3
     pulley_radius = pulley_axis + 3 * m
     fd_rotations = pulley_radius + m
-    return RobotLayout(exit_points, anchors, stiffness, dead_lengths, torque, mass_com,
-                       pulley_axis, pulley_radius, fd_rotations, fd_rotations + 54)
+    return RobotLayout(
+        exit_points,
+        anchors,
+        stiffness,
+        dead_lengths,
+        torque,
+        mass_com,
+        pulley_axis,
+        pulley_radius,
+        fd_rotations,
+        fd_rotations + 54,
+    )
 
 
-def pack_robot(exit_points: Array, anchors: Array, stiffness: Array, dead_lengths: Array,
-               torque: Array, mass_com: Array, pulley_axis: Array, pulley_radius: Array,
-               fd_rotations: Array, weight: float, gravity: float, fd_step: float,
-               free: tuple[int, int], basic: npt.NDArray[np.int64]) -> Array:
+def pack_robot(
+    exit_points: Array,
+    anchors: Array,
+    stiffness: Array,
+    dead_lengths: Array,
+    torque: Array,
+    mass_com: Array,
+    pulley_axis: Array,
+    pulley_radius: Array,
+    fd_rotations: Array,
+    weight: float,
+    gravity: float,
+    fd_step: float,
+    free: tuple[int, int],
+    basic: npt.NDArray[np.int64],
+) -> Array:
     """The robot record (see the module doc) from the robot's arrays."""
     m = exit_points.shape[0]
     lay = robot_layout(m)
     rec = np.zeros(lay.size)
     rec[R_M], rec[R_WEIGHT], rec[R_GRAVITY], rec[R_FD_STEP] = m, weight, gravity, fd_step
     rec[R_J1], rec[R_J2] = free
-    rec[R_BASIC:R_BASIC + 6] = basic
-    for offset, values in ((lay.exit_points, exit_points), (lay.anchors, anchors),
-                           (lay.stiffness, stiffness), (lay.dead_lengths, dead_lengths),
-                           (lay.torque, torque), (lay.mass_com, mass_com),
-                           (lay.pulley_axis, pulley_axis), (lay.pulley_radius, pulley_radius),
-                           (lay.fd_rotations, fd_rotations)):
+    rec[R_BASIC : R_BASIC + 6] = basic
+    for offset, values in (
+        (lay.exit_points, exit_points),
+        (lay.anchors, anchors),
+        (lay.stiffness, stiffness),
+        (lay.dead_lengths, dead_lengths),
+        (lay.torque, torque),
+        (lay.mass_com, mass_com),
+        (lay.pulley_axis, pulley_axis),
+        (lay.pulley_radius, pulley_radius),
+        (lay.fd_rotations, fd_rotations),
+    ):
         flat = np.asarray(values, dtype=float).ravel()
-        rec[offset:offset + flat.size] = flat
+        rec[offset : offset + flat.size] = flat
     return rec
 
 
@@ -101,8 +129,23 @@ def pack_robot(exit_points: Array, anchors: Array, stiffness: Array, dead_length
 #: its scale, margins to t_min / t_max, 1 if sym K(λ) at the selection is positive definite
 #: (SO modes; its smallest eigenvalue is computed from the record's K by its reader,
 #: ``kernel.outcome.kernel_details``)
-(O_CODE, O_VERDICT, O_KIND, O_NV, O_CORNER, O_STABLE, O_AREA, O_SO_VALUE, O_BM_VALUE,
- O_DISPLACEMENT, O_RESIDUAL, O_SCALE, O_MARGIN_MIN, O_MARGIN_MAX, O_STABLE_AT) = range(15)
+(
+    O_CODE,
+    O_VERDICT,
+    O_KIND,
+    O_NV,
+    O_CORNER,
+    O_STABLE,
+    O_AREA,
+    O_SO_VALUE,
+    O_BM_VALUE,
+    O_DISPLACEMENT,
+    O_RESIDUAL,
+    O_SCALE,
+    O_MARGIN_MIN,
+    O_MARGIN_MAX,
+    O_STABLE_AT,
+) = range(15)
 N_HEADER = 15
 
 
@@ -146,14 +189,60 @@ def output_layout(m: int) -> OutputLayout:
     torques = tensions + m
     stiffness = torques + m
     corner_values = stiffness + 3 * 36
-    return OutputLayout(wrench, W, lengths, particular, null_basis, vertices, vertex_tensions,
-                        active, barycenter, barycenter_tensions, so_lambda, lam, tensions,
-                        torques, stiffness, corner_values, corner_values + nv)
+    return OutputLayout(
+        wrench,
+        W,
+        lengths,
+        particular,
+        null_basis,
+        vertices,
+        vertex_tensions,
+        active,
+        barycenter,
+        barycenter_tensions,
+        so_lambda,
+        lam,
+        tensions,
+        torques,
+        stiffness,
+        corner_values,
+        corner_values + nv,
+    )
 
 
-__all__ = ["IN_CONTROLLER", "IN_POSE", "IN_WRENCH", "MAX_MAGNITUDE", "N_HEADER", "O_AREA",
-           "O_BM_VALUE", "O_CODE", "O_CORNER", "O_DISPLACEMENT", "O_KIND", "O_MARGIN_MAX",
-           "O_MARGIN_MIN", "O_NV", "O_RESIDUAL", "O_SCALE", "O_SO_VALUE", "O_STABLE_AT",
-           "O_STABLE", "O_VERDICT", "REQUEST_SIZE", "ROBOT_HEADER", "R_BASIC", "R_FD_STEP",
-           "R_GRAVITY", "R_J1", "R_J2", "R_M", "R_WEIGHT", "OutputLayout", "RobotLayout",
-           "output_layout", "pack_robot", "robot_layout"]
+__all__ = [
+    "IN_CONTROLLER",
+    "IN_POSE",
+    "IN_WRENCH",
+    "MAX_MAGNITUDE",
+    "N_HEADER",
+    "O_AREA",
+    "O_BM_VALUE",
+    "O_CODE",
+    "O_CORNER",
+    "O_DISPLACEMENT",
+    "O_KIND",
+    "O_MARGIN_MAX",
+    "O_MARGIN_MIN",
+    "O_NV",
+    "O_RESIDUAL",
+    "O_SCALE",
+    "O_SO_VALUE",
+    "O_STABLE_AT",
+    "O_STABLE",
+    "O_VERDICT",
+    "REQUEST_SIZE",
+    "ROBOT_HEADER",
+    "R_BASIC",
+    "R_FD_STEP",
+    "R_GRAVITY",
+    "R_J1",
+    "R_J2",
+    "R_M",
+    "R_WEIGHT",
+    "OutputLayout",
+    "RobotLayout",
+    "output_layout",
+    "pack_robot",
+    "robot_layout",
+]

@@ -56,7 +56,8 @@ class StreamResult(NamedTuple):
 
 #: per verdict code (verdict.VERDICTS): (status value, feasible, action)
 _REPLY_BY_VERDICT: tuple[tuple[str, bool, str], ...] = tuple(
-    (s.value, a == "none", str(a)) for s, a in zip(VERDICTS, VERDICT_ACTIONS, strict=True))
+    (s.value, a == "none", str(a)) for s, a in zip(VERDICTS, VERDICT_ACTIONS, strict=True)
+)
 _UNSTABLE: tuple[str, bool, str] = (Status.UNSTABLE.value, False, "emergency_stop")
 _INFEASIBLE: tuple[str, bool, str] = (Status.INFEASIBLE.value, False, "emergency_stop")
 _OK, _CODE_UNSTABLE, _SINGULAR = compiled.OK, compiled.UNSTABLE, compiled.SINGULAR
@@ -80,11 +81,18 @@ class _Prepared(NamedTuple):
 def result_of(d: Distribution) -> StreamResult:
     """The stream reply fields of a :class:`Distribution` (the reply rule)."""
     if d.action == "none":
-        return StreamResult(d.tensions.tolist(), d.motor_torques.tolist(), d.status.value,
-                            True, d.action)
+        return StreamResult(
+            d.tensions.tolist(), d.motor_torques.tolist(), d.status.value, True, d.action
+        )
     diagnostic = d.diagnostic_tensions
-    return StreamResult(None, None, d.status.value, False, d.action,
-                        None if diagnostic is None else diagnostic.tolist())
+    return StreamResult(
+        None,
+        None,
+        d.status.value,
+        False,
+        d.action,
+        None if diagnostic is None else diagnostic.tolist(),
+    )
 
 
 class StreamSolver:
@@ -126,8 +134,14 @@ class StreamSolver:
         return prepared
 
     def solve(
-        self, pose: Any, external_wrench: Any, controller_force: Any, method: Any,
-        nu: float, direction: Any, model: GeometricModel,
+        self,
+        pose: Any,
+        external_wrench: Any,
+        controller_force: Any,
+        method: Any,
+        nu: float,
+        direction: Any,
+        model: GeometricModel,
     ) -> StreamResult | None:
         """One cycle; pose (6,) [m, rad], wrenches (6,) [N, N·m] or None (lists or arrays).
         None: not handled here (the kernel did not run), use :func:`distribute`."""
@@ -136,8 +150,13 @@ class StreamSolver:
             return None
         ctx = self.context
         p = self._prepared
-        if p is None or p.method is not method or p.nu is not nu \
-                or p.direction is not direction or p.model is not model:
+        if (
+            p is None
+            or p.method is not method
+            or p.nu is not nu
+            or p.direction is not direction
+            or p.model is not model
+        ):
             p = self._prepare(method, nu, direction, model)
             if p is None:
                 return None
@@ -147,8 +166,9 @@ class StreamSolver:
         request = kd.fill_request(pose, external_wrench, controller_force)
         if request is None:
             return None
-        out, code, _ = kd.run(plan.point, request, plan.mode, nu_f, 1, ctx.t_min, ctx.t_max,
-                              direction)
+        out, code, _ = kd.run(
+            plan.point, request, plan.mode, nu_f, 1, ctx.t_min, ctx.t_max, direction
+        )
         if code == _OK:
             status, feasible, action = _REPLY_BY_VERDICT[int(out.item(_O_VERDICT))]
         elif code == _CODE_UNSTABLE:
@@ -158,9 +178,20 @@ class StreamSolver:
         elif code == _SINGULAR:  # a cable of ~zero length: stop, no tensions at all
             return _SINGULAR_RESULT
         elif code == _FALLBACK:  # the reference path decides, from this run
-            return result_of(distribute_outcome(
-                self.robot, pose, external_wrench, controller_force, plan, nu_f, direction,
-                model, ctx, KernelOutcome(plan, out, code)))
+            return result_of(
+                distribute_outcome(
+                    self.robot,
+                    pose,
+                    external_wrench,
+                    controller_force,
+                    plan,
+                    nu_f,
+                    direction,
+                    model,
+                    ctx,
+                    KernelOutcome(plan, out, code),
+                )
+            )
         else:  # INVALID: the full path names the input
             return None
         if feasible:

@@ -36,8 +36,7 @@ def warmup(parallel: bool = False) -> dict[str, float]:
         for meth in (Method.BARYCENTER, Method.INTERMEDIATE):
             plan = kernel_plan(robot, meth, ctx, model)
             assert plan is not None
-            polygon_fast(robot, ctx, plan, X, ctx.t_min, ctx.t_max, 0.5, DEFAULT_DIRECTION,
-                         True)
+            polygon_fast(robot, ctx, plan, X, ctx.t_min, ctx.t_max, 0.5, DEFAULT_DIRECTION, True)
         _WARM[step] = time.perf_counter() - t0
     ctx = contexts["rowc"]
     kd = ctx.kernel_data
@@ -49,8 +48,7 @@ def warmup(parallel: bool = False) -> dict[str, float]:
         if par and not parallel:
             continue
         t0 = time.perf_counter()
-        kd.run_batch(P, w, bounds, kd.default_probe, compiled.MODE_IS, 0.5, fixed,
-                     True, par)
+        kd.run_batch(P, w, bounds, kd.default_probe, compiled.MODE_IS, 0.5, fixed, True, par)
         _WARM[step] = time.perf_counter() - t0
     return dict(_WARM)
 

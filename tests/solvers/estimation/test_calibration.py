@@ -36,14 +36,22 @@ def test_pose_count_condition():
         minimum_poses(6)
     sim = simulate_calibration_data("M1")
     d = sim.data
-    short = replace(d, delta_lengths=d.delta_lengths[:12], pose_guesses=d.pose_guesses[:12],
-                    tensions=d.tensions[:12])
+    short = replace(
+        d,
+        delta_lengths=d.delta_lengths[:12],
+        pose_guesses=d.pose_guesses[:12],
+        tensions=d.tensions[:12],
+    )
     with pytest.raises(InvalidInputError) as err:
         calibrate(sim.robot, short, "M1")
     assert err.value.field == "data.delta_lengths"
     assert "13" in err.value.message
-    ok = replace(d, delta_lengths=d.delta_lengths[:13], pose_guesses=d.pose_guesses[:13],
-                 tensions=d.tensions[:13])
+    ok = replace(
+        d,
+        delta_lengths=d.delta_lengths[:13],
+        pose_guesses=d.pose_guesses[:13],
+        tensions=d.tensions[:13],
+    )
     assert calibrate(sim.robot, ok, "M1", known_orientations=True).residual_max < 1e-9
 
 
@@ -99,10 +107,12 @@ def test_gauge_of_the_text_fixed_set():
     """{A2x, A2y, A2z, A3x, A3z, A4z} (§3.3.2 text) leaves the yaw about A2 free to first order
     for ROMP (A2→A3 along x): one near-zero singular value even with known orientations;
     Tab. 3.5's {…, A3y, …} does not."""
-    text = simulate_calibration_experiment("M1", "M1", fixed=THESIS_TEXT_FIXED,
-                                           known_orientations=True)
-    table = simulate_calibration_experiment("M1", "M1", fixed=THESIS_TABLE_FIXED,
-                                            known_orientations=True)
+    text = simulate_calibration_experiment(
+        "M1", "M1", fixed=THESIS_TEXT_FIXED, known_orientations=True
+    )
+    table = simulate_calibration_experiment(
+        "M1", "M1", fixed=THESIS_TABLE_FIXED, known_orientations=True
+    )
     p = len(text.result.identifiability.parameter_names)
     assert text.result.identifiability.rank == p - 1
     assert table.result.identifiability.rank == p
@@ -142,16 +152,18 @@ def test_encoder_noise_and_reported_uncertainty():
     """With 0.05 mm encoder noise the errors are of the size the identifiability report
     predicts (std per unit noise × noise)."""
     noise = 5e-5
-    rep = simulate_calibration_experiment("M2", "M2", seed=4, encoder_noise=noise,
-                                          known_orientations=True)
+    rep = simulate_calibration_experiment(
+        "M2", "M2", seed=4, encoder_noise=noise, known_orientations=True
+    )
     res = rep.result
     assert res.status is CalibrationStatus.CONVERGED  # residual at the noise floor
     assert res.residual_rms < 3 * noise
     std = res.identifiability.std_per_unit_noise * noise
     names = res.identifiability.parameter_names
     free = [k for k, nm in enumerate(names) if nm.startswith("A")]
-    da = np.array([rep.D_A.ravel()[3 * (int(names[k][1:-1]) - 1) + "xyz".index(names[k][-1])]
-                   for k in free])
+    da = np.array(
+        [rep.D_A.ravel()[3 * (int(names[k][1:-1]) - 1) + "xyz".index(names[k][-1])] for k in free]
+    )
     ratio = np.abs(da) / std[free]
     assert np.mean(ratio < 3.0) > 0.8
     assert rep.max_D_A < 0.02
@@ -159,8 +171,9 @@ def test_encoder_noise_and_reported_uncertainty():
 
 def test_equilibrium_equations_estimate_mass():
     """Optional static equilibrium rows with force sensors: mass (1000 kg) and CoM recovered."""
-    rep = simulate_calibration_experiment("M3", "M3", seed=0, known_orientations=True,
-                                          equilibrium=True)
+    rep = simulate_calibration_experiment(
+        "M3", "M3", seed=0, known_orientations=True, equilibrium=True
+    )
     res = rep.result
     assert res.status is CalibrationStatus.CONVERGED
     assert res.mass == pytest.approx(1000.0, rel=1e-9)
@@ -182,8 +195,11 @@ def test_multistart_and_input_errors():
     with pytest.raises(InvalidInputError) as err:
         calibrate(sim.robot, sim.data, "M1", fixed=("A9x",))
     assert err.value.field == "fixed"
-    bad = CalibrationData(delta_lengths=np.zeros((30, 7)), pose_guesses=np.zeros((30, 6)),
-                          initial_lengths_guess=np.full(8, 4.0))
+    bad = CalibrationData(
+        delta_lengths=np.zeros((30, 7)),
+        pose_guesses=np.zeros((30, 6)),
+        initial_lengths_guess=np.full(8, 4.0),
+    )
     with pytest.raises(InvalidInputError) as err:
         calibrate(thesis_robot(), bad)
     assert err.value.field == "data.delta_lengths"
@@ -201,8 +217,9 @@ def test_ipopt_bounded_calibration():
     guess = np.asarray(sim.data.exit_points_guess)
     assert np.abs(res.exit_points - guess).max() <= 0.5 + 1e-9
     bound = 0.2 * np.abs(sim.true_exit_points - guess).max()
-    tight = calibrate(sim.robot, sim.data, "M2", known_orientations=True, solver="ipopt",
-                      exit_point_bound=bound)
+    tight = calibrate(
+        sim.robot, sim.data, "M2", known_orientations=True, solver="ipopt", exit_point_bound=bound
+    )
     assert np.abs(tight.exit_points - guess).max() <= bound + 1e-7
     assert np.abs(tight.exit_points - guess).max() >= bound - 1e-6  # active
     assert np.all(tight.initial_lengths > 0)
@@ -216,8 +233,9 @@ def test_noise_floor_verdict(noise):
     """A calibration told its encoder noise converges at the noise floor (the residual std it
     implies matches the noise), and the errors are of the size the noise explains; told a noise
     ten times too low, the same data end 'stationary' (the residual is not explained)."""
-    rep = simulate_calibration_experiment("M1", "M1", seed=3, encoder_noise=noise,
-                                          known_orientations=True)
+    rep = simulate_calibration_experiment(
+        "M1", "M1", seed=3, encoder_noise=noise, known_orientations=True
+    )
     res = rep.result
     assert res.status is CalibrationStatus.CONVERGED
     assert res.encoder_noise == noise
@@ -226,8 +244,13 @@ def test_noise_floor_verdict(noise):
     assert res.noise_limit < 1.3 * noise
     std = res.identifiability.std_per_unit_noise * noise
     assert rep.max_D_A < 6 * float(std[: res.identifiability.rank].max())
-    low = calibrate(rep.simulation.robot, rep.simulation.data, "M1", known_orientations=True,
-                    encoder_noise=noise / 10)
+    low = calibrate(
+        rep.simulation.robot,
+        rep.simulation.data,
+        "M1",
+        known_orientations=True,
+        encoder_noise=noise / 10,
+    )
     assert low.status is CalibrationStatus.STATIONARY
     assert low.residual_std > low.noise_limit
 
@@ -237,8 +260,9 @@ def test_noise_scaled_stopping_rule_and_input():
     iterations than the absolute rules alone, the same solution to far below the noise."""
     sim = simulate_calibration_data("M1", seed=3, encoder_noise=1e-5)
     told = calibrate(sim.robot, sim.data, "M1", known_orientations=True, encoder_noise=1e-5)
-    blind = calibrate(sim.robot, sim.data, "M1", known_orientations=True, encoder_noise=1e-5,
-                      noise_ftol=0.0)
+    blind = calibrate(
+        sim.robot, sim.data, "M1", known_orientations=True, encoder_noise=1e-5, noise_ftol=0.0
+    )
     assert told.iterations < blind.iterations
     assert np.abs(told.exit_points - blind.exit_points).max() < 1e-3 * 1e-5
     with pytest.raises(InvalidInputError) as err:

@@ -22,8 +22,12 @@ ROMP = preset("romp")
 ROWC = preset("rowc")
 
 poses = st.tuples(
-    st.floats(-0.9, 0.9), st.floats(-1.5, 1.5), st.floats(0.6, 2.4),
-    st.floats(-0.4, 0.4), st.floats(-0.4, 0.4), st.floats(-0.6, 0.6),
+    st.floats(-0.9, 0.9),
+    st.floats(-1.5, 1.5),
+    st.floats(0.6, 2.4),
+    st.floats(-0.4, 0.4),
+    st.floats(-0.4, 0.4),
+    st.floats(-0.6, 0.6),
 ).map(np.array)
 
 

@@ -66,8 +66,9 @@ def test_expected_accuracy_matches_a_monte_carlo_of_the_calibration(design):
 
 
 def test_target_accuracy_with_known_orientations():
-    d = design_poses(ROBOT, target_std=2e-3, encoder_noise=1e-4, known_orientations=True,
-                     grid=4, tilt=0.5)
+    d = design_poses(
+        ROBOT, target_std=2e-3, encoder_noise=1e-4, known_orientations=True, grid=4, tilt=0.5
+    )
     assert d.target_reached
     assert d.accuracy.max_exit_point_std <= 2e-3
     assert d.accuracy.n_poses >= 6  # counting rule with 3 unknowns per pose
@@ -105,8 +106,16 @@ def test_design_size_and_point_mass_guards():
     with pytest.raises(InvalidInputError) as err:
         design_poses(ROBOT, 200, grid=8, tilt=(0.1, 0.2, 0.3, 0.4, 0.5))
     assert err.value.field in ("grid", "n_poses")
-    corners = [[0, 0, 3], [4, 0, 3], [4, 3, 3], [0, 3, 3], [2, 0, 3.5], [2, 3, 3.5], [0, 1.5, 2.5],
-               [4, 1.5, 2.5]]
+    corners = [
+        [0, 0, 3],
+        [4, 0, 3],
+        [4, 3, 3],
+        [0, 3, 3],
+        [2, 0, 3.5],
+        [2, 3, 3.5],
+        [0, 1.5, 2.5],
+        [4, 1.5, 2.5],
+    ]
     pm = robot_from_dict(point_mass_definition(corners, "pm"))
     with pytest.raises(InvalidInputError) as err:
         expected_accuracy(pm, THESIS_POSITIONS[:10] * 0.3 + [2, 1.5, 1.2], 1e-4)

@@ -15,8 +15,12 @@ from solvers.estimation import FKStatus, ForwardKinematics
 ROMP = preset("romp")
 
 poses = st.tuples(
-    st.floats(-0.8, 0.8), st.floats(-1.4, 1.4), st.floats(0.8, 2.2),
-    st.floats(-0.25, 0.25), st.floats(-0.25, 0.25), st.floats(-0.4, 0.4),
+    st.floats(-0.8, 0.8),
+    st.floats(-1.4, 1.4),
+    st.floats(0.8, 2.2),
+    st.floats(-0.25, 0.25),
+    st.floats(-0.25, 0.25),
+    st.floats(-0.4, 0.4),
 ).map(np.array)
 
 
@@ -92,8 +96,9 @@ def test_a_wild_guess_is_recovered_from_robust_restarts():
     """A guess far from the pose (angles of tens of rad) restarts from the home pose; the
     result's Euler angles are wrapped to (−π, π]."""
     pose = np.array([0.2, 0.3, 1.2, 0.02, -0.01, 0.05])
-    res = ForwardKinematics(ROMP, "I").solve(cable_lengths(ROMP, pose, "I"),
-                                             guess=[0.7, 0.0, 10.0, 40.0, 8.8, -44.6])
+    res = ForwardKinematics(ROMP, "I").solve(
+        cable_lengths(ROMP, pose, "I"), guess=[0.7, 0.0, 10.0, 40.0, 8.8, -44.6]
+    )
     assert res.status is FKStatus.CONVERGED
     assert np.abs(res.pose - pose).max() < 1e-9
 

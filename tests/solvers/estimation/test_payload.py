@@ -77,8 +77,9 @@ def test_error_inside_reported_std_most_of_the_time():
     """With tension noise σ_t (known or estimated) the error is within 2 std ~95 % of the time."""
     rng = np.random.default_rng(3)
     n = 300
-    poses = np.c_[rng.uniform(-0.6, 0.6, (n, 2)), rng.uniform(1.0, 2.0, n),
-                  rng.uniform(-0.15, 0.15, (n, 3))]
+    poses = np.c_[
+        rng.uniform(-0.6, 0.6, (n, 2)), rng.uniform(1.0, 2.0, n), rng.uniform(-0.15, 0.15, (n, 3))
+    ]
     t = balancing_tensions(poses, 615.0, COM_M2, "II")
     noisy = t + rng.normal(0.0, 8.0, t.shape)
     series = estimate_payload_series(ROMP, poses, noisy, model="II", tension_std=8.0)
@@ -100,8 +101,9 @@ def test_model_one_underestimates_like_the_thesis():
     """Data from model II (swivel pulleys), estimator with model I: a few % low (thesis: 4.4 %
     low with model I vs ~1 % with model II, Tab. 2.1); model II on model-II data is exact."""
     ys = np.linspace(-1.4, 1.4, 120)
-    poses = np.c_[np.zeros(120), ys, 1.2 + 0.3 * np.sin(np.linspace(0, np.pi, 120)),
-                  np.zeros((120, 3))]
+    poses = np.c_[
+        np.zeros(120), ys, 1.2 + 0.3 * np.sin(np.linspace(0, np.pi, 120)), np.zeros((120, 3))
+    ]
     for mass in MASSES:
         t = balancing_tensions(poses, mass, COM_M2, "II")
         err_1 = (estimate_payload_series(ROMP, poses, t, model="I").mass.mean() - mass) / mass
@@ -129,8 +131,9 @@ def test_recursive_estimator_equals_batch_and_tracks_a_drop():
     """λ = 1 reproduces the batch estimate; λ < 1 follows a payload drop (Fig. 2.18)."""
     rng = np.random.default_rng(0)
     n = 60
-    poses = np.c_[rng.uniform(-0.5, 0.5, (n, 2)), rng.uniform(1.0, 2.0, n),
-                  rng.uniform(-0.1, 0.1, (n, 3))]
+    poses = np.c_[
+        rng.uniform(-0.5, 0.5, (n, 2)), rng.uniform(1.0, 2.0, n), rng.uniform(-0.1, 0.1, (n, 3))
+    ]
     t = balancing_tensions(poses, 615.0, COM_M2, "II") + rng.normal(0, 3.0, (n, ROMP.m))
     rec = RecursivePayloadEstimator(ROMP, forgetting=1.0, model="II")
     assert rec.estimate().status is PayloadStatus.NO_DATA
@@ -169,8 +172,9 @@ def test_tensions_from_torques_round_trip():
 def test_series_matches_single_and_batch_windows():
     rng = np.random.default_rng(5)
     n = 40
-    poses = np.c_[rng.uniform(-0.5, 0.5, (n, 2)), rng.uniform(1.0, 2.0, n),
-                  rng.uniform(-0.1, 0.1, (n, 3))]
+    poses = np.c_[
+        rng.uniform(-0.5, 0.5, (n, 2)), rng.uniform(1.0, 2.0, n), rng.uniform(-0.1, 0.1, (n, 3))
+    ]
     t = balancing_tensions(poses, 366.0, COM_M2, "I") + rng.normal(0, 4.0, (n, ROMP.m))
     per = estimate_payload_series(ROMP, poses, t, window=1)
     for k in (0, 7, 39):
@@ -204,8 +208,9 @@ def test_recursive_fast_path_residual_matches_generic_path():
     """update() reports the sample's equilibrium mismatch under the current estimate, with or
     without the CasADi fast path (acceleration=None vs zeros)."""
     rng = np.random.default_rng(9)
-    poses = np.c_[rng.uniform(-0.5, 0.5, (5, 2)), rng.uniform(1.0, 2.0, 5),
-                  rng.uniform(-0.1, 0.1, (5, 3))]
+    poses = np.c_[
+        rng.uniform(-0.5, 0.5, (5, 2)), rng.uniform(1.0, 2.0, 5), rng.uniform(-0.1, 0.1, (5, 3))
+    ]
     t = balancing_tensions(poses, 488.0, COM_M2, "II") + rng.normal(0, 3.0, (5, ROMP.m))
     fast = RecursivePayloadEstimator(ROMP, forgetting=0.95, model="II")
     slow = RecursivePayloadEstimator(ROMP, forgetting=0.95, model="II")
@@ -225,11 +230,15 @@ def test_relative_noise_std_matches_a_monte_carlo_spread():
     (relative) and −7.8 % (absolute). Seed 5 is a typical draw."""
     rng = np.random.default_rng(5)
     n = 5
-    poses = np.c_[rng.uniform(-0.5, 0.5, (n, 2)), rng.uniform(1.0, 2.0, n),
-                  rng.uniform(-0.15, 0.15, (n, 3))]
+    poses = np.c_[
+        rng.uniform(-0.5, 0.5, (n, 2)), rng.uniform(1.0, 2.0, n), rng.uniform(-0.15, 0.15, (n, 3))
+    ]
     t = balancing_tensions(poses, 615.0, COM_M2, "II")
-    cases = {"known": {"tension_std": 0.01, "tension_noise": "relative"},
-             "resid": {"tension_noise": "relative"}, "absolute": {}}
+    cases = {
+        "known": {"tension_std": 0.01, "tension_noise": "relative"},
+        "resid": {"tension_noise": "relative"},
+        "absolute": {},
+    }
     mass: dict[str, list[float]] = {k: [] for k in cases}
     std: dict[str, list[float]] = {k: [] for k in cases}
     for _ in range(200):
@@ -238,8 +247,7 @@ def test_relative_noise_std_matches_a_monte_carlo_spread():
             est = estimate_payload(ROMP, poses, noisy, model="II", bounds=False, **kw)
             mass[key].append(est.mass)
             std[key].append(est.std_mass)
-    ratio = {k: float(np.sqrt(np.mean(np.square(std[k]))) / np.std(mass[k], ddof=1))
-             for k in cases}
+    ratio = {k: float(np.sqrt(np.mean(np.square(std[k]))) / np.std(mass[k], ddof=1)) for k in cases}
     assert ratio["known"] == pytest.approx(1.0, abs=0.05)
     assert ratio["resid"] == pytest.approx(1.0, abs=0.05)
     assert ratio["absolute"] < 0.95  # the optimistic std of the issue
@@ -267,8 +275,9 @@ def test_relative_noise_inertia_passes_remove_the_inertia_approximation():
     from models.dynamics import dynamic_wrench
 
     rng = np.random.default_rng(3)
-    X = np.c_[rng.uniform(-0.3, 0.3, (6, 2)), rng.uniform(1.2, 1.8, 6),
-              rng.uniform(-0.2, 0.2, (6, 3))]
+    X = np.c_[
+        rng.uniform(-0.3, 0.3, (6, 2)), rng.uniform(1.2, 1.8, 6), rng.uniform(-0.2, 0.2, (6, 3))
+    ]
     acc = rng.uniform(-1.0, 1.0, (6, 6))
     wrench = -dynamic_wrench(ROMP, X, None, acc, mass=488.0, com=COM_M2, coriolis=False)
     t = balancing_tensions(X, 488.0, COM_M2, "I", wrench=wrench)
@@ -286,11 +295,16 @@ def _antithetic_bias(poses, t, rho, pairs, rng, **kw):
     m = np.empty((pairs, 2))
     for k in range(pairs):
         e = rng.normal(0.0, 1.0, t.shape) * rho * t
-        m[k] = [estimate_payload(ROMP, poses, t + s * e, model="II", bounds=False, **kw).mass
-                for s in (1.0, -1.0)]
+        m[k] = [
+            estimate_payload(ROMP, poses, t + s * e, model="II", bounds=False, **kw).mass
+            for s in (1.0, -1.0)
+        ]
     pair = m.mean(axis=1)
-    return (float(pair.mean() - 615.0), float(pair.std(ddof=1) / np.sqrt(pairs)),
-            float(m.std(ddof=1) / np.sqrt(m.size)))
+    return (
+        float(pair.mean() - 615.0),
+        float(pair.std(ddof=1) / np.sqrt(pairs)),
+        float(m.std(ddof=1) / np.sqrt(m.size)),
+    )
 
 
 @pytest.mark.parametrize("rho", [0.01, 0.05])
@@ -301,35 +315,49 @@ def test_relative_noise_estimate_is_unbiased(rho):
     low by −0.08 kg at 1 % (−1.2 standard errors of 120 runs) and −2.0 kg at 5 % (−6)."""
     rng = np.random.default_rng(5)
     n = 5
-    poses = np.c_[rng.uniform(-0.5, 0.5, (n, 2)), rng.uniform(1.0, 2.0, n),
-                  rng.uniform(-0.15, 0.15, (n, 3))]
+    poses = np.c_[
+        rng.uniform(-0.5, 0.5, (n, 2)), rng.uniform(1.0, 2.0, n), rng.uniform(-0.15, 0.15, (n, 3))
+    ]
     t = balancing_tensions(poses, 615.0, COM_M2, "II")
     table = {}
     for key, kw in (("known", {"tension_std": rho}), ("resid", {})):
-        bias, se_bias, se = _antithetic_bias(poses, t, rho, 60, np.random.default_rng(11),
-                                             tension_noise="relative", **kw)
+        bias, se_bias, se = _antithetic_bias(
+            poses, t, rho, 60, np.random.default_rng(11), tension_noise="relative", **kw
+        )
         table[key] = (bias, se_bias, se)
         assert abs(bias) <= 0.5 * se
         assert se_bias < 0.1 * se  # the bias is resolved, not lost in the spread
-    print(f"relative noise {rho:.0%}: " + ", ".join(
-        f"{k} bias {b:+.4f} ± {sb:.4f} kg ({b / s:+.2f} SE)" for k, (b, sb, s) in table.items()))
+    print(
+        f"relative noise {rho:.0%}: "
+        + ", ".join(
+            f"{k} bias {b:+.4f} ± {sb:.4f} kg ({b / s:+.2f} SE)" for k, (b, sb, s) in table.items()
+        )
+    )
 
 
 def test_relative_noise_series_is_unbiased():
     """The windowed series re-weights the same way: over a 5-sample window of the reference
     case, the mass of the last window is unbiased at 5 % noise (antithetic pairs)."""
     rng = np.random.default_rng(5)
-    poses = np.c_[rng.uniform(-0.5, 0.5, (5, 2)), rng.uniform(1.0, 2.0, 5),
-                  rng.uniform(-0.15, 0.15, (5, 3))]
+    poses = np.c_[
+        rng.uniform(-0.5, 0.5, (5, 2)), rng.uniform(1.0, 2.0, 5), rng.uniform(-0.15, 0.15, (5, 3))
+    ]
     t = balancing_tensions(poses, 615.0, COM_M2, "II")
     r2 = np.random.default_rng(12)
     m = np.empty((40, 2))
     for k in range(40):
         e = r2.normal(0.0, 1.0, t.shape) * 0.05 * t
         for j, s in enumerate((1.0, -1.0)):
-            series = estimate_payload_series(ROMP, poses, t + s * e, window=5, model="II",
-                                             bounds=False, tension_std=0.05,
-                                             tension_noise="relative")
+            series = estimate_payload_series(
+                ROMP,
+                poses,
+                t + s * e,
+                window=5,
+                model="II",
+                bounds=False,
+                tension_std=0.05,
+                tension_noise="relative",
+            )
             m[k, j] = series.mass[-1]
     bias = float(m.mean(axis=1).mean() - 615.0)
     assert abs(bias) <= 0.5 * float(m.std(ddof=1) / np.sqrt(m.size))

@@ -37,8 +37,9 @@ def tensions_for(poses, wrench_needed, model="I"):
 
 
 def random_poses(rng, n, tilt=0.15):
-    return np.c_[rng.uniform(-0.5, 0.5, (n, 2)), rng.uniform(1.0, 2.0, n),
-                 rng.uniform(-tilt, tilt, (n, 3))]
+    return np.c_[
+        rng.uniform(-0.5, 0.5, (n, 2)), rng.uniform(1.0, 2.0, n), rng.uniform(-tilt, tilt, (n, 3))
+    ]
 
 
 def assert_same_estimate(a, b, rel=1e-9):
@@ -57,9 +58,14 @@ def assert_same_estimate(a, b, rel=1e-9):
 
 # -- 1. the single-sample fast path equals the generic (vectorised) path ----------------------
 
+
 @settings(max_examples=25, deadline=None)
-@given(seed=st.integers(0, 10_000), model=st.sampled_from(["I", "II"]),
-       tilt=st.sampled_from([0.0, 0.2]), known=st.booleans())
+@given(
+    seed=st.integers(0, 10_000),
+    model=st.sampled_from(["I", "II"]),
+    tilt=st.sampled_from([0.0, 0.2]),
+    known=st.booleans(),
+)
 def test_single_sample_fast_path_equals_generic_path(seed, model, tilt, known):
     rng = np.random.default_rng(seed)
     X = random_poses(rng, 1, tilt)[0]
@@ -69,12 +75,16 @@ def test_single_sample_fast_path_equals_generic_path(seed, model, tilt, known):
     t = t + rng.normal(0, 5.0, ROMP.m)
     std = 5.0 if known else None
     fast = estimate_payload(ROMP, X, t, model=model, tension_std=std)
-    generic = estimate_payload(ROMP, X, t, model=model, tension_std=std,
-                               accelerations=np.zeros(6))  # zero motion: generic path
+    generic = estimate_payload(
+        ROMP, X, t, model=model, tension_std=std, accelerations=np.zeros(6)
+    )  # zero motion: generic path
     assert_same_estimate(fast, generic)
-    assert np.allclose(fast.covariance[np.isfinite(fast.covariance)],
-                       generic.covariance[np.isfinite(generic.covariance)], rtol=1e-6,
-                       atol=1e-12)
+    assert np.allclose(
+        fast.covariance[np.isfinite(fast.covariance)],
+        generic.covariance[np.isfinite(generic.covariance)],
+        rtol=1e-6,
+        atol=1e-12,
+    )
 
 
 def test_single_sample_fast_path_bounds_equal_generic_path():
@@ -87,6 +97,7 @@ def test_single_sample_fast_path_bounds_equal_generic_path():
 
 
 # -- 2. recursive estimator: residuals -----------------------------------------------------------
+
 
 def test_recursive_estimate_reports_real_residuals():
     """estimate() = the last update()'s result (residual of the latest sample, not NaN); with
@@ -132,11 +143,13 @@ def test_recursive_estimate_reports_real_residuals():
 
 # -- 3. motor torques with friction (Tab. 2.2) ----------------------------------------------------
 
+
 def pick_and_place(n_per=60):
     """Translational pick-and-place path (horizontal – down – up – horizontal) with trapezoid-like
     (sinusoidal-blend) velocity: poses, twists, accelerations (N, 6)."""
-    waypoints = np.array([[-0.6, -0.4, 1.6], [0.6, 0.4, 1.6], [0.6, 0.4, 1.0], [0.6, 0.4, 1.6],
-                          [-0.6, 0.4, 1.6]])
+    waypoints = np.array(
+        [[-0.6, -0.4, 1.6], [0.6, 0.4, 1.6], [0.6, 0.4, 1.0], [0.6, 0.4, 1.6], [-0.6, 0.4, 1.6]]
+    )
     T = 2.0
     s = np.linspace(0.0, 1.0, n_per, endpoint=False)
     P, V, A = [], [], []
@@ -186,6 +199,7 @@ def test_torque_based_estimate_with_friction_is_exact(mass):
 
 
 # -- 4. inertial compensation with models.dynamics -----------------------------------------------
+
 
 def random_motion(rng, n, rotate=True):
     X = random_poses(rng, n, 0.2)

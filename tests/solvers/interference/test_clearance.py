@@ -26,6 +26,7 @@ Z = np.array([0.0, 0.0, 1.0])
 def qp_distance(a: ConvexShape, b: ConvexShape) -> float:
     """Core distance of two shapes by a second-order cone program (cvxpy + Clarabel): points
     x ∈ A, y ∈ B as convex combinations of the vertices plus a disc vector (|d| ≤ r, d ⊥ axis)."""
+
     def point(s: ConvexShape) -> tuple[Any, list[Any]]:
         lam = cp.Variable(s.vertices.shape[0], nonneg=True)
         x = s.vertices.T @ lam
@@ -41,8 +42,7 @@ def qp_distance(a: ConvexShape, b: ConvexShape) -> float:
     prob = cp.Problem(cp.Minimize(cp.norm(x - y)), ca + cb)
     with warnings.catch_warnings():  # "may be inaccurate" at these tolerances: compared below
         warnings.simplefilter("ignore", UserWarning)
-        prob.solve(solver="CLARABEL", tol_gap_abs=1e-11, tol_gap_rel=1e-11,
-                   tol_feas=1e-11)
+        prob.solve(solver="CLARABEL", tol_gap_abs=1e-11, tol_gap_rel=1e-11, tol_feas=1e-11)
     return float(prob.value)
 
 
@@ -61,8 +61,9 @@ def sampled_distance(a: ConvexShape, b: ConvexShape, n: int = 4000) -> float:
             u /= np.linalg.norm(u)
             v = np.cross(s.axis, u)
             ang = rng.uniform(0, 2 * np.pi, base.shape[0])
-            rad = s.disc_radius * np.where(rng.uniform(size=base.shape[0]) < 0.7, 1.0,
-                                           np.sqrt(rng.uniform(size=base.shape[0])))
+            rad = s.disc_radius * np.where(
+                rng.uniform(size=base.shape[0]) < 0.7, 1.0, np.sqrt(rng.uniform(size=base.shape[0]))
+            )
             base = base + rad[:, None] * (np.cos(ang)[:, None] * u + np.sin(ang)[:, None] * v)
         return base
 
@@ -72,8 +73,21 @@ def sampled_distance(a: ConvexShape, b: ConvexShape, n: int = 4000) -> float:
 
 def kernel_distance(a: ConvexShape, b: ConvexShape) -> float:
     w = np.zeros((2, 3))
-    return float(k.gjk(a.vertices, 0, a.vertices.shape[0], a.disc_radius, a.axis,
-                       b.vertices, 0, b.vertices.shape[0], b.disc_radius, b.axis, w))
+    return float(
+        k.gjk(
+            a.vertices,
+            0,
+            a.vertices.shape[0],
+            a.disc_radius,
+            a.axis,
+            b.vertices,
+            0,
+            b.vertices.shape[0],
+            b.disc_radius,
+            b.axis,
+            w,
+        )
+    )
 
 
 def seg(p: Any, q: Any) -> ConvexShape:
@@ -83,24 +97,40 @@ def seg(p: Any, q: Any) -> ConvexShape:
 def test_skew_segments_known_distance() -> None:
     """Two skew segments along x at z = 0 and along y at z = 0.3: distance 0.3 m exactly."""
     w = np.zeros((2, 3))
-    d = k.segment_segment(np.array([-1.0, 0, 0]), np.array([1.0, 0, 0]),
-                          np.array([0.2, -1, 0.3]), np.array([0.2, 1, 0.3]), w)
+    d = k.segment_segment(
+        np.array([-1.0, 0, 0]),
+        np.array([1.0, 0, 0]),
+        np.array([0.2, -1, 0.3]),
+        np.array([0.2, 1, 0.3]),
+        w,
+    )
     assert d == pytest.approx(0.3, abs=1e-15)
     np.testing.assert_allclose(w, [[0.2, 0, 0], [0.2, 0, 0.3]], atol=1e-15)
     # the same pair through GJK
-    assert kernel_distance(seg([-1, 0, 0], [1, 0, 0]), seg([0.2, -1, 0.3], [0.2, 1, 0.3])) \
-        == pytest.approx(0.3, abs=1e-12)
+    assert kernel_distance(
+        seg([-1, 0, 0], [1, 0, 0]), seg([0.2, -1, 0.3], [0.2, 1, 0.3])
+    ) == pytest.approx(0.3, abs=1e-12)
 
 
 def test_parallel_and_degenerate_segments() -> None:
     w = np.zeros((2, 3))
     # parallel, overlapping in x: distance = offset
-    d = k.segment_segment(np.array([0.0, 0, 0]), np.array([1.0, 0, 0]),
-                          np.array([0.5, 0.2, 0]), np.array([2.0, 0.2, 0]), w)
+    d = k.segment_segment(
+        np.array([0.0, 0, 0]),
+        np.array([1.0, 0, 0]),
+        np.array([0.5, 0.2, 0]),
+        np.array([2.0, 0.2, 0]),
+        w,
+    )
     assert d == pytest.approx(0.2, abs=1e-15)
     # a point against a segment
-    d = k.segment_segment(np.array([0.5, 1.0, 0]), np.array([0.5, 1.0, 0]),
-                          np.array([0.0, 0, 0]), np.array([1.0, 0, 0]), w)
+    d = k.segment_segment(
+        np.array([0.5, 1.0, 0]),
+        np.array([0.5, 1.0, 0]),
+        np.array([0.0, 0, 0]),
+        np.array([1.0, 0, 0]),
+        w,
+    )
     assert d == pytest.approx(1.0, abs=1e-15)
 
 
@@ -113,8 +143,10 @@ def segments_and_shapes(draw: Any) -> tuple[ConvexShape, ConvexShape]:
     if kind == "box":
         from models.collision import box_vertices
         from models.rotation import euler_xyz_to_matrix
-        b = ConvexShape(box_vertices(c, rng.uniform(0.05, 0.5, 3),
-                                     euler_xyz_to_matrix(rng.uniform(-3, 3, 3))))
+
+        b = ConvexShape(
+            box_vertices(c, rng.uniform(0.05, 0.5, 3), euler_xyz_to_matrix(rng.uniform(-3, 3, 3)))
+        )
     elif kind == "mesh":
         b = ConvexShape(c + rng.normal(size=(int(rng.integers(4, 20)), 3)) * 0.3)
     elif kind == "cylinder":
@@ -157,8 +189,16 @@ def test_cable_through_a_box_interferes() -> None:
     A = robot.exit_points[0]
     B = X[:3] + robot.anchor_points[0]
     mid = 0.5 * (A + B)
-    r = _rowc_with([{"name": "block", "shape": "box", "centre": mid.tolist(),
-                     "half_extents": [0.05, 0.05, 0.05]}])
+    r = _rowc_with(
+        [
+            {
+                "name": "block",
+                "shape": "box",
+                "centre": mid.tolist(),
+                "half_extents": [0.05, 0.05, 0.05],
+            }
+        ]
+    )
     c = clearances(r, X)
     idx = [n for n, p in enumerate(c.pairs) if p.kind == "cable_obstacle" and p.cables == (0,)]
     assert c.clearance[0, idx[0]] == pytest.approx(-r.cable_diameters[0] / 2, abs=1e-15)
@@ -192,6 +232,7 @@ def test_rowc_crossing_pairs_at_home_are_checked_in_3d() -> None:
 
 def ct_anchors(robot: Any, pose: np.ndarray) -> np.ndarray:
     from models.rotation import euler_xyz_to_matrix
+
     return np.asarray(robot.anchor_points @ euler_xyz_to_matrix(pose[3:]).T)
 
 
@@ -206,15 +247,34 @@ def test_every_pair_against_the_cone_program(name: str) -> None:
     lo, hi = robot.frame_box
     span = hi - lo
     obs = [
-        {"name": "pallet", "shape": "box", "centre": (lo + span * [0.3, 0.3, 0.1]).tolist(),
-         "half_extents": (span * 0.08).tolist(), "orientation": [0.1, 0.0, 0.4]},
-        {"name": "column", "shape": "cylinder", "centre": (lo + span * [0.8, 0.5, 0.5]).tolist(),
-         "axis": [0, 0, 1], "radius": 0.05, "length": float(span[2] * 0.9)},
-        {"name": "lamp", "shape": "sphere", "centre": (lo + span * [0.5, 0.7, 0.8]).tolist(),
-         "radius": 0.1},
-        {"name": "rock", "shape": "mesh",
-         "vertices": (lo + span * [0.2, 0.8, 0.3] + np.random.default_rng(3).normal(
-             size=(12, 3)) * 0.05).tolist()},
+        {
+            "name": "pallet",
+            "shape": "box",
+            "centre": (lo + span * [0.3, 0.3, 0.1]).tolist(),
+            "half_extents": (span * 0.08).tolist(),
+            "orientation": [0.1, 0.0, 0.4],
+        },
+        {
+            "name": "column",
+            "shape": "cylinder",
+            "centre": (lo + span * [0.8, 0.5, 0.5]).tolist(),
+            "axis": [0, 0, 1],
+            "radius": 0.05,
+            "length": float(span[2] * 0.9),
+        },
+        {
+            "name": "lamp",
+            "shape": "sphere",
+            "centre": (lo + span * [0.5, 0.7, 0.8]).tolist(),
+            "radius": 0.1,
+        },
+        {
+            "name": "rock",
+            "shape": "mesh",
+            "vertices": (
+                lo + span * [0.2, 0.8, 0.3] + np.random.default_rng(3).normal(size=(12, 3)) * 0.05
+            ).tolist(),
+        },
     ]
     d = robot_to_dict(robot)
     d["obstacles"] = obs
@@ -235,6 +295,7 @@ def test_every_pair_against_the_cone_program(name: str) -> None:
 
     shared = {1: "exit", 2: "anchor"}
     from solvers.interference import shared_ends
+
     sh = shared_ends(r)
     for n, p in enumerate(c.pairs):
         if p.kind == "cable_cable":
@@ -277,6 +338,7 @@ def test_batch_equals_single_poses() -> None:
 
 def test_margin_and_pose_errors_name_the_field() -> None:
     from models.errors import InvalidInputError
+
     robot = preset("rowc")
     with pytest.raises(InvalidInputError) as err:
         clearances(robot, robot.home_pose, margin=float("nan"))
@@ -287,9 +349,18 @@ def test_margin_and_pose_errors_name_the_field() -> None:
 
 
 def test_obstacle_kinds_parse_into_shapes() -> None:
-    obs = parse_obstacles([{"shape": "sphere", "centre": [0, 0, 1], "radius": 0.2},
-                           {"shape": "cylinder", "centre": [0, 0, 0], "radius": 0.1,
-                            "length": 2.0, "axis": [0, 0, 2]}])
+    obs = parse_obstacles(
+        [
+            {"shape": "sphere", "centre": [0, 0, 1], "radius": 0.2},
+            {
+                "shape": "cylinder",
+                "centre": [0, 0, 0],
+                "radius": 0.1,
+                "length": 2.0,
+                "axis": [0, 0, 2],
+            },
+        ]
+    )
     assert obs[0].name == "obstacle-1"
     assert obs[0].shape.radius == 0.2
     np.testing.assert_allclose(obs[1].shape.vertices, [[0, 0, -1], [0, 0, 1]])
@@ -315,18 +386,33 @@ def test_random_robots_and_obstacles_match_the_cone_program(seed: int) -> None:
     for c in d["cables"]:
         c["exit_point"] = (rng.uniform(-1, 1, 3) * [2, 2, 1.5] + [0, 0, 1.5]).tolist()
         c["anchor_point"] = (rng.uniform(-1, 1, 3) * 0.2).tolist()
-    d["reference_poses"] = {"home": [*rng.uniform(-0.3, 0.3, 3).tolist(),
-                                     *rng.uniform(-0.2, 0.2, 3).tolist()]}
+    d["reference_poses"] = {
+        "home": [*rng.uniform(-0.3, 0.3, 3).tolist(), *rng.uniform(-0.2, 0.2, 3).tolist()]
+    }
     d["frame"] = {"min": [-2, -2, 0], "max": [2, 2, 3]}
     d["obstacles"] = [
-        {"name": "b", "shape": "box", "centre": rng.uniform(-1, 1, 3).tolist(),
-         "half_extents": rng.uniform(0.05, 0.3, 3).tolist(),
-         "orientation": rng.uniform(-1, 1, 3).tolist()},
-        {"name": "s", "shape": "sphere", "centre": rng.uniform(-1, 1, 3).tolist(),
-         "radius": float(rng.uniform(0.05, 0.3))},
-        {"name": "c", "shape": "cylinder", "centre": rng.uniform(-1, 1, 3).tolist(),
-         "axis": rng.normal(size=3).tolist(), "radius": float(rng.uniform(0.05, 0.3)),
-         "length": float(rng.uniform(0.2, 1.0))}]
+        {
+            "name": "b",
+            "shape": "box",
+            "centre": rng.uniform(-1, 1, 3).tolist(),
+            "half_extents": rng.uniform(0.05, 0.3, 3).tolist(),
+            "orientation": rng.uniform(-1, 1, 3).tolist(),
+        },
+        {
+            "name": "s",
+            "shape": "sphere",
+            "centre": rng.uniform(-1, 1, 3).tolist(),
+            "radius": float(rng.uniform(0.05, 0.3)),
+        },
+        {
+            "name": "c",
+            "shape": "cylinder",
+            "centre": rng.uniform(-1, 1, 3).tolist(),
+            "axis": rng.normal(size=3).tolist(),
+            "radius": float(rng.uniform(0.05, 0.3)),
+            "length": float(rng.uniform(0.2, 1.0)),
+        },
+    ]
     try:
         r = robot_from_dict(d)
     except DefinitionError:

@@ -19,18 +19,28 @@ from solvers.workspace.plots import save_png
 def _cell() -> Robot:
     d = robot_to_dict(preset("romp"))
     d["obstacles"] = [
-        {"name": "pallet", "shape": "box", "centre": [0.0, -1.2, 0.15],
-         "half_extents": [0.6, 0.4, 0.15]},
-        {"name": "column", "shape": "cylinder", "centre": [1.5, 1.0, 1.5], "axis": [0, 0, 1],
-         "radius": 0.15, "length": 3.0}]
+        {
+            "name": "pallet",
+            "shape": "box",
+            "centre": [0.0, -1.2, 0.15],
+            "half_extents": [0.6, 0.4, 0.15],
+        },
+        {
+            "name": "column",
+            "shape": "cylinder",
+            "centre": [1.5, 1.0, 1.5],
+            "axis": [0, 0, 1],
+            "radius": 0.15,
+            "length": 3.0,
+        },
+    ]
     return robot_from_dict(d)
 
 
 def test_clear_layer_matches_exact_clearances(tmp_path: Path) -> None:
     robot = _cell()
     spec = slice_points(robot, "z", 1.5175, (12, 12))
-    wmap, layers = interference_map(robot, spec, margin=0.001,
-                                    executor="serial")
+    wmap, layers = interference_map(robot, spec, margin=0.001, executor="serial")
     X = np.zeros((wmap.points.shape[0], 6))
     X[:, :3] = wmap.points
     exact = clearances(robot, X, margin=0.001)

@@ -79,8 +79,9 @@ def test_path_is_proven_clear_with_its_bound() -> None:
 
     robot = preset("romp")
     limits, duration = reference_limits("romp_pick_and_place_one_way")
-    traj = plan_path(robot, reference_path("romp_pick_and_place_one_way"), limits,
-                     duration=duration)
+    traj = plan_path(
+        robot, reference_path("romp_pick_and_place_one_way"), limits, duration=duration
+    )
     mc = motion_clearance(robot, traj, minimum=False)
     assert mc.status is MotionStatus.CLEAR
     ts = np.linspace(0.0, traj.duration, 4001)

@@ -32,8 +32,9 @@ def _cell() -> tuple[Robot, MotionState, float]:
 
 def test_which_strategies_end_before_the_obstacle() -> None:
     robot, st, _ = _cell()
-    rows = stops_before_obstacle(robot, st, "ball",
-                                 strategies=("time_optimal", ("window", 0.6)), **LIMITS)
+    rows = stops_before_obstacle(
+        robot, st, "ball", strategies=("time_optimal", ("window", 0.6)), **LIMITS
+    )
     by = {r.strategy: r for r in rows}
     assert by["time_optimal"].ends_before
     assert by["time_optimal"].stop_distance == pytest.approx(0.0375, abs=1e-9)
@@ -68,10 +69,12 @@ def test_no_stop_that_hits_nothing() -> None:
     X = robot.home_pose + np.array([0.02, 0, 0, 0, 0, 0])
     g = cable_geometry(robot, X, "II")
     point = 0.5 * (g.exit_points[0] + X[:3] + g.anchors[0])
-    cell = replace(robot, obstacles=(Obstacle("ball", "sphere",
-                                              ConvexShape(point[None, :], 0.003), {}),))
-    plan = plan_emergency_stop(cell, st, "shortest_feasible", interference=True,
-                               scan_points=4, **LIMITS)
+    cell = replace(
+        robot, obstacles=(Obstacle("ball", "sphere", ConvexShape(point[None, :], 0.003), {}),)
+    )
+    plan = plan_emergency_stop(
+        cell, st, "shortest_feasible", interference=True, scan_points=4, **LIMITS
+    )
     assert plan.status is StopStatus.NO_FEASIBLE_STOP
     assert any("interference" in v for v in plan.violations)
     plain = plan_emergency_stop(cell, st, "shortest_feasible", scan_points=4, **LIMITS)

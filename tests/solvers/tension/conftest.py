@@ -14,5 +14,3 @@ def rowc() -> Robot:
 @pytest.fixture(scope="session")
 def romp() -> Robot:
     return preset("romp")
-
-

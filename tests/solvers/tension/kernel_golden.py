@@ -41,9 +41,20 @@ DIRECTION = (0.3, 1.0, 0.0, 0.0, 0.0, 0.2)
 def plain(value: Any) -> Any:
     """JSON-ready copy of a result value (arrays as nested lists, Polygon as a dict)."""
     if isinstance(value, Polygon):
-        return {k: plain(getattr(value, k)) for k in (
-            "vertices", "tensions", "active", "area", "barycenter", "barycenter_tensions",
-            "particular", "null_basis", "kind")}
+        return {
+            k: plain(getattr(value, k))
+            for k in (
+                "vertices",
+                "tensions",
+                "active",
+                "area",
+                "barycenter",
+                "barycenter_tensions",
+                "particular",
+                "null_basis",
+                "kind",
+            )
+        }
     if isinstance(value, np.ndarray):
         return value.tolist()
     if isinstance(value, dict):
@@ -58,11 +69,19 @@ def plain(value: Any) -> Any:
 def snapshot(d: Distribution) -> dict[str, Any]:
     """Every field of a Distribution, details included (in their insertion order)."""
     return {
-        "tensions": plain(d.tensions), "motor_torques": plain(d.motor_torques),
-        "status": str(d.status), "action": d.action, "residual": d.residual,
-        "scaled_residual": d.scaled_residual, "margin_min": d.margin_min,
-        "margin_max": d.margin_max, "wrench": plain(d.wrench), "method": str(d.method),
-        "message": d.message, "details_keys": list(d.details), "details": plain(d.details),
+        "tensions": plain(d.tensions),
+        "motor_torques": plain(d.motor_torques),
+        "status": str(d.status),
+        "action": d.action,
+        "residual": d.residual,
+        "scaled_residual": d.scaled_residual,
+        "margin_min": d.margin_min,
+        "margin_max": d.margin_max,
+        "wrench": plain(d.wrench),
+        "method": str(d.method),
+        "message": d.message,
+        "details_keys": list(d.details),
+        "details": plain(d.details),
     }
 
 
@@ -138,8 +157,11 @@ def compare(got: Any, want: Any, path: str = "", scale: float | None = None) -> 
     if isinstance(want, list | tuple) and isinstance(got, list | tuple):
         if len(got) != len(want):
             return [f"{path}: length {len(got)} != {len(want)}"]
-        return [e for i, (g, w) in enumerate(zip(got, want))
-                for e in compare(g, w, f"{path}[{i}]", scale)]
+        return [
+            e
+            for i, (g, w) in enumerate(zip(got, want))
+            for e in compare(g, w, f"{path}[{i}]", scale)
+        ]
     if isinstance(want, dict) and isinstance(got, dict):
         if list(got) != list(want):
             return [f"{path}: keys {list(got)} != {list(want)}"]
@@ -154,8 +176,9 @@ def _poses(robot_name: str, n: int, seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
     home = np.asarray(robot.home_pose, dtype=float)
     span = 0.08 * (robot.frame_box[1] - robot.frame_box[0])
-    return home + np.concatenate([rng.uniform(-1, 1, (n, 3)) * span,
-                                  rng.uniform(-0.06, 0.06, (n, 3))], axis=1)
+    return home + np.concatenate(
+        [rng.uniform(-1, 1, (n, 3)) * span, rng.uniform(-0.06, 0.06, (n, 3))], axis=1
+    )
 
 
 def distribute_cases() -> Iterator[tuple[str, Distribution]]:
@@ -167,8 +190,13 @@ def distribute_cases() -> Iterator[tuple[str, Distribution]]:
         X = _poses(name, 12, 5)
         for meth in METHODS:
             for i, x in enumerate(X):
-                kw: dict[str, Any] = {"method": meth, "nu": 0.4, "model": model,
-                                      "direction": DIRECTION, "context": ctx}
+                kw: dict[str, Any] = {
+                    "method": meth,
+                    "nu": 0.4,
+                    "model": model,
+                    "direction": DIRECTION,
+                    "context": ctx,
+                }
                 if i % 4 == 1:
                     kw["external_wrench"] = [1.0, 30.0, -2.0, 0.1, 0.0, -0.2]
                 if i % 3 == 2:
@@ -181,18 +209,31 @@ def distribute_cases() -> Iterator[tuple[str, Distribution]]:
                 yield f"{name}/{model}/{meth}/{i}", distribute(robot, pose, **kw)
         # an infeasible wrench (empty polygon) and a pose on an exit point (singular)
         for meth in METHODS:
-            yield f"{name}/{model}/{meth}/empty", distribute(
-                robot, X[0], external_wrench=[0.0, 8000.0, 0.0, 0.0, 0.0, 0.0], method=meth,
-                model=model, context=ctx)
-            on_exit = np.concatenate([robot.exit_points[0] - robot.anchor_points[0],
-                                      np.zeros(3)])
-            yield f"{name}/{model}/{meth}/singular", distribute(
-                robot, on_exit, method=meth, model=model, context=ctx)
+            yield (
+                f"{name}/{model}/{meth}/empty",
+                distribute(
+                    robot,
+                    X[0],
+                    external_wrench=[0.0, 8000.0, 0.0, 0.0, 0.0, 0.0],
+                    method=meth,
+                    model=model,
+                    context=ctx,
+                ),
+            )
+            on_exit = np.concatenate([robot.exit_points[0] - robot.anchor_points[0], np.zeros(3)])
+            yield (
+                f"{name}/{model}/{meth}/singular",
+                distribute(robot, on_exit, method=meth, model=model, context=ctx),
+            )
     rowc = preset("rowc")  # rate-limited context (continuity in the kernel wrapper)
     limited = DistributionContext(rowc, max_step=2.0, max_deviation=30.0)
     for i, x in enumerate(_poses("rowc", 10, 9)):
-        yield f"rowc/limited/{i}", distribute(rowc, x, method="intermediate", nu=0.7,
-                                              direction=DIRECTION, context=limited)
+        yield (
+            f"rowc/limited/{i}",
+            distribute(
+                rowc, x, method="intermediate", nu=0.7, direction=DIRECTION, context=limited
+            ),
+        )
     fresh = _poses("rowc", 3, 11)  # no context given
     for i, x in enumerate(fresh):
         yield f"rowc/no-context/{i}", distribute(rowc, x, method="sotda_corners")
@@ -203,11 +244,24 @@ def batch_cases() -> Iterator[tuple[str, dict[str, Any]]]:
     X = _poses("rowc", 60, 13)
     for meth in METHODS:
         for par in (False, True):
-            b = distribute_batch(rowc, X, external_wrench=[0.0, 70.0, 0, 0, 0, 0], method=meth,
-                                 nu=0.5, direction=DIRECTION, parallel=par)
-            yield f"batch/{meth}/{par}", {
-                "tensions": plain(b.tensions), "status": [str(s) for s in b.status],
-                "residual": plain(b.residual), "margin": plain(b.margin)}
+            b = distribute_batch(
+                rowc,
+                X,
+                external_wrench=[0.0, 70.0, 0, 0, 0, 0],
+                method=meth,
+                nu=0.5,
+                direction=DIRECTION,
+                parallel=par,
+            )
+            yield (
+                f"batch/{meth}/{par}",
+                {
+                    "tensions": plain(b.tensions),
+                    "status": [str(s) for s in b.status],
+                    "residual": plain(b.residual),
+                    "margin": plain(b.margin),
+                },
+            )
 
 
 def stream_cases() -> Iterator[tuple[str, list[Any]]]:
@@ -220,16 +274,31 @@ def stream_cases() -> Iterator[tuple[str, list[Any]]]:
                 ext = [0.0, 20.0, 0.0, 0.0, 0.0, 0.0] if i % 2 else None
                 fc = [1.0, 0.0, -2.0, 0.0, 0.0, 0.0] if i % 3 == 0 else None
                 r = lean.solve(x.tolist(), ext, fc, Method(meth), 0.4, DIRECTION, model)
-                yield f"stream/{name}/{model}/{meth}/{i}", (
-                    None if r is None else [r.tensions, r.motor_torques, r.status, r.feasible,
-                                            r.action, r.diagnostic_tensions])
+                yield (
+                    f"stream/{name}/{model}/{meth}/{i}",
+                    (
+                        None
+                        if r is None
+                        else [
+                            r.tensions,
+                            r.motor_torques,
+                            r.status,
+                            r.feasible,
+                            r.action,
+                            r.diagnostic_tensions,
+                        ]
+                    ),
+                )
 
 
 def record() -> dict[str, Any]:
     warmup()
-    return {"platform": platform_facts(),
-            "distribute": {k: snapshot(d) for k, d in distribute_cases()},
-            "batch": dict(batch_cases()), "stream": dict(stream_cases())}
+    return {
+        "platform": platform_facts(),
+        "distribute": {k: snapshot(d) for k, d in distribute_cases()},
+        "batch": dict(batch_cases()),
+        "stream": dict(stream_cases()),
+    }
 
 
 if __name__ == "__main__":

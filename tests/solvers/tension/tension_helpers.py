@@ -28,8 +28,9 @@ def extended_robot(base: Robot, m: int, seed: int, name: str) -> Robot:
     ±0.2 m, anchors ±0.03 m, normal)."""
     rng = np.random.default_rng(seed)
     idx = [i % base.m for i in range(m)]
-    changes: dict[str, Any] = {f: np.asarray(getattr(base, f))[idx].copy()
-                               for f in PER_CABLE_FIELDS}
+    changes: dict[str, Any] = {
+        f: np.asarray(getattr(base, f))[idx].copy() for f in PER_CABLE_FIELDS
+    }
     changes["exit_points"] = changes["exit_points"] + rng.normal(0.0, 0.2, (m, 3))
     changes["anchor_points"] = changes["anchor_points"] + rng.normal(0.0, 0.03, (m, 3))
     return replace(base, name=name, **changes)
@@ -48,6 +49,7 @@ def redundancy_robots() -> dict[str, Robot]:
         "rigid9": extended_robot(rowc, 9, 0, "rigid9"),
         "rigid10": extended_robot(rowc, 10, 0, "rigid10"),
         "mass4": robot_from_dict(point_mass_definition(FRAME_CORNERS, name="mass4")),
-        "mass6": robot_from_dict(point_mass_definition(
-            [*FRAME_CORNERS, [2, 1.5, 3.5], [2, 0, 3.2]], name="mass6")),
+        "mass6": robot_from_dict(
+            point_mass_definition([*FRAME_CORNERS, [2, 1.5, 3.5], [2, 0, 3.2]], name="mass6")
+        ),
     }

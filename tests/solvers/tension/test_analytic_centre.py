@@ -26,12 +26,16 @@ CASES = [(7, (2, 3, 13)), (8, (0, 1, 2)), (9, (0, 1, 2)), (10, (0, 1, 2))]
 
 
 def _robot(m: int, seed: int) -> Robot:
-    return random_robot(seed, m) if m <= 8 else extended_robot(preset("rowc"), m, seed,
-                                                                f"ext{m}-{seed}")
+    return (
+        random_robot(seed, m)
+        if m <= 8
+        else extended_robot(preset("rowc"), m, seed, f"ext{m}-{seed}")
+    )
 
 
-def kkt_centre(W: Array, w: Array, lo: Array, hi: Array, a: Array | None = None,
-               b: Array | None = None) -> Array:
+def kkt_centre(
+    W: Array, w: Array, lo: Array, hi: Array, a: Array | None = None, b: Array | None = None
+) -> Array:
     """Independent reference: infeasible-start Newton on the full KKT system in (t, ν)
     (t-space with multipliers, not the null-space coordinates of the product)."""
     n, m = W.shape
@@ -53,8 +57,10 @@ def kkt_centre(W: Array, w: Array, lo: Array, hi: Array, a: Array | None = None,
         s = 1.0
         while np.any(t + s * dt <= lo) or np.any(t + s * dt >= hi):
             s *= 0.5
-        while np.linalg.norm(resid(t + s * dt, nu + s * dnu)) > (1 - 0.01 * s) * \
-                np.linalg.norm(r) and s > 1e-12:
+        while (
+            np.linalg.norm(resid(t + s * dt, nu + s * dnu)) > (1 - 0.01 * s) * np.linalg.norm(r)
+            and s > 1e-12
+        ):
             s *= 0.5
         t, nu = t + s * dt, nu + s * dnu
     return t
@@ -89,10 +95,11 @@ def test_analytic_centre_matches_cvxpy_exponential_cone(m: int, seeds: tuple[int
         lo, hi = robot.t_min, robot.t_max
         t = cp.Variable(robot.m)
         logs = cp.log(t - lo) + cp.log(hi - t)  # type: ignore[attr-defined]
-        prob = cp.Problem(cp.Maximize(cp.sum(logs)),  # type: ignore[attr-defined]
-                          [W @ t == -d.wrench])
-        prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-12, tol_gap_rel=1e-12,
-                   tol_feas=1e-12)
+        prob = cp.Problem(
+            cp.Maximize(cp.sum(logs)),  # type: ignore[attr-defined]
+            [W @ t == -d.wrench],
+        )
+        prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-12, tol_gap_rel=1e-12, tol_feas=1e-12)
         assert prob.status == "optimal"
         ref = np.asarray(t.value, dtype=float)
         rel = np.abs(d.tensions - ref).max() / np.abs(ref).max()
@@ -105,8 +112,9 @@ def test_weighted_matches_kkt_newton_and_moves() -> None:
     for m, seed in ((7, 2), (8, 1), (10, 2)):
         robot = _robot(m, seed)
         wts = rng.uniform(0.2, 5.0, (2, robot.m))
-        d = distribute(robot, rowc.home_pose, method="analytic_centre_weighted",
-                       barrier_weights=wts)
+        d = distribute(
+            robot, rowc.home_pose, method="analytic_centre_weighted", barrier_weights=wts
+        )
         plain = distribute(robot, rowc.home_pose, method="analytic_centre")
         W = np.asarray(wrench_matrix(robot, rowc.home_pose))
         ref = kkt_centre(W, d.wrench, robot.t_min, robot.t_max, wts[0], wts[1])
@@ -117,8 +125,12 @@ def test_weighted_matches_kkt_newton_and_moves() -> None:
 
 def test_equal_weights_are_the_plain_centre(rowc: Robot) -> None:
     plain = distribute(rowc, rowc.home_pose, method="analytic_centre")
-    same = distribute(rowc, rowc.home_pose, method="analytic_centre_weighted",
-                      barrier_weights=np.full(rowc.m, 3.0))
+    same = distribute(
+        rowc,
+        rowc.home_pose,
+        method="analytic_centre_weighted",
+        barrier_weights=np.full(rowc.m, 3.0),
+    )
     np.testing.assert_allclose(same.tensions, plain.tensions, rtol=1e-10)
 
 
@@ -146,8 +158,7 @@ def test_stiffness_weighting_raises_the_geometric_stiffness(rowc: Robot) -> None
     assert kx[0] < kx[1] < kx[2]
     assert kz[0] < kz[1] < kz[2]
     assert ky[2] < ky[0]
-    assert stability_eigenvalue(
-        stiffness_matrix(rowc, pose, d.tensions).K) > 0.0
+    assert stability_eigenvalue(stiffness_matrix(rowc, pose, d.tensions).K) > 0.0
 
 
 def test_fixed_cable_and_degenerate_sets(rowc: Robot) -> None:
@@ -227,10 +238,10 @@ def test_raw_problem_and_bad_weights(rowc: Robot) -> None:
     assert d.status is Status.FEASIBLE
     assert d.motor_torques.size == 0
     with pytest.raises(InvalidInputError) as err:
-        distribute(rowc, rowc.home_pose, method="analytic_centre_weighted",
-                   barrier_weights=[1.0, -1.0] * 4)
+        distribute(
+            rowc, rowc.home_pose, method="analytic_centre_weighted", barrier_weights=[1.0, -1.0] * 4
+        )
     assert err.value.field == "barrier_weights"
     with pytest.raises(InvalidInputError) as err:
-        distribute(rowc, rowc.home_pose, method="analytic_centre_weighted",
-                   stiffness_gain=math.nan)
+        distribute(rowc, rowc.home_pose, method="analytic_centre_weighted", stiffness_gain=math.nan)
     assert err.value.field == "stiffness_gain"

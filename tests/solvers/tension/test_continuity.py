@@ -14,8 +14,9 @@ WATER = [0.0, 30.0, 0.0, 0.0, 0.0, 0.0]
 def _run(robot, poses, probes, ctx, method="sotda_corners"):
     T, dev = [], []
     for X, pr in zip(poses, probes):
-        d = distribute(robot, X, external_wrench=WATER, method=method, direction=pr,
-                       nu=0.9, context=ctx)
+        d = distribute(
+            robot, X, external_wrench=WATER, method=method, direction=pr, nu=0.9, context=ctx
+        )
         assert d.feasible
         assert d.scaled_residual <= 1e-9
         assert d.margin >= -1e-9
@@ -42,8 +43,9 @@ def test_corner_switch_is_rate_limited(rowc):
     assert free.max() > 50.0
     lim, dev = _run(rowc, poses, probes, DistributionContext(rowc, max_step=1.0))
     assert lim.max() <= 1.0 + 1e-9
-    both, dev2 = _run(rowc, poses, probes,
-                      DistributionContext(rowc, max_step=1.0, max_deviation=20.0))
+    both, dev2 = _run(
+        rowc, poses, probes, DistributionContext(rowc, max_step=1.0, max_deviation=20.0)
+    )
     assert dev2.max() <= 20.0 + 1e-9
     assert dev.max() > 20.0
 

@@ -16,8 +16,12 @@ from tests.solvers.tension.tension_helpers import extended_robot, random_robot
 
 WATER = [0.0, 30.0, 0.0, 0.0, 0.0, 0.0]
 ALL = list(Method)
-ANY_REDUNDANCY = [Method.QP_MIN_NORM, Method.QP_REFERENCE, Method.QP_STIFFNESS,
-                  Method.LP_FEASIBILITY]
+ANY_REDUNDANCY = [
+    Method.QP_MIN_NORM,
+    Method.QP_REFERENCE,
+    Method.QP_STIFFNESS,
+    Method.LP_FEASIBILITY,
+]
 
 
 def check_feasible(d: Distribution, robot, W=None, lo=None, hi=None):
@@ -57,8 +61,7 @@ def test_pseudo_inverse_out_of_bounds_is_a_status(rowc):
 
 def test_infeasible_is_status_not_exception(rowc):
     for method in ALL:
-        d = distribute(rowc, rowc.home_pose, external_wrench=[0, 400, 0, 0, 0, 0],
-                       method=method)
+        d = distribute(rowc, rowc.home_pose, external_wrench=[0, 400, 0, 0, 0, 0], method=method)
         # smooth_slack answers within the bounds with its wrench error (threshold 0: stop)
         expected = Status.WRENCH_ERROR if method is Method.SMOOTH_SLACK else Status.INFEASIBLE
         assert d.status is expected, method
@@ -103,8 +106,14 @@ def test_wrench_composition(rowc):
     a = distribute(rowc, X, external_wrench=WATER, controller_force=fc)
     b = distribute(rowc, X, wrench=np.array(WATER) + [0, 0, -14 * 9.81, 0, 0, 0] - fc)
     np.testing.assert_allclose(a.tensions, b.tensions, atol=1e-9)
-    c = distribute(rowc, X, external_wrench=WATER, controller_force=fc,
-                   twist=np.zeros(6), acceleration=np.zeros(6))
+    c = distribute(
+        rowc,
+        X,
+        external_wrench=WATER,
+        controller_force=fc,
+        twist=np.zeros(6),
+        acceleration=np.zeros(6),
+    )
     np.testing.assert_allclose(a.tensions, c.tensions, atol=1e-9)
     # accelerating upward needs more vertical force
     up = distribute(rowc, X, acceleration=[0, 0, 1.0, 0, 0, 0], method="qp_min_norm")
@@ -148,18 +157,20 @@ def _verdict_agrees(robot, X, w, method, lo=None, hi=None):
         assert lp.margin <= band, (lp.margin, method)
     else:
         assert d.status is Status.OUT_OF_BOUNDS
-        assert method in (
-            Method.PSEUDO_INVERSE, Method.CLOSED_FORM, Method.CLOSED_FORM_IMPROVED)
+        assert method in (Method.PSEUDO_INVERSE, Method.CLOSED_FORM, Method.CLOSED_FORM_IMPROVED)
         assert lp.margin >= -band
 
 
 @settings(max_examples=20)
 @given(
-    x=st.floats(0.2, 2.7), y=st.floats(0.15, 0.55), z=st.floats(0.3, 2.4),
+    x=st.floats(0.2, 2.7),
+    y=st.floats(0.15, 0.55),
+    z=st.floats(0.3, 2.4),
     phi=st.tuples(*[st.floats(-0.2, 0.2)] * 3),
     f=st.tuples(*[st.floats(-80, 80)] * 3),
-    method=st.sampled_from([Method.BARYCENTER, Method.SOTDA_CORNERS, Method.QP_MIN_NORM,
-                            Method.CLOSED_FORM_IMPROVED]),
+    method=st.sampled_from(
+        [Method.BARYCENTER, Method.SOTDA_CORNERS, Method.QP_MIN_NORM, Method.CLOSED_FORM_IMPROVED]
+    ),
 )
 def test_verdict_agrees_with_lp_rowc(rowc, x, y, z, phi, f, method):
     """Property: FEASIBLE ⇒ LP margin ≥ −band and the result is valid; INFEASIBLE ⇒ LP ≤ band."""
@@ -170,7 +181,8 @@ def test_verdict_agrees_with_lp_rowc(rowc, x, y, z, phi, f, method):
 
 @settings(max_examples=15)
 @given(
-    dx=st.tuples(*[st.floats(-1.2, 1.2)] * 2), z=st.floats(0.3, 2.5),
+    dx=st.tuples(*[st.floats(-1.2, 1.2)] * 2),
+    z=st.floats(0.3, 2.5),
     mass=st.floats(100, 900),
     method=st.sampled_from([Method.BARYCENTER, Method.INTERMEDIATE, Method.QP_REFERENCE]),
 )
@@ -182,8 +194,10 @@ def test_verdict_agrees_with_lp_romp(romp, dx, z, mass, method):
 
 @settings(max_examples=15)
 @given(
-    seed=st.integers(0, 10_000), m=st.sampled_from([7, 8]),
-    f=st.tuples(*[st.floats(-60, 60)] * 6), hi=st.floats(60, 400),
+    seed=st.integers(0, 10_000),
+    m=st.sampled_from([7, 8]),
+    f=st.tuples(*[st.floats(-60, 60)] * 6),
+    hi=st.floats(60, 400),
 )
 def test_verdict_agrees_with_lp_random_robots(seed, m, f, hi):
     """Random robots (redundancy 1 via QP/LP, 2 via the polygon); random wrenches and bounds."""
@@ -212,8 +226,9 @@ def test_improved_closed_form_recovers(rowc):
 def test_degenerate_polygon_at_the_emptying_wrench(rowc):
     """Just inside the Fig. 5.8 threshold the polygon is a sliver: still a valid answer."""
     X = [1.5, 0.35, 1.2, 0, 0, 0]
-    d = distribute(rowc, X, external_wrench=[0, -90.5103, 0, 0, 0, 0], method="intermediate",
-                   nu=0.9)
+    d = distribute(
+        rowc, X, external_wrench=[0, -90.5103, 0, 0, 0, 0], method="intermediate", nu=0.9
+    )
     check_feasible(d, rowc)
     assert d.details["polygon"].area < 1e-2
     assert d.margin <= 1e-3
@@ -230,8 +245,7 @@ def test_singular_pose_is_a_status(rowc):
     assert d.details["rank"] == 3
 
 
-@pytest.mark.parametrize("method", ["barycenter", "sotda_corners", "intermediate",
-                                    "closed_form"])
+@pytest.mark.parametrize("method", ["barycenter", "sotda_corners", "intermediate", "closed_form"])
 def test_batch_equals_loop(rowc, method):
     from solvers.tension import distribute_batch
 

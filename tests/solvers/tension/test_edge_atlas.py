@@ -49,12 +49,18 @@ from tests.testlib import call_with_watchdog
 HANG_LIMIT = 10.0  # [s] per call; generous: a hang detector on a loaded machine
 KERNEL = (Method.BARYCENTER, Method.SOTDA_CORNERS, Method.INTERMEDIATE)
 EXPENSIVE = (Method.SOTDA_GRID, Method.SOTDA_EXACT)  # study forms: one context only
-STOP_STATUSES = {Status.INFEASIBLE, Status.SINGULAR, Status.OUT_OF_BOUNDS, Status.UNSTABLE,
-                 Status.SOLVER_ERROR,
-                 Status.WRENCH_ERROR}  # smooth_slack past the border, default threshold 0
+STOP_STATUSES = {
+    Status.INFEASIBLE,
+    Status.SINGULAR,
+    Status.OUT_OF_BOUNDS,
+    Status.UNSTABLE,
+    Status.SOLVER_ERROR,
+    Status.WRENCH_ERROR,
+}  # smooth_slack past the border, default threshold 0
 DIRECTION = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
-SETTINGS = settings(max_examples=20, deadline=None, derandomize=True,
-                    suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(
+    max_examples=20, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+)
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -72,16 +78,22 @@ def _loaded() -> None:
 def robots() -> dict[str, tuple[Robot, str]]:
     """name -> (robot, geometric model)."""
     rowc, romp = preset("rowc"), preset("romp")
-    skycam = robot_from_dict({
-        "name": "skycam5", "dof": 3, "kind": "suspended",
-        "cables": [{"exit_point": c} for c in
-                   [[0, 0, 3], [4, 0, 3], [4, 3, 3], [0, 3, 3], [2, 1.5, 3.5]]],
-        "cable_material": {"young_modulus": 1e11, "cross_section": 1e-6},
-        "tension_limits": {"min": 1.0, "max": 500.0},
-        "drives": {"winch_radius": 0.05, "gear_ratio": 10},
-        "platform": {"mass": 5.0, "box": [0.1, 0.1, 0.1]},
-        "reference_poses": {"home": [2.0, 1.5, 1.0, 0, 0, 0]},
-    })
+    skycam = robot_from_dict(
+        {
+            "name": "skycam5",
+            "dof": 3,
+            "kind": "suspended",
+            "cables": [
+                {"exit_point": c}
+                for c in [[0, 0, 3], [4, 0, 3], [4, 3, 3], [0, 3, 3], [2, 1.5, 3.5]]
+            ],
+            "cable_material": {"young_modulus": 1e11, "cross_section": 1e-6},
+            "tension_limits": {"min": 1.0, "max": 500.0},
+            "drives": {"winch_radius": 0.05, "gear_ratio": 10},
+            "platform": {"mass": 5.0, "box": [0.1, 0.1, 0.1]},
+            "reference_poses": {"home": [2.0, 1.5, 1.0, 0, 0, 0]},
+        }
+    )
     return {
         "rowc": (rowc, "I"),
         "romp-I": (romp, "I"),
@@ -92,8 +104,12 @@ def robots() -> dict[str, tuple[Robot, str]]:
         "user9": (extended_robot(rowc, 9, 6, "user9"), "I"),
         "romp10-II": (extended_robot(romp, 10, 7, "romp10"), "II"),
         "skycam4": (skycam.without_cable(4), "I"),
-        "skycam6": (robot_from_dict(point_mass_definition(
-            [*FRAME_CORNERS, [2, 1.5, 3.5], [2, 0, 3.2]], name="skycam6")), "I"),
+        "skycam6": (
+            robot_from_dict(
+                point_mass_definition([*FRAME_CORNERS, [2, 1.5, 3.5], [2, 0, 3.2]], name="skycam6")
+            ),
+            "I",
+        ),
         "skycam5": (skycam, "I"),
         "one-point": (replace(rowc, anchor_points=np.zeros((8, 3)), name="one-point"), "I"),
     }
@@ -103,8 +119,12 @@ def shifted(robot: Robot, offset: float) -> Robot:
     """The same robot with the base frame origin moved by −(offset, offset, offset)."""
     if offset == 0.0:
         return robot
-    return replace(robot, exit_points=robot.exit_points + offset,
-                   frame_box=robot.frame_box + offset, name=f"{robot.name}+{offset:g}")
+    return replace(
+        robot,
+        exit_points=robot.exit_points + offset,
+        frame_box=robot.frame_box + offset,
+        name=f"{robot.name}+{offset:g}",
+    )
 
 
 # --- independent checks ---------------------------------------------------------------------
@@ -119,12 +139,21 @@ def independent_wrench_matrix(robot: Robot, X: np.ndarray, model: str) -> np.nda
         with np.errstate(divide="ignore", invalid="ignore"):
             u = vec / np.linalg.norm(vec, axis=1)[:, None]
         W = np.vstack([u.T, np.cross(b, u).T])
-    return W[:robot.dof]
+    return W[: robot.dof]
 
 
-def check_answer(robot: Robot, X: np.ndarray, model: str, tensions: np.ndarray, wrench: Any,
-                 status: Status, action: str, lo: np.ndarray, hi: np.ndarray,
-                 offset: float) -> None:
+def check_answer(
+    robot: Robot,
+    X: np.ndarray,
+    model: str,
+    tensions: np.ndarray,
+    wrench: Any,
+    status: Status,
+    action: str,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    offset: float,
+) -> None:
     assert np.all(np.isfinite(tensions)), status
     if action == "emergency_stop":
         assert status in STOP_STATUSES
@@ -136,12 +165,18 @@ def check_answer(robot: Robot, X: np.ndarray, model: str, tensions: np.ndarray, 
         return
     W = independent_wrench_matrix(robot, X, model)
     assert np.all(np.isfinite(W)), "feasible at a pose where W is undefined"
-    w = np.asarray(wrench, dtype=float)[:robot.dof]
+    w = np.asarray(wrench, dtype=float)[: robot.dof]
     honest = float(np.abs(W @ tensions + w).max())
-    scale = 1.0 + float(np.abs(w).max()) + float(np.abs(W).sum(axis=1).max()) * float(
-        np.abs(tensions).max())
-    lmin = float(np.linalg.norm(robot.exit_points - X[:3] - robot.anchor_points @
-                                euler_xyz_to_matrix(X[3:]).T, axis=1).min())
+    scale = (
+        1.0
+        + float(np.abs(w).max())
+        + float(np.abs(W).sum(axis=1).max()) * float(np.abs(tensions).max())
+    )
+    lmin = float(
+        np.linalg.norm(
+            robot.exit_points - X[:3] - robot.anchor_points @ euler_xyz_to_matrix(X[3:]).T, axis=1
+        ).min()
+    )
     geometry = 1e-14 * (10.0 + offset) / max(lmin, 1e-300) * scale
     assert honest <= 1e-7 * scale + geometry, (status, honest, scale)
 
@@ -160,58 +195,112 @@ def documented(fn: Callable[[], Any]) -> Any:
 
 
 # --- the property ---------------------------------------------------------------------------
-def run_everything(robot: Robot, model: str, X: np.ndarray, wrench: np.ndarray | None,
-                   lo: np.ndarray, hi: np.ndarray, offset: float) -> None:
+def run_everything(
+    robot: Robot,
+    model: str,
+    X: np.ndarray,
+    wrench: np.ndarray | None,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    offset: float,
+) -> None:
     """Every method through distribute (kernel and reference contexts), distribute_batch
     and StreamSolver; every answer must satisfy :func:`check_answer`."""
     ext = None if wrench is None else wrench.tolist()
     for method in Method:
         for use_kernel in (True,) if method in EXPENSIVE else (True, False):
             ctx = DistributionContext(robot, use_kernel=use_kernel)
-            d = documented(lambda c=ctx, mt=method: distribute(
-                robot, X, external_wrench=ext, method=mt, nu=0.5, direction=DIRECTION,
-                model=model, t_min=lo, t_max=hi, context=c))
+            d = documented(
+                lambda c=ctx, mt=method: distribute(
+                    robot,
+                    X,
+                    external_wrench=ext,
+                    method=mt,
+                    nu=0.5,
+                    direction=DIRECTION,
+                    model=model,
+                    t_min=lo,
+                    t_max=hi,
+                    context=c,
+                )
+            )
             if d is not None:
-                check_answer(robot, X, model, d.tensions, d.wrench, d.status, d.action, lo, hi,
-                             offset)
+                check_answer(
+                    robot, X, model, d.tensions, d.wrench, d.status, d.action, lo, hi, offset
+                )
                 assert (d.command_tensions is None) is (d.action != "none")  # the reply rule
-        b = documented(lambda mt=method: distribute_batch(
-            robot, np.array([X, X]), external_wrench=ext, method=mt, nu=0.5,
-            direction=DIRECTION, model=model, t_min=lo, t_max=hi))
+        b = documented(
+            lambda mt=method: distribute_batch(
+                robot,
+                np.array([X, X]),
+                external_wrench=ext,
+                method=mt,
+                nu=0.5,
+                direction=DIRECTION,
+                model=model,
+                t_min=lo,
+                t_max=hi,
+            )
+        )
         if b is not None:
             command = b.command_tensions
             for k in range(2):
                 stop = b.status[k] not in (Status.FEASIBLE, Status.DEGENERATE)
-                check_answer(robot, X, model, b.tensions[k], None, b.status[k],
-                             "emergency_stop" if stop else "none", lo, hi, offset)
+                check_answer(
+                    robot,
+                    X,
+                    model,
+                    b.tensions[k],
+                    None,
+                    b.status[k],
+                    "emergency_stop" if stop else "none",
+                    lo,
+                    hi,
+                    offset,
+                )
                 assert bool(np.all(np.isnan(command[k]))) is stop
     if robot.dof == 6 and robot.redundancy == 2:
         ctx = DistributionContext(robot)
         ctx.t_min, ctx.t_max = lo, hi
         lean = StreamSolver(robot, ctx)
         for method in KERNEL:
-            r = watchdog(lambda mt=method: lean.solve(X.tolist(), ext, None, mt, 0.5,
-                                                      DIRECTION, model))
+            r = watchdog(
+                lambda mt=method: lean.solve(X.tolist(), ext, None, mt, 0.5, DIRECTION, model)
+            )
             if r is not None:
                 t, tq, status, feasible, action, diagnostic = r
                 assert action == ("none" if feasible else "emergency_stop")
                 assert (t is None) is (tq is None) is (not feasible)  # the reply rule
                 shown = t if t is not None else diagnostic
                 if shown is not None:
-                    check_answer(robot, X, model, np.array(shown), None, Status(status),
-                                 action, lo, hi, offset)
+                    check_answer(
+                        robot,
+                        X,
+                        model,
+                        np.array(shown),
+                        None,
+                        Status(status),
+                        action,
+                        lo,
+                        hi,
+                        offset,
+                    )
 
 
 NAMES = st.sampled_from(list(robots()))
 OFFSETS = st.sampled_from([0.0, 0.0, 1e3, 1e4, 1e5, 1e6])
-GAPS = st.one_of(st.just(0.0), st.floats(-12.0, -6.0).map(lambda e: 10.0 ** e))
-UNIT = st.tuples(*[st.floats(-1.0, 1.0)] * 3).filter(
-    lambda v: float(np.linalg.norm(v)) > 0.1).map(lambda v: np.array(v) / np.linalg.norm(v))
+GAPS = st.one_of(st.just(0.0), st.floats(-12.0, -6.0).map(lambda e: 10.0**e))
+UNIT = (
+    st.tuples(*[st.floats(-1.0, 1.0)] * 3)
+    .filter(lambda v: float(np.linalg.norm(v)) > 0.1)
+    .map(lambda v: np.array(v) / np.linalg.norm(v))
+)
 ANGLES = st.tuples(*[st.floats(-0.2, 0.2)] * 3)
 WRENCHES = st.one_of(
     st.none(),
     st.tuples(*[st.floats(-1e8, 1e8, allow_subnormal=False)] * 6).map(np.array),
-    st.tuples(*[st.floats(-50.0, 50.0)] * 6).map(np.array))
+    st.tuples(*[st.floats(-50.0, 50.0)] * 6).map(np.array),
+)
 
 
 def _bounds(robot: Robot, data: st.DataObject) -> tuple[np.ndarray, np.ndarray]:
@@ -232,12 +321,26 @@ def _wrench_for(robot: Robot, w: np.ndarray | None) -> np.ndarray | None:
 
 @pytest.mark.slow  # long tier (scripts/test.sh)
 @SETTINGS
-@given(name=NAMES, cable=st.integers(0, 11), gap=GAPS, direction=UNIT, angles=ANGLES,
-       offset=OFFSETS, wrench=WRENCHES, data=st.data())
-def test_poses_at_and_near_exit_points(name: str, cable: int, gap: float,
-                                       direction: np.ndarray, angles: tuple[float, ...],
-                                       offset: float, wrench: np.ndarray | None,
-                                       data: st.DataObject) -> None:
+@given(
+    name=NAMES,
+    cable=st.integers(0, 11),
+    gap=GAPS,
+    direction=UNIT,
+    angles=ANGLES,
+    offset=OFFSETS,
+    wrench=WRENCHES,
+    data=st.data(),
+)
+def test_poses_at_and_near_exit_points(
+    name: str,
+    cable: int,
+    gap: float,
+    direction: np.ndarray,
+    angles: tuple[float, ...],
+    offset: float,
+    wrench: np.ndarray | None,
+    data: st.DataObject,
+) -> None:
     """An anchor on (gap 0) or 1e-12…1e-6 m from an exit point, anywhere in space."""
     base, model = robots()[name]
     robot = shifted(base, offset)
@@ -251,11 +354,24 @@ def test_poses_at_and_near_exit_points(name: str, cable: int, gap: float,
 
 
 @SETTINGS
-@given(name=NAMES, centre=st.tuples(*[st.floats(-1.0, 1.0)] * 3), reach=st.sampled_from(
-    [0.0, 0.3, 2.0, 50.0]), angles=ANGLES, offset=OFFSETS, wrench=WRENCHES, data=st.data())
-def test_poses_inside_outside_and_far(name: str, centre: tuple[float, ...], reach: float,
-                                      angles: tuple[float, ...], offset: float,
-                                      wrench: np.ndarray | None, data: st.DataObject) -> None:
+@given(
+    name=NAMES,
+    centre=st.tuples(*[st.floats(-1.0, 1.0)] * 3),
+    reach=st.sampled_from([0.0, 0.3, 2.0, 50.0]),
+    angles=ANGLES,
+    offset=OFFSETS,
+    wrench=WRENCHES,
+    data=st.data(),
+)
+def test_poses_inside_outside_and_far(
+    name: str,
+    centre: tuple[float, ...],
+    reach: float,
+    angles: tuple[float, ...],
+    offset: float,
+    wrench: np.ndarray | None,
+    data: st.DataObject,
+) -> None:
     """Poses in the frame, outside it (up to 50 frame sizes) and with the frame far away;
     "one-point" is singular at every pose."""
     base, model = robots()[name]

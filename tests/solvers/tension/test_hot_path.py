@@ -46,8 +46,7 @@ def test_lean_entry_equals_full_path(name: str, model: str, method: Any) -> None
     for i in range(15):
         X = home + np.concatenate([rng.uniform(-0.1, 0.1, 3), rng.uniform(-0.04, 0.04, 3)])
         pose: Any = [X.tolist(), X, X.astype(np.float32).astype(float)[::1]][i % 3]
-        kw = dict(forms[i % len(forms)], method=method, nu=0.3, direction=DIRECTION,
-                  model=model)
+        kw = dict(forms[i % len(forms)], method=method, nu=0.3, direction=DIRECTION, model=model)
         a = distribute(robot, pose, context=ca, **kw)
         b = full_path(robot, pose, cb, **kw)
         assert exact(snapshot(a)) == exact(snapshot(b))
@@ -65,8 +64,10 @@ BAD: list[dict[str, Any]] = [
     {"pose": "abcdef"},
     {"pose": None},
     {"external_wrench": [0, np.nan, 0, 0, 0, 0]},
-    {"external_wrench": np.array([0, np.nan, 0, 0, 0, 0]),
-     "pose": np.array([1.0, 0.3, 0.6, 0, 0, 0])},
+    {
+        "external_wrench": np.array([0, np.nan, 0, 0, 0, 0]),
+        "pose": np.array([1.0, 0.3, 0.6, 0, 0, 0]),
+    },
     {"external_wrench": np.zeros(6), "pose": np.array(["x"] * 6)},
     {"external_wrench": [0, 0, 0, 0, 0, 0, 0]},
     {"controller_force": [2e9, 0, 0, 0, 0, 0]},
@@ -97,21 +98,40 @@ def test_bad_input_raises_as_the_full_path(bad: dict[str, Any]) -> None:
 def test_results_do_not_share_buffers_with_the_next_call() -> None:
     robot = preset("rowc")
     ctx = DistributionContext(robot)
-    first = distribute(robot, [1.0, 0.35, 0.59, 0, 0, 0], external_wrench=[0, 30, 0, 0, 0, 0],
-                       method="intermediate", nu=0.5, context=ctx)
+    first = distribute(
+        robot,
+        [1.0, 0.35, 0.59, 0, 0, 0],
+        external_wrench=[0, 30, 0, 0, 0, 0],
+        method="intermediate",
+        nu=0.5,
+        context=ctx,
+    )
     kept = exact(snapshot(first))
-    distribute(robot, [2.0, 0.3, 0.9, 0.05, 0, 0], external_wrench=[5, 0, 0, 0, 0, 0],
-               method="intermediate", nu=0.5, context=ctx)
+    distribute(
+        robot,
+        [2.0, 0.3, 0.9, 0.05, 0, 0],
+        external_wrench=[5, 0, 0, 0, 0, 0],
+        method="intermediate",
+        nu=0.5,
+        context=ctx,
+    )
     assert exact(snapshot(first)) == kept  # details are built now, from the first call's record
 
 
 def test_stream_result_has_named_fields() -> None:
     robot = preset("rowc")
     r = StreamSolver(robot, DistributionContext(robot)).solve(
-        [1.0, 0.35, 0.59, 0, 0, 0], None, None, Method.BARYCENTER, 0.0, DIRECTION, "I")
+        [1.0, 0.35, 0.59, 0, 0, 0], None, None, Method.BARYCENTER, 0.0, DIRECTION, "I"
+    )
     assert isinstance(r, StreamResult)
-    assert (r.tensions, r.motor_torques, r.status, r.feasible, r.action,
-            r.diagnostic_tensions) == tuple(r)
+    assert (
+        r.tensions,
+        r.motor_torques,
+        r.status,
+        r.feasible,
+        r.action,
+        r.diagnostic_tensions,
+    ) == tuple(r)
     assert r.tensions is not None
     assert (r.status, r.action, len(r.tensions)) == ("feasible", "none", robot.m)
 
@@ -151,15 +171,23 @@ def test_a_kernel_result_behaves_as_any_distribution() -> None:
     from solvers.tension.result import Distribution
 
     robot = preset("rowc")
-    kw: dict[str, Any] = {"external_wrench": [0, 30, 0, 0, 0, 0], "method": "intermediate",
-                          "nu": 0.5}
+    kw: dict[str, Any] = {
+        "external_wrench": [0, 30, 0, 0, 0, 0],
+        "method": "intermediate",
+        "nu": 0.5,
+    }
     X = [1.2, 0.35, 0.59, 0.0, 0.0, 0.0]
     d = distribute(robot, X, context=DistributionContext(robot), **kw)
     assert type(d) is KernelDistribution
     assert "details" not in d.__dict__
     expected = exact(snapshot(full_path(robot, X, DistributionContext(robot), **kw)))
-    for other in (pickle.loads(pickle.dumps(d)), copy.copy(d), copy.deepcopy(d),
-                  dataclasses.replace(d), d):
+    for other in (
+        pickle.loads(pickle.dumps(d)),
+        copy.copy(d),
+        copy.deepcopy(d),
+        dataclasses.replace(d),
+        d,
+    ):
         assert exact(snapshot(other)) == expected
     plain = dataclasses.replace(d, message="x")
     assert isinstance(plain, Distribution)

@@ -32,8 +32,12 @@ def test_a_direction_at_the_bound_is_served_without_warnings(method):
     rowc = preset("rowc")
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)
-        d = distribute(rowc, rowc.home_pose, method=method,
-                       direction=[1e7, 1.3e6, 4.7e-6, -2.5e-224, -2.7, 5.5e6])
+        d = distribute(
+            rowc,
+            rowc.home_pose,
+            method=method,
+            direction=[1e7, 1.3e6, 4.7e-6, -2.5e-224, -2.7, 5.5e6],
+        )
     assert d.action == "none"
     assert np.all((d.tensions >= rowc.t_min - 1e-9) & (d.tensions <= rowc.t_max + 1e-9))
 

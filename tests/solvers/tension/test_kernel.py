@@ -33,8 +33,9 @@ from tests.solvers.tension.tension_helpers import random_robot
 pytestmark = pytest.mark.portable
 
 FAST = [Method.BARYCENTER, Method.SOTDA_CORNERS, Method.INTERMEDIATE]
-SETTINGS = settings(max_examples=30, deadline=None,
-                    suppress_health_check=[HealthCheck.function_scoped_fixture])
+SETTINGS = settings(
+    max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -86,8 +87,9 @@ def assert_same(a, b):
         if pb.kind != "empty":
             np.testing.assert_allclose(pa.vertices, pb.vertices, rtol=0, atol=1e-8 * scale)
             np.testing.assert_allclose(pa.tensions, pb.tensions, rtol=0, atol=1e-8 * scale)
-            np.testing.assert_allclose(pa.barycenter_tensions, pb.barycenter_tensions, rtol=0,
-                                       atol=1e-8 * scale)
+            np.testing.assert_allclose(
+                pa.barycenter_tensions, pb.barycenter_tensions, rtol=0, atol=1e-8 * scale
+            )
             assert abs(pa.area - pb.area) <= 1e-9 * max(1.0, pb.area)
     for key in ("displacement", "bm_displacement", "so_displacement"):
         if key in b.details:
@@ -97,26 +99,44 @@ def assert_same(a, b):
             assert a.details[key] == b.details[key]
 
 
-poses_rowc = st.tuples(st.floats(0.5, 2.5), st.floats(0.1, 0.6), st.floats(0.45, 1.4),
-                       st.floats(-0.1, 0.1), st.floats(-0.1, 0.1), st.floats(-0.1, 0.1))
+poses_rowc = st.tuples(
+    st.floats(0.5, 2.5),
+    st.floats(0.1, 0.6),
+    st.floats(0.45, 1.4),
+    st.floats(-0.1, 0.1),
+    st.floats(-0.1, 0.1),
+    st.floats(-0.1, 0.1),
+)
 wrenches = st.lists(st.floats(-60.0, 60.0), min_size=6, max_size=6)
 directions = st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6).filter(
-    lambda v: float(np.linalg.norm(v)) > 0.1)
+    lambda v: float(np.linalg.norm(v)) > 0.1
+)
 
 
 @SETTINGS
-@given(X=poses_rowc, we=wrenches, meth=st.sampled_from(FAST), nu=st.floats(0.0, 0.95),
-       direction=directions)
+@given(
+    X=poses_rowc,
+    we=wrenches,
+    meth=st.sampled_from(FAST),
+    nu=st.floats(0.0, 0.95),
+    direction=directions,
+)
 def test_kernel_matches_reference_rowc(rowc, X, we, meth, nu, direction):
     we = np.array(we) * np.array([1, 1, 1, 0.05, 0.05, 0.05])
-    a, b = both(rowc, np.array(X), external_wrench=we, method=meth, nu=nu,
-                direction=tuple(direction))
+    a, b = both(
+        rowc, np.array(X), external_wrench=we, method=meth, nu=nu, direction=tuple(direction)
+    )
     assert_same(a, b)
 
 
 @SETTINGS
-@given(y=st.floats(-1.4, 1.4), z=st.floats(0.6, 1.6), phi=st.floats(-0.08, 0.08),
-       meth=st.sampled_from(FAST), model=st.sampled_from(["I", "II"]))
+@given(
+    y=st.floats(-1.4, 1.4),
+    z=st.floats(0.6, 1.6),
+    phi=st.floats(-0.08, 0.08),
+    meth=st.sampled_from(FAST),
+    model=st.sampled_from(["I", "II"]),
+)
 def test_kernel_matches_reference_romp(romp, y, z, phi, meth, model):
     X = np.array([0.2 * y, y, z, phi, -phi, 2 * phi])
     a, b = both(romp, X, method=meth, nu=0.5, model=model)
@@ -138,11 +158,17 @@ def test_wrench_inputs(rowc, meth):
     p = rowc.platform
     robot = rowc.with_platform(Platform(p.mass, np.array([0.01, 0.02, -0.03]), p.inertia, p.box))
     X = np.array([1.2, 0.3, 0.7, 0.02, -0.03, 0.05])
-    cases = [dict(external_wrench=[1.0, 20.0, -3.0, 0.1, 0.2, -0.1]),
-             dict(controller_force=[2.0, -1.0, 4.0, 0.05, 0.0, 0.1]),
-             dict(external_wrench=[0, 10.0, 0, 0, 0, 0], twist=[0.1, 0.2, 0, 0, 0, 0.3],
-                  acceleration=[0.5, 0, -0.2, 0, 0.1, 0], controller_force=[1, 1, 1, 0, 0, 0]),
-             dict(wrench=[3.0, -25.0, -120.0, 1.0, -2.0, 0.5])]
+    cases = [
+        dict(external_wrench=[1.0, 20.0, -3.0, 0.1, 0.2, -0.1]),
+        dict(controller_force=[2.0, -1.0, 4.0, 0.05, 0.0, 0.1]),
+        dict(
+            external_wrench=[0, 10.0, 0, 0, 0, 0],
+            twist=[0.1, 0.2, 0, 0, 0, 0.3],
+            acceleration=[0.5, 0, -0.2, 0, 0.1, 0],
+            controller_force=[1, 1, 1, 0, 0, 0],
+        ),
+        dict(wrench=[3.0, -25.0, -120.0, 1.0, -2.0, 0.5]),
+    ]
     for kw in cases:
         a, b = both(robot, X, method=meth, nu=0.5, **kw)
         assert_same(a, b)
@@ -193,12 +219,25 @@ def test_fallback_on_singular_partition():
     W[:, 3] = W[:, 2]
     robot = np.zeros(robot_layout(m).size)
     robot[R_M], robot[R_J1], robot[R_J2] = m, 0, 1
-    robot[R_BASIC:R_BASIC + 6] = [2, 3, 4, 5, 6, 7]
+    robot[R_BASIC : R_BASIC + 6] = [2, 3, 4, 5, 6, 7]
     out = np.empty(output_layout(m).size)
     code = compiled.core(
-        W, np.ones(m), np.zeros((m, 3)), np.zeros(6), np.ones(m), np.zeros(1), False,
-        np.zeros((6, 6)), robot, np.array([np.zeros(m), np.ones(m)]), np.ones((2, 6)),
-        compiled.MODE_BM, 0.0, 0, out)
+        W,
+        np.ones(m),
+        np.zeros((m, 3)),
+        np.zeros(6),
+        np.ones(m),
+        np.zeros(1),
+        False,
+        np.zeros((6, 6)),
+        robot,
+        np.array([np.zeros(m), np.ones(m)]),
+        np.ones((2, 6)),
+        compiled.MODE_BM,
+        0.0,
+        0,
+        out,
+    )
     assert code == compiled.FALLBACK == out[O_CODE]
 
 
@@ -227,10 +266,24 @@ def test_rate_limited_context_matches_reference(rowc):
     for k in range(40):
         ang = np.pi * k / 39
         direction = (float(np.cos(ang)), float(np.sin(ang)), 0.0, 0.0, 0.0, 0.0)
-        a = distribute(rowc, X, external_wrench=[0, 30, 0, 0, 0, 0], method="intermediate",
-                       nu=0.8, direction=direction, context=ca)
-        b = distribute(rowc, X, external_wrench=[0, 30, 0, 0, 0, 0], method="intermediate",
-                       nu=0.8, direction=direction, context=cb)
+        a = distribute(
+            rowc,
+            X,
+            external_wrench=[0, 30, 0, 0, 0, 0],
+            method="intermediate",
+            nu=0.8,
+            direction=direction,
+            context=ca,
+        )
+        b = distribute(
+            rowc,
+            X,
+            external_wrench=[0, 30, 0, 0, 0, 0],
+            method="intermediate",
+            nu=0.8,
+            direction=direction,
+            context=cb,
+        )
         assert_same(a, b)
         if "continuity" in b.details:
             for key, v in b.details["continuity"].items():
@@ -278,8 +331,9 @@ def test_corner_solves_at_once_equal_one_at_a_time_and_numpy():
     probe = rng.normal(size=6)
     d = probe / np.linalg.norm(probe)
     f = np.empty(n + 1)
-    compiled.displacements(K, xs, ys, n, 0.1, -0.2, probe, d, np.empty(36 * (n + 1)),
-                           np.empty(6 * (n + 1)), f)
+    compiled.displacements(
+        K, xs, ys, n, 0.1, -0.2, probe, d, np.empty(36 * (n + 1)), np.empty(6 * (n + 1)), f
+    )
     for k in range(n + 1):
         l1, l2 = (xs[k], ys[k]) if k < n else (0.1, -0.2)
         one = compiled.displacement(K, l1, l2, probe, d, np.empty(36), np.empty(6))
@@ -287,8 +341,7 @@ def test_corner_solves_at_once_equal_one_at_a_time_and_numpy():
         Kl = (K[:36] + l1 * K[36:72] + l2 * K[72:]).reshape(6, 6)
         assert f[k] == pytest.approx(d @ np.linalg.solve(Kl, probe), rel=1e-10)
     Ks = np.zeros(108)  # K(λ) = 0: singular at every λ
-    compiled.displacements(Ks, xs, ys, 2, 0.0, 0.0, probe, d, np.empty(108), np.empty(18),
-                           f[:3])
+    compiled.displacements(Ks, xs, ys, 2, 0.0, 0.0, probe, d, np.empty(108), np.empty(18), f[:3])
     assert np.isnan(f[:3]).all()
 
 
@@ -300,8 +353,9 @@ def test_branch_free_pulley_columns_equal_the_scalar_form(romp, case):
     axis = np.array(romp.pulley_axis, dtype=float)
     radius = np.array(romp.pulley_radius, dtype=float)
     P = np.empty((romp.m, 3))
-    compiled.rotate_anchors(compiled.rotation(0.05, -0.03, 0.1),
-                            np.array(romp.anchor_points, dtype=float), P)
+    compiled.rotate_anchors(
+        compiled.rotation(0.05, -0.03, 0.1), np.array(romp.anchor_points, dtype=float), P
+    )
     x, y, z = 0.1, 0.3, 1.1
     if case == "one without pulley":
         radius[2] = 0.0
@@ -310,8 +364,7 @@ def test_branch_free_pulley_columns_equal_the_scalar_form(romp, case):
     ext = compiled.exit_extent(A)
     W1, W2 = np.full((6, romp.m), 7.0), np.full((6, romp.m), 7.0)
     ok1 = compiled.pulley_directions(x, y, z, P, A, axis, radius, ext, W1)
-    ok2 = compiled.pulley_columns(x, y, z, P, A, axis, radius, ext, W2, np.empty(romp.m),
-                                  False)
+    ok2 = compiled.pulley_columns(x, y, z, P, A, axis, radius, ext, W2, np.empty(romp.m), False)
     assert ok1 == ok2 == (case != "anchor at the sheave")
     if ok1:
         assert np.array_equal(W1, W2)

@@ -27,9 +27,11 @@ from solvers.tension.kernel.plan import KERNEL_MODES, kernel_plan
 KERNEL_METHODS = [Method.BARYCENTER, Method.SOTDA_CORNERS, Method.INTERMEDIATE]
 DIRECTION = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
 #: (robot, model, external wrench that leaves the polygon empty at the home pose)
-INFEASIBLE = [("rowc", "I", [0.0, 120.0, 0.0, 0.0, 0.0, 0.0]),
-              ("romp", "I", [0.0, 8000.0, 0.0, 0.0, 0.0, 0.0]),
-              ("romp", "II", [0.0, 8000.0, 0.0, 0.0, 0.0, 0.0])]
+INFEASIBLE = [
+    ("rowc", "I", [0.0, 120.0, 0.0, 0.0, 0.0, 0.0]),
+    ("romp", "I", [0.0, 8000.0, 0.0, 0.0, 0.0, 0.0]),
+    ("romp", "II", [0.0, 8000.0, 0.0, 0.0, 0.0, 0.0]),
+]
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -62,20 +64,27 @@ def _home(name: str) -> np.ndarray:
 
 @pytest.mark.parametrize("method", KERNEL_METHODS)
 @pytest.mark.parametrize(("name", "model", "infeasible"), INFEASIBLE)
-def test_the_kernel_runs_once_per_call(runs: dict[str, int], name: str, model: str,
-                                       infeasible: list[float], method: Method) -> None:
+def test_the_kernel_runs_once_per_call(
+    runs: dict[str, int], name: str, model: str, infeasible: list[float], method: Method
+) -> None:
     """distribute (lean entry with a context, full path without one, full path with
     bounds), distribute_batch and StreamSolver.solve: one kernel run per call, feasible
     (gravity only) and infeasible (an empty polygon)."""
     robot = preset(name)
     X = _home(name)
     for ext, status in ((None, Status.FEASIBLE), (infeasible, Status.INFEASIBLE)):
-        kw: dict[str, Any] = {"external_wrench": None if ext is None else np.array(ext),
-                              "method": method, "nu": 0.5, "direction": DIRECTION,
-                              "model": model}
-        for extra in ({"context": DistributionContext(robot)}, {},
-                      {"t_min": robot.t_min, "t_max": robot.t_max,
-                       "context": DistributionContext(robot)}):
+        kw: dict[str, Any] = {
+            "external_wrench": None if ext is None else np.array(ext),
+            "method": method,
+            "nu": 0.5,
+            "direction": DIRECTION,
+            "model": model,
+        }
+        for extra in (
+            {"context": DistributionContext(robot)},
+            {},
+            {"t_min": robot.t_min, "t_max": robot.t_max, "context": DistributionContext(robot)},
+        ):
             runs["run"] = 0
             d = distribute(robot, X, **kw, **extra)
             assert d.status in (status, Status.DEGENERATE)
@@ -96,17 +105,32 @@ def test_the_kernel_runs_once_per_call(runs: dict[str, int], name: str, model: s
 @pytest.mark.parametrize("method", KERNEL_METHODS)
 @pytest.mark.parametrize(("name", "model", "infeasible"), INFEASIBLE)
 def test_batch_and_distribute_give_the_same_informative_tensions(
-        name: str, model: str, infeasible: list[float], method: Method,
-        use_kernel: bool) -> None:
+    name: str, model: str, infeasible: list[float], method: Method, use_kernel: bool
+) -> None:
     """At an infeasible pose the batch row is distribute's answer: status, and the same
     particular solution as the (never applicable) diagnostic tensions."""
     robot = preset(name)
     X = _home(name)
-    d = distribute(robot, X, external_wrench=infeasible, method=method, nu=0.5,
-                   direction=DIRECTION, model=model,
-                   context=DistributionContext(robot, use_kernel=use_kernel))
-    b = distribute_batch(robot, X[None], external_wrench=infeasible, method=method, nu=0.5,
-                         direction=DIRECTION, model=model, use_kernel=use_kernel)
+    d = distribute(
+        robot,
+        X,
+        external_wrench=infeasible,
+        method=method,
+        nu=0.5,
+        direction=DIRECTION,
+        model=model,
+        context=DistributionContext(robot, use_kernel=use_kernel),
+    )
+    b = distribute_batch(
+        robot,
+        X[None],
+        external_wrench=infeasible,
+        method=method,
+        nu=0.5,
+        direction=DIRECTION,
+        model=model,
+        use_kernel=use_kernel,
+    )
     assert d.status is Status.INFEASIBLE
     assert b.status[0] is Status.INFEASIBLE
     assert d.diagnostic_tensions is not None

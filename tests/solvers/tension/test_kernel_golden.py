@@ -77,11 +77,18 @@ def test_batch_and_stream_agree_with_the_recorded_results() -> None:
 def test_the_comparison_tells_noise_from_a_change() -> None:
     """The tolerance admits a few ulps of the case's scale and nothing structural."""
     want = {"t": [100.0, 10.0], "r": 2e-14, "s": "feasible", "n": [1.0, float("nan")]}
-    assert compare({"t": [100.0 + 1e-11, 10.0], "r": 5e-14, "s": "feasible",
-                    "n": [1.0, float("nan")]}, want) == []
-    assert compare({"t": [100.0 + 1e-9, 10.0], "r": 2e-14, "s": "feasible",
-                    "n": [1.0, float("nan")]}, want)  # beyond 1e-12 of the scale 100
-    assert compare({"t": [100.0, 10.0], "r": 2e-14, "s": "infeasible",
-                    "n": [1.0, float("nan")]}, want)
+    assert (
+        compare(
+            {"t": [100.0 + 1e-11, 10.0], "r": 5e-14, "s": "feasible", "n": [1.0, float("nan")]},
+            want,
+        )
+        == []
+    )
+    assert compare(
+        {"t": [100.0 + 1e-9, 10.0], "r": 2e-14, "s": "feasible", "n": [1.0, float("nan")]}, want
+    )  # beyond 1e-12 of the scale 100
+    assert compare(
+        {"t": [100.0, 10.0], "r": 2e-14, "s": "infeasible", "n": [1.0, float("nan")]}, want
+    )
     assert compare({"t": [100.0], "r": 2e-14, "s": "feasible", "n": [1.0, float("nan")]}, want)
     assert compare({"t": [100.0, 10.0], "r": 2e-14, "s": "feasible", "n": [1.0, 0.0]}, want)

@@ -103,7 +103,9 @@ def test_rank_check_and_shapes(rowc):
 
 
 @given(
-    x=st.floats(0.6, 2.4), z=st.floats(0.45, 1.8), wy=st.floats(-60, 60),
+    x=st.floats(0.6, 2.4),
+    z=st.floats(0.45, 1.8),
+    wy=st.floats(-60, 60),
     phi=st.floats(-0.1, 0.1),
 )
 def test_polygon_corners_feasible_and_bc_inside(rowc, x, z, wy, phi):

@@ -30,16 +30,28 @@ ROBOTS = redundancy_robots()
 DIRECTION = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
 
 
-def problem(robot: Robot, pose: np.ndarray | None = None,
-            external: tuple[float, ...] = (0.0, 5.0, 0.0, 0.0, 0.0, 0.0)) -> dict:
+def problem(
+    robot: Robot,
+    pose: np.ndarray | None = None,
+    external: tuple[float, ...] = (0.0, 5.0, 0.0, 0.0, 0.0, 0.0),
+) -> dict:
     """W, w (the robot's rows), bounds and the polytope at a pose (default: home)."""
     X = robot.home_pose if pose is None else pose
     d = distribute(robot, X, external_wrench=list(external), method="barycenter")
     W = wrench_matrix(robot, X)[: robot.dof]
     lo, hi = robot.t_min.astype(float), robot.t_max.astype(float)
     t_p, N, _ = particular_and_basis(W, d.wrench)
-    return {"X": X, "W": W, "w": d.wrench, "lo": lo, "hi": hi, "t_p": t_p, "N": N, "d": d,
-            "poly": polytope_from_parametrisation(t_p, N, lo, hi)}
+    return {
+        "X": X,
+        "W": W,
+        "w": d.wrench,
+        "lo": lo,
+        "hi": hi,
+        "t_p": t_p,
+        "N": N,
+        "d": d,
+        "poly": polytope_from_parametrisation(t_p, N, lo, hi),
+    }
 
 
 def lp_support(A: np.ndarray, b: np.ndarray, c: np.ndarray) -> float:
@@ -71,8 +83,9 @@ def test_reference_vertices_against_lp_support(name: str) -> None:
     for _ in range(60):
         c = rng.normal(size=r)
         c /= np.linalg.norm(c)
-        assert float((poly.vertices @ c).max()) == pytest.approx(lp_support(A, b, c),
-                                                                abs=1e-7 * scale)
+        assert float((poly.vertices @ c).max()) == pytest.approx(
+            lp_support(A, b, c), abs=1e-7 * scale
+        )
     tol = 1e-7 * float(pb["hi"].max())
     for v in poly.vertices:
         active = A[b - A @ v <= tol]
@@ -111,10 +124,10 @@ def test_barycenter_basis_independent(name: str) -> None:
     r = pb["N"].shape[1]
     rng = np.random.default_rng(5)
     M = rng.normal(size=(r, r)) + 2.0 * np.eye(r)
-    other = polytope_from_parametrisation(pb["t_p"] + pb["N"] @ rng.normal(0, 20.0, r),
-                                          pb["N"] @ M, pb["lo"], pb["hi"])
-    np.testing.assert_allclose(other.barycenter_tensions, pb["poly"].barycenter_tensions,
-                               atol=1e-8)
+    other = polytope_from_parametrisation(
+        pb["t_p"] + pb["N"] @ rng.normal(0, 20.0, r), pb["N"] @ M, pb["lo"], pb["hi"]
+    )
+    np.testing.assert_allclose(other.barycenter_tensions, pb["poly"].barycenter_tensions, atol=1e-8)
     assert other.vertices.shape == pb["poly"].vertices.shape
 
 
@@ -146,8 +159,9 @@ def test_fixed_cable_flat_and_empty_sets_follow_the_verdict() -> None:
         assert d.tensions[2] == pytest.approx(lo[2], abs=1e-9 * hi.max())
         assert np.all(d.tensions >= lo - 1e-9 * hi.max())
         assert np.all(d.tensions <= hi + 1e-9 * hi.max())
-    d = distribute(robot, robot.home_pose, external_wrench=[0, 1e4, 0, 0, 0, 0],
-                   method="sotda_corners")
+    d = distribute(
+        robot, robot.home_pose, external_wrench=[0, 1e4, 0, 0, 0, 0], method="sotda_corners"
+    )
     assert d.status is Status.INFEASIBLE
     assert d.action == "emergency_stop"
 
@@ -179,8 +193,9 @@ def test_affine_stiffness_matches_the_model_at_the_vertices(name: str) -> None:
         fp, gp, _ = stiff.gradient_hessian(lam + e)
         fm, gm, _ = stiff.gradient_hessian(lam - e)
         assert g[j] == pytest.approx((fp - fm) / (2 * h), rel=1e-5, abs=1e-9 * abs(f) / h)
-        np.testing.assert_allclose(H[:, j], (gp - gm) / (2 * h), rtol=1e-4,
-                                   atol=1e-6 * np.abs(H).max())
+        np.testing.assert_allclose(
+            H[:, j], (gp - gm) / (2 * h), rtol=1e-4, atol=1e-6 * np.abs(H).max()
+        )
 
 
 def dense_samples(poly: Polytope, n: int, seed: int) -> np.ndarray:
@@ -202,10 +217,20 @@ def test_sotda_exact_is_the_minimum_of_a_dense_sampling(name: str) -> None:
     form is the best vertex (checked with K from models.stiffness) and never better."""
     robot = ROBOTS[name]
     pb = problem(robot)
-    ex = distribute(robot, pb["X"], external_wrench=[0, 5.0, 0, 0, 0, 0],
-                    method="sotda_exact", direction=DIRECTION)
-    co = distribute(robot, pb["X"], external_wrench=[0, 5.0, 0, 0, 0, 0],
-                    method="sotda_corners", direction=DIRECTION)
+    ex = distribute(
+        robot,
+        pb["X"],
+        external_wrench=[0, 5.0, 0, 0, 0, 0],
+        method="sotda_exact",
+        direction=DIRECTION,
+    )
+    co = distribute(
+        robot,
+        pb["X"],
+        external_wrench=[0, 5.0, 0, 0, 0, 0],
+        method="sotda_corners",
+        direction=DIRECTION,
+    )
     assert ex.status is Status.FEASIBLE
     assert co.status is Status.FEASIBLE
     stiff = stiffness_of(robot, pb)
@@ -219,8 +244,10 @@ def test_sotda_exact_is_the_minimum_of_a_dense_sampling(name: str) -> None:
     # the corner form, from the model's own K at each vertex
     rows = list(robot.wrench_rows)
     probe, d = probe_in_rows(DIRECTION, robot.wrench_rows)
-    vals = [d @ np.linalg.solve(stiffness_matrix(robot, pb["X"], t).K[np.ix_(rows, rows)], probe)
-            for t in pb["poly"].tensions]
+    vals = [
+        d @ np.linalg.solve(stiffness_matrix(robot, pb["X"], t).K[np.ix_(rows, rows)], probe)
+        for t in pb["poly"].tensions
+    ]
     assert abs(co.details["displacement"]) == pytest.approx(min(map(abs, vals)), rel=1e-9)
 
 
@@ -241,14 +268,20 @@ def test_point_mass_sotda_exact_against_an_sdp(name: str) -> None:
     sigma = float(np.abs(pb["poly"].vertices).max())
     lam, s = cp.Variable(r), cp.Variable()
     K = 0.5 * (stiff.K0 + stiff.K0.T) / kappa + sum(
-        lam[j] * (sigma / kappa) * 0.5 * (stiff.Ks[j] + stiff.Ks[j].T) for j in range(r))
+        lam[j] * (sigma / kappa) * 0.5 * (stiff.Ks[j] + stiff.Ks[j].T) for j in range(r)
+    )
     p = stiff.probe.reshape(-1, 1)
     M = cp.bmat([[K, p], [p.T, cp.reshape(s, (1, 1), order="C")]])
     prob = cp.Problem(cp.Minimize(s), [0.5 * (M + M.T) >> 0, A @ lam <= b / sigma])
     prob.solve(solver=cp.CLARABEL)
     sdp = float(s.value) / kappa / float(np.linalg.norm(stiff.probe))
-    ex = distribute(robot, pb["X"], external_wrench=[0, 5.0, 0, 0, 0, 0],
-                    method="sotda_exact", direction=DIRECTION)
+    ex = distribute(
+        robot,
+        pb["X"],
+        external_wrench=[0, 5.0, 0, 0, 0, 0],
+        method="sotda_exact",
+        direction=DIRECTION,
+    )
     assert ex.details["displacement"] == pytest.approx(sdp, rel=1e-6)
 
 
@@ -300,12 +333,12 @@ def test_projection_is_the_closest_point_in_tension_space(name: str) -> None:
         assert not bool(poly.contains(lam)[0])
         assert bool(poly.contains(got)[0])
         x = cp.Variable(lam.shape[0])
-        cp.Problem(cp.Minimize(cp.sum_squares(poly.null_basis @ (x - lam))),
-                   [A @ x <= b]).solve(solver=cp.CLARABEL)
+        cp.Problem(cp.Minimize(cp.sum_squares(poly.null_basis @ (x - lam))), [A @ x <= b]).solve(
+            solver=cp.CLARABEL
+        )
         ref = np.asarray(x.value)
         dist = float(np.linalg.norm(poly.null_basis @ (got - lam)))
-        assert dist == pytest.approx(float(np.linalg.norm(poly.null_basis @ (ref - lam))),
-                                     rel=1e-6)
+        assert dist == pytest.approx(float(np.linalg.norm(poly.null_basis @ (ref - lam))), rel=1e-6)
     inside = poly.barycenter.copy()
     assert poly.project(inside) is inside
 

@@ -49,8 +49,7 @@ def test_raw_problem_answers_as_distribute(rowc: Robot, name: str, method: Metho
     assert raw.status is ref.status, raw.message
     assert raw.action == ref.action
     if method is Method.SOTDA_GRID:  # a grid in λ depends on the basis: same optimum value
-        assert raw.details["displacement"] == pytest.approx(ref.details["displacement"],
-                                                            rel=1e-3)
+        assert raw.details["displacement"] == pytest.approx(ref.details["displacement"], rel=1e-3)
     else:
         np.testing.assert_allclose(raw.tensions, ref.tensions, atol=1e-6 * robot.t_max.max())
     assert raw.details["redundancy"] == robot.redundancy
@@ -67,8 +66,7 @@ def test_raw_point_mass_rows_and_redundancy_one() -> None:
     G = np.stack([stiffness_matrix(robot, X, e).K_a[:3, :3] for e in np.eye(4)])
     model = StiffnessModel(np.array([0.0, 1.0, 0.0]), constant=K.K_p[:3, :3], per_tension=G)
     for method in ("barycenter", "sotda_exact", "intermediate"):
-        raw = solve_problem(W, w, robot.t_min, robot.t_max, method=method, nu=0.5,
-                            stiffness=model)
+        raw = solve_problem(W, w, robot.t_min, robot.t_max, method=method, nu=0.5, stiffness=model)
         ref = distribute(robot, X, method=method, nu=0.5)
         assert raw.status is Status.FEASIBLE
         np.testing.assert_allclose(raw.tensions, ref.tensions, atol=1e-6)
@@ -87,19 +85,35 @@ def test_raw_statuses_and_refusals(rowc: Robot) -> None:
     with pytest.raises(UnsupportedError, match="stiffness"):
         solve_problem(W, w, 10.0, 150.0, method="sotda_corners")
     with pytest.raises(UnsupportedError, match="cable_stiffness"):
-        solve_problem(W, w, 10.0, 150.0, method="qp_stiffness",
-                      stiffness=StiffnessModel(PROBE, constant=np.eye(6)))
+        solve_problem(
+            W,
+            w,
+            10.0,
+            150.0,
+            method="qp_stiffness",
+            stiffness=StiffnessModel(PROBE, constant=np.eye(6)),
+        )
     with pytest.raises(UnsupportedError, match="redundancy is 0"):
         solve_problem(W[:, :6], w, 10.0, 150.0, method="barycenter")
-    for kwargs, field in (({"W": W[:, :1].ravel()}, "W"), ({"wrench": w[:5]}, "wrench"),
-                          ({"t_min": 200.0}, "t_min"), ({"W": W * np.nan}, "W")):
+    for kwargs, field in (
+        ({"W": W[:, :1].ravel()}, "W"),
+        ({"wrench": w[:5]}, "wrench"),
+        ({"t_min": 200.0}, "t_min"),
+        ({"W": W * np.nan}, "W"),
+    ):
         args = {"W": W, "wrench": w, "t_min": 10.0, "t_max": 150.0, **kwargs}
         with pytest.raises(InvalidInputError) as err:
             solve_problem(args["W"], args["wrench"], args["t_min"], args["t_max"])
         assert err.value.field == field
     with pytest.raises(InvalidInputError) as err:
-        solve_problem(W, w, 10.0, 150.0, method="sotda_corners",
-                      stiffness=StiffnessModel(PROBE[:3], constant=np.eye(6)))
+        solve_problem(
+            W,
+            w,
+            10.0,
+            150.0,
+            method="sotda_corners",
+            stiffness=StiffnessModel(PROBE[:3], constant=np.eye(6)),
+        )
     assert err.value.field == "stiffness.probe"
     ref = solve_problem(W, w, 10.0, 150.0, method="qp_reference", reference=np.full(8, 80.0))
     assert ref.feasible
@@ -107,10 +121,16 @@ def test_raw_statuses_and_refusals(rowc: Robot) -> None:
 
 
 @settings(max_examples=40, deadline=None, derandomize=True)
-@given(d=st.sampled_from([3, 6]), r=st.integers(1, 4), seed=st.integers(0, 10_000),
-       load=st.floats(0.0, 3.0), fixed=st.booleans())
-def test_random_raw_problems_agree_with_the_lp(d: int, r: int, seed: int, load: float,
-                                               fixed: bool) -> None:
+@given(
+    d=st.sampled_from([3, 6]),
+    r=st.integers(1, 4),
+    seed=st.integers(0, 10_000),
+    load=st.floats(0.0, 3.0),
+    fixed=st.booleans(),
+)
+def test_random_raw_problems_agree_with_the_lp(
+    d: int, r: int, seed: int, load: float, fixed: bool
+) -> None:
     """Property: for a random W (d × (d + r)), wrench and bounds (optionally one cable with
     t_min = t_max), barycenter / sotda_corners either answer tensions within the bounds with
     a small residual, or INFEASIBLE + stop exactly when the clarabel LP finds no feasible t
@@ -122,8 +142,9 @@ def test_random_raw_problems_agree_with_the_lp(d: int, r: int, seed: int, load: 
     if fixed:
         lo[0] = hi[0] = 60.0
     w = -W @ rng.uniform(10.0, 150.0, m) * load
-    K = StiffnessModel(np.eye(d)[1], constant=np.eye(d) * 1e4,
-                       per_tension=rng.normal(0.0, 1.0, (m, d, d)))
+    K = StiffnessModel(
+        np.eye(d)[1], constant=np.eye(d) * 1e4, per_tension=rng.normal(0.0, 1.0, (m, d, d))
+    )
     margin = lp_margin(W, w, lo, hi).margin
     band = VERDICT_BAND * 150.0
     for method in ("barycenter", "sotda_corners"):

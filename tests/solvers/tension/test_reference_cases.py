@@ -42,16 +42,19 @@ def test_tab_4_6_static_pose(rowc):
     pg = feasible_polygon(W, G, 10, 150)
     assert pg.vertices.shape[0] == 8
     np.testing.assert_allclose(
-        pg.barycenter_tensions, [70.61, 80.60, 80.60, 70.61, 73.22, 82.43, 82.43, 73.22],
-        atol=0.01)
+        pg.barycenter_tensions, [70.61, 80.60, 80.60, 70.61, 73.22, 82.43, 82.43, 73.22], atol=0.01
+    )
     pw = feasible_polygon(W, G + WATER, 10, 150)
     assert pw.vertices.shape[0] == 6
     np.testing.assert_allclose(
-        pw.barycenter_tensions, [67.26, 106.87, 51.28, 72.93, 78.88, 51.33, 110.44, 66.47],
-        atol=0.01)
+        pw.barycenter_tensions,
+        [67.26, 106.87, 51.28, 72.93, 78.88, 51.33, 110.44, 66.47],
+        atol=0.01,
+    )
     so = distribute(rowc, P0, external_wrench=WATER, method="sotda_exact", direction=WATER)
     np.testing.assert_allclose(
-        so.tensions, [52.87, 66.13, 10.0, 59.38, 63.69, 10.0, 68.61, 52.09], atol=0.01)
+        so.tensions, [52.87, 66.13, 10.0, 59.38, 63.69, 10.0, 68.61, 52.09], atol=0.01
+    )
     assert so.details["bm_displacement"] * 1e3 == pytest.approx(2.0701, abs=1e-4)
     assert so.details["displacement"] * 1e3 == pytest.approx(2.0541, abs=1e-4)
     # cables 3 and 6 (1-based) are the active bounds at the SO corner
@@ -82,8 +85,14 @@ def test_overwhelming_force_empties_polygon(rowc):
     assert np.all(np.diff(a) < 0)
     assert np.all(np.diff(res["bm_so_distance_N"]) < 0)  # BM, SO and IS converge
     ctx = DistributionContext(rowc)
-    d = distribute(rowc, [1.5, 0.35, 1.2, 0, 0, 0], external_wrench=[0, -91, 0, 0, 0, 0],
-                   method="intermediate", nu=0.9, context=ctx)
+    d = distribute(
+        rowc,
+        [1.5, 0.35, 1.2, 0, 0, 0],
+        external_wrench=[0, -91, 0, 0, 0, 0],
+        method="intermediate",
+        nu=0.9,
+        context=ctx,
+    )
     assert d.status.value == "infeasible"
     assert d.action == "emergency_stop"
 

@@ -70,8 +70,9 @@ def _loaded(rowc: Robot) -> None:
 # --- 12.1 zero / near-zero cable length -------------------------------------------------------
 @pytest.mark.parametrize("offset", [0.0, 1e-12, 1e-9])
 @pytest.mark.parametrize("method", ALL)
-def test_zero_length_cable_is_singular_for_every_method(rowc: Robot, method: Method,
-                                                        offset: float) -> None:
+def test_zero_length_cable_is_singular_for_every_method(
+    rowc: Robot, method: Method, offset: float
+) -> None:
     """ROWC at position = first exit point − first platform anchor (the issue's example)."""
     X = np.r_[rowc.exit_points[0] - rowc.anchor_points[0] + offset, 0.0, 0.0, 0.0]
     for use_kernel in (True, False):
@@ -91,8 +92,9 @@ def test_zero_length_cable_in_batch_and_stream(rowc: Robot, method: Method) -> N
     assert np.all(np.isfinite(b.residual))
     if method in KERNEL:
         ctx = DistributionContext(rowc)
-        r = StreamSolver(rowc, ctx).solve(X.tolist(), None, None, method, 0.5,
-                                          (0.0, 1.0, 0.0, 0.0, 0.0, 0.0), "I")
+        r = StreamSolver(rowc, ctx).solve(
+            X.tolist(), None, None, method, 0.5, (0.0, 1.0, 0.0, 0.0, 0.0, 0.0), "I"
+        )
         assert r is not None
         assert r[2] == "singular"
         assert r[4] == "emergency_stop"
@@ -118,8 +120,9 @@ def test_rank_loss_is_singular_for_every_method(rowc: Robot, method: Method) -> 
     robot = replace(rowc, anchor_points=np.zeros((8, 3)), name="one-point")
     for use_kernel in (True, False):
         ctx = DistributionContext(robot, use_kernel=use_kernel)
-        d = within_watchdog(lambda c=ctx: distribute(robot, robot.home_pose, method=method,
-                                                     context=c, nu=0.5))
+        d = within_watchdog(
+            lambda c=ctx: distribute(robot, robot.home_pose, method=method, context=c, nu=0.5)
+        )
         assert d.status is Status.SINGULAR
         assert_stop(d)
     b = distribute_batch(robot, np.array([robot.home_pose] * 2), method=method, nu=0.5)
@@ -145,8 +148,16 @@ def test_fixed_cables_give_one_verdict(rowc: Robot, cables: list[int]) -> None:
     for method in ALL:
         for use_kernel in (True, False):
             ctx = DistributionContext(rowc, use_kernel=use_kernel)
-            d = distribute(rowc, X, external_wrench=WATER, method=method, t_min=lo, t_max=hi,
-                           context=ctx, nu=0.5)
+            d = distribute(
+                rowc,
+                X,
+                external_wrench=WATER,
+                method=method,
+                t_min=lo,
+                t_max=hi,
+                context=ctx,
+                nu=0.5,
+            )
             if method in heuristics and d.status is Status.OUT_OF_BOUNDS:
                 assert d.action == "emergency_stop"
                 continue
@@ -169,21 +180,30 @@ def test_verdict_forms_agree() -> None:
     vec = verdict_codes(res, scale, mmin, mmax, 150.0, deg)
     for i in range(n):
         c = verdict_code(res[i], scale[i], mmin[i], mmax[i], 150.0, bool(deg[i]), np.nan)
-        assert c == vec[i] == compiled.verdict_code(res[i], scale[i], mmin[i], mmax[i], 150.0,
-                                             bool(deg[i]), np.nan)
+        assert (
+            c
+            == vec[i]
+            == compiled.verdict_code(
+                res[i], scale[i], mmin[i], mmax[i], 150.0, bool(deg[i]), np.nan
+            )
+        )
     assert VERDICTS[verdict_code(0.0, 1.0, 0.0, 0.0, 150.0, False, -2e-12)] is Status.DEGENERATE
     assert VERDICTS[verdict_code(0.0, 1.0, 0.0, 0.0, 150.0, False, -1.0)] is Status.INFEASIBLE
-    assert VERDICTS[verdict_code(np.nan, 1.0, 0.0, 0.0, 150.0, False, np.nan)] \
-        is Status.SOLVER_ERROR
+    assert (
+        VERDICTS[verdict_code(np.nan, 1.0, 0.0, 0.0, 150.0, False, np.nan)] is Status.SOLVER_ERROR
+    )
 
 
 # --- 12.4 NaN / inf / zero SOTDA direction ----------------------------------------------------
-@pytest.mark.parametrize("direction", [
-    [np.nan, 1, 0, 0, 0, 0], [0, np.inf, 0, 0, 0, 0], [0, 0, 0, 0, 0, 0], [1, 2, 3]])
-@pytest.mark.parametrize("method", [Method.SOTDA_GRID, Method.SOTDA_CORNERS, Method.SOTDA_EXACT,
-                                    Method.INTERMEDIATE])
-def test_bad_direction_is_an_input_error(rowc: Robot, method: Method,
-                                         direction: list[float]) -> None:
+@pytest.mark.parametrize(
+    "direction", [[np.nan, 1, 0, 0, 0, 0], [0, np.inf, 0, 0, 0, 0], [0, 0, 0, 0, 0, 0], [1, 2, 3]]
+)
+@pytest.mark.parametrize(
+    "method", [Method.SOTDA_GRID, Method.SOTDA_CORNERS, Method.SOTDA_EXACT, Method.INTERMEDIATE]
+)
+def test_bad_direction_is_an_input_error(
+    rowc: Robot, method: Method, direction: list[float]
+) -> None:
     for use_kernel in (True, False):
         ctx = DistributionContext(rowc, use_kernel=use_kernel)
         with pytest.raises(InvalidInputError) as err:
@@ -209,10 +229,12 @@ def test_bad_nu_is_an_input_error(rowc: Robot, nu: Any) -> None:
 
 # --- 12.5 far from the origin -----------------------------------------------------------------
 @pytest.mark.parametrize("offset", [1e3, 1e5, 1e6])
-@pytest.mark.parametrize("method", [Method.BARYCENTER, Method.CLOSED_FORM, Method.QP_MIN_NORM,
-                                    Method.INTERMEDIATE])
-def test_far_from_origin_no_drift_and_honest_residual(rowc: Robot, offset: float,
-                                                      method: Method) -> None:
+@pytest.mark.parametrize(
+    "method", [Method.BARYCENTER, Method.CLOSED_FORM, Method.QP_MIN_NORM, Method.INTERMEDIATE]
+)
+def test_far_from_origin_no_drift_and_honest_residual(
+    rowc: Robot, offset: float, method: Method
+) -> None:
     """Frame shifted by (offset, offset, offset): lengths, W and tensions match the unshifted
     robot; the residual is recomputed here from differences."""
     shift = np.full(3, offset)
@@ -246,12 +268,20 @@ def skycam5() -> Robot:
 def _cvx_min_norm(W: np.ndarray, w: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     t = cp.Variable(W.shape[1])
     cp.Problem(cp.Minimize(cp.sum_squares(t)), [W @ t == -w, t >= lo, t <= hi]).solve(
-        solver=cp.CLARABEL)
+        solver=cp.CLARABEL
+    )
     return np.asarray(t.value, dtype=float)
 
 
-@pytest.mark.parametrize("method", [m for m in ALL if m not in (
-    Method.SOTDA_GRID, Method.SOTDA_CORNERS, Method.SOTDA_EXACT, Method.INTERMEDIATE)])
+@pytest.mark.parametrize(
+    "method",
+    [
+        m
+        for m in ALL
+        if m
+        not in (Method.SOTDA_GRID, Method.SOTDA_CORNERS, Method.SOTDA_EXACT, Method.INTERMEDIATE)
+    ],
+)
 def test_point_mass_distribution(skycam5: Robot, method: Method) -> None:
     """5 cables on a point mass (redundancy 2): QP, LP, closed forms, barycenter."""
     X = skycam5.home_pose + np.array([0.3, -0.2, 0.1, 0, 0, 0])
@@ -270,8 +300,9 @@ def test_point_mass_distribution(skycam5: Robot, method: Method) -> None:
     if method is Method.QP_MIN_NORM:
         ref = _cvx_min_norm(W, w, skycam5.t_min, skycam5.t_max)
         np.testing.assert_allclose(d.tensions, ref, atol=1e-5)
-    b = distribute_batch(skycam5, np.array([X, X]), method=method,
-                         external_wrench=[0, 5.0, 0, 0, 0, 0])
+    b = distribute_batch(
+        skycam5, np.array([X, X]), method=method, external_wrench=[0, 5.0, 0, 0, 0, 0]
+    )
     np.testing.assert_allclose(b.tensions[0], d.tensions, atol=1e-9)
 
 
@@ -299,8 +330,16 @@ def test_point_mass_stiffness_methods_and_refusals(skycam5: Robot) -> None:
 
 
 # --- 12.7 elastic instability -----------------------------------------------------------------
-@pytest.mark.parametrize("method", [Method.SOTDA_CORNERS, Method.SOTDA_GRID, Method.SOTDA_EXACT,
-                                    Method.INTERMEDIATE, Method.QP_STIFFNESS])
+@pytest.mark.parametrize(
+    "method",
+    [
+        Method.SOTDA_CORNERS,
+        Method.SOTDA_GRID,
+        Method.SOTDA_EXACT,
+        Method.INTERMEDIATE,
+        Method.QP_STIFFNESS,
+    ],
+)
 def test_long_dead_lengths_never_pick_an_unstable_point(rowc: Robot, method: Method) -> None:
     """ROWC, 10–20 m of dead length per cable, t_max = 400 N: K at the barycenter is
     indefinite; the stiffness methods pick stable points or answer unstable + stop."""

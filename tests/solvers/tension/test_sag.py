@@ -19,8 +19,15 @@ from solvers.tension.result import Status
 from solvers.tension.sag import distribute_sag
 from tests.robots_testlib import sagging_definition
 
-METHODS = ["barycenter", "qp_min_norm", "closed_form", "pseudo_inverse", "analytic_centre",
-           "qp_reference", "qp_stiffness"]
+METHODS = [
+    "barycenter",
+    "qp_min_norm",
+    "closed_form",
+    "pseudo_inverse",
+    "analytic_centre",
+    "qp_reference",
+    "qp_stiffness",
+]
 
 
 def _robot(name: str, linear_mass: float | None = None) -> Robot:
@@ -37,11 +44,11 @@ def _platform_wrench(robot: Robot, pose: np.ndarray, L: np.ndarray) -> np.ndarra
     return robot.rows_of(total)
 
 
-@pytest.mark.parametrize(("name", "pose_name"), [("romp", "home"), ("camera4", "home"),
-                                                  ("camera4", "corner_flag")])
+@pytest.mark.parametrize(
+    ("name", "pose_name"), [("romp", "home"), ("camera4", "home"), ("camera4", "corner_flag")]
+)
 @pytest.mark.parametrize("method", METHODS)
-def test_equilibrium_with_independent_catenaries(name: str, pose_name: str,
-                                                 method: str) -> None:
+def test_equilibrium_with_independent_catenaries(name: str, pose_name: str, method: str) -> None:
     """‖W(τ) τ + w‖ ≤ 1e-9 ‖w‖ with the end forces of catenaries solved from the returned
     unstrained lengths, and t_min ≤ τ_B, τ_A ≤ t_max at every cable (feasible answers)."""
     robot = _robot(name)
@@ -92,7 +99,8 @@ def test_romp_barely_sags_camera4_does() -> None:
     assert np.all(s.distribution.tensions / st.tensions - 1 >= 0.3)
     assert s.cables.catenary.sag_ratio.min() >= 1e-2
     straight_L = np.linalg.norm(cam.exit_points - cam.home_pose[:3], axis=1) / (
-        1 + st.tensions / cam.stiffness_coefficients)
+        1 + st.tensions / cam.stiffness_coefficients
+    )
     assert np.all(s.unstrained_lengths - straight_L >= 0.05)
 
 
@@ -143,8 +151,9 @@ def test_lengths_along_a_path_are_the_statics_lengths() -> None:
     assert all(s is Status.FEASIBLE for s in out.statuses)
     for k, X in enumerate(poses):
         s = distribute_sag(cam, X)
-        np.testing.assert_allclose(out.unstrained_lengths[k], s.unstrained_lengths, rtol=0,
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            out.unstrained_lengths[k], s.unstrained_lengths, rtol=0, atol=1e-12
+        )
         w = cam.rows_of(wrench_to_balance(cam, X))
         residual = _platform_wrench(cam, X, out.unstrained_lengths[k]) + w
         assert np.abs(residual).max() <= 1e-9 * np.abs(w).max()
@@ -158,10 +167,12 @@ STALLING = [(-47.2, -29.25, 5.0), (-23.6, -9.75, 20.0), (23.6, -29.25, 5.0)]
 
 
 @pytest.mark.parametrize("point", STALLING)
-@pytest.mark.parametrize("method", ["qp_min_norm", "qp_reference", "closed_form_improved",
-                                    "smooth_slack"])
-def test_stalled_fixed_points_settle_on_the_tangent(point: tuple[float, float, float],
-                                                    method: str) -> None:
+@pytest.mark.parametrize(
+    "method", ["qp_min_norm", "qp_reference", "closed_form_improved", "smooth_slack"]
+)
+def test_stalled_fixed_points_settle_on_the_tangent(
+    point: tuple[float, float, float], method: str
+) -> None:
     """Where the fixed point stalls, the method's choice on the tangent of the equilibrium set
     settles: feasible, ‖W(τ) τ + w‖ ≤ 1e-9 ‖w‖ with catenaries re-solved from the returned
     lengths, both ends within the bounds, and the formulation named."""

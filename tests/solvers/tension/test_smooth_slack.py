@@ -77,8 +77,9 @@ def test_threshold_sets_the_action(rowc: Robot) -> None:
     assert stop.action == "emergency_stop"  # default threshold 0: stop
     assert err > 1.0
     assert math.isclose(err, stop.residual)
-    go = distribute(rowc, pose, method="smooth_slack", external_wrench=ext,
-                    wrench_error_threshold=2.0 * err)
+    go = distribute(
+        rowc, pose, method="smooth_slack", external_wrench=ext, wrench_error_threshold=2.0 * err
+    )
     assert go.status is Status.WRENCH_ERROR
     assert go.action == "none"
     assert "within the threshold" in go.message
@@ -93,17 +94,24 @@ def test_continuous_through_the_border(rowc: Robot) -> None:
     T, E, ac_ok = [], [], []
     for fz in loads:
         ext = np.array([0.0, 0.0, -fz, 0.0, 0.0, 0.0])
-        d = distribute(rowc, rowc.home_pose, method="smooth_slack", external_wrench=ext,
-                       context=ctx, wrench_error_threshold=1e7)
+        d = distribute(
+            rowc,
+            rowc.home_pose,
+            method="smooth_slack",
+            external_wrench=ext,
+            context=ctx,
+            wrench_error_threshold=1e7,
+        )
         T.append(d.tensions)
         E.append(d.details["wrench_error"])
-        ac_ok.append(distribute(rowc, rowc.home_pose, method="analytic_centre",
-                                external_wrench=ext).feasible)
+        ac_ok.append(
+            distribute(rowc, rowc.home_pose, method="analytic_centre", external_wrench=ext).feasible
+        )
     step = np.abs(np.diff(np.array(T), axis=0)).max()
     assert step < 5.0 * (loads[1] - loads[0])  # N per 5 N of load: no jump
     assert not all(ac_ok)
     assert any(ac_ok)  # the ramp crosses the border
-    assert np.all(np.diff(E[ac_ok.index(False):]) >= -1e-6)  # the error grows past it
+    assert np.all(np.diff(E[ac_ok.index(False) :]) >= -1e-6)  # the error grows past it
 
 
 def test_large_penalty_tracks_the_analytic_centre(rowc: Robot) -> None:
@@ -119,19 +127,26 @@ def test_large_penalty_tracks_the_analytic_centre(rowc: Robot) -> None:
 def test_three_dof_and_redundancy_four() -> None:
     from tests.solvers.tension.tension_helpers import extended_robot
 
-    for robot in (preset("planar4"), preset("camera4"),
-                  extended_robot(preset("rowc"), 10, 0, "ext10")):
+    for robot in (
+        preset("planar4"),
+        preset("camera4"),
+        extended_robot(preset("rowc"), 10, 0, "ext10"),
+    ):
         d = distribute(robot, robot.home_pose, method="smooth_slack")
         assert d.status is Status.FEASIBLE
         ac = distribute(robot, robot.home_pose, method="analytic_centre")
         np.testing.assert_allclose(d.tensions, ac.tensions, rtol=1e-6)
 
 
-@pytest.mark.parametrize(("field", "kw"), [
-    ("penalty", {"penalty": 0.0}), ("penalty", {"penalty": math.inf}),
-    ("wrench_error_threshold", {"wrench_error_threshold": -1.0}),
-    ("barrier_weights", {"barrier_weights": [1.0, 2.0]}),
-])
+@pytest.mark.parametrize(
+    ("field", "kw"),
+    [
+        ("penalty", {"penalty": 0.0}),
+        ("penalty", {"penalty": math.inf}),
+        ("wrench_error_threshold", {"wrench_error_threshold": -1.0}),
+        ("barrier_weights", {"barrier_weights": [1.0, 2.0]}),
+    ],
+)
 def test_bad_parameters_name_the_field(rowc: Robot, field: str, kw: dict[str, float]) -> None:
     with pytest.raises(InvalidInputError) as err:
         distribute(rowc, rowc.home_pose, method="smooth_slack", **kw)  # type: ignore[arg-type]

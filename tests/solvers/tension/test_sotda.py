@@ -24,8 +24,9 @@ def test_point_kernel_matches_models_stiffness(rowc):
         g = cable_geometry(rowc, X)
         t = rng.uniform(10, 150, 8)
         S = stiffness_matrix(rowc, X, t)
-        Kp, Ka = stiffness_blocks_point(g.unit_vectors, g.anchors, g.lengths,
-                                        rowc.stiffness_coefficients / g.lengths, t[None])
+        Kp, Ka = stiffness_blocks_point(
+            g.unit_vectors, g.anchors, g.lengths, rowc.stiffness_coefficients / g.lengths, t[None]
+        )
         np.testing.assert_allclose(Kp, S.K_p, rtol=1e-12, atol=1e-9)
         np.testing.assert_allclose(Ka[0], S.K_a, atol=1e-9)
 
@@ -43,8 +44,9 @@ def test_rotated_kernel_matches_models_stiffness(rowc):
         W, l = ctx.wrench_and_lengths(X, "I")
         R, b = ctx.anchors(X)
         t_p, N = rng.uniform(10, 100, 8), rng.normal(size=(8, 2))
-        A = affine_stiffness_rotated(ctx.platform_blocks, R, W, W[:3].T, b, l,
-                                     ctx.cable_stiffness(l), t_p, N, probe, d)
+        A = affine_stiffness_rotated(
+            ctx.platform_blocks, R, W, W[:3].T, b, l, ctx.cable_stiffness(l), t_p, N, probe, d
+        )
         lam = rng.normal(size=2) * 10
         K = stiffness_matrix(rowc, X, t_p + N @ lam).K
         np.testing.assert_allclose(A.matrix(lam), K, atol=1e-8 * np.abs(K).max())
@@ -77,8 +79,13 @@ def test_exact_le_corners_le_barycenter_rowc_line(rowc, x, t_max):
 
 
 @settings(max_examples=15)
-@given(x=st.floats(0.5, 2.5), z=st.floats(0.45, 1.5), wy=st.floats(-40, 40),
-       ux=st.floats(-1, 1), uy=st.floats(-1, 1))
+@given(
+    x=st.floats(0.5, 2.5),
+    z=st.floats(0.45, 1.5),
+    wy=st.floats(-40, 40),
+    ux=st.floats(-1, 1),
+    uy=st.floats(-1, 1),
+)
 def test_exact_never_worse_than_corners(rowc, x, z, wy, ux, uy):
     """Property: the exact optimum is ≤ the corner answer and ≤ every grid point."""
     X = [x, 0.35, z, 0, 0, 0]
@@ -96,9 +103,12 @@ def test_exact_never_worse_than_corners(rowc, x, z, wy, ux, uy):
 def test_nu_monotone_between_bm_and_so(rowc):
     """ν ↦ |δp_y(IS)| decreases from BM (ν = 0) towards SO (ν → 1)."""
     X = [1.5, 0.35, 0.59, 0, 0, 0]
-    vals = [distribute(rowc, X, external_wrench=WATER, method="intermediate", nu=nu,
-                       direction=PROBE).details["displacement"]
-            for nu in np.linspace(0, 0.99, 12)]
+    vals = [
+        distribute(
+            rowc, X, external_wrench=WATER, method="intermediate", nu=nu, direction=PROBE
+        ).details["displacement"]
+        for nu in np.linspace(0, 0.99, 12)
+    ]
     assert np.all(np.diff(np.abs(vals)) < 0)
     bm = distribute(rowc, X, external_wrench=WATER, method="sotda_corners", direction=PROBE)
     assert vals[0] == pytest.approx(bm.details["bm_displacement"], rel=1e-12)
@@ -133,9 +143,14 @@ def test_displacement_matches_elastostatic_equilibrium(rowc, method):
     """δp_d from K⁻¹ δw equals the nonlinear elasto-static solve for a small δw (linear regime)."""
     X = np.array([1.5, 0.35, 0.59, 0, 0, 0])
     scale = 1e-3
-    d = distribute(rowc, X, external_wrench=WATER,
-                   method="sotda_corners" if method == "barycenter" else method, nu=0.5,
-                   direction=np.array(PROBE) * scale)
+    d = distribute(
+        rowc,
+        X,
+        external_wrench=WATER,
+        method="sotda_corners" if method == "barycenter" else method,
+        nu=0.5,
+        direction=np.array(PROBE) * scale,
+    )
     t, disp = d.tensions, d.details["displacement"]
     if method == "barycenter":  # the SO call also reports the barycenter's displacement
         t, disp = d.details["polygon"].barycenter_tensions, d.details["bm_displacement"]
@@ -154,8 +169,9 @@ def test_exact_form_reports_corner_gap(rowc):
 
 def test_context_so_form_exact(rowc):
     ctx = DistributionContext(rowc, so_form="exact")
-    d = distribute(rowc, rowc.home_pose, external_wrench=WATER, method="intermediate", nu=0.9,
-                   context=ctx)
+    d = distribute(
+        rowc, rowc.home_pose, external_wrench=WATER, method="intermediate", nu=0.9, context=ctx
+    )
     assert d.details["so_form"] == "exact"
 
 

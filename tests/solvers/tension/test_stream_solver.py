@@ -41,12 +41,30 @@ def test_lean_path_matches_distribute(name: str, model: str, method: Method) -> 
         X = home + np.concatenate([rng.uniform(-1, 1, 3) * span, rng.uniform(-0.05, 0.05, 3)])
         we = rng.normal(0.0, 20.0, 6).tolist() if i % 2 else None
         fc = rng.normal(0.0, 5.0, 6).tolist() if i % 3 == 0 else None
-        ref = distribute(robot, X, external_wrench=we, controller_force=fc, method=method,
-                         nu=0.5, direction=DIRECTION, model=model, context=ctx_a)
+        ref = distribute(
+            robot,
+            X,
+            external_wrench=we,
+            controller_force=fc,
+            method=method,
+            nu=0.5,
+            direction=DIRECTION,
+            model=model,
+            context=ctx_a,
+        )
         r = lean.solve(X.tolist(), we, fc, method, 0.5, DIRECTION, model)
         if r is None:  # fallback: the caller uses distribute on the same context
-            distribute(robot, X, external_wrench=we, controller_force=fc, method=method,
-                       nu=0.5, direction=DIRECTION, model=model, context=ctx_b)
+            distribute(
+                robot,
+                X,
+                external_wrench=we,
+                controller_force=fc,
+                method=method,
+                nu=0.5,
+                direction=DIRECTION,
+                model=model,
+                context=ctx_b,
+            )
             continue
         handled += 1
         t, tq, status, feasible, action, diagnostic = r
@@ -66,16 +84,26 @@ def test_lean_path_matches_distribute(name: str, model: str, method: Method) -> 
 def test_lean_path_declines_what_it_does_not_cover() -> None:
     robot = preset("rowc")
     X = np.asarray(robot.home_pose, dtype=float).tolist()
-    assert StreamSolver(robot, DistributionContext(robot)).solve(
-        X, None, None, Method.QP_MIN_NORM, 0.0, DIRECTION, "I") is None
+    assert (
+        StreamSolver(robot, DistributionContext(robot)).solve(
+            X, None, None, Method.QP_MIN_NORM, 0.0, DIRECTION, "I"
+        )
+        is None
+    )
     ctx = DistributionContext(robot, max_step=1.0)
     lean = StreamSolver(robot, ctx)
     assert lean.solve(X, None, None, Method.BARYCENTER, 0.0, DIRECTION, "I") is not None
     assert lean.solve(X, None, None, Method.BARYCENTER, 0.0, DIRECTION, "I") is None  # rate limit
     infeasible = StreamSolver(robot, DistributionContext(robot)).solve(
-        X, [0, 5000, 0, 0, 0, 0], None, Method.BARYCENTER, 0.0, DIRECTION, "I")
-    full = distribute(robot, X, external_wrench=[0, 5000, 0, 0, 0, 0], method="barycenter",
-                      context=DistributionContext(robot))
+        X, [0, 5000, 0, 0, 0, 0], None, Method.BARYCENTER, 0.0, DIRECTION, "I"
+    )
+    full = distribute(
+        robot,
+        X,
+        external_wrench=[0, 5000, 0, 0, 0, 0],
+        method="barycenter",
+        context=DistributionContext(robot),
+    )
     assert infeasible == result_of(full)  # empty polygon: answered here, as distribute does
 
 
@@ -87,14 +115,17 @@ def test_prepared_session_follows_its_arguments_and_the_context() -> None:
     X = np.asarray(robot.home_pose, dtype=float).tolist()
     ctx_a, ctx_b = DistributionContext(robot), DistributionContext(robot)
     lean = StreamSolver(robot, ctx_b)
-    calls = [(Method.INTERMEDIATE, 0.5, DIRECTION, "I"),
-             (Method.INTERMEDIATE, 0.25, DIRECTION, "I"),
-             (Method.SOTDA_CORNERS, 0.25, (1.0, 0.0, 0.0, 0.0, 0.0, 0.0), "I"),
-             ("barycenter", 0, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0], "II"),
-             (Method.INTERMEDIATE, 0.5, DIRECTION, "II")]
+    calls = [
+        (Method.INTERMEDIATE, 0.5, DIRECTION, "I"),
+        (Method.INTERMEDIATE, 0.25, DIRECTION, "I"),
+        (Method.SOTDA_CORNERS, 0.25, (1.0, 0.0, 0.0, 0.0, 0.0, 0.0), "I"),
+        ("barycenter", 0, [0.0, 0.0, 1.0, 0.0, 0.0, 0.0], "II"),
+        (Method.INTERMEDIATE, 0.5, DIRECTION, "II"),
+    ]
     for method, nu, direction, model in calls * 2:
-        ref = distribute(robot, X, method=method, nu=nu, direction=direction, model=model,
-                         context=ctx_a)
+        ref = distribute(
+            robot, X, method=method, nu=nu, direction=direction, model=model, context=ctx_a
+        )
         r = lean.solve(X, None, None, method, nu, direction, model)
         assert r is not None
         assert same(r.tensions, ref.command_tensions)

@@ -54,9 +54,10 @@ def polygon_barycenter(W, w, lo, hi) -> np.ndarray:
     pair of bound constraints meets in a candidate vertex; keep the feasible ones, order them by
     angle, shoelace centroid."""
     t_p = -np.linalg.pinv(W) @ w
-    N = np.linalg.svd(W)[2][W.shape[0]:].T  # (m, 2) null-space basis
-    rows = [(N[i], lo[i] - t_p[i]) for i in range(len(lo))] + \
-        [(N[i], hi[i] - t_p[i]) for i in range(len(hi))]  # lines n·λ = c
+    N = np.linalg.svd(W)[2][W.shape[0] :].T  # (m, 2) null-space basis
+    rows = [(N[i], lo[i] - t_p[i]) for i in range(len(lo))] + [
+        (N[i], hi[i] - t_p[i]) for i in range(len(hi))
+    ]  # lines n·λ = c
     verts = []
     for (n1, c1), (n2, c2) in itertools.combinations(rows, 2):
         M = np.stack([n1, n2])
@@ -138,8 +139,13 @@ def test_planar4_against_cvxpy(q, wrench) -> None:
     cf = distribute(robot, X, external_wrench=ext, method="closed_form")
     np.testing.assert_allclose(cf.tensions, closed_form_reference(W, w, lo, hi), atol=ATOL)
     assert np.abs(W @ cf.tensions + w).max() <= 1e-8  # in bounds or not: the formula's t
-    for meth in ("qp_min_norm", "closed_form_improved", "lp_feasibility", "qp_stiffness",
-                 "qp_reference"):
+    for meth in (
+        "qp_min_norm",
+        "closed_form_improved",
+        "lp_feasibility",
+        "qp_stiffness",
+        "qp_reference",
+    ):
         d = distribute(robot, X, external_wrench=ext, method=meth)
         assert d.status.value == "feasible", meth
         assert np.abs(W @ d.tensions + w).max() <= 1e-8
@@ -190,8 +196,11 @@ def test_vertical_planar_robot_holds_its_weight_in_the_plane() -> None:
     w = np.array([0.0, -2.0 * 9.81, r[0] * (-2.0 * 9.81)])
     res = distribute(robot, X, method="qp_min_norm")
     assert res.status.value == "feasible"
-    np.testing.assert_allclose(res.tensions, qp_reference(planar_wrench_matrix(robot, q), w,
-                                                          robot.t_min, robot.t_max), atol=ATOL)
+    np.testing.assert_allclose(
+        res.tensions,
+        qp_reference(planar_wrench_matrix(robot, q), w, robot.t_min, robot.t_max),
+        atol=ATOL,
+    )
 
 
 def test_infeasible_is_an_emergency_stop_and_rates_stay_in_the_plane(planar5) -> None:

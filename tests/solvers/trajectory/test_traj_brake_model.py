@@ -25,42 +25,58 @@ STATE = MotionState(np.array([0.0, 0.0, 1.0, 0, 0, 0]), np.array([0.0, -0.4, 0, 
 # the sensitivity table of docs/trajectory.md (examples/03_trajectories.py prints it):
 # (drive stiffness k_d [N/m], brake engagement time [s], dead length [m])
 TABLE = [(kd, tb, 0.0) for kd in (float("inf"), 4e5, 1e5, 5e4) for tb in (0.0, 0.02)] + [
-    (float("inf"), 0.0, 3.0), (1e5, 0.0, 3.0)]
+    (float("inf"), 0.0, 3.0),
+    (1e5, 0.0, 3.0),
+]
+
 
 def _immediate(**kw):  # type: ignore[no-untyped-def]
     return plan_emergency_stop(ROMP_266, STATE, "immediate", elastic_duration=0.35, **kw).elastic
 
 
 def _soft(**kw):  # type: ignore[no-untyped-def]
-    return plan_emergency_stop(ROMP_266, STATE, "window", 10.0, 10.0, 0.5, feasibility=False,
-                               elastic=True, elastic_duration=0.6, **kw).elastic
+    return plan_emergency_stop(
+        ROMP_266,
+        STATE,
+        "window",
+        10.0,
+        10.0,
+        0.5,
+        feasibility=False,
+        elastic=True,
+        elastic_duration=0.6,
+        **kw,
+    ).elastic
 
 
 def test_neutral_defaults_are_the_previous_model() -> None:
-    assert stop_model("neutral") == StopModel(name="neutral",
-                                              description=STOP_MODELS["neutral"].description)
+    assert stop_model("neutral") == StopModel(
+        name="neutral", description=STOP_MODELS["neutral"].description
+    )
     e = _immediate()
     assert e.peak_increase == pytest.approx(1.605, abs=0.01)
     assert e.stop_distance == pytest.approx(0.0071, abs=3e-4)
     assert e.sensor_peak_increase == e.peak_increase  # ideal sensor
     lengths = cable_lengths(ROMP_266, STATE.pose, "I")
-    np.testing.assert_allclose(e.line_stiffness, ROMP_266.stiffness_coefficients / lengths,
-                               rtol=2e-3)  # E S / l0, l0 = l / (1 + t0 / E S)
+    np.testing.assert_allclose(
+        e.line_stiffness, ROMP_266.stiffness_coefficients / lengths, rtol=2e-3
+    )  # E S / l0, l0 = l / (1 + t0 / E S)
 
 
 def test_series_drive_compliance() -> None:
     t0 = initial_tensions(ROMP_266, STATE, "I", None)
     rigid = simulate_elastic(ROMP_266, STATE.pose, np.zeros(6), t0, duration=0.01)
     kd = 2e5
-    soft = simulate_elastic(ROMP_266, STATE.pose, np.zeros(6), t0, duration=0.01,
-                            drive_stiffness=kd)
-    np.testing.assert_allclose(1 / soft.line_stiffness, 1 / rigid.line_stiffness + 1 / kd,
-                               rtol=1e-3)  # l0 shrinks slightly by the drive deflection
+    soft = simulate_elastic(
+        ROMP_266, STATE.pose, np.zeros(6), t0, duration=0.01, drive_stiffness=kd
+    )
+    np.testing.assert_allclose(
+        1 / soft.line_stiffness, 1 / rigid.line_stiffness + 1 / kd, rtol=1e-3
+    )  # l0 shrinks slightly by the drive deflection
     assert soft.first_mode_frequency < rigid.first_mode_frequency
     # still in equilibrium at rest
     np.testing.assert_allclose(soft.tensions[-1], t0, rtol=1e-7)
-    dead = simulate_elastic(ROMP_266, STATE.pose, np.zeros(6), t0, duration=0.01,
-                            dead_lengths=3.0)
+    dead = simulate_elastic(ROMP_266, STATE.pose, np.zeros(6), t0, duration=0.01, dead_lengths=3.0)
     assert np.all(dead.line_stiffness < rigid.line_stiffness)
     np.testing.assert_allclose(dead.tensions[-1], t0, rtol=1e-7)
 
@@ -91,15 +107,22 @@ def test_thesis_fit_reproduces_measured_figures() -> None:
     assert 0.66 * 0.8 <= e.sensor_peak_increase <= 0.66 * 1.2
     assert e.peak_increase > e.sensor_peak_increase
     # explicit keywords override the set's fields
-    e2 = plan_emergency_stop(ROMP_266, STATE, "immediate", stop_model="romp_thesis_fit",
-                             sensor_time_constant=0.0, elastic_duration=0.3).elastic
+    e2 = plan_emergency_stop(
+        ROMP_266,
+        STATE,
+        "immediate",
+        stop_model="romp_thesis_fit",
+        sensor_time_constant=0.0,
+        elastic_duration=0.3,
+    ).elastic
     assert e2 is not None
     assert e2.sensor_peak_increase == e2.peak_increase
 
 
 @pytest.mark.parametrize(("kd", "dead"), sorted({(kd, dead) for kd, _, dead in TABLE}))
-def test_immediate_is_harsher_and_shorter_than_500ms_for_all_table_sets(kd: float,
-                                                                       dead: float) -> None:
+def test_immediate_is_harsher_and_shorter_than_500ms_for_all_table_sets(
+    kd: float, dead: float
+) -> None:
     soft = _soft(drive_stiffness=kd, dead_lengths=dead)
     assert soft is not None
     for kd_, tb, dead_ in TABLE:

@@ -22,8 +22,9 @@ STATE = MotionState(np.array([0.0, 0.0, 1.0, 0, 0, 0]), np.array([0.0, -0.4, 0, 
 
 
 def test_time_optimal_stop_from_04_ms() -> None:
-    plan = plan_emergency_stop(ROMP_266, STATE, "time_optimal", max_jerk=10.0,
-                               max_acceleration=10.0)
+    plan = plan_emergency_stop(
+        ROMP_266, STATE, "time_optimal", max_jerk=10.0, max_acceleration=10.0
+    )
     assert plan.strategy is StopStrategy.TIME_OPTIMAL
     assert plan.stop_time == pytest.approx(0.4, abs=1e-9)
     assert plan.stop_distance == pytest.approx(0.080, abs=1e-9)
@@ -51,8 +52,7 @@ def test_500ms_window_stop_travels_100_mm() -> None:
 
 
 def test_window_shorter_than_optimal_returns_optimal() -> None:
-    plan = plan_emergency_stop(ROMP_266, STATE, "window", 10.0, 10.0, window=0.1,
-                               feasibility=False)
+    plan = plan_emergency_stop(ROMP_266, STATE, "window", 10.0, 10.0, window=0.1, feasibility=False)
     assert plan.stop_time == pytest.approx(0.4)
     assert "time-optimal" in plan.message
     assert plan.status is StopStatus.WINDOW_NOT_MET  # never plain feasible / not_checked
@@ -75,9 +75,11 @@ def test_window_not_met_is_its_own_status_when_the_tensions_hold() -> None:
 
 
 def test_stop_from_accelerating_diagonal_state() -> None:
-    st = MotionState(np.array([0.2, 0.3, 1.3, 0, 0, 0.05]),
-                     np.array([0.2, -0.3, 0.1, 0.0, 0.0, 0.05]),
-                     np.array([0.5, 0.0, -0.2, 0.0, 0.0, 0.0]))
+    st = MotionState(
+        np.array([0.2, 0.3, 1.3, 0, 0, 0.05]),
+        np.array([0.2, -0.3, 0.1, 0.0, 0.0, 0.05]),
+        np.array([0.5, 0.0, -0.2, 0.0, 0.0, 0.0]),
+    )
     plan = plan_emergency_stop(ROMP, st, "time_optimal", 10.0, 5.0)
     s = plan.sampled
     assert plan.status is StopStatus.FEASIBLE
@@ -129,8 +131,9 @@ def test_shortest_feasible_stop_scales_limits_down() -> None:
     assert plan.status is StopStatus.FEASIBLE
     assert min(plan.scale, plan.acceleration_scale) < 1.0
     assert plan.stop_time < 0.4  # still faster than the 10 m/s³ stop
-    slightly_faster = plan_emergency_stop(ROMP_266, STATE, "time_optimal",
-                                          plan.max_jerk * 1.05, plan.max_acceleration * 1.05)
+    slightly_faster = plan_emergency_stop(
+        ROMP_266, STATE, "time_optimal", plan.max_jerk * 1.05, plan.max_acceleration * 1.05
+    )
     assert slightly_faster.status is StopStatus.INFEASIBLE
 
 
@@ -158,8 +161,7 @@ def test_fully_constrained_robot_gets_holding_tensions() -> None:
     ],
 )
 def test_invalid_stop_requests(kwargs, field) -> None:
-    args = {"state": STATE, "strategy": "time_optimal", "max_jerk": 10.0,
-            "max_acceleration": 10.0}
+    args = {"state": STATE, "strategy": "time_optimal", "max_jerk": 10.0, "max_acceleration": 10.0}
     args.update(kwargs)
     with pytest.raises(InvalidInputError) as err:
         plan_emergency_stop(ROMP_266, args.pop("state"), **args)

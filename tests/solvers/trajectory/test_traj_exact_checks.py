@@ -37,8 +37,11 @@ def test_profile_extrema_match_a_fine_sampling() -> None:
     for _ in range(5):
         start = ROMP.home_pose + np.r_[rng.uniform(-0.3, 0.3, 3), rng.uniform(-0.1, 0.1, 3)]
         target = ROMP.home_pose + np.r_[rng.uniform(-0.3, 0.3, 3), rng.uniform(-0.1, 0.1, 3)]
-        state = MotionState(start, np.r_[rng.uniform(-0.2, 0.2, 3), 0, 0, 0],
-                            np.r_[rng.uniform(-0.5, 0.5, 3), 0, 0, 0])
+        state = MotionState(
+            start,
+            np.r_[rng.uniform(-0.2, 0.2, 3), 0, 0, 0],
+            np.r_[rng.uniform(-0.5, 0.5, 3), 0, 0, 0],
+        )
         traj = plan_point_to_point(ROMP, state, target, lim)
         assert traj.ok
         ext = profile_extrema(traj.profile, traj.duration)
@@ -78,11 +81,11 @@ def test_deceleration_peak_between_samples_is_caught() -> None:
 def test_dense_check_agrees_with_brute_force() -> None:
     """The refined check equals a 0.005 ms brute-force scan on a stop near the limit."""
     for jerk in (230.0, 236.0, 240.0):
-        traj = plan_emergency_stop(ROMP_266, MID, "time_optimal", jerk, jerk,
-                                   feasibility=False).trajectory
+        traj = plan_emergency_stop(
+            ROMP_266, MID, "time_optimal", jerk, jerk, feasibility=False
+        ).trajectory
         assert traj is not None
         chk = check_tensions(ROMP_266, traj)
-        brute = sample(ROMP_266, traj, times=np.linspace(0, traj.duration, 16001),
-                       check_step=None)
+        brute = sample(ROMP_266, traj, times=np.linspace(0, traj.duration, 16001), check_step=None)
         assert chk.worst_margin == pytest.approx(brute.min_margin, abs=1e-3)
         assert chk.feasible == (brute.feasibility is FeasibilityStatus.FEASIBLE)

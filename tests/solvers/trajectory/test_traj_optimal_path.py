@@ -13,8 +13,7 @@ from solvers.trajectory import FeasibilityStatus, Limits, plan_path, reference_p
 from solvers.trajectory.checks import profile_extrema
 
 ROMP = preset("romp")
-ANGULAR = {"max_angular_velocity": 0.1, "max_angular_acceleration": 1.0,
-           "max_angular_jerk": 10.0}
+ANGULAR = {"max_angular_velocity": 0.1, "max_angular_acceleration": 1.0, "max_angular_jerk": 10.0}
 
 
 def _ruckig(path, lam):
@@ -32,22 +31,36 @@ def test_time_optimal_path_beats_uniformly_scaled_ruckig() -> None:
     _, too_fast = _ruckig(path, 130.0)
     assert ok.feasibility is FeasibilityStatus.FEASIBLE
     assert too_fast.feasibility is FeasibilityStatus.INFEASIBLE
-    traj = plan_path(ROMP, path, Limits.uniform(0.5, 10.0, 100.0, **ANGULAR),
-                     timing="time_optimal", model="II", mass=366.0)
+    traj = plan_path(
+        ROMP,
+        path,
+        Limits.uniform(0.5, 10.0, 100.0, **ANGULAR),
+        timing="time_optimal",
+        model="II",
+        mass=366.0,
+    )
     assert traj.ok
     assert traj.duration < 0.97 * ok_traj.duration
-    s = sample(ROMP, traj, times=np.linspace(0.0, traj.duration, 10001), model="II",
-               mass=366.0, check_step=None)
+    s = sample(
+        ROMP,
+        traj,
+        times=np.linspace(0.0, traj.duration, 10001),
+        model="II",
+        mass=366.0,
+        check_step=None,
+    )
     assert s.feasibility is FeasibilityStatus.FEASIBLE
     assert np.abs(s.twist[:, :3]).max() <= 0.5 * (1 + 1e-4)  # limits hold at the nodes
     assert np.abs(s.acceleration[:, :3]).max() <= 10.0 * (1 + 1e-4)
     np.testing.assert_allclose(s.pose[-1], path.end, atol=1e-9)
-    assert profile_extrema(traj.profile, traj.duration).position_max[0] == \
-        pytest.approx(path.length)
+    assert profile_extrema(traj.profile, traj.duration).position_max[0] == pytest.approx(
+        path.length
+    )
 
 
 def test_unknown_timing_fails_loudly() -> None:
     with pytest.raises(InvalidInputError) as err:
-        plan_path(ROMP, reference_path("rowc_line"), Limits.uniform(0.1, 0.2, 1.0),
-                  timing="fastest")
+        plan_path(
+            ROMP, reference_path("rowc_line"), Limits.uniform(0.1, 0.2, 1.0), timing="fastest"
+        )
     assert err.value.field == "timing"

@@ -50,8 +50,13 @@ def seeded_states(k: int, seed: int = 0):
         else:
             mass = float(rng.choice([266.0, 366.0, 488.0, 615.0]))
             robot = ROMP.with_platform(ROMP.platform.with_mass(mass))
-            p = np.array([rng.uniform(-0.8, 0.8), rng.choice([-1, 1]) * rng.uniform(2.0, 2.4),
-                          rng.uniform(1.0, 1.5)])
+            p = np.array(
+                [
+                    rng.uniform(-0.8, 0.8),
+                    rng.choice([-1, 1]) * rng.uniform(2.0, 2.4),
+                    rng.uniform(1.0, 1.5),
+                ]
+            )
             v = rng.normal(0, 1, 3)
             v[2] *= 0.2
             st = MotionState(np.r_[p, 0, 0, 0], np.r_[0.4 * v / np.linalg.norm(v), 0, 0, 0])
@@ -63,8 +68,9 @@ def seeded_states(k: int, seed: int = 0):
 def _independent_feasible(robot, plan, model) -> bool:
     """Dense check independent of the planner's: 4001 instants, no refinement heuristics."""
     traj = plan.trajectory
-    s = sample(robot, traj, times=np.linspace(0.0, traj.duration, 4001), model=model,
-               check_step=None)
+    s = sample(
+        robot, traj, times=np.linspace(0.0, traj.duration, 4001), model=model, check_step=None
+    )
     return s.feasibility is FeasibilityStatus.FEASIBLE and frame_excursion(robot, traj) == 0.0
 
 
@@ -81,16 +87,18 @@ def _brute_force(robot, st, jerk, acc, model, points) -> float:
 
 
 def _check(robot, st, jerk, acc, model, points):
-    plan = plan_emergency_stop(robot, st, "optimal", jerk, acc, model=model,
-                               stop_objective="time")
+    plan = plan_emergency_stop(robot, st, "optimal", jerk, acc, model=model, stop_objective="time")
     report = plan.optimal
     assert report is not None
     brute = _brute_force(robot, st, jerk, acc, model, points)
     if np.isfinite(brute):
         assert plan.status is StopStatus.FEASIBLE
         assert _independent_feasible(robot, plan, model)
-        assert kinematic_violations(plan.trajectory, rtol=1e-6) == () \
-            or plan.trajectory.limits is None or not report.used
+        assert (
+            kinematic_violations(plan.trajectory, rtol=1e-6) == ()
+            or plan.trajectory.limits is None
+            or not report.used
+        )
         assert plan.stop_time <= brute * (1 + 1e-9)
     assert report.solve_time >= 0.0
     if report.used:
@@ -123,8 +131,7 @@ def test_optimal_stop_improves_on_the_ruckig_family() -> None:
     """ROMP 615 kg near the border (seeded state 2): the OCP stop is 3.5 % faster than the best
     ruckig stop (54.0 vs 56.0 ms), verified, and the report says so."""
     robot, st, jerk, acc, model = seeded_states(3)[2]
-    plan = plan_emergency_stop(robot, st, "optimal", jerk, acc, model=model,
-                               stop_objective="time")
+    plan = plan_emergency_stop(robot, st, "optimal", jerk, acc, model=model, stop_objective="time")
     rep = plan.optimal
     assert rep.used
     assert rep.verified
@@ -142,10 +149,12 @@ def test_rotating_state_and_bad_options() -> None:
     assert plan.optimal is not None
     assert not plan.optimal.used
     assert "rotates" in plan.message
-    for kwargs, field in (({"stop_objective": "energy"}, "stop_objective"),
-                          ({"stop_objective": "weighted", "time_weight": 2.0}, "time_weight"),
-                          ({"intervals": 3}, "intervals"), ({"max_velocity": -1.0},
-                                                             "max_velocity")):
+    for kwargs, field in (
+        ({"stop_objective": "energy"}, "stop_objective"),
+        ({"stop_objective": "weighted", "time_weight": 2.0}, "time_weight"),
+        ({"intervals": 3}, "intervals"),
+        ({"max_velocity": -1.0}, "max_velocity"),
+    ):
         with pytest.raises(InvalidInputError) as err:
             plan_emergency_stop(ROMP, st, "optimal", 10.0, 10.0, **kwargs)
         assert err.value.field == field
@@ -153,8 +162,11 @@ def test_rotating_state_and_bad_options() -> None:
 
 def test_profile_from_jerks_integrates_exactly() -> None:
     """The OCP's profile: constant jerk per interval from the current state (closed form)."""
-    st = MotionState(np.array([0.1, 0.2, 1.0, 0, 0, 0.3]), np.array([0.4, 0, 0, 0, 0, 0]),
-                     np.array([-1.0, 0, 0, 0, 0, 0]))
+    st = MotionState(
+        np.array([0.1, 0.2, 1.0, 0, 0, 0.3]),
+        np.array([0.4, 0, 0, 0, 0, 0]),
+        np.array([-1.0, 0, 0, 0, 0, 0]),
+    )
     jerks = np.zeros((4, 3))
     jerks[:, 0] = -10.0
     prof = profile_from_jerks(st, 0.05, jerks)

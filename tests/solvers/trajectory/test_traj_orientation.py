@@ -13,8 +13,9 @@ from models.rotation import euler_xyz_to_matrix
 from solvers.trajectory import Arc, Limits, Line, Path, plan_path, rotation, sample
 
 ROMP = preset("romp")
-LIM = Limits.uniform(0.3, 0.5, 2.0, max_angular_velocity=0.2, max_angular_acceleration=0.4,
-                     max_angular_jerk=2.0)
+LIM = Limits.uniform(
+    0.3, 0.5, 2.0, max_angular_velocity=0.2, max_angular_acceleration=0.4, max_angular_jerk=2.0
+)
 TOL = 1e-9  # limit checks (the chunk limits carry a 1e-3 grid margin)
 
 
@@ -26,11 +27,18 @@ def _angle_between(R1: np.ndarray, R2: np.ndarray) -> np.ndarray:
 
 def _geodesic(phi0: np.ndarray, phi1: np.ndarray, sigma: np.ndarray) -> np.ndarray:
     """Reference slerp computed independently (quaternions): R(σ) (N, 3, 3)."""
+
     def quat(R: np.ndarray) -> np.ndarray:
         w = np.sqrt(max(0.0, 1 + R[0, 0] + R[1, 1] + R[2, 2])) / 2
         if w > 1e-6:
-            return np.array([w, (R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w),
-                             (R[1, 0] - R[0, 1]) / (4 * w)])
+            return np.array(
+                [
+                    w,
+                    (R[2, 1] - R[1, 2]) / (4 * w),
+                    (R[0, 2] - R[2, 0]) / (4 * w),
+                    (R[1, 0] - R[0, 1]) / (4 * w),
+                ]
+            )
         raise AssertionError("test orientations stay away from 180°")
 
     q0, q1 = quat(euler_xyz_to_matrix(phi0)), quat(euler_xyz_to_matrix(phi1))
@@ -39,11 +47,14 @@ def _geodesic(phi0: np.ndarray, phi1: np.ndarray, sigma: np.ndarray) -> np.ndarr
     om = np.arccos(np.clip(q0 @ q1, -1, 1))
     q = (np.sin((1 - sigma) * om)[:, None] * q0 + np.sin(sigma * om)[:, None] * q1) / np.sin(om)
     w, x, y, z = q.T
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+            np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+            np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        -2,
+    )
 
 
 @pytest.mark.parametrize("target", [[0.0, 0.0, 0.5], [0.1, -0.08, 0.3], [-0.2, 0.15, -0.4]])
@@ -59,8 +70,9 @@ def test_pure_rotation_follows_the_geodesic_within_limits(target: list[float]) -
     # orientation on the geodesic at σ = s / length (path-following within 1e-6 rad)
     s_t = traj.profile.evaluate(t)[0][:, 0]
     sigma = s_t / seg.length
-    err = _angle_between(euler_xyz_to_matrix(X[:, 3:]), _geodesic(start[3:], np.array(target),
-                                                                   sigma))
+    err = _angle_between(
+        euler_xyz_to_matrix(X[:, 3:]), _geodesic(start[3:], np.array(target), sigma)
+    )
     assert err.max() < 1e-6
     np.testing.assert_allclose(X[-1, 3:], target, atol=1e-9)
     # per-coordinate limits (Euler rates, accelerations, jerks)
@@ -77,8 +89,10 @@ def test_pure_rotation_follows_the_geodesic_within_limits(target: list[float]) -
 
 
 @settings(max_examples=15, deadline=None)
-@given(phi=st.lists(st.floats(-0.4, 0.4), min_size=3, max_size=3),
-       dp=st.lists(st.floats(-0.4, 0.4), min_size=3, max_size=3))
+@given(
+    phi=st.lists(st.floats(-0.4, 0.4), min_size=3, max_size=3),
+    dp=st.lists(st.floats(-0.4, 0.4), min_size=3, max_size=3),
+)
 def test_combined_line_translation_and_rotation(phi: list[float], dp: list[float]) -> None:
     start = np.array([0.0, 0.0, 1.2, 0.0, 0.1, 0.0])
     end = np.concatenate([start[:3] + dp, phi])
@@ -101,8 +115,13 @@ def test_combined_line_translation_and_rotation(phi: list[float], dp: list[float
 
 
 def test_arc_with_orientation_change_and_reverse() -> None:
-    arc = Arc.through([0.0, 0.0, 1.2], [0.25, 0.25, 1.2], [0.5, 0.0, 1.2],
-                      orientation=[0.05, -0.05, 0.4], end_orientation=[0.0, 0.0, -0.2])
+    arc = Arc.through(
+        [0.0, 0.0, 1.2],
+        [0.25, 0.25, 1.2],
+        [0.5, 0.0, 1.2],
+        orientation=[0.05, -0.05, 0.4],
+        end_orientation=[0.0, 0.0, -0.2],
+    )
     for path in (Path((arc,)), Path((arc,)).reversed()):
         traj = plan_path(ROMP, path, LIM)
         assert traj.ok
@@ -159,11 +178,14 @@ def test_invalid_orientation_segments() -> None:
 
 
 @settings(max_examples=25, deadline=None)
-@given(a=st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3),
-       b=st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3),
-       length=st.floats(0.1, 3.0))
-def test_slerp_derivatives_match_finite_differences(a: list[float], b: list[float],
-                                                    length: float) -> None:
+@given(
+    a=st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3),
+    b=st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3),
+    length=st.floats(0.1, 3.0),
+)
+def test_slerp_derivatives_match_finite_differences(
+    a: list[float], b: list[float], length: float
+) -> None:
     from solvers.trajectory import Slerp
 
     seg = Slerp(np.array(a), np.array(b), length)
@@ -178,5 +200,8 @@ def test_slerp_derivatives_match_finite_differences(a: list[float], b: list[floa
     for k in range(3):
         fd = (plus[k] - minus[k]) / (2 * h)
         np.testing.assert_allclose(fd, vals[k + 1], rtol=1e-5, atol=1e-5 * (1 + np.abs(fd).max()))
-    np.testing.assert_allclose(euler_xyz_to_matrix(seg.evaluate(np.array([length]))[0][0]),
-                               euler_xyz_to_matrix(np.array(b)), atol=1e-12)
+    np.testing.assert_allclose(
+        euler_xyz_to_matrix(seg.evaluate(np.array([length]))[0][0]),
+        euler_xyz_to_matrix(np.array(b)),
+        atol=1e-12,
+    )

@@ -31,11 +31,13 @@ def _distance_to_romp_path(P: np.ndarray) -> np.ndarray:
     """Distance of points (N, 3) to the ROMP geometry, computed independently of Path."""
     pts = romp_points()
     A, B, C, D, E = (pts[k] for k in "ABCDE")
+
     # vertical lines AB, DE
     def seg_dist(p, a, b):
         ab = b - a
         u = np.clip(((p - a) @ ab) / (ab @ ab), 0, 1)
         return np.linalg.norm(p - (a + u[:, None] * ab), axis=1)
+
     d_ab, d_de = seg_dist(P, A, B), seg_dist(P, D, E)
     # circle through B, C, D: centre below C on the vertical through C
     h = np.linalg.norm((D - B)[:2]) / 2
@@ -179,8 +181,12 @@ def test_reversed_path_and_invalid_paths() -> None:
 
 @settings(max_examples=15, deadline=None)
 @given(
-    pts=st.lists(st.tuples(st.floats(-0.8, 0.8), st.floats(-1.5, 1.5), st.floats(0.8, 1.8)),
-                 min_size=2, max_size=5, unique=True),
+    pts=st.lists(
+        st.tuples(st.floats(-0.8, 0.8), st.floats(-1.5, 1.5), st.floats(0.8, 1.8)),
+        min_size=2,
+        max_size=5,
+        unique=True,
+    ),
     blend=st.sampled_from([0.0, 0.05, 0.3]),
 )
 def test_property_blended_waypoints_respect_cartesian_limits(pts, blend) -> None:

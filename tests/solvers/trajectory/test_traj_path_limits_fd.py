@@ -39,9 +39,11 @@ CORNERS = np.array([[-0.5, -1.0, 1.0], [0.5, -1.0, 1.0], [0.5, 0.5, 1.3], [-0.3,
 def _fd_peaks(traj) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     t = np.arange(0.0, traj.duration + H / 2, H)
     X = traj.pose(t)
-    return (np.abs(np.diff(X, 1, axis=0)).max(axis=0) / H,
-            np.abs(np.diff(X, 2, axis=0)).max(axis=0) / H**2,
-            np.abs(np.diff(X, 3, axis=0)).max(axis=0) / H**3)
+    return (
+        np.abs(np.diff(X, 1, axis=0)).max(axis=0) / H,
+        np.abs(np.diff(X, 2, axis=0)).max(axis=0) / H**2,
+        np.abs(np.diff(X, 3, axis=0)).max(axis=0) / H**3,
+    )
 
 
 def _line_arc_line() -> Path:
@@ -57,22 +59,52 @@ PATHS = {
     "line": lambda: (ROMP, Path((line([0, 0, 1.0], [0.5, 0.3, 1.2]),)), LIM, None),
     "polyline_corners": lambda: (ROMP, waypoints(CORNERS), LIM, None),
     "waypoints_blend_default": lambda: (ROMP, waypoints(CORNERS, blend_radius=0.3), LIM, None),
-    "waypoints_blend_arc": lambda: (ROMP, waypoints(CORNERS, blend_radius=0.3, blend="arc"),
-                                    LIM, None),
+    "waypoints_blend_arc": lambda: (
+        ROMP,
+        waypoints(CORNERS, blend_radius=0.3, blend="arc"),
+        LIM,
+        None,
+    ),
     "line_arc_line_segments": lambda: (ROMP, _line_arc_line(), LIM, None),
-    "gcode": lambda: (ROMP, parse_gcode("G0 X0 Y0 Z1000\nG1 X300 F3000\nG1 Y400\nG1 X0 Y0"),
-                      LIM, None),
-    "romp_reference_one_way": lambda: (ROMP, reference_path("romp_pick_and_place_one_way"),
-                                       reference_limits("romp_pick_and_place")[0], 30.0),
-    "rowc_reference_line": lambda: (ROWC, reference_path("rowc_line"),
-                                    *reference_limits("rowc_line")),
+    "gcode": lambda: (
+        ROMP,
+        parse_gcode("G0 X0 Y0 Z1000\nG1 X300 F3000\nG1 Y400\nG1 X0 Y0"),
+        LIM,
+        None,
+    ),
+    "romp_reference_one_way": lambda: (
+        ROMP,
+        reference_path("romp_pick_and_place_one_way"),
+        reference_limits("romp_pick_and_place")[0],
+        30.0,
+    ),
+    "rowc_reference_line": lambda: (
+        ROWC,
+        reference_path("rowc_line"),
+        *reference_limits("rowc_line"),
+    ),
     "rotation_then_slerp_arc": lambda: (
-        ROMP, Path((rotation([0.3, 0.0, 1.0, 0, 0, 0], [0, 0, 0.4]),
-                    Arc.through([0.3, 0.0, 1.0], [0.0, 0.3, 1.0], [-0.3, 0.0, 1.0],
-                                orientation=[0, 0, 0.4], end_orientation=[0.1, 0, -0.2]),
-                    Line(np.array([-0.3, 0.0, 1.0, 0.1, 0, -0.2]),
-                         np.array([-0.3, -0.5, 1.1, 0, 0, 0]), slerp=True))),
-        Limits.uniform(0.5, 0.3, 1.0, max_angular_velocity=0.5), None),
+        ROMP,
+        Path(
+            (
+                rotation([0.3, 0.0, 1.0, 0, 0, 0], [0, 0, 0.4]),
+                Arc.through(
+                    [0.3, 0.0, 1.0],
+                    [0.0, 0.3, 1.0],
+                    [-0.3, 0.0, 1.0],
+                    orientation=[0, 0, 0.4],
+                    end_orientation=[0.1, 0, -0.2],
+                ),
+                Line(
+                    np.array([-0.3, 0.0, 1.0, 0.1, 0, -0.2]),
+                    np.array([-0.3, -0.5, 1.1, 0, 0, 0]),
+                    slerp=True,
+                ),
+            )
+        ),
+        Limits.uniform(0.5, 0.3, 1.0, max_angular_velocity=0.5),
+        None,
+    ),
 }
 
 
@@ -90,17 +122,24 @@ def test_path_respects_limits_by_finite_differences(name: str) -> None:
 def test_old_circular_blend_without_stops_breaks_the_jerk_limit() -> None:
     """Regression: blend_radius 0.3, limits 0.5 / 0.3 / 1, circular blends passed at speed:
     the FD jerk is ≈ 109 × the limit; plan_path says so in ``message``."""
-    traj = plan_path(ROMP, waypoints(CORNERS, blend_radius=0.3, blend="arc"), LIM,
-                     stop_at_curvature_jumps=False)
+    traj = plan_path(
+        ROMP, waypoints(CORNERS, blend_radius=0.3, blend="arc"), LIM, stop_at_curvature_jumps=False
+    )
     _, _, j = _fd_peaks(traj)
     assert j.max() > 50.0
     assert "curvature jump" in traj.message
 
 
 @settings(max_examples=10, deadline=None)
-@given(pts=st.lists(st.tuples(st.floats(-0.8, 0.8), st.floats(-1.5, 1.5), st.floats(0.8, 1.8)),
-                    min_size=3, max_size=5, unique=True),
-       blend=st.sampled_from([0.05, 0.3]))
+@given(
+    pts=st.lists(
+        st.tuples(st.floats(-0.8, 0.8), st.floats(-1.5, 1.5), st.floats(0.8, 1.8)),
+        min_size=3,
+        max_size=5,
+        unique=True,
+    ),
+    blend=st.sampled_from([0.05, 0.3]),
+)
 def test_property_random_blended_polylines_keep_the_limits(pts, blend) -> None:
     """Any polyline with (default, clothoid) blends keeps v, a, j by 1 kHz finite differences."""
     P = np.array(pts)

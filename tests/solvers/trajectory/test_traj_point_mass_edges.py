@@ -33,8 +33,10 @@ def point_mass(request):
 def test_point_to_point_and_path_are_sampled_with_tensions(point_mass) -> None:
     X = point_mass.home_pose
     lim = Limits.uniform(0.5, 1.0, 10.0)
-    for traj in (plan_point_to_point(point_mass, X, X + [0.3, 0.2, -0.1, 0, 0, 0], lim),
-                 plan_path(point_mass, Path((line(X[:3], X[:3] + [0.3, 0, 0]),)), lim)):
+    for traj in (
+        plan_point_to_point(point_mass, X, X + [0.3, 0.2, -0.1, 0, 0, 0], lim),
+        plan_path(point_mass, Path((line(X[:3], X[:3] + [0.3, 0, 0]),)), lim),
+    ):
         s = sample(point_mass, traj)
         assert s.feasibility is FeasibilityStatus.FEASIBLE
         W = np.stack([np.asarray(w) for w in s.cable_wrench])
@@ -43,8 +45,9 @@ def test_point_to_point_and_path_are_sampled_with_tensions(point_mass) -> None:
         from models.kinematics import wrench_matrix
 
         Wm = wrench_matrix(point_mass, s.pose)
-        np.testing.assert_allclose(np.einsum("nij,nj->ni", Wm, s.tensions), s.cable_wrench,
-                                   atol=1e-6)
+        np.testing.assert_allclose(
+            np.einsum("nij,nj->ni", Wm, s.tensions), s.cable_wrench, atol=1e-6
+        )
         assert np.all(s.tensions >= point_mass.t_min - 1e-6)
 
 

@@ -22,8 +22,9 @@ from solvers.trajectory import (
 from solvers.trajectory._ruckig import extract_profile
 
 ROMP = preset("romp")
-LIM = Limits.uniform(0.5, 1.0, 10.0, max_angular_velocity=0.2, max_angular_acceleration=0.5,
-                     max_angular_jerk=5.0)
+LIM = Limits.uniform(
+    0.5, 1.0, 10.0, max_angular_velocity=0.2, max_angular_acceleration=0.5, max_angular_jerk=5.0
+)
 TOL = 1e-8  # ruckig's own tolerances are ~1e-12 relative; allow for the Euler/ω mapping
 
 
@@ -34,9 +35,11 @@ def _check_limits(X, Xd, Xdd, Xddd, lim: Limits) -> None:
 
 
 def test_reaches_target_at_rest_and_respects_limits() -> None:
-    start = MotionState(np.array([0.0, -0.12, 1.5, 0.0, 0.0, 0.0]),
-                        np.array([0.1, 0.0, -0.05, 0.0, 0.02, 0.0]),
-                        np.array([0.0, 0.2, 0.0, 0.05, 0.0, 0.0]))
+    start = MotionState(
+        np.array([0.0, -0.12, 1.5, 0.0, 0.0, 0.0]),
+        np.array([0.1, 0.0, -0.05, 0.0, 0.02, 0.0]),
+        np.array([0.0, 0.2, 0.0, 0.05, 0.0, 0.0]),
+    )
     target = np.array([0.6, 0.5, 1.2, 0.05, -0.03, 0.1])
     traj = plan_point_to_point(ROMP, start, target, LIM)
     assert traj.status is TrajectoryStatus.OK
@@ -75,8 +78,9 @@ def test_profile_extraction_matches_ruckig_at_time() -> None:
 
 
 def test_continuity_position_velocity_acceleration() -> None:
-    traj = plan_point_to_point(ROMP, np.array([0.0, 0.0, 1.0, 0, 0, 0]),
-                               [1.0, 1.5, 1.6, 0.1, 0.1, -0.1], LIM)
+    traj = plan_point_to_point(
+        ROMP, np.array([0.0, 0.0, 1.0, 0, 0, 0]), [1.0, 1.5, 1.6, 0.1, 0.1, -0.1], LIM
+    )
     h = 1e-7
     for t0 in traj.profile.starts.ravel():
         if not 0 < t0 < traj.duration:
@@ -88,8 +92,9 @@ def test_continuity_position_velocity_acceleration() -> None:
 
 
 def test_angular_twist_is_E_times_euler_rates() -> None:
-    traj = plan_point_to_point(ROMP, np.array([0.0, 0.0, 1.2, 0.1, -0.2, 0.3]),
-                               [0.2, 0.1, 1.3, -0.1, 0.2, 0.0], LIM)
+    traj = plan_point_to_point(
+        ROMP, np.array([0.0, 0.0, 1.2, 0.1, -0.2, 0.3]), [0.2, 0.1, 1.3, -0.1, 0.2, 0.0], LIM
+    )
     t = np.linspace(0, traj.duration, 50)
     s = sample(ROMP, traj, times=t, feasibility=False)
     for k in range(t.size):
@@ -114,8 +119,12 @@ def test_angular_twist_is_E_times_euler_rates() -> None:
 def test_property_limits_hold_at_every_sample(start, goal, v0) -> None:
     """From any in-limit state to any target, every 2 ms sample respects v/a/j limits."""
     p0 = np.array([start[0], start[1], 1.2 + start[2], 0, 0, 0])
-    traj = plan_point_to_point(ROMP, MotionState(p0, np.r_[v0, 0, 0, 0]),
-                               np.array([goal[0], goal[1], 1.2 + goal[2], 0, 0, 0]), LIM)
+    traj = plan_point_to_point(
+        ROMP,
+        MotionState(p0, np.r_[v0, 0, 0, 0]),
+        np.array([goal[0], goal[1], 1.2 + goal[2], 0, 0, 0]),
+        LIM,
+    )
     assert traj.ok
     X, Xd, Xdd, Xddd = traj.euler_derivatives(np.arange(0, traj.duration, 0.002))
     _check_limits(X, Xd, Xdd, Xddd, LIM)
@@ -128,14 +137,19 @@ def test_property_limits_hold_at_every_sample(start, goal, v0) -> None:
         ({"target": [0, 0, 9.0, 0, 0, 0]}, "target"),  # above the frame
         ({"target": [0, 0, 1.0]}, "target"),
         ({"limits": Limits(np.zeros(6), np.ones(6), np.ones(6))}, "limits.max_velocity"),
-        ({"limits": {"max_velocity": 1.0, "max_acceleration": -1.0, "max_jerk": 1.0}},
-         "limits.max_acceleration"),
+        (
+            {"limits": {"max_velocity": 1.0, "max_acceleration": -1.0, "max_jerk": 1.0}},
+            "limits.max_acceleration",
+        ),
         ({"current": [0, 0, np.inf, 0, 0, 0]}, "current.pose"),
     ],
 )
 def test_invalid_requests_raise_with_field(kwargs, field) -> None:
-    args = {"current": np.array([0.0, 0.0, 1.0, 0, 0, 0]), "target": [0.1, 0, 1, 0, 0, 0],
-            "limits": LIM}
+    args = {
+        "current": np.array([0.0, 0.0, 1.0, 0, 0, 0]),
+        "target": [0.1, 0, 1, 0, 0, 0],
+        "limits": LIM,
+    }
     args.update(kwargs)
     with pytest.raises(InvalidInputError) as err:
         plan_point_to_point(ROMP, args["current"], args["target"], args["limits"])
@@ -160,8 +174,7 @@ def test_ruckig_results_map_to_statuses() -> None:
     assert map_result(Result.ErrorInvalidInput) is TrajectoryStatus.INVALID_INPUT
     assert map_result(Result.ErrorPositionalLimits) is TrajectoryStatus.POSITION_LIMITS
     assert map_result(Result.ErrorExecutionTimeCalculation) is TrajectoryStatus.EXECUTION_TIME
-    assert (map_result(Result.ErrorSynchronizationCalculation)
-            is TrajectoryStatus.SYNCHRONIZATION)
+    assert map_result(Result.ErrorSynchronizationCalculation) is TrajectoryStatus.SYNCHRONIZATION
     assert map_result(Result.Error) is TrajectoryStatus.ERROR
 
 

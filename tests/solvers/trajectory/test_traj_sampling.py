@@ -33,8 +33,11 @@ def romp_traj():
 @pytest.mark.parametrize("model", ["I", "II"])
 def test_joint_space_agrees_with_igm_and_ikm(model) -> None:
     traj = plan_point_to_point(
-        ROMP, MotionState(np.array([0.0, -0.12, 1.5, 0, 0, 0]), np.r_[0.1, 0, 0, 0, 0.02, 0]),
-        [0.5, 0.6, 1.1, 0.05, -0.05, 0.1], Limits.uniform(0.5, 1.0, 5.0))
+        ROMP,
+        MotionState(np.array([0.0, -0.12, 1.5, 0, 0, 0]), np.r_[0.1, 0, 0, 0, 0.02, 0]),
+        [0.5, 0.6, 1.1, 0.05, -0.05, 0.1],
+        Limits.uniform(0.5, 1.0, 5.0),
+    )
     s = sample(ROMP, traj, period=0.002, model=model, feasibility=False)
     np.testing.assert_allclose(s.cable_lengths, cable_lengths(ROMP, s.pose, model), atol=1e-12)
     np.testing.assert_allclose(s.motor_positions, motor_positions(ROMP, s.cable_lengths))
@@ -48,8 +51,12 @@ def test_joint_space_agrees_with_igm_and_ikm(model) -> None:
 
 
 def test_feedforward_without_distribution_is_eq_4_1_plus_friction() -> None:
-    traj = plan_point_to_point(ROMP, np.array([0.0, 0.0, 1.2, 0, 0, 0]),
-                               [0.4, 0.8, 1.4, 0, 0, 0.1], Limits.uniform(0.5, 1.0, 5.0))
+    traj = plan_point_to_point(
+        ROMP,
+        np.array([0.0, 0.0, 1.2, 0, 0, 0]),
+        [0.4, 0.8, 1.4, 0, 0, 0.1],
+        Limits.uniform(0.5, 1.0, 5.0),
+    )
     s = sample(ROMP, traj, model="II", feasibility=False)
     ff = feedforward_torque(ROMP, s.pose, s.twist, s.acceleration, model="II")
     np.testing.assert_allclose(s.feedforward_torques, ff.total, atol=1e-9)
@@ -84,6 +91,7 @@ def test_barycenter_matches_tension_package() -> None:
     poses = np.c_[rng.uniform(-0.6, 0.6, (20, 2)), rng.uniform(0.8, 1.8, 20), np.zeros((20, 3))]
     W = wrench_matrix(ROMP, poses, "II")
     from models.dynamics import dynamic_wrench
+
     b = dynamic_wrench(ROMP, poses, accel=rng.normal(0, 0.5, (20, 6)) * [1, 1, 1, 0, 0, 0])
     t, status, _, _ = distribute_batch(ROMP, W, b)
     compared = 0
@@ -98,8 +106,12 @@ def test_barycenter_matches_tension_package() -> None:
 
 def test_infeasible_samples_are_reported() -> None:
     heavy = ROMP.with_tension_limits(100.0, 700.0)  # 366 kg needs more than 8 × 700 N here
-    traj = plan_point_to_point(heavy, np.array([0.0, 0.0, 1.0, 0, 0, 0]),
-                               [1.2, 2.5, 1.0, 0, 0, 0], Limits.uniform(0.5, 1.0, 5.0))
+    traj = plan_point_to_point(
+        heavy,
+        np.array([0.0, 0.0, 1.0, 0, 0, 0]),
+        [1.2, 2.5, 1.0, 0, 0, 0],
+        Limits.uniform(0.5, 1.0, 5.0),
+    )
     s = sample(heavy, traj, period=0.01)
     assert s.feasibility is FeasibilityStatus.INFEASIBLE
     k = s.first_infeasible
@@ -116,6 +128,7 @@ def test_hold_tensions_lp_is_minimal() -> None:
     pose = rowc.home_pose
     W = wrench_matrix(rowc, pose)
     from models.dynamics import dynamic_wrench
+
     b = dynamic_wrench(rowc, pose)
     h = hold_tensions(W, b, rowc.t_min, rowc.t_max)
     assert h.feasible

@@ -42,8 +42,9 @@ def test_border_stop_is_found() -> None:
     assert _brute_feasible(plan)
     assert frame_excursion(ROMP_266, plan.trajectory) == 0.0
     # and it is the shortest in its neighbourhood: 1 % harder is infeasible
-    harder = plan_emergency_stop(ROMP_266, BORDER, "time_optimal", plan.max_jerk * 1.01,
-                                 plan.max_acceleration * 1.01)
+    harder = plan_emergency_stop(
+        ROMP_266, BORDER, "time_optimal", plan.max_jerk * 1.01, plan.max_acceleration * 1.01
+    )
     assert harder.status is StopStatus.INFEASIBLE
 
 
@@ -97,9 +98,14 @@ def test_no_feasible_stop_reports_violations_and_stays_in_frame() -> None:
     assert plan2.sampled.min_margin < 0
 
 
-@pytest.mark.parametrize(("kwargs", "field"), [({"min_scale": 0.0}, "min_scale"),
-                                               ({"min_scale": 2.0}, "min_scale"),
-                                               ({"scan_points": 1}, "scan_points")])
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"min_scale": 0.0}, "min_scale"),
+        ({"min_scale": 2.0}, "min_scale"),
+        ({"scan_points": 1}, "scan_points"),
+    ],
+)
 def test_invalid_search_options(kwargs, field) -> None:
     with pytest.raises(InvalidInputError) as err:
         plan_emergency_stop(ROMP_266, BORDER, "shortest_feasible", 10.0, 10.0, **kwargs)

@@ -32,9 +32,17 @@ STATE = MotionState(np.array([0.0, 0.0, 1.0, 0, 0, 0]), np.array([0.0, -0.4, 0, 
 def _eager(state: MotionState, jerk: float, acc: float, window: float | None = None):  # type: ignore[no-untyped-def]
     """The reference: fresh ruckig objects, eager numpy extraction."""
     Xd, Xdd = body_to_euler_rates(state.pose, state.twist, state.acceleration)
-    inp = _ruckig.make_input(state.pose, Xd, Xdd, np.full(6, 1e3), np.full(6, acc),
-                             np.full(6, jerk), interface=ControlInterface.Velocity,
-                             synchronization=Synchronization.Phase, minimum_duration=window)
+    inp = _ruckig.make_input(
+        state.pose,
+        Xd,
+        Xdd,
+        np.full(6, 1e3),
+        np.full(6, acc),
+        np.full(6, jerk),
+        interface=ControlInterface.Velocity,
+        synchronization=Synchronization.Phase,
+        minimum_duration=window,
+    )
     otg, tr = Ruckig(6), RuckigTrajectory(6)
     otg.calculate(inp, tr)
     return _ruckig.extract_profile(tr), float(tr.duration)
@@ -64,8 +72,13 @@ vec = st.lists(st.floats(-1.0, 1.0), min_size=6, max_size=6)
 
 
 @settings(max_examples=40, deadline=None)
-@given(v=vec, a=vec, jerk=st.floats(2.0, 50.0), acc=st.floats(0.5, 10.0),
-       window=st.one_of(st.none(), st.floats(0.05, 2.0)))
+@given(
+    v=vec,
+    a=vec,
+    jerk=st.floats(2.0, 50.0),
+    acc=st.floats(0.5, 10.0),
+    window=st.one_of(st.none(), st.floats(0.05, 2.0)),
+)
 def test_compact_equals_eager_and_metrics_agree(v, a, jerk, acc, window) -> None:  # type: ignore[no-untyped-def]
     """Compact profiles (incl. ruckig brake pre-phases when |a| > limit) evaluate exactly like
     the eager extraction; the list-based stop metrics equal the numpy ones."""
@@ -90,18 +103,23 @@ def test_compact_equals_eager_and_metrics_agree(v, a, jerk, acc, window) -> None
 
 
 def test_thread_local_engines_give_identical_results() -> None:
-    states = [MotionState(STATE.pose, np.array([0.0, -0.1 * k, 0.02 * k, 0, 0, 0.01 * k]))
-              for k in range(1, 9)]
-    expected = [plan_emergency_stop(ROMP_266, s, "time_optimal", 10.0, 10.0,
-                                    feasibility=False) for s in states]
+    states = [
+        MotionState(STATE.pose, np.array([0.0, -0.1 * k, 0.02 * k, 0, 0, 0.01 * k]))
+        for k in range(1, 9)
+    ]
+    expected = [
+        plan_emergency_stop(ROMP_266, s, "time_optimal", 10.0, 10.0, feasibility=False)
+        for s in states
+    ]
     out: dict[int, list[float]] = {}
 
     def work(i: int) -> None:
         res = []
         for _ in range(200):
             for s in states:
-                p = plan_emergency_stop(ROMP_266, s, "window", 10.0, 10.0, 0.01 * (i + 1),
-                                        feasibility=False)
+                p = plan_emergency_stop(
+                    ROMP_266, s, "window", 10.0, 10.0, 0.01 * (i + 1), feasibility=False
+                )
                 res.append(p.stop_distance)
         out[i] = res
 

@@ -28,8 +28,9 @@ def _assert_same_rule(robot, s, model, *, dense: bool = False) -> int:
     """Every feasible sample of ``s`` equals distribute(barycenter) to 1e-6 N, its margin too,
     and min_margin is the smallest of them (``dense``: no larger, the check between samples
     adds instants); returns the number of samples compared."""
-    ref = tension_batch(robot, s.pose, wrenches=-s.cable_wrench, method="barycenter",
-                        model=model, use_kernel=False)
+    ref = tension_batch(
+        robot, s.pose, wrenches=-s.cable_wrench, method="barycenter", model=model, use_kernel=False
+    )
     ok = np.isfinite(s.tensions).all(axis=1)
     ref_ok = np.array([st.value == "feasible" for st in ref.status])
     # the verdicts agree except within rounding of a bound
@@ -75,8 +76,9 @@ def test_rowc_moves_and_romp_path_follow_distribute() -> None:
         a[:3] += rng.uniform(-0.3, 0.3, 3) * [2, 0.5, 0.3]
         b[:3] += rng.uniform(-0.3, 0.3, 3) * [2, 0.5, 0.3]
         traj = plan_point_to_point(ROWC, a, b, Limits.uniform(0.2, 0.5, 2.0))
-        compared += _assert_same_rule(ROWC, sample(ROWC, traj, period=0.05, model="I",
-                                                   check_step=None), "I")
+        compared += _assert_same_rule(
+            ROWC, sample(ROWC, traj, period=0.05, model="I", check_step=None), "I"
+        )
     lim, T = reference_limits("romp_pick_and_place")
     path = plan_path(ROMP, reference_path("romp_pick_and_place"), lim, duration=T)
     s = sample(ROMP, path, period=0.1, model="II", mass=488.0, check_step=None)
@@ -90,7 +92,8 @@ def test_stop_samples_follow_distribute() -> None:
         pose = _random_pose(rng, ROMP)
         v = rng.normal(0, 1, 3)
         v *= 0.4 / np.linalg.norm(v)
-        plan = plan_emergency_stop(ROMP, MotionState(pose, np.r_[v, 0, 0, 0]), "time_optimal",
-                                   10.0, 10.0, model="II")
+        plan = plan_emergency_stop(
+            ROMP, MotionState(pose, np.r_[v, 0, 0, 0]), "time_optimal", 10.0, 10.0, model="II"
+        )
         assert plan.sampled is not None
         _assert_same_rule(ROMP, plan.sampled, "II", dense=True)

@@ -36,8 +36,14 @@ def test_planar_slice_matches_lp(planar4) -> None:
     the map's margins equal the vertex LP; the box's fz (the table's) changes nothing."""
     spec = slice_points(planar4, "z", None, (8, 6))
     ebox = (np.array([-5.0, 0, -50, 0, 0, -0.1]), np.array([5.0, 0, 50, 0, 0, 0.1]))
-    wmap = compute_map(planar4, spec, orientations=[[0, 0, 0], [0, 0, 0.05]],
-                       orientation_mode="all", external_wrench_box=ebox, executor="serial")
+    wmap = compute_map(
+        planar4,
+        spec,
+        orientations=[[0, 0, 0], [0, 0, 0.05]],
+        orientation_mode="all",
+        external_wrench_box=ebox,
+        executor="serial",
+    )
     assert wmap.per_orientation_margin is not None
     verts = [np.array([fx, 0.0, mz]) for fx in (-5.0, 5.0) for mz in (-0.1, 0.1)]
     lo, hi = np.asarray(planar4.t_min), np.asarray(planar4.t_max)

@@ -22,8 +22,11 @@ from solvers.workspace import (
 def case():
     robot = preset("romp")
     spec = grid_points(robot, (12, 12, 8))
-    kw = {"orientations": np.array([[0, 0, 0], [0.1, 0, 0]]), "chunk_size": 256,
-          "acceleration_box": (-np.full(6, 0.2), np.full(6, 0.2))}
+    kw = {
+        "orientations": np.array([[0, 0, 0], [0.1, 0, 0]]),
+        "chunk_size": 256,
+        "acceleration_box": (-np.full(6, 0.2), np.full(6, 0.2)),
+    }
     return robot, spec, kw, compute_map(robot, spec, executor="serial", **kw)
 
 
@@ -37,8 +40,9 @@ def _same(a, b):
 def test_process_pool_equals_serial(case):
     robot, spec, kw, ref = case
     seen: list[float] = []
-    got = compute_map(robot, spec, executor=ProcessExecutor(max_workers=2), progress=seen.append,
-                      **kw)
+    got = compute_map(
+        robot, spec, executor=ProcessExecutor(max_workers=2), progress=seen.append, **kw
+    )
     _same(got, ref)
     assert seen[-1] == 1.0
     assert seen == sorted(seen)
@@ -46,8 +50,12 @@ def test_process_pool_equals_serial(case):
 
 def test_dask_threads_equals_local(case):
     robot, spec, kw, ref = case
-    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
-                      dashboard_address=":0") as cluster, Client(cluster) as client:
+    with (
+        LocalCluster(
+            n_workers=1, threads_per_worker=2, processes=False, dashboard_address=":0"
+        ) as cluster,
+        Client(cluster) as client,
+    ):
         _same(compute_map(robot, spec, executor=DaskExecutor(client=client), **kw), ref)
         # a scheduler address string selects Dask too
         _same(compute_map(robot, spec, executor=cluster.scheduler_address, **kw), ref)
@@ -55,8 +63,12 @@ def test_dask_threads_equals_local(case):
 
 def test_dask_processes_equals_local_and_cancels(case):
     robot, spec, kw, ref = case
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=":0") as cluster, Client(cluster) as client:
+    with (
+        LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
+        ) as cluster,
+        Client(cluster) as client,
+    ):
         _same(compute_map(robot, spec, executor=DaskExecutor(client=client), **kw), ref)
         cancel = threading.Event()
 
@@ -66,8 +78,14 @@ def test_dask_processes_equals_local_and_cancels(case):
 
         single = dict(kw, orientations=None)  # points count as evaluated once all K are done
         full = compute_map(robot, spec, executor="serial", **single)
-        part = compute_map(robot, spec, executor=DaskExecutor(client=client, window=2),
-                           progress=stop, cancel=cancel, **single)
+        part = compute_map(
+            robot,
+            spec,
+            executor=DaskExecutor(client=client, window=2),
+            progress=stop,
+            cancel=cancel,
+            **single,
+        )
         assert part.status is MapStatus.CANCELLED
         assert 0 < part.evaluated.sum() < spec.n
         ok = part.evaluated

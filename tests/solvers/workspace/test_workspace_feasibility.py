@@ -66,8 +66,9 @@ def test_boxes_match_vertex_lp():
     robot = preset("rowc")
     wbox = (np.array([0, -30.0, 0, 0, 0, -2.0]), np.array([0, 30.0, 0, 0, 0, 2.0]))
     abox = (np.array([-0.5, 0, 0, 0, 0, 0]), np.array([0.5, 0, 0.2, 0, 0, 0]))
-    _compare(robot, _random_poses(robot, 25, seed=3), external_wrench_box=wbox,
-             acceleration_box=abox)
+    _compare(
+        robot, _random_poses(robot, 25, seed=3), external_wrench_box=wbox, acceleration_box=abox
+    )
 
 
 def test_wrench_closure_matches_lp():
@@ -78,11 +79,16 @@ def test_wrench_closure_matches_lp():
     got, _ = _compare(robot, _random_poses(robot, 30, seed=5), wrench_closure=True)
     assert np.isinf(got).any()
     jet = np.array([0, 30.0, 0, 0, 0, 0])
-    _compare(robot, _random_poses(robot, 20, seed=9), wrench_closure=True,
-             external_wrench_box=(-jet, jet))
+    _compare(
+        robot,
+        _random_poses(robot, 20, seed=9),
+        wrench_closure=True,
+        external_wrench_box=(-jet, jet),
+    )
     # r = 1: the general one-sided candidates
-    _compare(preset("romp").without_cable(3), _random_poses(robot, 20, seed=10),
-             wrench_closure=True)
+    _compare(
+        preset("romp").without_cable(3), _random_poses(robot, 20, seed=10), wrench_closure=True
+    )
 
 
 def test_point_mass_robot_matches_lp():

@@ -125,8 +125,9 @@ def test_dynamic_workspace_shrinks_with_acceleration_box():
     shape = np.array([1.0, 1.0, 1.0, 0.2, 0.2, 0.2])
     prev = None
     for scale in [0.0, 0.5, 1.0, 2.0, 4.0]:
-        wmap = compute_map(robot, spec, acceleration_box=(-scale * shape, scale * shape),
-                           executor="serial")
+        wmap = compute_map(
+            robot, spec, acceleration_box=(-scale * shape, scale * shape), executor="serial"
+        )
         if prev is not None:
             assert not np.any(wmap.feasible & ~prev.feasible)
             assert np.all(wmap.margin <= prev.margin + 1e-9)
@@ -167,8 +168,9 @@ def test_orientation_sets():
     assert all_map.per_orientation.shape == (3, spec.n)
     np.testing.assert_array_equal(all_map.feasible, all_map.per_orientation.all(axis=0))
     np.testing.assert_array_equal(any_map.feasible, all_map.per_orientation.any(axis=0))
-    single = compute_map(robot, point_list(np.hstack([spec.points, np.tile(orients[1],
-                                                                           (spec.n, 1))])))
+    single = compute_map(
+        robot, point_list(np.hstack([spec.points, np.tile(orients[1], (spec.n, 1))]))
+    )
     np.testing.assert_array_equal(single.margin, all_map.per_orientation_margin[1])
     assert all_map.feasible_area == pytest.approx(spec.cell_area * all_map.feasible.sum())
 
@@ -189,8 +191,14 @@ def test_progress_and_cancel():
         if fraction >= 0.3:
             cancel.set()
 
-    part = compute_map(robot, spec, chunk_size=100, progress=stop_at_third, cancel=cancel,
-                       executor=SerialExecutor())
+    part = compute_map(
+        robot,
+        spec,
+        chunk_size=100,
+        progress=stop_at_third,
+        cancel=cancel,
+        executor=SerialExecutor(),
+    )
     assert part.status is MapStatus.CANCELLED
     assert part.evaluated.sum() == 300
     np.testing.assert_array_equal(part.margin[part.evaluated], wmap.margin[part.evaluated])

@@ -17,8 +17,11 @@ def test_figures_write_png(tmp_path):
     robot = preset("romp")
     sl = compute_map(robot, slice_points(robot, "z", 1.5175, (20, 30)), remove_cable=0)
     grid = compute_map(robot, grid_points(robot, (8, 8, 6)))
-    for name, fig in [("slice", slice_figure(robot, sl)), ("layers", grid_slices_figure(
-            robot, grid, levels=3)), ("3d", view3d_figure(robot, grid))]:
+    for name, fig in [
+        ("slice", slice_figure(robot, sl)),
+        ("layers", grid_slices_figure(robot, grid, levels=3)),
+        ("3d", view3d_figure(robot, grid)),
+    ]:
         path = save_png(fig, tmp_path / f"{name}.png", dpi=60)
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with pytest.raises(InvalidInputError):

@@ -18,8 +18,9 @@ def random_robot(seed: int, m: int = 8, suspended: bool = False) -> Robot:
     """A random 6-DoF robot with m cables: exits on a 4 x 3 x 3 m frame, anchors on a small box."""
     rng = np.random.default_rng(seed)
     base = preset("rowc")
-    fields = {name: np.repeat(np.asarray(getattr(base, name))[:1], m, axis=0)
-              for name in PER_CABLE_FIELDS}
+    fields = {
+        name: np.repeat(np.asarray(getattr(base, name))[:1], m, axis=0) for name in PER_CABLE_FIELDS
+    }
     exits = rng.uniform([-2.0, -1.5, 0.0], [2.0, 1.5, 3.0], size=(m, 3))
     if suspended:
         exits[:, 2] = rng.uniform(2.8, 3.0, size=m)
@@ -28,8 +29,13 @@ def random_robot(seed: int, m: int = 8, suspended: bool = False) -> Robot:
     fields["t_min"] = np.full(m, float(rng.uniform(1.0, 20.0)))
     fields["t_max"] = np.full(m, float(rng.uniform(200.0, 600.0)))
     frame = np.array([[-2.0, -1.5, 0.0], [2.0, 1.5, 3.0]])
-    return replace(base, name=f"random-{seed}", kind="suspended" if suspended else
-                   "fully_constrained", frame_box=frame, **fields)
+    return replace(
+        base,
+        name=f"random-{seed}",
+        kind="suspended" if suspended else "fully_constrained",
+        frame_box=frame,
+        **fields,
+    )
 
 
 class LpReference:
@@ -65,10 +71,17 @@ class LpReference:
         return float(self.s.value)
 
 
-def reference_margins(robot: Robot, poses: np.ndarray, *, model: str = "I",
-                      external_wrench_box=None, acceleration_box=None,
-                      wrench_closure: bool = False) -> np.ndarray:
+def reference_margins(
+    robot: Robot,
+    poses: np.ndarray,
+    *,
+    model: str = "I",
+    external_wrench_box=None,
+    acceleration_box=None,
+    wrench_closure: bool = False,
+) -> np.ndarray:
     """Per-pose LP margins with the wrench set given by its vertices (models.dynamics)."""
+
     def vertices(box):
         if box is None:
             return [np.zeros(6)]
