@@ -36,6 +36,7 @@ from typing import Any
 from asyncua import ua
 from pydantic import ValidationError
 
+from api_schemas.interference import ClearanceRequest
 from api_schemas.model import PayloadSetRequest
 from api_schemas.tension import DistributionRequest, DistributionResponse
 from api_schemas.trajectory import EstopRequest
@@ -50,6 +51,7 @@ from service.opcua.access import (
 )
 from service.opcua.nodes import ACTIONS, STATUSES, STOP_STATUSES, Types
 from service.registry import RobotRecord
+from service.routes.interference import clearance
 from service.routes.model import set_payload
 from service.routes.tension import _distribute
 from service.routes.trajectory import emergency_stop
@@ -99,6 +101,7 @@ class Arg:
 
 
 DOUBLE, STRING, INT64 = ua.ObjectIds.Double, ua.ObjectIds.String, ua.ObjectIds.Int64
+BOOLEAN = ua.ObjectIds.Boolean
 
 DISTRIBUTE_IN = (
     Arg(
@@ -132,6 +135,16 @@ STOP_IN = (
         "strategy",
     ),
     Arg("Window", DOUBLE, False, "'window': the time the stop must take [s]; 0: none", "window"),
+)
+VALIDATE_IN = (
+    Arg("Pose", DOUBLE, True, "[x, y, z] m, [φx, φy, φz] rad; empty: the home pose", "pose"),
+    Arg(
+        "Margin",
+        DOUBLE,
+        False,
+        "a clearance below this is an interference [m] (0: touching)",
+        "margin",
+    ),
 )
 PAYLOAD_IN = (
     Arg("Mass", DOUBLE, False, "payload mass [kg] (added to the nominal platform)", "mass"),
@@ -169,6 +182,17 @@ def stop_out(types: Types) -> tuple[Arg, ...]:
         Arg("Time", DOUBLE, False, "stop time [s]"),
         Arg("Status", types.stop_type, False, "StopStatus: " + ", ".join(STOP_STATUSES)),
         Arg("Message", STRING, False, "why, when not feasible"),
+    )
+
+
+def validate_out(types: Types) -> tuple[Arg, ...]:
+    return (
+        Arg("Feasible", BOOLEAN, False, "the barycenter tensions hold the platform (action none)"),
+        Arg("Status", types.status_type, False, "TensionStatus: " + ", ".join(STATUSES)),
+        Arg("Clear", BOOLEAN, False, "no cable, the platform or an obstacle within Margin"),
+        Arg("Clearance", DOUBLE, False, "the smallest clearance [m] (+inf: nothing to check)"),
+        Arg("Message", STRING, False, "why, when not feasible or not clear"),
+        Arg("Model", STRING, False, "the active model that computed the answer"),
     )
 
 
@@ -495,6 +519,53 @@ class RobotMethods:
             robot_id, "PlanStop", STOP_IN, run, "POST", "/robots/{robot_id}/emergency-stop"
         )
 
+    # -- ValidatePose -------------------------------------------------------------------------
+    def validate_pose(self, robot_id: str) -> Handler:
+        """Whether a pose may be commanded: the tensions of REST's ``/distribute`` (barycenter,
+        gravity only) and the clearances of ``/clearance`` at that pose, with the same rules."""
+
+        async def run(
+            identity: Identity, args: Sequence[ua.Variant]
+        ) -> tuple[list[ua.Variant], dict[str, Any]]:
+            pose = _numbers(args[0], 0, VALIDATE_IN[0])
+            margin = _number(args[1], 1, VALIDATE_IN[1])
+            tension: DistributionRequest = _validated(
+                DistributionRequest,
+                {"method": "barycenter", **({"pose": pose} if pose else {})},
+                VALIDATE_IN,
+            )
+            wanted = {"margin": margin, "detail": "worst", **({"poses": [pose]} if pose else {})}
+            gap: ClearanceRequest = _validated(ClearanceRequest, wanted, VALIDATE_IN)
+
+            def check() -> tuple[DistributionResponse, Any, str]:
+                rec, tag = self._record_sync(robot_id)
+                return _distribute(tension, rec, self.state), clearance(gap, rec, self.state), tag
+
+            try:
+                answer, clear, tag = await asyncio.to_thread(check)
+            except Exception as exc:
+                if map_exception(exc)[0] >= 500:
+                    raise
+                raise _domain_error(exc, VALIDATE_IN) from None
+            feasible = answer.feasible and answer.action == "none"
+            worst = float("inf") if clear.worst is None else float(clear.worst)
+            why = [answer.message] if not feasible and answer.message else []
+            if clear.interference:
+                pair = clear.pairs[clear.worst_pair] if clear.worst_pair is not None else None
+                why.append(f"interference: {worst:.4g} m" + (f" ({pair.label})" if pair else ""))
+            return [
+                ua.Variant(feasible, ua.VariantType.Boolean),
+                ua.Variant(STATUSES.index(answer.status), ua.VariantType.Int32),
+                ua.Variant(not clear.interference, ua.VariantType.Boolean),
+                ua.Variant(worst, ua.VariantType.Double),
+                ua.Variant("; ".join(why), ua.VariantType.String),
+                ua.Variant(tag, ua.VariantType.String),
+            ], {"result": answer.status, "clear": not clear.interference, "model": tag}
+
+        return self.handler(
+            robot_id, "ValidatePose", VALIDATE_IN, run, "POST", "/robots/{robot_id}/clearance"
+        )
+
     # -- SetPayload ---------------------------------------------------------------------------
     def set_payload(self, robot_id: str) -> Handler:
         async def run(
@@ -541,6 +612,7 @@ class RobotMethods:
 
 __all__ = [
     "DISTRIBUTE_IN",
+    "VALIDATE_IN",
     "PAYLOAD_IN",
     "PAYLOAD_OUT",
     "STOP_IN",

@@ -43,10 +43,12 @@ from service.opcua.methods import (
     PAYLOAD_IN,
     PAYLOAD_OUT,
     STOP_IN,
+    VALIDATE_IN,
     Counters,
     RobotMethods,
     distribute_out,
     stop_out,
+    validate_out,
 )
 from service.opcua.nodes import (
     RobotNodes,
@@ -268,6 +270,13 @@ class OpcUaPlane:
             self.methods.plan_stop(rid),
             [a.argument() for a in STOP_IN],
             [a.argument() for a in stop_out(self.types)],
+        )
+        await nodes.obj.add_method(
+            nid(ns, f"{base}/ValidatePose"),
+            ua.QualifiedName("ValidatePose", ns),
+            self.methods.validate_pose(rid),
+            [a.argument() for a in VALIDATE_IN],
+            [a.argument() for a in validate_out(self.types)],
         )
         await nodes.obj.add_method(
             nid(ns, f"{base}/SetPayload"),

@@ -695,3 +695,51 @@ def test_plan_stop_equals_rest_and_the_window_formula(
     assert bad.StatusCode.name == "BadInvalidArgument"
     assert bad.InputArgumentResults[2].name == "BadInvalidArgument"
     assert "Strategy" in bad.InputArgumentDiagnosticInfos[2].AdditionalInfo
+
+
+# -- ValidatePose ------------------------------------------------------------------------------
+def test_validate_pose_agrees_with_rest(
+    app: TestClient, url: str, operator: tuple[str, str]
+) -> None:
+    """ValidatePose answers what /distribute (barycenter) and /clearance answer at the pose: a
+    ROMP pose that holds and clears, and one outside the frame that does not hold."""
+    home = app.get("/api/v1/robots/romp", headers=H).json()["definition"]
+    pose = [float(v) for v in (home.get("home_pose") or [0.0] * 6)]
+    far = [pose[0] + 50.0, *pose[1:]]
+
+    async def call(c: Client, ns: int) -> Any:
+        romp = c.get_node(ua.NodeId("Robots/romp", ns))
+        outs = []
+        for p in (pose, far):
+            outs.append(
+                await romp.call_method(
+                    ua.NodeId("Robots/romp/ValidatePose", ns),
+                    variant(p),
+                    ua.Variant(0.0, ua.VariantType.Double),
+                )
+            )
+        bad = await call_raw(
+            c,
+            ns,
+            "romp",
+            "ValidatePose",
+            [variant([0.0, 0.0]), ua.Variant(0.0, ua.VariantType.Double)],
+        )
+        return outs, await enum_strings(c, ns, "TensionStatus"), bad
+
+    (near_out, far_out), names, bad = session(url, operator, call)
+    for p, (feasible, status, clear, worst, _message, _tag) in ((pose, near_out), (far, far_out)):
+        rest = app.post(
+            "/api/v1/robots/romp/distribute", json={"pose": p, "method": "barycenter"}, headers=H
+        ).json()
+        gap = app.post(
+            "/api/v1/robots/romp/clearance", json={"poses": [p], "detail": "worst"}, headers=H
+        ).json()
+        assert names[status] == rest["status"]
+        assert feasible == (rest["feasible"] and rest["action"] == "none")
+        assert clear == (not gap["interference"])
+        assert worst == pytest.approx(gap["worst"], rel=1e-12)
+    assert near_out[0] is True
+    assert far_out[0] is False
+    assert bad.StatusCode.is_bad()
+    assert bad.InputArgumentResults[0].is_bad()
