@@ -12,12 +12,12 @@ an unknown method) naming the field.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
+from models import argcheck
 from models.errors import InvalidInputError, UnsupportedError
 from models.robot import Robot
 from solvers.tension.kernel.records import MAX_MAGNITUDE
@@ -56,10 +56,7 @@ def parse_method(method: Method | str) -> Method:
 
 def check_model(model: Any) -> None:
     """The geometric model is "I" or "II" (else InvalidInputError on field "model")."""
-    if model not in ("I", "II"):
-        raise InvalidInputError(
-            f"unknown geometric model '{model}', expected 'I' or 'II'", field="model"
-        )
+    argcheck.geometric_model(model)
 
 
 def robot_bounds(robot: Robot, t_min: Any, t_max: Any) -> tuple[Array, Array]:
@@ -121,15 +118,7 @@ def _bound_field(name: str, raw: Any, index: int) -> str:
 def vector(value: Any, n: int, name: str) -> Array:
     """value as n finite numbers within ±MAX_MAGNITUDE (n,), else InvalidInputError on
     ``name``."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"expected {n} numbers", field=name) from None
-    if arr.shape != (n,) or not math.isfinite(sum(arr.tolist())):
-        raise InvalidInputError(f"expected {n} finite values, got shape {arr.shape}", field=name)
-    if max(map(abs, arr.tolist())) > MAX_MAGNITUDE:
-        raise InvalidInputError(f"values beyond ±{MAX_MAGNITUDE:g} are not physical", field=name)
-    return arr
+    return argcheck.vector(value, n, name, limit=MAX_MAGNITUDE)
 
 
 __all__ = [
