@@ -176,25 +176,6 @@ def sweep_pose(i: int) -> list[float]:
     return [x, 0.35, 0.59, 0.0, 0.0, 0.0]
 
 
-def parallel_streams(url: str, token: str | None, n_streams: int, **kw: Any) -> list[Stats]:
-    """``n_streams`` concurrent :func:`stream_round_trips` (keyword arguments ``kw``), one
-    :class:`Stats` each."""
-    results: list[Stats | None] = [None] * n_streams
-
-    def run(k: int) -> None:
-        rtt, server = stream_round_trips(url, token, **kw)
-        results[k] = summarize(
-            f"stream {k + 1}/{n_streams} {kw.get('encoding', 'msgpack')}", rtt, server
-        )
-
-    threads = [threading.Thread(target=run, args=(k,)) for k in range(n_streams)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    return [r for r in results if r is not None]
-
-
 def _rest_client(args: tuple[str, str | None, str, float, str, str]) -> tuple[list[float], float]:
     """One REST client: ``kind`` requests back to back until ``stop`` (``time.perf_counter``,
     CLOCK_MONOTONIC: comparable across processes on Linux), at least one; (latencies [s], the
