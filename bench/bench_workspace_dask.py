@@ -284,7 +284,7 @@ def service_run(
         "CDPR_DASK_TASK_POSES": str(task_poses),
     }
     server = subprocess.Popen(
-        [sys.executable, "-m", "service.cli.main", "serve", "--port", str(port)],
+        [sys.executable, "-m", "service.cli.commands", "serve", "--port", str(port)],
         env=env,
         cwd=ROOT,
         stdout=subprocess.DEVNULL,

@@ -2,7 +2,7 @@
 
 The commands run against a live server (a real uvicorn on 127.0.0.1, no token: the README's
 default setup), with only what differs between this checkout and a user's substituted: the
-installed ``.venv/bin/cdpr`` is this interpreter's ``python -m service.cli.main``, ``out/`` is a
+installed ``.venv/bin/cdpr`` is this interpreter's ``python -m service.cli.commands``, ``out/`` is a
 temporary folder, ``CDPR_URL`` points at the live server and ``CDPR_DB_PATH`` at a temporary
 database (for ``--local``). ``bash scripts/serve.sh ARGS`` is what the script ends with
 (``exec .venv/bin/cdpr serve ARGS``, checked) on a free port, and must become ready. Two
@@ -28,7 +28,7 @@ from tests.testlib import wait_until
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
-CDPR = f"{shlex.quote(sys.executable)} -m service.cli.main"
+CDPR = f"{shlex.quote(sys.executable)} -m service.cli.commands"
 #: commands of the README not run here, with the reason
 NOT_RUN = {
     "bash scripts/test.sh": "the whole suite, of which this test is a part",

@@ -8,7 +8,7 @@
 Prints the JSON answer of ``/robots/{id}/calibration/design`` (designed poses, expected std of
 every parameter) or ``/calibration/expected-accuracy`` (``poses.json``: a list of (n, 6) poses
 or {"poses": [...]}); ``--plot`` writes the PNG of ``/calibration/design/plot``. Works against
-a server or ``--local`` like every other command (service/cli/main.py).
+a server or ``--local`` like every other command (service/cli/commands.py).
 """
 
 from __future__ import annotations

@@ -8,10 +8,10 @@
     cdpr payload ROBOT set --estimate-mass M --estimate-com x y z [--reason R]
     cdpr payload ROBOT rollback N [--reason R]
     cdpr calibrate ROBOT … --apply [--allow-not-converged] [--allow-poorly-determined]
-        [--allow-version-change]                      (service/cli/main.py) apply the result
+        [--allow-version-change]                      (service/cli/commands.py) apply the result
 
-The commands use the ``cdpr`` client of service/cli/main.py (``--url``/``--token`` or ``--local``),
-handed in by :func:`add_parsers` so this module does not import the CLI module back.
+The commands use the ``cdpr`` client of service/cli/commands.py (``--url``/``--token`` or
+``--local``), handed in by :func:`add_parsers` so this module does not import the CLI module back.
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ catenary at the given positions (zero orientation) or poses (``poses.json``: a l
 or (N, 6) rows, or {"points": [...]}), the worst relative tension error and unstrained-length
 error [m], and the verdict against the tolerances. Exit code 0 whatever the verdict; read
 ``negligible``. Works against a server or ``--local`` like every other command
-(service/cli/main.py).
+(service/cli/commands.py).
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ The file holds a ``POST /tension/solve`` body (:class:`api_schemas.tension.Solve
 ``W`` (d rows × m cables), ``wrench`` (d,), ``t_min``, ``t_max`` and optionally ``method``,
 ``nu``, ``stiffness`` ({"probe", "constant", "cable_stiffness", "per_tension"}), ``reference``;
 the flags override the file. Prints the JSON answer (status, action, tensions, residual …).
-Works against a server or ``--local`` like every other command (service/cli/main.py).
+Works against a server or ``--local`` like every other command (service/cli/commands.py).
 """
 
 from __future__ import annotations

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from cdpr_devtools import LiveServer
-from service.cli.main import main
+from service.cli.commands import main
 
 
 def _json(capsys: pytest.CaptureFixture[str]) -> dict:

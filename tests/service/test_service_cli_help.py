@@ -16,7 +16,7 @@ from typing import Any
 
 import pytest
 
-from service.cli.main import METHODS, Progress, build_parser, main
+from service.cli.commands import METHODS, Progress, build_parser, main
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -153,7 +153,7 @@ def test_serve_on_a_busy_port_fails_before_the_warm_up(tmp_path: Path) -> None:
             [
                 sys.executable,
                 "-m",
-                "service.cli.main",
+                "service.cli.commands",
                 f"--db={tmp_path / 'db.sqlite3'}",
                 "serve",
                 "--port",

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from models.presets import sagging_definition
-from service.cli.main import main
+from service.cli.commands import main
 
 
 def test_sag_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

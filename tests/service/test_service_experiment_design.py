@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from fastapi.testclient import TestClient
 
-from service.cli.main import main
+from service.cli.commands import main
 from solvers.estimation.calibration_sim import THESIS_POSITIONS
 
 BASE = "/api/v1/robots/romp/calibration"

@@ -300,7 +300,7 @@ def test_payload_estimate_switches_a_running_stream(client: TestClient) -> None:
 def test_cli_payload_and_model(tmp_path: Any, capsys: pytest.CaptureFixture[str]) -> None:
     """``cdpr payload set/show/versions/rollback`` and ``cdpr model`` against a real server."""
     from cdpr_devtools import LiveServer
-    from service.cli.main import main
+    from service.cli.commands import main
 
     def run(*argv: str) -> Any:
         assert main([*base, *argv]) == 0

@@ -291,12 +291,12 @@ def test_unknown_robot_method_node_is_bad(url: str, operator: tuple[str, str]) -
 def test_a_failing_call_leaves_the_server_serving(
     url: str, operator: tuple[str, str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import service.routes.tension as tension
+    import service.opcua.methods as methods
 
     def broken(*args: Any, **kwargs: Any) -> Any:
         raise RuntimeError("a bug")
 
-    monkeypatch.setattr(tension, "_distribute", broken)
+    monkeypatch.setattr(methods, "_distribute", broken)  # the REST route function it calls
 
     async def failing(c: Client, ns: int) -> ua.CallMethodResult:
         return await call_raw(c, ns, "rowc", "Distribute", distribute_args(HOME, NONE))

@@ -22,7 +22,7 @@ from service.opcua.nodes import NAMESPACE_URI
 
 def test_serve_opcua_flag_sets_the_port(monkeypatch: pytest.MonkeyPatch) -> None:
     import service.server
-    from service.cli.main import OPCUA_PORT, main
+    from service.cli.commands import OPCUA_PORT, main
 
     seen: list[Any] = []
 
@@ -83,7 +83,7 @@ def test_sigterm_stops_the_server_with_a_session_open(tmp_path: Path) -> None:
 
 def test_cli_help_names_the_flag() -> None:
     out = subprocess.run(
-        [sys.executable, "-m", "service.cli.main", "serve", "--help"],
+        [sys.executable, "-m", "service.cli.commands", "serve", "--help"],
         capture_output=True,
         text=True,
         check=True,

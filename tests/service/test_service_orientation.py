@@ -115,7 +115,7 @@ def test_cli_max_tilt_map_with_plot(tmp_path, capsys) -> None:
     """``cdpr workspace ROBOT --orientation max_tilt`` runs the job and writes the PNG."""
     import json
 
-    from service.cli.main import main
+    from service.cli.commands import main
 
     png = tmp_path / "tilt.png"
     assert (

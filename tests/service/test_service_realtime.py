@@ -242,7 +242,7 @@ def test_realtime_profile_puts_the_stream_on_its_own_cpu() -> None:
 
 def test_cdpr_serve_realtime_fills_only_what_is_not_set(monkeypatch: pytest.MonkeyPatch) -> None:
     import service.server
-    from service.cli.main import main
+    from service.cli.commands import main
 
     seen: list[Settings] = []
     monkeypatch.setattr(service.server, "serve", lambda s: seen.append(s) or 0)

@@ -19,7 +19,7 @@ from cdpr_client import ApiError, Client
 from models.kinematics import wrench_matrix
 from models.presets import preset
 from models.stiffness import stiffness_matrix
-from service.cli.main import main
+from service.cli.commands import main
 
 from .conftest import ROWC_POSE, TOKEN
 

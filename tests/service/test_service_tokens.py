@@ -15,7 +15,7 @@ from pydantic import SecretStr
 from starlette.websockets import WebSocketDisconnect
 
 from service.app import create_app
-from service.cli.main import main as cli_main
+from service.cli.commands import main as cli_main
 from service.security.tokens import TokenStore, hash_secret
 from service.settings import Settings
 from tests.testlib import stream_refused

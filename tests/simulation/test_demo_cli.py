@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 
-from service.cli.main import main
+from service.cli.commands import main
 
 
 def test_cdpr_demo_runs_the_rowc_jet_scenario(capsys):
