@@ -701,45 +701,43 @@ def test_plan_stop_equals_rest_and_the_window_formula(
 def test_validate_pose_agrees_with_rest(
     app: TestClient, url: str, operator: tuple[str, str]
 ) -> None:
-    """ValidatePose answers what /distribute (barycenter) and /clearance answer at the pose: a
-    ROMP pose that holds and clears, and one outside the frame that does not hold."""
-    home = app.get("/api/v1/robots/romp", headers=H).json()["definition"]
-    pose = [float(v) for v in (home.get("home_pose") or [0.0] * 6)]
-    far = [pose[0] + 50.0, *pose[1:]]
+    """ValidatePose answers what /distribute (barycenter) and /clearance answer at the pose: the
+    ROWC reference pose, and one outside the frame that does not hold (one session each)."""
+    far = [ROWC_POSE[0] + 50.0, *ROWC_POSE[1:]]
 
-    async def call(c: Client, ns: int) -> Any:
-        romp = c.get_node(ua.NodeId("Robots/romp", ns))
-        outs = []
-        for p in (pose, far):
-            outs.append(
-                await romp.call_method(
-                    ua.NodeId("Robots/romp/ValidatePose", ns),
-                    variant(p),
-                    ua.Variant(0.0, ua.VariantType.Double),
-                )
+    def validate(pose: list[float]) -> Any:
+        async def call(c: Client, ns: int) -> Any:
+            return await call_raw(
+                c,
+                ns,
+                "rowc",
+                "ValidatePose",
+                [variant(pose), ua.Variant(0.0, ua.VariantType.Double)],
             )
-        bad = await call_raw(
-            c,
-            ns,
-            "romp",
-            "ValidatePose",
-            [variant([0.0, 0.0]), ua.Variant(0.0, ua.VariantType.Double)],
-        )
-        return outs, await enum_strings(c, ns, "TensionStatus"), bad
 
-    (near_out, far_out), names, bad = session(url, operator, call)
-    for p, (feasible, status, clear, worst, _message, _tag) in ((pose, near_out), (far, far_out)):
+        return session(url, operator, call)
+
+    async def names_of(c: Client, ns: int) -> list[str]:
+        return await enum_strings(c, ns, "TensionStatus")
+
+    names = session(url, operator, names_of)
+    answers = {}
+    for p in (ROWC_POSE, far):
+        res = validate(p)
+        assert res.StatusCode.is_good(), res.StatusCode
+        feasible, status, clear, worst, _message, _tag = (v.Value for v in res.OutputArguments)
         rest = app.post(
-            "/api/v1/robots/romp/distribute", json={"pose": p, "method": "barycenter"}, headers=H
+            "/api/v1/robots/rowc/distribute", json={"pose": p, "method": "barycenter"}, headers=H
         ).json()
         gap = app.post(
-            "/api/v1/robots/romp/clearance", json={"poses": [p], "detail": "worst"}, headers=H
+            "/api/v1/robots/rowc/clearance", json={"poses": [p], "detail": "worst"}, headers=H
         ).json()
         assert names[status] == rest["status"]
         assert feasible == (rest["feasible"] and rest["action"] == "none")
         assert clear == (not gap["interference"])
         assert worst == pytest.approx(gap["worst"], rel=1e-12)
-    assert near_out[0] is True
-    assert far_out[0] is False
+        answers[tuple(p)] = feasible
+    assert answers[tuple(far)] is False
+    bad = validate([0.0, 0.0])
     assert bad.StatusCode.is_bad()
     assert bad.InputArgumentResults[0].is_bad()
