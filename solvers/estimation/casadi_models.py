@@ -23,7 +23,6 @@ import numpy as np
 import numpy.typing as npt
 
 from models import argcheck
-from models.errors import InvalidInputError
 from models.kinematics import GeometricModel
 from models.robot import Robot
 
@@ -31,15 +30,8 @@ Array = npt.NDArray[np.float64]
 Sym = Any  # casadi SX / MX expression
 
 MODELS: tuple[GeometricModel, ...] = argcheck.GEOMETRIC_MODELS
-
-
-def check_model(model: str) -> GeometricModel:
-    """Validate a geometric model name ('I' or 'II'), narrowed to :data:`GeometricModel`."""
-    if model == "I":
-        return "I"
-    if model == "II":
-        return "II"
-    raise InvalidInputError(f"unknown geometric model '{model}', expected 'I' or 'II'", "model")
+#: the one geometric-model check (models.argcheck), under the name this package's callers use
+check_model = argcheck.geometric_model
 
 
 def rotation_xyz(phi: Sym) -> Sym:
@@ -103,7 +95,7 @@ def geometry_sym(
 
     exit_points: (3m,) symbolic/numeric vector [A_1; A_2; …] (row-major), default the robot's.
     """
-    check_model(model)
+    argcheck.geometric_model(model)
     R = rotation_xyz(pose[3:6])
     p = pose[0:3]
     lengths, frees, cols = [], [], []
@@ -148,14 +140,14 @@ def evaluate_igm(
     robot: Robot, pose: npt.ArrayLike, model: GeometricModel = "I"
 ) -> tuple[Array, Array]:
     """Numeric IGM via CasADi: (lengths (m,), W (6, m)) at one pose (6,)."""
-    out = igm_function(robot, check_model(model))(np.asarray(pose, dtype=float))
+    out = igm_function(robot, argcheck.geometric_model(model))(np.asarray(pose, dtype=float))
     return np.asarray(out[0]).ravel(), np.asarray(out[1])
 
 
 __all__ = [
+    "check_model",
     "MODELS",
     "cable_terms",
-    "check_model",
     "evaluate_igm",
     "geometry_sym",
     "igm_function",

@@ -36,10 +36,11 @@ import casadi as ca
 import numpy as np
 import numpy.typing as npt
 
+from models import argcheck
 from models.errors import InvalidInputError
 from models.kinematics import GeometricModel
 from models.robot import Robot
-from solvers.estimation.casadi_models import check_model, geometry_sym
+from solvers.estimation.casadi_models import geometry_sym
 
 Array = npt.NDArray[np.float64]
 
@@ -133,7 +134,7 @@ class ForwardKinematics:
         steps_per_call: int = 3,
     ) -> None:
         self.robot = robot
-        self.model = check_model(model)
+        self.model = argcheck.geometric_model(model)
         self.elastic = bool(elastic)
         self.tol_step = tol_step
         self.tol_residual = tol_residual

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from models import argcheck
 from models.errors import InvalidInputError
 from models.kinematics import (
     GeometricModel,
@@ -35,7 +36,6 @@ from solvers.tension.dispatch import distribute
 from solvers.tension.inputs import (
     MAX_MAGNITUDE,
     SO_METHODS,
-    check_model,
     check_nu,
     parse_method,
     robot_bounds,
@@ -113,7 +113,7 @@ def distribute_batch(
     W are SINGULAR (never an SVD of a non-finite W).
     """
     meth = parse_method(method)
-    check_model(model)
+    argcheck.geometric_model(model)
     per_pose = meth in POLYGON_METHODS and robot.redundancy != 2  # polytope: distribute
     if per_pose:
         check_redundancy(robot.redundancy, meth.value)

@@ -50,6 +50,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from models import argcheck
 from models.errors import InvalidInputError
 from models.kinematics import GeometricModel, on_plane
 from models.robot import Robot
@@ -58,7 +59,6 @@ from solvers.tension.continuity import DistributionContext
 from solvers.tension.finish import finish
 from solvers.tension.inputs import (
     SO_METHODS,
-    check_model,
     check_nu,
     parse_method,
     robot_bounds,
@@ -256,7 +256,7 @@ def _full_path(
     """:func:`distribute` after its lean entry: every input checked, the kernel run unless
     ``outcome`` holds the lean entry's run (then a FALLBACK goes to the reference path)."""
     meth = parse_method(method)
-    check_model(model)
+    argcheck.geometric_model(model)
     if context is None:
         ctx = DistributionContext(robot)
     else:

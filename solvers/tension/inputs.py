@@ -4,7 +4,6 @@ each rule once, raising :class:`models.errors.InvalidInputError` (or ``Unsupport
 an unknown method) naming the field.
 
     parse_method   a Method or its name
-    check_model    the geometric model "I" or "II"
     check_nu       ν a number, in [0, 1) for the intermediate method
     vector         n finite numbers within ±MAX_MAGNITUDE
     tension_bounds (t_min, t_max) as (m,) arrays, finite, 0 < t_min ≤ t_max ≤ MAX_MAGNITUDE
@@ -52,11 +51,6 @@ def parse_method(method: Method | str) -> Method:
         raise UnsupportedError(
             f"unknown method '{method}', expected one of: {names}", field="method"
         ) from None
-
-
-def check_model(model: Any) -> None:
-    """The geometric model is "I" or "II" (else InvalidInputError on field "model")."""
-    argcheck.geometric_model(model)
 
 
 def robot_bounds(robot: Robot, t_min: Any, t_max: Any) -> tuple[Array, Array]:
@@ -124,7 +118,6 @@ def vector(value: Any, n: int, name: str) -> Array:
 __all__ = [
     "MAX_MAGNITUDE",
     "SO_METHODS",
-    "check_model",
     "check_nu",
     "parse_method",
     "robot_bounds",

@@ -14,11 +14,11 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from models import argcheck
 from models.errors import InvalidInputError
 from models.fastpath import kernel
 from models.kinematics import GeometricModel
 from models.robot import GRAVITY, Robot
-from solvers.estimation.casadi_models import check_model
 from solvers.estimation.payload.compiled import STATIC, thread_buffer
 from solvers.estimation.payload.inputs import (
     absolute_noise_setup,
@@ -101,7 +101,7 @@ def estimate_payload(
     Returns:
         PayloadEstimate (status, std, covariance, per-component observability).
     """
-    model = check_model(model)  # at run time a caller may pass any string
+    model = argcheck.geometric_model(model)  # at run time a caller may pass any string
     check_robot(robot)
     if inertia_passes < 0:
         raise InvalidInputError("must be ≥ 0", "inertia_passes")

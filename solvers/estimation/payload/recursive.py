@@ -8,11 +8,11 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from models import argcheck
 from models.errors import InvalidInputError
 from models.fastpath import kernel
 from models.kinematics import GeometricModel
 from models.robot import Robot
-from solvers.estimation.casadi_models import check_model
 from solvers.estimation.payload.compiled import POST, STATIC, PostBuffer, StaticBuffer, scalar
 from solvers.estimation.payload.inputs import (
     absolute_noise_std,
@@ -76,7 +76,7 @@ class RecursivePayloadEstimator:
             raise InvalidInputError("must be in (0, 1]", "forgetting")
         check_robot(robot)
         self.robot = robot
-        self.model = check_model(model)
+        self.model = argcheck.geometric_model(model)
         self.forgetting = float(forgetting)
         self.bounds = bounds
         self.min_mass = min_mass
