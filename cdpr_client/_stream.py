@@ -88,15 +88,22 @@ class WebsocketsTransport:
         …): one ping round trip at open turns that close into :class:`StreamClosed` here,
         with the server's code and reason, instead of at the first step."""
         from websockets.exceptions import ConnectionClosed  # noqa: PLC0415 - optional or heavy, loaded on first use
+        from websockets.protocol import State  # noqa: PLC0415 - optional or heavy, loaded on first use
 
+        deadline = time.monotonic() + timeout
         try:
-            pong = self._ws.ping()
-            if pong.wait(timeout):
+            # ack_on_close: a close sets the event too, so a refusal is seen at once
+            pong = self._ws.ping(ack_on_close=True)
+            if pong.wait(timeout) and self._ws.state is State.OPEN:
                 return
         except ConnectionClosed:
             pass
+        # the close frame may still be on its way: let the reader finish the closing handshake
+        self._ws.recv_events_thread.join(max(0.0, deadline - time.monotonic()))
         code, reason = self._ws.close_code, self._ws.close_reason
         self.close()
+        if code is None:
+            raise StreamClosed(f"no answer from the server to the open check within {timeout:g} s")
         raise StreamClosed(f"stream refused by the server ({code}: {reason})")
 
     def send(self, frame: str | bytes) -> None:
