@@ -7,6 +7,7 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, Field, ValidationInfo, field_validator
 
 from api_schemas.common import OWN_MODEL, Coordinate, GeometricModel, Point3, WireModel, bounded
+from api_schemas.interference import MAX_MARGIN
 from api_schemas.limits import MAX_ANGLE, MAX_WRENCH
 
 Count = Annotated[int, Field(ge=1, le=1000)]
@@ -78,6 +79,19 @@ class MapOptions(WireModel):
     tolerance: float = Field(default=1e-6, ge=0.0, le=1e3, description="[N]")
     include_points: bool = Field(default=True, description="return the per-point arrays")
     plot: bool = Field(default=False, description="render a PNG (jobs: GET /jobs/{id}/plot.png)")
+    interference: bool = Field(
+        default=False,
+        description="add the clearance layers: per point clear (no clearance of cables, platform "
+        "and obstacles below interference_margin), feasible_and_clear, worst_clearance; off: "
+        "the answer is the wrench-feasible map alone",
+    )
+    interference_margin: float = Field(
+        default=0.0,
+        allow_inf_nan=False,
+        ge=-MAX_MARGIN,
+        le=MAX_MARGIN,
+        description="[m] a pose is clear when every clearance is at least this (interference)",
+    )
 
 
 class WorkspaceRequest(MapOptions):
@@ -150,6 +164,31 @@ class WorkspaceResponse(BaseModel):
         default=None, description="[N] largest uniform slack; null = ±inf (closure / no solution)"
     )
     plot_png_base64: str | None = Field(default=None, description="PNG when plot=true")
+    interference_margin: float | None = Field(
+        default=None, description="[m] the margin of the clear layer (null: interference off)"
+    )
+    clear_fraction: float | None = Field(
+        default=None, description="clear points / evaluated points (interference)"
+    )
+    feasible_and_clear_fraction: float | None = Field(
+        default=None, description="wrench-feasible and clear points / evaluated points"
+    )
+    clear: list[bool] | None = Field(
+        default=None,
+        description="per point: no clearance below interference_margin (with orientations: at "
+        "every one for orientation_mode 'all', at one at least for 'any')",
+    )
+    feasible_and_clear: list[bool] | None = Field(
+        default=None,
+        description="per point: wrench-feasible and clear (at the same orientation for 'any')",
+    )
+    worst_clearance: list[float | None] | None = Field(
+        default=None,
+        description="[m] per point, the smallest clearance of any pair: exact where it is below "
+        "interference_margin, a lower bound (bounding spheres) above it — the clear verdict is "
+        "exact either way; over orientations the minimum ('all') or the maximum ('any'); "
+        "null = nothing to check",
+    )
 
 
 class OrientationWorkspaceResponse(WorkspaceResponse):
@@ -165,4 +204,10 @@ class OrientationWorkspaceResponse(WorkspaceResponse):
     )
     max_tilt: list[float | None] | None = Field(
         default=None, description="[rad] per point; null = not even the upright platform"
+    )
+    max_clear_tilt: list[float | None] | None = Field(
+        default=None,
+        description="[rad] per point (interference): the largest ring tilt whose whole cone is "
+        "feasible and clear; null = not even the upright platform. In this map clear means "
+        "clear at every orientation of the set",
     )

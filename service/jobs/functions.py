@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import base64
 import io
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -93,11 +94,41 @@ def _png(fig: Any) -> bytes:
     return buf.getvalue()
 
 
-def workspace_png(robot: Robot, wmap: Any) -> bytes:
-    """PNG of a map: one slice, a few grid levels, or a 3-D scatter of a point list."""
+def _layers(wmap: Any) -> Any:
+    """The map's clearance layers as ``solvers.interference.maps.ClearanceLayers``."""
+    from solvers.interference.maps import ClearanceLayers  # noqa: PLC0415 - loads the clearance kernels on first use
+
+    return ClearanceLayers(
+        feasible=wmap.feasible,
+        clear=wmap.clear,
+        feasible_and_clear=wmap.feasible_and_clear,
+        worst=wmap.worst_clearance,
+        margin=float(wmap.interference_margin),
+    )
+
+
+def interference_png(robot: Robot, wmap: Any, title: str | None = None) -> bytes | None:
+    """PNG of a map with the clear layer: a slice in three panels (wrench-feasible, clear,
+    feasible ∧ clear) with every obstacle hatched; a grid or a point list as its usual picture
+    of the feasible ∧ clear points. None when the map has no clear layer."""
+    if wmap.clear is None:
+        return None
+    from solvers.interference.maps import interference_figure  # noqa: PLC0415 - loads matplotlib on first use
     from solvers.workspace import plots  # noqa: PLC0415 - loads matplotlib on first use
 
-    return _png(plots.map_figure(robot, wmap))
+    if wmap.spec.kind == "slice":
+        return _png(interference_figure(robot, wmap, _layers(wmap), title=title))
+    both = replace(wmap, feasible=wmap.feasible_and_clear)
+    head = f"{robot.name}: wrench-feasible and clear (margin {wmap.interference_margin * 1e3:g} mm)"
+    return _png(plots.map_figure(robot, both, title=title or head))
+
+
+def workspace_png(robot: Robot, wmap: Any) -> bytes:
+    """PNG of a map: one slice, a few grid levels, or a 3-D scatter of a point list (with the
+    clear layer: :func:`interference_png`)."""
+    from solvers.workspace import plots  # noqa: PLC0415 - loads matplotlib on first use
+
+    return interference_png(robot, wmap) or _png(plots.map_figure(robot, wmap))
 
 
 def compute_workspace(
@@ -130,6 +161,8 @@ def compute_workspace(
         cancel=cancel,
         chunk_size=chunk_size,
         keep_per_orientation=False,
+        interference=req.interference,
+        interference_margin=req.interference_margin,
     )
     if wmap.status is MapStatus.CANCELLED:
         raise JobCancelled("workspace")
@@ -151,6 +184,45 @@ def _summary(wmap: Any, png: bytes | None) -> dict[str, Any]:
         lp_fallbacks=int(wmap.lp_fallbacks),
         elapsed_s=float(wmap.elapsed),
         plot_png_base64=None if png is None else base64.b64encode(png).decode(),
+        **_layer_summary(wmap),
+    )
+
+
+def _layer_summary(wmap: Any) -> dict[str, Any]:
+    """The clear layer's margin and fractions (of the evaluated points); {} without it."""
+    if wmap.clear is None:
+        return {}
+    n_eval = int(np.count_nonzero(wmap.evaluated))
+
+    def fraction(mask: Any) -> float:
+        return int(np.count_nonzero(mask)) / n_eval if n_eval else float("nan")
+
+    return dict(
+        interference_margin=float(wmap.interference_margin),
+        clear_fraction=fraction(wmap.clear),
+        feasible_and_clear_fraction=fraction(wmap.feasible_and_clear),
+    )
+
+
+def _layer_arrays(wmap: Any) -> dict[str, Any]:
+    """The clear layer's per-point arrays (numpy); {} without it."""
+    if wmap.clear is None:
+        return {}
+    return dict(
+        clear=wmap.clear,
+        feasible_and_clear=wmap.feasible_and_clear,
+        worst_clearance=wmap.worst_clearance,
+    )
+
+
+def _layer_lists(wmap: Any) -> dict[str, Any]:
+    """The clear layer's per-point arrays as JSON lists (synchronous answers)."""
+    if wmap.clear is None:
+        return {}
+    return dict(
+        clear=[bool(x) for x in wmap.clear],
+        feasible_and_clear=[bool(x) for x in wmap.feasible_and_clear],
+        worst_clearance=jsonable(wmap.worst_clearance),
     )
 
 
@@ -161,6 +233,7 @@ def workspace_response(wmap: Any, req: MapOptions, png: bytes | None = None) -> 
         points=jsonable(wmap.points) if req.include_points else None,
         feasible=[bool(x) for x in wmap.feasible] if req.include_points else None,
         margin=jsonable(wmap.margin) if req.include_points else None,
+        **(_layer_lists(wmap) if req.include_points else {}),
     )
 
 
@@ -181,6 +254,7 @@ def workspace_result(wmap: Any, req: MapOptions, png: bytes | None = None) -> di
         points=wmap.points,
         feasible=wmap.feasible,
         margin=wmap.margin,
+        **_layer_arrays(wmap),
     )
 
 
@@ -235,6 +309,8 @@ def compute_orientation_workspace(
         progress=progress,
         cancel=cancel,
         chunk_size=chunk_size,
+        interference=req.interference,
+        interference_margin=req.interference_margin,
     )
     if omap.wmap.status is MapStatus.CANCELLED:
         raise JobCancelled("orientation workspace")
@@ -263,6 +339,8 @@ def orientation_result(
         feasible=wmap.feasible,
         margin=wmap.margin,
         max_tilt=omap.max_tilt,
+        **_layer_arrays(wmap),
+        **({} if omap.max_clear_tilt is None else {"max_clear_tilt": omap.max_clear_tilt}),
     )
 
 
@@ -278,21 +356,38 @@ def orientation_response(
             feasible=[bool(x) for x in wmap.feasible],
             margin=jsonable(wmap.margin),
             max_tilt=jsonable(omap.max_tilt),
+            **_layer_lists(wmap),
         )
+        if omap.max_clear_tilt is not None:
+            out["max_clear_tilt"] = jsonable(omap.max_clear_tilt)
     return OrientationWorkspaceResponse.model_validate(out)
 
 
 def orientation_workspace_job(payload: dict[str, Any], reporter: Reporter) -> dict[str, Any]:
     """Constant-/total-orientation or max-tilt map (``payload["executor"]`` as for workspace)."""
-    from solvers.workspace import plots  # noqa: PLC0415 - loads matplotlib on first use
 
     req = OrientationWorkspaceRequest.model_validate(payload["request"])
     robot = payload["robot"]
     omap = compute_orientation_workspace(
         robot, req, reporter.progress, reporter, payload.get("executor", "serial")
     )
-    png = _png(plots.orientation_figure(robot, omap)) if req.plot else None
+    png = orientation_png(robot, omap) if req.plot else None
     return orientation_result(omap, req, png)
+
+
+def orientation_png(robot: Robot, omap: Any) -> bytes:
+    """PNG of an orientation map: with the clear layer over a slice, its three panels (clear:
+    at every orientation of the set) titled with the set; else ``plots.orientation_figure``."""
+    from solvers.workspace import plots  # noqa: PLC0415 - loads matplotlib on first use
+
+    if omap.wmap.clear is not None and omap.wmap.spec.kind == "slice":
+        tilt = float(np.degrees(omap.tilts.angles[-1]))
+        title = (
+            f"{robot.name}: {omap.kind} orientation map, {omap.tilts.size} orientations "
+            f"(tilt ≤ {tilt:.0f}°); clear = clear at every orientation of the set"
+        )
+        return interference_png(robot, omap.wmap, title) or b""
+    return _png(plots.orientation_figure(robot, omap))
 
 
 def calibration_out(res: Any, errors: dict[str, Any] | None = None) -> dict[str, Any]:

@@ -1,7 +1,8 @@
 """Wrench-feasible workspace maps: synchronous for small maps, a job for large ones.
 
 A synchronous map is bounded twice: at most ``CDPR_MAX_SYNC_GRID_POINTS`` poses (413 naming the
-limit and the job route) and ``CDPR_SYNC_BUDGET_S`` of server time (then cancelled: 503). A job is
+limit and the job route) — with ``interference``, also at most ``MAX_SYNC_CLEARANCE_VALUES``
+pose × pair clearances — and ``CDPR_SYNC_BUDGET_S`` of server time (then cancelled: 503). A job is
 bounded by ``CDPR_MAX_GRID_POINTS`` and the queue limits (429 with ``Retry-After``), and its
 answer carries a cost estimate.
 """
@@ -14,6 +15,7 @@ from fastapi import APIRouter, Request, Response, status
 
 from api_schemas.jobs import JobInfo
 from api_schemas.workspace import (
+    MapOptions,
     OrientationWorkspaceRequest,
     OrientationWorkspaceResponse,
     WorkspaceRequest,
@@ -26,7 +28,7 @@ from service.errors import limit_exceeded
 from service.jobs.functions import (
     compute_orientation_workspace,
     compute_workspace,
-    figure_png,
+    orientation_png,
     orientation_response,
     orientation_spec,
     orientation_workspace_job,
@@ -41,14 +43,32 @@ from service.jobs.worker import JobCancelled
 from service.security.callers import caller_id
 from service.state import AppState
 from service.sync_budget import Deadline, budget_exceeded
+from solvers.interference import pair_table
 
 router = APIRouter(prefix="/robots/{robot_id}", tags=["workspace"])
 JOB_ROUTE = "POST /api/v1/robots/{id}/workspace/jobs"
 ORIENTATION_JOB_ROUTE = "POST /api/v1/robots/{id}/workspace/orientation/jobs"
 SYNC_CHUNK = 128  # poses between two budget checks (a 12-cable robot: ~0.5 s at worst)
+#: pose × pair clearances of one synchronous map with ``interference`` (≈ 1–4 s of GJK pairs)
+MAX_SYNC_CLEARANCE_VALUES = 1_000_000
 
 
-def _check_sync_size(body: WorkspaceRequest, state: AppState, hint: str) -> None:
+def _check_clearance_work(robot: Robot, body: MapOptions, poses: int, hint: str) -> None:
+    """The clear layer's share of the synchronous size budget: poses × checked pairs (413
+    naming ``region``, the limit and the job route)."""
+    if not body.interference:
+        return
+    pairs = len(pair_table(robot))
+    if poses * pairs > MAX_SYNC_CLEARANCE_VALUES:
+        raise limit_exceeded(
+            f"{poses} poses × {pairs} clearance pairs = {poses * pairs} > "
+            f"{MAX_SYNC_CLEARANCE_VALUES} clearances for a synchronous map with interference: "
+            f"submit a job ({hint})",
+            "region",
+        )
+
+
+def _check_sync_size(robot: Robot, body: WorkspaceRequest, state: AppState, hint: str) -> None:
     n = region_size(body)
     limit = state.settings.max_sync_grid_points
     if n > limit:
@@ -57,6 +77,7 @@ def _check_sync_size(body: WorkspaceRequest, state: AppState, hint: str) -> None
             f"synchronous map: submit a job ({hint})",
             "region",
         )
+    _check_clearance_work(robot, body, n, hint)
 
 
 def _within_budget(robot: Robot, body: WorkspaceRequest, state: AppState) -> Any:
@@ -78,7 +99,7 @@ def _within_budget(robot: Robot, body: WorkspaceRequest, state: AppState) -> Any
     },
 )
 def workspace_sync(body: WorkspaceRequest, rec: RobotDep, state: StateDep) -> WorkspaceResponse:
-    _check_sync_size(body, state, JOB_ROUTE)
+    _check_sync_size(rec.robot, body, state, JOB_ROUTE)
     wmap = _within_budget(rec.robot, body, state)
     png = workspace_png(rec.robot, wmap) if body.plot else None
     return workspace_response(wmap, body, png)
@@ -96,7 +117,9 @@ def workspace_sync(body: WorkspaceRequest, rec: RobotDep, state: StateDep) -> Wo
     summary="Workspace map as a PNG (synchronous size limit)",
 )
 def workspace_plot(body: WorkspaceRequest, rec: RobotDep, state: StateDep) -> Response:
-    _check_sync_size(body, state, f"{JOB_ROUTE} with plot=true, then GET /jobs/{{id}}/plot.png")
+    _check_sync_size(
+        rec.robot, body, state, f"{JOB_ROUTE} with plot=true, then GET /jobs/{{id}}/plot.png"
+    )
     png = workspace_png(rec.robot, _within_budget(rec.robot, body, state))
     return Response(png, media_type="image/png")
 
@@ -134,7 +157,9 @@ def workspace_job_route(
     )
 
 
-def _check_orientation_size(body: OrientationWorkspaceRequest, state: AppState) -> int:
+def _check_orientation_size(
+    robot: Robot, body: OrientationWorkspaceRequest, state: AppState
+) -> int:
     """The synchronous size limit of a position map, counted in poses (points × orientations):
     413 naming the limit and the job route."""
     points = region_points(body)
@@ -147,6 +172,7 @@ def _check_orientation_size(body: OrientationWorkspaceRequest, state: AppState) 
             f"map: submit a job ({ORIENTATION_JOB_ROUTE})",
             "region",
         )
+    _check_clearance_work(robot, body, poses, ORIENTATION_JOB_ROUTE)
     return poses
 
 
@@ -167,7 +193,7 @@ def orientation_sync(
     """The same map as the job, bounded like a synchronous position map: its poses (points ×
     orientations) by ``CDPR_MAX_SYNC_GRID_POINTS`` (413), its time by ``CDPR_SYNC_BUDGET_S``
     (cancelled: 503); both name the job route."""
-    _check_orientation_size(body, state)
+    _check_orientation_size(rec.robot, body, state)
     seconds = state.settings.sync_budget_s
     try:
         omap = compute_orientation_workspace(
@@ -175,11 +201,7 @@ def orientation_sync(
         )
     except JobCancelled:
         raise budget_exceeded(seconds, f"submit a job ({ORIENTATION_JOB_ROUTE})") from None
-    png = None
-    if body.plot:
-        from solvers.workspace import plots  # noqa: PLC0415 - loads matplotlib on first use
-
-        png = figure_png(plots.orientation_figure(rec.robot, omap))
+    png = orientation_png(rec.robot, omap) if body.plot else None
     return orientation_response(omap, body, png)
 
 

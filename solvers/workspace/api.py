@@ -11,7 +11,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from enum import Enum
-from typing import Literal, overload
+from typing import TYPE_CHECKING, Literal, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -24,6 +24,9 @@ from solvers.workspace.executor import CancelToken, Executor, resolve_executor
 from solvers.workspace.feasibility import compiled_case, orientation_margins, pose_margins
 from solvers.workspace.grid import WorkspaceSpec, point_list
 
+if TYPE_CHECKING:  # the clearance kernels load only for a map with the clear layer
+    from solvers.interference.layers import BlockLayers, LayerSpec
+
 Array = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 IntArray = npt.NDArray[np.int64]
@@ -35,6 +38,9 @@ DEFAULT_CHUNK = 1024  # poses per chunk: the (56, chunk) candidate rows stay in 
 #: given: a task sets up its orientations once (wrench set, rotations: ~0.4 ms for 100), which
 #: the compiled kernel (~1 µs per pose) would otherwise pay every 1 024 poses
 DEFAULT_TASK_POSES = 32_768
+#: the cap on poses per task of a map with the clear layer (a pose's clearances cost 50 µs–2 ms,
+#: so a task stays short enough to cancel and to spread over a cluster's workers)
+INTERFERENCE_TASK_POSES = 2_048
 
 
 class MapStatus(Enum):
@@ -61,6 +67,13 @@ class WorkspaceMap:
     orientation_levels (K,) int | None   level of every orientation (e.g. its tilt ring)
     max_level (N,) int | None   deepest level ℓ with every orientation of level ≤ ℓ feasible
                                 (−1: not even level 0, or not evaluated)
+    clear, feasible_and_clear (N,) bool | None   the clearance layers (``interference=True``;
+                                ``solvers.interference.layers`` folds the orientations as the
+                                map does: every one for "all", one at least for "any")
+    worst_clearance (N,) [m] | None   worst clearance: exact below ``interference_margin``, a
+                                lower bound above it (NaN where not evaluated)
+    interference_margin [m] | None, clear_level (N,) int | None (deepest level whose
+                                orientations are all feasible and clear; −1 none)
     evaluated (N,) bool         all K orientations computed at that point
     feasible_fraction           feasible points / evaluated points
     feasible_volume [m³]        cell_volume × feasible count for a 3-D grid, else NaN
@@ -92,6 +105,11 @@ class WorkspaceMap:
     elapsed: float
     orientation_levels: IntArray | None = None
     max_level: IntArray | None = None
+    clear: BoolArray | None = None
+    feasible_and_clear: BoolArray | None = None
+    worst_clearance: Array | None = None
+    interference_margin: float | None = None
+    clear_level: IntArray | None = None
 
     @property
     def n(self) -> int:
@@ -123,6 +141,8 @@ class _Block:
     wrench_closure: bool
     chunk_size: int
     reduction: _Reduction | None
+    layers: LayerSpec | None = None
+    tolerance: float = 1e-6
 
 
 @dataclass(frozen=True, eq=False)
@@ -134,6 +154,7 @@ class _BlockResult:
     feasible: BoolArray | None
     max_level: IntArray | None
     lp_fallbacks: int
+    layers: BlockLayers | None = None
 
 
 def _block_poses(block: _Block) -> Array:
@@ -179,10 +200,17 @@ def _run_block(block: _Block) -> _BlockResult:
             margin[a : a + block.chunk_size] = res.margin
             lp += int(np.count_nonzero(res.lp_mask))
     margins = margin.reshape(-1, block.points.shape[0])
+    layers = None
+    if block.layers is not None:  # the clear layer of the same poses, in the same task
+        from solvers.interference.layers import block_layers  # noqa: PLC0415 - loads the clearance kernels on first use
+
+        with np.errstate(invalid="ignore"):
+            ok = margins >= -block.tolerance
+        layers = block_layers(block.robot, _block_poses(block), ok, block.layers, block.model)
     if block.reduction is None:
-        return _BlockResult(margins, None, None, None, lp)
+        return _BlockResult(margins, None, None, None, lp, layers)
     folded, feasible, level = _fold_orientations(margins, block.reduction)
-    return _BlockResult(None, folded, feasible, level, lp)
+    return _BlockResult(None, folded, feasible, level, lp, layers)
 
 
 def _fold_orientations(margins: Array, how: _Reduction) -> tuple[Array, BoolArray, IntArray | None]:
@@ -323,6 +351,8 @@ def compute_map(
     task_size: int | None = None,
     orientation_levels: npt.ArrayLike | None = None,
     keep_per_orientation: bool = True,
+    interference: bool = False,
+    interference_margin: float = 0.0,
 ) -> WorkspaceMap:
     """Wrench-feasible (static or dynamic) workspace map; see ``solvers.workspace`` docstring.
 
@@ -333,7 +363,11 @@ def compute_map(
     a pose does not depend on the batch it is computed in, so maps are bit-identical for every
     executor and task size.
     ``keep_per_orientation=False`` folds the K orientations in the worker (the caller then holds
-    O(N), not O(K N); ``per_orientation_margin`` is None)."""
+    O(N), not O(K N); ``per_orientation_margin`` is None).
+    ``interference=True`` adds the clearance layers (``clear``, ``feasible_and_clear``,
+    ``worst_clearance``; a pose is clear when no clearance is below ``interference_margin``
+    [m]), computed in the same tasks as the margins (``solvers.interference.layers``); a task
+    then holds at most ``INTERFERENCE_TASK_POSES`` poses unless ``task_size`` says otherwise."""
     t0 = time.perf_counter()
     spec = _spec_arg(points)
     argcheck.geometric_model(model)
@@ -365,12 +399,30 @@ def compute_map(
     levels = _levels_arg(orientation_levels, K)
     if task_size is not None and task_size < 1:
         raise InvalidInputError("must be >= 1", field="task_size")
+    layer_spec = None
+    if interference:
+        from solvers.interference.layers import LayerSpec  # noqa: PLC0415 - loads the clearance kernels on first use
+
+        layer_spec = LayerSpec(interference_margin, orientation_mode, levels)
     runner = resolve_executor(executor, n * K)
     per_task = task_size or getattr(runner, "task_poses", None) or chunk_size or DEFAULT_TASK_POSES
+    if interference and task_size is None:
+        per_task = min(per_task, INTERFERENCE_TASK_POSES)
     reduction = None if keep_per_orientation else _Reduction(tolerance, orientation_mode, levels)
     tasks = _Blocks(
         _Block(
-            eff, spec.points[:0], orient, None, model, ebox, abox, wrench_closure, chunk, reduction
+            eff,
+            spec.points[:0],
+            orient,
+            None,
+            model,
+            ebox,
+            abox,
+            wrench_closure,
+            chunk,
+            reduction,
+            layer_spec,
+            float(tolerance),
         ),
         spec,
         max(1, per_task // K),
@@ -381,6 +433,10 @@ def compute_map(
     feasible = np.zeros(n, dtype=bool)
     evaluated = np.zeros(n, dtype=bool)
     max_level = None if levels is None else np.full(n, -1, dtype=np.int64)
+    clear = np.zeros(n, dtype=bool) if interference else None
+    both = np.zeros(n, dtype=bool) if interference else None
+    worst = np.full(n, np.nan) if interference else None
+    clear_level = np.full(n, -1, dtype=np.int64) if interference and levels is not None else None
     lp_count = 0
     done_count = 0
 
@@ -393,6 +449,11 @@ def compute_map(
             margin[a:b], feasible[a:b] = result.margin, result.feasible
             if max_level is not None and result.max_level is not None:
                 max_level[a:b] = result.max_level
+        got = result.layers
+        if got is not None and clear is not None and both is not None and worst is not None:
+            clear[a:b], both[a:b], worst[a:b] = got.clear, got.feasible_and_clear, got.worst
+            if clear_level is not None and got.clear_level is not None:
+                clear_level[a:b] = got.clear_level
         evaluated[a:b] = True
         lp_count += result.lp_fallbacks
         done_count += b - a
@@ -444,7 +505,19 @@ def compute_map(
         orientation_mode=orientation_mode,
         lp_fallbacks=lp_count,
         elapsed=time.perf_counter() - t0,
+        clear=None if clear is None else clear & evaluated,
+        feasible_and_clear=None if both is None else both & evaluated,
+        worst_clearance=None if worst is None else np.where(evaluated, worst, np.nan),
+        interference_margin=layer_spec.margin if layer_spec is not None else None,
+        clear_level=None if clear_level is None else np.where(evaluated, clear_level, -1),
     )
 
 
-__all__ = ["DEFAULT_CHUNK", "DEFAULT_TASK_POSES", "MapStatus", "WorkspaceMap", "compute_map"]
+__all__ = [
+    "DEFAULT_CHUNK",
+    "DEFAULT_TASK_POSES",
+    "INTERFERENCE_TASK_POSES",
+    "MapStatus",
+    "WorkspaceMap",
+    "compute_map",
+]

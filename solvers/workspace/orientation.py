@@ -115,6 +115,15 @@ class OrientationMap:
     def n_poses(self) -> int:
         return self.wmap.n * self.tilts.size
 
+    @property
+    def max_clear_tilt(self) -> Array | None:
+        """(N,) [rad]: the deepest ring whose cone is feasible **and** clear at every sampled
+        orientation (NaN: not even the upright platform); None without ``interference``."""
+        level = self.wmap.clear_level
+        if level is None:
+            return None
+        return np.where(level >= 0, self.tilts.angles[np.maximum(level, 0)], np.nan)
+
 
 def orientation_map(
     robot: Robot,
@@ -126,7 +135,11 @@ def orientation_map(
     """The orientation workspace of ``tilts`` over ``points`` (positions (N, 3) or a spec).
 
     ``options`` go to :func:`compute_map` (boxes, remove_cable, model, tolerance, executor,
-    progress, cancel, chunk_size, task_size); the orientations are folded in the workers.
+    progress, cancel, chunk_size, task_size, interference, interference_margin); the
+    orientations are folded in the workers. With ``interference`` a position is **clear** when
+    the platform clears at every orientation of the set (``wmap.clear``; ``wmap.worst_clearance``
+    the minimum over the set) and ``max_clear_tilt`` is the deepest ring whose whole cone is
+    feasible and clear.
     """
     for name in ("orientations", "orientation_mode", "orientation_levels", "keep_per_orientation"):
         if name in options:
