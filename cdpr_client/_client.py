@@ -92,6 +92,7 @@ from api_schemas.trajectory import (
 from api_schemas.workspace import (
     GridRegion,
     OrientationWorkspaceRequest,
+    OrientationWorkspaceResponse,
     PointsRegion,
     SliceRegion,
     WorkspaceRequest,
@@ -484,6 +485,9 @@ class _Posts:
     workspace = _Post("workspace", WorkspaceRequest, WorkspaceResponse)
     workspace_plot = _Post("workspace/plot", WorkspaceRequest, WorkspaceResponse)
     workspace_jobs = _Post("workspace/jobs", WorkspaceRequest, JobInfo, idempotent=False)
+    workspace_orientation = _Post(
+        "workspace/orientation", OrientationWorkspaceRequest, OrientationWorkspaceResponse
+    )
     trajectories_point_to_point = _Post(
         "trajectories/point-to-point", PointToPointRequest, TrajectoryResponse
     )
@@ -873,13 +877,22 @@ class Client(_Base):
     def workspace(
         self, robot_id: str, request: WorkspaceRequest | None = None, **fields: Any
     ) -> WorkspaceResponse:
-        """Synchronous (small) workspace map."""
+        """Synchronous (small) workspace map; ``interference=True`` (and
+        ``interference_margin`` [m]) adds the clearance layers."""
         return self._call(_Posts.workspace(robot_id, request, fields))
+
+    def orientation_workspace(
+        self, robot_id: str, request: OrientationWorkspaceRequest | None = None, **fields: Any
+    ) -> OrientationWorkspaceResponse:
+        """Synchronous (small) constant-/total-orientation or max-tilt map (``kind``,
+        ``half_angle``, ``rings``, ``azimuths``, ``yaws``, ``interference``, …)."""
+        return self._call(_Posts.workspace_orientation(robot_id, request, fields))
 
     def workspace_plot(
         self, robot_id: str, request: WorkspaceRequest | None = None, **fields: Any
     ) -> bytes:
-        """PNG of a synchronous workspace map."""
+        """PNG of a synchronous workspace map (with ``interference=True`` over a slice: the
+        wrench-feasible, clear and feasible ∧ clear panels with the obstacles hatched)."""
         return self._send(_Posts.workspace_plot(robot_id, request, fields)).content
 
     def job_plot(self, job_id: str) -> bytes:
@@ -902,6 +915,8 @@ class Client(_Base):
         plot: bool | None = None,
         orientations: Sequence[Sequence[float]] | None = None,
         orientation_mode: Literal["all", "any"] | None = None,
+        interference: bool | None = None,
+        interference_margin: float | None = None,
     ) -> JobInfo:
         """Workspace map as a job; follow it with :meth:`wait_job`.
 
@@ -918,7 +933,10 @@ class Client(_Base):
             model: geometric model (default: the robot's own).
             tolerance: [N]; include_points: return the per-point arrays; plot: render a PNG.
             orientations: (K, 3) XYZ Euler [rad] tried at every point;
-            orientation_mode: ``all`` (default) or ``any`` of them."""
+            orientation_mode: ``all`` (default) or ``any`` of them.
+            interference: add the clearance layers (``clear``, ``feasible_and_clear``,
+                ``worst_clearance`` per point and their fractions); interference_margin: a
+                point is clear when no clearance is below it [m]."""
         return self._call(
             _Posts.workspace_jobs(
                 robot_id,
@@ -935,6 +953,8 @@ class Client(_Base):
                     plot=plot,
                     orientations=orientations,
                     orientation_mode=orientation_mode,
+                    interference=interference,
+                    interference_margin=interference_margin,
                 ),
             )
         )
@@ -1613,6 +1633,11 @@ class AsyncClient(_Base):
     ) -> WorkspaceResponse:
         return await self._call(_Posts.workspace(robot_id, request, fields))
 
+    async def orientation_workspace(
+        self, robot_id: str, request: OrientationWorkspaceRequest | None = None, **fields: Any
+    ) -> OrientationWorkspaceResponse:
+        return await self._call(_Posts.workspace_orientation(robot_id, request, fields))
+
     async def workspace_plot(
         self, robot_id: str, request: WorkspaceRequest | None = None, **fields: Any
     ) -> bytes:
@@ -1637,6 +1662,8 @@ class AsyncClient(_Base):
         plot: bool | None = None,
         orientations: Sequence[Sequence[float]] | None = None,
         orientation_mode: Literal["all", "any"] | None = None,
+        interference: bool | None = None,
+        interference_margin: float | None = None,
     ) -> JobInfo:
         """Workspace map as a job; follow it with :meth:`wait_job`.
 
@@ -1653,7 +1680,10 @@ class AsyncClient(_Base):
             model: geometric model (default: the robot's own).
             tolerance: [N]; include_points: return the per-point arrays; plot: render a PNG.
             orientations: (K, 3) XYZ Euler [rad] tried at every point;
-            orientation_mode: ``all`` (default) or ``any`` of them."""
+            orientation_mode: ``all`` (default) or ``any`` of them.
+            interference: add the clearance layers (``clear``, ``feasible_and_clear``,
+                ``worst_clearance`` per point and their fractions); interference_margin: a
+                point is clear when no clearance is below it [m]."""
         return await self._call(
             _Posts.workspace_jobs(
                 robot_id,
@@ -1670,6 +1700,8 @@ class AsyncClient(_Base):
                     plot=plot,
                     orientations=orientations,
                     orientation_mode=orientation_mode,
+                    interference=interference,
+                    interference_margin=interference_margin,
                 ),
             )
         )
