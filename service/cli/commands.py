@@ -13,6 +13,7 @@
     cdpr workspace ROBOT [--slice z=1.5] [--grid 20 20 20] [--job] [--plot out.png]
                    [--orientation constant|total|max_tilt [--half-angle 0.3] [--rings 3]
                     [--azimuths 8] [--yaws 0 ..] [--euler φx φy φz]]   (orientation: a job)
+                   [--interference [--margin M]]   (the clear and feasible ∧ clear layers)
     cdpr trajectory ROBOT (--to x y z φx φy φz | --reference NAME | --gcode FILE) [--out f.json]
     cdpr estop ROBOT --pose ... --twist ... [--strategy window --window 0.5]
                    [--strategy optimal [--objective distance|time|weighted --time-weight w]]
@@ -278,6 +279,8 @@ def cmd_workspace(args: argparse.Namespace) -> int:
     }
     if args.remove_cable is not None:
         body["remove_cable"] = args.remove_cable
+    if args.interference or args.margin is not None:
+        body |= {"interference": True, "interference_margin": args.margin or 0.0}
     with _client(args) as c:
         if args.orientation:
             body |= {
@@ -673,6 +676,20 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--azimuths", type=int, default=8, help="tilt directions per ring")
     q.add_argument("--yaws", type=float, nargs="+", default=[0.0], help="yaw angles [rad]")
     q.add_argument("--euler", **_floats(3), help="the orientation of --orientation constant [rad]")
+    q.add_argument(
+        "--interference",
+        action="store_true",
+        help="add the clearance layers: clear (no clearance of cables, platform and obstacles "
+        "below --margin) and feasible and clear, with their fractions; the PNG of a slice "
+        "shows the three layers with the obstacles hatched",
+    )
+    q.add_argument(
+        "--margin",
+        type=float,
+        default=None,
+        metavar="M",
+        help="clearance margin [m] of --interference (default 0; implies --interference)",
+    )
     q = robot_cmd("trajectory", cmd_trajectory, "jerk-limited trajectory")
     q.add_argument(
         "--to",

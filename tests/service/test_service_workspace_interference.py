@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import copy
 import struct
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -226,3 +227,30 @@ def test_png_route_draws_the_three_layers(client: TestClient, cell: str) -> None
     plain = client.post(f"{API}/{cell}/workspace/plot", json={"region": SLICE})
     assert _png_width(r.content) == 1430  # three panels, 13 in at 110 dpi
     assert _png_width(plain.content) < 1430
+
+
+def test_cli_interference_map(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``cdpr workspace ROBOT --slice … --interference --margin M`` (in-process): the fractions
+    of the layers; an orientation map with ``--margin`` alone (it implies the layer)."""
+    import json
+
+    from service.cli import main
+
+    base = ["--local", "--db", str(tmp_path / "cli.sqlite3")]
+    png = tmp_path / "clear.png"
+    args = ["workspace", "rowc", "--slice", "z=0.45", "--shape", "8", "6"]
+    assert main([*base, *args, "--interference", "--margin", "0.001", "--plot", str(png)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["interference_margin"] == 0.001
+    assert out["clear_fraction"] == 0.0  # ROWC's crossing pairs meet at zero orientation
+    assert out["feasible_and_clear_fraction"] == 0.0
+    assert _png_width(png.read_bytes()) == 1430
+    assert main([*base, *args, "--orientation", "constant", "--euler", *map(str, YAW)]) == 0
+    assert "clear_fraction" not in json.loads(capsys.readouterr().out)
+    assert (
+        main(
+            [*base, *args, "--orientation", "constant", "--euler", *map(str, YAW), "--margin", "0"]
+        )
+        == 0
+    )
+    assert json.loads(capsys.readouterr().out)["clear_fraction"] > 0.0
