@@ -5,6 +5,7 @@ import { ApiError, api, coalesce, getToken, onModelTag, setToken } from "./api.j
 import { EstopView } from "./estop.js";
 import { FrameView } from "./frame3d.js";
 import { LiveView } from "./live.js";
+import { cableClearances, obstaclesOf } from "./obstacles.js";
 import { sagCurves } from "./sag.js";
 import {
   POSE_LABELS, S, WRENCH_LABELS, anchorPoints, capability, emit, exitPoints, frameBox,
@@ -232,6 +233,7 @@ async function selectRobot(id) {
   S.tensions = null;
   S.distribution = null;
   lastGeometry = null;  // the previous robot's: never drawn with this one's cables
+  lastClearance = null;
   const motion = { spatial: "spatial", point_mass: "point mass", planar: "planar" }[robot.motion]
     || robot.motion;
   $("robot-summary").textContent =
@@ -429,6 +431,7 @@ function showDefinition(robot) {
 // -- geometry and tensions at the pose -----------------------------------------------------------
 let frameView = null;
 let lastGeometry = null;
+let lastClearance = null;  // per cable {value [m], label} at the pose (POST /clearance)
 let lastPolygonD = null;
 
 function poseBody() {
@@ -447,24 +450,59 @@ async function updateGeometry() {
   cableTable();
 }
 
-/** Lengths, motor angles and the applied tensions per cable at the pose. */
+/** Every cable's clearance at the pose (POST /robots/{id}/clearance, every pair): the smallest
+ * over the pairs it is in, with that pair. A pose the service cannot check leaves none. */
+async function updateClearance() {
+  if (!S.robot) return;
+  const robot = S.robot;
+  const pose = S.pose.slice();
+  let resp = null;
+  try {
+    resp = await api(`/robots/${encodeURIComponent(robot.id)}/clearance`,
+      { method: "POST", body: { poses: [pose], model: S.model, detail: "pairs" } });
+  } catch (_) { resp = null; }
+  if (S.robot !== robot) return;
+  lastClearance = resp ? cableClearances(resp, robot.cables) : null;
+  const svg = $("frame-svg");
+  if (resp) {
+    svg.dataset.clearancePose = String(pose);  // the pose of the colours drawn (tests read it)
+    svg.dataset.worstClearance = resp.worst === null ? "" : String(resp.worst);
+    svg.dataset.interference = String(resp.interference);
+  } else {
+    delete svg.dataset.clearancePose;
+  }
+  drawFrame();
+  cableTable();
+}
+
+/** Lengths, motor angles, the applied tensions and the clearances per cable at the pose. */
 function cableTable() {
   const g = lastGeometry;
   if (!g) return;
   const t = S.tensions;
+  const cl = lastClearance;
   const table = $("cable-table");
   table.replaceChildren();
   const head = document.createElement("tr");
-  for (const h of ["cable", "length [m]", "motor [rad]", `tension [N] (${S.method})`]) {
+  for (const h of ["cable", "length [m]", "motor [rad]", `tension [N] (${S.method})`,
+    "clearance [mm]", "nearest"]) {
     const th = document.createElement("th"); th.textContent = h; head.appendChild(th);
   }
   table.appendChild(head);
   g.lengths.forEach((l, i) => {
     const tr = document.createElement("tr");
-    [String(i + 1), fmt(l, 4), fmt(g.motor_positions[i], 4), t ? fmt(t[i], 1) : "–"]
+    const c = cl && cl[i] ? cl[i] : { value: null, label: null };
+    [String(i + 1), fmt(l, 4), fmt(g.motor_positions[i], 4), t ? fmt(t[i], 1) : "–",
+      c.value === null ? "–" : fmt(1000 * c.value, 2), c.label || "–"]
       .forEach((v) => { const td = document.createElement("td"); td.textContent = v; tr.appendChild(td); });
     table.appendChild(tr);
   });
+}
+
+const obstacleCache = new WeakMap();
+function obstaclesFor(robot) {
+  if (!obstacleCache.has(robot)) obstacleCache.set(robot, obstaclesOf(robot));
+  return obstacleCache.get(robot);
 }
 
 function drawFrame() {
@@ -473,8 +511,14 @@ function drawFrame() {
   frameView.set({
     exits: exitPoints(S.robot), box: frameBox(S.robot), pose: S.pose, geometry: g,
     platformAnchors: platformAnchorsOf(S.robot), tensions: S.tensions, tMin: S.tMin, tMax: S.tMax,
-    sag: sagOf(),
+    sag: sagOf(), obstacles: obstaclesFor(S.robot), colourBy: $("cable-colour").value,
+    clearance: lastClearance && lastClearance.length === S.robot.cables ? lastClearance : null,
+    margin: 0,
   });
+  const byClearance = $("cable-colour").value === "clearance";
+  $("legend-tension").hidden = byClearance;
+  $("legend-clearance").hidden = !byClearance;
+  $("legend-obstacles").hidden = obstaclesFor(S.robot).length === 0;
 }
 
 /** The sagging cables at the pose (catenary robots with an applicable answer), else null. */
@@ -596,7 +640,7 @@ async function updateTension() {
 
 const refresh = coalesce(async () => {
   try {
-    await Promise.all([updateTension(), updateGeometry()]);
+    await Promise.all([updateTension(), updateGeometry(), updateClearance()]);
   } catch (err) {
     notice(describe(err));
   }
@@ -617,6 +661,7 @@ async function main() {
   initOptions();
   buildWrenchControls();
   frameView = new FrameView($("frame-svg"));
+  $("cable-colour").addEventListener("change", () => drawFrame());
   onModelTag(seenModel);
   const ctx = { notice, setBanner, describe, onTab, activeTab, seenModel };
   new WorkspaceView(ctx);

@@ -6,8 +6,11 @@
 // anchors (distances are the same in F_p and F_b), so no rotation is computed here. A point
 // mass is one point (its cables meet there); a planar robot is drawn in its plane (the flat
 // frame box, seen from above at first). Sagging cables (catenary robots) are drawn as the
-// curves of sag.js when the scene has them, straight chords otherwise.
+// curves of sag.js when the scene has them, straight chords otherwise. The cell's obstacles
+// (obstacles.js) are drawn as their outlines; the cables are coloured by their tension or, when
+// the scene says so, by their clearance at the pose (POST /robots/{id}/clearance).
 
+import { CLEARANCE_COLOURS, clearanceClass, hull2d, polygonD } from "./obstacles.js";
 import { clear, el } from "./svg.js";
 
 const W = 640;
@@ -85,7 +88,9 @@ export class FrameView {
   /**
    * scene: { exits: (m,3) A_i, box: {min, max} | null, pose: (6), geometry: GeometryResponse |
    * null, platformAnchors: (m,3) b_i, tensions: (m) | null, tMin: (m), tMax: (m),
-   * sag: (m) curves of sag.js | null (catenary cables) }
+   * sag: (m) curves of sag.js | null (catenary cables), obstacles: [{name, shape, points,
+   * edges}] (obstacles.js), colourBy: "tension" | "clearance", clearance: (m) {value [m],
+   * label} | null, margin [m] }
    */
   set(scene) {
     this.scene = scene;
@@ -94,6 +99,7 @@ export class FrameView {
       this.edgesFor = scene.platformAnchors;
       const pts = [...scene.exits];
       if (scene.box) pts.push(scene.box.min, scene.box.max);
+      for (const ob of scene.obstacles || []) pts.push(...ob.points);
       const lo = [0, 1, 2].map((k) => Math.min(...pts.map((p) => p[k])));
       const hi = [0, 1, 2].map((k) => Math.max(...pts.map((p) => p[k])));
       this.centre = lo.map((v, k) => (v + hi[k]) / 2);
@@ -130,13 +136,18 @@ export class FrameView {
     this.line(o, [o[0] + len, o[1], o[2]], { class: "axis-x" });
     this.line(o, [o[0], o[1] + len, o[2]], { class: "axis-y" });
     this.line(o, [o[0], o[1], o[2] + len], { class: "axis-z" });
+    for (const ob of sc.obstacles || []) this.drawObstacle(ob);
     const g = sc.geometry;
     const p = sc.pose.slice(0, 3);
     if (g) {
       const anchors = g.anchors.map((a) => [p[0] + a[0], p[1] + a[1], p[2] + a[2]]);
       g.exit_points.forEach((a, i) => {
         const t = sc.tensions ? sc.tensions[i] : null;
-        const stroke = tensionColour(t, sc.tMin[i], sc.tMax[i]);
+        const cl = sc.clearance ? sc.clearance[i] : null;
+        const byClearance = sc.colourBy === "clearance";
+        const stroke = byClearance
+          ? CLEARANCE_COLOURS[clearanceClass(cl ? cl.value : null, sc.margin || 0)]
+          : tensionColour(t, sc.tMin[i], sc.tMax[i]);
         const curve = sc.sag ? sc.sag[i] : null;
         if (curve && !curve.straight) {
           const d = curve.points.map((q, k) => {
@@ -150,6 +161,12 @@ export class FrameView {
             + (curve.answerSag === null ? "" : ` (answer: ${curve.answerSag.toFixed(3)} m)`));
         } else {
           this.line(a, anchors[i], { class: "cable-line", stroke, "data-cable": i + 1 });
+        }
+        const node = svg.lastChild;
+        if (cl && cl.value !== null) {
+          node.setAttribute("data-clearance", cl.value.toFixed(6));
+          el("title", {}, node, `cable ${i + 1}: clearance ${(1000 * cl.value).toFixed(2)} mm`
+            + ` (${cl.label})`);
         }
       });
       for (const [i, j] of this.edges) this.line(anchors[i], anchors[j], { class: "platform-edge" });
@@ -171,6 +188,20 @@ export class FrameView {
       el("title", {}, svg.lastChild, `A${i + 1} = [${a.map((v) => v.toFixed(3)).join(", ")}] m`);
       el("text", { x: x + 7, y: y - 6, class: "tick" }, svg, `A${i + 1}`);
     });
+  }
+
+  /** An obstacle's outline (the hull of its projected surface points) and its edges. */
+  drawObstacle(ob) {
+    const flat = ob.points.map((q) => this.project(q));
+    const d = polygonD(hull2d(flat));
+    el("path", { d, class: "obstacle", "data-obstacle": ob.name, "data-shape": ob.shape }, this.svg);
+    el("title", {}, this.svg.lastChild, `obstacle ${ob.name} (${ob.shape})`);
+    for (const [i, j] of ob.edges) {
+      el("line", { x1: flat[i][0], y1: flat[i][1], x2: flat[j][0], y2: flat[j][1],
+        class: "obstacle-edge" }, this.svg);
+    }
+    const c = flat.reduce((acc, q) => [acc[0] + q[0] / flat.length, acc[1] + q[1] / flat.length], [0, 0]);
+    el("text", { x: c[0], y: c[1], class: "obstacle-label", "text-anchor": "middle" }, this.svg, ob.name);
   }
 
   drawBox(box) {

@@ -2,9 +2,13 @@
 // the progress while it runs (GET /jobs/{id}), cancel it (DELETE /jobs/{id}), draw the result
 // (GET /jobs/{id}/result) and the server's PNG (GET /jobs/{id}/plot.png, fetched with the token).
 // Where the capability table serves orientation maps (spatial platforms), a synchronous
-// maximum-tilt map of the same slice (POST /robots/{id}/workspace/orientation).
+// maximum-tilt map of the same slice (POST /robots/{id}/workspace/orientation). With the
+// clearance layer on, the maps also carry `clear` (no clearance of cables, platform and
+// obstacles below the margin) and `feasible_and_clear`; the layer select picks what is drawn,
+// and the obstacles' outlines in the slice plane are drawn over it.
 
 import { api, apiRaw } from "./api.js";
+import { hull2d, obstaclesOf, polygonD } from "./obstacles.js";
 import { S, exitPoints, subscribe } from "./state.js";
 import { axes, clear, el, extent, fmt, kvTable } from "./svg.js";
 
@@ -38,6 +42,7 @@ export class WorkspaceView {
     $("ws-axis").addEventListener("change", () => this.defaultLevel());
     $("ws-jobs-refresh").addEventListener("click", () => this.listJobs());
     $("ow-submit").addEventListener("click", () => this.tiltMap());
+    $("ws-layer").addEventListener("change", () => { if (this.result) this.draw(); });
     ctx.onTab((name) => { if (name === "workspace") this.listJobs(); });
     subscribe((kind) => {
       if (kind === "robot") this.robotChanged();
@@ -149,8 +154,16 @@ export class WorkspaceView {
     };
     const rc = $("ws-remove").value;
     if (rc !== "") body.remove_cable = Number(rc);
+    Object.assign(body, this.interference());
     if (S.wrench.some((v) => v !== 0)) body.external_wrench_box = { min: S.wrench, max: S.wrench };
     return body;
+  }
+
+  /** The clearance-layer fields of a request ({} when the layer is off). */
+  interference() {
+    if (!$("ws-interference").checked) return {};
+    const mm = Number($("ws-margin").value);
+    return { interference: true, interference_margin: Number.isFinite(mm) ? mm / 1000 : 0 };
   }
 
   async submit() {
@@ -240,6 +253,11 @@ export class WorkspaceView {
       ["slice", `${this.request_.region.axis} = ${fmt(this.request_.region.value)} m, `
         + `${r.shape.join(" × ")} points`],
       ["feasible fraction", `${fmt(100 * r.feasible_fraction, 1)} %`],
+      ...(r.clear_fraction === null || r.clear_fraction === undefined ? [] : [
+        ["clear fraction", `${fmt(100 * r.clear_fraction, 1)} % (margin `
+          + `${fmt(1000 * r.interference_margin, 2)} mm)`],
+        ["feasible ∧ clear", `${fmt(100 * r.feasible_and_clear_fraction, 1)} %`],
+      ]),
       ["feasible area [m²]", fmt(r.feasible_area)],
       ["LP fallbacks", String(r.lp_fallbacks)],
       ["server time [s]", fmt(r.elapsed_s, 2)],
@@ -267,8 +285,9 @@ export class WorkspaceView {
     const body = {
       kind: "max_tilt", half_angle: half, rings: 3, azimuths: 8, yaws: [S.pose[5]],
       region: { kind: "slice", axis, value: Number($("ws-value").value), shape: [n, n] },
-      model: S.model, include_points: true,
+      model: S.model, include_points: true, ...this.interference(),
     };
+    const byClear = body.interference === true && $("ws-layer").value !== "feasible";
     $("ow-state").textContent = "computing…";
     let res;
     try {
@@ -299,7 +318,8 @@ export class WorkspaceView {
       equal: true });
     const cw = Math.abs(X(da) - X(0)) + 0.5;
     const ch = Math.abs(Y(0) - Y(db)) + 0.5;
-    const tilts = res.max_tilt || [];
+    const tilts = (byClear ? res.max_clear_tilt : res.max_tilt) || [];
+    svg.dataset.layer = byClear ? "max_clear_tilt" : "max_tilt";
     pts.forEach((p, i) => {
       const t = tilts[i];
       const attrs = { x: X(p[a]) - cw / 2, y: Y(p[b]) - ch / 2, width: cw, height: ch };
@@ -311,14 +331,17 @@ export class WorkspaceView {
         el("rect", { ...attrs, fill: `rgb(${g.join(",")})`, class: "cell-on tilt-cell" }, svg);
       }
       el("title", {}, svg.lastChild, t === null || t === undefined ? "not even upright"
-        : `largest feasible tilt ${fmt(t, 3)} rad`);
+        : `largest ${byClear ? "feasible and clear" : "feasible"} tilt ${fmt(t, 3)} rad`);
     });
     el("circle", { cx: X(S.pose[a]), cy: Y(S.pose[b]), r: 6, class: "here" }, svg);
     svg.dataset.cells = String(pts.length);
     const reached = res.tilt_reached_fraction || [];
     $("ow-state").textContent = `${res.n_orientations} orientations × ${res.n_points} points: `
       + `upright feasible at ${fmt(100 * (reached[0] || 0), 1)} %, `
-      + `the whole cone (${fmt(half, 2)} rad) at ${fmt(100 * res.feasible_fraction, 1)} %`;
+      + `the whole cone (${fmt(half, 2)} rad) at ${fmt(100 * res.feasible_fraction, 1)} %`
+      + (res.clear_fraction === null || res.clear_fraction === undefined ? ""
+        : `; clear at every orientation at ${fmt(100 * res.clear_fraction, 1)} %`
+          + (byClear ? " (drawn: the largest feasible and clear tilt)" : ""));
   }
 
   draw() {
@@ -350,25 +373,55 @@ export class WorkspaceView {
     const mmax = margins.length ? Math.max(...margins) : 1;
     const cw = Math.abs(X(da) - X(0)) + 0.5;
     const ch = Math.abs(Y(0) - Y(db)) + 0.5;
+    const want = $("ws-layer").value;
+    const layer = want !== "feasible" && Array.isArray(r[want]) ? want : "feasible";
+    const mask = r[layer];
+    const LAYER_FILL = { clear: "rgb(21,101,192)", feasible_and_clear: "rgb(106,27,154)" };
     r.points.forEach((p, i) => {
       const x = X(p[a]) - cw / 2;
       const y = Y(p[b]) - ch / 2;
-      if (r.feasible[i]) {
+      if (mask[i] && layer === "feasible") {
         const m = r.margin ? r.margin[i] : null;
         const f = m === null ? 1 : Math.max(0.15, Math.min(1, m / mmax));
         const g = [Math.round(200 - 154 * f), Math.round(230 - 105 * f), Math.round(201 - 151 * f)];
         el("rect", { x, y, width: cw, height: ch, fill: `rgb(${g.join(",")})`, class: "cell-on" }, svg);
+      } else if (mask[i]) {
+        el("rect", { x, y, width: cw, height: ch, fill: LAYER_FILL[layer], class: "cell-on" }, svg);
       } else {
         el("rect", { x, y, width: cw, height: ch, class: "cell-off" }, svg);
       }
+      if (r.worst_clearance && r.worst_clearance[i] !== null && r.worst_clearance[i] !== undefined) {
+        el("title", {}, svg.lastChild, `worst clearance ${fmt(1000 * r.worst_clearance[i], 2)} mm`
+          + (r.worst_clearance[i] >= r.interference_margin ? " or more" : ""));
+      }
     });
+    svg.dataset.layer = layer;
+    const value = this.request_.region.value;
+    for (const ob of obstaclesOf(S.robot)) {
+      const k = 3 - a - b;  // the slice axis: outline where the solid spans the level
+      const along = ob.points.map((q) => q[k]);
+      const cut = Math.min(...along) <= value && value <= Math.max(...along);
+      el("path", { d: polygonD(hull2d(ob.points.map((q) => [X(q[a]), Y(q[b])]))),
+        class: cut ? "obstacle" : "obstacle obstacle-off", "data-obstacle": ob.name }, svg);
+      el("title", {}, svg.lastChild, `obstacle ${ob.name}` + (cut ? "" : " (not in this slice)"));
+    }
     exitPoints(S.robot).forEach((p, i) => {
       el("circle", { cx: X(p[a]), cy: Y(p[b]), r: 4, class: "exit-pt" }, svg);
       el("text", { x: X(p[a]) + 6, y: Y(p[b]) - 5, class: "tick" }, svg, `A${i + 1}`);
     });
     el("circle", { cx: X(S.pose[a]), cy: Y(S.pose[b]), r: 6, class: "here" }, svg);
+    const LEGEND = { feasible: ["feas", "feasible (darker: more margin)"],
+      clear: ["clear-layer", "clear"], feasible_and_clear: ["both-layer", "feasible ∧ clear"] };
+    const [cls, text] = LEGEND[layer];
+    const item = $("ws-legend-layer");
+    item.replaceChildren();
+    const swatch = document.createElement("span");
+    swatch.className = `lg ${cls}`;
+    item.append(swatch, text);
+    const fraction = layer === "feasible" ? r.feasible_fraction : r[`${layer}_fraction`];
     $("ws-caption").textContent = `(${axis} = ${fmt(this.request_.region.value)} m, `
-      + `${fmt(100 * r.feasible_fraction, 1)} % feasible)`;
+      + `${fmt(100 * r.feasible_fraction, 1)} % feasible`
+      + (layer === "feasible" ? ")" : `, ${fmt(100 * fraction, 1)} % ${text})`);
     svg.dataset.cells = String(r.points.length);
   }
 }
