@@ -49,10 +49,13 @@ def client(tmp_path: Path, cluster: Any) -> Iterator[TestClient]:
 
 
 def _finished(c: TestClient, job_id: str) -> dict[str, Any]:
-    return wait_until(
-        lambda: (i := c.get(f"/api/v1/jobs/{job_id}").json())["state"] in TERMINAL and i,
-        "the job finished",
-    )
+    def done() -> dict[str, Any] | None:
+        info: dict[str, Any] = c.get(f"/api/v1/jobs/{job_id}").json()
+        return info if info["state"] in TERMINAL else None
+
+    got = wait_until(done, "the job finished")
+    assert got is not None
+    return got
 
 
 def _local(kind: str, body: dict[str, Any], executor: Any) -> dict[str, Any]:

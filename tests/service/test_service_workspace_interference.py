@@ -41,7 +41,9 @@ def cell(client: TestClient) -> str:
     return ROBOT
 
 
-def _clearance_of(client: TestClient, robot: str, points: list[list[float]], o: list[float]):
+def _clearance_of(
+    client: TestClient, robot: str, points: list[list[float]], o: list[float]
+) -> tuple[list[bool], list[float]]:
     poses = [p[:3] + o for p in points]
     j = client.post(
         f"{API}/{robot}/clearance", json={"poses": poses, "margin": MARGIN, "detail": "worst"}
@@ -50,14 +52,12 @@ def _clearance_of(client: TestClient, robot: str, points: list[list[float]], o: 
 
 
 def _finished(client: TestClient, job_id: str) -> dict[str, Any]:
-    info = wait_until(
-        lambda: (
-            (i := client.get(f"/api/v1/jobs/{job_id}").json())["state"]
-            in ("succeeded", "failed", "cancelled")
-            and i
-        ),
-        "the job finished",
-    )
+    def done() -> dict[str, Any] | None:
+        got: dict[str, Any] = client.get(f"/api/v1/jobs/{job_id}").json()
+        return got if got["state"] in ("succeeded", "failed", "cancelled") else None
+
+    info = wait_until(done, "the job finished")
+    assert info is not None
     assert info["state"] == "succeeded", info["error"]
     return client.get(f"/api/v1/jobs/{job_id}/result").json()["result"]
 

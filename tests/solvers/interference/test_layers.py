@@ -106,8 +106,11 @@ def test_orientations_fold_every_or_one(mode: str) -> None:
     np.testing.assert_array_equal(wmap.feasible_and_clear, fold(both_k, axis=0))
     best = worst.min(axis=0) if mode == "all" else worst.max(axis=0)
     below = best < MARGIN
+    assert wmap.worst_clearance is not None
     np.testing.assert_array_equal(wmap.worst_clearance[below], best[below])
     assert not clear_k[0].any()  # zero orientation: the crossing pairs meet everywhere
+    assert wmap.clear is not None
+    assert wmap.feasible_and_clear is not None
     if mode == "any":
         assert wmap.clear.any()
         assert wmap.feasible_and_clear.sum() <= (wmap.feasible & wmap.clear).sum()
@@ -124,6 +127,7 @@ def test_executors_and_task_sizes_agree() -> None:
     b = compute_map(robot, spec, executor=ProcessExecutor(max_workers=2), task_size=13, **kw)
     for name in ("feasible", "margin", "clear", "feasible_and_clear", "worst_clearance"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert spec.poses is not None
     exact = clearances(robot, spec.poses, margin=0.002)
     np.testing.assert_array_equal(a.clear, ~exact.interference)
 
