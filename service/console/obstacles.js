@@ -147,6 +147,12 @@ export function clearanceClass(c, margin = 0) {
   return "clear";
 }
 
+/** A pair's label with the cables numbered as the console shows them (1-based): the service's
+ * 'cables[0]–column' reads 'cable 1–column'. */
+export function pairLabel(label) {
+  return String(label).replace(/cables\[(\d+)\]/g, (_, k) => `cable ${Number(k) + 1}`);
+}
+
 /** Per cable (m): its smallest clearance [m] over every pair it is in and that pair's label,
  * from a ClearanceResponse of one pose with detail 'pairs'. */
 export function cableClearances(resp, m) {
@@ -156,7 +162,7 @@ export function cableClearances(resp, m) {
   resp.pairs.forEach((pair, k) => {
     const c = pose.clearances[k];
     for (const i of pair.cables) {
-      if (i < m && (out[i].value === null || c < out[i].value)) out[i] = { value: c, label: pair.label };
+      if (i < m && (out[i].value === null || c < out[i].value)) out[i] = { value: c, label: pairLabel(pair.label) };
     }
   });
   return out;

@@ -320,6 +320,9 @@ export class WorkspaceView {
     const ch = Math.abs(Y(0) - Y(db)) + 0.5;
     const tilts = (byClear ? res.max_clear_tilt : res.max_tilt) || [];
     svg.dataset.layer = byClear ? "max_clear_tilt" : "max_tilt";
+    $("ow-legend").querySelector(".item").lastChild.textContent = byClear
+      ? "feasible and clear up to a tilt (darker: up to the whole cone)"
+      : "feasible up to a tilt (darker: up to the whole cone)";
     pts.forEach((p, i) => {
       const t = tilts[i];
       const attrs = { x: X(p[a]) - cw / 2, y: Y(p[b]) - ch / 2, width: cw, height: ch };

@@ -158,7 +158,9 @@ def test_frame_draws_obstacles_and_colours_cables_by_clearance(
     # the table lists each cable's clearance [mm] and its nearest solid
     rows = page.locator("#cable-table tr")
     assert rows.count() == 9
-    assert "cables[" in rows.nth(1).inner_text()
+    first = rows.nth(1).inner_text()
+    assert "cable " in first  # the nearest solid, cables numbered from 1 as in the table
+    assert "cables[" not in first
     # move the pose toward the column: the colours follow (a new clearance answer)
     slider = page.locator("#pose-0")
     slider.focus()

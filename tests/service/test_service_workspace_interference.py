@@ -227,6 +227,29 @@ def test_png_route_draws_the_three_layers(client: TestClient, cell: str) -> None
     plain = client.post(f"{API}/{cell}/workspace/plot", json={"region": SLICE})
     assert _png_width(r.content) == 1430  # three panels, 13 in at 110 dpi
     assert _png_width(plain.content) < 1430
+    grid = client.post(
+        f"{API}/{cell}/workspace/plot",
+        json={"region": {"kind": "grid", "shape": [4, 4, 3]}, "interference": True},
+    )
+    assert grid.status_code == 200, grid.text
+    assert _png_width(grid.content) > 0  # a grid: its layers of the feasible ∧ clear points
+    orient = client.post(
+        f"{API}/{cell}/workspace/orientation",
+        json={
+            "region": SLICE,
+            "kind": "total",
+            "half_angle": 0.05,
+            "rings": 1,
+            "azimuths": 4,
+            "yaws": [0.05],
+            "interference": True,
+            "plot": True,
+        },
+    )
+    assert orient.status_code == 200, orient.text
+    import base64
+
+    assert _png_width(base64.b64decode(orient.json()["plot_png_base64"])) == 1430
 
 
 def test_cli_interference_map(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
