@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, Field
 
@@ -36,6 +36,11 @@ class PayloadRequest(WireModel):
     model: GeometricModel | None = Field(default=None, description=OWN_MODEL)
     bounds: bool = Field(default=True, description="m > 0, CoM inside the platform box")
     tension_std: float | None = Field(default=None, gt=0, le=MAX_TENSION, description="[N]")
+    tension_at: Literal["exit", "anchor"] | None = Field(
+        default=None,
+        description="catenary robots: where the tensions are measured, exit (default: "
+        "winch or exit sensor) or anchor (platform load cell); straight cables: no effect",
+    )
 
 
 class PayloadResponse(BaseModel):
@@ -72,6 +77,11 @@ class SessionCreateRequest(WireModel):
     model: GeometricModel | None = Field(default=None, description=OWN_MODEL)
     bounds: bool = True
     tension_std: float | None = Field(default=None, gt=0, le=MAX_TENSION, description="[N]")
+    tension_at: Literal["exit", "anchor"] | None = Field(
+        default=None,
+        description="catenary robots: where the tensions are measured, exit (default: "
+        "winch or exit sensor) or anchor (platform load cell); straight cables: no effect",
+    )
 
 
 class SessionSample(WireModel):

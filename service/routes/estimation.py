@@ -144,6 +144,7 @@ def payload(body: PayloadRequest, rec: RobotDep) -> PayloadResponse:
                 model=body.model or robot.own_model,
                 accelerations=acc,
                 tension_std=body.tension_std,
+                tension_at=body.tension_at or "exit",
             )
         )
     e = estimate_payload(
@@ -154,6 +155,7 @@ def payload(body: PayloadRequest, rec: RobotDep) -> PayloadResponse:
         accelerations=acc,
         bounds=body.bounds,
         tension_std=body.tension_std,
+        tension_at=body.tension_at or "exit",
     )
     return payload_response(e)
 
@@ -278,6 +280,8 @@ def create_session(
     body: SessionCreateRequest, rec: RobotDep, state: StateDep, caller: CallerDep, request: Request
 ) -> SessionInfo:
     config = with_own_model(body, rec.robot).model_dump()
+    if config.get("tension_at") is None:  # stored only when given (older configs lack it)
+        config.pop("tension_at", None)
     est = RecursivePayloadEstimator(rec.robot, **config)  # validates the options
     host = request.client.host if request.client else "-"
     row = EstimationStore(state.db).create(rec.id, rec.version, config, owner_key(caller, host))

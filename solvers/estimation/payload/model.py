@@ -20,6 +20,7 @@ from models.kinematics import GeometricModel
 from models.robot import GRAVITY, Robot
 from models.rotation import euler_xyz_to_matrix, rotation_tuple, skew
 from solvers.estimation.payload.linalg import spd_solve
+from solvers.estimation.sag import measured_cables
 
 Array = npt.NDArray[np.float64]
 
@@ -196,6 +197,23 @@ def known_dynamics(
     return D + G @ theta_ref
 
 
+def cable_wrench(
+    robot: Robot, X: Array, t: Array, model: GeometricModel, tension_at: str = "exit"
+) -> tuple[Array, Array]:
+    """(the cables' wrench on the platform (N, 6) [N, N·m], its Jacobian with respect to the
+    measured tensions (N, 6, m)) at poses X (N, 6) with measured tensions t (N, m) [N].
+
+    Straight cables: (W t, W). Sagging cables (``robot.sags``): each cable's catenary from its
+    measured tension, taken at the exit or at the anchor (``tension_at``), pulls the platform
+    along its tangent at the anchor (:func:`solvers.estimation.sag.measured_cables`); the
+    Jacobian carries the tension noise into the wrench, so Σ_y = J diag(σ_t²) Jᵀ."""
+    if robot.sags:
+        mc = measured_cables(robot, X, t, model, tension_at)
+        return mc.wrench, mc.jacobian
+    W, _ = kernel(robot, model).batch(X)  # (N, 6, m)
+    return np.einsum("nij,nj->ni", W, t), W
+
+
 def information(
     robot: Robot,
     X: Array,
@@ -205,15 +223,17 @@ def information(
     acc: Array | None,
     twist: Array | None,
     theta_ref: Array | None = None,
+    tension_at: str = "exit",
 ) -> Information:
     """Per-sample information of N samples (vectorised; any motion).
 
     X (N, 6) poses, t (N, m) tensions [N], sigma_t (m,) or (N, m) [N]; acc, twist (N, 6) or
-    None; theta_ref the load of the known dynamics (None: nominal platform).
+    None; theta_ref the load of the known dynamics (None: nominal platform); tension_at where
+    sagging cables' tensions are measured (:func:`cable_wrench`).
     """
-    W, _ = kernel(robot, model).batch(X)  # (N, 6, m)
+    f_c, W = cable_wrench(robot, X, t, model, tension_at)
     R = euler_xyz_to_matrix(X[:, 3:])
-    y = -np.einsum("nij,nj->ni", W, t)
+    y = -f_c
     if acc is None and twist is None:
         G = regressor(R)
     else:
@@ -244,6 +264,7 @@ def fitted_tensions(
     sigma_t: Array,
     info: Information,
     theta: Array,
+    tension_at: str = "exit",
 ) -> Array:
     """The tensions the estimate θ (4,) or per sample (N, 4) predicts (N, m) [N]: the
     maximum-likelihood correction
@@ -252,8 +273,9 @@ def fitted_tensions(
 
     Under Gaussian noise the part of the noise t̂ keeps (Σ_t-orthogonal to the rows of W) is
     independent of the part that enters y: weights built from t̂ do not correlate with the
-    errors of y, which the weights from the measured t do (the relative-noise bias)."""
-    W, _ = kernel(robot, model).batch(X)  # (N, 6, m)
+    errors of y, which the weights from the measured t do (the relative-noise bias).
+    Sagging cables: W is the Jacobian of :func:`cable_wrench` (the first-order correction)."""
+    _, W = cable_wrench(robot, X, t, model, tension_at)
     s2 = sigma_t**2 if sigma_t.ndim == 1 else (sigma_t**2)[:, None, :]
     WS = W * s2  # W Σ_t (N, 6, m)
     Sigma = WS @ np.swapaxes(W, -1, -2)

@@ -48,6 +48,7 @@ from solvers.estimation.payload.uncertainty import (
     noise_variance,
     observability_status,
 )
+from solvers.estimation.sag import check_tension_at
 
 Array = npt.NDArray[np.float64]
 
@@ -71,6 +72,7 @@ def estimate_payload(
     twists: npt.ArrayLike | None = None,
     inertia_passes: int = 0,
     tension_noise: str = "absolute",
+    tension_at: str = "exit",
 ) -> PayloadEstimate:
     """Mass and CoM from N samples (one estimate over all of them; N = 1 is per sample).
 
@@ -98,15 +100,25 @@ def estimate_payload(
             the estimate predicts (:func:`~.model.fitted_tensions`), iterated from the
             measured ones: weights from the measured tensions correlate with their noise and
             bias the mass low (−0.1 kg at 1 %, −2.1 kg at 5 %, 615 kg, 5 poses).
+        tension_at: for a robot with sagging cables (``cable_model: catenary``), where the
+            tensions are measured: "exit" (default: the winch or a sensor at the exit point)
+            or "anchor" (at the platform). Each cable's catenary from its tension and chord
+            then gives its pull on the platform (:mod:`solvers.estimation.sag`); straight
+            cables have one tension, and the option does not matter.
     Returns:
         PayloadEstimate (status, std, covariance, per-component observability).
     """
     model = argcheck.geometric_model(model)  # at run time a caller may pass any string
     check_robot(robot)
+    check_tension_at(tension_at)
     if inertia_passes < 0:
         raise InvalidInputError("must be ≥ 0", "inertia_passes")
     static = accelerations is None and twists is None
-    if tension_noise == "absolute":
+    if robot.sags:  # the catenaries: the vectorised path (the compiled one is straight)
+        X, t = validate(robot, poses, tensions)
+        sigma_t, known = noise_std(robot, tension_std, tension_noise, t)
+        prior, box = nominal_theta(robot, prior_com), platform_box(robot, bounds)
+    elif tension_noise == "absolute":
         sigma_t, known, prior, box = absolute_noise_setup(robot, tension_std, prior_com, bounds)
         single = single_or_none(robot, poses, tensions) if static else None
         if single is not None:
@@ -120,28 +132,38 @@ def estimate_payload(
         X, t = validate(robot, poses, tensions)
         sigma_t, known = noise_std(robot, tension_std, tension_noise, t)
         prior, box = nominal_theta(robot, prior_com), platform_box(robot, bounds)
-        if static and X.shape[0] == 1:
+        if static and X.shape[0] == 1 and not robot.sags:
             return _single_relative(
                 robot, X, t, model, sigma_t, known, prior, box, min_mass, tension_std
             )
     acc = motion(accelerations, X.shape[0], "accelerations")
     twist = motion(twists, X.shape[0], "twists")
-    info = information(robot, X, t, model, sigma_t, acc, twist)
+    info = information(robot, X, t, model, sigma_t, acc, twist, tension_at=tension_at)
     est, theta = _estimate_from(info, prior, box, min_mass, known)
     ref: Array | None = None
     for _ in range(0 if static else inertia_passes):
         if not theta[0] > 0:
             break
         ref = theta
-        info = information(robot, X, t, model, sigma_t, acc, twist, theta_ref=ref)
+        info = information(
+            robot, X, t, model, sigma_t, acc, twist, theta_ref=ref, tension_at=tension_at
+        )
         est, theta = _estimate_from(info, prior, box, min_mass, known)
     if tension_noise == "absolute":
         return est
     for _ in range(RELATIVE_PASSES):  # weights from the predicted tensions
-        t_hat = fitted_tensions(robot, X, t, model, sigma_t, info, theta)
+        t_hat = fitted_tensions(robot, X, t, model, sigma_t, info, theta, tension_at)
         sigma_t, _ = noise_std(robot, tension_std, tension_noise, t_hat)
         info = information(
-            robot, X, t, model, sigma_t, acc, twist, theta_ref=None if ref is None else theta
+            robot,
+            X,
+            t,
+            model,
+            sigma_t,
+            acc,
+            twist,
+            theta_ref=None if ref is None else theta,
+            tension_at=tension_at,
         )
         est, new = _estimate_from(info, prior, box, min_mass, known)
         moved = float(np.abs(new - theta).max())

@@ -42,6 +42,7 @@ from solvers.estimation.payload.uncertainty import (
     observable_components,
     observable_directions,
 )
+from solvers.estimation.sag import check_tension_at
 
 Array = npt.NDArray[np.float64]
 
@@ -71,10 +72,14 @@ class RecursivePayloadEstimator:
         tension_std: float | npt.ArrayLike | None = None,
         min_mass: float = 1e-3,
         prior_com: npt.ArrayLike | None = None,
+        tension_at: str = "exit",
     ) -> None:
+        """``tension_at``: where a sagging robot's tensions are measured, "exit" or "anchor"
+        (:func:`~.one_shot.estimate_payload`); its samples take the vectorised path."""
         if not 0.0 < forgetting <= 1.0:
             raise InvalidInputError("must be in (0, 1]", "forgetting")
         check_robot(robot)
+        self.tension_at = check_tension_at(tension_at)
         self.robot = robot
         self.model = argcheck.geometric_model(model)
         self.forgetting = float(forgetting)
@@ -133,7 +138,7 @@ class RecursivePayloadEstimator:
         [ṗ, ω] (6,), F_b) and re-estimate. A static sample is one compiled CasADi evaluation
         (FunctionBuffer) plus a 4×4 numpy solve; with a motion, the vectorised numpy path."""
         single = None
-        if acceleration is None and twist is None:
+        if acceleration is None and twist is None and not self.robot.sags:
             single = single_or_none(self.robot, pose, tensions)
         if single is not None and self._buffer(single[0], single[1]):
             out = self._buffer.out
@@ -151,7 +156,9 @@ class RecursivePayloadEstimator:
             X, t = validate(self.robot, pose, tensions)
             acc = motion(acceleration, X.shape[0], "acceleration")
             tw = motion(twist, X.shape[0], "twist")
-            info = information(self.robot, X, t, self.model, self._sigma_t, acc, tw)
+            info = information(
+                self.robot, X, t, self.model, self._sigma_t, acc, tw, tension_at=self.tension_at
+            )
             new = info.augmented()
             self._last = (info.G.reshape(-1, 4), info.y.reshape(-1), 0.0)
             n_new = float(X.shape[0])

@@ -36,6 +36,7 @@ from models.kinematics import GeometricModel, check_planar_rates, on_plane, wren
 from models.robot import GRAVITY, Robot
 from solvers.estimation.payload.inputs import validate
 from solvers.estimation.payload.model import Observability, PayloadStatus
+from solvers.estimation.sag import check_tension_at, measured_cables
 
 Array = npt.NDArray[np.float64]
 #: relative eigenvalue of H below which a direction of θ is not identified
@@ -134,13 +135,17 @@ def estimate_payload_reduced(
     model: GeometricModel = "I",
     accelerations: npt.ArrayLike | None = None,
     tension_std: float | None = None,
+    tension_at: str = "exit",
 ) -> ReducedPayloadEstimate:
     """Mass (and for a planar robot the in-plane CoM and J) from N samples (module doc).
 
     Args:
         poses (N, 6) [m, rad] (planar: on the plane); tensions (N, m) [N] measured;
         accelerations (N, 6) [m/s², rad/s²] in F_b or None (static samples);
-        tension_std σ_t [N] (None: the scale is estimated from the residuals).
+        tension_std σ_t [N] (None: the scale is estimated from the residuals);
+        tension_at where a sagging robot's tensions are measured, "exit" or "anchor": each
+        cable's catenary then gives its pull on the platform, y the sum of those pulls and
+        W their Jacobian in the measured tensions (:mod:`solvers.estimation.sag`).
     Raises:
         UnsupportedError: a spatial robot; InvalidInputError: shapes, non-finite values.
     """
@@ -156,8 +161,14 @@ def estimate_payload_reduced(
     if tension_std is not None and not (np.isfinite(tension_std) and tension_std > 0):
         raise InvalidInputError("must be finite and > 0 [N]", "tension_std")
     on_plane(robot, X, "poses")
-    W = np.asarray(wrench_matrix(robot, X, model)).reshape(n, robot.dof, robot.m)
-    y = np.einsum("kdm,km->kd", W, t)
+    check_tension_at(tension_at)
+    if robot.sags:
+        mc = measured_cables(robot, X, t, model, tension_at)
+        W = robot.rows_of(mc.jacobian, axis=-2)
+        y = robot.rows_of(mc.wrench)
+    else:
+        W = np.asarray(wrench_matrix(robot, X, model)).reshape(n, robot.dof, robot.m)
+        y = np.einsum("kdm,km->kd", W, t)
     G = reduced_regressor(robot, X, acc)
     Sy = np.einsum("kdm,kem->kde", W, W)  # Σ_y / σ² (unit cable noise)
     Si = np.linalg.pinv(Sy, hermitian=True)

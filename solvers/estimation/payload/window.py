@@ -30,6 +30,7 @@ from solvers.estimation.payload.uncertainty import (
     guarded_mass,
     observability_status,
 )
+from solvers.estimation.sag import check_tension_at
 
 Array = npt.NDArray[np.float64]
 
@@ -50,6 +51,7 @@ def estimate_payload_series(
     prior_com: npt.ArrayLike | None = None,
     twists: npt.ArrayLike | None = None,
     tension_noise: str = "absolute",
+    tension_at: str = "exit",
 ) -> PayloadSeries:
     """Per-sample (window = 1) or sliding-window estimates along N samples, vectorised.
 
@@ -60,10 +62,12 @@ def estimate_payload_series(
     passes, ``RELATIVE_SERIES_PASSES``); sample j's come from the last window that contains it
     (ending at min(j + window − 1, N − 1)), the one with the most information about it, so a
     weight may use up to window − 1 later samples (this is a batch over stored samples; the
-    on-line estimator is :class:`~.recursive.RecursivePayloadEstimator`).
+    on-line estimator is :class:`~.recursive.RecursivePayloadEstimator`). ``tension_at``:
+    where a sagging robot's tensions are measured (``estimate_payload``).
     """
     model = check_model(model)  # at run time a caller may pass any string
     check_robot(robot)
+    check_tension_at(tension_at)
     if window < 1:
         raise InvalidInputError("must be ≥ 1", "window")
     X, t = validate(robot, poses, tensions)
@@ -71,7 +75,7 @@ def estimate_payload_series(
     sigma_t, known = noise_std(robot, tension_std, tension_noise, t)
     acc = motion(accelerations, n, "accelerations")
     twist = motion(twists, n, "twists")
-    info = information(robot, X, t, model, sigma_t, acc, twist)
+    info = information(robot, X, t, model, sigma_t, acc, twist, tension_at=tension_at)
 
     def windowed(a: Array) -> Array:
         c = np.cumsum(a, axis=0)
@@ -95,9 +99,9 @@ def estimate_payload_series(
     for _ in range(RELATIVE_SERIES_PASSES if tension_noise == "relative" else 0):
         last = np.minimum(np.arange(n) + window - 1, n - 1)
         theta = np.c_[series.mass, series.mass[:, None] * series.com][last]
-        t_hat = fitted_tensions(robot, X, t, model, sigma_t, info, theta)
+        t_hat = fitted_tensions(robot, X, t, model, sigma_t, info, theta, tension_at)
         sigma_t, _ = noise_std(robot, tension_std, tension_noise, t_hat)
-        info = information(robot, X, t, model, sigma_t, acc, twist)
+        info = information(robot, X, t, model, sigma_t, acc, twist, tension_at=tension_at)
         series = _solve_series(
             windowed(info.H),
             windowed(info.f),
