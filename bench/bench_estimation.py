@@ -3,6 +3,10 @@
 Run: .venv/bin/python bench/bench_estimation.py
 Prints each figure with its target and a ratio against a reference method measured in the same
 run (numpy lstsq for the payload, scipy least_squares for FK and calibration).
+
+``--sag``: payload estimation on simulated data with sagging cables (camera4, ROMP), straight
+vs catenary model: mass and CoM errors, reported std, χ² (docs/estimation.md, "Sagging
+cables"), and the catenary estimate's cost against the straight one's in the same run.
 """
 
 from __future__ import annotations
@@ -10,6 +14,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -238,7 +243,89 @@ def bench_calibration() -> None:
             )
 
 
+def bench_sag_payload(draws: int = 200) -> None:
+    """Straight vs catenary estimation of the same exit-tension readings (solvers.estimation.
+    sag_sim): noise-free bias, then σ_t noise over ``draws`` seeded draws."""
+    from models.presets import sagging_preset
+    from solvers.estimation.sag_sim import compare_models, sag_payload_data, straight_twin
+
+    tilts = np.radians([[0, 0, 0], [15, 0, 0], [0, 15, 0], [0, 0, 15], [10, 10, 10]])
+    cases = {
+        "ROMP (steel 0.056 kg/m), 615 kg, 5 poses (Fig. 2.16 tilts)": (
+            sagging_preset("romp"),
+            np.c_[np.tile([0.0, 0.0, 1.5], (5, 1)), tilts],
+            615.0,
+            (0.09, 0.01, -0.12),
+            8.0,
+        ),
+        "camera4 (aramid 0.072 kg/m), 20 kg, 5 positions": (
+            sagging_preset("camera4"),
+            np.array(
+                [
+                    [0, 0, 20, 0, 0, 0],
+                    [20, 10, 10, 0, 0, 0],
+                    [-20, 10, 30, 0, 0, 0],
+                    [10, -20, 5, 0, 0, 0],
+                    [-30, -15, 20, 0, 0, 0],
+                ],
+                dtype=float,
+            ),
+            20.0,
+            (0.0, 0.0, 0.0),
+            0.5,
+        ),
+    }
+    print(
+        "| case | model | noise-free mass error | σ_t | mass bias | mass RMS error | "
+        "reported std | CoM RMS error | σ̂²/σ² |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
+    for label, (robot, X, mass, com, sigma) in cases.items():
+        data = sag_payload_data(robot, X, mass, com)
+        exact = compare_models(robot, data, 1e-12, 1)
+        res = compare_models(robot, data, sigma, draws, seed=5)
+        for name in ("straight", "catenary"):
+            e, z = res[name], exact[name]
+            com_txt = "—" if np.isnan(e.com_rms) else f"{e.com_rms * 1e3:.2f} mm"
+            com0 = "" if np.isnan(z.com_rms) else f", CoM {z.com_rms * 1e3:.2g} mm"
+            print(
+                f"| {label} | {name} | {z.mass_bias:+.3g} kg{com0} | {sigma:g} N | "
+                f"{e.mass_bias:+.3g} kg | {e.mass_rms:.3g} kg | {e.std_mass:.3g} kg | "
+                f"{com_txt} | {e.chi2:.3g} |"
+            )
+        twin = straight_twin(robot)
+        times = interleaved(
+            {
+                "straight": lambda r=twin, d=data, s=sigma: _estimate(r, d, s),
+                "catenary": lambda r=robot, d=data, s=sigma: _estimate(r, d, s),
+            },
+            number=20,
+            rounds=5,
+        )
+        print(
+            f"  {label}: one estimate over {X.shape[0]} samples, catenary "
+            f"{times['catenary'] * 1e6:.0f} µs, straight {times['straight'] * 1e6:.0f} µs "
+            f"(ratio {times['catenary'] / times['straight']:.1f})"
+        )
+
+
+def _estimate(robot: Robot, data: Any, std: float) -> object:
+    """One estimate of ``data``'s exit readings (spatial or point-mass estimator)."""
+    from solvers.estimation.payload.reduced import estimate_payload_reduced
+
+    if robot.dof == 6:
+        return estimate_payload(
+            robot, data.poses, data.exit_tensions, model=data.model, tension_std=std
+        )
+    return estimate_payload_reduced(robot, data.poses, data.exit_tensions, tension_std=std)
+
+
 if __name__ == "__main__":
+    import sys
+
+    if "--sag" in sys.argv:
+        bench_sag_payload()
+        raise SystemExit(0)
     bench_payload()
     bench_fk()
     bench_calibration()
