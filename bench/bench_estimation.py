@@ -14,6 +14,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import replace
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -296,8 +297,8 @@ def bench_sag_payload(draws: int = 200) -> None:
         twin = straight_twin(robot)
         times = interleaved(
             {
-                "straight": lambda r=twin, d=data, s=sigma: _estimate(r, d, s),
-                "catenary": lambda r=robot, d=data, s=sigma: _estimate(r, d, s),
+                "straight": partial(_estimate, twin, data, sigma),
+                "catenary": partial(_estimate, robot, data, sigma),
             },
             number=20,
             rounds=5,

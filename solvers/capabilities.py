@@ -296,7 +296,14 @@ def stream_method_refusal(method: str, motion: str, redundancy: int) -> str | No
 #: computes with straight cables and is refused for such a robot rather than answer for the
 #: wrong physics
 SAG_SERVED = frozenset(
-    {"distribute", "kinematics", "forward_kinematics", "payload_estimation", "payload_sessions"}
+    {
+        "distribute",
+        "kinematics",
+        "forward_kinematics",
+        "payload_estimation",
+        "payload_sessions",
+        "calibration",
+    }
 )
 
 

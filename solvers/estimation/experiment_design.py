@@ -38,7 +38,7 @@ import numpy as np
 import numpy.typing as npt
 
 from models.dynamics import dynamic_wrench
-from models.errors import InvalidInputError
+from models.errors import InvalidInputError, UnsupportedError
 from models.kinematics import cable_lengths, wrench_matrix
 from models.robot import Robot
 from solvers.estimation.calibration import (
@@ -66,6 +66,12 @@ MAX_DESIGN_WORK = 400_000  # feasible candidates × poses to pick (≈ 1–2 s o
 
 
 def _check_point_mass(robot: Robot, known_orientations: bool) -> None:
+    if robot.sags:  # the sensitivities below are the straight cables'
+        raise UnsupportedError(
+            "cable_model catenary: the expected accuracy and the pose design are computed "
+            "with straight cables; calibrate (calibration/jobs) serves catenary cables",
+            "cable_model",
+        )
     if robot.dof == 3 and not known_orientations:
         raise InvalidInputError(
             "a point-mass robot (dof 3) has no orientation to estimate: "

@@ -31,7 +31,9 @@ the platform origin P [N·m].
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import numpy.typing as npt
@@ -71,7 +73,8 @@ class MeasuredCables:
     newton of its measured tension) [-, m]; for straight cables this is W;
     anchor_tensions, exit_tensions (N, m) [N]; horizontal, vertical_anchor (N, m) [N]: H and
     V_B; unstrained_lengths (N, m) [m] of the catenary part (exit point → anchor);
-    chord_tangent_angle (N, m) [rad]; iterations: Newton steps on τ_B (0 for the anchor).
+    wrap_lengths (N, m) [m] on the sheaves (model II; 0 for model I); chord_tangent_angle
+    (N, m) [rad]; iterations: Newton steps on τ_B (0 for the anchor).
     """
 
     wrench: Array
@@ -81,8 +84,27 @@ class MeasuredCables:
     horizontal: Array
     vertical_anchor: Array
     unstrained_lengths: Array
+    wrap_lengths: Array
     chord_tangent_angle: Array
     iterations: int
+
+    def paid_out(self, robot: Robot) -> Array:
+        """Unstrained lengths (N, m) [m] from the winch: the catenary, plus the sheave wrap
+        and the dead length straight at the exit tension
+        (:attr:`models.catenary.CableCatenaries.unstrained_lengths`)."""
+        straight = (self.wrap_lengths + robot.dead_lengths) / (
+            1.0 + self.exit_tensions / robot.stiffness_coefficients
+        )
+        out: Array = self.unstrained_lengths + straight
+        return out
+
+
+@lru_cache(maxsize=32)
+def straight_twin(robot: Robot) -> Robot:
+    """The same robot with straight cables (same geometry, material and bounds), one per
+    robot object (so what is built per robot, such as a calibration's CasADi Function, is
+    built once)."""
+    return dataclasses.replace(robot, cable_model="straight")
 
 
 def _stack(planes: list[CablePlanes]) -> tuple[Array, ...]:
@@ -194,6 +216,7 @@ def measured_cables(
         horizontal=H,
         vertical_anchor=VB,
         unstrained_lengths=c.unstrained_length,
+        wrap_lengths=np.stack([p.wrap_lengths for p in planes]),
         chord_tangent_angle=c.chord_tangent_angle,
         iterations=iterations,
     )
@@ -207,5 +230,6 @@ __all__ = [
     "check_tension_at",
     "family_tangent",
     "measured_cables",
+    "straight_twin",
     "tension_gradients",
 ]

@@ -10,7 +10,7 @@ straight cables (the reading taken as the tension along the chord, the model the
 
 from __future__ import annotations
 
-import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,8 +20,16 @@ from models.errors import InvalidInputError
 from models.kinematics import GeometricModel
 from models.robot import Robot
 from models.statics import gravity_wrench
+from solvers.estimation.calibration import (
+    CalibrationData,
+    CalibrationModel,
+    geometric_model,
+    parse_fixed,
+)
+from solvers.estimation.calibration_sag import sag_lengths
 from solvers.estimation.payload.one_shot import estimate_payload
 from solvers.estimation.payload.reduced import estimate_payload_reduced
+from solvers.estimation.sag import straight_twin
 from solvers.tension.sag import distribute_sag
 
 Array = npt.NDArray[np.float64]
@@ -41,11 +49,6 @@ class SagPayloadData:
     mass: float
     com: Array
     model: GeometricModel
-
-
-def straight_twin(robot: Robot) -> Robot:
-    """The same robot with straight cables (same geometry, material and bounds)."""
-    return dataclasses.replace(robot, cable_model="straight")
 
 
 def sag_payload_data(
@@ -135,6 +138,69 @@ __all__ = [
     "ModelErrors",
     "SagPayloadData",
     "compare_models",
+    "SagCalibrationData",
     "sag_payload_data",
+    "simulate_sag_calibration",
     "straight_twin",
 ]
+
+
+# -- self-calibration ----------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class SagCalibrationData:
+    """A simulated self-calibration experiment with sagging cables.
+
+    data (CalibrationData: Δl from the catenaries' paid-out lengths + encoder noise, the exit
+    tensions as the measured tensions, perturbed guesses); true_exit_points (m, 3) [m];
+    true_initial_lengths (m,) [m] (l* at pose 1); true_poses (n, 6)."""
+
+    data: CalibrationData
+    true_exit_points: Array
+    true_initial_lengths: Array
+    true_poses: Array
+
+
+def simulate_sag_calibration(
+    robot: Robot,
+    poses: npt.ArrayLike,
+    model: CalibrationModel = "M1",
+    *,
+    fixed: Sequence[str] = ("A2x", "A2y", "A2z", "A3y", "A3z", "A4z"),
+    seed: int = 0,
+    encoder_noise: float = 0.0,
+    exit_point_error: float = 0.02,
+    pose_error: float = 0.05,
+) -> SagCalibrationData:
+    """Encoder data of a sagging robot at ``poses`` (n, 6) under its own platform's weight
+    (barycenter of the catenary statics): Δl_ij = l*_ij − l*_i1 (+ N(0, σ²) off pose 1),
+    guesses off by ±``exit_point_error`` (free coordinates) and ±``pose_error`` (positions)
+    [m], uniform, seeded."""
+    X = np.atleast_2d(np.asarray(poses, dtype=float))
+    geo = geometric_model(model)
+    tA = np.empty((X.shape[0], robot.m))
+    for k in range(X.shape[0]):
+        d = distribute_sag(robot, X[k], model=geo)
+        if d.distribution.action != "none" or d.exit_tensions is None:
+            raise InvalidInputError(f"pose {k}: no feasible sagging statics", "poses")
+        tA[k] = d.exit_tensions
+    A = np.asarray(robot.exit_points, dtype=float)
+    L = sag_lengths(robot, A, X, tA, model)
+    rng = np.random.default_rng(seed)
+    dl = L - L[0]
+    dl[1:] += encoder_noise * rng.standard_normal(dl[1:].shape)
+    free = np.ones(3 * robot.m, bool)
+    free[list(parse_fixed(fixed, robot.m))] = False
+    A0 = A.ravel().copy()
+    A0[free] += rng.uniform(-exit_point_error, exit_point_error, int(free.sum()))
+    X0 = X.copy()
+    X0[:, :3] += rng.uniform(-pose_error, pose_error, (X.shape[0], 3))
+    data = CalibrationData(
+        delta_lengths=dl,
+        pose_guesses=X0,
+        initial_lengths_guess=L[0] + rng.uniform(-0.1, 0.1, robot.m),
+        exit_points_guess=A0.reshape(robot.m, 3),
+        tensions=tA,
+    )
+    return SagCalibrationData(data, A, L[0].copy(), X)
