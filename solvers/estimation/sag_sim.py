@@ -138,7 +138,9 @@ __all__ = [
     "ModelErrors",
     "SagPayloadData",
     "compare_models",
+    "CalibrationErrors",
     "SagCalibrationData",
+    "compare_calibrations",
     "sag_payload_data",
     "simulate_sag_calibration",
     "straight_twin",
@@ -204,3 +206,63 @@ def simulate_sag_calibration(
         tensions=tA,
     )
     return SagCalibrationData(data, A, L[0].copy(), X)
+
+
+@dataclass(frozen=True)
+class CalibrationErrors:
+    """One calibration of simulated sag data: status, rank (of the Jacobian at the
+    solution, over its parameter count), residual_std [m], the largest errors of the exit
+    points, l_0 and the pose positions [m], and the largest expected exit-point std
+    (identifiability report × σ; inf where not identifiable) [m]."""
+
+    status: str
+    rank: str
+    residual_std: float
+    max_exit_point_error: float
+    max_initial_length_error: float
+    max_position_error: float
+    max_exit_point_std: float
+
+
+def compare_calibrations(
+    robot: Robot,
+    poses: npt.ArrayLike,
+    model: CalibrationModel,
+    fixed: Sequence[str],
+    *,
+    encoder_noise: float = 0.0,
+    seed: int = 0,
+    known_orientations: bool = False,
+) -> dict[str, CalibrationErrors]:
+    """The same simulated sag data (:func:`simulate_sag_calibration`) calibrated with the
+    straight ``model`` and with the catenary one: {"straight": …, "catenary": …}."""
+    from solvers.estimation.calibration import calibrate  # noqa: PLC0415 - heavy (casadi)
+
+    sim = simulate_sag_calibration(
+        robot, poses, model, fixed=fixed, seed=seed, encoder_noise=encoder_noise
+    )
+    out = {}
+    for name, r in (("straight", straight_twin(robot)), ("catenary", robot)):
+        res = calibrate(
+            r,
+            sim.data,
+            model,
+            fixed,
+            known_orientations=known_orientations,
+            encoder_noise=encoder_noise,
+        )
+        rep = res.identifiability
+        free = [k for k, nm in enumerate(rep.parameter_names) if nm.startswith("A")]
+        std = rep.std_per_unit_noise[free] * encoder_noise
+        out[name] = CalibrationErrors(
+            status=res.status.value,
+            rank=f"{rep.rank}/{rep.parameter_names.__len__()}",
+            residual_std=res.residual_std,
+            max_exit_point_error=float(np.abs(res.exit_points - sim.true_exit_points).max()),
+            max_initial_length_error=float(
+                np.abs(res.initial_lengths - sim.true_initial_lengths).max()
+            ),
+            max_position_error=float(np.abs(res.poses[:, :3] - sim.true_poses[:, :3]).max()),
+            max_exit_point_std=float(std.max()) if std.size else 0.0,
+        )
+    return out
