@@ -413,6 +413,17 @@ def _forward_kinematics_sag(
 def calibration(body: CalibrationRequest, rec: RobotDep, state: StateDep, http: Request) -> JobInfo:
     if (body.data is None) == (body.simulate is None):
         raise InvalidInputError("give exactly one of data or simulate", field="data")
+    if rec.robot.sags and body.simulate is not None:
+        raise InvalidInputError(
+            "simulate runs the thesis experiment with straight cables: give the data of a "
+            "robot with catenary cables (encoder lengths and exit tensions)",
+            field="simulate",
+        )
+    if rec.robot.sags and body.data is not None and body.data.tensions is None:
+        raise InvalidInputError(
+            "catenary cables: the tensions are required (the catenaries are solved from them)",
+            field="data.tensions",
+        )
     if body.data is not None:
         n, m = len(body.data.pose_guesses), rec.robot.m
         _matrix(body.data.delta_lengths, n, m, "data.delta_lengths")

@@ -119,3 +119,54 @@ def test_session_of_a_sagging_robot(client: TestClient, romp: dict[str, Any]) ->
     )
     assert r.status_code == 201, r.text
     assert r.json()["config"]["tension_at"] == "anchor"
+
+
+def test_calibration_job_of_a_sagging_robot(client: TestClient, romp: dict[str, Any]) -> None:
+    """POST calibration/jobs with sag data (ROMP, known orientations, noise-free): the job
+    runs the catenary model and recovers the exit points; simulate and missing tensions are
+    422 naming the field; the expected accuracy (straight sensitivities) is refused."""
+    from solvers.estimation.sag_sim import simulate_sag_calibration
+    from tests.testlib import wait_until
+
+    rng = np.random.default_rng(0)
+    X = np.c_[rng.uniform([-0.6, -0.6, 0.4], [0.6, 0.6, 1.6], (16, 3)), np.zeros((16, 3))]
+    sim = simulate_sag_calibration(romp["robot"], X, "M3")
+    d = sim.data
+    data = {
+        "delta_lengths": d.delta_lengths.tolist(),
+        "pose_guesses": d.pose_guesses.tolist(),
+        "initial_lengths_guess": d.initial_lengths_guess.tolist(),
+        "exit_points_guess": d.exit_points_guess.tolist(),
+        "tensions": d.tensions.tolist(),
+    }
+    url = f"/api/v1/robots/{romp['id']}/calibration/jobs"
+    body = {"data": data, "model": "M3", "known_orientations": True}
+    r = client.post(url, json=body, headers=AUTH)
+    assert r.status_code == 202, r.text
+    job = r.json()["id"]
+    wait_until(
+        lambda: (
+            client.get(f"/api/v1/jobs/{job}").json()["state"]
+            in ("succeeded", "failed", "cancelled")
+        ),
+        "the sag calibration job",
+    )
+    out = client.get(f"/api/v1/jobs/{job}/result").json()
+    res = out.get("result", out)
+    assert res["status"] == "converged", res
+    err = np.abs(np.asarray(res["exit_points"]) - sim.true_exit_points).max()
+    assert err < 1e-8
+    r = client.post(url, json={"simulate": {}}, headers=AUTH)
+    assert r.status_code == 422
+    assert r.json()["error"]["field"] == "simulate"
+    no_t = body | {"data": {k: v for k, v in data.items() if k != "tensions"}}
+    r = client.post(url, json=no_t, headers=AUTH)
+    assert r.status_code == 422
+    assert r.json()["error"]["field"] == "data.tensions"
+    r = client.post(
+        f"/api/v1/robots/{romp['id']}/calibration/expected-accuracy",
+        json={"poses": X.tolist(), "known_orientations": True},
+        headers=AUTH,
+    )
+    assert r.status_code == 422, r.text
+    assert r.json()["error"]["field"] == "cable_model"
