@@ -4,9 +4,10 @@ Run: .venv/bin/python bench/bench_estimation.py
 Prints each figure with its target and a ratio against a reference method measured in the same
 run (numpy lstsq for the payload, scipy least_squares for FK and calibration).
 
-``--sag``: payload estimation on simulated data with sagging cables (camera4, ROMP), straight
-vs catenary model: mass and CoM errors, reported std, χ² (docs/estimation.md, "Sagging
-cables"), and the catenary estimate's cost against the straight one's in the same run.
+``--sag``: payload estimation and self-calibration on simulated data with sagging cables
+(camera4, ROMP), straight vs catenary model: mass and CoM errors, reported std, χ²; exit-point,
+l_0 and position errors of the calibrations (docs/estimation.md, "Sagging cables"), and the
+catenary estimate's cost against the straight one's in the same run.
 """
 
 from __future__ import annotations
@@ -310,6 +311,52 @@ def bench_sag_payload(draws: int = 200) -> None:
         )
 
 
+def bench_sag_calibration() -> None:
+    """Straight vs catenary self-calibration of the same simulated sag data (solvers.
+    estimation.sag_sim.compare_calibrations): 30 seeded random positions, known orientations,
+    guesses ±2 cm (exit points) and ±5 cm (positions)."""
+    from models.presets import sagging_preset
+    from solvers.estimation.sag_sim import compare_calibrations
+
+    rng = np.random.default_rng(0)
+    cases = {
+        "camera4, M1": (
+            sagging_preset("camera4"),
+            np.c_[rng.uniform([-45, -28, 5], [45, 28, 35], (30, 3)), np.zeros((30, 3))],
+            "M1",
+            ("A2x", "A2y", "A2z", "A3x", "A3z", "A4z"),
+            (0.0, 1e-4, 1e-3),
+        ),
+        "ROMP, M3": (
+            sagging_preset("romp"),
+            np.c_[rng.uniform([-0.6, -0.6, 0.4], [0.6, 0.6, 1.6], (30, 3)), np.zeros((30, 3))],
+            "M3",
+            ("A2x", "A2y", "A2z", "A3y", "A3z", "A4z"),
+            (0.0, 1e-5, 1e-4),
+        ),
+    }
+    print(
+        "| case | σ | model | status | rank | residual std | max exit-point error | "
+        "max l_0 error | max position error | expected max exit-point std | time |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for label, (robot, X, model, fixed, noises) in cases.items():
+        for sigma in noises:
+            t0 = time.perf_counter()
+            res = compare_calibrations(
+                robot, X, model, fixed, encoder_noise=sigma, known_orientations=True
+            )
+            dt = time.perf_counter() - t0
+            for name, e in res.items():
+                print(
+                    f"| {label} | {sigma * 1e3:g} mm | {name} | {e.status} | {e.rank} | "
+                    f"{e.residual_std * 1e3:.3g} mm | {e.max_exit_point_error * 1e3:.3g} mm | "
+                    f"{e.max_initial_length_error * 1e3:.3g} mm | "
+                    f"{e.max_position_error * 1e3:.3g} mm | {e.max_exit_point_std * 1e3:.3g} mm "
+                    f"| {dt:.1f} s (both) |"
+                )
+
+
 def _estimate(robot: Robot, data: Any, std: float) -> object:
     """One estimate of ``data``'s exit readings (spatial or point-mass estimator)."""
     from solvers.estimation.payload.reduced import estimate_payload_reduced
@@ -326,6 +373,7 @@ if __name__ == "__main__":
 
     if "--sag" in sys.argv:
         bench_sag_payload()
+        bench_sag_calibration()
         raise SystemExit(0)
     bench_payload()
     bench_fk()
