@@ -8,22 +8,26 @@ Payload (mass and CoM of platform + payload from tensions, Eq. 2.56–2.57; pack
     estimate_payload(robot, poses (N, 6) | (6,), tensions (N, m) | (m,), *, model="I",
                      accelerations=None, bounds=True, tension_std=None, min_mass=1e-3,
                      prior_com=None, twists=None, inertia_passes=0,
-                     tension_noise="absolute" | "relative") -> PayloadEstimate
+                     tension_noise="absolute" | "relative",
+                     tension_at="exit" | "anchor") -> PayloadEstimate
         PayloadEstimate(mass, com (3,), std_mass, std_com (3,), covariance (4, 4),
                         observable (3,) bool, com_status, status: PayloadStatus, residual,
                         sigma, samples, residual_rms)
     estimate_payload_series(robot, poses, tensions, *, window=1, model="I",
                             accelerations=None, bounds=True, tension_std=None, min_mass=1e-3,
-                            prior_com=None, twists=None, tension_noise="absolute")
-                            -> PayloadSeries
+                            prior_com=None, twists=None, tension_noise="absolute",
+                            tension_at="exit") -> PayloadSeries
     RecursivePayloadEstimator(robot, forgetting=0.99, model="I", *, bounds=True,
-                              tension_std=None, min_mass=1e-3, prior_com=None)
+                              tension_std=None, min_mass=1e-3, prior_com=None,
+                              tension_at="exit")
         .update(pose, tensions, acceleration=None, twist=None) -> PayloadEstimate;
         .estimate(), .reset()
     tensions_from_torques(robot, torques, cable_rates=None, *, friction=True) -> (..., m)
 
     min_mass: lower mass bound [kg] (with bounds); prior_com (3,) [m]: the CoM prior that the
-    unobservable components keep (default the robot's platform.com).
+    unobservable components keep (default the robot's platform.com). tension_at: where a
+    robot with sagging cables (cable_model catenary) measures its tensions; each cable's
+    catenary then gives its pull on the platform (:mod:`solvers.estimation.sag`).
 
 Forward kinematics (NLLS on the loop closure, warm-started)::
 
@@ -42,6 +46,8 @@ Self-calibration (M1 / M2 / M3, Eq. 3.1–3.20)::
         CalibrationResult(exit_points, initial_lengths, poses, status: CalibrationStatus, cost,
                           residual_max, residual_rms, iterations, evaluations,
                           first_order_optimality, identifiability: IdentifiabilityReport, ...)
+        a robot with sagging cables: the catenary measurement model
+        (:func:`solvers.estimation.calibration_sag.calibrate_sag`, data.tensions required)
     minimum_poses(m, n_fixed=6) -> int            # Eq. 3.14: 13 for m = 8
     simulate_calibration_experiment(data_model, solve_model, seed=0, *, fixed, multistart,
                                     encoder_noise, tension_noise, mass, dead_length,
@@ -73,11 +79,11 @@ from solvers.estimation.calibration import (
     CalibrationResult,
     CalibrationStatus,
     IdentifiabilityReport,
-    calibrate,
     identifiability,
     ipopt_available,
     minimum_poses,
 )
+from solvers.estimation.calibration_sag import calibrate_any as calibrate
 from solvers.estimation.calibration_sim import (
     CalibrationReport,
     SimulatedCalibration,

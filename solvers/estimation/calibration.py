@@ -567,31 +567,13 @@ def calibrate(
             :func:`ipopt_available`). ``ipopt_tol``: IPOPT's (scaled) NLP tolerance.
         progress: called with the fraction done (0..1) after every LM iteration (and after
             each start): the starts share [0, 1] equally (:func:`iteration_progress`).
-    A robot with sagging cables (``cable_model: catenary``) is calibrated with the catenary
-    measurement model (:func:`solvers.estimation.calibration_sag.calibrate_sag`; needs
-    ``data.tensions``, measured at the exit).
+    Straight cables: for a robot with sagging cables use
+    :func:`solvers.estimation.calibrate` (it dispatches to
+    :func:`solvers.estimation.calibration_sag.calibrate_sag`).
 
     Raises:
         InvalidInputError: bad shapes, unknown model, missing tensions, too few poses.
     """
-    if robot.sags:
-        from solvers.estimation.calibration_sag import calibrate_sag  # noqa: PLC0415 - cycle
-
-        return calibrate_sag(
-            robot,
-            data,
-            model,
-            fixed,
-            multistart,
-            equilibrium=equilibrium,
-            known_orientations=known_orientations,
-            max_iterations=max_iterations,
-            residual_tolerance=residual_tolerance,
-            encoder_noise=encoder_noise,
-            rel_tol=rel_tol,
-            std_threshold=std_threshold,
-            progress=progress,
-        )
     dl, X0, l0 = _validate_data(robot, data, model)
     if solver not in CALIBRATION_SOLVERS:
         raise InvalidInputError(

@@ -35,7 +35,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import least_squares
 
-from models.errors import InvalidInputError
+from models.errors import InvalidInputError, UnsupportedError
 from models.kinematics import cable_lengths
 from models.robot import Robot
 from solvers.estimation.calibration import (
@@ -45,6 +45,7 @@ from solvers.estimation.calibration import (
     CalibrationResult,
     _Layout,
     _validate_data,
+    calibrate,
     calibration_status,
     check_calibration_model,
     geometric_model,
@@ -121,7 +122,6 @@ def calibrate_sag(
     std_threshold: float = 100.0,
     equilibrium: bool = False,
     progress: Callable[[float], None] | None = None,
-    **_ignored: Any,
 ) -> CalibrationResult:
     """Self-calibrate a sagging robot (module doc): exit points, l_0 and poses.
 
@@ -134,8 +134,8 @@ def calibrate_sag(
             std_threshold, progress: as :func:`~.calibration.calibrate`.
         tension_at: where the tensions are measured, "exit" (winch) or "anchor".
         max_iterations: bound on the Levenberg–Marquardt Jacobian evaluations.
-        equilibrium: refused (its rows are the straight W's). ``multistart`` > 1 and the
-            straight solver's other options (IPOPT, tolerances) are not used here.
+        equilibrium: refused (its rows are the straight W's). multistart: one start (the
+            guess) is made whatever the number; the catenary LM is MINPACK's (scipy).
     """
     dl, X0, l0_guess = _validate_data(robot, data, model)
     model = check_calibration_model(model)
@@ -284,7 +284,37 @@ def calibrate_sag(
     )
 
 
+#: options of the straight calibration that tune its own solver only (dropped for sag)
+_STRAIGHT_SOLVER_OPTIONS = frozenset(
+    {"seed", "xtol", "gtol", "ftol", "noise_ftol", "exit_point_bound", "ipopt_tol"}
+)
+
+
+def calibrate_any(
+    robot: Robot,
+    data: CalibrationData,
+    model: CalibrationModel = "M1",
+    fixed: Sequence[str] = DEFAULT_FIXED,
+    multistart: int = 1,
+    **options: Any,
+) -> CalibrationResult:
+    """Self-calibration of any robot (exported as :func:`solvers.estimation.calibrate`):
+    :func:`~.calibration.calibrate` for straight cables (``options`` its keywords), and for
+    sagging ones :func:`calibrate_sag` (Levenberg–Marquardt only: another ``solver`` is
+    refused naming ``solver``; the straight solver's tolerances are not used)."""
+    if not robot.sags:
+        return calibrate(robot, data, model, fixed, multistart, **options)
+    if options.pop("solver", "lm") != "lm":
+        raise UnsupportedError(
+            "cable_model catenary: the calibration with sag runs Levenberg–Marquardt only",
+            "solver",
+        )
+    kept = {k: v for k, v in options.items() if k not in _STRAIGHT_SOLVER_OPTIONS}
+    return calibrate_sag(robot, data, model, fixed, multistart, **kept)
+
+
 __all__ = [
+    "calibrate_any",
     "calibrate_sag",
     "sag_lengths",
     "straight_lengths",

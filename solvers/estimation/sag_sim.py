@@ -26,7 +26,7 @@ from solvers.estimation.calibration import (
     geometric_model,
     parse_fixed,
 )
-from solvers.estimation.calibration_sag import sag_lengths
+from solvers.estimation.calibration_sag import calibrate_any, sag_lengths
 from solvers.estimation.payload.one_shot import estimate_payload
 from solvers.estimation.payload.reduced import estimate_payload_reduced
 from solvers.estimation.sag import straight_twin
@@ -236,14 +236,12 @@ def compare_calibrations(
 ) -> dict[str, CalibrationErrors]:
     """The same simulated sag data (:func:`simulate_sag_calibration`) calibrated with the
     straight ``model`` and with the catenary one: {"straight": …, "catenary": …}."""
-    from solvers.estimation.calibration import calibrate  # noqa: PLC0415 - heavy (casadi)
-
     sim = simulate_sag_calibration(
         robot, poses, model, fixed=fixed, seed=seed, encoder_noise=encoder_noise
     )
     out = {}
     for name, r in (("straight", straight_twin(robot)), ("catenary", robot)):
-        res = calibrate(
+        res = calibrate_any(
             r,
             sim.data,
             model,

@@ -10,6 +10,7 @@ import pytest
 
 from models.definition import robot_from_dict
 from models.errors import InvalidInputError
+from models.kinematics import wrench_matrix
 from models.presets import preset, sagging_definition, sagging_preset
 from models.statics import gravity_wrench
 from solvers.estimation import RecursivePayloadEstimator, estimate_payload, estimate_payload_series
@@ -32,6 +33,15 @@ CAMERA4_POSES = np.array(
     ],
     dtype=float,
 )
+
+
+def balancing_tensions(poses, mass, com, model):
+    """Straight tensions with W t = −w_g, closed form about 1000 N (as test_payload.py)."""
+    W = wrench_matrix(preset("romp"), poses, model)
+    w = gravity_wrench(preset("romp"), poses, mass, com)
+    t_ref = np.full(W.shape[-1], 1000.0)
+    rhs = np.einsum("nij,j->ni", W, t_ref) + w
+    return t_ref - np.einsum("nij,nj->ni", np.linalg.pinv(W), rhs)
 
 
 @pytest.fixture(scope="module")
@@ -92,7 +102,6 @@ def test_vanishing_linear_mass_equals_the_straight_estimator():
     light = robot_from_dict(sagging_definition("romp", 1e-13))
     straight = preset("romp")
     rng = np.random.default_rng(1)
-    from tests.solvers.estimation.test_payload import balancing_tensions
 
     for model in ("I", "II"):
         t = balancing_tensions(ROMP_POSES, 615.0, COM, model)
