@@ -38,9 +38,9 @@ from functools import lru_cache
 import numpy as np
 import numpy.typing as npt
 
-from models.catenary import CablePlanes, cable_planes, flexibility, solve_from_tension
+from models.catenary import cable_planes, flexibility, solve_from_tension
 from models.errors import InvalidInputError
-from models.kinematics import GeometricModel
+from models.kinematics import GeometricModel, cable_geometry
 from models.robot import Robot
 
 Array = npt.NDArray[np.float64]
@@ -107,17 +107,29 @@ def straight_twin(robot: Robot) -> Robot:
     return dataclasses.replace(robot, cable_model="straight")
 
 
-def _stack(planes: list[CablePlanes]) -> tuple[Array, ...]:
-    """(span, height, weight, E S) (N, m), e_h (N, m, 3), e_z (N, 3), anchors (N, m, 3)."""
-    return (
-        np.stack([p.span for p in planes]),
-        np.stack([p.height for p in planes]),
-        np.stack([p.weight for p in planes]),
-        np.stack([p.axial_rigidity for p in planes]),
-        np.stack([p.horizontal_axes for p in planes]),
-        np.stack([p.vertical_axis for p in planes]),
-        np.stack([p.anchors for p in planes]),
-    )
+def _planes(robot: Robot, X: Array, model: GeometricModel) -> tuple[Array, ...]:
+    """Each cable's vertical plane at N poses, vectorised (as :func:`models.catenary.
+    cable_planes` per pose): span, height, weight, E S, wrap (N, m); e_h (N, m, 3); e_z (3,);
+    anchors R b_i (N, m, 3)."""
+    if robot.planar or np.any(robot.linear_mass <= 0):  # models.catenary's own checks
+        cable_planes(robot, X[0], model)  # raises, naming the field
+    geom = cable_geometry(robot, X, model)
+    g = np.asarray(robot.gravity, dtype=float)
+    e_z = -g / float(np.linalg.norm(g))
+    d = geom.exit_points - (X[:, None, :3] + geom.anchors)
+    height = d @ e_z
+    d_h = d - height[..., None] * e_z
+    span = np.linalg.norm(d_h, axis=-1)
+    fallback = np.cross(e_z, [1.0, 0.0, 0.0] if abs(e_z[0]) < 0.9 else [0.0, 1.0, 0.0])
+    fallback /= np.linalg.norm(fallback)
+    ok = span > 1e-12 * (np.abs(height) + 1.0)
+    e_h = np.where(ok[..., None], d_h / np.where(ok, span, 1.0)[..., None], fallback)
+    span = np.maximum(span, 1e-9 * np.hypot(span, height) + 1e-12)
+    shape = span.shape
+    w = np.broadcast_to(robot.cable_weight, shape).copy()
+    EA = np.broadcast_to(robot.stiffness_coefficients, shape).copy()
+    wrap = np.broadcast_to(geom.wrap_lengths, shape).copy()
+    return span, height, w, EA, wrap, e_h, e_z, np.asarray(geom.anchors)
 
 
 def family_tangent(H: Array, VB: Array, L: Array, w: Array, EA: Array) -> Array:
@@ -165,8 +177,7 @@ def measured_cables(
     t = np.asarray(tensions, dtype=float).reshape(X.shape[0], robot.m)
     if not np.all(np.isfinite(t)) or np.any(t <= 0):
         raise InvalidInputError("a sagging cable's tension must be finite and > 0", "tensions")
-    planes = [cable_planes(robot, X[k], model) for k in range(X.shape[0])]
-    x, z, w, EA, e_h, e_z, b = _stack(planes)
+    x, z, w, EA, wrap, e_h, e_z, b = _planes(robot, X, model)
     iterations = 0
     if tension_at == "anchor":
         c = solve_from_tension(x, z, t, w, EA)
@@ -200,12 +211,12 @@ def measured_cables(
             "tensions",
         )
     H, VB = c.horizontal, c.vertical_anchor
-    F = H[..., None] * e_h + VB[..., None] * e_z[:, None, :]  # (N, m, 3)
+    F = H[..., None] * e_h + VB[..., None] * e_z  # (N, m, 3)
     n = family_tangent(H, VB, c.unstrained_length, w, EA)
     gB, gA = tension_gradients(H, VB, c.unstrained_length, w)
     g = gA if tension_at == "exit" else gB
     d = n[..., :2] / np.einsum("...i,...i", g, n)[..., None]  # d(H, V_B)/dτ (N, m, 2)
-    dF = d[..., 0:1] * e_h + d[..., 1:2] * e_z[:, None, :]
+    dF = d[..., 0:1] * e_h + d[..., 1:2] * e_z
     wrench = np.concatenate([F.sum(axis=1), np.cross(b, F).sum(axis=1)], axis=-1)
     jac = np.concatenate([dF, np.cross(b, dF)], axis=-1).transpose(0, 2, 1)
     return MeasuredCables(
@@ -216,7 +227,7 @@ def measured_cables(
         horizontal=H,
         vertical_anchor=VB,
         unstrained_lengths=c.unstrained_length,
-        wrap_lengths=np.stack([p.wrap_lengths for p in planes]),
+        wrap_lengths=wrap,
         chord_tangent_angle=c.chord_tangent_angle,
         iterations=iterations,
     )
