@@ -29,6 +29,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -106,6 +107,64 @@ def _unpack(x: Array, layout: _Layout, a_flat: Array, X0: Array) -> tuple[Array,
     return a.reshape(m, 3), l0, X
 
 
+@dataclass(frozen=True, eq=False)
+class SagProblem:
+    """The catenary calibration's residual and Jacobian over the unknowns x (layout of
+    :mod:`~.calibration`: free exit-point coordinates, l_0, poses): r = l*(A, X, t) − l_0 − Δl
+    (n m,) [m]."""
+
+    robot: Robot
+    layout: _Layout
+    a_flat: Array  # (3m,) exit-point guesses (the fixed coordinates' values)
+    X0: Array  # (n, 6) pose guesses (the known orientations' values)
+    tensions: Array  # (n, m) [N]
+    model: CalibrationModel
+    tension_at: str
+    target: Array  # Δl (n m,) [m]
+
+    def lengths(self, x: Array) -> Array:
+        """l* (n, m) [m] at the unknowns x."""
+        A, _, X = _unpack(x, self.layout, self.a_flat, self.X0)
+        return sag_lengths(self.robot, A, X, self.tensions, self.model, self.tension_at)
+
+    def residual(self, x: Array) -> Array:
+        """r (n m,) [m], row j m + i for pose j, cable i."""
+        m = self.layout.m
+        l0 = x[self.layout.n_a : self.layout.n_a + m]
+        out: Array = (self.lengths(x) - l0).ravel() - self.target
+        return out
+
+    def jacobian(self, x: Array, h: float = 1e-6, h_angle: float = 1e-7) -> Array:
+        """∂r/∂x (n m, p) by central differences, grouped: a residual (j, i) depends on A_i
+        and X_j only, so one axis of every exit point (and one coordinate of every pose)
+        moves at once: 2 (3 + pose dofs) evaluations of l*; l_0 enters as −1."""
+        lay = self.layout
+        m, n, pd = lay.m, lay.n, lay.pose_dofs
+        J = np.zeros((n * m, lay.size))
+        for c in range(3):
+            cols = [j for j, k in enumerate(lay.free) if k % 3 == c]
+            if not cols:
+                continue
+            xp, xn = x.copy(), x.copy()
+            xp[cols] += h
+            xn[cols] -= h
+            d = (self.lengths(xp) - self.lengths(xn)) / (2 * h)  # (n, m)
+            for j in cols:
+                i = lay.free[j] // 3
+                J[i::m, j] = d[:, i]
+        for i in range(m):
+            J[i::m, lay.n_a + i] = -1.0
+        rows = np.arange(n * m).reshape(n, m)
+        for c in range(pd):
+            cols_p = lay.n_a + m + pd * np.arange(n) + c
+            hc = h if c < 3 else h_angle
+            xp, xn = x.copy(), x.copy()
+            xp[cols_p] += hc
+            xn[cols_p] -= hc
+            J[rows, cols_p[:, None]] = (self.lengths(xp) - self.lengths(xn)) / (2 * hc)
+        return J
+
+
 def calibrate_sag(
     robot: Robot,
     data: CalibrationData,
@@ -174,45 +233,9 @@ def calibrate_sag(
     a_flat = A0.ravel()
     pd = layout.pose_dofs
     x0 = np.concatenate([a_flat[list(free_idx)], l0_guess, X0[:, :pd].ravel()])
-    target = dl.ravel()
 
-    def lengths(x: Array) -> Array:
-        A, _, X = _unpack(x, layout, a_flat, X0)
-        return sag_lengths(robot, A, X, t, model, tension_at)
-
-    def residual(x: Array) -> Array:
-        l0 = x[layout.n_a : layout.n_a + m]
-        out: Array = (lengths(x) - l0).ravel() - target
-        return out
-
-    free_axis = [[j for j, k in enumerate(free_idx) if k % 3 == c] for c in range(3)]
-    free_cable = [[free_idx[j] // 3 for j in free_axis[c]] for c in range(3)]
-
-    def jacobian(x: Array) -> Array:
-        """Central differences, grouped: a residual (j, i) depends on A_i and X_j only, so
-        one axis of every exit point (and one coordinate of every pose) moves at once."""
-        J = np.zeros((n * m, layout.size))
-        h = 1e-6
-        for c in range(3):
-            if free_axis[c]:
-                xp, xn = x.copy(), x.copy()
-                xp[free_axis[c]] += h
-                xn[free_axis[c]] -= h
-                d = (lengths(xp) - lengths(xn)) / (2 * h)  # (n, m)
-                for j, i in zip(free_axis[c], free_cable[c], strict=True):
-                    J[i::m, j] = d[:, i]
-        for i in range(m):
-            J[i::m, layout.n_a + i] = -1.0
-        rows = np.arange(n * m).reshape(n, m)
-        for c in range(pd):
-            cols = layout.n_a + m + pd * np.arange(n) + c
-            hc = h if c < 3 else 1e-7
-            xp, xn = x.copy(), x.copy()
-            xp[cols] += hc
-            xn[cols] -= hc
-            d = (lengths(xp) - lengths(xn)) / (2 * hc)
-            J[rows, cols[:, None]] = d
-        return J
+    problem = SagProblem(robot, layout, a_flat, X0, t, model, tension_at, dl.ravel())
+    residual, jacobian = problem.residual, problem.jacobian
 
     calls = [0]
 
@@ -314,6 +337,7 @@ def calibrate_any(
 
 
 __all__ = [
+    "SagProblem",
     "calibrate_any",
     "calibrate_sag",
     "sag_lengths",

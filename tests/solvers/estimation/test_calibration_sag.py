@@ -104,3 +104,44 @@ def test_noise_verdict_and_field_errors():
     with pytest.raises(UnsupportedError) as ux:
         expected_accuracy(ROMP, ROMP_POSES, 1e-4, known_orientations=True)
     assert ux.value.field == "cable_model"
+
+
+@pytest.mark.parametrize("known", [True, False])
+def test_grouped_jacobian_matches_column_differences(known):
+    """The grouped central differences of SagProblem equal plain per-column central
+    differences of the residual (ROMP model II, 8 poses; tilted when orientations are
+    estimated) to 1e-6 of ‖J‖."""
+    from solvers.estimation.calibration import _Layout, parse_fixed
+    from solvers.estimation.calibration_sag import SagProblem
+
+    X = ROMP_POSES[:8].copy()
+    if not known:
+        X[:, 3:] = np.random.default_rng(4).uniform(-0.1, 0.1, (8, 3))
+    sim = simulate_sag_calibration(ROMP, X, "M3", fixed=ROMP_GAUGE)
+    fixed = parse_fixed(ROMP_GAUGE, ROMP.m)
+    free = tuple(k for k in range(3 * ROMP.m) if k not in fixed)
+    lay = _Layout(ROMP.m, 8, fixed, free, False, known)
+    a = sim.data.exit_points_guess.ravel()
+    prob = SagProblem(
+        ROMP,
+        lay,
+        a,
+        sim.data.pose_guesses,
+        sim.data.tensions,
+        "M3",
+        "exit",
+        sim.data.delta_lengths.ravel(),
+    )
+    pd = lay.pose_dofs
+    x = np.concatenate(
+        [a[list(free)], sim.data.initial_lengths_guess, sim.data.pose_guesses[:, :pd].ravel()]
+    )
+    J = prob.jacobian(x)
+    fd = np.empty_like(J)
+    for k in range(x.size):
+        h = 1e-6 if k < lay.n_a + ROMP.m or (k - lay.n_a - ROMP.m) % pd < 3 else 1e-7
+        xp, xn = x.copy(), x.copy()
+        xp[k] += h
+        xn[k] -= h
+        fd[:, k] = (prob.residual(xp) - prob.residual(xn)) / (2 * h)
+    assert np.abs(J - fd).max() <= 1e-6 * np.abs(J).max()
