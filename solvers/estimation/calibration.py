@@ -567,6 +567,10 @@ def calibrate(
             :func:`ipopt_available`). ``ipopt_tol``: IPOPT's (scaled) NLP tolerance.
         progress: called with the fraction done (0..1) after every LM iteration (and after
             each start): the starts share [0, 1] equally (:func:`iteration_progress`).
+    Straight cables: for a robot with sagging cables use
+    :func:`solvers.estimation.calibrate` (it dispatches to
+    :func:`solvers.estimation.calibration_sag.calibrate_sag`).
+
     Raises:
         InvalidInputError: bad shapes, unknown model, missing tensions, too few poses.
     """
