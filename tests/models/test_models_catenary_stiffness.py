@@ -73,7 +73,8 @@ def test_stiffness_matches_finite_differences_of_the_equilibrium(
     rows = np.asarray(robot.wrench_rows)
     for X in poses:
         s = distribute_sag(robot, X, model=model)
-        assert s.cables is not None and s.distribution.action == "none"
+        assert s.cables is not None
+        assert s.distribution.action == "none"
         S = catenary_stiffness(robot, X, s.cables, model)
         K_fd = _wrench_fd(robot, X, s.cables.unstrained_lengths, model)[np.ix_(rows, rows)]
         err = np.abs(S.block - K_fd).max() / np.abs(K_fd).max()
