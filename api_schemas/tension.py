@@ -283,10 +283,18 @@ class StiffnessResponse(BaseModel):
     K: Matrix | None = Field(
         default=None, description="(6, 6) K = K_p + K_a [N/m, N, N·m/rad]; null unless ok"
     )
-    K_p: Matrix | None = None
-    K_a: Matrix | None = None
+    K_p: Matrix | None = Field(
+        default=None,
+        description="straight cables: W K_l Wᵀ; catenary cables: the cables' end stiffness part",
+    )
+    K_a: Matrix | None = Field(
+        default=None,
+        description="straight cables: −(dW/dX) t; catenary cables: the anchors' rotation part",
+    )
     cable_stiffness: list[float] | None = Field(
-        default=None, description="k_i = E S / l_total [N/m]"
+        default=None,
+        description="k_i = E S / l_total [N/m]; catenary cables: each cable's end stiffness "
+        "along its tangent at the anchor",
     )
     eigenvalues: list[float] | None = Field(
         default=None, description="of the symmetric part of K, ascending"
@@ -301,6 +309,11 @@ class StiffnessResponse(BaseModel):
     )
     geometric_model: GeometricModel | None = Field(
         default=None, description="the geometric model that computed W and K (I or II)"
+    )
+    cable_model: Literal["straight", "catenary"] | None = Field(
+        default=None,
+        description="catenary: K of the sagging cables at their unstrained lengths "
+        "(docs/catenary.md)",
     )
 
 

@@ -51,12 +51,19 @@ w → 0 limit against the straight elastic cables (``models.elastostatics``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import numpy.typing as npt
 
-from models.catenary import CableCatenaries, cable_catenaries, cable_planes, flexibility
+from models.catenary import (
+    CableCatenaries,
+    CablePlanes,
+    cable_catenaries,
+    cable_planes,
+    flexibility,
+    solve_from_tension,
+)
 from models.dynamics import gravity_stiffness
 from models.errors import InvalidInputError
 from models.kinematics import GeometricModel, as_robot_poses, cable_geometry
@@ -103,21 +110,25 @@ class SagStiffness:
 
 
 @dataclass(frozen=True, eq=False)
-class _Motion:
-    """How the cables' ends move with the twist: D (m, 3, 6) = ∂(A' − B)/∂X, S (m, 6) =
-    ∂(l_p + l_dead)/∂X."""
+class CableMotion:
+    """How the cables' ends move with the twist at one pose (the same for every tension):
+    D (m, 3, 6) = ∂(A' − B)/∂X [-, m], S (m, 6) = ∂(l_p + l_dead)/∂X [-, m]."""
 
     D: Array
     S: Array
 
 
-def _motion(robot: Robot, X: Array, cc: CableCatenaries, model: GeometricModel) -> _Motion:
+def cable_motion(
+    robot: Robot, pose: npt.ArrayLike, anchors: Array, model: GeometricModel
+) -> CableMotion:
+    """:class:`CableMotion` at one pose (6,); ``anchors`` R b_i (m, 3) [m] at that pose."""
+    X = np.asarray(pose, dtype=float)
     m = robot.m
     if model == "I" or not robot.has_pulleys:
         D = np.zeros((m, 3, 6))
         D[:, :, :3] = -np.eye(3)
-        D[:, :, 3:] = skew(cc.anchors)  # δB = δp + δθ × b = δp − [b]ₓ δθ
-        return _Motion(D, np.zeros((m, 6)))
+        D[:, :, 3:] = skew(anchors)  # δB = δp + δθ × b = δp − [b]ₓ δθ
+        return CableMotion(D, np.zeros((m, 6)))
     D = np.empty((m, 3, 6))
     S = np.empty((m, 6))
     h = GEOMETRY_STEP
@@ -131,7 +142,7 @@ def _motion(robot: Robot, X: Array, cc: CableCatenaries, model: GeometricModel) 
             ends.append((g.exit_points - (Xs[:3] + g.anchors), g.wrap_lengths))
         D[:, :, j] = (ends[0][0] - ends[1][0]) / (2.0 * h)
         S[:, j] = (ends[0][1] - ends[1][1]) / (2.0 * h)
-    return _Motion(D, S)
+    return CableMotion(D, S)
 
 
 def end_stiffness(cc: CableCatenaries) -> tuple[Array, Array]:
@@ -181,7 +192,7 @@ def catenary_stiffness(
     if X.shape != (6,):
         raise InvalidInputError(f"expected a single pose (6,), got {X.shape}", field="pose")
     geo: GeometricModel = robot.own_model if model is None else model
-    motion = _motion(robot, X, cables, geo)
+    motion = cable_motion(robot, X, cables.anchors, geo)
     C, h = end_stiffness(cables)
     dF = C @ motion.D + h[:, :, None] * motion.S[:, None, :]  # (m, 3, 6): ∂F_B,i/∂X
     B = skew(cables.anchors)  # (m, 3, 3)
@@ -241,21 +252,41 @@ def tension_linearisation(
     pose: npt.ArrayLike,
     cables: CableCatenaries,
     model: GeometricModel | None = None,
-    relative_step: float = 1e-6,
+    relative_step: float = 1e-4,
+    *,
+    planes: CablePlanes | None = None,
+    motion: CableMotion | None = None,
+    straight_convention: bool = False,
 ) -> TensionLinearisation | None:
     """The stiffness K(τ) at one pose as an affine function of the anchor tensions about
     ``cables``' own (:class:`TensionLinearisation`): each cable's contribution K_c,i + K_r,i
     is differentiated in its tension by central differences (every cable at once: two more
-    sets of catenaries); None when a perturbed catenary does not exist."""
+    sets of catenaries); None when a perturbed catenary does not exist. ``planes`` and
+    ``motion`` (the pose's, independent of the tensions) may be given by a caller that
+    linearises at many tensions of one pose.
+
+    ``straight_convention``: each cable's catenary at tension τ_i is taken with the axial
+    rigidity E S − τ_i. The straight model's K_p = W diag(E S / l_total) Wᵀ (l_total the
+    strained length, independent of t) is the exact stiffness of cables of rigidity E S − t
+    (Hooke on the unstrained length: k = (E S' + t) / l_total); with this convention the
+    linearisation leaves out the same strain stiffening (τ / E S of K: 1e-3 on ROMP) and
+    tends to the straight methods' K(t) = K_p + K_a(t) + K_g as the linear mass → 0, while
+    the sag's own dependence on the tension is kept. None also when E S ≤ τ."""
     X = as_robot_poses(robot, pose)
     geo: GeometricModel = robot.own_model if model is None else model
     tau = cables.catenary.tension_anchor
-    planes = cable_planes(robot, X, geo)
+    planes = cable_planes(robot, X, geo) if planes is None else planes
     step = relative_step * np.maximum(tau, 1.0)
-    motion = _motion(robot, X, cables, geo)  # the geometry does not depend on the tensions
+    motion = cable_motion(robot, X, cables.anchors, geo) if motion is None else motion
+    EA = planes.axial_rigidity
+    if straight_convention and np.any(tau + step >= EA):
+        return None
     parts = []
     for t in (tau + step, tau - step, tau):
-        cc = cables if t is tau else planes.catenaries(t, cables)
+        if straight_convention:
+            cc = replace(planes, axial_rigidity=EA - t).catenaries(t, cables)
+        else:
+            cc = cables if t is tau else planes.catenaries(t, cables)
         if not cc.converged:
             return None
         parts.append(_per_cable(motion, cc))
@@ -274,7 +305,54 @@ def tension_linearisation(
     )
 
 
-def _per_cable(motion: _Motion, cc: CableCatenaries) -> Array:
+def stiffness_at_tensions(
+    robot: Robot,
+    pose: npt.ArrayLike,
+    planes: CablePlanes,
+    motion: CableMotion,
+    tensions: npt.ArrayLike,
+    *,
+    straight_convention: bool = False,
+) -> tuple[Array, npt.NDArray[np.bool_]]:
+    """K on the robot's rows (n, d, d) at one pose for n sets of anchor tensions (n, m) [N]
+    (each set's catenaries solved at once: n·m catenaries), and (n,) whether every catenary of
+    the set exists (K is NaN where not). ``planes`` and ``motion``: the pose's
+    (:func:`models.catenary.cable_planes`, :func:`cable_motion`); ``straight_convention``
+    as :func:`tension_linearisation` (rigidity E S − τ_i)."""
+    X = as_robot_poses(robot, pose)
+    T = np.atleast_2d(np.asarray(tensions, dtype=float))
+    n, m = T.shape
+    tile = lambda a: np.tile(a, (n,) + (1,) * (np.ndim(a) - 1))  # noqa: E731
+    EA = tile(planes.axial_rigidity)
+    if straight_convention:
+        EA = EA - T.ravel()
+    ok_in = np.all(np.isfinite(T), axis=1) & np.all(T > 0, axis=1)
+    ok_in &= np.all(EA.reshape(n, m) > 0, axis=1)
+    t = np.where(np.repeat(ok_in, m), T.ravel(), 1.0)
+    EA = np.where(np.repeat(ok_in, m), EA, 1.0)
+    c = solve_from_tension(tile(planes.span), tile(planes.height), t, tile(planes.weight), EA)
+    cc = CableCatenaries(
+        c,
+        tile(planes.horizontal_axes),
+        planes.vertical_axis,
+        tile(planes.anchors),
+        tile(planes.wrap_lengths),
+        tile(planes.dead_lengths),
+    )
+    per = _per_cable(CableMotion(tile(motion.D), tile(motion.S)), cc).reshape(n, m, 6, 6)
+    K_g = (
+        np.asarray(gravity_stiffness(robot, X), dtype=float)
+        if robot.motion != "point_mass"
+        else np.zeros((6, 6))
+    )
+    rows = np.asarray(robot.wrench_rows)
+    K = (per.sum(axis=1) + K_g)[:, rows][:, :, rows]
+    ok = ok_in & c.converged.reshape(n, m).all(axis=1)
+    K[~ok] = np.nan
+    return K, ok
+
+
+def _per_cable(motion: CableMotion, cc: CableCatenaries) -> Array:
     """K_c,i + K_r,i (m, 6, 6): each cable's part of K."""
     C, h = end_stiffness(cc)
     dF = C @ motion.D + h[:, :, None] * motion.S[:, None, :]
@@ -288,10 +366,13 @@ def _per_cable(motion: _Motion, cc: CableCatenaries) -> Array:
 
 __all__ = [
     "GEOMETRY_STEP",
+    "CableMotion",
     "SagStiffness",
     "TensionLinearisation",
+    "cable_motion",
     "catenary_stiffness",
     "end_stiffness",
     "sag_stiffness_matrix",
+    "stiffness_at_tensions",
     "tension_linearisation",
 ]

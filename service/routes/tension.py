@@ -32,6 +32,8 @@ from api_schemas.tension import (
     StiffnessResponse,
     WrenchInputs,
 )
+from models.catenary import cable_catenaries
+from models.catenary_stiffness import catenary_stiffness
 from models.errors import InvalidInputError, UnsupportedError
 from models.robot import Robot
 from models.stiffness import stiffness_matrix
@@ -294,6 +296,7 @@ def _distribute_sag(body: DistributionRequest, robot: Robot) -> DistributionResp
                 method=body.method,
                 nu=body.nu,
                 reference=body.reference,
+                direction=body.direction,
                 wrench=body.wrench,
                 external_wrench=body.external_wrench,
                 twist=body.twist,
@@ -605,7 +608,12 @@ def _stiffness_failure(
 def stiffness_route(body: StiffnessRequest, rec: RobotDep, state: StateDep) -> StiffnessResponse:
     robot = rec.robot
     body = with_own_model(body, robot)
-    answer = _stiffness(body, rec, state)
+    if robot.sags:
+        answer = _stiffness_sag(body, robot)
+        answer.cable_model = "catenary"
+    else:
+        answer = _stiffness(body, rec, state)
+        answer.cable_model = "straight"
     answer.geometric_model = body.model
     return answer
 
@@ -660,6 +668,81 @@ def _stiffness(body: StiffnessRequest, rec: RobotDep, state: StateDep) -> Stiffn
         K_p=s.K_p.tolist(),
         K_a=s.K_a.tolist(),
         cable_stiffness=s.cable_stiffness.tolist(),
+        eigenvalues=eig.tolist(),
+        stable=bool(eig[0] > 0.0),
+        displacement=disp,
+    )
+
+
+def _stiffness_sag(body: StiffnessRequest, robot: Robot) -> StiffnessResponse:
+    """/stiffness for a robot with catenary cables (models.catenary_stiffness): K at the
+    unstrained lengths the anchor tensions fix (given, or the sagging statics' by
+    ``method``); K_p is the cables' end stiffness part, K_a the anchors' rotation, and
+    ``cable_stiffness`` each cable's end stiffness along its anchor tangent."""
+    pose = pose_of(body, robot)
+    model = body.model or robot.own_model
+    if body.tensions is not None:
+        if len(body.tensions) != robot.m:
+            raise InvalidInputError(f"expected {robot.m} tensions", field="tensions")
+        t = np.asarray(body.tensions, dtype=float)
+        if not np.all(t > 0.0):
+            raise InvalidInputError("a catenary's anchor tension must be > 0", field="tensions")
+        cables = cable_catenaries(robot, pose, t, model)
+        if not cables.converged:
+            return _stiffness_failure(
+                "infeasible",
+                "no catenary: a cable's tension is too small to hold its own weight over "
+                "its span at this pose",
+                None,
+                robot.m,
+            )
+    else:
+        d = guarded(
+            body.method,
+            lambda: distribute_sag(
+                robot,
+                pose,
+                method=body.method,
+                wrench=body.wrench,
+                external_wrench=body.external_wrench,
+                twist=body.twist,
+                acceleration=body.acceleration,
+                controller_force=body.controller_force,
+                model=model,
+                t_min=_bound(body.t_min, robot, "t_min"),
+                t_max=_bound(body.t_max, robot, "t_max"),
+            ),
+        )
+        if isinstance(d, SolverFailure):
+            return _stiffness_failure(SOLVER_ERROR, d.message, None, robot.m)
+        dist = d.distribution
+        if dist.action != "none" or d.cables is None:
+            stop: StiffnessStop = dist.status.value  # type: ignore[assignment]
+            return _stiffness_failure(
+                stop, dist.message or f"the distribution is {stop}", None, robot.m
+            )
+        cables = d.cables
+    s = guarded("stiffness", lambda: catenary_stiffness(robot, pose, cables, model))
+    if isinstance(s, SolverFailure):
+        return _stiffness_failure(SOLVER_ERROR, s.message, None, robot.m)
+    if not (np.isfinite(s.K).all() and np.isfinite(s.axial_stiffness).all()):
+        return _stiffness_failure("singular", "K is not finite at this pose", None, robot.m)
+    eig = np.linalg.eigvalsh(0.5 * (s.K + s.K.T))
+    disp = None
+    if body.wrench_increment is not None:
+        try:
+            dx = s.displacement(np.asarray(body.wrench_increment, dtype=float))
+            disp = dx.tolist() if np.isfinite(dx).all() else None
+        except np.linalg.LinAlgError:
+            disp = None
+    return StiffnessResponse(
+        status="ok",
+        action="none",
+        tensions=cables.catenary.tension_anchor.tolist(),
+        K=s.K.tolist(),
+        K_p=s.K_c.tolist(),
+        K_a=s.K_r.tolist(),
+        cable_stiffness=s.axial_stiffness.tolist(),
         eigenvalues=eig.tolist(),
         stable=bool(eig[0] > 0.0),
         displacement=disp,

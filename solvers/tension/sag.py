@@ -25,12 +25,20 @@ cable's anchor tension is raised to :data:`HANG_MARGIN` × that minimum
 (``details["catenary"]["minimum_tensions"]``, null when every t_min is far above the
 cables' weight, w (x + |h|)); when it exceeds t_max the answer is ``infeasible``.
 
-Methods: every method whose choice is a function of (W, w, bounds). The SOTDA family and the
-ν-intermediate solution choose by the platform stiffness along a probe, and that stiffness
-is the straight cables' (K = W K_l Wᵀ − (dW/dX) t): with sag the cable's in-plane stiffness
-(:attr:`Catenary.stiffness`) replaces its axial spring and that platform stiffness is not
-built, so they are refused (UnsupportedError naming the method and why). qp_stiffness weighs
-by E S / L, the cables' axial stiffness without sag.
+Methods: every method but sotda_grid (:data:`REFUSED`). The SOTDA family and the
+ν-intermediate solution choose by the platform stiffness along a probe with the catenaries'
+K (``models.catenary_stiffness``: at the unstrained lengths each candidate's tensions fix),
+:func:`_so_choice`: on the feasible set of W(τ) the form's candidates (corners; the exact
+form's vertices, edge and interior stationary points) are found with K linearised in the
+tensions about τ (affine, as the straight K_p + K_a(t), so the forms of
+``solvers.tension.sotda`` apply), and the choice among them is made with the exact K at each
+(a cable's sag compliance grows as 1/H³: a linearisation about one corner misjudges the
+others). The choice is re-made at every evaluation of Φ (the polygon moves with τ; a choice
+on another method's converged polygon would not balance the platform with its own
+catenaries). K is taken with each cable's rigidity E S − τ_i, the straight methods'
+convention (their K_p = W diag(E S / l_total) Wᵀ leaves out the strain stiffening τ / l),
+so that the choice tends to theirs as the linear mass → 0. qp_stiffness weighs by E S / L,
+the cables' axial stiffness without sag.
 """
 
 from __future__ import annotations
@@ -42,7 +50,13 @@ import numpy as np
 import numpy.typing as npt
 
 from models import argcheck
-from models.catenary import CableCatenaries, cable_planes, minimum_tension
+from models.catenary import CableCatenaries, CablePlanes, cable_planes, minimum_tension
+from models.catenary_stiffness import (
+    CableMotion,
+    cable_motion,
+    stiffness_at_tensions,
+    tension_linearisation,
+)
 from models.drives import tension_to_torque
 from models.errors import InvalidInputError, UnsupportedError
 from models.kinematics import (
@@ -58,9 +72,20 @@ from solvers.tension.finish import finish
 from solvers.tension.inputs import SO_METHODS, check_nu, parse_method, robot_bounds, vector
 from solvers.tension.methods import geometry_problem
 from solvers.tension.polygon import particular_and_basis, polygon_from_parametrisation
-from solvers.tension.problem import StiffnessModel, solve_problem
+from solvers.tension.polytope import MAX_REDUNDANCY, Polytope, polytope_from_parametrisation
+from solvers.tension.problem import StiffnessModel, affine_in_lambda, solve_problem
 from solvers.tension.problem import _dispatch as problem_dispatch
-from solvers.tension.result import Distribution, Method, Status
+from solvers.tension.result import Distribution, Method, Polygon, Status
+from solvers.tension.selection import so_form, so_point
+from solvers.tension.sotda import best_stable
+from solvers.tension.sotda import intermediate as sotda_intermediate
+from solvers.tension.stiffness_affine import (
+    DEFAULT_DIRECTION,
+    AffineStiffness,
+    AffineStiffnessR,
+    probe_in_rows,
+)
+from solvers.tension.verdict import stability_verdict, stable_eigenvalue
 from solvers.tension.wrench import build_wrench
 
 Array = npt.NDArray[np.float64]
@@ -81,11 +106,14 @@ TANGENT_ITERATIONS = 30
 
 #: methods refused with sag, and why
 REFUSED: dict[Method, str] = {
-    meth: "it chooses by the platform stiffness along a probe, and with sagging cables that "
-    "stiffness (from each cable's in-plane catenary stiffness) is not built; use "
-    "barycenter, a QP, the closed forms, lp_feasibility or the analytic centre"
-    for meth in SO_METHODS
+    Method.SOTDA_GRID: "the grid's points move with the feasible polygon of W(τ), which "
+    "turns with the tensions: a choice among them jumps from point to point and the sagging "
+    "statics' fixed point need not exist; use sotda_exact (the minimum over the whole set) "
+    "or sotda_corners"
 }
+#: most candidates of a SOTDA form whose exact catenary stiffness is evaluated (the grid's
+#: points beyond it: the best by the linearised K)
+SO_EXACT_CANDIDATES = 400
 
 
 @dataclass(frozen=True, eq=False)
@@ -152,6 +180,7 @@ def distribute_sag(
     t_min: npt.ArrayLike | None = None,
     t_max: npt.ArrayLike | None = None,
     reference: npt.ArrayLike | None = None,
+    direction: npt.ArrayLike = DEFAULT_DIRECTION,
     max_iterations: int = MAX_ITERATIONS,
     tolerance: float = TOLERANCE,
 ) -> SagDistribution:
@@ -162,10 +191,11 @@ def distribute_sag(
         pose: (6,) [m, rad]; wrench ... controller_force: the wrench to balance, as
             :func:`solvers.tension.distribute` (the platform's dynamics only: the cables'
             own inertia is not modelled).
-        method: a :class:`Method` name (the stiffness-selecting ones are refused).
+        method: a :class:`Method` name.
         model: "I" or "II" (default the robot's own: II with swivel pulleys).
         t_min, t_max: override the robot's bounds (scalars or (m,)) [N].
         reference: t_ref (m,) for ``qp_reference`` (default the median of the bounds).
+        direction: the SOTDA probe δw (6,) [N, N·m] (SOTDA family and intermediate).
         max_iterations: bound on the passes (1 … 200); tolerance: on ‖Φ(τ) − τ‖∞ relative.
     Raises:
         InvalidInputError / UnsupportedError: malformed input, a refused method, a robot
@@ -201,14 +231,27 @@ def distribute_sag(
     )
     nu = check_nu(meth, nu)
     ref = None if reference is None else vector(reference, robot.m, "reference")
+    probe = probe_in_rows(direction, robot.wrench_rows)[0] if meth in SO_METHODS else None
     EA = robot.stiffness_coefficients
 
     full_rank: list[bool] = []  # the straight W's rank check, reused by every evaluation
+    so_pose: list[_SoPose] = []  # the pose's planes and cable motion, for the SO methods
 
     def solve(
-        W: Array, lo_e: Array, hi_e: Array, L: Array, wr: Array | None = None
+        W: Array,
+        lo_e: Array,
+        hi_e: Array,
+        L: Array,
+        wr: Array | None = None,
+        cc_s: CableCatenaries | None = None,
     ) -> Distribution:
         wv = w if wr is None else wr
+        if probe is not None:  # the SOTDA family: the catenaries' stiffness (module doc)
+            if cc_s is None:  # the straight start: the barycenter
+                return solve_problem(W, wv, lo_e, hi_e, method=Method.BARYCENTER)
+            if not so_pose:
+                so_pose.append(_SoPose(planes, cable_motion(robot, X, planes.anchors, geo)))
+            return _so_choice(robot, X, geo, meth, W, wv, lo_e, hi_e, nu, probe, cc_s, so_pose[0])
         stiff = (
             StiffnessModel(probe=np.ones(W.shape[0]), cable_stiffness=EA / L)
             if meth is Method.QP_STIFFNESS
@@ -306,7 +349,7 @@ def distribute_sag(
             fast = barycenter_tensions(W, w, lo_e, hi_e)
             if fast is not None:
                 return Choice(fast), cc
-        return solve(W, lo_e, hi_e, cc.unstrained_lengths), cc
+        return solve(W, lo_e, hi_e, cc.unstrained_lengths, cc_s=cc), cc
 
     w_scale = max(1.0, float(np.abs(w).max()))
 
@@ -342,7 +385,11 @@ def distribute_sag(
             return None
         lo_e, hi_e = _bounds(cc_k, lo, hi)
         return solve(
-            robot.rows_of(cc_k.wrench_matrix, axis=-2), lo_e, hi_e, cc_k.unstrained_lengths
+            robot.rows_of(cc_k.wrench_matrix, axis=-2),
+            lo_e,
+            hi_e,
+            cc_k.unstrained_lengths,
+            cc_s=cc_k,
         )
 
     def tangent_choice(
@@ -368,7 +415,7 @@ def distribute_sag(
             ) / (tau + h - tm)
             lo_e, hi_e = _bounds(cc_k, lo, hi)
             n_eval += 1
-            d_k = solve(Wt, lo_e, hi_e, cc_k.unstrained_lengths, W_k @ tau + w - Wt @ tau)
+            d_k = solve(Wt, lo_e, hi_e, cc_k.unstrained_lengths, W_k @ tau + w - Wt @ tau, cc_k)
             if not np.all(np.isfinite(d_k.tensions)):
                 break
             new = _clipped(d_k, lo, hi)
@@ -519,6 +566,122 @@ def distribute_sag(
         exit_t = np.clip(exit_t, lo, hi)
     out_d = replace(out_d, motor_torques=np.asarray(tension_to_torque(robot, exit_t), dtype=float))
     return SagDistribution(out_d, cc, it, evaluations, converged, g_norm)
+
+
+@dataclass(frozen=True, eq=False)
+class _SoPose:
+    """What the SOTDA family's stiffness shares at one pose: the cables' planes and how their
+    ends move with the twist (independent of the tensions)."""
+
+    planes: CablePlanes
+    motion: CableMotion
+
+
+def _so_choice(
+    robot: Robot,
+    X: Array,
+    model: GeometricModel,
+    meth: Method,
+    W: Array,
+    w: Array,
+    lo: Array,
+    hi: Array,
+    nu: float,
+    probe: Array,
+    cc: CableCatenaries,
+    pose: _SoPose,
+) -> Distribution:
+    """A SOTDA-family method on the feasible set of W (d, m), w (d,), [lo, hi] with the
+    catenaries' stiffness (module doc): the candidates of the method's form by K linearised
+    about ``cc``'s tensions, the choice by the exact K at each (stable ones only, as the
+    straight forms); ν-intermediate: BM + ν (SO − BM). A set without interior, an empty one
+    or a failed linearisation: the raw problem's answer (its status)."""
+    lin = tension_linearisation(
+        robot, X, cc, model, planes=pose.planes, motion=pose.motion, straight_convention=True
+    )
+    if lin is None:
+        return solve_problem(W, w, lo, hi, method=Method.BARYCENTER)
+    sm = StiffnessModel(probe=probe, constant=lin.constant, per_tension=lin.per_tension)
+    t_p, N, rank = particular_and_basis(W, w)
+    r = N.shape[1]
+    if rank != W.shape[0] or not 1 <= r <= MAX_REDUNDANCY:
+        return solve_problem(W, w, lo, hi, method=meth, nu=nu, stiffness=sm)
+    stiff_r = affine_in_lambda(sm, W, t_p, N)
+    poly: Polygon | Polytope
+    stiff: AffineStiffness | AffineStiffnessR
+    if r == 2:
+        poly = polygon_from_parametrisation(t_p, N, lo, hi)
+        stiff = AffineStiffness(
+            stiff_r.K0, stiff_r.Ks[0], stiff_r.Ks[1], stiff_r.probe, stiff_r.direction
+        )
+        solid = poly.kind == "polygon"
+    else:
+        poly = polytope_from_parametrisation(t_p, N, lo, hi)
+        stiff, solid = stiff_r, poly.dimension == r and not poly.is_empty
+    if not solid:
+        return solve_problem(W, w, lo, hi, method=meth, nu=nu, stiffness=sm)
+    form = so_form(meth, "corners")
+    lin_so = so_point(poly, stiff, form, 100)
+    cands = [poly.vertices, lin_so.lam[None, :]]
+    extra = lin_so.info.get("points", lin_so.info.get("candidates"))
+    if isinstance(extra, np.ndarray) and extra.ndim == 2 and extra.shape[1] == r:
+        if extra.shape[0] > SO_EXACT_CANDIDATES:
+            vals = np.abs(np.asarray(lin_so.info["values"], dtype=float))
+            extra = extra[np.argsort(vals, kind="stable")[:SO_EXACT_CANDIDATES]]
+        cands.append(extra)
+    C = np.unique(np.vstack(cands), axis=0)
+    lam_bm = np.asarray(poly.barycenter, dtype=float)
+    f, ev = _exact_criterion(robot, X, pose, t_p, N, np.vstack([C, lam_bm[None, :]]), probe)
+    k, stable = best_stable(f[:-1], ev[:-1])
+    lam_so = C[k]
+    lam, f_fin, ev_fin = lam_so, f[k], ev[k]
+    if meth is Method.INTERMEDIATE:
+        lam = sotda_intermediate(lam_bm, lam_so, nu)
+        f_i, ev_i = _exact_criterion(robot, X, pose, t_p, N, lam[None, :], probe)
+        f_fin, ev_fin = f_i[0], ev_i[0]
+    details: dict[str, Any] = {
+        "bm_lambda": lam_bm.tolist(),
+        "so_lambda": lam_so.tolist(),
+        "so_displacement": float(f[k]),
+        "so_evaluations": int(C.shape[0]),
+        "so_form": form,
+        "so_stable": stable,
+        "so_stiffness": "catenary",
+        "nu": nu if meth is Method.INTERMEDIATE else 1.0,
+        "bm_displacement": float(f[-1]),
+        "displacement": float(f_fin),
+        "stable": stable and stable_eigenvalue(float(ev_fin)),
+        "stability_eigenvalue": float(ev_fin),
+        "lambda": lam.tolist(),
+    }
+    status, message = stability_verdict(
+        stable,
+        stable_eigenvalue(float(ev_fin)),
+        "polygon" if isinstance(poly, Polygon) else "polytope",
+    )
+    t = t_p + N @ lam
+    return finish(
+        None, None, meth, W, w, t, lo, hi, status=status, details=details, message=message
+    )
+
+
+def _exact_criterion(
+    robot: Robot, X: Array, pose: _SoPose, t_p: Array, N: Array, lam: Array, probe: Array
+) -> tuple[Array, Array]:
+    """(δp_d (n,) [m or rad], smallest eigenvalue of sym K (n,)) at λ (n, r) with the exact
+    catenary K at the tensions t_p + N λ: the displacement along d = δw/|δw| under the probe
+    δw; NaN and −inf where a candidate has no catenary."""
+    T = t_p[None, :] + lam @ N.T
+    K, ok = stiffness_at_tensions(robot, X, pose.planes, pose.motion, T, straight_convention=True)
+    f = np.full(lam.shape[0], np.nan)
+    ev = np.full(lam.shape[0], -np.inf)
+    if np.any(ok):
+        Ks = K[ok]
+        x = np.linalg.solve(Ks, np.broadcast_to(probe, Ks.shape[:-1])[..., None])[..., 0]
+        f[ok] = x @ (probe / float(np.linalg.norm(probe)))
+        ev[ok] = np.linalg.eigvalsh(0.5 * (Ks + np.swapaxes(Ks, -1, -2)))[:, 0]
+    f = np.where(np.isfinite(f), f, np.inf)
+    return f, ev
 
 
 @dataclass(frozen=True, eq=False)

@@ -59,10 +59,10 @@ def test_distribute_uses_the_catenaries(client: TestClient, camera: dict[str, An
 
 def test_refused_method_is_422_naming_the_field(client: TestClient, camera: dict[str, Any]) -> None:
     rid = camera["id"]
-    r = client.post(f"/api/v1/robots/{rid}/distribute", json={"method": "sotda_exact"})
+    r = client.post(f"/api/v1/robots/{rid}/distribute", json={"method": "sotda_grid"})
     assert r.status_code == 422
     assert r.json()["error"]["field"] == "method"
-    assert "stiffness" in r.json()["error"]["message"]
+    assert "grid" in r.json()["error"]["message"]
     r = client.post(
         f"/api/v1/robots/{rid}/distribute", json={"method": "smooth_slack", "penalty": 1e6}
     )

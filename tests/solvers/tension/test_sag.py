@@ -104,13 +104,14 @@ def test_romp_barely_sags_camera4_does() -> None:
     assert np.all(s.unstrained_lengths - straight_L >= 0.05)
 
 
-def test_stiffness_choosing_methods_are_refused_with_the_reason() -> None:
+def test_the_grid_form_is_refused_with_the_reason() -> None:
+    """sotda_grid's discrete choice moves with the polygon (test_sag_sotda.py serves the
+    other SOTDA forms)."""
     robot = _robot("romp")
-    for method in ("sotda_corners", "sotda_exact", "sotda_grid", "intermediate"):
-        with pytest.raises(UnsupportedError) as err:
-            distribute_sag(robot, robot.home_pose, method=method, nu=0.5)
-        assert err.value.field == "method"
-        assert "stiffness" in err.value.message
+    with pytest.raises(UnsupportedError) as err:
+        distribute_sag(robot, robot.home_pose, method="sotda_grid")
+    assert err.value.field == "method"
+    assert "grid" in err.value.message
 
 
 def test_a_straight_robot_without_linear_mass_is_refused() -> None:
