@@ -295,7 +295,9 @@ def stream_method_refusal(method: str, motion: str, redundancy: int) -> str | No
 #: the capabilities that model sagging cables (``cable_model: catenary``); every other one
 #: computes with straight cables and is refused for such a robot rather than answer for the
 #: wrong physics
-SAG_SERVED = frozenset({"distribute", "kinematics", "forward_kinematics"})
+SAG_SERVED = frozenset(
+    {"distribute", "kinematics", "forward_kinematics", "workspace", "orientation_workspace"}
+)
 
 
 def sag_refusal(key: str) -> str:

@@ -10,15 +10,18 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 from fastapi import APIRouter, Request, Response, status
 
 from api_schemas.jobs import JobInfo
 from api_schemas.workspace import (
+    MapOptions,
     OrientationWorkspaceRequest,
     OrientationWorkspaceResponse,
     WorkspaceRequest,
     WorkspaceResponse,
 )
+from models.errors import UnsupportedError
 from models.robot import Robot
 from service.convert import with_own_model
 from service.deps import AuthDep, RobotDep, StateDep, requires
@@ -28,6 +31,7 @@ from service.jobs.functions import (
     compute_workspace,
     figure_png,
     orientation_response,
+    orientation_result,
     orientation_spec,
     orientation_workspace_job,
     region_points,
@@ -35,12 +39,20 @@ from service.jobs.functions import (
     workspace_job,
     workspace_png,
     workspace_response,
+    workspace_result,
     workspace_spec,
 )
 from service.jobs.worker import JobCancelled
 from service.security.callers import caller_id
 from service.state import AppState
 from service.sync_budget import Deadline, budget_exceeded
+from solvers.workspace.api import MapStatus
+from solvers.workspace.sag import (
+    MAX_SAG_POSES,
+    MAX_SAG_SYNC_POSES,
+    sag_map,
+    sag_orientation_map,
+)
 
 router = APIRouter(prefix="/robots/{robot_id}", tags=["workspace"])
 JOB_ROUTE = "POST /api/v1/robots/{id}/workspace/jobs"
@@ -78,6 +90,9 @@ def _within_budget(robot: Robot, body: WorkspaceRequest, state: AppState) -> Any
     },
 )
 def workspace_sync(body: WorkspaceRequest, rec: RobotDep, state: StateDep) -> WorkspaceResponse:
+    if rec.robot.sags:
+        wmap = _sag_sync(rec.robot, body, state)
+        return workspace_response(wmap, body, workspace_png(rec.robot, wmap) if body.plot else None)
     _check_sync_size(body, state, JOB_ROUTE)
     wmap = _within_budget(rec.robot, body, state)
     png = workspace_png(rec.robot, wmap) if body.plot else None
@@ -96,6 +111,9 @@ def workspace_sync(body: WorkspaceRequest, rec: RobotDep, state: StateDep) -> Wo
     summary="Workspace map as a PNG (synchronous size limit)",
 )
 def workspace_plot(body: WorkspaceRequest, rec: RobotDep, state: StateDep) -> Response:
+    if rec.robot.sags:
+        png = workspace_png(rec.robot, _sag_sync(rec.robot, body, state))
+        return Response(png, media_type="image/png")
     _check_sync_size(body, state, f"{JOB_ROUTE} with plot=true, then GET /jobs/{{id}}/plot.png")
     png = workspace_png(rec.robot, _within_budget(rec.robot, body, state))
     return Response(png, media_type="image/png")
@@ -117,6 +135,8 @@ def workspace_job_route(
         raise limit_exceeded(
             f"{n} poses > CDPR_MAX_GRID_POINTS = {state.settings.max_grid_points}", "region"
         )
+    if rec.robot.sags:
+        return _sag_job(rec, body, state, request, "workspace", n)
     # validate the region now (a bad box fails here with 422, not later in the job)
 
     workspace_spec(rec.robot, body)
@@ -167,6 +187,14 @@ def orientation_sync(
     """The same map as the job, bounded like a synchronous position map: its poses (points ×
     orientations) by ``CDPR_MAX_SYNC_GRID_POINTS`` (413), its time by ``CDPR_SYNC_BUDGET_S``
     (cancelled: 503); both name the job route."""
+    if rec.robot.sags:
+        omap = _sag_orientation_sync(rec.robot, body, state)
+        png = None
+        if body.plot:
+            from solvers.workspace import plots  # noqa: PLC0415 - loads matplotlib on first use
+
+            png = figure_png(plots.orientation_figure(rec.robot, omap))
+        return orientation_response(omap, body, png)
     _check_orientation_size(body, state)
     seconds = state.settings.sync_budget_s
     try:
@@ -216,6 +244,8 @@ def orientation_job_route(
             "region",
         )
     orientation_spec(rec.robot, body)  # a bad region fails here with 422, not in the job
+    if rec.robot.sags:
+        return _sag_job(rec, body, state, request, "orientation_workspace", poses)
     body = with_own_model(body, rec.robot)  # the stored parameters name the model
     payload = body.model_dump(mode="json")
     return state.jobs.submit(
@@ -228,3 +258,120 @@ def orientation_job_route(
         poses=poses,
         fanout=True,
     )
+
+
+# --- catenary cables (solvers.workspace.sag): one sagging statics per pose ------------------
+
+SAG_UNSUPPORTED = ("external_wrench_box", "acceleration_box", "remove_cable", "wrench_closure")
+
+
+def _sag_checks(robot: Robot, body: MapOptions, poses: int, limit: int, where: str) -> None:
+    """422 naming an option the sagging map does not model; 413 naming ``region`` past
+    ``limit`` poses (a sagging statics costs ms per pose)."""
+    for name in SAG_UNSUPPORTED:
+        value = getattr(body, name)
+        if value is not None and value is not False:
+            raise UnsupportedError(
+                "with catenary cables a map checks the gravity wrench only (no wrench or "
+                "acceleration boxes, cable failure or closure)",
+                field=name,
+            )
+    if poses > limit:
+        raise limit_exceeded(
+            f"{poses} poses > {limit} for a {where} map with catenary cables (a sagging "
+            f"statics per pose, ms each)",
+            "region",
+        )
+
+
+def _sag_sync(robot: Robot, body: WorkspaceRequest, state: AppState) -> Any:
+    """A position map of a catenary robot within MAX_SAG_SYNC_POSES poses and the budget."""
+    _sag_checks(robot, body, region_size(body), MAX_SAG_SYNC_POSES, "synchronous")
+    seconds = state.settings.sync_budget_s
+    wmap = sag_map(
+        robot,
+        workspace_spec(robot, body),
+        orientations=None if body.orientations is None else np.array(body.orientations),
+        orientation_mode=body.orientation_mode,
+        model=body.model or robot.own_model,
+        cancel=Deadline(seconds),
+    )
+    if wmap.status is MapStatus.CANCELLED:
+        raise budget_exceeded(seconds, f"submit a job ({JOB_ROUTE})")
+    return wmap
+
+
+def _sag_orientation_sync(robot: Robot, body: OrientationWorkspaceRequest, state: AppState) -> Any:
+    """An orientation map of a catenary robot within MAX_SAG_SYNC_POSES poses and the budget."""
+    poses = region_points(body) * body.n_orientations
+    _sag_checks(robot, body, poses, MAX_SAG_SYNC_POSES, "synchronous")
+    spec, tilts = orientation_spec(robot, body)
+    seconds = state.settings.sync_budget_s
+    omap = sag_orientation_map(
+        robot, spec, tilts, body.kind, model=body.model or robot.own_model, cancel=Deadline(seconds)
+    )
+    if omap.wmap.status is MapStatus.CANCELLED:
+        raise budget_exceeded(seconds, f"submit a job ({ORIENTATION_JOB_ROUTE})")
+    return omap
+
+
+def _sag_job(
+    rec: Any, body: MapOptions, state: AppState, request: Request, kind: str, poses: int
+) -> JobInfo:
+    """A map of a catenary robot as a job (serial: within MAX_SAG_POSES poses)."""
+    _sag_checks(rec.robot, body, poses, MAX_SAG_POSES, "job")
+    workspace_spec(rec.robot, body)  # a bad region fails here with 422, not in the job
+    body = with_own_model(body, rec.robot)
+    payload = body.model_dump(mode="json")
+    fn = sag_workspace_job if kind == "workspace" else sag_orientation_job
+    return state.jobs.submit(
+        kind,
+        rec.id,
+        fn,
+        {"robot": rec.robot, "request": payload},
+        {"robot_version": rec.version, "cable_model": "catenary", **payload},
+        caller=caller_id(request),
+        poses=poses,
+    )
+
+
+def sag_workspace_job(payload: dict[str, Any], reporter: Any) -> dict[str, Any]:
+    """The job function of a catenary robot's position map (progress per point)."""
+    req = WorkspaceRequest.model_validate(payload["request"])
+    robot = payload["robot"]
+    wmap = sag_map(
+        robot,
+        workspace_spec(robot, req),
+        orientations=None if req.orientations is None else np.array(req.orientations),
+        orientation_mode=req.orientation_mode,
+        model=req.model or robot.own_model,
+        progress=reporter.progress,
+        cancel=reporter,
+    )
+    if wmap.status is MapStatus.CANCELLED:
+        raise JobCancelled("workspace")
+    return workspace_result(wmap, req, workspace_png(robot, wmap) if req.plot else None)
+
+
+def sag_orientation_job(payload: dict[str, Any], reporter: Any) -> dict[str, Any]:
+    """The job function of a catenary robot's orientation map (progress per point)."""
+    req = OrientationWorkspaceRequest.model_validate(payload["request"])
+    robot = payload["robot"]
+    spec, tilts = orientation_spec(robot, req)
+    omap = sag_orientation_map(
+        robot,
+        spec,
+        tilts,
+        req.kind,
+        model=req.model or robot.own_model,
+        progress=reporter.progress,
+        cancel=reporter,
+    )
+    if omap.wmap.status is MapStatus.CANCELLED:
+        raise JobCancelled("orientation workspace")
+    png = None
+    if req.plot:
+        from solvers.workspace import plots  # noqa: PLC0415 - loads matplotlib on first use
+
+        png = figure_png(plots.orientation_figure(robot, omap))
+    return orientation_result(omap, req, png)

@@ -11,7 +11,10 @@ centre of the feasible set, so a positive margin means the set has an interior).
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -24,13 +27,20 @@ from models.statics import wrench_to_balance
 from solvers.tension.inputs import parse_method
 from solvers.tension.problem import StiffnessModel, solve_problem
 from solvers.tension.result import Method, Status
-from solvers.tension.sag import check_method, distribute_sag
+from solvers.tension.sag import SagDistribution, check_method, distribute_sag
+from solvers.workspace.api import MapStatus, OrientationMode, WorkspaceMap
+from solvers.workspace.executor import CancelToken
 from solvers.workspace.grid import WorkspaceSpec
+from solvers.workspace.orientation import OrientationKind, OrientationMap, TiltSet
 
 Array = npt.NDArray[np.float64]
 
 #: poses per call (one fixed point each)
 MAX_SAG_POSES = 10_000
+#: poses of a synchronous map with sagging cables (points × orientations): a few ms each
+#: (2–4 ms at ROMP's and camera4's home poses, up to ~30 ms near camera4's corners), so
+#: within the synchronous time budget; larger maps are jobs (at most MAX_SAG_POSES)
+MAX_SAG_SYNC_POSES = 400
 
 
 @dataclass(frozen=True, eq=False)
@@ -87,6 +97,143 @@ def sag_workspace(
             sag[k] = float(c.sag_ratio.max())
             angle[k] = float(c.chord_tangent_angle.max())
     return SagWorkspace(X, feasible, tuple(statuses), margins, sag, angle, its)
+
+
+def _margin(robot: Robot, s: SagDistribution) -> float:
+    """The answer's smallest distance to a bound at either end of any cable [N] (NaN without
+    an applicable answer)."""
+    if s.distribution.action != "none" or s.cables is None:
+        return float("nan")
+    c = s.cables.catenary
+    ends = np.concatenate([c.tension_anchor, c.tension_exit])
+    lo, hi = np.tile(robot.t_min, 2), np.tile(robot.t_max, 2)
+    return float(min((ends - lo).min(), (hi - ends).min()))
+
+
+def sag_map(
+    robot: Robot,
+    spec: WorkspaceSpec,
+    *,
+    orientations: npt.ArrayLike | None = None,
+    orientation_mode: OrientationMode = "all",
+    orientation_levels: npt.ArrayLike | None = None,
+    method: Method | str = "barycenter",
+    model: GeometricModel | None = None,
+    external_wrench: npt.ArrayLike | None = None,
+    max_poses: int = MAX_SAG_POSES,
+    progress: Callable[[float], None] | None = None,
+    cancel: CancelToken | None = None,
+) -> WorkspaceMap:
+    """The wrench-feasible map of a :class:`WorkspaceSpec` with sagging cables, as the
+    straight model's :class:`WorkspaceMap` (same fields, so the same answers and plots):
+    one sagging statics per pose (points × orientations, at most ``max_poses``: else
+    InvalidInputError naming ``region``), feasible where it settles on an applicable answer.
+
+    margin (N,) [N]: the method's answer's smallest distance to a bound at either end of a
+    cable (barycenter by default: positive when the feasible set has an interior; the
+    straight map's margin is the largest uniform slack, which it bounds from below), the
+    worst over the orientations ("all") or the best ("any"); NaN where infeasible or not
+    evaluated. orientation_levels (K,): as compute_map (``max_level``, for the tilt maps).
+    ``cancel`` is polled and ``progress`` called between points; a cancelled map has status
+    cancelled and its points after the last evaluated one not evaluated.
+    """
+    t0 = time.perf_counter()
+    geo: GeometricModel = robot.own_model if model is None else model
+    meth = parse_method(method)
+    check_method(meth)
+    n = spec.n
+    orient = None if orientations is None else np.atleast_2d(np.asarray(orientations, float))
+    if orient is not None and (orient.ndim != 2 or orient.shape[1] != 3):
+        raise InvalidInputError("expected (K, 3) XYZ Euler angles", field="orientations")
+    k = 1 if orient is None else orient.shape[0]
+    if n * k > max_poses:
+        raise InvalidInputError(
+            f"{n} points × {k} orientations = {n * k} poses > {max_poses}: with catenary "
+            "cables each pose is a sagging statics (ms)",
+            field="region",
+        )
+    levels = None if orientation_levels is None else np.asarray(orientation_levels, np.intp)
+    base = spec.poses if spec.poses is not None else np.hstack([spec.points, np.zeros((n, 3))])
+    per = np.zeros((k, n), dtype=bool)
+    per_margin = np.full((k, n), np.nan)
+    evaluated = np.zeros(n, dtype=bool)
+    completed = True
+    for i in range(n):
+        if cancel is not None and cancel.is_set():
+            completed = False
+            break
+        for j in range(k):
+            X = base[i].copy()
+            if orient is not None:
+                X[3:] = orient[j]
+            s = distribute_sag(robot, X, method=meth, model=geo, external_wrench=external_wrench)
+            per_margin[j, i] = _margin(robot, s)
+            per[j, i] = bool(np.isfinite(per_margin[j, i]))
+        evaluated[i] = True
+        if progress is not None:
+            progress((i + 1) / n)
+    if orientation_mode == "all":
+        feasible = per.all(axis=0) & evaluated
+        margin = np.where(feasible, np.nanmin(np.where(per, per_margin, np.inf), 0), np.nan)
+    else:
+        feasible = per.any(axis=0) & evaluated
+        margin = np.where(feasible, np.nanmax(np.where(per, per_margin, -np.inf), 0), np.nan)
+    max_level = None
+    if levels is not None:
+        max_level = np.full(n, -1, dtype=np.intp)
+        for lv in np.unique(levels):
+            ok = per[levels <= lv].all(axis=0) & evaluated
+            max_level = np.where(ok & (max_level == lv - 1), lv, max_level)
+    count = int(np.count_nonzero(feasible))
+    n_eval = int(np.count_nonzero(evaluated))
+    return WorkspaceMap(
+        feasible=feasible,
+        margin=margin,
+        points=spec.points,
+        orientations=orient,
+        per_orientation=per if orient is not None else None,
+        per_orientation_margin=per_margin if orient is not None else None,
+        orientation_levels=levels,
+        max_level=max_level,
+        evaluated=evaluated,
+        feasible_fraction=float(count / n_eval) if n_eval else float("nan"),
+        feasible_volume=float(spec.cell_volume * count) if spec.kind == "grid" else float("nan"),
+        feasible_area=float(spec.cell_area * count) if spec.kind == "slice" else float("nan"),
+        tolerance=0.0,
+        status=MapStatus.COMPLETE if completed else MapStatus.CANCELLED,
+        model=geo,
+        spec=spec,
+        robot_name=robot.name,
+        removed_cable=None,
+        wrench_closure=False,
+        orientation_mode=orientation_mode,
+        lp_fallbacks=0,
+        elapsed=time.perf_counter() - t0,
+    )
+
+
+def sag_orientation_map(
+    robot: Robot,
+    spec: WorkspaceSpec,
+    tilts: TiltSet,
+    kind: OrientationKind = "total",
+    **options: Any,
+) -> OrientationMap:
+    """The orientation workspace of ``tilts`` over a spec's positions with sagging cables
+    (:func:`sag_map` with every orientation of the set, "all"), as the straight
+    :class:`OrientationMap`: ``max_tilt`` the deepest ring whose cone is feasible."""
+    wmap = sag_map(
+        robot,
+        spec,
+        orientations=tilts.orientations,
+        orientation_mode="all",
+        orientation_levels=tilts.levels,
+        **options,
+    )
+    assert wmap.max_level is not None
+    reached = wmap.max_level >= 0
+    max_tilt = np.where(reached, tilts.angles[np.maximum(wmap.max_level, 0)], np.nan)
+    return OrientationMap(kind, wmap, tilts, max_tilt)
 
 
 def _poses(points: WorkspaceSpec | npt.ArrayLike) -> Array:
@@ -238,4 +385,13 @@ def sag_negligible(
     )
 
 
-__all__ = ["MAX_SAG_POSES", "SagVerdict", "SagWorkspace", "sag_negligible", "sag_workspace"]
+__all__ = [
+    "MAX_SAG_POSES",
+    "MAX_SAG_SYNC_POSES",
+    "SagVerdict",
+    "SagWorkspace",
+    "sag_map",
+    "sag_negligible",
+    "sag_orientation_map",
+    "sag_workspace",
+]
