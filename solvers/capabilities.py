@@ -296,8 +296,29 @@ def stream_method_refusal(method: str, motion: str, redundancy: int) -> str | No
 #: computes with straight cables and is refused for such a robot rather than answer for the
 #: wrong physics
 SAG_SERVED = frozenset(
-    {"distribute", "kinematics", "forward_kinematics", "workspace", "orientation_workspace"}
+    {
+        "distribute",
+        "kinematics",
+        "forward_kinematics",
+        "workspace",
+        "orientation_workspace",
+        "trajectory",
+    }
 )
+
+#: what a served capability still refuses for a robot whose cables sag (by its routes, with
+#: these reasons): the parts that compute with straight cables
+SAG_PARTS_REFUSED: dict[str, str] = {
+    "distribute": "cable_model catenary: sotda_grid is refused (its grid moves with the "
+    "tensions); stiffness is the catenaries'",
+    "workspace": "cable_model catenary: the gravity wrench only (no wrench or acceleration "
+    "boxes, cable failure or closure), at most 400 poses synchronously",
+    "orientation_workspace": "cable_model catenary: the gravity wrench only, at most 400 "
+    "poses synchronously",
+    "trajectory": "cable_model catenary: emergency-stop plans, time-optimal timing and the "
+    "interference check use straight cables (refused); tensions checked at the samples "
+    "only, at most 300 samples synchronously",
+}
 
 
 def sag_refusal(key: str) -> str:
@@ -350,6 +371,20 @@ def capabilities_of(robot: Robot) -> list[Verdict]:
                 out.append(Verdict(cap.key, cap.surfaces, True, reason))
                 continue
         out.append(Verdict(cap.key, cap.surfaces, reason is None, reason))
+    if robot.sags:  # a served capability's parts that still compute with straight cables
+        out = [
+            Verdict(
+                v.key,
+                v.surfaces,
+                True,
+                SAG_PARTS_REFUSED[v.key]
+                if v.reason is None
+                else f"{v.reason}; {SAG_PARTS_REFUSED[v.key]}",
+            )
+            if v.served and v.key in SAG_PARTS_REFUSED
+            else v
+            for v in out
+        ]
     return out
 
 
@@ -414,6 +449,8 @@ assert set(MOTION_ROWS) == {k.motion for k in KINDS}  # every motion has its col
 __all__ = [
     "CAPABILITIES",
     "KINDS",
+    "SAG_PARTS_REFUSED",
+    "SAG_SERVED",
     "STREAM_MAX_CANDIDATES",
     "Capability",
     "RobotKind",

@@ -9,6 +9,7 @@ times more samples, queue limits, cost estimate). See service/trajectory_work.py
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 from fastapi import APIRouter, Request, status
@@ -24,6 +25,7 @@ from api_schemas.trajectory import (
     PointToPointRequest,
     TrajectoryResponse,
 )
+from models.errors import UnsupportedError
 from models.robot import Robot
 from service.convert import jsonable
 from service.deps import AuthDep, RobotDep, StateDep, requires
@@ -46,8 +48,51 @@ from service.trajectory_work import (
 from service.trajectory_work import fin as _fin
 from service.trajectory_work import plan as plan_trajectory
 from solvers import trajectory as tr
+from solvers.trajectory.sampling import MAX_SAG_SAMPLES
 
 router = APIRouter(prefix="/robots/{robot_id}", tags=["trajectory"])
+
+# --- catenary cables: the sagging statics per sample (solvers.trajectory.sampling) -----------
+
+#: samples of a synchronous trajectory whose tensions the sagging statics checks (ms each:
+#: 2–4 ms at the presets' home poses, up to ~30 ms near camera4's corners)
+MAX_SAG_SYNC_SAMPLES = 300
+SAG_ESTOP_REASON = (
+    "cable_model catenary: the stop plans hold and check tensions with straight cables only"
+)
+
+
+def _sag_options(body: PointToPointRequest | PathRequest) -> None:
+    """422 naming an option that would compute with straight cables for a catenary robot."""
+    if isinstance(body, PathRequest) and body.timing == "time_optimal":
+        raise UnsupportedError(
+            "cable_model catenary: the time-optimal timing's tension constraints are the "
+            "straight cables'; use ruckig timing (the samples' tensions are checked with sag)",
+            field="timing",
+        )
+    if body.sampling.interference:
+        raise UnsupportedError(
+            "cable_model catenary: the interference check takes straight cables (a sagging "
+            "cable's curve is not checked)",
+            field="sampling.interference",
+        )
+
+
+def _sag_sync(
+    robot: Robot, traj: Any, body: PointToPointRequest | PathRequest, n: int, job_route: str
+) -> TrajectoryResponse:
+    """The sampled answer of a catenary robot within MAX_SAG_SYNC_SAMPLES samples (413
+    naming sampling.period beyond: sample count × a sagging statics per sample)."""
+    if n > MAX_SAG_SYNC_SAMPLES:
+        raise limit_exceeded(
+            f"{n} samples > {MAX_SAG_SYNC_SAMPLES} for a synchronous trajectory with "
+            f"catenary cables (a sagging statics per sample, ms each): raise "
+            f"sampling.period or submit a job ({job_route}, at most {MAX_SAG_SAMPLES})",
+            "sampling.period",
+        )
+    return sampled_response(robot, traj, body.sampling)
+
+
 _JOB_ROUTE = {
     "point_to_point": "trajectories/point-to-point/jobs",
     "path": "trajectories/path/jobs",
@@ -59,10 +104,14 @@ def _sync(
 ) -> TrajectoryResponse:
     """Plan, size, budget and sample one synchronous trajectory request."""
     job_route = f"POST /api/v1/robots/{{id}}/{_JOB_ROUTE[kind]}"
+    if robot.sags:
+        _sag_options(body)
     traj = plan_trajectory(robot, kind, body, state.settings.max_sync_path_segments, job_route)
     n = sample_count(traj, body.sampling)
     if n == 0:
         return unsampled(traj)
+    if robot.sags and body.sampling.feasibility:
+        return _sag_sync(robot, traj, body, n, job_route)
     limit = state.settings.max_trajectory_samples
     if n > limit:
         raise limit_exceeded(
@@ -93,6 +142,10 @@ def _submit(
 ) -> JobInfo:
     payload = body.model_dump(mode="json")
     max_samples = state.settings.max_trajectory_samples * JOB_SAMPLES_FACTOR
+    if rec.robot.sags:
+        _sag_options(body)
+        if body.sampling.feasibility:
+            max_samples = min(max_samples, MAX_SAG_SAMPLES)
     return state.jobs.submit(
         "trajectory",
         rec.id,
@@ -164,6 +217,8 @@ def path_job(body: PathRequest, rec: RobotDep, state: StateDep, request: Request
     summary="Emergency-stop plan from the current state (immediate / controlled)",
 )
 def emergency_stop(body: EstopRequest, rec: RobotDep) -> EstopResponse:
+    if rec.robot.sags:
+        raise UnsupportedError(SAG_ESTOP_REASON, field="robot_id")
     try:
         plan = tr.plan_emergency_stop(
             rec.robot,

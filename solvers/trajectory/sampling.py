@@ -35,6 +35,7 @@ from models.errors import InvalidInputError
 from models.kinematics import GeometricModel, cable_geometry, wrench_from_geometry
 from models.robot import Robot
 from solvers.tension import distribute_batch as tension_batch
+from solvers.tension.sag import distribute_sag
 from solvers.trajectory._euler import euler_to_body_rates
 from solvers.trajectory._physics import distribute_batch_detailed, least_norm
 from solvers.trajectory.checks import MAX_CHECK_STEP, refine_margins, sample_times
@@ -74,7 +75,10 @@ def sample(
         times: explicit sample times (N,) instead of the regular grid.
         tension_method: "barycenter" (built-in, vectorised, redundancy 2; LP max-margin point
             otherwise) or any other solvers.tension Method name (delegated to
-            solvers.tension.distribute_batch, per-pose selection: slower).
+            solvers.tension.distribute_batch, per-pose selection: slower). A robot with
+            catenary cables: the sagging statics of that method at every sample
+            (:func:`sag_tensions`, at most :data:`MAX_SAG_SAMPLES`; the feedforward from the
+            exit tensions; the samples only are checked).
         check_step [s]: densest grid of the extra feasibility check between samples (phase
             boundaries + ≤ check_step where the margin may cross zero; barycenter only);
             None = the samples only. check_everywhere: the ≤ check_step grid on every
@@ -101,8 +105,14 @@ def sample(
     b = dynamic_wrench(robot, X, twist, accel, external, mass=mass, com=com)
     m = robot.m
     worst_time, worst_cable, n_checked = float("nan"), -1, 0
+    sag_exit: Array | None = None
+    if feasibility and robot.sags:  # catenary cables: the sagging statics per sample
+        tens, status, margins, method, sag_exit = sag_tensions(robot, X, b, model, tension_method)
+        check_step = None  # the samples only (the between-sample check is the straight one's)
     if feasibility:
-        if tension_method == "barycenter":
+        if robot.sags:
+            cables = None
+        elif tension_method == "barycenter":
             tens, status, margins, method, cables = distribute_batch_detailed(robot, W, b)
         else:
             tens, status, margins, method = _delegate(robot, X, b, model, tension_method)
@@ -139,10 +149,11 @@ def sample(
             if not chk.feasible and first < 0:  # infeasible between two samples
                 first = max(0, int(np.searchsorted(t, chk.first_infeasible_time)) - 1)
         feas = FeasibilityStatus.FEASIBLE if first < 0 else FeasibilityStatus.INFEASIBLE
+        held = tens if sag_exit is None else sag_exit  # the winches hold the exit tensions
         if first >= 0:
-            t_ff = np.where(feasible[:, None], tens, least_norm(W, b))
+            t_ff = np.where(feasible[:, None], held, least_norm(W, b))
         else:
-            t_ff = tens
+            t_ff = held
     else:
         tens = np.full((t.size, m), np.nan)
         t_ff = least_norm(W, b)
@@ -190,6 +201,47 @@ def sample(
         worst_cable=worst_cable,
         n_checked=n_checked,
     )
+
+
+#: samples of one trajectory whose tensions the sagging statics checks (catenary cables: a
+#: fixed point per sample, 2–4 ms at ROMP's and camera4's home poses, up to ~30 ms near
+#: camera4's corners)
+MAX_SAG_SAMPLES = 20_000
+
+
+def sag_tensions(
+    robot: Robot, X: Array, b: Array, model: GeometricModel, method: str = "barycenter"
+) -> tuple[Array, npt.NDArray[np.int8], Array, str, Array]:
+    """Per-sample tensions of a robot with catenary cables (solvers.tension.sag): poses (N, 6),
+    cable wrenches b (N, 6) (W t = b) -> (anchor tensions (N, m) [N], statuses (N,), margins
+    (N,) [N] the answer's smallest distance to a bound at either end of a cable, the method,
+    exit tensions (N, m) [N] the winches hold); NaN rows (and margins) where no applicable
+    answer (the trajectory's min_margin is then NaN: infeasible). At most
+    :data:`MAX_SAG_SAMPLES` samples (InvalidInputError naming ``period``)."""
+    n, m = X.shape[0], robot.m
+    if n > MAX_SAG_SAMPLES:
+        raise InvalidInputError(
+            f"{n} samples > {MAX_SAG_SAMPLES} with catenary cables (a sagging statics per "
+            "sample, ms each): raise the period",
+            field="period",
+        )
+    tens = np.full((n, m), np.nan)
+    exit_t = np.full((n, m), np.nan)
+    margins = np.full(n, np.nan)
+    status = np.full(n, SampleStatus.INFEASIBLE, dtype=np.int8)
+    name = method
+    lo, hi = np.tile(robot.t_min, 2), np.tile(robot.t_max, 2)
+    for k in range(n):
+        s = distribute_sag(robot, X[k], wrench=-b[k], method=method, model=model)
+        name = s.distribution.method.value
+        if s.distribution.action != "none" or s.cables is None:
+            continue
+        c = s.cables.catenary
+        ends = np.concatenate([c.tension_anchor, c.tension_exit])
+        tens[k], exit_t[k] = c.tension_anchor, c.tension_exit
+        margins[k] = float(min((ends - lo).min(), (hi - ends).min()))
+        status[k] = SampleStatus.FEASIBLE
+    return tens, status, margins, name, exit_t
 
 
 def _delegate(
