@@ -306,19 +306,32 @@ SAG_SERVED = frozenset(
     }
 )
 
-#: what a served capability still refuses for a robot whose cables sag (by its routes, with
-#: these reasons): the parts that compute with straight cables
-SAG_PARTS_REFUSED: dict[str, str] = {
-    "distribute": "cable_model catenary: sotda_grid is refused (its grid moves with the "
-    "tensions); stiffness is the catenaries'",
-    "workspace": "cable_model catenary: the gravity wrench only (no wrench or acceleration "
-    "boxes, cable failure or closure), at most 400 poses synchronously",
-    "orientation_workspace": "cable_model catenary: the gravity wrench only, at most 400 "
-    "poses synchronously",
-    "trajectory": "cable_model catenary: emergency-stop plans, time-optimal timing and the "
-    "interference check use straight cables (refused); tensions checked at the samples "
-    "only, at most 300 samples synchronously",
-}
+
+def sag_part_refusal(key: str) -> str | None:
+    """What served capability ``key`` still refuses for a robot whose cables sag (its routes
+    refuse it, 422 naming the field, with these reasons): the parts that compute with
+    straight cables and the size bounds; None when nothing."""
+    # the bounds live with their domain code (imported here only: the table stays light)
+    from solvers.trajectory.sampling import (  # noqa: PLC0415
+        MAX_SAG_SAMPLES,
+        MAX_SAG_SYNC_SAMPLES,
+    )
+    from solvers.workspace.sag import MAX_SAG_POSES, MAX_SAG_SYNC_POSES  # noqa: PLC0415
+
+    parts = {
+        "distribute": "cable_model catenary: sotda_grid is refused (its grid moves with the "
+        "tensions); stiffness is the catenaries'",
+        "workspace": "cable_model catenary: the gravity wrench only (no wrench or "
+        f"acceleration boxes, cable failure or closure), at most {MAX_SAG_SYNC_POSES} poses "
+        f"synchronously and {MAX_SAG_POSES} as a job",
+        "orientation_workspace": "cable_model catenary: the gravity wrench only, at most "
+        f"{MAX_SAG_SYNC_POSES} poses synchronously and {MAX_SAG_POSES} as a job",
+        "trajectory": "cable_model catenary: emergency-stop plans, time-optimal timing and "
+        "the interference check use straight cables (refused); tensions checked at the "
+        f"samples only, at most {MAX_SAG_SYNC_SAMPLES} samples synchronously and "
+        f"{MAX_SAG_SAMPLES} as a job",
+    }
+    return parts.get(key)
 
 
 def sag_refusal(key: str) -> str:
@@ -372,19 +385,11 @@ def capabilities_of(robot: Robot) -> list[Verdict]:
                 continue
         out.append(Verdict(cap.key, cap.surfaces, reason is None, reason))
     if robot.sags:  # a served capability's parts that still compute with straight cables
-        out = [
-            Verdict(
-                v.key,
-                v.surfaces,
-                True,
-                SAG_PARTS_REFUSED[v.key]
-                if v.reason is None
-                else f"{v.reason}; {SAG_PARTS_REFUSED[v.key]}",
-            )
-            if v.served and v.key in SAG_PARTS_REFUSED
-            else v
-            for v in out
-        ]
+        for k, v in enumerate(out):
+            part = sag_part_refusal(v.key) if v.served else None
+            if part is not None:
+                reason = part if v.reason is None else f"{v.reason}; {part}"
+                out[k] = Verdict(v.key, v.surfaces, True, reason)
     return out
 
 
@@ -425,6 +430,17 @@ def capability_table() -> str:
             for k in KINDS
         )
         rows.append(f"| `{meth.value}` | {cells} |")
+    rows += [
+        "",
+        "| catenary cables (`cable_model: catenary`) | served | what it refuses, and why |",
+        "|---|---|---|",
+    ]
+    for cap in CAPABILITIES.values():
+        if cap.key in SAG_SERVED:
+            cell, why = "✓", sag_part_refusal(cap.key) or ""
+        else:
+            cell, why = "—", sag_refusal(cap.key)
+        rows.append(f"| `{cap.key}` | {cell} | {why.removeprefix('cable_model catenary: ')} |")
     return "\n".join(rows)
 
 
@@ -449,7 +465,6 @@ assert set(MOTION_ROWS) == {k.motion for k in KINDS}  # every motion has its col
 __all__ = [
     "CAPABILITIES",
     "KINDS",
-    "SAG_PARTS_REFUSED",
     "SAG_SERVED",
     "STREAM_MAX_CANDIDATES",
     "Capability",
@@ -461,6 +476,7 @@ __all__ = [
     "method_refusal",
     "refusal",
     "require",
+    "sag_part_refusal",
     "stream_method_refusal",
     "stream_path",
     "vertex_candidates",

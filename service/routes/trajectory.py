@@ -48,15 +48,12 @@ from service.trajectory_work import (
 from service.trajectory_work import fin as _fin
 from service.trajectory_work import plan as plan_trajectory
 from solvers import trajectory as tr
-from solvers.trajectory.sampling import MAX_SAG_SAMPLES
+from solvers.trajectory.sampling import MAX_SAG_SAMPLES, MAX_SAG_SYNC_SAMPLES
 
 router = APIRouter(prefix="/robots/{robot_id}", tags=["trajectory"])
 
 # --- catenary cables: the sagging statics per sample (solvers.trajectory.sampling) -----------
 
-#: samples of a synchronous trajectory whose tensions the sagging statics checks (ms each:
-#: 2–4 ms at the presets' home poses, up to ~30 ms near camera4's corners)
-MAX_SAG_SYNC_SAMPLES = 300
 SAG_ESTOP_REASON = (
     "cable_model catenary: the stop plans hold and check tensions with straight cables only"
 )

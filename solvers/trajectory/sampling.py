@@ -207,6 +207,8 @@ def sample(
 #: fixed point per sample, 2–4 ms at ROMP's and camera4's home poses, up to ~30 ms near
 #: camera4's corners)
 MAX_SAG_SAMPLES = 20_000
+#: of those, the most a synchronous request may ask (the service's trajectory routes)
+MAX_SAG_SYNC_SAMPLES = 300
 
 
 def sag_tensions(
