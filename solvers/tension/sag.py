@@ -35,10 +35,14 @@ tensions about τ (affine, as the straight K_p + K_a(t), so the forms of
 (a cable's sag compliance grows as 1/H³: a linearisation about one corner misjudges the
 others). The choice is re-made at every evaluation of Φ (the polygon moves with τ; a choice
 on another method's converged polygon would not balance the platform with its own
-catenaries). K is taken with each cable's rigidity E S − τ_i, the straight methods'
-convention (their K_p = W diag(E S / l_total) Wᵀ leaves out the strain stiffening τ / l),
-so that the choice tends to theirs as the linear mass → 0. qp_stiffness weighs by E S / L,
-the cables' axial stiffness without sag.
+catenaries). Where the fixed point does not settle, the tangent formulation is not tried for
+these methods: its set is the equilibrium set linearised at τ, and a stiffness-oriented
+choice compares candidates far from τ, where it is extrapolated (on camera4 it settled on a
+corner 1000× softer than an equilibrium with two cables near t_max): the answer is
+``solver_error`` with the reason (:data:`SO_UNSETTLED`). K is taken with each cable's
+rigidity E S − τ_i, the straight methods' convention (their K_p = W diag(E S / l_total) Wᵀ
+leaves out the strain stiffening τ / l), so that the choice tends to theirs as the linear
+mass → 0. qp_stiffness weighs by E S / L, the cables' axial stiffness without sag.
 """
 
 from __future__ import annotations
@@ -53,6 +57,7 @@ from models import argcheck
 from models.catenary import CableCatenaries, CablePlanes, cable_planes, minimum_tension
 from models.catenary_stiffness import (
     CableMotion,
+    TensionLinearisation,
     cable_motion,
     stiffness_at_tensions,
     tension_linearisation,
@@ -111,6 +116,13 @@ REFUSED: dict[Method, str] = {
     "statics' fixed point need not exist; use sotda_exact (the minimum over the whole set) "
     "or sotda_corners"
 }
+#: why a stiffness-oriented choice that did not settle is not sought on the tangent of the
+#: equilibrium set (module doc)
+SO_UNSETTLED = (
+    ": the stiffness-oriented choice moves between the corners of a feasible set that turns "
+    "with the tensions, and is not sought on the equilibrium set's tangent (its far corners "
+    "are extrapolated); sotda_exact, intermediate or barycenter may settle here"
+)
 #: most candidates of a SOTDA form whose exact catenary stiffness is evaluated (the grid's
 #: points beyond it: the best by the linearised K)
 SO_EXACT_CANDIDATES = 400
@@ -487,7 +499,7 @@ def distribute_sag(
         g_norm, t, d, cc, G = best
 
     formulation = "fixed_point"
-    if not converged and np.all(np.isfinite(t)):
+    if not converged and np.all(np.isfinite(t)) and probe is None:
         # the fixed point stalled (Φ not contracting, and its finite-difference Newton steps
         # misled by a Φ that is only piecewise smooth, or by an iterative method's rounding):
         # the method's choice on the tangent of the true equilibrium set instead (module doc)
@@ -532,7 +544,7 @@ def distribute_sag(
             details=details,
             message=f"the sagging cables' tensions did not settle "
             f"in {it} iterations, {evaluations} evaluations (last change "
-            f"{g_norm:.3g} N)",
+            f"{g_norm:.3g} N)" + (SO_UNSETTLED if probe is not None else ""),
         )
     elif d.status in (Status.FEASIBLE, Status.DEGENERATE, Status.OUT_OF_BOUNDS):
         out_d = finish(
@@ -592,44 +604,66 @@ def _so_choice(
     pose: _SoPose,
 ) -> Distribution:
     """A SOTDA-family method on the feasible set of W (d, m), w (d,), [lo, hi] with the
-    catenaries' stiffness (module doc): the candidates of the method's form by K linearised
-    about ``cc``'s tensions, the choice by the exact K at each (stable ones only, as the
-    straight forms); ν-intermediate: BM + ν (SO − BM). A set without interior, an empty one
-    or a failed linearisation: the raw problem's answer (its status)."""
-    lin = tension_linearisation(
-        robot, X, cc, model, planes=pose.planes, motion=pose.motion, straight_convention=True
-    )
-    if lin is None:
+    catenaries' stiffness (module doc): the candidates of the method's form (corners: the
+    vertices; exact: also its edge and interior candidates by K linearised about ``cc``'s
+    tensions), the choice by the exact K at each (stable ones only, as the straight forms);
+    ν-intermediate: BM + ν (SO − BM). A set without interior, an empty one or a failed
+    linearisation: the raw problem's answer (its status)."""
+    form = so_form(meth, "corners")
+    if form == "corners":  # the candidates are the vertices: K at the current tensions only
+        K_now, ok = stiffness_at_tensions(
+            robot,
+            X,
+            pose.planes,
+            pose.motion,
+            cc.catenary.tension_anchor[None, :],
+            straight_convention=True,
+        )
+        lin = TensionLinearisation(K_now[0], np.zeros((robot.m, *K_now.shape[1:])))
+        lin_ok = bool(ok[0])
+    else:
+        lin_or_none = tension_linearisation(
+            robot, X, cc, model, planes=pose.planes, motion=pose.motion, straight_convention=True
+        )
+        lin_ok = lin_or_none is not None
+        lin = (
+            lin_or_none
+            if lin_or_none is not None
+            else TensionLinearisation(np.zeros((0, 0)), np.zeros((0, 0, 0)))
+        )
+    if not lin_ok:
         return solve_problem(W, w, lo, hi, method=Method.BARYCENTER)
     sm = StiffnessModel(probe=probe, constant=lin.constant, per_tension=lin.per_tension)
     t_p, N, rank = particular_and_basis(W, w)
     r = N.shape[1]
     if rank != W.shape[0] or not 1 <= r <= MAX_REDUNDANCY:
         return solve_problem(W, w, lo, hi, method=meth, nu=nu, stiffness=sm)
-    stiff_r = affine_in_lambda(sm, W, t_p, N)
     poly: Polygon | Polytope
-    stiff: AffineStiffness | AffineStiffnessR
     if r == 2:
         poly = polygon_from_parametrisation(t_p, N, lo, hi)
-        stiff = AffineStiffness(
-            stiff_r.K0, stiff_r.Ks[0], stiff_r.Ks[1], stiff_r.probe, stiff_r.direction
-        )
         solid = poly.kind == "polygon"
     else:
         poly = polytope_from_parametrisation(t_p, N, lo, hi)
-        stiff, solid = stiff_r, poly.dimension == r and not poly.is_empty
+        solid = poly.dimension == r and not poly.is_empty
     if not solid:
         return solve_problem(W, w, lo, hi, method=meth, nu=nu, stiffness=sm)
-    form = so_form(meth, "corners")
-    lin_so = so_point(poly, stiff, form, 100)
-    cands = [poly.vertices, lin_so.lam[None, :]]
-    extra = lin_so.info.get("points", lin_so.info.get("candidates"))
-    if isinstance(extra, np.ndarray) and extra.ndim == 2 and extra.shape[1] == r:
-        if extra.shape[0] > SO_EXACT_CANDIDATES:
-            vals = np.abs(np.asarray(lin_so.info["values"], dtype=float))
-            extra = extra[np.argsort(vals, kind="stable")[:SO_EXACT_CANDIDATES]]
-        cands.append(extra)
-    C = np.unique(np.vstack(cands), axis=0)
+    cands = [poly.vertices]
+    if form != "corners":  # the exact form's edge and interior candidates, by the linearised K
+        stiff_r = affine_in_lambda(sm, W, t_p, N)
+        stiff: AffineStiffness | AffineStiffnessR = stiff_r
+        if r == 2:
+            stiff = AffineStiffness(
+                stiff_r.K0, stiff_r.Ks[0], stiff_r.Ks[1], stiff_r.probe, stiff_r.direction
+            )
+        lin_so = so_point(poly, stiff, form, 100)
+        cands.append(lin_so.lam[None, :])
+        extra = lin_so.info.get("points", lin_so.info.get("candidates"))
+        if isinstance(extra, np.ndarray) and extra.ndim == 2 and extra.shape[1] == r:
+            if extra.shape[0] > SO_EXACT_CANDIDATES:
+                vals = np.abs(np.asarray(lin_so.info["values"], dtype=float))
+                extra = extra[np.argsort(vals, kind="stable")[:SO_EXACT_CANDIDATES]]
+            cands.append(extra)
+    C = np.unique(np.vstack(cands), axis=0) if len(cands) > 1 else poly.vertices
     lam_bm = np.asarray(poly.barycenter, dtype=float)
     f, ev = _exact_criterion(robot, X, pose, t_p, N, np.vstack([C, lam_bm[None, :]]), probe)
     k, stable = best_stable(f[:-1], ev[:-1])

@@ -77,16 +77,19 @@ def test_given_tensions_and_a_tension_too_small_to_hang(
 def test_distribute_serves_sotda_with_the_catenaries(
     client: TestClient, camera: dict[str, Any]
 ) -> None:
-    """sotda_corners and intermediate answer the domain's tensions (to 1e-9 N), with the
-    catenaries' stiffness named in details."""
+    """sotda_exact answers the domain's tensions (to 1e-9 N), with the catenaries' stiffness
+    named in details; sotda_corners, which does not settle on camera4, is a 200 with
+    solver_error and the reason."""
     robot = robot_from_dict(sagging_definition("camera4"))
-    for method, nu in (("sotda_corners", 0.0), ("intermediate", 0.5)):
-        r = client.post(
-            f"/api/v1/robots/{camera['id']}/distribute", json={"method": method, "nu": nu}
-        )
-        assert r.status_code == 200, r.text
-        body = r.json()
-        assert body["status"] == "feasible"
-        assert body["details"]["so_stiffness"] == "catenary"
-        s = distribute_sag(robot, robot.home_pose, method=method, nu=nu)
-        np.testing.assert_allclose(body["tensions"], s.distribution.tensions, atol=1e-9)
+    url = f"/api/v1/robots/{camera['id']}/distribute"
+    r = client.post(url, json={"method": "sotda_exact"})
+    assert r.status_code == 200, r.text
+    body = r.json()
+    assert body["status"] == "feasible"
+    assert body["details"]["so_stiffness"] == "catenary"
+    s = distribute_sag(robot, robot.home_pose, method="sotda_exact")
+    np.testing.assert_allclose(body["tensions"], s.distribution.tensions, atol=1e-9)
+    r = client.post(url, json={"method": "sotda_corners"})
+    assert r.status_code == 200
+    assert r.json()["status"] == "solver_error"
+    assert "stiffness-oriented" in r.json()["message"]

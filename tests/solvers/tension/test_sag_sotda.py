@@ -28,21 +28,30 @@ def _robot(name: str, linear_mass: float | None = None) -> Robot:
     return robot_from_dict(sagging_definition(name, linear_mass))
 
 
-@pytest.mark.parametrize("name", ["romp", "camera4"])
-@pytest.mark.parametrize(("method", "nu"), METHODS)
-def test_answer_balances_with_its_own_catenaries(name: str, method: str, nu: float) -> None:
+CASES = [
+    *(("romp", None, m, nu) for m, nu in METHODS),
+    ("camera4", None, "sotda_exact", 0.0),
+    ("camera4", (10.0, 5.0, 20.0), "intermediate", 0.5),
+    ("camera4", (-20.0, 10.0, 10.0), "sotda_exact", 0.0),
+]
+
+
+@pytest.mark.parametrize(("name", "position", "method", "nu"), CASES)
+def test_answer_balances_with_its_own_catenaries(
+    name: str, position: tuple[float, ...] | None, method: str, nu: float
+) -> None:
     """‖W(τ) τ + w‖ ≤ 1e-9 ‖w‖ with every catenary re-solved from the answer's unstrained
     lengths; the choice was made with the catenaries' stiffness."""
     robot = _robot(name)
-    s = distribute_sag(robot, robot.home_pose, method=method, nu=nu)
+    X = robot.home_pose if position is None else np.r_[position, 0.0, 0.0, 0.0]
+    s = distribute_sag(robot, X, method=method, nu=nu)
     d = s.distribution
     assert d.status.value == "feasible", d.message
     assert d.details["so_stiffness"] == "catenary"
     assert d.details["stable"]
     assert s.unstrained_lengths is not None
-    cc = cable_catenaries_from_lengths(
-        robot, robot.home_pose, s.unstrained_lengths, robot.own_model
-    )
+    assert d.details["catenary"]["formulation"] == "fixed_point"
+    cc = cable_catenaries_from_lengths(robot, X, s.unstrained_lengths, robot.own_model)
     W = robot.rows_of(cc.wrench_matrix, axis=-2)
     res = W @ cc.catenary.tension_anchor + d.wrench
     assert np.abs(res).max() <= 1e-9 * np.abs(d.wrench).max()
@@ -105,3 +114,15 @@ def test_sag_moves_romps_stiffest_corner() -> None:
     assert s.status.value == "feasible"
     assert np.abs(s.tensions - st.tensions).max() > 100.0
     assert s.details["displacement"] > st.details["displacement"]
+
+
+def test_an_unsettled_stiffness_choice_is_a_status() -> None:
+    """camera4's corners (its feasible segment turns with the tensions, the choice jumps
+    between its ends): solver_error with an emergency stop and the reason, not the tangent
+    formulation's extrapolated choice."""
+    robot = _robot("camera4")
+    d = distribute_sag(robot, robot.home_pose, method="sotda_corners").distribution
+    assert d.status.value == "solver_error"
+    assert d.action == "emergency_stop"
+    assert "stiffness-oriented" in d.message
+    assert d.details["catenary"]["formulation"] == "fixed_point"
