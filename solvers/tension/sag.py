@@ -465,7 +465,9 @@ def distribute_sag(
                     n_try = float(np.abs(G_try).max())
                     if n_try < g_norm:
                         dt = t_try - t
-                        J = J + np.outer(G_try - G - J @ dt, dt) / float(dt @ dt)
+                        dd = float(dt @ dt)
+                        if dd > 0.0:  # a step clipped to nothing by the bounds: J as it was
+                            J = J + np.outer(G_try - G - J @ dt, dt) / dd
                         converged = settled(n_try, t_try, g_norm, t_try + G_try, nxt[1])
                         g_norm, t, d, cc, G = n_try, t_try, nxt[0], nxt[1], G_try
                         continue
