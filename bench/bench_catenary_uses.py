@@ -9,6 +9,8 @@ on the reference path), a workspace slice per pose (sag_map vs compute_map) and 
 per sample (sample with the sagging statics vs the vectorised straight check). Each line:
 median and fastest time per call (or per pose / sample) of both, and their ratio from the
 medians and from the fastest calls (the second is steadier on a loaded machine).
+``--so-survey``: the statuses of sotda_corners, sotda_exact and intermediate (ν = 0.5) with
+sag over camera4's 60 survey poses and 32 ROMP poses (docs/catenary.md).
 """
 
 from __future__ import annotations
@@ -90,10 +92,31 @@ def one_round(name: str) -> None:
     )
 
 
+def so_survey() -> None:
+    """Statuses of the stiffness-oriented methods with sag over camera4's 60 survey poses
+    (three 5 × 4 slices at z = 5, 20, 35 m, 1 m inset) and 32 ROMP poses (z = 0.5, 1 m)."""
+    from collections import Counter
+
+    cases = (("camera4", (5.0, 20.0, 35.0), (5, 4), 1.0), ("romp", (0.5, 1.0), (4, 4), 0.0))
+    for name, zs, shape, inset in cases:
+        robot = sagging_preset(name)
+        pts = np.vstack([slice_points(robot, "z", z, shape, inset=inset).points for z in zs])
+        for meth in ("sotda_corners", "sotda_exact", "intermediate"):
+            c: Counter[str] = Counter()
+            for p in pts:
+                s = distribute_sag(robot, np.r_[p, 0.0, 0.0, 0.0], method=meth, nu=0.5)
+                c[s.distribution.status.value] += 1
+            print(f"{name} {len(pts)} poses {meth:14s} {dict(c)}", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--so-survey", action="store_true", help="the SOTDA statuses survey")
     args = ap.parse_args()
+    if args.so_survey:
+        so_survey()
+        return
     for r in range(args.rounds):
         for name in ("romp", "camera4"):
             print(f"round {r + 1}, {name}:")
