@@ -13,8 +13,8 @@ from fastapi.testclient import TestClient
 
 from models.definition import robot_from_dict
 from models.presets import sagging_definition
-from service.routes.trajectory import MAX_SAG_SYNC_SAMPLES
 from solvers import trajectory as tr
+from solvers.trajectory.sampling import MAX_SAG_SYNC_SAMPLES
 
 from .conftest import TOKEN
 
