@@ -21,6 +21,9 @@ def make_settings(tmp: Path, **kw: object) -> Settings:
         "token": TOKEN,
         "log_json": False,
         "log_level": "warning",
+        # a synchronous map's first call compiles kernels: on a loaded host that can pass the
+        # 10 s default, so the tests give the work time (the budget's own tests set theirs)
+        "sync_budget_s": 600.0,
     }
     base.update(kw)
     return Settings(**base)  # type: ignore[arg-type]
