@@ -15,10 +15,11 @@ Prints, for ROWC along its test line with the water-jet wrench:
   subprocess on the same cache), and warmup() in this process;
 - the Python reference path (DistributionContext(use_kernel=False)) for comparison, and ROMP
   model II per cycle (kernel vs reference);
-- the Python around the kernel: one ``distribute()`` call and one
-  ``StreamSolver.solve`` (the stream's solver step, lists in and out) per kernel method, each
-  as a ratio to the kernel's own per-distribution cost in a serial batch (ROWC model I, ROMP
-  model II), all measured in this run.
+- the Python around the kernel, as a table: one ``distribute()`` call, the call with every
+  field but ``details`` read after it, and one ``StreamSolver.solve`` (the stream's solver
+  step, lists in and out) per kernel method, each as a ratio to the kernel's own
+  per-distribution cost in a serial batch (ROWC model I, ROMP model II), the four measured in
+  turn in each of ``--rounds`` rounds (default 2) of this run.
 Targets: median ≤ 50 µs, p99 ≤ 150 µs, ≥ 50× faster than cvxpy + clarabel; distribute() with
 every field read and StreamSolver.solve ≤ 1.5 × the kernel's per-distribution cost.
 """
@@ -37,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from models.kinematics import wrench_matrix
+from models.kinematics import GeometricModel, wrench_matrix
 from models.presets import preset
 from models.statics import gravity_wrench
 from solvers.tension import DistributionContext, distribute, distribute_batch, warmup
@@ -124,7 +125,7 @@ def kernel_cost(
         from solvers.tension.kernel.data import kernel_data
         from solvers.tension.kernel.plan import kernel_plan
     except ImportError:  # a revision before the kernel sub-package
-        from solvers.tension import fast
+        from solvers.tension import fast  # type: ignore[attr-defined]
 
         if model == "II" and "point_model" not in fast.batch.__code__.co_varnames:
             return None
@@ -163,20 +164,42 @@ def _nothing(X: Any) -> None:
     return None
 
 
-def python_overhead(robot: Any, poses: np.ndarray, wrench: np.ndarray, model: str) -> None:
-    """distribute() and StreamSolver.solve medians per kernel method, and their ratio to the
-    kernel's per-distribution batch cost (same poses, same wrench); also distribute() with
-    every field but ``details`` read after it (a KernelDistribution reads the fields other
-    than tensions, status and action from its output record on first access)."""
+def _every_field(d: Any) -> tuple[Any, ...]:
+    """Every field of a Distribution but ``details``, read once (what a controller reads:
+    tensions, status, action, motor torques, margins; and the rest)."""
+    return (
+        d.tensions,
+        d.motor_torques,
+        d.status,
+        d.action,
+        d.residual,
+        d.scaled_residual,
+        d.margin_min,
+        d.margin_max,
+        d.wrench,
+        d.method,
+        d.message,
+    )
+
+
+#: one row of the overhead table: label, then per round (kernel, distribute, distribute with
+#: every field read, StreamSolver.solve) [µs]
+OverheadRow = tuple[str, list[tuple[float, float, float, float]]]
+
+
+def python_overhead(
+    robot: Any, poses: np.ndarray, wrench: np.ndarray, model: GeometricModel, rounds: int
+) -> list[OverheadRow]:
+    """Per kernel method: the kernel's per-distribution batch cost, one ``distribute()`` call,
+    the call with every field but ``details`` read after it, and one ``StreamSolver.solve``
+    (lists in and out), medians [µs] less the timer's own cost, the four measured in turn in
+    each of ``rounds`` rounds (same poses, same wrench)."""
     ws = np.asarray(gravity_wrench(robot, poses)) + wrench
     ctx = DistributionContext(robot)
     lean = StreamSolver(robot, ctx)
     pose_lists = [X.tolist() for X in poses]
     ext = wrench.tolist()
-    # what timed() itself costs per call (two clock reads, the loop, an empty function call):
-    # subtracted from both medians, as kernel_cost subtracts an empty batch call
-    clock = float(np.median(timed(_nothing, poses, 3)))
-    print(f"{'  (timer cost per call, subtracted)':<40s} {clock:6.2f} µs")
+    rows: list[OverheadRow] = []
     for method in ("barycenter", "sotda_corners", "intermediate"):
         meth = Method(method)
 
@@ -189,41 +212,52 @@ def python_overhead(robot: Any, poses: np.ndarray, wrench: np.ndarray, model: st
             return lean.solve(X, ext, None, meth, 0.5, (0.0, 1.0, 0, 0, 0, 0), model)
 
         def every_field(X: np.ndarray) -> Any:  # the call, then every field but details read
-            d = one(X)
-            return (
-                d.tensions,
-                d.motor_torques,
-                d.status,
-                d.action,
-                d.residual,
-                d.scaled_residual,
-                d.margin_min,
-                d.margin_max,
-                d.wrench,
-                d.method,
-                d.message,
-            )
+            return _every_field(one(X))
 
         for X, L in zip(poses[:100], pose_lists[:100]):  # warm-up
             one(X)
             stream(L)
             every_field(X)
-        kernel = kernel_cost(robot, poses, ws, method, model)
-        d_us = float(np.median(timed(one, poses, 3))) - clock
-        s_us = float(np.median(timed(stream, pose_lists, 3))) - clock
-        f_us = float(np.median(timed(every_field, poses, 3))) - clock
-        label = f"{robot.name.upper()} model {model} {method}"
-        if kernel is None:
-            print(
-                f"{label:<40s} distribute {d_us:6.1f} µs, stream {s_us:6.1f} µs "
-                "(no model II kernel batch in this revision)"
-            )
+        per_round = []
+        for _ in range(rounds):
+            # what timed() itself costs per call (two clock reads, the loop, an empty function
+            # call): subtracted from every median, as kernel_cost subtracts an empty batch call
+            clock = float(np.median(timed(_nothing, poses, 3)))
+            kernel = kernel_cost(robot, poses, ws, method, model)
+            if kernel is None:
+                break
+            d_us = float(np.median(timed(one, poses, 3))) - clock
+            f_us = float(np.median(timed(every_field, poses, 3))) - clock
+            s_us = float(np.median(timed(stream, pose_lists, 3))) - clock
+            per_round.append((kernel, d_us, f_us, s_us))
+        rows.append((f"{robot.name.upper()} model {model} {method}", per_round))
+    return rows
+
+
+def print_overhead(rows: list[OverheadRow]) -> None:
+    """The table: per (robot, method) and round, the kernel [µs] and each call [µs] with its
+    ratio to the kernel of the same round (target ≤ 1.5×)."""
+    print(
+        "| robot, model, method | round | kernel µs | distribute µs (÷ kernel) "
+        "| distribute + every field read µs (÷ kernel) | StreamSolver.solve µs (÷ kernel) |"
+    )
+    print("|---|---|---|---|---|---|")
+    for label, per_round in rows:
+        if not per_round:
+            print(f"| {label} | — | no kernel batch for this model in this revision | | | |")
             continue
+        for k, (kernel, d_us, f_us, s_us) in enumerate(per_round, 1):
+            cells = " | ".join(f"{v:5.2f} ({v / kernel:4.2f} ×)" for v in (d_us, f_us, s_us))
+            print(f"| {label} | {k} | {kernel:5.2f} | {cells} |")
+    worst = [
+        max(f_us / kernel, s_us / kernel)
+        for _, per_round in rows
+        for kernel, _, f_us, s_us in per_round
+    ]
+    if worst:
         print(
-            f"{label:<40s} kernel {kernel:6.1f} µs | distribute {d_us:6.1f} µs "
-            f"= {d_us / kernel:4.2f} × | StreamSolver.solve {s_us:6.1f} µs "
-            f"= {s_us / kernel:4.2f} × | distribute + every field read {f_us:6.1f} µs "
-            f"= {f_us / kernel:4.2f} ×"
+            f"largest ratio (distribute + every field read, StreamSolver.solve): "
+            f"{max(worst):4.2f} × (target ≤ 1.5 ×)"
         )
 
 
@@ -235,6 +269,9 @@ def main() -> None:
         "--overhead-only",
         action="store_true",
         help="only the distribute() / StreamSolver.solve vs kernel ratios",
+    )
+    ap.add_argument(
+        "--rounds", type=int, default=2, help="rounds of the overhead table (each measures all)"
     )
     args = ap.parse_args()
     if not args.no_compile:
@@ -248,9 +285,11 @@ def main() -> None:
     rposes = np.zeros((args.n, 6))
     rposes[:, 1] = np.linspace(-1.4, 1.4, args.n)
     rposes[:, 2] = 1.2
-    print("Python around the kernel: median per call and ratio to the kernel's batch cost")
-    python_overhead(rowc, poses, WATER, "I")
-    python_overhead(romp, rposes, np.zeros(6), "II")
+    print("Python around the kernel: median per call [µs] and ratio to the kernel's batch cost")
+    print_overhead(
+        python_overhead(rowc, poses, WATER, "I", args.rounds)
+        + python_overhead(romp, rposes, np.zeros(6), "II", args.rounds)
+    )
     if args.overhead_only:
         return
     ctx = DistributionContext(rowc)

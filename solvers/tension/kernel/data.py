@@ -192,8 +192,10 @@ class KernelData:
         lo: Array,
         hi: Array,
         direction: Any,
+        out: Array | None = None,
     ) -> tuple[Array, int, Array]:
-        """One kernel cycle into a fresh output record: (out, code, probe_d).
+        """One kernel cycle into ``out`` (an output record, ``records.output_layout``; None: a
+        fresh one): (out, code, probe_d).
 
         Arguments of fixed types only: request a writable C-contiguous float64 (6,), (12,)
         or (18,) array (this context's buffer from :meth:`fill_request`, or
@@ -215,7 +217,8 @@ class KernelData:
             cached = self._bounds
             assert cached is not None
         bounds, fixed = cached[2], cached[3]
-        out = np.empty(self.size)
+        if out is None:
+            out = np.empty(self.size)
         point = point_model or self.point
         direct = self._direct[point]
         if direct is not None:

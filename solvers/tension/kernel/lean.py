@@ -27,6 +27,7 @@ call.
 
 from __future__ import annotations
 
+import sys
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -35,10 +36,12 @@ import numpy.typing as npt
 from models.errors import InvalidInputError
 from models.robot import Robot
 from solvers.tension.continuity import DistributionContext
-from solvers.tension.kernel import compiled
+from solvers.tension.kernel import compiled, records
+from solvers.tension.kernel.data import KernelData
 from solvers.tension.kernel.plan import KernelPlan, kernel_plan
-from solvers.tension.kernel.polygon import kernel_answer, kernel_distribution
-from solvers.tension.result import Distribution
+from solvers.tension.kernel.polygon import KernelDistribution, kernel_answer
+from solvers.tension.result import Distribution, Method, Status
+from solvers.tension.verdict import VERDICT_ACTIONS, VERDICTS, stability_verdict
 
 Array = npt.NDArray[np.float64]
 
@@ -55,6 +58,67 @@ class KernelOutcome(NamedTuple):
     plan: KernelPlan
     out: Array
     code: int
+
+
+class OutputRecord(NamedTuple):
+    """An output record (``records.output_layout``) kept for reuse, with the views of it a
+    result hands out, made once: reusing the record saves its allocation and those views."""
+
+    out: Array  # the record (size,)
+    tensions: Array  # t (m,) [N]
+    torques: Array  # motor torques (m,) [N·m]
+    wrench: Array  # the wrench balanced (6,) [N, N·m]
+    header: memoryview  # the record's numbers by index (one float per read)
+    reply: Array  # t | motor torques (2 m,): a stream reply's numbers in one read
+
+
+#: output records a plan keeps (a loop that keeps its last result and the context's previous
+#: tensions needs two)
+MAX_RECORDS = 3
+
+
+def _make_record(size: int, fields: tuple[slice, slice, slice], m: int) -> OutputRecord:
+    out = np.empty(size)
+    t, tq, w = out[fields[0]], out[fields[1]], out[fields[2]]
+    start = fields[0].start
+    assert fields[1].start == start + m  # tensions and torques adjacent (one reply read)
+    return OutputRecord(out, t, tq, w, out.data, out[start : start + 2 * m])
+
+
+def _counts(rec: OutputRecord) -> tuple[int, int, int, int]:
+    """The reference counts :func:`take_record` reads (record, tensions, torques, wrench)."""
+    return (
+        sys.getrefcount(rec.out),
+        sys.getrefcount(rec.tensions),
+        sys.getrefcount(rec.torques),
+        sys.getrefcount(rec.wrench),
+    )
+
+
+# the counts of a record nothing but its OutputRecord refers to (measured, not assumed)
+_FREE_OUT, _FREE_VIEW, _, _ = _counts(_make_record(20, (slice(0, 2), slice(2, 4), slice(4, 10)), 2))
+
+
+def take_record(plan: KernelPlan, kd: KernelData) -> OutputRecord:
+    """An output record of ``plan`` that no result, view of it or context refers to any
+    more (reference counts: a kept result, a kept ``tensions`` array, the context's previous
+    tensions, details built from it all hold one), else a new one (kept while fewer than
+    :data:`MAX_RECORDS`). The kernel writes the next call's answer into it, so a result the
+    caller keeps never shares its arrays with a later call."""
+    pool = plan.records
+    rc = sys.getrefcount
+    for rec in pool:
+        if (
+            rc(rec.out) == _FREE_OUT
+            and rc(rec.tensions) == _FREE_VIEW
+            and rc(rec.torques) == _FREE_VIEW
+            and rc(rec.wrench) == _FREE_VIEW
+        ):
+            return rec
+    rec = _make_record(kd.size, kd.fields, kd.m)
+    if len(pool) < MAX_RECORDS:
+        pool.append(rec)
+    return rec
 
 
 def plain_vector(a: Any) -> bool:
@@ -76,6 +140,64 @@ def declines(ctx: DistributionContext, mode: int, nu: float) -> bool:
     if mode == _IS and not 0.0 <= nu < 1.0:
         return True
     return ctx.previous is not None and (ctx.max_step is not None or ctx.max_deviation is not None)
+
+
+def record_distribution(
+    ctx: DistributionContext,
+    kd: KernelData,
+    meth: Method,
+    rec: OutputRecord,
+    code: int,
+    mode: int,
+    nu: float,
+) -> KernelDistribution:
+    """The :class:`KernelDistribution` of a kernel run with code OK or UNSTABLE (no rate
+    limit) into ``rec``: ``kernel.polygon.kernel_distribution``'s fields (the same verdict
+    table and stability rule on the same numbers), its arrays the record's views, the
+    numbers read through the record's memoryview; ``details`` built on first access."""
+    h = rec.header
+    if code == _OK:
+        status, action = _BY_VERDICT[int(h[_O_VERDICT])]
+        message = ""
+    else:
+        unstable, message = stability_verdict(h[_O_STABLE] != 0.0, h[_O_STABLE_AT] != 0.0)
+        status, action = unstable or Status.UNSTABLE, "emergency_stop"
+    t = rec.tensions
+    if action == "none":
+        ctx.previous = t
+    residual = h[_O_RESIDUAL]
+    d = _new(KernelDistribution)  # the fields, without the frozen __init__'s cost
+    _set_dict(
+        d,
+        {
+            "tensions": t,
+            "motor_torques": rec.torques,
+            "status": status,
+            "action": action,
+            "residual": residual,
+            "scaled_residual": residual / h[_O_SCALE],
+            "margin_min": h[_O_MARGIN_MIN],
+            "margin_max": h[_O_MARGIN_MAX],
+            "wrench": rec.wrench,
+            "method": meth,
+        }
+        if not message
+        else {
+            "tensions": t,
+            "motor_torques": rec.torques,
+            "status": status,
+            "action": action,
+            "residual": residual,
+            "scaled_residual": residual / h[_O_SCALE],
+            "margin_min": h[_O_MARGIN_MIN],
+            "margin_max": h[_O_MARGIN_MAX],
+            "wrench": rec.wrench,
+            "method": meth,
+            "message": message,
+        },
+    )
+    _set_record(d, (rec.out, kd, mode, nu))
+    return d
 
 
 def distribute_lean(
@@ -129,14 +251,39 @@ def distribute_lean(
         if request is None:
             return None
     lo, hi = ctx.t_min, ctx.t_max
+    rec = take_record(plan, kd)
     try:
-        out, code, probe_d = kd.run(plan.point, request, mode, nu, gravity, lo, hi, direction)
+        out, code, probe_d = kd.run(
+            plan.point, request, mode, nu, gravity, lo, hi, direction, rec.out
+        )
     except InvalidInputError:  # a bad direction: the full path reports it, after the others
         return None
     if code in (_OK, _UNSTABLE):  # kernel_answer's first case (no rate limit here)
-        return kernel_distribution(ctx, kd, plan.method, out, code, None, mode, nu)
+        return record_distribution(ctx, kd, plan.method, rec, code, mode, nu)
     answer = kernel_answer(robot, ctx, kd, plan, out, code, lo, hi, nu, probe_d)
     return answer if answer is not None else KernelOutcome(plan, out, code)
 
 
-__all__ = ["KernelOutcome", "declines", "distribute_lean", "plain_vector"]
+_new = object.__new__
+_O_VERDICT, _O_RESIDUAL = records.O_VERDICT, records.O_RESIDUAL
+_O_SCALE, _O_MARGIN_MIN, _O_MARGIN_MAX = records.O_SCALE, records.O_MARGIN_MIN, records.O_MARGIN_MAX
+_O_STABLE, _O_STABLE_AT = records.O_STABLE, records.O_STABLE_AT
+_BY_VERDICT = tuple(zip(VERDICTS, VERDICT_ACTIONS, strict=True))  # verdict code -> both
+#: sets the result's record slot and its whole __dict__ in one step each (the frozen
+#: dataclass's __setattr__ refuses both)
+_set_record = KernelDistribution._record.__set__  # type: ignore[attr-defined]
+_set_dict = next(
+    c.__dict__["__dict__"] for c in KernelDistribution.__mro__ if "__dict__" in c.__dict__
+).__set__
+
+
+__all__ = [
+    "MAX_RECORDS",
+    "KernelOutcome",
+    "OutputRecord",
+    "declines",
+    "distribute_lean",
+    "plain_vector",
+    "record_distribution",
+    "take_record",
+]

@@ -36,11 +36,14 @@ KERNEL_METHODS = frozenset(KERNEL_MODES)
 
 class KernelPlan(NamedTuple):
     """How the kernel serves a call: the method, its selection mode (``compiled.MODE_*``)
-    and the kernel's geometric model (True: point exit points, model I or no pulleys)."""
+    and the kernel's geometric model (True: point exit points, model I or no pulleys);
+    ``records``: the output records the calls of this plan reuse once no result refers to
+    them (``kernel.lean.take_record``; filled on use)."""
 
     method: Method
     mode: int
     point: bool
+    records: list[Any]
 
 
 def _plan(kd: KernelData, method: Any, model: Any) -> KernelPlan | None:
@@ -52,7 +55,7 @@ def _plan(kd: KernelData, method: Any, model: Any) -> KernelPlan | None:
     except ValueError:
         return None
     mode = KERNEL_MODES.get(meth)
-    return None if mode is None else KernelPlan(meth, mode, model == "I" or kd.point)
+    return None if mode is None else KernelPlan(meth, mode, model == "I" or kd.point, [])
 
 
 def kernel_plan(

@@ -25,6 +25,7 @@ request record does not take.
 
 from __future__ import annotations
 
+import ctypes
 from typing import Any, NamedTuple
 
 from models.errors import InvalidInputError
@@ -34,7 +35,7 @@ from solvers.tension.continuity import DistributionContext
 from solvers.tension.dispatch import distribute_outcome
 from solvers.tension.kernel import compiled, records
 from solvers.tension.kernel.data import kernel_data
-from solvers.tension.kernel.lean import KernelOutcome, declines
+from solvers.tension.kernel.lean import KernelOutcome, take_record
 from solvers.tension.kernel.plan import KernelPlan, kernel_plan
 from solvers.tension.result import DIAGNOSTIC_STATUSES, Distribution, Status
 from solvers.tension.verdict import VERDICT_ACTIONS, VERDICTS
@@ -65,6 +66,11 @@ _EMPTY, _FALLBACK = compiled.EMPTY, compiled.FALLBACK
 _DIAGNOSTIC = frozenset(s.value for s in DIAGNOSTIC_STATUSES)
 _SINGULAR_RESULT = StreamResult(None, None, Status.SINGULAR.value, False, "emergency_stop")
 _O_VERDICT = records.O_VERDICT
+_IS = compiled.MODE_IS
+_SIX_DOUBLES = ctypes.c_double * 6
+_SEQUENCES = (list, tuple)
+#: a StreamResult from its six fields (NamedTuple's own __new__ is a Python function)
+_tuple_new = tuple.__new__
 
 
 class _Prepared(NamedTuple):
@@ -111,10 +117,12 @@ class StreamSolver:
         self.kd = kd
         self._prepared: _Prepared | None = None
         if kd is not None:
-            lay, m = kd.layout, kd.m
-            assert lay.torques == lay.tensions + m  # adjacent: one tolist for both
-            self.reply_at = slice(lay.tensions, lay.tensions + 2 * m)
-            self.m = m
+            self.m = kd.m
+            # the request's pose and wrench parts as C arrays: a list of 6 numbers is copied
+            # into one in a single C loop (numpy's conversion of a list costs twice as much)
+            self._pose_in, self._wrench_in = (
+                _SIX_DOUBLES.from_buffer(p.data) for p in kd.parts[:2]
+            )
 
     def _prepare(self, method: Any, nu: Any, direction: Any, model: Any) -> _Prepared | None:
         """What a (method, ν, direction, model) decides, kept for the next calls (None: not
@@ -161,16 +169,39 @@ class StreamSolver:
             if p is None:
                 return None
         plan, nu_f = p.plan, p.nu_value
-        if ctx.robot is not self.robot or not ctx.use_kernel or declines(ctx, plan.mode, nu_f):
-            return None
-        request = kd.fill_request(pose, external_wrench, controller_force)
-        if request is None:
-            return None
+        mode = plan.mode
+        if (
+            ctx.robot is not self.robot
+            or not ctx.use_kernel
+            or (mode == _IS and not 0.0 <= nu_f < 1.0)
+            or (
+                ctx.previous is not None
+                and (ctx.max_step is not None or ctx.max_deviation is not None)
+            )
+        ):
+            return None  # ``kernel.lean.declines``, inline
+        if (
+            controller_force is None
+            and type(pose) in _SEQUENCES
+            and type(external_wrench) in _SEQUENCES
+        ):  # the stream's message: lists (``KernelData.fill_request``'s rule, in C)
+            try:
+                self._pose_in[:] = pose
+                self._wrench_in[:] = external_wrench
+            except (TypeError, ValueError, OverflowError):  # the full path reports it
+                return None
+            request = kd.request12
+        else:
+            filled = kd.fill_request(pose, external_wrench, controller_force)
+            if filled is None:
+                return None
+            request = filled
+        rec = take_record(plan, kd)
         out, code, _ = kd.run(
-            plan.point, request, plan.mode, nu_f, 1, ctx.t_min, ctx.t_max, direction
+            plan.point, request, mode, nu_f, 1, ctx.t_min, ctx.t_max, direction, rec.out
         )
         if code == _OK:
-            status, feasible, action = _REPLY_BY_VERDICT[int(out.item(_O_VERDICT))]
+            status, feasible, action = _REPLY_BY_VERDICT[int(rec.header[_O_VERDICT])]
         elif code == _CODE_UNSTABLE:
             status, feasible, action = _UNSTABLE
         elif code == _EMPTY:
@@ -195,12 +226,12 @@ class StreamSolver:
         else:  # INVALID: the full path names the input
             return None
         if feasible:
-            ctx.previous = out[kd.fields[0]]
-            both, m = out[self.reply_at].tolist(), self.m  # tensions (m,), torques (m,)
-            return StreamResult(both[:m], both[m:], status, feasible, action)
+            ctx.previous = rec.tensions
+            both, m = rec.reply.tolist(), self.m  # tensions (m,), torques (m,)
+            return _tuple_new(StreamResult, (both[:m], both[m:], status, True, action, None))
         # infeasible / out_of_bounds / unstable (the kernel's clamp is for applicable answers)
-        diagnostic = out[kd.fields[0]].tolist() if status in _DIAGNOSTIC else None
-        return StreamResult(None, None, status, False, action, diagnostic)
+        diagnostic = rec.tensions.tolist() if status in _DIAGNOSTIC else None
+        return _tuple_new(StreamResult, (None, None, status, False, action, diagnostic))
 
 
 __all__ = ["StreamResult", "StreamSolver", "result_of"]
