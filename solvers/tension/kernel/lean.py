@@ -69,7 +69,8 @@ class OutputRecord(NamedTuple):
     torques: Array  # motor torques (m,) [N·m]
     wrench: Array  # the wrench balanced (6,) [N, N·m]
     header: memoryview  # the record's numbers by index (one float per read)
-    reply: Array  # t | motor torques (2 m,): a stream reply's numbers in one read
+    tension_numbers: memoryview  # t as a memoryview (its tolist is a stream reply's list)
+    torque_numbers: memoryview  # the motor torques, likewise
 
 
 #: output records a plan keeps (a loop that keeps its last result and the context's previous
@@ -77,12 +78,18 @@ class OutputRecord(NamedTuple):
 MAX_RECORDS = 3
 
 
-def _make_record(size: int, fields: tuple[slice, slice, slice], m: int) -> OutputRecord:
+def _make_record(size: int, fields: tuple[slice, slice, slice]) -> OutputRecord:
     out = np.empty(size)
-    t, tq, w = out[fields[0]], out[fields[1]], out[fields[2]]
-    start = fields[0].start
-    assert fields[1].start == start + m  # tensions and torques adjacent (one reply read)
-    return OutputRecord(out, t, tq, w, out.data, out[start : start + 2 * m])
+    numbers = out.data
+    return OutputRecord(
+        out,
+        out[fields[0]],
+        out[fields[1]],
+        out[fields[2]],
+        numbers,
+        numbers[fields[0]],
+        numbers[fields[1]],
+    )
 
 
 def _counts(rec: OutputRecord) -> tuple[int, int, int, int]:
@@ -96,7 +103,7 @@ def _counts(rec: OutputRecord) -> tuple[int, int, int, int]:
 
 
 # the counts of a record nothing but its OutputRecord refers to (measured, not assumed)
-_FREE_OUT, _FREE_VIEW, _, _ = _counts(_make_record(20, (slice(0, 2), slice(2, 4), slice(4, 10)), 2))
+_FREE_OUT, _FREE_VIEW, _, _ = _counts(_make_record(20, (slice(0, 2), slice(2, 4), slice(4, 10))))
 
 
 def take_record(plan: KernelPlan, kd: KernelData) -> OutputRecord:
@@ -115,7 +122,7 @@ def take_record(plan: KernelPlan, kd: KernelData) -> OutputRecord:
             and rc(rec.wrench) == _FREE_VIEW
         ):
             return rec
-    rec = _make_record(kd.size, kd.fields, kd.m)
+    rec = _make_record(kd.size, kd.fields)
     if len(pool) < MAX_RECORDS:
         pool.append(rec)
     return rec

@@ -117,7 +117,6 @@ class StreamSolver:
         self.kd = kd
         self._prepared: _Prepared | None = None
         if kd is not None:
-            self.m = kd.m
             # the request's pose and wrench parts as C arrays: a list of 6 numbers is copied
             # into one in a single C loop (numpy's conversion of a list costs twice as much)
             self._pose_in, self._wrench_in = (
@@ -227,10 +226,19 @@ class StreamSolver:
             return None
         if feasible:
             ctx.previous = rec.tensions
-            both, m = rec.reply.tolist(), self.m  # tensions (m,), torques (m,)
-            return _tuple_new(StreamResult, (both[:m], both[m:], status, True, action, None))
+            return _tuple_new(
+                StreamResult,
+                (
+                    rec.tension_numbers.tolist(),
+                    rec.torque_numbers.tolist(),
+                    status,
+                    True,
+                    action,
+                    None,
+                ),
+            )
         # infeasible / out_of_bounds / unstable (the kernel's clamp is for applicable answers)
-        diagnostic = rec.tensions.tolist() if status in _DIAGNOSTIC else None
+        diagnostic = rec.tension_numbers.tolist() if status in _DIAGNOSTIC else None
         return _tuple_new(StreamResult, (None, None, status, False, action, diagnostic))
 
 
