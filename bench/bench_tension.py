@@ -111,13 +111,12 @@ def compile_times() -> None:
             print(f"{'compile (' + label + ', fresh process)':<52s} {parts}")
 
 
-def kernel_cost(
-    robot: Any, poses: np.ndarray, ws: np.ndarray, method: str, model: str
-) -> float | None:
-    """The kernel's per-distribution cost in a serial batch (one compiled loop over the poses,
-    ``KernelData.run_batch``; ``fast.batch`` on revisions before the kernel sub-package) [µs]:
-    the median over batches of 20 poses less the cost of an empty call (robust to other
-    processes); None if the revision has no kernel batch for the model."""
+def kernel_runner(
+    robot: Any, method: str, model: str
+) -> Callable[[np.ndarray, np.ndarray], None] | None:
+    """A serial kernel batch over poses (N, 6) balancing ws (N, 6) (``KernelData.run_batch``;
+    ``fast.batch`` on revisions before the kernel sub-package); None if the revision has no
+    kernel batch for the model."""
     lo, hi = np.asarray(robot.t_min, float), np.asarray(robot.t_max, float)
     meth, probe = Method(method), (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
     ctx = DistributionContext(robot)
@@ -133,31 +132,46 @@ def kernel_cost(
 
         def run(P: np.ndarray, w: np.ndarray) -> None:
             fast.batch(robot, P, w, meth, lo, hi, 0.5, probe, **kw)
-    else:
-        kd, plan = kernel_data(ctx), kernel_plan(robot, meth, ctx, model)
-        assert kd is not None
-        assert plan is not None
-        bounds, fixed = kd.bounds(lo, hi)
-        probe_d = kd.mode_probe(plan.mode, probe)
 
-        def run(P: np.ndarray, w: np.ndarray) -> None:
-            kd.run_batch(P, w, bounds, probe_d, plan.mode, 0.5, fixed, plan.point)
+        return run
+    kd, plan = kernel_data(ctx), kernel_plan(robot, meth, ctx, model)
+    assert kd is not None
+    assert plan is not None
+    bounds, fixed = kd.bounds(lo, hi)
+    probe_d = kd.mode_probe(plan.mode, probe)
 
-    empty = []  # the Python cost of one batch call, subtracted from every chunk
+    def run_batch(P: np.ndarray, w: np.ndarray) -> None:
+        kd.run_batch(P, w, bounds, probe_d, plan.mode, 0.5, fixed, plan.point)
+
+    return run_batch
+
+
+def batch_call_cost(run: Callable[[np.ndarray, np.ndarray], None], poses: np.ndarray) -> float:
+    """The Python cost of one empty batch call [s] (subtracted from every chunk)."""
+    empty = []
     for _ in range(200):
         t0 = time.perf_counter()
-        run(poses[:0], ws[:0])
+        run(poses[:0], poses[:0])
         empty.append(time.perf_counter() - t0)
-    call = float(np.median(empty))
-    chunk = 20  # short batches: a scheduler preemption spoils few of them
+    return float(np.median(empty))
+
+
+def kernel_samples(
+    run: Callable[[np.ndarray, np.ndarray], None],
+    poses: np.ndarray,
+    ws: np.ndarray,
+    call: float,
+    chunk: int = 20,
+) -> list[float]:
+    """The kernel's per-distribution cost [µs] of each batch of ``chunk`` poses, less the
+    empty call's cost (short batches: a scheduler preemption spoils few of them)."""
     per: list[float] = []
-    for _ in range(3):
-        for k in range(0, len(poses) - chunk + 1, chunk):
-            P, w = poses[k : k + chunk], ws[k : k + chunk]
-            t0 = time.perf_counter()
-            run(P, w)
-            per.append((time.perf_counter() - t0 - call) / chunk * 1e6)
-    return float(np.median(per))
+    for k in range(0, len(poses) - chunk + 1, chunk):
+        P, w = poses[k : k + chunk], ws[k : k + chunk]
+        t0 = time.perf_counter()
+        run(P, w)
+        per.append((time.perf_counter() - t0 - call) / chunk * 1e6)
+    return per
 
 
 def _nothing(X: Any) -> None:
@@ -192,8 +206,8 @@ def python_overhead(
 ) -> list[OverheadRow]:
     """Per kernel method: the kernel's per-distribution batch cost, one ``distribute()`` call,
     the call with every field but ``details`` read after it, and one ``StreamSolver.solve``
-    (lists in and out), medians [µs] less the timer's own cost, the four measured in turn in
-    each of ``rounds`` rounds (same poses, same wrench)."""
+    (lists in and out), medians [µs] less the timer's own cost, in each of ``rounds`` rounds
+    the four measured in turn on each block of 100 poses (same poses, same wrench)."""
     ws = np.asarray(gravity_wrench(robot, poses)) + wrench
     ctx = DistributionContext(robot)
     lean = StreamSolver(robot, ctx)
@@ -218,18 +232,31 @@ def python_overhead(
             one(X)
             stream(L)
             every_field(X)
-        per_round = []
-        for _ in range(rounds):
+        run = kernel_runner(robot, method, model)
+        per_round: list[tuple[float, float, float, float]] = []
+        if run is not None:
+            call = batch_call_cost(run, poses)
+        for _ in range(rounds if run is not None else 0):
+            assert run is not None
             # what timed() itself costs per call (two clock reads, the loop, an empty function
-            # call): subtracted from every median, as kernel_cost subtracts an empty batch call
+            # call): subtracted from every median, as the empty batch call from the kernel's
             clock = float(np.median(timed(_nothing, poses, 3)))
-            kernel = kernel_cost(robot, poses, ws, method, model)
-            if kernel is None:
-                break
-            d_us = float(np.median(timed(one, poses, 3))) - clock
-            f_us = float(np.median(timed(every_field, poses, 3))) - clock
-            s_us = float(np.median(timed(stream, pose_lists, 3))) - clock
-            per_round.append((kernel, d_us, f_us, s_us))
+            # the four in turn on blocks of 100 poses (a change of the host's load between
+            # them then moves all four): each median over all blocks, three passes
+            samples: list[list[float]] = [[], [], [], []]
+            for _ in range(3):
+                for b in range(0, len(poses), 100):
+                    block, wblock, lblock = (
+                        poses[b : b + 100],
+                        ws[b : b + 100],
+                        pose_lists[b : b + 100],
+                    )
+                    samples[0] += kernel_samples(run, block, wblock, call)
+                    samples[1] += timed(one, block).tolist()
+                    samples[2] += timed(every_field, block).tolist()
+                    samples[3] += timed(stream, lblock).tolist()
+            kernel, d_us, f_us, s_us = (float(np.median(v)) for v in samples)
+            per_round.append((kernel, d_us - clock, f_us - clock, s_us - clock))
         rows.append((f"{robot.name.upper()} model {model} {method}", per_round))
     return rows
 

@@ -11,8 +11,17 @@ Polygon and details built eagerly, a frozen dataclass's __init__) is replaced by
 - the robot constants, bounds and probe taken from the context's :class:`KernelData`;
 - the plan of the (method, model) pair from the one gate (:func:`kernel_plan`, cached on the
   context) and one :meth:`KernelData.run`;
-- a :class:`KernelDistribution` over the output record: tensions, status and action set at
-  once, the other fields on first access.
+- the output record reused (:func:`take_record`): each plan keeps a few records
+  (:class:`OutputRecord`) with the views a result hands out (tensions, motor torques, wrench)
+  made once, and the kernel writes into one that nothing refers to any more. Reference counts
+  decide: a result, any array of it or view of those arrays, its details and the context's
+  previous tensions each hold a reference, so a record is reused only when no caller can
+  see it change; a loop that drops its last-but-one answer alternates between two records;
+- a :class:`KernelDistribution` over the output record: every field set at once (the arrays
+  the record's views, the numbers read through its memoryview), ``details`` on first access.
+
+A context is used by one thread at a time (its request buffer and records are shared by its
+calls).
 
 :func:`distribute_lean` answers what it can answer exactly as the full path does (same
 kernel, same numbers, same status rule, the same :func:`kernel_answer`;

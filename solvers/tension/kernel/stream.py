@@ -8,8 +8,9 @@ run (:meth:`KernelData.run`) for the calls the gate gives to the kernel
 wrench is gravity + external wrench − controller force. A stream's method, ν, direction and
 model are fixed when it opens, so what they decide (the plan, the probe) is prepared once
 (:meth:`StreamSolver.solve` checks that it is handed the same objects); per message it copies
-the request, runs the kernel and reads the reply from the output record, building no
-:class:`Distribution`. Same request record, kernel, arguments and rules as
+the request (a list through a C array over the request buffer), runs the kernel into a reused
+output record (``kernel.lean.take_record``) and reads the reply from it (lists from its
+memoryviews), building no :class:`Distribution`. Same request record, kernel, arguments and rules as
 :func:`solvers.tension.kernel.lean.distribute_lean` (the gate, ``declines``, the verdict
 table), so the same numbers (tests/solvers/tension/test_kernel_golden.py, test_hot_path.py).
 
