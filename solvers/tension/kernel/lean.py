@@ -183,35 +183,21 @@ def record_distribution(
         ctx.previous = t
     residual = h[_O_RESIDUAL]
     d = _new(KernelDistribution)  # the fields, without the frozen __init__'s cost
-    _set_dict(
-        d,
-        {
-            "tensions": t,
-            "motor_torques": rec.torques,
-            "status": status,
-            "action": action,
-            "residual": residual,
-            "scaled_residual": residual / h[_O_SCALE],
-            "margin_min": h[_O_MARGIN_MIN],
-            "margin_max": h[_O_MARGIN_MAX],
-            "wrench": rec.wrench,
-            "method": meth,
-        }
-        if not message
-        else {
-            "tensions": t,
-            "motor_torques": rec.torques,
-            "status": status,
-            "action": action,
-            "residual": residual,
-            "scaled_residual": residual / h[_O_SCALE],
-            "margin_min": h[_O_MARGIN_MIN],
-            "margin_max": h[_O_MARGIN_MAX],
-            "wrench": rec.wrench,
-            "method": meth,
-            "message": message,
-        },
-    )
+    fields = {
+        "tensions": t,
+        "motor_torques": rec.torques,
+        "status": status,
+        "action": action,
+        "residual": residual,
+        "scaled_residual": residual / h[_O_SCALE],
+        "margin_min": h[_O_MARGIN_MIN],
+        "margin_max": h[_O_MARGIN_MAX],
+        "wrench": rec.wrench,
+        "method": meth,
+    }
+    if message:  # else the class default ""
+        fields["message"] = message
+    _set_dict(d, fields)
     _set_record(d, (rec.out, kd, mode, nu))
     return d
 
@@ -267,20 +253,55 @@ def distribute_lean(
         if request is None:
             return None
     lo, hi = ctx.t_min, ctx.t_max
-    rec = take_record(plan, kd)
+    for rec in plan.records:  # take_record, inline (its rule: the same four counts)
+        if (
+            _rc(rec.tensions) == _FREE_VIEW
+            and _rc(rec.out) == _FREE_OUT
+            and _rc(rec.torques) == _FREE_VIEW
+            and _rc(rec.wrench) == _FREE_VIEW
+        ):
+            break
+    else:
+        rec = take_record(plan, kd)
     try:
         out, code, probe_d = kd.run(
             plan.point, request, mode, nu, gravity, lo, hi, direction, rec.out
         )
     except InvalidInputError:  # a bad direction: the full path reports it, after the others
         return None
-    if code in (_OK, _UNSTABLE):  # kernel_answer's first case (no rate limit here)
+    if code == _OK:  # record_distribution's first case, inline (a call less per cycle)
+        h = rec.header
+        status, action = _BY_VERDICT[int(h[_O_VERDICT])]
+        t = rec.tensions
+        if action == "none":
+            ctx.previous = t
+        residual = h[_O_RESIDUAL]
+        d = _new(KernelDistribution)
+        _set_dict(
+            d,
+            {
+                "tensions": t,
+                "motor_torques": rec.torques,
+                "status": status,
+                "action": action,
+                "residual": residual,
+                "scaled_residual": residual / h[_O_SCALE],
+                "margin_min": h[_O_MARGIN_MIN],
+                "margin_max": h[_O_MARGIN_MAX],
+                "wrench": rec.wrench,
+                "method": plan.method,
+            },
+        )
+        _set_record(d, (out, kd, mode, nu))
+        return d
+    if code == _UNSTABLE:  # kernel_answer's first case (no rate limit here)
         return record_distribution(ctx, kd, plan.method, rec, code, mode, nu)
     answer = kernel_answer(robot, ctx, kd, plan, out, code, lo, hi, nu, probe_d)
     return answer if answer is not None else KernelOutcome(plan, out, code)
 
 
 _new = object.__new__
+_rc = sys.getrefcount
 _O_VERDICT, _O_RESIDUAL = records.O_VERDICT, records.O_RESIDUAL
 _O_SCALE, _O_MARGIN_MIN, _O_MARGIN_MAX = records.O_SCALE, records.O_MARGIN_MIN, records.O_MARGIN_MAX
 _O_STABLE, _O_STABLE_AT = records.O_STABLE, records.O_STABLE_AT

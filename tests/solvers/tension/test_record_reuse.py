@@ -150,3 +150,22 @@ def test_a_loop_that_keeps_nothing_reuses_its_records() -> None:
         assert r.motor_torques == ref.motor_torques.tolist()
     assert len(records) == 2
     assert {id(r.out) for r in records} == used
+
+
+def test_the_stream_leaves_a_kept_result_alone() -> None:
+    """StreamSolver.solve shares the plan's records with distribute: a result kept from
+    distribute (or its tensions alone) keeps its numbers through the stream's cycles."""
+    robot = preset("rowc")
+    ctx = DistributionContext(robot)
+    poses = _poses(10)
+    d = _call(robot, ctx, poses[0])
+    t = _call(robot, ctx, poses[1]).motor_torques
+    expected, torques = exact(snapshot(d)), bytes(t)
+    solver = StreamSolver(robot, ctx)
+    for X in poses[2:]:
+        r = solver.solve(
+            X.tolist(), (WATER * X[0]).tolist(), None, "intermediate", 0.5, DIRECTION, "I"
+        )
+        assert r is not None
+    assert exact(snapshot(d)) == expected
+    assert bytes(t) == torques
