@@ -111,8 +111,11 @@ def _counts(rec: OutputRecord) -> tuple[int, int, int, int]:
     )
 
 
-# the counts of a record nothing but its OutputRecord refers to (measured, not assumed)
-_FREE_OUT, _FREE_VIEW, _, _ = _counts(_make_record(20, (slice(0, 2), slice(2, 4), slice(4, 10))))
+#: the reference counts of a free record (nothing but its OutputRecord refers to it) and of
+#: a free view of it, as :func:`take_record` reads them (measured here, not assumed)
+FREE_RECORD_COUNT, FREE_VIEW_COUNT, _, _ = _counts(
+    _make_record(20, (slice(0, 2), slice(2, 4), slice(4, 10)))
+)
 
 
 def take_record(plan: KernelPlan, kd: KernelData) -> OutputRecord:
@@ -125,10 +128,10 @@ def take_record(plan: KernelPlan, kd: KernelData) -> OutputRecord:
     rc = sys.getrefcount
     for rec in pool:
         if (
-            rc(rec.out) == _FREE_OUT
-            and rc(rec.tensions) == _FREE_VIEW
-            and rc(rec.torques) == _FREE_VIEW
-            and rc(rec.wrench) == _FREE_VIEW
+            rc(rec.out) == FREE_RECORD_COUNT
+            and rc(rec.tensions) == FREE_VIEW_COUNT
+            and rc(rec.torques) == FREE_VIEW_COUNT
+            and rc(rec.wrench) == FREE_VIEW_COUNT
         ):
             return rec
     rec = _make_record(kd.size, kd.fields)
@@ -255,10 +258,10 @@ def distribute_lean(
     lo, hi = ctx.t_min, ctx.t_max
     for rec in plan.records:  # take_record, inline (its rule: the same four counts)
         if (
-            _rc(rec.tensions) == _FREE_VIEW
-            and _rc(rec.out) == _FREE_OUT
-            and _rc(rec.torques) == _FREE_VIEW
-            and _rc(rec.wrench) == _FREE_VIEW
+            _rc(rec.tensions) == FREE_VIEW_COUNT
+            and _rc(rec.out) == FREE_RECORD_COUNT
+            and _rc(rec.torques) == FREE_VIEW_COUNT
+            and _rc(rec.wrench) == FREE_VIEW_COUNT
         ):
             break
     else:
@@ -315,6 +318,8 @@ _set_dict = next(
 
 
 __all__ = [
+    "FREE_RECORD_COUNT",
+    "FREE_VIEW_COUNT",
     "MAX_RECORDS",
     "KernelOutcome",
     "OutputRecord",

@@ -27,6 +27,7 @@ request record does not take.
 from __future__ import annotations
 
 import ctypes
+import sys
 from typing import Any, NamedTuple
 
 from models.errors import InvalidInputError
@@ -36,7 +37,12 @@ from solvers.tension.continuity import DistributionContext
 from solvers.tension.dispatch import distribute_outcome
 from solvers.tension.kernel import compiled, records
 from solvers.tension.kernel.data import kernel_data
-from solvers.tension.kernel.lean import KernelOutcome, take_record
+from solvers.tension.kernel.lean import (
+    FREE_RECORD_COUNT,
+    FREE_VIEW_COUNT,
+    KernelOutcome,
+    take_record,
+)
 from solvers.tension.kernel.plan import KernelPlan, kernel_plan
 from solvers.tension.result import DIAGNOSTIC_STATUSES, Distribution, Status
 from solvers.tension.verdict import VERDICT_ACTIONS, VERDICTS
@@ -68,6 +74,7 @@ _DIAGNOSTIC = frozenset(s.value for s in DIAGNOSTIC_STATUSES)
 _SINGULAR_RESULT = StreamResult(None, None, Status.SINGULAR.value, False, "emergency_stop")
 _O_VERDICT = records.O_VERDICT
 _IS = compiled.MODE_IS
+_rc = sys.getrefcount
 _SIX_DOUBLES = ctypes.c_double * 6
 _SEQUENCES = (list, tuple)
 #: a StreamResult from its six fields (NamedTuple's own __new__ is a Python function)
@@ -196,7 +203,16 @@ class StreamSolver:
             if filled is None:
                 return None
             request = filled
-        rec = take_record(plan, kd)
+        for rec in plan.records:  # take_record, inline (its rule: the same four counts)
+            if (
+                _rc(rec.tensions) == FREE_VIEW_COUNT
+                and _rc(rec.out) == FREE_RECORD_COUNT
+                and _rc(rec.torques) == FREE_VIEW_COUNT
+                and _rc(rec.wrench) == FREE_VIEW_COUNT
+            ):
+                break
+        else:
+            rec = take_record(plan, kd)
         out, code, _ = kd.run(
             plan.point, request, mode, nu_f, 1, ctx.t_min, ctx.t_max, direction, rec.out
         )
