@@ -6,9 +6,11 @@
 Modules: clearance (pairs, per-pose clearances, the verdict), motion (the minimum clearance
 along a trajectory, path or stop with a proven bound between instants), stops (which stop
 strategies end before a given obstacle), maps (the clear and feasible ∧ clear layers of a
-workspace map, and their PNG with the obstacles drawn), _kernel (compiled distance
-kernels: closed-form segment–segment, GJK for convex shapes). The collision geometry itself
-(cable diameters, platform shape, obstacles, mesh files) is ``models.collision``.
+workspace map, and their PNG with the obstacles drawn), worst (the worst clearance per pose by
+branch and bound, one compiled call per batch: maps and per-cycle checks), _kernel (compiled
+distance kernels: closed-form segment–segment, GJK for convex shapes), _worst_kernel. The
+collision geometry itself (cable diameters, platform shape, obstacles, mesh files) is
+``models.collision``.
 """
 
 from solvers.interference.clearance import (
@@ -23,6 +25,7 @@ from solvers.interference.clearance import (
     warmup,
 )
 from solvers.interference.motion import MotionClearance, MotionStatus, motion_clearance
+from solvers.interference.worst import WorstClearance, worst_clearance
 
 __all__ = [
     "Clearances",
@@ -36,5 +39,7 @@ __all__ = [
     "motion_clearance",
     "pair_table",
     "shared_ends",
+    "WorstClearance",
     "warmup",
+    "worst_clearance",
 ]

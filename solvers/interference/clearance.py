@@ -130,6 +130,8 @@ class _Packed:
     ob_bound: Array
     pp_centre: Array
     pp_bound: float
+    pp_planes: Array
+    pl_start: npt.NDArray[np.int64]
 
 
 _PACKED: weakref.WeakKeyDictionary[Robot, _Packed] = weakref.WeakKeyDictionary()
@@ -195,6 +197,7 @@ def _packed(robot: Robot) -> _Packed:
         )
     pp_centre = 0.5 * (pp_verts.min(axis=0) + pp_verts.max(axis=0)) if parts else np.zeros(3)
     pp_bound = float(np.linalg.norm(pp_verts - pp_centre, axis=1).max()) if parts else 0.0
+    pp_planes, pl_start = stack([_facet_planes(p.vertices) for p in parts])
     packed = _Packed(
         pairs=tuple(pairs),
         radius=np.ascontiguousarray(robot.cable_diameters / 2.0),
@@ -212,9 +215,33 @@ def _packed(robot: Robot) -> _Packed:
         ob_bound=ob_bound,
         pp_centre=np.ascontiguousarray(pp_centre),
         pp_bound=pp_bound,
+        pp_planes=pp_planes.reshape(-1, 4),
+        pl_start=pl_start,
     )
     _PACKED[robot] = packed
     return packed
+
+
+def _facet_planes(vertices: Array) -> Array:
+    """Facet planes (f, 4) of a convex part's hull, rows (n, h) with n·x ≤ h inside, |n| = 1,
+    coplanar facets merged; h is the largest n·v over the vertices plus 1e-12 × (1 + extent) so
+    that every vertex lies inside to rounding (a lower bound built on them stays one). A part
+    with no volume (flat, a segment, a point) has no planes (0, 4)."""
+    from scipy.spatial import ConvexHull, QhullError  # noqa: PLC0415 - loaded on first use
+
+    v = np.asarray(vertices, dtype=float)
+    if v.shape[0] < 4:
+        return np.zeros((0, 4))
+    try:
+        eq = ConvexHull(v).equations
+    except (QhullError, ValueError):
+        return np.zeros((0, 4))
+    normals = eq[:, :3] / np.linalg.norm(eq[:, :3], axis=1, keepdims=True)
+    normals = np.unique(np.round(normals, 12), axis=0)
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    slack = 1e-12 * (1.0 + float(np.abs(v).max()))
+    h = (v @ normals.T).max(axis=0) + slack
+    return np.ascontiguousarray(np.column_stack([normals, h]))
 
 
 def check_margin(margin: float, field: str = "margin") -> float:
@@ -281,7 +308,8 @@ def clearances(
 
 
 def warmup() -> None:
-    """Compile (or load from the on-disk cache) the distance kernels."""
+    """Compile (or load from the on-disk cache) the distance kernels (also the worst-clearance
+    kernel of ``worst``)."""
 
     robot = preset("rowc")
     ob = Obstacle(
@@ -294,6 +322,9 @@ def warmup() -> None:
     )
 
     clearances(replace(robot, obstacles=(ob,)), robot.home_pose)
+    from solvers.interference import worst  # noqa: PLC0415 - it imports this module
+
+    worst.warmup()
 
 
 __all__ = [

@@ -5,9 +5,12 @@ conjunction on the same poses, and a PNG with the obstacles drawn.
     layers.feasible, layers.clear, layers.feasible_and_clear (N,) bool; layers.worst (N,) [m]
     fig = interference_figure(robot, wmap, layers)        # three panels, obstacles drawn
 
-The clear layer uses the exact clearances below the margin and bounding-sphere lower bounds
-above it (``clearances(..., exact_below=margin)``), which decide the verdict the same way; the
-platform is at the map's orientation (``orientation`` [rad], default zero) at every point.
+The clear layer is one compiled call over the whole grid (``worst_clearance(..., far=margin)``,
+branch and bound: exact GJK only for the pairs whose cheap lower bound could be below the
+margin), so ``worst`` is the exact worst clearance where it is below the margin and a lower
+bound of it above; ``verdict_only=True`` also stops at a point's first pair found below the
+margin (the same verdicts; ``worst`` then a lower bound everywhere). The platform is at the
+map's orientation (``orientation`` [rad], default zero) at every point.
 """
 
 from __future__ import annotations
@@ -21,7 +24,8 @@ import numpy.typing as npt
 from models.errors import InvalidInputError
 from models.kinematics import GeometricModel
 from models.robot import Robot
-from solvers.interference.clearance import check_margin, clearances
+from solvers.interference.clearance import check_margin
+from solvers.interference.worst import worst_clearance
 
 Array = npt.NDArray[np.float64]
 Mask = npt.NDArray[np.bool_]
@@ -30,14 +34,15 @@ Mask = npt.NDArray[np.bool_]
 @dataclass(frozen=True, eq=False)
 class ClearanceLayers:
     """Per point (N,): feasible (wrench-feasible), clear (no clearance below margin),
-    feasible_and_clear; worst clearance [m] (a lower bound where it exceeds the margin, module
-    doc); margin [m]."""
+    feasible_and_clear; worst clearance [m] (exact below the margin and a lower bound above it;
+    with ``exact`` False a lower bound everywhere, module doc); margin [m]."""
 
     feasible: Mask
     clear: Mask
     feasible_and_clear: Mask
     worst: Array
     margin: float
+    exact: bool = True
 
     def fraction(self, layer: str) -> float:
         values: Mask = getattr(self, layer)
@@ -51,7 +56,7 @@ def interference_map(
     margin: float = 0.0,
     orientation: npt.ArrayLike | None = None,
     model: GeometricModel | None = None,
-    chunk: int = 4096,
+    verdict_only: bool = False,
     **map_options: Any,
 ) -> tuple[Any, ClearanceLayers]:
     """The wrench-feasible map (``solvers.workspace.compute_map``, options passed on) and the
@@ -70,11 +75,9 @@ def interference_map(
     X = np.zeros((wmap.points.shape[0], 6))
     X[:, :3] = wmap.points
     X[:, 3:] = phi
-    worst = np.empty(X.shape[0])
-    for k in range(0, X.shape[0], chunk):
-        worst[k : k + chunk] = clearances(
-            robot, X[k : k + chunk], margin=margin, model=mdl, exact_below=margin
-        ).worst
+    worst = worst_clearance(
+        robot, X, margin=margin, far=margin, verdict_only=verdict_only, model=mdl
+    ).worst
     clear = worst >= margin
     feasible = np.asarray(wmap.feasible, dtype=bool)
     return wmap, ClearanceLayers(
@@ -83,6 +86,7 @@ def interference_map(
         feasible_and_clear=feasible & clear,
         worst=worst,
         margin=margin,
+        exact=not verdict_only,
     )
 
 

@@ -1,0 +1,170 @@
+"""The worst clearance per pose without every pair's value: maps and per-cycle checks.
+
+    w = worst_clearance(robot, poses, margin=0.005)            # exact worst and its pair
+    w.worst (N,) [m]; w.pair (N,) pair_table index; w.interference (N,) bool; w.status
+    w = worst_clearance(robot, poses, margin=0.005, far=0.005)  # exact below 5 mm only (maps)
+
+The same solids, pairs, end exclusion and values as :func:`clearances` (``clearance`` module
+doc), found by branch and bound in one compiled call for the whole batch (``_worst_kernel``):
+every cable pair in closed form, cheap lower bounds for the others (bounding spheres, the
+platform's facet half-spaces), GJK only where a bound could still be the minimum.
+
+- ``far = inf`` (default): ``worst`` is the exact worst clearance and ``pair`` its pair (ties:
+  the lowest index), the same as ``clearances(...).worst`` / ``.worst_pair`` to rounding.
+- ``far`` finite: a pair whose lower bound exceeds ``far`` is not computed; ``worst`` is exact
+  where it is ≤ far and a lower bound of the exact worst where it is above (the verdict at a
+  margin ≤ far is the same).
+- ``verdict_only=True``: also stops at a pose's first exact value below the margin (it
+  interferes). ``worst`` is then a lower bound of the exact worst everywhere (below the margin
+  it may be a bound of another pair, down to the floor −(sum of the ball radii)); the verdicts
+  are the same.
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass, replace
+
+import numpy as np
+import numpy.typing as npt
+
+from models.collision import ConvexShape, Obstacle
+from models.errors import InvalidInputError
+from models.kinematics import GeometricModel, as_robot_poses
+from models.presets import preset
+from models.robot import Robot
+from solvers.interference import _worst_kernel
+from solvers.interference.clearance import (
+    InterferenceStatus,
+    Pair,
+    _packed,
+    check_margin,
+    clearances,
+)
+
+Array = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class WorstClearance:
+    """Per pose (N,): worst [m] (module doc: exact, or a lower bound above ``far``), pair the
+    pair_table index (−1: the robot has no pair), margin [m]; pairs the robot's pair_table."""
+
+    worst: Array
+    pair: npt.NDArray[np.int64]
+    margin: float
+    pairs: tuple[Pair, ...]
+
+    @property
+    def interference(self) -> npt.NDArray[np.bool_]:
+        return np.asarray(self.worst < self.margin)
+
+    @property
+    def status(self) -> list[InterferenceStatus]:
+        return [
+            InterferenceStatus.INTERFERENCE if x else InterferenceStatus.CLEAR
+            for x in self.interference.tolist()
+        ]
+
+
+def worst_clearance(
+    robot: Robot,
+    poses: npt.ArrayLike,
+    *,
+    margin: float = 0.0,
+    far: float = np.inf,
+    verdict_only: bool = False,
+    model: GeometricModel | None = None,
+    name: str = "poses",
+    checked: bool = False,
+) -> WorstClearance:
+    """Worst clearance and its pair at poses (6,) or (N, 6) [m, rad] (module doc). ``model``
+    the cable geometry (default the robot's own). ``checked=True``: the poses are already a
+    validated (N, 6) float array of this robot (no copy, no check: the per-cycle path)."""
+    margin = check_margin(margin)
+    far_v = float(far)
+    if np.isnan(far_v):
+        raise InvalidInputError("must be a number [m]", field="far")
+    raw = poses if checked else np.atleast_2d(as_robot_poses(robot, poses, name))
+    X = np.require(raw, dtype=np.float64, requirements=["C", "W"])  # one compiled signature
+    mdl: GeometricModel = robot.own_model if model is None else model
+    if mdl not in ("I", "II"):
+        raise InvalidInputError(f"unknown geometric model '{mdl}', expected 'I' or 'II'", "model")
+    pk = _packed(robot)
+    N = X.shape[0]
+    worst = np.empty(N)
+    pair = np.empty(N, dtype=np.int64)
+    flag = np.zeros(N, dtype=np.bool_)
+    if not pk.pairs:
+        return WorstClearance(np.full(N, np.inf), np.full(N, -1, np.int64), margin, pk.pairs)
+    A, axes, prad, b = _robot_arrays(robot)
+    _worst_kernel.worst_clearances(
+        X,
+        A,
+        axes,
+        prad,
+        mdl == "II" and robot.has_pulleys,
+        b,
+        pk.radius,
+        pk.shared,
+        float(robot.end_exclusion),
+        pk.pp_verts,
+        pk.pp_start,
+        pk.pp_planes,
+        pk.pl_start,
+        pk.ob_verts,
+        pk.ob_start,
+        pk.ob_radius,
+        pk.ob_disc,
+        pk.ob_axis,
+        pk.ob_centre,
+        pk.ob_bound,
+        pk.pp_centre,
+        pk.pp_bound,
+        far_v,
+        margin,
+        bool(verdict_only),
+        worst,
+        pair,
+        flag,
+    )
+    if flag.any():  # geometry the kernel leaves to the reference path (``_worst_kernel`` doc)
+        ref = clearances(robot, X[flag], margin=margin, model=mdl, name=name, exact_below=far_v)
+        worst[flag] = ref.worst
+        pair[flag] = ref.worst_pair
+    return WorstClearance(worst, pair, margin, pk.pairs)
+
+
+def _robot_arrays(robot: Robot) -> tuple[Array, Array, Array, Array]:
+    """Writable contiguous copies of the exit points, swivel axes, sheave radii and anchors
+    (one compiled signature whatever the robot's arrays' flags), kept per robot."""
+    got = _ARRAYS.get(robot)
+    if got is None:
+        got = tuple(
+            np.array(a, dtype=float, order="C", copy=True)
+            for a in (
+                robot.exit_points,
+                robot.pulley_axis,
+                robot.pulley_radius,
+                robot.anchor_points,
+            )
+        )  # type: ignore[assignment]
+        _ARRAYS[robot] = got  # type: ignore[assignment]
+    return got  # type: ignore[return-value]
+
+
+_ARRAYS: weakref.WeakKeyDictionary[Robot, tuple[Array, Array, Array, Array]] = (
+    weakref.WeakKeyDictionary()
+)
+
+
+def warmup() -> None:
+    """Compile (or load from the on-disk cache) the worst-clearance kernel."""
+    robot = preset("romp")
+    ob = Obstacle("warmup", "sphere", ConvexShape(np.array([[0.0, 0.0, 0.5]]), 0.1), {})
+    robot = replace(robot, obstacles=(ob,))
+    worst_clearance(robot, robot.home_pose)
+    worst_clearance(robot, robot.home_pose, far=0.0, verdict_only=True)
+
+
+__all__ = ["WorstClearance", "warmup", "worst_clearance"]
