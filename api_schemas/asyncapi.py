@@ -62,6 +62,16 @@ QUERY: dict[str, tuple[dict[str, Any], str]] = {
         {"type": "string", "enum": ["I", "II"]},
         "geometric model (default: the robot's own, II with swivel pulleys)",
     ),
+    "check_interference": (
+        {"type": "string", "enum": ["true", "false"], "default": "false"},
+        "check every message's pose for interference (worst clearance and pair in each "
+        "reply; status interference below the margin); refused (1008) when the robot's pair "
+        "count puts the check above its per-message budget",
+    ),
+    "interference_margin": (
+        {"type": "number", "minimum": -10, "maximum": 10, "default": 0},
+        "with check_interference: a pose interferes below this clearance [m]",
+    ),
     "robot_version": (
         {"type": "string", "pattern": "^[0-9]{1,9}$"},
         "compute with this robot version for the whole stream (default: follow the active model)",

@@ -47,6 +47,7 @@ REPLY_STATUSES = (
     "singular",
     "unstable",
     "solver_error",
+    "interference",
 )
 ERROR_STATUSES = ("malformed", "invalid_input", "internal_error")
 ACTIONS = ("none", "emergency_stop")
@@ -79,9 +80,9 @@ class StreamReply(BaseModel):
     """Tensions for one cycle, under the reply rule of every tension answer: only a reply with
     ``action: "none"`` (status feasible or degenerate) carries ``tensions`` and
     ``motor_torques``, inside [t_min, t_max] exactly; any other reply (infeasible, singular,
-    unstable, solver_error — a non-finite result is a solver_error) has them null (msgpack:
-    nil) and ``action: "emergency_stop"``, with the informative solution, if any, in
-    ``diagnostic_tensions``."""
+    unstable, solver_error — a non-finite result is a solver_error — and interference, when
+    the stream checks clearances) has them null (msgpack: nil) and ``action:
+    "emergency_stop"``, with the informative solution, if any, in ``diagnostic_tensions``."""
 
     # ``model_changed`` is a wire name; pydantic < 2.10 reserves the ``model_`` prefix
     model_config = ConfigDict(protected_namespaces=())
@@ -112,6 +113,14 @@ class StreamReply(BaseModel):
         default=False,
         description="true on the first reply computed with a new model "
         "(payload set, calibration applied, rollback)",
+    )
+    clearance: float | None = Field(
+        default=None,
+        description="with ?check_interference=true: the pose's worst clearance [m]; "
+        "status interference (action emergency_stop, no tensions) when below the margin",
+    )
+    clearance_pair: str | None = Field(
+        default=None, description="with ?check_interference=true: the worst clearance's pair"
     )
     geometric_model: GeometricModel | None = Field(
         default=None,

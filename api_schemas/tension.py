@@ -18,6 +18,7 @@ from api_schemas.common import (
     WireModel,
     Wrench,
 )
+from api_schemas.interference import MAX_MARGIN
 from api_schemas.limits import (
     MAX_BARRIER_WEIGHT,
     MAX_CABLES,
@@ -111,6 +112,20 @@ class DistributionRequest(WrenchInputs, LiteratureParameters):
         default=[0.0, 1.0, 0.0, 0.0, 0.0, 0.0], description="SOTDA direction d (twist space)"
     )
     reference: Tensions | None = Field(default=None, description="t_ref for qp_reference [N]")
+    check_interference: bool = Field(
+        default=False,
+        description="also check the pose's clearances (cables, platform, obstacles): the "
+        "answer carries the worst clearance and its pair, and status interference with no "
+        "applicable tensions when it is below interference_margin",
+    )
+    interference_margin: float = Field(
+        default=0.0,
+        allow_inf_nan=False,
+        ge=-MAX_MARGIN,
+        le=MAX_MARGIN,
+        description="with check_interference: a pose interferes when its worst clearance is "
+        "below this [m]",
+    )
 
 
 #: the reply rule, as every tension answer's schema states it (docs/service.md "What a
@@ -138,7 +153,9 @@ class DistributionResponse(BaseModel):
     status: str = Field(
         description="feasible | degenerate | out_of_bounds | infeasible | "
         "singular | unstable | solver_error | wrench_error "
-        "(smooth_slack: within bounds, wrench error in details)"
+        "(smooth_slack: within bounds, wrench error in details) | interference "
+        "(check_interference: the worst clearance is below the margin; the distribution's "
+        "candidate in diagnostic_tensions, its own status in details.distribution_status)"
     )
     feasible: bool
     action: Literal["none", "emergency_stop"]
@@ -166,6 +183,16 @@ class DistributionResponse(BaseModel):
     compute_us: float
     geometric_model: GeometricModel | None = Field(
         default=None, description="the geometric model that computed W (I or II)"
+    )
+    clearance: float | None = Field(
+        default=None,
+        description="with check_interference: the pose's worst clearance [m] (negative: "
+        "overlap); else null",
+    )
+    clearance_pair: str | None = Field(
+        default=None,
+        description="with check_interference: the pair of the worst clearance, e.g. "
+        "'cables[2]–platform'; else null",
     )
     cable_model: Literal["straight", "catenary"] | None = Field(
         default=None,

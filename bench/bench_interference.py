@@ -4,8 +4,11 @@ against the wrench-feasible map on the same grid.
 Run: .venv/bin/python bench/bench_interference.py
 Prints, for ROMP (model II) and ROWC (model I) with 0, 5 and 50 obstacles (random boxes,
 cylinders, spheres and 12-point meshes in the frame, seeded): the pairs checked and the cost
-per pose of a batch of 2000 poses [µs]; then the wrench-feasible map of a 20³ grid and the
-clearance of the same poses (ratio: clearance / feasibility; aim ≤ 1.5).
+per pose of a batch of 2000 poses [µs] of ``clearances`` (every pair exact, with closest
+points) and of ``worst_clearance`` (the exact worst pair only, branch and bound); then the
+wrench-feasible map of a 20³ grid and the clear layer of the same poses, both serial, in
+alternate rounds (ratio: clear layer / feasibility; aim ≤ 1.5): the layer as maps compute it
+(``far = margin``: exact below the margin) and verdict-only.
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ from models.collision import ConvexShape, Obstacle, box_vertices, hull_vertices
 from models.presets import preset
 from models.robot import Robot
 from models.rotation import euler_xyz_to_matrix
-from solvers.interference import clearances, pair_table, warmup
+from solvers.interference import clearances, pair_table, warmup, worst_clearance
 from solvers.workspace import compute_map, grid_points
 
 
@@ -51,54 +54,81 @@ def obstacles(robot: Robot, n: int, seed: int = 5) -> tuple[Obstacle, ...]:
     return tuple(out)
 
 
-def per_pose(robot: Robot, n_poses: int = 2000, repeat: int = 3) -> float:
+def bench_poses(robot: Robot, n_poses: int = 2000) -> np.ndarray:
     rng = np.random.default_rng(1)
     lo, hi = robot.frame_box
     X = np.zeros((n_poses, 6))
     X[:, :3] = robot.home_pose[:3] + (rng.uniform(-0.1, 0.1, (n_poses, 3)) * (hi - lo))
     X[:, 3:] = rng.uniform(-0.05, 0.05, (n_poses, 3))
-    best = np.inf
+    return X
+
+
+def per_pose(robot: Robot, n_poses: int = 2000, repeat: int = 3) -> tuple[float, float]:
+    """Best of ``repeat`` [s / pose] of clearances() and of worst_clearance(), alternating."""
+    X = bench_poses(robot, n_poses)
+    best = [np.inf, np.inf]
     for _ in range(repeat):
         t0 = time.perf_counter()
         clearances(robot, X)
-        best = min(best, time.perf_counter() - t0)
-    return best / n_poses
+        best[0] = min(best[0], time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        worst_clearance(robot, X)
+        best[1] = min(best[1], time.perf_counter() - t0)
+    return best[0] / n_poses, best[1] / n_poses
+
+
+def map_ratio(name: str, rounds: int = 3) -> None:
+    """The wrench-feasible map of a 20³ grid against the clear layer of the same poses, serial,
+    alternate rounds; best time of each."""
+    robot = replace(preset(name), obstacles=obstacles(preset(name), 5))
+    spec = grid_points(robot, shape=(20, 20, 20))
+    wmap = compute_map(robot, spec, executor="serial", model=robot.own_model)  # warm
+    X = np.zeros((wmap.points.shape[0], 6))
+    X[:, :3] = wmap.points
+    runs = {
+        "feasible map": lambda: compute_map(robot, spec, executor="serial", model=robot.own_model),
+        "clear layer": lambda: worst_clearance(robot, X, far=0.0),
+        "verdict only": lambda: worst_clearance(robot, X, far=0.0, verdict_only=True),
+        "clearances()": lambda: clearances(robot, X, exact_below=0.0),
+    }
+    best = dict.fromkeys(runs, np.inf)
+    for _ in range(rounds):
+        for key, fn in runs.items():
+            t0 = time.perf_counter()
+            fn()
+            best[key] = min(best[key], time.perf_counter() - t0)
+    layer = worst_clearance(robot, X, far=0.0)
+    clear = ~layer.interference
+    both = wmap.feasible & clear
+    t_map = best["feasible map"]
+    print(
+        f"  {name}: feasible map {t_map * 1e3:.1f} ms; clear layer {best['clear layer'] * 1e3:.1f}"
+        f" ms (ratio {best['clear layer'] / t_map:.2f}), verdict only "
+        f"{best['verdict only'] * 1e3:.1f} ms (ratio {best['verdict only'] / t_map:.2f}), "
+        f"clearances() {best['clearances()'] * 1e3:.1f} ms (ratio "
+        f"{best['clearances()'] / t_map:.2f}); feasible {int(wmap.feasible.sum())}, clear "
+        f"{int(clear.sum())}, feasible and clear {int(both.sum())} of {X.shape[0]}"
+    )
 
 
 def main() -> None:
     warmup()
-    print("per-pose clearance cost (batch of 2000 poses, best of 3)")
+    print("per-pose cost (batch of 2000 poses, best of 3): clearances() | worst_clearance()")
     for name in ("romp", "rowc"):
         base = preset(name)
         for n in (0, 5, 50):
             robot = replace(base, obstacles=obstacles(base, n))
+            t_all, t_worst = per_pose(robot)
             print(
                 f"  {name} ({robot.own_model}) {n:3d} obstacles: {len(pair_table(robot)):4d} "
-                f"pairs, {per_pose(robot) * 1e6:8.1f} µs/pose"
+                f"pairs, {t_all * 1e6:8.1f} | {t_worst * 1e6:7.1f} µs/pose"
             )
     print(
-        "clearance layer (verdict: exact below the margin) vs wrench-feasible map, 20x20x20 "
-        "grid, serial"
+        "clear layer (margin 0) vs wrench-feasible map, 20x20x20 grid, 5 obstacles, serial, "
+        "alternate rounds, best of 3"
     )
     for name in ("romp", "rowc"):
-        robot = replace(preset(name), obstacles=obstacles(preset(name), 5))
-        spec = grid_points(robot, shape=(20, 20, 20))
-        compute_map(robot, spec, executor="serial", model=robot.own_model)  # warm
-        t0 = time.perf_counter()
-        wmap = compute_map(robot, spec, executor="serial", model=robot.own_model)
-        t_map = time.perf_counter() - t0
-        X = np.zeros((wmap.points.shape[0], 6))
-        X[:, :3] = wmap.points
-        t0 = time.perf_counter()
-        c = clearances(robot, X, exact_below=0.0)  # the verdict only (margin 0)
-        t_clear = time.perf_counter() - t0
-        both = wmap.feasible & ~c.interference
-        print(
-            f"  {name}: feasible map {t_map:.3f} s, clearance {t_clear:.3f} s, ratio "
-            f"{t_clear / t_map:.2f}; feasible {int(wmap.feasible.sum())}, clear "
-            f"{int((~c.interference).sum())}, feasible and clear {int(both.sum())} of "
-            f"{X.shape[0]}"
-        )
+        map_ratio(name)
 
 
 if __name__ == "__main__":

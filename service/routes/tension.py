@@ -49,6 +49,7 @@ from service.errors import current_request_id, is_solver_failure
 from service.registry import RobotRecord
 from service.settings import STREAM_METHODS
 from service.state import AppState
+from solvers.interference.worst import check_pose
 from solvers.tension import Distribution, DistributionContext, Polygon, distribute
 from solvers.tension.polytope import (
     Polytope,
@@ -247,6 +248,11 @@ def _distribute(
 ) -> DistributionResponse:
     robot = rec.robot
     if robot.sags:
+        if body.check_interference:  # the clearances are of straight cables
+            raise UnsupportedError(
+                "not served for catenary cables (clearances are of straight cables)",
+                field="check_interference",
+            )
         return _distribute_sag(body, robot)
     t0 = time.perf_counter()
     kw = wrench_kwargs(body, robot, state.contexts.get(rec))
@@ -266,6 +272,45 @@ def _distribute(
     answer = distribution_response(d, (time.perf_counter() - t0) * 1e6, robot.m)
     answer.geometric_model = kw["model"]
     answer.cable_model = "straight"
+    if body.check_interference:
+        answer = interference_checked(answer, body, robot, kw["model"], t0)
+    return answer
+
+
+# -- the optional interference check (check_interference) ------------------------------------
+INTERFERENCE = "interference"
+
+
+def interference_checked(
+    answer: DistributionResponse,
+    body: DistributionRequest,
+    robot: Robot,
+    model: Any,
+    t0: float,
+) -> DistributionResponse:
+    """``answer`` with the pose's worst clearance and pair; below ``interference_margin`` the
+    status ``interference``: no applicable tensions (tensions and motor torques null, the
+    distribution's tensions as ``diagnostic_tensions``, its status in
+    ``details.distribution_status``), ``action: "emergency_stop"``."""
+    try:
+        check = check_pose(
+            robot, pose_of(body, robot), margin=body.interference_margin, model=model
+        )
+    except InvalidInputError as exc:  # no cable geometry at this pose (an anchor on a sheave)
+        answer.details = {**answer.details, "clearance": exc.message}
+        return answer
+    answer.clearance = check.worst if math.isfinite(check.worst) else None
+    answer.clearance_pair = check.pair
+    if check.interference:
+        candidate = answer.tensions if answer.tensions is not None else answer.diagnostic_tensions
+        answer.details = {**answer.details, "distribution_status": answer.status}
+        answer.message = (
+            f"{check.pair} clearance {check.worst * 1e3:.3f} mm below the margin "
+            f"{check.margin * 1e3:g} mm" + (f"; {answer.message}" if answer.message else "")
+        )
+        answer.status, answer.feasible, answer.action = INTERFERENCE, False, "emergency_stop"
+        answer.tensions, answer.motor_torques, answer.diagnostic_tensions = None, None, candidate
+    answer.compute_us = (time.perf_counter() - t0) * 1e6
     return answer
 
 

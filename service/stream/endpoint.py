@@ -28,6 +28,12 @@ Protocol (see docs/service.md):
   bounded share (service/stream/flow.py): at most ``stream_max_in_flight`` replies held unread
   before its socket is no longer read, a close with 4408 for a client that stops reading, and
   a yield to the event loop between the frames of a backlog.
+* ``?check_interference=true`` (and ``interference_margin`` [m], default 0): every reply
+  also carries the pose's worst clearance and its pair (``clearance``, ``clearance_pair``);
+  below the margin its status is ``interference`` with ``action: "emergency_stop"``, no
+  tensions (the candidate in ``diagnostic_tensions``). Refused at open (1008, the reason)
+  when the check's cost model (pairs × per-pair constant, solvers/interference/worst.py) is
+  above its per-message budget.
 * Per-stream state: a ``DistributionContext`` (warm starts, continuity along the path).
 * Pre-warming (``stream_prewarm_us``, off by default): a control loop sends at a steady period,
   and after each idle gap the first solve runs on caches that the rest of the host cooled
@@ -55,6 +61,7 @@ import orjson
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from pydantic import ValidationError
 
+from api_schemas.interference import MAX_MARGIN
 from api_schemas.limits import MAX_ANGLE, MAX_POSITION, MAX_WRENCH
 from api_schemas.stream import (
     CLOSE_INTERNAL_ERROR,
@@ -89,6 +96,7 @@ from service.stream.flow import (
     protocol_of,
 )
 from solvers.capabilities import require, stream_method_refusal
+from solvers.interference.worst import check_pose, check_refusal
 from solvers.tension import (
     DEFAULT_DIRECTION,
     DistributionContext,
@@ -106,6 +114,7 @@ _FIELDS = frozenset(StreamMessage.model_fields)
 _FAST_KEYS = frozenset({"seq", "pose", "external_wrench", "controller_force"})
 _SEQ_MAX = 2**63 - 1
 _DEFAULT_FLOW = FlowLimits()
+INTERFERENCE = "interference"  # the reply status of a pose below the interference margin
 
 
 def _json_loads(frame: str | bytes) -> Any:
@@ -187,6 +196,7 @@ class StreamSession:
         nu: float,
         model: GeometricModel | None,
         pin: tuple[int | None, int | None] = (None, None),
+        interference: tuple[bool, float] = (False, 0.0),
     ) -> None:
         # the active model (newest robot version + current payload), or the pinned versions
         # (RobotNotFound when one is gone: the stream is refused with 4404)
@@ -215,6 +225,16 @@ class StreamSession:
             cost = full_path_cost(self.robot, self.method, nu, self.model, self.context)
             raise UnsupportedError(f"{refused}, measured {1e3 * cost:.1f} ms", field="method")
         self.solver = StreamSolver(self.robot, self.context)
+        # the optional per-message interference check (?check_interference=true): refused at
+        # open when its cost model is above the per-message budget (solvers/interference/worst.py)
+        self.check_interference, self.interference_margin = interference
+        if self.check_interference:
+            why = check_refusal(self.robot)
+            if why is not None:
+                raise UnsupportedError(why, field="check_interference")
+            check_pose(self.robot, self.robot.home_pose, model=self.model)  # warm
+        self._cycle_pose: Any = None  # the pose and geometric model of the message being solved
+        self._cycle_model: GeometricModel = self.model
         self._packer = msgpack.Packer(use_bin_type=True)
         self.deadline_s = state.settings.stream_deadline_us * 1e-6
         # lock-free per-message figures (service/stream/metrics.py)
@@ -298,6 +318,8 @@ class StreamSession:
             if self.robot.sags:  # followed to a version with sagging cables
                 raise _BadMessage("invalid_input", SAG_REFUSAL, "cable_model")
             reply = self._solve(raw, t0)
+            if self.check_interference:
+                self._check(reply, t0)
             if changed:
                 reply["model_changed"] = True
             if changed or self._announce:  # once, not per cycle
@@ -436,8 +458,44 @@ class StreamSession:
             "model": self.tag,
         }
 
+    def _check(self, reply: dict[str, Any], t0: float) -> None:
+        """The interference check of the message's pose (``check_interference``): the worst
+        clearance and its pair into ``reply``; below the margin the status ``interference``,
+        no applicable tensions (the candidate as ``diagnostic_tensions``), a stop."""
+        try:
+            c = check_pose(
+                self.robot,
+                self._cycle_pose,
+                margin=self.interference_margin,
+                model=self._cycle_model,
+            )
+        except InvalidInputError as exc:  # no cable geometry at this pose (anchor on a sheave)
+            reply["message"] = f"clearance not computed: {exc.message}"
+            return
+        reply["clearance"] = c.worst if math.isfinite(c.worst) else None
+        reply["clearance_pair"] = c.pair
+        if c.interference:
+            candidate = (
+                reply["tensions"]
+                if reply["tensions"] is not None
+                else reply.get("diagnostic_tensions")
+            )
+            reply.update(
+                tensions=None,
+                motor_torques=None,
+                diagnostic_tensions=candidate,
+                status=INTERFERENCE,
+                feasible=False,
+                action="emergency_stop",
+                message=f"{c.pair} clearance {c.worst * 1e3:.3f} mm below the margin "
+                f"{c.margin * 1e3:g} mm",
+            )
+        reply["compute_us"] = round((time.perf_counter() - t0) * 1e6, 1)
+
     def _solve(self, raw: Any, t0: float) -> dict[str, Any]:
         fast = _fast_fields(raw)
+        if fast is not None and self.check_interference:
+            self._cycle_pose, self._cycle_model = fast[1], self.model
         if fast is not None:  # plain message: the lean kernel path (None: not applicable)
             r = self.solver.solve(
                 fast[1], fast[2], fast[3], self.method, self.nu, self.direction, self.model
@@ -462,6 +520,7 @@ class StreamSession:
                 "invalid_input", str(err.get("msg", "invalid")), loc_to_field(err.get("loc", ()))
             ) from None
         method = self._method(msg.method) if msg.method is not None else self.method
+        self._cycle_pose, self._cycle_model = msg.pose, msg.model or self.model
         d = distribute(
             self.robot,
             np.asarray(msg.pose, dtype=float),
@@ -637,6 +696,24 @@ def _session_parameters(ws: WebSocket, encoding: str) -> tuple[float, GeometricM
     return nu, model
 
 
+def _interference_parameters(ws: WebSocket) -> tuple[bool, float]:
+    """``?check_interference=true&interference_margin=M`` [m]: check every message's pose for
+    interference (default false, margin 0); :class:`_Refused` (1008) naming a bad value."""
+    q = ws.query_params
+    flag = q.get("check_interference", "false").lower()
+    if flag not in ("true", "false", "1", "0"):
+        raise _Refused(CLOSE_POLICY, "invalid check_interference: must be true or false")
+    try:
+        margin = float(q.get("interference_margin", "0"))
+    except ValueError:
+        raise _Refused(CLOSE_POLICY, "invalid interference_margin: not a number") from None
+    if not (math.isfinite(margin) and abs(margin) <= MAX_MARGIN):
+        raise _Refused(
+            CLOSE_POLICY, f"invalid interference_margin: must be within ±{MAX_MARGIN:g} m"
+        )
+    return flag in ("true", "1"), margin
+
+
 def _pinned_versions(ws: WebSocket) -> tuple[int | None, int | None]:
     """``?robot_version=N&payload_version=M``: compute with these versions for the whole
     stream (``payload_version=0``: no payload) instead of following the active model."""
@@ -673,6 +750,7 @@ async def serve_stream(ws: WebSocket, robot_id: str) -> None:
         # set-up (context, free-pair choice, a warm-up solve: ~1-2 ms) off the event loop,
         # so that opening a stream never delays the replies of the running ones
         pin = _pinned_versions(ws)
+        interference = _interference_parameters(ws)
         session = await asyncio.to_thread(
             StreamSession,
             state,
@@ -682,6 +760,7 @@ async def serve_stream(ws: WebSocket, robot_id: str) -> None:
             nu,
             model,
             pin,
+            interference,
         )
     except _Refused as exc:
         await _refuse(ws, subprotocol, exc)

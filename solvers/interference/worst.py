@@ -18,6 +18,10 @@ platform's facet half-spaces), GJK only where a bound could still be the minimum
   interferes). ``worst`` is then a lower bound of the exact worst everywhere (below the margin
   it may be a bound of another pair, down to the floor −(sum of the ball radii)); the verdicts
   are the same.
+
+Per control cycle: :func:`check_pose` (one pose: the exact worst clearance, its pair's label,
+the verdict) and its cost model :func:`check_cost_us` against ``CHECK_BUDGET_US`` — what the
+control stream serves (:func:`check_refusal`: the reason it refuses the check at open).
 """
 
 from __future__ import annotations
@@ -43,6 +47,14 @@ from solvers.interference.clearance import (
 )
 
 Array = npt.NDArray[np.float64]
+#: per-message budget of the interference check on the control stream [µs]: an eighth of the
+#: 2 ms cycle of a 500 Hz controller
+CHECK_BUDGET_US = 250.0
+#: cost model of one check [µs] = CHECK_FIXED_US + CHECK_PER_PAIR_US × pairs: the per-message
+#: figures of bench/bench_interference.py ("check per message") on the loaded 2-core host,
+#: about twice the largest measured (fixed ≈ 10 µs, ≈ 0.1 µs per pair at 50 obstacles)
+CHECK_FIXED_US = 20.0
+CHECK_PER_PAIR_US = 0.25
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,6 +147,47 @@ def worst_clearance(
     return WorstClearance(worst, pair, margin, pk.pairs)
 
 
+@dataclass(frozen=True)
+class PoseCheck:
+    """The interference check of one pose: worst clearance [m] (exact) and its pair's label
+    (None: the robot has no pair), interference = worst < margin [m]."""
+
+    worst: float
+    pair: str | None
+    interference: bool
+    margin: float
+
+
+def check_pose(
+    robot: Robot, pose: npt.ArrayLike, *, margin: float = 0.0, model: GeometricModel | None = None
+) -> PoseCheck:
+    """The exact worst clearance at one pose (6,) [m, rad] and whether it is below ``margin``
+    [m] (the per-cycle check of a distribution); an invalid pose is an InvalidInputError
+    naming ``pose``."""
+    w = worst_clearance(robot, pose, margin=margin, model=model, name="pose")
+    k = int(w.pair[0])
+    worst = float(w.worst[0])
+    return PoseCheck(worst, w.pairs[k].label if k >= 0 else None, worst < w.margin, w.margin)
+
+
+def check_cost_us(robot: Robot) -> float:
+    """The cost model of one :func:`check_pose` [µs] (``CHECK_FIXED_US``,
+    ``CHECK_PER_PAIR_US``): linear in the robot's pair count."""
+    return CHECK_FIXED_US + CHECK_PER_PAIR_US * len(_packed(robot).pairs)
+
+
+def check_refusal(robot: Robot) -> str | None:
+    """Why a control stream cannot check interference every message (None: it can): the cost
+    model above ``CHECK_BUDGET_US``. Under 90 characters (it ends a close reason)."""
+    cost = check_cost_us(robot)
+    if cost <= CHECK_BUDGET_US:
+        return None
+    return (
+        f"{len(_packed(robot).pairs)} pairs cost ~{cost:.0f} µs per message, above the "
+        f"{CHECK_BUDGET_US:.0f} µs budget"
+    )
+
+
 def _robot_arrays(robot: Robot) -> tuple[Array, Array, Array, Array]:
     """Writable contiguous copies of the exit points, swivel axes, sheave radii and anchors
     (one compiled signature whatever the robot's arrays' flags), kept per robot."""
@@ -167,4 +220,15 @@ def warmup() -> None:
     worst_clearance(robot, robot.home_pose, far=0.0, verdict_only=True)
 
 
-__all__ = ["WorstClearance", "warmup", "worst_clearance"]
+__all__ = [
+    "CHECK_BUDGET_US",
+    "CHECK_FIXED_US",
+    "CHECK_PER_PAIR_US",
+    "PoseCheck",
+    "WorstClearance",
+    "check_cost_us",
+    "check_pose",
+    "check_refusal",
+    "warmup",
+    "worst_clearance",
+]
