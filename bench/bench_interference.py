@@ -8,7 +8,10 @@ per pose of a batch of 2000 poses [µs] of ``clearances`` (every pair exact, wit
 points) and of ``worst_clearance`` (the exact worst pair only, branch and bound); then the
 wrench-feasible map of a 20³ grid and the clear layer of the same poses, both serial, in
 alternate rounds (ratio: clear layer / feasibility; aim ≤ 1.5): the layer as maps compute it
-(``far = margin``: exact below the margin) and verdict-only.
+(``far = margin``: exact below the margin) and verdict-only. Last, the per-message cost of
+the control stream's optional interference check: ``distribute`` alone and ``distribute`` +
+``check_pose`` at 300 poses near home, alternate rounds (median per message), against the
+check's cost model (``CHECK_FIXED_US + CHECK_PER_PAIR_US × pairs``) and budget.
 """
 
 from __future__ import annotations
@@ -23,6 +26,8 @@ from models.presets import preset
 from models.robot import Robot
 from models.rotation import euler_xyz_to_matrix
 from solvers.interference import clearances, pair_table, warmup, worst_clearance
+from solvers.interference.worst import CHECK_BUDGET_US, check_cost_us, check_pose
+from solvers.tension import DistributionContext, distribute
 from solvers.workspace import compute_map, grid_points
 
 
@@ -111,6 +116,27 @@ def map_ratio(name: str, rounds: int = 3) -> None:
     )
 
 
+def check_per_message(robot: Robot, n: int = 300, rounds: int = 3) -> tuple[float, float]:
+    """Median [µs] per message of distribute() and of distribute() + check_pose(), best of
+    ``rounds`` alternate rounds, at n poses near home."""
+    X = bench_poses(robot, n)
+    X[:, :3] = robot.home_pose[:3] + 0.2 * (X[:, :3] - robot.home_pose[:3])
+    ctx = DistributionContext(robot)
+    model = robot.own_model
+    best = [np.inf, np.inf]
+    for _ in range(rounds):
+        for k, checked in enumerate((False, True)):
+            times = []
+            for x in X:
+                t0 = time.perf_counter()
+                distribute(robot, x, model=model, context=ctx)
+                if checked:
+                    check_pose(robot, x, model=model)
+                times.append(time.perf_counter() - t0)
+            best[k] = min(best[k], float(np.median(times)))
+    return best[0] * 1e6, best[1] * 1e6
+
+
 def main() -> None:
     warmup()
     print("per-pose cost (batch of 2000 poses, best of 3): clearances() | worst_clearance()")
@@ -129,6 +155,22 @@ def main() -> None:
     )
     for name in ("romp", "rowc"):
         map_ratio(name)
+    print(
+        "interference check per message: distribute | distribute + check_pose [µs] (median, "
+        f"best of 3 alternate rounds); cost model and budget {CHECK_BUDGET_US:.0f} µs"
+    )
+    for name in ("romp", "rowc"):
+        base = preset(name)
+        for n in (0, 5, 50):
+            robot = replace(base, obstacles=obstacles(base, n))
+            check_pose(robot, robot.home_pose)  # warm
+            plain, checked = check_per_message(robot)
+            model = check_cost_us(robot)
+            print(
+                f"  {name} {n:3d} obstacles ({len(pair_table(robot)):4d} pairs): {plain:7.1f} | "
+                f"{checked:7.1f} µs, check {checked - plain:6.1f} µs (model {model:5.1f} µs, "
+                f"{'served' if model <= CHECK_BUDGET_US else 'refused'})"
+            )
 
 
 if __name__ == "__main__":

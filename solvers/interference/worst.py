@@ -136,6 +136,7 @@ def worst_clearance(
         far_v,
         margin,
         bool(verdict_only),
+        _floor(robot),
         worst,
         pair,
         flag,
@@ -186,6 +187,14 @@ def check_refusal(robot: Robot) -> str | None:
         f"{len(_packed(robot).pairs)} pairs cost ~{cost:.0f} µs per message, above the "
         f"{CHECK_BUDGET_US:.0f} µs budget"
     )
+
+
+def _floor(robot: Robot) -> float:
+    """The smallest value any pair can have [m]: −(the largest sum of two ball radii)."""
+    pk = _packed(robot)
+    r = float(pk.radius.max()) if pk.radius.size else 0.0
+    ob = float(pk.ob_radius.max()) if pk.ob_radius.size else 0.0
+    return -(2.0 * r + ob) - 1e-12
 
 
 def _robot_arrays(robot: Robot) -> tuple[Array, Array, Array, Array]:

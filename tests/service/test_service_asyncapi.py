@@ -146,8 +146,11 @@ def test_document_is_written_from_the_service_side() -> None:
     assert method["enum"] == list(STREAM_METHODS)
     assert schemas["CloseCode"]["enum"] == list(CLOSE_CODES)
     # the closed sets are the code's: the solver's statuses, the session's stream methods
-    # every solver status but smooth_slack's wrench_error (not a stream method)
-    assert set(REPLY_STATUSES) == {s.value for s in Status} - {"wrench_error"}
+    # every solver status but smooth_slack's wrench_error (not a stream method), and the
+    # interference check's status (?check_interference=true)
+    assert set(REPLY_STATUSES) == {s.value for s in Status} - {"wrench_error"} | {
+        stream_module.INTERFERENCE
+    }
     assert set(STREAM_METHODS) == set(stream_module._METHODS)
     assert set(STREAM_METHODS) <= {m.value for m in Method}
 
@@ -178,7 +181,16 @@ class Frames:
     def session(self, robot_id: str, encoding: str, method: str = "barycenter") -> StreamSession:
         key = (robot_id, encoding, method)
         if key not in self.sessions:
-            self.sessions[key] = StreamSession(self.state, robot_id, encoding, method, 0.5, "I")
+            check = method.endswith("+check")  # a session with ?check_interference=true
+            self.sessions[key] = StreamSession(
+                self.state,
+                robot_id,
+                encoding,
+                method.removesuffix("+check"),
+                0.5,
+                "I",
+                interference=(check, 0.0),
+            )
         return self.sessions[key]
 
     def send(
@@ -351,6 +363,23 @@ def _injected(f: Frames, outcome: dict[str, Any], rng: np.random.Generator) -> N
     outcome.clear()
 
 
+def _interference(f: Frames, rng: np.random.Generator) -> None:
+    """Sessions that check interference: ROWC near home with no turn about z interferes (its
+    crossing lower cables meet), turned by 0.05 rad it is clear (a feasible reply with the
+    clearance fields)."""
+    home = np.asarray(f.session("rowc", "json").robot.home_pose, dtype=float)
+    for k in range(PER_STATUS + PER_STATUS // 8 + 10):
+        pose = home.copy()
+        pose[:3] += rng.normal(0.0, 0.01, 3)
+        pose[5] = 0.0 if k % 10 else 0.05
+        f.send(
+            "rowc",
+            ENCODINGS[k % 2],
+            {"seq": f.next_seq(), "pose": pose.tolist()},
+            ("barycenter", "sotda_corners")[k % 2] + "+check",
+        )
+
+
 def _broken(f: Frames, rng: np.random.Generator) -> None:
     """malformed frames and invalid messages (each error reply names its code as status)."""
     home = list(ROWC_POSE)
@@ -382,6 +411,7 @@ def test_real_frames_of_every_status_match_the_document(
     _singular(f, rng)
     _degenerate(f, rng)
     _injected(f, injected, rng)
+    _interference(f, rng)
     _broken(f, rng)
     counts = f.statuses()
     for status in (*REPLY_STATUSES, *ERROR_STATUSES):
