@@ -76,11 +76,12 @@ def gjk_until(
     info: Any,
 ) -> float:
     """Core distance [m] of A = conv(va[sa:ea]) ⊕ disc_a and B (``_kernel.gjk_ws``: the same
-    iteration, simplex sub-algorithm and stopping rules), started from the vertices ia of A
-    and ib of B, that also ends early: once a separating plane proves the distance above
-    ``stop`` (returns that lower bound, info[0] = 1), or once the current simplex point is
-    closer than ``below`` (returns that upper bound, info[0] = 2). info[0] = 0: the exact
-    distance. stop < 0: returns 0 at once (info[0] = 1)."""
+    iteration and stopping rules; between polytopes the simplex step looks at the faces that
+    hold the newest support point only, with a disc at every face as there), started from the
+    vertices ia of A and ib of B, that also ends early: once a separating plane proves the
+    distance above ``stop`` (returns that lower bound, info[0] = 1), or once the current
+    simplex point is closer than ``below`` (returns that upper bound, info[0] = 2).
+    info[0] = 0: the exact distance. stop < 0: returns 0 at once (info[0] = 1)."""
     info[0] = 0
     if stop < 0.0:
         info[0] = 1
@@ -108,6 +109,7 @@ def gjk_until(
             scale = max(scale, abs(vb[k, d]))
     scale = max(scale + disc_a + disc_b, 1e-300)
     touch = (1e-15 * scale) ** 2
+    curved = disc_a > 0.0 or disc_b > 0.0
     stop2 = stop * stop
     below2 = below * below if below > 0.0 else -1.0
     for _ in range(MAX_ITERATIONS):
@@ -134,7 +136,10 @@ def gjk_until(
             break
         Y[n, 0], Y[n, 1], Y[n, 2] = wx, wy, wz
         n += 1
-        mask = _closest_with_newest(Y, n, lam, G, w1, idx)
+        if curved:  # a disc: GJK's slow approach of a curved surface needs every face
+            mask = _closest_on_simplex(Y, n, lam, G, w1, idx)
+        else:
+            mask = _closest_with_newest(Y, n, lam, G, w1, idx)
         k = 0
         for i in range(n):
             if mask & (1 << i):
