@@ -26,8 +26,11 @@ control stream serves (:func:`check_refusal`: the reason it refuses the check at
 
 from __future__ import annotations
 
+import math
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -39,6 +42,7 @@ from models.presets import preset
 from models.robot import Robot
 from solvers.interference import _worst_kernel
 from solvers.interference.clearance import (
+    MAX_MARGIN,
     InterferenceStatus,
     Pair,
     _packed,
@@ -50,11 +54,11 @@ Array = npt.NDArray[np.float64]
 #: per-message budget of the interference check on the control stream [µs]: an eighth of the
 #: 2 ms cycle of a 500 Hz controller
 CHECK_BUDGET_US = 250.0
-#: cost model of one check [µs] = CHECK_FIXED_US + CHECK_PER_PAIR_US × pairs: the per-message
-#: figures of bench/bench_interference.py ("check per message") on the loaded 2-core host,
-#: about twice the largest measured (fixed ≈ 10 µs, ≈ 0.1 µs per pair at 50 obstacles)
-CHECK_FIXED_US = 20.0
-CHECK_PER_PAIR_US = 0.25
+#: cost model of one check [µs] = CHECK_FIXED_US + CHECK_PER_PAIR_US × pairs: about twice the
+#: per-message figures of bench/bench_interference.py ("interference check per message") on
+#: the loaded 2-core host (≈ 17 µs + 0.04 µs per pair, ROMP and ROWC, 0 to 50 obstacles)
+CHECK_FIXED_US = 40.0
+CHECK_PER_PAIR_US = 0.1
 
 
 @dataclass(frozen=True, eq=False)
@@ -109,38 +113,9 @@ def worst_clearance(
     flag = np.zeros(N, dtype=np.bool_)
     if not pk.pairs:
         return WorstClearance(np.full(N, np.inf), np.full(N, -1, np.int64), margin, pk.pairs)
-    A, axes, prad, b = _robot_arrays(robot)
-    _worst_kernel.worst_clearances(
-        X,
-        A,
-        axes,
-        prad,
-        mdl == "II" and robot.has_pulleys,
-        b,
-        pk.radius,
-        pk.shared,
-        float(robot.end_exclusion),
-        pk.pp_verts,
-        pk.pp_start,
-        pk.pp_planes,
-        pk.pl_start,
-        pk.ob_verts,
-        pk.ob_start,
-        pk.ob_radius,
-        pk.ob_disc,
-        pk.ob_axis,
-        pk.ob_centre,
-        pk.ob_bound,
-        pk.pp_centre,
-        pk.pp_bound,
-        far_v,
-        margin,
-        bool(verdict_only),
-        _floor(robot),
-        worst,
-        pair,
-        flag,
-    )
+    head, floor = _kernel_args(robot, mdl)
+    kernel: Callable[..., None] = _worst_kernel.worst_clearances  # robot arguments packed
+    kernel(X, *head, far_v, margin, bool(verdict_only), floor, worst, pair, flag)
     if flag.any():  # geometry the kernel leaves to the reference path (``_worst_kernel`` doc)
         ref = clearances(robot, X[flag], margin=margin, model=mdl, name=name, exact_below=far_v)
         worst[flag] = ref.worst
@@ -163,12 +138,34 @@ def check_pose(
     robot: Robot, pose: npt.ArrayLike, *, margin: float = 0.0, model: GeometricModel | None = None
 ) -> PoseCheck:
     """The exact worst clearance at one pose (6,) [m, rad] and whether it is below ``margin``
-    [m] (the per-cycle check of a distribution); an invalid pose is an InvalidInputError
-    naming ``pose``."""
-    w = worst_clearance(robot, pose, margin=margin, model=model, name="pose")
-    k = int(w.pair[0])
-    worst = float(w.worst[0])
-    return PoseCheck(worst, w.pairs[k].label if k >= 0 else None, worst < w.margin, w.margin)
+    [m] (the per-cycle check of a distribution). Six finite numbers for a spatial robot are
+    taken as they are (the distribution validated them: no second pass); anything else is
+    validated, an invalid pose an InvalidInputError naming ``pose``."""
+    X = np.array(pose, dtype=np.float64).reshape(1, -1)
+    mdl = robot.own_model if model is None else model
+    pk = _packed(robot)
+    if not (
+        X.shape == (1, 6)
+        and robot.motion == "spatial"
+        and math.isfinite(float(X.sum()))
+        and math.isfinite(margin)
+        and abs(margin) <= MAX_MARGIN
+        and mdl in ("I", "II")
+        and pk.pairs
+    ):  # the general path: validated, errors named
+        w = worst_clearance(robot, pose, margin=margin, model=model, name="pose")
+        k, worst = int(w.pair[0]), float(w.worst[0])
+        return PoseCheck(worst, w.pairs[k].label if k >= 0 else None, worst < w.margin, w.margin)
+    # a 6-DoF pose the caller's distribution already took: no second validation, one call
+    head, floor = _kernel_args(robot, mdl)
+    out, pair, flag = np.empty(1), np.empty(1, dtype=np.int64), np.zeros(1, dtype=np.bool_)
+    kernel: Callable[..., None] = _worst_kernel.worst_clearances
+    kernel(X, *head, np.inf, float(margin), False, floor, out, pair, flag)
+    if flag[0]:  # the reference path (``_worst_kernel`` doc)
+        ref = clearances(robot, X, margin=margin, model=mdl, name="pose")
+        out[0], pair[0] = ref.worst[0], ref.worst_pair[0]
+    k, worst = int(pair[0]), float(out[0])
+    return PoseCheck(worst, pk.pairs[k].label if k >= 0 else None, worst < margin, float(margin))
 
 
 def check_cost_us(robot: Robot) -> float:
@@ -189,33 +186,35 @@ def check_refusal(robot: Robot) -> str | None:
     )
 
 
-def _floor(robot: Robot) -> float:
-    """The smallest value any pair can have [m]: −(the largest sum of two ball radii)."""
+def _kernel_args(robot: Robot, model: GeometricModel) -> tuple[tuple[Any, ...], float]:
+    """The robot's arguments of ``_worst_kernel.worst_clearances`` (exit points … pp_bound, as
+    writable contiguous arrays: one compiled signature whatever the robot's arrays' flags) and
+    its floor, the smallest value any pair can have [m] (−(largest sum of two ball radii)),
+    kept per robot and model (the per-cycle path pays one look-up)."""
+    per = _ARGS.get(robot)
+    if per is None:
+        per = _ARGS[robot] = {}
+    got = per.get(model)
+    if got is not None:
+        return got
     pk = _packed(robot)
+    A, axes, prad, b = (
+        np.array(a, dtype=float, order="C", copy=True)
+        for a in (robot.exit_points, robot.pulley_axis, robot.pulley_radius, robot.anchor_points)
+    )
+    head = (
+        A, axes, prad, model == "II" and robot.has_pulleys, b, pk.radius, pk.shared,
+        float(robot.end_exclusion), pk.pp_verts, pk.pp_start, pk.pp_planes, pk.pl_start,
+        pk.ob_verts, pk.ob_start, pk.ob_radius, pk.ob_disc, pk.ob_axis, pk.ob_centre,
+        pk.ob_bound, pk.pp_centre, pk.pp_bound,
+    )  # fmt: skip
     r = float(pk.radius.max()) if pk.radius.size else 0.0
     ob = float(pk.ob_radius.max()) if pk.ob_radius.size else 0.0
-    return -(2.0 * r + ob) - 1e-12
+    got = per[model] = (head, -(2.0 * r + ob) - 1e-12)
+    return got
 
 
-def _robot_arrays(robot: Robot) -> tuple[Array, Array, Array, Array]:
-    """Writable contiguous copies of the exit points, swivel axes, sheave radii and anchors
-    (one compiled signature whatever the robot's arrays' flags), kept per robot."""
-    got = _ARRAYS.get(robot)
-    if got is None:
-        got = tuple(
-            np.array(a, dtype=float, order="C", copy=True)
-            for a in (
-                robot.exit_points,
-                robot.pulley_axis,
-                robot.pulley_radius,
-                robot.anchor_points,
-            )
-        )  # type: ignore[assignment]
-        _ARRAYS[robot] = got  # type: ignore[assignment]
-    return got  # type: ignore[return-value]
-
-
-_ARRAYS: weakref.WeakKeyDictionary[Robot, tuple[Array, Array, Array, Array]] = (
+_ARGS: weakref.WeakKeyDictionary[Robot, dict[str, tuple[tuple[Any, ...], float]]] = (
     weakref.WeakKeyDictionary()
 )
 

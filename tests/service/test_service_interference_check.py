@@ -134,13 +134,13 @@ def test_stream_refuses_the_check_above_its_budget(
 ) -> None:
     """A cell of many small spheres: the check's cost model is above the per-message budget,
     so the stream refuses it at open (1008, the reason) and opens without it."""
-    n = 150
+    n = 250
     pairs = 28 + 8 + 9 * n
     assert CHECK_FIXED_US + CHECK_PER_PAIR_US * pairs > CHECK_BUDGET_US
     d = copy.deepcopy(rowc_definition)
     d["name"] = "rowc-crowded"
     d["obstacles"] = [
-        {"name": f"s{k}", "shape": "sphere", "centre": [0.1 * (k % 30), 3.0, 0.1 * (k // 30)],
+        {"name": f"s{k}", "shape": "sphere", "centre": [0.1 * (k % 25), 3.0, 0.1 * (k // 25)],
          "radius": 0.01}
         for k in range(n)
     ]  # fmt: skip
