@@ -22,10 +22,19 @@ from solvers.interference.clearance import (
     clearances,
     pair_table,
     shared_ends,
-    warmup,
 )
+from solvers.interference.clearance import warmup as _warm_clearances
 from solvers.interference.motion import MotionClearance, MotionStatus, motion_clearance
 from solvers.interference.worst import WorstClearance, worst_clearance
+from solvers.interference.worst import warmup as _warm_worst
+
+
+def warmup() -> None:
+    """Compile (or load from the on-disk cache) every interference kernel: the distance
+    kernels of ``clearances`` and the worst-clearance kernel."""
+    _warm_clearances()
+    _warm_worst()
+
 
 __all__ = [
     "Clearances",

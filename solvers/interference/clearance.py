@@ -308,8 +308,7 @@ def clearances(
 
 
 def warmup() -> None:
-    """Compile (or load from the on-disk cache) the distance kernels (also the worst-clearance
-    kernel of ``worst``)."""
+    """Compile (or load from the on-disk cache) the distance kernels."""
 
     robot = preset("rowc")
     ob = Obstacle(
@@ -322,9 +321,6 @@ def warmup() -> None:
     )
 
     clearances(replace(robot, obstacles=(ob,)), robot.home_pose)
-    from solvers.interference import worst  # noqa: PLC0415 - it imports this module
-
-    worst.warmup()
 
 
 __all__ = [
