@@ -303,6 +303,7 @@ SAG_SERVED = frozenset(
         "payload_estimation",
         "payload_sessions",
         "calibration",
+        "calibration_design",
     }
 )
 

@@ -134,13 +134,16 @@ class SagProblem:
         out: Array = (self.lengths(x) - l0).ravel() - self.target
         return out
 
-    def jacobian(self, x: Array, h: float = 1e-6, h_angle: float = 1e-7) -> Array:
-        """∂r/∂x (n m, p) by central differences, grouped: a residual (j, i) depends on A_i
-        and X_j only, so one axis of every exit point (and one coordinate of every pose)
-        moves at once: 2 (3 + pose dofs) evaluations of l*; l_0 enters as −1."""
+    def blocks(self, x: Array, h: float = 1e-6, h_angle: float = 1e-7) -> tuple[Array, Array]:
+        """The Jacobian's per-pose blocks by central differences, grouped: a residual (j, i)
+        depends on A_i and X_j only, so one axis of every exit point (and one coordinate of
+        every pose) moves at once: 2 (3 + pose dofs) evaluations of l*; l_0 enters as −1.
+
+        Returns (J_θ (n, m, n_a + m) w.r.t. [A_free, l_0], J_X (n, m, pose dofs) w.r.t. the
+        pose's own coordinates) [m/m, m/rad]."""
         lay = self.layout
         m, n, pd = lay.m, lay.n, lay.pose_dofs
-        J = np.zeros((n * m, lay.size))
+        Jt = np.zeros((n, m, lay.n_a + m))
         for c in range(3):
             cols = [j for j, k in enumerate(lay.free) if k % 3 == c]
             if not cols:
@@ -151,18 +154,85 @@ class SagProblem:
             d = (self.lengths(xp) - self.lengths(xn)) / (2 * h)  # (n, m)
             for j in cols:
                 i = lay.free[j] // 3
-                J[i::m, j] = d[:, i]
+                Jt[:, i, j] = d[:, i]
         for i in range(m):
-            J[i::m, lay.n_a + i] = -1.0
-        rows = np.arange(n * m).reshape(n, m)
+            Jt[:, i, lay.n_a + i] = -1.0
+        Jx = np.zeros((n, m, pd))
         for c in range(pd):
             cols_p = lay.n_a + m + pd * np.arange(n) + c
             hc = h if c < 3 else h_angle
             xp, xn = x.copy(), x.copy()
             xp[cols_p] += hc
             xn[cols_p] -= hc
-            J[rows, cols_p[:, None]] = (self.lengths(xp) - self.lengths(xn)) / (2 * hc)
+            Jx[:, :, c] = (self.lengths(xp) - self.lengths(xn)) / (2 * hc)
+        return Jt, Jx
+
+    def jacobian(self, x: Array, h: float = 1e-6, h_angle: float = 1e-7) -> Array:
+        """∂r/∂x (n m, p): the :meth:`blocks` in the calibration's layout."""
+        lay = self.layout
+        m, n, pd = lay.m, lay.n, lay.pose_dofs
+        Jt, Jx = self.blocks(x, h, h_angle)
+        J = np.zeros((n * m, lay.size))
+        J[:, : lay.n_a + m] = Jt.reshape(n * m, -1)
+        rows = np.arange(n * m).reshape(n, m)
+        for c in range(pd):
+            cols_p = lay.n_a + m + pd * np.arange(n) + c
+            J[rows, cols_p[:, None]] = Jx[:, :, c]
         return J
+
+
+def design_tensions(
+    robot: Robot, poses: Array, model: CalibrationModel, mass: float | None = None
+) -> Array:
+    """The tensions a calibration experiment would measure at ``poses`` (n, 6): the exit
+    tensions (n, m) [N] of the sagging statics' barycenter under the platform's weight, or a
+    point payload of ``mass`` [kg] at the platform's origin (the data of
+    :func:`~solvers.estimation.sag_sim.simulate_sag_calibration`). A row is NaN where the
+    sagging statics has no feasible answer."""
+    from models.statics import gravity_wrench  # noqa: PLC0415 - light, kept beside its use
+    from solvers.tension.sag import distribute_sag  # noqa: PLC0415 - loads numba on first use
+
+    X = np.atleast_2d(np.asarray(poses, dtype=float))
+    geo = geometric_model(model)
+    out = np.full((X.shape[0], robot.m), np.nan)
+    for k in range(X.shape[0]):
+        w = None
+        if mass is not None:
+            g = gravity_wrench(robot, X[k], float(mass), np.zeros(3))
+            w = g if robot.dof == 6 else g[:3]
+        try:
+            d = distribute_sag(robot, X[k], wrench=w, model=geo)
+        except InvalidInputError:
+            continue
+        if d.distribution.action == "none" and d.exit_tensions is not None:
+            out[k] = d.exit_tensions
+    return out
+
+
+def sag_pose_blocks(
+    robot: Robot,
+    poses: Array,
+    tensions: Array,
+    model: CalibrationModel,
+    fixed: Sequence[str] = DEFAULT_FIXED,
+    known_orientations: bool = False,
+    tension_at: str = "exit",
+) -> tuple[Array, Array, tuple[str, ...]]:
+    """The sag calibration's Jacobian (:meth:`SagProblem.blocks`) at the robot's nominal
+    exit points, ``poses`` (n, 6) and measured ``tensions`` (n, m) [N]: (J_θ (n, m, p), J_X
+    (n, m, d), names of θ (p,)), θ = [A_free, l_0]; d = 3 with known orientations, else 6."""
+    X = np.atleast_2d(np.asarray(poses, dtype=float))
+    m, n = robot.m, X.shape[0]
+    fixed_idx = parse_fixed(tuple(fixed), m)
+    free = tuple(k for k in range(3 * m) if k not in fixed_idx)
+    layout = _Layout(m, n, fixed_idx, free, False, bool(known_orientations))
+    a_flat = np.asarray(robot.exit_points, dtype=float).ravel()
+    pd = layout.pose_dofs
+    t = np.asarray(tensions, dtype=float)
+    problem = SagProblem(robot, layout, a_flat, X, t, model, tension_at, np.zeros(n * m))
+    x = np.concatenate([a_flat[list(free)], np.zeros(m), X[:, :pd].ravel()])
+    Jt, Jx = problem.blocks(x)
+    return Jt, Jx, layout.names()[: layout.n_a + m]
 
 
 def calibrate_sag(
@@ -340,7 +410,9 @@ __all__ = [
     "SagProblem",
     "calibrate_any",
     "calibrate_sag",
+    "design_tensions",
     "sag_lengths",
+    "sag_pose_blocks",
     "straight_lengths",
     "with_exit_points",
 ]

@@ -24,6 +24,15 @@ inside the wrench-feasible workspace (static gravity of the platform, barycenter
 distribution) maximising the D-criterion log det(Σ I_j) ("D", default) or the smallest
 eigenvalue ("E", the squared smallest singular value of the reduced Jacobian), until the
 requested number of poses, or until the expected exit-point std reaches a target.
+
+Sagging cables (``cable_model: catenary``). The blocks are those of the model actually
+calibrated (:mod:`solvers.estimation.calibration_sag`): the catenary measurement model's
+grouped central differences (``SagProblem.blocks``) at the nominal geometry and at the
+tensions the experiment would measure, the exit tensions of the sagging statics' barycenter
+under the platform's weight (or ``mass``) at each pose (``design_tensions``, the data of
+``simulate_sag_calibration``). The tensions are data of that model, taken as exact: the
+expected accuracy is the encoder noise's. A candidate without a feasible sagging statics is
+dropped; each costs one sagging statics solve, so at most ``MAX_SAG_CANDIDATES`` are kept.
 """
 
 from __future__ import annotations
@@ -38,7 +47,7 @@ import numpy as np
 import numpy.typing as npt
 
 from models.dynamics import dynamic_wrench
-from models.errors import InvalidInputError, UnsupportedError
+from models.errors import InvalidInputError
 from models.kinematics import cable_lengths, wrench_matrix
 from models.robot import Robot
 from solvers.estimation.calibration import (
@@ -53,6 +62,7 @@ from solvers.estimation.calibration import (
     minimum_poses,
     parse_fixed,
 )
+from solvers.estimation.calibration_sag import calibrate_sag, design_tensions, sag_pose_blocks
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -63,15 +73,10 @@ CRITERIA = ("D", "E")
 _PARTICIPATION = 0.2
 _REL_TOL = 1e-8
 MAX_DESIGN_WORK = 400_000  # feasible candidates × poses to pick (≈ 1–2 s of greedy steps)
+MAX_SAG_CANDIDATES = 300  # catenary robots: one sagging statics solve each (≈ 0.1–0.2 s)
 
 
 def _check_point_mass(robot: Robot, known_orientations: bool) -> None:
-    if robot.sags:  # the sensitivities below are the straight cables'
-        raise UnsupportedError(
-            "cable_model catenary: the expected accuracy and the pose design are computed "
-            "with straight cables; calibrate (calibration/jobs) serves catenary cables",
-            "cable_model",
-        )
     if robot.dof == 3 and not known_orientations:
         raise InvalidInputError(
             "a point-mass robot (dof 3) has no orientation to estimate: "
@@ -155,14 +160,27 @@ def pose_blocks(
     fixed: Sequence[str] = DEFAULT_FIXED,
     known_orientations: bool = False,
     mass: float | None = None,
+    tensions: npt.ArrayLike | None = None,
 ) -> tuple[Array, Array, tuple[str, ...]]:
     """Per-pose Jacobian blocks at the robot's nominal parameters.
 
     Returns (J_θ (n, m, p) w.r.t. θ = [A_free, l_0], J_X (n, m, d) w.r.t. the pose's own d
-    coordinates (6, or 3 with known orientations), names of θ (p,)).
+    coordinates (6, or 3 with known orientations), names of θ (p,)). A catenary robot: the
+    sag calibration's blocks at ``tensions`` (n, m) [N] (default :func:`design_tensions`;
+    a pose without a feasible sagging statics raises InvalidInputError naming ``poses``).
     """
     model = check_calibration_model(model)
     X = _poses(poses)
+    if robot.sags:
+        t = design_tensions(robot, X, model, mass) if tensions is None else np.asarray(tensions)
+        bad = np.flatnonzero(~np.isfinite(t).all(axis=1))
+        if bad.size:
+            raise InvalidInputError(
+                f"pose {int(bad[0]) + 1}: no feasible sagging statics (the tensions the "
+                "experiment would measure)",
+                "poses",
+            )
+        return sag_pose_blocks(robot, X, t, model, fixed, known_orientations)
     m = robot.m
     fixed_idx = parse_fixed(tuple(fixed), m)
     free = tuple(k for k in range(3 * m) if k not in fixed_idx)
@@ -245,6 +263,23 @@ def expected_accuracy(
     Jt, Jx, names_rob = pose_blocks(
         robot, X, model=model, fixed=fixed, known_orientations=known_orientations, mass=mass
     )
+    return _accuracy(robot, X, Jt, Jx, names_rob, encoder_noise, model, fixed, std_threshold)
+
+
+def _accuracy(
+    robot: Robot,
+    X: Array,
+    Jt: Array,
+    Jx: Array,
+    names_rob: tuple[str, ...],
+    encoder_noise: float,
+    model: CalibrationModel,
+    fixed: Sequence[str],
+    std_threshold: float = 1e-3,
+) -> ExpectedAccuracy:
+    """:func:`expected_accuracy` from the pose blocks of ``X`` (n, 6)."""
+    m = robot.m
+    d = Jx.shape[2]
     J = _full_jacobian(Jt, Jx)
     if not np.all(np.isfinite(J)):
         bad = int(
@@ -407,9 +442,36 @@ def design_poses(
             f"exceeds {MAX_DESIGN_WORK}: reduce grid, tilts or poses",
             "grid",
         )
-    Jt, Jx, _ = pose_blocks(
-        robot, cand, model=model, fixed=fixed, known_orientations=known_orientations, mass=mass
+    tens = None
+    if robot.sags:
+        if cand.shape[0] > MAX_SAG_CANDIDATES:
+            raise InvalidInputError(
+                f"{cand.shape[0]} wrench-feasible candidates > {MAX_SAG_CANDIDATES} for "
+                "catenary cables (one sagging statics each): reduce grid or tilts, or give "
+                "candidates",
+                "grid" if candidates is None else "candidates",
+            )
+        tens = design_tensions(robot, cand, model, mass)
+        ok = np.isfinite(tens).all(axis=1)
+        cand, tens = cand[ok], tens[ok]
+        if cand.shape[0] < max(need, int(n_poses or 0)):
+            raise InvalidInputError(
+                f"only {cand.shape[0]} candidates with a feasible sagging statics, "
+                f"{max(need, int(n_poses or 0))} needed",
+                "candidates",
+            )
+    Jt, Jx, names_rob = pose_blocks(
+        robot,
+        cand,
+        model=model,
+        fixed=fixed,
+        known_orientations=known_orientations,
+        mass=mass,
+        tensions=tens,
     )
+    if not (np.all(np.isfinite(Jt)) and np.all(np.isfinite(Jx))):
+        good = np.isfinite(Jt).all(axis=(1, 2)) & np.isfinite(Jx).all(axis=(1, 2))
+        cand, Jt, Jx = cand[good], Jt[good], Jx[good]
     info = reduced_information(Jt, Jx)
     centre = cand[:, :3].mean(axis=0)
     ref = int(
@@ -445,15 +507,7 @@ def design_poses(
                 reached = True
                 break
     poses = cand[chosen]
-    acc = expected_accuracy(
-        robot,
-        poses,
-        encoder_noise,
-        model=model,
-        fixed=fixed,
-        known_orientations=known_orientations,
-        mass=mass,
-    )
+    acc = _accuracy(robot, poses, Jt[chosen], Jx[chosen], names_rob, encoder_noise, model, fixed)
     if target_std is not None:
         reached = acc.max_exit_point_std <= target_std
     return PoseDesign(
@@ -510,6 +564,42 @@ def monte_carlo_accuracy(
             ).exit_points
         )
     return np.asarray(np.std(np.asarray(est), axis=0, ddof=1), dtype=float)
+
+
+def monte_carlo_sag_errors(
+    robot: Robot,
+    poses: npt.ArrayLike,
+    encoder_noise: float = 1e-4,
+    *,
+    runs: int = 20,
+    seed: int = 0,
+    model: CalibrationModel = "M1",
+    fixed: Sequence[str] = DEFAULT_FIXED,
+    known_orientations: bool = False,
+) -> Array:
+    """Exit-point errors (runs, m, 3) [m] of ``runs`` seeded catenary self-calibrations
+    (:func:`~solvers.estimation.calibration_sag.calibrate_sag`) of data simulated with the
+    sagging statics (:func:`~solvers.estimation.sag_sim.simulate_sag_calibration`: barycenter
+    tensions, encoder noise on Δl off the reference pose, perturbed guesses): the check of
+    :func:`expected_accuracy` for a catenary robot (0 on the fixed coordinates)."""
+    from solvers.estimation.sag_sim import simulate_sag_calibration  # noqa: PLC0415 - avoids loading the payload estimators here
+
+    X = _poses(poses)
+    out = np.empty((int(runs), robot.m, 3))
+    for k in range(int(runs)):
+        sim = simulate_sag_calibration(
+            robot, X, model, fixed=tuple(fixed), seed=seed + k, encoder_noise=encoder_noise
+        )
+        res = calibrate_sag(
+            robot,
+            sim.data,
+            model,
+            tuple(fixed),
+            known_orientations=known_orientations,
+            encoder_noise=encoder_noise,
+        )
+        out[k] = res.exit_points - sim.true_exit_points
+    return out
 
 
 def _filter_feasible(robot: Robot, X: Array, mass: float | None, model: CalibrationModel) -> Array:
@@ -580,6 +670,7 @@ __all__ = [
     "design_poses",
     "expected_accuracy",
     "monte_carlo_accuracy",
+    "monte_carlo_sag_errors",
     "pose_blocks",
     "reduced_information",
 ]

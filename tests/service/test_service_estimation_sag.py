@@ -124,7 +124,7 @@ def test_session_of_a_sagging_robot(client: TestClient, romp: dict[str, Any]) ->
 def test_calibration_job_of_a_sagging_robot(client: TestClient, romp: dict[str, Any]) -> None:
     """POST calibration/jobs with sag data (ROMP, known orientations, noise-free): the job
     runs the catenary model and recovers the exit points; simulate and missing tensions are
-    422 naming the field; the expected accuracy (straight sensitivities) is refused."""
+    422 naming the field; the expected accuracy (catenary sensitivities) answers."""
     from solvers.estimation.sag_sim import simulate_sag_calibration
     from tests.testlib import wait_until
 
@@ -168,5 +168,5 @@ def test_calibration_job_of_a_sagging_robot(client: TestClient, romp: dict[str, 
         json={"poses": X.tolist(), "known_orientations": True},
         headers=AUTH,
     )
-    assert r.status_code == 422, r.text
-    assert r.json()["error"]["field"] == "cable_model"
+    assert r.status_code == 200, r.text
+    assert r.json()["max_exit_point_std"] is not None

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from models.definition import robot_from_dict
-from models.errors import InvalidInputError, UnsupportedError
+from models.errors import InvalidInputError
 from models.presets import sagging_definition, sagging_preset
 from solvers.estimation import calibrate, expected_accuracy
 from solvers.estimation.calibration_sag import sag_lengths, straight_lengths
@@ -85,7 +85,7 @@ def test_romp_catenary_calibration_exact_straight_biased():
 
 def test_noise_verdict_and_field_errors():
     """With encoder noise the residual std matches it (converged); missing tensions and the
-    equilibrium rows are refused naming the field; the expected accuracy refuses sag."""
+    equilibrium rows are refused naming the field; the expected accuracy answers."""
     sim = simulate_sag_calibration(ROMP, ROMP_POSES, "M3", fixed=ROMP_GAUGE, encoder_noise=1e-5)
     r = calibrate(ROMP, sim.data, "M3", ROMP_GAUGE, known_orientations=True, encoder_noise=1e-5)
     assert r.status.value == "converged"
@@ -101,9 +101,8 @@ def test_noise_verdict_and_field_errors():
     with pytest.raises(InvalidInputError) as ex:
         calibrate(ROMP, sim.data, "M3", ROMP_GAUGE, equilibrium=True)
     assert ex.value.field == "equilibrium"
-    with pytest.raises(UnsupportedError) as ux:
-        expected_accuracy(ROMP, ROMP_POSES, 1e-4, known_orientations=True)
-    assert ux.value.field == "cable_model"
+    acc = expected_accuracy(ROMP, ROMP_POSES, 1e-4, known_orientations=True)
+    assert np.all(np.isfinite(acc.exit_point_std))
 
 
 @pytest.mark.parametrize("known", [True, False])
