@@ -7,7 +7,8 @@ run (numpy lstsq for the payload, scipy least_squares for FK and calibration).
 ``--sag``: payload estimation and self-calibration on simulated data with sagging cables
 (camera4, ROMP), straight vs catenary model: mass and CoM errors, reported std, χ²; exit-point,
 l_0 and position errors of the calibrations (docs/estimation.md, "Sagging cables"), and the
-catenary estimate's cost against the straight one's in the same run.
+catenary estimate's cost against the straight one's in the same run, and the per-sample cost
+of a recursive payload session, catenary vs straight (``--sag --session``: that figure only).
 """
 
 from __future__ import annotations
@@ -357,6 +358,55 @@ def bench_sag_calibration() -> None:
                 )
 
 
+def bench_sag_session(samples: int = 200, rounds: int = 3) -> None:
+    """Per-sample cost of a recursive payload session (``RecursivePayloadEstimator.update``,
+    the work of one sample of POST estimation/sessions/{id}/samples) for ROMP with catenary
+    cables against the same robot with straight cables, alternate rounds in the same run:
+    the same poses, each model's own exit readings of 615 kg (sag data for the catenary)."""
+    from models.presets import sagging_preset
+    from solvers.estimation.sag_sim import sag_payload_data, straight_twin
+
+    sag = sagging_preset("romp")
+    straight = straight_twin(sag)
+    rng = np.random.default_rng(0)
+    X = np.c_[
+        rng.uniform([-0.5, -0.5, 0.6], [0.5, 0.5, 1.5], (samples, 3)),
+        rng.uniform(-0.15, 0.15, (samples, 3)),
+    ]
+    data = sag_payload_data(sag, X, 615.0, (0.09, 0.01, -0.12), model="I")
+    t_straight = np.array(
+        [
+            np.linalg.lstsq(
+                wrench_matrix(straight, X[k], "I"),
+                -gravity_wrench(straight, X[k], 615.0, np.array([0.09, 0.01, -0.12])),
+                rcond=None,
+            )[0]
+            for k in range(samples)
+        ]
+    )
+    feeds = {"straight": (straight, t_straight), "catenary": (sag, data.exit_tensions)}
+
+    def run(name: str) -> float:
+        robot, t = feeds[name]
+        est = RecursivePayloadEstimator(robot, 1.0, "I", tension_std=5.0)
+        est.update(X[0], t[0])  # warm the compiled parts
+        t0 = time.perf_counter()
+        for k in range(1, samples):
+            est.update(X[k], t[k])
+        return (time.perf_counter() - t0) / (samples - 1)
+
+    best = {"straight": float("inf"), "catenary": float("inf")}
+    for _ in range(max(2, rounds)):
+        for name in ("straight", "catenary"):
+            best[name] = min(best[name], run(name))
+    print(
+        f"\n== payload session sample, ROMP, {samples} samples, best of {max(2, rounds)} rounds =="
+    )
+    for name, v in best.items():
+        print(f"  {name:9s} {v * 1e6:9.1f} µs/sample")
+    print(f"  ratio catenary/straight: {best['catenary'] / best['straight']:.1f}")
+
+
 def _estimate(robot: Robot, data: Any, std: float) -> object:
     """One estimate of ``data``'s exit readings (spatial or point-mass estimator)."""
     from solvers.estimation.payload.reduced import estimate_payload_reduced
@@ -372,8 +422,10 @@ if __name__ == "__main__":
     import sys
 
     if "--sag" in sys.argv:
-        bench_sag_payload()
-        bench_sag_calibration()
+        if "--session" not in sys.argv:
+            bench_sag_payload()
+            bench_sag_calibration()
+        bench_sag_session()
         raise SystemExit(0)
     bench_payload()
     bench_fk()

@@ -1,6 +1,8 @@
 """Calibration experiment design (before the experiment): expected accuracy of a pose set and a
 pose-set designer inside the wrench-feasible workspace, with a PNG plot (thin routes over
-:mod:`solvers.estimation.experiment_design`)."""
+:mod:`solvers.estimation.experiment_design`). A robot with catenary cables is served with
+the sag calibration's own sensitivities at the sagging statics' tensions; a pose without a
+feasible sagging statics is 422 naming ``poses``."""
 
 from __future__ import annotations
 

@@ -30,7 +30,7 @@ def _positions(n: int, lo: list[float], hi: list[float], seed: int = 0) -> np.nd
     return np.c_[rng.uniform(lo, hi, (n, 3)), np.zeros((n, 3))]
 
 
-CAMERA4_POSES = _positions(12, [-45, -28, 5], [45, 28, 35])
+CAMERA4_POSES = _positions(30, [-45, -28, 5], [45, 28, 35])
 ROMP_POSES = _positions(12, [-0.6, -0.6, 0.4], [0.6, 0.6, 1.6])
 
 
@@ -73,22 +73,22 @@ def test_vanishing_linear_mass_gives_the_straight_accuracy() -> None:
 
 
 @pytest.mark.parametrize(
-    ("robot", "poses", "gauge", "model", "noise"),
+    ("robot", "poses", "gauge", "model", "noise", "runs"),
     [
-        (ROMP, ROMP_POSES, ROMP_GAUGE, "M3", 1e-5),
-        (CAMERA4, CAMERA4_POSES, CAMERA4_GAUGE, "M1", 1e-4),
+        (ROMP, ROMP_POSES, ROMP_GAUGE, "M3", 1e-5, 4),
+        (CAMERA4, CAMERA4_POSES, CAMERA4_GAUGE, "M1", 1e-4, 6),
     ],
     ids=["romp", "camera4"],
 )
-def test_predicted_std_matches_monte_carlo(robot, poses, gauge, model, noise) -> None:
-    """4 seeded draws of simulated sag data calibrated by calibrate_sag: the errors divided
-    by the predicted std have an RMS within MC_FACTOR of 1 (pooled over the free exit-point
-    coordinates: 4 × 18 (ROMP) or 4 × 6 (camera4) values)."""
+def test_predicted_std_matches_monte_carlo(robot, poses, gauge, model, noise, runs) -> None:
+    """A few seeded draws of simulated sag data calibrated by calibrate_sag (ROMP 12 poses,
+    camera4 30): the errors divided by the predicted std have an RMS within MC_FACTOR of 1
+    (pooled over the free exit-point coordinates: 4 × 18 (ROMP) or 6 × 6 (camera4) values)."""
     acc = ed.expected_accuracy(
         robot, poses, noise, model=model, fixed=gauge, known_orientations=True
     )
     err = ed.monte_carlo_sag_errors(
-        robot, poses, noise, runs=4, model=model, fixed=gauge, known_orientations=True
+        robot, poses, noise, runs=runs, model=model, fixed=gauge, known_orientations=True
     )
     free = acc.exit_point_std > 0
     assert np.all(np.isfinite(acc.exit_point_std))
