@@ -5,12 +5,15 @@ simulated data, and tends to the straight model's as the linear mass vanishes.""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
 from models.definition import robot_from_dict
 from models.errors import InvalidInputError
 from models.presets import preset, sagging_definition, sagging_preset
+from models.robot import Robot
 from solvers.estimation import experiment_design as ed
 from solvers.estimation.calibration import _Layout, parse_fixed
 from solvers.estimation.calibration_sag import SagProblem, design_tensions
@@ -64,7 +67,7 @@ def test_vanishing_linear_mass_gives_the_straight_accuracy() -> None:
     (CasADi model) to 1 %."""
     light = robot_from_dict(sagging_definition("romp", 1e-13))
     straight = preset("romp")
-    kw = {"model": "M1", "fixed": ROMP_GAUGE, "known_orientations": True}
+    kw: dict[str, Any] = {"model": "M1", "fixed": ROMP_GAUGE, "known_orientations": True}
     sag = ed.expected_accuracy(light, ROMP_POSES, 1e-5, **kw)
     ref = ed.expected_accuracy(straight, ROMP_POSES, 1e-5, **kw)
     assert light.sags
@@ -80,7 +83,9 @@ def test_vanishing_linear_mass_gives_the_straight_accuracy() -> None:
     ],
     ids=["romp", "camera4"],
 )
-def test_predicted_std_matches_monte_carlo(robot, poses, gauge, model, noise, runs) -> None:
+def test_predicted_std_matches_monte_carlo(
+    robot: Robot, poses: np.ndarray, gauge: tuple[str, ...], model: Any, noise: float, runs: int
+) -> None:
     """A few seeded draws of simulated sag data calibrated by calibrate_sag (ROMP 12 poses,
     camera4 30): the errors divided by the predicted std have an RMS within MC_FACTOR of 1
     (pooled over the free exit-point coordinates: 4 × 18 (ROMP) or 6 × 6 (camera4) values)."""
@@ -102,7 +107,7 @@ def test_design_for_a_sagging_robot() -> None:
     expected accuracy of the chosen poses; a pose without a feasible sagging statics is 422 on
     poses, too many candidates on grid."""
     cand = _positions(14, [-0.6, -0.6, 0.4], [0.6, 0.6, 1.6], seed=5)
-    kw = {"model": "M3", "fixed": ROMP_GAUGE, "known_orientations": True}
+    kw: dict[str, Any] = {"model": "M3", "fixed": ROMP_GAUGE, "known_orientations": True}
     d = ed.design_poses(ROMP, 8, encoder_noise=1e-5, candidates=cand, **kw)
     assert d.poses.shape == (8, 6)
     assert d.feasible_candidates == 14
