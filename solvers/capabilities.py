@@ -306,6 +306,7 @@ SAG_SERVED = frozenset(
         "workspace",
         "orientation_workspace",
         "trajectory",
+        "calibration_design",
     }
 )
 

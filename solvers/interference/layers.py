@@ -11,9 +11,10 @@ bit-identical for every executor and task size.
     layers.clear (n,), layers.feasible_and_clear (n,), layers.worst (n,) [m],
     layers.clear_level (n,) | None
 
-Per pose the clearance is the worst over every checked pair (``clearances``) with exact values
-below the margin and bounding-sphere lower bounds above it (``exact_below=margin``): the verdict
-is exact, and so is the value wherever it is below the margin.
+Per pose the clearance is the worst over every checked pair, from the compiled worst-clearance
+call (``solvers.interference.worst.worst_clearance`` with ``far=margin``): exact wherever it is
+at or below the margin (to the 1e-9 m of the exact distances), a lower bound above it, so the
+verdict is that of ``clearances``.
 
 Folding the K orientations of a position (orientation-major rows, as the block evaluates them):
 
@@ -37,15 +38,12 @@ import numpy.typing as npt
 
 from models.kinematics import GeometricModel
 from models.robot import Robot
-from solvers.interference.clearance import check_margin, clearances
+from solvers.interference.clearance import check_margin
+from solvers.interference.worst import worst_clearance
 
 Array = npt.NDArray[np.float64]
 Mask = npt.NDArray[np.bool_]
 IntArray = npt.NDArray[np.int64]
-
-#: poses per ``clearances`` call: bounds the (poses, pairs, 2, 3) closest-point array it fills
-#: (1024 poses × 486 pairs ≈ 28 MB)
-CLEARANCE_CHUNK = 1024
 
 
 @dataclass(frozen=True, eq=False)
@@ -76,18 +74,9 @@ class BlockLayers:
 def pose_worst(
     robot: Robot, poses: Array, margin: float, model: GeometricModel, name: str = "points"
 ) -> Array:
-    """Worst clearance (N,) [m] of poses (N, 6): exact below ``margin``, a lower bound above."""
-    worst = np.empty(poses.shape[0])
-    for a in range(0, poses.shape[0], CLEARANCE_CHUNK):
-        worst[a : a + CLEARANCE_CHUNK] = clearances(
-            robot,
-            np.ascontiguousarray(poses[a : a + CLEARANCE_CHUNK]),
-            margin=margin,
-            model=model,
-            name=name,
-            exact_below=margin,
-        ).worst
-    return worst
+    """Worst clearance (N,) [m] of poses (N, 6): exact below ``margin``, a lower bound above
+    (one compiled call over the poses: ``solvers.interference.worst``)."""
+    return worst_clearance(robot, poses, margin=margin, far=margin, model=model, name=name).worst
 
 
 def fold_layers(worst: Array, feasible: Mask, spec: LayerSpec) -> BlockLayers:
