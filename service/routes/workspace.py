@@ -216,9 +216,7 @@ def orientation_sync(
         omap = _sag_orientation_sync(rec.robot, body, state)
         png = None
         if body.plot:
-            from solvers.workspace import plots  # noqa: PLC0415 - loads matplotlib on first use
-
-            png = figure_png(plots.orientation_figure(rec.robot, omap))
+            png = orientation_png(rec.robot, omap)
         return orientation_response(omap, body, png)
     _check_orientation_size(rec.robot, body, state)
     seconds = state.settings.sync_budget_s
@@ -399,7 +397,5 @@ def sag_orientation_job(payload: dict[str, Any], reporter: Any) -> dict[str, Any
         raise JobCancelled("orientation workspace")
     png = None
     if req.plot:
-        from solvers.workspace import plots  # noqa: PLC0415 - loads matplotlib on first use
-
-        png = figure_png(plots.orientation_figure(robot, omap))
+        png = orientation_png(robot, omap)
     return orientation_result(omap, req, png)

@@ -112,7 +112,6 @@ def block_layers(
 
 
 __all__ = [
-    "CLEARANCE_CHUNK",
     "BlockLayers",
     "LayerSpec",
     "block_layers",
