@@ -41,8 +41,11 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
+import math
 import multiprocessing as mp
 import os
+import queue
 import sys
 import tempfile
 import threading
@@ -193,36 +196,69 @@ def _compute_us(encoding: str, answers: list[str | bytes]) -> list[float]:
     return [float(load(a).get("compute_us") or 0.0) for a in answers]
 
 
+#: per client process of phase 2 (the pool's initializer): the barrier the four clients pass
+#: before every block, so that their echo blocks run at the same time and so do their stream
+#: blocks (the echo then meets four echo streams, the stream four streams)
+_SYNC: dict[str, Any] = {}
+
+
+def _client_init(barrier: Any) -> None:
+    _SYNC["barrier"] = barrier
+
+
+def _align(period_s: float, offset_s: float) -> None:
+    """Wait for the next tick of the common grid ``k · period_s + offset_s`` (CLOCK_MONOTONIC,
+    the same in every process): the clients of phase 2 then send with fixed phases relative to
+    each other (all at once, or staggered), in their echo and their stream blocks alike."""
+    now = time.perf_counter()
+    start = (math.floor((now - offset_s) / period_s) + 2) * period_s + offset_s
+    if start - now > 2e-4:
+        time.sleep(start - now - 2e-4)
+    while time.perf_counter() < start:
+        pass
+
+
 def paired_round_trips(
-    args: tuple[str, str, int, float, int, int | None],
+    args: tuple[str, str, int, float, int, int | None, frozenset[int] | None, float | None],
 ) -> dict[str, list[float]]:
     """The same frames on the stream and on the bare echo, with the same transport
     (cdpr_client's SansIOTransport) and port, the two alternating in ``blocks`` blocks so that
     both see the same host load; then one block on the stream back to back (no idle gap).
-    ``args``: (ws base URL, encoding, cycles, rate [Hz], blocks, rt): ``rt`` runs this client
-    at SCHED_FIFO ``rt`` (None: ordinary scheduling). Keys of the answer: ``stream`` / ``echo``
-    round trips [s], ``stream_starts`` send times [s] (CLOCK_MONOTONIC), ``compute`` /
-    ``compute_b2b`` the server's compute per message paced / back to back [µs]."""
-    host, encoding, cycles, rate, blocks, rt = args
+    ``args``: (ws base URL, encoding, cycles, rate [Hz], blocks, rt, cpus, offset): ``rt`` runs
+    this client at SCHED_FIFO ``rt`` (None: ordinary scheduling), ``cpus`` pins it (None: as
+    it is); in a phase-2 client process (a barrier set by :func:`_client_init`) every block
+    starts after the barrier, on the common tick grid shifted by ``offset`` [s] (None: no
+    grid). The cyclic GC is off while the blocks run, as in a control loop. Keys of the answer:
+    ``stream`` / ``echo`` round trips [s], ``stream_starts`` send times [s] (CLOCK_MONOTONIC),
+    ``compute`` / ``compute_b2b`` the server's compute per message paced / back to back [µs],
+    ``stream_blocks`` / ``echo_blocks`` the blocks' (start, end) [s], flattened."""
+    host, encoding, cycles, rate, blocks, rt, cpus, offset = args
     policy = os.sched_getscheduler(0), os.sched_getparam(0)
+    affinity = os.sched_getaffinity(0)
+    if cpus is not None:
+        os.sched_setaffinity(0, cpus)
     if rt is not None:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt))
     try:
-        return _paired(host, encoding, cycles, rate, blocks)
+        return _paired(host, encoding, cycles, rate, blocks, offset)
     finally:
         os.sched_setscheduler(0, *policy)
+        os.sched_setaffinity(0, affinity)
 
 
 def _paired(
-    host: str, encoding: str, cycles: int, rate: float, blocks: int
+    host: str, encoding: str, cycles: int, rate: float, blocks: int, offset: float | None
 ) -> dict[str, list[float]]:
     frames = encoded_frames(encoding, cycles)
+    barrier = _SYNC.get("barrier")
     out: dict[str, list[float]] = {
         "stream": [],
         "echo": [],
         "stream_starts": [],
         "compute": [],
         "compute_b2b": [],
+        "stream_blocks": [],
+        "echo_blocks": [],
     }
     with contextlib.ExitStack() as stack:
         transports = {}
@@ -235,12 +271,21 @@ def _paired(
             frame_round_trips(t, frames[:200], rate_hz=rate, warmup=200)
             transports[name] = t
         size = max(1, cycles // blocks)
+        gc.collect()
+        gc.disable()
+        stack.callback(gc.enable)
         for k in range(0, cycles, size):
             for name, t in transports.items():
+                if barrier is not None:
+                    barrier.wait(timeout=120)
+                if offset is not None:
+                    _align(1.0 / rate, offset)
                 starts: list[float] = []
+                b0 = time.perf_counter()
                 times, answers = frame_round_trips(
                     t, frames[k : k + size], rate_hz=rate, warmup=0, starts=starts
                 )
+                out[f"{name}_blocks"] += [b0, time.perf_counter()]
                 if name == "echo":
                     assert answers == frames[k : k + size], "the echo changed a frame"
                 else:
@@ -252,6 +297,50 @@ def _paired(
         )
         out["compute_b2b"] = _compute_us(encoding, answers)
     return out
+
+
+def covered(blocks: list[float], busy: list[tuple[float, float]]) -> float:
+    """Fraction of the blocks' time (flattened (start, end) pairs [s]) during which one of the
+    ``busy`` intervals ran (the jobs of phase 3, from their start to their end in the pool)."""
+    total = hit = 0.0
+    for a, b in zip(blocks[::2], blocks[1::2], strict=True):
+        total += b - a
+        hit += sum(max(0.0, min(b, e) - max(a, s)) for s, e in busy)
+    return hit / total if total > 0 else 0.0
+
+
+def _job_client(url: str, n: int, stop: Any, out: Any, depth: int = 2) -> None:
+    """Phase 3's job load, in its own process (a thread would share the controller client's
+    GIL): ``n``³-pose workspace jobs, ``depth`` submitted at a time (the next one waits in the
+    queue while one runs, so the pool never idles between jobs), each polled every 50 ms until
+    done, until ``stop``; the ones still queued then are cancelled. Puts ([(started,
+    finished)] of the finished jobs as the server recorded them, on CLOCK_MONOTONIC [s]; worker
+    seconds of each) on ``out``."""
+    from datetime import datetime  # noqa: PLC0415 - only here
+
+    offset = time.time() - time.perf_counter()  # wall clock → CLOCK_MONOTONIC
+
+    def mono(stamp: str) -> float:
+        return datetime.fromisoformat(stamp).timestamp() - offset
+
+    spans: list[tuple[float, float]] = []
+    busy: list[float] = []
+    pending: list[str] = []
+    region = {"kind": "grid", "shape": [n, n, n]}
+    with Client(url, token=TOKEN) as c:
+        while not stop.is_set():
+            while len(pending) < depth:
+                pending.append(c.submit_workspace("rowc", include_points=False, region=region).id)
+            last: list[Any] = []
+            res = c.wait_job(pending.pop(0), last.append, poll=0.05)
+            info = last[-1]
+            if info.started_at and info.finished_at:
+                spans.append((mono(info.started_at), mono(info.finished_at)))
+            busy.append(float(res.result["elapsed_s"]))
+        for job_id in pending:
+            with contextlib.suppress(Exception):
+                c.cancel_job(job_id)
+    out.put((spans, busy))
 
 
 def goal_line(name: str, res: list[dict[str, list[float]]], period_s: float) -> str:
@@ -396,6 +485,53 @@ def pinned(cpus: frozenset[int] | None):  # type: ignore[no-untyped-def]
         os.sched_setaffinity(0, before)
 
 
+def _load() -> str:
+    """The host's load averages (1, 5, 15 min), for the phase headers."""
+    return ", ".join(f"{x:.1f}" for x in os.getloadavg())
+
+
+def phase2_clients(
+    pinning: str,
+    ticks: str,
+    client_cpus: frozenset[int] | None,
+    period_s: float,
+    plane_cpus: frozenset[int] | None = None,
+) -> list[tuple[frozenset[int] | None, float | None]]:
+    """(CPUs, tick offset [s]) of the four clients of phase 2. ``pinning``: ``spread`` client
+    k on the k-th CPU of this process's (round robin), ``stream`` all on the controller CPUs
+    (``--client-cpus``), ``other`` all on the CPUs this process may use but the stream's
+    (``CDPR_STREAM_CPUS``), ``float`` unpinned. ``ticks``: ``staggered`` client k sends at
+    k/4 of the period on the common grid, ``aligned`` all four at once, ``free`` no barrier
+    and no grid (each client's own clock)."""
+    allowed = sorted(os.sched_getaffinity(0))
+    others = frozenset(allowed) - (plane_cpus or frozenset()) or frozenset(allowed)
+    out: list[tuple[frozenset[int] | None, float | None]] = []
+    for k in range(4):
+        cpus = {
+            "spread": frozenset({allowed[k % len(allowed)]}),
+            "stream": client_cpus,
+            "other": others,
+            "float": None,
+        }[pinning]
+        offset = {"staggered": k * period_s / 4, "aligned": 0.0, "free": None}[ticks]
+        out.append((cpus, offset))
+    return out
+
+
+def describe_phase2(four: list[tuple[frozenset[int] | None, float | None]], args: Any) -> str:
+    """One phrase: where the four clients run and when they send."""
+    where = ", ".join("any" if c is None else ",".join(map(str, sorted(c))) for c, _ in four)
+    when = {
+        "staggered": "ticks staggered by a quarter period, the four echo blocks at the same "
+        "time and the four stream blocks at the same time",
+        "aligned": "all four send at the same tick, the four echo blocks at the same time and "
+        "the four stream blocks at the same time",
+        "free": "each client on its own clock, blocks not synchronised",
+    }[args.phase2_ticks]
+    rt = f"SCHED_FIFO {args.client_rt}" if args.client_rt else "ordinary scheduling"
+    return f"clients on CPUs {where}, {rt}; {when}"
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seconds", type=float, default=60.0, help="per stream phase (default 60)")
@@ -446,6 +582,29 @@ def main() -> int:
         "--with-client",
         action="store_true",
         help="phase 1 also times cdpr_client's Client.stream().step (reply validation included)",
+    )
+    ap.add_argument(
+        "--phase2-pinning",
+        choices=("spread", "stream", "other", "float"),
+        default="spread",
+        help="phase 2: the four clients each on one CPU round robin (default), all on the "
+        "controller CPUs (--client-cpus), all on the CPUs the stream plane does not use, "
+        "or unpinned",
+    )
+    ap.add_argument(
+        "--phase2-ticks",
+        choices=("staggered", "aligned", "free"),
+        default="staggered",
+        help="phase 2: the four clients send a quarter period apart (default) or at the same "
+        "tick, their echo blocks and their stream blocks at the same time; free: each on its "
+        "own clock, blocks not synchronised",
+    )
+    ap.add_argument(
+        "--job-client",
+        choices=("process", "thread"),
+        default="process",
+        help="phase 3: the job-submitting client in its own process (default) or in a thread "
+        "of the controller client's process (sharing its GIL)",
     )
     ap.add_argument(
         "--client-cpus",
@@ -525,8 +684,11 @@ def main() -> int:
         host = _ws_host(url, plane)
         period = 1.0 / args.rate
         for enc in encodings if 1 in phases else []:
+            print(f"    load average {_load()}")
             with Hiccups() as hic, pinned(client_cpus):
-                res = paired_round_trips((host, enc, cycles, args.rate, 10, args.client_rt))
+                res = paired_round_trips(
+                    (host, enc, cycles, args.rate, 10, args.client_rt, None, None)
+                )
             print(goal_line(f"stream {enc}", [res], period))
             print(hic.report)
             print(hic.attribute(res["stream"], res["stream_starts"], period))
@@ -540,14 +702,28 @@ def main() -> int:
                 print(st.line(), f" ratio rtt/in-process = {st.p50_us / ref_p50:.2f}")
 
         ctx = mp.get_context("spawn")
+        plane_cpus = parse_cpus(env["CDPR_STREAM_CPUS"]) if env.get("CDPR_STREAM_CPUS") else None
+        four = phase2_clients(
+            args.phase2_pinning, args.phase2_ticks, client_cpus, period, plane_cpus
+        )
         for enc in encodings if 2 in phases else []:
             print(
                 f"\n[2] four simultaneous streams ({enc}), {cycles} cycles each, each against "
-                "its own bare echo (alternating blocks)"
+                f"its own bare echo (alternating blocks; {describe_phase2(four, args)}); "
+                f"load average {_load()}"
             )
-            with Hiccups() as hic, ctx.Pool(4) as pool:
+            barrier = None if args.phase2_ticks == "free" else ctx.Barrier(4)
+            with (
+                Hiccups() as hic,
+                ctx.Pool(4, initializer=_client_init, initargs=(barrier,)) as pool,
+            ):
                 results = pool.map(
-                    paired_round_trips, [(host, enc, cycles, args.rate, 10, args.client_rt)] * 4
+                    paired_round_trips,
+                    [
+                        (host, enc, cycles, args.rate, 10, args.client_rt, cpus, offset)
+                        for cpus, offset in four
+                    ],
+                    chunksize=1,
                 )
             for k, res in enumerate(results):
                 print("    " + goal_line(f"stream {k + 1}/4", [res], period))
@@ -572,36 +748,35 @@ def main() -> int:
         for enc in encodings if 3 in phases else []:
             print(
                 f"\n[3] one stream ({enc}) while {n**3}-pose workspace jobs run back to "
-                "back in the job pool (the submitting client polls progress every 50 ms)"
+                "back in the job pool (two submitted at a time; the client polls progress "
+                "every 50 ms, "
+                f"from {'a thread of the controller' if args.job_client == 'thread' else 'its own'}"
+                f" process); load average {_load()}"
             )
-            stop = threading.Event()
-            done: list[float] = []
-
-            def jobs(stop: threading.Event = stop, done: list[float] = done) -> None:
-                with Client(url, token=TOKEN) as c:
-                    while not stop.is_set():
-                        job = c.submit_workspace(
-                            "rowc",
-                            include_points=False,
-                            region={"kind": "grid", "shape": [n, n, n]},
-                        )
-                        res = c.wait_job(job.id, poll=0.05)
-                        done.append(float(res.result["elapsed_s"]))
-
-            worker = threading.Thread(target=jobs)
-            worker.start()
+            stop: Any = ctx.Event() if args.job_client == "process" else threading.Event()
+            box: Any = ctx.Queue() if args.job_client == "process" else queue.Queue()
+            submitter: Any = (ctx.Process if args.job_client == "process" else threading.Thread)(
+                target=_job_client, args=(url, n, stop, box), daemon=True
+            )
+            submitter.start()
             time.sleep(1.0)
             with Hiccups() as hic, pinned(client_cpus):
-                res = paired_round_trips((host, enc, cycles, args.rate, 10, args.client_rt))
+                res = paired_round_trips(
+                    (host, enc, cycles, args.rate, 10, args.client_rt, None, None)
+                )
             stop.set()
-            worker.join()
+            spans, done = box.get(timeout=600)
+            submitter.join(timeout=60)
             print(goal_line(f"stream {enc} during jobs", [res], period))
             print(hic.report)
             print(hic.attribute(res["stream"], res["stream_starts"], period))
             busy = sum(done)
             print(
                 f"    {len(done)} jobs of {n**3} poses ran ({busy:.1f} s of worker compute, "
-                f"median {np.median(done) if done else float('nan'):.2f} s per job)"
+                f"median {np.median(done) if done else float('nan'):.2f} s per job); a job "
+                f"ran during {100 * covered(res['stream_blocks'], spans):.0f} % of the stream "
+                f"blocks and {100 * covered(res['echo_blocks'], spans):.0f} % of the echo "
+                "blocks"
             )
 
         if 4 in phases:

@@ -140,6 +140,27 @@ def set_idle_scheduling() -> bool:
     return True
 
 
+def leave_realtime() -> bool:
+    """Back to ordinary scheduling (SCHED_OTHER) if the calling thread runs under a real-time
+    policy (SCHED_FIFO / SCHED_RR), e.g. inherited from a server started with ``chrt -f`` or a
+    systemd ``CPUSchedulingPolicy=fifo``: a job worker at a real-time priority would keep its
+    CPUs from every ordinary task (the kernel's soft-interrupt threads among them) for as long
+    as it computes, and niceness means nothing to it. True when the policy was changed; False
+    when it was ordinary already, or unsupported / refused (logged)."""
+    getscheduler = getattr(os, "sched_getscheduler", None)
+    if getscheduler is None or not hasattr(os, "SCHED_FIFO"):
+        return False
+    policy = getscheduler(0) & ~getattr(os, "SCHED_RESET_ON_FORK", 0)
+    if policy not in (os.SCHED_FIFO, getattr(os, "SCHED_RR", os.SCHED_FIFO)):
+        return False
+    try:
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    except OSError as exc:
+        log.warning("cannot leave real-time scheduling", extra={"error": str(exc)})
+        return False
+    return True
+
+
 def freeze_gc() -> int:
     """Collect once, then move every surviving object to the permanent generation; returns the
     number of frozen objects."""
@@ -295,6 +316,7 @@ __all__ = [
     "apply_host_tuning",
     "freeze_gc",
     "hold_dma_latency",
+    "leave_realtime",
     "parse_cpus",
     "pin_configured",
     "pin_current_thread",

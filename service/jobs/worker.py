@@ -17,7 +17,7 @@ from typing import Any
 
 from service.jobs.store import encode_result
 from service.logs import configure_worker_logging
-from service.realtime import pin_current_thread, set_idle_scheduling
+from service.realtime import leave_realtime, pin_current_thread, set_idle_scheduling
 
 JobFunction = Callable[[dict[str, Any], "Reporter"], dict[str, Any]]
 
@@ -111,11 +111,15 @@ def worker_init(
     cpus: frozenset[int] | None = None,
     idle: bool = False,
 ) -> None:
-
+    """Pool initializer: the progress queue and cancellation table, then the worker's place on
+    the host: ordinary scheduling whatever the server inherited (a real-time policy would hand
+    these CPUs to the job), ``cpus`` (``CDPR_JOB_CPUS``), niceness ``nice`` and, with ``idle``,
+    SCHED_IDLE; finally the watchdog that ends the worker with the server."""
     _WORKER["queue"] = queue
     _WORKER["cancels"] = cancels
 
     configure_worker_logging()  # job logs are masked like the server's
+    leave_realtime()  # before nice / SCHED_IDLE: neither applies to a real-time task
     if cpus:  # off the stream's cores (CDPR_JOB_CPUS)
         pin_current_thread(cpus, "job worker")
     if nice > 0:

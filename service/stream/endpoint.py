@@ -35,7 +35,10 @@ Protocol (see docs/service.md):
   period and, that long before the next message is due, rehearses the last one (decode, the
   same solve on the same context, encode; the reply is discarded and the context's state left
   as it was), so the real message finds the code and the data warm. A message that arrives
-  first cancels the rehearsal.
+  first cancels the rehearsal. The streams of one loop share their rehearsals (:data:`WARM`):
+  a stream whose robot and method another stream answered or rehearsed less than the lead
+  before skips its own, so N streams do not cost N extra solves per period, each in the
+  middle of another stream's round trip.
 """
 
 from __future__ import annotations
@@ -46,7 +49,7 @@ import json
 import logging
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Hashable
 from typing import Any
 
 import msgpack
@@ -84,6 +87,7 @@ from service.stream.flow import (
     FlowLimits,
     Outbox,
     Share,
+    WarmMarks,
     backlog,
     bound_buffers,
     protocol_of,
@@ -106,6 +110,9 @@ _FIELDS = frozenset(StreamMessage.model_fields)
 _FAST_KEYS = frozenset({"seq", "pose", "external_wrench", "controller_force"})
 _SEQ_MAX = 2**63 - 1
 _DEFAULT_FLOW = FlowLimits()
+#: the solves this process's event loop ran lately, shared by its streams' rehearsals (one
+#: loop per process answers streams: the HTTP app's or the stream plane's)
+WARM = WarmMarks()
 
 
 def _json_loads(frame: str | bytes) -> Any:
@@ -718,6 +725,7 @@ async def serve_stream(ws: WebSocket, robot_id: str) -> None:
                 flow_limits(state),
                 session.rehearse if prewarm_us else None,
                 (prewarm_us or 0.0) * 1e-6,
+                (robot_id, session.method.value),
             )
     except WebSocketDisconnect:
         pass
@@ -734,13 +742,17 @@ async def _pump(
     limits: FlowLimits = _DEFAULT_FLOW,
     rehearse: Callable[[], object] | None = None,
     lead_s: float = 0.0,
+    warm_key: Hashable | None = None,
+    marks: WarmMarks = WARM,
 ) -> int:
     """The reader loop of an accepted stream: each frame is answered by ``answer`` before the
     next is read, in arrival order, within the connection's bounded share of the loop
     (service/stream/flow.py: the in-flight limit, the slow-reader close, a yield between frames
     of a backlog). With ``rehearse``, that is called ``lead_s`` [s] before the next frame is
-    due (the stream's learnt period, :class:`Cadence`), unless the frame comes first. Returns
-    the close code (1000: the client left; 4401: token revoked; 4408: a slow reader)."""
+    due (the stream's learnt period, :class:`Cadence`), unless the frame comes first, or
+    another stream with the same ``warm_key`` (robot, method) was answered or rehearsed on this
+    loop less than ``lead_s`` before (``marks``: the code is warm already). Returns the close
+    code (1000: the client left; 4401: token revoked; 4408: a slow reader)."""
     proto = protocol_of(ws._receive)
     outbox = Outbox(None if proto is None else proto.transport)
     bound_buffers(outbox.transport, limits)
@@ -748,6 +760,16 @@ async def _pump(
     loop = asyncio.get_running_loop()
     cadence = Cadence(lead_s) if rehearse is not None else None
     timer: asyncio.TimerHandle | None = None
+
+    def rehearse_unless_warm() -> None:
+        if rehearse is None:
+            return
+        if warm_key is None:
+            rehearse()
+        elif marks.due(warm_key, loop.time(), lead_s):
+            rehearse()
+            marks.ran(warm_key, loop.time())
+
     try:
         while True:
             message = await ws.receive()
@@ -766,6 +788,8 @@ async def _pump(
                 frame = message.get("text", "")
             t0 = time.perf_counter()
             reply = answer(frame)
+            if warm_key is not None:
+                marks.ran(warm_key, loop.time())
             before = outbox.buffered()
             if before and outbox.held:  # a backlog: the send may wait for the client
                 if not await _send_within(ws, reply, limits.slow_reader_timeout_s):
@@ -786,7 +810,7 @@ async def _pump(
                 now = loop.time()
                 at = cadence.rehearsal_at(now)
                 if at is not None:
-                    timer = loop.call_at(at, rehearse)
+                    timer = loop.call_at(at, rehearse_unless_warm)
     finally:
         if timer is not None:
             timer.cancel()

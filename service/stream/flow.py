@@ -37,6 +37,7 @@ import collections
 import contextlib
 import socket
 import time
+from collections.abc import Hashable
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -214,6 +215,35 @@ class Cadence:
         return at if at > now else None
 
 
+class WarmMarks:
+    """When each kind of solve (a key: robot and method) last ran on this event loop [s, the
+    loop's clock], so that the streams of one loop share their rehearsals.
+
+    A rehearsal exists to find the code and the robot's data warm when a message comes after an
+    idle gap; when another stream of the same robot and method was answered or rehearsed on
+    this loop less than ``window`` ago, they are warm already, and the rehearsal would only
+    take the CPU (several streams: one rehearsal per stream per period, each one the cost of a
+    solve, in the middle of another stream's round trip). :meth:`due` says whether to rehearse;
+    :attr:`skipped` counts the rehearsals it saved."""
+
+    def __init__(self) -> None:
+        self._at: dict[Hashable, float] = {}
+        self.skipped = 0
+
+    def ran(self, key: Hashable, t: float) -> None:
+        """A solve of ``key`` (a message, or a rehearsal) ran at ``t`` [s]."""
+        self._at[key] = t
+
+    def due(self, key: Hashable, now: float, window: float) -> bool:
+        """Rehearse ``key`` now (``now`` [s])? False, counted, when one ran within ``window``
+        [s]."""
+        last = self._at.get(key)
+        if last is not None and now - last < window:
+            self.skipped += 1
+            return False
+        return True
+
+
 def protocol_of(receive: Any) -> Any | None:
     """The uvicorn websocket protocol behind an ASGI ``receive`` callable (a bound method of
     it), when it has a transport and a frame queue; None under another server."""
@@ -232,4 +262,13 @@ def backlog(proto: Any | None) -> bool:
     return bool(queue.qsize()) if isinstance(queue, asyncio.Queue) else True
 
 
-__all__ = ["Cadence", "FlowLimits", "Outbox", "Share", "backlog", "bound_buffers", "protocol_of"]
+__all__ = [
+    "Cadence",
+    "FlowLimits",
+    "Outbox",
+    "Share",
+    "WarmMarks",
+    "backlog",
+    "bound_buffers",
+    "protocol_of",
+]

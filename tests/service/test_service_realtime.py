@@ -9,6 +9,7 @@ import multiprocessing as mp
 import os
 import struct
 import sys
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -22,6 +23,7 @@ from service.realtime import (
     apply_host_tuning,
     freeze_gc,
     hold_dma_latency,
+    leave_realtime,
     parse_cpus,
     pin_current_thread,
     set_realtime_priority,
@@ -132,6 +134,62 @@ def test_job_workers_run_under_sched_idle_when_configured() -> None:
             assert pool.submit(os.sched_getscheduler, 0).result(timeout=60) == policy
     runner = JobRunner.from_settings(None, _StubMetrics(), Settings(job_sched_idle=True))  # type: ignore[arg-type]
     assert runner.sched_idle is True
+
+
+def _in_fifo_thread(body: Callable[[], object]) -> object:
+    """Run ``body`` in a thread at SCHED_FIFO 1 (no reset on fork: what ``chrt -f`` gives a
+    server and everything it starts); skips the test without CAP_SYS_NICE."""
+    import threading
+
+    seen: dict[str, object] = {}
+
+    def run() -> None:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))
+        except OSError:
+            seen["refused"] = True
+            return
+        seen["value"] = body()
+
+    t = threading.Thread(target=run)
+    t.start()
+    t.join()
+    if seen.get("refused"):
+        pytest.skip("no CAP_SYS_NICE here")
+    return seen["value"]
+
+
+@linux_only
+def test_leave_realtime_resets_a_fifo_thread_only() -> None:
+    def body() -> tuple[int, bool, int, bool]:
+        before = os.sched_getscheduler(0)
+        return before, leave_realtime(), os.sched_getscheduler(0), leave_realtime()
+
+    before, changed, after, again = _in_fifo_thread(body)  # type: ignore[misc]
+    assert before == os.SCHED_FIFO
+    assert changed is True
+    assert after == os.SCHED_OTHER
+    assert again is False  # ordinary already: nothing to do
+    assert leave_realtime() is False  # this (ordinary) thread is left alone
+
+
+@linux_only
+def test_job_workers_leave_an_inherited_realtime_policy() -> None:
+    """A server started at SCHED_FIFO (``chrt -f``) hands the policy to the processes it
+    spawns; its job workers go back to ordinary scheduling, with their niceness."""
+    ctx = mp.get_context("spawn")
+
+    def body() -> tuple[int, int]:
+        with ProcessPoolExecutor(
+            1, mp_context=ctx, initializer=worker_init, initargs=(None, None, os.getpid(), 3)
+        ) as pool:
+            policy = pool.submit(os.sched_getscheduler, 0).result(timeout=60)
+            nice = pool.submit(os.nice, 0).result(timeout=60)
+        return policy, nice
+
+    policy, nice = _in_fifo_thread(body)  # type: ignore[misc]
+    assert policy == os.SCHED_OTHER
+    assert nice == os.nice(0) + 3
 
 
 class _StubMetrics:

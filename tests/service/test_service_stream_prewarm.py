@@ -22,7 +22,7 @@ from pydantic import ValidationError
 from service.realtime import StreamSelector, stream_loop_factory
 from service.settings import Settings, SettingsInvalid, load_settings
 from service.stream.endpoint import StreamSession
-from service.stream.flow import Cadence
+from service.stream.flow import Cadence, WarmMarks
 from tests.service.conftest import make_settings
 
 POSE = [1.5, 0.35, 0.59, 0.0, 0.0, 0.0]
@@ -85,6 +85,19 @@ def test_cadence_learns_the_period_and_when_to_rehearse() -> None:
     assert c.period is None
     assert c.rehearsal_at(last + 1.0) is None
     assert Cadence(lead_s=5e-3).rehearsal_at(0.0) is None
+
+
+def test_warm_marks_skip_a_rehearsal_after_a_recent_solve_of_the_same_key() -> None:
+    m = WarmMarks()
+    key, other = ("rowc", "intermediate"), ("romp", "intermediate")
+    assert m.due(key, 10.0, 3e-4)  # nothing ran yet
+    m.ran(key, 10.0)
+    assert not m.due(key, 10.0 + 1e-4, 3e-4)  # another stream solved it 100 µs ago
+    assert m.due(other, 10.0 + 1e-4, 3e-4)  # another robot: its own data, rehearsed
+    assert m.due(key, 10.0 + 4e-4, 3e-4)  # the window has passed
+    assert not m.due(key, 10.0 + 2e-4, 0.5)
+    assert m.skipped == 2
+    assert m.due(key, 10.0 + 1e-4, 0.0)  # a zero window never skips
 
 
 @epoll_only
@@ -181,6 +194,44 @@ def test_a_paced_stream_with_prewarm_is_rehearsed_and_answers_the_same(
             replies[name] = out
     assert replies["prewarm"][1:] == replies["plain"][1:]
     assert any(calls)  # rehearsals ran (on the prewarm app only)
+
+
+def test_a_stream_skips_its_rehearsal_when_the_loop_is_warm(
+    prewarm_client: TestClient, auth: dict[str, str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Every answer marks its (robot, method) on the loop's marks; a rehearsal the marks call
+    warm does not run, and the replies are those of a plain stream."""
+    from service.stream import endpoint
+
+    rehearsed: list[bool] = []
+    asked: list[tuple[Any, float]] = []
+    original = StreamSession.rehearse
+
+    def counted(self: StreamSession) -> bool:
+        rehearsed.append(original(self))
+        return rehearsed[-1]
+
+    def never(self: WarmMarks, key: Any, now: float, window: float) -> bool:
+        asked.append((key, window))
+        self.skipped += 1
+        return False
+
+    monkeypatch.setattr(StreamSession, "rehearse", counted)
+    monkeypatch.setattr(WarmMarks, "due", never)
+    before = dict(endpoint.WARM._at)
+    url = "/api/v1/robots/rowc/stream?method=intermediate&nu=0.5"
+    with prewarm_client.websocket_connect(
+        url, subprotocols=["cdpr.v1.msgpack"], headers=auth
+    ) as ws:
+        for frame in _frames() * 3:
+            time.sleep(2e-3)
+            ws.send_bytes(frame)
+            assert "seq" in msgpack.unpackb(ws.receive_bytes())
+    assert endpoint.WARM._at[("rowc", "intermediate")] != before.get(("rowc", "intermediate"))
+    assert rehearsed == []  # every rehearsal found the loop warm
+    assert asked  # and the timer asked the marks each time, with the lead as the window
+    assert {a for a, _ in asked} == {("rowc", "intermediate")}
+    assert [w for _, w in asked] == pytest.approx([5e-4] * len(asked))
 
 
 @pytest.fixture(scope="module")
