@@ -10,8 +10,15 @@ Phases (ROWC, method ``intermediate`` = SOTDA corners + ν = 0.5, water-jet wren
      frames on the same client transport, the two alternating in ten blocks; then the stream
      back to back. Goal: late ≤ 0.1 %, stream p99 ≤ 1.5 × the echo's p99, the server's compute
      per message paced ≤ 2 × back to back (the ``compute_us`` of the replies);
-  2. four such clients at once (one process each), the same goal per stream and for all;
-  3. one such client while 50,000-pose workspace jobs run back to back in the job pool;
+  2. four such clients at once (one process each), the same goal per stream and for all; the
+     four pass a barrier before every block, so their echo blocks run at the same time and so
+     do their stream blocks (the echo is measured beside three other echoes, the stream
+     beside three streams), and they send on a common tick grid, a quarter period apart
+     (``--phase2-ticks aligned``: all at once; ``free``: unsynchronised, each on its own
+     clock), each pinned to one CPU round robin (``--phase2-pinning``);
+  3. one such client while 50,000-pose workspace jobs run back to back in the job pool (two
+     submitted at a time by a client in its own process; the share of the stream's and of
+     the echo's blocks during which a job ran is printed);
   4. REST ``POST /distribute`` and ``GET /health``, 8 client processes each, alternating
      rounds: requests/s, p50 / p99, the server's and the clients' CPU per request (goal:
      /distribute ≥ 75 % of /health's requests/s, p99 ≤ 3 × p50).
@@ -31,7 +38,8 @@ the stream) on ``CDPR_STREAM_CPUS`` = the first CPU, the HTTP loop and the job w
 others (``CDPR_HTTP_CPUS``, ``CDPR_JOB_CPUS``), ``CDPR_STREAM_PREWARM_US=300``. The controller
 client of phases 1 and 3 runs on the stream CPU too (``--client-cpus``; it alternates with the
 server: it waits while the server answers), at SCHED_FIFO 40 (``--client-rt``) as a real-time
-controller would; the four clients of phase 2 float. ``--server-env CDPR_X=V`` adds or
+controller would, with its cyclic GC off while it measures; the four clients of phase 2 too,
+each pinned to one CPU. ``--server-env CDPR_X=V`` adds or
 (``CDPR_X=``) removes a server setting, for A/B runs of one option.
 ``--tuning none`` starts the server with the defaults (no pinning, no latency request) for
 comparison.
@@ -309,11 +317,12 @@ def covered(blocks: list[float], busy: list[tuple[float, float]]) -> float:
     return hit / total if total > 0 else 0.0
 
 
-def _job_client(url: str, n: int, stop: Any, out: Any, depth: int = 2) -> None:
+def _job_client(url: str, n: int, stop: Any, out: Any, running: Any, depth: int = 2) -> None:
     """Phase 3's job load, in its own process (a thread would share the controller client's
     GIL): ``n``³-pose workspace jobs, ``depth`` submitted at a time (the next one waits in the
     queue while one runs, so the pool never idles between jobs), each polled every 50 ms until
-    done, until ``stop``; the ones still queued then are cancelled. Puts ([(started,
+    done, until ``stop``; the ones still queued then are cancelled. Sets ``running`` once the
+    first job runs. Puts ([(started,
     finished)] of the finished jobs as the server recorded them, on CLOCK_MONOTONIC [s]; worker
     seconds of each) on ``out``."""
     from datetime import datetime  # noqa: PLC0415 - only here
@@ -332,7 +341,13 @@ def _job_client(url: str, n: int, stop: Any, out: Any, depth: int = 2) -> None:
             while len(pending) < depth:
                 pending.append(c.submit_workspace("rowc", include_points=False, region=region).id)
             last: list[Any] = []
-            res = c.wait_job(pending.pop(0), last.append, poll=0.05)
+
+            def seen(info: Any, last: list[Any] = last) -> None:
+                last.append(info)
+                if info.state == "running":
+                    running.set()
+
+            res = c.wait_job(pending.pop(0), seen, poll=0.05)
             info = last[-1]
             if info.started_at and info.finished_at:
                 spans.append((mono(info.started_at), mono(info.finished_at)))
@@ -755,11 +770,12 @@ def main() -> int:
             )
             stop: Any = ctx.Event() if args.job_client == "process" else threading.Event()
             box: Any = ctx.Queue() if args.job_client == "process" else queue.Queue()
+            running: Any = ctx.Event() if args.job_client == "process" else threading.Event()
             submitter: Any = (ctx.Process if args.job_client == "process" else threading.Thread)(
-                target=_job_client, args=(url, n, stop, box), daemon=True
+                target=_job_client, args=(url, n, stop, box, running), daemon=True
             )
             submitter.start()
-            time.sleep(1.0)
+            running.wait(timeout=300)  # the first job runs: the controller starts
             with Hiccups() as hic, pinned(client_cpus):
                 res = paired_round_trips(
                     (host, enc, cycles, args.rate, 10, args.client_rt, None, None)
