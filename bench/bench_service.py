@@ -300,6 +300,8 @@ def _paired(
                     out["compute"] += _compute_us(encoding, answers)
                     out["stream_starts"] += starts
                 out[name] += times
+        if barrier is not None:  # no client's back-to-back block beside another's paced one
+            barrier.wait(timeout=120)
         _, answers = frame_round_trips(
             transports["stream"], frames[: min(cycles, 2000)], rate_hz=0.0, warmup=0
         )

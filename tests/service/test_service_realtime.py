@@ -317,3 +317,35 @@ def test_cdpr_serve_realtime_fills_only_what_is_not_set(monkeypatch: pytest.Monk
     assert seen[-1].stream_port == 7001  # an explicit flag wins too
     assert main(["serve"]) == 0
     assert seen[-1].stream_port is None  # nothing of the profile without --realtime
+
+
+@linux_only
+def test_the_model_watch_thread_runs_just_below_a_realtime_stream_loop() -> None:
+    """Started from a SCHED_FIFO loop thread (priority 5), the watch thread re-reads at
+    SCHED_FIFO 4: an ordinary task cannot preempt it while it holds the interpreter's lock;
+    started from an ordinary thread, it stays ordinary."""
+    import threading
+
+    from service.stream.model_watch import ModelWatch
+
+    def watch_policy() -> tuple[int, int]:
+        seen: list[tuple[int, int]] = []
+        got = threading.Event()
+
+        def refresh(robot_id: str) -> None:
+            seen.append((os.sched_getscheduler(0), os.sched_getparam(0).sched_priority))
+            got.set()
+
+        watch = ModelWatch(refresh, 0.001)
+        with watch.watching("rowc"):
+            assert got.wait(30)
+        return seen[0]
+
+    def in_loop_thread() -> tuple[int, int]:
+        set_realtime_priority(5)  # as the stream loop's thread: FIFO with reset on fork
+        return watch_policy()
+
+    policy, priority = _in_fifo_thread(in_loop_thread)  # type: ignore[misc]
+    assert policy & ~os.SCHED_RESET_ON_FORK == os.SCHED_FIFO
+    assert priority == 4
+    assert watch_policy() == (os.SCHED_OTHER, 0)
