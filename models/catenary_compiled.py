@@ -139,6 +139,30 @@ def from_tension(
 
 
 @jit
+def anchor_angle_rate(H: Array, VB: Array, L: Array, w: Array, EA: Array, out: Array) -> None:
+    """dθ_B/dτ_B [rad/N] per cable at fixed ends into ``out`` (m,): how the tangent at the
+    anchor turns with the anchor tension (L free). The implicit function theorem on the ends
+    (x, z)(θ, L; τ) = const with :func:`from_tension`'s Jacobian ∂(x, z)/∂(θ, L) and
+    ∂(x, z)/∂τ = flexibility · (cos θ, sin θ); 0 where that Jacobian is singular."""
+    for i in range(H.size):
+        h, vb, Li, wi, EAi = H[i], VB[i], L[i], w[i], EA[i]
+        tau = math.hypot(h, vb)
+        ct, st = h / tau, vb / tau
+        fxx, fxz, fzz = flexibility(h, vb, Li, wi, EAi)
+        VA = vb + wi * Li
+        tA = math.hypot(h, VA)
+        a = -vb * fxx + h * fxz  # ∂x/∂θ
+        c = -vb * fxz + h * fzz  # ∂z/∂θ
+        b = h / EAi + h / tA  # ∂x/∂L
+        d = VA / EAi + VA / tA  # ∂z/∂L
+        p = fxx * ct + fxz * st  # ∂x/∂τ
+        q = fxz * ct + fzz * st  # ∂z/∂τ
+        det = a * d - b * c
+        r = -(d * p - b * q) / det if det != 0.0 else 0.0
+        out[i] = r if math.isfinite(r) else 0.0
+
+
+@jit
 def from_length(
     x: Array,
     z: Array,
@@ -256,6 +280,7 @@ def _hang(log_a: float, x: float, h: float, w: float) -> float:
 
 
 __all__ = [
+    "anchor_angle_rate",
     "asinh_term",
     "end",
     "flexibility",

@@ -42,6 +42,7 @@ import numpy as np
 import numpy.typing as npt
 
 from models import argcheck
+from models import catenary_compiled as _compiled
 from models.catenary import CableCatenaries, cable_planes, minimum_tension
 from models.drives import tension_to_torque
 from models.errors import InvalidInputError, UnsupportedError
@@ -78,6 +79,9 @@ HANG_MARGIN = 1.01
 NEWTON_BELOW = 0.1
 #: iteration bound of the tangent formulation (one evaluation of the method each)
 TANGENT_ITERATIONS = 30
+
+#: methods whose choice is the least-norm tensions (their first Jacobian follows the null space)
+MIN_NORM = frozenset({Method.QP_MIN_NORM})
 
 #: methods refused with sag, and why
 REFUSED: dict[Method, str] = {
@@ -288,18 +292,28 @@ def distribute_sag(
     evaluations = 0
     budget = EVALUATIONS_PER_CABLE * (robot.m + 2)  # evaluations of Φ
     last: list[CableCatenaries] = []  # the latest catenaries: Newton starts from them
+    # catenaries already solved, with the tensions they were solved at (reused, not re-solved)
+    solved: list[tuple[Array, CableCatenaries]] = []
+
+    def known(tau: Array) -> CableCatenaries | None:
+        for t_k, cc_k in solved:
+            if np.array_equal(t_k, tau):
+                return cc_k
+        return None
 
     def phi(tau: Array) -> tuple[Distribution | Choice, CableCatenaries] | None:
         nonlocal evaluations
         evaluations += 1
         if not np.all(np.isfinite(tau)):
             return None
-        cc = planes.catenaries(np.clip(tau, lo, hi), last[0] if last else None)
+        t_in = np.clip(tau, lo, hi)
+        cc = planes.catenaries(t_in, last[0] if last else None)
         if not cc.converged and last:  # a far start: again from the straight cable
-            cc = planes.catenaries(np.clip(tau, lo, hi))
+            cc = planes.catenaries(t_in)
         if not cc.converged:
             return None
         last[:] = [cc]
+        solved[:] = [(t_in, cc)]
         W = robot.rows_of(cc.wrench_matrix, axis=-2)
         lo_e, hi_e = _bounds(cc, lo, hi)
         if meth is Method.BARYCENTER and full_rank and full_rank[0]:
@@ -327,9 +341,11 @@ def distribute_sag(
         rho = g / g_before if 0.0 < g_before < float("inf") else 1.0
         if nxt is None or not (rho < 0.5 and rho * g / (1.0 - rho) <= tol):
             return False
-        cc_n = planes.catenaries(np.clip(nxt, lo, hi), cc_t)
+        t_n = np.clip(nxt, lo, hi)
+        cc_n = planes.catenaries(t_n, cc_t)
         if not cc_n.converged:
             return False
+        solved.append((t_n, cc_n))
         r = robot.rows_of(cc_n.wrench_matrix, axis=-2) @ cc_n.catenary.tension_anchor + w
         return float(np.abs(r).max()) <= tolerance * w_scale
 
@@ -337,7 +353,8 @@ def distribute_sag(
         """Φ(τ) by the method's full path (its status, figures and message)."""
         nonlocal evaluations
         evaluations += 1
-        cc_k = planes.catenaries(np.clip(tau, lo, hi), start)
+        t_in = np.clip(tau, lo, hi)
+        cc_k = known(t_in) or planes.catenaries(t_in, start)
         if not cc_k.converged:
             return None
         lo_e, hi_e = _bounds(cc_k, lo, hi)
@@ -389,7 +406,9 @@ def distribute_sag(
     it = 0
     # Jacobian of G (m, m): −I at first (the plain pass), Broyden updates at each step; forward
     # differences when a step does not decrease ‖G‖
-    J: Array | None = -np.eye(robot.m)
+    J: Array | None = (
+        -np.eye(robot.m) if converged else _initial_jacobian(robot, d, cc, lo, hi, meth in MIN_NORM)
+    )
     while not converged and it < max_iterations and evaluations < budget:
         it += 1
         best: tuple[float, Array, Distribution | Choice, CableCatenaries, Array] | None = None
@@ -406,8 +425,15 @@ def distribute_sag(
                     n_try = float(np.abs(G_try).max())
                     if n_try < g_norm:
                         dt = t_try - t
-                        J = J + np.outer(G_try - G - J @ dt, dt) / float(dt @ dt)
                         converged = settled(n_try, t_try, g_norm, t_try + G_try, nxt[1])
+                        # least norm: the catenaries' Jacobian at the new τ (Newton); else
+                        # Broyden's rank-one update
+                        if not converged:
+                            J = (
+                                _initial_jacobian(robot, nxt[0], nxt[1], lo, hi, True)
+                                if meth in MIN_NORM
+                                else J + np.outer(G_try - G - J @ dt, dt) / float(dt @ dt)
+                            )
                         g_norm, t, d, cc, G = n_try, t_try, nxt[0], nxt[1], G_try
                         continue
             J = None  # no progress: plain and damped passes, a fresh Jacobian
@@ -458,8 +484,9 @@ def distribute_sag(
         d = full
     # the answer: Φ's choice at the last τ, with its own catenaries
     tau = _clipped(d, lo, hi) if d.feasible else d.tensions
+    t_fin = np.clip(tau, lo, hi)
     cc_final = (
-        planes.catenaries(np.clip(tau, lo, hi), cc) if np.all(np.isfinite(tau)) else None
+        (known(t_fin) or planes.catenaries(t_fin, cc)) if np.all(np.isfinite(tau)) else None
     )  # the catenaries only: Φ's choice there is not needed
     if cc_final is None or not cc_final.converged:
         return _no_catenary(robot, meth, W0, w, tau, lo, hi, it, evaluations)
@@ -561,6 +588,65 @@ def _clipped(d: Distribution | Choice, lo: Array, hi: Array) -> Array:
     """Φ's tensions (m,) [N] within [lo, hi] (the candidate of an answer outside the bounds
     is only a diagnosis; the iteration goes on inside them), t_min where not finite."""
     return np.clip(np.where(np.isfinite(d.tensions), d.tensions, lo), lo, hi)
+
+
+def _initial_jacobian(
+    robot: Robot,
+    d: Distribution | Choice,
+    cc: CableCatenaries,
+    lo: Array,
+    hi: Array,
+    min_norm: bool,
+) -> Array:
+    """A first Jacobian (m, m) of G(τ) = Φ(τ) − τ from the catenaries alone (no evaluation of
+    the method): Φ balances the platform, W(τ) Φ(τ) = −w, so W ∂Φ/∂τ = −C diag(Φ) with C's
+    column j the change of cable j's wrench column with its own tension (the tangent's turn
+    dθ_B/dτ_B, :func:`models.catenary_compiled.anchor_angle_rate`); ∂Φ is its least-norm
+    solution over the cables off their bounds, 0 on the others, and for a least-norm method
+    (``min_norm``) also the move of Φ's null-space part that keeps it in W's row space (then
+    it is the exact Jacobian while the active bounds stay). −I (the plain pass) when that is
+    not defined."""
+    c = cc.catenary
+    m = c.horizontal.size
+    eye = np.eye(m)
+    phi_t = _clipped(d, lo, hi)
+    rate = np.empty(m)  # dθ_B/dτ_B (m,) [rad/N]
+    _compiled.anchor_angle_rate(
+        c.horizontal, c.vertical_anchor, c.unstrained_length, c.weight, c.axial_rigidity, rate
+    )
+    # the anchor's unit vector u = cos θ e_h + sin θ e_z turns by (−sin θ e_h + cos θ e_z) dθ
+    tau = c.tension_anchor
+    du = (
+        (-c.vertical_anchor / tau)[:, None] * cc.horizontal_axes
+        + (c.horizontal / tau)[:, None] * cc.vertical_axis
+    ) * rate[:, None]
+    b = cc.anchors
+    C = np.empty((6, m))  # C's column j: [du_j ; (R b_j) × du_j], as the wrench matrix's
+    C[:3] = du.T
+    C[3] = b[:, 1] * du[:, 2] - b[:, 2] * du[:, 1]
+    C[4] = b[:, 2] * du[:, 0] - b[:, 0] * du[:, 2]
+    C[5] = b[:, 0] * du[:, 1] - b[:, 1] * du[:, 0]
+    C = robot.rows_of(C, axis=-2)
+    W = robot.rows_of(cc.wrench_matrix, axis=-2)
+    lo_e, hi_e = _bounds(cc, lo, hi)
+    gap = 1e-9 * np.maximum(1.0, np.abs(phi_t))
+    free = (phi_t > lo_e + gap) & (phi_t < hi_e - gap)
+    if int(free.sum()) < W.shape[0]:
+        return -eye
+    J_phi = np.zeros((m, m))
+    W_f = W[:, free]
+    try:  # W_f⁺ = W_fᵀ (W_f W_fᵀ)⁻¹: W_f (dof, k) has full rank dof like the straight W
+        pinv = np.linalg.solve(W_f @ W_f.T, W_f).T
+    except np.linalg.LinAlgError:
+        return -eye
+    J_phi[free] = -pinv @ (C * phi_t)
+    if min_norm:  # Φ_f = W_fᵀ z stays in W_f's row space: its null-space part moves too
+        z = pinv.T @ phi_t[free]
+        null = np.eye(W_f.shape[1]) - pinv @ W_f
+        idx = np.flatnonzero(free)
+        J_phi[np.ix_(free, idx)] += null * (C[:, idx].T @ z)
+    J = J_phi - eye
+    return J if np.all(np.isfinite(J)) else -eye
 
 
 def _newton_step(
