@@ -1,14 +1,16 @@
 """Benchmark of the catenary cable model against the straight one, in the same run.
 
-Run: .venv/bin/python bench/bench_catenary.py [--survey]
+Run: .venv/bin/python bench/bench_catenary.py [--calls] [--survey]
 Prints, for ROMP and camera4 at their home pose: the per-call time of ``distribute`` with
 straight cables (the reference path, no compiled kernel, and the default path) and of
 ``distribute_sag`` with catenaries, their ratio (aim ≤ 10× the reference path) from the
-medians and from the fastest calls (the second is steadier on a loaded machine), the
-fixed point's iterations and evaluations, the per-call time of the m catenaries alone, and
-a workspace slice (6 × 6 on ROMP at z = 1 m, 7 × 5 on camera4 at z = 20 m) with and without
-sag: the time ratio and the feasible shares. ``--survey``: the statuses of every method that
-applies over 60 camera4 poses (three 5 × 4 slices) and the formulation that settled them.
+medians, from the fastest calls and from the median CPU times (the last two are steadier on
+a loaded machine: time spent preempted by other processes does not count in CPU time), the
+fixed point's iterations and evaluations, the per-call time of the m catenaries alone, and a
+workspace slice (6 × 6 on ROMP at z = 1 m, 7 × 5 on camera4 at z = 20 m) with and without
+sag: the time ratio and the feasible shares (``--calls``: the per-call figures only).
+``--survey``: the statuses of every method that applies over 60 camera4 poses (three 5 × 4
+slices) and the formulation that settled them.
 """
 
 from __future__ import annotations
@@ -40,6 +42,18 @@ def per_call(fn: Callable[[], object], repeat: int = REPEAT) -> tuple[float, flo
     return float(np.median(times)), float(np.min(times))
 
 
+def cpu_per_call(fn: Callable[[], object], repeat: int = REPEAT) -> float:
+    """Median CPU time of one call [s] (the process's own, so time spent preempted on a loaded
+    machine does not count) over ``repeat`` calls after one warm-up."""
+    fn()
+    times = []
+    for _ in range(repeat):
+        t0 = time.process_time()
+        fn()
+        times.append(time.process_time() - t0)
+    return float(np.median(times))
+
+
 def survey() -> None:
     """Statuses and formulations of every applicable method over 60 camera4 poses."""
     from collections import Counter
@@ -63,7 +77,7 @@ def survey() -> None:
         print(f"camera4 {meth.value:24s} {dict(statuses)} formulation {dict(forms)}")
 
 
-def main() -> None:
+def main(calls_only: bool = False) -> None:
     for name in ("romp", "camera4"):
         robot = sagging_preset(name)
         X = robot.home_pose
@@ -76,17 +90,24 @@ def main() -> None:
             t_def, _f = per_call(partial(distribute, robot, X, method=method, model=model))
             s = distribute_sag(robot, X, method=method)
             t_sag, f_sag = per_call(partial(distribute_sag, robot, X, method=method))
+            c_ref = cpu_per_call(
+                partial(distribute, robot, X, method=method, model=model, context=ref_ctx)
+            )
+            c_sag = cpu_per_call(partial(distribute_sag, robot, X, method=method))
             print(
                 f"{name:8s} {method:12s} straight {t_ref * 1e3:6.2f} ms (reference path), "
                 f"{t_def * 1e3:6.2f} ms (default); catenary {t_sag * 1e3:6.2f} ms: "
                 f"{t_sag / t_ref:5.1f}x the reference path (fastest calls "
-                f"{f_sag * 1e3:.2f} / {f_ref * 1e3:.2f} ms: {f_sag / f_ref:4.1f}x); "
+                f"{f_sag * 1e3:.2f} / {f_ref * 1e3:.2f} ms: {f_sag / f_ref:4.1f}x; CPU time "
+                f"{c_sag * 1e3:.2f} / {c_ref * 1e3:.2f} ms: {c_sag / c_ref:4.1f}x); "
                 f"{s.iterations} iterations, {s.evaluations} evaluations, "
                 f"{s.distribution.status.value}"
             )
         t = np.asarray(s.distribution.tensions)
         t_cat, _f = per_call(partial(cable_catenaries, robot, X, t, model))
         print(f"{name:8s} {robot.m} catenaries from their tensions: {t_cat * 1e6:7.1f} µs")
+        if calls_only:
+            continue
         z, shape = (1.0, (6, 6)) if name == "romp" else (20.0, (7, 5))
         spec = slice_points(robot, "z", z, shape, inset=0.0 if name == "romp" else 1.0)
         t0 = time.perf_counter()
@@ -106,6 +127,6 @@ def main() -> None:
 if __name__ == "__main__":
     import sys
 
-    main()
+    main(calls_only="--calls" in sys.argv[1:])
     if "--survey" in sys.argv[1:]:
         survey()

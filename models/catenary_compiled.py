@@ -145,21 +145,46 @@ def anchor_angle_rate(H: Array, VB: Array, L: Array, w: Array, EA: Array, out: A
     (x, z)(θ, L; τ) = const with :func:`from_tension`'s Jacobian ∂(x, z)/∂(θ, L) and
     ∂(x, z)/∂τ = flexibility · (cos θ, sin θ); 0 where that Jacobian is singular."""
     for i in range(H.size):
-        h, vb, Li, wi, EAi = H[i], VB[i], L[i], w[i], EA[i]
-        tau = math.hypot(h, vb)
-        ct, st = h / tau, vb / tau
-        fxx, fxz, fzz = flexibility(h, vb, Li, wi, EAi)
-        VA = vb + wi * Li
-        tA = math.hypot(h, VA)
-        a = -vb * fxx + h * fxz  # ∂x/∂θ
-        c = -vb * fxz + h * fzz  # ∂z/∂θ
-        b = h / EAi + h / tA  # ∂x/∂L
-        d = VA / EAi + VA / tA  # ∂z/∂L
-        p = fxx * ct + fxz * st  # ∂x/∂τ
-        q = fxz * ct + fzz * st  # ∂z/∂τ
-        det = a * d - b * c
-        r = -(d * p - b * q) / det if det != 0.0 else 0.0
-        out[i] = r if math.isfinite(r) else 0.0
+        out[i] = _angle_rate(H[i], VB[i], L[i], w[i], EA[i])
+
+
+@jit
+def wrench_column_rate(
+    H: Array, VB: Array, L: Array, w: Array, EA: Array, e_h: Array, e_z: Array, b: Array, out: Array
+) -> None:
+    """d/dτ_B,i of the wrench matrix's column i, [u_i ; b_i × u_i] [1/N], into ``out`` (6, m):
+    u = cos θ e_h + sin θ e_z turns by (−sin θ e_h + cos θ e_z) dθ_B/dτ_B
+    (:func:`anchor_angle_rate`); e_h (m, 3), e_z (3,), b = R b_i (m, 3) [m]."""
+    for i in range(H.size):
+        r = _angle_rate(H[i], VB[i], L[i], w[i], EA[i])
+        tau = math.hypot(H[i], VB[i])
+        s_, c_ = -VB[i] / tau * r, H[i] / tau * r
+        u0 = s_ * e_h[i, 0] + c_ * e_z[0]
+        u1 = s_ * e_h[i, 1] + c_ * e_z[1]
+        u2 = s_ * e_h[i, 2] + c_ * e_z[2]
+        out[0, i], out[1, i], out[2, i] = u0, u1, u2
+        out[3, i] = b[i, 1] * u2 - b[i, 2] * u1
+        out[4, i] = b[i, 2] * u0 - b[i, 0] * u2
+        out[5, i] = b[i, 0] * u1 - b[i, 1] * u0
+
+
+@jit
+def _angle_rate(h: float, vb: float, Li: float, wi: float, EAi: float) -> float:
+    """dθ_B/dτ_B [rad/N] of one cable (:func:`anchor_angle_rate`)."""
+    tau = math.hypot(h, vb)
+    ct, st = h / tau, vb / tau
+    fxx, fxz, fzz = flexibility(h, vb, Li, wi, EAi)
+    VA = vb + wi * Li
+    tA = math.hypot(h, VA)
+    a = -vb * fxx + h * fxz  # ∂x/∂θ
+    c = -vb * fxz + h * fzz  # ∂z/∂θ
+    b = h / EAi + h / tA  # ∂x/∂L
+    d = VA / EAi + VA / tA  # ∂z/∂L
+    p = fxx * ct + fxz * st  # ∂x/∂τ
+    q = fxz * ct + fzz * st  # ∂z/∂τ
+    det = a * d - b * c
+    r = -(d * p - b * q) / det if det != 0.0 else 0.0
+    return r if math.isfinite(r) else 0.0
 
 
 @jit
@@ -288,4 +313,5 @@ __all__ = [
     "from_tension",
     "mid_span_sag",
     "minimum_tension",
+    "wrench_column_rate",
 ]

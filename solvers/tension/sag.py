@@ -601,7 +601,7 @@ def _initial_jacobian(
     """A first Jacobian (m, m) of G(τ) = Φ(τ) − τ from the catenaries alone (no evaluation of
     the method): Φ balances the platform, W(τ) Φ(τ) = −w, so W ∂Φ/∂τ = −C diag(Φ) with C's
     column j the change of cable j's wrench column with its own tension (the tangent's turn
-    dθ_B/dτ_B, :func:`models.catenary_compiled.anchor_angle_rate`); ∂Φ is its least-norm
+    dθ_B/dτ_B, :func:`models.catenary_compiled.wrench_column_rate`); ∂Φ is its least-norm
     solution over the cables off their bounds, 0 on the others, and for a least-norm method
     (``min_norm``) also the move of Φ's null-space part that keeps it in W's row space (then
     it is the exact Jacobian while the active bounds stay). −I (the plain pass) when that is
@@ -610,22 +610,18 @@ def _initial_jacobian(
     m = c.horizontal.size
     eye = np.eye(m)
     phi_t = _clipped(d, lo, hi)
-    rate = np.empty(m)  # dθ_B/dτ_B (m,) [rad/N]
-    _compiled.anchor_angle_rate(
-        c.horizontal, c.vertical_anchor, c.unstrained_length, c.weight, c.axial_rigidity, rate
+    C = np.empty((6, m))  # C's column j: d/dτ_j of [u_j ; (R b_j) × u_j]
+    _compiled.wrench_column_rate(
+        c.horizontal,
+        c.vertical_anchor,
+        c.unstrained_length,
+        c.weight,
+        c.axial_rigidity,
+        cc.horizontal_axes,
+        cc.vertical_axis,
+        cc.anchors,
+        C,
     )
-    # the anchor's unit vector u = cos θ e_h + sin θ e_z turns by (−sin θ e_h + cos θ e_z) dθ
-    tau = c.tension_anchor
-    du = (
-        (-c.vertical_anchor / tau)[:, None] * cc.horizontal_axes
-        + (c.horizontal / tau)[:, None] * cc.vertical_axis
-    ) * rate[:, None]
-    b = cc.anchors
-    C = np.empty((6, m))  # C's column j: [du_j ; (R b_j) × du_j], as the wrench matrix's
-    C[:3] = du.T
-    C[3] = b[:, 1] * du[:, 2] - b[:, 2] * du[:, 1]
-    C[4] = b[:, 2] * du[:, 0] - b[:, 0] * du[:, 2]
-    C[5] = b[:, 0] * du[:, 1] - b[:, 1] * du[:, 0]
     C = robot.rows_of(C, axis=-2)
     W = robot.rows_of(cc.wrench_matrix, axis=-2)
     lo_e, hi_e = _bounds(cc, lo, hi)

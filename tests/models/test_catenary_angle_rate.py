@@ -40,3 +40,33 @@ def test_anchor_angle_rate_matches_central_differences() -> None:
 def test_anchor_angle_rate_vanishes_without_weight() -> None:
     rate = _rate(np.array([5.0]), np.array([2.0]), np.array([100.0]), np.array([1e-12]), 1e5)
     assert abs(rate[0]) < 1e-12
+
+
+def test_wrench_column_rate_matches_central_differences() -> None:
+    from models.catenary import cable_planes
+    from models.presets import sagging_preset
+
+    robot = sagging_preset("camera4")
+    X = np.asarray(robot.home_pose, dtype=float) + np.array([7.0, -4.0, 3.0, 0.0, 0.0, 0.0])
+    planes = cable_planes(robot, X, robot.own_model)
+    tau = np.array([260.0, 300.0, 240.0, 280.0])
+    cc = planes.catenaries(tau)
+    c = cc.catenary
+    out = np.empty((6, robot.m))
+    compiled.wrench_column_rate(
+        c.horizontal,
+        c.vertical_anchor,
+        c.unstrained_length,
+        c.weight,
+        c.axial_rigidity,
+        cc.horizontal_axes,
+        cc.vertical_axis,
+        cc.anchors,
+        out,
+    )
+    h = 1e-4 * tau
+    fd = (planes.catenaries(tau + h).wrench_matrix - planes.catenaries(tau - h).wrench_matrix) / (
+        2 * h
+    )
+    assert np.abs(out).max() > 1e-5  # the tangents of camera4's cables do turn
+    np.testing.assert_allclose(out, fd, rtol=1e-6, atol=1e-9 * np.abs(fd).max())
