@@ -77,6 +77,9 @@ TOLERANCE = 1e-10
 HANG_MARGIN = 1.01
 #: a pass that shrinks ‖Φ(τ) − τ‖ by less than this factor is followed by a Newton step
 NEWTON_BELOW = 0.1
+#: least-norm methods: a step that shrinks ‖Φ(τ) − τ‖ by less than this factor is followed by
+#: the catenaries' Jacobian at the new τ, a faster one by Broyden's update of the last
+JACOBIAN_ABOVE = 1e-2
 #: iteration bound of the tangent formulation (one evaluation of the method each)
 TANGENT_ITERATIONS = 30
 
@@ -426,12 +429,12 @@ def distribute_sag(
                     if n_try < g_norm:
                         dt = t_try - t
                         converged = settled(n_try, t_try, g_norm, t_try + G_try, nxt[1])
-                        # least norm: the catenaries' Jacobian at the new τ (Newton); else
-                        # Broyden's rank-one update
+                        # least norm, far from the answer: the catenaries' Jacobian at the new
+                        # τ (Newton); else Broyden's rank-one update
                         if not converged:
                             J = (
                                 _initial_jacobian(robot, nxt[0], nxt[1], lo, hi, True)
-                                if meth in MIN_NORM
+                                if meth in MIN_NORM and n_try > JACOBIAN_ABOVE * g_norm
                                 else J + np.outer(G_try - G - J @ dt, dt) / float(dt @ dt)
                             )
                         g_norm, t, d, cc, G = n_try, t_try, nxt[0], nxt[1], G_try
