@@ -14,7 +14,8 @@ fixed W; with sag the answer is the fixed point
     τ = Φ(τ) = D(W(τ), w, [t_min + max(0, τ_B − τ_A), t_max − max(0, τ_A − τ_B)]),
 
 which :func:`distribute_sag` finds from the straight cables' answer by quasi-Newton steps
-from the catenaries' own Jacobian (``_initial_jacobian``), fixed-point passes, and a Newton step on G(τ) = Φ(τ) − τ whenever a pass contracts by less than
+from the catenaries' own Jacobian (``_initial_jacobian``), fixed-point passes, and a Newton
+step on G(τ) = Φ(τ) − τ whenever a pass contracts by less than
 :data:`NEWTON_BELOW` (its Jacobian by forward differences, m more evaluations of Φ, then
 kept and corrected by Broyden's rank-one update at each further step while ‖G‖ decreases),
 and damped passes when nothing decreases ‖G‖. At most ``max_iterations`` passes and
