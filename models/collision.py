@@ -37,9 +37,13 @@ holds the geometry itself. Bounds: ``MAX_MESH_BYTES`` per file, ``MAX_MESH_VERTI
 **End exclusion rule.** A cable is attached to the platform at its anchor, which lies on the
 platform's shape: measured against the platform the cable would always touch it. The first
 ``end_exclusion`` metres of a cable from its own anchor are therefore not checked against the
-platform; likewise two cables that share an exit point or an anchor point are compared without
-the first ``end_exclusion`` metres from the shared point. Everything else (the rest of the
-cable, every other pair, every obstacle) is checked in full.
+platform. Two cables that share an exit point or an anchor point (a point-mass ring, a common
+eyelet) overlap by construction near it: straight cables of radii r_i, r_j at an angle θ there
+are closer than r_i + r_j out to s* = (r_i + r_j) / (2 sin(θ/2)) along each. They are compared
+without their first s* + ``end_exclusion`` metres from the shared point; when that reaches the
+shorter cable's length they lie along each other and are compared without the first
+``end_exclusion`` metres only (an interference). Everything else (the rest of the cable, every
+other pair, every obstacle) is checked in full.
 """
 
 from __future__ import annotations

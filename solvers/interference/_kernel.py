@@ -409,8 +409,9 @@ def pose_clearances(
         c = 0
         for i in range(m):
             for j in range(i + 1, m):
-                _cable_ends(E, Bw, n, i, shared[i, j], excl, seg)
-                _cable_ends(E, Bw, n, j, shared[i, j], excl, seg2)
+                cut = pair_exclusion(E, Bw, n, i, j, shared[i, j], excl, radius[i] + radius[j])
+                _cable_ends(E, Bw, n, i, shared[i, j], cut, seg)
+                _cable_ends(E, Bw, n, j, shared[i, j], cut, seg2)
                 dist = segment_segment(seg[0], seg[1], seg2[0], seg2[1], w)
                 out[n, c] = dist - radius[i] - radius[j]
                 wit[n, c] = w
@@ -516,6 +517,37 @@ def _point_segment(x: Any, seg: Any) -> float:
     t = min(max((rx * dx + ry * dy + rz * dz) / dd, 0.0), 1.0) if dd > 0.0 else 0.0
     ex, ey, ez = rx - t * dx, ry - t * dy, rz - t * dz
     return math.sqrt(ex * ex + ey * ey + ez * ez)
+
+
+@jit
+def pair_exclusion(
+    E: Any, Bw: Any, n: int, i: int, j: int, shared: int, excl: float, rsum: float
+) -> float:
+    """The length [m] of cables i and j not compared with each other from their shared end
+    (``models.collision``'s rule): ``excl`` beyond the convergence zone, where two straight
+    cables tied at one point overlap by construction: out to s* = (r_i + r_j) / (2 sin(θ/2))
+    along each (θ the angle between them at that point; the chord between the points at s* is
+    r_i + r_j). When s* + excl reaches the shorter cable's length the cables lie along each
+    other, and they are compared from ``excl`` (an interference). 0 when no end is shared."""
+    if shared == 0:
+        return 0.0
+    if shared == 1:  # the exit point is shared: directions towards the anchors
+        ux, uy, uz = Bw[n, i, 0] - E[n, i, 0], Bw[n, i, 1] - E[n, i, 1], Bw[n, i, 2] - E[n, i, 2]
+        vx, vy, vz = Bw[n, j, 0] - E[n, j, 0], Bw[n, j, 1] - E[n, j, 1], Bw[n, j, 2] - E[n, j, 2]
+    else:  # the anchor is shared: directions towards the exits
+        ux, uy, uz = E[n, i, 0] - Bw[n, i, 0], E[n, i, 1] - Bw[n, i, 1], E[n, i, 2] - Bw[n, i, 2]
+        vx, vy, vz = E[n, j, 0] - Bw[n, j, 0], E[n, j, 1] - Bw[n, j, 1], E[n, j, 2] - Bw[n, j, 2]
+    li = math.sqrt(ux * ux + uy * uy + uz * uz)
+    lj = math.sqrt(vx * vx + vy * vy + vz * vz)
+    if li == 0.0 or lj == 0.0:
+        return excl
+    # sin(θ/2) = |u/|u| − v/|v|| / 2, without the cancellation of (1 − cos θ) / 2
+    dx, dy, dz = ux / li - vx / lj, uy / li - vy / lj, uz / li - vz / lj
+    half_sin = 0.5 * math.sqrt(dx * dx + dy * dy + dz * dz)
+    if half_sin == 0.0:
+        return excl
+    cut = excl + rsum / (2.0 * half_sin)
+    return cut if cut < min(li, lj) else excl
 
 
 @jit

@@ -45,6 +45,7 @@ from solvers.interference._kernel import (
     _point_segment,
     _support,
     jit,
+    pair_exclusion,
     segment_segment,
 )
 
@@ -408,8 +409,9 @@ def worst_clearances(
                         E[0, j, 0], E[0, j, 1], E[0, j, 2], B[0, j, 0], B[0, j, 1], B[0, j, 2],
                     )  # fmt: skip
                 else:
-                    _cable_ends(E, B, 0, i, shared[i, j], excl, seg)
-                    _cable_ends(E, B, 0, j, shared[i, j], excl, seg2)
+                    cut = pair_exclusion(E, B, 0, i, j, shared[i, j], excl, radius[i] + radius[j])
+                    _cable_ends(E, B, 0, i, shared[i, j], cut, seg)
+                    _cable_ends(E, B, 0, j, shared[i, j], cut, seg2)
                     dist = segment_segment(seg[0], seg[1], seg2[0], seg2[1], w)
                 v = dist - radius[i] - radius[j]
                 if v < best:

@@ -81,9 +81,9 @@ def test_sync_map_layers_equal_the_clearance_route(client: TestClient, cell: str
     assert j["feasible_and_clear_fraction"] == pytest.approx(np.mean(j["feasible_and_clear"]))
     for got, exact in zip(j["worst_clearance"], worst):
         if exact < MARGIN:
-            assert got == exact  # exact below the margin
+            assert got == pytest.approx(exact, rel=0, abs=1e-9)  # exact below the margin
         else:
-            assert MARGIN <= got <= exact + 1e-15  # a lower bound above it
+            assert MARGIN <= got <= exact + 1e-9  # a lower bound above it
     # off by default: the same map, no layer fields
     plain = client.post(f"{API}/{cell}/workspace", json={"region": SLICE, "orientations": [YAW]})
     p = plain.json()

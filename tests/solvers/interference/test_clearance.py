@@ -4,6 +4,7 @@ QP/SOCP between the convex solids, dense sampling on both, and closed-form refer
 from __future__ import annotations
 
 import json
+import math
 import warnings
 from dataclasses import replace
 from typing import Any
@@ -287,11 +288,25 @@ def test_every_pair_against_the_cone_program(name: str) -> None:
     rad = r.cable_diameters / 2
     parts = [p.transformed(R, X[:3]) for p in r.collision_parts]
 
-    def trim(i: int, at: str) -> ConvexShape:
+    def trim(i: int, at: str, cut: float | None = None) -> ConvexShape:
+        cut = r.end_exclusion if cut is None else cut
         u = (E[i] - B[i]) / np.linalg.norm(E[i] - B[i])
         if at == "anchor":
-            return seg(E[i], B[i] + min(r.end_exclusion, np.linalg.norm(E[i] - B[i])) * u)
-        return seg(E[i] - r.end_exclusion * u, B[i])
+            return seg(E[i], B[i] + min(cut, np.linalg.norm(E[i] - B[i])) * u)
+        return seg(E[i] - cut * u, B[i])
+
+    def convergence_cut(i: int, j: int, at: str) -> float:
+        """The rule of models.collision, from the angle at the shared end (arccos form)."""
+        o = E if at == "exit" else B
+        far = B if at == "exit" else E
+        u, v = far[i] - o[i], far[j] - o[j]
+        cos = float(u @ v / (np.linalg.norm(u) * np.linalg.norm(v)))
+        theta = math.acos(min(1.0, max(-1.0, cos)))
+        if theta == 0.0:
+            return r.end_exclusion
+        cut = r.end_exclusion + (rad[i] + rad[j]) / (2 * math.sin(theta / 2))
+        shorter = min(np.linalg.norm(u), np.linalg.norm(v))
+        return cut if cut < shorter else r.end_exclusion
 
     shared = {1: "exit", 2: "anchor"}
     from solvers.interference import shared_ends
@@ -301,8 +316,9 @@ def test_every_pair_against_the_cone_program(name: str) -> None:
         if p.kind == "cable_cable":
             i, j = p.cables
             at = shared.get(int(sh[i, j]))
-            a = trim(i, at) if at else seg(E[i], B[i])
-            b = trim(j, at) if at else seg(E[j], B[j])
+            cut = convergence_cut(i, j, at) if at else None
+            a = trim(i, at, cut) if at else seg(E[i], B[i])
+            b = trim(j, at, cut) if at else seg(E[j], B[j])
             ref = qp_distance(a, b) - rad[i] - rad[j]
         elif p.kind == "cable_platform":
             (i,) = p.cables

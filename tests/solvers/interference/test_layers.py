@@ -64,8 +64,10 @@ def test_slice_layer_equals_clearances_pose_by_pose() -> None:
     assert 0 < wmap.clear.sum() < spec.n  # both verdicts occur
     np.testing.assert_array_equal(wmap.feasible_and_clear, wmap.feasible & wmap.clear)
     below = exact.worst < MARGIN
-    np.testing.assert_array_equal(wmap.worst_clearance[below], exact.worst[below])
-    assert np.all(wmap.worst_clearance <= exact.worst + 1e-15)
+    # the compiled worst-clearance call agrees with the pairwise kernel to the 1e-9 m of the
+    # exact distances (its GJK starts elsewhere), not bit for bit
+    np.testing.assert_allclose(wmap.worst_clearance[below], exact.worst[below], rtol=0, atol=1e-9)
+    assert np.all(wmap.worst_clearance <= exact.worst + 1e-9)
     assert np.all(wmap.worst_clearance[~below] >= MARGIN)
     # the domain's interference_map gives the same layers
     _, layers = interference_map(robot, spec, margin=MARGIN, model="II")
@@ -107,7 +109,7 @@ def test_orientations_fold_every_or_one(mode: str) -> None:
     best = worst.min(axis=0) if mode == "all" else worst.max(axis=0)
     below = best < MARGIN
     assert wmap.worst_clearance is not None
-    np.testing.assert_array_equal(wmap.worst_clearance[below], best[below])
+    np.testing.assert_allclose(wmap.worst_clearance[below], best[below], rtol=0, atol=1e-9)
     assert not clear_k[0].any()  # zero orientation: the crossing pairs meet everywhere
     assert wmap.clear is not None
     assert wmap.feasible_and_clear is not None
