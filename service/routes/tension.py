@@ -47,6 +47,7 @@ from service.convert import (
 from service.deps import RobotDep, RobotIdPath, StateDep, active_record, requires
 from service.errors import current_request_id, is_solver_failure
 from service.registry import RobotRecord
+from service.routes.lean_route import JsonBodyRoute
 from service.settings import STREAM_METHODS
 from service.state import AppState
 from solvers.tension import Distribution, DistributionContext, Polygon, distribute
@@ -213,18 +214,14 @@ DISTRIBUTE_DESCRIPTION = (
 )
 
 
-@router.post(
-    "/distribute",
-    response_model=DistributionResponse,
-    summary="Tension distribution (all methods); infeasible is 200 with a status",
-    description=DISTRIBUTE_DESCRIPTION,
-)
 async def distribute_route(
     body: DistributionRequest, robot_id: RobotIdPath, request: Request, response: Response
 ) -> Response:
     """The busiest route, kept lean (profile: docs/service.md): no sub-dependencies (FastAPI's
     resolution of each costs about what the solve does; :func:`active_record` is what
-    ``RobotDep`` does). The methods with a bounded per-call cost (those the stream serves, tens
+    ``RobotDep`` does), and a :class:`JsonBodyRoute`: a JSON body is validated once from its
+    bytes and this function called directly, anything else goes through FastAPI's handler
+    (its 422s unchanged). The methods with a bounded per-call cost (those the stream serves, tens
     of µs) are solved on the event loop: a thread-pool hop (and FastAPI's second one, to
     validate a sync route's answer) would cost more than the solve; the others go to the thread
     pool. The validated answer is sent as its JSON bytes (FastAPI would validate it again).
@@ -240,6 +237,19 @@ async def distribute_route(
         headers=response.headers,
         media_type="application/json",
     )
+
+
+# the lean route class: the body validated once from its bytes, the endpoint called directly
+# (service/routes/lean_route.py); bad input still gets FastAPI's own 422
+router.add_api_route(
+    "/distribute",
+    distribute_route,
+    methods=["POST"],
+    response_model=DistributionResponse,
+    summary="Tension distribution (all methods); infeasible is 200 with a status",
+    description=DISTRIBUTE_DESCRIPTION,
+    route_class_override=JsonBodyRoute,
+)
 
 
 def _distribute(
