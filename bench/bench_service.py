@@ -638,8 +638,19 @@ def main() -> int:
                 d[0].extra["requests_per_s"] / h[0].extra["requests_per_s"]
                 for h, d in zip(runs["health"], runs["distribute"], strict=True)
             ]
+            # server and clients share the CPUs: when they are the bottleneck, the share is the
+            # ratio of the total CPU per request (server + clients) of the two routes
+            cpu_shares = [
+                (h[1] + h[2]) / (d[1] + d[2])
+                for h, d in zip(runs["health"], runs["distribute"], strict=True)
+            ]
             st = runs["distribute"][-1][0]
             tail = st.p99_us / st.p50_us
+            print(
+                "    CPU per request (server + clients), /health ÷ /distribute = "
+                f"{', '.join(f'{100 * x:.0f}' for x in cpu_shares)} % (the share CPU-bound "
+                "clients and server allow)"
+            )
             print(
                 f"    /distribute throughput = "
                 f"{', '.join(f'{100 * x:.0f}' for x in shares)} % of /health's (target ≥ 75 %)"

@@ -7,6 +7,7 @@ second line: it re-checks when the middleware did not run (an app built without 
 
 from __future__ import annotations
 
+import asyncio
 from dataclasses import replace
 from typing import Annotated
 
@@ -17,6 +18,7 @@ from starlette.requests import HTTPConnection
 from api_schemas.errors import ErrorCode
 from api_schemas.paths import API_PREFIX
 from service.errors import ServiceError, not_found
+from service.model_state import ActiveModel
 from service.registry import RobotRecord
 from service.security.auth import authorize_sync, caller_of
 from service.security.callers import may_access
@@ -53,11 +55,33 @@ async def active_record(state: AppState, robot_id: str, response: Response) -> R
     memory when fresh; the database is asked (in the thread pool) at most every ``poll_s``."""
     active = state.models.cached(robot_id)
     if active is None:
-        active = await run_in_threadpool(state.models.active, robot_id)
+        active = await _reread(state, robot_id)
     response.headers[MODEL_HEADER] = active.tag
     if active.payload is None:
         return active.record
     return replace(active.record, robot=active.robot)
+
+
+async def _reread(state: AppState, robot_id: str) -> ActiveModel:
+    """``state.models.active(robot_id)`` in the thread pool, one re-read per robot at a time:
+    the requests that find the model stale while it is re-read wait for that re-read. (Without
+    it, concurrent clients each paid a thread-pool hop: with 8 of them, about every second
+    request re-read the model, the hop costing more CPU than the solve.)"""
+    loop = asyncio.get_running_loop()
+    flight = state.rereads.get(robot_id)
+    if flight is None or flight.get_loop() is not loop:
+        flight = loop.create_task(run_in_threadpool(state.models.active, robot_id))
+        state.rereads[robot_id] = flight
+
+        def landed(done: asyncio.Task[ActiveModel]) -> None:
+            if state.rereads.get(robot_id) is done:
+                del state.rereads[robot_id]
+            if not done.cancelled():
+                done.exception()  # retrieved: every waiter may have gone (disconnects)
+
+        flight.add_done_callback(landed)
+    # shielded: a waiter that is cancelled (its client went away) leaves the re-read running
+    return await asyncio.shield(flight)
 
 
 RobotDep = Annotated[RobotRecord, Depends(get_record)]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import threading
 import time
 from dataclasses import dataclass, field
@@ -39,6 +40,8 @@ class AppState:
     security: Any = None  # security.auth.Security (tokens, tickets, audit, limits), on first use
     #: payload versions and the active model of every robot (service/model_state.py)
     models: ModelState = field(init=False)
+    #: the re-reads of active models in flight, by robot (service/deps.py ``active_record``)
+    rereads: dict[str, asyncio.Task[Any]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.models = ModelState(self.db, self.registry)
