@@ -2,7 +2,9 @@
 
     .venv/bin/python bench/bench_tension.py [--n 5000]
 
-Prints, for ROWC along its test line with the water-jet wrench:
+Prints the compiled kernel's per-distribution cost of the BM + SO + IS cycle and of the
+barycenter on ROWC (model I) and ROMP (model II), per robot and summed (``--kernel-only``:
+only these), then, for ROWC along its test line with the water-jet wrench:
 - per control cycle (pose → W → polygon → BM, SO corners, IS): median and p99 [µs];
 - the barycenter alone;
 - the same selection through cvxpy + clarabel, measured in the same run, and the speed ratio:
@@ -27,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
@@ -159,6 +162,30 @@ def kernel_cost(
     return float(np.median(per))
 
 
+def kernel_cycles(
+    rowc: Any, poses: np.ndarray, romp: Any, rposes: np.ndarray, rounds: int = 3
+) -> None:
+    """The kernel's per-distribution cost (:func:`kernel_cost`) of the BM + SO + IS cycle
+    (``intermediate``) on ROWC (model I, water-jet wrench) and ROMP (model II), and of the
+    barycenter alone, per robot and summed: the median of ``rounds`` rounds, each robot
+    measured in turn."""
+    cases = (
+        ("ROWC model I", rowc, poses, WATER, "I"),
+        ("ROMP model II", romp, rposes, np.zeros(6), "II"),
+    )
+    for method in ("intermediate", "barycenter"):
+        per: dict[str, list[float]] = {label: [] for label, *_ in cases}
+        for _ in range(rounds):
+            for label, robot, P, wrench, model in cases:
+                ws = np.asarray(gravity_wrench(robot, P)) + wrench
+                cost = kernel_cost(robot, P, ws, method, model)
+                per[label].append(math.nan if cost is None else cost)
+        meds = {label: float(np.median(v)) for label, v in per.items()}
+        parts = ", ".join(f"{label} {v:5.2f} µs" for label, v in meds.items())
+        name = "kernel cycle BM + SO + IS" if method == "intermediate" else "kernel barycenter"
+        print(f"{name:<32s} {parts}, sum {sum(meds.values()):5.2f} µs")
+
+
 def _nothing(X: Any) -> None:
     return None
 
@@ -236,6 +263,9 @@ def main() -> None:
         action="store_true",
         help="only the distribute() / StreamSolver.solve vs kernel ratios",
     )
+    ap.add_argument(
+        "--kernel-only", action="store_true", help="only the kernel's per-distribution costs"
+    )
     args = ap.parse_args()
     if not args.no_compile:
         compile_times()
@@ -248,6 +278,9 @@ def main() -> None:
     rposes = np.zeros((args.n, 6))
     rposes[:, 1] = np.linspace(-1.4, 1.4, args.n)
     rposes[:, 2] = 1.2
+    kernel_cycles(rowc, poses, romp, rposes)
+    if args.kernel_only:
+        return
     print("Python around the kernel: median per call and ratio to the kernel's batch cost")
     python_overhead(rowc, poses, WATER, "I")
     python_overhead(romp, rposes, np.zeros(6), "II")

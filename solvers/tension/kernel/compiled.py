@@ -272,6 +272,49 @@ def lu_solve(A: Array, B: Array) -> bool:
 
 
 @jit
+def lu_solve63(a: Array, x: Array) -> bool:
+    """:func:`lu_solve` for a 6×6 system with three right-hand sides stored flat: a (36,)
+    row-major overwritten by its LU, x (18,) (row-major (6, 3)) by the solution; False if
+    singular. The same operations in the same order (so the same bits), at a size the
+    compiler unrolls."""
+    for c in range(6):
+        p = c
+        big = abs(a[7 * c])
+        for r in range(c + 1, 6):
+            v = abs(a[6 * r + c])
+            if v > big:
+                big = v
+                p = r
+        if big == 0.0 or not math.isfinite(big):
+            return False
+        if p != c:
+            for j in range(6):
+                tmp = a[6 * c + j]
+                a[6 * c + j] = a[6 * p + j]
+                a[6 * p + j] = tmp
+            for j in range(3):
+                tmp = x[3 * c + j]
+                x[3 * c + j] = x[3 * p + j]
+                x[3 * p + j] = tmp
+        piv = a[7 * c]
+        for r in range(c + 1, 6):
+            f = a[6 * r + c] / piv
+            if f != 0.0:
+                for j in range(c + 1, 6):
+                    a[6 * r + j] -= f * a[6 * c + j]
+                for j in range(3):
+                    x[3 * r + j] -= f * x[3 * c + j]
+    for c in range(5, -1, -1):
+        piv = a[7 * c]
+        for j in range(3):
+            s = x[3 * c + j]
+            for q in range(c + 1, 6):
+                s -= a[6 * c + q] * x[3 * q + j]
+            x[3 * c + j] = s / piv
+    return True
+
+
+@jit
 def partition(
     W: Array,
     w: Array,
@@ -283,27 +326,26 @@ def partition(
     WB: Array,
     rhs: Array,
 ) -> bool:
-    """t_p, N (m, 2) with λ = (t_j1, t_j2) (``polygon.partition_parametrisation``); WB (6, 6)
-    and rhs (6, 3) are scratch."""
-    nb = basic.shape[0]
-    for r in range(nb):
-        for c in range(nb):
-            WB[r, c] = W[r, basic[c]]
-        rhs[r, 0] = w[r]
-        rhs[r, 1] = W[r, j1]
-        rhs[r, 2] = W[r, j2]
-    if not lu_solve(WB, rhs):
+    """t_p, N (m, 2) with λ = (t_j1, t_j2) (``polygon.partition_parametrisation``); WB (36,)
+    and rhs (18,) are scratch (W_B (6, 6) and the right-hand sides (6, 3), row-major)."""
+    for r in range(6):
+        for c in range(6):
+            WB[6 * r + c] = W[r, basic[c]]
+        rhs[3 * r] = w[r]
+        rhs[3 * r + 1] = W[r, j1]
+        rhs[3 * r + 2] = W[r, j2]
+    if not lu_solve63(WB, rhs):
         return False
-    for r in range(nb):
-        if not (abs(rhs[r, 1]) < 1e3 and abs(rhs[r, 2]) < 1e3):
+    for r in range(6):
+        if not (abs(rhs[3 * r + 1]) < 1e3 and abs(rhs[3 * r + 2]) < 1e3):
             return False
     tp[:] = 0.0
     N[:, :] = 0.0
-    for r in range(nb):
+    for r in range(6):
         i = basic[r]
-        tp[i] = -rhs[r, 0]
-        N[i, 0] = -rhs[r, 1]
-        N[i, 1] = -rhs[r, 2]
+        tp[i] = -rhs[3 * r]
+        N[i, 0] = -rhs[3 * r + 1]
+        N[i, 1] = -rhs[3 * r + 2]
     N[j1, 0] = 1.0
     N[j2, 1] = 1.0
     return True
@@ -500,12 +542,16 @@ def stiffness_affine(
     the same order as nested (3, 6, 6) loops, fewer address computations."""
     m = W.shape[1]
     K[:] = 0.0
+    # K_p = Σ_i k_i w_i w_iᵀ, cable by cable into all 36 entries at once (each entry's sum in
+    # cable order, as a loop per entry would add it), then + K_g
+    for i in range(m):
+        for r in range(6):
+            kr = kc[i] * W[r, i]
+            for c in range(6):
+                K[6 * r + c] += kr * W[c, i]
     for r in range(6):
         for c in range(6):
-            acc = 0.0
-            for i in range(m):
-                acc += kc[i] * W[r, i] * W[c, i]
-            K[6 * r + c] = acc + Kg[r, c]
+            K[6 * r + c] += Kg[r, c]
     if use_d:
         for j in range(6):
             for r in range(6):
@@ -824,8 +870,8 @@ def core_into(
     nvmax = 2 * m + 4
     tp = fw[0:m]
     N = fw[m : 3 * m].reshape((m, 2))
-    WB = fw[3 * m : 3 * m + 36].reshape((6, 6))
-    rhs = fw[3 * m + 36 : 3 * m + 54].reshape((6, 3))
+    WB = fw[3 * m : 3 * m + 36]  # W_B (6, 6) row-major
+    rhs = fw[3 * m + 36 : 3 * m + 54]  # (6, 3) row-major
     o = 3 * m + 54
     xs = fw[o : o + nvmax]
     ys = fw[o + nvmax : o + 2 * nvmax]
@@ -1057,14 +1103,14 @@ def cycle_stiffness(
     kc: Array,
     Kg: Array,
 ) -> None:
-    """k_i = E S / (l_i + dead length) (m,) into kc, K_g (6, 6) into Kg (zero for BM)."""
+    """k_i = E S / (l_i + dead length) (m,) into kc, K_g (6, 6) into Kg (SO modes; the
+    barycenter needs neither, they are left unset)."""
+    if mode == MODE_BM:  # the barycenter needs no stiffness
+        return
     m = ln.shape[0]
     for i in range(m):
         kc[i] = ES[i] / (ln[i] + dead[i])
-    if mode != MODE_BM:
-        gravity_stiffness(R, mcom, g, Kg)
-    else:
-        Kg[:, :] = 0.0
+    gravity_stiffness(R, mcom, g, Kg)
 
 
 @jit
