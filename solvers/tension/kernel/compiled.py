@@ -16,7 +16,8 @@ Same method as the Python reference path (:mod:`solvers.tension.polygon`, ``sotd
    compiled);
 4. SOTDA corners: K(λ) = K_0 + λ_1 K_1 + λ_2 K_2 with K_0 = K_p + K_g + K_a(t_p),
    K_j = K_a(N[:, j]) (per-cable closed form for model I; for model II K_a(c) = −Σ_j (∂W/∂X_j) c
-   from central differences of W), one 6×6 solve per corner and at the barycenter; only corners
+   with ∂W/∂X_j analytic, :func:`pulley_derivatives`), one 6×6 solve per corner and at the
+   barycenter; only corners
    where sym K(λ) is positive definite (Cholesky) are eligible, and the result is tested the
    same way (``UNSTABLE`` when no stable choice exists; its smallest eigenvalue, a LAPACK
    call, is computed from the record's K by the reader: ``kernel.outcome.record_stability``);
@@ -77,7 +78,6 @@ from solvers.tension.kernel.records import (
     O_STABLE_AT,
     O_VERDICT,
     R_BASIC,
-    R_FD_STEP,
     R_GRAVITY,
     R_J1,
     R_J2,
@@ -1204,7 +1204,7 @@ def wrench_pulleys(
     """W (6, m) and lengths (m,) incl. the pulley wrap (model II, ``models.fastpath`` formulas)
     into W, ln at position (x, y, z) and rotation R; False if an anchor is on a swivel axis or
     a straight cable part is shorter than the length tolerance (``models.kinematics``).
-    ``lengths`` False: W only (the finite differences of W need no wrap angle)."""
+    ``lengths`` False: W only (no wrap angle)."""
     m = A.shape[0]
     P = np.empty((m, 3))
     rotate_anchors(R, Bp, P)
@@ -1246,7 +1246,7 @@ def pulley_columns(
     lengths: bool,
 ) -> bool:
     """:func:`wrench_pulleys` from the rotated anchors P = R b_i (m, 3) and the exit points'
-    extent ``ext`` [m] (:func:`exit_extent`), which the finite differences share."""
+    extent ``ext`` [m] (:func:`exit_extent`), computed once per pose."""
     m = A.shape[0]
     two_pi = 2.0 * math.pi
     tol = short_cable_tolerance(ext, max(abs(x), abs(y), abs(z)))
@@ -1302,7 +1302,8 @@ def pulley_directions(
     ext: float,
     W: Array,
 ) -> bool:
-    """W (6, m) of :func:`pulley_columns` (``lengths`` False) for the finite differences:
+    """W (6, m) of :func:`pulley_columns` (``lengths`` False) for many nearby poses (the
+    cycle's ∂W/∂X is analytic; the tests check this form against the scalar one):
     every cable first through the swivel-pulley formulas in one loop without branches (the
     compiler vectorises it across cables: the same operations per cable, so the same bits),
     then, if a cable has no pulley, an anchor on its swivel axis or a short cable,
@@ -1339,12 +1340,109 @@ def pulley_directions(
 
 
 @jit
-def mat3(A: Array, B: Array, C: Array) -> Array:
-    """C = A B for 3 × 3 matrices (into C, returned)."""
-    for r in range(3):
-        for c in range(3):
-            C[r, c] = A[r, 0] * B[0, c] + A[r, 1] * B[1, c] + A[r, 2] * B[2, c]
-    return C
+def pulley_derivatives(
+    x: float,
+    y: float,
+    z: float,
+    P: Array,
+    A: Array,
+    axis: Array,
+    radius: Array,
+    D: Array,
+) -> None:
+    """∂W/∂X_j (model II) into D (6·6·m,), the row-major (6, 6, m) D[j, r, i] = ∂W[r, i]/∂X_j
+    for the twist δX = [δp, δθ] (δθ a rotation vector in the base frame, as
+    ``models.rotation.perturb_pose``), analytically at position (x, y, z) with the rotated
+    anchors P = R b_i (m, 3); for a pose :func:`pulley_columns` accepted.
+
+    Per cable, with d = B − A and u(d) the unit vector of :func:`pulley_columns`,
+    J = ∂u/∂d (3, 3) by the chain rule through its formulas (h, du, dw, D², the free length,
+    the tangent angle's cos / sin, c1, c2: u = c1 d + c2 w, so J = c1 I + d ∇c1ᵀ + w ∇c2ᵀ;
+    without a pulley u = −d / l, J = −(I − u uᵀ) / l). A translation moves d by e_j:
+    ∂W_i/∂p_j = [J e_j; P × J e_j]; a rotation moves P (and d) by δP = e_j × P:
+    ∂W_i/∂θ_j = [J δP; δP × u + P × J δP]."""
+    m = A.shape[0]
+    for i in range(m):
+        px, py, pz = P[i, 0], P[i, 1], P[i, 2]
+        dx, dy, dz = x + px - A[i, 0], y + py - A[i, 1], z + pz - A[i, 2]  # B − A
+        wx, wy, wz = axis[i, 0], axis[i, 1], axis[i, 2]
+        r = radius[i]
+        dw = dx * wx + dy * wy + dz * wz
+        qx, qy, qz = dx - dw * wx, dy - dw * wy, dz - dw * wz
+        h = math.sqrt(qx * qx + qy * qy + qz * qz)
+        if r <= 0.0 or h <= 1e-12:  # no pulley (pulley_columns refused an anchor on its axis)
+            ln = math.sqrt(dx * dx + dy * dy + dz * dz)
+            ux, uy, uz = -dx / ln, -dy / ln, -dz / ln
+            s = -1.0 / ln
+            J00, J01, J02 = s * (1.0 - ux * ux), -s * ux * uy, -s * ux * uz
+            J10, J11, J12 = -s * uy * ux, s * (1.0 - uy * uy), -s * uy * uz
+            J20, J21, J22 = -s * uz * ux, -s * uz * uy, s * (1.0 - uz * uz)
+        else:
+            du = h - r
+            D2 = du * du + dw * dw
+            free = math.sqrt(max(D2 - r * r, 0.0))
+            cphi = (du * r - dw * free) / D2
+            sphi = (dw * r + du * free) / D2
+            hf = h * free
+            c1 = (r * cphi - du) / hf
+            e2 = (r * sphi - dw) / free
+            c2 = e2 - c1 * dw
+            ux, uy, uz = c1 * dx + c2 * wx, c1 * dy + c2 * wy, c1 * dz + c2 * wz
+            # gradients with respect to d (3,): ∇h = q / h, ∇dw = w, ∇du = ∇h
+            hx, hy, hz = qx / h, qy / h, qz / h
+            gDx, gDy, gDz = (
+                2.0 * (du * hx + dw * wx),
+                2.0 * (du * hy + dw * wy),
+                2.0 * (du * hz + dw * wz),
+            )  # ∇D²
+            fx, fy, fz = 0.5 * gDx / free, 0.5 * gDy / free, 0.5 * gDz / free  # ∇free
+            # ∇cos φ, ∇sin φ
+            ccx = (r * hx - free * wx - dw * fx - cphi * gDx) / D2
+            ccy = (r * hy - free * wy - dw * fy - cphi * gDy) / D2
+            ccz = (r * hz - free * wz - dw * fz - cphi * gDz) / D2
+            ssx = (r * wx + free * hx + du * fx - sphi * gDx) / D2
+            ssy = (r * wy + free * hy + du * fy - sphi * gDy) / D2
+            ssz = (r * wz + free * hz + du * fz - sphi * gDz) / D2
+            # ∇c1 = (r ∇cos φ − ∇h) / (h free) − c1 (∇h / h + ∇free / free)
+            a1x = (r * ccx - hx) / hf - c1 * (hx / h + fx / free)
+            a1y = (r * ccy - hy) / hf - c1 * (hy / h + fy / free)
+            a1z = (r * ccz - hz) / hf - c1 * (hz / h + fz / free)
+            # ∇c2 = (r ∇sin φ − w) / free − e2 ∇free / free − dw ∇c1 − c1 w
+            a2x = (r * ssx - wx) / free - e2 * fx / free - dw * a1x - c1 * wx
+            a2y = (r * ssy - wy) / free - e2 * fy / free - dw * a1y - c1 * wy
+            a2z = (r * ssz - wz) / free - e2 * fz / free - dw * a1z - c1 * wz
+            J00, J01, J02 = c1 + dx * a1x + wx * a2x, dx * a1y + wx * a2y, dx * a1z + wx * a2z
+            J10, J11, J12 = dy * a1x + wy * a2x, c1 + dy * a1y + wy * a2y, dy * a1z + wy * a2z
+            J20, J21, J22 = dz * a1x + wz * a2x, dz * a1y + wz * a2y, c1 + dz * a1z + wz * a2z
+        for j in range(6):
+            if j < 3:  # δd = e_j
+                vx = J00 if j == 0 else (J01 if j == 1 else J02)
+                vy = J10 if j == 0 else (J11 if j == 1 else J12)
+                vz = J20 if j == 0 else (J21 if j == 1 else J22)
+                mx = py * vz - pz * vy
+                my = pz * vx - px * vz
+                mz = px * vy - py * vx
+            else:  # δP = δd = e_k × P
+                k = j - 3
+                if k == 0:
+                    ex, ey, ez = 0.0, -pz, py
+                elif k == 1:
+                    ex, ey, ez = pz, 0.0, -px
+                else:
+                    ex, ey, ez = -py, px, 0.0
+                vx = J00 * ex + J01 * ey + J02 * ez
+                vy = J10 * ex + J11 * ey + J12 * ez
+                vz = J20 * ex + J21 * ey + J22 * ez
+                mx = (ey * uz - ez * uy) + (py * vz - pz * vy)
+                my = (ez * ux - ex * uz) + (pz * vx - px * vz)
+                mz = (ex * uy - ey * ux) + (px * vy - py * vx)
+            base = 6 * j * m + i
+            D[base] = vx
+            D[base + m] = vy
+            D[base + 2 * m] = vz
+            D[base + 3 * m] = mx
+            D[base + 4 * m] = my
+            D[base + 5 * m] = mz
 
 
 @jit
@@ -1361,60 +1459,39 @@ def pulley_cycle(
     fw: Array,
     iw: IntArray,
 ) -> int:
-    """Model II cycle from the pose (request unchecked). For SO modes ∂W/∂X_j by central
-    differences (step h: p ± h e_j, R → exp(±h [e_j]x) R, the record's rotations); FALLBACK
-    (the reference path decides) if an anchor is on a swivel axis or at its sheave."""
+    """Model II cycle from the pose (request unchecked). For SO modes ∂W/∂X_j analytically
+    (:func:`pulley_derivatives`); FALLBACK (the reference path decides) if an anchor is on a
+    swivel axis or at its sheave."""
     rl, A, Bp, ES, dead, mcom = robot_arrays(robot)
     m = A.shape[0]
     axis = robot[rl.pulley_axis : rl.pulley_axis + 3 * m].reshape((m, 3))
     radius = robot[rl.pulley_radius : rl.pulley_radius + m]
-    Rh = robot[rl.fd_rotations : rl.fd_rotations + 54].reshape((6, 3, 3))
-    h = robot[R_FD_STEP]
     pose = request[IN_POSE : IN_POSE + 6]
     nf, _ = core_scratch(m)
-    o = nf  # fw: core_into's scratch, then this cycle's (the last 3 m: R b_i rotated)
+    o = nf  # fw: core_into's scratch, then this cycle's (the last 3 m: unused)
     W = fw[o : o + 6 * m].reshape((6, m))
-    Wp = fw[o + 6 * m : o + 12 * m].reshape((6, m))
-    Wm = fw[o + 12 * m : o + 18 * m].reshape((6, m))
+    # fw[o + 6 m:o + 18 m]: unused
     D = fw[o + 18 * m : o + 54 * m]  # ∂W/∂X_j: (6, 6, m) row-major
     b0 = fw[o + 54 * m : o + 57 * m].reshape((m, 3))
     ln = fw[o + 57 * m : o + 58 * m]
-    # fw[o + 58 m:o + 59 m]: unused (the finite differences need no lengths)
+    # fw[o + 58 m:o + 59 m]: unused
     kc = fw[o + 59 * m : o + 60 * m]
     o += 60 * m
     R = fw[o : o + 9].reshape((3, 3))
-    Rt = fw[o + 9 : o + 18].reshape((3, 3))
+    # fw[o + 9:o + 18]: unused
     w = fw[o + 18 : o + 24]
     Kg = fw[o + 24 : o + 60].reshape((6, 6))
     rotation_into(pose[3], pose[4], pose[5], R)
     total_wrench(request, R, gravity, robot, mcom, w)
     ext = exit_extent(A)
-    P = b0  # R b_i, shared by the pose and its translations (b0 is zeroed after)
+    P = b0  # R b_i, for W and its derivatives (b0 is zeroed after)
     rotate_anchors(R, Bp, P)
     x0, y0, z0 = pose[0], pose[1], pose[2]
     if not pulley_columns(x0, y0, z0, P, A, axis, radius, ext, W, ln, True):
         out[O_CODE] = FALLBACK
         return FALLBACK
     if mode != MODE_BM:
-        Pr = fw[o + 60 : o + 60 + 3 * m].reshape((m, 3))  # R b_i of a rotated pose
-        for j in range(6):
-            if j < 3:
-                e0 = h if j == 0 else 0.0
-                e1 = h if j == 1 else 0.0
-                e2 = h if j == 2 else 0.0
-                okp = pulley_directions(x0 + e0, y0 + e1, z0 + e2, P, A, axis, radius, ext, Wp)
-                okm = pulley_directions(x0 - e0, y0 - e1, z0 - e2, P, A, axis, radius, ext, Wm)
-            else:
-                rotate_anchors(mat3(Rh[j - 3], R, Rt), Bp, Pr)
-                okp = pulley_directions(x0, y0, z0, Pr, A, axis, radius, ext, Wp)
-                rotate_anchors(mat3(Rh[j], R, Rt), Bp, Pr)
-                okm = pulley_directions(x0, y0, z0, Pr, A, axis, radius, ext, Wm)
-            if not (okp and okm):
-                out[O_CODE] = FALLBACK
-                return FALLBACK
-            for r in range(6):
-                for i in range(m):
-                    D[(6 * j + r) * m + i] = (Wp[r, i] - Wm[r, i]) / (2.0 * h)
+        pulley_derivatives(x0, y0, z0, P, A, axis, radius, D)
     b0[:, :] = 0.0
     cycle_stiffness(ln, ES, dead, R, mcom, robot[R_GRAVITY], mode, kc, Kg)
     return core_into(

@@ -69,7 +69,8 @@ class KernelData:
         m = robot.m
         self.m = m
         self.torque = np.array(torque_per_tension(robot), dtype=float)
-        # rotations exp([±h e_j]x) for the model II finite differences (F_b, left product)
+        # rotations exp([±h e_j]x) of central differences (F_b, left product): a slot of the
+        # record; the kernel's model II ∂W/∂X is analytic
         fd_rotations = np.array(
             [
                 rotation_vector_to_matrix(s * FD_STEP * np.eye(3)[j])

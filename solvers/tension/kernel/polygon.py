@@ -11,9 +11,10 @@ names). :func:`polygon_fast` is one kernel run (:meth:`KernelData.run`) and its 
 
 Model I (or robots without pulleys): W, lengths, K_p, K_a and K_g are all computed in the
 kernel from the pose. Model II: W and lengths by the ``models.fastpath`` model II formulas,
-compiled (``compiled.wrench_pulleys``), and for SOTDA K_a(c) = −Σ_j (∂W/∂X_j) c with ∂W/∂X_j by
-central differences of the same compiled W (12 evaluations, h = 1e-6 as ``models.stiffness``;
-the rotation step is exp(±h [e_j]x) R, as ``models.rotation.perturb_pose``).
+compiled (``compiled.wrench_pulleys``), and for SOTDA K_a(c) = −Σ_j (∂W/∂X_j) c with ∂W/∂X_j
+analytic (``compiled.pulley_derivatives``: the chain rule through the same formulas, for the
+twist δX = [δp, δθ] of ``models.rotation.perturb_pose``; ``models.stiffness`` takes central
+differences with h = 1e-6, which agree to their own error, ~1e-10 of ∂W/∂X).
 
 The kernel checks every cable length it computes against the length tolerance of
 ``models.kinematics`` (SINGULAR: an anchor on its exit point, answered with t_min and
