@@ -39,7 +39,9 @@ def test_capabilities_list_every_calibration_route_served(
     }
     for key in ("calibration", "calibration_design"):
         assert caps[key]["served"], caps[key]
-        assert caps[key]["reason"] is None
+    assert caps["calibration_design"]["reason"] is None
+    # served, with the parts that stay straight named (the equilibrium rows, the simulator)
+    assert "equilibrium" in caps["calibration"]["reason"]
 
 
 def test_expected_accuracy_of_a_sagging_robot(client: TestClient, romp: dict[str, Any]) -> None:
