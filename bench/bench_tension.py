@@ -177,6 +177,19 @@ def kernel_samples(
     return per
 
 
+def kernel_cost(
+    robot: Any, poses: np.ndarray, ws: np.ndarray, method: str, model: str
+) -> float | None:
+    """The kernel's per-distribution cost in a serial batch [µs]: the median over batches of
+    20 poses less the cost of an empty call (:func:`kernel_samples`); None if the revision
+    has no kernel batch for the model."""
+    run = kernel_runner(robot, method, model)
+    if run is None:
+        return None
+    run(poses[:20], ws[:20])  # warm
+    return float(np.median(kernel_samples(run, poses, ws, batch_call_cost(run, poses))))
+
+
 def kernel_cycles(
     rowc: Any, poses: np.ndarray, romp: Any, rposes: np.ndarray, rounds: int = 3
 ) -> None:
