@@ -29,6 +29,7 @@ as the reference path (compiled in the kernel).
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Any
 
 import numpy as np
@@ -139,14 +140,16 @@ class KernelDistribution(Distribution):
     compare them bit for bit). Copy it with ``dataclasses.replace``, which reads every field
     (the record is kept in a slot)."""
 
-    __slots__ = ("_record",)  # (output record, KernelData, mode, ν)
+    __slots__ = ("_record",)
+    _record: tuple[Array, KernelData, int, float]  # (output record, KernelData, mode, ν)
 
-    def __getattr__(self, name: str) -> Any:  # only called for a field not read yet
-        if name != "details":
-            raise AttributeError(name)
+    # a non-data descriptor: a ``details`` given at construction (in the instance dict) wins;
+    # else built on first read and cached there. Not ``__getattr__``: a class defining it
+    # loses CPython's specialised attribute reads on every field (≈ 50 ns a read)
+    @functools.cached_property
+    def details(self) -> DistributionDetails:
         out, kd, mode, nu = self._record
-        details = self.__dict__["details"] = kernel_details(out, kd.layout, kd.m, mode, nu)
-        return details
+        return kernel_details(out, kd.layout, kd.m, mode, nu)
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         """Pickled and copied as the plain Distribution of its field values (the record's
@@ -217,7 +220,7 @@ _OK, _UNSTABLE, _EMPTY, _SINGULAR = (
     compiled.SINGULAR,
 )
 _BY_VERDICT = tuple(zip(VERDICTS, VERDICT_ACTIONS, strict=True))  # verdict code -> both
-_RECORD_SLOT = KernelDistribution._record  # type: ignore[attr-defined]  # the slot descriptor
+_RECORD_SLOT: Any = KernelDistribution.__dict__["_record"]  # the slot descriptor
 _set_record = _RECORD_SLOT.__set__
 #: sets an instance's __dict__ in one step (the frozen dataclass's __setattr__ refuses it)
 _set_dict = next(
