@@ -109,10 +109,14 @@ def _support(
 
 
 @jit
-def _closest_on_simplex(Y: Any, n: int, lam: Any, G: Any, w1: Any, idx: Any) -> int:
+def _closest_on_simplex(
+    Y: Any, n: int, lam: Any, G: Any, w1: Any, idx: Any, holding: int = 0
+) -> int:
     """Barycentric coordinates lam (4,) of the point of conv(Y[:n]) closest to the origin
-    (faces enumerated, module doc); returns the bit mask of the face used. Scratch: G (3, 3),
-    w1 (10,), idx (4,) int."""
+    (faces enumerated, module doc); returns the bit mask of the face used. ``holding`` a bit
+    mask: the faces holding one of those points first (GJK's newest support point lies on
+    the closest face of the grown simplex: half the faces), every face when none of them is
+    admissible (rounding); 0: every face. Scratch: G (3, 3), w1 (10,), idx (4,) int."""
     best = np.inf
     best_mask = 1
     rhs = w1[0:3]
@@ -121,85 +125,92 @@ def _closest_on_simplex(Y: Any, n: int, lam: Any, G: Any, w1: Any, idx: Any) -> 
     for i in range(4):
         lam[i] = 0.0
     lam[0] = 1.0
-    for mask in range(1, 1 << n):
-        k = 0
-        for i in range(n):
-            if mask & (1 << i):
-                idx[k] = i
-                k += 1
-        i0 = idx[0]
-        q = k - 1
-        ok = True
-        if q > 0:
-            scale = 0.0
-            for r in range(q):
-                for c in range(q):
+    found = False
+    for attempt in range(2):  # the faces holding ``holding``; then every face
+        if attempt == 1 and (found or not holding):
+            break
+        for mask in range(1, 1 << n):
+            if attempt == 0 and holding and not (mask & holding):
+                continue
+            k = 0
+            for i in range(n):
+                if mask & (1 << i):
+                    idx[k] = i
+                    k += 1
+            i0 = idx[0]
+            q = k - 1
+            ok = True
+            if q > 0:
+                scale = 0.0
+                for r in range(q):
+                    for c in range(q):
+                        acc = 0.0
+                        for d in range(3):
+                            acc += (Y[idx[r + 1], d] - Y[i0, d]) * (Y[idx[c + 1], d] - Y[i0, d])
+                        G[r, c] = acc
+                    scale = max(scale, G[r, r])
                     acc = 0.0
                     for d in range(3):
-                        acc += (Y[idx[r + 1], d] - Y[i0, d]) * (Y[idx[c + 1], d] - Y[i0, d])
-                    G[r, c] = acc
-                scale = max(scale, G[r, r])
-                acc = 0.0
-                for d in range(3):
-                    acc -= (Y[idx[r + 1], d] - Y[i0, d]) * Y[i0, d]
-                rhs[r] = acc
-            # Gaussian elimination with partial pivoting on the q x q system
-            for col in range(q):
-                piv = col
-                for r in range(col + 1, q):
-                    if abs(G[r, col]) > abs(G[piv, col]):
-                        piv = r
-                if abs(G[piv, col]) <= 1e-12 * scale or scale <= 0.0:
+                        acc -= (Y[idx[r + 1], d] - Y[i0, d]) * Y[i0, d]
+                    rhs[r] = acc
+                # Gaussian elimination with partial pivoting on the q x q system
+                for col in range(q):
+                    piv = col
+                    for r in range(col + 1, q):
+                        if abs(G[r, col]) > abs(G[piv, col]):
+                            piv = r
+                    if abs(G[piv, col]) <= 1e-12 * scale or scale <= 0.0:
+                        ok = False
+                        break
+                    if piv != col:
+                        for c in range(q):
+                            tmp = G[col, c]
+                            G[col, c] = G[piv, c]
+                            G[piv, c] = tmp
+                        tmp = rhs[col]
+                        rhs[col] = rhs[piv]
+                        rhs[piv] = tmp
+                    for r in range(col + 1, q):
+                        fct = G[r, col] / G[col, col]
+                        for c in range(col, q):
+                            G[r, c] -= fct * G[col, c]
+                        rhs[r] -= fct * rhs[col]
+                if not ok:
+                    continue
+                for r in range(q - 1, -1, -1):
+                    acc = rhs[r]
+                    for c in range(r + 1, q):
+                        acc -= G[r, c] * mu[c]
+                    mu[r] = acc / G[r, r]
+            l0 = 1.0
+            for r in range(q):
+                l0 -= mu[r]
+            if l0 < 0.0:
+                continue
+            for r in range(q):
+                if mu[r] < 0.0:
                     ok = False
-                    break
-                if piv != col:
-                    for c in range(q):
-                        tmp = G[col, c]
-                        G[col, c] = G[piv, c]
-                        G[piv, c] = tmp
-                    tmp = rhs[col]
-                    rhs[col] = rhs[piv]
-                    rhs[piv] = tmp
-                for r in range(col + 1, q):
-                    fct = G[r, col] / G[col, col]
-                    for c in range(col, q):
-                        G[r, c] -= fct * G[col, c]
-                    rhs[r] -= fct * rhs[col]
             if not ok:
                 continue
-            for r in range(q - 1, -1, -1):
-                acc = rhs[r]
-                for c in range(r + 1, q):
-                    acc -= G[r, c] * mu[c]
-                mu[r] = acc / G[r, r]
-        l0 = 1.0
-        for r in range(q):
-            l0 -= mu[r]
-        if l0 < 0.0:
-            continue
-        for r in range(q):
-            if mu[r] < 0.0:
-                ok = False
-        if not ok:
-            continue
-        for i in range(4):
-            trial[i] = 0.0
-        trial[i0] = l0
-        for r in range(q):
-            trial[idx[r + 1]] = mu[r]
-        vx = 0.0
-        vy = 0.0
-        vz = 0.0
-        for i in range(n):
-            vx += trial[i] * Y[i, 0]
-            vy += trial[i] * Y[i, 1]
-            vz += trial[i] * Y[i, 2]
-        nv = vx * vx + vy * vy + vz * vz
-        if nv < best:
-            best = nv
-            best_mask = mask
             for i in range(4):
-                lam[i] = trial[i]
+                trial[i] = 0.0
+            trial[i0] = l0
+            for r in range(q):
+                trial[idx[r + 1]] = mu[r]
+            vx = 0.0
+            vy = 0.0
+            vz = 0.0
+            for i in range(n):
+                vx += trial[i] * Y[i, 0]
+                vy += trial[i] * Y[i, 1]
+                vz += trial[i] * Y[i, 2]
+            nv = vx * vx + vy * vy + vz * vz
+            if nv < best:
+                best = nv
+                best_mask = mask
+                found = True
+                for i in range(4):
+                    lam[i] = trial[i]
     return best_mask
 
 

@@ -140,7 +140,7 @@ def gjk_until(
         if curved:  # a disc: GJK's slow approach of a curved surface needs every face
             mask = _closest_on_simplex(Y, n, lam, G, w1, idx)
         else:
-            mask = _closest_with_newest(Y, n, lam, G, w1, idx)
+            mask = _closest_on_simplex(Y, n, lam, G, w1, idx, 1 << (n - 1))
         k = 0
         for i in range(n):
             if mask & (1 << i):
@@ -612,105 +612,3 @@ def _sq(seg: Any, e: int, x: Any) -> float:
     """Squared distance of segment end e of seg (2, 3) from point x (3,)."""
     dx, dy, dz = seg[e, 0] - x[0], seg[e, 1] - x[1], seg[e, 2] - x[2]
     return dx * dx + dy * dy + dz * dz
-
-
-@jit
-def _closest_with_newest(Y: Any, n: int, lam: Any, G: Any, w1: Any, idx: Any) -> int:
-    """``_kernel._closest_on_simplex`` over the faces that hold the newest point Y[n − 1] only
-    (GJK's new support point lies on the closest face of the grown simplex: half the faces);
-    the whole enumeration when none of those faces is admissible (rounding)."""
-    best = np.inf
-    best_mask = 1
-    rhs = w1[0:3]
-    mu = w1[3:6]
-    trial = w1[6:10]
-    for i in range(4):
-        lam[i] = 0.0
-    lam[0] = 1.0
-    newest = 1 << (n - 1)
-    found = False
-    for mask in range(1, 1 << n):
-        if not (mask & newest):
-            continue
-        k = 0
-        for i in range(n):
-            if mask & (1 << i):
-                idx[k] = i
-                k += 1
-        i0 = idx[0]
-        q = k - 1
-        ok = True
-        if q > 0:
-            scale = 0.0
-            for r in range(q):
-                for c in range(q):
-                    acc = 0.0
-                    for d in range(3):
-                        acc += (Y[idx[r + 1], d] - Y[i0, d]) * (Y[idx[c + 1], d] - Y[i0, d])
-                    G[r, c] = acc
-                scale = max(scale, G[r, r])
-                acc = 0.0
-                for d in range(3):
-                    acc -= (Y[idx[r + 1], d] - Y[i0, d]) * Y[i0, d]
-                rhs[r] = acc
-            # Gaussian elimination with partial pivoting on the q x q system
-            for col in range(q):
-                piv = col
-                for r in range(col + 1, q):
-                    if abs(G[r, col]) > abs(G[piv, col]):
-                        piv = r
-                if abs(G[piv, col]) <= 1e-12 * scale or scale <= 0.0:
-                    ok = False
-                    break
-                if piv != col:
-                    for c in range(q):
-                        tmp = G[col, c]
-                        G[col, c] = G[piv, c]
-                        G[piv, c] = tmp
-                    tmp = rhs[col]
-                    rhs[col] = rhs[piv]
-                    rhs[piv] = tmp
-                for r in range(col + 1, q):
-                    fct = G[r, col] / G[col, col]
-                    for c in range(col, q):
-                        G[r, c] -= fct * G[col, c]
-                    rhs[r] -= fct * rhs[col]
-            if not ok:
-                continue
-            for r in range(q - 1, -1, -1):
-                acc = rhs[r]
-                for c in range(r + 1, q):
-                    acc -= G[r, c] * mu[c]
-                mu[r] = acc / G[r, r]
-        l0 = 1.0
-        for r in range(q):
-            l0 -= mu[r]
-        if l0 < 0.0:
-            continue
-        for r in range(q):
-            if mu[r] < 0.0:
-                ok = False
-        if not ok:
-            continue
-        for i in range(4):
-            trial[i] = 0.0
-        trial[i0] = l0
-        for r in range(q):
-            trial[idx[r + 1]] = mu[r]
-        vx = 0.0
-        vy = 0.0
-        vz = 0.0
-        for i in range(n):
-            vx += trial[i] * Y[i, 0]
-            vy += trial[i] * Y[i, 1]
-            vz += trial[i] * Y[i, 2]
-        nv = vx * vx + vy * vy + vz * vz
-        if nv < best:
-            best = nv
-            best_mask = mask
-            found = True
-            for i in range(4):
-                lam[i] = trial[i]
-    if not found:
-        return _closest_on_simplex(Y, n, lam, G, w1, idx)
-    return best_mask
