@@ -128,7 +128,9 @@ def test_noise_free_sag_data_catenary_exact_straight_biased(romp_data, camera4_d
     assert 0.5 < s.mass - 615.0 < 2.0
     c = estimate_payload_reduced(CAMERA4, camera4_data.poses, camera4_data.exit_tensions)
     assert c.mass == pytest.approx(CAMERA4.platform.mass, abs=1e-8)
-    assert c.residual < 1e-8
+    # the readings come from the sagging statics, settled to its own tolerance (1e-9 of the
+    # wrench): the fit's residual is at that level, not at rounding
+    assert c.residual < 1e-7
     cs = estimate_payload_reduced(
         straight_twin(CAMERA4), camera4_data.poses, camera4_data.exit_tensions
     )
