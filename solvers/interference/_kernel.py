@@ -37,12 +37,17 @@ def jit(fn: F) -> F:
 
 
 @jit
-def segment_segment(p0: Any, p1: Any, q0: Any, q1: Any, wit: Any) -> float:
-    """Distance [m] of segments p0–p1 and q0–q1 (3,) in closed form (Ericson 2005, §5.1.9,
-    with degenerate segments handled); the closest points go to wit (2, 3)."""
-    d1x, d1y, d1z = p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]
-    d2x, d2y, d2z = q1[0] - q0[0], q1[1] - q0[1], q1[2] - q0[2]
-    rx, ry, rz = p0[0] - q0[0], p0[1] - q0[1], p0[2] - q0[2]
+def segment_params(
+    p0x: float, p0y: float, p0z: float, p1x: float, p1y: float, p1z: float,
+    q0x: float, q0y: float, q0z: float, q1x: float, q1y: float, q1z: float,
+) -> tuple[float, float]:  # fmt: skip
+    """The parameters (s, t) ∈ [0, 1]² of the closest points p0 + s (p1 − p0) and
+    q0 + t (q1 − q0) of two segments, in closed form (Ericson 2005, §5.1.9, with degenerate
+    segments handled); shared by :func:`segment_segment` and the worst-clearance kernel's
+    scalar twin, so both give the same bits."""
+    d1x, d1y, d1z = p1x - p0x, p1y - p0y, p1z - p0z
+    d2x, d2y, d2z = q1x - q0x, q1y - q0y, q1z - q0z
+    rx, ry, rz = p0x - q0x, p0y - q0y, p0z - q0z
     a = d1x * d1x + d1y * d1y + d1z * d1z
     e = d2x * d2x + d2y * d2y + d2z * d2z
     f = d2x * rx + d2y * ry + d2z * rz
@@ -69,6 +74,16 @@ def segment_segment(p0: Any, p1: Any, q0: Any, q1: Any, wit: Any) -> float:
             elif t > 1.0:
                 t = 1.0
                 s = min(max((b - c) / a, 0.0), 1.0)
+    return s, t
+
+
+@jit
+def segment_segment(p0: Any, p1: Any, q0: Any, q1: Any, wit: Any) -> float:
+    """Distance [m] of segments p0–p1 and q0–q1 (3,) (:func:`segment_params`); the closest
+    points go to wit (2, 3)."""
+    s, t = segment_params(
+        p0[0], p0[1], p0[2], p1[0], p1[1], p1[2], q0[0], q0[1], q0[2], q1[0], q1[1], q1[2]
+    )
     for k in range(3):
         wit[0, k] = p0[k] + s * (p1[k] - p0[k])
         wit[1, k] = q0[k] + t * (q1[k] - q0[k])

@@ -46,6 +46,7 @@ from solvers.interference._kernel import (
     _support,
     jit,
     pair_exclusion,
+    segment_params,
     segment_segment,
 )
 
@@ -253,37 +254,9 @@ def _seg_seg(
     q1y: float,
     q1z: float,
 ) -> float:
-    """``_kernel.segment_segment`` on scalars, the same operations in the same order (the same
-    value to the bit), without the witness points."""
-    d1x, d1y, d1z = p1x - p0x, p1y - p0y, p1z - p0z
-    d2x, d2y, d2z = q1x - q0x, q1y - q0y, q1z - q0z
-    rx, ry, rz = p0x - q0x, p0y - q0y, p0z - q0z
-    a = d1x * d1x + d1y * d1y + d1z * d1z
-    e = d2x * d2x + d2y * d2y + d2z * d2z
-    f = d2x * rx + d2y * ry + d2z * rz
-    tiny = 1e-300
-    if a <= tiny and e <= tiny:
-        s = 0.0
-        t = 0.0
-    elif a <= tiny:
-        s = 0.0
-        t = min(max(f / e, 0.0), 1.0)
-    else:
-        c = d1x * rx + d1y * ry + d1z * rz
-        if e <= tiny:
-            t = 0.0
-            s = min(max(-c / a, 0.0), 1.0)
-        else:
-            b = d1x * d2x + d1y * d2y + d1z * d2z
-            denom = a * e - b * b
-            s = min(max((b * f - c * e) / denom, 0.0), 1.0) if denom > 1e-14 * a * e else 0.0
-            t = (b * s + f) / e
-            if t < 0.0:
-                t = 0.0
-                s = min(max(-c / a, 0.0), 1.0)
-            elif t > 1.0:
-                t = 1.0
-                s = min(max((b - c) / a, 0.0), 1.0)
+    """``_kernel.segment_segment`` on scalars (the same ``segment_params``, so the same value to
+    the bit), without the witness points."""
+    s, t = segment_params(p0x, p0y, p0z, p1x, p1y, p1z, q0x, q0y, q0z, q1x, q1y, q1z)
     gx = (p0x + s * (p1x - p0x)) - (q0x + t * (q1x - q0x))
     gy = (p0y + s * (p1y - p0y)) - (q0y + t * (q1y - q0y))
     gz = (p0z + s * (p1z - p0z)) - (q0z + t * (q1z - q0z))
