@@ -306,7 +306,7 @@ def test_page_catenary_matches_the_level_span_closed_form(
 def test_the_methods_offered_are_the_ones_served(server: LiveServer) -> None:
     """GET /robots/{id}: the ``methods`` of the distribute row are exactly the methods
     /distribute answers at the home pose (200); every other method is refused (422 naming
-    ``method``). camera4 with catenary cables: the stiffness-oriented choices are refused."""
+    ``method``). camera4 with catenary cables: the SOTDA grid form is refused."""
     from solvers.tension.result import Method
 
     for rid in ("romp", "camera4", "planar4", "rowc6", "rowc9", "camera4-sag"):
@@ -331,4 +331,6 @@ def test_the_methods_offered_are_the_ones_served(server: LiveServer) -> None:
     assert "barycenter" not in _caps(_request(server.url, "/robots/rowc6"))["distribute"]["methods"]
     sag = _caps(_request(server.url, "/robots/camera4-sag"))["distribute"]["methods"]
     assert "barycenter" in sag
-    assert not {"sotda_corners", "sotda_grid", "sotda_exact", "intermediate"} & set(sag)
+    # the stiffness-oriented choices use the catenaries' stiffness; the grid form is refused
+    assert {"sotda_corners", "sotda_exact", "intermediate"} <= set(sag)
+    assert "sotda_grid" not in sag
