@@ -47,6 +47,8 @@ dropped) or (3,) in those rows for ``wrench``. A planar robot's poses must lie o
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import numpy.typing as npt
 
@@ -64,9 +66,9 @@ from solvers.tension.inputs import (
     robot_bounds,
     vector,
 )
-from solvers.tension.kernel import compiled
+from solvers.tension.kernel import centry, compiled
 from solvers.tension.kernel.data import kernel_request
-from solvers.tension.kernel.lean import KernelOutcome, distribute_lean
+from solvers.tension.kernel.lean import KernelOutcome, lean_entry
 from solvers.tension.kernel.plan import KernelPlan, kernel_plan
 from solvers.tension.kernel.polygon import polygon_fast
 from solvers.tension.linalg import NonFiniteError
@@ -153,7 +155,7 @@ def distribute(
         and t_min is None
         and t_max is None
     ):  # the control cycle: the lean entry (kernel.lean)
-        lean = distribute_lean(
+        lean = lean_entry(
             robot,
             pose,
             wrench,
@@ -190,6 +192,51 @@ def distribute(
         wrench_error_threshold,
         outcome,
     )
+
+
+def _finish_outcome(
+    robot: Robot,
+    pose: npt.ArrayLike,
+    outcome: KernelOutcome,
+    *,
+    wrench: npt.ArrayLike | None = None,
+    external_wrench: npt.ArrayLike | None = None,
+    controller_force: npt.ArrayLike | None = None,
+    method: Method | str = "barycenter",
+    nu: float = 0.0,
+    direction: npt.ArrayLike = DEFAULT_DIRECTION,
+    model: GeometricModel = "I",
+    context: DistributionContext | None = None,
+) -> Distribution:
+    """:func:`distribute`'s full path from the outcome of a kernel run that the C front door
+    (``kernel.centry.front_door``) made for a call of these keywords (the others at their
+    defaults)."""
+    return _full_path(
+        robot,
+        pose,
+        wrench,
+        external_wrench,
+        None,
+        None,
+        controller_force,
+        method,
+        nu,
+        direction,
+        model,
+        None,
+        None,
+        None,
+        context,
+        None,
+        0.0,
+        DEFAULT_PENALTY,
+        0.0,
+        outcome,
+    )
+
+
+if not TYPE_CHECKING:  # the C front door where it is built: the same answers, less CPython
+    distribute = centry.front_door(distribute, _finish_outcome, Distribution)
 
 
 def distribute_outcome(

@@ -21,7 +21,7 @@ from models.drives import torque_per_tension
 from models.robot import GRAVITY, Robot
 from models.rotation import rotation_vector_to_matrix
 from solvers.tension.continuity import DistributionContext
-from solvers.tension.kernel import compiled, records
+from solvers.tension.kernel import centry, compiled, records
 from solvers.tension.stiffness_affine import DEFAULT_DIRECTION, unit_direction
 from solvers.tension.verdict import has_fixed_cable
 
@@ -119,6 +119,9 @@ class KernelData:
         self._direct: list[Any] = [None, None]
         #: (method, model) -> the kernel's plan or None (``kernel.plan.kernel_plan``)
         self.plans: dict[tuple[Any, Any], Any] = {}
+        #: the C entry's state of this robot (``kernel.centry``; None when that entry is off):
+        #: its kernel cfuncs are set by :meth:`run`'s first call of each point model
+        self.c_entry = centry.new_state(self.robot, self._request, self.default_probe, m, self.size)
 
     def fill_request(self, pose: Any, wrench: Any, controller_force: Any) -> Array | None:
         """The request record pose | wrench | controller force (``records``; absent trailing
@@ -234,6 +237,8 @@ class KernelData:
         found = cast(Any, entry).overloads.get(tuple(numba.typeof(a) for a in args))
         if found is not None:
             self._direct[point] = found.entry_point
+            if self.c_entry is not None:  # the same cycle as a C function, for the C entry
+                self.c_entry.set_cycle(point, centry.cycle_address(point))
         return out, code, probe_d
 
     def run_batch(

@@ -45,7 +45,7 @@ import numpy.typing as npt
 from models.errors import InvalidInputError
 from models.robot import Robot
 from solvers.tension.continuity import DistributionContext
-from solvers.tension.kernel import compiled, records
+from solvers.tension.kernel import centry, compiled, records
 from solvers.tension.kernel.data import KernelData
 from solvers.tension.kernel.plan import KernelPlan, kernel_plan
 from solvers.tension.kernel.polygon import KernelDistribution, kernel_answer
@@ -297,8 +297,28 @@ def distribute_lean(
         )
         _set_record(d, (out, kd, mode, nu))
         return d
+    return lean_tail(robot, ctx, kd, plan, rec, code, mode, nu, probe_d, lo, hi)
+
+
+def lean_tail(
+    robot: Robot,
+    ctx: DistributionContext,
+    kd: KernelData,
+    plan: KernelPlan,
+    rec: OutputRecord,
+    code: int,
+    mode: int,
+    nu: float,
+    probe_d: Array,
+    lo: Array,
+    hi: Array,
+) -> Distribution | KernelOutcome:
+    """The answer of a kernel run into ``rec`` whose code is not OK (the lean entries share
+    it: :func:`distribute_lean` and the C entry, ``kernel.centry``): UNSTABLE's, else
+    :func:`kernel_answer`'s, else the :class:`KernelOutcome` the full path finishes."""
     if code == _UNSTABLE:  # kernel_answer's first case (no rate limit here)
         return record_distribution(ctx, kd, plan.method, rec, code, mode, nu)
+    out = rec.out
     answer = kernel_answer(robot, ctx, kd, plan, out, code, lo, hi, nu, probe_d)
     return answer if answer is not None else KernelOutcome(plan, out, code)
 
@@ -317,6 +337,31 @@ _set_dict = next(
 ).__set__
 
 
+#: the control cycle's lean entry: the C entry (``kernel.centry``; the same answers, the
+#: common case without CPython around the kernel) where it is built, else distribute_lean
+lean_entry = centry.configure(
+    distribute_lean,
+    lean_tail,
+    take_record,
+    KernelDistribution,
+    _BY_VERDICT,
+    (
+        "tensions",
+        "motor_torques",
+        "status",
+        "action",
+        "residual",
+        "scaled_residual",
+        "margin_min",
+        "margin_max",
+        "wrench",
+        "method",
+    ),
+    (_O_VERDICT, _O_RESIDUAL, _O_SCALE, _O_MARGIN_MIN, _O_MARGIN_MAX),
+    lambda: _make_record(20, (slice(0, 2), slice(2, 4), slice(4, 10))),
+)
+
+
 __all__ = [
     "FREE_RECORD_COUNT",
     "FREE_VIEW_COUNT",
@@ -325,6 +370,8 @@ __all__ = [
     "OutputRecord",
     "declines",
     "distribute_lean",
+    "lean_entry",
+    "lean_tail",
     "plain_vector",
     "record_distribution",
     "take_record",

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import ctypes
 import sys
+import types
 from typing import Any, NamedTuple
 
 from models.errors import InvalidInputError
@@ -35,7 +36,7 @@ from models.kinematics import GeometricModel
 from models.robot import Robot
 from solvers.tension.continuity import DistributionContext
 from solvers.tension.dispatch import distribute_outcome
-from solvers.tension.kernel import compiled, records
+from solvers.tension.kernel import centry, compiled, records
 from solvers.tension.kernel.data import kernel_data
 from solvers.tension.kernel.lean import (
     FREE_RECORD_COUNT,
@@ -79,6 +80,8 @@ _SIX_DOUBLES = ctypes.c_double * 6
 _SEQUENCES = (list, tuple)
 #: a StreamResult from its six fields (NamedTuple's own __new__ is a Python function)
 _tuple_new = tuple.__new__
+#: per verdict code: (status value, feasible, action, diagnostic tensions sent), for the C entry
+_C_REPLIES = tuple((s, f, a, s in _DIAGNOSTIC) for s, f, a in _REPLY_BY_VERDICT)
 
 
 class _Prepared(NamedTuple):
@@ -130,6 +133,20 @@ class StreamSolver:
             self._pose_in, self._wrench_in = (
                 _SIX_DOUBLES.from_buffer(p.data) for p in kd.parts[:2]
             )
+        self._front: Any = None
+        if kd is not None and kd.c_entry is not None:
+            # the C entry in front of :meth:`solve` (kernel.centry): the same rules and answers
+            # for a prepared stream's plain messages, the rest handed to the Python solve
+            self._front = centry.stream_front(
+                types.MethodType(StreamSolver.solve, self),
+                self._answer,
+                robot,
+                context,
+                kd,
+                StreamResult,
+                _C_REPLIES,
+            )
+            self.solve = self._front  # type: ignore[method-assign]
 
     def _prepare(self, method: Any, nu: Any, direction: Any, model: Any) -> _Prepared | None:
         """What a (method, ν, direction, model) decides, kept for the next calls (None: not
@@ -146,6 +163,12 @@ class StreamSolver:
         # kept for the next calls when its arguments are immutable (their identity is their
         # value: a list direction could be changed in place)
         self._prepared = prepared if type(direction) is tuple else None
+        if self._front is not None:
+            if self._prepared is None:
+                self._front.prepare(None)
+            else:
+                probe = self.kd.mode_probe(plan.mode, direction)
+                self._front.prepare(method, nu, direction, model, plan, float(nu), probe)
         return prepared
 
     def solve(
@@ -213,9 +236,29 @@ class StreamSolver:
                 break
         else:
             rec = take_record(plan, kd)
-        out, code, _ = kd.run(
+        _, code, _ = kd.run(
             plan.point, request, mode, nu_f, 1, ctx.t_min, ctx.t_max, direction, rec.out
         )
+        return self._answer(
+            rec, code, pose, external_wrench, controller_force, plan, nu_f, direction, model
+        )
+
+    def _answer(
+        self,
+        rec: Any,
+        code: int,
+        pose: Any,
+        external_wrench: Any,
+        controller_force: Any,
+        plan: KernelPlan,
+        nu_f: float,
+        direction: Any,
+        model: GeometricModel,
+    ) -> StreamResult | None:
+        """The reply of a kernel run with ``code`` into the output record ``rec`` (the C
+        entry hands every code but OK here)."""
+        ctx = self.context
+        out = rec.out
         if code == _OK:
             status, feasible, action = _REPLY_BY_VERDICT[int(rec.header[_O_VERDICT])]
         elif code == _CODE_UNSTABLE:

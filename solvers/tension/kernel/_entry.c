@@ -1,0 +1,1064 @@
+/* The control cycle's entry in C: solvers.tension.kernel.lean.distribute_lean for its common
+ * case, without the CPython around it.
+ *
+ * ``lean(robot, pose, wrench, external_wrench, controller_force, method, nu, direction, model,
+ * ctx)`` answers exactly what ``distribute_lean`` answers (same kernel, same numbers, the same
+ * result class with the same fields); it takes the case where
+ *
+ *   - the context serves this robot through the kernel and its plan for (method, model) is
+ *     known (the context's KernelData ``plans``), with the corner form for ``intermediate``;
+ *   - ν is a float or an int (in [0, 1) for ``intermediate``), no rate limit applies;
+ *   - the pose and the wrench part are (6,) C-contiguous float64 ndarrays (or the part is
+ *     None), no controller force;
+ *   - the context's bounds and the SOTDA direction are the ones its KernelData cached last;
+ *
+ * copies pose | wrench into the context's request record, takes a free output record of the
+ * plan (the same reference-count rule as ``lean.take_record``), calls the kernel's cfunc
+ * (``kernel.centry``) and, when the kernel's code is OK, builds the KernelDistribution itself.
+ * Every other code goes to ``lean.lean_tail`` (Python), every other case to
+ * ``distribute_lean``: the kernel runs once per call, whichever finishes it.
+ *
+ * The GIL stays held while the kernel runs (2-10 µs): releasing it would let another thread
+ * take it for a whole switch interval.
+ *
+ * ndarrays are read through numpy's documented leading fields of PyArrayObject (data, nd,
+ * dimensions, strides, base, descr, flags; ndarraytypes.h ``PyArrayObject_fields``), so the
+ * module builds without numpy's headers; ``lean`` checks at configuration that what it reads
+ * is what numpy reports (``probe_array``) and the Python side keeps the Python entry if not.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+typedef struct {
+    PyObject_HEAD
+    char *data;
+    int nd;
+    Py_ssize_t *dimensions;
+    Py_ssize_t *strides;
+    PyObject *base;
+    PyObject *descr;
+    int flags;
+} ArrayFields;
+
+#define A_C_CONTIGUOUS 0x0001
+#define A_ALIGNED 0x0100
+#define A_WRITEABLE 0x0400
+
+/* the kernel's cfunc (kernel.centry): robot record, request, bounds (2, m), probe_d (2, 6),
+ * mode, nu, gravity, fixed, output record, float and int scratch; lengths beside their
+ * pointers */
+typedef int64_t (*cycle_fn)(double *, int64_t, double *, int64_t, double *, int64_t,
+                            double *, int64_t, double, int64_t, int64_t, double *, int64_t,
+                            double *, int64_t, int64_t *, int64_t);
+
+/* ---- configuration (set once by lean.py) ---------------------------------------------- */
+static PyTypeObject *ndarray_type;
+static PyObject *f8_descr;
+static PyObject *fallback;      /* distribute_lean */
+static PyObject *tail;          /* lean_tail(robot, ctx, kd, plan, rec, code, mode, nu, probe, lo, hi) */
+static PyObject *take_record;   /* take_record(plan, kd) */
+static PyTypeObject *result_type; /* KernelDistribution */
+static PyObject *verdicts;      /* tuple of (status, action, applies) by verdict code */
+static PyObject *empty_args;    /* () */
+static PyObject *corners;       /* "corners" */
+static Py_ssize_t rec_free, view_free; /* Py_REFCNT of a free record and of a free view */
+static long o_verdict, o_residual, o_scale, o_margin_min, o_margin_max;
+static long mode_bm, mode_is, code_ok;
+static int configured;
+
+static PyObject *s_robot, *s_use_kernel, *s_kernel_data, *s_c_entry, *s_plans, *s_so_form,
+    *s_previous, *s_max_step, *s_max_deviation, *s_t_min, *s_t_max, *s_bounds, *s_last_dir,
+    *s_last_probe, *s_record;
+static PyObject *field_names[10];
+
+/* ---- the per-robot state (one per KernelData) ----------------------------------------- */
+#define PLAN_CACHE 4
+
+typedef struct {
+    PyObject_HEAD
+    /* ndarrays, kept alive here */
+    PyObject *robot_rec, *request, *default_probe, *scratch_f, *scratch_i;
+    double *robot_p, *request_p, *probe_p, *scratch_f_p;
+    int64_t *scratch_i_p;
+    int64_t robot_n, m, out_n, scratch_f_n, scratch_i_n;
+    cycle_fn cycle[2]; /* by point model: [0] pulleys (model II), [1] point (model I) */
+    PyObject *cache_method[PLAN_CACHE], *cache_model[PLAN_CACHE], *cache_plan[PLAN_CACHE];
+    int cache_next;
+} State;
+
+static int plain_array(PyObject *a, Py_ssize_t n) {
+    if (Py_TYPE(a) != ndarray_type) return 0;
+    ArrayFields *f = (ArrayFields *)a;
+    return f->nd == 1 && f->dimensions[0] == n && f->descr == f8_descr &&
+           (f->flags & (A_C_CONTIGUOUS | A_ALIGNED)) == (A_C_CONTIGUOUS | A_ALIGNED);
+}
+
+static double *array_data(PyObject *a) { return (double *)((ArrayFields *)a)->data; }
+
+static Py_ssize_t array_size(PyObject *a) {
+    ArrayFields *f = (ArrayFields *)a;
+    Py_ssize_t n = 1;
+    for (int k = 0; k < f->nd; k++) n *= f->dimensions[k];
+    return n;
+}
+
+/* a writable, C-contiguous, aligned ndarray of any shape (of float64 if f8) */
+static int own_buffer(PyObject *a, int f8) {
+    if (Py_TYPE(a) != ndarray_type) return 0;
+    ArrayFields *f = (ArrayFields *)a;
+    int need = A_C_CONTIGUOUS | A_ALIGNED | A_WRITEABLE;
+    return (!f8 || f->descr == f8_descr) && (f->flags & need) == need;
+}
+
+static int own_array(PyObject *a) { return own_buffer(a, 1); }
+
+static int State_init(State *self, PyObject *args, PyObject *kw) {
+    PyObject *robot_rec, *request, *probe, *sf, *si;
+    long long m, out_n;
+    if (!PyArg_ParseTuple(args, "OOOLLOO", &robot_rec, &request, &probe, &m, &out_n, &sf, &si))
+        return -1;
+    if (!configured) {
+        PyErr_SetString(PyExc_RuntimeError, "configure() first");
+        return -1;
+    }
+    if (!own_array(robot_rec) || !own_array(request) || !own_array(probe) ||
+        array_size(request) < 12 || array_size(probe) != 12 || m < 1 || out_n < 1 ||
+        !own_array(sf) || !own_buffer(si, 0)) {
+        PyErr_SetString(PyExc_ValueError, "robot record, request (≥ 12), probe (2, 6) and "
+                                          "scratch must be writable C-contiguous arrays");
+        return -1;
+    }
+    Py_INCREF(sf);
+    Py_INCREF(si);
+    Py_XSETREF(self->scratch_f, sf);
+    Py_XSETREF(self->scratch_i, si);
+    self->scratch_f_p = array_data(sf);
+    self->scratch_f_n = array_size(sf);
+    self->scratch_i_p = (int64_t *)((ArrayFields *)si)->data;
+    self->scratch_i_n = array_size(si);
+    Py_INCREF(robot_rec);
+    Py_INCREF(request);
+    Py_INCREF(probe);
+    Py_XSETREF(self->robot_rec, robot_rec);
+    Py_XSETREF(self->request, request);
+    Py_XSETREF(self->default_probe, probe);
+    self->robot_p = array_data(robot_rec);
+    self->robot_n = array_size(robot_rec);
+    self->request_p = array_data(request);
+    self->probe_p = array_data(probe);
+    self->m = m;
+    self->out_n = out_n;
+    return 0;
+}
+
+static void State_clear_cache(State *self) {
+    for (int k = 0; k < PLAN_CACHE; k++) {
+        Py_CLEAR(self->cache_method[k]);
+        Py_CLEAR(self->cache_model[k]);
+        Py_CLEAR(self->cache_plan[k]);
+    }
+}
+
+static int State_traverse(State *self, visitproc visit, void *arg) {
+    Py_VISIT(self->robot_rec);
+    Py_VISIT(self->request);
+    Py_VISIT(self->default_probe);
+    Py_VISIT(self->scratch_f);
+    Py_VISIT(self->scratch_i);
+    for (int k = 0; k < PLAN_CACHE; k++) {
+        Py_VISIT(self->cache_method[k]);
+        Py_VISIT(self->cache_model[k]);
+        Py_VISIT(self->cache_plan[k]);
+    }
+    return 0;
+}
+
+static int State_clear(State *self) {
+    Py_CLEAR(self->robot_rec);
+    Py_CLEAR(self->request);
+    Py_CLEAR(self->default_probe);
+    Py_CLEAR(self->scratch_f);
+    Py_CLEAR(self->scratch_i);
+    State_clear_cache(self);
+    return 0;
+}
+
+static void State_dealloc(State *self) {
+    PyObject_GC_UnTrack(self);
+    State_clear(self);
+    Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+static PyObject *State_set_cycle(State *self, PyObject *args) {
+    int point;
+    unsigned long long address;
+    if (!PyArg_ParseTuple(args, "pK", &point, &address)) return NULL;
+    self->cycle[point ? 1 : 0] = (cycle_fn)(uintptr_t)address;
+    Py_RETURN_NONE;
+}
+
+static PyObject *State_has_cycle(State *self, PyObject *arg) {
+    int point = PyObject_IsTrue(arg);
+    if (point < 0) return NULL;
+    return PyBool_FromLong(self->cycle[point ? 1 : 0] != NULL);
+}
+
+static PyMethodDef State_methods[] = {
+    {"set_cycle", (PyCFunction)State_set_cycle, METH_VARARGS,
+     "set_cycle(point, address): the kernel cfunc of a point model (True: model I)"},
+    {"has_cycle", (PyCFunction)State_has_cycle, METH_O, "has_cycle(point) -> bool"},
+    {NULL, NULL, 0, NULL}};
+
+static PyTypeObject StateType = {
+    PyVarObject_HEAD_INIT(NULL, 0).tp_name = "solvers.tension.kernel._entry.State",
+    .tp_basicsize = sizeof(State),
+    .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_HAVE_GC,
+    .tp_doc = "State(robot_record, request, default_probe, m, out_size): one robot's kernel "
+              "inputs for lean()",
+    .tp_new = PyType_GenericNew,
+    .tp_init = (initproc)State_init,
+    .tp_traverse = (traverseproc)State_traverse,
+    .tp_clear = (inquiry)State_clear,
+    .tp_dealloc = (destructor)State_dealloc,
+    .tp_methods = State_methods,
+};
+
+/* the plan of (method, model): the state's identity cache, else kd.plans[method, model]
+ * (a new reference; NULL without an error set: not a kernel call here) */
+static PyObject *find_plan(State *st, PyObject *kd, PyObject *method, PyObject *model) {
+    for (int k = 0; k < PLAN_CACHE; k++) {
+        if (st->cache_method[k] == method && st->cache_model[k] == model) {
+            Py_INCREF(st->cache_plan[k]);
+            return st->cache_plan[k];
+        }
+    }
+    PyObject *plans = PyObject_GetAttr(kd, s_plans);
+    if (plans == NULL || !PyDict_Check(plans)) {
+        Py_XDECREF(plans);
+        PyErr_Clear();
+        return NULL;
+    }
+    PyObject *key = PyTuple_Pack(2, method, model);
+    PyObject *plan = key ? PyDict_GetItemWithError(plans, key) : NULL;
+    Py_XDECREF(key);
+    Py_DECREF(plans);
+    if (plan == NULL || !PyTuple_Check(plan) || PyTuple_GET_SIZE(plan) < 4) {
+        PyErr_Clear();
+        return NULL;
+    }
+    int k = st->cache_next;
+    st->cache_next = (k + 1) % PLAN_CACHE;
+    Py_INCREF(method);
+    Py_INCREF(model);
+    Py_INCREF(plan);
+    Py_XSETREF(st->cache_method[k], method);
+    Py_XSETREF(st->cache_model[k], model);
+    Py_XSETREF(st->cache_plan[k], plan);
+    Py_INCREF(plan);
+    return plan;
+}
+
+static int record_free(PyObject *rec) {
+    return Py_REFCNT(PyTuple_GET_ITEM(rec, 0)) == rec_free &&
+           Py_REFCNT(PyTuple_GET_ITEM(rec, 1)) == view_free &&
+           Py_REFCNT(PyTuple_GET_ITEM(rec, 2)) == view_free &&
+           Py_REFCNT(PyTuple_GET_ITEM(rec, 3)) == view_free;
+}
+
+/* the result of an OK kernel run into rec (a new reference) */
+static PyObject *ok_result(PyObject *ctx, PyObject *kd, PyObject *plan, PyObject *rec,
+                           PyObject *nu_obj, double nu) {
+    PyObject *out = PyTuple_GET_ITEM(rec, 0);
+    const double *h = array_data(out);
+    Py_ssize_t v = (Py_ssize_t)h[o_verdict];
+    if (v < 0 || v >= PyTuple_GET_SIZE(verdicts)) return Py_NewRef(Py_None); /* not reached */
+    PyObject *pair = PyTuple_GET_ITEM(verdicts, v);
+    PyObject *status = PyTuple_GET_ITEM(pair, 0), *action = PyTuple_GET_ITEM(pair, 1);
+    PyObject *t = PyTuple_GET_ITEM(rec, 1);
+    /* an applicable answer is the context's previous tensions (distribute_lean's rule) */
+    if (PyTuple_GET_ITEM(pair, 2) == Py_True && PyObject_SetAttr(ctx, s_previous, t) < 0)
+        return NULL;
+    /* object.__new__(KernelDistribution): the fields without the frozen __init__ */
+    PyObject *d = PyBaseObject_Type.tp_new(result_type, empty_args, NULL);
+    if (d == NULL) return NULL;
+    double residual = h[o_residual];
+    PyObject *values[10];
+    values[0] = Py_NewRef(t);
+    values[1] = Py_NewRef(PyTuple_GET_ITEM(rec, 2));
+    values[2] = Py_NewRef(status);
+    values[3] = Py_NewRef(action);
+    values[4] = PyFloat_FromDouble(residual);
+    values[5] = PyFloat_FromDouble(residual / h[o_scale]);
+    values[6] = PyFloat_FromDouble(h[o_margin_min]);
+    values[7] = PyFloat_FromDouble(h[o_margin_max]);
+    values[8] = Py_NewRef(PyTuple_GET_ITEM(rec, 3));
+    values[9] = Py_NewRef(PyTuple_GET_ITEM(plan, 0));
+    /* object.__setattr__, as the frozen dataclass's own __init__ sets its fields */
+    int failed = 0;
+    for (int k = 0; k < 10; k++) {
+        if (!failed &&
+            (values[k] == NULL || PyObject_GenericSetAttr(d, field_names[k], values[k]) < 0))
+            failed = 1;
+        Py_XDECREF(values[k]);
+    }
+    if (!failed) {
+        /* (output record, KernelData, mode, ν): what ``details`` is built from */
+        PyObject *nu_f = PyFloat_CheckExact(nu_obj) ? Py_NewRef(nu_obj) : PyFloat_FromDouble(nu);
+        PyObject *record = nu_f ? PyTuple_New(4) : NULL;
+        if (record != NULL) {
+            PyTuple_SET_ITEM(record, 0, Py_NewRef(out));
+            PyTuple_SET_ITEM(record, 1, Py_NewRef(kd));
+            PyTuple_SET_ITEM(record, 2, Py_NewRef(PyTuple_GET_ITEM(plan, 1)));
+            PyTuple_SET_ITEM(record, 3, nu_f);
+        } else {
+            Py_XDECREF(nu_f);
+        }
+        if (record == NULL || PyObject_GenericSetAttr(d, s_record, record) < 0) failed = 1;
+        Py_XDECREF(record);
+    }
+    if (failed) {
+        Py_DECREF(d);
+        return NULL;
+    }
+    return d;
+}
+
+static PyObject *call_fallback(PyObject *const *args) {
+    return PyObject_Vectorcall(fallback, args, 10, NULL);
+}
+
+/* the common case of lean() (the module doc): *handled is 0 when it did nothing (the kernel
+ * did not run; no error set), else the answer (Distribution or KernelOutcome; NULL: an error) */
+static PyObject *lean_core(PyObject *const *args, int *handled) {
+    *handled = 0;
+    if (!configured) return NULL;
+    PyObject *robot = args[0], *pose = args[1], *wrench = args[2], *external = args[3],
+             *force = args[4], *method = args[5], *nu_obj = args[6], *direction = args[7],
+             *model = args[8], *ctx = args[9];
+    PyObject *kd = NULL, *state = NULL, *plan = NULL, *lo = NULL, *hi = NULL, *cached = NULL,
+             *probe = NULL, *rec = NULL, *result = NULL, *attr;
+    if (force != Py_None) return NULL;
+    /* the gate: kernel_plan's rule, read from the context */
+    attr = PyObject_GetAttr(ctx, s_robot);
+    if (attr == NULL) goto python;
+    Py_DECREF(attr);
+    if (attr != robot) goto python;
+    attr = PyObject_GetAttr(ctx, s_use_kernel);
+    if (attr == NULL) goto python;
+    int use = PyObject_IsTrue(attr);
+    Py_DECREF(attr);
+    if (use != 1) goto python;
+    kd = PyObject_GetAttr(ctx, s_kernel_data);
+    if (kd == NULL || kd == Py_None) goto python;
+    state = PyObject_GetAttr(kd, s_c_entry);
+    if (state == NULL || Py_TYPE(state) != &StateType) goto python;
+    State *st = (State *)state;
+    plan = find_plan(st, kd, method, model);
+    if (plan == NULL) goto python;
+    PyObject *mode_obj = PyTuple_GET_ITEM(plan, 1), *point_obj = PyTuple_GET_ITEM(plan, 2),
+             *records = PyTuple_GET_ITEM(plan, 3);
+    if (!PyLong_CheckExact(mode_obj) || !PyList_Check(records)) goto python;
+    long mode = PyLong_AsLong(mode_obj);
+    if (mode == mode_is) {
+        attr = PyObject_GetAttr(ctx, s_so_form);
+        if (attr == NULL) goto python;
+        int same = attr == corners || (PyUnicode_Check(attr) && PyUnicode_Compare(attr, corners) == 0);
+        Py_DECREF(attr);
+        if (!same) goto python;
+    }
+    double nu;
+    if (PyFloat_CheckExact(nu_obj)) {
+        nu = PyFloat_AS_DOUBLE(nu_obj);
+    } else if (PyLong_CheckExact(nu_obj)) {
+        nu = PyLong_AsDouble(nu_obj);
+        if (nu == -1.0 && PyErr_Occurred()) goto python;
+    } else {
+        goto python;
+    }
+    if (mode == mode_is && !(nu >= 0.0 && nu < 1.0)) goto python;
+    attr = PyObject_GetAttr(ctx, s_previous);
+    if (attr == NULL) goto python;
+    int has_previous = attr != Py_None;
+    Py_DECREF(attr);
+    if (has_previous) { /* a rate limit decides from the previous tensions: Python's rule */
+        attr = PyObject_GetAttr(ctx, s_max_step);
+        if (attr == NULL) goto python;
+        int limited = attr != Py_None;
+        Py_DECREF(attr);
+        if (limited) goto python;
+        attr = PyObject_GetAttr(ctx, s_max_deviation);
+        if (attr == NULL) goto python;
+        limited = attr != Py_None;
+        Py_DECREF(attr);
+        if (limited) goto python;
+    }
+    /* the request record: pose | wrench part */
+    int gravity = wrench == Py_None;
+    PyObject *part = gravity ? external : wrench;
+    if (!plain_array(pose, 6) || (part != Py_None && !plain_array(part, 6))) goto python;
+    memcpy(st->request_p, array_data(pose), 6 * sizeof(double));
+    int64_t request_n = 6;
+    if (part != Py_None) {
+        memcpy(st->request_p + 6, array_data(part), 6 * sizeof(double));
+        request_n = 12;
+    }
+    /* the bounds and the probe the KernelData cached last */
+    lo = PyObject_GetAttr(ctx, s_t_min);
+    hi = lo ? PyObject_GetAttr(ctx, s_t_max) : NULL;
+    cached = hi ? PyObject_GetAttr(kd, s_bounds) : NULL;
+    if (cached == NULL || !PyTuple_Check(cached) || PyTuple_GET_SIZE(cached) != 4 ||
+        PyTuple_GET_ITEM(cached, 0) != lo || PyTuple_GET_ITEM(cached, 1) != hi)
+        goto python;
+    PyObject *bounds = PyTuple_GET_ITEM(cached, 2);
+    long fixed = PyLong_AsLong(PyTuple_GET_ITEM(cached, 3));
+    if ((fixed == -1 && PyErr_Occurred()) || !own_array(bounds) ||
+        array_size(bounds) != 2 * st->m)
+        goto python;
+    double *probe_p;
+    if (mode == mode_bm) {
+        probe = Py_NewRef(st->default_probe);
+    } else {
+        attr = PyObject_GetAttr(kd, s_last_dir);
+        if (attr == NULL) goto python;
+        Py_DECREF(attr);
+        if (attr != direction) goto python;
+        probe = PyObject_GetAttr(kd, s_last_probe);
+        if (probe == NULL || !own_array(probe) || array_size(probe) != 12) goto python;
+    }
+    probe_p = array_data(probe);
+    /* a free output record of the plan (lean.take_record's rule), else take_record's */
+    Py_ssize_t n_rec = PyList_GET_SIZE(records);
+    for (Py_ssize_t k = 0; k < n_rec; k++) {
+        PyObject *r = PyList_GET_ITEM(records, k);
+        if (PyTuple_Check(r) && PyTuple_GET_SIZE(r) >= 4 && record_free(r)) {
+            rec = Py_NewRef(r);
+            break;
+        }
+    }
+    if (rec == NULL) {
+        rec = PyObject_CallFunctionObjArgs(take_record, plan, kd, NULL);
+        if (rec == NULL) goto fail;
+        if (!PyTuple_Check(rec) || PyTuple_GET_SIZE(rec) < 4) goto python;
+    }
+    PyObject *out = PyTuple_GET_ITEM(rec, 0);
+    if (!own_array(out) || array_size(out) != st->out_n) goto python;
+    int point = PyObject_IsTrue(point_obj);
+    if (point < 0) goto fail;
+    cycle_fn fn = st->cycle[point ? 1 : 0];
+    if (fn == NULL) goto python;
+    int64_t code = fn(st->robot_p, st->robot_n, st->request_p, request_n, array_data(bounds),
+                      st->m, probe_p, (int64_t)mode, nu, (int64_t)gravity, (int64_t)fixed,
+                      array_data(out), st->out_n, st->scratch_f_p, st->scratch_f_n,
+                      st->scratch_i_p, st->scratch_i_n);
+    *handled = 1;
+    if (code == code_ok) {
+        result = ok_result(ctx, kd, plan, rec, nu_obj, nu);
+    } else {
+        PyObject *code_obj = PyLong_FromLongLong(code), *mode_o = PyLong_FromLong(mode),
+                 *nu_o = PyFloat_FromDouble(nu);
+        if (code_obj && mode_o && nu_o) {
+            PyObject *targs[11] = {robot, ctx, kd, plan, rec, code_obj, mode_o, nu_o, probe, lo, hi};
+            result = PyObject_Vectorcall(tail, targs, 11, NULL);
+        }
+        Py_XDECREF(code_obj);
+        Py_XDECREF(mode_o);
+        Py_XDECREF(nu_o);
+    }
+    goto done;
+python: /* not handled: the caller's Python entry does everything */
+    PyErr_Clear();
+    result = NULL;
+    goto done;
+fail:
+    *handled = 1;
+    result = NULL;
+done:
+    Py_XDECREF(kd);
+    Py_XDECREF(state);
+    Py_XDECREF(plan);
+    Py_XDECREF(lo);
+    Py_XDECREF(hi);
+    Py_XDECREF(cached);
+    Py_XDECREF(probe);
+    Py_XDECREF(rec);
+    return result;
+}
+
+/* lean(robot, pose, wrench, external_wrench, controller_force, method, nu, direction, model,
+ * ctx): distribute_lean's answer (the module doc) */
+static PyObject *lean(PyObject *module, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 10) {
+        PyErr_SetString(PyExc_TypeError, "lean() takes 10 positional arguments");
+        return NULL;
+    }
+    int handled;
+    PyObject *result = lean_core(args, &handled);
+    return handled ? result : call_fallback(args);
+}
+
+
+/* ---- the front door: solvers.tension.distribute ---------------------------------------- */
+/* Front(python_distribute, finish, Distribution, (method, nu, direction, model) defaults): a
+ * callable with the Python distribute's keyword form. A call of the control cycle's shape
+ * (robot, pose and the keywords below) goes to lean_core; what it answers with a Distribution
+ * is returned, a KernelOutcome goes to finish(robot, pose, outcome, **the same keywords)
+ * (the full path, from the kernel's run), and every other call — another keyword, another
+ * shape, a case lean_core does not take — to the Python distribute itself. */
+#define N_KW 8
+static PyObject *kw_names[N_KW]; /* wrench ... context, in lean()'s argument order from 2 */
+
+typedef struct {
+    PyObject_HEAD
+    PyObject *python, *finish, *dist_type, *defaults[4], *dict;
+    vectorcallfunc vectorcall;
+} Front;
+
+static PyObject *front_vectorcall(PyObject *callable, PyObject *const *args, size_t nargsf,
+                                  PyObject *kwnames) {
+    Front *self = (Front *)callable;
+    Py_ssize_t nargs = PyVectorcall_NARGS(nargsf);
+    Py_ssize_t nk = kwnames ? PyTuple_GET_SIZE(kwnames) : 0;
+    if (nargs != 2 || !configured || nk > N_KW) goto python;
+    PyObject *v[10] = {args[0],           args[1],           Py_None,           Py_None,
+                       Py_None,           self->defaults[0], self->defaults[1], self->defaults[2],
+                       self->defaults[3], Py_None};
+    for (Py_ssize_t k = 0; k < nk; k++) {
+        PyObject *name = PyTuple_GET_ITEM(kwnames, k);
+        int slot = -1;
+        for (int j = 0; j < N_KW && slot < 0; j++)
+            if (name == kw_names[j]) slot = j;
+        for (int j = 0; j < N_KW && slot < 0; j++)
+            if (PyUnicode_Compare(name, kw_names[j]) == 0) slot = j;
+        if (slot < 0) {
+            PyErr_Clear();
+            goto python;
+        }
+        v[2 + slot] = args[nargs + k];
+    }
+    if (v[9] == Py_None) goto python;
+    int handled;
+    PyObject *r = lean_core(v, &handled);
+    if (!handled) goto python;
+    if (r == NULL || PyObject_TypeCheck(r, (PyTypeObject *)self->dist_type)) return r;
+    /* a KernelOutcome: the full path finishes from the kernel's run */
+    PyObject *fargs[3 + N_KW];
+    fargs[0] = args[0];
+    fargs[1] = args[1];
+    fargs[2] = r;
+    for (Py_ssize_t k = 0; k < nk; k++) fargs[3 + k] = args[nargs + k];
+    PyObject *answer = PyObject_Vectorcall(self->finish, fargs, 3, kwnames);
+    Py_DECREF(r);
+    return answer;
+python:
+    return PyObject_Vectorcall(self->python, args, nargsf, kwnames);
+}
+
+static int Front_init(Front *self, PyObject *args, PyObject *kw) {
+    PyObject *py, *fin, *dt, *d0, *d1, *d2, *d3;
+    if (!PyArg_ParseTuple(args, "OOO(OOOO)", &py, &fin, &dt, &d0, &d1, &d2, &d3)) return -1;
+    if (!PyCallable_Check(py) || !PyCallable_Check(fin) || !PyType_Check(dt)) {
+        PyErr_SetString(PyExc_TypeError, "Front(distribute, finish, Distribution, defaults)");
+        return -1;
+    }
+    Py_XSETREF(self->python, Py_NewRef(py));
+    Py_XSETREF(self->finish, Py_NewRef(fin));
+    Py_XSETREF(self->dist_type, Py_NewRef(dt));
+    PyObject *d[4] = {d0, d1, d2, d3};
+    for (int k = 0; k < 4; k++) Py_XSETREF(self->defaults[k], Py_NewRef(d[k]));
+    self->vectorcall = front_vectorcall;
+    return 0;
+}
+
+static PyObject *Front_call(PyObject *self, PyObject *args, PyObject *kwargs) {
+    return PyVectorcall_Call(self, args, kwargs);
+}
+
+static int Front_traverse(Front *self, visitproc visit, void *arg) {
+    Py_VISIT(self->python);
+    Py_VISIT(self->finish);
+    Py_VISIT(self->dist_type);
+    for (int k = 0; k < 4; k++) Py_VISIT(self->defaults[k]);
+    Py_VISIT(self->dict);
+    return 0;
+}
+
+static int Front_clear(Front *self) {
+    Py_CLEAR(self->python);
+    Py_CLEAR(self->finish);
+    Py_CLEAR(self->dist_type);
+    for (int k = 0; k < 4; k++) Py_CLEAR(self->defaults[k]);
+    Py_CLEAR(self->dict);
+    return 0;
+}
+
+static void Front_dealloc(Front *self) {
+    PyObject_GC_UnTrack(self);
+    Front_clear(self);
+    Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+/* pickled by name, as a module-level function is */
+static PyObject *Front_reduce(PyObject *self, PyObject *unused) {
+    return PyObject_GetAttrString(self, "__qualname__");
+}
+
+static PyMethodDef Front_methods[] = {
+    {"__reduce__", Front_reduce, METH_NOARGS, "pickled by its qualified name"},
+    {NULL, NULL, 0, NULL}};
+
+static PyGetSetDef Front_getset[] = {
+    {"__dict__", PyObject_GenericGetDict, PyObject_GenericSetDict, NULL, NULL},
+    {NULL, NULL, NULL, NULL, NULL}};
+
+static PyTypeObject FrontType = {
+    PyVarObject_HEAD_INIT(NULL, 0).tp_name = "solvers.tension.kernel._entry.Front",
+    .tp_basicsize = sizeof(Front),
+    .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_HAVE_GC | Py_TPFLAGS_HAVE_VECTORCALL,
+    .tp_new = PyType_GenericNew,
+    .tp_init = (initproc)Front_init,
+    .tp_traverse = (traverseproc)Front_traverse,
+    .tp_clear = (inquiry)Front_clear,
+    .tp_dealloc = (destructor)Front_dealloc,
+    .tp_call = Front_call,
+    .tp_vectorcall_offset = offsetof(Front, vectorcall),
+    .tp_dictoffset = offsetof(Front, dict),
+    .tp_methods = Front_methods,
+    .tp_getset = Front_getset,
+};
+
+/* ---- the stream's solver: StreamSolver.solve ------------------------------------------- */
+/* StreamFront(solver_python_solve, answer, robot, ctx, kd, StreamResult, replies): the
+ * callable a StreamSolver puts in front of its Python solve. prepare(method, nu, direction,
+ * model, plan, nu_value, probe) sets what the stream's arguments decide (StreamSolver._prepare);
+ * a call solve(pose, external_wrench, controller_force, method, nu, direction, model) with
+ * those same objects, list / tuple pose and wrench of 6 numbers and no controller force runs
+ * the kernel here (the rules of StreamSolver.solve) and, when its code is OK, builds the
+ * StreamResult; another code goes to answer(rec, code, pose, wrench, None, plan, nu_value,
+ * direction, model); every other call to the Python solve. replies: (status, feasible,
+ * action, diagnostic) by verdict code. */
+typedef struct {
+    PyObject_HEAD
+    vectorcallfunc vectorcall;
+    PyObject *python, *answer, *robot, *ctx, *kd, *result_type, *replies;
+    PyObject *p_method, *p_nu, *p_direction, *p_model, *plan, *probe;
+    double nu_f;
+} StreamFront;
+
+/* a list or tuple of 6 exact floats / ints into dst; 0 if it is not one */
+static int six_numbers(PyObject *seq, double *dst) {
+    PyObject **items;
+    if (PyList_CheckExact(seq)) {
+        if (PyList_GET_SIZE(seq) != 6) return 0;
+        items = ((PyListObject *)seq)->ob_item;
+    } else if (PyTuple_CheckExact(seq)) {
+        if (PyTuple_GET_SIZE(seq) != 6) return 0;
+        items = ((PyTupleObject *)seq)->ob_item;
+    } else {
+        return 0;
+    }
+    for (int k = 0; k < 6; k++) {
+        PyObject *x = items[k];
+        if (PyFloat_CheckExact(x)) {
+            dst[k] = PyFloat_AS_DOUBLE(x);
+        } else if (PyLong_CheckExact(x)) {
+            dst[k] = PyLong_AsDouble(x);
+            if (dst[k] == -1.0 && PyErr_Occurred()) {
+                PyErr_Clear();
+                return 0;
+            }
+        } else {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+static PyObject *float_list(const double *x, Py_ssize_t n) {
+    PyObject *list = PyList_New(n);
+    if (list == NULL) return NULL;
+    for (Py_ssize_t k = 0; k < n; k++) {
+        PyObject *v = PyFloat_FromDouble(x[k]);
+        if (v == NULL) {
+            Py_DECREF(list);
+            return NULL;
+        }
+        PyList_SET_ITEM(list, k, v);
+    }
+    return list;
+}
+
+/* the StreamResult of an OK run into rec (a new reference) */
+static PyObject *stream_ok(StreamFront *self, PyObject *rec, const double *h, int64_t m,
+                           int64_t t_at, int64_t q_at) {
+    Py_ssize_t v = (Py_ssize_t)h[o_verdict];
+    if (v < 0 || v >= PyTuple_GET_SIZE(self->replies)) return NULL;
+    PyObject *reply = PyTuple_GET_ITEM(self->replies, v);
+    PyObject *status = PyTuple_GET_ITEM(reply, 0), *feasible = PyTuple_GET_ITEM(reply, 1),
+             *action = PyTuple_GET_ITEM(reply, 2), *diagnostic = PyTuple_GET_ITEM(reply, 3);
+    PyObject *items[6] = {NULL, NULL, status, feasible, action, NULL};
+    if (feasible == Py_True) {
+        if (PyObject_SetAttr(self->ctx, s_previous, PyTuple_GET_ITEM(rec, 1)) < 0) return NULL;
+        items[0] = float_list(h + t_at, m);
+        items[1] = items[0] ? float_list(h + q_at, m) : NULL;
+        if (items[1] == NULL) {
+            Py_XDECREF(items[0]);
+            return NULL;
+        }
+    } else if (diagnostic == Py_True) {
+        items[5] = float_list(h + t_at, m);
+        if (items[5] == NULL) return NULL;
+    }
+    PyTypeObject *type = (PyTypeObject *)self->result_type;
+    PyObject *r = type->tp_alloc(type, 6);
+    if (r == NULL) {
+        Py_XDECREF(items[0]);
+        Py_XDECREF(items[1]);
+        Py_XDECREF(items[5]);
+        return NULL;
+    }
+    for (int k = 0; k < 6; k++)
+        PyTuple_SET_ITEM(r, k, items[k] ? (k == 0 || k == 1 || k == 5 ? items[k] : Py_NewRef(items[k]))
+                                        : Py_NewRef(Py_None));
+    return r;
+}
+
+static PyObject *stream_vectorcall(PyObject *callable, PyObject *const *args, size_t nargsf,
+                                   PyObject *kwnames) {
+    StreamFront *self = (StreamFront *)callable;
+    Py_ssize_t nargs = PyVectorcall_NARGS(nargsf);
+    PyObject *state = NULL, *lo = NULL, *hi = NULL, *cached = NULL, *rec = NULL, *result = NULL,
+             *attr;
+    if (!configured || kwnames != NULL || nargs != 7 || self->plan == NULL) goto python;
+    PyObject *pose = args[0], *wrench = args[1];
+    if (args[2] != Py_None || args[3] != self->p_method || args[4] != self->p_nu ||
+        args[5] != self->p_direction || args[6] != self->p_model)
+        goto python;
+    PyObject *ctx = self->ctx, *kd = self->kd, *plan = self->plan;
+    attr = PyObject_GetAttr(ctx, s_robot);
+    if (attr == NULL) goto python;
+    Py_DECREF(attr);
+    if (attr != self->robot) goto python;
+    attr = PyObject_GetAttr(ctx, s_use_kernel);
+    if (attr == NULL) goto python;
+    int use = PyObject_IsTrue(attr);
+    Py_DECREF(attr);
+    if (use != 1) goto python;
+    long mode = PyLong_AsLong(PyTuple_GET_ITEM(plan, 1));
+    if (mode == -1 && PyErr_Occurred()) goto python;
+    if (mode == mode_is && !(self->nu_f >= 0.0 && self->nu_f < 1.0)) goto python;
+    attr = PyObject_GetAttr(ctx, s_previous);
+    if (attr == NULL) goto python;
+    int has_previous = attr != Py_None;
+    Py_DECREF(attr);
+    if (has_previous) {
+        attr = PyObject_GetAttr(ctx, s_max_step);
+        if (attr == NULL) goto python;
+        int limited = attr != Py_None;
+        Py_DECREF(attr);
+        if (limited) goto python;
+        attr = PyObject_GetAttr(ctx, s_max_deviation);
+        if (attr == NULL) goto python;
+        limited = attr != Py_None;
+        Py_DECREF(attr);
+        if (limited) goto python;
+    }
+    state = PyObject_GetAttr(kd, s_c_entry);
+    if (state == NULL || Py_TYPE(state) != &StateType) goto python;
+    State *st = (State *)state;
+    double request[12];
+    if (!six_numbers(pose, request) || !six_numbers(wrench, request + 6)) goto python;
+    lo = PyObject_GetAttr(ctx, s_t_min);
+    hi = lo ? PyObject_GetAttr(ctx, s_t_max) : NULL;
+    cached = hi ? PyObject_GetAttr(kd, s_bounds) : NULL;
+    if (cached == NULL || !PyTuple_Check(cached) || PyTuple_GET_SIZE(cached) != 4 ||
+        PyTuple_GET_ITEM(cached, 0) != lo || PyTuple_GET_ITEM(cached, 1) != hi)
+        goto python;
+    PyObject *bounds = PyTuple_GET_ITEM(cached, 2);
+    long fixed = PyLong_AsLong(PyTuple_GET_ITEM(cached, 3));
+    if ((fixed == -1 && PyErr_Occurred()) || !own_array(bounds) ||
+        array_size(bounds) != 2 * st->m || !own_array(self->probe) ||
+        array_size(self->probe) != 12)
+        goto python;
+    PyObject *records = PyTuple_GET_ITEM(plan, 3);
+    if (!PyList_Check(records)) goto python;
+    Py_ssize_t n_rec = PyList_GET_SIZE(records);
+    for (Py_ssize_t k = 0; k < n_rec; k++) {
+        PyObject *r = PyList_GET_ITEM(records, k);
+        if (PyTuple_Check(r) && PyTuple_GET_SIZE(r) >= 4 && record_free(r)) {
+            rec = Py_NewRef(r);
+            break;
+        }
+    }
+    if (rec == NULL) {
+        rec = PyObject_CallFunctionObjArgs(take_record, plan, kd, NULL);
+        if (rec == NULL) goto fail;
+        if (!PyTuple_Check(rec) || PyTuple_GET_SIZE(rec) < 4) goto python;
+    }
+    PyObject *out = PyTuple_GET_ITEM(rec, 0);
+    if (!own_array(out) || array_size(out) != st->out_n) goto python;
+    int point = PyObject_IsTrue(PyTuple_GET_ITEM(plan, 2));
+    if (point < 0) goto fail;
+    cycle_fn fn = st->cycle[point ? 1 : 0];
+    if (fn == NULL) goto python;
+    memcpy(st->request_p, request, sizeof(request));
+    double *o = array_data(out);
+    int64_t code = fn(st->robot_p, st->robot_n, st->request_p, 12, array_data(bounds), st->m,
+                      array_data(self->probe), (int64_t)mode, self->nu_f, 1, (int64_t)fixed, o,
+                      st->out_n, st->scratch_f_p, st->scratch_f_n, st->scratch_i_p,
+                      st->scratch_i_n);
+    if (code == code_ok) {
+        /* the tensions and torques views' offsets in the record */
+        ArrayFields *tv = (ArrayFields *)PyTuple_GET_ITEM(rec, 1);
+        ArrayFields *qv = (ArrayFields *)PyTuple_GET_ITEM(rec, 2);
+        result = stream_ok(self, rec, o, st->m, (double *)tv->data - o, (double *)qv->data - o);
+    } else {
+        PyObject *code_obj = PyLong_FromLongLong(code), *nu_o = PyFloat_FromDouble(self->nu_f);
+        if (code_obj && nu_o) {
+            PyObject *targs[9] = {rec,     code_obj, pose,   wrench,        Py_None,
+                                  plan,    nu_o,     args[5], args[6]};
+            result = PyObject_Vectorcall(self->answer, targs, 9, NULL);
+        }
+        Py_XDECREF(code_obj);
+        Py_XDECREF(nu_o);
+    }
+    goto done;
+python:
+    PyErr_Clear();
+    result = PyObject_Vectorcall(self->python, args, nargsf, kwnames);
+    goto done;
+fail:
+    result = NULL;
+done:
+    Py_XDECREF(state);
+    Py_XDECREF(lo);
+    Py_XDECREF(hi);
+    Py_XDECREF(cached);
+    Py_XDECREF(rec);
+    return result;
+}
+
+static int StreamFront_init(StreamFront *self, PyObject *args, PyObject *kw) {
+    PyObject *py, *ans, *robot, *ctx, *kd, *rt, *replies;
+    if (!PyArg_ParseTuple(args, "OOOOOOO", &py, &ans, &robot, &ctx, &kd, &rt, &replies))
+        return -1;
+    if (!PyType_Check(rt) || !PyType_IsSubtype((PyTypeObject *)rt, &PyTuple_Type) ||
+        !PyTuple_Check(replies)) {
+        PyErr_SetString(PyExc_TypeError, "StreamFront(solve, answer, robot, ctx, kd, "
+                                         "StreamResult, replies)");
+        return -1;
+    }
+    for (Py_ssize_t k = 0; k < PyTuple_GET_SIZE(replies); k++) {
+        PyObject *r = PyTuple_GET_ITEM(replies, k);
+        if (!PyTuple_Check(r) || PyTuple_GET_SIZE(r) != 4 || !PyBool_Check(PyTuple_GET_ITEM(r, 1)) ||
+            !PyBool_Check(PyTuple_GET_ITEM(r, 3))) {
+            PyErr_SetString(PyExc_TypeError, "replies: (status, feasible, action, diagnostic)");
+            return -1;
+        }
+    }
+    Py_XSETREF(self->python, Py_NewRef(py));
+    Py_XSETREF(self->answer, Py_NewRef(ans));
+    Py_XSETREF(self->robot, Py_NewRef(robot));
+    Py_XSETREF(self->ctx, Py_NewRef(ctx));
+    Py_XSETREF(self->kd, Py_NewRef(kd));
+    Py_XSETREF(self->result_type, Py_NewRef(rt));
+    Py_XSETREF(self->replies, Py_NewRef(replies));
+    self->vectorcall = stream_vectorcall;
+    return 0;
+}
+
+/* prepare(method, nu, direction, model, plan, nu_value, probe); prepare(None): forget */
+static PyObject *StreamFront_prepare(StreamFront *self, PyObject *args) {
+    PyObject *me = Py_None, *nu = Py_None, *di = Py_None, *mo = Py_None, *plan = Py_None,
+             *probe = Py_None;
+    double nu_f = 0.0;
+    if (!PyArg_ParseTuple(args, "O|OOOOdO", &me, &nu, &di, &mo, &plan, &nu_f, &probe))
+        return NULL;
+    if (me == Py_None || plan == Py_None) {
+        Py_CLEAR(self->plan);
+        Py_RETURN_NONE;
+    }
+    if (!PyTuple_Check(plan) || PyTuple_GET_SIZE(plan) < 4 || !own_array(probe)) {
+        PyErr_SetString(PyExc_TypeError, "prepare(method, nu, direction, model, plan, nu, probe)");
+        return NULL;
+    }
+    Py_XSETREF(self->p_method, Py_NewRef(me));
+    Py_XSETREF(self->p_nu, Py_NewRef(nu));
+    Py_XSETREF(self->p_direction, Py_NewRef(di));
+    Py_XSETREF(self->p_model, Py_NewRef(mo));
+    Py_XSETREF(self->probe, Py_NewRef(probe));
+    self->nu_f = nu_f;
+    Py_XSETREF(self->plan, Py_NewRef(plan));
+    Py_RETURN_NONE;
+}
+
+static PyObject *StreamFront_call(PyObject *self, PyObject *args, PyObject *kwargs) {
+    return PyVectorcall_Call(self, args, kwargs);
+}
+
+#define SF_FIELDS(X)                                                                          \
+    X(python) X(answer) X(robot) X(ctx) X(kd) X(result_type) X(replies) X(p_method) X(p_nu)   \
+        X(p_direction) X(p_model) X(plan) X(probe)
+
+static int StreamFront_traverse(StreamFront *self, visitproc visit, void *arg) {
+#define V(f) Py_VISIT(self->f);
+    SF_FIELDS(V)
+#undef V
+    return 0;
+}
+
+static int StreamFront_clear(StreamFront *self) {
+#define C(f) Py_CLEAR(self->f);
+    SF_FIELDS(C)
+#undef C
+    return 0;
+}
+
+static void StreamFront_dealloc(StreamFront *self) {
+    PyObject_GC_UnTrack(self);
+    StreamFront_clear(self);
+    Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+static PyMethodDef StreamFront_methods[] = {
+    {"prepare", (PyCFunction)StreamFront_prepare, METH_VARARGS,
+     "prepare(method, nu, direction, model, plan, nu_value, probe) or prepare(None)"},
+    {NULL, NULL, 0, NULL}};
+
+static PyTypeObject StreamFrontType = {
+    PyVarObject_HEAD_INIT(NULL, 0).tp_name = "solvers.tension.kernel._entry.StreamFront",
+    .tp_basicsize = sizeof(StreamFront),
+    .tp_flags = Py_TPFLAGS_DEFAULT | Py_TPFLAGS_HAVE_GC | Py_TPFLAGS_HAVE_VECTORCALL,
+    .tp_new = PyType_GenericNew,
+    .tp_init = (initproc)StreamFront_init,
+    .tp_traverse = (traverseproc)StreamFront_traverse,
+    .tp_clear = (inquiry)StreamFront_clear,
+    .tp_dealloc = (destructor)StreamFront_dealloc,
+    .tp_call = StreamFront_call,
+    .tp_vectorcall_offset = offsetof(StreamFront, vectorcall),
+    .tp_methods = StreamFront_methods,
+};
+
+static PyObject *intern(const char *s) { return PyUnicode_InternFromString(s); }
+
+/* configure(ndarray, float64 dtype, distribute_lean, lean_tail, take_record,
+ * KernelDistribution, verdicts ((status, action, applies) by code), field names (10), header offsets (verdict, residual, scale,
+ * margin_min, margin_max), (MODE_BM, MODE_IS, OK), (free record count, free view count)) */
+static PyObject *configure(PyObject *module, PyObject *args) {
+    PyObject *nd, *f8, *fb, *tl, *tr, *rt, *vd, *names;
+    long ov, orr, os, omn, omx, mbm, mis, cok;
+    Py_ssize_t rf, vf;
+    if (!PyArg_ParseTuple(args, "OOOOOOOO(lllll)(lll)(nn)", &nd, &f8, &fb, &tl, &tr, &rt, &vd,
+                          &names, &ov, &orr, &os, &omn, &omx, &mbm, &mis, &cok, &rf, &vf))
+        return NULL;
+    if (!PyType_Check(nd) || !PyType_Check(rt) || !PyTuple_Check(vd) || !PyTuple_Check(names) ||
+        PyTuple_GET_SIZE(names) != 10) {
+        PyErr_SetString(PyExc_TypeError, "configure(): bad arguments");
+        return NULL;
+    }
+    for (Py_ssize_t k = 0; k < PyTuple_GET_SIZE(vd); k++) {
+        PyObject *pair = PyTuple_GET_ITEM(vd, k);
+        if (!PyTuple_Check(pair) || PyTuple_GET_SIZE(pair) != 3 ||
+            !PyBool_Check(PyTuple_GET_ITEM(pair, 2))) {
+            PyErr_SetString(PyExc_TypeError,
+                            "configure(): verdicts are (status, action, applies) triples");
+            return NULL;
+        }
+    }
+    for (int k = 0; k < 10; k++) {
+        PyObject *name = PyTuple_GET_ITEM(names, k);
+        if (!PyUnicode_Check(name)) {
+            PyErr_SetString(PyExc_TypeError, "configure(): field names are strings");
+            return NULL;
+        }
+        Py_INCREF(name);
+        PyUnicode_InternInPlace(&name);
+        Py_XSETREF(field_names[k], name);
+    }
+    Py_XSETREF(ndarray_type, (PyTypeObject *)Py_NewRef(nd));
+    Py_XSETREF(f8_descr, Py_NewRef(f8));
+    Py_XSETREF(fallback, Py_NewRef(fb));
+    Py_XSETREF(tail, Py_NewRef(tl));
+    Py_XSETREF(take_record, Py_NewRef(tr));
+    Py_XSETREF(result_type, (PyTypeObject *)Py_NewRef(rt));
+    Py_XSETREF(verdicts, Py_NewRef(vd));
+    o_verdict = ov, o_residual = orr, o_scale = os, o_margin_min = omn, o_margin_max = omx;
+    mode_bm = mbm, mode_is = mis, code_ok = cok;
+    rec_free = rf, view_free = vf;
+    configured = 1;
+    Py_RETURN_NONE;
+}
+
+/* probe_array(a) -> (data address, nd, shape, is float64, flags) as this module reads them */
+static PyObject *probe_array(PyObject *module, PyObject *a) {
+    if (ndarray_type == NULL || Py_TYPE(a) != ndarray_type) {
+        PyErr_SetString(PyExc_TypeError, "an ndarray (after configure())");
+        return NULL;
+    }
+    ArrayFields *f = (ArrayFields *)a;
+    PyObject *shape = PyTuple_New(f->nd);
+    if (shape == NULL) return NULL;
+    for (int k = 0; k < f->nd; k++) PyTuple_SET_ITEM(shape, k, PyLong_FromSsize_t(f->dimensions[k]));
+    return Py_BuildValue("(KiNOi)", (unsigned long long)(uintptr_t)f->data, f->nd, shape,
+                         f->descr == f8_descr ? Py_True : Py_False, f->flags);
+}
+
+/* refcounts(record) -> the Py_REFCNT of its first four items, as lean() reads them */
+static PyObject *refcounts(PyObject *module, PyObject *rec) {
+    if (!PyTuple_Check(rec) || PyTuple_GET_SIZE(rec) < 4) {
+        PyErr_SetString(PyExc_TypeError, "an output record (a tuple of ≥ 4)");
+        return NULL;
+    }
+    return Py_BuildValue("(nnnn)", Py_REFCNT(PyTuple_GET_ITEM(rec, 0)),
+                         Py_REFCNT(PyTuple_GET_ITEM(rec, 1)), Py_REFCNT(PyTuple_GET_ITEM(rec, 2)),
+                         Py_REFCNT(PyTuple_GET_ITEM(rec, 3)));
+}
+
+static PyMethodDef methods[] = {
+    {"lean", (PyCFunction)(void (*)(void))lean, METH_FASTCALL,
+     "lean(robot, pose, wrench, external_wrench, controller_force, method, nu, direction, "
+     "model, ctx): distribute_lean's answer (the module doc)"},
+    {"configure", configure, METH_VARARGS, "configure(...): set once by kernel.lean"},
+    {"probe_array", probe_array, METH_O, "probe_array(a): what lean() reads of an ndarray"},
+    {"refcounts", refcounts, METH_O, "refcounts(record): the counts lean() compares"},
+    {NULL, NULL, 0, NULL}};
+
+static struct PyModuleDef module_def = {
+    PyModuleDef_HEAD_INIT, "_entry",
+    "The control cycle's entry in C (solvers.tension.kernel.lean)", -1, methods};
+
+PyMODINIT_FUNC PyInit__entry(void) {
+    if (PyType_Ready(&StateType) < 0) return NULL;
+    PyObject *m = PyModule_Create(&module_def);
+    if (m == NULL) return NULL;
+    if (PyType_Ready(&FrontType) < 0 || PyType_Ready(&StreamFrontType) < 0 ||
+        PyModule_AddObjectRef(m, "StreamFront", (PyObject *)&StreamFrontType) < 0 ||
+        PyModule_AddObjectRef(m, "Front", (PyObject *)&FrontType) < 0 ||
+        PyModule_AddObjectRef(m, "State", (PyObject *)&StateType) < 0) {
+        Py_DECREF(m);
+        return NULL;
+    }
+    if (!(s_robot = intern("robot")) || !(s_use_kernel = intern("use_kernel")) ||
+        !(s_kernel_data = intern("kernel_data")) || !(s_c_entry = intern("c_entry")) ||
+        !(s_plans = intern("plans")) || !(s_so_form = intern("so_form")) ||
+        !(s_previous = intern("previous")) || !(s_max_step = intern("max_step")) ||
+        !(s_max_deviation = intern("max_deviation")) || !(s_t_min = intern("t_min")) ||
+        !(s_t_max = intern("t_max")) || !(s_bounds = intern("_bounds")) ||
+        !(s_last_dir = intern("_last_dir")) || !(s_last_probe = intern("_last_probe")) ||
+        !(s_record = intern("_record")) || !(corners = intern("corners")) ||
+        !(empty_args = PyTuple_New(0))) {
+        Py_DECREF(m);
+        return NULL;
+    }
+    const char *kws[N_KW] = {"wrench", "external_wrench", "controller_force", "method",
+                             "nu",     "direction",       "model",            "context"};
+    for (int k = 0; k < N_KW; k++) {
+        if (!(kw_names[k] = intern(kws[k]))) {
+            Py_DECREF(m);
+            return NULL;
+        }
+    }
+    return m;
+}
