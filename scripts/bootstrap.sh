@@ -9,7 +9,9 @@ if [ ! -x .venv/bin/python ]; then
     "$PY" -m venv .venv
 fi
 stamp=".venv/.installed-${1:-base}"
-if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ]; then
+# reinstalled when the project's build inputs change (setup.py builds the kernel's C entry)
+if [ ! -f "$stamp" ] || [ pyproject.toml -nt "$stamp" ] || [ setup.py -nt "$stamp" ] \
+        || [ solvers/tension/kernel/_entry.c -nt "$stamp" ]; then
     .venv/bin/python -m pip install --quiet --upgrade pip
     if [ -n "${1:-}" ]; then
         .venv/bin/python -m pip install --quiet -e ".[$1]"

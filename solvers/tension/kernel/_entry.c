@@ -87,6 +87,7 @@ typedef struct {
     cycle_fn cycle[2]; /* by point model: [0] pulleys (model II), [1] point (model I) */
     PyObject *cache_method[PLAN_CACHE], *cache_model[PLAN_CACHE], *cache_plan[PLAN_CACHE];
     int cache_next;
+    long long served; /* kernel runs made by the C entry (tests read it: ``served()``) */
 } State;
 
 static int plain_array(PyObject *a, Py_ssize_t n) {
@@ -200,6 +201,10 @@ static PyObject *State_set_cycle(State *self, PyObject *args) {
     Py_RETURN_NONE;
 }
 
+static PyObject *State_served(State *self, PyObject *unused) {
+    return PyLong_FromLongLong(self->served);
+}
+
 static PyObject *State_has_cycle(State *self, PyObject *arg) {
     int point = PyObject_IsTrue(arg);
     if (point < 0) return NULL;
@@ -210,6 +215,7 @@ static PyMethodDef State_methods[] = {
     {"set_cycle", (PyCFunction)State_set_cycle, METH_VARARGS,
      "set_cycle(point, address): the kernel cfunc of a point model (True: model I)"},
     {"has_cycle", (PyCFunction)State_has_cycle, METH_O, "has_cycle(point) -> bool"},
+    {"served", (PyCFunction)State_served, METH_NOARGS, "kernel runs made by the C entry"},
     {NULL, NULL, 0, NULL}};
 
 static PyTypeObject StateType = {
@@ -454,6 +460,7 @@ static PyObject *lean_core(PyObject *const *args, int *handled) {
                       array_data(out), st->out_n, st->scratch_f_p, st->scratch_f_n,
                       st->scratch_i_p, st->scratch_i_n);
     *handled = 1;
+    st->served++;
     if (code == code_ok) {
         result = ok_result(ctx, kd, plan, rec, nu_obj, nu);
     } else {
@@ -809,6 +816,7 @@ static PyObject *stream_vectorcall(PyObject *callable, PyObject *const *args, si
                       array_data(self->probe), (int64_t)mode, self->nu_f, 1, (int64_t)fixed, o,
                       st->out_n, st->scratch_f_p, st->scratch_f_n, st->scratch_i_p,
                       st->scratch_i_n);
+    st->served++;
     if (code == code_ok) {
         /* the tensions and torques views' offsets in the record */
         ArrayFields *tv = (ArrayFields *)PyTuple_GET_ITEM(rec, 1);

@@ -27,9 +27,9 @@ from typing import Any
 
 import numba
 import numpy as np
-from numba import carray, types
+from numba import carray, types  # type: ignore[attr-defined]
 
-from solvers.tension.kernel import compiled
+from solvers.tension.kernel import compiled, records
 
 log = logging.getLogger("cdpr.kernel")
 
@@ -53,7 +53,7 @@ _request_ok, _point_cycle, _pulley_cycle = (
     compiled.point_cycle,
     compiled.pulley_cycle,
 )
-_O_CODE, _INVALID = compiled.O_CODE, compiled.INVALID
+_O_CODE, _INVALID = records.O_CODE, compiled.INVALID
 
 
 def c_cycle_point(
@@ -82,7 +82,7 @@ def c_cycle_point(
     if not _request_ok(req):
         rec[_O_CODE] = _INVALID
         return _INVALID
-    return _point_cycle(  # type: ignore[no-any-return]
+    return _point_cycle(
         carray(robot, (robot_n,)),
         req,
         carray(bounds, (2, m)),
@@ -123,7 +123,7 @@ def c_cycle_pulleys(
     if not _request_ok(req):
         rec[_O_CODE] = _INVALID
         return _INVALID
-    return _pulley_cycle(  # type: ignore[no-any-return]
+    return _pulley_cycle(
         carray(robot, (robot_n,)),
         req,
         carray(bounds, (2, m)),
@@ -144,7 +144,7 @@ _CFUNCS: dict[bool, Any] = {}
 def cycle_address(point: bool) -> int:
     """The address of the kernel cycle's cfunc for a point model (True: model I, point exit
     points), compiled or loaded from the cache on first use (once per process)."""
-    cf = _CFUNCS.get(point)
+    cf: Any = _CFUNCS.get(point)
     if cf is None:
         body = c_cycle_point if point else c_cycle_pulleys
         cf = numba.cfunc(CYCLE_SIGNATURE, cache=True)(body)
@@ -209,7 +209,7 @@ def configure(
         log.warning("the kernel's C entry is off (%s): the Python entry serves", exc)
         return fallback
     _STATE["on"] = True
-    return _entry.lean  # type: ignore[no-any-return]
+    return _entry.lean
 
 
 def new_state(robot: Any, request: Any, default_probe: Any, m: int, size: int) -> Any:
@@ -244,7 +244,7 @@ def front_door(
         (kw["method"], kw["nu"], kw["direction"], kw["model"]),
     )
     functools.update_wrapper(door, distribute)
-    return door  # type: ignore[no-any-return]
+    return door
 
 
 def stream_front(
