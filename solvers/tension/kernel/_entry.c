@@ -68,6 +68,9 @@ static Py_ssize_t rec_free, view_free; /* Py_REFCNT of a free record and of a fr
 static long o_verdict, o_residual, o_scale, o_margin_min, o_margin_max;
 static long mode_bm, mode_is, code_ok;
 static int configured;
+/* types whose instances keep the attributes read here in their __dict__ (no descriptor of
+ * those names in their classes: checked by centry.configure): DistributionContext, KernelData */
+static PyTypeObject *plain_types[2];
 
 static PyObject *s_robot, *s_use_kernel, *s_kernel_data, *s_c_entry, *s_plans, *s_so_form,
     *s_previous, *s_max_step, *s_max_deviation, *s_t_min, *s_t_max, *s_bounds, *s_last_dir,
@@ -88,7 +91,61 @@ typedef struct {
     PyObject *cache_method[PLAN_CACHE], *cache_model[PLAN_CACHE], *cache_plan[PLAN_CACHE];
     int cache_next;
     long long served; /* kernel runs made by the C entry (tests read it: ``served()``) */
+    /* the KernelData's bounds of the last (t_min, t_max) pair and probe of the last
+     * direction, as found there (kept by identity, as KernelData keeps them) */
+    PyObject *b_lo, *b_hi, *b_bounds, *d_dir, *d_probe;
+    long b_fixed;
 } State;
+
+/* obj.name (a new reference), from the instance dict for the plain types */
+static PyObject *get_attr(PyObject *obj, PyObject *name) {
+    PyTypeObject *t = Py_TYPE(obj);
+    if (t == plain_types[0] || t == plain_types[1]) {
+        PyObject *dict = PyObject_GenericGetDict(obj, NULL);
+        if (dict != NULL) {
+            PyObject *v = PyDict_GetItemWithError(dict, name);
+            Py_XINCREF(v);
+            Py_DECREF(dict);
+            if (v != NULL || PyErr_Occurred()) return v;
+        }
+        PyErr_Clear();
+    }
+    return PyObject_GetAttr(obj, name);
+}
+
+/* the instance dict of a plain type's object (a new reference), else NULL (no error set) */
+static PyObject *plain_dict(PyObject *obj) {
+    PyTypeObject *t = Py_TYPE(obj);
+    if (t != plain_types[0] && t != plain_types[1]) return NULL;
+    PyObject *dict = PyObject_GenericGetDict(obj, NULL);
+    if (dict == NULL) PyErr_Clear();
+    return dict;
+}
+
+/* obj.name (a new reference), from dict (plain_dict(obj)) when there is one */
+static PyObject *dict_attr(PyObject *dict, PyObject *obj, PyObject *name) {
+    if (dict != NULL) {
+        PyObject *v = PyDict_GetItemWithError(dict, name);
+        if (v != NULL) return Py_NewRef(v);
+        if (PyErr_Occurred()) return NULL;
+    }
+    return PyObject_GetAttr(obj, name);
+}
+
+/* obj.name = value, in the instance dict for the plain types */
+static int set_attr(PyObject *obj, PyObject *name, PyObject *value) {
+    PyTypeObject *t = Py_TYPE(obj);
+    if (t == plain_types[0] || t == plain_types[1]) {
+        PyObject *dict = PyObject_GenericGetDict(obj, NULL);
+        if (dict != NULL) {
+            int r = PyDict_SetItem(dict, name, value);
+            Py_DECREF(dict);
+            return r;
+        }
+        PyErr_Clear();
+    }
+    return PyObject_SetAttr(obj, name, value);
+}
 
 static int plain_array(PyObject *a, Py_ssize_t n) {
     if (Py_TYPE(a) != ndarray_type) return 0;
@@ -169,6 +226,11 @@ static int State_traverse(State *self, visitproc visit, void *arg) {
     Py_VISIT(self->default_probe);
     Py_VISIT(self->scratch_f);
     Py_VISIT(self->scratch_i);
+    Py_VISIT(self->b_lo);
+    Py_VISIT(self->b_hi);
+    Py_VISIT(self->b_bounds);
+    Py_VISIT(self->d_dir);
+    Py_VISIT(self->d_probe);
     for (int k = 0; k < PLAN_CACHE; k++) {
         Py_VISIT(self->cache_method[k]);
         Py_VISIT(self->cache_model[k]);
@@ -183,6 +245,11 @@ static int State_clear(State *self) {
     Py_CLEAR(self->default_probe);
     Py_CLEAR(self->scratch_f);
     Py_CLEAR(self->scratch_i);
+    Py_CLEAR(self->b_lo);
+    Py_CLEAR(self->b_hi);
+    Py_CLEAR(self->b_bounds);
+    Py_CLEAR(self->d_dir);
+    Py_CLEAR(self->d_probe);
     State_clear_cache(self);
     return 0;
 }
@@ -241,7 +308,7 @@ static PyObject *find_plan(State *st, PyObject *kd, PyObject *method, PyObject *
             return st->cache_plan[k];
         }
     }
-    PyObject *plans = PyObject_GetAttr(kd, s_plans);
+    PyObject *plans = get_attr(kd, s_plans);
     if (plans == NULL || !PyDict_Check(plans)) {
         Py_XDECREF(plans);
         PyErr_Clear();
@@ -267,6 +334,57 @@ static PyObject *find_plan(State *st, PyObject *kd, PyObject *method, PyObject *
     return plan;
 }
 
+/* the bounds (2, m) of (lo, hi) (borrowed) and their ``fixed`` flag: the state's, else the
+ * KernelData's ``_bounds`` when it is of that pair; NULL (no error set) when neither */
+static PyObject *find_bounds(State *st, PyObject *kd, PyObject *lo, PyObject *hi, long *fixed) {
+    if (st->b_bounds != NULL && st->b_lo == lo && st->b_hi == hi) {
+        *fixed = st->b_fixed;
+        return st->b_bounds;
+    }
+    PyObject *cached = get_attr(kd, s_bounds);
+    if (cached == NULL || !PyTuple_Check(cached) || PyTuple_GET_SIZE(cached) != 4 ||
+        PyTuple_GET_ITEM(cached, 0) != lo || PyTuple_GET_ITEM(cached, 1) != hi) {
+        Py_XDECREF(cached);
+        PyErr_Clear();
+        return NULL;
+    }
+    PyObject *bounds = PyTuple_GET_ITEM(cached, 2);
+    long f = PyLong_AsLong(PyTuple_GET_ITEM(cached, 3));
+    if ((f == -1 && PyErr_Occurred()) || !own_array(bounds) || array_size(bounds) != 2 * st->m) {
+        Py_DECREF(cached);
+        PyErr_Clear();
+        return NULL;
+    }
+    Py_XSETREF(st->b_lo, Py_NewRef(lo));
+    Py_XSETREF(st->b_hi, Py_NewRef(hi));
+    Py_XSETREF(st->b_bounds, Py_NewRef(bounds));
+    st->b_fixed = *fixed = f;
+    Py_DECREF(cached);
+    return st->b_bounds;
+}
+
+/* the probe_d (2, 6) of a direction (borrowed): the state's, else the KernelData's last one
+ * when it is of that direction; NULL (no error set) when neither */
+static PyObject *find_probe(State *st, PyObject *kd, PyObject *direction) {
+    if (st->d_probe != NULL && st->d_dir == direction) return st->d_probe;
+    PyObject *last = get_attr(kd, s_last_dir);
+    if (last == NULL) {
+        PyErr_Clear();
+        return NULL;
+    }
+    Py_DECREF(last);
+    if (last != direction) return NULL;
+    PyObject *probe = get_attr(kd, s_last_probe);
+    if (probe == NULL || !own_array(probe) || array_size(probe) != 12) {
+        Py_XDECREF(probe);
+        PyErr_Clear();
+        return NULL;
+    }
+    Py_XSETREF(st->d_dir, Py_NewRef(direction));
+    Py_XSETREF(st->d_probe, probe);
+    return probe;
+}
+
 static int record_free(PyObject *rec) {
     return Py_REFCNT(PyTuple_GET_ITEM(rec, 0)) == rec_free &&
            Py_REFCNT(PyTuple_GET_ITEM(rec, 1)) == view_free &&
@@ -285,7 +403,7 @@ static PyObject *ok_result(PyObject *ctx, PyObject *kd, PyObject *plan, PyObject
     PyObject *status = PyTuple_GET_ITEM(pair, 0), *action = PyTuple_GET_ITEM(pair, 1);
     PyObject *t = PyTuple_GET_ITEM(rec, 1);
     /* an applicable answer is the context's previous tensions (distribute_lean's rule) */
-    if (PyTuple_GET_ITEM(pair, 2) == Py_True && PyObject_SetAttr(ctx, s_previous, t) < 0)
+    if (PyTuple_GET_ITEM(pair, 2) == Py_True && set_attr(ctx, s_previous, t) < 0)
         return NULL;
     /* object.__new__(KernelDistribution): the fields without the frozen __init__ */
     PyObject *d = PyBaseObject_Type.tp_new(result_type, empty_args, NULL);
@@ -344,22 +462,23 @@ static PyObject *lean_core(PyObject *const *args, int *handled) {
     PyObject *robot = args[0], *pose = args[1], *wrench = args[2], *external = args[3],
              *force = args[4], *method = args[5], *nu_obj = args[6], *direction = args[7],
              *model = args[8], *ctx = args[9];
-    PyObject *kd = NULL, *state = NULL, *plan = NULL, *lo = NULL, *hi = NULL, *cached = NULL,
+    PyObject *cdict = NULL, *kd = NULL, *state = NULL, *plan = NULL, *lo = NULL, *hi = NULL,
              *probe = NULL, *rec = NULL, *result = NULL, *attr;
     if (force != Py_None) return NULL;
     /* the gate: kernel_plan's rule, read from the context */
-    attr = PyObject_GetAttr(ctx, s_robot);
+    cdict = plain_dict(ctx);
+    attr = dict_attr(cdict, ctx, s_robot);
     if (attr == NULL) goto python;
     Py_DECREF(attr);
     if (attr != robot) goto python;
-    attr = PyObject_GetAttr(ctx, s_use_kernel);
+    attr = dict_attr(cdict, ctx, s_use_kernel);
     if (attr == NULL) goto python;
     int use = PyObject_IsTrue(attr);
     Py_DECREF(attr);
     if (use != 1) goto python;
-    kd = PyObject_GetAttr(ctx, s_kernel_data);
+    kd = dict_attr(cdict, ctx, s_kernel_data);
     if (kd == NULL || kd == Py_None) goto python;
-    state = PyObject_GetAttr(kd, s_c_entry);
+    state = get_attr(kd, s_c_entry);
     if (state == NULL || Py_TYPE(state) != &StateType) goto python;
     State *st = (State *)state;
     plan = find_plan(st, kd, method, model);
@@ -369,7 +488,7 @@ static PyObject *lean_core(PyObject *const *args, int *handled) {
     if (!PyLong_CheckExact(mode_obj) || !PyList_Check(records)) goto python;
     long mode = PyLong_AsLong(mode_obj);
     if (mode == mode_is) {
-        attr = PyObject_GetAttr(ctx, s_so_form);
+        attr = dict_attr(cdict, ctx, s_so_form);
         if (attr == NULL) goto python;
         int same = attr == corners || (PyUnicode_Check(attr) && PyUnicode_Compare(attr, corners) == 0);
         Py_DECREF(attr);
@@ -385,17 +504,17 @@ static PyObject *lean_core(PyObject *const *args, int *handled) {
         goto python;
     }
     if (mode == mode_is && !(nu >= 0.0 && nu < 1.0)) goto python;
-    attr = PyObject_GetAttr(ctx, s_previous);
+    attr = dict_attr(cdict, ctx, s_previous);
     if (attr == NULL) goto python;
     int has_previous = attr != Py_None;
     Py_DECREF(attr);
     if (has_previous) { /* a rate limit decides from the previous tensions: Python's rule */
-        attr = PyObject_GetAttr(ctx, s_max_step);
+        attr = dict_attr(cdict, ctx, s_max_step);
         if (attr == NULL) goto python;
         int limited = attr != Py_None;
         Py_DECREF(attr);
         if (limited) goto python;
-        attr = PyObject_GetAttr(ctx, s_max_deviation);
+        attr = dict_attr(cdict, ctx, s_max_deviation);
         if (attr == NULL) goto python;
         limited = attr != Py_None;
         Py_DECREF(attr);
@@ -412,29 +531,15 @@ static PyObject *lean_core(PyObject *const *args, int *handled) {
         request_n = 12;
     }
     /* the bounds and the probe the KernelData cached last */
-    lo = PyObject_GetAttr(ctx, s_t_min);
-    hi = lo ? PyObject_GetAttr(ctx, s_t_max) : NULL;
-    cached = hi ? PyObject_GetAttr(kd, s_bounds) : NULL;
-    if (cached == NULL || !PyTuple_Check(cached) || PyTuple_GET_SIZE(cached) != 4 ||
-        PyTuple_GET_ITEM(cached, 0) != lo || PyTuple_GET_ITEM(cached, 1) != hi)
-        goto python;
-    PyObject *bounds = PyTuple_GET_ITEM(cached, 2);
-    long fixed = PyLong_AsLong(PyTuple_GET_ITEM(cached, 3));
-    if ((fixed == -1 && PyErr_Occurred()) || !own_array(bounds) ||
-        array_size(bounds) != 2 * st->m)
-        goto python;
-    double *probe_p;
-    if (mode == mode_bm) {
-        probe = Py_NewRef(st->default_probe);
-    } else {
-        attr = PyObject_GetAttr(kd, s_last_dir);
-        if (attr == NULL) goto python;
-        Py_DECREF(attr);
-        if (attr != direction) goto python;
-        probe = PyObject_GetAttr(kd, s_last_probe);
-        if (probe == NULL || !own_array(probe) || array_size(probe) != 12) goto python;
-    }
-    probe_p = array_data(probe);
+    lo = dict_attr(cdict, ctx, s_t_min);
+    hi = lo ? dict_attr(cdict, ctx, s_t_max) : NULL;
+    long fixed;
+    PyObject *bounds = hi ? find_bounds(st, kd, lo, hi, &fixed) : NULL;
+    if (bounds == NULL) goto python;
+    probe = mode == mode_bm ? st->default_probe : find_probe(st, kd, direction);
+    if (probe == NULL) goto python;
+    Py_INCREF(probe);
+    double *probe_p = array_data(probe);
     /* a free output record of the plan (lean.take_record's rule), else take_record's */
     Py_ssize_t n_rec = PyList_GET_SIZE(records);
     for (Py_ssize_t k = 0; k < n_rec; k++) {
@@ -483,12 +588,12 @@ fail:
     *handled = 1;
     result = NULL;
 done:
+    Py_XDECREF(cdict);
     Py_XDECREF(kd);
     Py_XDECREF(state);
     Py_XDECREF(plan);
     Py_XDECREF(lo);
     Py_XDECREF(hi);
-    Py_XDECREF(cached);
     Py_XDECREF(probe);
     Py_XDECREF(rec);
     return result;
@@ -707,7 +812,7 @@ static PyObject *stream_ok(StreamFront *self, PyObject *rec, const double *h, in
              *action = PyTuple_GET_ITEM(reply, 2), *diagnostic = PyTuple_GET_ITEM(reply, 3);
     PyObject *items[6] = {NULL, NULL, status, feasible, action, NULL};
     if (feasible == Py_True) {
-        if (PyObject_SetAttr(self->ctx, s_previous, PyTuple_GET_ITEM(rec, 1)) < 0) return NULL;
+        if (set_attr(self->ctx, s_previous, PyTuple_GET_ITEM(rec, 1)) < 0) return NULL;
         items[0] = float_list(h + t_at, m);
         items[1] = items[0] ? float_list(h + q_at, m) : NULL;
         if (items[1] == NULL) {
@@ -736,7 +841,7 @@ static PyObject *stream_vectorcall(PyObject *callable, PyObject *const *args, si
                                    PyObject *kwnames) {
     StreamFront *self = (StreamFront *)callable;
     Py_ssize_t nargs = PyVectorcall_NARGS(nargsf);
-    PyObject *state = NULL, *lo = NULL, *hi = NULL, *cached = NULL, *rec = NULL, *result = NULL,
+    PyObject *cdict = NULL, *state = NULL, *lo = NULL, *hi = NULL, *rec = NULL, *result = NULL,
              *attr;
     if (!configured || kwnames != NULL || nargs != 7 || self->plan == NULL) goto python;
     PyObject *pose = args[0], *wrench = args[1];
@@ -744,11 +849,12 @@ static PyObject *stream_vectorcall(PyObject *callable, PyObject *const *args, si
         args[5] != self->p_direction || args[6] != self->p_model)
         goto python;
     PyObject *ctx = self->ctx, *kd = self->kd, *plan = self->plan;
-    attr = PyObject_GetAttr(ctx, s_robot);
+    cdict = plain_dict(ctx);
+    attr = dict_attr(cdict, ctx, s_robot);
     if (attr == NULL) goto python;
     Py_DECREF(attr);
     if (attr != self->robot) goto python;
-    attr = PyObject_GetAttr(ctx, s_use_kernel);
+    attr = dict_attr(cdict, ctx, s_use_kernel);
     if (attr == NULL) goto python;
     int use = PyObject_IsTrue(attr);
     Py_DECREF(attr);
@@ -756,39 +862,32 @@ static PyObject *stream_vectorcall(PyObject *callable, PyObject *const *args, si
     long mode = PyLong_AsLong(PyTuple_GET_ITEM(plan, 1));
     if (mode == -1 && PyErr_Occurred()) goto python;
     if (mode == mode_is && !(self->nu_f >= 0.0 && self->nu_f < 1.0)) goto python;
-    attr = PyObject_GetAttr(ctx, s_previous);
+    attr = dict_attr(cdict, ctx, s_previous);
     if (attr == NULL) goto python;
     int has_previous = attr != Py_None;
     Py_DECREF(attr);
     if (has_previous) {
-        attr = PyObject_GetAttr(ctx, s_max_step);
+        attr = dict_attr(cdict, ctx, s_max_step);
         if (attr == NULL) goto python;
         int limited = attr != Py_None;
         Py_DECREF(attr);
         if (limited) goto python;
-        attr = PyObject_GetAttr(ctx, s_max_deviation);
+        attr = dict_attr(cdict, ctx, s_max_deviation);
         if (attr == NULL) goto python;
         limited = attr != Py_None;
         Py_DECREF(attr);
         if (limited) goto python;
     }
-    state = PyObject_GetAttr(kd, s_c_entry);
+    state = get_attr(kd, s_c_entry);
     if (state == NULL || Py_TYPE(state) != &StateType) goto python;
     State *st = (State *)state;
     double request[12];
     if (!six_numbers(pose, request) || !six_numbers(wrench, request + 6)) goto python;
-    lo = PyObject_GetAttr(ctx, s_t_min);
-    hi = lo ? PyObject_GetAttr(ctx, s_t_max) : NULL;
-    cached = hi ? PyObject_GetAttr(kd, s_bounds) : NULL;
-    if (cached == NULL || !PyTuple_Check(cached) || PyTuple_GET_SIZE(cached) != 4 ||
-        PyTuple_GET_ITEM(cached, 0) != lo || PyTuple_GET_ITEM(cached, 1) != hi)
-        goto python;
-    PyObject *bounds = PyTuple_GET_ITEM(cached, 2);
-    long fixed = PyLong_AsLong(PyTuple_GET_ITEM(cached, 3));
-    if ((fixed == -1 && PyErr_Occurred()) || !own_array(bounds) ||
-        array_size(bounds) != 2 * st->m || !own_array(self->probe) ||
-        array_size(self->probe) != 12)
-        goto python;
+    lo = dict_attr(cdict, ctx, s_t_min);
+    hi = lo ? dict_attr(cdict, ctx, s_t_max) : NULL;
+    long fixed;
+    PyObject *bounds = hi ? find_bounds(st, kd, lo, hi, &fixed) : NULL;
+    if (bounds == NULL || !own_array(self->probe) || array_size(self->probe) != 12) goto python;
     PyObject *records = PyTuple_GET_ITEM(plan, 3);
     if (!PyList_Check(records)) goto python;
     Py_ssize_t n_rec = PyList_GET_SIZE(records);
@@ -840,10 +939,10 @@ python:
 fail:
     result = NULL;
 done:
+    Py_XDECREF(cdict);
     Py_XDECREF(state);
     Py_XDECREF(lo);
     Py_XDECREF(hi);
-    Py_XDECREF(cached);
     Py_XDECREF(rec);
     return result;
 }
@@ -953,13 +1052,15 @@ static PyObject *intern(const char *s) { return PyUnicode_InternFromString(s); }
 
 /* configure(ndarray, float64 dtype, distribute_lean, lean_tail, take_record,
  * KernelDistribution, verdicts ((status, action, applies) by code), field names (10), header offsets (verdict, residual, scale,
- * margin_min, margin_max), (MODE_BM, MODE_IS, OK), (free record count, free view count)) */
+ * margin_min, margin_max), (MODE_BM, MODE_IS, OK), (free record count, free view count),
+ * (DistributionContext, KernelData) or None each: the plain types) */
 static PyObject *configure(PyObject *module, PyObject *args) {
-    PyObject *nd, *f8, *fb, *tl, *tr, *rt, *vd, *names;
+    PyObject *nd, *f8, *fb, *tl, *tr, *rt, *vd, *names, *p0, *p1;
     long ov, orr, os, omn, omx, mbm, mis, cok;
     Py_ssize_t rf, vf;
-    if (!PyArg_ParseTuple(args, "OOOOOOOO(lllll)(lll)(nn)", &nd, &f8, &fb, &tl, &tr, &rt, &vd,
-                          &names, &ov, &orr, &os, &omn, &omx, &mbm, &mis, &cok, &rf, &vf))
+    if (!PyArg_ParseTuple(args, "OOOOOOOO(lllll)(lll)(nn)(OO)", &nd, &f8, &fb, &tl, &tr, &rt,
+                          &vd, &names, &ov, &orr, &os, &omn, &omx, &mbm, &mis, &cok, &rf, &vf,
+                          &p0, &p1))
         return NULL;
     if (!PyType_Check(nd) || !PyType_Check(rt) || !PyTuple_Check(vd) || !PyTuple_Check(names) ||
         PyTuple_GET_SIZE(names) != 10) {
@@ -995,6 +1096,11 @@ static PyObject *configure(PyObject *module, PyObject *args) {
     o_verdict = ov, o_residual = orr, o_scale = os, o_margin_min = omn, o_margin_max = omx;
     mode_bm = mbm, mode_is = mis, code_ok = cok;
     rec_free = rf, view_free = vf;
+    PyObject *plain[2] = {p0, p1};
+    for (int k = 0; k < 2; k++) {
+        Py_XDECREF(plain_types[k]);
+        plain_types[k] = PyType_Check(plain[k]) ? (PyTypeObject *)Py_NewRef(plain[k]) : NULL;
+    }
     configured = 1;
     Py_RETURN_NONE;
 }

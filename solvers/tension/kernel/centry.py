@@ -169,13 +169,17 @@ def configure(
     field_names: tuple[str, ...],
     offsets: tuple[int, int, int, int, int],
     make_record: Callable[[], Any],
+    plain: tuple[tuple[type, tuple[str, ...]], ...] = (),
 ) -> Callable[..., Any]:
     """Configure the C entry (``kernel.lean`` calls this once) and return the entry the
     control cycle calls: ``_entry.lean`` when :func:`available`, else ``fallback``.
 
     ``verdicts``: (status, action) by verdict code; ``offsets``: the output header's verdict,
     residual, scale, margin_min and margin_max slots; ``make_record``: a fresh output record
-    (its reference counts, read by C, are those of a free record)."""
+    (its reference counts, read by C, are those of a free record); ``plain``: (type, the
+    attribute names C reads of it) pairs (DistributionContext, KernelData) whose attributes C
+    may read from the instance dict, taken only where no class of the type defines one of
+    those names (a property or slot would be bypassed)."""
     _STATE["on"] = False
     if _entry is None or os.environ.get("CDPR_KERNEL_ENTRY", "").lower() == "python":
         return fallback
@@ -199,6 +203,8 @@ def configure(
             offsets,
             modes,
             (free[0], free[1]),
+            tuple(plain_type(t, names) for t, names in plain[:2])
+            + (None,) * (2 - len(plain[:2])),
         )
         address, nd, shape, f8, flags = _entry.probe_array(probe)
         seen = (address, nd, shape, f8, flags & 0x0501)
@@ -210,6 +216,12 @@ def configure(
         return fallback
     _STATE["on"] = True
     return _entry.lean
+
+
+def plain_type(t: type, names: tuple[str, ...]) -> type | None:
+    """t when none of its classes defines one of ``names`` (each is then a plain instance
+    attribute), else None."""
+    return None if any(n in vars(c) for c in t.__mro__ for n in names) else t
 
 
 def new_state(robot: Any, request: Any, default_probe: Any, m: int, size: int) -> Any:

@@ -359,6 +359,23 @@ lean_entry = centry.configure(
     ),
     (_O_VERDICT, _O_RESIDUAL, _O_SCALE, _O_MARGIN_MIN, _O_MARGIN_MAX),
     lambda: _make_record(20, (slice(0, 2), slice(2, 4), slice(4, 10))),
+    (
+        (
+            DistributionContext,
+            (
+                "robot",
+                "use_kernel",
+                "kernel_data",
+                "so_form",
+                "previous",
+                "max_step",
+                "max_deviation",
+                "t_min",
+                "t_max",
+            ),
+        ),
+        (KernelData, ("c_entry", "plans", "_bounds", "_last_dir", "_last_probe")),
+    ),
 )
 
 
