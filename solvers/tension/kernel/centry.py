@@ -203,8 +203,7 @@ def configure(
             offsets,
             modes,
             (free[0], free[1]),
-            tuple(plain_type(t, names) for t, names in plain[:2])
-            + (None,) * (2 - len(plain[:2])),
+            tuple(plain_type(t, names) for t, names in plain[:2]) + (None,) * (2 - len(plain[:2])),
         )
         address, nd, shape, f8, flags = _entry.probe_array(probe)
         seen = (address, nd, shape, f8, flags & 0x0501)
