@@ -15,7 +15,8 @@ Phases (ROWC, method ``intermediate`` = SOTDA corners + ν = 0.5, water-jet wren
      do their stream blocks (the echo is measured beside three other echoes, the stream
      beside three streams), and they send on a common tick grid, a quarter period apart
      (``--phase2-ticks aligned``: all at once; ``free``: unsynchronised, each on its own
-     clock), each pinned to one CPU round robin (``--phase2-pinning``);
+     clock), all four on the CPUs the stream plane does not use (``--phase2-pinning``; see
+     "The real-time budget" below);
   3. one such client while 50,000-pose workspace jobs run back to back in the job pool (two
      submitted at a time by a client in its own process; the share of the stream's and of
      the echo's blocks during which a job ran is printed);
@@ -39,10 +40,24 @@ others (``CDPR_HTTP_CPUS``, ``CDPR_JOB_CPUS``), ``CDPR_STREAM_PREWARM_US=300``. 
 client of phases 1 and 3 runs on the stream CPU too (``--client-cpus``; it alternates with the
 server: it waits while the server answers), at SCHED_FIFO 40 (``--client-rt``) as a real-time
 controller would, with its cyclic GC off while it measures; the four clients of phase 2 too,
-each pinned to one CPU. ``--server-env CDPR_X=V`` adds or
-(``CDPR_X=``) removes a server setting, for A/B runs of one option.
-``--tuning none`` starts the server with the defaults (no pinning, no latency request) for
-comparison.
+on the other CPUs. A client sleeps to each tick (no spin) and runs at SCHED_FIFO only in its
+paced blocks: its warm-up and its back-to-back block run at its ordinary priority.
+``--server-env CDPR_X=V`` adds or (``CDPR_X=``) removes a server setting, for A/B runs of one
+option. ``--tuning none`` starts the server with the defaults (no pinning, no latency request)
+for comparison.
+
+The real-time budget: the kernel lets the SCHED_FIFO tasks of a CPU run
+``sched_rt_runtime_us`` of every ``sched_rt_period_us`` (950 ms of each second by default);
+beyond, it stops them all, the stream plane included, until the period ends (the platform
+meter then stalls for up to 50 ms, and every stream is late at once). Measured with
+``perf sched`` on 2 vCPUs, four streams at 1 kHz: the plane alone takes 55 % of its CPU in the
+echo blocks and 75 % in the stream blocks; two controller clients beside it at SCHED_FIFO 40,
+each spinning the last 150 µs before its tick, brought the CPU's real-time share to 96–99 %
+and it was throttled every other second (5–50 ms stalls); a back-to-back block at SCHED_FIFO
+keeps it at 100 %. A cell whose controllers run at a real-time priority keeps them off the
+stream CPU once its streams use most of it, and a controller that sleeps most of every
+period does not spin or run bursts at that priority; the bench does likewise. ``spread``
+(``--phase2-pinning``: one client per CPU, round robin) shows the throttled case.
 """
 
 from __future__ import annotations
@@ -204,6 +219,34 @@ def _compute_us(encoding: str, answers: list[str | bytes]) -> list[float]:
     return [float(load(a).get("compute_us") or 0.0) for a in answers]
 
 
+def paced_round_trips(
+    transport: Any, frames: list[str | bytes], rate_hz: float, starts: list[float]
+) -> tuple[list[float], list[str | bytes]]:
+    """Each of ``frames`` sent on ``transport`` at its tick of ``rate_hz`` and its answer
+    awaited: (round trips [s], answers); ``starts`` receives each send time. Unlike
+    :func:`cdpr_client.benchmark.frame_round_trips`, which spins the last 150 µs before each
+    tick, the client sleeps to its tick: at SCHED_FIFO a spin takes its CPU from every task of
+    that priority or below (the other clients of the same CPU, whose replies then wait for it)
+    and counts against the CPU's real-time budget (four clients at 1 kHz on one CPU: 150 µs
+    each per period of 1,000 µs, beside their own work). The wake-up's lateness (tens of µs at
+    SCHED_FIFO) shifts a send, not its round trip, which is timed from the send."""
+    period = 1.0 / rate_hz
+    rtt: list[float] = []
+    answers: list[str | bytes] = []
+    next_t = time.perf_counter()
+    for frame in frames:
+        next_t += period
+        slack = next_t - time.perf_counter()
+        if slack > 0:
+            time.sleep(slack)
+        t0 = time.perf_counter()
+        transport.send(frame)
+        answers.append(transport.recv(30.0))  # an overloaded host can stall for a second
+        rtt.append(time.perf_counter() - t0)
+        starts.append(t0)
+    return rtt, answers
+
+
 #: per client process of phase 2 (the pool's initializer): the barrier the four clients pass
 #: before every block, so that their echo blocks run at the same time and so do their stream
 #: blocks (the echo then meets four echo streams, the stream four streams)
@@ -233,7 +276,8 @@ def paired_round_trips(
     (cdpr_client's SansIOTransport) and port, the two alternating in ``blocks`` blocks so that
     both see the same host load; then one block on the stream back to back (no idle gap).
     ``args``: (ws base URL, encoding, cycles, rate [Hz], blocks, rt, cpus, offset): ``rt`` runs
-    this client at SCHED_FIFO ``rt`` (None: ordinary scheduling), ``cpus`` pins it (None: as
+    its paced blocks at SCHED_FIFO ``rt`` (None: ordinary scheduling; the warm-ups and the
+    back-to-back block always run at the process's own priority), ``cpus`` pins it (None: as
     it is); in a phase-2 client process (a barrier set by :func:`_client_init`) every block
     starts after the barrier, on the common tick grid shifted by ``offset`` [s] (None: no
     grid). The cyclic GC is off while the blocks run, as in a control loop. Keys of the answer:
@@ -241,21 +285,42 @@ def paired_round_trips(
     ``compute`` / ``compute_b2b`` the server's compute per message paced / back to back [µs],
     ``stream_blocks`` / ``echo_blocks`` the blocks' (start, end) [s], flattened."""
     host, encoding, cycles, rate, blocks, rt, cpus, offset = args
-    policy = os.sched_getscheduler(0), os.sched_getparam(0)
     affinity = os.sched_getaffinity(0)
     if cpus is not None:
         os.sched_setaffinity(0, cpus)
-    if rt is not None:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt))
     try:
-        return _paired(host, encoding, cycles, rate, blocks, offset)
+        return _paired(host, encoding, cycles, rate, blocks, offset, rt)
     finally:
-        os.sched_setscheduler(0, *policy)
         os.sched_setaffinity(0, affinity)
 
 
+@contextlib.contextmanager
+def realtime(priority: int | None):  # type: ignore[no-untyped-def]
+    """Run the calling process at SCHED_FIFO ``priority`` for the block (None: as it is), then
+    restore its policy. Only the paced blocks run so: a real-time controller sleeps most of
+    every period, while a warm-up or a back-to-back block at SCHED_FIFO keeps its CPU busy with
+    no idle gap, and a CPU whose real-time tasks exceed the kernel's real-time budget
+    (``sched_rt_runtime_us`` of every ``sched_rt_period_us``: 95 % by default) stops them all
+    for the rest of the period (up to 50 ms), the stream plane included."""
+    if priority is None:
+        yield
+        return
+    policy = os.sched_getscheduler(0), os.sched_getparam(0)
+    os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    try:
+        yield
+    finally:
+        os.sched_setscheduler(0, *policy)
+
+
 def _paired(
-    host: str, encoding: str, cycles: int, rate: float, blocks: int, offset: float | None
+    host: str,
+    encoding: str,
+    cycles: int,
+    rate: float,
+    blocks: int,
+    offset: float | None,
+    rt: int | None = None,
 ) -> dict[str, list[float]]:
     frames = encoded_frames(encoding, cycles)
     barrier = _SYNC.get("barrier")
@@ -286,13 +351,12 @@ def _paired(
             for name, t in transports.items():
                 if barrier is not None:
                     barrier.wait(timeout=120)
-                if offset is not None:
-                    _align(1.0 / rate, offset)
                 starts: list[float] = []
-                b0 = time.perf_counter()
-                times, answers = frame_round_trips(
-                    t, frames[k : k + size], rate_hz=rate, warmup=0, starts=starts
-                )
+                with realtime(rt):
+                    if offset is not None:
+                        _align(1.0 / rate, offset)
+                    b0 = time.perf_counter()
+                    times, answers = paced_round_trips(t, frames[k : k + size], rate, starts)
                 out[f"{name}_blocks"] += [b0, time.perf_counter()]
                 if name == "echo":
                     assert answers == frames[k : k + size], "the echo changed a frame"
@@ -603,10 +667,10 @@ def main() -> int:
     ap.add_argument(
         "--phase2-pinning",
         choices=("spread", "stream", "other", "float"),
-        default="spread",
-        help="phase 2: the four clients each on one CPU round robin (default), all on the "
-        "controller CPUs (--client-cpus), all on the CPUs the stream plane does not use, "
-        "or unpinned",
+        default="other",
+        help="phase 2: the four clients each on one CPU round robin, all on the "
+        "controller CPUs (--client-cpus), all on the CPUs the stream plane does not use "
+        "(default: the stream CPU's real-time budget is the plane's), or unpinned",
     )
     ap.add_argument(
         "--phase2-ticks",
