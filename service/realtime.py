@@ -24,7 +24,14 @@ configuration. Linux-only calls degrade to a logged warning elsewhere or without
   rehearsal of a message a few hundred µs before it is due, service/stream/endpoint.py), and with
   ``CDPR_STREAM_BUSY_POLL_US`` a spin-then-sleep wait: the loop polls its sockets without
   sleeping for that long before it blocks, so a frame that arrives meets a CPU that never halted
-  (it burns that CPU: for a dedicated stream CPU only).
+  (it burns that CPU: for a dedicated stream CPU only). The spin is bounded to
+  ``CDPR_STREAM_BUSY_POLL_SHARE`` of every second: see :class:`StreamSelector`.
+* :func:`rt_bandwidth`: the share of each period the kernel leaves a CPU's real-time tasks
+  (``sched_rt_runtime_us`` / ``sched_rt_period_us``, 95 % by default). Once the SCHED_FIFO
+  tasks of a CPU (the stream loop, a real-time controller beside it) have run that long within
+  a period, the kernel stops them all until the period ends (up to 50 ms by default): every
+  stream of that loop is late at once. Reported with the tuning, so that an operator can hold
+  the stream CPU's real-time load below it.
 """
 
 from __future__ import annotations
@@ -41,6 +48,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import IO
 
 log = logging.getLogger("cdpr.realtime")
@@ -169,6 +177,10 @@ def freeze_gc() -> int:
     return gc.get_freeze_count()
 
 
+#: the window of the busy poll's budget [s]: the kernel's default real-time period
+SPIN_WINDOW_S = 1.0
+
+
 class StreamSelector(selectors.EpollSelector):
     """An epoll selector with microsecond timeouts and an optional spin-then-sleep wait.
 
@@ -176,12 +188,34 @@ class StreamSelector(selectors.EpollSelector):
     timeout; 0: no spin), then blocks for what is left of the timeout. A finite wait blocks in
     ``select(2)`` on the epoll descriptor (microsecond resolution) rather than in
     ``epoll_wait`` (milliseconds, rounded up), so an asyncio timer fires when it is due, not up
-    to a millisecond later. Linux only (epoll)."""
+    to a millisecond later. Linux only (epoll).
 
-    def __init__(self, spin_s: float = 0.0) -> None:
+    The spin is bounded to ``spin_share`` of every :data:`SPIN_WINDOW_S` window: once the waits
+    of a window have spun that long, the next ones block at once until the window ends
+    (``spin_skips`` counts them). A loop at SCHED_FIFO that spun through every idle gap would
+    keep its CPU busy beyond the kernel's real-time budget (:func:`rt_bandwidth`), and the
+    kernel would then stop every real-time task of that CPU, the loop included, for the rest of
+    the period (measured: 52–55 ms stalls with a 3 ms spin at 500 Hz)."""
+
+    def __init__(
+        self, spin_s: float = 0.0, spin_share: float = 0.5, window_s: float = SPIN_WINDOW_S
+    ) -> None:
         super().__init__()
         self.spin_s = max(0.0, float(spin_s))
+        self.spin_budget_s = max(0.0, min(1.0, float(spin_share))) * window_s
+        self.window_s = window_s
         self.spins = 0  # waits that ended during the spin (a frame came while polling)
+        self.spin_skips = 0  # waits that blocked at once: the window's spin budget was spent
+        self.spun_s = 0.0  # spun in the current window [s]
+        self._window_end = 0.0
+
+    def _spin_allowance(self, start: float) -> float:
+        """How long the wait starting at ``start`` [s] may spin: ``spin_s``, bounded by what
+        the current window's budget has left."""
+        if start >= self._window_end:
+            self._window_end = start + self.window_s
+            self.spun_s = 0.0
+        return min(self.spin_s, self.spin_budget_s - self.spun_s)
 
     def select(self, timeout: float | None = None) -> list[tuple[selectors.SelectorKey, int]]:
         poll = super().select
@@ -189,35 +223,58 @@ class StreamSelector(selectors.EpollSelector):
             return poll(0)
         if self.spin_s > 0.0:
             start = time.perf_counter()
-            end = start + (self.spin_s if timeout is None else min(self.spin_s, timeout))
-            while True:
-                ready = poll(0)
-                if ready:
-                    self.spins += 1
-                    return ready
-                now = time.perf_counter()
-                if now >= end:
-                    break
-            if timeout is not None:
-                timeout = max(0.0, timeout - (now - start))
-                if timeout == 0.0:
-                    return poll(0)
+            allowed = self._spin_allowance(start)
+            if allowed <= 0.0:
+                self.spin_skips += 1
+            else:
+                end = start + (allowed if timeout is None else min(allowed, timeout))
+                while True:
+                    ready = poll(0)
+                    now = time.perf_counter()
+                    if ready:
+                        self.spun_s += now - start
+                        self.spins += 1
+                        return ready
+                    if now >= end:
+                        break
+                self.spun_s += now - start
+                if timeout is not None:
+                    timeout = max(0.0, timeout - (now - start))
+                    if timeout == 0.0:
+                        return poll(0)
         if timeout is None or math.isinf(timeout):
             return poll(None)
         select.select([self.fileno()], [], [], timeout)  # retried on EINTR (PEP 475)
         return poll(0)
 
 
-def stream_loop_factory(spin_us: float | None) -> Callable[[], asyncio.AbstractEventLoop]:
+def stream_loop_factory(
+    spin_us: float | None, spin_share: float = 0.5
+) -> Callable[[], asyncio.AbstractEventLoop]:
     """A factory of asyncio event loops on a :class:`StreamSelector` spinning ``spin_us`` [µs]
-    (None: no spin, microsecond timers only); the default loop where epoll is missing."""
+    (None: no spin, microsecond timers only) for at most ``spin_share`` of every second; the
+    default loop where epoll is missing."""
     if not hasattr(selectors, "EpollSelector"):
         return asyncio.new_event_loop
 
     def factory() -> asyncio.AbstractEventLoop:
-        return asyncio.SelectorEventLoop(StreamSelector((spin_us or 0.0) * 1e-6))
+        return asyncio.SelectorEventLoop(StreamSelector((spin_us or 0.0) * 1e-6, spin_share))
 
     return factory
+
+
+def rt_bandwidth(proc_dir: str = "/proc/sys/kernel") -> float | None:
+    """The share of every real-time period the kernel lets a CPU's real-time tasks run
+    (``sched_rt_runtime_us`` / ``sched_rt_period_us``; 0.95 by default); None where it does not
+    limit them (runtime -1) or the files cannot be read (not Linux)."""
+    try:
+        runtime = int(Path(proc_dir, "sched_rt_runtime_us").read_text())
+        period = int(Path(proc_dir, "sched_rt_period_us").read_text())
+    except (OSError, ValueError):
+        return None
+    if runtime < 0 or period <= 0:
+        return None
+    return runtime / period
 
 
 @dataclass
@@ -233,6 +290,7 @@ class HostTuning:
     rt_priority: int | None = None
     prewarm_us: float | None = None
     busy_poll_us: float | None = None
+    rt_bandwidth: float | None = None
     gc_frozen: int = 0
     _dma: IO[bytes] | None = field(default=None, repr=False)
 
@@ -247,6 +305,7 @@ class HostTuning:
             "stream_rt_priority": self.rt_priority,
             "stream_prewarm_us": self.prewarm_us,
             "stream_busy_poll_us": self.busy_poll_us,
+            "kernel_rt_bandwidth": self.rt_bandwidth,
             "gc_frozen_objects": self.gc_frozen,
         }
 
@@ -288,6 +347,7 @@ def tune_stream_thread(tuning: HostTuning, cpus: str | None, rt_priority: int | 
     tuning.stream_cpus = pin_configured(cpus, "stream")
     if rt_priority is not None and set_realtime_priority(rt_priority):
         tuning.rt_priority = rt_priority
+        tuning.rt_bandwidth = rt_bandwidth()
 
 
 def realtime_profile(http_port: int) -> dict[str, object]:
@@ -321,6 +381,7 @@ __all__ = [
     "pin_configured",
     "pin_current_thread",
     "realtime_profile",
+    "rt_bandwidth",
     "set_idle_scheduling",
     "set_realtime_priority",
     "stream_loop_factory",

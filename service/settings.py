@@ -197,6 +197,14 @@ class Settings(BaseSettings):
         "before it blocks (spin, then sleep); burns that CPU: a dedicated stream "
         "CPU only",
     )
+    stream_busy_poll_share: float = Field(
+        default=0.5,
+        gt=0,
+        le=0.9,
+        description="the busy poll spins at most this share of every second; the rest of "
+        "the wait blocks, so a real-time loop stays below the kernel's real-time budget "
+        "(95 % of each second by default)",
+    )
     gc_freeze: bool = Field(default=True, description="freeze start-up objects out of the GC")
     stream_echo: bool = Field(
         default=False,

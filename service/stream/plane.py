@@ -120,7 +120,8 @@ def _plane_main(settings_data: dict[str, Any], sock: socket.socket, parent_pid: 
     if settings.stream_prewarm_us is None and settings.stream_busy_poll_us is None:
         server.run(sockets=[sock])
         return
-    with asyncio.Runner(loop_factory=stream_loop_factory(settings.stream_busy_poll_us)) as runner:
+    factory = stream_loop_factory(settings.stream_busy_poll_us, settings.stream_busy_poll_share)
+    with asyncio.Runner(loop_factory=factory) as runner:
         runner.run(server.serve(sockets=[sock]))
 
 

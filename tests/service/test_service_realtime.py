@@ -26,6 +26,7 @@ from service.realtime import (
     leave_realtime,
     parse_cpus,
     pin_current_thread,
+    rt_bandwidth,
     set_realtime_priority,
     tune_stream_thread,
 )
@@ -224,10 +225,24 @@ def test_apply_host_tuning_without_configuration_changes_nothing() -> None:
         "stream_rt_priority": None,
         "stream_prewarm_us": None,
         "stream_busy_poll_us": None,
+        "kernel_rt_bandwidth": None,
         "gc_frozen_objects": 0,
     }
     assert sys.getswitchinterval() == before
     tuning.release()
+
+
+@pytest.mark.parametrize(
+    ("runtime", "period", "share"),
+    [("950000\n", "1000000\n", 0.95), ("-1\n", "1000000\n", None), ("x", "1000000", None)],
+)
+def test_rt_bandwidth_reads_the_kernels_real_time_budget(
+    tmp_path: Path, runtime: str, period: str, share: float | None
+) -> None:
+    (tmp_path / "sched_rt_runtime_us").write_text(runtime)
+    (tmp_path / "sched_rt_period_us").write_text(period)
+    assert rt_bandwidth(str(tmp_path)) == share
+    assert rt_bandwidth(str(tmp_path / "missing")) is None
 
 
 def test_switch_interval_is_set_and_recorded() -> None:

@@ -122,6 +122,46 @@ def test_the_selector_answers_a_ready_socket_and_times_out(spin_s: float) -> Non
 
 
 @epoll_only
+def test_the_selector_stops_spinning_once_the_window_budget_is_spent() -> None:
+    """With nothing ready, each wait spins its allowance until the window's budget (share ×
+    window) is used; the next waits block at once (counted), and a new window restores it."""
+    a, b = socket.socketpair()
+    window = 3600.0  # one window for the whole test: no rollover unless forced
+    sel = StreamSelector(spin_s=2e-3, spin_share=5e-3 / window, window_s=window)
+    try:
+        sel.register(a, selectors.EVENT_READ, "a")
+        for _ in range(10):  # each wait spins ≥ 1 ms of the 5 ms budget: spent within 6
+            assert sel.select(1e-3) == []
+            if sel.spin_skips:
+                break
+        assert sel.spin_skips == 1
+        spent = sel.spun_s
+        assert spent >= sel.spin_budget_s
+        for _ in range(3):  # the budget is spent: these block at once, spinning nothing
+            assert sel.select(1e-3) == []
+        assert (sel.spin_skips, sel.spun_s) == (4, spent)
+        skips = sel.spin_skips
+        sel._window_end = 0.0  # the window ends: the budget is back
+        b.send(b"x")
+        assert [key.data for key, _ in sel.select(1.0)] == ["a"]
+        assert (sel.spins, sel.spin_skips) == (1, skips)  # found while spinning again
+    finally:
+        sel.close()
+        a.close()
+        b.close()
+
+
+@epoll_only
+def test_a_selector_without_spin_never_counts_a_skip() -> None:
+    sel = StreamSelector(0.0, spin_share=0.0)
+    try:
+        assert sel.select(1e-4) == []
+        assert (sel.spins, sel.spin_skips, sel.spun_s) == (0, 0, 0.0)
+    finally:
+        sel.close()
+
+
+@epoll_only
 @pytest.mark.parametrize("spin_us", [None, 200.0])
 def test_a_loop_on_the_selector_runs_timers_and_readers(spin_us: float | None) -> None:
     async def main() -> list[str]:
@@ -146,8 +186,13 @@ def test_a_loop_on_the_selector_runs_timers_and_readers(spin_us: float | None) -
 def test_the_prewarm_and_busy_poll_settings_parse_and_name_the_field(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    s = Settings(stream_prewarm_us=300, stream_busy_poll_us=150.5)
+    s = Settings(stream_prewarm_us=300, stream_busy_poll_us=150.5, stream_busy_poll_share=0.2)
     assert (s.stream_prewarm_us, s.stream_busy_poll_us) == (300.0, 150.5)
+    assert (s.stream_busy_poll_share, Settings().stream_busy_poll_share) == (0.2, 0.5)
+    for share in (0, 0.95):  # above 0.9 the spin alone would reach the kernel's RT budget
+        with pytest.raises(ValidationError) as info:
+            Settings(stream_busy_poll_share=share)
+        assert info.value.errors()[0]["loc"] == ("stream_busy_poll_share",)
     assert Settings().stream_prewarm_us is None
     assert Settings().stream_busy_poll_us is None
     for name in ("stream_prewarm_us", "stream_busy_poll_us"):
