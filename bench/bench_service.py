@@ -40,8 +40,9 @@ others (``CDPR_HTTP_CPUS``, ``CDPR_JOB_CPUS``), ``CDPR_STREAM_PREWARM_US=300``. 
 client of phases 1 and 3 runs on the stream CPU too (``--client-cpus``; it alternates with the
 server: it waits while the server answers), at SCHED_FIFO 40 (``--client-rt``) as a real-time
 controller would, with its cyclic GC off while it measures; the four clients of phase 2 too,
-on the other CPUs. A client sleeps to each tick (no spin) and runs at SCHED_FIFO only in its
-paced blocks: its warm-up and its back-to-back block run at its ordinary priority.
+on the other CPUs. A client runs at SCHED_FIFO only in its paced blocks (its warm-up and its
+back-to-back block at its ordinary priority); the one client of phases 1 and 3 spins the last
+150 µs before each tick, the four of phase 2 sleep to their ticks (no spin).
 ``--server-env CDPR_X=V`` adds or (``CDPR_X=``) removes a server setting, for A/B runs of one
 option. ``--tuning none`` starts the server with the defaults (no pinning, no latency request)
 for comparison.
@@ -220,16 +221,21 @@ def _compute_us(encoding: str, answers: list[str | bytes]) -> list[float]:
 
 
 def paced_round_trips(
-    transport: Any, frames: list[str | bytes], rate_hz: float, starts: list[float]
+    transport: Any,
+    frames: list[str | bytes],
+    rate_hz: float,
+    starts: list[float],
+    spin_s: float = 150e-6,
 ) -> tuple[list[float], list[str | bytes]]:
     """Each of ``frames`` sent on ``transport`` at its tick of ``rate_hz`` and its answer
-    awaited: (round trips [s], answers); ``starts`` receives each send time. Unlike
-    :func:`cdpr_client.benchmark.frame_round_trips`, which spins the last 150 µs before each
-    tick, the client sleeps to its tick: at SCHED_FIFO a spin takes its CPU from every task of
-    that priority or below (the other clients of the same CPU, whose replies then wait for it)
-    and counts against the CPU's real-time budget (four clients at 1 kHz on one CPU: 150 µs
-    each per period of 1,000 µs, beside their own work). The wake-up's lateness (tens of µs at
-    SCHED_FIFO) shifts a send, not its round trip, which is timed from the send."""
+    awaited: (round trips [s], answers); ``starts`` receives each send time. The client sleeps
+    to its tick and spins the last ``spin_s`` [s] (as
+    :func:`cdpr_client.benchmark.frame_round_trips` does, 150 µs), or with ``spin_s`` = 0 only
+    sleeps: at SCHED_FIFO a spin takes its CPU from every task of that priority or below (the
+    other clients of the same CPU, whose replies then wait for it) and counts against the
+    CPU's real-time budget (four clients on one CPU at 1 kHz: 4 × 150 µs of every 1,000 µs
+    for the spins alone). Without the spin the wake-up's lateness (tens of µs at SCHED_FIFO)
+    shifts a send, not its round trip, which is timed from the send."""
     period = 1.0 / rate_hz
     rtt: list[float] = []
     answers: list[str | bytes] = []
@@ -237,8 +243,10 @@ def paced_round_trips(
     for frame in frames:
         next_t += period
         slack = next_t - time.perf_counter()
-        if slack > 0:
-            time.sleep(slack)
+        if slack > spin_s:
+            time.sleep(slack - spin_s)
+        while time.perf_counter() < next_t:
+            pass
         t0 = time.perf_counter()
         transport.send(frame)
         answers.append(transport.recv(30.0))  # an overloaded host can stall for a second
@@ -255,6 +263,7 @@ _SYNC: dict[str, Any] = {}
 
 def _client_init(barrier: Any) -> None:
     _SYNC["barrier"] = barrier
+    _SYNC["shared"] = True  # one of four clients sharing the CPUs: no spin before a tick
 
 
 def _align(period_s: float, offset_s: float) -> None:
@@ -288,8 +297,10 @@ def paired_round_trips(
     affinity = os.sched_getaffinity(0)
     if cpus is not None:
         os.sched_setaffinity(0, cpus)
+    # the four clients of phase 2 (a barrier) share CPUs and their real-time budget: no spin
+    spin_s = 0.0 if _SYNC.get("shared") else 150e-6
     try:
-        return _paired(host, encoding, cycles, rate, blocks, offset, rt)
+        return _paired(host, encoding, cycles, rate, blocks, offset, rt, spin_s)
     finally:
         os.sched_setaffinity(0, affinity)
 
@@ -321,6 +332,7 @@ def _paired(
     blocks: int,
     offset: float | None,
     rt: int | None = None,
+    spin_s: float = 150e-6,
 ) -> dict[str, list[float]]:
     frames = encoded_frames(encoding, cycles)
     barrier = _SYNC.get("barrier")
@@ -356,7 +368,9 @@ def _paired(
                     if offset is not None:
                         _align(1.0 / rate, offset)
                     b0 = time.perf_counter()
-                    times, answers = paced_round_trips(t, frames[k : k + size], rate, starts)
+                    times, answers = paced_round_trips(
+                        t, frames[k : k + size], rate, starts, spin_s
+                    )
                 out[f"{name}_blocks"] += [b0, time.perf_counter()]
                 if name == "echo":
                     assert answers == frames[k : k + size], "the echo changed a frame"
