@@ -279,7 +279,8 @@ def rt_bandwidth(proc_dir: str = "/proc/sys/kernel") -> float | None:
 
 @dataclass
 class HostTuning:
-    """What was applied at start-up (reported by ``/health`` and the start-up log)."""
+    """What was applied at start-up (reported by the start-up log), and the kernel's real-time
+    budget the stream loop runs under when it got a real-time priority."""
 
     stream_cpus: list[int] | None = None
     http_cpus: list[int] | None = None
