@@ -30,8 +30,10 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 from typing import Any
 
+import numba
 import numpy as np
 import numpy.typing as npt
 
@@ -90,16 +92,44 @@ def empty_polygon(out: Array, lay: records.OutputLayout, m: int) -> Polygon:
     )
 
 
+@numba.njit("float64(float64[:, :, ::1], float64, float64)", cache=True, error_model="numpy")
+def _stability(Ks: Array, l1: float, l2: float) -> float:  # pragma: no cover - compiled
+    """Smallest eigenvalue of S = sym K(λ) = ½ (K(λ) + K(λ)ᵀ) from Ks (3, 6, 6); NaN if an
+    entry of S is not finite. Each entry is summed in the order numpy evaluates
+    ``0.5 * (K0 + l1 * K1 + l2 * K2 + K0.T + l1 * K1.T + l2 * K2.T)`` (no fused
+    multiply-add, no reassociation: the same bits), and the eigenvalues come from LAPACK's
+    ``dsyevd`` on S's lower triangle, as in ``np.linalg.eigvalsh``."""
+    S = np.empty((6, 6))
+    for i in range(6):
+        for j in range(6):
+            v = 0.5 * (
+                Ks[0, i, j]
+                + l1 * Ks[1, i, j]
+                + l2 * Ks[2, i, j]
+                + Ks[0, j, i]
+                + l1 * Ks[1, j, i]
+                + l2 * Ks[2, j, i]
+            )
+            if not math.isfinite(v):
+                return np.nan
+            S[i, j] = v
+    return np.linalg.eigvalsh(S)[0]
+
+
 def record_stability(out: Array, lay: records.OutputLayout, l1: float, l2: float) -> float:
     """Smallest eigenvalue of sym K(λ) [N/m, N·m/rad] from the record's K(λ) = K[0] + λ1 K[1]
     + λ2 K[2] (summed in the order of the kernel's ``is_stable``; NaN if not finite). The kernel
-    decides stability by Cholesky (``O_STABLE_AT``); this value is the diagnostic."""
-    Ks = out[lay.stiffness : lay.corner_values].reshape(3, 6, 6)
-    K0, K1, K2 = Ks[0], Ks[1], Ks[2]
-    S = 0.5 * (K0 + l1 * K1 + l2 * K2 + K0.T + l1 * K1.T + l2 * K2.T)
-    if not np.all(np.isfinite(S)):
-        return float("nan")
-    return float(np.linalg.eigvalsh(S)[0])
+    decides stability by Cholesky (``O_STABLE_AT``); this value is the diagnostic.
+
+    Compiled (:func:`_stability`): the number ``np.linalg.eigvalsh`` gives for the same S
+    (tests/solvers/tension/test_record_stability.py compares them), at a fraction of the cost
+    of its thirteen array operations and numpy's argument checks, most of all between
+    requests, whose code evicts theirs from the caches. Raises ``LinAlgError`` when LAPACK
+    does not converge, as numpy does."""
+    try:
+        return float(_stability(out[lay.stiffness : lay.corner_values].reshape(3, 6, 6), l1, l2))
+    except ValueError as exc:  # numba's word for LAPACK's failure to converge
+        raise np.linalg.LinAlgError("Eigenvalues did not converge") from exc
 
 
 def kernel_details(
@@ -131,6 +161,45 @@ def kernel_details(
     return details
 
 
+def kernel_plain_details(
+    out: Array, lay: records.OutputLayout, m: int, mode: int, nu: float
+) -> dict[str, Any]:
+    """:func:`kernel_details` as plain Python values, read straight from the record: arrays
+    as (nested) lists of floats, numbers as float / int / bool, and the polygon as its
+    ``kind``, ``area`` and ``vertices`` (nv, 2) only — without building the :class:`Polygon`
+    (its vertex tensions, active bounds and parametrisation). Same keys, order and numbers
+    as :func:`kernel_details` (a non-finite float stays what it is; so do the others)."""
+    nv = int(out[records.O_NV])
+    lam = out[lay.lam : lay.lam + 2].tolist()
+    details: dict[str, Any] = {
+        "polygon": {
+            "kind": compiled.KINDS[int(out[records.O_KIND])],
+            "area": float(out[records.O_AREA]),
+            "vertices": out[lay.vertices : lay.vertices + 2 * nv].reshape(nv, 2).tolist(),
+        },
+        "bm_lambda": out[lay.barycenter : lay.barycenter + 2].tolist(),
+    }
+    if mode != compiled.MODE_BM:
+        so = out[lay.so_lambda : lay.so_lambda + 2].tolist()
+        so_stable = bool(out[records.O_STABLE] != 0.0)
+        details.update(
+            so_lambda=so,
+            so_displacement=float(out[records.O_SO_VALUE]),
+            so_evaluations=nv,
+            so_form="corners",
+            so_stable=so_stable,
+            nu=nu if mode == compiled.MODE_IS else 1.0,
+            stable=so_stable and bool(out[records.O_STABLE_AT] != 0.0),
+            stability_eigenvalue=record_stability(out, lay, lam[0], lam[1]),
+            bm_displacement=float(out[records.O_BM_VALUE]),
+            displacement=float(out[records.O_DISPLACEMENT]),
+        )
+        if mode == compiled.MODE_SO:
+            lam = so
+    details["lambda"] = lam
+    return details
+
+
 class KernelDistribution(Distribution):
     """A :class:`Distribution` over the kernel's output record: every field a controller
     reads (tensions, motor torques, status, action, residuals, margins, wrench) is set when
@@ -150,6 +219,15 @@ class KernelDistribution(Distribution):
     def details(self) -> DistributionDetails:
         out, kd, mode, nu = self._record
         return kernel_details(out, kd.layout, kd.m, mode, nu)
+
+    def plain_details(self) -> dict[str, Any] | None:
+        """``details`` as plain values (:func:`kernel_plain_details`: the polygon as its kind,
+        area and vertices), built from the record without building ``details``; None when
+        ``details`` were given at construction or already built (convert those)."""
+        if "details" in self.__dict__:
+            return None
+        out, kd, mode, nu = self._record
+        return kernel_plain_details(out, kd.layout, kd.m, mode, nu)
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
         """Pickled and copied as the plain Distribution of its field values (the record's
@@ -383,6 +461,7 @@ __all__ = [
     "kernel_answer",
     "kernel_details",
     "kernel_distribution",
+    "kernel_plain_details",
     "kernel_polygon",
     "polygon_fast",
     "rate_limited_answer",
