@@ -50,16 +50,23 @@ async def get_record(state: StateDep, robot_id: RobotIdPath, response: Response)
 
 
 async def active_record(state: AppState, robot_id: str, response: Response) -> RobotRecord:
-    """The robot's active model: its newest version with the current payload folded into the
-    platform; the answer names it in the ``X-CDPR-Model`` header (``rowc@3+p2``). Read from
-    memory when fresh; the database is asked (in the thread pool) at most every ``poll_s``."""
+    """The robot's active model (:func:`active_model`); the answer names it in the
+    ``X-CDPR-Model`` header (``rowc@3+p2``)."""
+    rec, tag = await active_model(state, robot_id)
+    response.headers[MODEL_HEADER] = tag
+    return rec
+
+
+async def active_model(state: AppState, robot_id: str) -> tuple[RobotRecord, str]:
+    """(the robot's active model, its tag): its newest version with the current payload
+    folded into the platform. Read from memory when fresh; the database is asked (in the
+    thread pool) at most every ``poll_s``."""
     active = state.models.cached(robot_id)
     if active is None:
         active = await _reread(state, robot_id)
-    response.headers[MODEL_HEADER] = active.tag
     if active.payload is None:
-        return active.record
-    return replace(active.record, robot=active.robot)
+        return active.record, active.tag
+    return replace(active.record, robot=active.robot), active.tag
 
 
 async def _reread(state: AppState, robot_id: str) -> ActiveModel:

@@ -17,6 +17,7 @@ from typing import Any, Literal, TypeVar
 
 import numpy as np
 from fastapi import APIRouter, Request, Response
+from pydantic_core import to_json
 from starlette.concurrency import run_in_threadpool
 
 from api_schemas.tension import (
@@ -46,7 +47,14 @@ from service.convert import (
     safe_tensions,
     with_own_model,
 )
-from service.deps import RobotDep, RobotIdPath, StateDep, active_record, requires
+from service.deps import (
+    MODEL_HEADER,
+    RobotDep,
+    RobotIdPath,
+    StateDep,
+    active_model,
+    requires,
+)
 from service.errors import current_request_id, is_solver_failure
 from service.registry import RobotRecord
 from service.routes.lean_route import JsonBodyRoute
@@ -54,6 +62,7 @@ from service.settings import STREAM_METHODS
 from service.state import AppState
 from solvers.interference.worst import check_pose
 from solvers.tension import Distribution, DistributionContext, Polygon, distribute
+from solvers.tension.kernel.polygon import KernelDistribution
 from solvers.tension.polytope import (
     Polytope,
     active_bounds,
@@ -169,14 +178,11 @@ def failure_response(f: SolverFailure, m: int, compute_us: float) -> Distributio
     )
 
 
-def distribution_response(
-    d: Distribution | SolverFailure, compute_us: float, m: int
-) -> DistributionResponse:
-    """The wire answer of a distribution under the reply rule (service/convert.py
-    ``reply_tensions``); non-finite tensions, torques or wrench turn it into ``solver_error``
-    + ``emergency_stop``."""
-    if isinstance(d, SolverFailure):
-        return failure_response(d, m, compute_us)
+def distribution_fields(d: Distribution, compute_us: float, m: int) -> dict[str, Any]:
+    """The fields of a distribution's wire answer under the reply rule (service/convert.py
+    ``reply_tensions``), ``details`` excepted, in :class:`DistributionResponse`'s order;
+    non-finite tensions, torques or wrench turn it into ``solver_error`` +
+    ``emergency_stop``."""
     tensions, ok_t = safe_tensions(d.tensions.tolist(), m)
     torques, ok_q = safe_tensions(d.motor_torques.tolist(), m)
     wrench, ok_w = safe_tensions(d.wrench.tolist(), d.wrench.size)  # 6, or a 3-DoF robot's 3
@@ -187,23 +193,60 @@ def distribution_response(
     if not feasible and status != WRENCH_ERROR:  # the contract: tensions that cannot be
         action = "emergency_stop"  # applied ask for a stop (wrench_error: the caller's rule)
     command, command_torques, diagnostic = reply_tensions(status, action, tensions, torques)
+    return {
+        "method": d.method.value,
+        "status": status,
+        "feasible": feasible,
+        "action": action,
+        "tensions": command,
+        "motor_torques": command_torques,
+        "diagnostic_tensions": diagnostic,
+        "residual": finite_or(d.residual, 1e300),
+        "scaled_residual": finite_or(d.scaled_residual, 1e300),
+        "margin_min": finite_or(d.margin_min, -1e300),
+        "margin_max": finite_or(d.margin_max, -1e300),
+        "wrench": wrench,
+        "message": message,
+    }
+
+
+def distribution_response(
+    d: Distribution | SolverFailure, compute_us: float, m: int
+) -> DistributionResponse:
+    """The wire answer of a distribution (:func:`distribution_fields`, its ``details``
+    converted by :func:`_details`)."""
+    if isinstance(d, SolverFailure):
+        return failure_response(d, m, compute_us)
     return DistributionResponse(
-        method=d.method.value,
-        status=status,
-        feasible=feasible,
-        action=action,
-        tensions=command,
-        motor_torques=command_torques,
-        diagnostic_tensions=diagnostic,
-        residual=finite_or(d.residual, 1e300),
-        scaled_residual=finite_or(d.scaled_residual, 1e300),
-        margin_min=finite_or(d.margin_min, -1e300),
-        margin_max=finite_or(d.margin_max, -1e300),
-        wrench=wrench,
-        message=message,
-        details=_details(d.details),
-        compute_us=compute_us,
+        **distribution_fields(d, compute_us, m), details=_details(d.details), compute_us=compute_us
     )
+
+
+def distribution_json(
+    d: Distribution | SolverFailure, compute_us: float, m: int, model: str
+) -> bytes | None:
+    """The JSON of :func:`distribution_response` for a straight-cable robot (with
+    ``geometric_model`` = ``model``), the same bytes, built without the answer model: the
+    fields as a dict serialised by pydantic-core as the model would serialise them (the
+    same float format, NaN and ±inf as null), ``details`` read straight from the kernel's
+    record (``KernelDistribution.plain_details``: no Polygon, no conversion of arrays).
+    None for any other distribution (a failure, a reference-path answer): the caller
+    builds the model."""
+    if type(d) is not KernelDistribution:
+        return None
+    details = d.plain_details()
+    if details is None:
+        return None
+    polygon = details["polygon"]
+    polygon["area"] = finite_or(polygon["area"])  # as _details
+    fields = distribution_fields(d, compute_us, m)
+    fields["details"] = details
+    fields["compute_us"] = compute_us
+    fields["geometric_model"] = model
+    fields["clearance"] = None
+    fields["clearance_pair"] = None
+    fields["cable_model"] = "straight"
+    return to_json(fields, inf_nan_mode="null")
 
 
 DISTRIBUTE_DESCRIPTION = (
@@ -218,28 +261,25 @@ DISTRIBUTE_DESCRIPTION = (
 
 
 async def distribute_route(
-    body: DistributionRequest, robot_id: RobotIdPath, request: Request, response: Response
+    body: DistributionRequest, robot_id: RobotIdPath, request: Request
 ) -> Response:
     """The busiest route, kept lean (profile: docs/service.md): no sub-dependencies (FastAPI's
-    resolution of each costs about what the solve does; :func:`active_record` is what
+    resolution of each costs about what the solve does; :func:`active_model` is what
     ``RobotDep`` does), and a :class:`JsonBodyRoute`: a JSON body is validated once from its
     bytes and this function called directly, anything else goes through FastAPI's handler
     (its 422s unchanged). The methods with a bounded per-call cost (those the stream serves, tens
     of µs) are solved on the event loop: a thread-pool hop (and FastAPI's second one, to
     validate a sync route's answer) would cost more than the solve; the others go to the thread
-    pool. The validated answer is sent as its JSON bytes (FastAPI would validate it again).
+    pool. The answer is sent as its JSON bytes (:func:`_distribute_json`: FastAPI would
+    validate it again), in the one response object (no ``Response`` parameter to merge).
     Its OpenAPI description is :data:`DISTRIBUTE_DESCRIPTION` (for users, not this note)."""
     state: AppState = request.app.state.cdpr
-    rec = await active_record(state, robot_id, response)
+    rec, tag = await active_model(state, robot_id)
     if body.method in STREAM_METHODS and not rec.robot.sags:
-        answer = _distribute(body, rec, state)
+        content = _distribute_json(body, rec, state)
     else:
-        answer = await run_in_threadpool(_distribute, body, rec, state)
-    return Response(
-        answer.__pydantic_serializer__.to_json(answer),
-        headers=response.headers,
-        media_type="application/json",
-    )
+        content = await run_in_threadpool(_distribute_json, body, rec, state)
+    return Response(content, headers={MODEL_HEADER: tag}, media_type="application/json")
 
 
 # the lean route class: the body validated once from its bytes, the endpoint called directly
@@ -255,17 +295,12 @@ router.add_api_route(
 )
 
 
-def _distribute(
+def _solve(
     body: DistributionRequest, rec: RobotRecord, state: AppState
-) -> DistributionResponse:
+) -> tuple[Distribution | SolverFailure, float, Any]:
+    """(the distribution of a straight-cable robot, its compute time [µs], the geometric
+    model that computed it)."""
     robot = rec.robot
-    if robot.sags:
-        if body.check_interference:  # the clearances are of straight cables
-            raise UnsupportedError(
-                "not served for catenary cables (clearances are of straight cables)",
-                field="check_interference",
-            )
-        return _distribute_sag(body, robot)
     t0 = time.perf_counter()
     kw = wrench_kwargs(body, robot, state.contexts.get(rec))
     d = guarded(
@@ -281,12 +316,45 @@ def _distribute(
             **kw,
         ),
     )
-    answer = distribution_response(d, (time.perf_counter() - t0) * 1e6, robot.m)
-    answer.geometric_model = kw["model"]
+    return d, (time.perf_counter() - t0) * 1e6, kw["model"]
+
+
+def _distribute(
+    body: DistributionRequest, rec: RobotRecord, state: AppState
+) -> DistributionResponse:
+    robot = rec.robot
+    if robot.sags:
+        if body.check_interference:  # the clearances are of straight cables
+            raise UnsupportedError(
+                "not served for catenary cables (clearances are of straight cables)",
+                field="check_interference",
+            )
+        return _distribute_sag(body, robot)
+    t0 = time.perf_counter()
+    d, compute_us, model = _solve(body, rec, state)
+    answer = distribution_response(d, compute_us, robot.m)
+    answer.geometric_model = model
     answer.cable_model = "straight"
     if body.check_interference:
-        answer = interference_checked(answer, body, robot, kw["model"], t0)
+        answer = interference_checked(answer, body, robot, model, t0)
     return answer
+
+
+def _distribute_json(body: DistributionRequest, rec: RobotRecord, state: AppState) -> bytes:
+    """The JSON bytes of :func:`_distribute`'s answer: for a kernel answer without the
+    interference check straight from the kernel's record (:func:`distribution_json`, the
+    same bytes), else the answer model's."""
+    if not (rec.robot.sags or body.check_interference):
+        d, compute_us, model = _solve(body, rec, state)
+        content = distribution_json(d, compute_us, rec.robot.m, model)
+        if content is not None:
+            return content
+        answer = distribution_response(d, compute_us, rec.robot.m)
+        answer.geometric_model = model
+        answer.cable_model = "straight"
+    else:
+        answer = _distribute(body, rec, state)
+    return answer.__pydantic_serializer__.to_json(answer)
 
 
 # -- the optional interference check (check_interference) ------------------------------------
