@@ -20,8 +20,9 @@ Phases (ROWC, method ``intermediate`` = SOTDA corners + ν = 0.5, water-jet wren
      submitted at a time by a client in its own process; the share of the stream's and of
      the echo's blocks during which a job ran is printed);
   4. REST ``POST /distribute`` and ``GET /health``, 8 client processes each, alternating
-     rounds: requests/s, p50 / p99, the server's and the clients' CPU per request (goal:
-     /distribute ≥ 75 % of /health's requests/s, p99 ≤ 3 × p50).
+     rounds: requests/s, p50 / p99, the server's and the clients' CPU per request, the ratio
+     of the server's CPU per request /distribute ÷ /health (goal: /distribute ≥ 75 % of
+     /health's requests/s, p99 ≤ 3 × p50).
 Reference measured in the same run: the in-process ``solvers.tension.distribute`` time for the
 same states, and
   0. the server compute per message in-process (``StreamSession.handle``: decode, solve, encode),
@@ -837,6 +838,18 @@ def main() -> int:
                 (h[1] + h[2]) / (d[1] + d[2])
                 for h, d in zip(runs["health"], runs["distribute"], strict=True)
             ]
+            # the server's own CPU per request (its process's CPU time over the round ÷ the
+            # requests answered): with the clients on other cores, a single server process is
+            # the bottleneck and /distribute's share is /health's server cost ÷ its own
+            server_ratios = [
+                d[1] / h[1] if h[1] > 0 else math.nan
+                for h, d in zip(runs["health"], runs["distribute"], strict=True)
+            ]
+            print(
+                "    server CPU per request, /distribute ÷ /health = "
+                f"{', '.join(f'{x:.2f}' for x in server_ratios)} (the share a server-bound "
+                f"host allows: {', '.join(f'{100 / x:.0f}' for x in server_ratios)} %)"
+            )
             st = runs["distribute"][-1][0]
             tail = st.p99_us / st.p50_us
             print(
