@@ -3,11 +3,25 @@ no uvicorn). Run:
 
     .venv/bin/python bench/profile_rest.py                      # CPU per request, both routes
     .venv/bin/python bench/profile_rest.py --profile distribute # cProfile, sorted by own time
+    .venv/bin/python bench/profile_rest.py --breakdown          # /distribute's CPU by part
+    .venv/bin/python bench/profile_rest.py --live --n 2000      # the same on a real uvicorn
 
 The requests are the ones ``bench/bench_service.py`` phase 4 sends (``cdpr_client``'s headers,
 ROWC, ``intermediate`` ν = 0.5, water-jet wrench 30 N along y, the sweep of poses). CPU per
 request: ``time.process_time`` over ``--n`` requests, the minimum of ``--rounds`` rounds, the
 two routes alternating.
+
+``--breakdown``: where /distribute's CPU goes between requests (whose code and data evict
+each other's from the caches: a part costs there several times what it costs in a loop), by
+difference, the variants alternating in one process: the whole route; the solve replaced by
+its first answer (``_solve``); the stability eigenvalue by a constant; the answer's JSON by the
+first one (the details, the fields and their serialisation); both solve and JSON (what is
+left: the framework, the auth check, the body's validation, the model lookup); and /health.
+
+``--live``: the same requests to a real uvicorn (``cdpr_devtools.LiveServer``, default
+settings), sent one at a time over one keep-alive connection by this process (a raw HTTP
+client: its own cost is not measured); the server's CPU per request is its process's CPU time
+(``/proc/PID/stat``, all threads, 10 ms ticks: use ``--n`` ≥ 2000) over the requests.
 """
 
 from __future__ import annotations
@@ -15,12 +29,14 @@ from __future__ import annotations
 import argparse
 import asyncio
 import cProfile
+import http.client
 import json
+import os
 import pstats
 import sys
 import tempfile
 import time
-from collections.abc import Awaitable, Callable
+from collections.abc import Awaitable, Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -129,6 +145,9 @@ async def run(args: argparse.Namespace) -> None:
             loads = {"health": health, "distribute": distribute}
             for load in loads.values():  # warm
                 await load()
+            if args.breakdown:
+                await breakdown(loads, args)
+                return
             if args.profile:
                 prof = cProfile.Profile()
                 prof.enable()
@@ -149,6 +168,112 @@ async def run(args: argparse.Namespace) -> None:
             )
 
 
+async def breakdown(loads: Mapping[str, Callable[[], Awaitable[None]]], args: Any) -> None:
+    """CPU per request of the variants of the module doc, min and median over the rounds."""
+    from service.routes import tension  # noqa: PLC0415 - the app is built
+    from solvers.tension.kernel import polygon  # noqa: PLC0415
+
+    # (module, attribute, part): the functions a variant replaces
+    targets: list[tuple[Any, str, str]] = [
+        (tension, "_solve", "solve"),
+        (tension, "distribution_json", "json"),
+        (polygon, "record_stability", "eigenvalue"),
+    ]
+    originals: dict[str, Callable[..., Any]] = {p: getattr(m, a) for m, a, p in targets}
+    variant = ["whole route"]
+    canned: dict[str, Any] = {}
+
+    def replaced(part: str) -> Callable[..., Any]:
+        fn = originals[part]
+
+        def call(*a: Any) -> Any:
+            if part not in variant[0]:
+                return fn(*a)
+            if part == "eigenvalue":
+                return 800.0
+            if part not in canned:
+                canned[part] = fn(*a)  # the first answer, for every later request
+            return canned[part]
+
+        return call
+
+    variants = ["whole route", "no solve", "no eigenvalue", "no json", "no solve, no json"]
+    times: dict[str, list[float]] = {v: [] for v in [*variants, "/health"]}
+    for module, attr, part in targets:
+        setattr(module, attr, replaced(part))
+    try:
+        for _ in range(args.rounds):
+            for v in times:
+                variant[0] = v
+                c0 = time.process_time()
+                await loads["health" if v == "/health" else "distribute"]()
+                times[v].append((time.process_time() - c0) / args.n * 1e6)
+    finally:
+        for module, attr, part in targets:
+            setattr(module, attr, originals[part])
+    whole = min(times["whole route"])
+    print(f"/distribute CPU per request by part (in-process, {args.rounds} × {args.n} each):")
+    for v, xs in times.items():
+        xs.sort()
+        part = "" if v in ("whole route", "/health") else f", the part: {whole - xs[0]:.0f} µs"
+        print(f"  {v:<18} min {xs[0]:4.0f} µs, median {xs[len(xs) // 2]:4.0f} µs{part}")
+
+
+def _server_cpu_s(pid: int) -> float:
+    """CPU time [s] (user + system, all threads) of process ``pid`` so far."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return sum(int(x) for x in fields[11:13]) / os.sysconf("SC_CLK_TCK")
+
+
+def live(args: argparse.Namespace) -> None:
+    """Server CPU per request on a real uvicorn (module doc, ``--live``)."""
+    from cdpr_devtools import LiveServer  # noqa: PLC0415 - only this mode starts a server
+
+    with (
+        tempfile.TemporaryDirectory() as tmp,
+        LiveServer(Path(tmp) / "p.sqlite3", token=TOKEN) as srv,
+    ):
+        assert srv.proc is not None
+        pid = srv.proc.pid
+        host, port = srv.url.removeprefix("http://").split(":")
+        conn = http.client.HTTPConnection(host, int(port))
+        path = "/api/v1/robots/rowc/distribute"
+        bodies = [distribute_body(i) for i in range(args.n)]
+
+        def send(method: str, url: str, body: bytes | None) -> None:
+            headers = {k.decode(): v.decode() for k, v in _headers(body) if k != b"host"}
+            conn.request(method, url, body=body, headers=headers)
+            r = conn.getresponse()
+            r.read()
+            assert r.status == 200, r.status
+
+        def health() -> None:
+            for _ in range(args.n):
+                send("GET", "/api/v1/health", None)
+
+        def distribute() -> None:
+            for b in bodies:
+                send("POST", path, b)
+
+        loads = {"health": health, "distribute": distribute}
+        for load in loads.values():  # warm
+            load()
+        times: dict[str, list[float]] = {k: [] for k in loads}
+        for _ in range(args.rounds):
+            for kind, load in loads.items():
+                c0 = _server_cpu_s(pid)
+                load()
+                times[kind].append((_server_cpu_s(pid) - c0) / args.n * 1e6)
+        conn.close()
+    h, d = sorted(times["health"]), sorted(times["distribute"])
+    print(
+        f"real uvicorn, one sequential client, server CPU per request ({args.rounds} × "
+        f"{args.n}): /health min {h[0]:.0f} µs (median {h[len(h) // 2]:.0f}), /distribute "
+        f"min {d[0]:.0f} µs (median {d[len(d) // 2]:.0f}), ratio of the minima "
+        f"{d[0] / h[0]:.2f}, of the medians {d[len(d) // 2] / h[len(h) // 2]:.2f}"
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--n", type=int, default=400)
@@ -156,7 +281,13 @@ def main() -> None:
     ap.add_argument("--profile", choices=("health", "distribute"), default=None)
     ap.add_argument("--sort", default="tottime")
     ap.add_argument("--top", type=int, default=40)
-    asyncio.run(run(ap.parse_args()))
+    ap.add_argument("--breakdown", action="store_true", help="CPU per request by part")
+    ap.add_argument("--live", action="store_true", help="server CPU on a real uvicorn")
+    args = ap.parse_args()
+    if args.live:
+        live(args)
+    else:
+        asyncio.run(run(args))
 
 
 if __name__ == "__main__":

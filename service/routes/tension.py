@@ -16,8 +16,8 @@ from dataclasses import dataclass
 from typing import Any, Literal, TypeVar
 
 import numpy as np
+import orjson
 from fastapi import APIRouter, Request, Response
-from pydantic_core import to_json
 from starlette.concurrency import run_in_threadpool
 
 from api_schemas.tension import (
@@ -227,9 +227,10 @@ def distribution_json(
 ) -> bytes | None:
     """The JSON of :func:`distribution_response` for a straight-cable robot (with
     ``geometric_model`` = ``model``), the same bytes, built without the answer model: the
-    fields as a dict serialised by pydantic-core as the model would serialise them (the
-    same float format, NaN and ±inf as null), ``details`` read straight from the kernel's
-    record (``KernelDistribution.plain_details``: no Polygon, no conversion of arrays).
+    fields as a dict of plain values serialised by orjson (the float format of the model's
+    serialiser, NaN and ±inf as null, at a third of its cost; the tests compare the bytes),
+    ``details`` read straight from the kernel's record (``KernelDistribution.plain_details``:
+    no Polygon, no conversion of arrays).
     None for any other distribution (a failure, a reference-path answer): the caller
     builds the model."""
     if type(d) is not KernelDistribution:
@@ -246,7 +247,7 @@ def distribution_json(
     fields["clearance"] = None
     fields["clearance_pair"] = None
     fields["cable_model"] = "straight"
-    return to_json(fields, inf_nan_mode="null")
+    return orjson.dumps(fields)
 
 
 DISTRIBUTE_DESCRIPTION = (

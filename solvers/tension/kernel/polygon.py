@@ -169,31 +169,30 @@ def kernel_plain_details(
     ``kind``, ``area`` and ``vertices`` (nv, 2) only — without building the :class:`Polygon`
     (its vertex tensions, active bounds and parametrisation). Same keys, order and numbers
     as :func:`kernel_details` (a non-finite float stays what it is; so do the others)."""
-    nv = int(out[records.O_NV])
-    lam = out[lay.lam : lay.lam + 2].tolist()
+    item = out.item  # one Python float per read (no numpy scalar, no slice for two numbers)
+    nv = int(item(records.O_NV))
+    lam = [item(lay.lam), item(lay.lam + 1)]
     details: dict[str, Any] = {
         "polygon": {
-            "kind": compiled.KINDS[int(out[records.O_KIND])],
-            "area": float(out[records.O_AREA]),
+            "kind": compiled.KINDS[int(item(records.O_KIND))],
+            "area": item(records.O_AREA),
             "vertices": out[lay.vertices : lay.vertices + 2 * nv].reshape(nv, 2).tolist(),
         },
-        "bm_lambda": out[lay.barycenter : lay.barycenter + 2].tolist(),
+        "bm_lambda": [item(lay.barycenter), item(lay.barycenter + 1)],
     }
     if mode != compiled.MODE_BM:
-        so = out[lay.so_lambda : lay.so_lambda + 2].tolist()
-        so_stable = bool(out[records.O_STABLE] != 0.0)
-        details.update(
-            so_lambda=so,
-            so_displacement=float(out[records.O_SO_VALUE]),
-            so_evaluations=nv,
-            so_form="corners",
-            so_stable=so_stable,
-            nu=nu if mode == compiled.MODE_IS else 1.0,
-            stable=so_stable and bool(out[records.O_STABLE_AT] != 0.0),
-            stability_eigenvalue=record_stability(out, lay, lam[0], lam[1]),
-            bm_displacement=float(out[records.O_BM_VALUE]),
-            displacement=float(out[records.O_DISPLACEMENT]),
-        )
+        so = [item(lay.so_lambda), item(lay.so_lambda + 1)]
+        so_stable = item(records.O_STABLE) != 0.0
+        details["so_lambda"] = so
+        details["so_displacement"] = item(records.O_SO_VALUE)
+        details["so_evaluations"] = nv
+        details["so_form"] = "corners"
+        details["so_stable"] = so_stable
+        details["nu"] = nu if mode == compiled.MODE_IS else 1.0
+        details["stable"] = so_stable and item(records.O_STABLE_AT) != 0.0
+        details["stability_eigenvalue"] = record_stability(out, lay, lam[0], lam[1])
+        details["bm_displacement"] = item(records.O_BM_VALUE)
+        details["displacement"] = item(records.O_DISPLACEMENT)
         if mode == compiled.MODE_SO:
             lam = so
     details["lambda"] = lam
