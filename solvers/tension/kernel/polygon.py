@@ -121,11 +121,12 @@ def record_stability(out: Array, lay: records.OutputLayout, l1: float, l2: float
     + λ2 K[2] (summed in the order of the kernel's ``is_stable``; NaN if not finite). The kernel
     decides stability by Cholesky (``O_STABLE_AT``); this value is the diagnostic.
 
-    Compiled (:func:`_stability`): the number ``np.linalg.eigvalsh`` gives for the same S
-    (tests/solvers/tension/test_record_stability.py compares them), at a fraction of the cost
-    of its thirteen array operations and numpy's argument checks, most of all between
-    requests, whose code evicts theirs from the caches. Raises ``LinAlgError`` when LAPACK
-    does not converge, as numpy does."""
+    Compiled (:func:`_stability`), at a fraction of the cost of thirteen array operations
+    and numpy's argument checks, most of all between requests, whose code evicts theirs from
+    the caches. LAPACK's ``dsyevd`` comes from the build numba links (SciPy's OpenBLAS; numpy
+    calls the same routine of its own build): the number ``np.linalg.eigvalsh`` gives for the
+    same S, bit for bit, on every answer tests/solvers/tension/test_kernel_plain_details.py
+    produces. Raises ``LinAlgError`` when LAPACK does not converge, as numpy does."""
     try:
         return float(_stability(out[lay.stiffness : lay.corner_values].reshape(3, 6, 6), l1, l2))
     except ValueError as exc:  # numba's word for LAPACK's failure to converge
