@@ -67,7 +67,16 @@ def test_the_compiled_eigenvalue_is_numpy_s() -> None:
         for l1, l2 in (lam, rng.normal(0.0, 200.0, 2).tolist()):
             want = numpy_stability(out, lay, l1, l2)
             got = record_stability(out, lay, l1, l2)
-            assert got == want or (math.isnan(got) and math.isnan(want)), (label, got, want)
+            # the same LAPACK routine from two OpenBLAS builds (SciPy's for the compiled
+            # code, numpy's own): equal here, but another CPU may pick other kernels in one
+            # of them, so the rule is the golden records' (1e-12 of the matrix's scale)
+            Ks = out[lay.stiffness : lay.corner_values].reshape(3, 6, 6)
+            scale = float(np.abs(Ks[0]).max() + abs(l1) * np.abs(Ks[1]).max())
+            scale += abs(l2) * float(np.abs(Ks[2]).max())
+            if math.isnan(want):
+                assert math.isnan(got), (label, got)
+            else:
+                assert abs(got - want) <= 1e-12 * max(1.0, scale), (label, got, want)
             compared += 1
     assert compared > 400
 
