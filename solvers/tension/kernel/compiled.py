@@ -118,6 +118,18 @@ def jit(fn: F) -> F:
     )(fn)
 
 
+def jit_inline(fn: F) -> F:
+    """:func:`jit`, inlined into its callers before compilation (a step called with constant
+    arguments is compiled as straight-line code with constant indices)."""
+    return numba.njit(
+        cache=True,
+        fastmath=False,
+        nogil=True,  # type: ignore[return-value]
+        error_model="numpy",
+        inline="always",
+    )(fn)
+
+
 #: compiled copies of the one rule / formula / layout (tests check them against the reference)
 short_cable_tolerance = numba.njit(cache=True, error_model="numpy")(_short_cable_tolerance)
 verdict_code = numba.njit(cache=True, error_model="numpy")(_verdict_code)
@@ -664,6 +676,120 @@ def displacement(
     return s
 
 
+#: systems solved side by side by :func:`solve_lanes`, written out lane by lane
+LANES = 4
+#: :func:`solve_lanes`' work array: the systems (36 LANES,) lane-minor, a[LANES t + l] entry t
+#: (row-major) of system l, then at these offsets the right-hand sides (6 LANES,), the lane
+#: flags, the results, λ1 and λ2 (LANES each)
+_X, _FLAGS, _F, _L1, _L2 = 36 * LANES, 42 * LANES, 43 * LANES, 44 * LANES, 45 * LANES
+LANE_SCRATCH = 46 * LANES
+
+
+@jit_inline
+def lane_eliminate(a: Array, c: int) -> None:
+    """Elimination step c of :func:`solve_lanes` in its work array a: rows c + 1..5 of the
+    four systems and right-hand sides less their multiple of row c, and a lane's flag set
+    where lu_solve6 would do otherwise (swap rows: an entry below the pivot larger in
+    magnitude; fail: a pivot 0 or not finite; skip a row: a zero multiplier). Inlined with c
+    a constant: straight-line code with constant indices."""
+    cc = 28 * c
+    p0, p1, p2, p3 = a[cc], a[cc + 1], a[cc + 2], a[cc + 3]
+    v0, v1, v2, v3 = abs(p0), abs(p1), abs(p2), abs(p3)
+    f0 = not (v0 > 0.0 and v0 < math.inf)
+    f1 = not (v1 > 0.0 and v1 < math.inf)
+    f2 = not (v2 > 0.0 and v2 < math.inf)
+    f3 = not (v3 > 0.0 and v3 < math.inf)
+    for r in range(c + 1, 6):
+        rc = 4 * (6 * r + c)
+        f0 |= abs(a[rc]) > v0
+        f1 |= abs(a[rc + 1]) > v1
+        f2 |= abs(a[rc + 2]) > v2
+        f3 |= abs(a[rc + 3]) > v3
+        g0, g1, g2, g3 = a[rc] / p0, a[rc + 1] / p1, a[rc + 2] / p2, a[rc + 3] / p3
+        f0 |= g0 == 0.0
+        f1 |= g1 == 0.0
+        f2 |= g2 == 0.0
+        f3 |= g3 == 0.0
+        for j in range(c + 1, 7):  # j = 6: the right-hand side
+            rj = 4 * (6 * r + j) if j < 6 else _X + 4 * r
+            cj = 4 * (6 * c + j) if j < 6 else _X + 4 * c
+            a[rj] -= g0 * a[cj]
+            a[rj + 1] -= g1 * a[cj + 1]
+            a[rj + 2] -= g2 * a[cj + 2]
+            a[rj + 3] -= g3 * a[cj + 3]
+    if f0:
+        a[_FLAGS] = 1.0
+    if f1:
+        a[_FLAGS + 1] = 1.0
+    if f2:
+        a[_FLAGS + 2] = 1.0
+    if f3:
+        a[_FLAGS + 3] = 1.0
+
+
+@jit_inline
+def lane_back(a: Array, c: int) -> None:
+    """Back substitution step c of :func:`solve_lanes` (c a constant, as
+    :func:`lane_eliminate`): x_c = (y_c − Σ_{j>c} u_cj x_j) / u_cc in each of the four
+    lanes."""
+    xc = _X + 4 * c
+    s0, s1, s2, s3 = a[xc], a[xc + 1], a[xc + 2], a[xc + 3]
+    for j in range(c + 1, 6):
+        cj, xj = 4 * (6 * c + j), _X + 4 * j
+        s0 -= a[cj] * a[xj]
+        s1 -= a[cj + 1] * a[xj + 1]
+        s2 -= a[cj + 2] * a[xj + 2]
+        s3 -= a[cj + 3] * a[xj + 3]
+    cc = 28 * c
+    a[xc], a[xc + 1], a[xc + 2], a[xc + 3] = (
+        s0 / a[cc],
+        s1 / a[cc + 1],
+        s2 / a[cc + 2],
+        s3 / a[cc + 3],
+    )
+
+
+@jit
+def solve_lanes(K: Array, probe: Array, d: Array, a: Array) -> None:
+    """dᵀ K(λ_l)⁻¹ δw for the four points λ_l = (a[_L1 + l], a[_L2 + l]) at once, into
+    a[_F + l]: the operations of :func:`lu_solve6` without its row swaps, the four systems
+    interleaved in the work array a (LANE_SCRATCH,), so that each step is four independent
+    operations the processor overlaps (one system alone is a chain of dependent divisions).
+    Where lu_solve6 would swap rows, fail or skip a row, the lane's flag a[_FLAGS + l] is 1
+    and its result NaN: the caller solves that system alone (:func:`displacement`).
+    Elsewhere the flag is 0 and the result has the bits of :func:`displacement` (the same
+    operations in the same order). K (108,) flat as :func:`displacement`."""
+    m0, m1, m2, m3 = a[_L1], a[_L1 + 1], a[_L1 + 2], a[_L1 + 3]
+    n0, n1, n2, n3 = a[_L2], a[_L2 + 1], a[_L2 + 2], a[_L2 + 3]
+    for t in range(36):
+        k0, k1, k2 = K[t], K[36 + t], K[72 + t]
+        a[4 * t] = k0 + m0 * k1 + n0 * k2
+        a[4 * t + 1] = k0 + m1 * k1 + n1 * k2
+        a[4 * t + 2] = k0 + m2 * k1 + n2 * k2
+        a[4 * t + 3] = k0 + m3 * k1 + n3 * k2
+    for r in range(6):
+        pr = probe[r]
+        a[_X + 4 * r], a[_X + 4 * r + 1], a[_X + 4 * r + 2], a[_X + 4 * r + 3] = pr, pr, pr, pr
+    a[_FLAGS], a[_FLAGS + 1], a[_FLAGS + 2], a[_FLAGS + 3] = 0.0, 0.0, 0.0, 0.0
+    lane_eliminate(a, 0)
+    lane_eliminate(a, 1)
+    lane_eliminate(a, 2)
+    lane_eliminate(a, 3)
+    lane_eliminate(a, 4)
+    lane_eliminate(a, 5)
+    lane_back(a, 5)
+    lane_back(a, 4)
+    lane_back(a, 3)
+    lane_back(a, 2)
+    lane_back(a, 1)
+    lane_back(a, 0)
+    for q in range(4):
+        s = 0.0
+        for r in range(6):
+            s += a[_X + 4 * r + q] * d[r]
+        a[_F + q] = s if a[_FLAGS + q] == 0.0 else math.nan
+
+
 @jit
 def displacements(
     K: Array,
@@ -674,78 +800,35 @@ def displacements(
     by: float,
     probe: Array,
     d: Array,
-    a: Array,
-    x: Array,
+    fw: Array,
     f: Array,
 ) -> None:
     """f[k] = dᵀ K(λ_k)⁻¹ δw for the n corners λ_k = (xs[k], ys[k]) and f[n] at (bx, by)
-    (NaN where K(λ) is singular): the n + 1 systems of :func:`displacement`, each with the
-    operations of :func:`lu_solve6` in the same order (the same bits), but step by step over
-    all systems at once, so the processor overlaps their dependency chains (one system's
-    solve is a chain of divisions). K (108,) flat; a (36 (n + 1),), x (6 (n + 1),) scratch."""
+    (NaN where K(λ) is singular), with the bits of :func:`displacement` per system:
+    :func:`solve_lanes` on LANES systems at a time (the last block padded with copies of
+    the last system), a system it flags solved alone by :func:`displacement`. K (108,)
+    flat; fw (LANE_SCRATCH,) scratch."""
+    L = LANES
     ns = n + 1
-    for k in range(ns):
-        l1, l2 = (xs[k], ys[k]) if k < n else (bx, by)
-        ak = 36 * k
-        for t in range(36):
-            a[ak + t] = K[t] + l1 * K[36 + t] + l2 * K[72 + t]
-        for r in range(6):
-            x[6 * k + r] = probe[r]
-        f[k] = 0.0  # NaN: singular
-    for c in range(6):
-        for k in range(ns):
-            if f[k] != 0.0:
-                continue
-            ak, xk = 36 * k, 6 * k
-            p = c
-            big = abs(a[ak + 7 * c])
-            for r in range(c + 1, 6):
-                v = abs(a[ak + 6 * r + c])
-                if v > big:
-                    big = v
-                    p = r
-            if big == 0.0 or not math.isfinite(big):
-                f[k] = math.nan
-                continue
-            if p != c:
-                for j in range(6):
-                    tmp = a[ak + 6 * c + j]
-                    a[ak + 6 * c + j] = a[ak + 6 * p + j]
-                    a[ak + 6 * p + j] = tmp
-                tmp = x[xk + c]
-                x[xk + c] = x[xk + p]
-                x[xk + p] = tmp
-            piv = a[ak + 7 * c]
-            for r in range(c + 1, 6):
-                g = a[ak + 6 * r + c] / piv
-                if g != 0.0:
-                    for j in range(c + 1, 6):
-                        a[ak + 6 * r + j] -= g * a[ak + 6 * c + j]
-                    x[xk + r] -= g * x[xk + c]
-    for c in range(5, -1, -1):
-        for k in range(ns):
-            if f[k] != 0.0:
-                continue
-            ak, xk = 36 * k, 6 * k
-            s = x[xk + c]
-            for q in range(c + 1, 6):
-                s -= a[ak + 6 * c + q] * x[xk + q]
-            x[xk + c] = s / a[ak + 7 * c]
-    for k in range(ns):
-        if f[k] != 0.0:
-            continue
-        s = 0.0
-        for r in range(6):
-            s += x[6 * k + r] * d[r]
-        f[k] = s
+    for k0 in range(0, ns, L):
+        for q in range(L):
+            k = min(k0 + q, ns - 1)
+            fw[_L1 + q], fw[_L2 + q] = (xs[k], ys[k]) if k < n else (bx, by)
+        solve_lanes(K, probe, d, fw)
+        for q in range(min(L, ns - k0)):
+            f[k0 + q] = fw[_F + q]
+            if fw[_FLAGS + q] != 0.0:  # solved alone (row swaps...); fw[:42] is free now
+                l1, l2 = fw[_L1 + q], fw[_L2 + q]
+                f[k0 + q] = displacement(K, l1, l2, probe, d, fw[:36], fw[36:42])
 
 
 @jit
 def is_stable(K: Array, l1: float, l2: float, S: Array) -> bool:
     """sym K(λ) positive definite (Cholesky succeeds): elastically stable at λ; K (108,) flat
-    as :func:`displacement`; S (36,) is scratch (it is left holding the factor)."""
+    as :func:`displacement`; S (36,) is scratch (its lower triangle is left holding the
+    factor; the factorisation reads only that triangle, so only it is formed)."""
     for r in range(6):
-        for c in range(6):
+        for c in range(r + 1):
             u, v = 6 * r + c, 6 * c + r
             S[u] = 0.5 * (
                 K[u] + l1 * K[36 + u] + l2 * K[72 + u] + K[v] + l1 * K[36 + v] + l2 * K[72 + v]
@@ -764,6 +847,32 @@ def is_stable(K: Array, l1: float, l2: float, S: Array) -> bool:
                 v -= S[6 * r + q] * S[6 * j + q]
             S[6 * r + j] = v / dj
     return True
+
+
+@jit
+def best_stable(K: Array, xs: Array, ys: Array, f: Array, n: int, S: Array) -> tuple[int, int]:
+    """(kb, ka) of ``sotda.best_stable`` over the n corners with displacements f (n,): kb the
+    corner of least |f| among the elastically stable ones (:func:`is_stable`; −1 if none),
+    ka that of least |f| among all (0 if every f is NaN); ties: the first corner. The
+    corners are tested in order of increasing (|f|, index) until one is stable, so usually
+    one Cholesky factorisation decides. S (36,) is scratch."""
+    ka = 0
+    lastv, lastk = -1.0, -1
+    while True:
+        kc = -1
+        vc = math.inf
+        for k in range(n):
+            v = abs(f[k])
+            if v < vc and (v > lastv or (v == lastv and k > lastk)):
+                vc = v
+                kc = k
+        if kc < 0:
+            return -1, ka
+        if lastk < 0:
+            ka = kc
+        if is_stable(K, xs[kc], ys[kc], S):
+            return kc, ka
+        lastv, lastk = vc, kc
 
 
 # --- one pose -------------------------------------------------------------------------------
@@ -786,7 +895,7 @@ def write_geometry(W: Array, ln: Array, w: Array, out: Array) -> OutputLayout:
 def core_scratch(m: int) -> tuple[int, int]:
     """(float, int) scratch sizes of :func:`core_into` for m cables."""
     nv = 2 * m + 4
-    return 12 * m + 7 * nv + 243 + 43 * (nv + 1), 6 * m + 3 * nv + 10
+    return 12 * m + 7 * nv + 243 + (nv + 1) + LANE_SCRATCH, 6 * m + 3 * nv + 10
 
 
 @jit
@@ -885,9 +994,8 @@ def core_into(
     o += 189 + m
     fw_poly = fw[o : o + 8 * m + 5 * nvmax]
     o += 8 * m + 5 * nvmax
-    sys_a = fw[o : o + 36 * (nvmax + 1)]  # the corners' and the barycenter's 6×6 systems
-    sys_x = fw[o + 36 * (nvmax + 1) : o + 42 * (nvmax + 1)]
-    sys_f = fw[o + 42 * (nvmax + 1) : o + 43 * (nvmax + 1)]
+    sys_f = fw[o : o + nvmax + 1]  # displacements at the corners and the barycenter
+    lanes = fw[o + nvmax + 1 : o + nvmax + 1 + LANE_SCRATCH]  # solve_lanes' scratch
     basic = iw[0:6]
     ls = iw[6 : 6 + nvmax]
     iw_poly = iw[6 + nvmax :]
@@ -931,39 +1039,31 @@ def core_into(
             for q in range(108):
                 out[lay.stiffness + q] = Kf[q]
             # best stable corner (``sotda.best_stable``); none stable: best of all, UNSTABLE
-            best = math.inf
-            best_any = math.inf
-            kb = -1
-            ka = 0
-            displacements(Kf, xs, ys, nv, bx, by, probe, d, sys_a, sys_x, sys_f)
+            displacements(Kf, xs, ys, nv, bx, by, probe, d, lanes, sys_f)
             for k in range(nv):
-                f = sys_f[k]
-                out[lay.corner_values + k] = f
-                if abs(f) < best_any:
-                    best_any = abs(f)
-                    ka = k
-                if abs(f) < best and is_stable(Kf, xs[k], ys[k], A):
-                    best = abs(f)
-                    kb = k
+                out[lay.corner_values + k] = sys_f[k]
+            kb, ka = best_stable(Kf, xs, ys, sys_f, nv, A)
             stable = kb >= 0
             out[O_STABLE] = 1.0 if stable else 0.0
             if kb < 0:
                 kb = ka
             out[O_CORNER] = kb
-            out[O_SO_VALUE] = out[lay.corner_values + kb]
+            out[O_SO_VALUE] = sys_f[kb]
             out[O_BM_VALUE] = sys_f[nv]
             out[lay.so_lambda] = xs[kb]
             out[lay.so_lambda + 1] = ys[kb]
             if mode == MODE_SO:
                 l1, l2 = xs[kb], ys[kb]
-                out[O_DISPLACEMENT] = out[O_SO_VALUE]
+                out[O_DISPLACEMENT] = sys_f[kb]
+                # elastic stability at λ: known when the corner is the stable one
+                stable_at = stable or is_stable(Kf, l1, l2, A)
             else:
                 l1 = bx + nu * (xs[kb] - bx)
                 l2 = by + nu * (ys[kb] - by)
                 out[O_DISPLACEMENT] = displacement(Kf, l1, l2, probe, d, A, x)
-            # elastic stability at λ: sym K(λ) positive definite (Cholesky, the corners' test);
-            # its smallest eigenvalue (a LAPACK call) is left to the record's reader
-            stable_at = is_stable(Kf, l1, l2, A)
+                # elastic stability at λ: sym K(λ) positive definite (Cholesky, the corners'
+                # test); its smallest eigenvalue (a LAPACK call) is left to the record's reader
+                stable_at = is_stable(Kf, l1, l2, A)
             out[O_STABLE_AT] = 1.0 if stable_at else 0.0
             if not stable or not stable_at:
                 code = UNSTABLE

@@ -322,8 +322,9 @@ def test_warmup_reports_times():
 
 
 def test_corner_solves_at_once_equal_one_at_a_time_and_numpy():
-    """``displacements`` (all corners' 6×6 solves step by step together) gives the bits of
-    ``displacement`` per corner, NaN for a singular K(λ), and agrees with numpy's solve."""
+    """``displacements`` (the corners' 6×6 solves side by side, ``solve_lanes``) gives the
+    bits of ``displacement`` per corner, NaN for a singular K(λ), and agrees with numpy's
+    solve; systems that need row swaps (this random K) are solved alone, with the same bits."""
     rng = np.random.default_rng(3)
     K = rng.normal(size=108) + np.concatenate([np.eye(6).ravel() * 8.0, np.zeros(72)])
     n = 7
@@ -331,9 +332,7 @@ def test_corner_solves_at_once_equal_one_at_a_time_and_numpy():
     probe = rng.normal(size=6)
     d = probe / np.linalg.norm(probe)
     f = np.empty(n + 1)
-    compiled.displacements(
-        K, xs, ys, n, 0.1, -0.2, probe, d, np.empty(36 * (n + 1)), np.empty(6 * (n + 1)), f
-    )
+    compiled.displacements(K, xs, ys, n, 0.1, -0.2, probe, d, np.empty(compiled.LANE_SCRATCH), f)
     for k in range(n + 1):
         l1, l2 = (xs[k], ys[k]) if k < n else (0.1, -0.2)
         one = compiled.displacement(K, l1, l2, probe, d, np.empty(36), np.empty(6))
@@ -341,8 +340,32 @@ def test_corner_solves_at_once_equal_one_at_a_time_and_numpy():
         Kl = (K[:36] + l1 * K[36:72] + l2 * K[72:]).reshape(6, 6)
         assert f[k] == pytest.approx(d @ np.linalg.solve(Kl, probe), rel=1e-10)
     Ks = np.zeros(108)  # K(λ) = 0: singular at every λ
-    compiled.displacements(Ks, xs, ys, 2, 0.0, 0.0, probe, d, np.empty(108), np.empty(18), f[:3])
+    compiled.displacements(
+        Ks, xs, ys, 2, 0.0, 0.0, probe, d, np.empty(compiled.LANE_SCRATCH), f[:3]
+    )
     assert np.isnan(f[:3]).all()
+
+
+def test_side_by_side_solves_flag_the_systems_that_need_row_swaps():
+    """``solve_lanes`` flags a lane where partial pivoting would swap rows and gives the bits
+    of ``displacement`` in the other lanes (a diagonally dominant K(λ) needs no swap)."""
+    rng = np.random.default_rng(5)
+    K = rng.normal(size=108) * 0.1
+    K[:36] += np.eye(6).ravel() * 10.0
+    K[36 + 6] = 50.0  # K1[1, 0]: at λ1 = 1 row 1 has the larger entry of column 0
+    probe = rng.normal(size=6)
+    d = probe / np.linalg.norm(probe)
+    a = np.zeros(compiled.LANE_SCRATCH)
+    lam = [(0.0, 0.0), (1.0, 0.0), (0.01, 0.2), (-0.05, 0.1)]
+    for q, (l1, l2) in enumerate(lam):
+        a[compiled._L1 + q], a[compiled._L2 + q] = l1, l2
+    compiled.solve_lanes(K, probe, d, a)
+    flags = a[compiled._FLAGS : compiled._FLAGS + compiled.LANES]
+    assert list(flags) == [0.0, 1.0, 0.0, 0.0]
+    for q, (l1, l2) in enumerate(lam):
+        if flags[q] == 0.0:
+            one = compiled.displacement(K, l1, l2, probe, d, np.empty(36), np.empty(6))
+            assert a[compiled._F + q] == one
 
 
 @pytest.mark.parametrize("case", ["pulleys", "one without pulley", "anchor at the sheave"])
