@@ -149,13 +149,19 @@ def kernel_runner(
     return run_batch
 
 
+#: the kernel cycles' clock: wall time, or this process's CPU time (``--cpu-time``: less
+#: sensitive to other processes on a loaded host)
+CLOCK: list[Callable[[], float]] = [time.perf_counter]
+
+
 def batch_call_cost(run: Callable[[np.ndarray, np.ndarray], None], poses: np.ndarray) -> float:
     """The Python cost of one empty batch call [s] (subtracted from every chunk)."""
+    clock = CLOCK[0]
     empty = []
     for _ in range(200):
-        t0 = time.perf_counter()
+        t0 = clock()
         run(poses[:0], poses[:0])
-        empty.append(time.perf_counter() - t0)
+        empty.append(clock() - t0)
     return float(np.median(empty))
 
 
@@ -168,12 +174,13 @@ def kernel_samples(
 ) -> list[float]:
     """The kernel's per-distribution cost [µs] of each batch of ``chunk`` poses, less the
     empty call's cost (short batches: a scheduler preemption spoils few of them)."""
+    clock = CLOCK[0]
     per: list[float] = []
     for k in range(0, len(poses) - chunk + 1, chunk):
         P, w = poses[k : k + chunk], ws[k : k + chunk]
-        t0 = time.perf_counter()
+        t0 = clock()
         run(P, w)
-        per.append((time.perf_counter() - t0 - call) / chunk * 1e6)
+        per.append((clock() - t0 - call) / chunk * 1e6)
     return per
 
 
@@ -343,7 +350,14 @@ def main() -> None:
     ap.add_argument(
         "--kernel-only", action="store_true", help="only the kernel's per-distribution costs"
     )
+    ap.add_argument(
+        "--cpu-time",
+        action="store_true",
+        help="the kernel's per-distribution costs in this process's CPU time (not wall time)",
+    )
     args = ap.parse_args()
+    if args.cpu_time:
+        CLOCK[0] = time.process_time
     if not args.no_compile:
         compile_times()
     t0 = time.perf_counter()

@@ -548,12 +548,15 @@ def stiffness_affine(
     """K[0] = K_p + K_g + K_a(t_p), K[1] = K_a(N[:, 0]), K[2] = K_a(N[:, 1]) into K (108,),
     the three (6, 6) row-major one after the other.
 
-    use_d False: model I per-cable closed form (``stiffness_affine`` module doc), b = R b_i;
-    use_d True: K_a(c)[:, j] = −Σ_i D[j, :, i] c_i (D (6·6·m,) the row-major (6, 6, m)
-    ∂W/∂X_j, any model). blk (36,) and cs (3,) are scratch. Flat indices: the same sums in
-    the same order as nested (3, 6, 6) loops, fewer address computations."""
+    use_d False: model I closed form (:func:`stiffness_point`), b = R b_i; use_d True:
+    K_a(c)[:, j] = −Σ_i D[j, :, i] c_i (D (6·6·m,) the row-major (6, 6, m) ∂W/∂X_j, any
+    model). blk (POINT_SCRATCH,) and cs (3,) are scratch. Flat indices: the same sums in the same
+    order as nested (3, 6, 6) loops, fewer address computations."""
     m = W.shape[1]
     K[:] = 0.0
+    if not use_d:
+        stiffness_point(W, ln, b, kc, tp, N, Kg, K, blk)
+        return
     # K_p = Σ_i k_i w_i w_iᵀ, cable by cable into all 36 entries at once (each entry's sum in
     # cable order, as a loop per entry would add it), then + K_g
     for i in range(m):
@@ -564,60 +567,127 @@ def stiffness_affine(
     for r in range(6):
         for c in range(6):
             K[6 * r + c] += Kg[r, c]
-    if use_d:
-        for j in range(6):
-            for r in range(6):
-                s0 = 0.0
-                s1 = 0.0
-                s2 = 0.0
-                base = (6 * j + r) * m
-                for i in range(m):
-                    dv = D[base + i]
-                    s0 += dv * tp[i]
-                    s1 += dv * N[i, 0]
-                    s2 += dv * N[i, 1]
-                K[6 * r + j] -= s0
-                K[36 + 6 * r + j] -= s1
-                K[72 + 6 * r + j] -= s2
-        return
+    # K_a(c)[:, j] = −Σ_i D[j, :, i] c_i
+    for j in range(6):
+        for r in range(6):
+            s0 = 0.0
+            s1 = 0.0
+            s2 = 0.0
+            base = (6 * j + r) * m
+            for i in range(m):
+                dv = D[base + i]
+                s0 += dv * tp[i]
+                s1 += dv * N[i, 0]
+                s2 += dv * N[i, 1]
+            K[6 * r + j] -= s0
+            K[36 + 6 * r + j] -= s1
+            K[72 + 6 * r + j] -= s2
+
+
+#: scratch of :func:`stiffness_point`: a cable's products (42,), then their sums (3, 42)
+POINT_SCRATCH = 4 * 42
+
+
+@jit
+def stiffness_point(
+    W: Array,
+    ln: Array,
+    b: Array,
+    kc: Array,
+    tp: Array,
+    N: Array,
+    Kg: Array,
+    K: Array,
+    sw: Array,
+) -> None:
+    """Model I: K_p + K_g + K_a(t_p), K_a(N[:, 0]), K_a(N[:, 1]) added into K (108,) (zero
+    on entry), from sums over the cables.
+
+    Per cable (``stiffness_affine`` module doc) K_a(c) = Σ_i (c_i / l_i) blk_i + Σ_i c_i
+    [[0, 0], [0, (u_i·b_i) I − b_i u_iᵀ]] with blk_i = G_iᵀ (I − u_i u_iᵀ) G_i, G_i =
+    [I, −[b_i]x] (3, 6), = G_iᵀ G_i − w_i w_iᵀ (w_i = G_iᵀ u_i = [u_i; b_i × u_i], the column
+    of W), and G_iᵀ G_i = [[I, −[b_i]x], [[b_i]x, |b_i|² I − b_i b_iᵀ]]. So each coefficient
+    matrix is assembled from 42 sums over the cables: Σ α_i w_i w_iᵀ (the 21 entries of a
+    symmetric matrix; α_i = −c_i / l_i, plus k_i for K[0], which holds K_p), Σ c_i / l_i
+    times 1, b_i, |b_i|², b_i b_iᵀ (6), and Σ c_i times u_i·b_i, b_i u_iᵀ (9). A cable's 42
+    products are formed once, then added with its three weights (contiguous loops the
+    compiler vectorises). sw (POINT_SCRATCH,) is scratch."""
+    m = W.shape[1]
+    E = sw[0:42]
+    acc = sw[42:168]
+    acc[:] = 0.0
     for i in range(m):
-        # blk = [[I − u uᵀ, −[b]x − u mᵀ], [[b]x − m uᵀ, |b|² I − b bᵀ − m mᵀ]]  (m = b × u)
-        bbn = b[i, 0] * b[i, 0] + b[i, 1] * b[i, 1] + b[i, 2] * b[i, 2]
-        ub = W[0, i] * b[i, 0] + W[1, i] * b[i, 1] + W[2, i] * b[i, 2]
-        for r in range(3):
-            for c in range(3):
-                eye = 1.0 if r == c else 0.0
-                blk[6 * r + c] = eye - W[r, i] * W[c, i]
-                blk[6 * (r + 3) + c + 3] = bbn * eye - b[i, r] * b[i, c] - W[3 + r, i] * W[3 + c, i]
-                blk[6 * r + c + 3] = -W[r, i] * W[3 + c, i]
-                blk[6 * (r + 3) + c] = -W[3 + r, i] * W[c, i]
-        # ± [b]x
-        blk[4] += b[i, 2]
-        blk[5] -= b[i, 1]
-        blk[9] -= b[i, 2]
-        blk[11] += b[i, 0]
-        blk[15] += b[i, 1]
-        blk[16] -= b[i, 0]
-        blk[19] -= b[i, 2]
-        blk[20] += b[i, 1]
-        blk[24] += b[i, 2]
-        blk[26] -= b[i, 0]
-        blk[30] -= b[i, 1]
-        blk[31] += b[i, 0]
-        li = ln[i]
-        cs[0], cs[1], cs[2] = tp[i], N[i, 0], N[i, 1]
-        for q in range(3):
-            cq = cs[q]
-            if cq == 0.0:
-                continue
-            sq = cq / li
-            kq = 36 * q
-            for t in range(36):
-                K[kq + t] += sq * blk[t]
-            for r in range(3):
-                for c in range(3):
-                    eye = 1.0 if r == c else 0.0
-                    K[kq + 6 * (r + 3) + c + 3] += cq * (ub * eye - b[i, r] * W[c, i])
+        w0, w1, w2, w3, w4, w5 = W[0, i], W[1, i], W[2, i], W[3, i], W[4, i], W[5, i]
+        # w_r w_c, r ≤ c, row by row
+        E[0], E[1], E[2], E[3], E[4], E[5] = w0 * w0, w0 * w1, w0 * w2, w0 * w3, w0 * w4, w0 * w5
+        E[6], E[7], E[8], E[9], E[10] = w1 * w1, w1 * w2, w1 * w3, w1 * w4, w1 * w5
+        E[11], E[12], E[13], E[14] = w2 * w2, w2 * w3, w2 * w4, w2 * w5
+        E[15], E[16], E[17] = w3 * w3, w3 * w4, w3 * w5
+        E[18], E[19], E[20] = w4 * w4, w4 * w5, w5 * w5
+        il = 1.0 / ln[i]
+        bx, by, bz = b[i, 0], b[i, 1], b[i, 2]
+        E[21], E[22], E[23], E[24] = il, bx * il, by * il, bz * il
+        E[25] = (bx * bx + by * by + bz * bz) * il
+        E[26], E[27], E[28] = bx * bx * il, bx * by * il, bx * bz * il
+        E[29], E[30], E[31] = by * by * il, by * bz * il, bz * bz * il
+        E[32] = w0 * bx + w1 * by + w2 * bz
+        E[33], E[34], E[35] = bx * w0, bx * w1, bx * w2
+        E[36], E[37], E[38] = by * w0, by * w1, by * w2
+        E[39], E[40], E[41] = bz * w0, bz * w1, bz * w2
+        c0, c1, c2 = tp[i], N[i, 0], N[i, 1]
+        a0, a1, a2 = kc[i] - c0 * il, -c1 * il, -c2 * il
+        for t in range(21):
+            e = E[t]
+            acc[t] += a0 * e
+            acc[42 + t] += a1 * e
+            acc[84 + t] += a2 * e
+        for t in range(21, 42):
+            e = E[t]
+            acc[t] += c0 * e
+            acc[42 + t] += c1 * e
+            acc[84 + t] += c2 * e
+    for r in range(6):
+        for c in range(6):
+            K[6 * r + c] += Kg[r, c]
+    for q in range(3):
+        kq, o = 36 * q, 42 * q
+        t = 0
+        for r in range(6):
+            for c in range(r, 6):
+                K[kq + 6 * r + c] += acc[o + t]
+                if c != r:
+                    K[kq + 6 * c + r] += acc[o + t]
+                t += 1
+        S, B0, B1, B2, nb = acc[o + 21], acc[o + 22], acc[o + 23], acc[o + 24], acc[o + 25]
+        # G part: S I; −[B]x upper right, [B]x lower left ([B]x = [[0, −B2, B1], [B2, 0,
+        # −B0], [−B1, B0, 0]]); lower right Σ s (|b|² I − b bᵀ) + Σ c ((u·b) I − b uᵀ)
+        K[kq + 0] += S
+        K[kq + 7] += S
+        K[kq + 14] += S
+        K[kq + 4] += B2
+        K[kq + 5] -= B1
+        K[kq + 9] -= B2
+        K[kq + 11] += B0
+        K[kq + 15] += B1
+        K[kq + 16] -= B0
+        K[kq + 19] -= B2
+        K[kq + 20] += B1
+        K[kq + 24] += B2
+        K[kq + 26] -= B0
+        K[kq + 30] -= B1
+        K[kq + 31] += B0
+        d = nb + acc[o + 32]
+        b00, b01, b02 = acc[o + 26], acc[o + 27], acc[o + 28]
+        b11, b12, b22 = acc[o + 29], acc[o + 30], acc[o + 31]
+        K[kq + 21] += d - b00 - acc[o + 33]
+        K[kq + 22] += -b01 - acc[o + 34]
+        K[kq + 23] += -b02 - acc[o + 35]
+        K[kq + 27] += -b01 - acc[o + 36]
+        K[kq + 28] += d - b11 - acc[o + 37]
+        K[kq + 29] += -b12 - acc[o + 38]
+        K[kq + 33] += -b02 - acc[o + 39]
+        K[kq + 34] += -b12 - acc[o + 40]
+        K[kq + 35] += d - b22 - acc[o + 41]
 
 
 @jit
@@ -895,7 +965,7 @@ def write_geometry(W: Array, ln: Array, w: Array, out: Array) -> OutputLayout:
 def core_scratch(m: int) -> tuple[int, int]:
     """(float, int) scratch sizes of :func:`core_into` for m cables."""
     nv = 2 * m + 4
-    return 12 * m + 7 * nv + 243 + (nv + 1) + LANE_SCRATCH, 6 * m + 3 * nv + 10
+    return 12 * m + 7 * nv + 207 + POINT_SCRATCH + (nv + 1) + LANE_SCRATCH, 6 * m + 3 * nv + 10
 
 
 @jit
@@ -988,10 +1058,10 @@ def core_into(
     Kf = fw[o : o + 108]  # K(λ)'s three (6, 6) coefficients, flat
     A = fw[o + 108 : o + 144]  # scratch of every displacement / stability test (6, 6) flat
     x = fw[o + 144 : o + 150]
-    blk = fw[o + 150 : o + 186]
-    cs = fw[o + 186 : o + 189]
-    t = fw[o + 189 : o + 189 + m]
-    o += 189 + m
+    blk = fw[o + 150 : o + 150 + POINT_SCRATCH]
+    cs = fw[o + 150 + POINT_SCRATCH : o + 153 + POINT_SCRATCH]
+    t = fw[o + 153 + POINT_SCRATCH : o + 153 + POINT_SCRATCH + m]
+    o += 153 + POINT_SCRATCH + m
     fw_poly = fw[o : o + 8 * m + 5 * nvmax]
     o += 8 * m + 5 * nvmax
     sys_f = fw[o : o + nvmax + 1]  # displacements at the corners and the barycenter
