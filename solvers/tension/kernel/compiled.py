@@ -1055,7 +1055,8 @@ def core_into(
     xs = fw[o : o + nvmax]
     ys = fw[o + nvmax : o + 2 * nvmax]
     o += 2 * nvmax
-    Kf = fw[o : o + 108]  # K(λ)'s three (6, 6) coefficients, flat
+    # K(λ)'s three (6, 6) coefficients, flat, formed in the record (fw[o:o + 108]: unused)
+    Kf = out[lay.stiffness : lay.stiffness + 108]
     A = fw[o + 108 : o + 144]  # scratch of every displacement / stability test (6, 6) flat
     x = fw[o + 144 : o + 150]
     blk = fw[o + 150 : o + 150 + POINT_SCRATCH]
@@ -1105,9 +1106,7 @@ def core_into(
             out[lay.barycenter_tensions + i] = tp[i] + N[i, 0] * bx + N[i, 1] * by
         l1, l2 = bx, by
         if mode != MODE_BM:
-            stiffness_affine(W, ln, b, kc, tp, N, D, use_d, Kg, Kf, blk, cs)
-            for q in range(108):
-                out[lay.stiffness + q] = Kf[q]
+            stiffness_affine(W, ln, b, kc, tp, N, D, use_d, Kg, Kf, blk, cs)  # in the record
             # best stable corner (``sotda.best_stable``); none stable: best of all, UNSTABLE
             displacements(Kf, xs, ys, nv, bx, by, probe, d, lanes, sys_f)
             for k in range(nv):
