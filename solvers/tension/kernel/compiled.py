@@ -15,12 +15,14 @@ Same method as the Python reference path (:mod:`solvers.tension.polygon`, ``sotd
    the consecutive-duplicate merge and the shoelace area centroid (``polygon.centroid``,
    compiled);
 4. SOTDA corners: K(λ) = K_0 + λ_1 K_1 + λ_2 K_2 with K_0 = K_p + K_g + K_a(t_p),
-   K_j = K_a(N[:, j]) (per-cable closed form for model I; for model II K_a(c) = −Σ_j (∂W/∂X_j) c
-   with ∂W/∂X_j analytic, :func:`pulley_derivatives`), one 6×6 solve per corner and at the
-   barycenter; only corners
-   where sym K(λ) is positive definite (Cholesky) are eligible, and the result is tested the
-   same way (``UNSTABLE`` when no stable choice exists; its smallest eigenvalue, a LAPACK
-   call, is computed from the record's K by the reader: ``kernel.outcome.record_stability``);
+   K_j = K_a(N[:, j]) (model I: the per-cable closed form as sums over the cables,
+   :func:`stiffness_point`; model II K_a(c) = −Σ_j (∂W/∂X_j) c with ∂W/∂X_j analytic,
+   :func:`pulley_derivatives`), one 6×6 solve per corner and at the barycenter, four side by
+   side (:func:`solve_lanes`; the bits of the pivoting solver); only corners where sym K(λ)
+   is positive definite (Cholesky) are eligible, tested in order of displacement until one
+   is, and the result is tested the same way (``UNSTABLE`` when no stable choice exists; its
+   smallest eigenvalue, a LAPACK call, is computed from the record's K by the reader:
+   ``kernel.polygon.record_stability``);
 5. λ = BM, SO or BM + ν (SO − BM), t, ‖W t + w‖∞, the bound margins and the verdict
    (``solvers.tension.verdict``, compiled) — the ``finish`` fields.
 
