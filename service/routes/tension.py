@@ -61,8 +61,13 @@ from service.routes.lean_route import JsonBodyRoute
 from service.settings import STREAM_METHODS
 from service.state import AppState
 from solvers.interference.worst import check_pose
-from solvers.tension import Distribution, DistributionContext, Polygon, distribute
-from solvers.tension.kernel.polygon import KernelDistribution
+from solvers.tension import (
+    Distribution,
+    DistributionContext,
+    KernelDistribution,
+    Polygon,
+    distribute,
+)
 from solvers.tension.polytope import (
     Polytope,
     active_bounds,

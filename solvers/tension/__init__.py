@@ -33,6 +33,7 @@ from solvers.tension import sotda
 from solvers.tension.batch import BatchDistribution, distribute_batch
 from solvers.tension.continuity import DistributionContext
 from solvers.tension.dispatch import distribute
+from solvers.tension.kernel.polygon import KernelDistribution
 from solvers.tension.kernel.stream import StreamResult, StreamSolver
 from solvers.tension.kernel.warmup import warmup
 from solvers.tension.polygon import feasible_polygon
@@ -44,6 +45,7 @@ __all__ = [
     "BatchDistribution",
     "Distribution",
     "DistributionContext",
+    "KernelDistribution",
     "Method",
     "Polygon",
     "Status",

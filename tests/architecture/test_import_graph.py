@@ -232,7 +232,17 @@ def test_wire_bounds_match_the_solver() -> None:
 
 #: the compiled hot path's sub-package: its modules in import order (each imports only those
 #: before it, solvers.tension modules outside the sub-package, and models)
-KERNEL_ORDER = ("records", "compiled", "data", "plan", "polygon", "lean", "stream", "warmup")
+KERNEL_ORDER = (
+    "records",
+    "compiled",
+    "centry",
+    "data",
+    "plan",
+    "polygon",
+    "lean",
+    "stream",
+    "warmup",
+)
 #: the reference path and the entry points built on the kernel (only the stream's solver,
 #: which finishes a kernel fallback on the reference path, imports one of them)
 ENTRY_MODULES = {"solvers.tension.dispatch", "solvers.tension.batch", "solvers.tension.methods"}
