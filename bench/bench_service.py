@@ -221,41 +221,6 @@ def _compute_us(encoding: str, answers: list[str | bytes]) -> list[float]:
     return [float(load(a).get("compute_us") or 0.0) for a in answers]
 
 
-def paced_round_trips(
-    transport: Any,
-    frames: list[str | bytes],
-    rate_hz: float,
-    starts: list[float],
-    spin_s: float = 150e-6,
-) -> tuple[list[float], list[str | bytes]]:
-    """Each of ``frames`` sent on ``transport`` at its tick of ``rate_hz`` and its answer
-    awaited: (round trips [s], answers); ``starts`` receives each send time. The client sleeps
-    to its tick and spins the last ``spin_s`` [s] (as
-    :func:`cdpr_client.benchmark.frame_round_trips` does, 150 µs), or with ``spin_s`` = 0 only
-    sleeps: at SCHED_FIFO a spin takes its CPU from every task of that priority or below (the
-    other clients of the same CPU, whose replies then wait for it) and counts against the
-    CPU's real-time budget (four clients on one CPU at 1 kHz: 4 × 150 µs of every 1,000 µs
-    for the spins alone). Without the spin the wake-up's lateness (tens of µs at SCHED_FIFO)
-    shifts a send, not its round trip, which is timed from the send."""
-    period = 1.0 / rate_hz
-    rtt: list[float] = []
-    answers: list[str | bytes] = []
-    next_t = time.perf_counter()
-    for frame in frames:
-        next_t += period
-        slack = next_t - time.perf_counter()
-        if slack > spin_s:
-            time.sleep(slack - spin_s)
-        while time.perf_counter() < next_t:
-            pass
-        t0 = time.perf_counter()
-        transport.send(frame)
-        answers.append(transport.recv(30.0))  # an overloaded host can stall for a second
-        rtt.append(time.perf_counter() - t0)
-        starts.append(t0)
-    return rtt, answers
-
-
 #: per client process of phase 2 (the pool's initializer): the barrier the four clients pass
 #: before every block, so that their echo blocks run at the same time and so do their stream
 #: blocks (the echo then meets four echo streams, the stream four streams)
@@ -299,6 +264,12 @@ def paired_round_trips(
     if cpus is not None:
         os.sched_setaffinity(0, cpus)
     # the four clients of phase 2 (a barrier) share CPUs and their real-time budget: no spin
+    # phase 2's clients sleep to their ticks: at SCHED_FIFO a spin takes its CPU from every
+    # task of that priority or below (the other clients of the CPU, whose replies then wait
+    # for it) and counts against the CPU's real-time budget (four clients on one CPU at
+    # 1 kHz: 4 × 150 µs of every 1,000 µs for the spins alone); without the spin the
+    # wake-up's lateness shifts a send, not its round trip, timed from the send. The one
+    # client of phases 1 and 3 spins the last 150 µs (frame_round_trips' default)
     spin_s = 0.0 if _SYNC.get("shared") else 150e-6
     try:
         return _paired(host, encoding, cycles, rate, blocks, offset, rt, spin_s)
@@ -369,8 +340,13 @@ def _paired(
                     if offset is not None:
                         _align(1.0 / rate, offset)
                     b0 = time.perf_counter()
-                    times, answers = paced_round_trips(
-                        t, frames[k : k + size], rate, starts, spin_s
+                    times, answers = frame_round_trips(
+                        t,
+                        frames[k : k + size],
+                        rate_hz=rate,
+                        warmup=0,
+                        starts=starts,
+                        spin_us=spin_s * 1e6,
                     )
                 out[f"{name}_blocks"] += [b0, time.perf_counter()]
                 if name == "echo":

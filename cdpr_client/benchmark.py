@@ -149,9 +149,11 @@ def frame_round_trips(
     rate_hz: float = 500.0,
     warmup: int = 200,
     starts: list[float] | None = None,
+    spin_us: float = 150.0,
 ) -> tuple[list[float], list[str | bytes]]:
     """Send each of ``frames`` (already encoded) on ``transport`` paced at ``rate_hz`` (0: back
-    to back) and wait for its answer: (round trips [s], answers). Nothing but the transport is
+    to back; :func:`paced`, spinning the last ``spin_us`` [µs] before each tick, 0: sleeping to
+    it) and wait for its answer: (round trips [s], answers). Nothing but the transport is
     timed, so the same call measures the control stream and a bare echo alike
     (bench/bench_service.py). ``starts`` (if given) receives each send time
     (``time.perf_counter``)."""
@@ -160,7 +162,7 @@ def frame_round_trips(
         transport.recv(30.0)
     rtt: list[float] = []
     answers: list[str | bytes] = []
-    for i in paced(len(frames), rate_hz):
+    for i in paced(len(frames), rate_hz, spin_us):
         t0 = time.perf_counter()
         transport.send(frames[i])
         answers.append(transport.recv(30.0))  # an overloaded host can stall for a second

@@ -47,10 +47,10 @@ typedef struct {
 #define A_ALIGNED 0x0100
 #define A_WRITEABLE 0x0400
 
-/* the kernel's cfunc (kernel.centry): robot record, request, bounds (2, m), probe_d (2, 6),
- * mode, nu, gravity, fixed, output record, float and int scratch; lengths beside their
- * pointers */
-typedef int64_t (*cycle_fn)(double *, int64_t, double *, int64_t, double *, int64_t,
+/* the kernel's cfunc (kernel.centry): point model (1: model I), robot record, request, bounds
+ * (2, m), probe_d (2, 6), mode, nu, gravity, fixed, output record, float and int scratch;
+ * lengths beside their pointers */
+typedef int64_t (*cycle_fn)(int64_t, double *, int64_t, double *, int64_t, double *, int64_t,
                             double *, int64_t, double, int64_t, int64_t, double *, int64_t,
                             double *, int64_t, int64_t *, int64_t);
 
@@ -454,6 +454,67 @@ static PyObject *call_fallback(PyObject *const *args) {
     return PyObject_Vectorcall(fallback, args, 10, NULL);
 }
 
+/* The context serves this robot through the kernel and no rate limit applies (kernel_plan's
+ * and lean.declines' rules, read from the context): 1, else 0 (no error set). */
+static int context_serves(PyObject *cdict, PyObject *ctx, PyObject *robot) {
+    PyObject *attr = dict_attr(cdict, ctx, s_robot);
+    if (attr == NULL) goto no;
+    Py_DECREF(attr);
+    if (attr != robot) return 0;
+    attr = dict_attr(cdict, ctx, s_use_kernel);
+    if (attr == NULL) goto no;
+    int use = PyObject_IsTrue(attr);
+    Py_DECREF(attr);
+    if (use != 1) goto no;
+    attr = dict_attr(cdict, ctx, s_previous);
+    if (attr == NULL) goto no;
+    int has_previous = attr != Py_None;
+    Py_DECREF(attr);
+    if (!has_previous) return 1;
+    /* a rate limit decides from the previous tensions: Python's rule */
+    PyObject *limits[2] = {s_max_step, s_max_deviation};
+    for (int k = 0; k < 2; k++) {
+        attr = dict_attr(cdict, ctx, limits[k]);
+        if (attr == NULL) goto no;
+        Py_DECREF(attr);
+        if (attr != Py_None) return 0;
+    }
+    return 1;
+no:
+    PyErr_Clear();
+    return 0;
+}
+
+/* A free output record of the plan (lean.take_record's rule), else take_record's (a new
+ * reference); NULL with *failed set on an error, NULL alone when the record is not one this
+ * entry takes. */
+static PyObject *free_record(State *st, PyObject *plan, PyObject *kd, int *failed) {
+    *failed = 0;
+    PyObject *records = PyTuple_GET_ITEM(plan, 3), *rec = NULL;
+    if (!PyList_Check(records)) return NULL;
+    for (Py_ssize_t k = 0; k < PyList_GET_SIZE(records); k++) {
+        PyObject *r = PyList_GET_ITEM(records, k);
+        if (PyTuple_Check(r) && PyTuple_GET_SIZE(r) >= 4 && record_free(r)) {
+            rec = Py_NewRef(r);
+            break;
+        }
+    }
+    if (rec == NULL) {
+        rec = PyObject_CallFunctionObjArgs(take_record, plan, kd, NULL);
+        if (rec == NULL) {
+            *failed = 1;
+            return NULL;
+        }
+    }
+    PyObject *out = PyTuple_Check(rec) && PyTuple_GET_SIZE(rec) >= 4 ? PyTuple_GET_ITEM(rec, 0)
+                                                                      : NULL;
+    if (out == NULL || !own_array(out) || array_size(out) != st->out_n) {
+        Py_DECREF(rec);
+        return NULL;
+    }
+    return rec;
+}
+
 /* the common case of lean() (the module doc): *handled is 0 when it did nothing (the kernel
  * did not run; no error set), else the answer (Distribution or KernelOutcome; NULL: an error) */
 static PyObject *lean_core(PyObject *const *args, int *handled) {
@@ -467,15 +528,7 @@ static PyObject *lean_core(PyObject *const *args, int *handled) {
     if (force != Py_None) return NULL;
     /* the gate: kernel_plan's rule, read from the context */
     cdict = plain_dict(ctx);
-    attr = dict_attr(cdict, ctx, s_robot);
-    if (attr == NULL) goto python;
-    Py_DECREF(attr);
-    if (attr != robot) goto python;
-    attr = dict_attr(cdict, ctx, s_use_kernel);
-    if (attr == NULL) goto python;
-    int use = PyObject_IsTrue(attr);
-    Py_DECREF(attr);
-    if (use != 1) goto python;
+    if (!context_serves(cdict, ctx, robot)) goto python;
     kd = dict_attr(cdict, ctx, s_kernel_data);
     if (kd == NULL || kd == Py_None) goto python;
     state = get_attr(kd, s_c_entry);
@@ -483,9 +536,8 @@ static PyObject *lean_core(PyObject *const *args, int *handled) {
     State *st = (State *)state;
     plan = find_plan(st, kd, method, model);
     if (plan == NULL) goto python;
-    PyObject *mode_obj = PyTuple_GET_ITEM(plan, 1), *point_obj = PyTuple_GET_ITEM(plan, 2),
-             *records = PyTuple_GET_ITEM(plan, 3);
-    if (!PyLong_CheckExact(mode_obj) || !PyList_Check(records)) goto python;
+    PyObject *mode_obj = PyTuple_GET_ITEM(plan, 1), *point_obj = PyTuple_GET_ITEM(plan, 2);
+    if (!PyLong_CheckExact(mode_obj)) goto python;
     long mode = PyLong_AsLong(mode_obj);
     if (mode == mode_is) {
         attr = dict_attr(cdict, ctx, s_so_form);
@@ -504,22 +556,6 @@ static PyObject *lean_core(PyObject *const *args, int *handled) {
         goto python;
     }
     if (mode == mode_is && !(nu >= 0.0 && nu < 1.0)) goto python;
-    attr = dict_attr(cdict, ctx, s_previous);
-    if (attr == NULL) goto python;
-    int has_previous = attr != Py_None;
-    Py_DECREF(attr);
-    if (has_previous) { /* a rate limit decides from the previous tensions: Python's rule */
-        attr = dict_attr(cdict, ctx, s_max_step);
-        if (attr == NULL) goto python;
-        int limited = attr != Py_None;
-        Py_DECREF(attr);
-        if (limited) goto python;
-        attr = dict_attr(cdict, ctx, s_max_deviation);
-        if (attr == NULL) goto python;
-        limited = attr != Py_None;
-        Py_DECREF(attr);
-        if (limited) goto python;
-    }
     /* the request record: pose | wrench part */
     int gravity = wrench == Py_None;
     PyObject *part = gravity ? external : wrench;
@@ -540,27 +576,19 @@ static PyObject *lean_core(PyObject *const *args, int *handled) {
     if (probe == NULL) goto python;
     Py_INCREF(probe);
     double *probe_p = array_data(probe);
-    /* a free output record of the plan (lean.take_record's rule), else take_record's */
-    Py_ssize_t n_rec = PyList_GET_SIZE(records);
-    for (Py_ssize_t k = 0; k < n_rec; k++) {
-        PyObject *r = PyList_GET_ITEM(records, k);
-        if (PyTuple_Check(r) && PyTuple_GET_SIZE(r) >= 4 && record_free(r)) {
-            rec = Py_NewRef(r);
-            break;
-        }
-    }
+    int failed;
+    rec = free_record(st, plan, kd, &failed);
     if (rec == NULL) {
-        rec = PyObject_CallFunctionObjArgs(take_record, plan, kd, NULL);
-        if (rec == NULL) goto fail;
-        if (!PyTuple_Check(rec) || PyTuple_GET_SIZE(rec) < 4) goto python;
+        if (failed) goto fail;
+        goto python;
     }
     PyObject *out = PyTuple_GET_ITEM(rec, 0);
-    if (!own_array(out) || array_size(out) != st->out_n) goto python;
     int point = PyObject_IsTrue(point_obj);
     if (point < 0) goto fail;
     cycle_fn fn = st->cycle[point ? 1 : 0];
     if (fn == NULL) goto python;
-    int64_t code = fn(st->robot_p, st->robot_n, st->request_p, request_n, array_data(bounds),
+    int64_t code = fn(point ? 1 : 0, st->robot_p, st->robot_n, st->request_p, request_n,
+                      array_data(bounds),
                       st->m, probe_p, (int64_t)mode, nu, (int64_t)gravity, (int64_t)fixed,
                       array_data(out), st->out_n, st->scratch_f_p, st->scratch_f_n,
                       st->scratch_i_p, st->scratch_i_n);
@@ -841,8 +869,7 @@ static PyObject *stream_vectorcall(PyObject *callable, PyObject *const *args, si
                                    PyObject *kwnames) {
     StreamFront *self = (StreamFront *)callable;
     Py_ssize_t nargs = PyVectorcall_NARGS(nargsf);
-    PyObject *cdict = NULL, *state = NULL, *lo = NULL, *hi = NULL, *rec = NULL, *result = NULL,
-             *attr;
+    PyObject *cdict = NULL, *state = NULL, *lo = NULL, *hi = NULL, *rec = NULL, *result = NULL;
     if (!configured || kwnames != NULL || nargs != 7 || self->plan == NULL) goto python;
     PyObject *pose = args[0], *wrench = args[1];
     if (args[2] != Py_None || args[3] != self->p_method || args[4] != self->p_nu ||
@@ -850,34 +877,10 @@ static PyObject *stream_vectorcall(PyObject *callable, PyObject *const *args, si
         goto python;
     PyObject *ctx = self->ctx, *kd = self->kd, *plan = self->plan;
     cdict = plain_dict(ctx);
-    attr = dict_attr(cdict, ctx, s_robot);
-    if (attr == NULL) goto python;
-    Py_DECREF(attr);
-    if (attr != self->robot) goto python;
-    attr = dict_attr(cdict, ctx, s_use_kernel);
-    if (attr == NULL) goto python;
-    int use = PyObject_IsTrue(attr);
-    Py_DECREF(attr);
-    if (use != 1) goto python;
+    if (!context_serves(cdict, ctx, self->robot)) goto python;
     long mode = PyLong_AsLong(PyTuple_GET_ITEM(plan, 1));
     if (mode == -1 && PyErr_Occurred()) goto python;
     if (mode == mode_is && !(self->nu_f >= 0.0 && self->nu_f < 1.0)) goto python;
-    attr = dict_attr(cdict, ctx, s_previous);
-    if (attr == NULL) goto python;
-    int has_previous = attr != Py_None;
-    Py_DECREF(attr);
-    if (has_previous) {
-        attr = dict_attr(cdict, ctx, s_max_step);
-        if (attr == NULL) goto python;
-        int limited = attr != Py_None;
-        Py_DECREF(attr);
-        if (limited) goto python;
-        attr = dict_attr(cdict, ctx, s_max_deviation);
-        if (attr == NULL) goto python;
-        limited = attr != Py_None;
-        Py_DECREF(attr);
-        if (limited) goto python;
-    }
     state = get_attr(kd, s_c_entry);
     if (state == NULL || Py_TYPE(state) != &StateType) goto python;
     State *st = (State *)state;
@@ -888,30 +891,21 @@ static PyObject *stream_vectorcall(PyObject *callable, PyObject *const *args, si
     long fixed;
     PyObject *bounds = hi ? find_bounds(st, kd, lo, hi, &fixed) : NULL;
     if (bounds == NULL || !own_array(self->probe) || array_size(self->probe) != 12) goto python;
-    PyObject *records = PyTuple_GET_ITEM(plan, 3);
-    if (!PyList_Check(records)) goto python;
-    Py_ssize_t n_rec = PyList_GET_SIZE(records);
-    for (Py_ssize_t k = 0; k < n_rec; k++) {
-        PyObject *r = PyList_GET_ITEM(records, k);
-        if (PyTuple_Check(r) && PyTuple_GET_SIZE(r) >= 4 && record_free(r)) {
-            rec = Py_NewRef(r);
-            break;
-        }
-    }
+    int failed;
+    rec = free_record(st, plan, kd, &failed);
     if (rec == NULL) {
-        rec = PyObject_CallFunctionObjArgs(take_record, plan, kd, NULL);
-        if (rec == NULL) goto fail;
-        if (!PyTuple_Check(rec) || PyTuple_GET_SIZE(rec) < 4) goto python;
+        if (failed) goto fail;
+        goto python;
     }
     PyObject *out = PyTuple_GET_ITEM(rec, 0);
-    if (!own_array(out) || array_size(out) != st->out_n) goto python;
     int point = PyObject_IsTrue(PyTuple_GET_ITEM(plan, 2));
     if (point < 0) goto fail;
     cycle_fn fn = st->cycle[point ? 1 : 0];
     if (fn == NULL) goto python;
     memcpy(st->request_p, request, sizeof(request));
     double *o = array_data(out);
-    int64_t code = fn(st->robot_p, st->robot_n, st->request_p, 12, array_data(bounds), st->m,
+    int64_t code = fn(point ? 1 : 0, st->robot_p, st->robot_n, st->request_p, 12,
+                      array_data(bounds), st->m,
                       array_data(self->probe), (int64_t)mode, self->nu_f, 1, (int64_t)fixed, o,
                       st->out_n, st->scratch_f_p, st->scratch_f_n, st->scratch_i_p,
                       st->scratch_i_n);

@@ -9,9 +9,9 @@ calls the kernel through a numba ``cfunc`` (a C function over raw pointers, comp
 same ``compiled.cycle_point`` / ``compiled.cycle_pulleys``, so the numbers are the same);
 everything else it hands to the Python entry (``kernel.lean``), which stays the reference.
 
-- :func:`cycle_address` compiles (or loads from numba's on-disk cache) the cfunc of a point
-  model on first use and returns its address; :class:`solvers.tension.kernel.data.KernelData`
-  publishes it to its C state when its own first call compiles the kernel.
+- :func:`cycle_address` compiles (or loads from numba's on-disk cache) the cfunc on first use
+  and returns its address; :class:`solvers.tension.kernel.data.KernelData` publishes it to its
+  C state when its own first call compiles the kernel.
 - :func:`available` is False where the extension was not built (no C compiler at install), the
   checks of :func:`configure` failed, or ``CDPR_KERNEL_ENTRY=python`` is set: then every call
   takes the Python entry.
@@ -41,11 +41,11 @@ except ImportError:  # pragma: no cover - a build without a C compiler
 _P = types.CPointer(types.float64)
 _PI = types.CPointer(types.int64)
 _I = types.int64
-#: robot record, its length, request, its length, bounds (2, m), m, probe_d (2, 6), mode, ν,
-#: gravity, fixed, output record, its length, float scratch, its length, int scratch, its
-#: length -> the kernel's code
+#: point model (1: model I), robot record, its length, request, its length, bounds (2, m), m,
+#: probe_d (2, 6), mode, ν, gravity, fixed, output record, its length, float scratch, its
+#: length, int scratch, its length -> the kernel's code
 CYCLE_SIGNATURE = types.int64(
-    _P, _I, _P, _I, _P, _I, _P, _I, types.float64, _I, _I, _P, _I, _P, _I, _PI, _I
+    _I, _P, _I, _P, _I, _P, _I, _P, _I, types.float64, _I, _I, _P, _I, _P, _I, _PI, _I
 )
 
 _request_ok, _point_cycle, _pulley_cycle = (
@@ -56,7 +56,8 @@ _request_ok, _point_cycle, _pulley_cycle = (
 _O_CODE, _INVALID = records.O_CODE, compiled.INVALID
 
 
-def c_cycle_point(
+def c_cycle(
+    point: int,
     robot: Any,
     robot_n: int,
     request: Any,
@@ -75,80 +76,31 @@ def c_cycle_point(
     scratch_i: Any,
     ni: int,
 ) -> int:  # pragma: no cover - compiled
-    """``compiled.cycle_point`` over raw pointers, its scratch given (the C state's, sized by
-    ``compiled.cycle_scratch``: the cycle allocates nothing)."""
+    """``compiled.cycle_point`` (point = 1) or ``compiled.cycle_pulleys`` over raw pointers,
+    its scratch given (the C state's, sized by ``compiled.cycle_scratch``: the cycle allocates
+    nothing)."""
     req = carray(request, (request_n,))
     rec = carray(out, (out_n,))
     if not _request_ok(req):
         rec[_O_CODE] = _INVALID
         return _INVALID
-    return _point_cycle(
-        carray(robot, (robot_n,)),
-        req,
-        carray(bounds, (2, m)),
-        carray(probe, (2, 6)),
-        mode,
-        nu,
-        gravity,
-        fixed,
-        rec,
-        carray(scratch_f, (nf,)),
-        carray(scratch_i, (ni,)),
-    )
+    R, B, P = carray(robot, (robot_n,)), carray(bounds, (2, m)), carray(probe, (2, 6))
+    F, N = carray(scratch_f, (nf,)), carray(scratch_i, (ni,))
+    if point:
+        return _point_cycle(R, req, B, P, mode, nu, gravity, fixed, rec, F, N)
+    return _pulley_cycle(R, req, B, P, mode, nu, gravity, fixed, rec, F, N)
 
 
-def c_cycle_pulleys(
-    robot: Any,
-    robot_n: int,
-    request: Any,
-    request_n: int,
-    bounds: Any,
-    m: int,
-    probe: Any,
-    mode: int,
-    nu: float,
-    gravity: int,
-    fixed: int,
-    out: Any,
-    out_n: int,
-    scratch_f: Any,
-    nf: int,
-    scratch_i: Any,
-    ni: int,
-) -> int:  # pragma: no cover - compiled
-    """``compiled.cycle_pulleys`` over raw pointers, its scratch given (as
-    :func:`c_cycle_point`)."""
-    req = carray(request, (request_n,))
-    rec = carray(out, (out_n,))
-    if not _request_ok(req):
-        rec[_O_CODE] = _INVALID
-        return _INVALID
-    return _pulley_cycle(
-        carray(robot, (robot_n,)),
-        req,
-        carray(bounds, (2, m)),
-        carray(probe, (2, 6)),
-        mode,
-        nu,
-        gravity,
-        fixed,
-        rec,
-        carray(scratch_f, (nf,)),
-        carray(scratch_i, (ni,)),
-    )
+_CFUNCS: dict[str, Any] = {}
 
 
-_CFUNCS: dict[bool, Any] = {}
-
-
-def cycle_address(point: bool) -> int:
-    """The address of the kernel cycle's cfunc for a point model (True: model I, point exit
-    points), compiled or loaded from the cache on first use (once per process)."""
-    cf: Any = _CFUNCS.get(point)
+def cycle_address() -> int:
+    """The address of the kernel cycle's cfunc (both point models), compiled or loaded from the
+    cache on first use (once per process)."""
+    cf: Any = _CFUNCS.get("cycle")
     if cf is None:
-        body = c_cycle_point if point else c_cycle_pulleys
-        cf = numba.cfunc(CYCLE_SIGNATURE, cache=True)(body)
-        _CFUNCS[point] = cf
+        cf = numba.cfunc(CYCLE_SIGNATURE, cache=True)(c_cycle)
+        _CFUNCS["cycle"] = cf
     return int(cf.address)
 
 
