@@ -223,15 +223,8 @@ def _finish_outcome(
         nu,
         direction,
         model,
-        None,
-        None,
-        None,
-        context,
-        None,
-        0.0,
-        DEFAULT_PENALTY,
-        0.0,
-        outcome,
+        context=context,
+        outcome=outcome,
     )
 
 
@@ -290,15 +283,15 @@ def _full_path(
     nu: float,
     direction: npt.ArrayLike,
     model: GeometricModel,
-    t_min: npt.ArrayLike | None,
-    t_max: npt.ArrayLike | None,
-    reference: npt.ArrayLike | None,
-    context: DistributionContext | None,
-    barrier_weights: npt.ArrayLike | None,
-    stiffness_gain: float,
-    penalty: float,
-    wrench_error_threshold: float,
-    outcome: KernelOutcome | None,
+    t_min: npt.ArrayLike | None = None,
+    t_max: npt.ArrayLike | None = None,
+    reference: npt.ArrayLike | None = None,
+    context: DistributionContext | None = None,
+    barrier_weights: npt.ArrayLike | None = None,
+    stiffness_gain: float = 0.0,
+    penalty: float = DEFAULT_PENALTY,
+    wrench_error_threshold: float = 0.0,
+    outcome: KernelOutcome | None = None,
 ) -> Distribution:
     """:func:`distribute` after its lean entry: every input checked, the kernel run unless
     ``outcome`` holds the lean entry's run (then a FALLBACK goes to the reference path)."""
