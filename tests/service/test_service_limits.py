@@ -213,8 +213,9 @@ def test_queue_full_answers_429_with_retry_after(limited: TestClient) -> None:
     assert r.status_code in (401, 429)  # the total limit (3) is reached either way
     for job in runner.list():
         limited.delete(f"/api/v1/jobs/{job.id}", headers=AUTH)
-    for job in runner.list():
-        assert _wait(limited, job.id)["state"] == "cancelled"
+    for job in runner.list():  # a running job stops at its next block: after its worker's
+        # first compile on a cold cache, which on a loaded 2-core host can pass two minutes
+        assert _wait(limited, job.id, timeout=600.0)["state"] == "cancelled"
     again = limited.post("/api/v1/robots/rowc/workspace/jobs", json=SMALL, headers=AUTH)
     assert again.status_code == 202
     _wait(limited, again.json()["id"])
