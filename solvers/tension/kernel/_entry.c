@@ -87,7 +87,7 @@ typedef struct {
     double *robot_p, *request_p, *probe_p, *scratch_f_p;
     int64_t *scratch_i_p;
     int64_t robot_n, m, out_n, scratch_f_n, scratch_i_n;
-    cycle_fn cycle[2]; /* by point model: [0] pulleys (model II), [1] point (model I) */
+    cycle_fn cycle; /* the kernel's cfunc (both point models), NULL until it is compiled */
     PyObject *cache_method[PLAN_CACHE], *cache_model[PLAN_CACHE], *cache_plan[PLAN_CACHE];
     int cache_next;
     long long served; /* kernel runs made by the C entry (tests read it: ``served()``) */
@@ -260,11 +260,10 @@ static void State_dealloc(State *self) {
     Py_TYPE(self)->tp_free((PyObject *)self);
 }
 
-static PyObject *State_set_cycle(State *self, PyObject *args) {
-    int point;
-    unsigned long long address;
-    if (!PyArg_ParseTuple(args, "pK", &point, &address)) return NULL;
-    self->cycle[point ? 1 : 0] = (cycle_fn)(uintptr_t)address;
+static PyObject *State_set_cycle(State *self, PyObject *arg) {
+    unsigned long long address = PyLong_AsUnsignedLongLong(arg);
+    if (address == (unsigned long long)-1 && PyErr_Occurred()) return NULL;
+    self->cycle = (cycle_fn)(uintptr_t)address;
     Py_RETURN_NONE;
 }
 
@@ -272,16 +271,9 @@ static PyObject *State_served(State *self, PyObject *unused) {
     return PyLong_FromLongLong(self->served);
 }
 
-static PyObject *State_has_cycle(State *self, PyObject *arg) {
-    int point = PyObject_IsTrue(arg);
-    if (point < 0) return NULL;
-    return PyBool_FromLong(self->cycle[point ? 1 : 0] != NULL);
-}
-
 static PyMethodDef State_methods[] = {
-    {"set_cycle", (PyCFunction)State_set_cycle, METH_VARARGS,
-     "set_cycle(point, address): the kernel cfunc of a point model (True: model I)"},
-    {"has_cycle", (PyCFunction)State_has_cycle, METH_O, "has_cycle(point) -> bool"},
+    {"set_cycle", (PyCFunction)State_set_cycle, METH_O,
+     "set_cycle(address): the kernel's cfunc (kernel.centry.cycle_address)"},
     {"served", (PyCFunction)State_served, METH_NOARGS, "kernel runs made by the C entry"},
     {NULL, NULL, 0, NULL}};
 
@@ -585,7 +577,7 @@ static PyObject *lean_core(PyObject *const *args, int *handled) {
     PyObject *out = PyTuple_GET_ITEM(rec, 0);
     int point = PyObject_IsTrue(point_obj);
     if (point < 0) goto fail;
-    cycle_fn fn = st->cycle[point ? 1 : 0];
+    cycle_fn fn = st->cycle;
     if (fn == NULL) goto python;
     int64_t code = fn(point ? 1 : 0, st->robot_p, st->robot_n, st->request_p, request_n,
                       array_data(bounds),
@@ -900,7 +892,7 @@ static PyObject *stream_vectorcall(PyObject *callable, PyObject *const *args, si
     PyObject *out = PyTuple_GET_ITEM(rec, 0);
     int point = PyObject_IsTrue(PyTuple_GET_ITEM(plan, 2));
     if (point < 0) goto fail;
-    cycle_fn fn = st->cycle[point ? 1 : 0];
+    cycle_fn fn = st->cycle;
     if (fn == NULL) goto python;
     memcpy(st->request_p, request, sizeof(request));
     double *o = array_data(out);

@@ -238,7 +238,7 @@ class KernelData:
         if found is not None:
             self._direct[point] = found.entry_point
             if self.c_entry is not None:  # the same cycle as a C function, for the C entry
-                self.c_entry.set_cycle(point, centry.cycle_address())
+                self.c_entry.set_cycle(centry.cycle_address())
         return out, code, probe_d
 
     def run_batch(

@@ -20,6 +20,9 @@ Polygon and details built eagerly, a frozen dataclass's __init__) is replaced by
 - a :class:`KernelDistribution` over the output record: every field set at once (the arrays
   the record's views, the numbers read through its memoryview), ``details`` on first access.
 
+The control cycle's common case is taken by the C entry (:mod:`solvers.tension.kernel.centry`),
+which answers the same; this module is its reference and serves every other case.
+
 A context is used by one thread at a time (its request buffer and records are shared by its
 calls).
 
@@ -54,10 +57,7 @@ from solvers.tension.verdict import VERDICT_ACTIONS, VERDICTS, stability_verdict
 
 Array = npt.NDArray[np.float64]
 
-_F8 = np.dtype(np.float64)
 _IS, _OK, _UNSTABLE = compiled.MODE_IS, compiled.OK, compiled.UNSTABLE
-_SIX = (6,)
-_NDARRAY = np.ndarray
 
 
 class KernelOutcome(NamedTuple):
@@ -140,18 +140,6 @@ def take_record(plan: KernelPlan, kd: KernelData) -> OutputRecord:
     return rec
 
 
-def plain_vector(a: Any) -> bool:
-    """a is a (6,) writable C-contiguous float64 array: the kernel takes it as it is (any
-    other array type would compile a new specialisation)."""
-    return (
-        type(a) is np.ndarray
-        and a.shape == _SIX
-        and a.dtype is _F8
-        and a.flags.c_contiguous
-        and a.flags.writeable
-    )
-
-
 def declines(ctx: DistributionContext, mode: int, nu: float) -> bool:
     """The lean entries leave this cycle to the full path: intermediate with ν outside
     [0, 1) (the full path names it), or a rate-limited context with previous tensions (the
@@ -228,75 +216,23 @@ def distribute_lean(
             return None
         nu = float(nu)
     mode = plan.mode
-    if (mode == _IS and not 0.0 <= nu < 1.0) or (
-        ctx.previous is not None and (ctx.max_step is not None or ctx.max_deviation is not None)
-    ):
-        return None  # ``declines``, inline
+    if declines(ctx, mode, nu):
+        return None
     kd = ctx.kernel_data
     gravity = 1 if wrench is None else 0
-    part = external_wrench if gravity else wrench
-    if (
-        controller_force is None
-        and type(pose) is _NDARRAY
-        and type(part) is _NDARRAY
-        and pose.shape == _SIX
-        and part.shape == _SIX
-    ):  # fill_request, inline
-        pose_part, wrench_part, _ = kd.parts
-        try:
-            pose_part[...] = pose
-            wrench_part[...] = part
-        except (TypeError, ValueError):  # as fill_request: the full path reports it
-            return None
-        request = kd.request12
-    elif part is None and controller_force is None and plain_vector(pose):
-        request = pose
-    else:
-        request = kd.fill_request(pose, part, controller_force)
-        if request is None:
-            return None
+    request = kd.fill_request(pose, external_wrench if gravity else wrench, controller_force)
+    if request is None:
+        return None
     lo, hi = ctx.t_min, ctx.t_max
-    for rec in plan.records:  # take_record, inline (its rule: the same four counts)
-        if (
-            _rc(rec.tensions) == FREE_VIEW_COUNT
-            and _rc(rec.out) == FREE_RECORD_COUNT
-            and _rc(rec.torques) == FREE_VIEW_COUNT
-            and _rc(rec.wrench) == FREE_VIEW_COUNT
-        ):
-            break
-    else:
-        rec = take_record(plan, kd)
+    rec = take_record(plan, kd)
     try:
-        out, code, probe_d = kd.run(
+        _, code, probe_d = kd.run(
             plan.point, request, mode, nu, gravity, lo, hi, direction, rec.out
         )
     except InvalidInputError:  # a bad direction: the full path reports it, after the others
         return None
-    if code == _OK:  # record_distribution's first case, inline (a call less per cycle)
-        h = rec.header
-        status, action = _BY_VERDICT[int(h[_O_VERDICT])]
-        t = rec.tensions
-        if action == "none":
-            ctx.previous = t
-        residual = h[_O_RESIDUAL]
-        d = _new(KernelDistribution)
-        _set_dict(
-            d,
-            {
-                "tensions": t,
-                "motor_torques": rec.torques,
-                "status": status,
-                "action": action,
-                "residual": residual,
-                "scaled_residual": residual / h[_O_SCALE],
-                "margin_min": h[_O_MARGIN_MIN],
-                "margin_max": h[_O_MARGIN_MAX],
-                "wrench": rec.wrench,
-                "method": plan.method,
-            },
-        )
-        _set_record(d, (out, kd, mode, nu))
-        return d
+    if code == _OK:
+        return record_distribution(ctx, kd, plan.method, rec, code, mode, nu)
     return lean_tail(robot, ctx, kd, plan, rec, code, mode, nu, probe_d, lo, hi)
 
 
@@ -324,7 +260,6 @@ def lean_tail(
 
 
 _new = object.__new__
-_rc = sys.getrefcount
 _O_VERDICT, _O_RESIDUAL = records.O_VERDICT, records.O_RESIDUAL
 _O_SCALE, _O_MARGIN_MIN, _O_MARGIN_MAX = records.O_SCALE, records.O_MARGIN_MIN, records.O_MARGIN_MAX
 _O_STABLE, _O_STABLE_AT = records.O_STABLE, records.O_STABLE_AT
@@ -389,7 +324,6 @@ __all__ = [
     "distribute_lean",
     "lean_entry",
     "lean_tail",
-    "plain_vector",
     "record_distribution",
     "take_record",
 ]

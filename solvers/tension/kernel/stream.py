@@ -27,7 +27,6 @@ request record does not take.
 from __future__ import annotations
 
 import ctypes
-import sys
 import types
 from typing import Any, NamedTuple
 
@@ -38,12 +37,7 @@ from solvers.tension.continuity import DistributionContext
 from solvers.tension.dispatch import distribute_outcome
 from solvers.tension.kernel import centry, compiled, records
 from solvers.tension.kernel.data import kernel_data
-from solvers.tension.kernel.lean import (
-    FREE_RECORD_COUNT,
-    FREE_VIEW_COUNT,
-    KernelOutcome,
-    take_record,
-)
+from solvers.tension.kernel.lean import KernelOutcome, declines, take_record
 from solvers.tension.kernel.plan import KernelPlan, kernel_plan
 from solvers.tension.result import DIAGNOSTIC_STATUSES, Distribution, Status
 from solvers.tension.verdict import VERDICT_ACTIONS, VERDICTS
@@ -74,8 +68,6 @@ _EMPTY, _FALLBACK = compiled.EMPTY, compiled.FALLBACK
 _DIAGNOSTIC = frozenset(s.value for s in DIAGNOSTIC_STATUSES)
 _SINGULAR_RESULT = StreamResult(None, None, Status.SINGULAR.value, False, "emergency_stop")
 _O_VERDICT = records.O_VERDICT
-_IS = compiled.MODE_IS
-_rc = sys.getrefcount
 _SIX_DOUBLES = ctypes.c_double * 6
 _SEQUENCES = (list, tuple)
 #: a StreamResult from its six fields (NamedTuple's own __new__ is a Python function)
@@ -156,7 +148,7 @@ class StreamSolver:
         if plan is None or type(nu) not in (float, int):
             return None
         try:
-            self.kd.mode_probe(plan.mode, direction)  # checked once (the run reuses it)
+            probe = self.kd.mode_probe(plan.mode, direction)  # checked once (the run reuses it)
         except (InvalidInputError, TypeError, ValueError):  # the full path reports it
             return None
         prepared = _Prepared(method, nu, direction, model, plan, float(nu))
@@ -167,7 +159,6 @@ class StreamSolver:
             if self._prepared is None:
                 self._front.prepare(None)
             else:
-                probe = self.kd.mode_probe(plan.mode, direction)
                 self._front.prepare(method, nu, direction, model, plan, float(nu), probe)
         return prepared
 
@@ -200,16 +191,8 @@ class StreamSolver:
                 return None
         plan, nu_f = p.plan, p.nu_value
         mode = plan.mode
-        if (
-            ctx.robot is not self.robot
-            or not ctx.use_kernel
-            or (mode == _IS and not 0.0 <= nu_f < 1.0)
-            or (
-                ctx.previous is not None
-                and (ctx.max_step is not None or ctx.max_deviation is not None)
-            )
-        ):
-            return None  # ``kernel.lean.declines``, inline
+        if ctx.robot is not self.robot or not ctx.use_kernel or declines(ctx, mode, nu_f):
+            return None
         if (
             controller_force is None
             and type(pose) in _SEQUENCES
@@ -226,16 +209,7 @@ class StreamSolver:
             if filled is None:
                 return None
             request = filled
-        for rec in plan.records:  # take_record, inline (its rule: the same four counts)
-            if (
-                _rc(rec.tensions) == FREE_VIEW_COUNT
-                and _rc(rec.out) == FREE_RECORD_COUNT
-                and _rc(rec.torques) == FREE_VIEW_COUNT
-                and _rc(rec.wrench) == FREE_VIEW_COUNT
-            ):
-                break
-        else:
-            rec = take_record(plan, kd)
+        rec = take_record(plan, kd)
         _, code, _ = kd.run(
             plan.point, request, mode, nu_f, 1, ctx.t_min, ctx.t_max, direction, rec.out
         )
