@@ -69,16 +69,17 @@ class JobRepository:
             )
         return now
 
-    def update(self, job_id: str, **fields: Any) -> None:
-        """Set columns of one job (``result`` is JSON-encoded)."""
-        if not fields:
-            return
-        cols = ", ".join(f"{k} = ?" for k in fields)
-        values = [
-            json.dumps(v) if k == "result" and v is not None else v for k, v in fields.items()
-        ]
+    def mark_running(self, job_id: str, started_at: str) -> bool:
+        """A queued job's row becomes running; a row already finished stays as it is (its
+        terminal state may be stored before the worker's start report is handled). True if the
+        row changed."""
         with self.db.transaction() as cur:
-            cur.execute(f"UPDATE jobs SET {cols} WHERE id = ?", (*values, job_id))  # noqa: S608
+            cur.execute(
+                "UPDATE jobs SET state = 'running', started_at = ? "
+                "WHERE id = ? AND state = 'queued'",
+                (started_at, job_id),
+            )
+            return bool(cur.rowcount)
 
     def row(self, job_id: str) -> sqlite3.Row | None:
         """The job's row, or None."""

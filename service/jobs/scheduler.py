@@ -581,12 +581,14 @@ class JobRunner:
                 job.progress = float(fraction)
 
     def _mark_running(self, job: _Job) -> None:
+        # Stored under the job's lock, as _set_terminal stores a terminal state: a start report
+        # handled while the job ends never writes "running" over "cancelled" or "succeeded".
         with job.lock:
             if job.state != "queued":
                 return
             job.state = "running"
             job.started_at = utcnow()
-        self.records.update(job.id, state="running", started_at=job.started_at)
+            self.records.mark_running(job.id, job.started_at)
 
     def _finish(self, job: _Job, fut: Any) -> None:
         try:

@@ -115,6 +115,49 @@ def test_deleted_results_give_the_disk_back(tmp_path: Path) -> None:
     db.close()
 
 
+def test_a_start_report_handled_while_the_job_ends_keeps_the_terminal_state(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A worker's start report and its job's end are handled by two server threads; the end
+    coming while the start is being stored leaves the terminal state stored (a job must never
+    read "running" forever), and a start stored after the end changes nothing."""
+    import threading
+
+    from service.db import Database
+    from service.jobs.repository import JobRepository
+    from service.jobs.scheduler import JobRunner, _Job
+    from service.metrics import Metrics
+
+    db = Database(tmp_path / "d.sqlite3")
+    records = JobRepository(db)
+    records.insert("late", "workspace", None, {})
+    records.finish("late", None, None, state="cancelled", finished_at="2026-01-01T00:00:00Z")
+    assert records.mark_running("late", "2026-01-01T00:00:00Z") is False
+    assert records.info("late").state == "cancelled"
+
+    storing = threading.Event()
+    store_running = JobRepository.mark_running
+
+    def slow_store(self: JobRepository, job_id: str, started_at: str) -> bool:
+        storing.set()
+        time.sleep(0.05)  # the end is handled meanwhile
+        return store_running(self, job_id, started_at)
+
+    monkeypatch.setattr(JobRepository, "mark_running", slow_store)
+    runner = JobRunner(db, Metrics.create())
+    job = _Job(id="j", kind="workspace", robot_id=None, submitted_at="2026-01-01T00:00:00Z")
+    records.insert(job.id, job.kind, None, {})
+    runner._jobs[job.id] = job
+    reporter = threading.Thread(target=runner._mark_running, args=(job,))
+    reporter.start()
+    assert storing.wait(10.0)
+    runner._set_terminal(job, "cancelled", None, None)
+    reporter.join()
+    assert runner.info(job.id).state == "cancelled"
+    assert records.info(job.id).state == "cancelled"
+    db.close()
+
+
 # -- jobs: memory and disk given back, back-pressure --------------------------------------------
 
 
