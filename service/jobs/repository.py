@@ -43,8 +43,13 @@ class JobRepository:
         restart"); the number marked."""
         rows = self.db.query("SELECT id FROM jobs WHERE state IN ('queued', 'running')")
         for row in rows:
-            self.update(
-                row["id"], state="failed", error="interrupted by a restart", finished_at=utcnow()
+            self.finish(
+                row["id"],
+                None,
+                None,
+                state="failed",
+                error="interrupted by a restart",
+                finished_at=utcnow(),
             )
         return len(rows)
 
