@@ -69,7 +69,7 @@ Wrench = Annotated[
     ),
 ]
 Direction = Annotated[
-    list[Annotated[float, bounded(MAX_WRENCH)]],
+    tuple[Annotated[float, bounded(MAX_WRENCH)], ...],
     Field(
         min_length=6,
         max_length=6,
@@ -77,6 +77,9 @@ Direction = Annotated[
         f"for the objective), |.| ≤ {MAX_WRENCH:g}, not all zero",
     ),
 ]
+#: the default SOTDA direction: one immutable object, so validation shares it instead of
+#: deep-copying a list per request, and the kernel finds its probe for it cached by identity
+SOTDA_DIRECTION: tuple[float, ...] = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
 Twist = Annotated[
     list[Annotated[float, bounded(MAX_TWIST)]],
     Field(min_length=6, max_length=6, description=f"[ṗ m/s, ω rad/s], |.| ≤ {MAX_TWIST:g}"),

@@ -8,6 +8,7 @@ from pydantic import BaseModel, Field, model_validator
 
 from api_schemas.common import (
     OWN_MODEL,
+    SOTDA_DIRECTION,
     Acceleration,
     Direction,
     GeometricModel,
@@ -109,7 +110,7 @@ class DistributionRequest(WrenchInputs, LiteratureParameters):
     method: DistributionMethod = "barycenter"
     nu: float = Field(default=0.0, ge=0.0, lt=1.0, description="ν of the intermediate solution")
     direction: Direction = Field(
-        default=[0.0, 1.0, 0.0, 0.0, 0.0, 0.0], description="SOTDA direction d (twist space)"
+        default=SOTDA_DIRECTION, description="SOTDA direction d (twist space)"
     )
     reference: Tensions | None = Field(default=None, description="t_ref for qp_reference [N]")
     check_interference: bool = Field(
@@ -204,7 +205,7 @@ class DistributionResponse(BaseModel):
 
 class PolygonRequest(WrenchInputs):
     nu: float = Field(default=0.5, ge=0.0, lt=1.0, description="ν for IS = BM + ν (SO − BM)")
-    direction: Direction = Field(default=[0.0, 1.0, 0.0, 0.0, 0.0, 0.0], description="SOTDA d")
+    direction: Direction = Field(default=SOTDA_DIRECTION, description="SOTDA d")
     sotda: Literal["sotda_corners", "sotda_exact", "sotda_grid"] = "sotda_corners"
 
 

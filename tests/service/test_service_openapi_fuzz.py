@@ -41,6 +41,20 @@ SEED = int(os.environ.get("CDPR_FUZZ_SEED", "0"))
 OPENAPI = create_app(Settings(db_path=Path("/nonexistent/never-opened.sqlite3"))).openapi()
 SCHEMA = schemathesis.openapi.from_dict(OPENAPI)
 OPERATIONS = {r.ok().label: r.ok() for r in SCHEMA.get_all_operations()}  # type: ignore[union-attr]
+
+
+def _request_kwargs(kwargs: dict[str, Any]) -> dict[str, Any]:
+    """A generated case's transport arguments for the test client: a raw body (bytes or text,
+    which schemathesis hands over as ``data``) goes as ``content``, as httpx asks."""
+    out = {k: v for k, v in kwargs.items() if k in ("method", "url", "params", "json", "content")}
+    data = kwargs.get("data")
+    if isinstance(data, bytes | str):
+        out["content"] = data
+    elif data is not None:
+        out["data"] = data
+    return out
+
+
 SKIP = {"GET /api/v1/metrics"}  # text exposition format, no JSON schema
 # operations that solve an optimisation per example (seconds each on a loaded machine): fewer
 HEAVY = ("/calibration/design", "/plot")
@@ -155,10 +169,7 @@ def test_no_server_errors(label: str, fuzz_client: TestClient) -> None:
         kwargs = case.as_transport_kwargs(base_url="http://testserver")
         headers = dict(kwargs.get("headers") or {})
         headers["Authorization"] = f"Bearer {TOKEN}"
-        allowed = ("method", "url", "params", "json", "content", "data")
-        response = fuzz_client.request(
-            headers=headers, **{k: v for k, v in kwargs.items() if k in allowed}
-        )
+        response = fuzz_client.request(headers=headers, **_request_kwargs(kwargs))
         case.validate_response(response, checks=[not_a_server_error, response_schema_conformance])
 
     run()
@@ -195,10 +206,7 @@ def test_stateful_workflows_have_no_server_errors(fuzz_client: TestClient) -> No
             kw = case.as_transport_kwargs(base_url="http://testserver")
             headers = dict(kw.get("headers") or {})
             headers["Authorization"] = f"Bearer {TOKEN}"
-            allowed = ("method", "url", "params", "json", "content", "data")
-            r = fuzz_client.request(
-                headers=headers, **{k: v for k, v in kw.items() if k in allowed}
-            )
+            r = fuzz_client.request(headers=headers, **_request_kwargs(kw))
             return Response.from_httpx(r, verify=False)
 
         def validate_response(
