@@ -126,7 +126,7 @@ class _Req(Generic[T]):
     method: str
     path: str
     model: type[T] | None
-    body: dict[str, Any] | None = None
+    body: dict[str, Any] | bytes | None = None  # bytes: JSON a wire model serialised itself
     params: dict[str, Any] | None = None
     headers: dict[str, str] | None = None
     idempotent: bool = True
@@ -159,6 +159,18 @@ def _body(obj: BaseModel | dict[str, Any] | None, **extra: Any) -> dict[str, Any
     return data
 
 
+def _wire(body: BaseModel) -> bytes:
+    """A validated request model's JSON body (pydantic-core serialises it in one pass)."""
+    return body.model_dump_json(exclude_none=True).encode()
+
+
+def _payload(body: dict[str, Any] | bytes | None) -> dict[str, Any]:
+    """httpx's arguments for a request body: JSON bytes as they are, a dict encoded by httpx."""
+    if isinstance(body, bytes):
+        return {"content": body}
+    return {"json": body}
+
+
 def _raise_for(response: httpx.Response) -> None:
     if response.status_code < 400:
         return
@@ -179,8 +191,8 @@ def _parse(model: type[T], response: httpx.Response) -> T:
     from pydantic import ValidationError  # noqa: PLC0415 - optional or heavy, loaded on first use
 
     try:
-        return model.model_validate(response.json())
-    except (ValueError, ValidationError) as exc:  # JSONDecodeError is a ValueError
+        return model.model_validate_json(response.content)
+    except (ValueError, ValidationError) as exc:  # a ValidationError is a ValueError
         raise ResponseInvalid(
             f"{response.request.method} {response.request.url.path}: the "
             f"answer is not a {model.__name__} ({str(exc)[:200]})"
@@ -261,7 +273,7 @@ class _Api:
             "POST",
             f"/robots/{robot_id}/{path}",
             model,
-            body.model_dump(mode="json", exclude_none=True),
+            _wire(body),
             idempotent=idempotent,
         )
 
@@ -269,9 +281,7 @@ class _Api:
     def solve(request: SolveRequest | None, fields: dict[str, Any]) -> _Req[SolveResponse]:
         """POST /tension/solve: a raw problem (no robot), validated client-side."""
         body = request if request is not None else SolveRequest.model_validate(fields)
-        return _Req(
-            "POST", "/tension/solve", SolveResponse, body.model_dump(mode="json", exclude_none=True)
-        )
+        return _Req("POST", "/tension/solve", SolveResponse, _wire(body))
 
     # -- the model lifecycle (payloads, calibrations applied, rollbacks, diffs)
     @staticmethod
@@ -285,7 +295,7 @@ class _Api:
             "PUT",
             f"/robots/{robot_id}/payload",
             PayloadOut,
-            body.model_dump(mode="json", exclude_none=True),
+            _wire(body),
             idempotent=False,
         )
 
@@ -422,8 +432,12 @@ class _Base:
         self.retries = retries
         self.backoff = backoff
 
-    def _headers(self, extra: dict[str, str] | None) -> dict[str, str]:
+    def _headers(
+        self, extra: dict[str, str] | None, body: dict[str, Any] | bytes | None = None
+    ) -> dict[str, str]:
         headers = {"Authorization": f"Bearer {self.token}"} if self.token else {}
+        if isinstance(body, bytes):
+            headers["Content-Type"] = "application/json"
         headers.update(extra or {})
         return headers
 
@@ -545,9 +559,9 @@ class Client(_Base):
                 response = self._http.request(
                     req.method,
                     req.path,
-                    json=req.body,
+                    **_payload(req.body),
                     params=req.params,
-                    headers=self._headers(req.headers),
+                    headers=self._headers(req.headers, req.body),
                 )
             except httpx.TransportError as exc:
                 if attempt + 1 >= attempts:
@@ -1311,9 +1325,9 @@ class AsyncClient(_Base):
                 response = await self._http.request(
                     req.method,
                     req.path,
-                    json=req.body,
+                    **_payload(req.body),
                     params=req.params,
-                    headers=self._headers(req.headers),
+                    headers=self._headers(req.headers, req.body),
                 )
             except httpx.TransportError as exc:
                 if attempt + 1 >= attempts:
