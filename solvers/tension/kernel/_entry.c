@@ -31,6 +31,7 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <string.h>
+#include <structmember.h>
 
 typedef struct {
     PyObject_HEAD
@@ -76,9 +77,11 @@ static PyObject *s_robot, *s_use_kernel, *s_kernel_data, *s_c_entry, *s_plans, *
     *s_previous, *s_max_step, *s_max_deviation, *s_t_min, *s_t_max, *s_bounds, *s_last_dir,
     *s_last_probe, *s_record;
 static PyObject *field_names[10];
+static PyObject *s_message, *empty_str;
 
 /* ---- the per-robot state (one per KernelData) ----------------------------------------- */
 #define PLAN_CACHE 4
+#define KEEP 12 /* results kept for reuse: PLAN_CACHE plans × lean.MAX_RECORDS records */
 
 typedef struct {
     PyObject_HEAD
@@ -95,6 +98,11 @@ typedef struct {
      * direction, as found there (kept by identity, as KernelData keeps them) */
     PyObject *b_lo, *b_hi, *b_bounds, *d_dir, *d_probe;
     long b_fixed;
+    /* the last results built here, by output record (reuse_result): kept_res[k] is over
+     * kept_rec[k]; kept_verdict[k] its verdict code */
+    PyObject *kept_rec[KEEP], *kept_res[KEEP];
+    Py_ssize_t kept_verdict[KEEP];
+    int kept_next;
 } State;
 
 /* obj.name (a new reference), from the instance dict for the plain types */
@@ -236,6 +244,10 @@ static int State_traverse(State *self, visitproc visit, void *arg) {
         Py_VISIT(self->cache_model[k]);
         Py_VISIT(self->cache_plan[k]);
     }
+    for (int k = 0; k < KEEP; k++) {
+        Py_VISIT(self->kept_rec[k]);
+        Py_VISIT(self->kept_res[k]);
+    }
     return 0;
 }
 
@@ -251,6 +263,10 @@ static int State_clear(State *self) {
     Py_CLEAR(self->d_dir);
     Py_CLEAR(self->d_probe);
     State_clear_cache(self);
+    for (int k = 0; k < KEEP; k++) {
+        Py_CLEAR(self->kept_rec[k]);
+        Py_CLEAR(self->kept_res[k]);
+    }
     return 0;
 }
 
@@ -271,10 +287,19 @@ static PyObject *State_served(State *self, PyObject *unused) {
     return PyLong_FromLongLong(self->served);
 }
 
+static PyObject *State_kept(State *self, PyObject *unused) {
+    PyObject *list = PyList_New(0);
+    for (int k = 0; list != NULL && k < KEEP; k++)
+        if (self->kept_res[k] != NULL && PyList_Append(list, self->kept_res[k]) < 0)
+            Py_CLEAR(list);
+    return list;
+}
+
 static PyMethodDef State_methods[] = {
     {"set_cycle", (PyCFunction)State_set_cycle, METH_O,
      "set_cycle(address): the kernel's cfunc (kernel.centry.cycle_address)"},
     {"served", (PyCFunction)State_served, METH_NOARGS, "kernel runs made by the C entry"},
+    {"kept", (PyCFunction)State_kept, METH_NOARGS, "the results kept for reuse (a new list)"},
     {NULL, NULL, 0, NULL}};
 
 static PyTypeObject StateType = {
@@ -384,9 +409,223 @@ static int record_free(PyObject *rec) {
            Py_REFCNT(PyTuple_GET_ITEM(rec, 3)) == view_free;
 }
 
-/* the result of an OK kernel run into rec (a new reference) */
-static PyObject *ok_result(PyObject *ctx, PyObject *kd, PyObject *plan, PyObject *rec,
-                           PyObject *nu_obj, double nu) {
+/* ---- result reuse -----------------------------------------------------------------------
+ * A KernelDistribution built here is kept (State.kept_res) beside the output record it is
+ * over. A later call that finds it free -- the entry's reference alone, no weak reference,
+ * its attributes still the inline values its fields were set into and no others (no
+ * instance dict made: ``details`` is cached in one, so a result whose details were read is
+ * never reused), its record tuple and the record's arrays held by it alone -- knows nobody
+ * can see it any more, and writes its next answer into the same record into it: the
+ * record's views are its arrays already, only the verdict, the four numbers and ν change
+ * (a number in place when only the result holds it). A record so held counts as free.
+ *
+ * CPython 3.11's layout of an object with a managed dict is read (pycore_object.h: the
+ * inline values' pointer 4 words before the object, the dict's 3 words before; the values'
+ * insertion order, its length at byte -2, before the values); configure() checks it on a
+ * probe (result_layout) and leaves the reuse off when it is not what is read here. */
+#define N_INLINE 11 /* the ten fields and ``message`` */
+static int reuse_on;
+static Py_ssize_t weak_off, record_off; /* the result's weak list and ``_record`` slot */
+static Py_ssize_t field_ix[10];         /* each field's index in the inline values */
+
+#if PY_VERSION_HEX >= 0x030B0000 && PY_VERSION_HEX < 0x030C0000
+/* obj's inline values and their count; NULL when it has none or its dict was made */
+static PyObject **inline_values(PyObject *obj, int *count) {
+    if (!(Py_TYPE(obj)->tp_flags & Py_TPFLAGS_MANAGED_DICT)) return NULL;
+    PyObject **values = ((PyObject ***)obj)[-4];
+    if (values == NULL || ((PyObject **)obj)[-3] != NULL) return NULL;
+    *count = ((uint8_t *)values)[-2];
+    return values;
+}
+#else
+static PyObject **inline_values(PyObject *obj, int *count) { return NULL; }
+#endif
+
+/* the index of v among obj's inline values (the one holding it), else -1 */
+static Py_ssize_t inline_index(PyObject *obj, PyObject *v) {
+    int n;
+    PyObject **values = inline_values(obj, &n);
+    if (values == NULL) return -1;
+    const uint8_t *order = (const uint8_t *)values - 2; /* entries at order[-1 .. -n] */
+    Py_ssize_t found = -1;
+    for (int k = 1; k <= n; k++) {
+        int ix = order[-k];
+        if (values[ix] != v) continue;
+        if (found >= 0) return -1;
+        found = ix;
+    }
+    return found;
+}
+
+static PyObject **slot_at(PyObject *obj, Py_ssize_t off) {
+    return (PyObject **)((char *)obj + off);
+}
+
+static void release_kept(State *st, int k) {
+    Py_CLEAR(st->kept_res[k]);
+    Py_CLEAR(st->kept_rec[k]);
+}
+
+/* the kept result over rec that nobody else can see (the block above): its slot, else -1.
+ * One that only this entry holds but that cannot be refilled (its details read, a weak
+ * reference, ...) is let go here, its record then free by the counts. */
+static int free_kept(State *st, PyObject *rec) {
+    if (!reuse_on) return -1;
+    int k = 0;
+    while (k < KEEP && st->kept_rec[k] != rec) k++;
+    if (k == KEEP) return -1;
+    PyObject *d = st->kept_res[k];
+    if (Py_REFCNT(d) != 1) return -1; /* a caller holds it */
+    int n;
+    PyObject **values = inline_values(d, &n);
+    PyObject *tup = *slot_at(d, record_off), *out = PyTuple_GET_ITEM(rec, 0);
+    /* its arrays are the record's views (tensions, motor_torques, wrench: fields 0, 1, 8) */
+    PyObject *t = PyTuple_GET_ITEM(rec, 1), *q = PyTuple_GET_ITEM(rec, 2),
+             *w = PyTuple_GET_ITEM(rec, 3);
+    if (*slot_at(d, weak_off) != NULL || values == NULL || n != N_INLINE || tup == NULL ||
+        !PyTuple_CheckExact(tup) || Py_REFCNT(tup) != 1 || PyTuple_GET_SIZE(tup) != 4 ||
+        PyTuple_GET_ITEM(tup, 0) != out || values[field_ix[0]] != t ||
+        values[field_ix[1]] != q || values[field_ix[8]] != w) {
+        release_kept(st, k);
+        return -1;
+    }
+    /* the record's arrays held by nothing else (the context's previous tensions, a view) */
+    return Py_REFCNT(out) == rec_free + 1 && Py_REFCNT(t) == view_free + 1 &&
+                   Py_REFCNT(q) == view_free + 1 && Py_REFCNT(w) == view_free + 1
+               ? k
+               : -1;
+}
+
+/* every kept result nobody else can see let go (its record free for the Python entry) */
+static void release_free(State *st) {
+    for (int k = 0; k < KEEP; k++)
+        if (st->kept_rec[k] != NULL && free_kept(st, st->kept_rec[k]) == k) release_kept(st, k);
+}
+
+/* before the Python entry serves a call on kd's robot: the records the kept results alone
+ * hold made free for it (lean.take_record reads the counts) */
+static void release_for_python(PyObject *kd) {
+    if (kd == NULL || kd == Py_None) return;
+    PyObject *state = get_attr(kd, s_c_entry);
+    if (state != NULL && Py_TYPE(state) == &StateType) release_free((State *)state);
+    Py_XDECREF(state);
+    PyErr_Clear();
+}
+
+/* d (over rec, a new result) kept for reuse, in rec's slot, else a free one, else the next */
+static void keep_result(State *st, PyObject *rec, PyObject *d, Py_ssize_t verdict) {
+    int k = 0;
+    while (k < KEEP && st->kept_rec[k] != rec) k++;
+    if (k == KEEP) {
+        k = 0;
+        while (k < KEEP && st->kept_rec[k] != NULL) k++;
+    }
+    if (k == KEEP) {
+        k = st->kept_next;
+        st->kept_next = (k + 1) % KEEP;
+    }
+    Py_XSETREF(st->kept_res[k], Py_NewRef(d));
+    Py_XSETREF(st->kept_rec[k], Py_NewRef(rec));
+    st->kept_verdict[k] = verdict;
+}
+
+/* a number field at values[ix] set to x: in place when only the result holds it */
+static int set_number(PyObject **values, Py_ssize_t ix, double x) {
+    PyObject *f = values[ix];
+    if (PyFloat_CheckExact(f) && Py_REFCNT(f) == 1) {
+        ((PyFloatObject *)f)->ob_fval = x;
+        return 0;
+    }
+    PyObject *g = PyFloat_FromDouble(x);
+    if (g == NULL) return -1;
+    values[ix] = g;
+    Py_DECREF(f);
+    return 0;
+}
+
+/* the kept result k (free_kept) refilled with the answer of verdict v into its record */
+static int refill(State *st, int k, Py_ssize_t v, const double *h, PyObject *nu_obj, double nu) {
+    PyObject *d = st->kept_res[k];
+    int n;
+    PyObject **values = inline_values(d, &n);
+    PyObject *was = PyTuple_GET_ITEM(verdicts, st->kept_verdict[k]);
+    Py_ssize_t is = field_ix[2], ia = field_ix[3];
+    if (values == NULL || values[is] != PyTuple_GET_ITEM(was, 0) ||
+        values[ia] != PyTuple_GET_ITEM(was, 1))
+        return 1; /* not what was set: build anew */
+    for (int j = 4; j < 8; j++)
+        if (values[field_ix[j]] == NULL) return 1;
+    if (v != st->kept_verdict[k]) {
+        PyObject *pair = PyTuple_GET_ITEM(verdicts, v);
+        Py_SETREF(values[is], Py_NewRef(PyTuple_GET_ITEM(pair, 0)));
+        Py_SETREF(values[ia], Py_NewRef(PyTuple_GET_ITEM(pair, 1)));
+        st->kept_verdict[k] = v;
+    }
+    double residual = h[o_residual];
+    if (set_number(values, field_ix[4], residual) < 0 ||
+        set_number(values, field_ix[5], residual / h[o_scale]) < 0 ||
+        set_number(values, field_ix[6], h[o_margin_min]) < 0 ||
+        set_number(values, field_ix[7], h[o_margin_max]) < 0)
+        return -1;
+    /* ν in the record tuple (out, KernelData, mode, ν): the same out, KernelData and mode */
+    PyObject *tup = *slot_at(d, record_off), *old = PyTuple_GET_ITEM(tup, 3);
+    if (old != nu_obj) {
+        double was_nu = PyFloat_AS_DOUBLE(old);
+        if (memcmp(&was_nu, &nu, sizeof(double)) != 0) {
+            PyObject *nu_f = PyFloat_CheckExact(nu_obj) ? Py_NewRef(nu_obj) : PyFloat_FromDouble(nu);
+            if (nu_f == NULL) return -1;
+            PyTuple_SET_ITEM(tup, 3, nu_f);
+            Py_DECREF(old);
+        }
+    }
+    return 0;
+}
+
+/* the result type's layout as free_kept reads it, checked on a probe instance: 1 when the
+ * reuse may be on (its field indices learnt), else 0 */
+static int result_layout(PyTypeObject *rt) {
+    if (!(rt->tp_flags & Py_TPFLAGS_MANAGED_DICT) || rt->tp_weaklistoffset <= 0) return 0;
+    PyObject *descr = _PyType_Lookup(rt, s_record);
+    if (descr == NULL || !Py_IS_TYPE(descr, &PyMemberDescr_Type)) return 0;
+    PyMemberDef *member = ((PyMemberDescrObject *)descr)->d_member;
+    if (member->type != T_OBJECT_EX || (member->flags & READONLY)) return 0;
+    PyObject *d = PyBaseObject_Type.tp_new(rt, empty_args, NULL);
+    if (d == NULL) {
+        PyErr_Clear();
+        return 0;
+    }
+    int ok = 1, n = -1;
+    PyObject *marks[10] = {NULL};
+    for (int k = 0; k < 10 && ok; k++) {
+        marks[k] = PyFloat_FromDouble(k);
+        ok = marks[k] != NULL && PyObject_GenericSetAttr(d, field_names[k], marks[k]) == 0;
+    }
+    ok = ok && PyObject_GenericSetAttr(d, s_message, empty_str) == 0;
+    ok = ok && inline_values(d, &n) != NULL && n == N_INLINE;
+    for (int k = 0; k < 10 && ok; k++) {
+        field_ix[k] = inline_index(d, marks[k]);
+        ok = field_ix[k] >= 0;
+    }
+    if (ok) { /* the dict, once made, is seen */
+        PyObject *dict = PyObject_GenericGetDict(d, NULL);
+        ok = dict != NULL && PyDict_GET_SIZE(dict) == N_INLINE && inline_values(d, &n) == NULL;
+        Py_XDECREF(dict);
+    }
+    for (int k = 0; k < 10; k++) Py_XDECREF(marks[k]);
+    Py_DECREF(d);
+    PyErr_Clear();
+    if (ok) {
+        weak_off = rt->tp_weaklistoffset;
+        record_off = member->offset;
+    }
+    return ok;
+}
+
+/* the result of an OK kernel run into rec (a new reference): the kept result of slot ``kept``
+ * refilled (free_record found it free), else a new one, kept for reuse when rec is one of
+ * the plan's records (kept -1; -2: a record of this call alone) */
+static PyObject *ok_result(State *st, int kept, PyObject *ctx, PyObject *kd, PyObject *plan,
+                           PyObject *rec, PyObject *nu_obj, double nu) {
     PyObject *out = PyTuple_GET_ITEM(rec, 0);
     const double *h = array_data(out);
     Py_ssize_t v = (Py_ssize_t)h[o_verdict];
@@ -397,6 +636,11 @@ static PyObject *ok_result(PyObject *ctx, PyObject *kd, PyObject *plan, PyObject
     /* an applicable answer is the context's previous tensions (distribute_lean's rule) */
     if (PyTuple_GET_ITEM(pair, 2) == Py_True && set_attr(ctx, s_previous, t) < 0)
         return NULL;
+    if (kept >= 0) {
+        int r = refill(st, kept, v, h, nu_obj, nu);
+        if (r < 0) return NULL;
+        if (r == 0) return Py_NewRef(st->kept_res[kept]);
+    }
     /* object.__new__(KernelDistribution): the fields without the frozen __init__ */
     PyObject *d = PyBaseObject_Type.tp_new(result_type, empty_args, NULL);
     if (d == NULL) return NULL;
@@ -435,10 +679,13 @@ static PyObject *ok_result(PyObject *ctx, PyObject *kd, PyObject *plan, PyObject
         if (record == NULL || PyObject_GenericSetAttr(d, s_record, record) < 0) failed = 1;
         Py_XDECREF(record);
     }
+    /* the class default, in the instance: a read of it is then as cheap as a field's */
+    if (!failed && PyObject_GenericSetAttr(d, s_message, empty_str) < 0) failed = 1;
     if (failed) {
         Py_DECREF(d);
         return NULL;
     }
+    if (reuse_on && kept != -2) keep_result(st, rec, d, v);
     return d;
 }
 
@@ -480,14 +727,21 @@ no:
 /* A free output record of the plan (lean.take_record's rule), else take_record's (a new
  * reference); NULL with *failed set on an error, NULL alone when the record is not one this
  * entry takes. */
-static PyObject *free_record(State *st, PyObject *plan, PyObject *kd, int *failed) {
+static PyObject *free_record(State *st, PyObject *plan, PyObject *kd, int *failed, int *kept) {
     *failed = 0;
+    if (kept != NULL) *kept = -2;
     PyObject *records = PyTuple_GET_ITEM(plan, 3), *rec = NULL;
     if (!PyList_Check(records)) return NULL;
     for (Py_ssize_t k = 0; k < PyList_GET_SIZE(records); k++) {
         PyObject *r = PyList_GET_ITEM(records, k);
-        if (PyTuple_Check(r) && PyTuple_GET_SIZE(r) >= 4 && record_free(r)) {
+        if (!PyTuple_Check(r) || PyTuple_GET_SIZE(r) < 4) continue;
+        int held = -1;
+        if (record_free(r) || (held = free_kept(st, r)) >= 0 || record_free(r)) {
             rec = Py_NewRef(r);
+            if (kept != NULL)
+                *kept = held;
+            else if (held >= 0) /* the stream's replies are lists: the result let go */
+                release_kept(st, held);
             break;
         }
     }
@@ -497,6 +751,9 @@ static PyObject *free_record(State *st, PyObject *plan, PyObject *kd, int *faile
             *failed = 1;
             return NULL;
         }
+        /* a new record: the plan's when take_record kept it */
+        for (Py_ssize_t k = 0; kept != NULL && k < PyList_GET_SIZE(records); k++)
+            if (PyList_GET_ITEM(records, k) == rec) *kept = -1;
     }
     PyObject *out = PyTuple_Check(rec) && PyTuple_GET_SIZE(rec) >= 4 ? PyTuple_GET_ITEM(rec, 0)
                                                                       : NULL;
@@ -517,7 +774,7 @@ static PyObject *lean_core(PyObject *const *args, int *handled) {
              *model = args[8], *ctx = args[9];
     PyObject *cdict = NULL, *kd = NULL, *state = NULL, *plan = NULL, *lo = NULL, *hi = NULL,
              *probe = NULL, *rec = NULL, *result = NULL, *attr;
-    if (force != Py_None) return NULL;
+    if (force != Py_None) goto python;
     /* the gate: kernel_plan's rule, read from the context */
     cdict = plain_dict(ctx);
     if (!context_serves(cdict, ctx, robot)) goto python;
@@ -569,7 +826,8 @@ static PyObject *lean_core(PyObject *const *args, int *handled) {
     Py_INCREF(probe);
     double *probe_p = array_data(probe);
     int failed;
-    rec = free_record(st, plan, kd, &failed);
+    int kept;
+    rec = free_record(st, plan, kd, &failed, &kept);
     if (rec == NULL) {
         if (failed) goto fail;
         goto python;
@@ -587,7 +845,7 @@ static PyObject *lean_core(PyObject *const *args, int *handled) {
     *handled = 1;
     st->served++;
     if (code == code_ok) {
-        result = ok_result(ctx, kd, plan, rec, nu_obj, nu);
+        result = ok_result(st, kept, ctx, kd, plan, rec, nu_obj, nu);
     } else {
         PyObject *code_obj = PyLong_FromLongLong(code), *mode_o = PyLong_FromLong(mode),
                  *nu_o = PyFloat_FromDouble(nu);
@@ -602,6 +860,12 @@ static PyObject *lean_core(PyObject *const *args, int *handled) {
     goto done;
 python: /* not handled: the caller's Python entry does everything */
     PyErr_Clear();
+    if (kd == NULL && ctx != NULL) {
+        PyObject *dict = cdict != NULL ? cdict : plain_dict(ctx);
+        kd = dict_attr(dict, ctx, s_kernel_data);
+        if (dict != cdict) Py_XDECREF(dict);
+    }
+    release_for_python(kd);
     result = NULL;
     goto done;
 fail:
@@ -884,7 +1148,7 @@ static PyObject *stream_vectorcall(PyObject *callable, PyObject *const *args, si
     PyObject *bounds = hi ? find_bounds(st, kd, lo, hi, &fixed) : NULL;
     if (bounds == NULL || !own_array(self->probe) || array_size(self->probe) != 12) goto python;
     int failed;
-    rec = free_record(st, plan, kd, &failed);
+    rec = free_record(st, plan, kd, &failed, NULL);
     if (rec == NULL) {
         if (failed) goto fail;
         goto python;
@@ -920,6 +1184,7 @@ static PyObject *stream_vectorcall(PyObject *callable, PyObject *const *args, si
     goto done;
 python:
     PyErr_Clear();
+    release_for_python(self->kd);
     result = PyObject_Vectorcall(self->python, args, nargsf, kwnames);
     goto done;
 fail:
@@ -1088,6 +1353,7 @@ static PyObject *configure(PyObject *module, PyObject *args) {
         plain_types[k] = PyType_Check(plain[k]) ? (PyTypeObject *)Py_NewRef(plain[k]) : NULL;
     }
     configured = 1;
+    reuse_on = result_layout(result_type);
     Py_RETURN_NONE;
 }
 
@@ -1116,7 +1382,11 @@ static PyObject *refcounts(PyObject *module, PyObject *rec) {
                          Py_REFCNT(PyTuple_GET_ITEM(rec, 3)));
 }
 
+/* reuses() -> whether results are reused (result_layout found the layout it reads) */
+static PyObject *reuses(PyObject *module, PyObject *unused) { return PyBool_FromLong(reuse_on); }
+
 static PyMethodDef methods[] = {
+    {"reuses", reuses, METH_NOARGS, "reuses(): the C entry refills results nobody holds"},
     {"lean", (PyCFunction)(void (*)(void))lean, METH_FASTCALL,
      "lean(robot, pose, wrench, external_wrench, controller_force, method, nu, direction, "
      "model, ctx): distribute_lean's answer (the module doc)"},
@@ -1148,6 +1418,7 @@ PyMODINIT_FUNC PyInit__entry(void) {
         !(s_t_max = intern("t_max")) || !(s_bounds = intern("_bounds")) ||
         !(s_last_dir = intern("_last_dir")) || !(s_last_probe = intern("_last_probe")) ||
         !(s_record = intern("_record")) || !(corners = intern("corners")) ||
+        !(s_message = intern("message")) || !(empty_str = PyUnicode_FromString("")) ||
         !(empty_args = PyTuple_New(0))) {
         Py_DECREF(m);
         return NULL;
