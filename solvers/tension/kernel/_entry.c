@@ -1041,6 +1041,10 @@ typedef struct {
     PyObject *python, *answer, *robot, *ctx, *kd, *result_type, *replies;
     PyObject *p_method, *p_nu, *p_direction, *p_model, *plan, *probe;
     double nu_f;
+    /* the last reply built, refilled by the next when nothing else holds it (stream_ok);
+     * reuse: the reply type has no instance dict and no weak references */
+    PyObject *kept;
+    int reuse;
 } StreamFront;
 
 /* a list or tuple of 6 exact floats / ints into dst; 0 if it is not one */
@@ -1086,6 +1090,59 @@ static PyObject *float_list(const double *x, Py_ssize_t n) {
     return list;
 }
 
+/* *item (a reply's list field, owned by the reply) set to the n numbers x: the list refilled
+ * in place when only the reply holds it (its numbers too when only it holds them) */
+static int fill_list(PyObject **item, const double *x, Py_ssize_t n) {
+    PyObject *list = *item;
+    if (list == NULL || !PyList_CheckExact(list) || Py_REFCNT(list) != 1 ||
+        PyList_GET_SIZE(list) != n) {
+        PyObject *fresh = float_list(x, n);
+        if (fresh == NULL) return -1;
+        *item = fresh;
+        Py_XDECREF(list);
+        return 0;
+    }
+    PyObject **v = ((PyListObject *)list)->ob_item;
+    for (Py_ssize_t k = 0; k < n; k++) {
+        if (PyFloat_CheckExact(v[k]) && Py_REFCNT(v[k]) == 1) {
+            ((PyFloatObject *)v[k])->ob_fval = x[k];
+        } else {
+            PyObject *f = PyFloat_FromDouble(x[k]);
+            if (f == NULL) return -1;
+            Py_SETREF(v[k], f);
+        }
+    }
+    return 0;
+}
+
+static void set_item(PyObject **item, PyObject *value) {
+    if (*item != value) Py_XSETREF(*item, Py_NewRef(value));
+}
+
+/* the kept reply r (nobody else holds it) refilled: lists at 0, 1 (command) or 5 (diagnostic) */
+static int stream_refill(PyObject *r, PyObject *reply, const double *h, int64_t m, int64_t t_at,
+                         int64_t q_at) {
+    PyObject **items = ((PyTupleObject *)r)->ob_item;
+    PyObject *feasible = PyTuple_GET_ITEM(reply, 1), *diagnostic = PyTuple_GET_ITEM(reply, 3);
+    if (feasible == Py_True) {
+        if (fill_list(&items[0], h + t_at, m) < 0 || fill_list(&items[1], h + q_at, m) < 0)
+            return -1;
+        set_item(&items[5], Py_None);
+    } else {
+        set_item(&items[0], Py_None);
+        set_item(&items[1], Py_None);
+        if (diagnostic == Py_True) {
+            if (fill_list(&items[5], h + t_at, m) < 0) return -1;
+        } else {
+            set_item(&items[5], Py_None);
+        }
+    }
+    set_item(&items[2], PyTuple_GET_ITEM(reply, 0));
+    set_item(&items[3], feasible);
+    set_item(&items[4], PyTuple_GET_ITEM(reply, 2));
+    return 0;
+}
+
 /* the StreamResult of an OK run into rec (a new reference) */
 static PyObject *stream_ok(StreamFront *self, PyObject *rec, const double *h, int64_t m,
                            int64_t t_at, int64_t q_at) {
@@ -1095,8 +1152,16 @@ static PyObject *stream_ok(StreamFront *self, PyObject *rec, const double *h, in
     PyObject *status = PyTuple_GET_ITEM(reply, 0), *feasible = PyTuple_GET_ITEM(reply, 1),
              *action = PyTuple_GET_ITEM(reply, 2), *diagnostic = PyTuple_GET_ITEM(reply, 3);
     PyObject *items[6] = {NULL, NULL, status, feasible, action, NULL};
+    if (feasible == Py_True && set_attr(self->ctx, s_previous, PyTuple_GET_ITEM(rec, 1)) < 0)
+        return NULL;
+    PyTypeObject *type = (PyTypeObject *)self->result_type;
+    PyObject *kept = self->kept;
+    if (kept != NULL && Py_REFCNT(kept) == 1 && Py_TYPE(kept) == type &&
+        PyTuple_GET_SIZE(kept) == 6) {
+        if (stream_refill(kept, reply, h, m, t_at, q_at) < 0) return NULL;
+        return Py_NewRef(kept);
+    }
     if (feasible == Py_True) {
-        if (set_attr(self->ctx, s_previous, PyTuple_GET_ITEM(rec, 1)) < 0) return NULL;
         items[0] = float_list(h + t_at, m);
         items[1] = items[0] ? float_list(h + q_at, m) : NULL;
         if (items[1] == NULL) {
@@ -1107,7 +1172,6 @@ static PyObject *stream_ok(StreamFront *self, PyObject *rec, const double *h, in
         items[5] = float_list(h + t_at, m);
         if (items[5] == NULL) return NULL;
     }
-    PyTypeObject *type = (PyTypeObject *)self->result_type;
     PyObject *r = type->tp_alloc(type, 6);
     if (r == NULL) {
         Py_XDECREF(items[0]);
@@ -1118,6 +1182,7 @@ static PyObject *stream_ok(StreamFront *self, PyObject *rec, const double *h, in
     for (int k = 0; k < 6; k++)
         PyTuple_SET_ITEM(r, k, items[k] ? (k == 0 || k == 1 || k == 5 ? items[k] : Py_NewRef(items[k]))
                                         : Py_NewRef(Py_None));
+    if (self->reuse) Py_XSETREF(self->kept, Py_NewRef(r));
     return r;
 }
 
@@ -1223,6 +1288,9 @@ static int StreamFront_init(StreamFront *self, PyObject *args, PyObject *kw) {
     Py_XSETREF(self->kd, Py_NewRef(kd));
     Py_XSETREF(self->result_type, Py_NewRef(rt));
     Py_XSETREF(self->replies, Py_NewRef(replies));
+    Py_CLEAR(self->kept);
+    PyTypeObject *t = (PyTypeObject *)rt;
+    self->reuse = t->tp_dictoffset == 0 && t->tp_weaklistoffset == 0;
     self->vectorcall = stream_vectorcall;
     return 0;
 }
@@ -1258,7 +1326,7 @@ static PyObject *StreamFront_call(PyObject *self, PyObject *args, PyObject *kwar
 
 #define SF_FIELDS(X)                                                                          \
     X(python) X(answer) X(robot) X(ctx) X(kd) X(result_type) X(replies) X(p_method) X(p_nu)   \
-        X(p_direction) X(p_model) X(plan) X(probe)
+        X(p_direction) X(p_model) X(plan) X(probe) X(kept)
 
 static int StreamFront_traverse(StreamFront *self, visitproc visit, void *arg) {
 #define V(f) Py_VISIT(self->f);
