@@ -14,9 +14,10 @@
  *
  * copies pose | wrench into the context's request record, takes a free output record of the
  * plan (the same reference-count rule as ``lean.take_record``), calls the kernel's cfunc
- * (``kernel.centry``) and, when the kernel's code is OK, builds the KernelDistribution itself.
- * Every other code goes to ``lean.lean_tail`` (Python), every other case to
- * ``distribute_lean``: the kernel runs once per call, whichever finishes it.
+ * (``kernel.centry``) and, when the kernel's code is OK, builds the KernelDistribution itself
+ * -- or refills the one it built last into the same record when nobody holds that one any
+ * more ("result reuse" below). Every other code goes to ``lean.lean_tail`` (Python), every
+ * other case to ``distribute_lean``: the kernel runs once per call, whichever finishes it.
  *
  * The GIL stays held while the kernel runs (2-10 µs): releasing it would let another thread
  * take it for a whole switch interval.
@@ -736,14 +737,16 @@ static PyObject *free_record(State *st, PyObject *plan, PyObject *kd, int *faile
         PyObject *r = PyList_GET_ITEM(records, k);
         if (!PyTuple_Check(r) || PyTuple_GET_SIZE(r) < 4) continue;
         int held = -1;
+        Py_INCREF(r); /* letting a kept result go may run a weak reference's callback */
         if (record_free(r) || (held = free_kept(st, r)) >= 0 || record_free(r)) {
-            rec = Py_NewRef(r);
+            rec = r;
             if (kept != NULL)
                 *kept = held;
             else if (held >= 0) /* the stream's replies are lists: the result let go */
                 release_kept(st, held);
             break;
         }
+        Py_DECREF(r);
     }
     if (rec == NULL) {
         rec = PyObject_CallFunctionObjArgs(take_record, plan, kd, NULL);

@@ -15,6 +15,11 @@ everything else it hands to the Python entry (``kernel.lean``), which stays the 
 - :func:`available` is False where the extension was not built (no C compiler at install), the
   checks of :func:`configure` failed, or ``CDPR_KERNEL_ENTRY=python`` is set: then every call
   takes the Python entry.
+- A result the C entry built is kept beside its output record; when the caller has dropped
+  it (nothing but the entry refers to it, no weak reference, its details never read, the
+  record's arrays held by it alone) the next answer into that record is written into it
+  instead of a new object, and a stream's last reply likewise (``_entry.reuses()`` says
+  whether this interpreter's object layout allows it; else every answer is a new object).
 """
 
 from __future__ import annotations
