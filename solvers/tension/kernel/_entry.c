@@ -131,6 +131,13 @@ static PyObject *plain_dict(PyObject *obj) {
     return dict;
 }
 
+/* obj is of a plain type and dict its instance dict */
+static int plain_dict_is(PyObject *obj, PyObject *dict) {
+    PyObject *d = plain_dict(obj);
+    Py_XDECREF(d);
+    return d != NULL && d == dict;
+}
+
 /* obj.name (a new reference), from dict (plain_dict(obj)) when there is one */
 static PyObject *dict_attr(PyObject *dict, PyObject *obj, PyObject *name) {
     if (dict != NULL) {
@@ -410,6 +417,39 @@ static int record_free(PyObject *rec) {
            Py_REFCNT(PyTuple_GET_ITEM(rec, 3)) == view_free;
 }
 
+/* The gate's reads of the last context (its robot, KernelData and C state, bounds, SOTDA
+ * form, rate limits), reused while the context's instance dict and its KernelData's are
+ * unchanged. A dict's version tag changes with every change of it and is unique over the
+ * process, so an equal tag is the same dict in the same state: the objects below, borrowed,
+ * are alive (the dicts hold them), and the two dicts are compared by address only. The
+ * entry's own write of the previous tensions moves the tag on. */
+#if PY_VERSION_HEX < 0x030C0000
+#define GATE_CACHE 1
+#define DICT_VERSION(d) (((PyDictObject *)(d))->ma_version_tag)
+#else
+#define GATE_CACHE 0
+#define DICT_VERSION(d) ((uint64_t)0)
+#endif
+static struct {
+    PyObject *cdict, *kdict;
+    uint64_t cversion, kversion;
+    PyObject *robot, *kd, *state, *lo, *hi;
+    int so_corners, limits_none;
+} gate;
+
+/* the context dict cdict is the gate's, unchanged since its reads */
+static int gate_holds(PyObject *cdict) {
+    return GATE_CACHE && cdict != NULL && cdict == gate.cdict && DICT_VERSION(cdict) == gate.cversion;
+}
+
+/* the context's rate limits are both None (read from its dict) */
+static int limits_none(PyObject *cdict) {
+    PyObject *a = PyDict_GetItemWithError(cdict, s_max_step);
+    PyObject *b = a != NULL ? PyDict_GetItemWithError(cdict, s_max_deviation) : NULL;
+    PyErr_Clear();
+    return a == Py_None && b == Py_None;
+}
+
 /* ---- result reuse -----------------------------------------------------------------------
  * A KernelDistribution built here is kept (State.kept_res) beside the output record it is
  * over. A later call that finds it free -- the entry's reference alone, no weak reference,
@@ -635,8 +675,16 @@ static PyObject *ok_result(State *st, int kept, PyObject *ctx, PyObject *kd, PyO
     PyObject *status = PyTuple_GET_ITEM(pair, 0), *action = PyTuple_GET_ITEM(pair, 1);
     PyObject *t = PyTuple_GET_ITEM(rec, 1);
     /* an applicable answer is the context's previous tensions (distribute_lean's rule) */
-    if (PyTuple_GET_ITEM(pair, 2) == Py_True && set_attr(ctx, s_previous, t) < 0)
-        return NULL;
+    if (PyTuple_GET_ITEM(pair, 2) == Py_True) {
+        PyObject *cdict = gate.cdict;
+        int tracked = gate_holds(cdict) && plain_dict_is(ctx, cdict);
+        if (set_attr(ctx, s_previous, t) < 0) return NULL;
+        /* the gate's reads stand (previous set: the rate limits decide, both None here) */
+        if (tracked && gate.limits_none)
+            gate.cversion = DICT_VERSION(cdict);
+        else if (tracked)
+            gate.cdict = NULL;
+    }
     if (kept >= 0) {
         int r = refill(st, kept, v, h, nu_obj, nu);
         if (r < 0) return NULL;
@@ -780,23 +828,35 @@ static PyObject *lean_core(PyObject *const *args, int *handled) {
     if (force != Py_None) goto python;
     /* the gate: kernel_plan's rule, read from the context */
     cdict = plain_dict(ctx);
-    if (!context_serves(cdict, ctx, robot)) goto python;
-    kd = dict_attr(cdict, ctx, s_kernel_data);
-    if (kd == NULL || kd == Py_None) goto python;
-    state = get_attr(kd, s_c_entry);
-    if (state == NULL || Py_TYPE(state) != &StateType) goto python;
+    int hit = 0;
+    if (gate_holds(cdict) && robot == gate.robot) {
+        PyObject *kdict = plain_dict(gate.kd);
+        hit = kdict != NULL && kdict == gate.kdict && DICT_VERSION(kdict) == gate.kversion;
+        Py_XDECREF(kdict);
+    }
+    if (hit) {
+        kd = Py_NewRef(gate.kd);
+        state = Py_NewRef(gate.state);
+    } else {
+        if (!context_serves(cdict, ctx, robot)) goto python;
+        kd = dict_attr(cdict, ctx, s_kernel_data);
+        if (kd == NULL || kd == Py_None) goto python;
+        state = get_attr(kd, s_c_entry);
+        if (state == NULL || Py_TYPE(state) != &StateType) goto python;
+    }
     State *st = (State *)state;
     plan = find_plan(st, kd, method, model);
     if (plan == NULL) goto python;
     PyObject *mode_obj = PyTuple_GET_ITEM(plan, 1), *point_obj = PyTuple_GET_ITEM(plan, 2);
     if (!PyLong_CheckExact(mode_obj)) goto python;
     long mode = PyLong_AsLong(mode_obj);
-    if (mode == mode_is) {
+    if (mode == mode_is && !(hit && gate.so_corners == 1)) {
         attr = dict_attr(cdict, ctx, s_so_form);
         if (attr == NULL) goto python;
         int same = attr == corners || (PyUnicode_Check(attr) && PyUnicode_Compare(attr, corners) == 0);
         Py_DECREF(attr);
         if (!same) goto python;
+        if (hit) gate.so_corners = 1;
     }
     double nu;
     if (PyFloat_CheckExact(nu_obj)) {
@@ -819,8 +879,22 @@ static PyObject *lean_core(PyObject *const *args, int *handled) {
         request_n = 12;
     }
     /* the bounds and the probe the KernelData cached last */
-    lo = dict_attr(cdict, ctx, s_t_min);
-    hi = lo ? dict_attr(cdict, ctx, s_t_max) : NULL;
+    if (hit) {
+        lo = Py_NewRef(gate.lo);
+        hi = Py_NewRef(gate.hi);
+    } else {
+        lo = dict_attr(cdict, ctx, s_t_min);
+        hi = lo ? dict_attr(cdict, ctx, s_t_max) : NULL;
+        PyObject *kdict = hi && cdict ? plain_dict(kd) : NULL;
+        if (GATE_CACHE && kdict != NULL) { /* no Python ran since the reads: the tags are theirs */
+            gate.cdict = cdict, gate.cversion = DICT_VERSION(cdict);
+            gate.kdict = kdict, gate.kversion = DICT_VERSION(kdict);
+            gate.robot = robot, gate.kd = kd, gate.state = state, gate.lo = lo, gate.hi = hi;
+            gate.so_corners = mode == mode_is ? 1 : -1;
+            gate.limits_none = limits_none(cdict);
+        }
+        Py_XDECREF(kdict);
+    }
     long fixed;
     PyObject *bounds = hi ? find_bounds(st, kd, lo, hi, &fixed) : NULL;
     if (bounds == NULL) goto python;

@@ -311,3 +311,40 @@ def test_stream_solver_hands_on_what_it_does_not_take() -> None:
     ):
         got, want = answers(c_solver.solve, *args), answers(py_solve, *args)
         assert got == want, args
+
+
+def test_a_context_changed_between_calls_is_read_again() -> None:
+    """The C gate's reads of a context stand only while it is unchanged: a rate limit, the
+    SOTDA form, the bounds or the kernel switch set between calls take effect at the next
+    call, as in the Python entry (the same changes on a second context)."""
+    robot = ROBOTS["rowc"]
+    X = robot.home_pose.astype(float)
+    w = np.array([0.0, 30.0, 0.0, 0.0, 0.0, 0.0])
+    c_ctx, py_ctx = DistributionContext(robot), DistributionContext(robot)
+    t_min = c_ctx.t_min
+    changes: dict[int, tuple[str, Any]] = {
+        3: ("max_step", 5.0),
+        5: ("max_step", None),
+        7: ("so_form", "exact"),
+        9: ("so_form", "corners"),
+        11: ("t_min", t_min + 20.0),
+        13: ("t_min", t_min),
+        15: ("use_kernel", False),
+        17: ("use_kernel", True),
+    }
+    served = []
+    for k in range(19):
+        if k in changes:
+            for ctx in (c_ctx, py_ctx):
+                setattr(ctx, *changes[k])
+        Xk = X + np.array([0.01 * k, 0.0, 0.0, 0.0, 0.0, 0.0])
+        kw = {"external_wrench": w, "method": "intermediate", "nu": 0.5}
+        before = c_ctx.kernel_data.c_entry.served() if c_ctx.kernel_data else 0
+        got = answers(distribute, robot, Xk, context=c_ctx, **kw)
+        assert got == answers(python_distribute, robot, Xk, py_ctx, **kw)
+        after = c_ctx.kernel_data.c_entry.served() if c_ctx.kernel_data else 0
+        served.append(after - before)
+    assert served[3:5] == [0, 0]  # rate limited: the Python entry
+    assert served[7:9] == [0, 0]  # the exact SOTDA form: the Python entry
+    # the C entry again once the change is undone (the first call sets the context up)
+    assert [served[1:3], served[5:7], served[9:11], served[17:]] == [[1, 1]] * 4
