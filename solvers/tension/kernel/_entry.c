@@ -99,7 +99,7 @@ typedef struct {
      * direction, as found there (kept by identity, as KernelData keeps them) */
     PyObject *b_lo, *b_hi, *b_bounds, *d_dir, *d_probe;
     long b_fixed;
-    /* the last results built here, by output record (reuse_result): kept_res[k] is over
+    /* the last results built here, by output record ("result reuse"): kept_res[k] is over
      * kept_rec[k]; kept_verdict[k] its verdict code */
     PyObject *kept_rec[KEEP], *kept_res[KEEP];
     Py_ssize_t kept_verdict[KEEP];
