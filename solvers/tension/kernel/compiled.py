@@ -95,6 +95,10 @@ from solvers.tension.verdict import verdict_code as _verdict_code
 
 Array = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
+#: a rotation matrix R (3, 3) as its nine entries, row-major (``models.rotation.rotation_tuple``)
+Rotation = tuple[float, ...]
+#: K_g's entries (3, 3), (3, 5), (4, 4), (4, 5), the only ones a gravity wrench gives
+GravityStiffness = tuple[float, float, float, float]
 F = TypeVar("F", bound=Callable[..., Any])
 
 BOX_LABEL = 1 << 30
@@ -144,17 +148,13 @@ output_layout = numba.njit(cache=True, error_model="numpy")(records.output_layou
 
 
 @jit
-def robot_arrays(robot: Array) -> tuple[RobotLayout, Array, Array, Array, Array, Array]:
-    """(layout, exit points A (m, 3), anchors b_i (m, 3), E S (m,), dead lengths (m,),
-    m s_p (3,)) as views of the robot record."""
+def robot_arrays(robot: Array) -> tuple[RobotLayout, Array, Array]:
+    """(layout, exit points A (m, 3), anchors b_i (m, 3)) of the robot record (views)."""
     m = int(robot[R_M])
     rl = robot_layout(m)
     A = robot[rl.exit_points : rl.exit_points + 3 * m].reshape((m, 3))
     Bp = robot[rl.anchors : rl.anchors + 3 * m].reshape((m, 3))
-    ES = robot[rl.stiffness : rl.stiffness + m]
-    dead = robot[rl.dead_lengths : rl.dead_lengths + m]
-    mcom = robot[rl.mass_com : rl.mass_com + 3]
-    return rl, A, Bp, ES, dead, mcom
+    return rl, A, Bp
 
 
 @jit
@@ -200,44 +200,69 @@ def length_tolerance(pose: Array, A: Array) -> float:
 @jit
 def wrench_point(pose: Array, A: Array, Bp: Array) -> tuple[Array, Array, Array, bool]:
     """(W (6, m), lengths (m,), b = R b_i (m, 3), ok) for point exit points (model I)
-    (:func:`wrench_point_into` into new arrays)."""
+    (:func:`point_columns` on a robot record of A and Bp alone, into new arrays)."""
     m = A.shape[0]
+    rec = np.empty(6 * m)
+    for i in range(m):
+        for c in range(3):
+            rec[3 * i + c] = A[i, c]
+            rec[3 * m + 3 * i + c] = Bp[i, c]
     W = np.empty((6, m))
     ln = np.empty(m)
     b = np.empty((m, 3))
-    ok = wrench_point_into(pose, A, Bp, rotation(pose[3], pose[4], pose[5]), W, ln, b)
+    r = _rotation9(pose[3], pose[4], pose[5])
+    ok = point_columns(rec, 0, 3 * m, m, pose, r, W.ravel(), ln, b.ravel())
     return W, ln, b, ok
 
 
 @jit
-def wrench_point_into(
-    pose: Array, A: Array, Bp: Array, R: Array, W: Array, ln: Array, b: Array
+def point_columns(
+    robot: Array,
+    ea: int,
+    eb: int,
+    m: int,
+    pose: Array,
+    r: Rotation,
+    W: Array,
+    ln: Array,
+    b: Array,
 ) -> bool:
-    """W (6, m), lengths (m,) and b = R b_i (m, 3) into W, ln, b for point exit points (model
-    I) at the pose (6,) with rotation R, from the differences A_i − p − R b_i; False (W
-    undefined, left 0) if a cable is shorter than :func:`length_tolerance`."""
-    m = A.shape[0]
-    W[:, :] = 0.0
-    tol = length_tolerance(pose, A)
+    """W (6 m,), lengths (m,) and b = R b_i (3 m,) into W, ln, b for point exit points (model
+    I) at the pose (6,) with rotation r (R row-major, :func:`rotation_into`'s tuple), from the
+    differences A_i − p − R b_i; False (W undefined: its short columns 0) if a cable is
+    shorter than :func:`length_tolerance`. A (m, 3) and b_i (m, 3) are read row-major from
+    ``robot`` at offsets ea and eb; W is row-major (6, m) (W[r m + i]), b row-major (m, 3)."""
+    ext = 0.0
+    for k in range(3 * m):
+        ext = max(ext, abs(robot[ea + k]))
+    tol = short_cable_tolerance(ext, max(abs(pose[0]), abs(pose[1]), abs(pose[2])))
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = r
+    p0, p1, p2 = pose[0], pose[1], pose[2]
     ok = True
     for i in range(m):
-        for r in range(3):
-            b[i, r] = R[r, 0] * Bp[i, 0] + R[r, 1] * Bp[i, 1] + R[r, 2] * Bp[i, 2]
-        n0 = A[i, 0] - pose[0] - b[i, 0]
-        n1 = A[i, 1] - pose[1] - b[i, 1]
-        n2 = A[i, 2] - pose[2] - b[i, 2]
+        qa, qb = ea + 3 * i, eb + 3 * i
+        B0, B1, B2 = robot[qb], robot[qb + 1], robot[qb + 2]
+        b0 = r00 * B0 + r01 * B1 + r02 * B2
+        b1 = r10 * B0 + r11 * B1 + r12 * B2
+        b2 = r20 * B0 + r21 * B1 + r22 * B2
+        b[3 * i], b[3 * i + 1], b[3 * i + 2] = b0, b1, b2
+        n0 = robot[qa] - p0 - b0
+        n1 = robot[qa + 1] - p1 - b1
+        n2 = robot[qa + 2] - p2 - b2
         li = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
         ln[i] = li
         if not li > tol:
             ok = False
+            for q in range(6):
+                W[q * m + i] = 0.0
             continue
         u0, u1, u2 = n0 / li, n1 / li, n2 / li
-        W[0, i] = u0
-        W[1, i] = u1
-        W[2, i] = u2
-        W[3, i] = b[i, 1] * u2 - b[i, 2] * u1
-        W[4, i] = b[i, 2] * u0 - b[i, 0] * u2
-        W[5, i] = b[i, 0] * u1 - b[i, 1] * u0
+        W[i] = u0
+        W[m + i] = u1
+        W[2 * m + i] = u2
+        W[3 * m + i] = b1 * u2 - b2 * u1
+        W[4 * m + i] = b2 * u0 - b0 * u2
+        W[5 * m + i] = b0 * u1 - b1 * u0
     return ok
 
 
@@ -331,6 +356,7 @@ def lu_solve63(a: Array, x: Array) -> bool:
 @jit
 def partition(
     W: Array,
+    m: int,
     w: Array,
     j1: int,
     j2: int,
@@ -340,28 +366,30 @@ def partition(
     WB: Array,
     rhs: Array,
 ) -> bool:
-    """t_p, N (m, 2) with λ = (t_j1, t_j2) (``polygon.partition_parametrisation``); WB (36,)
-    and rhs (18,) are scratch (W_B (6, 6) and the right-hand sides (6, 3), row-major)."""
+    """t_p (m,), N (2 m,) (row-major (m, 2)) with λ = (t_j1, t_j2)
+    (``polygon.partition_parametrisation``) for W (6 m,) row-major (6, m); WB (36,) and rhs
+    (18,) are scratch (W_B (6, 6) and the right-hand sides (6, 3), row-major). tp and N are
+    written only on success."""
     for r in range(6):
         for c in range(6):
-            WB[6 * r + c] = W[r, basic[c]]
+            WB[6 * r + c] = W[r * m + basic[c]]
         rhs[3 * r] = w[r]
-        rhs[3 * r + 1] = W[r, j1]
-        rhs[3 * r + 2] = W[r, j2]
+        rhs[3 * r + 1] = W[r * m + j1]
+        rhs[3 * r + 2] = W[r * m + j2]
     if not lu_solve63(WB, rhs):
         return False
     for r in range(6):
         if not (abs(rhs[3 * r + 1]) < 1e3 and abs(rhs[3 * r + 2]) < 1e3):
             return False
-    tp[:] = 0.0
-    N[:, :] = 0.0
+    tp[:m] = 0.0
+    N[: 2 * m] = 0.0
     for r in range(6):
         i = basic[r]
         tp[i] = -rhs[3 * r]
-        N[i, 0] = -rhs[3 * r + 1]
-        N[i, 1] = -rhs[3 * r + 2]
-    N[j1, 0] = 1.0
-    N[j2, 1] = 1.0
+        N[2 * i] = -rhs[3 * r + 1]
+        N[2 * i + 1] = -rhs[3 * r + 2]
+    N[2 * j1] = 1.0
+    N[2 * j2 + 1] = 1.0
     return True
 
 
@@ -475,7 +503,8 @@ def polygon_partition(
     fw: Array,
     iw: IntArray,
 ) -> int:
-    """``polygon.polygon_from_partition``: corners into xs, ys, ls; returns their count.
+    """``polygon.polygon_from_partition`` for t_p (m,), N (2 m,) (row-major (m, 2)): corners
+    into xs, ys, ls; returns their count.
     fw (8 m + 5 cap,) and iw (6 m + 4 + 2 cap,) are scratch (cap = xs.shape[0])."""
     m = tp.shape[0]
     scale = 1.0
@@ -498,7 +527,7 @@ def polygon_partition(
             continue
         if i == j2:
             continue
-        n1, n2 = N[i, 0], N[i, 1]
+        n1, n2 = N[2 * i], N[2 * i + 1]
         vmin = min(n1 * x0, n1 * x1) + min(n2 * y0, n2 * y1)
         vmax = max(n1 * x0, n1 * x1) + max(n2 * y0, n2 * y1)
         ch = vmax - (hi[i] - tp[i])
@@ -522,9 +551,9 @@ def polygon_partition(
     for q in range(nc):
         i = idx[q]
         if up[q] == 1:
-            a1[q], a2[q], bb[q], labels[q] = N[i, 0], N[i, 1], hi[i] - tp[i], -i - 1
+            a1[q], a2[q], bb[q], labels[q] = N[2 * i], N[2 * i + 1], hi[i] - tp[i], -i - 1
         else:
-            a1[q], a2[q], bb[q], labels[q] = -N[i, 0], -N[i, 1], -(lo[i] - tp[i]), i
+            a1[q], a2[q], bb[q], labels[q] = -N[2 * i], -N[2 * i + 1], -(lo[i] - tp[i]), i
     box[0], box[1], box[2], box[3] = j2, -j1 - 1, -j2 - 1, j1
     return clip_box(
         x0, x1, y0, y1, box, a1, a2, bb, labels, nc, tol, xs, ys, ls, fw[8 * m :], iw[6 * m + 4 :]
@@ -535,6 +564,7 @@ def polygon_partition(
 @jit
 def stiffness_affine(
     W: Array,
+    m: int,
     ln: Array,
     b: Array,
     kc: Array,
@@ -542,33 +572,30 @@ def stiffness_affine(
     N: Array,
     D: Array,
     use_d: bool,
-    Kg: Array,
+    kg: GravityStiffness,
     K: Array,
     blk: Array,
-    cs: Array,
 ) -> None:
     """K[0] = K_p + K_g + K_a(t_p), K[1] = K_a(N[:, 0]), K[2] = K_a(N[:, 1]) into K (108,),
-    the three (6, 6) row-major one after the other.
+    the three (6, 6) row-major one after the other, for W (6 m,) row-major (6, m), t_p (m,),
+    N (2 m,) row-major (m, 2) and K_g's entries kg.
 
-    use_d False: model I closed form (:func:`stiffness_point`), b = R b_i; use_d True:
-    K_a(c)[:, j] = −Σ_i D[j, :, i] c_i (D (6·6·m,) the row-major (6, 6, m) ∂W/∂X_j, any
-    model). blk (POINT_SCRATCH,) and cs (3,) are scratch. Flat indices: the same sums in the same
-    order as nested (3, 6, 6) loops, fewer address computations."""
-    m = W.shape[1]
-    K[:] = 0.0
+    use_d False: model I closed form (:func:`stiffness_point`), b = R b_i (3 m,) row-major
+    (m, 3); use_d True: K_a(c)[:, j] = −Σ_i D[j, :, i] c_i (D (6·6·m,) the row-major (6, 6, m)
+    ∂W/∂X_j, any model). blk (POINT_SCRATCH,) is scratch. Flat indices: the same sums in the
+    same order as nested (3, 6, 6) loops, fewer address computations."""
+    K[:108] = 0.0
     if not use_d:
-        stiffness_point(W, ln, b, kc, tp, N, Kg, K, blk)
+        stiffness_point(W, m, ln, b, kc, tp, N, kg, K, blk)
         return
     # K_p = Σ_i k_i w_i w_iᵀ, cable by cable into all 36 entries at once (each entry's sum in
     # cable order, as a loop per entry would add it), then + K_g
     for i in range(m):
         for r in range(6):
-            kr = kc[i] * W[r, i]
+            kr = kc[i] * W[r * m + i]
             for c in range(6):
-                K[6 * r + c] += kr * W[c, i]
-    for r in range(6):
-        for c in range(6):
-            K[6 * r + c] += Kg[r, c]
+                K[6 * r + c] += kr * W[c * m + i]
+    add_gravity(K, kg)
     # K_a(c)[:, j] = −Σ_i D[j, :, i] c_i
     for j in range(6):
         for r in range(6):
@@ -579,11 +606,21 @@ def stiffness_affine(
             for i in range(m):
                 dv = D[base + i]
                 s0 += dv * tp[i]
-                s1 += dv * N[i, 0]
-                s2 += dv * N[i, 1]
+                s1 += dv * N[2 * i]
+                s2 += dv * N[2 * i + 1]
             K[6 * r + j] -= s0
             K[36 + 6 * r + j] -= s1
             K[72 + 6 * r + j] -= s2
+
+
+@jit
+def add_gravity(K: Array, kg: GravityStiffness) -> None:
+    """K[:36] += K_g from its entries kg (its other entries are 0: adding them would leave
+    every sum as it is)."""
+    K[21] += kg[0]
+    K[23] += kg[1]
+    K[28] += kg[2]
+    K[29] += kg[3]
 
 
 #: scratch of :func:`stiffness_point`: a cable's products (42,), then their sums (3, 42)
@@ -593,12 +630,13 @@ POINT_SCRATCH = 4 * 42
 @jit
 def stiffness_point(
     W: Array,
+    m: int,
     ln: Array,
     b: Array,
     kc: Array,
     tp: Array,
     N: Array,
-    Kg: Array,
+    kg: GravityStiffness,
     K: Array,
     sw: Array,
 ) -> None:
@@ -613,13 +651,14 @@ def stiffness_point(
     symmetric matrix; α_i = −c_i / l_i, plus k_i for K[0], which holds K_p), Σ c_i / l_i
     times 1, b_i, |b_i|², b_i b_iᵀ (6), and Σ c_i times u_i·b_i, b_i u_iᵀ (9). A cable's 42
     products are formed once, then added with its three weights (contiguous loops the
-    compiler vectorises). sw (POINT_SCRATCH,) is scratch."""
-    m = W.shape[1]
+    compiler vectorises). W (6 m,), b (3 m,) and N (2 m,) row-major as
+    :func:`stiffness_affine`; sw (POINT_SCRATCH,) is scratch."""
     E = sw[0:42]
     acc = sw[42:168]
     acc[:] = 0.0
     for i in range(m):
-        w0, w1, w2, w3, w4, w5 = W[0, i], W[1, i], W[2, i], W[3, i], W[4, i], W[5, i]
+        w0, w1, w2 = W[i], W[m + i], W[2 * m + i]
+        w3, w4, w5 = W[3 * m + i], W[4 * m + i], W[5 * m + i]
         # w_r w_c, r ≤ c, row by row
         E[0], E[1], E[2], E[3], E[4], E[5] = w0 * w0, w0 * w1, w0 * w2, w0 * w3, w0 * w4, w0 * w5
         E[6], E[7], E[8], E[9], E[10] = w1 * w1, w1 * w2, w1 * w3, w1 * w4, w1 * w5
@@ -627,7 +666,7 @@ def stiffness_point(
         E[15], E[16], E[17] = w3 * w3, w3 * w4, w3 * w5
         E[18], E[19], E[20] = w4 * w4, w4 * w5, w5 * w5
         il = 1.0 / ln[i]
-        bx, by, bz = b[i, 0], b[i, 1], b[i, 2]
+        bx, by, bz = b[3 * i], b[3 * i + 1], b[3 * i + 2]
         E[21], E[22], E[23], E[24] = il, bx * il, by * il, bz * il
         E[25] = (bx * bx + by * by + bz * bz) * il
         E[26], E[27], E[28] = bx * bx * il, bx * by * il, bx * bz * il
@@ -636,7 +675,7 @@ def stiffness_point(
         E[33], E[34], E[35] = bx * w0, bx * w1, bx * w2
         E[36], E[37], E[38] = by * w0, by * w1, by * w2
         E[39], E[40], E[41] = bz * w0, bz * w1, bz * w2
-        c0, c1, c2 = tp[i], N[i, 0], N[i, 1]
+        c0, c1, c2 = tp[i], N[2 * i], N[2 * i + 1]
         a0, a1, a2 = kc[i] - c0 * il, -c1 * il, -c2 * il
         for t in range(21):
             e = E[t]
@@ -648,9 +687,7 @@ def stiffness_point(
             acc[t] += c0 * e
             acc[42 + t] += c1 * e
             acc[84 + t] += c2 * e
-    for r in range(6):
-        for c in range(6):
-            K[6 * r + c] += Kg[r, c]
+    add_gravity(K, kg)
     for q in range(3):
         kq, o = 36 * q, 42 * q
         t = 0
@@ -950,14 +987,14 @@ def best_stable(K: Array, xs: Array, ys: Array, f: Array, n: int, S: Array) -> t
 # --- one pose -------------------------------------------------------------------------------
 @jit
 def write_geometry(W: Array, ln: Array, w: Array, out: Array) -> OutputLayout:
-    """The wrench w (6,), W (6, m) and the lengths (m,) into the output record (every code
-    reports them); returns the record's layout."""
-    m = W.shape[1]
+    """The wrench w (6,), W (6 m,) row-major (6, m) and the lengths (m,) into the output
+    record (every code reports them); returns the record's layout."""
+    m = ln.shape[0]
     lay = output_layout(m)
     for r in range(6):
         out[lay.wrench + r] = w[r]
-        for i in range(m):
-            out[lay.W + r * m + i] = W[r, i]
+    for k in range(6 * m):
+        out[lay.W + k] = W[k]
     for i in range(m):
         out[lay.lengths + i] = ln[i]
     return lay
@@ -967,7 +1004,7 @@ def write_geometry(W: Array, ln: Array, w: Array, out: Array) -> OutputLayout:
 def core_scratch(m: int) -> tuple[int, int]:
     """(float, int) scratch sizes of :func:`core_into` for m cables."""
     nv = 2 * m + 4
-    return 12 * m + 7 * nv + 207 + POINT_SCRATCH + (nv + 1) + LANE_SCRATCH, 6 * m + 3 * nv + 10
+    return 9 * m + 8 * nv + 97 + POINT_SCRATCH + LANE_SCRATCH, 6 * m + 3 * nv + 10
 
 
 @jit
@@ -996,17 +1033,28 @@ def core(
     fixed: int,
     out: Array,
 ) -> int:
-    """:func:`core_into` with its scratch allocated here."""
-    nf, ni = core_scratch(W.shape[1])
+    """:func:`core_into` for W (6, m), b (m, 3) and K_g (6, 6) (its gravity entries, the
+    only ones :func:`gravity_stiffness` sets), the geometry written into the record and the
+    scratch allocated here."""
+    m = W.shape[1]
+    Wf = np.empty(6 * m)
+    bf = np.empty(3 * m)
+    for i in range(m):
+        for r in range(6):
+            Wf[r * m + i] = W[r, i]
+        for c in range(3):
+            bf[3 * i + c] = b[i, c]
+    lay = write_geometry(Wf, ln, w, out)
+    nf, ni = core_scratch(m)
     return core_into(
-        W,
-        ln,
-        b,
-        w,
+        out[lay.W : lay.W + 6 * m],
+        out[lay.lengths : lay.lengths + m],
+        bf,
+        out[lay.wrench : lay.wrench + 6],
         kc,
         D,
         use_d,
-        Kg,
+        (Kg[3, 3], Kg[3, 5], Kg[4, 4], Kg[4, 5]),
         robot,
         bounds,
         probe_d,
@@ -1028,7 +1076,7 @@ def core_into(
     kc: Array,
     D: Array,
     use_d: bool,
-    Kg: Array,
+    kg: GravityStiffness,
     robot: Array,
     bounds: Array,
     probe_d: Array,
@@ -1039,51 +1087,44 @@ def core_into(
     fw: Array,
     iw: IntArray,
 ) -> int:
-    """Polygon + selection for a given W (6, m), lengths, b = R b_i (m, 3), w (6,), cable
-    stiffness kc (m,), ∂W/∂X D (6, 6, m) if use_d, K_g (6, 6); fills the output record and
-    returns the code. fw and iw (:func:`core_scratch`) are the scratch of every step: one
-    allocation per cycle instead of one per temporary."""
-    m = W.shape[1]
-    lay = write_geometry(W, ln, w, out)
+    """Polygon + selection for a given W (6 m,) row-major (6, m), lengths (m,), b = R b_i
+    (3 m,) row-major (m, 3), w (6,), cable stiffness kc (m,), ∂W/∂X D (6·6·m,) if use_d and
+    K_g's entries kg; W, the lengths and w are already in the output record (they may be
+    its slots). Fills the rest of the record and returns the code. t_p, N and K(λ)'s
+    coefficients are formed in the record; fw and iw (:func:`core_scratch`) are the scratch
+    of every other step: one allocation per cycle instead of one per temporary."""
+    m = ln.shape[0]
+    lay = output_layout(m)
     lo, hi = bounds[0], bounds[1]
     probe, d = probe_d[0], probe_d[1]
     j1, j2 = int(robot[R_J1]), int(robot[R_J2])
     nvmax = 2 * m + 4
-    tp = fw[0:m]
-    N = fw[m : 3 * m].reshape((m, 2))
-    WB = fw[3 * m : 3 * m + 36]  # W_B (6, 6) row-major
-    rhs = fw[3 * m + 36 : 3 * m + 54]  # (6, 3) row-major
-    o = 3 * m + 54
+    tp = out[lay.particular : lay.particular + m]
+    N = out[lay.null_basis : lay.null_basis + 2 * m]  # (m, 2) row-major
+    Kf = out[lay.stiffness : lay.stiffness + 108]  # K[0], K[1], K[2] (6, 6) row-major
+    WB = fw[0:36]  # W_B (6, 6) row-major
+    rhs = fw[36:54]  # (6, 3) row-major
+    A = fw[54:90]  # scratch of every displacement / stability test (6, 6) flat
+    x = fw[90:96]
+    o = 96
     xs = fw[o : o + nvmax]
     ys = fw[o + nvmax : o + 2 * nvmax]
-    o += 2 * nvmax
-    # K(λ)'s three (6, 6) coefficients, flat, formed in the record (fw[o:o + 108]: unused)
-    Kf = out[lay.stiffness : lay.stiffness + 108]
-    A = fw[o + 108 : o + 144]  # scratch of every displacement / stability test (6, 6) flat
-    x = fw[o + 144 : o + 150]
-    blk = fw[o + 150 : o + 150 + POINT_SCRATCH]
-    cs = fw[o + 150 + POINT_SCRATCH : o + 153 + POINT_SCRATCH]
-    t = fw[o + 153 + POINT_SCRATCH : o + 153 + POINT_SCRATCH + m]
-    o += 153 + POINT_SCRATCH + m
-    fw_poly = fw[o : o + 8 * m + 5 * nvmax]
-    o += 8 * m + 5 * nvmax
-    sys_f = fw[o : o + nvmax + 1]  # displacements at the corners and the barycenter
-    lanes = fw[o + nvmax + 1 : o + nvmax + 1 + LANE_SCRATCH]  # solve_lanes' scratch
+    sys_f = fw[o + 2 * nvmax : o + 3 * nvmax + 1]  # displacements at the corners and BM
+    o += 3 * nvmax + 1
+    t = fw[o : o + m]
+    blk = fw[o + m : o + m + POINT_SCRATCH]
+    o += m + POINT_SCRATCH
+    lanes = fw[o : o + LANE_SCRATCH]  # solve_lanes' scratch
+    fw_poly = fw[o + LANE_SCRATCH : o + LANE_SCRATCH + 8 * m + 5 * nvmax]
     basic = iw[0:6]
     ls = iw[6 : 6 + nvmax]
     iw_poly = iw[6 + nvmax :]
     for r in range(6):
         basic[r] = int(robot[R_BASIC + r])
-    rl = robot_layout(m)
-    torque = robot[rl.torque : rl.torque + m]
     out[O_VERDICT] = -1.0
-    if not partition(W, w, j1, j2, basic, tp, N, WB, rhs):
+    if not partition(W, m, w, j1, j2, basic, tp, N, WB, rhs):
         out[O_CODE] = FALLBACK
         return FALLBACK
-    for i in range(m):
-        out[lay.particular + i] = tp[i]
-        out[lay.null_basis + 2 * i] = N[i, 0]
-        out[lay.null_basis + 2 * i + 1] = N[i, 1]
     nv = polygon_partition(tp, N, lo, hi, j1, j2, xs, ys, ls, fw_poly, iw_poly)
     out[O_NV] = nv
     kind = KIND_EMPTY
@@ -1102,13 +1143,14 @@ def core_into(
             out[lay.vertices + 2 * k + 1] = ys[k]
             out[lay.active + 2 * k] = ls[k - 1] if k > 0 else ls[nv - 1]
             out[lay.active + 2 * k + 1] = ls[k]
+            vt = lay.vertex_tensions + k * m
             for i in range(m):
-                out[lay.vertex_tensions + k * m + i] = tp[i] + N[i, 0] * xs[k] + N[i, 1] * ys[k]
+                out[vt + i] = tp[i] + N[2 * i] * xs[k] + N[2 * i + 1] * ys[k]
         for i in range(m):
-            out[lay.barycenter_tensions + i] = tp[i] + N[i, 0] * bx + N[i, 1] * by
+            out[lay.barycenter_tensions + i] = tp[i] + N[2 * i] * bx + N[2 * i + 1] * by
         l1, l2 = bx, by
         if mode != MODE_BM:
-            stiffness_affine(W, ln, b, kc, tp, N, D, use_d, Kg, Kf, blk, cs)  # in the record
+            stiffness_affine(W, m, ln, b, kc, tp, N, D, use_d, kg, Kf, blk)
             # best stable corner (``sotda.best_stable``); none stable: best of all, UNSTABLE
             displacements(Kf, xs, ys, nv, bx, by, probe, d, lanes, sys_f)
             for k in range(nv):
@@ -1141,12 +1183,14 @@ def core_into(
         out[lay.lam] = l1
         out[lay.lam + 1] = l2
         for i in range(m):
-            t[i] = tp[i] + N[i, 0] * l1 + N[i, 1] * l2
+            t[i] = tp[i] + N[2 * i] * l1 + N[2 * i + 1] * l2
     out[O_CODE] = code
     out[O_KIND] = kind
     # finish(): residual, scale, margins, torques, verdict; an applicable answer (feasible /
     # degenerate) is then clamped into [t_min, t_max] (``verdict.clamp_applicable``) and its
     # residual and margins are those of the clamped tensions
+    rl = robot_layout(m)
+    torque = robot[rl.torque : rl.torque + m]
     hmax = 0.0
     for i in range(m):
         hmax = max(hmax, hi[i])
@@ -1186,8 +1230,9 @@ def finish_fields(
     lay: OutputLayout,
     out: Array,
 ) -> None:
-    """``finish.finish``'s numbers for t (m,): tensions, torques, ‖W t + w‖∞, the scale
-    1 + ‖w‖∞ + ‖W‖∞ ‖t‖∞ and the bound margins, written into the output record."""
+    """``finish.finish``'s numbers for t (m,) and W (6 m,) row-major (6, m): tensions,
+    torques, ‖W t + w‖∞, the scale 1 + ‖w‖∞ + ‖W‖∞ ‖t‖∞ and the bound margins, written into
+    the output record."""
     res = 0.0
     wmax = 0.0
     tmax = 0.0
@@ -1196,8 +1241,8 @@ def finish_fields(
         acc = w[r]
         rs = 0.0
         for i in range(m):
-            acc += W[r, i] * t[i]
-            rs += abs(W[r, i])
+            acc += W[r * m + i] * t[i]
+            rs += abs(W[r * m + i])
         res = max(res, abs(acc))
         wmax = max(wmax, abs(w[r]))
         rowmax = max(rowmax, rs)
@@ -1216,9 +1261,9 @@ def finish_fields(
 
 
 @jit
-def singular(W: Array, ln: Array, w: Array, out: Array) -> int:
-    """Report SINGULAR (a cable of ~zero length): W (short columns 0), lengths and w only."""
-    write_geometry(W, ln, w, out)
+def singular(out: Array) -> int:
+    """Report SINGULAR (a cable of ~zero length) in a record already holding W (short
+    columns 0), the lengths and w."""
     out[O_CODE] = SINGULAR
     out[O_VERDICT] = -1.0
     out[O_NV] = 0
@@ -1227,36 +1272,37 @@ def singular(W: Array, ln: Array, w: Array, out: Array) -> int:
 
 
 @jit
-def gravity_stiffness(R: Array, mcom: Array, g: float, Kg: Array) -> None:
-    """K_g (6, 6) into Kg: lower-right −[g]x [MS]x with MS = R (m s_p), g = (0, 0, −g)."""
-    Kg[:, :] = 0.0
-    ms0 = R[0, 0] * mcom[0] + R[0, 1] * mcom[1] + R[0, 2] * mcom[2]
-    ms1 = R[1, 0] * mcom[0] + R[1, 1] * mcom[1] + R[1, 2] * mcom[2]
-    ms2 = R[2, 0] * mcom[0] + R[2, 1] * mcom[1] + R[2, 2] * mcom[2]
+def gravity_stiffness(r: Rotation, robot: Array, mcom: int, g: float) -> GravityStiffness:
+    """K_g = −[g]x [MS]x (6, 6) with MS = R (m s_p) (m s_p at offset mcom of the robot
+    record), g = (0, 0, −g): its entries (3, 3), (3, 5), (4, 4), (4, 5), the others 0."""
+    c0, c1, c2 = robot[mcom], robot[mcom + 1], robot[mcom + 2]
+    ms0 = r[0] * c0 + r[1] * c1 + r[2] * c2
+    ms1 = r[3] * c0 + r[4] * c1 + r[5] * c2
+    ms2 = r[6] * c0 + r[7] * c1 + r[8] * c2
     # −[g]x [MS]x with g = (0, 0, −g): [g]x = [[0, g, 0], [−g, 0, 0], [0, 0, 0]]
-    Kg[3, 3] = -g * ms2
-    Kg[3, 5] = g * ms0
-    Kg[4, 4] = -g * ms2
-    Kg[4, 5] = g * ms1
+    return -g * ms2, g * ms0, -g * ms2, g * ms1
 
 
 @jit
 def total_wrench(
-    request: Array, R: Array, gravity: int, robot: Array, mcom: Array, w: Array
+    request: Array, r: Rotation, gravity: int, robot: Array, mcom: int, w: Array
 ) -> None:
     """w (6,) = wrench − controller force (the request's parts, 0 when absent), plus the
-    gravity wrench w_g = [0, 0, −m g, (R m s_p) × (0, 0, −g)] if gravity."""
+    gravity wrench w_g = [0, 0, −m g, (R m s_p) × (0, 0, −g)] if gravity (m s_p at offset
+    mcom of the robot record)."""
     n = request.shape[0]
-    w[:] = 0.0
-    for r in range(6):
+    for q in range(6):
+        w[q] = 0.0
+    for q in range(6):
         if n > IN_WRENCH:
-            w[r] = request[IN_WRENCH + r]
+            w[q] = request[IN_WRENCH + q]
         if n > IN_CONTROLLER:
-            w[r] = w[r] - request[IN_CONTROLLER + r]
+            w[q] = w[q] - request[IN_CONTROLLER + q]
     if gravity != 0:
         g = robot[R_GRAVITY]
-        ms0 = R[0, 0] * mcom[0] + R[0, 1] * mcom[1] + R[0, 2] * mcom[2]
-        ms1 = R[1, 0] * mcom[0] + R[1, 1] * mcom[1] + R[1, 2] * mcom[2]
+        c0, c1, c2 = robot[mcom], robot[mcom + 1], robot[mcom + 2]
+        ms0 = r[0] * c0 + r[1] * c1 + r[2] * c2
+        ms1 = r[3] * c0 + r[4] * c1 + r[5] * c2
         w[2] += -robot[R_WEIGHT]
         w[3] += -g * ms1
         w[4] += g * ms0
@@ -1264,24 +1310,16 @@ def total_wrench(
 
 @jit
 def cycle_stiffness(
-    ln: Array,
-    ES: Array,
-    dead: Array,
-    R: Array,
-    mcom: Array,
-    g: float,
-    mode: int,
-    kc: Array,
-    Kg: Array,
-) -> None:
-    """k_i = E S / (l_i + dead length) (m,) into kc, K_g (6, 6) into Kg (SO modes; the
-    barycenter needs neither, they are left unset)."""
+    ln: Array, robot: Array, rl: RobotLayout, r: Rotation, mode: int, kc: Array
+) -> GravityStiffness:
+    """k_i = E S / (l_i + dead length) (m,) into kc and K_g's entries (SO modes; the
+    barycenter needs neither: kc is left unset, K_g 0)."""
     if mode == MODE_BM:  # the barycenter needs no stiffness
-        return
+        return 0.0, 0.0, 0.0, 0.0
     m = ln.shape[0]
     for i in range(m):
-        kc[i] = ES[i] / (ln[i] + dead[i])
-    gravity_stiffness(R, mcom, g, Kg)
+        kc[i] = robot[rl.stiffness + i] / (ln[i] + robot[rl.dead_lengths + i])
+    return gravity_stiffness(r, robot, rl.mass_com, robot[R_GRAVITY])
 
 
 @jit
@@ -1299,28 +1337,26 @@ def point_cycle(
     iw: IntArray,
 ) -> int:
     """Model I cycle from the pose (request unchecked): W, polygon, BM / SO corners / IS.
-    fw and iw (:func:`cycle_scratch`) hold every temporary of the cycle."""
+    W, the lengths and w are formed in the output record; fw and iw (:func:`cycle_scratch`)
+    hold every other temporary of the cycle."""
     pose = request[IN_POSE : IN_POSE + 6]
-    _, A, Bp, ES, dead, mcom = robot_arrays(robot)
-    m = A.shape[0]
+    m = int(robot[R_M])
+    rl = robot_layout(m)
+    lay = output_layout(m)
     nf, _ = core_scratch(m)
-    W = fw[nf : nf + 6 * m].reshape((6, m))
-    o = nf + 6 * m
-    ln = fw[o : o + m]
-    b = fw[o + m : o + 4 * m].reshape((m, 3))
-    kc = fw[o + 4 * m : o + 5 * m]
-    o += 5 * m
-    R = fw[o : o + 9].reshape((3, 3))
-    w = fw[o + 9 : o + 15]
-    Kg = fw[o + 15 : o + 51].reshape((6, 6))
-    rotation_into(pose[3], pose[4], pose[5], R)
-    ok = wrench_point_into(pose, A, Bp, R, W, ln, b)
-    total_wrench(request, R, gravity, robot, mcom, w)
+    W = out[lay.W : lay.W + 6 * m]  # (6, m) row-major
+    ln = out[lay.lengths : lay.lengths + m]
+    w = out[lay.wrench : lay.wrench + 6]
+    b = fw[nf : nf + 3 * m]  # R b_i (m, 3) row-major
+    kc = fw[nf + 3 * m : nf + 4 * m]
+    r = _rotation9(pose[3], pose[4], pose[5])
+    ok = point_columns(robot, rl.exit_points, rl.anchors, m, pose, r, W, ln, b)
+    total_wrench(request, r, gravity, robot, rl.mass_com, w)
     if not ok:
-        return singular(W, ln, w, out)
-    cycle_stiffness(ln, ES, dead, R, mcom, robot[R_GRAVITY], mode, kc, Kg)
+        return singular(out)
+    kg = cycle_stiffness(ln, robot, rl, r, mode, kc)
     return core_into(
-        W, ln, b, w, kc, w, False, Kg, robot, bounds, probe_d, mode, nu, fixed, out, fw[:nf], iw
+        W, ln, b, w, kc, w, False, kg, robot, bounds, probe_d, mode, nu, fixed, out, fw[:nf], iw
     )
 
 
@@ -1633,17 +1669,18 @@ def pulley_cycle(
     """Model II cycle from the pose (request unchecked). For SO modes ∂W/∂X_j analytically
     (:func:`pulley_derivatives`); FALLBACK (the reference path decides) if an anchor is on a
     swivel axis or at its sheave."""
-    rl, A, Bp, ES, dead, mcom = robot_arrays(robot)
+    rl, A, Bp = robot_arrays(robot)
     m = A.shape[0]
     axis = robot[rl.pulley_axis : rl.pulley_axis + 3 * m].reshape((m, 3))
     radius = robot[rl.pulley_radius : rl.pulley_radius + m]
     pose = request[IN_POSE : IN_POSE + 6]
     nf, _ = core_scratch(m)
     o = nf  # fw: core_into's scratch, then this cycle's (the last 3 m: unused)
-    W = fw[o : o + 6 * m].reshape((6, m))
+    Wf = fw[o : o + 6 * m]  # W (6, m) row-major
+    W = Wf.reshape((6, m))
     # fw[o + 6 m:o + 18 m]: unused
     D = fw[o + 18 * m : o + 54 * m]  # ∂W/∂X_j: (6, 6, m) row-major
-    b0 = fw[o + 54 * m : o + 57 * m].reshape((m, 3))
+    P = fw[o + 54 * m : o + 57 * m].reshape((m, 3))  # R b_i, for W and its derivatives
     ln = fw[o + 57 * m : o + 58 * m]
     # fw[o + 58 m:o + 59 m]: unused
     kc = fw[o + 59 * m : o + 60 * m]
@@ -1651,11 +1688,13 @@ def pulley_cycle(
     R = fw[o : o + 9].reshape((3, 3))
     # fw[o + 9:o + 18]: unused
     w = fw[o + 18 : o + 24]
-    Kg = fw[o + 24 : o + 60].reshape((6, 6))
-    rotation_into(pose[3], pose[4], pose[5], R)
-    total_wrench(request, R, gravity, robot, mcom, w)
+    # fw[o + 24:o + 60]: unused
+    r = _rotation9(pose[3], pose[4], pose[5])
+    R[0, 0], R[0, 1], R[0, 2] = r[0], r[1], r[2]
+    R[1, 0], R[1, 1], R[1, 2] = r[3], r[4], r[5]
+    R[2, 0], R[2, 1], R[2, 2] = r[6], r[7], r[8]
+    total_wrench(request, r, gravity, robot, rl.mass_com, w)
     ext = exit_extent(A)
-    P = b0  # R b_i, for W and its derivatives (b0 is zeroed after)
     rotate_anchors(R, Bp, P)
     x0, y0, z0 = pose[0], pose[1], pose[2]
     if not pulley_columns(x0, y0, z0, P, A, axis, radius, ext, W, ln, True):
@@ -1663,10 +1702,11 @@ def pulley_cycle(
         return FALLBACK
     if mode != MODE_BM:
         pulley_derivatives(x0, y0, z0, P, A, axis, radius, D)
-    b0[:, :] = 0.0
-    cycle_stiffness(ln, ES, dead, R, mcom, robot[R_GRAVITY], mode, kc, Kg)
+    kg = cycle_stiffness(ln, robot, rl, r, mode, kc)
+    write_geometry(Wf, ln, w, out)
+    Pf = fw[nf + 54 * m : nf + 57 * m]  # b = R b_i: read by model I's K(λ) only (here D)
     return core_into(
-        W, ln, b0, w, kc, D, True, Kg, robot, bounds, probe_d, mode, nu, fixed, out, fw[:nf], iw
+        Wf, ln, Pf, w, kc, D, True, kg, robot, bounds, probe_d, mode, nu, fixed, out, fw[:nf], iw
     )
 
 
