@@ -418,13 +418,10 @@ def clip_box(
     cap = xs.shape[0]
     if x0 > x1 + tol or y0 > y1 + tol:
         return 0
-    cx = fw[0:cap]
-    cy = fw[cap : 2 * cap]
-    nx = fw[2 * cap : 3 * cap]
-    ny = fw[3 * cap : 4 * cap]
+    # two corner lists, each clip writes the other (fw[4 cap:5 cap]: the signed distances)
+    cx, cy, cl = fw[0:cap], fw[cap : 2 * cap], iw[0:cap]
+    nx, ny, nl = fw[2 * cap : 3 * cap], fw[3 * cap : 4 * cap], iw[cap : 2 * cap]
     s = fw[4 * cap : 5 * cap]
-    cl = iw[0:cap]
-    nl = iw[cap : 2 * cap]
     cx[0], cx[1], cx[2], cx[3] = x0, x1, x1, x0
     cy[0], cy[1], cy[2], cy[3] = y0, y0, y1, y1
     for q in range(4):
@@ -436,40 +433,42 @@ def clip_box(
         c1, c2, cb, lab = a1[h], a2[h], bb[h], labels[h]
         smax = -math.inf
         for q in range(n):
-            s[q] = c1 * cx[q] + c2 * cy[q] - cb
-            if s[q] > smax:
-                smax = s[q]
+            sq = c1 * cx[q] + c2 * cy[q] - cb
+            s[q] = sq
+            smax = sq if sq > smax else smax
         if smax <= tol:
             continue
         k = 0
+        # edge (q, q + 1 mod n): the current corner carried over from the previous edge
+        x, y, sc = cx[0], cy[0], s[0]
         for q in range(n):
+            lk = cl[q]
             qn = q + 1 if q + 1 < n else 0
-            x, y, lk, sc = cx[q], cy[q], cl[q], s[q]
             xn, yn, sn = cx[qn], cy[qn], s[qn]
             if sc <= tol:
                 nx[k] = x
                 ny[k] = y
-                k += 1
                 if sn > tol:
                     if sc < 0.0:
                         tau = sc / (sc - sn)
-                        nl[k - 1] = lk
+                        nl[k] = lk
+                        k += 1
                         nx[k] = x + tau * (xn - x)
                         ny[k] = y + tau * (yn - y)
-                        k += 1
-                    nl[k - 1] = lab
+                    nl[k] = lab
                 else:
-                    nl[k - 1] = lk
+                    nl[k] = lk
+                k += 1
             elif sn < 0.0:
                 tau = sc / (sc - sn)
                 nx[k] = x + tau * (xn - x)
                 ny[k] = y + tau * (yn - y)
                 nl[k] = lk
                 k += 1
-        for q in range(k):
-            cx[q] = nx[q]
-            cy[q] = ny[q]
-            cl[q] = nl[q]
+            x, y, sc = xn, yn, sn
+        cx, nx = nx, cx
+        cy, ny = ny, cy
+        cl, nl = nl, cl
         n = k
     # merge consecutive duplicates (``polygon._dedupe``)
     if n <= 1:
@@ -517,15 +516,12 @@ def polygon_partition(
     a1 = fw[2 * m : 4 * m]
     a2 = fw[4 * m : 6 * m]
     bb = fw[6 * m : 8 * m]
-    idx = iw[0 : 2 * m]
-    up = iw[2 * m : 4 * m]
+    code = iw[0 : 2 * m]  # the half-plane: 2 i + 1 for cable i's upper bound, 2 i its lower
     labels = iw[4 * m : 6 * m]
     box = iw[6 * m : 6 * m + 4]
     nc = 0
     for i in range(m):
-        if i == j1:
-            continue
-        if i == j2:
+        if i == j1 or i == j2:  # noqa: SIM109 (two int compares, compiled)
             continue
         n1, n2 = N[2 * i], N[2 * i + 1]
         vmin = min(n1 * x0, n1 * x1) + min(n2 * y0, n2 * y1)
@@ -533,24 +529,23 @@ def polygon_partition(
         ch = vmax - (hi[i] - tp[i])
         cl = (lo[i] - tp[i]) - vmin
         if ch > tol:
-            cut[nc], idx[nc], up[nc] = ch, i, 1
+            cut[nc], code[nc] = ch, 2 * i + 1
             nc += 1
         if cl > tol:
-            cut[nc], idx[nc], up[nc] = cl, i, 0
+            cut[nc], code[nc] = cl, 2 * i
             nc += 1
-    # sort descending by (cut, index, upper) like sorted(reverse=True) of the tuples
+    # sort descending by (cut, index, upper) like sorted(reverse=True) of the tuples; (index,
+    # upper) compare as their code
     for a in range(1, nc):
-        kc, ki, ku = cut[a], idx[a], up[a]
+        kc, kk = cut[a], code[a]
         b = a - 1
-        while b >= 0 and (
-            cut[b] < kc or (cut[b] == kc and (idx[b] < ki or (idx[b] == ki and up[b] < ku)))
-        ):
-            cut[b + 1], idx[b + 1], up[b + 1] = cut[b], idx[b], up[b]
+        while b >= 0 and (cut[b] < kc or (cut[b] == kc and code[b] < kk)):
+            cut[b + 1], code[b + 1] = cut[b], code[b]
             b -= 1
-        cut[b + 1], idx[b + 1], up[b + 1] = kc, ki, ku
+        cut[b + 1], code[b + 1] = kc, kk
     for q in range(nc):
-        i = idx[q]
-        if up[q] == 1:
+        i = code[q] >> 1
+        if code[q] & 1:
             a1[q], a2[q], bb[q], labels[q] = N[2 * i], N[2 * i + 1], hi[i] - tp[i], -i - 1
         else:
             a1[q], a2[q], bb[q], labels[q] = -N[2 * i], -N[2 * i + 1], -(lo[i] - tp[i]), i
@@ -732,8 +727,11 @@ def stiffness_point(
 @jit
 def lu_solve6(a: Array, x: Array) -> bool:
     """:func:`lu_solve` for one 6×6 system stored flat: a (36,) row-major overwritten by its
-    LU, x (6,) by the solution; False if singular. The same operations in the same order
-    (so the same bits), at a size the compiler unrolls."""
+    LU (the diagonal by the pivots' reciprocals), x (6,) by the solution; False if singular.
+    The row order of :func:`lu_solve`, at a size the compiler unrolls; each pivot's
+    reciprocal is formed once and multiplied (one division per column instead of one per
+    row: the divisions are the chain's slowest steps), so the last bits may differ from
+    :func:`lu_solve`'s."""
     for c in range(6):
         p = c
         big = abs(a[7 * c])
@@ -752,9 +750,10 @@ def lu_solve6(a: Array, x: Array) -> bool:
             tmp = x[c]
             x[c] = x[p]
             x[p] = tmp
-        piv = a[7 * c]
+        ip = 1.0 / a[7 * c]
+        a[7 * c] = ip
         for r in range(c + 1, 6):
-            f = a[6 * r + c] / piv
+            f = a[6 * r + c] * ip
             if f != 0.0:
                 for j in range(c + 1, 6):
                     a[6 * r + j] -= f * a[6 * c + j]
@@ -763,7 +762,7 @@ def lu_solve6(a: Array, x: Array) -> bool:
         s = x[c]
         for q in range(c + 1, 6):
             s -= a[6 * c + q] * x[q]
-        x[c] = s / a[7 * c]
+        x[c] = s * a[7 * c]
     return True
 
 
@@ -800,10 +799,13 @@ def lane_eliminate(a: Array, c: int) -> None:
     four systems and right-hand sides less their multiple of row c, and a lane's flag set
     where lu_solve6 would do otherwise (swap rows: an entry below the pivot larger in
     magnitude; fail: a pivot 0 or not finite; skip a row: a zero multiplier). Inlined with c
-    a constant: straight-line code with constant indices."""
+    a constant: straight-line code with constant indices. The pivots are replaced by their
+    reciprocals (:func:`lu_solve6`'s)."""
     cc = 28 * c
     p0, p1, p2, p3 = a[cc], a[cc + 1], a[cc + 2], a[cc + 3]
     v0, v1, v2, v3 = abs(p0), abs(p1), abs(p2), abs(p3)
+    i0, i1, i2, i3 = 1.0 / p0, 1.0 / p1, 1.0 / p2, 1.0 / p3
+    a[cc], a[cc + 1], a[cc + 2], a[cc + 3] = i0, i1, i2, i3
     f0 = not (v0 > 0.0 and v0 < math.inf)
     f1 = not (v1 > 0.0 and v1 < math.inf)
     f2 = not (v2 > 0.0 and v2 < math.inf)
@@ -814,7 +816,7 @@ def lane_eliminate(a: Array, c: int) -> None:
         f1 |= abs(a[rc + 1]) > v1
         f2 |= abs(a[rc + 2]) > v2
         f3 |= abs(a[rc + 3]) > v3
-        g0, g1, g2, g3 = a[rc] / p0, a[rc + 1] / p1, a[rc + 2] / p2, a[rc + 3] / p3
+        g0, g1, g2, g3 = a[rc] * i0, a[rc + 1] * i1, a[rc + 2] * i2, a[rc + 3] * i3
         f0 |= g0 == 0.0
         f1 |= g1 == 0.0
         f2 |= g2 == 0.0
@@ -839,8 +841,8 @@ def lane_eliminate(a: Array, c: int) -> None:
 @jit_inline
 def lane_back(a: Array, c: int) -> None:
     """Back substitution step c of :func:`solve_lanes` (c a constant, as
-    :func:`lane_eliminate`): x_c = (y_c − Σ_{j>c} u_cj x_j) / u_cc in each of the four
-    lanes."""
+    :func:`lane_eliminate`): x_c = (y_c − Σ_{j>c} u_cj x_j) (1 / u_cc) in each of the four
+    lanes (the pivot's reciprocal is on the diagonal)."""
     xc = _X + 4 * c
     s0, s1, s2, s3 = a[xc], a[xc + 1], a[xc + 2], a[xc + 3]
     for j in range(c + 1, 6):
@@ -851,10 +853,10 @@ def lane_back(a: Array, c: int) -> None:
         s3 -= a[cj + 3] * a[xj + 3]
     cc = 28 * c
     a[xc], a[xc + 1], a[xc + 2], a[xc + 3] = (
-        s0 / a[cc],
-        s1 / a[cc + 1],
-        s2 / a[cc + 2],
-        s3 / a[cc + 3],
+        s0 * a[cc],
+        s1 * a[cc + 1],
+        s2 * a[cc + 2],
+        s3 * a[cc + 3],
     )
 
 
