@@ -794,18 +794,22 @@ LANE_SCRATCH = 46 * LANES
 
 
 @jit_inline
-def lane_eliminate(a: Array, c: int) -> None:
+def lane_eliminate(a: Array, c: int, four: bool) -> None:
     """Elimination step c of :func:`solve_lanes` in its work array a: rows c + 1..5 of the
-    four systems and right-hand sides less their multiple of row c, and a lane's flag set
-    where lu_solve6 would do otherwise (swap rows: an entry below the pivot larger in
-    magnitude; fail: a pivot 0 or not finite; skip a row: a zero multiplier). Inlined with c
-    a constant: straight-line code with constant indices. The pivots are replaced by their
-    reciprocals (:func:`lu_solve6`'s)."""
+    four systems (three if not ``four``: the fourth lane is left as it is) and right-hand
+    sides less their multiple of row c, and a lane's flag set where lu_solve6 would do
+    otherwise (swap rows: an entry below the pivot larger in magnitude; fail: a pivot 0 or
+    not finite; skip a row: a zero multiplier). Inlined with c and ``four`` constants:
+    straight-line code with constant indices. The pivots are replaced by their reciprocals
+    (:func:`lu_solve6`'s)."""
     cc = 28 * c
     p0, p1, p2, p3 = a[cc], a[cc + 1], a[cc + 2], a[cc + 3]
     v0, v1, v2, v3 = abs(p0), abs(p1), abs(p2), abs(p3)
-    i0, i1, i2, i3 = 1.0 / p0, 1.0 / p1, 1.0 / p2, 1.0 / p3
-    a[cc], a[cc + 1], a[cc + 2], a[cc + 3] = i0, i1, i2, i3
+    i0, i1, i2 = 1.0 / p0, 1.0 / p1, 1.0 / p2
+    a[cc], a[cc + 1], a[cc + 2] = i0, i1, i2
+    i3 = 1.0 / p3 if four else 0.0
+    if four:
+        a[cc + 3] = i3
     f0 = not (v0 > 0.0 and v0 < math.inf)
     f1 = not (v1 > 0.0 and v1 < math.inf)
     f2 = not (v2 > 0.0 and v2 < math.inf)
@@ -827,22 +831,23 @@ def lane_eliminate(a: Array, c: int) -> None:
             a[rj] -= g0 * a[cj]
             a[rj + 1] -= g1 * a[cj + 1]
             a[rj + 2] -= g2 * a[cj + 2]
-            a[rj + 3] -= g3 * a[cj + 3]
+            if four:
+                a[rj + 3] -= g3 * a[cj + 3]
     if f0:
         a[_FLAGS] = 1.0
     if f1:
         a[_FLAGS + 1] = 1.0
     if f2:
         a[_FLAGS + 2] = 1.0
-    if f3:
+    if f3 or not four:
         a[_FLAGS + 3] = 1.0
 
 
 @jit_inline
-def lane_back(a: Array, c: int) -> None:
-    """Back substitution step c of :func:`solve_lanes` (c a constant, as
+def lane_back(a: Array, c: int, four: bool) -> None:
+    """Back substitution step c of :func:`solve_lanes` (c and ``four`` constants, as
     :func:`lane_eliminate`): x_c = (y_c − Σ_{j>c} u_cj x_j) (1 / u_cc) in each of the four
-    lanes (the pivot's reciprocal is on the diagonal)."""
+    lanes (three if not ``four``; the pivot's reciprocal is on the diagonal)."""
     xc = _X + 4 * c
     s0, s1, s2, s3 = a[xc], a[xc + 1], a[xc + 2], a[xc + 3]
     for j in range(c + 1, 6):
@@ -850,14 +855,50 @@ def lane_back(a: Array, c: int) -> None:
         s0 -= a[cj] * a[xj]
         s1 -= a[cj + 1] * a[xj + 1]
         s2 -= a[cj + 2] * a[xj + 2]
-        s3 -= a[cj + 3] * a[xj + 3]
+        if four:
+            s3 -= a[cj + 3] * a[xj + 3]
     cc = 28 * c
-    a[xc], a[xc + 1], a[xc + 2], a[xc + 3] = (
-        s0 * a[cc],
-        s1 * a[cc + 1],
-        s2 * a[cc + 2],
-        s3 * a[cc + 3],
-    )
+    a[xc], a[xc + 1], a[xc + 2] = s0 * a[cc], s1 * a[cc + 1], s2 * a[cc + 2]
+    if four:
+        a[xc + 3] = s3 * a[cc + 3]
+
+
+@jit_inline
+def lanes(K: Array, probe: Array, d: Array, a: Array, four: bool) -> None:
+    """:func:`solve_lanes` on four lanes, or three if not ``four`` (a constant: inlined as
+    straight-line code); the fourth lane of three is flagged and its result NaN."""
+    m0, m1, m2, m3 = a[_L1], a[_L1 + 1], a[_L1 + 2], a[_L1 + 3]
+    n0, n1, n2, n3 = a[_L2], a[_L2 + 1], a[_L2 + 2], a[_L2 + 3]
+    for t in range(36):
+        k0, k1, k2 = K[t], K[36 + t], K[72 + t]
+        a[4 * t] = k0 + m0 * k1 + n0 * k2
+        a[4 * t + 1] = k0 + m1 * k1 + n1 * k2
+        a[4 * t + 2] = k0 + m2 * k1 + n2 * k2
+        if four:
+            a[4 * t + 3] = k0 + m3 * k1 + n3 * k2
+    for r in range(6):
+        pr = probe[r]
+        a[_X + 4 * r], a[_X + 4 * r + 1], a[_X + 4 * r + 2], a[_X + 4 * r + 3] = pr, pr, pr, pr
+    a[_FLAGS], a[_FLAGS + 1], a[_FLAGS + 2], a[_FLAGS + 3] = 0.0, 0.0, 0.0, 0.0
+    lane_eliminate(a, 0, four)
+    lane_eliminate(a, 1, four)
+    lane_eliminate(a, 2, four)
+    lane_eliminate(a, 3, four)
+    lane_eliminate(a, 4, four)
+    lane_eliminate(a, 5, four)
+    lane_back(a, 5, four)
+    lane_back(a, 4, four)
+    lane_back(a, 3, four)
+    lane_back(a, 2, four)
+    lane_back(a, 1, four)
+    lane_back(a, 0, four)
+    for q in range(4 if four else 3):
+        s = 0.0
+        for r in range(6):
+            s += a[_X + 4 * r + q] * d[r]
+        a[_F + q] = s if a[_FLAGS + q] == 0.0 else math.nan
+    if not four:
+        a[_F + 3] = math.nan
 
 
 @jit
@@ -870,35 +911,14 @@ def solve_lanes(K: Array, probe: Array, d: Array, a: Array) -> None:
     and its result NaN: the caller solves that system alone (:func:`displacement`).
     Elsewhere the flag is 0 and the result has the bits of :func:`displacement` (the same
     operations in the same order). K (108,) flat as :func:`displacement`."""
-    m0, m1, m2, m3 = a[_L1], a[_L1 + 1], a[_L1 + 2], a[_L1 + 3]
-    n0, n1, n2, n3 = a[_L2], a[_L2 + 1], a[_L2 + 2], a[_L2 + 3]
-    for t in range(36):
-        k0, k1, k2 = K[t], K[36 + t], K[72 + t]
-        a[4 * t] = k0 + m0 * k1 + n0 * k2
-        a[4 * t + 1] = k0 + m1 * k1 + n1 * k2
-        a[4 * t + 2] = k0 + m2 * k1 + n2 * k2
-        a[4 * t + 3] = k0 + m3 * k1 + n3 * k2
-    for r in range(6):
-        pr = probe[r]
-        a[_X + 4 * r], a[_X + 4 * r + 1], a[_X + 4 * r + 2], a[_X + 4 * r + 3] = pr, pr, pr, pr
-    a[_FLAGS], a[_FLAGS + 1], a[_FLAGS + 2], a[_FLAGS + 3] = 0.0, 0.0, 0.0, 0.0
-    lane_eliminate(a, 0)
-    lane_eliminate(a, 1)
-    lane_eliminate(a, 2)
-    lane_eliminate(a, 3)
-    lane_eliminate(a, 4)
-    lane_eliminate(a, 5)
-    lane_back(a, 5)
-    lane_back(a, 4)
-    lane_back(a, 3)
-    lane_back(a, 2)
-    lane_back(a, 1)
-    lane_back(a, 0)
-    for q in range(4):
-        s = 0.0
-        for r in range(6):
-            s += a[_X + 4 * r + q] * d[r]
-        a[_F + q] = s if a[_FLAGS + q] == 0.0 else math.nan
+    lanes(K, probe, d, a, True)
+
+
+@jit
+def solve_lanes3(K: Array, probe: Array, d: Array, a: Array) -> None:
+    """:func:`solve_lanes` on the first three lanes (a last block of three systems); the
+    fourth is flagged, its result NaN."""
+    lanes(K, probe, d, a, False)
 
 
 @jit
@@ -916,8 +936,9 @@ def displacements(
 ) -> None:
     """f[k] = dᵀ K(λ_k)⁻¹ δw for the n corners λ_k = (xs[k], ys[k]) and f[n] at (bx, by)
     (NaN where K(λ) is singular), with the bits of :func:`displacement` per system:
-    :func:`solve_lanes` on LANES systems at a time (the last block padded with copies of
-    the last system), a system it flags solved alone by :func:`displacement`. K (108,)
+    :func:`solve_lanes` on LANES systems at a time (a last block of three by
+    :func:`solve_lanes3`, one of one or two padded with copies of the last system), a system
+    it flags solved alone by :func:`displacement`. K (108,)
     flat; fw (LANE_SCRATCH,) scratch."""
     L = LANES
     ns = n + 1
@@ -925,7 +946,10 @@ def displacements(
         for q in range(L):
             k = min(k0 + q, ns - 1)
             fw[_L1 + q], fw[_L2 + q] = (xs[k], ys[k]) if k < n else (bx, by)
-        solve_lanes(K, probe, d, fw)
+        if ns - k0 == 3:
+            solve_lanes3(K, probe, d, fw)
+        else:
+            solve_lanes(K, probe, d, fw)
         for q in range(min(L, ns - k0)):
             f[k0 + q] = fw[_F + q]
             if fw[_FLAGS + q] != 0.0:  # solved alone (row swaps...); fw[:42] is free now

@@ -324,21 +324,25 @@ def test_warmup_reports_times():
 def test_corner_solves_at_once_equal_one_at_a_time_and_numpy():
     """``displacements`` (the corners' 6×6 solves side by side, ``solve_lanes``) gives the
     bits of ``displacement`` per corner, NaN for a singular K(λ), and agrees with numpy's
-    solve; systems that need row swaps (this random K) are solved alone, with the same bits."""
+    solve; systems that need row swaps (this random K) are solved alone, with the same bits.
+    Corner counts n + 1 = 8, 7, 6, 2: whole blocks of four, a last block of three
+    (``solve_lanes3``), of two and of one padded."""
     rng = np.random.default_rng(3)
     K = rng.normal(size=108) + np.concatenate([np.eye(6).ravel() * 8.0, np.zeros(72)])
-    n = 7
     xs, ys = rng.normal(size=20) * 0.3, rng.normal(size=20) * 0.3
     probe = rng.normal(size=6)
     d = probe / np.linalg.norm(probe)
-    f = np.empty(n + 1)
-    compiled.displacements(K, xs, ys, n, 0.1, -0.2, probe, d, np.empty(compiled.LANE_SCRATCH), f)
-    for k in range(n + 1):
-        l1, l2 = (xs[k], ys[k]) if k < n else (0.1, -0.2)
-        one = compiled.displacement(K, l1, l2, probe, d, np.empty(36), np.empty(6))
-        assert f[k] == one  # the same operations in the same order
-        Kl = (K[:36] + l1 * K[36:72] + l2 * K[72:]).reshape(6, 6)
-        assert f[k] == pytest.approx(d @ np.linalg.solve(Kl, probe), rel=1e-10)
+    for n in (7, 6, 5, 1):
+        f = np.full(n + 2, -1.0)
+        lanes = np.empty(compiled.LANE_SCRATCH)
+        compiled.displacements(K, xs, ys, n, 0.1, -0.2, probe, d, lanes, f)
+        assert f[n + 1] == -1.0  # nothing written past the barycenter's
+        for k in range(n + 1):
+            l1, l2 = (xs[k], ys[k]) if k < n else (0.1, -0.2)
+            one = compiled.displacement(K, l1, l2, probe, d, np.empty(36), np.empty(6))
+            assert f[k] == one  # the same operations in the same order
+            Kl = (K[:36] + l1 * K[36:72] + l2 * K[72:]).reshape(6, 6)
+            assert f[k] == pytest.approx(d @ np.linalg.solve(Kl, probe), rel=1e-10)
     Ks = np.zeros(108)  # K(λ) = 0: singular at every λ
     compiled.displacements(
         Ks, xs, ys, 2, 0.0, 0.0, probe, d, np.empty(compiled.LANE_SCRATCH), f[:3]
@@ -366,6 +370,15 @@ def test_side_by_side_solves_flag_the_systems_that_need_row_swaps():
         if flags[q] == 0.0:
             one = compiled.displacement(K, l1, l2, probe, d, np.empty(36), np.empty(6))
             assert a[compiled._F + q] == one
+    # three lanes: the same flags and bits in the first three, the fourth flagged and NaN
+    b = np.zeros(compiled.LANE_SCRATCH)
+    b[compiled._L1 : compiled._L1 + 4] = a[compiled._L1 : compiled._L1 + 4]
+    b[compiled._L2 : compiled._L2 + 4] = a[compiled._L2 : compiled._L2 + 4]
+    compiled.solve_lanes3(K, probe, d, b)
+    assert list(b[compiled._FLAGS : compiled._FLAGS + compiled.LANES]) == [0.0, 1.0, 0.0, 1.0]
+    assert b[compiled._F] == a[compiled._F]
+    assert b[compiled._F + 2] == a[compiled._F + 2]
+    assert np.isnan(b[compiled._F + 3])
 
 
 @pytest.mark.parametrize("case", ["pulleys", "one without pulley", "anchor at the sheave"])
