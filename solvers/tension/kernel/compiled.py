@@ -17,8 +17,9 @@ Same method as the Python reference path (:mod:`solvers.tension.polygon`, ``sotd
 4. SOTDA corners: K(λ) = K_0 + λ_1 K_1 + λ_2 K_2 with K_0 = K_p + K_g + K_a(t_p),
    K_j = K_a(N[:, j]) (model I: the per-cable closed form as sums over the cables,
    :func:`stiffness_point`; model II K_a(c) = −Σ_j (∂W/∂X_j) c with ∂W/∂X_j analytic,
-   :func:`pulley_derivatives`), one 6×6 solve per corner and at the barycenter, four side by
-   side (:func:`solve_lanes`; the bits of the pivoting solver); only corners where sym K(λ)
+   :func:`pulley_derivatives`), one 6×6 solve per corner and at the barycenter, four (or a
+   last three) side by side (:func:`solve_lanes`; the bits of the pivoting solver, which
+   multiplies by its pivots' reciprocals); only corners where sym K(λ)
    is positive definite (Cholesky) are eligible, tested in order of displacement until one
    is, and the result is tested the same way (``UNSTABLE`` when no stable choice exists; its
    smallest eigenvalue, a LAPACK call, is computed from the record's K by the reader:
@@ -37,6 +38,9 @@ Calling convention (:mod:`solvers.tension.kernel.records`): the two entries
 — the per-robot constants in one record, the per-call inputs in one request (pose | wrench |
 controller force), scalars mode / ν / gravity (1: add the gravity wrench) / fixed (1: a cable
 with t_min = t_max) — and fill one output record, read by its named slots, returning the code.
+Model I works on flat row-major arrays (W (6 m,), R b_i (3 m,), N (2 m,), indexed by
+arithmetic: a ``reshape`` is a call into numba's C helper, a 1-D slice costs next to nothing)
+and forms W, the lengths, the wrench, t_p and N in the output record's own slots.
 
 All functions are ``@njit(cache=True, fastmath=False, nogil=True, error_model="numpy")`` (IEEE
 division: no zero test before each division, which also lets the compiler vectorise the
