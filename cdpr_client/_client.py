@@ -1107,7 +1107,7 @@ class Client(_Base):
                 "POST",
                 f"/estimation/sessions/{session_id}/samples",
                 SessionInfo,
-                body.model_dump(mode="json", exclude_none=True),
+                _wire(body),
                 idempotent=False,
             )
         )
@@ -1852,7 +1852,7 @@ class AsyncClient(_Base):
                 "POST",
                 f"/estimation/sessions/{session_id}/samples",
                 SessionInfo,
-                body.model_dump(mode="json", exclude_none=True),
+                _wire(body),
                 idempotent=False,
             )
         )

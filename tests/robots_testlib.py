@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import copy
 import json
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -71,3 +71,38 @@ def sagging_definition(name: str, linear_mass: float | None = None) -> dict[str,
     from models.presets import sagging_definition as sagging
 
     return sagging(name, linear_mass)
+
+
+#: the methods the compiled tension kernel serves
+KERNEL_METHODS = ("barycenter", "sotda_corners", "intermediate")
+
+
+def kernel_method_sweep(
+    seed: int, n: int, nu: float
+) -> Iterator[tuple[str, Any, int, str, str, Any]]:
+    """Distributions of the redundancy-2 presets (ROWC, ROMP) over ``n`` random poses and
+    wrenches each (``seed``), the kernel methods, models I and II, one context per robot:
+    (robot name, robot, i, method, model, distribution) — feasible, infeasible, out of bounds
+    and unstable answers among them."""
+    from models.presets import preset  # noqa: PLC0415 - keeps this module light to import
+    from solvers.tension import DistributionContext, distribute  # noqa: PLC0415
+
+    rng = np.random.default_rng(seed)
+    for name in ("rowc", "romp"):
+        robot = preset(name)
+        ctx = DistributionContext(robot)
+        for i in range(n):
+            pose = robot.home_pose + np.r_[rng.normal(0, 0.3, 3), rng.normal(0, 0.2, 3)]
+            wrench = rng.normal(0, 10 * (1 + i % 5) ** 2, 6)
+            for method in KERNEL_METHODS:
+                for model in ("I", "II"):
+                    d = distribute(
+                        robot,
+                        pose,
+                        method=method,
+                        nu=nu,
+                        model=model,
+                        external_wrench=wrench,
+                        context=ctx,
+                    )
+                    yield name, robot, i, method, model, d

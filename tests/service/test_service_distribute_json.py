@@ -24,9 +24,10 @@ from models.presets import preset
 from service.routes import tension
 from service.routes.tension import distribution_json, distribution_response
 from service.state import AppState
-from solvers.tension import DistributionContext, distribute
+from solvers.tension import distribute
 from solvers.tension.kernel.polygon import KernelDistribution
 from solvers.tension.result import Method
+from tests.robots_testlib import KERNEL_METHODS, kernel_method_sweep
 
 from .conftest import TOKEN
 
@@ -34,7 +35,6 @@ AUTH = {"Authorization": f"Bearer {TOKEN}"}
 LEAN = {**AUTH, "Content-Type": "application/json"}
 STANDARD = {**AUTH, "Content-Type": "application/json; charset=utf-8"}
 TIMING = re.compile(rb'"compute_us":[^,}]+')
-KERNEL_METHODS = ("barycenter", "sotda_corners", "intermediate")
 
 
 def _untimed(raw: bytes) -> bytes:
@@ -50,33 +50,16 @@ def _model_bytes(d: Any, compute_us: float, m: int, model: str) -> bytes:
 
 def test_the_record_s_json_is_the_answer_model_s() -> None:
     """distribution_json against the model path on the same answers (no clock in between)."""
-    rng = np.random.default_rng(11)
     seen: Counter[str] = Counter()
-    for name in ("rowc", "romp"):
-        robot = preset(name)
-        ctx = DistributionContext(robot)
-        for i in range(80):
-            pose = robot.home_pose + np.r_[rng.normal(0, 0.3, 3), rng.normal(0, 0.2, 3)]
-            wrench = rng.normal(0, 10 * (1 + i % 5) ** 2, 6)
-            for method in KERNEL_METHODS:
-                for model in ("I", "II"):
-                    d = distribute(
-                        robot,
-                        pose,
-                        method=method,
-                        nu=0.25,
-                        model=model,
-                        external_wrench=wrench,
-                        context=ctx,
-                    )
-                    fast = distribution_json(d, 17.25, robot.m, model)
-                    if fast is None:  # details given with the answer (an empty polygon)
-                        assert "details" in d.__dict__
-                        seen[f"model path {d.status.value}"] += 1
-                        continue
-                    assert type(d) is KernelDistribution
-                    assert fast == _model_bytes(d, 17.25, robot.m, model), (name, i, method)
-                    seen[f"record {d.status.value}"] += 1
+    for name, robot, i, method, model, d in kernel_method_sweep(11, 80, 0.25):
+        fast = distribution_json(d, 17.25, robot.m, model)
+        if fast is None:  # details given with the answer (an empty polygon)
+            assert "details" in d.__dict__
+            seen[f"model path {d.status.value}"] += 1
+            continue
+        assert type(d) is KernelDistribution
+        assert fast == _model_bytes(d, 17.25, robot.m, model), (name, i, method)
+        seen[f"record {d.status.value}"] += 1
     assert seen["record feasible"] > 300, seen
     assert seen["model path infeasible"] > 50, seen
 

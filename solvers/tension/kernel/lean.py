@@ -272,6 +272,21 @@ _set_dict = next(
 ).__set__
 
 
+#: the result fields the C entry sets, in the order it sets them (``message`` besides)
+ENTRY_FIELDS = (
+    "tensions",
+    "motor_torques",
+    "status",
+    "action",
+    "residual",
+    "scaled_residual",
+    "margin_min",
+    "margin_max",
+    "wrench",
+    "method",
+)
+
+
 #: the control cycle's lean entry: the C entry (``kernel.centry``; the same answers, the
 #: common case without CPython around the kernel) where it is built, else distribute_lean
 lean_entry = centry.configure(
@@ -280,18 +295,7 @@ lean_entry = centry.configure(
     take_record,
     KernelDistribution,
     _BY_VERDICT,
-    (
-        "tensions",
-        "motor_torques",
-        "status",
-        "action",
-        "residual",
-        "scaled_residual",
-        "margin_min",
-        "margin_max",
-        "wrench",
-        "method",
-    ),
+    ENTRY_FIELDS,
     (_O_VERDICT, _O_RESIDUAL, _O_SCALE, _O_MARGIN_MIN, _O_MARGIN_MAX),
     lambda: _make_record(20, (slice(0, 2), slice(2, 4), slice(4, 10))),
     (

@@ -11,38 +11,18 @@ from typing import Any
 import numpy as np
 import pytest
 
-from models.presets import preset
-from solvers.tension import DistributionContext, distribute
 from solvers.tension.kernel import polygon
 from solvers.tension.kernel.polygon import KernelDistribution, record_stability
 from solvers.tension.result import Polygon
-
-METHODS = ("barycenter", "sotda_corners", "intermediate")
+from tests.robots_testlib import kernel_method_sweep
 
 
 def kernel_answers(n: int = 60) -> Iterator[tuple[str, KernelDistribution]]:
     """Kernel answers of the redundancy-2 presets (models I and II, the three kernel methods,
     random poses and wrenches: feasible, infeasible, out of bounds, unstable)."""
-    rng = np.random.default_rng(7)
-    for name in ("rowc", "romp"):
-        robot = preset(name)
-        ctx = DistributionContext(robot)
-        for i in range(n):
-            pose = robot.home_pose + np.r_[rng.normal(0, 0.3, 3), rng.normal(0, 0.2, 3)]
-            wrench = rng.normal(0, 10 * (1 + i % 5) ** 2, 6)
-            for method in METHODS:
-                for model in ("I", "II"):
-                    d = distribute(
-                        robot,
-                        pose,
-                        method=method,
-                        nu=0.3,
-                        model=model,
-                        external_wrench=wrench,
-                        context=ctx,
-                    )
-                    if type(d) is KernelDistribution:
-                        yield f"{name}/{model}/{method}/{i}", d
+    for name, _robot, i, method, model, d in kernel_method_sweep(7, n, 0.3):
+        if type(d) is KernelDistribution:
+            yield f"{name}/{model}/{method}/{i}", d
 
 
 def numpy_stability(out: Any, lay: Any, l1: float, l2: float) -> float:

@@ -18,7 +18,7 @@ import pytest
 
 from models.presets import preset
 from solvers.tension import DistributionContext, distribute, warmup
-from solvers.tension.kernel import _entry, centry
+from solvers.tension.kernel import _entry, centry, lean
 from solvers.tension.kernel.stream import StreamSolver
 from tests.solvers.tension.kernel_golden import exact, snapshot
 
@@ -29,19 +29,7 @@ pytestmark = pytest.mark.skipif(
 
 DIRECTION = (0.0, 1.0, 0.0, 0.0, 0.0, 0.0)
 WATER = np.array([0.0, 30.0, 0.0, 0.0, 0.0, 0.0])
-FIELDS = (
-    "tensions",
-    "motor_torques",
-    "status",
-    "action",
-    "residual",
-    "scaled_residual",
-    "margin_min",
-    "margin_max",
-    "wrench",
-    "method",
-    "message",
-)
+FIELDS = (*lean.ENTRY_FIELDS, "message")
 METHODS = ("barycenter", "sotda_corners", "intermediate")
 
 
